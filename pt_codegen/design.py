@@ -21,6 +21,13 @@ from .spec import DesignError, ParamSpec, any_real, positive
 DISCRETIZATIONS = ("euler", "rk4", "zoh")
 VELOCITY_SOURCES = ("measured", "estimated")
 PRECISIONS = ("double", "single")
+#: How the control law is sampled: ``explicit`` evaluates the paper's law at t_k and holds it;
+#: ``implicit`` is the sampled-data law (predictive backward Euler / projection) where a scheme
+#: has one.  A scheme lists what it supports in ``CONTROLLERS`` (first = its default).
+CONTROLLERS = ("explicit", "implicit")
+#: Computation delay in samples: 0 applies u_k at t_k; 1 applies it at t_k+1 (the law predicts
+#: across the delay where the scheme supports it, ``scheme.DELAYS``).
+DELAYS = ("0", "1")
 #: Inputs whose magnitude is checked every sample, by the ``limits`` key that bounds them.
 #: A sample with a non-finite input, or one beyond its bound, is rejected (status BAD_INPUT).
 INPUT_LIMITS = {"y": "y_abs_max", "xd": "y_abs_max", "v": "v_abs_max", "xd_dot": "v_abs_max",
@@ -43,6 +50,10 @@ COMMON_SPECS: list[ParamSpec] = [
     ParamSpec("design", "velocity", kind="str", choices=VELOCITY_SOURCES, runtime=False,
               doc="measured: the input carries v; estimated: v = xh2"),
     ParamSpec("design", "precision", kind="str", choices=PRECISIONS, runtime=False, required=False),
+    ParamSpec("design", "controller", kind="str", choices=CONTROLLERS, runtime=False, required=False,
+              doc="sampling of the control law (default: the scheme's first CONTROLLERS entry)"),
+    ParamSpec("design", "delay", kind="str", choices=DELAYS, runtime=False, required=False,
+              doc="computation delay in samples, '0' or '1' (default '0')"),
     ParamSpec("design", "name", kind="str", runtime=False, required=False,
               doc="C prefix of every generated symbol (a C identifier)"),
     ParamSpec("design", "description", kind="str", runtime=False, required=False),
@@ -109,6 +120,16 @@ class Design:
     @property
     def precision(self) -> str:
         return self.values.get("design.precision", "double")
+
+    @property
+    def controller(self) -> str:
+        """``explicit`` or ``implicit``: the design's value, else the scheme's default."""
+        return self.values.get("design.controller", get_scheme(self.scheme).CONTROLLERS[0])
+
+    @property
+    def delay(self) -> int:
+        """Computation delay in samples (0 or 1)."""
+        return int(self.values.get("design.delay", "0"))
 
     @property
     def limits(self) -> tuple[float, float] | None:
@@ -229,6 +250,10 @@ def _validate(scheme: str, preset: str, raw: dict, sources: tuple[str, ...]) -> 
     if values["design.discretization"] not in supported:
         raise DesignError(f"{where}: key 'design.discretization' = {values['design.discretization']!r} is not supported by "
                           f"design {scheme!r}; allowed: {', '.join(supported)}")
+    for key, allowed in (("controller", get_scheme(scheme).CONTROLLERS), ("delay", get_scheme(scheme).DELAYS)):
+        if f"design.{key}" in values and values[f"design.{key}"] not in allowed:
+            raise DesignError(f"{where}: key 'design.{key}' = {values[f'design.{key}']!r} is not supported by "
+                              f"design {scheme!r}; allowed: {', '.join(repr(a) for a in allowed)}")
     if values.get("design.precision") == "single":
         _check_single(values, where)
     for key, message in get_scheme(scheme).cross_checks(values):

@@ -70,6 +70,8 @@ class ParamSpec:
                 raise DesignError(f"{where}: key '{self.path}' must be a list of {self.range_text()}, got {value!r}")
             return tuple(self._check_number(v, where) for v in value)
         if self.kind == "str":
+            if self.choices and isinstance(value, int) and not isinstance(value, bool) and str(value) in self.choices:
+                value = str(value)  # a numeric choice (design.delay = 1) may be written as a TOML integer
             if not isinstance(value, str):
                 raise DesignError(f"{where}: key '{self.path}' must be {self.range_text()}, got {value!r}")
             if self.choices and value not in self.choices:

@@ -63,6 +63,12 @@ SPECS: list[ParamSpec] = [
 #: zoh is not offered: the observer is nonlinear in xh ([xt1]^alpha).
 DISCRETIZATIONS = ("euler", "rk4")
 
+#: Samplings of the control law this scheme supports (first: the default), see design.CONTROLLERS.
+CONTROLLERS = ("explicit",)
+
+#: Computation delays (samples, as design-file strings) this scheme supports.
+DELAYS = ("0",)
+
 OUTPUTS: list[tuple[Field, str]] = [
     (Field("s", unit="um/s", doc="sliding variable s_c = e2 + cc*e1, eq. (43)"), "s"),
     (Field("e1", unit="um", doc="position tracking error y - xd"), "e1"),

@@ -51,6 +51,12 @@ SPECS: list[ParamSpec] = [
 #: Discretizations of the observer this scheme supports (zoh: its observer is linear in xh).
 DISCRETIZATIONS = ("euler", "rk4", "zoh")
 
+#: Samplings of the control law this scheme supports (first: the default), see design.CONTROLLERS.
+CONTROLLERS = ("explicit",)
+
+#: Computation delays (samples, as design-file strings) this scheme supports.
+DELAYS = ("0",)
+
 #: Outputs after the common ones (u, u_raw, xhat1, xhat2, dhat): (field, statement it shows).
 OUTPUTS: list[tuple[Field, str]] = [
     (Field("s", unit="um/s^2 (scaled)", doc="sliding variable, eq. (25)"), "s"),

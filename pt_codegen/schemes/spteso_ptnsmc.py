@@ -92,6 +92,12 @@ SPECS: list[ParamSpec] = [
 #: zoh is not offered: for t >= T1 the observer is nonlinear in xh ([xt1]^alpha).
 DISCRETIZATIONS = ("euler", "rk4")
 
+#: Samplings of the control law this scheme supports (first: the default), see design.CONTROLLERS.
+CONTROLLERS = ("explicit",)
+
+#: Computation delays (samples, as design-file strings) this scheme supports.
+DELAYS = ("0",)
+
 OUTPUTS: list[tuple[Field, str]] = [
     (Field("s", unit="um/s", doc="sliding variable s_p = e2 + cp*Theta*e1, eq. (40)"), "s"),
     (Field("e1", unit="um", doc="position tracking error y - xd"), "e1"),
