@@ -19,7 +19,7 @@ from pathlib import Path
 
 import cffi
 
-STRICT_FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-Wconversion", "-Wshadow"]
+STRICT_FLAGS = ["-std=c99", "-ffp-contract=off", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-Wconversion", "-Wshadow"]
 SINGLE_FLAGS = ["-Wdouble-promotion", "-Wfloat-conversion"]
 HOW_TO_GET = {
     "gcc": "apt-get install gcc (Debian) -- or run .ci/run, which installs it",

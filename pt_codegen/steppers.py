@@ -14,11 +14,9 @@ from .generate import generate
 
 def _code_fingerprint() -> str:
     """Hash of the generator's own sources and templates, so a cache never outlives a code change."""
-    from .emit import templates_dir
-
     h = hashlib.sha256()
     pkg = Path(__file__).resolve().parent
-    for f in sorted([*pkg.rglob("*.py"), *pkg.rglob("*.toml"), *templates_dir().glob("*.j2")]):
+    for f in sorted([*pkg.rglob("*.py"), *pkg.rglob("*.toml"), *pkg.rglob("*.j2")]):
         h.update(f.name.encode())
         h.update(f.read_bytes())
     return h.hexdigest()

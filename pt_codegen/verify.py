@@ -6,23 +6,24 @@ Errors are reported per field as max |a - b| and as that maximum divided by the 
 does not blow the relative figure up.
 
 Tolerances, and why:
-* C vs Python, 1e-12 of the range: both evaluate the same statements, printed in the same
-  order with the same round-trip literals, in IEEE double, calling the same libm for tanh, exp
-  and cos; the expected difference is zero and 1e-12 leaves room for a libm that differs by a
-  few ulp.  The tick counter must agree exactly.
+* C vs Python: bit for bit (``BITWISE``).  Both are printed, by independent printers, from one
+  lowered list of single operations (:mod:`pt_codegen.lowering`), with the same literals' exact
+  bits, in IEEE double, calling the same libm for tanh, exp and cos: every output and state
+  field must have the same bit pattern (any NaN matches any NaN: IEEE leaves a NaN's sign and
+  payload to the hardware) and the same status at every step.
 * CasADi vs Python, 1e-12 of the range: CasADi sums and multiplies in its own graph order, so
   roundings differ by a few ulp per operation; the step is evaluated from the reference's state
   at every sample (no accumulation), and the observer's large gains (up to ~1e8) amplify an ulp
   of the innovation.  Measured at most 5.9e-15 over the committed double designs (pteso_ptsmc
   exp): 1e-12 keeps a margin of 170 while any misprinted operation or literal beyond its 12th
-  digit fails.  This is the check of the C printer that does not go through the C text (the
-  Python reference is translated from it).
+  digit fails.  CasADi evaluates the statements before lowering, so this checks the lowering
+  and both printers.
 
 Single precision (manifest ``precision`` = ``float``):
 
-* C vs Python, 1e-12 of the range (expected 0) when the reference calls the C library's own
-  float functions (``LIBM_FLOAT``; ctypes, same libm as the compiled C): every other operation
-  is emulated exactly (a double + - * / rounded to float32 is the float32 operation).  Without
+* C vs Python, bit for bit when the reference calls the C library's own float functions
+  (``LIBM_FLOAT``; ctypes, same libm as the compiled C): every other operation is emulated
+  exactly (a double + - * / of float32 values, rounded to float32, is the float32 operation).  Without
   the C library's functions the reference uses the float32 rounding of the double functions,
   which differs from glibc's tanhf in ~11 % of arguments by an ulp; those ulps feed the observer
   state, and the tolerance is TOL_SINGLE (measured: 8.9e-6 of d_hat's range, sim-a, 10,000
@@ -39,31 +40,50 @@ from __future__ import annotations
 
 import math
 import random
+import struct
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from .casadi_backend import step_function
+from .backends.casadi import step_function
 from .cbuild import load_manifest
 from .design import design_from_values
 from .discretize import build_step
-from .printers import to_float32
+from .lowering.nodes import to_float32
 from .steppers import CStepper, PyStepper
 
-TOL_C = 1e-12
+#: The tolerance of a bit-for-bit comparison (every field's bit pattern equal).
+BITWISE = 0.0
+TOL_C = BITWISE
 TOL_CASADI = 1e-12
 TOL_SINGLE = 1e-4
+
+
+def same_bits(a: float, b: float) -> bool:
+    """Bitwise equal as IEEE doubles (a float32 value is exact in a double), any NaN matching
+    any NaN; integers equal."""
+    if isinstance(a, int) and isinstance(b, int):
+        return a == b
+    a, b = float(a), float(b)
+    if a != a or b != b:
+        return a != a and b != b
+    return struct.pack("<d", a) == struct.pack("<d", b)
 
 
 @dataclass
 class FieldStats:
     max_abs: float = 0.0
     scale: float = 0.0
+    differ: int = 0  # samples whose bit patterns differ
 
     def add(self, a: float, ref: float) -> None:
-        self.max_abs = max(self.max_abs, abs(a - ref)) if math.isfinite(a - ref) else math.inf
-        self.scale = max(self.scale, abs(ref))
+        if not same_bits(a, ref):
+            self.differ += 1
+            d = abs(float(a) - float(ref))
+            self.max_abs = max(self.max_abs, d) if math.isfinite(d) else math.inf
+        if math.isfinite(ref):
+            self.scale = max(self.scale, abs(ref))
 
     @property
     def rel(self) -> float:
@@ -85,13 +105,18 @@ class Comparison:
 
     @property
     def ok(self) -> bool:
-        return self.status_mismatch == 0 and all(f.rel <= self.tolerance for f in self.fields.values())
+        if self.status_mismatch:
+            return False
+        if self.tolerance == BITWISE:
+            return all(f.differ == 0 for f in self.fields.values())
+        return all(f.rel <= self.tolerance for f in self.fields.values())
 
     def table(self) -> str:
-        lines = [f"{self.label}: {self.steps} steps, tolerance {self.tolerance:g} of each field's range -> {'PASS' if self.ok else 'FAIL'}",
-                 f"  {'field':<12} {'max abs err':>12} {'max rel err':>12} {'range':>12}"]
+        how = "bit for bit" if self.tolerance == BITWISE else f"tolerance {self.tolerance:g} of each field's range"
+        lines = [f"{self.label}: {self.steps} steps, {how} -> {'PASS' if self.ok else 'FAIL'}",
+                 f"  {'field':<12} {'max abs err':>12} {'max rel err':>12} {'range':>12} {'differ':>7}"]
         for n, f in self.fields.items():
-            lines.append(f"  {n:<12} {f.max_abs:12.3e} {f.rel:12.3e} {f.scale:12.3e}")
+            lines.append(f"  {n:<12} {f.max_abs:12.3e} {f.rel:12.3e} {f.scale:12.3e} {f.differ:7d}")
         if self.status_mismatch:
             lines.append(f"  status codes differed at {self.status_mismatch} steps")
         return "\n".join(lines)

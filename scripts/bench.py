@@ -7,7 +7,7 @@ For every generated design (a folder under ``generated/`` with a manifest.json) 
 2. records the inputs of one closed-loop run (the Python reference driving the plant
    simulation over the scenario, at least ``--min-steady`` samples past max(T1, T2));
 3. generates CasADi's C for the identical discrete step
-   (``casadi.Function.generate`` of ``casadi_backend.step_function(build_step(design))``);
+   (``casadi.Function.generate`` of ``backends.casadi.step_function(build_step(design))``);
 4. compiles the design's C, CasADi's C and ``scripts/bench_harness.c`` with the same compiler
    and flags (``-O2``) into one program, which replays the recorded inputs through both:
    time per step (median of ``--repeats`` repeats, the two implementations alternating) and
@@ -42,7 +42,7 @@ sys.path.insert(0, str(ROOT))
 import casadi  # noqa: E402
 import sympy as sp  # noqa: E402
 
-from pt_codegen.casadi_backend import step_function  # noqa: E402
+from pt_codegen.backends.casadi import step_function  # noqa: E402
 from pt_codegen.cbuild import load_manifest, load_reference  # noqa: E402
 from pt_codegen.design import Design, design_from_values  # noqa: E402
 from pt_codegen.discretize import build_step  # noqa: E402

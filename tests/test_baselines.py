@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from pt_codegen.casadi_backend import step_function
+from pt_codegen.backends.casadi import step_function
 from pt_codegen.cbuild import STRICT_FLAGS, compile_object, find_compiler, CompilerMissing
 from pt_codegen.design import load_design
 from pt_codegen.discretize import build_step
@@ -253,17 +253,17 @@ def test_signed_power_at_zero(scheme: str, preset: str, tmp_path: Path) -> None:
 
 
 def test_printers_signed_power() -> None:
-    """[x]^alpha prints as the libm pow of fabs times a three-way sign in both languages (no
-    integer-power expansion for a symbolic or non-integer exponent), and alpha = 0 folds to
-    the sign alone."""
-    from pt_codegen.printers import CPrinter, PyPrinter
+    """[x]^alpha lowers to the libm pow of fabs times a three-way sign, printed alike in both
+    languages (no integer-power expansion for a symbolic or non-integer exponent), and
+    alpha = 0 folds to the sign alone."""
     from pt_codegen.sigpow import sig
+    from printing_helpers import print_both
 
     x, a = sp.symbols("x alpha", real=True)
-    c, py = CPrinter().doprint(sig(x, a)), PyPrinter().doprint(sig(x, a))
-    assert "pow(fabs(x), alpha)" in c and "((x) > 0.0 ? 1.0 : ((x) < 0.0 ? -1.0 : 0.0))" in c
-    assert "_pow(math.fabs(x), alpha)" in py and "(1.0 if ((x) > 0.0) else (((-1.0) if ((x) < 0.0) else 0.0)))" in py
-    assert "pow(fabs(x), 0.6)" in CPrinter().doprint(sig(x, sp.Float(0.6)))
+    c, py = print_both(sig(x, a), ["x", "alpha"])
+    assert "pow(fabs(x), alpha)" in c and "((x > 0.0) ? (1.0) : (((x < 0.0) ? (-1.0) : (0.0))))" in c
+    assert "_pow(math.fabs(x), alpha)" in py and "(1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0))" in py
+    assert "pow(fabs(x), 0.6)" in print_both(sig(x, sp.Float(0.6)), ["x"])[0]
     assert sig(x, 0) == sp.sign(x)
 
 

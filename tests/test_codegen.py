@@ -71,7 +71,7 @@ def test_literals_round_trip(committed_dir):
     rounding of the double value (one rounding); the C literal is checked in exact rational
     arithmetic (a compiler rounds an f-suffixed decimal directly to float), the Python literal
     is that float32's exact value."""
-    from pt_codegen.printers import rounds_to_float32, to_float32
+    from pt_codegen.backends.c.literals import rounds_to_float32, to_float32
 
     m = load_manifest(committed_dir)
     src = (committed_dir / m["files"]["source"]).read_text()

@@ -7,7 +7,7 @@ import sympy as sp
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
-from pt_codegen.casadi_backend import step_function
+from pt_codegen.backends.casadi import step_function
 from pt_codegen.design import load_design
 from pt_codegen.discretize import build_step
 from pt_codegen.plant import extended_matrices

@@ -10,7 +10,7 @@ from pt_codegen.design import load_design
 from pt_codegen.discretize import build_step
 from pt_codegen.ir import (Assignment, Branch, Constant, LetBuilder, before_horizon, common_subexpressions,
                            fold_reciprocals, inline, walk)
-from pt_codegen.printers import PyPrinter
+from printing_helpers import print_both
 
 
 def _check_scopes(body, visible: set[str]) -> None:
@@ -94,7 +94,7 @@ def test_horizon_test_equals_fmax_form_nan_included():
     """`t < a or t < b` (printed) has the truth value of `t < fmax(a, b)` for every combination of
     ordinary numbers, equal values and NaN (fmax ignores a NaN argument): exact."""
     t, a, b = sp.symbols("t a b", real=True)
-    text = PyPrinter().doprint(before_horizon(t, sp.Max(a, b)))
+    text = print_both(before_horizon(t, sp.Max(a, b)), ["t", "a", "b"])[1]
 
     def fmax(x, y):
         return y if x != x else x if y != y else max(x, y)
@@ -107,15 +107,14 @@ def test_horizon_test_equals_fmax_form_nan_included():
                 assert got == (tv < fmax(av, bv)), (tv, av, bv, text)
 
 
-def test_pyfromc_reads_struct_members_in_place():
-    """The C printer's in-place reads (p->k1, st->gain_L1) translate to attribute reads; in
-    single precision each is rounded by _f (the C struct member is a float).  Anything but a
-    member name after -> is refused.  Exact text comparison."""
-    from pt_codegen.pyfromc import c_to_python
+def test_printers_read_struct_members_in_place():
+    """Parameters and cached state are read where they are used (p->k1, st->gain_L1 in C;
+    p.k1, st.gain_L1 in Python, rounded by _f in single precision: the C member is a float)."""
+    from pt_codegen.lowering.nodes import Load
 
-    assert c_to_python("p->k1*s - st->gain_L1") == "((p.k1 * s) - st.gain_L1)"
-    assert c_to_python("p->k1*s", single=True) == "_f((_f(p.k1) * s))"
-    with pytest.raises(ValueError):
-        c_to_python("p->(k1)")
-    with pytest.raises(ValueError):
-        c_to_python("p->1.0")
+    k1, s, g = sp.symbols("k1 s gain_L1", real=True)
+    env = {"k1": Load("p", "k1", "double"), "gain_L1": Load("st", "gain_L1", "double")}
+    c, py = print_both(k1 * s - g, ["s"], env)
+    assert c.endswith("p->k1 * s - st->gain_L1") and py.endswith("p.k1 * s - st.gain_L1")
+    env32 = {"k1": Load("p", "k1", "float")}
+    assert print_both(k1 * s, ["s"], env32, single=True)[1].endswith("_f(_f(p.k1) * s)")

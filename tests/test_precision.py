@@ -17,7 +17,7 @@ from pt_codegen.cbuild import SINGLE_FLAGS, STRICT_FLAGS, load_manifest
 from pt_codegen.design import load_design
 from pt_codegen.generate import generate
 from pt_codegen.phases import probe_inputs, switch_samples
-from pt_codegen.printers import to_float32
+from pt_codegen.lowering.nodes import to_float32
 from pt_codegen.spec import DesignError
 from pt_codegen.steppers import CStepper, PyStepper, generated_dir_for
 from pt_codegen.verify import TOL_SINGLE, verify

@@ -20,7 +20,7 @@ from hypothesis import strategies as st
 
 from conftest import COMMITTED, require_compiler
 from pt_codegen.design import INPUT_LIMIT_DEFAULTS, load_design, specs_for
-from pt_codegen.printers import to_float32
+from pt_codegen.lowering.nodes import to_float32
 from pt_codegen.steppers import CStepper, PyStepper, generated_dir_for
 
 #: Plausible magnitudes of the inputs and the state (the verify command's random inputs use

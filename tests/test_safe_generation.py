@@ -20,6 +20,7 @@ from hypothesis import strategies as st
 
 from conftest import require_compiler
 from pt_codegen import emit
+from pt_codegen.backends import c as c_backend
 from pt_codegen.design import load_design
 from pt_codegen.discretize import build_step
 from pt_codegen.emit import render, write_atomically
@@ -213,10 +214,10 @@ def test_template_error_leaves_existing_output(existing, tmp_path, monkeypatch):
     generate raise and leaves the previous output byte for byte, with no temporary folder."""
     d, out, target, before = existing
     broken = tmp_path / "templates"
-    shutil.copytree(emit.templates_dir(), broken)
+    shutil.copytree(c_backend.templates_dir(), broken)
     src = broken / "step.c.j2"
     src.write_text(src.read_text() + "{{ no_such_variable }}\n")
-    monkeypatch.setattr(emit, "templates_dir", lambda: broken)
+    monkeypatch.setattr(c_backend, "templates_dir", lambda: broken)
     with pytest.raises(jinja2.UndefinedError):
         generate(d.with_values(controller__k1=40.0), out)
     assert_untouched(out, target, before)

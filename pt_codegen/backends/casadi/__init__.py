@@ -11,7 +11,7 @@ from typing import Callable
 import casadi as ca
 import sympy as sp
 
-from .ir import Branch, StepProgram, before_horizon
+from ...ir import Branch, StepProgram, before_horizon
 
 _FUNCS: dict[type, Callable] = {
     sp.tanh: ca.tanh, sp.exp: ca.exp, sp.cos: ca.cos, sp.sin: ca.sin, sp.log: ca.log,

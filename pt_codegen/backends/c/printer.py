@@ -1,0 +1,106 @@
+"""The C99 printer of the lowered op list.
+
+One op is one C operation; a temporary used once in the same block is printed nested into its
+use, parenthesised where C's precedence requires (left-associative + - * /, so ``a - (b - c)``
+keeps its parentheses).  With ``-ffp-contract=off`` (the header requires it) a C compiler
+evaluates such an expression exactly as written, so the C performs the op list's operations in
+its order and roundings.  Literals are printed as the shortest decimal that parses back to the
+op list's exact bits.
+"""
+from __future__ import annotations
+
+from ...lowering.nodes import Const, LDeclare, LIf, LReturn, LSet, LStore, Lit, Load, Op, Status, Var
+from ..printing import PREC, BlockPrinter
+from .literals import float_literal
+
+_SYM = {"add": "+", "sub": "-", "mul": "*", "div": "/", "lt": "<", "le": "<=", "gt": ">", "ge": ">=",
+        "eq": "==", "ne": "!=", "and": "&&", "or": "||"}
+#: Calls printed with the float suffix in single precision (isfinite is a type-generic macro).
+_SUFFIXED = frozenset({"tanh", "exp", "cos", "sin", "log", "atan", "sqrt", "pow", "fabs", "fmin", "fmax"})
+_STRUCT = {"st": "st->", "p": "p->", "in": "in->", "out": "out->"}
+
+
+def c_type(ctype: str) -> str:
+    """The C spelling of an op-list type (truth values and status codes are ``int``)."""
+    return "int" if ctype == "bool" else ctype
+
+
+class CPrinter(BlockPrinter):
+    """Prints one function body of the op list as C99 statements."""
+
+    def __init__(self, single: bool, upper: str) -> None:
+        super().__init__()
+        self.single = single
+        self.upper = upper
+
+    # ------------------------------------------------------------------ expressions
+    def literal(self, lit: Lit) -> str:
+        if lit.ctype in ("double", "float"):
+            return float_literal(lit.value, self.single)
+        if lit.ctype == "uint32_t":
+            return "UINT32_MAX" if lit.value == 0xFFFFFFFF else f"{lit.value}u"
+        return str(lit.value)
+
+    def atom_text(self, a) -> tuple[str, int]:
+        if isinstance(a, Lit):
+            text = self.literal(a)
+            return text, PREC["unary"] if text.startswith("-") else PREC["atom"]
+        if isinstance(a, Load):
+            return _STRUCT[a.struct] + a.field, PREC["atom"]
+        if isinstance(a, Status):
+            return f"{self.upper}_{a.name}", PREC["atom"]
+        if isinstance(a, (Var, Const)):
+            return a.name, PREC["atom"]
+        raise TypeError(f"not an atom: {a!r}")
+
+    def op_text(self, op: Op) -> tuple[str, int]:
+        k, args = op.op, op.args
+        if k in _SYM:
+            return self.binary(_SYM[k], k, *args)
+        if k == "neg":
+            return "-" + self.wrap(args[0], PREC["unary"], strict=True), PREC["unary"]
+        if k == "not":
+            return "!(" + self.expr(args[0])[0] + ")", PREC["unary"]
+        if k == "cast":
+            return f"(({c_type(op.ctype)}){self.wrap(args[0], PREC['atom'])})", PREC["atom"]
+        if k == "call":
+            fn = op.fn + ("f" if self.single and op.fn in _SUFFIXED else "")
+            return f"{fn}({', '.join(self.expr(a)[0] for a in args)})", PREC["atom"]
+        if k == "select":
+            c, a, b = (self.expr(x)[0] for x in args)
+            return f"(({c}) ? ({a}) : ({b}))", PREC["atom"]
+        if k == "copy":
+            return self.expr(args[0])
+        raise ValueError(f"no C form of op {k!r}")
+
+    # ------------------------------------------------------------------ statements
+    def comment_line(self, text: str) -> str:
+        return f"/* {text} */"
+
+    @staticmethod
+    def _tail(comment: str) -> str:
+        return f" /* {comment} */" if comment else ""
+
+    def let_line(self, op: Op, text: str, comment: str) -> str:
+        return f"const {c_type(op.ctype)} {op.target} = {text};{self._tail(comment)}"
+
+    def simple_line(self, st, comment: str) -> str:
+        if isinstance(st, LDeclare):
+            init = "" if st.init is None else " = " + self.expr(st.init)[0]
+            return f"{c_type(st.ctype)} {st.name}{init};{self._tail(comment)}"
+        if isinstance(st, LSet):
+            return f"{st.name} = {self.expr(st.value)[0]};{self._tail(comment)}"
+        if isinstance(st, LStore):
+            return f"{_STRUCT[st.struct]}{st.field} = {self.expr(st.value)[0]};{self._tail(comment)}"
+        if isinstance(st, LReturn):
+            return f"return {self.expr(st.value)[0]};"
+        raise TypeError(f"cannot print {st!r}")
+
+    def if_lines(self, st: LIf, pad: str, depth: int, comment: str) -> list[str]:
+        lines = [f"{pad}if ({self.expr(st.cond)[0]}) {{{self._tail(comment)}"]
+        lines += self._block(st.then, depth + 1)
+        if st.orelse:
+            lines.append(pad + "} else {")
+            lines += self._block(st.orelse, depth + 1)
+        lines.append(pad + "}")
+        return lines

@@ -1,0 +1,135 @@
+"""The Python printer of the lowered op list: the reference implementation.
+
+It prints the op list itself (never C text): one op is one Python operation, with C's IEEE
+semantics where Python's differ (``_div`` for x/0, ``_exp`` and ``_cos`` that overflow or give
+NaN instead of raising) and, in single precision, every ``+ - * /`` and every cast rounded to
+float32 by ``_f`` (exact: a double + - * / of two float32 values, rounded to float32, is the
+float32 operation) and the C library's float functions (``_tanhf``...).  Nesting follows the
+same rule as the C printer (:mod:`pt_codegen.backends.printing`).
+"""
+from __future__ import annotations
+
+import math
+
+from ...lowering.nodes import Const, LDeclare, LIf, LReturn, LSet, LStore, Lit, Load, Op, Status, Var, to_float32
+from ..printing import PREC, BlockPrinter
+
+_SYM = {"add": "+", "sub": "-", "mul": "*", "lt": "<", "le": "<=", "gt": ">", "ge": ">=", "eq": "==",
+        "ne": "!=", "and": "and", "or": "or"}
+_CALLS_DOUBLE = {"tanh": "math.tanh", "exp": "_exp", "cos": "_cos", "sin": "_sin", "log": "_log", "sqrt": "_sqrt",
+                 "atan": "math.atan", "fabs": "math.fabs", "pow": "_pow", "fmin": "_fmin", "fmax": "_fmax",
+                 "isfinite": "math.isfinite"}
+_CALLS_SINGLE = {"tanh": "_tanhf", "exp": "_expf", "cos": "_cosf", "sin": "_sinf", "log": "_logf", "sqrt": "_sqrtf",
+                 "atan": "_atanf", "fabs": "math.fabs", "fmin": "_fmin", "fmax": "_fmax", "isfinite": "math.isfinite"}
+_STRUCT = {"st": "st.", "p": "p.", "in": "inp.", "out": "out."}
+_REAL = ("double", "float")
+
+
+def python_literal(value: float, single: bool = False) -> str:
+    """The Python literal of a C constant's value: the double itself, or the exact value of its
+    float32 rounding (so the reference starts from the C's very number)."""
+    v = to_float32(float(value)) if single else float(value)
+    if not math.isfinite(v):
+        raise ValueError(f"cannot print non-finite constant {value!r}")
+    text = repr(v)
+    return text if ("e" in text or "." in text) else text + ".0"
+
+
+class PyPrinter(BlockPrinter):
+    """Prints one function body of the op list as Python statements."""
+
+    def __init__(self, single: bool) -> None:
+        super().__init__()
+        self.single = single
+        self.calls = _CALLS_SINGLE if single else _CALLS_DOUBLE
+
+    def _round(self, text: str, ctype: str) -> tuple[str, int]:
+        if self.single and ctype in _REAL:
+            return f"_f({text})", PREC["atom"]
+        return text, None
+
+    # ------------------------------------------------------------------ expressions
+    def atom_text(self, a) -> tuple[str, int]:
+        if isinstance(a, Lit):
+            if a.ctype in _REAL:
+                text = python_literal(a.value)
+            elif a.ctype == "bool":
+                text = "True" if a.value else "False"
+            else:
+                text = str(a.value)
+            return text, PREC["unary"] if text.startswith("-") else PREC["atom"]
+        if isinstance(a, Load):
+            text = _STRUCT[a.struct] + a.field
+            if self.single and a.ctype in _REAL:  # the C struct member is a float
+                return f"_f({text})", PREC["atom"]
+            return text, PREC["atom"]
+        if isinstance(a, (Var, Const, Status)):
+            return a.name, PREC["atom"]
+        raise TypeError(f"not an atom: {a!r}")
+
+    def op_text(self, op: Op) -> tuple[str, int]:
+        k, args = op.op, op.args
+        if k in _SYM:
+            text, prec = self.binary(_SYM[k], k, *args)
+            if k in ("add", "sub", "mul"):
+                rounded, p = self._round(text, op.ctype)
+                return (rounded, p) if p is not None else (text, prec)
+            return text, prec
+        if k == "div":
+            a, b = args
+            if isinstance(b, Lit) and b.ctype in _REAL and b.value != 0.0 and math.isfinite(b.value):
+                text = self.binary("/", "div", a, b)[0]
+            else:
+                text = f"_div({self.expr(a)[0]}, {self.expr(b)[0]})"
+            rounded, p = self._round(text, op.ctype)
+            return (rounded, p) if p is not None else (text, PREC["atom"] if text.startswith("_div") else PREC["div"])
+        if k == "neg":
+            return "-" + self.wrap(args[0], PREC["unary"], strict=True), PREC["unary"]
+        if k == "not":
+            return f"(not {self.expr(args[0])[0]})", PREC["atom"]
+        if k == "cast":
+            inner = self.expr(args[0])[0]
+            if op.ctype in _REAL:
+                return (f"_f(float({inner}))" if self.single else f"float({inner})"), PREC["atom"]
+            return f"int({inner})", PREC["atom"]
+        if k == "call":
+            if op.fn not in self.calls:
+                raise ValueError(f"no Python form of the call {op.fn!r} in {'single' if self.single else 'double'} precision")
+            return f"{self.calls[op.fn]}({', '.join(self.expr(a)[0] for a in args)})", PREC["atom"]
+        if k == "select":
+            c, a, b = (self.expr(x)[0] for x in args)
+            return f"({a} if {c} else {b})", PREC["atom"]
+        if k == "copy":
+            return self.expr(args[0])
+        raise ValueError(f"no Python form of op {k!r}")
+
+    # ------------------------------------------------------------------ statements
+    def comment_line(self, text: str) -> str:
+        return f"# {text}"
+
+    @staticmethod
+    def _tail(comment: str) -> str:
+        return f"  # {comment}" if comment else ""
+
+    def let_line(self, op: Op, text: str, comment: str) -> str:
+        return f"{op.target} = {text}{self._tail(comment)}"
+
+    def simple_line(self, st, comment: str) -> str:
+        if isinstance(st, LDeclare):
+            init = "None" if st.init is None else self.expr(st.init)[0]
+            return f"{st.name} = {init}{self._tail(comment)}"
+        if isinstance(st, LSet):
+            return f"{st.name} = {self.expr(st.value)[0]}{self._tail(comment)}"
+        if isinstance(st, LStore):
+            return f"{_STRUCT[st.struct]}{st.field} = {self.expr(st.value)[0]}{self._tail(comment)}"
+        if isinstance(st, LReturn):
+            return f"return {self.expr(st.value)[0]}"
+        raise TypeError(f"cannot print {st!r}")
+
+    def if_lines(self, st: LIf, pad: str, depth: int, comment: str) -> list[str]:
+        lines = [f"{pad}if {self.expr(st.cond)[0]}:{self._tail(comment)}"]
+        lines += self._block(st.then, depth + 1) or [pad + self.indent + "pass"]
+        if st.orelse:
+            lines.append(pad + "else:")
+            lines += self._block(st.orelse, depth + 1) or [pad + self.indent + "pass"]
+        return lines

@@ -1,0 +1,16 @@
+"""The lowering: a design's StepProgram -> one step list holding the whole step
+(:mod:`.step`) -> single-operation statements (:mod:`.ops`), which the backends print."""
+from __future__ import annotations
+
+from ..ir import StepProgram
+from .nodes import Function
+from .ops import ExpandCall, Lowerer
+from .step import environment, init_environment, init_list, real_type, whole_step
+
+
+def lower_program(prog: StepProgram, expand_call: ExpandCall | None = None) -> tuple[Function, Function]:
+    """The ``init`` and ``step`` functions of ``prog`` as op lists."""
+    real = real_type(prog)
+    init = Lowerer(init_environment(prog), real, expand_call).lower(init_list(prog))
+    step = Lowerer(environment(prog), real, expand_call).lower(whole_step(prog))
+    return Function("init", init), Function("step", step)

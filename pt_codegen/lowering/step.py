@@ -1,0 +1,179 @@
+"""The whole step of a design as one step list (:mod:`.nodes`), built from its StepProgram.
+
+Written once, here, for every backend: the input checks (finite and within bounds), the body,
+the finiteness test of the results, the write-back of outputs and state, the safe outputs and
+the model-only prediction of a rejected sample, and the tick advance.  :func:`init_list` is the
+``init`` function the same way.
+"""
+from __future__ import annotations
+
+import sympy as sp
+
+from ..ir import Assignment, Branch, StepProgram, before_horizon
+from .nodes import All, Comment, Const, Declare, If, Let, Lit, Load, Return, Set, Status, Store, is_bool_expr
+from .ops import IsFinite
+
+STATUS = {"OK": 0, "BAD_INPUT": 1, "BAD_RESULT": 2}
+
+
+def _sym(name: str) -> sp.Symbol:
+    return sp.Symbol(name, real=True)
+
+
+def real_type(prog: StepProgram) -> str:
+    return "float" if prog.precision == "single" else "double"
+
+
+def field_type(prog: StepProgram, ctype: str) -> str:
+    return real_type(prog) if ctype == "double" else ctype
+
+
+def in_place(prog: StepProgram) -> dict[str, str]:
+    """Values read from their struct where they are used (``p->k1``, ``st->gain_L1``), as
+    CasADi's code reads ``arg[i][j]``: a value loaded at the top would be kept (spilled) across
+    every libm call before its use."""
+    return {f.name: "p" for f in prog.params} | {n: "st" for n in prog.cache_fields}
+
+
+def environment(prog: StepProgram) -> dict:
+    """Name -> atom for the symbols a step list reads that are not its own locals."""
+    real = real_type(prog)
+    env: dict = {c.symbol.name: Const(c.symbol.name, real) for c in prog.constants}
+    kinds = {f.name: field_type(prog, f.ctype) for f in prog.state}
+    for name, struct in in_place(prog).items():
+        env[name] = Load(struct, name, kinds.get(name, real))
+    env.update({n: Status(n) for n in STATUS})
+    return env
+
+
+def body_list(body) -> list:
+    """The StepProgram's statements as step-list statements (a branch declares its targets)."""
+    out: list = []
+    for st in body:
+        if isinstance(st, Branch):
+            first = {str(a.target): a for a in _top(st.then)}
+            for t in st.targets:
+                out.append(Declare(str(t), "bool" if is_bool_expr(first[str(t)].expr) else "real", None, "set by the branch below"))
+            out.append(If(st.cond, tuple(_arm(st.then, st.targets)), tuple(_arm(st.orelse, st.targets)), st.comment))
+        else:
+            out.append(Let(str(st.target), st.expr, "bool" if is_bool_expr(st.expr) else "real", st.comment))
+    return out
+
+
+def _top(arm):
+    return [a for a in arm if isinstance(a, Assignment)]
+
+
+def _arm(arm, targets) -> list:
+    names = {str(t) for t in targets}
+    out = []
+    for st in body_list(arm):
+        if isinstance(st, Let) and st.name in names:
+            out.append(Set(st.name, st.expr, st.comment))
+        else:
+            out.append(st)
+    return out
+
+
+def _typed(stmts: list, real: str) -> list:
+    """Replace the placeholder type ``real`` by the design's real type, recursively."""
+    out = []
+    for st in stmts:
+        if isinstance(st, Let) and st.ctype == "real":
+            st = Let(st.name, st.expr, real, st.comment)
+        elif isinstance(st, Declare) and st.ctype == "real":
+            st = Declare(st.name, real, st.expr, st.comment)
+        elif isinstance(st, If):
+            st = If(st.cond, tuple(_typed(list(st.then), real)), tuple(_typed(list(st.orelse), real)), st.comment)
+        out.append(st)
+    return out
+
+
+def safe_outputs(prog: StepProgram) -> dict[str, sp.Expr]:
+    """The output of a rejected sample: the estimate itself, the last applied command for the
+    command fields, 0 for the rest."""
+    state_names = {f.name for f in prog.state}
+    safe = {}
+    for f in prog.outputs:
+        target = prog.outputs_map[f.name]
+        if str(target) in state_names:
+            safe[f.name] = target
+        elif f.name in ("u", "u_raw"):
+            safe[f.name] = _sym("u_prev")
+        else:
+            safe[f.name] = sp.Integer(0)
+    return safe
+
+
+def result_checks(prog: StepProgram) -> list[sp.Symbol]:
+    """The values whose finiteness accepts a sample: the command and every next state (not the
+    u_prev copy of the command, nor the gain cache: a pure function of the other values)."""
+    return [prog.outputs_map["u"]] + [v for k, v in prog.next_state.items() if k != "u_prev" and k not in prog.cache_fields]
+
+
+def input_checks(prog: StepProgram) -> All:
+    terms = []
+    for f in prog.inputs:
+        x = _sym(f.name)
+        terms.append(IsFinite(x))
+        if f.name in prog.input_limits:
+            terms.append(sp.LessThan(sp.Abs(x), _sym(prog.input_limits[f.name])))
+    return All(tuple(terms))
+
+
+def whole_step(prog: StepProgram) -> list:
+    """The step list of ``prog``'s step function (see the module docstring)."""
+    real = real_type(prog)
+    places = in_place(prog)
+    body = body_list(prog.body)
+    out: list = [Comment("Inputs, held over the sample.")]
+    out += [Let(f.name, Load("in", f.name, real), real) for f in prog.inputs]
+    out.append(Comment("State at the start of the sample (parameters are read from p where they are used)."))
+    out += [Let(f.name, Load("st", f.name, field_type(prog, f.ctype)), field_type(prog, f.ctype))
+            for f in prog.state if f.name not in places]
+    t_name = prog.time_symbol
+    hoisted = bool(prog.tick) and bool(body) and isinstance(body[0], Let) and body[0].name == t_name
+    if hoisted:  # the time is computed once, for the body and the tick advance
+        out.append(body.pop(0))
+    out.append(Declare("status", "int", Status("OK")))
+    commit = [Store("out", f.name, prog.outputs_map[f.name], real) for f in prog.outputs]
+    kinds = {f.name: field_type(prog, f.ctype) for f in prog.state}
+    commit += [Store("st", k, v, kinds[k]) for k, v in prog.next_state.items()]
+    checked = All(tuple(IsFinite(v) for v in result_checks(prog)))
+    accept = body + [If(checked, tuple(commit), (Set("status", Status("BAD_RESULT")),),
+                        "accept the sample only if the command and the next estimate are finite")]
+    out.append(If(input_checks(prog), tuple(accept), (Set("status", Status("BAD_INPUT")),),
+                  "every input finite and within its bound"))
+    reject: list = [Store("out", n, e, real) for n, e in safe_outputs(prog).items()]
+    if prog.predict_state:
+        reject += body_list(prog.predict)
+        ok = All(tuple(IsFinite(v) for v in prog.predict_state.values()))
+        reject.append(If(ok, tuple(Store("st", k, v, kinds[k]) for k, v in prog.predict_state.items()), (),
+                         "the observer's model alone (held command, no measurement), kept only if finite"))
+    out.append(If(sp.Ne(_sym("status"), _sym("OK")), tuple(reject), (),
+                  "rejected sample: hold the last applied command, report the current estimate"))
+    if prog.time_horizon is not None and prog.tick is not None:
+        t_expr = _sym(t_name) if hoisted else prog.time_of_tick()
+        tick = _sym(prog.tick)
+        cond = All((before_horizon(t_expr, prog.time_horizon), sp.StrictLessThan(tick, sp.Integer(2**32 - 1))))
+        out.append(If(cond, (Store("st", prog.tick, tick + 1, "uint32_t"),), (),
+                      "advance time until every Gamma is constant; the counter never wraps"))
+    out.append(Return("status"))
+    return _typed(out, real)
+
+
+def init_list(prog: StepProgram) -> list:
+    """The step list of ``prog``'s init function: the initial estimate, tick 0."""
+    real = real_type(prog)
+    kinds = {f.name: field_type(prog, f.ctype) for f in prog.state}
+    out = [Store("st", n, e, kinds[n]) for n, e in prog.state_init.items()]
+    if prog.tick:
+        out.append(Store("st", prog.tick, Lit.of(0, "uint32_t"), "uint32_t"))
+    return out
+
+
+def init_environment(prog: StepProgram) -> dict:
+    real = real_type(prog)
+    env = {c.symbol.name: Const(c.symbol.name, real) for c in prog.constants}
+    env.update({f.name: Load("p", f.name, real) for f in prog.params})
+    return env
