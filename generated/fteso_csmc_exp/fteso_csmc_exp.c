@@ -10,6 +10,10 @@
 #include <math.h>
 #include <stdint.h>
 
+#if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
+#error "fteso_csmc_exp.c needs IEEE arithmetic: its isfinite() checks reject bad input; do not build it with -ffast-math or -ffinite-math-only"
+#endif
+
 /* Constants folded at generation time. */
 static const double Ts = 0.0001; /* sample time [s] */
 static const double a0 = 3206600.0; /* plant (2), folded at generation time */
@@ -36,12 +40,9 @@ const fteso_csmc_exp_params fteso_csmc_exp_default_params = {
 
 void fteso_csmc_exp_init(fteso_csmc_exp_state *st, const fteso_csmc_exp_params *p)
 {
-    const double xh1_0 = p->xh1_0;
-    const double xh2_0 = p->xh2_0;
-    const double dhat_0 = p->dhat_0;
-    st->xh1 = xh1_0;
-    st->xh2 = xh2_0;
-    st->xh3 = dhat_0;
+    st->xh1 = p->xh1_0;
+    st->xh2 = p->xh2_0;
+    st->xh3 = p->dhat_0;
     st->u_prev = 0.0;
 }
 
@@ -52,67 +53,59 @@ int fteso_csmc_exp_step(fteso_csmc_exp_state *st, const fteso_csmc_exp_params *p
     const double xd = in->xd;
     const double xd_dot = in->xd_dot;
     const double xd_ddot = in->xd_ddot;
-    /* Run-time parameters are read from p where they are used. */
-    /* State at the start of the sample. */
+    /* State at the start of the sample (parameters are read from p where they are used). */
     const double xh1 = st->xh1;
     const double xh2 = st->xh2;
     const double xh3 = st->xh3;
     const double u_prev = st->u_prev;
     int status = FTESO_CSMC_EXP_OK;
-
-    if (!(isfinite(y) && fabs(y) <= p->y_abs_max
-          && isfinite(xd) && fabs(xd) <= p->y_abs_max
-          && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max
-          && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max)) {
-        status = FTESO_CSMC_EXP_BAD_INPUT;
-    } else {
-        const double e1 = -xd + y; /* position tracking error x1 - xd */
-        const double e2 = -xd_dot + xh2; /* velocity tracking error x2 - xd' */
-        const double s = p->cc*e1 + e2; /* s_c = e2 + cc*e1, below (43) */
-        const double tmp0 = -a0*y; /* common subexpression */
-        const double tmp1 = -a1*xh2 + xh3; /* common subexpression */
-        const double u_raw = inv_b0*(-p->cc*e2 - p->k5*s - p->k6*((s) > 0.0 ? 1.0 : ((s) < 0.0 ? -1.0 : 0.0)) - tmp0 - tmp1 + xd_ddot); /* CSMC control law, eq. (43), before command limits */
-        const double tmp2 = xh1 - y; /* common subexpression */
-        const double f_a1 = -p->eta1*tmp2 + xh2; /* RK4 stage a: FTESO right-hand side */
-        const double tmp3 = fabs(tmp2); /* common subexpression */
-        const double tmp4 = -((tmp2) > 0.0 ? 1.0 : ((tmp2) < 0.0 ? -1.0 : 0.0)); /* common subexpression */
-        const double tmp5 = b0*u_raw + tmp0; /* common subexpression */
-        const double f_a2 = p->eta2*pow(tmp3, p->alpha1)*tmp4 + tmp1 + tmp5; /* RK4 stage a: FTESO right-hand side */
-        const double f_a3 = p->eta3*pow(tmp3, p->alpha2)*tmp4; /* RK4 stage a: FTESO right-hand side */
-        const double tmp6 = (0.5)*Ts; /* common subexpression */
-        const double xs_b1 = f_a1*tmp6 + xh1; /* RK4 stage b state */
-        const double xs_b2 = f_a2*tmp6 + xh2; /* RK4 stage b state */
-        const double xs_b3 = f_a3*tmp6 + xh3; /* RK4 stage b state */
-        const double tmp7 = xs_b1 - y; /* common subexpression */
-        const double f_b1 = -p->eta1*tmp7 + xs_b2; /* RK4 stage b: FTESO right-hand side */
-        const double tmp8 = fabs(tmp7); /* common subexpression */
-        const double tmp9 = -((tmp7) > 0.0 ? 1.0 : ((tmp7) < 0.0 ? -1.0 : 0.0)); /* common subexpression */
-        const double f_b2 = -a1*xs_b2 + p->eta2*pow(tmp8, p->alpha1)*tmp9 + tmp5 + xs_b3; /* RK4 stage b: FTESO right-hand side */
-        const double f_b3 = p->eta3*pow(tmp8, p->alpha2)*tmp9; /* RK4 stage b: FTESO right-hand side */
-        const double xs_c1 = f_b1*tmp6 + xh1; /* RK4 stage c state */
-        const double xs_c2 = f_b2*tmp6 + xh2; /* RK4 stage c state */
-        const double xs_c3 = f_b3*tmp6 + xh3; /* RK4 stage c state */
-        const double tmp10 = xs_c1 - y; /* common subexpression */
-        const double f_c1 = -p->eta1*tmp10 + xs_c2; /* RK4 stage c: FTESO right-hand side */
-        const double tmp11 = fabs(tmp10); /* common subexpression */
-        const double tmp12 = -((tmp10) > 0.0 ? 1.0 : ((tmp10) < 0.0 ? -1.0 : 0.0)); /* common subexpression */
-        const double f_c2 = -a1*xs_c2 + p->eta2*pow(tmp11, p->alpha1)*tmp12 + tmp5 + xs_c3; /* RK4 stage c: FTESO right-hand side */
-        const double f_c3 = p->eta3*pow(tmp11, p->alpha2)*tmp12; /* RK4 stage c: FTESO right-hand side */
-        const double xs_d1 = Ts*f_c1 + xh1; /* RK4 stage d state */
-        const double xs_d2 = Ts*f_c2 + xh2; /* RK4 stage d state */
-        const double xs_d3 = Ts*f_c3 + xh3; /* RK4 stage d state */
-        const double tmp13 = xs_d1 - y; /* common subexpression */
-        const double f_d1 = -p->eta1*tmp13 + xs_d2; /* RK4 stage d: FTESO right-hand side */
-        const double tmp14 = fabs(tmp13); /* common subexpression */
-        const double tmp15 = -((tmp13) > 0.0 ? 1.0 : ((tmp13) < 0.0 ? -1.0 : 0.0)); /* common subexpression */
-        const double f_d2 = -a1*xs_d2 + p->eta2*pow(tmp14, p->alpha1)*tmp15 + tmp5 + xs_d3; /* RK4 stage d: FTESO right-hand side */
-        const double f_d3 = p->eta3*pow(tmp14, p->alpha2)*tmp15; /* RK4 stage d: FTESO right-hand side */
-        const double tmp16 = (0.16666666666666666)*Ts; /* common subexpression */
-        const double xh1_next = tmp16*(f_a1 + 2.0*f_b1 + 2.0*f_c1 + f_d1) + xh1; /* classical RK4 over Ts */
-        const double xh2_next = tmp16*(f_a2 + 2.0*f_b2 + 2.0*f_c2 + f_d2) + xh2; /* classical RK4 over Ts */
-        const double xh3_next = tmp16*(f_a3 + 2.0*f_b3 + 2.0*f_c3 + f_d3) + xh3; /* classical RK4 over Ts */
-
-        if (isfinite(u_raw) && isfinite(xh1_next) && isfinite(xh2_next) && isfinite(xh3_next)) {
+    if (isfinite(y) && fabs(y) <= p->y_abs_max && isfinite(xd) && fabs(xd) <= p->y_abs_max && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+        const double e1 = y - xd; /* position tracking error x1 - xd */
+        const double e2 = xh2 - xd_dot; /* velocity tracking error x2 - xd' */
+        const double s = p->cc * e1 + e2; /* s_c = e2 + cc*e1, below (43) */
+        const double tmp0 = -(a0 * y);
+        const double tmp1 = xh3 - a1 * xh2;
+        const double u_raw = inv_b0 * (-(p->cc * e2) - p->k5 * s - p->k6 * ((s > 0.0) ? (1.0) : (((s < 0.0) ? (-1.0) : (0.0)))) - tmp0 - tmp1 + xd_ddot); /* CSMC control law, eq. (43), before command limits */
+        const double tmp2 = xh1 - y;
+        const double f_a1 = xh2 - p->eta1 * tmp2; /* RK4 stage a: FTESO right-hand side */
+        const double tmp3 = fabs(tmp2);
+        const double tmp4 = -((tmp2 > 0.0) ? (1.0) : (((tmp2 < 0.0) ? (-1.0) : (0.0))));
+        const double tmp5 = b0 * u_raw + tmp0;
+        const double f_a2 = p->eta2 * pow(tmp3, p->alpha1) * tmp4 + tmp1 + tmp5;
+        const double f_a3 = p->eta3 * pow(tmp3, p->alpha2) * tmp4;
+        const double tmp6 = 0.5 * Ts;
+        const double xs_b1 = f_a1 * tmp6 + xh1; /* RK4 stage b state */
+        const double xs_b2 = f_a2 * tmp6 + xh2;
+        const double xs_b3 = f_a3 * tmp6 + xh3;
+        const double tmp7 = xs_b1 - y;
+        const double f_b1 = xs_b2 - p->eta1 * tmp7; /* RK4 stage b: FTESO right-hand side */
+        const double tmp8 = fabs(tmp7);
+        const double tmp9 = -((tmp7 > 0.0) ? (1.0) : (((tmp7 < 0.0) ? (-1.0) : (0.0))));
+        const double f_b2 = p->eta2 * pow(tmp8, p->alpha1) * tmp9 - a1 * xs_b2 + tmp5 + xs_b3;
+        const double f_b3 = p->eta3 * pow(tmp8, p->alpha2) * tmp9;
+        const double xs_c1 = f_b1 * tmp6 + xh1; /* RK4 stage c state */
+        const double xs_c2 = f_b2 * tmp6 + xh2;
+        const double xs_c3 = f_b3 * tmp6 + xh3;
+        const double tmp10 = xs_c1 - y;
+        const double f_c1 = xs_c2 - p->eta1 * tmp10; /* RK4 stage c: FTESO right-hand side */
+        const double tmp11 = fabs(tmp10);
+        const double tmp12 = -((tmp10 > 0.0) ? (1.0) : (((tmp10 < 0.0) ? (-1.0) : (0.0))));
+        const double f_c2 = p->eta2 * pow(tmp11, p->alpha1) * tmp12 - a1 * xs_c2 + tmp5 + xs_c3;
+        const double f_c3 = p->eta3 * pow(tmp11, p->alpha2) * tmp12;
+        const double xs_d1 = Ts * f_c1 + xh1; /* RK4 stage d state */
+        const double xs_d2 = Ts * f_c2 + xh2;
+        const double xs_d3 = Ts * f_c3 + xh3;
+        const double tmp13 = xs_d1 - y;
+        const double f_d1 = xs_d2 - p->eta1 * tmp13; /* RK4 stage d: FTESO right-hand side */
+        const double tmp14 = fabs(tmp13);
+        const double tmp15 = -((tmp13 > 0.0) ? (1.0) : (((tmp13 < 0.0) ? (-1.0) : (0.0))));
+        const double f_d2 = p->eta2 * pow(tmp14, p->alpha1) * tmp15 - a1 * xs_d2 + tmp5 + xs_d3;
+        const double f_d3 = p->eta3 * pow(tmp14, p->alpha2) * tmp15;
+        const double tmp16 = 0.16666666666666666 * Ts;
+        const double xh1_next = tmp16 * (f_a1 + 2.0 * f_b1 + 2.0 * f_c1 + f_d1) + xh1; /* classical RK4 over Ts */
+        const double xh2_next = tmp16 * (f_a2 + 2.0 * f_b2 + 2.0 * f_c2 + f_d2) + xh2;
+        const double xh3_next = tmp16 * (f_a3 + 2.0 * f_b3 + 2.0 * f_c3 + f_d3) + xh3;
+        if (isfinite(u_raw) && isfinite(xh1_next) && isfinite(xh2_next) && isfinite(xh3_next)) { /* accept the sample only if the command and the next estimate are finite */
             out->u = u_raw;
             out->u_raw = u_raw;
             out->xhat1 = xh1;
@@ -127,9 +120,10 @@ int fteso_csmc_exp_step(fteso_csmc_exp_state *st, const fteso_csmc_exp_params *p
         } else {
             status = FTESO_CSMC_EXP_BAD_RESULT;
         }
+    } else {
+        status = FTESO_CSMC_EXP_BAD_INPUT;
     }
-    if (status != FTESO_CSMC_EXP_OK) {
-        /* Safe output: hold the last applied command and report the current estimate. */
+    if (status != FTESO_CSMC_EXP_OK) { /* rejected sample: hold the last applied command, report the current estimate */
         out->u = u_prev;
         out->u_raw = u_prev;
         out->xhat1 = xh1;
@@ -137,30 +131,26 @@ int fteso_csmc_exp_step(fteso_csmc_exp_state *st, const fteso_csmc_exp_params *p
         out->dhat = xh3;
         out->s = 0.0;
         out->e1 = 0.0;
-        /* Advance the estimate by the observer's model alone (held command, no measurement),
-           so that it stays in step with the plant; kept only if finite. */
-        {
-            const double ptmp0 = -b0*u_prev - xh3; /* common subexpression */
-            const double ptmp1 = (0.5)*Ts; /* common subexpression */
-            const double ptmp2 = a0*(ptmp1*xh2 + xh1); /* common subexpression */
-            const double ptmp3 = a0*xh1 + a1*xh2; /* common subexpression */
-            const double ptmp4 = Ts*(-ptmp0 - ptmp3); /* common subexpression */
-            const double ptmp5 = (0.5)*ptmp4 + xh2; /* common subexpression */
-            const double ptmp6 = a1*ptmp5; /* common subexpression */
-            const double ptmp7 = Ts*(-ptmp0 - ptmp2 - ptmp6); /* common subexpression */
-            const double ptmp8 = (0.5)*ptmp7 + xh2; /* common subexpression */
-            const double ptmp9 = a1*ptmp8; /* common subexpression */
-            const double ptmp10 = a0*(ptmp1*ptmp5 + xh1); /* common subexpression */
-            const double ptmp11 = Ts*(-ptmp0 - ptmp10 - ptmp9); /* common subexpression */
-            const double ptmp12 = (0.16666666666666666)*Ts; /* common subexpression */
-            const double xh1_pred = ptmp12*(ptmp11 + ptmp4 + ptmp7 + 6.0*xh2) + xh1; /* the observer's model alone over Ts: held command, no measurement */
-            const double xh2_pred = ptmp12*(-a0*(Ts*ptmp8 + xh1) - a1*(ptmp11 + xh2) + 6.0*b0*u_prev - 2.0*ptmp10 - 2.0*ptmp2 - ptmp3 - 2.0*ptmp6 - 2.0*ptmp9 + 6.0*xh3) + xh2; /* the observer's model alone over Ts: held command, no measurement */
-            const double xh3_pred = xh3; /* the observer's model alone over Ts: held command, no measurement */
-            if (isfinite(xh1_pred) && isfinite(xh2_pred) && isfinite(xh3_pred)) {
-                st->xh1 = xh1_pred;
-                st->xh2 = xh2_pred;
-                st->xh3 = xh3_pred;
-            }
+        const double ptmp0 = -(b0 * u_prev) - xh3;
+        const double ptmp1 = 0.5 * Ts;
+        const double ptmp2 = a0 * (ptmp1 * xh2 + xh1);
+        const double ptmp3 = a0 * xh1 + a1 * xh2;
+        const double ptmp4 = Ts * (-ptmp0 - ptmp3);
+        const double ptmp5 = 0.5 * ptmp4 + xh2;
+        const double ptmp6 = a1 * ptmp5;
+        const double ptmp7 = Ts * (-ptmp0 - ptmp2 - ptmp6);
+        const double ptmp8 = 0.5 * ptmp7 + xh2;
+        const double ptmp9 = a1 * ptmp8;
+        const double ptmp10 = a0 * (ptmp1 * ptmp5 + xh1);
+        const double ptmp11 = Ts * (-ptmp0 - ptmp10 - ptmp9);
+        const double ptmp12 = 0.16666666666666666 * Ts;
+        const double xh1_pred = ptmp12 * (ptmp11 + ptmp4 + ptmp7 + 6.0 * xh2) + xh1; /* the observer's model alone over Ts: held command, no measurement */
+        const double xh2_pred = ptmp12 * (-(a0 * (Ts * ptmp8 + xh1)) - a1 * (ptmp11 + xh2) + 6.0 * b0 * u_prev - 2.0 * ptmp10 - 2.0 * ptmp2 - ptmp3 - 2.0 * ptmp6 - 2.0 * ptmp9 + 6.0 * xh3) + xh2;
+        const double xh3_pred = xh3;
+        if (isfinite(xh1_pred) && isfinite(xh2_pred) && isfinite(xh3_pred)) { /* the observer's model alone (held command, no measurement), kept only if finite */
+            st->xh1 = xh1_pred;
+            st->xh2 = xh2_pred;
+            st->xh3 = xh3_pred;
         }
     }
     return status;

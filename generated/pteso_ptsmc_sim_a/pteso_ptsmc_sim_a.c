@@ -10,6 +10,10 @@
 #include <math.h>
 #include <stdint.h>
 
+#if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
+#error "pteso_ptsmc_sim_a.c needs IEEE arithmetic: its isfinite() checks reject bad input; do not build it with -ffast-math or -ffinite-math-only"
+#endif
+
 /* Constants folded at generation time. */
 static const double Ts = 0.0001; /* sample time [s] */
 static const double Phi_11 = 0.9852018996489137; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
@@ -57,12 +61,9 @@ const pteso_ptsmc_sim_a_params pteso_ptsmc_sim_a_default_params = {
 
 void pteso_ptsmc_sim_a_init(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_params *p)
 {
-    const double xh1_0 = p->xh1_0;
-    const double xh2_0 = p->xh2_0;
-    const double dhat_0 = p->dhat_0;
-    st->xh1 = xh1_0;
-    st->xh2 = xh2_0;
-    st->xh3 = dhat_0;
+    st->xh1 = p->xh1_0;
+    st->xh2 = p->xh2_0;
+    st->xh3 = p->dhat_0;
     st->u_prev = 0.0;
     st->gain_rho = 0.0;
     st->gain_L1 = 0.0;
@@ -79,71 +80,62 @@ int pteso_ptsmc_sim_a_step(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_
     const double xd = in->xd;
     const double xd_dot = in->xd_dot;
     const double xd_ddot = in->xd_ddot;
-    /* Run-time parameters are read from p where they are used. */
-    /* State at the start of the sample. */
+    /* State at the start of the sample (parameters are read from p where they are used). */
     const double xh1 = st->xh1;
     const double xh2 = st->xh2;
     const double xh3 = st->xh3;
     const double u_prev = st->u_prev;
     const uint32_t tick = st->tick;
+    const double t = Ts * ((double)tick); /* time t_k = k*Ts (the counter k stops at max(T1, T2)) */
     int status = PTESO_PTSMC_SIM_A_OK;
-
-    if (!(isfinite(y) && fabs(y) <= p->y_abs_max
-          && isfinite(v) && fabs(v) <= p->v_abs_max
-          && isfinite(xd) && fabs(xd) <= p->y_abs_max
-          && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max
-          && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max)) {
-        status = PTESO_PTSMC_SIM_A_BAD_INPUT;
-    } else {
-        const double t = Ts*((double)tick); /* time t_k = k*Ts (the counter k stops at max(T1, T2)) */
-        const double Gamma1 = ((p->T1 > t) ? (1.0/(p->T1 + p->mu1 - t)) : (1.0/p->mu1)); /* Gamma_1(t), Definition 2, eq. (4) with T1, mu1 */
-        const double rho = Gamma1*p->rho0; /* rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2) */
+    if (isfinite(y) && fabs(y) <= p->y_abs_max && isfinite(v) && fabs(v) <= p->v_abs_max && isfinite(xd) && fabs(xd) <= p->y_abs_max && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+        const double Gamma1 = ((p->T1 > t) ? (1.0 / (p->T1 + p->mu1 - t)) : (1.0 / p->mu1)); /* Gamma_1(t), Definition 2, eq. (4) with T1, mu1 */
+        const double rho = Gamma1 * p->rho0; /* rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2) */
         double L1; /* set by the branch below */
-        double L2; /* set by the branch below */
-        double L3; /* set by the branch below */
+        double L2;
+        double L3;
         if (rho == st->gain_rho) { /* L depends on rho alone: reuse the cached gains while rho is unchanged */
             L1 = st->gain_L1; /* the last sample's gain: rho is unchanged */
-            L2 = st->gain_L2; /* the last sample's gain: rho is unchanged */
-            L3 = st->gain_L3; /* the last sample's gain: rho is unchanged */
+            L2 = st->gain_L2;
+            L3 = st->gain_L3;
         } else {
-            const double zr1 = exp(rho*root_r1); /* real pole exp(r_i*Ts*rho) of the desired error map */
-            const double zm1 = exp(rho*root_a1); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
-            const double tmp0 = 2.0*zm1*cos(rho*root_b1); /* common subexpression */
+            const double zr1 = exp(rho * root_r1); /* real pole exp(r_i*Ts*rho) of the desired error map */
+            const double zm1 = exp(rho * root_a1); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
+            const double tmp0 = 2.0 * zm1 * cos(rho * root_b1);
             const double cpoly1 = -tmp0 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
-            const double tmp1 = (zm1*zm1); /* common subexpression */
-            const double cpoly2 = tmp0*zr1 + tmp1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
-            const double cpoly3 = -tmp1*zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
+            const double tmp1 = zm1 * zm1;
+            const double cpoly2 = tmp0 * zr1 + tmp1;
+            const double cpoly3 = -(tmp1 * zr1);
             L1 = Ack0_1 + cpoly1; /* observer gain by Ackermann's formula */
-            L2 = Ack0_2 + Ack1_2*cpoly1 + Ack2_2*cpoly2 + Ack3_2*cpoly3; /* observer gain by Ackermann's formula */
-            L3 = Ack0_3 + Ack1_3*cpoly1 + Ack2_3*cpoly2 + Ack3_3*cpoly3; /* observer gain by Ackermann's formula */
+            L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3;
+            L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3;
         }
-        const double e1 = -xd + y; /* position tracking error, eq. (24) */
+        const double e1 = y - xd; /* position tracking error, eq. (24) */
         const double e2 = v - xd_dot; /* velocity tracking error, eq. (24) */
         double s; /* set by the branch below */
-        double u_raw; /* set by the branch below */
+        double u_raw;
         if (p->T2 > t) { /* phase of Gamma_2: prescribed-time transient, or constant */
-            const double tmp2 = p->T2 + p->mu2 - t; /* common subexpression */
-            const double Gamma2 = 1.0/tmp2; /* Gamma_2(t) for t < T2, Definition 2, eq. (4) with T2, mu2 */
-            const double z1 = Gamma2*e1; /* z1 = Gamma_2*e1 (sec. 3.2) */
-            const double tmp3 = Gamma2*e2; /* common subexpression */
-            const double tmp4 = (Gamma2*Gamma2)*e1; /* common subexpression */
+            const double tmp2 = p->T2 + p->mu2 - t;
+            const double Gamma2 = 1.0 / tmp2; /* Gamma_2(t) for t < T2, Definition 2, eq. (4) with T2, mu2 */
+            const double z1 = Gamma2 * e1; /* z1 = Gamma_2*e1 (sec. 3.2) */
+            const double tmp3 = Gamma2 * e2;
+            const double tmp4 = Gamma2 * Gamma2 * e1;
             const double z2 = tmp3 + tmp4; /* z2 = z1', differentiated symbolically */
-            const double tmp5 = Gamma2*p->c2*z1; /* common subexpression */
-            s = p->c1*z1 + tmp5 + z2; /* prescribed-time sliding surface, eq. (25) */
-            u_raw = inv_b0*(a0*y + a1*v - p->c1*tmp2*z2 - p->c2*z2 - p->k1*s - p->k2*tanh(s/p->k0) - 2.0*tmp3 - 2.0*tmp4 - tmp5 + xd_ddot - xh3); /* PTSMC control law, eq. (26), before command limits */
+            const double tmp5 = Gamma2 * p->c2 * z1;
+            s = p->c1 * z1 + tmp5 + z2; /* prescribed-time sliding surface, eq. (25) */
+            u_raw = inv_b0 * (a0 * y + a1 * v - p->c1 * tmp2 * z2 - p->c2 * z2 - p->k1 * s - p->k2 * tanh(s / p->k0) - 2.0 * tmp3 - 2.0 * tmp4 - tmp5 + xd_ddot - xh3); /* PTSMC control law, eq. (26), before command limits */
         } else {
-            const double Gamma2 = 1.0/p->mu2; /* Gamma_2(t) for t >= T2 (constant: Gamma_2' = Gamma_2'' = 0), Definition 2, eq. (4) with T2, mu2 */
-            const double z1 = Gamma2*e1; /* z1 = Gamma_2*e1 (sec. 3.2) */
-            const double z2 = Gamma2*e2; /* z2 = z1', differentiated symbolically */
-            s = Gamma2*p->c2*z1 + p->c1*z1 + z2; /* prescribed-time sliding surface, eq. (25) */
-            u_raw = inv_b0*(a0*y + a1*v - p->c1*p->mu2*z2 - p->c2*z2 - p->k1*s - p->k2*tanh(s/p->k0) + xd_ddot - xh3); /* PTSMC control law, eq. (26), before command limits */
+            const double Gamma2 = 1.0 / p->mu2; /* Gamma_2(t) for t >= T2 (constant: Gamma_2' = Gamma_2'' = 0), Definition 2, eq. (4) with T2, mu2 */
+            const double z1 = Gamma2 * e1; /* z1 = Gamma_2*e1 (sec. 3.2) */
+            const double z2 = Gamma2 * e2; /* z2 = z1', differentiated symbolically */
+            s = Gamma2 * p->c2 * z1 + p->c1 * z1 + z2; /* prescribed-time sliding surface, eq. (25) */
+            u_raw = inv_b0 * (a0 * y + a1 * v - p->c1 * p->mu2 * z2 - p->c2 * z2 - p->k1 * s - p->k2 * tanh(s / p->k0) + xd_ddot - xh3); /* PTSMC control law, eq. (26), before command limits */
         }
-        const double xt1 = -xh1 + y; /* innovation y - xh1 */
-        const double xh1_next = Bd_1*u_raw + L1*xt1 + Phi_11*xh1 + Phi_12*xh2 + Phi_13*xh3; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
-        const double xh2_next = Bd_2*u_raw + L2*xt1 + Phi_21*xh1 + Phi_22*xh2 + Phi_23*xh3; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
-        const double xh3_next = L3*xt1 + xh3; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
-
-        if (isfinite(u_raw) && isfinite(xh1_next) && isfinite(xh2_next) && isfinite(xh3_next)) {
+        const double xt1 = y - xh1; /* innovation y - xh1 */
+        const double xh1_next = Bd_1 * u_raw + L1 * xt1 + Phi_11 * xh1 + Phi_12 * xh2 + Phi_13 * xh3; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
+        const double xh2_next = Bd_2 * u_raw + L2 * xt1 + Phi_21 * xh1 + Phi_22 * xh2 + Phi_23 * xh3;
+        const double xh3_next = L3 * xt1 + xh3;
+        if (isfinite(u_raw) && isfinite(xh1_next) && isfinite(xh2_next) && isfinite(xh3_next)) { /* accept the sample only if the command and the next estimate are finite */
             out->u = u_raw;
             out->u_raw = u_raw;
             out->xhat1 = xh1;
@@ -163,9 +155,10 @@ int pteso_ptsmc_sim_a_step(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_
         } else {
             status = PTESO_PTSMC_SIM_A_BAD_RESULT;
         }
+    } else {
+        status = PTESO_PTSMC_SIM_A_BAD_INPUT;
     }
-    if (status != PTESO_PTSMC_SIM_A_OK) {
-        /* Safe output: hold the last applied command and report the current estimate. */
+    if (status != PTESO_PTSMC_SIM_A_OK) { /* rejected sample: hold the last applied command, report the current estimate */
         out->u = u_prev;
         out->u_raw = u_prev;
         out->xhat1 = xh1;
@@ -174,21 +167,16 @@ int pteso_ptsmc_sim_a_step(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_
         out->s = 0.0;
         out->e1 = 0.0;
         out->rho = 0.0;
-        /* Advance the estimate by the observer's model alone (held command, no measurement),
-           so that it stays in step with the plant; kept only if finite. */
-        {
-            const double xh1_pred = Bd_1*u_prev + Phi_11*xh1 + Phi_12*xh2 + Phi_13*xh3; /* the observer's model alone over Ts: held command, no measurement */
-            const double xh2_pred = Bd_2*u_prev + Phi_21*xh1 + Phi_22*xh2 + Phi_23*xh3; /* the observer's model alone over Ts: held command, no measurement */
-            const double xh3_pred = xh3; /* the observer's model alone over Ts: held command, no measurement */
-            if (isfinite(xh1_pred) && isfinite(xh2_pred) && isfinite(xh3_pred)) {
-                st->xh1 = xh1_pred;
-                st->xh2 = xh2_pred;
-                st->xh3 = xh3_pred;
-            }
+        const double xh1_pred = Bd_1 * u_prev + Phi_11 * xh1 + Phi_12 * xh2 + Phi_13 * xh3; /* the observer's model alone over Ts: held command, no measurement */
+        const double xh2_pred = Bd_2 * u_prev + Phi_21 * xh1 + Phi_22 * xh2 + Phi_23 * xh3;
+        const double xh3_pred = xh3;
+        if (isfinite(xh1_pred) && isfinite(xh2_pred) && isfinite(xh3_pred)) { /* the observer's model alone (held command, no measurement), kept only if finite */
+            st->xh1 = xh1_pred;
+            st->xh2 = xh2_pred;
+            st->xh3 = xh3_pred;
         }
     }
-    /* Advance time until every Gamma is constant; the counter never wraps. */
-    if ((Ts*((double)tick) < p->T1 || Ts*((double)tick) < p->T2) && tick < UINT32_MAX) {
+    if ((t < p->T1 || t < p->T2) && tick < UINT32_MAX) { /* advance time until every Gamma is constant; the counter never wraps */
         st->tick = tick + 1u;
     }
     return status;
