@@ -46,12 +46,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .backends.casadi import step_function
+from .backends.casadi.oracle import checked_step_function
 from .cbuild import load_manifest
 from .design import design_from_values
 from .discretize import build_step
 from .lowering.nodes import to_float32
 from .steppers import CStepper, PyStepper
+from .verify_cases import manifest_check, rejection_run
 
 #: The tolerance of a bit-for-bit comparison (every field's bit pattern equal).
 BITWISE = 0.0
@@ -73,20 +74,32 @@ def same_bits(a: float, b: float) -> bool:
 
 @dataclass
 class FieldStats:
+    """Errors of one field.  Without ``floor`` the relative error is the largest error over the
+    field's range (max |reference|); with ``floor`` (a run whose values span hundreds of
+    decades, the rejection paths) it is the largest of |error| / max(|reference|, floor) per
+    sample, ``floor`` being the field's range in an ordinary run."""
+
     max_abs: float = 0.0
     scale: float = 0.0
     differ: int = 0  # samples whose bit patterns differ
+    floor: float | None = None
+    max_rel: float = 0.0
 
     def add(self, a: float, ref: float) -> None:
         if not same_bits(a, ref):
             self.differ += 1
             d = abs(float(a) - float(ref))
             self.max_abs = max(self.max_abs, d) if math.isfinite(d) else math.inf
+            if self.floor is not None:
+                r = d / max(abs(ref), self.floor, 1e-300) if math.isfinite(d) else math.inf
+                self.max_rel = max(self.max_rel, r)
         if math.isfinite(ref):
             self.scale = max(self.scale, abs(ref))
 
     @property
     def rel(self) -> float:
+        if self.floor is not None:
+            return self.max_rel
         return self.max_abs / self.scale if self.scale > 0 else self.max_abs
 
 
@@ -99,9 +112,13 @@ class Comparison:
     steps: int = 0
     fields: dict[str, FieldStats] = field(default_factory=dict)
     status_mismatch: int = 0
+    floors: dict[str, float] | None = None
 
     def add(self, name: str, a: float, ref: float) -> None:
-        self.fields.setdefault(name, FieldStats()).add(a, ref)
+        if name not in self.fields:
+            floor = None if self.floors is None else (self.floors.get(name) or 1.0)
+            self.fields[name] = FieldStats(floor=floor)
+        self.fields[name].add(a, ref)
 
     @property
     def ok(self) -> bool:
@@ -123,24 +140,45 @@ class Comparison:
 
 
 class Lockstep:
-    """Drives the Python reference and compares the C (and CasADi) against it at each step."""
+    """Drives the Python reference and compares the C (and CasADi) against it at each step.
+
+    CasADi (:func:`~pt_codegen.backends.casadi.oracle.checked_step_function`) evaluates the
+    step from the reference's state before the sample, with the design's own parameter values
+    (not the generated defaults, so a default that disagrees with the design shows), status
+    and rejected samples included."""
 
     def __init__(self, py: PyStepper, c: CStepper | None, casadi_fn, prog, cmp_c: Comparison, cmp_ca: Comparison | None) -> None:
         self.py, self.c, self.f, self.prog = py, c, casadi_fn, prog
         self.cmp_c, self.cmp_ca = cmp_c, cmp_ca
         self.inputs = py.inputs
         self.single = prog.precision == "single"
-        if self.single:
-            # The float64 twin: the design's own (double) parameter values, not their float32
-            # roundings, so a phase test such as T2 > t decides as in the double design.
-            self.params_vec = [prog.param_defaults[f.name] for f in prog.params]
-        else:
-            self.params_vec = [getattr(py.params, f.name) for f in prog.params]
+        # The float64 twin of a float32 design uses the design's (double) values too, so a
+        # phase test such as T2 > t decides as in the double design.
+        self.params = {f.name: prog.param_defaults[f.name] for f in prog.params}
+        #: "full": status, outputs and next state; "status": the status, and the (safe) outputs
+        #: of a rejected sample; "off".
+        self.casadi_mode = "full"
+        self._real = {f.name for f in prog.state if f.ctype == "double"}
 
     def reset(self) -> None:
         self.py.reset()
         if self.c:
             self.c.reset()
+
+    def set_state(self, values: dict) -> None:
+        """The same state in both implementations (a float32 state rounds as C's struct does)."""
+        if self.single:
+            values = {n: (to_float32(v) if n in self._real else v) for n, v in values.items()}
+        self.py.set_state(values)
+        if self.c:
+            self.c.set_state(values)
+
+    def set_param(self, name: str, value: float) -> None:
+        """A run-time parameter in both implementations and in CasADi's evaluation."""
+        self.py.set_param(name, value)
+        if self.c:
+            self.c.set_param(name, value)
+        self.params[name] = value
 
     def step(self, inputs: dict[str, float]):
         before = self.py.state()
@@ -153,18 +191,27 @@ class Lockstep:
             for n in o_py:
                 self.cmp_c.add(n, o_c[n], o_py[n])
             for n, v in self.c.state().items():
-                self.cmp_c.add("st." + n, float(v), float(after[n]))
-        if self.cmp_ca is not None and s_py == 0:
-            x = [float(before[f.name]) for f in self.prog.state]
-            u = [to_float32(inputs[f.name]) if self.single else inputs[f.name] for f in self.prog.inputs]
-            outs, nxt = self.f(x, self.params_vec, u)
-            outs, nxt = np.array(outs).ravel(), np.array(nxt).ravel()
-            self.cmp_ca.steps += 1
-            for i, fo in enumerate(self.prog.outputs):
-                self.cmp_ca.add(fo.name, float(outs[i]), o_py[fo.name])
-            for i, fs in enumerate(self.prog.state):
-                self.cmp_ca.add("st." + fs.name, float(nxt[i]), float(after[fs.name]))
+                self.cmp_c.add("st." + n, v, after[n])
+        if self.cmp_ca is not None and self.casadi_mode != "off":
+            self._casadi(before, inputs, s_py, o_py, after)
         return s_py, o_py
+
+    def _casadi(self, before, inputs, s_py, o_py, after) -> None:
+        x = [float(before[f.name]) for f in self.prog.state]
+        u = [to_float32(inputs[f.name]) if self.single else inputs[f.name] for f in self.prog.inputs]
+        p = [self.params[f.name] for f in self.prog.params]
+        status, outs, nxt = self.f(x, p, u, 0.0)
+        outs, nxt = np.array(outs).ravel(), np.array(nxt).ravel()
+        self.cmp_ca.steps += 1
+        self.cmp_ca.status_mismatch += int(int(float(status)) != s_py)
+        if self.casadi_mode == "status" and s_py == 0:
+            return
+        for i, fo in enumerate(self.prog.outputs):
+            self.cmp_ca.add(fo.name, float(outs[i]), o_py[fo.name])
+        if self.casadi_mode == "status":
+            return
+        for i, fs in enumerate(self.prog.state):
+            self.cmp_ca.add("st." + fs.name, float(nxt[i]), float(after[fs.name]))
 
 
 def random_inputs(names: list[str], steps: int, seed: int) -> list[dict[str, float]]:
@@ -196,7 +243,7 @@ def verify(gen_dir: str | Path, steps: int = 10_000, seed: int = 0, compiler: st
     m = load_manifest(gen_dir)
     design = design_from_values(m["design"], m["preset"], m["design_values"], f"{gen_dir}/manifest.json")
     prog = build_step(design)
-    f = step_function(prog) if with_casadi else None
+    f = checked_step_function(prog) if with_casadi else None
     py = PyStepper(gen_dir)
     c = CStepper(gen_dir, compiler, cflags)
     single = m["precision"] == "float"
@@ -217,4 +264,17 @@ def verify(gen_dir: str | Path, steps: int = 10_000, seed: int = 0, compiler: st
             for inp in random_inputs(py.inputs, steps, seed):
                 lock.step(inp)
         results += [cmp_c] + ([cmp_ca] if cmp_ca else [])
+    cmp_c = Comparison(f"{what}C ({compiler}) vs Python reference, rejection paths", tol_c)
+    floors = {n: fs.scale for n, fs in results[-1].fields.items()} if with_casadi else None
+    cmp_ca = Comparison(f"{twin} vs {what}Python reference, rejection paths", tol_ca, floors=floors) if with_casadi else None
+    lock = Lockstep(py, c, f, prog, cmp_c, cmp_ca)
+    lock.reset()
+    inputs = random_inputs(py.inputs, 200, seed + 1)
+    for inp in inputs:
+        lock.step(inp)
+    rejection_run(lock, prog, inputs[-1], seed)
+    results += [cmp_c] + ([cmp_ca] if cmp_ca else [])
+    c_defaults = {n: getattr(c.params, n) for n in prog.param_defaults}
+    py_defaults = {n: getattr(py.mod.DEFAULT_PARAMS, n) for n in prog.param_defaults}
+    results.append(manifest_check(m, design, prog, c_defaults, py_defaults))
     return results

@@ -39,3 +39,44 @@ def test_verification_detects_a_wrong_constant(tmp_path):
     c.write_text(text.replace("Bd_2 = 4653.307213912498;", "Bd_2 = 4653.307218912498;"))
     results = verify(dst, steps=2000, with_casadi=False)
     assert not all(r.ok for r in results)
+
+
+def _variants():
+    """Every scheme x discretization x controller x delay x precision the schemes declare."""
+    from pt_codegen.schemes import SCHEMES, get_scheme
+
+    out = []
+    for name in sorted(SCHEMES):
+        sch = get_scheme(name)
+        preset = "sim-b" if name == "pteso_ptsmc" else "exp"
+        for method in sch.DISCRETIZATIONS:
+            for ctl in getattr(sch, "CONTROLLERS", ("explicit",)):
+                for delay in getattr(sch, "DELAYS", ("0",)):
+                    for precision in ("double", "single"):
+                        out.append((name, preset, method, ctl, delay, precision))
+    return out
+
+
+@pytest.mark.parametrize("variant", _variants(), ids=lambda v: "-".join(v))
+def test_every_variant_verifies(variant):
+    """Every discretization, controller and precision of every scheme (not only the committed
+    designs): C and Python bit for bit, and CasADi's account of the whole step (statuses and
+    rejected samples included) on 300 closed-loop and 300 random samples plus the rejection
+    paths, and the manifest against the design.  A variant the design rules refuse (the
+    baselines in float32) is skipped with the reason."""
+    from pt_codegen.design import load_design
+    from pt_codegen.spec import DesignError
+    from pt_codegen.steppers import generated_dir_for
+
+    require_compiler("gcc")
+    name, preset, method, ctl, delay, precision = variant
+    try:
+        d = load_design(name, preset).with_values(design__discretization=method, design__controller=ctl,
+                                                  design__delay=delay,
+                                                  design__precision=precision)
+        gen = generated_dir_for(d)
+    except (DesignError, ValueError) as exc:
+        pytest.skip(f"refused by the design rules: {exc}")
+    results = verify(gen, steps=300)
+    assert all(r.ok for r in results), "\n".join(r.table() for r in results)
+    assert any("rejection" in getattr(r, "label", "") for r in results)

@@ -23,13 +23,27 @@ _FUNCS: dict[type, Callable] = {
 _FOLDS: dict[type, Callable] = {sp.Min: ca.fmin, sp.Max: ca.fmax, sp.And: ca.logic_and, sp.Or: ca.logic_or}
 
 
+#: ``env`` key of a symbolic zero (an extra input, 0 at evaluation).  CasADi rewrites
+#: ``p*if_else(c, y, 0)`` as ``if_else(c, p*y, 0)``, which is 0, not NaN, for a NaN or infinite
+#: p; with a symbolic zero in the arm it keeps IEEE's NaN*0 = NaN, as the generated code has it.
+#: With it, ``sign`` is also translated as the generated code computes it (0 for NaN).
+ZERO = "__zero__"
+
+
 def to_casadi(expr: sp.Expr, env: dict[sp.Symbol, ca.SX]) -> ca.SX:
     """Translate one SymPy expression; ``env`` maps every free symbol to an SX (or number)."""
+    zero = env.get(ZERO)
+
     def tr(e):
         if e.is_Symbol:
             return env[e]
         if e.is_Number or e.is_NumberSymbol:
+            if zero is not None and e == 0:
+                return zero
             return ca.SX(float(e))
+        if isinstance(e, sp.sign) and zero is not None:
+            a = tr(e.args[0])
+            return ca.if_else(a > 0, 1, ca.if_else(a < 0, -1, zero))
         if e == sp.true:
             return ca.SX(1.0)
         if e == sp.false:

@@ -1,0 +1,99 @@
+"""CasADi's own account of the whole step, status codes and rejected samples included.
+
+Built from the StepProgram, before any lowering, and independently of
+:mod:`pt_codegen.lowering.step` (which writes the same rules once for the generated code): so a
+defect in the lowering, in either printer or in an emitted file shows as a disagreement.
+
+The rules, as ``docs/design.md`` states them: a sample is accepted when every input is finite
+and within its bound and every value the step writes back (the next estimate and the command;
+not the gain cache, a pure function of the rest) is finite; then the outputs and the next state
+are the step's.  Otherwise the status is 1 (bad input) or 2 (bad result), the outputs are the
+current estimate, the last applied command and 0 for the rest, and the estimate advances by the
+observer's model alone when that is finite (else it is held); the gain cache and the command are
+kept.  The tick advances in both cases while t is before the horizon and below UINT32_MAX.
+"""
+from __future__ import annotations
+
+import sys
+
+import casadi as ca
+import sympy as sp
+
+from ...ir import StepProgram, before_horizon
+from . import ZERO, evaluate_body, to_casadi
+
+FLT_MAX = 3.4028234663852886e38
+UINT32_MAX = 2**32 - 1
+
+
+def _sym(name: str) -> sp.Symbol:
+    return sp.Symbol(name, real=True)
+
+
+def finite(x, largest: float):
+    """1 where ``x`` is finite in the generated code's type: |x| <= its largest number (NaN and
+    inf compare false).  For a float32 design evaluated in double (the "float64 twin"), a value
+    beyond FLT_MAX would be inf in the float32 code."""
+    return ca.fabs(x) <= largest
+
+
+def _all(terms):
+    out = ca.SX(1)
+    for t in terms:
+        out = ca.logic_and(out, t)
+    return out
+
+
+def checked_step_function(prog: StepProgram) -> ca.Function:
+    """``f(state, params, input, zero) -> (status, outputs, next_state)`` over vectors in the
+    manifest's field order (``tick`` carried as a real number); ``zero`` is 0 (see
+    :data:`~pt_codegen.backends.casadi.ZERO`)."""
+    largest = FLT_MAX if prog.precision == "single" else sys.float_info.max
+    xs = ca.SX.sym("state", len(prog.state))
+    ps = ca.SX.sym("params", len(prog.params))
+    us = ca.SX.sym("input", len(prog.inputs))
+    zero = ca.SX.sym("zero")
+    env: dict = {ZERO: zero}
+    for vec, fields in ((xs, prog.state), (ps, prog.params), (us, prog.inputs)):
+        for i, f in enumerate(fields):
+            env[_sym(f.name)] = vec[i]
+    for c in prog.constants:
+        env[c.symbol] = ca.SX(c.value)
+    base = dict(env)
+    inputs_ok = _all(
+        ca.logic_and(finite(env[_sym(f.name)], largest),
+                     ca.fabs(env[_sym(f.name)]) <= env[_sym(prog.input_limits[f.name])] if f.name in prog.input_limits else 1)
+        for f in prog.inputs)
+    evaluate_body(prog.body, env)
+    written = [env[prog.next_state[n]] for n in prog.next_state if n not in prog.cache_fields]
+    results_ok = _all(finite(v, largest) for v in written)
+    accepted = ca.logic_and(inputs_ok, results_ok)
+    status = ca.if_else(inputs_ok, ca.if_else(results_ok, 0, 2), 1)
+    state_names = {f.name for f in prog.state}
+    outs = []
+    for f in prog.outputs:
+        target = prog.outputs_map[f.name]
+        if str(target) in state_names:
+            safe = base[target]
+        elif f.name in ("u", "u_raw"):
+            safe = base[_sym("u_prev")]
+        else:
+            safe = ca.SX(0)
+        outs.append(ca.if_else(accepted, env[target], safe))
+    pred_env = evaluate_body(prog.predict, dict(base))
+    predicted = {n: pred_env[s] for n, s in prog.predict_state.items()}
+    pred_ok = _all(finite(v, largest) for v in predicted.values())
+    nxt = []
+    for f in prog.state:
+        old = base[_sym(f.name)]
+        if f.name == prog.tick:
+            if prog.time_horizon is None:
+                nxt.append(old)
+            else:
+                go = ca.logic_and(to_casadi(before_horizon(prog.time_of_tick(), prog.time_horizon), base), old < UINT32_MAX)
+                nxt.append(ca.if_else(go, old + 1, old))
+            continue
+        rejected = ca.if_else(pred_ok, predicted[f.name], old) if f.name in predicted else old
+        nxt.append(ca.if_else(accepted, env[prog.next_state[f.name]], rejected))
+    return ca.Function(prog.name + "_checked", [xs, ps, us, zero], [status, ca.vertcat(*outs), ca.vertcat(*nxt)],
+                       ["state", "params", "input", "zero"], ["status", "outputs", "next_state"])
