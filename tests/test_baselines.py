@@ -314,8 +314,9 @@ def test_verify_back_to_back(folder: str) -> None:
     10,000 random-input steps (CasADi is compared on the accepted steps only: a diverging
     baseline's rejected samples have no arithmetic to compare)."""
     results = verify(GENERATED / folder, steps=10_000)
-    assert len(results) == 4 and all(r.steps == 10_000 for r in results if "CasADi" not in r.label)
-    assert all(r.steps > 0 for r in results)
+    runs = [r for r in results if hasattr(r, "steps")]
+    assert len(runs) == 6 and all(r.steps == 10_000 for r in runs if "CasADi" not in r.label and "rejection" not in r.label)
+    assert all(r.steps > 0 for r in runs)
     for r in results:
         assert r.ok, r.table()
 

@@ -77,25 +77,44 @@ def test_a_defect_in_either_printer_is_caught(tmp_path, monkeypatch, module, lab
     assert not all(r.ok for r in results), label
 
 
-def test_expand_call_replaces_a_call_by_operations(tmp_path):
-    """The lowering's hook: tanh(x) replaced by (e - 1)/(e + 1), e = exp(2x), as ops.  Both
-    printers print the sequence (no tanh left in the C), C and Python still agree bit for bit,
-    and CasADi (the real tanh, before lowering) agrees within its tolerance."""
+def _tanh_naive(name, args, ctype):
+    """tanh(x) = (e - 1)/(e + 1), e = exp(2x): inf/inf = NaN once exp overflows."""
+    if name != "tanh":
+        return None
+    (x,) = args
+    two, one = Lit.of(2, ctype), Lit.of(1, ctype)
+    return [Op("a", ctype, "mul", (two, x)), Op("e", ctype, "call", (Var("a", ctype),), "exp"),
+            Op("n", ctype, "sub", (Var("e", ctype), one)), Op("m", ctype, "add", (Var("e", ctype), one)),
+            Op("r", ctype, "div", (Var("n", ctype), Var("m", ctype)))]
+
+
+def _tanh_odd(name, args, ctype):
+    """tanh(x) = sign(x) (1 - e)/(1 + e), e = exp(-2|x|): no overflow."""
+    if name != "tanh":
+        return None
+    (x,) = args
+    m2, one, zero = Lit.of(-2, ctype), Lit.of(1, ctype), Lit.of(0, ctype)
+    v = lambda n: Var(n, ctype)  # noqa: E731
+    return [Op("ax", ctype, "call", (x,), "fabs"), Op("a", ctype, "mul", (m2, v("ax"))),
+            Op("e", ctype, "call", (v("a"),), "exp"), Op("n", ctype, "sub", (one, v("e"))),
+            Op("m", ctype, "add", (one, v("e"))), Op("r", ctype, "div", (v("n"), v("m"))),
+            Op("nr", ctype, "neg", (v("r"),)), Op("pos", "bool", "ge", (x, zero)),
+            Op("out", ctype, "select", (Var("pos", "bool"), v("r"), v("nr")))]
+
+
+@pytest.mark.parametrize("expand,meaning_ok", [(_tanh_odd, True), (_tanh_naive, False)], ids=["odd", "naive"])
+def test_expand_call_replaces_a_call_by_operations(tmp_path, expand, meaning_ok):
+    """The lowering's hook replaces tanh by operations.  Both printers print the sequence (no
+    tanh left in the C) and C and Python agree bit for bit either way; CasADi, evaluating the
+    real tanh before lowering, accepts the overflow-free form and catches the naive one (it
+    gives NaN, so status 2, once exp(2x) overflows)."""
     require_compiler("gcc")
-
-    def expand(name, args, ctype):
-        if name != "tanh":
-            return None
-        (x,) = args
-        two, one = Lit.of(2, ctype), Lit.of(1, ctype)
-        return [Op("a", ctype, "mul", (two, x)), Op("e", ctype, "call", (Var("a", ctype),), "exp"),
-                Op("n", ctype, "sub", (Var("e", ctype), one)), Op("m", ctype, "add", (Var("e", ctype), one)),
-                Op("r", ctype, "div", (Var("n", ctype), Var("m", ctype)))]
-
     d = load_design("pteso_ptsmc", "sim-a")
     files = render(build_step(d), d, expand_call=expand)
     target = write_atomically(files, tmp_path / d.name)
     src = (target / f"{d.name}.c").read_text()
-    assert "tanh(" not in src and "exp(2.0 * (s / p->k0))" in src
+    assert "tanh(" not in src and "exp(" in src
     results = verify(target, steps=2000)
-    assert all(r.ok for r in results), "\n".join(r.table() for r in results)
+    assert all(r.ok for r in results if "C (gcc)" in r.label)
+    casadi_ok = all(r.ok for r in results if "CasADi" in r.label)
+    assert casadi_ok == meaning_ok, "\n".join(r.table() for r in results)

@@ -105,9 +105,9 @@ def test_reference_without_libm_stays_within_the_single_tolerance():
     each field's range over 3000 closed-loop steps; with them (default), they agree exactly."""
     require_compiler("gcc")
     gen_dir = GENERATED / "pteso_ptsmc_sim_a_f32"
-    exact = verify(gen_dir, steps=3000, with_casadi=False)
+    exact = [r for r in verify(gen_dir, steps=3000, with_casadi=False) if hasattr(r, "fields")]
     assert all(f.max_abs == 0.0 for r in exact for f in r.fields.values())
-    loose = verify(gen_dir, steps=3000, with_casadi=False, reference_libm=False)
+    loose = [r for r in verify(gen_dir, steps=3000, with_casadi=False, reference_libm=False) if hasattr(r, "fields")]
     assert all(r.ok and r.tolerance == TOL_SINGLE for r in loose), [r.table() for r in loose]
     assert any(f.max_abs > 0.0 for r in loose for f in r.fields.values())  # the fallback is in use
 

@@ -18,11 +18,14 @@ def test_c_matches_python_reference(committed_dir, compiler):
     require_compiler(compiler)
     results = verify(committed_dir, steps=10_000, compiler=compiler, with_casadi=compiler == "gcc")
     for r in results:
-        assert r.steps >= 10_000 or "CasADi" in r.label
         assert r.ok, r.table()
+        if not hasattr(r, "tolerance"):  # the manifest check
+            continue
+        assert r.steps >= (10_000 if "rejection" not in r.label else 600) or "CasADi" in r.label
         assert r.tolerance in (TOL_C, TOL_CASADI, TOL_SINGLE)
         if "CasADi" not in r.label:
             assert r.tolerance == BITWISE
+    assert any("manifest" in r.label and r.ok for r in results)
     assert any("closed loop" in r.label for r in results) and any("random" in r.label for r in results)
 
 
