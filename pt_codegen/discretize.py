@@ -21,7 +21,7 @@ import sympy as sp
 from .design import COMMON_SPECS, INPUT_LIMITS, Design
 from .ir import (Constant, Field, LetBuilder, StepProgram, common_subexpressions, drop_unused, fold_reciprocals,
                  free_symbols, walk)
-from .schemes import get_scheme
+from .schemes import get_scheme, sampled_law
 from .zoh import desired_coefficients, zoh_data
 
 REF_INPUTS = [
@@ -74,6 +74,9 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
         state.append(Field("tick", "uint32_t", unit="samples", doc="sample counter; stops once t >= max(T1, T2)"))
     if method == "zoh":
         state += GAIN_CACHE
+    implicit = design.controller == "implicit"
+    if implicit:
+        state += sampled_law.STATE
     limit_keys = sorted({INPUT_LIMITS[f.name] for f in inputs if f.name in INPUT_LIMITS}, key=list(INPUT_LIMITS.values()).index)
     reserved = {f.name for f in inputs + state} | {s.key for s in scheme.SPECS} | {
         "a0", "a1", "b0", "Ts", "rate", "u_min", "u_max", "status"} | set(limit_keys)
@@ -97,13 +100,24 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
     else:
         t_expr = tick * Ts
         t = lb.let("t", t_expr, "time t_k = k*Ts (the counter k stops at max(T1, T2))")
+    model = _zoh_model(design, scheme, P) if method == "zoh" or implicit else None
     if method == "zoh":
         # The gains need only t: computed first, so the calls to exp and cos come before the
         # controller's values exist (fewer values to keep across the calls).
         rho = scheme.observer_gain(lb, P, t)
-        zoh_update, zoh_consts, zoh_model = _zoh_observer(lb, design, scheme, P, rho)
+        zoh_update, zoh_consts, zoh_model = _zoh_observer(lb, design, scheme, P, rho, model)
         constants += zoh_consts
-    u_raw = scheme.controller(lb, P, t, y, x2, xh[2], xd, xd_dot, xd_ddot)
+    u_prev = _sym("u_prev")
+    law = None
+    if implicit:
+        phi, bd, model_consts, _ = model
+        if method != "zoh":
+            constants += model_consts
+        law = scheme.sampled_controller(lb, P, _sampled_setup(design, scheme, P, phi, bd, t, u_prev),
+                                        y, x2, xh[2], xd, xd_dot, xd_ddot)
+        u_raw = law.u_raw
+    else:
+        u_raw = scheme.controller(lb, P, t, y, x2, xh[2], xd, xd_dot, xd_ddot)
     if design.limits:
         # A clamp by comparisons (no call to fmin/fmax); a NaN u_raw stays NaN, so the finiteness
         # check of u rejects it instead of passing u_min on.
@@ -112,11 +126,12 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
                    "command limits [u_min, u_max]")
     else:
         u = u_raw
-
-    u_prev = _sym("u_prev")
+    extra_next = law.finish(lb, u) if law else {}
+    # with a computation delay the observer advances with the command applied over this sample
+    u_obs = u_prev if design.delay else u
     if method == "euler":
         gain = scheme.observer_gain(lb, P, t)
-        f = scheme.observer_rhs(P, xh, y, v if measured else xh[1], u, gain)
+        f = scheme.observer_rhs(P, xh, y, v if measured else xh[1], u_obs, gain)
         nxt = [lb.let(f"{n}_next", x + Ts * fi, "forward Euler over Ts") for n, x, fi in zip(scheme.STATE, xh, f)]
         f0 = _model_rhs(scheme, P, xh, u_prev, gain)
         pred = [x + Ts * fi for x, fi in zip(xh, f0)]
@@ -130,7 +145,7 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
             if frac is not None:
                 prev = stages[-1]
                 xs = [lb.let(f"xs_{tag}{i + 1}", x + frac * Ts * k, f"RK4 stage {tag} state") for i, (x, k) in enumerate(zip(xh, prev))]
-            f = scheme.observer_rhs(P, xs, y, v if measured else xs[1], u, r)
+            f = scheme.observer_rhs(P, xs, y, v if measured else xs[1], u_obs, r)
             stages.append([lb.let(f"f_{tag}{i + 1}", fi, f"RK4 stage {tag}: {observer_name} right-hand side") for i, fi in enumerate(f)])
         nxt = [
             lb.let(f"{n}_next", x + Ts / 6 * (ka + 2 * kb + 2 * kc + kd), "classical RK4 over Ts")
@@ -144,7 +159,7 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
             ks.append(_model_rhs(scheme, P, xs, u_prev, g))
         pred = [x + Ts / 6 * (ka + 2 * kb + 2 * kc + kd) for x, ka, kb, kc, kd in zip(xh, *ks)]
     elif method == "zoh":
-        nxt = zoh_update(xh, y, u)
+        nxt = zoh_update(xh, y, u_obs)
         pred = zoh_model(xh, u_prev)
     else:
         raise ValueError(f"unknown discretization {method!r}; allowed: euler, rk4, zoh")
@@ -154,6 +169,7 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
     outputs_map.update({f.name: _sym(name) for f, name in scheme.OUTPUTS})
     next_state = {n: s for n, s in zip(scheme.STATE, nxt)}
     next_state["u_prev"] = u
+    next_state.update(extra_next)
     if method == "zoh":
         next_state["gain_rho"] = rho
         next_state.update({f"gain_L{i}": _sym(f"L{i}") for i in (1, 2, 3)})
@@ -204,8 +220,10 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
     state_init["u_prev"] = u0
     if method == "zoh":
         state_init.update({f.name: sp.Integer(0) for f in GAIN_CACHE})
+    if implicit:
+        state_init.update({f.name: sp.Integer(0) for f in sampled_law.STATE})
     notes = [
-        f"Discretization: {method}. Velocity: {design.velocity}.",
+        f"Discretization: {method}. Velocity: {design.velocity}. Controller: {design.controller}. Delay: {design.delay}.",
         "Folded at generation time: " + ", ".join(str(c.symbol) for c in constants) + ".",
     ]
     if method == "zoh":
@@ -251,24 +269,57 @@ def exact_rate(ts: float) -> int | None:
     return None
 
 
-def _zoh_observer(lb: LetBuilder, design: Design, scheme, P, rho):
-    """The ZOH observer: lets its gains L(rho) now; returns ``update(xh, y, u)``, which lets the
-    next estimate, the constants it uses, and ``model(xh, u)``, the model-only prediction
-    Phi*xh + Bd*u (no measurement, so no gain) as expressions."""
-    poly = [float(c.subs({P.l1: design.param("l1"), P.l2: design.param("l2"), P.l3: design.param("l3")}))
-            for c in scheme.observer_polynomial(P)]
-    data = zoh_data(design.param("a0"), design.param("a1"), design.param("b0"), design.Ts, poly)
-    consts: list[Constant] = []
-
+def _const_maker(consts: list[Constant]):
     def const(name: str, value: float, comment: str) -> sp.Expr:
         if value in (0.0, 1.0):  # exact: fold, so no multiplication by 0 or 1 is printed
             return sp.Integer(int(value))
         sym = _sym(name)
         consts.append(Constant(sym, value, comment))
         return sym
+    return const
 
+
+def _zoh_model(design: Design, scheme, P):
+    """(phi, bd, constants, data): the exact ZOH of the nominal model (2) over (x1, x2, d) at Ts
+    as named constants (Phi_ij, Bd_i), shared by the zoh observer and the implicit law."""
+    poly = [float(c.subs({P.l1: design.param("l1"), P.l2: design.param("l2"), P.l3: design.param("l3")}))
+            for c in scheme.observer_polynomial(P)]
+    data = zoh_data(design.param("a0"), design.param("a1"), design.param("b0"), design.Ts, poly)
+    consts: list[Constant] = []
+    const = _const_maker(consts)
     phi = [[const(f"Phi_{i + 1}{j + 1}", data.phi[i][j], "Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)") for j in range(3)] for i in range(3)]
     bd = [const(f"Bd_{i + 1}", data.bd[i], "Bd = int_0^Ts expm(A_e*tau) d tau * B_e") for i in range(3)]
+    return phi, bd, consts, data
+
+
+def _sampled_setup(design: Design, scheme, P, phi, bd, t: sp.Symbol, u_prev: sp.Symbol) -> "sampled_law.Setup":
+    """What the implicit law needs: the model, t_k+n over the counter, the first-sample test and
+    the Newton iteration count that meets the stated accuracy for the design's gains."""
+    res = sampled_law.backward_euler_residual(scheme)
+    gains = {getattr(P, k): design.param(k) for k in ("k0", "k1", "k2")}
+    g_lo, g_hi = (1.0 / (design.param("T2") + design.param("mu2")), 1.0 / design.param("mu2"))
+    n, _ = sampled_law.newton_iterations(res, gains, (design.Ts * g_lo, design.Ts * g_hi))
+
+    tick, Ts = _sym("tick"), _sym("Ts")
+    rate = exact_rate(design.Ts) if design.precision == "single" else None
+
+    def time(k: int) -> sp.Expr:
+        """t_k+k on the sample grid, as t_k is computed (k*Ts, or k/rate in float32)."""
+        if k == 0:
+            return t
+        return (tick + k) / _sym("rate") if rate is not None else (tick + k) * Ts
+
+    return sampled_law.Setup(phi=phi, bd=bd, Ts=Ts, time=time, u_prev=u_prev, delay=design.delay,
+                             first=sp.Eq(tick, 0), iterations=n)
+
+
+def _zoh_observer(lb: LetBuilder, design: Design, scheme, P, rho, model):
+    """The ZOH observer: lets its gains L(rho) now; returns ``update(xh, y, u)``, which lets the
+    next estimate, the constants it uses, and ``model(xh, u)``, the model-only prediction
+    Phi*xh + Bd*u (no measurement, so no gain) as expressions."""
+    phi, bd, consts, data = model
+    consts = list(consts)
+    const = _const_maker(consts)
     ack = [[const(f"Ack{k}_{i + 1}", data.ack[k][i], f"Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack{k} = Phi^{3 - k} O^-1 e3)") for i in range(3)] for k in range(4)]
     rr = [const(f"root_r{i + 1}", r, "real root of s^3 + l1 s^2 + l2 s + l3, times Ts") for i, r in enumerate(data.real_roots)]
     cc = [(const(f"root_a{i + 1}", a, "real part of a complex root pair, times Ts"),

@@ -43,17 +43,25 @@ def _metrics(run: Run, design: Design) -> dict:
     return metrics.summary(run.t, run.e1, run.d, run.dhat, run.u, t_obs, t_ctrl)
 
 
-def plant_function(design: Design):
-    """Float function (t, x1, x2, u) -> (x1', x2') of the true plant with the scenario's d(t)."""
+def plant_function(design: Design, plant: dict[str, float] | None = None):
+    """Float function (t, x1, x2, u) -> (x1', x2') of the true plant with the scenario's d(t);
+    ``plant`` gives the true a0, a1, b0 where they differ from the design's model."""
     x1, x2, u = sp.symbols("x1 x2 u", real=True)
     d = scenario.disturbance(design)
-    f = plant_rhs(x1, x2, u, d, design.param("a0"), design.param("a1"), design.param("b0"))
+    true = {k: design.param(k) for k in ("a0", "a1", "b0")} | (plant or {})
+    f = plant_rhs(x1, x2, u, d, true["a0"], true["a1"], true["b0"])
     return sp.lambdify((scenario.T, x1, x2, u), list(f), modules="math")
 
 
 def simulate_sampled(design: Design, x0: tuple[float, float] | None = None, backend: str = "c",
-                     substeps: int = 10, t_end: float | None = None, stepper=None) -> Run:
-    """The generated step at Ts in closed loop with the continuous plant (ZOH on u)."""
+                     substeps: int = 10, t_end: float | None = None, stepper=None,
+                     plant: dict[str, float] | None = None) -> Run:
+    """The generated step at Ts in closed loop with the continuous plant (ZOH on u).
+
+    With ``design.delay`` = 1 the command computed at t_k is applied over [t_k+1, t_k+2) (the
+    first sample applies the step's initial u_prev); ``plant`` sets the true a0, a1, b0 (the
+    controller keeps the design's model); ``d`` records the lumped disturbance the model sees,
+    d(t) + (model - true) terms, so that d - d_hat is the observer's error."""
     x0 = x0 or design.get("scenario.x0")
     t_end = t_end or design.get("scenario.t_end")
     ts = design.Ts
@@ -62,8 +70,11 @@ def simulate_sampled(design: Design, x0: tuple[float, float] | None = None, back
     stepper.reset()
     ref = scenario.numeric(scenario.reference_derivatives(design))
     dist = scenario.numeric([scenario.disturbance(design)])
-    f = plant_function(design)
+    f = plant_function(design, plant)
+    true = {k: design.param(k) for k in ("a0", "a1", "b0")} | (plant or {})
+    da0, da1, db0 = (true[k] - design.param(k) for k in ("a0", "a1", "b0"))
     measured = "v" in stepper.inputs
+    held = stepper.state().get("u_prev", 0.0)
     h = ts / substeps
     rec = np.zeros((n, 7))
     x1, x2 = float(x0[0]), float(x0[1])
@@ -74,8 +85,9 @@ def simulate_sampled(design: Design, x0: tuple[float, float] | None = None, back
         if measured:
             inputs["v"] = x2
         _, out = stepper.step(inputs)
-        u = out["u"]
-        rec[k] = (t, x1, x2, xd, u, out["dhat"], dist(t)[0])
+        u, held = (held, out["u"]) if design.delay else (out["u"], out["u"])
+        lumped = dist(t)[0] - da0 * x1 - da1 * x2 + db0 * u
+        rec[k] = (t, x1, x2, xd, u, out["dhat"], lumped)
         for j in range(substeps):
             tj = t + j * h
             a1, b1 = f(tj, x1, x2, u)

@@ -22,6 +22,7 @@ import sympy as sp
 
 from ..gamma import gamma, gamma_phases
 from ..ir import Field, LetBuilder
+from . import sampled_law
 from .common import (ESO_STATE, ESO_STATE_INIT, ESO_STATE_UNITS, prescribed_horizon,
                      prescribed_metric_times, symbols_for, t1_before_t2)
 from ..spec import ParamSpec, any_real, positive, unit_interval
@@ -52,10 +53,10 @@ SPECS: list[ParamSpec] = [
 DISCRETIZATIONS = ("euler", "rk4", "zoh")
 
 #: Samplings of the control law this scheme supports (first: the default), see design.CONTROLLERS.
-CONTROLLERS = ("explicit",)
+CONTROLLERS = ("explicit", "implicit")
 
 #: Computation delays (samples, as design-file strings) this scheme supports.
-DELAYS = ("0",)
+DELAYS = ("0", "1")
 
 #: Outputs after the common ones (u, u_raw, xhat1, xhat2, dhat): (field, statement it shows).
 OUTPUTS: list[tuple[Field, str]] = [
@@ -193,3 +194,11 @@ def controller(lb: LetBuilder, P: SimpleNamespace, t, y, x2, dhat, xd, xd_dot, x
                          phase(piece_ss, "t >= T2 (constant: Gamma_2' = Gamma_2'' = 0)"), ["s", "u_raw"],
                          "phase of Gamma_2: prescribed-time transient, or constant")
     return u_raw
+
+
+def sampled_controller(lb: LetBuilder, P: SimpleNamespace, setup, y, x2, dhat, xd, xd_dot, xd_ddot):
+    """The sampled-data law (``design.controller = "implicit"``): predictive backward Euler of
+    (28) on this scheme's surface (25), see :mod:`.sampled_law`."""
+    import sys
+
+    return sampled_law.implicit_controller(lb, P, sys.modules[__name__], setup, y, x2, dhat, xd, xd_dot, xd_ddot)
