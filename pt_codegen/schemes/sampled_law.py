@@ -265,10 +265,13 @@ def implicit_controller(lb: LetBuilder, P: SimpleNamespace, scheme: ModuleType, 
     q = [lb.let(f"q{i + 1}", sum(phi[i][j] * x0[j] for j in range(3)) - rr, "error at t0 + Ts predicted with u = 0 (ZOH)")
          for i, rr in enumerate((r1, rd1))]
     h = lb.let("h", Ts * G2n, "h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler")
-    r = lb.let("r_be", s_start + delta, "right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~")
+    hb = h * res.bound
+    d_in = lb.let("delta_in", sp.Piecewise((hb, delta > hb), (-hb, delta < -hb), (delta, True)),
+                  "the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled")
+    r = lb.let("r_be", s_start + d_in, "right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~")
     z = lb.let("z_0", newton_start(res, r, h), "Newton start: the bound of the root nearer 0 (monotone iteration)")
     for i in range(1, setup.iterations + 1):
-        env = {res.z: z, res.s0: s_start, res.delta: delta, res.h: h}
+        env = {res.z: z, res.s0: s_start, res.delta: d_in, res.h: h}
         z = lb.let(f"z_{i}", z - res.R.xreplace(env) / res.dR.xreplace(env),
                    f"Newton step {i} on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))")
     target = lb.let("s_target", z - delta, "s to aim at: the backward-Euler root less the d~ the prediction misses")
