@@ -20,7 +20,8 @@ from .model import (AGREES, DIFFERS, FAILS, UNCHECKED, Condition, LambdaMax, Lam
 from .observed import Observations
 from .ptsmc import lemma2_value, paper_sliding, positive_parameters, signal_symbols, sliding_derivation
 from ..discretize import build_step
-from .sampled import closed_loop_map, observer_error_map
+from .implicit import implicit_rows
+from .sampled import closed_loop_map, loop_state, observer_error_map
 
 G_L2 = "Lemma 2 (tanh bound)"
 G_L1 = "Lemma 1 (comparison equation)"
@@ -371,8 +372,10 @@ def sampled_rows(design: Design, obs: list[Observations], full: bool = True) -> 
         "sampled.sliding_loop", G_TS, "sampled sliding loop free of sign-alternating (Nyquist) chatter",
         "derived from (28)", "condition", d.sampled_condition,
         (("Ts*Gamma2max*(k1 + k2/k0)", fmt(value, 3)), ("multiplier", fmt(mult, 3)), ("Ts", fmt(Ts))),
-        status_of(value < 2), note=note,
+        status_of(value < 2), gating=design.controller == "explicit",
+        note=note + ("" if design.controller == "explicit" else "; the explicit law's bound (26), not this design's law"),
     )]
+    rows += implicit_rows(design, scheme, G_TS)
     methods = DISCRETIZATIONS if full else (design.discretization,)
     progs: dict[str, object] = {}
     for method in methods:
@@ -414,7 +417,7 @@ def sampled_rows(design: Design, obs: list[Observations], full: bool = True) -> 
                 "Jacobian of generated step + exact ZOH of (2)", "condition",
                 _lt(SpectralRadius(sp.Symbol(f"Jcl_{method}")), 1),
                 (("spectral radius", fmt(m.spectral_radius)),), status_of(m.spectral_radius < 1), gating=used,
-                note=("state (x1, x2, xh1, xh2, xh3), origin, t >= max(T1, T2)"
+                note=("state (" + ", ".join(["x1", "x2", *scheme.STATE, *loop_state(design, prog)]) + "), origin, t >= max(T1, T2)"
                       + ("" if used else f"; not this design's discretization ({design.discretization})")),
             ))
     return rows

@@ -56,7 +56,9 @@ def linearise(prog: StepProgram, point: dict[sp.Symbol, float], seeds: dict[sp.S
             g = None
             for f in expr.free_symbols:
                 if f in grad:
-                    part = float(sp.diff(expr, f).xreplace(val))
+                    # sign()/Max() of the implicit law's Newton start: their distributions at a
+                    # switching point carry no slope of the converged root
+                    part = float(sp.diff(expr, f).replace(sp.DiracDelta, lambda *a: sp.Integer(0)).xreplace(val))
                     g = part * grad[f] if g is None else g + part * grad[f]
             if g is not None:
                 grad[a.target] = g
@@ -70,6 +72,7 @@ def numbers(prog: StepProgram, t_index: int) -> dict[sp.Symbol, float]:
     vals: dict[sp.Symbol, float] = {_sym(k): float(v) for k, v in prog.param_defaults.items()}
     vals.update({c.symbol: float(c.value) for c in prog.constants})
     vals.update({_sym(n): 0.0 for n in prog.cache_fields})  # an empty cache: the gains are computed
+    vals.update({_sym(f.name): 0.0 for f in prog.state if f.ctype == "double" and f.name not in prog.cache_fields})
     vals[_sym(prog.tick)] = t_index
     return vals
 
@@ -122,29 +125,49 @@ class ClosedLoopMap:
     spectral_radius: float
 
 
-def closed_loop_map(design: Design, method: str, tanh_slope: int, prog: StepProgram | None = None) -> ClosedLoopMap:
-    """Jacobian of (x1, x2, xh)_next of plant (exact ZOH) + generated step, at the origin."""
+def loop_state(design: Design, prog: StepProgram) -> list[str]:
+    """The step's state beyond the observer that the closed loop carries: every real state field
+    but the caches (u_prev: the applied command with a delay; s_pred of the implicit law)."""
+    scheme = get_scheme(design.scheme)
+    return [f.name for f in prog.state if f.ctype == "double" and f.name not in scheme.STATE
+            and f.name not in prog.cache_fields]
+
+
+def closed_loop_map(design: Design, method: str, tanh_slope: int, prog: StepProgram | None = None,
+                    plant_gain: float = 1.0) -> ClosedLoopMap:
+    """Jacobian of (x1, x2, xh, step state)_next of plant (exact ZOH) + generated step, at the
+    origin; the plant is driven by u, or by u_prev with a computation delay; its b0 is
+    ``plant_gain`` times the model's."""
     scheme = get_scheme(design.scheme)
     prog = prog or build_step(design, method)
     xh = [_sym(n) for n in scheme.STATE]
+    extra = loop_state(design, prog)
     y, v = _sym("y"), _sym("v")
-    n = 2 + len(xh)
+    n = 2 + len(xh) + len(extra)
     eye = np.eye(n)
     point = numbers(prog, horizon_tick(design, prog))
     point.update({f: 0.0 for f in (_sym(i.name) for i in prog.inputs)})  # origin, zero reference
     point.update({x: 0.0 for x in xh})
     seeds = {y: eye[0], v: eye[1]}  # y = x1(t_k), v = x2(t_k)
     seeds.update({x: eye[2 + i] for i, x in enumerate(xh)})
+    seeds.update({_sym(name): eye[2 + len(xh) + i] for i, name in enumerate(extra)})
     w = sp.Integer(tanh_slope)
     _, grad = linearise(prog, point, seeds, transform=lambda e: e.replace(sp.tanh, lambda a: w * a))
-    du = grad.get(prog.outputs_map[prog.u_field], np.zeros(n))
+    applied = _sym("u_prev") if design.delay else prog.outputs_map[prog.u_field]
+    du = grad.get(applied, np.zeros(n))
     a0, a1, b0 = (design.param(k) for k in ("a0", "a1", "b0"))
-    Ae, Be = extended_matrices(sp.Float(a0), sp.Float(a1), sp.Float(b0))
+    Ae, Be = extended_matrices(sp.Float(a0), sp.Float(a1), sp.Float(b0 * plant_gain))
     aug = np.zeros((3, 3))
     aug[:2, :2] = np.array(Ae[:2, :2], dtype=float)
     aug[:2, 2] = np.array(Be[:2, 0], dtype=float).ravel()
     E = scipy.linalg.expm(aug * design.Ts)  # [[Phi, Gamma], [0, 1]]: ZOH of (x1, x2) with u held
     rows = [E[i, 0] * eye[0] + E[i, 1] * eye[1] + E[i, 2] * du for i in range(2)]
-    rows += [grad.get(prog.next_state[s_], np.zeros(n)) for s_ in scheme.STATE]
+    rows += [_next_grad(prog, grad, s_, n)
+             for s_ in list(scheme.STATE) + extra]
     J = np.array(rows)
     return ClosedLoopMap(method, tanh_slope, J, float(max(abs(np.linalg.eigvals(J)))))
+
+
+def _next_grad(prog: StepProgram, grad: dict, name: str, n: int) -> np.ndarray:
+    """Gradient of the next value of state field ``name``."""
+    return grad.get(prog.next_state[name], np.zeros(n))

@@ -53,7 +53,7 @@ SPECS: list[ParamSpec] = [
 DISCRETIZATIONS = ("euler", "rk4", "zoh")
 
 #: Samplings of the control law this scheme supports (first: the default), see design.CONTROLLERS.
-CONTROLLERS = ("explicit", "implicit")
+CONTROLLERS = ("implicit", "explicit")
 
 #: Computation delays (samples, as design-file strings) this scheme supports.
 DELAYS = ("0", "1")

@@ -254,10 +254,11 @@ def implicit_controller(lb: LetBuilder, P: SimpleNamespace, scheme: ModuleType, 
         x0 = [lb.let(f"xp{i + 1}", sum(phi[i][j] * x0[j] for j in range(3)) + bd[i] * setup.u_prev,
                      "x(t_k+1) predicted by the nominal ZOH model under the command applied now (delay 1)")
               for i in range(2)] + [dhat]
+        c = lb.let("e2_bias_0", velocity_bias(P, Ts, x0[1], xd_ddot), "the velocity bias at t_k+1, from the predicted x2")
         r0, rd0 = ref(setup.delay)
         _, sg1, sg2 = _sigmas(lb, P, form, setup.time(setup.delay), "_0", "t_k+1")
         s_now = lb.let("s_0", sg1 * (x0[0] - r0) + sg2 * (x0[1] - rd0 + c), "s (25) at t_k+1 from the prediction")
-        s_start = s_now + delta  # the prediction misses d~ over the sample in hand: add the last miss
+        s_start = None  # the prediction misses d~ over the sample in hand: add the last miss (below)
     else:
         s_now, s_start = s, s
     r1, rd1 = ref(setup.delay + 1)
@@ -268,6 +269,8 @@ def implicit_controller(lb: LetBuilder, P: SimpleNamespace, scheme: ModuleType, 
     hb = h * res.bound
     d_in = lb.let("delta_in", sp.Piecewise((hb, delta > hb), (-hb, delta < -hb), (delta, True)),
                   "the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled")
+    if s_start is None:
+        s_start = lb.let("s_start", s_now + d_in, "s(t_k+1): the prediction plus the last sample's miss (held to |d~| <= k2)")
     r = lb.let("r_be", s_start + d_in, "right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~")
     z = lb.let("z_0", newton_start(res, r, h), "Newton start: the bound of the root nearer 0 (monotone iteration)")
     for i in range(1, setup.iterations + 1):
