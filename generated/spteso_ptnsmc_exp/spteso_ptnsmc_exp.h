@@ -5,7 +5,7 @@
  * Design spteso_ptnsmc, preset exp: Table 1 (experiment), velocity estimated, command limited to -2..+12 V.
  *
  * Sample time Ts = 0.0001 s (10000.0 Hz).
- * Discretization: rk4. Velocity: estimated.
+ * Discretization: rk4. Velocity: estimated. Controller: explicit. Delay: 0.
  * Folded at generation time: Ts, a0, a1, b0, inv_b0.
  * theta(t) = T1/(T1 - t) (39) and Theta(t) = T2/(T2 - t) (41) are unbounded at T1, T2: the
  * step evaluates them only at its own times (t_k; rk4 also t_k + Ts/2, t_k + Ts) and caps

@@ -5,7 +5,7 @@
  * Design spteso_ptnsmc, preset sim-a: Section 4.1 simulation, [T1,T2] = [0.01,0.1], velocity measured.
  *
  * Sample time Ts = 0.0001 s (10000.0 Hz).
- * Discretization: rk4. Velocity: measured.
+ * Discretization: rk4. Velocity: measured. Controller: explicit. Delay: 0.
  * Folded at generation time: Ts, a0, a1, b0, inv_b0.
  * theta(t) = T1/(T1 - t) (39) and Theta(t) = T2/(T2 - t) (41) are unbounded at T1, T2: the
  * step evaluates them only at its own times (t_k; rk4 also t_k + Ts/2, t_k + Ts) and caps
