@@ -165,6 +165,10 @@ class Lockstep:
         if self.c:
             self.c.reset()
 
+    def state(self) -> dict:
+        """The reference's state (the C's is compared with it after every step)."""
+        return self.py.state()
+
     def set_state(self, values: dict) -> None:
         """The same state in both implementations (a float32 state rounds as C's struct does)."""
         if self.single:
