@@ -28,13 +28,19 @@ Single precision (manifest ``precision`` = ``float``):
   which differs from glibc's tanhf in ~11 % of arguments by an ulp; those ulps feed the observer
   state, and the tolerance is TOL_SINGLE (measured: 8.9e-6 of d_hat's range, sim-a, 10,000
   closed-loop steps).
-* CasADi vs Python, TOL_SINGLE = 1e-4 of the range: CasADi evaluates the step in double (the
+* CasADi vs Python, TOL_SINGLE = 1e-3 of the range: CasADi evaluates the step in double (the
   "float64 twin", with the design's double parameters, so phase tests decide as in double)
-  from the float32 reference's state and float32-rounded inputs, one step at a time; the
-  difference is the float32 rounding of one step: float32's unit roundoff 6e-8 times the
-  step's amplification (sums of terms up to ~15x the result, e.g. Phi_21*xh1 against xh2, and
-  the Ackermann gain's cancellation).  Measured at most 4.5e-6 (exp, xh2); a wrong statement
-  gives errors of order 1.
+  from the float32 reference's state and float32-rounded inputs, one step at a time (no
+  accumulation); the difference is the float32 rounding of one step: float32's unit roundoff
+  6e-8 times the step's amplification (sums of terms up to ~15x the result, e.g. Phi_21*xh1
+  against xh2, the Ackermann gain's cancellation, and the implicit law's Newton steps on the
+  predicted sliding variable, whose terms reach ~4e3 times it).  Measured over pteso_ptsmc
+  sim-a, sim-b, exp x zoh, rk4, euler x implicit, explicit (3000 steps each, every run): at
+  most 2.3e-4 (exp, zoh, implicit, st.s_pred), 5.7e-5 for every other; 1e-3 keeps a margin of 4
+  while a wrong statement gives errors of order 1.  The statuses must be equal.  Samples whose
+  values exceed 2**64 are not compared (``TWIN_RANGE``).
+* Both precisions: CasADi compares values only while the estimate is in the operating range
+  (``Lockstep._operating``); beyond, the status and the safe outputs of a rejected sample.
 """
 from __future__ import annotations
 
@@ -58,7 +64,7 @@ from .verify_cases import manifest_check, rejection_run
 BITWISE = 0.0
 TOL_C = BITWISE
 TOL_CASADI = 1e-12
-TOL_SINGLE = 1e-4
+TOL_SINGLE = 1e-3
 
 
 def same_bits(a: float, b: float) -> bool:
@@ -113,6 +119,8 @@ class Comparison:
     fields: dict[str, FieldStats] = field(default_factory=dict)
     status_mismatch: int = 0
     floors: dict[str, float] | None = None
+    skipped: int = 0  # samples not compared (float32 twin out of its range, see TWIN_RANGE)
+    status_only: int = 0  # samples compared by status and safe outputs only (see Lockstep._operating)
 
     def add(self, name: str, a: float, ref: float) -> None:
         if name not in self.fields:
@@ -136,6 +144,10 @@ class Comparison:
             lines.append(f"  {n:<12} {f.max_abs:12.3e} {f.rel:12.3e} {f.scale:12.3e} {f.differ:7d}")
         if self.status_mismatch:
             lines.append(f"  status codes differed at {self.status_mismatch} steps")
+        if self.status_only:
+            lines.append(f"  {self.status_only} samples outside the operating range: status (and safe outputs) compared only")
+        if self.skipped:
+            lines.append(f"  {self.skipped} samples beyond the float64 twin's range (|value| > 2**64) not compared")
         return "\n".join(lines)
 
 
@@ -164,6 +176,26 @@ class Lockstep:
         self.py.reset()
         if self.c:
             self.c.reset()
+
+    def _operating(self, before: dict) -> bool:
+        """The estimate before the sample is in the operating range: |xh1|, |xh2|, |xh3| within
+        the bounds of a position, velocity and acceleration input (y_abs_max, v_abs_max,
+        a_abs_max).  Beyond (a diverging run: an estimate of 1e16 um/s^2), values such as the
+        implicit law's predicted s, formed by cancelling terms of that size, carry errors of
+        the terms' rounding, not the result's; there CasADi checks the status (and the safe
+        outputs) only."""
+        names = list(self.prog.predict_state)
+        keys = ("y_abs_max", "v_abs_max", "a_abs_max")
+        for n, k in zip(names, keys):
+            bound = self.params.get(k)
+            v = float(before[n])
+            if bound is not None and math.isfinite(v) and abs(v) > bound:
+                return False
+        return True
+
+    def state(self) -> dict:
+        """The reference's state (the simulation reads the initial command from it)."""
+        return self.py.state()
 
     def set_state(self, values: dict) -> None:
         """The same state in both implementations (a float32 state rounds as C's struct does)."""
@@ -202,16 +234,32 @@ class Lockstep:
         p = [self.params[f.name] for f in self.prog.params]
         status, outs, nxt = self.f(x, p, u, 0.0)
         outs, nxt = np.array(outs).ravel(), np.array(nxt).ravel()
+        if self.single and not _in_twin_range(x, outs, nxt):
+            self.cmp_ca.skipped += 1
+            return
         self.cmp_ca.steps += 1
         self.cmp_ca.status_mismatch += int(int(float(status)) != s_py)
-        if self.casadi_mode == "status" and s_py == 0:
+        status_only = self.casadi_mode == "status" or not self._operating(before)
+        self.cmp_ca.status_only += int(status_only)
+        if status_only and s_py == 0:
             return
         for i, fo in enumerate(self.prog.outputs):
             self.cmp_ca.add(fo.name, float(outs[i]), o_py[fo.name])
-        if self.casadi_mode == "status":
+        if status_only:
             return
         for i, fs in enumerate(self.prog.state):
             self.cmp_ca.add("st." + fs.name, float(nxt[i]), float(after[fs.name]))
+
+
+#: A float32 sample is compared with the float64 twin only while every value it reads and
+#: writes stays below 2**64 in magnitude: beyond, a float32 product (gains up to ~1e8, squared
+#: in places) may overflow where the double one does not, and the status would differ for
+#: that reason alone (a diverging design, e.g. euler at the section 4.1 gains, gets there).
+TWIN_RANGE = 2.0**64
+
+
+def _in_twin_range(*vectors) -> bool:
+    return all(not (abs(v) > TWIN_RANGE) or not math.isfinite(v) for vec in vectors for v in vec)
 
 
 def random_inputs(names: list[str], steps: int, seed: int) -> list[dict[str, float]]:

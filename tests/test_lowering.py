@@ -2,6 +2,7 @@
 defects in either printer caught by the bitwise comparison of C with Python."""
 from __future__ import annotations
 
+import re
 import subprocess
 
 import pytest
@@ -112,7 +113,7 @@ def test_expand_call_replaces_a_call_by_operations(tmp_path, expand, meaning_ok)
     d = load_design("pteso_ptsmc", "sim-a")
     files = render(build_step(d), d, expand_call=expand)
     target = write_atomically(files, tmp_path / d.name)
-    src = (target / f"{d.name}.c").read_text()
+    src = re.sub(r"/\*.*?\*/", "", (target / f"{d.name}.c").read_text(), flags=re.S)
     assert "tanh(" not in src and "exp(" in src
     results = verify(target, steps=2000)
     assert all(r.ok for r in results if "C (gcc)" in r.label)
