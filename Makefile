@@ -12,12 +12,13 @@ GENERATED_DESIGNS := pteso_ptsmc:sim-a pteso_ptsmc:sim-b pteso_ptsmc:exp \
                      spteso_ptnsmc:sim-a spteso_ptnsmc:exp fteso_csmc:exp
 GENERATED_SINGLE  := pteso_ptsmc:sim-a pteso_ptsmc:exp
 
-.PHONY: setup demo test test-slow test-sanitize longrun float32-report generated results reproduce conditions cross bench clean help
+.PHONY: setup demo test test-slow test-mutants test-sanitize longrun float32-report generated results reproduce conditions cross bench clean help
 
 help:
 	@echo "make demo       set up .venv, generate + verify + simulate pteso_ptsmc sim-a (results in $(DEMO)/)"
 	@echo "make test       run the default test suite"
 	@echo "make test-slow  run the long tests (-m slow)"
+	@echo "make test-mutants  plant every defect of the mutation suite; score -> docs/mutants.md"
 	@echo "make generated  regenerate the committed designs in generated/"
 	@echo "make results    rebuild docs/results.md (simulation table)"
 	@echo "make reproduce  rebuild docs/reproduction/ (the paper's comparisons, Figures 5-9, Table 2)"
@@ -53,6 +54,9 @@ test: $(STAMP)
 
 test-slow: $(STAMP)
 	$(BIN)/pytest -q -m slow
+
+test-mutants: $(STAMP)
+	nice $(PY) scripts/mutants.py
 
 # ASan inside Python needs gcc's runtime preloaded; PT_CODEGEN_SANITIZE makes pt_codegen.cbuild
 # build every cffi module with the sanitizers (gcc only).  The standalone harness tests

@@ -189,6 +189,7 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
     # Not the sample rate: t_k = k/rate must stay one correctly rounded division (k*(1/rate)
     # is not, and would move a phase switch in float32).
     foldable = [c for c in constants + plant if str(c.symbol) != "rate"]
+    source = {"body": list(body), "predict": list(plb.body), "constants": list(constants + plant)}
     folded, inverses = fold_reciprocals(body + plb.body, foldable)
     body, predict = folded[:len(body)], folded[len(body):]
     body = common_subexpressions(body)
@@ -252,6 +253,7 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
         predict_state=dict(zip(scheme.STATE, pred_syms)),
         input_limits={f.name: INPUT_LIMITS[f.name] for f in inputs if f.name in INPUT_LIMITS},
         precision=design.precision,
+        source=source,
     )
 
 

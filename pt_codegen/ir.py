@@ -187,6 +187,9 @@ class StepProgram:
     predict: list[Assignment] = field(default_factory=list)
     predict_state: dict[str, sp.Symbol] = field(default_factory=dict)
     precision: str = "double"
+    #: The statements before the optimisation passes (reciprocal folding, CSE): ``body``,
+    #: ``predict`` and the ``constants`` they read; CasADi's oracle evaluates these.
+    source: dict = field(default_factory=dict)
 
     def symbol(self, name: str) -> sp.Symbol:
         return sp.Symbol(name, real=True)

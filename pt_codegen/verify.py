@@ -177,6 +177,15 @@ class Lockstep:
         if self.c:
             self.c.reset()
 
+    def compare_init(self) -> None:
+        """``init`` with the current parameters in both implementations: states bit for bit."""
+        if not self.c:
+            return
+        self.py.reset()
+        self.c.reset()
+        for n, v in self.c.state().items():
+            self.cmp_c.add("init st." + n, v, self.py.state()[n])
+
     def _operating(self, before: dict) -> bool:
         """The estimate before the sample is in the operating range: |xh1|, |xh2|, |xh3| within
         the bounds of a position, velocity and acceleration input (y_abs_max, v_abs_max,
@@ -324,5 +333,9 @@ def verify(gen_dir: str | Path, steps: int = 10_000, seed: int = 0, compiler: st
     results += [cmp_c] + ([cmp_ca] if cmp_ca else [])
     c_defaults = {n: getattr(c.params, n) for n in prog.param_defaults}
     py_defaults = {n: getattr(py.mod.DEFAULT_PARAMS, n) for n in prog.param_defaults}
-    results.append(manifest_check(m, design, prog, c_defaults, py_defaults))
+    chk = manifest_check(m, design, prog, c_defaults, py_defaults)
+    if single and reference_libm and not getattr(py.mod, "LIBM_FLOAT", False):
+        chk.problems.append("the float32 reference could not bind the C library's float functions (LIBM_FLOAT is "
+                            "False): C and Python cannot be compared bit for bit here")
+    results.append(chk)
     return results

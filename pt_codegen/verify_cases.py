@@ -6,7 +6,8 @@ manifest.
   whose next value overflows (random magnitudes up to the type's largest number, random signs:
   CasADi checks the status of each and the safe outputs of the rejected ones; the values of an
   accepted one, sums of terms near the largest number, cancel differently in CasADi's order);
-  every real parameter NaN and +inf in turn (inputs exactly at their bound are accepted).  C and Python are compared bit for bit (statuses,
+  every real parameter NaN, +inf, 0 and retuned by 2**-30 (not a float32 number) in turn, with
+  ``init`` compared too (inputs exactly at their bound are accepted).  C and Python are compared bit for bit (statuses,
   outputs, states), CasADi by its own account of the status logic
   (:mod:`pt_codegen.backends.casadi.oracle`).  A float32 design's overflow samples are not given
   to CasADi: its float64 twin cannot reproduce an intermediate float32 overflow (a product that
@@ -83,8 +84,9 @@ def rejection_run(lock, prog: StepProgram, good: dict[str, float], seed: int = 0
     lock.set_state(settled)
     for f in prog.params:
         keep = lock.params[f.name]
-        for bad in (math.nan, math.inf):
+        for bad in (math.nan, math.inf, 0.0, keep * (1 + 2.0**-30)):
             lock.set_param(f.name, bad)
+            lock.compare_init()
             lock.set_state(settled)
             lock.step(good)
         lock.set_param(f.name, keep)

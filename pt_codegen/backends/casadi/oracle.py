@@ -1,6 +1,7 @@
 """CasADi's own account of the whole step, status codes and rejected samples included.
 
-Built from the StepProgram, before any lowering, and independently of
+Built from the StepProgram's statements before the optimisation passes (``prog.source``:
+before reciprocal folding and CSE) and before any lowering, and independently of
 :mod:`pt_codegen.lowering.step` (which writes the same rules once for the generated code): so a
 defect in the lowering, in either printer or in an emitted file shows as a disagreement.
 
@@ -57,14 +58,15 @@ def checked_step_function(prog: StepProgram) -> ca.Function:
     for vec, fields in ((xs, prog.state), (ps, prog.params), (us, prog.inputs)):
         for i, f in enumerate(fields):
             env[_sym(f.name)] = vec[i]
-    for c in prog.constants:
+    source = prog.source or {"body": prog.body, "predict": prog.predict, "constants": prog.constants}
+    for c in source["constants"]:
         env[c.symbol] = ca.SX(c.value)
     base = dict(env)
     inputs_ok = _all(
         ca.logic_and(finite(env[_sym(f.name)], largest),
                      ca.fabs(env[_sym(f.name)]) <= env[_sym(prog.input_limits[f.name])] if f.name in prog.input_limits else 1)
         for f in prog.inputs)
-    evaluate_body(prog.body, env)
+    evaluate_body(source["body"], env)
     written = [env[prog.next_state[n]] for n in prog.next_state if n not in prog.cache_fields]
     results_ok = _all(finite(v, largest) for v in written)
     accepted = ca.logic_and(inputs_ok, results_ok)
@@ -80,7 +82,7 @@ def checked_step_function(prog: StepProgram) -> ca.Function:
         else:
             safe = ca.SX(0)
         outs.append(ca.if_else(accepted, env[target], safe))
-    pred_env = evaluate_body(prog.predict, dict(base))
+    pred_env = evaluate_body(source["predict"], dict(base))
     predicted = {n: pred_env[s] for n, s in prog.predict_state.items()}
     pred_ok = _all(finite(v, largest) for v in predicted.values())
     nxt = []
