@@ -113,8 +113,9 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
         phi, bd, model_consts, _ = model
         if method != "zoh":
             constants += model_consts
-        law = scheme.sampled_controller(lb, P, _sampled_setup(design, scheme, P, phi, bd, t, u_prev),
-                                        y, x2, xh[2], xd, xd_dot, xd_ddot)
+        setup = _sampled_setup(design, scheme, P, phi, bd, t, u_prev)
+        law_iterations = setup.iterations
+        law = scheme.sampled_controller(lb, P, setup, y, x2, xh[2], xd, xd_dot, xd_ddot)
         u_raw = law.u_raw
     else:
         u_raw = scheme.controller(lb, P, t, y, x2, xh[2], xd, xd_dot, xd_ddot)
@@ -223,12 +224,17 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
     if implicit:
         state_init.update({f.name: sp.Integer(0) for f in sampled_law.STATE})
     notes = [
-        f"Discretization: {method}. Velocity: {design.velocity}. Controller: {design.controller}. Delay: {design.delay}.",
+        f"Discretization: {method}. Velocity: {design.velocity}.",
         "Folded at generation time: " + ", ".join(str(c.symbol) for c in constants) + ".",
     ]
     if method == "zoh":
         notes.append("The zoh observer's pole pattern (l1, l2, l3) and the plant model are folded in; rho0, mu1 and T1 stay tunable.")
         notes.append("The observer gains L(rho) are cached in the state (gain_*): recomputed only when rho changes (t < T1, or a retuned rho0 or mu1).")
+    if implicit:
+        notes.append(f"Controller: implicit (the sampled-data law: backward Euler of (28), {law_iterations} Newton steps, "
+                     "ZOH prediction of the errors); see docs/sampled.md.")
+    if design.delay:
+        notes.append("Delay: 1 sample: apply out.u at the next sample; the observer advances with the command applied now (u_prev).")
     notes += scheme.header_notes(design)
     return StepProgram(
         name=design.name,

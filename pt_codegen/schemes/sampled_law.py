@@ -38,6 +38,9 @@ STATE = [Field("s_pred", unit="um/s^2 (scaled)",
 #: Relative accuracy the Newton root is asked to meet; the iteration count is the smallest that
 #: meets it over the design's range of h and |r| in [1e-6, 1e9] (see :func:`newton_iterations`).
 NEWTON_RTOL = 1e-12
+#: The emulated d~ is held to |d~| <= EMULATION_HOLD*k2, the set where (29) makes V_s decrease;
+#: the rest of the prediction error is cancelled, not emulated (see docs/sampled.md, robustness).
+EMULATION_HOLD = 1
 NEWTON_MAX = 12
 R_RANGE = (1e-6, 1e9)
 
@@ -266,7 +269,7 @@ def implicit_controller(lb: LetBuilder, P: SimpleNamespace, scheme: ModuleType, 
     q = [lb.let(f"q{i + 1}", sum(phi[i][j] * x0[j] for j in range(3)) - rr, "error at t0 + Ts predicted with u = 0 (ZOH)")
          for i, rr in enumerate((r1, rd1))]
     h = lb.let("h", Ts * G2n, "h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler")
-    hb = h * res.bound
+    hb = h * EMULATION_HOLD * res.bound
     d_in = lb.let("delta_in", sp.Piecewise((hb, delta > hb), (-hb, delta < -hb), (delta, True)),
                   "the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled")
     if s_start is None:
