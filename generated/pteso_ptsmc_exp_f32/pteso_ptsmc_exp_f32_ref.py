@@ -22,6 +22,7 @@ BAD_RESULT = 2
 UINT32_MAX = 4294967295
 
 # Constants folded at generation time.
+Ts = 9.999999747378752e-05  # sample time [s]
 rate = 10000.0  # sample rate 1/Ts [Hz], an integer
 Phi_11 = 0.985201895236969  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
 Phi_12 = 8.855009218677878e-05  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
@@ -45,7 +46,6 @@ root_a1 = -6.201405631145462e-05  # real part of a complex root pair, times Ts
 root_b1 = 0.00011442136747064069  # imaginary part of a complex root pair, times Ts
 a0 = 3206600.0  # plant (2), folded at generation time
 a1 = 2372.0  # plant (2), folded at generation time
-inv_b0 = 1.902949620102845e-08  # 1/b0, folded at generation time
 
 
 def _div(a, b):
@@ -178,6 +178,7 @@ class State:
     gain_L1: float = 0.0  # [-] cached observer gain L1(gain_rho)
     gain_L2: float = 0.0  # [1/s] cached observer gain L2(gain_rho)
     gain_L3: float = 0.0  # [1/s^2] cached observer gain L3(gain_rho)
+    s_pred: float = 0.0  # [um/s^2 (scaled)] s the last sample predicted for this sample (its error emulates d~ in (28))
 
 
 @dataclass
@@ -240,6 +241,7 @@ def init(st, p):
     st.gain_L1 = 0.0
     st.gain_L2 = 0.0
     st.gain_L3 = 0.0
+    st.s_pred = 0.0
     st.tick = 0
 
 
@@ -254,6 +256,7 @@ def step(st, p, inp, out):
     xh3 = _f(st.xh3)
     u_prev = _f(st.u_prev)
     tick = st.tick
+    s_pred = _f(st.s_pred)
     status = OK
     if not (math.isfinite(y) and (math.fabs(y) <= _f(p.y_abs_max))
             and math.isfinite(xd) and (math.fabs(xd) <= _f(p.y_abs_max))
@@ -279,30 +282,67 @@ def step(st, p, inp, out):
             L1 = _f((Ack0_1 + cpoly1))  # observer gain by Ackermann's formula
             L2 = _f((_f((_f((Ack0_2 + _f((Ack1_2 * cpoly1)))) + _f((Ack2_2 * cpoly2)))) + _f((Ack3_2 * cpoly3))))  # observer gain by Ackermann's formula
             L3 = _f((_f((_f((Ack0_3 + _f((Ack1_3 * cpoly1)))) + _f((Ack2_3 * cpoly2)))) + _f((Ack3_3 * cpoly3))))  # observer gain by Ackermann's formula
-        e1 = _f(((-xd) + y))  # position tracking error, eq. (24)
-        e2 = _f(((-xd_dot) + xh2))  # velocity tracking error, eq. (24)
-        if (_f(p.T2) > t):  # phase of Gamma_2: prescribed-time transient, or constant
-            tmp2 = _f((_f((_f(p.T2) + _f(p.mu2))) - t))  # common subexpression
-            Gamma2 = _f(((1.0 / tmp2) if tmp2 else _div(1.0, tmp2)))  # Gamma_2(t) for t < T2, Definition 2, eq. (4) with T2, mu2
-            z1 = _f((Gamma2 * e1))  # z1 = Gamma_2*e1 (sec. 3.2)
-            tmp3 = _f((Gamma2 * e2))  # common subexpression
-            tmp4 = _f(((_f((Gamma2 * Gamma2))) * e1))  # common subexpression
-            z2 = _f((tmp3 + tmp4))  # z2 = z1', differentiated symbolically
-            tmp5 = _f((_f((Gamma2 * _f(p.c2))) * z1))  # common subexpression
-            s = _f((_f((_f((_f(p.c1) * z1)) + tmp5)) + z2))  # prescribed-time sliding surface, eq. (25)
-            u_raw = _f((inv_b0 * (_f((_f((_f((_f((_f((_f((_f((_f((_f((_f((_f((a0 * y)) + _f((a1 * xh2)))) - _f((_f((_f(p.c1) * tmp2)) * z2)))) - _f((_f(p.c2) * z2)))) - _f((_f(p.k1) * s)))) - _f((_f(p.k2) * _tanhf(_f(_div(s, _f(p.k0)))))))) - _f((2.0 * tmp3)))) - _f((2.0 * tmp4)))) - tmp5)) + xd_ddot)) - xh3)))))  # PTSMC control law, eq. (26), before command limits
+        e1 = _f(((-xd) + y))  # position tracking error at t_k, eq. (24)
+        tmp2 = _f(((0.0833333358168602) * (_f((Ts * Ts)))))  # common subexpression
+        e2_bias = _f((_f((_f((a0 * tmp2)) * xh2)) + _f((_f((a1 * tmp2)) * xd_ddot))))  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
+        e2 = _f((_f((e2_bias - xd_dot)) + xh2))  # velocity tracking error at t_k, eq. (24), as the sample's mean
+        if (_f(p.T2) > t):  # phase of Gamma_2 at t_k
+            Gamma2 = _f(_div(1.0, (_f((_f((_f(p.T2) + _f(p.mu2))) - t)))))  # Gamma_2(t_k) for t < T2, Definition 2, eq. (4)
+            tmp3 = (_f((Gamma2 * Gamma2)))  # common subexpression
+            sigma1 = _f((_f((_f((Gamma2 * _f(p.c1))) + _f((_f(p.c2) * tmp3)))) + tmp3))  # d s / d e1 of (25) at t_k, differentiated
+            sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
         else:
-            Gamma2 = _f(_div(1.0, _f(p.mu2)))  # Gamma_2(t) for t >= T2 (constant: Gamma_2' = Gamma_2'' = 0), Definition 2, eq. (4) with T2, mu2
-            z1 = _f((Gamma2 * e1))  # z1 = Gamma_2*e1 (sec. 3.2)
-            z2 = _f((Gamma2 * e2))  # z2 = z1', differentiated symbolically
-            s = _f((_f((_f((_f((Gamma2 * _f(p.c2))) * z1)) + _f((_f(p.c1) * z1)))) + z2))  # prescribed-time sliding surface, eq. (25)
-            u_raw = _f((inv_b0 * (_f((_f((_f((_f((_f((_f((_f((_f((a0 * y)) + _f((a1 * xh2)))) - _f((_f((_f(p.c1) * _f(p.mu2))) * z2)))) - _f((_f(p.c2) * z2)))) - _f((_f(p.k1) * s)))) - _f((_f(p.k2) * _tanhf(_f(_div(s, _f(p.k0)))))))) + xd_ddot)) - xh3)))))  # PTSMC control law, eq. (26), before command limits
+            Gamma2 = _f(_div(1.0, _f(p.mu2)))  # Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4)
+            sigma1 = _f((_f(((_f((Gamma2 * Gamma2))) * _f(p.c2))) + _f((Gamma2 * _f(p.c1)))))  # d s / d e1 of (25) at t_k, differentiated
+            sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
+        s = _f((_f((e1 * sigma1)) + _f((e2 * sigma2))))  # sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2
+        delta = (((0.0) if (((_f(float(tick))) == 0.0)) else (_f((s - s_pred)))))  # prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample)
+        if (_f(p.T2) > _f(_div((_f(((_f(float(tick))) + 1.0))), rate))):  # phase of Gamma_2 at t0 + Ts
+            Gamma2_next = _f(_div(1.0, (_f((_f((_f(p.T2) + _f(p.mu2))) - _f(_div((_f(((_f(float(tick))) + 1.0))), rate)))))))  # Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4)
+            tmp4 = (_f((Gamma2_next * Gamma2_next)))  # common subexpression
+            sigma1_next = _f((_f((_f((Gamma2_next * _f(p.c1))) + _f((_f(p.c2) * tmp4)))) + tmp4))  # d s / d e1 of (25) at t0 + Ts, differentiated
+            sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
+        else:
+            Gamma2_next = _f(_div(1.0, _f(p.mu2)))  # Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4)
+            sigma1_next = _f((_f(((_f((Gamma2_next * Gamma2_next))) * _f(p.c2))) + _f((Gamma2_next * _f(p.c1)))))  # d s / d e1 of (25) at t0 + Ts, differentiated
+            sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
+        tmp5 = _f((_f((Phi_12 * xh2)) + _f((Phi_13 * xh3))))  # common subexpression
+        q1 = _f((_f((_f((_f((_f((Phi_11 * y)) - _f((_f((0.5 * (_f((Ts * Ts))))) * xd_ddot)))) - _f((Ts * xd_dot)))) + tmp5)) - xd))  # error at t0 + Ts predicted with u = 0 (ZOH)
+        tmp6 = _f((_f((Phi_22 * xh2)) + _f((Phi_23 * xh3))))  # common subexpression
+        q2 = _f((_f((_f((_f((Phi_21 * y)) - _f((Ts * xd_ddot)))) + tmp6)) - xd_dot))  # error at t0 + Ts predicted with u = 0 (ZOH)
+        h = _f((Gamma2_next * Ts))  # h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler
+        tmp7 = _f((h * _f(p.k2)))  # common subexpression
+        delta_in = (((tmp7) if ((delta > tmp7)) else (((((-tmp7)) if ((delta < (-tmp7))) else (delta))))))  # the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled
+        tmp8 = _f((delta_in + s))  # common subexpression
+        r_be = tmp8  # right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~
+        tmp9 = _f((_f((h * _f(p.k1))) + 1.0))  # common subexpression
+        tmp10 = math.fabs(r_be)  # common subexpression
+        tmp11 = _f(_div(1.0, _f(p.k0)))  # common subexpression
+        z_0 = _f((((1.0 if ((r_be) > 0.0) else (((-1.0) if ((r_be) < 0.0) else 0.0)))) * _fmax(_f(_div((_f((tmp10 - tmp7))), tmp9)), _f(_div(tmp10, (_f((_f((h * (_f((_f(p.k1) + _f((_f(p.k2) * tmp11))))))) + 1.0))))))))  # Newton start: the bound of the root nearer 0 (monotone iteration)
+        tmp12 = _tanhf(_f((tmp11 * z_0)))  # common subexpression
+        tmp13 = _f((tmp11 * tmp7))  # common subexpression
+        z_1 = _f((z_0 - _f(_div((_f((_f((_f((_f((h * _f(p.k2))) * tmp12)) - tmp8)) + _f((tmp9 * z_0))))), (_f((_f((tmp13 * (_f((1.0 - (_f((tmp12 * tmp12)))))))) + tmp9)))))))  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+        tmp14 = _tanhf(_f((tmp11 * z_1)))  # common subexpression
+        z_2 = _f((z_1 - _f(_div((_f((_f((_f((_f((h * _f(p.k2))) * tmp14)) - tmp8)) + _f((tmp9 * z_1))))), (_f((_f((tmp13 * (_f((1.0 - (_f((tmp14 * tmp14)))))))) + tmp9)))))))  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+        tmp15 = _tanhf(_f((tmp11 * z_2)))  # common subexpression
+        z_3 = _f((z_2 - _f(_div((_f((_f((_f((_f((h * _f(p.k2))) * tmp15)) - tmp8)) + _f((tmp9 * z_2))))), (_f((_f((tmp13 * (_f((1.0 - (_f((tmp15 * tmp15)))))))) + tmp9)))))))  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+        tmp16 = _tanhf(_f((tmp11 * z_3)))  # common subexpression
+        z_4 = _f((z_3 - _f(_div((_f((_f((_f((_f((h * _f(p.k2))) * tmp16)) - tmp8)) + _f((tmp9 * z_3))))), (_f((_f((tmp13 * (_f((1.0 - (_f((tmp16 * tmp16)))))))) + tmp9)))))))  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+        tmp17 = _tanhf(_f((tmp11 * z_4)))  # common subexpression
+        z_5 = _f((z_4 - _f(_div((_f((_f((_f((_f((h * _f(p.k2))) * tmp17)) - tmp8)) + _f((tmp9 * z_4))))), (_f((_f((tmp13 * (_f((1.0 - (_f((tmp17 * tmp17)))))))) + tmp9)))))))  # Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+        tmp18 = _tanhf(_f((tmp11 * z_5)))  # common subexpression
+        z_6 = _f((z_5 - _f(_div((_f((_f((_f((_f((h * _f(p.k2))) * tmp18)) - tmp8)) + _f((tmp9 * z_5))))), (_f((_f((tmp13 * (_f((1.0 - (_f((tmp18 * tmp18)))))))) + tmp9)))))))  # Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+        s_target = _f(((-delta) + z_6))  # s to aim at: the backward-Euler root less the d~ the prediction misses
+        s_free = _f((_f((q1 * sigma1_next)) + _f((sigma2_next * (_f((e2_bias + q2)))))))  # s(t0 + Ts) predicted with u = 0
+        s_gain = _f((_f((Bd_1 * sigma1_next)) + _f((Bd_2 * sigma2_next))))  # d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)
+        u_raw = _f(_div((_f(((-s_free) + s_target))), s_gain))  # the held command that reaches s_target under the ZOH model
         u = (((_f(p.u_max)) if ((_f(p.u_max) < u_raw)) else ((((_f(p.u_min)) if ((_f(p.u_min) > u_raw)) else (u_raw))))))  # command limits [u_min, u_max]
+        s_pred_next = _f((s_free + _f((s_gain * u))))  # s(t_k+1) the ZOH model predicts with the applied u
         xt1 = _f(((-xh1) + y))  # innovation y - xh1
-        xh1_next = _f((_f((_f((_f((_f((Bd_1 * u)) + _f((L1 * xt1)))) + _f((Phi_11 * xh1)))) + _f((Phi_12 * xh2)))) + _f((Phi_13 * xh3))))  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
-        xh2_next = _f((_f((_f((_f((_f((Bd_2 * u)) + _f((L2 * xt1)))) + _f((Phi_21 * xh1)))) + _f((Phi_22 * xh2)))) + _f((Phi_23 * xh3))))  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
+        xh1_next = _f((_f((_f((_f((Bd_1 * u)) + _f((L1 * xt1)))) + _f((Phi_11 * xh1)))) + tmp5))  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
+        xh2_next = _f((_f((_f((_f((Bd_2 * u)) + _f((L2 * xt1)))) + _f((Phi_21 * xh1)))) + tmp6))  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
         xh3_next = _f((_f((L3 * xt1)) + xh3))  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
-        if math.isfinite(u) and math.isfinite(xh1_next) and math.isfinite(xh2_next) and math.isfinite(xh3_next):
+        if math.isfinite(u) and math.isfinite(xh1_next) and math.isfinite(xh2_next) and math.isfinite(xh3_next) and math.isfinite(s_pred_next):
             out.u = u
             out.u_raw = u_raw
             out.xhat1 = xh1
@@ -315,6 +355,7 @@ def step(st, p, inp, out):
             st.xh2 = xh2_next
             st.xh3 = xh3_next
             st.u_prev = u
+            st.s_pred = s_pred_next
             st.gain_rho = rho
             st.gain_L1 = L1
             st.gain_L2 = L2

@@ -36,7 +36,6 @@ root_a1 = -0.00045214571628656125  # real part of a complex root pair, times Ts
 root_b1 = 0.0003301754286674587  # imaginary part of a complex root pair, times Ts
 a0 = 3206600.0  # plant (2), folded at generation time
 a1 = 2372.0  # plant (2), folded at generation time
-inv_b0 = 1.9029495718363465e-08  # 1/b0, folded at generation time
 
 
 def _div(a, b):
@@ -118,6 +117,7 @@ class State:
     gain_L1: float = 0.0  # [-] cached observer gain L1(gain_rho)
     gain_L2: float = 0.0  # [1/s] cached observer gain L2(gain_rho)
     gain_L3: float = 0.0  # [1/s^2] cached observer gain L3(gain_rho)
+    s_pred: float = 0.0  # [um/s^2 (scaled)] s the last sample predicted for this sample (its error emulates d~ in (28))
 
 
 @dataclass
@@ -177,6 +177,7 @@ def init(st, p):
     st.gain_L1 = 0.0
     st.gain_L2 = 0.0
     st.gain_L3 = 0.0
+    st.s_pred = 0.0
     st.tick = 0
 
 
@@ -192,6 +193,7 @@ def step(st, p, inp, out):
     xh3 = st.xh3
     u_prev = st.u_prev
     tick = st.tick
+    s_pred = st.s_pred
     status = OK
     if not (math.isfinite(y) and (math.fabs(y) <= p.y_abs_max)
             and math.isfinite(v) and (math.fabs(v) <= p.v_abs_max)
@@ -218,29 +220,62 @@ def step(st, p, inp, out):
             L1 = (Ack0_1 + cpoly1)  # observer gain by Ackermann's formula
             L2 = (((Ack0_2 + (Ack1_2 * cpoly1)) + (Ack2_2 * cpoly2)) + (Ack3_2 * cpoly3))  # observer gain by Ackermann's formula
             L3 = (((Ack0_3 + (Ack1_3 * cpoly1)) + (Ack2_3 * cpoly2)) + (Ack3_3 * cpoly3))  # observer gain by Ackermann's formula
-        e1 = ((-xd) + y)  # position tracking error, eq. (24)
-        e2 = (v - xd_dot)  # velocity tracking error, eq. (24)
-        if (p.T2 > t):  # phase of Gamma_2: prescribed-time transient, or constant
-            tmp2 = ((p.T2 + p.mu2) - t)  # common subexpression
-            Gamma2 = ((1.0 / tmp2) if tmp2 else _div(1.0, tmp2))  # Gamma_2(t) for t < T2, Definition 2, eq. (4) with T2, mu2
-            z1 = (Gamma2 * e1)  # z1 = Gamma_2*e1 (sec. 3.2)
-            tmp3 = (Gamma2 * e2)  # common subexpression
-            tmp4 = (((Gamma2 * Gamma2)) * e1)  # common subexpression
-            z2 = (tmp3 + tmp4)  # z2 = z1', differentiated symbolically
-            tmp5 = ((Gamma2 * p.c2) * z1)  # common subexpression
-            s = (((p.c1 * z1) + tmp5) + z2)  # prescribed-time sliding surface, eq. (25)
-            u_raw = (inv_b0 * ((((((((((((a0 * y) + (a1 * v)) - ((p.c1 * tmp2) * z2)) - (p.c2 * z2)) - (p.k1 * s)) - (p.k2 * math.tanh(_div(s, p.k0)))) - (2.0 * tmp3)) - (2.0 * tmp4)) - tmp5) + xd_ddot) - xh3)))  # PTSMC control law, eq. (26), before command limits
+        e1 = ((-xd) + y)  # position tracking error at t_k, eq. (24)
+        tmp2 = ((0.08333333333333333) * ((Ts * Ts)))  # common subexpression
+        e2_bias = (((a0 * tmp2) * v) + ((a1 * tmp2) * xd_ddot))  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
+        e2 = ((e2_bias + v) - xd_dot)  # velocity tracking error at t_k, eq. (24), as the sample's mean
+        if (p.T2 > t):  # phase of Gamma_2 at t_k
+            Gamma2 = _div(1.0, (((p.T2 + p.mu2) - t)))  # Gamma_2(t_k) for t < T2, Definition 2, eq. (4)
+            tmp3 = ((Gamma2 * Gamma2))  # common subexpression
+            sigma1 = (((Gamma2 * p.c1) + (p.c2 * tmp3)) + tmp3)  # d s / d e1 of (25) at t_k, differentiated
+            sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
         else:
-            Gamma2 = _div(1.0, p.mu2)  # Gamma_2(t) for t >= T2 (constant: Gamma_2' = Gamma_2'' = 0), Definition 2, eq. (4) with T2, mu2
-            z1 = (Gamma2 * e1)  # z1 = Gamma_2*e1 (sec. 3.2)
-            z2 = (Gamma2 * e2)  # z2 = z1', differentiated symbolically
-            s = ((((Gamma2 * p.c2) * z1) + (p.c1 * z1)) + z2)  # prescribed-time sliding surface, eq. (25)
-            u_raw = (inv_b0 * (((((((((a0 * y) + (a1 * v)) - ((p.c1 * p.mu2) * z2)) - (p.c2 * z2)) - (p.k1 * s)) - (p.k2 * math.tanh(_div(s, p.k0)))) + xd_ddot) - xh3)))  # PTSMC control law, eq. (26), before command limits
+            Gamma2 = _div(1.0, p.mu2)  # Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4)
+            sigma1 = ((((Gamma2 * Gamma2)) * p.c2) + (Gamma2 * p.c1))  # d s / d e1 of (25) at t_k, differentiated
+            sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
+        s = ((e1 * sigma1) + (e2 * sigma2))  # sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2
+        delta = (((0.0) if (((float(tick)) == 0.0)) else ((s - s_pred))))  # prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample)
+        if (p.T2 > (Ts * (((float(tick)) + 1.0)))):  # phase of Gamma_2 at t0 + Ts
+            Gamma2_next = _div(1.0, (((p.T2 - (Ts * (((float(tick)) + 1.0)))) + p.mu2)))  # Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4)
+            tmp4 = ((Gamma2_next * Gamma2_next))  # common subexpression
+            sigma1_next = (((Gamma2_next * p.c1) + (p.c2 * tmp4)) + tmp4)  # d s / d e1 of (25) at t0 + Ts, differentiated
+            sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
+        else:
+            Gamma2_next = _div(1.0, p.mu2)  # Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4)
+            sigma1_next = ((((Gamma2_next * Gamma2_next)) * p.c2) + (Gamma2_next * p.c1))  # d s / d e1 of (25) at t0 + Ts, differentiated
+            sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
+        tmp5 = (Phi_13 * xh3)  # common subexpression
+        q1 = ((((((Phi_11 * y) + (Phi_12 * v)) - ((0.5 * ((Ts * Ts))) * xd_ddot)) - (Ts * xd_dot)) + tmp5) - xd)  # error at t0 + Ts predicted with u = 0 (ZOH)
+        tmp6 = (Phi_23 * xh3)  # common subexpression
+        q2 = (((((Phi_21 * y) + (Phi_22 * v)) - (Ts * xd_ddot)) + tmp6) - xd_dot)  # error at t0 + Ts predicted with u = 0 (ZOH)
+        h = (Gamma2_next * Ts)  # h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler
+        tmp7 = (h * p.k2)  # common subexpression
+        delta_in = (((tmp7) if ((delta > tmp7)) else (((((-tmp7)) if ((delta < (-tmp7))) else (delta))))))  # the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled
+        tmp8 = (delta_in + s)  # common subexpression
+        r_be = tmp8  # right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~
+        tmp9 = ((h * p.k1) + 1.0)  # common subexpression
+        tmp10 = math.fabs(r_be)  # common subexpression
+        tmp11 = _div(1.0, p.k0)  # common subexpression
+        z_0 = (((1.0 if ((r_be) > 0.0) else (((-1.0) if ((r_be) < 0.0) else 0.0)))) * _fmax(_div(((tmp10 - tmp7)), tmp9), _div(tmp10, (((h * ((p.k1 + (p.k2 * tmp11)))) + 1.0)))))  # Newton start: the bound of the root nearer 0 (monotone iteration)
+        tmp12 = math.tanh((tmp11 * z_0))  # common subexpression
+        tmp13 = (tmp11 * tmp7)  # common subexpression
+        z_1 = (z_0 - _div((((((h * p.k2) * tmp12) - tmp8) + (tmp9 * z_0))), (((tmp13 * ((1.0 - ((tmp12 * tmp12))))) + tmp9))))  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+        tmp14 = math.tanh((tmp11 * z_1))  # common subexpression
+        z_2 = (z_1 - _div((((((h * p.k2) * tmp14) - tmp8) + (tmp9 * z_1))), (((tmp13 * ((1.0 - ((tmp14 * tmp14))))) + tmp9))))  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+        tmp15 = math.tanh((tmp11 * z_2))  # common subexpression
+        z_3 = (z_2 - _div((((((h * p.k2) * tmp15) - tmp8) + (tmp9 * z_2))), (((tmp13 * ((1.0 - ((tmp15 * tmp15))))) + tmp9))))  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+        tmp16 = math.tanh((tmp11 * z_3))  # common subexpression
+        z_4 = (z_3 - _div((((((h * p.k2) * tmp16) - tmp8) + (tmp9 * z_3))), (((tmp13 * ((1.0 - ((tmp16 * tmp16))))) + tmp9))))  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+        s_target = ((-delta) + z_4)  # s to aim at: the backward-Euler root less the d~ the prediction misses
+        s_free = ((q1 * sigma1_next) + (sigma2_next * ((e2_bias + q2))))  # s(t0 + Ts) predicted with u = 0
+        s_gain = ((Bd_1 * sigma1_next) + (Bd_2 * sigma2_next))  # d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)
+        u_raw = _div((((-s_free) + s_target)), s_gain)  # the held command that reaches s_target under the ZOH model
+        s_pred_next = (s_free + (s_gain * u_raw))  # s(t_k+1) the ZOH model predicts with the applied u
         xt1 = ((-xh1) + y)  # innovation y - xh1
-        xh1_next = (((((Bd_1 * u_raw) + (L1 * xt1)) + (Phi_11 * xh1)) + (Phi_12 * xh2)) + (Phi_13 * xh3))  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
-        xh2_next = (((((Bd_2 * u_raw) + (L2 * xt1)) + (Phi_21 * xh1)) + (Phi_22 * xh2)) + (Phi_23 * xh3))  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
+        xh1_next = (((((Bd_1 * u_raw) + (L1 * xt1)) + (Phi_11 * xh1)) + (Phi_12 * xh2)) + tmp5)  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
+        xh2_next = (((((Bd_2 * u_raw) + (L2 * xt1)) + (Phi_21 * xh1)) + (Phi_22 * xh2)) + tmp6)  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
         xh3_next = ((L3 * xt1) + xh3)  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
-        if math.isfinite(u_raw) and math.isfinite(xh1_next) and math.isfinite(xh2_next) and math.isfinite(xh3_next):
+        if math.isfinite(u_raw) and math.isfinite(xh1_next) and math.isfinite(xh2_next) and math.isfinite(xh3_next) and math.isfinite(s_pred_next):
             out.u = u_raw
             out.u_raw = u_raw
             out.xhat1 = xh1
@@ -253,6 +288,7 @@ def step(st, p, inp, out):
             st.xh2 = xh2_next
             st.xh3 = xh3_next
             st.u_prev = u_raw
+            st.s_pred = s_pred_next
             st.gain_rho = rho
             st.gain_L1 = L1
             st.gain_L2 = L2

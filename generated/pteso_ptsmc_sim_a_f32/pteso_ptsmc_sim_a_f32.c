@@ -11,6 +11,7 @@
 #include <stdint.h>
 
 /* Constants folded at generation time. */
+static const float Ts = 0.0001f; /* sample time [s] */
 static const float rate = 10000.0f; /* sample rate 1/Ts [Hz], an integer */
 static const float Phi_11 = 0.9852019f; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
 static const float Phi_12 = 8.855009e-05f; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
@@ -34,7 +35,6 @@ static const float root_a1 = -0.00045214573f; /* real part of a complex root pai
 static const float root_b1 = 0.00033017542f; /* imaginary part of a complex root pair, times Ts */
 static const float a0 = 3206600.0f; /* plant (2), folded at generation time */
 static const float a1 = 2372.0f; /* plant (2), folded at generation time */
-static const float inv_b0 = 1.9029496e-08f; /* 1/b0, folded at generation time */
 
 const pteso_ptsmc_sim_a_f32_params pteso_ptsmc_sim_a_f32_default_params = {
     .rho0 = 55.0f,
@@ -68,6 +68,7 @@ void pteso_ptsmc_sim_a_f32_init(pteso_ptsmc_sim_a_f32_state *st, const pteso_pts
     st->gain_L1 = 0.0f;
     st->gain_L2 = 0.0f;
     st->gain_L3 = 0.0f;
+    st->s_pred = 0.0f;
     st->tick = 0u;
 }
 
@@ -86,6 +87,7 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
     const float xh3 = st->xh3;
     const float u_prev = st->u_prev;
     const uint32_t tick = st->tick;
+    const float s_pred = st->s_pred;
     int status = PTESO_PTSMC_SIM_A_F32_OK;
 
     if (!(isfinite(y) && fabsf(y) <= p->y_abs_max
@@ -117,33 +119,70 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
             L2 = Ack0_2 + Ack1_2*cpoly1 + Ack2_2*cpoly2 + Ack3_2*cpoly3; /* observer gain by Ackermann's formula */
             L3 = Ack0_3 + Ack1_3*cpoly1 + Ack2_3*cpoly2 + Ack3_3*cpoly3; /* observer gain by Ackermann's formula */
         }
-        const float e1 = -xd + y; /* position tracking error, eq. (24) */
-        const float e2 = v - xd_dot; /* velocity tracking error, eq. (24) */
-        float s; /* set by the branch below */
-        float u_raw; /* set by the branch below */
-        if (p->T2 > t) { /* phase of Gamma_2: prescribed-time transient, or constant */
-            const float tmp2 = p->T2 + p->mu2 - t; /* common subexpression */
-            const float Gamma2 = 1.0f/tmp2; /* Gamma_2(t) for t < T2, Definition 2, eq. (4) with T2, mu2 */
-            const float z1 = Gamma2*e1; /* z1 = Gamma_2*e1 (sec. 3.2) */
-            const float tmp3 = Gamma2*e2; /* common subexpression */
-            const float tmp4 = (Gamma2*Gamma2)*e1; /* common subexpression */
-            const float z2 = tmp3 + tmp4; /* z2 = z1', differentiated symbolically */
-            const float tmp5 = Gamma2*p->c2*z1; /* common subexpression */
-            s = p->c1*z1 + tmp5 + z2; /* prescribed-time sliding surface, eq. (25) */
-            u_raw = inv_b0*(a0*y + a1*v - p->c1*tmp2*z2 - p->c2*z2 - p->k1*s - p->k2*tanhf(s/p->k0) - 2.0f*tmp3 - 2.0f*tmp4 - tmp5 + xd_ddot - xh3); /* PTSMC control law, eq. (26), before command limits */
+        const float e1 = -xd + y; /* position tracking error at t_k, eq. (24) */
+        const float tmp2 = (0.083333336f)*(Ts*Ts); /* common subexpression */
+        const float e2_bias = a0*tmp2*v + a1*tmp2*xd_ddot; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
+        const float e2 = e2_bias + v - xd_dot; /* velocity tracking error at t_k, eq. (24), as the sample's mean */
+        float sigma1; /* set by the branch below */
+        float sigma2; /* set by the branch below */
+        if (p->T2 > t) { /* phase of Gamma_2 at t_k */
+            const float Gamma2 = 1.0f/(p->T2 + p->mu2 - t); /* Gamma_2(t_k) for t < T2, Definition 2, eq. (4) */
+            const float tmp3 = (Gamma2*Gamma2); /* common subexpression */
+            sigma1 = Gamma2*p->c1 + p->c2*tmp3 + tmp3; /* d s / d e1 of (25) at t_k, differentiated */
+            sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
         } else {
-            const float Gamma2 = 1.0f/p->mu2; /* Gamma_2(t) for t >= T2 (constant: Gamma_2' = Gamma_2'' = 0), Definition 2, eq. (4) with T2, mu2 */
-            const float z1 = Gamma2*e1; /* z1 = Gamma_2*e1 (sec. 3.2) */
-            const float z2 = Gamma2*e2; /* z2 = z1', differentiated symbolically */
-            s = Gamma2*p->c2*z1 + p->c1*z1 + z2; /* prescribed-time sliding surface, eq. (25) */
-            u_raw = inv_b0*(a0*y + a1*v - p->c1*p->mu2*z2 - p->c2*z2 - p->k1*s - p->k2*tanhf(s/p->k0) + xd_ddot - xh3); /* PTSMC control law, eq. (26), before command limits */
+            const float Gamma2 = 1.0f/p->mu2; /* Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4) */
+            sigma1 = (Gamma2*Gamma2)*p->c2 + Gamma2*p->c1; /* d s / d e1 of (25) at t_k, differentiated */
+            sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
         }
+        const float s = e1*sigma1 + e2*sigma2; /* sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2 */
+        const float delta = ((((float)tick) == 0.0f) ? (0.0f) : (s - s_pred)); /* prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample) */
+        float Gamma2_next; /* set by the branch below */
+        float sigma1_next; /* set by the branch below */
+        float sigma2_next; /* set by the branch below */
+        if (p->T2 > (((float)tick) + 1.0f)/rate) { /* phase of Gamma_2 at t0 + Ts */
+            Gamma2_next = 1.0f/(p->T2 + p->mu2 - (((float)tick) + 1.0f)/rate); /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */
+            const float tmp4 = (Gamma2_next*Gamma2_next); /* common subexpression */
+            sigma1_next = Gamma2_next*p->c1 + p->c2*tmp4 + tmp4; /* d s / d e1 of (25) at t0 + Ts, differentiated */
+            sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
+        } else {
+            Gamma2_next = 1.0f/p->mu2; /* Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4) */
+            sigma1_next = (Gamma2_next*Gamma2_next)*p->c2 + Gamma2_next*p->c1; /* d s / d e1 of (25) at t0 + Ts, differentiated */
+            sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
+        }
+        const float tmp5 = Phi_13*xh3; /* common subexpression */
+        const float q1 = Phi_11*y + Phi_12*v - 0.5f*(Ts*Ts)*xd_ddot - Ts*xd_dot + tmp5 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
+        const float tmp6 = Phi_23*xh3; /* common subexpression */
+        const float q2 = Phi_21*y + Phi_22*v - Ts*xd_ddot + tmp6 - xd_dot; /* error at t0 + Ts predicted with u = 0 (ZOH) */
+        const float h = Gamma2_next*Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
+        const float tmp7 = h*p->k2; /* common subexpression */
+        const float delta_in = ((delta > tmp7) ? (tmp7) : (((delta < -tmp7) ? (-tmp7) : (delta)))); /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
+        const float tmp8 = delta_in + s; /* common subexpression */
+        const float r_be = tmp8; /* right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~ */
+        const float tmp9 = h*p->k1 + 1.0f; /* common subexpression */
+        const float tmp10 = fabsf(r_be); /* common subexpression */
+        const float tmp11 = 1.0f/p->k0; /* common subexpression */
+        const float z_0 = ((r_be) > 0.0f ? 1.0f : ((r_be) < 0.0f ? -1.0f : 0.0f))*fmaxf((tmp10 - tmp7)/tmp9, tmp10/(h*(p->k1 + p->k2*tmp11) + 1.0f)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
+        const float tmp12 = tanhf(tmp11*z_0); /* common subexpression */
+        const float tmp13 = tmp11*tmp7; /* common subexpression */
+        const float z_1 = z_0 - (h*p->k2*tmp12 - tmp8 + tmp9*z_0)/(tmp13*(1.0f - (tmp12*tmp12)) + tmp9); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+        const float tmp14 = tanhf(tmp11*z_1); /* common subexpression */
+        const float z_2 = z_1 - (h*p->k2*tmp14 - tmp8 + tmp9*z_1)/(tmp13*(1.0f - (tmp14*tmp14)) + tmp9); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+        const float tmp15 = tanhf(tmp11*z_2); /* common subexpression */
+        const float z_3 = z_2 - (h*p->k2*tmp15 - tmp8 + tmp9*z_2)/(tmp13*(1.0f - (tmp15*tmp15)) + tmp9); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+        const float tmp16 = tanhf(tmp11*z_3); /* common subexpression */
+        const float z_4 = z_3 - (h*p->k2*tmp16 - tmp8 + tmp9*z_3)/(tmp13*(1.0f - (tmp16*tmp16)) + tmp9); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+        const float s_target = -delta + z_4; /* s to aim at: the backward-Euler root less the d~ the prediction misses */
+        const float s_free = q1*sigma1_next + sigma2_next*(e2_bias + q2); /* s(t0 + Ts) predicted with u = 0 */
+        const float s_gain = Bd_1*sigma1_next + Bd_2*sigma2_next; /* d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0) */
+        const float u_raw = (-s_free + s_target)/s_gain; /* the held command that reaches s_target under the ZOH model */
+        const float s_pred_next = s_free + s_gain*u_raw; /* s(t_k+1) the ZOH model predicts with the applied u */
         const float xt1 = -xh1 + y; /* innovation y - xh1 */
-        const float xh1_next = Bd_1*u_raw + L1*xt1 + Phi_11*xh1 + Phi_12*xh2 + Phi_13*xh3; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
-        const float xh2_next = Bd_2*u_raw + L2*xt1 + Phi_21*xh1 + Phi_22*xh2 + Phi_23*xh3; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
+        const float xh1_next = Bd_1*u_raw + L1*xt1 + Phi_11*xh1 + Phi_12*xh2 + tmp5; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
+        const float xh2_next = Bd_2*u_raw + L2*xt1 + Phi_21*xh1 + Phi_22*xh2 + tmp6; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
         const float xh3_next = L3*xt1 + xh3; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
 
-        if (isfinite(u_raw) && isfinite(xh1_next) && isfinite(xh2_next) && isfinite(xh3_next)) {
+        if (isfinite(u_raw) && isfinite(xh1_next) && isfinite(xh2_next) && isfinite(xh3_next) && isfinite(s_pred_next)) {
             out->u = u_raw;
             out->u_raw = u_raw;
             out->xhat1 = xh1;
@@ -156,6 +195,7 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
             st->xh2 = xh2_next;
             st->xh3 = xh3_next;
             st->u_prev = u_raw;
+            st->s_pred = s_pred_next;
             st->gain_rho = rho;
             st->gain_L1 = L1;
             st->gain_L2 = L2;

@@ -6,9 +6,10 @@
  *
  * Sample time Ts = 0.0001 s (10000.0 Hz).
  * Discretization: zoh. Velocity: measured.
- * Folded at generation time: rate, Phi_11, Phi_12, Phi_13, Phi_21, Phi_22, Phi_23, Bd_1, Bd_2, Ack0_1, Ack0_2, Ack0_3, Ack1_2, Ack1_3, Ack2_2, Ack2_3, Ack3_2, Ack3_3, root_r1, root_a1, root_b1, a0, a1, inv_b0.
+ * Folded at generation time: Ts, rate, Phi_11, Phi_12, Phi_13, Phi_21, Phi_22, Phi_23, Bd_1, Bd_2, Ack0_1, Ack0_2, Ack0_3, Ack1_2, Ack1_3, Ack2_2, Ack2_3, Ack3_2, Ack3_3, root_r1, root_a1, root_b1, a0, a1.
  * The zoh observer's pole pattern (l1, l2, l3) and the plant model are folded in; rho0, mu1 and T1 stay tunable.
  * The observer gains L(rho) are cached in the state (gain_*): recomputed only when rho changes (t < T1, or a retuned rho0 or mu1).
+ * Controller: implicit (the sampled-data law: backward Euler of (28), 4 Newton steps, ZOH prediction of the errors); see docs/sampled.md.
  *
  * Units: position um, velocity um/s, disturbance um/s^2 (d = Delta/m), command V at the
  * amplifier input, time s.
@@ -51,6 +52,7 @@ typedef struct {
     float gain_L1; /* [-] cached observer gain L1(gain_rho) */
     float gain_L2; /* [1/s] cached observer gain L2(gain_rho) */
     float gain_L3; /* [1/s^2] cached observer gain L3(gain_rho) */
+    float s_pred; /* [um/s^2 (scaled)] s the last sample predicted for this sample (its error emulates d~ in (28)) */
 } pteso_ptsmc_sim_a_f32_state;
 
 /* Run-time parameters: may be retuned between steps without regenerating. */
