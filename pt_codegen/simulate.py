@@ -10,7 +10,7 @@ import numpy as np
 import sympy as sp
 
 from . import metrics, scenario
-from .backends.casadi import evaluate_body, to_casadi
+from .casadi_backend import evaluate_body, to_casadi
 from .design import Design
 from .ir import LetBuilder
 from .plant import plant_rhs
@@ -74,7 +74,7 @@ def simulate_sampled(design: Design, x0: tuple[float, float] | None = None, back
     true = {k: design.param(k) for k in ("a0", "a1", "b0")} | (plant or {})
     da0, da1, db0 = (true[k] - design.param(k) for k in ("a0", "a1", "b0"))
     measured = "v" in stepper.inputs
-    held = stepper.state().get("u_prev", 0.0) if design.delay else 0.0  # the command applied first
+    held = stepper.state().get("u_prev", 0.0) if design.delay else 0.0
     h = ts / substeps
     rec = np.zeros((n, 7))
     x1, x2 = float(x0[0]), float(x0[1])
