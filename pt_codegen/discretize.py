@@ -16,6 +16,8 @@ and extra header notes; statements nothing reads are dropped before CSE.
 """
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import sympy as sp
 
 from .design import COMMON_SPECS, INPUT_LIMITS, Design
@@ -100,10 +102,12 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
     if method == "zoh":
         # The gains need only t: computed first, so the calls to exp and cos come before the
         # controller's values exist (fewer values to keep across the calls).
-        rho = scheme.observer_gain(lb, P, t)
-        zoh_update, zoh_consts, zoh_model = _zoh_observer(lb, design, scheme, P, rho)
+        gain = scheme.observer_gain(lb, P, t)
+        rho = getattr(scheme, "zoh_gain_scale", lambda g: g)(gain)  # what multiplies the roots
+        zoh_update, zoh_consts, zoh_model = _zoh_observer(lb, design, scheme, P, rho, gain)
         constants += zoh_consts
-    u_raw = scheme.controller(lb, P, t, y, x2, xh[2], xd, xd_dot, xd_ddot)
+    ctrl = {"implicit": True} if design.controller == "implicit" else {}  # the sampled-data law, where the scheme has one
+    u_raw = scheme.controller(lb, P, t, y, x2, xh[2], xd, xd_dot, xd_ddot, **ctrl)
     if design.limits:
         # A clamp by comparisons (no call to fmin/fmax); a NaN u_raw stays NaN, so the finiteness
         # check of u rejects it instead of passing u_min on.
@@ -209,7 +213,8 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
         "Folded at generation time: " + ", ".join(str(c.symbol) for c in constants) + ".",
     ]
     if method == "zoh":
-        notes.append("The zoh observer's pole pattern (l1, l2, l3) and the plant model are folded in; rho0, mu1 and T1 stay tunable.")
+        notes.append(getattr(scheme, "ZOH_NOTE", "The zoh observer's pole pattern (l1, l2, l3) and the plant model are folded in; "
+                                                 "rho0, mu1 and T1 stay tunable."))
         notes.append("The observer gains L(rho) are cached in the state (gain_*): recomputed only when rho changes (t < T1, or a retuned rho0 or mu1).")
     notes += scheme.header_notes(design)
     return StepProgram(
@@ -251,11 +256,12 @@ def exact_rate(ts: float) -> int | None:
     return None
 
 
-def _zoh_observer(lb: LetBuilder, design: Design, scheme, P, rho):
+def _zoh_observer(lb: LetBuilder, design: Design, scheme, P, rho, gain=None):
     """The ZOH observer: lets its gains L(rho) now; returns ``update(xh, y, u)``, which lets the
     next estimate, the constants it uses, and ``model(xh, u)``, the model-only prediction
-    Phi*xh + Bd*u (no measurement, so no gain) as expressions."""
-    poly = [float(c.subs({P.l1: design.param("l1"), P.l2: design.param("l2"), P.l3: design.param("l3")}))
+    Phi*xh + Bd*u (no measurement, so no gain) as expressions.  A scheme with ``zoh_update``
+    (a nonlinear phase) lets its own update from the linear one and Phi, Bd, Gamma."""
+    poly = [float(c.xreplace({s: design.param(k) for k, s in vars(P).items()}))
             for c in scheme.observer_polynomial(P)]
     data = zoh_data(design.param("a0"), design.param("a1"), design.param("b0"), design.Ts, poly)
     consts: list[Constant] = []
@@ -293,13 +299,22 @@ def _zoh_observer(lb: LetBuilder, design: Design, scheme, P, rho):
     gains = lb.branch(sp.Eq(rho, _sym("gain_rho")), cached, fresh, names,
                       "L depends on rho alone: reuse the cached gains while rho is unchanged")
 
-    def update(xh, y, u) -> list[sp.Symbol]:
-        xt1 = lb.let("xt1", y - xh[0], "innovation y - xh1")
+    def linear(arm: LetBuilder, xh, y, u) -> list[sp.Symbol]:
+        xt1 = arm.let("xt1", y - xh[0], "innovation y - xh1")
         return [
-            lb.let(f"{n}_next", sum(phi[i][j] * xh[j] for j in range(3)) + bd[i] * u + gains[i] * xt1,
-                   "ZOH observer: Phi*xh + Bd*u + L*(y - xh1)")
+            arm.let(f"{n}_next", sum(phi[i][j] * xh[j] for j in range(3)) + bd[i] * u + gains[i] * xt1,
+                    "ZOH observer: Phi*xh + Bd*u + L*(y - xh1)")
             for i, n in enumerate(scheme.STATE)
         ]
+
+    nonlinear = hasattr(scheme, "zoh_update")
+    gam = [[const(f"Gam_{i + 1}{j + 1}", data.gam[i][j], "Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts)")
+            for j in range(3)] for i in range(3)] if nonlinear else None
+
+    def update(xh, y, u) -> list[sp.Symbol]:
+        if not nonlinear:
+            return linear(lb, xh, y, u)
+        return scheme.zoh_update(lb, P, gain, xh, y, u, SimpleNamespace(phi=phi, bd=bd, gam=gam, ack=ack, linear=linear))
 
     def model(xh, u) -> list[sp.Expr]:
         return [sum(phi[i][j] * xh[j] for j in range(3)) + bd[i] * u for i in range(3)]

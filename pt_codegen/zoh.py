@@ -11,7 +11,9 @@ gain is linear in the desired polynomial's coefficients c1..c3,
 
     L = Phi^3 w + c1*Phi^2 w + c2*Phi w + c3*w,   w = O^-1 e3,  O = [C; C Phi; C Phi^2],
 
-so only c1..c3 (exponentials and a cosine of rho_k) are computed on line.  All matrices are
+so only c1..c3 (exponentials and a cosine of rho_k) are computed on line.  ``Gamma`` =
+int_0^Ts expm(A_e*tau) d tau maps a correction input held over the sample to the state at its
+end (the SPTESO's implicit finite-time phase, :mod:`.schemes.spteso_zoh`, uses it).  All matrices are
 computed with mpmath at 40 digits and rounded once to double, so the printed constants do not
 depend on the linear-algebra library's version.
 """
@@ -30,6 +32,7 @@ class ZohObserverData:
     phi: list[list[float]]  # 3x3
     bd: list[float]  # 3
     ack: list[list[float]]  # 4 vectors of 3: Phi^3 w, Phi^2 w, Phi w, w
+    gam: list[list[float]]  # 3x3: Gamma = int_0^Ts expm(A_e*tau) d tau (a correction input held over Ts)
     real_roots: list[float]  # r_i * Ts for real roots
     complex_roots: list[tuple[float, float]]  # (alpha*Ts, beta*Ts) for each pair alpha +- i beta
 
@@ -41,6 +44,12 @@ def zoh_data(a0: float, a1: float, b0: float, ts: float, poly: list[float]) -> Z
         M = mpmath.expm(A * ts)
         phi = mpmath.matrix([[M[i, j] for j in range(3)] for i in range(3)])
         bd = [M[i, 3] for i in range(3)]
+        G = mpmath.matrix(6, 6)  # expm([[A_e, I], [0, 0]]*Ts) holds int_0^Ts expm(A_e*tau) d tau top right
+        for i in range(3):
+            for j in range(3):
+                G[i, j] = A[i, j]
+            G[i, i + 3] = 1
+        gam = mpmath.expm(G * ts)
         C = mpmath.matrix([[1, 0, 0]])
         O = mpmath.matrix(3, 3)
         row = C
@@ -72,6 +81,7 @@ def zoh_data(a0: float, a1: float, b0: float, ts: float, poly: list[float]) -> Z
             phi=[[float(phi[i, j]) for j in range(3)] for i in range(3)],
             bd=[float(x) for x in bd],
             ack=ack,
+            gam=[[float(gam[i, j + 3]) for j in range(3)] for i in range(3)],
             real_roots=sorted(real),
             complex_roots=sorted(cplx),
         )

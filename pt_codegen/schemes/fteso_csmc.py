@@ -17,6 +17,9 @@ v = measured velocity or v = xh2 where velocity is estimated.  Controller (43)::
 No gain depends on time, so the step has no sample counter.  At zero, [0]^alpha = 0
 (pow(0, alpha) = 0 for alpha > 0, sign(0) = 0).
 
+Controller: ``implicit`` (default) takes the reaching law -k5*s_c - k6*sign(s_c) at the end of
+the sample, sign as a projection (:mod:`.projection`); ``explicit`` is (43) at t_k.
+
 Discretization: euler or rk4 (no zoh: the observer is nonlinear in xh).  The preset takes rk4:
 in closed loop at 10 kHz (Table 1 gains, nominal plant, 5 Hz sine) its max |d - d_hat| after
 t_obs was 2.9e5 against 3.4e5 for Euler, the continuous design's being 2.4e5.
@@ -35,6 +38,7 @@ from ..ir import Field, LetBuilder
 from ..sigpow import sig
 from .common import ESO_STATE, ESO_STATE_INIT, ESO_STATE_UNITS, symbols_for
 from ..spec import ParamSpec, any_real, positive
+from . import projection
 
 NAME = "fteso_csmc"
 TITLE = "FTESO-based CSMC (baseline, eqs. (42)-(43)): finite-time ESO + conventional sliding-mode control"
@@ -63,8 +67,9 @@ SPECS: list[ParamSpec] = [
 #: zoh is not offered: the observer is nonlinear in xh ([xt1]^alpha).
 DISCRETIZATIONS = ("euler", "rk4")
 
-#: Samplings of the control law this scheme supports (first: the default), see design.CONTROLLERS.
-CONTROLLERS = ("explicit",)
+#: Samplings of the control law this scheme supports (first: the default), see design.CONTROLLERS:
+#: implicit takes the reaching law at the sample's end, sign as a projection (:mod:`.projection`).
+CONTROLLERS = ("implicit", "explicit")
 
 #: Computation delays (samples, as design-file strings) this scheme supports.
 DELAYS = ("0",)
@@ -147,10 +152,13 @@ def control_law(P: SimpleNamespace, x1, x2, dhat, xd_ddot, e2, s) -> sp.Expr:
     )
 
 
-def controller(lb: LetBuilder, P: SimpleNamespace, t, y, x2, dhat, xd, xd_dot, xd_ddot) -> sp.Symbol:
-    """Named statements from e1 to the unlimited command u_raw; returns u_raw."""
+def controller(lb: LetBuilder, P: SimpleNamespace, t, y, x2, dhat, xd, xd_dot, xd_ddot, implicit: bool = False) -> sp.Symbol:
+    """Named statements from e1 to the unlimited command u_raw; returns u_raw.  ``implicit``:
+    the reaching law at the sample's end, sign as a projection (:mod:`.projection`)."""
     e1 = lb.let("e1", y - xd, "position tracking error x1 - xd")
     e2 = lb.let("e2", x2 - xd_dot, "velocity tracking error x2 - xd'")
     s = lb.let("s", sliding_variable(P, e1, e2), "s_c = e2 + cc*e1, below (43)")
-    return lb.let("u_raw", control_law(P, y, x2, dhat, xd_ddot, e2, s),
-                  "CSMC control law, eq. (43), before command limits")
+    law = lambda s_r: control_law(P, y, x2, dhat, xd_ddot, e2, s_r)  # noqa: E731
+    if implicit:
+        return projection.implicit_law(lb, law, s, sliding_variable(P, e1, e2), e2, P.b0, "CSMC (43)")
+    return lb.let("u_raw", law(s), "CSMC control law, eq. (43), before command limits")

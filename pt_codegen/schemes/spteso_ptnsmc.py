@@ -34,16 +34,22 @@ At zero
     [0]^alpha = pow(0, alpha)*sign(0) = 0 for every alpha >= 0 (pow(0, 0) = 1 in C99 and in
     Python's math.pow, and sign(0) = 0); alpha3 = 0 makes the last term zeta3*sign(xt1).
 Discretization
-    euler or rk4 (no zoh: for t >= T1 the observer is nonlinear in xh).  The presets take rk4:
-    on the linear phase-1 error dynamics its stability region reaches theta ~ 18 (section 4.1
-    phi, Ts = 1e-4; ~32 for Table 1) against ~10.5 (~23) for Euler, so it follows theta(t)
-    closer to T1.  Neither reaches T1: with the paper's gains at 10 kHz the sampled SPTESO
-    diverges in the last samples before T1, where theta(t_k) passes that limit
-    (tests/test_baselines.py measures it); a smaller theta_max is the user's remedy, not the
-    presets' (they keep the paper's function on the grid).
+    zoh (the presets' choice): the PTESO's exact zero-order-hold observer for t < T1, poles at
+    exp(theta_k*r_i*Ts) (r_i the roots of s^3 + phi1 s^2 + phi2 s + phi3), and from T1 on the
+    exact ZOH model with the finite-time correction held at its implicit value, sign(xt1) as a
+    projection (:mod:`.spteso_zoh`): bounded at 10 kHz with the paper's gains.  euler and rk4
+    are the paper's equations stepped explicitly: on the linear phase-1 error dynamics RK4's
+    stability region reaches theta ~ 18 (section 4.1 phi, Ts = 1e-4; ~32 for Table 1), Euler's
+    ~10.5 (~23), so both diverge in the last samples before T1, where theta(t_k) passes that
+    limit (tests/test_baselines.py measures it); after T1 the explicit sign term moves d_hat by
+    zeta3*Ts per sample.
+Controller (``design.controller``)
+    implicit (default): (40) with its reaching law -k3*Theta*s_p - k4*sign(s_p) taken at the
+    end of the sample and sign as a projection (:mod:`.projection`); explicit: (40) at t_k.
 """
 from __future__ import annotations
 
+import sys
 from types import SimpleNamespace
 
 import sympy as sp
@@ -54,6 +60,7 @@ from .common import (ESO_STATE, ESO_STATE_INIT, ESO_STATE_UNITS, prescribed_hori
                      prescribed_metric_times, symbols_for, t1_before_t2)
 from ..spec import ParamSpec, any_real, positive
 from ..timevarying import inverse_time, switch
+from . import projection, spteso_zoh
 
 NAME = "spteso_ptnsmc"
 TITLE = "SPTESO-based PTNSMC (baseline, eqs. (38)-(41)): switching prescribed-time ESO + prescribed-time nonsingular sliding-mode control"
@@ -89,11 +96,15 @@ SPECS: list[ParamSpec] = [
     _cap("controller", "Theta_max", "cap of Theta(t) = T2/(T2 - t) near T2 (>= 1; 2*T2/Ts never binds on the grid)"),
 ]
 
-#: zoh is not offered: for t >= T1 the observer is nonlinear in xh ([xt1]^alpha).
-DISCRETIZATIONS = ("euler", "rk4")
+#: zoh: exact ZOH before T1, implicit finite-time phase after (:mod:`.spteso_zoh`).
+DISCRETIZATIONS = ("euler", "rk4", "zoh")
 
 #: Samplings of the control law this scheme supports (first: the default), see design.CONTROLLERS.
-CONTROLLERS = ("explicit",)
+CONTROLLERS = ("implicit", "explicit")
+
+#: Header note of the zoh observer (what is folded).
+ZOH_NOTE = ("The zoh observer's pole pattern (phi1, phi2, phi3), the exponents and the plant model are folded in; "
+            "T1, theta_max and zeta1..zeta3 stay tunable.")
 
 #: Computation delays (samples, as design-file strings) this scheme supports.
 DELAYS = ("0",)
@@ -124,7 +135,9 @@ def symbols() -> SimpleNamespace:
     return symbols_for(SPECS)
 
 
-cross_checks = t1_before_t2
+def cross_checks(values: dict) -> list[tuple[str, str]]:
+    """T1 < T2, and the exponents zoh needs."""
+    return t1_before_t2(values) + spteso_zoh.check_exponents(values)
 
 
 horizon = prescribed_horizon
@@ -154,6 +167,21 @@ def observer_gain(lb: LetBuilder, P: SimpleNamespace, t: sp.Expr, tag: str = "")
     lam = lb.let(f"Lambda{tag}", switch(t, P.T1), "Lambda(t), eq. (39): 1 before T1, 0 from T1 on")
     theta = lb.let(f"theta{tag}", inverse_time(t, P.T1, P.theta_max), "theta(t), eq. (39), capped at theta_max")
     return lam, theta
+
+
+def zoh_gain_scale(gain) -> sp.Symbol:
+    """What multiplies the roots of s^3 + phi1 s^2 + phi2 s + phi3 in the linear phase: theta."""
+    return gain[1]
+
+
+def observer_polynomial(P: SimpleNamespace) -> list[sp.Expr]:
+    """[1, phi1, phi2, phi3]: (38) for t < T1 has the poles theta(t) times its roots."""
+    return [sp.Integer(1), P.phi1, P.phi2, P.phi3]
+
+
+def zoh_update(lb: LetBuilder, P: SimpleNamespace, gain, xh, y, u, z) -> list[sp.Symbol]:
+    """The zoh observer update (see :mod:`.spteso_zoh`)."""
+    return spteso_zoh.update(lb, sys.modules[__name__], P, gain, xh, y, u, z)
 
 
 def observer_rhs(P: SimpleNamespace, xh: list[sp.Expr], y, v, u, gain) -> list[sp.Expr]:
@@ -189,8 +217,9 @@ def control_law(P: SimpleNamespace, x1, x2, dhat, xd_ddot, e1, e2, s, Theta, dTh
     )
 
 
-def controller(lb: LetBuilder, P: SimpleNamespace, t, y, x2, dhat, xd, xd_dot, xd_ddot) -> sp.Symbol:
-    """Named statements from Theta to the unlimited command u_raw; returns u_raw."""
+def controller(lb: LetBuilder, P: SimpleNamespace, t, y, x2, dhat, xd, xd_dot, xd_ddot, implicit: bool = False) -> sp.Symbol:
+    """Named statements from Theta to the unlimited command u_raw; returns u_raw.  ``implicit``:
+    the reaching law at the sample's end, sign as a projection (:mod:`.projection`)."""
     tt = sp.Symbol("tau", real=True)
     Thf = inverse_time(tt, P.T2, P.Theta_max)
     Th = lb.let("Theta", Thf.subs(tt, t), "Theta(t), eq. (41), capped at Theta_max")
@@ -198,5 +227,7 @@ def controller(lb: LetBuilder, P: SimpleNamespace, t, y, x2, dhat, xd, xd_dot, x
     e1 = lb.let("e1", y - xd, "position tracking error x1 - xd")
     e2 = lb.let("e2", x2 - xd_dot, "velocity tracking error x2 - xd'")
     s = lb.let("s", sliding_variable(P, e1, e2, Th), "s_p = e2 + cp*Theta*e1, below (40)")
-    return lb.let("u_raw", control_law(P, y, x2, dhat, xd_ddot, e1, e2, s, Th, dTh),
-                  "PTNSMC control law, eq. (40), before command limits")
+    law = lambda s_r: control_law(P, y, x2, dhat, xd_ddot, e1, e2, s_r, Th, dTh)  # noqa: E731
+    if implicit:
+        return projection.implicit_law(lb, law, s, sliding_variable(P, e1, e2, Th), e2, P.b0, "PTNSMC (40)")
+    return lb.let("u_raw", law(s), "PTNSMC control law, eq. (40), before command limits")
