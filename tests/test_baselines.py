@@ -56,10 +56,17 @@ def _inputs(y: float, v: float | None = 0.0) -> dict[str, float]:
 
 @pytest.mark.parametrize("scheme,preset", BASELINE_PRESETS)
 def test_presets_load_and_refuse_zoh(scheme: str, preset: str) -> None:
-    """Every baseline preset validates; zoh (which needs an observer linear in xh) is refused
-    with a message naming the key and the allowed values, at the design and at build_step."""
+    """Every baseline preset validates.  The FTESO (nonlinear in xh at all times) refuses zoh
+    with a message naming the key and the allowed values, at the design and at build_step; the
+    SPTESO's presets take zoh, and zoh refuses exponents other than Levant's (2/3, 1/3, 0)."""
     d = load_design(scheme, preset)
     assert d.discretization in get_scheme(scheme).DISCRETIZATIONS
+    if scheme == "spteso_ptnsmc":
+        assert d.discretization == "zoh" and d.controller == "implicit"
+        with pytest.raises(DesignError, match=r"observer.alpha1.*must be 2/3 with design.discretization = 'zoh'"):
+            d.with_values(observer__alpha1=0.6)
+        assert d.with_values(observer__alpha1=0.6, design__discretization="rk4").param("alpha1") == 0.6
+        return
     with pytest.raises(DesignError, match=r"design.discretization.*allowed: euler, rk4"):
         d.with_values(design__discretization="zoh")
     with pytest.raises(ValueError, match="does not support discretization 'zoh'"):
@@ -189,7 +196,7 @@ def test_rk4_end_stage_rounding_below_T_is_capped(tmp_path: Path) -> None:
     results = {}
     for label, (T1, cap, tick) in cases.items():
         d = load_design("spteso_ptnsmc", "sim-a").with_values(
-            observer__T1=T1, observer__theta_max=cap, design__name=f"spteso_{label}")
+            observer__T1=T1, observer__theta_max=cap, design__name=f"spteso_{label}", design__discretization="rk4")
         c, py = _steppers(d, tmp_path / label)
         nxt = []
         for s in (c, py):
@@ -382,7 +389,7 @@ def test_sampled_spteso_sim_a_diverges_where_rk4_loses_stability() -> None:
     (theta* ~ 18, i.e. until t = T1*(1 - 1/theta*)), and has diverged (|d - d_hat| > 1e9) by
     T1: the last few samples before T1 alone break it.  Bounded means below 2e6, the size of
     the initial estimation error |d(0) - d_hat(0)| + max |d|."""
-    d = load_design("spteso_ptnsmc", "sim-a")
+    d = load_design("spteso_ptnsmc", "sim-a").with_values(design__discretization="rk4", design__controller="explicit")
     theta_star = _rk4_stability_limit(d)
     t_star = d.param("T1") * (1 - 1 / theta_star)
     r = simulate_sampled(d, t_end=0.02)

@@ -42,7 +42,7 @@ from ..ir import LetBuilder
 #: The exponents the implicit finite-time phase needs (alpha1, alpha2, alpha3).
 HOMOGENEOUS = {"alpha1": sp.Rational(2, 3), "alpha2": sp.Rational(1, 3), "alpha3": sp.Integer(0)}
 
-#: Fixed Newton steps on the cubic (measured: relative error below 4e-16 from every start the
+#: Fixed Newton steps on the cubic (measured: relative error below 2e-15, a few ulp, from every start the
 #: bounds give, tests/test_spteso_zoh.py).
 NEWTON_ITERATIONS = 6
 

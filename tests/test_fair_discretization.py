@@ -1,0 +1,203 @@
+"""The baselines discretized as carefully as the proposed scheme: the SPTESO's zoh observer
+(exact ZOH before T1, implicit finite-time phase after) and the implicit (projection) reaching
+laws of PTNSMC (40) and CSMC (43).
+
+Each test names the defect it would catch."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import mpmath
+import numpy as np
+import pytest
+import sympy as sp
+
+from pt_codegen.design import load_design
+from pt_codegen.generate import generate
+from pt_codegen.ir import LetBuilder
+from pt_codegen.schemes import fteso_csmc, projection, spteso_ptnsmc, spteso_zoh
+from pt_codegen.simulate import simulate_sampled
+from pt_codegen.steppers import CStepper, PyStepper
+from pt_codegen.zoh import zoh_data
+
+from pt_codegen.conditions.baseline_smc import inline
+
+
+def _sym(n: str) -> sp.Symbol:
+    return sp.Symbol(n, real=True)
+
+
+SIGNALS = [_sym(n) for n in ("y", "x2", "dhat", "xd", "xd_dot", "xd_ddot")]
+
+
+def _law(scheme, implicit: bool) -> dict[str, sp.Expr]:
+    lb = LetBuilder()
+    scheme.controller(lb, scheme.symbols(), _sym("t"), *SIGNALS, implicit=implicit)
+    return inline(lb.body)
+
+
+@pytest.mark.parametrize("scheme", [spteso_ptnsmc, fteso_csmc])
+def test_implicit_statements_equal_the_projection_law(scheme) -> None:
+    """The inlined statements of the implicit law equal the law stated here by hand: the explicit
+    law with sign(s) -> sigma = clamp(s/(Ts*b), -1, 1) and the linear term's s -> s+ =
+    (s - Ts*b*sigma)/(1 + Ts*a) (PTNSMC: a = k3*Theta, b = k4; CSMC: a = k5, b = k6).  Catches a
+    wrong coefficient, a wrong threshold or a term left explicit."""
+    P = scheme.symbols()
+    ts = projection.TS
+    ex, im = _law(scheme, False), _law(scheme, True)
+    s = ex["s"]
+    if scheme is spteso_ptnsmc:
+        a, b = P.k3 * ex["Theta"], P.k4
+    else:
+        a, b = P.k5, P.k6
+    sigma = sp.Max(-1, sp.Min(1, s / (ts * b)))
+    splus = (s - ts * b * sigma) / (1 + ts * a)
+    want = ex["u_raw"].xreplace({sp.sign(s): sigma}) - (a * (splus - s)) / P.b0
+    diff = sp.simplify(im["u_raw"] - want)
+    assert diff == 0, diff
+    assert sp.simplify(im["s_next"] - splus) == 0
+
+
+def test_reaching_law_must_be_linear() -> None:
+    """A law whose reaching term is not linear in s and sign(s) is refused (the closed form
+    would not be the backward-Euler solution)."""
+    s, e2, b0 = _sym("s"), _sym("e2"), _sym("b0")
+    with pytest.raises(ValueError, match="not linear"):
+        projection.reaching_law(lambda r: (-r**2 - sp.sign(r)) / b0, e2 + s, e2, b0)
+
+
+@pytest.mark.parametrize("a,b", [(20.0, 1e6), (20.0 * 1000, 2e6), (100.0, 2e6)])
+def test_projection_solves_the_backward_euler_inclusion(a: float, b: float) -> None:
+    """For s over 24 decades, s+ = s + Ts*(-a*s+ - b*sigma) with sigma in Sign(s+) (sigma =
+    sign(s+) when s+ != 0, |sigma| <= 1 when s+ = 0), from the derived closed form."""
+    ts = 1e-4
+    S = sp.Symbol("s_", real=True)
+    splus, sigma0 = projection.step_solution(sp.Float(a), sp.Float(b), S, sp.Float(ts))
+    f_sig = sp.lambdify(S, sp.Max(-1, sp.Min(1, sigma0)))
+    f_sp = sp.lambdify((S, projection._SIGMA), splus)
+    for mag in np.logspace(-12, 12, 97):
+        for s in (mag, -mag):
+            sig = f_sig(s)
+            sp_ = f_sp(s, sig)
+            assert sp_ == pytest.approx(s + ts * (-a * sp_ - b * sig), rel=1e-12, abs=1e-12 * abs(s))
+            if abs(sp_) > 1e-12 * abs(s):
+                assert sig == math.copysign(1.0, sp_)
+            else:
+                assert abs(sig) <= 1.0
+
+
+# --- the SPTESO's zoh observer --------------------------------------------------------------
+
+def _zoh(design):
+    return zoh_data(design.param("a0"), design.param("a1"), design.param("b0"), design.Ts,
+                    [1.0, design.param("phi1"), design.param("phi2"), design.param("phi3")])
+
+
+@pytest.mark.parametrize("preset", ["sim-a", "exp"])
+def test_equivalent_regime_is_deadbeat(preset: str) -> None:
+    """While w = 0 (the sign term at its equivalent value) the error map is Phi*(I - k*C) with k
+    the set-valued column of D, normalised to k1 = 1: its spectral radius is ~1e-5 (deadbeat).
+    Gamma's own column (the correction held over the sample, the first attempt) gives 3.5: the
+    period-2 chattering this direction removes."""
+    d = load_design("spteso_ptnsmc", preset)
+    z = _zoh(d)
+    phi, gam, ack = np.array(z.phi), np.array(z.gam), np.array(z.ack)
+    C = np.array([1.0, 0.0, 0.0])
+    rad = lambda k: max(abs(np.linalg.eigvals(phi @ (np.eye(3) - np.outer(k / k[0], C))))) # noqa: E731
+    assert rad(ack[1]) < 1e-3
+    assert rad(gam[:, 2]) > 1.5
+
+
+def _cubic_root(c1: float, c2: float, r: float) -> float:
+    with mpmath.workdps(50):
+        roots = mpmath.polyroots([1, c1, c2, -r], maxsteps=200, extraprec=200)
+        return float(max(mpmath.re(x) for x in roots if abs(mpmath.im(x)) < 1e-30))
+
+
+@pytest.mark.parametrize("preset", ["sim-a", "sim-b", "exp"])
+def test_newton_on_the_cubic_is_accurate(preset: str) -> None:
+    """The fixed Newton steps of the generated statements (lambdified from the same expressions)
+    reach the cubic's positive root to 2e-15 relative (a few ulp), for |R| - c over 1e-15..1e3 um, with the
+    preset's coefficients.  Fewer steps (planted: 2) miss it."""
+    d = load_design("spteso_ptnsmc", preset)
+    z = _zoh(d)
+    c1, c2 = z.gam[0][0] * d.param("zeta1"), z.gam[0][1] * d.param("zeta2")
+    q = sp.Symbol("q", positive=True)
+    r = sp.Symbol("r", positive=True)
+    cubic = q**3 + c1 * q**2 + c2 * q
+
+    def newton(n: int):
+        x = sp.Min(r ** sp.Rational(1, 3), sp.sqrt(r / c1), r / c2)
+        for _ in range(n):
+            x = x - (cubic.subs(q, x) - r) / sp.diff(cubic, q).subs(q, x)
+        return sp.lambdify(r, x)
+
+    full, short = newton(spteso_zoh.NEWTON_ITERATIONS), newton(2)
+    worst_full = worst_short = 0.0
+    for rv in np.logspace(-15, 3, 73):
+        want = _cubic_root(c1, c2, float(rv))
+        worst_full = max(worst_full, abs(full(rv) - want) / want)
+        worst_short = max(worst_short, abs(short(rv) - want) / want)
+    print(f"\nworst relative error: {spteso_zoh.NEWTON_ITERATIONS} steps {worst_full:.3g}, 2 steps {worst_short:.3g}")
+    assert worst_full < 2e-15
+    assert worst_short > 1e-6
+
+
+@pytest.mark.parametrize("preset", ["sim-a", "exp"])
+def test_generated_finite_time_step_solves_the_inclusion(preset: str, tmp_path: Path) -> None:
+    """After T1, the generated C and Python steps' next state, mapped back through the exact ZOH
+    model (xc = Phi^-1 (next - Bd*u)), is xh + D*K(w) with w = y - xc1 solving the inclusion
+    w + D11*zeta1*[w]^(2/3) + D12*zeta2*[w]^(1/3) + c*Sign(w) in R (c = D13*zeta3): w = 0 with
+    |sigma| <= 1 for small R, sign(w) = sign(R) otherwise.  C and Python agree exactly."""
+    d = load_design("spteso_ptnsmc", preset)
+    gen = generate(d, tmp_path)
+    z = _zoh(d)
+    phi, bd, gam, ack = np.array(z.phi), np.array(z.bd), np.array(z.gam), np.array(z.ack)
+    k = ack[1]
+    D = np.column_stack([gam[:, 0], gam[:, 1], gam[2, 2] * k / k[2]])
+    zeta = np.array([d.param("zeta1"), d.param("zeta2"), d.param("zeta3")])
+    c = D[0, 2] * zeta[2]
+    tick = round(max(d.param("T1"), d.param("T2")) / d.Ts) + 1
+    for R in (0.3 * c, -0.9 * c, 2 * c, -50.0 * c, 1e-3, -2.0, 30.0):
+        outs = []
+        for st in (CStepper(gen), PyStepper(gen)):
+            st.reset()
+            xh = np.array([10.0 - R, 1.0, 2e5])
+            st.set_state({"tick": tick, "xh1": xh[0], "xh2": xh[1], "xh3": xh[2]})
+            inp = {"y": 10.0, "xd": 10.0, "xd_dot": 0.0, "xd_ddot": 0.0}
+            if d.velocity == "measured":
+                inp["v"] = 0.0
+            status, out = st.step(inp)
+            assert status == 0
+            nxt = np.array([st.state()[n] for n in ("xh1", "xh2", "xh3")])
+            outs.append(nxt)
+        assert np.array_equal(outs[0], outs[1])
+        xc = np.linalg.solve(phi, outs[0] - bd * out["u"])
+        g = np.linalg.lstsq(D, xc - xh, rcond=None)[0]  # K(w) = D^-1 (xc - xh)
+        w = 10.0 - xc[0]
+        sig = g[2] / zeta[2]
+        sgn = lambda x: math.copysign(abs(x) ** (1 / 3), x)  # noqa: E731
+        assert g[0] == pytest.approx(zeta[0] * sgn(w) ** 2 * math.copysign(1, w) if w else 0.0, rel=1e-6, abs=1e-9 * zeta[0])
+        assert g[1] == pytest.approx(zeta[1] * sgn(w), rel=1e-6, abs=1e-9 * zeta[1])
+        if abs(R) <= c:
+            assert abs(w) < 1e-9 * max(abs(R), 1e-12) + 1e-15 and sig == pytest.approx(R / c, rel=1e-6)
+        else:
+            assert math.copysign(1, w) == math.copysign(1, R) and sig == pytest.approx(math.copysign(1, R), rel=1e-9)
+        lhs = w + D[0, 0] * g[0] + D[0, 1] * g[1] + c * sig
+        assert lhs == pytest.approx(R, rel=1e-9, abs=1e-12)
+
+
+@pytest.mark.parametrize("preset", ["sim-a", "sim-b", "exp"])
+def test_sampled_spteso_stays_bounded_at_10khz(preset: str) -> None:
+    """With the paper's gains at 10 kHz the zoh SPTESO (implicit PTNSMC) stays bounded in closed
+    loop from both initial states: finite everywhere, max |d - d_hat| after T1 below 1e5 (the
+    rk4 design reaches 1e17: test_baselines.test_sampled_spteso_sim_a_diverges_where_rk4_loses_stability)."""
+    d = load_design("spteso_ptnsmc", preset)
+    x0s = [(5.0, 0.0), (20.0, 0.0)] if preset != "exp" else [(0.0, 0.0)]
+    for x0 in x0s:
+        r = simulate_sampled(d, x0)
+        assert all(np.all(np.isfinite(v)) for v in (r.x1, r.u, r.dhat))
+        assert r.metrics["max_abs_dtilde_after_T1"] < 1e5, (x0, r.metrics)
+        print(f"\n{d.name} x0={x0}: max|d-dhat| after T1 {r.metrics['max_abs_dtilde_after_T1']:.3g}, "
+              f"max|e1| after T2 {r.metrics['max_abs_e1_after_T2']:.3g}")
