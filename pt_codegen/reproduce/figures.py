@@ -70,101 +70,156 @@ def stage_loops(params: StageParams, path: Path) -> Path:
     return _save(fig, path)
 
 
+def _mark_times(axes, times: dict[str, float]) -> None:
+    """Vertical lines at T1 (dotted) and T2 (dashed), labelled at the top of each axis."""
+    for a in axes:
+        for name, t in times.items():
+            if t is None or not np.isfinite(t):
+                continue
+            a.axvline(t, color="k", lw=0.7, ls=":" if name == "T1" else "--")
+            a.annotate(name, (t, 1.0), xycoords=("data", "axes fraction"), xytext=(2, -10), textcoords="offset points", fontsize=7)
+
+
+def _zoom(axis, traces: list[tuple[np.ndarray, np.ndarray]], t_hi: float) -> None:
+    """The transient panel: x from 0 to ``t_hi``, y over every trace's values shown there."""
+    axis.set_xlim(0.0, t_hi)
+    _clip_to(axis, [np.asarray(v)[np.asarray(t) <= t_hi] for t, v in traces])
+
+
+def _legend_below(fig, axes) -> None:
+    """One legend for the figure, below the axes, so that no trace is hidden."""
+    handles, labels, seen = [], [], set()
+    for a in np.ravel(axes):
+        for h, lab in zip(*a.get_legend_handles_labels()):
+            if lab not in seen:
+                seen.add(lab)
+                handles.append(h)
+                labels.append(lab)
+    fig.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 4), fontsize=8)
+
+
+_SIM_ROWS = ((lambda q: q.x1, "x1 [um]"), (lambda q: q.e1, "e1 [um]"), (lambda q: q.u, "u [V]"),
+             (lambda q: q.dhat, "d, d_hat [um/s^2]"), (lambda q: q.d - q.dhat, "d - d_hat [um/s^2]"))
+#: Rows of the whole-run panels whose y-range is set by the data after T1 or T2 (the transient,
+#: orders of magnitude larger, is in the right-hand panel; the traces run on beyond the axes).
+_SIM_STEADY = {1: "T2", 3: "T1", 4: "T1"}
+_EXP_STEADY = {1: "T2", 3: "T1", 4: "T1", 5: "T1"}
+
+
+def _steady_range(axis, traces: list[tuple[np.ndarray, np.ndarray]], t_from: float | None, label: str) -> None:
+    """y-range of a whole-run panel from the values at t >= ``t_from``, said in the y label."""
+    if t_from is None or not np.isfinite(t_from):
+        return
+    _clip_to(axis, [np.asarray(v)[np.asarray(t) >= t_from] for t, v in traces])
+    axis.set_ylabel(axis.get_ylabel() + f"\n(y-range: t >= {label})")
+
+
 def section41(res: Results, rate: str, preset: str, path: Path) -> Path | None:
-    """Figure 5 style: tracking, error, command, disturbance and its estimation error, one
-    column per initial state, one line per scheme."""
+    """Figure 5 style: tracking, error, command, disturbance and its estimation error; per
+    initial state the whole run and the transient (t <= max(T1, T2)), linear axes, one line per
+    scheme (sampled: the best law), T1 and T2 marked."""
     x0s = res.config.x0s
-    runs = [[r for r in res.sim if r.rate == rate and r.preset == preset and tuple(r.x0) == tuple(x0) and r.run is not None] for x0 in x0s]
+    runs = [[r for r in res.sim if r.rate == rate and r.preset == preset and tuple(r.x0) == tuple(x0)
+             and r.variant == "best" and r.run is not None] for x0 in x0s]
     if not any(runs):
         return None
-    fig, ax = plt.subplots(5, len(x0s), figsize=(6 * len(x0s), 12), constrained_layout=True, squeeze=False)
+    fig, ax = plt.subplots(5, 2 * len(x0s), figsize=(7 * len(x0s), 13), layout="constrained", squeeze=False)
     for j, (x0, col) in enumerate(zip(x0s, runs)):
+        if not col:
+            continue
+        T1, T2 = col[0].metrics.get("T1", np.nan), col[0].metrics.get("T2", np.nan)
+        t_hi = float(np.nanmax([T1, T2]))
         for r in col:
-            run, c = r.run, COLORS.get(r.scheme)
-            lab = _label(r.scheme) + (" (diverged, clipped)" if _diverged(r) else "")
-            ax[0, j].plot(run.t, run.x1, color=c, lw=1, label=lab)
-            ax[1, j].plot(run.t, run.e1, color=c, lw=1, label=lab)
-            ax[2, j].plot(run.t, run.u, color=c, lw=0.8, label=lab)
-            ax[3, j].plot(run.t, run.dhat, color=c, lw=1, label=f"d_hat, {lab}")
-            ax[4, j].plot(run.t, run.d - run.dhat, color=c, lw=1, label=lab)
-            for i in range(5):
-                ax[i, j].axvline(r.metrics.get("T1", np.nan), color=c, lw=0.6, ls=":")
-                ax[i, j].axvline(r.metrics.get("T2", np.nan), color=c, lw=0.6, ls="--")
-        ok = [r.run for r in col if not _diverged(r)]
-        if ok and len(ok) < len(col):
-            for i, (get, sym) in enumerate(((lambda q: q.x1, False), (lambda q: q.e1, True), (lambda q: q.u, False),
-                                            (lambda q: q.dhat, True), (lambda q: q.d - q.dhat, True))):
-                _clip_to(ax[i, j], [get(q) for q in ok], sym)
-        if col:
-            ax[0, j].plot(col[0].run.t, col[0].run.xd, "k--", lw=0.8, label="x_d")
-            ax[3, j].plot(col[0].run.t, col[0].run.d, "k--", lw=0.8, label="d")
-        ax[0, j].set(ylabel="x1 [um]", title=f"{rate}, {preset}, x0 = {list(x0)}")
-        ax[1, j].set(ylabel="e1 [um]")
-        ax[1, j].set_yscale("symlog", linthresh=1e-3)
-        ax[2, j].set(ylabel="u [V]")
-        ax[3, j].set(ylabel="d, d_hat [um/s^2]")
-        ax[3, j].set_yscale("symlog", linthresh=1e5)
-        ax[4, j].set(ylabel="d - d_hat [um/s^2]", xlabel="t [s]")
-        ax[4, j].set_yscale("symlog", linthresh=1e4)
-        for a in ax[:, j]:
-            a.grid(True, lw=0.3)
-            a.legend(fontsize=7, loc="upper right")
-    fig.suptitle(f"Section 4.1 ({rate}): dotted T1, dashed T2 of each scheme")
+            lab = _label(r.scheme) + (" (diverged)" if _diverged(r) else "")
+            for i, (get, _) in enumerate(_SIM_ROWS):
+                for k in (2 * j, 2 * j + 1):
+                    ax[i, k].plot(r.run.t, get(r.run), color=COLORS.get(r.scheme), lw=0.9, label=lab if i != 3 else f"d_hat, {lab}")
+        for k in (2 * j, 2 * j + 1):
+            ax[0, k].plot(col[0].run.t, col[0].run.xd, "k--", lw=0.8, label="x_d")
+            ax[3, k].plot(col[0].run.t, col[0].run.d, "k-.", lw=0.8, label="d")
+            _mark_times(ax[:, k], {"T1": T1, "T2": T2})
+            for i, (_, ylab) in enumerate(_SIM_ROWS):
+                ax[i, k].set(ylabel=ylab)
+                ax[i, k].grid(True, lw=0.3)
+            ax[4, k].set(xlabel="t [s]")
+        ax[0, 2 * j].set(title=f"{rate}, {preset}, x0 = {list(x0)}: whole run")
+        ax[0, 2 * j + 1].set(title=f"x0 = {list(x0)}: transient, t <= {t_hi:g} s")
+        ref = {0: col[0].run.xd, 3: col[0].run.d}
+        for i, (get, _) in enumerate(_SIM_ROWS):
+            traces = [(r.run.t, get(r.run)) for r in col] + ([(col[0].run.t, ref[i])] if i in ref else [])
+            _zoom(ax[i, 2 * j + 1], traces, t_hi)
+            if i in _SIM_STEADY:
+                _steady_range(ax[i, 2 * j], traces, {"T1": T1, "T2": T2}[_SIM_STEADY[i]], _SIM_STEADY[i])
+    fig.suptitle(f"Section 4.1 ({rate}): dotted T1, dashed T2")
+    _legend_below(fig, ax)
     return _save(fig, path)
+
+
+_EXP_ROWS = ((lambda q: q.y, "y [um]"), (lambda q: q.e1, "y - x_d [um]"), (lambda q: q.u, "u [V] (x10 at the stage)"),
+             (lambda q: q.y - q.xhat1, "y - xhat1 [um]"), (lambda q: q.dhat, "d_hat [um/s^2]"),
+             (lambda q: q.d - q.dhat, "d - d_hat [um/s^2]\n(true d: simulation only)"))
 
 
 def experiment(res: Results, signal: str, path: Path) -> Path | None:
     """Figures 6-8 style: tracking, error, command, position estimation error, d_hat, and the
-    disturbance estimation error that only a simulation can show."""
-    runs = [r for r in res.exp if r.signal == signal and r.run is not None]
+    disturbance estimation error that only a simulation can show; the whole run and the
+    transient (t <= 1.5*T2), linear axes, every scheme's best law, T1 and T2 marked."""
+    runs = [r for r in res.exp if r.signal == signal and r.variant == "best" and r.run is not None]
     if not runs:
         return None
-    fig, ax = plt.subplots(6, 1, figsize=(10, 14), constrained_layout=True, sharex=True)
+    fig, ax = plt.subplots(len(_EXP_ROWS), 2, figsize=(14, 15), layout="constrained", squeeze=False)
+    times = {}
+    for name in ("T1", "T2"):
+        try:
+            times[name] = runs[0].design.param(name)
+        except KeyError:
+            times[name] = None
+    t_hi = 1.5 * max(t for t in times.values() if t is not None) if any(times.values()) else 0.1
     for r in runs:
-        run, c = r.run, COLORS.get(r.scheme)
-        lab = _label(r.scheme) + (" (diverged, clipped)" if _diverged(r) else "")
-        ax[0].plot(run.t, run.y, color=c, lw=0.8, label=lab)
-        ax[1].plot(run.t, run.e1, color=c, lw=0.6, label=lab)
-        ax[2].plot(run.t, run.u, color=c, lw=0.5, label=lab)
-        ax[3].plot(run.t, run.y - run.xhat1, color=c, lw=0.6, label=lab)
-        ax[4].plot(run.t, run.dhat, color=c, lw=0.5, label=lab)
-        ax[5].plot(run.t, run.d - run.dhat, color=c, lw=0.5, label=lab)
-    ok = [r.run for r in runs if not _diverged(r)]
-    if ok and len(ok) < len(runs):
-        for i, get in enumerate((lambda q: q.y, lambda q: q.e1, lambda q: q.u, lambda q: q.y - q.xhat1,
-                                 lambda q: q.dhat, lambda q: q.d - q.dhat)):
-            _clip_to(ax[i], [get(q) for q in ok])
-    ax[0].plot(runs[0].run.t, runs[0].run.xd, "k--", lw=0.8, label="x_d")
-    ax[0].set(ylabel="y [um]", title=f"Experiment on the simulated stage: {SIGNALS[signal].title}")
-    ax[1].set(ylabel="y - x_d [um]")
-    ax[2].set(ylabel="u [V] (x10 at the stage)")
-    ax[3].set(ylabel="y - xhat1 [um]")
-    ax[4].set(ylabel="d_hat [um/s^2]")
-    ax[5].set(ylabel="d - d_hat [um/s^2]\n(true d: simulation only)", xlabel="t [s]")
-    for a in ax:
-        a.grid(True, lw=0.3)
-        a.legend(fontsize=7, loc="upper right")
+        lab = _label(r.scheme) + (" (diverged)" if _diverged(r) else "")
+        for i, (get, _) in enumerate(_EXP_ROWS):
+            for k in (0, 1):
+                ax[i, k].plot(r.run.t, get(r.run), color=COLORS.get(r.scheme), lw=0.6, label=lab)
+    for k in (0, 1):
+        ax[0, k].plot(runs[0].run.t, runs[0].run.xd, "k--", lw=0.8, label="x_d")
+        _mark_times(ax[:, k], times)
+        for i, (_, ylab) in enumerate(_EXP_ROWS):
+            ax[i, k].set(ylabel=ylab)
+            ax[i, k].grid(True, lw=0.3)
+        ax[-1, k].set(xlabel="t [s]")
+    for i, (get, _) in enumerate(_EXP_ROWS):
+        traces = [(r.run.t, get(r.run)) for r in runs] + ([(runs[0].run.t, runs[0].run.xd)] if i == 0 else [])
+        _zoom(ax[i, 1], traces, t_hi)
+        if i in _EXP_STEADY:
+            _steady_range(ax[i, 0], traces, times.get(_EXP_STEADY[i]), _EXP_STEADY[i])
+    ax[0, 0].set(title=f"Experiment on the simulated stage: {SIGNALS[signal].title}, whole run")
+    ax[0, 1].set(title=f"transient, t <= {t_hi:g} s (T1, T2 of the PTESO-PTSMC design)")
+    _legend_below(fig, ax)
     return _save(fig, path)
 
 
 def u_peak_rms(res: Results, path: Path) -> Path | None:
-    """Figure 9 style: peak and RMS of u, per signal and scheme."""
+    """Figure 9 style: peak and RMS of u, per signal and scheme (best law); a scheme with a
+    diverged run is left out (its figures would set the scale and mean nothing)."""
     sigs = list(res.config.signals)
-    schemes = [s for s in res.config.exp_schemes if any(r.scheme == s and r.run is not None for r in res.exp)]
+    schemes = [s for s in res.config.exp_schemes
+               if any(r.scheme == s and r.variant == "best" and r.run is not None for r in res.exp)
+               and not any(r.scheme == s and r.variant == "best" and _diverged(r) for r in res.exp)]
     if not schemes:
         return None
-    fig, ax = plt.subplots(1, 2, figsize=(11, 4), constrained_layout=True)
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4.5), layout="constrained")
     width = 0.8 / len(schemes)
     x = np.arange(len(sigs))
     for i, s in enumerate(schemes):
         for a, key in zip(ax, ("u_peak", "u_rms")):
-            vals = [(res.exp_run(s, g).metrics.get(key, np.nan) if res.exp_run(s, g) and not res.exp_run(s, g).error else np.nan) for g in sigs]
-            div = any(r.scheme == s and r.run is not None and _diverged(r) for r in res.exp)
-            a.bar(x + (i - (len(schemes) - 1) / 2) * width, vals, width, color=COLORS.get(s),
-                  label=_label(s) + (" (diverged)" if div else ""))
+            vals = []
+            for g in sigs:
+                r = res.exp_run(s, g)
+                vals.append(r.metrics.get(key, np.nan) if r is not None and not r.error else np.nan)
+            a.bar(x + (i - (len(schemes) - 1) / 2) * width, vals, width, color=COLORS.get(s), label=_label(s))
     for a, title in zip(ax, ("peak |u| [V]", "RMS of u [V]")):
         a.set_xticks(x, [SIGNALS[g].title for g in sigs])
-        a.set(title=title)
+        a.set(title=title + " (best law)")
         a.grid(True, axis="y", lw=0.3)
-        a.legend(fontsize=7)
+    _legend_below(fig, ax)
     return _save(fig, path)

@@ -13,10 +13,11 @@ from pathlib import Path
 
 from ..signals import SIGNALS
 from ..stage import RAKOTONDRABE_BW, StageParams
-from . import figures
+from . import figures, steps
 from .claims import FAILS, HOLDS, Verdict, all_verdicts
 from .paper import ESTIMATION_ERROR, ESTIMATION_ERROR_DERIVED, LABELS, SECTION_41_MAX_DTILDE, TABLE_2
-from .run import DIVERGED_DTILDE, DIVERGED_E1, SETTLE_FACTOR, STEADY_SPAN, Results
+from .run import CONTINUOUS_CAPS, DIVERGED_DTILDE, DIVERGED_E1, SETTLE_FACTOR, STEADY_SPAN, VARIANTS, Results
+from .summary import discretization_lines, summary_table
 
 DIVERGENCE_RULE = (f"a series is not finite, or max abs(e1) > {DIVERGED_E1:g} um, or max abs(d - d_hat) after T1 > "
                    f"{DIVERGED_DTILDE:g} x max abs(d)")
@@ -65,13 +66,21 @@ def metrics_json(res: Results, verdicts: list[Verdict]) -> dict:
         "config": {
             "sim_schemes": cfg.sim_schemes, "exp_schemes": cfg.exp_schemes, "sim_presets": cfg.sim_presets,
             "x0s": cfg.x0s, "rates": cfg.rates, "sim_t_end": cfg.sim_t_end, "continuous_dt": cfg.continuous_dt,
+            "continuous_record_every": cfg.continuous_record_every, "continuous_caps": CONTINUOUS_CAPS,
+            "variants": cfg.variants, "step_hs": cfg.step_hs,
             "signals": cfg.signals, "exp_preset": cfg.exp_preset, "windows": asdict(cfg.windows), "seed": cfg.seed,
             "backend": cfg.backend,
         },
         "skipped": res.skipped,
-        "section_4_1": [{"scheme": r.scheme, "preset": r.preset, "x0": r.x0, "rate": r.rate, "error": r.error,
+        "section_4_1": [{"scheme": r.scheme, "preset": r.preset, "x0": r.x0, "rate": r.rate, "variant": r.variant,
+                         "discretization": r.design.discretization if r.design else None,
+                         "controller": r.design.controller if r.design else None, "error": r.error,
                          "metrics": r.metrics} for r in res.sim],
-        "experiment": [{"scheme": r.scheme, "signal": r.signal, "error": r.error, "metrics": r.metrics} for r in res.exp],
+        "experiment": [{"scheme": r.scheme, "signal": r.signal, "variant": r.variant,
+                        "discretization": r.design.discretization if r.design else None,
+                        "controller": r.design.controller if r.design else None, "error": r.error,
+                        "metrics": r.metrics} for r in res.exp],
+        "continuous_step_table": [{"scheme": r.scheme, "h": r.h, "error": r.error, "metrics": r.metrics} for r in res.steps],
         "paper": {"section_4_1_max_dtilde": SECTION_41_MAX_DTILDE, "table_2": TABLE_2, "estimation_error": ESTIMATION_ERROR},
         "stage": asdict(StageParams()),
         "signals": {k: s.describe() for k, s in SIGNALS.items()},
@@ -115,21 +124,25 @@ def _sim_section(res: Results) -> list[str]:
     out = ["## Section 4.1: simulation", "",
            "Nominal plant (2) with d(t) = 5e5 sin(20 pi (t+2)), x_d = 10 sin(20 pi t - pi/2) + 10, d_hat(0) = 1e6, "
            "xhat1(0) = xhat2(0) = 0 (not given in the paper). *continuous*: fine-step RK4 (dt = "
-           f"{res.config.continuous_dt:g} s) of the continuous design (`simulate_continuous`). *sampled*: the generated C step "
-           "at 10 kHz, command held, plant integrated in between (`simulate_sampled`). "
+           f"{res.config.continuous_dt:g} s) of the continuous design (`simulate_continuous`), maxima over every step, theta and "
+           "Theta capped at " + ", ".join(f"{k.split('.')[1]} = {v:g}" for k, v in CONTINUOUS_CAPS.items()) +
+           " whatever Ts (see the step table). *sampled*: the generated C step "
+           "at 10 kHz, command held, plant integrated in between (`simulate_sampled`), with each law of the section above. "
            f"Settling time: the last time abs(e1) exceeds {SETTLE_FACTOR:g}x its steady level (max abs(e1) over the last "
            f"{STEADY_SPAN:g} s). Diverged: {DIVERGENCE_RULE}. Sign-flip fraction: share of consecutive increments of u that change sign after T2 "
            "(about 0 smooth, about 1 for Nyquist chattering).", "",
-           "| scheme | preset | x0 | rate | max abs(d - d_hat), t >= T1 | paper | max abs(e1), t >= T2 [um] | settle time [s] (T2) | "
+           "| scheme | preset | x0 | rate | law | max abs(d - d_hat), t >= T1 | paper | max abs(e1), t >= T2 [um] | settle time [s] (T2) | "
            "peak abs(d - d_hat), t < T1 | peak abs(u) [V] | RMS u [V] | TV(u), t >= T2 [V] | sign-flip fraction | diverged |",
-           "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+           "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in res.sim:
+        law = "-" if r.rate == "continuous" else (("best" if r.variant == "best" else "as printed")
+                                                 + (f" ({r.design.discretization}, {r.design.controller})" if r.design else ""))
         m = r.metrics
         paper = SECTION_41_MAX_DTILDE.get(r.scheme) if (r.preset == "sim-a" and tuple(r.x0) == (5.0, 0.0)) else None
         if r.error:
-            out.append(f"| {LABELS.get(r.scheme, r.scheme)} | {r.preset} | {list(r.x0)} | {r.rate} | failed: {_cell(r.error)} |" + " |" * 9)
+            out.append(f"| {LABELS.get(r.scheme, r.scheme)} | {r.preset} | {list(r.x0)} | {r.rate} | {law} | failed: {_cell(r.error)} |" + " |" * 9)
             continue
-        out.append(f"| {LABELS.get(r.scheme, r.scheme)} | {r.preset} | {list(r.x0)} | {r.rate} | {_g(m['max_abs_dtilde_after_T1'])} | "
+        out.append(f"| {LABELS.get(r.scheme, r.scheme)} | {r.preset} | {list(r.x0)} | {r.rate} | {law} | {_g(m['max_abs_dtilde_after_T1'])} | "
                    f"{_g(paper)} | {_g(m['max_abs_e1_after_T2'])} | {_g(m['settle_time'])} ({_g(m['T2'])}) | "
                    f"{_g(m['peak_abs_dtilde_before_T1'])} | {_g(m['u_peak'])} | {_g(m['u_rms'])} | "
                    f"{_g(m['u_total_variation_after_T2'])} | {_g(m['u_sign_flip_fraction_after_T2'], 2)} | "
@@ -139,6 +152,10 @@ def _sim_section(res: Results) -> list[str]:
                "so they are set beside sim-a, x0 = [5, 0].")
     out += _sliding_factor_lines(res.sim, "the sampled sliding loop alternates every sample when this exceeds 2; "
                                            "paper-notes section 5")
+    out.append("")
+    out += steps.section(res)
+    out.append("Figures: linear axes, the whole run on the left of each initial state and the transient (t <= max(T1, T2)) "
+               "on the right, T1 and T2 marked; the sampled figures show the best sampled law of every scheme.")
     out.append("")
     for rate in res.config.rates:
         for preset in res.config.sim_presets:
@@ -167,18 +184,10 @@ def _exp_section(res: Results) -> list[str]:
             "input, V) and its **total variation** (sum of abs(u[k+1] - u[k])) over the whole run. "
             "Cells: this reproduction (paper).", ""]
     head = "| signal | figure | " + " | ".join(LABELS.get(s, s) for s in schemes) + " |"
-    out += [head, "|" + " --- |" * (2 + len(schemes))]
-    for sig in res.config.signals:
-        for key in ("mpte", "iae", "itae"):
-            cells = []
-            for s in schemes:
-                r = res.exp_run(s, sig)
-                paper = TABLE_2.get(sig, {}).get(s, {}).get(key)
-                val = "failed" if (r and r.error) else (_g(r.metrics[key]) if r else "-")
-                if r and not r.error and r.metrics.get("diverged"):
-                    val += " **diverged**"
-                cells.append(f"{val} ({_g(paper)})")
-            out.append(f"| {SIGNALS[sig].title} | {key.upper()} | " + " | ".join(cells) + " |")
+    for variant in res.config.variants:
+        out += [f"Table 2, {VARIANTS[variant]}:", "", head, "|" + " --- |" * (2 + len(schemes))]
+        out += _table2_rows(res, schemes, variant)
+        out.append("")
     ratios = []
     for sig in res.config.signals:
         for s in schemes:
@@ -189,23 +198,15 @@ def _exp_section(res: Results) -> list[str]:
                 there = p["itae"] / p["iae"] if p else None
                 ratios.append(f"{SIGNALS[sig].title}, {LABELS.get(s, s)}: {here:.3g} s ({_g(there)} s)")
     if ratios:
-        out += ["", "ITAE/IAE, the error-weighted mean time (T/2 for an error spread evenly over [0, T]), here (paper): "
+        out += ["ITAE/IAE (best law), the error-weighted mean time (T/2 for an error spread evenly over [0, T]), here (paper): "
                 + "; ".join(ratios) + ". Where the paper's ratio is well below half our run length, its runs were shorter "
-                "or its error more concentrated early; its absolute IAE and ITAE are not comparable with ours."]
-    out += ["", "Figure 9 (the paper gives only that the proposed scheme has the lowest peak and RMS), and smoothness:", "",
-            "| signal | figure | " + " | ".join(LABELS.get(s, s) for s in schemes) + " |", "|" + " --- |" * (2 + len(schemes))]
-    for sig in res.config.signals:
-        for key, name in (("u_peak", "peak abs(u) [V]"), ("u_rms", "RMS u [V]"), ("u_total_variation", "TV(u) [V]"),
-                          ("u_total_variation_steady", "TV(u), steady window [V]"),
-                          ("u_sign_flip_fraction_steady", "sign-flip fraction, steady"),
-                          ("volts_saturated_fraction", "share of samples at a voltage limit"),
-                          ("diverged", "diverged")):
-            cells = []
-            for s in schemes:
-                r = res.exp_run(s, sig)
-                cells.append("failed" if (r and r.error) else (_g(r.metrics[key]) if r else "-"))
-            out.append(f"| {SIGNALS[sig].title} | {name} | " + " | ".join(cells) + " |")
-    out += ["", "Observers: max abs(y - xhat1) over the whole run, this reproduction (paper; * = derived from the paper's "
+                "or its error more concentrated early; its absolute IAE and ITAE are not comparable with ours.", ""]
+    out += ["Figure 9 (the paper gives only that the proposed scheme has the lowest peak and RMS), and smoothness:", ""]
+    for variant in res.config.variants:
+        out += [f"{VARIANTS[variant][0].upper()}{VARIANTS[variant][1:]}:", "", head, "|" + " --- |" * (2 + len(schemes))]
+        out += _fig9_rows(res, schemes, variant)
+        out.append("")
+    out += ["Observers (best law): max abs(y - xhat1) over the whole run, this reproduction (paper; * = derived from the paper's "
             "percentages); and max abs(d - d_hat) over the steady window with the true d only a simulation knows:", "",
             "| signal | figure | " + " | ".join(LABELS.get(s, s) for s in schemes) + " |", "|" + " --- |" * (2 + len(schemes))]
     for sig in res.config.signals:
@@ -230,13 +231,47 @@ def _exp_section(res: Results) -> list[str]:
     return out
 
 
+def _table2_rows(res: Results, schemes: list[str], variant: str) -> list[str]:
+    out = []
+    for sig in res.config.signals:
+        for key in ("mpte", "iae", "itae"):
+            cells = []
+            for s in schemes:
+                r = res.exp_run(s, sig, variant)
+                paper = TABLE_2.get(sig, {}).get(s, {}).get(key)
+                val = "failed" if (r and r.error) else (_g(r.metrics[key]) if r else "-")
+                if r and not r.error and r.metrics.get("diverged"):
+                    val += " **diverged**"
+                cells.append(f"{val} ({_g(paper)})")
+            out.append(f"| {SIGNALS[sig].title} | {key.upper()} | " + " | ".join(cells) + " |")
+    return out
+
+
+def _fig9_rows(res: Results, schemes: list[str], variant: str) -> list[str]:
+    out = []
+    for sig in res.config.signals:
+        for key, name in (("u_peak", "peak abs(u) [V]"), ("u_rms", "RMS u [V]"), ("u_total_variation", "TV(u) [V]"),
+                          ("u_total_variation_steady", "TV(u), steady window [V]"),
+                          ("u_sign_flip_fraction_steady", "sign-flip fraction, steady"),
+                          ("volts_saturated_fraction", "share of samples at a voltage limit"),
+                          ("diverged", "diverged")):
+            cells = []
+            for s in schemes:
+                r = res.exp_run(s, sig, variant)
+                cells.append("failed" if (r and r.error) else (_g(r.metrics[key]) if r else "-"))
+            out.append(f"| {SIGNALS[sig].title} | {name} | " + " | ".join(cells) + " |")
+    return out
+
+
 def _verdict_section(verdicts: list[Verdict]) -> list[str]:
-    out = ["## Verdicts on the paper's claims", "",
-           "Each rule is fixed in `pt_codegen/reproduce/claims.py` before any number is seen; nothing was tuned.", "",
+    out = ["## Evidence for each verdict", "",
+           "Each rule is fixed in `pt_codegen/reproduce/claims.py` before any number is seen; nothing was tuned. A verdict "
+           "that rests on a diverged run is not evaluated.", "",
            "| claim | where | verdict | numbers |", "| --- | --- | --- | --- |"]
     for v in verdicts:
         mark = {HOLDS: "**holds here**", FAILS: "**does not hold here**"}.get(v.status, v.status)
-        out.append(f"| {_cell(v.claim)} | {_cell(v.setting)} | {mark} | {_cell(v.evidence)} |")
+        dep = f" -- with the integration step h: {v.depends}" if v.depends else ""
+        out.append(f"| {_cell(v.claim)} | {_cell(v.setting)} | {mark} | {_cell(v.evidence + dep)} |")
     out += ["", "Rules:", ""]
     seen = set()
     for v in verdicts:
@@ -256,6 +291,8 @@ def markdown(res: Results, verdicts: list[Verdict]) -> str:
         lines += ["Not run in this build:", ""] + [f"- {s}" for s in res.skipped] + [""]
     if res.failures:
         lines += ["Runs that failed (an exception; the others ran):", ""] + [f"- {s}" for s in res.failures] + [""]
+    lines += summary_table(verdicts)
+    lines += discretization_lines(res)
     lines += _verdict_section(verdicts)
     lines += _stage_section(StageParams())
     lines += _sim_section(res)

@@ -12,7 +12,7 @@ from typing import Callable
 import numpy as np
 
 from .. import metrics
-from ..design import Design, load_design, preset_names
+from ..design import Design, load_design, preset_names, specs_for
 from ..experiment import StageRun, Windows, simulate_on_stage
 from ..schemes import SCHEMES
 from ..signals import SIGNALS
@@ -31,6 +31,21 @@ STEADY_SPAN = 0.1
 DIVERGED_E1 = 1e3
 DIVERGED_DTILDE = 1e3
 
+#: The sampled laws each scheme runs with: the toolchain's best (the preset: its best observer
+#: discretization and its default, sampled-data controller) and the paper's law as printed (the
+#: same observer, the control law evaluated at t_k and held: ``design.controller = "explicit"``).
+VARIANTS = {
+    "best": "the toolchain's best sampled law (the preset's discretization and controller)",
+    "printed": "the paper's control law as printed, evaluated at t_k and held (controller = explicit), same observer",
+}
+
+#: Caps of theta(t) (39) and Theta(t) (41) in every continuous-time run, whatever the sampled
+#: design's Ts: the functions are unbounded at T1, T2, so an integrator needs a cap.  theta <= 150
+#: keeps RK4's phase-1 observer stable at every step h of the step table (theta*|r|max*h <= 2.2 <
+#: 2.78 at h = 1e-5, |r|max = 1.48e3 for the section 4.1 phi) and binds only in the last T1/150
+#: (67 us before T1 = 0.01); Theta <= 1000 binds only in the last T2/1000.
+CONTINUOUS_CAPS = {"observer.theta_max": 150.0, "controller.Theta_max": 1000.0}
+
 
 @dataclass(frozen=True)
 class Config:
@@ -43,6 +58,9 @@ class Config:
     rates: tuple[str, ...] = ("continuous", "sampled")
     sim_t_end: float | None = None          # None: the preset's scenario.t_end
     continuous_dt: float = 1e-6
+    continuous_record_every: int = 1        # maxima over every integration step
+    variants: tuple[str, ...] = ("best", "printed")
+    step_hs: tuple[float, ...] = (1e-5, 1e-6, 2e-7, 1e-7)   # the continuous step table (sim-a, first x0)
     signals: tuple[str, ...] = ("sine5", "sine20", "composite")
     exp_preset: str = "exp"
     windows: Windows = Windows()
@@ -53,7 +71,7 @@ class Config:
 def quick_config() -> Config:
     """A reduced reproduction: one preset, one initial state, short horizons, one signal."""
     return Config(sim_presets=("sim-a",), x0s=((5.0, 0.0),), sim_t_end=0.15, signals=("sine5",),
-                  windows=Windows(t_end=0.3, t_steady=0.1))
+                  windows=Windows(t_end=0.3, t_steady=0.1), step_hs=(1e-5, 1e-6))
 
 
 @dataclass
@@ -68,6 +86,8 @@ class SimResult:
     run: Run | None = None
     metrics: dict = field(default_factory=dict)
     error: str | None = None
+    variant: str = "best"      # sampled runs: a key of VARIANTS; continuous runs: "best"
+    same_as_best: bool = False  # the variant's design is the best one's (the run is shared)
 
 
 @dataclass
@@ -80,6 +100,18 @@ class ExpResult:
     run: StageRun | None = None
     metrics: dict = field(default_factory=dict)
     error: str | None = None
+    variant: str = "best"
+    same_as_best: bool = False
+
+
+@dataclass
+class StepResult:
+    """One continuous run of the step table: ``scheme`` at integration step ``h``."""
+
+    scheme: str
+    h: float
+    metrics: dict = field(default_factory=dict)
+    error: str | None = None
 
 
 @dataclass
@@ -88,23 +120,31 @@ class Results:
     sim: list[SimResult] = field(default_factory=list)
     exp: list[ExpResult] = field(default_factory=list)
     skipped: list[str] = field(default_factory=list)
+    steps: list[StepResult] = field(default_factory=list)
 
-    def sim_run(self, scheme: str, preset: str, x0, rate: str) -> SimResult | None:
+    def sim_run(self, scheme: str, preset: str, x0, rate: str, variant: str = "best") -> SimResult | None:
         for r in self.sim:
-            if (r.scheme, r.preset, tuple(r.x0), r.rate) == (scheme, preset, tuple(x0), rate):
+            if (r.scheme, r.preset, tuple(r.x0), r.rate, r.variant) == (scheme, preset, tuple(x0), rate, variant):
                 return r
         return None
 
-    def exp_run(self, scheme: str, signal: str) -> ExpResult | None:
+    def exp_run(self, scheme: str, signal: str, variant: str = "best") -> ExpResult | None:
         for r in self.exp:
-            if (r.scheme, r.signal) == (scheme, signal):
+            if (r.scheme, r.signal, r.variant) == (scheme, signal, variant):
+                return r
+        return None
+
+    def step_run(self, scheme: str, h: float) -> StepResult | None:
+        for r in self.steps:
+            if (r.scheme, r.h) == (scheme, h):
                 return r
         return None
 
     @property
     def failures(self) -> list[str]:
-        out = [f"{r.scheme} {r.preset} x0={list(r.x0)} {r.rate}: {r.error}" for r in self.sim if r.error]
-        return out + [f"{r.scheme} {r.signal}: {r.error}" for r in self.exp if r.error]
+        out = [f"{r.scheme} {r.preset} x0={list(r.x0)} {r.rate} {r.variant}: {r.error}" for r in self.sim if r.error]
+        out += [f"{r.scheme} {r.signal} {r.variant}: {r.error}" for r in self.exp if r.error]
+        return out + [f"{r.scheme} continuous h={r.h:g}: {r.error}" for r in self.steps if r.error]
 
 
 def available(scheme: str, preset: str) -> str | None:
@@ -168,8 +208,9 @@ def _short_error(exc: BaseException) -> str:
     return last if len(last) < 400 else last[:400] + "..."
 
 
-def plan(cfg: Config) -> tuple[list[tuple], list[tuple], list[str]]:
-    """The runs to make: (section 4.1 tasks, experiment tasks, skipped-with-reason)."""
+def plan(cfg: Config) -> tuple[list[tuple], list[tuple], list[str], list[tuple]]:
+    """The runs to make: (section 4.1 tasks, experiment tasks, skipped-with-reason, step-table
+    tasks).  Variants come best first, so a variant whose design is the best one reuses its run."""
     skipped: list[str] = []
     sim_tasks: list[tuple] = []
     for scheme in cfg.sim_schemes:
@@ -181,7 +222,8 @@ def plan(cfg: Config) -> tuple[list[tuple], list[tuple], list[str]]:
                 continue
             for x0 in cfg.x0s:
                 for rate in cfg.rates:
-                    sim_tasks.append((scheme, preset, tuple(x0), rate))
+                    for variant in (cfg.variants if rate == "sampled" else ("best",)):
+                        sim_tasks.append((scheme, preset, tuple(x0), rate, variant))
     exp_tasks: list[tuple] = []
     for scheme in cfg.exp_schemes:
         why = available(scheme, cfg.exp_preset)
@@ -189,51 +231,116 @@ def plan(cfg: Config) -> tuple[list[tuple], list[tuple], list[str]]:
             skipped.append(f"experiment: {why}")
             continue
         for sig in cfg.signals:
-            exp_tasks.append((scheme, sig))
-    return sim_tasks, exp_tasks, skipped
+            for variant in cfg.variants:
+                exp_tasks.append((scheme, sig, variant))
+    step_tasks: list[tuple] = []
+    if cfg.x0s and "sim-a" in cfg.sim_presets:
+        for scheme in (s for s in (OURS, SPTESO) if s in cfg.sim_schemes and not available(s, "sim-a")):
+            step_tasks += [(scheme, h) for h in cfg.step_hs]
+    return sim_tasks, exp_tasks, skipped, step_tasks
+
+
+def design_for(scheme: str, preset: str, rate: str, variant: str) -> tuple[Design, bool]:
+    """The design of one run, and whether it is the best variant's design (the run is shared).
+
+    Continuous runs take CONTINUOUS_CAPS (for the keys the scheme has); the printed variant
+    takes ``design.controller = "explicit"`` where the preset's controller is another."""
+    d = load_design(scheme, preset)
+    if rate == "continuous":
+        specs = specs_for(scheme)
+        over = {k.replace(".", "__"): v for k, v in CONTINUOUS_CAPS.items() if k in specs}
+        return (d.with_values(**over) if over else d), False
+    if variant == "printed":
+        if d.controller == "explicit":
+            return d, True
+        return d.with_values(design__controller="explicit", design__name=d.name + "_printed"), False
+    if variant != "best":
+        raise ValueError(f"unknown variant {variant!r}; known: {', '.join(VARIANTS)}")
+    return d, False
+
+
+def _sim_task(cfg: Config, task: tuple, done: dict) -> SimResult:
+    scheme, preset, x0, rate, variant = task
+    r = SimResult(scheme, preset, x0, rate, variant=variant)
+    try:
+        d, shared = design_for(scheme, preset, rate, variant)
+        r.design, r.same_as_best = d, shared
+        best = done.get((scheme, preset, x0, rate))
+        if shared and best is not None:
+            r.run, r.metrics, r.error = best.run, best.metrics, best.error
+            return r
+        if rate == "continuous":
+            r.run = simulate_continuous(d, x0, dt=cfg.continuous_dt, t_end=cfg.sim_t_end, record_every=cfg.continuous_record_every)
+        else:
+            r.run = simulate_sampled(d, x0, backend=cfg.backend, t_end=cfg.sim_t_end)
+        r.metrics = sim_metrics(r.run, d)
+    except Exception as exc:  # a failing run is reported, the others still run
+        r.error = _short_error(exc)
+    if variant == "best":
+        done[(scheme, preset, x0, rate)] = r
+    return r
+
+
+def _exp_task(cfg: Config, task: tuple, done: dict) -> ExpResult:
+    scheme, sig, variant = task
+    r = ExpResult(scheme, sig, variant=variant)
+    try:
+        d, shared = design_for(scheme, cfg.exp_preset, "sampled", variant)
+        r.design, r.same_as_best = d, shared
+        best = done.get((scheme, sig))
+        if shared and best is not None:
+            r.run, r.metrics, r.error = best.run, best.metrics, best.error
+            return r
+        key = ("stepper", d.name)
+        if key not in done:  # one compiled step per design, reset by every run
+            done[key] = make_stepper(d, cfg.backend)
+        r.run = simulate_on_stage(d, SIGNALS[sig], cfg.windows, seed=cfg.seed, stepper=done[key])
+        r.metrics = exp_metrics(r.run, d)
+    except Exception as exc:
+        r.error = _short_error(exc)
+    if variant == "best":
+        done[(scheme, sig)] = r
+    return r
+
+
+#: The step table's figures (a run's full metrics stay in the section 4.1 table).
+STEP_KEYS = ("max_abs_dtilde_after_T1", "max_abs_e1_after_T2", "diverged")
+
+
+def _step_task(cfg: Config, task: tuple, res: Results) -> StepResult:
+    scheme, h = task
+    r = StepResult(scheme, h)
+    x0 = tuple(cfg.x0s[0])
+    try:
+        same = res.sim_run(scheme, "sim-a", x0, "continuous") if h == cfg.continuous_dt else None
+        if same is not None and same.metrics:
+            m = same.metrics
+        else:
+            d, _ = design_for(scheme, "sim-a", "continuous", "best")
+            m = sim_metrics(simulate_continuous(d, x0, dt=h, t_end=cfg.sim_t_end, record_every=1), d)
+        r.metrics = {k: m[k] for k in STEP_KEYS}
+    except Exception as exc:
+        r.error = _short_error(exc)
+    return r
 
 
 def run_all(cfg: Config = Config(), progress: bool = True, on_task: Callable[[str], None] | None = None) -> Results:
     """Make every run of ``cfg`` (tqdm progress on stderr when ``progress``)."""
     from tqdm import tqdm
 
-    sim_tasks, exp_tasks, skipped = plan(cfg)
+    sim_tasks, exp_tasks, skipped, step_tasks = plan(cfg)
     res = Results(cfg, skipped=skipped)
-    tasks = [("sim", t) for t in sim_tasks] + [("exp", t) for t in exp_tasks]
+    tasks = [("sim", t) for t in sim_tasks] + [("exp", t) for t in exp_tasks] + [("step", t) for t in step_tasks]
     bar = tqdm(tasks, desc="reproduce", unit="run", disable=not progress, dynamic_ncols=True)
-    designs: dict[tuple[str, str], Design] = {}
-    steppers: dict[tuple[str, str], object] = {}
+    done: dict = {}
     for kind, task in bar:
         bar.set_postfix_str(" ".join(str(x) for x in task), refresh=False)
         if on_task:
             on_task(" ".join(str(x) for x in task))
         if kind == "sim":
-            scheme, preset, x0, rate = task
-            r = SimResult(scheme, preset, x0, rate)
-            try:
-                d = designs.setdefault((scheme, preset), load_design(scheme, preset))
-                r.design = d
-                if rate == "continuous":
-                    r.run = simulate_continuous(d, x0, dt=cfg.continuous_dt, t_end=cfg.sim_t_end)
-                else:
-                    r.run = simulate_sampled(d, x0, backend=cfg.backend, t_end=cfg.sim_t_end)
-                r.metrics = sim_metrics(r.run, d)
-            except Exception as exc:  # a failing run is reported, the others still run
-                r.error = _short_error(exc)
-            res.sim.append(r)
+            res.sim.append(_sim_task(cfg, task, done))
+        elif kind == "exp":
+            res.exp.append(_exp_task(cfg, task, done))
         else:
-            scheme, sig = task
-            r = ExpResult(scheme, sig)
-            try:
-                d = designs.setdefault((scheme, cfg.exp_preset), load_design(scheme, cfg.exp_preset))
-                r.design = d
-                key = (scheme, cfg.exp_preset)
-                if key not in steppers:
-                    steppers[key] = make_stepper(d, cfg.backend)
-                st = steppers[key]
-                r.run = simulate_on_stage(d, SIGNALS[sig], cfg.windows, seed=cfg.seed, stepper=st)
-                r.metrics = exp_metrics(r.run, d)
-            except Exception as exc:
-                r.error = _short_error(exc)
-            res.exp.append(r)
+            res.steps.append(_step_task(cfg, task, res))
     return res
