@@ -12,9 +12,12 @@ import sympy as sp
 from pt_codegen import metrics
 from pt_codegen.cli import main
 from pt_codegen.reproduce import Config, quick_config, reproduce
-from pt_codegen.reproduce.claims import FAILS, HOLDS, NOT_EVALUATED, all_verdicts, ordering_claims, smoothness_claims
+from pt_codegen.reproduce import steps
+from pt_codegen.reproduce.claims import (FAILS, HOLDS, NOT_EVALUATED, all_verdicts, observer_claim, ordering_claims,
+                                         smoothness_claims, tracking_sim_claim)
 from pt_codegen.reproduce.paper import FTESO, OURS, SPTESO
-from pt_codegen.reproduce.run import DIVERGED_DTILDE, DIVERGED_E1, ExpResult, Results, diverged, settling
+from pt_codegen.reproduce.run import (DIVERGED_DTILDE, DIVERGED_E1, ExpResult, Results, SimResult, StepResult, diverged,
+                                      settling)
 from pt_codegen.signals import SIGNALS
 
 # --- metrics, against closed forms ------------------------------------------------------------
@@ -151,7 +154,7 @@ def _fake(values: dict[str, dict[str, dict[str, float]]], cfg: Config) -> Result
 def test_ordering_rule_holds_fails_and_waits():
     """The Table 2 rule: all three present and ours lowest everywhere -> holds; ours beaten
     once -> does not hold; a scheme missing -> not evaluated."""
-    cfg = Config(signals=("sine5",))
+    cfg = Config(signals=("sine5",), variants=("best",))
     good = {OURS: {"mpte": 1, "iae": 1, "itae": 1}, FTESO: {"mpte": 2, "iae": 2, "itae": 2}, SPTESO: {"mpte": 3, "iae": 3, "itae": 3}}
     assert [v.status for v in ordering_claims(_fake({"sine5": good}, cfg))] == [HOLDS, HOLDS]
     bad = {k: dict(v) for k, v in good.items()}
@@ -164,7 +167,7 @@ def test_ordering_rule_holds_fails_and_waits():
 
 def test_smoothness_rule_needs_the_lowest_value():
     """Figure 9 rule: the proposed scheme must have the smallest peak, RMS and TV of u."""
-    cfg = Config(signals=("sine5",), sim_presets=(), rates=())
+    cfg = Config(signals=("sine5",), sim_presets=(), rates=(), variants=("best",))
     m = {OURS: {"u_peak": 1.0, "u_rms": 0.5, "u_total_variation": 30.0},
          FTESO: {"u_peak": 2.0, "u_rms": 0.4, "u_total_variation": 20.0},
          SPTESO: {"u_peak": 3.0, "u_rms": 0.6, "u_total_variation": 40.0}}
@@ -172,6 +175,50 @@ def test_smoothness_rule_needs_the_lowest_value():
     assert status["the proposed scheme gives the lowest peak |u|"] == HOLDS
     assert status["the proposed scheme gives the lowest RMS of u"] == FAILS
     assert status["the proposed scheme gives the smoothest u (lowest total variation)"] == FAILS
+
+
+def test_no_verdict_rests_on_a_diverged_run():
+    """A planted diverged run (finite figures, ``diverged`` set) turns every verdict that needs it
+    into "not evaluated": the Table 2 ordering, Figure 9, and the section 4.1 comparisons with
+    SPTESO-PTNSMC, sampled; the same figures without the flag give holds / does not hold."""
+    cfg = Config(signals=("sine5",), sim_presets=("sim-a",), x0s=((5.0, 0.0),), rates=("sampled",), variants=("best",))
+    exp = {OURS: {"mpte": 1, "iae": 1, "itae": 1, "u_peak": 1.0, "u_rms": 0.5, "u_total_variation": 3.0},
+           FTESO: {"mpte": 2, "iae": 2, "itae": 2, "u_peak": 2.0, "u_rms": 0.6, "u_total_variation": 4.0},
+           SPTESO: {"mpte": 3, "iae": 3, "itae": 3, "u_peak": 3.0, "u_rms": 0.7, "u_total_variation": 5.0}}
+    sim = {"max_abs_dtilde_after_T1": 1e4, "max_abs_e1_after_T2": 1e-3}
+
+    def results(flag: bool) -> Results:
+        res = _fake({"sine5": {k: dict(v) for k, v in exp.items()}}, cfg)
+        res.exp_run(SPTESO, "sine5").metrics["diverged"] = flag
+        res.sim.append(SimResult(OURS, "sim-a", (5.0, 0.0), "sampled", metrics=dict(sim, diverged=False)))
+        res.sim.append(SimResult(SPTESO, "sim-a", (5.0, 0.0), "sampled",
+                                 metrics={"max_abs_dtilde_after_T1": 2e4, "max_abs_e1_after_T2": 2e-3, "diverged": flag}))
+        return res
+
+    for flag, allowed in ((True, {NOT_EVALUATED}), (False, {HOLDS, FAILS})):
+        res = results(flag)
+        verdicts = ordering_claims(res) + smoothness_claims(res)[1:] + observer_claim(res) + tracking_sim_claim(res)
+        assert {v.status for v in verdicts} == allowed, [(v.claim, v.status) for v in verdicts]
+        if flag:
+            assert all("(diverged)" in v.evidence or v.evidence == "see the line above" for v in verdicts)
+
+
+def test_step_crossing_and_dependence():
+    """The h where SPTESO's figure meets the proposed scheme's: log-log interpolation between the
+    bracketing steps (ratio 2 at 1e-6 and 1/2 at 1e-7 cross at sqrt(1e-13)); no change in the
+    order gives None and says so; a verdict that changes with h says DEPENDS ON h."""
+    pts = [(1e-5, 1.0, 10.0), (1e-6, 1.0, 2.0), (1e-7, 1.0, 0.5)]
+    assert steps.crossing(pts) == pytest.approx(math.sqrt(1e-13), rel=1e-12)
+    assert steps.crossing(pts[:2]) is None
+    cfg = Config(step_hs=(1e-5, 1e-6, 1e-7))
+    res = Results(cfg)
+    for h, a, b in pts:
+        res.steps.append(StepResult(OURS, h, {"max_abs_dtilde_after_T1": a, "diverged": False}))
+        res.steps.append(StepResult(SPTESO, h, {"max_abs_dtilde_after_T1": b, "diverged": False}))
+    text = steps.dependence(res, "max_abs_dtilde_after_T1")
+    assert text.startswith("DEPENDS ON h") and "3.16e-07" in text
+    res.steps[-1].metrics["max_abs_dtilde_after_T1"] = 5.0
+    assert steps.dependence(res, "max_abs_dtilde_after_T1").startswith("does not change with h")
 
 
 # --- the reproduction -------------------------------------------------------------------------
@@ -222,20 +269,29 @@ def test_quick_experiment_figures_match_the_series(tmp_path):
 
 @pytest.mark.slow
 def test_full_reproduction(tmp_path):
-    """The full reproduction: every planned run ran without an exception, every figure and
-    verdict is there, the proposed scheme's runs are finite, and the committed
-    docs/reproduction report and metrics are the ones the current code makes (byte for byte:
-    regenerate with `make reproduce` after any change that moves a number)."""
+    """The full reproduction, as `pt-codegen reproduce --out DIR`: every file of the committed
+    docs/reproduction is reproduced byte for byte (report, metrics, every PNG; regenerate with
+    `make reproduce` after any change that moves a number), and no file is missing or extra.
+    Every planned run ran; no run diverged (section 4.1, experiment, step table); no verdict
+    reads holds / does not hold on a diverged run; Table 2 and Figure 9 have finite figures for
+    all three schemes; the report holds the step table and the h-dependence sentences."""
     from pathlib import Path
 
-    res, paths = reproduce(tmp_path, Config(), progress=False)
+    assert main(["reproduce", "--no-progress", "--out", str(tmp_path)]) == 0
     committed = Path(__file__).resolve().parents[1] / "docs" / "reproduction"
-    for name in ("report.md", "metrics.json"):
-        assert (tmp_path / name).read_text() == (committed / name).read_text(), f"docs/reproduction/{name} is stale"
-    assert res.failures == []
-    assert {"report", "metrics", "fig2", "fig9", "fig6", "fig7", "fig8"} <= set(paths)
-    for rate in ("continuous", "sampled"):
-        for preset in ("sim-a", "sim-b"):
-            assert f"fig5_{rate}_{preset}" in paths
-    assert all(r.metrics["finite"] for r in res.sim + res.exp if r.scheme == OURS)
-    assert len(all_verdicts(res)) >= 10
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(p.name for p in committed.iterdir())
+    for f in committed.iterdir():
+        assert (tmp_path / f.name).read_bytes() == f.read_bytes(), f"docs/reproduction/{f.name} is stale"
+    data = json.loads((tmp_path / "metrics.json").read_text())
+    runs = data["section_4_1"] + data["experiment"] + data["continuous_step_table"]
+    assert all(r["error"] is None for r in runs)
+    assert not [r for r in runs if r["metrics"]["diverged"]]
+    for r in data["experiment"]:
+        for key in ("mpte", "iae", "itae", "u_peak", "u_rms"):
+            assert isinstance(r["metrics"][key], float) and math.isfinite(r["metrics"][key])
+    assert {r["scheme"] for r in data["experiment"]} == {OURS, FTESO, SPTESO}
+    for v in data["verdicts"]:
+        assert v["status"] == NOT_EVALUATED or "(diverged)" not in v["evidence"]
+    report = (tmp_path / "report.md").read_text()
+    assert "### Continuous time across the integration step h" in report
+    assert len(data["verdicts"]) >= 10

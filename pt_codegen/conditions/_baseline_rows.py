@@ -88,9 +88,25 @@ def reaching_rows(group: str, gain: sp.Symbol, value: float, source: str, obs: l
 
 
 def sampled_loop_row(key: str, group: str, title: str, rate_expr: sp.Expr, rate: float, Ts: float,
-                     gating: bool = True, note: str = "") -> Condition:
-    """|1 - Ts*rate| < 1: the linear part of s' = -rate*s held over a sample (forward Euler)."""
+                     gating: bool = True, note: str = "", implicit: bool = False) -> Condition:
+    """|1 - Ts*rate| < 1: the linear part of s' = -rate*s held over a sample (forward Euler);
+    ``implicit``: the multiplier of the projection law, d s+/d s = 1/(1 + Ts*rate), derived from
+    :func:`pt_codegen.schemes.projection.step_solution`, in (0, 1) for every Ts > 0."""
     Tsym = sp.Symbol("Ts", positive=True)
+    if implicit:
+        from ..schemes.projection import step_solution
+
+        s = sp.Symbol("s", real=True)
+        mult = sp.diff(step_solution(rate_expr, sp.Symbol("b", positive=True), s, Tsym)[0], s)
+        m = float(mult.subs(rate_expr, rate).subs(Tsym, Ts))
+        return Condition(
+            key, group, title, "derived from the implicit law (projection)", "condition",
+            sp.And(sp.StrictLessThan(0, mult), sp.StrictLessThan(mult, 1)),
+            (("Ts*rate", fmt(Ts * rate, 3)), ("multiplier", fmt(m, 4)), ("Ts", fmt(Ts))),
+            status_of(0 < m < 1), gating=gating,
+            note=("s_{k+1} = (s_k - Ts*b*sigma)/(1 + Ts*rate), the reaching law at the end of the sample: holds for "
+                  "every Ts > 0" + ("; " + note if note else "")),
+        )
     m = 1 - Ts * rate
     return Condition(
         key, group, title, "derived from the sliding dynamics", "condition",
@@ -100,8 +116,17 @@ def sampled_loop_row(key: str, group: str, title: str, rate_expr: sp.Expr, rate:
     )
 
 
-def chatter_row(key: str, group: str, gain: sp.Symbol, value: float, Ts: float) -> Condition:
-    """Information: the sign term switches at every crossing, whatever Ts."""
+def chatter_row(key: str, group: str, gain: sp.Symbol, value: float, Ts: float, implicit: bool = False) -> Condition:
+    """Information: the sign term switches at every crossing, whatever Ts (explicit law); the
+    projection of the implicit law does not switch inside |s| <= Ts*gain."""
+    if implicit:
+        return Condition(
+            key, group, "switching term as a projection (implicit law)", "(sign term of the control law)", "condition",
+            None, ((f"Ts*{gain}", fmt(Ts * value, 3)),), UNCHECKED, gating=False,
+            note=f"sign(s) is replaced by the projection of s/(Ts*{gain}) onto [-1, 1]: inside |s| <= Ts*{gain} the "
+                 "law drives s to 0 in one sample without switching (Acary-Brogliato), so no sign-alternating band "
+                 "(information, not a condition on the design)",
+        )
     return Condition(
         key, group, "switching term chatters at any Ts", "(sign term of the control law)", "condition",
         None, ((f"Ts*{gain}", fmt(Ts * value, 3)),), UNCHECKED, gating=False,

@@ -60,8 +60,9 @@ def conditions(design: Design, observations: list[Observations], full: bool = Tr
             rows.append(estimated_row("controller.43_estimated", G_SMC, "sliding dynamics with v = xh2", "(43) fed xh2", est))
     rows += reaching_rows(G_SMC, _P.k6, design.param("k6"), "(43), V = s_c^2/2", observations, "t >= t_obs", coeff)
     Ts, k5 = design.Ts, design.param("k5")
-    rows.append(sampled_loop_row("sampled.sliding_loop", G_TS, "sampled sliding loop (linear part)", _P.k5, k5, Ts))
-    rows.append(chatter_row("sampled.chatter", G_TS, _P.k6, design.param("k6"), Ts))
+    rows.append(sampled_loop_row("sampled.sliding_loop", G_TS, "sampled sliding loop (linear part)", _P.k5, k5, Ts,
+                                 implicit=design.controller == "implicit"))
+    rows.append(chatter_row("sampled.chatter", G_TS, _P.k6, design.param("k6"), Ts, implicit=design.controller == "implicit"))
     if not full:
         rows = [r for r in rows if r.kind != "derivation" and r.gating]
     return rows

@@ -68,11 +68,12 @@ def conditions(design: Design, observations: list[Observations], full: bool = Tr
     rows += reaching_rows(G_SMC, _P.k4, design.param("k4"), "(40), V = s_p^2/2", observations, start)
     Ts, k3 = design.Ts, design.param("k3")
     rows.append(sampled_loop_row("sampled.sliding_loop", G_TS, "sampled sliding loop, t >= T2 (Theta = 1)",
-                                 _P.k3, k3, Ts))
+                                 _P.k3, k3, Ts, implicit=design.controller == "implicit"))
     rows.append(sampled_loop_row("sampled.sliding_loop_Theta_max", G_TS, "sampled sliding loop at Theta = Theta_max",
                                  _P.k3 * _P.Theta_max, k3 * design.param("Theta_max"), Ts, gating=False,
-                                 note="only in the last samples before T2, where Theta(t_k) is largest"))
-    rows.append(chatter_row("sampled.chatter", G_TS, _P.k4, design.param("k4"), Ts))
+                                 note="only in the last samples before T2, where Theta(t_k) is largest",
+                                 implicit=design.controller == "implicit"))
+    rows.append(chatter_row("sampled.chatter", G_TS, _P.k4, design.param("k4"), Ts, implicit=design.controller == "implicit"))
     if not full:
         rows = [r for r in rows if r.kind != "derivation" and r.gating]
     return rows
