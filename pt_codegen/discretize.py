@@ -225,7 +225,7 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
     state_init["u_prev"] = u0
     if method == "zoh":
         state_init.update({f.name: sp.Integer(0) for f in GAIN_CACHE})
-    if implicit:
+    if predictive:
         state_init.update({f.name: sp.Integer(0) for f in sampled_law.STATE})
     notes = [
         f"Discretization: {method}. Velocity: {design.velocity}. Controller: {design.controller}. Delay: {design.delay}.",
