@@ -2,7 +2,7 @@
 
 Python reference of spteso_ptnsmc_exp.c, printed from the same lowered statements as the C (never from
 the C text): the same operations in the same order, standard library only.
-SPTESO-based PTNSMC (baseline, eqs. (38)-(41)): switching prescribed-time ESO + prescribed-time nonsingular sliding-mode control; discretization rk4, Ts = 0.0001 s.
+SPTESO-based PTNSMC (baseline, eqs. (38)-(41)): switching prescribed-time ESO + prescribed-time nonsingular sliding-mode control; discretization zoh, Ts = 0.0001 s.
 Arithmetic follows C's IEEE semantics (x/0 = inf, exp overflows to inf) through the helpers below.
 """
 import math
@@ -15,9 +15,37 @@ UINT32_MAX = 4294967295
 
 # Constants folded at generation time.
 Ts = 0.0001  # sample time [s]
+Phi_11 = 0.9852018996489137  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
+Phi_12 = 8.85500897033777e-05  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
+Phi_13 = 4.614888152899131e-09  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
+Phi_21 = -283.94471764285095  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
+Phi_22 = 0.7751610868725017  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
+Phi_23 = 8.85500897033777e-05  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
+Bd_1 = 0.24251237243484935  # Bd = int_0^Ts expm(A_e*tau) d tau * B_e
+Bd_2 = 4653.307213912498  # Bd = int_0^Ts expm(A_e*tau) d tau * B_e
+Ack0_1 = 2.7603629865214154  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3)
+Ack0_2 = 20678.953823583535  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3)
+Ack0_3 = 112628786.22073048  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3)
+Ack1_2 = 14177.194397795822  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack1 = Phi^2 O^-1 e3)
+Ack1_3 = 112628786.22073048  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack1 = Phi^2 O^-1 e3)
+Ack2_2 = 5423.266655101128  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack2 = Phi^1 O^-1 e3)
+Ack2_3 = 112628786.22073048  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack2 = Phi^1 O^-1 e3)
+Ack3_2 = -5869.776676077514  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack3 = Phi^0 O^-1 e3)
+Ack3_3 = 112628786.22073048  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack3 = Phi^0 O^-1 e3)
+root_r1 = -0.08855831321894461  # real root of s^3 + l1 s^2 + l2 s + l3, times Ts
+root_a1 = -0.003720843390527699  # real part of a complex root pair, times Ts
+root_b1 = 0.006865281904567565  # imaginary part of a complex root pair, times Ts
+Gam_11 = 9.949660440205443e-05  # Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts)
+Gam_12 = 4.614888152899131e-09  # Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts)
+Gam_21 = -0.014798100351086354  # Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts)
+Gam_22 = 8.85500897033777e-05  # Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts)
+Gam_33 = 0.0001  # Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts)
 a0 = 3206600.0  # plant (2), folded at generation time
 a1 = 2372.0  # plant (2), folded at generation time
-b0 = 52550000.0  # plant (2), folded at generation time
+inv_Ts = 10000.0  # 1/Ts, folded at generation time
+inv_Ack1_3 = 8.878724822979046e-09  # 1/Ack1_3, folded at generation time
+inv_Gam_11 = 10050.594249016922  # 1/Gam_11, folded at generation time
+inv_Gam_12 = 216689975.3294752  # 1/Gam_12, folded at generation time
 inv_b0 = 1.9029495718363465e-08  # 1/b0, folded at generation time
 
 
@@ -96,19 +124,17 @@ class State:
     xh3: float = 0.0  # [um/s^2] observer state
     u_prev: float = 0.0  # [V] last applied command (the safe output on rejected input)
     tick: int = 0  # [samples] sample counter; stops once t >= max(T1, T2)
+    gain_rho: float = 0.0  # [1/s] rho the cached gains belong to (0: none yet; rho > 0 always)
+    gain_L1: float = 0.0  # [-] cached observer gain L1(gain_rho)
+    gain_L2: float = 0.0  # [1/s] cached observer gain L2(gain_rho)
+    gain_L3: float = 0.0  # [1/s^2] cached observer gain L3(gain_rho)
 
 
 @dataclass
 class Params:
-    phi1: float = 960.0
-    phi2: float = 72000.0
-    phi3: float = 5400000.0
     zeta1: float = 2878.0
     zeta2: float = 3940000.0
     zeta3: float = 640000000.0
-    alpha1: float = 0.6666666666666666
-    alpha2: float = 0.3333333333333333
-    alpha3: float = 0.0
     T1: float = 0.02
     theta_max: float = 400.0
     xh1_0: float = 0.0
@@ -156,6 +182,10 @@ def init(st, p):
     st.xh2 = p.xh2_0
     st.xh3 = p.dhat_0
     st.u_prev = _fmin(p.u_max, _fmax(0.0, p.u_min))
+    st.gain_rho = 0.0
+    st.gain_L1 = 0.0
+    st.gain_L2 = 0.0
+    st.gain_L3 = 0.0
     st.tick = 0
 
 
@@ -175,79 +205,83 @@ def step(st, p, inp, out):
     t = Ts * float(tick)  # time t_k = k*Ts (the counter k stops at max(T1, T2))
     status = OK
     if math.isfinite(y) and math.fabs(y) <= p.y_abs_max and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max:  # every input finite and within its bound
-        tmp0 = p.T2 - t
-        tmp1 = p.T2 < p.Theta_max * tmp0
-        Theta = (_div(p.T2, tmp0) if tmp1 else (p.Theta_max if p.T2 > t else 1.0))  # Theta(t), eq. (41), capped at Theta_max
-        dTheta = (_div(p.T2, tmp0 * tmp0) if tmp1 else 0.0)  # Theta'(t), differentiated from (41)
+        tmp0 = p.T1 > t
+        Lambda = (1.0 if tmp0 else 0.0)  # Lambda(t), eq. (39): 1 before T1, 0 from T1 on
+        tmp1 = p.T1 - t
+        theta = (_div(p.T1, tmp1) if p.T1 < p.theta_max * tmp1 else (p.theta_max if tmp0 else 1.0))  # theta(t), eq. (39), capped at theta_max
+        L1 = None  # set by the branch below
+        L2 = None
+        L3 = None
+        if theta == st.gain_rho:  # L depends on rho alone: reuse the cached gains while rho is unchanged
+            L1 = st.gain_L1  # the last sample's gain: rho is unchanged
+            L2 = st.gain_L2
+            L3 = st.gain_L3
+        else:
+            zr1 = _exp(root_r1 * theta)  # real pole exp(r_i*Ts*rho) of the desired error map
+            zm1 = _exp(root_a1 * theta)  # modulus exp(alpha_i*Ts*rho) of a complex pole pair
+            tmp2 = 2.0 * zm1 * _cos(root_b1 * theta)
+            cpoly1 = -tmp2 - zr1  # desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient
+            tmp3 = zm1 * zm1
+            cpoly2 = tmp2 * zr1 + tmp3
+            cpoly3 = -(tmp3 * zr1)
+            L1 = Ack0_1 + cpoly1  # observer gain by Ackermann's formula
+            L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3
+            L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3
+        tmp4 = p.T2 - t
+        tmp5 = p.T2 < p.Theta_max * tmp4
+        Theta = (_div(p.T2, tmp4) if tmp5 else (p.Theta_max if p.T2 > t else 1.0))  # Theta(t), eq. (41), capped at Theta_max
+        dTheta = (_div(p.T2, tmp4 * tmp4) if tmp5 else 0.0)  # Theta'(t), differentiated from (41)
         e1 = y - xd  # position tracking error x1 - xd
         e2 = xh2 - xd_dot  # velocity tracking error x2 - xd'
-        tmp2 = Theta * p.cp
-        s = e1 * tmp2 + e2  # s_p = e2 + cp*Theta*e1, below (40)
-        tmp3 = -(a0 * y)
-        tmp4 = xh3 - a1 * xh2
-        u_raw = inv_b0 * (-(Theta * p.k3 * s) - p.cp * dTheta * e1 - e2 * tmp2 - p.k4 * (1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)) - tmp3 - tmp4 + xd_ddot)  # PTNSMC control law, eq. (40), before command limits
+        tmp6 = Theta * p.cp
+        s = e1 * tmp6 + e2  # s_p = e2 + cp*Theta*e1, below (40)
+        sigma_s = _fmax(-1.0, _fmin(1.0, _div(inv_Ts * s, p.k4)))  # implicit sign(s+) of PTNSMC (40): projection of s/(Ts*b) onto [-1, 1] (Acary-Brogliato)
+        tmp7 = Theta * p.k3
+        tmp8 = p.k4 * sigma_s
+        s_next = _div(s - Ts * tmp8, Ts * tmp7 + 1.0)  # s at the end of the sample: backward Euler of the reaching law
+        u_raw = inv_b0 * (a0 * y + a1 * xh2 - p.cp * dTheta * e1 - e2 * tmp6 - s_next * tmp7 - tmp8 + xd_ddot - xh3)  # PTNSMC (40) with its reaching law at the end of the sample (implicit), before command limits
         u = (p.u_max if p.u_max < u_raw else (p.u_min if p.u_min > u_raw else u_raw))  # command limits [u_min, u_max]
-        tmp5 = p.T1 > t
-        Lambda = (1.0 if tmp5 else 0.0)  # Lambda(t), eq. (39): 1 before T1, 0 from T1 on
-        tmp6 = p.T1 - t
-        theta = (_div(p.T1, tmp6) if p.T1 < p.theta_max * tmp6 else (p.theta_max if tmp5 else 1.0))  # theta(t), eq. (39), capped at theta_max
-        tmp7 = 0.5 * Ts
-        tmp8 = t + tmp7
-        tmp9 = p.T1 > tmp8
-        Lambda_mid = (1.0 if tmp9 else 0.0)  # Lambda(t), eq. (39): 1 before T1, 0 from T1 on
-        tmp10 = p.T1 - tmp8
-        theta_mid = (_div(p.T1, tmp10) if p.T1 < p.theta_max * tmp10 else (p.theta_max if tmp9 else 1.0))  # theta(t), eq. (39), capped at theta_max
-        tmp11 = Ts + t
-        tmp12 = p.T1 > tmp11
-        Lambda_end = (1.0 if tmp12 else 0.0)  # Lambda(t), eq. (39): 1 before T1, 0 from T1 on
-        tmp13 = p.T1 - tmp11
-        theta_end = (_div(p.T1, tmp13) if p.T1 < p.theta_max * tmp13 else (p.theta_max if tmp12 else 1.0))  # theta(t), eq. (39), capped at theta_max
-        tmp14 = xh1 - y
-        tmp15 = -(Lambda * tmp14)
-        tmp16 = math.fabs(tmp14)
-        tmp17 = -((1.0 - Lambda) * (1.0 if tmp14 > 0.0 else (-1.0 if tmp14 < 0.0 else 0.0)))
-        f_a1 = p.phi1 * theta * tmp15 + _pow(tmp16, p.alpha1) * tmp17 * p.zeta1 + xh2  # RK4 stage a: SPTESO right-hand side
-        tmp18 = b0 * u + tmp3
-        f_a2 = p.phi2 * (theta * theta) * tmp15 + _pow(tmp16, p.alpha2) * tmp17 * p.zeta2 + tmp18 + tmp4
-        f_a3 = p.phi3 * (theta * theta * theta) * tmp15 + _pow(tmp16, p.alpha3) * tmp17 * p.zeta3
-        xs_b1 = f_a1 * tmp7 + xh1  # RK4 stage b state
-        xs_b2 = f_a2 * tmp7 + xh2
-        xs_b3 = f_a3 * tmp7 + xh3
-        tmp19 = xs_b1 - y
-        tmp20 = -(Lambda_mid * tmp19)
-        tmp21 = p.phi1 * theta_mid
-        tmp22 = math.fabs(tmp19)
-        tmp23 = 1.0 - Lambda_mid
-        tmp24 = -(tmp23 * (1.0 if tmp19 > 0.0 else (-1.0 if tmp19 < 0.0 else 0.0)))
-        f_b1 = tmp20 * tmp21 + _pow(tmp22, p.alpha1) * tmp24 * p.zeta1 + xs_b2  # RK4 stage b: SPTESO right-hand side
-        tmp25 = p.phi2 * (theta_mid * theta_mid)
-        f_b2 = tmp18 - a1 * xs_b2 + tmp20 * tmp25 + _pow(tmp22, p.alpha2) * tmp24 * p.zeta2 + xs_b3
-        tmp26 = p.phi3 * (theta_mid * theta_mid * theta_mid)
-        f_b3 = tmp20 * tmp26 + _pow(tmp22, p.alpha3) * tmp24 * p.zeta3
-        xs_c1 = f_b1 * tmp7 + xh1  # RK4 stage c state
-        xs_c2 = f_b2 * tmp7 + xh2
-        xs_c3 = f_b3 * tmp7 + xh3
-        tmp27 = xs_c1 - y
-        tmp28 = -(Lambda_mid * tmp27)
-        tmp29 = math.fabs(tmp27)
-        tmp30 = -(tmp23 * (1.0 if tmp27 > 0.0 else (-1.0 if tmp27 < 0.0 else 0.0)))
-        f_c1 = tmp21 * tmp28 + _pow(tmp29, p.alpha1) * tmp30 * p.zeta1 + xs_c2  # RK4 stage c: SPTESO right-hand side
-        f_c2 = tmp18 - a1 * xs_c2 + tmp25 * tmp28 + _pow(tmp29, p.alpha2) * tmp30 * p.zeta2 + xs_c3
-        f_c3 = tmp26 * tmp28 + _pow(tmp29, p.alpha3) * tmp30 * p.zeta3
-        xs_d1 = Ts * f_c1 + xh1  # RK4 stage d state
-        xs_d2 = Ts * f_c2 + xh2
-        xs_d3 = Ts * f_c3 + xh3
-        tmp31 = xs_d1 - y
-        tmp32 = -(Lambda_end * tmp31)
-        tmp33 = math.fabs(tmp31)
-        tmp34 = -((1.0 - Lambda_end) * (1.0 if tmp31 > 0.0 else (-1.0 if tmp31 < 0.0 else 0.0)))
-        f_d1 = p.phi1 * theta_end * tmp32 + _pow(tmp33, p.alpha1) * tmp34 * p.zeta1 + xs_d2  # RK4 stage d: SPTESO right-hand side
-        f_d2 = p.phi2 * (theta_end * theta_end) * tmp32 - a1 * xs_d2 + tmp18 + _pow(tmp33, p.alpha2) * tmp34 * p.zeta2 + xs_d3
-        f_d3 = p.phi3 * (theta_end * theta_end * theta_end) * tmp32 + _pow(tmp33, p.alpha3) * tmp34 * p.zeta3
-        tmp35 = 0.16666666666666666 * Ts
-        xh1_next = tmp35 * (f_a1 + 2.0 * f_b1 + 2.0 * f_c1 + f_d1) + xh1  # classical RK4 over Ts
-        xh2_next = tmp35 * (f_a2 + 2.0 * f_b2 + 2.0 * f_c2 + f_d2) + xh2
-        xh3_next = tmp35 * (f_a3 + 2.0 * f_b3 + 2.0 * f_c3 + f_d3) + xh3
+        xh1_next = None  # set by the branch below
+        xh2_next = None
+        xh3_next = None
+        if Lambda > 0.0:  # Lambda of (39): linear phase (exact ZOH, poles exp(theta*r_i*Ts)) or finite-time phase (implicit)
+            xt1 = y - xh1  # innovation y - xh1
+            xh1_next = Bd_1 * u + L1 * xt1 + Phi_11 * xh1 + Phi_12 * xh2 + Phi_13 * xh3  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
+            xh2_next = Bd_2 * u + L2 * xt1 + Phi_21 * xh1 + Phi_22 * xh2 + Phi_23 * xh3
+            xh3_next = L3 * xt1 + xh3
+        else:
+            xt1 = y - xh1  # innovation y - xh1 of the a-priori estimate
+            c_sign = Gam_33 * inv_Ack1_3 * p.zeta3  # D_13*zeta3: width of the projection of the sign term
+            sigma_obs = _fmax(-1.0, _fmin(1.0, _div(xt1, c_sign)))  # implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato)
+            r_cubic = _fmax(0.0, math.fabs(xt1) - c_sign)  # |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0)
+            q0 = _fmin(_pow(r_cubic, 0.3333333333333333), _fmin(_div(inv_Gam_12 * r_cubic, p.zeta2), _sqrt(_div(inv_Gam_11 * r_cubic, p.zeta1))))  # Newton start: the smallest one-term bound, within 3x above the root
+            tmp9 = Gam_12 * p.zeta2
+            tmp10 = Gam_11 * p.zeta1
+            tmp11 = 2.0 * tmp10
+            tmp12 = q0 * q0
+            q1 = q0 - _div(q0 * q0 * q0 + q0 * tmp9 - r_cubic + tmp10 * tmp12, q0 * tmp11 + 3.0 * tmp12 + tmp9)  # Newton step on the cubic (convex, increasing: monotone from above)
+            tmp13 = q1 * q1
+            q2 = q1 - _div(q1 * q1 * q1 + q1 * tmp9 - r_cubic + tmp10 * tmp13, q1 * tmp11 + 3.0 * tmp13 + tmp9)
+            tmp14 = q2 * q2
+            q3 = q2 - _div(q2 * q2 * q2 + q2 * tmp9 - r_cubic + tmp10 * tmp14, q2 * tmp11 + 3.0 * tmp14 + tmp9)
+            tmp15 = q3 * q3
+            q4 = q3 - _div(q3 * q3 * q3 + q3 * tmp9 - r_cubic + tmp10 * tmp15, q3 * tmp11 + 3.0 * tmp15 + tmp9)
+            tmp16 = q4 * q4
+            q5 = q4 - _div(q4 * q4 * q4 + q4 * tmp9 - r_cubic + tmp10 * tmp16, q4 * tmp11 + 3.0 * tmp16 + tmp9)
+            tmp17 = q5 * q5
+            q6 = q5 - _div(q5 * q5 * q5 + q5 * tmp9 - r_cubic + tmp10 * tmp17, q5 * tmp11 + 3.0 * tmp17 + tmp9)
+            tmp18 = (1.0 if xt1 > 0.0 else (-1.0 if xt1 < 0.0 else 0.0))
+            K1 = q6 * q6 * tmp18 * p.zeta1  # finite-time correction K_j(w) of (38) at the implicit w
+            K2 = q6 * tmp18 * p.zeta2
+            K3 = sigma_obs * p.zeta3
+            tmp19 = Gam_33 * K3
+            tmp20 = inv_Ack1_3 * tmp19
+            xc1 = Gam_11 * K1 + Gam_12 * K2 + tmp20 + xh1  # corrected estimate xh + D*K(w) at t_k
+            xc2 = Ack1_2 * tmp20 + Gam_21 * K1 + Gam_22 * K2 + xh2
+            xc3 = tmp19 + xh3
+            xh1_next = Bd_1 * u + Phi_11 * xc1 + Phi_12 * xc2 + Phi_13 * xc3  # exact ZOH of the model over Ts: Phi*xc + Bd*u
+            xh2_next = Bd_2 * u + Phi_21 * xc1 + Phi_22 * xc2 + Phi_23 * xc3
+            xh3_next = xc3
         if math.isfinite(u) and math.isfinite(xh1_next) and math.isfinite(xh2_next) and math.isfinite(xh3_next):  # accept the sample only if the command and the next estimate are finite
             out.u = u
             out.u_raw = u_raw
@@ -262,6 +296,10 @@ def step(st, p, inp, out):
             st.xh2 = xh2_next
             st.xh3 = xh3_next
             st.u_prev = u
+            st.gain_rho = theta
+            st.gain_L1 = L1
+            st.gain_L2 = L2
+            st.gain_L3 = L3
         else:
             status = BAD_RESULT
     else:
@@ -276,21 +314,8 @@ def step(st, p, inp, out):
         out.e1 = 0.0
         out.theta = 0.0
         out.Theta = 0.0
-        ptmp0 = -(b0 * u_prev) - xh3
-        ptmp1 = 0.5 * Ts
-        ptmp2 = a0 * (ptmp1 * xh2 + xh1)
-        ptmp3 = a0 * xh1 + a1 * xh2
-        ptmp4 = Ts * (-ptmp0 - ptmp3)
-        ptmp5 = 0.5 * ptmp4 + xh2
-        ptmp6 = a1 * ptmp5
-        ptmp7 = Ts * (-ptmp0 - ptmp2 - ptmp6)
-        ptmp8 = 0.5 * ptmp7 + xh2
-        ptmp9 = a1 * ptmp8
-        ptmp10 = a0 * (ptmp1 * ptmp5 + xh1)
-        ptmp11 = Ts * (-ptmp0 - ptmp10 - ptmp9)
-        ptmp12 = 0.16666666666666666 * Ts
-        xh1_pred = ptmp12 * (ptmp11 + ptmp4 + ptmp7 + 6.0 * xh2) + xh1  # the observer's model alone over Ts: held command, no measurement
-        xh2_pred = ptmp12 * (-(a0 * (Ts * ptmp8 + xh1)) - a1 * (ptmp11 + xh2) + 6.0 * b0 * u_prev - 2.0 * ptmp10 - 2.0 * ptmp2 - ptmp3 - 2.0 * ptmp6 - 2.0 * ptmp9 + 6.0 * xh3) + xh2
+        xh1_pred = Bd_1 * u_prev + Phi_11 * xh1 + Phi_12 * xh2 + Phi_13 * xh3  # the observer's model alone over Ts: held command, no measurement
+        xh2_pred = Bd_2 * u_prev + Phi_21 * xh1 + Phi_22 * xh2 + Phi_23 * xh3
         xh3_pred = xh3
         if math.isfinite(xh1_pred) and math.isfinite(xh2_pred) and math.isfinite(xh3_pred):  # the observer's model alone (held command, no measurement), kept only if finite
             st.xh1 = xh1_pred

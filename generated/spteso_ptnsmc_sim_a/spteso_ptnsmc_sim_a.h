@@ -5,8 +5,10 @@
  * Design spteso_ptnsmc, preset sim-a: Section 4.1 simulation, [T1,T2] = [0.01,0.1], velocity measured.
  *
  * Sample time Ts = 0.0001 s (10000.0 Hz).
- * Discretization: rk4. Velocity: measured. Controller: explicit. Delay: 0.
- * Folded at generation time: Ts, a0, a1, b0, inv_b0.
+ * Discretization: zoh. Velocity: measured. Controller: implicit. Delay: 0.
+ * Folded at generation time: Ts, Phi_11, Phi_12, Phi_13, Phi_21, Phi_22, Phi_23, Bd_1, Bd_2, Ack0_1, Ack0_2, Ack0_3, Ack1_2, Ack1_3, Ack2_2, Ack2_3, Ack3_2, Ack3_3, root_r1, root_a1, root_b1, Gam_11, Gam_12, Gam_21, Gam_22, Gam_33, a0, a1, inv_Ts, inv_Ack1_3, inv_Gam_11, inv_Gam_12, inv_b0.
+ * The zoh observer's pole pattern (phi1, phi2, phi3), the exponents and the plant model are folded in; T1, theta_max and zeta1..zeta3 stay tunable.
+ * The observer gains L(rho) are cached in the state (gain_*): recomputed only when rho changes (t < T1, or a retuned rho0 or mu1).
  * theta(t) = T1/(T1 - t) (39) and Theta(t) = T2/(T2 - t) (41) are unbounded at T1, T2: the
  * step evaluates them only at its own times (t_k; rk4 also t_k + Ts/2, t_k + Ts) and caps
  * them at theta_max, Theta_max (defaults 200, 2000; 2*T/Ts = 200, 2000 is never
@@ -55,19 +57,17 @@ typedef struct {
     double xh3; /* [um/s^2] observer state */
     double u_prev; /* [V] last applied command (the safe output on rejected input) */
     uint32_t tick; /* [samples] sample counter; stops once t >= max(T1, T2) */
+    double gain_rho; /* [1/s] rho the cached gains belong to (0: none yet; rho > 0 always) */
+    double gain_L1; /* [-] cached observer gain L1(gain_rho) */
+    double gain_L2; /* [1/s] cached observer gain L2(gain_rho) */
+    double gain_L3; /* [1/s^2] cached observer gain L3(gain_rho) */
 } spteso_ptnsmc_sim_a_state;
 
 /* Run-time parameters: may be retuned between steps without regenerating. */
 typedef struct {
-    double phi1; /* [1/s] linear gain of xh1' for t < T1, times theta, eq. (38) */
-    double phi2; /* [1/s^2] linear gain of xh2' for t < T1, times theta^2, eq. (38) */
-    double phi3; /* [1/s^3] linear gain of xh3' for t < T1, times theta^3, eq. (38) */
     double zeta1; /* [um^(1-alpha1)/s] finite-time gain of xh1' for t >= T1, eq. (38) */
     double zeta2; /* [um^(1-alpha2)/s^2] finite-time gain of xh2' for t >= T1, eq. (38) */
     double zeta3; /* [um^(1-alpha3)/s^3] finite-time gain of xh3' for t >= T1, eq. (38) */
-    double alpha1; /* [-] exponent of [xt1]^alpha1, in [0, 1) */
-    double alpha2; /* [-] exponent of [xt1]^alpha2, in [0, 1) */
-    double alpha3; /* [-] exponent of [xt1]^alpha3, in [0, 1); 0 gives sign(xt1) */
     double T1; /* [s] prescribed estimation time: Lambda, theta of (39) */
     double theta_max; /* [-] cap of theta(t) = T1/(T1 - t) near T1 (>= 1; 2*T1/Ts never binds on the grid) */
     double xh1_0; /* [um] initial position estimate */
