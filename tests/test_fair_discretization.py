@@ -144,12 +144,22 @@ def test_newton_on_the_cubic_is_accurate(preset: str) -> None:
     assert worst_short > 1e-6
 
 
+def _inclusion_solution(R: float, d11: float, d12: float, c: float) -> tuple[float, float]:
+    """(w, sigma) solving w + d11*[w]^(2/3) + d12*[w]^(1/3) + c*Sign(w) in R, independently of
+    the generated statements: w = 0 and sigma = R/c when |R| <= c, else the cubic's root (mpmath)."""
+    if abs(R) <= c:
+        return 0.0, R / c
+    q = _cubic_root(d11, d12, abs(R) - c)
+    return math.copysign(q**3, R), math.copysign(1.0, R)
+
+
 @pytest.mark.parametrize("preset", ["sim-a", "exp"])
 def test_generated_finite_time_step_solves_the_inclusion(preset: str, tmp_path: Path) -> None:
-    """After T1, the generated C and Python steps' next state, mapped back through the exact ZOH
-    model (xc = Phi^-1 (next - Bd*u)), is xh + D*K(w) with w = y - xc1 solving the inclusion
-    w + D11*zeta1*[w]^(2/3) + D12*zeta2*[w]^(1/3) + c*Sign(w) in R (c = D13*zeta3): w = 0 with
-    |sigma| <= 1 for small R, sign(w) = sign(R) otherwise.  C and Python agree exactly."""
+    """After T1, the generated C and Python steps' next state equals Phi*(xh + D*K(w)) + Bd*u with
+    (w, sigma) solved here independently: w + D11*zeta1*[w]^(2/3) + D12*zeta2*[w]^(1/3) +
+    c*Sign(w) in R, c = D13*zeta3 (w = 0 and sigma = R/c for |R| <= c: the projection; the
+    cubic's root otherwise), D's columns Gamma's and the deadbeat direction.  To 1e-12 of each
+    state's scale.  C and Python agree exactly."""
     d = load_design("spteso_ptnsmc", preset)
     gen = generate(d, tmp_path)
     z = _zoh(d)
@@ -161,31 +171,23 @@ def test_generated_finite_time_step_solves_the_inclusion(preset: str, tmp_path: 
     tick = round(max(d.param("T1"), d.param("T2")) / d.Ts) + 1
     for R in (0.3 * c, -0.9 * c, 2 * c, -50.0 * c, 1e-3, -2.0, 30.0):
         outs = []
+        xh = np.array([10.0 - R, 1.0, 2e5])
         for st in (CStepper(gen), PyStepper(gen)):
             st.reset()
-            xh = np.array([10.0 - R, 1.0, 2e5])
             st.set_state({"tick": tick, "xh1": xh[0], "xh2": xh[1], "xh3": xh[2]})
             inp = {"y": 10.0, "xd": 10.0, "xd_dot": 0.0, "xd_ddot": 0.0}
             if d.velocity == "measured":
                 inp["v"] = 0.0
             status, out = st.step(inp)
             assert status == 0
-            nxt = np.array([st.state()[n] for n in ("xh1", "xh2", "xh3")])
-            outs.append(nxt)
+            outs.append(np.array([st.state()[n] for n in ("xh1", "xh2", "xh3")]))
         assert np.array_equal(outs[0], outs[1])
-        xc = np.linalg.solve(phi, outs[0] - bd * out["u"])
-        g = np.linalg.lstsq(D, xc - xh, rcond=None)[0]  # K(w) = D^-1 (xc - xh)
-        w = 10.0 - xc[0]
-        sig = g[2] / zeta[2]
-        sgn = lambda x: math.copysign(abs(x) ** (1 / 3), x)  # noqa: E731
-        assert g[0] == pytest.approx(zeta[0] * sgn(w) ** 2 * math.copysign(1, w) if w else 0.0, rel=1e-6, abs=1e-9 * zeta[0])
-        assert g[1] == pytest.approx(zeta[1] * sgn(w), rel=1e-6, abs=1e-9 * zeta[1])
-        if abs(R) <= c:
-            assert abs(w) < 1e-9 * max(abs(R), 1e-12) + 1e-15 and sig == pytest.approx(R / c, rel=1e-6)
-        else:
-            assert math.copysign(1, w) == math.copysign(1, R) and sig == pytest.approx(math.copysign(1, R), rel=1e-9)
-        lhs = w + D[0, 0] * g[0] + D[0, 1] * g[1] + c * sig
-        assert lhs == pytest.approx(R, rel=1e-9, abs=1e-12)
+        w, sigma = _inclusion_solution(R, D[0, 0] * zeta[0], D[0, 1] * zeta[1], c)
+        cb = math.copysign(abs(w) ** (1 / 3), w)
+        g = np.array([zeta[0] * cb * abs(cb), zeta[1] * cb, zeta[2] * sigma])
+        want = phi @ (xh + D @ g) + bd * out["u"]
+        scale = np.abs(phi) @ (np.abs(xh) + np.abs(D) @ np.abs(g)) + np.abs(bd * out["u"])
+        assert np.all(np.abs(outs[0] - want) <= 1e-12 * scale), (R, outs[0], want)
 
 
 @pytest.mark.parametrize("preset", ["sim-a", "sim-b", "exp"])
