@@ -1,0 +1,86 @@
+"""``pt-codegen sweep``: gain grids and Monte Carlo studies on Dask, through the batch simulator.
+
+Exit status: 0 done, 2 bad usage or input (grid spec, key, value, scheduler), 130 interrupted
+(the finished runs are kept).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from . import add_design_args, load_from_args
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser(
+        "sweep", help="gain sweeps and Monte Carlo runs of the sampled closed loop (Dask)",
+        description="Run the generated step in closed loop with the plant for every point of a grid (or a Monte Carlo "
+                    "sample) of design keys, in C, on a Dask cluster; one row per run in DIR/results.csv and "
+                    "DIR/results.parquet, DIR/summary.md and plots. Keys as in design files (controller.k0, plant.a0, "
+                    "scenario.d_amplitude, ...), plus scenario.x0.1, scenario.x0.2 and sim.noise_std. Plant keys change "
+                    "the true plant only (the controller keeps its model) unless --retune.")
+    add_design_args(p)
+    p.add_argument("--grid", action="append", required=True, metavar="KEY=SPEC",
+                   help="KEY=V1,V2,... or KEY=lo:hi:n[:log] (repeatable; with --samples, lo:hi[:n][:log] is a range to "
+                        "draw from)")
+    p.add_argument("--samples", type=int, metavar="N", help="Monte Carlo: N runs drawn uniformly over the ranges")
+    p.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the Monte Carlo draws and sensor noise")
+    p.add_argument("--retune", action="store_true", help="plant keys change the controller's model too (one build each)")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--workers", type=int, metavar="N", help="LocalCluster of N worker processes (default: one per core)")
+    g.add_argument("--scheduler", metavar="ADDR", help="address of a running Dask scheduler (tcp://host:port)")
+    p.add_argument("--chunk", type=int, default=64, metavar="N", help="runs per Dask task (default 64)")
+    p.add_argument("--substeps", type=int, default=10, metavar="N", help="RK4 sub-steps per sample (default 10)")
+    p.add_argument("--traces", action="store_true", help="also keep every run's trace (DIR/traces/*.npz)")
+    p.add_argument("--no-conditions", action="store_true", help="skip the gain conditions' verdicts")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNGs")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder (must not hold results already)")
+    p.set_defaults(func=run)
+
+
+def _check_args(args: argparse.Namespace) -> None:
+    from ..spec import DesignError
+    from ..sweep.engine import RESULTS
+
+    for name, lo in (("samples", 1), ("workers", 1), ("chunk", 1), ("substeps", 1)):
+        v = getattr(args, name)
+        if v is not None and v < lo:
+            raise DesignError(f"--{name} {v}: must be at least {lo}")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise DesignError(f"--out {args.out!r}: exists and is not a folder")
+    taken = [f for f in (*RESULTS, "summary.md") if (out / f).exists()]
+    if taken:
+        raise DesignError(f"--out {args.out!r}: already holds {', '.join(taken)}; give a new folder (nothing is overwritten)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..sweep.engine import make_context, run_sweep
+    from ..sweep.plan import Plan, check_values, key_kinds, parse_axis
+    from ..sweep.report import Totals, write_report
+
+    _check_args(args)
+    base = load_from_args(args)
+    kinds = key_kinds(base)
+    axes = tuple(parse_axis(g, kinds, args.samples is not None) for g in args.grid)
+    dup = {a.key for a in axes if sum(b.key == a.key for b in axes) > 1}
+    if dup:
+        from ..spec import DesignError
+        raise DesignError(f"--grid: key {sorted(dup)[0]!r} given twice")
+    plan = Plan(axes, args.samples, args.seed)
+    check_values(plan, base, args.retune)
+    ctx = make_context(base, plan, args.retune, args.substeps, not args.no_conditions, args.traces)
+    print(f"{base.name}: {len(plan)} runs ({'Monte Carlo, seed ' + str(args.seed) if args.samples else 'grid'}) "
+          f"over {', '.join(plan.keys)}; {len(ctx.builds)} build(s)", file=sys.stderr)
+    totals = Totals(ctx)
+    res = run_sweep(ctx, Path(args.out), args.workers, args.scheduler, args.chunk, not args.quiet, on_chunk=totals.add)
+    write_report(ctx, Path(args.out), res, totals, plots=not args.no_plots, argv=sys.argv[1:])
+    rate = res.finished / res.wall_s if res.wall_s > 0 else 0.0
+    print(f"{res.finished} of {res.total} runs in {res.wall_s:.1f} s ({rate:.0f} runs/s, {res.workers} worker(s)); "
+          f"wrote {args.out}/results.csv, results.parquet, summary.md", file=sys.stderr)
+    if res.interrupted:
+        print("interrupted: the finished runs are kept", file=sys.stderr)
+        return 130
+    return 0

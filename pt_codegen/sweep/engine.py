@@ -1,0 +1,210 @@
+"""The driver of a sweep: generate and build once per design, hand chunks of runs to Dask, stream
+the rows to ``results.csv`` and ``results.parquet`` in run order.
+
+At most a few chunks per worker are in flight and finished chunks wait only until the ones
+before them are written, so memory stays bounded however many runs there are.  Ctrl-C cancels
+what is pending, writes every chunk that finished and closes both files (valid, with the
+finished runs only).
+"""
+from __future__ import annotations
+
+import logging
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from ..cbuild import load_manifest
+from ..design import Design
+from ..spec import DesignError
+from ..steppers import generated_dir_for
+from .csim import Sources, build
+from .plan import Plan, design_overrides
+from .worker import Context, run_chunk
+
+RESULTS = ("results.csv", "results.parquet")
+
+
+@dataclass
+class Outcome:
+    """What the driver did: runs finished, wall time, whether it was interrupted."""
+
+    total: int
+    finished: int = 0
+    wall_s: float = 0.0
+    interrupted: bool = False
+    workers: int = 0
+    files: list[Path] = field(default_factory=list)
+
+
+def _builds(base: Design, plan: Plan, classes: dict[str, str], retune: bool) -> tuple[dict[tuple, Sources], frozenset[str]]:
+    """Generate and build every design the runs need (one per distinct value of the folded keys)."""
+    keys = [k for k in plan.keys if classes[k] == "build"]
+    axes = {a.key: a for a in plan.axes}
+    for k in keys:
+        if plan.samples is not None and axes[k].is_range:
+            raise DesignError(f"--grid {k}: this key is folded into the generated code (one build per value); "
+                              "a Monte Carlo sweep needs a list of values for it, not a range")
+    combos: list[tuple] = [()]
+    for k in keys:
+        combos = [c + ((k, v),) for c in combos for v in axes[k].values]
+    out: dict[tuple, Sources] = {}
+    runtime: frozenset[str] | None = None
+    for combo in combos:
+        design = base.with_values(**design_overrides(dict(combo), base, retune))
+        gen = generated_dir_for(design)
+        m = load_manifest(gen)
+        names = frozenset(f["name"] for f in m["structs"]["params"]["fields"])
+        runtime = names if runtime is None else runtime & names
+        out[combo] = src = Sources.from_dir(gen, m, design)
+        build(src)  # compile here once; local workers find the build
+    return out, runtime or frozenset()
+
+
+def make_context(base: Design, plan: Plan, retune: bool, substeps: int = 10, conditions: bool = True,
+                 traces: bool = False) -> Context:
+    """Everything the chunks need, with every build made."""
+    from ..cbuild import load_manifest as _lm
+
+    gen = generated_dir_for(base)
+    runtime0 = frozenset(f["name"] for f in _lm(gen)["structs"]["params"]["fields"])
+    classes = Context.classes_of(plan, runtime0, retune)
+    builds, runtime = _builds(base, plan, classes, retune)
+    classes = Context.classes_of(plan, runtime, retune)
+    return Context(base, plan, retune, runtime, builds, substeps, conditions, traces, classes)
+
+
+def _client(workers: int | None, scheduler: str | None, timeout: float):
+    """A Dask client: on ``scheduler``, else on a LocalCluster of ``workers`` processes."""
+    import dask
+    from distributed import Client, LocalCluster
+
+    dask.config.set({"distributed.worker.daemon": False, "distributed.admin.tick.limit": "10s"})
+    if scheduler:
+        try:
+            return Client(scheduler, timeout=timeout), None
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise DesignError(f"--scheduler {scheduler!r}: cannot reach a Dask scheduler there ({type(exc).__name__}: "
+                              f"{str(exc).splitlines()[0] if str(exc) else 'no answer'}); give tcp://HOST:PORT of a "
+                              "running `dask scheduler`") from None
+    n = workers or os.cpu_count() or 1
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                           silence_logs=logging.ERROR)
+    return Client(cluster), cluster
+
+
+def _table(cols: dict, schema: pa.Schema | None) -> pa.Table:
+    df = pd.DataFrame(cols)
+    for c in df.columns:
+        if c.startswith("holds:"):
+            df[c] = df[c].astype("boolean")
+    return pa.Table.from_pandas(df, schema=schema, preserve_index=False)
+
+
+class _Writer:
+    """Appends chunks, in run order, to results.csv and results.parquet (and traces/ if asked)."""
+
+    def __init__(self, out: Path) -> None:
+        self.out = out
+        self.schema: pa.Schema | None = None
+        self.pq: pq.ParquetWriter | None = None
+        self.csv = open(out / RESULTS[0], "w", encoding="utf-8", newline="")
+        self.rows = 0
+
+    def write(self, part: dict, start: int) -> None:
+        table = _table(part["columns"], self.schema)
+        if self.pq is None:
+            self.schema = table.schema.remove_metadata()
+            table = table.replace_schema_metadata(None)
+            self.pq = pq.ParquetWriter(self.out / RESULTS[1], self.schema)
+        self.pq.write_table(table)
+        table.to_pandas().to_csv(self.csv, header=self.rows == 0, index=False, float_format="%.17g",
+                                 lineterminator="\n")
+        self.rows += table.num_rows
+        if part["traces"]:
+            tdir = self.out / "traces"
+            tdir.mkdir(exist_ok=True)
+            np.savez_compressed(tdir / f"runs_{start:09d}.npz", **{f"run_{i}": tr for i, tr in part["traces"].items()})
+
+    def close(self) -> None:
+        self.csv.close()
+        if self.pq is not None:
+            self.pq.close()
+
+
+def _chunks(total: int, chunk: int) -> list[tuple[int, int]]:
+    return [(s, min(s + chunk, total)) for s in range(0, total, chunk)]
+
+
+def run_sweep(ctx: Context, out: Path, workers: int | None = None, scheduler: str | None = None,
+              chunk: int = 64, progress: bool = True, timeout: float = 10.0, on_chunk=None) -> Outcome:
+    """Run every run of ``ctx.plan`` on Dask; rows to ``out``.  ``on_chunk(part)`` sees each
+    chunk once written (the summary's running totals)."""
+    from distributed import as_completed
+    from tqdm import tqdm
+
+    out.mkdir(parents=True, exist_ok=True)
+    total = len(ctx.plan)
+    result = Outcome(total)
+    client, cluster = _client(workers, scheduler, timeout)
+    writer = _Writer(out)
+    t0 = time.perf_counter()
+    pending = list(reversed(_chunks(total, chunk)))
+    bar = tqdm(total=total, unit="run", disable=not progress, dynamic_ncols=True, smoothing=0.1)
+    futures = {}
+    done_parts: dict[int, dict] = {}
+    next_start = 0
+    try:
+        result.workers = len(client.scheduler_info()["workers"])
+        ctx_f = client.scatter(ctx, broadcast=True)
+        inflight = max(2, 3 * max(result.workers, 1))
+        ac = as_completed()
+
+        def submit() -> None:
+            while pending and len(futures) < inflight:
+                s, e = pending.pop()
+                f = client.submit(run_chunk, ctx_f, s, e, pure=False)
+                futures[f] = (s, e)
+                ac.add(f)
+
+        submit()
+        for f in ac:
+            s, e = futures.pop(f)
+            done_parts[s] = f.result()
+            f.release()
+            while next_start in done_parts:
+                part = done_parts.pop(next_start)
+                writer.write(part, next_start)
+                if on_chunk:
+                    on_chunk(part)
+                n = len(part["columns"]["run"])
+                result.finished += n
+                bar.update(n)
+                next_start += n
+            submit()
+    except KeyboardInterrupt:
+        result.interrupted = True
+        for f in list(futures):
+            f.cancel()
+        for s in sorted(done_parts):  # finished, but after a gap: kept all the same
+            writer.write(done_parts[s], s)
+            if on_chunk:
+                on_chunk(done_parts[s])
+            result.finished += len(done_parts[s]["columns"]["run"])
+    finally:
+        bar.close()
+        writer.close()
+        result.wall_s = time.perf_counter() - t0
+        try:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+        except Exception:  # noqa: BLE001 (a cluster torn down by Ctrl-C: nothing left to keep)
+            pass
+    result.files = [out / f for f in RESULTS]
+    return result
