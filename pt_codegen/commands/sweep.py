@@ -33,7 +33,10 @@ def add_parser(sub) -> None:
     p.add_argument("--chunk", type=int, default=64, metavar="N", help="runs per Dask task (default 64)")
     p.add_argument("--substeps", type=int, default=10, metavar="N", help="RK4 sub-steps per sample (default 10)")
     p.add_argument("--traces", action="store_true", help="also keep every run's trace (DIR/traces/*.npz)")
-    p.add_argument("--no-conditions", action="store_true", help="skip the gain conditions' verdicts")
+    p.add_argument("--conditions", choices=("auto", "all", "closed", "none"), default="auto",
+                   help="verdicts of the gain conditions per run: all (a full report per distinct controller design, "
+                        "~0.3 s each), closed (the closed-form rows only, per run), none; auto (default): all up to 256 "
+                        "distinct designs, else closed")
     p.add_argument("--no-plots", action="store_true", help="skip the PNGs")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder (must not hold results already)")
@@ -71,9 +74,9 @@ def run(args: argparse.Namespace) -> int:
         raise DesignError(f"--grid: key {sorted(dup)[0]!r} given twice")
     plan = Plan(axes, args.samples, args.seed)
     check_values(plan, base, args.retune)
-    ctx = make_context(base, plan, args.retune, args.substeps, not args.no_conditions, args.traces)
+    ctx = make_context(base, plan, args.retune, args.substeps, args.conditions, args.traces)
     print(f"{base.name}: {len(plan)} runs ({'Monte Carlo, seed ' + str(args.seed) if args.samples else 'grid'}) "
-          f"over {', '.join(plan.keys)}; {len(ctx.builds)} build(s)", file=sys.stderr)
+          f"over {', '.join(plan.keys)}; {len(ctx.builds)} build(s); conditions: {ctx.conditions}", file=sys.stderr)
     totals = Totals(ctx)
     res = run_sweep(ctx, Path(args.out), args.workers, args.scheduler, args.chunk, not args.quiet, on_chunk=totals.add)
     write_report(ctx, Path(args.out), res, totals, plots=not args.no_plots, argv=sys.argv[1:])

@@ -9,7 +9,9 @@ finished runs only).
 from __future__ import annotations
 
 import logging
+import math
 import os
+import signal
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,6 +26,7 @@ from ..design import Design
 from ..spec import DesignError
 from ..steppers import generated_dir_for
 from .csim import Sources, build
+from .outcome import AUTO_MAX_DESIGNS
 from .plan import Plan, design_overrides
 from .worker import Context, run_chunk
 
@@ -66,9 +69,21 @@ def _builds(base: Design, plan: Plan, classes: dict[str, str], retune: bool) -> 
     return out, runtime or frozenset()
 
 
-def make_context(base: Design, plan: Plan, retune: bool, substeps: int = 10, conditions: bool = True,
+def distinct_designs(plan: Plan, classes: dict[str, str]) -> float:
+    """How many distinct controller designs the runs have (inf: a Monte Carlo range of a key the
+    controller sees)."""
+    seen = [a for a in plan.axes if classes[a.key] not in ("plant", "noise")]
+    if plan.samples is not None:
+        if any(a.is_range for a in seen):
+            return float("inf")
+        return min(plan.samples, math.prod(len(a.values) for a in seen))
+    return math.prod(len(a.values) for a in seen)
+
+
+def make_context(base: Design, plan: Plan, retune: bool, substeps: int = 10, conditions: str = "auto",
                  traces: bool = False) -> Context:
-    """Everything the chunks need, with every build made."""
+    """Everything the chunks need, with every build made; ``conditions``: a mode of
+    :class:`~.outcome.Verdicts` or ``auto`` (``all`` up to AUTO_MAX_DESIGNS distinct designs)."""
     from ..cbuild import load_manifest as _lm
 
     gen = generated_dir_for(base)
@@ -76,6 +91,8 @@ def make_context(base: Design, plan: Plan, retune: bool, substeps: int = 10, con
     classes = Context.classes_of(plan, runtime0, retune)
     builds, runtime = _builds(base, plan, classes, retune)
     classes = Context.classes_of(plan, runtime, retune)
+    if conditions == "auto":
+        conditions = "all" if distinct_designs(plan, classes) <= AUTO_MAX_DESIGNS else "closed"
     return Context(base, plan, retune, runtime, builds, substeps, conditions, traces, classes)
 
 
@@ -93,8 +110,14 @@ def _client(workers: int | None, scheduler: str | None, timeout: float):
                               f"{str(exc).splitlines()[0] if str(exc) else 'no answer'}); give tcp://HOST:PORT of a "
                               "running `dask scheduler`") from None
     n = workers or os.cpu_count() or 1
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                           silence_logs=logging.ERROR)
+    # The worker processes inherit an ignored SIGINT: Ctrl-C in a terminal signals the whole
+    # process group, and only the driver is to stop (it cancels the work and closes the cluster).
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                               silence_logs=logging.ERROR)
+    finally:
+        signal.signal(signal.SIGINT, old)
     return Client(cluster), cluster
 
 
@@ -137,6 +160,28 @@ class _Writer:
             self.pq.close()
 
 
+class _Guard:
+    """Ctrl-C while a chunk is being written waits until the files are consistent again."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self.critical = False
+
+    def handler(self, signum, frame) -> None:  # noqa: ARG002 (signal handler signature)
+        self.requested = True
+        if not self.critical:
+            raise KeyboardInterrupt
+
+    def __enter__(self) -> "_Guard":
+        self.critical = True
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.critical = False
+        if self.requested and exc[0] is None:
+            raise KeyboardInterrupt
+
+
 def _chunks(total: int, chunk: int) -> list[tuple[int, int]]:
     return [(s, min(s + chunk, total)) for s in range(0, total, chunk)]
 
@@ -148,10 +193,10 @@ def run_sweep(ctx: Context, out: Path, workers: int | None = None, scheduler: st
     from distributed import as_completed
     from tqdm import tqdm
 
-    out.mkdir(parents=True, exist_ok=True)
     total = len(ctx.plan)
     result = Outcome(total)
     client, cluster = _client(workers, scheduler, timeout)
+    out.mkdir(parents=True, exist_ok=True)
     writer = _Writer(out)
     t0 = time.perf_counter()
     pending = list(reversed(_chunks(total, chunk)))
@@ -159,6 +204,8 @@ def run_sweep(ctx: Context, out: Path, workers: int | None = None, scheduler: st
     futures = {}
     done_parts: dict[int, dict] = {}
     next_start = 0
+    guard = _Guard()
+    old_handler = signal.signal(signal.SIGINT, guard.handler) if signal.getsignal(signal.SIGINT) is signal.default_int_handler else None
     try:
         result.workers = len(client.scheduler_info()["workers"])
         ctx_f = client.scatter(ctx, broadcast=True)
@@ -178,16 +225,18 @@ def run_sweep(ctx: Context, out: Path, workers: int | None = None, scheduler: st
             done_parts[s] = f.result()
             f.release()
             while next_start in done_parts:
-                part = done_parts.pop(next_start)
-                writer.write(part, next_start)
-                if on_chunk:
-                    on_chunk(part)
-                n = len(part["columns"]["run"])
-                result.finished += n
+                with guard:
+                    part = done_parts.pop(next_start)
+                    writer.write(part, next_start)
+                    if on_chunk:
+                        on_chunk(part)
+                    n = len(part["columns"]["run"])
+                    result.finished += n
+                    next_start += n
                 bar.update(n)
-                next_start += n
             submit()
     except KeyboardInterrupt:
+        guard.critical = True  # a second Ctrl-C no longer interrupts the clean-up
         result.interrupted = True
         for f in list(futures):
             f.cancel()
@@ -197,6 +246,8 @@ def run_sweep(ctx: Context, out: Path, workers: int | None = None, scheduler: st
                 on_chunk(done_parts[s])
             result.finished += len(done_parts[s]["columns"]["run"])
     finally:
+        if old_handler is not None:
+            signal.signal(signal.SIGINT, old_handler)
         bar.close()
         writer.close()
         result.wall_s = time.perf_counter() - t0

@@ -77,28 +77,46 @@ def _resolvable(expr: sp.Basic) -> bool:
         isinstance(s, sp.Symbol) for s in expr.free_symbols)
 
 
-class Verdicts:
-    """The gating conditions of the controller design of each run, cached per design."""
+#: ``auto`` evaluates every row (``all``) when a grid has at most this many distinct controller
+#: designs, else only the closed-form rows (``closed``): a full report costs about 0.3 s per design.
+AUTO_MAX_DESIGNS = 256
+MODES = ("auto", "all", "closed", "none")
 
-    def __init__(self, base: Design) -> None:
-        self.enabled = has_conditions(base.scheme)
+
+class Verdicts:
+    """The gating conditions of each run's controller design.
+
+    ``all``: :func:`pt_codegen.conditions.check_design` (the rows that can gate), once per distinct
+    design; ``closed``: only the rows whose symbolic form is a relation between design numbers,
+    evaluated per run from that relation (microseconds); ``none``: no columns."""
+
+    def __init__(self, base: Design, mode: str = "all") -> None:
+        self.mode = mode if has_conditions(base.scheme) else "none"
         self._cache: dict[tuple, dict[str, bool | None]] = {}
-        rows = check_design(base, full=False).rows if self.enabled else ()
-        #: the rows checkable on the base design (the sweep's columns), with their symbolic forms
-        self.rows = tuple(r for r in rows if r.status != UNCHECKED)
+        rows = check_design(base, full=False).rows if self.mode != "none" else ()
+        rows = tuple(r for r in rows if r.status != UNCHECKED)
+        self._forms = {r.key: r.symbolic for r in rows if r.symbolic is not None and _resolvable(r.symbolic)
+                       and {s.name for s in r.symbolic.free_symbols} <= set(bare_values(base))}
+        #: the rows checkable on the base design (the sweep's columns)
+        self.rows = rows if self.mode == "all" else tuple(r for r in rows if r.key in self._forms)
         self.keys = tuple(r.key for r in self.rows)
+        self._fns = {k: (sorted(f.free_symbols, key=lambda s_: s_.name), sp.lambdify(
+            sorted(f.free_symbols, key=lambda s_: s_.name), f, modules="math")) for k, f in self._forms.items()}
 
     def __call__(self, design: Design) -> dict[str, bool | None]:
+        if self.mode == "closed":
+            vals = bare_values(design)
+            return {k: bool(fn(*(vals[s_.name] for s_ in syms))) for k, (syms, fn) in self._fns.items()}
         key = tuple(sorted((k, tuple(v) if isinstance(v, list) else v) for k, v in design.values.items()))
         if key not in self._cache:
-            got = {r.key: r.status for r in check_design(design, full=False).rows} if self.enabled else {}
+            got = {r.key: r.status for r in check_design(design, full=False).rows}
             self._cache[key] = {k: (None if got.get(k, UNCHECKED) == UNCHECKED else got[k] == "holds") for k in self.keys}
         return self._cache[key]
 
     def closed_forms(self) -> dict[str, sp.Relational]:
         """The rows whose symbolic form is a relation between design numbers only (e.g.
         Ts*(k0*k1 + k2)/(k0*mu2) < 2): their boundary can be drawn exactly."""
-        return {r.key: r.symbolic for r in self.rows if r.symbolic is not None and _resolvable(r.symbolic)}
+        return {k: f for k, f in self._forms.items() if k in self.keys}
 
 
 def evaluate_relation(rel: sp.Relational, values: dict[str, np.ndarray]) -> np.ndarray:

@@ -185,4 +185,4 @@ def check_values(plan: Plan, base: Design, retune: bool) -> None:
             try:
                 base.with_values(**design_overrides({a.key: v}, base, True))
             except DesignError as exc:
-                raise DesignError(f"--grid {a.key}={v!r}: {exc}") from None
+                raise DesignError(f"--grid {a.key}={v!r}: {str(exc).replace('<override>: ', '')}") from None

@@ -106,7 +106,9 @@ def summary_text(ctx: Context, res, totals: Totals, conditions, plots: list[str]
     if conditions is not None and totals.by:
         lines += ["", "## Gain conditions against the runs", "",
                   "Each condition (pt_codegen.conditions, the rows that can gate) is evaluated on each run's "
-                  "controller design.", ""]
+                  "controller design" + (": every checkable row." if ctx.conditions == "all" else
+                                         ": only the rows in closed form (a relation between design numbers), from that "
+                                         "relation; the others need a full report per design (--conditions all)."), ""]
         titles = {r.key: r for r in conditions.rows}
         for key, per in totals.by.items():
             r = titles.get(key)
@@ -128,6 +130,6 @@ def write_report(ctx: Context, out: Path, res, totals: Totals, plots: bool = Tru
     from .outcome import Verdicts
     from .plots import draw
 
-    conditions = Verdicts(ctx.base) if ctx.conditions else None
+    conditions = Verdicts(ctx.base, ctx.conditions) if ctx.conditions != "none" else None
     names = draw(ctx, out, conditions) if plots and res.finished else []
     (out / "summary.md").write_text(summary_text(ctx, res, totals, conditions, names, argv or []), encoding="utf-8")

@@ -30,7 +30,7 @@ class Context:
     runtime: frozenset[str]  # members of the step's params struct
     builds: dict[tuple, Sources]  # build-key values -> generated sources
     substeps: int = 10
-    conditions: bool = True
+    conditions: str = "all"  # all, closed or none (outcome.Verdicts)
     traces: bool = False
     classes: dict[str, str] = field(default_factory=dict)
 
@@ -65,10 +65,10 @@ def _sim(src: Sources) -> BatchSim:
 
 
 def _verdicts(ctx: Context) -> Verdicts:
-    key = (ctx.base.scheme, ctx.base.preset, repr(sorted(ctx.base.values.items())))
+    key = (ctx.base.scheme, ctx.base.preset, repr(sorted(ctx.base.values.items())), ctx.conditions)
     if key not in _VERDICTS:
         _VERDICTS.clear()
-        _VERDICTS[key] = Verdicts(ctx.base)
+        _VERDICTS[key] = Verdicts(ctx.base, ctx.conditions)
     return _VERDICTS[key]
 
 
@@ -137,7 +137,7 @@ def run_chunk(ctx: Context, start: int, stop: int) -> dict:
     for k in ctx.plan.keys:
         cols[k] = [r.point[k] for r in runs]
     cols.update(res)
-    if ctx.conditions:
+    if ctx.conditions != "none":
         ver = _verdicts(ctx)
         per = [ver(r.design) if r.design is not None else {} for r in runs]
         for k in ver.keys:
