@@ -1,13 +1,14 @@
 """What a run showed (its metrics, from the trace) and what the gain conditions predicted.
 
-:func:`batch_metrics` computes the figures of many runs at once from their traces; it is the one
-metrics code of a sweep, applied alike to the batch simulator's traces and to a
+:func:`run_metrics` computes the figures of a run from its trace; it is the one metrics code of
+a sweep, applied alike to the batch simulator's traces and to a
 :func:`pt_codegen.simulate.simulate_sampled` run (:func:`run_trace`), so the two are compared on
 equal terms.  Each figure follows :mod:`pt_codegen.metrics` (windows t >= t0 to within 1e-12 s):
 
 * ``max_e1_after_T2``: max |x1 - xd| for t >= T2; ``max_dtilde_after_T1``: max |d - d_hat|, t >= T1;
 * ``flip_fraction_after_T2``: the fraction of consecutive command increments after T2 whose
   product is negative (1 at Nyquist chattering; the ``du_alternation`` of the conditions report);
+  nan when fewer than three samples are after T2;
 * ``tv_u_after_T2``: total variation of u over t >= T2; ``u_peak``: max |u|;
 * ``bad_status_samples``: samples whose step returned a nonzero status; ``diverged``: the plant
   left |x1| <= 1e6 um (or a state became non-finite), the run stopped there (its figures are over
@@ -23,6 +24,7 @@ import math
 import numpy as np
 import sympy as sp
 
+from .. import metrics
 from ..conditions import UNCHECKED, check_design, has_conditions
 from ..design import Design
 from .csim import TRACE
@@ -31,38 +33,47 @@ METRICS = ("max_e1_after_T2", "max_dtilde_after_T1", "flip_fraction_after_T2", "
            "bad_status_samples", "diverged")
 #: A run "chatters" when more than this fraction of its command increments after T2 alternate.
 CHATTER_FLIP = 0.5
-_EPS = 1e-12
 _COL = {n: i for i, n in enumerate(TRACE)}
 
 
-def _masked_max(x: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    out = np.max(np.where(mask, np.abs(x), -np.inf), axis=1)
-    return np.where(np.any(mask, axis=1), out, np.nan)
+def _peak_in(x: np.ndarray, mask: np.ndarray) -> float:
+    return metrics.peak(x[mask]) if mask.any() else math.nan
+
+
+def run_metrics(trace: np.ndarray, T1: float, T2: float, diverged: bool, masks=None) -> dict[str, float]:
+    """The figures of one run from its trace (samples x :data:`TRACE` columns, up to where it
+    stopped), with :mod:`pt_codegen.metrics`; ``masks``: the windows t >= T1, t >= T2 of its
+    samples when known (:func:`pt_codegen.metrics.window_mask`)."""
+    c = {name: trace[:, i] for name, i in _COL.items()}
+    t, u = c["t"], c["u"]
+    m1, m2 = masks or (metrics.window_mask(t, T1, None), metrics.window_mask(t, T2, None))
+    u2 = u[m2]
+    du = np.diff(u2)
+    pairs = du[1:] * du[:-1]
+    return {
+        "max_e1_after_T2": _peak_in(c["x1"] - c["xd"], m2),
+        "max_dtilde_after_T1": _peak_in(c["d"] - c["dhat"], m1),
+        "flip_fraction_after_T2": float(np.mean(pairs < 0)) if pairs.size else math.nan,
+        "tv_u_after_T2": metrics.total_variation(u2),
+        "u_peak": metrics.peak(u) if u.size else math.nan,
+        "bad_status_samples": int(np.count_nonzero(c["status"])),
+        "diverged": bool(diverged),
+    }
 
 
 def batch_metrics(trace: np.ndarray, done: np.ndarray, T1: np.ndarray, T2: np.ndarray) -> dict[str, np.ndarray]:
-    """The figures of ``len(done)`` runs: ``trace`` runs x samples x columns (:data:`TRACE`), rows
-    at or past ``done`` ignored; ``T1``, ``T2`` per run."""
-    m, n, _ = trace.shape
-    col = lambda name: trace[:, :, _COL[name]]  # noqa: E731
-    t, u = col("t"), col("u")
-    valid = np.arange(n)[None, :] < np.asarray(done)[:, None]
-    after2 = valid & (t >= np.asarray(T2)[:, None] - _EPS)
-    after1 = valid & (t >= np.asarray(T1)[:, None] - _EPS)
-    du = np.diff(u, axis=1)
-    inc = after2[:, :-1] & valid[:, 1:]  # increments between two samples of the window
-    pair = inc[:, :-1] & inc[:, 1:]
-    flips = np.sum(pair & (du[:, 1:] * du[:, :-1] < 0), axis=1)
-    npair = np.sum(pair, axis=1)
-    return {
-        "max_e1_after_T2": _masked_max(col("x1") - col("xd"), after2),
-        "max_dtilde_after_T1": _masked_max(col("d") - col("dhat"), after1),
-        "flip_fraction_after_T2": np.where(npair > 0, flips / np.maximum(npair, 1), np.nan),
-        "tv_u_after_T2": np.sum(np.where(inc, np.abs(du), 0.0), axis=1),
-        "u_peak": _masked_max(u, valid),
-        "bad_status_samples": np.sum(valid & (col("status") != 0), axis=1).astype(np.int64),
-        "diverged": np.asarray(done) < n,
-    }
+    """:func:`run_metrics` of ``len(done)`` runs: ``trace`` runs x samples x columns, rows at or
+    past ``done`` ignored; ``T1``, ``T2`` per run."""
+    n = trace.shape[1]
+    masks: dict[tuple, tuple] = {}
+    rows = []
+    for r in range(len(done)):
+        key = (int(done[r]), float(T1[r]), float(T2[r]))
+        if key not in masks:  # every run's t is k*Ts: the windows repeat
+            t = trace[r, :done[r], _COL["t"]]
+            masks[key] = (metrics.window_mask(t, T1[r], None), metrics.window_mask(t, T2[r], None))
+        rows.append(run_metrics(trace[r, :done[r]], T1[r], T2[r], done[r] < n, masks[key]))
+    return {name: np.array([row[name] for row in rows]) for name in METRICS}
 
 
 def run_trace(run, status: np.ndarray | None = None) -> np.ndarray:
@@ -104,14 +115,19 @@ class Verdicts:
             sorted(f.free_symbols, key=lambda s_: s_.name), f, modules="math")) for k, f in self._forms.items()}
 
     def __call__(self, design: Design) -> dict[str, bool | None]:
+        key = tuple(sorted((k, tuple(v) if isinstance(v, list) else v) for k, v in design.values.items()))
+        if key not in self._cache:
+            if len(self._cache) > 4096:
+                self._cache.clear()
+            self._cache[key] = self._evaluate(design)
+        return self._cache[key]
+
+    def _evaluate(self, design: Design) -> dict[str, bool | None]:
         if self.mode == "closed":
             vals = bare_values(design)
             return {k: bool(fn(*(vals[s_.name] for s_ in syms))) for k, (syms, fn) in self._fns.items()}
-        key = tuple(sorted((k, tuple(v) if isinstance(v, list) else v) for k, v in design.values.items()))
-        if key not in self._cache:
-            got = {r.key: r.status for r in check_design(design, full=False).rows}
-            self._cache[key] = {k: (None if got.get(k, UNCHECKED) == UNCHECKED else got[k] == "holds") for k in self.keys}
-        return self._cache[key]
+        got = {r.key: r.status for r in check_design(design, full=False).rows}
+        return {k: (None if got.get(k, UNCHECKED) == UNCHECKED else got[k] == "holds") for k in self.keys}
 
     def closed_forms(self) -> dict[str, sp.Relational]:
         """The rows whose symbolic form is a relation between design numbers only (e.g.

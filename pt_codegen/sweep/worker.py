@@ -42,6 +42,8 @@ class Context:
         return tuple((k, point[k]) for k in self.plan.keys if self.classes[k] == "build")
 
 
+#: Runs per call of the simulator (their traces, 32 x 3000 x 8 doubles at most, stay in cache).
+BATCH = 32
 _SIMS: dict[str, BatchSim] = {}
 _TABLES: OrderedDict = OrderedDict()
 _DESIGNS: OrderedDict = OrderedDict()
@@ -107,6 +109,24 @@ def _signal_key(ctx: Context, r: _Run) -> tuple:
     return ctx.build_key(r.point) + sig
 
 
+def _simulate(ctx: Context, runs: list[_Run], members: list[int], key: tuple, noisy: bool, res: dict,
+              traces: dict) -> None:
+    """Runs ``members`` (sharing their signals and build) through the simulator, into ``res``."""
+    first = runs[members[0]]
+    sim = _sim(ctx.builds[ctx.build_key(first.point)])
+    ins = [_inputs(ctx, runs[j]) for j in members]
+    n = ins[0][4]
+    tables = _lru(_TABLES, key + (n, ctx.substeps), lambda: signal_tables(first.design, n, ctx.substeps), 8)
+    trace, done = sim.batch([x[0] for x in ins], [x[1] for x in ins],
+                            [ctx.plan.noise_seed(runs[j].index) if noisy else 0 for j in members], tables, n, ctx.substeps)
+    got = batch_metrics(trace, done, np.array([x[2] for x in ins]), np.array([x[3] for x in ins]))
+    for name, values in got.items():
+        res[name][members] = values
+    if ctx.traces:
+        for j, tr, dn in zip(members, trace, done):
+            traces[runs[j].index] = tr[:dn].copy()
+
+
 def run_chunk(ctx: Context, start: int, stop: int) -> dict:
     """Runs start..stop-1: {'columns': {name: array}, 'traces': {...} or None}."""
     runs = [_prepare(ctx, i) for i in range(start, stop)]
@@ -119,20 +139,10 @@ def run_chunk(ctx: Context, start: int, stop: int) -> dict:
     for j, r in enumerate(runs):
         if r.design is not None:
             groups.setdefault(_signal_key(ctx, r), []).append(j)
-    for key, members in groups.items():
-        first = runs[members[0]]
-        sim = _sim(ctx.builds[ctx.build_key(first.point)])
-        ins = [_inputs(ctx, runs[j]) for j in members]
-        n = ins[0][4]
-        tables = _lru(_TABLES, key + (n, ctx.substeps), lambda: signal_tables(first.design, n, ctx.substeps), 8)
-        trace, done = sim.batch([x[0] for x in ins], [x[1] for x in ins],
-                                [ctx.plan.noise_seed(runs[j].index) for j in members], tables, n, ctx.substeps)
-        got = batch_metrics(trace, done, np.array([x[2] for x in ins]), np.array([x[3] for x in ins]))
-        for name, values in got.items():
-            res[name][members] = values
-        if ctx.traces:
-            for j, tr, dn in zip(members, trace, done):
-                traces[runs[j].index] = tr[:dn].copy()
+    noisy = "sim.noise_std" in ctx.plan.keys
+    for key, group in groups.items():
+        for b in range(0, len(group), BATCH):
+            _simulate(ctx, runs, group[b:b + BATCH], key, noisy, res, traces)
     cols: dict[str, object] = {"run": np.arange(start, stop, dtype=np.int64)}
     for k in ctx.plan.keys:
         cols[k] = [r.point[k] for r in runs]
