@@ -30,6 +30,7 @@ def add_parser(sub) -> None:
     g = p.add_mutually_exclusive_group()
     g.add_argument("--workers", type=int, metavar="N", help="LocalCluster of N worker processes (default: one per core)")
     g.add_argument("--scheduler", metavar="ADDR", help="address of a running Dask scheduler (tcp://host:port)")
+    p.add_argument("--timeout", type=float, default=10.0, metavar="S", help="seconds to reach --scheduler (default 10)")
     p.add_argument("--chunk", type=int, default=64, metavar="N", help="runs per Dask task (default 64)")
     p.add_argument("--substeps", type=int, default=10, metavar="N", help="RK4 sub-steps per sample (default 10)")
     p.add_argument("--traces", action="store_true", help="also keep every run's trace (DIR/traces/*.npz)")
@@ -78,7 +79,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"{base.name}: {len(plan)} runs ({'Monte Carlo, seed ' + str(args.seed) if args.samples else 'grid'}) "
           f"over {', '.join(plan.keys)}; {len(ctx.builds)} build(s); conditions: {ctx.conditions}", file=sys.stderr)
     totals = Totals(ctx)
-    res = run_sweep(ctx, Path(args.out), args.workers, args.scheduler, args.chunk, not args.quiet, on_chunk=totals.add)
+    res = run_sweep(ctx, Path(args.out), args.workers, args.scheduler, args.chunk, not args.quiet, args.timeout,
+                    on_chunk=totals.add)
     write_report(ctx, Path(args.out), res, totals, plots=not args.no_plots, argv=sys.argv[1:])
     rate = res.finished / res.wall_s if res.wall_s > 0 else 0.0
     print(f"{res.finished} of {res.total} runs in {res.wall_s:.1f} s ({rate:.0f} runs/s, {res.workers} worker(s)); "
