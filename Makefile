@@ -7,12 +7,13 @@ PY     := $(BIN)/python
 PTC    := $(BIN)/pt-codegen
 STAMP  := $(VENV)/.installed
 DEMO   := out/demo
+SWEEP_DEMO := out/sweep-demo
 # The designs committed under generated/ (scheme:preset), and those also committed in float32.
 GENERATED_DESIGNS := pteso_ptsmc:sim-a pteso_ptsmc:sim-b pteso_ptsmc:exp \
                      spteso_ptnsmc:sim-a spteso_ptnsmc:exp fteso_csmc:exp
 GENERATED_SINGLE  := pteso_ptsmc:sim-a pteso_ptsmc:exp
 
-.PHONY: setup demo test test-slow test-sanitize longrun float32-report generated results reproduce conditions cross bench clean help
+.PHONY: setup demo test test-slow test-sanitize longrun float32-report generated results reproduce conditions cross bench sweep-demo sweep-bench clean help
 
 help:
 	@echo "make demo       set up .venv, generate + verify + simulate pteso_ptsmc sim-a (results in $(DEMO)/)"
@@ -27,6 +28,8 @@ help:
 	@echo "make float32-report  rerun scripts/float32_report.py -> docs/float32.md"
 	@echo "make cross      build every generated design for a Cortex-M4F and the host; sizes and stack -> docs/embedded.md"
 	@echo "make bench      generated step vs CasADi's generated code (time, callgrind) -> docs/benchmark.md"
+	@echo "make sweep-demo a k0 x k1 gain grid over a +-20% true plant on Dask (results in $(SWEEP_DEMO)/)"
+	@echo "make sweep-bench  sweep throughput vs simulate --rate sampled, 1 and 2 workers, a 12500-run sweep -> docs/sweep.md"
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -95,6 +98,18 @@ cross: $(STAMP)
 bench: $(STAMP)
 	scripts/ensure_tools.sh $(BENCH_TOOLS)
 	$(PY) scripts/bench.py
+
+# out/sweep-demo is this target's own folder: it is replaced on every run.
+sweep-demo: $(STAMP)
+	rm -rf $(SWEEP_DEMO)
+	$(PTC) sweep pteso_ptsmc --preset sim-a --grid controller.k0=300:3e4:12:log --grid controller.k1=5:40:8 \
+	    --grid plant.a0=2.56e6,3.2066e6,3.85e6 --workers 2 --out $(SWEEP_DEMO)
+	@sed -n '/^| runs/,/^$$/p' $(SWEEP_DEMO)/summary.md
+	@sed -n '/^### `sampled.sliding_loop`/,/^| fails/p' $(SWEEP_DEMO)/summary.md
+	@echo "results, summary and plots in $(SWEEP_DEMO)/"
+
+sweep-bench: $(STAMP)
+	$(PY) scripts/sweep_bench.py
 
 clean:
 	rm -rf out build *.egg-info .pytest_cache

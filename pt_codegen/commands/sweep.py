@@ -36,7 +36,7 @@ def add_parser(sub) -> None:
     p.add_argument("--traces", action="store_true", help="also keep every run's trace (DIR/traces/*.npz)")
     p.add_argument("--conditions", choices=("auto", "all", "closed", "none"), default="auto",
                    help="verdicts of the gain conditions per run: all (a full report per distinct controller design, "
-                        "~0.3 s each), closed (the closed-form rows only, per run), none; auto (default): all up to 256 "
+                        "~0.3 s each), closed (the closed-form rows only, per run), none; auto (default): all up to 16 "
                         "distinct designs, else closed")
     p.add_argument("--no-plots", action="store_true", help="skip the PNGs")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -88,9 +88,9 @@ def _resolvable(expr: sp.Basic) -> bool:
         isinstance(s, sp.Symbol) for s in expr.free_symbols)
 
 
-#: ``auto`` evaluates every row (``all``) when a grid has at most this many distinct controller
+#: ``auto`` evaluates every row (``all``) when the runs have at most this many distinct controller
 #: designs, else only the closed-form rows (``closed``): a full report costs about 0.3 s per design.
-AUTO_MAX_DESIGNS = 256
+AUTO_MAX_DESIGNS = 16
 MODES = ("auto", "all", "closed", "none")
 
 

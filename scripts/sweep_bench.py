@@ -1,0 +1,172 @@
+#!/usr/bin/env python3
+"""Throughput of ``pt-codegen sweep`` beside ``simulate --rate sampled``, measured in one run.
+
+1. Per run, on one core (CPU time of this process): ``simulate_sampled`` (what ``simulate --rate
+   sampled`` runs once the design is generated: the generated C through cffi, the plant by
+   Python RK4) against the sweep's chunk function (batch simulator in C, metrics, closed-form
+   verdicts) and the bare C simulator call; the blocks alternate, medians are reported.
+2. Scaling: the same grid through Dask with 1 and 2 worker processes (wall time).
+3. A large sweep (>= 10^4 runs) through the command itself, its wall time and its table.
+
+It rewrites the part of docs/sweep.md between the ``<!-- sweep-bench:begin -->`` and
+``<!-- sweep-bench:end -->`` markers.  A measurement, not a test: it fails only when a run fails.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from pt_codegen.cbuild import load_manifest  # noqa: E402
+from pt_codegen.design import load_design  # noqa: E402
+from pt_codegen.docblock import replace_block  # noqa: E402
+from pt_codegen.simulate import simulate_sampled  # noqa: E402
+from pt_codegen.steppers import generated_dir_for, make_stepper  # noqa: E402
+from pt_codegen.sweep.csim import BatchSim, Sources, signal_tables  # noqa: E402
+from pt_codegen.sweep.engine import make_context, run_sweep  # noqa: E402
+from pt_codegen.sweep.plan import Plan, key_kinds, parse_axis  # noqa: E402
+from pt_codegen.sweep.worker import run_chunk  # noqa: E402
+
+BEGIN, END = "<!-- sweep-bench:begin -->", "<!-- sweep-bench:end -->"
+GRID = ("controller.k0=300:3e4:16:log", "controller.k1=5:40:16", "plant.a0=2.56e6:3.85e6:4", "plant.b0=4.2e7:6.3e7:4")
+BIG = ("controller.k0=300:3e4:25:log", "controller.k1=5:40:20", "plant.a0=2.56e6:3.85e6:5", "plant.b0=4.2e7:6.3e7:5")
+
+
+def _cpu(fn) -> float:
+    t = time.process_time()
+    fn()
+    return time.process_time() - t
+
+
+def per_run(design, blocks: int, py_runs: int, chunk: int) -> dict:
+    """CPU seconds per run: Python simulate_sampled, the sweep's chunk function, the bare C."""
+    stepper = make_stepper(design)
+    gen = generated_dir_for(design)
+    sim = BatchSim(Sources.from_dir(gen, load_manifest(gen), design))
+    n = int(round(design.get("scenario.t_end") / design.Ts))
+    tables = signal_tables(design, n, 10)
+    scen = {"a0": design.param("a0"), "a1": design.param("a1"), "b0": design.param("b0"), "x1_0": 5.0, "x2_0": 0.0}
+    kinds = key_kinds(design)
+    ctx = make_context(design, Plan(tuple(parse_axis(g, kinds) for g in GRID)), False, conditions="closed")
+    run_chunk(ctx, 0, chunk)  # warm: build loaded, verdicts made
+    py, sw, c = [], [], []
+    for b in range(blocks):
+        py.append(_cpu(lambda: [simulate_sampled(design, stepper=stepper) for _ in range(py_runs)]) / py_runs)
+        start = (b * chunk) % (len(ctx.plan) - chunk)
+        sw.append(_cpu(lambda: run_chunk(ctx, start, start + chunk)) / chunk)
+        c.append(_cpu(lambda: sim.batch([{"k0": 3e3}] * 32, [scen] * 32, [0] * 32, tables, n)) / 32)
+    return {"python": statistics.median(py), "sweep": statistics.median(sw), "c": statistics.median(c),
+            "python_all": py, "sweep_all": sw, "t_end": design.get("scenario.t_end"), "n": n}
+
+
+def scaling(design, workers: int, chunk: int, reps: int) -> list[float]:
+    kinds = key_kinds(design)
+    ctx = make_context(design, Plan(tuple(parse_axis(g, kinds) for g in GRID)), False, conditions="closed")
+    walls = []
+    for _ in range(reps):
+        with tempfile.TemporaryDirectory() as tmp:
+            res = run_sweep(ctx, Path(tmp) / "out", workers=workers, chunk=chunk, progress=False)
+            walls.append(res.wall_s)
+    return walls
+
+
+def big_sweep(out: Path, workers: int) -> tuple[float, str]:
+    shutil.rmtree(out, ignore_errors=True)
+    cmd = [sys.executable, "-m", "pt_codegen.cli", "sweep", "pteso_ptsmc", "--preset", "sim-a", "--workers", str(workers),
+           "--quiet", "--out", str(out)]
+    for g in BIG:
+        cmd += ["--grid", g]
+    t = time.perf_counter()
+    subprocess.run(cmd, check=True, cwd=ROOT)
+    return time.perf_counter() - t, " ".join(["pt-codegen", *cmd[3:]]).replace(str(out), "out/sweep-big")
+
+
+def _load() -> str:
+    return "%.1f, %.1f, %.1f" % os.getloadavg()
+
+
+def section(p: dict, walls: dict, big: tuple, summary: str, loads: list[str]) -> str:
+    rate = lambda s: p["t_end"] / s  # noqa: E731  closed-loop seconds per core-second
+    w1, w2 = statistics.median(walls[1]), statistics.median(walls[2])
+    runs = p["grid_runs"]
+    lines = [
+        f"Measured by `scripts/sweep_bench.py` (`make sweep-bench`) on {platform.machine()}, {os.cpu_count()} cores, "
+        f"Python {platform.python_version()}. **The machine's 2 cores are shared with other agents' jobs while this "
+        f"runs** (load average, 1/5/15 min: {' -> '.join(loads)}): absolute figures are pessimistic and noisy; the "
+        "ratios compare measurements taken in the same run, alternating.", "",
+        f"### Per run, one core (design pteso_ptsmc sim-a, {p['t_end']:g} s closed loop = {p['n']} samples, 10 RK4 "
+        "sub-steps each)", "",
+        "| implementation | CPU ms per run | closed-loop s per core-s | vs simulate --rate sampled |",
+        "|---|---|---|---|",
+        f"| `simulate --rate sampled` (simulate_sampled: generated C via cffi, plant in Python) | {1e3 * p['python']:.2f} | "
+        f"{rate(p['python']):.1f} | 1 |",
+        f"| sweep chunk (batch simulator in C + metrics + closed-form verdicts, per run) | {1e3 * p['sweep']:.3f} | "
+        f"{rate(p['sweep']):.0f} | {p['python'] / p['sweep']:.0f}x |",
+        f"| batch simulator alone (C, 32 runs per call) | {1e3 * p['c']:.3f} | {rate(p['c']):.0f} | "
+        f"{p['python'] / p['c']:.0f}x |", "",
+        f"Medians of {len(p['python_all'])} alternating blocks; simulate_sampled per block (ms): "
+        + ", ".join(f"{1e3 * x:.1f}" for x in p["python_all"]) + "; sweep chunk (ms): "
+        + ", ".join(f"{1e3 * x:.3f}" for x in p["sweep_all"]) + ".", "",
+        f"### Scaling with Dask workers ({runs} runs: {', '.join(f'`{g}`' for g in GRID)})", "",
+        "| workers | wall s (median) | runs/s | closed-loop s per wall-s | speed-up |", "|---|---|---|---|---|",
+        f"| 1 | {w1:.1f} | {runs / w1:.0f} | {runs * p['t_end'] / w1:.0f} | 1 |",
+        f"| 2 | {w2:.1f} | {runs / w2:.0f} | {runs * p['t_end'] / w2:.0f} | {w1 / w2:.2f}x |", "",
+        "Wall times per repeat: 1 worker " + ", ".join(f"{x:.1f}" for x in walls[1]) + " s; 2 workers "
+        + ", ".join(f"{x:.1f}" for x in walls[2]) + " s (LocalCluster start-up excluded, scatter and result "
+        "streaming included). With other jobs on the same 2 cores, the second worker competes with them: "
+        "the speed-up is an honest lower bound, not the scaling of an idle machine.", "",
+        f"### A sweep of {big[2]} runs", "",
+        f"`{big[1]}` finished in **{big[0]:.0f} s** wall time (command start to exit, 2 workers, including design "
+        "generation, compilation, cluster start-up, plots). Its summary:", "",
+        summary, ""]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--doc", type=Path, default=ROOT / "docs" / "sweep.md")
+    ap.add_argument("--blocks", type=int, default=7)
+    ap.add_argument("--reps", type=int, default=3)
+    args = ap.parse_args(argv)
+    loads = [_load()]
+    design = load_design("pteso_ptsmc", "sim-a")
+    p = per_run(design, args.blocks, 3, 128)
+    print(f"per run: python {p['python']:.4f} s, sweep {p['sweep']:.5f} s, C {p['c']:.5f} s", flush=True)
+    kinds = key_kinds(design)
+    p["grid_runs"] = len(Plan(tuple(parse_axis(g, kinds) for g in GRID)))
+    walls = {}
+    for w in (1, 2, 1, 2):  # alternating, so both see the same load on average
+        walls.setdefault(w, []).extend(scaling(design, w, 64, 1))
+        print(f"{w} worker(s): {walls[w][-1]:.1f} s", flush=True)
+    loads.append(_load())
+    out = ROOT / "out" / "sweep-big"
+    wall, cmd = big_sweep(out, 2)
+    loads.append(_load())
+    text = (out / "summary.md").read_text(encoding="utf-8")
+    body = text.split("## What the runs showed", 1)[1].split("## Plots", 1)[0]
+    body = body.replace("### `", "#### `")
+    nruns = len(Plan(tuple(parse_axis(g, kinds) for g in BIG)))
+    figs = ROOT / "docs" / "sweep"
+    figs.mkdir(parents=True, exist_ok=True)
+    for png in ("heatmap_flip_fraction_after_T2.png", "heatmap_max_e1_after_T2.png"):
+        if (out / png).is_file():
+            shutil.copyfile(out / png, figs / png)
+    summary = ("#### What the runs showed\n" + body + "\n![flip fraction](sweep/heatmap_flip_fraction_after_T2.png)\n\n"
+               "![max e1](sweep/heatmap_max_e1_after_T2.png)")
+    replace_block(args.doc, BEGIN, END, section(p, walls, (wall, cmd, nruns), summary, loads) + "\n", "Sweeps")
+    print(f"wrote {args.doc}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
