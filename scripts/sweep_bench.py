@@ -69,15 +69,13 @@ def per_run(design, blocks: int, py_runs: int, chunk: int) -> dict:
             "python_all": py, "sweep_all": sw, "t_end": design.get("scenario.t_end"), "n": n}
 
 
-def scaling(design, workers: int, chunk: int, reps: int) -> list[float]:
+def scaling(design, workers: int, chunk: int) -> tuple[float, float]:
+    """(wall s, CPU s of the worker processes) of the GRID sweep on ``workers`` workers."""
     kinds = key_kinds(design)
     ctx = make_context(design, Plan(tuple(parse_axis(g, kinds) for g in GRID)), False, conditions="closed")
-    walls = []
-    for _ in range(reps):
-        with tempfile.TemporaryDirectory() as tmp:
-            res = run_sweep(ctx, Path(tmp) / "out", workers=workers, chunk=chunk, progress=False)
-            walls.append(res.wall_s)
-    return walls
+    with tempfile.TemporaryDirectory() as tmp:
+        res = run_sweep(ctx, Path(tmp) / "out", workers=workers, chunk=chunk, progress=False)
+    return res.wall_s, res.worker_cpu_s
 
 
 def big_sweep(out: Path, workers: int) -> tuple[float, str]:
@@ -97,8 +95,10 @@ def _load() -> str:
 
 def section(p: dict, walls: dict, big: tuple, summary: str, loads: list[str]) -> str:
     rate = lambda s: p["t_end"] / s  # noqa: E731  closed-loop seconds per core-second
-    w1, w2 = statistics.median(walls[1]), statistics.median(walls[2])
+    w1, w2 = (statistics.median(x[0] for x in walls[w]) for w in (1, 2))
+    c1, c2 = (statistics.median(x[1] for x in walls[w]) for w in (1, 2))
     runs = p["grid_runs"]
+    sim_s = runs * p["t_end"]
     lines = [
         f"Measured by `scripts/sweep_bench.py` (`make sweep-bench`) on {platform.machine()}, {os.cpu_count()} cores, "
         f"Python {platform.python_version()}. **The machine's 2 cores are shared with other agents' jobs while this "
@@ -118,13 +118,16 @@ def section(p: dict, walls: dict, big: tuple, summary: str, loads: list[str]) ->
         + ", ".join(f"{1e3 * x:.1f}" for x in p["python_all"]) + "; sweep chunk (ms): "
         + ", ".join(f"{1e3 * x:.3f}" for x in p["sweep_all"]) + ".", "",
         f"### Scaling with Dask workers ({runs} runs: {', '.join(f'`{g}`' for g in GRID)})", "",
-        "| workers | wall s (median) | runs/s | closed-loop s per wall-s | speed-up |", "|---|---|---|---|---|",
-        f"| 1 | {w1:.1f} | {runs / w1:.0f} | {runs * p['t_end'] / w1:.0f} | 1 |",
-        f"| 2 | {w2:.1f} | {runs / w2:.0f} | {runs * p['t_end'] / w2:.0f} | {w1 / w2:.2f}x |", "",
-        "Wall times per repeat: 1 worker " + ", ".join(f"{x:.1f}" for x in walls[1]) + " s; 2 workers "
-        + ", ".join(f"{x:.1f}" for x in walls[2]) + " s (LocalCluster start-up excluded, scatter and result "
-        "streaming included). With other jobs on the same 2 cores, the second worker competes with them: "
-        "the speed-up is an honest lower bound, not the scaling of an idle machine.", "",
+        "| workers | wall s | runs/s (wall) | worker CPU s | closed-loop s per worker core-s | wall speed-up |",
+        "|---|---|---|---|---|---|",
+        f"| 1 | {w1:.1f} | {runs / w1:.0f} | {c1:.1f} | {sim_s / c1:.0f} | 1 |",
+        f"| 2 | {w2:.1f} | {runs / w2:.0f} | {c2:.1f} | {sim_s / c2:.0f} | {w1 / w2:.2f}x |", "",
+        "Medians of the repeats (1 and 2 workers alternating): "
+        + "; ".join(f"{w} worker(s) " + ", ".join(f"{a:.1f} s wall / {b:.1f} CPU s" for a, b in walls[w]) for w in (1, 2))
+        + ". LocalCluster start-up is excluded; the worker CPU seconds include everything the worker processes did "
+        "meanwhile (unpickling the context, building the verdicts, Dask's own work). Scaling is near-linear when "
+        "the closed-loop seconds per worker core-second stay the same with 2 workers as with 1; the wall-time "
+        "speed-up on this machine is bounded by the other jobs sharing its 2 cores.", "",
         f"### A sweep of {big[2]} runs", "",
         f"`{big[1]}` finished in **{big[0]:.0f} s** wall time (command start to exit, 2 workers, including design "
         "generation, compilation, cluster start-up, plots). Its summary:", "",
@@ -136,7 +139,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--doc", type=Path, default=ROOT / "docs" / "sweep.md")
     ap.add_argument("--blocks", type=int, default=7)
-    ap.add_argument("--reps", type=int, default=3)
+    ap.add_argument("--reps", type=int, default=2)
     args = ap.parse_args(argv)
     loads = [_load()]
     design = load_design("pteso_ptsmc", "sim-a")
@@ -144,17 +147,17 @@ def main(argv: list[str] | None = None) -> int:
     print(f"per run: python {p['python']:.4f} s, sweep {p['sweep']:.5f} s, C {p['c']:.5f} s", flush=True)
     kinds = key_kinds(design)
     p["grid_runs"] = len(Plan(tuple(parse_axis(g, kinds) for g in GRID)))
-    walls = {}
-    for w in (1, 2, 1, 2):  # alternating, so both see the same load on average
-        walls.setdefault(w, []).extend(scaling(design, w, 64, 1))
-        print(f"{w} worker(s): {walls[w][-1]:.1f} s", flush=True)
+    walls: dict[int, list] = {}
+    for w in (1, 2) * args.reps:  # alternating, so both see the same load on average
+        walls.setdefault(w, []).append(scaling(design, w, 64))
+        print(f"{w} worker(s): {walls[w][-1][0]:.1f} s wall, {walls[w][-1][1]:.1f} worker CPU s", flush=True)
     loads.append(_load())
     out = ROOT / "out" / "sweep-big"
     wall, cmd = big_sweep(out, 2)
     loads.append(_load())
     text = (out / "summary.md").read_text(encoding="utf-8")
     body = text.split("## What the runs showed", 1)[1].split("## Plots", 1)[0]
-    body = body.replace("### `", "#### `")
+    body = body.replace("### `", "#### `").replace("## Gain conditions", "#### Gain conditions").replace("\n\n\n", "\n\n")
     nruns = len(Plan(tuple(parse_axis(g, kinds) for g in BIG)))
     figs = ROOT / "docs" / "sweep"
     figs.mkdir(parents=True, exist_ok=True)

@@ -42,6 +42,7 @@ class Outcome:
     wall_s: float = 0.0
     interrupted: bool = False
     workers: int = 0
+    worker_cpu_s: float = float("nan")  # CPU seconds the worker processes used meanwhile
     files: list[Path] = field(default_factory=list)
 
 
@@ -202,12 +203,14 @@ def run_sweep(ctx: Context, out: Path, workers: int | None = None, scheduler: st
     pending = list(reversed(_chunks(total, chunk)))
     bar = tqdm(total=total, unit="run", disable=not progress, dynamic_ncols=True, smoothing=0.1)
     futures = {}
+    cpu0: dict = {}
     done_parts: dict[int, dict] = {}
     next_start = 0
     guard = _Guard()
     old_handler = signal.signal(signal.SIGINT, guard.handler) if signal.getsignal(signal.SIGINT) is signal.default_int_handler else None
     try:
         result.workers = len(client.scheduler_info()["workers"])
+        cpu0 = client.run(time.process_time)
         ctx_f = client.scatter(ctx, broadcast=True)
         inflight = max(2, 3 * max(result.workers, 1))
         ac = as_completed()
@@ -246,6 +249,11 @@ def run_sweep(ctx: Context, out: Path, workers: int | None = None, scheduler: st
                 on_chunk(done_parts[s])
             result.finished += len(done_parts[s]["columns"]["run"])
     finally:
+        try:
+            cpu1 = client.run(time.process_time)
+            result.worker_cpu_s = sum(cpu1[w] - cpu0[w] for w in cpu1 if w in cpu0)
+        except Exception:  # noqa: BLE001 (workers gone: the figure is simply unknown)
+            pass
         if old_handler is not None:
             signal.signal(signal.SIGINT, old_handler)
         bar.close()

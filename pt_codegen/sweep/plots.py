@@ -26,7 +26,7 @@ from .outcome import bare_values, evaluate_relation  # noqa: E402
 from .plan import TRUE_PLANT  # noqa: E402
 
 _STYLES = ["-", "--", ":", "-."]
-_COLORS = ["white", "red", "cyan", "orange", "magenta", "lime"]
+_COLORS = ["red", "white", "cyan", "orange", "magenta", "lime"]
 
 
 def _bare(key: str, retune: bool) -> str | None:
@@ -102,12 +102,12 @@ def _scale(ax, xa, ya=None) -> None:
 
 
 def heatmap(ctx, conditions, df, xa, ya, metric: str, out: Path) -> str:
-    piv = df.pivot_table(index=ya.key, columns=xa.key, values=metric, aggfunc="mean")
+    piv = df.pivot_table(index=ya.key, columns=xa.key, values=metric, aggfunc="median")
     fig, ax = plt.subplots(figsize=(7.5, 5.5))
     data = piv.values.astype(float)
     norm = matplotlib.colors.LogNorm() if metric.startswith("max_") and np.nanmin(data) > 0 else None
     m = ax.pcolormesh(piv.columns.values, piv.index.values, data, shading="nearest", cmap="viridis", norm=norm)
-    fig.colorbar(m, ax=ax, label=metric + (" (mean over the other keys)" if len(ctx.plan.axes) > 2 else ""))
+    fig.colorbar(m, ax=ax, label=metric + (" (median over the other keys)" if len(ctx.plan.axes) > 2 else ""))
     _scale(ax, xa, ya)
     handles = _boundaries_2d(ax, ctx, conditions, xa, ya, df)
     if handles:

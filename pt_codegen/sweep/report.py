@@ -92,7 +92,7 @@ def summary_text(ctx: Context, res, totals: Totals, conditions, plots: list[str]
     if argv:
         lines += [f"Command: `pt-codegen {' '.join(argv)}`", ""]
     lines += [f"{kind}: {res.finished} of {res.total} runs finished in {res.wall_s:.1f} s wall time on "
-              f"{res.workers} Dask worker(s) ({rate:.0f} runs/s)"
+              f"{res.workers} Dask worker(s) ({rate:.0f} runs/s; the workers used {res.worker_cpu_s:.1f} CPU s)"
               + (" -- **interrupted** (Ctrl-C); the finished runs are kept." if res.interrupted else "."), "",
               f"Design: Ts = {b.Ts:g} s, discretization {b.discretization}, controller {b.controller}, velocity "
               f"{b.velocity}; {len(ctx.builds)} build(s) of the batch simulator, {ctx.substeps} RK4 sub-steps per "
