@@ -26,7 +26,7 @@ from ..design import Design
 from ..spec import DesignError
 from ..steppers import generated_dir_for
 from .csim import Sources, build
-from .outcome import AUTO_MAX_DESIGNS
+from .outcome import AUTO_MAX_DESIGNS, Verdicts
 from .plan import Plan, design_overrides
 from .worker import Context, run_chunk
 
@@ -43,6 +43,7 @@ class Outcome:
     interrupted: bool = False
     workers: int = 0
     worker_cpu_s: float = float("nan")  # CPU seconds the worker processes used meanwhile
+    driver_cpu_s: float = float("nan")  # CPU seconds of this process (writing the results)
     files: list[Path] = field(default_factory=list)
 
 
@@ -94,7 +95,8 @@ def make_context(base: Design, plan: Plan, retune: bool, substeps: int = 10, con
     classes = Context.classes_of(plan, runtime, retune)
     if conditions == "auto":
         conditions = "all" if distinct_designs(plan, classes) <= AUTO_MAX_DESIGNS else "closed"
-    return Context(base, plan, retune, runtime, builds, substeps, conditions, traces, classes)
+    verdicts = Verdicts(base, conditions) if conditions != "none" else None
+    return Context(base, plan, retune, runtime, builds, substeps, conditions, verdicts, traces, classes)
 
 
 def _client(workers: int | None, scheduler: str | None, timeout: float):
@@ -199,7 +201,7 @@ def run_sweep(ctx: Context, out: Path, workers: int | None = None, scheduler: st
     client, cluster = _client(workers, scheduler, timeout)
     out.mkdir(parents=True, exist_ok=True)
     writer = _Writer(out)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     pending = list(reversed(_chunks(total, chunk)))
     bar = tqdm(total=total, unit="run", disable=not progress, dynamic_ncols=True, smoothing=0.1)
     futures = {}
@@ -259,6 +261,7 @@ def run_sweep(ctx: Context, out: Path, workers: int | None = None, scheduler: st
         bar.close()
         writer.close()
         result.wall_s = time.perf_counter() - t0
+        result.driver_cpu_s = time.process_time() - c0
         try:
             client.close()
             if cluster is not None:

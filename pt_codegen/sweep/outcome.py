@@ -111,8 +111,19 @@ class Verdicts:
         #: the rows checkable on the base design (the sweep's columns)
         self.rows = rows if self.mode == "all" else tuple(r for r in rows if r.key in self._forms)
         self.keys = tuple(r.key for r in self.rows)
-        self._fns = {k: (sorted(f.free_symbols, key=lambda s_: s_.name), sp.lambdify(
-            sorted(f.free_symbols, key=lambda s_: s_.name), f, modules="math")) for k, f in self._forms.items()}
+        self._compile()
+
+    def _compile(self) -> None:
+        syms = {k: sorted(f.free_symbols, key=lambda s_: s_.name) for k, f in self._forms.items()}
+        self._fns = {k: (syms[k], sp.lambdify(syms[k], f, modules="math")) for k, f in self._forms.items()}
+
+    def __getstate__(self) -> dict:  # shipped to Dask workers: no lambdified functions, no cache
+        return {k: v for k, v in self.__dict__.items() if k not in ("_fns", "_cache")}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._cache = {}
+        self._compile()
 
     def __call__(self, design: Design) -> dict[str, bool | None]:
         key = tuple(sorted((k, tuple(v) if isinstance(v, list) else v) for k, v in design.values.items()))

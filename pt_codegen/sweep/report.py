@@ -92,7 +92,7 @@ def summary_text(ctx: Context, res, totals: Totals, conditions, plots: list[str]
     if argv:
         lines += [f"Command: `pt-codegen {' '.join(argv)}`", ""]
     lines += [f"{kind}: {res.finished} of {res.total} runs finished in {res.wall_s:.1f} s wall time on "
-              f"{res.workers} Dask worker(s) ({rate:.0f} runs/s; the workers used {res.worker_cpu_s:.1f} CPU s)"
+              f"{res.workers} Dask worker(s) ({rate:.0f} runs/s; CPU: workers {res.worker_cpu_s:.1f} s, driver {res.driver_cpu_s:.1f} s)"
               + (" -- **interrupted** (Ctrl-C); the finished runs are kept." if res.interrupted else "."), "",
               f"Design: Ts = {b.Ts:g} s, discretization {b.discretization}, controller {b.controller}, velocity "
               f"{b.velocity}; {len(ctx.builds)} build(s) of the batch simulator, {ctx.substeps} RK4 sub-steps per "
@@ -127,9 +127,8 @@ def summary_text(ctx: Context, res, totals: Totals, conditions, plots: list[str]
 
 def write_report(ctx: Context, out: Path, res, totals: Totals, plots: bool = True, argv: list[str] | None = None) -> None:
     """summary.md and (unless ``plots`` is False) the PNGs, from the totals and results.parquet."""
-    from .outcome import Verdicts
     from .plots import draw
 
-    conditions = Verdicts(ctx.base, ctx.conditions) if ctx.conditions != "none" else None
+    conditions = ctx.verdicts
     names = draw(ctx, out, conditions) if plots and res.finished else []
     (out / "summary.md").write_text(summary_text(ctx, res, totals, conditions, names, argv or []), encoding="utf-8")

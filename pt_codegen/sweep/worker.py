@@ -31,6 +31,7 @@ class Context:
     builds: dict[tuple, Sources]  # build-key values -> generated sources
     substeps: int = 10
     conditions: str = "all"  # all, closed or none (outcome.Verdicts)
+    verdicts: Verdicts | None = None  # made by the driver (its rows and closed forms)
     traces: bool = False
     classes: dict[str, str] = field(default_factory=dict)
 
@@ -70,7 +71,7 @@ def _verdicts(ctx: Context) -> Verdicts:
     key = (ctx.base.scheme, ctx.base.preset, repr(sorted(ctx.base.values.items())), ctx.conditions)
     if key not in _VERDICTS:
         _VERDICTS.clear()
-        _VERDICTS[key] = Verdicts(ctx.base, ctx.conditions)
+        _VERDICTS[key] = ctx.verdicts if ctx.verdicts is not None else Verdicts(ctx.base, ctx.conditions)
     return _VERDICTS[key]
 
 
