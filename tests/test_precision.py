@@ -17,7 +17,7 @@ from pt_codegen.cbuild import SINGLE_FLAGS, STRICT_FLAGS, load_manifest
 from pt_codegen.design import load_design
 from pt_codegen.generate import generate
 from pt_codegen.phases import probe_inputs, switch_samples
-from pt_codegen.printers import to_float32
+from pt_codegen.lowering.nodes import to_float32
 from pt_codegen.spec import DesignError
 from pt_codegen.steppers import CStepper, PyStepper, generated_dir_for
 from pt_codegen.verify import TOL_SINGLE, verify
@@ -105,9 +105,9 @@ def test_reference_without_libm_stays_within_the_single_tolerance():
     each field's range over 3000 closed-loop steps; with them (default), they agree exactly."""
     require_compiler("gcc")
     gen_dir = GENERATED / "pteso_ptsmc_sim_a_f32"
-    exact = verify(gen_dir, steps=3000, with_casadi=False)
+    exact = [r for r in verify(gen_dir, steps=3000, with_casadi=False) if hasattr(r, "fields")]
     assert all(f.max_abs == 0.0 for r in exact for f in r.fields.values())
-    loose = verify(gen_dir, steps=3000, with_casadi=False, reference_libm=False)
+    loose = [r for r in verify(gen_dir, steps=3000, with_casadi=False, reference_libm=False) if hasattr(r, "fields")]
     assert all(r.ok and r.tolerance == TOL_SINGLE for r in loose), [r.table() for r in loose]
     assert any(f.max_abs > 0.0 for r in loose for f in r.fields.values())  # the fallback is in use
 
