@@ -31,7 +31,8 @@ COLUMNS = {"x1": 1, "x2": 2, "xd": 3, "u": 4, "dhat": 5, "d": 6}
 
 @pytest.fixture(scope="module")
 def base():
-    return load_design("pteso_ptsmc", "sim-a")
+    """sim-a with the explicit control law (the one the sampled condition is about)."""
+    return load_design("pteso_ptsmc", "sim-a").with_values(design__controller="explicit")
 
 
 @pytest.fixture(scope="module")
@@ -44,6 +45,11 @@ def sim(base):
 def _scenario(design):
     return {"a0": design.param("a0"), "a1": design.param("a1"), "b0": design.param("b0"),
             "x1_0": design.get("scenario.x0")[0], "x2_0": design.get("scenario.x0")[1]}
+
+
+def _sim_of(design):
+    gen = generated_dir_for(design)
+    return BatchSim(Sources.from_dir(gen, load_manifest(gen), design))
 
 
 def _batch(sim, design, params, substeps=10):
@@ -74,6 +80,18 @@ def test_batch_simulator_equals_simulate_sampled(base, sim):
     assert np.array_equal(alone[0], trace[1])
 
 
+@pytest.mark.parametrize("over", [{"design__controller": "implicit"}, {"design__delay": "1"},
+                                  {"design__controller": "explicit", "design__delay": "1"}], ids=str)
+def test_batch_simulator_equals_simulate_sampled_other_laws(base, over):
+    """The implicit law (pteso_ptsmc's default) and a one-sample computation delay, each its own
+    build, equal simulate_sampled too."""
+    require_compiler("gcc")
+    design = base.with_values(**over)
+    trace, done = _batch(_sim_of(design), design, [{}])
+    run = simulate_sampled(design)
+    assert done[0] == len(run.t) and _max_rel_diff(run, trace[0]) <= 1e-12
+
+
 def test_planted_defects_are_caught(base, sim):
     """The comparison can fail: 9 sub-steps instead of 10, and the plant's terms summed in
     another order than the Python simulation's (the chattering k0 = 3e3 loop amplifies the last
@@ -81,11 +99,20 @@ def test_planted_defects_are_caught(base, sim):
     run = simulate_sampled(base.with_values(controller__k0=3e3))
     trace, _ = _batch(sim, base, [{"k0": 3e3}], substeps=9)
     assert _max_rel_diff(run, trace[0]) > 1e-9
+    from pt_codegen.backends.c.printer import CPrinter
+    from pt_codegen.lowering.nodes import Let, Return, Var
+    from pt_codegen.lowering.ops import Lowerer
+    from pt_codegen.plant import plant_rhs
+    import sympy as sp
+
     f1, f2 = plant_code(base)
-    terms = f2.split(" + ")
-    swapped = " + ".join(terms[1:] + terms[:1])
+    x1, x2, u, d, a0, a1, b0 = (sp.Symbol(n, real=True) for n in ("x1", "x2", "u", "d", "a0", "a1", "b0"))
+    env = {n: Var(n, "double") for n in ("a0", "a1", "b0", "x1", "x2", "u", "d")}
+    ops = Lowerer(env, "double").lower([Let("f2", plant_rhs(x1, x2, u, d, a0, a1, b0)[1], "double"), Return("f2")])
+    symbolic_order = "\n".join(CPrinter(False, "X").lines(ops))  # SymPy's own term order
+    assert symbolic_order != f2
     src = Sources.from_dir(generated_dir_for(base), load_manifest(generated_dir_for(base)), base)
-    other = BatchSim(Sources(src.manifest, src.header, src.source, (f1, swapped)))
+    other = BatchSim(Sources(src.manifest, src.header, src.source, (f1, symbolic_order)))
     trace, _ = _batch(other, base, [{"k0": 3e3}])
     assert _max_rel_diff(run, trace[0]) > 1e-9
 
@@ -112,7 +139,7 @@ def test_metrics_agree_with_the_project_metrics(base, sim):
 
 
 def test_closed_form_verdicts_equal_the_full_report(base):
-    full, closed = Verdicts(base, "all"), Verdicts(base, "closed")
+    full, closed = Verdicts({(): base}, "all"), Verdicts({(): base}, "closed")
     assert "sampled.sliding_loop" in closed.keys
     for k0 in K0:
         d = base.with_values(controller__k0=k0)
@@ -152,6 +179,7 @@ def test_sweep_k0_chatters_where_the_sampled_condition_fails(tmp_path):
     rc, out = _sweep(tmp_path, "k0", "--grid", "controller.k0=300,3e3,3e4", "--grid", "design.controller=explicit",
                      "--workers", "1")
     assert rc == 0
+    assert list(pd.read_csv(out / "results.csv")["design.controller"]) == ["explicit"] * 3
     df = pd.read_csv(out / "results.csv")
     assert list(df["controller.k0"]) == list(K0)
     assert list(df["holds:sampled.sliding_loop"]) == [False, False, True]
@@ -223,3 +251,27 @@ def test_ctrl_c_keeps_finished_runs(tmp_path):
     time.sleep(2)
     left = subprocess.run(["pgrep", "-g", str(p.pid)], capture_output=True, text=True).stdout.split()
     assert left == [], left
+
+
+def test_plant_keys_change_the_true_plant_only_unless_retune(base):
+    """Without --retune the controller keeps its model: the nominal a0 reproduces the base run
+    and another a0 only moves the plant.  With --retune there is one build per a0, and the run
+    equals simulate_sampled of the design with that a0 (model and plant alike)."""
+    from pt_codegen.sweep.engine import make_context
+    from pt_codegen.sweep.worker import run_chunk
+
+    require_compiler("gcc")
+    plan = Plan((parse_axis("plant.a0=2.6e6,3.2066e6", key_kinds(base)),))
+    fixed = make_context(base, plan, False, conditions="none")
+    assert len(fixed.builds) == 1 and fixed.classes["plant.a0"] == "plant"
+    rows = run_chunk(fixed, 0, 2)["columns"]
+    assert rows["max_e1_after_T2"][1] == simulate_sampled(base).metrics["max_abs_e1_after_T2"]
+    true = simulate_sampled(base, plant={"a0": 2.6e6}).metrics  # the controller keeps a0 = 3.2066e6
+    assert rows["max_e1_after_T2"][0] == true["max_abs_e1_after_T2"]
+    assert rows["max_dtilde_after_T1"][0] == true["max_abs_dtilde_after_T1"]
+    retuned = make_context(base, plan, True, conditions="none")
+    assert len(retuned.builds) == 2 and retuned.classes["plant.a0"] == "build"
+    again = run_chunk(retuned, 0, 2)["columns"]
+    other = simulate_sampled(base.with_values(plant__a0=2.6e6)).metrics["max_abs_e1_after_T2"]
+    assert again["max_e1_after_T2"][0] == other != rows["max_e1_after_T2"][0]
+    assert again["max_e1_after_T2"][1] == rows["max_e1_after_T2"][1]

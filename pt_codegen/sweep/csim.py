@@ -35,35 +35,58 @@ from ..cbuild import cdef as step_cdef
 from ..cbuild import compile_object, find_compiler
 from ..plant import plant_rhs
 from ..design import Design
-from ..printers import CPrinter, float_literal
+from ..backends.c.literals import float_literal
+from ..backends.c.printer import CPrinter
+from ..lowering.nodes import Let, Return, Var
+from ..lowering.ops import Lowerer
 
 #: Columns of a run's trace, in order.
 TRACE = ("t", "x1", "x2", "xd", "u", "dhat", "d", "status")
 #: The scenario struct's members: true plant, initial state, signal parameters, noise.
-SCENARIO_FIELDS = ("a0", "a1", "b0", "x1_0", "x2_0", "noise_std")
+#: da0, da1, db0: true plant minus the controller's model (the recorded d is the lumped
+#: disturbance the model sees, as simulate_sampled records it).
+SCENARIO_FIELDS = ("a0", "a1", "b0", "da0", "da1", "db0", "x1_0", "x2_0", "noise_std")
 #: A run counts as diverged (and stops) once |x1| exceeds this or a state is not finite [um].
 DIVERGED_UM = 1.0e6
 
 
+_PLANT_ARGS = ("a0", "a1", "b0", "x1", "x2", "u", "d")
+
+
+def _summed_in_order(expr: sp.Expr, order: list[sp.Expr], prefix: str) -> list:
+    """``Let`` statements computing the sum ``expr`` term by term in ``order`` (left to right:
+    each step adds or subtracts one term), the last one named ``prefix``."""
+    lets, acc = [], None
+    for i, term in enumerate(order):
+        name = prefix if i == len(order) - 1 else f"{prefix}_{i}"
+        value = term if acc is None else sp.Add(sp.Symbol(acc, real=True), term, evaluate=False)
+        lets.append(Let(name, value, "double"))
+        acc = name
+    if sp.expand(sum(order) - expr) != 0:
+        raise RuntimeError(f"the ordered terms {order} do not sum to {expr}")
+    return lets
+
+
 def plant_code(design: Design) -> tuple[str, str]:
-    """C expressions of x1' and x2' of the plant (2) (:func:`pt_codegen.plant.plant_rhs` printed by
-    the project's C printer), of x1, x2, u, the true plant's a0, a1, b0 and the disturbance d.  The terms of x2' are summed in the order in which the Python reference
-    (:func:`pt_codegen.simulate.plant_function`, a SymPy lambdify) sums them, so that both round
-    alike: the sampled loop of a chattering design amplifies a difference in the last bit."""
-    cp = CPrinter(single=False)
-    x1, x2, u, d = (sp.Symbol(n, real=True) for n in ("x1", "x2", "u", "d"))
-    a0, a1, b0 = (sp.Symbol(n, real=True) for n in ("a0", "a1", "b0"))
+    """C bodies of x1' and x2' of the plant (2) (:func:`pt_codegen.plant.plant_rhs`), functions of
+    the true plant's a0, a1, b0, of x1, x2, u and of the disturbance d, lowered by
+    :mod:`pt_codegen.lowering` and printed by the C backend's printer.  The terms of x2' are summed
+    in the order in which the Python simulation (:func:`pt_codegen.simulate.plant_function`, a
+    SymPy lambdify) sums them, so that both round alike: the sampled loop of a chattering design
+    amplifies a difference in the last bit."""
+    x1, x2, u, d, a0, a1, b0 = (sp.Symbol(n, real=True) for n in ("x1", "x2", "u", "d", "a0", "a1", "b0"))
     f1, f2 = plant_rhs(x1, x2, u, d, a0, a1, b0)
     _, f2_num = plant_rhs(x1, x2, u, scenario.disturbance(design), design.param("a0"), design.param("a1"),
                           design.param("b0"))
-    by_state = {}
-    for term in sp.Add.make_args(f2):
-        state = term.free_symbols & {x1, x2, u}
-        by_state[frozenset(state)] = term
-    ordered = [by_state[frozenset(t.free_symbols & {x1, x2, u})] for t in LambdaPrinter()._as_ordered_terms(f2_num)]
-    if sorted(map(str, ordered)) != sorted(map(str, sp.Add.make_args(f2))):
-        raise RuntimeError(f"cannot match the terms of {f2_num} to those of {f2}")
-    return cp.doprint(f1), " + ".join(f"({cp.doprint(t)})" for t in ordered)
+    states = {x1, x2, u}
+    by_state = {frozenset(t.free_symbols & states): t for t in sp.Add.make_args(f2)}
+    order = [by_state[frozenset(t.free_symbols & states)] for t in LambdaPrinter()._as_ordered_terms(f2_num)]
+    env = {n: Var(n, "double") for n in _PLANT_ARGS}
+    bodies = []
+    for name, lets in (("f1", [Let("f1", f1, "double")]), ("f2", _summed_in_order(f2, order, "f2"))):
+        ops = Lowerer(env, "double").lower([*lets, Return(name)])
+        bodies.append("\n".join(CPrinter(False, "PTC_SWEEP").lines(ops)))
+    return bodies[0], bodies[1]
 
 
 def signal_tables(design: Design, n: int, substeps: int) -> tuple[np.ndarray, np.ndarray]:
@@ -110,10 +133,14 @@ def sim_cdef(m: dict) -> str:
             "                     const double *ref, const double *dist, double *trace, int32_t *done);")
 
 
-def sim_source(m: dict, plant: tuple[str, str]) -> str:
+def sim_source(m: dict, plant: tuple[str, str], delay: int = 0) -> str:
     """C source of the batch simulator for the design of manifest ``m``; ``plant``: the C
-    expressions of x1' and x2' (:func:`plant_code`)."""
+    bodies of x1' and x2' (:func:`plant_code`); ``delay``: the design's computation delay in
+    samples (1: the command computed at t_k is applied from t_k+1, as in simulate_sampled)."""
     a = _api(m)
+    has_prev = any(f["name"] == "u_prev" for f in m["structs"]["state"]["fields"])
+    held0 = "(double)st[r].u_prev" if has_prev else "0.0"
+    apply = ("u[r] = held[r];\n            held[r] = (double)out.u;" if delay else "u[r] = (double)out.u;")
     r = a["real"]
     ts = float_literal(float(m["Ts"]))
     v_line = f"            in.v = ({r})x2[r];\n" if "v" in a["inputs"] else ""
@@ -137,13 +164,13 @@ void ptc_sweep_batch(int32_t m, const {a['pa']} *p, const ptc_sweep_scenario *s,
 /* x1' and x2' of the plant (2), pt_codegen.plant.plant_rhs */
 static double ptc_sweep_f1(double a0, double a1, double b0, double x1, double x2, double u, double d)
 {{
-    (void)a0; (void)a1; (void)b0; (void)x1; (void)u; (void)d;
-    return {plant[0]};
+    (void)a0; (void)a1; (void)b0; (void)x1; (void)x2; (void)u; (void)d;
+{plant[0]}
 }}
 
 static double ptc_sweep_f2(double a0, double a1, double b0, double x1, double x2, double u, double d)
 {{
-    return {plant[1]};
+{plant[1]}
 }}
 
 /* splitmix64 and Box-Muller: the sensor noise of one run, from its seed alone */
@@ -175,13 +202,13 @@ static void ptc_sweep_lanes(int32_t w, const {a['pa']} *p, const ptc_sweep_scena
     {a['st']} st[PTC_LANES];
     {a['in']} in;
     {a['out']} out;
-    double x1[PTC_LANES], x2[PTC_LANES], u[PTC_LANES], a0[PTC_LANES], a1[PTC_LANES], b0[PTC_LANES];
+    double x1[PTC_LANES], x2[PTC_LANES], u[PTC_LANES], held[PTC_LANES], a0[PTC_LANES], a1[PTC_LANES], b0[PTC_LANES];
     uint64_t rng[PTC_LANES];
     int live[PTC_LANES];
     int32_t k, j, r;
     for (r = 0; r < w; ++r) {{
         {a['init']}(&st[r], &p[r]);
-        x1[r] = s[r].x1_0; x2[r] = s[r].x2_0; u[r] = 0.0;
+        x1[r] = s[r].x1_0; x2[r] = s[r].x2_0; u[r] = 0.0; held[r] = {held0};
         a0[r] = s[r].a0; a1[r] = s[r].a1; b0[r] = s[r].b0;
         rng[r] = s[r].noise_seed;
         live[r] = 1;
@@ -201,9 +228,11 @@ static void ptc_sweep_lanes(int32_t w, const {a['pa']} *p, const ptc_sweep_scena
             in.xd_dot = ({r})ref[3 * k + 1];
             in.xd_ddot = ({r})ref[3 * k + 2];
             status = {a['step']}(&st[r], &p[r], &in, &out);
-            u[r] = (double)out.u;
+            {apply}
             rec[0] = t; rec[1] = x1[r]; rec[2] = x2[r]; rec[3] = ref[3 * k]; rec[4] = u[r];
-            rec[5] = (double)out.dhat; rec[6] = dk[0]; rec[7] = (double)status;
+            /* the lumped disturbance the controller's model sees (simulate_sampled's record) */
+            rec[5] = (double)out.dhat; rec[6] = dk[0] - s[r].da0 * x1[r] - s[r].da1 * x2[r] + s[r].db0 * u[r];
+            rec[7] = (double)status;
         }}
         for (j = 0; j < substeps; ++j) {{
             const double d1 = dk[1 + 3 * j], d2 = dk[2 + 3 * j], d4 = dk[3 + 3 * j];
@@ -252,17 +281,18 @@ class Sources:
     header: str
     source: str
     plant: tuple[str, str]
+    delay: int = 0
 
     @property
     def key(self) -> str:
-        text = self.header + self.source + sim_source(self.manifest, self.plant)
+        text = self.header + self.source + sim_source(self.manifest, self.plant, self.delay)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     @classmethod
     def from_dir(cls, gen_dir: Path, manifest: dict, design: Design) -> "Sources":
         f = manifest["files"]
         return cls(manifest, (gen_dir / f["header"]).read_text(encoding="utf-8"),
-                   (gen_dir / f["source"]).read_text(encoding="utf-8"), plant_code(design))
+                   (gen_dir / f["source"]).read_text(encoding="utf-8"), plant_code(design), design.delay)
 
 
 def _build_base() -> Path:
@@ -279,8 +309,8 @@ def _compile(src: Sources, where: Path, modname: str) -> None:
     obj = compile_object(where, where / (m["name"] + ".o"), "gcc", ["-O2", "-fPIC"])
     ffi = cffi.FFI()
     ffi.cdef(step_cdef(m) + "\n" + sim_cdef(m))
-    ffi.set_source(modname, sim_source(m, src.plant), include_dirs=[str(where)], extra_objects=[str(obj)],
-                   extra_compile_args=["-std=c99", "-O3"])
+    ffi.set_source(modname, sim_source(m, src.plant, src.delay), include_dirs=[str(where)], extra_objects=[str(obj)],
+                   extra_compile_args=["-std=c99", "-ffp-contract=off", "-O3"])
     old = os.environ.get("CC")
     os.environ["CC"] = find_compiler("gcc")
     try:

@@ -47,7 +47,8 @@ class Outcome:
     files: list[Path] = field(default_factory=list)
 
 
-def _builds(base: Design, plan: Plan, classes: dict[str, str], retune: bool) -> tuple[dict[tuple, Sources], frozenset[str]]:
+def _builds(base: Design, plan: Plan, classes: dict[str, str],
+            retune: bool) -> tuple[dict[tuple, Sources], frozenset[str], dict[tuple, Design]]:
     """Generate and build every design the runs need (one per distinct value of the folded keys)."""
     keys = [k for k in plan.keys if classes[k] == "build"]
     axes = {a.key: a for a in plan.axes}
@@ -59,16 +60,17 @@ def _builds(base: Design, plan: Plan, classes: dict[str, str], retune: bool) -> 
     for k in keys:
         combos = [c + ((k, v),) for c in combos for v in axes[k].values]
     out: dict[tuple, Sources] = {}
+    designs: dict[tuple, Design] = {}
     runtime: frozenset[str] | None = None
     for combo in combos:
-        design = base.with_values(**design_overrides(dict(combo), base, retune))
+        designs[combo] = design = base.with_values(**design_overrides(dict(combo), base, retune))
         gen = generated_dir_for(design)
         m = load_manifest(gen)
         names = frozenset(f["name"] for f in m["structs"]["params"]["fields"])
         runtime = names if runtime is None else runtime & names
         out[combo] = src = Sources.from_dir(gen, m, design)
         build(src)  # compile here once; local workers find the build
-    return out, runtime or frozenset()
+    return out, runtime or frozenset(), designs
 
 
 def distinct_designs(plan: Plan, classes: dict[str, str]) -> float:
@@ -91,11 +93,11 @@ def make_context(base: Design, plan: Plan, retune: bool, substeps: int = 10, con
     gen = generated_dir_for(base)
     runtime0 = frozenset(f["name"] for f in _lm(gen)["structs"]["params"]["fields"])
     classes = Context.classes_of(plan, runtime0, retune)
-    builds, runtime = _builds(base, plan, classes, retune)
+    builds, runtime, designs = _builds(base, plan, classes, retune)
     classes = Context.classes_of(plan, runtime, retune)
     if conditions == "auto":
         conditions = "all" if distinct_designs(plan, classes) <= AUTO_MAX_DESIGNS else "closed"
-    verdicts = Verdicts(base, conditions) if conditions != "none" else None
+    verdicts = Verdicts(designs, conditions) if conditions != "none" else None
     return Context(base, plan, retune, runtime, builds, substeps, conditions, verdicts, traces, classes)
 
 

@@ -97,19 +97,32 @@ MODES = ("auto", "all", "closed", "none")
 class Verdicts:
     """The gating conditions of each run's controller design.
 
-    ``all``: :func:`pt_codegen.conditions.check_design` (the rows that can gate), once per distinct
-    design; ``closed``: only the rows whose symbolic form is a relation between design numbers,
-    evaluated per run from that relation (microseconds); ``none``: no columns."""
+    ``variants``: the controller design of each build (build key -> design; the base design
+    alone when nothing folded is swept): the columns are the rows checkable on any of them, in
+    report order, and a row applies to a run only when its build's report has it (the implicit
+    and the explicit law have different rows).  ``all``: :func:`pt_codegen.conditions.check_design`
+    (the rows that can gate) once per distinct design; ``closed``: only the rows whose symbolic
+    form is a relation between design numbers, evaluated per run from that relation
+    (microseconds); ``none``: no columns."""
 
-    def __init__(self, base: Design, mode: str = "all") -> None:
-        self.mode = mode if has_conditions(base.scheme) else "none"
+    def __init__(self, variants: dict[tuple, Design], mode: str = "all") -> None:
+        first = next(iter(variants.values()))
+        self.mode = mode if has_conditions(first.scheme) else "none"
         self._cache: dict[tuple, dict[str, bool | None]] = {}
-        rows = check_design(base, full=False).rows if self.mode != "none" else ()
-        rows = tuple(r for r in rows if r.status != UNCHECKED)
-        self._forms = {r.key: r.symbolic for r in rows if r.symbolic is not None and _resolvable(r.symbolic)
-                       and {s.name for s in r.symbolic.free_symbols} <= set(bare_values(base))}
-        #: the rows checkable on the base design (the sweep's columns)
-        self.rows = rows if self.mode == "all" else tuple(r for r in rows if r.key in self._forms)
+        rows: dict[str, object] = {}
+        self._applies: dict[tuple, frozenset[str]] = {}
+        self._forms: dict[str, sp.Relational] = {}
+        for build, design in variants.items():
+            got = [r for r in check_design(design, full=False).rows if r.status != UNCHECKED] if self.mode != "none" else []
+            self._applies[build] = frozenset(r.key for r in got)
+            names = set(bare_values(design))
+            for r in got:
+                rows.setdefault(r.key, r)
+                if (r.symbolic is not None and _resolvable(r.symbolic)
+                        and {s_.name for s_ in r.symbolic.free_symbols} <= names):
+                    self._forms.setdefault(r.key, r.symbolic)
+        #: the columns: rows checkable on some build's design
+        self.rows = tuple(r for k, r in rows.items() if self.mode == "all" or k in self._forms)
         self.keys = tuple(r.key for r in self.rows)
         self._compile()
 
@@ -125,18 +138,19 @@ class Verdicts:
         self._cache = {}
         self._compile()
 
-    def __call__(self, design: Design) -> dict[str, bool | None]:
-        key = tuple(sorted((k, tuple(v) if isinstance(v, list) else v) for k, v in design.values.items()))
+    def __call__(self, design: Design, build: tuple = ()) -> dict[str, bool | None]:
+        key = (build,) + tuple(sorted((k, tuple(v) if isinstance(v, list) else v) for k, v in design.values.items()))
         if key not in self._cache:
             if len(self._cache) > 4096:
                 self._cache.clear()
-            self._cache[key] = self._evaluate(design)
+            self._cache[key] = self._evaluate(design, self._applies.get(build, frozenset()))
         return self._cache[key]
 
-    def _evaluate(self, design: Design) -> dict[str, bool | None]:
+    def _evaluate(self, design: Design, applies: frozenset[str]) -> dict[str, bool | None]:
         if self.mode == "closed":
             vals = bare_values(design)
-            return {k: bool(fn(*(vals[s_.name] for s_ in syms))) for k, (syms, fn) in self._fns.items()}
+            return {k: (bool(fn(*(vals[s_.name] for s_ in syms))) if k in applies else None)
+                    for k, (syms, fn) in self._fns.items() if k in self.keys}
         got = {r.key: r.status for r in check_design(design, full=False).rows}
         return {k: (None if got.get(k, UNCHECKED) == UNCHECKED else got[k] == "holds") for k in self.keys}
 

@@ -71,7 +71,7 @@ def _verdicts(ctx: Context) -> Verdicts:
     key = (ctx.base.scheme, ctx.base.preset, repr(sorted(ctx.base.values.items())), ctx.conditions)
     if key not in _VERDICTS:
         _VERDICTS.clear()
-        _VERDICTS[key] = ctx.verdicts if ctx.verdicts is not None else Verdicts(ctx.base, ctx.conditions)
+        _VERDICTS[key] = ctx.verdicts if ctx.verdicts is not None else Verdicts({(): ctx.base}, ctx.conditions)
     return _VERDICTS[key]
 
 
@@ -98,6 +98,7 @@ def _inputs(ctx: Context, r: _Run) -> tuple[dict, dict, float, float, int]:
     d = r.design
     params = {k.split(".", 1)[1]: v for k, v in r.point.items() if ctx.classes[k] == "param"}
     scen = {k.split(".")[1]: r.point.get(k, d.get(k)) for k in TRUE_PLANT}
+    scen.update({"d" + k.split(".")[1]: scen[k.split(".")[1]] - d.get(k) for k in TRUE_PLANT})
     scen["x1_0"], scen["x2_0"] = (float(x) for x in d.get("scenario.x0"))
     scen["noise_std"] = float(r.point.get("sim.noise_std", 0.0))
     t_obs, t_ctrl = get_scheme(d.scheme).metric_times(d)
@@ -150,7 +151,7 @@ def run_chunk(ctx: Context, start: int, stop: int) -> dict:
     cols.update(res)
     if ctx.conditions != "none":
         ver = _verdicts(ctx)
-        per = [ver(r.design) if r.design is not None else {} for r in runs]
+        per = [ver(r.design, ctx.build_key(r.point)) if r.design is not None else {} for r in runs]
         for k in ver.keys:
             cols["holds:" + k] = [p.get(k) for p in per]
     cols["error"] = [r.error for r in runs]
