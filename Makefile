@@ -102,7 +102,7 @@ bench: $(STAMP)
 # out/sweep-demo is this target's own folder: it is replaced on every run.
 sweep-demo: $(STAMP)
 	rm -rf $(SWEEP_DEMO)
-	$(PTC) sweep pteso_ptsmc --preset sim-a --grid controller.k0=300:3e4:12:log --grid controller.k1=5:40:8 \
+	$(PTC) sweep pteso_ptsmc --preset sim-a --controller explicit --grid controller.k0=300:3e4:12:log --grid controller.k1=5:40:8 \
 	    --grid plant.a0=2.56e6,3.2066e6,3.85e6 --workers 2 --out $(SWEEP_DEMO)
 	@sed -n '/^| runs/,/^$$/p' $(SWEEP_DEMO)/summary.md
 	@sed -n '/^### `sampled.sliding_loop`/,/^| fails/p' $(SWEEP_DEMO)/summary.md

@@ -38,7 +38,8 @@ from pt_codegen.sweep.plan import Plan, key_kinds, parse_axis  # noqa: E402
 from pt_codegen.sweep.worker import run_chunk  # noqa: E402
 
 BEGIN, END = "<!-- sweep-bench:begin -->", "<!-- sweep-bench:end -->"
-GRID = ("controller.k0=300:3e4:16:log", "controller.k1=5:40:16", "plant.a0=2.56e6:3.85e6:4", "plant.b0=4.2e7:6.3e7:4")
+GRID = ("controller.k0=300:3e4:16:log", "controller.k1=5:40:16", "plant.a0=2.56e6:3.85e6:4", "plant.a1=1900:2850:4",
+        "plant.b0=4.2e7:6.3e7:4")
 BIG = ("controller.k0=300:3e4:25:log", "controller.k1=5:40:20", "plant.a0=2.56e6:3.85e6:5", "plant.b0=4.2e7:6.3e7:5")
 
 
@@ -80,8 +81,8 @@ def scaling(design, workers: int, chunk: int) -> tuple[float, float]:
 
 def big_sweep(out: Path, workers: int) -> tuple[float, str]:
     shutil.rmtree(out, ignore_errors=True)
-    cmd = [sys.executable, "-m", "pt_codegen.cli", "sweep", "pteso_ptsmc", "--preset", "sim-a", "--workers", str(workers),
-           "--quiet", "--out", str(out)]
+    cmd = [sys.executable, "-m", "pt_codegen.cli", "sweep", "pteso_ptsmc", "--preset", "sim-a", "--controller", "explicit",
+           "--workers", str(workers), "--quiet", "--out", str(out)]
     for g in BIG:
         cmd += ["--grid", g]
     t = time.perf_counter()
@@ -104,7 +105,7 @@ def section(p: dict, walls: dict, big: tuple, summary: str, loads: list[str]) ->
         f"Python {platform.python_version()}. **The machine's 2 cores are shared with other agents' jobs while this "
         f"runs** (load average, 1/5/15 min: {' -> '.join(loads)}): absolute figures are pessimistic and noisy; the "
         "ratios compare measurements taken in the same run, alternating.", "",
-        f"### Per run, one core (design pteso_ptsmc sim-a, {p['t_end']:g} s closed loop = {p['n']} samples, 10 RK4 "
+        f"### Per run, one core (design pteso_ptsmc sim-a, explicit law, {p['t_end']:g} s closed loop = {p['n']} samples, 10 RK4 "
         "sub-steps each)", "",
         "| implementation | CPU ms per run | closed-loop s per core-s | vs simulate --rate sampled |",
         "|---|---|---|---|",
@@ -142,7 +143,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--reps", type=int, default=2)
     args = ap.parse_args(argv)
     loads = [_load()]
-    design = load_design("pteso_ptsmc", "sim-a")
+    design = load_design("pteso_ptsmc", "sim-a").with_values(design__controller="explicit")
     p = per_run(design, args.blocks, 3, 128)
     print(f"per run: python {p['python']:.4f} s, sweep {p['sweep']:.5f} s, C {p['c']:.5f} s", flush=True)
     kinds = key_kinds(design)
