@@ -70,13 +70,14 @@ def per_run(design, blocks: int, py_runs: int, chunk: int) -> dict:
             "python_all": py, "sweep_all": sw, "t_end": design.get("scenario.t_end"), "n": n}
 
 
-def scaling(design, workers: int, chunk: int) -> tuple[float, float]:
-    """(wall s, CPU s of the worker processes) of the GRID sweep on ``workers`` workers."""
+def scaling(design, workers: int, chunk: int) -> tuple[float, float, float]:
+    """(wall s, CPU s of the worker processes, CPU s of the driver) of the GRID sweep on
+    ``workers`` workers."""
     kinds = key_kinds(design)
     ctx = make_context(design, Plan(tuple(parse_axis(g, kinds) for g in GRID)), False, conditions="closed")
     with tempfile.TemporaryDirectory() as tmp:
         res = run_sweep(ctx, Path(tmp) / "out", workers=workers, chunk=chunk, progress=False)
-    return res.wall_s, res.worker_cpu_s
+    return res.wall_s, res.worker_cpu_s, res.driver_cpu_s
 
 
 def big_sweep(out: Path, workers: int) -> tuple[float, str]:
@@ -90,6 +91,28 @@ def big_sweep(out: Path, workers: int) -> tuple[float, str]:
     return time.perf_counter() - t, " ".join(["pt-codegen", *cmd[3:]]).replace(str(out), "out/sweep-big")
 
 
+def lost_line(out: Path, design) -> str:
+    """Where the runs that lost the reference (max |e1| after T2 > 1 um) are, from the results."""
+    import pandas as pd
+
+    df = pd.read_parquet(out / "results.parquet")
+    lost = df[df["max_e1_after_T2"] > 1.0]
+    if lost.empty:
+        return "No run lost the reference (max |e1| after T2 <= 1 um everywhere).\n\n"
+
+    def rng(k: str) -> str:
+        lo, hi = lost[k].min(), lost[k].max()
+        text = f"`{k}` in [{lo:.4g}, {hi:.4g}]"
+        if k.startswith("plant."):
+            model = design.param(k.split(".")[1])
+            text += f" ({100 * (lo / model - 1):+.0f} % to {100 * (hi / model - 1):+.0f} % of the model)"
+        return text
+
+    return (f"{len(lost)} of {len(df)} runs lost the reference (max |e1| after T2 > 1 um; "
+            f"{int((lost['bad_status_samples'] > 0).sum())} of them with rejected samples: the position went beyond "
+            "limits.y_abs_max): all with " + ", ".join(rng(k) for k in ("controller.k1", "plant.a0", "plant.b0")) + ".\n\n")
+
+
 def _load() -> str:
     return "%.1f, %.1f, %.1f" % os.getloadavg()
 
@@ -98,6 +121,7 @@ def section(p: dict, walls: dict, big: tuple, summary: str, loads: list[str]) ->
     rate = lambda s: p["t_end"] / s  # noqa: E731  closed-loop seconds per core-second
     w1, w2 = (statistics.median(x[0] for x in walls[w]) for w in (1, 2))
     c1, c2 = (statistics.median(x[1] for x in walls[w]) for w in (1, 2))
+    d1, d2 = (statistics.median(x[2] for x in walls[w]) for w in (1, 2))
     runs = p["grid_runs"]
     sim_s = runs * p["t_end"]
     lines = [
@@ -119,12 +143,13 @@ def section(p: dict, walls: dict, big: tuple, summary: str, loads: list[str]) ->
         + ", ".join(f"{1e3 * x:.1f}" for x in p["python_all"]) + "; sweep chunk (ms): "
         + ", ".join(f"{1e3 * x:.3f}" for x in p["sweep_all"]) + ".", "",
         f"### Scaling with Dask workers ({runs} runs: {', '.join(f'`{g}`' for g in GRID)})", "",
-        "| workers | wall s | runs/s (wall) | worker CPU s | closed-loop s per worker core-s | wall speed-up |",
-        "|---|---|---|---|---|---|",
-        f"| 1 | {w1:.1f} | {runs / w1:.0f} | {c1:.1f} | {sim_s / c1:.0f} | 1 |",
-        f"| 2 | {w2:.1f} | {runs / w2:.0f} | {c2:.1f} | {sim_s / c2:.0f} | {w1 / w2:.2f}x |", "",
+        "| workers | wall s | runs/s (wall) | worker CPU s | driver CPU s | closed-loop s per worker core-s | wall speed-up |",
+        "|---|---|---|---|---|---|---|",
+        f"| 1 | {w1:.1f} | {runs / w1:.0f} | {c1:.1f} | {d1:.1f} | {sim_s / c1:.0f} | 1 |",
+        f"| 2 | {w2:.1f} | {runs / w2:.0f} | {c2:.1f} | {d2:.1f} | {sim_s / c2:.0f} | {w1 / w2:.2f}x |", "",
         "Medians of the repeats (1 and 2 workers alternating): "
-        + "; ".join(f"{w} worker(s) " + ", ".join(f"{a:.1f} s wall / {b:.1f} CPU s" for a, b in walls[w]) for w in (1, 2))
+        + "; ".join(f"{w} worker(s) " + ", ".join(f"{a:.1f} s wall / {b:.1f} worker CPU s" for a, b, _ in walls[w])
+                    for w in (1, 2))
         + ". LocalCluster start-up is excluded; the worker CPU seconds include everything the worker processes did "
         "meanwhile (unpickling the context, building the verdicts, Dask's own work). Scaling is near-linear when "
         "the closed-loop seconds per worker core-second stay the same with 2 workers as with 1; the wall-time "
@@ -151,7 +176,8 @@ def main(argv: list[str] | None = None) -> int:
     walls: dict[int, list] = {}
     for w in (1, 2) * args.reps:  # alternating, so both see the same load on average
         walls.setdefault(w, []).append(scaling(design, w, 64))
-        print(f"{w} worker(s): {walls[w][-1][0]:.1f} s wall, {walls[w][-1][1]:.1f} worker CPU s", flush=True)
+        print(f"{w} worker(s): {walls[w][-1][0]:.1f} s wall, {walls[w][-1][1]:.1f} worker CPU s, "
+              f"{walls[w][-1][2]:.1f} driver CPU s", flush=True)
     loads.append(_load())
     out = ROOT / "out" / "sweep-big"
     wall, cmd = big_sweep(out, 2)
@@ -165,7 +191,7 @@ def main(argv: list[str] | None = None) -> int:
     for png in ("heatmap_flip_fraction_after_T2.png", "heatmap_max_e1_after_T2.png"):
         if (out / png).is_file():
             shutil.copyfile(out / png, figs / png)
-    summary = ("#### What the runs showed\n" + body + "\n![flip fraction](sweep/heatmap_flip_fraction_after_T2.png)\n\n"
+    summary = ("#### What the runs showed\n\n" + body.strip() + "\n\n" + lost_line(out, design) + "\n![flip fraction](sweep/heatmap_flip_fraction_after_T2.png)\n\n"
                "![max e1](sweep/heatmap_max_e1_after_T2.png)")
     replace_block(args.doc, BEGIN, END, section(p, walls, (wall, cmd, nruns), summary, loads) + "\n", "Sweeps")
     print(f"wrote {args.doc}")

@@ -61,7 +61,7 @@ def _check_args(args: argparse.Namespace) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..sweep.engine import make_context, run_sweep
+    from ..sweep.engine import TaskFailed, make_context, run_sweep
     from ..sweep.plan import Plan, check_values, key_kinds, parse_axis
     from ..sweep.report import Totals, write_report
 
@@ -79,8 +79,12 @@ def run(args: argparse.Namespace) -> int:
     print(f"{base.name}: {len(plan)} runs ({'Monte Carlo, seed ' + str(args.seed) if args.samples else 'grid'}) "
           f"over {', '.join(plan.keys)}; {len(ctx.builds)} build(s); conditions: {ctx.conditions}", file=sys.stderr)
     totals = Totals(ctx)
-    res = run_sweep(ctx, Path(args.out), args.workers, args.scheduler, args.chunk, not args.quiet, args.timeout,
-                    on_chunk=totals.add)
+    try:
+        res = run_sweep(ctx, Path(args.out), args.workers, args.scheduler, args.chunk, not args.quiet, args.timeout,
+                        on_chunk=totals.add)
+    except TaskFailed as exc:
+        print(f"pt-codegen: error: {exc} (the runs written so far are in {args.out})", file=sys.stderr)
+        return 1
     write_report(ctx, Path(args.out), res, totals, plots=not args.no_plots, argv=sys.argv[1:])
     rate = res.finished / res.wall_s if res.wall_s > 0 else 0.0
     print(f"{res.finished} of {res.total} runs in {res.wall_s:.1f} s ({rate:.0f} runs/s, {res.workers} worker(s)); "

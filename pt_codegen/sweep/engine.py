@@ -191,6 +191,26 @@ def _chunks(total: int, chunk: int) -> list[tuple[int, int]]:
     return [(s, min(s + chunk, total)) for s in range(0, total, chunk)]
 
 
+class TaskFailed(RuntimeError):
+    """A chunk raised on a worker (the finished runs are kept)."""
+
+
+def _drain(done_parts: dict, next_start: int, writer: "_Writer", guard: "_Guard", on_chunk, result: Outcome,
+           bar) -> int:
+    """Write the finished chunks that continue the written ones; the next run to write."""
+    while next_start in done_parts:
+        with guard:
+            part = done_parts.pop(next_start)
+            writer.write(part, next_start)
+            if on_chunk:
+                on_chunk(part)
+            n = len(part["columns"]["run"])
+            result.finished += n
+            next_start += n
+        bar.update(n)
+    return next_start
+
+
 def run_sweep(ctx: Context, out: Path, workers: int | None = None, scheduler: str | None = None,
               chunk: int = 64, progress: bool = True, timeout: float = 10.0, on_chunk=None) -> Outcome:
     """Run every run of ``ctx.plan`` on Dask; rows to ``out``.  ``on_chunk(part)`` sees each
@@ -229,18 +249,13 @@ def run_sweep(ctx: Context, out: Path, workers: int | None = None, scheduler: st
         submit()
         for f in ac:
             s, e = futures.pop(f)
-            done_parts[s] = f.result()
+            try:
+                done_parts[s] = f.result()
+            except Exception as exc:  # noqa: BLE001 (a worker's failure, reported in one line)
+                raise TaskFailed(f"runs {s}..{e - 1} failed on a Dask worker: {type(exc).__name__}: "
+                                 f"{str(exc).splitlines()[0] if str(exc) else ''}") from None
             f.release()
-            while next_start in done_parts:
-                with guard:
-                    part = done_parts.pop(next_start)
-                    writer.write(part, next_start)
-                    if on_chunk:
-                        on_chunk(part)
-                    n = len(part["columns"]["run"])
-                    result.finished += n
-                    next_start += n
-                bar.update(n)
+            next_start = _drain(done_parts, next_start, writer, guard, on_chunk, result, bar)
             submit()
     except KeyboardInterrupt:
         guard.critical = True  # a second Ctrl-C no longer interrupts the clean-up
