@@ -237,9 +237,12 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
         notes.append(getattr(scheme, "ZOH_NOTE", "The zoh observer's pole pattern (l1, l2, l3) and the plant model are folded in; "
                                                  "rho0, mu1 and T1 stay tunable."))
         notes.append("The observer gains L(rho) are cached in the state (gain_*): recomputed only when rho changes (t < T1, or a retuned rho0 or mu1).")
-    if implicit:
+    if predictive:
         notes.append(f"Controller: implicit (the sampled-data law: backward Euler of (28), {law_iterations} Newton steps, "
                      "ZOH prediction of the errors); see docs/sampled.md.")
+    elif implicit:
+        notes.append("Controller: implicit (the reaching law's sign() discretized as a projection, backward Euler; "
+                     "closed form, no iteration).")
     if design.delay:
         notes.append("Delay: 1 sample: apply out.u at the next sample; the observer advances with the command applied now (u_prev).")
     notes += scheme.header_notes(design)

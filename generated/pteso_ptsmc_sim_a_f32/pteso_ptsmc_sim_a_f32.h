@@ -30,6 +30,10 @@
  *   PTESO_PTSMC_SIM_A_F32_BAD_RESULT  2  the update would be non-finite (parameters out of range?):
  *                              handled as BAD_INPUT.
  * Input bounds, members of the params struct: |y|, |xd| <= y_abs_max; |v|, |xd_dot| <= v_abs_max; |xd_ddot| <= a_abs_max.
+ *
+ * Required compiler flags: -std=c99 -ffp-contract=off, and never -ffast-math or -ffinite-math-only.  The checks above rely on IEEE
+ * arithmetic (isfinite, NaN comparisons); pteso_ptsmc_sim_a_f32.c refuses to compile where finite math
+ * is assumed (__FINITE_MATH_ONLY__).
  */
 #ifndef PTESO_PTSMC_SIM_A_F32_H
 #define PTESO_PTSMC_SIM_A_F32_H

@@ -10,6 +10,10 @@
 #include <math.h>
 #include <stdint.h>
 
+#if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
+#error "pteso_ptsmc_sim_b.c needs IEEE arithmetic: its isfinite() checks reject bad input; do not build it with -ffast-math or -ffinite-math-only"
+#endif
+
 /* Constants folded at generation time. */
 static const double Ts = 0.0001; /* sample time [s] */
 static const double Phi_11 = 0.9852018996489137; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
@@ -56,12 +60,9 @@ const pteso_ptsmc_sim_b_params pteso_ptsmc_sim_b_default_params = {
 
 void pteso_ptsmc_sim_b_init(pteso_ptsmc_sim_b_state *st, const pteso_ptsmc_sim_b_params *p)
 {
-    const double xh1_0 = p->xh1_0;
-    const double xh2_0 = p->xh2_0;
-    const double dhat_0 = p->dhat_0;
-    st->xh1 = xh1_0;
-    st->xh2 = xh2_0;
-    st->xh3 = dhat_0;
+    st->xh1 = p->xh1_0;
+    st->xh2 = p->xh2_0;
+    st->xh3 = p->dhat_0;
     st->u_prev = 0.0;
     st->gain_rho = 0.0;
     st->gain_L1 = 0.0;
@@ -79,109 +80,100 @@ int pteso_ptsmc_sim_b_step(pteso_ptsmc_sim_b_state *st, const pteso_ptsmc_sim_b_
     const double xd = in->xd;
     const double xd_dot = in->xd_dot;
     const double xd_ddot = in->xd_ddot;
-    /* Run-time parameters are read from p where they are used. */
-    /* State at the start of the sample. */
+    /* State at the start of the sample (parameters are read from p where they are used). */
     const double xh1 = st->xh1;
     const double xh2 = st->xh2;
     const double xh3 = st->xh3;
     const double u_prev = st->u_prev;
     const uint32_t tick = st->tick;
     const double s_pred = st->s_pred;
+    const double t = Ts * ((double)tick); /* time t_k = k*Ts (the counter k stops at max(T1, T2)) */
     int status = PTESO_PTSMC_SIM_B_OK;
-
-    if (!(isfinite(y) && fabs(y) <= p->y_abs_max
-          && isfinite(v) && fabs(v) <= p->v_abs_max
-          && isfinite(xd) && fabs(xd) <= p->y_abs_max
-          && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max
-          && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max)) {
-        status = PTESO_PTSMC_SIM_B_BAD_INPUT;
-    } else {
-        const double t = Ts*((double)tick); /* time t_k = k*Ts (the counter k stops at max(T1, T2)) */
-        const double Gamma1 = ((p->T1 > t) ? (1.0/(p->T1 + p->mu1 - t)) : (1.0/p->mu1)); /* Gamma_1(t), Definition 2, eq. (4) with T1, mu1 */
-        const double rho = Gamma1*p->rho0; /* rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2) */
+    if (isfinite(y) && fabs(y) <= p->y_abs_max && isfinite(v) && fabs(v) <= p->v_abs_max && isfinite(xd) && fabs(xd) <= p->y_abs_max && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+        const double Gamma1 = ((p->T1 > t) ? (1.0 / (p->T1 + p->mu1 - t)) : (1.0 / p->mu1)); /* Gamma_1(t), Definition 2, eq. (4) with T1, mu1 */
+        const double rho = Gamma1 * p->rho0; /* rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2) */
         double L1; /* set by the branch below */
-        double L2; /* set by the branch below */
-        double L3; /* set by the branch below */
+        double L2;
+        double L3;
         if (rho == st->gain_rho) { /* L depends on rho alone: reuse the cached gains while rho is unchanged */
             L1 = st->gain_L1; /* the last sample's gain: rho is unchanged */
-            L2 = st->gain_L2; /* the last sample's gain: rho is unchanged */
-            L3 = st->gain_L3; /* the last sample's gain: rho is unchanged */
+            L2 = st->gain_L2;
+            L3 = st->gain_L3;
         } else {
-            const double zr1 = exp(rho*root_r1); /* real pole exp(r_i*Ts*rho) of the desired error map */
-            const double zm1 = exp(rho*root_a1); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
-            const double tmp0 = 2.0*zm1*cos(rho*root_b1); /* common subexpression */
+            const double zr1 = exp(rho * root_r1); /* real pole exp(r_i*Ts*rho) of the desired error map */
+            const double zm1 = exp(rho * root_a1); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
+            const double tmp0 = 2.0 * zm1 * cos(rho * root_b1);
             const double cpoly1 = -tmp0 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
-            const double tmp1 = (zm1*zm1); /* common subexpression */
-            const double cpoly2 = tmp0*zr1 + tmp1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
-            const double cpoly3 = -tmp1*zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
+            const double tmp1 = zm1 * zm1;
+            const double cpoly2 = tmp0 * zr1 + tmp1;
+            const double cpoly3 = -(tmp1 * zr1);
             L1 = Ack0_1 + cpoly1; /* observer gain by Ackermann's formula */
-            L2 = Ack0_2 + Ack1_2*cpoly1 + Ack2_2*cpoly2 + Ack3_2*cpoly3; /* observer gain by Ackermann's formula */
-            L3 = Ack0_3 + Ack1_3*cpoly1 + Ack2_3*cpoly2 + Ack3_3*cpoly3; /* observer gain by Ackermann's formula */
+            L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3;
+            L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3;
         }
-        const double e1 = -xd + y; /* position tracking error at t_k, eq. (24) */
-        const double tmp2 = (0.08333333333333333)*(Ts*Ts); /* common subexpression */
-        const double e2_bias = a0*tmp2*v + a1*tmp2*xd_ddot; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
+        const double e1 = y - xd; /* position tracking error at t_k, eq. (24) */
+        const double tmp2 = 0.08333333333333333 * (Ts * Ts);
+        const double e2_bias = a0 * tmp2 * v + a1 * tmp2 * xd_ddot; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
         const double e2 = e2_bias + v - xd_dot; /* velocity tracking error at t_k, eq. (24), as the sample's mean */
         double sigma1; /* set by the branch below */
-        double sigma2; /* set by the branch below */
+        double sigma2;
         if (p->T2 > t) { /* phase of Gamma_2 at t_k */
-            const double Gamma2 = 1.0/(p->T2 + p->mu2 - t); /* Gamma_2(t_k) for t < T2, Definition 2, eq. (4) */
-            const double tmp3 = (Gamma2*Gamma2); /* common subexpression */
-            sigma1 = Gamma2*p->c1 + p->c2*tmp3 + tmp3; /* d s / d e1 of (25) at t_k, differentiated */
+            const double Gamma2 = 1.0 / (p->T2 + p->mu2 - t); /* Gamma_2(t_k) for t < T2, Definition 2, eq. (4) */
+            const double tmp3 = Gamma2 * Gamma2;
+            sigma1 = Gamma2 * p->c1 + p->c2 * tmp3 + tmp3; /* d s / d e1 of (25) at t_k, differentiated */
             sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
         } else {
-            const double Gamma2 = 1.0/p->mu2; /* Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4) */
-            sigma1 = (Gamma2*Gamma2)*p->c2 + Gamma2*p->c1; /* d s / d e1 of (25) at t_k, differentiated */
+            const double Gamma2 = 1.0 / p->mu2; /* Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4) */
+            sigma1 = Gamma2 * Gamma2 * p->c2 + Gamma2 * p->c1; /* d s / d e1 of (25) at t_k, differentiated */
             sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
         }
-        const double s = e1*sigma1 + e2*sigma2; /* sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2 */
-        const double delta = ((((double)tick) == 0.0) ? (0.0) : (s - s_pred)); /* prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample) */
+        const double s = e1 * sigma1 + e2 * sigma2; /* sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2 */
+        const double delta = ((tick == 0u) ? (0.0) : (s - s_pred)); /* prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample) */
         double Gamma2_next; /* set by the branch below */
-        double sigma1_next; /* set by the branch below */
-        double sigma2_next; /* set by the branch below */
-        if (p->T2 > Ts*(((double)tick) + 1.0)) { /* phase of Gamma_2 at t0 + Ts */
-            Gamma2_next = 1.0/(p->T2 - Ts*(((double)tick) + 1.0) + p->mu2); /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */
-            const double tmp4 = (Gamma2_next*Gamma2_next); /* common subexpression */
-            sigma1_next = Gamma2_next*p->c1 + p->c2*tmp4 + tmp4; /* d s / d e1 of (25) at t0 + Ts, differentiated */
+        double sigma1_next;
+        double sigma2_next;
+        if (p->T2 > Ts * ((double)(tick + 1u))) { /* phase of Gamma_2 at t0 + Ts */
+            Gamma2_next = 1.0 / (p->T2 - Ts * ((double)(tick + 1u)) + p->mu2); /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */
+            const double tmp4 = Gamma2_next * Gamma2_next;
+            sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp4 + tmp4; /* d s / d e1 of (25) at t0 + Ts, differentiated */
             sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
         } else {
-            Gamma2_next = 1.0/p->mu2; /* Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4) */
-            sigma1_next = (Gamma2_next*Gamma2_next)*p->c2 + Gamma2_next*p->c1; /* d s / d e1 of (25) at t0 + Ts, differentiated */
+            Gamma2_next = 1.0 / p->mu2; /* Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4) */
+            sigma1_next = Gamma2_next * Gamma2_next * p->c2 + Gamma2_next * p->c1; /* d s / d e1 of (25) at t0 + Ts, differentiated */
             sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
         }
-        const double tmp5 = Phi_13*xh3; /* common subexpression */
-        const double q1 = Phi_11*y + Phi_12*v - 0.5*(Ts*Ts)*xd_ddot - Ts*xd_dot + tmp5 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
-        const double tmp6 = Phi_23*xh3; /* common subexpression */
-        const double q2 = Phi_21*y + Phi_22*v - Ts*xd_ddot + tmp6 - xd_dot; /* error at t0 + Ts predicted with u = 0 (ZOH) */
-        const double h = Gamma2_next*Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
-        const double tmp7 = h*p->k2; /* common subexpression */
+        const double tmp5 = Phi_13 * xh3;
+        const double q1 = Phi_11 * y + Phi_12 * v - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp5 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
+        const double tmp6 = Phi_23 * xh3;
+        const double q2 = Phi_21 * y + Phi_22 * v - Ts * xd_ddot + tmp6 - xd_dot;
+        const double h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
+        const double tmp7 = h * p->k2;
         const double delta_in = ((delta > tmp7) ? (tmp7) : (((delta < -tmp7) ? (-tmp7) : (delta)))); /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
-        const double tmp8 = delta_in + s; /* common subexpression */
+        const double tmp8 = delta_in + s;
         const double r_be = tmp8; /* right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~ */
-        const double tmp9 = h*p->k1 + 1.0; /* common subexpression */
-        const double tmp10 = fabs(r_be); /* common subexpression */
-        const double tmp11 = 1.0/p->k0; /* common subexpression */
-        const double z_0 = ((r_be) > 0.0 ? 1.0 : ((r_be) < 0.0 ? -1.0 : 0.0))*fmax((tmp10 - tmp7)/tmp9, tmp10/(h*(p->k1 + p->k2*tmp11) + 1.0)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
-        const double tmp12 = tanh(tmp11*z_0); /* common subexpression */
-        const double tmp13 = tmp11*tmp7; /* common subexpression */
-        const double z_1 = z_0 - (h*p->k2*tmp12 - tmp8 + tmp9*z_0)/(tmp13*(1.0 - (tmp12*tmp12)) + tmp9); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const double tmp14 = tanh(tmp11*z_1); /* common subexpression */
-        const double z_2 = z_1 - (h*p->k2*tmp14 - tmp8 + tmp9*z_1)/(tmp13*(1.0 - (tmp14*tmp14)) + tmp9); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const double tmp15 = tanh(tmp11*z_2); /* common subexpression */
-        const double z_3 = z_2 - (h*p->k2*tmp15 - tmp8 + tmp9*z_2)/(tmp13*(1.0 - (tmp15*tmp15)) + tmp9); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const double tmp16 = tanh(tmp11*z_3); /* common subexpression */
-        const double z_4 = z_3 - (h*p->k2*tmp16 - tmp8 + tmp9*z_3)/(tmp13*(1.0 - (tmp16*tmp16)) + tmp9); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const double s_target = -delta + z_4; /* s to aim at: the backward-Euler root less the d~ the prediction misses */
-        const double s_free = q1*sigma1_next + sigma2_next*(e2_bias + q2); /* s(t0 + Ts) predicted with u = 0 */
-        const double s_gain = Bd_1*sigma1_next + Bd_2*sigma2_next; /* d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0) */
-        const double u_raw = (-s_free + s_target)/s_gain; /* the held command that reaches s_target under the ZOH model */
-        const double s_pred_next = s_free + s_gain*u_raw; /* s(t_k+1) the ZOH model predicts with the applied u */
-        const double xt1 = -xh1 + y; /* innovation y - xh1 */
-        const double xh1_next = Bd_1*u_raw + L1*xt1 + Phi_11*xh1 + Phi_12*xh2 + tmp5; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
-        const double xh2_next = Bd_2*u_raw + L2*xt1 + Phi_21*xh1 + Phi_22*xh2 + tmp6; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
-        const double xh3_next = L3*xt1 + xh3; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
-
-        if (isfinite(u_raw) && isfinite(xh1_next) && isfinite(xh2_next) && isfinite(xh3_next) && isfinite(s_pred_next)) {
+        const double tmp9 = h * p->k1 + 1.0;
+        const double tmp10 = fabs(r_be);
+        const double tmp11 = 1.0 / p->k0;
+        const double z_0 = ((r_be > 0.0) ? (1.0) : (((r_be < 0.0) ? (-1.0) : (0.0)))) * fmax((tmp10 - tmp7) / tmp9, tmp10 / (h * (p->k1 + p->k2 * tmp11) + 1.0)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
+        const double tmp12 = tanh(tmp11 * z_0);
+        const double tmp13 = tmp11 * tmp7;
+        const double z_1 = z_0 - (h * p->k2 * tmp12 - tmp8 + tmp9 * z_0) / (tmp13 * (1.0 - tmp12 * tmp12) + tmp9); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+        const double tmp14 = tanh(tmp11 * z_1);
+        const double z_2 = z_1 - (h * p->k2 * tmp14 - tmp8 + tmp9 * z_1) / (tmp13 * (1.0 - tmp14 * tmp14) + tmp9); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+        const double tmp15 = tanh(tmp11 * z_2);
+        const double z_3 = z_2 - (h * p->k2 * tmp15 - tmp8 + tmp9 * z_2) / (tmp13 * (1.0 - tmp15 * tmp15) + tmp9); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+        const double tmp16 = tanh(tmp11 * z_3);
+        const double z_4 = z_3 - (h * p->k2 * tmp16 - tmp8 + tmp9 * z_3) / (tmp13 * (1.0 - tmp16 * tmp16) + tmp9); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+        const double s_target = z_4 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */
+        const double s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2); /* s(t0 + Ts) predicted with u = 0 */
+        const double s_gain = Bd_1 * sigma1_next + Bd_2 * sigma2_next; /* d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0) */
+        const double u_raw = (s_target - s_free) / s_gain; /* the held command that reaches s_target under the ZOH model */
+        const double s_pred_next = s_free + s_gain * u_raw; /* s(t_k+1) the ZOH model predicts with the applied u */
+        const double xt1 = y - xh1; /* innovation y - xh1 */
+        const double xh1_next = Bd_1 * u_raw + L1 * xt1 + Phi_11 * xh1 + Phi_12 * xh2 + tmp5; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
+        const double xh2_next = Bd_2 * u_raw + L2 * xt1 + Phi_21 * xh1 + Phi_22 * xh2 + tmp6;
+        const double xh3_next = L3 * xt1 + xh3;
+        if (isfinite(u_raw) && isfinite(xh1_next) && isfinite(xh2_next) && isfinite(xh3_next) && isfinite(s_pred_next)) { /* accept the sample only if the command and the next estimate are finite */
             out->u = u_raw;
             out->u_raw = u_raw;
             out->xhat1 = xh1;
@@ -202,9 +194,10 @@ int pteso_ptsmc_sim_b_step(pteso_ptsmc_sim_b_state *st, const pteso_ptsmc_sim_b_
         } else {
             status = PTESO_PTSMC_SIM_B_BAD_RESULT;
         }
+    } else {
+        status = PTESO_PTSMC_SIM_B_BAD_INPUT;
     }
-    if (status != PTESO_PTSMC_SIM_B_OK) {
-        /* Safe output: hold the last applied command and report the current estimate. */
+    if (status != PTESO_PTSMC_SIM_B_OK) { /* rejected sample: hold the last applied command, report the current estimate */
         out->u = u_prev;
         out->u_raw = u_prev;
         out->xhat1 = xh1;
@@ -213,21 +206,16 @@ int pteso_ptsmc_sim_b_step(pteso_ptsmc_sim_b_state *st, const pteso_ptsmc_sim_b_
         out->s = 0.0;
         out->e1 = 0.0;
         out->rho = 0.0;
-        /* Advance the estimate by the observer's model alone (held command, no measurement),
-           so that it stays in step with the plant; kept only if finite. */
-        {
-            const double xh1_pred = Bd_1*u_prev + Phi_11*xh1 + Phi_12*xh2 + Phi_13*xh3; /* the observer's model alone over Ts: held command, no measurement */
-            const double xh2_pred = Bd_2*u_prev + Phi_21*xh1 + Phi_22*xh2 + Phi_23*xh3; /* the observer's model alone over Ts: held command, no measurement */
-            const double xh3_pred = xh3; /* the observer's model alone over Ts: held command, no measurement */
-            if (isfinite(xh1_pred) && isfinite(xh2_pred) && isfinite(xh3_pred)) {
-                st->xh1 = xh1_pred;
-                st->xh2 = xh2_pred;
-                st->xh3 = xh3_pred;
-            }
+        const double xh1_pred = Bd_1 * u_prev + Phi_11 * xh1 + Phi_12 * xh2 + Phi_13 * xh3; /* the observer's model alone over Ts: held command, no measurement */
+        const double xh2_pred = Bd_2 * u_prev + Phi_21 * xh1 + Phi_22 * xh2 + Phi_23 * xh3;
+        const double xh3_pred = xh3;
+        if (isfinite(xh1_pred) && isfinite(xh2_pred) && isfinite(xh3_pred)) { /* the observer's model alone (held command, no measurement), kept only if finite */
+            st->xh1 = xh1_pred;
+            st->xh2 = xh2_pred;
+            st->xh3 = xh3_pred;
         }
     }
-    /* Advance time until every Gamma is constant; the counter never wraps. */
-    if ((Ts*((double)tick) < p->T1 || Ts*((double)tick) < p->T2) && tick < UINT32_MAX) {
+    if ((t < p->T1 || t < p->T2) && tick < UINT32_MAX) { /* advance time until every Gamma is constant; the counter never wraps */
         st->tick = tick + 1u;
     }
     return status;
