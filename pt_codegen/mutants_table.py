@@ -9,6 +9,8 @@ from dataclasses import dataclass
 
 #: Designs a generator mutant is verified on: the paper's design in double and in float32.
 BOTH = (("pteso_ptsmc", "sim-a", "double"), ("pteso_ptsmc", "sim-a", "single"))
+#: The explicit law (26), whose command divides by b0 (the implicit law does not).
+EXPLICIT = (("pteso_ptsmc", "sim-a", "double", {"design__controller": "explicit"}), ("spteso_ptnsmc", "sim-a", "double"))
 SIM_A = "pteso_ptsmc_sim_a"
 SIM_A_F32 = "pteso_ptsmc_sim_a_f32"
 
@@ -21,7 +23,7 @@ class Mutant:
     what: str
     edits: tuple
     designs: tuple = BOTH
-    check: str = "verify"  # or "fast-math"
+    check: str = "verify"  # or "fast-math", or "pytest:<test id>" (run in the mutated copy)
     why: str = ""  # why it may survive (an equivalent mutant), shown for survivors
 
 
@@ -29,7 +31,7 @@ def _g(name, area, what, path, old, new, designs=BOTH, check="verify", why=""):
     return Mutant(name, "generator", area, what, ((path, old, new),), designs, check, why)
 
 
-def _e(name, what, edits, designs=(SIM_A,), why=""):
+def _e(name, what, edits=(), designs=(SIM_A,), why=""):
     return Mutant(name, "emitted", "emitted files", what, tuple(edits), designs, "verify", why)
 
 
@@ -60,15 +62,18 @@ MUTANTS = [
     _g("py-mul-printed-as-add", "Python printer", "a product printed as `+`", PY_PRINTER, '"mul": "*",', '"mul": "+",'),
     _g("py-no-float32-rounding", "Python printer", "float32 + - * not rounded to float32", PY_PRINTER,
        "        if self.single and ctype in _REAL:\n", "        if False:\n"),
-    _g("py-divide-by-literal-as-multiply", "Python printer", "x / literal printed as x * literal", PY_PRINTER,
-       'text = self.binary("/", "div", a, b)[0]', 'text = self.binary("*", "div", a, b)[0]'),
+    _g("py-division-operands-swapped", "Python printer", "a/b printed as b/a", PY_PRINTER,
+       'text = f"_div({self.expr(a)[0]}, {self.expr(b)[0]})"', 'text = f"_div({self.expr(b)[0]}, {self.expr(a)[0]})"'),
     _g("py-members-not-rounded", "Python printer", "float32 struct members read without rounding", PY_PRINTER,
        "            if self.single and a.ctype in _REAL:  # the C struct member is a float\n",
        "            if False:\n"),
     _g("nesting-right-operand", "both printers", "right operands of - and / printed without parentheses",
        PRINTING, "        right = self.wrap(b, p, strict=True)\n", "        right = self.wrap(b, p)\n"),
     _g("nesting-multi-use", "both printers", "a temporary used twice printed nested", PRINTING,
-       "        elif not st.named and counts[st.target] == 1:\n", "        elif not st.named:\n"),
+       "        elif not st.named and counts[st.target] == 1:\n", "        elif not st.named:\n",
+       check="pytest:tests/test_lowering.py::test_expand_call_replaces_a_call_by_operations",
+       why="every unnamed temporary of an unexpanded step is used once; the expanded calls of "
+           "test_lowering.py use one twice"),
     # --- the final lowering
     _g("ops-subtraction-lost", "lowering (ops)", "negative terms added instead of subtracted", OPS,
        'acc = self.emit("sub" if n else "add",', 'acc = self.emit("add" if n else "add",'),
@@ -107,11 +112,12 @@ MUTANTS = [
        'renames[a.target] = sp.Symbol(f"{prefix}{len(renames)}", real=True)',
        'renames[a.target] = sp.Symbol(f"{prefix}{len(renames) // 2}", real=True)'),
     _g("fold-reciprocal-power", "pass (folding)", "1/c**k folded as inv_c**(k-1)", IR,
-       "mapping[c.symbol ** -k] = inv ** k", "mapping[c.symbol ** -k] = inv ** max(k - 1, 1)",
-       designs=(("pteso_ptsmc", "sim-a", "double"), ("spteso_ptnsmc", "sim-a", "double")),
-       why="no committed design divides by the square of a folded constant"),
-    _g("fold-reciprocal-value", "pass (folding)", "1/c folded 2^-40 off", IR,
-       "Constant(inv, 1.0 / c.value,", "Constant(inv, 1.0 / c.value * (1 + 2.0**-40),"),
+       "mapping[c.symbol ** -k] = inv ** k", "mapping[c.symbol ** -k] = inv ** max(k - 1, 1)", designs=EXPLICIT,
+       why="equivalent for these designs: none divides by a power of a folded constant"),
+    _g("fold-reciprocal-value", "pass (folding)", "1/c folded 2^-30 off", IR,
+       "Constant(inv, 1.0 / c.value,", "Constant(inv, 1.0 / c.value * (1 + 2.0**-30),", designs=EXPLICIT),
+    _g("fold-reciprocal-value-tiny", "pass (folding)", "1/c folded 2^-40 (9e-13) off", IR,
+       "Constant(inv, 1.0 / c.value,", "Constant(inv, 1.0 / c.value * (1 + 2.0**-40),", designs=EXPLICIT),
     _g("dead-code-drops-branch-target", "pass (dead code)", "a needed branch target pruned", IR,
        "targets = tuple(t for t in st.targets if t in needed)",
        "targets = tuple(t for t in st.targets if t in needed)[:1]"),
@@ -137,7 +143,10 @@ MUTANTS = [
     _e("emitted-bad-input-reported-ok", "a bad input reported as OK (C and Python)",
        [(f"{SIM_A}/{SIM_A}.c", "status = PTESO_PTSMC_SIM_A_BAD_INPUT;", "status = PTESO_PTSMC_SIM_A_OK;"),
         (f"{SIM_A}/{SIM_A}_ref.py", "status = BAD_INPUT", "status = OK")]),
-    _e("emitted-u-unchecked", "u_raw dropped from the result check (C and Python)",
+    _e("emitted-u-unchecked", "u_raw dropped from the result check (C and Python)", why=
+       "equivalent: u enters the next estimate (Bd_1*u, Bd_1 != 0), so a non-finite u makes xh1_next "
+       "non-finite and the sample is rejected anyway; the check of u is redundant for these observers",
+       edits=
        [(f"{SIM_A}/{SIM_A}.c", "if (isfinite(u_raw) && isfinite(xh1_next)", "if (isfinite(xh1_next)"),
         (f"{SIM_A}/{SIM_A}_ref.py", "if math.isfinite(u_raw) and math.isfinite(xh1_next)", "if math.isfinite(xh1_next)")]),
     _e("emitted-xh3-next-unchecked", "xh3_next dropped from the result check (C and Python)",

@@ -42,11 +42,19 @@ try:
     if spec["kind"] == "generator":
         from pt_codegen.design import load_design
         from pt_codegen.generate import generate
-        for scheme, preset, precision in spec["designs"]:
-            d = load_design(scheme, preset).with_values(design__precision=precision)
+        for scheme, preset, precision, *extra in spec["designs"]:
+            d = load_design(scheme, preset).with_values(design__precision=precision, **(extra[0] if extra else {}))
             dirs.append(generate(d, spec["out"]))
     else:
         dirs = [Path(p) for p in spec["dirs"]]
+    if spec["check"].startswith("pytest:"):
+        test = str(Path(spec["root"]) / spec["check"][7:])
+        r = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", "--rootdir", spec["root"], test],
+                           capture_output=True, text=True, cwd=spec["out"])
+        if r.returncode != 0:
+            print("KILLED: " + spec["check"][7:] + " fails")
+            sys.exit(1)
+        dirs = []
     for gen in dirs:
         if spec["check"] == "fast-math":
             m = json.loads((gen / "manifest.json").read_text())
@@ -95,10 +103,12 @@ def run_mutant(mutant, steps: int = 500, python: str = sys.executable) -> Outcom
     with tempfile.TemporaryDirectory(prefix="ptc_mutant_") as tmp:
         tmp = Path(tmp)
         env = dict(os.environ)
-        spec = {"kind": mutant.kind, "check": mutant.check, "steps": steps, "out": str(tmp / "out")}
+        spec = {"kind": mutant.kind, "check": mutant.check, "steps": steps, "out": str(tmp / "out"), "root": str(ROOT)}
         (tmp / "out").mkdir()
         if mutant.kind == "generator":
             src = tmp / "src"
+            if mutant.check.startswith("pytest:"):
+                spec["designs"] = []
             shutil.copytree(PACKAGE, src / "pt_codegen", ignore=shutil.ignore_patterns("__pycache__"))
             _apply(src, mutant.edits)
             env["PYTHONPATH"] = str(src)

@@ -75,14 +75,10 @@ class PyPrinter(BlockPrinter):
                 rounded, p = self._round(text, op.ctype)
                 return (rounded, p) if p is not None else (text, prec)
             return text, prec
-        if k == "div":
+        if k == "div":  # C's a/b, x/0 included (a SymPy division by a number is a product)
             a, b = args
-            if isinstance(b, Lit) and b.ctype in _REAL and b.value != 0.0 and math.isfinite(b.value):
-                text = self.binary("/", "div", a, b)[0]
-            else:
-                text = f"_div({self.expr(a)[0]}, {self.expr(b)[0]})"
-            rounded, p = self._round(text, op.ctype)
-            return (rounded, p) if p is not None else (text, PREC["atom"] if text.startswith("_div") else PREC["div"])
+            text = f"_div({self.expr(a)[0]}, {self.expr(b)[0]})"
+            return self._round(text, op.ctype)[0], PREC["atom"]
         if k == "neg":
             return "-" + self.wrap(args[0], PREC["unary"], strict=True), PREC["unary"]
         if k == "not":
