@@ -147,11 +147,12 @@ MUTANTS = [
        "equivalent: u enters the next estimate (Bd_1*u, Bd_1 != 0), so a non-finite u makes xh1_next "
        "non-finite and the sample is rejected anyway; the check of u is redundant for these observers",
        edits=
-       [(f"{SIM_A}/{SIM_A}.c", "if (isfinite(u_raw) && isfinite(xh1_next)", "if (isfinite(xh1_next)"),
-        (f"{SIM_A}/{SIM_A}_ref.py", "if math.isfinite(u_raw) and math.isfinite(xh1_next)", "if math.isfinite(xh1_next)")]),
+       [(f"{SIM_A}/{SIM_A}.c", "if (isfinite(u_raw)\n            && isfinite(xh1_next)", "if (isfinite(xh1_next)"),
+        (f"{SIM_A}/{SIM_A}_ref.py", "if (math.isfinite(u_raw)\n                and math.isfinite(xh1_next)",
+         "if (math.isfinite(xh1_next)")]),
     _e("emitted-xh3-next-unchecked", "xh3_next dropped from the result check (C and Python)",
-       [(f"{SIM_A}/{SIM_A}.c", " && isfinite(xh3_next)", ""),
-        (f"{SIM_A}/{SIM_A}_ref.py", " and math.isfinite(xh3_next)", "")]),
+       [(f"{SIM_A}/{SIM_A}.c", "\n            && isfinite(xh3_next)", ""),
+        (f"{SIM_A}/{SIM_A}_ref.py", "\n                and math.isfinite(xh3_next)", "")]),
     _e("emitted-safe-output-changed", "safe output u = 0 instead of the held command (C and Python)",
        [(f"{SIM_A}/{SIM_A}.c", "out->u = u_prev;", "out->u = 0.0;"),
         (f"{SIM_A}/{SIM_A}_ref.py", "out.u = u_prev", "out.u = 0.0")]),

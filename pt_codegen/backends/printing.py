@@ -70,6 +70,39 @@ def _plan(body: Sequence, counts: Counter, out: set) -> None:
             _plan(st.orelse, counts, out)
 
 
+def split_top(text: str, sep: str) -> list[str]:
+    """``text`` split at every ``sep`` outside parentheses."""
+    parts, depth, start, i = [], 0, 0, 0
+    while i < len(text):
+        ch = text[i]
+        if ch == "(":
+            depth += 1
+        elif ch == ")":
+            depth -= 1
+        elif depth == 0 and text.startswith(sep, i):
+            parts.append(text[start:i])
+            i += len(sep)
+            start = i
+            continue
+        i += 1
+    return parts + [text[start:]]
+
+
+def wrap_condition(text: str, sep: str, lead: str, width: int = 96) -> list[str]:
+    """A long chain ``a sep b sep c`` as lines, each after the first starting with ``sep``: a new
+    line at every term that starts with ``lead`` (an input's finiteness test opens its line) or
+    would pass ``width`` characters; a short chain as one line."""
+    if len(text) <= width:
+        return [text]
+    lines: list[str] = []
+    for term in split_top(text, f" {sep} "):
+        if lines and not term.startswith(lead) and len(lines[-1]) + len(term) + len(sep) + 2 <= width:
+            lines[-1] += f" {sep} {term}"
+        else:
+            lines.append(term if not lines else f"{sep} {term}")
+    return lines
+
+
 class BlockPrinter:
     """Walks an op list and prints statements; subclasses give the language's forms.
 

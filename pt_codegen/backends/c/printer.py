@@ -10,7 +10,7 @@ op list's exact bits.
 from __future__ import annotations
 
 from ...lowering.nodes import Const, LDeclare, LIf, LReturn, LSet, LStore, Lit, Load, Op, Status, Var
-from ..printing import PREC, BlockPrinter
+from ..printing import PREC, BlockPrinter, wrap_condition
 from .literals import float_literal
 
 _SYM = {"add": "+", "sub": "-", "mul": "*", "div": "/", "lt": "<", "le": "<=", "gt": ">", "ge": ">=",
@@ -97,7 +97,9 @@ class CPrinter(BlockPrinter):
         raise TypeError(f"cannot print {st!r}")
 
     def if_lines(self, st: LIf, pad: str, depth: int, comment: str) -> list[str]:
-        lines = [f"{pad}if ({self.expr(st.cond)[0]}) {{{self._tail(comment)}"]
+        cond = wrap_condition(self.expr(st.cond)[0], "&&", "isfinite(")
+        cont = "\n" + pad + "    "
+        lines = [f"{pad}if ({cont.join(cond)}) {{{self._tail(comment)}"]
         lines += self._block(st.then, depth + 1)
         if st.orelse:
             lines.append(pad + "} else {")

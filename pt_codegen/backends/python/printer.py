@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 
 from ...lowering.nodes import Const, LDeclare, LIf, LReturn, LSet, LStore, Lit, Load, Op, Status, Var, to_float32
-from ..printing import PREC, BlockPrinter
+from ..printing import PREC, BlockPrinter, wrap_condition
 
 _SYM = {"add": "+", "sub": "-", "mul": "*", "lt": "<", "le": "<=", "gt": ">", "ge": ">=", "eq": "==",
         "ne": "!=", "and": "and", "or": "or"}
@@ -123,7 +123,9 @@ class PyPrinter(BlockPrinter):
         raise TypeError(f"cannot print {st!r}")
 
     def if_lines(self, st: LIf, pad: str, depth: int, comment: str) -> list[str]:
-        lines = [f"{pad}if {self.expr(st.cond)[0]}:{self._tail(comment)}"]
+        cond = wrap_condition(self.expr(st.cond)[0], "and", "math.isfinite(")
+        text = cond[0] if len(cond) == 1 else "(" + ("\n" + pad + "        ").join(cond) + ")"
+        lines = [f"{pad}if {text}:{self._tail(comment)}"]
         lines += self._block(st.then, depth + 1) or [pad + self.indent + "pass"]
         if st.orelse:
             lines.append(pad + "else:")
