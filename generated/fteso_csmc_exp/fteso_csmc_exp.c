@@ -60,7 +60,10 @@ int fteso_csmc_exp_step(fteso_csmc_exp_state *st, const fteso_csmc_exp_params *p
     const double xh3 = st->xh3;
     const double u_prev = st->u_prev;
     int status = FTESO_CSMC_EXP_OK;
-    if (isfinite(y) && fabs(y) <= p->y_abs_max && isfinite(xd) && fabs(xd) <= p->y_abs_max && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+    if (isfinite(y) && fabs(y) <= p->y_abs_max
+        && isfinite(xd) && fabs(xd) <= p->y_abs_max
+        && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max
+        && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
         const double e1 = y - xd; /* position tracking error x1 - xd */
         const double e2 = xh2 - xd_dot; /* velocity tracking error x2 - xd' */
         const double s = p->cc * e1 + e2; /* s_c = e2 + cc*e1, below (43) */

@@ -196,7 +196,10 @@ def step(st, p, inp, out):
     s_pred = st.s_pred
     t = Ts * float(tick)  # time t_k = k*Ts (the counter k stops at max(T1, T2))
     status = OK
-    if math.isfinite(y) and math.fabs(y) <= p.y_abs_max and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max:  # every input finite and within its bound
+    if (math.isfinite(y) and math.fabs(y) <= p.y_abs_max
+            and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max
+            and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max
+            and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
         Gamma1 = (_div(1.0, p.T1 + p.mu1 - t) if p.T1 > t else _div(1.0, p.mu1))  # Gamma_1(t), Definition 2, eq. (4) with T1, mu1
         rho = Gamma1 * p.rho0  # rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2)
         L1 = None  # set by the branch below
@@ -282,7 +285,11 @@ def step(st, p, inp, out):
         xh1_next = Bd_1 * u + L1 * xt1 + Phi_11 * xh1 + tmp5  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
         xh2_next = Bd_2 * u + L2 * xt1 + Phi_21 * xh1 + tmp6
         xh3_next = L3 * xt1 + xh3
-        if math.isfinite(u) and math.isfinite(xh1_next) and math.isfinite(xh2_next) and math.isfinite(xh3_next) and math.isfinite(s_pred_next):  # accept the sample only if the command and the next estimate are finite
+        if (math.isfinite(u)
+                and math.isfinite(xh1_next)
+                and math.isfinite(xh2_next)
+                and math.isfinite(xh3_next)
+                and math.isfinite(s_pred_next)):  # accept the sample only if the command and the next estimate are finite
             out.u = u
             out.u_raw = u_raw
             out.xhat1 = xh1

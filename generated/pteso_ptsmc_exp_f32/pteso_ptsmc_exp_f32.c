@@ -91,7 +91,10 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
     const float s_pred = st->s_pred;
     const float t = ((float)tick) / rate; /* time t_k = k/rate, correctly rounded: t_k = T exactly when T is on the sample grid */
     int status = PTESO_PTSMC_EXP_F32_OK;
-    if (isfinite(y) && fabsf(y) <= p->y_abs_max && isfinite(xd) && fabsf(xd) <= p->y_abs_max && isfinite(xd_dot) && fabsf(xd_dot) <= p->v_abs_max && isfinite(xd_ddot) && fabsf(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+    if (isfinite(y) && fabsf(y) <= p->y_abs_max
+        && isfinite(xd) && fabsf(xd) <= p->y_abs_max
+        && isfinite(xd_dot) && fabsf(xd_dot) <= p->v_abs_max
+        && isfinite(xd_ddot) && fabsf(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
         const float Gamma1 = ((p->T1 > t) ? (1.0f / (p->T1 + p->mu1 - t)) : (1.0f / p->mu1)); /* Gamma_1(t), Definition 2, eq. (4) with T1, mu1 */
         const float rho = Gamma1 * p->rho0; /* rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2) */
         float L1; /* set by the branch below */
@@ -180,7 +183,11 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
         const float xh1_next = Bd_1 * u + L1 * xt1 + Phi_11 * xh1 + tmp5; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
         const float xh2_next = Bd_2 * u + L2 * xt1 + Phi_21 * xh1 + tmp6;
         const float xh3_next = L3 * xt1 + xh3;
-        if (isfinite(u) && isfinite(xh1_next) && isfinite(xh2_next) && isfinite(xh3_next) && isfinite(s_pred_next)) { /* accept the sample only if the command and the next estimate are finite */
+        if (isfinite(u)
+            && isfinite(xh1_next)
+            && isfinite(xh2_next)
+            && isfinite(xh3_next)
+            && isfinite(s_pred_next)) { /* accept the sample only if the command and the next estimate are finite */
             out->u = u;
             out->u_raw = u_raw;
             out->xhat1 = xh1;

@@ -89,7 +89,11 @@ int pteso_ptsmc_sim_a_step(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_
     const double s_pred = st->s_pred;
     const double t = Ts * ((double)tick); /* time t_k = k*Ts (the counter k stops at max(T1, T2)) */
     int status = PTESO_PTSMC_SIM_A_OK;
-    if (isfinite(y) && fabs(y) <= p->y_abs_max && isfinite(v) && fabs(v) <= p->v_abs_max && isfinite(xd) && fabs(xd) <= p->y_abs_max && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+    if (isfinite(y) && fabs(y) <= p->y_abs_max
+        && isfinite(v) && fabs(v) <= p->v_abs_max
+        && isfinite(xd) && fabs(xd) <= p->y_abs_max
+        && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max
+        && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
         const double Gamma1 = ((p->T1 > t) ? (1.0 / (p->T1 + p->mu1 - t)) : (1.0 / p->mu1)); /* Gamma_1(t), Definition 2, eq. (4) with T1, mu1 */
         const double rho = Gamma1 * p->rho0; /* rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2) */
         double L1; /* set by the branch below */
@@ -173,7 +177,11 @@ int pteso_ptsmc_sim_a_step(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_
         const double xh1_next = Bd_1 * u_raw + L1 * xt1 + Phi_11 * xh1 + Phi_12 * xh2 + tmp5; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
         const double xh2_next = Bd_2 * u_raw + L2 * xt1 + Phi_21 * xh1 + Phi_22 * xh2 + tmp6;
         const double xh3_next = L3 * xt1 + xh3;
-        if (isfinite(u_raw) && isfinite(xh1_next) && isfinite(xh2_next) && isfinite(xh3_next) && isfinite(s_pred_next)) { /* accept the sample only if the command and the next estimate are finite */
+        if (isfinite(u_raw)
+            && isfinite(xh1_next)
+            && isfinite(xh2_next)
+            && isfinite(xh3_next)
+            && isfinite(s_pred_next)) { /* accept the sample only if the command and the next estimate are finite */
             out->u = u_raw;
             out->u_raw = u_raw;
             out->xhat1 = xh1;

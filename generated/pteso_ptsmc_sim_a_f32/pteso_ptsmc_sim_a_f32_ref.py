@@ -257,7 +257,11 @@ def step(st, p, inp, out):
     s_pred = _f(st.s_pred)
     t = _f(_div(_f(float(tick)), rate))  # time t_k = k/rate, correctly rounded: t_k = T exactly when T is on the sample grid
     status = OK
-    if math.isfinite(y) and math.fabs(y) <= _f(p.y_abs_max) and math.isfinite(v) and math.fabs(v) <= _f(p.v_abs_max) and math.isfinite(xd) and math.fabs(xd) <= _f(p.y_abs_max) and math.isfinite(xd_dot) and math.fabs(xd_dot) <= _f(p.v_abs_max) and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= _f(p.a_abs_max):  # every input finite and within its bound
+    if (math.isfinite(y) and math.fabs(y) <= _f(p.y_abs_max)
+            and math.isfinite(v) and math.fabs(v) <= _f(p.v_abs_max)
+            and math.isfinite(xd) and math.fabs(xd) <= _f(p.y_abs_max)
+            and math.isfinite(xd_dot) and math.fabs(xd_dot) <= _f(p.v_abs_max)
+            and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= _f(p.a_abs_max)):  # every input finite and within its bound
         Gamma1 = (_f(_div(1.0, _f(_f(_f(p.T1) + _f(p.mu1)) - t))) if _f(p.T1) > t else _f(_div(1.0, _f(p.mu1))))  # Gamma_1(t), Definition 2, eq. (4) with T1, mu1
         rho = _f(Gamma1 * _f(p.rho0))  # rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2)
         L1 = None  # set by the branch below
@@ -338,7 +342,11 @@ def step(st, p, inp, out):
         xh1_next = _f(_f(_f(_f(_f(Bd_1 * u_raw) + _f(L1 * xt1)) + _f(Phi_11 * xh1)) + _f(Phi_12 * xh2)) + tmp5)  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
         xh2_next = _f(_f(_f(_f(_f(Bd_2 * u_raw) + _f(L2 * xt1)) + _f(Phi_21 * xh1)) + _f(Phi_22 * xh2)) + tmp6)
         xh3_next = _f(_f(L3 * xt1) + xh3)
-        if math.isfinite(u_raw) and math.isfinite(xh1_next) and math.isfinite(xh2_next) and math.isfinite(xh3_next) and math.isfinite(s_pred_next):  # accept the sample only if the command and the next estimate are finite
+        if (math.isfinite(u_raw)
+                and math.isfinite(xh1_next)
+                and math.isfinite(xh2_next)
+                and math.isfinite(xh3_next)
+                and math.isfinite(s_pred_next)):  # accept the sample only if the command and the next estimate are finite
             out.u = u_raw
             out.u_raw = u_raw
             out.xhat1 = xh1

@@ -97,7 +97,11 @@ int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
     const uint32_t tick = st->tick;
     const double t = Ts * ((double)tick); /* time t_k = k*Ts (the counter k stops at max(T1, T2)) */
     int status = SPTESO_PTNSMC_SIM_A_OK;
-    if (isfinite(y) && fabs(y) <= p->y_abs_max && isfinite(v) && fabs(v) <= p->v_abs_max && isfinite(xd) && fabs(xd) <= p->y_abs_max && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+    if (isfinite(y) && fabs(y) <= p->y_abs_max
+        && isfinite(v) && fabs(v) <= p->v_abs_max
+        && isfinite(xd) && fabs(xd) <= p->y_abs_max
+        && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max
+        && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
         const int tmp0 = p->T1 > t;
         const double Lambda = ((tmp0) ? (1.0) : (0.0)); /* Lambda(t), eq. (39): 1 before T1, 0 from T1 on */
         const double tmp1 = p->T1 - t;

@@ -204,7 +204,11 @@ def step(st, p, inp, out):
     tick = st.tick
     t = Ts * float(tick)  # time t_k = k*Ts (the counter k stops at max(T1, T2))
     status = OK
-    if math.isfinite(y) and math.fabs(y) <= p.y_abs_max and math.isfinite(v) and math.fabs(v) <= p.v_abs_max and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max:  # every input finite and within its bound
+    if (math.isfinite(y) and math.fabs(y) <= p.y_abs_max
+            and math.isfinite(v) and math.fabs(v) <= p.v_abs_max
+            and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max
+            and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max
+            and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
         tmp0 = p.T1 > t
         Lambda = (1.0 if tmp0 else 0.0)  # Lambda(t), eq. (39): 1 before T1, 0 from T1 on
         tmp1 = p.T1 - t
@@ -281,7 +285,10 @@ def step(st, p, inp, out):
             xh1_next = Bd_1 * u_raw + Phi_11 * xc1 + Phi_12 * xc2 + Phi_13 * xc3  # exact ZOH of the model over Ts: Phi*xc + Bd*u
             xh2_next = Bd_2 * u_raw + Phi_21 * xc1 + Phi_22 * xc2 + Phi_23 * xc3
             xh3_next = xc3
-        if math.isfinite(u_raw) and math.isfinite(xh1_next) and math.isfinite(xh2_next) and math.isfinite(xh3_next):  # accept the sample only if the command and the next estimate are finite
+        if (math.isfinite(u_raw)
+                and math.isfinite(xh1_next)
+                and math.isfinite(xh2_next)
+                and math.isfinite(xh3_next)):  # accept the sample only if the command and the next estimate are finite
             out.u = u_raw
             out.u_raw = u_raw
             out.xhat1 = xh1
