@@ -15,7 +15,7 @@ from pt_codegen.conditions.implicit import implicit_loop
 from pt_codegen.design import load_design
 from pt_codegen.discretize import build_step
 from pt_codegen.gamma import gamma
-from pt_codegen.ir import LetBuilder, inline
+from pt_codegen.ir import LetBuilder
 from pt_codegen.schemes import pteso_ptsmc as scheme
 from pt_codegen.schemes import sampled_law
 from pt_codegen.simulate import simulate_sampled
@@ -45,9 +45,22 @@ def _law_values(delay: int, tick: int, surface=None) -> dict:
     nxt = law.finish(lb, law.u_raw)
     env = {sym[k]: v for k, v in ins.items()} | {tick_s: tick, Ts: TS, t: tick * TS, sp.Symbol("u_prev", real=True): sp.Rational(1, 3),
                                                    sp.Symbol("s_pred", real=True): sp.Rational(1234)} | NUM
-    vals = inline(lb.body, env)
-    ev = lambda e: mpmath.mpf(sp.N(sp.sympify(e).xreplace(env), 50))  # noqa: E731
+    vals = _evaluate(lb.body, {k: sp.Float(v, 50) if not isinstance(v, sp.Basic) or v.is_number else v for k, v in env.items()})
+    ev = lambda e: mpmath.mpf(sp.N(sp.sympify(e).xreplace(vals), 50))  # noqa: E731
     return {"vals": vals, "ev": ev, "ins": ins, "phi": phi, "bd": bd, "law": law, "next": nxt, "env": env}
+
+
+def _evaluate(body, env: dict) -> dict:
+    """Every statement of ``body`` in order at 50 digits (the arm its condition selects)."""
+    from pt_codegen.ir import Branch
+
+    env = dict(env)
+    for st in body:
+        if isinstance(st, Branch):
+            env = _evaluate(st.then if bool(st.cond.xreplace(env)) else st.orelse, env)
+        else:
+            env[st.target] = sp.N(st.expr.xreplace(env), 50)
+    return env
 
 
 def _surface(at, e1, e2):
@@ -122,9 +135,9 @@ def test_newton_root_meets_its_accuracy(preset):
     for i in range(n + 1):
         zi = sampled_law.newton_numeric(res, gains, H, R, i)
         gap = (root - zi) * np.sign(R)  # >= 0: from the side of 0, never past the root
-        assert np.all(gap >= -4e-16 * np.abs(root))
+        assert np.all(gap >= -1e-14 * np.abs(root))  # rounding of the start where the bound is the root
         if prev is not None:
-            assert np.all(gap <= prev + 4e-16 * np.abs(root))
+            assert np.all(gap <= prev + 1e-14 * np.abs(root))
         prev = gap
     prog = build_step(d)
     names = {str(a.target) for a in _walk(prog.body)}
