@@ -16,6 +16,8 @@ and extra header notes; statements nothing reads are dropped before CSE.
 """
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import sympy as sp
 
 from .design import COMMON_SPECS, INPUT_LIMITS, Design
@@ -75,7 +77,9 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
     if method == "zoh":
         state += GAIN_CACHE
     implicit = design.controller == "implicit"
-    if implicit:
+    # the predictive sampled-data law (its own state), or a scheme's implicit projection law
+    predictive = implicit and hasattr(scheme, "sampled_controller")
+    if predictive:
         state += sampled_law.STATE
     limit_keys = sorted({INPUT_LIMITS[f.name] for f in inputs if f.name in INPUT_LIMITS}, key=list(INPUT_LIMITS.values()).index)
     reserved = {f.name for f in inputs + state} | {s.key for s in scheme.SPECS} | {
@@ -100,16 +104,17 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
     else:
         t_expr = tick * Ts
         t = lb.let("t", t_expr, "time t_k = k*Ts (the counter k stops at max(T1, T2))")
-    model = _zoh_model(design, scheme, P) if method == "zoh" or implicit else None
+    model = _zoh_model(design, scheme, P) if method == "zoh" or predictive else None
     if method == "zoh":
         # The gains need only t: computed first, so the calls to exp and cos come before the
         # controller's values exist (fewer values to keep across the calls).
-        rho = scheme.observer_gain(lb, P, t)
-        zoh_update, zoh_consts, zoh_model = _zoh_observer(lb, design, scheme, P, rho, model)
+        gain = scheme.observer_gain(lb, P, t)
+        rho = getattr(scheme, "zoh_gain_scale", lambda g: g)(gain)  # what multiplies the roots
+        zoh_update, zoh_consts, zoh_model = _zoh_observer(lb, design, scheme, P, rho, model, gain)
         constants += zoh_consts
     u_prev = _sym("u_prev")
     law = None
-    if implicit:
+    if predictive:
         phi, bd, model_consts, _ = model
         if method != "zoh":
             constants += model_consts
@@ -117,8 +122,8 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
         law_iterations = setup.iterations
         law = scheme.sampled_controller(lb, P, setup, y, x2, xh[2], xd, xd_dot, xd_ddot)
         u_raw = law.u_raw
-    else:
-        u_raw = scheme.controller(lb, P, t, y, x2, xh[2], xd, xd_dot, xd_ddot)
+    else:  # explicit, or the scheme's implicit (projection) law
+        u_raw = scheme.controller(lb, P, t, y, x2, xh[2], xd, xd_dot, xd_ddot, **({"implicit": True} if implicit else {}))
     if design.limits:
         # A clamp by comparisons (no call to fmin/fmax); a NaN u_raw stays NaN, so the finiteness
         # check of u rejects it instead of passing u_min on.
@@ -190,6 +195,7 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
     # Not the sample rate: t_k = k/rate must stay one correctly rounded division (k*(1/rate)
     # is not, and would move a phase switch in float32).
     foldable = [c for c in constants + plant if str(c.symbol) != "rate"]
+    source = {"body": list(body), "predict": list(plb.body), "constants": list(constants + plant)}
     folded, inverses = fold_reciprocals(body + plb.body, foldable)
     body, predict = folded[:len(body)], folded[len(body):]
     body = common_subexpressions(body)
@@ -221,14 +227,15 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
     state_init["u_prev"] = u0
     if method == "zoh":
         state_init.update({f.name: sp.Integer(0) for f in GAIN_CACHE})
-    if implicit:
+    if predictive:
         state_init.update({f.name: sp.Integer(0) for f in sampled_law.STATE})
     notes = [
         f"Discretization: {method}. Velocity: {design.velocity}.",
         "Folded at generation time: " + ", ".join(str(c.symbol) for c in constants) + ".",
     ]
     if method == "zoh":
-        notes.append("The zoh observer's pole pattern (l1, l2, l3) and the plant model are folded in; rho0, mu1 and T1 stay tunable.")
+        notes.append(getattr(scheme, "ZOH_NOTE", "The zoh observer's pole pattern (l1, l2, l3) and the plant model are folded in; "
+                                                 "rho0, mu1 and T1 stay tunable."))
         notes.append("The observer gains L(rho) are cached in the state (gain_*): recomputed only when rho changes (t < T1, or a retuned rho0 or mu1).")
     if implicit:
         notes.append(f"Controller: implicit (the sampled-data law: backward Euler of (28), {law_iterations} Newton steps, "
@@ -258,6 +265,7 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
         predict_state=dict(zip(scheme.STATE, pred_syms)),
         input_limits={f.name: INPUT_LIMITS[f.name] for f in inputs if f.name in INPUT_LIMITS},
         precision=design.precision,
+        source=source,
     )
 
 
@@ -288,7 +296,7 @@ def _const_maker(consts: list[Constant]):
 def _zoh_model(design: Design, scheme, P):
     """(phi, bd, constants, data): the exact ZOH of the nominal model (2) over (x1, x2, d) at Ts
     as named constants (Phi_ij, Bd_i), shared by the zoh observer and the implicit law."""
-    poly = [float(c.subs({P.l1: design.param("l1"), P.l2: design.param("l2"), P.l3: design.param("l3")}))
+    poly = [float(c.xreplace({s: design.param(k) for k, s in vars(P).items()}))
             for c in scheme.observer_polynomial(P)]
     data = zoh_data(design.param("a0"), design.param("a1"), design.param("b0"), design.Ts, poly)
     consts: list[Constant] = []
@@ -319,10 +327,11 @@ def _sampled_setup(design: Design, scheme, P, phi, bd, t: sp.Symbol, u_prev: sp.
                              first=sp.Eq(tick, 0), iterations=n)
 
 
-def _zoh_observer(lb: LetBuilder, design: Design, scheme, P, rho, model):
+def _zoh_observer(lb: LetBuilder, design: Design, scheme, P, rho, model, gain=None):
     """The ZOH observer: lets its gains L(rho) now; returns ``update(xh, y, u)``, which lets the
     next estimate, the constants it uses, and ``model(xh, u)``, the model-only prediction
-    Phi*xh + Bd*u (no measurement, so no gain) as expressions."""
+    Phi*xh + Bd*u (no measurement, so no gain) as expressions.  A scheme with ``zoh_update``
+    (a nonlinear phase) lets its own update from the linear one and Phi, Bd, Gamma."""
     phi, bd, consts, data = model
     consts = list(consts)
     const = _const_maker(consts)
@@ -350,13 +359,22 @@ def _zoh_observer(lb: LetBuilder, design: Design, scheme, P, rho, model):
     gains = lb.branch(sp.Eq(rho, _sym("gain_rho")), cached, fresh, names,
                       "L depends on rho alone: reuse the cached gains while rho is unchanged")
 
-    def update(xh, y, u) -> list[sp.Symbol]:
-        xt1 = lb.let("xt1", y - xh[0], "innovation y - xh1")
+    def linear(arm: LetBuilder, xh, y, u) -> list[sp.Symbol]:
+        xt1 = arm.let("xt1", y - xh[0], "innovation y - xh1")
         return [
-            lb.let(f"{n}_next", sum(phi[i][j] * xh[j] for j in range(3)) + bd[i] * u + gains[i] * xt1,
-                   "ZOH observer: Phi*xh + Bd*u + L*(y - xh1)")
+            arm.let(f"{n}_next", sum(phi[i][j] * xh[j] for j in range(3)) + bd[i] * u + gains[i] * xt1,
+                    "ZOH observer: Phi*xh + Bd*u + L*(y - xh1)")
             for i, n in enumerate(scheme.STATE)
         ]
+
+    nonlinear = hasattr(scheme, "zoh_update")
+    gam = [[const(f"Gam_{i + 1}{j + 1}", data.gam[i][j], "Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts)")
+            for j in range(3)] for i in range(3)] if nonlinear else None
+
+    def update(xh, y, u) -> list[sp.Symbol]:
+        if not nonlinear:
+            return linear(lb, xh, y, u)
+        return scheme.zoh_update(lb, P, gain, xh, y, u, SimpleNamespace(phi=phi, bd=bd, gam=gam, ack=ack, linear=linear))
 
     def model(xh, u) -> list[sp.Expr]:
         return [sum(phi[i][j] * xh[j] for j in range(3)) + bd[i] * u for i in range(3)]

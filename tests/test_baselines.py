@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from pt_codegen.casadi_backend import step_function
+from pt_codegen.backends.casadi import step_function
 from pt_codegen.cbuild import STRICT_FLAGS, compile_object, find_compiler, CompilerMissing
 from pt_codegen.design import load_design
 from pt_codegen.discretize import build_step
@@ -56,10 +56,17 @@ def _inputs(y: float, v: float | None = 0.0) -> dict[str, float]:
 
 @pytest.mark.parametrize("scheme,preset", BASELINE_PRESETS)
 def test_presets_load_and_refuse_zoh(scheme: str, preset: str) -> None:
-    """Every baseline preset validates; zoh (which needs an observer linear in xh) is refused
-    with a message naming the key and the allowed values, at the design and at build_step."""
+    """Every baseline preset validates.  The FTESO (nonlinear in xh at all times) refuses zoh
+    with a message naming the key and the allowed values, at the design and at build_step; the
+    SPTESO's presets take zoh, and zoh refuses exponents other than Levant's (2/3, 1/3, 0)."""
     d = load_design(scheme, preset)
     assert d.discretization in get_scheme(scheme).DISCRETIZATIONS
+    if scheme == "spteso_ptnsmc":
+        assert d.discretization == "zoh" and d.controller == "implicit"
+        with pytest.raises(DesignError, match=r"observer.alpha1.*must be 2/3 with design.discretization = 'zoh'"):
+            d.with_values(observer__alpha1=0.6)
+        assert d.with_values(observer__alpha1=0.6, design__discretization="rk4").param("alpha1") == 0.6
+        return
     with pytest.raises(DesignError, match=r"design.discretization.*allowed: euler, rk4"):
         d.with_values(design__discretization="zoh")
     with pytest.raises(ValueError, match="does not support discretization 'zoh'"):
@@ -189,7 +196,7 @@ def test_rk4_end_stage_rounding_below_T_is_capped(tmp_path: Path) -> None:
     results = {}
     for label, (T1, cap, tick) in cases.items():
         d = load_design("spteso_ptnsmc", "sim-a").with_values(
-            observer__T1=T1, observer__theta_max=cap, design__name=f"spteso_{label}")
+            observer__T1=T1, observer__theta_max=cap, design__name=f"spteso_{label}", design__discretization="rk4")
         c, py = _steppers(d, tmp_path / label)
         nxt = []
         for s in (c, py):
@@ -253,17 +260,17 @@ def test_signed_power_at_zero(scheme: str, preset: str, tmp_path: Path) -> None:
 
 
 def test_printers_signed_power() -> None:
-    """[x]^alpha prints as the libm pow of fabs times a three-way sign in both languages (no
-    integer-power expansion for a symbolic or non-integer exponent), and alpha = 0 folds to
-    the sign alone."""
-    from pt_codegen.printers import CPrinter, PyPrinter
+    """[x]^alpha lowers to the libm pow of fabs times a three-way sign, printed alike in both
+    languages (no integer-power expansion for a symbolic or non-integer exponent), and
+    alpha = 0 folds to the sign alone."""
     from pt_codegen.sigpow import sig
+    from printing_helpers import print_both
 
     x, a = sp.symbols("x alpha", real=True)
-    c, py = CPrinter().doprint(sig(x, a)), PyPrinter().doprint(sig(x, a))
-    assert "pow(fabs(x), alpha)" in c and "((x) > 0.0 ? 1.0 : ((x) < 0.0 ? -1.0 : 0.0))" in c
-    assert "_pow(math.fabs(x), alpha)" in py and "(1.0 if ((x) > 0.0) else (((-1.0) if ((x) < 0.0) else 0.0)))" in py
-    assert "pow(fabs(x), 0.6)" in CPrinter().doprint(sig(x, sp.Float(0.6)))
+    c, py = print_both(sig(x, a), ["x", "alpha"])
+    assert "pow(fabs(x), alpha)" in c and "((x > 0.0) ? (1.0) : (((x < 0.0) ? (-1.0) : (0.0))))" in c
+    assert "_pow(math.fabs(x), alpha)" in py and "(1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0))" in py
+    assert "pow(fabs(x), 0.6)" in print_both(sig(x, sp.Float(0.6)), ["x"])[0]
     assert sig(x, 0) == sp.sign(x)
 
 
@@ -314,8 +321,9 @@ def test_verify_back_to_back(folder: str) -> None:
     10,000 random-input steps (CasADi is compared on the accepted steps only: a diverging
     baseline's rejected samples have no arithmetic to compare)."""
     results = verify(GENERATED / folder, steps=10_000)
-    assert len(results) == 4 and all(r.steps == 10_000 for r in results if "CasADi" not in r.label)
-    assert all(r.steps > 0 for r in results)
+    runs = [r for r in results if hasattr(r, "steps")]
+    assert len(runs) == 6 and all(r.steps == 10_000 for r in runs if "CasADi" not in r.label and "rejection" not in r.label)
+    assert all(r.steps > 0 for r in runs)
     for r in results:
         assert r.ok, r.table()
 
@@ -382,7 +390,7 @@ def test_sampled_spteso_sim_a_diverges_where_rk4_loses_stability() -> None:
     (theta* ~ 18, i.e. until t = T1*(1 - 1/theta*)), and has diverged (|d - d_hat| > 1e9) by
     T1: the last few samples before T1 alone break it.  Bounded means below 2e6, the size of
     the initial estimation error |d(0) - d_hat(0)| + max |d|."""
-    d = load_design("spteso_ptnsmc", "sim-a")
+    d = load_design("spteso_ptnsmc", "sim-a").with_values(design__discretization="rk4", design__controller="explicit")
     theta_star = _rk4_stability_limit(d)
     t_star = d.param("T1") * (1 - 1 / theta_star)
     r = simulate_sampled(d, t_end=0.02)
