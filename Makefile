@@ -13,7 +13,7 @@ GENERATED_DESIGNS := pteso_ptsmc:sim-a pteso_ptsmc:sim-b pteso_ptsmc:exp \
                      spteso_ptnsmc:sim-a spteso_ptnsmc:exp fteso_csmc:exp
 GENERATED_SINGLE  := pteso_ptsmc:sim-a pteso_ptsmc:exp
 
-.PHONY: setup demo test test-slow test-mutants test-sanitize longrun float32-report generated results reproduce conditions cross bench sweep-demo sweep-bench clean help
+.PHONY: setup demo test test-slow test-mutants test-sanitize longrun float32-report generated results sampled reproduce conditions cross bench sweep-demo sweep-bench clean help
 
 help:
 	@echo "make demo       set up .venv, generate + verify + simulate pteso_ptsmc sim-a (results in $(DEMO)/)"
@@ -22,6 +22,7 @@ help:
 	@echo "make test-mutants  plant every defect of the mutation suite; score -> docs/mutants.md"
 	@echo "make generated  regenerate the committed designs in generated/"
 	@echo "make results    rebuild docs/results.md (simulation table)"
+	@echo "make sampled    rebuild docs/sampled.md and docs/sampled/*.png (the sampled-data law)"
 	@echo "make reproduce  rebuild docs/reproduction/ (the paper's comparisons, Figures 5-9, Table 2)"
 	@echo "make conditions rebuild docs/conditions/ (Lyapunov and sampled-data gain conditions per preset)"
 	@echo "make test-sanitize  back-to-back suite with the C built with -fsanitize=address,undefined"
@@ -82,6 +83,9 @@ generated: $(STAMP)
 
 results: $(STAMP)
 	$(PY) -m pt_codegen.results docs/results.md
+
+sampled: $(STAMP)
+	$(PY) -m pt_codegen.sampled_report docs/sampled.md
 
 reproduce: $(STAMP)
 	$(PTC) reproduce --out docs/reproduction
