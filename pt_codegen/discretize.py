@@ -104,7 +104,7 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
     else:
         t_expr = tick * Ts
         t = lb.let("t", t_expr, "time t_k = k*Ts (the counter k stops at max(T1, T2))")
-    model = _zoh_model(design, scheme, P) if method == "zoh" or predictive else None
+    model = _zoh_model(design, scheme, P, method) if method == "zoh" or predictive else None
     if method == "zoh":
         # The gains need only t: computed first, so the calls to exp and cos come before the
         # controller's values exist (fewer values to keep across the calls).
@@ -296,12 +296,13 @@ def _const_maker(consts: list[Constant]):
     return const
 
 
-def _zoh_model(design: Design, scheme, P):
+def _zoh_model(design: Design, scheme, P, method: str = "zoh"):
     """(phi, bd, constants, data): the exact ZOH of the nominal model (2) over (x1, x2, d) at Ts
     as named constants (Phi_ij, Bd_i), shared by the zoh observer and the implicit law."""
     poly = [float(c.xreplace({s: design.param(k) for k, s in vars(P).items()}))
             for c in scheme.observer_polynomial(P)]
-    data = zoh_data(design.param("a0"), design.param("a1"), design.param("b0"), design.Ts, poly)
+    data = zoh_data(design.param("a0"), design.param("a1"), design.param("b0"), design.Ts, poly,
+                    require_hurwitz=method == "zoh")
     consts: list[Constant] = []
     const = _const_maker(consts)
     phi = [[const(f"Phi_{i + 1}{j + 1}", data.phi[i][j], "Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)") for j in range(3)] for i in range(3)]

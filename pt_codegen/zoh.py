@@ -37,8 +37,10 @@ class ZohObserverData:
     complex_roots: list[tuple[float, float]]  # (alpha*Ts, beta*Ts) for each pair alpha +- i beta
 
 
-def zoh_data(a0: float, a1: float, b0: float, ts: float, poly: list[float]) -> ZohObserverData:
-    """Matrices and root data of the exact ZOH observer (see module docstring)."""
+def zoh_data(a0: float, a1: float, b0: float, ts: float, poly: list[float], require_hurwitz: bool = True) -> ZohObserverData:
+    """Matrices and root data of the exact ZOH observer (see module docstring).  A polynomial that
+    is not Hurwitz raises ValueError unless ``require_hurwitz`` is False (only the model's Phi,
+    Bd are wanted, e.g. by the implicit law with another observer discretization)."""
     with mpmath.workdps(_DPS):
         A = mpmath.matrix([[0, 1, 0, 0], [-a0, -a1, 1, b0], [0, 0, 0, 0], [0, 0, 0, 0]])
         M = mpmath.expm(A * ts)
@@ -75,7 +77,7 @@ def zoh_data(a0: float, a1: float, b0: float, ts: float, poly: list[float]) -> Z
                 real.append(float(mpmath.re(r) * ts))
             elif mpmath.im(r) > 0:
                 cplx.append((float(mpmath.re(r) * ts), float(mpmath.im(r) * ts)))
-        if any(x >= 0 for x in real) or any(a >= 0 for a, _ in cplx):
+        if require_hurwitz and (any(x >= 0 for x in real) or any(a >= 0 for a, _ in cplx)):
             raise ValueError("observer polynomial s^3 + l1 s^2 + l2 s + l3 is not Hurwitz")
         return ZohObserverData(
             phi=[[float(phi[i, j]) for j in range(3)] for i in range(3)],

@@ -318,15 +318,15 @@ def test_sim_a_breaks_sampled_sliding_bound_and_chatters():
     """sim-a at Ts = 1e-4: Ts*Gamma2max*(k1 + k2/k0) = 3.53 > 2 is reported failing; with k0 = 1e4
     it is 1.20 and holds.  The sampled simulation agrees: after T2 more than 90 % of the command
     increments of sim-a alternate in sign (Nyquist chatter), under 10 % with k0 = 1e4."""
-    r = check_design(_design(), full=False)
+    r = check_design(_design(design__controller="explicit"), full=False)
     row = _row(r, "sampled.sliding_loop")
     assert row.status == FAILS and dict(row.values)["Ts*Gamma2max*(k1 + k2/k0)"] == "3.53"
     assert row in r.failing
-    ok = _row(check_design(_design(controller__k0=1e4), full=False), "sampled.sliding_loop")
+    ok = _row(check_design(_design(controller__k0=1e4, design__controller="explicit"), full=False), "sampled.sliding_loop")
     assert ok.status == HOLDS and dict(ok.values)["Ts*Gamma2max*(k1 + k2/k0)"] == "1.2"
-    o = observe(_design(), "sampled")
+    o = observe(_design(design__controller="explicit"), "sampled")
     assert o.du_alternation(o.T2) > 0.9
-    o = observe(_design(controller__k0=1e4), "sampled")
+    o = observe(_design(controller__k0=1e4, design__controller="explicit"), "sampled")
     assert o.du_alternation(o.T2) < 0.1
 
 
@@ -360,13 +360,14 @@ def test_closed_loop_map_predicts_euler_divergence():
     euler (> 1) and 0.911 for zoh; the euler simulation's |d - d_hat| grows per sample at that
     rate (fitted slope of log|d - d_hat| over t in [0.15, 0.25] s, within 1 %), zoh stays
     bounded (max |d - d_hat| after T1 below 1e5)."""
-    d = _design()
+    d = _design(design__controller="explicit")
     eu = closed_loop_map(d, "euler", 0).spectral_radius
     zo = closed_loop_map(d, "zoh", 0).spectral_radius
     assert eu > 1 > zo
     # input bounds lifted: the diverging plant would otherwise leave |y| <= 1e3 um and the
     # rejected samples (held u, model-only prediction) would stop the growth being measured
-    o = observe(_design(design__discretization="euler", limits__y_abs_max=1e300, limits__v_abs_max=1e300), "sampled")
+    o = observe(_design(design__discretization="euler", limits__y_abs_max=1e300, limits__v_abs_max=1e300,
+                        design__controller="explicit"), "sampled")
     m = (o.t >= 0.15) & (o.t < 0.25)
     slope = np.polyfit(o.t[m] / d.Ts, np.log(np.abs(o.dtilde[m])), 1)[0]
     assert abs(np.exp(slope) / eu - 1) < 0.01
@@ -424,7 +425,8 @@ def test_cli_exit_codes_and_markdown(tmp_path, capsys):
     """`pt-codegen conditions`: exit 1 for sim-a (the sliding-loop row fails, named in the
     output), 0 for a design file setting k0 = 1e4, 2 for an unknown preset; --markdown writes a
     file with LaTeX math and the same verdict."""
-    rc, out, _ = _cli(capsys, "conditions", "pteso_ptsmc", "--preset", "sim-a", "--markdown", str(tmp_path / "a.md"))
+    rc, out, _ = _cli(capsys, "conditions", "pteso_ptsmc", "--preset", "sim-a", "--controller", "explicit",
+                      "--markdown", str(tmp_path / "a.md"))
     assert rc == 1 and "sampled.sliding_loop" in out
     md = (tmp_path / "a.md").read_text()
     assert "$" in md and r"\Gamma_{2}" in md and "sampled.sliding_loop" in md
@@ -441,10 +443,10 @@ def test_generate_warns_and_strict_refuses(tmp_path, capsys):
     """`generate` writes sim-a with a warning naming the failing sliding-loop condition; with
     --strict it exits 1 and writes nothing; a design with l1*l2 < l3 is refused with the
     Routh-Hurwitz condition named."""
-    rc, _, err = _cli(capsys, "generate", "pteso_ptsmc", "--preset", "sim-a", "--out", str(tmp_path / "g"))
+    rc, _, err = _cli(capsys, "generate", "pteso_ptsmc", "--preset", "sim-a", "--controller", "explicit", "--out", str(tmp_path / "g"))
     assert rc == 0 and "warning: gain condition fails: sampled sliding loop" in err
     assert (tmp_path / "g" / "pteso_ptsmc_sim_a" / "manifest.json").is_file()
-    rc, _, err = _cli(capsys, "generate", "pteso_ptsmc", "--preset", "sim-a", "--out", str(tmp_path / "s"), "--strict")
+    rc, _, err = _cli(capsys, "generate", "pteso_ptsmc", "--preset", "sim-a", "--controller", "explicit", "--out", str(tmp_path / "s"), "--strict")
     assert rc == 1 and "not generating (--strict)" in err
     assert not (tmp_path / "s").exists()
     f = tmp_path / "rh.toml"

@@ -85,7 +85,9 @@ def test_one_step_against_solve_ivp(method, order_tol):
     O((rho*Ts)^2) ~ a few percent."""
     from pt_codegen.schemes import pteso_ptsmc as scheme
 
-    d = load_design("pteso_ptsmc", "sim-a").with_values(design__discretization=method, design__Ts=1e-6)
+    # the paper's law (26): its state is the observer's, u_prev and the counter
+    d = load_design("pteso_ptsmc", "sim-a").with_values(design__discretization=method, design__Ts=1e-6,
+                                                          design__controller="explicit")
     prog = build_step(d)
     f = step_function(prog)
     params = [prog.param_defaults[p.name] for p in prog.params]

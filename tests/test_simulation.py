@@ -57,7 +57,7 @@ def test_sampled_sliding_loop_chatters_and_larger_k0_cures_it():
     """Ts*Gamma2max*(k1 + k2/k0) = 3.53 > 2 for sim-a: the sampled command chatters (total
     variation several times the continuous one); k0 = 1e4 (1.20 < 2) removes most of it."""
     require_compiler("gcc")
-    d = load_design("pteso_ptsmc", "sim-a")
+    d = load_design("pteso_ptsmc", "sim-a").with_values(design__controller="explicit")
     cont = simulate_continuous(d, t_end=0.3)
     samp = simulate_sampled(d)
     assert samp.metrics["u_total_variation"] > 4 * cont.metrics["u_total_variation"]

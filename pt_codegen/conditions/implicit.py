@@ -79,7 +79,7 @@ GAIN_BAND = (0.8, 1.2)
 def implicit_rows(design, scheme: ModuleType, group: str, prog=None) -> list:
     """Rows of the conditions report for ``design`` (gating when it uses the implicit law)."""
     from ..discretize import build_step  # noqa: PLC0415 (cycle)
-    from .model import Condition, fmt, status_of  # noqa: PLC0415
+    from .model import UNCHECKED, Condition, fmt, status_of  # noqa: PLC0415
     from .ptsmc import sliding_derivation  # noqa: PLC0415
     from .sampled import closed_loop_map  # noqa: PLC0415
 
@@ -130,7 +130,12 @@ def implicit_rows(design, scheme: ModuleType, group: str, prog=None) -> list:
         note="monotone from the start sign(r)*max(|r|/(1 + hK), (|r| - h k2)/(1 + h k1)); the count is the "
              "smallest that meets the tolerance for the design's k0, k1, k2 (retuned gains: regenerate)" + info))
     if used:
-        prog = prog or build_step(design)
+        try:
+            prog = prog or build_step(design)
+        except ValueError as exc:  # e.g. zoh refuses a non-Hurwitz observer polynomial
+            rows.append(Condition("sampled.implicit.closed_loop", group, "sampled closed loop with b0 off the model",
+                                  "build_step", "condition", None, (), UNCHECKED, note=f"no step: {exc}"))
+            return rows
         for gain in band:
             cl = closed_loop_map(design, design.discretization, 1, prog, plant_gain=gain)
             rows.append(Condition(
