@@ -18,6 +18,7 @@ COMMANDS = [
     "pt_codegen.commands.simulate",
     "pt_codegen.commands.reproduce",
     "pt_codegen.commands.conditions",
+    "pt_codegen.commands.pil",
 ]
 
 

@@ -1,0 +1,111 @@
+"""Run the PIL of one design: record the trace, build, emulate, compare bit for bit."""
+from __future__ import annotations
+
+import json
+import statistics
+import tempfile
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from ..cbuild import load_manifest
+from .boards import BOARDS
+from .target import PilError, build_image, emulate, tools
+from .trace import PHASES, bits, pack_inputs, phase_of, record
+
+
+@dataclass
+class Mismatch:
+    sample: int
+    field: str
+    target: str
+    reference: str
+
+
+@dataclass
+class PilResult:
+    design: str
+    cpu: str
+    precision: str
+    steps: int
+    mismatched_samples: int
+    first: Mismatch | None
+    fields_mismatched: dict[str, int]
+    instructions: dict[str, dict[str, float]]  # phase -> min/median/max
+    stack_max: int
+    calibration: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return self.mismatched_samples == 0
+
+
+def check_design_dir(gen_dir: Path) -> dict:
+    """The manifest of ``gen_dir``, or :class:`PilError` naming what is wrong."""
+    path = Path(gen_dir) / "manifest.json"
+    if not Path(gen_dir).is_dir():
+        raise PilError(f"{gen_dir}: no such folder")
+    if not path.is_file():
+        raise PilError(f"{gen_dir}: no manifest.json (not a generated design folder)")
+    try:
+        m = load_manifest(gen_dir)
+        for key in ("name", "precision", "files", "structs", "functions"):
+            m[key]
+    except (ValueError, KeyError, TypeError) as exc:
+        raise PilError(f"{path}: not a pt-codegen manifest ({exc})") from None
+    if not (Path(gen_dir) / m["files"]["source"]).is_file():
+        raise PilError(f"{gen_dir}: {m['files']['source']} missing")
+    return m
+
+
+def _show(b: int, ctype: str) -> str:
+    import struct
+    if ctype in ("float", "double"):
+        fmt, n = ("<f", 4) if ctype == "float" else ("<d", 8)
+        return f"0x{b:0{2 * n}x} ({struct.unpack(fmt, b.to_bytes(n, 'little'))[0]!r})"
+    return str(b)
+
+
+def run_pil(gen_dir: Path, cpu: str = "cortex-m4f", steps: int = 2000, timeout: float = 300.0,
+            work: Path | None = None) -> PilResult:
+    m = check_design_dir(gen_dir)
+    if cpu not in BOARDS:
+        raise PilError(f"--cpu {cpu!r}: one of {', '.join(BOARDS)}")
+    if steps < 1:
+        raise PilError(f"--steps {steps}: at least 1")
+    board = BOARDS[cpu]
+    cc = tools()["arm-none-eabi-gcc"]
+    trace = record(Path(gen_dir), steps)
+    types = {f"out.{f['name']}": f["type"] for f in m["structs"]["output"]["fields"]}
+    types |= {f"st.{f['name']}": f["type"] for f in m["structs"]["state"]["fields"]}
+    with tempfile.TemporaryDirectory(prefix="ptc-pil-") as tmp:
+        wd = Path(work) if work else Path(tmp)
+        elf = build_image(Path(gen_dir).resolve(), board, wd, cc)
+        run = emulate(elf, board, wd, pack_inputs(trace, m["precision"]), m, timeout)
+    if len(run.values) != len(trace.rows):
+        raise RuntimeError(f"the target wrote {len(run.values)} samples of {len(trace.rows)}")
+    first, bad, per_field = None, 0, {}
+    for k, (ref, got, st_ref, st_got) in enumerate(zip(trace.records, run.values, trace.statuses, run.statuses)):
+        wrong = [] if st_ref == st_got else [("status", str(st_got), str(st_ref))]
+        for name, value in ref.items():
+            want = bits(value, types[name])
+            if got[name] != want:
+                wrong.append((name, _show(got[name], types[name]), _show(want, types[name])))
+        if wrong:
+            bad += 1
+            for w in wrong:
+                per_field[w[0]] = per_field.get(w[0], 0) + 1
+            if first is None:
+                first = Mismatch(k, *wrong[0])
+    per_insn = run.calibration["ticks_per_instruction"]
+    empty = run.calibration["empty_ticks"]
+    insns: dict[str, dict[str, float]] = {}
+    for ph in PHASES:
+        xs = [(t - empty) / per_insn for k, t in enumerate(run.ticks) if phase_of(k, trace.bounds) == ph]
+        if xs:
+            insns[ph] = {"samples": len(xs), "min": min(xs), "median": statistics.median(xs), "max": max(xs)}
+    return PilResult(m["name"], cpu, m["precision"], len(trace.rows), bad, first, per_field, insns, max(run.stack),
+                     run.calibration)
+
+
+def write_json(result: PilResult, path: Path) -> None:
+    Path(path).write_text(json.dumps(asdict(result), indent=2) + "\n", encoding="utf-8")
