@@ -19,6 +19,7 @@ import sympy as sp
 from .design import Design, check_description, check_prefix, preset_names
 from .ir import Branch, StepProgram, before_horizon, walk
 from .schemes import SCHEMES, get_scheme
+from .elementary import library as elementary
 from .printers import CPrinter, PyPrinter, float_literal, python_value_literal
 
 PY_TYPES = {"double": "float", "float": "float", "int32_t": "int", "uint32_t": "int", "uint64_t": "int"}
@@ -127,6 +128,8 @@ def context(prog: StepProgram, design: Design, cfg: CConfig) -> dict:
         return _lines(body, cps, pps, real)
 
     stmts = statements(prog.body)
+    predict = statements(prog.predict)
+    c_text = "\n".join(s.get("c", "") for s in stmts + predict)
     horizon_c = horizon_py = None
     if prog.time_horizon is not None and prog.tick is not None:
         cond = before_horizon(prog.time_of_tick(), prog.time_horizon)
@@ -178,7 +181,8 @@ def context(prog: StepProgram, design: Design, cfg: CConfig) -> dict:
         "init": [{"name": n, "c": cp.doprint(e), "py": pp.doprint(e)} for n, e in prog.state_init.items()],
         "init_params": sorted({str(s) for e in prog.state_init.values() for s in sp.sympify(e).free_symbols}, key=param_names.index),
         "body": stmts,
-        "predict": statements(prog.predict),
+        "predict": predict,
+        "elementary": elementary.definitions(c_text, single),
         "predict_state": {k: str(v) for k, v in prog.predict_state.items()},
         "outputs_map": {k: str(v) for k, v in prog.outputs_map.items()},
         "next_state": {k: str(v) for k, v in prog.next_state.items()},

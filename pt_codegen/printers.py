@@ -19,6 +19,7 @@ import sympy as sp
 from sympy.printing.c import C99CodePrinter
 from sympy.printing.precedence import precedence
 
+from .elementary.names import GENERATED, c_name
 from .pyfromc import c_to_python
 
 _F32 = struct.Struct("<f")
@@ -168,6 +169,8 @@ class CPrinter(_SharedRules, C99CodePrinter):
 
     def _print_Function(self, expr):  # noqa: N802
         name = type(expr).__name__
+        if self.single and name in GENERATED:  # no libm: the generated function (pt_codegen.elementary)
+            return f"{c_name(name, True)}({', '.join(self._print(a) for a in expr.args)})"
         if name in _C_MATH:
             return f"{self._fn(name)}({', '.join(self._print(a) for a in expr.args)})"
         raise ValueError(f"no C translation of the function {name!r} in {expr}")

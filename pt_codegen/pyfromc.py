@@ -40,6 +40,7 @@ _FUNCS_SINGLE = {
     "tanhf": "_tanhf", "expf": "_expf", "cosf": "_cosf", "sinf": "_sinf", "logf": "_logf",
     "sqrtf": "_sqrtf", "atanf": "_atanf", "fabsf": "math.fabs", "fminf": "_fmin", "fmaxf": "_fmax",
     "isfinite": "math.isfinite",
+    "ptc_expf": "ptc_expf", "ptc_cosf": "ptc_cosf", "ptc_sinf": "ptc_sinf", "ptc_tanhf": "ptc_tanhf",
 }
 _BINARY = [  # lowest to highest precedence, all left associative
     ("||",), ("&&",), ("==", "!="), ("<", ">", "<=", ">="), ("+", "-"), ("*", "/"),

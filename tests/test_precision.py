@@ -20,7 +20,7 @@ from pt_codegen.phases import probe_inputs, switch_samples
 from pt_codegen.printers import to_float32
 from pt_codegen.spec import DesignError
 from pt_codegen.steppers import CStepper, PyStepper, generated_dir_for
-from pt_codegen.verify import TOL_SINGLE, verify
+from pt_codegen.verify import verify
 
 PAIRS = [("pteso_ptsmc_sim_a", "pteso_ptsmc_sim_a_f32"), ("pteso_ptsmc_exp", "pteso_ptsmc_exp_f32")]
 
@@ -99,17 +99,17 @@ def test_cli_generate_precision_single(tmp_path):
     assert m["precision"] == "float" and m["design_values"]["design.precision"] == "single"
 
 
-def test_reference_without_libm_stays_within_the_single_tolerance():
-    """With the C library's float functions unavailable the reference uses float32(math.tanh...)
-    (about an ulp from glibc's tanhf); C vs Python then differ, but stay within TOL_SINGLE of
-    each field's range over 3000 closed-loop steps; with them (default), they agree exactly."""
+def test_float32_step_does_not_depend_on_the_c_library():
+    """The float32 step calls no libm function (tanhf, expf, cosf are generated from + - * / and
+    comparisons, pt_codegen.elementary): C and reference agree exactly whether or not the
+    reference could load the C library's float functions."""
     require_compiler("gcc")
     gen_dir = GENERATED / "pteso_ptsmc_sim_a_f32"
-    exact = verify(gen_dir, steps=3000, with_casadi=False)
-    assert all(f.max_abs == 0.0 for r in exact for f in r.fields.values())
-    loose = verify(gen_dir, steps=3000, with_casadi=False, reference_libm=False)
-    assert all(r.ok and r.tolerance == TOL_SINGLE for r in loose), [r.table() for r in loose]
-    assert any(f.max_abs > 0.0 for r in loose for f in r.fields.values())  # the fallback is in use
+    code = (gen_dir / "pteso_ptsmc_sim_a_f32.c").read_text()
+    assert not re.search(r"(?<!ptc_)\b(tanhf|expf|cosf|sinf)\s*\(", code) and "ptc_tanhf(" in code
+    for with_libm in (True, False):
+        res = verify(gen_dir, steps=3000, with_casadi=False, reference_libm=with_libm)
+        assert all(f.max_abs == 0.0 for r in res for f in r.fields.values()), with_libm
 
 
 # --- phases and the counter -------------------------------------------------------------------

@@ -29,11 +29,11 @@ import numpy as np
 from .coefficients import COEFFICIENTS
 from .fit import TANH_SMALL
 from .formats import FORMATS, Format
-from .ops import Op, Seq, check_constants
+from .names import NAMES
+from .ops import Op, Seq, check_constants, prune
 
 #: Bits of n (quadrant count) for which n*c1, n*c2, n*c3 are exact.
 REDUCTION_BITS = {"single": 12, "double": 20}
-NAMES = ("exp", "cos", "sin", "tanh")
 
 
 def _split(value: mp.mpf, fmt: Format, pieces: int, bits: int) -> list[float]:
@@ -171,5 +171,6 @@ def build(name: str, precision: str, x: str = "x", prefix: str = "e") -> tuple[l
         res = _tanh(s, x, fmt)
     else:
         raise ValueError(f"no generated {name!r}: one of {', '.join(NAMES)}")
-    check_constants(s.ops, fmt)
-    return s.ops, res
+    ops = prune(s.ops, res)
+    check_constants(ops, fmt)
+    return ops, res

@@ -89,3 +89,14 @@ def check_constants(ops: list[Op], fmt) -> None:
         for a in op.args:
             if isinstance(a, float) and math.isfinite(a) and fmt.round(a) != a:
                 raise ValueError(f"{op.target}: constant {a!r} is not a {fmt.ctype}")
+
+
+def prune(ops: list[Op], result: str) -> list[Op]:
+    """The statements ``result`` needs, in order (an unused local is a C warning)."""
+    need = {result}
+    kept = []
+    for op in reversed(ops):
+        if op.target in need:
+            kept.append(op)
+            need |= {a for a in op.args if isinstance(a, str)}
+    return kept[::-1]
