@@ -36,6 +36,257 @@ static const float a0 = 3206600.0f; /* plant (2), folded at generation time */
 static const float a1 = 2372.0f; /* plant (2), folded at generation time */
 static const float inv_b0 = 1.9029496e-08f; /* 1/b0, folded at generation time */
 
+/* exp(x) in float32 from + - * / and comparisons only (pt_codegen.elementary): at most 1.02 ulp from the exact value; the same bits on every IEEE machine without FP contraction */
+static float ptc_expf(const float x)
+{
+    const float e0 = x * 1.442695f; /* x/ln2 */
+    const float e1 = e0 + 12582912.0f; /* round to an integer: add 1.5*2^(p-1) */
+    const float e2 = e1 - 12582912.0f; /* k = round(x/ln2) */
+    const float e3 = e2 * 0.69311523f;
+    const float e4 = x - e3; /* exact (Cody-Waite) */
+    const float e5 = e2 * 3.1946183e-05f;
+    const float e6 = e4 - e5; /* r = x - k*ln2, |r| <= ln2/2 */
+    const float e7 = 0.0013926927f * e6;
+    const float e8 = e7 + 0.008363774f; /* exp kernel g(r) */
+    const float e9 = e8 * e6;
+    const float e10 = e9 + 0.04166655f; /* exp kernel g(r) */
+    const float e11 = e10 * e6;
+    const float e12 = e11 + 0.16666573f; /* exp kernel g(r) */
+    const float e13 = e12 * e6;
+    const float e14 = e13 + 0.5f; /* exp kernel g(r) */
+    const float e15 = e6 * e6;
+    const float e16 = e15 * e14;
+    const float e17 = e6 + e16;
+    const float e18 = 1.0f + e17; /* exp(r) = 1 + (r + r^2*g(r)) */
+    const int e19 = e2 > 127.0f;
+    const int e20 = e2 < -64.0f;
+    const float e21 = e20 ? 5.421011e-20f : 1.0f;
+    const float e22 = e19 ? 2.0f : e21; /* s_a */
+    const float e23 = e2 - 1.0f;
+    const float e24 = e2 + 64.0f;
+    const float e25 = e20 ? e24 : e2;
+    const float e26 = e19 ? e23 : e25; /* k' = k - log2(s_a) */
+    const int e27 = e26 < 0.0f; /* k' < 0 */
+    const float e28 = -e26;
+    const float e29 = e27 ? e28 : e26; /* |k'| */
+    const int e30 = e29 >= 64.0f; /* binary digit 64 of |k'| */
+    const float e31 = e27 ? 5.421011e-20f : 1.8446744e+19f;
+    const float e32 = 1.0f * e31;
+    const float e33 = e30 ? e32 : 1.0f; /* exact power of two */
+    const float e34 = e29 - 64.0f;
+    const float e35 = e30 ? e34 : e29;
+    const int e36 = e35 >= 32.0f; /* binary digit 32 of |k'| */
+    const float e37 = e27 ? 2.3283064e-10f : 4294967300.0f;
+    const float e38 = e33 * e37;
+    const float e39 = e36 ? e38 : e33; /* exact power of two */
+    const float e40 = e35 - 32.0f;
+    const float e41 = e36 ? e40 : e35;
+    const int e42 = e41 >= 16.0f; /* binary digit 16 of |k'| */
+    const float e43 = e27 ? 1.5258789e-05f : 65536.0f;
+    const float e44 = e39 * e43;
+    const float e45 = e42 ? e44 : e39; /* exact power of two */
+    const float e46 = e41 - 16.0f;
+    const float e47 = e42 ? e46 : e41;
+    const int e48 = e47 >= 8.0f; /* binary digit 8 of |k'| */
+    const float e49 = e27 ? 0.00390625f : 256.0f;
+    const float e50 = e45 * e49;
+    const float e51 = e48 ? e50 : e45; /* exact power of two */
+    const float e52 = e47 - 8.0f;
+    const float e53 = e48 ? e52 : e47;
+    const int e54 = e53 >= 4.0f; /* binary digit 4 of |k'| */
+    const float e55 = e27 ? 0.0625f : 16.0f;
+    const float e56 = e51 * e55;
+    const float e57 = e54 ? e56 : e51; /* exact power of two */
+    const float e58 = e53 - 4.0f;
+    const float e59 = e54 ? e58 : e53;
+    const int e60 = e59 >= 2.0f; /* binary digit 2 of |k'| */
+    const float e61 = e27 ? 0.25f : 4.0f;
+    const float e62 = e57 * e61;
+    const float e63 = e60 ? e62 : e57; /* exact power of two */
+    const float e64 = e59 - 2.0f;
+    const float e65 = e60 ? e64 : e59;
+    const int e66 = e65 >= 1.0f; /* binary digit 1 of |k'| */
+    const float e67 = e27 ? 0.5f : 2.0f;
+    const float e68 = e63 * e67;
+    const float e69 = e66 ? e68 : e63; /* exact power of two */
+    const float e72 = e18 * e22;
+    const float e73 = e72 * e69; /* exp(r)*2^k: only this product rounds */
+    const int e74 = x < -103.972084f;
+    const float e75 = e74 ? 0.0f : e73; /* underflow to +0 */
+    const int e76 = x > 88.72283f;
+    const float e77 = e76 ? HUGE_VALF : e75; /* overflow to +inf */
+    return e77;
+}
+
+/* cos(x) in float32 from + - * / and comparisons only (pt_codegen.elementary): at most 2.27 ulp from the exact value; the same bits on every IEEE machine without FP contraction */
+static float ptc_cosf(const float x)
+{
+    const float e0 = x * 0.63661975f; /* x*2/pi */
+    const float e1 = e0 + 12582912.0f;
+    const float e2 = e1 - 12582912.0f; /* n = round(x*2/pi) */
+    const float e3 = e2 * 1.5708008f;
+    const float e4 = x - e3; /* r = x - n*pi/2, piece 1 of pi/2 */
+    const float e5 = e2 * -4.4535846e-06f;
+    const float e6 = e4 - e5; /* r = x - n*pi/2, piece 2 of pi/2 */
+    const float e7 = e2 * -8.706138e-10f;
+    const float e8 = e6 - e7; /* r = x - n*pi/2, piece 3 of pi/2 */
+    const float e9 = e2 * 6.223372e-14f;
+    const float e10 = e8 - e9; /* r = x - n*pi/2, piece 4 of pi/2 */
+    const float e11 = e2 * 0.25f;
+    const float e12 = e11 + 12582912.0f;
+    const float e13 = e12 - 12582912.0f;
+    const int e14 = e13 > e11;
+    const float e15 = e13 - 1.0f;
+    const float e16 = e14 ? e15 : e13; /* floor(n/4) */
+    const float e17 = e16 * 4.0f;
+    const float e18 = e2 - e17; /* n mod 4 */
+    const float e19 = e10 * e10;
+    const float e20 = e19 * 0.5f;
+    const float e21 = 1.0f - e20;
+    const float e22 = e19 * e19;
+    const float e23 = 2.453775e-05f * e19;
+    const float e24 = e23 + -0.0013888255f; /* cos kernel */
+    const float e25 = e24 * e19;
+    const float e26 = e25 + 0.041666664f; /* cos kernel */
+    const float e27 = e22 * e26;
+    const float e28 = e21 + e27; /* cos(r) */
+    const float e29 = 2.7237577e-06f * e19;
+    const float e30 = e29 + -0.0001983999f; /* sin kernel */
+    const float e31 = e30 * e19;
+    const float e32 = e31 + 0.008333332f; /* sin kernel */
+    const float e33 = e32 * e19;
+    const float e34 = e33 + -0.16666667f; /* sin kernel */
+    const float e35 = e19 * e34;
+    const float e36 = e10 * e35;
+    const float e37 = e10 + e36; /* sin(r) */
+    const float e38 = -e28;
+    const float e39 = -e37;
+    const int e40 = e18 < 2.5f;
+    const int e41 = e18 < 1.5f;
+    const int e42 = e18 < 0.5f;
+    const float e43 = e42 ? e28 : e39;
+    const float e44 = e41 ? e43 : e38;
+    const float e45 = e40 ? e44 : e37;
+    const int e46 = x < 0.0f;
+    const float e47 = -x;
+    const float e48 = e46 ? e47 : x; /* |x| */
+    const int e49 = e48 <= 6432.411f;
+    const float e50 = e49 ? e45 : NAN; /* cos(x); NaN beyond the reduction's domain */
+    return e50;
+}
+
+/* tanh(x) in float32 from + - * / and comparisons only (pt_codegen.elementary): at most 1.38 ulp from the exact value; the same bits on every IEEE machine without FP contraction */
+static float ptc_tanhf(const float x)
+{
+    const int e0 = x < 0.0f;
+    const float e1 = -x;
+    const float e2 = e0 ? e1 : x; /* |x| */
+    const float e3 = x * x;
+    const float e4 = 0.0024788957f * e3;
+    const float e5 = e4 + -0.0084929885f; /* tanh kernel */
+    const float e6 = e5 * e3;
+    const float e7 = e6 + 0.021810347f; /* tanh kernel */
+    const float e8 = e7 * e3;
+    const float e9 = e8 + -0.053963907f; /* tanh kernel */
+    const float e10 = e9 * e3;
+    const float e11 = e10 + 0.13333322f; /* tanh kernel */
+    const float e12 = e11 * e3;
+    const float e13 = e12 + -0.33333334f; /* tanh kernel */
+    const float e14 = e3 * e13;
+    const float e15 = x * e14;
+    const float e16 = x + e15; /* tanh(x) = x + x*z*g(z) */
+    const float e17 = e2 * 2.0f;
+    const float e18 = e17 * 1.442695f; /* x/ln2 */
+    const float e19 = e18 + 12582912.0f; /* round to an integer: add 1.5*2^(p-1) */
+    const float e20 = e19 - 12582912.0f; /* k = round(x/ln2) */
+    const float e21 = e20 * 0.69311523f;
+    const float e22 = e17 - e21; /* exact (Cody-Waite) */
+    const float e23 = e20 * 3.1946183e-05f;
+    const float e24 = e22 - e23; /* r = x - k*ln2, |r| <= ln2/2 */
+    const float e25 = 0.0013926927f * e24;
+    const float e26 = e25 + 0.008363774f; /* exp kernel g(r) */
+    const float e27 = e26 * e24;
+    const float e28 = e27 + 0.04166655f; /* exp kernel g(r) */
+    const float e29 = e28 * e24;
+    const float e30 = e29 + 0.16666573f; /* exp kernel g(r) */
+    const float e31 = e30 * e24;
+    const float e32 = e31 + 0.5f; /* exp kernel g(r) */
+    const float e33 = e24 * e24;
+    const float e34 = e33 * e32;
+    const float e35 = e24 + e34;
+    const float e36 = 1.0f + e35; /* exp(r) = 1 + (r + r^2*g(r)) */
+    const int e37 = e20 > 127.0f;
+    const int e38 = e20 < -64.0f;
+    const float e39 = e38 ? 5.421011e-20f : 1.0f;
+    const float e40 = e37 ? 2.0f : e39; /* s_a */
+    const float e41 = e20 - 1.0f;
+    const float e42 = e20 + 64.0f;
+    const float e43 = e38 ? e42 : e20;
+    const float e44 = e37 ? e41 : e43; /* k' = k - log2(s_a) */
+    const int e45 = e44 < 0.0f; /* k' < 0 */
+    const float e46 = -e44;
+    const float e47 = e45 ? e46 : e44; /* |k'| */
+    const int e48 = e47 >= 64.0f; /* binary digit 64 of |k'| */
+    const float e49 = e45 ? 5.421011e-20f : 1.8446744e+19f;
+    const float e50 = 1.0f * e49;
+    const float e51 = e48 ? e50 : 1.0f; /* exact power of two */
+    const float e52 = e47 - 64.0f;
+    const float e53 = e48 ? e52 : e47;
+    const int e54 = e53 >= 32.0f; /* binary digit 32 of |k'| */
+    const float e55 = e45 ? 2.3283064e-10f : 4294967300.0f;
+    const float e56 = e51 * e55;
+    const float e57 = e54 ? e56 : e51; /* exact power of two */
+    const float e58 = e53 - 32.0f;
+    const float e59 = e54 ? e58 : e53;
+    const int e60 = e59 >= 16.0f; /* binary digit 16 of |k'| */
+    const float e61 = e45 ? 1.5258789e-05f : 65536.0f;
+    const float e62 = e57 * e61;
+    const float e63 = e60 ? e62 : e57; /* exact power of two */
+    const float e64 = e59 - 16.0f;
+    const float e65 = e60 ? e64 : e59;
+    const int e66 = e65 >= 8.0f; /* binary digit 8 of |k'| */
+    const float e67 = e45 ? 0.00390625f : 256.0f;
+    const float e68 = e63 * e67;
+    const float e69 = e66 ? e68 : e63; /* exact power of two */
+    const float e70 = e65 - 8.0f;
+    const float e71 = e66 ? e70 : e65;
+    const int e72 = e71 >= 4.0f; /* binary digit 4 of |k'| */
+    const float e73 = e45 ? 0.0625f : 16.0f;
+    const float e74 = e69 * e73;
+    const float e75 = e72 ? e74 : e69; /* exact power of two */
+    const float e76 = e71 - 4.0f;
+    const float e77 = e72 ? e76 : e71;
+    const int e78 = e77 >= 2.0f; /* binary digit 2 of |k'| */
+    const float e79 = e45 ? 0.25f : 4.0f;
+    const float e80 = e75 * e79;
+    const float e81 = e78 ? e80 : e75; /* exact power of two */
+    const float e82 = e77 - 2.0f;
+    const float e83 = e78 ? e82 : e77;
+    const int e84 = e83 >= 1.0f; /* binary digit 1 of |k'| */
+    const float e85 = e45 ? 0.5f : 2.0f;
+    const float e86 = e81 * e85;
+    const float e87 = e84 ? e86 : e81; /* exact power of two */
+    const float e90 = e36 * e40;
+    const float e91 = e90 * e87; /* exp(r)*2^k: only this product rounds */
+    const int e92 = e17 < -103.972084f;
+    const float e93 = e92 ? 0.0f : e91; /* underflow to +0 */
+    const int e94 = e17 > 88.72283f;
+    const float e95 = e94 ? HUGE_VALF : e93; /* overflow to +inf */
+    const float e96 = e95 + 1.0f;
+    const float e97 = 2.0f / e96;
+    const float e98 = 1.0f - e97; /* tanh(|x|) = 1 - 2/(exp(2|x|) + 1) */
+    const float e99 = -e98;
+    const float e100 = e0 ? e99 : e98;
+    const float e101 = e0 ? -1.0f : 1.0f;
+    const int e102 = e2 > 9.357487f;
+    const float e103 = e102 ? e101 : e2; /* +-1 where tanh rounds to it; NaN stays NaN */
+    const int e104 = e2 < 0.5625f;
+    const int e105 = e2 <= 9.357487f;
+    const float e106 = e105 ? e100 : e103;
+    const float e107 = e104 ? e16 : e106; /* tanh(x) */
+    return e107;
+}
+
 const pteso_ptsmc_exp_f32_params pteso_ptsmc_exp_f32_default_params = {
     .rho0 = 20.0f,
     .mu1 = 0.02f,
@@ -108,9 +359,9 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
             L2 = st->gain_L2; /* the last sample's gain: rho is unchanged */
             L3 = st->gain_L3; /* the last sample's gain: rho is unchanged */
         } else {
-            const float zr1 = expf(rho*root_r1); /* real pole exp(r_i*Ts*rho) of the desired error map */
-            const float zm1 = expf(rho*root_a1); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
-            const float tmp0 = 2.0f*zm1*cosf(rho*root_b1); /* common subexpression */
+            const float zr1 = ptc_expf(rho*root_r1); /* real pole exp(r_i*Ts*rho) of the desired error map */
+            const float zm1 = ptc_expf(rho*root_a1); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
+            const float tmp0 = 2.0f*zm1*ptc_cosf(rho*root_b1); /* common subexpression */
             const float cpoly1 = -tmp0 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
             const float tmp1 = (zm1*zm1); /* common subexpression */
             const float cpoly2 = tmp0*zr1 + tmp1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
@@ -132,13 +383,13 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
             const float z2 = tmp3 + tmp4; /* z2 = z1', differentiated symbolically */
             const float tmp5 = Gamma2*p->c2*z1; /* common subexpression */
             s = p->c1*z1 + tmp5 + z2; /* prescribed-time sliding surface, eq. (25) */
-            u_raw = inv_b0*(a0*y + a1*xh2 - p->c1*tmp2*z2 - p->c2*z2 - p->k1*s - p->k2*tanhf(s/p->k0) - 2.0f*tmp3 - 2.0f*tmp4 - tmp5 + xd_ddot - xh3); /* PTSMC control law, eq. (26), before command limits */
+            u_raw = inv_b0*(a0*y + a1*xh2 - p->c1*tmp2*z2 - p->c2*z2 - p->k1*s - p->k2*ptc_tanhf(s/p->k0) - 2.0f*tmp3 - 2.0f*tmp4 - tmp5 + xd_ddot - xh3); /* PTSMC control law, eq. (26), before command limits */
         } else {
             const float Gamma2 = 1.0f/p->mu2; /* Gamma_2(t) for t >= T2 (constant: Gamma_2' = Gamma_2'' = 0), Definition 2, eq. (4) with T2, mu2 */
             const float z1 = Gamma2*e1; /* z1 = Gamma_2*e1 (sec. 3.2) */
             const float z2 = Gamma2*e2; /* z2 = z1', differentiated symbolically */
             s = Gamma2*p->c2*z1 + p->c1*z1 + z2; /* prescribed-time sliding surface, eq. (25) */
-            u_raw = inv_b0*(a0*y + a1*xh2 - p->c1*p->mu2*z2 - p->c2*z2 - p->k1*s - p->k2*tanhf(s/p->k0) + xd_ddot - xh3); /* PTSMC control law, eq. (26), before command limits */
+            u_raw = inv_b0*(a0*y + a1*xh2 - p->c1*p->mu2*z2 - p->c2*z2 - p->k1*s - p->k2*ptc_tanhf(s/p->k0) + xd_ddot - xh3); /* PTSMC control law, eq. (26), before command limits */
         }
         const float u = ((p->u_max < u_raw) ? (p->u_max) : (((p->u_min > u_raw) ? (p->u_min) : (u_raw)))); /* command limits [u_min, u_max] */
         const float xt1 = -xh1 + y; /* innovation y - xh1 */

@@ -149,6 +149,254 @@ def use_libm(enabled=True):
 use_libm()
 
 
+def ptc_expf(x):
+    """exp(x) in float32 from + - * / and comparisons only (pt_codegen.elementary): at most 1.02 ulp from the exact value; the same bits on every IEEE machine without FP contraction"""
+    e0 = _f(x * 1.4426950216293335)  # x/ln2
+    e1 = _f(e0 + 12582912.0)  # round to an integer: add 1.5*2^(p-1)
+    e2 = _f(e1 - 12582912.0)  # k = round(x/ln2)
+    e3 = _f(e2 * 0.693115234375)
+    e4 = _f(x - e3)  # exact (Cody-Waite)
+    e5 = _f(e2 * 3.194618329871446e-05)
+    e6 = _f(e4 - e5)  # r = x - k*ln2, |r| <= ln2/2
+    e7 = _f(0.0013926926767453551 * e6)
+    e8 = _f(e7 + 0.008363774046301842)  # exp kernel g(r)
+    e9 = _f(e8 * e6)
+    e10 = _f(e9 + 0.04166654869914055)  # exp kernel g(r)
+    e11 = _f(e10 * e6)
+    e12 = _f(e11 + 0.16666573286056519)  # exp kernel g(r)
+    e13 = _f(e12 * e6)
+    e14 = _f(e13 + 0.5)  # exp kernel g(r)
+    e15 = _f(e6 * e6)
+    e16 = _f(e15 * e14)
+    e17 = _f(e6 + e16)
+    e18 = _f(1.0 + e17)  # exp(r) = 1 + (r + r^2*g(r))
+    e19 = e2 > 127.0
+    e20 = e2 < -64.0
+    e21 = 5.421010862427522e-20 if e20 else 1.0
+    e22 = 2.0 if e19 else e21  # s_a
+    e23 = _f(e2 - 1.0)
+    e24 = _f(e2 + 64.0)
+    e25 = e24 if e20 else e2
+    e26 = e23 if e19 else e25  # k' = k - log2(s_a)
+    e27 = e26 < 0.0  # k' < 0
+    e28 = -e26
+    e29 = e28 if e27 else e26  # |k'|
+    e30 = e29 >= 64.0  # binary digit 64 of |k'|
+    e31 = 5.421010862427522e-20 if e27 else 1.8446744073709552e+19
+    e32 = _f(1.0 * e31)
+    e33 = e32 if e30 else 1.0  # exact power of two
+    e34 = _f(e29 - 64.0)
+    e35 = e34 if e30 else e29
+    e36 = e35 >= 32.0  # binary digit 32 of |k'|
+    e37 = 2.3283064365386963e-10 if e27 else 4294967296.0
+    e38 = _f(e33 * e37)
+    e39 = e38 if e36 else e33  # exact power of two
+    e40 = _f(e35 - 32.0)
+    e41 = e40 if e36 else e35
+    e42 = e41 >= 16.0  # binary digit 16 of |k'|
+    e43 = 1.52587890625e-05 if e27 else 65536.0
+    e44 = _f(e39 * e43)
+    e45 = e44 if e42 else e39  # exact power of two
+    e46 = _f(e41 - 16.0)
+    e47 = e46 if e42 else e41
+    e48 = e47 >= 8.0  # binary digit 8 of |k'|
+    e49 = 0.00390625 if e27 else 256.0
+    e50 = _f(e45 * e49)
+    e51 = e50 if e48 else e45  # exact power of two
+    e52 = _f(e47 - 8.0)
+    e53 = e52 if e48 else e47
+    e54 = e53 >= 4.0  # binary digit 4 of |k'|
+    e55 = 0.0625 if e27 else 16.0
+    e56 = _f(e51 * e55)
+    e57 = e56 if e54 else e51  # exact power of two
+    e58 = _f(e53 - 4.0)
+    e59 = e58 if e54 else e53
+    e60 = e59 >= 2.0  # binary digit 2 of |k'|
+    e61 = 0.25 if e27 else 4.0
+    e62 = _f(e57 * e61)
+    e63 = e62 if e60 else e57  # exact power of two
+    e64 = _f(e59 - 2.0)
+    e65 = e64 if e60 else e59
+    e66 = e65 >= 1.0  # binary digit 1 of |k'|
+    e67 = 0.5 if e27 else 2.0
+    e68 = _f(e63 * e67)
+    e69 = e68 if e66 else e63  # exact power of two
+    e72 = _f(e18 * e22)
+    e73 = _f(e72 * e69)  # exp(r)*2^k: only this product rounds
+    e74 = x < -103.97208404541016
+    e75 = 0.0 if e74 else e73  # underflow to +0
+    e76 = x > 88.72283172607422
+    e77 = math.inf if e76 else e75  # overflow to +inf
+    return e77
+
+
+def ptc_cosf(x):
+    """cos(x) in float32 from + - * / and comparisons only (pt_codegen.elementary): at most 2.27 ulp from the exact value; the same bits on every IEEE machine without FP contraction"""
+    e0 = _f(x * 0.6366197466850281)  # x*2/pi
+    e1 = _f(e0 + 12582912.0)
+    e2 = _f(e1 - 12582912.0)  # n = round(x*2/pi)
+    e3 = _f(e2 * 1.57080078125)
+    e4 = _f(x - e3)  # r = x - n*pi/2, piece 1 of pi/2
+    e5 = _f(e2 * -4.453584551811218e-06)
+    e6 = _f(e4 - e5)  # r = x - n*pi/2, piece 2 of pi/2
+    e7 = _f(e2 * -8.706138032721356e-10)
+    e8 = _f(e6 - e7)  # r = x - n*pi/2, piece 3 of pi/2
+    e9 = _f(e2 * 6.223371969669989e-14)
+    e10 = _f(e8 - e9)  # r = x - n*pi/2, piece 4 of pi/2
+    e11 = _f(e2 * 0.25)
+    e12 = _f(e11 + 12582912.0)
+    e13 = _f(e12 - 12582912.0)
+    e14 = e13 > e11
+    e15 = _f(e13 - 1.0)
+    e16 = e15 if e14 else e13  # floor(n/4)
+    e17 = _f(e16 * 4.0)
+    e18 = _f(e2 - e17)  # n mod 4
+    e19 = _f(e10 * e10)
+    e20 = _f(e19 * 0.5)
+    e21 = _f(1.0 - e20)
+    e22 = _f(e19 * e19)
+    e23 = _f(2.4537750505260192e-05 * e19)
+    e24 = _f(e23 + -0.0013888254761695862)  # cos kernel
+    e25 = _f(e24 * e19)
+    e26 = _f(e25 + 0.0416666641831398)  # cos kernel
+    e27 = _f(e22 * e26)
+    e28 = _f(e21 + e27)  # cos(r)
+    e29 = _f(2.7237576887273462e-06 * e19)
+    e30 = _f(e29 + -0.00019839989545289427)  # sin kernel
+    e31 = _f(e30 * e19)
+    e32 = _f(e31 + 0.008333331905305386)  # sin kernel
+    e33 = _f(e32 * e19)
+    e34 = _f(e33 + -0.1666666716337204)  # sin kernel
+    e35 = _f(e19 * e34)
+    e36 = _f(e10 * e35)
+    e37 = _f(e10 + e36)  # sin(r)
+    e38 = -e28
+    e39 = -e37
+    e40 = e18 < 2.5
+    e41 = e18 < 1.5
+    e42 = e18 < 0.5
+    e43 = e28 if e42 else e39
+    e44 = e43 if e41 else e38
+    e45 = e44 if e40 else e37
+    e46 = x < 0.0
+    e47 = -x
+    e48 = e47 if e46 else x  # |x|
+    e49 = e48 <= 6432.4111328125
+    e50 = e45 if e49 else math.nan  # cos(x); NaN beyond the reduction's domain
+    return e50
+
+
+def ptc_tanhf(x):
+    """tanh(x) in float32 from + - * / and comparisons only (pt_codegen.elementary): at most 1.38 ulp from the exact value; the same bits on every IEEE machine without FP contraction"""
+    e0 = x < 0.0
+    e1 = -x
+    e2 = e1 if e0 else x  # |x|
+    e3 = _f(x * x)
+    e4 = _f(0.0024788957089185715 * e3)
+    e5 = _f(e4 + -0.008492988534271717)  # tanh kernel
+    e6 = _f(e5 * e3)
+    e7 = _f(e6 + 0.021810347214341164)  # tanh kernel
+    e8 = _f(e7 * e3)
+    e9 = _f(e8 + -0.053963907063007355)  # tanh kernel
+    e10 = _f(e9 * e3)
+    e11 = _f(e10 + 0.133333221077919)  # tanh kernel
+    e12 = _f(e11 * e3)
+    e13 = _f(e12 + -0.3333333432674408)  # tanh kernel
+    e14 = _f(e3 * e13)
+    e15 = _f(x * e14)
+    e16 = _f(x + e15)  # tanh(x) = x + x*z*g(z)
+    e17 = _f(e2 * 2.0)
+    e18 = _f(e17 * 1.4426950216293335)  # x/ln2
+    e19 = _f(e18 + 12582912.0)  # round to an integer: add 1.5*2^(p-1)
+    e20 = _f(e19 - 12582912.0)  # k = round(x/ln2)
+    e21 = _f(e20 * 0.693115234375)
+    e22 = _f(e17 - e21)  # exact (Cody-Waite)
+    e23 = _f(e20 * 3.194618329871446e-05)
+    e24 = _f(e22 - e23)  # r = x - k*ln2, |r| <= ln2/2
+    e25 = _f(0.0013926926767453551 * e24)
+    e26 = _f(e25 + 0.008363774046301842)  # exp kernel g(r)
+    e27 = _f(e26 * e24)
+    e28 = _f(e27 + 0.04166654869914055)  # exp kernel g(r)
+    e29 = _f(e28 * e24)
+    e30 = _f(e29 + 0.16666573286056519)  # exp kernel g(r)
+    e31 = _f(e30 * e24)
+    e32 = _f(e31 + 0.5)  # exp kernel g(r)
+    e33 = _f(e24 * e24)
+    e34 = _f(e33 * e32)
+    e35 = _f(e24 + e34)
+    e36 = _f(1.0 + e35)  # exp(r) = 1 + (r + r^2*g(r))
+    e37 = e20 > 127.0
+    e38 = e20 < -64.0
+    e39 = 5.421010862427522e-20 if e38 else 1.0
+    e40 = 2.0 if e37 else e39  # s_a
+    e41 = _f(e20 - 1.0)
+    e42 = _f(e20 + 64.0)
+    e43 = e42 if e38 else e20
+    e44 = e41 if e37 else e43  # k' = k - log2(s_a)
+    e45 = e44 < 0.0  # k' < 0
+    e46 = -e44
+    e47 = e46 if e45 else e44  # |k'|
+    e48 = e47 >= 64.0  # binary digit 64 of |k'|
+    e49 = 5.421010862427522e-20 if e45 else 1.8446744073709552e+19
+    e50 = _f(1.0 * e49)
+    e51 = e50 if e48 else 1.0  # exact power of two
+    e52 = _f(e47 - 64.0)
+    e53 = e52 if e48 else e47
+    e54 = e53 >= 32.0  # binary digit 32 of |k'|
+    e55 = 2.3283064365386963e-10 if e45 else 4294967296.0
+    e56 = _f(e51 * e55)
+    e57 = e56 if e54 else e51  # exact power of two
+    e58 = _f(e53 - 32.0)
+    e59 = e58 if e54 else e53
+    e60 = e59 >= 16.0  # binary digit 16 of |k'|
+    e61 = 1.52587890625e-05 if e45 else 65536.0
+    e62 = _f(e57 * e61)
+    e63 = e62 if e60 else e57  # exact power of two
+    e64 = _f(e59 - 16.0)
+    e65 = e64 if e60 else e59
+    e66 = e65 >= 8.0  # binary digit 8 of |k'|
+    e67 = 0.00390625 if e45 else 256.0
+    e68 = _f(e63 * e67)
+    e69 = e68 if e66 else e63  # exact power of two
+    e70 = _f(e65 - 8.0)
+    e71 = e70 if e66 else e65
+    e72 = e71 >= 4.0  # binary digit 4 of |k'|
+    e73 = 0.0625 if e45 else 16.0
+    e74 = _f(e69 * e73)
+    e75 = e74 if e72 else e69  # exact power of two
+    e76 = _f(e71 - 4.0)
+    e77 = e76 if e72 else e71
+    e78 = e77 >= 2.0  # binary digit 2 of |k'|
+    e79 = 0.25 if e45 else 4.0
+    e80 = _f(e75 * e79)
+    e81 = e80 if e78 else e75  # exact power of two
+    e82 = _f(e77 - 2.0)
+    e83 = e82 if e78 else e77
+    e84 = e83 >= 1.0  # binary digit 1 of |k'|
+    e85 = 0.5 if e45 else 2.0
+    e86 = _f(e81 * e85)
+    e87 = e86 if e84 else e81  # exact power of two
+    e90 = _f(e36 * e40)
+    e91 = _f(e90 * e87)  # exp(r)*2^k: only this product rounds
+    e92 = e17 < -103.97208404541016
+    e93 = 0.0 if e92 else e91  # underflow to +0
+    e94 = e17 > 88.72283172607422
+    e95 = math.inf if e94 else e93  # overflow to +inf
+    e96 = _f(e95 + 1.0)
+    e97 = _f(2.0 / e96)
+    e98 = _f(1.0 - e97)  # tanh(|x|) = 1 - 2/(exp(2|x|) + 1)
+    e99 = -e98
+    e100 = e99 if e0 else e98
+    e101 = -1.0 if e0 else 1.0
+    e102 = e2 > 9.357486724853516
+    e103 = e101 if e102 else e2  # +-1 where tanh rounds to it; NaN stays NaN
+    e104 = e2 < 0.5625
+    e105 = e2 <= 9.357486724853516
+    e106 = e100 if e105 else e103
+    e107 = e16 if e104 else e106  # tanh(x)
+    return e107
+
+
 def _fmin(a, b):
     """C99 fmin: a NaN argument is ignored."""
     if a != a:
@@ -269,9 +517,9 @@ def step(st, p, inp, out):
             L2 = _f(st.gain_L2)  # the last sample's gain: rho is unchanged
             L3 = _f(st.gain_L3)  # the last sample's gain: rho is unchanged
         else:
-            zr1 = _expf(_f((rho * root_r1)))  # real pole exp(r_i*Ts*rho) of the desired error map
-            zm1 = _expf(_f((rho * root_a1)))  # modulus exp(alpha_i*Ts*rho) of a complex pole pair
-            tmp0 = _f((_f((2.0 * zm1)) * _cosf(_f((rho * root_b1)))))  # common subexpression
+            zr1 = ptc_expf(_f((rho * root_r1)))  # real pole exp(r_i*Ts*rho) of the desired error map
+            zm1 = ptc_expf(_f((rho * root_a1)))  # modulus exp(alpha_i*Ts*rho) of a complex pole pair
+            tmp0 = _f((_f((2.0 * zm1)) * ptc_cosf(_f((rho * root_b1)))))  # common subexpression
             cpoly1 = _f(((-tmp0) - zr1))  # desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient
             tmp1 = (_f((zm1 * zm1)))  # common subexpression
             cpoly2 = _f((_f((tmp0 * zr1)) + tmp1))  # desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient
@@ -290,13 +538,13 @@ def step(st, p, inp, out):
             z2 = _f((tmp3 + tmp4))  # z2 = z1', differentiated symbolically
             tmp5 = _f((_f((Gamma2 * _f(p.c2))) * z1))  # common subexpression
             s = _f((_f((_f((_f(p.c1) * z1)) + tmp5)) + z2))  # prescribed-time sliding surface, eq. (25)
-            u_raw = _f((inv_b0 * (_f((_f((_f((_f((_f((_f((_f((_f((_f((_f((_f((a0 * y)) + _f((a1 * xh2)))) - _f((_f((_f(p.c1) * tmp2)) * z2)))) - _f((_f(p.c2) * z2)))) - _f((_f(p.k1) * s)))) - _f((_f(p.k2) * _tanhf(_f(_div(s, _f(p.k0)))))))) - _f((2.0 * tmp3)))) - _f((2.0 * tmp4)))) - tmp5)) + xd_ddot)) - xh3)))))  # PTSMC control law, eq. (26), before command limits
+            u_raw = _f((inv_b0 * (_f((_f((_f((_f((_f((_f((_f((_f((_f((_f((_f((a0 * y)) + _f((a1 * xh2)))) - _f((_f((_f(p.c1) * tmp2)) * z2)))) - _f((_f(p.c2) * z2)))) - _f((_f(p.k1) * s)))) - _f((_f(p.k2) * ptc_tanhf(_f(_div(s, _f(p.k0)))))))) - _f((2.0 * tmp3)))) - _f((2.0 * tmp4)))) - tmp5)) + xd_ddot)) - xh3)))))  # PTSMC control law, eq. (26), before command limits
         else:
             Gamma2 = _f(_div(1.0, _f(p.mu2)))  # Gamma_2(t) for t >= T2 (constant: Gamma_2' = Gamma_2'' = 0), Definition 2, eq. (4) with T2, mu2
             z1 = _f((Gamma2 * e1))  # z1 = Gamma_2*e1 (sec. 3.2)
             z2 = _f((Gamma2 * e2))  # z2 = z1', differentiated symbolically
             s = _f((_f((_f((_f((Gamma2 * _f(p.c2))) * z1)) + _f((_f(p.c1) * z1)))) + z2))  # prescribed-time sliding surface, eq. (25)
-            u_raw = _f((inv_b0 * (_f((_f((_f((_f((_f((_f((_f((_f((a0 * y)) + _f((a1 * xh2)))) - _f((_f((_f(p.c1) * _f(p.mu2))) * z2)))) - _f((_f(p.c2) * z2)))) - _f((_f(p.k1) * s)))) - _f((_f(p.k2) * _tanhf(_f(_div(s, _f(p.k0)))))))) + xd_ddot)) - xh3)))))  # PTSMC control law, eq. (26), before command limits
+            u_raw = _f((inv_b0 * (_f((_f((_f((_f((_f((_f((_f((_f((a0 * y)) + _f((a1 * xh2)))) - _f((_f((_f(p.c1) * _f(p.mu2))) * z2)))) - _f((_f(p.c2) * z2)))) - _f((_f(p.k1) * s)))) - _f((_f(p.k2) * ptc_tanhf(_f(_div(s, _f(p.k0)))))))) + xd_ddot)) - xh3)))))  # PTSMC control law, eq. (26), before command limits
         u = (((_f(p.u_max)) if ((_f(p.u_max) < u_raw)) else ((((_f(p.u_min)) if ((_f(p.u_min) > u_raw)) else (u_raw))))))  # command limits [u_min, u_max]
         xt1 = _f(((-xh1) + y))  # innovation y - xh1
         xh1_next = _f((_f((_f((_f((_f((Bd_1 * u)) + _f((L1 * xt1)))) + _f((Phi_11 * xh1)))) + _f((Phi_12 * xh2)))) + _f((Phi_13 * xh3))))  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
