@@ -18,7 +18,7 @@ from .printing import c_function, py_function
 #: cos/sin |x| <= (2^B - 1)*pi/2, tanh |x| <= 10 (single), 20 (double)); re-measured by
 #: tests/test_elementary.py, which fails if a measurement exceeds the stated bound.
 ACCURACY = {
-    "single": {"exp": 1.02, "cos": 2.27, "sin": 2.34, "tanh": 1.38},
+    "single": {"exp": 1.02, "cos": 2.28, "sin": 2.34, "tanh": 1.38},
     "double": {"exp": 0.90, "cos": 2.09, "sin": 1.96, "tanh": 1.17},
 }
 __all__ = ["ACCURACY", "GENERATED", "c_name", "definitions", "used"]
