@@ -231,7 +231,7 @@ def ptc_expf(x):
 
 
 def ptc_cosf(x):
-    """cos(x) in float32 from + - * / and comparisons only (pt_codegen.elementary): at most 2.27 ulp from the exact value; the same bits on every IEEE machine without FP contraction"""
+    """cos(x) in float32 from + - * / and comparisons only (pt_codegen.elementary): at most 2.28 ulp from the exact value; the same bits on every IEEE machine without FP contraction"""
     e0 = _f(x * 0.6366197466850281)  # x*2/pi
     e1 = _f(e0 + 12582912.0)
     e2 = _f(e1 - 12582912.0)  # n = round(x*2/pi)

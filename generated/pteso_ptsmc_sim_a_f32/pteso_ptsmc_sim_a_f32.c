@@ -118,7 +118,7 @@ static float ptc_expf(const float x)
     return e77;
 }
 
-/* cos(x) in float32 from + - * / and comparisons only (pt_codegen.elementary): at most 2.27 ulp from the exact value; the same bits on every IEEE machine without FP contraction */
+/* cos(x) in float32 from + - * / and comparisons only (pt_codegen.elementary): at most 2.28 ulp from the exact value; the same bits on every IEEE machine without FP contraction */
 static float ptc_cosf(const float x)
 {
     const float e0 = x * 0.63661975f; /* x*2/pi */
