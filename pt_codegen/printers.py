@@ -169,8 +169,8 @@ class CPrinter(_SharedRules, C99CodePrinter):
 
     def _print_Function(self, expr):  # noqa: N802
         name = type(expr).__name__
-        if self.single and name in GENERATED:  # no libm: the generated function (pt_codegen.elementary)
-            return f"{c_name(name, True)}({', '.join(self._print(a) for a in expr.args)})"
+        if name in GENERATED:  # no libm: the generated function (pt_codegen.elementary)
+            return f"{c_name(name, self.single)}({', '.join(self._print(a) for a in expr.args)})"
         if name in _C_MATH:
             return f"{self._fn(name)}({', '.join(self._print(a) for a in expr.args)})"
         raise ValueError(f"no C translation of the function {name!r} in {expr}")

@@ -35,6 +35,7 @@ _CAST_TYPES = ("float", "double")
 _FUNCS_DOUBLE = {
     "tanh": "math.tanh", "exp": "_exp", "cos": "_cos", "sin": "_sin", "log": "_log", "sqrt": "_sqrt",
     "atan": "math.atan", "fabs": "math.fabs", "pow": "_pow", "fmin": "_fmin", "fmax": "_fmax", "isfinite": "math.isfinite",
+    "ptc_exp": "ptc_exp", "ptc_cos": "ptc_cos", "ptc_sin": "ptc_sin", "ptc_tanh": "ptc_tanh",
 }
 _FUNCS_SINGLE = {
     "tanhf": "_tanhf", "expf": "_expf", "cosf": "_cosf", "sinf": "_sinf", "logf": "_logf",

@@ -41,8 +41,15 @@ def run(args: argparse.Namespace) -> int:
         write_json(r, Path(args.json))
     if r.first is not None:
         f = r.first
-        print(f"pil: FAIL: first mismatch at sample {f.sample}, field {f.field}: target {f.target}, reference {f.reference}"
+        print(f"pil: first mismatch at sample {f.sample}, field {f.field}: target {f.target}, reference {f.reference}"
               f" ({', '.join(f'{k} {v}' for k, v in sorted(r.fields_mismatched.items()))} samples)")
+    if not r.bit_exact_required:
+        from ..pil.check import LIBM_TOL
+        worst = max(r.max_rel_diff, key=r.max_rel_diff.get)
+        print(f"  the step calls the C library's {', '.join(r.libm)}: not bit-exact across C libraries; largest "
+              f"difference {r.max_rel_diff[worst]:.3g} of the range ({worst}), tolerance {LIBM_TOL:g}")
+    if not r.ok:
+        print("pil: FAIL")
         return 1
-    print("pil: PASS (bit for bit)")
+    print("pil: PASS (bit for bit)" if r.mismatched_samples == 0 else "pil: PASS (within the tolerance)")
     return 0

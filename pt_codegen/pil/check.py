@@ -2,6 +2,9 @@
 from __future__ import annotations
 
 import json
+import math
+import re
+import struct
 import statistics
 import tempfile
 from dataclasses import asdict, dataclass, field
@@ -21,6 +24,20 @@ class Mismatch:
     reference: str
 
 
+#: Functions whose results differ in the last bit between C libraries (sqrt, fabs, fmin, fmax
+#: are exact in IEEE arithmetic and are not listed).
+LIBM = ("pow", "exp", "cos", "sin", "tanh", "log", "atan")
+#: A step that still calls one of them (the double baselines' pow) cannot be bit-exact across C
+#: libraries: it passes when every field is within LIBM_TOL of its range over the trace.
+LIBM_TOL = 1e-9
+
+
+def libm_calls(c_text: str) -> list[str]:
+    """The C library functions (of :data:`LIBM`, float or double) the step's source calls."""
+    code = re.sub(r"/\*.*?\*/", "", c_text, flags=re.S)
+    return sorted({m for m in re.findall(r"\b([a-z]+)\s*\(", code) if m.rstrip("f") in LIBM or m in LIBM})
+
+
 @dataclass
 class PilResult:
     design: str
@@ -33,10 +50,18 @@ class PilResult:
     instructions: dict[str, dict[str, float]]  # phase -> min/median/max
     stack_max: int
     calibration: dict[str, float] = field(default_factory=dict)
+    libm: list[str] = field(default_factory=list)
+    max_rel_diff: dict[str, float] = field(default_factory=dict)  # |target - ref| / range, per field
+
+    @property
+    def bit_exact_required(self) -> bool:
+        return not self.libm
 
     @property
     def ok(self) -> bool:
-        return self.mismatched_samples == 0
+        if self.bit_exact_required:
+            return self.mismatched_samples == 0
+        return all(v <= LIBM_TOL for v in self.max_rel_diff.values())
 
 
 def check_design_dir(gen_dir: Path) -> dict:
@@ -96,6 +121,7 @@ def run_pil(gen_dir: Path, cpu: str = "cortex-m4f", steps: int = 2000, timeout: 
                 per_field[w[0]] = per_field.get(w[0], 0) + 1
             if first is None:
                 first = Mismatch(k, *wrong[0])
+    rel = _relative_differences(trace.records, run.values, types)
     per_insn = run.calibration["ticks_per_instruction"]
     empty = run.calibration["empty_ticks"]
     insns: dict[str, dict[str, float]] = {}
@@ -103,8 +129,34 @@ def run_pil(gen_dir: Path, cpu: str = "cortex-m4f", steps: int = 2000, timeout: 
         xs = [(t - empty) / per_insn for k, t in enumerate(run.ticks) if phase_of(k, trace.bounds) == ph]
         if xs:
             insns[ph] = {"samples": len(xs), "min": min(xs), "median": statistics.median(xs), "max": max(xs)}
+    libm = libm_calls((Path(gen_dir) / m["files"]["source"]).read_text(encoding="utf-8"))
     return PilResult(m["name"], cpu, m["precision"], len(trace.rows), bad, first, per_field, insns, max(run.stack),
-                     run.calibration)
+                     run.calibration, libm, rel)
+
+
+def _value(b: int, ctype: str) -> float:
+    if ctype == "float":
+        return struct.unpack("<f", b.to_bytes(4, "little"))[0]
+    if ctype == "double":
+        return struct.unpack("<d", b.to_bytes(8, "little"))[0]
+    return float(b)
+
+
+def _relative_differences(refs: list[dict], got: list[dict], types: dict[str, str]) -> dict[str, float]:
+    """max |target - reference| over the trace / the reference's range, per field (inf when one
+    side is NaN and the other is not)."""
+    out = {}
+    for name, ctype in types.items():
+        r = [v if ctype in ("float", "double") else float(v) for v in (rec[name] for rec in refs)]
+        t = [_value(g[name], ctype) for g in got]
+        finite = [v for v in r if math.isfinite(v)]
+        span = (max(finite) - min(finite)) if finite else 0.0
+        worst = 0.0
+        for a, b in zip(t, r):
+            if a != b and not (math.isnan(a) and math.isnan(b)):
+                worst = max(worst, abs(a - b) if math.isfinite(a - b) else math.inf)
+        out[name] = worst / span if span > 0 else (0.0 if worst == 0 else math.inf)
+    return out
 
 
 def write_json(result: PilResult, path: Path) -> None:
