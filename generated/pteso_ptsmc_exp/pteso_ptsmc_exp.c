@@ -36,6 +36,339 @@ static const double a0 = 3206600.0; /* plant (2), folded at generation time */
 static const double a1 = 2372.0; /* plant (2), folded at generation time */
 static const double inv_b0 = 1.9029495718363465e-08; /* 1/b0, folded at generation time */
 
+/* exp(x) in float64 from + - * / and comparisons only (pt_codegen.elementary): at most 0.9 ulp from the exact value; the same bits on every IEEE machine without FP contraction */
+static double ptc_exp(const double x)
+{
+    const double e0 = x * 1.4426950408889634; /* x/ln2 */
+    const double e1 = e0 + 6755399441055744.0; /* round to an integer: add 1.5*2^(p-1) */
+    const double e2 = e1 - 6755399441055744.0; /* k = round(x/ln2) */
+    const double e3 = e2 * 0.6931471805598903;
+    const double e4 = x - e3; /* exact (Cody-Waite) */
+    const double e5 = e2 * 5.497923018708371e-14;
+    const double e6 = e4 - e5; /* r = x - k*ln2, |r| <= ln2/2 */
+    const double e7 = 2.0915442297780116e-09 * e6;
+    const double e8 = e7 + 2.5106274733573296e-08; /* exp kernel g(r) */
+    const double e9 = e8 * e6;
+    const double e10 = e9 + 2.75572718102198e-07; /* exp kernel g(r) */
+    const double e11 = e10 * e6;
+    const double e12 = e11 + 2.755725283351691e-06; /* exp kernel g(r) */
+    const double e13 = e12 * e6;
+    const double e14 = e13 + 2.4801587327007187e-05; /* exp kernel g(r) */
+    const double e15 = e14 * e6;
+    const double e16 = e15 + 0.00019841269876864356; /* exp kernel g(r) */
+    const double e17 = e16 * e6;
+    const double e18 = e17 + 0.0013888888888883327; /* exp kernel g(r) */
+    const double e19 = e18 * e6;
+    const double e20 = e19 + 0.008333333333325544; /* exp kernel g(r) */
+    const double e21 = e20 * e6;
+    const double e22 = e21 + 0.04166666666666667; /* exp kernel g(r) */
+    const double e23 = e22 * e6;
+    const double e24 = e23 + 0.1666666666666667; /* exp kernel g(r) */
+    const double e25 = e24 * e6;
+    const double e26 = e25 + 0.5; /* exp kernel g(r) */
+    const double e27 = e6 * e6;
+    const double e28 = e27 * e26;
+    const double e29 = e6 + e28;
+    const double e30 = 1.0 + e29; /* exp(r) = 1 + (r + r^2*g(r)) */
+    const int e31 = e2 > 1023.0;
+    const int e32 = e2 < -512.0;
+    const double e33 = e32 ? 7.458340731200207e-155 : 1.0;
+    const double e34 = e31 ? 2.0 : e33; /* s_a */
+    const double e35 = e2 - 1.0;
+    const double e36 = e2 + 512.0;
+    const double e37 = e32 ? e36 : e2;
+    const double e38 = e31 ? e35 : e37; /* k' = k - log2(s_a) */
+    const int e39 = e38 < 0.0; /* k' < 0 */
+    const double e40 = -e38;
+    const double e41 = e39 ? e40 : e38; /* |k'| */
+    const int e42 = e41 >= 512.0; /* binary digit 512 of |k'| */
+    const double e43 = e39 ? 7.458340731200207e-155 : 1.3407807929942597e+154;
+    const double e44 = 1.0 * e43;
+    const double e45 = e42 ? e44 : 1.0; /* exact power of two */
+    const double e46 = e41 - 512.0;
+    const double e47 = e42 ? e46 : e41;
+    const int e48 = e47 >= 256.0; /* binary digit 256 of |k'| */
+    const double e49 = e39 ? 8.636168555094445e-78 : 1.157920892373162e+77;
+    const double e50 = e45 * e49;
+    const double e51 = e48 ? e50 : e45; /* exact power of two */
+    const double e52 = e47 - 256.0;
+    const double e53 = e48 ? e52 : e47;
+    const int e54 = e53 >= 128.0; /* binary digit 128 of |k'| */
+    const double e55 = e39 ? 2.938735877055719e-39 : 3.402823669209385e+38;
+    const double e56 = e51 * e55;
+    const double e57 = e54 ? e56 : e51; /* exact power of two */
+    const double e58 = e53 - 128.0;
+    const double e59 = e54 ? e58 : e53;
+    const int e60 = e59 >= 64.0; /* binary digit 64 of |k'| */
+    const double e61 = e39 ? 5.421010862427522e-20 : 1.8446744073709552e+19;
+    const double e62 = e57 * e61;
+    const double e63 = e60 ? e62 : e57; /* exact power of two */
+    const double e64 = e59 - 64.0;
+    const double e65 = e60 ? e64 : e59;
+    const int e66 = e65 >= 32.0; /* binary digit 32 of |k'| */
+    const double e67 = e39 ? 2.3283064365386963e-10 : 4294967296.0;
+    const double e68 = e63 * e67;
+    const double e69 = e66 ? e68 : e63; /* exact power of two */
+    const double e70 = e65 - 32.0;
+    const double e71 = e66 ? e70 : e65;
+    const int e72 = e71 >= 16.0; /* binary digit 16 of |k'| */
+    const double e73 = e39 ? 1.52587890625e-05 : 65536.0;
+    const double e74 = e69 * e73;
+    const double e75 = e72 ? e74 : e69; /* exact power of two */
+    const double e76 = e71 - 16.0;
+    const double e77 = e72 ? e76 : e71;
+    const int e78 = e77 >= 8.0; /* binary digit 8 of |k'| */
+    const double e79 = e39 ? 0.00390625 : 256.0;
+    const double e80 = e75 * e79;
+    const double e81 = e78 ? e80 : e75; /* exact power of two */
+    const double e82 = e77 - 8.0;
+    const double e83 = e78 ? e82 : e77;
+    const int e84 = e83 >= 4.0; /* binary digit 4 of |k'| */
+    const double e85 = e39 ? 0.0625 : 16.0;
+    const double e86 = e81 * e85;
+    const double e87 = e84 ? e86 : e81; /* exact power of two */
+    const double e88 = e83 - 4.0;
+    const double e89 = e84 ? e88 : e83;
+    const int e90 = e89 >= 2.0; /* binary digit 2 of |k'| */
+    const double e91 = e39 ? 0.25 : 4.0;
+    const double e92 = e87 * e91;
+    const double e93 = e90 ? e92 : e87; /* exact power of two */
+    const double e94 = e89 - 2.0;
+    const double e95 = e90 ? e94 : e89;
+    const int e96 = e95 >= 1.0; /* binary digit 1 of |k'| */
+    const double e97 = e39 ? 0.5 : 2.0;
+    const double e98 = e93 * e97;
+    const double e99 = e96 ? e98 : e93; /* exact power of two */
+    const double e102 = e30 * e34;
+    const double e103 = e102 * e99; /* exp(r)*2^k: only this product rounds */
+    const int e104 = x < -745.1332191019412;
+    const double e105 = e104 ? 0.0 : e103; /* underflow to +0 */
+    const int e106 = x > 709.782712893384;
+    const double e107 = e106 ? HUGE_VAL : e105; /* overflow to +inf */
+    return e107;
+}
+
+/* cos(x) in float64 from + - * / and comparisons only (pt_codegen.elementary): at most 2.09 ulp from the exact value; the same bits on every IEEE machine without FP contraction */
+static double ptc_cos(const double x)
+{
+    const double e0 = x * 0.6366197723675814; /* x*2/pi */
+    const double e1 = e0 + 6755399441055744.0;
+    const double e2 = e1 - 6755399441055744.0; /* n = round(x*2/pi) */
+    const double e3 = e2 * 1.5707963267341256;
+    const double e4 = x - e3; /* r = x - n*pi/2, piece 1 of pi/2 */
+    const double e5 = e2 * 6.077100506303966e-11;
+    const double e6 = e4 - e5; /* r = x - n*pi/2, piece 2 of pi/2 */
+    const double e7 = e2 * 2.0222662487111665e-21;
+    const double e8 = e6 - e7; /* r = x - n*pi/2, piece 3 of pi/2 */
+    const double e9 = e2 * 8.4784276603689e-32;
+    const double e10 = e8 - e9; /* r = x - n*pi/2, piece 4 of pi/2 */
+    const double e11 = e2 * 0.25;
+    const double e12 = e11 + 6755399441055744.0;
+    const double e13 = e12 - 6755399441055744.0;
+    const int e14 = e13 > e11;
+    const double e15 = e13 - 1.0;
+    const double e16 = e14 ? e15 : e13; /* floor(n/4) */
+    const double e17 = e16 * 4.0;
+    const double e18 = e2 - e17; /* n mod 4 */
+    const double e19 = e10 * e10;
+    const double e20 = e19 * 0.5;
+    const double e21 = 1.0 - e20;
+    const double e22 = e19 * e19;
+    const double e23 = -1.1379086634729478e-11 * e19;
+    const double e24 = e23 + 2.0876096058995368e-09; /* cos kernel */
+    const double e25 = e24 * e19;
+    const double e26 = e25 + -2.755731702592346e-07; /* cos kernel */
+    const double e27 = e26 * e19;
+    const double e28 = e27 + 2.4801587298282115e-05; /* cos kernel */
+    const double e29 = e28 * e19;
+    const double e30 = e29 + -0.001388888888888707; /* cos kernel */
+    const double e31 = e30 * e19;
+    const double e32 = e31 + 0.041666666666666664; /* cos kernel */
+    const double e33 = e22 * e32;
+    const double e34 = e21 + e33; /* cos(r) */
+    const double e35 = -7.584263996034166e-13 * e19;
+    const double e36 = e35 + 1.605848950955874e-10; /* sin kernel */
+    const double e37 = e36 * e19;
+    const double e38 = e37 + -2.5052105961377e-08; /* sin kernel */
+    const double e39 = e38 * e19;
+    const double e40 = e39 + 2.7557319218542833e-06; /* sin kernel */
+    const double e41 = e40 * e19;
+    const double e42 = e41 + -0.0001984126984126402; /* sin kernel */
+    const double e43 = e42 * e19;
+    const double e44 = e43 + 0.008333333333333331; /* sin kernel */
+    const double e45 = e44 * e19;
+    const double e46 = e45 + -0.16666666666666666; /* sin kernel */
+    const double e47 = e19 * e46;
+    const double e48 = e10 * e47;
+    const double e49 = e10 + e48; /* sin(r) */
+    const double e50 = -e34;
+    const double e51 = -e49;
+    const int e52 = e18 < 2.5;
+    const int e53 = e18 < 1.5;
+    const int e54 = e18 < 0.5;
+    const double e55 = e54 ? e34 : e51;
+    const double e56 = e53 ? e55 : e50;
+    const double e57 = e52 ? e56 : e49;
+    const int e58 = x < 0.0;
+    const double e59 = -x;
+    const double e60 = e58 ? e59 : x; /* |x| */
+    const int e61 = e60 <= 1647097.7568349794;
+    const double e62 = e61 ? e57 : (double)NAN; /* cos(x); NaN beyond the reduction's domain */
+    return e62;
+}
+
+/* tanh(x) in float64 from + - * / and comparisons only (pt_codegen.elementary): at most 1.17 ulp from the exact value; the same bits on every IEEE machine without FP contraction */
+static double ptc_tanh(const double x)
+{
+    const int e0 = x < 0.0;
+    const double e1 = -x;
+    const double e2 = e0 ? e1 : x; /* |x| */
+    const double e3 = x * x;
+    const double e4 = -1.9898241831251593e-05 * e3;
+    const double e5 = e4 + 8.40708242716277e-05; /* tanh kernel */
+    const double e6 = e5 * e3;
+    const double e7 = e6 + -0.00023398090241685368; /* tanh kernel */
+    const double e8 = e7 * e3;
+    const double e9 = e8 + 0.0005887095757993974; /* tanh kernel */
+    const double e10 = e9 * e3;
+    const double e11 = e10 + -0.0014556145654385027; /* tanh kernel */
+    const double e12 = e11 * e3;
+    const double e13 = e12 + 0.0035921042943834326; /* tanh kernel */
+    const double e14 = e13 * e3;
+    const double e15 = e14 + -0.008863233922841213; /* tanh kernel */
+    const double e16 = e15 * e3;
+    const double e17 = e16 + 0.0218694884724641; /* tanh kernel */
+    const double e18 = e17 * e3;
+    const double e19 = e18 + -0.05396825396695582; /* tanh kernel */
+    const double e20 = e19 * e3;
+    const double e21 = e20 + 0.13333333333332298; /* tanh kernel */
+    const double e22 = e21 * e3;
+    const double e23 = e22 + -0.3333333333333333; /* tanh kernel */
+    const double e24 = e3 * e23;
+    const double e25 = x * e24;
+    const double e26 = x + e25; /* tanh(x) = x + x*z*g(z) */
+    const double e27 = e2 * 2.0;
+    const double e28 = e27 * 1.4426950408889634; /* x/ln2 */
+    const double e29 = e28 + 6755399441055744.0; /* round to an integer: add 1.5*2^(p-1) */
+    const double e30 = e29 - 6755399441055744.0; /* k = round(x/ln2) */
+    const double e31 = e30 * 0.6931471805598903;
+    const double e32 = e27 - e31; /* exact (Cody-Waite) */
+    const double e33 = e30 * 5.497923018708371e-14;
+    const double e34 = e32 - e33; /* r = x - k*ln2, |r| <= ln2/2 */
+    const double e35 = 2.0915442297780116e-09 * e34;
+    const double e36 = e35 + 2.5106274733573296e-08; /* exp kernel g(r) */
+    const double e37 = e36 * e34;
+    const double e38 = e37 + 2.75572718102198e-07; /* exp kernel g(r) */
+    const double e39 = e38 * e34;
+    const double e40 = e39 + 2.755725283351691e-06; /* exp kernel g(r) */
+    const double e41 = e40 * e34;
+    const double e42 = e41 + 2.4801587327007187e-05; /* exp kernel g(r) */
+    const double e43 = e42 * e34;
+    const double e44 = e43 + 0.00019841269876864356; /* exp kernel g(r) */
+    const double e45 = e44 * e34;
+    const double e46 = e45 + 0.0013888888888883327; /* exp kernel g(r) */
+    const double e47 = e46 * e34;
+    const double e48 = e47 + 0.008333333333325544; /* exp kernel g(r) */
+    const double e49 = e48 * e34;
+    const double e50 = e49 + 0.04166666666666667; /* exp kernel g(r) */
+    const double e51 = e50 * e34;
+    const double e52 = e51 + 0.1666666666666667; /* exp kernel g(r) */
+    const double e53 = e52 * e34;
+    const double e54 = e53 + 0.5; /* exp kernel g(r) */
+    const double e55 = e34 * e34;
+    const double e56 = e55 * e54;
+    const double e57 = e34 + e56;
+    const double e58 = 1.0 + e57; /* exp(r) = 1 + (r + r^2*g(r)) */
+    const int e59 = e30 > 1023.0;
+    const int e60 = e30 < -512.0;
+    const double e61 = e60 ? 7.458340731200207e-155 : 1.0;
+    const double e62 = e59 ? 2.0 : e61; /* s_a */
+    const double e63 = e30 - 1.0;
+    const double e64 = e30 + 512.0;
+    const double e65 = e60 ? e64 : e30;
+    const double e66 = e59 ? e63 : e65; /* k' = k - log2(s_a) */
+    const int e67 = e66 < 0.0; /* k' < 0 */
+    const double e68 = -e66;
+    const double e69 = e67 ? e68 : e66; /* |k'| */
+    const int e70 = e69 >= 512.0; /* binary digit 512 of |k'| */
+    const double e71 = e67 ? 7.458340731200207e-155 : 1.3407807929942597e+154;
+    const double e72 = 1.0 * e71;
+    const double e73 = e70 ? e72 : 1.0; /* exact power of two */
+    const double e74 = e69 - 512.0;
+    const double e75 = e70 ? e74 : e69;
+    const int e76 = e75 >= 256.0; /* binary digit 256 of |k'| */
+    const double e77 = e67 ? 8.636168555094445e-78 : 1.157920892373162e+77;
+    const double e78 = e73 * e77;
+    const double e79 = e76 ? e78 : e73; /* exact power of two */
+    const double e80 = e75 - 256.0;
+    const double e81 = e76 ? e80 : e75;
+    const int e82 = e81 >= 128.0; /* binary digit 128 of |k'| */
+    const double e83 = e67 ? 2.938735877055719e-39 : 3.402823669209385e+38;
+    const double e84 = e79 * e83;
+    const double e85 = e82 ? e84 : e79; /* exact power of two */
+    const double e86 = e81 - 128.0;
+    const double e87 = e82 ? e86 : e81;
+    const int e88 = e87 >= 64.0; /* binary digit 64 of |k'| */
+    const double e89 = e67 ? 5.421010862427522e-20 : 1.8446744073709552e+19;
+    const double e90 = e85 * e89;
+    const double e91 = e88 ? e90 : e85; /* exact power of two */
+    const double e92 = e87 - 64.0;
+    const double e93 = e88 ? e92 : e87;
+    const int e94 = e93 >= 32.0; /* binary digit 32 of |k'| */
+    const double e95 = e67 ? 2.3283064365386963e-10 : 4294967296.0;
+    const double e96 = e91 * e95;
+    const double e97 = e94 ? e96 : e91; /* exact power of two */
+    const double e98 = e93 - 32.0;
+    const double e99 = e94 ? e98 : e93;
+    const int e100 = e99 >= 16.0; /* binary digit 16 of |k'| */
+    const double e101 = e67 ? 1.52587890625e-05 : 65536.0;
+    const double e102 = e97 * e101;
+    const double e103 = e100 ? e102 : e97; /* exact power of two */
+    const double e104 = e99 - 16.0;
+    const double e105 = e100 ? e104 : e99;
+    const int e106 = e105 >= 8.0; /* binary digit 8 of |k'| */
+    const double e107 = e67 ? 0.00390625 : 256.0;
+    const double e108 = e103 * e107;
+    const double e109 = e106 ? e108 : e103; /* exact power of two */
+    const double e110 = e105 - 8.0;
+    const double e111 = e106 ? e110 : e105;
+    const int e112 = e111 >= 4.0; /* binary digit 4 of |k'| */
+    const double e113 = e67 ? 0.0625 : 16.0;
+    const double e114 = e109 * e113;
+    const double e115 = e112 ? e114 : e109; /* exact power of two */
+    const double e116 = e111 - 4.0;
+    const double e117 = e112 ? e116 : e111;
+    const int e118 = e117 >= 2.0; /* binary digit 2 of |k'| */
+    const double e119 = e67 ? 0.25 : 4.0;
+    const double e120 = e115 * e119;
+    const double e121 = e118 ? e120 : e115; /* exact power of two */
+    const double e122 = e117 - 2.0;
+    const double e123 = e118 ? e122 : e117;
+    const int e124 = e123 >= 1.0; /* binary digit 1 of |k'| */
+    const double e125 = e67 ? 0.5 : 2.0;
+    const double e126 = e121 * e125;
+    const double e127 = e124 ? e126 : e121; /* exact power of two */
+    const double e130 = e58 * e62;
+    const double e131 = e130 * e127; /* exp(r)*2^k: only this product rounds */
+    const int e132 = e27 < -745.1332191019412;
+    const double e133 = e132 ? 0.0 : e131; /* underflow to +0 */
+    const int e134 = e27 > 709.782712893384;
+    const double e135 = e134 ? HUGE_VAL : e133; /* overflow to +inf */
+    const double e136 = e135 + 1.0;
+    const double e137 = 2.0 / e136;
+    const double e138 = 1.0 - e137; /* tanh(|x|) = 1 - 2/(exp(2|x|) + 1) */
+    const double e139 = -e138;
+    const double e140 = e0 ? e139 : e138;
+    const double e141 = e0 ? -1.0 : 1.0;
+    const int e142 = e2 > 19.408121055678468;
+    const double e143 = e142 ? e141 : e2; /* +-1 where tanh rounds to it; NaN stays NaN */
+    const int e144 = e2 < 0.5625;
+    const int e145 = e2 <= 19.408121055678468;
+    const double e146 = e145 ? e140 : e143;
+    const double e147 = e144 ? e26 : e146; /* tanh(x) */
+    return e147;
+}
+
 const pteso_ptsmc_exp_params pteso_ptsmc_exp_default_params = {
     .rho0 = 20.0,
     .mu1 = 0.02,
@@ -108,9 +441,9 @@ int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
             L2 = st->gain_L2; /* the last sample's gain: rho is unchanged */
             L3 = st->gain_L3; /* the last sample's gain: rho is unchanged */
         } else {
-            const double zr1 = exp(rho*root_r1); /* real pole exp(r_i*Ts*rho) of the desired error map */
-            const double zm1 = exp(rho*root_a1); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
-            const double tmp0 = 2.0*zm1*cos(rho*root_b1); /* common subexpression */
+            const double zr1 = ptc_exp(rho*root_r1); /* real pole exp(r_i*Ts*rho) of the desired error map */
+            const double zm1 = ptc_exp(rho*root_a1); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
+            const double tmp0 = 2.0*zm1*ptc_cos(rho*root_b1); /* common subexpression */
             const double cpoly1 = -tmp0 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
             const double tmp1 = (zm1*zm1); /* common subexpression */
             const double cpoly2 = tmp0*zr1 + tmp1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
@@ -132,13 +465,13 @@ int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
             const double z2 = tmp3 + tmp4; /* z2 = z1', differentiated symbolically */
             const double tmp5 = Gamma2*p->c2*z1; /* common subexpression */
             s = p->c1*z1 + tmp5 + z2; /* prescribed-time sliding surface, eq. (25) */
-            u_raw = inv_b0*(a0*y + a1*xh2 - p->c1*tmp2*z2 - p->c2*z2 - p->k1*s - p->k2*tanh(s/p->k0) - 2.0*tmp3 - 2.0*tmp4 - tmp5 + xd_ddot - xh3); /* PTSMC control law, eq. (26), before command limits */
+            u_raw = inv_b0*(a0*y + a1*xh2 - p->c1*tmp2*z2 - p->c2*z2 - p->k1*s - p->k2*ptc_tanh(s/p->k0) - 2.0*tmp3 - 2.0*tmp4 - tmp5 + xd_ddot - xh3); /* PTSMC control law, eq. (26), before command limits */
         } else {
             const double Gamma2 = 1.0/p->mu2; /* Gamma_2(t) for t >= T2 (constant: Gamma_2' = Gamma_2'' = 0), Definition 2, eq. (4) with T2, mu2 */
             const double z1 = Gamma2*e1; /* z1 = Gamma_2*e1 (sec. 3.2) */
             const double z2 = Gamma2*e2; /* z2 = z1', differentiated symbolically */
             s = Gamma2*p->c2*z1 + p->c1*z1 + z2; /* prescribed-time sliding surface, eq. (25) */
-            u_raw = inv_b0*(a0*y + a1*xh2 - p->c1*p->mu2*z2 - p->c2*z2 - p->k1*s - p->k2*tanh(s/p->k0) + xd_ddot - xh3); /* PTSMC control law, eq. (26), before command limits */
+            u_raw = inv_b0*(a0*y + a1*xh2 - p->c1*p->mu2*z2 - p->c2*z2 - p->k1*s - p->k2*ptc_tanh(s/p->k0) + xd_ddot - xh3); /* PTSMC control law, eq. (26), before command limits */
         }
         const double u = ((p->u_max < u_raw) ? (p->u_max) : (((p->u_min > u_raw) ? (p->u_min) : (u_raw)))); /* command limits [u_min, u_max] */
         const double xt1 = -xh1 + y; /* innovation y - xh1 */

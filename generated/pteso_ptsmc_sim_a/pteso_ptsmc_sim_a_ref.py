@@ -89,6 +89,336 @@ def _pow(a, b):
         return math.copysign(math.inf, a) if float(b).is_integer() and int(b) % 2 else math.inf
 
 
+def ptc_exp(x):
+    """exp(x) in float64 from + - * / and comparisons only (pt_codegen.elementary): at most 0.9 ulp from the exact value; the same bits on every IEEE machine without FP contraction"""
+    e0 = x * 1.4426950408889634  # x/ln2
+    e1 = e0 + 6755399441055744.0  # round to an integer: add 1.5*2^(p-1)
+    e2 = e1 - 6755399441055744.0  # k = round(x/ln2)
+    e3 = e2 * 0.6931471805598903
+    e4 = x - e3  # exact (Cody-Waite)
+    e5 = e2 * 5.497923018708371e-14
+    e6 = e4 - e5  # r = x - k*ln2, |r| <= ln2/2
+    e7 = 2.0915442297780116e-09 * e6
+    e8 = e7 + 2.5106274733573296e-08  # exp kernel g(r)
+    e9 = e8 * e6
+    e10 = e9 + 2.75572718102198e-07  # exp kernel g(r)
+    e11 = e10 * e6
+    e12 = e11 + 2.755725283351691e-06  # exp kernel g(r)
+    e13 = e12 * e6
+    e14 = e13 + 2.4801587327007187e-05  # exp kernel g(r)
+    e15 = e14 * e6
+    e16 = e15 + 0.00019841269876864356  # exp kernel g(r)
+    e17 = e16 * e6
+    e18 = e17 + 0.0013888888888883327  # exp kernel g(r)
+    e19 = e18 * e6
+    e20 = e19 + 0.008333333333325544  # exp kernel g(r)
+    e21 = e20 * e6
+    e22 = e21 + 0.04166666666666667  # exp kernel g(r)
+    e23 = e22 * e6
+    e24 = e23 + 0.1666666666666667  # exp kernel g(r)
+    e25 = e24 * e6
+    e26 = e25 + 0.5  # exp kernel g(r)
+    e27 = e6 * e6
+    e28 = e27 * e26
+    e29 = e6 + e28
+    e30 = 1.0 + e29  # exp(r) = 1 + (r + r^2*g(r))
+    e31 = e2 > 1023.0
+    e32 = e2 < -512.0
+    e33 = 7.458340731200207e-155 if e32 else 1.0
+    e34 = 2.0 if e31 else e33  # s_a
+    e35 = e2 - 1.0
+    e36 = e2 + 512.0
+    e37 = e36 if e32 else e2
+    e38 = e35 if e31 else e37  # k' = k - log2(s_a)
+    e39 = e38 < 0.0  # k' < 0
+    e40 = -e38
+    e41 = e40 if e39 else e38  # |k'|
+    e42 = e41 >= 512.0  # binary digit 512 of |k'|
+    e43 = 7.458340731200207e-155 if e39 else 1.3407807929942597e+154
+    e44 = 1.0 * e43
+    e45 = e44 if e42 else 1.0  # exact power of two
+    e46 = e41 - 512.0
+    e47 = e46 if e42 else e41
+    e48 = e47 >= 256.0  # binary digit 256 of |k'|
+    e49 = 8.636168555094445e-78 if e39 else 1.157920892373162e+77
+    e50 = e45 * e49
+    e51 = e50 if e48 else e45  # exact power of two
+    e52 = e47 - 256.0
+    e53 = e52 if e48 else e47
+    e54 = e53 >= 128.0  # binary digit 128 of |k'|
+    e55 = 2.938735877055719e-39 if e39 else 3.402823669209385e+38
+    e56 = e51 * e55
+    e57 = e56 if e54 else e51  # exact power of two
+    e58 = e53 - 128.0
+    e59 = e58 if e54 else e53
+    e60 = e59 >= 64.0  # binary digit 64 of |k'|
+    e61 = 5.421010862427522e-20 if e39 else 1.8446744073709552e+19
+    e62 = e57 * e61
+    e63 = e62 if e60 else e57  # exact power of two
+    e64 = e59 - 64.0
+    e65 = e64 if e60 else e59
+    e66 = e65 >= 32.0  # binary digit 32 of |k'|
+    e67 = 2.3283064365386963e-10 if e39 else 4294967296.0
+    e68 = e63 * e67
+    e69 = e68 if e66 else e63  # exact power of two
+    e70 = e65 - 32.0
+    e71 = e70 if e66 else e65
+    e72 = e71 >= 16.0  # binary digit 16 of |k'|
+    e73 = 1.52587890625e-05 if e39 else 65536.0
+    e74 = e69 * e73
+    e75 = e74 if e72 else e69  # exact power of two
+    e76 = e71 - 16.0
+    e77 = e76 if e72 else e71
+    e78 = e77 >= 8.0  # binary digit 8 of |k'|
+    e79 = 0.00390625 if e39 else 256.0
+    e80 = e75 * e79
+    e81 = e80 if e78 else e75  # exact power of two
+    e82 = e77 - 8.0
+    e83 = e82 if e78 else e77
+    e84 = e83 >= 4.0  # binary digit 4 of |k'|
+    e85 = 0.0625 if e39 else 16.0
+    e86 = e81 * e85
+    e87 = e86 if e84 else e81  # exact power of two
+    e88 = e83 - 4.0
+    e89 = e88 if e84 else e83
+    e90 = e89 >= 2.0  # binary digit 2 of |k'|
+    e91 = 0.25 if e39 else 4.0
+    e92 = e87 * e91
+    e93 = e92 if e90 else e87  # exact power of two
+    e94 = e89 - 2.0
+    e95 = e94 if e90 else e89
+    e96 = e95 >= 1.0  # binary digit 1 of |k'|
+    e97 = 0.5 if e39 else 2.0
+    e98 = e93 * e97
+    e99 = e98 if e96 else e93  # exact power of two
+    e102 = e30 * e34
+    e103 = e102 * e99  # exp(r)*2^k: only this product rounds
+    e104 = x < -745.1332191019412
+    e105 = 0.0 if e104 else e103  # underflow to +0
+    e106 = x > 709.782712893384
+    e107 = math.inf if e106 else e105  # overflow to +inf
+    return e107
+
+
+def ptc_cos(x):
+    """cos(x) in float64 from + - * / and comparisons only (pt_codegen.elementary): at most 2.09 ulp from the exact value; the same bits on every IEEE machine without FP contraction"""
+    e0 = x * 0.6366197723675814  # x*2/pi
+    e1 = e0 + 6755399441055744.0
+    e2 = e1 - 6755399441055744.0  # n = round(x*2/pi)
+    e3 = e2 * 1.5707963267341256
+    e4 = x - e3  # r = x - n*pi/2, piece 1 of pi/2
+    e5 = e2 * 6.077100506303966e-11
+    e6 = e4 - e5  # r = x - n*pi/2, piece 2 of pi/2
+    e7 = e2 * 2.0222662487111665e-21
+    e8 = e6 - e7  # r = x - n*pi/2, piece 3 of pi/2
+    e9 = e2 * 8.4784276603689e-32
+    e10 = e8 - e9  # r = x - n*pi/2, piece 4 of pi/2
+    e11 = e2 * 0.25
+    e12 = e11 + 6755399441055744.0
+    e13 = e12 - 6755399441055744.0
+    e14 = e13 > e11
+    e15 = e13 - 1.0
+    e16 = e15 if e14 else e13  # floor(n/4)
+    e17 = e16 * 4.0
+    e18 = e2 - e17  # n mod 4
+    e19 = e10 * e10
+    e20 = e19 * 0.5
+    e21 = 1.0 - e20
+    e22 = e19 * e19
+    e23 = -1.1379086634729478e-11 * e19
+    e24 = e23 + 2.0876096058995368e-09  # cos kernel
+    e25 = e24 * e19
+    e26 = e25 + -2.755731702592346e-07  # cos kernel
+    e27 = e26 * e19
+    e28 = e27 + 2.4801587298282115e-05  # cos kernel
+    e29 = e28 * e19
+    e30 = e29 + -0.001388888888888707  # cos kernel
+    e31 = e30 * e19
+    e32 = e31 + 0.041666666666666664  # cos kernel
+    e33 = e22 * e32
+    e34 = e21 + e33  # cos(r)
+    e35 = -7.584263996034166e-13 * e19
+    e36 = e35 + 1.605848950955874e-10  # sin kernel
+    e37 = e36 * e19
+    e38 = e37 + -2.5052105961377e-08  # sin kernel
+    e39 = e38 * e19
+    e40 = e39 + 2.7557319218542833e-06  # sin kernel
+    e41 = e40 * e19
+    e42 = e41 + -0.0001984126984126402  # sin kernel
+    e43 = e42 * e19
+    e44 = e43 + 0.008333333333333331  # sin kernel
+    e45 = e44 * e19
+    e46 = e45 + -0.16666666666666666  # sin kernel
+    e47 = e19 * e46
+    e48 = e10 * e47
+    e49 = e10 + e48  # sin(r)
+    e50 = -e34
+    e51 = -e49
+    e52 = e18 < 2.5
+    e53 = e18 < 1.5
+    e54 = e18 < 0.5
+    e55 = e34 if e54 else e51
+    e56 = e55 if e53 else e50
+    e57 = e56 if e52 else e49
+    e58 = x < 0.0
+    e59 = -x
+    e60 = e59 if e58 else x  # |x|
+    e61 = e60 <= 1647097.7568349794
+    e62 = e57 if e61 else math.nan  # cos(x); NaN beyond the reduction's domain
+    return e62
+
+
+def ptc_tanh(x):
+    """tanh(x) in float64 from + - * / and comparisons only (pt_codegen.elementary): at most 1.17 ulp from the exact value; the same bits on every IEEE machine without FP contraction"""
+    e0 = x < 0.0
+    e1 = -x
+    e2 = e1 if e0 else x  # |x|
+    e3 = x * x
+    e4 = -1.9898241831251593e-05 * e3
+    e5 = e4 + 8.40708242716277e-05  # tanh kernel
+    e6 = e5 * e3
+    e7 = e6 + -0.00023398090241685368  # tanh kernel
+    e8 = e7 * e3
+    e9 = e8 + 0.0005887095757993974  # tanh kernel
+    e10 = e9 * e3
+    e11 = e10 + -0.0014556145654385027  # tanh kernel
+    e12 = e11 * e3
+    e13 = e12 + 0.0035921042943834326  # tanh kernel
+    e14 = e13 * e3
+    e15 = e14 + -0.008863233922841213  # tanh kernel
+    e16 = e15 * e3
+    e17 = e16 + 0.0218694884724641  # tanh kernel
+    e18 = e17 * e3
+    e19 = e18 + -0.05396825396695582  # tanh kernel
+    e20 = e19 * e3
+    e21 = e20 + 0.13333333333332298  # tanh kernel
+    e22 = e21 * e3
+    e23 = e22 + -0.3333333333333333  # tanh kernel
+    e24 = e3 * e23
+    e25 = x * e24
+    e26 = x + e25  # tanh(x) = x + x*z*g(z)
+    e27 = e2 * 2.0
+    e28 = e27 * 1.4426950408889634  # x/ln2
+    e29 = e28 + 6755399441055744.0  # round to an integer: add 1.5*2^(p-1)
+    e30 = e29 - 6755399441055744.0  # k = round(x/ln2)
+    e31 = e30 * 0.6931471805598903
+    e32 = e27 - e31  # exact (Cody-Waite)
+    e33 = e30 * 5.497923018708371e-14
+    e34 = e32 - e33  # r = x - k*ln2, |r| <= ln2/2
+    e35 = 2.0915442297780116e-09 * e34
+    e36 = e35 + 2.5106274733573296e-08  # exp kernel g(r)
+    e37 = e36 * e34
+    e38 = e37 + 2.75572718102198e-07  # exp kernel g(r)
+    e39 = e38 * e34
+    e40 = e39 + 2.755725283351691e-06  # exp kernel g(r)
+    e41 = e40 * e34
+    e42 = e41 + 2.4801587327007187e-05  # exp kernel g(r)
+    e43 = e42 * e34
+    e44 = e43 + 0.00019841269876864356  # exp kernel g(r)
+    e45 = e44 * e34
+    e46 = e45 + 0.0013888888888883327  # exp kernel g(r)
+    e47 = e46 * e34
+    e48 = e47 + 0.008333333333325544  # exp kernel g(r)
+    e49 = e48 * e34
+    e50 = e49 + 0.04166666666666667  # exp kernel g(r)
+    e51 = e50 * e34
+    e52 = e51 + 0.1666666666666667  # exp kernel g(r)
+    e53 = e52 * e34
+    e54 = e53 + 0.5  # exp kernel g(r)
+    e55 = e34 * e34
+    e56 = e55 * e54
+    e57 = e34 + e56
+    e58 = 1.0 + e57  # exp(r) = 1 + (r + r^2*g(r))
+    e59 = e30 > 1023.0
+    e60 = e30 < -512.0
+    e61 = 7.458340731200207e-155 if e60 else 1.0
+    e62 = 2.0 if e59 else e61  # s_a
+    e63 = e30 - 1.0
+    e64 = e30 + 512.0
+    e65 = e64 if e60 else e30
+    e66 = e63 if e59 else e65  # k' = k - log2(s_a)
+    e67 = e66 < 0.0  # k' < 0
+    e68 = -e66
+    e69 = e68 if e67 else e66  # |k'|
+    e70 = e69 >= 512.0  # binary digit 512 of |k'|
+    e71 = 7.458340731200207e-155 if e67 else 1.3407807929942597e+154
+    e72 = 1.0 * e71
+    e73 = e72 if e70 else 1.0  # exact power of two
+    e74 = e69 - 512.0
+    e75 = e74 if e70 else e69
+    e76 = e75 >= 256.0  # binary digit 256 of |k'|
+    e77 = 8.636168555094445e-78 if e67 else 1.157920892373162e+77
+    e78 = e73 * e77
+    e79 = e78 if e76 else e73  # exact power of two
+    e80 = e75 - 256.0
+    e81 = e80 if e76 else e75
+    e82 = e81 >= 128.0  # binary digit 128 of |k'|
+    e83 = 2.938735877055719e-39 if e67 else 3.402823669209385e+38
+    e84 = e79 * e83
+    e85 = e84 if e82 else e79  # exact power of two
+    e86 = e81 - 128.0
+    e87 = e86 if e82 else e81
+    e88 = e87 >= 64.0  # binary digit 64 of |k'|
+    e89 = 5.421010862427522e-20 if e67 else 1.8446744073709552e+19
+    e90 = e85 * e89
+    e91 = e90 if e88 else e85  # exact power of two
+    e92 = e87 - 64.0
+    e93 = e92 if e88 else e87
+    e94 = e93 >= 32.0  # binary digit 32 of |k'|
+    e95 = 2.3283064365386963e-10 if e67 else 4294967296.0
+    e96 = e91 * e95
+    e97 = e96 if e94 else e91  # exact power of two
+    e98 = e93 - 32.0
+    e99 = e98 if e94 else e93
+    e100 = e99 >= 16.0  # binary digit 16 of |k'|
+    e101 = 1.52587890625e-05 if e67 else 65536.0
+    e102 = e97 * e101
+    e103 = e102 if e100 else e97  # exact power of two
+    e104 = e99 - 16.0
+    e105 = e104 if e100 else e99
+    e106 = e105 >= 8.0  # binary digit 8 of |k'|
+    e107 = 0.00390625 if e67 else 256.0
+    e108 = e103 * e107
+    e109 = e108 if e106 else e103  # exact power of two
+    e110 = e105 - 8.0
+    e111 = e110 if e106 else e105
+    e112 = e111 >= 4.0  # binary digit 4 of |k'|
+    e113 = 0.0625 if e67 else 16.0
+    e114 = e109 * e113
+    e115 = e114 if e112 else e109  # exact power of two
+    e116 = e111 - 4.0
+    e117 = e116 if e112 else e111
+    e118 = e117 >= 2.0  # binary digit 2 of |k'|
+    e119 = 0.25 if e67 else 4.0
+    e120 = e115 * e119
+    e121 = e120 if e118 else e115  # exact power of two
+    e122 = e117 - 2.0
+    e123 = e122 if e118 else e117
+    e124 = e123 >= 1.0  # binary digit 1 of |k'|
+    e125 = 0.5 if e67 else 2.0
+    e126 = e121 * e125
+    e127 = e126 if e124 else e121  # exact power of two
+    e130 = e58 * e62
+    e131 = e130 * e127  # exp(r)*2^k: only this product rounds
+    e132 = e27 < -745.1332191019412
+    e133 = 0.0 if e132 else e131  # underflow to +0
+    e134 = e27 > 709.782712893384
+    e135 = math.inf if e134 else e133  # overflow to +inf
+    e136 = e135 + 1.0
+    e137 = 2.0 / e136
+    e138 = 1.0 - e137  # tanh(|x|) = 1 - 2/(exp(2|x|) + 1)
+    e139 = -e138
+    e140 = e139 if e0 else e138
+    e141 = -1.0 if e0 else 1.0
+    e142 = e2 > 19.408121055678468
+    e143 = e141 if e142 else e2  # +-1 where tanh rounds to it; NaN stays NaN
+    e144 = e2 < 0.5625
+    e145 = e2 <= 19.408121055678468
+    e146 = e140 if e145 else e143
+    e147 = e26 if e144 else e146  # tanh(x)
+    return e147
+
+
 def _fmin(a, b):
     """C99 fmin: a NaN argument is ignored."""
     if a != a:
@@ -208,9 +538,9 @@ def step(st, p, inp, out):
             L2 = st.gain_L2  # the last sample's gain: rho is unchanged
             L3 = st.gain_L3  # the last sample's gain: rho is unchanged
         else:
-            zr1 = _exp((rho * root_r1))  # real pole exp(r_i*Ts*rho) of the desired error map
-            zm1 = _exp((rho * root_a1))  # modulus exp(alpha_i*Ts*rho) of a complex pole pair
-            tmp0 = ((2.0 * zm1) * _cos((rho * root_b1)))  # common subexpression
+            zr1 = ptc_exp((rho * root_r1))  # real pole exp(r_i*Ts*rho) of the desired error map
+            zm1 = ptc_exp((rho * root_a1))  # modulus exp(alpha_i*Ts*rho) of a complex pole pair
+            tmp0 = ((2.0 * zm1) * ptc_cos((rho * root_b1)))  # common subexpression
             cpoly1 = ((-tmp0) - zr1)  # desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient
             tmp1 = ((zm1 * zm1))  # common subexpression
             cpoly2 = ((tmp0 * zr1) + tmp1)  # desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient
@@ -229,13 +559,13 @@ def step(st, p, inp, out):
             z2 = (tmp3 + tmp4)  # z2 = z1', differentiated symbolically
             tmp5 = ((Gamma2 * p.c2) * z1)  # common subexpression
             s = (((p.c1 * z1) + tmp5) + z2)  # prescribed-time sliding surface, eq. (25)
-            u_raw = (inv_b0 * ((((((((((((a0 * y) + (a1 * v)) - ((p.c1 * tmp2) * z2)) - (p.c2 * z2)) - (p.k1 * s)) - (p.k2 * math.tanh(_div(s, p.k0)))) - (2.0 * tmp3)) - (2.0 * tmp4)) - tmp5) + xd_ddot) - xh3)))  # PTSMC control law, eq. (26), before command limits
+            u_raw = (inv_b0 * ((((((((((((a0 * y) + (a1 * v)) - ((p.c1 * tmp2) * z2)) - (p.c2 * z2)) - (p.k1 * s)) - (p.k2 * ptc_tanh(_div(s, p.k0)))) - (2.0 * tmp3)) - (2.0 * tmp4)) - tmp5) + xd_ddot) - xh3)))  # PTSMC control law, eq. (26), before command limits
         else:
             Gamma2 = _div(1.0, p.mu2)  # Gamma_2(t) for t >= T2 (constant: Gamma_2' = Gamma_2'' = 0), Definition 2, eq. (4) with T2, mu2
             z1 = (Gamma2 * e1)  # z1 = Gamma_2*e1 (sec. 3.2)
             z2 = (Gamma2 * e2)  # z2 = z1', differentiated symbolically
             s = ((((Gamma2 * p.c2) * z1) + (p.c1 * z1)) + z2)  # prescribed-time sliding surface, eq. (25)
-            u_raw = (inv_b0 * (((((((((a0 * y) + (a1 * v)) - ((p.c1 * p.mu2) * z2)) - (p.c2 * z2)) - (p.k1 * s)) - (p.k2 * math.tanh(_div(s, p.k0)))) + xd_ddot) - xh3)))  # PTSMC control law, eq. (26), before command limits
+            u_raw = (inv_b0 * (((((((((a0 * y) + (a1 * v)) - ((p.c1 * p.mu2) * z2)) - (p.c2 * z2)) - (p.k1 * s)) - (p.k2 * ptc_tanh(_div(s, p.k0)))) + xd_ddot) - xh3)))  # PTSMC control law, eq. (26), before command limits
         xt1 = ((-xh1) + y)  # innovation y - xh1
         xh1_next = (((((Bd_1 * u_raw) + (L1 * xt1)) + (Phi_11 * xh1)) + (Phi_12 * xh2)) + (Phi_13 * xh3))  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
         xh2_next = (((((Bd_2 * u_raw) + (L2 * xt1)) + (Phi_21 * xh1)) + (Phi_22 * xh2)) + (Phi_23 * xh3))  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
