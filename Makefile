@@ -12,7 +12,7 @@ GENERATED_DESIGNS := pteso_ptsmc:sim-a pteso_ptsmc:sim-b pteso_ptsmc:exp \
                      spteso_ptnsmc:sim-a spteso_ptnsmc:exp fteso_csmc:exp
 GENERATED_SINGLE  := pteso_ptsmc:sim-a pteso_ptsmc:exp
 
-.PHONY: setup demo test test-slow test-sanitize longrun float32-report generated results reproduce conditions cross bench clean help
+.PHONY: setup demo test test-slow test-sanitize longrun float32-report generated results reproduce conditions cross bench pil clean help
 
 help:
 	@echo "make demo       set up .venv, generate + verify + simulate pteso_ptsmc sim-a (results in $(DEMO)/)"
@@ -27,6 +27,7 @@ help:
 	@echo "make float32-report  rerun scripts/float32_report.py -> docs/float32.md"
 	@echo "make cross      build every generated design for a Cortex-M4F and the host; sizes and stack -> docs/embedded.md"
 	@echo "make bench      generated step vs CasADi's generated code (time, callgrind) -> docs/benchmark.md"
+	@echo "make pil        every committed design on an emulated Cortex-M4F and M7 (QEMU), bit for bit; cost -> docs/embedded.md"
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -91,6 +92,15 @@ BENCH_TOOLS := valgrind=valgrind gcc=gcc clang=clang
 cross: $(STAMP)
 	scripts/ensure_tools.sh $(CROSS_TOOLS)
 	$(PY) scripts/cross_report.py
+
+PIL_TOOLS := arm-none-eabi-gcc=gcc-arm-none-eabi /usr/lib/arm-none-eabi/include/math.h=libnewlib-arm-none-eabi \
+             qemu-system-arm=qemu-system-arm
+
+# Processor-in-the-loop: every committed design on both emulated CPUs (2000 closed-loop samples
+# each, compared bit for bit), then the cost table of docs/embedded.md (ours beside CasADi's code).
+pil: $(STAMP)
+	scripts/ensure_tools.sh $(PIL_TOOLS)
+	$(PY) scripts/pil_report.py
 
 bench: $(STAMP)
 	scripts/ensure_tools.sh $(BENCH_TOOLS)

@@ -91,7 +91,9 @@ def _show(b: int, ctype: str) -> str:
 
 
 def run_pil(gen_dir: Path, cpu: str = "cortex-m4f", steps: int = 2000, timeout: float = 300.0,
-            work: Path | None = None) -> PilResult:
+            work: Path | None = None, trace=None) -> PilResult:
+    """Record the trace (unless given), build, emulate, compare (see the module docstring);
+    ``work`` keeps the build (the image, the objects, the .su files)."""
     m = check_design_dir(gen_dir)
     if cpu not in BOARDS:
         raise PilError(f"--cpu {cpu!r}: one of {', '.join(BOARDS)}")
@@ -99,7 +101,7 @@ def run_pil(gen_dir: Path, cpu: str = "cortex-m4f", steps: int = 2000, timeout: 
         raise PilError(f"--steps {steps}: at least 1")
     board = BOARDS[cpu]
     cc = tools()["arm-none-eabi-gcc"]
-    trace = record(Path(gen_dir), steps)
+    trace = trace if trace is not None else record(Path(gen_dir), steps)
     types = {f"out.{f['name']}": f["type"] for f in m["structs"]["output"]["fields"]}
     types |= {f"st.{f['name']}": f["type"] for f in m["structs"]["state"]["fields"]}
     with tempfile.TemporaryDirectory(prefix="ptc-pil-") as tmp:

@@ -81,6 +81,11 @@ class TargetRun:
 
 def emulate(elf: Path, board: Board, work: Path, inputs: bytes, m: dict, timeout: float) -> TargetRun:
     """Run ``elf`` under QEMU on ``inputs``; raise :class:`PilError` on a timeout."""
+    return parse_output(emulate_raw(elf, board, work, inputs, timeout), m, board)
+
+
+def emulate_raw(elf: Path, board: Board, work: Path, inputs: bytes, timeout: float) -> bytes:
+    """``pil_out.bin`` of ``elf`` run under QEMU on ``inputs`` (``pil_in.bin``)."""
     (work / "pil_in.bin").write_bytes(inputs)
     out = work / "pil_out.bin"
     if out.exists():
@@ -94,7 +99,7 @@ def emulate(elf: Path, board: Board, work: Path, inputs: bytes, m: dict, timeout
         raise PilError(f"{' '.join(cmd[:3])}: the emulator did not finish within {timeout:g} s (timeout)") from None
     if res.returncode != 0 or not out.is_file():
         raise RuntimeError(f"the target exited with {res.returncode}: {res.stderr.strip()[:400]}")
-    return parse_output(out.read_bytes(), m, board)
+    return out.read_bytes()
 
 
 def parse_output(blob: bytes, m: dict, board: Board) -> TargetRun:
