@@ -90,7 +90,7 @@ def table(rows: list[dict], versions: list[str]) -> str:
            "| design | CPU | code | early | transient | steady | stack painted [B] | stack worst case [B] | .text [B] | .data+.bss [B] | check |",
            "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---|"]
     for r in rows:
-        i = r["insn"]
+        i = {ph: r["insn"].get(ph, math.nan) for ph in PHASES}
         fmt = lambda v: "-" if math.isnan(v) else f"{v:,.0f}"  # noqa: E731
         out.append(f"| {r['design']} | {r['cpu']} | {r['impl']} | {fmt(i['early'])} | {fmt(i['transient'])} | {fmt(i['steady'])} | "
                    f"{r['paint']} | {r['static']} | {r['size'][0]} | {r['size'][1] + r['size'][2]} | {r['check']} |")
@@ -118,8 +118,8 @@ def main(argv: list[str] | None = None) -> int:
             for cpu in BOARDS:
                 new = one(d, cpu, trace, Path(tmp) / d.name / cpu, cc)
                 rows += new
-                print(f"  {d.name} {cpu}: {new[0]['check']}; steady {new[0]['insn']['steady']:.0f} instructions "
-                      f"(CasADi {new[1]['insn']['steady']:.0f})", flush=True)
+                print(f"  {d.name} {cpu}: {new[0]['check']}; steady {new[0]['insn'].get('steady', math.nan):.0f} instructions "
+                      f"(CasADi {new[1]['insn'].get('steady', math.nan):.0f})", flush=True)
     section = table(rows, versions)
     print()
     print(section)
