@@ -19,6 +19,7 @@ COMMANDS = [
     "pt_codegen.commands.reproduce",
     "pt_codegen.commands.conditions",
     "pt_codegen.commands.pil",
+    "pt_codegen.commands.fmu",
 ]
 
 

@@ -1,0 +1,50 @@
+"""``pt-codegen fmu DIR``: the step as an FMI 2.0 co-simulation FMU (sources + host binary)."""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("fmu", help="wrap a generated design as an FMI 2.0 co-simulation FMU",
+                       description="Write DIR's step as an FMI 2.0 co-simulation FMU: modelDescription.xml, the C sources "
+                                   "(the generated step and an FMI wrapper) and a binary for this host (gcc). Inputs, "
+                                   "outputs and run-time parameters become FMU variables; the communication step must be "
+                                   "a whole number of samples.")
+    p.add_argument("dir", metavar="DIR", help="a generated design folder (with manifest.json)")
+    p.add_argument("--out", metavar="F", help="the .fmu to write (default: <name>.fmu in the current folder)")
+    p.add_argument("--force", action="store_true", help="overwrite F if it exists")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..cbuild import CompilerMissing, load_manifest
+    from ..fmu.build import FmuError, build_fmu
+
+    gen = Path(args.dir)
+    if not (gen / "manifest.json").is_file():
+        print(f"pt-codegen: error: {gen}: no manifest.json (not a generated design folder)", file=sys.stderr)
+        return 2
+    try:
+        name = load_manifest(gen)["name"]
+    except (ValueError, KeyError) as exc:
+        print(f"pt-codegen: error: {gen}/manifest.json: not a pt-codegen manifest ({exc})", file=sys.stderr)
+        return 2
+    out = Path(args.out) if args.out else Path(f"{name}.fmu")
+    if out.suffix != ".fmu":
+        print(f"pt-codegen: error: --out {out}: must end in .fmu", file=sys.stderr)
+        return 2
+    if out.exists() and not args.force:
+        print(f"pt-codegen: error: {out} exists (pass --force to overwrite it)", file=sys.stderr)
+        return 2
+    try:
+        build_fmu(gen, out)
+    except (FmuError, CompilerMissing) as exc:
+        print(f"pt-codegen: error: {exc}", file=sys.stderr)
+        return 2
+    except RuntimeError as exc:
+        print(f"fmu: FAILED: {exc}", file=sys.stderr)
+        return 1
+    print(f"wrote {out}")
+    return 0

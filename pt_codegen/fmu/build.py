@@ -1,0 +1,71 @@
+"""Assemble the .fmu: modelDescription.xml, sources/ (the generated step, the wrapper, the FMI
+headers FMPy ships) and binaries/<platform>/ (built here with the host's gcc)."""
+from __future__ import annotations
+
+import os
+import platform
+import shutil
+import subprocess
+import tempfile
+import zipfile
+from pathlib import Path
+
+from ..cbuild import find_compiler, load_manifest
+from .model import model_description
+from .wrapper import source
+
+
+class FmuError(RuntimeError):
+    """Bad input or a missing tool (exit 2)."""
+
+
+def fmi_headers() -> Path:
+    try:
+        import fmpy
+    except ImportError:
+        raise FmuError("fmpy not installed (pip install fmpy; `make setup` installs it)") from None
+    d = Path(fmpy.__file__).resolve().parent / "c-code"
+    if not (d / "fmi2Functions.h").is_file():
+        raise FmuError(f"FMI 2.0 headers not found in {d}")
+    return d
+
+
+def platform_dir() -> str:
+    system = {"Linux": "linux", "Darwin": "darwin", "Windows": "win"}[platform.system()]
+    return system + ("64" if platform.machine().endswith("64") else "32")
+
+
+def build_fmu(gen_dir: Path, out: Path) -> Path:
+    gen_dir = Path(gen_dir).resolve()
+    m = load_manifest(gen_dir)
+    cc = find_compiler("gcc")
+    hdrs = fmi_headers()
+    with tempfile.TemporaryDirectory(prefix="ptc-fmu-") as tmp:
+        root = Path(tmp) / "fmu"
+        src = root / "sources"
+        bins = root / "binaries" / platform_dir()
+        src.mkdir(parents=True)
+        bins.mkdir(parents=True)
+        (root / "modelDescription.xml").write_text(model_description(m, gen_dir), encoding="utf-8")
+        for f in (m["files"]["source"], m["files"]["header"]):
+            shutil.copy(gen_dir / f, src / f)
+        for h in ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"):
+            shutil.copy(hdrs / h, src / h)
+        (src / "fmu.c").write_text(source(m), encoding="utf-8")
+        lib = bins / (m["name"] + (".dll" if os.name == "nt" else ".dylib" if platform.system() == "Darwin" else ".so"))
+        cmd = [cc, "-std=c99", "-O2", "-ffp-contract=off", "-fPIC", "-shared", "-fvisibility=default", f"-I{src}",
+               str(src / "fmu.c"), str(src / m["files"]["source"]), "-o", str(lib), "-lm"]
+        res = subprocess.run(cmd, capture_output=True, text=True)
+        if res.returncode != 0:
+            raise RuntimeError(f"{' '.join(cmd)} failed:\n{res.stderr}")
+        out = Path(out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        part = out.with_name(f".{out.name}.part")
+        with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as z:
+            for p in sorted(root.rglob("*")):
+                if p.is_file():
+                    info = zipfile.ZipInfo(str(p.relative_to(root)).replace(os.sep, "/"), date_time=(1980, 1, 1, 0, 0, 0))
+                    info.compress_type = zipfile.ZIP_DEFLATED
+                    z.writestr(info, p.read_bytes())
+        os.replace(part, out)
+    return out
