@@ -15,12 +15,26 @@ import pytest
 from conftest import require_compiler
 from pt_codegen.elementary import fit, functions
 from pt_codegen.elementary.accuracy import measure
+from pt_codegen.backends.c.printer import CPrinter
+from pt_codegen.backends.python.printer import PyPrinter
 from pt_codegen.elementary.evaluate import evaluate
-from pt_codegen.elementary.library import ACCURACY, _printed
+from pt_codegen.elementary.expand import ACCURACY, expansion
 from pt_codegen.elementary.names import NAMES
 from pt_codegen.elementary.ops import ARITH, COMPARE
+from pt_codegen.lowering.nodes import LReturn, Var
 
 CASES = [(n, p) for p in ("single", "double") for n in NAMES]
+
+
+def _printed(name: str, single: bool) -> tuple[str, str]:
+    """The expansion of name(x) as the project's C and Python printers print it in a step."""
+    real = "float" if single else "double"
+    body = expansion(name, Var("x", real), real)
+    body = [*body, LReturn(Var(body[-1].target, real))]
+    fn = f"ptc_{name}"
+    c = f"static {real} {fn}(const {real} x)\n{{\n" + "\n".join(CPrinter(single, "X").lines(body)) + "\n}\n"
+    py = f"def {fn}(x):\n    pass\n" + "\n".join(PyPrinter(single).lines(body)) + "\n"
+    return c, py
 
 
 def test_committed_coefficients_are_the_fit():
@@ -34,9 +48,9 @@ def test_only_arithmetic_and_comparisons(name, precision):
     assert {op.kind for op in ops} <= set(ARITH) | set(COMPARE) | {"neg", "select"}
     c, py = _printed(name, precision == "single")
     body = re.sub(r"/\*.*?\*/", "", c.split("{", 1)[1], flags=re.S)
-    assert re.findall(r"\b([A-Za-z_]\w*)\s*\(", body) == []  # no call at all in the C body
+    assert set(re.findall(r"\b([A-Za-z_]\w*)\s*\(", body)) <= {"return"}  # no call at all in the C body
     code = "\n".join(line.split("#")[0] for line in py.splitlines()[2:])
-    assert "math." not in code.replace("math.inf", "").replace("math.nan", "")
+    assert set(re.findall(r"\b([A-Za-z_]\w*)\s*\(", code)) <= {"_f", "_div", "if", "else", "return"}  # rounding and C's x/0 only
 
 
 @pytest.mark.parametrize("name,precision", CASES)
@@ -69,7 +83,11 @@ def _inputs(precision):
 
 
 def _bits(a):
-    return a.view(np.uint32 if a.dtype == np.float32 else np.uint64)
+    """Bit patterns, every NaN as one pattern: IEEE 754 leaves a NaN's sign and payload to the
+    platform (x86 gives -NaN for inf - inf, Arm the default +NaN), everything else is exact."""
+    b = a.view(np.uint32 if a.dtype == np.float32 else np.uint64).copy()
+    b[np.isnan(a)] = 1
+    return b
 
 
 @pytest.mark.parametrize("compiler", ["gcc", "clang"])
@@ -84,14 +102,19 @@ def test_c_python_and_evaluator_agree_bit_for_bit(tmp_path, compiler, precision)
     src = ["#include <math.h>"]
     for n in NAMES:
         src.append(_printed(n, single)[0])
-        src.append(f"void run_{n}(const {real} *x, {real} *y, int k) {{ int i; for (i = 0; i < k; ++i) y[i] = ptc_{n}{'f' if single else ''}(x[i]); }}")
+        src.append(f"void run_{n}(const {real} *x, {real} *y, int k) {{ int i; for (i = 0; i < k; ++i) y[i] = ptc_{n}(x[i]); }}")
     (tmp_path / "e.c").write_text("\n".join(src) + "\n")
     flags = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-Wconversion", "-Wshadow"] + (["-Wdouble-promotion", "-Wfloat-conversion"] if single else [])
     res = subprocess.run([cc, *flags, "-Wno-missing-prototypes", "-O2", "-fPIC", "-shared", str(tmp_path / "e.c"), "-o", str(tmp_path / "e.so")],
                          capture_output=True, text=True)
     assert res.returncode == 0 and res.stderr == "", res.stderr
     lib = ctypes.CDLL(str(tmp_path / "e.so"))
-    ns: dict = {"math": math}
+    def _div(a, b):
+        try:
+            return a / b
+        except ZeroDivisionError:
+            return math.nan if a != a or a == 0.0 else math.copysign(math.inf, a) * math.copysign(1.0, b)
+    ns: dict = {"math": math, "_div": _div}
     if single:
         import struct
         f32 = struct.Struct("<f")
@@ -109,5 +132,5 @@ def test_c_python_and_evaluator_agree_bit_for_bit(tmp_path, compiler, precision)
         getattr(lib, f"run_{n}")(x.ctypes.data_as(ctypes.c_void_p), y.ctypes.data_as(ctypes.c_void_p), ctypes.c_int(len(x)))
         assert np.array_equal(_bits(y), _bits(want)), n
         exec(_printed(n, single)[1], ns)
-        py = np.array([ns[f"ptc_{n}{'f' if single else ''}"](float(v)) for v in x], dtype=x.dtype)
+        py = np.array([ns[f"ptc_{n}"](float(v)) for v in x], dtype=x.dtype)
         assert np.array_equal(_bits(py), _bits(want)), n

@@ -17,7 +17,7 @@ from pt_codegen.cbuild import SINGLE_FLAGS, STRICT_FLAGS, load_manifest
 from pt_codegen.design import load_design
 from pt_codegen.generate import generate
 from pt_codegen.phases import probe_inputs, switch_samples
-from pt_codegen.printers import to_float32
+from pt_codegen.lowering.nodes import to_float32
 from pt_codegen.spec import DesignError
 from pt_codegen.steppers import CStepper, PyStepper, generated_dir_for
 from pt_codegen.verify import verify
@@ -105,11 +105,11 @@ def test_float32_step_does_not_depend_on_the_c_library():
     reference could load the C library's float functions."""
     require_compiler("gcc")
     gen_dir = GENERATED / "pteso_ptsmc_sim_a_f32"
-    code = (gen_dir / "pteso_ptsmc_sim_a_f32.c").read_text()
-    assert not re.search(r"(?<!ptc_)\b(tanhf|expf|cosf|sinf)\s*\(", code) and "ptc_tanhf(" in code
+    code = re.sub(r"/\*.*?\*/", "", (gen_dir / "pteso_ptsmc_sim_a_f32.c").read_text(), flags=re.S)
+    assert not re.search(r"\b(tanhf?|expf?|cosf?|sinf?|powf?|logf?)\s*\(", code)
     for with_libm in (True, False):
-        res = verify(gen_dir, steps=3000, with_casadi=False, reference_libm=with_libm)
-        assert all(f.max_abs == 0.0 for r in res for f in r.fields.values()), with_libm
+        res = [r for r in verify(gen_dir, steps=3000, with_casadi=False, reference_libm=with_libm) if hasattr(r, "fields")]
+        assert res and all(f.max_abs == 0.0 for r in res for f in r.fields.values()), with_libm
 
 
 # --- phases and the counter -------------------------------------------------------------------

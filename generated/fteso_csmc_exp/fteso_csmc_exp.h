@@ -5,7 +5,7 @@
  * Design fteso_csmc, preset exp: Table 1 (experiment), velocity estimated, command limited to -2..+12 V.
  *
  * Sample time Ts = 0.0001 s (10000.0 Hz).
- * Discretization: rk4. Velocity: estimated.
+ * Discretization: rk4. Velocity: estimated. Controller: explicit. Delay: 0.
  * Folded at generation time: Ts, a0, a1, b0, inv_b0.
  * No gain depends on time: the step has no sample counter.
  * [x]^alpha = pow(fabs(x), alpha)*sign(x): 0 at x = 0.
@@ -28,6 +28,10 @@
  *   FTESO_CSMC_EXP_BAD_RESULT  2  the update would be non-finite (parameters out of range?):
  *                              handled as BAD_INPUT.
  * Input bounds, members of the params struct: |y|, |xd| <= y_abs_max; |xd_dot| <= v_abs_max; |xd_ddot| <= a_abs_max.
+ *
+ * Required compiler flags: -std=c99 -ffp-contract=off, and never -ffast-math or -ffinite-math-only.  The checks above rely on IEEE
+ * arithmetic (isfinite, NaN comparisons); fteso_csmc_exp.c refuses to compile where finite math
+ * is assumed (__FINITE_MATH_ONLY__).
  */
 #ifndef FTESO_CSMC_EXP_H
 #define FTESO_CSMC_EXP_H

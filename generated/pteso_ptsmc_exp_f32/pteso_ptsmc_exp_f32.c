@@ -10,7 +10,12 @@
 #include <math.h>
 #include <stdint.h>
 
+#if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
+#error "pteso_ptsmc_exp_f32.c needs IEEE arithmetic: its isfinite() checks reject bad input; do not build it with -ffast-math or -ffinite-math-only"
+#endif
+
 /* Constants folded at generation time. */
+static const float Ts = 0.0001f; /* sample time [s] */
 static const float rate = 10000.0f; /* sample rate 1/Ts [Hz], an integer */
 static const float Phi_11 = 0.9852019f; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
 static const float Phi_12 = 8.855009e-05f; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
@@ -34,258 +39,6 @@ static const float root_a1 = -6.2014056e-05f; /* real part of a complex root pai
 static const float root_b1 = 0.00011442137f; /* imaginary part of a complex root pair, times Ts */
 static const float a0 = 3206600.0f; /* plant (2), folded at generation time */
 static const float a1 = 2372.0f; /* plant (2), folded at generation time */
-static const float inv_b0 = 1.9029496e-08f; /* 1/b0, folded at generation time */
-
-/* exp(x) in float32 from + - * / and comparisons only (pt_codegen.elementary): at most 1.02 ulp from the exact value; the same bits on every IEEE machine without FP contraction */
-static float ptc_expf(const float x)
-{
-    const float e0 = x * 1.442695f; /* x/ln2 */
-    const float e1 = e0 + 12582912.0f; /* round to an integer: add 1.5*2^(p-1) */
-    const float e2 = e1 - 12582912.0f; /* k = round(x/ln2) */
-    const float e3 = e2 * 0.69311523f;
-    const float e4 = x - e3; /* exact (Cody-Waite) */
-    const float e5 = e2 * 3.1946183e-05f;
-    const float e6 = e4 - e5; /* r = x - k*ln2, |r| <= ln2/2 */
-    const float e7 = 0.0013926927f * e6;
-    const float e8 = e7 + 0.008363774f; /* exp kernel g(r) */
-    const float e9 = e8 * e6;
-    const float e10 = e9 + 0.04166655f; /* exp kernel g(r) */
-    const float e11 = e10 * e6;
-    const float e12 = e11 + 0.16666573f; /* exp kernel g(r) */
-    const float e13 = e12 * e6;
-    const float e14 = e13 + 0.5f; /* exp kernel g(r) */
-    const float e15 = e6 * e6;
-    const float e16 = e15 * e14;
-    const float e17 = e6 + e16;
-    const float e18 = 1.0f + e17; /* exp(r) = 1 + (r + r^2*g(r)) */
-    const int e19 = e2 > 127.0f;
-    const int e20 = e2 < -64.0f;
-    const float e21 = e20 ? 5.421011e-20f : 1.0f;
-    const float e22 = e19 ? 2.0f : e21; /* s_a */
-    const float e23 = e2 - 1.0f;
-    const float e24 = e2 + 64.0f;
-    const float e25 = e20 ? e24 : e2;
-    const float e26 = e19 ? e23 : e25; /* k' = k - log2(s_a) */
-    const int e27 = e26 < 0.0f; /* k' < 0 */
-    const float e28 = -e26;
-    const float e29 = e27 ? e28 : e26; /* |k'| */
-    const int e30 = e29 >= 64.0f; /* binary digit 64 of |k'| */
-    const float e31 = e27 ? 5.421011e-20f : 1.8446744e+19f;
-    const float e32 = 1.0f * e31;
-    const float e33 = e30 ? e32 : 1.0f; /* exact power of two */
-    const float e34 = e29 - 64.0f;
-    const float e35 = e30 ? e34 : e29;
-    const int e36 = e35 >= 32.0f; /* binary digit 32 of |k'| */
-    const float e37 = e27 ? 2.3283064e-10f : 4294967300.0f;
-    const float e38 = e33 * e37;
-    const float e39 = e36 ? e38 : e33; /* exact power of two */
-    const float e40 = e35 - 32.0f;
-    const float e41 = e36 ? e40 : e35;
-    const int e42 = e41 >= 16.0f; /* binary digit 16 of |k'| */
-    const float e43 = e27 ? 1.5258789e-05f : 65536.0f;
-    const float e44 = e39 * e43;
-    const float e45 = e42 ? e44 : e39; /* exact power of two */
-    const float e46 = e41 - 16.0f;
-    const float e47 = e42 ? e46 : e41;
-    const int e48 = e47 >= 8.0f; /* binary digit 8 of |k'| */
-    const float e49 = e27 ? 0.00390625f : 256.0f;
-    const float e50 = e45 * e49;
-    const float e51 = e48 ? e50 : e45; /* exact power of two */
-    const float e52 = e47 - 8.0f;
-    const float e53 = e48 ? e52 : e47;
-    const int e54 = e53 >= 4.0f; /* binary digit 4 of |k'| */
-    const float e55 = e27 ? 0.0625f : 16.0f;
-    const float e56 = e51 * e55;
-    const float e57 = e54 ? e56 : e51; /* exact power of two */
-    const float e58 = e53 - 4.0f;
-    const float e59 = e54 ? e58 : e53;
-    const int e60 = e59 >= 2.0f; /* binary digit 2 of |k'| */
-    const float e61 = e27 ? 0.25f : 4.0f;
-    const float e62 = e57 * e61;
-    const float e63 = e60 ? e62 : e57; /* exact power of two */
-    const float e64 = e59 - 2.0f;
-    const float e65 = e60 ? e64 : e59;
-    const int e66 = e65 >= 1.0f; /* binary digit 1 of |k'| */
-    const float e67 = e27 ? 0.5f : 2.0f;
-    const float e68 = e63 * e67;
-    const float e69 = e66 ? e68 : e63; /* exact power of two */
-    const float e72 = e18 * e22;
-    const float e73 = e72 * e69; /* exp(r)*2^k: only this product rounds */
-    const int e74 = x < -103.972084f;
-    const float e75 = e74 ? 0.0f : e73; /* underflow to +0 */
-    const int e76 = x > 88.72283f;
-    const float e77 = e76 ? HUGE_VALF : e75; /* overflow to +inf */
-    return e77;
-}
-
-/* cos(x) in float32 from + - * / and comparisons only (pt_codegen.elementary): at most 2.28 ulp from the exact value; the same bits on every IEEE machine without FP contraction */
-static float ptc_cosf(const float x)
-{
-    const float e0 = x * 0.63661975f; /* x*2/pi */
-    const float e1 = e0 + 12582912.0f;
-    const float e2 = e1 - 12582912.0f; /* n = round(x*2/pi) */
-    const float e3 = e2 * 1.5708008f;
-    const float e4 = x - e3; /* r = x - n*pi/2, piece 1 of pi/2 */
-    const float e5 = e2 * -4.4535846e-06f;
-    const float e6 = e4 - e5; /* r = x - n*pi/2, piece 2 of pi/2 */
-    const float e7 = e2 * -8.706138e-10f;
-    const float e8 = e6 - e7; /* r = x - n*pi/2, piece 3 of pi/2 */
-    const float e9 = e2 * 6.223372e-14f;
-    const float e10 = e8 - e9; /* r = x - n*pi/2, piece 4 of pi/2 */
-    const float e11 = e2 * 0.25f;
-    const float e12 = e11 + 12582912.0f;
-    const float e13 = e12 - 12582912.0f;
-    const int e14 = e13 > e11;
-    const float e15 = e13 - 1.0f;
-    const float e16 = e14 ? e15 : e13; /* floor(n/4) */
-    const float e17 = e16 * 4.0f;
-    const float e18 = e2 - e17; /* n mod 4 */
-    const float e19 = e10 * e10;
-    const float e20 = e19 * 0.5f;
-    const float e21 = 1.0f - e20;
-    const float e22 = e19 * e19;
-    const float e23 = 2.453775e-05f * e19;
-    const float e24 = e23 + -0.0013888255f; /* cos kernel */
-    const float e25 = e24 * e19;
-    const float e26 = e25 + 0.041666664f; /* cos kernel */
-    const float e27 = e22 * e26;
-    const float e28 = e21 + e27; /* cos(r) */
-    const float e29 = 2.7237577e-06f * e19;
-    const float e30 = e29 + -0.0001983999f; /* sin kernel */
-    const float e31 = e30 * e19;
-    const float e32 = e31 + 0.008333332f; /* sin kernel */
-    const float e33 = e32 * e19;
-    const float e34 = e33 + -0.16666667f; /* sin kernel */
-    const float e35 = e19 * e34;
-    const float e36 = e10 * e35;
-    const float e37 = e10 + e36; /* sin(r) */
-    const float e38 = -e28;
-    const float e39 = -e37;
-    const int e40 = e18 < 2.5f;
-    const int e41 = e18 < 1.5f;
-    const int e42 = e18 < 0.5f;
-    const float e43 = e42 ? e28 : e39;
-    const float e44 = e41 ? e43 : e38;
-    const float e45 = e40 ? e44 : e37;
-    const int e46 = x < 0.0f;
-    const float e47 = -x;
-    const float e48 = e46 ? e47 : x; /* |x| */
-    const int e49 = e48 <= 6432.411f;
-    const float e50 = e49 ? e45 : NAN; /* cos(x); NaN beyond the reduction's domain */
-    return e50;
-}
-
-/* tanh(x) in float32 from + - * / and comparisons only (pt_codegen.elementary): at most 1.38 ulp from the exact value; the same bits on every IEEE machine without FP contraction */
-static float ptc_tanhf(const float x)
-{
-    const int e0 = x < 0.0f;
-    const float e1 = -x;
-    const float e2 = e0 ? e1 : x; /* |x| */
-    const float e3 = x * x;
-    const float e4 = 0.0024788957f * e3;
-    const float e5 = e4 + -0.0084929885f; /* tanh kernel */
-    const float e6 = e5 * e3;
-    const float e7 = e6 + 0.021810347f; /* tanh kernel */
-    const float e8 = e7 * e3;
-    const float e9 = e8 + -0.053963907f; /* tanh kernel */
-    const float e10 = e9 * e3;
-    const float e11 = e10 + 0.13333322f; /* tanh kernel */
-    const float e12 = e11 * e3;
-    const float e13 = e12 + -0.33333334f; /* tanh kernel */
-    const float e14 = e3 * e13;
-    const float e15 = x * e14;
-    const float e16 = x + e15; /* tanh(x) = x + x*z*g(z) */
-    const float e17 = e2 * 2.0f;
-    const float e18 = e17 * 1.442695f; /* x/ln2 */
-    const float e19 = e18 + 12582912.0f; /* round to an integer: add 1.5*2^(p-1) */
-    const float e20 = e19 - 12582912.0f; /* k = round(x/ln2) */
-    const float e21 = e20 * 0.69311523f;
-    const float e22 = e17 - e21; /* exact (Cody-Waite) */
-    const float e23 = e20 * 3.1946183e-05f;
-    const float e24 = e22 - e23; /* r = x - k*ln2, |r| <= ln2/2 */
-    const float e25 = 0.0013926927f * e24;
-    const float e26 = e25 + 0.008363774f; /* exp kernel g(r) */
-    const float e27 = e26 * e24;
-    const float e28 = e27 + 0.04166655f; /* exp kernel g(r) */
-    const float e29 = e28 * e24;
-    const float e30 = e29 + 0.16666573f; /* exp kernel g(r) */
-    const float e31 = e30 * e24;
-    const float e32 = e31 + 0.5f; /* exp kernel g(r) */
-    const float e33 = e24 * e24;
-    const float e34 = e33 * e32;
-    const float e35 = e24 + e34;
-    const float e36 = 1.0f + e35; /* exp(r) = 1 + (r + r^2*g(r)) */
-    const int e37 = e20 > 127.0f;
-    const int e38 = e20 < -64.0f;
-    const float e39 = e38 ? 5.421011e-20f : 1.0f;
-    const float e40 = e37 ? 2.0f : e39; /* s_a */
-    const float e41 = e20 - 1.0f;
-    const float e42 = e20 + 64.0f;
-    const float e43 = e38 ? e42 : e20;
-    const float e44 = e37 ? e41 : e43; /* k' = k - log2(s_a) */
-    const int e45 = e44 < 0.0f; /* k' < 0 */
-    const float e46 = -e44;
-    const float e47 = e45 ? e46 : e44; /* |k'| */
-    const int e48 = e47 >= 64.0f; /* binary digit 64 of |k'| */
-    const float e49 = e45 ? 5.421011e-20f : 1.8446744e+19f;
-    const float e50 = 1.0f * e49;
-    const float e51 = e48 ? e50 : 1.0f; /* exact power of two */
-    const float e52 = e47 - 64.0f;
-    const float e53 = e48 ? e52 : e47;
-    const int e54 = e53 >= 32.0f; /* binary digit 32 of |k'| */
-    const float e55 = e45 ? 2.3283064e-10f : 4294967300.0f;
-    const float e56 = e51 * e55;
-    const float e57 = e54 ? e56 : e51; /* exact power of two */
-    const float e58 = e53 - 32.0f;
-    const float e59 = e54 ? e58 : e53;
-    const int e60 = e59 >= 16.0f; /* binary digit 16 of |k'| */
-    const float e61 = e45 ? 1.5258789e-05f : 65536.0f;
-    const float e62 = e57 * e61;
-    const float e63 = e60 ? e62 : e57; /* exact power of two */
-    const float e64 = e59 - 16.0f;
-    const float e65 = e60 ? e64 : e59;
-    const int e66 = e65 >= 8.0f; /* binary digit 8 of |k'| */
-    const float e67 = e45 ? 0.00390625f : 256.0f;
-    const float e68 = e63 * e67;
-    const float e69 = e66 ? e68 : e63; /* exact power of two */
-    const float e70 = e65 - 8.0f;
-    const float e71 = e66 ? e70 : e65;
-    const int e72 = e71 >= 4.0f; /* binary digit 4 of |k'| */
-    const float e73 = e45 ? 0.0625f : 16.0f;
-    const float e74 = e69 * e73;
-    const float e75 = e72 ? e74 : e69; /* exact power of two */
-    const float e76 = e71 - 4.0f;
-    const float e77 = e72 ? e76 : e71;
-    const int e78 = e77 >= 2.0f; /* binary digit 2 of |k'| */
-    const float e79 = e45 ? 0.25f : 4.0f;
-    const float e80 = e75 * e79;
-    const float e81 = e78 ? e80 : e75; /* exact power of two */
-    const float e82 = e77 - 2.0f;
-    const float e83 = e78 ? e82 : e77;
-    const int e84 = e83 >= 1.0f; /* binary digit 1 of |k'| */
-    const float e85 = e45 ? 0.5f : 2.0f;
-    const float e86 = e81 * e85;
-    const float e87 = e84 ? e86 : e81; /* exact power of two */
-    const float e90 = e36 * e40;
-    const float e91 = e90 * e87; /* exp(r)*2^k: only this product rounds */
-    const int e92 = e17 < -103.972084f;
-    const float e93 = e92 ? 0.0f : e91; /* underflow to +0 */
-    const int e94 = e17 > 88.72283f;
-    const float e95 = e94 ? HUGE_VALF : e93; /* overflow to +inf */
-    const float e96 = e95 + 1.0f;
-    const float e97 = 2.0f / e96;
-    const float e98 = 1.0f - e97; /* tanh(|x|) = 1 - 2/(exp(2|x|) + 1) */
-    const float e99 = -e98;
-    const float e100 = e0 ? e99 : e98;
-    const float e101 = e0 ? -1.0f : 1.0f;
-    const int e102 = e2 > 9.357487f;
-    const float e103 = e102 ? e101 : e2; /* +-1 where tanh rounds to it; NaN stays NaN */
-    const int e104 = e2 < 0.5625f;
-    const int e105 = e2 <= 9.357487f;
-    const float e106 = e105 ? e100 : e103;
-    const float e107 = e104 ? e16 : e106; /* tanh(x) */
-    return e107;
-}
 
 const pteso_ptsmc_exp_f32_params pteso_ptsmc_exp_f32_default_params = {
     .rho0 = 20.0f,
@@ -310,19 +63,15 @@ const pteso_ptsmc_exp_f32_params pteso_ptsmc_exp_f32_default_params = {
 
 void pteso_ptsmc_exp_f32_init(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_exp_f32_params *p)
 {
-    const float xh1_0 = p->xh1_0;
-    const float xh2_0 = p->xh2_0;
-    const float dhat_0 = p->dhat_0;
-    const float u_min = p->u_min;
-    const float u_max = p->u_max;
-    st->xh1 = xh1_0;
-    st->xh2 = xh2_0;
-    st->xh3 = dhat_0;
-    st->u_prev = fminf(u_max, fmaxf(0.0f, u_min));
+    st->xh1 = p->xh1_0;
+    st->xh2 = p->xh2_0;
+    st->xh3 = p->dhat_0;
+    st->u_prev = fminf(p->u_max, fmaxf(0.0f, p->u_min));
     st->gain_rho = 0.0f;
     st->gain_L1 = 0.0f;
     st->gain_L2 = 0.0f;
     st->gain_L3 = 0.0f;
+    st->s_pred = 0.0f;
     st->tick = 0u;
 }
 
@@ -333,71 +82,105 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
     const float xd = in->xd;
     const float xd_dot = in->xd_dot;
     const float xd_ddot = in->xd_ddot;
-    /* Run-time parameters are read from p where they are used. */
-    /* State at the start of the sample. */
+    /* State at the start of the sample (parameters are read from p where they are used). */
     const float xh1 = st->xh1;
     const float xh2 = st->xh2;
     const float xh3 = st->xh3;
     const float u_prev = st->u_prev;
     const uint32_t tick = st->tick;
+    const float s_pred = st->s_pred;
+    const float t = ((float)tick) / rate; /* time t_k = k/rate, correctly rounded: t_k = T exactly when T is on the sample grid */
     int status = PTESO_PTSMC_EXP_F32_OK;
-
-    if (!(isfinite(y) && fabsf(y) <= p->y_abs_max
-          && isfinite(xd) && fabsf(xd) <= p->y_abs_max
-          && isfinite(xd_dot) && fabsf(xd_dot) <= p->v_abs_max
-          && isfinite(xd_ddot) && fabsf(xd_ddot) <= p->a_abs_max)) {
-        status = PTESO_PTSMC_EXP_F32_BAD_INPUT;
-    } else {
-        const float t = ((float)tick)/rate; /* time t_k = k/rate, correctly rounded: t_k = T exactly when T is on the sample grid */
-        const float Gamma1 = ((p->T1 > t) ? (1.0f/(p->T1 + p->mu1 - t)) : (1.0f/p->mu1)); /* Gamma_1(t), Definition 2, eq. (4) with T1, mu1 */
-        const float rho = Gamma1*p->rho0; /* rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2) */
+    if (isfinite(y) && fabsf(y) <= p->y_abs_max && isfinite(xd) && fabsf(xd) <= p->y_abs_max && isfinite(xd_dot) && fabsf(xd_dot) <= p->v_abs_max && isfinite(xd_ddot) && fabsf(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+        const float Gamma1 = ((p->T1 > t) ? (1.0f / (p->T1 + p->mu1 - t)) : (1.0f / p->mu1)); /* Gamma_1(t), Definition 2, eq. (4) with T1, mu1 */
+        const float rho = Gamma1 * p->rho0; /* rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2) */
         float L1; /* set by the branch below */
-        float L2; /* set by the branch below */
-        float L3; /* set by the branch below */
+        float L2;
+        float L3;
         if (rho == st->gain_rho) { /* L depends on rho alone: reuse the cached gains while rho is unchanged */
             L1 = st->gain_L1; /* the last sample's gain: rho is unchanged */
-            L2 = st->gain_L2; /* the last sample's gain: rho is unchanged */
-            L3 = st->gain_L3; /* the last sample's gain: rho is unchanged */
+            L2 = st->gain_L2;
+            L3 = st->gain_L3;
         } else {
-            const float zr1 = ptc_expf(rho*root_r1); /* real pole exp(r_i*Ts*rho) of the desired error map */
-            const float zm1 = ptc_expf(rho*root_a1); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
-            const float tmp0 = 2.0f*zm1*ptc_cosf(rho*root_b1); /* common subexpression */
+            const float zr1 = expf(rho * root_r1); /* real pole exp(r_i*Ts*rho) of the desired error map */
+            const float zm1 = expf(rho * root_a1); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
+            const float tmp0 = 2.0f * zm1 * cosf(rho * root_b1);
             const float cpoly1 = -tmp0 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
-            const float tmp1 = (zm1*zm1); /* common subexpression */
-            const float cpoly2 = tmp0*zr1 + tmp1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
-            const float cpoly3 = -tmp1*zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
+            const float tmp1 = zm1 * zm1;
+            const float cpoly2 = tmp0 * zr1 + tmp1;
+            const float cpoly3 = -(tmp1 * zr1);
             L1 = Ack0_1 + cpoly1; /* observer gain by Ackermann's formula */
-            L2 = Ack0_2 + Ack1_2*cpoly1 + Ack2_2*cpoly2 + Ack3_2*cpoly3; /* observer gain by Ackermann's formula */
-            L3 = Ack0_3 + Ack1_3*cpoly1 + Ack2_3*cpoly2 + Ack3_3*cpoly3; /* observer gain by Ackermann's formula */
+            L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3;
+            L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3;
         }
-        const float e1 = -xd + y; /* position tracking error, eq. (24) */
-        const float e2 = -xd_dot + xh2; /* velocity tracking error, eq. (24) */
-        float s; /* set by the branch below */
-        float u_raw; /* set by the branch below */
-        if (p->T2 > t) { /* phase of Gamma_2: prescribed-time transient, or constant */
-            const float tmp2 = p->T2 + p->mu2 - t; /* common subexpression */
-            const float Gamma2 = 1.0f/tmp2; /* Gamma_2(t) for t < T2, Definition 2, eq. (4) with T2, mu2 */
-            const float z1 = Gamma2*e1; /* z1 = Gamma_2*e1 (sec. 3.2) */
-            const float tmp3 = Gamma2*e2; /* common subexpression */
-            const float tmp4 = (Gamma2*Gamma2)*e1; /* common subexpression */
-            const float z2 = tmp3 + tmp4; /* z2 = z1', differentiated symbolically */
-            const float tmp5 = Gamma2*p->c2*z1; /* common subexpression */
-            s = p->c1*z1 + tmp5 + z2; /* prescribed-time sliding surface, eq. (25) */
-            u_raw = inv_b0*(a0*y + a1*xh2 - p->c1*tmp2*z2 - p->c2*z2 - p->k1*s - p->k2*ptc_tanhf(s/p->k0) - 2.0f*tmp3 - 2.0f*tmp4 - tmp5 + xd_ddot - xh3); /* PTSMC control law, eq. (26), before command limits */
+        const float e1 = y - xd; /* position tracking error at t_k, eq. (24) */
+        const float tmp2 = 0.083333336f * (Ts * Ts);
+        const float e2_bias = a0 * tmp2 * xh2 + a1 * tmp2 * xd_ddot; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
+        const float e2 = e2_bias - xd_dot + xh2; /* velocity tracking error at t_k, eq. (24), as the sample's mean */
+        float sigma1; /* set by the branch below */
+        float sigma2;
+        if (p->T2 > t) { /* phase of Gamma_2 at t_k */
+            const float Gamma2 = 1.0f / (p->T2 + p->mu2 - t); /* Gamma_2(t_k) for t < T2, Definition 2, eq. (4) */
+            const float tmp3 = Gamma2 * Gamma2;
+            sigma1 = Gamma2 * p->c1 + p->c2 * tmp3 + tmp3; /* d s / d e1 of (25) at t_k, differentiated */
+            sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
         } else {
-            const float Gamma2 = 1.0f/p->mu2; /* Gamma_2(t) for t >= T2 (constant: Gamma_2' = Gamma_2'' = 0), Definition 2, eq. (4) with T2, mu2 */
-            const float z1 = Gamma2*e1; /* z1 = Gamma_2*e1 (sec. 3.2) */
-            const float z2 = Gamma2*e2; /* z2 = z1', differentiated symbolically */
-            s = Gamma2*p->c2*z1 + p->c1*z1 + z2; /* prescribed-time sliding surface, eq. (25) */
-            u_raw = inv_b0*(a0*y + a1*xh2 - p->c1*p->mu2*z2 - p->c2*z2 - p->k1*s - p->k2*ptc_tanhf(s/p->k0) + xd_ddot - xh3); /* PTSMC control law, eq. (26), before command limits */
+            const float Gamma2 = 1.0f / p->mu2; /* Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4) */
+            sigma1 = Gamma2 * Gamma2 * p->c2 + Gamma2 * p->c1; /* d s / d e1 of (25) at t_k, differentiated */
+            sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
         }
+        const float s = e1 * sigma1 + e2 * sigma2; /* sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2 */
+        const float delta = ((tick == 0u) ? (0.0f) : (s - s_pred)); /* prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample) */
+        float Gamma2_next; /* set by the branch below */
+        float sigma1_next;
+        float sigma2_next;
+        if (p->T2 > ((float)(tick + 1u)) / rate) { /* phase of Gamma_2 at t0 + Ts */
+            Gamma2_next = 1.0f / (p->T2 + p->mu2 - ((float)(tick + 1u)) / rate); /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */
+            const float tmp4 = Gamma2_next * Gamma2_next;
+            sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp4 + tmp4; /* d s / d e1 of (25) at t0 + Ts, differentiated */
+            sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
+        } else {
+            Gamma2_next = 1.0f / p->mu2; /* Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4) */
+            sigma1_next = Gamma2_next * Gamma2_next * p->c2 + Gamma2_next * p->c1; /* d s / d e1 of (25) at t0 + Ts, differentiated */
+            sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
+        }
+        const float tmp5 = Phi_12 * xh2 + Phi_13 * xh3;
+        const float q1 = Phi_11 * y - 0.5f * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp5 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
+        const float tmp6 = Phi_22 * xh2 + Phi_23 * xh3;
+        const float q2 = Phi_21 * y - Ts * xd_ddot + tmp6 - xd_dot;
+        const float h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
+        const float tmp7 = h * p->k2;
+        const float delta_in = ((delta > tmp7) ? (tmp7) : (((delta < -tmp7) ? (-tmp7) : (delta)))); /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
+        const float tmp8 = delta_in + s;
+        const float r_be = tmp8; /* right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~ */
+        const float tmp9 = h * p->k1 + 1.0f;
+        const float tmp10 = fabsf(r_be);
+        const float tmp11 = 1.0f / p->k0;
+        const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * fmaxf((tmp10 - tmp7) / tmp9, tmp10 / (h * (p->k1 + p->k2 * tmp11) + 1.0f)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
+        const float tmp12 = tanhf(tmp11 * z_0);
+        const float tmp13 = tmp11 * tmp7;
+        const float z_1 = z_0 - (h * p->k2 * tmp12 - tmp8 + tmp9 * z_0) / (tmp13 * (1.0f - tmp12 * tmp12) + tmp9); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+        const float tmp14 = tanhf(tmp11 * z_1);
+        const float z_2 = z_1 - (h * p->k2 * tmp14 - tmp8 + tmp9 * z_1) / (tmp13 * (1.0f - tmp14 * tmp14) + tmp9); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+        const float tmp15 = tanhf(tmp11 * z_2);
+        const float z_3 = z_2 - (h * p->k2 * tmp15 - tmp8 + tmp9 * z_2) / (tmp13 * (1.0f - tmp15 * tmp15) + tmp9); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+        const float tmp16 = tanhf(tmp11 * z_3);
+        const float z_4 = z_3 - (h * p->k2 * tmp16 - tmp8 + tmp9 * z_3) / (tmp13 * (1.0f - tmp16 * tmp16) + tmp9); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+        const float tmp17 = tanhf(tmp11 * z_4);
+        const float z_5 = z_4 - (h * p->k2 * tmp17 - tmp8 + tmp9 * z_4) / (tmp13 * (1.0f - tmp17 * tmp17) + tmp9); /* Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+        const float tmp18 = tanhf(tmp11 * z_5);
+        const float z_6 = z_5 - (h * p->k2 * tmp18 - tmp8 + tmp9 * z_5) / (tmp13 * (1.0f - tmp18 * tmp18) + tmp9); /* Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+        const float s_target = z_6 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */
+        const float s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2); /* s(t0 + Ts) predicted with u = 0 */
+        const float s_gain = Bd_1 * sigma1_next + Bd_2 * sigma2_next; /* d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0) */
+        const float u_raw = (s_target - s_free) / s_gain; /* the held command that reaches s_target under the ZOH model */
         const float u = ((p->u_max < u_raw) ? (p->u_max) : (((p->u_min > u_raw) ? (p->u_min) : (u_raw)))); /* command limits [u_min, u_max] */
-        const float xt1 = -xh1 + y; /* innovation y - xh1 */
-        const float xh1_next = Bd_1*u + L1*xt1 + Phi_11*xh1 + Phi_12*xh2 + Phi_13*xh3; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
-        const float xh2_next = Bd_2*u + L2*xt1 + Phi_21*xh1 + Phi_22*xh2 + Phi_23*xh3; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
-        const float xh3_next = L3*xt1 + xh3; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
-
-        if (isfinite(u) && isfinite(xh1_next) && isfinite(xh2_next) && isfinite(xh3_next)) {
+        const float s_pred_next = s_free + s_gain * u; /* s(t_k+1) the ZOH model predicts with the applied u */
+        const float xt1 = y - xh1; /* innovation y - xh1 */
+        const float xh1_next = Bd_1 * u + L1 * xt1 + Phi_11 * xh1 + tmp5; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
+        const float xh2_next = Bd_2 * u + L2 * xt1 + Phi_21 * xh1 + tmp6;
+        const float xh3_next = L3 * xt1 + xh3;
+        if (isfinite(u) && isfinite(xh1_next) && isfinite(xh2_next) && isfinite(xh3_next) && isfinite(s_pred_next)) { /* accept the sample only if the command and the next estimate are finite */
             out->u = u;
             out->u_raw = u_raw;
             out->xhat1 = xh1;
@@ -410,6 +193,7 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
             st->xh2 = xh2_next;
             st->xh3 = xh3_next;
             st->u_prev = u;
+            st->s_pred = s_pred_next;
             st->gain_rho = rho;
             st->gain_L1 = L1;
             st->gain_L2 = L2;
@@ -417,9 +201,10 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
         } else {
             status = PTESO_PTSMC_EXP_F32_BAD_RESULT;
         }
+    } else {
+        status = PTESO_PTSMC_EXP_F32_BAD_INPUT;
     }
-    if (status != PTESO_PTSMC_EXP_F32_OK) {
-        /* Safe output: hold the last applied command and report the current estimate. */
+    if (status != PTESO_PTSMC_EXP_F32_OK) { /* rejected sample: hold the last applied command, report the current estimate */
         out->u = u_prev;
         out->u_raw = u_prev;
         out->xhat1 = xh1;
@@ -428,21 +213,16 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
         out->s = 0.0f;
         out->e1 = 0.0f;
         out->rho = 0.0f;
-        /* Advance the estimate by the observer's model alone (held command, no measurement),
-           so that it stays in step with the plant; kept only if finite. */
-        {
-            const float xh1_pred = Bd_1*u_prev + Phi_11*xh1 + Phi_12*xh2 + Phi_13*xh3; /* the observer's model alone over Ts: held command, no measurement */
-            const float xh2_pred = Bd_2*u_prev + Phi_21*xh1 + Phi_22*xh2 + Phi_23*xh3; /* the observer's model alone over Ts: held command, no measurement */
-            const float xh3_pred = xh3; /* the observer's model alone over Ts: held command, no measurement */
-            if (isfinite(xh1_pred) && isfinite(xh2_pred) && isfinite(xh3_pred)) {
-                st->xh1 = xh1_pred;
-                st->xh2 = xh2_pred;
-                st->xh3 = xh3_pred;
-            }
+        const float xh1_pred = Bd_1 * u_prev + Phi_11 * xh1 + Phi_12 * xh2 + Phi_13 * xh3; /* the observer's model alone over Ts: held command, no measurement */
+        const float xh2_pred = Bd_2 * u_prev + Phi_21 * xh1 + Phi_22 * xh2 + Phi_23 * xh3;
+        const float xh3_pred = xh3;
+        if (isfinite(xh1_pred) && isfinite(xh2_pred) && isfinite(xh3_pred)) { /* the observer's model alone (held command, no measurement), kept only if finite */
+            st->xh1 = xh1_pred;
+            st->xh2 = xh2_pred;
+            st->xh3 = xh3_pred;
         }
     }
-    /* Advance time until every Gamma is constant; the counter never wraps. */
-    if ((((float)tick)/rate < p->T1 || ((float)tick)/rate < p->T2) && tick < UINT32_MAX) {
+    if ((t < p->T1 || t < p->T2) && tick < UINT32_MAX) { /* advance time until every Gamma is constant; the counter never wraps */
         st->tick = tick + 1u;
     }
     return status;

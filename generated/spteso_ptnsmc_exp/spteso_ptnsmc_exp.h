@@ -5,7 +5,7 @@
  * Design spteso_ptnsmc, preset exp: Table 1 (experiment), velocity estimated, command limited to -2..+12 V.
  *
  * Sample time Ts = 0.0001 s (10000.0 Hz).
- * Discretization: rk4. Velocity: estimated.
+ * Discretization: rk4. Velocity: estimated. Controller: explicit. Delay: 0.
  * Folded at generation time: Ts, a0, a1, b0, inv_b0.
  * theta(t) = T1/(T1 - t) (39) and Theta(t) = T2/(T2 - t) (41) are unbounded at T1, T2: the
  * step evaluates them only at its own times (t_k; rk4 also t_k + Ts/2, t_k + Ts) and caps
@@ -33,6 +33,10 @@
  *   SPTESO_PTNSMC_EXP_BAD_RESULT  2  the update would be non-finite (parameters out of range?):
  *                              handled as BAD_INPUT.
  * Input bounds, members of the params struct: |y|, |xd| <= y_abs_max; |xd_dot| <= v_abs_max; |xd_ddot| <= a_abs_max.
+ *
+ * Required compiler flags: -std=c99 -ffp-contract=off, and never -ffast-math or -ffinite-math-only.  The checks above rely on IEEE
+ * arithmetic (isfinite, NaN comparisons); spteso_ptnsmc_exp.c refuses to compile where finite math
+ * is assumed (__FINITE_MATH_ONLY__).
  */
 #ifndef SPTESO_PTNSMC_EXP_H
 #define SPTESO_PTNSMC_EXP_H

@@ -80,6 +80,12 @@ def _exp_thresholds(fmt: Format) -> tuple[float, float]:
     return hi, lo
 
 
+def _inf(s: Seq, fmt: Format) -> str:
+    """+inf as the overflowing product 2^emax * 2^emax (no non-finite literal is printed)."""
+    big = 2.0 ** fmt.emax
+    return s.mul(big, big, "+inf")
+
+
 def _exp(s: Seq, x: str, fmt: Format) -> str:
     """Statements of exp(x) (see the module docstring); returns the result's name."""
     c = COEFFICIENTS[fmt.name]["exp"]
@@ -110,7 +116,7 @@ def _exp(s: Seq, x: str, fmt: Format) -> str:
         bit //= 2
     res = s.mul(s.mul(p, sa), sb, "exp(r)*2^k: only this product rounds")
     res = s.select(s.cmp("lt", x, under), 0.0, res, "underflow to +0")
-    return s.select(s.cmp("gt", x, over), math.inf, res, "overflow to +inf")
+    return s.select(s.cmp("gt", x, over), _inf(s, fmt), res, "overflow to +inf")
 
 
 def _trig(s: Seq, x: str, fmt: Format, want: str) -> str:
@@ -140,7 +146,9 @@ def _trig(s: Seq, x: str, fmt: Format, want: str) -> str:
         table = (a, b, na, nb)
     res = s.select(s.cmp("lt", quad, 2.5), s.select(s.cmp("lt", quad, 1.5), s.select(s.cmp("lt", quad, 0.5), table[0], table[1]), table[2]), table[3])
     ax = s.select(s.cmp("lt", x, 0.0), s.neg(x), x, "|x|")
-    return s.select(s.cmp("le", ax, reduction_limit(fmt.name)), res, math.nan, f"{want}(x); NaN beyond the reduction's domain")
+    inf = _inf(s, fmt)
+    nan = s.sub(inf, inf, "NaN")
+    return s.select(s.cmp("le", ax, reduction_limit(fmt.name)), res, nan, f"{want}(x); NaN beyond the reduction's domain")
 
 
 def _tanh(s: Seq, x: str, fmt: Format) -> str:

@@ -43,6 +43,10 @@ class FmuStepper:
         self.fmu.exitInitializationMode()
         self.live, self.t = True, 0.0
 
+    def state(self) -> dict:
+        """No state is exposed by the FMU (simulate_sampled then holds u = 0 before a delayed first command)."""
+        return {}
+
     def step(self, inputs: dict[str, float]):
         self.fmu.setReal(self.vr_in, [float(inputs[n]) for n in self.inputs])
         vals = self.fmu.getReal(self.vr_out)

@@ -115,7 +115,8 @@ def run_pil(gen_dir: Path, cpu: str = "cortex-m4f", steps: int = 2000, timeout: 
         wrong = [] if st_ref == st_got else [("status", str(st_got), str(st_ref))]
         for name, value in ref.items():
             want = bits(value, types[name])
-            if got[name] != want:
+            both_nan = types[name] in ("float", "double") and math.isnan(value) and math.isnan(_value(got[name], types[name]))
+            if got[name] != want and not both_nan:  # a NaN's sign and payload are the platform's
                 wrong.append((name, _show(got[name], types[name]), _show(want, types[name])))
         if wrong:
             bad += 1

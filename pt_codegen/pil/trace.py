@@ -54,6 +54,9 @@ class _Recorder:
         self.rows.append([float(inputs[n]) for n in self.inputs])
         return self.inner.step(inputs)
 
+    def __getattr__(self, name: str):  # state(), params ... of the wrapped stepper
+        return getattr(self.inner, name)
+
 
 @dataclass
 class Trace:
