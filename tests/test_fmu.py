@@ -32,7 +32,7 @@ def test_fmu_validates_and_matches_the_reference_in_closed_loop(name, tmp_path):
 
 
 def test_fmu_check_catches_a_planted_defect(tmp_path):
-    """The FMU built from a copy whose plant constant a1 is changed: the closed loop differs."""
+    """The FMU built from a copy with one coefficient of the generated exp changed: the closed loop differs."""
     require_compiler("gcc")
     import shutil
 
@@ -42,7 +42,9 @@ def test_fmu_check_catches_a_planted_defect(tmp_path):
     bad = tmp_path / src.name
     shutil.copytree(src, bad)
     c = bad / f"{src.name}.c"
-    c.write_text(c.read_text().replace("static const float a1 = 2372.0f;", "static const float a1 = 2372.001f;"))
+    text = c.read_text()
+    assert "0.16666573f" in text
+    c.write_text(text.replace("0.16666573f", "0.16666666f"))
     out = tmp_path / "bad.fmu"
     assert main(["fmu", str(bad), "--out", str(out)]) == 0
     r = closed_loop(out, src, 500)

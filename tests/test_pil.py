@@ -38,20 +38,36 @@ def test_float32_design_is_bit_exact_on_the_target(gen_dir, cpu, tmp_path, capsy
     assert 0 < r["stack_max"] < 1024
 
 
-def test_planted_defect_is_named(tmp_path, capsys):
-    """One constant of the C changed in its last digit: exit 1, first sample and field named."""
+def test_catches_the_c_library_defect(tmp_path, capsys):
+    """The defect of issue 11: the float32 step calling the C library's tanhf, expf, cosf (the
+    lowering without the generated functions).  On the target (newlib) it differs from the
+    reference (the host's libm): exit 1, the first sample and field named."""
+    need_tools()
+    from pt_codegen.design import load_design
+    from pt_codegen.discretize import build_step
+    from pt_codegen.emit import render, write_atomically
+
+    d = load_design("pteso_ptsmc", "sim-a").with_values(design__precision="single")
+    out = write_atomically(render(build_step(d), d, expand_call=None), tmp_path / d.name)
+    assert "tanhf(" in (out / f"{d.name}.c").read_text()
+    assert main(["pil", str(out), "--steps", "300"]) == 1
+    text = capsys.readouterr().out
+    assert re.search(r"first mismatch at sample \d+, field (out|st)\.\w+", text), text
+    assert "pil: FAIL" in text
+
+
+def test_planted_constant_defect_is_named(tmp_path, capsys):
+    """One coefficient of the generated exp changed in the C only: exit 1, sample and field named."""
     need_tools()
     src = GENERATED / "pteso_ptsmc_sim_a_f32"
     bad = tmp_path / src.name
     shutil.copytree(src, bad)
     c = bad / f"{src.name}.c"
-    text = c.read_text()
-    text, n = re.subn(r"static const float a1 = 2372\.0f;", "static const float a1 = 2372.001f;", text)
-    assert n == 1
+    text, n = re.subn(r"0\.16666573f", "0.16666666f", c.read_text())
+    assert n >= 1
     c.write_text(text)
     assert main(["pil", str(bad), "--steps", "300"]) == 1
-    out = capsys.readouterr().out
-    assert re.search(r"first mismatch at sample \d+, field (out|st)\.\w+", out), out
+    assert re.search(r"first mismatch at sample \d+, field (out|st)\.\w+", capsys.readouterr().out)
 
 
 def test_not_a_design_exits_2(tmp_path, capsys):

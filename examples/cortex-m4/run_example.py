@@ -60,7 +60,7 @@ def build(work: Path, cc: str) -> Path:
         objs.append(str(obj))
     elf = work / "example.elf"
     res = subprocess.run([cc, *board.cflags, *OPT, "-nostartfiles", "--specs=nano.specs", "--specs=nosys.specs",
-                          f"-T{work / 'link.ld'}", "-Wl,--gc-sections", *objs, "-o", str(elf)], capture_output=True, text=True)
+                          f"-T{work / 'link.ld'}", "-Wl,--gc-sections", *objs, "-lm", "-o", str(elf)], capture_output=True, text=True)
     if res.returncode != 0:
         raise RuntimeError(f"link:\n{res.stderr}")
     return elf
