@@ -11,7 +11,7 @@ from pathlib import Path
 
 import casadi
 
-from ..casadi_backend import step_function
+from ..backends.casadi import step_function
 from ..cbuild import load_manifest
 from ..discretize import build_step
 from ..steppers import PyStepper
