@@ -12,7 +12,7 @@ GENERATED_DESIGNS := pteso_ptsmc:sim-a pteso_ptsmc:sim-b pteso_ptsmc:exp \
                      spteso_ptnsmc:sim-a spteso_ptnsmc:exp fteso_csmc:exp
 GENERATED_SINGLE  := pteso_ptsmc:sim-a pteso_ptsmc:exp
 
-.PHONY: setup demo test test-slow test-sanitize longrun float32-report generated results reproduce conditions cross bench pil clean help
+.PHONY: setup demo test test-slow test-sanitize longrun float32-report generated results reproduce conditions cross bench pil elementary-report clean help
 
 help:
 	@echo "make demo       set up .venv, generate + verify + simulate pteso_ptsmc sim-a (results in $(DEMO)/)"
@@ -27,6 +27,7 @@ help:
 	@echo "make float32-report  rerun scripts/float32_report.py -> docs/float32.md"
 	@echo "make cross      build every generated design for a Cortex-M4F and the host; sizes and stack -> docs/embedded.md"
 	@echo "make bench      generated step vs CasADi's generated code (time, callgrind) -> docs/benchmark.md"
+	@echo "make elementary-report  measure the generated exp, cos, sin, tanh against mpmath -> docs/elementary.md"
 	@echo "make pil        every committed design on an emulated Cortex-M4F and M7 (QEMU), bit for bit; cost -> docs/embedded.md"
 
 $(STAMP): pyproject.toml
@@ -101,6 +102,9 @@ PIL_TOOLS := arm-none-eabi-gcc=gcc-arm-none-eabi /usr/lib/arm-none-eabi/include/
 pil: $(STAMP)
 	scripts/ensure_tools.sh $(PIL_TOOLS)
 	$(PY) scripts/pil_report.py
+
+elementary-report: $(STAMP)
+	$(PY) scripts/elementary_report.py
 
 bench: $(STAMP)
 	scripts/ensure_tools.sh $(BENCH_TOOLS)

@@ -10,12 +10,13 @@ from ..lowering.nodes import Lit, Op, Var
 from .functions import build
 from .names import GENERATED
 
-#: Max error in ulps over the sweep of :mod:`.accuracy` (domain: exp where finite and nonzero,
-#: cos/sin |x| <= (2^B - 1)*pi/2, tanh |x| <= 10 (single), 20 (double)); re-measured by
-#: tests/test_elementary.py, which fails if a measurement exceeds the stated bound.
+#: The stated error bound in ulps: the largest error the sweeps of :mod:`.accuracy` measured
+#: (domain: exp where finite and nonzero, cos/sin |x| <= (2^B - 1)*pi/2, tanh |x| <= 10 in
+#: single, 20 in double; and the step's own argument ranges), rounded up to a tenth.  A measured
+#: maximum, not a proof; tests/test_elementary.py re-measures and fails beyond it.
 ACCURACY = {
-    "single": {"exp": 1.02, "cos": 2.28, "sin": 2.34, "tanh": 1.38},
-    "double": {"exp": 0.90, "cos": 2.09, "sin": 1.96, "tanh": 1.17},
+    "single": {"exp": 1.1, "cos": 2.3, "sin": 2.4, "tanh": 1.4},
+    "double": {"exp": 1.0, "cos": 2.1, "sin": 2.0, "tanh": 1.3},
 }
 ARG = "x"
 
