@@ -12,7 +12,7 @@ GENERATED_DESIGNS := pteso_ptsmc:sim-a pteso_ptsmc:sim-b pteso_ptsmc:exp \
                      spteso_ptnsmc:sim-a spteso_ptnsmc:exp fteso_csmc:exp
 GENERATED_SINGLE  := pteso_ptsmc:sim-a pteso_ptsmc:exp
 
-.PHONY: setup demo test test-slow test-sanitize longrun float32-report generated results reproduce conditions cross bench pil elementary-report clean help
+.PHONY: setup demo test test-slow test-sanitize longrun float32-report generated results reproduce conditions cross bench pil pil-short elementary-report clean help
 
 help:
 	@echo "make demo       set up .venv, generate + verify + simulate pteso_ptsmc sim-a (results in $(DEMO)/)"
@@ -28,6 +28,7 @@ help:
 	@echo "make cross      build every generated design for a Cortex-M4F and the host; sizes and stack -> docs/embedded.md"
 	@echo "make bench      generated step vs CasADi's generated code (time, callgrind) -> docs/benchmark.md"
 	@echo "make elementary-report  measure the generated exp, cos, sin, tanh against mpmath -> docs/elementary.md"
+	@echo "make pil-short  the PIL alone (every committed design, both CPUs, bit for bit; no CasADi, no doc): CI's version"
 	@echo "make pil        every committed design on an emulated Cortex-M4F and M7 (QEMU), bit for bit; cost -> docs/embedded.md"
 
 $(STAMP): pyproject.toml
@@ -102,6 +103,13 @@ PIL_TOOLS := arm-none-eabi-gcc=gcc-arm-none-eabi /usr/lib/arm-none-eabi/include/
 pil: $(STAMP)
 	scripts/ensure_tools.sh $(PIL_TOOLS)
 	$(PY) scripts/pil_report.py
+
+pil-short: $(STAMP)
+	scripts/ensure_tools.sh $(PIL_TOOLS)
+	@for d in generated/*/; do for c in cortex-m4f cortex-m7; do \
+	    out=$$($(PTC) pil $$d --cpu $$c --timeout 300); rc=$$?; \
+	    echo "$$(basename $$d) $$c: $$(echo "$$out" | tail -n 1)"; \
+	    test $$rc -eq 0 || { echo "$$out"; exit 1; }; done; done
 
 elementary-report: $(STAMP)
 	$(PY) scripts/elementary_report.py
