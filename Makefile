@@ -7,17 +7,19 @@ PY     := $(BIN)/python
 PTC    := $(BIN)/pt-codegen
 STAMP  := $(VENV)/.installed
 DEMO   := out/demo
+SWEEP_DEMO := out/sweep-demo
 # The designs committed under generated/ (scheme:preset), and those also committed in float32.
 GENERATED_DESIGNS := pteso_ptsmc:sim-a pteso_ptsmc:sim-b pteso_ptsmc:exp \
                      spteso_ptnsmc:sim-a spteso_ptnsmc:exp fteso_csmc:exp
 GENERATED_SINGLE  := pteso_ptsmc:sim-a pteso_ptsmc:exp
 
-.PHONY: setup demo test test-slow test-sanitize longrun float32-report generated results reproduce conditions cross bench pil pil-short elementary-report clean help
+.PHONY: setup demo test test-slow test-mutants test-sanitize longrun float32-report generated results reproduce conditions cross bench sweep-demo sweep-bench pil pil-short elementary-report clean help
 
 help:
 	@echo "make demo       set up .venv, generate + verify + simulate pteso_ptsmc sim-a (results in $(DEMO)/)"
 	@echo "make test       run the default test suite"
 	@echo "make test-slow  run the long tests (-m slow)"
+	@echo "make test-mutants  plant every defect of the mutation suite; score -> docs/mutants.md"
 	@echo "make generated  regenerate the committed designs in generated/"
 	@echo "make results    rebuild docs/results.md (simulation table)"
 	@echo "make reproduce  rebuild docs/reproduction/ (the paper's comparisons, Figures 5-9, Table 2)"
@@ -30,6 +32,8 @@ help:
 	@echo "make elementary-report  measure the generated exp, cos, sin, tanh against mpmath -> docs/elementary.md"
 	@echo "make pil-short  the PIL alone (every committed design, both CPUs, bit for bit; no CasADi, no doc): CI's version"
 	@echo "make pil        every committed design on an emulated Cortex-M4F and M7 (QEMU), bit for bit; cost -> docs/embedded.md"
+	@echo "make sweep-demo a k0 x k1 gain grid over a +-20% true plant on Dask (results in $(SWEEP_DEMO)/)"
+	@echo "make sweep-bench  sweep throughput vs simulate --rate sampled, 1 and 2 workers, a 12500-run sweep -> docs/sweep.md"
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -56,6 +60,9 @@ test: $(STAMP)
 
 test-slow: $(STAMP)
 	$(BIN)/pytest -q -m slow
+
+test-mutants: $(STAMP)
+	nice $(PY) scripts/mutants.py
 
 # ASan inside Python needs gcc's runtime preloaded; PT_CODEGEN_SANITIZE makes pt_codegen.cbuild
 # build every cffi module with the sanitizers (gcc only).  The standalone harness tests
@@ -117,6 +124,18 @@ elementary-report: $(STAMP)
 bench: $(STAMP)
 	scripts/ensure_tools.sh $(BENCH_TOOLS)
 	$(PY) scripts/bench.py
+
+# out/sweep-demo is this target's own folder: it is replaced on every run.
+sweep-demo: $(STAMP)
+	rm -rf $(SWEEP_DEMO)
+	$(PTC) sweep pteso_ptsmc --preset sim-a --controller explicit --grid controller.k0=300:3e4:12:log --grid controller.k1=5:40:8 \
+	    --grid plant.a0=2.56e6,3.2066e6,3.85e6 --workers 2 --out $(SWEEP_DEMO)
+	@sed -n '/^| runs/,/^$$/p' $(SWEEP_DEMO)/summary.md
+	@sed -n '/^### `sampled.sliding_loop`/,/^| fails/p' $(SWEEP_DEMO)/summary.md
+	@echo "results, summary and plots in $(SWEEP_DEMO)/"
+
+sweep-bench: $(STAMP)
+	$(PY) scripts/sweep_bench.py
 
 clean:
 	rm -rf out build *.egg-info .pytest_cache

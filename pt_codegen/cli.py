@@ -20,6 +20,7 @@ COMMANDS = [
     "pt_codegen.commands.conditions",
     "pt_codegen.commands.pil",
     "pt_codegen.commands.fmu",
+    "pt_codegen.commands.sweep",
 ]
 
 
