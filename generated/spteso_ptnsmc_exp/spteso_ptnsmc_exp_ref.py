@@ -406,5 +406,5 @@ def step(st, p, inp, out):
             st.xh2 = xh2_pred
             st.xh3 = xh3_pred
     if (t < p.T1 or t < p.T2) and tick < 4294967295:  # advance time until every Gamma is constant; the counter never wraps
-        st.tick = tick + 1
+        st.tick = ((tick + 1) & 0xFFFFFFFF)
     return status

@@ -14,6 +14,8 @@ import math
 from ...lowering.nodes import Const, LDeclare, LIf, LReturn, LSet, LStore, Lit, Load, Op, Status, Var, to_float32
 from ..printing import PREC, BlockPrinter, wrap_condition
 
+#: Unsigned C types and the mask that reduces a Python int to their range.
+_UNSIGNED_MASK = {"uint32_t": "0xFFFFFFFF", "uint64_t": "0xFFFFFFFFFFFFFFFF"}
 _SYM = {"add": "+", "sub": "-", "mul": "*", "lt": "<", "le": "<=", "gt": ">", "ge": ">=", "eq": "==",
         "ne": "!=", "and": "and", "or": "or"}
 _CALLS_DOUBLE = {"tanh": "math.tanh", "exp": "_exp", "cos": "_cos", "sin": "_sin", "log": "_log", "sqrt": "_sqrt",
@@ -44,8 +46,12 @@ class PyPrinter(BlockPrinter):
         self.calls = _CALLS_SINGLE if single else _CALLS_DOUBLE
 
     def _round(self, text: str, ctype: str) -> tuple[str, int]:
+        """The result of ``text`` as C computes it in ``ctype``: rounded to float32, or reduced
+        modulo 2^n for an unsigned integer (C's uint32_t tick + 1u wraps; a Python int does not)."""
         if self.single and ctype in _REAL:
             return f"_f({text})", PREC["atom"]
+        if ctype in _UNSIGNED_MASK:
+            return f"(({text}) & {_UNSIGNED_MASK[ctype]})", PREC["atom"]
         return text, None
 
     # ------------------------------------------------------------------ expressions
