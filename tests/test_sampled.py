@@ -259,3 +259,18 @@ def test_27_plants(factors):
     converged by T2 (|e1(T2)| <= 0.03 um)."""
     f = _grid_run(factors)
     assert f["flip"] <= 0.01 and f["e1"] <= 0.03 and f["peak"] <= 10 and f["e1_T2"] <= 0.03, f
+
+
+@pytest.mark.parametrize("controller, delay", [("implicit", "1"), ("explicit", "0"), ("explicit", "1")])
+def test_c_python_casadi_agree_for_the_other_laws(tmp_path, controller, delay):
+    """The committed designs cover the implicit law without delay; the delay and the explicit law
+    are verified here the same way (C and Python reference bit for bit, CasADi within 1e-12)."""
+    from conftest import require_compiler
+    from pt_codegen.generate import generate
+    from pt_codegen.verify import verify
+
+    require_compiler("gcc")
+    d = load_design("pteso_ptsmc", "sim-a").with_values(design__controller=controller, design__delay=delay)
+    results = verify(generate(d, tmp_path), steps=3000, compiler="gcc", with_casadi=True)
+    assert results and all(r.ok for r in results), [r.table() for r in results if not r.ok]
+    assert any("CasADi" in r.label for r in results)

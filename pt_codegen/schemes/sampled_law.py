@@ -161,24 +161,31 @@ def newton_numeric(res: Residual, gains: dict, h: np.ndarray, r: np.ndarray, n: 
     return z
 
 
-def newton_error(res: Residual, gains: dict, h_range: tuple[float, float], n: int,
-                 r_range: tuple[float, float] = R_RANGE, points: int = 400) -> float:
-    """Worst relative error |z_n - root|/|root| of the double-precision iteration over a log grid
-    of h in ``h_range`` and |r| in ``r_range`` (the law is odd in r); the root by 60 steps in
-    extended precision (numpy longdouble)."""
+def _grid(h_range: tuple[float, float], r_range: tuple[float, float], points: int) -> tuple[np.ndarray, np.ndarray]:
     hs = np.geomspace(*h_range, 41)
     rs = np.geomspace(*r_range, points)
-    H, Rr = (a.ravel() for a in np.meshgrid(hs, rs))
-    root = newton_numeric(res, gains, H.astype(np.longdouble), Rr.astype(np.longdouble), 60)
+    return tuple(a.ravel() for a in np.meshgrid(hs, rs))
+
+
+def newton_error(res: Residual, gains: dict, h_range: tuple[float, float], n: int,
+                 r_range: tuple[float, float] = R_RANGE, points: int = 400, root: np.ndarray | None = None) -> float:
+    """Worst relative error |z_n - root|/|root| of the double-precision iteration over a log grid
+    of h in ``h_range`` and |r| in ``r_range`` (the law is odd in r); the root by 60 steps in
+    extended precision (numpy longdouble), or ``root`` when given (on the same grid)."""
+    H, Rr = _grid(h_range, r_range, points)
+    if root is None:
+        root = newton_numeric(res, gains, H.astype(np.longdouble), Rr.astype(np.longdouble), 60)
     zn = newton_numeric(res, gains, H, Rr, n)
     return float(np.max(np.abs(zn - root) / np.abs(root)))
 
 
 def newton_iterations(res: Residual, gains: dict, h_range: tuple[float, float], rtol: float = NEWTON_RTOL) -> tuple[int, float]:
     """(n, error): the smallest n <= NEWTON_MAX whose worst relative error is <= rtol."""
+    H, Rr = _grid(h_range, R_RANGE, 400)
+    root = newton_numeric(res, gains, H.astype(np.longdouble), Rr.astype(np.longdouble), 60)
     err = math.inf
     for n in range(1, NEWTON_MAX + 1):
-        err = newton_error(res, gains, h_range, n)
+        err = newton_error(res, gains, h_range, n, root=root)
         if err <= rtol:
             return n, err
     return NEWTON_MAX, err
