@@ -13,7 +13,7 @@ GENERATED_DESIGNS := pteso_ptsmc:sim-a pteso_ptsmc:sim-b pteso_ptsmc:exp \
                      spteso_ptnsmc:sim-a spteso_ptnsmc:exp fteso_csmc:exp
 GENERATED_SINGLE  := pteso_ptsmc:sim-a pteso_ptsmc:exp
 
-.PHONY: setup demo test test-slow test-mutants test-sanitize longrun float32-report generated results sampled reproduce conditions cross bench sweep-demo sweep-bench clean help
+.PHONY: setup demo test test-slow test-mutants test-sanitize longrun float32-report generated results sampled reproduce conditions cross bench bench-sampled sweep-demo sweep-bench clean help
 
 help:
 	@echo "make demo       set up .venv, generate + verify + simulate pteso_ptsmc sim-a (results in $(DEMO)/)"
@@ -106,6 +106,10 @@ cross: $(STAMP)
 bench: $(STAMP)
 	scripts/ensure_tools.sh $(BENCH_TOOLS)
 	$(PY) scripts/bench.py
+
+bench-sampled: $(STAMP)
+	scripts/ensure_tools.sh $(BENCH_TOOLS)
+	$(PY) scripts/bench_sampled.py
 
 # out/sweep-demo is this target's own folder: it is replaced on every run.
 sweep-demo: $(STAMP)
