@@ -155,11 +155,11 @@ def conditions_table() -> list[str]:
 
     lines = ["| preset | row | status | values |", "|---|---|---|---|"]
     for preset in ("sim-a", "exp"):
-        rep = check_design(load_design("pteso_ptsmc", preset), full=False)
+        rep = check_design(load_design("pteso_ptsmc", preset), full=True)
         for row in rep.rows:
             if row.key.startswith("sampled.implicit") or row.key.startswith("sampled.closed_loop"):
                 vals = "; ".join(f"{k} = {v}" for k, v in row.values if k != "characteristic polynomial")
-                lines.append(f"| {preset} | `{row.key}` | {row.status} | {vals.replace('|', '/')} |")
+                lines.append(f"| {preset} | `{row.key}` | {row.status}{'' if row.gating else ' (info)'} | {vals.replace('|', '/')} |")
     return lines
 
 

@@ -169,9 +169,10 @@ def test_implicit_conditions_are_derived():
         assert np.allclose(sorted(np.linalg.eigvals(J1).real), sorted([0.0, m]))  # nominal: s-multiplier m
 
 
-def test_generate_gate_reads_the_implicit_conditions():
+def test_generate_gate_reads_the_implicit_conditions(monkeypatch):
     """sim-a: the explicit law fails its 3.53 bound (gating); the implicit design does not gate on it,
-    and its own rows hold; a plant-gain band outside the Jury bound (k0 small: hK large) fails."""
+    and its own rows hold; with too few Newton steps allowed (planted: at most 2) its Newton row
+    fails and gates."""
     from pt_codegen.conditions import failing_conditions
 
     imp = load_design("pteso_ptsmc", "sim-a")
@@ -179,8 +180,8 @@ def test_generate_gate_reads_the_implicit_conditions():
     assert not [c.key for c in failing_conditions(imp)]
     exp = imp.with_values(design__controller="explicit")
     assert "sampled.sliding_loop" in [c.key for c in failing_conditions(exp)]
-    tight = imp.with_values(controller__k0=1.0)  # hK = 1e4: g_max = 1.33 still above 1.2
-    assert "sampled.implicit.gain_ratio_stable" not in [c.key for c in failing_conditions(tight)]
+    monkeypatch.setattr(sampled_law, "NEWTON_MAX", 2)
+    assert "sampled.implicit.newton" in [c.key for c in failing_conditions(imp)]
 
 
 def _figures(design, x0=None, plant=None, stepper=None):

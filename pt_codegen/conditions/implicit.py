@@ -100,8 +100,9 @@ def implicit_rows(design, scheme: ModuleType, group: str, prog=None) -> list:
         sp.And(sp.StrictLessThan(0, sp.Symbol("m")), sp.StrictLessThan(sp.Symbol("m"), 1), evaluate=False),
         (("m = " + sp.sstr(L.m), f"{fmt(m_hi, 3)} at Gamma2max, {fmt(m_lo, 3)} at Gamma2(0)"),
          ("past the knee 1/(1 + h k1)", fmt(m_sat, 3)), ("h = Ts*Gamma2", f"{fmt(design.Ts * g2min, 3)} .. {fmt(design.Ts * g2max, 3)}")),
-        status_of(all(0 < v < 1 for v in (m_hi, m_lo, m_sat))), gating=used,
-        note="m = -(dR/ds0)/(dR/dz) of the linearised backward-Euler residual: positive and below 1 for every h > 0" + info))
+        status_of(all(0 < v < 1 for v in (m_hi, m_lo, m_sat))), gating=False,
+        note="m = -(dR/ds0)/(dR/dz) of the linearised backward-Euler residual: positive and below 1 for every h > 0 "
+             "and positive gains (so it cannot fail: information)" + info))
     g_mono = at(L.g_monotone, g2max)
     rows.append(Condition(
         "sampled.implicit.gain_ratio_monotone", group, "plant-gain ratio g = b0_true/b0 below which s does not alternate (no d~ emulation)",
@@ -116,8 +117,9 @@ def implicit_rows(design, scheme: ModuleType, group: str, prog=None) -> list:
         sp.StrictLessThan(L.g, L.g_stable, evaluate=False),
         (("g_max at Gamma2max", fmt(g_hi, 4)), ("g_min", fmt(float(L.g_stable_low), 3)),
          ("characteristic polynomial", sp.sstr(L.charpoly))),
-        status_of(g_hi > band[1] and float(L.g_stable_low) < band[0]), gating=used,
-        note="above 1 the stable loop alternates (a decaying mode); the band is issue 8's robustness grid" + info))
+        status_of(g_hi > band[1] and float(L.g_stable_low) < band[0]), gating=False,
+        note="g_max = 4/3 + 2/(3 h K) > 4/3 for every gain, so the band always lies inside (information); above 1 "
+             "the stable loop alternates (a decaying mode); the band is issue 8's robustness grid" + info))
     res = sampled_law.backward_euler_residual(scheme)
     n, err = sampled_law.newton_iterations(res, nums, (design.Ts * g2min, design.Ts * g2max))
     rows.append(Condition(
