@@ -18,6 +18,8 @@ COMMANDS = [
     "pt_codegen.commands.simulate",
     "pt_codegen.commands.reproduce",
     "pt_codegen.commands.conditions",
+    "pt_codegen.commands.pil",
+    "pt_codegen.commands.fmu",
     "pt_codegen.commands.sweep",
 ]
 

@@ -91,7 +91,10 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
     const float s_pred = st->s_pred;
     const float t = ((float)tick) / rate; /* time t_k = k/rate, correctly rounded: t_k = T exactly when T is on the sample grid */
     int status = PTESO_PTSMC_EXP_F32_OK;
-    if (isfinite(y) && fabsf(y) <= p->y_abs_max && isfinite(xd) && fabsf(xd) <= p->y_abs_max && isfinite(xd_dot) && fabsf(xd_dot) <= p->v_abs_max && isfinite(xd_ddot) && fabsf(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+    if (isfinite(y) && fabsf(y) <= p->y_abs_max
+        && isfinite(xd) && fabsf(xd) <= p->y_abs_max
+        && isfinite(xd_dot) && fabsf(xd_dot) <= p->v_abs_max
+        && isfinite(xd_ddot) && fabsf(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
         const float Gamma1 = ((p->T1 > t) ? (1.0f / (p->T1 + p->mu1 - t)) : (1.0f / p->mu1)); /* Gamma_1(t), Definition 2, eq. (4) with T1, mu1 */
         const float rho = Gamma1 * p->rho0; /* rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2) */
         float L1; /* set by the branch below */
@@ -102,9 +105,69 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
             L2 = st->gain_L2;
             L3 = st->gain_L3;
         } else {
-            const float zr1 = expf(rho * root_r1); /* real pole exp(r_i*Ts*rho) of the desired error map */
-            const float zm1 = expf(rho * root_a1); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
-            const float tmp0 = 2.0f * zm1 * cosf(rho * root_b1);
+            const float _t30 = rho * root_r1;
+            const float _t33 = _t30 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t37 = _t30 - _t33 * 0.69311523f - _t33 * 3.1946183e-05f;
+            const int _t50 = _t33 > 127.0f;
+            const int _t51 = _t33 < -64.0f;
+            const float _t57 = ((_t50) ? (_t33 - 1.0f) : (((_t51) ? (_t33 + 64.0f) : (_t33))));
+            const int _t58 = _t57 < 0.0f;
+            const float _t60 = ((_t58) ? (-_t57) : (_t57));
+            const int _t61 = _t60 >= 64.0f;
+            const float _t64 = ((_t61) ? (1.0f * ((_t58) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t66 = ((_t61) ? (_t60 - 64.0f) : (_t60));
+            const int _t67 = _t66 >= 32.0f;
+            const float _t70 = ((_t67) ? (_t64 * ((_t58) ? (2.3283064e-10f) : (4294967300.0f))) : (_t64));
+            const float _t72 = ((_t67) ? (_t66 - 32.0f) : (_t66));
+            const int _t73 = _t72 >= 16.0f;
+            const float _t76 = ((_t73) ? (_t70 * ((_t58) ? (1.5258789e-05f) : (65536.0f))) : (_t70));
+            const float _t78 = ((_t73) ? (_t72 - 16.0f) : (_t72));
+            const int _t79 = _t78 >= 8.0f;
+            const float _t82 = ((_t79) ? (_t76 * ((_t58) ? (0.00390625f) : (256.0f))) : (_t76));
+            const float _t84 = ((_t79) ? (_t78 - 8.0f) : (_t78));
+            const int _t85 = _t84 >= 4.0f;
+            const float _t88 = ((_t85) ? (_t82 * ((_t58) ? (0.0625f) : (16.0f))) : (_t82));
+            const float _t90 = ((_t85) ? (_t84 - 4.0f) : (_t84));
+            const int _t91 = _t90 >= 2.0f;
+            const float _t94 = ((_t91) ? (_t88 * ((_t58) ? (0.25f) : (4.0f))) : (_t88));
+            const float zr1 = ((_t30 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t30 < -103.972084f) ? (0.0f) : ((1.0f + (_t37 + _t37 * _t37 * ((((0.0013926927f * _t37 + 0.008363774f) * _t37 + 0.04166655f) * _t37 + 0.16666573f) * _t37 + 0.5f))) * ((_t50) ? (2.0f) : (((_t51) ? (5.421011e-20f) : (1.0f)))) * ((((_t91) ? (_t90 - 2.0f) : (_t90)) >= 1.0f) ? (_t94 * ((_t58) ? (0.5f) : (2.0f))) : (_t94)))))); /* real pole exp(r_i*Ts*rho) of the desired error map */
+            const float _t108 = rho * root_a1;
+            const float _t111 = _t108 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t115 = _t108 - _t111 * 0.69311523f - _t111 * 3.1946183e-05f;
+            const int _t128 = _t111 > 127.0f;
+            const int _t129 = _t111 < -64.0f;
+            const float _t135 = ((_t128) ? (_t111 - 1.0f) : (((_t129) ? (_t111 + 64.0f) : (_t111))));
+            const int _t136 = _t135 < 0.0f;
+            const float _t138 = ((_t136) ? (-_t135) : (_t135));
+            const int _t139 = _t138 >= 64.0f;
+            const float _t142 = ((_t139) ? (1.0f * ((_t136) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t144 = ((_t139) ? (_t138 - 64.0f) : (_t138));
+            const int _t145 = _t144 >= 32.0f;
+            const float _t148 = ((_t145) ? (_t142 * ((_t136) ? (2.3283064e-10f) : (4294967300.0f))) : (_t142));
+            const float _t150 = ((_t145) ? (_t144 - 32.0f) : (_t144));
+            const int _t151 = _t150 >= 16.0f;
+            const float _t154 = ((_t151) ? (_t148 * ((_t136) ? (1.5258789e-05f) : (65536.0f))) : (_t148));
+            const float _t156 = ((_t151) ? (_t150 - 16.0f) : (_t150));
+            const int _t157 = _t156 >= 8.0f;
+            const float _t160 = ((_t157) ? (_t154 * ((_t136) ? (0.00390625f) : (256.0f))) : (_t154));
+            const float _t162 = ((_t157) ? (_t156 - 8.0f) : (_t156));
+            const int _t163 = _t162 >= 4.0f;
+            const float _t166 = ((_t163) ? (_t160 * ((_t136) ? (0.0625f) : (16.0f))) : (_t160));
+            const float _t168 = ((_t163) ? (_t162 - 4.0f) : (_t162));
+            const int _t169 = _t168 >= 2.0f;
+            const float _t172 = ((_t169) ? (_t166 * ((_t136) ? (0.25f) : (4.0f))) : (_t166));
+            const float zm1 = ((_t108 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t108 < -103.972084f) ? (0.0f) : ((1.0f + (_t115 + _t115 * _t115 * ((((0.0013926927f * _t115 + 0.008363774f) * _t115 + 0.04166655f) * _t115 + 0.16666573f) * _t115 + 0.5f))) * ((_t128) ? (2.0f) : (((_t129) ? (5.421011e-20f) : (1.0f)))) * ((((_t169) ? (_t168 - 2.0f) : (_t168)) >= 1.0f) ? (_t172 * ((_t136) ? (0.5f) : (2.0f))) : (_t172)))))); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
+            const float _t186 = rho * root_b1;
+            const float _t189 = _t186 * 0.63661975f + 12582912.0f - 12582912.0f;
+            const float _t197 = _t186 - _t189 * 1.5708008f - _t189 * -4.4535846e-06f - _t189 * -8.706138e-10f - _t189 * 6.223372e-14f;
+            const float _t198 = _t189 * 0.25f;
+            const float _t200 = _t198 + 12582912.0f - 12582912.0f;
+            const float _t205 = _t189 - ((_t200 > _t198) ? (_t200 - 1.0f) : (_t200)) * 4.0f;
+            const float _t206 = _t197 * _t197;
+            const float _t215 = 1.0f - _t206 * 0.5f + _t206 * _t206 * ((2.453775e-05f * _t206 + -0.0013888255f) * _t206 + 0.041666664f);
+            const float _t224 = _t197 + _t197 * (_t206 * (((2.7237577e-06f * _t206 + -0.0001983999f) * _t206 + 0.008333332f) * _t206 + -0.16666667f));
+            const float _t236 = 1.7014118e+38f * 1.7014118e+38f;
+            const float tmp0 = 2.0f * zm1 * ((((_t186 < 0.0f) ? (-_t186) : (_t186)) <= 6432.411f) ? (((_t205 < 2.5f) ? (((_t205 < 1.5f) ? (((_t205 < 0.5f) ? (_t215) : (-_t224))) : (-_t215))) : (_t224))) : (_t236 - _t236));
             const float cpoly1 = -tmp0 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
             const float tmp1 = zm1 * zm1;
             const float cpoly2 = tmp0 * zr1 + tmp1;
@@ -157,18 +220,198 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
         const float tmp10 = fabsf(r_be);
         const float tmp11 = 1.0f / p->k0;
         const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * fmaxf((tmp10 - tmp7) / tmp9, tmp10 / (h * (p->k1 + p->k2 * tmp11) + 1.0f)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
-        const float tmp12 = tanhf(tmp11 * z_0);
+        const float _t358 = tmp11 * z_0;
+        const int _t359 = _t358 < 0.0f;
+        const float _t361 = ((_t359) ? (-_t358) : (_t358));
+        const float _t362 = _t358 * _t358;
+        const float _t376 = _t361 * 2.0f;
+        const float _t379 = _t376 * 1.442695f + 12582912.0f - 12582912.0f;
+        const float _t383 = _t376 - _t379 * 0.69311523f - _t379 * 3.1946183e-05f;
+        const int _t396 = _t379 > 127.0f;
+        const int _t397 = _t379 < -64.0f;
+        const float _t403 = ((_t396) ? (_t379 - 1.0f) : (((_t397) ? (_t379 + 64.0f) : (_t379))));
+        const int _t404 = _t403 < 0.0f;
+        const float _t406 = ((_t404) ? (-_t403) : (_t403));
+        const int _t407 = _t406 >= 64.0f;
+        const float _t410 = ((_t407) ? (1.0f * ((_t404) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+        const float _t412 = ((_t407) ? (_t406 - 64.0f) : (_t406));
+        const int _t413 = _t412 >= 32.0f;
+        const float _t416 = ((_t413) ? (_t410 * ((_t404) ? (2.3283064e-10f) : (4294967300.0f))) : (_t410));
+        const float _t418 = ((_t413) ? (_t412 - 32.0f) : (_t412));
+        const int _t419 = _t418 >= 16.0f;
+        const float _t422 = ((_t419) ? (_t416 * ((_t404) ? (1.5258789e-05f) : (65536.0f))) : (_t416));
+        const float _t424 = ((_t419) ? (_t418 - 16.0f) : (_t418));
+        const int _t425 = _t424 >= 8.0f;
+        const float _t428 = ((_t425) ? (_t422 * ((_t404) ? (0.00390625f) : (256.0f))) : (_t422));
+        const float _t430 = ((_t425) ? (_t424 - 8.0f) : (_t424));
+        const int _t431 = _t430 >= 4.0f;
+        const float _t434 = ((_t431) ? (_t428 * ((_t404) ? (0.0625f) : (16.0f))) : (_t428));
+        const float _t436 = ((_t431) ? (_t430 - 4.0f) : (_t430));
+        const int _t437 = _t436 >= 2.0f;
+        const float _t440 = ((_t437) ? (_t434 * ((_t404) ? (0.25f) : (4.0f))) : (_t434));
+        const float _t456 = 1.0f - 2.0f / (((_t376 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t376 < -103.972084f) ? (0.0f) : ((1.0f + (_t383 + _t383 * _t383 * ((((0.0013926927f * _t383 + 0.008363774f) * _t383 + 0.04166655f) * _t383 + 0.16666573f) * _t383 + 0.5f))) * ((_t396) ? (2.0f) : (((_t397) ? (5.421011e-20f) : (1.0f)))) * ((((_t437) ? (_t436 - 2.0f) : (_t436)) >= 1.0f) ? (_t440 * ((_t404) ? (0.5f) : (2.0f))) : (_t440)))))) + 1.0f);
+        const float tmp12 = ((_t361 < 0.5625f) ? (_t358 + _t358 * (_t362 * (((((0.0024788957f * _t362 + -0.0084929885f) * _t362 + 0.021810347f) * _t362 + -0.053963907f) * _t362 + 0.13333322f) * _t362 + -0.33333334f))) : (((_t361 <= 9.357487f) ? (((_t359) ? (-_t456) : (_t456))) : (((_t361 > 9.357487f) ? (((_t359) ? (-1.0f) : (1.0f))) : (_t361))))));
         const float tmp13 = tmp11 * tmp7;
         const float z_1 = z_0 - (h * p->k2 * tmp12 - tmp8 + tmp9 * z_0) / (tmp13 * (1.0f - tmp12 * tmp12) + tmp9); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const float tmp14 = tanhf(tmp11 * z_1);
+        const float _t478 = tmp11 * z_1;
+        const int _t479 = _t478 < 0.0f;
+        const float _t481 = ((_t479) ? (-_t478) : (_t478));
+        const float _t482 = _t478 * _t478;
+        const float _t496 = _t481 * 2.0f;
+        const float _t499 = _t496 * 1.442695f + 12582912.0f - 12582912.0f;
+        const float _t503 = _t496 - _t499 * 0.69311523f - _t499 * 3.1946183e-05f;
+        const int _t516 = _t499 > 127.0f;
+        const int _t517 = _t499 < -64.0f;
+        const float _t523 = ((_t516) ? (_t499 - 1.0f) : (((_t517) ? (_t499 + 64.0f) : (_t499))));
+        const int _t524 = _t523 < 0.0f;
+        const float _t526 = ((_t524) ? (-_t523) : (_t523));
+        const int _t527 = _t526 >= 64.0f;
+        const float _t530 = ((_t527) ? (1.0f * ((_t524) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+        const float _t532 = ((_t527) ? (_t526 - 64.0f) : (_t526));
+        const int _t533 = _t532 >= 32.0f;
+        const float _t536 = ((_t533) ? (_t530 * ((_t524) ? (2.3283064e-10f) : (4294967300.0f))) : (_t530));
+        const float _t538 = ((_t533) ? (_t532 - 32.0f) : (_t532));
+        const int _t539 = _t538 >= 16.0f;
+        const float _t542 = ((_t539) ? (_t536 * ((_t524) ? (1.5258789e-05f) : (65536.0f))) : (_t536));
+        const float _t544 = ((_t539) ? (_t538 - 16.0f) : (_t538));
+        const int _t545 = _t544 >= 8.0f;
+        const float _t548 = ((_t545) ? (_t542 * ((_t524) ? (0.00390625f) : (256.0f))) : (_t542));
+        const float _t550 = ((_t545) ? (_t544 - 8.0f) : (_t544));
+        const int _t551 = _t550 >= 4.0f;
+        const float _t554 = ((_t551) ? (_t548 * ((_t524) ? (0.0625f) : (16.0f))) : (_t548));
+        const float _t556 = ((_t551) ? (_t550 - 4.0f) : (_t550));
+        const int _t557 = _t556 >= 2.0f;
+        const float _t560 = ((_t557) ? (_t554 * ((_t524) ? (0.25f) : (4.0f))) : (_t554));
+        const float _t576 = 1.0f - 2.0f / (((_t496 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t496 < -103.972084f) ? (0.0f) : ((1.0f + (_t503 + _t503 * _t503 * ((((0.0013926927f * _t503 + 0.008363774f) * _t503 + 0.04166655f) * _t503 + 0.16666573f) * _t503 + 0.5f))) * ((_t516) ? (2.0f) : (((_t517) ? (5.421011e-20f) : (1.0f)))) * ((((_t557) ? (_t556 - 2.0f) : (_t556)) >= 1.0f) ? (_t560 * ((_t524) ? (0.5f) : (2.0f))) : (_t560)))))) + 1.0f);
+        const float tmp14 = ((_t481 < 0.5625f) ? (_t478 + _t478 * (_t482 * (((((0.0024788957f * _t482 + -0.0084929885f) * _t482 + 0.021810347f) * _t482 + -0.053963907f) * _t482 + 0.13333322f) * _t482 + -0.33333334f))) : (((_t481 <= 9.357487f) ? (((_t479) ? (-_t576) : (_t576))) : (((_t481 > 9.357487f) ? (((_t479) ? (-1.0f) : (1.0f))) : (_t481))))));
         const float z_2 = z_1 - (h * p->k2 * tmp14 - tmp8 + tmp9 * z_1) / (tmp13 * (1.0f - tmp14 * tmp14) + tmp9); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const float tmp15 = tanhf(tmp11 * z_2);
+        const float _t597 = tmp11 * z_2;
+        const int _t598 = _t597 < 0.0f;
+        const float _t600 = ((_t598) ? (-_t597) : (_t597));
+        const float _t601 = _t597 * _t597;
+        const float _t615 = _t600 * 2.0f;
+        const float _t618 = _t615 * 1.442695f + 12582912.0f - 12582912.0f;
+        const float _t622 = _t615 - _t618 * 0.69311523f - _t618 * 3.1946183e-05f;
+        const int _t635 = _t618 > 127.0f;
+        const int _t636 = _t618 < -64.0f;
+        const float _t642 = ((_t635) ? (_t618 - 1.0f) : (((_t636) ? (_t618 + 64.0f) : (_t618))));
+        const int _t643 = _t642 < 0.0f;
+        const float _t645 = ((_t643) ? (-_t642) : (_t642));
+        const int _t646 = _t645 >= 64.0f;
+        const float _t649 = ((_t646) ? (1.0f * ((_t643) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+        const float _t651 = ((_t646) ? (_t645 - 64.0f) : (_t645));
+        const int _t652 = _t651 >= 32.0f;
+        const float _t655 = ((_t652) ? (_t649 * ((_t643) ? (2.3283064e-10f) : (4294967300.0f))) : (_t649));
+        const float _t657 = ((_t652) ? (_t651 - 32.0f) : (_t651));
+        const int _t658 = _t657 >= 16.0f;
+        const float _t661 = ((_t658) ? (_t655 * ((_t643) ? (1.5258789e-05f) : (65536.0f))) : (_t655));
+        const float _t663 = ((_t658) ? (_t657 - 16.0f) : (_t657));
+        const int _t664 = _t663 >= 8.0f;
+        const float _t667 = ((_t664) ? (_t661 * ((_t643) ? (0.00390625f) : (256.0f))) : (_t661));
+        const float _t669 = ((_t664) ? (_t663 - 8.0f) : (_t663));
+        const int _t670 = _t669 >= 4.0f;
+        const float _t673 = ((_t670) ? (_t667 * ((_t643) ? (0.0625f) : (16.0f))) : (_t667));
+        const float _t675 = ((_t670) ? (_t669 - 4.0f) : (_t669));
+        const int _t676 = _t675 >= 2.0f;
+        const float _t679 = ((_t676) ? (_t673 * ((_t643) ? (0.25f) : (4.0f))) : (_t673));
+        const float _t695 = 1.0f - 2.0f / (((_t615 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t615 < -103.972084f) ? (0.0f) : ((1.0f + (_t622 + _t622 * _t622 * ((((0.0013926927f * _t622 + 0.008363774f) * _t622 + 0.04166655f) * _t622 + 0.16666573f) * _t622 + 0.5f))) * ((_t635) ? (2.0f) : (((_t636) ? (5.421011e-20f) : (1.0f)))) * ((((_t676) ? (_t675 - 2.0f) : (_t675)) >= 1.0f) ? (_t679 * ((_t643) ? (0.5f) : (2.0f))) : (_t679)))))) + 1.0f);
+        const float tmp15 = ((_t600 < 0.5625f) ? (_t597 + _t597 * (_t601 * (((((0.0024788957f * _t601 + -0.0084929885f) * _t601 + 0.021810347f) * _t601 + -0.053963907f) * _t601 + 0.13333322f) * _t601 + -0.33333334f))) : (((_t600 <= 9.357487f) ? (((_t598) ? (-_t695) : (_t695))) : (((_t600 > 9.357487f) ? (((_t598) ? (-1.0f) : (1.0f))) : (_t600))))));
         const float z_3 = z_2 - (h * p->k2 * tmp15 - tmp8 + tmp9 * z_2) / (tmp13 * (1.0f - tmp15 * tmp15) + tmp9); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const float tmp16 = tanhf(tmp11 * z_3);
+        const float _t716 = tmp11 * z_3;
+        const int _t717 = _t716 < 0.0f;
+        const float _t719 = ((_t717) ? (-_t716) : (_t716));
+        const float _t720 = _t716 * _t716;
+        const float _t734 = _t719 * 2.0f;
+        const float _t737 = _t734 * 1.442695f + 12582912.0f - 12582912.0f;
+        const float _t741 = _t734 - _t737 * 0.69311523f - _t737 * 3.1946183e-05f;
+        const int _t754 = _t737 > 127.0f;
+        const int _t755 = _t737 < -64.0f;
+        const float _t761 = ((_t754) ? (_t737 - 1.0f) : (((_t755) ? (_t737 + 64.0f) : (_t737))));
+        const int _t762 = _t761 < 0.0f;
+        const float _t764 = ((_t762) ? (-_t761) : (_t761));
+        const int _t765 = _t764 >= 64.0f;
+        const float _t768 = ((_t765) ? (1.0f * ((_t762) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+        const float _t770 = ((_t765) ? (_t764 - 64.0f) : (_t764));
+        const int _t771 = _t770 >= 32.0f;
+        const float _t774 = ((_t771) ? (_t768 * ((_t762) ? (2.3283064e-10f) : (4294967300.0f))) : (_t768));
+        const float _t776 = ((_t771) ? (_t770 - 32.0f) : (_t770));
+        const int _t777 = _t776 >= 16.0f;
+        const float _t780 = ((_t777) ? (_t774 * ((_t762) ? (1.5258789e-05f) : (65536.0f))) : (_t774));
+        const float _t782 = ((_t777) ? (_t776 - 16.0f) : (_t776));
+        const int _t783 = _t782 >= 8.0f;
+        const float _t786 = ((_t783) ? (_t780 * ((_t762) ? (0.00390625f) : (256.0f))) : (_t780));
+        const float _t788 = ((_t783) ? (_t782 - 8.0f) : (_t782));
+        const int _t789 = _t788 >= 4.0f;
+        const float _t792 = ((_t789) ? (_t786 * ((_t762) ? (0.0625f) : (16.0f))) : (_t786));
+        const float _t794 = ((_t789) ? (_t788 - 4.0f) : (_t788));
+        const int _t795 = _t794 >= 2.0f;
+        const float _t798 = ((_t795) ? (_t792 * ((_t762) ? (0.25f) : (4.0f))) : (_t792));
+        const float _t814 = 1.0f - 2.0f / (((_t734 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t734 < -103.972084f) ? (0.0f) : ((1.0f + (_t741 + _t741 * _t741 * ((((0.0013926927f * _t741 + 0.008363774f) * _t741 + 0.04166655f) * _t741 + 0.16666573f) * _t741 + 0.5f))) * ((_t754) ? (2.0f) : (((_t755) ? (5.421011e-20f) : (1.0f)))) * ((((_t795) ? (_t794 - 2.0f) : (_t794)) >= 1.0f) ? (_t798 * ((_t762) ? (0.5f) : (2.0f))) : (_t798)))))) + 1.0f);
+        const float tmp16 = ((_t719 < 0.5625f) ? (_t716 + _t716 * (_t720 * (((((0.0024788957f * _t720 + -0.0084929885f) * _t720 + 0.021810347f) * _t720 + -0.053963907f) * _t720 + 0.13333322f) * _t720 + -0.33333334f))) : (((_t719 <= 9.357487f) ? (((_t717) ? (-_t814) : (_t814))) : (((_t719 > 9.357487f) ? (((_t717) ? (-1.0f) : (1.0f))) : (_t719))))));
         const float z_4 = z_3 - (h * p->k2 * tmp16 - tmp8 + tmp9 * z_3) / (tmp13 * (1.0f - tmp16 * tmp16) + tmp9); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const float tmp17 = tanhf(tmp11 * z_4);
+        const float _t835 = tmp11 * z_4;
+        const int _t836 = _t835 < 0.0f;
+        const float _t838 = ((_t836) ? (-_t835) : (_t835));
+        const float _t839 = _t835 * _t835;
+        const float _t853 = _t838 * 2.0f;
+        const float _t856 = _t853 * 1.442695f + 12582912.0f - 12582912.0f;
+        const float _t860 = _t853 - _t856 * 0.69311523f - _t856 * 3.1946183e-05f;
+        const int _t873 = _t856 > 127.0f;
+        const int _t874 = _t856 < -64.0f;
+        const float _t880 = ((_t873) ? (_t856 - 1.0f) : (((_t874) ? (_t856 + 64.0f) : (_t856))));
+        const int _t881 = _t880 < 0.0f;
+        const float _t883 = ((_t881) ? (-_t880) : (_t880));
+        const int _t884 = _t883 >= 64.0f;
+        const float _t887 = ((_t884) ? (1.0f * ((_t881) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+        const float _t889 = ((_t884) ? (_t883 - 64.0f) : (_t883));
+        const int _t890 = _t889 >= 32.0f;
+        const float _t893 = ((_t890) ? (_t887 * ((_t881) ? (2.3283064e-10f) : (4294967300.0f))) : (_t887));
+        const float _t895 = ((_t890) ? (_t889 - 32.0f) : (_t889));
+        const int _t896 = _t895 >= 16.0f;
+        const float _t899 = ((_t896) ? (_t893 * ((_t881) ? (1.5258789e-05f) : (65536.0f))) : (_t893));
+        const float _t901 = ((_t896) ? (_t895 - 16.0f) : (_t895));
+        const int _t902 = _t901 >= 8.0f;
+        const float _t905 = ((_t902) ? (_t899 * ((_t881) ? (0.00390625f) : (256.0f))) : (_t899));
+        const float _t907 = ((_t902) ? (_t901 - 8.0f) : (_t901));
+        const int _t908 = _t907 >= 4.0f;
+        const float _t911 = ((_t908) ? (_t905 * ((_t881) ? (0.0625f) : (16.0f))) : (_t905));
+        const float _t913 = ((_t908) ? (_t907 - 4.0f) : (_t907));
+        const int _t914 = _t913 >= 2.0f;
+        const float _t917 = ((_t914) ? (_t911 * ((_t881) ? (0.25f) : (4.0f))) : (_t911));
+        const float _t933 = 1.0f - 2.0f / (((_t853 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t853 < -103.972084f) ? (0.0f) : ((1.0f + (_t860 + _t860 * _t860 * ((((0.0013926927f * _t860 + 0.008363774f) * _t860 + 0.04166655f) * _t860 + 0.16666573f) * _t860 + 0.5f))) * ((_t873) ? (2.0f) : (((_t874) ? (5.421011e-20f) : (1.0f)))) * ((((_t914) ? (_t913 - 2.0f) : (_t913)) >= 1.0f) ? (_t917 * ((_t881) ? (0.5f) : (2.0f))) : (_t917)))))) + 1.0f);
+        const float tmp17 = ((_t838 < 0.5625f) ? (_t835 + _t835 * (_t839 * (((((0.0024788957f * _t839 + -0.0084929885f) * _t839 + 0.021810347f) * _t839 + -0.053963907f) * _t839 + 0.13333322f) * _t839 + -0.33333334f))) : (((_t838 <= 9.357487f) ? (((_t836) ? (-_t933) : (_t933))) : (((_t838 > 9.357487f) ? (((_t836) ? (-1.0f) : (1.0f))) : (_t838))))));
         const float z_5 = z_4 - (h * p->k2 * tmp17 - tmp8 + tmp9 * z_4) / (tmp13 * (1.0f - tmp17 * tmp17) + tmp9); /* Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const float tmp18 = tanhf(tmp11 * z_5);
+        const float _t954 = tmp11 * z_5;
+        const int _t955 = _t954 < 0.0f;
+        const float _t957 = ((_t955) ? (-_t954) : (_t954));
+        const float _t958 = _t954 * _t954;
+        const float _t972 = _t957 * 2.0f;
+        const float _t975 = _t972 * 1.442695f + 12582912.0f - 12582912.0f;
+        const float _t979 = _t972 - _t975 * 0.69311523f - _t975 * 3.1946183e-05f;
+        const int _t992 = _t975 > 127.0f;
+        const int _t993 = _t975 < -64.0f;
+        const float _t999 = ((_t992) ? (_t975 - 1.0f) : (((_t993) ? (_t975 + 64.0f) : (_t975))));
+        const int _t1000 = _t999 < 0.0f;
+        const float _t1002 = ((_t1000) ? (-_t999) : (_t999));
+        const int _t1003 = _t1002 >= 64.0f;
+        const float _t1006 = ((_t1003) ? (1.0f * ((_t1000) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+        const float _t1008 = ((_t1003) ? (_t1002 - 64.0f) : (_t1002));
+        const int _t1009 = _t1008 >= 32.0f;
+        const float _t1012 = ((_t1009) ? (_t1006 * ((_t1000) ? (2.3283064e-10f) : (4294967300.0f))) : (_t1006));
+        const float _t1014 = ((_t1009) ? (_t1008 - 32.0f) : (_t1008));
+        const int _t1015 = _t1014 >= 16.0f;
+        const float _t1018 = ((_t1015) ? (_t1012 * ((_t1000) ? (1.5258789e-05f) : (65536.0f))) : (_t1012));
+        const float _t1020 = ((_t1015) ? (_t1014 - 16.0f) : (_t1014));
+        const int _t1021 = _t1020 >= 8.0f;
+        const float _t1024 = ((_t1021) ? (_t1018 * ((_t1000) ? (0.00390625f) : (256.0f))) : (_t1018));
+        const float _t1026 = ((_t1021) ? (_t1020 - 8.0f) : (_t1020));
+        const int _t1027 = _t1026 >= 4.0f;
+        const float _t1030 = ((_t1027) ? (_t1024 * ((_t1000) ? (0.0625f) : (16.0f))) : (_t1024));
+        const float _t1032 = ((_t1027) ? (_t1026 - 4.0f) : (_t1026));
+        const int _t1033 = _t1032 >= 2.0f;
+        const float _t1036 = ((_t1033) ? (_t1030 * ((_t1000) ? (0.25f) : (4.0f))) : (_t1030));
+        const float _t1052 = 1.0f - 2.0f / (((_t972 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t972 < -103.972084f) ? (0.0f) : ((1.0f + (_t979 + _t979 * _t979 * ((((0.0013926927f * _t979 + 0.008363774f) * _t979 + 0.04166655f) * _t979 + 0.16666573f) * _t979 + 0.5f))) * ((_t992) ? (2.0f) : (((_t993) ? (5.421011e-20f) : (1.0f)))) * ((((_t1033) ? (_t1032 - 2.0f) : (_t1032)) >= 1.0f) ? (_t1036 * ((_t1000) ? (0.5f) : (2.0f))) : (_t1036)))))) + 1.0f);
+        const float tmp18 = ((_t957 < 0.5625f) ? (_t954 + _t954 * (_t958 * (((((0.0024788957f * _t958 + -0.0084929885f) * _t958 + 0.021810347f) * _t958 + -0.053963907f) * _t958 + 0.13333322f) * _t958 + -0.33333334f))) : (((_t957 <= 9.357487f) ? (((_t955) ? (-_t1052) : (_t1052))) : (((_t957 > 9.357487f) ? (((_t955) ? (-1.0f) : (1.0f))) : (_t957))))));
         const float z_6 = z_5 - (h * p->k2 * tmp18 - tmp8 + tmp9 * z_5) / (tmp13 * (1.0f - tmp18 * tmp18) + tmp9); /* Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
         const float s_target = z_6 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */
         const float s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2); /* s(t0 + Ts) predicted with u = 0 */
@@ -180,7 +423,11 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
         const float xh1_next = Bd_1 * u + L1 * xt1 + Phi_11 * xh1 + tmp5; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
         const float xh2_next = Bd_2 * u + L2 * xt1 + Phi_21 * xh1 + tmp6;
         const float xh3_next = L3 * xt1 + xh3;
-        if (isfinite(u) && isfinite(xh1_next) && isfinite(xh2_next) && isfinite(xh3_next) && isfinite(s_pred_next)) { /* accept the sample only if the command and the next estimate are finite */
+        if (isfinite(u)
+            && isfinite(xh1_next)
+            && isfinite(xh2_next)
+            && isfinite(xh3_next)
+            && isfinite(s_pred_next)) { /* accept the sample only if the command and the next estimate are finite */
             out->u = u;
             out->u_raw = u_raw;
             out->xhat1 = xh1;

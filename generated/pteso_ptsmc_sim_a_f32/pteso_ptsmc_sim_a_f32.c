@@ -90,7 +90,11 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
     const float s_pred = st->s_pred;
     const float t = ((float)tick) / rate; /* time t_k = k/rate, correctly rounded: t_k = T exactly when T is on the sample grid */
     int status = PTESO_PTSMC_SIM_A_F32_OK;
-    if (isfinite(y) && fabsf(y) <= p->y_abs_max && isfinite(v) && fabsf(v) <= p->v_abs_max && isfinite(xd) && fabsf(xd) <= p->y_abs_max && isfinite(xd_dot) && fabsf(xd_dot) <= p->v_abs_max && isfinite(xd_ddot) && fabsf(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+    if (isfinite(y) && fabsf(y) <= p->y_abs_max
+        && isfinite(v) && fabsf(v) <= p->v_abs_max
+        && isfinite(xd) && fabsf(xd) <= p->y_abs_max
+        && isfinite(xd_dot) && fabsf(xd_dot) <= p->v_abs_max
+        && isfinite(xd_ddot) && fabsf(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
         const float Gamma1 = ((p->T1 > t) ? (1.0f / (p->T1 + p->mu1 - t)) : (1.0f / p->mu1)); /* Gamma_1(t), Definition 2, eq. (4) with T1, mu1 */
         const float rho = Gamma1 * p->rho0; /* rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2) */
         float L1; /* set by the branch below */
@@ -101,9 +105,69 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
             L2 = st->gain_L2;
             L3 = st->gain_L3;
         } else {
-            const float zr1 = expf(rho * root_r1); /* real pole exp(r_i*Ts*rho) of the desired error map */
-            const float zm1 = expf(rho * root_a1); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
-            const float tmp0 = 2.0f * zm1 * cosf(rho * root_b1);
+            const float _t35 = rho * root_r1;
+            const float _t38 = _t35 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t42 = _t35 - _t38 * 0.69311523f - _t38 * 3.1946183e-05f;
+            const int _t55 = _t38 > 127.0f;
+            const int _t56 = _t38 < -64.0f;
+            const float _t62 = ((_t55) ? (_t38 - 1.0f) : (((_t56) ? (_t38 + 64.0f) : (_t38))));
+            const int _t63 = _t62 < 0.0f;
+            const float _t65 = ((_t63) ? (-_t62) : (_t62));
+            const int _t66 = _t65 >= 64.0f;
+            const float _t69 = ((_t66) ? (1.0f * ((_t63) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t71 = ((_t66) ? (_t65 - 64.0f) : (_t65));
+            const int _t72 = _t71 >= 32.0f;
+            const float _t75 = ((_t72) ? (_t69 * ((_t63) ? (2.3283064e-10f) : (4294967300.0f))) : (_t69));
+            const float _t77 = ((_t72) ? (_t71 - 32.0f) : (_t71));
+            const int _t78 = _t77 >= 16.0f;
+            const float _t81 = ((_t78) ? (_t75 * ((_t63) ? (1.5258789e-05f) : (65536.0f))) : (_t75));
+            const float _t83 = ((_t78) ? (_t77 - 16.0f) : (_t77));
+            const int _t84 = _t83 >= 8.0f;
+            const float _t87 = ((_t84) ? (_t81 * ((_t63) ? (0.00390625f) : (256.0f))) : (_t81));
+            const float _t89 = ((_t84) ? (_t83 - 8.0f) : (_t83));
+            const int _t90 = _t89 >= 4.0f;
+            const float _t93 = ((_t90) ? (_t87 * ((_t63) ? (0.0625f) : (16.0f))) : (_t87));
+            const float _t95 = ((_t90) ? (_t89 - 4.0f) : (_t89));
+            const int _t96 = _t95 >= 2.0f;
+            const float _t99 = ((_t96) ? (_t93 * ((_t63) ? (0.25f) : (4.0f))) : (_t93));
+            const float zr1 = ((_t35 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t35 < -103.972084f) ? (0.0f) : ((1.0f + (_t42 + _t42 * _t42 * ((((0.0013926927f * _t42 + 0.008363774f) * _t42 + 0.04166655f) * _t42 + 0.16666573f) * _t42 + 0.5f))) * ((_t55) ? (2.0f) : (((_t56) ? (5.421011e-20f) : (1.0f)))) * ((((_t96) ? (_t95 - 2.0f) : (_t95)) >= 1.0f) ? (_t99 * ((_t63) ? (0.5f) : (2.0f))) : (_t99)))))); /* real pole exp(r_i*Ts*rho) of the desired error map */
+            const float _t113 = rho * root_a1;
+            const float _t116 = _t113 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t120 = _t113 - _t116 * 0.69311523f - _t116 * 3.1946183e-05f;
+            const int _t133 = _t116 > 127.0f;
+            const int _t134 = _t116 < -64.0f;
+            const float _t140 = ((_t133) ? (_t116 - 1.0f) : (((_t134) ? (_t116 + 64.0f) : (_t116))));
+            const int _t141 = _t140 < 0.0f;
+            const float _t143 = ((_t141) ? (-_t140) : (_t140));
+            const int _t144 = _t143 >= 64.0f;
+            const float _t147 = ((_t144) ? (1.0f * ((_t141) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t149 = ((_t144) ? (_t143 - 64.0f) : (_t143));
+            const int _t150 = _t149 >= 32.0f;
+            const float _t153 = ((_t150) ? (_t147 * ((_t141) ? (2.3283064e-10f) : (4294967300.0f))) : (_t147));
+            const float _t155 = ((_t150) ? (_t149 - 32.0f) : (_t149));
+            const int _t156 = _t155 >= 16.0f;
+            const float _t159 = ((_t156) ? (_t153 * ((_t141) ? (1.5258789e-05f) : (65536.0f))) : (_t153));
+            const float _t161 = ((_t156) ? (_t155 - 16.0f) : (_t155));
+            const int _t162 = _t161 >= 8.0f;
+            const float _t165 = ((_t162) ? (_t159 * ((_t141) ? (0.00390625f) : (256.0f))) : (_t159));
+            const float _t167 = ((_t162) ? (_t161 - 8.0f) : (_t161));
+            const int _t168 = _t167 >= 4.0f;
+            const float _t171 = ((_t168) ? (_t165 * ((_t141) ? (0.0625f) : (16.0f))) : (_t165));
+            const float _t173 = ((_t168) ? (_t167 - 4.0f) : (_t167));
+            const int _t174 = _t173 >= 2.0f;
+            const float _t177 = ((_t174) ? (_t171 * ((_t141) ? (0.25f) : (4.0f))) : (_t171));
+            const float zm1 = ((_t113 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t113 < -103.972084f) ? (0.0f) : ((1.0f + (_t120 + _t120 * _t120 * ((((0.0013926927f * _t120 + 0.008363774f) * _t120 + 0.04166655f) * _t120 + 0.16666573f) * _t120 + 0.5f))) * ((_t133) ? (2.0f) : (((_t134) ? (5.421011e-20f) : (1.0f)))) * ((((_t174) ? (_t173 - 2.0f) : (_t173)) >= 1.0f) ? (_t177 * ((_t141) ? (0.5f) : (2.0f))) : (_t177)))))); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
+            const float _t191 = rho * root_b1;
+            const float _t194 = _t191 * 0.63661975f + 12582912.0f - 12582912.0f;
+            const float _t202 = _t191 - _t194 * 1.5708008f - _t194 * -4.4535846e-06f - _t194 * -8.706138e-10f - _t194 * 6.223372e-14f;
+            const float _t203 = _t194 * 0.25f;
+            const float _t205 = _t203 + 12582912.0f - 12582912.0f;
+            const float _t210 = _t194 - ((_t205 > _t203) ? (_t205 - 1.0f) : (_t205)) * 4.0f;
+            const float _t211 = _t202 * _t202;
+            const float _t220 = 1.0f - _t211 * 0.5f + _t211 * _t211 * ((2.453775e-05f * _t211 + -0.0013888255f) * _t211 + 0.041666664f);
+            const float _t229 = _t202 + _t202 * (_t211 * (((2.7237577e-06f * _t211 + -0.0001983999f) * _t211 + 0.008333332f) * _t211 + -0.16666667f));
+            const float _t241 = 1.7014118e+38f * 1.7014118e+38f;
+            const float tmp0 = 2.0f * zm1 * ((((_t191 < 0.0f) ? (-_t191) : (_t191)) <= 6432.411f) ? (((_t210 < 2.5f) ? (((_t210 < 1.5f) ? (((_t210 < 0.5f) ? (_t220) : (-_t229))) : (-_t220))) : (_t229))) : (_t241 - _t241));
             const float cpoly1 = -tmp0 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
             const float tmp1 = zm1 * zm1;
             const float cpoly2 = tmp0 * zr1 + tmp1;
@@ -156,14 +220,134 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
         const float tmp10 = fabsf(r_be);
         const float tmp11 = 1.0f / p->k0;
         const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * fmaxf((tmp10 - tmp7) / tmp9, tmp10 / (h * (p->k1 + p->k2 * tmp11) + 1.0f)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
-        const float tmp12 = tanhf(tmp11 * z_0);
+        const float _t363 = tmp11 * z_0;
+        const int _t364 = _t363 < 0.0f;
+        const float _t366 = ((_t364) ? (-_t363) : (_t363));
+        const float _t367 = _t363 * _t363;
+        const float _t381 = _t366 * 2.0f;
+        const float _t384 = _t381 * 1.442695f + 12582912.0f - 12582912.0f;
+        const float _t388 = _t381 - _t384 * 0.69311523f - _t384 * 3.1946183e-05f;
+        const int _t401 = _t384 > 127.0f;
+        const int _t402 = _t384 < -64.0f;
+        const float _t408 = ((_t401) ? (_t384 - 1.0f) : (((_t402) ? (_t384 + 64.0f) : (_t384))));
+        const int _t409 = _t408 < 0.0f;
+        const float _t411 = ((_t409) ? (-_t408) : (_t408));
+        const int _t412 = _t411 >= 64.0f;
+        const float _t415 = ((_t412) ? (1.0f * ((_t409) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+        const float _t417 = ((_t412) ? (_t411 - 64.0f) : (_t411));
+        const int _t418 = _t417 >= 32.0f;
+        const float _t421 = ((_t418) ? (_t415 * ((_t409) ? (2.3283064e-10f) : (4294967300.0f))) : (_t415));
+        const float _t423 = ((_t418) ? (_t417 - 32.0f) : (_t417));
+        const int _t424 = _t423 >= 16.0f;
+        const float _t427 = ((_t424) ? (_t421 * ((_t409) ? (1.5258789e-05f) : (65536.0f))) : (_t421));
+        const float _t429 = ((_t424) ? (_t423 - 16.0f) : (_t423));
+        const int _t430 = _t429 >= 8.0f;
+        const float _t433 = ((_t430) ? (_t427 * ((_t409) ? (0.00390625f) : (256.0f))) : (_t427));
+        const float _t435 = ((_t430) ? (_t429 - 8.0f) : (_t429));
+        const int _t436 = _t435 >= 4.0f;
+        const float _t439 = ((_t436) ? (_t433 * ((_t409) ? (0.0625f) : (16.0f))) : (_t433));
+        const float _t441 = ((_t436) ? (_t435 - 4.0f) : (_t435));
+        const int _t442 = _t441 >= 2.0f;
+        const float _t445 = ((_t442) ? (_t439 * ((_t409) ? (0.25f) : (4.0f))) : (_t439));
+        const float _t461 = 1.0f - 2.0f / (((_t381 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t381 < -103.972084f) ? (0.0f) : ((1.0f + (_t388 + _t388 * _t388 * ((((0.0013926927f * _t388 + 0.008363774f) * _t388 + 0.04166655f) * _t388 + 0.16666573f) * _t388 + 0.5f))) * ((_t401) ? (2.0f) : (((_t402) ? (5.421011e-20f) : (1.0f)))) * ((((_t442) ? (_t441 - 2.0f) : (_t441)) >= 1.0f) ? (_t445 * ((_t409) ? (0.5f) : (2.0f))) : (_t445)))))) + 1.0f);
+        const float tmp12 = ((_t366 < 0.5625f) ? (_t363 + _t363 * (_t367 * (((((0.0024788957f * _t367 + -0.0084929885f) * _t367 + 0.021810347f) * _t367 + -0.053963907f) * _t367 + 0.13333322f) * _t367 + -0.33333334f))) : (((_t366 <= 9.357487f) ? (((_t364) ? (-_t461) : (_t461))) : (((_t366 > 9.357487f) ? (((_t364) ? (-1.0f) : (1.0f))) : (_t366))))));
         const float tmp13 = tmp11 * tmp7;
         const float z_1 = z_0 - (h * p->k2 * tmp12 - tmp8 + tmp9 * z_0) / (tmp13 * (1.0f - tmp12 * tmp12) + tmp9); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const float tmp14 = tanhf(tmp11 * z_1);
+        const float _t483 = tmp11 * z_1;
+        const int _t484 = _t483 < 0.0f;
+        const float _t486 = ((_t484) ? (-_t483) : (_t483));
+        const float _t487 = _t483 * _t483;
+        const float _t501 = _t486 * 2.0f;
+        const float _t504 = _t501 * 1.442695f + 12582912.0f - 12582912.0f;
+        const float _t508 = _t501 - _t504 * 0.69311523f - _t504 * 3.1946183e-05f;
+        const int _t521 = _t504 > 127.0f;
+        const int _t522 = _t504 < -64.0f;
+        const float _t528 = ((_t521) ? (_t504 - 1.0f) : (((_t522) ? (_t504 + 64.0f) : (_t504))));
+        const int _t529 = _t528 < 0.0f;
+        const float _t531 = ((_t529) ? (-_t528) : (_t528));
+        const int _t532 = _t531 >= 64.0f;
+        const float _t535 = ((_t532) ? (1.0f * ((_t529) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+        const float _t537 = ((_t532) ? (_t531 - 64.0f) : (_t531));
+        const int _t538 = _t537 >= 32.0f;
+        const float _t541 = ((_t538) ? (_t535 * ((_t529) ? (2.3283064e-10f) : (4294967300.0f))) : (_t535));
+        const float _t543 = ((_t538) ? (_t537 - 32.0f) : (_t537));
+        const int _t544 = _t543 >= 16.0f;
+        const float _t547 = ((_t544) ? (_t541 * ((_t529) ? (1.5258789e-05f) : (65536.0f))) : (_t541));
+        const float _t549 = ((_t544) ? (_t543 - 16.0f) : (_t543));
+        const int _t550 = _t549 >= 8.0f;
+        const float _t553 = ((_t550) ? (_t547 * ((_t529) ? (0.00390625f) : (256.0f))) : (_t547));
+        const float _t555 = ((_t550) ? (_t549 - 8.0f) : (_t549));
+        const int _t556 = _t555 >= 4.0f;
+        const float _t559 = ((_t556) ? (_t553 * ((_t529) ? (0.0625f) : (16.0f))) : (_t553));
+        const float _t561 = ((_t556) ? (_t555 - 4.0f) : (_t555));
+        const int _t562 = _t561 >= 2.0f;
+        const float _t565 = ((_t562) ? (_t559 * ((_t529) ? (0.25f) : (4.0f))) : (_t559));
+        const float _t581 = 1.0f - 2.0f / (((_t501 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t501 < -103.972084f) ? (0.0f) : ((1.0f + (_t508 + _t508 * _t508 * ((((0.0013926927f * _t508 + 0.008363774f) * _t508 + 0.04166655f) * _t508 + 0.16666573f) * _t508 + 0.5f))) * ((_t521) ? (2.0f) : (((_t522) ? (5.421011e-20f) : (1.0f)))) * ((((_t562) ? (_t561 - 2.0f) : (_t561)) >= 1.0f) ? (_t565 * ((_t529) ? (0.5f) : (2.0f))) : (_t565)))))) + 1.0f);
+        const float tmp14 = ((_t486 < 0.5625f) ? (_t483 + _t483 * (_t487 * (((((0.0024788957f * _t487 + -0.0084929885f) * _t487 + 0.021810347f) * _t487 + -0.053963907f) * _t487 + 0.13333322f) * _t487 + -0.33333334f))) : (((_t486 <= 9.357487f) ? (((_t484) ? (-_t581) : (_t581))) : (((_t486 > 9.357487f) ? (((_t484) ? (-1.0f) : (1.0f))) : (_t486))))));
         const float z_2 = z_1 - (h * p->k2 * tmp14 - tmp8 + tmp9 * z_1) / (tmp13 * (1.0f - tmp14 * tmp14) + tmp9); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const float tmp15 = tanhf(tmp11 * z_2);
+        const float _t602 = tmp11 * z_2;
+        const int _t603 = _t602 < 0.0f;
+        const float _t605 = ((_t603) ? (-_t602) : (_t602));
+        const float _t606 = _t602 * _t602;
+        const float _t620 = _t605 * 2.0f;
+        const float _t623 = _t620 * 1.442695f + 12582912.0f - 12582912.0f;
+        const float _t627 = _t620 - _t623 * 0.69311523f - _t623 * 3.1946183e-05f;
+        const int _t640 = _t623 > 127.0f;
+        const int _t641 = _t623 < -64.0f;
+        const float _t647 = ((_t640) ? (_t623 - 1.0f) : (((_t641) ? (_t623 + 64.0f) : (_t623))));
+        const int _t648 = _t647 < 0.0f;
+        const float _t650 = ((_t648) ? (-_t647) : (_t647));
+        const int _t651 = _t650 >= 64.0f;
+        const float _t654 = ((_t651) ? (1.0f * ((_t648) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+        const float _t656 = ((_t651) ? (_t650 - 64.0f) : (_t650));
+        const int _t657 = _t656 >= 32.0f;
+        const float _t660 = ((_t657) ? (_t654 * ((_t648) ? (2.3283064e-10f) : (4294967300.0f))) : (_t654));
+        const float _t662 = ((_t657) ? (_t656 - 32.0f) : (_t656));
+        const int _t663 = _t662 >= 16.0f;
+        const float _t666 = ((_t663) ? (_t660 * ((_t648) ? (1.5258789e-05f) : (65536.0f))) : (_t660));
+        const float _t668 = ((_t663) ? (_t662 - 16.0f) : (_t662));
+        const int _t669 = _t668 >= 8.0f;
+        const float _t672 = ((_t669) ? (_t666 * ((_t648) ? (0.00390625f) : (256.0f))) : (_t666));
+        const float _t674 = ((_t669) ? (_t668 - 8.0f) : (_t668));
+        const int _t675 = _t674 >= 4.0f;
+        const float _t678 = ((_t675) ? (_t672 * ((_t648) ? (0.0625f) : (16.0f))) : (_t672));
+        const float _t680 = ((_t675) ? (_t674 - 4.0f) : (_t674));
+        const int _t681 = _t680 >= 2.0f;
+        const float _t684 = ((_t681) ? (_t678 * ((_t648) ? (0.25f) : (4.0f))) : (_t678));
+        const float _t700 = 1.0f - 2.0f / (((_t620 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t620 < -103.972084f) ? (0.0f) : ((1.0f + (_t627 + _t627 * _t627 * ((((0.0013926927f * _t627 + 0.008363774f) * _t627 + 0.04166655f) * _t627 + 0.16666573f) * _t627 + 0.5f))) * ((_t640) ? (2.0f) : (((_t641) ? (5.421011e-20f) : (1.0f)))) * ((((_t681) ? (_t680 - 2.0f) : (_t680)) >= 1.0f) ? (_t684 * ((_t648) ? (0.5f) : (2.0f))) : (_t684)))))) + 1.0f);
+        const float tmp15 = ((_t605 < 0.5625f) ? (_t602 + _t602 * (_t606 * (((((0.0024788957f * _t606 + -0.0084929885f) * _t606 + 0.021810347f) * _t606 + -0.053963907f) * _t606 + 0.13333322f) * _t606 + -0.33333334f))) : (((_t605 <= 9.357487f) ? (((_t603) ? (-_t700) : (_t700))) : (((_t605 > 9.357487f) ? (((_t603) ? (-1.0f) : (1.0f))) : (_t605))))));
         const float z_3 = z_2 - (h * p->k2 * tmp15 - tmp8 + tmp9 * z_2) / (tmp13 * (1.0f - tmp15 * tmp15) + tmp9); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const float tmp16 = tanhf(tmp11 * z_3);
+        const float _t721 = tmp11 * z_3;
+        const int _t722 = _t721 < 0.0f;
+        const float _t724 = ((_t722) ? (-_t721) : (_t721));
+        const float _t725 = _t721 * _t721;
+        const float _t739 = _t724 * 2.0f;
+        const float _t742 = _t739 * 1.442695f + 12582912.0f - 12582912.0f;
+        const float _t746 = _t739 - _t742 * 0.69311523f - _t742 * 3.1946183e-05f;
+        const int _t759 = _t742 > 127.0f;
+        const int _t760 = _t742 < -64.0f;
+        const float _t766 = ((_t759) ? (_t742 - 1.0f) : (((_t760) ? (_t742 + 64.0f) : (_t742))));
+        const int _t767 = _t766 < 0.0f;
+        const float _t769 = ((_t767) ? (-_t766) : (_t766));
+        const int _t770 = _t769 >= 64.0f;
+        const float _t773 = ((_t770) ? (1.0f * ((_t767) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+        const float _t775 = ((_t770) ? (_t769 - 64.0f) : (_t769));
+        const int _t776 = _t775 >= 32.0f;
+        const float _t779 = ((_t776) ? (_t773 * ((_t767) ? (2.3283064e-10f) : (4294967300.0f))) : (_t773));
+        const float _t781 = ((_t776) ? (_t775 - 32.0f) : (_t775));
+        const int _t782 = _t781 >= 16.0f;
+        const float _t785 = ((_t782) ? (_t779 * ((_t767) ? (1.5258789e-05f) : (65536.0f))) : (_t779));
+        const float _t787 = ((_t782) ? (_t781 - 16.0f) : (_t781));
+        const int _t788 = _t787 >= 8.0f;
+        const float _t791 = ((_t788) ? (_t785 * ((_t767) ? (0.00390625f) : (256.0f))) : (_t785));
+        const float _t793 = ((_t788) ? (_t787 - 8.0f) : (_t787));
+        const int _t794 = _t793 >= 4.0f;
+        const float _t797 = ((_t794) ? (_t791 * ((_t767) ? (0.0625f) : (16.0f))) : (_t791));
+        const float _t799 = ((_t794) ? (_t793 - 4.0f) : (_t793));
+        const int _t800 = _t799 >= 2.0f;
+        const float _t803 = ((_t800) ? (_t797 * ((_t767) ? (0.25f) : (4.0f))) : (_t797));
+        const float _t819 = 1.0f - 2.0f / (((_t739 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t739 < -103.972084f) ? (0.0f) : ((1.0f + (_t746 + _t746 * _t746 * ((((0.0013926927f * _t746 + 0.008363774f) * _t746 + 0.04166655f) * _t746 + 0.16666573f) * _t746 + 0.5f))) * ((_t759) ? (2.0f) : (((_t760) ? (5.421011e-20f) : (1.0f)))) * ((((_t800) ? (_t799 - 2.0f) : (_t799)) >= 1.0f) ? (_t803 * ((_t767) ? (0.5f) : (2.0f))) : (_t803)))))) + 1.0f);
+        const float tmp16 = ((_t724 < 0.5625f) ? (_t721 + _t721 * (_t725 * (((((0.0024788957f * _t725 + -0.0084929885f) * _t725 + 0.021810347f) * _t725 + -0.053963907f) * _t725 + 0.13333322f) * _t725 + -0.33333334f))) : (((_t724 <= 9.357487f) ? (((_t722) ? (-_t819) : (_t819))) : (((_t724 > 9.357487f) ? (((_t722) ? (-1.0f) : (1.0f))) : (_t724))))));
         const float z_4 = z_3 - (h * p->k2 * tmp16 - tmp8 + tmp9 * z_3) / (tmp13 * (1.0f - tmp16 * tmp16) + tmp9); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
         const float s_target = z_4 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */
         const float s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2); /* s(t0 + Ts) predicted with u = 0 */
@@ -174,7 +358,11 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
         const float xh1_next = Bd_1 * u_raw + L1 * xt1 + Phi_11 * xh1 + Phi_12 * xh2 + tmp5; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
         const float xh2_next = Bd_2 * u_raw + L2 * xt1 + Phi_21 * xh1 + Phi_22 * xh2 + tmp6;
         const float xh3_next = L3 * xt1 + xh3;
-        if (isfinite(u_raw) && isfinite(xh1_next) && isfinite(xh2_next) && isfinite(xh3_next) && isfinite(s_pred_next)) { /* accept the sample only if the command and the next estimate are finite */
+        if (isfinite(u_raw)
+            && isfinite(xh1_next)
+            && isfinite(xh2_next)
+            && isfinite(xh3_next)
+            && isfinite(s_pred_next)) { /* accept the sample only if the command and the next estimate are finite */
             out->u = u_raw;
             out->u_raw = u_raw;
             out->xhat1 = xh1;

@@ -257,7 +257,11 @@ def step(st, p, inp, out):
     s_pred = _f(st.s_pred)
     t = _f(_div(_f(float(tick)), rate))  # time t_k = k/rate, correctly rounded: t_k = T exactly when T is on the sample grid
     status = OK
-    if math.isfinite(y) and math.fabs(y) <= _f(p.y_abs_max) and math.isfinite(v) and math.fabs(v) <= _f(p.v_abs_max) and math.isfinite(xd) and math.fabs(xd) <= _f(p.y_abs_max) and math.isfinite(xd_dot) and math.fabs(xd_dot) <= _f(p.v_abs_max) and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= _f(p.a_abs_max):  # every input finite and within its bound
+    if (math.isfinite(y) and math.fabs(y) <= _f(p.y_abs_max)
+            and math.isfinite(v) and math.fabs(v) <= _f(p.v_abs_max)
+            and math.isfinite(xd) and math.fabs(xd) <= _f(p.y_abs_max)
+            and math.isfinite(xd_dot) and math.fabs(xd_dot) <= _f(p.v_abs_max)
+            and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= _f(p.a_abs_max)):  # every input finite and within its bound
         Gamma1 = (_f(_div(1.0, _f(_f(_f(p.T1) + _f(p.mu1)) - t))) if _f(p.T1) > t else _f(_div(1.0, _f(p.mu1))))  # Gamma_1(t), Definition 2, eq. (4) with T1, mu1
         rho = _f(Gamma1 * _f(p.rho0))  # rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2)
         L1 = None  # set by the branch below
@@ -268,9 +272,69 @@ def step(st, p, inp, out):
             L2 = _f(st.gain_L2)
             L3 = _f(st.gain_L3)
         else:
-            zr1 = _expf(_f(rho * root_r1))  # real pole exp(r_i*Ts*rho) of the desired error map
-            zm1 = _expf(_f(rho * root_a1))  # modulus exp(alpha_i*Ts*rho) of a complex pole pair
-            tmp0 = _f(_f(2.0 * zm1) * _cosf(_f(rho * root_b1)))
+            _t35 = _f(rho * root_r1)
+            _t38 = _f(_f(_f(_t35 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+            _t42 = _f(_f(_t35 - _f(_t38 * 0.693115234375)) - _f(_t38 * 3.194618329871446e-05))
+            _t55 = _t38 > 127.0
+            _t56 = _t38 < -64.0
+            _t62 = (_f(_t38 - 1.0) if _t55 else (_f(_t38 + 64.0) if _t56 else _t38))
+            _t63 = _t62 < 0.0
+            _t65 = (-_t62 if _t63 else _t62)
+            _t66 = _t65 >= 64.0
+            _t69 = (_f(1.0 * (5.421010862427522e-20 if _t63 else 1.8446744073709552e+19)) if _t66 else 1.0)
+            _t71 = (_f(_t65 - 64.0) if _t66 else _t65)
+            _t72 = _t71 >= 32.0
+            _t75 = (_f(_t69 * (2.3283064365386963e-10 if _t63 else 4294967296.0)) if _t72 else _t69)
+            _t77 = (_f(_t71 - 32.0) if _t72 else _t71)
+            _t78 = _t77 >= 16.0
+            _t81 = (_f(_t75 * (1.52587890625e-05 if _t63 else 65536.0)) if _t78 else _t75)
+            _t83 = (_f(_t77 - 16.0) if _t78 else _t77)
+            _t84 = _t83 >= 8.0
+            _t87 = (_f(_t81 * (0.00390625 if _t63 else 256.0)) if _t84 else _t81)
+            _t89 = (_f(_t83 - 8.0) if _t84 else _t83)
+            _t90 = _t89 >= 4.0
+            _t93 = (_f(_t87 * (0.0625 if _t63 else 16.0)) if _t90 else _t87)
+            _t95 = (_f(_t89 - 4.0) if _t90 else _t89)
+            _t96 = _t95 >= 2.0
+            _t99 = (_f(_t93 * (0.25 if _t63 else 4.0)) if _t96 else _t93)
+            zr1 = (_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t35 > 88.72283172607422 else (0.0 if _t35 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t42 + _f(_f(_t42 * _t42) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t42) + 0.008363774046301842) * _t42) + 0.04166654869914055) * _t42) + 0.16666573286056519) * _t42) + 0.5)))) * (2.0 if _t55 else (5.421010862427522e-20 if _t56 else 1.0))) * (_f(_t99 * (0.5 if _t63 else 2.0)) if (_f(_t95 - 2.0) if _t96 else _t95) >= 1.0 else _t99))))  # real pole exp(r_i*Ts*rho) of the desired error map
+            _t113 = _f(rho * root_a1)
+            _t116 = _f(_f(_f(_t113 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+            _t120 = _f(_f(_t113 - _f(_t116 * 0.693115234375)) - _f(_t116 * 3.194618329871446e-05))
+            _t133 = _t116 > 127.0
+            _t134 = _t116 < -64.0
+            _t140 = (_f(_t116 - 1.0) if _t133 else (_f(_t116 + 64.0) if _t134 else _t116))
+            _t141 = _t140 < 0.0
+            _t143 = (-_t140 if _t141 else _t140)
+            _t144 = _t143 >= 64.0
+            _t147 = (_f(1.0 * (5.421010862427522e-20 if _t141 else 1.8446744073709552e+19)) if _t144 else 1.0)
+            _t149 = (_f(_t143 - 64.0) if _t144 else _t143)
+            _t150 = _t149 >= 32.0
+            _t153 = (_f(_t147 * (2.3283064365386963e-10 if _t141 else 4294967296.0)) if _t150 else _t147)
+            _t155 = (_f(_t149 - 32.0) if _t150 else _t149)
+            _t156 = _t155 >= 16.0
+            _t159 = (_f(_t153 * (1.52587890625e-05 if _t141 else 65536.0)) if _t156 else _t153)
+            _t161 = (_f(_t155 - 16.0) if _t156 else _t155)
+            _t162 = _t161 >= 8.0
+            _t165 = (_f(_t159 * (0.00390625 if _t141 else 256.0)) if _t162 else _t159)
+            _t167 = (_f(_t161 - 8.0) if _t162 else _t161)
+            _t168 = _t167 >= 4.0
+            _t171 = (_f(_t165 * (0.0625 if _t141 else 16.0)) if _t168 else _t165)
+            _t173 = (_f(_t167 - 4.0) if _t168 else _t167)
+            _t174 = _t173 >= 2.0
+            _t177 = (_f(_t171 * (0.25 if _t141 else 4.0)) if _t174 else _t171)
+            zm1 = (_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t113 > 88.72283172607422 else (0.0 if _t113 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t120 + _f(_f(_t120 * _t120) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t120) + 0.008363774046301842) * _t120) + 0.04166654869914055) * _t120) + 0.16666573286056519) * _t120) + 0.5)))) * (2.0 if _t133 else (5.421010862427522e-20 if _t134 else 1.0))) * (_f(_t177 * (0.5 if _t141 else 2.0)) if (_f(_t173 - 2.0) if _t174 else _t173) >= 1.0 else _t177))))  # modulus exp(alpha_i*Ts*rho) of a complex pole pair
+            _t191 = _f(rho * root_b1)
+            _t194 = _f(_f(_f(_t191 * 0.6366197466850281) + 12582912.0) - 12582912.0)
+            _t202 = _f(_f(_f(_f(_t191 - _f(_t194 * 1.57080078125)) - _f(_t194 * -4.453584551811218e-06)) - _f(_t194 * -8.706138032721356e-10)) - _f(_t194 * 6.223371969669989e-14))
+            _t203 = _f(_t194 * 0.25)
+            _t205 = _f(_f(_t203 + 12582912.0) - 12582912.0)
+            _t210 = _f(_t194 - _f((_f(_t205 - 1.0) if _t205 > _t203 else _t205) * 4.0))
+            _t211 = _f(_t202 * _t202)
+            _t220 = _f(_f(1.0 - _f(_t211 * 0.5)) + _f(_f(_t211 * _t211) * _f(_f(_f(_f(2.4537750505260192e-05 * _t211) + -0.0013888254761695862) * _t211) + 0.0416666641831398)))
+            _t229 = _f(_t202 + _f(_t202 * _f(_t211 * _f(_f(_f(_f(_f(_f(2.7237576887273462e-06 * _t211) + -0.00019839989545289427) * _t211) + 0.008333331905305386) * _t211) + -0.1666666716337204))))
+            _t241 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
+            tmp0 = _f(_f(2.0 * zm1) * ((((_t220 if _t210 < 0.5 else -_t229) if _t210 < 1.5 else -_t220) if _t210 < 2.5 else _t229) if (-_t191 if _t191 < 0.0 else _t191) <= 6432.4111328125 else _f(_t241 - _t241)))
             cpoly1 = _f(-tmp0 - zr1)  # desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient
             tmp1 = _f(zm1 * zm1)
             cpoly2 = _f(_f(tmp0 * zr1) + tmp1)
@@ -320,14 +384,134 @@ def step(st, p, inp, out):
         tmp10 = math.fabs(r_be)
         tmp11 = _f(_div(1.0, _f(p.k0)))
         z_0 = _f((1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * _fmax(_f(_div(_f(tmp10 - tmp7), tmp9)), _f(_div(tmp10, _f(_f(h * _f(_f(p.k1) + _f(_f(p.k2) * tmp11))) + 1.0)))))  # Newton start: the bound of the root nearer 0 (monotone iteration)
-        tmp12 = _tanhf(_f(tmp11 * z_0))
+        _t363 = _f(tmp11 * z_0)
+        _t364 = _t363 < 0.0
+        _t366 = (-_t363 if _t364 else _t363)
+        _t367 = _f(_t363 * _t363)
+        _t381 = _f(_t366 * 2.0)
+        _t384 = _f(_f(_f(_t381 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+        _t388 = _f(_f(_t381 - _f(_t384 * 0.693115234375)) - _f(_t384 * 3.194618329871446e-05))
+        _t401 = _t384 > 127.0
+        _t402 = _t384 < -64.0
+        _t408 = (_f(_t384 - 1.0) if _t401 else (_f(_t384 + 64.0) if _t402 else _t384))
+        _t409 = _t408 < 0.0
+        _t411 = (-_t408 if _t409 else _t408)
+        _t412 = _t411 >= 64.0
+        _t415 = (_f(1.0 * (5.421010862427522e-20 if _t409 else 1.8446744073709552e+19)) if _t412 else 1.0)
+        _t417 = (_f(_t411 - 64.0) if _t412 else _t411)
+        _t418 = _t417 >= 32.0
+        _t421 = (_f(_t415 * (2.3283064365386963e-10 if _t409 else 4294967296.0)) if _t418 else _t415)
+        _t423 = (_f(_t417 - 32.0) if _t418 else _t417)
+        _t424 = _t423 >= 16.0
+        _t427 = (_f(_t421 * (1.52587890625e-05 if _t409 else 65536.0)) if _t424 else _t421)
+        _t429 = (_f(_t423 - 16.0) if _t424 else _t423)
+        _t430 = _t429 >= 8.0
+        _t433 = (_f(_t427 * (0.00390625 if _t409 else 256.0)) if _t430 else _t427)
+        _t435 = (_f(_t429 - 8.0) if _t430 else _t429)
+        _t436 = _t435 >= 4.0
+        _t439 = (_f(_t433 * (0.0625 if _t409 else 16.0)) if _t436 else _t433)
+        _t441 = (_f(_t435 - 4.0) if _t436 else _t435)
+        _t442 = _t441 >= 2.0
+        _t445 = (_f(_t439 * (0.25 if _t409 else 4.0)) if _t442 else _t439)
+        _t461 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t381 > 88.72283172607422 else (0.0 if _t381 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t388 + _f(_f(_t388 * _t388) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t388) + 0.008363774046301842) * _t388) + 0.04166654869914055) * _t388) + 0.16666573286056519) * _t388) + 0.5)))) * (2.0 if _t401 else (5.421010862427522e-20 if _t402 else 1.0))) * (_f(_t445 * (0.5 if _t409 else 2.0)) if (_f(_t441 - 2.0) if _t442 else _t441) >= 1.0 else _t445)))) + 1.0))))
+        tmp12 = (_f(_t363 + _f(_t363 * _f(_t367 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t367) + -0.008492988534271717) * _t367) + 0.021810347214341164) * _t367) + -0.053963907063007355) * _t367) + 0.133333221077919) * _t367) + -0.3333333432674408)))) if _t366 < 0.5625 else ((-_t461 if _t364 else _t461) if _t366 <= 9.357486724853516 else ((-1.0 if _t364 else 1.0) if _t366 > 9.357486724853516 else _t366)))
         tmp13 = _f(tmp11 * tmp7)
         z_1 = _f(z_0 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp12) - tmp8) + _f(tmp9 * z_0)), _f(_f(tmp13 * _f(1.0 - _f(tmp12 * tmp12))) + tmp9))))  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-        tmp14 = _tanhf(_f(tmp11 * z_1))
+        _t483 = _f(tmp11 * z_1)
+        _t484 = _t483 < 0.0
+        _t486 = (-_t483 if _t484 else _t483)
+        _t487 = _f(_t483 * _t483)
+        _t501 = _f(_t486 * 2.0)
+        _t504 = _f(_f(_f(_t501 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+        _t508 = _f(_f(_t501 - _f(_t504 * 0.693115234375)) - _f(_t504 * 3.194618329871446e-05))
+        _t521 = _t504 > 127.0
+        _t522 = _t504 < -64.0
+        _t528 = (_f(_t504 - 1.0) if _t521 else (_f(_t504 + 64.0) if _t522 else _t504))
+        _t529 = _t528 < 0.0
+        _t531 = (-_t528 if _t529 else _t528)
+        _t532 = _t531 >= 64.0
+        _t535 = (_f(1.0 * (5.421010862427522e-20 if _t529 else 1.8446744073709552e+19)) if _t532 else 1.0)
+        _t537 = (_f(_t531 - 64.0) if _t532 else _t531)
+        _t538 = _t537 >= 32.0
+        _t541 = (_f(_t535 * (2.3283064365386963e-10 if _t529 else 4294967296.0)) if _t538 else _t535)
+        _t543 = (_f(_t537 - 32.0) if _t538 else _t537)
+        _t544 = _t543 >= 16.0
+        _t547 = (_f(_t541 * (1.52587890625e-05 if _t529 else 65536.0)) if _t544 else _t541)
+        _t549 = (_f(_t543 - 16.0) if _t544 else _t543)
+        _t550 = _t549 >= 8.0
+        _t553 = (_f(_t547 * (0.00390625 if _t529 else 256.0)) if _t550 else _t547)
+        _t555 = (_f(_t549 - 8.0) if _t550 else _t549)
+        _t556 = _t555 >= 4.0
+        _t559 = (_f(_t553 * (0.0625 if _t529 else 16.0)) if _t556 else _t553)
+        _t561 = (_f(_t555 - 4.0) if _t556 else _t555)
+        _t562 = _t561 >= 2.0
+        _t565 = (_f(_t559 * (0.25 if _t529 else 4.0)) if _t562 else _t559)
+        _t581 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t501 > 88.72283172607422 else (0.0 if _t501 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t508 + _f(_f(_t508 * _t508) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t508) + 0.008363774046301842) * _t508) + 0.04166654869914055) * _t508) + 0.16666573286056519) * _t508) + 0.5)))) * (2.0 if _t521 else (5.421010862427522e-20 if _t522 else 1.0))) * (_f(_t565 * (0.5 if _t529 else 2.0)) if (_f(_t561 - 2.0) if _t562 else _t561) >= 1.0 else _t565)))) + 1.0))))
+        tmp14 = (_f(_t483 + _f(_t483 * _f(_t487 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t487) + -0.008492988534271717) * _t487) + 0.021810347214341164) * _t487) + -0.053963907063007355) * _t487) + 0.133333221077919) * _t487) + -0.3333333432674408)))) if _t486 < 0.5625 else ((-_t581 if _t484 else _t581) if _t486 <= 9.357486724853516 else ((-1.0 if _t484 else 1.0) if _t486 > 9.357486724853516 else _t486)))
         z_2 = _f(z_1 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp14) - tmp8) + _f(tmp9 * z_1)), _f(_f(tmp13 * _f(1.0 - _f(tmp14 * tmp14))) + tmp9))))  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-        tmp15 = _tanhf(_f(tmp11 * z_2))
+        _t602 = _f(tmp11 * z_2)
+        _t603 = _t602 < 0.0
+        _t605 = (-_t602 if _t603 else _t602)
+        _t606 = _f(_t602 * _t602)
+        _t620 = _f(_t605 * 2.0)
+        _t623 = _f(_f(_f(_t620 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+        _t627 = _f(_f(_t620 - _f(_t623 * 0.693115234375)) - _f(_t623 * 3.194618329871446e-05))
+        _t640 = _t623 > 127.0
+        _t641 = _t623 < -64.0
+        _t647 = (_f(_t623 - 1.0) if _t640 else (_f(_t623 + 64.0) if _t641 else _t623))
+        _t648 = _t647 < 0.0
+        _t650 = (-_t647 if _t648 else _t647)
+        _t651 = _t650 >= 64.0
+        _t654 = (_f(1.0 * (5.421010862427522e-20 if _t648 else 1.8446744073709552e+19)) if _t651 else 1.0)
+        _t656 = (_f(_t650 - 64.0) if _t651 else _t650)
+        _t657 = _t656 >= 32.0
+        _t660 = (_f(_t654 * (2.3283064365386963e-10 if _t648 else 4294967296.0)) if _t657 else _t654)
+        _t662 = (_f(_t656 - 32.0) if _t657 else _t656)
+        _t663 = _t662 >= 16.0
+        _t666 = (_f(_t660 * (1.52587890625e-05 if _t648 else 65536.0)) if _t663 else _t660)
+        _t668 = (_f(_t662 - 16.0) if _t663 else _t662)
+        _t669 = _t668 >= 8.0
+        _t672 = (_f(_t666 * (0.00390625 if _t648 else 256.0)) if _t669 else _t666)
+        _t674 = (_f(_t668 - 8.0) if _t669 else _t668)
+        _t675 = _t674 >= 4.0
+        _t678 = (_f(_t672 * (0.0625 if _t648 else 16.0)) if _t675 else _t672)
+        _t680 = (_f(_t674 - 4.0) if _t675 else _t674)
+        _t681 = _t680 >= 2.0
+        _t684 = (_f(_t678 * (0.25 if _t648 else 4.0)) if _t681 else _t678)
+        _t700 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t620 > 88.72283172607422 else (0.0 if _t620 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t627 + _f(_f(_t627 * _t627) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t627) + 0.008363774046301842) * _t627) + 0.04166654869914055) * _t627) + 0.16666573286056519) * _t627) + 0.5)))) * (2.0 if _t640 else (5.421010862427522e-20 if _t641 else 1.0))) * (_f(_t684 * (0.5 if _t648 else 2.0)) if (_f(_t680 - 2.0) if _t681 else _t680) >= 1.0 else _t684)))) + 1.0))))
+        tmp15 = (_f(_t602 + _f(_t602 * _f(_t606 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t606) + -0.008492988534271717) * _t606) + 0.021810347214341164) * _t606) + -0.053963907063007355) * _t606) + 0.133333221077919) * _t606) + -0.3333333432674408)))) if _t605 < 0.5625 else ((-_t700 if _t603 else _t700) if _t605 <= 9.357486724853516 else ((-1.0 if _t603 else 1.0) if _t605 > 9.357486724853516 else _t605)))
         z_3 = _f(z_2 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp15) - tmp8) + _f(tmp9 * z_2)), _f(_f(tmp13 * _f(1.0 - _f(tmp15 * tmp15))) + tmp9))))  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-        tmp16 = _tanhf(_f(tmp11 * z_3))
+        _t721 = _f(tmp11 * z_3)
+        _t722 = _t721 < 0.0
+        _t724 = (-_t721 if _t722 else _t721)
+        _t725 = _f(_t721 * _t721)
+        _t739 = _f(_t724 * 2.0)
+        _t742 = _f(_f(_f(_t739 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+        _t746 = _f(_f(_t739 - _f(_t742 * 0.693115234375)) - _f(_t742 * 3.194618329871446e-05))
+        _t759 = _t742 > 127.0
+        _t760 = _t742 < -64.0
+        _t766 = (_f(_t742 - 1.0) if _t759 else (_f(_t742 + 64.0) if _t760 else _t742))
+        _t767 = _t766 < 0.0
+        _t769 = (-_t766 if _t767 else _t766)
+        _t770 = _t769 >= 64.0
+        _t773 = (_f(1.0 * (5.421010862427522e-20 if _t767 else 1.8446744073709552e+19)) if _t770 else 1.0)
+        _t775 = (_f(_t769 - 64.0) if _t770 else _t769)
+        _t776 = _t775 >= 32.0
+        _t779 = (_f(_t773 * (2.3283064365386963e-10 if _t767 else 4294967296.0)) if _t776 else _t773)
+        _t781 = (_f(_t775 - 32.0) if _t776 else _t775)
+        _t782 = _t781 >= 16.0
+        _t785 = (_f(_t779 * (1.52587890625e-05 if _t767 else 65536.0)) if _t782 else _t779)
+        _t787 = (_f(_t781 - 16.0) if _t782 else _t781)
+        _t788 = _t787 >= 8.0
+        _t791 = (_f(_t785 * (0.00390625 if _t767 else 256.0)) if _t788 else _t785)
+        _t793 = (_f(_t787 - 8.0) if _t788 else _t787)
+        _t794 = _t793 >= 4.0
+        _t797 = (_f(_t791 * (0.0625 if _t767 else 16.0)) if _t794 else _t791)
+        _t799 = (_f(_t793 - 4.0) if _t794 else _t793)
+        _t800 = _t799 >= 2.0
+        _t803 = (_f(_t797 * (0.25 if _t767 else 4.0)) if _t800 else _t797)
+        _t819 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t739 > 88.72283172607422 else (0.0 if _t739 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t746 + _f(_f(_t746 * _t746) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t746) + 0.008363774046301842) * _t746) + 0.04166654869914055) * _t746) + 0.16666573286056519) * _t746) + 0.5)))) * (2.0 if _t759 else (5.421010862427522e-20 if _t760 else 1.0))) * (_f(_t803 * (0.5 if _t767 else 2.0)) if (_f(_t799 - 2.0) if _t800 else _t799) >= 1.0 else _t803)))) + 1.0))))
+        tmp16 = (_f(_t721 + _f(_t721 * _f(_t725 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t725) + -0.008492988534271717) * _t725) + 0.021810347214341164) * _t725) + -0.053963907063007355) * _t725) + 0.133333221077919) * _t725) + -0.3333333432674408)))) if _t724 < 0.5625 else ((-_t819 if _t722 else _t819) if _t724 <= 9.357486724853516 else ((-1.0 if _t722 else 1.0) if _t724 > 9.357486724853516 else _t724)))
         z_4 = _f(z_3 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp16) - tmp8) + _f(tmp9 * z_3)), _f(_f(tmp13 * _f(1.0 - _f(tmp16 * tmp16))) + tmp9))))  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
         s_target = _f(z_4 - delta)  # s to aim at: the backward-Euler root less the d~ the prediction misses
         s_free = _f(_f(q1 * sigma1_next) + _f(sigma2_next * _f(e2_bias + q2)))  # s(t0 + Ts) predicted with u = 0
@@ -338,7 +522,11 @@ def step(st, p, inp, out):
         xh1_next = _f(_f(_f(_f(_f(Bd_1 * u_raw) + _f(L1 * xt1)) + _f(Phi_11 * xh1)) + _f(Phi_12 * xh2)) + tmp5)  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
         xh2_next = _f(_f(_f(_f(_f(Bd_2 * u_raw) + _f(L2 * xt1)) + _f(Phi_21 * xh1)) + _f(Phi_22 * xh2)) + tmp6)
         xh3_next = _f(_f(L3 * xt1) + xh3)
-        if math.isfinite(u_raw) and math.isfinite(xh1_next) and math.isfinite(xh2_next) and math.isfinite(xh3_next) and math.isfinite(s_pred_next):  # accept the sample only if the command and the next estimate are finite
+        if (math.isfinite(u_raw)
+                and math.isfinite(xh1_next)
+                and math.isfinite(xh2_next)
+                and math.isfinite(xh3_next)
+                and math.isfinite(s_pred_next)):  # accept the sample only if the command and the next estimate are finite
             out.u = u_raw
             out.u_raw = u_raw
             out.xhat1 = xh1

@@ -98,7 +98,10 @@ int spteso_ptnsmc_exp_step(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
     const uint32_t tick = st->tick;
     const double t = Ts * ((double)tick); /* time t_k = k*Ts (the counter k stops at max(T1, T2)) */
     int status = SPTESO_PTNSMC_EXP_OK;
-    if (isfinite(y) && fabs(y) <= p->y_abs_max && isfinite(xd) && fabs(xd) <= p->y_abs_max && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+    if (isfinite(y) && fabs(y) <= p->y_abs_max
+        && isfinite(xd) && fabs(xd) <= p->y_abs_max
+        && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max
+        && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
         const int tmp0 = p->T1 > t;
         const double Lambda = ((tmp0) ? (1.0) : (0.0)); /* Lambda(t), eq. (39): 1 before T1, 0 from T1 on */
         const double tmp1 = p->T1 - t;
@@ -111,9 +114,87 @@ int spteso_ptnsmc_exp_step(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
             L2 = st->gain_L2;
             L3 = st->gain_L3;
         } else {
-            const double zr1 = exp(root_r1 * theta); /* real pole exp(r_i*Ts*rho) of the desired error map */
-            const double zm1 = exp(root_a1 * theta); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
-            const double tmp2 = 2.0 * zm1 * cos(root_b1 * theta);
+            const double _t31 = root_r1 * theta;
+            const double _t34 = _t31 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+            const double _t38 = _t31 - _t34 * 0.6931471805598903 - _t34 * 5.497923018708371e-14;
+            const int _t63 = _t34 > 1023.0;
+            const int _t64 = _t34 < -512.0;
+            const double _t70 = ((_t63) ? (_t34 - 1.0) : (((_t64) ? (_t34 + 512.0) : (_t34))));
+            const int _t71 = _t70 < 0.0;
+            const double _t73 = ((_t71) ? (-_t70) : (_t70));
+            const int _t74 = _t73 >= 512.0;
+            const double _t77 = ((_t74) ? (1.0 * ((_t71) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+            const double _t79 = ((_t74) ? (_t73 - 512.0) : (_t73));
+            const int _t80 = _t79 >= 256.0;
+            const double _t83 = ((_t80) ? (_t77 * ((_t71) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t77));
+            const double _t85 = ((_t80) ? (_t79 - 256.0) : (_t79));
+            const int _t86 = _t85 >= 128.0;
+            const double _t89 = ((_t86) ? (_t83 * ((_t71) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t83));
+            const double _t91 = ((_t86) ? (_t85 - 128.0) : (_t85));
+            const int _t92 = _t91 >= 64.0;
+            const double _t95 = ((_t92) ? (_t89 * ((_t71) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t89));
+            const double _t97 = ((_t92) ? (_t91 - 64.0) : (_t91));
+            const int _t98 = _t97 >= 32.0;
+            const double _t101 = ((_t98) ? (_t95 * ((_t71) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t95));
+            const double _t103 = ((_t98) ? (_t97 - 32.0) : (_t97));
+            const int _t104 = _t103 >= 16.0;
+            const double _t107 = ((_t104) ? (_t101 * ((_t71) ? (1.52587890625e-05) : (65536.0))) : (_t101));
+            const double _t109 = ((_t104) ? (_t103 - 16.0) : (_t103));
+            const int _t110 = _t109 >= 8.0;
+            const double _t113 = ((_t110) ? (_t107 * ((_t71) ? (0.00390625) : (256.0))) : (_t107));
+            const double _t115 = ((_t110) ? (_t109 - 8.0) : (_t109));
+            const int _t116 = _t115 >= 4.0;
+            const double _t119 = ((_t116) ? (_t113 * ((_t71) ? (0.0625) : (16.0))) : (_t113));
+            const double _t121 = ((_t116) ? (_t115 - 4.0) : (_t115));
+            const int _t122 = _t121 >= 2.0;
+            const double _t125 = ((_t122) ? (_t119 * ((_t71) ? (0.25) : (4.0))) : (_t119));
+            const double zr1 = ((_t31 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t31 < -745.1332191019412) ? (0.0) : ((1.0 + (_t38 + _t38 * _t38 * ((((((((((2.0915442297780116e-09 * _t38 + 2.5106274733573296e-08) * _t38 + 2.75572718102198e-07) * _t38 + 2.755725283351691e-06) * _t38 + 2.4801587327007187e-05) * _t38 + 0.00019841269876864356) * _t38 + 0.0013888888888883327) * _t38 + 0.008333333333325544) * _t38 + 0.04166666666666667) * _t38 + 0.1666666666666667) * _t38 + 0.5))) * ((_t63) ? (2.0) : (((_t64) ? (7.458340731200207e-155) : (1.0)))) * ((((_t122) ? (_t121 - 2.0) : (_t121)) >= 1.0) ? (_t125 * ((_t71) ? (0.5) : (2.0))) : (_t125)))))); /* real pole exp(r_i*Ts*rho) of the desired error map */
+            const double _t139 = root_a1 * theta;
+            const double _t142 = _t139 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+            const double _t146 = _t139 - _t142 * 0.6931471805598903 - _t142 * 5.497923018708371e-14;
+            const int _t171 = _t142 > 1023.0;
+            const int _t172 = _t142 < -512.0;
+            const double _t178 = ((_t171) ? (_t142 - 1.0) : (((_t172) ? (_t142 + 512.0) : (_t142))));
+            const int _t179 = _t178 < 0.0;
+            const double _t181 = ((_t179) ? (-_t178) : (_t178));
+            const int _t182 = _t181 >= 512.0;
+            const double _t185 = ((_t182) ? (1.0 * ((_t179) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+            const double _t187 = ((_t182) ? (_t181 - 512.0) : (_t181));
+            const int _t188 = _t187 >= 256.0;
+            const double _t191 = ((_t188) ? (_t185 * ((_t179) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t185));
+            const double _t193 = ((_t188) ? (_t187 - 256.0) : (_t187));
+            const int _t194 = _t193 >= 128.0;
+            const double _t197 = ((_t194) ? (_t191 * ((_t179) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t191));
+            const double _t199 = ((_t194) ? (_t193 - 128.0) : (_t193));
+            const int _t200 = _t199 >= 64.0;
+            const double _t203 = ((_t200) ? (_t197 * ((_t179) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t197));
+            const double _t205 = ((_t200) ? (_t199 - 64.0) : (_t199));
+            const int _t206 = _t205 >= 32.0;
+            const double _t209 = ((_t206) ? (_t203 * ((_t179) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t203));
+            const double _t211 = ((_t206) ? (_t205 - 32.0) : (_t205));
+            const int _t212 = _t211 >= 16.0;
+            const double _t215 = ((_t212) ? (_t209 * ((_t179) ? (1.52587890625e-05) : (65536.0))) : (_t209));
+            const double _t217 = ((_t212) ? (_t211 - 16.0) : (_t211));
+            const int _t218 = _t217 >= 8.0;
+            const double _t221 = ((_t218) ? (_t215 * ((_t179) ? (0.00390625) : (256.0))) : (_t215));
+            const double _t223 = ((_t218) ? (_t217 - 8.0) : (_t217));
+            const int _t224 = _t223 >= 4.0;
+            const double _t227 = ((_t224) ? (_t221 * ((_t179) ? (0.0625) : (16.0))) : (_t221));
+            const double _t229 = ((_t224) ? (_t223 - 4.0) : (_t223));
+            const int _t230 = _t229 >= 2.0;
+            const double _t233 = ((_t230) ? (_t227 * ((_t179) ? (0.25) : (4.0))) : (_t227));
+            const double zm1 = ((_t139 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t139 < -745.1332191019412) ? (0.0) : ((1.0 + (_t146 + _t146 * _t146 * ((((((((((2.0915442297780116e-09 * _t146 + 2.5106274733573296e-08) * _t146 + 2.75572718102198e-07) * _t146 + 2.755725283351691e-06) * _t146 + 2.4801587327007187e-05) * _t146 + 0.00019841269876864356) * _t146 + 0.0013888888888883327) * _t146 + 0.008333333333325544) * _t146 + 0.04166666666666667) * _t146 + 0.1666666666666667) * _t146 + 0.5))) * ((_t171) ? (2.0) : (((_t172) ? (7.458340731200207e-155) : (1.0)))) * ((((_t230) ? (_t229 - 2.0) : (_t229)) >= 1.0) ? (_t233 * ((_t179) ? (0.5) : (2.0))) : (_t233)))))); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
+            const double _t247 = root_b1 * theta;
+            const double _t250 = _t247 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
+            const double _t258 = _t247 - _t250 * 1.5707963267341256 - _t250 * 6.077100506303966e-11 - _t250 * 2.0222662487111665e-21 - _t250 * 8.4784276603689e-32;
+            const double _t259 = _t250 * 0.25;
+            const double _t261 = _t259 + 6755399441055744.0 - 6755399441055744.0;
+            const double _t266 = _t250 - ((_t261 > _t259) ? (_t261 - 1.0) : (_t261)) * 4.0;
+            const double _t267 = _t258 * _t258;
+            const double _t282 = 1.0 - _t267 * 0.5 + _t267 * _t267 * (((((-1.1379086634729478e-11 * _t267 + 2.0876096058995368e-09) * _t267 + -2.755731702592346e-07) * _t267 + 2.4801587298282115e-05) * _t267 + -0.001388888888888707) * _t267 + 0.041666666666666664);
+            const double _t297 = _t258 + _t258 * (_t267 * ((((((-7.584263996034166e-13 * _t267 + 1.605848950955874e-10) * _t267 + -2.5052105961377e-08) * _t267 + 2.7557319218542833e-06) * _t267 + -0.0001984126984126402) * _t267 + 0.008333333333333331) * _t267 + -0.16666666666666666));
+            const double _t309 = 8.98846567431158e+307 * 8.98846567431158e+307;
+            const double tmp2 = 2.0 * zm1 * ((((_t247 < 0.0) ? (-_t247) : (_t247)) <= 1647097.7568349794) ? (((_t266 < 2.5) ? (((_t266 < 1.5) ? (((_t266 < 0.5) ? (_t282) : (-_t297))) : (-_t282))) : (_t297))) : (_t309 - _t309));
             const double cpoly1 = -tmp2 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
             const double tmp3 = zm1 * zm1;
             const double cpoly2 = tmp2 * zr1 + tmp3;

@@ -204,7 +204,10 @@ def step(st, p, inp, out):
     tick = st.tick
     t = Ts * float(tick)  # time t_k = k*Ts (the counter k stops at max(T1, T2))
     status = OK
-    if math.isfinite(y) and math.fabs(y) <= p.y_abs_max and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max:  # every input finite and within its bound
+    if (math.isfinite(y) and math.fabs(y) <= p.y_abs_max
+            and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max
+            and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max
+            and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
         tmp0 = p.T1 > t
         Lambda = (1.0 if tmp0 else 0.0)  # Lambda(t), eq. (39): 1 before T1, 0 from T1 on
         tmp1 = p.T1 - t
@@ -217,9 +220,87 @@ def step(st, p, inp, out):
             L2 = st.gain_L2
             L3 = st.gain_L3
         else:
-            zr1 = _exp(root_r1 * theta)  # real pole exp(r_i*Ts*rho) of the desired error map
-            zm1 = _exp(root_a1 * theta)  # modulus exp(alpha_i*Ts*rho) of a complex pole pair
-            tmp2 = 2.0 * zm1 * _cos(root_b1 * theta)
+            _t31 = root_r1 * theta
+            _t34 = _t31 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+            _t38 = _t31 - _t34 * 0.6931471805598903 - _t34 * 5.497923018708371e-14
+            _t63 = _t34 > 1023.0
+            _t64 = _t34 < -512.0
+            _t70 = (_t34 - 1.0 if _t63 else (_t34 + 512.0 if _t64 else _t34))
+            _t71 = _t70 < 0.0
+            _t73 = (-_t70 if _t71 else _t70)
+            _t74 = _t73 >= 512.0
+            _t77 = (1.0 * (7.458340731200207e-155 if _t71 else 1.3407807929942597e+154) if _t74 else 1.0)
+            _t79 = (_t73 - 512.0 if _t74 else _t73)
+            _t80 = _t79 >= 256.0
+            _t83 = (_t77 * (8.636168555094445e-78 if _t71 else 1.157920892373162e+77) if _t80 else _t77)
+            _t85 = (_t79 - 256.0 if _t80 else _t79)
+            _t86 = _t85 >= 128.0
+            _t89 = (_t83 * (2.938735877055719e-39 if _t71 else 3.402823669209385e+38) if _t86 else _t83)
+            _t91 = (_t85 - 128.0 if _t86 else _t85)
+            _t92 = _t91 >= 64.0
+            _t95 = (_t89 * (5.421010862427522e-20 if _t71 else 1.8446744073709552e+19) if _t92 else _t89)
+            _t97 = (_t91 - 64.0 if _t92 else _t91)
+            _t98 = _t97 >= 32.0
+            _t101 = (_t95 * (2.3283064365386963e-10 if _t71 else 4294967296.0) if _t98 else _t95)
+            _t103 = (_t97 - 32.0 if _t98 else _t97)
+            _t104 = _t103 >= 16.0
+            _t107 = (_t101 * (1.52587890625e-05 if _t71 else 65536.0) if _t104 else _t101)
+            _t109 = (_t103 - 16.0 if _t104 else _t103)
+            _t110 = _t109 >= 8.0
+            _t113 = (_t107 * (0.00390625 if _t71 else 256.0) if _t110 else _t107)
+            _t115 = (_t109 - 8.0 if _t110 else _t109)
+            _t116 = _t115 >= 4.0
+            _t119 = (_t113 * (0.0625 if _t71 else 16.0) if _t116 else _t113)
+            _t121 = (_t115 - 4.0 if _t116 else _t115)
+            _t122 = _t121 >= 2.0
+            _t125 = (_t119 * (0.25 if _t71 else 4.0) if _t122 else _t119)
+            zr1 = (8.98846567431158e+307 * 8.98846567431158e+307 if _t31 > 709.782712893384 else (0.0 if _t31 < -745.1332191019412 else (1.0 + (_t38 + _t38 * _t38 * ((((((((((2.0915442297780116e-09 * _t38 + 2.5106274733573296e-08) * _t38 + 2.75572718102198e-07) * _t38 + 2.755725283351691e-06) * _t38 + 2.4801587327007187e-05) * _t38 + 0.00019841269876864356) * _t38 + 0.0013888888888883327) * _t38 + 0.008333333333325544) * _t38 + 0.04166666666666667) * _t38 + 0.1666666666666667) * _t38 + 0.5))) * (2.0 if _t63 else (7.458340731200207e-155 if _t64 else 1.0)) * (_t125 * (0.5 if _t71 else 2.0) if (_t121 - 2.0 if _t122 else _t121) >= 1.0 else _t125)))  # real pole exp(r_i*Ts*rho) of the desired error map
+            _t139 = root_a1 * theta
+            _t142 = _t139 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+            _t146 = _t139 - _t142 * 0.6931471805598903 - _t142 * 5.497923018708371e-14
+            _t171 = _t142 > 1023.0
+            _t172 = _t142 < -512.0
+            _t178 = (_t142 - 1.0 if _t171 else (_t142 + 512.0 if _t172 else _t142))
+            _t179 = _t178 < 0.0
+            _t181 = (-_t178 if _t179 else _t178)
+            _t182 = _t181 >= 512.0
+            _t185 = (1.0 * (7.458340731200207e-155 if _t179 else 1.3407807929942597e+154) if _t182 else 1.0)
+            _t187 = (_t181 - 512.0 if _t182 else _t181)
+            _t188 = _t187 >= 256.0
+            _t191 = (_t185 * (8.636168555094445e-78 if _t179 else 1.157920892373162e+77) if _t188 else _t185)
+            _t193 = (_t187 - 256.0 if _t188 else _t187)
+            _t194 = _t193 >= 128.0
+            _t197 = (_t191 * (2.938735877055719e-39 if _t179 else 3.402823669209385e+38) if _t194 else _t191)
+            _t199 = (_t193 - 128.0 if _t194 else _t193)
+            _t200 = _t199 >= 64.0
+            _t203 = (_t197 * (5.421010862427522e-20 if _t179 else 1.8446744073709552e+19) if _t200 else _t197)
+            _t205 = (_t199 - 64.0 if _t200 else _t199)
+            _t206 = _t205 >= 32.0
+            _t209 = (_t203 * (2.3283064365386963e-10 if _t179 else 4294967296.0) if _t206 else _t203)
+            _t211 = (_t205 - 32.0 if _t206 else _t205)
+            _t212 = _t211 >= 16.0
+            _t215 = (_t209 * (1.52587890625e-05 if _t179 else 65536.0) if _t212 else _t209)
+            _t217 = (_t211 - 16.0 if _t212 else _t211)
+            _t218 = _t217 >= 8.0
+            _t221 = (_t215 * (0.00390625 if _t179 else 256.0) if _t218 else _t215)
+            _t223 = (_t217 - 8.0 if _t218 else _t217)
+            _t224 = _t223 >= 4.0
+            _t227 = (_t221 * (0.0625 if _t179 else 16.0) if _t224 else _t221)
+            _t229 = (_t223 - 4.0 if _t224 else _t223)
+            _t230 = _t229 >= 2.0
+            _t233 = (_t227 * (0.25 if _t179 else 4.0) if _t230 else _t227)
+            zm1 = (8.98846567431158e+307 * 8.98846567431158e+307 if _t139 > 709.782712893384 else (0.0 if _t139 < -745.1332191019412 else (1.0 + (_t146 + _t146 * _t146 * ((((((((((2.0915442297780116e-09 * _t146 + 2.5106274733573296e-08) * _t146 + 2.75572718102198e-07) * _t146 + 2.755725283351691e-06) * _t146 + 2.4801587327007187e-05) * _t146 + 0.00019841269876864356) * _t146 + 0.0013888888888883327) * _t146 + 0.008333333333325544) * _t146 + 0.04166666666666667) * _t146 + 0.1666666666666667) * _t146 + 0.5))) * (2.0 if _t171 else (7.458340731200207e-155 if _t172 else 1.0)) * (_t233 * (0.5 if _t179 else 2.0) if (_t229 - 2.0 if _t230 else _t229) >= 1.0 else _t233)))  # modulus exp(alpha_i*Ts*rho) of a complex pole pair
+            _t247 = root_b1 * theta
+            _t250 = _t247 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0
+            _t258 = _t247 - _t250 * 1.5707963267341256 - _t250 * 6.077100506303966e-11 - _t250 * 2.0222662487111665e-21 - _t250 * 8.4784276603689e-32
+            _t259 = _t250 * 0.25
+            _t261 = _t259 + 6755399441055744.0 - 6755399441055744.0
+            _t266 = _t250 - (_t261 - 1.0 if _t261 > _t259 else _t261) * 4.0
+            _t267 = _t258 * _t258
+            _t282 = 1.0 - _t267 * 0.5 + _t267 * _t267 * (((((-1.1379086634729478e-11 * _t267 + 2.0876096058995368e-09) * _t267 + -2.755731702592346e-07) * _t267 + 2.4801587298282115e-05) * _t267 + -0.001388888888888707) * _t267 + 0.041666666666666664)
+            _t297 = _t258 + _t258 * (_t267 * ((((((-7.584263996034166e-13 * _t267 + 1.605848950955874e-10) * _t267 + -2.5052105961377e-08) * _t267 + 2.7557319218542833e-06) * _t267 + -0.0001984126984126402) * _t267 + 0.008333333333333331) * _t267 + -0.16666666666666666))
+            _t309 = 8.98846567431158e+307 * 8.98846567431158e+307
+            tmp2 = 2.0 * zm1 * ((((_t282 if _t266 < 0.5 else -_t297) if _t266 < 1.5 else -_t282) if _t266 < 2.5 else _t297) if (-_t247 if _t247 < 0.0 else _t247) <= 1647097.7568349794 else _t309 - _t309)
             cpoly1 = -tmp2 - zr1  # desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient
             tmp3 = zm1 * zm1
             cpoly2 = tmp2 * zr1 + tmp3
@@ -282,7 +363,10 @@ def step(st, p, inp, out):
             xh1_next = Bd_1 * u + Phi_11 * xc1 + Phi_12 * xc2 + Phi_13 * xc3  # exact ZOH of the model over Ts: Phi*xc + Bd*u
             xh2_next = Bd_2 * u + Phi_21 * xc1 + Phi_22 * xc2 + Phi_23 * xc3
             xh3_next = xc3
-        if math.isfinite(u) and math.isfinite(xh1_next) and math.isfinite(xh2_next) and math.isfinite(xh3_next):  # accept the sample only if the command and the next estimate are finite
+        if (math.isfinite(u)
+                and math.isfinite(xh1_next)
+                and math.isfinite(xh2_next)
+                and math.isfinite(xh3_next)):  # accept the sample only if the command and the next estimate are finite
             out.u = u
             out.u_raw = u_raw
             out.xhat1 = xh1

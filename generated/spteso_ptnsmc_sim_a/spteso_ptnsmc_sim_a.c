@@ -97,7 +97,11 @@ int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
     const uint32_t tick = st->tick;
     const double t = Ts * ((double)tick); /* time t_k = k*Ts (the counter k stops at max(T1, T2)) */
     int status = SPTESO_PTNSMC_SIM_A_OK;
-    if (isfinite(y) && fabs(y) <= p->y_abs_max && isfinite(v) && fabs(v) <= p->v_abs_max && isfinite(xd) && fabs(xd) <= p->y_abs_max && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+    if (isfinite(y) && fabs(y) <= p->y_abs_max
+        && isfinite(v) && fabs(v) <= p->v_abs_max
+        && isfinite(xd) && fabs(xd) <= p->y_abs_max
+        && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max
+        && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
         const int tmp0 = p->T1 > t;
         const double Lambda = ((tmp0) ? (1.0) : (0.0)); /* Lambda(t), eq. (39): 1 before T1, 0 from T1 on */
         const double tmp1 = p->T1 - t;
@@ -110,9 +114,87 @@ int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
             L2 = st->gain_L2;
             L3 = st->gain_L3;
         } else {
-            const double zr1 = exp(root_r1 * theta); /* real pole exp(r_i*Ts*rho) of the desired error map */
-            const double zm1 = exp(root_a1 * theta); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
-            const double tmp2 = 2.0 * zm1 * cos(root_b1 * theta);
+            const double _t36 = root_r1 * theta;
+            const double _t39 = _t36 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+            const double _t43 = _t36 - _t39 * 0.6931471805598903 - _t39 * 5.497923018708371e-14;
+            const int _t68 = _t39 > 1023.0;
+            const int _t69 = _t39 < -512.0;
+            const double _t75 = ((_t68) ? (_t39 - 1.0) : (((_t69) ? (_t39 + 512.0) : (_t39))));
+            const int _t76 = _t75 < 0.0;
+            const double _t78 = ((_t76) ? (-_t75) : (_t75));
+            const int _t79 = _t78 >= 512.0;
+            const double _t82 = ((_t79) ? (1.0 * ((_t76) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+            const double _t84 = ((_t79) ? (_t78 - 512.0) : (_t78));
+            const int _t85 = _t84 >= 256.0;
+            const double _t88 = ((_t85) ? (_t82 * ((_t76) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t82));
+            const double _t90 = ((_t85) ? (_t84 - 256.0) : (_t84));
+            const int _t91 = _t90 >= 128.0;
+            const double _t94 = ((_t91) ? (_t88 * ((_t76) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t88));
+            const double _t96 = ((_t91) ? (_t90 - 128.0) : (_t90));
+            const int _t97 = _t96 >= 64.0;
+            const double _t100 = ((_t97) ? (_t94 * ((_t76) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t94));
+            const double _t102 = ((_t97) ? (_t96 - 64.0) : (_t96));
+            const int _t103 = _t102 >= 32.0;
+            const double _t106 = ((_t103) ? (_t100 * ((_t76) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t100));
+            const double _t108 = ((_t103) ? (_t102 - 32.0) : (_t102));
+            const int _t109 = _t108 >= 16.0;
+            const double _t112 = ((_t109) ? (_t106 * ((_t76) ? (1.52587890625e-05) : (65536.0))) : (_t106));
+            const double _t114 = ((_t109) ? (_t108 - 16.0) : (_t108));
+            const int _t115 = _t114 >= 8.0;
+            const double _t118 = ((_t115) ? (_t112 * ((_t76) ? (0.00390625) : (256.0))) : (_t112));
+            const double _t120 = ((_t115) ? (_t114 - 8.0) : (_t114));
+            const int _t121 = _t120 >= 4.0;
+            const double _t124 = ((_t121) ? (_t118 * ((_t76) ? (0.0625) : (16.0))) : (_t118));
+            const double _t126 = ((_t121) ? (_t120 - 4.0) : (_t120));
+            const int _t127 = _t126 >= 2.0;
+            const double _t130 = ((_t127) ? (_t124 * ((_t76) ? (0.25) : (4.0))) : (_t124));
+            const double zr1 = ((_t36 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t36 < -745.1332191019412) ? (0.0) : ((1.0 + (_t43 + _t43 * _t43 * ((((((((((2.0915442297780116e-09 * _t43 + 2.5106274733573296e-08) * _t43 + 2.75572718102198e-07) * _t43 + 2.755725283351691e-06) * _t43 + 2.4801587327007187e-05) * _t43 + 0.00019841269876864356) * _t43 + 0.0013888888888883327) * _t43 + 0.008333333333325544) * _t43 + 0.04166666666666667) * _t43 + 0.1666666666666667) * _t43 + 0.5))) * ((_t68) ? (2.0) : (((_t69) ? (7.458340731200207e-155) : (1.0)))) * ((((_t127) ? (_t126 - 2.0) : (_t126)) >= 1.0) ? (_t130 * ((_t76) ? (0.5) : (2.0))) : (_t130)))))); /* real pole exp(r_i*Ts*rho) of the desired error map */
+            const double _t144 = root_a1 * theta;
+            const double _t147 = _t144 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+            const double _t151 = _t144 - _t147 * 0.6931471805598903 - _t147 * 5.497923018708371e-14;
+            const int _t176 = _t147 > 1023.0;
+            const int _t177 = _t147 < -512.0;
+            const double _t183 = ((_t176) ? (_t147 - 1.0) : (((_t177) ? (_t147 + 512.0) : (_t147))));
+            const int _t184 = _t183 < 0.0;
+            const double _t186 = ((_t184) ? (-_t183) : (_t183));
+            const int _t187 = _t186 >= 512.0;
+            const double _t190 = ((_t187) ? (1.0 * ((_t184) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+            const double _t192 = ((_t187) ? (_t186 - 512.0) : (_t186));
+            const int _t193 = _t192 >= 256.0;
+            const double _t196 = ((_t193) ? (_t190 * ((_t184) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t190));
+            const double _t198 = ((_t193) ? (_t192 - 256.0) : (_t192));
+            const int _t199 = _t198 >= 128.0;
+            const double _t202 = ((_t199) ? (_t196 * ((_t184) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t196));
+            const double _t204 = ((_t199) ? (_t198 - 128.0) : (_t198));
+            const int _t205 = _t204 >= 64.0;
+            const double _t208 = ((_t205) ? (_t202 * ((_t184) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t202));
+            const double _t210 = ((_t205) ? (_t204 - 64.0) : (_t204));
+            const int _t211 = _t210 >= 32.0;
+            const double _t214 = ((_t211) ? (_t208 * ((_t184) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t208));
+            const double _t216 = ((_t211) ? (_t210 - 32.0) : (_t210));
+            const int _t217 = _t216 >= 16.0;
+            const double _t220 = ((_t217) ? (_t214 * ((_t184) ? (1.52587890625e-05) : (65536.0))) : (_t214));
+            const double _t222 = ((_t217) ? (_t216 - 16.0) : (_t216));
+            const int _t223 = _t222 >= 8.0;
+            const double _t226 = ((_t223) ? (_t220 * ((_t184) ? (0.00390625) : (256.0))) : (_t220));
+            const double _t228 = ((_t223) ? (_t222 - 8.0) : (_t222));
+            const int _t229 = _t228 >= 4.0;
+            const double _t232 = ((_t229) ? (_t226 * ((_t184) ? (0.0625) : (16.0))) : (_t226));
+            const double _t234 = ((_t229) ? (_t228 - 4.0) : (_t228));
+            const int _t235 = _t234 >= 2.0;
+            const double _t238 = ((_t235) ? (_t232 * ((_t184) ? (0.25) : (4.0))) : (_t232));
+            const double zm1 = ((_t144 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t144 < -745.1332191019412) ? (0.0) : ((1.0 + (_t151 + _t151 * _t151 * ((((((((((2.0915442297780116e-09 * _t151 + 2.5106274733573296e-08) * _t151 + 2.75572718102198e-07) * _t151 + 2.755725283351691e-06) * _t151 + 2.4801587327007187e-05) * _t151 + 0.00019841269876864356) * _t151 + 0.0013888888888883327) * _t151 + 0.008333333333325544) * _t151 + 0.04166666666666667) * _t151 + 0.1666666666666667) * _t151 + 0.5))) * ((_t176) ? (2.0) : (((_t177) ? (7.458340731200207e-155) : (1.0)))) * ((((_t235) ? (_t234 - 2.0) : (_t234)) >= 1.0) ? (_t238 * ((_t184) ? (0.5) : (2.0))) : (_t238)))))); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
+            const double _t252 = root_b1 * theta;
+            const double _t255 = _t252 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
+            const double _t263 = _t252 - _t255 * 1.5707963267341256 - _t255 * 6.077100506303966e-11 - _t255 * 2.0222662487111665e-21 - _t255 * 8.4784276603689e-32;
+            const double _t264 = _t255 * 0.25;
+            const double _t266 = _t264 + 6755399441055744.0 - 6755399441055744.0;
+            const double _t271 = _t255 - ((_t266 > _t264) ? (_t266 - 1.0) : (_t266)) * 4.0;
+            const double _t272 = _t263 * _t263;
+            const double _t287 = 1.0 - _t272 * 0.5 + _t272 * _t272 * (((((-1.1379086634729478e-11 * _t272 + 2.0876096058995368e-09) * _t272 + -2.755731702592346e-07) * _t272 + 2.4801587298282115e-05) * _t272 + -0.001388888888888707) * _t272 + 0.041666666666666664);
+            const double _t302 = _t263 + _t263 * (_t272 * ((((((-7.584263996034166e-13 * _t272 + 1.605848950955874e-10) * _t272 + -2.5052105961377e-08) * _t272 + 2.7557319218542833e-06) * _t272 + -0.0001984126984126402) * _t272 + 0.008333333333333331) * _t272 + -0.16666666666666666));
+            const double _t314 = 8.98846567431158e+307 * 8.98846567431158e+307;
+            const double tmp2 = 2.0 * zm1 * ((((_t252 < 0.0) ? (-_t252) : (_t252)) <= 1647097.7568349794) ? (((_t271 < 2.5) ? (((_t271 < 1.5) ? (((_t271 < 0.5) ? (_t287) : (-_t302))) : (-_t287))) : (_t302))) : (_t314 - _t314));
             const double cpoly1 = -tmp2 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
             const double tmp3 = zm1 * zm1;
             const double cpoly2 = tmp2 * zr1 + tmp3;

@@ -204,7 +204,11 @@ def step(st, p, inp, out):
     tick = st.tick
     t = Ts * float(tick)  # time t_k = k*Ts (the counter k stops at max(T1, T2))
     status = OK
-    if math.isfinite(y) and math.fabs(y) <= p.y_abs_max and math.isfinite(v) and math.fabs(v) <= p.v_abs_max and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max:  # every input finite and within its bound
+    if (math.isfinite(y) and math.fabs(y) <= p.y_abs_max
+            and math.isfinite(v) and math.fabs(v) <= p.v_abs_max
+            and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max
+            and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max
+            and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
         tmp0 = p.T1 > t
         Lambda = (1.0 if tmp0 else 0.0)  # Lambda(t), eq. (39): 1 before T1, 0 from T1 on
         tmp1 = p.T1 - t
@@ -217,9 +221,87 @@ def step(st, p, inp, out):
             L2 = st.gain_L2
             L3 = st.gain_L3
         else:
-            zr1 = _exp(root_r1 * theta)  # real pole exp(r_i*Ts*rho) of the desired error map
-            zm1 = _exp(root_a1 * theta)  # modulus exp(alpha_i*Ts*rho) of a complex pole pair
-            tmp2 = 2.0 * zm1 * _cos(root_b1 * theta)
+            _t36 = root_r1 * theta
+            _t39 = _t36 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+            _t43 = _t36 - _t39 * 0.6931471805598903 - _t39 * 5.497923018708371e-14
+            _t68 = _t39 > 1023.0
+            _t69 = _t39 < -512.0
+            _t75 = (_t39 - 1.0 if _t68 else (_t39 + 512.0 if _t69 else _t39))
+            _t76 = _t75 < 0.0
+            _t78 = (-_t75 if _t76 else _t75)
+            _t79 = _t78 >= 512.0
+            _t82 = (1.0 * (7.458340731200207e-155 if _t76 else 1.3407807929942597e+154) if _t79 else 1.0)
+            _t84 = (_t78 - 512.0 if _t79 else _t78)
+            _t85 = _t84 >= 256.0
+            _t88 = (_t82 * (8.636168555094445e-78 if _t76 else 1.157920892373162e+77) if _t85 else _t82)
+            _t90 = (_t84 - 256.0 if _t85 else _t84)
+            _t91 = _t90 >= 128.0
+            _t94 = (_t88 * (2.938735877055719e-39 if _t76 else 3.402823669209385e+38) if _t91 else _t88)
+            _t96 = (_t90 - 128.0 if _t91 else _t90)
+            _t97 = _t96 >= 64.0
+            _t100 = (_t94 * (5.421010862427522e-20 if _t76 else 1.8446744073709552e+19) if _t97 else _t94)
+            _t102 = (_t96 - 64.0 if _t97 else _t96)
+            _t103 = _t102 >= 32.0
+            _t106 = (_t100 * (2.3283064365386963e-10 if _t76 else 4294967296.0) if _t103 else _t100)
+            _t108 = (_t102 - 32.0 if _t103 else _t102)
+            _t109 = _t108 >= 16.0
+            _t112 = (_t106 * (1.52587890625e-05 if _t76 else 65536.0) if _t109 else _t106)
+            _t114 = (_t108 - 16.0 if _t109 else _t108)
+            _t115 = _t114 >= 8.0
+            _t118 = (_t112 * (0.00390625 if _t76 else 256.0) if _t115 else _t112)
+            _t120 = (_t114 - 8.0 if _t115 else _t114)
+            _t121 = _t120 >= 4.0
+            _t124 = (_t118 * (0.0625 if _t76 else 16.0) if _t121 else _t118)
+            _t126 = (_t120 - 4.0 if _t121 else _t120)
+            _t127 = _t126 >= 2.0
+            _t130 = (_t124 * (0.25 if _t76 else 4.0) if _t127 else _t124)
+            zr1 = (8.98846567431158e+307 * 8.98846567431158e+307 if _t36 > 709.782712893384 else (0.0 if _t36 < -745.1332191019412 else (1.0 + (_t43 + _t43 * _t43 * ((((((((((2.0915442297780116e-09 * _t43 + 2.5106274733573296e-08) * _t43 + 2.75572718102198e-07) * _t43 + 2.755725283351691e-06) * _t43 + 2.4801587327007187e-05) * _t43 + 0.00019841269876864356) * _t43 + 0.0013888888888883327) * _t43 + 0.008333333333325544) * _t43 + 0.04166666666666667) * _t43 + 0.1666666666666667) * _t43 + 0.5))) * (2.0 if _t68 else (7.458340731200207e-155 if _t69 else 1.0)) * (_t130 * (0.5 if _t76 else 2.0) if (_t126 - 2.0 if _t127 else _t126) >= 1.0 else _t130)))  # real pole exp(r_i*Ts*rho) of the desired error map
+            _t144 = root_a1 * theta
+            _t147 = _t144 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+            _t151 = _t144 - _t147 * 0.6931471805598903 - _t147 * 5.497923018708371e-14
+            _t176 = _t147 > 1023.0
+            _t177 = _t147 < -512.0
+            _t183 = (_t147 - 1.0 if _t176 else (_t147 + 512.0 if _t177 else _t147))
+            _t184 = _t183 < 0.0
+            _t186 = (-_t183 if _t184 else _t183)
+            _t187 = _t186 >= 512.0
+            _t190 = (1.0 * (7.458340731200207e-155 if _t184 else 1.3407807929942597e+154) if _t187 else 1.0)
+            _t192 = (_t186 - 512.0 if _t187 else _t186)
+            _t193 = _t192 >= 256.0
+            _t196 = (_t190 * (8.636168555094445e-78 if _t184 else 1.157920892373162e+77) if _t193 else _t190)
+            _t198 = (_t192 - 256.0 if _t193 else _t192)
+            _t199 = _t198 >= 128.0
+            _t202 = (_t196 * (2.938735877055719e-39 if _t184 else 3.402823669209385e+38) if _t199 else _t196)
+            _t204 = (_t198 - 128.0 if _t199 else _t198)
+            _t205 = _t204 >= 64.0
+            _t208 = (_t202 * (5.421010862427522e-20 if _t184 else 1.8446744073709552e+19) if _t205 else _t202)
+            _t210 = (_t204 - 64.0 if _t205 else _t204)
+            _t211 = _t210 >= 32.0
+            _t214 = (_t208 * (2.3283064365386963e-10 if _t184 else 4294967296.0) if _t211 else _t208)
+            _t216 = (_t210 - 32.0 if _t211 else _t210)
+            _t217 = _t216 >= 16.0
+            _t220 = (_t214 * (1.52587890625e-05 if _t184 else 65536.0) if _t217 else _t214)
+            _t222 = (_t216 - 16.0 if _t217 else _t216)
+            _t223 = _t222 >= 8.0
+            _t226 = (_t220 * (0.00390625 if _t184 else 256.0) if _t223 else _t220)
+            _t228 = (_t222 - 8.0 if _t223 else _t222)
+            _t229 = _t228 >= 4.0
+            _t232 = (_t226 * (0.0625 if _t184 else 16.0) if _t229 else _t226)
+            _t234 = (_t228 - 4.0 if _t229 else _t228)
+            _t235 = _t234 >= 2.0
+            _t238 = (_t232 * (0.25 if _t184 else 4.0) if _t235 else _t232)
+            zm1 = (8.98846567431158e+307 * 8.98846567431158e+307 if _t144 > 709.782712893384 else (0.0 if _t144 < -745.1332191019412 else (1.0 + (_t151 + _t151 * _t151 * ((((((((((2.0915442297780116e-09 * _t151 + 2.5106274733573296e-08) * _t151 + 2.75572718102198e-07) * _t151 + 2.755725283351691e-06) * _t151 + 2.4801587327007187e-05) * _t151 + 0.00019841269876864356) * _t151 + 0.0013888888888883327) * _t151 + 0.008333333333325544) * _t151 + 0.04166666666666667) * _t151 + 0.1666666666666667) * _t151 + 0.5))) * (2.0 if _t176 else (7.458340731200207e-155 if _t177 else 1.0)) * (_t238 * (0.5 if _t184 else 2.0) if (_t234 - 2.0 if _t235 else _t234) >= 1.0 else _t238)))  # modulus exp(alpha_i*Ts*rho) of a complex pole pair
+            _t252 = root_b1 * theta
+            _t255 = _t252 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0
+            _t263 = _t252 - _t255 * 1.5707963267341256 - _t255 * 6.077100506303966e-11 - _t255 * 2.0222662487111665e-21 - _t255 * 8.4784276603689e-32
+            _t264 = _t255 * 0.25
+            _t266 = _t264 + 6755399441055744.0 - 6755399441055744.0
+            _t271 = _t255 - (_t266 - 1.0 if _t266 > _t264 else _t266) * 4.0
+            _t272 = _t263 * _t263
+            _t287 = 1.0 - _t272 * 0.5 + _t272 * _t272 * (((((-1.1379086634729478e-11 * _t272 + 2.0876096058995368e-09) * _t272 + -2.755731702592346e-07) * _t272 + 2.4801587298282115e-05) * _t272 + -0.001388888888888707) * _t272 + 0.041666666666666664)
+            _t302 = _t263 + _t263 * (_t272 * ((((((-7.584263996034166e-13 * _t272 + 1.605848950955874e-10) * _t272 + -2.5052105961377e-08) * _t272 + 2.7557319218542833e-06) * _t272 + -0.0001984126984126402) * _t272 + 0.008333333333333331) * _t272 + -0.16666666666666666))
+            _t314 = 8.98846567431158e+307 * 8.98846567431158e+307
+            tmp2 = 2.0 * zm1 * ((((_t287 if _t271 < 0.5 else -_t302) if _t271 < 1.5 else -_t287) if _t271 < 2.5 else _t302) if (-_t252 if _t252 < 0.0 else _t252) <= 1647097.7568349794 else _t314 - _t314)
             cpoly1 = -tmp2 - zr1  # desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient
             tmp3 = zm1 * zm1
             cpoly2 = tmp2 * zr1 + tmp3
@@ -281,7 +363,10 @@ def step(st, p, inp, out):
             xh1_next = Bd_1 * u_raw + Phi_11 * xc1 + Phi_12 * xc2 + Phi_13 * xc3  # exact ZOH of the model over Ts: Phi*xc + Bd*u
             xh2_next = Bd_2 * u_raw + Phi_21 * xc1 + Phi_22 * xc2 + Phi_23 * xc3
             xh3_next = xc3
-        if math.isfinite(u_raw) and math.isfinite(xh1_next) and math.isfinite(xh2_next) and math.isfinite(xh3_next):  # accept the sample only if the command and the next estimate are finite
+        if (math.isfinite(u_raw)
+                and math.isfinite(xh1_next)
+                and math.isfinite(xh2_next)
+                and math.isfinite(xh3_next)):  # accept the sample only if the command and the next estimate are finite
             out.u = u_raw
             out.u_raw = u_raw
             out.xhat1 = xh1

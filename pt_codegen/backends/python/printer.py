@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 
 from ...lowering.nodes import Const, LDeclare, LIf, LReturn, LSet, LStore, Lit, Load, Op, Status, Var, to_float32
-from ..printing import PREC, BlockPrinter
+from ..printing import PREC, BlockPrinter, wrap_condition
 
 _SYM = {"add": "+", "sub": "-", "mul": "*", "lt": "<", "le": "<=", "gt": ">", "ge": ">=", "eq": "==",
         "ne": "!=", "and": "and", "or": "or"}
@@ -75,14 +75,10 @@ class PyPrinter(BlockPrinter):
                 rounded, p = self._round(text, op.ctype)
                 return (rounded, p) if p is not None else (text, prec)
             return text, prec
-        if k == "div":
+        if k == "div":  # C's a/b, x/0 included (a SymPy division by a number is a product)
             a, b = args
-            if isinstance(b, Lit) and b.ctype in _REAL and b.value != 0.0 and math.isfinite(b.value):
-                text = self.binary("/", "div", a, b)[0]
-            else:
-                text = f"_div({self.expr(a)[0]}, {self.expr(b)[0]})"
-            rounded, p = self._round(text, op.ctype)
-            return (rounded, p) if p is not None else (text, PREC["atom"] if text.startswith("_div") else PREC["div"])
+            text = f"_div({self.expr(a)[0]}, {self.expr(b)[0]})"
+            return self._round(text, op.ctype)[0], PREC["atom"]
         if k == "neg":
             return "-" + self.wrap(args[0], PREC["unary"], strict=True), PREC["unary"]
         if k == "not":
@@ -127,7 +123,9 @@ class PyPrinter(BlockPrinter):
         raise TypeError(f"cannot print {st!r}")
 
     def if_lines(self, st: LIf, pad: str, depth: int, comment: str) -> list[str]:
-        lines = [f"{pad}if {self.expr(st.cond)[0]}:{self._tail(comment)}"]
+        cond = wrap_condition(self.expr(st.cond)[0], "and", "math.isfinite(")
+        text = cond[0] if len(cond) == 1 else "(" + ("\n" + pad + "        ").join(cond) + ")"
+        lines = [f"{pad}if {text}:{self._tail(comment)}"]
         lines += self._block(st.then, depth + 1) or [pad + self.indent + "pass"]
         if st.orelse:
             lines.append(pad + "else:")
