@@ -146,7 +146,7 @@ def law_section() -> list[str]:
         f"- s-multiplier $m = {tex(L.m)}$ (tanh' = 1) and ${tex(L.m_sat)}$ (past the knee): in (0, 1) for every $h > 0$.",
         f"- Plant-gain ratio g below which s does not alternate without the emulation: $g < {tex(L.g_monotone)}$.",
         f"- With the emulation, the (s, p) loop (characteristic polynomial ${tex(L.charpoly)}$) is stable for "
-        f"${tex(L.g_stable_low)} < g < {tex(L.g_stable)}$ (Jury); the gate asks for the band {GAIN_BAND}.",
+        f"${tex(L.g_stable_low)} < g < {tex(L.g_stable)}$ (Jury); g_max > 4/3 for every gain, so the robustness band {GAIN_BAND} always lies inside. The gate of `generate` reads the Newton accuracy and the closed loop at b0 x0.8 and x1.2 (`sampled.implicit.newton`, `sampled.implicit.closed_loop.*`).",
     ]
 
 
