@@ -169,9 +169,10 @@ def test_implicit_conditions_are_derived():
         assert np.allclose(sorted(np.linalg.eigvals(J1).real), sorted([0.0, m]))  # nominal: s-multiplier m
 
 
-def test_generate_gate_reads_the_implicit_conditions():
+def test_generate_gate_reads_the_implicit_conditions(monkeypatch):
     """sim-a: the explicit law fails its 3.53 bound (gating); the implicit design does not gate on it,
-    and its own rows hold; a plant-gain band outside the Jury bound (k0 small: hK large) fails."""
+    and its own rows hold; with too few Newton steps allowed (planted: at most 2) its Newton row
+    fails and gates."""
     from pt_codegen.conditions import failing_conditions
 
     imp = load_design("pteso_ptsmc", "sim-a")
@@ -179,8 +180,8 @@ def test_generate_gate_reads_the_implicit_conditions():
     assert not [c.key for c in failing_conditions(imp)]
     exp = imp.with_values(design__controller="explicit")
     assert "sampled.sliding_loop" in [c.key for c in failing_conditions(exp)]
-    tight = imp.with_values(controller__k0=1.0)  # hK = 1e4: g_max = 1.33 still above 1.2
-    assert "sampled.implicit.gain_ratio_stable" not in [c.key for c in failing_conditions(tight)]
+    monkeypatch.setattr(sampled_law, "NEWTON_MAX", 2)
+    assert "sampled.implicit.newton" in [c.key for c in failing_conditions(imp)]
 
 
 def _figures(design, x0=None, plant=None, stepper=None):
@@ -259,3 +260,18 @@ def test_27_plants(factors):
     converged by T2 (|e1(T2)| <= 0.03 um)."""
     f = _grid_run(factors)
     assert f["flip"] <= 0.01 and f["e1"] <= 0.03 and f["peak"] <= 10 and f["e1_T2"] <= 0.03, f
+
+
+@pytest.mark.parametrize("controller, delay", [("implicit", "1"), ("explicit", "0"), ("explicit", "1")])
+def test_c_python_casadi_agree_for_the_other_laws(tmp_path, controller, delay):
+    """The committed designs cover the implicit law without delay; the delay and the explicit law
+    are verified here the same way (C and Python reference bit for bit, CasADi within 1e-12)."""
+    from conftest import require_compiler
+    from pt_codegen.generate import generate
+    from pt_codegen.verify import verify
+
+    require_compiler("gcc")
+    d = load_design("pteso_ptsmc", "sim-a").with_values(design__controller=controller, design__delay=delay)
+    results = verify(generate(d, tmp_path), steps=3000, compiler="gcc", with_casadi=True)
+    assert results and all(r.ok for r in results), [r.table() for r in results if not r.ok]
+    assert any("CasADi" in r.label for r in results)
