@@ -240,7 +240,7 @@ def run_sweep(ctx: Context, out: Path, workers: int | None = None, scheduler: st
         ac = as_completed()
 
         def submit() -> None:
-            while pending and len(futures) < inflight:
+            while pending and len(futures) + len(done_parts) < inflight:  # waiting chunks count too
                 s, e = pending.pop()
                 f = client.submit(run_chunk, ctx_f, s, e, pure=False)
                 futures[f] = (s, e)

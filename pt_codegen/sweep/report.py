@@ -10,11 +10,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
 from ..conditions.model import fmt
 from .outcome import CHATTER_FLIP
 from .worker import Context
 
 _VERDICT = {True: "holds", False: "fails", None: "cannot be checked"}
+#: The medians in summary.md are exact up to this many runs, else those of a uniform sample of it.
+RESERVOIR = 100000
 
 
 @dataclass
@@ -24,7 +27,9 @@ class _Tally:
     diverged: int = 0
     bad: int = 0
     e1_max: float = 0.0
-    e1: list = field(default_factory=list)  # a bounded reservoir for the median
+    e1: list = field(default_factory=list)  # a uniform sample (reservoir) of at most RESERVOIR values, for the median
+    seen: int = 0
+    rng: np.random.Generator = field(default_factory=lambda: np.random.default_rng(0))
 
     def add(self, chat: np.ndarray, div: np.ndarray, bad: np.ndarray, e1: np.ndarray) -> None:
         self.runs += len(chat)
@@ -34,8 +39,14 @@ class _Tally:
         fin = e1[np.isfinite(e1)]
         if fin.size:
             self.e1_max = max(self.e1_max, float(np.max(fin)))
-            if len(self.e1) < 100000:
-                self.e1.extend(fin[: 100000 - len(self.e1)].tolist())
+        for x in fin.tolist():  # reservoir sampling (Algorithm R), seeded: the same summary every time
+            self.seen += 1
+            if len(self.e1) < RESERVOIR:
+                self.e1.append(x)
+            else:
+                j = int(self.rng.integers(self.seen))
+                if j < RESERVOIR:
+                    self.e1[j] = x
 
 
 class Totals:
