@@ -13,14 +13,16 @@ GENERATED_DESIGNS := pteso_ptsmc:sim-a pteso_ptsmc:sim-b pteso_ptsmc:exp \
                      spteso_ptnsmc:sim-a spteso_ptnsmc:exp fteso_csmc:exp
 GENERATED_SINGLE  := pteso_ptsmc:sim-a pteso_ptsmc:exp
 
-.PHONY: setup demo test test-slow test-sanitize longrun float32-report generated results reproduce conditions cross bench sweep-demo sweep-bench clean help
+.PHONY: setup demo test test-slow test-mutants test-sanitize longrun float32-report generated results sampled reproduce conditions cross bench sweep-demo sweep-bench pil pil-short elementary-report clean help
 
 help:
 	@echo "make demo       set up .venv, generate + verify + simulate pteso_ptsmc sim-a (results in $(DEMO)/)"
 	@echo "make test       run the default test suite"
 	@echo "make test-slow  run the long tests (-m slow)"
+	@echo "make test-mutants  plant every defect of the mutation suite; score -> docs/mutants.md"
 	@echo "make generated  regenerate the committed designs in generated/"
 	@echo "make results    rebuild docs/results.md (simulation table)"
+	@echo "make sampled    rebuild docs/sampled.md and docs/sampled/*.png (the sampled-data law)"
 	@echo "make reproduce  rebuild docs/reproduction/ (the paper's comparisons, Figures 5-9, Table 2)"
 	@echo "make conditions rebuild docs/conditions/ (Lyapunov and sampled-data gain conditions per preset)"
 	@echo "make test-sanitize  back-to-back suite with the C built with -fsanitize=address,undefined"
@@ -28,6 +30,9 @@ help:
 	@echo "make float32-report  rerun scripts/float32_report.py -> docs/float32.md"
 	@echo "make cross      build every generated design for a Cortex-M4F and the host; sizes and stack -> docs/embedded.md"
 	@echo "make bench      generated step vs CasADi's generated code (time, callgrind) -> docs/benchmark.md"
+	@echo "make elementary-report  measure the generated exp, cos, sin, tanh against mpmath -> docs/elementary.md"
+	@echo "make pil-short  the PIL alone (every committed design, both CPUs, bit for bit; no CasADi, no doc): CI's version"
+	@echo "make pil        every committed design on an emulated Cortex-M4F and M7 (QEMU), bit for bit; cost -> docs/embedded.md"
 	@echo "make sweep-demo a k0 x k1 gain grid over a +-20% true plant on Dask (results in $(SWEEP_DEMO)/)"
 	@echo "make sweep-bench  sweep throughput vs simulate --rate sampled, 1 and 2 workers, a 12500-run sweep -> docs/sweep.md"
 
@@ -57,6 +62,9 @@ test: $(STAMP)
 test-slow: $(STAMP)
 	$(BIN)/pytest -q -m slow
 
+test-mutants: $(STAMP)
+	nice $(PY) scripts/mutants.py
+
 # ASan inside Python needs gcc's runtime preloaded; PT_CODEGEN_SANITIZE makes pt_codegen.cbuild
 # build every cffi module with the sanitizers (gcc only).  The standalone harness tests
 # (tests/test_sanitize.py, in the default suite too) need no preload.
@@ -79,6 +87,9 @@ generated: $(STAMP)
 results: $(STAMP)
 	$(PY) -m pt_codegen.results docs/results.md
 
+sampled: $(STAMP)
+	$(PY) -m pt_codegen.sampled_report docs/sampled.md
+
 reproduce: $(STAMP)
 	$(PTC) reproduce --out docs/reproduction
 
@@ -94,6 +105,25 @@ BENCH_TOOLS := valgrind=valgrind gcc=gcc clang=clang
 cross: $(STAMP)
 	scripts/ensure_tools.sh $(CROSS_TOOLS)
 	$(PY) scripts/cross_report.py
+
+PIL_TOOLS := arm-none-eabi-gcc=gcc-arm-none-eabi /usr/lib/arm-none-eabi/include/math.h=libnewlib-arm-none-eabi \
+             qemu-system-arm=qemu-system-arm
+
+# Processor-in-the-loop: every committed design on both emulated CPUs (2000 closed-loop samples
+# each, compared bit for bit), then the cost table of docs/embedded.md (ours beside CasADi's code).
+pil: $(STAMP)
+	scripts/ensure_tools.sh $(PIL_TOOLS)
+	$(PY) scripts/pil_report.py
+
+pil-short: $(STAMP)
+	scripts/ensure_tools.sh $(PIL_TOOLS)
+	@for d in generated/*/; do for c in cortex-m4f cortex-m7; do \
+	    out=$$($(PTC) pil $$d --cpu $$c --timeout 300); rc=$$?; \
+	    echo "$$(basename $$d) $$c: $$(echo "$$out" | tail -n 1)"; \
+	    test $$rc -eq 0 || { echo "$$out"; exit 1; }; done; done
+
+elementary-report: $(STAMP)
+	$(PY) scripts/elementary_report.py
 
 bench: $(STAMP)
 	scripts/ensure_tools.sh $(BENCH_TOOLS)

@@ -17,6 +17,9 @@ from .backends import python as py_backend
 from .backends.c import CConfig
 from .design import Design, check_description, check_prefix, preset_names
 from .ir import StepProgram
+from .elementary.expand import expand_call as elementary_expand
+from .elementary.expand import header_note
+from .elementary.names import NAMES as ELEMENTARY
 from .lowering import lower_program
 from .lowering.ops import ExpandCall
 from .schemes import SCHEMES, get_scheme
@@ -100,12 +103,25 @@ def manifest(prog: StepProgram, design: Design, cfg: CConfig) -> dict:
 
 
 def render(prog: StepProgram, design: Design, cfg: CConfig | None = None,
-           expand_call: ExpandCall | None = None) -> dict[str, str]:
+           expand_call: ExpandCall | None = elementary_expand) -> dict[str, str]:
     """File name -> text for one design: header, source, Python reference, manifest.
-    ``expand_call``: the lowering's hook that may replace a libm call by operations."""
+    ``expand_call``: the lowering's hook that may replace a libm call by operations; by default
+    the generated elementary functions (:mod:`.elementary`: exp, cos, sin, tanh from + - * /
+    and comparisons, so the step calls no C library function for them); None keeps the calls."""
     cfg = cfg or CConfig(precision=design.precision)
     ctx = context(prog, design)
-    init, step = lower_program(prog, expand_call)
+    expanded: list[str] = []
+
+    def hook(fn: str, args: tuple, ctype: str):
+        ops = expand_call(fn, args, ctype) if expand_call is not None else None
+        if ops is not None and expand_call is elementary_expand and fn not in expanded:
+            expanded.append(fn)
+        return ops
+
+    init, step = lower_program(prog, hook if expand_call is not None else None)
+    if expanded:
+        real = "float" if design.precision == "single" else "double"
+        ctx["notes"] = [*ctx["notes"], header_note(real, [n for n in ELEMENTARY if n in expanded])]
     files = c_backend.render(ctx, init, step, cfg)
     files.update(py_backend.render(ctx, init, step, py_backend.PyConfig(cfg.precision)))
     files["manifest.json"] = json.dumps(manifest(prog, design, cfg), indent=2, sort_keys=False) + "\n"
