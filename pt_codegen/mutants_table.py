@@ -133,7 +133,9 @@ MUTANTS = [
     _g("py-template-div-by-zero", "Python template", "x/0 gives 0 instead of +-inf", PY_TPL,
        "        return math.copysign(math.inf, a) * math.copysign(1.0, b)", "        return 0.0"),
     _g("py-template-cos-inf", "Python template", "cos(inf) gives 0 instead of NaN", PY_TPL,
-       "return math.nan if math.isinf(x) else math.cos(x)", "return 0.0 if math.isinf(x) else math.cos(x)"),
+       "return math.nan if math.isinf(x) else math.cos(x)", "return 0.0 if math.isinf(x) else math.cos(x)",
+       why="unreachable since the elementary functions are generated (pt_codegen/elementary): a design "
+           "generated with the default expand_call calls no cos, so the reference's _cos helper is dead"),
     _g("py-template-fmax-nan", "Python template", "fmax(a, NaN) gives NaN", PY_TPL,
        "    if b != b:\n        return a\n    return a if a > b else b", "    if b != b:\n        return b\n    return a if a > b else b",
        designs=(("pteso_ptsmc", "exp", "double"),)),
