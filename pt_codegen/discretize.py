@@ -24,6 +24,7 @@ from .design import COMMON_SPECS, INPUT_LIMITS, Design
 from .ir import (Constant, Field, LetBuilder, StepProgram, common_subexpressions, drop_unused, fold_reciprocals,
                  free_symbols, walk)
 from .schemes import get_scheme, sampled_law
+from .schemes.projection import Model as ProjectionModel
 from .zoh import desired_coefficients, zoh_data
 
 REF_INPUTS = [
@@ -104,7 +105,7 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
     else:
         t_expr = tick * Ts
         t = lb.let("t", t_expr, "time t_k = k*Ts (the counter k stops at max(T1, T2))")
-    model = _zoh_model(design, scheme, P) if method == "zoh" or predictive else None
+    model = _zoh_model(design, scheme, P) if method == "zoh" or implicit else None
     if method == "zoh":
         # The gains need only t: computed first, so the calls to exp and cos come before the
         # controller's values exist (fewer values to keep across the calls).
@@ -121,8 +122,15 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
         law = scheme.sampled_controller(lb, P, _sampled_setup(design, scheme, P, phi, bd, t, u_prev),
                                         y, x2, xh[2], xd, xd_dot, xd_ddot)
         u_raw = law.u_raw
-    else:  # explicit, or the scheme's implicit (projection) law
-        u_raw = scheme.controller(lb, P, t, y, x2, xh[2], xd, xd_dot, xd_ddot, **({"implicit": True} if implicit else {}))
+    elif implicit:  # the scheme's implicit (projection) law, predicted over the sample by the same model
+        phi, bd, model_consts, _ = model
+        if method != "zoh":
+            constants += model_consts
+        t_next = (tick + 1) / _sym("rate") if rate is not None else (tick + 1) * Ts
+        u_raw = scheme.controller(lb, P, t, y, x2, xh[2], xd, xd_dot, xd_ddot,
+                                  implicit=ProjectionModel(phi, bd, Ts, t_next if timed else t))
+    else:
+        u_raw = scheme.controller(lb, P, t, y, x2, xh[2], xd, xd_dot, xd_ddot)
     if design.limits:
         # A clamp by comparisons (no call to fmin/fmax); a NaN u_raw stays NaN, so the finiteness
         # check of u rejects it instead of passing u_min on.
@@ -288,8 +296,10 @@ def _const_maker(consts: list[Constant]):
 def _zoh_model(design: Design, scheme, P):
     """(phi, bd, constants, data): the exact ZOH of the nominal model (2) over (x1, x2, d) at Ts
     as named constants (Phi_ij, Bd_i), shared by the zoh observer and the implicit law."""
-    poly = [float(c.xreplace({s: design.param(k) for k, s in vars(P).items()}))
-            for c in scheme.observer_polynomial(P)]
+    # a scheme without a linear observer (FTESO) needs Phi and Bd only: any Hurwitz polynomial
+    # fills the unused root data
+    poly = ([float(c.xreplace({s: design.param(k) for k, s in vars(P).items()})) for c in scheme.observer_polynomial(P)]
+            if hasattr(scheme, "observer_polynomial") else [1.0, 6.0, 11.0, 6.0])
     data = zoh_data(design.param("a0"), design.param("a1"), design.param("b0"), design.Ts, poly)
     consts: list[Constant] = []
     const = _const_maker(consts)

@@ -31,31 +31,43 @@ def _sym(n: str) -> sp.Symbol:
 SIGNALS = [_sym(n) for n in ("y", "x2", "dhat", "xd", "xd_dot", "xd_ddot")]
 
 
+PHI = [[_sym(f"Phi_{i}{j}") for j in (1, 2, 3)] for i in (1, 2, 3)]
+BD = [_sym(f"Bd_{i}") for i in (1, 2, 3)]
+
+
 def _law(scheme, implicit: bool) -> dict[str, sp.Expr]:
     lb = LetBuilder()
-    scheme.controller(lb, scheme.symbols(), _sym("t"), *SIGNALS, implicit=implicit)
+    model = projection.Model(PHI, BD, projection.TS, _sym("t") + projection.TS) if implicit else None
+    scheme.controller(lb, scheme.symbols(), _sym("t"), *SIGNALS, implicit=model)
     return inline(lb.body)
 
 
 @pytest.mark.parametrize("scheme", [spteso_ptnsmc, fteso_csmc])
 def test_implicit_statements_equal_the_projection_law(scheme) -> None:
-    """The inlined statements of the implicit law equal the law stated here by hand: the explicit
-    law with sign(s) -> sigma = clamp(s/(Ts*b), -1, 1) and the linear term's s -> s+ =
-    (s - Ts*b*sigma)/(1 + Ts*a) (PTNSMC: a = k3*Theta, b = k4; CSMC: a = k5, b = k6).  Catches a
-    wrong coefficient, a wrong threshold or a term left explicit."""
+    """The inlined statements of the implicit law equal the law stated here by hand: sigma =
+    clamp(s/(Ts*b), -1, 1), s+ = (s - Ts*b*sigma)/(1 + Ts*a) (PTNSMC: a = k3*Theta(t_k), b = k4;
+    CSMC: a = k5, b = k6), and u such that the surface at t_k+1 of the ZOH prediction
+    Phi*(y, x2, d_hat) + Bd*u against x_d(t_k+1) (Taylor, x_d'' held) is s+.  Catches a wrong
+    coefficient, a wrong threshold, a term left explicit or a wrong prediction."""
     P = scheme.symbols()
     ts = projection.TS
     ex, im = _law(scheme, False), _law(scheme, True)
     s = ex["s"]
+    y, x2, dhat, xd, xd_dot, xd_ddot = SIGNALS
     if scheme is spteso_ptnsmc:
         a, b = P.k3 * ex["Theta"], P.k4
+        cp_next = P.cp * im["Theta_next"]
     else:
         a, b = P.k5, P.k6
+        cp_next = P.cc
     sigma = sp.Max(-1, sp.Min(1, s / (ts * b)))
     splus = (s - ts * b * sigma) / (1 + ts * a)
-    want = ex["u_raw"].xreplace({sp.sign(s): sigma}) - (a * (splus - s)) / P.b0
-    diff = sp.simplify(im["u_raw"] - want)
-    assert diff == 0, diff
+    u = sp.Symbol("u_")
+    x_next = [sum(PHI[i][j] * v for j, v in enumerate((y, x2, dhat))) + BD[i] * u for i in range(2)]
+    e1n = x_next[0] - (xd + ts * xd_dot + ts**2 / 2 * xd_ddot)
+    e2n = x_next[1] - (xd_dot + ts * xd_ddot)
+    (want,) = sp.solve(sp.Eq(e2n + cp_next * e1n, splus), u)
+    assert sp.simplify(im["u_raw"] - want) == 0
     assert sp.simplify(im["s_next"] - splus) == 0
 
 

@@ -152,13 +152,17 @@ def control_law(P: SimpleNamespace, x1, x2, dhat, xd_ddot, e2, s) -> sp.Expr:
     )
 
 
-def controller(lb: LetBuilder, P: SimpleNamespace, t, y, x2, dhat, xd, xd_dot, xd_ddot, implicit: bool = False) -> sp.Symbol:
-    """Named statements from e1 to the unlimited command u_raw; returns u_raw.  ``implicit``:
-    the reaching law at the sample's end, sign as a projection (:mod:`.projection`)."""
+def controller(lb: LetBuilder, P: SimpleNamespace, t, y, x2, dhat, xd, xd_dot, xd_ddot,
+               implicit: "projection.Model | None" = None) -> sp.Symbol:
+    """Named statements from e1 to the unlimited command u_raw; returns u_raw.  ``implicit``
+    (the one-sample ZOH model): the reaching law at the sample's end, sign as a projection, the
+    target reached at t_k+1 under the model (:func:`.projection.predictive_law`)."""
     e1 = lb.let("e1", y - xd, "position tracking error x1 - xd")
     e2 = lb.let("e2", x2 - xd_dot, "velocity tracking error x2 - xd'")
     s = lb.let("s", sliding_variable(P, e1, e2), "s_c = e2 + cc*e1, below (43)")
     law = lambda s_r: control_law(P, y, x2, dhat, xd_ddot, e2, s_r)  # noqa: E731
-    if implicit:
-        return projection.implicit_law(lb, law, s, sliding_variable(P, e1, e2), e2, P.b0, "CSMC (43)")
+    if implicit is not None:
+        return projection.predictive_law(lb, law, s, sliding_variable(P, e1, e2), e2, P.b0,
+                                         lambda a, b: sliding_variable(P, a, b), [y, x2, dhat],
+                                         (xd, xd_dot, xd_ddot), implicit, "CSMC (43)")
     return lb.let("u_raw", law(s), "CSMC control law, eq. (43), before command limits")

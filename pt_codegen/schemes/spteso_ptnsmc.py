@@ -44,8 +44,9 @@ Discretization
     limit (tests/test_baselines.py measures it); after T1 the explicit sign term moves d_hat by
     zeta3*Ts per sample.
 Controller (``design.controller``)
-    implicit (default): (40) with its reaching law -k3*Theta*s_p - k4*sign(s_p) taken at the
-    end of the sample and sign as a projection (:mod:`.projection`); explicit: (40) at t_k.
+    implicit (default): the reaching law -k3*Theta*s_p - k4*sign(s_p) of (40) taken at the end
+    of the sample, sign as a projection, and the target reached at t_k+1 under the ZOH model
+    (:mod:`.projection`); explicit: (40) at t_k, held.
 """
 from __future__ import annotations
 
@@ -217,9 +218,11 @@ def control_law(P: SimpleNamespace, x1, x2, dhat, xd_ddot, e1, e2, s, Theta, dTh
     )
 
 
-def controller(lb: LetBuilder, P: SimpleNamespace, t, y, x2, dhat, xd, xd_dot, xd_ddot, implicit: bool = False) -> sp.Symbol:
-    """Named statements from Theta to the unlimited command u_raw; returns u_raw.  ``implicit``:
-    the reaching law at the sample's end, sign as a projection (:mod:`.projection`)."""
+def controller(lb: LetBuilder, P: SimpleNamespace, t, y, x2, dhat, xd, xd_dot, xd_ddot,
+               implicit: "projection.Model | None" = None) -> sp.Symbol:
+    """Named statements from Theta to the unlimited command u_raw; returns u_raw.  ``implicit``
+    (the one-sample ZOH model): the reaching law at the sample's end, sign as a projection, the
+    target reached at t_k+1 under the model (:func:`.projection.predictive_law`)."""
     tt = sp.Symbol("tau", real=True)
     Thf = inverse_time(tt, P.T2, P.Theta_max)
     Th = lb.let("Theta", Thf.subs(tt, t), "Theta(t), eq. (41), capped at Theta_max")
@@ -228,6 +231,9 @@ def controller(lb: LetBuilder, P: SimpleNamespace, t, y, x2, dhat, xd, xd_dot, x
     e2 = lb.let("e2", x2 - xd_dot, "velocity tracking error x2 - xd'")
     s = lb.let("s", sliding_variable(P, e1, e2, Th), "s_p = e2 + cp*Theta*e1, below (40)")
     law = lambda s_r: control_law(P, y, x2, dhat, xd_ddot, e1, e2, s_r, Th, dTh)  # noqa: E731
-    if implicit:
-        return projection.implicit_law(lb, law, s, sliding_variable(P, e1, e2, Th), e2, P.b0, "PTNSMC (40)")
+    if implicit is not None:
+        Th_n = lb.let("Theta_next", Thf.subs(tt, implicit.t_next), "Theta(t_k+1), eq. (41), capped at Theta_max")
+        return projection.predictive_law(lb, law, s, sliding_variable(P, e1, e2, Th), e2, P.b0,
+                                         lambda a, b: sliding_variable(P, a, b, Th_n), [y, x2, dhat],
+                                         (xd, xd_dot, xd_ddot), implicit, "PTNSMC (40)")
     return lb.let("u_raw", law(s), "PTNSMC control law, eq. (40), before command limits")
