@@ -67,8 +67,16 @@ def test_implicit_statements_equal_the_projection_law(scheme) -> None:
     e1n = x_next[0] - (xd + ts * xd_dot + ts**2 / 2 * xd_ddot)
     e2n = x_next[1] - (xd_dot + ts * xd_ddot)
     (want,) = sp.solve(sp.Eq(e2n + cp_next * e1n, splus), u)
-    assert sp.simplify(im["u_raw"] - want) == 0
-    assert sp.simplify(im["s_next"] - splus) == 0
+    # name the clamp and the time-varying gains, so that the comparison is rational algebra
+    names = {sigma: sp.Symbol("SIG_")}
+    if scheme is spteso_ptnsmc:
+        names2 = {ex["Theta"]: sp.Symbol("TH_"), im["Theta_next"]: sp.Symbol("THN_")}
+    else:
+        names2 = {}
+    norm = lambda e: sp.cancel(sp.together(e.xreplace(names).xreplace(names2)))  # noqa: E731
+    assert norm(im["u_raw"] - want) == 0
+    assert norm(im["s_next"] - splus) == 0
+    assert sp.Symbol("SIG_") in norm(im["u_raw"]).free_symbols  # the clamp was found (not a vacuous match)
 
 
 def test_reaching_law_must_be_linear() -> None:

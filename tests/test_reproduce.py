@@ -210,6 +210,11 @@ def test_step_crossing_and_dependence():
     pts = [(1e-5, 1.0, 10.0), (1e-6, 1.0, 2.0), (1e-7, 1.0, 0.5)]
     assert steps.crossing(pts) == pytest.approx(math.sqrt(1e-13), rel=1e-12)
     assert steps.crossing(pts[:2]) is None
+    # the gap closing without a crossing: the line through the last two (log ratios log 10, log 2)
+    # reaches 0 at log h = log 1e-6 - log 2 * (log 1e-5 - log 1e-6) / (log 10 - log 2)
+    want = math.exp(math.log(1e-6) - math.log(2) * math.log(10) / (math.log(10) - math.log(2)))
+    assert steps.extrapolated_crossing(pts[:2]) == pytest.approx(want, rel=1e-12)
+    assert steps.extrapolated_crossing(pts) is None  # there is a crossing inside the table
     cfg = Config(step_hs=(1e-5, 1e-6, 1e-7))
     res = Results(cfg)
     for h, a, b in pts:

@@ -47,6 +47,19 @@ def crossing(points: list[tuple[float, float, float]]) -> float | None:
     return None
 
 
+def extrapolated_crossing(points: list[tuple[float, float, float]]) -> float | None:
+    """Where the log-log line through the two smallest steps would cross (below the table),
+    when the order has not changed yet but the gap is closing; else None."""
+    if len(points) < 2 or crossing(points) is not None:
+        return None
+    (h1, a1, b1), (h2, a2, b2) = points[-2:]
+    g1, g2 = math.log(b1 / a1), math.log(b2 / a2)
+    if g1 * g2 <= 0 or abs(g2) >= abs(g1):
+        return None
+    x1, x2 = math.log(h1), math.log(h2)
+    return math.exp(x2 - g2 * (x1 - x2) / (g1 - g2))
+
+
 def dependence(res: Results, key: str) -> str:
     """One sentence for a continuous-time verdict "proposed < SPTESO" on ``key``: whether it
     changes with h (from the step table), and where; "" without a step table."""
@@ -93,9 +106,15 @@ def section(res: Results) -> list[str]:
         out.append(f"| {h:g} | " + " | ".join(cells) + " |")
     out.append("")
     for key, what, _ in COMPARED:
-        h_x = crossing(curve(res, key))
-        out.append(f"- {what}: " + (f"the proposed scheme and SPTESO-PTNSMC cross at h = {h_x:.3g} s (log-log "
-                                     "interpolation); below it SPTESO-PTNSMC is lower." if h_x else
-                                     "the order of the two schemes is the same at every h of the table."))
+        pts = curve(res, key)
+        h_x, h_e = crossing(pts), extrapolated_crossing(pts)
+        if h_x:
+            text = (f"the proposed scheme and SPTESO-PTNSMC cross at h = {h_x:.3g} s (log-log interpolation); below it "
+                    "the lower one changes.")
+        else:
+            text = "the order of the two schemes is the same at every h of the table" + (
+                f"; the gap closes, and the log-log line through the two smallest steps crosses at h = {h_e:.3g} s "
+                "(an extrapolation, outside the table)." if h_e else ".")
+        out.append(f"- {what}: {text}")
     out.append("")
     return out
