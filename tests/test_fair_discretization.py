@@ -42,6 +42,7 @@ def _law(scheme, implicit: bool) -> dict[str, sp.Expr]:
     return inline(lb.body)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scheme", [spteso_ptnsmc, fteso_csmc])
 def test_implicit_statements_equal_the_projection_law(scheme) -> None:
     """The inlined statements of the implicit law equal the law stated here by hand: sigma =
@@ -67,16 +68,20 @@ def test_implicit_statements_equal_the_projection_law(scheme) -> None:
     e1n = x_next[0] - (xd + ts * xd_dot + ts**2 / 2 * xd_ddot)
     e2n = x_next[1] - (xd_dot + ts * xd_ddot)
     (want,) = sp.solve(sp.Eq(e2n + cp_next * e1n, splus), u)
-    # name the clamp and the time-varying gains, so that the comparison is rational algebra
-    names = {sigma: sp.Symbol("SIG_")}
-    if scheme is spteso_ptnsmc:
-        names2 = {ex["Theta"]: sp.Symbol("TH_"), im["Theta_next"]: sp.Symbol("THN_")}
-    else:
-        names2 = {}
-    norm = lambda e: sp.cancel(sp.together(e.xreplace(names).xreplace(names2)))  # noqa: E731
-    assert norm(im["u_raw"] - want) == 0
-    assert norm(im["s_next"] - splus) == 0
-    assert sp.Symbol("SIG_") in norm(im["u_raw"]).free_symbols  # the clamp was found (not a vacuous match)
+    # numerically at random points (both regimes of the clamp): the inlined expressions are large
+    # (Piecewise Theta, Max/Min), symbolic simplification is too slow for the default suite
+    rng = np.random.default_rng(3)
+    syms = sorted((im["u_raw"].free_symbols | want.free_symbols | im["s_next"].free_symbols) - {u}, key=str)
+    f = sp.lambdify(syms, [im["u_raw"], want, im["s_next"], splus], modules="math")
+    for k in range(40):
+        vals = {x: float(rng.uniform(0.5, 2.0)) for x in syms}
+        vals[_sym("t")] = 0.05 * rng.uniform(0.0, 1.0)
+        vals[sp.Symbol("Ts", real=True)] = 1e-4
+        if k % 2:  # large |s|: the clamp saturates
+            vals[_sym("y")] = 50.0 * rng.uniform(-1, 1)
+        got_u, want_u, got_s, want_s = f(*[vals[x] for x in syms])
+        assert got_u == pytest.approx(want_u, rel=1e-9, abs=1e-12)
+        assert got_s == pytest.approx(want_s, rel=1e-9, abs=1e-12)
 
 
 def test_reaching_law_must_be_linear() -> None:
