@@ -90,6 +90,6 @@ def test_missing_cross_tool_exits_2(monkeypatch, capsys):
 
 def test_hanging_emulator_times_out_with_exit_2(capsys):
     need_tools()
-    assert main(["pil", str(SINGLE[0]), "--steps", "20000", "--timeout", "0.5"]) == 2
+    assert main(["pil", str(SINGLE[0]), "--steps", "300", "--timeout", "0.01"]) == 2
     err = capsys.readouterr().err
     assert "timeout" in err and len(err.strip().splitlines()) == 1
