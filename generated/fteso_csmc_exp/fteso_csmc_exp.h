@@ -5,8 +5,9 @@
  * Design fteso_csmc, preset exp: Table 1 (experiment), velocity estimated, command limited to -2..+12 V.
  *
  * Sample time Ts = 0.0001 s (10000.0 Hz).
- * Discretization: rk4. Velocity: estimated. Controller: implicit. Delay: 0.
+ * Discretization: rk4. Velocity: estimated.
  * Folded at generation time: Ts, Phi_11, Phi_12, Phi_13, Phi_21, Phi_22, Phi_23, Bd_1, Bd_2, a0, a1, b0, inv_Ts.
+ * Controller: implicit (the reaching law's sign() discretized as a projection, backward Euler; closed form, no iteration).
  * No gain depends on time: the step has no sample counter.
  * [x]^alpha = pow(fabs(x), alpha)*sign(x): 0 at x = 0.
  *

@@ -166,7 +166,10 @@ def step(st, p, inp, out):
     xh3 = st.xh3
     u_prev = st.u_prev
     status = OK
-    if math.isfinite(y) and math.fabs(y) <= p.y_abs_max and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max:  # every input finite and within its bound
+    if (math.isfinite(y) and math.fabs(y) <= p.y_abs_max
+            and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max
+            and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max
+            and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
         e1 = y - xd  # position tracking error x1 - xd
         e2 = xh2 - xd_dot  # velocity tracking error x2 - xd'
         s = p.cc * e1 + e2  # s_c = e2 + cc*e1, below (43)
@@ -216,7 +219,10 @@ def step(st, p, inp, out):
         xh1_next = tmp14 * (f_a1 + 2.0 * f_b1 + 2.0 * f_c1 + f_d1) + xh1  # classical RK4 over Ts
         xh2_next = tmp14 * (f_a2 + 2.0 * f_b2 + 2.0 * f_c2 + f_d2) + xh2
         xh3_next = tmp14 * (f_a3 + 2.0 * f_b3 + 2.0 * f_c3 + f_d3) + xh3
-        if math.isfinite(u_raw) and math.isfinite(xh1_next) and math.isfinite(xh2_next) and math.isfinite(xh3_next):  # accept the sample only if the command and the next estimate are finite
+        if (math.isfinite(u_raw)
+                and math.isfinite(xh1_next)
+                and math.isfinite(xh2_next)
+                and math.isfinite(xh3_next)):  # accept the sample only if the command and the next estimate are finite
             out.u = u_raw
             out.u_raw = u_raw
             out.xhat1 = xh1

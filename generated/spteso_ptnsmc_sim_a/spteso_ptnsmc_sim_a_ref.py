@@ -311,7 +311,7 @@ def step(st, p, inp, out):
         e1 = y - xd  # position tracking error x1 - xd
         e2 = v - xd_dot  # velocity tracking error x2 - xd'
         s = Theta * p.cp * e1 + e2  # s_p = e2 + cp*Theta*e1, below (40)
-        tmp5 = Ts * float(tick + 1)
+        tmp5 = Ts * float(((tick + 1) & 0xFFFFFFFF))
         tmp6 = p.T2 - tmp5
         Theta_next = (_div(p.T2, tmp6) if p.T2 < p.Theta_max * tmp6 else (p.Theta_max if p.T2 > tmp5 else 1.0))  # Theta(t_k+1), eq. (41), capped at Theta_max
         sigma_s = _fmax(-1.0, _fmin(1.0, _div(inv_Ts * s, p.k4)))  # implicit sign(s+) of PTNSMC (40): projection of s/(Ts*b) onto [-1, 1] (Acary-Brogliato)
