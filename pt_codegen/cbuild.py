@@ -3,16 +3,22 @@
 The generated source is compiled on its own with the strict flags (so the warnings are the
 generated code's, not cffi's glue); the cffi extension links that object.  Compilers that are
 missing are reported with how to get them.
+
+The extension is compiled here, with the chosen compiler named on its own command line: the
+process's environment (``CC``) is never changed.  Built modules are cached under a private
+per-user folder (:func:`private_cache`: mode 0700, owned by the user, checked before use), so no
+other user of a shared ``/tmp`` can plant a shared object that this process would load.
 """
 from __future__ import annotations
 
 import hashlib
 import importlib.util
-import json
 import os
 import shutil
+import stat
 import subprocess
 import sys
+import sysconfig
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,7 +41,50 @@ SANITIZE_ENV = "PT_CODEGEN_SANITIZE"
 
 
 class CompilerMissing(RuntimeError):
-    pass
+    """The compiler asked for is not installed or does not compile C."""
+
+
+class CompileFailed(RuntimeError):
+    """The generated C failed to compile cleanly under the strict flags (a failed check)."""
+
+
+def private_cache(name: str) -> Path:
+    """``<tmp>/<name>-<uid>``: created with mode 0700; refused unless it is a real folder owned
+    by this user that nobody else may write or read (a shared /tmp lets anyone create it first)."""
+    base = Path(tempfile.gettempdir()) / f"{name}-{os.getuid()}"
+    try:
+        os.mkdir(base, 0o700)
+    except FileExistsError:
+        pass
+    st = os.lstat(base)
+    if not stat.S_ISDIR(st.st_mode) or st.st_uid != os.getuid() or st.st_mode & 0o077:
+        raise CompilerMissing(f"refusing the cache folder '{base}': it must be a folder owned by uid {os.getuid()} "
+                              f"with mode 0700 (it is {'a folder' if stat.S_ISDIR(st.st_mode) else 'not a folder'}, "
+                              f"uid {st.st_uid}, mode {stat.S_IMODE(st.st_mode):o}); remove it")
+    return base
+
+
+_WORKING: dict[str, str] = {}
+
+
+def working_compiler(name: str) -> str:
+    """The path of ``name`` once it has compiled a one-line C file to an object, else raise
+    :class:`CompilerMissing` (``/bin/false`` as a compiler is bad input, not a failed check)."""
+    cc = find_compiler(name)
+    if cc in _WORKING:
+        return _WORKING[cc]
+    with tempfile.TemporaryDirectory() as tmp:
+        src, obj = Path(tmp) / "probe.c", Path(tmp) / "probe.o"
+        src.write_text("int probe(void) { return 0; }\n", encoding="utf-8")
+        try:
+            res = subprocess.run([cc, "-c", str(src), "-o", str(obj)], capture_output=True, text=True, timeout=60)
+            ok = res.returncode == 0 and obj.is_file()
+        except (OSError, subprocess.SubprocessError):
+            ok = False
+    if not ok:
+        raise CompilerMissing(f"{name} ({cc}) is not a working C compiler: it did not compile a one-line C file")
+    _WORKING[cc] = cc
+    return cc
 
 
 def sanitizer_flags(kinds: str | None = None) -> list[str]:
@@ -59,7 +108,10 @@ def find_compiler(name: str) -> str:
 
 
 def load_manifest(gen_dir: Path) -> dict:
-    return json.loads((Path(gen_dir) / "manifest.json").read_text(encoding="utf-8"))
+    """The folder's manifest, checked for the keys and types read here (:mod:`.manifest`)."""
+    from .manifest import read_manifest
+
+    return read_manifest(gen_dir)
 
 
 def strict_flags(manifest: dict) -> list[str]:
@@ -69,12 +121,12 @@ def strict_flags(manifest: dict) -> list[str]:
 def compile_object(gen_dir: Path, out: Path, compiler: str = "gcc", extra: list[str] | None = None) -> Path:
     """Compile the design's .c to an object file with the strict flags; raise on any warning."""
     m = load_manifest(gen_dir)
-    cc = find_compiler(compiler)
+    cc = working_compiler(compiler)
     src = Path(gen_dir) / m["files"]["source"]
     cmd = [cc, *strict_flags(m), *(extra or ["-O2", "-fPIC"]), "-c", str(src), "-o", str(out)]
     res = subprocess.run(cmd, capture_output=True, text=True)
     if res.returncode != 0 or res.stderr.strip():
-        raise RuntimeError(f"{' '.join(cmd)} failed:\n{res.stderr}")
+        raise CompileFailed(f"{' '.join(cmd)} failed:\n{res.stderr}")
     return out
 
 
@@ -127,32 +179,37 @@ def build(gen_dir: str | Path, compiler: str = "gcc", cflags: list[str] | None =
     text = (gen_dir / m["files"]["source"]).read_bytes() + (gen_dir / m["files"]["header"]).read_bytes()
     key = hashlib.sha256(text + compiler.encode() + " ".join(flags).encode()).hexdigest()[:12]
     modname = f"_ptc_{m['name']}_{key}"
-    base = Path(workdir) if workdir else Path(tempfile.gettempdir()) / "pt_codegen_build"
+    base = Path(workdir) if workdir else private_cache("pt_codegen_build")
     base.mkdir(parents=True, exist_ok=True)
-    build_dir = base / modname
-    build_dir.mkdir(exist_ok=True)
-    existing = list(build_dir.glob(f"{modname}*.so"))
-    if not existing:
-        obj = compile_object(gen_dir, build_dir / (m["name"] + ".o"), compiler, flags)
-        ffi = cffi.FFI()
-        ffi.cdef(cdef(m))
-        ffi.set_source(modname, f'#include "{m["files"]["header"]}"', include_dirs=[str(gen_dir)],
-                       extra_objects=[str(obj)], extra_link_args=[f for f in flags if f.startswith("-fsanitize")])
-        env_cc = os.environ.get("CC")
-        os.environ["CC"] = find_compiler(compiler)
-        try:
-            ffi.compile(tmpdir=str(build_dir), verbose=False)
-        finally:
-            if env_cc is None:
-                os.environ.pop("CC", None)
-            else:
-                os.environ["CC"] = env_cc
-        existing = list(build_dir.glob(f"{modname}*.so"))
-    spec = importlib.util.spec_from_file_location(modname, existing[0])
+    so = base / (modname + (sysconfig.get_config_var("EXT_SUFFIX") or ".so"))
+    if not so.is_file():
+        _build_module(m, gen_dir, modname, so, compiler, flags)
+    spec = importlib.util.spec_from_file_location(modname, so)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     sys.modules[modname] = mod
     return CDesign(mod.ffi, mod.lib, m)
+
+
+def _build_module(m: dict, gen_dir: Path, modname: str, so: Path, compiler: str, flags: list[str]) -> None:
+    """The design's object (strict flags) and cffi's glue, linked into ``so`` by ``compiler``;
+    built in a fresh folder and moved into place, so concurrent builds never see half a file."""
+    cc = working_compiler(compiler)
+    with tempfile.TemporaryDirectory(dir=so.parent) as tmp:
+        obj = compile_object(gen_dir, Path(tmp) / (m["name"] + ".o"), compiler, flags)
+        ffi = cffi.FFI()
+        ffi.cdef(cdef(m))
+        ffi.set_source(modname, f'#include "{m["files"]["header"]}"')
+        glue = Path(tmp) / f"{modname}.c"
+        ffi.emit_c_code(str(glue))
+        out = Path(tmp) / so.name
+        link = [f for f in flags if f.startswith("-fsanitize")]
+        cmd = [cc, "-shared", "-fPIC", "-O2", f"-I{sysconfig.get_paths()['include']}", f"-I{gen_dir}",
+               str(glue), str(obj), *link, "-o", str(out)]
+        res = subprocess.run(cmd, capture_output=True, text=True)
+        if res.returncode != 0:
+            raise CompileFailed(f"{' '.join(cmd)} failed:\n{res.stderr}")
+        os.replace(out, so)
 
 
 def load_reference(gen_dir: str | Path):

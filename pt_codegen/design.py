@@ -8,15 +8,16 @@ refused with a message naming the file, the key and the allowed range.
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from .ir import is_c_identifier
+from .ir import C_KEYWORDS
 from .schemes import SCHEMES, get_scheme
-from .spec import DesignError, ParamSpec, any_real, positive
+from .spec import DesignError, ParamSpec, any_real, positive, shown
 
 DISCRETIZATIONS = ("euler", "rk4", "zoh")
 VELOCITY_SOURCES = ("measured", "estimated")
@@ -43,6 +44,11 @@ FLT_MIN = 1.1754943508222875e-38
 #: A description is printed into a C comment: one line of printable ASCII, no comment
 #: delimiters, no backslash (line splices), at most this long.
 DESCRIPTION_MAX = 200
+#: The sample counter is a uint32_t: a horizon max(T1, T2) needs at most this many samples.
+TICK_MAX = 2**32 - 1
+#: Longest simulation, in samples of Ts: the sampled run records 7 doubles per sample (2e6
+#: samples = 112 MB; 200 s at 10 kHz).
+SIM_SAMPLES_MAX = 2_000_000
 
 COMMON_SPECS: list[ParamSpec] = [
     ParamSpec("design", "Ts", lo=0.0, hi=1.0, unit="s", doc="sample time", runtime=False),
@@ -147,13 +153,14 @@ class Design:
                 return self.values[f"{section}.{key}"]
         raise KeyError(key)
 
-    def with_values(self, **overrides: Any) -> "Design":
-        """A copy with ``section__key=value`` overrides, validated again."""
+    def with_values(self, source: str = "<override>", **overrides: Any) -> "Design":
+        """A copy with ``section__key=value`` overrides, validated again; ``source`` names
+        where they come from in messages (e.g. ``option --t-end``)."""
         raw = _nest(self.values)
         for k, v in overrides.items():
             section, key = k.split("__", 1)
             raw.setdefault(section, {})[key] = v
-        return _validate(self.scheme, self.preset, raw, self.sources + ("<override>",))
+        return _validate(self.scheme, self.preset, raw, self.sources + (source,))
 
 
 def _nest(flat: dict[str, Any]) -> dict[str, dict[str, Any]]:
@@ -168,7 +175,7 @@ def _read_toml(text: str, where: str) -> dict[str, Any]:
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise DesignError(f"{where}: not valid TOML: {exc}") from None
+        raise DesignError(f"{where}: not valid TOML: {shown(exc)}") from None
 
 
 def _merge(base: dict, over: dict, specs: dict[str, ParamSpec], where: str) -> dict:
@@ -176,13 +183,13 @@ def _merge(base: dict, over: dict, specs: dict[str, ParamSpec], where: str) -> d
     out = {k: dict(v) for k, v in base.items()}
     for section, table in over.items():
         if section not in sections:
-            raise DesignError(f"{where}: unknown section [{section}]; allowed: {', '.join(sorted(sections))}")
+            raise DesignError(f"{where}: unknown section [{shown(section)}]; allowed: {', '.join(sorted(sections))}")
         if not isinstance(table, dict):
             raise DesignError(f"{where}: '{section}' must be a table [{section}]")
         for key, value in table.items():
             if f"{section}.{key}" not in specs:
                 allowed = sorted(p.split(".", 1)[1] for p in specs if p.startswith(section + "."))
-                raise DesignError(f"{where}: unknown key '{section}.{key}'; allowed in [{section}]: {', '.join(allowed)}")
+                raise DesignError(f"{where}: unknown key '{section}.{shown(key)}'; allowed in [{section}]: {', '.join(allowed)}")
             out.setdefault(section, {})[key] = value
     return out
 
@@ -200,12 +207,26 @@ def check_description(text: str) -> str | None:
     return None
 
 
+_PREFIX = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+
+
 def check_prefix(name: str) -> str | None:
-    """Why ``name`` cannot prefix every generated C symbol, or None when it can."""
-    if not is_c_identifier(name):
-        return "is not a C identifier (letters, digits, '_', not starting with a digit, no C keyword)"
+    """Why ``name`` cannot prefix every generated C symbol, or None when it can.
+
+    The prefix never appears alone in the generated code (every symbol is ``<name>_...``, the
+    files ``<name>.h``...), so a name that equals a local or a <math.h> function (``p``, ``st``,
+    ``in``, ``sin``) is fine; a C keyword is refused only to keep the API readable.  Upper-case
+    letters are refused: the include guard and the status macros are the upper-case name, so
+    ``Ctrl`` and ``ctrl`` would share them."""
+    if not isinstance(name, str) or not _PREFIX.fullmatch(name):
+        return "is not a C identifier (ASCII letters, digits and '_', not starting with a digit)"
+    if name != name.lower():
+        return ("must be lower case: its upper-case form names the include guard and the status macros "
+                f"({name.upper()}_H, {name.upper()}_OK), which names differing only in case would share")
     if name.startswith("_"):
         return "must not start with '_' (identifiers starting with '_' are reserved in C)"
+    if name in C_KEYWORDS:
+        return "is a C keyword"
     if len(name) > 48:
         return "is longer than 48 characters"
     return None
@@ -242,7 +263,7 @@ def _validate(scheme: str, preset: str, raw: dict, sources: tuple[str, ...]) -> 
         values.setdefault(path, default)
     name = values.get("design.name")
     if name is not None and (why := check_prefix(name)):
-        raise DesignError(f"{where}: key 'design.name' = {name!r} {why}")
+        raise DesignError(f"{where}: key 'design.name' = {shown(repr(name))} {why}")
     text = values.get("design.description")
     if text is not None and (why := check_description(text)):
         raise DesignError(f"{where}: key 'design.description' {why}")
@@ -258,13 +279,38 @@ def _validate(scheme: str, preset: str, raw: dict, sources: tuple[str, ...]) -> 
         _check_single(values, where)
     for key, message in get_scheme(scheme).cross_checks(values):
         raise DesignError(f"{where}: key '{key}' {message}")
-    ts = values["design.Ts"]
-    if values["scenario.t_end"] < ts or not math.isfinite(values["scenario.t_end"] / ts):
-        raise DesignError(f"{where}: key 'scenario.t_end' must be at least one sample (design.Ts = {ts!r})")
+    _check_times(values, where)
     design = Design(scheme, preset, values, sources)
     if why := check_prefix(design.name):
         raise DesignError(f"{where}: the design's C prefix {design.name!r} {why}; set design.name")
+    from .feasible import check_feasible
+
+    check_feasible(design, where)
     return design
+
+
+def _check_times(values: dict[str, Any], where: str) -> None:
+    """Ts against the prescribed times and the sample counter, and the simulated time."""
+    ts = values["design.Ts"]
+    t_end = values["scenario.t_end"]
+    if not ts <= t_end <= SIM_SAMPLES_MAX * ts:
+        raise DesignError(f"{where}: key 'scenario.t_end' = {t_end!r} must be from one sample to {SIM_SAMPLES_MAX} samples: "
+                          f"[{ts!r}, {SIM_SAMPLES_MAX * ts!r}] s at design.Ts = {ts!r}")
+    for i, bound in ((0, "limits.y_abs_max"), (1, "limits.v_abs_max")):
+        x = values["scenario.x0"][i]
+        if not abs(x) <= values[bound]:
+            raise DesignError(f"{where}: key 'scenario.x0' = {list(values['scenario.x0'])!r}: x0[{i}] = {x!r} is beyond the "
+                              f"input bound {bound} = {values[bound]!r} (every sample would be rejected); "
+                              f"allowed [{-values[bound]!r}, {values[bound]!r}]")
+    for path in ("observer.T1", "controller.T2"):
+        if path not in values:
+            continue
+        if values[path] < ts:
+            raise DesignError(f"{where}: key '{path}' = {values[path]!r} is shorter than one sample: allowed "
+                              f"[{ts!r}, {TICK_MAX * ts!r}] s at design.Ts = {ts!r} (a prescribed time must be at least Ts)")
+        if values[path] / ts > TICK_MAX:
+            raise DesignError(f"{where}: key '{path}' = {values[path]!r} is beyond the uint32 sample counter: "
+                              f"{values[path] / ts:.4g} samples > {TICK_MAX}; allowed [{ts!r}, {TICK_MAX * ts!r}] s at design.Ts = {ts!r}")
 
 
 def load_design(scheme: str, preset: str = "sim-a", design_file: str | Path | None = None) -> Design:
@@ -281,11 +327,14 @@ def load_design(scheme: str, preset: str = "sim-a", design_file: str | Path | No
     sources: tuple[str, ...] = (where,)
     if design_file is not None:
         path = Path(design_file)
+        where = f"design file '{shown(path)}'"
         try:
-            text = path.read_text(encoding="utf-8")
+            text = path.read_bytes().decode("utf-8")
         except OSError as exc:
-            raise DesignError(f"design file '{path}': cannot be read: {exc.strerror}") from None
-        where = f"design file '{path}'"
+            raise DesignError(f"{where}: cannot be read: {exc.strerror}") from None
+        except UnicodeDecodeError as exc:
+            raise DesignError(f"{where}: is not UTF-8 text (byte {exc.object[exc.start]:#04x} at offset {exc.start}); "
+                              "a design file is TOML, which is UTF-8") from None
         raw = _merge(raw, _read_toml(text, where), specs, where)
         sources += (where,)
     return _validate(scheme, preset, raw, sources)

@@ -1,15 +1,11 @@
 """Render a :class:`StepProgram` through the Jinja2 templates into C99, Python and a manifest.
 
 The emitters only print the statement list; they know nothing of the paper.  Output is
-deterministic (no dates, paths or versions) and written atomically: files go to a temporary
-folder beside the target, which then replaces the target in one move.
+deterministic (no dates, paths or versions); :mod:`.outdir` writes it.
 """
 from __future__ import annotations
 
 import json
-import os
-import shutil
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -154,6 +150,7 @@ def context(prog: StepProgram, design: Design, cfg: CConfig) -> dict:
     scheme = get_scheme(design.scheme)
     return {
         "name": prog.name,
+        # Injective: design names are lower case (design.check_prefix), so no two share these.
         "guard": prog.name.upper() + "_H",
         "upper": prog.name.upper(),
         "real": real,
@@ -235,43 +232,3 @@ def render(prog: StepProgram, design: Design, cfg: CConfig | None = None) -> dic
         "manifest.json": json.dumps(manifest(prog, design, cfg), indent=2, sort_keys=False) + "\n",
     }
     return files
-
-
-def write_atomically(files: dict[str, str], target: Path) -> Path:
-    """Write ``files`` into ``target`` (a folder) so that a failure leaves the old folder intact.
-
-    The files go to a fresh temporary folder beside ``target``; the old folder is then moved
-    aside to ``.<name>.old``, the new one moved in, and the old one deleted.  If anything fails
-    the temporary folder is removed and, if it had been moved aside already, the old folder is
-    moved back.  A process killed between the two moves leaves ``.<name>.old`` and no
-    ``target``: the next call puts it back first.
-    """
-    target = Path(target)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    old = target.with_name(f".{target.name}.old")
-    if old.exists() and not target.exists():
-        os.replace(old, target)  # an earlier swap was interrupted: restore the previous output
-    for name in files:
-        if Path(name).name != name or name in ("", ".", ".."):
-            raise ValueError(f"refusing to write {name!r}: not a plain file name")
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
-    moved_aside = False
-    try:
-        for name, text in files.items():
-            (tmp / name).write_text(text, encoding="utf-8")
-        if target.exists():
-            if old.exists():
-                shutil.rmtree(old)
-            os.replace(target, old)
-            moved_aside = True
-            os.replace(tmp, target)
-            moved_aside = False
-            shutil.rmtree(old)
-        else:
-            os.replace(tmp, target)
-    except BaseException:
-        if moved_aside:
-            os.replace(old, target)
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return target

@@ -1,11 +1,12 @@
-"""Generate one design: validate, discretize, print, write atomically."""
+"""Generate one design: validate, discretize, print, write atomically (:mod:`.outdir`)."""
 from __future__ import annotations
 
 from pathlib import Path
 
 from .design import Design
 from .discretize import build_step
-from .emit import CConfig, render, write_atomically
+from .emit import CConfig, render
+from .outdir import write_generated
 
 
 def output_dir(design: Design, out: str | Path) -> Path:
@@ -21,4 +22,4 @@ def generate(design: Design, out: str | Path = "generated", discretization: str 
         design = design.with_values(design__precision=precision)
     prog = build_step(design)
     files = render(prog, design, CConfig(precision=design.precision))
-    return write_atomically(files, output_dir(design, out))
+    return write_generated(files, output_dir(design, out))

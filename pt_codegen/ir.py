@@ -18,7 +18,7 @@ import sympy as sp
 #: Scalar C types a struct field may have, with the Python type used by the reference.
 C_TYPES = ("double", "float", "int32_t", "uint32_t", "uint64_t")
 
-_C_KEYWORDS = frozenset(
+C_KEYWORDS = _C_KEYWORDS = frozenset(
     """auto break case char const continue default do double else enum extern float for goto if
     inline int long register restrict return short signed sizeof static struct switch typedef
     union unsigned void volatile while _Bool _Complex _Imaginary""".split()

@@ -12,8 +12,9 @@ import numpy as np  # noqa: E402
 from .schemes import get_scheme  # noqa: E402
 
 
-def plot_runs(runs, design, path: str | Path, title: str | None = None) -> Path:
-    """Four panels: x1 and xd; e1; u; d and d_hat (with d - d_hat)."""
+def plot_runs(runs, design, path, title: str | None = None, fmt: str | None = None):
+    """Four panels: x1 and xd; e1; u; d and d_hat (with d - d_hat).  ``path`` is a file name
+    or a binary file object (then ``fmt`` names the image format)."""
     fig, ax = plt.subplots(2, 2, figsize=(11, 7), constrained_layout=True)
     for r in runs:
         ax[0, 0].plot(r.t, r.x1, label=r.label)
@@ -35,9 +36,10 @@ def plot_runs(runs, design, path: str | Path, title: str | None = None) -> Path:
         a.grid(True, lw=0.3)
         a.legend(fontsize=7)
     fig.suptitle(title or f"{design.name}")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    if isinstance(path, (str, Path)):
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110, format=fmt)
     plt.close(fig)
     return path
 

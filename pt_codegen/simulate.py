@@ -14,8 +14,12 @@ from .casadi_backend import evaluate_body, to_casadi
 from .design import Design
 from .ir import LetBuilder
 from .plant import plant_rhs
+from .spec import DesignError
 from .schemes import get_scheme
 from .steppers import make_stepper
+
+#: Longest continuous run, in records (5 states and 4 outputs each): 1e6 = 10 s at 1e-5 s.
+CONTINUOUS_RECORDS_MAX = 1_000_000
 
 
 @dataclass
@@ -128,6 +132,11 @@ def simulate_continuous(design: Design, x0: tuple[float, float] | None = None, d
     """Fine-step RK4 of the continuous design (the paper's setting)."""
     x0 = x0 or design.get("scenario.x0")
     t_end = t_end or design.get("scenario.t_end")
+    n_blocks = int(round(t_end / (dt * record_every)))
+    if not 1 <= n_blocks <= CONTINUOUS_RECORDS_MAX:
+        raise DesignError(f"scenario.t_end (--t-end) = {t_end!r}: the continuous simulation records every {dt * record_every:g} s "
+                          f"and is limited to {CONTINUOUS_RECORDS_MAX} records: allowed [{dt * record_every:g}, "
+                          f"{CONTINUOUS_RECORDS_MAX * dt * record_every:g}] s (use --rate sampled for longer runs)")
     f = continuous_rhs(design)
     t, x = ca.SX.sym("t"), ca.SX.sym("x", 5)
     k1 = f(t, x)[0]
@@ -141,7 +150,6 @@ def simulate_continuous(design: Design, x0: tuple[float, float] | None = None, d
         xs = ca.substitute(xn, ca.vertcat(t, x), ca.vertcat(ts_, xs))
         ts_ = ts_ + dt
     block = ca.Function("block", [x, t], [xs])
-    n_blocks = int(round(t_end / (dt * record_every)))
     sim = block.mapaccum("sim", n_blocks)
     tgrid = np.arange(n_blocks) * dt * record_every
     scheme = get_scheme(design.scheme)

@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import hashlib
 import json
-import tempfile
 from pathlib import Path
 
-from .cbuild import build, load_manifest, load_reference
+from .cbuild import build, load_manifest, load_reference, private_cache
 from .design import Design
 from .generate import generate
 
@@ -29,7 +28,7 @@ def generated_dir_for(design: Design, workdir: str | Path | None = None) -> Path
     values = {k: list(v) if isinstance(v, tuple) else v for k, v in design.values.items()}
     blob = json.dumps({"s": design.scheme, "p": design.preset, "v": values, "code": _code_fingerprint()}, sort_keys=True)
     key = hashlib.sha256(blob.encode()).hexdigest()[:16]
-    base = Path(workdir) if workdir else Path(tempfile.gettempdir()) / "pt_codegen_designs" / key
+    base = Path(workdir) if workdir else private_cache("pt_codegen_designs") / key
     target = base / design.name
     if not (target / "manifest.json").is_file():
         generate(design, base)

@@ -45,9 +45,7 @@ from pathlib import Path
 import numpy as np
 
 from .casadi_backend import step_function
-from .cbuild import load_manifest
-from .design import design_from_values
-from .discretize import build_step
+from .manifest import load_checked
 from .printers import to_float32
 from .steppers import CStepper, PyStepper
 
@@ -168,9 +166,7 @@ def verify(gen_dir: str | Path, steps: int = 10_000, seed: int = 0, compiler: st
     from .simulate import simulate_sampled
 
     gen_dir = Path(gen_dir)
-    m = load_manifest(gen_dir)
-    design = design_from_values(m["design"], m["preset"], m["design_values"], f"{gen_dir}/manifest.json")
-    prog = build_step(design)
+    m, design, prog = load_checked(gen_dir)  # bad input (ManifestError, exit 2) before any check
     f = step_function(prog) if with_casadi else None
     py = PyStepper(gen_dir)
     c = CStepper(gen_dir, compiler, cflags)

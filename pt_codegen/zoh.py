@@ -35,46 +35,72 @@ class ZohObserverData:
 
 
 def zoh_data(a0: float, a1: float, b0: float, ts: float, poly: list[float]) -> ZohObserverData:
-    """Matrices and root data of the exact ZOH observer (see module docstring)."""
+    """Matrices and root data of the exact ZOH observer (see module docstring).
+
+    Computed in time units of one sample: with D = diag(1, Ts, Ts^2) on (x1, x2, d) the scaled
+    model D*A_e*Ts*D^-1 = [[0, 1, 0], [-a0 Ts^2, -a1 Ts, 1], [0, 0, 0]] has entries of order one
+    for any Ts that resolves the plant (:mod:`.feasible`), so the observability matrix stays well
+    conditioned however small Ts is; Phi = D^-1 Phi~ D, O = O~ D, w = D^-1 w~ and the Ackermann
+    vectors are D^-1 Phi~^k w~.  Raises ArithmeticError or ValueError when the computation fails
+    (a non-Hurwitz polynomial, roots that do not converge).
+    """
     with mpmath.workdps(_DPS):
-        A = mpmath.matrix([[0, 1, 0, 0], [-a0, -a1, 1, b0], [0, 0, 0, 0], [0, 0, 0, 0]])
-        M = mpmath.expm(A * ts)
-        phi = mpmath.matrix([[M[i, j] for j in range(3)] for i in range(3)])
-        bd = [M[i, 3] for i in range(3)]
+        T = mpmath.mpf(ts)
+        a0s, a1s, b0s = mpmath.mpf(a0) * T**2, mpmath.mpf(a1) * T, mpmath.mpf(b0) * T**2
+        A = mpmath.matrix([[0, 1, 0, 0], [-a0s, -a1s, 1, b0s], [0, 0, 0, 0], [0, 0, 0, 0]])
+        M = mpmath.expm(A)
+        D = [mpmath.mpf(1), T, T**2]
+        phi_s = mpmath.matrix([[M[i, j] for j in range(3)] for i in range(3)])
+        phi = [[M[i, j] * D[j] / D[i] for j in range(3)] for i in range(3)]
+        bd = [M[i, 3] / D[i] for i in range(3)]
         C = mpmath.matrix([[1, 0, 0]])
         O = mpmath.matrix(3, 3)
         row = C
         for k in range(3):
             for j in range(3):
                 O[k, j] = row[0, j]
-            row = row * phi
+            row = row * phi_s
         w = mpmath.lu_solve(O, mpmath.matrix([0, 0, 1]))
         vecs = []
         v = w
         for _ in range(4):
             vecs.append(v)
-            v = phi * v
+            v = phi_s * v
         # O*w = e3 makes the first entries of w, Phi*w, Phi^2*w exactly 0, 0, 1; clear the
         # 1e-40 residue of the 40-digit solve so it is not printed as a constant.
         for k, v in enumerate(vecs[:3]):
             v[0] = mpmath.mpf(1 if k == 2 else 0)
-        ack = [[float(vecs[3 - k][i]) for i in range(3)] for k in range(4)]
-        roots = mpmath.polyroots([mpmath.mpf(c) for c in poly], maxsteps=200, extraprec=200)
-        real, cplx = [], []
-        for r in roots:
-            if abs(mpmath.im(r)) <= mpmath.mpf(10) ** (-_DPS + 10) * max(1, abs(r)):
-                real.append(float(mpmath.re(r) * ts))
-            elif mpmath.im(r) > 0:
-                cplx.append((float(mpmath.re(r) * ts), float(mpmath.im(r) * ts)))
+        ack = [[float(vecs[3 - k][i] / D[i]) for i in range(3)] for k in range(4)]
+        real, cplx = _scaled_roots(poly, T)
         if any(x >= 0 for x in real) or any(a >= 0 for a, _ in cplx):
             raise ValueError("observer polynomial s^3 + l1 s^2 + l2 s + l3 is not Hurwitz")
         return ZohObserverData(
-            phi=[[float(phi[i, j]) for j in range(3)] for i in range(3)],
+            phi=[[float(phi[i][j]) for j in range(3)] for i in range(3)],
             bd=[float(x) for x in bd],
             ack=ack,
             real_roots=sorted(real),
             complex_roots=sorted(cplx),
         )
+
+
+def _scaled_roots(poly: list[float], T) -> tuple[list[float], list[tuple[float, float]]]:
+    """Roots of ``poly`` times Ts: the real ones, and (alpha*Ts, beta*Ts) of each complex pair."""
+    roots = None
+    for steps, extra in ((200, 200), (2000, 1000)):
+        try:
+            roots = mpmath.polyroots([mpmath.mpf(c) for c in poly], maxsteps=steps, extraprec=extra)
+            break
+        except mpmath.libmp.NoConvergence:
+            continue
+    if roots is None:
+        raise ArithmeticError("the roots of the observer polynomial do not converge")
+    real, cplx = [], []
+    for r in roots:
+        if abs(mpmath.im(r)) <= mpmath.mpf(10) ** (-_DPS + 10) * max(1, abs(r)):
+            real.append(float(mpmath.re(r) * T))
+        elif mpmath.im(r) > 0:
+            cplx.append((float(mpmath.re(r) * T), float(mpmath.im(r) * T)))
+    return real, cplx
 
 
 def desired_coefficients(real_poles: list[sp.Expr], complex_pairs: list[tuple[sp.Expr, sp.Expr]]) -> list[sp.Expr]:

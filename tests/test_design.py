@@ -44,7 +44,7 @@ def test_design_file_overrides_parameters_and_plant(tmp_path):
     ("[controller]\nk1 = true\n", "controller.k1", "must be a finite number"),
     ("[design]\ndiscretization = \"bilinear\"\n", "design.discretization", "'euler', 'rk4', 'zoh'"),
     ("[design]\nname = \"1bad-name\"\n", "design.name", "not a C identifier"),
-    ("[design]\nname = \"double\"\n", "design.name", "not a C identifier"),
+    ("[design]\nname = \"double\"\n", "design.name", "is a C keyword"),
     ("[design]\nname = \"x; system(\\\"rm -rf /\\\")\"\n", "design.name", "not a C identifier"),
     ("[limits]\nu_min = 1.0\n", "limits.u_min", "together"),
     ("[limits]\nu_min = 5.0\nu_max = 1.0\n", "limits.u_min", "below"),

@@ -22,7 +22,8 @@ from conftest import require_compiler
 from pt_codegen import emit
 from pt_codegen.design import load_design
 from pt_codegen.discretize import build_step
-from pt_codegen.emit import render, write_atomically
+from pt_codegen.emit import render
+from pt_codegen.outdir import OutputError, write_generated
 from pt_codegen.generate import generate
 from pt_codegen.spec import DesignError
 
@@ -172,11 +173,13 @@ def test_any_accepted_description_changes_only_the_comment(tmp_path_factory, sim
     assert text in new[f"{prog.name}.h"]
 
 
-@pytest.mark.parametrize("name", ["u", "t", "Phi", "Bd", "xh1", "tmp0", "f", "main", "rate", "T1"])
+@pytest.mark.parametrize("name", ["u", "t", "phi", "bd", "xh1", "tmp0", "f", "main", "rate", "t1",
+                                  "p", "st", "in", "out", "sin", "tanh", "isfinite"])
 def test_unusual_but_valid_names_compile(tmp_path, name):
-    """Valid prefixes that equal locals, constants or parameters of the step (u, t, Phi, xh1,
-    tmp0, rate...) generate code that compiles under the strict flags: generated globals are
-    <name>_init/_step/_state/..., which no local shadows."""
+    """Valid prefixes that equal locals, constants, parameters, the step's own arguments or
+    <math.h> functions (u, t, xh1, tmp0, rate, p, st, in, out, sin...) generate code that
+    compiles under the strict flags: generated globals are <name>_init/_step/_state/..., and
+    the prefix never stands alone, so no local or libm name is shadowed."""
     cc = require_compiler("gcc")
     from pt_codegen.cbuild import load_manifest, strict_flags
 
@@ -236,7 +239,7 @@ def test_failure_while_writing_leaves_existing_output(existing, monkeypatch):
         return real(self, *a, **k)
 
     monkeypatch.setattr(Path, "write_text", flaky)
-    with pytest.raises(OSError):
+    with pytest.raises(OutputError, match="No space left on device"):
         generate(d.with_values(controller__k1=40.0), out)
     assert len(calls) == 3
     assert_untouched(out, target, before)
@@ -256,7 +259,7 @@ def test_failure_during_the_swap_restores_the_old_folder(existing, monkeypatch):
         return real(src, dst)
 
     monkeypatch.setattr(os, "replace", flaky)
-    with pytest.raises(OSError):
+    with pytest.raises(OutputError):
         generate(d.with_values(controller__k1=40.0), out)
     assert len(calls) == 3  # aside, (failed) in, back
     assert_untouched(out, target, before)
@@ -268,7 +271,7 @@ def test_interrupted_swap_is_recovered(existing):
     d, out, target, before = existing
     os.replace(target, out / f".{target.name}.old")
     with pytest.raises(ValueError):
-        write_atomically({"../escape.c": "x"}, target)  # refused: not a plain file name
+        write_generated({"../escape.c": "x"}, target)  # refused: not a plain file name
     assert_untouched(out, target, before)
 
 

@@ -23,11 +23,11 @@ def load_from_args(args: argparse.Namespace):
 
     design = load_design(args.design, args.preset, args.design_file)
     if getattr(args, "discretization", None):
-        design = design.with_values(design__discretization=args.discretization)
+        design = design.with_values("option --discretization", design__discretization=args.discretization)
     if getattr(args, "controller", None):
-        design = design.with_values(design__controller=args.controller)
+        design = design.with_values("option --controller", design__controller=args.controller)
     if getattr(args, "delay", None):
-        design = design.with_values(design__delay=args.delay)
+        design = design.with_values("option --delay", design__delay=args.delay)
     if getattr(args, "precision", None):
-        design = design.with_values(design__precision=args.precision)
+        design = design.with_values("option --precision", design__precision=args.precision)
     return design

@@ -5,10 +5,8 @@ Exit status: 0 when every checkable condition holds, 1 when one fails, 2 on bad 
 from __future__ import annotations
 
 import argparse
-import os
-import tempfile
-from pathlib import Path
 
+from ..outdir import write_file
 from . import add_design_args, load_from_args
 
 _CHOICES = ("sampled", "continuous", "both")
@@ -38,19 +36,6 @@ def run(args: argparse.Namespace) -> int:
     report = check_design(design, rates)
     print(text(report), end="")
     if args.markdown:
-        _write_text(Path(args.markdown), markdown(report))
+        write_file(args.markdown, markdown(report))
         print(f"wrote {args.markdown}")
     return report.exit_status
-
-
-def _write_text(path: Path, content: str) -> None:
-    """Write ``content`` to ``path`` through a temporary file in the same folder (atomic)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(content)
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise

@@ -2,8 +2,10 @@
 from __future__ import annotations
 
 import argparse
+import shlex
 import sys
 
+from ..spec import shown
 from . import add_design_args, load_from_args
 
 
@@ -17,6 +19,15 @@ def add_parser(sub) -> None:
     p.set_defaults(func=run)
 
 
+def conditions_command(args: argparse.Namespace) -> str:
+    """The ``pt-codegen conditions`` command line of the same design (every design option kept)."""
+    words = ["pt-codegen", "conditions", args.design, "--preset", args.preset]
+    for opt in ("design_file", "discretization", "controller", "delay", "precision"):
+        if getattr(args, opt, None):
+            words += ["--" + opt.replace("_", "-"), getattr(args, opt)]
+    return shown(" ".join(shlex.quote(w) for w in words))
+
+
 def run(args: argparse.Namespace) -> int:
     from ..conditions import failing_conditions
     from ..generate import generate
@@ -27,7 +38,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"pt-codegen: warning: gain condition fails: {c.summary()}", file=sys.stderr)
     if failing and args.strict:
         print(f"pt-codegen: error: {len(failing)} gain condition(s) fail; not generating (--strict). "
-              f"Details: pt-codegen conditions {design.scheme} --preset {design.preset}", file=sys.stderr)
+              f"Details: {conditions_command(args)}", file=sys.stderr)
         return 1
     path = generate(design, args.out)
     print(f"wrote {path}/")

@@ -47,7 +47,17 @@ def check_design(design: Design, rates: tuple[str, ...] = (), full: bool = True)
     sympy_random.seed(20261214)
     fn = _conditions_function(design.scheme)
     obs = [observe(design, r) for r in rates]
-    rows = fn(design, obs, full)
+    try:
+        rows = fn(design, obs, full)
+    except DesignError:
+        raise
+    except (ArithmeticError, ValueError, TypeError) as exc:
+        # Values inside every key's range whose conditions overflow or leave the reals in
+        # double (e.g. l1 = 1e20): nothing is established, so the report fails (generate warns,
+        # --strict refuses) instead of ending in a traceback.
+        rows = [Condition("numerics", "Numerical evaluation", "the gain conditions, evaluated in double",
+                          "this design's values", "condition", None, (), FAILS,
+                          note=f"cannot be evaluated for these values ({type(exc).__name__}: {exc})")]
     settings = (
         ("Ts", f"{design.Ts:g} s"),
         ("discretization", design.discretization),

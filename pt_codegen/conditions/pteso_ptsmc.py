@@ -378,13 +378,13 @@ def sampled_rows(design: Design, obs: list[Observations], full: bool = True) -> 
     for method in methods:
         try:
             progs[method] = build_step(design, method)
-        except ValueError as exc:  # e.g. zoh refuses a non-Hurwitz polynomial
+        except (ValueError, ArithmeticError) as exc:  # e.g. zoh refuses a non-Hurwitz polynomial
             progs[method] = exc
     for method in methods:
         used = method == design.discretization
         J = sp.Symbol(f"J_{method}")
         prog = progs[method]
-        if isinstance(prog, ValueError):
+        if isinstance(prog, Exception):
             rows.append(Condition(f"sampled.observer.{method}", G_TS, f"observer error map ({method}) at the largest gain",
                                   "build_step", "condition", _lt(SpectralRadius(J), 1), (), UNCHECKED,
                                   gating=used, note=f"no step: {prog}"))
@@ -403,7 +403,7 @@ def sampled_rows(design: Design, obs: list[Observations], full: bool = True) -> 
     for method in methods:
         used = method == design.discretization
         prog = progs[method]
-        if isinstance(prog, ValueError):
+        if isinstance(prog, Exception):
             rows.append(Condition(f"sampled.closed_loop.{method}", G_TS, f"sampled closed loop ({method})", "build_step + ZOH plant",
                                   "condition", None, (), UNCHECKED, gating=used, note=f"no step: {prog}"))
             continue
