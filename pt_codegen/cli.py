@@ -52,7 +52,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"pt-codegen: error: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:
-        where = f"'{shown(exc.filename)}': " if exc.filename else ""
+        where = f"'{shown(exc.filename, None)}': " if exc.filename else ""
         print(f"pt-codegen: error: {where}{shown(exc.strerror or exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

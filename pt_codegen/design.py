@@ -241,8 +241,12 @@ def _check_single(values: dict[str, Any], where: str) -> None:
                                   f"({FLT_MIN!r} <= |x| <= {FLT_MAX!r}) as design.precision = 'single' needs")
 
 
-def _validate(scheme: str, preset: str, raw: dict, sources: tuple[str, ...]) -> Design:
+def _validate(scheme: str, preset: str, raw: dict, sources: tuple[str, ...],
+              origins: dict[str, str] | None = None) -> Design:
+    """Check ``raw`` (section -> key -> value); messages name ``sources[-1]``, or for a key
+    set elsewhere (a command-line option) its ``origins`` entry."""
     where = sources[-1]
+    origins = origins or {}
     if scheme not in SCHEMES:
         raise DesignError(f"{where}: unknown design {scheme!r}; known: {', '.join(sorted(SCHEMES))}")
     specs = specs_for(scheme)
@@ -252,7 +256,7 @@ def _validate(scheme: str, preset: str, raw: dict, sources: tuple[str, ...]) -> 
     for path, spec in specs.items():
         section, key = path.split(".", 1)
         if key in raw.get(section, {}):
-            values[path] = spec.check(raw[section][key], where)
+            values[path] = spec.check(raw[section][key], origins.get(path, where))
         elif spec.required and spec.section != "limits":
             raise DesignError(f"{where}: missing key '{path}' ({spec.range_text()})")
     if ("limits.u_min" in values) != ("limits.u_max" in values):
@@ -313,8 +317,11 @@ def _check_times(values: dict[str, Any], where: str) -> None:
                               f"{values[path] / ts:.4g} samples > {TICK_MAX}; allowed [{ts!r}, {TICK_MAX * ts!r}] s at design.Ts = {ts!r}")
 
 
-def load_design(scheme: str, preset: str = "sim-a", design_file: str | Path | None = None) -> Design:
-    """Read ``preset`` of ``scheme``, apply ``design_file`` over it, and validate the result."""
+def load_design(scheme: str, preset: str = "sim-a", design_file: str | Path | None = None,
+                options: dict[str, tuple[str, Any]] | None = None) -> Design:
+    """Read ``preset`` of ``scheme``, apply ``design_file`` and then ``options`` (``section.key``
+    -> (option name, value), e.g. ``{"design.discretization": ("--discretization", "rk4")}``)
+    over it, and validate the result once."""
     if scheme not in SCHEMES:
         raise DesignError(f"unknown design {scheme!r}; known: {', '.join(sorted(SCHEMES))}")
     names = preset_names(scheme)
@@ -327,7 +334,7 @@ def load_design(scheme: str, preset: str = "sim-a", design_file: str | Path | No
     sources: tuple[str, ...] = (where,)
     if design_file is not None:
         path = Path(design_file)
-        where = f"design file '{shown(path)}'"
+        where = f"design file '{shown(path, None)}'"
         try:
             text = path.read_bytes().decode("utf-8")
         except OSError as exc:
@@ -337,7 +344,18 @@ def load_design(scheme: str, preset: str = "sim-a", design_file: str | Path | No
                               "a design file is TOML, which is UTF-8") from None
         raw = _merge(raw, _read_toml(text, where), specs, where)
         sources += (where,)
-    return _validate(scheme, preset, raw, sources)
+    origins = {}
+    for path, (option, value) in (options or {}).items():
+        section, key = path.split(".", 1)
+        raw.setdefault(section, {})[key] = value
+        origins[path] = f"option {option}"
+    return _validate(scheme, preset, raw, sources, origins)
+
+
+def changed_values(design: Design) -> dict[str, Any]:
+    """The keys whose values differ from the design's preset (what a design file changed)."""
+    base = load_design(design.scheme, design.preset).values
+    return {k: v for k, v in sorted(design.values.items()) if base.get(k) != v}
 
 
 def design_from_values(scheme: str, preset: str, values: dict[str, Any], where: str) -> Design:

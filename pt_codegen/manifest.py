@@ -33,7 +33,7 @@ class ManifestError(DesignError):
 
 
 def _where(gen_dir: Path) -> str:
-    return f"'{shown(Path(gen_dir) / MANIFEST)}'"
+    return f"'{shown(Path(gen_dir) / MANIFEST, None)}'"
 
 
 def _require(cond: bool, where: str, key: str, what: str) -> None:
@@ -74,7 +74,7 @@ def read_manifest(gen_dir: str | Path) -> dict:
     try:
         text = path.read_bytes().decode("utf-8")
     except FileNotFoundError:
-        raise ManifestError(f"'{shown(gen_dir)}': no {MANIFEST} (not a generated design folder)") from None
+        raise ManifestError(f"'{shown(gen_dir, None)}': no {MANIFEST} (not a generated design folder)") from None
     except OSError as exc:
         raise ManifestError(f"{where}: cannot be read: {exc.strerror}") from None
     except UnicodeDecodeError:

@@ -67,19 +67,19 @@ def owned_entries(folder: Path) -> list[Path]:
     :class:`OutputError` saying why the folder may not be replaced."""
     how = "choose another --out or design.name, or move it away yourself"
     if folder.is_symlink():
-        raise OutputError(f"'{shown(folder)}' is a symbolic link; pt-codegen replaces only a folder it made itself ({how})")
+        raise OutputError(f"'{shown(folder, None)}' is a symbolic link; pt-codegen replaces only a folder it made itself ({how})")
     if not folder.is_dir():
-        raise OutputError(f"'{shown(folder)}' exists and is not a folder; pt-codegen replaces only a folder it made itself ({how})")
+        raise OutputError(f"'{shown(folder, None)}' exists and is not a folder; pt-codegen replaces only a folder it made itself ({how})")
     names = _listed(folder)
     if names is None:
-        raise OutputError(f"'{shown(folder)}' exists and was not made by pt-codegen (no {MANIFEST} marked "
+        raise OutputError(f"'{shown(folder, None)}' exists and was not made by pt-codegen (no {MANIFEST} marked "
                           f"\"{MARK_KEY}\": \"{MARK}\"); refusing to replace it ({how})")
     entries = sorted(folder.iterdir())
     foreign = [p.name for p in entries if not (
         (p.name in names and p.is_file() and not p.is_symlink())
         or (p.name == "__pycache__" and _pycache_ours(folder, names)))]
     if foreign:
-        raise OutputError(f"'{shown(folder)}' holds files pt-codegen did not write ({shown(', '.join(foreign))}); "
+        raise OutputError(f"'{shown(folder, None)}' holds files pt-codegen did not write ({shown(', '.join(foreign))}); "
                           "refusing to regenerate over them (pt-codegen never deletes a file it did not make): move them out")
     return entries
 
@@ -116,7 +116,7 @@ def _fresh_folder(parent: Path, name: str) -> Path:
             return tmp
         except FileExistsError:
             continue
-    raise OutputError(f"'{shown(parent)}': cannot make a temporary folder")
+    raise OutputError(f"'{shown(parent, None)}': cannot make a temporary folder")
 
 
 def _write_files(files: dict[str, str], tmp: Path) -> None:
@@ -160,14 +160,14 @@ def write_generated(files: dict[str, str], target: str | Path) -> Path:
     except OutputError:
         raise
     except OSError as exc:
-        raise OutputError(f"cannot write into '{shown(exc.filename or parent)}': {exc.strerror or exc}") from None
+        raise OutputError(f"cannot write into '{shown(exc.filename or parent, None)}': {exc.strerror or exc}") from None
     try:
         _write_files(files, tmp)
         _swap(tmp, target, old, entries)
     except BaseException as exc:
         shutil.rmtree(tmp, ignore_errors=True)
         if isinstance(exc, OSError):
-            raise OutputError(f"cannot write '{shown(target)}': {exc.strerror or exc}; the previous output, if any, "
+            raise OutputError(f"cannot write '{shown(target, None)}': {exc.strerror or exc}; the previous output, if any, "
                               "is unchanged") from exc
         raise
     return target
@@ -185,7 +185,7 @@ def write_file(path: str | Path, data: str | bytes) -> None:
     except FileNotFoundError:
         regular = True
     except OSError as exc:
-        raise OutputError(f"cannot write '{shown(path)}': {exc.strerror}") from None
+        raise OutputError(f"cannot write '{shown(path, None)}': {exc.strerror}") from None
     try:
         if not regular:
             with open(path, "wb") as fh:
@@ -201,4 +201,4 @@ def write_file(path: str | Path, data: str | bytes) -> None:
                 os.unlink(tmp)
             raise
     except OSError as exc:
-        raise OutputError(f"cannot write '{shown(path)}': {exc.strerror or exc}") from None
+        raise OutputError(f"cannot write '{shown(path, None)}': {exc.strerror or exc}") from None

@@ -22,18 +22,15 @@ class DesignError(ValueError):
     """A design file or preset that cannot be accepted; the message says where and why."""
 
 
-def shown(text: object) -> str:
+def shown(text: object, limit: int | None = 120) -> str:
     """``text`` fit for a one-line message: control, escape and other non-printable characters
     (ANSI sequences, newlines, bidi overrides) are written as Python escapes, so a key or value
-    from a design file cannot forge or recolour the terminal's output."""
+    from a design file cannot forge or recolour the terminal's output; cut after ``limit``
+    characters (None: never, for paths and commands)."""
     s = str(text)
     if not s.isprintable():
         s = "".join(c if c.isprintable() else repr(c)[1:-1] for c in s)
-    return s if len(s) <= SHOWN_MAX else s[:SHOWN_MAX] + "..."
-
-
-#: Longest echo of a user's text in a message.
-SHOWN_MAX = 120
+    return s if limit is None or len(s) <= limit else s[:limit] + "..."
 
 
 @dataclass(frozen=True)

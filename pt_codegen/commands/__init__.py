@@ -19,15 +19,10 @@ def add_design_args(p: argparse.ArgumentParser) -> None:
 
 
 def load_from_args(args: argparse.Namespace):
+    """The design the arguments name: preset, then --design-file, then the options, validated
+    once (so --discretization rk4 applies before the zoh-only checks of the preset's default)."""
     from ..design import load_design
 
-    design = load_design(args.design, args.preset, args.design_file)
-    if getattr(args, "discretization", None):
-        design = design.with_values("option --discretization", design__discretization=args.discretization)
-    if getattr(args, "controller", None):
-        design = design.with_values("option --controller", design__controller=args.controller)
-    if getattr(args, "delay", None):
-        design = design.with_values("option --delay", design__delay=args.delay)
-    if getattr(args, "precision", None):
-        design = design.with_values("option --precision", design__precision=args.precision)
-    return design
+    options = {f"design.{k}": (f"--{k}", getattr(args, k)) for k in ("discretization", "controller", "delay", "precision")
+               if getattr(args, k, None)}
+    return load_design(args.design, args.preset, args.design_file, options)

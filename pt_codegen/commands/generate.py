@@ -25,7 +25,7 @@ def conditions_command(args: argparse.Namespace) -> str:
     for opt in ("design_file", "discretization", "controller", "delay", "precision"):
         if getattr(args, opt, None):
             words += ["--" + opt.replace("_", "-"), getattr(args, opt)]
-    return shown(" ".join(shlex.quote(w) for w in words))
+    return shown(" ".join(shlex.quote(w) for w in words), None)
 
 
 def run(args: argparse.Namespace) -> int:

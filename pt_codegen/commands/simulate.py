@@ -42,7 +42,7 @@ def _check_plot_path(path: str) -> None:
     kinds = FigureCanvasBase.get_supported_filetypes()
     ext = Path(path).suffix.lower().lstrip(".")
     if ext not in kinds:
-        raise DesignError(f"--plot '{shown(path)}': unknown image format {shown(repr('.' + ext))}; "
+        raise DesignError(f"--plot '{shown(path, None)}': unknown image format {shown(repr('.' + ext))}; "
                           f"allowed: {', '.join('.' + k for k in sorted(kinds))}")
 
 

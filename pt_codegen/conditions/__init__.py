@@ -10,7 +10,7 @@ from __future__ import annotations
 import importlib
 from typing import Callable
 
-from ..design import Design
+from ..design import Design, changed_values
 from ..spec import DesignError
 from .model import FAILS, HOLDS, UNCHECKED, Condition, Report
 from .observed import RATES, Observations, observe
@@ -53,11 +53,12 @@ def check_design(design: Design, rates: tuple[str, ...] = (), full: bool = True)
         raise
     except (ArithmeticError, ValueError, TypeError) as exc:
         # Values inside every key's range whose conditions overflow or leave the reals in
-        # double (e.g. l1 = 1e20): nothing is established, so the report fails (generate warns,
-        # --strict refuses) instead of ending in a traceback.
-        rows = [Condition("numerics", "Numerical evaluation", "the gain conditions, evaluated in double",
-                          "this design's values", "condition", None, (), FAILS,
-                          note=f"cannot be evaluated for these values ({type(exc).__name__}: {exc})")]
+        # double (e.g. l1 = 1e20: the Lyapunov matrix is no longer positive definite in
+        # floating point): the design is numerically infeasible, i.e. bad input.
+        changed = ", ".join(f"'{k}' = {v!r}" for k, v in changed_values(design).items()) or "none"
+        raise DesignError(f"{design.sources[-1]}: the gain conditions cannot be evaluated in double precision for this "
+                          f"design ({type(exc).__name__}: {exc}); keys changed from preset {design.preset}: {changed}; "
+                          "bring them closer to the preset's") from None
     settings = (
         ("Ts", f"{design.Ts:g} s"),
         ("discretization", design.discretization),
