@@ -37,8 +37,10 @@ INPUT_LIMITS = {"y": "y_abs_max", "xd": "y_abs_max", "v": "v_abs_max", "xd_dot":
 #: |x| <= 1e3 um; |v| <= 1e7 um/s = 10 m/s; |a| <= 1e12 um/s^2), so they never trip in
 #: operation and catch a broken sensor or reference generator.
 INPUT_LIMIT_DEFAULTS = {"limits.y_abs_max": 1.0e3, "limits.v_abs_max": 1.0e7, "limits.a_abs_max": 1.0e12}
-#: Largest finite float32 and smallest normal float32: single-precision designs keep every
-#: number inside this range, so no constant overflows to inf or flushes towards 0.
+#: Largest finite float32 and smallest normal float32.  Every number of a design has a magnitude
+#: within [spec.MAGNITUDE_MIN, spec.MAGNITUDE_MAX] = [1e-30, 1e30], inside this range, so no
+#: constant of a single-precision design overflows to inf or flushes towards 0 (derived
+#: constants are checked by feasible.py).
 FLT_MAX = 3.4028234663852886e38
 FLT_MIN = 1.1754943508222875e-38
 #: A description is printed into a C comment: one line of printable ASCII, no comment
@@ -232,15 +234,6 @@ def check_prefix(name: str) -> str | None:
     return None
 
 
-def _check_single(values: dict[str, Any], where: str) -> None:
-    """Every number of a single-precision design must be a normal float32 (or 0)."""
-    for path, v in values.items():
-        for x in (v if isinstance(v, tuple) else (v,)):
-            if isinstance(x, float) and x != 0.0 and not (FLT_MIN <= abs(x) <= FLT_MAX):
-                raise DesignError(f"{where}: key '{path}' = {x!r} is not a normal float32 number "
-                                  f"({FLT_MIN!r} <= |x| <= {FLT_MAX!r}) as design.precision = 'single' needs")
-
-
 def _validate(scheme: str, preset: str, raw: dict, sources: tuple[str, ...],
               origins: dict[str, str] | None = None) -> Design:
     """Check ``raw`` (section -> key -> value); messages name ``sources[-1]``, or for a key
@@ -279,8 +272,6 @@ def _validate(scheme: str, preset: str, raw: dict, sources: tuple[str, ...],
         if f"design.{key}" in values and values[f"design.{key}"] not in allowed:
             raise DesignError(f"{where}: key 'design.{key}' = {values[f'design.{key}']!r} is not supported by "
                               f"design {scheme!r}; allowed: {', '.join(repr(a) for a in allowed)}")
-    if values.get("design.precision") == "single":
-        _check_single(values, where)
     for key, message in get_scheme(scheme).cross_checks(values):
         raise DesignError(f"{where}: key '{key}' {message}")
     _check_times(values, where)

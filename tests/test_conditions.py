@@ -303,8 +303,9 @@ def test_radius_formulas_and_e2_identity():
 
 def test_routh_hurwitz_violation_is_named():
     """A design with l1*l2 < l3 (l3 = 500 > 400) fails, the failing row is the Routh-Hurwitz
-    condition l1*l2 > l3 with its numbers, and the Lyapunov rows say why they are undefined."""
-    d = _design(observer__l3=500.0)
+    condition l1*l2 > l3 with its numbers, and the Lyapunov rows say why they are undefined.
+    (rk4: a zoh design refuses a non-Hurwitz polynomial when it is loaded, feasible.py.)"""
+    d = _design(observer__l3=500.0, design__discretization="rk4")
     r = check_design(d, full=False)
     keys = [c.key for c in r.failing]
     assert "observer.routh_hurwitz.2" in keys
@@ -358,16 +359,20 @@ def test_observer_error_maps_equal_mapped_poles():
 def test_closed_loop_map_predicts_euler_divergence():
     """The sampled closed loop of sim-a with the tanh saturated has spectral radius 1.144 for
     euler (> 1) and 0.911 for zoh; the euler simulation's |d - d_hat| grows per sample at that
-    rate (fitted slope of log|d - d_hat| over t in [0.15, 0.25] s, within 1 %), zoh stays
+    rate (fitted slope of log|d - d_hat| over 250 samples after max(T1, T2), within 1 %), zoh stays
     bounded (max |d - d_hat| after T1 below 1e5)."""
     d = _design()
     eu = closed_loop_map(d, "euler", 0).spectral_radius
     zo = closed_loop_map(d, "zoh", 0).spectral_radius
     assert eu > 1 > zo
-    # input bounds lifted: the diverging plant would otherwise leave |y| <= 1e3 um and the
-    # rejected samples (held u, model-only prediction) would stop the growth being measured
-    o = observe(_design(design__discretization="euler", limits__y_abs_max=1e300, limits__v_abs_max=1e300), "sampled")
-    m = (o.t >= 0.15) & (o.t < 0.25)
+    # input bounds lifted to the largest a design may hold (1e30): the diverging plant would
+    # otherwise leave |y| <= 1e3 um and the rejected samples (held u, model-only prediction)
+    # would stop the growth being measured.  T1, T2 = 1, 2 ms, so the rate of t >= max(T1, T2)
+    # (where Gamma is constant: the same map, radius 1.144) is measured before 1e30 is reached.
+    fast = _design(observer__T1=0.001, controller__T2=0.002, scenario__t_end=0.035)
+    assert closed_loop_map(fast, "euler", 0).spectral_radius == eu
+    o = observe(fast.with_values(design__discretization="euler", limits__y_abs_max=1e30, limits__v_abs_max=1e30), "sampled")
+    m = (o.t >= 0.005) & (o.t < 0.03)
     slope = np.polyfit(o.t[m] / d.Ts, np.log(np.abs(o.dtilde[m])), 1)[0]
     assert abs(np.exp(slope) / eu - 1) < 0.01
     oz = observe(d, "sampled")

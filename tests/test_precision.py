@@ -75,16 +75,20 @@ def test_float32_constants_are_one_rounding_of_the_exact_value(gen_dir):
 
 def test_single_design_keys(tmp_path):
     """design.precision = 'single' is accepted from a design file and gives the _f32 name; a
-    number beyond float32 (k2 = 1e39) is refused for single and accepted for double."""
+    number beyond float32 (k2 = 1e39) is refused for single and double alike: every number's
+    magnitude is within [1e-30, 1e30], inside float32's normal range."""
     f = tmp_path / "d.toml"
     f.write_text('[design]\nprecision = "single"\n')
     d = load_design("pteso_ptsmc", "sim-a", f)
     assert d.precision == "single" and d.name == "pteso_ptsmc_sim_a_f32"
     f.write_text('[design]\nprecision = "single"\n[controller]\nk2 = 1e39\n')
-    with pytest.raises(DesignError, match="controller.k2.*float32"):
+    with pytest.raises(DesignError, match=r"controller.k2.*\[1e-30, 1e\+30\]"):
         load_design("pteso_ptsmc", "sim-a", f)
     f.write_text('[controller]\nk2 = 1e39\n')
-    assert load_design("pteso_ptsmc", "sim-a", f).param("k2") == 1e39
+    with pytest.raises(DesignError, match=r"controller.k2.*\[1e-30, 1e\+30\]"):
+        load_design("pteso_ptsmc", "sim-a", f)
+    f.write_text('[design]\nprecision = "single"\n[controller]\nk2 = 1e30\n')
+    assert load_design("pteso_ptsmc", "sim-a", f).param("k2") == 1e30
     f.write_text('[design]\nprecision = "half"\n')
     with pytest.raises(DesignError, match="'double', 'single'"):
         load_design("pteso_ptsmc", "sim-a", f)
