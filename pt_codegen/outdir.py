@@ -40,6 +40,11 @@ def mark_manifest(text: str) -> str:
     return json.dumps({MARK_KEY: MARK, **{k: v for k, v in data.items() if k != MARK_KEY}}, indent=2) + "\n"
 
 
+def prepared(files: dict[str, str]) -> dict[str, str]:
+    """The files exactly as :func:`write_generated` writes them (the manifest marked)."""
+    return {n: (mark_manifest(t) if n == MANIFEST else t) for n, t in files.items()}
+
+
 def _listed(folder: Path) -> set[str] | None:
     """The entries a pt-codegen folder may hold, from its marked manifest; None when unmarked."""
     try:
@@ -154,7 +159,7 @@ def write_generated(files: dict[str, str], target: str | Path) -> Path:
         for name in files:
             if Path(name).name != name or name in ("", ".", ".."):
                 raise ValueError(f"refusing to write {name!r}: not a plain file name")
-        files = {n: (mark_manifest(t) if n == MANIFEST else t) for n, t in files.items()}
+        files = prepared(files)
         entries = owned_entries(target) if os.path.lexists(target) else None
         tmp = _fresh_folder(parent, target.name)
     except OutputError:

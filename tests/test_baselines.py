@@ -176,13 +176,13 @@ def test_rk4_end_stage_rounding_below_T_is_capped(tmp_path: Path) -> None:
     last step before T1 on an exact grid (T1 = 0.01, tick 99: the end stage lands on T1).
     With the cap theta_max = 2*T1/Ts the rounded case stays within a factor 100 of the
     reference's |xh3| (it differs only in that stage: Lambda = 1, theta = cap instead of
-    Lambda = 0); with the cap lifted (1e300) it is more than 1e30 times larger.  No inf or NaN;
+    Lambda = 0); with the cap lifted (1e30) it is more than 1e30 times larger.  No inf or NaN;
     C and Python agree exactly."""
     ts = 1e-4
     cases = {  # label: (T1, theta_max, tick)
         "reference": (0.01, 2 * 0.01 / ts, 99),
         "capped": (0.0099, 2 * 0.0099 / ts, 98),
-        "uncapped": (0.0099, 1e300, 98),
+        "uncapped": (0.0099, 1e30, 98),  # the largest a design may hold: no cap at ~6e15
     }
     assert 98 * ts + ts < 0.0099 <= 99 * ts, "precondition: the end stage rounds below T1, the grid does not"
     assert 99 * ts + ts == 0.01, "precondition: the reference's end stage is exactly T1"
@@ -286,8 +286,10 @@ def test_pow_bit_identical_c_python() -> None:
 def test_committed_generated_is_fresh(key: tuple[str, str]) -> None:
     """generated/<dir> is what the current code renders for the preset, byte for byte (so the
     pteso_ptsmc folder also proves its output did not change with the generalisation)."""
+    from pt_codegen.outdir import prepared
+
     d = load_design(*key)
-    files = render(build_step(d), d)
+    files = prepared(render(build_step(d), d))
     folder = GENERATED / COMMITTED[key]
     assert sorted(p.name for p in folder.iterdir()) == sorted(files)
     for name, text in files.items():
