@@ -12,9 +12,9 @@ message naming the keys and the allowed range instead of failing deep inside a c
   l1, l2, l3 > 0 and l1*l2 > l3): its poles are mapped to z = exp(rho*r_i*Ts), which places
   the observer only for stable r_i.  (euler and rk4 generate a non-Hurwitz observer with the
   gain-condition warning; ``--strict`` refuses it.)
-* **Every folded constant is a number the C can hold**: the ZOH matrices, the Ackermann
-  vectors and the roots times Ts are finite and, unless 0, normal numbers of the design's
-  precision.
+* **Every folded constant is a number the C can hold**: the ZOH matrices (used by the zoh
+  observer and by the implicit law), the Ackermann vectors and the roots times Ts (zoh) are
+  finite and, unless 0, normal numbers of the design's precision.
 """
 from __future__ import annotations
 
@@ -60,20 +60,24 @@ def _representable(x: float, single: bool) -> bool:
     return math.isfinite(x) and (x == 0.0 or lo <= abs(x) <= hi)
 
 
-def _check_zoh_constants(design, where: str) -> None:
+def _check_zoh_constants(design, where: str, observer: bool) -> None:
+    """The ZOH model's constants (and, for the zoh ``observer``, its Ackermann vectors and
+    roots) are numbers the C can hold."""
     from .zoh import zoh_data
 
-    keys = "design.Ts, plant.a0, plant.a1, plant.b0, observer.l1, observer.l2, observer.l3"
-    poly = [1.0] + [design.param(k) for k in ("l1", "l2", "l3")]
+    keys = "design.Ts, plant.a0, plant.a1, plant.b0" + (", observer.l1, observer.l2, observer.l3" if observer else "")
+    # only the zoh observer (pteso_ptsmc) reads the polynomial; the implicit law alone does not
+    poly = [1.0] + [design.param(k) for k in ("l1", "l2", "l3")] if observer else [1.0, 3.0, 3.0, 1.0]
     try:
-        data = zoh_data(design.param("a0"), design.param("a1"), design.param("b0"), design.Ts, poly)
+        data = zoh_data(design.param("a0"), design.param("a1"), design.param("b0"), design.Ts, poly, require_hurwitz=observer)
     except (ArithmeticError, ValueError) as exc:
-        raise DesignError(f"{where}: keys {keys}: the exact ZOH observer cannot be computed for these values ({exc})") from None
+        raise DesignError(f"{where}: keys {keys}: the exact ZOH model cannot be computed for these values ({exc})") from None
     named = [(f"Phi_{i + 1}{j + 1}", x) for i, r in enumerate(data.phi) for j, x in enumerate(r)]
     named += [(f"Bd_{i + 1}", x) for i, x in enumerate(data.bd)]
-    named += [(f"Ack{k}_{i + 1}", x) for k, v in enumerate(data.ack) for i, x in enumerate(v)]
-    named += [(f"root_r{i + 1}", x) for i, x in enumerate(data.real_roots)]
-    named += [(f"root_{c}{i + 1}", x) for i, ab in enumerate(data.complex_roots) for c, x in zip("ab", ab)]
+    if observer:
+        named += [(f"Ack{k}_{i + 1}", x) for k, v in enumerate(data.ack) for i, x in enumerate(v)]
+        named += [(f"root_r{i + 1}", x) for i, x in enumerate(data.real_roots)]
+        named += [(f"root_{c}{i + 1}", x) for i, ab in enumerate(data.complex_roots) for c, x in zip("ab", ab)]
     single = design.precision == "single"
     for name, x in named:
         if not _representable(x, single):
@@ -87,4 +91,5 @@ def check_feasible(design, where: str) -> None:
     _check_sampling(design, where)
     if design.discretization == "zoh":
         _check_hurwitz(design, where)
-        _check_zoh_constants(design, where)
+    if design.discretization == "zoh" or design.controller == "implicit":
+        _check_zoh_constants(design, where, observer=design.discretization == "zoh")

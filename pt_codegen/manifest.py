@@ -92,9 +92,8 @@ def read_manifest(gen_dir: str | Path) -> dict:
 def expected_manifest(design, prog) -> dict:
     """The manifest ``generate`` writes for ``design`` (ownership mark included)."""
     from .emit import CConfig, manifest
-    from .outdir import mark_manifest
 
-    return json.loads(mark_manifest(json.dumps(manifest(prog, design, CConfig(precision=design.precision)))))
+    return json.loads(json.dumps(manifest(prog, design, CConfig(precision=design.precision))))
 
 
 def _first_difference(got: Any, want: Any, path: str) -> tuple[str, Any, Any] | None:

@@ -35,7 +35,8 @@ class OutputError(DesignError):
 
 
 def mark_manifest(text: str) -> str:
-    """The manifest's JSON text with the ownership mark as its first key (same formatting)."""
+    """The manifest's JSON text with the ownership mark as its first key (same formatting; the
+    emitter's manifest carries it already, so this changes nothing for pt-codegen's own)."""
     data = json.loads(text)
     return json.dumps({MARK_KEY: MARK, **{k: v for k, v in data.items() if k != MARK_KEY}}, indent=2) + "\n"
 

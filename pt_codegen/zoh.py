@@ -34,7 +34,8 @@ class ZohObserverData:
     complex_roots: list[tuple[float, float]]  # (alpha*Ts, beta*Ts) for each pair alpha +- i beta
 
 
-def zoh_data(a0: float, a1: float, b0: float, ts: float, poly: list[float]) -> ZohObserverData:
+def zoh_data(a0: float, a1: float, b0: float, ts: float, poly: list[float],
+             require_hurwitz: bool = True) -> ZohObserverData:
     """Matrices and root data of the exact ZOH observer (see module docstring).
 
     Computed in time units of one sample: with D = diag(1, Ts, Ts^2) on (x1, x2, d) the scaled
@@ -42,7 +43,8 @@ def zoh_data(a0: float, a1: float, b0: float, ts: float, poly: list[float]) -> Z
     for any Ts that resolves the plant (:mod:`.feasible`), so the observability matrix stays well
     conditioned however small Ts is; Phi = D^-1 Phi~ D, O = O~ D, w = D^-1 w~ and the Ackermann
     vectors are D^-1 Phi~^k w~.  Raises ArithmeticError or ValueError when the computation fails
-    (a non-Hurwitz polynomial, roots that do not converge).
+    (a non-Hurwitz polynomial, unless ``require_hurwitz`` is False because only Phi and Bd are
+    used, as by the implicit law with another observer; roots that do not converge).
     """
     with mpmath.workdps(_DPS):
         T = mpmath.mpf(ts)
@@ -72,7 +74,7 @@ def zoh_data(a0: float, a1: float, b0: float, ts: float, poly: list[float]) -> Z
             v[0] = mpmath.mpf(1 if k == 2 else 0)
         ack = [[float(vecs[3 - k][i] / D[i]) for i in range(3)] for k in range(4)]
         real, cplx = _scaled_roots(poly, T)
-        if any(x >= 0 for x in real) or any(a >= 0 for a, _ in cplx):
+        if require_hurwitz and (any(x >= 0 for x in real) or any(a >= 0 for a, _ in cplx)):
             raise ValueError("observer polynomial s^3 + l1 s^2 + l2 s + l3 is not Hurwitz")
         return ZohObserverData(
             phi=[[float(phi[i][j]) for j in range(3)] for i in range(3)],

@@ -183,8 +183,8 @@ def test_verify_failed_checks_exit_1(tmp_path, capsys):
     assert rc == 0 and "verify: PASS" in out
     src = d / "pteso_ptsmc_sim_a.c"
     good = src.read_text()
-    assert "const double xt1 = -xh1 + y;" in good
-    src.write_text(good.replace("const double xt1 = -xh1 + y;", "const double xt1 = -1.0001*xh1 + y;"))
+    assert "const double xt1 = y - xh1;" in good
+    src.write_text(good.replace("const double xt1 = y - xh1;", "const double xt1 = y - 1.0001 * xh1;"))
     rc, out, _ = cli(capsys, "verify", str(d), "--steps", "200", "--no-casadi")
     assert rc == 1 and "verify: FAIL" in out
     src.write_text(good + "\nint unused_probe(void) { int x; return 0; }\n")
