@@ -139,7 +139,9 @@ def cdef(manifest: dict) -> str:
         lines.append(f"typedef struct {{ {fields} }} {s['type']};")
     st, pa, inp, out = (manifest["structs"][k]["type"] for k in ("state", "params", "input", "output"))
     lines.append(f"extern const {pa} {manifest['structs']['params']['default']};")
-    lines.append(f"void {manifest['functions']['init']}({st} *st, const {pa} *p);")
+    lines.append(f"int {manifest['functions']['init']}({st} *st, const {pa} *p);")
+    lines.append(f"int {manifest['functions']['check_params']}(const {pa} *p);")
+    lines.append(f"int {manifest['functions']['set_params']}({pa} *dst, const {pa} *src);")
     lines.append(f"int {manifest['functions']['step']}({st} *st, const {pa} *p, const {inp} *in, {out} *out);")
     return "\n".join(lines)
 
@@ -160,8 +162,14 @@ class CDesign:
         p[0] = getattr(self.lib, self.manifest["structs"]["params"]["default"])
         return p
 
-    def init(self, st, p) -> None:
-        getattr(self.lib, self.manifest["functions"]["init"])(st, p)
+    def init(self, st, p) -> int:
+        return getattr(self.lib, self.manifest["functions"]["init"])(st, p)
+
+    def check_params(self, p) -> int:
+        return getattr(self.lib, self.manifest["functions"]["check_params"])(p)
+
+    def set_params(self, dst, src) -> int:
+        return getattr(self.lib, self.manifest["functions"]["set_params"])(dst, src)
 
     def step(self, st, p, inp, out) -> int:
         return getattr(self.lib, self.manifest["functions"]["step"])(st, p, inp, out)

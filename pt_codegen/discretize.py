@@ -22,6 +22,7 @@ from .design import COMMON_SPECS, INPUT_LIMITS, Design
 from .ir import (Constant, Field, LetBuilder, StepProgram, common_subexpressions, drop_unused, fold_reciprocals,
                  free_symbols, walk)
 from .schemes import get_scheme, sampled_law
+from .paramcheck import rules as param_rules
 from .zoh import desired_coefficients, zoh_data
 
 REF_INPUTS = [
@@ -252,6 +253,7 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
         predict_state=dict(zip(scheme.STATE, pred_syms)),
         input_limits={f.name: INPUT_LIMITS[f.name] for f in inputs if f.name in INPUT_LIMITS},
         precision=design.precision,
+        param_rules=tuple(rule for _, rule in param_rules(design, params)),
     )
 
 

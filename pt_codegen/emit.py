@@ -8,13 +8,16 @@ from __future__ import annotations
 
 import json
 
+import sympy as sp
+
 from .backends import c as c_backend
 from .backends import python as py_backend
 from .backends.c import CConfig
 from .design import Design, check_description, check_prefix, preset_names
 from .ir import StepProgram
-from .lowering import lower_program
+from .lowering import lower_check, lower_program
 from .lowering.ops import ExpandCall
+from .lowering.step import safe_outputs
 from .outdir import MARK, MARK_KEY
 from .schemes import SCHEMES, get_scheme
 
@@ -64,6 +67,8 @@ def context(prog: StepProgram, design: Design) -> dict:
         "constants": [{"name": str(k.symbol), "value": k.value, "comment": k.comment} for k in prog.constants],
         "defaults": [(f.name, prog.param_defaults[f.name]) for f in prog.params],
         "tick": prog.tick,
+        "nan_outputs": ", ".join(n for n, e in safe_outputs(prog).items() if e is sp.nan) or "none",
+        "param_ranges": ";\n *   ".join(sp.sstr(r) for r in prog.param_rules) or "none",
     }
 
 
@@ -84,8 +89,9 @@ def manifest(prog: StepProgram, design: Design, cfg: CConfig) -> dict:
         "velocity": design.velocity,
         "limits": list(design.limits) if design.limits else None,
         "files": {"header": f"{prog.name}.h", "source": f"{prog.name}.c", "python_reference": f"{prog.name}_ref.py"},
-        "functions": {"init": f"{prog.name}_init", "step": f"{prog.name}_step"},
-        "status": {"ok": 0, "bad_input": 1, "bad_result": 2},
+        "functions": {"init": f"{prog.name}_init", "step": f"{prog.name}_step",
+                      "check_params": f"{prog.name}_check_params", "set_params": f"{prog.name}_set_params"},
+        "status": {"ok": 0, "bad_input": 1, "bad_result": 2, "bad_params": 3},
         "structs": {
             "state": struct("state", prog.state),
             "params": params,
@@ -104,7 +110,8 @@ def render(prog: StepProgram, design: Design, cfg: CConfig | None = None,
     cfg = cfg or CConfig(precision=design.precision)
     ctx = context(prog, design)
     init, step = lower_program(prog, expand_call)
-    files = c_backend.render(ctx, init, step, cfg)
-    files.update(py_backend.render(ctx, init, step, py_backend.PyConfig(cfg.precision)))
+    check = lower_check(prog)
+    files = c_backend.render(ctx, init, step, cfg, check)
+    files.update(py_backend.render(ctx, init, step, py_backend.PyConfig(cfg.precision), check))
     files["manifest.json"] = json.dumps(manifest(prog, design, cfg), indent=2, sort_keys=False) + "\n"
     return files

@@ -187,6 +187,9 @@ class StepProgram:
     predict: list[Assignment] = field(default_factory=list)
     predict_state: dict[str, sp.Symbol] = field(default_factory=dict)
     precision: str = "double"
+    #: Relations every run-time parameter must satisfy (pt_codegen.paramcheck): the step and
+    #: <name>_check_params() reject params that break one (status BAD_PARAMS).
+    param_rules: tuple = ()
 
     def symbol(self, name: str) -> sp.Symbol:
         return sp.Symbol(name, real=True)

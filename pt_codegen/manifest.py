@@ -55,7 +55,7 @@ def _check_shape(m: Any, gen_dir: Path, where: str) -> None:
         _require(isinstance(name, str) and name not in ("", ".", "..") and Path(name).name == name, where,
                  f"files.{k}", f"must be a plain file name, got {shown(repr(name))}")
         _require((Path(gen_dir) / name).is_file(), where, f"files.{k}", f"names '{shown(name)}', which is not in the folder")
-    for k in ("init", "step"):
+    for k in ("init", "step", "check_params", "set_params"):
         _require(isinstance(m["functions"].get(k), str), where, f"functions.{k}", "must be a string")
     for k in _STRUCTS:
         s = m["structs"].get(k)

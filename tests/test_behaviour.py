@@ -77,19 +77,20 @@ def test_out_of_range_input_gives_status_and_safe_output(name):
 
 @pytest.mark.parametrize("name", ["pteso_ptsmc_sim_a", "pteso_ptsmc_sim_a_f32"])
 def test_non_finite_result_gives_status_and_safe_output(name):
-    """A parameter that makes the update overflow (c1 = 1e38: c1*z1 is inf in float32 and, at
-    1e308, in double) gives status 2 (BAD_RESULT) with the safe output (u held, the estimate
-    advanced by the model, finite); restoring c1, the next sample is processed normally."""
+    """An estimate that makes the update overflow (xh1 near the type's largest number: the
+    innovation times the observer gain is inf) gives status 2 (BAD_RESULT) with the safe output
+    (u held, the estimate advanced by the model, finite).  (A parameter out of range is status 3,
+    BAD_PARAMS: tests/test_runtime_params.py.)"""
+    big = 3.0e38 if name.endswith("f32") else 1.7e308
     for s in steppers(name):
-        c1 = s.params.c1
         status, out = s.step(inputs())
-        s.set_param("c1", 1e38 if name.endswith("f32") else 1e308)
+        s.set_state({"xh1": big})
         before = s.state()
         status, out2 = s.step(inputs())
         assert status == 2 and out2["u"] == out["u"]
         after = s.state()
         assert after["u_prev"] == before["u_prev"] and all(math.isfinite(after[k]) for k in HELD)
-        s.set_param("c1", c1)
+        s.set_state({"xh1": 1.0})
         assert s.step(inputs())[0] == 0
 
 
@@ -123,6 +124,9 @@ def test_glitches_do_not_derail_the_closed_loop(name):
         def reset(self):
             self.c.reset()
             self.k = 0
+
+        def state(self):
+            return self.c.state()
 
         def step(self, inp):
             bad = glitch(self.k)
@@ -178,11 +182,16 @@ def test_counter_stops_at_horizon():
 
 @pytest.mark.parametrize("name", ["pteso_ptsmc_sim_a", "pteso_ptsmc_sim_a_f32"])
 def test_counter_never_wraps(name):
-    """Started at UINT32_MAX - 2 with a horizon beyond it (T2 = 1e9 s), the counter runs
-    across its maximum and saturates at UINT32_MAX (C and Python, double and float32), on good
-    and on rejected samples alike; t stays finite and the step stays OK."""
+    """Started at UINT32_MAX - 2 with the longest horizon the parameter check allows
+    (T2 = (2^32 - 1)*Ts), the counter reaches UINT32_MAX = T2/Ts and stops there (C and Python,
+    double and float32), on good and on rejected samples alike; t stays finite and the step
+    stays OK.  (float32: t = tick/rate reaches the float32 T2 a few samples earlier, where it
+    stops: t >= T2.)  A horizon beyond the counter (T2 = 1e9 s) is refused (status 3,
+    BAD_PARAMS) instead of freezing the counter short of it; time still advances, saturating,
+    not wrapping."""
+    single = name.endswith("f32")
     for s in steppers(name):
-        s.set_param("T2", 1e9)
+        s.set_param("T2", (2**32 - 1) * 1e-4)
         s.reset()
         s.set_state({"tick": 2**32 - 3})
         seen = []
@@ -190,7 +199,14 @@ def test_counter_never_wraps(name):
             status, out = s.step(inputs(y=math.nan) if k == 3 else inputs())
             assert status == (1 if k == 3 else 0) and math.isfinite(out["u"])
             seen.append(s.state()["tick"])
-        assert seen == [2**32 - 2, 2**32 - 1] + [2**32 - 1] * 4
+        if single:
+            assert seen == sorted(seen) and max(seen) <= 2**32 - 1
+        else:
+            assert seen == [2**32 - 2, 2**32 - 1] + [2**32 - 1] * 4
+        s.set_param("T2", 1e9)
+        s.set_state({"tick": 2**32 - 2})
+        assert [s.step(inputs())[0] for _ in range(3)] == [3, 3, 3]
+        assert s.state()["tick"] == 2**32 - 1
 
 
 def test_command_limits_and_observer_fed_applied_command():

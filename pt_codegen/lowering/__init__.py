@@ -5,7 +5,7 @@ from __future__ import annotations
 from ..ir import StepProgram
 from .nodes import Function
 from .ops import ExpandCall, Lowerer
-from .step import environment, init_environment, init_list, real_type, whole_step
+from .step import check_list, environment, init_environment, init_list, real_type, whole_step
 
 
 def lower_program(prog: StepProgram, expand_call: ExpandCall | None = None) -> tuple[Function, Function]:
@@ -14,3 +14,8 @@ def lower_program(prog: StepProgram, expand_call: ExpandCall | None = None) -> t
     init = Lowerer(init_environment(prog), real, expand_call).lower(init_list(prog))
     step = Lowerer(environment(prog), real, expand_call).lower(whole_step(prog))
     return Function("init", init), Function("step", step)
+
+
+def lower_check(prog: StepProgram) -> Function:
+    """The ``check_params`` function of ``prog`` as an op list."""
+    return Function("check_params", Lowerer(init_environment(prog), real_type(prog)).lower(check_list(prog)))

@@ -1,19 +1,21 @@
 """The whole step of a design as one step list (:mod:`.nodes`), built from its StepProgram.
 
-Written once, here, for every backend: the input checks (finite and within bounds), the body,
-the finiteness test of the results, the write-back of outputs and state, the safe outputs and
-the model-only prediction of a rejected sample, and the tick advance.  :func:`init_list` is the
-``init`` function the same way.
+Written once, here, for every backend: the parameter check (:mod:`pt_codegen.paramcheck`), the
+input checks (finite and within bounds), the body, the finiteness test of the results, the
+write-back of outputs and state, the safe outputs and the model-only prediction of a rejected
+sample, and the tick advance.  :func:`init_list` is the ``init`` function and
+:func:`check_list` the ``check_params`` function the same way.
 """
 from __future__ import annotations
 
 import sympy as sp
 
 from ..ir import Assignment, Branch, StepProgram, before_horizon
-from .nodes import All, Comment, Const, Declare, If, Let, Lit, Load, Return, Set, Status, Store, is_bool_expr
+from .nodes import All, Any_, Comment, Const, Declare, If, Let, Lit, Load, Return, Set, Status, Store, is_bool_expr
 from .ops import IsFinite
 
-STATUS = {"OK": 0, "BAD_INPUT": 1, "BAD_RESULT": 2}
+STATUS = {"OK": 0, "BAD_INPUT": 1, "BAD_RESULT": 2, "BAD_PARAMS": 3}
+PARAMS_OK = "params_ok"
 
 
 def _sym(name: str) -> sp.Symbol:
@@ -91,7 +93,8 @@ def _typed(stmts: list, real: str) -> list:
 
 def safe_outputs(prog: StepProgram) -> dict[str, sp.Expr]:
     """The output of a rejected sample: the estimate itself, the last applied command for the
-    command fields, 0 for the rest."""
+    command fields, NaN for the rest (not computed: NaN marks them so, where 0 would look like a
+    valid sliding variable or error)."""
     state_names = {f.name for f in prog.state}
     safe = {}
     for f in prog.outputs:
@@ -101,8 +104,13 @@ def safe_outputs(prog: StepProgram) -> dict[str, sp.Expr]:
         elif f.name in ("u", "u_raw"):
             safe[f.name] = _sym("u_prev")
         else:
-            safe[f.name] = sp.Integer(0)
+            safe[f.name] = sp.nan
     return safe
+
+
+def params_check(prog: StepProgram) -> All:
+    """Every run-time parameter within its range and every relation between them."""
+    return All(tuple(prog.param_rules)) if prog.param_rules else All((sp.true,))
 
 
 def result_checks(prog: StepProgram) -> list[sp.Symbol]:
@@ -135,6 +143,7 @@ def whole_step(prog: StepProgram) -> list:
     hoisted = bool(prog.tick) and bool(body) and isinstance(body[0], Let) and body[0].name == t_name
     if hoisted:  # the time is computed once, for the body and the tick advance
         out.append(body.pop(0))
+    out.append(Let(PARAMS_OK, params_check(prog), "bool", "every parameter within its range (pt_codegen.paramcheck)"))
     out.append(Declare("status", "int", Status("OK")))
     commit = [Store("out", f.name, prog.outputs_map[f.name], real) for f in prog.outputs]
     kinds = {f.name: field_type(prog, f.ctype) for f in prog.state}
@@ -142,8 +151,10 @@ def whole_step(prog: StepProgram) -> list:
     checked = All(tuple(IsFinite(v) for v in result_checks(prog)))
     accept = body + [If(checked, tuple(commit), (Set("status", Status("BAD_RESULT")),),
                         "accept the sample only if the command and the next estimate are finite")]
-    out.append(If(input_checks(prog), tuple(accept), (Set("status", Status("BAD_INPUT")),),
-                  "every input finite and within its bound"))
+    guarded = If(input_checks(prog), tuple(accept), (Set("status", Status("BAD_INPUT")),),
+                 "every input finite and within its bound")
+    out.append(If(_sym(PARAMS_OK), (guarded,), (Set("status", Status("BAD_PARAMS")),),
+                  "parameters out of range: nothing is computed from them"))
     reject: list = [Store("out", n, e, real) for n, e in safe_outputs(prog).items()]
     if prog.predict_state:
         reject += body_list(prog.predict)
@@ -155,7 +166,9 @@ def whole_step(prog: StepProgram) -> list:
     if prog.time_horizon is not None and prog.tick is not None:
         t_expr = _sym(t_name) if hoisted else prog.time_of_tick()
         tick = _sym(prog.tick)
-        cond = All((before_horizon(t_expr, prog.time_horizon), sp.StrictLessThan(tick, sp.Integer(2**32 - 1))))
+        # With bad parameters the horizon (T1, T2) is unknown: time keeps advancing.
+        cond = All((Any_((sp.Not(_sym(PARAMS_OK)), before_horizon(t_expr, prog.time_horizon))),
+                    sp.StrictLessThan(tick, sp.Integer(2**32 - 1))))
         out.append(If(cond, (Store("st", prog.tick, tick + 1, "uint32_t"),), (),
                       "advance time until every Gamma is constant; the counter never wraps"))
     out.append(Return("status"))
@@ -163,17 +176,33 @@ def whole_step(prog: StepProgram) -> list:
 
 
 def init_list(prog: StepProgram) -> list:
-    """The step list of ``prog``'s init function: the initial estimate, tick 0."""
-    real = real_type(prog)
+    """The step list of ``prog``'s init function: the initial estimate of ``p``, tick 0, status
+    OK; with parameters out of range, the initial estimate of the design's own values and
+    status BAD_PARAMS (the state is always defined)."""
     kinds = {f.name: field_type(prog, f.ctype) for f in prog.state}
-    out = [Store("st", n, e, kinds[n]) for n, e in prog.state_init.items()]
+    defaults = {_sym(n): sp.Float(v) for n, v in prog.param_defaults.items()}
+    good = [Store("st", n, e, kinds[n]) for n, e in prog.state_init.items()]
+    fallback = [Store("st", n, sp.sympify(e).xreplace(defaults), kinds[n]) for n, e in prog.state_init.items()]
+    fallback.append(Set("status", Status("BAD_PARAMS")))
+    out: list = [Declare("status", "int", Status("OK")),
+                 If(params_check(prog), tuple(good), tuple(fallback),
+                    "parameters out of range: start from the design's own values")]
     if prog.tick:
         out.append(Store("st", prog.tick, Lit.of(0, "uint32_t"), "uint32_t"))
-    return out
+    out.append(Return("status"))
+    return _typed(out, real_type(prog))
+
+
+def check_list(prog: StepProgram) -> list:
+    """The step list of ``prog``'s check_params function: OK or BAD_PARAMS."""
+    return [Declare("status", "int", Status("BAD_PARAMS")),
+            If(params_check(prog), (Set("status", Status("OK")),), (), "every parameter within its range"),
+            Return("status")]
 
 
 def init_environment(prog: StepProgram) -> dict:
     real = real_type(prog)
     env = {c.symbol.name: Const(c.symbol.name, real) for c in prog.constants}
     env.update({f.name: Load("p", f.name, real) for f in prog.params})
+    env.update({n: Status(n) for n in STATUS})
     return env

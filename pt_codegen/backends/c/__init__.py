@@ -33,7 +33,7 @@ def templates_dir() -> Path:
     return Path(__file__).resolve().parent / "templates"
 
 
-def render(ctx: dict, init: Function, step: Function, cfg: CConfig) -> dict[str, str]:
+def render(ctx: dict, init: Function, step: Function, cfg: CConfig, check: Function | None = None) -> dict[str, str]:
     """File name -> text of the header and the source; ``ctx`` is the design's shared context."""
     upper = ctx["upper"]
     c = dict(ctx)
@@ -45,6 +45,7 @@ def render(ctx: dict, init: Function, step: Function, cfg: CConfig) -> dict[str,
         defaults=[{"name": n, "c": float_literal(v, cfg.single)} for n, v in ctx["defaults"]],
         init_lines=CPrinter(cfg.single, upper).lines(init.body),
         step_lines=CPrinter(cfg.single, upper).lines(step.body),
+        check_lines=CPrinter(cfg.single, upper).lines(check.body) if check else None,
     )
     env = jinja_env(templates_dir())
     name = ctx["name"]

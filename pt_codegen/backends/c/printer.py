@@ -35,6 +35,8 @@ class CPrinter(BlockPrinter):
 
     # ------------------------------------------------------------------ expressions
     def literal(self, lit: Lit) -> str:
+        if lit.ctype in ("double", "float") and lit.value != lit.value:
+            return "NAN"  # <math.h>: an output not computed on a rejected sample
         if lit.ctype in ("double", "float"):
             return float_literal(lit.value, self.single)
         if lit.ctype == "uint32_t":

@@ -4,13 +4,15 @@ Built from the StepProgram, before any lowering, and independently of
 :mod:`pt_codegen.lowering.step` (which writes the same rules once for the generated code): so a
 defect in the lowering, in either printer or in an emitted file shows as a disagreement.
 
-The rules, as ``docs/design.md`` states them: a sample is accepted when every input is finite
-and within its bound and every value the step writes back (the next estimate and the command;
-not the gain cache, a pure function of the rest) is finite; then the outputs and the next state
-are the step's.  Otherwise the status is 1 (bad input) or 2 (bad result), the outputs are the
-current estimate, the last applied command and 0 for the rest, and the estimate advances by the
-observer's model alone when that is finite (else it is held); the gain cache and the command are
-kept.  The tick advances in both cases while t is before the horizon and below UINT32_MAX.
+The rules, as ``docs/design.md`` states them: a sample is accepted when every parameter
+satisfies its rule (``prog.param_rules``, from the ParamSpecs), every input is finite and within
+its bound and every value the step writes back (the next estimate and the command; not the gain
+cache, a pure function of the rest) is finite; then the outputs and the next state are the
+step's.  Otherwise the status is 3 (bad parameters), 1 (bad input) or 2 (bad result), the
+outputs are the current estimate, the last applied command and NaN for the rest (not computed),
+and the estimate advances by the observer's model alone when that is finite (else it is held);
+the gain cache and the command are kept.  The tick advances while t is before the horizon (or,
+with bad parameters, whatever the horizon) and below UINT32_MAX.
 """
 from __future__ import annotations
 
@@ -60,6 +62,7 @@ def checked_step_function(prog: StepProgram) -> ca.Function:
     for c in prog.constants:
         env[c.symbol] = ca.SX(c.value)
     base = dict(env)
+    params_ok = _all(to_casadi(r, base) for r in prog.param_rules)
     inputs_ok = _all(
         ca.logic_and(finite(env[_sym(f.name)], largest),
                      ca.fabs(env[_sym(f.name)]) <= env[_sym(prog.input_limits[f.name])] if f.name in prog.input_limits else 1)
@@ -67,8 +70,8 @@ def checked_step_function(prog: StepProgram) -> ca.Function:
     evaluate_body(prog.body, env)
     written = [env[prog.next_state[n]] for n in prog.next_state if n not in prog.cache_fields]
     results_ok = _all(finite(v, largest) for v in written)
-    accepted = ca.logic_and(inputs_ok, results_ok)
-    status = ca.if_else(inputs_ok, ca.if_else(results_ok, 0, 2), 1)
+    accepted = ca.logic_and(params_ok, ca.logic_and(inputs_ok, results_ok))
+    status = ca.if_else(params_ok, ca.if_else(inputs_ok, ca.if_else(results_ok, 0, 2), 1), 3)
     state_names = {f.name for f in prog.state}
     outs = []
     for f in prog.outputs:
@@ -78,7 +81,7 @@ def checked_step_function(prog: StepProgram) -> ca.Function:
         elif f.name in ("u", "u_raw"):
             safe = base[_sym("u_prev")]
         else:
-            safe = ca.SX(0)
+            safe = ca.SX(float("nan"))
         outs.append(ca.if_else(accepted, env[target], safe))
     pred_env = evaluate_body(prog.predict, dict(base))
     predicted = {n: pred_env[s] for n, s in prog.predict_state.items()}
@@ -90,7 +93,8 @@ def checked_step_function(prog: StepProgram) -> ca.Function:
             if prog.time_horizon is None:
                 nxt.append(old)
             else:
-                go = ca.logic_and(to_casadi(before_horizon(prog.time_of_tick(), prog.time_horizon), base), old < UINT32_MAX)
+                before = to_casadi(before_horizon(prog.time_of_tick(), prog.time_horizon), base)
+                go = ca.logic_and(ca.logic_or(ca.logic_not(params_ok), before), old < UINT32_MAX)
                 nxt.append(ca.if_else(go, old + 1, old))
             continue
         rejected = ca.if_else(pred_ok, predicted[f.name], old) if f.name in predicted else old

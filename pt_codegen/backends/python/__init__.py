@@ -27,7 +27,7 @@ def templates_dir() -> Path:
     return Path(__file__).resolve().parent / "templates"
 
 
-def render(ctx: dict, init: Function, step: Function, cfg: PyConfig) -> dict[str, str]:
+def render(ctx: dict, init: Function, step: Function, cfg: PyConfig, check: Function | None = None) -> dict[str, str]:
     """File name -> text of the Python reference."""
     c = dict(ctx)
     c.update(
@@ -36,5 +36,6 @@ def render(ctx: dict, init: Function, step: Function, cfg: PyConfig) -> dict[str
         defaults=[{"name": n, "py": python_literal(v, cfg.single)} for n, v in ctx["defaults"]],
         init_lines=PyPrinter(cfg.single).lines(init.body),
         step_lines=PyPrinter(cfg.single).lines(step.body),
+        check_lines=PyPrinter(cfg.single).lines(check.body) if check else None,
     )
     return {f"{ctx['name']}_ref.py": jinja_env(templates_dir()).get_template("ref.py.j2").render(c)}

@@ -51,7 +51,9 @@ class PyPrinter(BlockPrinter):
     # ------------------------------------------------------------------ expressions
     def atom_text(self, a) -> tuple[str, int]:
         if isinstance(a, Lit):
-            if a.ctype in _REAL:
+            if a.ctype in _REAL and a.value != a.value:
+                text = "math.nan"  # an output not computed on a rejected sample
+            elif a.ctype in _REAL:
                 text = python_literal(a.value)
             elif a.ctype == "bool":
                 text = "True" if a.value else "False"
