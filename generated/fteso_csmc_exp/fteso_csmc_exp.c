@@ -38,12 +38,40 @@ const fteso_csmc_exp_params fteso_csmc_exp_default_params = {
     .a_abs_max = 1000000000000.0,
 };
 
-void fteso_csmc_exp_init(fteso_csmc_exp_state *st, const fteso_csmc_exp_params *p)
+int fteso_csmc_exp_check_params(const fteso_csmc_exp_params *p)
 {
-    st->xh1 = p->xh1_0;
-    st->xh2 = p->xh2_0;
-    st->xh3 = p->dhat_0;
-    st->u_prev = 0.0;
+    int status = FTESO_CSMC_EXP_BAD_PARAMS;
+    if (p->eta1 >= 1e-30 && p->eta1 <= 1e+30 && (p->eta2 >= 1e-30 && p->eta2 <= 1e+30) && (p->eta3 >= 1e-30 && p->eta3 <= 1e+30) && (p->alpha1 >= 1e-30 && p->alpha1 < 1.0) && (p->alpha2 >= 1e-30 && p->alpha2 < 1.0) && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30)) && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30)) && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30)) && (p->cc >= 1e-30 && p->cc <= 1e+30) && (p->k5 >= 1e-30 && p->k5 <= 1e+30) && (p->k6 >= 1e-30 && p->k6 <= 1e+30) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30)) { /* every parameter within its range */
+        status = FTESO_CSMC_EXP_OK;
+    }
+    return status;
+}
+
+int fteso_csmc_exp_set_params(fteso_csmc_exp_params *dst, const fteso_csmc_exp_params *src)
+{
+    const int status = fteso_csmc_exp_check_params(src);
+    if (status == FTESO_CSMC_EXP_OK) {
+        *dst = *src;
+    }
+    return status;
+}
+
+int fteso_csmc_exp_init(fteso_csmc_exp_state *st, const fteso_csmc_exp_params *p)
+{
+    int status = FTESO_CSMC_EXP_OK;
+    if (p->eta1 >= 1e-30 && p->eta1 <= 1e+30 && (p->eta2 >= 1e-30 && p->eta2 <= 1e+30) && (p->eta3 >= 1e-30 && p->eta3 <= 1e+30) && (p->alpha1 >= 1e-30 && p->alpha1 < 1.0) && (p->alpha2 >= 1e-30 && p->alpha2 < 1.0) && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30)) && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30)) && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30)) && (p->cc >= 1e-30 && p->cc <= 1e+30) && (p->k5 >= 1e-30 && p->k5 <= 1e+30) && (p->k6 >= 1e-30 && p->k6 <= 1e+30) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30)) { /* parameters out of range: start from the design's own values */
+        st->xh1 = p->xh1_0;
+        st->xh2 = p->xh2_0;
+        st->xh3 = p->dhat_0;
+        st->u_prev = 0.0;
+    } else {
+        st->xh1 = 0.0;
+        st->xh2 = 0.0;
+        st->xh3 = 0.0;
+        st->u_prev = 0.0;
+        status = FTESO_CSMC_EXP_BAD_PARAMS;
+    }
+    return status;
 }
 
 int fteso_csmc_exp_step(fteso_csmc_exp_state *st, const fteso_csmc_exp_params *p, const fteso_csmc_exp_input *in, fteso_csmc_exp_output *out)
@@ -58,70 +86,75 @@ int fteso_csmc_exp_step(fteso_csmc_exp_state *st, const fteso_csmc_exp_params *p
     const double xh2 = st->xh2;
     const double xh3 = st->xh3;
     const double u_prev = st->u_prev;
+    const int params_ok = p->eta1 >= 1e-30 && p->eta1 <= 1e+30 && (p->eta2 >= 1e-30 && p->eta2 <= 1e+30) && (p->eta3 >= 1e-30 && p->eta3 <= 1e+30) && (p->alpha1 >= 1e-30 && p->alpha1 < 1.0) && (p->alpha2 >= 1e-30 && p->alpha2 < 1.0) && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30)) && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30)) && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30)) && (p->cc >= 1e-30 && p->cc <= 1e+30) && (p->k5 >= 1e-30 && p->k5 <= 1e+30) && (p->k6 >= 1e-30 && p->k6 <= 1e+30) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30); /* every parameter within its range (pt_codegen.paramcheck) */
     int status = FTESO_CSMC_EXP_OK;
-    if (isfinite(y) && fabs(y) <= p->y_abs_max && isfinite(xd) && fabs(xd) <= p->y_abs_max && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
-        const double e1 = y - xd; /* position tracking error x1 - xd */
-        const double e2 = xh2 - xd_dot; /* velocity tracking error x2 - xd' */
-        const double s = p->cc * e1 + e2; /* s_c = e2 + cc*e1, below (43) */
-        const double tmp0 = -(a0 * y);
-        const double tmp1 = xh3 - a1 * xh2;
-        const double u_raw = inv_b0 * (-(p->cc * e2) - p->k5 * s - p->k6 * ((s > 0.0) ? (1.0) : (((s < 0.0) ? (-1.0) : (0.0)))) - tmp0 - tmp1 + xd_ddot); /* CSMC control law, eq. (43), before command limits */
-        const double tmp2 = xh1 - y;
-        const double f_a1 = xh2 - p->eta1 * tmp2; /* RK4 stage a: FTESO right-hand side */
-        const double tmp3 = fabs(tmp2);
-        const double tmp4 = -((tmp2 > 0.0) ? (1.0) : (((tmp2 < 0.0) ? (-1.0) : (0.0))));
-        const double tmp5 = b0 * u_raw + tmp0;
-        const double f_a2 = p->eta2 * pow(tmp3, p->alpha1) * tmp4 + tmp1 + tmp5;
-        const double f_a3 = p->eta3 * pow(tmp3, p->alpha2) * tmp4;
-        const double tmp6 = 0.5 * Ts;
-        const double xs_b1 = f_a1 * tmp6 + xh1; /* RK4 stage b state */
-        const double xs_b2 = f_a2 * tmp6 + xh2;
-        const double xs_b3 = f_a3 * tmp6 + xh3;
-        const double tmp7 = xs_b1 - y;
-        const double f_b1 = xs_b2 - p->eta1 * tmp7; /* RK4 stage b: FTESO right-hand side */
-        const double tmp8 = fabs(tmp7);
-        const double tmp9 = -((tmp7 > 0.0) ? (1.0) : (((tmp7 < 0.0) ? (-1.0) : (0.0))));
-        const double f_b2 = p->eta2 * pow(tmp8, p->alpha1) * tmp9 - a1 * xs_b2 + tmp5 + xs_b3;
-        const double f_b3 = p->eta3 * pow(tmp8, p->alpha2) * tmp9;
-        const double xs_c1 = f_b1 * tmp6 + xh1; /* RK4 stage c state */
-        const double xs_c2 = f_b2 * tmp6 + xh2;
-        const double xs_c3 = f_b3 * tmp6 + xh3;
-        const double tmp10 = xs_c1 - y;
-        const double f_c1 = xs_c2 - p->eta1 * tmp10; /* RK4 stage c: FTESO right-hand side */
-        const double tmp11 = fabs(tmp10);
-        const double tmp12 = -((tmp10 > 0.0) ? (1.0) : (((tmp10 < 0.0) ? (-1.0) : (0.0))));
-        const double f_c2 = p->eta2 * pow(tmp11, p->alpha1) * tmp12 - a1 * xs_c2 + tmp5 + xs_c3;
-        const double f_c3 = p->eta3 * pow(tmp11, p->alpha2) * tmp12;
-        const double xs_d1 = Ts * f_c1 + xh1; /* RK4 stage d state */
-        const double xs_d2 = Ts * f_c2 + xh2;
-        const double xs_d3 = Ts * f_c3 + xh3;
-        const double tmp13 = xs_d1 - y;
-        const double f_d1 = xs_d2 - p->eta1 * tmp13; /* RK4 stage d: FTESO right-hand side */
-        const double tmp14 = fabs(tmp13);
-        const double tmp15 = -((tmp13 > 0.0) ? (1.0) : (((tmp13 < 0.0) ? (-1.0) : (0.0))));
-        const double f_d2 = p->eta2 * pow(tmp14, p->alpha1) * tmp15 - a1 * xs_d2 + tmp5 + xs_d3;
-        const double f_d3 = p->eta3 * pow(tmp14, p->alpha2) * tmp15;
-        const double tmp16 = 0.16666666666666666 * Ts;
-        const double xh1_next = tmp16 * (f_a1 + 2.0 * f_b1 + 2.0 * f_c1 + f_d1) + xh1; /* classical RK4 over Ts */
-        const double xh2_next = tmp16 * (f_a2 + 2.0 * f_b2 + 2.0 * f_c2 + f_d2) + xh2;
-        const double xh3_next = tmp16 * (f_a3 + 2.0 * f_b3 + 2.0 * f_c3 + f_d3) + xh3;
-        if (isfinite(u_raw) && isfinite(xh1_next) && isfinite(xh2_next) && isfinite(xh3_next)) { /* accept the sample only if the command and the next estimate are finite */
-            out->u = u_raw;
-            out->u_raw = u_raw;
-            out->xhat1 = xh1;
-            out->xhat2 = xh2;
-            out->dhat = xh3;
-            out->s = s;
-            out->e1 = e1;
-            st->xh1 = xh1_next;
-            st->xh2 = xh2_next;
-            st->xh3 = xh3_next;
-            st->u_prev = u_raw;
+    if (params_ok) { /* parameters out of range: nothing is computed from them */
+        if (isfinite(y) && fabs(y) <= p->y_abs_max && isfinite(xd) && fabs(xd) <= p->y_abs_max && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+            const double e1 = y - xd; /* position tracking error x1 - xd */
+            const double e2 = xh2 - xd_dot; /* velocity tracking error x2 - xd' */
+            const double s = p->cc * e1 + e2; /* s_c = e2 + cc*e1, below (43) */
+            const double tmp0 = -(a0 * y);
+            const double tmp1 = xh3 - a1 * xh2;
+            const double u_raw = inv_b0 * (-(p->cc * e2) - p->k5 * s - p->k6 * ((s > 0.0) ? (1.0) : (((s < 0.0) ? (-1.0) : (0.0)))) - tmp0 - tmp1 + xd_ddot); /* CSMC control law, eq. (43), before command limits */
+            const double tmp2 = xh1 - y;
+            const double f_a1 = xh2 - p->eta1 * tmp2; /* RK4 stage a: FTESO right-hand side */
+            const double tmp3 = fabs(tmp2);
+            const double tmp4 = -((tmp2 > 0.0) ? (1.0) : (((tmp2 < 0.0) ? (-1.0) : (0.0))));
+            const double tmp5 = b0 * u_raw + tmp0;
+            const double f_a2 = p->eta2 * pow(tmp3, p->alpha1) * tmp4 + tmp1 + tmp5;
+            const double f_a3 = p->eta3 * pow(tmp3, p->alpha2) * tmp4;
+            const double tmp6 = 0.5 * Ts;
+            const double xs_b1 = f_a1 * tmp6 + xh1; /* RK4 stage b state */
+            const double xs_b2 = f_a2 * tmp6 + xh2;
+            const double xs_b3 = f_a3 * tmp6 + xh3;
+            const double tmp7 = xs_b1 - y;
+            const double f_b1 = xs_b2 - p->eta1 * tmp7; /* RK4 stage b: FTESO right-hand side */
+            const double tmp8 = fabs(tmp7);
+            const double tmp9 = -((tmp7 > 0.0) ? (1.0) : (((tmp7 < 0.0) ? (-1.0) : (0.0))));
+            const double f_b2 = p->eta2 * pow(tmp8, p->alpha1) * tmp9 - a1 * xs_b2 + tmp5 + xs_b3;
+            const double f_b3 = p->eta3 * pow(tmp8, p->alpha2) * tmp9;
+            const double xs_c1 = f_b1 * tmp6 + xh1; /* RK4 stage c state */
+            const double xs_c2 = f_b2 * tmp6 + xh2;
+            const double xs_c3 = f_b3 * tmp6 + xh3;
+            const double tmp10 = xs_c1 - y;
+            const double f_c1 = xs_c2 - p->eta1 * tmp10; /* RK4 stage c: FTESO right-hand side */
+            const double tmp11 = fabs(tmp10);
+            const double tmp12 = -((tmp10 > 0.0) ? (1.0) : (((tmp10 < 0.0) ? (-1.0) : (0.0))));
+            const double f_c2 = p->eta2 * pow(tmp11, p->alpha1) * tmp12 - a1 * xs_c2 + tmp5 + xs_c3;
+            const double f_c3 = p->eta3 * pow(tmp11, p->alpha2) * tmp12;
+            const double xs_d1 = Ts * f_c1 + xh1; /* RK4 stage d state */
+            const double xs_d2 = Ts * f_c2 + xh2;
+            const double xs_d3 = Ts * f_c3 + xh3;
+            const double tmp13 = xs_d1 - y;
+            const double f_d1 = xs_d2 - p->eta1 * tmp13; /* RK4 stage d: FTESO right-hand side */
+            const double tmp14 = fabs(tmp13);
+            const double tmp15 = -((tmp13 > 0.0) ? (1.0) : (((tmp13 < 0.0) ? (-1.0) : (0.0))));
+            const double f_d2 = p->eta2 * pow(tmp14, p->alpha1) * tmp15 - a1 * xs_d2 + tmp5 + xs_d3;
+            const double f_d3 = p->eta3 * pow(tmp14, p->alpha2) * tmp15;
+            const double tmp16 = 0.16666666666666666 * Ts;
+            const double xh1_next = tmp16 * (f_a1 + 2.0 * f_b1 + 2.0 * f_c1 + f_d1) + xh1; /* classical RK4 over Ts */
+            const double xh2_next = tmp16 * (f_a2 + 2.0 * f_b2 + 2.0 * f_c2 + f_d2) + xh2;
+            const double xh3_next = tmp16 * (f_a3 + 2.0 * f_b3 + 2.0 * f_c3 + f_d3) + xh3;
+            if (isfinite(u_raw) && isfinite(xh1_next) && isfinite(xh2_next) && isfinite(xh3_next)) { /* accept the sample only if the command and the next estimate are finite */
+                out->u = u_raw;
+                out->u_raw = u_raw;
+                out->xhat1 = xh1;
+                out->xhat2 = xh2;
+                out->dhat = xh3;
+                out->s = s;
+                out->e1 = e1;
+                st->xh1 = xh1_next;
+                st->xh2 = xh2_next;
+                st->xh3 = xh3_next;
+                st->u_prev = u_raw;
+            } else {
+                status = FTESO_CSMC_EXP_BAD_RESULT;
+            }
         } else {
-            status = FTESO_CSMC_EXP_BAD_RESULT;
+            status = FTESO_CSMC_EXP_BAD_INPUT;
         }
     } else {
-        status = FTESO_CSMC_EXP_BAD_INPUT;
+        status = FTESO_CSMC_EXP_BAD_PARAMS;
     }
     if (status != FTESO_CSMC_EXP_OK) { /* rejected sample: hold the last applied command, report the current estimate */
         out->u = u_prev;
@@ -129,8 +162,8 @@ int fteso_csmc_exp_step(fteso_csmc_exp_state *st, const fteso_csmc_exp_params *p
         out->xhat1 = xh1;
         out->xhat2 = xh2;
         out->dhat = xh3;
-        out->s = 0.0;
-        out->e1 = 0.0;
+        out->s = NAN;
+        out->e1 = NAN;
         const double ptmp0 = -(b0 * u_prev) - xh3;
         const double ptmp1 = 0.5 * Ts;
         const double ptmp2 = a0 * (ptmp1 * xh2 + xh1);

@@ -25,8 +25,25 @@
  *                              out->u holds the last applied command; the estimate is
  *                              advanced by the observer's model alone with that command
  *                              (no measurement; held if that is not finite either); the state stays usable.
- *   FTESO_CSMC_EXP_BAD_RESULT  2  the update would be non-finite (parameters out of range?):
- *                              handled as BAD_INPUT.
+ *   FTESO_CSMC_EXP_BAD_RESULT  2  the update would be non-finite: handled as BAD_INPUT.
+ *   FTESO_CSMC_EXP_BAD_PARAMS  3  a member of p is outside its range (below): nothing is computed
+ *                              from p; handled as BAD_INPUT, and time keeps advancing.
+ * On every rejected sample the outputs that were not computed (s, e1) are NaN.
+ * Parameter ranges, checked by fteso_csmc_exp_check_params() and by every step (so a member written
+ * directly is caught too): (eta1 >= 1.0e-30) & (eta1 <= 1.0e+30);
+ *   (eta2 >= 1.0e-30) & (eta2 <= 1.0e+30);
+ *   (eta3 >= 1.0e-30) & (eta3 <= 1.0e+30);
+ *   (alpha1 >= 1.0e-30) & (alpha1 < 1.0);
+ *   (alpha2 >= 1.0e-30) & (alpha2 < 1.0);
+ *   (xh1_0 >= -1.0e+30) & (xh1_0 <= 1.0e+30) & (Eq(xh1_0, 0) | (Abs(xh1_0) >= 1.0e-30));
+ *   (xh2_0 >= -1.0e+30) & (xh2_0 <= 1.0e+30) & (Eq(xh2_0, 0) | (Abs(xh2_0) >= 1.0e-30));
+ *   (dhat_0 >= -1.0e+30) & (dhat_0 <= 1.0e+30) & (Eq(dhat_0, 0) | (Abs(dhat_0) >= 1.0e-30));
+ *   (cc >= 1.0e-30) & (cc <= 1.0e+30);
+ *   (k5 >= 1.0e-30) & (k5 <= 1.0e+30);
+ *   (k6 >= 1.0e-30) & (k6 <= 1.0e+30);
+ *   (y_abs_max >= 1.0e-30) & (y_abs_max <= 1.0e+30);
+ *   (v_abs_max >= 1.0e-30) & (v_abs_max <= 1.0e+30);
+ *   (a_abs_max >= 1.0e-30) & (a_abs_max <= 1.0e+30).
  * Input bounds, members of the params struct: |y|, |xd| <= y_abs_max; |xd_dot| <= v_abs_max; |xd_ddot| <= a_abs_max.
  *
  * Required compiler flags: -std=c99 -ffp-contract=off, and never -ffast-math or -ffinite-math-only.  The checks above rely on IEEE
@@ -41,6 +58,7 @@
 #define FTESO_CSMC_EXP_OK 0
 #define FTESO_CSMC_EXP_BAD_INPUT 1
 #define FTESO_CSMC_EXP_BAD_RESULT 2
+#define FTESO_CSMC_EXP_BAD_PARAMS 3
 #define FTESO_CSMC_EXP_TS 0.0001
 
 /* Controller state: set by fteso_csmc_exp_init(), advanced by fteso_csmc_exp_step(). */
@@ -91,8 +109,16 @@ typedef struct {
 /* The design's parameter values. */
 extern const fteso_csmc_exp_params fteso_csmc_exp_default_params;
 
-/* Set the state to the initial estimate of p. */
-void fteso_csmc_exp_init(fteso_csmc_exp_state *st, const fteso_csmc_exp_params *p);
+/* FTESO_CSMC_EXP_OK when every member of p is within its range, else FTESO_CSMC_EXP_BAD_PARAMS. */
+int fteso_csmc_exp_check_params(const fteso_csmc_exp_params *p);
+
+/* Retune: copy src into dst only when src passes fteso_csmc_exp_check_params() (then
+ * FTESO_CSMC_EXP_OK); otherwise dst keeps its previous, valid values (FTESO_CSMC_EXP_BAD_PARAMS). */
+int fteso_csmc_exp_set_params(fteso_csmc_exp_params *dst, const fteso_csmc_exp_params *src);
+
+/* Set the state to the initial estimate of p; FTESO_CSMC_EXP_OK.  With p out of
+ * range: the initial estimate of fteso_csmc_exp_default_params, FTESO_CSMC_EXP_BAD_PARAMS. */
+int fteso_csmc_exp_init(fteso_csmc_exp_state *st, const fteso_csmc_exp_params *p);
 
 /* One sample: compute out from st and in, then advance st.  Returns a status code above. */
 int fteso_csmc_exp_step(fteso_csmc_exp_state *st, const fteso_csmc_exp_params *p, const fteso_csmc_exp_input *in, fteso_csmc_exp_output *out);

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 OK = 0
 BAD_INPUT = 1
 BAD_RESULT = 2
+BAD_PARAMS = 3
 UINT32_MAX = 4294967295
 
 # Constants folded at generation time.
@@ -137,12 +138,39 @@ class Output:
 DEFAULT_PARAMS = Params()
 
 
+def check_params(p):
+    """OK when every member of ``p`` is within its range, else BAD_PARAMS."""
+    status = BAD_PARAMS
+    if p.eta1 >= 1e-30 and p.eta1 <= 1e+30 and (p.eta2 >= 1e-30 and p.eta2 <= 1e+30) and (p.eta3 >= 1e-30 and p.eta3 <= 1e+30) and (p.alpha1 >= 1e-30 and p.alpha1 < 1.0) and (p.alpha2 >= 1e-30 and p.alpha2 < 1.0) and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30)) and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30)) and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30)) and (p.cc >= 1e-30 and p.cc <= 1e+30) and (p.k5 >= 1e-30 and p.k5 <= 1e+30) and (p.k6 >= 1e-30 and p.k6 <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30):  # every parameter within its range
+        status = OK
+    return status
+
+
+def set_params(dst, src):
+    """Copy ``src`` into ``dst`` only when it passes check_params; returns the status."""
+    status = check_params(src)
+    if status == OK:
+        for name in DEFAULT_PARAMS.__dataclass_fields__:
+            setattr(dst, name, getattr(src, name))
+    return status
+
+
 def init(st, p):
-    """Set ``st`` to the initial estimate of ``p``."""
-    st.xh1 = p.xh1_0
-    st.xh2 = p.xh2_0
-    st.xh3 = p.dhat_0
-    st.u_prev = 0.0
+    """Set ``st`` to the initial estimate of ``p``; with ``p`` out of range, of
+    the design's own values (returns BAD_PARAMS)."""
+    status = OK
+    if p.eta1 >= 1e-30 and p.eta1 <= 1e+30 and (p.eta2 >= 1e-30 and p.eta2 <= 1e+30) and (p.eta3 >= 1e-30 and p.eta3 <= 1e+30) and (p.alpha1 >= 1e-30 and p.alpha1 < 1.0) and (p.alpha2 >= 1e-30 and p.alpha2 < 1.0) and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30)) and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30)) and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30)) and (p.cc >= 1e-30 and p.cc <= 1e+30) and (p.k5 >= 1e-30 and p.k5 <= 1e+30) and (p.k6 >= 1e-30 and p.k6 <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30):  # parameters out of range: start from the design's own values
+        st.xh1 = p.xh1_0
+        st.xh2 = p.xh2_0
+        st.xh3 = p.dhat_0
+        st.u_prev = 0.0
+    else:
+        st.xh1 = 0.0
+        st.xh2 = 0.0
+        st.xh3 = 0.0
+        st.u_prev = 0.0
+        status = BAD_PARAMS
+    return status
 
 
 def step(st, p, inp, out):
@@ -157,77 +185,81 @@ def step(st, p, inp, out):
     xh2 = st.xh2
     xh3 = st.xh3
     u_prev = st.u_prev
+    params_ok = p.eta1 >= 1e-30 and p.eta1 <= 1e+30 and (p.eta2 >= 1e-30 and p.eta2 <= 1e+30) and (p.eta3 >= 1e-30 and p.eta3 <= 1e+30) and (p.alpha1 >= 1e-30 and p.alpha1 < 1.0) and (p.alpha2 >= 1e-30 and p.alpha2 < 1.0) and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30)) and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30)) and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30)) and (p.cc >= 1e-30 and p.cc <= 1e+30) and (p.k5 >= 1e-30 and p.k5 <= 1e+30) and (p.k6 >= 1e-30 and p.k6 <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30)  # every parameter within its range (pt_codegen.paramcheck)
     status = OK
-    if math.isfinite(y) and math.fabs(y) <= p.y_abs_max and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max:  # every input finite and within its bound
-        e1 = y - xd  # position tracking error x1 - xd
-        e2 = xh2 - xd_dot  # velocity tracking error x2 - xd'
-        s = p.cc * e1 + e2  # s_c = e2 + cc*e1, below (43)
-        tmp0 = -(a0 * y)
-        tmp1 = xh3 - a1 * xh2
-        u_raw = inv_b0 * (-(p.cc * e2) - p.k5 * s - p.k6 * (1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)) - tmp0 - tmp1 + xd_ddot)  # CSMC control law, eq. (43), before command limits
-        tmp2 = xh1 - y
-        f_a1 = xh2 - p.eta1 * tmp2  # RK4 stage a: FTESO right-hand side
-        tmp3 = math.fabs(tmp2)
-        tmp4 = -(1.0 if tmp2 > 0.0 else (-1.0 if tmp2 < 0.0 else 0.0))
-        tmp5 = b0 * u_raw + tmp0
-        f_a2 = p.eta2 * _pow(tmp3, p.alpha1) * tmp4 + tmp1 + tmp5
-        f_a3 = p.eta3 * _pow(tmp3, p.alpha2) * tmp4
-        tmp6 = 0.5 * Ts
-        xs_b1 = f_a1 * tmp6 + xh1  # RK4 stage b state
-        xs_b2 = f_a2 * tmp6 + xh2
-        xs_b3 = f_a3 * tmp6 + xh3
-        tmp7 = xs_b1 - y
-        f_b1 = xs_b2 - p.eta1 * tmp7  # RK4 stage b: FTESO right-hand side
-        tmp8 = math.fabs(tmp7)
-        tmp9 = -(1.0 if tmp7 > 0.0 else (-1.0 if tmp7 < 0.0 else 0.0))
-        f_b2 = p.eta2 * _pow(tmp8, p.alpha1) * tmp9 - a1 * xs_b2 + tmp5 + xs_b3
-        f_b3 = p.eta3 * _pow(tmp8, p.alpha2) * tmp9
-        xs_c1 = f_b1 * tmp6 + xh1  # RK4 stage c state
-        xs_c2 = f_b2 * tmp6 + xh2
-        xs_c3 = f_b3 * tmp6 + xh3
-        tmp10 = xs_c1 - y
-        f_c1 = xs_c2 - p.eta1 * tmp10  # RK4 stage c: FTESO right-hand side
-        tmp11 = math.fabs(tmp10)
-        tmp12 = -(1.0 if tmp10 > 0.0 else (-1.0 if tmp10 < 0.0 else 0.0))
-        f_c2 = p.eta2 * _pow(tmp11, p.alpha1) * tmp12 - a1 * xs_c2 + tmp5 + xs_c3
-        f_c3 = p.eta3 * _pow(tmp11, p.alpha2) * tmp12
-        xs_d1 = Ts * f_c1 + xh1  # RK4 stage d state
-        xs_d2 = Ts * f_c2 + xh2
-        xs_d3 = Ts * f_c3 + xh3
-        tmp13 = xs_d1 - y
-        f_d1 = xs_d2 - p.eta1 * tmp13  # RK4 stage d: FTESO right-hand side
-        tmp14 = math.fabs(tmp13)
-        tmp15 = -(1.0 if tmp13 > 0.0 else (-1.0 if tmp13 < 0.0 else 0.0))
-        f_d2 = p.eta2 * _pow(tmp14, p.alpha1) * tmp15 - a1 * xs_d2 + tmp5 + xs_d3
-        f_d3 = p.eta3 * _pow(tmp14, p.alpha2) * tmp15
-        tmp16 = 0.16666666666666666 * Ts
-        xh1_next = tmp16 * (f_a1 + 2.0 * f_b1 + 2.0 * f_c1 + f_d1) + xh1  # classical RK4 over Ts
-        xh2_next = tmp16 * (f_a2 + 2.0 * f_b2 + 2.0 * f_c2 + f_d2) + xh2
-        xh3_next = tmp16 * (f_a3 + 2.0 * f_b3 + 2.0 * f_c3 + f_d3) + xh3
-        if math.isfinite(u_raw) and math.isfinite(xh1_next) and math.isfinite(xh2_next) and math.isfinite(xh3_next):  # accept the sample only if the command and the next estimate are finite
-            out.u = u_raw
-            out.u_raw = u_raw
-            out.xhat1 = xh1
-            out.xhat2 = xh2
-            out.dhat = xh3
-            out.s = s
-            out.e1 = e1
-            st.xh1 = xh1_next
-            st.xh2 = xh2_next
-            st.xh3 = xh3_next
-            st.u_prev = u_raw
+    if params_ok:  # parameters out of range: nothing is computed from them
+        if math.isfinite(y) and math.fabs(y) <= p.y_abs_max and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max:  # every input finite and within its bound
+            e1 = y - xd  # position tracking error x1 - xd
+            e2 = xh2 - xd_dot  # velocity tracking error x2 - xd'
+            s = p.cc * e1 + e2  # s_c = e2 + cc*e1, below (43)
+            tmp0 = -(a0 * y)
+            tmp1 = xh3 - a1 * xh2
+            u_raw = inv_b0 * (-(p.cc * e2) - p.k5 * s - p.k6 * (1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)) - tmp0 - tmp1 + xd_ddot)  # CSMC control law, eq. (43), before command limits
+            tmp2 = xh1 - y
+            f_a1 = xh2 - p.eta1 * tmp2  # RK4 stage a: FTESO right-hand side
+            tmp3 = math.fabs(tmp2)
+            tmp4 = -(1.0 if tmp2 > 0.0 else (-1.0 if tmp2 < 0.0 else 0.0))
+            tmp5 = b0 * u_raw + tmp0
+            f_a2 = p.eta2 * _pow(tmp3, p.alpha1) * tmp4 + tmp1 + tmp5
+            f_a3 = p.eta3 * _pow(tmp3, p.alpha2) * tmp4
+            tmp6 = 0.5 * Ts
+            xs_b1 = f_a1 * tmp6 + xh1  # RK4 stage b state
+            xs_b2 = f_a2 * tmp6 + xh2
+            xs_b3 = f_a3 * tmp6 + xh3
+            tmp7 = xs_b1 - y
+            f_b1 = xs_b2 - p.eta1 * tmp7  # RK4 stage b: FTESO right-hand side
+            tmp8 = math.fabs(tmp7)
+            tmp9 = -(1.0 if tmp7 > 0.0 else (-1.0 if tmp7 < 0.0 else 0.0))
+            f_b2 = p.eta2 * _pow(tmp8, p.alpha1) * tmp9 - a1 * xs_b2 + tmp5 + xs_b3
+            f_b3 = p.eta3 * _pow(tmp8, p.alpha2) * tmp9
+            xs_c1 = f_b1 * tmp6 + xh1  # RK4 stage c state
+            xs_c2 = f_b2 * tmp6 + xh2
+            xs_c3 = f_b3 * tmp6 + xh3
+            tmp10 = xs_c1 - y
+            f_c1 = xs_c2 - p.eta1 * tmp10  # RK4 stage c: FTESO right-hand side
+            tmp11 = math.fabs(tmp10)
+            tmp12 = -(1.0 if tmp10 > 0.0 else (-1.0 if tmp10 < 0.0 else 0.0))
+            f_c2 = p.eta2 * _pow(tmp11, p.alpha1) * tmp12 - a1 * xs_c2 + tmp5 + xs_c3
+            f_c3 = p.eta3 * _pow(tmp11, p.alpha2) * tmp12
+            xs_d1 = Ts * f_c1 + xh1  # RK4 stage d state
+            xs_d2 = Ts * f_c2 + xh2
+            xs_d3 = Ts * f_c3 + xh3
+            tmp13 = xs_d1 - y
+            f_d1 = xs_d2 - p.eta1 * tmp13  # RK4 stage d: FTESO right-hand side
+            tmp14 = math.fabs(tmp13)
+            tmp15 = -(1.0 if tmp13 > 0.0 else (-1.0 if tmp13 < 0.0 else 0.0))
+            f_d2 = p.eta2 * _pow(tmp14, p.alpha1) * tmp15 - a1 * xs_d2 + tmp5 + xs_d3
+            f_d3 = p.eta3 * _pow(tmp14, p.alpha2) * tmp15
+            tmp16 = 0.16666666666666666 * Ts
+            xh1_next = tmp16 * (f_a1 + 2.0 * f_b1 + 2.0 * f_c1 + f_d1) + xh1  # classical RK4 over Ts
+            xh2_next = tmp16 * (f_a2 + 2.0 * f_b2 + 2.0 * f_c2 + f_d2) + xh2
+            xh3_next = tmp16 * (f_a3 + 2.0 * f_b3 + 2.0 * f_c3 + f_d3) + xh3
+            if math.isfinite(u_raw) and math.isfinite(xh1_next) and math.isfinite(xh2_next) and math.isfinite(xh3_next):  # accept the sample only if the command and the next estimate are finite
+                out.u = u_raw
+                out.u_raw = u_raw
+                out.xhat1 = xh1
+                out.xhat2 = xh2
+                out.dhat = xh3
+                out.s = s
+                out.e1 = e1
+                st.xh1 = xh1_next
+                st.xh2 = xh2_next
+                st.xh3 = xh3_next
+                st.u_prev = u_raw
+            else:
+                status = BAD_RESULT
         else:
-            status = BAD_RESULT
+            status = BAD_INPUT
     else:
-        status = BAD_INPUT
+        status = BAD_PARAMS
     if status != OK:  # rejected sample: hold the last applied command, report the current estimate
         out.u = u_prev
         out.u_raw = u_prev
         out.xhat1 = xh1
         out.xhat2 = xh2
         out.dhat = xh3
-        out.s = 0.0
-        out.e1 = 0.0
+        out.s = math.nan
+        out.e1 = math.nan
         ptmp0 = -(b0 * u_prev) - xh3
         ptmp1 = 0.5 * Ts
         ptmp2 = a0 * (ptmp1 * xh2 + xh1)

@@ -60,18 +60,51 @@ const pteso_ptsmc_exp_params pteso_ptsmc_exp_default_params = {
     .a_abs_max = 1000000000000.0,
 };
 
-void pteso_ptsmc_exp_init(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params *p)
+int pteso_ptsmc_exp_check_params(const pteso_ptsmc_exp_params *p)
 {
-    st->xh1 = p->xh1_0;
-    st->xh2 = p->xh2_0;
-    st->xh3 = p->dhat_0;
-    st->u_prev = fmin(p->u_max, fmax(0.0, p->u_min));
-    st->gain_rho = 0.0;
-    st->gain_L1 = 0.0;
-    st->gain_L2 = 0.0;
-    st->gain_L3 = 0.0;
-    st->s_pred = 0.0;
+    int status = PTESO_PTSMC_EXP_BAD_PARAMS;
+    if (p->rho0 >= 1e-30 && p->rho0 <= 1e+30 && (p->mu1 >= 1e-30 && p->mu1 < 1.0) && (p->T1 >= 1e-30 && p->T1 <= 1e+30) && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30)) && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30)) && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30)) && (p->c1 >= 1e-30 && p->c1 <= 1e+30) && (p->c2 >= 1e-30 && p->c2 <= 1e+30) && (p->k0 >= 1e-30 && p->k0 <= 1e+30) && (p->k1 >= 1e-30 && p->k1 <= 1e+30) && (p->k2 >= 1e-30 && p->k2 <= 1e+30) && (p->mu2 >= 1e-30 && p->mu2 < 1.0) && (p->T2 >= 1e-30 && p->T2 <= 1e+30) && (p->u_min >= -1e+30 && p->u_min <= 1e+30 && (p->u_min == 0.0 || fabs(p->u_min) >= 1e-30)) && (p->u_max >= -1e+30 && p->u_max <= 1e+30 && (p->u_max == 0.0 || fabs(p->u_max) >= 1e-30)) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->u_min < p->u_max && p->T1 < p->T2 && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)) { /* every parameter within its range */
+        status = PTESO_PTSMC_EXP_OK;
+    }
+    return status;
+}
+
+int pteso_ptsmc_exp_set_params(pteso_ptsmc_exp_params *dst, const pteso_ptsmc_exp_params *src)
+{
+    const int status = pteso_ptsmc_exp_check_params(src);
+    if (status == PTESO_PTSMC_EXP_OK) {
+        *dst = *src;
+    }
+    return status;
+}
+
+int pteso_ptsmc_exp_init(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params *p)
+{
+    int status = PTESO_PTSMC_EXP_OK;
+    if (p->rho0 >= 1e-30 && p->rho0 <= 1e+30 && (p->mu1 >= 1e-30 && p->mu1 < 1.0) && (p->T1 >= 1e-30 && p->T1 <= 1e+30) && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30)) && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30)) && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30)) && (p->c1 >= 1e-30 && p->c1 <= 1e+30) && (p->c2 >= 1e-30 && p->c2 <= 1e+30) && (p->k0 >= 1e-30 && p->k0 <= 1e+30) && (p->k1 >= 1e-30 && p->k1 <= 1e+30) && (p->k2 >= 1e-30 && p->k2 <= 1e+30) && (p->mu2 >= 1e-30 && p->mu2 < 1.0) && (p->T2 >= 1e-30 && p->T2 <= 1e+30) && (p->u_min >= -1e+30 && p->u_min <= 1e+30 && (p->u_min == 0.0 || fabs(p->u_min) >= 1e-30)) && (p->u_max >= -1e+30 && p->u_max <= 1e+30 && (p->u_max == 0.0 || fabs(p->u_max) >= 1e-30)) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->u_min < p->u_max && p->T1 < p->T2 && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)) { /* parameters out of range: start from the design's own values */
+        st->xh1 = p->xh1_0;
+        st->xh2 = p->xh2_0;
+        st->xh3 = p->dhat_0;
+        st->u_prev = fmin(p->u_max, fmax(0.0, p->u_min));
+        st->gain_rho = 0.0;
+        st->gain_L1 = 0.0;
+        st->gain_L2 = 0.0;
+        st->gain_L3 = 0.0;
+        st->s_pred = 0.0;
+    } else {
+        st->xh1 = 0.0;
+        st->xh2 = 0.0;
+        st->xh3 = 0.0;
+        st->u_prev = 0.0;
+        st->gain_rho = 0.0;
+        st->gain_L1 = 0.0;
+        st->gain_L2 = 0.0;
+        st->gain_L3 = 0.0;
+        st->s_pred = 0.0;
+        status = PTESO_PTSMC_EXP_BAD_PARAMS;
+    }
     st->tick = 0u;
+    return status;
 }
 
 int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params *p, const pteso_ptsmc_exp_input *in, pteso_ptsmc_exp_output *out)
@@ -89,119 +122,124 @@ int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
     const uint32_t tick = st->tick;
     const double s_pred = st->s_pred;
     const double t = Ts * ((double)tick); /* time t_k = k*Ts (the counter k stops at max(T1, T2)) */
+    const int params_ok = p->rho0 >= 1e-30 && p->rho0 <= 1e+30 && (p->mu1 >= 1e-30 && p->mu1 < 1.0) && (p->T1 >= 1e-30 && p->T1 <= 1e+30) && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30)) && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30)) && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30)) && (p->c1 >= 1e-30 && p->c1 <= 1e+30) && (p->c2 >= 1e-30 && p->c2 <= 1e+30) && (p->k0 >= 1e-30 && p->k0 <= 1e+30) && (p->k1 >= 1e-30 && p->k1 <= 1e+30) && (p->k2 >= 1e-30 && p->k2 <= 1e+30) && (p->mu2 >= 1e-30 && p->mu2 < 1.0) && (p->T2 >= 1e-30 && p->T2 <= 1e+30) && (p->u_min >= -1e+30 && p->u_min <= 1e+30 && (p->u_min == 0.0 || fabs(p->u_min) >= 1e-30)) && (p->u_max >= -1e+30 && p->u_max <= 1e+30 && (p->u_max == 0.0 || fabs(p->u_max) >= 1e-30)) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->u_min < p->u_max && p->T1 < p->T2 && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295); /* every parameter within its range (pt_codegen.paramcheck) */
     int status = PTESO_PTSMC_EXP_OK;
-    if (isfinite(y) && fabs(y) <= p->y_abs_max && isfinite(xd) && fabs(xd) <= p->y_abs_max && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
-        const double Gamma1 = ((p->T1 > t) ? (1.0 / (p->T1 + p->mu1 - t)) : (1.0 / p->mu1)); /* Gamma_1(t), Definition 2, eq. (4) with T1, mu1 */
-        const double rho = Gamma1 * p->rho0; /* rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2) */
-        double L1; /* set by the branch below */
-        double L2;
-        double L3;
-        if (rho == st->gain_rho) { /* L depends on rho alone: reuse the cached gains while rho is unchanged */
-            L1 = st->gain_L1; /* the last sample's gain: rho is unchanged */
-            L2 = st->gain_L2;
-            L3 = st->gain_L3;
+    if (params_ok) { /* parameters out of range: nothing is computed from them */
+        if (isfinite(y) && fabs(y) <= p->y_abs_max && isfinite(xd) && fabs(xd) <= p->y_abs_max && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+            const double Gamma1 = ((p->T1 > t) ? (1.0 / (p->T1 + p->mu1 - t)) : (1.0 / p->mu1)); /* Gamma_1(t), Definition 2, eq. (4) with T1, mu1 */
+            const double rho = Gamma1 * p->rho0; /* rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2) */
+            double L1; /* set by the branch below */
+            double L2;
+            double L3;
+            if (rho == st->gain_rho) { /* L depends on rho alone: reuse the cached gains while rho is unchanged */
+                L1 = st->gain_L1; /* the last sample's gain: rho is unchanged */
+                L2 = st->gain_L2;
+                L3 = st->gain_L3;
+            } else {
+                const double zr1 = exp(rho * root_r1); /* real pole exp(r_i*Ts*rho) of the desired error map */
+                const double zm1 = exp(rho * root_a1); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
+                const double tmp0 = 2.0 * zm1 * cos(rho * root_b1);
+                const double cpoly1 = -tmp0 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
+                const double tmp1 = zm1 * zm1;
+                const double cpoly2 = tmp0 * zr1 + tmp1;
+                const double cpoly3 = -(tmp1 * zr1);
+                L1 = Ack0_1 + cpoly1; /* observer gain by Ackermann's formula */
+                L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3;
+                L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3;
+            }
+            const double e1 = y - xd; /* position tracking error at t_k, eq. (24) */
+            const double tmp2 = 0.08333333333333333 * (Ts * Ts);
+            const double e2_bias = a0 * tmp2 * xh2 + a1 * tmp2 * xd_ddot; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
+            const double e2 = e2_bias - xd_dot + xh2; /* velocity tracking error at t_k, eq. (24), as the sample's mean */
+            double sigma1; /* set by the branch below */
+            double sigma2;
+            if (p->T2 > t) { /* phase of Gamma_2 at t_k */
+                const double Gamma2 = 1.0 / (p->T2 + p->mu2 - t); /* Gamma_2(t_k) for t < T2, Definition 2, eq. (4) */
+                const double tmp3 = Gamma2 * Gamma2;
+                sigma1 = Gamma2 * p->c1 + p->c2 * tmp3 + tmp3; /* d s / d e1 of (25) at t_k, differentiated */
+                sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
+            } else {
+                const double Gamma2 = 1.0 / p->mu2; /* Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4) */
+                sigma1 = Gamma2 * Gamma2 * p->c2 + Gamma2 * p->c1; /* d s / d e1 of (25) at t_k, differentiated */
+                sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
+            }
+            const double s = e1 * sigma1 + e2 * sigma2; /* sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2 */
+            const double delta = ((tick == 0u) ? (0.0) : (s - s_pred)); /* prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample) */
+            double Gamma2_next; /* set by the branch below */
+            double sigma1_next;
+            double sigma2_next;
+            if (p->T2 > Ts * ((double)(tick + 1u))) { /* phase of Gamma_2 at t0 + Ts */
+                Gamma2_next = 1.0 / (p->T2 - Ts * ((double)(tick + 1u)) + p->mu2); /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */
+                const double tmp4 = Gamma2_next * Gamma2_next;
+                sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp4 + tmp4; /* d s / d e1 of (25) at t0 + Ts, differentiated */
+                sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
+            } else {
+                Gamma2_next = 1.0 / p->mu2; /* Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4) */
+                sigma1_next = Gamma2_next * Gamma2_next * p->c2 + Gamma2_next * p->c1; /* d s / d e1 of (25) at t0 + Ts, differentiated */
+                sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
+            }
+            const double tmp5 = Phi_12 * xh2 + Phi_13 * xh3;
+            const double q1 = Phi_11 * y - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp5 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
+            const double tmp6 = Phi_22 * xh2 + Phi_23 * xh3;
+            const double q2 = Phi_21 * y - Ts * xd_ddot + tmp6 - xd_dot;
+            const double h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
+            const double tmp7 = h * p->k2;
+            const double delta_in = ((delta > tmp7) ? (tmp7) : (((delta < -tmp7) ? (-tmp7) : (delta)))); /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
+            const double tmp8 = delta_in + s;
+            const double r_be = tmp8; /* right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~ */
+            const double tmp9 = h * p->k1 + 1.0;
+            const double tmp10 = fabs(r_be);
+            const double tmp11 = 1.0 / p->k0;
+            const double z_0 = ((r_be > 0.0) ? (1.0) : (((r_be < 0.0) ? (-1.0) : (0.0)))) * fmax((tmp10 - tmp7) / tmp9, tmp10 / (h * (p->k1 + p->k2 * tmp11) + 1.0)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
+            const double tmp12 = tanh(tmp11 * z_0);
+            const double tmp13 = tmp11 * tmp7;
+            const double z_1 = z_0 - (h * p->k2 * tmp12 - tmp8 + tmp9 * z_0) / (tmp13 * (1.0 - tmp12 * tmp12) + tmp9); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const double tmp14 = tanh(tmp11 * z_1);
+            const double z_2 = z_1 - (h * p->k2 * tmp14 - tmp8 + tmp9 * z_1) / (tmp13 * (1.0 - tmp14 * tmp14) + tmp9); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const double tmp15 = tanh(tmp11 * z_2);
+            const double z_3 = z_2 - (h * p->k2 * tmp15 - tmp8 + tmp9 * z_2) / (tmp13 * (1.0 - tmp15 * tmp15) + tmp9); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const double tmp16 = tanh(tmp11 * z_3);
+            const double z_4 = z_3 - (h * p->k2 * tmp16 - tmp8 + tmp9 * z_3) / (tmp13 * (1.0 - tmp16 * tmp16) + tmp9); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const double tmp17 = tanh(tmp11 * z_4);
+            const double z_5 = z_4 - (h * p->k2 * tmp17 - tmp8 + tmp9 * z_4) / (tmp13 * (1.0 - tmp17 * tmp17) + tmp9); /* Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const double tmp18 = tanh(tmp11 * z_5);
+            const double z_6 = z_5 - (h * p->k2 * tmp18 - tmp8 + tmp9 * z_5) / (tmp13 * (1.0 - tmp18 * tmp18) + tmp9); /* Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const double s_target = z_6 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */
+            const double s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2); /* s(t0 + Ts) predicted with u = 0 */
+            const double s_gain = Bd_1 * sigma1_next + Bd_2 * sigma2_next; /* d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0) */
+            const double u_raw = (s_target - s_free) / s_gain; /* the held command that reaches s_target under the ZOH model */
+            const double u = ((p->u_max < u_raw) ? (p->u_max) : (((p->u_min > u_raw) ? (p->u_min) : (u_raw)))); /* command limits [u_min, u_max] */
+            const double s_pred_next = s_free + s_gain * u; /* s(t_k+1) the ZOH model predicts with the applied u */
+            const double xt1 = y - xh1; /* innovation y - xh1 */
+            const double xh1_next = Bd_1 * u + L1 * xt1 + Phi_11 * xh1 + tmp5; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
+            const double xh2_next = Bd_2 * u + L2 * xt1 + Phi_21 * xh1 + tmp6;
+            const double xh3_next = L3 * xt1 + xh3;
+            if (isfinite(u) && isfinite(xh1_next) && isfinite(xh2_next) && isfinite(xh3_next) && isfinite(s_pred_next)) { /* accept the sample only if the command and the next estimate are finite */
+                out->u = u;
+                out->u_raw = u_raw;
+                out->xhat1 = xh1;
+                out->xhat2 = xh2;
+                out->dhat = xh3;
+                out->s = s;
+                out->e1 = e1;
+                out->rho = rho;
+                st->xh1 = xh1_next;
+                st->xh2 = xh2_next;
+                st->xh3 = xh3_next;
+                st->u_prev = u;
+                st->s_pred = s_pred_next;
+                st->gain_rho = rho;
+                st->gain_L1 = L1;
+                st->gain_L2 = L2;
+                st->gain_L3 = L3;
+            } else {
+                status = PTESO_PTSMC_EXP_BAD_RESULT;
+            }
         } else {
-            const double zr1 = exp(rho * root_r1); /* real pole exp(r_i*Ts*rho) of the desired error map */
-            const double zm1 = exp(rho * root_a1); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
-            const double tmp0 = 2.0 * zm1 * cos(rho * root_b1);
-            const double cpoly1 = -tmp0 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
-            const double tmp1 = zm1 * zm1;
-            const double cpoly2 = tmp0 * zr1 + tmp1;
-            const double cpoly3 = -(tmp1 * zr1);
-            L1 = Ack0_1 + cpoly1; /* observer gain by Ackermann's formula */
-            L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3;
-            L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3;
-        }
-        const double e1 = y - xd; /* position tracking error at t_k, eq. (24) */
-        const double tmp2 = 0.08333333333333333 * (Ts * Ts);
-        const double e2_bias = a0 * tmp2 * xh2 + a1 * tmp2 * xd_ddot; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
-        const double e2 = e2_bias - xd_dot + xh2; /* velocity tracking error at t_k, eq. (24), as the sample's mean */
-        double sigma1; /* set by the branch below */
-        double sigma2;
-        if (p->T2 > t) { /* phase of Gamma_2 at t_k */
-            const double Gamma2 = 1.0 / (p->T2 + p->mu2 - t); /* Gamma_2(t_k) for t < T2, Definition 2, eq. (4) */
-            const double tmp3 = Gamma2 * Gamma2;
-            sigma1 = Gamma2 * p->c1 + p->c2 * tmp3 + tmp3; /* d s / d e1 of (25) at t_k, differentiated */
-            sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
-        } else {
-            const double Gamma2 = 1.0 / p->mu2; /* Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4) */
-            sigma1 = Gamma2 * Gamma2 * p->c2 + Gamma2 * p->c1; /* d s / d e1 of (25) at t_k, differentiated */
-            sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
-        }
-        const double s = e1 * sigma1 + e2 * sigma2; /* sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2 */
-        const double delta = ((tick == 0u) ? (0.0) : (s - s_pred)); /* prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample) */
-        double Gamma2_next; /* set by the branch below */
-        double sigma1_next;
-        double sigma2_next;
-        if (p->T2 > Ts * ((double)(tick + 1u))) { /* phase of Gamma_2 at t0 + Ts */
-            Gamma2_next = 1.0 / (p->T2 - Ts * ((double)(tick + 1u)) + p->mu2); /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */
-            const double tmp4 = Gamma2_next * Gamma2_next;
-            sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp4 + tmp4; /* d s / d e1 of (25) at t0 + Ts, differentiated */
-            sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
-        } else {
-            Gamma2_next = 1.0 / p->mu2; /* Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4) */
-            sigma1_next = Gamma2_next * Gamma2_next * p->c2 + Gamma2_next * p->c1; /* d s / d e1 of (25) at t0 + Ts, differentiated */
-            sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
-        }
-        const double tmp5 = Phi_12 * xh2 + Phi_13 * xh3;
-        const double q1 = Phi_11 * y - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp5 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
-        const double tmp6 = Phi_22 * xh2 + Phi_23 * xh3;
-        const double q2 = Phi_21 * y - Ts * xd_ddot + tmp6 - xd_dot;
-        const double h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
-        const double tmp7 = h * p->k2;
-        const double delta_in = ((delta > tmp7) ? (tmp7) : (((delta < -tmp7) ? (-tmp7) : (delta)))); /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
-        const double tmp8 = delta_in + s;
-        const double r_be = tmp8; /* right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~ */
-        const double tmp9 = h * p->k1 + 1.0;
-        const double tmp10 = fabs(r_be);
-        const double tmp11 = 1.0 / p->k0;
-        const double z_0 = ((r_be > 0.0) ? (1.0) : (((r_be < 0.0) ? (-1.0) : (0.0)))) * fmax((tmp10 - tmp7) / tmp9, tmp10 / (h * (p->k1 + p->k2 * tmp11) + 1.0)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
-        const double tmp12 = tanh(tmp11 * z_0);
-        const double tmp13 = tmp11 * tmp7;
-        const double z_1 = z_0 - (h * p->k2 * tmp12 - tmp8 + tmp9 * z_0) / (tmp13 * (1.0 - tmp12 * tmp12) + tmp9); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const double tmp14 = tanh(tmp11 * z_1);
-        const double z_2 = z_1 - (h * p->k2 * tmp14 - tmp8 + tmp9 * z_1) / (tmp13 * (1.0 - tmp14 * tmp14) + tmp9); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const double tmp15 = tanh(tmp11 * z_2);
-        const double z_3 = z_2 - (h * p->k2 * tmp15 - tmp8 + tmp9 * z_2) / (tmp13 * (1.0 - tmp15 * tmp15) + tmp9); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const double tmp16 = tanh(tmp11 * z_3);
-        const double z_4 = z_3 - (h * p->k2 * tmp16 - tmp8 + tmp9 * z_3) / (tmp13 * (1.0 - tmp16 * tmp16) + tmp9); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const double tmp17 = tanh(tmp11 * z_4);
-        const double z_5 = z_4 - (h * p->k2 * tmp17 - tmp8 + tmp9 * z_4) / (tmp13 * (1.0 - tmp17 * tmp17) + tmp9); /* Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const double tmp18 = tanh(tmp11 * z_5);
-        const double z_6 = z_5 - (h * p->k2 * tmp18 - tmp8 + tmp9 * z_5) / (tmp13 * (1.0 - tmp18 * tmp18) + tmp9); /* Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const double s_target = z_6 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */
-        const double s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2); /* s(t0 + Ts) predicted with u = 0 */
-        const double s_gain = Bd_1 * sigma1_next + Bd_2 * sigma2_next; /* d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0) */
-        const double u_raw = (s_target - s_free) / s_gain; /* the held command that reaches s_target under the ZOH model */
-        const double u = ((p->u_max < u_raw) ? (p->u_max) : (((p->u_min > u_raw) ? (p->u_min) : (u_raw)))); /* command limits [u_min, u_max] */
-        const double s_pred_next = s_free + s_gain * u; /* s(t_k+1) the ZOH model predicts with the applied u */
-        const double xt1 = y - xh1; /* innovation y - xh1 */
-        const double xh1_next = Bd_1 * u + L1 * xt1 + Phi_11 * xh1 + tmp5; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
-        const double xh2_next = Bd_2 * u + L2 * xt1 + Phi_21 * xh1 + tmp6;
-        const double xh3_next = L3 * xt1 + xh3;
-        if (isfinite(u) && isfinite(xh1_next) && isfinite(xh2_next) && isfinite(xh3_next) && isfinite(s_pred_next)) { /* accept the sample only if the command and the next estimate are finite */
-            out->u = u;
-            out->u_raw = u_raw;
-            out->xhat1 = xh1;
-            out->xhat2 = xh2;
-            out->dhat = xh3;
-            out->s = s;
-            out->e1 = e1;
-            out->rho = rho;
-            st->xh1 = xh1_next;
-            st->xh2 = xh2_next;
-            st->xh3 = xh3_next;
-            st->u_prev = u;
-            st->s_pred = s_pred_next;
-            st->gain_rho = rho;
-            st->gain_L1 = L1;
-            st->gain_L2 = L2;
-            st->gain_L3 = L3;
-        } else {
-            status = PTESO_PTSMC_EXP_BAD_RESULT;
+            status = PTESO_PTSMC_EXP_BAD_INPUT;
         }
     } else {
-        status = PTESO_PTSMC_EXP_BAD_INPUT;
+        status = PTESO_PTSMC_EXP_BAD_PARAMS;
     }
     if (status != PTESO_PTSMC_EXP_OK) { /* rejected sample: hold the last applied command, report the current estimate */
         out->u = u_prev;
@@ -209,9 +247,9 @@ int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
         out->xhat1 = xh1;
         out->xhat2 = xh2;
         out->dhat = xh3;
-        out->s = 0.0;
-        out->e1 = 0.0;
-        out->rho = 0.0;
+        out->s = NAN;
+        out->e1 = NAN;
+        out->rho = NAN;
         const double xh1_pred = Bd_1 * u_prev + Phi_11 * xh1 + Phi_12 * xh2 + Phi_13 * xh3; /* the observer's model alone over Ts: held command, no measurement */
         const double xh2_pred = Bd_2 * u_prev + Phi_21 * xh1 + Phi_22 * xh2 + Phi_23 * xh3;
         const double xh3_pred = xh3;
@@ -221,7 +259,7 @@ int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
             st->xh3 = xh3_pred;
         }
     }
-    if ((t < p->T1 || t < p->T2) && tick < UINT32_MAX) { /* advance time until every Gamma is constant; the counter never wraps */
+    if ((!(params_ok) || (t < p->T1 || t < p->T2)) && tick < UINT32_MAX) { /* advance time until every Gamma is constant; the counter never wraps */
         st->tick = tick + 1u;
     }
     return status;

@@ -26,8 +26,33 @@
  *                              advanced by the observer's model alone with that command
  *                              (no measurement; held if that is not finite either); time
  *                              advances; the state stays usable.
- *   PTESO_PTSMC_EXP_BAD_RESULT  2  the update would be non-finite (parameters out of range?):
- *                              handled as BAD_INPUT.
+ *   PTESO_PTSMC_EXP_BAD_RESULT  2  the update would be non-finite: handled as BAD_INPUT.
+ *   PTESO_PTSMC_EXP_BAD_PARAMS  3  a member of p is outside its range (below): nothing is computed
+ *                              from p; handled as BAD_INPUT, and time keeps advancing.
+ * On every rejected sample the outputs that were not computed (s, e1, rho) are NaN.
+ * Parameter ranges, checked by pteso_ptsmc_exp_check_params() and by every step (so a member written
+ * directly is caught too): (rho0 >= 1.0e-30) & (rho0 <= 1.0e+30);
+ *   (mu1 >= 1.0e-30) & (mu1 < 1.0);
+ *   (T1 >= 1.0e-30) & (T1 <= 1.0e+30);
+ *   (xh1_0 >= -1.0e+30) & (xh1_0 <= 1.0e+30) & (Eq(xh1_0, 0) | (Abs(xh1_0) >= 1.0e-30));
+ *   (xh2_0 >= -1.0e+30) & (xh2_0 <= 1.0e+30) & (Eq(xh2_0, 0) | (Abs(xh2_0) >= 1.0e-30));
+ *   (dhat_0 >= -1.0e+30) & (dhat_0 <= 1.0e+30) & (Eq(dhat_0, 0) | (Abs(dhat_0) >= 1.0e-30));
+ *   (c1 >= 1.0e-30) & (c1 <= 1.0e+30);
+ *   (c2 >= 1.0e-30) & (c2 <= 1.0e+30);
+ *   (k0 >= 1.0e-30) & (k0 <= 1.0e+30);
+ *   (k1 >= 1.0e-30) & (k1 <= 1.0e+30);
+ *   (k2 >= 1.0e-30) & (k2 <= 1.0e+30);
+ *   (mu2 >= 1.0e-30) & (mu2 < 1.0);
+ *   (T2 >= 1.0e-30) & (T2 <= 1.0e+30);
+ *   (u_min >= -1.0e+30) & (u_min <= 1.0e+30) & (Eq(u_min, 0) | (Abs(u_min) >= 1.0e-30));
+ *   (u_max >= -1.0e+30) & (u_max <= 1.0e+30) & (Eq(u_max, 0) | (Abs(u_max) >= 1.0e-30));
+ *   (y_abs_max >= 1.0e-30) & (y_abs_max <= 1.0e+30);
+ *   (v_abs_max >= 1.0e-30) & (v_abs_max <= 1.0e+30);
+ *   (a_abs_max >= 1.0e-30) & (a_abs_max <= 1.0e+30);
+ *   u_min < u_max;
+ *   T1 < T2;
+ *   (T1 >= 0.0001) & (T1 <= 429496.7295);
+ *   (T2 >= 0.0001) & (T2 <= 429496.7295).
  * Input bounds, members of the params struct: |y|, |xd| <= y_abs_max; |xd_dot| <= v_abs_max; |xd_ddot| <= a_abs_max.
  *
  * Required compiler flags: -std=c99 -ffp-contract=off, and never -ffast-math or -ffinite-math-only.  The checks above rely on IEEE
@@ -42,6 +67,7 @@
 #define PTESO_PTSMC_EXP_OK 0
 #define PTESO_PTSMC_EXP_BAD_INPUT 1
 #define PTESO_PTSMC_EXP_BAD_RESULT 2
+#define PTESO_PTSMC_EXP_BAD_PARAMS 3
 #define PTESO_PTSMC_EXP_TS 0.0001
 
 /* Controller state: set by pteso_ptsmc_exp_init(), advanced by pteso_ptsmc_exp_step(). */
@@ -103,8 +129,16 @@ typedef struct {
 /* The design's parameter values. */
 extern const pteso_ptsmc_exp_params pteso_ptsmc_exp_default_params;
 
-/* Set the state to the initial estimate of p (tick = 0). */
-void pteso_ptsmc_exp_init(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params *p);
+/* PTESO_PTSMC_EXP_OK when every member of p is within its range, else PTESO_PTSMC_EXP_BAD_PARAMS. */
+int pteso_ptsmc_exp_check_params(const pteso_ptsmc_exp_params *p);
+
+/* Retune: copy src into dst only when src passes pteso_ptsmc_exp_check_params() (then
+ * PTESO_PTSMC_EXP_OK); otherwise dst keeps its previous, valid values (PTESO_PTSMC_EXP_BAD_PARAMS). */
+int pteso_ptsmc_exp_set_params(pteso_ptsmc_exp_params *dst, const pteso_ptsmc_exp_params *src);
+
+/* Set the state to the initial estimate of p (tick = 0); PTESO_PTSMC_EXP_OK.  With p out of
+ * range: the initial estimate of pteso_ptsmc_exp_default_params, PTESO_PTSMC_EXP_BAD_PARAMS. */
+int pteso_ptsmc_exp_init(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params *p);
 
 /* One sample: compute out from st and in, then advance st.  Returns a status code above. */
 int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params *p, const pteso_ptsmc_exp_input *in, pteso_ptsmc_exp_output *out);

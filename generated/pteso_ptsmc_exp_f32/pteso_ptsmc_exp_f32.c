@@ -61,18 +61,51 @@ const pteso_ptsmc_exp_f32_params pteso_ptsmc_exp_f32_default_params = {
     .a_abs_max = 1000000000000.0f,
 };
 
-void pteso_ptsmc_exp_f32_init(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_exp_f32_params *p)
+int pteso_ptsmc_exp_f32_check_params(const pteso_ptsmc_exp_f32_params *p)
 {
-    st->xh1 = p->xh1_0;
-    st->xh2 = p->xh2_0;
-    st->xh3 = p->dhat_0;
-    st->u_prev = fminf(p->u_max, fmaxf(0.0f, p->u_min));
-    st->gain_rho = 0.0f;
-    st->gain_L1 = 0.0f;
-    st->gain_L2 = 0.0f;
-    st->gain_L3 = 0.0f;
-    st->s_pred = 0.0f;
+    int status = PTESO_PTSMC_EXP_F32_BAD_PARAMS;
+    if (p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f) && (p->T1 >= 1e-30f && p->T1 <= 1e+30f) && (p->xh1_0 >= -1e+30f && p->xh1_0 <= 1e+30f && (p->xh1_0 == 0.0f || fabsf(p->xh1_0) >= 1e-30f)) && (p->xh2_0 >= -1e+30f && p->xh2_0 <= 1e+30f && (p->xh2_0 == 0.0f || fabsf(p->xh2_0) >= 1e-30f)) && (p->dhat_0 >= -1e+30f && p->dhat_0 <= 1e+30f && (p->dhat_0 == 0.0f || fabsf(p->dhat_0) >= 1e-30f)) && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f) && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f) && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f) && (p->T2 >= 1e-30f && p->T2 <= 1e+30f) && (p->u_min >= -1e+30f && p->u_min <= 1e+30f && (p->u_min == 0.0f || fabsf(p->u_min) >= 1e-30f)) && (p->u_max >= -1e+30f && p->u_max <= 1e+30f && (p->u_max == 0.0f || fabsf(p->u_max) >= 1e-30f)) && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f) && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f) && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->u_min < p->u_max && p->T1 < p->T2 && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f)) { /* every parameter within its range */
+        status = PTESO_PTSMC_EXP_F32_OK;
+    }
+    return status;
+}
+
+int pteso_ptsmc_exp_f32_set_params(pteso_ptsmc_exp_f32_params *dst, const pteso_ptsmc_exp_f32_params *src)
+{
+    const int status = pteso_ptsmc_exp_f32_check_params(src);
+    if (status == PTESO_PTSMC_EXP_F32_OK) {
+        *dst = *src;
+    }
+    return status;
+}
+
+int pteso_ptsmc_exp_f32_init(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_exp_f32_params *p)
+{
+    int status = PTESO_PTSMC_EXP_F32_OK;
+    if (p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f) && (p->T1 >= 1e-30f && p->T1 <= 1e+30f) && (p->xh1_0 >= -1e+30f && p->xh1_0 <= 1e+30f && (p->xh1_0 == 0.0f || fabsf(p->xh1_0) >= 1e-30f)) && (p->xh2_0 >= -1e+30f && p->xh2_0 <= 1e+30f && (p->xh2_0 == 0.0f || fabsf(p->xh2_0) >= 1e-30f)) && (p->dhat_0 >= -1e+30f && p->dhat_0 <= 1e+30f && (p->dhat_0 == 0.0f || fabsf(p->dhat_0) >= 1e-30f)) && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f) && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f) && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f) && (p->T2 >= 1e-30f && p->T2 <= 1e+30f) && (p->u_min >= -1e+30f && p->u_min <= 1e+30f && (p->u_min == 0.0f || fabsf(p->u_min) >= 1e-30f)) && (p->u_max >= -1e+30f && p->u_max <= 1e+30f && (p->u_max == 0.0f || fabsf(p->u_max) >= 1e-30f)) && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f) && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f) && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->u_min < p->u_max && p->T1 < p->T2 && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f)) { /* parameters out of range: start from the design's own values */
+        st->xh1 = p->xh1_0;
+        st->xh2 = p->xh2_0;
+        st->xh3 = p->dhat_0;
+        st->u_prev = fminf(p->u_max, fmaxf(0.0f, p->u_min));
+        st->gain_rho = 0.0f;
+        st->gain_L1 = 0.0f;
+        st->gain_L2 = 0.0f;
+        st->gain_L3 = 0.0f;
+        st->s_pred = 0.0f;
+    } else {
+        st->xh1 = 0.0f;
+        st->xh2 = 0.0f;
+        st->xh3 = 0.0f;
+        st->u_prev = 0.0f;
+        st->gain_rho = 0.0f;
+        st->gain_L1 = 0.0f;
+        st->gain_L2 = 0.0f;
+        st->gain_L3 = 0.0f;
+        st->s_pred = 0.0f;
+        status = PTESO_PTSMC_EXP_F32_BAD_PARAMS;
+    }
     st->tick = 0u;
+    return status;
 }
 
 int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_exp_f32_params *p, const pteso_ptsmc_exp_f32_input *in, pteso_ptsmc_exp_f32_output *out)
@@ -90,119 +123,124 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
     const uint32_t tick = st->tick;
     const float s_pred = st->s_pred;
     const float t = ((float)tick) / rate; /* time t_k = k/rate, correctly rounded: t_k = T exactly when T is on the sample grid */
+    const int params_ok = p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f) && (p->T1 >= 1e-30f && p->T1 <= 1e+30f) && (p->xh1_0 >= -1e+30f && p->xh1_0 <= 1e+30f && (p->xh1_0 == 0.0f || fabsf(p->xh1_0) >= 1e-30f)) && (p->xh2_0 >= -1e+30f && p->xh2_0 <= 1e+30f && (p->xh2_0 == 0.0f || fabsf(p->xh2_0) >= 1e-30f)) && (p->dhat_0 >= -1e+30f && p->dhat_0 <= 1e+30f && (p->dhat_0 == 0.0f || fabsf(p->dhat_0) >= 1e-30f)) && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f) && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f) && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f) && (p->T2 >= 1e-30f && p->T2 <= 1e+30f) && (p->u_min >= -1e+30f && p->u_min <= 1e+30f && (p->u_min == 0.0f || fabsf(p->u_min) >= 1e-30f)) && (p->u_max >= -1e+30f && p->u_max <= 1e+30f && (p->u_max == 0.0f || fabsf(p->u_max) >= 1e-30f)) && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f) && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f) && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->u_min < p->u_max && p->T1 < p->T2 && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f); /* every parameter within its range (pt_codegen.paramcheck) */
     int status = PTESO_PTSMC_EXP_F32_OK;
-    if (isfinite(y) && fabsf(y) <= p->y_abs_max && isfinite(xd) && fabsf(xd) <= p->y_abs_max && isfinite(xd_dot) && fabsf(xd_dot) <= p->v_abs_max && isfinite(xd_ddot) && fabsf(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
-        const float Gamma1 = ((p->T1 > t) ? (1.0f / (p->T1 + p->mu1 - t)) : (1.0f / p->mu1)); /* Gamma_1(t), Definition 2, eq. (4) with T1, mu1 */
-        const float rho = Gamma1 * p->rho0; /* rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2) */
-        float L1; /* set by the branch below */
-        float L2;
-        float L3;
-        if (rho == st->gain_rho) { /* L depends on rho alone: reuse the cached gains while rho is unchanged */
-            L1 = st->gain_L1; /* the last sample's gain: rho is unchanged */
-            L2 = st->gain_L2;
-            L3 = st->gain_L3;
+    if (params_ok) { /* parameters out of range: nothing is computed from them */
+        if (isfinite(y) && fabsf(y) <= p->y_abs_max && isfinite(xd) && fabsf(xd) <= p->y_abs_max && isfinite(xd_dot) && fabsf(xd_dot) <= p->v_abs_max && isfinite(xd_ddot) && fabsf(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+            const float Gamma1 = ((p->T1 > t) ? (1.0f / (p->T1 + p->mu1 - t)) : (1.0f / p->mu1)); /* Gamma_1(t), Definition 2, eq. (4) with T1, mu1 */
+            const float rho = Gamma1 * p->rho0; /* rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2) */
+            float L1; /* set by the branch below */
+            float L2;
+            float L3;
+            if (rho == st->gain_rho) { /* L depends on rho alone: reuse the cached gains while rho is unchanged */
+                L1 = st->gain_L1; /* the last sample's gain: rho is unchanged */
+                L2 = st->gain_L2;
+                L3 = st->gain_L3;
+            } else {
+                const float zr1 = expf(rho * root_r1); /* real pole exp(r_i*Ts*rho) of the desired error map */
+                const float zm1 = expf(rho * root_a1); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
+                const float tmp0 = 2.0f * zm1 * cosf(rho * root_b1);
+                const float cpoly1 = -tmp0 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
+                const float tmp1 = zm1 * zm1;
+                const float cpoly2 = tmp0 * zr1 + tmp1;
+                const float cpoly3 = -(tmp1 * zr1);
+                L1 = Ack0_1 + cpoly1; /* observer gain by Ackermann's formula */
+                L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3;
+                L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3;
+            }
+            const float e1 = y - xd; /* position tracking error at t_k, eq. (24) */
+            const float tmp2 = 0.083333336f * (Ts * Ts);
+            const float e2_bias = a0 * tmp2 * xh2 + a1 * tmp2 * xd_ddot; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
+            const float e2 = e2_bias - xd_dot + xh2; /* velocity tracking error at t_k, eq. (24), as the sample's mean */
+            float sigma1; /* set by the branch below */
+            float sigma2;
+            if (p->T2 > t) { /* phase of Gamma_2 at t_k */
+                const float Gamma2 = 1.0f / (p->T2 + p->mu2 - t); /* Gamma_2(t_k) for t < T2, Definition 2, eq. (4) */
+                const float tmp3 = Gamma2 * Gamma2;
+                sigma1 = Gamma2 * p->c1 + p->c2 * tmp3 + tmp3; /* d s / d e1 of (25) at t_k, differentiated */
+                sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
+            } else {
+                const float Gamma2 = 1.0f / p->mu2; /* Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4) */
+                sigma1 = Gamma2 * Gamma2 * p->c2 + Gamma2 * p->c1; /* d s / d e1 of (25) at t_k, differentiated */
+                sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
+            }
+            const float s = e1 * sigma1 + e2 * sigma2; /* sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2 */
+            const float delta = ((tick == 0u) ? (0.0f) : (s - s_pred)); /* prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample) */
+            float Gamma2_next; /* set by the branch below */
+            float sigma1_next;
+            float sigma2_next;
+            if (p->T2 > ((float)(tick + 1u)) / rate) { /* phase of Gamma_2 at t0 + Ts */
+                Gamma2_next = 1.0f / (p->T2 + p->mu2 - ((float)(tick + 1u)) / rate); /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */
+                const float tmp4 = Gamma2_next * Gamma2_next;
+                sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp4 + tmp4; /* d s / d e1 of (25) at t0 + Ts, differentiated */
+                sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
+            } else {
+                Gamma2_next = 1.0f / p->mu2; /* Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4) */
+                sigma1_next = Gamma2_next * Gamma2_next * p->c2 + Gamma2_next * p->c1; /* d s / d e1 of (25) at t0 + Ts, differentiated */
+                sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
+            }
+            const float tmp5 = Phi_12 * xh2 + Phi_13 * xh3;
+            const float q1 = Phi_11 * y - 0.5f * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp5 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
+            const float tmp6 = Phi_22 * xh2 + Phi_23 * xh3;
+            const float q2 = Phi_21 * y - Ts * xd_ddot + tmp6 - xd_dot;
+            const float h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
+            const float tmp7 = h * p->k2;
+            const float delta_in = ((delta > tmp7) ? (tmp7) : (((delta < -tmp7) ? (-tmp7) : (delta)))); /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
+            const float tmp8 = delta_in + s;
+            const float r_be = tmp8; /* right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~ */
+            const float tmp9 = h * p->k1 + 1.0f;
+            const float tmp10 = fabsf(r_be);
+            const float tmp11 = 1.0f / p->k0;
+            const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * fmaxf((tmp10 - tmp7) / tmp9, tmp10 / (h * (p->k1 + p->k2 * tmp11) + 1.0f)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
+            const float tmp12 = tanhf(tmp11 * z_0);
+            const float tmp13 = tmp11 * tmp7;
+            const float z_1 = z_0 - (h * p->k2 * tmp12 - tmp8 + tmp9 * z_0) / (tmp13 * (1.0f - tmp12 * tmp12) + tmp9); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float tmp14 = tanhf(tmp11 * z_1);
+            const float z_2 = z_1 - (h * p->k2 * tmp14 - tmp8 + tmp9 * z_1) / (tmp13 * (1.0f - tmp14 * tmp14) + tmp9); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float tmp15 = tanhf(tmp11 * z_2);
+            const float z_3 = z_2 - (h * p->k2 * tmp15 - tmp8 + tmp9 * z_2) / (tmp13 * (1.0f - tmp15 * tmp15) + tmp9); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float tmp16 = tanhf(tmp11 * z_3);
+            const float z_4 = z_3 - (h * p->k2 * tmp16 - tmp8 + tmp9 * z_3) / (tmp13 * (1.0f - tmp16 * tmp16) + tmp9); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float tmp17 = tanhf(tmp11 * z_4);
+            const float z_5 = z_4 - (h * p->k2 * tmp17 - tmp8 + tmp9 * z_4) / (tmp13 * (1.0f - tmp17 * tmp17) + tmp9); /* Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float tmp18 = tanhf(tmp11 * z_5);
+            const float z_6 = z_5 - (h * p->k2 * tmp18 - tmp8 + tmp9 * z_5) / (tmp13 * (1.0f - tmp18 * tmp18) + tmp9); /* Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float s_target = z_6 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */
+            const float s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2); /* s(t0 + Ts) predicted with u = 0 */
+            const float s_gain = Bd_1 * sigma1_next + Bd_2 * sigma2_next; /* d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0) */
+            const float u_raw = (s_target - s_free) / s_gain; /* the held command that reaches s_target under the ZOH model */
+            const float u = ((p->u_max < u_raw) ? (p->u_max) : (((p->u_min > u_raw) ? (p->u_min) : (u_raw)))); /* command limits [u_min, u_max] */
+            const float s_pred_next = s_free + s_gain * u; /* s(t_k+1) the ZOH model predicts with the applied u */
+            const float xt1 = y - xh1; /* innovation y - xh1 */
+            const float xh1_next = Bd_1 * u + L1 * xt1 + Phi_11 * xh1 + tmp5; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
+            const float xh2_next = Bd_2 * u + L2 * xt1 + Phi_21 * xh1 + tmp6;
+            const float xh3_next = L3 * xt1 + xh3;
+            if (isfinite(u) && isfinite(xh1_next) && isfinite(xh2_next) && isfinite(xh3_next) && isfinite(s_pred_next)) { /* accept the sample only if the command and the next estimate are finite */
+                out->u = u;
+                out->u_raw = u_raw;
+                out->xhat1 = xh1;
+                out->xhat2 = xh2;
+                out->dhat = xh3;
+                out->s = s;
+                out->e1 = e1;
+                out->rho = rho;
+                st->xh1 = xh1_next;
+                st->xh2 = xh2_next;
+                st->xh3 = xh3_next;
+                st->u_prev = u;
+                st->s_pred = s_pred_next;
+                st->gain_rho = rho;
+                st->gain_L1 = L1;
+                st->gain_L2 = L2;
+                st->gain_L3 = L3;
+            } else {
+                status = PTESO_PTSMC_EXP_F32_BAD_RESULT;
+            }
         } else {
-            const float zr1 = expf(rho * root_r1); /* real pole exp(r_i*Ts*rho) of the desired error map */
-            const float zm1 = expf(rho * root_a1); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
-            const float tmp0 = 2.0f * zm1 * cosf(rho * root_b1);
-            const float cpoly1 = -tmp0 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
-            const float tmp1 = zm1 * zm1;
-            const float cpoly2 = tmp0 * zr1 + tmp1;
-            const float cpoly3 = -(tmp1 * zr1);
-            L1 = Ack0_1 + cpoly1; /* observer gain by Ackermann's formula */
-            L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3;
-            L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3;
-        }
-        const float e1 = y - xd; /* position tracking error at t_k, eq. (24) */
-        const float tmp2 = 0.083333336f * (Ts * Ts);
-        const float e2_bias = a0 * tmp2 * xh2 + a1 * tmp2 * xd_ddot; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
-        const float e2 = e2_bias - xd_dot + xh2; /* velocity tracking error at t_k, eq. (24), as the sample's mean */
-        float sigma1; /* set by the branch below */
-        float sigma2;
-        if (p->T2 > t) { /* phase of Gamma_2 at t_k */
-            const float Gamma2 = 1.0f / (p->T2 + p->mu2 - t); /* Gamma_2(t_k) for t < T2, Definition 2, eq. (4) */
-            const float tmp3 = Gamma2 * Gamma2;
-            sigma1 = Gamma2 * p->c1 + p->c2 * tmp3 + tmp3; /* d s / d e1 of (25) at t_k, differentiated */
-            sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
-        } else {
-            const float Gamma2 = 1.0f / p->mu2; /* Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4) */
-            sigma1 = Gamma2 * Gamma2 * p->c2 + Gamma2 * p->c1; /* d s / d e1 of (25) at t_k, differentiated */
-            sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
-        }
-        const float s = e1 * sigma1 + e2 * sigma2; /* sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2 */
-        const float delta = ((tick == 0u) ? (0.0f) : (s - s_pred)); /* prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample) */
-        float Gamma2_next; /* set by the branch below */
-        float sigma1_next;
-        float sigma2_next;
-        if (p->T2 > ((float)(tick + 1u)) / rate) { /* phase of Gamma_2 at t0 + Ts */
-            Gamma2_next = 1.0f / (p->T2 + p->mu2 - ((float)(tick + 1u)) / rate); /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */
-            const float tmp4 = Gamma2_next * Gamma2_next;
-            sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp4 + tmp4; /* d s / d e1 of (25) at t0 + Ts, differentiated */
-            sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
-        } else {
-            Gamma2_next = 1.0f / p->mu2; /* Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4) */
-            sigma1_next = Gamma2_next * Gamma2_next * p->c2 + Gamma2_next * p->c1; /* d s / d e1 of (25) at t0 + Ts, differentiated */
-            sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
-        }
-        const float tmp5 = Phi_12 * xh2 + Phi_13 * xh3;
-        const float q1 = Phi_11 * y - 0.5f * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp5 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
-        const float tmp6 = Phi_22 * xh2 + Phi_23 * xh3;
-        const float q2 = Phi_21 * y - Ts * xd_ddot + tmp6 - xd_dot;
-        const float h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
-        const float tmp7 = h * p->k2;
-        const float delta_in = ((delta > tmp7) ? (tmp7) : (((delta < -tmp7) ? (-tmp7) : (delta)))); /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
-        const float tmp8 = delta_in + s;
-        const float r_be = tmp8; /* right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~ */
-        const float tmp9 = h * p->k1 + 1.0f;
-        const float tmp10 = fabsf(r_be);
-        const float tmp11 = 1.0f / p->k0;
-        const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * fmaxf((tmp10 - tmp7) / tmp9, tmp10 / (h * (p->k1 + p->k2 * tmp11) + 1.0f)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
-        const float tmp12 = tanhf(tmp11 * z_0);
-        const float tmp13 = tmp11 * tmp7;
-        const float z_1 = z_0 - (h * p->k2 * tmp12 - tmp8 + tmp9 * z_0) / (tmp13 * (1.0f - tmp12 * tmp12) + tmp9); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const float tmp14 = tanhf(tmp11 * z_1);
-        const float z_2 = z_1 - (h * p->k2 * tmp14 - tmp8 + tmp9 * z_1) / (tmp13 * (1.0f - tmp14 * tmp14) + tmp9); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const float tmp15 = tanhf(tmp11 * z_2);
-        const float z_3 = z_2 - (h * p->k2 * tmp15 - tmp8 + tmp9 * z_2) / (tmp13 * (1.0f - tmp15 * tmp15) + tmp9); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const float tmp16 = tanhf(tmp11 * z_3);
-        const float z_4 = z_3 - (h * p->k2 * tmp16 - tmp8 + tmp9 * z_3) / (tmp13 * (1.0f - tmp16 * tmp16) + tmp9); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const float tmp17 = tanhf(tmp11 * z_4);
-        const float z_5 = z_4 - (h * p->k2 * tmp17 - tmp8 + tmp9 * z_4) / (tmp13 * (1.0f - tmp17 * tmp17) + tmp9); /* Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const float tmp18 = tanhf(tmp11 * z_5);
-        const float z_6 = z_5 - (h * p->k2 * tmp18 - tmp8 + tmp9 * z_5) / (tmp13 * (1.0f - tmp18 * tmp18) + tmp9); /* Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const float s_target = z_6 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */
-        const float s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2); /* s(t0 + Ts) predicted with u = 0 */
-        const float s_gain = Bd_1 * sigma1_next + Bd_2 * sigma2_next; /* d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0) */
-        const float u_raw = (s_target - s_free) / s_gain; /* the held command that reaches s_target under the ZOH model */
-        const float u = ((p->u_max < u_raw) ? (p->u_max) : (((p->u_min > u_raw) ? (p->u_min) : (u_raw)))); /* command limits [u_min, u_max] */
-        const float s_pred_next = s_free + s_gain * u; /* s(t_k+1) the ZOH model predicts with the applied u */
-        const float xt1 = y - xh1; /* innovation y - xh1 */
-        const float xh1_next = Bd_1 * u + L1 * xt1 + Phi_11 * xh1 + tmp5; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
-        const float xh2_next = Bd_2 * u + L2 * xt1 + Phi_21 * xh1 + tmp6;
-        const float xh3_next = L3 * xt1 + xh3;
-        if (isfinite(u) && isfinite(xh1_next) && isfinite(xh2_next) && isfinite(xh3_next) && isfinite(s_pred_next)) { /* accept the sample only if the command and the next estimate are finite */
-            out->u = u;
-            out->u_raw = u_raw;
-            out->xhat1 = xh1;
-            out->xhat2 = xh2;
-            out->dhat = xh3;
-            out->s = s;
-            out->e1 = e1;
-            out->rho = rho;
-            st->xh1 = xh1_next;
-            st->xh2 = xh2_next;
-            st->xh3 = xh3_next;
-            st->u_prev = u;
-            st->s_pred = s_pred_next;
-            st->gain_rho = rho;
-            st->gain_L1 = L1;
-            st->gain_L2 = L2;
-            st->gain_L3 = L3;
-        } else {
-            status = PTESO_PTSMC_EXP_F32_BAD_RESULT;
+            status = PTESO_PTSMC_EXP_F32_BAD_INPUT;
         }
     } else {
-        status = PTESO_PTSMC_EXP_F32_BAD_INPUT;
+        status = PTESO_PTSMC_EXP_F32_BAD_PARAMS;
     }
     if (status != PTESO_PTSMC_EXP_F32_OK) { /* rejected sample: hold the last applied command, report the current estimate */
         out->u = u_prev;
@@ -210,9 +248,9 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
         out->xhat1 = xh1;
         out->xhat2 = xh2;
         out->dhat = xh3;
-        out->s = 0.0f;
-        out->e1 = 0.0f;
-        out->rho = 0.0f;
+        out->s = NAN;
+        out->e1 = NAN;
+        out->rho = NAN;
         const float xh1_pred = Bd_1 * u_prev + Phi_11 * xh1 + Phi_12 * xh2 + Phi_13 * xh3; /* the observer's model alone over Ts: held command, no measurement */
         const float xh2_pred = Bd_2 * u_prev + Phi_21 * xh1 + Phi_22 * xh2 + Phi_23 * xh3;
         const float xh3_pred = xh3;
@@ -222,7 +260,7 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
             st->xh3 = xh3_pred;
         }
     }
-    if ((t < p->T1 || t < p->T2) && tick < UINT32_MAX) { /* advance time until every Gamma is constant; the counter never wraps */
+    if ((!(params_ok) || (t < p->T1 || t < p->T2)) && tick < UINT32_MAX) { /* advance time until every Gamma is constant; the counter never wraps */
         st->tick = tick + 1u;
     }
     return status;

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 OK = 0
 BAD_INPUT = 1
 BAD_RESULT = 2
+BAD_PARAMS = 3
 UINT32_MAX = 4294967295
 
 # Constants folded at generation time.
@@ -227,18 +228,50 @@ class Output:
 DEFAULT_PARAMS = Params()
 
 
+def check_params(p):
+    """OK when every member of ``p`` is within its range, else BAD_PARAMS."""
+    status = BAD_PARAMS
+    if _f(p.rho0) >= 1.0000000031710769e-30 and _f(p.rho0) <= 1.0000000150474662e+30 and (_f(p.mu1) >= 1.0000000031710769e-30 and _f(p.mu1) < 1.0) and (_f(p.T1) >= 1.0000000031710769e-30 and _f(p.T1) <= 1.0000000150474662e+30) and (_f(p.xh1_0) >= -1.0000000150474662e+30 and _f(p.xh1_0) <= 1.0000000150474662e+30 and (_f(p.xh1_0) == 0.0 or math.fabs(_f(p.xh1_0)) >= 1.0000000031710769e-30)) and (_f(p.xh2_0) >= -1.0000000150474662e+30 and _f(p.xh2_0) <= 1.0000000150474662e+30 and (_f(p.xh2_0) == 0.0 or math.fabs(_f(p.xh2_0)) >= 1.0000000031710769e-30)) and (_f(p.dhat_0) >= -1.0000000150474662e+30 and _f(p.dhat_0) <= 1.0000000150474662e+30 and (_f(p.dhat_0) == 0.0 or math.fabs(_f(p.dhat_0)) >= 1.0000000031710769e-30)) and (_f(p.c1) >= 1.0000000031710769e-30 and _f(p.c1) <= 1.0000000150474662e+30) and (_f(p.c2) >= 1.0000000031710769e-30 and _f(p.c2) <= 1.0000000150474662e+30) and (_f(p.k0) >= 1.0000000031710769e-30 and _f(p.k0) <= 1.0000000150474662e+30) and (_f(p.k1) >= 1.0000000031710769e-30 and _f(p.k1) <= 1.0000000150474662e+30) and (_f(p.k2) >= 1.0000000031710769e-30 and _f(p.k2) <= 1.0000000150474662e+30) and (_f(p.mu2) >= 1.0000000031710769e-30 and _f(p.mu2) < 1.0) and (_f(p.T2) >= 1.0000000031710769e-30 and _f(p.T2) <= 1.0000000150474662e+30) and (_f(p.u_min) >= -1.0000000150474662e+30 and _f(p.u_min) <= 1.0000000150474662e+30 and (_f(p.u_min) == 0.0 or math.fabs(_f(p.u_min)) >= 1.0000000031710769e-30)) and (_f(p.u_max) >= -1.0000000150474662e+30 and _f(p.u_max) <= 1.0000000150474662e+30 and (_f(p.u_max) == 0.0 or math.fabs(_f(p.u_max)) >= 1.0000000031710769e-30)) and (_f(p.y_abs_max) >= 1.0000000031710769e-30 and _f(p.y_abs_max) <= 1.0000000150474662e+30) and (_f(p.v_abs_max) >= 1.0000000031710769e-30 and _f(p.v_abs_max) <= 1.0000000150474662e+30) and (_f(p.a_abs_max) >= 1.0000000031710769e-30 and _f(p.a_abs_max) <= 1.0000000150474662e+30) and _f(p.u_min) < _f(p.u_max) and _f(p.T1) < _f(p.T2) and (_f(p.T1) >= 9.999999747378752e-05 and _f(p.T1) <= 429496.71875) and (_f(p.T2) >= 9.999999747378752e-05 and _f(p.T2) <= 429496.71875):  # every parameter within its range
+        status = OK
+    return status
+
+
+def set_params(dst, src):
+    """Copy ``src`` into ``dst`` only when it passes check_params; returns the status."""
+    status = check_params(src)
+    if status == OK:
+        for name in DEFAULT_PARAMS.__dataclass_fields__:
+            setattr(dst, name, getattr(src, name))
+    return status
+
+
 def init(st, p):
-    """Set ``st`` to the initial estimate of ``p`` (tick = 0)."""
-    st.xh1 = _f(p.xh1_0)
-    st.xh2 = _f(p.xh2_0)
-    st.xh3 = _f(p.dhat_0)
-    st.u_prev = _fmin(_f(p.u_max), _fmax(0.0, _f(p.u_min)))
-    st.gain_rho = 0.0
-    st.gain_L1 = 0.0
-    st.gain_L2 = 0.0
-    st.gain_L3 = 0.0
-    st.s_pred = 0.0
+    """Set ``st`` to the initial estimate of ``p`` (tick = 0); with ``p`` out of range, of
+    the design's own values (returns BAD_PARAMS)."""
+    status = OK
+    if _f(p.rho0) >= 1.0000000031710769e-30 and _f(p.rho0) <= 1.0000000150474662e+30 and (_f(p.mu1) >= 1.0000000031710769e-30 and _f(p.mu1) < 1.0) and (_f(p.T1) >= 1.0000000031710769e-30 and _f(p.T1) <= 1.0000000150474662e+30) and (_f(p.xh1_0) >= -1.0000000150474662e+30 and _f(p.xh1_0) <= 1.0000000150474662e+30 and (_f(p.xh1_0) == 0.0 or math.fabs(_f(p.xh1_0)) >= 1.0000000031710769e-30)) and (_f(p.xh2_0) >= -1.0000000150474662e+30 and _f(p.xh2_0) <= 1.0000000150474662e+30 and (_f(p.xh2_0) == 0.0 or math.fabs(_f(p.xh2_0)) >= 1.0000000031710769e-30)) and (_f(p.dhat_0) >= -1.0000000150474662e+30 and _f(p.dhat_0) <= 1.0000000150474662e+30 and (_f(p.dhat_0) == 0.0 or math.fabs(_f(p.dhat_0)) >= 1.0000000031710769e-30)) and (_f(p.c1) >= 1.0000000031710769e-30 and _f(p.c1) <= 1.0000000150474662e+30) and (_f(p.c2) >= 1.0000000031710769e-30 and _f(p.c2) <= 1.0000000150474662e+30) and (_f(p.k0) >= 1.0000000031710769e-30 and _f(p.k0) <= 1.0000000150474662e+30) and (_f(p.k1) >= 1.0000000031710769e-30 and _f(p.k1) <= 1.0000000150474662e+30) and (_f(p.k2) >= 1.0000000031710769e-30 and _f(p.k2) <= 1.0000000150474662e+30) and (_f(p.mu2) >= 1.0000000031710769e-30 and _f(p.mu2) < 1.0) and (_f(p.T2) >= 1.0000000031710769e-30 and _f(p.T2) <= 1.0000000150474662e+30) and (_f(p.u_min) >= -1.0000000150474662e+30 and _f(p.u_min) <= 1.0000000150474662e+30 and (_f(p.u_min) == 0.0 or math.fabs(_f(p.u_min)) >= 1.0000000031710769e-30)) and (_f(p.u_max) >= -1.0000000150474662e+30 and _f(p.u_max) <= 1.0000000150474662e+30 and (_f(p.u_max) == 0.0 or math.fabs(_f(p.u_max)) >= 1.0000000031710769e-30)) and (_f(p.y_abs_max) >= 1.0000000031710769e-30 and _f(p.y_abs_max) <= 1.0000000150474662e+30) and (_f(p.v_abs_max) >= 1.0000000031710769e-30 and _f(p.v_abs_max) <= 1.0000000150474662e+30) and (_f(p.a_abs_max) >= 1.0000000031710769e-30 and _f(p.a_abs_max) <= 1.0000000150474662e+30) and _f(p.u_min) < _f(p.u_max) and _f(p.T1) < _f(p.T2) and (_f(p.T1) >= 9.999999747378752e-05 and _f(p.T1) <= 429496.71875) and (_f(p.T2) >= 9.999999747378752e-05 and _f(p.T2) <= 429496.71875):  # parameters out of range: start from the design's own values
+        st.xh1 = _f(p.xh1_0)
+        st.xh2 = _f(p.xh2_0)
+        st.xh3 = _f(p.dhat_0)
+        st.u_prev = _fmin(_f(p.u_max), _fmax(0.0, _f(p.u_min)))
+        st.gain_rho = 0.0
+        st.gain_L1 = 0.0
+        st.gain_L2 = 0.0
+        st.gain_L3 = 0.0
+        st.s_pred = 0.0
+    else:
+        st.xh1 = 0.0
+        st.xh2 = 0.0
+        st.xh3 = 0.0
+        st.u_prev = 0.0
+        st.gain_rho = 0.0
+        st.gain_L1 = 0.0
+        st.gain_L2 = 0.0
+        st.gain_L3 = 0.0
+        st.s_pred = 0.0
+        status = BAD_PARAMS
     st.tick = 0
+    return status
 
 
 def step(st, p, inp, out):
@@ -256,124 +289,128 @@ def step(st, p, inp, out):
     tick = st.tick
     s_pred = _f(st.s_pred)
     t = _f(_div(_f(float(tick)), rate))  # time t_k = k/rate, correctly rounded: t_k = T exactly when T is on the sample grid
+    params_ok = _f(p.rho0) >= 1.0000000031710769e-30 and _f(p.rho0) <= 1.0000000150474662e+30 and (_f(p.mu1) >= 1.0000000031710769e-30 and _f(p.mu1) < 1.0) and (_f(p.T1) >= 1.0000000031710769e-30 and _f(p.T1) <= 1.0000000150474662e+30) and (_f(p.xh1_0) >= -1.0000000150474662e+30 and _f(p.xh1_0) <= 1.0000000150474662e+30 and (_f(p.xh1_0) == 0.0 or math.fabs(_f(p.xh1_0)) >= 1.0000000031710769e-30)) and (_f(p.xh2_0) >= -1.0000000150474662e+30 and _f(p.xh2_0) <= 1.0000000150474662e+30 and (_f(p.xh2_0) == 0.0 or math.fabs(_f(p.xh2_0)) >= 1.0000000031710769e-30)) and (_f(p.dhat_0) >= -1.0000000150474662e+30 and _f(p.dhat_0) <= 1.0000000150474662e+30 and (_f(p.dhat_0) == 0.0 or math.fabs(_f(p.dhat_0)) >= 1.0000000031710769e-30)) and (_f(p.c1) >= 1.0000000031710769e-30 and _f(p.c1) <= 1.0000000150474662e+30) and (_f(p.c2) >= 1.0000000031710769e-30 and _f(p.c2) <= 1.0000000150474662e+30) and (_f(p.k0) >= 1.0000000031710769e-30 and _f(p.k0) <= 1.0000000150474662e+30) and (_f(p.k1) >= 1.0000000031710769e-30 and _f(p.k1) <= 1.0000000150474662e+30) and (_f(p.k2) >= 1.0000000031710769e-30 and _f(p.k2) <= 1.0000000150474662e+30) and (_f(p.mu2) >= 1.0000000031710769e-30 and _f(p.mu2) < 1.0) and (_f(p.T2) >= 1.0000000031710769e-30 and _f(p.T2) <= 1.0000000150474662e+30) and (_f(p.u_min) >= -1.0000000150474662e+30 and _f(p.u_min) <= 1.0000000150474662e+30 and (_f(p.u_min) == 0.0 or math.fabs(_f(p.u_min)) >= 1.0000000031710769e-30)) and (_f(p.u_max) >= -1.0000000150474662e+30 and _f(p.u_max) <= 1.0000000150474662e+30 and (_f(p.u_max) == 0.0 or math.fabs(_f(p.u_max)) >= 1.0000000031710769e-30)) and (_f(p.y_abs_max) >= 1.0000000031710769e-30 and _f(p.y_abs_max) <= 1.0000000150474662e+30) and (_f(p.v_abs_max) >= 1.0000000031710769e-30 and _f(p.v_abs_max) <= 1.0000000150474662e+30) and (_f(p.a_abs_max) >= 1.0000000031710769e-30 and _f(p.a_abs_max) <= 1.0000000150474662e+30) and _f(p.u_min) < _f(p.u_max) and _f(p.T1) < _f(p.T2) and (_f(p.T1) >= 9.999999747378752e-05 and _f(p.T1) <= 429496.71875) and (_f(p.T2) >= 9.999999747378752e-05 and _f(p.T2) <= 429496.71875)  # every parameter within its range (pt_codegen.paramcheck)
     status = OK
-    if math.isfinite(y) and math.fabs(y) <= _f(p.y_abs_max) and math.isfinite(xd) and math.fabs(xd) <= _f(p.y_abs_max) and math.isfinite(xd_dot) and math.fabs(xd_dot) <= _f(p.v_abs_max) and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= _f(p.a_abs_max):  # every input finite and within its bound
-        Gamma1 = (_f(_div(1.0, _f(_f(_f(p.T1) + _f(p.mu1)) - t))) if _f(p.T1) > t else _f(_div(1.0, _f(p.mu1))))  # Gamma_1(t), Definition 2, eq. (4) with T1, mu1
-        rho = _f(Gamma1 * _f(p.rho0))  # rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2)
-        L1 = None  # set by the branch below
-        L2 = None
-        L3 = None
-        if rho == _f(st.gain_rho):  # L depends on rho alone: reuse the cached gains while rho is unchanged
-            L1 = _f(st.gain_L1)  # the last sample's gain: rho is unchanged
-            L2 = _f(st.gain_L2)
-            L3 = _f(st.gain_L3)
+    if params_ok:  # parameters out of range: nothing is computed from them
+        if math.isfinite(y) and math.fabs(y) <= _f(p.y_abs_max) and math.isfinite(xd) and math.fabs(xd) <= _f(p.y_abs_max) and math.isfinite(xd_dot) and math.fabs(xd_dot) <= _f(p.v_abs_max) and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= _f(p.a_abs_max):  # every input finite and within its bound
+            Gamma1 = (_f(_div(1.0, _f(_f(_f(p.T1) + _f(p.mu1)) - t))) if _f(p.T1) > t else _f(_div(1.0, _f(p.mu1))))  # Gamma_1(t), Definition 2, eq. (4) with T1, mu1
+            rho = _f(Gamma1 * _f(p.rho0))  # rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2)
+            L1 = None  # set by the branch below
+            L2 = None
+            L3 = None
+            if rho == _f(st.gain_rho):  # L depends on rho alone: reuse the cached gains while rho is unchanged
+                L1 = _f(st.gain_L1)  # the last sample's gain: rho is unchanged
+                L2 = _f(st.gain_L2)
+                L3 = _f(st.gain_L3)
+            else:
+                zr1 = _expf(_f(rho * root_r1))  # real pole exp(r_i*Ts*rho) of the desired error map
+                zm1 = _expf(_f(rho * root_a1))  # modulus exp(alpha_i*Ts*rho) of a complex pole pair
+                tmp0 = _f(_f(2.0 * zm1) * _cosf(_f(rho * root_b1)))
+                cpoly1 = _f(-tmp0 - zr1)  # desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient
+                tmp1 = _f(zm1 * zm1)
+                cpoly2 = _f(_f(tmp0 * zr1) + tmp1)
+                cpoly3 = -_f(tmp1 * zr1)
+                L1 = _f(Ack0_1 + cpoly1)  # observer gain by Ackermann's formula
+                L2 = _f(_f(_f(Ack0_2 + _f(Ack1_2 * cpoly1)) + _f(Ack2_2 * cpoly2)) + _f(Ack3_2 * cpoly3))
+                L3 = _f(_f(_f(Ack0_3 + _f(Ack1_3 * cpoly1)) + _f(Ack2_3 * cpoly2)) + _f(Ack3_3 * cpoly3))
+            e1 = _f(y - xd)  # position tracking error at t_k, eq. (24)
+            tmp2 = _f(0.0833333358168602 * _f(Ts * Ts))
+            e2_bias = _f(_f(_f(a0 * tmp2) * xh2) + _f(_f(a1 * tmp2) * xd_ddot))  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
+            e2 = _f(_f(e2_bias - xd_dot) + xh2)  # velocity tracking error at t_k, eq. (24), as the sample's mean
+            sigma1 = None  # set by the branch below
+            sigma2 = None
+            if _f(p.T2) > t:  # phase of Gamma_2 at t_k
+                Gamma2 = _f(_div(1.0, _f(_f(_f(p.T2) + _f(p.mu2)) - t)))  # Gamma_2(t_k) for t < T2, Definition 2, eq. (4)
+                tmp3 = _f(Gamma2 * Gamma2)
+                sigma1 = _f(_f(_f(Gamma2 * _f(p.c1)) + _f(_f(p.c2) * tmp3)) + tmp3)  # d s / d e1 of (25) at t_k, differentiated
+                sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
+            else:
+                Gamma2 = _f(_div(1.0, _f(p.mu2)))  # Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4)
+                sigma1 = _f(_f(_f(Gamma2 * Gamma2) * _f(p.c2)) + _f(Gamma2 * _f(p.c1)))  # d s / d e1 of (25) at t_k, differentiated
+                sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
+            s = _f(_f(e1 * sigma1) + _f(e2 * sigma2))  # sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2
+            delta = (0.0 if tick == 0 else _f(s - s_pred))  # prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample)
+            Gamma2_next = None  # set by the branch below
+            sigma1_next = None
+            sigma2_next = None
+            if _f(p.T2) > _f(_div(_f(float(tick + 1)), rate)):  # phase of Gamma_2 at t0 + Ts
+                Gamma2_next = _f(_div(1.0, _f(_f(_f(p.T2) + _f(p.mu2)) - _f(_div(_f(float(tick + 1)), rate)))))  # Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4)
+                tmp4 = _f(Gamma2_next * Gamma2_next)
+                sigma1_next = _f(_f(_f(Gamma2_next * _f(p.c1)) + _f(_f(p.c2) * tmp4)) + tmp4)  # d s / d e1 of (25) at t0 + Ts, differentiated
+                sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
+            else:
+                Gamma2_next = _f(_div(1.0, _f(p.mu2)))  # Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4)
+                sigma1_next = _f(_f(_f(Gamma2_next * Gamma2_next) * _f(p.c2)) + _f(Gamma2_next * _f(p.c1)))  # d s / d e1 of (25) at t0 + Ts, differentiated
+                sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
+            tmp5 = _f(_f(Phi_12 * xh2) + _f(Phi_13 * xh3))
+            q1 = _f(_f(_f(_f(_f(Phi_11 * y) - _f(_f(0.5 * _f(Ts * Ts)) * xd_ddot)) - _f(Ts * xd_dot)) + tmp5) - xd)  # error at t0 + Ts predicted with u = 0 (ZOH)
+            tmp6 = _f(_f(Phi_22 * xh2) + _f(Phi_23 * xh3))
+            q2 = _f(_f(_f(_f(Phi_21 * y) - _f(Ts * xd_ddot)) + tmp6) - xd_dot)
+            h = _f(Gamma2_next * Ts)  # h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler
+            tmp7 = _f(h * _f(p.k2))
+            delta_in = (tmp7 if delta > tmp7 else (-tmp7 if delta < -tmp7 else delta))  # the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled
+            tmp8 = _f(delta_in + s)
+            r_be = tmp8  # right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~
+            tmp9 = _f(_f(h * _f(p.k1)) + 1.0)
+            tmp10 = math.fabs(r_be)
+            tmp11 = _f(_div(1.0, _f(p.k0)))
+            z_0 = _f((1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * _fmax(_f(_div(_f(tmp10 - tmp7), tmp9)), _f(_div(tmp10, _f(_f(h * _f(_f(p.k1) + _f(_f(p.k2) * tmp11))) + 1.0)))))  # Newton start: the bound of the root nearer 0 (monotone iteration)
+            tmp12 = _tanhf(_f(tmp11 * z_0))
+            tmp13 = _f(tmp11 * tmp7)
+            z_1 = _f(z_0 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp12) - tmp8) + _f(tmp9 * z_0)), _f(_f(tmp13 * _f(1.0 - _f(tmp12 * tmp12))) + tmp9))))  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            tmp14 = _tanhf(_f(tmp11 * z_1))
+            z_2 = _f(z_1 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp14) - tmp8) + _f(tmp9 * z_1)), _f(_f(tmp13 * _f(1.0 - _f(tmp14 * tmp14))) + tmp9))))  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            tmp15 = _tanhf(_f(tmp11 * z_2))
+            z_3 = _f(z_2 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp15) - tmp8) + _f(tmp9 * z_2)), _f(_f(tmp13 * _f(1.0 - _f(tmp15 * tmp15))) + tmp9))))  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            tmp16 = _tanhf(_f(tmp11 * z_3))
+            z_4 = _f(z_3 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp16) - tmp8) + _f(tmp9 * z_3)), _f(_f(tmp13 * _f(1.0 - _f(tmp16 * tmp16))) + tmp9))))  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            tmp17 = _tanhf(_f(tmp11 * z_4))
+            z_5 = _f(z_4 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp17) - tmp8) + _f(tmp9 * z_4)), _f(_f(tmp13 * _f(1.0 - _f(tmp17 * tmp17))) + tmp9))))  # Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            tmp18 = _tanhf(_f(tmp11 * z_5))
+            z_6 = _f(z_5 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp18) - tmp8) + _f(tmp9 * z_5)), _f(_f(tmp13 * _f(1.0 - _f(tmp18 * tmp18))) + tmp9))))  # Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            s_target = _f(z_6 - delta)  # s to aim at: the backward-Euler root less the d~ the prediction misses
+            s_free = _f(_f(q1 * sigma1_next) + _f(sigma2_next * _f(e2_bias + q2)))  # s(t0 + Ts) predicted with u = 0
+            s_gain = _f(_f(Bd_1 * sigma1_next) + _f(Bd_2 * sigma2_next))  # d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)
+            u_raw = _f(_div(_f(s_target - s_free), s_gain))  # the held command that reaches s_target under the ZOH model
+            u = (_f(p.u_max) if _f(p.u_max) < u_raw else (_f(p.u_min) if _f(p.u_min) > u_raw else u_raw))  # command limits [u_min, u_max]
+            s_pred_next = _f(s_free + _f(s_gain * u))  # s(t_k+1) the ZOH model predicts with the applied u
+            xt1 = _f(y - xh1)  # innovation y - xh1
+            xh1_next = _f(_f(_f(_f(Bd_1 * u) + _f(L1 * xt1)) + _f(Phi_11 * xh1)) + tmp5)  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
+            xh2_next = _f(_f(_f(_f(Bd_2 * u) + _f(L2 * xt1)) + _f(Phi_21 * xh1)) + tmp6)
+            xh3_next = _f(_f(L3 * xt1) + xh3)
+            if math.isfinite(u) and math.isfinite(xh1_next) and math.isfinite(xh2_next) and math.isfinite(xh3_next) and math.isfinite(s_pred_next):  # accept the sample only if the command and the next estimate are finite
+                out.u = u
+                out.u_raw = u_raw
+                out.xhat1 = xh1
+                out.xhat2 = xh2
+                out.dhat = xh3
+                out.s = s
+                out.e1 = e1
+                out.rho = rho
+                st.xh1 = xh1_next
+                st.xh2 = xh2_next
+                st.xh3 = xh3_next
+                st.u_prev = u
+                st.s_pred = s_pred_next
+                st.gain_rho = rho
+                st.gain_L1 = L1
+                st.gain_L2 = L2
+                st.gain_L3 = L3
+            else:
+                status = BAD_RESULT
         else:
-            zr1 = _expf(_f(rho * root_r1))  # real pole exp(r_i*Ts*rho) of the desired error map
-            zm1 = _expf(_f(rho * root_a1))  # modulus exp(alpha_i*Ts*rho) of a complex pole pair
-            tmp0 = _f(_f(2.0 * zm1) * _cosf(_f(rho * root_b1)))
-            cpoly1 = _f(-tmp0 - zr1)  # desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient
-            tmp1 = _f(zm1 * zm1)
-            cpoly2 = _f(_f(tmp0 * zr1) + tmp1)
-            cpoly3 = -_f(tmp1 * zr1)
-            L1 = _f(Ack0_1 + cpoly1)  # observer gain by Ackermann's formula
-            L2 = _f(_f(_f(Ack0_2 + _f(Ack1_2 * cpoly1)) + _f(Ack2_2 * cpoly2)) + _f(Ack3_2 * cpoly3))
-            L3 = _f(_f(_f(Ack0_3 + _f(Ack1_3 * cpoly1)) + _f(Ack2_3 * cpoly2)) + _f(Ack3_3 * cpoly3))
-        e1 = _f(y - xd)  # position tracking error at t_k, eq. (24)
-        tmp2 = _f(0.0833333358168602 * _f(Ts * Ts))
-        e2_bias = _f(_f(_f(a0 * tmp2) * xh2) + _f(_f(a1 * tmp2) * xd_ddot))  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
-        e2 = _f(_f(e2_bias - xd_dot) + xh2)  # velocity tracking error at t_k, eq. (24), as the sample's mean
-        sigma1 = None  # set by the branch below
-        sigma2 = None
-        if _f(p.T2) > t:  # phase of Gamma_2 at t_k
-            Gamma2 = _f(_div(1.0, _f(_f(_f(p.T2) + _f(p.mu2)) - t)))  # Gamma_2(t_k) for t < T2, Definition 2, eq. (4)
-            tmp3 = _f(Gamma2 * Gamma2)
-            sigma1 = _f(_f(_f(Gamma2 * _f(p.c1)) + _f(_f(p.c2) * tmp3)) + tmp3)  # d s / d e1 of (25) at t_k, differentiated
-            sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
-        else:
-            Gamma2 = _f(_div(1.0, _f(p.mu2)))  # Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4)
-            sigma1 = _f(_f(_f(Gamma2 * Gamma2) * _f(p.c2)) + _f(Gamma2 * _f(p.c1)))  # d s / d e1 of (25) at t_k, differentiated
-            sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
-        s = _f(_f(e1 * sigma1) + _f(e2 * sigma2))  # sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2
-        delta = (0.0 if tick == 0 else _f(s - s_pred))  # prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample)
-        Gamma2_next = None  # set by the branch below
-        sigma1_next = None
-        sigma2_next = None
-        if _f(p.T2) > _f(_div(_f(float(tick + 1)), rate)):  # phase of Gamma_2 at t0 + Ts
-            Gamma2_next = _f(_div(1.0, _f(_f(_f(p.T2) + _f(p.mu2)) - _f(_div(_f(float(tick + 1)), rate)))))  # Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4)
-            tmp4 = _f(Gamma2_next * Gamma2_next)
-            sigma1_next = _f(_f(_f(Gamma2_next * _f(p.c1)) + _f(_f(p.c2) * tmp4)) + tmp4)  # d s / d e1 of (25) at t0 + Ts, differentiated
-            sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
-        else:
-            Gamma2_next = _f(_div(1.0, _f(p.mu2)))  # Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4)
-            sigma1_next = _f(_f(_f(Gamma2_next * Gamma2_next) * _f(p.c2)) + _f(Gamma2_next * _f(p.c1)))  # d s / d e1 of (25) at t0 + Ts, differentiated
-            sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
-        tmp5 = _f(_f(Phi_12 * xh2) + _f(Phi_13 * xh3))
-        q1 = _f(_f(_f(_f(_f(Phi_11 * y) - _f(_f(0.5 * _f(Ts * Ts)) * xd_ddot)) - _f(Ts * xd_dot)) + tmp5) - xd)  # error at t0 + Ts predicted with u = 0 (ZOH)
-        tmp6 = _f(_f(Phi_22 * xh2) + _f(Phi_23 * xh3))
-        q2 = _f(_f(_f(_f(Phi_21 * y) - _f(Ts * xd_ddot)) + tmp6) - xd_dot)
-        h = _f(Gamma2_next * Ts)  # h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler
-        tmp7 = _f(h * _f(p.k2))
-        delta_in = (tmp7 if delta > tmp7 else (-tmp7 if delta < -tmp7 else delta))  # the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled
-        tmp8 = _f(delta_in + s)
-        r_be = tmp8  # right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~
-        tmp9 = _f(_f(h * _f(p.k1)) + 1.0)
-        tmp10 = math.fabs(r_be)
-        tmp11 = _f(_div(1.0, _f(p.k0)))
-        z_0 = _f((1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * _fmax(_f(_div(_f(tmp10 - tmp7), tmp9)), _f(_div(tmp10, _f(_f(h * _f(_f(p.k1) + _f(_f(p.k2) * tmp11))) + 1.0)))))  # Newton start: the bound of the root nearer 0 (monotone iteration)
-        tmp12 = _tanhf(_f(tmp11 * z_0))
-        tmp13 = _f(tmp11 * tmp7)
-        z_1 = _f(z_0 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp12) - tmp8) + _f(tmp9 * z_0)), _f(_f(tmp13 * _f(1.0 - _f(tmp12 * tmp12))) + tmp9))))  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-        tmp14 = _tanhf(_f(tmp11 * z_1))
-        z_2 = _f(z_1 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp14) - tmp8) + _f(tmp9 * z_1)), _f(_f(tmp13 * _f(1.0 - _f(tmp14 * tmp14))) + tmp9))))  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-        tmp15 = _tanhf(_f(tmp11 * z_2))
-        z_3 = _f(z_2 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp15) - tmp8) + _f(tmp9 * z_2)), _f(_f(tmp13 * _f(1.0 - _f(tmp15 * tmp15))) + tmp9))))  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-        tmp16 = _tanhf(_f(tmp11 * z_3))
-        z_4 = _f(z_3 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp16) - tmp8) + _f(tmp9 * z_3)), _f(_f(tmp13 * _f(1.0 - _f(tmp16 * tmp16))) + tmp9))))  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-        tmp17 = _tanhf(_f(tmp11 * z_4))
-        z_5 = _f(z_4 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp17) - tmp8) + _f(tmp9 * z_4)), _f(_f(tmp13 * _f(1.0 - _f(tmp17 * tmp17))) + tmp9))))  # Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-        tmp18 = _tanhf(_f(tmp11 * z_5))
-        z_6 = _f(z_5 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp18) - tmp8) + _f(tmp9 * z_5)), _f(_f(tmp13 * _f(1.0 - _f(tmp18 * tmp18))) + tmp9))))  # Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-        s_target = _f(z_6 - delta)  # s to aim at: the backward-Euler root less the d~ the prediction misses
-        s_free = _f(_f(q1 * sigma1_next) + _f(sigma2_next * _f(e2_bias + q2)))  # s(t0 + Ts) predicted with u = 0
-        s_gain = _f(_f(Bd_1 * sigma1_next) + _f(Bd_2 * sigma2_next))  # d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)
-        u_raw = _f(_div(_f(s_target - s_free), s_gain))  # the held command that reaches s_target under the ZOH model
-        u = (_f(p.u_max) if _f(p.u_max) < u_raw else (_f(p.u_min) if _f(p.u_min) > u_raw else u_raw))  # command limits [u_min, u_max]
-        s_pred_next = _f(s_free + _f(s_gain * u))  # s(t_k+1) the ZOH model predicts with the applied u
-        xt1 = _f(y - xh1)  # innovation y - xh1
-        xh1_next = _f(_f(_f(_f(Bd_1 * u) + _f(L1 * xt1)) + _f(Phi_11 * xh1)) + tmp5)  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
-        xh2_next = _f(_f(_f(_f(Bd_2 * u) + _f(L2 * xt1)) + _f(Phi_21 * xh1)) + tmp6)
-        xh3_next = _f(_f(L3 * xt1) + xh3)
-        if math.isfinite(u) and math.isfinite(xh1_next) and math.isfinite(xh2_next) and math.isfinite(xh3_next) and math.isfinite(s_pred_next):  # accept the sample only if the command and the next estimate are finite
-            out.u = u
-            out.u_raw = u_raw
-            out.xhat1 = xh1
-            out.xhat2 = xh2
-            out.dhat = xh3
-            out.s = s
-            out.e1 = e1
-            out.rho = rho
-            st.xh1 = xh1_next
-            st.xh2 = xh2_next
-            st.xh3 = xh3_next
-            st.u_prev = u
-            st.s_pred = s_pred_next
-            st.gain_rho = rho
-            st.gain_L1 = L1
-            st.gain_L2 = L2
-            st.gain_L3 = L3
-        else:
-            status = BAD_RESULT
+            status = BAD_INPUT
     else:
-        status = BAD_INPUT
+        status = BAD_PARAMS
     if status != OK:  # rejected sample: hold the last applied command, report the current estimate
         out.u = u_prev
         out.u_raw = u_prev
         out.xhat1 = xh1
         out.xhat2 = xh2
         out.dhat = xh3
-        out.s = 0.0
-        out.e1 = 0.0
-        out.rho = 0.0
+        out.s = math.nan
+        out.e1 = math.nan
+        out.rho = math.nan
         xh1_pred = _f(_f(_f(_f(Bd_1 * u_prev) + _f(Phi_11 * xh1)) + _f(Phi_12 * xh2)) + _f(Phi_13 * xh3))  # the observer's model alone over Ts: held command, no measurement
         xh2_pred = _f(_f(_f(_f(Bd_2 * u_prev) + _f(Phi_21 * xh1)) + _f(Phi_22 * xh2)) + _f(Phi_23 * xh3))
         xh3_pred = xh3
@@ -381,6 +418,6 @@ def step(st, p, inp, out):
             st.xh1 = xh1_pred
             st.xh2 = xh2_pred
             st.xh3 = xh3_pred
-    if (t < _f(p.T1) or t < _f(p.T2)) and tick < 4294967295:  # advance time until every Gamma is constant; the counter never wraps
+    if ((not params_ok) or (t < _f(p.T1) or t < _f(p.T2))) and tick < 4294967295:  # advance time until every Gamma is constant; the counter never wraps
         st.tick = tick + 1
     return status

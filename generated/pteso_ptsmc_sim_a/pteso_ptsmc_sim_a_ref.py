@@ -11,6 +11,7 @@ from dataclasses import dataclass
 OK = 0
 BAD_INPUT = 1
 BAD_RESULT = 2
+BAD_PARAMS = 3
 UINT32_MAX = 4294967295
 
 # Constants folded at generation time.
@@ -165,18 +166,50 @@ class Output:
 DEFAULT_PARAMS = Params()
 
 
+def check_params(p):
+    """OK when every member of ``p`` is within its range, else BAD_PARAMS."""
+    status = BAD_PARAMS
+    if p.rho0 >= 1e-30 and p.rho0 <= 1e+30 and (p.mu1 >= 1e-30 and p.mu1 < 1.0) and (p.T1 >= 1e-30 and p.T1 <= 1e+30) and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30)) and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30)) and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30)) and (p.c1 >= 1e-30 and p.c1 <= 1e+30) and (p.c2 >= 1e-30 and p.c2 <= 1e+30) and (p.k0 >= 1e-30 and p.k0 <= 1e+30) and (p.k1 >= 1e-30 and p.k1 <= 1e+30) and (p.k2 >= 1e-30 and p.k2 <= 1e+30) and (p.mu2 >= 1e-30 and p.mu2 < 1.0) and (p.T2 >= 1e-30 and p.T2 <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2 and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295):  # every parameter within its range
+        status = OK
+    return status
+
+
+def set_params(dst, src):
+    """Copy ``src`` into ``dst`` only when it passes check_params; returns the status."""
+    status = check_params(src)
+    if status == OK:
+        for name in DEFAULT_PARAMS.__dataclass_fields__:
+            setattr(dst, name, getattr(src, name))
+    return status
+
+
 def init(st, p):
-    """Set ``st`` to the initial estimate of ``p`` (tick = 0)."""
-    st.xh1 = p.xh1_0
-    st.xh2 = p.xh2_0
-    st.xh3 = p.dhat_0
-    st.u_prev = 0.0
-    st.gain_rho = 0.0
-    st.gain_L1 = 0.0
-    st.gain_L2 = 0.0
-    st.gain_L3 = 0.0
-    st.s_pred = 0.0
+    """Set ``st`` to the initial estimate of ``p`` (tick = 0); with ``p`` out of range, of
+    the design's own values (returns BAD_PARAMS)."""
+    status = OK
+    if p.rho0 >= 1e-30 and p.rho0 <= 1e+30 and (p.mu1 >= 1e-30 and p.mu1 < 1.0) and (p.T1 >= 1e-30 and p.T1 <= 1e+30) and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30)) and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30)) and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30)) and (p.c1 >= 1e-30 and p.c1 <= 1e+30) and (p.c2 >= 1e-30 and p.c2 <= 1e+30) and (p.k0 >= 1e-30 and p.k0 <= 1e+30) and (p.k1 >= 1e-30 and p.k1 <= 1e+30) and (p.k2 >= 1e-30 and p.k2 <= 1e+30) and (p.mu2 >= 1e-30 and p.mu2 < 1.0) and (p.T2 >= 1e-30 and p.T2 <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2 and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295):  # parameters out of range: start from the design's own values
+        st.xh1 = p.xh1_0
+        st.xh2 = p.xh2_0
+        st.xh3 = p.dhat_0
+        st.u_prev = 0.0
+        st.gain_rho = 0.0
+        st.gain_L1 = 0.0
+        st.gain_L2 = 0.0
+        st.gain_L3 = 0.0
+        st.s_pred = 0.0
+    else:
+        st.xh1 = 0.0
+        st.xh2 = 0.0
+        st.xh3 = 1000000.0
+        st.u_prev = 0.0
+        st.gain_rho = 0.0
+        st.gain_L1 = 0.0
+        st.gain_L2 = 0.0
+        st.gain_L3 = 0.0
+        st.s_pred = 0.0
+        status = BAD_PARAMS
     st.tick = 0
+    return status
 
 
 def step(st, p, inp, out):
@@ -195,119 +228,123 @@ def step(st, p, inp, out):
     tick = st.tick
     s_pred = st.s_pred
     t = Ts * float(tick)  # time t_k = k*Ts (the counter k stops at max(T1, T2))
+    params_ok = p.rho0 >= 1e-30 and p.rho0 <= 1e+30 and (p.mu1 >= 1e-30 and p.mu1 < 1.0) and (p.T1 >= 1e-30 and p.T1 <= 1e+30) and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30)) and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30)) and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30)) and (p.c1 >= 1e-30 and p.c1 <= 1e+30) and (p.c2 >= 1e-30 and p.c2 <= 1e+30) and (p.k0 >= 1e-30 and p.k0 <= 1e+30) and (p.k1 >= 1e-30 and p.k1 <= 1e+30) and (p.k2 >= 1e-30 and p.k2 <= 1e+30) and (p.mu2 >= 1e-30 and p.mu2 < 1.0) and (p.T2 >= 1e-30 and p.T2 <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2 and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)  # every parameter within its range (pt_codegen.paramcheck)
     status = OK
-    if math.isfinite(y) and math.fabs(y) <= p.y_abs_max and math.isfinite(v) and math.fabs(v) <= p.v_abs_max and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max:  # every input finite and within its bound
-        Gamma1 = (_div(1.0, p.T1 + p.mu1 - t) if p.T1 > t else _div(1.0, p.mu1))  # Gamma_1(t), Definition 2, eq. (4) with T1, mu1
-        rho = Gamma1 * p.rho0  # rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2)
-        L1 = None  # set by the branch below
-        L2 = None
-        L3 = None
-        if rho == st.gain_rho:  # L depends on rho alone: reuse the cached gains while rho is unchanged
-            L1 = st.gain_L1  # the last sample's gain: rho is unchanged
-            L2 = st.gain_L2
-            L3 = st.gain_L3
+    if params_ok:  # parameters out of range: nothing is computed from them
+        if math.isfinite(y) and math.fabs(y) <= p.y_abs_max and math.isfinite(v) and math.fabs(v) <= p.v_abs_max and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max:  # every input finite and within its bound
+            Gamma1 = (_div(1.0, p.T1 + p.mu1 - t) if p.T1 > t else _div(1.0, p.mu1))  # Gamma_1(t), Definition 2, eq. (4) with T1, mu1
+            rho = Gamma1 * p.rho0  # rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2)
+            L1 = None  # set by the branch below
+            L2 = None
+            L3 = None
+            if rho == st.gain_rho:  # L depends on rho alone: reuse the cached gains while rho is unchanged
+                L1 = st.gain_L1  # the last sample's gain: rho is unchanged
+                L2 = st.gain_L2
+                L3 = st.gain_L3
+            else:
+                zr1 = _exp(rho * root_r1)  # real pole exp(r_i*Ts*rho) of the desired error map
+                zm1 = _exp(rho * root_a1)  # modulus exp(alpha_i*Ts*rho) of a complex pole pair
+                tmp0 = 2.0 * zm1 * _cos(rho * root_b1)
+                cpoly1 = -tmp0 - zr1  # desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient
+                tmp1 = zm1 * zm1
+                cpoly2 = tmp0 * zr1 + tmp1
+                cpoly3 = -(tmp1 * zr1)
+                L1 = Ack0_1 + cpoly1  # observer gain by Ackermann's formula
+                L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3
+                L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3
+            e1 = y - xd  # position tracking error at t_k, eq. (24)
+            tmp2 = 0.08333333333333333 * (Ts * Ts)
+            e2_bias = a0 * tmp2 * v + a1 * tmp2 * xd_ddot  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
+            e2 = e2_bias + v - xd_dot  # velocity tracking error at t_k, eq. (24), as the sample's mean
+            sigma1 = None  # set by the branch below
+            sigma2 = None
+            if p.T2 > t:  # phase of Gamma_2 at t_k
+                Gamma2 = _div(1.0, p.T2 + p.mu2 - t)  # Gamma_2(t_k) for t < T2, Definition 2, eq. (4)
+                tmp3 = Gamma2 * Gamma2
+                sigma1 = Gamma2 * p.c1 + p.c2 * tmp3 + tmp3  # d s / d e1 of (25) at t_k, differentiated
+                sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
+            else:
+                Gamma2 = _div(1.0, p.mu2)  # Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4)
+                sigma1 = Gamma2 * Gamma2 * p.c2 + Gamma2 * p.c1  # d s / d e1 of (25) at t_k, differentiated
+                sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
+            s = e1 * sigma1 + e2 * sigma2  # sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2
+            delta = (0.0 if tick == 0 else s - s_pred)  # prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample)
+            Gamma2_next = None  # set by the branch below
+            sigma1_next = None
+            sigma2_next = None
+            if p.T2 > Ts * float(tick + 1):  # phase of Gamma_2 at t0 + Ts
+                Gamma2_next = _div(1.0, p.T2 - Ts * float(tick + 1) + p.mu2)  # Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4)
+                tmp4 = Gamma2_next * Gamma2_next
+                sigma1_next = Gamma2_next * p.c1 + p.c2 * tmp4 + tmp4  # d s / d e1 of (25) at t0 + Ts, differentiated
+                sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
+            else:
+                Gamma2_next = _div(1.0, p.mu2)  # Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4)
+                sigma1_next = Gamma2_next * Gamma2_next * p.c2 + Gamma2_next * p.c1  # d s / d e1 of (25) at t0 + Ts, differentiated
+                sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
+            tmp5 = Phi_13 * xh3
+            q1 = Phi_11 * y + Phi_12 * v - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp5 - xd  # error at t0 + Ts predicted with u = 0 (ZOH)
+            tmp6 = Phi_23 * xh3
+            q2 = Phi_21 * y + Phi_22 * v - Ts * xd_ddot + tmp6 - xd_dot
+            h = Gamma2_next * Ts  # h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler
+            tmp7 = h * p.k2
+            delta_in = (tmp7 if delta > tmp7 else (-tmp7 if delta < -tmp7 else delta))  # the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled
+            tmp8 = delta_in + s
+            r_be = tmp8  # right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~
+            tmp9 = h * p.k1 + 1.0
+            tmp10 = math.fabs(r_be)
+            tmp11 = _div(1.0, p.k0)
+            z_0 = (1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * _fmax(_div(tmp10 - tmp7, tmp9), _div(tmp10, h * (p.k1 + p.k2 * tmp11) + 1.0))  # Newton start: the bound of the root nearer 0 (monotone iteration)
+            tmp12 = math.tanh(tmp11 * z_0)
+            tmp13 = tmp11 * tmp7
+            z_1 = z_0 - _div(h * p.k2 * tmp12 - tmp8 + tmp9 * z_0, tmp13 * (1.0 - tmp12 * tmp12) + tmp9)  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            tmp14 = math.tanh(tmp11 * z_1)
+            z_2 = z_1 - _div(h * p.k2 * tmp14 - tmp8 + tmp9 * z_1, tmp13 * (1.0 - tmp14 * tmp14) + tmp9)  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            tmp15 = math.tanh(tmp11 * z_2)
+            z_3 = z_2 - _div(h * p.k2 * tmp15 - tmp8 + tmp9 * z_2, tmp13 * (1.0 - tmp15 * tmp15) + tmp9)  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            tmp16 = math.tanh(tmp11 * z_3)
+            z_4 = z_3 - _div(h * p.k2 * tmp16 - tmp8 + tmp9 * z_3, tmp13 * (1.0 - tmp16 * tmp16) + tmp9)  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            s_target = z_4 - delta  # s to aim at: the backward-Euler root less the d~ the prediction misses
+            s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2)  # s(t0 + Ts) predicted with u = 0
+            s_gain = Bd_1 * sigma1_next + Bd_2 * sigma2_next  # d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)
+            u_raw = _div(s_target - s_free, s_gain)  # the held command that reaches s_target under the ZOH model
+            s_pred_next = s_free + s_gain * u_raw  # s(t_k+1) the ZOH model predicts with the applied u
+            xt1 = y - xh1  # innovation y - xh1
+            xh1_next = Bd_1 * u_raw + L1 * xt1 + Phi_11 * xh1 + Phi_12 * xh2 + tmp5  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
+            xh2_next = Bd_2 * u_raw + L2 * xt1 + Phi_21 * xh1 + Phi_22 * xh2 + tmp6
+            xh3_next = L3 * xt1 + xh3
+            if math.isfinite(u_raw) and math.isfinite(xh1_next) and math.isfinite(xh2_next) and math.isfinite(xh3_next) and math.isfinite(s_pred_next):  # accept the sample only if the command and the next estimate are finite
+                out.u = u_raw
+                out.u_raw = u_raw
+                out.xhat1 = xh1
+                out.xhat2 = xh2
+                out.dhat = xh3
+                out.s = s
+                out.e1 = e1
+                out.rho = rho
+                st.xh1 = xh1_next
+                st.xh2 = xh2_next
+                st.xh3 = xh3_next
+                st.u_prev = u_raw
+                st.s_pred = s_pred_next
+                st.gain_rho = rho
+                st.gain_L1 = L1
+                st.gain_L2 = L2
+                st.gain_L3 = L3
+            else:
+                status = BAD_RESULT
         else:
-            zr1 = _exp(rho * root_r1)  # real pole exp(r_i*Ts*rho) of the desired error map
-            zm1 = _exp(rho * root_a1)  # modulus exp(alpha_i*Ts*rho) of a complex pole pair
-            tmp0 = 2.0 * zm1 * _cos(rho * root_b1)
-            cpoly1 = -tmp0 - zr1  # desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient
-            tmp1 = zm1 * zm1
-            cpoly2 = tmp0 * zr1 + tmp1
-            cpoly3 = -(tmp1 * zr1)
-            L1 = Ack0_1 + cpoly1  # observer gain by Ackermann's formula
-            L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3
-            L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3
-        e1 = y - xd  # position tracking error at t_k, eq. (24)
-        tmp2 = 0.08333333333333333 * (Ts * Ts)
-        e2_bias = a0 * tmp2 * v + a1 * tmp2 * xd_ddot  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
-        e2 = e2_bias + v - xd_dot  # velocity tracking error at t_k, eq. (24), as the sample's mean
-        sigma1 = None  # set by the branch below
-        sigma2 = None
-        if p.T2 > t:  # phase of Gamma_2 at t_k
-            Gamma2 = _div(1.0, p.T2 + p.mu2 - t)  # Gamma_2(t_k) for t < T2, Definition 2, eq. (4)
-            tmp3 = Gamma2 * Gamma2
-            sigma1 = Gamma2 * p.c1 + p.c2 * tmp3 + tmp3  # d s / d e1 of (25) at t_k, differentiated
-            sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
-        else:
-            Gamma2 = _div(1.0, p.mu2)  # Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4)
-            sigma1 = Gamma2 * Gamma2 * p.c2 + Gamma2 * p.c1  # d s / d e1 of (25) at t_k, differentiated
-            sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
-        s = e1 * sigma1 + e2 * sigma2  # sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2
-        delta = (0.0 if tick == 0 else s - s_pred)  # prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample)
-        Gamma2_next = None  # set by the branch below
-        sigma1_next = None
-        sigma2_next = None
-        if p.T2 > Ts * float(tick + 1):  # phase of Gamma_2 at t0 + Ts
-            Gamma2_next = _div(1.0, p.T2 - Ts * float(tick + 1) + p.mu2)  # Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4)
-            tmp4 = Gamma2_next * Gamma2_next
-            sigma1_next = Gamma2_next * p.c1 + p.c2 * tmp4 + tmp4  # d s / d e1 of (25) at t0 + Ts, differentiated
-            sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
-        else:
-            Gamma2_next = _div(1.0, p.mu2)  # Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4)
-            sigma1_next = Gamma2_next * Gamma2_next * p.c2 + Gamma2_next * p.c1  # d s / d e1 of (25) at t0 + Ts, differentiated
-            sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
-        tmp5 = Phi_13 * xh3
-        q1 = Phi_11 * y + Phi_12 * v - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp5 - xd  # error at t0 + Ts predicted with u = 0 (ZOH)
-        tmp6 = Phi_23 * xh3
-        q2 = Phi_21 * y + Phi_22 * v - Ts * xd_ddot + tmp6 - xd_dot
-        h = Gamma2_next * Ts  # h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler
-        tmp7 = h * p.k2
-        delta_in = (tmp7 if delta > tmp7 else (-tmp7 if delta < -tmp7 else delta))  # the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled
-        tmp8 = delta_in + s
-        r_be = tmp8  # right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~
-        tmp9 = h * p.k1 + 1.0
-        tmp10 = math.fabs(r_be)
-        tmp11 = _div(1.0, p.k0)
-        z_0 = (1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * _fmax(_div(tmp10 - tmp7, tmp9), _div(tmp10, h * (p.k1 + p.k2 * tmp11) + 1.0))  # Newton start: the bound of the root nearer 0 (monotone iteration)
-        tmp12 = math.tanh(tmp11 * z_0)
-        tmp13 = tmp11 * tmp7
-        z_1 = z_0 - _div(h * p.k2 * tmp12 - tmp8 + tmp9 * z_0, tmp13 * (1.0 - tmp12 * tmp12) + tmp9)  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-        tmp14 = math.tanh(tmp11 * z_1)
-        z_2 = z_1 - _div(h * p.k2 * tmp14 - tmp8 + tmp9 * z_1, tmp13 * (1.0 - tmp14 * tmp14) + tmp9)  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-        tmp15 = math.tanh(tmp11 * z_2)
-        z_3 = z_2 - _div(h * p.k2 * tmp15 - tmp8 + tmp9 * z_2, tmp13 * (1.0 - tmp15 * tmp15) + tmp9)  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-        tmp16 = math.tanh(tmp11 * z_3)
-        z_4 = z_3 - _div(h * p.k2 * tmp16 - tmp8 + tmp9 * z_3, tmp13 * (1.0 - tmp16 * tmp16) + tmp9)  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-        s_target = z_4 - delta  # s to aim at: the backward-Euler root less the d~ the prediction misses
-        s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2)  # s(t0 + Ts) predicted with u = 0
-        s_gain = Bd_1 * sigma1_next + Bd_2 * sigma2_next  # d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)
-        u_raw = _div(s_target - s_free, s_gain)  # the held command that reaches s_target under the ZOH model
-        s_pred_next = s_free + s_gain * u_raw  # s(t_k+1) the ZOH model predicts with the applied u
-        xt1 = y - xh1  # innovation y - xh1
-        xh1_next = Bd_1 * u_raw + L1 * xt1 + Phi_11 * xh1 + Phi_12 * xh2 + tmp5  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
-        xh2_next = Bd_2 * u_raw + L2 * xt1 + Phi_21 * xh1 + Phi_22 * xh2 + tmp6
-        xh3_next = L3 * xt1 + xh3
-        if math.isfinite(u_raw) and math.isfinite(xh1_next) and math.isfinite(xh2_next) and math.isfinite(xh3_next) and math.isfinite(s_pred_next):  # accept the sample only if the command and the next estimate are finite
-            out.u = u_raw
-            out.u_raw = u_raw
-            out.xhat1 = xh1
-            out.xhat2 = xh2
-            out.dhat = xh3
-            out.s = s
-            out.e1 = e1
-            out.rho = rho
-            st.xh1 = xh1_next
-            st.xh2 = xh2_next
-            st.xh3 = xh3_next
-            st.u_prev = u_raw
-            st.s_pred = s_pred_next
-            st.gain_rho = rho
-            st.gain_L1 = L1
-            st.gain_L2 = L2
-            st.gain_L3 = L3
-        else:
-            status = BAD_RESULT
+            status = BAD_INPUT
     else:
-        status = BAD_INPUT
+        status = BAD_PARAMS
     if status != OK:  # rejected sample: hold the last applied command, report the current estimate
         out.u = u_prev
         out.u_raw = u_prev
         out.xhat1 = xh1
         out.xhat2 = xh2
         out.dhat = xh3
-        out.s = 0.0
-        out.e1 = 0.0
-        out.rho = 0.0
+        out.s = math.nan
+        out.e1 = math.nan
+        out.rho = math.nan
         xh1_pred = Bd_1 * u_prev + Phi_11 * xh1 + Phi_12 * xh2 + Phi_13 * xh3  # the observer's model alone over Ts: held command, no measurement
         xh2_pred = Bd_2 * u_prev + Phi_21 * xh1 + Phi_22 * xh2 + Phi_23 * xh3
         xh3_pred = xh3
@@ -315,6 +352,6 @@ def step(st, p, inp, out):
             st.xh1 = xh1_pred
             st.xh2 = xh2_pred
             st.xh3 = xh3_pred
-    if (t < p.T1 or t < p.T2) and tick < 4294967295:  # advance time until every Gamma is constant; the counter never wraps
+    if ((not params_ok) or (t < p.T1 or t < p.T2)) and tick < 4294967295:  # advance time until every Gamma is constant; the counter never wraps
         st.tick = tick + 1
     return status

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 OK = 0
 BAD_INPUT = 1
 BAD_RESULT = 2
+BAD_PARAMS = 3
 UINT32_MAX = 4294967295
 
 # Constants folded at generation time.
@@ -150,13 +151,40 @@ class Output:
 DEFAULT_PARAMS = Params()
 
 
+def check_params(p):
+    """OK when every member of ``p`` is within its range, else BAD_PARAMS."""
+    status = BAD_PARAMS
+    if p.phi1 >= 1e-30 and p.phi1 <= 1e+30 and (p.phi2 >= 1e-30 and p.phi2 <= 1e+30) and (p.phi3 >= 1e-30 and p.phi3 <= 1e+30) and (p.zeta1 >= 1e-30 and p.zeta1 <= 1e+30) and (p.zeta2 >= 1e-30 and p.zeta2 <= 1e+30) and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.alpha1 >= 0.0 and p.alpha1 < 1.0 and (p.alpha1 == 0.0 or math.fabs(p.alpha1) >= 1e-30)) and (p.alpha2 >= 0.0 and p.alpha2 < 1.0 and (p.alpha2 == 0.0 or math.fabs(p.alpha2) >= 1e-30)) and (p.alpha3 >= 0.0 and p.alpha3 < 1.0 and (p.alpha3 == 0.0 or math.fabs(p.alpha3) >= 1e-30)) and (p.T1 >= 1e-30 and p.T1 <= 1e+30) and (p.theta_max >= 1.0 and p.theta_max <= 1e+30) and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30)) and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30)) and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30)) and (p.cp >= 1e-30 and p.cp <= 1e+30) and (p.k3 >= 1e-30 and p.k3 <= 1e+30) and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 1e-30 and p.T2 <= 1e+30) and (p.Theta_max >= 1.0 and p.Theta_max <= 1e+30) and (p.u_min >= -1e+30 and p.u_min <= 1e+30 and (p.u_min == 0.0 or math.fabs(p.u_min) >= 1e-30)) and (p.u_max >= -1e+30 and p.u_max <= 1e+30 and (p.u_max == 0.0 or math.fabs(p.u_max) >= 1e-30)) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.u_min < p.u_max and p.T1 < p.T2 and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295):  # every parameter within its range
+        status = OK
+    return status
+
+
+def set_params(dst, src):
+    """Copy ``src`` into ``dst`` only when it passes check_params; returns the status."""
+    status = check_params(src)
+    if status == OK:
+        for name in DEFAULT_PARAMS.__dataclass_fields__:
+            setattr(dst, name, getattr(src, name))
+    return status
+
+
 def init(st, p):
-    """Set ``st`` to the initial estimate of ``p`` (tick = 0)."""
-    st.xh1 = p.xh1_0
-    st.xh2 = p.xh2_0
-    st.xh3 = p.dhat_0
-    st.u_prev = _fmin(p.u_max, _fmax(0.0, p.u_min))
+    """Set ``st`` to the initial estimate of ``p`` (tick = 0); with ``p`` out of range, of
+    the design's own values (returns BAD_PARAMS)."""
+    status = OK
+    if p.phi1 >= 1e-30 and p.phi1 <= 1e+30 and (p.phi2 >= 1e-30 and p.phi2 <= 1e+30) and (p.phi3 >= 1e-30 and p.phi3 <= 1e+30) and (p.zeta1 >= 1e-30 and p.zeta1 <= 1e+30) and (p.zeta2 >= 1e-30 and p.zeta2 <= 1e+30) and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.alpha1 >= 0.0 and p.alpha1 < 1.0 and (p.alpha1 == 0.0 or math.fabs(p.alpha1) >= 1e-30)) and (p.alpha2 >= 0.0 and p.alpha2 < 1.0 and (p.alpha2 == 0.0 or math.fabs(p.alpha2) >= 1e-30)) and (p.alpha3 >= 0.0 and p.alpha3 < 1.0 and (p.alpha3 == 0.0 or math.fabs(p.alpha3) >= 1e-30)) and (p.T1 >= 1e-30 and p.T1 <= 1e+30) and (p.theta_max >= 1.0 and p.theta_max <= 1e+30) and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30)) and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30)) and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30)) and (p.cp >= 1e-30 and p.cp <= 1e+30) and (p.k3 >= 1e-30 and p.k3 <= 1e+30) and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 1e-30 and p.T2 <= 1e+30) and (p.Theta_max >= 1.0 and p.Theta_max <= 1e+30) and (p.u_min >= -1e+30 and p.u_min <= 1e+30 and (p.u_min == 0.0 or math.fabs(p.u_min) >= 1e-30)) and (p.u_max >= -1e+30 and p.u_max <= 1e+30 and (p.u_max == 0.0 or math.fabs(p.u_max) >= 1e-30)) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.u_min < p.u_max and p.T1 < p.T2 and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295):  # parameters out of range: start from the design's own values
+        st.xh1 = p.xh1_0
+        st.xh2 = p.xh2_0
+        st.xh3 = p.dhat_0
+        st.u_prev = _fmin(p.u_max, _fmax(0.0, p.u_min))
+    else:
+        st.xh1 = 0.0
+        st.xh2 = 0.0
+        st.xh3 = 0.0
+        st.u_prev = 0.0
+        status = BAD_PARAMS
     st.tick = 0
+    return status
 
 
 def step(st, p, inp, out):
@@ -173,109 +201,113 @@ def step(st, p, inp, out):
     u_prev = st.u_prev
     tick = st.tick
     t = Ts * float(tick)  # time t_k = k*Ts (the counter k stops at max(T1, T2))
+    params_ok = p.phi1 >= 1e-30 and p.phi1 <= 1e+30 and (p.phi2 >= 1e-30 and p.phi2 <= 1e+30) and (p.phi3 >= 1e-30 and p.phi3 <= 1e+30) and (p.zeta1 >= 1e-30 and p.zeta1 <= 1e+30) and (p.zeta2 >= 1e-30 and p.zeta2 <= 1e+30) and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.alpha1 >= 0.0 and p.alpha1 < 1.0 and (p.alpha1 == 0.0 or math.fabs(p.alpha1) >= 1e-30)) and (p.alpha2 >= 0.0 and p.alpha2 < 1.0 and (p.alpha2 == 0.0 or math.fabs(p.alpha2) >= 1e-30)) and (p.alpha3 >= 0.0 and p.alpha3 < 1.0 and (p.alpha3 == 0.0 or math.fabs(p.alpha3) >= 1e-30)) and (p.T1 >= 1e-30 and p.T1 <= 1e+30) and (p.theta_max >= 1.0 and p.theta_max <= 1e+30) and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30)) and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30)) and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30)) and (p.cp >= 1e-30 and p.cp <= 1e+30) and (p.k3 >= 1e-30 and p.k3 <= 1e+30) and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 1e-30 and p.T2 <= 1e+30) and (p.Theta_max >= 1.0 and p.Theta_max <= 1e+30) and (p.u_min >= -1e+30 and p.u_min <= 1e+30 and (p.u_min == 0.0 or math.fabs(p.u_min) >= 1e-30)) and (p.u_max >= -1e+30 and p.u_max <= 1e+30 and (p.u_max == 0.0 or math.fabs(p.u_max) >= 1e-30)) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.u_min < p.u_max and p.T1 < p.T2 and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)  # every parameter within its range (pt_codegen.paramcheck)
     status = OK
-    if math.isfinite(y) and math.fabs(y) <= p.y_abs_max and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max:  # every input finite and within its bound
-        tmp0 = p.T2 - t
-        tmp1 = p.T2 < p.Theta_max * tmp0
-        Theta = (_div(p.T2, tmp0) if tmp1 else (p.Theta_max if p.T2 > t else 1.0))  # Theta(t), eq. (41), capped at Theta_max
-        dTheta = (_div(p.T2, tmp0 * tmp0) if tmp1 else 0.0)  # Theta'(t), differentiated from (41)
-        e1 = y - xd  # position tracking error x1 - xd
-        e2 = xh2 - xd_dot  # velocity tracking error x2 - xd'
-        tmp2 = Theta * p.cp
-        s = e1 * tmp2 + e2  # s_p = e2 + cp*Theta*e1, below (40)
-        tmp3 = -(a0 * y)
-        tmp4 = xh3 - a1 * xh2
-        u_raw = inv_b0 * (-(Theta * p.k3 * s) - p.cp * dTheta * e1 - e2 * tmp2 - p.k4 * (1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)) - tmp3 - tmp4 + xd_ddot)  # PTNSMC control law, eq. (40), before command limits
-        u = (p.u_max if p.u_max < u_raw else (p.u_min if p.u_min > u_raw else u_raw))  # command limits [u_min, u_max]
-        tmp5 = p.T1 > t
-        Lambda = (1.0 if tmp5 else 0.0)  # Lambda(t), eq. (39): 1 before T1, 0 from T1 on
-        tmp6 = p.T1 - t
-        theta = (_div(p.T1, tmp6) if p.T1 < p.theta_max * tmp6 else (p.theta_max if tmp5 else 1.0))  # theta(t), eq. (39), capped at theta_max
-        tmp7 = 0.5 * Ts
-        tmp8 = t + tmp7
-        tmp9 = p.T1 > tmp8
-        Lambda_mid = (1.0 if tmp9 else 0.0)  # Lambda(t), eq. (39): 1 before T1, 0 from T1 on
-        tmp10 = p.T1 - tmp8
-        theta_mid = (_div(p.T1, tmp10) if p.T1 < p.theta_max * tmp10 else (p.theta_max if tmp9 else 1.0))  # theta(t), eq. (39), capped at theta_max
-        tmp11 = Ts + t
-        tmp12 = p.T1 > tmp11
-        Lambda_end = (1.0 if tmp12 else 0.0)  # Lambda(t), eq. (39): 1 before T1, 0 from T1 on
-        tmp13 = p.T1 - tmp11
-        theta_end = (_div(p.T1, tmp13) if p.T1 < p.theta_max * tmp13 else (p.theta_max if tmp12 else 1.0))  # theta(t), eq. (39), capped at theta_max
-        tmp14 = xh1 - y
-        tmp15 = -(Lambda * tmp14)
-        tmp16 = math.fabs(tmp14)
-        tmp17 = -((1.0 - Lambda) * (1.0 if tmp14 > 0.0 else (-1.0 if tmp14 < 0.0 else 0.0)))
-        f_a1 = p.phi1 * theta * tmp15 + _pow(tmp16, p.alpha1) * tmp17 * p.zeta1 + xh2  # RK4 stage a: SPTESO right-hand side
-        tmp18 = b0 * u + tmp3
-        f_a2 = p.phi2 * (theta * theta) * tmp15 + _pow(tmp16, p.alpha2) * tmp17 * p.zeta2 + tmp18 + tmp4
-        f_a3 = p.phi3 * (theta * theta * theta) * tmp15 + _pow(tmp16, p.alpha3) * tmp17 * p.zeta3
-        xs_b1 = f_a1 * tmp7 + xh1  # RK4 stage b state
-        xs_b2 = f_a2 * tmp7 + xh2
-        xs_b3 = f_a3 * tmp7 + xh3
-        tmp19 = xs_b1 - y
-        tmp20 = -(Lambda_mid * tmp19)
-        tmp21 = p.phi1 * theta_mid
-        tmp22 = math.fabs(tmp19)
-        tmp23 = 1.0 - Lambda_mid
-        tmp24 = -(tmp23 * (1.0 if tmp19 > 0.0 else (-1.0 if tmp19 < 0.0 else 0.0)))
-        f_b1 = tmp20 * tmp21 + _pow(tmp22, p.alpha1) * tmp24 * p.zeta1 + xs_b2  # RK4 stage b: SPTESO right-hand side
-        tmp25 = p.phi2 * (theta_mid * theta_mid)
-        f_b2 = tmp18 - a1 * xs_b2 + tmp20 * tmp25 + _pow(tmp22, p.alpha2) * tmp24 * p.zeta2 + xs_b3
-        tmp26 = p.phi3 * (theta_mid * theta_mid * theta_mid)
-        f_b3 = tmp20 * tmp26 + _pow(tmp22, p.alpha3) * tmp24 * p.zeta3
-        xs_c1 = f_b1 * tmp7 + xh1  # RK4 stage c state
-        xs_c2 = f_b2 * tmp7 + xh2
-        xs_c3 = f_b3 * tmp7 + xh3
-        tmp27 = xs_c1 - y
-        tmp28 = -(Lambda_mid * tmp27)
-        tmp29 = math.fabs(tmp27)
-        tmp30 = -(tmp23 * (1.0 if tmp27 > 0.0 else (-1.0 if tmp27 < 0.0 else 0.0)))
-        f_c1 = tmp21 * tmp28 + _pow(tmp29, p.alpha1) * tmp30 * p.zeta1 + xs_c2  # RK4 stage c: SPTESO right-hand side
-        f_c2 = tmp18 - a1 * xs_c2 + tmp25 * tmp28 + _pow(tmp29, p.alpha2) * tmp30 * p.zeta2 + xs_c3
-        f_c3 = tmp26 * tmp28 + _pow(tmp29, p.alpha3) * tmp30 * p.zeta3
-        xs_d1 = Ts * f_c1 + xh1  # RK4 stage d state
-        xs_d2 = Ts * f_c2 + xh2
-        xs_d3 = Ts * f_c3 + xh3
-        tmp31 = xs_d1 - y
-        tmp32 = -(Lambda_end * tmp31)
-        tmp33 = math.fabs(tmp31)
-        tmp34 = -((1.0 - Lambda_end) * (1.0 if tmp31 > 0.0 else (-1.0 if tmp31 < 0.0 else 0.0)))
-        f_d1 = p.phi1 * theta_end * tmp32 + _pow(tmp33, p.alpha1) * tmp34 * p.zeta1 + xs_d2  # RK4 stage d: SPTESO right-hand side
-        f_d2 = p.phi2 * (theta_end * theta_end) * tmp32 - a1 * xs_d2 + tmp18 + _pow(tmp33, p.alpha2) * tmp34 * p.zeta2 + xs_d3
-        f_d3 = p.phi3 * (theta_end * theta_end * theta_end) * tmp32 + _pow(tmp33, p.alpha3) * tmp34 * p.zeta3
-        tmp35 = 0.16666666666666666 * Ts
-        xh1_next = tmp35 * (f_a1 + 2.0 * f_b1 + 2.0 * f_c1 + f_d1) + xh1  # classical RK4 over Ts
-        xh2_next = tmp35 * (f_a2 + 2.0 * f_b2 + 2.0 * f_c2 + f_d2) + xh2
-        xh3_next = tmp35 * (f_a3 + 2.0 * f_b3 + 2.0 * f_c3 + f_d3) + xh3
-        if math.isfinite(u) and math.isfinite(xh1_next) and math.isfinite(xh2_next) and math.isfinite(xh3_next):  # accept the sample only if the command and the next estimate are finite
-            out.u = u
-            out.u_raw = u_raw
-            out.xhat1 = xh1
-            out.xhat2 = xh2
-            out.dhat = xh3
-            out.s = s
-            out.e1 = e1
-            out.theta = theta
-            out.Theta = Theta
-            st.xh1 = xh1_next
-            st.xh2 = xh2_next
-            st.xh3 = xh3_next
-            st.u_prev = u
+    if params_ok:  # parameters out of range: nothing is computed from them
+        if math.isfinite(y) and math.fabs(y) <= p.y_abs_max and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max:  # every input finite and within its bound
+            tmp0 = p.T2 - t
+            tmp1 = p.T2 < p.Theta_max * tmp0
+            Theta = (_div(p.T2, tmp0) if tmp1 else (p.Theta_max if p.T2 > t else 1.0))  # Theta(t), eq. (41), capped at Theta_max
+            dTheta = (_div(p.T2, tmp0 * tmp0) if tmp1 else 0.0)  # Theta'(t), differentiated from (41)
+            e1 = y - xd  # position tracking error x1 - xd
+            e2 = xh2 - xd_dot  # velocity tracking error x2 - xd'
+            tmp2 = Theta * p.cp
+            s = e1 * tmp2 + e2  # s_p = e2 + cp*Theta*e1, below (40)
+            tmp3 = -(a0 * y)
+            tmp4 = xh3 - a1 * xh2
+            u_raw = inv_b0 * (-(Theta * p.k3 * s) - p.cp * dTheta * e1 - e2 * tmp2 - p.k4 * (1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)) - tmp3 - tmp4 + xd_ddot)  # PTNSMC control law, eq. (40), before command limits
+            u = (p.u_max if p.u_max < u_raw else (p.u_min if p.u_min > u_raw else u_raw))  # command limits [u_min, u_max]
+            tmp5 = p.T1 > t
+            Lambda = (1.0 if tmp5 else 0.0)  # Lambda(t), eq. (39): 1 before T1, 0 from T1 on
+            tmp6 = p.T1 - t
+            theta = (_div(p.T1, tmp6) if p.T1 < p.theta_max * tmp6 else (p.theta_max if tmp5 else 1.0))  # theta(t), eq. (39), capped at theta_max
+            tmp7 = 0.5 * Ts
+            tmp8 = t + tmp7
+            tmp9 = p.T1 > tmp8
+            Lambda_mid = (1.0 if tmp9 else 0.0)  # Lambda(t), eq. (39): 1 before T1, 0 from T1 on
+            tmp10 = p.T1 - tmp8
+            theta_mid = (_div(p.T1, tmp10) if p.T1 < p.theta_max * tmp10 else (p.theta_max if tmp9 else 1.0))  # theta(t), eq. (39), capped at theta_max
+            tmp11 = Ts + t
+            tmp12 = p.T1 > tmp11
+            Lambda_end = (1.0 if tmp12 else 0.0)  # Lambda(t), eq. (39): 1 before T1, 0 from T1 on
+            tmp13 = p.T1 - tmp11
+            theta_end = (_div(p.T1, tmp13) if p.T1 < p.theta_max * tmp13 else (p.theta_max if tmp12 else 1.0))  # theta(t), eq. (39), capped at theta_max
+            tmp14 = xh1 - y
+            tmp15 = -(Lambda * tmp14)
+            tmp16 = math.fabs(tmp14)
+            tmp17 = -((1.0 - Lambda) * (1.0 if tmp14 > 0.0 else (-1.0 if tmp14 < 0.0 else 0.0)))
+            f_a1 = p.phi1 * theta * tmp15 + _pow(tmp16, p.alpha1) * tmp17 * p.zeta1 + xh2  # RK4 stage a: SPTESO right-hand side
+            tmp18 = b0 * u + tmp3
+            f_a2 = p.phi2 * (theta * theta) * tmp15 + _pow(tmp16, p.alpha2) * tmp17 * p.zeta2 + tmp18 + tmp4
+            f_a3 = p.phi3 * (theta * theta * theta) * tmp15 + _pow(tmp16, p.alpha3) * tmp17 * p.zeta3
+            xs_b1 = f_a1 * tmp7 + xh1  # RK4 stage b state
+            xs_b2 = f_a2 * tmp7 + xh2
+            xs_b3 = f_a3 * tmp7 + xh3
+            tmp19 = xs_b1 - y
+            tmp20 = -(Lambda_mid * tmp19)
+            tmp21 = p.phi1 * theta_mid
+            tmp22 = math.fabs(tmp19)
+            tmp23 = 1.0 - Lambda_mid
+            tmp24 = -(tmp23 * (1.0 if tmp19 > 0.0 else (-1.0 if tmp19 < 0.0 else 0.0)))
+            f_b1 = tmp20 * tmp21 + _pow(tmp22, p.alpha1) * tmp24 * p.zeta1 + xs_b2  # RK4 stage b: SPTESO right-hand side
+            tmp25 = p.phi2 * (theta_mid * theta_mid)
+            f_b2 = tmp18 - a1 * xs_b2 + tmp20 * tmp25 + _pow(tmp22, p.alpha2) * tmp24 * p.zeta2 + xs_b3
+            tmp26 = p.phi3 * (theta_mid * theta_mid * theta_mid)
+            f_b3 = tmp20 * tmp26 + _pow(tmp22, p.alpha3) * tmp24 * p.zeta3
+            xs_c1 = f_b1 * tmp7 + xh1  # RK4 stage c state
+            xs_c2 = f_b2 * tmp7 + xh2
+            xs_c3 = f_b3 * tmp7 + xh3
+            tmp27 = xs_c1 - y
+            tmp28 = -(Lambda_mid * tmp27)
+            tmp29 = math.fabs(tmp27)
+            tmp30 = -(tmp23 * (1.0 if tmp27 > 0.0 else (-1.0 if tmp27 < 0.0 else 0.0)))
+            f_c1 = tmp21 * tmp28 + _pow(tmp29, p.alpha1) * tmp30 * p.zeta1 + xs_c2  # RK4 stage c: SPTESO right-hand side
+            f_c2 = tmp18 - a1 * xs_c2 + tmp25 * tmp28 + _pow(tmp29, p.alpha2) * tmp30 * p.zeta2 + xs_c3
+            f_c3 = tmp26 * tmp28 + _pow(tmp29, p.alpha3) * tmp30 * p.zeta3
+            xs_d1 = Ts * f_c1 + xh1  # RK4 stage d state
+            xs_d2 = Ts * f_c2 + xh2
+            xs_d3 = Ts * f_c3 + xh3
+            tmp31 = xs_d1 - y
+            tmp32 = -(Lambda_end * tmp31)
+            tmp33 = math.fabs(tmp31)
+            tmp34 = -((1.0 - Lambda_end) * (1.0 if tmp31 > 0.0 else (-1.0 if tmp31 < 0.0 else 0.0)))
+            f_d1 = p.phi1 * theta_end * tmp32 + _pow(tmp33, p.alpha1) * tmp34 * p.zeta1 + xs_d2  # RK4 stage d: SPTESO right-hand side
+            f_d2 = p.phi2 * (theta_end * theta_end) * tmp32 - a1 * xs_d2 + tmp18 + _pow(tmp33, p.alpha2) * tmp34 * p.zeta2 + xs_d3
+            f_d3 = p.phi3 * (theta_end * theta_end * theta_end) * tmp32 + _pow(tmp33, p.alpha3) * tmp34 * p.zeta3
+            tmp35 = 0.16666666666666666 * Ts
+            xh1_next = tmp35 * (f_a1 + 2.0 * f_b1 + 2.0 * f_c1 + f_d1) + xh1  # classical RK4 over Ts
+            xh2_next = tmp35 * (f_a2 + 2.0 * f_b2 + 2.0 * f_c2 + f_d2) + xh2
+            xh3_next = tmp35 * (f_a3 + 2.0 * f_b3 + 2.0 * f_c3 + f_d3) + xh3
+            if math.isfinite(u) and math.isfinite(xh1_next) and math.isfinite(xh2_next) and math.isfinite(xh3_next):  # accept the sample only if the command and the next estimate are finite
+                out.u = u
+                out.u_raw = u_raw
+                out.xhat1 = xh1
+                out.xhat2 = xh2
+                out.dhat = xh3
+                out.s = s
+                out.e1 = e1
+                out.theta = theta
+                out.Theta = Theta
+                st.xh1 = xh1_next
+                st.xh2 = xh2_next
+                st.xh3 = xh3_next
+                st.u_prev = u
+            else:
+                status = BAD_RESULT
         else:
-            status = BAD_RESULT
+            status = BAD_INPUT
     else:
-        status = BAD_INPUT
+        status = BAD_PARAMS
     if status != OK:  # rejected sample: hold the last applied command, report the current estimate
         out.u = u_prev
         out.u_raw = u_prev
         out.xhat1 = xh1
         out.xhat2 = xh2
         out.dhat = xh3
-        out.s = 0.0
-        out.e1 = 0.0
-        out.theta = 0.0
-        out.Theta = 0.0
+        out.s = math.nan
+        out.e1 = math.nan
+        out.theta = math.nan
+        out.Theta = math.nan
         ptmp0 = -(b0 * u_prev) - xh3
         ptmp1 = 0.5 * Ts
         ptmp2 = a0 * (ptmp1 * xh2 + xh1)
@@ -296,6 +328,6 @@ def step(st, p, inp, out):
             st.xh1 = xh1_pred
             st.xh2 = xh2_pred
             st.xh3 = xh3_pred
-    if (t < p.T1 or t < p.T2) and tick < 4294967295:  # advance time until every Gamma is constant; the counter never wraps
+    if ((not params_ok) or (t < p.T1 or t < p.T2)) and tick < 4294967295:  # advance time until every Gamma is constant; the counter never wraps
         st.tick = tick + 1
     return status

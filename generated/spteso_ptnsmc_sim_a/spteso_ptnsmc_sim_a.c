@@ -46,13 +46,41 @@ const spteso_ptnsmc_sim_a_params spteso_ptnsmc_sim_a_default_params = {
     .a_abs_max = 1000000000000.0,
 };
 
-void spteso_ptnsmc_sim_a_init(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_sim_a_params *p)
+int spteso_ptnsmc_sim_a_check_params(const spteso_ptnsmc_sim_a_params *p)
 {
-    st->xh1 = p->xh1_0;
-    st->xh2 = p->xh2_0;
-    st->xh3 = p->dhat_0;
-    st->u_prev = 0.0;
+    int status = SPTESO_PTNSMC_SIM_A_BAD_PARAMS;
+    if (p->phi1 >= 1e-30 && p->phi1 <= 1e+30 && (p->phi2 >= 1e-30 && p->phi2 <= 1e+30) && (p->phi3 >= 1e-30 && p->phi3 <= 1e+30) && (p->zeta1 >= 1e-30 && p->zeta1 <= 1e+30) && (p->zeta2 >= 1e-30 && p->zeta2 <= 1e+30) && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->alpha1 >= 0.0 && p->alpha1 < 1.0 && (p->alpha1 == 0.0 || fabs(p->alpha1) >= 1e-30)) && (p->alpha2 >= 0.0 && p->alpha2 < 1.0 && (p->alpha2 == 0.0 || fabs(p->alpha2) >= 1e-30)) && (p->alpha3 >= 0.0 && p->alpha3 < 1.0 && (p->alpha3 == 0.0 || fabs(p->alpha3) >= 1e-30)) && (p->T1 >= 1e-30 && p->T1 <= 1e+30) && (p->theta_max >= 1.0 && p->theta_max <= 1e+30) && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30)) && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30)) && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30)) && (p->cp >= 1e-30 && p->cp <= 1e+30) && (p->k3 >= 1e-30 && p->k3 <= 1e+30) && (p->k4 >= 1e-30 && p->k4 <= 1e+30) && (p->T2 >= 1e-30 && p->T2 <= 1e+30) && (p->Theta_max >= 1.0 && p->Theta_max <= 1e+30) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->T1 < p->T2 && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)) { /* every parameter within its range */
+        status = SPTESO_PTNSMC_SIM_A_OK;
+    }
+    return status;
+}
+
+int spteso_ptnsmc_sim_a_set_params(spteso_ptnsmc_sim_a_params *dst, const spteso_ptnsmc_sim_a_params *src)
+{
+    const int status = spteso_ptnsmc_sim_a_check_params(src);
+    if (status == SPTESO_PTNSMC_SIM_A_OK) {
+        *dst = *src;
+    }
+    return status;
+}
+
+int spteso_ptnsmc_sim_a_init(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_sim_a_params *p)
+{
+    int status = SPTESO_PTNSMC_SIM_A_OK;
+    if (p->phi1 >= 1e-30 && p->phi1 <= 1e+30 && (p->phi2 >= 1e-30 && p->phi2 <= 1e+30) && (p->phi3 >= 1e-30 && p->phi3 <= 1e+30) && (p->zeta1 >= 1e-30 && p->zeta1 <= 1e+30) && (p->zeta2 >= 1e-30 && p->zeta2 <= 1e+30) && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->alpha1 >= 0.0 && p->alpha1 < 1.0 && (p->alpha1 == 0.0 || fabs(p->alpha1) >= 1e-30)) && (p->alpha2 >= 0.0 && p->alpha2 < 1.0 && (p->alpha2 == 0.0 || fabs(p->alpha2) >= 1e-30)) && (p->alpha3 >= 0.0 && p->alpha3 < 1.0 && (p->alpha3 == 0.0 || fabs(p->alpha3) >= 1e-30)) && (p->T1 >= 1e-30 && p->T1 <= 1e+30) && (p->theta_max >= 1.0 && p->theta_max <= 1e+30) && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30)) && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30)) && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30)) && (p->cp >= 1e-30 && p->cp <= 1e+30) && (p->k3 >= 1e-30 && p->k3 <= 1e+30) && (p->k4 >= 1e-30 && p->k4 <= 1e+30) && (p->T2 >= 1e-30 && p->T2 <= 1e+30) && (p->Theta_max >= 1.0 && p->Theta_max <= 1e+30) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->T1 < p->T2 && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)) { /* parameters out of range: start from the design's own values */
+        st->xh1 = p->xh1_0;
+        st->xh2 = p->xh2_0;
+        st->xh3 = p->dhat_0;
+        st->u_prev = 0.0;
+    } else {
+        st->xh1 = 0.0;
+        st->xh2 = 0.0;
+        st->xh3 = 1000000.0;
+        st->u_prev = 0.0;
+        status = SPTESO_PTNSMC_SIM_A_BAD_PARAMS;
+    }
     st->tick = 0u;
+    return status;
 }
 
 int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_sim_a_params *p, const spteso_ptnsmc_sim_a_input *in, spteso_ptnsmc_sim_a_output *out)
@@ -70,99 +98,104 @@ int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
     const double u_prev = st->u_prev;
     const uint32_t tick = st->tick;
     const double t = Ts * ((double)tick); /* time t_k = k*Ts (the counter k stops at max(T1, T2)) */
+    const int params_ok = p->phi1 >= 1e-30 && p->phi1 <= 1e+30 && (p->phi2 >= 1e-30 && p->phi2 <= 1e+30) && (p->phi3 >= 1e-30 && p->phi3 <= 1e+30) && (p->zeta1 >= 1e-30 && p->zeta1 <= 1e+30) && (p->zeta2 >= 1e-30 && p->zeta2 <= 1e+30) && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->alpha1 >= 0.0 && p->alpha1 < 1.0 && (p->alpha1 == 0.0 || fabs(p->alpha1) >= 1e-30)) && (p->alpha2 >= 0.0 && p->alpha2 < 1.0 && (p->alpha2 == 0.0 || fabs(p->alpha2) >= 1e-30)) && (p->alpha3 >= 0.0 && p->alpha3 < 1.0 && (p->alpha3 == 0.0 || fabs(p->alpha3) >= 1e-30)) && (p->T1 >= 1e-30 && p->T1 <= 1e+30) && (p->theta_max >= 1.0 && p->theta_max <= 1e+30) && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30)) && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30)) && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30)) && (p->cp >= 1e-30 && p->cp <= 1e+30) && (p->k3 >= 1e-30 && p->k3 <= 1e+30) && (p->k4 >= 1e-30 && p->k4 <= 1e+30) && (p->T2 >= 1e-30 && p->T2 <= 1e+30) && (p->Theta_max >= 1.0 && p->Theta_max <= 1e+30) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->T1 < p->T2 && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295); /* every parameter within its range (pt_codegen.paramcheck) */
     int status = SPTESO_PTNSMC_SIM_A_OK;
-    if (isfinite(y) && fabs(y) <= p->y_abs_max && isfinite(v) && fabs(v) <= p->v_abs_max && isfinite(xd) && fabs(xd) <= p->y_abs_max && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
-        const double tmp0 = p->T2 - t;
-        const int tmp1 = p->T2 < p->Theta_max * tmp0;
-        const double Theta = ((tmp1) ? (p->T2 / tmp0) : (((p->T2 > t) ? (p->Theta_max) : (1.0)))); /* Theta(t), eq. (41), capped at Theta_max */
-        const double dTheta = ((tmp1) ? (p->T2 / (tmp0 * tmp0)) : (0.0)); /* Theta'(t), differentiated from (41) */
-        const double e1 = y - xd; /* position tracking error x1 - xd */
-        const double e2 = v - xd_dot; /* velocity tracking error x2 - xd' */
-        const double tmp2 = Theta * p->cp;
-        const double s = e1 * tmp2 + e2; /* s_p = e2 + cp*Theta*e1, below (40) */
-        const double tmp3 = -(a0 * y);
-        const double tmp4 = -(a1 * v);
-        const double u_raw = inv_b0 * (-(Theta * p->k3 * s) - p->cp * dTheta * e1 - e2 * tmp2 - p->k4 * ((s > 0.0) ? (1.0) : (((s < 0.0) ? (-1.0) : (0.0)))) - tmp3 - tmp4 + xd_ddot - xh3); /* PTNSMC control law, eq. (40), before command limits */
-        const int tmp5 = p->T1 > t;
-        const double Lambda = ((tmp5) ? (1.0) : (0.0)); /* Lambda(t), eq. (39): 1 before T1, 0 from T1 on */
-        const double tmp6 = p->T1 - t;
-        const double theta = ((p->T1 < p->theta_max * tmp6) ? (p->T1 / tmp6) : (((tmp5) ? (p->theta_max) : (1.0)))); /* theta(t), eq. (39), capped at theta_max */
-        const double tmp7 = 0.5 * Ts;
-        const double tmp8 = t + tmp7;
-        const int tmp9 = p->T1 > tmp8;
-        const double Lambda_mid = ((tmp9) ? (1.0) : (0.0)); /* Lambda(t), eq. (39): 1 before T1, 0 from T1 on */
-        const double tmp10 = p->T1 - tmp8;
-        const double theta_mid = ((p->T1 < p->theta_max * tmp10) ? (p->T1 / tmp10) : (((tmp9) ? (p->theta_max) : (1.0)))); /* theta(t), eq. (39), capped at theta_max */
-        const double tmp11 = Ts + t;
-        const int tmp12 = p->T1 > tmp11;
-        const double Lambda_end = ((tmp12) ? (1.0) : (0.0)); /* Lambda(t), eq. (39): 1 before T1, 0 from T1 on */
-        const double tmp13 = p->T1 - tmp11;
-        const double theta_end = ((p->T1 < p->theta_max * tmp13) ? (p->T1 / tmp13) : (((tmp12) ? (p->theta_max) : (1.0)))); /* theta(t), eq. (39), capped at theta_max */
-        const double tmp14 = xh1 - y;
-        const double tmp15 = -(Lambda * tmp14);
-        const double tmp16 = fabs(tmp14);
-        const double tmp17 = -((1.0 - Lambda) * ((tmp14 > 0.0) ? (1.0) : (((tmp14 < 0.0) ? (-1.0) : (0.0)))));
-        const double f_a1 = p->phi1 * theta * tmp15 + pow(tmp16, p->alpha1) * tmp17 * p->zeta1 + xh2; /* RK4 stage a: SPTESO right-hand side */
-        const double tmp18 = b0 * u_raw + tmp3 + tmp4;
-        const double f_a2 = p->phi2 * (theta * theta) * tmp15 + pow(tmp16, p->alpha2) * tmp17 * p->zeta2 + tmp18 + xh3;
-        const double f_a3 = p->phi3 * (theta * theta * theta) * tmp15 + pow(tmp16, p->alpha3) * tmp17 * p->zeta3;
-        const double xs_b1 = f_a1 * tmp7 + xh1; /* RK4 stage b state */
-        const double xs_b2 = f_a2 * tmp7 + xh2;
-        const double xs_b3 = f_a3 * tmp7 + xh3;
-        const double tmp19 = xs_b1 - y;
-        const double tmp20 = -(Lambda_mid * tmp19);
-        const double tmp21 = p->phi1 * theta_mid;
-        const double tmp22 = fabs(tmp19);
-        const double tmp23 = 1.0 - Lambda_mid;
-        const double tmp24 = -(tmp23 * ((tmp19 > 0.0) ? (1.0) : (((tmp19 < 0.0) ? (-1.0) : (0.0)))));
-        const double f_b1 = tmp20 * tmp21 + pow(tmp22, p->alpha1) * tmp24 * p->zeta1 + xs_b2; /* RK4 stage b: SPTESO right-hand side */
-        const double tmp25 = p->phi2 * (theta_mid * theta_mid);
-        const double f_b2 = tmp18 + tmp20 * tmp25 + pow(tmp22, p->alpha2) * tmp24 * p->zeta2 + xs_b3;
-        const double tmp26 = p->phi3 * (theta_mid * theta_mid * theta_mid);
-        const double f_b3 = tmp20 * tmp26 + pow(tmp22, p->alpha3) * tmp24 * p->zeta3;
-        const double xs_c1 = f_b1 * tmp7 + xh1; /* RK4 stage c state */
-        const double xs_c2 = f_b2 * tmp7 + xh2;
-        const double xs_c3 = f_b3 * tmp7 + xh3;
-        const double tmp27 = xs_c1 - y;
-        const double tmp28 = -(Lambda_mid * tmp27);
-        const double tmp29 = fabs(tmp27);
-        const double tmp30 = -(tmp23 * ((tmp27 > 0.0) ? (1.0) : (((tmp27 < 0.0) ? (-1.0) : (0.0)))));
-        const double f_c1 = tmp21 * tmp28 + pow(tmp29, p->alpha1) * tmp30 * p->zeta1 + xs_c2; /* RK4 stage c: SPTESO right-hand side */
-        const double f_c2 = tmp18 + tmp25 * tmp28 + pow(tmp29, p->alpha2) * tmp30 * p->zeta2 + xs_c3;
-        const double f_c3 = tmp26 * tmp28 + pow(tmp29, p->alpha3) * tmp30 * p->zeta3;
-        const double xs_d1 = Ts * f_c1 + xh1; /* RK4 stage d state */
-        const double xs_d2 = Ts * f_c2 + xh2;
-        const double xs_d3 = Ts * f_c3 + xh3;
-        const double tmp31 = xs_d1 - y;
-        const double tmp32 = -(Lambda_end * tmp31);
-        const double tmp33 = fabs(tmp31);
-        const double tmp34 = -((1.0 - Lambda_end) * ((tmp31 > 0.0) ? (1.0) : (((tmp31 < 0.0) ? (-1.0) : (0.0)))));
-        const double f_d1 = p->phi1 * theta_end * tmp32 + pow(tmp33, p->alpha1) * tmp34 * p->zeta1 + xs_d2; /* RK4 stage d: SPTESO right-hand side */
-        const double f_d2 = p->phi2 * (theta_end * theta_end) * tmp32 + tmp18 + pow(tmp33, p->alpha2) * tmp34 * p->zeta2 + xs_d3;
-        const double f_d3 = p->phi3 * (theta_end * theta_end * theta_end) * tmp32 + pow(tmp33, p->alpha3) * tmp34 * p->zeta3;
-        const double tmp35 = 0.16666666666666666 * Ts;
-        const double xh1_next = tmp35 * (f_a1 + 2.0 * f_b1 + 2.0 * f_c1 + f_d1) + xh1; /* classical RK4 over Ts */
-        const double xh2_next = tmp35 * (f_a2 + 2.0 * f_b2 + 2.0 * f_c2 + f_d2) + xh2;
-        const double xh3_next = tmp35 * (f_a3 + 2.0 * f_b3 + 2.0 * f_c3 + f_d3) + xh3;
-        if (isfinite(u_raw) && isfinite(xh1_next) && isfinite(xh2_next) && isfinite(xh3_next)) { /* accept the sample only if the command and the next estimate are finite */
-            out->u = u_raw;
-            out->u_raw = u_raw;
-            out->xhat1 = xh1;
-            out->xhat2 = xh2;
-            out->dhat = xh3;
-            out->s = s;
-            out->e1 = e1;
-            out->theta = theta;
-            out->Theta = Theta;
-            st->xh1 = xh1_next;
-            st->xh2 = xh2_next;
-            st->xh3 = xh3_next;
-            st->u_prev = u_raw;
+    if (params_ok) { /* parameters out of range: nothing is computed from them */
+        if (isfinite(y) && fabs(y) <= p->y_abs_max && isfinite(v) && fabs(v) <= p->v_abs_max && isfinite(xd) && fabs(xd) <= p->y_abs_max && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+            const double tmp0 = p->T2 - t;
+            const int tmp1 = p->T2 < p->Theta_max * tmp0;
+            const double Theta = ((tmp1) ? (p->T2 / tmp0) : (((p->T2 > t) ? (p->Theta_max) : (1.0)))); /* Theta(t), eq. (41), capped at Theta_max */
+            const double dTheta = ((tmp1) ? (p->T2 / (tmp0 * tmp0)) : (0.0)); /* Theta'(t), differentiated from (41) */
+            const double e1 = y - xd; /* position tracking error x1 - xd */
+            const double e2 = v - xd_dot; /* velocity tracking error x2 - xd' */
+            const double tmp2 = Theta * p->cp;
+            const double s = e1 * tmp2 + e2; /* s_p = e2 + cp*Theta*e1, below (40) */
+            const double tmp3 = -(a0 * y);
+            const double tmp4 = -(a1 * v);
+            const double u_raw = inv_b0 * (-(Theta * p->k3 * s) - p->cp * dTheta * e1 - e2 * tmp2 - p->k4 * ((s > 0.0) ? (1.0) : (((s < 0.0) ? (-1.0) : (0.0)))) - tmp3 - tmp4 + xd_ddot - xh3); /* PTNSMC control law, eq. (40), before command limits */
+            const int tmp5 = p->T1 > t;
+            const double Lambda = ((tmp5) ? (1.0) : (0.0)); /* Lambda(t), eq. (39): 1 before T1, 0 from T1 on */
+            const double tmp6 = p->T1 - t;
+            const double theta = ((p->T1 < p->theta_max * tmp6) ? (p->T1 / tmp6) : (((tmp5) ? (p->theta_max) : (1.0)))); /* theta(t), eq. (39), capped at theta_max */
+            const double tmp7 = 0.5 * Ts;
+            const double tmp8 = t + tmp7;
+            const int tmp9 = p->T1 > tmp8;
+            const double Lambda_mid = ((tmp9) ? (1.0) : (0.0)); /* Lambda(t), eq. (39): 1 before T1, 0 from T1 on */
+            const double tmp10 = p->T1 - tmp8;
+            const double theta_mid = ((p->T1 < p->theta_max * tmp10) ? (p->T1 / tmp10) : (((tmp9) ? (p->theta_max) : (1.0)))); /* theta(t), eq. (39), capped at theta_max */
+            const double tmp11 = Ts + t;
+            const int tmp12 = p->T1 > tmp11;
+            const double Lambda_end = ((tmp12) ? (1.0) : (0.0)); /* Lambda(t), eq. (39): 1 before T1, 0 from T1 on */
+            const double tmp13 = p->T1 - tmp11;
+            const double theta_end = ((p->T1 < p->theta_max * tmp13) ? (p->T1 / tmp13) : (((tmp12) ? (p->theta_max) : (1.0)))); /* theta(t), eq. (39), capped at theta_max */
+            const double tmp14 = xh1 - y;
+            const double tmp15 = -(Lambda * tmp14);
+            const double tmp16 = fabs(tmp14);
+            const double tmp17 = -((1.0 - Lambda) * ((tmp14 > 0.0) ? (1.0) : (((tmp14 < 0.0) ? (-1.0) : (0.0)))));
+            const double f_a1 = p->phi1 * theta * tmp15 + pow(tmp16, p->alpha1) * tmp17 * p->zeta1 + xh2; /* RK4 stage a: SPTESO right-hand side */
+            const double tmp18 = b0 * u_raw + tmp3 + tmp4;
+            const double f_a2 = p->phi2 * (theta * theta) * tmp15 + pow(tmp16, p->alpha2) * tmp17 * p->zeta2 + tmp18 + xh3;
+            const double f_a3 = p->phi3 * (theta * theta * theta) * tmp15 + pow(tmp16, p->alpha3) * tmp17 * p->zeta3;
+            const double xs_b1 = f_a1 * tmp7 + xh1; /* RK4 stage b state */
+            const double xs_b2 = f_a2 * tmp7 + xh2;
+            const double xs_b3 = f_a3 * tmp7 + xh3;
+            const double tmp19 = xs_b1 - y;
+            const double tmp20 = -(Lambda_mid * tmp19);
+            const double tmp21 = p->phi1 * theta_mid;
+            const double tmp22 = fabs(tmp19);
+            const double tmp23 = 1.0 - Lambda_mid;
+            const double tmp24 = -(tmp23 * ((tmp19 > 0.0) ? (1.0) : (((tmp19 < 0.0) ? (-1.0) : (0.0)))));
+            const double f_b1 = tmp20 * tmp21 + pow(tmp22, p->alpha1) * tmp24 * p->zeta1 + xs_b2; /* RK4 stage b: SPTESO right-hand side */
+            const double tmp25 = p->phi2 * (theta_mid * theta_mid);
+            const double f_b2 = tmp18 + tmp20 * tmp25 + pow(tmp22, p->alpha2) * tmp24 * p->zeta2 + xs_b3;
+            const double tmp26 = p->phi3 * (theta_mid * theta_mid * theta_mid);
+            const double f_b3 = tmp20 * tmp26 + pow(tmp22, p->alpha3) * tmp24 * p->zeta3;
+            const double xs_c1 = f_b1 * tmp7 + xh1; /* RK4 stage c state */
+            const double xs_c2 = f_b2 * tmp7 + xh2;
+            const double xs_c3 = f_b3 * tmp7 + xh3;
+            const double tmp27 = xs_c1 - y;
+            const double tmp28 = -(Lambda_mid * tmp27);
+            const double tmp29 = fabs(tmp27);
+            const double tmp30 = -(tmp23 * ((tmp27 > 0.0) ? (1.0) : (((tmp27 < 0.0) ? (-1.0) : (0.0)))));
+            const double f_c1 = tmp21 * tmp28 + pow(tmp29, p->alpha1) * tmp30 * p->zeta1 + xs_c2; /* RK4 stage c: SPTESO right-hand side */
+            const double f_c2 = tmp18 + tmp25 * tmp28 + pow(tmp29, p->alpha2) * tmp30 * p->zeta2 + xs_c3;
+            const double f_c3 = tmp26 * tmp28 + pow(tmp29, p->alpha3) * tmp30 * p->zeta3;
+            const double xs_d1 = Ts * f_c1 + xh1; /* RK4 stage d state */
+            const double xs_d2 = Ts * f_c2 + xh2;
+            const double xs_d3 = Ts * f_c3 + xh3;
+            const double tmp31 = xs_d1 - y;
+            const double tmp32 = -(Lambda_end * tmp31);
+            const double tmp33 = fabs(tmp31);
+            const double tmp34 = -((1.0 - Lambda_end) * ((tmp31 > 0.0) ? (1.0) : (((tmp31 < 0.0) ? (-1.0) : (0.0)))));
+            const double f_d1 = p->phi1 * theta_end * tmp32 + pow(tmp33, p->alpha1) * tmp34 * p->zeta1 + xs_d2; /* RK4 stage d: SPTESO right-hand side */
+            const double f_d2 = p->phi2 * (theta_end * theta_end) * tmp32 + tmp18 + pow(tmp33, p->alpha2) * tmp34 * p->zeta2 + xs_d3;
+            const double f_d3 = p->phi3 * (theta_end * theta_end * theta_end) * tmp32 + pow(tmp33, p->alpha3) * tmp34 * p->zeta3;
+            const double tmp35 = 0.16666666666666666 * Ts;
+            const double xh1_next = tmp35 * (f_a1 + 2.0 * f_b1 + 2.0 * f_c1 + f_d1) + xh1; /* classical RK4 over Ts */
+            const double xh2_next = tmp35 * (f_a2 + 2.0 * f_b2 + 2.0 * f_c2 + f_d2) + xh2;
+            const double xh3_next = tmp35 * (f_a3 + 2.0 * f_b3 + 2.0 * f_c3 + f_d3) + xh3;
+            if (isfinite(u_raw) && isfinite(xh1_next) && isfinite(xh2_next) && isfinite(xh3_next)) { /* accept the sample only if the command and the next estimate are finite */
+                out->u = u_raw;
+                out->u_raw = u_raw;
+                out->xhat1 = xh1;
+                out->xhat2 = xh2;
+                out->dhat = xh3;
+                out->s = s;
+                out->e1 = e1;
+                out->theta = theta;
+                out->Theta = Theta;
+                st->xh1 = xh1_next;
+                st->xh2 = xh2_next;
+                st->xh3 = xh3_next;
+                st->u_prev = u_raw;
+            } else {
+                status = SPTESO_PTNSMC_SIM_A_BAD_RESULT;
+            }
         } else {
-            status = SPTESO_PTNSMC_SIM_A_BAD_RESULT;
+            status = SPTESO_PTNSMC_SIM_A_BAD_INPUT;
         }
     } else {
-        status = SPTESO_PTNSMC_SIM_A_BAD_INPUT;
+        status = SPTESO_PTNSMC_SIM_A_BAD_PARAMS;
     }
     if (status != SPTESO_PTNSMC_SIM_A_OK) { /* rejected sample: hold the last applied command, report the current estimate */
         out->u = u_prev;
@@ -170,10 +203,10 @@ int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
         out->xhat1 = xh1;
         out->xhat2 = xh2;
         out->dhat = xh3;
-        out->s = 0.0;
-        out->e1 = 0.0;
-        out->theta = 0.0;
-        out->Theta = 0.0;
+        out->s = NAN;
+        out->e1 = NAN;
+        out->theta = NAN;
+        out->Theta = NAN;
         const double ptmp0 = -(b0 * u_prev) - xh3;
         const double ptmp1 = 0.5 * Ts;
         const double ptmp2 = a0 * (ptmp1 * xh2 + xh1);
@@ -196,7 +229,7 @@ int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
             st->xh3 = xh3_pred;
         }
     }
-    if ((t < p->T1 || t < p->T2) && tick < UINT32_MAX) { /* advance time until every Gamma is constant; the counter never wraps */
+    if ((!(params_ok) || (t < p->T1 || t < p->T2)) && tick < UINT32_MAX) { /* advance time until every Gamma is constant; the counter never wraps */
         st->tick = tick + 1u;
     }
     return status;

@@ -30,8 +30,36 @@
  *                              advanced by the observer's model alone with that command
  *                              (no measurement; held if that is not finite either); time
  *                              advances; the state stays usable.
- *   SPTESO_PTNSMC_SIM_A_BAD_RESULT  2  the update would be non-finite (parameters out of range?):
- *                              handled as BAD_INPUT.
+ *   SPTESO_PTNSMC_SIM_A_BAD_RESULT  2  the update would be non-finite: handled as BAD_INPUT.
+ *   SPTESO_PTNSMC_SIM_A_BAD_PARAMS  3  a member of p is outside its range (below): nothing is computed
+ *                              from p; handled as BAD_INPUT, and time keeps advancing.
+ * On every rejected sample the outputs that were not computed (s, e1, theta, Theta) are NaN.
+ * Parameter ranges, checked by spteso_ptnsmc_sim_a_check_params() and by every step (so a member written
+ * directly is caught too): (phi1 >= 1.0e-30) & (phi1 <= 1.0e+30);
+ *   (phi2 >= 1.0e-30) & (phi2 <= 1.0e+30);
+ *   (phi3 >= 1.0e-30) & (phi3 <= 1.0e+30);
+ *   (zeta1 >= 1.0e-30) & (zeta1 <= 1.0e+30);
+ *   (zeta2 >= 1.0e-30) & (zeta2 <= 1.0e+30);
+ *   (zeta3 >= 1.0e-30) & (zeta3 <= 1.0e+30);
+ *   (alpha1 >= 0.0) & (alpha1 < 1.0) & (Eq(alpha1, 0) | (Abs(alpha1) >= 1.0e-30));
+ *   (alpha2 >= 0.0) & (alpha2 < 1.0) & (Eq(alpha2, 0) | (Abs(alpha2) >= 1.0e-30));
+ *   (alpha3 >= 0.0) & (alpha3 < 1.0) & (Eq(alpha3, 0) | (Abs(alpha3) >= 1.0e-30));
+ *   (T1 >= 1.0e-30) & (T1 <= 1.0e+30);
+ *   (theta_max >= 1.0) & (theta_max <= 1.0e+30);
+ *   (xh1_0 >= -1.0e+30) & (xh1_0 <= 1.0e+30) & (Eq(xh1_0, 0) | (Abs(xh1_0) >= 1.0e-30));
+ *   (xh2_0 >= -1.0e+30) & (xh2_0 <= 1.0e+30) & (Eq(xh2_0, 0) | (Abs(xh2_0) >= 1.0e-30));
+ *   (dhat_0 >= -1.0e+30) & (dhat_0 <= 1.0e+30) & (Eq(dhat_0, 0) | (Abs(dhat_0) >= 1.0e-30));
+ *   (cp >= 1.0e-30) & (cp <= 1.0e+30);
+ *   (k3 >= 1.0e-30) & (k3 <= 1.0e+30);
+ *   (k4 >= 1.0e-30) & (k4 <= 1.0e+30);
+ *   (T2 >= 1.0e-30) & (T2 <= 1.0e+30);
+ *   (Theta_max >= 1.0) & (Theta_max <= 1.0e+30);
+ *   (y_abs_max >= 1.0e-30) & (y_abs_max <= 1.0e+30);
+ *   (v_abs_max >= 1.0e-30) & (v_abs_max <= 1.0e+30);
+ *   (a_abs_max >= 1.0e-30) & (a_abs_max <= 1.0e+30);
+ *   T1 < T2;
+ *   (T1 >= 0.0001) & (T1 <= 429496.7295);
+ *   (T2 >= 0.0001) & (T2 <= 429496.7295).
  * Input bounds, members of the params struct: |y|, |xd| <= y_abs_max; |v|, |xd_dot| <= v_abs_max; |xd_ddot| <= a_abs_max.
  *
  * Required compiler flags: -std=c99 -ffp-contract=off, and never -ffast-math or -ffinite-math-only.  The checks above rely on IEEE
@@ -46,6 +74,7 @@
 #define SPTESO_PTNSMC_SIM_A_OK 0
 #define SPTESO_PTNSMC_SIM_A_BAD_INPUT 1
 #define SPTESO_PTNSMC_SIM_A_BAD_RESULT 2
+#define SPTESO_PTNSMC_SIM_A_BAD_PARAMS 3
 #define SPTESO_PTNSMC_SIM_A_TS 0.0001
 
 /* Controller state: set by spteso_ptnsmc_sim_a_init(), advanced by spteso_ptnsmc_sim_a_step(). */
@@ -108,8 +137,16 @@ typedef struct {
 /* The design's parameter values. */
 extern const spteso_ptnsmc_sim_a_params spteso_ptnsmc_sim_a_default_params;
 
-/* Set the state to the initial estimate of p (tick = 0). */
-void spteso_ptnsmc_sim_a_init(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_sim_a_params *p);
+/* SPTESO_PTNSMC_SIM_A_OK when every member of p is within its range, else SPTESO_PTNSMC_SIM_A_BAD_PARAMS. */
+int spteso_ptnsmc_sim_a_check_params(const spteso_ptnsmc_sim_a_params *p);
+
+/* Retune: copy src into dst only when src passes spteso_ptnsmc_sim_a_check_params() (then
+ * SPTESO_PTNSMC_SIM_A_OK); otherwise dst keeps its previous, valid values (SPTESO_PTNSMC_SIM_A_BAD_PARAMS). */
+int spteso_ptnsmc_sim_a_set_params(spteso_ptnsmc_sim_a_params *dst, const spteso_ptnsmc_sim_a_params *src);
+
+/* Set the state to the initial estimate of p (tick = 0); SPTESO_PTNSMC_SIM_A_OK.  With p out of
+ * range: the initial estimate of spteso_ptnsmc_sim_a_default_params, SPTESO_PTNSMC_SIM_A_BAD_PARAMS. */
+int spteso_ptnsmc_sim_a_init(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_sim_a_params *p);
 
 /* One sample: compute out from st and in, then advance st.  Returns a status code above. */
 int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_sim_a_params *p, const spteso_ptnsmc_sim_a_input *in, spteso_ptnsmc_sim_a_output *out);
