@@ -11,8 +11,10 @@ other user of a shared ``/tmp`` can plant a shared object that this process woul
 """
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import importlib.util
+import io
 import os
 import shutil
 import stat
@@ -209,7 +211,8 @@ def _build_module(m: dict, gen_dir: Path, modname: str, so: Path, compiler: str,
         ffi.cdef(cdef(m))
         ffi.set_source(modname, f'#include "{m["files"]["header"]}"')
         glue = Path(tmp) / f"{modname}.c"
-        ffi.emit_c_code(str(glue))
+        with contextlib.redirect_stdout(io.StringIO()):  # cffi announces "generating ..." on stdout
+            ffi.emit_c_code(str(glue))
         out = Path(tmp) / so.name
         link = [f for f in flags if f.startswith("-fsanitize")]
         cmd = [cc, "-shared", "-fPIC", "-O2", f"-I{sysconfig.get_paths()['include']}", f"-I{gen_dir}",
