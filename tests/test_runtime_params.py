@@ -195,3 +195,41 @@ def _cached(name):
         _CACHE[name] = (CStepper(GENERATED / name), PyStepper(GENERATED / name))
     return _CACHE[name]
 
+
+
+@settings(max_examples=80, deadline=None)
+@given(data=st.data())
+def test_every_design_the_loader_accepts_passes_the_run_time_check(data):
+    """The run-time rules (pt_codegen.paramcheck, printed into the C) and the design loader agree:
+    random values of the run-time keys (near the preset, at the ends of their ranges, T1 and T2
+    near Ts and the counter's reach) that the loader accepts satisfy every rule."""
+    from pt_codegen.design import load_design
+    from pt_codegen.discretize import build_step
+    from pt_codegen.paramcheck import holds, rules
+    from pt_codegen.spec import DesignError
+
+    preset = data.draw(st.sampled_from(["sim-a", "exp"]))
+    base = load_design("pteso_ptsmc", preset)
+    prog = _prog(preset, build_step, base)
+    over = {}
+    for f in prog.params:
+        path = next(p for p in base.values if p.endswith("." + f.name))
+        if data.draw(st.booleans()):
+            v = base.values[path]
+            over[path.replace(".", "__")] = data.draw(st.sampled_from(
+                [v * 0.5, v * 2, 1e-30, 1e30, 1e-4, 1e-4 * (2**32 - 1), 0.0, -v, 0.999999]))
+    try:
+        d = base.with_values(**over)
+    except DesignError:
+        return
+    values = {f.name: d.param(f.name) for f in prog.params}
+    assert all(holds(r, values) for _, r in rules(d, prog.params)), over
+
+
+_PROGS: dict = {}
+
+
+def _prog(preset, build_step, base):
+    if preset not in _PROGS:
+        _PROGS[preset] = build_step(base)
+    return _PROGS[preset]
