@@ -24,6 +24,7 @@ COMMANDS = [
     "pt_codegen.commands.simulate",
     "pt_codegen.commands.reproduce",
     "pt_codegen.commands.conditions",
+    "pt_codegen.commands.sweep",
 ]
 
 

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 
+from .schemes import get_scheme
 from .spec import DesignError
 
 DBL_MIN = 2.2250738585072014e-308
@@ -44,13 +45,33 @@ def _check_sampling(design, where: str) -> None:
             f"here Ts < {math.pi / lam:.4g} s (or slower plant poles)")
 
 
+def observer_polynomial(design) -> tuple[list[float], list[str]] | None:
+    """The scheme's observer polynomial [1, a, b, c] with the design's values, and the keys of
+    a, b, c (``observer.l1``...); None for a scheme without one."""
+    scheme = get_scheme(design.scheme)
+    if not hasattr(scheme, "observer_polynomial"):
+        return None
+    P = scheme.symbols()
+    coeffs = scheme.observer_polynomial(P)
+    values = [float(c.xreplace({sym: design.param(k) for k, sym in vars(P).items()})) for c in coeffs]
+    names = {sym: k for k, sym in vars(P).items()}
+    keys = []
+    for c in coeffs[1:]:
+        syms = sorted(c.free_symbols, key=str)
+        keys.append(next((p for p in design.values if p.split(".", 1)[1] == names[syms[0]]), names[syms[0]]) if syms else str(c))
+    return values, keys
+
+
 def _check_hurwitz(design, where: str) -> None:
-    l1, l2, l3 = (design.param(k) for k in ("l1", "l2", "l3"))
-    if not l1 * l2 > l3:
+    found = observer_polynomial(design)
+    if found is None:
+        return
+    (_, a, b, c), (ka, kb, kc) = found
+    if not (a > 0 and b > 0 and c > 0 and a * b > c):
         raise DesignError(
-            f"{where}: key 'observer.l3' = {l3!r} must be below observer.l1*observer.l2 = {l1 * l2!r} "
-            f"(Routh-Hurwitz: the zoh observer maps the roots of s^3 + l1 s^2 + l2 s + l3, which must be stable; "
-            f"allowed: l3 in (0, {l1 * l2!r}))")
+            f"{where}: key '{kc}' = {c!r} must be below {ka}*{kb} = {a * b!r} "
+            f"(Routh-Hurwitz: the zoh observer maps the roots of s^3 + a s^2 + b s + c, which must be stable; "
+            f"allowed: {kc.split('.')[-1]} in (0, {a * b!r}))")
 
 
 def _representable(x: float, single: bool) -> bool:
@@ -65,15 +86,17 @@ def _check_zoh_constants(design, where: str, observer: bool) -> None:
     roots) are numbers the C can hold."""
     from .zoh import zoh_data
 
-    keys = "design.Ts, plant.a0, plant.a1, plant.b0" + (", observer.l1, observer.l2, observer.l3" if observer else "")
-    # only the zoh observer (pteso_ptsmc) reads the polynomial; the implicit law alone does not
-    poly = [1.0] + [design.param(k) for k in ("l1", "l2", "l3")] if observer else [1.0, 3.0, 3.0, 1.0]
+    found = observer_polynomial(design) if observer else None
+    keys = "design.Ts, plant.a0, plant.a1, plant.b0" + (", " + ", ".join(found[1]) if found else "")
+    # only the zoh observer reads the polynomial; the implicit law alone does not
+    poly = found[0] if found else [1.0, 3.0, 3.0, 1.0]
     try:
         data = zoh_data(design.param("a0"), design.param("a1"), design.param("b0"), design.Ts, poly, require_hurwitz=observer)
     except (ArithmeticError, ValueError) as exc:
         raise DesignError(f"{where}: keys {keys}: the exact ZOH model cannot be computed for these values ({exc})") from None
     named = [(f"Phi_{i + 1}{j + 1}", x) for i, r in enumerate(data.phi) for j, x in enumerate(r)]
     named += [(f"Bd_{i + 1}", x) for i, x in enumerate(data.bd)]
+    named += [(f"Gam_{i + 1}{j + 1}", x) for i, r in enumerate(data.gam) for j, x in enumerate(r)]
     if observer:
         named += [(f"Ack{k}_{i + 1}", x) for k, v in enumerate(data.ack) for i, x in enumerate(v)]
         named += [(f"root_r{i + 1}", x) for i, x in enumerate(data.real_roots)]
@@ -91,5 +114,6 @@ def check_feasible(design, where: str) -> None:
     _check_sampling(design, where)
     if design.discretization == "zoh":
         _check_hurwitz(design, where)
-    if design.discretization == "zoh" or design.controller == "implicit":
+    predictive = design.controller == "implicit" and hasattr(get_scheme(design.scheme), "sampled_controller")
+    if design.discretization == "zoh" or predictive:  # what discretize.build_step computes the ZOH model for
         _check_zoh_constants(design, where, observer=design.discretization == "zoh")
