@@ -10,7 +10,7 @@ import numpy as np
 import sympy as sp
 
 from . import metrics, scenario
-from .casadi_backend import evaluate_body, to_casadi
+from .backends.casadi import evaluate_body, to_casadi
 from .design import Design
 from .ir import LetBuilder
 from .plant import plant_rhs
