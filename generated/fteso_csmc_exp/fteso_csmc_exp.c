@@ -42,7 +42,16 @@ const fteso_csmc_exp_params fteso_csmc_exp_default_params = {
 int fteso_csmc_exp_check_params(const fteso_csmc_exp_params *p)
 {
     int status = FTESO_CSMC_EXP_BAD_PARAMS;
-    if (p->eta1 >= 1e-30 && p->eta1 <= 1e+30 && (p->eta2 >= 1e-30 && p->eta2 <= 1e+30) && (p->eta3 >= 1e-30 && p->eta3 <= 1e+30) && (p->alpha1 >= 1e-30 && p->alpha1 < 1.0) && (p->alpha2 >= 1e-30 && p->alpha2 < 1.0) && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30)) && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30)) && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30)) && (p->cc >= 1e-30 && p->cc <= 1e+30) && (p->k5 >= 1e-30 && p->k5 <= 1e+30) && (p->k6 >= 1e-30 && p->k6 <= 1e+30) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30)) { /* every parameter within its range */
+    if (p->eta1 >= 1e-30 && p->eta1 <= 1e+30 && (p->eta2 >= 1e-30 && p->eta2 <= 1e+30)
+        && (p->eta3 >= 1e-30 && p->eta3 <= 1e+30) && (p->alpha1 >= 1e-30 && p->alpha1 < 1.0)
+        && (p->alpha2 >= 1e-30 && p->alpha2 < 1.0)
+        && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30))
+        && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30))
+        && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30))
+        && (p->cc >= 1e-30 && p->cc <= 1e+30) && (p->k5 >= 1e-30 && p->k5 <= 1e+30)
+        && (p->k6 >= 1e-30 && p->k6 <= 1e+30) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30)
+        && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30)
+        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30)) { /* every parameter within its range */
         status = FTESO_CSMC_EXP_OK;
     }
     return status;
@@ -60,7 +69,16 @@ int fteso_csmc_exp_set_params(fteso_csmc_exp_params *dst, const fteso_csmc_exp_p
 int fteso_csmc_exp_init(fteso_csmc_exp_state *st, const fteso_csmc_exp_params *p)
 {
     int status = FTESO_CSMC_EXP_OK;
-    if (p->eta1 >= 1e-30 && p->eta1 <= 1e+30 && (p->eta2 >= 1e-30 && p->eta2 <= 1e+30) && (p->eta3 >= 1e-30 && p->eta3 <= 1e+30) && (p->alpha1 >= 1e-30 && p->alpha1 < 1.0) && (p->alpha2 >= 1e-30 && p->alpha2 < 1.0) && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30)) && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30)) && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30)) && (p->cc >= 1e-30 && p->cc <= 1e+30) && (p->k5 >= 1e-30 && p->k5 <= 1e+30) && (p->k6 >= 1e-30 && p->k6 <= 1e+30) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30)) { /* parameters out of range: start from the design's own values */
+    if (p->eta1 >= 1e-30 && p->eta1 <= 1e+30 && (p->eta2 >= 1e-30 && p->eta2 <= 1e+30)
+        && (p->eta3 >= 1e-30 && p->eta3 <= 1e+30) && (p->alpha1 >= 1e-30 && p->alpha1 < 1.0)
+        && (p->alpha2 >= 1e-30 && p->alpha2 < 1.0)
+        && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30))
+        && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30))
+        && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30))
+        && (p->cc >= 1e-30 && p->cc <= 1e+30) && (p->k5 >= 1e-30 && p->k5 <= 1e+30)
+        && (p->k6 >= 1e-30 && p->k6 <= 1e+30) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30)
+        && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30)
+        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30)) { /* parameters out of range: start from the design's own values */
         st->xh1 = p->xh1_0;
         st->xh2 = p->xh2_0;
         st->xh3 = p->dhat_0;
@@ -90,7 +108,10 @@ int fteso_csmc_exp_step(fteso_csmc_exp_state *st, const fteso_csmc_exp_params *p
     const int params_ok = p->eta1 >= 1e-30 && p->eta1 <= 1e+30 && (p->eta2 >= 1e-30 && p->eta2 <= 1e+30) && (p->eta3 >= 1e-30 && p->eta3 <= 1e+30) && (p->alpha1 >= 1e-30 && p->alpha1 < 1.0) && (p->alpha2 >= 1e-30 && p->alpha2 < 1.0) && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30)) && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30)) && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30)) && (p->cc >= 1e-30 && p->cc <= 1e+30) && (p->k5 >= 1e-30 && p->k5 <= 1e+30) && (p->k6 >= 1e-30 && p->k6 <= 1e+30) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30); /* every parameter within its range (pt_codegen.paramcheck) */
     int status = FTESO_CSMC_EXP_OK;
     if (params_ok) { /* parameters out of range: nothing is computed from them */
-        if (isfinite(y) && fabs(y) <= p->y_abs_max && isfinite(xd) && fabs(xd) <= p->y_abs_max && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+        if (isfinite(y) && fabs(y) <= p->y_abs_max
+            && isfinite(xd) && fabs(xd) <= p->y_abs_max
+            && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max
+            && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
             const double e1 = y - xd; /* position tracking error x1 - xd */
             const double e2 = xh2 - xd_dot; /* velocity tracking error x2 - xd' */
             const double s = p->cc * e1 + e2; /* s_c = e2 + cc*e1, below (43) */

@@ -142,7 +142,16 @@ DEFAULT_PARAMS = Params()
 def check_params(p):
     """OK when every member of ``p`` is within its range, else BAD_PARAMS."""
     status = BAD_PARAMS
-    if p.eta1 >= 1e-30 and p.eta1 <= 1e+30 and (p.eta2 >= 1e-30 and p.eta2 <= 1e+30) and (p.eta3 >= 1e-30 and p.eta3 <= 1e+30) and (p.alpha1 >= 1e-30 and p.alpha1 < 1.0) and (p.alpha2 >= 1e-30 and p.alpha2 < 1.0) and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30)) and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30)) and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30)) and (p.cc >= 1e-30 and p.cc <= 1e+30) and (p.k5 >= 1e-30 and p.k5 <= 1e+30) and (p.k6 >= 1e-30 and p.k6 <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30):  # every parameter within its range
+    if (p.eta1 >= 1e-30 and p.eta1 <= 1e+30 and (p.eta2 >= 1e-30 and p.eta2 <= 1e+30)
+            and (p.eta3 >= 1e-30 and p.eta3 <= 1e+30) and (p.alpha1 >= 1e-30 and p.alpha1 < 1.0)
+            and (p.alpha2 >= 1e-30 and p.alpha2 < 1.0)
+            and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30))
+            and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30))
+            and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30))
+            and (p.cc >= 1e-30 and p.cc <= 1e+30) and (p.k5 >= 1e-30 and p.k5 <= 1e+30)
+            and (p.k6 >= 1e-30 and p.k6 <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30)
+            and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30)
+            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30)):  # every parameter within its range
         status = OK
     return status
 
@@ -160,7 +169,16 @@ def init(st, p):
     """Set ``st`` to the initial estimate of ``p``; with ``p`` out of range, of
     the design's own values (returns BAD_PARAMS)."""
     status = OK
-    if p.eta1 >= 1e-30 and p.eta1 <= 1e+30 and (p.eta2 >= 1e-30 and p.eta2 <= 1e+30) and (p.eta3 >= 1e-30 and p.eta3 <= 1e+30) and (p.alpha1 >= 1e-30 and p.alpha1 < 1.0) and (p.alpha2 >= 1e-30 and p.alpha2 < 1.0) and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30)) and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30)) and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30)) and (p.cc >= 1e-30 and p.cc <= 1e+30) and (p.k5 >= 1e-30 and p.k5 <= 1e+30) and (p.k6 >= 1e-30 and p.k6 <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30):  # parameters out of range: start from the design's own values
+    if (p.eta1 >= 1e-30 and p.eta1 <= 1e+30 and (p.eta2 >= 1e-30 and p.eta2 <= 1e+30)
+            and (p.eta3 >= 1e-30 and p.eta3 <= 1e+30) and (p.alpha1 >= 1e-30 and p.alpha1 < 1.0)
+            and (p.alpha2 >= 1e-30 and p.alpha2 < 1.0)
+            and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30))
+            and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30))
+            and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30))
+            and (p.cc >= 1e-30 and p.cc <= 1e+30) and (p.k5 >= 1e-30 and p.k5 <= 1e+30)
+            and (p.k6 >= 1e-30 and p.k6 <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30)
+            and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30)
+            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30)):  # parameters out of range: start from the design's own values
         st.xh1 = p.xh1_0
         st.xh2 = p.xh2_0
         st.xh3 = p.dhat_0
@@ -189,7 +207,10 @@ def step(st, p, inp, out):
     params_ok = p.eta1 >= 1e-30 and p.eta1 <= 1e+30 and (p.eta2 >= 1e-30 and p.eta2 <= 1e+30) and (p.eta3 >= 1e-30 and p.eta3 <= 1e+30) and (p.alpha1 >= 1e-30 and p.alpha1 < 1.0) and (p.alpha2 >= 1e-30 and p.alpha2 < 1.0) and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30)) and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30)) and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30)) and (p.cc >= 1e-30 and p.cc <= 1e+30) and (p.k5 >= 1e-30 and p.k5 <= 1e+30) and (p.k6 >= 1e-30 and p.k6 <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30)  # every parameter within its range (pt_codegen.paramcheck)
     status = OK
     if params_ok:  # parameters out of range: nothing is computed from them
-        if math.isfinite(y) and math.fabs(y) <= p.y_abs_max and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max:  # every input finite and within its bound
+        if (math.isfinite(y) and math.fabs(y) <= p.y_abs_max
+                and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max
+                and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max
+                and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
             e1 = y - xd  # position tracking error x1 - xd
             e2 = xh2 - xd_dot  # velocity tracking error x2 - xd'
             s = p.cc * e1 + e2  # s_c = e2 + cc*e1, below (43)
@@ -238,7 +259,10 @@ def step(st, p, inp, out):
             xh1_next = tmp17 * (f_a1 + 2.0 * f_b1 + 2.0 * f_c1 + f_d1) + xh1  # classical RK4 over Ts
             xh2_next = tmp17 * (f_a2 + 2.0 * f_b2 + 2.0 * f_c2 + f_d2) + xh2
             xh3_next = tmp17 * (f_a3 + 2.0 * f_b3 + 2.0 * f_c3 + f_d3) + xh3
-            if math.isfinite(u_raw) and math.isfinite(xh1_next) and math.isfinite(xh2_next) and math.isfinite(xh3_next):  # accept the sample only if the command and the next estimate are finite
+            if (math.isfinite(u_raw)
+                    and math.isfinite(xh1_next)
+                    and math.isfinite(xh2_next)
+                    and math.isfinite(xh3_next)):  # accept the sample only if the command and the next estimate are finite
                 out.u = u_raw
                 out.u_raw = u_raw
                 out.xhat1 = xh1

@@ -64,7 +64,21 @@ const pteso_ptsmc_exp_f32_params pteso_ptsmc_exp_f32_default_params = {
 int pteso_ptsmc_exp_f32_check_params(const pteso_ptsmc_exp_f32_params *p)
 {
     int status = PTESO_PTSMC_EXP_F32_BAD_PARAMS;
-    if (p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f) && (p->T1 >= 1e-30f && p->T1 <= 1e+30f) && (p->xh1_0 >= -1e+30f && p->xh1_0 <= 1e+30f && (p->xh1_0 == 0.0f || fabsf(p->xh1_0) >= 1e-30f)) && (p->xh2_0 >= -1e+30f && p->xh2_0 <= 1e+30f && (p->xh2_0 == 0.0f || fabsf(p->xh2_0) >= 1e-30f)) && (p->dhat_0 >= -1e+30f && p->dhat_0 <= 1e+30f && (p->dhat_0 == 0.0f || fabsf(p->dhat_0) >= 1e-30f)) && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f) && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f) && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f) && (p->T2 >= 1e-30f && p->T2 <= 1e+30f) && (p->u_min >= -1e+30f && p->u_min <= 1e+30f && (p->u_min == 0.0f || fabsf(p->u_min) >= 1e-30f)) && (p->u_max >= -1e+30f && p->u_max <= 1e+30f && (p->u_max == 0.0f || fabsf(p->u_max) >= 1e-30f)) && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f) && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f) && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->u_min < p->u_max && p->T1 < p->T2 && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f)) { /* every parameter within its range */
+    if (p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f)
+        && (p->T1 >= 1e-30f && p->T1 <= 1e+30f)
+        && (p->xh1_0 >= -1e+30f && p->xh1_0 <= 1e+30f && (p->xh1_0 == 0.0f || fabsf(p->xh1_0) >= 1e-30f))
+        && (p->xh2_0 >= -1e+30f && p->xh2_0 <= 1e+30f && (p->xh2_0 == 0.0f || fabsf(p->xh2_0) >= 1e-30f))
+        && (p->dhat_0 >= -1e+30f && p->dhat_0 <= 1e+30f && (p->dhat_0 == 0.0f || fabsf(p->dhat_0) >= 1e-30f))
+        && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f)
+        && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f)
+        && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f)
+        && (p->T2 >= 1e-30f && p->T2 <= 1e+30f)
+        && (p->u_min >= -1e+30f && p->u_min <= 1e+30f && (p->u_min == 0.0f || fabsf(p->u_min) >= 1e-30f))
+        && (p->u_max >= -1e+30f && p->u_max <= 1e+30f && (p->u_max == 0.0f || fabsf(p->u_max) >= 1e-30f))
+        && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f)
+        && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f)
+        && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->u_min < p->u_max && p->T1 < p->T2
+        && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f)) { /* every parameter within its range */
         status = PTESO_PTSMC_EXP_F32_OK;
     }
     return status;
@@ -82,7 +96,21 @@ int pteso_ptsmc_exp_f32_set_params(pteso_ptsmc_exp_f32_params *dst, const pteso_
 int pteso_ptsmc_exp_f32_init(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_exp_f32_params *p)
 {
     int status = PTESO_PTSMC_EXP_F32_OK;
-    if (p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f) && (p->T1 >= 1e-30f && p->T1 <= 1e+30f) && (p->xh1_0 >= -1e+30f && p->xh1_0 <= 1e+30f && (p->xh1_0 == 0.0f || fabsf(p->xh1_0) >= 1e-30f)) && (p->xh2_0 >= -1e+30f && p->xh2_0 <= 1e+30f && (p->xh2_0 == 0.0f || fabsf(p->xh2_0) >= 1e-30f)) && (p->dhat_0 >= -1e+30f && p->dhat_0 <= 1e+30f && (p->dhat_0 == 0.0f || fabsf(p->dhat_0) >= 1e-30f)) && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f) && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f) && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f) && (p->T2 >= 1e-30f && p->T2 <= 1e+30f) && (p->u_min >= -1e+30f && p->u_min <= 1e+30f && (p->u_min == 0.0f || fabsf(p->u_min) >= 1e-30f)) && (p->u_max >= -1e+30f && p->u_max <= 1e+30f && (p->u_max == 0.0f || fabsf(p->u_max) >= 1e-30f)) && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f) && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f) && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->u_min < p->u_max && p->T1 < p->T2 && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f)) { /* parameters out of range: start from the design's own values */
+    if (p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f)
+        && (p->T1 >= 1e-30f && p->T1 <= 1e+30f)
+        && (p->xh1_0 >= -1e+30f && p->xh1_0 <= 1e+30f && (p->xh1_0 == 0.0f || fabsf(p->xh1_0) >= 1e-30f))
+        && (p->xh2_0 >= -1e+30f && p->xh2_0 <= 1e+30f && (p->xh2_0 == 0.0f || fabsf(p->xh2_0) >= 1e-30f))
+        && (p->dhat_0 >= -1e+30f && p->dhat_0 <= 1e+30f && (p->dhat_0 == 0.0f || fabsf(p->dhat_0) >= 1e-30f))
+        && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f)
+        && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f)
+        && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f)
+        && (p->T2 >= 1e-30f && p->T2 <= 1e+30f)
+        && (p->u_min >= -1e+30f && p->u_min <= 1e+30f && (p->u_min == 0.0f || fabsf(p->u_min) >= 1e-30f))
+        && (p->u_max >= -1e+30f && p->u_max <= 1e+30f && (p->u_max == 0.0f || fabsf(p->u_max) >= 1e-30f))
+        && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f)
+        && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f)
+        && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->u_min < p->u_max && p->T1 < p->T2
+        && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f)) { /* parameters out of range: start from the design's own values */
         st->xh1 = p->xh1_0;
         st->xh2 = p->xh2_0;
         st->xh3 = p->dhat_0;
@@ -126,7 +154,10 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
     const int params_ok = p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f) && (p->T1 >= 1e-30f && p->T1 <= 1e+30f) && (p->xh1_0 >= -1e+30f && p->xh1_0 <= 1e+30f && (p->xh1_0 == 0.0f || fabsf(p->xh1_0) >= 1e-30f)) && (p->xh2_0 >= -1e+30f && p->xh2_0 <= 1e+30f && (p->xh2_0 == 0.0f || fabsf(p->xh2_0) >= 1e-30f)) && (p->dhat_0 >= -1e+30f && p->dhat_0 <= 1e+30f && (p->dhat_0 == 0.0f || fabsf(p->dhat_0) >= 1e-30f)) && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f) && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f) && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f) && (p->T2 >= 1e-30f && p->T2 <= 1e+30f) && (p->u_min >= -1e+30f && p->u_min <= 1e+30f && (p->u_min == 0.0f || fabsf(p->u_min) >= 1e-30f)) && (p->u_max >= -1e+30f && p->u_max <= 1e+30f && (p->u_max == 0.0f || fabsf(p->u_max) >= 1e-30f)) && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f) && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f) && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->u_min < p->u_max && p->T1 < p->T2 && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f); /* every parameter within its range (pt_codegen.paramcheck) */
     int status = PTESO_PTSMC_EXP_F32_OK;
     if (params_ok) { /* parameters out of range: nothing is computed from them */
-        if (isfinite(y) && fabsf(y) <= p->y_abs_max && isfinite(xd) && fabsf(xd) <= p->y_abs_max && isfinite(xd_dot) && fabsf(xd_dot) <= p->v_abs_max && isfinite(xd_ddot) && fabsf(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+        if (isfinite(y) && fabsf(y) <= p->y_abs_max
+            && isfinite(xd) && fabsf(xd) <= p->y_abs_max
+            && isfinite(xd_dot) && fabsf(xd_dot) <= p->v_abs_max
+            && isfinite(xd_ddot) && fabsf(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
             const float Gamma1 = ((p->T1 > t) ? (1.0f / (p->T1 + p->mu1 - t)) : (1.0f / p->mu1)); /* Gamma_1(t), Definition 2, eq. (4) with T1, mu1 */
             const float rho = Gamma1 * p->rho0; /* rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2) */
             float L1; /* set by the branch below */
@@ -137,9 +168,69 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
                 L2 = st->gain_L2;
                 L3 = st->gain_L3;
             } else {
-                const float zr1 = expf(rho * root_r1); /* real pole exp(r_i*Ts*rho) of the desired error map */
-                const float zm1 = expf(rho * root_a1); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
-                const float tmp0 = 2.0f * zm1 * cosf(rho * root_b1);
+                const float _t138 = rho * root_r1;
+                const float _t141 = _t138 * 1.442695f + 12582912.0f - 12582912.0f;
+                const float _t145 = _t138 - _t141 * 0.69311523f - _t141 * 3.1946183e-05f;
+                const int _t158 = _t141 > 127.0f;
+                const int _t159 = _t141 < -64.0f;
+                const float _t165 = ((_t158) ? (_t141 - 1.0f) : (((_t159) ? (_t141 + 64.0f) : (_t141))));
+                const int _t166 = _t165 < 0.0f;
+                const float _t168 = ((_t166) ? (-_t165) : (_t165));
+                const int _t169 = _t168 >= 64.0f;
+                const float _t172 = ((_t169) ? (1.0f * ((_t166) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+                const float _t174 = ((_t169) ? (_t168 - 64.0f) : (_t168));
+                const int _t175 = _t174 >= 32.0f;
+                const float _t178 = ((_t175) ? (_t172 * ((_t166) ? (2.3283064e-10f) : (4294967300.0f))) : (_t172));
+                const float _t180 = ((_t175) ? (_t174 - 32.0f) : (_t174));
+                const int _t181 = _t180 >= 16.0f;
+                const float _t184 = ((_t181) ? (_t178 * ((_t166) ? (1.5258789e-05f) : (65536.0f))) : (_t178));
+                const float _t186 = ((_t181) ? (_t180 - 16.0f) : (_t180));
+                const int _t187 = _t186 >= 8.0f;
+                const float _t190 = ((_t187) ? (_t184 * ((_t166) ? (0.00390625f) : (256.0f))) : (_t184));
+                const float _t192 = ((_t187) ? (_t186 - 8.0f) : (_t186));
+                const int _t193 = _t192 >= 4.0f;
+                const float _t196 = ((_t193) ? (_t190 * ((_t166) ? (0.0625f) : (16.0f))) : (_t190));
+                const float _t198 = ((_t193) ? (_t192 - 4.0f) : (_t192));
+                const int _t199 = _t198 >= 2.0f;
+                const float _t202 = ((_t199) ? (_t196 * ((_t166) ? (0.25f) : (4.0f))) : (_t196));
+                const float zr1 = ((_t138 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t138 < -103.972084f) ? (0.0f) : ((1.0f + (_t145 + _t145 * _t145 * ((((0.0013926927f * _t145 + 0.008363774f) * _t145 + 0.04166655f) * _t145 + 0.16666573f) * _t145 + 0.5f))) * ((_t158) ? (2.0f) : (((_t159) ? (5.421011e-20f) : (1.0f)))) * ((((_t199) ? (_t198 - 2.0f) : (_t198)) >= 1.0f) ? (_t202 * ((_t166) ? (0.5f) : (2.0f))) : (_t202)))))); /* real pole exp(r_i*Ts*rho) of the desired error map */
+                const float _t216 = rho * root_a1;
+                const float _t219 = _t216 * 1.442695f + 12582912.0f - 12582912.0f;
+                const float _t223 = _t216 - _t219 * 0.69311523f - _t219 * 3.1946183e-05f;
+                const int _t236 = _t219 > 127.0f;
+                const int _t237 = _t219 < -64.0f;
+                const float _t243 = ((_t236) ? (_t219 - 1.0f) : (((_t237) ? (_t219 + 64.0f) : (_t219))));
+                const int _t244 = _t243 < 0.0f;
+                const float _t246 = ((_t244) ? (-_t243) : (_t243));
+                const int _t247 = _t246 >= 64.0f;
+                const float _t250 = ((_t247) ? (1.0f * ((_t244) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+                const float _t252 = ((_t247) ? (_t246 - 64.0f) : (_t246));
+                const int _t253 = _t252 >= 32.0f;
+                const float _t256 = ((_t253) ? (_t250 * ((_t244) ? (2.3283064e-10f) : (4294967300.0f))) : (_t250));
+                const float _t258 = ((_t253) ? (_t252 - 32.0f) : (_t252));
+                const int _t259 = _t258 >= 16.0f;
+                const float _t262 = ((_t259) ? (_t256 * ((_t244) ? (1.5258789e-05f) : (65536.0f))) : (_t256));
+                const float _t264 = ((_t259) ? (_t258 - 16.0f) : (_t258));
+                const int _t265 = _t264 >= 8.0f;
+                const float _t268 = ((_t265) ? (_t262 * ((_t244) ? (0.00390625f) : (256.0f))) : (_t262));
+                const float _t270 = ((_t265) ? (_t264 - 8.0f) : (_t264));
+                const int _t271 = _t270 >= 4.0f;
+                const float _t274 = ((_t271) ? (_t268 * ((_t244) ? (0.0625f) : (16.0f))) : (_t268));
+                const float _t276 = ((_t271) ? (_t270 - 4.0f) : (_t270));
+                const int _t277 = _t276 >= 2.0f;
+                const float _t280 = ((_t277) ? (_t274 * ((_t244) ? (0.25f) : (4.0f))) : (_t274));
+                const float zm1 = ((_t216 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t216 < -103.972084f) ? (0.0f) : ((1.0f + (_t223 + _t223 * _t223 * ((((0.0013926927f * _t223 + 0.008363774f) * _t223 + 0.04166655f) * _t223 + 0.16666573f) * _t223 + 0.5f))) * ((_t236) ? (2.0f) : (((_t237) ? (5.421011e-20f) : (1.0f)))) * ((((_t277) ? (_t276 - 2.0f) : (_t276)) >= 1.0f) ? (_t280 * ((_t244) ? (0.5f) : (2.0f))) : (_t280)))))); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
+                const float _t294 = rho * root_b1;
+                const float _t297 = _t294 * 0.63661975f + 12582912.0f - 12582912.0f;
+                const float _t305 = _t294 - _t297 * 1.5708008f - _t297 * -4.4535846e-06f - _t297 * -8.706138e-10f - _t297 * 6.223372e-14f;
+                const float _t306 = _t297 * 0.25f;
+                const float _t308 = _t306 + 12582912.0f - 12582912.0f;
+                const float _t313 = _t297 - ((_t308 > _t306) ? (_t308 - 1.0f) : (_t308)) * 4.0f;
+                const float _t314 = _t305 * _t305;
+                const float _t323 = 1.0f - _t314 * 0.5f + _t314 * _t314 * ((2.453775e-05f * _t314 + -0.0013888255f) * _t314 + 0.041666664f);
+                const float _t332 = _t305 + _t305 * (_t314 * (((2.7237577e-06f * _t314 + -0.0001983999f) * _t314 + 0.008333332f) * _t314 + -0.16666667f));
+                const float _t344 = 1.7014118e+38f * 1.7014118e+38f;
+                const float tmp0 = 2.0f * zm1 * ((((_t294 < 0.0f) ? (-_t294) : (_t294)) <= 6432.411f) ? (((_t313 < 2.5f) ? (((_t313 < 1.5f) ? (((_t313 < 0.5f) ? (_t323) : (-_t332))) : (-_t323))) : (_t332))) : (_t344 - _t344));
                 const float cpoly1 = -tmp0 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
                 const float tmp1 = zm1 * zm1;
                 const float cpoly2 = tmp0 * zr1 + tmp1;
@@ -192,18 +283,198 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
             const float tmp10 = fabsf(r_be);
             const float tmp11 = 1.0f / p->k0;
             const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * fmaxf((tmp10 - tmp7) / tmp9, tmp10 / (h * (p->k1 + p->k2 * tmp11) + 1.0f)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
-            const float tmp12 = tanhf(tmp11 * z_0);
+            const float _t466 = tmp11 * z_0;
+            const int _t467 = _t466 < 0.0f;
+            const float _t469 = ((_t467) ? (-_t466) : (_t466));
+            const float _t470 = _t466 * _t466;
+            const float _t484 = _t469 * 2.0f;
+            const float _t487 = _t484 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t491 = _t484 - _t487 * 0.69311523f - _t487 * 3.1946183e-05f;
+            const int _t504 = _t487 > 127.0f;
+            const int _t505 = _t487 < -64.0f;
+            const float _t511 = ((_t504) ? (_t487 - 1.0f) : (((_t505) ? (_t487 + 64.0f) : (_t487))));
+            const int _t512 = _t511 < 0.0f;
+            const float _t514 = ((_t512) ? (-_t511) : (_t511));
+            const int _t515 = _t514 >= 64.0f;
+            const float _t518 = ((_t515) ? (1.0f * ((_t512) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t520 = ((_t515) ? (_t514 - 64.0f) : (_t514));
+            const int _t521 = _t520 >= 32.0f;
+            const float _t524 = ((_t521) ? (_t518 * ((_t512) ? (2.3283064e-10f) : (4294967300.0f))) : (_t518));
+            const float _t526 = ((_t521) ? (_t520 - 32.0f) : (_t520));
+            const int _t527 = _t526 >= 16.0f;
+            const float _t530 = ((_t527) ? (_t524 * ((_t512) ? (1.5258789e-05f) : (65536.0f))) : (_t524));
+            const float _t532 = ((_t527) ? (_t526 - 16.0f) : (_t526));
+            const int _t533 = _t532 >= 8.0f;
+            const float _t536 = ((_t533) ? (_t530 * ((_t512) ? (0.00390625f) : (256.0f))) : (_t530));
+            const float _t538 = ((_t533) ? (_t532 - 8.0f) : (_t532));
+            const int _t539 = _t538 >= 4.0f;
+            const float _t542 = ((_t539) ? (_t536 * ((_t512) ? (0.0625f) : (16.0f))) : (_t536));
+            const float _t544 = ((_t539) ? (_t538 - 4.0f) : (_t538));
+            const int _t545 = _t544 >= 2.0f;
+            const float _t548 = ((_t545) ? (_t542 * ((_t512) ? (0.25f) : (4.0f))) : (_t542));
+            const float _t564 = 1.0f - 2.0f / (((_t484 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t484 < -103.972084f) ? (0.0f) : ((1.0f + (_t491 + _t491 * _t491 * ((((0.0013926927f * _t491 + 0.008363774f) * _t491 + 0.04166655f) * _t491 + 0.16666573f) * _t491 + 0.5f))) * ((_t504) ? (2.0f) : (((_t505) ? (5.421011e-20f) : (1.0f)))) * ((((_t545) ? (_t544 - 2.0f) : (_t544)) >= 1.0f) ? (_t548 * ((_t512) ? (0.5f) : (2.0f))) : (_t548)))))) + 1.0f);
+            const float tmp12 = ((_t469 < 0.5625f) ? (_t466 + _t466 * (_t470 * (((((0.0024788957f * _t470 + -0.0084929885f) * _t470 + 0.021810347f) * _t470 + -0.053963907f) * _t470 + 0.13333322f) * _t470 + -0.33333334f))) : (((_t469 <= 9.357487f) ? (((_t467) ? (-_t564) : (_t564))) : (((_t469 > 9.357487f) ? (((_t467) ? (-1.0f) : (1.0f))) : (_t469))))));
             const float tmp13 = tmp11 * tmp7;
             const float z_1 = z_0 - (h * p->k2 * tmp12 - tmp8 + tmp9 * z_0) / (tmp13 * (1.0f - tmp12 * tmp12) + tmp9); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float tmp14 = tanhf(tmp11 * z_1);
+            const float _t586 = tmp11 * z_1;
+            const int _t587 = _t586 < 0.0f;
+            const float _t589 = ((_t587) ? (-_t586) : (_t586));
+            const float _t590 = _t586 * _t586;
+            const float _t604 = _t589 * 2.0f;
+            const float _t607 = _t604 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t611 = _t604 - _t607 * 0.69311523f - _t607 * 3.1946183e-05f;
+            const int _t624 = _t607 > 127.0f;
+            const int _t625 = _t607 < -64.0f;
+            const float _t631 = ((_t624) ? (_t607 - 1.0f) : (((_t625) ? (_t607 + 64.0f) : (_t607))));
+            const int _t632 = _t631 < 0.0f;
+            const float _t634 = ((_t632) ? (-_t631) : (_t631));
+            const int _t635 = _t634 >= 64.0f;
+            const float _t638 = ((_t635) ? (1.0f * ((_t632) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t640 = ((_t635) ? (_t634 - 64.0f) : (_t634));
+            const int _t641 = _t640 >= 32.0f;
+            const float _t644 = ((_t641) ? (_t638 * ((_t632) ? (2.3283064e-10f) : (4294967300.0f))) : (_t638));
+            const float _t646 = ((_t641) ? (_t640 - 32.0f) : (_t640));
+            const int _t647 = _t646 >= 16.0f;
+            const float _t650 = ((_t647) ? (_t644 * ((_t632) ? (1.5258789e-05f) : (65536.0f))) : (_t644));
+            const float _t652 = ((_t647) ? (_t646 - 16.0f) : (_t646));
+            const int _t653 = _t652 >= 8.0f;
+            const float _t656 = ((_t653) ? (_t650 * ((_t632) ? (0.00390625f) : (256.0f))) : (_t650));
+            const float _t658 = ((_t653) ? (_t652 - 8.0f) : (_t652));
+            const int _t659 = _t658 >= 4.0f;
+            const float _t662 = ((_t659) ? (_t656 * ((_t632) ? (0.0625f) : (16.0f))) : (_t656));
+            const float _t664 = ((_t659) ? (_t658 - 4.0f) : (_t658));
+            const int _t665 = _t664 >= 2.0f;
+            const float _t668 = ((_t665) ? (_t662 * ((_t632) ? (0.25f) : (4.0f))) : (_t662));
+            const float _t684 = 1.0f - 2.0f / (((_t604 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t604 < -103.972084f) ? (0.0f) : ((1.0f + (_t611 + _t611 * _t611 * ((((0.0013926927f * _t611 + 0.008363774f) * _t611 + 0.04166655f) * _t611 + 0.16666573f) * _t611 + 0.5f))) * ((_t624) ? (2.0f) : (((_t625) ? (5.421011e-20f) : (1.0f)))) * ((((_t665) ? (_t664 - 2.0f) : (_t664)) >= 1.0f) ? (_t668 * ((_t632) ? (0.5f) : (2.0f))) : (_t668)))))) + 1.0f);
+            const float tmp14 = ((_t589 < 0.5625f) ? (_t586 + _t586 * (_t590 * (((((0.0024788957f * _t590 + -0.0084929885f) * _t590 + 0.021810347f) * _t590 + -0.053963907f) * _t590 + 0.13333322f) * _t590 + -0.33333334f))) : (((_t589 <= 9.357487f) ? (((_t587) ? (-_t684) : (_t684))) : (((_t589 > 9.357487f) ? (((_t587) ? (-1.0f) : (1.0f))) : (_t589))))));
             const float z_2 = z_1 - (h * p->k2 * tmp14 - tmp8 + tmp9 * z_1) / (tmp13 * (1.0f - tmp14 * tmp14) + tmp9); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float tmp15 = tanhf(tmp11 * z_2);
+            const float _t705 = tmp11 * z_2;
+            const int _t706 = _t705 < 0.0f;
+            const float _t708 = ((_t706) ? (-_t705) : (_t705));
+            const float _t709 = _t705 * _t705;
+            const float _t723 = _t708 * 2.0f;
+            const float _t726 = _t723 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t730 = _t723 - _t726 * 0.69311523f - _t726 * 3.1946183e-05f;
+            const int _t743 = _t726 > 127.0f;
+            const int _t744 = _t726 < -64.0f;
+            const float _t750 = ((_t743) ? (_t726 - 1.0f) : (((_t744) ? (_t726 + 64.0f) : (_t726))));
+            const int _t751 = _t750 < 0.0f;
+            const float _t753 = ((_t751) ? (-_t750) : (_t750));
+            const int _t754 = _t753 >= 64.0f;
+            const float _t757 = ((_t754) ? (1.0f * ((_t751) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t759 = ((_t754) ? (_t753 - 64.0f) : (_t753));
+            const int _t760 = _t759 >= 32.0f;
+            const float _t763 = ((_t760) ? (_t757 * ((_t751) ? (2.3283064e-10f) : (4294967300.0f))) : (_t757));
+            const float _t765 = ((_t760) ? (_t759 - 32.0f) : (_t759));
+            const int _t766 = _t765 >= 16.0f;
+            const float _t769 = ((_t766) ? (_t763 * ((_t751) ? (1.5258789e-05f) : (65536.0f))) : (_t763));
+            const float _t771 = ((_t766) ? (_t765 - 16.0f) : (_t765));
+            const int _t772 = _t771 >= 8.0f;
+            const float _t775 = ((_t772) ? (_t769 * ((_t751) ? (0.00390625f) : (256.0f))) : (_t769));
+            const float _t777 = ((_t772) ? (_t771 - 8.0f) : (_t771));
+            const int _t778 = _t777 >= 4.0f;
+            const float _t781 = ((_t778) ? (_t775 * ((_t751) ? (0.0625f) : (16.0f))) : (_t775));
+            const float _t783 = ((_t778) ? (_t777 - 4.0f) : (_t777));
+            const int _t784 = _t783 >= 2.0f;
+            const float _t787 = ((_t784) ? (_t781 * ((_t751) ? (0.25f) : (4.0f))) : (_t781));
+            const float _t803 = 1.0f - 2.0f / (((_t723 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t723 < -103.972084f) ? (0.0f) : ((1.0f + (_t730 + _t730 * _t730 * ((((0.0013926927f * _t730 + 0.008363774f) * _t730 + 0.04166655f) * _t730 + 0.16666573f) * _t730 + 0.5f))) * ((_t743) ? (2.0f) : (((_t744) ? (5.421011e-20f) : (1.0f)))) * ((((_t784) ? (_t783 - 2.0f) : (_t783)) >= 1.0f) ? (_t787 * ((_t751) ? (0.5f) : (2.0f))) : (_t787)))))) + 1.0f);
+            const float tmp15 = ((_t708 < 0.5625f) ? (_t705 + _t705 * (_t709 * (((((0.0024788957f * _t709 + -0.0084929885f) * _t709 + 0.021810347f) * _t709 + -0.053963907f) * _t709 + 0.13333322f) * _t709 + -0.33333334f))) : (((_t708 <= 9.357487f) ? (((_t706) ? (-_t803) : (_t803))) : (((_t708 > 9.357487f) ? (((_t706) ? (-1.0f) : (1.0f))) : (_t708))))));
             const float z_3 = z_2 - (h * p->k2 * tmp15 - tmp8 + tmp9 * z_2) / (tmp13 * (1.0f - tmp15 * tmp15) + tmp9); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float tmp16 = tanhf(tmp11 * z_3);
+            const float _t824 = tmp11 * z_3;
+            const int _t825 = _t824 < 0.0f;
+            const float _t827 = ((_t825) ? (-_t824) : (_t824));
+            const float _t828 = _t824 * _t824;
+            const float _t842 = _t827 * 2.0f;
+            const float _t845 = _t842 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t849 = _t842 - _t845 * 0.69311523f - _t845 * 3.1946183e-05f;
+            const int _t862 = _t845 > 127.0f;
+            const int _t863 = _t845 < -64.0f;
+            const float _t869 = ((_t862) ? (_t845 - 1.0f) : (((_t863) ? (_t845 + 64.0f) : (_t845))));
+            const int _t870 = _t869 < 0.0f;
+            const float _t872 = ((_t870) ? (-_t869) : (_t869));
+            const int _t873 = _t872 >= 64.0f;
+            const float _t876 = ((_t873) ? (1.0f * ((_t870) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t878 = ((_t873) ? (_t872 - 64.0f) : (_t872));
+            const int _t879 = _t878 >= 32.0f;
+            const float _t882 = ((_t879) ? (_t876 * ((_t870) ? (2.3283064e-10f) : (4294967300.0f))) : (_t876));
+            const float _t884 = ((_t879) ? (_t878 - 32.0f) : (_t878));
+            const int _t885 = _t884 >= 16.0f;
+            const float _t888 = ((_t885) ? (_t882 * ((_t870) ? (1.5258789e-05f) : (65536.0f))) : (_t882));
+            const float _t890 = ((_t885) ? (_t884 - 16.0f) : (_t884));
+            const int _t891 = _t890 >= 8.0f;
+            const float _t894 = ((_t891) ? (_t888 * ((_t870) ? (0.00390625f) : (256.0f))) : (_t888));
+            const float _t896 = ((_t891) ? (_t890 - 8.0f) : (_t890));
+            const int _t897 = _t896 >= 4.0f;
+            const float _t900 = ((_t897) ? (_t894 * ((_t870) ? (0.0625f) : (16.0f))) : (_t894));
+            const float _t902 = ((_t897) ? (_t896 - 4.0f) : (_t896));
+            const int _t903 = _t902 >= 2.0f;
+            const float _t906 = ((_t903) ? (_t900 * ((_t870) ? (0.25f) : (4.0f))) : (_t900));
+            const float _t922 = 1.0f - 2.0f / (((_t842 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t842 < -103.972084f) ? (0.0f) : ((1.0f + (_t849 + _t849 * _t849 * ((((0.0013926927f * _t849 + 0.008363774f) * _t849 + 0.04166655f) * _t849 + 0.16666573f) * _t849 + 0.5f))) * ((_t862) ? (2.0f) : (((_t863) ? (5.421011e-20f) : (1.0f)))) * ((((_t903) ? (_t902 - 2.0f) : (_t902)) >= 1.0f) ? (_t906 * ((_t870) ? (0.5f) : (2.0f))) : (_t906)))))) + 1.0f);
+            const float tmp16 = ((_t827 < 0.5625f) ? (_t824 + _t824 * (_t828 * (((((0.0024788957f * _t828 + -0.0084929885f) * _t828 + 0.021810347f) * _t828 + -0.053963907f) * _t828 + 0.13333322f) * _t828 + -0.33333334f))) : (((_t827 <= 9.357487f) ? (((_t825) ? (-_t922) : (_t922))) : (((_t827 > 9.357487f) ? (((_t825) ? (-1.0f) : (1.0f))) : (_t827))))));
             const float z_4 = z_3 - (h * p->k2 * tmp16 - tmp8 + tmp9 * z_3) / (tmp13 * (1.0f - tmp16 * tmp16) + tmp9); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float tmp17 = tanhf(tmp11 * z_4);
+            const float _t943 = tmp11 * z_4;
+            const int _t944 = _t943 < 0.0f;
+            const float _t946 = ((_t944) ? (-_t943) : (_t943));
+            const float _t947 = _t943 * _t943;
+            const float _t961 = _t946 * 2.0f;
+            const float _t964 = _t961 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t968 = _t961 - _t964 * 0.69311523f - _t964 * 3.1946183e-05f;
+            const int _t981 = _t964 > 127.0f;
+            const int _t982 = _t964 < -64.0f;
+            const float _t988 = ((_t981) ? (_t964 - 1.0f) : (((_t982) ? (_t964 + 64.0f) : (_t964))));
+            const int _t989 = _t988 < 0.0f;
+            const float _t991 = ((_t989) ? (-_t988) : (_t988));
+            const int _t992 = _t991 >= 64.0f;
+            const float _t995 = ((_t992) ? (1.0f * ((_t989) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t997 = ((_t992) ? (_t991 - 64.0f) : (_t991));
+            const int _t998 = _t997 >= 32.0f;
+            const float _t1001 = ((_t998) ? (_t995 * ((_t989) ? (2.3283064e-10f) : (4294967300.0f))) : (_t995));
+            const float _t1003 = ((_t998) ? (_t997 - 32.0f) : (_t997));
+            const int _t1004 = _t1003 >= 16.0f;
+            const float _t1007 = ((_t1004) ? (_t1001 * ((_t989) ? (1.5258789e-05f) : (65536.0f))) : (_t1001));
+            const float _t1009 = ((_t1004) ? (_t1003 - 16.0f) : (_t1003));
+            const int _t1010 = _t1009 >= 8.0f;
+            const float _t1013 = ((_t1010) ? (_t1007 * ((_t989) ? (0.00390625f) : (256.0f))) : (_t1007));
+            const float _t1015 = ((_t1010) ? (_t1009 - 8.0f) : (_t1009));
+            const int _t1016 = _t1015 >= 4.0f;
+            const float _t1019 = ((_t1016) ? (_t1013 * ((_t989) ? (0.0625f) : (16.0f))) : (_t1013));
+            const float _t1021 = ((_t1016) ? (_t1015 - 4.0f) : (_t1015));
+            const int _t1022 = _t1021 >= 2.0f;
+            const float _t1025 = ((_t1022) ? (_t1019 * ((_t989) ? (0.25f) : (4.0f))) : (_t1019));
+            const float _t1041 = 1.0f - 2.0f / (((_t961 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t961 < -103.972084f) ? (0.0f) : ((1.0f + (_t968 + _t968 * _t968 * ((((0.0013926927f * _t968 + 0.008363774f) * _t968 + 0.04166655f) * _t968 + 0.16666573f) * _t968 + 0.5f))) * ((_t981) ? (2.0f) : (((_t982) ? (5.421011e-20f) : (1.0f)))) * ((((_t1022) ? (_t1021 - 2.0f) : (_t1021)) >= 1.0f) ? (_t1025 * ((_t989) ? (0.5f) : (2.0f))) : (_t1025)))))) + 1.0f);
+            const float tmp17 = ((_t946 < 0.5625f) ? (_t943 + _t943 * (_t947 * (((((0.0024788957f * _t947 + -0.0084929885f) * _t947 + 0.021810347f) * _t947 + -0.053963907f) * _t947 + 0.13333322f) * _t947 + -0.33333334f))) : (((_t946 <= 9.357487f) ? (((_t944) ? (-_t1041) : (_t1041))) : (((_t946 > 9.357487f) ? (((_t944) ? (-1.0f) : (1.0f))) : (_t946))))));
             const float z_5 = z_4 - (h * p->k2 * tmp17 - tmp8 + tmp9 * z_4) / (tmp13 * (1.0f - tmp17 * tmp17) + tmp9); /* Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float tmp18 = tanhf(tmp11 * z_5);
+            const float _t1062 = tmp11 * z_5;
+            const int _t1063 = _t1062 < 0.0f;
+            const float _t1065 = ((_t1063) ? (-_t1062) : (_t1062));
+            const float _t1066 = _t1062 * _t1062;
+            const float _t1080 = _t1065 * 2.0f;
+            const float _t1083 = _t1080 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t1087 = _t1080 - _t1083 * 0.69311523f - _t1083 * 3.1946183e-05f;
+            const int _t1100 = _t1083 > 127.0f;
+            const int _t1101 = _t1083 < -64.0f;
+            const float _t1107 = ((_t1100) ? (_t1083 - 1.0f) : (((_t1101) ? (_t1083 + 64.0f) : (_t1083))));
+            const int _t1108 = _t1107 < 0.0f;
+            const float _t1110 = ((_t1108) ? (-_t1107) : (_t1107));
+            const int _t1111 = _t1110 >= 64.0f;
+            const float _t1114 = ((_t1111) ? (1.0f * ((_t1108) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t1116 = ((_t1111) ? (_t1110 - 64.0f) : (_t1110));
+            const int _t1117 = _t1116 >= 32.0f;
+            const float _t1120 = ((_t1117) ? (_t1114 * ((_t1108) ? (2.3283064e-10f) : (4294967300.0f))) : (_t1114));
+            const float _t1122 = ((_t1117) ? (_t1116 - 32.0f) : (_t1116));
+            const int _t1123 = _t1122 >= 16.0f;
+            const float _t1126 = ((_t1123) ? (_t1120 * ((_t1108) ? (1.5258789e-05f) : (65536.0f))) : (_t1120));
+            const float _t1128 = ((_t1123) ? (_t1122 - 16.0f) : (_t1122));
+            const int _t1129 = _t1128 >= 8.0f;
+            const float _t1132 = ((_t1129) ? (_t1126 * ((_t1108) ? (0.00390625f) : (256.0f))) : (_t1126));
+            const float _t1134 = ((_t1129) ? (_t1128 - 8.0f) : (_t1128));
+            const int _t1135 = _t1134 >= 4.0f;
+            const float _t1138 = ((_t1135) ? (_t1132 * ((_t1108) ? (0.0625f) : (16.0f))) : (_t1132));
+            const float _t1140 = ((_t1135) ? (_t1134 - 4.0f) : (_t1134));
+            const int _t1141 = _t1140 >= 2.0f;
+            const float _t1144 = ((_t1141) ? (_t1138 * ((_t1108) ? (0.25f) : (4.0f))) : (_t1138));
+            const float _t1160 = 1.0f - 2.0f / (((_t1080 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t1080 < -103.972084f) ? (0.0f) : ((1.0f + (_t1087 + _t1087 * _t1087 * ((((0.0013926927f * _t1087 + 0.008363774f) * _t1087 + 0.04166655f) * _t1087 + 0.16666573f) * _t1087 + 0.5f))) * ((_t1100) ? (2.0f) : (((_t1101) ? (5.421011e-20f) : (1.0f)))) * ((((_t1141) ? (_t1140 - 2.0f) : (_t1140)) >= 1.0f) ? (_t1144 * ((_t1108) ? (0.5f) : (2.0f))) : (_t1144)))))) + 1.0f);
+            const float tmp18 = ((_t1065 < 0.5625f) ? (_t1062 + _t1062 * (_t1066 * (((((0.0024788957f * _t1066 + -0.0084929885f) * _t1066 + 0.021810347f) * _t1066 + -0.053963907f) * _t1066 + 0.13333322f) * _t1066 + -0.33333334f))) : (((_t1065 <= 9.357487f) ? (((_t1063) ? (-_t1160) : (_t1160))) : (((_t1065 > 9.357487f) ? (((_t1063) ? (-1.0f) : (1.0f))) : (_t1065))))));
             const float z_6 = z_5 - (h * p->k2 * tmp18 - tmp8 + tmp9 * z_5) / (tmp13 * (1.0f - tmp18 * tmp18) + tmp9); /* Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
             const float s_target = z_6 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */
             const float s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2); /* s(t0 + Ts) predicted with u = 0 */
@@ -215,7 +486,11 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
             const float xh1_next = Bd_1 * u + L1 * xt1 + Phi_11 * xh1 + tmp5; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
             const float xh2_next = Bd_2 * u + L2 * xt1 + Phi_21 * xh1 + tmp6;
             const float xh3_next = L3 * xt1 + xh3;
-            if (isfinite(u) && isfinite(xh1_next) && isfinite(xh2_next) && isfinite(xh3_next) && isfinite(s_pred_next)) { /* accept the sample only if the command and the next estimate are finite */
+            if (isfinite(u)
+                && isfinite(xh1_next)
+                && isfinite(xh2_next)
+                && isfinite(xh3_next)
+                && isfinite(s_pred_next)) { /* accept the sample only if the command and the next estimate are finite */
                 out->u = u;
                 out->u_raw = u_raw;
                 out->xhat1 = xh1;

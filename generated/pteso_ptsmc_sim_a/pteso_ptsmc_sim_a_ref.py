@@ -169,7 +169,18 @@ DEFAULT_PARAMS = Params()
 def check_params(p):
     """OK when every member of ``p`` is within its range, else BAD_PARAMS."""
     status = BAD_PARAMS
-    if p.rho0 >= 1e-30 and p.rho0 <= 1e+30 and (p.mu1 >= 1e-30 and p.mu1 < 1.0) and (p.T1 >= 1e-30 and p.T1 <= 1e+30) and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30)) and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30)) and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30)) and (p.c1 >= 1e-30 and p.c1 <= 1e+30) and (p.c2 >= 1e-30 and p.c2 <= 1e+30) and (p.k0 >= 1e-30 and p.k0 <= 1e+30) and (p.k1 >= 1e-30 and p.k1 <= 1e+30) and (p.k2 >= 1e-30 and p.k2 <= 1e+30) and (p.mu2 >= 1e-30 and p.mu2 < 1.0) and (p.T2 >= 1e-30 and p.T2 <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2 and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295):  # every parameter within its range
+    if (p.rho0 >= 1e-30 and p.rho0 <= 1e+30 and (p.mu1 >= 1e-30 and p.mu1 < 1.0)
+            and (p.T1 >= 1e-30 and p.T1 <= 1e+30)
+            and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30))
+            and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30))
+            and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30))
+            and (p.c1 >= 1e-30 and p.c1 <= 1e+30) and (p.c2 >= 1e-30 and p.c2 <= 1e+30)
+            and (p.k0 >= 1e-30 and p.k0 <= 1e+30) and (p.k1 >= 1e-30 and p.k1 <= 1e+30)
+            and (p.k2 >= 1e-30 and p.k2 <= 1e+30) and (p.mu2 >= 1e-30 and p.mu2 < 1.0)
+            and (p.T2 >= 1e-30 and p.T2 <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30)
+            and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30)
+            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2
+            and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)):  # every parameter within its range
         status = OK
     return status
 
@@ -187,7 +198,18 @@ def init(st, p):
     """Set ``st`` to the initial estimate of ``p`` (tick = 0); with ``p`` out of range, of
     the design's own values (returns BAD_PARAMS)."""
     status = OK
-    if p.rho0 >= 1e-30 and p.rho0 <= 1e+30 and (p.mu1 >= 1e-30 and p.mu1 < 1.0) and (p.T1 >= 1e-30 and p.T1 <= 1e+30) and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30)) and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30)) and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30)) and (p.c1 >= 1e-30 and p.c1 <= 1e+30) and (p.c2 >= 1e-30 and p.c2 <= 1e+30) and (p.k0 >= 1e-30 and p.k0 <= 1e+30) and (p.k1 >= 1e-30 and p.k1 <= 1e+30) and (p.k2 >= 1e-30 and p.k2 <= 1e+30) and (p.mu2 >= 1e-30 and p.mu2 < 1.0) and (p.T2 >= 1e-30 and p.T2 <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2 and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295):  # parameters out of range: start from the design's own values
+    if (p.rho0 >= 1e-30 and p.rho0 <= 1e+30 and (p.mu1 >= 1e-30 and p.mu1 < 1.0)
+            and (p.T1 >= 1e-30 and p.T1 <= 1e+30)
+            and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30))
+            and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30))
+            and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30))
+            and (p.c1 >= 1e-30 and p.c1 <= 1e+30) and (p.c2 >= 1e-30 and p.c2 <= 1e+30)
+            and (p.k0 >= 1e-30 and p.k0 <= 1e+30) and (p.k1 >= 1e-30 and p.k1 <= 1e+30)
+            and (p.k2 >= 1e-30 and p.k2 <= 1e+30) and (p.mu2 >= 1e-30 and p.mu2 < 1.0)
+            and (p.T2 >= 1e-30 and p.T2 <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30)
+            and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30)
+            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2
+            and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)):  # parameters out of range: start from the design's own values
         st.xh1 = p.xh1_0
         st.xh2 = p.xh2_0
         st.xh3 = p.dhat_0
@@ -231,7 +253,11 @@ def step(st, p, inp, out):
     params_ok = p.rho0 >= 1e-30 and p.rho0 <= 1e+30 and (p.mu1 >= 1e-30 and p.mu1 < 1.0) and (p.T1 >= 1e-30 and p.T1 <= 1e+30) and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30)) and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30)) and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30)) and (p.c1 >= 1e-30 and p.c1 <= 1e+30) and (p.c2 >= 1e-30 and p.c2 <= 1e+30) and (p.k0 >= 1e-30 and p.k0 <= 1e+30) and (p.k1 >= 1e-30 and p.k1 <= 1e+30) and (p.k2 >= 1e-30 and p.k2 <= 1e+30) and (p.mu2 >= 1e-30 and p.mu2 < 1.0) and (p.T2 >= 1e-30 and p.T2 <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2 and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)  # every parameter within its range (pt_codegen.paramcheck)
     status = OK
     if params_ok:  # parameters out of range: nothing is computed from them
-        if math.isfinite(y) and math.fabs(y) <= p.y_abs_max and math.isfinite(v) and math.fabs(v) <= p.v_abs_max and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max:  # every input finite and within its bound
+        if (math.isfinite(y) and math.fabs(y) <= p.y_abs_max
+                and math.isfinite(v) and math.fabs(v) <= p.v_abs_max
+                and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max
+                and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max
+                and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
             Gamma1 = (_div(1.0, p.T1 + p.mu1 - t) if p.T1 > t else _div(1.0, p.mu1))  # Gamma_1(t), Definition 2, eq. (4) with T1, mu1
             rho = Gamma1 * p.rho0  # rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2)
             L1 = None  # set by the branch below
@@ -242,9 +268,87 @@ def step(st, p, inp, out):
                 L2 = st.gain_L2
                 L3 = st.gain_L3
             else:
-                zr1 = _exp(rho * root_r1)  # real pole exp(r_i*Ts*rho) of the desired error map
-                zm1 = _exp(rho * root_a1)  # modulus exp(alpha_i*Ts*rho) of a complex pole pair
-                tmp0 = 2.0 * zm1 * _cos(rho * root_b1)
+                _t123 = rho * root_r1
+                _t126 = _t123 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                _t130 = _t123 - _t126 * 0.6931471805598903 - _t126 * 5.497923018708371e-14
+                _t155 = _t126 > 1023.0
+                _t156 = _t126 < -512.0
+                _t162 = (_t126 - 1.0 if _t155 else (_t126 + 512.0 if _t156 else _t126))
+                _t163 = _t162 < 0.0
+                _t165 = (-_t162 if _t163 else _t162)
+                _t166 = _t165 >= 512.0
+                _t169 = (1.0 * (7.458340731200207e-155 if _t163 else 1.3407807929942597e+154) if _t166 else 1.0)
+                _t171 = (_t165 - 512.0 if _t166 else _t165)
+                _t172 = _t171 >= 256.0
+                _t175 = (_t169 * (8.636168555094445e-78 if _t163 else 1.157920892373162e+77) if _t172 else _t169)
+                _t177 = (_t171 - 256.0 if _t172 else _t171)
+                _t178 = _t177 >= 128.0
+                _t181 = (_t175 * (2.938735877055719e-39 if _t163 else 3.402823669209385e+38) if _t178 else _t175)
+                _t183 = (_t177 - 128.0 if _t178 else _t177)
+                _t184 = _t183 >= 64.0
+                _t187 = (_t181 * (5.421010862427522e-20 if _t163 else 1.8446744073709552e+19) if _t184 else _t181)
+                _t189 = (_t183 - 64.0 if _t184 else _t183)
+                _t190 = _t189 >= 32.0
+                _t193 = (_t187 * (2.3283064365386963e-10 if _t163 else 4294967296.0) if _t190 else _t187)
+                _t195 = (_t189 - 32.0 if _t190 else _t189)
+                _t196 = _t195 >= 16.0
+                _t199 = (_t193 * (1.52587890625e-05 if _t163 else 65536.0) if _t196 else _t193)
+                _t201 = (_t195 - 16.0 if _t196 else _t195)
+                _t202 = _t201 >= 8.0
+                _t205 = (_t199 * (0.00390625 if _t163 else 256.0) if _t202 else _t199)
+                _t207 = (_t201 - 8.0 if _t202 else _t201)
+                _t208 = _t207 >= 4.0
+                _t211 = (_t205 * (0.0625 if _t163 else 16.0) if _t208 else _t205)
+                _t213 = (_t207 - 4.0 if _t208 else _t207)
+                _t214 = _t213 >= 2.0
+                _t217 = (_t211 * (0.25 if _t163 else 4.0) if _t214 else _t211)
+                zr1 = (8.98846567431158e+307 * 8.98846567431158e+307 if _t123 > 709.782712893384 else (0.0 if _t123 < -745.1332191019412 else (1.0 + (_t130 + _t130 * _t130 * ((((((((((2.0915442297780116e-09 * _t130 + 2.5106274733573296e-08) * _t130 + 2.75572718102198e-07) * _t130 + 2.755725283351691e-06) * _t130 + 2.4801587327007187e-05) * _t130 + 0.00019841269876864356) * _t130 + 0.0013888888888883327) * _t130 + 0.008333333333325544) * _t130 + 0.04166666666666667) * _t130 + 0.1666666666666667) * _t130 + 0.5))) * (2.0 if _t155 else (7.458340731200207e-155 if _t156 else 1.0)) * (_t217 * (0.5 if _t163 else 2.0) if (_t213 - 2.0 if _t214 else _t213) >= 1.0 else _t217)))  # real pole exp(r_i*Ts*rho) of the desired error map
+                _t231 = rho * root_a1
+                _t234 = _t231 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                _t238 = _t231 - _t234 * 0.6931471805598903 - _t234 * 5.497923018708371e-14
+                _t263 = _t234 > 1023.0
+                _t264 = _t234 < -512.0
+                _t270 = (_t234 - 1.0 if _t263 else (_t234 + 512.0 if _t264 else _t234))
+                _t271 = _t270 < 0.0
+                _t273 = (-_t270 if _t271 else _t270)
+                _t274 = _t273 >= 512.0
+                _t277 = (1.0 * (7.458340731200207e-155 if _t271 else 1.3407807929942597e+154) if _t274 else 1.0)
+                _t279 = (_t273 - 512.0 if _t274 else _t273)
+                _t280 = _t279 >= 256.0
+                _t283 = (_t277 * (8.636168555094445e-78 if _t271 else 1.157920892373162e+77) if _t280 else _t277)
+                _t285 = (_t279 - 256.0 if _t280 else _t279)
+                _t286 = _t285 >= 128.0
+                _t289 = (_t283 * (2.938735877055719e-39 if _t271 else 3.402823669209385e+38) if _t286 else _t283)
+                _t291 = (_t285 - 128.0 if _t286 else _t285)
+                _t292 = _t291 >= 64.0
+                _t295 = (_t289 * (5.421010862427522e-20 if _t271 else 1.8446744073709552e+19) if _t292 else _t289)
+                _t297 = (_t291 - 64.0 if _t292 else _t291)
+                _t298 = _t297 >= 32.0
+                _t301 = (_t295 * (2.3283064365386963e-10 if _t271 else 4294967296.0) if _t298 else _t295)
+                _t303 = (_t297 - 32.0 if _t298 else _t297)
+                _t304 = _t303 >= 16.0
+                _t307 = (_t301 * (1.52587890625e-05 if _t271 else 65536.0) if _t304 else _t301)
+                _t309 = (_t303 - 16.0 if _t304 else _t303)
+                _t310 = _t309 >= 8.0
+                _t313 = (_t307 * (0.00390625 if _t271 else 256.0) if _t310 else _t307)
+                _t315 = (_t309 - 8.0 if _t310 else _t309)
+                _t316 = _t315 >= 4.0
+                _t319 = (_t313 * (0.0625 if _t271 else 16.0) if _t316 else _t313)
+                _t321 = (_t315 - 4.0 if _t316 else _t315)
+                _t322 = _t321 >= 2.0
+                _t325 = (_t319 * (0.25 if _t271 else 4.0) if _t322 else _t319)
+                zm1 = (8.98846567431158e+307 * 8.98846567431158e+307 if _t231 > 709.782712893384 else (0.0 if _t231 < -745.1332191019412 else (1.0 + (_t238 + _t238 * _t238 * ((((((((((2.0915442297780116e-09 * _t238 + 2.5106274733573296e-08) * _t238 + 2.75572718102198e-07) * _t238 + 2.755725283351691e-06) * _t238 + 2.4801587327007187e-05) * _t238 + 0.00019841269876864356) * _t238 + 0.0013888888888883327) * _t238 + 0.008333333333325544) * _t238 + 0.04166666666666667) * _t238 + 0.1666666666666667) * _t238 + 0.5))) * (2.0 if _t263 else (7.458340731200207e-155 if _t264 else 1.0)) * (_t325 * (0.5 if _t271 else 2.0) if (_t321 - 2.0 if _t322 else _t321) >= 1.0 else _t325)))  # modulus exp(alpha_i*Ts*rho) of a complex pole pair
+                _t339 = rho * root_b1
+                _t342 = _t339 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0
+                _t350 = _t339 - _t342 * 1.5707963267341256 - _t342 * 6.077100506303966e-11 - _t342 * 2.0222662487111665e-21 - _t342 * 8.4784276603689e-32
+                _t351 = _t342 * 0.25
+                _t353 = _t351 + 6755399441055744.0 - 6755399441055744.0
+                _t358 = _t342 - (_t353 - 1.0 if _t353 > _t351 else _t353) * 4.0
+                _t359 = _t350 * _t350
+                _t374 = 1.0 - _t359 * 0.5 + _t359 * _t359 * (((((-1.1379086634729478e-11 * _t359 + 2.0876096058995368e-09) * _t359 + -2.755731702592346e-07) * _t359 + 2.4801587298282115e-05) * _t359 + -0.001388888888888707) * _t359 + 0.041666666666666664)
+                _t389 = _t350 + _t350 * (_t359 * ((((((-7.584263996034166e-13 * _t359 + 1.605848950955874e-10) * _t359 + -2.5052105961377e-08) * _t359 + 2.7557319218542833e-06) * _t359 + -0.0001984126984126402) * _t359 + 0.008333333333333331) * _t359 + -0.16666666666666666))
+                _t401 = 8.98846567431158e+307 * 8.98846567431158e+307
+                tmp0 = 2.0 * zm1 * ((((_t374 if _t358 < 0.5 else -_t389) if _t358 < 1.5 else -_t374) if _t358 < 2.5 else _t389) if (-_t339 if _t339 < 0.0 else _t339) <= 1647097.7568349794 else _t401 - _t401)
                 cpoly1 = -tmp0 - zr1  # desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient
                 tmp1 = zm1 * zm1
                 cpoly2 = tmp0 * zr1 + tmp1
@@ -294,14 +398,170 @@ def step(st, p, inp, out):
             tmp10 = math.fabs(r_be)
             tmp11 = _div(1.0, p.k0)
             z_0 = (1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * _fmax(_div(tmp10 - tmp7, tmp9), _div(tmp10, h * (p.k1 + p.k2 * tmp11) + 1.0))  # Newton start: the bound of the root nearer 0 (monotone iteration)
-            tmp12 = math.tanh(tmp11 * z_0)
+            _t523 = tmp11 * z_0
+            _t524 = _t523 < 0.0
+            _t526 = (-_t523 if _t524 else _t523)
+            _t527 = _t523 * _t523
+            _t551 = _t526 * 2.0
+            _t554 = _t551 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+            _t558 = _t551 - _t554 * 0.6931471805598903 - _t554 * 5.497923018708371e-14
+            _t583 = _t554 > 1023.0
+            _t584 = _t554 < -512.0
+            _t590 = (_t554 - 1.0 if _t583 else (_t554 + 512.0 if _t584 else _t554))
+            _t591 = _t590 < 0.0
+            _t593 = (-_t590 if _t591 else _t590)
+            _t594 = _t593 >= 512.0
+            _t597 = (1.0 * (7.458340731200207e-155 if _t591 else 1.3407807929942597e+154) if _t594 else 1.0)
+            _t599 = (_t593 - 512.0 if _t594 else _t593)
+            _t600 = _t599 >= 256.0
+            _t603 = (_t597 * (8.636168555094445e-78 if _t591 else 1.157920892373162e+77) if _t600 else _t597)
+            _t605 = (_t599 - 256.0 if _t600 else _t599)
+            _t606 = _t605 >= 128.0
+            _t609 = (_t603 * (2.938735877055719e-39 if _t591 else 3.402823669209385e+38) if _t606 else _t603)
+            _t611 = (_t605 - 128.0 if _t606 else _t605)
+            _t612 = _t611 >= 64.0
+            _t615 = (_t609 * (5.421010862427522e-20 if _t591 else 1.8446744073709552e+19) if _t612 else _t609)
+            _t617 = (_t611 - 64.0 if _t612 else _t611)
+            _t618 = _t617 >= 32.0
+            _t621 = (_t615 * (2.3283064365386963e-10 if _t591 else 4294967296.0) if _t618 else _t615)
+            _t623 = (_t617 - 32.0 if _t618 else _t617)
+            _t624 = _t623 >= 16.0
+            _t627 = (_t621 * (1.52587890625e-05 if _t591 else 65536.0) if _t624 else _t621)
+            _t629 = (_t623 - 16.0 if _t624 else _t623)
+            _t630 = _t629 >= 8.0
+            _t633 = (_t627 * (0.00390625 if _t591 else 256.0) if _t630 else _t627)
+            _t635 = (_t629 - 8.0 if _t630 else _t629)
+            _t636 = _t635 >= 4.0
+            _t639 = (_t633 * (0.0625 if _t591 else 16.0) if _t636 else _t633)
+            _t641 = (_t635 - 4.0 if _t636 else _t635)
+            _t642 = _t641 >= 2.0
+            _t645 = (_t639 * (0.25 if _t591 else 4.0) if _t642 else _t639)
+            _t661 = 1.0 - _div(2.0, (8.98846567431158e+307 * 8.98846567431158e+307 if _t551 > 709.782712893384 else (0.0 if _t551 < -745.1332191019412 else (1.0 + (_t558 + _t558 * _t558 * ((((((((((2.0915442297780116e-09 * _t558 + 2.5106274733573296e-08) * _t558 + 2.75572718102198e-07) * _t558 + 2.755725283351691e-06) * _t558 + 2.4801587327007187e-05) * _t558 + 0.00019841269876864356) * _t558 + 0.0013888888888883327) * _t558 + 0.008333333333325544) * _t558 + 0.04166666666666667) * _t558 + 0.1666666666666667) * _t558 + 0.5))) * (2.0 if _t583 else (7.458340731200207e-155 if _t584 else 1.0)) * (_t645 * (0.5 if _t591 else 2.0) if (_t641 - 2.0 if _t642 else _t641) >= 1.0 else _t645))) + 1.0)
+            tmp12 = (_t523 + _t523 * (_t527 * ((((((((((-1.9898241831251593e-05 * _t527 + 8.40708242716277e-05) * _t527 + -0.00023398090241685368) * _t527 + 0.0005887095757993974) * _t527 + -0.0014556145654385027) * _t527 + 0.0035921042943834326) * _t527 + -0.008863233922841213) * _t527 + 0.0218694884724641) * _t527 + -0.05396825396695582) * _t527 + 0.13333333333332298) * _t527 + -0.3333333333333333)) if _t526 < 0.5625 else ((-_t661 if _t524 else _t661) if _t526 <= 19.408121055678468 else ((-1.0 if _t524 else 1.0) if _t526 > 19.408121055678468 else _t526)))
             tmp13 = tmp11 * tmp7
             z_1 = z_0 - _div(h * p.k2 * tmp12 - tmp8 + tmp9 * z_0, tmp13 * (1.0 - tmp12 * tmp12) + tmp9)  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            tmp14 = math.tanh(tmp11 * z_1)
+            _t683 = tmp11 * z_1
+            _t684 = _t683 < 0.0
+            _t686 = (-_t683 if _t684 else _t683)
+            _t687 = _t683 * _t683
+            _t711 = _t686 * 2.0
+            _t714 = _t711 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+            _t718 = _t711 - _t714 * 0.6931471805598903 - _t714 * 5.497923018708371e-14
+            _t743 = _t714 > 1023.0
+            _t744 = _t714 < -512.0
+            _t750 = (_t714 - 1.0 if _t743 else (_t714 + 512.0 if _t744 else _t714))
+            _t751 = _t750 < 0.0
+            _t753 = (-_t750 if _t751 else _t750)
+            _t754 = _t753 >= 512.0
+            _t757 = (1.0 * (7.458340731200207e-155 if _t751 else 1.3407807929942597e+154) if _t754 else 1.0)
+            _t759 = (_t753 - 512.0 if _t754 else _t753)
+            _t760 = _t759 >= 256.0
+            _t763 = (_t757 * (8.636168555094445e-78 if _t751 else 1.157920892373162e+77) if _t760 else _t757)
+            _t765 = (_t759 - 256.0 if _t760 else _t759)
+            _t766 = _t765 >= 128.0
+            _t769 = (_t763 * (2.938735877055719e-39 if _t751 else 3.402823669209385e+38) if _t766 else _t763)
+            _t771 = (_t765 - 128.0 if _t766 else _t765)
+            _t772 = _t771 >= 64.0
+            _t775 = (_t769 * (5.421010862427522e-20 if _t751 else 1.8446744073709552e+19) if _t772 else _t769)
+            _t777 = (_t771 - 64.0 if _t772 else _t771)
+            _t778 = _t777 >= 32.0
+            _t781 = (_t775 * (2.3283064365386963e-10 if _t751 else 4294967296.0) if _t778 else _t775)
+            _t783 = (_t777 - 32.0 if _t778 else _t777)
+            _t784 = _t783 >= 16.0
+            _t787 = (_t781 * (1.52587890625e-05 if _t751 else 65536.0) if _t784 else _t781)
+            _t789 = (_t783 - 16.0 if _t784 else _t783)
+            _t790 = _t789 >= 8.0
+            _t793 = (_t787 * (0.00390625 if _t751 else 256.0) if _t790 else _t787)
+            _t795 = (_t789 - 8.0 if _t790 else _t789)
+            _t796 = _t795 >= 4.0
+            _t799 = (_t793 * (0.0625 if _t751 else 16.0) if _t796 else _t793)
+            _t801 = (_t795 - 4.0 if _t796 else _t795)
+            _t802 = _t801 >= 2.0
+            _t805 = (_t799 * (0.25 if _t751 else 4.0) if _t802 else _t799)
+            _t821 = 1.0 - _div(2.0, (8.98846567431158e+307 * 8.98846567431158e+307 if _t711 > 709.782712893384 else (0.0 if _t711 < -745.1332191019412 else (1.0 + (_t718 + _t718 * _t718 * ((((((((((2.0915442297780116e-09 * _t718 + 2.5106274733573296e-08) * _t718 + 2.75572718102198e-07) * _t718 + 2.755725283351691e-06) * _t718 + 2.4801587327007187e-05) * _t718 + 0.00019841269876864356) * _t718 + 0.0013888888888883327) * _t718 + 0.008333333333325544) * _t718 + 0.04166666666666667) * _t718 + 0.1666666666666667) * _t718 + 0.5))) * (2.0 if _t743 else (7.458340731200207e-155 if _t744 else 1.0)) * (_t805 * (0.5 if _t751 else 2.0) if (_t801 - 2.0 if _t802 else _t801) >= 1.0 else _t805))) + 1.0)
+            tmp14 = (_t683 + _t683 * (_t687 * ((((((((((-1.9898241831251593e-05 * _t687 + 8.40708242716277e-05) * _t687 + -0.00023398090241685368) * _t687 + 0.0005887095757993974) * _t687 + -0.0014556145654385027) * _t687 + 0.0035921042943834326) * _t687 + -0.008863233922841213) * _t687 + 0.0218694884724641) * _t687 + -0.05396825396695582) * _t687 + 0.13333333333332298) * _t687 + -0.3333333333333333)) if _t686 < 0.5625 else ((-_t821 if _t684 else _t821) if _t686 <= 19.408121055678468 else ((-1.0 if _t684 else 1.0) if _t686 > 19.408121055678468 else _t686)))
             z_2 = z_1 - _div(h * p.k2 * tmp14 - tmp8 + tmp9 * z_1, tmp13 * (1.0 - tmp14 * tmp14) + tmp9)  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            tmp15 = math.tanh(tmp11 * z_2)
+            _t842 = tmp11 * z_2
+            _t843 = _t842 < 0.0
+            _t845 = (-_t842 if _t843 else _t842)
+            _t846 = _t842 * _t842
+            _t870 = _t845 * 2.0
+            _t873 = _t870 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+            _t877 = _t870 - _t873 * 0.6931471805598903 - _t873 * 5.497923018708371e-14
+            _t902 = _t873 > 1023.0
+            _t903 = _t873 < -512.0
+            _t909 = (_t873 - 1.0 if _t902 else (_t873 + 512.0 if _t903 else _t873))
+            _t910 = _t909 < 0.0
+            _t912 = (-_t909 if _t910 else _t909)
+            _t913 = _t912 >= 512.0
+            _t916 = (1.0 * (7.458340731200207e-155 if _t910 else 1.3407807929942597e+154) if _t913 else 1.0)
+            _t918 = (_t912 - 512.0 if _t913 else _t912)
+            _t919 = _t918 >= 256.0
+            _t922 = (_t916 * (8.636168555094445e-78 if _t910 else 1.157920892373162e+77) if _t919 else _t916)
+            _t924 = (_t918 - 256.0 if _t919 else _t918)
+            _t925 = _t924 >= 128.0
+            _t928 = (_t922 * (2.938735877055719e-39 if _t910 else 3.402823669209385e+38) if _t925 else _t922)
+            _t930 = (_t924 - 128.0 if _t925 else _t924)
+            _t931 = _t930 >= 64.0
+            _t934 = (_t928 * (5.421010862427522e-20 if _t910 else 1.8446744073709552e+19) if _t931 else _t928)
+            _t936 = (_t930 - 64.0 if _t931 else _t930)
+            _t937 = _t936 >= 32.0
+            _t940 = (_t934 * (2.3283064365386963e-10 if _t910 else 4294967296.0) if _t937 else _t934)
+            _t942 = (_t936 - 32.0 if _t937 else _t936)
+            _t943 = _t942 >= 16.0
+            _t946 = (_t940 * (1.52587890625e-05 if _t910 else 65536.0) if _t943 else _t940)
+            _t948 = (_t942 - 16.0 if _t943 else _t942)
+            _t949 = _t948 >= 8.0
+            _t952 = (_t946 * (0.00390625 if _t910 else 256.0) if _t949 else _t946)
+            _t954 = (_t948 - 8.0 if _t949 else _t948)
+            _t955 = _t954 >= 4.0
+            _t958 = (_t952 * (0.0625 if _t910 else 16.0) if _t955 else _t952)
+            _t960 = (_t954 - 4.0 if _t955 else _t954)
+            _t961 = _t960 >= 2.0
+            _t964 = (_t958 * (0.25 if _t910 else 4.0) if _t961 else _t958)
+            _t980 = 1.0 - _div(2.0, (8.98846567431158e+307 * 8.98846567431158e+307 if _t870 > 709.782712893384 else (0.0 if _t870 < -745.1332191019412 else (1.0 + (_t877 + _t877 * _t877 * ((((((((((2.0915442297780116e-09 * _t877 + 2.5106274733573296e-08) * _t877 + 2.75572718102198e-07) * _t877 + 2.755725283351691e-06) * _t877 + 2.4801587327007187e-05) * _t877 + 0.00019841269876864356) * _t877 + 0.0013888888888883327) * _t877 + 0.008333333333325544) * _t877 + 0.04166666666666667) * _t877 + 0.1666666666666667) * _t877 + 0.5))) * (2.0 if _t902 else (7.458340731200207e-155 if _t903 else 1.0)) * (_t964 * (0.5 if _t910 else 2.0) if (_t960 - 2.0 if _t961 else _t960) >= 1.0 else _t964))) + 1.0)
+            tmp15 = (_t842 + _t842 * (_t846 * ((((((((((-1.9898241831251593e-05 * _t846 + 8.40708242716277e-05) * _t846 + -0.00023398090241685368) * _t846 + 0.0005887095757993974) * _t846 + -0.0014556145654385027) * _t846 + 0.0035921042943834326) * _t846 + -0.008863233922841213) * _t846 + 0.0218694884724641) * _t846 + -0.05396825396695582) * _t846 + 0.13333333333332298) * _t846 + -0.3333333333333333)) if _t845 < 0.5625 else ((-_t980 if _t843 else _t980) if _t845 <= 19.408121055678468 else ((-1.0 if _t843 else 1.0) if _t845 > 19.408121055678468 else _t845)))
             z_3 = z_2 - _div(h * p.k2 * tmp15 - tmp8 + tmp9 * z_2, tmp13 * (1.0 - tmp15 * tmp15) + tmp9)  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            tmp16 = math.tanh(tmp11 * z_3)
+            _t1001 = tmp11 * z_3
+            _t1002 = _t1001 < 0.0
+            _t1004 = (-_t1001 if _t1002 else _t1001)
+            _t1005 = _t1001 * _t1001
+            _t1029 = _t1004 * 2.0
+            _t1032 = _t1029 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+            _t1036 = _t1029 - _t1032 * 0.6931471805598903 - _t1032 * 5.497923018708371e-14
+            _t1061 = _t1032 > 1023.0
+            _t1062 = _t1032 < -512.0
+            _t1068 = (_t1032 - 1.0 if _t1061 else (_t1032 + 512.0 if _t1062 else _t1032))
+            _t1069 = _t1068 < 0.0
+            _t1071 = (-_t1068 if _t1069 else _t1068)
+            _t1072 = _t1071 >= 512.0
+            _t1075 = (1.0 * (7.458340731200207e-155 if _t1069 else 1.3407807929942597e+154) if _t1072 else 1.0)
+            _t1077 = (_t1071 - 512.0 if _t1072 else _t1071)
+            _t1078 = _t1077 >= 256.0
+            _t1081 = (_t1075 * (8.636168555094445e-78 if _t1069 else 1.157920892373162e+77) if _t1078 else _t1075)
+            _t1083 = (_t1077 - 256.0 if _t1078 else _t1077)
+            _t1084 = _t1083 >= 128.0
+            _t1087 = (_t1081 * (2.938735877055719e-39 if _t1069 else 3.402823669209385e+38) if _t1084 else _t1081)
+            _t1089 = (_t1083 - 128.0 if _t1084 else _t1083)
+            _t1090 = _t1089 >= 64.0
+            _t1093 = (_t1087 * (5.421010862427522e-20 if _t1069 else 1.8446744073709552e+19) if _t1090 else _t1087)
+            _t1095 = (_t1089 - 64.0 if _t1090 else _t1089)
+            _t1096 = _t1095 >= 32.0
+            _t1099 = (_t1093 * (2.3283064365386963e-10 if _t1069 else 4294967296.0) if _t1096 else _t1093)
+            _t1101 = (_t1095 - 32.0 if _t1096 else _t1095)
+            _t1102 = _t1101 >= 16.0
+            _t1105 = (_t1099 * (1.52587890625e-05 if _t1069 else 65536.0) if _t1102 else _t1099)
+            _t1107 = (_t1101 - 16.0 if _t1102 else _t1101)
+            _t1108 = _t1107 >= 8.0
+            _t1111 = (_t1105 * (0.00390625 if _t1069 else 256.0) if _t1108 else _t1105)
+            _t1113 = (_t1107 - 8.0 if _t1108 else _t1107)
+            _t1114 = _t1113 >= 4.0
+            _t1117 = (_t1111 * (0.0625 if _t1069 else 16.0) if _t1114 else _t1111)
+            _t1119 = (_t1113 - 4.0 if _t1114 else _t1113)
+            _t1120 = _t1119 >= 2.0
+            _t1123 = (_t1117 * (0.25 if _t1069 else 4.0) if _t1120 else _t1117)
+            _t1139 = 1.0 - _div(2.0, (8.98846567431158e+307 * 8.98846567431158e+307 if _t1029 > 709.782712893384 else (0.0 if _t1029 < -745.1332191019412 else (1.0 + (_t1036 + _t1036 * _t1036 * ((((((((((2.0915442297780116e-09 * _t1036 + 2.5106274733573296e-08) * _t1036 + 2.75572718102198e-07) * _t1036 + 2.755725283351691e-06) * _t1036 + 2.4801587327007187e-05) * _t1036 + 0.00019841269876864356) * _t1036 + 0.0013888888888883327) * _t1036 + 0.008333333333325544) * _t1036 + 0.04166666666666667) * _t1036 + 0.1666666666666667) * _t1036 + 0.5))) * (2.0 if _t1061 else (7.458340731200207e-155 if _t1062 else 1.0)) * (_t1123 * (0.5 if _t1069 else 2.0) if (_t1119 - 2.0 if _t1120 else _t1119) >= 1.0 else _t1123))) + 1.0)
+            tmp16 = (_t1001 + _t1001 * (_t1005 * ((((((((((-1.9898241831251593e-05 * _t1005 + 8.40708242716277e-05) * _t1005 + -0.00023398090241685368) * _t1005 + 0.0005887095757993974) * _t1005 + -0.0014556145654385027) * _t1005 + 0.0035921042943834326) * _t1005 + -0.008863233922841213) * _t1005 + 0.0218694884724641) * _t1005 + -0.05396825396695582) * _t1005 + 0.13333333333332298) * _t1005 + -0.3333333333333333)) if _t1004 < 0.5625 else ((-_t1139 if _t1002 else _t1139) if _t1004 <= 19.408121055678468 else ((-1.0 if _t1002 else 1.0) if _t1004 > 19.408121055678468 else _t1004)))
             z_4 = z_3 - _div(h * p.k2 * tmp16 - tmp8 + tmp9 * z_3, tmp13 * (1.0 - tmp16 * tmp16) + tmp9)  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
             s_target = z_4 - delta  # s to aim at: the backward-Euler root less the d~ the prediction misses
             s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2)  # s(t0 + Ts) predicted with u = 0
@@ -312,7 +572,11 @@ def step(st, p, inp, out):
             xh1_next = Bd_1 * u_raw + L1 * xt1 + Phi_11 * xh1 + Phi_12 * xh2 + tmp5  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
             xh2_next = Bd_2 * u_raw + L2 * xt1 + Phi_21 * xh1 + Phi_22 * xh2 + tmp6
             xh3_next = L3 * xt1 + xh3
-            if math.isfinite(u_raw) and math.isfinite(xh1_next) and math.isfinite(xh2_next) and math.isfinite(xh3_next) and math.isfinite(s_pred_next):  # accept the sample only if the command and the next estimate are finite
+            if (math.isfinite(u_raw)
+                    and math.isfinite(xh1_next)
+                    and math.isfinite(xh2_next)
+                    and math.isfinite(xh3_next)
+                    and math.isfinite(s_pred_next)):  # accept the sample only if the command and the next estimate are finite
                 out.u = u_raw
                 out.u_raw = u_raw
                 out.xhat1 = xh1

@@ -62,7 +62,18 @@ const pteso_ptsmc_sim_a_f32_params pteso_ptsmc_sim_a_f32_default_params = {
 int pteso_ptsmc_sim_a_f32_check_params(const pteso_ptsmc_sim_a_f32_params *p)
 {
     int status = PTESO_PTSMC_SIM_A_F32_BAD_PARAMS;
-    if (p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f) && (p->T1 >= 1e-30f && p->T1 <= 1e+30f) && (p->xh1_0 >= -1e+30f && p->xh1_0 <= 1e+30f && (p->xh1_0 == 0.0f || fabsf(p->xh1_0) >= 1e-30f)) && (p->xh2_0 >= -1e+30f && p->xh2_0 <= 1e+30f && (p->xh2_0 == 0.0f || fabsf(p->xh2_0) >= 1e-30f)) && (p->dhat_0 >= -1e+30f && p->dhat_0 <= 1e+30f && (p->dhat_0 == 0.0f || fabsf(p->dhat_0) >= 1e-30f)) && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f) && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f) && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f) && (p->T2 >= 1e-30f && p->T2 <= 1e+30f) && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f) && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f) && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->T1 < p->T2 && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f)) { /* every parameter within its range */
+    if (p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f)
+        && (p->T1 >= 1e-30f && p->T1 <= 1e+30f)
+        && (p->xh1_0 >= -1e+30f && p->xh1_0 <= 1e+30f && (p->xh1_0 == 0.0f || fabsf(p->xh1_0) >= 1e-30f))
+        && (p->xh2_0 >= -1e+30f && p->xh2_0 <= 1e+30f && (p->xh2_0 == 0.0f || fabsf(p->xh2_0) >= 1e-30f))
+        && (p->dhat_0 >= -1e+30f && p->dhat_0 <= 1e+30f && (p->dhat_0 == 0.0f || fabsf(p->dhat_0) >= 1e-30f))
+        && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f)
+        && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f)
+        && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f)
+        && (p->T2 >= 1e-30f && p->T2 <= 1e+30f) && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f)
+        && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f)
+        && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->T1 < p->T2
+        && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f)) { /* every parameter within its range */
         status = PTESO_PTSMC_SIM_A_F32_OK;
     }
     return status;
@@ -80,7 +91,18 @@ int pteso_ptsmc_sim_a_f32_set_params(pteso_ptsmc_sim_a_f32_params *dst, const pt
 int pteso_ptsmc_sim_a_f32_init(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsmc_sim_a_f32_params *p)
 {
     int status = PTESO_PTSMC_SIM_A_F32_OK;
-    if (p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f) && (p->T1 >= 1e-30f && p->T1 <= 1e+30f) && (p->xh1_0 >= -1e+30f && p->xh1_0 <= 1e+30f && (p->xh1_0 == 0.0f || fabsf(p->xh1_0) >= 1e-30f)) && (p->xh2_0 >= -1e+30f && p->xh2_0 <= 1e+30f && (p->xh2_0 == 0.0f || fabsf(p->xh2_0) >= 1e-30f)) && (p->dhat_0 >= -1e+30f && p->dhat_0 <= 1e+30f && (p->dhat_0 == 0.0f || fabsf(p->dhat_0) >= 1e-30f)) && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f) && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f) && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f) && (p->T2 >= 1e-30f && p->T2 <= 1e+30f) && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f) && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f) && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->T1 < p->T2 && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f)) { /* parameters out of range: start from the design's own values */
+    if (p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f)
+        && (p->T1 >= 1e-30f && p->T1 <= 1e+30f)
+        && (p->xh1_0 >= -1e+30f && p->xh1_0 <= 1e+30f && (p->xh1_0 == 0.0f || fabsf(p->xh1_0) >= 1e-30f))
+        && (p->xh2_0 >= -1e+30f && p->xh2_0 <= 1e+30f && (p->xh2_0 == 0.0f || fabsf(p->xh2_0) >= 1e-30f))
+        && (p->dhat_0 >= -1e+30f && p->dhat_0 <= 1e+30f && (p->dhat_0 == 0.0f || fabsf(p->dhat_0) >= 1e-30f))
+        && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f)
+        && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f)
+        && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f)
+        && (p->T2 >= 1e-30f && p->T2 <= 1e+30f) && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f)
+        && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f)
+        && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->T1 < p->T2
+        && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f)) { /* parameters out of range: start from the design's own values */
         st->xh1 = p->xh1_0;
         st->xh2 = p->xh2_0;
         st->xh3 = p->dhat_0;
@@ -125,7 +147,11 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
     const int params_ok = p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f) && (p->T1 >= 1e-30f && p->T1 <= 1e+30f) && (p->xh1_0 >= -1e+30f && p->xh1_0 <= 1e+30f && (p->xh1_0 == 0.0f || fabsf(p->xh1_0) >= 1e-30f)) && (p->xh2_0 >= -1e+30f && p->xh2_0 <= 1e+30f && (p->xh2_0 == 0.0f || fabsf(p->xh2_0) >= 1e-30f)) && (p->dhat_0 >= -1e+30f && p->dhat_0 <= 1e+30f && (p->dhat_0 == 0.0f || fabsf(p->dhat_0) >= 1e-30f)) && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f) && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f) && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f) && (p->T2 >= 1e-30f && p->T2 <= 1e+30f) && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f) && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f) && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->T1 < p->T2 && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f); /* every parameter within its range (pt_codegen.paramcheck) */
     int status = PTESO_PTSMC_SIM_A_F32_OK;
     if (params_ok) { /* parameters out of range: nothing is computed from them */
-        if (isfinite(y) && fabsf(y) <= p->y_abs_max && isfinite(v) && fabsf(v) <= p->v_abs_max && isfinite(xd) && fabsf(xd) <= p->y_abs_max && isfinite(xd_dot) && fabsf(xd_dot) <= p->v_abs_max && isfinite(xd_ddot) && fabsf(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+        if (isfinite(y) && fabsf(y) <= p->y_abs_max
+            && isfinite(v) && fabsf(v) <= p->v_abs_max
+            && isfinite(xd) && fabsf(xd) <= p->y_abs_max
+            && isfinite(xd_dot) && fabsf(xd_dot) <= p->v_abs_max
+            && isfinite(xd_ddot) && fabsf(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
             const float Gamma1 = ((p->T1 > t) ? (1.0f / (p->T1 + p->mu1 - t)) : (1.0f / p->mu1)); /* Gamma_1(t), Definition 2, eq. (4) with T1, mu1 */
             const float rho = Gamma1 * p->rho0; /* rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2) */
             float L1; /* set by the branch below */
@@ -136,9 +162,69 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
                 L2 = st->gain_L2;
                 L3 = st->gain_L3;
             } else {
-                const float zr1 = expf(rho * root_r1); /* real pole exp(r_i*Ts*rho) of the desired error map */
-                const float zm1 = expf(rho * root_a1); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
-                const float tmp0 = 2.0f * zm1 * cosf(rho * root_b1);
+                const float _t123 = rho * root_r1;
+                const float _t126 = _t123 * 1.442695f + 12582912.0f - 12582912.0f;
+                const float _t130 = _t123 - _t126 * 0.69311523f - _t126 * 3.1946183e-05f;
+                const int _t143 = _t126 > 127.0f;
+                const int _t144 = _t126 < -64.0f;
+                const float _t150 = ((_t143) ? (_t126 - 1.0f) : (((_t144) ? (_t126 + 64.0f) : (_t126))));
+                const int _t151 = _t150 < 0.0f;
+                const float _t153 = ((_t151) ? (-_t150) : (_t150));
+                const int _t154 = _t153 >= 64.0f;
+                const float _t157 = ((_t154) ? (1.0f * ((_t151) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+                const float _t159 = ((_t154) ? (_t153 - 64.0f) : (_t153));
+                const int _t160 = _t159 >= 32.0f;
+                const float _t163 = ((_t160) ? (_t157 * ((_t151) ? (2.3283064e-10f) : (4294967300.0f))) : (_t157));
+                const float _t165 = ((_t160) ? (_t159 - 32.0f) : (_t159));
+                const int _t166 = _t165 >= 16.0f;
+                const float _t169 = ((_t166) ? (_t163 * ((_t151) ? (1.5258789e-05f) : (65536.0f))) : (_t163));
+                const float _t171 = ((_t166) ? (_t165 - 16.0f) : (_t165));
+                const int _t172 = _t171 >= 8.0f;
+                const float _t175 = ((_t172) ? (_t169 * ((_t151) ? (0.00390625f) : (256.0f))) : (_t169));
+                const float _t177 = ((_t172) ? (_t171 - 8.0f) : (_t171));
+                const int _t178 = _t177 >= 4.0f;
+                const float _t181 = ((_t178) ? (_t175 * ((_t151) ? (0.0625f) : (16.0f))) : (_t175));
+                const float _t183 = ((_t178) ? (_t177 - 4.0f) : (_t177));
+                const int _t184 = _t183 >= 2.0f;
+                const float _t187 = ((_t184) ? (_t181 * ((_t151) ? (0.25f) : (4.0f))) : (_t181));
+                const float zr1 = ((_t123 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t123 < -103.972084f) ? (0.0f) : ((1.0f + (_t130 + _t130 * _t130 * ((((0.0013926927f * _t130 + 0.008363774f) * _t130 + 0.04166655f) * _t130 + 0.16666573f) * _t130 + 0.5f))) * ((_t143) ? (2.0f) : (((_t144) ? (5.421011e-20f) : (1.0f)))) * ((((_t184) ? (_t183 - 2.0f) : (_t183)) >= 1.0f) ? (_t187 * ((_t151) ? (0.5f) : (2.0f))) : (_t187)))))); /* real pole exp(r_i*Ts*rho) of the desired error map */
+                const float _t201 = rho * root_a1;
+                const float _t204 = _t201 * 1.442695f + 12582912.0f - 12582912.0f;
+                const float _t208 = _t201 - _t204 * 0.69311523f - _t204 * 3.1946183e-05f;
+                const int _t221 = _t204 > 127.0f;
+                const int _t222 = _t204 < -64.0f;
+                const float _t228 = ((_t221) ? (_t204 - 1.0f) : (((_t222) ? (_t204 + 64.0f) : (_t204))));
+                const int _t229 = _t228 < 0.0f;
+                const float _t231 = ((_t229) ? (-_t228) : (_t228));
+                const int _t232 = _t231 >= 64.0f;
+                const float _t235 = ((_t232) ? (1.0f * ((_t229) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+                const float _t237 = ((_t232) ? (_t231 - 64.0f) : (_t231));
+                const int _t238 = _t237 >= 32.0f;
+                const float _t241 = ((_t238) ? (_t235 * ((_t229) ? (2.3283064e-10f) : (4294967300.0f))) : (_t235));
+                const float _t243 = ((_t238) ? (_t237 - 32.0f) : (_t237));
+                const int _t244 = _t243 >= 16.0f;
+                const float _t247 = ((_t244) ? (_t241 * ((_t229) ? (1.5258789e-05f) : (65536.0f))) : (_t241));
+                const float _t249 = ((_t244) ? (_t243 - 16.0f) : (_t243));
+                const int _t250 = _t249 >= 8.0f;
+                const float _t253 = ((_t250) ? (_t247 * ((_t229) ? (0.00390625f) : (256.0f))) : (_t247));
+                const float _t255 = ((_t250) ? (_t249 - 8.0f) : (_t249));
+                const int _t256 = _t255 >= 4.0f;
+                const float _t259 = ((_t256) ? (_t253 * ((_t229) ? (0.0625f) : (16.0f))) : (_t253));
+                const float _t261 = ((_t256) ? (_t255 - 4.0f) : (_t255));
+                const int _t262 = _t261 >= 2.0f;
+                const float _t265 = ((_t262) ? (_t259 * ((_t229) ? (0.25f) : (4.0f))) : (_t259));
+                const float zm1 = ((_t201 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t201 < -103.972084f) ? (0.0f) : ((1.0f + (_t208 + _t208 * _t208 * ((((0.0013926927f * _t208 + 0.008363774f) * _t208 + 0.04166655f) * _t208 + 0.16666573f) * _t208 + 0.5f))) * ((_t221) ? (2.0f) : (((_t222) ? (5.421011e-20f) : (1.0f)))) * ((((_t262) ? (_t261 - 2.0f) : (_t261)) >= 1.0f) ? (_t265 * ((_t229) ? (0.5f) : (2.0f))) : (_t265)))))); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
+                const float _t279 = rho * root_b1;
+                const float _t282 = _t279 * 0.63661975f + 12582912.0f - 12582912.0f;
+                const float _t290 = _t279 - _t282 * 1.5708008f - _t282 * -4.4535846e-06f - _t282 * -8.706138e-10f - _t282 * 6.223372e-14f;
+                const float _t291 = _t282 * 0.25f;
+                const float _t293 = _t291 + 12582912.0f - 12582912.0f;
+                const float _t298 = _t282 - ((_t293 > _t291) ? (_t293 - 1.0f) : (_t293)) * 4.0f;
+                const float _t299 = _t290 * _t290;
+                const float _t308 = 1.0f - _t299 * 0.5f + _t299 * _t299 * ((2.453775e-05f * _t299 + -0.0013888255f) * _t299 + 0.041666664f);
+                const float _t317 = _t290 + _t290 * (_t299 * (((2.7237577e-06f * _t299 + -0.0001983999f) * _t299 + 0.008333332f) * _t299 + -0.16666667f));
+                const float _t329 = 1.7014118e+38f * 1.7014118e+38f;
+                const float tmp0 = 2.0f * zm1 * ((((_t279 < 0.0f) ? (-_t279) : (_t279)) <= 6432.411f) ? (((_t298 < 2.5f) ? (((_t298 < 1.5f) ? (((_t298 < 0.5f) ? (_t308) : (-_t317))) : (-_t308))) : (_t317))) : (_t329 - _t329));
                 const float cpoly1 = -tmp0 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
                 const float tmp1 = zm1 * zm1;
                 const float cpoly2 = tmp0 * zr1 + tmp1;
@@ -191,14 +277,134 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
             const float tmp10 = fabsf(r_be);
             const float tmp11 = 1.0f / p->k0;
             const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * fmaxf((tmp10 - tmp7) / tmp9, tmp10 / (h * (p->k1 + p->k2 * tmp11) + 1.0f)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
-            const float tmp12 = tanhf(tmp11 * z_0);
+            const float _t451 = tmp11 * z_0;
+            const int _t452 = _t451 < 0.0f;
+            const float _t454 = ((_t452) ? (-_t451) : (_t451));
+            const float _t455 = _t451 * _t451;
+            const float _t469 = _t454 * 2.0f;
+            const float _t472 = _t469 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t476 = _t469 - _t472 * 0.69311523f - _t472 * 3.1946183e-05f;
+            const int _t489 = _t472 > 127.0f;
+            const int _t490 = _t472 < -64.0f;
+            const float _t496 = ((_t489) ? (_t472 - 1.0f) : (((_t490) ? (_t472 + 64.0f) : (_t472))));
+            const int _t497 = _t496 < 0.0f;
+            const float _t499 = ((_t497) ? (-_t496) : (_t496));
+            const int _t500 = _t499 >= 64.0f;
+            const float _t503 = ((_t500) ? (1.0f * ((_t497) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t505 = ((_t500) ? (_t499 - 64.0f) : (_t499));
+            const int _t506 = _t505 >= 32.0f;
+            const float _t509 = ((_t506) ? (_t503 * ((_t497) ? (2.3283064e-10f) : (4294967300.0f))) : (_t503));
+            const float _t511 = ((_t506) ? (_t505 - 32.0f) : (_t505));
+            const int _t512 = _t511 >= 16.0f;
+            const float _t515 = ((_t512) ? (_t509 * ((_t497) ? (1.5258789e-05f) : (65536.0f))) : (_t509));
+            const float _t517 = ((_t512) ? (_t511 - 16.0f) : (_t511));
+            const int _t518 = _t517 >= 8.0f;
+            const float _t521 = ((_t518) ? (_t515 * ((_t497) ? (0.00390625f) : (256.0f))) : (_t515));
+            const float _t523 = ((_t518) ? (_t517 - 8.0f) : (_t517));
+            const int _t524 = _t523 >= 4.0f;
+            const float _t527 = ((_t524) ? (_t521 * ((_t497) ? (0.0625f) : (16.0f))) : (_t521));
+            const float _t529 = ((_t524) ? (_t523 - 4.0f) : (_t523));
+            const int _t530 = _t529 >= 2.0f;
+            const float _t533 = ((_t530) ? (_t527 * ((_t497) ? (0.25f) : (4.0f))) : (_t527));
+            const float _t549 = 1.0f - 2.0f / (((_t469 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t469 < -103.972084f) ? (0.0f) : ((1.0f + (_t476 + _t476 * _t476 * ((((0.0013926927f * _t476 + 0.008363774f) * _t476 + 0.04166655f) * _t476 + 0.16666573f) * _t476 + 0.5f))) * ((_t489) ? (2.0f) : (((_t490) ? (5.421011e-20f) : (1.0f)))) * ((((_t530) ? (_t529 - 2.0f) : (_t529)) >= 1.0f) ? (_t533 * ((_t497) ? (0.5f) : (2.0f))) : (_t533)))))) + 1.0f);
+            const float tmp12 = ((_t454 < 0.5625f) ? (_t451 + _t451 * (_t455 * (((((0.0024788957f * _t455 + -0.0084929885f) * _t455 + 0.021810347f) * _t455 + -0.053963907f) * _t455 + 0.13333322f) * _t455 + -0.33333334f))) : (((_t454 <= 9.357487f) ? (((_t452) ? (-_t549) : (_t549))) : (((_t454 > 9.357487f) ? (((_t452) ? (-1.0f) : (1.0f))) : (_t454))))));
             const float tmp13 = tmp11 * tmp7;
             const float z_1 = z_0 - (h * p->k2 * tmp12 - tmp8 + tmp9 * z_0) / (tmp13 * (1.0f - tmp12 * tmp12) + tmp9); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float tmp14 = tanhf(tmp11 * z_1);
+            const float _t571 = tmp11 * z_1;
+            const int _t572 = _t571 < 0.0f;
+            const float _t574 = ((_t572) ? (-_t571) : (_t571));
+            const float _t575 = _t571 * _t571;
+            const float _t589 = _t574 * 2.0f;
+            const float _t592 = _t589 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t596 = _t589 - _t592 * 0.69311523f - _t592 * 3.1946183e-05f;
+            const int _t609 = _t592 > 127.0f;
+            const int _t610 = _t592 < -64.0f;
+            const float _t616 = ((_t609) ? (_t592 - 1.0f) : (((_t610) ? (_t592 + 64.0f) : (_t592))));
+            const int _t617 = _t616 < 0.0f;
+            const float _t619 = ((_t617) ? (-_t616) : (_t616));
+            const int _t620 = _t619 >= 64.0f;
+            const float _t623 = ((_t620) ? (1.0f * ((_t617) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t625 = ((_t620) ? (_t619 - 64.0f) : (_t619));
+            const int _t626 = _t625 >= 32.0f;
+            const float _t629 = ((_t626) ? (_t623 * ((_t617) ? (2.3283064e-10f) : (4294967300.0f))) : (_t623));
+            const float _t631 = ((_t626) ? (_t625 - 32.0f) : (_t625));
+            const int _t632 = _t631 >= 16.0f;
+            const float _t635 = ((_t632) ? (_t629 * ((_t617) ? (1.5258789e-05f) : (65536.0f))) : (_t629));
+            const float _t637 = ((_t632) ? (_t631 - 16.0f) : (_t631));
+            const int _t638 = _t637 >= 8.0f;
+            const float _t641 = ((_t638) ? (_t635 * ((_t617) ? (0.00390625f) : (256.0f))) : (_t635));
+            const float _t643 = ((_t638) ? (_t637 - 8.0f) : (_t637));
+            const int _t644 = _t643 >= 4.0f;
+            const float _t647 = ((_t644) ? (_t641 * ((_t617) ? (0.0625f) : (16.0f))) : (_t641));
+            const float _t649 = ((_t644) ? (_t643 - 4.0f) : (_t643));
+            const int _t650 = _t649 >= 2.0f;
+            const float _t653 = ((_t650) ? (_t647 * ((_t617) ? (0.25f) : (4.0f))) : (_t647));
+            const float _t669 = 1.0f - 2.0f / (((_t589 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t589 < -103.972084f) ? (0.0f) : ((1.0f + (_t596 + _t596 * _t596 * ((((0.0013926927f * _t596 + 0.008363774f) * _t596 + 0.04166655f) * _t596 + 0.16666573f) * _t596 + 0.5f))) * ((_t609) ? (2.0f) : (((_t610) ? (5.421011e-20f) : (1.0f)))) * ((((_t650) ? (_t649 - 2.0f) : (_t649)) >= 1.0f) ? (_t653 * ((_t617) ? (0.5f) : (2.0f))) : (_t653)))))) + 1.0f);
+            const float tmp14 = ((_t574 < 0.5625f) ? (_t571 + _t571 * (_t575 * (((((0.0024788957f * _t575 + -0.0084929885f) * _t575 + 0.021810347f) * _t575 + -0.053963907f) * _t575 + 0.13333322f) * _t575 + -0.33333334f))) : (((_t574 <= 9.357487f) ? (((_t572) ? (-_t669) : (_t669))) : (((_t574 > 9.357487f) ? (((_t572) ? (-1.0f) : (1.0f))) : (_t574))))));
             const float z_2 = z_1 - (h * p->k2 * tmp14 - tmp8 + tmp9 * z_1) / (tmp13 * (1.0f - tmp14 * tmp14) + tmp9); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float tmp15 = tanhf(tmp11 * z_2);
+            const float _t690 = tmp11 * z_2;
+            const int _t691 = _t690 < 0.0f;
+            const float _t693 = ((_t691) ? (-_t690) : (_t690));
+            const float _t694 = _t690 * _t690;
+            const float _t708 = _t693 * 2.0f;
+            const float _t711 = _t708 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t715 = _t708 - _t711 * 0.69311523f - _t711 * 3.1946183e-05f;
+            const int _t728 = _t711 > 127.0f;
+            const int _t729 = _t711 < -64.0f;
+            const float _t735 = ((_t728) ? (_t711 - 1.0f) : (((_t729) ? (_t711 + 64.0f) : (_t711))));
+            const int _t736 = _t735 < 0.0f;
+            const float _t738 = ((_t736) ? (-_t735) : (_t735));
+            const int _t739 = _t738 >= 64.0f;
+            const float _t742 = ((_t739) ? (1.0f * ((_t736) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t744 = ((_t739) ? (_t738 - 64.0f) : (_t738));
+            const int _t745 = _t744 >= 32.0f;
+            const float _t748 = ((_t745) ? (_t742 * ((_t736) ? (2.3283064e-10f) : (4294967300.0f))) : (_t742));
+            const float _t750 = ((_t745) ? (_t744 - 32.0f) : (_t744));
+            const int _t751 = _t750 >= 16.0f;
+            const float _t754 = ((_t751) ? (_t748 * ((_t736) ? (1.5258789e-05f) : (65536.0f))) : (_t748));
+            const float _t756 = ((_t751) ? (_t750 - 16.0f) : (_t750));
+            const int _t757 = _t756 >= 8.0f;
+            const float _t760 = ((_t757) ? (_t754 * ((_t736) ? (0.00390625f) : (256.0f))) : (_t754));
+            const float _t762 = ((_t757) ? (_t756 - 8.0f) : (_t756));
+            const int _t763 = _t762 >= 4.0f;
+            const float _t766 = ((_t763) ? (_t760 * ((_t736) ? (0.0625f) : (16.0f))) : (_t760));
+            const float _t768 = ((_t763) ? (_t762 - 4.0f) : (_t762));
+            const int _t769 = _t768 >= 2.0f;
+            const float _t772 = ((_t769) ? (_t766 * ((_t736) ? (0.25f) : (4.0f))) : (_t766));
+            const float _t788 = 1.0f - 2.0f / (((_t708 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t708 < -103.972084f) ? (0.0f) : ((1.0f + (_t715 + _t715 * _t715 * ((((0.0013926927f * _t715 + 0.008363774f) * _t715 + 0.04166655f) * _t715 + 0.16666573f) * _t715 + 0.5f))) * ((_t728) ? (2.0f) : (((_t729) ? (5.421011e-20f) : (1.0f)))) * ((((_t769) ? (_t768 - 2.0f) : (_t768)) >= 1.0f) ? (_t772 * ((_t736) ? (0.5f) : (2.0f))) : (_t772)))))) + 1.0f);
+            const float tmp15 = ((_t693 < 0.5625f) ? (_t690 + _t690 * (_t694 * (((((0.0024788957f * _t694 + -0.0084929885f) * _t694 + 0.021810347f) * _t694 + -0.053963907f) * _t694 + 0.13333322f) * _t694 + -0.33333334f))) : (((_t693 <= 9.357487f) ? (((_t691) ? (-_t788) : (_t788))) : (((_t693 > 9.357487f) ? (((_t691) ? (-1.0f) : (1.0f))) : (_t693))))));
             const float z_3 = z_2 - (h * p->k2 * tmp15 - tmp8 + tmp9 * z_2) / (tmp13 * (1.0f - tmp15 * tmp15) + tmp9); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float tmp16 = tanhf(tmp11 * z_3);
+            const float _t809 = tmp11 * z_3;
+            const int _t810 = _t809 < 0.0f;
+            const float _t812 = ((_t810) ? (-_t809) : (_t809));
+            const float _t813 = _t809 * _t809;
+            const float _t827 = _t812 * 2.0f;
+            const float _t830 = _t827 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t834 = _t827 - _t830 * 0.69311523f - _t830 * 3.1946183e-05f;
+            const int _t847 = _t830 > 127.0f;
+            const int _t848 = _t830 < -64.0f;
+            const float _t854 = ((_t847) ? (_t830 - 1.0f) : (((_t848) ? (_t830 + 64.0f) : (_t830))));
+            const int _t855 = _t854 < 0.0f;
+            const float _t857 = ((_t855) ? (-_t854) : (_t854));
+            const int _t858 = _t857 >= 64.0f;
+            const float _t861 = ((_t858) ? (1.0f * ((_t855) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t863 = ((_t858) ? (_t857 - 64.0f) : (_t857));
+            const int _t864 = _t863 >= 32.0f;
+            const float _t867 = ((_t864) ? (_t861 * ((_t855) ? (2.3283064e-10f) : (4294967300.0f))) : (_t861));
+            const float _t869 = ((_t864) ? (_t863 - 32.0f) : (_t863));
+            const int _t870 = _t869 >= 16.0f;
+            const float _t873 = ((_t870) ? (_t867 * ((_t855) ? (1.5258789e-05f) : (65536.0f))) : (_t867));
+            const float _t875 = ((_t870) ? (_t869 - 16.0f) : (_t869));
+            const int _t876 = _t875 >= 8.0f;
+            const float _t879 = ((_t876) ? (_t873 * ((_t855) ? (0.00390625f) : (256.0f))) : (_t873));
+            const float _t881 = ((_t876) ? (_t875 - 8.0f) : (_t875));
+            const int _t882 = _t881 >= 4.0f;
+            const float _t885 = ((_t882) ? (_t879 * ((_t855) ? (0.0625f) : (16.0f))) : (_t879));
+            const float _t887 = ((_t882) ? (_t881 - 4.0f) : (_t881));
+            const int _t888 = _t887 >= 2.0f;
+            const float _t891 = ((_t888) ? (_t885 * ((_t855) ? (0.25f) : (4.0f))) : (_t885));
+            const float _t907 = 1.0f - 2.0f / (((_t827 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t827 < -103.972084f) ? (0.0f) : ((1.0f + (_t834 + _t834 * _t834 * ((((0.0013926927f * _t834 + 0.008363774f) * _t834 + 0.04166655f) * _t834 + 0.16666573f) * _t834 + 0.5f))) * ((_t847) ? (2.0f) : (((_t848) ? (5.421011e-20f) : (1.0f)))) * ((((_t888) ? (_t887 - 2.0f) : (_t887)) >= 1.0f) ? (_t891 * ((_t855) ? (0.5f) : (2.0f))) : (_t891)))))) + 1.0f);
+            const float tmp16 = ((_t812 < 0.5625f) ? (_t809 + _t809 * (_t813 * (((((0.0024788957f * _t813 + -0.0084929885f) * _t813 + 0.021810347f) * _t813 + -0.053963907f) * _t813 + 0.13333322f) * _t813 + -0.33333334f))) : (((_t812 <= 9.357487f) ? (((_t810) ? (-_t907) : (_t907))) : (((_t812 > 9.357487f) ? (((_t810) ? (-1.0f) : (1.0f))) : (_t812))))));
             const float z_4 = z_3 - (h * p->k2 * tmp16 - tmp8 + tmp9 * z_3) / (tmp13 * (1.0f - tmp16 * tmp16) + tmp9); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
             const float s_target = z_4 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */
             const float s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2); /* s(t0 + Ts) predicted with u = 0 */
@@ -209,7 +415,11 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
             const float xh1_next = Bd_1 * u_raw + L1 * xt1 + Phi_11 * xh1 + Phi_12 * xh2 + tmp5; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
             const float xh2_next = Bd_2 * u_raw + L2 * xt1 + Phi_21 * xh1 + Phi_22 * xh2 + tmp6;
             const float xh3_next = L3 * xt1 + xh3;
-            if (isfinite(u_raw) && isfinite(xh1_next) && isfinite(xh2_next) && isfinite(xh3_next) && isfinite(s_pred_next)) { /* accept the sample only if the command and the next estimate are finite */
+            if (isfinite(u_raw)
+                && isfinite(xh1_next)
+                && isfinite(xh2_next)
+                && isfinite(xh3_next)
+                && isfinite(s_pred_next)) { /* accept the sample only if the command and the next estimate are finite */
                 out->u = u_raw;
                 out->u_raw = u_raw;
                 out->xhat1 = xh1;

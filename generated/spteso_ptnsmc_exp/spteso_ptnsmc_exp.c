@@ -73,7 +73,21 @@ const spteso_ptnsmc_exp_params spteso_ptnsmc_exp_default_params = {
 int spteso_ptnsmc_exp_check_params(const spteso_ptnsmc_exp_params *p)
 {
     int status = SPTESO_PTNSMC_EXP_BAD_PARAMS;
-    if (p->zeta1 >= 1e-30 && p->zeta1 <= 1e+30 && (p->zeta2 >= 1e-30 && p->zeta2 <= 1e+30) && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->T1 >= 1e-30 && p->T1 <= 1e+30) && (p->theta_max >= 1.0 && p->theta_max <= 1e+30) && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30)) && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30)) && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30)) && (p->cp >= 1e-30 && p->cp <= 1e+30) && (p->k3 >= 1e-30 && p->k3 <= 1e+30) && (p->k4 >= 1e-30 && p->k4 <= 1e+30) && (p->T2 >= 1e-30 && p->T2 <= 1e+30) && (p->Theta_max >= 1.0 && p->Theta_max <= 1e+30) && (p->u_min >= -1e+30 && p->u_min <= 1e+30 && (p->u_min == 0.0 || fabs(p->u_min) >= 1e-30)) && (p->u_max >= -1e+30 && p->u_max <= 1e+30 && (p->u_max == 0.0 || fabs(p->u_max) >= 1e-30)) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->u_min < p->u_max && p->T1 < p->T2 && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)) { /* every parameter within its range */
+    if (p->zeta1 >= 1e-30 && p->zeta1 <= 1e+30 && (p->zeta2 >= 1e-30 && p->zeta2 <= 1e+30)
+        && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->T1 >= 1e-30 && p->T1 <= 1e+30)
+        && (p->theta_max >= 1.0 && p->theta_max <= 1e+30)
+        && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30))
+        && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30))
+        && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30))
+        && (p->cp >= 1e-30 && p->cp <= 1e+30) && (p->k3 >= 1e-30 && p->k3 <= 1e+30)
+        && (p->k4 >= 1e-30 && p->k4 <= 1e+30) && (p->T2 >= 1e-30 && p->T2 <= 1e+30)
+        && (p->Theta_max >= 1.0 && p->Theta_max <= 1e+30)
+        && (p->u_min >= -1e+30 && p->u_min <= 1e+30 && (p->u_min == 0.0 || fabs(p->u_min) >= 1e-30))
+        && (p->u_max >= -1e+30 && p->u_max <= 1e+30 && (p->u_max == 0.0 || fabs(p->u_max) >= 1e-30))
+        && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30)
+        && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30)
+        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->u_min < p->u_max && p->T1 < p->T2
+        && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)) { /* every parameter within its range */
         status = SPTESO_PTNSMC_EXP_OK;
     }
     return status;
@@ -91,7 +105,21 @@ int spteso_ptnsmc_exp_set_params(spteso_ptnsmc_exp_params *dst, const spteso_ptn
 int spteso_ptnsmc_exp_init(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_params *p)
 {
     int status = SPTESO_PTNSMC_EXP_OK;
-    if (p->zeta1 >= 1e-30 && p->zeta1 <= 1e+30 && (p->zeta2 >= 1e-30 && p->zeta2 <= 1e+30) && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->T1 >= 1e-30 && p->T1 <= 1e+30) && (p->theta_max >= 1.0 && p->theta_max <= 1e+30) && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30)) && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30)) && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30)) && (p->cp >= 1e-30 && p->cp <= 1e+30) && (p->k3 >= 1e-30 && p->k3 <= 1e+30) && (p->k4 >= 1e-30 && p->k4 <= 1e+30) && (p->T2 >= 1e-30 && p->T2 <= 1e+30) && (p->Theta_max >= 1.0 && p->Theta_max <= 1e+30) && (p->u_min >= -1e+30 && p->u_min <= 1e+30 && (p->u_min == 0.0 || fabs(p->u_min) >= 1e-30)) && (p->u_max >= -1e+30 && p->u_max <= 1e+30 && (p->u_max == 0.0 || fabs(p->u_max) >= 1e-30)) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->u_min < p->u_max && p->T1 < p->T2 && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)) { /* parameters out of range: start from the design's own values */
+    if (p->zeta1 >= 1e-30 && p->zeta1 <= 1e+30 && (p->zeta2 >= 1e-30 && p->zeta2 <= 1e+30)
+        && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->T1 >= 1e-30 && p->T1 <= 1e+30)
+        && (p->theta_max >= 1.0 && p->theta_max <= 1e+30)
+        && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30))
+        && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30))
+        && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30))
+        && (p->cp >= 1e-30 && p->cp <= 1e+30) && (p->k3 >= 1e-30 && p->k3 <= 1e+30)
+        && (p->k4 >= 1e-30 && p->k4 <= 1e+30) && (p->T2 >= 1e-30 && p->T2 <= 1e+30)
+        && (p->Theta_max >= 1.0 && p->Theta_max <= 1e+30)
+        && (p->u_min >= -1e+30 && p->u_min <= 1e+30 && (p->u_min == 0.0 || fabs(p->u_min) >= 1e-30))
+        && (p->u_max >= -1e+30 && p->u_max <= 1e+30 && (p->u_max == 0.0 || fabs(p->u_max) >= 1e-30))
+        && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30)
+        && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30)
+        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->u_min < p->u_max && p->T1 < p->T2
+        && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)) { /* parameters out of range: start from the design's own values */
         st->xh1 = p->xh1_0;
         st->xh2 = p->xh2_0;
         st->xh3 = p->dhat_0;
@@ -132,7 +160,10 @@ int spteso_ptnsmc_exp_step(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
     const int params_ok = p->zeta1 >= 1e-30 && p->zeta1 <= 1e+30 && (p->zeta2 >= 1e-30 && p->zeta2 <= 1e+30) && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->T1 >= 1e-30 && p->T1 <= 1e+30) && (p->theta_max >= 1.0 && p->theta_max <= 1e+30) && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30)) && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30)) && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30)) && (p->cp >= 1e-30 && p->cp <= 1e+30) && (p->k3 >= 1e-30 && p->k3 <= 1e+30) && (p->k4 >= 1e-30 && p->k4 <= 1e+30) && (p->T2 >= 1e-30 && p->T2 <= 1e+30) && (p->Theta_max >= 1.0 && p->Theta_max <= 1e+30) && (p->u_min >= -1e+30 && p->u_min <= 1e+30 && (p->u_min == 0.0 || fabs(p->u_min) >= 1e-30)) && (p->u_max >= -1e+30 && p->u_max <= 1e+30 && (p->u_max == 0.0 || fabs(p->u_max) >= 1e-30)) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->u_min < p->u_max && p->T1 < p->T2 && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295); /* every parameter within its range (pt_codegen.paramcheck) */
     int status = SPTESO_PTNSMC_EXP_OK;
     if (params_ok) { /* parameters out of range: nothing is computed from them */
-        if (isfinite(y) && fabs(y) <= p->y_abs_max && isfinite(xd) && fabs(xd) <= p->y_abs_max && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+        if (isfinite(y) && fabs(y) <= p->y_abs_max
+            && isfinite(xd) && fabs(xd) <= p->y_abs_max
+            && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max
+            && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
             const int tmp0 = p->T1 > t;
             const double Lambda = ((tmp0) ? (1.0) : (0.0)); /* Lambda(t), eq. (39): 1 before T1, 0 from T1 on */
             const double tmp1 = p->T1 - t;
@@ -145,9 +176,87 @@ int spteso_ptnsmc_exp_step(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
                 L2 = st->gain_L2;
                 L3 = st->gain_L3;
             } else {
-                const double zr1 = exp(root_r1 * theta); /* real pole exp(r_i*Ts*rho) of the desired error map */
-                const double zm1 = exp(root_a1 * theta); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
-                const double tmp2 = 2.0 * zm1 * cos(root_b1 * theta);
+                const double _t139 = root_r1 * theta;
+                const double _t142 = _t139 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t146 = _t139 - _t142 * 0.6931471805598903 - _t142 * 5.497923018708371e-14;
+                const int _t171 = _t142 > 1023.0;
+                const int _t172 = _t142 < -512.0;
+                const double _t178 = ((_t171) ? (_t142 - 1.0) : (((_t172) ? (_t142 + 512.0) : (_t142))));
+                const int _t179 = _t178 < 0.0;
+                const double _t181 = ((_t179) ? (-_t178) : (_t178));
+                const int _t182 = _t181 >= 512.0;
+                const double _t185 = ((_t182) ? (1.0 * ((_t179) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+                const double _t187 = ((_t182) ? (_t181 - 512.0) : (_t181));
+                const int _t188 = _t187 >= 256.0;
+                const double _t191 = ((_t188) ? (_t185 * ((_t179) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t185));
+                const double _t193 = ((_t188) ? (_t187 - 256.0) : (_t187));
+                const int _t194 = _t193 >= 128.0;
+                const double _t197 = ((_t194) ? (_t191 * ((_t179) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t191));
+                const double _t199 = ((_t194) ? (_t193 - 128.0) : (_t193));
+                const int _t200 = _t199 >= 64.0;
+                const double _t203 = ((_t200) ? (_t197 * ((_t179) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t197));
+                const double _t205 = ((_t200) ? (_t199 - 64.0) : (_t199));
+                const int _t206 = _t205 >= 32.0;
+                const double _t209 = ((_t206) ? (_t203 * ((_t179) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t203));
+                const double _t211 = ((_t206) ? (_t205 - 32.0) : (_t205));
+                const int _t212 = _t211 >= 16.0;
+                const double _t215 = ((_t212) ? (_t209 * ((_t179) ? (1.52587890625e-05) : (65536.0))) : (_t209));
+                const double _t217 = ((_t212) ? (_t211 - 16.0) : (_t211));
+                const int _t218 = _t217 >= 8.0;
+                const double _t221 = ((_t218) ? (_t215 * ((_t179) ? (0.00390625) : (256.0))) : (_t215));
+                const double _t223 = ((_t218) ? (_t217 - 8.0) : (_t217));
+                const int _t224 = _t223 >= 4.0;
+                const double _t227 = ((_t224) ? (_t221 * ((_t179) ? (0.0625) : (16.0))) : (_t221));
+                const double _t229 = ((_t224) ? (_t223 - 4.0) : (_t223));
+                const int _t230 = _t229 >= 2.0;
+                const double _t233 = ((_t230) ? (_t227 * ((_t179) ? (0.25) : (4.0))) : (_t227));
+                const double zr1 = ((_t139 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t139 < -745.1332191019412) ? (0.0) : ((1.0 + (_t146 + _t146 * _t146 * ((((((((((2.0915442297780116e-09 * _t146 + 2.5106274733573296e-08) * _t146 + 2.75572718102198e-07) * _t146 + 2.755725283351691e-06) * _t146 + 2.4801587327007187e-05) * _t146 + 0.00019841269876864356) * _t146 + 0.0013888888888883327) * _t146 + 0.008333333333325544) * _t146 + 0.04166666666666667) * _t146 + 0.1666666666666667) * _t146 + 0.5))) * ((_t171) ? (2.0) : (((_t172) ? (7.458340731200207e-155) : (1.0)))) * ((((_t230) ? (_t229 - 2.0) : (_t229)) >= 1.0) ? (_t233 * ((_t179) ? (0.5) : (2.0))) : (_t233)))))); /* real pole exp(r_i*Ts*rho) of the desired error map */
+                const double _t247 = root_a1 * theta;
+                const double _t250 = _t247 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t254 = _t247 - _t250 * 0.6931471805598903 - _t250 * 5.497923018708371e-14;
+                const int _t279 = _t250 > 1023.0;
+                const int _t280 = _t250 < -512.0;
+                const double _t286 = ((_t279) ? (_t250 - 1.0) : (((_t280) ? (_t250 + 512.0) : (_t250))));
+                const int _t287 = _t286 < 0.0;
+                const double _t289 = ((_t287) ? (-_t286) : (_t286));
+                const int _t290 = _t289 >= 512.0;
+                const double _t293 = ((_t290) ? (1.0 * ((_t287) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+                const double _t295 = ((_t290) ? (_t289 - 512.0) : (_t289));
+                const int _t296 = _t295 >= 256.0;
+                const double _t299 = ((_t296) ? (_t293 * ((_t287) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t293));
+                const double _t301 = ((_t296) ? (_t295 - 256.0) : (_t295));
+                const int _t302 = _t301 >= 128.0;
+                const double _t305 = ((_t302) ? (_t299 * ((_t287) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t299));
+                const double _t307 = ((_t302) ? (_t301 - 128.0) : (_t301));
+                const int _t308 = _t307 >= 64.0;
+                const double _t311 = ((_t308) ? (_t305 * ((_t287) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t305));
+                const double _t313 = ((_t308) ? (_t307 - 64.0) : (_t307));
+                const int _t314 = _t313 >= 32.0;
+                const double _t317 = ((_t314) ? (_t311 * ((_t287) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t311));
+                const double _t319 = ((_t314) ? (_t313 - 32.0) : (_t313));
+                const int _t320 = _t319 >= 16.0;
+                const double _t323 = ((_t320) ? (_t317 * ((_t287) ? (1.52587890625e-05) : (65536.0))) : (_t317));
+                const double _t325 = ((_t320) ? (_t319 - 16.0) : (_t319));
+                const int _t326 = _t325 >= 8.0;
+                const double _t329 = ((_t326) ? (_t323 * ((_t287) ? (0.00390625) : (256.0))) : (_t323));
+                const double _t331 = ((_t326) ? (_t325 - 8.0) : (_t325));
+                const int _t332 = _t331 >= 4.0;
+                const double _t335 = ((_t332) ? (_t329 * ((_t287) ? (0.0625) : (16.0))) : (_t329));
+                const double _t337 = ((_t332) ? (_t331 - 4.0) : (_t331));
+                const int _t338 = _t337 >= 2.0;
+                const double _t341 = ((_t338) ? (_t335 * ((_t287) ? (0.25) : (4.0))) : (_t335));
+                const double zm1 = ((_t247 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t247 < -745.1332191019412) ? (0.0) : ((1.0 + (_t254 + _t254 * _t254 * ((((((((((2.0915442297780116e-09 * _t254 + 2.5106274733573296e-08) * _t254 + 2.75572718102198e-07) * _t254 + 2.755725283351691e-06) * _t254 + 2.4801587327007187e-05) * _t254 + 0.00019841269876864356) * _t254 + 0.0013888888888883327) * _t254 + 0.008333333333325544) * _t254 + 0.04166666666666667) * _t254 + 0.1666666666666667) * _t254 + 0.5))) * ((_t279) ? (2.0) : (((_t280) ? (7.458340731200207e-155) : (1.0)))) * ((((_t338) ? (_t337 - 2.0) : (_t337)) >= 1.0) ? (_t341 * ((_t287) ? (0.5) : (2.0))) : (_t341)))))); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
+                const double _t355 = root_b1 * theta;
+                const double _t358 = _t355 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t366 = _t355 - _t358 * 1.5707963267341256 - _t358 * 6.077100506303966e-11 - _t358 * 2.0222662487111665e-21 - _t358 * 8.4784276603689e-32;
+                const double _t367 = _t358 * 0.25;
+                const double _t369 = _t367 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t374 = _t358 - ((_t369 > _t367) ? (_t369 - 1.0) : (_t369)) * 4.0;
+                const double _t375 = _t366 * _t366;
+                const double _t390 = 1.0 - _t375 * 0.5 + _t375 * _t375 * (((((-1.1379086634729478e-11 * _t375 + 2.0876096058995368e-09) * _t375 + -2.755731702592346e-07) * _t375 + 2.4801587298282115e-05) * _t375 + -0.001388888888888707) * _t375 + 0.041666666666666664);
+                const double _t405 = _t366 + _t366 * (_t375 * ((((((-7.584263996034166e-13 * _t375 + 1.605848950955874e-10) * _t375 + -2.5052105961377e-08) * _t375 + 2.7557319218542833e-06) * _t375 + -0.0001984126984126402) * _t375 + 0.008333333333333331) * _t375 + -0.16666666666666666));
+                const double _t417 = 8.98846567431158e+307 * 8.98846567431158e+307;
+                const double tmp2 = 2.0 * zm1 * ((((_t355 < 0.0) ? (-_t355) : (_t355)) <= 1647097.7568349794) ? (((_t374 < 2.5) ? (((_t374 < 1.5) ? (((_t374 < 0.5) ? (_t390) : (-_t405))) : (-_t390))) : (_t405))) : (_t417 - _t417));
                 const double cpoly1 = -tmp2 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
                 const double tmp3 = zm1 * zm1;
                 const double cpoly2 = tmp2 * zr1 + tmp3;

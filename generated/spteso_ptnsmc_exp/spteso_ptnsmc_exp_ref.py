@@ -180,7 +180,21 @@ DEFAULT_PARAMS = Params()
 def check_params(p):
     """OK when every member of ``p`` is within its range, else BAD_PARAMS."""
     status = BAD_PARAMS
-    if p.zeta1 >= 1e-30 and p.zeta1 <= 1e+30 and (p.zeta2 >= 1e-30 and p.zeta2 <= 1e+30) and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.T1 >= 1e-30 and p.T1 <= 1e+30) and (p.theta_max >= 1.0 and p.theta_max <= 1e+30) and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30)) and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30)) and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30)) and (p.cp >= 1e-30 and p.cp <= 1e+30) and (p.k3 >= 1e-30 and p.k3 <= 1e+30) and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 1e-30 and p.T2 <= 1e+30) and (p.Theta_max >= 1.0 and p.Theta_max <= 1e+30) and (p.u_min >= -1e+30 and p.u_min <= 1e+30 and (p.u_min == 0.0 or math.fabs(p.u_min) >= 1e-30)) and (p.u_max >= -1e+30 and p.u_max <= 1e+30 and (p.u_max == 0.0 or math.fabs(p.u_max) >= 1e-30)) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.u_min < p.u_max and p.T1 < p.T2 and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295):  # every parameter within its range
+    if (p.zeta1 >= 1e-30 and p.zeta1 <= 1e+30 and (p.zeta2 >= 1e-30 and p.zeta2 <= 1e+30)
+            and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.T1 >= 1e-30 and p.T1 <= 1e+30)
+            and (p.theta_max >= 1.0 and p.theta_max <= 1e+30)
+            and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30))
+            and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30))
+            and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30))
+            and (p.cp >= 1e-30 and p.cp <= 1e+30) and (p.k3 >= 1e-30 and p.k3 <= 1e+30)
+            and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 1e-30 and p.T2 <= 1e+30)
+            and (p.Theta_max >= 1.0 and p.Theta_max <= 1e+30)
+            and (p.u_min >= -1e+30 and p.u_min <= 1e+30 and (p.u_min == 0.0 or math.fabs(p.u_min) >= 1e-30))
+            and (p.u_max >= -1e+30 and p.u_max <= 1e+30 and (p.u_max == 0.0 or math.fabs(p.u_max) >= 1e-30))
+            and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30)
+            and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30)
+            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.u_min < p.u_max and p.T1 < p.T2
+            and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)):  # every parameter within its range
         status = OK
     return status
 
@@ -198,7 +212,21 @@ def init(st, p):
     """Set ``st`` to the initial estimate of ``p`` (tick = 0); with ``p`` out of range, of
     the design's own values (returns BAD_PARAMS)."""
     status = OK
-    if p.zeta1 >= 1e-30 and p.zeta1 <= 1e+30 and (p.zeta2 >= 1e-30 and p.zeta2 <= 1e+30) and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.T1 >= 1e-30 and p.T1 <= 1e+30) and (p.theta_max >= 1.0 and p.theta_max <= 1e+30) and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30)) and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30)) and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30)) and (p.cp >= 1e-30 and p.cp <= 1e+30) and (p.k3 >= 1e-30 and p.k3 <= 1e+30) and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 1e-30 and p.T2 <= 1e+30) and (p.Theta_max >= 1.0 and p.Theta_max <= 1e+30) and (p.u_min >= -1e+30 and p.u_min <= 1e+30 and (p.u_min == 0.0 or math.fabs(p.u_min) >= 1e-30)) and (p.u_max >= -1e+30 and p.u_max <= 1e+30 and (p.u_max == 0.0 or math.fabs(p.u_max) >= 1e-30)) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.u_min < p.u_max and p.T1 < p.T2 and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295):  # parameters out of range: start from the design's own values
+    if (p.zeta1 >= 1e-30 and p.zeta1 <= 1e+30 and (p.zeta2 >= 1e-30 and p.zeta2 <= 1e+30)
+            and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.T1 >= 1e-30 and p.T1 <= 1e+30)
+            and (p.theta_max >= 1.0 and p.theta_max <= 1e+30)
+            and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30))
+            and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30))
+            and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30))
+            and (p.cp >= 1e-30 and p.cp <= 1e+30) and (p.k3 >= 1e-30 and p.k3 <= 1e+30)
+            and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 1e-30 and p.T2 <= 1e+30)
+            and (p.Theta_max >= 1.0 and p.Theta_max <= 1e+30)
+            and (p.u_min >= -1e+30 and p.u_min <= 1e+30 and (p.u_min == 0.0 or math.fabs(p.u_min) >= 1e-30))
+            and (p.u_max >= -1e+30 and p.u_max <= 1e+30 and (p.u_max == 0.0 or math.fabs(p.u_max) >= 1e-30))
+            and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30)
+            and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30)
+            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.u_min < p.u_max and p.T1 < p.T2
+            and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)):  # parameters out of range: start from the design's own values
         st.xh1 = p.xh1_0
         st.xh2 = p.xh2_0
         st.xh3 = p.dhat_0
@@ -238,7 +266,10 @@ def step(st, p, inp, out):
     params_ok = p.zeta1 >= 1e-30 and p.zeta1 <= 1e+30 and (p.zeta2 >= 1e-30 and p.zeta2 <= 1e+30) and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.T1 >= 1e-30 and p.T1 <= 1e+30) and (p.theta_max >= 1.0 and p.theta_max <= 1e+30) and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30)) and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30)) and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30)) and (p.cp >= 1e-30 and p.cp <= 1e+30) and (p.k3 >= 1e-30 and p.k3 <= 1e+30) and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 1e-30 and p.T2 <= 1e+30) and (p.Theta_max >= 1.0 and p.Theta_max <= 1e+30) and (p.u_min >= -1e+30 and p.u_min <= 1e+30 and (p.u_min == 0.0 or math.fabs(p.u_min) >= 1e-30)) and (p.u_max >= -1e+30 and p.u_max <= 1e+30 and (p.u_max == 0.0 or math.fabs(p.u_max) >= 1e-30)) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.u_min < p.u_max and p.T1 < p.T2 and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)  # every parameter within its range (pt_codegen.paramcheck)
     status = OK
     if params_ok:  # parameters out of range: nothing is computed from them
-        if math.isfinite(y) and math.fabs(y) <= p.y_abs_max and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max:  # every input finite and within its bound
+        if (math.isfinite(y) and math.fabs(y) <= p.y_abs_max
+                and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max
+                and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max
+                and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
             tmp0 = p.T1 > t
             Lambda = (1.0 if tmp0 else 0.0)  # Lambda(t), eq. (39): 1 before T1, 0 from T1 on
             tmp1 = p.T1 - t
@@ -251,9 +282,87 @@ def step(st, p, inp, out):
                 L2 = st.gain_L2
                 L3 = st.gain_L3
             else:
-                zr1 = _exp(root_r1 * theta)  # real pole exp(r_i*Ts*rho) of the desired error map
-                zm1 = _exp(root_a1 * theta)  # modulus exp(alpha_i*Ts*rho) of a complex pole pair
-                tmp2 = 2.0 * zm1 * _cos(root_b1 * theta)
+                _t139 = root_r1 * theta
+                _t142 = _t139 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                _t146 = _t139 - _t142 * 0.6931471805598903 - _t142 * 5.497923018708371e-14
+                _t171 = _t142 > 1023.0
+                _t172 = _t142 < -512.0
+                _t178 = (_t142 - 1.0 if _t171 else (_t142 + 512.0 if _t172 else _t142))
+                _t179 = _t178 < 0.0
+                _t181 = (-_t178 if _t179 else _t178)
+                _t182 = _t181 >= 512.0
+                _t185 = (1.0 * (7.458340731200207e-155 if _t179 else 1.3407807929942597e+154) if _t182 else 1.0)
+                _t187 = (_t181 - 512.0 if _t182 else _t181)
+                _t188 = _t187 >= 256.0
+                _t191 = (_t185 * (8.636168555094445e-78 if _t179 else 1.157920892373162e+77) if _t188 else _t185)
+                _t193 = (_t187 - 256.0 if _t188 else _t187)
+                _t194 = _t193 >= 128.0
+                _t197 = (_t191 * (2.938735877055719e-39 if _t179 else 3.402823669209385e+38) if _t194 else _t191)
+                _t199 = (_t193 - 128.0 if _t194 else _t193)
+                _t200 = _t199 >= 64.0
+                _t203 = (_t197 * (5.421010862427522e-20 if _t179 else 1.8446744073709552e+19) if _t200 else _t197)
+                _t205 = (_t199 - 64.0 if _t200 else _t199)
+                _t206 = _t205 >= 32.0
+                _t209 = (_t203 * (2.3283064365386963e-10 if _t179 else 4294967296.0) if _t206 else _t203)
+                _t211 = (_t205 - 32.0 if _t206 else _t205)
+                _t212 = _t211 >= 16.0
+                _t215 = (_t209 * (1.52587890625e-05 if _t179 else 65536.0) if _t212 else _t209)
+                _t217 = (_t211 - 16.0 if _t212 else _t211)
+                _t218 = _t217 >= 8.0
+                _t221 = (_t215 * (0.00390625 if _t179 else 256.0) if _t218 else _t215)
+                _t223 = (_t217 - 8.0 if _t218 else _t217)
+                _t224 = _t223 >= 4.0
+                _t227 = (_t221 * (0.0625 if _t179 else 16.0) if _t224 else _t221)
+                _t229 = (_t223 - 4.0 if _t224 else _t223)
+                _t230 = _t229 >= 2.0
+                _t233 = (_t227 * (0.25 if _t179 else 4.0) if _t230 else _t227)
+                zr1 = (8.98846567431158e+307 * 8.98846567431158e+307 if _t139 > 709.782712893384 else (0.0 if _t139 < -745.1332191019412 else (1.0 + (_t146 + _t146 * _t146 * ((((((((((2.0915442297780116e-09 * _t146 + 2.5106274733573296e-08) * _t146 + 2.75572718102198e-07) * _t146 + 2.755725283351691e-06) * _t146 + 2.4801587327007187e-05) * _t146 + 0.00019841269876864356) * _t146 + 0.0013888888888883327) * _t146 + 0.008333333333325544) * _t146 + 0.04166666666666667) * _t146 + 0.1666666666666667) * _t146 + 0.5))) * (2.0 if _t171 else (7.458340731200207e-155 if _t172 else 1.0)) * (_t233 * (0.5 if _t179 else 2.0) if (_t229 - 2.0 if _t230 else _t229) >= 1.0 else _t233)))  # real pole exp(r_i*Ts*rho) of the desired error map
+                _t247 = root_a1 * theta
+                _t250 = _t247 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                _t254 = _t247 - _t250 * 0.6931471805598903 - _t250 * 5.497923018708371e-14
+                _t279 = _t250 > 1023.0
+                _t280 = _t250 < -512.0
+                _t286 = (_t250 - 1.0 if _t279 else (_t250 + 512.0 if _t280 else _t250))
+                _t287 = _t286 < 0.0
+                _t289 = (-_t286 if _t287 else _t286)
+                _t290 = _t289 >= 512.0
+                _t293 = (1.0 * (7.458340731200207e-155 if _t287 else 1.3407807929942597e+154) if _t290 else 1.0)
+                _t295 = (_t289 - 512.0 if _t290 else _t289)
+                _t296 = _t295 >= 256.0
+                _t299 = (_t293 * (8.636168555094445e-78 if _t287 else 1.157920892373162e+77) if _t296 else _t293)
+                _t301 = (_t295 - 256.0 if _t296 else _t295)
+                _t302 = _t301 >= 128.0
+                _t305 = (_t299 * (2.938735877055719e-39 if _t287 else 3.402823669209385e+38) if _t302 else _t299)
+                _t307 = (_t301 - 128.0 if _t302 else _t301)
+                _t308 = _t307 >= 64.0
+                _t311 = (_t305 * (5.421010862427522e-20 if _t287 else 1.8446744073709552e+19) if _t308 else _t305)
+                _t313 = (_t307 - 64.0 if _t308 else _t307)
+                _t314 = _t313 >= 32.0
+                _t317 = (_t311 * (2.3283064365386963e-10 if _t287 else 4294967296.0) if _t314 else _t311)
+                _t319 = (_t313 - 32.0 if _t314 else _t313)
+                _t320 = _t319 >= 16.0
+                _t323 = (_t317 * (1.52587890625e-05 if _t287 else 65536.0) if _t320 else _t317)
+                _t325 = (_t319 - 16.0 if _t320 else _t319)
+                _t326 = _t325 >= 8.0
+                _t329 = (_t323 * (0.00390625 if _t287 else 256.0) if _t326 else _t323)
+                _t331 = (_t325 - 8.0 if _t326 else _t325)
+                _t332 = _t331 >= 4.0
+                _t335 = (_t329 * (0.0625 if _t287 else 16.0) if _t332 else _t329)
+                _t337 = (_t331 - 4.0 if _t332 else _t331)
+                _t338 = _t337 >= 2.0
+                _t341 = (_t335 * (0.25 if _t287 else 4.0) if _t338 else _t335)
+                zm1 = (8.98846567431158e+307 * 8.98846567431158e+307 if _t247 > 709.782712893384 else (0.0 if _t247 < -745.1332191019412 else (1.0 + (_t254 + _t254 * _t254 * ((((((((((2.0915442297780116e-09 * _t254 + 2.5106274733573296e-08) * _t254 + 2.75572718102198e-07) * _t254 + 2.755725283351691e-06) * _t254 + 2.4801587327007187e-05) * _t254 + 0.00019841269876864356) * _t254 + 0.0013888888888883327) * _t254 + 0.008333333333325544) * _t254 + 0.04166666666666667) * _t254 + 0.1666666666666667) * _t254 + 0.5))) * (2.0 if _t279 else (7.458340731200207e-155 if _t280 else 1.0)) * (_t341 * (0.5 if _t287 else 2.0) if (_t337 - 2.0 if _t338 else _t337) >= 1.0 else _t341)))  # modulus exp(alpha_i*Ts*rho) of a complex pole pair
+                _t355 = root_b1 * theta
+                _t358 = _t355 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0
+                _t366 = _t355 - _t358 * 1.5707963267341256 - _t358 * 6.077100506303966e-11 - _t358 * 2.0222662487111665e-21 - _t358 * 8.4784276603689e-32
+                _t367 = _t358 * 0.25
+                _t369 = _t367 + 6755399441055744.0 - 6755399441055744.0
+                _t374 = _t358 - (_t369 - 1.0 if _t369 > _t367 else _t369) * 4.0
+                _t375 = _t366 * _t366
+                _t390 = 1.0 - _t375 * 0.5 + _t375 * _t375 * (((((-1.1379086634729478e-11 * _t375 + 2.0876096058995368e-09) * _t375 + -2.755731702592346e-07) * _t375 + 2.4801587298282115e-05) * _t375 + -0.001388888888888707) * _t375 + 0.041666666666666664)
+                _t405 = _t366 + _t366 * (_t375 * ((((((-7.584263996034166e-13 * _t375 + 1.605848950955874e-10) * _t375 + -2.5052105961377e-08) * _t375 + 2.7557319218542833e-06) * _t375 + -0.0001984126984126402) * _t375 + 0.008333333333333331) * _t375 + -0.16666666666666666))
+                _t417 = 8.98846567431158e+307 * 8.98846567431158e+307
+                tmp2 = 2.0 * zm1 * ((((_t390 if _t374 < 0.5 else -_t405) if _t374 < 1.5 else -_t390) if _t374 < 2.5 else _t405) if (-_t355 if _t355 < 0.0 else _t355) <= 1647097.7568349794 else _t417 - _t417)
                 cpoly1 = -tmp2 - zr1  # desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient
                 tmp3 = zm1 * zm1
                 cpoly2 = tmp2 * zr1 + tmp3
@@ -316,7 +425,10 @@ def step(st, p, inp, out):
                 xh1_next = Bd_1 * u + Phi_11 * xc1 + Phi_12 * xc2 + Phi_13 * xc3  # exact ZOH of the model over Ts: Phi*xc + Bd*u
                 xh2_next = Bd_2 * u + Phi_21 * xc1 + Phi_22 * xc2 + Phi_23 * xc3
                 xh3_next = xc3
-            if math.isfinite(u) and math.isfinite(xh1_next) and math.isfinite(xh2_next) and math.isfinite(xh3_next):  # accept the sample only if the command and the next estimate are finite
+            if (math.isfinite(u)
+                    and math.isfinite(xh1_next)
+                    and math.isfinite(xh2_next)
+                    and math.isfinite(xh3_next)):  # accept the sample only if the command and the next estimate are finite
                 out.u = u
                 out.u_raw = u_raw
                 out.xhat1 = xh1

@@ -71,7 +71,19 @@ const spteso_ptnsmc_sim_a_params spteso_ptnsmc_sim_a_default_params = {
 int spteso_ptnsmc_sim_a_check_params(const spteso_ptnsmc_sim_a_params *p)
 {
     int status = SPTESO_PTNSMC_SIM_A_BAD_PARAMS;
-    if (p->zeta1 >= 1e-30 && p->zeta1 <= 1e+30 && (p->zeta2 >= 1e-30 && p->zeta2 <= 1e+30) && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->T1 >= 1e-30 && p->T1 <= 1e+30) && (p->theta_max >= 1.0 && p->theta_max <= 1e+30) && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30)) && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30)) && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30)) && (p->cp >= 1e-30 && p->cp <= 1e+30) && (p->k3 >= 1e-30 && p->k3 <= 1e+30) && (p->k4 >= 1e-30 && p->k4 <= 1e+30) && (p->T2 >= 1e-30 && p->T2 <= 1e+30) && (p->Theta_max >= 1.0 && p->Theta_max <= 1e+30) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->T1 < p->T2 && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)) { /* every parameter within its range */
+    if (p->zeta1 >= 1e-30 && p->zeta1 <= 1e+30 && (p->zeta2 >= 1e-30 && p->zeta2 <= 1e+30)
+        && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->T1 >= 1e-30 && p->T1 <= 1e+30)
+        && (p->theta_max >= 1.0 && p->theta_max <= 1e+30)
+        && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30))
+        && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30))
+        && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30))
+        && (p->cp >= 1e-30 && p->cp <= 1e+30) && (p->k3 >= 1e-30 && p->k3 <= 1e+30)
+        && (p->k4 >= 1e-30 && p->k4 <= 1e+30) && (p->T2 >= 1e-30 && p->T2 <= 1e+30)
+        && (p->Theta_max >= 1.0 && p->Theta_max <= 1e+30)
+        && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30)
+        && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30)
+        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->T1 < p->T2
+        && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)) { /* every parameter within its range */
         status = SPTESO_PTNSMC_SIM_A_OK;
     }
     return status;
@@ -89,7 +101,19 @@ int spteso_ptnsmc_sim_a_set_params(spteso_ptnsmc_sim_a_params *dst, const spteso
 int spteso_ptnsmc_sim_a_init(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_sim_a_params *p)
 {
     int status = SPTESO_PTNSMC_SIM_A_OK;
-    if (p->zeta1 >= 1e-30 && p->zeta1 <= 1e+30 && (p->zeta2 >= 1e-30 && p->zeta2 <= 1e+30) && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->T1 >= 1e-30 && p->T1 <= 1e+30) && (p->theta_max >= 1.0 && p->theta_max <= 1e+30) && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30)) && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30)) && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30)) && (p->cp >= 1e-30 && p->cp <= 1e+30) && (p->k3 >= 1e-30 && p->k3 <= 1e+30) && (p->k4 >= 1e-30 && p->k4 <= 1e+30) && (p->T2 >= 1e-30 && p->T2 <= 1e+30) && (p->Theta_max >= 1.0 && p->Theta_max <= 1e+30) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->T1 < p->T2 && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)) { /* parameters out of range: start from the design's own values */
+    if (p->zeta1 >= 1e-30 && p->zeta1 <= 1e+30 && (p->zeta2 >= 1e-30 && p->zeta2 <= 1e+30)
+        && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->T1 >= 1e-30 && p->T1 <= 1e+30)
+        && (p->theta_max >= 1.0 && p->theta_max <= 1e+30)
+        && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30))
+        && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30))
+        && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30))
+        && (p->cp >= 1e-30 && p->cp <= 1e+30) && (p->k3 >= 1e-30 && p->k3 <= 1e+30)
+        && (p->k4 >= 1e-30 && p->k4 <= 1e+30) && (p->T2 >= 1e-30 && p->T2 <= 1e+30)
+        && (p->Theta_max >= 1.0 && p->Theta_max <= 1e+30)
+        && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30)
+        && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30)
+        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->T1 < p->T2
+        && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)) { /* parameters out of range: start from the design's own values */
         st->xh1 = p->xh1_0;
         st->xh2 = p->xh2_0;
         st->xh3 = p->dhat_0;
@@ -131,7 +155,11 @@ int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
     const int params_ok = p->zeta1 >= 1e-30 && p->zeta1 <= 1e+30 && (p->zeta2 >= 1e-30 && p->zeta2 <= 1e+30) && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->T1 >= 1e-30 && p->T1 <= 1e+30) && (p->theta_max >= 1.0 && p->theta_max <= 1e+30) && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30)) && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30)) && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30)) && (p->cp >= 1e-30 && p->cp <= 1e+30) && (p->k3 >= 1e-30 && p->k3 <= 1e+30) && (p->k4 >= 1e-30 && p->k4 <= 1e+30) && (p->T2 >= 1e-30 && p->T2 <= 1e+30) && (p->Theta_max >= 1.0 && p->Theta_max <= 1e+30) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->T1 < p->T2 && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295); /* every parameter within its range (pt_codegen.paramcheck) */
     int status = SPTESO_PTNSMC_SIM_A_OK;
     if (params_ok) { /* parameters out of range: nothing is computed from them */
-        if (isfinite(y) && fabs(y) <= p->y_abs_max && isfinite(v) && fabs(v) <= p->v_abs_max && isfinite(xd) && fabs(xd) <= p->y_abs_max && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+        if (isfinite(y) && fabs(y) <= p->y_abs_max
+            && isfinite(v) && fabs(v) <= p->v_abs_max
+            && isfinite(xd) && fabs(xd) <= p->y_abs_max
+            && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max
+            && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
             const int tmp0 = p->T1 > t;
             const double Lambda = ((tmp0) ? (1.0) : (0.0)); /* Lambda(t), eq. (39): 1 before T1, 0 from T1 on */
             const double tmp1 = p->T1 - t;
@@ -144,9 +172,87 @@ int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
                 L2 = st->gain_L2;
                 L3 = st->gain_L3;
             } else {
-                const double zr1 = exp(root_r1 * theta); /* real pole exp(r_i*Ts*rho) of the desired error map */
-                const double zm1 = exp(root_a1 * theta); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
-                const double tmp2 = 2.0 * zm1 * cos(root_b1 * theta);
+                const double _t124 = root_r1 * theta;
+                const double _t127 = _t124 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t131 = _t124 - _t127 * 0.6931471805598903 - _t127 * 5.497923018708371e-14;
+                const int _t156 = _t127 > 1023.0;
+                const int _t157 = _t127 < -512.0;
+                const double _t163 = ((_t156) ? (_t127 - 1.0) : (((_t157) ? (_t127 + 512.0) : (_t127))));
+                const int _t164 = _t163 < 0.0;
+                const double _t166 = ((_t164) ? (-_t163) : (_t163));
+                const int _t167 = _t166 >= 512.0;
+                const double _t170 = ((_t167) ? (1.0 * ((_t164) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+                const double _t172 = ((_t167) ? (_t166 - 512.0) : (_t166));
+                const int _t173 = _t172 >= 256.0;
+                const double _t176 = ((_t173) ? (_t170 * ((_t164) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t170));
+                const double _t178 = ((_t173) ? (_t172 - 256.0) : (_t172));
+                const int _t179 = _t178 >= 128.0;
+                const double _t182 = ((_t179) ? (_t176 * ((_t164) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t176));
+                const double _t184 = ((_t179) ? (_t178 - 128.0) : (_t178));
+                const int _t185 = _t184 >= 64.0;
+                const double _t188 = ((_t185) ? (_t182 * ((_t164) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t182));
+                const double _t190 = ((_t185) ? (_t184 - 64.0) : (_t184));
+                const int _t191 = _t190 >= 32.0;
+                const double _t194 = ((_t191) ? (_t188 * ((_t164) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t188));
+                const double _t196 = ((_t191) ? (_t190 - 32.0) : (_t190));
+                const int _t197 = _t196 >= 16.0;
+                const double _t200 = ((_t197) ? (_t194 * ((_t164) ? (1.52587890625e-05) : (65536.0))) : (_t194));
+                const double _t202 = ((_t197) ? (_t196 - 16.0) : (_t196));
+                const int _t203 = _t202 >= 8.0;
+                const double _t206 = ((_t203) ? (_t200 * ((_t164) ? (0.00390625) : (256.0))) : (_t200));
+                const double _t208 = ((_t203) ? (_t202 - 8.0) : (_t202));
+                const int _t209 = _t208 >= 4.0;
+                const double _t212 = ((_t209) ? (_t206 * ((_t164) ? (0.0625) : (16.0))) : (_t206));
+                const double _t214 = ((_t209) ? (_t208 - 4.0) : (_t208));
+                const int _t215 = _t214 >= 2.0;
+                const double _t218 = ((_t215) ? (_t212 * ((_t164) ? (0.25) : (4.0))) : (_t212));
+                const double zr1 = ((_t124 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t124 < -745.1332191019412) ? (0.0) : ((1.0 + (_t131 + _t131 * _t131 * ((((((((((2.0915442297780116e-09 * _t131 + 2.5106274733573296e-08) * _t131 + 2.75572718102198e-07) * _t131 + 2.755725283351691e-06) * _t131 + 2.4801587327007187e-05) * _t131 + 0.00019841269876864356) * _t131 + 0.0013888888888883327) * _t131 + 0.008333333333325544) * _t131 + 0.04166666666666667) * _t131 + 0.1666666666666667) * _t131 + 0.5))) * ((_t156) ? (2.0) : (((_t157) ? (7.458340731200207e-155) : (1.0)))) * ((((_t215) ? (_t214 - 2.0) : (_t214)) >= 1.0) ? (_t218 * ((_t164) ? (0.5) : (2.0))) : (_t218)))))); /* real pole exp(r_i*Ts*rho) of the desired error map */
+                const double _t232 = root_a1 * theta;
+                const double _t235 = _t232 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t239 = _t232 - _t235 * 0.6931471805598903 - _t235 * 5.497923018708371e-14;
+                const int _t264 = _t235 > 1023.0;
+                const int _t265 = _t235 < -512.0;
+                const double _t271 = ((_t264) ? (_t235 - 1.0) : (((_t265) ? (_t235 + 512.0) : (_t235))));
+                const int _t272 = _t271 < 0.0;
+                const double _t274 = ((_t272) ? (-_t271) : (_t271));
+                const int _t275 = _t274 >= 512.0;
+                const double _t278 = ((_t275) ? (1.0 * ((_t272) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+                const double _t280 = ((_t275) ? (_t274 - 512.0) : (_t274));
+                const int _t281 = _t280 >= 256.0;
+                const double _t284 = ((_t281) ? (_t278 * ((_t272) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t278));
+                const double _t286 = ((_t281) ? (_t280 - 256.0) : (_t280));
+                const int _t287 = _t286 >= 128.0;
+                const double _t290 = ((_t287) ? (_t284 * ((_t272) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t284));
+                const double _t292 = ((_t287) ? (_t286 - 128.0) : (_t286));
+                const int _t293 = _t292 >= 64.0;
+                const double _t296 = ((_t293) ? (_t290 * ((_t272) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t290));
+                const double _t298 = ((_t293) ? (_t292 - 64.0) : (_t292));
+                const int _t299 = _t298 >= 32.0;
+                const double _t302 = ((_t299) ? (_t296 * ((_t272) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t296));
+                const double _t304 = ((_t299) ? (_t298 - 32.0) : (_t298));
+                const int _t305 = _t304 >= 16.0;
+                const double _t308 = ((_t305) ? (_t302 * ((_t272) ? (1.52587890625e-05) : (65536.0))) : (_t302));
+                const double _t310 = ((_t305) ? (_t304 - 16.0) : (_t304));
+                const int _t311 = _t310 >= 8.0;
+                const double _t314 = ((_t311) ? (_t308 * ((_t272) ? (0.00390625) : (256.0))) : (_t308));
+                const double _t316 = ((_t311) ? (_t310 - 8.0) : (_t310));
+                const int _t317 = _t316 >= 4.0;
+                const double _t320 = ((_t317) ? (_t314 * ((_t272) ? (0.0625) : (16.0))) : (_t314));
+                const double _t322 = ((_t317) ? (_t316 - 4.0) : (_t316));
+                const int _t323 = _t322 >= 2.0;
+                const double _t326 = ((_t323) ? (_t320 * ((_t272) ? (0.25) : (4.0))) : (_t320));
+                const double zm1 = ((_t232 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t232 < -745.1332191019412) ? (0.0) : ((1.0 + (_t239 + _t239 * _t239 * ((((((((((2.0915442297780116e-09 * _t239 + 2.5106274733573296e-08) * _t239 + 2.75572718102198e-07) * _t239 + 2.755725283351691e-06) * _t239 + 2.4801587327007187e-05) * _t239 + 0.00019841269876864356) * _t239 + 0.0013888888888883327) * _t239 + 0.008333333333325544) * _t239 + 0.04166666666666667) * _t239 + 0.1666666666666667) * _t239 + 0.5))) * ((_t264) ? (2.0) : (((_t265) ? (7.458340731200207e-155) : (1.0)))) * ((((_t323) ? (_t322 - 2.0) : (_t322)) >= 1.0) ? (_t326 * ((_t272) ? (0.5) : (2.0))) : (_t326)))))); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
+                const double _t340 = root_b1 * theta;
+                const double _t343 = _t340 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t351 = _t340 - _t343 * 1.5707963267341256 - _t343 * 6.077100506303966e-11 - _t343 * 2.0222662487111665e-21 - _t343 * 8.4784276603689e-32;
+                const double _t352 = _t343 * 0.25;
+                const double _t354 = _t352 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t359 = _t343 - ((_t354 > _t352) ? (_t354 - 1.0) : (_t354)) * 4.0;
+                const double _t360 = _t351 * _t351;
+                const double _t375 = 1.0 - _t360 * 0.5 + _t360 * _t360 * (((((-1.1379086634729478e-11 * _t360 + 2.0876096058995368e-09) * _t360 + -2.755731702592346e-07) * _t360 + 2.4801587298282115e-05) * _t360 + -0.001388888888888707) * _t360 + 0.041666666666666664);
+                const double _t390 = _t351 + _t351 * (_t360 * ((((((-7.584263996034166e-13 * _t360 + 1.605848950955874e-10) * _t360 + -2.5052105961377e-08) * _t360 + 2.7557319218542833e-06) * _t360 + -0.0001984126984126402) * _t360 + 0.008333333333333331) * _t360 + -0.16666666666666666));
+                const double _t402 = 8.98846567431158e+307 * 8.98846567431158e+307;
+                const double tmp2 = 2.0 * zm1 * ((((_t340 < 0.0) ? (-_t340) : (_t340)) <= 1647097.7568349794) ? (((_t359 < 2.5) ? (((_t359 < 1.5) ? (((_t359 < 0.5) ? (_t375) : (-_t390))) : (-_t375))) : (_t390))) : (_t402 - _t402));
                 const double cpoly1 = -tmp2 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
                 const double tmp3 = zm1 * zm1;
                 const double cpoly2 = tmp2 * zr1 + tmp3;

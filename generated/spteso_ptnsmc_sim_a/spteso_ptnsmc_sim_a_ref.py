@@ -179,7 +179,19 @@ DEFAULT_PARAMS = Params()
 def check_params(p):
     """OK when every member of ``p`` is within its range, else BAD_PARAMS."""
     status = BAD_PARAMS
-    if p.zeta1 >= 1e-30 and p.zeta1 <= 1e+30 and (p.zeta2 >= 1e-30 and p.zeta2 <= 1e+30) and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.T1 >= 1e-30 and p.T1 <= 1e+30) and (p.theta_max >= 1.0 and p.theta_max <= 1e+30) and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30)) and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30)) and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30)) and (p.cp >= 1e-30 and p.cp <= 1e+30) and (p.k3 >= 1e-30 and p.k3 <= 1e+30) and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 1e-30 and p.T2 <= 1e+30) and (p.Theta_max >= 1.0 and p.Theta_max <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2 and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295):  # every parameter within its range
+    if (p.zeta1 >= 1e-30 and p.zeta1 <= 1e+30 and (p.zeta2 >= 1e-30 and p.zeta2 <= 1e+30)
+            and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.T1 >= 1e-30 and p.T1 <= 1e+30)
+            and (p.theta_max >= 1.0 and p.theta_max <= 1e+30)
+            and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30))
+            and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30))
+            and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30))
+            and (p.cp >= 1e-30 and p.cp <= 1e+30) and (p.k3 >= 1e-30 and p.k3 <= 1e+30)
+            and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 1e-30 and p.T2 <= 1e+30)
+            and (p.Theta_max >= 1.0 and p.Theta_max <= 1e+30)
+            and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30)
+            and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30)
+            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2
+            and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)):  # every parameter within its range
         status = OK
     return status
 
@@ -197,7 +209,19 @@ def init(st, p):
     """Set ``st`` to the initial estimate of ``p`` (tick = 0); with ``p`` out of range, of
     the design's own values (returns BAD_PARAMS)."""
     status = OK
-    if p.zeta1 >= 1e-30 and p.zeta1 <= 1e+30 and (p.zeta2 >= 1e-30 and p.zeta2 <= 1e+30) and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.T1 >= 1e-30 and p.T1 <= 1e+30) and (p.theta_max >= 1.0 and p.theta_max <= 1e+30) and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30)) and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30)) and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30)) and (p.cp >= 1e-30 and p.cp <= 1e+30) and (p.k3 >= 1e-30 and p.k3 <= 1e+30) and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 1e-30 and p.T2 <= 1e+30) and (p.Theta_max >= 1.0 and p.Theta_max <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2 and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295):  # parameters out of range: start from the design's own values
+    if (p.zeta1 >= 1e-30 and p.zeta1 <= 1e+30 and (p.zeta2 >= 1e-30 and p.zeta2 <= 1e+30)
+            and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.T1 >= 1e-30 and p.T1 <= 1e+30)
+            and (p.theta_max >= 1.0 and p.theta_max <= 1e+30)
+            and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30))
+            and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30))
+            and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30))
+            and (p.cp >= 1e-30 and p.cp <= 1e+30) and (p.k3 >= 1e-30 and p.k3 <= 1e+30)
+            and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 1e-30 and p.T2 <= 1e+30)
+            and (p.Theta_max >= 1.0 and p.Theta_max <= 1e+30)
+            and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30)
+            and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30)
+            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2
+            and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)):  # parameters out of range: start from the design's own values
         st.xh1 = p.xh1_0
         st.xh2 = p.xh2_0
         st.xh3 = p.dhat_0
@@ -238,7 +262,11 @@ def step(st, p, inp, out):
     params_ok = p.zeta1 >= 1e-30 and p.zeta1 <= 1e+30 and (p.zeta2 >= 1e-30 and p.zeta2 <= 1e+30) and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.T1 >= 1e-30 and p.T1 <= 1e+30) and (p.theta_max >= 1.0 and p.theta_max <= 1e+30) and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30)) and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30)) and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30)) and (p.cp >= 1e-30 and p.cp <= 1e+30) and (p.k3 >= 1e-30 and p.k3 <= 1e+30) and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 1e-30 and p.T2 <= 1e+30) and (p.Theta_max >= 1.0 and p.Theta_max <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2 and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)  # every parameter within its range (pt_codegen.paramcheck)
     status = OK
     if params_ok:  # parameters out of range: nothing is computed from them
-        if math.isfinite(y) and math.fabs(y) <= p.y_abs_max and math.isfinite(v) and math.fabs(v) <= p.v_abs_max and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max:  # every input finite and within its bound
+        if (math.isfinite(y) and math.fabs(y) <= p.y_abs_max
+                and math.isfinite(v) and math.fabs(v) <= p.v_abs_max
+                and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max
+                and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max
+                and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
             tmp0 = p.T1 > t
             Lambda = (1.0 if tmp0 else 0.0)  # Lambda(t), eq. (39): 1 before T1, 0 from T1 on
             tmp1 = p.T1 - t
@@ -251,9 +279,87 @@ def step(st, p, inp, out):
                 L2 = st.gain_L2
                 L3 = st.gain_L3
             else:
-                zr1 = _exp(root_r1 * theta)  # real pole exp(r_i*Ts*rho) of the desired error map
-                zm1 = _exp(root_a1 * theta)  # modulus exp(alpha_i*Ts*rho) of a complex pole pair
-                tmp2 = 2.0 * zm1 * _cos(root_b1 * theta)
+                _t124 = root_r1 * theta
+                _t127 = _t124 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                _t131 = _t124 - _t127 * 0.6931471805598903 - _t127 * 5.497923018708371e-14
+                _t156 = _t127 > 1023.0
+                _t157 = _t127 < -512.0
+                _t163 = (_t127 - 1.0 if _t156 else (_t127 + 512.0 if _t157 else _t127))
+                _t164 = _t163 < 0.0
+                _t166 = (-_t163 if _t164 else _t163)
+                _t167 = _t166 >= 512.0
+                _t170 = (1.0 * (7.458340731200207e-155 if _t164 else 1.3407807929942597e+154) if _t167 else 1.0)
+                _t172 = (_t166 - 512.0 if _t167 else _t166)
+                _t173 = _t172 >= 256.0
+                _t176 = (_t170 * (8.636168555094445e-78 if _t164 else 1.157920892373162e+77) if _t173 else _t170)
+                _t178 = (_t172 - 256.0 if _t173 else _t172)
+                _t179 = _t178 >= 128.0
+                _t182 = (_t176 * (2.938735877055719e-39 if _t164 else 3.402823669209385e+38) if _t179 else _t176)
+                _t184 = (_t178 - 128.0 if _t179 else _t178)
+                _t185 = _t184 >= 64.0
+                _t188 = (_t182 * (5.421010862427522e-20 if _t164 else 1.8446744073709552e+19) if _t185 else _t182)
+                _t190 = (_t184 - 64.0 if _t185 else _t184)
+                _t191 = _t190 >= 32.0
+                _t194 = (_t188 * (2.3283064365386963e-10 if _t164 else 4294967296.0) if _t191 else _t188)
+                _t196 = (_t190 - 32.0 if _t191 else _t190)
+                _t197 = _t196 >= 16.0
+                _t200 = (_t194 * (1.52587890625e-05 if _t164 else 65536.0) if _t197 else _t194)
+                _t202 = (_t196 - 16.0 if _t197 else _t196)
+                _t203 = _t202 >= 8.0
+                _t206 = (_t200 * (0.00390625 if _t164 else 256.0) if _t203 else _t200)
+                _t208 = (_t202 - 8.0 if _t203 else _t202)
+                _t209 = _t208 >= 4.0
+                _t212 = (_t206 * (0.0625 if _t164 else 16.0) if _t209 else _t206)
+                _t214 = (_t208 - 4.0 if _t209 else _t208)
+                _t215 = _t214 >= 2.0
+                _t218 = (_t212 * (0.25 if _t164 else 4.0) if _t215 else _t212)
+                zr1 = (8.98846567431158e+307 * 8.98846567431158e+307 if _t124 > 709.782712893384 else (0.0 if _t124 < -745.1332191019412 else (1.0 + (_t131 + _t131 * _t131 * ((((((((((2.0915442297780116e-09 * _t131 + 2.5106274733573296e-08) * _t131 + 2.75572718102198e-07) * _t131 + 2.755725283351691e-06) * _t131 + 2.4801587327007187e-05) * _t131 + 0.00019841269876864356) * _t131 + 0.0013888888888883327) * _t131 + 0.008333333333325544) * _t131 + 0.04166666666666667) * _t131 + 0.1666666666666667) * _t131 + 0.5))) * (2.0 if _t156 else (7.458340731200207e-155 if _t157 else 1.0)) * (_t218 * (0.5 if _t164 else 2.0) if (_t214 - 2.0 if _t215 else _t214) >= 1.0 else _t218)))  # real pole exp(r_i*Ts*rho) of the desired error map
+                _t232 = root_a1 * theta
+                _t235 = _t232 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                _t239 = _t232 - _t235 * 0.6931471805598903 - _t235 * 5.497923018708371e-14
+                _t264 = _t235 > 1023.0
+                _t265 = _t235 < -512.0
+                _t271 = (_t235 - 1.0 if _t264 else (_t235 + 512.0 if _t265 else _t235))
+                _t272 = _t271 < 0.0
+                _t274 = (-_t271 if _t272 else _t271)
+                _t275 = _t274 >= 512.0
+                _t278 = (1.0 * (7.458340731200207e-155 if _t272 else 1.3407807929942597e+154) if _t275 else 1.0)
+                _t280 = (_t274 - 512.0 if _t275 else _t274)
+                _t281 = _t280 >= 256.0
+                _t284 = (_t278 * (8.636168555094445e-78 if _t272 else 1.157920892373162e+77) if _t281 else _t278)
+                _t286 = (_t280 - 256.0 if _t281 else _t280)
+                _t287 = _t286 >= 128.0
+                _t290 = (_t284 * (2.938735877055719e-39 if _t272 else 3.402823669209385e+38) if _t287 else _t284)
+                _t292 = (_t286 - 128.0 if _t287 else _t286)
+                _t293 = _t292 >= 64.0
+                _t296 = (_t290 * (5.421010862427522e-20 if _t272 else 1.8446744073709552e+19) if _t293 else _t290)
+                _t298 = (_t292 - 64.0 if _t293 else _t292)
+                _t299 = _t298 >= 32.0
+                _t302 = (_t296 * (2.3283064365386963e-10 if _t272 else 4294967296.0) if _t299 else _t296)
+                _t304 = (_t298 - 32.0 if _t299 else _t298)
+                _t305 = _t304 >= 16.0
+                _t308 = (_t302 * (1.52587890625e-05 if _t272 else 65536.0) if _t305 else _t302)
+                _t310 = (_t304 - 16.0 if _t305 else _t304)
+                _t311 = _t310 >= 8.0
+                _t314 = (_t308 * (0.00390625 if _t272 else 256.0) if _t311 else _t308)
+                _t316 = (_t310 - 8.0 if _t311 else _t310)
+                _t317 = _t316 >= 4.0
+                _t320 = (_t314 * (0.0625 if _t272 else 16.0) if _t317 else _t314)
+                _t322 = (_t316 - 4.0 if _t317 else _t316)
+                _t323 = _t322 >= 2.0
+                _t326 = (_t320 * (0.25 if _t272 else 4.0) if _t323 else _t320)
+                zm1 = (8.98846567431158e+307 * 8.98846567431158e+307 if _t232 > 709.782712893384 else (0.0 if _t232 < -745.1332191019412 else (1.0 + (_t239 + _t239 * _t239 * ((((((((((2.0915442297780116e-09 * _t239 + 2.5106274733573296e-08) * _t239 + 2.75572718102198e-07) * _t239 + 2.755725283351691e-06) * _t239 + 2.4801587327007187e-05) * _t239 + 0.00019841269876864356) * _t239 + 0.0013888888888883327) * _t239 + 0.008333333333325544) * _t239 + 0.04166666666666667) * _t239 + 0.1666666666666667) * _t239 + 0.5))) * (2.0 if _t264 else (7.458340731200207e-155 if _t265 else 1.0)) * (_t326 * (0.5 if _t272 else 2.0) if (_t322 - 2.0 if _t323 else _t322) >= 1.0 else _t326)))  # modulus exp(alpha_i*Ts*rho) of a complex pole pair
+                _t340 = root_b1 * theta
+                _t343 = _t340 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0
+                _t351 = _t340 - _t343 * 1.5707963267341256 - _t343 * 6.077100506303966e-11 - _t343 * 2.0222662487111665e-21 - _t343 * 8.4784276603689e-32
+                _t352 = _t343 * 0.25
+                _t354 = _t352 + 6755399441055744.0 - 6755399441055744.0
+                _t359 = _t343 - (_t354 - 1.0 if _t354 > _t352 else _t354) * 4.0
+                _t360 = _t351 * _t351
+                _t375 = 1.0 - _t360 * 0.5 + _t360 * _t360 * (((((-1.1379086634729478e-11 * _t360 + 2.0876096058995368e-09) * _t360 + -2.755731702592346e-07) * _t360 + 2.4801587298282115e-05) * _t360 + -0.001388888888888707) * _t360 + 0.041666666666666664)
+                _t390 = _t351 + _t351 * (_t360 * ((((((-7.584263996034166e-13 * _t360 + 1.605848950955874e-10) * _t360 + -2.5052105961377e-08) * _t360 + 2.7557319218542833e-06) * _t360 + -0.0001984126984126402) * _t360 + 0.008333333333333331) * _t360 + -0.16666666666666666))
+                _t402 = 8.98846567431158e+307 * 8.98846567431158e+307
+                tmp2 = 2.0 * zm1 * ((((_t375 if _t359 < 0.5 else -_t390) if _t359 < 1.5 else -_t375) if _t359 < 2.5 else _t390) if (-_t340 if _t340 < 0.0 else _t340) <= 1647097.7568349794 else _t402 - _t402)
                 cpoly1 = -tmp2 - zr1  # desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient
                 tmp3 = zm1 * zm1
                 cpoly2 = tmp2 * zr1 + tmp3
@@ -315,7 +421,10 @@ def step(st, p, inp, out):
                 xh1_next = Bd_1 * u_raw + Phi_11 * xc1 + Phi_12 * xc2 + Phi_13 * xc3  # exact ZOH of the model over Ts: Phi*xc + Bd*u
                 xh2_next = Bd_2 * u_raw + Phi_21 * xc1 + Phi_22 * xc2 + Phi_23 * xc3
                 xh3_next = xc3
-            if math.isfinite(u_raw) and math.isfinite(xh1_next) and math.isfinite(xh2_next) and math.isfinite(xh3_next):  # accept the sample only if the command and the next estimate are finite
+            if (math.isfinite(u_raw)
+                    and math.isfinite(xh1_next)
+                    and math.isfinite(xh2_next)
+                    and math.isfinite(xh3_next)):  # accept the sample only if the command and the next estimate are finite
                 out.u = u_raw
                 out.u_raw = u_raw
                 out.xhat1 = xh1
