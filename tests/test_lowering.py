@@ -13,7 +13,8 @@ from pt_codegen.backends.python import printer as py_printer
 from pt_codegen.cbuild import load_manifest, strict_flags
 from pt_codegen.design import load_design
 from pt_codegen.discretize import build_step
-from pt_codegen.emit import render, write_atomically
+from pt_codegen.emit import render
+from pt_codegen.outdir import write_generated
 from pt_codegen.generate import generate
 from pt_codegen.lowering import lower_program
 from pt_codegen.lowering.nodes import OPS, Const, LIf, Lit, Load, Op, Status, Var
@@ -112,7 +113,7 @@ def test_expand_call_replaces_a_call_by_operations(tmp_path, expand, meaning_ok)
     require_compiler("gcc")
     d = load_design("pteso_ptsmc", "sim-a")
     files = render(build_step(d), d, expand_call=expand)
-    target = write_atomically(files, tmp_path / d.name)
+    target = write_generated(files, tmp_path / d.name)
     src = re.sub(r"/\*.*?\*/", "", (target / f"{d.name}.c").read_text(), flags=re.S)
     assert "tanh(" not in src and "exp(" in src
     results = verify(target, steps=2000)

@@ -45,10 +45,11 @@ def test_catches_the_c_library_defect(tmp_path, capsys):
     need_tools()
     from pt_codegen.design import load_design
     from pt_codegen.discretize import build_step
-    from pt_codegen.emit import render, write_atomically
+    from pt_codegen.emit import render
+    from pt_codegen.outdir import write_generated
 
     d = load_design("pteso_ptsmc", "sim-a").with_values(design__precision="single")
-    out = write_atomically(render(build_step(d), d, expand_call=None), tmp_path / d.name)
+    out = write_generated(render(build_step(d), d, expand_call=None), tmp_path / d.name)
     assert "tanhf(" in (out / f"{d.name}.c").read_text()
     assert main(["pil", str(out), "--steps", "300"]) == 1
     text = capsys.readouterr().out
