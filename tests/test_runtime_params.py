@@ -164,10 +164,15 @@ def test_status_0_implies_a_finite_command_inside_the_limits(case, y, xd_ddot):
     plausible retune) and any plausible input: status 0 only with a finite command inside
     [u_min, u_max]; C and the Python reference give the same status and command; with the
     design's parameters back, the next samples are OK again."""
+    from pt_codegen.lowering.nodes import to_float32
+
     name, data = case
     require_compiler("gcc")
     c, py = _cached(name)
+    c.params, py.params = c.c.default_params(), py.mod.Params()  # fresh: no example sees another's
     values = _param_values(data.draw, c)
+    if name.endswith("_f32"):  # what a C caller's float members hold
+        values = {n: to_float32(v) for n, v in values.items()}
     results = []
     for s in (c, py):
         defaults = {n: getattr(s.params, n) for n in values}
