@@ -24,6 +24,7 @@ from .design import COMMON_SPECS, INPUT_LIMITS, Design
 from .ir import (Constant, Field, LetBuilder, StepProgram, common_subexpressions, drop_unused, fold_reciprocals,
                  free_symbols, walk)
 from .schemes import get_scheme, sampled_law
+from .paramcheck import rules as param_rules
 from .schemes.projection import Model as ProjectionModel
 from .zoh import desired_coefficients, zoh_data
 
@@ -277,6 +278,7 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
         input_limits={f.name: INPUT_LIMITS[f.name] for f in inputs if f.name in INPUT_LIMITS},
         precision=design.precision,
         source=source,
+        param_rules=tuple(rule for _, rule in param_rules(design, params)),
     )
 
 
@@ -306,7 +308,9 @@ def _const_maker(consts: list[Constant]):
 
 def _zoh_model(design: Design, scheme, P, method: str = "zoh"):
     """(phi, bd, constants, data): the exact ZOH of the nominal model (2) over (x1, x2, d) at Ts
-    as named constants (Phi_ij, Bd_i), shared by the zoh observer and the implicit law."""
+    as named constants (Phi_ij, Bd_i), shared by the zoh observer and the implicit law
+    (``method`` zoh: the observer's gain is placed from ``data``, which needs a Hurwitz
+    polynomial; the implicit law alone uses Phi and Bd only)."""
     # a scheme without a linear observer (FTESO) needs Phi and Bd only: any Hurwitz polynomial
     # fills the unused root data
     poly = ([float(c.xreplace({s: design.param(k) for k, s in vars(P).items()})) for c in scheme.observer_polynomial(P)]

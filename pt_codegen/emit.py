@@ -1,16 +1,14 @@
 """Render a design: lower its StepProgram once, print it with each backend, write a manifest.
 
 The backends only print the lowered op list; they know nothing of the paper.  Output is
-deterministic (no dates, paths or versions) and written atomically: files go to a temporary
-folder beside the target, which then replaces the target in one move.
+deterministic (no dates, paths or versions); :mod:`.outdir` writes it (atomically, and only
+over a folder pt-codegen made).
 """
 from __future__ import annotations
 
 import json
-import os
-import shutil
-import tempfile
-from pathlib import Path
+
+import sympy as sp
 
 from .backends import c as c_backend
 from .backends import python as py_backend
@@ -20,11 +18,13 @@ from .ir import StepProgram
 from .elementary.expand import expand_call as elementary_expand
 from .elementary.expand import header_note
 from .elementary.names import NAMES as ELEMENTARY
-from .lowering import lower_program
+from .lowering import lower_check, lower_program
 from .lowering.ops import ExpandCall
+from .lowering.step import safe_outputs
+from .outdir import MARK, MARK_KEY
 from .schemes import SCHEMES, get_scheme
 
-__all__ = ["CConfig", "context", "manifest", "render", "write_atomically"]
+__all__ = ["CConfig", "context", "manifest", "render"]
 
 
 def check_printable(prog: StepProgram, design: Design) -> None:
@@ -70,6 +70,8 @@ def context(prog: StepProgram, design: Design) -> dict:
         "constants": [{"name": str(k.symbol), "value": k.value, "comment": k.comment} for k in prog.constants],
         "defaults": [(f.name, prog.param_defaults[f.name]) for f in prog.params],
         "tick": prog.tick,
+        "nan_outputs": ", ".join(n for n, e in safe_outputs(prog).items() if e is sp.nan) or "none",
+        "param_ranges": ";\n *   ".join(sp.sstr(r) for r in prog.param_rules) or "none",
     }
 
 
@@ -80,6 +82,7 @@ def manifest(prog: StepProgram, design: Design, cfg: CConfig) -> dict:
     params = struct("params", prog.params)
     params["default"] = f"{prog.name}_default_params"
     return {
+        MARK_KEY: MARK,  # outdir replaces only folders whose manifest carries this
         "design": design.scheme,
         "preset": design.preset,
         "name": prog.name,
@@ -89,8 +92,9 @@ def manifest(prog: StepProgram, design: Design, cfg: CConfig) -> dict:
         "velocity": design.velocity,
         "limits": list(design.limits) if design.limits else None,
         "files": {"header": f"{prog.name}.h", "source": f"{prog.name}.c", "python_reference": f"{prog.name}_ref.py"},
-        "functions": {"init": f"{prog.name}_init", "step": f"{prog.name}_step"},
-        "status": {"ok": 0, "bad_input": 1, "bad_result": 2},
+        "functions": {"init": f"{prog.name}_init", "step": f"{prog.name}_step",
+                      "check_params": f"{prog.name}_check_params", "set_params": f"{prog.name}_set_params"},
+        "status": {"ok": 0, "bad_input": 1, "bad_result": 2, "bad_params": 3},
         "structs": {
             "state": struct("state", prog.state),
             "params": params,
@@ -122,47 +126,8 @@ def render(prog: StepProgram, design: Design, cfg: CConfig | None = None,
     if expanded:
         real = "float" if design.precision == "single" else "double"
         ctx["notes"] = [*ctx["notes"], header_note(real, [n for n in ELEMENTARY if n in expanded])]
-    files = c_backend.render(ctx, init, step, cfg)
-    files.update(py_backend.render(ctx, init, step, py_backend.PyConfig(cfg.precision)))
+    check = lower_check(prog)
+    files = c_backend.render(ctx, init, step, cfg, check)
+    files.update(py_backend.render(ctx, init, step, py_backend.PyConfig(cfg.precision), check))
     files["manifest.json"] = json.dumps(manifest(prog, design, cfg), indent=2, sort_keys=False) + "\n"
     return files
-
-
-def write_atomically(files: dict[str, str], target: Path) -> Path:
-    """Write ``files`` into ``target`` (a folder) so that a failure leaves the old folder intact.
-
-    The files go to a fresh temporary folder beside ``target``; the old folder is then moved
-    aside to ``.<name>.old``, the new one moved in, and the old one deleted.  If anything fails
-    the temporary folder is removed and, if it had been moved aside already, the old folder is
-    moved back.  A process killed between the two moves leaves ``.<name>.old`` and no
-    ``target``: the next call puts it back first.
-    """
-    target = Path(target)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    old = target.with_name(f".{target.name}.old")
-    if old.exists() and not target.exists():
-        os.replace(old, target)  # an earlier swap was interrupted: restore the previous output
-    for name in files:
-        if Path(name).name != name or name in ("", ".", ".."):
-            raise ValueError(f"refusing to write {name!r}: not a plain file name")
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
-    moved_aside = False
-    try:
-        for name, text in files.items():
-            (tmp / name).write_text(text, encoding="utf-8")
-        if target.exists():
-            if old.exists():
-                shutil.rmtree(old)
-            os.replace(target, old)
-            moved_aside = True
-            os.replace(tmp, target)
-            moved_aside = False
-            shutil.rmtree(old)
-        else:
-            os.replace(tmp, target)
-    except BaseException:
-        if moved_aside:
-            os.replace(old, target)
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return target

@@ -60,18 +60,79 @@ const pteso_ptsmc_exp_params pteso_ptsmc_exp_default_params = {
     .a_abs_max = 1000000000000.0,
 };
 
-void pteso_ptsmc_exp_init(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params *p)
+int pteso_ptsmc_exp_check_params(const pteso_ptsmc_exp_params *p)
 {
-    st->xh1 = p->xh1_0;
-    st->xh2 = p->xh2_0;
-    st->xh3 = p->dhat_0;
-    st->u_prev = fmin(p->u_max, fmax(0.0, p->u_min));
-    st->gain_rho = 0.0;
-    st->gain_L1 = 0.0;
-    st->gain_L2 = 0.0;
-    st->gain_L3 = 0.0;
-    st->s_pred = 0.0;
+    int status = PTESO_PTSMC_EXP_BAD_PARAMS;
+    if (p->rho0 >= 1e-30 && p->rho0 <= 1e+30 && (p->mu1 >= 1e-30 && p->mu1 < 1.0)
+        && (p->T1 >= 1e-30 && p->T1 <= 1e+30)
+        && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30))
+        && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30))
+        && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30))
+        && (p->c1 >= 1e-30 && p->c1 <= 1e+30) && (p->c2 >= 1e-30 && p->c2 <= 1e+30)
+        && (p->k0 >= 1e-30 && p->k0 <= 1e+30) && (p->k1 >= 1e-30 && p->k1 <= 1e+30)
+        && (p->k2 >= 1e-30 && p->k2 <= 1e+30) && (p->mu2 >= 1e-30 && p->mu2 < 1.0)
+        && (p->T2 >= 1e-30 && p->T2 <= 1e+30)
+        && (p->u_min >= -1e+30 && p->u_min <= 1e+30 && (p->u_min == 0.0 || fabs(p->u_min) >= 1e-30))
+        && (p->u_max >= -1e+30 && p->u_max <= 1e+30 && (p->u_max == 0.0 || fabs(p->u_max) >= 1e-30))
+        && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30)
+        && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30)
+        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->u_min < p->u_max && p->T1 < p->T2
+        && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)) { /* every parameter within its range */
+        status = PTESO_PTSMC_EXP_OK;
+    }
+    return status;
+}
+
+int pteso_ptsmc_exp_set_params(pteso_ptsmc_exp_params *dst, const pteso_ptsmc_exp_params *src)
+{
+    const int status = pteso_ptsmc_exp_check_params(src);
+    if (status == PTESO_PTSMC_EXP_OK) {
+        *dst = *src;
+    }
+    return status;
+}
+
+int pteso_ptsmc_exp_init(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params *p)
+{
+    int status = PTESO_PTSMC_EXP_OK;
+    if (p->rho0 >= 1e-30 && p->rho0 <= 1e+30 && (p->mu1 >= 1e-30 && p->mu1 < 1.0)
+        && (p->T1 >= 1e-30 && p->T1 <= 1e+30)
+        && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30))
+        && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30))
+        && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30))
+        && (p->c1 >= 1e-30 && p->c1 <= 1e+30) && (p->c2 >= 1e-30 && p->c2 <= 1e+30)
+        && (p->k0 >= 1e-30 && p->k0 <= 1e+30) && (p->k1 >= 1e-30 && p->k1 <= 1e+30)
+        && (p->k2 >= 1e-30 && p->k2 <= 1e+30) && (p->mu2 >= 1e-30 && p->mu2 < 1.0)
+        && (p->T2 >= 1e-30 && p->T2 <= 1e+30)
+        && (p->u_min >= -1e+30 && p->u_min <= 1e+30 && (p->u_min == 0.0 || fabs(p->u_min) >= 1e-30))
+        && (p->u_max >= -1e+30 && p->u_max <= 1e+30 && (p->u_max == 0.0 || fabs(p->u_max) >= 1e-30))
+        && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30)
+        && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30)
+        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->u_min < p->u_max && p->T1 < p->T2
+        && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)) { /* parameters out of range: start from the design's own values */
+        st->xh1 = p->xh1_0;
+        st->xh2 = p->xh2_0;
+        st->xh3 = p->dhat_0;
+        st->u_prev = fmin(p->u_max, fmax(0.0, p->u_min));
+        st->gain_rho = 0.0;
+        st->gain_L1 = 0.0;
+        st->gain_L2 = 0.0;
+        st->gain_L3 = 0.0;
+        st->s_pred = 0.0;
+    } else {
+        st->xh1 = 0.0;
+        st->xh2 = 0.0;
+        st->xh3 = 0.0;
+        st->u_prev = 0.0;
+        st->gain_rho = 0.0;
+        st->gain_L1 = 0.0;
+        st->gain_L2 = 0.0;
+        st->gain_L3 = 0.0;
+        st->s_pred = 0.0;
+        status = PTESO_PTSMC_EXP_BAD_PARAMS;
+    }
     st->tick = 0u;
+    return status;
 }
 
 int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params *p, const pteso_ptsmc_exp_input *in, pteso_ptsmc_exp_output *out)
@@ -89,438 +150,443 @@ int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
     const uint32_t tick = st->tick;
     const double s_pred = st->s_pred;
     const double t = Ts * ((double)tick); /* time t_k = k*Ts (the counter k stops at max(T1, T2)) */
+    const int params_ok = p->rho0 >= 1e-30 && p->rho0 <= 1e+30 && (p->mu1 >= 1e-30 && p->mu1 < 1.0) && (p->T1 >= 1e-30 && p->T1 <= 1e+30) && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30)) && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30)) && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30)) && (p->c1 >= 1e-30 && p->c1 <= 1e+30) && (p->c2 >= 1e-30 && p->c2 <= 1e+30) && (p->k0 >= 1e-30 && p->k0 <= 1e+30) && (p->k1 >= 1e-30 && p->k1 <= 1e+30) && (p->k2 >= 1e-30 && p->k2 <= 1e+30) && (p->mu2 >= 1e-30 && p->mu2 < 1.0) && (p->T2 >= 1e-30 && p->T2 <= 1e+30) && (p->u_min >= -1e+30 && p->u_min <= 1e+30 && (p->u_min == 0.0 || fabs(p->u_min) >= 1e-30)) && (p->u_max >= -1e+30 && p->u_max <= 1e+30 && (p->u_max == 0.0 || fabs(p->u_max) >= 1e-30)) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->u_min < p->u_max && p->T1 < p->T2 && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295); /* every parameter within its range (pt_codegen.paramcheck) */
     int status = PTESO_PTSMC_EXP_OK;
-    if (isfinite(y) && fabs(y) <= p->y_abs_max
-        && isfinite(xd) && fabs(xd) <= p->y_abs_max
-        && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max
-        && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
-        const double Gamma1 = ((p->T1 > t) ? (1.0 / (p->T1 + p->mu1 - t)) : (1.0 / p->mu1)); /* Gamma_1(t), Definition 2, eq. (4) with T1, mu1 */
-        const double rho = Gamma1 * p->rho0; /* rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2) */
-        double L1; /* set by the branch below */
-        double L2;
-        double L3;
-        if (rho == st->gain_rho) { /* L depends on rho alone: reuse the cached gains while rho is unchanged */
-            L1 = st->gain_L1; /* the last sample's gain: rho is unchanged */
-            L2 = st->gain_L2;
-            L3 = st->gain_L3;
+    if (params_ok) { /* parameters out of range: nothing is computed from them */
+        if (isfinite(y) && fabs(y) <= p->y_abs_max
+            && isfinite(xd) && fabs(xd) <= p->y_abs_max
+            && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max
+            && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+            const double Gamma1 = ((p->T1 > t) ? (1.0 / (p->T1 + p->mu1 - t)) : (1.0 / p->mu1)); /* Gamma_1(t), Definition 2, eq. (4) with T1, mu1 */
+            const double rho = Gamma1 * p->rho0; /* rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2) */
+            double L1; /* set by the branch below */
+            double L2;
+            double L3;
+            if (rho == st->gain_rho) { /* L depends on rho alone: reuse the cached gains while rho is unchanged */
+                L1 = st->gain_L1; /* the last sample's gain: rho is unchanged */
+                L2 = st->gain_L2;
+                L3 = st->gain_L3;
+            } else {
+                const double _t138 = rho * root_r1;
+                const double _t141 = _t138 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t145 = _t138 - _t141 * 0.6931471805598903 - _t141 * 5.497923018708371e-14;
+                const int _t170 = _t141 > 1023.0;
+                const int _t171 = _t141 < -512.0;
+                const double _t177 = ((_t170) ? (_t141 - 1.0) : (((_t171) ? (_t141 + 512.0) : (_t141))));
+                const int _t178 = _t177 < 0.0;
+                const double _t180 = ((_t178) ? (-_t177) : (_t177));
+                const int _t181 = _t180 >= 512.0;
+                const double _t184 = ((_t181) ? (1.0 * ((_t178) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+                const double _t186 = ((_t181) ? (_t180 - 512.0) : (_t180));
+                const int _t187 = _t186 >= 256.0;
+                const double _t190 = ((_t187) ? (_t184 * ((_t178) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t184));
+                const double _t192 = ((_t187) ? (_t186 - 256.0) : (_t186));
+                const int _t193 = _t192 >= 128.0;
+                const double _t196 = ((_t193) ? (_t190 * ((_t178) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t190));
+                const double _t198 = ((_t193) ? (_t192 - 128.0) : (_t192));
+                const int _t199 = _t198 >= 64.0;
+                const double _t202 = ((_t199) ? (_t196 * ((_t178) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t196));
+                const double _t204 = ((_t199) ? (_t198 - 64.0) : (_t198));
+                const int _t205 = _t204 >= 32.0;
+                const double _t208 = ((_t205) ? (_t202 * ((_t178) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t202));
+                const double _t210 = ((_t205) ? (_t204 - 32.0) : (_t204));
+                const int _t211 = _t210 >= 16.0;
+                const double _t214 = ((_t211) ? (_t208 * ((_t178) ? (1.52587890625e-05) : (65536.0))) : (_t208));
+                const double _t216 = ((_t211) ? (_t210 - 16.0) : (_t210));
+                const int _t217 = _t216 >= 8.0;
+                const double _t220 = ((_t217) ? (_t214 * ((_t178) ? (0.00390625) : (256.0))) : (_t214));
+                const double _t222 = ((_t217) ? (_t216 - 8.0) : (_t216));
+                const int _t223 = _t222 >= 4.0;
+                const double _t226 = ((_t223) ? (_t220 * ((_t178) ? (0.0625) : (16.0))) : (_t220));
+                const double _t228 = ((_t223) ? (_t222 - 4.0) : (_t222));
+                const int _t229 = _t228 >= 2.0;
+                const double _t232 = ((_t229) ? (_t226 * ((_t178) ? (0.25) : (4.0))) : (_t226));
+                const double zr1 = ((_t138 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t138 < -745.1332191019412) ? (0.0) : ((1.0 + (_t145 + _t145 * _t145 * ((((((((((2.0915442297780116e-09 * _t145 + 2.5106274733573296e-08) * _t145 + 2.75572718102198e-07) * _t145 + 2.755725283351691e-06) * _t145 + 2.4801587327007187e-05) * _t145 + 0.00019841269876864356) * _t145 + 0.0013888888888883327) * _t145 + 0.008333333333325544) * _t145 + 0.04166666666666667) * _t145 + 0.1666666666666667) * _t145 + 0.5))) * ((_t170) ? (2.0) : (((_t171) ? (7.458340731200207e-155) : (1.0)))) * ((((_t229) ? (_t228 - 2.0) : (_t228)) >= 1.0) ? (_t232 * ((_t178) ? (0.5) : (2.0))) : (_t232)))))); /* real pole exp(r_i*Ts*rho) of the desired error map */
+                const double _t246 = rho * root_a1;
+                const double _t249 = _t246 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t253 = _t246 - _t249 * 0.6931471805598903 - _t249 * 5.497923018708371e-14;
+                const int _t278 = _t249 > 1023.0;
+                const int _t279 = _t249 < -512.0;
+                const double _t285 = ((_t278) ? (_t249 - 1.0) : (((_t279) ? (_t249 + 512.0) : (_t249))));
+                const int _t286 = _t285 < 0.0;
+                const double _t288 = ((_t286) ? (-_t285) : (_t285));
+                const int _t289 = _t288 >= 512.0;
+                const double _t292 = ((_t289) ? (1.0 * ((_t286) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+                const double _t294 = ((_t289) ? (_t288 - 512.0) : (_t288));
+                const int _t295 = _t294 >= 256.0;
+                const double _t298 = ((_t295) ? (_t292 * ((_t286) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t292));
+                const double _t300 = ((_t295) ? (_t294 - 256.0) : (_t294));
+                const int _t301 = _t300 >= 128.0;
+                const double _t304 = ((_t301) ? (_t298 * ((_t286) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t298));
+                const double _t306 = ((_t301) ? (_t300 - 128.0) : (_t300));
+                const int _t307 = _t306 >= 64.0;
+                const double _t310 = ((_t307) ? (_t304 * ((_t286) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t304));
+                const double _t312 = ((_t307) ? (_t306 - 64.0) : (_t306));
+                const int _t313 = _t312 >= 32.0;
+                const double _t316 = ((_t313) ? (_t310 * ((_t286) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t310));
+                const double _t318 = ((_t313) ? (_t312 - 32.0) : (_t312));
+                const int _t319 = _t318 >= 16.0;
+                const double _t322 = ((_t319) ? (_t316 * ((_t286) ? (1.52587890625e-05) : (65536.0))) : (_t316));
+                const double _t324 = ((_t319) ? (_t318 - 16.0) : (_t318));
+                const int _t325 = _t324 >= 8.0;
+                const double _t328 = ((_t325) ? (_t322 * ((_t286) ? (0.00390625) : (256.0))) : (_t322));
+                const double _t330 = ((_t325) ? (_t324 - 8.0) : (_t324));
+                const int _t331 = _t330 >= 4.0;
+                const double _t334 = ((_t331) ? (_t328 * ((_t286) ? (0.0625) : (16.0))) : (_t328));
+                const double _t336 = ((_t331) ? (_t330 - 4.0) : (_t330));
+                const int _t337 = _t336 >= 2.0;
+                const double _t340 = ((_t337) ? (_t334 * ((_t286) ? (0.25) : (4.0))) : (_t334));
+                const double zm1 = ((_t246 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t246 < -745.1332191019412) ? (0.0) : ((1.0 + (_t253 + _t253 * _t253 * ((((((((((2.0915442297780116e-09 * _t253 + 2.5106274733573296e-08) * _t253 + 2.75572718102198e-07) * _t253 + 2.755725283351691e-06) * _t253 + 2.4801587327007187e-05) * _t253 + 0.00019841269876864356) * _t253 + 0.0013888888888883327) * _t253 + 0.008333333333325544) * _t253 + 0.04166666666666667) * _t253 + 0.1666666666666667) * _t253 + 0.5))) * ((_t278) ? (2.0) : (((_t279) ? (7.458340731200207e-155) : (1.0)))) * ((((_t337) ? (_t336 - 2.0) : (_t336)) >= 1.0) ? (_t340 * ((_t286) ? (0.5) : (2.0))) : (_t340)))))); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
+                const double _t354 = rho * root_b1;
+                const double _t357 = _t354 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t365 = _t354 - _t357 * 1.5707963267341256 - _t357 * 6.077100506303966e-11 - _t357 * 2.0222662487111665e-21 - _t357 * 8.4784276603689e-32;
+                const double _t366 = _t357 * 0.25;
+                const double _t368 = _t366 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t373 = _t357 - ((_t368 > _t366) ? (_t368 - 1.0) : (_t368)) * 4.0;
+                const double _t374 = _t365 * _t365;
+                const double _t389 = 1.0 - _t374 * 0.5 + _t374 * _t374 * (((((-1.1379086634729478e-11 * _t374 + 2.0876096058995368e-09) * _t374 + -2.755731702592346e-07) * _t374 + 2.4801587298282115e-05) * _t374 + -0.001388888888888707) * _t374 + 0.041666666666666664);
+                const double _t404 = _t365 + _t365 * (_t374 * ((((((-7.584263996034166e-13 * _t374 + 1.605848950955874e-10) * _t374 + -2.5052105961377e-08) * _t374 + 2.7557319218542833e-06) * _t374 + -0.0001984126984126402) * _t374 + 0.008333333333333331) * _t374 + -0.16666666666666666));
+                const double _t416 = 8.98846567431158e+307 * 8.98846567431158e+307;
+                const double tmp0 = 2.0 * zm1 * ((((_t354 < 0.0) ? (-_t354) : (_t354)) <= 1647097.7568349794) ? (((_t373 < 2.5) ? (((_t373 < 1.5) ? (((_t373 < 0.5) ? (_t389) : (-_t404))) : (-_t389))) : (_t404))) : (_t416 - _t416));
+                const double cpoly1 = -tmp0 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
+                const double tmp1 = zm1 * zm1;
+                const double cpoly2 = tmp0 * zr1 + tmp1;
+                const double cpoly3 = -(tmp1 * zr1);
+                L1 = Ack0_1 + cpoly1; /* observer gain by Ackermann's formula */
+                L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3;
+                L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3;
+            }
+            const double e1 = y - xd; /* position tracking error at t_k, eq. (24) */
+            const double tmp2 = 0.08333333333333333 * (Ts * Ts);
+            const double e2_bias = a0 * tmp2 * xh2 + a1 * tmp2 * xd_ddot; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
+            const double e2 = e2_bias - xd_dot + xh2; /* velocity tracking error at t_k, eq. (24), as the sample's mean */
+            double sigma1; /* set by the branch below */
+            double sigma2;
+            if (p->T2 > t) { /* phase of Gamma_2 at t_k */
+                const double Gamma2 = 1.0 / (p->T2 + p->mu2 - t); /* Gamma_2(t_k) for t < T2, Definition 2, eq. (4) */
+                const double tmp3 = Gamma2 * Gamma2;
+                sigma1 = Gamma2 * p->c1 + p->c2 * tmp3 + tmp3; /* d s / d e1 of (25) at t_k, differentiated */
+                sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
+            } else {
+                const double Gamma2 = 1.0 / p->mu2; /* Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4) */
+                sigma1 = Gamma2 * Gamma2 * p->c2 + Gamma2 * p->c1; /* d s / d e1 of (25) at t_k, differentiated */
+                sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
+            }
+            const double s = e1 * sigma1 + e2 * sigma2; /* sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2 */
+            const double delta = ((tick == 0u) ? (0.0) : (s - s_pred)); /* prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample) */
+            double Gamma2_next; /* set by the branch below */
+            double sigma1_next;
+            double sigma2_next;
+            if (p->T2 > Ts * ((double)(tick + 1u))) { /* phase of Gamma_2 at t0 + Ts */
+                Gamma2_next = 1.0 / (p->T2 - Ts * ((double)(tick + 1u)) + p->mu2); /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */
+                const double tmp4 = Gamma2_next * Gamma2_next;
+                sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp4 + tmp4; /* d s / d e1 of (25) at t0 + Ts, differentiated */
+                sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
+            } else {
+                Gamma2_next = 1.0 / p->mu2; /* Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4) */
+                sigma1_next = Gamma2_next * Gamma2_next * p->c2 + Gamma2_next * p->c1; /* d s / d e1 of (25) at t0 + Ts, differentiated */
+                sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
+            }
+            const double tmp5 = Phi_12 * xh2 + Phi_13 * xh3;
+            const double q1 = Phi_11 * y - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp5 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
+            const double tmp6 = Phi_22 * xh2 + Phi_23 * xh3;
+            const double q2 = Phi_21 * y - Ts * xd_ddot + tmp6 - xd_dot;
+            const double h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
+            const double tmp7 = h * p->k2;
+            const double delta_in = ((delta > tmp7) ? (tmp7) : (((delta < -tmp7) ? (-tmp7) : (delta)))); /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
+            const double tmp8 = delta_in + s;
+            const double r_be = tmp8; /* right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~ */
+            const double tmp9 = h * p->k1 + 1.0;
+            const double tmp10 = fabs(r_be);
+            const double tmp11 = 1.0 / p->k0;
+            const double z_0 = ((r_be > 0.0) ? (1.0) : (((r_be < 0.0) ? (-1.0) : (0.0)))) * fmax((tmp10 - tmp7) / tmp9, tmp10 / (h * (p->k1 + p->k2 * tmp11) + 1.0)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
+            const double _t538 = tmp11 * z_0;
+            const int _t539 = _t538 < 0.0;
+            const double _t541 = ((_t539) ? (-_t538) : (_t538));
+            const double _t542 = _t538 * _t538;
+            const double _t566 = _t541 * 2.0;
+            const double _t569 = _t566 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+            const double _t573 = _t566 - _t569 * 0.6931471805598903 - _t569 * 5.497923018708371e-14;
+            const int _t598 = _t569 > 1023.0;
+            const int _t599 = _t569 < -512.0;
+            const double _t605 = ((_t598) ? (_t569 - 1.0) : (((_t599) ? (_t569 + 512.0) : (_t569))));
+            const int _t606 = _t605 < 0.0;
+            const double _t608 = ((_t606) ? (-_t605) : (_t605));
+            const int _t609 = _t608 >= 512.0;
+            const double _t612 = ((_t609) ? (1.0 * ((_t606) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+            const double _t614 = ((_t609) ? (_t608 - 512.0) : (_t608));
+            const int _t615 = _t614 >= 256.0;
+            const double _t618 = ((_t615) ? (_t612 * ((_t606) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t612));
+            const double _t620 = ((_t615) ? (_t614 - 256.0) : (_t614));
+            const int _t621 = _t620 >= 128.0;
+            const double _t624 = ((_t621) ? (_t618 * ((_t606) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t618));
+            const double _t626 = ((_t621) ? (_t620 - 128.0) : (_t620));
+            const int _t627 = _t626 >= 64.0;
+            const double _t630 = ((_t627) ? (_t624 * ((_t606) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t624));
+            const double _t632 = ((_t627) ? (_t626 - 64.0) : (_t626));
+            const int _t633 = _t632 >= 32.0;
+            const double _t636 = ((_t633) ? (_t630 * ((_t606) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t630));
+            const double _t638 = ((_t633) ? (_t632 - 32.0) : (_t632));
+            const int _t639 = _t638 >= 16.0;
+            const double _t642 = ((_t639) ? (_t636 * ((_t606) ? (1.52587890625e-05) : (65536.0))) : (_t636));
+            const double _t644 = ((_t639) ? (_t638 - 16.0) : (_t638));
+            const int _t645 = _t644 >= 8.0;
+            const double _t648 = ((_t645) ? (_t642 * ((_t606) ? (0.00390625) : (256.0))) : (_t642));
+            const double _t650 = ((_t645) ? (_t644 - 8.0) : (_t644));
+            const int _t651 = _t650 >= 4.0;
+            const double _t654 = ((_t651) ? (_t648 * ((_t606) ? (0.0625) : (16.0))) : (_t648));
+            const double _t656 = ((_t651) ? (_t650 - 4.0) : (_t650));
+            const int _t657 = _t656 >= 2.0;
+            const double _t660 = ((_t657) ? (_t654 * ((_t606) ? (0.25) : (4.0))) : (_t654));
+            const double _t676 = 1.0 - 2.0 / (((_t566 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t566 < -745.1332191019412) ? (0.0) : ((1.0 + (_t573 + _t573 * _t573 * ((((((((((2.0915442297780116e-09 * _t573 + 2.5106274733573296e-08) * _t573 + 2.75572718102198e-07) * _t573 + 2.755725283351691e-06) * _t573 + 2.4801587327007187e-05) * _t573 + 0.00019841269876864356) * _t573 + 0.0013888888888883327) * _t573 + 0.008333333333325544) * _t573 + 0.04166666666666667) * _t573 + 0.1666666666666667) * _t573 + 0.5))) * ((_t598) ? (2.0) : (((_t599) ? (7.458340731200207e-155) : (1.0)))) * ((((_t657) ? (_t656 - 2.0) : (_t656)) >= 1.0) ? (_t660 * ((_t606) ? (0.5) : (2.0))) : (_t660)))))) + 1.0);
+            const double tmp12 = ((_t541 < 0.5625) ? (_t538 + _t538 * (_t542 * ((((((((((-1.9898241831251593e-05 * _t542 + 8.40708242716277e-05) * _t542 + -0.00023398090241685368) * _t542 + 0.0005887095757993974) * _t542 + -0.0014556145654385027) * _t542 + 0.0035921042943834326) * _t542 + -0.008863233922841213) * _t542 + 0.0218694884724641) * _t542 + -0.05396825396695582) * _t542 + 0.13333333333332298) * _t542 + -0.3333333333333333))) : (((_t541 <= 19.408121055678468) ? (((_t539) ? (-_t676) : (_t676))) : (((_t541 > 19.408121055678468) ? (((_t539) ? (-1.0) : (1.0))) : (_t541))))));
+            const double tmp13 = tmp11 * tmp7;
+            const double z_1 = z_0 - (h * p->k2 * tmp12 - tmp8 + tmp9 * z_0) / (tmp13 * (1.0 - tmp12 * tmp12) + tmp9); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const double _t698 = tmp11 * z_1;
+            const int _t699 = _t698 < 0.0;
+            const double _t701 = ((_t699) ? (-_t698) : (_t698));
+            const double _t702 = _t698 * _t698;
+            const double _t726 = _t701 * 2.0;
+            const double _t729 = _t726 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+            const double _t733 = _t726 - _t729 * 0.6931471805598903 - _t729 * 5.497923018708371e-14;
+            const int _t758 = _t729 > 1023.0;
+            const int _t759 = _t729 < -512.0;
+            const double _t765 = ((_t758) ? (_t729 - 1.0) : (((_t759) ? (_t729 + 512.0) : (_t729))));
+            const int _t766 = _t765 < 0.0;
+            const double _t768 = ((_t766) ? (-_t765) : (_t765));
+            const int _t769 = _t768 >= 512.0;
+            const double _t772 = ((_t769) ? (1.0 * ((_t766) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+            const double _t774 = ((_t769) ? (_t768 - 512.0) : (_t768));
+            const int _t775 = _t774 >= 256.0;
+            const double _t778 = ((_t775) ? (_t772 * ((_t766) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t772));
+            const double _t780 = ((_t775) ? (_t774 - 256.0) : (_t774));
+            const int _t781 = _t780 >= 128.0;
+            const double _t784 = ((_t781) ? (_t778 * ((_t766) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t778));
+            const double _t786 = ((_t781) ? (_t780 - 128.0) : (_t780));
+            const int _t787 = _t786 >= 64.0;
+            const double _t790 = ((_t787) ? (_t784 * ((_t766) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t784));
+            const double _t792 = ((_t787) ? (_t786 - 64.0) : (_t786));
+            const int _t793 = _t792 >= 32.0;
+            const double _t796 = ((_t793) ? (_t790 * ((_t766) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t790));
+            const double _t798 = ((_t793) ? (_t792 - 32.0) : (_t792));
+            const int _t799 = _t798 >= 16.0;
+            const double _t802 = ((_t799) ? (_t796 * ((_t766) ? (1.52587890625e-05) : (65536.0))) : (_t796));
+            const double _t804 = ((_t799) ? (_t798 - 16.0) : (_t798));
+            const int _t805 = _t804 >= 8.0;
+            const double _t808 = ((_t805) ? (_t802 * ((_t766) ? (0.00390625) : (256.0))) : (_t802));
+            const double _t810 = ((_t805) ? (_t804 - 8.0) : (_t804));
+            const int _t811 = _t810 >= 4.0;
+            const double _t814 = ((_t811) ? (_t808 * ((_t766) ? (0.0625) : (16.0))) : (_t808));
+            const double _t816 = ((_t811) ? (_t810 - 4.0) : (_t810));
+            const int _t817 = _t816 >= 2.0;
+            const double _t820 = ((_t817) ? (_t814 * ((_t766) ? (0.25) : (4.0))) : (_t814));
+            const double _t836 = 1.0 - 2.0 / (((_t726 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t726 < -745.1332191019412) ? (0.0) : ((1.0 + (_t733 + _t733 * _t733 * ((((((((((2.0915442297780116e-09 * _t733 + 2.5106274733573296e-08) * _t733 + 2.75572718102198e-07) * _t733 + 2.755725283351691e-06) * _t733 + 2.4801587327007187e-05) * _t733 + 0.00019841269876864356) * _t733 + 0.0013888888888883327) * _t733 + 0.008333333333325544) * _t733 + 0.04166666666666667) * _t733 + 0.1666666666666667) * _t733 + 0.5))) * ((_t758) ? (2.0) : (((_t759) ? (7.458340731200207e-155) : (1.0)))) * ((((_t817) ? (_t816 - 2.0) : (_t816)) >= 1.0) ? (_t820 * ((_t766) ? (0.5) : (2.0))) : (_t820)))))) + 1.0);
+            const double tmp14 = ((_t701 < 0.5625) ? (_t698 + _t698 * (_t702 * ((((((((((-1.9898241831251593e-05 * _t702 + 8.40708242716277e-05) * _t702 + -0.00023398090241685368) * _t702 + 0.0005887095757993974) * _t702 + -0.0014556145654385027) * _t702 + 0.0035921042943834326) * _t702 + -0.008863233922841213) * _t702 + 0.0218694884724641) * _t702 + -0.05396825396695582) * _t702 + 0.13333333333332298) * _t702 + -0.3333333333333333))) : (((_t701 <= 19.408121055678468) ? (((_t699) ? (-_t836) : (_t836))) : (((_t701 > 19.408121055678468) ? (((_t699) ? (-1.0) : (1.0))) : (_t701))))));
+            const double z_2 = z_1 - (h * p->k2 * tmp14 - tmp8 + tmp9 * z_1) / (tmp13 * (1.0 - tmp14 * tmp14) + tmp9); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const double _t857 = tmp11 * z_2;
+            const int _t858 = _t857 < 0.0;
+            const double _t860 = ((_t858) ? (-_t857) : (_t857));
+            const double _t861 = _t857 * _t857;
+            const double _t885 = _t860 * 2.0;
+            const double _t888 = _t885 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+            const double _t892 = _t885 - _t888 * 0.6931471805598903 - _t888 * 5.497923018708371e-14;
+            const int _t917 = _t888 > 1023.0;
+            const int _t918 = _t888 < -512.0;
+            const double _t924 = ((_t917) ? (_t888 - 1.0) : (((_t918) ? (_t888 + 512.0) : (_t888))));
+            const int _t925 = _t924 < 0.0;
+            const double _t927 = ((_t925) ? (-_t924) : (_t924));
+            const int _t928 = _t927 >= 512.0;
+            const double _t931 = ((_t928) ? (1.0 * ((_t925) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+            const double _t933 = ((_t928) ? (_t927 - 512.0) : (_t927));
+            const int _t934 = _t933 >= 256.0;
+            const double _t937 = ((_t934) ? (_t931 * ((_t925) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t931));
+            const double _t939 = ((_t934) ? (_t933 - 256.0) : (_t933));
+            const int _t940 = _t939 >= 128.0;
+            const double _t943 = ((_t940) ? (_t937 * ((_t925) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t937));
+            const double _t945 = ((_t940) ? (_t939 - 128.0) : (_t939));
+            const int _t946 = _t945 >= 64.0;
+            const double _t949 = ((_t946) ? (_t943 * ((_t925) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t943));
+            const double _t951 = ((_t946) ? (_t945 - 64.0) : (_t945));
+            const int _t952 = _t951 >= 32.0;
+            const double _t955 = ((_t952) ? (_t949 * ((_t925) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t949));
+            const double _t957 = ((_t952) ? (_t951 - 32.0) : (_t951));
+            const int _t958 = _t957 >= 16.0;
+            const double _t961 = ((_t958) ? (_t955 * ((_t925) ? (1.52587890625e-05) : (65536.0))) : (_t955));
+            const double _t963 = ((_t958) ? (_t957 - 16.0) : (_t957));
+            const int _t964 = _t963 >= 8.0;
+            const double _t967 = ((_t964) ? (_t961 * ((_t925) ? (0.00390625) : (256.0))) : (_t961));
+            const double _t969 = ((_t964) ? (_t963 - 8.0) : (_t963));
+            const int _t970 = _t969 >= 4.0;
+            const double _t973 = ((_t970) ? (_t967 * ((_t925) ? (0.0625) : (16.0))) : (_t967));
+            const double _t975 = ((_t970) ? (_t969 - 4.0) : (_t969));
+            const int _t976 = _t975 >= 2.0;
+            const double _t979 = ((_t976) ? (_t973 * ((_t925) ? (0.25) : (4.0))) : (_t973));
+            const double _t995 = 1.0 - 2.0 / (((_t885 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t885 < -745.1332191019412) ? (0.0) : ((1.0 + (_t892 + _t892 * _t892 * ((((((((((2.0915442297780116e-09 * _t892 + 2.5106274733573296e-08) * _t892 + 2.75572718102198e-07) * _t892 + 2.755725283351691e-06) * _t892 + 2.4801587327007187e-05) * _t892 + 0.00019841269876864356) * _t892 + 0.0013888888888883327) * _t892 + 0.008333333333325544) * _t892 + 0.04166666666666667) * _t892 + 0.1666666666666667) * _t892 + 0.5))) * ((_t917) ? (2.0) : (((_t918) ? (7.458340731200207e-155) : (1.0)))) * ((((_t976) ? (_t975 - 2.0) : (_t975)) >= 1.0) ? (_t979 * ((_t925) ? (0.5) : (2.0))) : (_t979)))))) + 1.0);
+            const double tmp15 = ((_t860 < 0.5625) ? (_t857 + _t857 * (_t861 * ((((((((((-1.9898241831251593e-05 * _t861 + 8.40708242716277e-05) * _t861 + -0.00023398090241685368) * _t861 + 0.0005887095757993974) * _t861 + -0.0014556145654385027) * _t861 + 0.0035921042943834326) * _t861 + -0.008863233922841213) * _t861 + 0.0218694884724641) * _t861 + -0.05396825396695582) * _t861 + 0.13333333333332298) * _t861 + -0.3333333333333333))) : (((_t860 <= 19.408121055678468) ? (((_t858) ? (-_t995) : (_t995))) : (((_t860 > 19.408121055678468) ? (((_t858) ? (-1.0) : (1.0))) : (_t860))))));
+            const double z_3 = z_2 - (h * p->k2 * tmp15 - tmp8 + tmp9 * z_2) / (tmp13 * (1.0 - tmp15 * tmp15) + tmp9); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const double _t1016 = tmp11 * z_3;
+            const int _t1017 = _t1016 < 0.0;
+            const double _t1019 = ((_t1017) ? (-_t1016) : (_t1016));
+            const double _t1020 = _t1016 * _t1016;
+            const double _t1044 = _t1019 * 2.0;
+            const double _t1047 = _t1044 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+            const double _t1051 = _t1044 - _t1047 * 0.6931471805598903 - _t1047 * 5.497923018708371e-14;
+            const int _t1076 = _t1047 > 1023.0;
+            const int _t1077 = _t1047 < -512.0;
+            const double _t1083 = ((_t1076) ? (_t1047 - 1.0) : (((_t1077) ? (_t1047 + 512.0) : (_t1047))));
+            const int _t1084 = _t1083 < 0.0;
+            const double _t1086 = ((_t1084) ? (-_t1083) : (_t1083));
+            const int _t1087 = _t1086 >= 512.0;
+            const double _t1090 = ((_t1087) ? (1.0 * ((_t1084) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+            const double _t1092 = ((_t1087) ? (_t1086 - 512.0) : (_t1086));
+            const int _t1093 = _t1092 >= 256.0;
+            const double _t1096 = ((_t1093) ? (_t1090 * ((_t1084) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t1090));
+            const double _t1098 = ((_t1093) ? (_t1092 - 256.0) : (_t1092));
+            const int _t1099 = _t1098 >= 128.0;
+            const double _t1102 = ((_t1099) ? (_t1096 * ((_t1084) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t1096));
+            const double _t1104 = ((_t1099) ? (_t1098 - 128.0) : (_t1098));
+            const int _t1105 = _t1104 >= 64.0;
+            const double _t1108 = ((_t1105) ? (_t1102 * ((_t1084) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t1102));
+            const double _t1110 = ((_t1105) ? (_t1104 - 64.0) : (_t1104));
+            const int _t1111 = _t1110 >= 32.0;
+            const double _t1114 = ((_t1111) ? (_t1108 * ((_t1084) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t1108));
+            const double _t1116 = ((_t1111) ? (_t1110 - 32.0) : (_t1110));
+            const int _t1117 = _t1116 >= 16.0;
+            const double _t1120 = ((_t1117) ? (_t1114 * ((_t1084) ? (1.52587890625e-05) : (65536.0))) : (_t1114));
+            const double _t1122 = ((_t1117) ? (_t1116 - 16.0) : (_t1116));
+            const int _t1123 = _t1122 >= 8.0;
+            const double _t1126 = ((_t1123) ? (_t1120 * ((_t1084) ? (0.00390625) : (256.0))) : (_t1120));
+            const double _t1128 = ((_t1123) ? (_t1122 - 8.0) : (_t1122));
+            const int _t1129 = _t1128 >= 4.0;
+            const double _t1132 = ((_t1129) ? (_t1126 * ((_t1084) ? (0.0625) : (16.0))) : (_t1126));
+            const double _t1134 = ((_t1129) ? (_t1128 - 4.0) : (_t1128));
+            const int _t1135 = _t1134 >= 2.0;
+            const double _t1138 = ((_t1135) ? (_t1132 * ((_t1084) ? (0.25) : (4.0))) : (_t1132));
+            const double _t1154 = 1.0 - 2.0 / (((_t1044 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t1044 < -745.1332191019412) ? (0.0) : ((1.0 + (_t1051 + _t1051 * _t1051 * ((((((((((2.0915442297780116e-09 * _t1051 + 2.5106274733573296e-08) * _t1051 + 2.75572718102198e-07) * _t1051 + 2.755725283351691e-06) * _t1051 + 2.4801587327007187e-05) * _t1051 + 0.00019841269876864356) * _t1051 + 0.0013888888888883327) * _t1051 + 0.008333333333325544) * _t1051 + 0.04166666666666667) * _t1051 + 0.1666666666666667) * _t1051 + 0.5))) * ((_t1076) ? (2.0) : (((_t1077) ? (7.458340731200207e-155) : (1.0)))) * ((((_t1135) ? (_t1134 - 2.0) : (_t1134)) >= 1.0) ? (_t1138 * ((_t1084) ? (0.5) : (2.0))) : (_t1138)))))) + 1.0);
+            const double tmp16 = ((_t1019 < 0.5625) ? (_t1016 + _t1016 * (_t1020 * ((((((((((-1.9898241831251593e-05 * _t1020 + 8.40708242716277e-05) * _t1020 + -0.00023398090241685368) * _t1020 + 0.0005887095757993974) * _t1020 + -0.0014556145654385027) * _t1020 + 0.0035921042943834326) * _t1020 + -0.008863233922841213) * _t1020 + 0.0218694884724641) * _t1020 + -0.05396825396695582) * _t1020 + 0.13333333333332298) * _t1020 + -0.3333333333333333))) : (((_t1019 <= 19.408121055678468) ? (((_t1017) ? (-_t1154) : (_t1154))) : (((_t1019 > 19.408121055678468) ? (((_t1017) ? (-1.0) : (1.0))) : (_t1019))))));
+            const double z_4 = z_3 - (h * p->k2 * tmp16 - tmp8 + tmp9 * z_3) / (tmp13 * (1.0 - tmp16 * tmp16) + tmp9); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const double _t1175 = tmp11 * z_4;
+            const int _t1176 = _t1175 < 0.0;
+            const double _t1178 = ((_t1176) ? (-_t1175) : (_t1175));
+            const double _t1179 = _t1175 * _t1175;
+            const double _t1203 = _t1178 * 2.0;
+            const double _t1206 = _t1203 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+            const double _t1210 = _t1203 - _t1206 * 0.6931471805598903 - _t1206 * 5.497923018708371e-14;
+            const int _t1235 = _t1206 > 1023.0;
+            const int _t1236 = _t1206 < -512.0;
+            const double _t1242 = ((_t1235) ? (_t1206 - 1.0) : (((_t1236) ? (_t1206 + 512.0) : (_t1206))));
+            const int _t1243 = _t1242 < 0.0;
+            const double _t1245 = ((_t1243) ? (-_t1242) : (_t1242));
+            const int _t1246 = _t1245 >= 512.0;
+            const double _t1249 = ((_t1246) ? (1.0 * ((_t1243) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+            const double _t1251 = ((_t1246) ? (_t1245 - 512.0) : (_t1245));
+            const int _t1252 = _t1251 >= 256.0;
+            const double _t1255 = ((_t1252) ? (_t1249 * ((_t1243) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t1249));
+            const double _t1257 = ((_t1252) ? (_t1251 - 256.0) : (_t1251));
+            const int _t1258 = _t1257 >= 128.0;
+            const double _t1261 = ((_t1258) ? (_t1255 * ((_t1243) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t1255));
+            const double _t1263 = ((_t1258) ? (_t1257 - 128.0) : (_t1257));
+            const int _t1264 = _t1263 >= 64.0;
+            const double _t1267 = ((_t1264) ? (_t1261 * ((_t1243) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t1261));
+            const double _t1269 = ((_t1264) ? (_t1263 - 64.0) : (_t1263));
+            const int _t1270 = _t1269 >= 32.0;
+            const double _t1273 = ((_t1270) ? (_t1267 * ((_t1243) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t1267));
+            const double _t1275 = ((_t1270) ? (_t1269 - 32.0) : (_t1269));
+            const int _t1276 = _t1275 >= 16.0;
+            const double _t1279 = ((_t1276) ? (_t1273 * ((_t1243) ? (1.52587890625e-05) : (65536.0))) : (_t1273));
+            const double _t1281 = ((_t1276) ? (_t1275 - 16.0) : (_t1275));
+            const int _t1282 = _t1281 >= 8.0;
+            const double _t1285 = ((_t1282) ? (_t1279 * ((_t1243) ? (0.00390625) : (256.0))) : (_t1279));
+            const double _t1287 = ((_t1282) ? (_t1281 - 8.0) : (_t1281));
+            const int _t1288 = _t1287 >= 4.0;
+            const double _t1291 = ((_t1288) ? (_t1285 * ((_t1243) ? (0.0625) : (16.0))) : (_t1285));
+            const double _t1293 = ((_t1288) ? (_t1287 - 4.0) : (_t1287));
+            const int _t1294 = _t1293 >= 2.0;
+            const double _t1297 = ((_t1294) ? (_t1291 * ((_t1243) ? (0.25) : (4.0))) : (_t1291));
+            const double _t1313 = 1.0 - 2.0 / (((_t1203 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t1203 < -745.1332191019412) ? (0.0) : ((1.0 + (_t1210 + _t1210 * _t1210 * ((((((((((2.0915442297780116e-09 * _t1210 + 2.5106274733573296e-08) * _t1210 + 2.75572718102198e-07) * _t1210 + 2.755725283351691e-06) * _t1210 + 2.4801587327007187e-05) * _t1210 + 0.00019841269876864356) * _t1210 + 0.0013888888888883327) * _t1210 + 0.008333333333325544) * _t1210 + 0.04166666666666667) * _t1210 + 0.1666666666666667) * _t1210 + 0.5))) * ((_t1235) ? (2.0) : (((_t1236) ? (7.458340731200207e-155) : (1.0)))) * ((((_t1294) ? (_t1293 - 2.0) : (_t1293)) >= 1.0) ? (_t1297 * ((_t1243) ? (0.5) : (2.0))) : (_t1297)))))) + 1.0);
+            const double tmp17 = ((_t1178 < 0.5625) ? (_t1175 + _t1175 * (_t1179 * ((((((((((-1.9898241831251593e-05 * _t1179 + 8.40708242716277e-05) * _t1179 + -0.00023398090241685368) * _t1179 + 0.0005887095757993974) * _t1179 + -0.0014556145654385027) * _t1179 + 0.0035921042943834326) * _t1179 + -0.008863233922841213) * _t1179 + 0.0218694884724641) * _t1179 + -0.05396825396695582) * _t1179 + 0.13333333333332298) * _t1179 + -0.3333333333333333))) : (((_t1178 <= 19.408121055678468) ? (((_t1176) ? (-_t1313) : (_t1313))) : (((_t1178 > 19.408121055678468) ? (((_t1176) ? (-1.0) : (1.0))) : (_t1178))))));
+            const double z_5 = z_4 - (h * p->k2 * tmp17 - tmp8 + tmp9 * z_4) / (tmp13 * (1.0 - tmp17 * tmp17) + tmp9); /* Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const double _t1334 = tmp11 * z_5;
+            const int _t1335 = _t1334 < 0.0;
+            const double _t1337 = ((_t1335) ? (-_t1334) : (_t1334));
+            const double _t1338 = _t1334 * _t1334;
+            const double _t1362 = _t1337 * 2.0;
+            const double _t1365 = _t1362 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+            const double _t1369 = _t1362 - _t1365 * 0.6931471805598903 - _t1365 * 5.497923018708371e-14;
+            const int _t1394 = _t1365 > 1023.0;
+            const int _t1395 = _t1365 < -512.0;
+            const double _t1401 = ((_t1394) ? (_t1365 - 1.0) : (((_t1395) ? (_t1365 + 512.0) : (_t1365))));
+            const int _t1402 = _t1401 < 0.0;
+            const double _t1404 = ((_t1402) ? (-_t1401) : (_t1401));
+            const int _t1405 = _t1404 >= 512.0;
+            const double _t1408 = ((_t1405) ? (1.0 * ((_t1402) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+            const double _t1410 = ((_t1405) ? (_t1404 - 512.0) : (_t1404));
+            const int _t1411 = _t1410 >= 256.0;
+            const double _t1414 = ((_t1411) ? (_t1408 * ((_t1402) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t1408));
+            const double _t1416 = ((_t1411) ? (_t1410 - 256.0) : (_t1410));
+            const int _t1417 = _t1416 >= 128.0;
+            const double _t1420 = ((_t1417) ? (_t1414 * ((_t1402) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t1414));
+            const double _t1422 = ((_t1417) ? (_t1416 - 128.0) : (_t1416));
+            const int _t1423 = _t1422 >= 64.0;
+            const double _t1426 = ((_t1423) ? (_t1420 * ((_t1402) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t1420));
+            const double _t1428 = ((_t1423) ? (_t1422 - 64.0) : (_t1422));
+            const int _t1429 = _t1428 >= 32.0;
+            const double _t1432 = ((_t1429) ? (_t1426 * ((_t1402) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t1426));
+            const double _t1434 = ((_t1429) ? (_t1428 - 32.0) : (_t1428));
+            const int _t1435 = _t1434 >= 16.0;
+            const double _t1438 = ((_t1435) ? (_t1432 * ((_t1402) ? (1.52587890625e-05) : (65536.0))) : (_t1432));
+            const double _t1440 = ((_t1435) ? (_t1434 - 16.0) : (_t1434));
+            const int _t1441 = _t1440 >= 8.0;
+            const double _t1444 = ((_t1441) ? (_t1438 * ((_t1402) ? (0.00390625) : (256.0))) : (_t1438));
+            const double _t1446 = ((_t1441) ? (_t1440 - 8.0) : (_t1440));
+            const int _t1447 = _t1446 >= 4.0;
+            const double _t1450 = ((_t1447) ? (_t1444 * ((_t1402) ? (0.0625) : (16.0))) : (_t1444));
+            const double _t1452 = ((_t1447) ? (_t1446 - 4.0) : (_t1446));
+            const int _t1453 = _t1452 >= 2.0;
+            const double _t1456 = ((_t1453) ? (_t1450 * ((_t1402) ? (0.25) : (4.0))) : (_t1450));
+            const double _t1472 = 1.0 - 2.0 / (((_t1362 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t1362 < -745.1332191019412) ? (0.0) : ((1.0 + (_t1369 + _t1369 * _t1369 * ((((((((((2.0915442297780116e-09 * _t1369 + 2.5106274733573296e-08) * _t1369 + 2.75572718102198e-07) * _t1369 + 2.755725283351691e-06) * _t1369 + 2.4801587327007187e-05) * _t1369 + 0.00019841269876864356) * _t1369 + 0.0013888888888883327) * _t1369 + 0.008333333333325544) * _t1369 + 0.04166666666666667) * _t1369 + 0.1666666666666667) * _t1369 + 0.5))) * ((_t1394) ? (2.0) : (((_t1395) ? (7.458340731200207e-155) : (1.0)))) * ((((_t1453) ? (_t1452 - 2.0) : (_t1452)) >= 1.0) ? (_t1456 * ((_t1402) ? (0.5) : (2.0))) : (_t1456)))))) + 1.0);
+            const double tmp18 = ((_t1337 < 0.5625) ? (_t1334 + _t1334 * (_t1338 * ((((((((((-1.9898241831251593e-05 * _t1338 + 8.40708242716277e-05) * _t1338 + -0.00023398090241685368) * _t1338 + 0.0005887095757993974) * _t1338 + -0.0014556145654385027) * _t1338 + 0.0035921042943834326) * _t1338 + -0.008863233922841213) * _t1338 + 0.0218694884724641) * _t1338 + -0.05396825396695582) * _t1338 + 0.13333333333332298) * _t1338 + -0.3333333333333333))) : (((_t1337 <= 19.408121055678468) ? (((_t1335) ? (-_t1472) : (_t1472))) : (((_t1337 > 19.408121055678468) ? (((_t1335) ? (-1.0) : (1.0))) : (_t1337))))));
+            const double z_6 = z_5 - (h * p->k2 * tmp18 - tmp8 + tmp9 * z_5) / (tmp13 * (1.0 - tmp18 * tmp18) + tmp9); /* Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const double s_target = z_6 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */
+            const double s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2); /* s(t0 + Ts) predicted with u = 0 */
+            const double s_gain = Bd_1 * sigma1_next + Bd_2 * sigma2_next; /* d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0) */
+            const double u_raw = (s_target - s_free) / s_gain; /* the held command that reaches s_target under the ZOH model */
+            const double u = ((p->u_max < u_raw) ? (p->u_max) : (((p->u_min > u_raw) ? (p->u_min) : (u_raw)))); /* command limits [u_min, u_max] */
+            const double s_pred_next = s_free + s_gain * u; /* s(t_k+1) the ZOH model predicts with the applied u */
+            const double xt1 = y - xh1; /* innovation y - xh1 */
+            const double xh1_next = Bd_1 * u + L1 * xt1 + Phi_11 * xh1 + tmp5; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
+            const double xh2_next = Bd_2 * u + L2 * xt1 + Phi_21 * xh1 + tmp6;
+            const double xh3_next = L3 * xt1 + xh3;
+            if (isfinite(u)
+                && isfinite(xh1_next)
+                && isfinite(xh2_next)
+                && isfinite(xh3_next)
+                && isfinite(s_pred_next)) { /* accept the sample only if the command and the next estimate are finite */
+                out->u = u;
+                out->u_raw = u_raw;
+                out->xhat1 = xh1;
+                out->xhat2 = xh2;
+                out->dhat = xh3;
+                out->s = s;
+                out->e1 = e1;
+                out->rho = rho;
+                st->xh1 = xh1_next;
+                st->xh2 = xh2_next;
+                st->xh3 = xh3_next;
+                st->u_prev = u;
+                st->s_pred = s_pred_next;
+                st->gain_rho = rho;
+                st->gain_L1 = L1;
+                st->gain_L2 = L2;
+                st->gain_L3 = L3;
+            } else {
+                status = PTESO_PTSMC_EXP_BAD_RESULT;
+            }
         } else {
-            const double _t30 = rho * root_r1;
-            const double _t33 = _t30 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-            const double _t37 = _t30 - _t33 * 0.6931471805598903 - _t33 * 5.497923018708371e-14;
-            const int _t62 = _t33 > 1023.0;
-            const int _t63 = _t33 < -512.0;
-            const double _t69 = ((_t62) ? (_t33 - 1.0) : (((_t63) ? (_t33 + 512.0) : (_t33))));
-            const int _t70 = _t69 < 0.0;
-            const double _t72 = ((_t70) ? (-_t69) : (_t69));
-            const int _t73 = _t72 >= 512.0;
-            const double _t76 = ((_t73) ? (1.0 * ((_t70) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-            const double _t78 = ((_t73) ? (_t72 - 512.0) : (_t72));
-            const int _t79 = _t78 >= 256.0;
-            const double _t82 = ((_t79) ? (_t76 * ((_t70) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t76));
-            const double _t84 = ((_t79) ? (_t78 - 256.0) : (_t78));
-            const int _t85 = _t84 >= 128.0;
-            const double _t88 = ((_t85) ? (_t82 * ((_t70) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t82));
-            const double _t90 = ((_t85) ? (_t84 - 128.0) : (_t84));
-            const int _t91 = _t90 >= 64.0;
-            const double _t94 = ((_t91) ? (_t88 * ((_t70) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t88));
-            const double _t96 = ((_t91) ? (_t90 - 64.0) : (_t90));
-            const int _t97 = _t96 >= 32.0;
-            const double _t100 = ((_t97) ? (_t94 * ((_t70) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t94));
-            const double _t102 = ((_t97) ? (_t96 - 32.0) : (_t96));
-            const int _t103 = _t102 >= 16.0;
-            const double _t106 = ((_t103) ? (_t100 * ((_t70) ? (1.52587890625e-05) : (65536.0))) : (_t100));
-            const double _t108 = ((_t103) ? (_t102 - 16.0) : (_t102));
-            const int _t109 = _t108 >= 8.0;
-            const double _t112 = ((_t109) ? (_t106 * ((_t70) ? (0.00390625) : (256.0))) : (_t106));
-            const double _t114 = ((_t109) ? (_t108 - 8.0) : (_t108));
-            const int _t115 = _t114 >= 4.0;
-            const double _t118 = ((_t115) ? (_t112 * ((_t70) ? (0.0625) : (16.0))) : (_t112));
-            const double _t120 = ((_t115) ? (_t114 - 4.0) : (_t114));
-            const int _t121 = _t120 >= 2.0;
-            const double _t124 = ((_t121) ? (_t118 * ((_t70) ? (0.25) : (4.0))) : (_t118));
-            const double zr1 = ((_t30 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t30 < -745.1332191019412) ? (0.0) : ((1.0 + (_t37 + _t37 * _t37 * ((((((((((2.0915442297780116e-09 * _t37 + 2.5106274733573296e-08) * _t37 + 2.75572718102198e-07) * _t37 + 2.755725283351691e-06) * _t37 + 2.4801587327007187e-05) * _t37 + 0.00019841269876864356) * _t37 + 0.0013888888888883327) * _t37 + 0.008333333333325544) * _t37 + 0.04166666666666667) * _t37 + 0.1666666666666667) * _t37 + 0.5))) * ((_t62) ? (2.0) : (((_t63) ? (7.458340731200207e-155) : (1.0)))) * ((((_t121) ? (_t120 - 2.0) : (_t120)) >= 1.0) ? (_t124 * ((_t70) ? (0.5) : (2.0))) : (_t124)))))); /* real pole exp(r_i*Ts*rho) of the desired error map */
-            const double _t138 = rho * root_a1;
-            const double _t141 = _t138 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-            const double _t145 = _t138 - _t141 * 0.6931471805598903 - _t141 * 5.497923018708371e-14;
-            const int _t170 = _t141 > 1023.0;
-            const int _t171 = _t141 < -512.0;
-            const double _t177 = ((_t170) ? (_t141 - 1.0) : (((_t171) ? (_t141 + 512.0) : (_t141))));
-            const int _t178 = _t177 < 0.0;
-            const double _t180 = ((_t178) ? (-_t177) : (_t177));
-            const int _t181 = _t180 >= 512.0;
-            const double _t184 = ((_t181) ? (1.0 * ((_t178) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-            const double _t186 = ((_t181) ? (_t180 - 512.0) : (_t180));
-            const int _t187 = _t186 >= 256.0;
-            const double _t190 = ((_t187) ? (_t184 * ((_t178) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t184));
-            const double _t192 = ((_t187) ? (_t186 - 256.0) : (_t186));
-            const int _t193 = _t192 >= 128.0;
-            const double _t196 = ((_t193) ? (_t190 * ((_t178) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t190));
-            const double _t198 = ((_t193) ? (_t192 - 128.0) : (_t192));
-            const int _t199 = _t198 >= 64.0;
-            const double _t202 = ((_t199) ? (_t196 * ((_t178) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t196));
-            const double _t204 = ((_t199) ? (_t198 - 64.0) : (_t198));
-            const int _t205 = _t204 >= 32.0;
-            const double _t208 = ((_t205) ? (_t202 * ((_t178) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t202));
-            const double _t210 = ((_t205) ? (_t204 - 32.0) : (_t204));
-            const int _t211 = _t210 >= 16.0;
-            const double _t214 = ((_t211) ? (_t208 * ((_t178) ? (1.52587890625e-05) : (65536.0))) : (_t208));
-            const double _t216 = ((_t211) ? (_t210 - 16.0) : (_t210));
-            const int _t217 = _t216 >= 8.0;
-            const double _t220 = ((_t217) ? (_t214 * ((_t178) ? (0.00390625) : (256.0))) : (_t214));
-            const double _t222 = ((_t217) ? (_t216 - 8.0) : (_t216));
-            const int _t223 = _t222 >= 4.0;
-            const double _t226 = ((_t223) ? (_t220 * ((_t178) ? (0.0625) : (16.0))) : (_t220));
-            const double _t228 = ((_t223) ? (_t222 - 4.0) : (_t222));
-            const int _t229 = _t228 >= 2.0;
-            const double _t232 = ((_t229) ? (_t226 * ((_t178) ? (0.25) : (4.0))) : (_t226));
-            const double zm1 = ((_t138 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t138 < -745.1332191019412) ? (0.0) : ((1.0 + (_t145 + _t145 * _t145 * ((((((((((2.0915442297780116e-09 * _t145 + 2.5106274733573296e-08) * _t145 + 2.75572718102198e-07) * _t145 + 2.755725283351691e-06) * _t145 + 2.4801587327007187e-05) * _t145 + 0.00019841269876864356) * _t145 + 0.0013888888888883327) * _t145 + 0.008333333333325544) * _t145 + 0.04166666666666667) * _t145 + 0.1666666666666667) * _t145 + 0.5))) * ((_t170) ? (2.0) : (((_t171) ? (7.458340731200207e-155) : (1.0)))) * ((((_t229) ? (_t228 - 2.0) : (_t228)) >= 1.0) ? (_t232 * ((_t178) ? (0.5) : (2.0))) : (_t232)))))); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
-            const double _t246 = rho * root_b1;
-            const double _t249 = _t246 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
-            const double _t257 = _t246 - _t249 * 1.5707963267341256 - _t249 * 6.077100506303966e-11 - _t249 * 2.0222662487111665e-21 - _t249 * 8.4784276603689e-32;
-            const double _t258 = _t249 * 0.25;
-            const double _t260 = _t258 + 6755399441055744.0 - 6755399441055744.0;
-            const double _t265 = _t249 - ((_t260 > _t258) ? (_t260 - 1.0) : (_t260)) * 4.0;
-            const double _t266 = _t257 * _t257;
-            const double _t281 = 1.0 - _t266 * 0.5 + _t266 * _t266 * (((((-1.1379086634729478e-11 * _t266 + 2.0876096058995368e-09) * _t266 + -2.755731702592346e-07) * _t266 + 2.4801587298282115e-05) * _t266 + -0.001388888888888707) * _t266 + 0.041666666666666664);
-            const double _t296 = _t257 + _t257 * (_t266 * ((((((-7.584263996034166e-13 * _t266 + 1.605848950955874e-10) * _t266 + -2.5052105961377e-08) * _t266 + 2.7557319218542833e-06) * _t266 + -0.0001984126984126402) * _t266 + 0.008333333333333331) * _t266 + -0.16666666666666666));
-            const double _t308 = 8.98846567431158e+307 * 8.98846567431158e+307;
-            const double tmp0 = 2.0 * zm1 * ((((_t246 < 0.0) ? (-_t246) : (_t246)) <= 1647097.7568349794) ? (((_t265 < 2.5) ? (((_t265 < 1.5) ? (((_t265 < 0.5) ? (_t281) : (-_t296))) : (-_t281))) : (_t296))) : (_t308 - _t308));
-            const double cpoly1 = -tmp0 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
-            const double tmp1 = zm1 * zm1;
-            const double cpoly2 = tmp0 * zr1 + tmp1;
-            const double cpoly3 = -(tmp1 * zr1);
-            L1 = Ack0_1 + cpoly1; /* observer gain by Ackermann's formula */
-            L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3;
-            L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3;
-        }
-        const double e1 = y - xd; /* position tracking error at t_k, eq. (24) */
-        const double tmp2 = 0.08333333333333333 * (Ts * Ts);
-        const double e2_bias = a0 * tmp2 * xh2 + a1 * tmp2 * xd_ddot; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
-        const double e2 = e2_bias - xd_dot + xh2; /* velocity tracking error at t_k, eq. (24), as the sample's mean */
-        double sigma1; /* set by the branch below */
-        double sigma2;
-        if (p->T2 > t) { /* phase of Gamma_2 at t_k */
-            const double Gamma2 = 1.0 / (p->T2 + p->mu2 - t); /* Gamma_2(t_k) for t < T2, Definition 2, eq. (4) */
-            const double tmp3 = Gamma2 * Gamma2;
-            sigma1 = Gamma2 * p->c1 + p->c2 * tmp3 + tmp3; /* d s / d e1 of (25) at t_k, differentiated */
-            sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
-        } else {
-            const double Gamma2 = 1.0 / p->mu2; /* Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4) */
-            sigma1 = Gamma2 * Gamma2 * p->c2 + Gamma2 * p->c1; /* d s / d e1 of (25) at t_k, differentiated */
-            sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
-        }
-        const double s = e1 * sigma1 + e2 * sigma2; /* sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2 */
-        const double delta = ((tick == 0u) ? (0.0) : (s - s_pred)); /* prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample) */
-        double Gamma2_next; /* set by the branch below */
-        double sigma1_next;
-        double sigma2_next;
-        if (p->T2 > Ts * ((double)(tick + 1u))) { /* phase of Gamma_2 at t0 + Ts */
-            Gamma2_next = 1.0 / (p->T2 - Ts * ((double)(tick + 1u)) + p->mu2); /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */
-            const double tmp4 = Gamma2_next * Gamma2_next;
-            sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp4 + tmp4; /* d s / d e1 of (25) at t0 + Ts, differentiated */
-            sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
-        } else {
-            Gamma2_next = 1.0 / p->mu2; /* Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4) */
-            sigma1_next = Gamma2_next * Gamma2_next * p->c2 + Gamma2_next * p->c1; /* d s / d e1 of (25) at t0 + Ts, differentiated */
-            sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
-        }
-        const double tmp5 = Phi_12 * xh2 + Phi_13 * xh3;
-        const double q1 = Phi_11 * y - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp5 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
-        const double tmp6 = Phi_22 * xh2 + Phi_23 * xh3;
-        const double q2 = Phi_21 * y - Ts * xd_ddot + tmp6 - xd_dot;
-        const double h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
-        const double tmp7 = h * p->k2;
-        const double delta_in = ((delta > tmp7) ? (tmp7) : (((delta < -tmp7) ? (-tmp7) : (delta)))); /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
-        const double tmp8 = delta_in + s;
-        const double r_be = tmp8; /* right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~ */
-        const double tmp9 = h * p->k1 + 1.0;
-        const double tmp10 = fabs(r_be);
-        const double tmp11 = 1.0 / p->k0;
-        const double z_0 = ((r_be > 0.0) ? (1.0) : (((r_be < 0.0) ? (-1.0) : (0.0)))) * fmax((tmp10 - tmp7) / tmp9, tmp10 / (h * (p->k1 + p->k2 * tmp11) + 1.0)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
-        const double _t430 = tmp11 * z_0;
-        const int _t431 = _t430 < 0.0;
-        const double _t433 = ((_t431) ? (-_t430) : (_t430));
-        const double _t434 = _t430 * _t430;
-        const double _t458 = _t433 * 2.0;
-        const double _t461 = _t458 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-        const double _t465 = _t458 - _t461 * 0.6931471805598903 - _t461 * 5.497923018708371e-14;
-        const int _t490 = _t461 > 1023.0;
-        const int _t491 = _t461 < -512.0;
-        const double _t497 = ((_t490) ? (_t461 - 1.0) : (((_t491) ? (_t461 + 512.0) : (_t461))));
-        const int _t498 = _t497 < 0.0;
-        const double _t500 = ((_t498) ? (-_t497) : (_t497));
-        const int _t501 = _t500 >= 512.0;
-        const double _t504 = ((_t501) ? (1.0 * ((_t498) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-        const double _t506 = ((_t501) ? (_t500 - 512.0) : (_t500));
-        const int _t507 = _t506 >= 256.0;
-        const double _t510 = ((_t507) ? (_t504 * ((_t498) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t504));
-        const double _t512 = ((_t507) ? (_t506 - 256.0) : (_t506));
-        const int _t513 = _t512 >= 128.0;
-        const double _t516 = ((_t513) ? (_t510 * ((_t498) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t510));
-        const double _t518 = ((_t513) ? (_t512 - 128.0) : (_t512));
-        const int _t519 = _t518 >= 64.0;
-        const double _t522 = ((_t519) ? (_t516 * ((_t498) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t516));
-        const double _t524 = ((_t519) ? (_t518 - 64.0) : (_t518));
-        const int _t525 = _t524 >= 32.0;
-        const double _t528 = ((_t525) ? (_t522 * ((_t498) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t522));
-        const double _t530 = ((_t525) ? (_t524 - 32.0) : (_t524));
-        const int _t531 = _t530 >= 16.0;
-        const double _t534 = ((_t531) ? (_t528 * ((_t498) ? (1.52587890625e-05) : (65536.0))) : (_t528));
-        const double _t536 = ((_t531) ? (_t530 - 16.0) : (_t530));
-        const int _t537 = _t536 >= 8.0;
-        const double _t540 = ((_t537) ? (_t534 * ((_t498) ? (0.00390625) : (256.0))) : (_t534));
-        const double _t542 = ((_t537) ? (_t536 - 8.0) : (_t536));
-        const int _t543 = _t542 >= 4.0;
-        const double _t546 = ((_t543) ? (_t540 * ((_t498) ? (0.0625) : (16.0))) : (_t540));
-        const double _t548 = ((_t543) ? (_t542 - 4.0) : (_t542));
-        const int _t549 = _t548 >= 2.0;
-        const double _t552 = ((_t549) ? (_t546 * ((_t498) ? (0.25) : (4.0))) : (_t546));
-        const double _t568 = 1.0 - 2.0 / (((_t458 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t458 < -745.1332191019412) ? (0.0) : ((1.0 + (_t465 + _t465 * _t465 * ((((((((((2.0915442297780116e-09 * _t465 + 2.5106274733573296e-08) * _t465 + 2.75572718102198e-07) * _t465 + 2.755725283351691e-06) * _t465 + 2.4801587327007187e-05) * _t465 + 0.00019841269876864356) * _t465 + 0.0013888888888883327) * _t465 + 0.008333333333325544) * _t465 + 0.04166666666666667) * _t465 + 0.1666666666666667) * _t465 + 0.5))) * ((_t490) ? (2.0) : (((_t491) ? (7.458340731200207e-155) : (1.0)))) * ((((_t549) ? (_t548 - 2.0) : (_t548)) >= 1.0) ? (_t552 * ((_t498) ? (0.5) : (2.0))) : (_t552)))))) + 1.0);
-        const double tmp12 = ((_t433 < 0.5625) ? (_t430 + _t430 * (_t434 * ((((((((((-1.9898241831251593e-05 * _t434 + 8.40708242716277e-05) * _t434 + -0.00023398090241685368) * _t434 + 0.0005887095757993974) * _t434 + -0.0014556145654385027) * _t434 + 0.0035921042943834326) * _t434 + -0.008863233922841213) * _t434 + 0.0218694884724641) * _t434 + -0.05396825396695582) * _t434 + 0.13333333333332298) * _t434 + -0.3333333333333333))) : (((_t433 <= 19.408121055678468) ? (((_t431) ? (-_t568) : (_t568))) : (((_t433 > 19.408121055678468) ? (((_t431) ? (-1.0) : (1.0))) : (_t433))))));
-        const double tmp13 = tmp11 * tmp7;
-        const double z_1 = z_0 - (h * p->k2 * tmp12 - tmp8 + tmp9 * z_0) / (tmp13 * (1.0 - tmp12 * tmp12) + tmp9); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const double _t590 = tmp11 * z_1;
-        const int _t591 = _t590 < 0.0;
-        const double _t593 = ((_t591) ? (-_t590) : (_t590));
-        const double _t594 = _t590 * _t590;
-        const double _t618 = _t593 * 2.0;
-        const double _t621 = _t618 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-        const double _t625 = _t618 - _t621 * 0.6931471805598903 - _t621 * 5.497923018708371e-14;
-        const int _t650 = _t621 > 1023.0;
-        const int _t651 = _t621 < -512.0;
-        const double _t657 = ((_t650) ? (_t621 - 1.0) : (((_t651) ? (_t621 + 512.0) : (_t621))));
-        const int _t658 = _t657 < 0.0;
-        const double _t660 = ((_t658) ? (-_t657) : (_t657));
-        const int _t661 = _t660 >= 512.0;
-        const double _t664 = ((_t661) ? (1.0 * ((_t658) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-        const double _t666 = ((_t661) ? (_t660 - 512.0) : (_t660));
-        const int _t667 = _t666 >= 256.0;
-        const double _t670 = ((_t667) ? (_t664 * ((_t658) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t664));
-        const double _t672 = ((_t667) ? (_t666 - 256.0) : (_t666));
-        const int _t673 = _t672 >= 128.0;
-        const double _t676 = ((_t673) ? (_t670 * ((_t658) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t670));
-        const double _t678 = ((_t673) ? (_t672 - 128.0) : (_t672));
-        const int _t679 = _t678 >= 64.0;
-        const double _t682 = ((_t679) ? (_t676 * ((_t658) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t676));
-        const double _t684 = ((_t679) ? (_t678 - 64.0) : (_t678));
-        const int _t685 = _t684 >= 32.0;
-        const double _t688 = ((_t685) ? (_t682 * ((_t658) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t682));
-        const double _t690 = ((_t685) ? (_t684 - 32.0) : (_t684));
-        const int _t691 = _t690 >= 16.0;
-        const double _t694 = ((_t691) ? (_t688 * ((_t658) ? (1.52587890625e-05) : (65536.0))) : (_t688));
-        const double _t696 = ((_t691) ? (_t690 - 16.0) : (_t690));
-        const int _t697 = _t696 >= 8.0;
-        const double _t700 = ((_t697) ? (_t694 * ((_t658) ? (0.00390625) : (256.0))) : (_t694));
-        const double _t702 = ((_t697) ? (_t696 - 8.0) : (_t696));
-        const int _t703 = _t702 >= 4.0;
-        const double _t706 = ((_t703) ? (_t700 * ((_t658) ? (0.0625) : (16.0))) : (_t700));
-        const double _t708 = ((_t703) ? (_t702 - 4.0) : (_t702));
-        const int _t709 = _t708 >= 2.0;
-        const double _t712 = ((_t709) ? (_t706 * ((_t658) ? (0.25) : (4.0))) : (_t706));
-        const double _t728 = 1.0 - 2.0 / (((_t618 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t618 < -745.1332191019412) ? (0.0) : ((1.0 + (_t625 + _t625 * _t625 * ((((((((((2.0915442297780116e-09 * _t625 + 2.5106274733573296e-08) * _t625 + 2.75572718102198e-07) * _t625 + 2.755725283351691e-06) * _t625 + 2.4801587327007187e-05) * _t625 + 0.00019841269876864356) * _t625 + 0.0013888888888883327) * _t625 + 0.008333333333325544) * _t625 + 0.04166666666666667) * _t625 + 0.1666666666666667) * _t625 + 0.5))) * ((_t650) ? (2.0) : (((_t651) ? (7.458340731200207e-155) : (1.0)))) * ((((_t709) ? (_t708 - 2.0) : (_t708)) >= 1.0) ? (_t712 * ((_t658) ? (0.5) : (2.0))) : (_t712)))))) + 1.0);
-        const double tmp14 = ((_t593 < 0.5625) ? (_t590 + _t590 * (_t594 * ((((((((((-1.9898241831251593e-05 * _t594 + 8.40708242716277e-05) * _t594 + -0.00023398090241685368) * _t594 + 0.0005887095757993974) * _t594 + -0.0014556145654385027) * _t594 + 0.0035921042943834326) * _t594 + -0.008863233922841213) * _t594 + 0.0218694884724641) * _t594 + -0.05396825396695582) * _t594 + 0.13333333333332298) * _t594 + -0.3333333333333333))) : (((_t593 <= 19.408121055678468) ? (((_t591) ? (-_t728) : (_t728))) : (((_t593 > 19.408121055678468) ? (((_t591) ? (-1.0) : (1.0))) : (_t593))))));
-        const double z_2 = z_1 - (h * p->k2 * tmp14 - tmp8 + tmp9 * z_1) / (tmp13 * (1.0 - tmp14 * tmp14) + tmp9); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const double _t749 = tmp11 * z_2;
-        const int _t750 = _t749 < 0.0;
-        const double _t752 = ((_t750) ? (-_t749) : (_t749));
-        const double _t753 = _t749 * _t749;
-        const double _t777 = _t752 * 2.0;
-        const double _t780 = _t777 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-        const double _t784 = _t777 - _t780 * 0.6931471805598903 - _t780 * 5.497923018708371e-14;
-        const int _t809 = _t780 > 1023.0;
-        const int _t810 = _t780 < -512.0;
-        const double _t816 = ((_t809) ? (_t780 - 1.0) : (((_t810) ? (_t780 + 512.0) : (_t780))));
-        const int _t817 = _t816 < 0.0;
-        const double _t819 = ((_t817) ? (-_t816) : (_t816));
-        const int _t820 = _t819 >= 512.0;
-        const double _t823 = ((_t820) ? (1.0 * ((_t817) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-        const double _t825 = ((_t820) ? (_t819 - 512.0) : (_t819));
-        const int _t826 = _t825 >= 256.0;
-        const double _t829 = ((_t826) ? (_t823 * ((_t817) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t823));
-        const double _t831 = ((_t826) ? (_t825 - 256.0) : (_t825));
-        const int _t832 = _t831 >= 128.0;
-        const double _t835 = ((_t832) ? (_t829 * ((_t817) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t829));
-        const double _t837 = ((_t832) ? (_t831 - 128.0) : (_t831));
-        const int _t838 = _t837 >= 64.0;
-        const double _t841 = ((_t838) ? (_t835 * ((_t817) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t835));
-        const double _t843 = ((_t838) ? (_t837 - 64.0) : (_t837));
-        const int _t844 = _t843 >= 32.0;
-        const double _t847 = ((_t844) ? (_t841 * ((_t817) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t841));
-        const double _t849 = ((_t844) ? (_t843 - 32.0) : (_t843));
-        const int _t850 = _t849 >= 16.0;
-        const double _t853 = ((_t850) ? (_t847 * ((_t817) ? (1.52587890625e-05) : (65536.0))) : (_t847));
-        const double _t855 = ((_t850) ? (_t849 - 16.0) : (_t849));
-        const int _t856 = _t855 >= 8.0;
-        const double _t859 = ((_t856) ? (_t853 * ((_t817) ? (0.00390625) : (256.0))) : (_t853));
-        const double _t861 = ((_t856) ? (_t855 - 8.0) : (_t855));
-        const int _t862 = _t861 >= 4.0;
-        const double _t865 = ((_t862) ? (_t859 * ((_t817) ? (0.0625) : (16.0))) : (_t859));
-        const double _t867 = ((_t862) ? (_t861 - 4.0) : (_t861));
-        const int _t868 = _t867 >= 2.0;
-        const double _t871 = ((_t868) ? (_t865 * ((_t817) ? (0.25) : (4.0))) : (_t865));
-        const double _t887 = 1.0 - 2.0 / (((_t777 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t777 < -745.1332191019412) ? (0.0) : ((1.0 + (_t784 + _t784 * _t784 * ((((((((((2.0915442297780116e-09 * _t784 + 2.5106274733573296e-08) * _t784 + 2.75572718102198e-07) * _t784 + 2.755725283351691e-06) * _t784 + 2.4801587327007187e-05) * _t784 + 0.00019841269876864356) * _t784 + 0.0013888888888883327) * _t784 + 0.008333333333325544) * _t784 + 0.04166666666666667) * _t784 + 0.1666666666666667) * _t784 + 0.5))) * ((_t809) ? (2.0) : (((_t810) ? (7.458340731200207e-155) : (1.0)))) * ((((_t868) ? (_t867 - 2.0) : (_t867)) >= 1.0) ? (_t871 * ((_t817) ? (0.5) : (2.0))) : (_t871)))))) + 1.0);
-        const double tmp15 = ((_t752 < 0.5625) ? (_t749 + _t749 * (_t753 * ((((((((((-1.9898241831251593e-05 * _t753 + 8.40708242716277e-05) * _t753 + -0.00023398090241685368) * _t753 + 0.0005887095757993974) * _t753 + -0.0014556145654385027) * _t753 + 0.0035921042943834326) * _t753 + -0.008863233922841213) * _t753 + 0.0218694884724641) * _t753 + -0.05396825396695582) * _t753 + 0.13333333333332298) * _t753 + -0.3333333333333333))) : (((_t752 <= 19.408121055678468) ? (((_t750) ? (-_t887) : (_t887))) : (((_t752 > 19.408121055678468) ? (((_t750) ? (-1.0) : (1.0))) : (_t752))))));
-        const double z_3 = z_2 - (h * p->k2 * tmp15 - tmp8 + tmp9 * z_2) / (tmp13 * (1.0 - tmp15 * tmp15) + tmp9); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const double _t908 = tmp11 * z_3;
-        const int _t909 = _t908 < 0.0;
-        const double _t911 = ((_t909) ? (-_t908) : (_t908));
-        const double _t912 = _t908 * _t908;
-        const double _t936 = _t911 * 2.0;
-        const double _t939 = _t936 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-        const double _t943 = _t936 - _t939 * 0.6931471805598903 - _t939 * 5.497923018708371e-14;
-        const int _t968 = _t939 > 1023.0;
-        const int _t969 = _t939 < -512.0;
-        const double _t975 = ((_t968) ? (_t939 - 1.0) : (((_t969) ? (_t939 + 512.0) : (_t939))));
-        const int _t976 = _t975 < 0.0;
-        const double _t978 = ((_t976) ? (-_t975) : (_t975));
-        const int _t979 = _t978 >= 512.0;
-        const double _t982 = ((_t979) ? (1.0 * ((_t976) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-        const double _t984 = ((_t979) ? (_t978 - 512.0) : (_t978));
-        const int _t985 = _t984 >= 256.0;
-        const double _t988 = ((_t985) ? (_t982 * ((_t976) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t982));
-        const double _t990 = ((_t985) ? (_t984 - 256.0) : (_t984));
-        const int _t991 = _t990 >= 128.0;
-        const double _t994 = ((_t991) ? (_t988 * ((_t976) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t988));
-        const double _t996 = ((_t991) ? (_t990 - 128.0) : (_t990));
-        const int _t997 = _t996 >= 64.0;
-        const double _t1000 = ((_t997) ? (_t994 * ((_t976) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t994));
-        const double _t1002 = ((_t997) ? (_t996 - 64.0) : (_t996));
-        const int _t1003 = _t1002 >= 32.0;
-        const double _t1006 = ((_t1003) ? (_t1000 * ((_t976) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t1000));
-        const double _t1008 = ((_t1003) ? (_t1002 - 32.0) : (_t1002));
-        const int _t1009 = _t1008 >= 16.0;
-        const double _t1012 = ((_t1009) ? (_t1006 * ((_t976) ? (1.52587890625e-05) : (65536.0))) : (_t1006));
-        const double _t1014 = ((_t1009) ? (_t1008 - 16.0) : (_t1008));
-        const int _t1015 = _t1014 >= 8.0;
-        const double _t1018 = ((_t1015) ? (_t1012 * ((_t976) ? (0.00390625) : (256.0))) : (_t1012));
-        const double _t1020 = ((_t1015) ? (_t1014 - 8.0) : (_t1014));
-        const int _t1021 = _t1020 >= 4.0;
-        const double _t1024 = ((_t1021) ? (_t1018 * ((_t976) ? (0.0625) : (16.0))) : (_t1018));
-        const double _t1026 = ((_t1021) ? (_t1020 - 4.0) : (_t1020));
-        const int _t1027 = _t1026 >= 2.0;
-        const double _t1030 = ((_t1027) ? (_t1024 * ((_t976) ? (0.25) : (4.0))) : (_t1024));
-        const double _t1046 = 1.0 - 2.0 / (((_t936 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t936 < -745.1332191019412) ? (0.0) : ((1.0 + (_t943 + _t943 * _t943 * ((((((((((2.0915442297780116e-09 * _t943 + 2.5106274733573296e-08) * _t943 + 2.75572718102198e-07) * _t943 + 2.755725283351691e-06) * _t943 + 2.4801587327007187e-05) * _t943 + 0.00019841269876864356) * _t943 + 0.0013888888888883327) * _t943 + 0.008333333333325544) * _t943 + 0.04166666666666667) * _t943 + 0.1666666666666667) * _t943 + 0.5))) * ((_t968) ? (2.0) : (((_t969) ? (7.458340731200207e-155) : (1.0)))) * ((((_t1027) ? (_t1026 - 2.0) : (_t1026)) >= 1.0) ? (_t1030 * ((_t976) ? (0.5) : (2.0))) : (_t1030)))))) + 1.0);
-        const double tmp16 = ((_t911 < 0.5625) ? (_t908 + _t908 * (_t912 * ((((((((((-1.9898241831251593e-05 * _t912 + 8.40708242716277e-05) * _t912 + -0.00023398090241685368) * _t912 + 0.0005887095757993974) * _t912 + -0.0014556145654385027) * _t912 + 0.0035921042943834326) * _t912 + -0.008863233922841213) * _t912 + 0.0218694884724641) * _t912 + -0.05396825396695582) * _t912 + 0.13333333333332298) * _t912 + -0.3333333333333333))) : (((_t911 <= 19.408121055678468) ? (((_t909) ? (-_t1046) : (_t1046))) : (((_t911 > 19.408121055678468) ? (((_t909) ? (-1.0) : (1.0))) : (_t911))))));
-        const double z_4 = z_3 - (h * p->k2 * tmp16 - tmp8 + tmp9 * z_3) / (tmp13 * (1.0 - tmp16 * tmp16) + tmp9); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const double _t1067 = tmp11 * z_4;
-        const int _t1068 = _t1067 < 0.0;
-        const double _t1070 = ((_t1068) ? (-_t1067) : (_t1067));
-        const double _t1071 = _t1067 * _t1067;
-        const double _t1095 = _t1070 * 2.0;
-        const double _t1098 = _t1095 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-        const double _t1102 = _t1095 - _t1098 * 0.6931471805598903 - _t1098 * 5.497923018708371e-14;
-        const int _t1127 = _t1098 > 1023.0;
-        const int _t1128 = _t1098 < -512.0;
-        const double _t1134 = ((_t1127) ? (_t1098 - 1.0) : (((_t1128) ? (_t1098 + 512.0) : (_t1098))));
-        const int _t1135 = _t1134 < 0.0;
-        const double _t1137 = ((_t1135) ? (-_t1134) : (_t1134));
-        const int _t1138 = _t1137 >= 512.0;
-        const double _t1141 = ((_t1138) ? (1.0 * ((_t1135) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-        const double _t1143 = ((_t1138) ? (_t1137 - 512.0) : (_t1137));
-        const int _t1144 = _t1143 >= 256.0;
-        const double _t1147 = ((_t1144) ? (_t1141 * ((_t1135) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t1141));
-        const double _t1149 = ((_t1144) ? (_t1143 - 256.0) : (_t1143));
-        const int _t1150 = _t1149 >= 128.0;
-        const double _t1153 = ((_t1150) ? (_t1147 * ((_t1135) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t1147));
-        const double _t1155 = ((_t1150) ? (_t1149 - 128.0) : (_t1149));
-        const int _t1156 = _t1155 >= 64.0;
-        const double _t1159 = ((_t1156) ? (_t1153 * ((_t1135) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t1153));
-        const double _t1161 = ((_t1156) ? (_t1155 - 64.0) : (_t1155));
-        const int _t1162 = _t1161 >= 32.0;
-        const double _t1165 = ((_t1162) ? (_t1159 * ((_t1135) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t1159));
-        const double _t1167 = ((_t1162) ? (_t1161 - 32.0) : (_t1161));
-        const int _t1168 = _t1167 >= 16.0;
-        const double _t1171 = ((_t1168) ? (_t1165 * ((_t1135) ? (1.52587890625e-05) : (65536.0))) : (_t1165));
-        const double _t1173 = ((_t1168) ? (_t1167 - 16.0) : (_t1167));
-        const int _t1174 = _t1173 >= 8.0;
-        const double _t1177 = ((_t1174) ? (_t1171 * ((_t1135) ? (0.00390625) : (256.0))) : (_t1171));
-        const double _t1179 = ((_t1174) ? (_t1173 - 8.0) : (_t1173));
-        const int _t1180 = _t1179 >= 4.0;
-        const double _t1183 = ((_t1180) ? (_t1177 * ((_t1135) ? (0.0625) : (16.0))) : (_t1177));
-        const double _t1185 = ((_t1180) ? (_t1179 - 4.0) : (_t1179));
-        const int _t1186 = _t1185 >= 2.0;
-        const double _t1189 = ((_t1186) ? (_t1183 * ((_t1135) ? (0.25) : (4.0))) : (_t1183));
-        const double _t1205 = 1.0 - 2.0 / (((_t1095 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t1095 < -745.1332191019412) ? (0.0) : ((1.0 + (_t1102 + _t1102 * _t1102 * ((((((((((2.0915442297780116e-09 * _t1102 + 2.5106274733573296e-08) * _t1102 + 2.75572718102198e-07) * _t1102 + 2.755725283351691e-06) * _t1102 + 2.4801587327007187e-05) * _t1102 + 0.00019841269876864356) * _t1102 + 0.0013888888888883327) * _t1102 + 0.008333333333325544) * _t1102 + 0.04166666666666667) * _t1102 + 0.1666666666666667) * _t1102 + 0.5))) * ((_t1127) ? (2.0) : (((_t1128) ? (7.458340731200207e-155) : (1.0)))) * ((((_t1186) ? (_t1185 - 2.0) : (_t1185)) >= 1.0) ? (_t1189 * ((_t1135) ? (0.5) : (2.0))) : (_t1189)))))) + 1.0);
-        const double tmp17 = ((_t1070 < 0.5625) ? (_t1067 + _t1067 * (_t1071 * ((((((((((-1.9898241831251593e-05 * _t1071 + 8.40708242716277e-05) * _t1071 + -0.00023398090241685368) * _t1071 + 0.0005887095757993974) * _t1071 + -0.0014556145654385027) * _t1071 + 0.0035921042943834326) * _t1071 + -0.008863233922841213) * _t1071 + 0.0218694884724641) * _t1071 + -0.05396825396695582) * _t1071 + 0.13333333333332298) * _t1071 + -0.3333333333333333))) : (((_t1070 <= 19.408121055678468) ? (((_t1068) ? (-_t1205) : (_t1205))) : (((_t1070 > 19.408121055678468) ? (((_t1068) ? (-1.0) : (1.0))) : (_t1070))))));
-        const double z_5 = z_4 - (h * p->k2 * tmp17 - tmp8 + tmp9 * z_4) / (tmp13 * (1.0 - tmp17 * tmp17) + tmp9); /* Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const double _t1226 = tmp11 * z_5;
-        const int _t1227 = _t1226 < 0.0;
-        const double _t1229 = ((_t1227) ? (-_t1226) : (_t1226));
-        const double _t1230 = _t1226 * _t1226;
-        const double _t1254 = _t1229 * 2.0;
-        const double _t1257 = _t1254 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-        const double _t1261 = _t1254 - _t1257 * 0.6931471805598903 - _t1257 * 5.497923018708371e-14;
-        const int _t1286 = _t1257 > 1023.0;
-        const int _t1287 = _t1257 < -512.0;
-        const double _t1293 = ((_t1286) ? (_t1257 - 1.0) : (((_t1287) ? (_t1257 + 512.0) : (_t1257))));
-        const int _t1294 = _t1293 < 0.0;
-        const double _t1296 = ((_t1294) ? (-_t1293) : (_t1293));
-        const int _t1297 = _t1296 >= 512.0;
-        const double _t1300 = ((_t1297) ? (1.0 * ((_t1294) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-        const double _t1302 = ((_t1297) ? (_t1296 - 512.0) : (_t1296));
-        const int _t1303 = _t1302 >= 256.0;
-        const double _t1306 = ((_t1303) ? (_t1300 * ((_t1294) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t1300));
-        const double _t1308 = ((_t1303) ? (_t1302 - 256.0) : (_t1302));
-        const int _t1309 = _t1308 >= 128.0;
-        const double _t1312 = ((_t1309) ? (_t1306 * ((_t1294) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t1306));
-        const double _t1314 = ((_t1309) ? (_t1308 - 128.0) : (_t1308));
-        const int _t1315 = _t1314 >= 64.0;
-        const double _t1318 = ((_t1315) ? (_t1312 * ((_t1294) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t1312));
-        const double _t1320 = ((_t1315) ? (_t1314 - 64.0) : (_t1314));
-        const int _t1321 = _t1320 >= 32.0;
-        const double _t1324 = ((_t1321) ? (_t1318 * ((_t1294) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t1318));
-        const double _t1326 = ((_t1321) ? (_t1320 - 32.0) : (_t1320));
-        const int _t1327 = _t1326 >= 16.0;
-        const double _t1330 = ((_t1327) ? (_t1324 * ((_t1294) ? (1.52587890625e-05) : (65536.0))) : (_t1324));
-        const double _t1332 = ((_t1327) ? (_t1326 - 16.0) : (_t1326));
-        const int _t1333 = _t1332 >= 8.0;
-        const double _t1336 = ((_t1333) ? (_t1330 * ((_t1294) ? (0.00390625) : (256.0))) : (_t1330));
-        const double _t1338 = ((_t1333) ? (_t1332 - 8.0) : (_t1332));
-        const int _t1339 = _t1338 >= 4.0;
-        const double _t1342 = ((_t1339) ? (_t1336 * ((_t1294) ? (0.0625) : (16.0))) : (_t1336));
-        const double _t1344 = ((_t1339) ? (_t1338 - 4.0) : (_t1338));
-        const int _t1345 = _t1344 >= 2.0;
-        const double _t1348 = ((_t1345) ? (_t1342 * ((_t1294) ? (0.25) : (4.0))) : (_t1342));
-        const double _t1364 = 1.0 - 2.0 / (((_t1254 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t1254 < -745.1332191019412) ? (0.0) : ((1.0 + (_t1261 + _t1261 * _t1261 * ((((((((((2.0915442297780116e-09 * _t1261 + 2.5106274733573296e-08) * _t1261 + 2.75572718102198e-07) * _t1261 + 2.755725283351691e-06) * _t1261 + 2.4801587327007187e-05) * _t1261 + 0.00019841269876864356) * _t1261 + 0.0013888888888883327) * _t1261 + 0.008333333333325544) * _t1261 + 0.04166666666666667) * _t1261 + 0.1666666666666667) * _t1261 + 0.5))) * ((_t1286) ? (2.0) : (((_t1287) ? (7.458340731200207e-155) : (1.0)))) * ((((_t1345) ? (_t1344 - 2.0) : (_t1344)) >= 1.0) ? (_t1348 * ((_t1294) ? (0.5) : (2.0))) : (_t1348)))))) + 1.0);
-        const double tmp18 = ((_t1229 < 0.5625) ? (_t1226 + _t1226 * (_t1230 * ((((((((((-1.9898241831251593e-05 * _t1230 + 8.40708242716277e-05) * _t1230 + -0.00023398090241685368) * _t1230 + 0.0005887095757993974) * _t1230 + -0.0014556145654385027) * _t1230 + 0.0035921042943834326) * _t1230 + -0.008863233922841213) * _t1230 + 0.0218694884724641) * _t1230 + -0.05396825396695582) * _t1230 + 0.13333333333332298) * _t1230 + -0.3333333333333333))) : (((_t1229 <= 19.408121055678468) ? (((_t1227) ? (-_t1364) : (_t1364))) : (((_t1229 > 19.408121055678468) ? (((_t1227) ? (-1.0) : (1.0))) : (_t1229))))));
-        const double z_6 = z_5 - (h * p->k2 * tmp18 - tmp8 + tmp9 * z_5) / (tmp13 * (1.0 - tmp18 * tmp18) + tmp9); /* Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const double s_target = z_6 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */
-        const double s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2); /* s(t0 + Ts) predicted with u = 0 */
-        const double s_gain = Bd_1 * sigma1_next + Bd_2 * sigma2_next; /* d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0) */
-        const double u_raw = (s_target - s_free) / s_gain; /* the held command that reaches s_target under the ZOH model */
-        const double u = ((p->u_max < u_raw) ? (p->u_max) : (((p->u_min > u_raw) ? (p->u_min) : (u_raw)))); /* command limits [u_min, u_max] */
-        const double s_pred_next = s_free + s_gain * u; /* s(t_k+1) the ZOH model predicts with the applied u */
-        const double xt1 = y - xh1; /* innovation y - xh1 */
-        const double xh1_next = Bd_1 * u + L1 * xt1 + Phi_11 * xh1 + tmp5; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
-        const double xh2_next = Bd_2 * u + L2 * xt1 + Phi_21 * xh1 + tmp6;
-        const double xh3_next = L3 * xt1 + xh3;
-        if (isfinite(u)
-            && isfinite(xh1_next)
-            && isfinite(xh2_next)
-            && isfinite(xh3_next)
-            && isfinite(s_pred_next)) { /* accept the sample only if the command and the next estimate are finite */
-            out->u = u;
-            out->u_raw = u_raw;
-            out->xhat1 = xh1;
-            out->xhat2 = xh2;
-            out->dhat = xh3;
-            out->s = s;
-            out->e1 = e1;
-            out->rho = rho;
-            st->xh1 = xh1_next;
-            st->xh2 = xh2_next;
-            st->xh3 = xh3_next;
-            st->u_prev = u;
-            st->s_pred = s_pred_next;
-            st->gain_rho = rho;
-            st->gain_L1 = L1;
-            st->gain_L2 = L2;
-            st->gain_L3 = L3;
-        } else {
-            status = PTESO_PTSMC_EXP_BAD_RESULT;
+            status = PTESO_PTSMC_EXP_BAD_INPUT;
         }
     } else {
-        status = PTESO_PTSMC_EXP_BAD_INPUT;
+        status = PTESO_PTSMC_EXP_BAD_PARAMS;
     }
     if (status != PTESO_PTSMC_EXP_OK) { /* rejected sample: hold the last applied command, report the current estimate */
         out->u = u_prev;
@@ -528,9 +594,9 @@ int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
         out->xhat1 = xh1;
         out->xhat2 = xh2;
         out->dhat = xh3;
-        out->s = 0.0;
-        out->e1 = 0.0;
-        out->rho = 0.0;
+        out->s = NAN;
+        out->e1 = NAN;
+        out->rho = NAN;
         const double xh1_pred = Bd_1 * u_prev + Phi_11 * xh1 + Phi_12 * xh2 + Phi_13 * xh3; /* the observer's model alone over Ts: held command, no measurement */
         const double xh2_pred = Bd_2 * u_prev + Phi_21 * xh1 + Phi_22 * xh2 + Phi_23 * xh3;
         const double xh3_pred = xh3;
@@ -540,7 +606,7 @@ int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
             st->xh3 = xh3_pred;
         }
     }
-    if ((t < p->T1 || t < p->T2) && tick < UINT32_MAX) { /* advance time until every Gamma is constant; the counter never wraps */
+    if ((!(params_ok) || (t < p->T1 || t < p->T2)) && tick < UINT32_MAX) { /* advance time until every Gamma is constant; the counter never wraps */
         st->tick = tick + 1u;
     }
     return status;

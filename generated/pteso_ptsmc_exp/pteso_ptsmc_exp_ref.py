@@ -11,6 +11,7 @@ from dataclasses import dataclass
 OK = 0
 BAD_INPUT = 1
 BAD_RESULT = 2
+BAD_PARAMS = 3
 UINT32_MAX = 4294967295
 
 # Constants folded at generation time.
@@ -166,18 +167,78 @@ class Output:
 DEFAULT_PARAMS = Params()
 
 
+def check_params(p):
+    """OK when every member of ``p`` is within its range, else BAD_PARAMS."""
+    status = BAD_PARAMS
+    if (p.rho0 >= 1e-30 and p.rho0 <= 1e+30 and (p.mu1 >= 1e-30 and p.mu1 < 1.0)
+            and (p.T1 >= 1e-30 and p.T1 <= 1e+30)
+            and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30))
+            and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30))
+            and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30))
+            and (p.c1 >= 1e-30 and p.c1 <= 1e+30) and (p.c2 >= 1e-30 and p.c2 <= 1e+30)
+            and (p.k0 >= 1e-30 and p.k0 <= 1e+30) and (p.k1 >= 1e-30 and p.k1 <= 1e+30)
+            and (p.k2 >= 1e-30 and p.k2 <= 1e+30) and (p.mu2 >= 1e-30 and p.mu2 < 1.0)
+            and (p.T2 >= 1e-30 and p.T2 <= 1e+30)
+            and (p.u_min >= -1e+30 and p.u_min <= 1e+30 and (p.u_min == 0.0 or math.fabs(p.u_min) >= 1e-30))
+            and (p.u_max >= -1e+30 and p.u_max <= 1e+30 and (p.u_max == 0.0 or math.fabs(p.u_max) >= 1e-30))
+            and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30)
+            and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30)
+            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.u_min < p.u_max and p.T1 < p.T2
+            and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)):  # every parameter within its range
+        status = OK
+    return status
+
+
+def set_params(dst, src):
+    """Copy ``src`` into ``dst`` only when it passes check_params; returns the status."""
+    status = check_params(src)
+    if status == OK:
+        for name in DEFAULT_PARAMS.__dataclass_fields__:
+            setattr(dst, name, getattr(src, name))
+    return status
+
+
 def init(st, p):
-    """Set ``st`` to the initial estimate of ``p`` (tick = 0)."""
-    st.xh1 = p.xh1_0
-    st.xh2 = p.xh2_0
-    st.xh3 = p.dhat_0
-    st.u_prev = _fmin(p.u_max, _fmax(0.0, p.u_min))
-    st.gain_rho = 0.0
-    st.gain_L1 = 0.0
-    st.gain_L2 = 0.0
-    st.gain_L3 = 0.0
-    st.s_pred = 0.0
+    """Set ``st`` to the initial estimate of ``p`` (tick = 0); with ``p`` out of range, of
+    the design's own values (returns BAD_PARAMS)."""
+    status = OK
+    if (p.rho0 >= 1e-30 and p.rho0 <= 1e+30 and (p.mu1 >= 1e-30 and p.mu1 < 1.0)
+            and (p.T1 >= 1e-30 and p.T1 <= 1e+30)
+            and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30))
+            and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30))
+            and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30))
+            and (p.c1 >= 1e-30 and p.c1 <= 1e+30) and (p.c2 >= 1e-30 and p.c2 <= 1e+30)
+            and (p.k0 >= 1e-30 and p.k0 <= 1e+30) and (p.k1 >= 1e-30 and p.k1 <= 1e+30)
+            and (p.k2 >= 1e-30 and p.k2 <= 1e+30) and (p.mu2 >= 1e-30 and p.mu2 < 1.0)
+            and (p.T2 >= 1e-30 and p.T2 <= 1e+30)
+            and (p.u_min >= -1e+30 and p.u_min <= 1e+30 and (p.u_min == 0.0 or math.fabs(p.u_min) >= 1e-30))
+            and (p.u_max >= -1e+30 and p.u_max <= 1e+30 and (p.u_max == 0.0 or math.fabs(p.u_max) >= 1e-30))
+            and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30)
+            and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30)
+            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.u_min < p.u_max and p.T1 < p.T2
+            and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)):  # parameters out of range: start from the design's own values
+        st.xh1 = p.xh1_0
+        st.xh2 = p.xh2_0
+        st.xh3 = p.dhat_0
+        st.u_prev = _fmin(p.u_max, _fmax(0.0, p.u_min))
+        st.gain_rho = 0.0
+        st.gain_L1 = 0.0
+        st.gain_L2 = 0.0
+        st.gain_L3 = 0.0
+        st.s_pred = 0.0
+    else:
+        st.xh1 = 0.0
+        st.xh2 = 0.0
+        st.xh3 = 0.0
+        st.u_prev = 0.0
+        st.gain_rho = 0.0
+        st.gain_L1 = 0.0
+        st.gain_L2 = 0.0
+        st.gain_L3 = 0.0
+        st.s_pred = 0.0
+        status = BAD_PARAMS
     st.tick = 0
+    return status
 
 
 def step(st, p, inp, out):
@@ -195,443 +256,447 @@ def step(st, p, inp, out):
     tick = st.tick
     s_pred = st.s_pred
     t = Ts * float(tick)  # time t_k = k*Ts (the counter k stops at max(T1, T2))
+    params_ok = p.rho0 >= 1e-30 and p.rho0 <= 1e+30 and (p.mu1 >= 1e-30 and p.mu1 < 1.0) and (p.T1 >= 1e-30 and p.T1 <= 1e+30) and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30)) and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30)) and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30)) and (p.c1 >= 1e-30 and p.c1 <= 1e+30) and (p.c2 >= 1e-30 and p.c2 <= 1e+30) and (p.k0 >= 1e-30 and p.k0 <= 1e+30) and (p.k1 >= 1e-30 and p.k1 <= 1e+30) and (p.k2 >= 1e-30 and p.k2 <= 1e+30) and (p.mu2 >= 1e-30 and p.mu2 < 1.0) and (p.T2 >= 1e-30 and p.T2 <= 1e+30) and (p.u_min >= -1e+30 and p.u_min <= 1e+30 and (p.u_min == 0.0 or math.fabs(p.u_min) >= 1e-30)) and (p.u_max >= -1e+30 and p.u_max <= 1e+30 and (p.u_max == 0.0 or math.fabs(p.u_max) >= 1e-30)) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.u_min < p.u_max and p.T1 < p.T2 and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)  # every parameter within its range (pt_codegen.paramcheck)
     status = OK
-    if (math.isfinite(y) and math.fabs(y) <= p.y_abs_max
-            and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max
-            and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max
-            and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
-        Gamma1 = (_div(1.0, p.T1 + p.mu1 - t) if p.T1 > t else _div(1.0, p.mu1))  # Gamma_1(t), Definition 2, eq. (4) with T1, mu1
-        rho = Gamma1 * p.rho0  # rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2)
-        L1 = None  # set by the branch below
-        L2 = None
-        L3 = None
-        if rho == st.gain_rho:  # L depends on rho alone: reuse the cached gains while rho is unchanged
-            L1 = st.gain_L1  # the last sample's gain: rho is unchanged
-            L2 = st.gain_L2
-            L3 = st.gain_L3
+    if params_ok:  # parameters out of range: nothing is computed from them
+        if (math.isfinite(y) and math.fabs(y) <= p.y_abs_max
+                and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max
+                and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max
+                and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
+            Gamma1 = (_div(1.0, p.T1 + p.mu1 - t) if p.T1 > t else _div(1.0, p.mu1))  # Gamma_1(t), Definition 2, eq. (4) with T1, mu1
+            rho = Gamma1 * p.rho0  # rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2)
+            L1 = None  # set by the branch below
+            L2 = None
+            L3 = None
+            if rho == st.gain_rho:  # L depends on rho alone: reuse the cached gains while rho is unchanged
+                L1 = st.gain_L1  # the last sample's gain: rho is unchanged
+                L2 = st.gain_L2
+                L3 = st.gain_L3
+            else:
+                _t138 = rho * root_r1
+                _t141 = _t138 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                _t145 = _t138 - _t141 * 0.6931471805598903 - _t141 * 5.497923018708371e-14
+                _t170 = _t141 > 1023.0
+                _t171 = _t141 < -512.0
+                _t177 = (_t141 - 1.0 if _t170 else (_t141 + 512.0 if _t171 else _t141))
+                _t178 = _t177 < 0.0
+                _t180 = (-_t177 if _t178 else _t177)
+                _t181 = _t180 >= 512.0
+                _t184 = (1.0 * (7.458340731200207e-155 if _t178 else 1.3407807929942597e+154) if _t181 else 1.0)
+                _t186 = (_t180 - 512.0 if _t181 else _t180)
+                _t187 = _t186 >= 256.0
+                _t190 = (_t184 * (8.636168555094445e-78 if _t178 else 1.157920892373162e+77) if _t187 else _t184)
+                _t192 = (_t186 - 256.0 if _t187 else _t186)
+                _t193 = _t192 >= 128.0
+                _t196 = (_t190 * (2.938735877055719e-39 if _t178 else 3.402823669209385e+38) if _t193 else _t190)
+                _t198 = (_t192 - 128.0 if _t193 else _t192)
+                _t199 = _t198 >= 64.0
+                _t202 = (_t196 * (5.421010862427522e-20 if _t178 else 1.8446744073709552e+19) if _t199 else _t196)
+                _t204 = (_t198 - 64.0 if _t199 else _t198)
+                _t205 = _t204 >= 32.0
+                _t208 = (_t202 * (2.3283064365386963e-10 if _t178 else 4294967296.0) if _t205 else _t202)
+                _t210 = (_t204 - 32.0 if _t205 else _t204)
+                _t211 = _t210 >= 16.0
+                _t214 = (_t208 * (1.52587890625e-05 if _t178 else 65536.0) if _t211 else _t208)
+                _t216 = (_t210 - 16.0 if _t211 else _t210)
+                _t217 = _t216 >= 8.0
+                _t220 = (_t214 * (0.00390625 if _t178 else 256.0) if _t217 else _t214)
+                _t222 = (_t216 - 8.0 if _t217 else _t216)
+                _t223 = _t222 >= 4.0
+                _t226 = (_t220 * (0.0625 if _t178 else 16.0) if _t223 else _t220)
+                _t228 = (_t222 - 4.0 if _t223 else _t222)
+                _t229 = _t228 >= 2.0
+                _t232 = (_t226 * (0.25 if _t178 else 4.0) if _t229 else _t226)
+                zr1 = (8.98846567431158e+307 * 8.98846567431158e+307 if _t138 > 709.782712893384 else (0.0 if _t138 < -745.1332191019412 else (1.0 + (_t145 + _t145 * _t145 * ((((((((((2.0915442297780116e-09 * _t145 + 2.5106274733573296e-08) * _t145 + 2.75572718102198e-07) * _t145 + 2.755725283351691e-06) * _t145 + 2.4801587327007187e-05) * _t145 + 0.00019841269876864356) * _t145 + 0.0013888888888883327) * _t145 + 0.008333333333325544) * _t145 + 0.04166666666666667) * _t145 + 0.1666666666666667) * _t145 + 0.5))) * (2.0 if _t170 else (7.458340731200207e-155 if _t171 else 1.0)) * (_t232 * (0.5 if _t178 else 2.0) if (_t228 - 2.0 if _t229 else _t228) >= 1.0 else _t232)))  # real pole exp(r_i*Ts*rho) of the desired error map
+                _t246 = rho * root_a1
+                _t249 = _t246 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                _t253 = _t246 - _t249 * 0.6931471805598903 - _t249 * 5.497923018708371e-14
+                _t278 = _t249 > 1023.0
+                _t279 = _t249 < -512.0
+                _t285 = (_t249 - 1.0 if _t278 else (_t249 + 512.0 if _t279 else _t249))
+                _t286 = _t285 < 0.0
+                _t288 = (-_t285 if _t286 else _t285)
+                _t289 = _t288 >= 512.0
+                _t292 = (1.0 * (7.458340731200207e-155 if _t286 else 1.3407807929942597e+154) if _t289 else 1.0)
+                _t294 = (_t288 - 512.0 if _t289 else _t288)
+                _t295 = _t294 >= 256.0
+                _t298 = (_t292 * (8.636168555094445e-78 if _t286 else 1.157920892373162e+77) if _t295 else _t292)
+                _t300 = (_t294 - 256.0 if _t295 else _t294)
+                _t301 = _t300 >= 128.0
+                _t304 = (_t298 * (2.938735877055719e-39 if _t286 else 3.402823669209385e+38) if _t301 else _t298)
+                _t306 = (_t300 - 128.0 if _t301 else _t300)
+                _t307 = _t306 >= 64.0
+                _t310 = (_t304 * (5.421010862427522e-20 if _t286 else 1.8446744073709552e+19) if _t307 else _t304)
+                _t312 = (_t306 - 64.0 if _t307 else _t306)
+                _t313 = _t312 >= 32.0
+                _t316 = (_t310 * (2.3283064365386963e-10 if _t286 else 4294967296.0) if _t313 else _t310)
+                _t318 = (_t312 - 32.0 if _t313 else _t312)
+                _t319 = _t318 >= 16.0
+                _t322 = (_t316 * (1.52587890625e-05 if _t286 else 65536.0) if _t319 else _t316)
+                _t324 = (_t318 - 16.0 if _t319 else _t318)
+                _t325 = _t324 >= 8.0
+                _t328 = (_t322 * (0.00390625 if _t286 else 256.0) if _t325 else _t322)
+                _t330 = (_t324 - 8.0 if _t325 else _t324)
+                _t331 = _t330 >= 4.0
+                _t334 = (_t328 * (0.0625 if _t286 else 16.0) if _t331 else _t328)
+                _t336 = (_t330 - 4.0 if _t331 else _t330)
+                _t337 = _t336 >= 2.0
+                _t340 = (_t334 * (0.25 if _t286 else 4.0) if _t337 else _t334)
+                zm1 = (8.98846567431158e+307 * 8.98846567431158e+307 if _t246 > 709.782712893384 else (0.0 if _t246 < -745.1332191019412 else (1.0 + (_t253 + _t253 * _t253 * ((((((((((2.0915442297780116e-09 * _t253 + 2.5106274733573296e-08) * _t253 + 2.75572718102198e-07) * _t253 + 2.755725283351691e-06) * _t253 + 2.4801587327007187e-05) * _t253 + 0.00019841269876864356) * _t253 + 0.0013888888888883327) * _t253 + 0.008333333333325544) * _t253 + 0.04166666666666667) * _t253 + 0.1666666666666667) * _t253 + 0.5))) * (2.0 if _t278 else (7.458340731200207e-155 if _t279 else 1.0)) * (_t340 * (0.5 if _t286 else 2.0) if (_t336 - 2.0 if _t337 else _t336) >= 1.0 else _t340)))  # modulus exp(alpha_i*Ts*rho) of a complex pole pair
+                _t354 = rho * root_b1
+                _t357 = _t354 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0
+                _t365 = _t354 - _t357 * 1.5707963267341256 - _t357 * 6.077100506303966e-11 - _t357 * 2.0222662487111665e-21 - _t357 * 8.4784276603689e-32
+                _t366 = _t357 * 0.25
+                _t368 = _t366 + 6755399441055744.0 - 6755399441055744.0
+                _t373 = _t357 - (_t368 - 1.0 if _t368 > _t366 else _t368) * 4.0
+                _t374 = _t365 * _t365
+                _t389 = 1.0 - _t374 * 0.5 + _t374 * _t374 * (((((-1.1379086634729478e-11 * _t374 + 2.0876096058995368e-09) * _t374 + -2.755731702592346e-07) * _t374 + 2.4801587298282115e-05) * _t374 + -0.001388888888888707) * _t374 + 0.041666666666666664)
+                _t404 = _t365 + _t365 * (_t374 * ((((((-7.584263996034166e-13 * _t374 + 1.605848950955874e-10) * _t374 + -2.5052105961377e-08) * _t374 + 2.7557319218542833e-06) * _t374 + -0.0001984126984126402) * _t374 + 0.008333333333333331) * _t374 + -0.16666666666666666))
+                _t416 = 8.98846567431158e+307 * 8.98846567431158e+307
+                tmp0 = 2.0 * zm1 * ((((_t389 if _t373 < 0.5 else -_t404) if _t373 < 1.5 else -_t389) if _t373 < 2.5 else _t404) if (-_t354 if _t354 < 0.0 else _t354) <= 1647097.7568349794 else _t416 - _t416)
+                cpoly1 = -tmp0 - zr1  # desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient
+                tmp1 = zm1 * zm1
+                cpoly2 = tmp0 * zr1 + tmp1
+                cpoly3 = -(tmp1 * zr1)
+                L1 = Ack0_1 + cpoly1  # observer gain by Ackermann's formula
+                L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3
+                L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3
+            e1 = y - xd  # position tracking error at t_k, eq. (24)
+            tmp2 = 0.08333333333333333 * (Ts * Ts)
+            e2_bias = a0 * tmp2 * xh2 + a1 * tmp2 * xd_ddot  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
+            e2 = e2_bias - xd_dot + xh2  # velocity tracking error at t_k, eq. (24), as the sample's mean
+            sigma1 = None  # set by the branch below
+            sigma2 = None
+            if p.T2 > t:  # phase of Gamma_2 at t_k
+                Gamma2 = _div(1.0, p.T2 + p.mu2 - t)  # Gamma_2(t_k) for t < T2, Definition 2, eq. (4)
+                tmp3 = Gamma2 * Gamma2
+                sigma1 = Gamma2 * p.c1 + p.c2 * tmp3 + tmp3  # d s / d e1 of (25) at t_k, differentiated
+                sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
+            else:
+                Gamma2 = _div(1.0, p.mu2)  # Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4)
+                sigma1 = Gamma2 * Gamma2 * p.c2 + Gamma2 * p.c1  # d s / d e1 of (25) at t_k, differentiated
+                sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
+            s = e1 * sigma1 + e2 * sigma2  # sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2
+            delta = (0.0 if tick == 0 else s - s_pred)  # prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample)
+            Gamma2_next = None  # set by the branch below
+            sigma1_next = None
+            sigma2_next = None
+            if p.T2 > Ts * float(tick + 1):  # phase of Gamma_2 at t0 + Ts
+                Gamma2_next = _div(1.0, p.T2 - Ts * float(tick + 1) + p.mu2)  # Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4)
+                tmp4 = Gamma2_next * Gamma2_next
+                sigma1_next = Gamma2_next * p.c1 + p.c2 * tmp4 + tmp4  # d s / d e1 of (25) at t0 + Ts, differentiated
+                sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
+            else:
+                Gamma2_next = _div(1.0, p.mu2)  # Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4)
+                sigma1_next = Gamma2_next * Gamma2_next * p.c2 + Gamma2_next * p.c1  # d s / d e1 of (25) at t0 + Ts, differentiated
+                sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
+            tmp5 = Phi_12 * xh2 + Phi_13 * xh3
+            q1 = Phi_11 * y - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp5 - xd  # error at t0 + Ts predicted with u = 0 (ZOH)
+            tmp6 = Phi_22 * xh2 + Phi_23 * xh3
+            q2 = Phi_21 * y - Ts * xd_ddot + tmp6 - xd_dot
+            h = Gamma2_next * Ts  # h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler
+            tmp7 = h * p.k2
+            delta_in = (tmp7 if delta > tmp7 else (-tmp7 if delta < -tmp7 else delta))  # the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled
+            tmp8 = delta_in + s
+            r_be = tmp8  # right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~
+            tmp9 = h * p.k1 + 1.0
+            tmp10 = math.fabs(r_be)
+            tmp11 = _div(1.0, p.k0)
+            z_0 = (1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * _fmax(_div(tmp10 - tmp7, tmp9), _div(tmp10, h * (p.k1 + p.k2 * tmp11) + 1.0))  # Newton start: the bound of the root nearer 0 (monotone iteration)
+            _t538 = tmp11 * z_0
+            _t539 = _t538 < 0.0
+            _t541 = (-_t538 if _t539 else _t538)
+            _t542 = _t538 * _t538
+            _t566 = _t541 * 2.0
+            _t569 = _t566 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+            _t573 = _t566 - _t569 * 0.6931471805598903 - _t569 * 5.497923018708371e-14
+            _t598 = _t569 > 1023.0
+            _t599 = _t569 < -512.0
+            _t605 = (_t569 - 1.0 if _t598 else (_t569 + 512.0 if _t599 else _t569))
+            _t606 = _t605 < 0.0
+            _t608 = (-_t605 if _t606 else _t605)
+            _t609 = _t608 >= 512.0
+            _t612 = (1.0 * (7.458340731200207e-155 if _t606 else 1.3407807929942597e+154) if _t609 else 1.0)
+            _t614 = (_t608 - 512.0 if _t609 else _t608)
+            _t615 = _t614 >= 256.0
+            _t618 = (_t612 * (8.636168555094445e-78 if _t606 else 1.157920892373162e+77) if _t615 else _t612)
+            _t620 = (_t614 - 256.0 if _t615 else _t614)
+            _t621 = _t620 >= 128.0
+            _t624 = (_t618 * (2.938735877055719e-39 if _t606 else 3.402823669209385e+38) if _t621 else _t618)
+            _t626 = (_t620 - 128.0 if _t621 else _t620)
+            _t627 = _t626 >= 64.0
+            _t630 = (_t624 * (5.421010862427522e-20 if _t606 else 1.8446744073709552e+19) if _t627 else _t624)
+            _t632 = (_t626 - 64.0 if _t627 else _t626)
+            _t633 = _t632 >= 32.0
+            _t636 = (_t630 * (2.3283064365386963e-10 if _t606 else 4294967296.0) if _t633 else _t630)
+            _t638 = (_t632 - 32.0 if _t633 else _t632)
+            _t639 = _t638 >= 16.0
+            _t642 = (_t636 * (1.52587890625e-05 if _t606 else 65536.0) if _t639 else _t636)
+            _t644 = (_t638 - 16.0 if _t639 else _t638)
+            _t645 = _t644 >= 8.0
+            _t648 = (_t642 * (0.00390625 if _t606 else 256.0) if _t645 else _t642)
+            _t650 = (_t644 - 8.0 if _t645 else _t644)
+            _t651 = _t650 >= 4.0
+            _t654 = (_t648 * (0.0625 if _t606 else 16.0) if _t651 else _t648)
+            _t656 = (_t650 - 4.0 if _t651 else _t650)
+            _t657 = _t656 >= 2.0
+            _t660 = (_t654 * (0.25 if _t606 else 4.0) if _t657 else _t654)
+            _t676 = 1.0 - _div(2.0, (8.98846567431158e+307 * 8.98846567431158e+307 if _t566 > 709.782712893384 else (0.0 if _t566 < -745.1332191019412 else (1.0 + (_t573 + _t573 * _t573 * ((((((((((2.0915442297780116e-09 * _t573 + 2.5106274733573296e-08) * _t573 + 2.75572718102198e-07) * _t573 + 2.755725283351691e-06) * _t573 + 2.4801587327007187e-05) * _t573 + 0.00019841269876864356) * _t573 + 0.0013888888888883327) * _t573 + 0.008333333333325544) * _t573 + 0.04166666666666667) * _t573 + 0.1666666666666667) * _t573 + 0.5))) * (2.0 if _t598 else (7.458340731200207e-155 if _t599 else 1.0)) * (_t660 * (0.5 if _t606 else 2.0) if (_t656 - 2.0 if _t657 else _t656) >= 1.0 else _t660))) + 1.0)
+            tmp12 = (_t538 + _t538 * (_t542 * ((((((((((-1.9898241831251593e-05 * _t542 + 8.40708242716277e-05) * _t542 + -0.00023398090241685368) * _t542 + 0.0005887095757993974) * _t542 + -0.0014556145654385027) * _t542 + 0.0035921042943834326) * _t542 + -0.008863233922841213) * _t542 + 0.0218694884724641) * _t542 + -0.05396825396695582) * _t542 + 0.13333333333332298) * _t542 + -0.3333333333333333)) if _t541 < 0.5625 else ((-_t676 if _t539 else _t676) if _t541 <= 19.408121055678468 else ((-1.0 if _t539 else 1.0) if _t541 > 19.408121055678468 else _t541)))
+            tmp13 = tmp11 * tmp7
+            z_1 = z_0 - _div(h * p.k2 * tmp12 - tmp8 + tmp9 * z_0, tmp13 * (1.0 - tmp12 * tmp12) + tmp9)  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            _t698 = tmp11 * z_1
+            _t699 = _t698 < 0.0
+            _t701 = (-_t698 if _t699 else _t698)
+            _t702 = _t698 * _t698
+            _t726 = _t701 * 2.0
+            _t729 = _t726 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+            _t733 = _t726 - _t729 * 0.6931471805598903 - _t729 * 5.497923018708371e-14
+            _t758 = _t729 > 1023.0
+            _t759 = _t729 < -512.0
+            _t765 = (_t729 - 1.0 if _t758 else (_t729 + 512.0 if _t759 else _t729))
+            _t766 = _t765 < 0.0
+            _t768 = (-_t765 if _t766 else _t765)
+            _t769 = _t768 >= 512.0
+            _t772 = (1.0 * (7.458340731200207e-155 if _t766 else 1.3407807929942597e+154) if _t769 else 1.0)
+            _t774 = (_t768 - 512.0 if _t769 else _t768)
+            _t775 = _t774 >= 256.0
+            _t778 = (_t772 * (8.636168555094445e-78 if _t766 else 1.157920892373162e+77) if _t775 else _t772)
+            _t780 = (_t774 - 256.0 if _t775 else _t774)
+            _t781 = _t780 >= 128.0
+            _t784 = (_t778 * (2.938735877055719e-39 if _t766 else 3.402823669209385e+38) if _t781 else _t778)
+            _t786 = (_t780 - 128.0 if _t781 else _t780)
+            _t787 = _t786 >= 64.0
+            _t790 = (_t784 * (5.421010862427522e-20 if _t766 else 1.8446744073709552e+19) if _t787 else _t784)
+            _t792 = (_t786 - 64.0 if _t787 else _t786)
+            _t793 = _t792 >= 32.0
+            _t796 = (_t790 * (2.3283064365386963e-10 if _t766 else 4294967296.0) if _t793 else _t790)
+            _t798 = (_t792 - 32.0 if _t793 else _t792)
+            _t799 = _t798 >= 16.0
+            _t802 = (_t796 * (1.52587890625e-05 if _t766 else 65536.0) if _t799 else _t796)
+            _t804 = (_t798 - 16.0 if _t799 else _t798)
+            _t805 = _t804 >= 8.0
+            _t808 = (_t802 * (0.00390625 if _t766 else 256.0) if _t805 else _t802)
+            _t810 = (_t804 - 8.0 if _t805 else _t804)
+            _t811 = _t810 >= 4.0
+            _t814 = (_t808 * (0.0625 if _t766 else 16.0) if _t811 else _t808)
+            _t816 = (_t810 - 4.0 if _t811 else _t810)
+            _t817 = _t816 >= 2.0
+            _t820 = (_t814 * (0.25 if _t766 else 4.0) if _t817 else _t814)
+            _t836 = 1.0 - _div(2.0, (8.98846567431158e+307 * 8.98846567431158e+307 if _t726 > 709.782712893384 else (0.0 if _t726 < -745.1332191019412 else (1.0 + (_t733 + _t733 * _t733 * ((((((((((2.0915442297780116e-09 * _t733 + 2.5106274733573296e-08) * _t733 + 2.75572718102198e-07) * _t733 + 2.755725283351691e-06) * _t733 + 2.4801587327007187e-05) * _t733 + 0.00019841269876864356) * _t733 + 0.0013888888888883327) * _t733 + 0.008333333333325544) * _t733 + 0.04166666666666667) * _t733 + 0.1666666666666667) * _t733 + 0.5))) * (2.0 if _t758 else (7.458340731200207e-155 if _t759 else 1.0)) * (_t820 * (0.5 if _t766 else 2.0) if (_t816 - 2.0 if _t817 else _t816) >= 1.0 else _t820))) + 1.0)
+            tmp14 = (_t698 + _t698 * (_t702 * ((((((((((-1.9898241831251593e-05 * _t702 + 8.40708242716277e-05) * _t702 + -0.00023398090241685368) * _t702 + 0.0005887095757993974) * _t702 + -0.0014556145654385027) * _t702 + 0.0035921042943834326) * _t702 + -0.008863233922841213) * _t702 + 0.0218694884724641) * _t702 + -0.05396825396695582) * _t702 + 0.13333333333332298) * _t702 + -0.3333333333333333)) if _t701 < 0.5625 else ((-_t836 if _t699 else _t836) if _t701 <= 19.408121055678468 else ((-1.0 if _t699 else 1.0) if _t701 > 19.408121055678468 else _t701)))
+            z_2 = z_1 - _div(h * p.k2 * tmp14 - tmp8 + tmp9 * z_1, tmp13 * (1.0 - tmp14 * tmp14) + tmp9)  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            _t857 = tmp11 * z_2
+            _t858 = _t857 < 0.0
+            _t860 = (-_t857 if _t858 else _t857)
+            _t861 = _t857 * _t857
+            _t885 = _t860 * 2.0
+            _t888 = _t885 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+            _t892 = _t885 - _t888 * 0.6931471805598903 - _t888 * 5.497923018708371e-14
+            _t917 = _t888 > 1023.0
+            _t918 = _t888 < -512.0
+            _t924 = (_t888 - 1.0 if _t917 else (_t888 + 512.0 if _t918 else _t888))
+            _t925 = _t924 < 0.0
+            _t927 = (-_t924 if _t925 else _t924)
+            _t928 = _t927 >= 512.0
+            _t931 = (1.0 * (7.458340731200207e-155 if _t925 else 1.3407807929942597e+154) if _t928 else 1.0)
+            _t933 = (_t927 - 512.0 if _t928 else _t927)
+            _t934 = _t933 >= 256.0
+            _t937 = (_t931 * (8.636168555094445e-78 if _t925 else 1.157920892373162e+77) if _t934 else _t931)
+            _t939 = (_t933 - 256.0 if _t934 else _t933)
+            _t940 = _t939 >= 128.0
+            _t943 = (_t937 * (2.938735877055719e-39 if _t925 else 3.402823669209385e+38) if _t940 else _t937)
+            _t945 = (_t939 - 128.0 if _t940 else _t939)
+            _t946 = _t945 >= 64.0
+            _t949 = (_t943 * (5.421010862427522e-20 if _t925 else 1.8446744073709552e+19) if _t946 else _t943)
+            _t951 = (_t945 - 64.0 if _t946 else _t945)
+            _t952 = _t951 >= 32.0
+            _t955 = (_t949 * (2.3283064365386963e-10 if _t925 else 4294967296.0) if _t952 else _t949)
+            _t957 = (_t951 - 32.0 if _t952 else _t951)
+            _t958 = _t957 >= 16.0
+            _t961 = (_t955 * (1.52587890625e-05 if _t925 else 65536.0) if _t958 else _t955)
+            _t963 = (_t957 - 16.0 if _t958 else _t957)
+            _t964 = _t963 >= 8.0
+            _t967 = (_t961 * (0.00390625 if _t925 else 256.0) if _t964 else _t961)
+            _t969 = (_t963 - 8.0 if _t964 else _t963)
+            _t970 = _t969 >= 4.0
+            _t973 = (_t967 * (0.0625 if _t925 else 16.0) if _t970 else _t967)
+            _t975 = (_t969 - 4.0 if _t970 else _t969)
+            _t976 = _t975 >= 2.0
+            _t979 = (_t973 * (0.25 if _t925 else 4.0) if _t976 else _t973)
+            _t995 = 1.0 - _div(2.0, (8.98846567431158e+307 * 8.98846567431158e+307 if _t885 > 709.782712893384 else (0.0 if _t885 < -745.1332191019412 else (1.0 + (_t892 + _t892 * _t892 * ((((((((((2.0915442297780116e-09 * _t892 + 2.5106274733573296e-08) * _t892 + 2.75572718102198e-07) * _t892 + 2.755725283351691e-06) * _t892 + 2.4801587327007187e-05) * _t892 + 0.00019841269876864356) * _t892 + 0.0013888888888883327) * _t892 + 0.008333333333325544) * _t892 + 0.04166666666666667) * _t892 + 0.1666666666666667) * _t892 + 0.5))) * (2.0 if _t917 else (7.458340731200207e-155 if _t918 else 1.0)) * (_t979 * (0.5 if _t925 else 2.0) if (_t975 - 2.0 if _t976 else _t975) >= 1.0 else _t979))) + 1.0)
+            tmp15 = (_t857 + _t857 * (_t861 * ((((((((((-1.9898241831251593e-05 * _t861 + 8.40708242716277e-05) * _t861 + -0.00023398090241685368) * _t861 + 0.0005887095757993974) * _t861 + -0.0014556145654385027) * _t861 + 0.0035921042943834326) * _t861 + -0.008863233922841213) * _t861 + 0.0218694884724641) * _t861 + -0.05396825396695582) * _t861 + 0.13333333333332298) * _t861 + -0.3333333333333333)) if _t860 < 0.5625 else ((-_t995 if _t858 else _t995) if _t860 <= 19.408121055678468 else ((-1.0 if _t858 else 1.0) if _t860 > 19.408121055678468 else _t860)))
+            z_3 = z_2 - _div(h * p.k2 * tmp15 - tmp8 + tmp9 * z_2, tmp13 * (1.0 - tmp15 * tmp15) + tmp9)  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            _t1016 = tmp11 * z_3
+            _t1017 = _t1016 < 0.0
+            _t1019 = (-_t1016 if _t1017 else _t1016)
+            _t1020 = _t1016 * _t1016
+            _t1044 = _t1019 * 2.0
+            _t1047 = _t1044 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+            _t1051 = _t1044 - _t1047 * 0.6931471805598903 - _t1047 * 5.497923018708371e-14
+            _t1076 = _t1047 > 1023.0
+            _t1077 = _t1047 < -512.0
+            _t1083 = (_t1047 - 1.0 if _t1076 else (_t1047 + 512.0 if _t1077 else _t1047))
+            _t1084 = _t1083 < 0.0
+            _t1086 = (-_t1083 if _t1084 else _t1083)
+            _t1087 = _t1086 >= 512.0
+            _t1090 = (1.0 * (7.458340731200207e-155 if _t1084 else 1.3407807929942597e+154) if _t1087 else 1.0)
+            _t1092 = (_t1086 - 512.0 if _t1087 else _t1086)
+            _t1093 = _t1092 >= 256.0
+            _t1096 = (_t1090 * (8.636168555094445e-78 if _t1084 else 1.157920892373162e+77) if _t1093 else _t1090)
+            _t1098 = (_t1092 - 256.0 if _t1093 else _t1092)
+            _t1099 = _t1098 >= 128.0
+            _t1102 = (_t1096 * (2.938735877055719e-39 if _t1084 else 3.402823669209385e+38) if _t1099 else _t1096)
+            _t1104 = (_t1098 - 128.0 if _t1099 else _t1098)
+            _t1105 = _t1104 >= 64.0
+            _t1108 = (_t1102 * (5.421010862427522e-20 if _t1084 else 1.8446744073709552e+19) if _t1105 else _t1102)
+            _t1110 = (_t1104 - 64.0 if _t1105 else _t1104)
+            _t1111 = _t1110 >= 32.0
+            _t1114 = (_t1108 * (2.3283064365386963e-10 if _t1084 else 4294967296.0) if _t1111 else _t1108)
+            _t1116 = (_t1110 - 32.0 if _t1111 else _t1110)
+            _t1117 = _t1116 >= 16.0
+            _t1120 = (_t1114 * (1.52587890625e-05 if _t1084 else 65536.0) if _t1117 else _t1114)
+            _t1122 = (_t1116 - 16.0 if _t1117 else _t1116)
+            _t1123 = _t1122 >= 8.0
+            _t1126 = (_t1120 * (0.00390625 if _t1084 else 256.0) if _t1123 else _t1120)
+            _t1128 = (_t1122 - 8.0 if _t1123 else _t1122)
+            _t1129 = _t1128 >= 4.0
+            _t1132 = (_t1126 * (0.0625 if _t1084 else 16.0) if _t1129 else _t1126)
+            _t1134 = (_t1128 - 4.0 if _t1129 else _t1128)
+            _t1135 = _t1134 >= 2.0
+            _t1138 = (_t1132 * (0.25 if _t1084 else 4.0) if _t1135 else _t1132)
+            _t1154 = 1.0 - _div(2.0, (8.98846567431158e+307 * 8.98846567431158e+307 if _t1044 > 709.782712893384 else (0.0 if _t1044 < -745.1332191019412 else (1.0 + (_t1051 + _t1051 * _t1051 * ((((((((((2.0915442297780116e-09 * _t1051 + 2.5106274733573296e-08) * _t1051 + 2.75572718102198e-07) * _t1051 + 2.755725283351691e-06) * _t1051 + 2.4801587327007187e-05) * _t1051 + 0.00019841269876864356) * _t1051 + 0.0013888888888883327) * _t1051 + 0.008333333333325544) * _t1051 + 0.04166666666666667) * _t1051 + 0.1666666666666667) * _t1051 + 0.5))) * (2.0 if _t1076 else (7.458340731200207e-155 if _t1077 else 1.0)) * (_t1138 * (0.5 if _t1084 else 2.0) if (_t1134 - 2.0 if _t1135 else _t1134) >= 1.0 else _t1138))) + 1.0)
+            tmp16 = (_t1016 + _t1016 * (_t1020 * ((((((((((-1.9898241831251593e-05 * _t1020 + 8.40708242716277e-05) * _t1020 + -0.00023398090241685368) * _t1020 + 0.0005887095757993974) * _t1020 + -0.0014556145654385027) * _t1020 + 0.0035921042943834326) * _t1020 + -0.008863233922841213) * _t1020 + 0.0218694884724641) * _t1020 + -0.05396825396695582) * _t1020 + 0.13333333333332298) * _t1020 + -0.3333333333333333)) if _t1019 < 0.5625 else ((-_t1154 if _t1017 else _t1154) if _t1019 <= 19.408121055678468 else ((-1.0 if _t1017 else 1.0) if _t1019 > 19.408121055678468 else _t1019)))
+            z_4 = z_3 - _div(h * p.k2 * tmp16 - tmp8 + tmp9 * z_3, tmp13 * (1.0 - tmp16 * tmp16) + tmp9)  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            _t1175 = tmp11 * z_4
+            _t1176 = _t1175 < 0.0
+            _t1178 = (-_t1175 if _t1176 else _t1175)
+            _t1179 = _t1175 * _t1175
+            _t1203 = _t1178 * 2.0
+            _t1206 = _t1203 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+            _t1210 = _t1203 - _t1206 * 0.6931471805598903 - _t1206 * 5.497923018708371e-14
+            _t1235 = _t1206 > 1023.0
+            _t1236 = _t1206 < -512.0
+            _t1242 = (_t1206 - 1.0 if _t1235 else (_t1206 + 512.0 if _t1236 else _t1206))
+            _t1243 = _t1242 < 0.0
+            _t1245 = (-_t1242 if _t1243 else _t1242)
+            _t1246 = _t1245 >= 512.0
+            _t1249 = (1.0 * (7.458340731200207e-155 if _t1243 else 1.3407807929942597e+154) if _t1246 else 1.0)
+            _t1251 = (_t1245 - 512.0 if _t1246 else _t1245)
+            _t1252 = _t1251 >= 256.0
+            _t1255 = (_t1249 * (8.636168555094445e-78 if _t1243 else 1.157920892373162e+77) if _t1252 else _t1249)
+            _t1257 = (_t1251 - 256.0 if _t1252 else _t1251)
+            _t1258 = _t1257 >= 128.0
+            _t1261 = (_t1255 * (2.938735877055719e-39 if _t1243 else 3.402823669209385e+38) if _t1258 else _t1255)
+            _t1263 = (_t1257 - 128.0 if _t1258 else _t1257)
+            _t1264 = _t1263 >= 64.0
+            _t1267 = (_t1261 * (5.421010862427522e-20 if _t1243 else 1.8446744073709552e+19) if _t1264 else _t1261)
+            _t1269 = (_t1263 - 64.0 if _t1264 else _t1263)
+            _t1270 = _t1269 >= 32.0
+            _t1273 = (_t1267 * (2.3283064365386963e-10 if _t1243 else 4294967296.0) if _t1270 else _t1267)
+            _t1275 = (_t1269 - 32.0 if _t1270 else _t1269)
+            _t1276 = _t1275 >= 16.0
+            _t1279 = (_t1273 * (1.52587890625e-05 if _t1243 else 65536.0) if _t1276 else _t1273)
+            _t1281 = (_t1275 - 16.0 if _t1276 else _t1275)
+            _t1282 = _t1281 >= 8.0
+            _t1285 = (_t1279 * (0.00390625 if _t1243 else 256.0) if _t1282 else _t1279)
+            _t1287 = (_t1281 - 8.0 if _t1282 else _t1281)
+            _t1288 = _t1287 >= 4.0
+            _t1291 = (_t1285 * (0.0625 if _t1243 else 16.0) if _t1288 else _t1285)
+            _t1293 = (_t1287 - 4.0 if _t1288 else _t1287)
+            _t1294 = _t1293 >= 2.0
+            _t1297 = (_t1291 * (0.25 if _t1243 else 4.0) if _t1294 else _t1291)
+            _t1313 = 1.0 - _div(2.0, (8.98846567431158e+307 * 8.98846567431158e+307 if _t1203 > 709.782712893384 else (0.0 if _t1203 < -745.1332191019412 else (1.0 + (_t1210 + _t1210 * _t1210 * ((((((((((2.0915442297780116e-09 * _t1210 + 2.5106274733573296e-08) * _t1210 + 2.75572718102198e-07) * _t1210 + 2.755725283351691e-06) * _t1210 + 2.4801587327007187e-05) * _t1210 + 0.00019841269876864356) * _t1210 + 0.0013888888888883327) * _t1210 + 0.008333333333325544) * _t1210 + 0.04166666666666667) * _t1210 + 0.1666666666666667) * _t1210 + 0.5))) * (2.0 if _t1235 else (7.458340731200207e-155 if _t1236 else 1.0)) * (_t1297 * (0.5 if _t1243 else 2.0) if (_t1293 - 2.0 if _t1294 else _t1293) >= 1.0 else _t1297))) + 1.0)
+            tmp17 = (_t1175 + _t1175 * (_t1179 * ((((((((((-1.9898241831251593e-05 * _t1179 + 8.40708242716277e-05) * _t1179 + -0.00023398090241685368) * _t1179 + 0.0005887095757993974) * _t1179 + -0.0014556145654385027) * _t1179 + 0.0035921042943834326) * _t1179 + -0.008863233922841213) * _t1179 + 0.0218694884724641) * _t1179 + -0.05396825396695582) * _t1179 + 0.13333333333332298) * _t1179 + -0.3333333333333333)) if _t1178 < 0.5625 else ((-_t1313 if _t1176 else _t1313) if _t1178 <= 19.408121055678468 else ((-1.0 if _t1176 else 1.0) if _t1178 > 19.408121055678468 else _t1178)))
+            z_5 = z_4 - _div(h * p.k2 * tmp17 - tmp8 + tmp9 * z_4, tmp13 * (1.0 - tmp17 * tmp17) + tmp9)  # Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            _t1334 = tmp11 * z_5
+            _t1335 = _t1334 < 0.0
+            _t1337 = (-_t1334 if _t1335 else _t1334)
+            _t1338 = _t1334 * _t1334
+            _t1362 = _t1337 * 2.0
+            _t1365 = _t1362 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+            _t1369 = _t1362 - _t1365 * 0.6931471805598903 - _t1365 * 5.497923018708371e-14
+            _t1394 = _t1365 > 1023.0
+            _t1395 = _t1365 < -512.0
+            _t1401 = (_t1365 - 1.0 if _t1394 else (_t1365 + 512.0 if _t1395 else _t1365))
+            _t1402 = _t1401 < 0.0
+            _t1404 = (-_t1401 if _t1402 else _t1401)
+            _t1405 = _t1404 >= 512.0
+            _t1408 = (1.0 * (7.458340731200207e-155 if _t1402 else 1.3407807929942597e+154) if _t1405 else 1.0)
+            _t1410 = (_t1404 - 512.0 if _t1405 else _t1404)
+            _t1411 = _t1410 >= 256.0
+            _t1414 = (_t1408 * (8.636168555094445e-78 if _t1402 else 1.157920892373162e+77) if _t1411 else _t1408)
+            _t1416 = (_t1410 - 256.0 if _t1411 else _t1410)
+            _t1417 = _t1416 >= 128.0
+            _t1420 = (_t1414 * (2.938735877055719e-39 if _t1402 else 3.402823669209385e+38) if _t1417 else _t1414)
+            _t1422 = (_t1416 - 128.0 if _t1417 else _t1416)
+            _t1423 = _t1422 >= 64.0
+            _t1426 = (_t1420 * (5.421010862427522e-20 if _t1402 else 1.8446744073709552e+19) if _t1423 else _t1420)
+            _t1428 = (_t1422 - 64.0 if _t1423 else _t1422)
+            _t1429 = _t1428 >= 32.0
+            _t1432 = (_t1426 * (2.3283064365386963e-10 if _t1402 else 4294967296.0) if _t1429 else _t1426)
+            _t1434 = (_t1428 - 32.0 if _t1429 else _t1428)
+            _t1435 = _t1434 >= 16.0
+            _t1438 = (_t1432 * (1.52587890625e-05 if _t1402 else 65536.0) if _t1435 else _t1432)
+            _t1440 = (_t1434 - 16.0 if _t1435 else _t1434)
+            _t1441 = _t1440 >= 8.0
+            _t1444 = (_t1438 * (0.00390625 if _t1402 else 256.0) if _t1441 else _t1438)
+            _t1446 = (_t1440 - 8.0 if _t1441 else _t1440)
+            _t1447 = _t1446 >= 4.0
+            _t1450 = (_t1444 * (0.0625 if _t1402 else 16.0) if _t1447 else _t1444)
+            _t1452 = (_t1446 - 4.0 if _t1447 else _t1446)
+            _t1453 = _t1452 >= 2.0
+            _t1456 = (_t1450 * (0.25 if _t1402 else 4.0) if _t1453 else _t1450)
+            _t1472 = 1.0 - _div(2.0, (8.98846567431158e+307 * 8.98846567431158e+307 if _t1362 > 709.782712893384 else (0.0 if _t1362 < -745.1332191019412 else (1.0 + (_t1369 + _t1369 * _t1369 * ((((((((((2.0915442297780116e-09 * _t1369 + 2.5106274733573296e-08) * _t1369 + 2.75572718102198e-07) * _t1369 + 2.755725283351691e-06) * _t1369 + 2.4801587327007187e-05) * _t1369 + 0.00019841269876864356) * _t1369 + 0.0013888888888883327) * _t1369 + 0.008333333333325544) * _t1369 + 0.04166666666666667) * _t1369 + 0.1666666666666667) * _t1369 + 0.5))) * (2.0 if _t1394 else (7.458340731200207e-155 if _t1395 else 1.0)) * (_t1456 * (0.5 if _t1402 else 2.0) if (_t1452 - 2.0 if _t1453 else _t1452) >= 1.0 else _t1456))) + 1.0)
+            tmp18 = (_t1334 + _t1334 * (_t1338 * ((((((((((-1.9898241831251593e-05 * _t1338 + 8.40708242716277e-05) * _t1338 + -0.00023398090241685368) * _t1338 + 0.0005887095757993974) * _t1338 + -0.0014556145654385027) * _t1338 + 0.0035921042943834326) * _t1338 + -0.008863233922841213) * _t1338 + 0.0218694884724641) * _t1338 + -0.05396825396695582) * _t1338 + 0.13333333333332298) * _t1338 + -0.3333333333333333)) if _t1337 < 0.5625 else ((-_t1472 if _t1335 else _t1472) if _t1337 <= 19.408121055678468 else ((-1.0 if _t1335 else 1.0) if _t1337 > 19.408121055678468 else _t1337)))
+            z_6 = z_5 - _div(h * p.k2 * tmp18 - tmp8 + tmp9 * z_5, tmp13 * (1.0 - tmp18 * tmp18) + tmp9)  # Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            s_target = z_6 - delta  # s to aim at: the backward-Euler root less the d~ the prediction misses
+            s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2)  # s(t0 + Ts) predicted with u = 0
+            s_gain = Bd_1 * sigma1_next + Bd_2 * sigma2_next  # d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)
+            u_raw = _div(s_target - s_free, s_gain)  # the held command that reaches s_target under the ZOH model
+            u = (p.u_max if p.u_max < u_raw else (p.u_min if p.u_min > u_raw else u_raw))  # command limits [u_min, u_max]
+            s_pred_next = s_free + s_gain * u  # s(t_k+1) the ZOH model predicts with the applied u
+            xt1 = y - xh1  # innovation y - xh1
+            xh1_next = Bd_1 * u + L1 * xt1 + Phi_11 * xh1 + tmp5  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
+            xh2_next = Bd_2 * u + L2 * xt1 + Phi_21 * xh1 + tmp6
+            xh3_next = L3 * xt1 + xh3
+            if (math.isfinite(u)
+                    and math.isfinite(xh1_next)
+                    and math.isfinite(xh2_next)
+                    and math.isfinite(xh3_next)
+                    and math.isfinite(s_pred_next)):  # accept the sample only if the command and the next estimate are finite
+                out.u = u
+                out.u_raw = u_raw
+                out.xhat1 = xh1
+                out.xhat2 = xh2
+                out.dhat = xh3
+                out.s = s
+                out.e1 = e1
+                out.rho = rho
+                st.xh1 = xh1_next
+                st.xh2 = xh2_next
+                st.xh3 = xh3_next
+                st.u_prev = u
+                st.s_pred = s_pred_next
+                st.gain_rho = rho
+                st.gain_L1 = L1
+                st.gain_L2 = L2
+                st.gain_L3 = L3
+            else:
+                status = BAD_RESULT
         else:
-            _t30 = rho * root_r1
-            _t33 = _t30 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-            _t37 = _t30 - _t33 * 0.6931471805598903 - _t33 * 5.497923018708371e-14
-            _t62 = _t33 > 1023.0
-            _t63 = _t33 < -512.0
-            _t69 = (_t33 - 1.0 if _t62 else (_t33 + 512.0 if _t63 else _t33))
-            _t70 = _t69 < 0.0
-            _t72 = (-_t69 if _t70 else _t69)
-            _t73 = _t72 >= 512.0
-            _t76 = (1.0 * (7.458340731200207e-155 if _t70 else 1.3407807929942597e+154) if _t73 else 1.0)
-            _t78 = (_t72 - 512.0 if _t73 else _t72)
-            _t79 = _t78 >= 256.0
-            _t82 = (_t76 * (8.636168555094445e-78 if _t70 else 1.157920892373162e+77) if _t79 else _t76)
-            _t84 = (_t78 - 256.0 if _t79 else _t78)
-            _t85 = _t84 >= 128.0
-            _t88 = (_t82 * (2.938735877055719e-39 if _t70 else 3.402823669209385e+38) if _t85 else _t82)
-            _t90 = (_t84 - 128.0 if _t85 else _t84)
-            _t91 = _t90 >= 64.0
-            _t94 = (_t88 * (5.421010862427522e-20 if _t70 else 1.8446744073709552e+19) if _t91 else _t88)
-            _t96 = (_t90 - 64.0 if _t91 else _t90)
-            _t97 = _t96 >= 32.0
-            _t100 = (_t94 * (2.3283064365386963e-10 if _t70 else 4294967296.0) if _t97 else _t94)
-            _t102 = (_t96 - 32.0 if _t97 else _t96)
-            _t103 = _t102 >= 16.0
-            _t106 = (_t100 * (1.52587890625e-05 if _t70 else 65536.0) if _t103 else _t100)
-            _t108 = (_t102 - 16.0 if _t103 else _t102)
-            _t109 = _t108 >= 8.0
-            _t112 = (_t106 * (0.00390625 if _t70 else 256.0) if _t109 else _t106)
-            _t114 = (_t108 - 8.0 if _t109 else _t108)
-            _t115 = _t114 >= 4.0
-            _t118 = (_t112 * (0.0625 if _t70 else 16.0) if _t115 else _t112)
-            _t120 = (_t114 - 4.0 if _t115 else _t114)
-            _t121 = _t120 >= 2.0
-            _t124 = (_t118 * (0.25 if _t70 else 4.0) if _t121 else _t118)
-            zr1 = (8.98846567431158e+307 * 8.98846567431158e+307 if _t30 > 709.782712893384 else (0.0 if _t30 < -745.1332191019412 else (1.0 + (_t37 + _t37 * _t37 * ((((((((((2.0915442297780116e-09 * _t37 + 2.5106274733573296e-08) * _t37 + 2.75572718102198e-07) * _t37 + 2.755725283351691e-06) * _t37 + 2.4801587327007187e-05) * _t37 + 0.00019841269876864356) * _t37 + 0.0013888888888883327) * _t37 + 0.008333333333325544) * _t37 + 0.04166666666666667) * _t37 + 0.1666666666666667) * _t37 + 0.5))) * (2.0 if _t62 else (7.458340731200207e-155 if _t63 else 1.0)) * (_t124 * (0.5 if _t70 else 2.0) if (_t120 - 2.0 if _t121 else _t120) >= 1.0 else _t124)))  # real pole exp(r_i*Ts*rho) of the desired error map
-            _t138 = rho * root_a1
-            _t141 = _t138 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-            _t145 = _t138 - _t141 * 0.6931471805598903 - _t141 * 5.497923018708371e-14
-            _t170 = _t141 > 1023.0
-            _t171 = _t141 < -512.0
-            _t177 = (_t141 - 1.0 if _t170 else (_t141 + 512.0 if _t171 else _t141))
-            _t178 = _t177 < 0.0
-            _t180 = (-_t177 if _t178 else _t177)
-            _t181 = _t180 >= 512.0
-            _t184 = (1.0 * (7.458340731200207e-155 if _t178 else 1.3407807929942597e+154) if _t181 else 1.0)
-            _t186 = (_t180 - 512.0 if _t181 else _t180)
-            _t187 = _t186 >= 256.0
-            _t190 = (_t184 * (8.636168555094445e-78 if _t178 else 1.157920892373162e+77) if _t187 else _t184)
-            _t192 = (_t186 - 256.0 if _t187 else _t186)
-            _t193 = _t192 >= 128.0
-            _t196 = (_t190 * (2.938735877055719e-39 if _t178 else 3.402823669209385e+38) if _t193 else _t190)
-            _t198 = (_t192 - 128.0 if _t193 else _t192)
-            _t199 = _t198 >= 64.0
-            _t202 = (_t196 * (5.421010862427522e-20 if _t178 else 1.8446744073709552e+19) if _t199 else _t196)
-            _t204 = (_t198 - 64.0 if _t199 else _t198)
-            _t205 = _t204 >= 32.0
-            _t208 = (_t202 * (2.3283064365386963e-10 if _t178 else 4294967296.0) if _t205 else _t202)
-            _t210 = (_t204 - 32.0 if _t205 else _t204)
-            _t211 = _t210 >= 16.0
-            _t214 = (_t208 * (1.52587890625e-05 if _t178 else 65536.0) if _t211 else _t208)
-            _t216 = (_t210 - 16.0 if _t211 else _t210)
-            _t217 = _t216 >= 8.0
-            _t220 = (_t214 * (0.00390625 if _t178 else 256.0) if _t217 else _t214)
-            _t222 = (_t216 - 8.0 if _t217 else _t216)
-            _t223 = _t222 >= 4.0
-            _t226 = (_t220 * (0.0625 if _t178 else 16.0) if _t223 else _t220)
-            _t228 = (_t222 - 4.0 if _t223 else _t222)
-            _t229 = _t228 >= 2.0
-            _t232 = (_t226 * (0.25 if _t178 else 4.0) if _t229 else _t226)
-            zm1 = (8.98846567431158e+307 * 8.98846567431158e+307 if _t138 > 709.782712893384 else (0.0 if _t138 < -745.1332191019412 else (1.0 + (_t145 + _t145 * _t145 * ((((((((((2.0915442297780116e-09 * _t145 + 2.5106274733573296e-08) * _t145 + 2.75572718102198e-07) * _t145 + 2.755725283351691e-06) * _t145 + 2.4801587327007187e-05) * _t145 + 0.00019841269876864356) * _t145 + 0.0013888888888883327) * _t145 + 0.008333333333325544) * _t145 + 0.04166666666666667) * _t145 + 0.1666666666666667) * _t145 + 0.5))) * (2.0 if _t170 else (7.458340731200207e-155 if _t171 else 1.0)) * (_t232 * (0.5 if _t178 else 2.0) if (_t228 - 2.0 if _t229 else _t228) >= 1.0 else _t232)))  # modulus exp(alpha_i*Ts*rho) of a complex pole pair
-            _t246 = rho * root_b1
-            _t249 = _t246 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0
-            _t257 = _t246 - _t249 * 1.5707963267341256 - _t249 * 6.077100506303966e-11 - _t249 * 2.0222662487111665e-21 - _t249 * 8.4784276603689e-32
-            _t258 = _t249 * 0.25
-            _t260 = _t258 + 6755399441055744.0 - 6755399441055744.0
-            _t265 = _t249 - (_t260 - 1.0 if _t260 > _t258 else _t260) * 4.0
-            _t266 = _t257 * _t257
-            _t281 = 1.0 - _t266 * 0.5 + _t266 * _t266 * (((((-1.1379086634729478e-11 * _t266 + 2.0876096058995368e-09) * _t266 + -2.755731702592346e-07) * _t266 + 2.4801587298282115e-05) * _t266 + -0.001388888888888707) * _t266 + 0.041666666666666664)
-            _t296 = _t257 + _t257 * (_t266 * ((((((-7.584263996034166e-13 * _t266 + 1.605848950955874e-10) * _t266 + -2.5052105961377e-08) * _t266 + 2.7557319218542833e-06) * _t266 + -0.0001984126984126402) * _t266 + 0.008333333333333331) * _t266 + -0.16666666666666666))
-            _t308 = 8.98846567431158e+307 * 8.98846567431158e+307
-            tmp0 = 2.0 * zm1 * ((((_t281 if _t265 < 0.5 else -_t296) if _t265 < 1.5 else -_t281) if _t265 < 2.5 else _t296) if (-_t246 if _t246 < 0.0 else _t246) <= 1647097.7568349794 else _t308 - _t308)
-            cpoly1 = -tmp0 - zr1  # desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient
-            tmp1 = zm1 * zm1
-            cpoly2 = tmp0 * zr1 + tmp1
-            cpoly3 = -(tmp1 * zr1)
-            L1 = Ack0_1 + cpoly1  # observer gain by Ackermann's formula
-            L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3
-            L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3
-        e1 = y - xd  # position tracking error at t_k, eq. (24)
-        tmp2 = 0.08333333333333333 * (Ts * Ts)
-        e2_bias = a0 * tmp2 * xh2 + a1 * tmp2 * xd_ddot  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
-        e2 = e2_bias - xd_dot + xh2  # velocity tracking error at t_k, eq. (24), as the sample's mean
-        sigma1 = None  # set by the branch below
-        sigma2 = None
-        if p.T2 > t:  # phase of Gamma_2 at t_k
-            Gamma2 = _div(1.0, p.T2 + p.mu2 - t)  # Gamma_2(t_k) for t < T2, Definition 2, eq. (4)
-            tmp3 = Gamma2 * Gamma2
-            sigma1 = Gamma2 * p.c1 + p.c2 * tmp3 + tmp3  # d s / d e1 of (25) at t_k, differentiated
-            sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
-        else:
-            Gamma2 = _div(1.0, p.mu2)  # Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4)
-            sigma1 = Gamma2 * Gamma2 * p.c2 + Gamma2 * p.c1  # d s / d e1 of (25) at t_k, differentiated
-            sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
-        s = e1 * sigma1 + e2 * sigma2  # sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2
-        delta = (0.0 if tick == 0 else s - s_pred)  # prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample)
-        Gamma2_next = None  # set by the branch below
-        sigma1_next = None
-        sigma2_next = None
-        if p.T2 > Ts * float(((tick + 1) & 0xFFFFFFFF)):  # phase of Gamma_2 at t0 + Ts
-            Gamma2_next = _div(1.0, p.T2 - Ts * float(((tick + 1) & 0xFFFFFFFF)) + p.mu2)  # Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4)
-            tmp4 = Gamma2_next * Gamma2_next
-            sigma1_next = Gamma2_next * p.c1 + p.c2 * tmp4 + tmp4  # d s / d e1 of (25) at t0 + Ts, differentiated
-            sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
-        else:
-            Gamma2_next = _div(1.0, p.mu2)  # Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4)
-            sigma1_next = Gamma2_next * Gamma2_next * p.c2 + Gamma2_next * p.c1  # d s / d e1 of (25) at t0 + Ts, differentiated
-            sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
-        tmp5 = Phi_12 * xh2 + Phi_13 * xh3
-        q1 = Phi_11 * y - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp5 - xd  # error at t0 + Ts predicted with u = 0 (ZOH)
-        tmp6 = Phi_22 * xh2 + Phi_23 * xh3
-        q2 = Phi_21 * y - Ts * xd_ddot + tmp6 - xd_dot
-        h = Gamma2_next * Ts  # h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler
-        tmp7 = h * p.k2
-        delta_in = (tmp7 if delta > tmp7 else (-tmp7 if delta < -tmp7 else delta))  # the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled
-        tmp8 = delta_in + s
-        r_be = tmp8  # right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~
-        tmp9 = h * p.k1 + 1.0
-        tmp10 = math.fabs(r_be)
-        tmp11 = _div(1.0, p.k0)
-        z_0 = (1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * _fmax(_div(tmp10 - tmp7, tmp9), _div(tmp10, h * (p.k1 + p.k2 * tmp11) + 1.0))  # Newton start: the bound of the root nearer 0 (monotone iteration)
-        _t430 = tmp11 * z_0
-        _t431 = _t430 < 0.0
-        _t433 = (-_t430 if _t431 else _t430)
-        _t434 = _t430 * _t430
-        _t458 = _t433 * 2.0
-        _t461 = _t458 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-        _t465 = _t458 - _t461 * 0.6931471805598903 - _t461 * 5.497923018708371e-14
-        _t490 = _t461 > 1023.0
-        _t491 = _t461 < -512.0
-        _t497 = (_t461 - 1.0 if _t490 else (_t461 + 512.0 if _t491 else _t461))
-        _t498 = _t497 < 0.0
-        _t500 = (-_t497 if _t498 else _t497)
-        _t501 = _t500 >= 512.0
-        _t504 = (1.0 * (7.458340731200207e-155 if _t498 else 1.3407807929942597e+154) if _t501 else 1.0)
-        _t506 = (_t500 - 512.0 if _t501 else _t500)
-        _t507 = _t506 >= 256.0
-        _t510 = (_t504 * (8.636168555094445e-78 if _t498 else 1.157920892373162e+77) if _t507 else _t504)
-        _t512 = (_t506 - 256.0 if _t507 else _t506)
-        _t513 = _t512 >= 128.0
-        _t516 = (_t510 * (2.938735877055719e-39 if _t498 else 3.402823669209385e+38) if _t513 else _t510)
-        _t518 = (_t512 - 128.0 if _t513 else _t512)
-        _t519 = _t518 >= 64.0
-        _t522 = (_t516 * (5.421010862427522e-20 if _t498 else 1.8446744073709552e+19) if _t519 else _t516)
-        _t524 = (_t518 - 64.0 if _t519 else _t518)
-        _t525 = _t524 >= 32.0
-        _t528 = (_t522 * (2.3283064365386963e-10 if _t498 else 4294967296.0) if _t525 else _t522)
-        _t530 = (_t524 - 32.0 if _t525 else _t524)
-        _t531 = _t530 >= 16.0
-        _t534 = (_t528 * (1.52587890625e-05 if _t498 else 65536.0) if _t531 else _t528)
-        _t536 = (_t530 - 16.0 if _t531 else _t530)
-        _t537 = _t536 >= 8.0
-        _t540 = (_t534 * (0.00390625 if _t498 else 256.0) if _t537 else _t534)
-        _t542 = (_t536 - 8.0 if _t537 else _t536)
-        _t543 = _t542 >= 4.0
-        _t546 = (_t540 * (0.0625 if _t498 else 16.0) if _t543 else _t540)
-        _t548 = (_t542 - 4.0 if _t543 else _t542)
-        _t549 = _t548 >= 2.0
-        _t552 = (_t546 * (0.25 if _t498 else 4.0) if _t549 else _t546)
-        _t568 = 1.0 - _div(2.0, (8.98846567431158e+307 * 8.98846567431158e+307 if _t458 > 709.782712893384 else (0.0 if _t458 < -745.1332191019412 else (1.0 + (_t465 + _t465 * _t465 * ((((((((((2.0915442297780116e-09 * _t465 + 2.5106274733573296e-08) * _t465 + 2.75572718102198e-07) * _t465 + 2.755725283351691e-06) * _t465 + 2.4801587327007187e-05) * _t465 + 0.00019841269876864356) * _t465 + 0.0013888888888883327) * _t465 + 0.008333333333325544) * _t465 + 0.04166666666666667) * _t465 + 0.1666666666666667) * _t465 + 0.5))) * (2.0 if _t490 else (7.458340731200207e-155 if _t491 else 1.0)) * (_t552 * (0.5 if _t498 else 2.0) if (_t548 - 2.0 if _t549 else _t548) >= 1.0 else _t552))) + 1.0)
-        tmp12 = (_t430 + _t430 * (_t434 * ((((((((((-1.9898241831251593e-05 * _t434 + 8.40708242716277e-05) * _t434 + -0.00023398090241685368) * _t434 + 0.0005887095757993974) * _t434 + -0.0014556145654385027) * _t434 + 0.0035921042943834326) * _t434 + -0.008863233922841213) * _t434 + 0.0218694884724641) * _t434 + -0.05396825396695582) * _t434 + 0.13333333333332298) * _t434 + -0.3333333333333333)) if _t433 < 0.5625 else ((-_t568 if _t431 else _t568) if _t433 <= 19.408121055678468 else ((-1.0 if _t431 else 1.0) if _t433 > 19.408121055678468 else _t433)))
-        tmp13 = tmp11 * tmp7
-        z_1 = z_0 - _div(h * p.k2 * tmp12 - tmp8 + tmp9 * z_0, tmp13 * (1.0 - tmp12 * tmp12) + tmp9)  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-        _t590 = tmp11 * z_1
-        _t591 = _t590 < 0.0
-        _t593 = (-_t590 if _t591 else _t590)
-        _t594 = _t590 * _t590
-        _t618 = _t593 * 2.0
-        _t621 = _t618 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-        _t625 = _t618 - _t621 * 0.6931471805598903 - _t621 * 5.497923018708371e-14
-        _t650 = _t621 > 1023.0
-        _t651 = _t621 < -512.0
-        _t657 = (_t621 - 1.0 if _t650 else (_t621 + 512.0 if _t651 else _t621))
-        _t658 = _t657 < 0.0
-        _t660 = (-_t657 if _t658 else _t657)
-        _t661 = _t660 >= 512.0
-        _t664 = (1.0 * (7.458340731200207e-155 if _t658 else 1.3407807929942597e+154) if _t661 else 1.0)
-        _t666 = (_t660 - 512.0 if _t661 else _t660)
-        _t667 = _t666 >= 256.0
-        _t670 = (_t664 * (8.636168555094445e-78 if _t658 else 1.157920892373162e+77) if _t667 else _t664)
-        _t672 = (_t666 - 256.0 if _t667 else _t666)
-        _t673 = _t672 >= 128.0
-        _t676 = (_t670 * (2.938735877055719e-39 if _t658 else 3.402823669209385e+38) if _t673 else _t670)
-        _t678 = (_t672 - 128.0 if _t673 else _t672)
-        _t679 = _t678 >= 64.0
-        _t682 = (_t676 * (5.421010862427522e-20 if _t658 else 1.8446744073709552e+19) if _t679 else _t676)
-        _t684 = (_t678 - 64.0 if _t679 else _t678)
-        _t685 = _t684 >= 32.0
-        _t688 = (_t682 * (2.3283064365386963e-10 if _t658 else 4294967296.0) if _t685 else _t682)
-        _t690 = (_t684 - 32.0 if _t685 else _t684)
-        _t691 = _t690 >= 16.0
-        _t694 = (_t688 * (1.52587890625e-05 if _t658 else 65536.0) if _t691 else _t688)
-        _t696 = (_t690 - 16.0 if _t691 else _t690)
-        _t697 = _t696 >= 8.0
-        _t700 = (_t694 * (0.00390625 if _t658 else 256.0) if _t697 else _t694)
-        _t702 = (_t696 - 8.0 if _t697 else _t696)
-        _t703 = _t702 >= 4.0
-        _t706 = (_t700 * (0.0625 if _t658 else 16.0) if _t703 else _t700)
-        _t708 = (_t702 - 4.0 if _t703 else _t702)
-        _t709 = _t708 >= 2.0
-        _t712 = (_t706 * (0.25 if _t658 else 4.0) if _t709 else _t706)
-        _t728 = 1.0 - _div(2.0, (8.98846567431158e+307 * 8.98846567431158e+307 if _t618 > 709.782712893384 else (0.0 if _t618 < -745.1332191019412 else (1.0 + (_t625 + _t625 * _t625 * ((((((((((2.0915442297780116e-09 * _t625 + 2.5106274733573296e-08) * _t625 + 2.75572718102198e-07) * _t625 + 2.755725283351691e-06) * _t625 + 2.4801587327007187e-05) * _t625 + 0.00019841269876864356) * _t625 + 0.0013888888888883327) * _t625 + 0.008333333333325544) * _t625 + 0.04166666666666667) * _t625 + 0.1666666666666667) * _t625 + 0.5))) * (2.0 if _t650 else (7.458340731200207e-155 if _t651 else 1.0)) * (_t712 * (0.5 if _t658 else 2.0) if (_t708 - 2.0 if _t709 else _t708) >= 1.0 else _t712))) + 1.0)
-        tmp14 = (_t590 + _t590 * (_t594 * ((((((((((-1.9898241831251593e-05 * _t594 + 8.40708242716277e-05) * _t594 + -0.00023398090241685368) * _t594 + 0.0005887095757993974) * _t594 + -0.0014556145654385027) * _t594 + 0.0035921042943834326) * _t594 + -0.008863233922841213) * _t594 + 0.0218694884724641) * _t594 + -0.05396825396695582) * _t594 + 0.13333333333332298) * _t594 + -0.3333333333333333)) if _t593 < 0.5625 else ((-_t728 if _t591 else _t728) if _t593 <= 19.408121055678468 else ((-1.0 if _t591 else 1.0) if _t593 > 19.408121055678468 else _t593)))
-        z_2 = z_1 - _div(h * p.k2 * tmp14 - tmp8 + tmp9 * z_1, tmp13 * (1.0 - tmp14 * tmp14) + tmp9)  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-        _t749 = tmp11 * z_2
-        _t750 = _t749 < 0.0
-        _t752 = (-_t749 if _t750 else _t749)
-        _t753 = _t749 * _t749
-        _t777 = _t752 * 2.0
-        _t780 = _t777 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-        _t784 = _t777 - _t780 * 0.6931471805598903 - _t780 * 5.497923018708371e-14
-        _t809 = _t780 > 1023.0
-        _t810 = _t780 < -512.0
-        _t816 = (_t780 - 1.0 if _t809 else (_t780 + 512.0 if _t810 else _t780))
-        _t817 = _t816 < 0.0
-        _t819 = (-_t816 if _t817 else _t816)
-        _t820 = _t819 >= 512.0
-        _t823 = (1.0 * (7.458340731200207e-155 if _t817 else 1.3407807929942597e+154) if _t820 else 1.0)
-        _t825 = (_t819 - 512.0 if _t820 else _t819)
-        _t826 = _t825 >= 256.0
-        _t829 = (_t823 * (8.636168555094445e-78 if _t817 else 1.157920892373162e+77) if _t826 else _t823)
-        _t831 = (_t825 - 256.0 if _t826 else _t825)
-        _t832 = _t831 >= 128.0
-        _t835 = (_t829 * (2.938735877055719e-39 if _t817 else 3.402823669209385e+38) if _t832 else _t829)
-        _t837 = (_t831 - 128.0 if _t832 else _t831)
-        _t838 = _t837 >= 64.0
-        _t841 = (_t835 * (5.421010862427522e-20 if _t817 else 1.8446744073709552e+19) if _t838 else _t835)
-        _t843 = (_t837 - 64.0 if _t838 else _t837)
-        _t844 = _t843 >= 32.0
-        _t847 = (_t841 * (2.3283064365386963e-10 if _t817 else 4294967296.0) if _t844 else _t841)
-        _t849 = (_t843 - 32.0 if _t844 else _t843)
-        _t850 = _t849 >= 16.0
-        _t853 = (_t847 * (1.52587890625e-05 if _t817 else 65536.0) if _t850 else _t847)
-        _t855 = (_t849 - 16.0 if _t850 else _t849)
-        _t856 = _t855 >= 8.0
-        _t859 = (_t853 * (0.00390625 if _t817 else 256.0) if _t856 else _t853)
-        _t861 = (_t855 - 8.0 if _t856 else _t855)
-        _t862 = _t861 >= 4.0
-        _t865 = (_t859 * (0.0625 if _t817 else 16.0) if _t862 else _t859)
-        _t867 = (_t861 - 4.0 if _t862 else _t861)
-        _t868 = _t867 >= 2.0
-        _t871 = (_t865 * (0.25 if _t817 else 4.0) if _t868 else _t865)
-        _t887 = 1.0 - _div(2.0, (8.98846567431158e+307 * 8.98846567431158e+307 if _t777 > 709.782712893384 else (0.0 if _t777 < -745.1332191019412 else (1.0 + (_t784 + _t784 * _t784 * ((((((((((2.0915442297780116e-09 * _t784 + 2.5106274733573296e-08) * _t784 + 2.75572718102198e-07) * _t784 + 2.755725283351691e-06) * _t784 + 2.4801587327007187e-05) * _t784 + 0.00019841269876864356) * _t784 + 0.0013888888888883327) * _t784 + 0.008333333333325544) * _t784 + 0.04166666666666667) * _t784 + 0.1666666666666667) * _t784 + 0.5))) * (2.0 if _t809 else (7.458340731200207e-155 if _t810 else 1.0)) * (_t871 * (0.5 if _t817 else 2.0) if (_t867 - 2.0 if _t868 else _t867) >= 1.0 else _t871))) + 1.0)
-        tmp15 = (_t749 + _t749 * (_t753 * ((((((((((-1.9898241831251593e-05 * _t753 + 8.40708242716277e-05) * _t753 + -0.00023398090241685368) * _t753 + 0.0005887095757993974) * _t753 + -0.0014556145654385027) * _t753 + 0.0035921042943834326) * _t753 + -0.008863233922841213) * _t753 + 0.0218694884724641) * _t753 + -0.05396825396695582) * _t753 + 0.13333333333332298) * _t753 + -0.3333333333333333)) if _t752 < 0.5625 else ((-_t887 if _t750 else _t887) if _t752 <= 19.408121055678468 else ((-1.0 if _t750 else 1.0) if _t752 > 19.408121055678468 else _t752)))
-        z_3 = z_2 - _div(h * p.k2 * tmp15 - tmp8 + tmp9 * z_2, tmp13 * (1.0 - tmp15 * tmp15) + tmp9)  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-        _t908 = tmp11 * z_3
-        _t909 = _t908 < 0.0
-        _t911 = (-_t908 if _t909 else _t908)
-        _t912 = _t908 * _t908
-        _t936 = _t911 * 2.0
-        _t939 = _t936 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-        _t943 = _t936 - _t939 * 0.6931471805598903 - _t939 * 5.497923018708371e-14
-        _t968 = _t939 > 1023.0
-        _t969 = _t939 < -512.0
-        _t975 = (_t939 - 1.0 if _t968 else (_t939 + 512.0 if _t969 else _t939))
-        _t976 = _t975 < 0.0
-        _t978 = (-_t975 if _t976 else _t975)
-        _t979 = _t978 >= 512.0
-        _t982 = (1.0 * (7.458340731200207e-155 if _t976 else 1.3407807929942597e+154) if _t979 else 1.0)
-        _t984 = (_t978 - 512.0 if _t979 else _t978)
-        _t985 = _t984 >= 256.0
-        _t988 = (_t982 * (8.636168555094445e-78 if _t976 else 1.157920892373162e+77) if _t985 else _t982)
-        _t990 = (_t984 - 256.0 if _t985 else _t984)
-        _t991 = _t990 >= 128.0
-        _t994 = (_t988 * (2.938735877055719e-39 if _t976 else 3.402823669209385e+38) if _t991 else _t988)
-        _t996 = (_t990 - 128.0 if _t991 else _t990)
-        _t997 = _t996 >= 64.0
-        _t1000 = (_t994 * (5.421010862427522e-20 if _t976 else 1.8446744073709552e+19) if _t997 else _t994)
-        _t1002 = (_t996 - 64.0 if _t997 else _t996)
-        _t1003 = _t1002 >= 32.0
-        _t1006 = (_t1000 * (2.3283064365386963e-10 if _t976 else 4294967296.0) if _t1003 else _t1000)
-        _t1008 = (_t1002 - 32.0 if _t1003 else _t1002)
-        _t1009 = _t1008 >= 16.0
-        _t1012 = (_t1006 * (1.52587890625e-05 if _t976 else 65536.0) if _t1009 else _t1006)
-        _t1014 = (_t1008 - 16.0 if _t1009 else _t1008)
-        _t1015 = _t1014 >= 8.0
-        _t1018 = (_t1012 * (0.00390625 if _t976 else 256.0) if _t1015 else _t1012)
-        _t1020 = (_t1014 - 8.0 if _t1015 else _t1014)
-        _t1021 = _t1020 >= 4.0
-        _t1024 = (_t1018 * (0.0625 if _t976 else 16.0) if _t1021 else _t1018)
-        _t1026 = (_t1020 - 4.0 if _t1021 else _t1020)
-        _t1027 = _t1026 >= 2.0
-        _t1030 = (_t1024 * (0.25 if _t976 else 4.0) if _t1027 else _t1024)
-        _t1046 = 1.0 - _div(2.0, (8.98846567431158e+307 * 8.98846567431158e+307 if _t936 > 709.782712893384 else (0.0 if _t936 < -745.1332191019412 else (1.0 + (_t943 + _t943 * _t943 * ((((((((((2.0915442297780116e-09 * _t943 + 2.5106274733573296e-08) * _t943 + 2.75572718102198e-07) * _t943 + 2.755725283351691e-06) * _t943 + 2.4801587327007187e-05) * _t943 + 0.00019841269876864356) * _t943 + 0.0013888888888883327) * _t943 + 0.008333333333325544) * _t943 + 0.04166666666666667) * _t943 + 0.1666666666666667) * _t943 + 0.5))) * (2.0 if _t968 else (7.458340731200207e-155 if _t969 else 1.0)) * (_t1030 * (0.5 if _t976 else 2.0) if (_t1026 - 2.0 if _t1027 else _t1026) >= 1.0 else _t1030))) + 1.0)
-        tmp16 = (_t908 + _t908 * (_t912 * ((((((((((-1.9898241831251593e-05 * _t912 + 8.40708242716277e-05) * _t912 + -0.00023398090241685368) * _t912 + 0.0005887095757993974) * _t912 + -0.0014556145654385027) * _t912 + 0.0035921042943834326) * _t912 + -0.008863233922841213) * _t912 + 0.0218694884724641) * _t912 + -0.05396825396695582) * _t912 + 0.13333333333332298) * _t912 + -0.3333333333333333)) if _t911 < 0.5625 else ((-_t1046 if _t909 else _t1046) if _t911 <= 19.408121055678468 else ((-1.0 if _t909 else 1.0) if _t911 > 19.408121055678468 else _t911)))
-        z_4 = z_3 - _div(h * p.k2 * tmp16 - tmp8 + tmp9 * z_3, tmp13 * (1.0 - tmp16 * tmp16) + tmp9)  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-        _t1067 = tmp11 * z_4
-        _t1068 = _t1067 < 0.0
-        _t1070 = (-_t1067 if _t1068 else _t1067)
-        _t1071 = _t1067 * _t1067
-        _t1095 = _t1070 * 2.0
-        _t1098 = _t1095 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-        _t1102 = _t1095 - _t1098 * 0.6931471805598903 - _t1098 * 5.497923018708371e-14
-        _t1127 = _t1098 > 1023.0
-        _t1128 = _t1098 < -512.0
-        _t1134 = (_t1098 - 1.0 if _t1127 else (_t1098 + 512.0 if _t1128 else _t1098))
-        _t1135 = _t1134 < 0.0
-        _t1137 = (-_t1134 if _t1135 else _t1134)
-        _t1138 = _t1137 >= 512.0
-        _t1141 = (1.0 * (7.458340731200207e-155 if _t1135 else 1.3407807929942597e+154) if _t1138 else 1.0)
-        _t1143 = (_t1137 - 512.0 if _t1138 else _t1137)
-        _t1144 = _t1143 >= 256.0
-        _t1147 = (_t1141 * (8.636168555094445e-78 if _t1135 else 1.157920892373162e+77) if _t1144 else _t1141)
-        _t1149 = (_t1143 - 256.0 if _t1144 else _t1143)
-        _t1150 = _t1149 >= 128.0
-        _t1153 = (_t1147 * (2.938735877055719e-39 if _t1135 else 3.402823669209385e+38) if _t1150 else _t1147)
-        _t1155 = (_t1149 - 128.0 if _t1150 else _t1149)
-        _t1156 = _t1155 >= 64.0
-        _t1159 = (_t1153 * (5.421010862427522e-20 if _t1135 else 1.8446744073709552e+19) if _t1156 else _t1153)
-        _t1161 = (_t1155 - 64.0 if _t1156 else _t1155)
-        _t1162 = _t1161 >= 32.0
-        _t1165 = (_t1159 * (2.3283064365386963e-10 if _t1135 else 4294967296.0) if _t1162 else _t1159)
-        _t1167 = (_t1161 - 32.0 if _t1162 else _t1161)
-        _t1168 = _t1167 >= 16.0
-        _t1171 = (_t1165 * (1.52587890625e-05 if _t1135 else 65536.0) if _t1168 else _t1165)
-        _t1173 = (_t1167 - 16.0 if _t1168 else _t1167)
-        _t1174 = _t1173 >= 8.0
-        _t1177 = (_t1171 * (0.00390625 if _t1135 else 256.0) if _t1174 else _t1171)
-        _t1179 = (_t1173 - 8.0 if _t1174 else _t1173)
-        _t1180 = _t1179 >= 4.0
-        _t1183 = (_t1177 * (0.0625 if _t1135 else 16.0) if _t1180 else _t1177)
-        _t1185 = (_t1179 - 4.0 if _t1180 else _t1179)
-        _t1186 = _t1185 >= 2.0
-        _t1189 = (_t1183 * (0.25 if _t1135 else 4.0) if _t1186 else _t1183)
-        _t1205 = 1.0 - _div(2.0, (8.98846567431158e+307 * 8.98846567431158e+307 if _t1095 > 709.782712893384 else (0.0 if _t1095 < -745.1332191019412 else (1.0 + (_t1102 + _t1102 * _t1102 * ((((((((((2.0915442297780116e-09 * _t1102 + 2.5106274733573296e-08) * _t1102 + 2.75572718102198e-07) * _t1102 + 2.755725283351691e-06) * _t1102 + 2.4801587327007187e-05) * _t1102 + 0.00019841269876864356) * _t1102 + 0.0013888888888883327) * _t1102 + 0.008333333333325544) * _t1102 + 0.04166666666666667) * _t1102 + 0.1666666666666667) * _t1102 + 0.5))) * (2.0 if _t1127 else (7.458340731200207e-155 if _t1128 else 1.0)) * (_t1189 * (0.5 if _t1135 else 2.0) if (_t1185 - 2.0 if _t1186 else _t1185) >= 1.0 else _t1189))) + 1.0)
-        tmp17 = (_t1067 + _t1067 * (_t1071 * ((((((((((-1.9898241831251593e-05 * _t1071 + 8.40708242716277e-05) * _t1071 + -0.00023398090241685368) * _t1071 + 0.0005887095757993974) * _t1071 + -0.0014556145654385027) * _t1071 + 0.0035921042943834326) * _t1071 + -0.008863233922841213) * _t1071 + 0.0218694884724641) * _t1071 + -0.05396825396695582) * _t1071 + 0.13333333333332298) * _t1071 + -0.3333333333333333)) if _t1070 < 0.5625 else ((-_t1205 if _t1068 else _t1205) if _t1070 <= 19.408121055678468 else ((-1.0 if _t1068 else 1.0) if _t1070 > 19.408121055678468 else _t1070)))
-        z_5 = z_4 - _div(h * p.k2 * tmp17 - tmp8 + tmp9 * z_4, tmp13 * (1.0 - tmp17 * tmp17) + tmp9)  # Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-        _t1226 = tmp11 * z_5
-        _t1227 = _t1226 < 0.0
-        _t1229 = (-_t1226 if _t1227 else _t1226)
-        _t1230 = _t1226 * _t1226
-        _t1254 = _t1229 * 2.0
-        _t1257 = _t1254 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-        _t1261 = _t1254 - _t1257 * 0.6931471805598903 - _t1257 * 5.497923018708371e-14
-        _t1286 = _t1257 > 1023.0
-        _t1287 = _t1257 < -512.0
-        _t1293 = (_t1257 - 1.0 if _t1286 else (_t1257 + 512.0 if _t1287 else _t1257))
-        _t1294 = _t1293 < 0.0
-        _t1296 = (-_t1293 if _t1294 else _t1293)
-        _t1297 = _t1296 >= 512.0
-        _t1300 = (1.0 * (7.458340731200207e-155 if _t1294 else 1.3407807929942597e+154) if _t1297 else 1.0)
-        _t1302 = (_t1296 - 512.0 if _t1297 else _t1296)
-        _t1303 = _t1302 >= 256.0
-        _t1306 = (_t1300 * (8.636168555094445e-78 if _t1294 else 1.157920892373162e+77) if _t1303 else _t1300)
-        _t1308 = (_t1302 - 256.0 if _t1303 else _t1302)
-        _t1309 = _t1308 >= 128.0
-        _t1312 = (_t1306 * (2.938735877055719e-39 if _t1294 else 3.402823669209385e+38) if _t1309 else _t1306)
-        _t1314 = (_t1308 - 128.0 if _t1309 else _t1308)
-        _t1315 = _t1314 >= 64.0
-        _t1318 = (_t1312 * (5.421010862427522e-20 if _t1294 else 1.8446744073709552e+19) if _t1315 else _t1312)
-        _t1320 = (_t1314 - 64.0 if _t1315 else _t1314)
-        _t1321 = _t1320 >= 32.0
-        _t1324 = (_t1318 * (2.3283064365386963e-10 if _t1294 else 4294967296.0) if _t1321 else _t1318)
-        _t1326 = (_t1320 - 32.0 if _t1321 else _t1320)
-        _t1327 = _t1326 >= 16.0
-        _t1330 = (_t1324 * (1.52587890625e-05 if _t1294 else 65536.0) if _t1327 else _t1324)
-        _t1332 = (_t1326 - 16.0 if _t1327 else _t1326)
-        _t1333 = _t1332 >= 8.0
-        _t1336 = (_t1330 * (0.00390625 if _t1294 else 256.0) if _t1333 else _t1330)
-        _t1338 = (_t1332 - 8.0 if _t1333 else _t1332)
-        _t1339 = _t1338 >= 4.0
-        _t1342 = (_t1336 * (0.0625 if _t1294 else 16.0) if _t1339 else _t1336)
-        _t1344 = (_t1338 - 4.0 if _t1339 else _t1338)
-        _t1345 = _t1344 >= 2.0
-        _t1348 = (_t1342 * (0.25 if _t1294 else 4.0) if _t1345 else _t1342)
-        _t1364 = 1.0 - _div(2.0, (8.98846567431158e+307 * 8.98846567431158e+307 if _t1254 > 709.782712893384 else (0.0 if _t1254 < -745.1332191019412 else (1.0 + (_t1261 + _t1261 * _t1261 * ((((((((((2.0915442297780116e-09 * _t1261 + 2.5106274733573296e-08) * _t1261 + 2.75572718102198e-07) * _t1261 + 2.755725283351691e-06) * _t1261 + 2.4801587327007187e-05) * _t1261 + 0.00019841269876864356) * _t1261 + 0.0013888888888883327) * _t1261 + 0.008333333333325544) * _t1261 + 0.04166666666666667) * _t1261 + 0.1666666666666667) * _t1261 + 0.5))) * (2.0 if _t1286 else (7.458340731200207e-155 if _t1287 else 1.0)) * (_t1348 * (0.5 if _t1294 else 2.0) if (_t1344 - 2.0 if _t1345 else _t1344) >= 1.0 else _t1348))) + 1.0)
-        tmp18 = (_t1226 + _t1226 * (_t1230 * ((((((((((-1.9898241831251593e-05 * _t1230 + 8.40708242716277e-05) * _t1230 + -0.00023398090241685368) * _t1230 + 0.0005887095757993974) * _t1230 + -0.0014556145654385027) * _t1230 + 0.0035921042943834326) * _t1230 + -0.008863233922841213) * _t1230 + 0.0218694884724641) * _t1230 + -0.05396825396695582) * _t1230 + 0.13333333333332298) * _t1230 + -0.3333333333333333)) if _t1229 < 0.5625 else ((-_t1364 if _t1227 else _t1364) if _t1229 <= 19.408121055678468 else ((-1.0 if _t1227 else 1.0) if _t1229 > 19.408121055678468 else _t1229)))
-        z_6 = z_5 - _div(h * p.k2 * tmp18 - tmp8 + tmp9 * z_5, tmp13 * (1.0 - tmp18 * tmp18) + tmp9)  # Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-        s_target = z_6 - delta  # s to aim at: the backward-Euler root less the d~ the prediction misses
-        s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2)  # s(t0 + Ts) predicted with u = 0
-        s_gain = Bd_1 * sigma1_next + Bd_2 * sigma2_next  # d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)
-        u_raw = _div(s_target - s_free, s_gain)  # the held command that reaches s_target under the ZOH model
-        u = (p.u_max if p.u_max < u_raw else (p.u_min if p.u_min > u_raw else u_raw))  # command limits [u_min, u_max]
-        s_pred_next = s_free + s_gain * u  # s(t_k+1) the ZOH model predicts with the applied u
-        xt1 = y - xh1  # innovation y - xh1
-        xh1_next = Bd_1 * u + L1 * xt1 + Phi_11 * xh1 + tmp5  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
-        xh2_next = Bd_2 * u + L2 * xt1 + Phi_21 * xh1 + tmp6
-        xh3_next = L3 * xt1 + xh3
-        if (math.isfinite(u)
-                and math.isfinite(xh1_next)
-                and math.isfinite(xh2_next)
-                and math.isfinite(xh3_next)
-                and math.isfinite(s_pred_next)):  # accept the sample only if the command and the next estimate are finite
-            out.u = u
-            out.u_raw = u_raw
-            out.xhat1 = xh1
-            out.xhat2 = xh2
-            out.dhat = xh3
-            out.s = s
-            out.e1 = e1
-            out.rho = rho
-            st.xh1 = xh1_next
-            st.xh2 = xh2_next
-            st.xh3 = xh3_next
-            st.u_prev = u
-            st.s_pred = s_pred_next
-            st.gain_rho = rho
-            st.gain_L1 = L1
-            st.gain_L2 = L2
-            st.gain_L3 = L3
-        else:
-            status = BAD_RESULT
+            status = BAD_INPUT
     else:
-        status = BAD_INPUT
+        status = BAD_PARAMS
     if status != OK:  # rejected sample: hold the last applied command, report the current estimate
         out.u = u_prev
         out.u_raw = u_prev
         out.xhat1 = xh1
         out.xhat2 = xh2
         out.dhat = xh3
-        out.s = 0.0
-        out.e1 = 0.0
-        out.rho = 0.0
+        out.s = math.nan
+        out.e1 = math.nan
+        out.rho = math.nan
         xh1_pred = Bd_1 * u_prev + Phi_11 * xh1 + Phi_12 * xh2 + Phi_13 * xh3  # the observer's model alone over Ts: held command, no measurement
         xh2_pred = Bd_2 * u_prev + Phi_21 * xh1 + Phi_22 * xh2 + Phi_23 * xh3
         xh3_pred = xh3
@@ -639,6 +704,6 @@ def step(st, p, inp, out):
             st.xh1 = xh1_pred
             st.xh2 = xh2_pred
             st.xh3 = xh3_pred
-    if (t < p.T1 or t < p.T2) and tick < 4294967295:  # advance time until every Gamma is constant; the counter never wraps
-        st.tick = ((tick + 1) & 0xFFFFFFFF)
+    if ((not params_ok) or (t < p.T1 or t < p.T2)) and tick < 4294967295:  # advance time until every Gamma is constant; the counter never wraps
+        st.tick = tick + 1
     return status

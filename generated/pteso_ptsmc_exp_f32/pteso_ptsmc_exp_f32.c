@@ -61,18 +61,79 @@ const pteso_ptsmc_exp_f32_params pteso_ptsmc_exp_f32_default_params = {
     .a_abs_max = 1000000000000.0f,
 };
 
-void pteso_ptsmc_exp_f32_init(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_exp_f32_params *p)
+int pteso_ptsmc_exp_f32_check_params(const pteso_ptsmc_exp_f32_params *p)
 {
-    st->xh1 = p->xh1_0;
-    st->xh2 = p->xh2_0;
-    st->xh3 = p->dhat_0;
-    st->u_prev = fminf(p->u_max, fmaxf(0.0f, p->u_min));
-    st->gain_rho = 0.0f;
-    st->gain_L1 = 0.0f;
-    st->gain_L2 = 0.0f;
-    st->gain_L3 = 0.0f;
-    st->s_pred = 0.0f;
+    int status = PTESO_PTSMC_EXP_F32_BAD_PARAMS;
+    if (p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f)
+        && (p->T1 >= 1e-30f && p->T1 <= 1e+30f)
+        && (p->xh1_0 >= -1e+30f && p->xh1_0 <= 1e+30f && (p->xh1_0 == 0.0f || fabsf(p->xh1_0) >= 1e-30f))
+        && (p->xh2_0 >= -1e+30f && p->xh2_0 <= 1e+30f && (p->xh2_0 == 0.0f || fabsf(p->xh2_0) >= 1e-30f))
+        && (p->dhat_0 >= -1e+30f && p->dhat_0 <= 1e+30f && (p->dhat_0 == 0.0f || fabsf(p->dhat_0) >= 1e-30f))
+        && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f)
+        && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f)
+        && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f)
+        && (p->T2 >= 1e-30f && p->T2 <= 1e+30f)
+        && (p->u_min >= -1e+30f && p->u_min <= 1e+30f && (p->u_min == 0.0f || fabsf(p->u_min) >= 1e-30f))
+        && (p->u_max >= -1e+30f && p->u_max <= 1e+30f && (p->u_max == 0.0f || fabsf(p->u_max) >= 1e-30f))
+        && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f)
+        && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f)
+        && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->u_min < p->u_max && p->T1 < p->T2
+        && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f)) { /* every parameter within its range */
+        status = PTESO_PTSMC_EXP_F32_OK;
+    }
+    return status;
+}
+
+int pteso_ptsmc_exp_f32_set_params(pteso_ptsmc_exp_f32_params *dst, const pteso_ptsmc_exp_f32_params *src)
+{
+    const int status = pteso_ptsmc_exp_f32_check_params(src);
+    if (status == PTESO_PTSMC_EXP_F32_OK) {
+        *dst = *src;
+    }
+    return status;
+}
+
+int pteso_ptsmc_exp_f32_init(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_exp_f32_params *p)
+{
+    int status = PTESO_PTSMC_EXP_F32_OK;
+    if (p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f)
+        && (p->T1 >= 1e-30f && p->T1 <= 1e+30f)
+        && (p->xh1_0 >= -1e+30f && p->xh1_0 <= 1e+30f && (p->xh1_0 == 0.0f || fabsf(p->xh1_0) >= 1e-30f))
+        && (p->xh2_0 >= -1e+30f && p->xh2_0 <= 1e+30f && (p->xh2_0 == 0.0f || fabsf(p->xh2_0) >= 1e-30f))
+        && (p->dhat_0 >= -1e+30f && p->dhat_0 <= 1e+30f && (p->dhat_0 == 0.0f || fabsf(p->dhat_0) >= 1e-30f))
+        && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f)
+        && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f)
+        && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f)
+        && (p->T2 >= 1e-30f && p->T2 <= 1e+30f)
+        && (p->u_min >= -1e+30f && p->u_min <= 1e+30f && (p->u_min == 0.0f || fabsf(p->u_min) >= 1e-30f))
+        && (p->u_max >= -1e+30f && p->u_max <= 1e+30f && (p->u_max == 0.0f || fabsf(p->u_max) >= 1e-30f))
+        && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f)
+        && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f)
+        && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->u_min < p->u_max && p->T1 < p->T2
+        && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f)) { /* parameters out of range: start from the design's own values */
+        st->xh1 = p->xh1_0;
+        st->xh2 = p->xh2_0;
+        st->xh3 = p->dhat_0;
+        st->u_prev = fminf(p->u_max, fmaxf(0.0f, p->u_min));
+        st->gain_rho = 0.0f;
+        st->gain_L1 = 0.0f;
+        st->gain_L2 = 0.0f;
+        st->gain_L3 = 0.0f;
+        st->s_pred = 0.0f;
+    } else {
+        st->xh1 = 0.0f;
+        st->xh2 = 0.0f;
+        st->xh3 = 0.0f;
+        st->u_prev = 0.0f;
+        st->gain_rho = 0.0f;
+        st->gain_L1 = 0.0f;
+        st->gain_L2 = 0.0f;
+        st->gain_L3 = 0.0f;
+        st->s_pred = 0.0f;
+        status = PTESO_PTSMC_EXP_F32_BAD_PARAMS;
+    }
     st->tick = 0u;
+    return status;
 }
 
 int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_exp_f32_params *p, const pteso_ptsmc_exp_f32_input *in, pteso_ptsmc_exp_f32_output *out)
@@ -90,366 +151,371 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
     const uint32_t tick = st->tick;
     const float s_pred = st->s_pred;
     const float t = ((float)tick) / rate; /* time t_k = k/rate, correctly rounded: t_k = T exactly when T is on the sample grid */
+    const int params_ok = p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f) && (p->T1 >= 1e-30f && p->T1 <= 1e+30f) && (p->xh1_0 >= -1e+30f && p->xh1_0 <= 1e+30f && (p->xh1_0 == 0.0f || fabsf(p->xh1_0) >= 1e-30f)) && (p->xh2_0 >= -1e+30f && p->xh2_0 <= 1e+30f && (p->xh2_0 == 0.0f || fabsf(p->xh2_0) >= 1e-30f)) && (p->dhat_0 >= -1e+30f && p->dhat_0 <= 1e+30f && (p->dhat_0 == 0.0f || fabsf(p->dhat_0) >= 1e-30f)) && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f) && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f) && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f) && (p->T2 >= 1e-30f && p->T2 <= 1e+30f) && (p->u_min >= -1e+30f && p->u_min <= 1e+30f && (p->u_min == 0.0f || fabsf(p->u_min) >= 1e-30f)) && (p->u_max >= -1e+30f && p->u_max <= 1e+30f && (p->u_max == 0.0f || fabsf(p->u_max) >= 1e-30f)) && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f) && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f) && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->u_min < p->u_max && p->T1 < p->T2 && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f); /* every parameter within its range (pt_codegen.paramcheck) */
     int status = PTESO_PTSMC_EXP_F32_OK;
-    if (isfinite(y) && fabsf(y) <= p->y_abs_max
-        && isfinite(xd) && fabsf(xd) <= p->y_abs_max
-        && isfinite(xd_dot) && fabsf(xd_dot) <= p->v_abs_max
-        && isfinite(xd_ddot) && fabsf(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
-        const float Gamma1 = ((p->T1 > t) ? (1.0f / (p->T1 + p->mu1 - t)) : (1.0f / p->mu1)); /* Gamma_1(t), Definition 2, eq. (4) with T1, mu1 */
-        const float rho = Gamma1 * p->rho0; /* rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2) */
-        float L1; /* set by the branch below */
-        float L2;
-        float L3;
-        if (rho == st->gain_rho) { /* L depends on rho alone: reuse the cached gains while rho is unchanged */
-            L1 = st->gain_L1; /* the last sample's gain: rho is unchanged */
-            L2 = st->gain_L2;
-            L3 = st->gain_L3;
+    if (params_ok) { /* parameters out of range: nothing is computed from them */
+        if (isfinite(y) && fabsf(y) <= p->y_abs_max
+            && isfinite(xd) && fabsf(xd) <= p->y_abs_max
+            && isfinite(xd_dot) && fabsf(xd_dot) <= p->v_abs_max
+            && isfinite(xd_ddot) && fabsf(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+            const float Gamma1 = ((p->T1 > t) ? (1.0f / (p->T1 + p->mu1 - t)) : (1.0f / p->mu1)); /* Gamma_1(t), Definition 2, eq. (4) with T1, mu1 */
+            const float rho = Gamma1 * p->rho0; /* rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2) */
+            float L1; /* set by the branch below */
+            float L2;
+            float L3;
+            if (rho == st->gain_rho) { /* L depends on rho alone: reuse the cached gains while rho is unchanged */
+                L1 = st->gain_L1; /* the last sample's gain: rho is unchanged */
+                L2 = st->gain_L2;
+                L3 = st->gain_L3;
+            } else {
+                const float _t138 = rho * root_r1;
+                const float _t141 = _t138 * 1.442695f + 12582912.0f - 12582912.0f;
+                const float _t145 = _t138 - _t141 * 0.69311523f - _t141 * 3.1946183e-05f;
+                const int _t158 = _t141 > 127.0f;
+                const int _t159 = _t141 < -64.0f;
+                const float _t165 = ((_t158) ? (_t141 - 1.0f) : (((_t159) ? (_t141 + 64.0f) : (_t141))));
+                const int _t166 = _t165 < 0.0f;
+                const float _t168 = ((_t166) ? (-_t165) : (_t165));
+                const int _t169 = _t168 >= 64.0f;
+                const float _t172 = ((_t169) ? (1.0f * ((_t166) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+                const float _t174 = ((_t169) ? (_t168 - 64.0f) : (_t168));
+                const int _t175 = _t174 >= 32.0f;
+                const float _t178 = ((_t175) ? (_t172 * ((_t166) ? (2.3283064e-10f) : (4294967300.0f))) : (_t172));
+                const float _t180 = ((_t175) ? (_t174 - 32.0f) : (_t174));
+                const int _t181 = _t180 >= 16.0f;
+                const float _t184 = ((_t181) ? (_t178 * ((_t166) ? (1.5258789e-05f) : (65536.0f))) : (_t178));
+                const float _t186 = ((_t181) ? (_t180 - 16.0f) : (_t180));
+                const int _t187 = _t186 >= 8.0f;
+                const float _t190 = ((_t187) ? (_t184 * ((_t166) ? (0.00390625f) : (256.0f))) : (_t184));
+                const float _t192 = ((_t187) ? (_t186 - 8.0f) : (_t186));
+                const int _t193 = _t192 >= 4.0f;
+                const float _t196 = ((_t193) ? (_t190 * ((_t166) ? (0.0625f) : (16.0f))) : (_t190));
+                const float _t198 = ((_t193) ? (_t192 - 4.0f) : (_t192));
+                const int _t199 = _t198 >= 2.0f;
+                const float _t202 = ((_t199) ? (_t196 * ((_t166) ? (0.25f) : (4.0f))) : (_t196));
+                const float zr1 = ((_t138 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t138 < -103.972084f) ? (0.0f) : ((1.0f + (_t145 + _t145 * _t145 * ((((0.0013926927f * _t145 + 0.008363774f) * _t145 + 0.04166655f) * _t145 + 0.16666573f) * _t145 + 0.5f))) * ((_t158) ? (2.0f) : (((_t159) ? (5.421011e-20f) : (1.0f)))) * ((((_t199) ? (_t198 - 2.0f) : (_t198)) >= 1.0f) ? (_t202 * ((_t166) ? (0.5f) : (2.0f))) : (_t202)))))); /* real pole exp(r_i*Ts*rho) of the desired error map */
+                const float _t216 = rho * root_a1;
+                const float _t219 = _t216 * 1.442695f + 12582912.0f - 12582912.0f;
+                const float _t223 = _t216 - _t219 * 0.69311523f - _t219 * 3.1946183e-05f;
+                const int _t236 = _t219 > 127.0f;
+                const int _t237 = _t219 < -64.0f;
+                const float _t243 = ((_t236) ? (_t219 - 1.0f) : (((_t237) ? (_t219 + 64.0f) : (_t219))));
+                const int _t244 = _t243 < 0.0f;
+                const float _t246 = ((_t244) ? (-_t243) : (_t243));
+                const int _t247 = _t246 >= 64.0f;
+                const float _t250 = ((_t247) ? (1.0f * ((_t244) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+                const float _t252 = ((_t247) ? (_t246 - 64.0f) : (_t246));
+                const int _t253 = _t252 >= 32.0f;
+                const float _t256 = ((_t253) ? (_t250 * ((_t244) ? (2.3283064e-10f) : (4294967300.0f))) : (_t250));
+                const float _t258 = ((_t253) ? (_t252 - 32.0f) : (_t252));
+                const int _t259 = _t258 >= 16.0f;
+                const float _t262 = ((_t259) ? (_t256 * ((_t244) ? (1.5258789e-05f) : (65536.0f))) : (_t256));
+                const float _t264 = ((_t259) ? (_t258 - 16.0f) : (_t258));
+                const int _t265 = _t264 >= 8.0f;
+                const float _t268 = ((_t265) ? (_t262 * ((_t244) ? (0.00390625f) : (256.0f))) : (_t262));
+                const float _t270 = ((_t265) ? (_t264 - 8.0f) : (_t264));
+                const int _t271 = _t270 >= 4.0f;
+                const float _t274 = ((_t271) ? (_t268 * ((_t244) ? (0.0625f) : (16.0f))) : (_t268));
+                const float _t276 = ((_t271) ? (_t270 - 4.0f) : (_t270));
+                const int _t277 = _t276 >= 2.0f;
+                const float _t280 = ((_t277) ? (_t274 * ((_t244) ? (0.25f) : (4.0f))) : (_t274));
+                const float zm1 = ((_t216 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t216 < -103.972084f) ? (0.0f) : ((1.0f + (_t223 + _t223 * _t223 * ((((0.0013926927f * _t223 + 0.008363774f) * _t223 + 0.04166655f) * _t223 + 0.16666573f) * _t223 + 0.5f))) * ((_t236) ? (2.0f) : (((_t237) ? (5.421011e-20f) : (1.0f)))) * ((((_t277) ? (_t276 - 2.0f) : (_t276)) >= 1.0f) ? (_t280 * ((_t244) ? (0.5f) : (2.0f))) : (_t280)))))); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
+                const float _t294 = rho * root_b1;
+                const float _t297 = _t294 * 0.63661975f + 12582912.0f - 12582912.0f;
+                const float _t305 = _t294 - _t297 * 1.5708008f - _t297 * -4.4535846e-06f - _t297 * -8.706138e-10f - _t297 * 6.223372e-14f;
+                const float _t306 = _t297 * 0.25f;
+                const float _t308 = _t306 + 12582912.0f - 12582912.0f;
+                const float _t313 = _t297 - ((_t308 > _t306) ? (_t308 - 1.0f) : (_t308)) * 4.0f;
+                const float _t314 = _t305 * _t305;
+                const float _t323 = 1.0f - _t314 * 0.5f + _t314 * _t314 * ((2.453775e-05f * _t314 + -0.0013888255f) * _t314 + 0.041666664f);
+                const float _t332 = _t305 + _t305 * (_t314 * (((2.7237577e-06f * _t314 + -0.0001983999f) * _t314 + 0.008333332f) * _t314 + -0.16666667f));
+                const float _t344 = 1.7014118e+38f * 1.7014118e+38f;
+                const float tmp0 = 2.0f * zm1 * ((((_t294 < 0.0f) ? (-_t294) : (_t294)) <= 6432.411f) ? (((_t313 < 2.5f) ? (((_t313 < 1.5f) ? (((_t313 < 0.5f) ? (_t323) : (-_t332))) : (-_t323))) : (_t332))) : (_t344 - _t344));
+                const float cpoly1 = -tmp0 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
+                const float tmp1 = zm1 * zm1;
+                const float cpoly2 = tmp0 * zr1 + tmp1;
+                const float cpoly3 = -(tmp1 * zr1);
+                L1 = Ack0_1 + cpoly1; /* observer gain by Ackermann's formula */
+                L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3;
+                L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3;
+            }
+            const float e1 = y - xd; /* position tracking error at t_k, eq. (24) */
+            const float tmp2 = 0.083333336f * (Ts * Ts);
+            const float e2_bias = a0 * tmp2 * xh2 + a1 * tmp2 * xd_ddot; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
+            const float e2 = e2_bias - xd_dot + xh2; /* velocity tracking error at t_k, eq. (24), as the sample's mean */
+            float sigma1; /* set by the branch below */
+            float sigma2;
+            if (p->T2 > t) { /* phase of Gamma_2 at t_k */
+                const float Gamma2 = 1.0f / (p->T2 + p->mu2 - t); /* Gamma_2(t_k) for t < T2, Definition 2, eq. (4) */
+                const float tmp3 = Gamma2 * Gamma2;
+                sigma1 = Gamma2 * p->c1 + p->c2 * tmp3 + tmp3; /* d s / d e1 of (25) at t_k, differentiated */
+                sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
+            } else {
+                const float Gamma2 = 1.0f / p->mu2; /* Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4) */
+                sigma1 = Gamma2 * Gamma2 * p->c2 + Gamma2 * p->c1; /* d s / d e1 of (25) at t_k, differentiated */
+                sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
+            }
+            const float s = e1 * sigma1 + e2 * sigma2; /* sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2 */
+            const float delta = ((tick == 0u) ? (0.0f) : (s - s_pred)); /* prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample) */
+            float Gamma2_next; /* set by the branch below */
+            float sigma1_next;
+            float sigma2_next;
+            if (p->T2 > ((float)(tick + 1u)) / rate) { /* phase of Gamma_2 at t0 + Ts */
+                Gamma2_next = 1.0f / (p->T2 + p->mu2 - ((float)(tick + 1u)) / rate); /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */
+                const float tmp4 = Gamma2_next * Gamma2_next;
+                sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp4 + tmp4; /* d s / d e1 of (25) at t0 + Ts, differentiated */
+                sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
+            } else {
+                Gamma2_next = 1.0f / p->mu2; /* Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4) */
+                sigma1_next = Gamma2_next * Gamma2_next * p->c2 + Gamma2_next * p->c1; /* d s / d e1 of (25) at t0 + Ts, differentiated */
+                sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
+            }
+            const float tmp5 = Phi_12 * xh2 + Phi_13 * xh3;
+            const float q1 = Phi_11 * y - 0.5f * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp5 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
+            const float tmp6 = Phi_22 * xh2 + Phi_23 * xh3;
+            const float q2 = Phi_21 * y - Ts * xd_ddot + tmp6 - xd_dot;
+            const float h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
+            const float tmp7 = h * p->k2;
+            const float delta_in = ((delta > tmp7) ? (tmp7) : (((delta < -tmp7) ? (-tmp7) : (delta)))); /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
+            const float tmp8 = delta_in + s;
+            const float r_be = tmp8; /* right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~ */
+            const float tmp9 = h * p->k1 + 1.0f;
+            const float tmp10 = fabsf(r_be);
+            const float tmp11 = 1.0f / p->k0;
+            const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * fmaxf((tmp10 - tmp7) / tmp9, tmp10 / (h * (p->k1 + p->k2 * tmp11) + 1.0f)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
+            const float _t466 = tmp11 * z_0;
+            const int _t467 = _t466 < 0.0f;
+            const float _t469 = ((_t467) ? (-_t466) : (_t466));
+            const float _t470 = _t466 * _t466;
+            const float _t484 = _t469 * 2.0f;
+            const float _t487 = _t484 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t491 = _t484 - _t487 * 0.69311523f - _t487 * 3.1946183e-05f;
+            const int _t504 = _t487 > 127.0f;
+            const int _t505 = _t487 < -64.0f;
+            const float _t511 = ((_t504) ? (_t487 - 1.0f) : (((_t505) ? (_t487 + 64.0f) : (_t487))));
+            const int _t512 = _t511 < 0.0f;
+            const float _t514 = ((_t512) ? (-_t511) : (_t511));
+            const int _t515 = _t514 >= 64.0f;
+            const float _t518 = ((_t515) ? (1.0f * ((_t512) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t520 = ((_t515) ? (_t514 - 64.0f) : (_t514));
+            const int _t521 = _t520 >= 32.0f;
+            const float _t524 = ((_t521) ? (_t518 * ((_t512) ? (2.3283064e-10f) : (4294967300.0f))) : (_t518));
+            const float _t526 = ((_t521) ? (_t520 - 32.0f) : (_t520));
+            const int _t527 = _t526 >= 16.0f;
+            const float _t530 = ((_t527) ? (_t524 * ((_t512) ? (1.5258789e-05f) : (65536.0f))) : (_t524));
+            const float _t532 = ((_t527) ? (_t526 - 16.0f) : (_t526));
+            const int _t533 = _t532 >= 8.0f;
+            const float _t536 = ((_t533) ? (_t530 * ((_t512) ? (0.00390625f) : (256.0f))) : (_t530));
+            const float _t538 = ((_t533) ? (_t532 - 8.0f) : (_t532));
+            const int _t539 = _t538 >= 4.0f;
+            const float _t542 = ((_t539) ? (_t536 * ((_t512) ? (0.0625f) : (16.0f))) : (_t536));
+            const float _t544 = ((_t539) ? (_t538 - 4.0f) : (_t538));
+            const int _t545 = _t544 >= 2.0f;
+            const float _t548 = ((_t545) ? (_t542 * ((_t512) ? (0.25f) : (4.0f))) : (_t542));
+            const float _t564 = 1.0f - 2.0f / (((_t484 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t484 < -103.972084f) ? (0.0f) : ((1.0f + (_t491 + _t491 * _t491 * ((((0.0013926927f * _t491 + 0.008363774f) * _t491 + 0.04166655f) * _t491 + 0.16666573f) * _t491 + 0.5f))) * ((_t504) ? (2.0f) : (((_t505) ? (5.421011e-20f) : (1.0f)))) * ((((_t545) ? (_t544 - 2.0f) : (_t544)) >= 1.0f) ? (_t548 * ((_t512) ? (0.5f) : (2.0f))) : (_t548)))))) + 1.0f);
+            const float tmp12 = ((_t469 < 0.5625f) ? (_t466 + _t466 * (_t470 * (((((0.0024788957f * _t470 + -0.0084929885f) * _t470 + 0.021810347f) * _t470 + -0.053963907f) * _t470 + 0.13333322f) * _t470 + -0.33333334f))) : (((_t469 <= 9.357487f) ? (((_t467) ? (-_t564) : (_t564))) : (((_t469 > 9.357487f) ? (((_t467) ? (-1.0f) : (1.0f))) : (_t469))))));
+            const float tmp13 = tmp11 * tmp7;
+            const float z_1 = z_0 - (h * p->k2 * tmp12 - tmp8 + tmp9 * z_0) / (tmp13 * (1.0f - tmp12 * tmp12) + tmp9); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float _t586 = tmp11 * z_1;
+            const int _t587 = _t586 < 0.0f;
+            const float _t589 = ((_t587) ? (-_t586) : (_t586));
+            const float _t590 = _t586 * _t586;
+            const float _t604 = _t589 * 2.0f;
+            const float _t607 = _t604 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t611 = _t604 - _t607 * 0.69311523f - _t607 * 3.1946183e-05f;
+            const int _t624 = _t607 > 127.0f;
+            const int _t625 = _t607 < -64.0f;
+            const float _t631 = ((_t624) ? (_t607 - 1.0f) : (((_t625) ? (_t607 + 64.0f) : (_t607))));
+            const int _t632 = _t631 < 0.0f;
+            const float _t634 = ((_t632) ? (-_t631) : (_t631));
+            const int _t635 = _t634 >= 64.0f;
+            const float _t638 = ((_t635) ? (1.0f * ((_t632) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t640 = ((_t635) ? (_t634 - 64.0f) : (_t634));
+            const int _t641 = _t640 >= 32.0f;
+            const float _t644 = ((_t641) ? (_t638 * ((_t632) ? (2.3283064e-10f) : (4294967300.0f))) : (_t638));
+            const float _t646 = ((_t641) ? (_t640 - 32.0f) : (_t640));
+            const int _t647 = _t646 >= 16.0f;
+            const float _t650 = ((_t647) ? (_t644 * ((_t632) ? (1.5258789e-05f) : (65536.0f))) : (_t644));
+            const float _t652 = ((_t647) ? (_t646 - 16.0f) : (_t646));
+            const int _t653 = _t652 >= 8.0f;
+            const float _t656 = ((_t653) ? (_t650 * ((_t632) ? (0.00390625f) : (256.0f))) : (_t650));
+            const float _t658 = ((_t653) ? (_t652 - 8.0f) : (_t652));
+            const int _t659 = _t658 >= 4.0f;
+            const float _t662 = ((_t659) ? (_t656 * ((_t632) ? (0.0625f) : (16.0f))) : (_t656));
+            const float _t664 = ((_t659) ? (_t658 - 4.0f) : (_t658));
+            const int _t665 = _t664 >= 2.0f;
+            const float _t668 = ((_t665) ? (_t662 * ((_t632) ? (0.25f) : (4.0f))) : (_t662));
+            const float _t684 = 1.0f - 2.0f / (((_t604 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t604 < -103.972084f) ? (0.0f) : ((1.0f + (_t611 + _t611 * _t611 * ((((0.0013926927f * _t611 + 0.008363774f) * _t611 + 0.04166655f) * _t611 + 0.16666573f) * _t611 + 0.5f))) * ((_t624) ? (2.0f) : (((_t625) ? (5.421011e-20f) : (1.0f)))) * ((((_t665) ? (_t664 - 2.0f) : (_t664)) >= 1.0f) ? (_t668 * ((_t632) ? (0.5f) : (2.0f))) : (_t668)))))) + 1.0f);
+            const float tmp14 = ((_t589 < 0.5625f) ? (_t586 + _t586 * (_t590 * (((((0.0024788957f * _t590 + -0.0084929885f) * _t590 + 0.021810347f) * _t590 + -0.053963907f) * _t590 + 0.13333322f) * _t590 + -0.33333334f))) : (((_t589 <= 9.357487f) ? (((_t587) ? (-_t684) : (_t684))) : (((_t589 > 9.357487f) ? (((_t587) ? (-1.0f) : (1.0f))) : (_t589))))));
+            const float z_2 = z_1 - (h * p->k2 * tmp14 - tmp8 + tmp9 * z_1) / (tmp13 * (1.0f - tmp14 * tmp14) + tmp9); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float _t705 = tmp11 * z_2;
+            const int _t706 = _t705 < 0.0f;
+            const float _t708 = ((_t706) ? (-_t705) : (_t705));
+            const float _t709 = _t705 * _t705;
+            const float _t723 = _t708 * 2.0f;
+            const float _t726 = _t723 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t730 = _t723 - _t726 * 0.69311523f - _t726 * 3.1946183e-05f;
+            const int _t743 = _t726 > 127.0f;
+            const int _t744 = _t726 < -64.0f;
+            const float _t750 = ((_t743) ? (_t726 - 1.0f) : (((_t744) ? (_t726 + 64.0f) : (_t726))));
+            const int _t751 = _t750 < 0.0f;
+            const float _t753 = ((_t751) ? (-_t750) : (_t750));
+            const int _t754 = _t753 >= 64.0f;
+            const float _t757 = ((_t754) ? (1.0f * ((_t751) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t759 = ((_t754) ? (_t753 - 64.0f) : (_t753));
+            const int _t760 = _t759 >= 32.0f;
+            const float _t763 = ((_t760) ? (_t757 * ((_t751) ? (2.3283064e-10f) : (4294967300.0f))) : (_t757));
+            const float _t765 = ((_t760) ? (_t759 - 32.0f) : (_t759));
+            const int _t766 = _t765 >= 16.0f;
+            const float _t769 = ((_t766) ? (_t763 * ((_t751) ? (1.5258789e-05f) : (65536.0f))) : (_t763));
+            const float _t771 = ((_t766) ? (_t765 - 16.0f) : (_t765));
+            const int _t772 = _t771 >= 8.0f;
+            const float _t775 = ((_t772) ? (_t769 * ((_t751) ? (0.00390625f) : (256.0f))) : (_t769));
+            const float _t777 = ((_t772) ? (_t771 - 8.0f) : (_t771));
+            const int _t778 = _t777 >= 4.0f;
+            const float _t781 = ((_t778) ? (_t775 * ((_t751) ? (0.0625f) : (16.0f))) : (_t775));
+            const float _t783 = ((_t778) ? (_t777 - 4.0f) : (_t777));
+            const int _t784 = _t783 >= 2.0f;
+            const float _t787 = ((_t784) ? (_t781 * ((_t751) ? (0.25f) : (4.0f))) : (_t781));
+            const float _t803 = 1.0f - 2.0f / (((_t723 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t723 < -103.972084f) ? (0.0f) : ((1.0f + (_t730 + _t730 * _t730 * ((((0.0013926927f * _t730 + 0.008363774f) * _t730 + 0.04166655f) * _t730 + 0.16666573f) * _t730 + 0.5f))) * ((_t743) ? (2.0f) : (((_t744) ? (5.421011e-20f) : (1.0f)))) * ((((_t784) ? (_t783 - 2.0f) : (_t783)) >= 1.0f) ? (_t787 * ((_t751) ? (0.5f) : (2.0f))) : (_t787)))))) + 1.0f);
+            const float tmp15 = ((_t708 < 0.5625f) ? (_t705 + _t705 * (_t709 * (((((0.0024788957f * _t709 + -0.0084929885f) * _t709 + 0.021810347f) * _t709 + -0.053963907f) * _t709 + 0.13333322f) * _t709 + -0.33333334f))) : (((_t708 <= 9.357487f) ? (((_t706) ? (-_t803) : (_t803))) : (((_t708 > 9.357487f) ? (((_t706) ? (-1.0f) : (1.0f))) : (_t708))))));
+            const float z_3 = z_2 - (h * p->k2 * tmp15 - tmp8 + tmp9 * z_2) / (tmp13 * (1.0f - tmp15 * tmp15) + tmp9); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float _t824 = tmp11 * z_3;
+            const int _t825 = _t824 < 0.0f;
+            const float _t827 = ((_t825) ? (-_t824) : (_t824));
+            const float _t828 = _t824 * _t824;
+            const float _t842 = _t827 * 2.0f;
+            const float _t845 = _t842 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t849 = _t842 - _t845 * 0.69311523f - _t845 * 3.1946183e-05f;
+            const int _t862 = _t845 > 127.0f;
+            const int _t863 = _t845 < -64.0f;
+            const float _t869 = ((_t862) ? (_t845 - 1.0f) : (((_t863) ? (_t845 + 64.0f) : (_t845))));
+            const int _t870 = _t869 < 0.0f;
+            const float _t872 = ((_t870) ? (-_t869) : (_t869));
+            const int _t873 = _t872 >= 64.0f;
+            const float _t876 = ((_t873) ? (1.0f * ((_t870) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t878 = ((_t873) ? (_t872 - 64.0f) : (_t872));
+            const int _t879 = _t878 >= 32.0f;
+            const float _t882 = ((_t879) ? (_t876 * ((_t870) ? (2.3283064e-10f) : (4294967300.0f))) : (_t876));
+            const float _t884 = ((_t879) ? (_t878 - 32.0f) : (_t878));
+            const int _t885 = _t884 >= 16.0f;
+            const float _t888 = ((_t885) ? (_t882 * ((_t870) ? (1.5258789e-05f) : (65536.0f))) : (_t882));
+            const float _t890 = ((_t885) ? (_t884 - 16.0f) : (_t884));
+            const int _t891 = _t890 >= 8.0f;
+            const float _t894 = ((_t891) ? (_t888 * ((_t870) ? (0.00390625f) : (256.0f))) : (_t888));
+            const float _t896 = ((_t891) ? (_t890 - 8.0f) : (_t890));
+            const int _t897 = _t896 >= 4.0f;
+            const float _t900 = ((_t897) ? (_t894 * ((_t870) ? (0.0625f) : (16.0f))) : (_t894));
+            const float _t902 = ((_t897) ? (_t896 - 4.0f) : (_t896));
+            const int _t903 = _t902 >= 2.0f;
+            const float _t906 = ((_t903) ? (_t900 * ((_t870) ? (0.25f) : (4.0f))) : (_t900));
+            const float _t922 = 1.0f - 2.0f / (((_t842 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t842 < -103.972084f) ? (0.0f) : ((1.0f + (_t849 + _t849 * _t849 * ((((0.0013926927f * _t849 + 0.008363774f) * _t849 + 0.04166655f) * _t849 + 0.16666573f) * _t849 + 0.5f))) * ((_t862) ? (2.0f) : (((_t863) ? (5.421011e-20f) : (1.0f)))) * ((((_t903) ? (_t902 - 2.0f) : (_t902)) >= 1.0f) ? (_t906 * ((_t870) ? (0.5f) : (2.0f))) : (_t906)))))) + 1.0f);
+            const float tmp16 = ((_t827 < 0.5625f) ? (_t824 + _t824 * (_t828 * (((((0.0024788957f * _t828 + -0.0084929885f) * _t828 + 0.021810347f) * _t828 + -0.053963907f) * _t828 + 0.13333322f) * _t828 + -0.33333334f))) : (((_t827 <= 9.357487f) ? (((_t825) ? (-_t922) : (_t922))) : (((_t827 > 9.357487f) ? (((_t825) ? (-1.0f) : (1.0f))) : (_t827))))));
+            const float z_4 = z_3 - (h * p->k2 * tmp16 - tmp8 + tmp9 * z_3) / (tmp13 * (1.0f - tmp16 * tmp16) + tmp9); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float _t943 = tmp11 * z_4;
+            const int _t944 = _t943 < 0.0f;
+            const float _t946 = ((_t944) ? (-_t943) : (_t943));
+            const float _t947 = _t943 * _t943;
+            const float _t961 = _t946 * 2.0f;
+            const float _t964 = _t961 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t968 = _t961 - _t964 * 0.69311523f - _t964 * 3.1946183e-05f;
+            const int _t981 = _t964 > 127.0f;
+            const int _t982 = _t964 < -64.0f;
+            const float _t988 = ((_t981) ? (_t964 - 1.0f) : (((_t982) ? (_t964 + 64.0f) : (_t964))));
+            const int _t989 = _t988 < 0.0f;
+            const float _t991 = ((_t989) ? (-_t988) : (_t988));
+            const int _t992 = _t991 >= 64.0f;
+            const float _t995 = ((_t992) ? (1.0f * ((_t989) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t997 = ((_t992) ? (_t991 - 64.0f) : (_t991));
+            const int _t998 = _t997 >= 32.0f;
+            const float _t1001 = ((_t998) ? (_t995 * ((_t989) ? (2.3283064e-10f) : (4294967300.0f))) : (_t995));
+            const float _t1003 = ((_t998) ? (_t997 - 32.0f) : (_t997));
+            const int _t1004 = _t1003 >= 16.0f;
+            const float _t1007 = ((_t1004) ? (_t1001 * ((_t989) ? (1.5258789e-05f) : (65536.0f))) : (_t1001));
+            const float _t1009 = ((_t1004) ? (_t1003 - 16.0f) : (_t1003));
+            const int _t1010 = _t1009 >= 8.0f;
+            const float _t1013 = ((_t1010) ? (_t1007 * ((_t989) ? (0.00390625f) : (256.0f))) : (_t1007));
+            const float _t1015 = ((_t1010) ? (_t1009 - 8.0f) : (_t1009));
+            const int _t1016 = _t1015 >= 4.0f;
+            const float _t1019 = ((_t1016) ? (_t1013 * ((_t989) ? (0.0625f) : (16.0f))) : (_t1013));
+            const float _t1021 = ((_t1016) ? (_t1015 - 4.0f) : (_t1015));
+            const int _t1022 = _t1021 >= 2.0f;
+            const float _t1025 = ((_t1022) ? (_t1019 * ((_t989) ? (0.25f) : (4.0f))) : (_t1019));
+            const float _t1041 = 1.0f - 2.0f / (((_t961 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t961 < -103.972084f) ? (0.0f) : ((1.0f + (_t968 + _t968 * _t968 * ((((0.0013926927f * _t968 + 0.008363774f) * _t968 + 0.04166655f) * _t968 + 0.16666573f) * _t968 + 0.5f))) * ((_t981) ? (2.0f) : (((_t982) ? (5.421011e-20f) : (1.0f)))) * ((((_t1022) ? (_t1021 - 2.0f) : (_t1021)) >= 1.0f) ? (_t1025 * ((_t989) ? (0.5f) : (2.0f))) : (_t1025)))))) + 1.0f);
+            const float tmp17 = ((_t946 < 0.5625f) ? (_t943 + _t943 * (_t947 * (((((0.0024788957f * _t947 + -0.0084929885f) * _t947 + 0.021810347f) * _t947 + -0.053963907f) * _t947 + 0.13333322f) * _t947 + -0.33333334f))) : (((_t946 <= 9.357487f) ? (((_t944) ? (-_t1041) : (_t1041))) : (((_t946 > 9.357487f) ? (((_t944) ? (-1.0f) : (1.0f))) : (_t946))))));
+            const float z_5 = z_4 - (h * p->k2 * tmp17 - tmp8 + tmp9 * z_4) / (tmp13 * (1.0f - tmp17 * tmp17) + tmp9); /* Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float _t1062 = tmp11 * z_5;
+            const int _t1063 = _t1062 < 0.0f;
+            const float _t1065 = ((_t1063) ? (-_t1062) : (_t1062));
+            const float _t1066 = _t1062 * _t1062;
+            const float _t1080 = _t1065 * 2.0f;
+            const float _t1083 = _t1080 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t1087 = _t1080 - _t1083 * 0.69311523f - _t1083 * 3.1946183e-05f;
+            const int _t1100 = _t1083 > 127.0f;
+            const int _t1101 = _t1083 < -64.0f;
+            const float _t1107 = ((_t1100) ? (_t1083 - 1.0f) : (((_t1101) ? (_t1083 + 64.0f) : (_t1083))));
+            const int _t1108 = _t1107 < 0.0f;
+            const float _t1110 = ((_t1108) ? (-_t1107) : (_t1107));
+            const int _t1111 = _t1110 >= 64.0f;
+            const float _t1114 = ((_t1111) ? (1.0f * ((_t1108) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t1116 = ((_t1111) ? (_t1110 - 64.0f) : (_t1110));
+            const int _t1117 = _t1116 >= 32.0f;
+            const float _t1120 = ((_t1117) ? (_t1114 * ((_t1108) ? (2.3283064e-10f) : (4294967300.0f))) : (_t1114));
+            const float _t1122 = ((_t1117) ? (_t1116 - 32.0f) : (_t1116));
+            const int _t1123 = _t1122 >= 16.0f;
+            const float _t1126 = ((_t1123) ? (_t1120 * ((_t1108) ? (1.5258789e-05f) : (65536.0f))) : (_t1120));
+            const float _t1128 = ((_t1123) ? (_t1122 - 16.0f) : (_t1122));
+            const int _t1129 = _t1128 >= 8.0f;
+            const float _t1132 = ((_t1129) ? (_t1126 * ((_t1108) ? (0.00390625f) : (256.0f))) : (_t1126));
+            const float _t1134 = ((_t1129) ? (_t1128 - 8.0f) : (_t1128));
+            const int _t1135 = _t1134 >= 4.0f;
+            const float _t1138 = ((_t1135) ? (_t1132 * ((_t1108) ? (0.0625f) : (16.0f))) : (_t1132));
+            const float _t1140 = ((_t1135) ? (_t1134 - 4.0f) : (_t1134));
+            const int _t1141 = _t1140 >= 2.0f;
+            const float _t1144 = ((_t1141) ? (_t1138 * ((_t1108) ? (0.25f) : (4.0f))) : (_t1138));
+            const float _t1160 = 1.0f - 2.0f / (((_t1080 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t1080 < -103.972084f) ? (0.0f) : ((1.0f + (_t1087 + _t1087 * _t1087 * ((((0.0013926927f * _t1087 + 0.008363774f) * _t1087 + 0.04166655f) * _t1087 + 0.16666573f) * _t1087 + 0.5f))) * ((_t1100) ? (2.0f) : (((_t1101) ? (5.421011e-20f) : (1.0f)))) * ((((_t1141) ? (_t1140 - 2.0f) : (_t1140)) >= 1.0f) ? (_t1144 * ((_t1108) ? (0.5f) : (2.0f))) : (_t1144)))))) + 1.0f);
+            const float tmp18 = ((_t1065 < 0.5625f) ? (_t1062 + _t1062 * (_t1066 * (((((0.0024788957f * _t1066 + -0.0084929885f) * _t1066 + 0.021810347f) * _t1066 + -0.053963907f) * _t1066 + 0.13333322f) * _t1066 + -0.33333334f))) : (((_t1065 <= 9.357487f) ? (((_t1063) ? (-_t1160) : (_t1160))) : (((_t1065 > 9.357487f) ? (((_t1063) ? (-1.0f) : (1.0f))) : (_t1065))))));
+            const float z_6 = z_5 - (h * p->k2 * tmp18 - tmp8 + tmp9 * z_5) / (tmp13 * (1.0f - tmp18 * tmp18) + tmp9); /* Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float s_target = z_6 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */
+            const float s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2); /* s(t0 + Ts) predicted with u = 0 */
+            const float s_gain = Bd_1 * sigma1_next + Bd_2 * sigma2_next; /* d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0) */
+            const float u_raw = (s_target - s_free) / s_gain; /* the held command that reaches s_target under the ZOH model */
+            const float u = ((p->u_max < u_raw) ? (p->u_max) : (((p->u_min > u_raw) ? (p->u_min) : (u_raw)))); /* command limits [u_min, u_max] */
+            const float s_pred_next = s_free + s_gain * u; /* s(t_k+1) the ZOH model predicts with the applied u */
+            const float xt1 = y - xh1; /* innovation y - xh1 */
+            const float xh1_next = Bd_1 * u + L1 * xt1 + Phi_11 * xh1 + tmp5; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
+            const float xh2_next = Bd_2 * u + L2 * xt1 + Phi_21 * xh1 + tmp6;
+            const float xh3_next = L3 * xt1 + xh3;
+            if (isfinite(u)
+                && isfinite(xh1_next)
+                && isfinite(xh2_next)
+                && isfinite(xh3_next)
+                && isfinite(s_pred_next)) { /* accept the sample only if the command and the next estimate are finite */
+                out->u = u;
+                out->u_raw = u_raw;
+                out->xhat1 = xh1;
+                out->xhat2 = xh2;
+                out->dhat = xh3;
+                out->s = s;
+                out->e1 = e1;
+                out->rho = rho;
+                st->xh1 = xh1_next;
+                st->xh2 = xh2_next;
+                st->xh3 = xh3_next;
+                st->u_prev = u;
+                st->s_pred = s_pred_next;
+                st->gain_rho = rho;
+                st->gain_L1 = L1;
+                st->gain_L2 = L2;
+                st->gain_L3 = L3;
+            } else {
+                status = PTESO_PTSMC_EXP_F32_BAD_RESULT;
+            }
         } else {
-            const float _t30 = rho * root_r1;
-            const float _t33 = _t30 * 1.442695f + 12582912.0f - 12582912.0f;
-            const float _t37 = _t30 - _t33 * 0.69311523f - _t33 * 3.1946183e-05f;
-            const int _t50 = _t33 > 127.0f;
-            const int _t51 = _t33 < -64.0f;
-            const float _t57 = ((_t50) ? (_t33 - 1.0f) : (((_t51) ? (_t33 + 64.0f) : (_t33))));
-            const int _t58 = _t57 < 0.0f;
-            const float _t60 = ((_t58) ? (-_t57) : (_t57));
-            const int _t61 = _t60 >= 64.0f;
-            const float _t64 = ((_t61) ? (1.0f * ((_t58) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-            const float _t66 = ((_t61) ? (_t60 - 64.0f) : (_t60));
-            const int _t67 = _t66 >= 32.0f;
-            const float _t70 = ((_t67) ? (_t64 * ((_t58) ? (2.3283064e-10f) : (4294967300.0f))) : (_t64));
-            const float _t72 = ((_t67) ? (_t66 - 32.0f) : (_t66));
-            const int _t73 = _t72 >= 16.0f;
-            const float _t76 = ((_t73) ? (_t70 * ((_t58) ? (1.5258789e-05f) : (65536.0f))) : (_t70));
-            const float _t78 = ((_t73) ? (_t72 - 16.0f) : (_t72));
-            const int _t79 = _t78 >= 8.0f;
-            const float _t82 = ((_t79) ? (_t76 * ((_t58) ? (0.00390625f) : (256.0f))) : (_t76));
-            const float _t84 = ((_t79) ? (_t78 - 8.0f) : (_t78));
-            const int _t85 = _t84 >= 4.0f;
-            const float _t88 = ((_t85) ? (_t82 * ((_t58) ? (0.0625f) : (16.0f))) : (_t82));
-            const float _t90 = ((_t85) ? (_t84 - 4.0f) : (_t84));
-            const int _t91 = _t90 >= 2.0f;
-            const float _t94 = ((_t91) ? (_t88 * ((_t58) ? (0.25f) : (4.0f))) : (_t88));
-            const float zr1 = ((_t30 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t30 < -103.972084f) ? (0.0f) : ((1.0f + (_t37 + _t37 * _t37 * ((((0.0013926927f * _t37 + 0.008363774f) * _t37 + 0.04166655f) * _t37 + 0.16666573f) * _t37 + 0.5f))) * ((_t50) ? (2.0f) : (((_t51) ? (5.421011e-20f) : (1.0f)))) * ((((_t91) ? (_t90 - 2.0f) : (_t90)) >= 1.0f) ? (_t94 * ((_t58) ? (0.5f) : (2.0f))) : (_t94)))))); /* real pole exp(r_i*Ts*rho) of the desired error map */
-            const float _t108 = rho * root_a1;
-            const float _t111 = _t108 * 1.442695f + 12582912.0f - 12582912.0f;
-            const float _t115 = _t108 - _t111 * 0.69311523f - _t111 * 3.1946183e-05f;
-            const int _t128 = _t111 > 127.0f;
-            const int _t129 = _t111 < -64.0f;
-            const float _t135 = ((_t128) ? (_t111 - 1.0f) : (((_t129) ? (_t111 + 64.0f) : (_t111))));
-            const int _t136 = _t135 < 0.0f;
-            const float _t138 = ((_t136) ? (-_t135) : (_t135));
-            const int _t139 = _t138 >= 64.0f;
-            const float _t142 = ((_t139) ? (1.0f * ((_t136) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-            const float _t144 = ((_t139) ? (_t138 - 64.0f) : (_t138));
-            const int _t145 = _t144 >= 32.0f;
-            const float _t148 = ((_t145) ? (_t142 * ((_t136) ? (2.3283064e-10f) : (4294967300.0f))) : (_t142));
-            const float _t150 = ((_t145) ? (_t144 - 32.0f) : (_t144));
-            const int _t151 = _t150 >= 16.0f;
-            const float _t154 = ((_t151) ? (_t148 * ((_t136) ? (1.5258789e-05f) : (65536.0f))) : (_t148));
-            const float _t156 = ((_t151) ? (_t150 - 16.0f) : (_t150));
-            const int _t157 = _t156 >= 8.0f;
-            const float _t160 = ((_t157) ? (_t154 * ((_t136) ? (0.00390625f) : (256.0f))) : (_t154));
-            const float _t162 = ((_t157) ? (_t156 - 8.0f) : (_t156));
-            const int _t163 = _t162 >= 4.0f;
-            const float _t166 = ((_t163) ? (_t160 * ((_t136) ? (0.0625f) : (16.0f))) : (_t160));
-            const float _t168 = ((_t163) ? (_t162 - 4.0f) : (_t162));
-            const int _t169 = _t168 >= 2.0f;
-            const float _t172 = ((_t169) ? (_t166 * ((_t136) ? (0.25f) : (4.0f))) : (_t166));
-            const float zm1 = ((_t108 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t108 < -103.972084f) ? (0.0f) : ((1.0f + (_t115 + _t115 * _t115 * ((((0.0013926927f * _t115 + 0.008363774f) * _t115 + 0.04166655f) * _t115 + 0.16666573f) * _t115 + 0.5f))) * ((_t128) ? (2.0f) : (((_t129) ? (5.421011e-20f) : (1.0f)))) * ((((_t169) ? (_t168 - 2.0f) : (_t168)) >= 1.0f) ? (_t172 * ((_t136) ? (0.5f) : (2.0f))) : (_t172)))))); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
-            const float _t186 = rho * root_b1;
-            const float _t189 = _t186 * 0.63661975f + 12582912.0f - 12582912.0f;
-            const float _t197 = _t186 - _t189 * 1.5708008f - _t189 * -4.4535846e-06f - _t189 * -8.706138e-10f - _t189 * 6.223372e-14f;
-            const float _t198 = _t189 * 0.25f;
-            const float _t200 = _t198 + 12582912.0f - 12582912.0f;
-            const float _t205 = _t189 - ((_t200 > _t198) ? (_t200 - 1.0f) : (_t200)) * 4.0f;
-            const float _t206 = _t197 * _t197;
-            const float _t215 = 1.0f - _t206 * 0.5f + _t206 * _t206 * ((2.453775e-05f * _t206 + -0.0013888255f) * _t206 + 0.041666664f);
-            const float _t224 = _t197 + _t197 * (_t206 * (((2.7237577e-06f * _t206 + -0.0001983999f) * _t206 + 0.008333332f) * _t206 + -0.16666667f));
-            const float _t236 = 1.7014118e+38f * 1.7014118e+38f;
-            const float tmp0 = 2.0f * zm1 * ((((_t186 < 0.0f) ? (-_t186) : (_t186)) <= 6432.411f) ? (((_t205 < 2.5f) ? (((_t205 < 1.5f) ? (((_t205 < 0.5f) ? (_t215) : (-_t224))) : (-_t215))) : (_t224))) : (_t236 - _t236));
-            const float cpoly1 = -tmp0 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
-            const float tmp1 = zm1 * zm1;
-            const float cpoly2 = tmp0 * zr1 + tmp1;
-            const float cpoly3 = -(tmp1 * zr1);
-            L1 = Ack0_1 + cpoly1; /* observer gain by Ackermann's formula */
-            L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3;
-            L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3;
-        }
-        const float e1 = y - xd; /* position tracking error at t_k, eq. (24) */
-        const float tmp2 = 0.083333336f * (Ts * Ts);
-        const float e2_bias = a0 * tmp2 * xh2 + a1 * tmp2 * xd_ddot; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
-        const float e2 = e2_bias - xd_dot + xh2; /* velocity tracking error at t_k, eq. (24), as the sample's mean */
-        float sigma1; /* set by the branch below */
-        float sigma2;
-        if (p->T2 > t) { /* phase of Gamma_2 at t_k */
-            const float Gamma2 = 1.0f / (p->T2 + p->mu2 - t); /* Gamma_2(t_k) for t < T2, Definition 2, eq. (4) */
-            const float tmp3 = Gamma2 * Gamma2;
-            sigma1 = Gamma2 * p->c1 + p->c2 * tmp3 + tmp3; /* d s / d e1 of (25) at t_k, differentiated */
-            sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
-        } else {
-            const float Gamma2 = 1.0f / p->mu2; /* Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4) */
-            sigma1 = Gamma2 * Gamma2 * p->c2 + Gamma2 * p->c1; /* d s / d e1 of (25) at t_k, differentiated */
-            sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
-        }
-        const float s = e1 * sigma1 + e2 * sigma2; /* sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2 */
-        const float delta = ((tick == 0u) ? (0.0f) : (s - s_pred)); /* prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample) */
-        float Gamma2_next; /* set by the branch below */
-        float sigma1_next;
-        float sigma2_next;
-        if (p->T2 > ((float)(tick + 1u)) / rate) { /* phase of Gamma_2 at t0 + Ts */
-            Gamma2_next = 1.0f / (p->T2 + p->mu2 - ((float)(tick + 1u)) / rate); /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */
-            const float tmp4 = Gamma2_next * Gamma2_next;
-            sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp4 + tmp4; /* d s / d e1 of (25) at t0 + Ts, differentiated */
-            sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
-        } else {
-            Gamma2_next = 1.0f / p->mu2; /* Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4) */
-            sigma1_next = Gamma2_next * Gamma2_next * p->c2 + Gamma2_next * p->c1; /* d s / d e1 of (25) at t0 + Ts, differentiated */
-            sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
-        }
-        const float tmp5 = Phi_12 * xh2 + Phi_13 * xh3;
-        const float q1 = Phi_11 * y - 0.5f * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp5 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
-        const float tmp6 = Phi_22 * xh2 + Phi_23 * xh3;
-        const float q2 = Phi_21 * y - Ts * xd_ddot + tmp6 - xd_dot;
-        const float h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
-        const float tmp7 = h * p->k2;
-        const float delta_in = ((delta > tmp7) ? (tmp7) : (((delta < -tmp7) ? (-tmp7) : (delta)))); /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
-        const float tmp8 = delta_in + s;
-        const float r_be = tmp8; /* right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~ */
-        const float tmp9 = h * p->k1 + 1.0f;
-        const float tmp10 = fabsf(r_be);
-        const float tmp11 = 1.0f / p->k0;
-        const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * fmaxf((tmp10 - tmp7) / tmp9, tmp10 / (h * (p->k1 + p->k2 * tmp11) + 1.0f)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
-        const float _t358 = tmp11 * z_0;
-        const int _t359 = _t358 < 0.0f;
-        const float _t361 = ((_t359) ? (-_t358) : (_t358));
-        const float _t362 = _t358 * _t358;
-        const float _t376 = _t361 * 2.0f;
-        const float _t379 = _t376 * 1.442695f + 12582912.0f - 12582912.0f;
-        const float _t383 = _t376 - _t379 * 0.69311523f - _t379 * 3.1946183e-05f;
-        const int _t396 = _t379 > 127.0f;
-        const int _t397 = _t379 < -64.0f;
-        const float _t403 = ((_t396) ? (_t379 - 1.0f) : (((_t397) ? (_t379 + 64.0f) : (_t379))));
-        const int _t404 = _t403 < 0.0f;
-        const float _t406 = ((_t404) ? (-_t403) : (_t403));
-        const int _t407 = _t406 >= 64.0f;
-        const float _t410 = ((_t407) ? (1.0f * ((_t404) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-        const float _t412 = ((_t407) ? (_t406 - 64.0f) : (_t406));
-        const int _t413 = _t412 >= 32.0f;
-        const float _t416 = ((_t413) ? (_t410 * ((_t404) ? (2.3283064e-10f) : (4294967300.0f))) : (_t410));
-        const float _t418 = ((_t413) ? (_t412 - 32.0f) : (_t412));
-        const int _t419 = _t418 >= 16.0f;
-        const float _t422 = ((_t419) ? (_t416 * ((_t404) ? (1.5258789e-05f) : (65536.0f))) : (_t416));
-        const float _t424 = ((_t419) ? (_t418 - 16.0f) : (_t418));
-        const int _t425 = _t424 >= 8.0f;
-        const float _t428 = ((_t425) ? (_t422 * ((_t404) ? (0.00390625f) : (256.0f))) : (_t422));
-        const float _t430 = ((_t425) ? (_t424 - 8.0f) : (_t424));
-        const int _t431 = _t430 >= 4.0f;
-        const float _t434 = ((_t431) ? (_t428 * ((_t404) ? (0.0625f) : (16.0f))) : (_t428));
-        const float _t436 = ((_t431) ? (_t430 - 4.0f) : (_t430));
-        const int _t437 = _t436 >= 2.0f;
-        const float _t440 = ((_t437) ? (_t434 * ((_t404) ? (0.25f) : (4.0f))) : (_t434));
-        const float _t456 = 1.0f - 2.0f / (((_t376 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t376 < -103.972084f) ? (0.0f) : ((1.0f + (_t383 + _t383 * _t383 * ((((0.0013926927f * _t383 + 0.008363774f) * _t383 + 0.04166655f) * _t383 + 0.16666573f) * _t383 + 0.5f))) * ((_t396) ? (2.0f) : (((_t397) ? (5.421011e-20f) : (1.0f)))) * ((((_t437) ? (_t436 - 2.0f) : (_t436)) >= 1.0f) ? (_t440 * ((_t404) ? (0.5f) : (2.0f))) : (_t440)))))) + 1.0f);
-        const float tmp12 = ((_t361 < 0.5625f) ? (_t358 + _t358 * (_t362 * (((((0.0024788957f * _t362 + -0.0084929885f) * _t362 + 0.021810347f) * _t362 + -0.053963907f) * _t362 + 0.13333322f) * _t362 + -0.33333334f))) : (((_t361 <= 9.357487f) ? (((_t359) ? (-_t456) : (_t456))) : (((_t361 > 9.357487f) ? (((_t359) ? (-1.0f) : (1.0f))) : (_t361))))));
-        const float tmp13 = tmp11 * tmp7;
-        const float z_1 = z_0 - (h * p->k2 * tmp12 - tmp8 + tmp9 * z_0) / (tmp13 * (1.0f - tmp12 * tmp12) + tmp9); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const float _t478 = tmp11 * z_1;
-        const int _t479 = _t478 < 0.0f;
-        const float _t481 = ((_t479) ? (-_t478) : (_t478));
-        const float _t482 = _t478 * _t478;
-        const float _t496 = _t481 * 2.0f;
-        const float _t499 = _t496 * 1.442695f + 12582912.0f - 12582912.0f;
-        const float _t503 = _t496 - _t499 * 0.69311523f - _t499 * 3.1946183e-05f;
-        const int _t516 = _t499 > 127.0f;
-        const int _t517 = _t499 < -64.0f;
-        const float _t523 = ((_t516) ? (_t499 - 1.0f) : (((_t517) ? (_t499 + 64.0f) : (_t499))));
-        const int _t524 = _t523 < 0.0f;
-        const float _t526 = ((_t524) ? (-_t523) : (_t523));
-        const int _t527 = _t526 >= 64.0f;
-        const float _t530 = ((_t527) ? (1.0f * ((_t524) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-        const float _t532 = ((_t527) ? (_t526 - 64.0f) : (_t526));
-        const int _t533 = _t532 >= 32.0f;
-        const float _t536 = ((_t533) ? (_t530 * ((_t524) ? (2.3283064e-10f) : (4294967300.0f))) : (_t530));
-        const float _t538 = ((_t533) ? (_t532 - 32.0f) : (_t532));
-        const int _t539 = _t538 >= 16.0f;
-        const float _t542 = ((_t539) ? (_t536 * ((_t524) ? (1.5258789e-05f) : (65536.0f))) : (_t536));
-        const float _t544 = ((_t539) ? (_t538 - 16.0f) : (_t538));
-        const int _t545 = _t544 >= 8.0f;
-        const float _t548 = ((_t545) ? (_t542 * ((_t524) ? (0.00390625f) : (256.0f))) : (_t542));
-        const float _t550 = ((_t545) ? (_t544 - 8.0f) : (_t544));
-        const int _t551 = _t550 >= 4.0f;
-        const float _t554 = ((_t551) ? (_t548 * ((_t524) ? (0.0625f) : (16.0f))) : (_t548));
-        const float _t556 = ((_t551) ? (_t550 - 4.0f) : (_t550));
-        const int _t557 = _t556 >= 2.0f;
-        const float _t560 = ((_t557) ? (_t554 * ((_t524) ? (0.25f) : (4.0f))) : (_t554));
-        const float _t576 = 1.0f - 2.0f / (((_t496 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t496 < -103.972084f) ? (0.0f) : ((1.0f + (_t503 + _t503 * _t503 * ((((0.0013926927f * _t503 + 0.008363774f) * _t503 + 0.04166655f) * _t503 + 0.16666573f) * _t503 + 0.5f))) * ((_t516) ? (2.0f) : (((_t517) ? (5.421011e-20f) : (1.0f)))) * ((((_t557) ? (_t556 - 2.0f) : (_t556)) >= 1.0f) ? (_t560 * ((_t524) ? (0.5f) : (2.0f))) : (_t560)))))) + 1.0f);
-        const float tmp14 = ((_t481 < 0.5625f) ? (_t478 + _t478 * (_t482 * (((((0.0024788957f * _t482 + -0.0084929885f) * _t482 + 0.021810347f) * _t482 + -0.053963907f) * _t482 + 0.13333322f) * _t482 + -0.33333334f))) : (((_t481 <= 9.357487f) ? (((_t479) ? (-_t576) : (_t576))) : (((_t481 > 9.357487f) ? (((_t479) ? (-1.0f) : (1.0f))) : (_t481))))));
-        const float z_2 = z_1 - (h * p->k2 * tmp14 - tmp8 + tmp9 * z_1) / (tmp13 * (1.0f - tmp14 * tmp14) + tmp9); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const float _t597 = tmp11 * z_2;
-        const int _t598 = _t597 < 0.0f;
-        const float _t600 = ((_t598) ? (-_t597) : (_t597));
-        const float _t601 = _t597 * _t597;
-        const float _t615 = _t600 * 2.0f;
-        const float _t618 = _t615 * 1.442695f + 12582912.0f - 12582912.0f;
-        const float _t622 = _t615 - _t618 * 0.69311523f - _t618 * 3.1946183e-05f;
-        const int _t635 = _t618 > 127.0f;
-        const int _t636 = _t618 < -64.0f;
-        const float _t642 = ((_t635) ? (_t618 - 1.0f) : (((_t636) ? (_t618 + 64.0f) : (_t618))));
-        const int _t643 = _t642 < 0.0f;
-        const float _t645 = ((_t643) ? (-_t642) : (_t642));
-        const int _t646 = _t645 >= 64.0f;
-        const float _t649 = ((_t646) ? (1.0f * ((_t643) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-        const float _t651 = ((_t646) ? (_t645 - 64.0f) : (_t645));
-        const int _t652 = _t651 >= 32.0f;
-        const float _t655 = ((_t652) ? (_t649 * ((_t643) ? (2.3283064e-10f) : (4294967300.0f))) : (_t649));
-        const float _t657 = ((_t652) ? (_t651 - 32.0f) : (_t651));
-        const int _t658 = _t657 >= 16.0f;
-        const float _t661 = ((_t658) ? (_t655 * ((_t643) ? (1.5258789e-05f) : (65536.0f))) : (_t655));
-        const float _t663 = ((_t658) ? (_t657 - 16.0f) : (_t657));
-        const int _t664 = _t663 >= 8.0f;
-        const float _t667 = ((_t664) ? (_t661 * ((_t643) ? (0.00390625f) : (256.0f))) : (_t661));
-        const float _t669 = ((_t664) ? (_t663 - 8.0f) : (_t663));
-        const int _t670 = _t669 >= 4.0f;
-        const float _t673 = ((_t670) ? (_t667 * ((_t643) ? (0.0625f) : (16.0f))) : (_t667));
-        const float _t675 = ((_t670) ? (_t669 - 4.0f) : (_t669));
-        const int _t676 = _t675 >= 2.0f;
-        const float _t679 = ((_t676) ? (_t673 * ((_t643) ? (0.25f) : (4.0f))) : (_t673));
-        const float _t695 = 1.0f - 2.0f / (((_t615 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t615 < -103.972084f) ? (0.0f) : ((1.0f + (_t622 + _t622 * _t622 * ((((0.0013926927f * _t622 + 0.008363774f) * _t622 + 0.04166655f) * _t622 + 0.16666573f) * _t622 + 0.5f))) * ((_t635) ? (2.0f) : (((_t636) ? (5.421011e-20f) : (1.0f)))) * ((((_t676) ? (_t675 - 2.0f) : (_t675)) >= 1.0f) ? (_t679 * ((_t643) ? (0.5f) : (2.0f))) : (_t679)))))) + 1.0f);
-        const float tmp15 = ((_t600 < 0.5625f) ? (_t597 + _t597 * (_t601 * (((((0.0024788957f * _t601 + -0.0084929885f) * _t601 + 0.021810347f) * _t601 + -0.053963907f) * _t601 + 0.13333322f) * _t601 + -0.33333334f))) : (((_t600 <= 9.357487f) ? (((_t598) ? (-_t695) : (_t695))) : (((_t600 > 9.357487f) ? (((_t598) ? (-1.0f) : (1.0f))) : (_t600))))));
-        const float z_3 = z_2 - (h * p->k2 * tmp15 - tmp8 + tmp9 * z_2) / (tmp13 * (1.0f - tmp15 * tmp15) + tmp9); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const float _t716 = tmp11 * z_3;
-        const int _t717 = _t716 < 0.0f;
-        const float _t719 = ((_t717) ? (-_t716) : (_t716));
-        const float _t720 = _t716 * _t716;
-        const float _t734 = _t719 * 2.0f;
-        const float _t737 = _t734 * 1.442695f + 12582912.0f - 12582912.0f;
-        const float _t741 = _t734 - _t737 * 0.69311523f - _t737 * 3.1946183e-05f;
-        const int _t754 = _t737 > 127.0f;
-        const int _t755 = _t737 < -64.0f;
-        const float _t761 = ((_t754) ? (_t737 - 1.0f) : (((_t755) ? (_t737 + 64.0f) : (_t737))));
-        const int _t762 = _t761 < 0.0f;
-        const float _t764 = ((_t762) ? (-_t761) : (_t761));
-        const int _t765 = _t764 >= 64.0f;
-        const float _t768 = ((_t765) ? (1.0f * ((_t762) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-        const float _t770 = ((_t765) ? (_t764 - 64.0f) : (_t764));
-        const int _t771 = _t770 >= 32.0f;
-        const float _t774 = ((_t771) ? (_t768 * ((_t762) ? (2.3283064e-10f) : (4294967300.0f))) : (_t768));
-        const float _t776 = ((_t771) ? (_t770 - 32.0f) : (_t770));
-        const int _t777 = _t776 >= 16.0f;
-        const float _t780 = ((_t777) ? (_t774 * ((_t762) ? (1.5258789e-05f) : (65536.0f))) : (_t774));
-        const float _t782 = ((_t777) ? (_t776 - 16.0f) : (_t776));
-        const int _t783 = _t782 >= 8.0f;
-        const float _t786 = ((_t783) ? (_t780 * ((_t762) ? (0.00390625f) : (256.0f))) : (_t780));
-        const float _t788 = ((_t783) ? (_t782 - 8.0f) : (_t782));
-        const int _t789 = _t788 >= 4.0f;
-        const float _t792 = ((_t789) ? (_t786 * ((_t762) ? (0.0625f) : (16.0f))) : (_t786));
-        const float _t794 = ((_t789) ? (_t788 - 4.0f) : (_t788));
-        const int _t795 = _t794 >= 2.0f;
-        const float _t798 = ((_t795) ? (_t792 * ((_t762) ? (0.25f) : (4.0f))) : (_t792));
-        const float _t814 = 1.0f - 2.0f / (((_t734 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t734 < -103.972084f) ? (0.0f) : ((1.0f + (_t741 + _t741 * _t741 * ((((0.0013926927f * _t741 + 0.008363774f) * _t741 + 0.04166655f) * _t741 + 0.16666573f) * _t741 + 0.5f))) * ((_t754) ? (2.0f) : (((_t755) ? (5.421011e-20f) : (1.0f)))) * ((((_t795) ? (_t794 - 2.0f) : (_t794)) >= 1.0f) ? (_t798 * ((_t762) ? (0.5f) : (2.0f))) : (_t798)))))) + 1.0f);
-        const float tmp16 = ((_t719 < 0.5625f) ? (_t716 + _t716 * (_t720 * (((((0.0024788957f * _t720 + -0.0084929885f) * _t720 + 0.021810347f) * _t720 + -0.053963907f) * _t720 + 0.13333322f) * _t720 + -0.33333334f))) : (((_t719 <= 9.357487f) ? (((_t717) ? (-_t814) : (_t814))) : (((_t719 > 9.357487f) ? (((_t717) ? (-1.0f) : (1.0f))) : (_t719))))));
-        const float z_4 = z_3 - (h * p->k2 * tmp16 - tmp8 + tmp9 * z_3) / (tmp13 * (1.0f - tmp16 * tmp16) + tmp9); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const float _t835 = tmp11 * z_4;
-        const int _t836 = _t835 < 0.0f;
-        const float _t838 = ((_t836) ? (-_t835) : (_t835));
-        const float _t839 = _t835 * _t835;
-        const float _t853 = _t838 * 2.0f;
-        const float _t856 = _t853 * 1.442695f + 12582912.0f - 12582912.0f;
-        const float _t860 = _t853 - _t856 * 0.69311523f - _t856 * 3.1946183e-05f;
-        const int _t873 = _t856 > 127.0f;
-        const int _t874 = _t856 < -64.0f;
-        const float _t880 = ((_t873) ? (_t856 - 1.0f) : (((_t874) ? (_t856 + 64.0f) : (_t856))));
-        const int _t881 = _t880 < 0.0f;
-        const float _t883 = ((_t881) ? (-_t880) : (_t880));
-        const int _t884 = _t883 >= 64.0f;
-        const float _t887 = ((_t884) ? (1.0f * ((_t881) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-        const float _t889 = ((_t884) ? (_t883 - 64.0f) : (_t883));
-        const int _t890 = _t889 >= 32.0f;
-        const float _t893 = ((_t890) ? (_t887 * ((_t881) ? (2.3283064e-10f) : (4294967300.0f))) : (_t887));
-        const float _t895 = ((_t890) ? (_t889 - 32.0f) : (_t889));
-        const int _t896 = _t895 >= 16.0f;
-        const float _t899 = ((_t896) ? (_t893 * ((_t881) ? (1.5258789e-05f) : (65536.0f))) : (_t893));
-        const float _t901 = ((_t896) ? (_t895 - 16.0f) : (_t895));
-        const int _t902 = _t901 >= 8.0f;
-        const float _t905 = ((_t902) ? (_t899 * ((_t881) ? (0.00390625f) : (256.0f))) : (_t899));
-        const float _t907 = ((_t902) ? (_t901 - 8.0f) : (_t901));
-        const int _t908 = _t907 >= 4.0f;
-        const float _t911 = ((_t908) ? (_t905 * ((_t881) ? (0.0625f) : (16.0f))) : (_t905));
-        const float _t913 = ((_t908) ? (_t907 - 4.0f) : (_t907));
-        const int _t914 = _t913 >= 2.0f;
-        const float _t917 = ((_t914) ? (_t911 * ((_t881) ? (0.25f) : (4.0f))) : (_t911));
-        const float _t933 = 1.0f - 2.0f / (((_t853 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t853 < -103.972084f) ? (0.0f) : ((1.0f + (_t860 + _t860 * _t860 * ((((0.0013926927f * _t860 + 0.008363774f) * _t860 + 0.04166655f) * _t860 + 0.16666573f) * _t860 + 0.5f))) * ((_t873) ? (2.0f) : (((_t874) ? (5.421011e-20f) : (1.0f)))) * ((((_t914) ? (_t913 - 2.0f) : (_t913)) >= 1.0f) ? (_t917 * ((_t881) ? (0.5f) : (2.0f))) : (_t917)))))) + 1.0f);
-        const float tmp17 = ((_t838 < 0.5625f) ? (_t835 + _t835 * (_t839 * (((((0.0024788957f * _t839 + -0.0084929885f) * _t839 + 0.021810347f) * _t839 + -0.053963907f) * _t839 + 0.13333322f) * _t839 + -0.33333334f))) : (((_t838 <= 9.357487f) ? (((_t836) ? (-_t933) : (_t933))) : (((_t838 > 9.357487f) ? (((_t836) ? (-1.0f) : (1.0f))) : (_t838))))));
-        const float z_5 = z_4 - (h * p->k2 * tmp17 - tmp8 + tmp9 * z_4) / (tmp13 * (1.0f - tmp17 * tmp17) + tmp9); /* Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const float _t954 = tmp11 * z_5;
-        const int _t955 = _t954 < 0.0f;
-        const float _t957 = ((_t955) ? (-_t954) : (_t954));
-        const float _t958 = _t954 * _t954;
-        const float _t972 = _t957 * 2.0f;
-        const float _t975 = _t972 * 1.442695f + 12582912.0f - 12582912.0f;
-        const float _t979 = _t972 - _t975 * 0.69311523f - _t975 * 3.1946183e-05f;
-        const int _t992 = _t975 > 127.0f;
-        const int _t993 = _t975 < -64.0f;
-        const float _t999 = ((_t992) ? (_t975 - 1.0f) : (((_t993) ? (_t975 + 64.0f) : (_t975))));
-        const int _t1000 = _t999 < 0.0f;
-        const float _t1002 = ((_t1000) ? (-_t999) : (_t999));
-        const int _t1003 = _t1002 >= 64.0f;
-        const float _t1006 = ((_t1003) ? (1.0f * ((_t1000) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-        const float _t1008 = ((_t1003) ? (_t1002 - 64.0f) : (_t1002));
-        const int _t1009 = _t1008 >= 32.0f;
-        const float _t1012 = ((_t1009) ? (_t1006 * ((_t1000) ? (2.3283064e-10f) : (4294967300.0f))) : (_t1006));
-        const float _t1014 = ((_t1009) ? (_t1008 - 32.0f) : (_t1008));
-        const int _t1015 = _t1014 >= 16.0f;
-        const float _t1018 = ((_t1015) ? (_t1012 * ((_t1000) ? (1.5258789e-05f) : (65536.0f))) : (_t1012));
-        const float _t1020 = ((_t1015) ? (_t1014 - 16.0f) : (_t1014));
-        const int _t1021 = _t1020 >= 8.0f;
-        const float _t1024 = ((_t1021) ? (_t1018 * ((_t1000) ? (0.00390625f) : (256.0f))) : (_t1018));
-        const float _t1026 = ((_t1021) ? (_t1020 - 8.0f) : (_t1020));
-        const int _t1027 = _t1026 >= 4.0f;
-        const float _t1030 = ((_t1027) ? (_t1024 * ((_t1000) ? (0.0625f) : (16.0f))) : (_t1024));
-        const float _t1032 = ((_t1027) ? (_t1026 - 4.0f) : (_t1026));
-        const int _t1033 = _t1032 >= 2.0f;
-        const float _t1036 = ((_t1033) ? (_t1030 * ((_t1000) ? (0.25f) : (4.0f))) : (_t1030));
-        const float _t1052 = 1.0f - 2.0f / (((_t972 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t972 < -103.972084f) ? (0.0f) : ((1.0f + (_t979 + _t979 * _t979 * ((((0.0013926927f * _t979 + 0.008363774f) * _t979 + 0.04166655f) * _t979 + 0.16666573f) * _t979 + 0.5f))) * ((_t992) ? (2.0f) : (((_t993) ? (5.421011e-20f) : (1.0f)))) * ((((_t1033) ? (_t1032 - 2.0f) : (_t1032)) >= 1.0f) ? (_t1036 * ((_t1000) ? (0.5f) : (2.0f))) : (_t1036)))))) + 1.0f);
-        const float tmp18 = ((_t957 < 0.5625f) ? (_t954 + _t954 * (_t958 * (((((0.0024788957f * _t958 + -0.0084929885f) * _t958 + 0.021810347f) * _t958 + -0.053963907f) * _t958 + 0.13333322f) * _t958 + -0.33333334f))) : (((_t957 <= 9.357487f) ? (((_t955) ? (-_t1052) : (_t1052))) : (((_t957 > 9.357487f) ? (((_t955) ? (-1.0f) : (1.0f))) : (_t957))))));
-        const float z_6 = z_5 - (h * p->k2 * tmp18 - tmp8 + tmp9 * z_5) / (tmp13 * (1.0f - tmp18 * tmp18) + tmp9); /* Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const float s_target = z_6 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */
-        const float s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2); /* s(t0 + Ts) predicted with u = 0 */
-        const float s_gain = Bd_1 * sigma1_next + Bd_2 * sigma2_next; /* d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0) */
-        const float u_raw = (s_target - s_free) / s_gain; /* the held command that reaches s_target under the ZOH model */
-        const float u = ((p->u_max < u_raw) ? (p->u_max) : (((p->u_min > u_raw) ? (p->u_min) : (u_raw)))); /* command limits [u_min, u_max] */
-        const float s_pred_next = s_free + s_gain * u; /* s(t_k+1) the ZOH model predicts with the applied u */
-        const float xt1 = y - xh1; /* innovation y - xh1 */
-        const float xh1_next = Bd_1 * u + L1 * xt1 + Phi_11 * xh1 + tmp5; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
-        const float xh2_next = Bd_2 * u + L2 * xt1 + Phi_21 * xh1 + tmp6;
-        const float xh3_next = L3 * xt1 + xh3;
-        if (isfinite(u)
-            && isfinite(xh1_next)
-            && isfinite(xh2_next)
-            && isfinite(xh3_next)
-            && isfinite(s_pred_next)) { /* accept the sample only if the command and the next estimate are finite */
-            out->u = u;
-            out->u_raw = u_raw;
-            out->xhat1 = xh1;
-            out->xhat2 = xh2;
-            out->dhat = xh3;
-            out->s = s;
-            out->e1 = e1;
-            out->rho = rho;
-            st->xh1 = xh1_next;
-            st->xh2 = xh2_next;
-            st->xh3 = xh3_next;
-            st->u_prev = u;
-            st->s_pred = s_pred_next;
-            st->gain_rho = rho;
-            st->gain_L1 = L1;
-            st->gain_L2 = L2;
-            st->gain_L3 = L3;
-        } else {
-            status = PTESO_PTSMC_EXP_F32_BAD_RESULT;
+            status = PTESO_PTSMC_EXP_F32_BAD_INPUT;
         }
     } else {
-        status = PTESO_PTSMC_EXP_F32_BAD_INPUT;
+        status = PTESO_PTSMC_EXP_F32_BAD_PARAMS;
     }
     if (status != PTESO_PTSMC_EXP_F32_OK) { /* rejected sample: hold the last applied command, report the current estimate */
         out->u = u_prev;
@@ -457,9 +523,9 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
         out->xhat1 = xh1;
         out->xhat2 = xh2;
         out->dhat = xh3;
-        out->s = 0.0f;
-        out->e1 = 0.0f;
-        out->rho = 0.0f;
+        out->s = NAN;
+        out->e1 = NAN;
+        out->rho = NAN;
         const float xh1_pred = Bd_1 * u_prev + Phi_11 * xh1 + Phi_12 * xh2 + Phi_13 * xh3; /* the observer's model alone over Ts: held command, no measurement */
         const float xh2_pred = Bd_2 * u_prev + Phi_21 * xh1 + Phi_22 * xh2 + Phi_23 * xh3;
         const float xh3_pred = xh3;
@@ -469,7 +535,7 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
             st->xh3 = xh3_pred;
         }
     }
-    if ((t < p->T1 || t < p->T2) && tick < UINT32_MAX) { /* advance time until every Gamma is constant; the counter never wraps */
+    if ((!(params_ok) || (t < p->T1 || t < p->T2)) && tick < UINT32_MAX) { /* advance time until every Gamma is constant; the counter never wraps */
         st->tick = tick + 1u;
     }
     return status;

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 OK = 0
 BAD_INPUT = 1
 BAD_RESULT = 2
+BAD_PARAMS = 3
 UINT32_MAX = 4294967295
 
 # Constants folded at generation time.
@@ -227,18 +228,90 @@ class Output:
 DEFAULT_PARAMS = Params()
 
 
+def check_params(p):
+    """OK when every member of ``p`` is within its range, else BAD_PARAMS."""
+    status = BAD_PARAMS
+    if (_f(p.rho0) >= 1.0000000031710769e-30 and _f(p.rho0) <= 1.0000000150474662e+30
+            and (_f(p.mu1) >= 1.0000000031710769e-30 and _f(p.mu1) < 1.0)
+            and (_f(p.T1) >= 1.0000000031710769e-30 and _f(p.T1) <= 1.0000000150474662e+30)
+            and (_f(p.xh1_0) >= -1.0000000150474662e+30 and _f(p.xh1_0) <= 1.0000000150474662e+30 and (_f(p.xh1_0) == 0.0 or math.fabs(_f(p.xh1_0)) >= 1.0000000031710769e-30))
+            and (_f(p.xh2_0) >= -1.0000000150474662e+30 and _f(p.xh2_0) <= 1.0000000150474662e+30 and (_f(p.xh2_0) == 0.0 or math.fabs(_f(p.xh2_0)) >= 1.0000000031710769e-30))
+            and (_f(p.dhat_0) >= -1.0000000150474662e+30 and _f(p.dhat_0) <= 1.0000000150474662e+30 and (_f(p.dhat_0) == 0.0 or math.fabs(_f(p.dhat_0)) >= 1.0000000031710769e-30))
+            and (_f(p.c1) >= 1.0000000031710769e-30 and _f(p.c1) <= 1.0000000150474662e+30)
+            and (_f(p.c2) >= 1.0000000031710769e-30 and _f(p.c2) <= 1.0000000150474662e+30)
+            and (_f(p.k0) >= 1.0000000031710769e-30 and _f(p.k0) <= 1.0000000150474662e+30)
+            and (_f(p.k1) >= 1.0000000031710769e-30 and _f(p.k1) <= 1.0000000150474662e+30)
+            and (_f(p.k2) >= 1.0000000031710769e-30 and _f(p.k2) <= 1.0000000150474662e+30)
+            and (_f(p.mu2) >= 1.0000000031710769e-30 and _f(p.mu2) < 1.0)
+            and (_f(p.T2) >= 1.0000000031710769e-30 and _f(p.T2) <= 1.0000000150474662e+30)
+            and (_f(p.u_min) >= -1.0000000150474662e+30 and _f(p.u_min) <= 1.0000000150474662e+30 and (_f(p.u_min) == 0.0 or math.fabs(_f(p.u_min)) >= 1.0000000031710769e-30))
+            and (_f(p.u_max) >= -1.0000000150474662e+30 and _f(p.u_max) <= 1.0000000150474662e+30 and (_f(p.u_max) == 0.0 or math.fabs(_f(p.u_max)) >= 1.0000000031710769e-30))
+            and (_f(p.y_abs_max) >= 1.0000000031710769e-30 and _f(p.y_abs_max) <= 1.0000000150474662e+30)
+            and (_f(p.v_abs_max) >= 1.0000000031710769e-30 and _f(p.v_abs_max) <= 1.0000000150474662e+30)
+            and (_f(p.a_abs_max) >= 1.0000000031710769e-30 and _f(p.a_abs_max) <= 1.0000000150474662e+30)
+            and _f(p.u_min) < _f(p.u_max) and _f(p.T1) < _f(p.T2)
+            and (_f(p.T1) >= 9.999999747378752e-05 and _f(p.T1) <= 429496.71875)
+            and (_f(p.T2) >= 9.999999747378752e-05 and _f(p.T2) <= 429496.71875)):  # every parameter within its range
+        status = OK
+    return status
+
+
+def set_params(dst, src):
+    """Copy ``src`` into ``dst`` only when it passes check_params; returns the status."""
+    status = check_params(src)
+    if status == OK:
+        for name in DEFAULT_PARAMS.__dataclass_fields__:
+            setattr(dst, name, getattr(src, name))
+    return status
+
+
 def init(st, p):
-    """Set ``st`` to the initial estimate of ``p`` (tick = 0)."""
-    st.xh1 = _f(p.xh1_0)
-    st.xh2 = _f(p.xh2_0)
-    st.xh3 = _f(p.dhat_0)
-    st.u_prev = _fmin(_f(p.u_max), _fmax(0.0, _f(p.u_min)))
-    st.gain_rho = 0.0
-    st.gain_L1 = 0.0
-    st.gain_L2 = 0.0
-    st.gain_L3 = 0.0
-    st.s_pred = 0.0
+    """Set ``st`` to the initial estimate of ``p`` (tick = 0); with ``p`` out of range, of
+    the design's own values (returns BAD_PARAMS)."""
+    status = OK
+    if (_f(p.rho0) >= 1.0000000031710769e-30 and _f(p.rho0) <= 1.0000000150474662e+30
+            and (_f(p.mu1) >= 1.0000000031710769e-30 and _f(p.mu1) < 1.0)
+            and (_f(p.T1) >= 1.0000000031710769e-30 and _f(p.T1) <= 1.0000000150474662e+30)
+            and (_f(p.xh1_0) >= -1.0000000150474662e+30 and _f(p.xh1_0) <= 1.0000000150474662e+30 and (_f(p.xh1_0) == 0.0 or math.fabs(_f(p.xh1_0)) >= 1.0000000031710769e-30))
+            and (_f(p.xh2_0) >= -1.0000000150474662e+30 and _f(p.xh2_0) <= 1.0000000150474662e+30 and (_f(p.xh2_0) == 0.0 or math.fabs(_f(p.xh2_0)) >= 1.0000000031710769e-30))
+            and (_f(p.dhat_0) >= -1.0000000150474662e+30 and _f(p.dhat_0) <= 1.0000000150474662e+30 and (_f(p.dhat_0) == 0.0 or math.fabs(_f(p.dhat_0)) >= 1.0000000031710769e-30))
+            and (_f(p.c1) >= 1.0000000031710769e-30 and _f(p.c1) <= 1.0000000150474662e+30)
+            and (_f(p.c2) >= 1.0000000031710769e-30 and _f(p.c2) <= 1.0000000150474662e+30)
+            and (_f(p.k0) >= 1.0000000031710769e-30 and _f(p.k0) <= 1.0000000150474662e+30)
+            and (_f(p.k1) >= 1.0000000031710769e-30 and _f(p.k1) <= 1.0000000150474662e+30)
+            and (_f(p.k2) >= 1.0000000031710769e-30 and _f(p.k2) <= 1.0000000150474662e+30)
+            and (_f(p.mu2) >= 1.0000000031710769e-30 and _f(p.mu2) < 1.0)
+            and (_f(p.T2) >= 1.0000000031710769e-30 and _f(p.T2) <= 1.0000000150474662e+30)
+            and (_f(p.u_min) >= -1.0000000150474662e+30 and _f(p.u_min) <= 1.0000000150474662e+30 and (_f(p.u_min) == 0.0 or math.fabs(_f(p.u_min)) >= 1.0000000031710769e-30))
+            and (_f(p.u_max) >= -1.0000000150474662e+30 and _f(p.u_max) <= 1.0000000150474662e+30 and (_f(p.u_max) == 0.0 or math.fabs(_f(p.u_max)) >= 1.0000000031710769e-30))
+            and (_f(p.y_abs_max) >= 1.0000000031710769e-30 and _f(p.y_abs_max) <= 1.0000000150474662e+30)
+            and (_f(p.v_abs_max) >= 1.0000000031710769e-30 and _f(p.v_abs_max) <= 1.0000000150474662e+30)
+            and (_f(p.a_abs_max) >= 1.0000000031710769e-30 and _f(p.a_abs_max) <= 1.0000000150474662e+30)
+            and _f(p.u_min) < _f(p.u_max) and _f(p.T1) < _f(p.T2)
+            and (_f(p.T1) >= 9.999999747378752e-05 and _f(p.T1) <= 429496.71875)
+            and (_f(p.T2) >= 9.999999747378752e-05 and _f(p.T2) <= 429496.71875)):  # parameters out of range: start from the design's own values
+        st.xh1 = _f(p.xh1_0)
+        st.xh2 = _f(p.xh2_0)
+        st.xh3 = _f(p.dhat_0)
+        st.u_prev = _fmin(_f(p.u_max), _fmax(0.0, _f(p.u_min)))
+        st.gain_rho = 0.0
+        st.gain_L1 = 0.0
+        st.gain_L2 = 0.0
+        st.gain_L3 = 0.0
+        st.s_pred = 0.0
+    else:
+        st.xh1 = 0.0
+        st.xh2 = 0.0
+        st.xh3 = 0.0
+        st.u_prev = 0.0
+        st.gain_rho = 0.0
+        st.gain_L1 = 0.0
+        st.gain_L2 = 0.0
+        st.gain_L3 = 0.0
+        st.s_pred = 0.0
+        status = BAD_PARAMS
     st.tick = 0
+    return status
 
 
 def step(st, p, inp, out):
@@ -256,371 +329,375 @@ def step(st, p, inp, out):
     tick = st.tick
     s_pred = _f(st.s_pred)
     t = _f(_div(_f(float(tick)), rate))  # time t_k = k/rate, correctly rounded: t_k = T exactly when T is on the sample grid
+    params_ok = _f(p.rho0) >= 1.0000000031710769e-30 and _f(p.rho0) <= 1.0000000150474662e+30 and (_f(p.mu1) >= 1.0000000031710769e-30 and _f(p.mu1) < 1.0) and (_f(p.T1) >= 1.0000000031710769e-30 and _f(p.T1) <= 1.0000000150474662e+30) and (_f(p.xh1_0) >= -1.0000000150474662e+30 and _f(p.xh1_0) <= 1.0000000150474662e+30 and (_f(p.xh1_0) == 0.0 or math.fabs(_f(p.xh1_0)) >= 1.0000000031710769e-30)) and (_f(p.xh2_0) >= -1.0000000150474662e+30 and _f(p.xh2_0) <= 1.0000000150474662e+30 and (_f(p.xh2_0) == 0.0 or math.fabs(_f(p.xh2_0)) >= 1.0000000031710769e-30)) and (_f(p.dhat_0) >= -1.0000000150474662e+30 and _f(p.dhat_0) <= 1.0000000150474662e+30 and (_f(p.dhat_0) == 0.0 or math.fabs(_f(p.dhat_0)) >= 1.0000000031710769e-30)) and (_f(p.c1) >= 1.0000000031710769e-30 and _f(p.c1) <= 1.0000000150474662e+30) and (_f(p.c2) >= 1.0000000031710769e-30 and _f(p.c2) <= 1.0000000150474662e+30) and (_f(p.k0) >= 1.0000000031710769e-30 and _f(p.k0) <= 1.0000000150474662e+30) and (_f(p.k1) >= 1.0000000031710769e-30 and _f(p.k1) <= 1.0000000150474662e+30) and (_f(p.k2) >= 1.0000000031710769e-30 and _f(p.k2) <= 1.0000000150474662e+30) and (_f(p.mu2) >= 1.0000000031710769e-30 and _f(p.mu2) < 1.0) and (_f(p.T2) >= 1.0000000031710769e-30 and _f(p.T2) <= 1.0000000150474662e+30) and (_f(p.u_min) >= -1.0000000150474662e+30 and _f(p.u_min) <= 1.0000000150474662e+30 and (_f(p.u_min) == 0.0 or math.fabs(_f(p.u_min)) >= 1.0000000031710769e-30)) and (_f(p.u_max) >= -1.0000000150474662e+30 and _f(p.u_max) <= 1.0000000150474662e+30 and (_f(p.u_max) == 0.0 or math.fabs(_f(p.u_max)) >= 1.0000000031710769e-30)) and (_f(p.y_abs_max) >= 1.0000000031710769e-30 and _f(p.y_abs_max) <= 1.0000000150474662e+30) and (_f(p.v_abs_max) >= 1.0000000031710769e-30 and _f(p.v_abs_max) <= 1.0000000150474662e+30) and (_f(p.a_abs_max) >= 1.0000000031710769e-30 and _f(p.a_abs_max) <= 1.0000000150474662e+30) and _f(p.u_min) < _f(p.u_max) and _f(p.T1) < _f(p.T2) and (_f(p.T1) >= 9.999999747378752e-05 and _f(p.T1) <= 429496.71875) and (_f(p.T2) >= 9.999999747378752e-05 and _f(p.T2) <= 429496.71875)  # every parameter within its range (pt_codegen.paramcheck)
     status = OK
-    if (math.isfinite(y) and math.fabs(y) <= _f(p.y_abs_max)
-            and math.isfinite(xd) and math.fabs(xd) <= _f(p.y_abs_max)
-            and math.isfinite(xd_dot) and math.fabs(xd_dot) <= _f(p.v_abs_max)
-            and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= _f(p.a_abs_max)):  # every input finite and within its bound
-        Gamma1 = (_f(_div(1.0, _f(_f(_f(p.T1) + _f(p.mu1)) - t))) if _f(p.T1) > t else _f(_div(1.0, _f(p.mu1))))  # Gamma_1(t), Definition 2, eq. (4) with T1, mu1
-        rho = _f(Gamma1 * _f(p.rho0))  # rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2)
-        L1 = None  # set by the branch below
-        L2 = None
-        L3 = None
-        if rho == _f(st.gain_rho):  # L depends on rho alone: reuse the cached gains while rho is unchanged
-            L1 = _f(st.gain_L1)  # the last sample's gain: rho is unchanged
-            L2 = _f(st.gain_L2)
-            L3 = _f(st.gain_L3)
+    if params_ok:  # parameters out of range: nothing is computed from them
+        if (math.isfinite(y) and math.fabs(y) <= _f(p.y_abs_max)
+                and math.isfinite(xd) and math.fabs(xd) <= _f(p.y_abs_max)
+                and math.isfinite(xd_dot) and math.fabs(xd_dot) <= _f(p.v_abs_max)
+                and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= _f(p.a_abs_max)):  # every input finite and within its bound
+            Gamma1 = (_f(_div(1.0, _f(_f(_f(p.T1) + _f(p.mu1)) - t))) if _f(p.T1) > t else _f(_div(1.0, _f(p.mu1))))  # Gamma_1(t), Definition 2, eq. (4) with T1, mu1
+            rho = _f(Gamma1 * _f(p.rho0))  # rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2)
+            L1 = None  # set by the branch below
+            L2 = None
+            L3 = None
+            if rho == _f(st.gain_rho):  # L depends on rho alone: reuse the cached gains while rho is unchanged
+                L1 = _f(st.gain_L1)  # the last sample's gain: rho is unchanged
+                L2 = _f(st.gain_L2)
+                L3 = _f(st.gain_L3)
+            else:
+                _t138 = _f(rho * root_r1)
+                _t141 = _f(_f(_f(_t138 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+                _t145 = _f(_f(_t138 - _f(_t141 * 0.693115234375)) - _f(_t141 * 3.194618329871446e-05))
+                _t158 = _t141 > 127.0
+                _t159 = _t141 < -64.0
+                _t165 = (_f(_t141 - 1.0) if _t158 else (_f(_t141 + 64.0) if _t159 else _t141))
+                _t166 = _t165 < 0.0
+                _t168 = (-_t165 if _t166 else _t165)
+                _t169 = _t168 >= 64.0
+                _t172 = (_f(1.0 * (5.421010862427522e-20 if _t166 else 1.8446744073709552e+19)) if _t169 else 1.0)
+                _t174 = (_f(_t168 - 64.0) if _t169 else _t168)
+                _t175 = _t174 >= 32.0
+                _t178 = (_f(_t172 * (2.3283064365386963e-10 if _t166 else 4294967296.0)) if _t175 else _t172)
+                _t180 = (_f(_t174 - 32.0) if _t175 else _t174)
+                _t181 = _t180 >= 16.0
+                _t184 = (_f(_t178 * (1.52587890625e-05 if _t166 else 65536.0)) if _t181 else _t178)
+                _t186 = (_f(_t180 - 16.0) if _t181 else _t180)
+                _t187 = _t186 >= 8.0
+                _t190 = (_f(_t184 * (0.00390625 if _t166 else 256.0)) if _t187 else _t184)
+                _t192 = (_f(_t186 - 8.0) if _t187 else _t186)
+                _t193 = _t192 >= 4.0
+                _t196 = (_f(_t190 * (0.0625 if _t166 else 16.0)) if _t193 else _t190)
+                _t198 = (_f(_t192 - 4.0) if _t193 else _t192)
+                _t199 = _t198 >= 2.0
+                _t202 = (_f(_t196 * (0.25 if _t166 else 4.0)) if _t199 else _t196)
+                zr1 = (_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t138 > 88.72283172607422 else (0.0 if _t138 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t145 + _f(_f(_t145 * _t145) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t145) + 0.008363774046301842) * _t145) + 0.04166654869914055) * _t145) + 0.16666573286056519) * _t145) + 0.5)))) * (2.0 if _t158 else (5.421010862427522e-20 if _t159 else 1.0))) * (_f(_t202 * (0.5 if _t166 else 2.0)) if (_f(_t198 - 2.0) if _t199 else _t198) >= 1.0 else _t202))))  # real pole exp(r_i*Ts*rho) of the desired error map
+                _t216 = _f(rho * root_a1)
+                _t219 = _f(_f(_f(_t216 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+                _t223 = _f(_f(_t216 - _f(_t219 * 0.693115234375)) - _f(_t219 * 3.194618329871446e-05))
+                _t236 = _t219 > 127.0
+                _t237 = _t219 < -64.0
+                _t243 = (_f(_t219 - 1.0) if _t236 else (_f(_t219 + 64.0) if _t237 else _t219))
+                _t244 = _t243 < 0.0
+                _t246 = (-_t243 if _t244 else _t243)
+                _t247 = _t246 >= 64.0
+                _t250 = (_f(1.0 * (5.421010862427522e-20 if _t244 else 1.8446744073709552e+19)) if _t247 else 1.0)
+                _t252 = (_f(_t246 - 64.0) if _t247 else _t246)
+                _t253 = _t252 >= 32.0
+                _t256 = (_f(_t250 * (2.3283064365386963e-10 if _t244 else 4294967296.0)) if _t253 else _t250)
+                _t258 = (_f(_t252 - 32.0) if _t253 else _t252)
+                _t259 = _t258 >= 16.0
+                _t262 = (_f(_t256 * (1.52587890625e-05 if _t244 else 65536.0)) if _t259 else _t256)
+                _t264 = (_f(_t258 - 16.0) if _t259 else _t258)
+                _t265 = _t264 >= 8.0
+                _t268 = (_f(_t262 * (0.00390625 if _t244 else 256.0)) if _t265 else _t262)
+                _t270 = (_f(_t264 - 8.0) if _t265 else _t264)
+                _t271 = _t270 >= 4.0
+                _t274 = (_f(_t268 * (0.0625 if _t244 else 16.0)) if _t271 else _t268)
+                _t276 = (_f(_t270 - 4.0) if _t271 else _t270)
+                _t277 = _t276 >= 2.0
+                _t280 = (_f(_t274 * (0.25 if _t244 else 4.0)) if _t277 else _t274)
+                zm1 = (_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t216 > 88.72283172607422 else (0.0 if _t216 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t223 + _f(_f(_t223 * _t223) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t223) + 0.008363774046301842) * _t223) + 0.04166654869914055) * _t223) + 0.16666573286056519) * _t223) + 0.5)))) * (2.0 if _t236 else (5.421010862427522e-20 if _t237 else 1.0))) * (_f(_t280 * (0.5 if _t244 else 2.0)) if (_f(_t276 - 2.0) if _t277 else _t276) >= 1.0 else _t280))))  # modulus exp(alpha_i*Ts*rho) of a complex pole pair
+                _t294 = _f(rho * root_b1)
+                _t297 = _f(_f(_f(_t294 * 0.6366197466850281) + 12582912.0) - 12582912.0)
+                _t305 = _f(_f(_f(_f(_t294 - _f(_t297 * 1.57080078125)) - _f(_t297 * -4.453584551811218e-06)) - _f(_t297 * -8.706138032721356e-10)) - _f(_t297 * 6.223371969669989e-14))
+                _t306 = _f(_t297 * 0.25)
+                _t308 = _f(_f(_t306 + 12582912.0) - 12582912.0)
+                _t313 = _f(_t297 - _f((_f(_t308 - 1.0) if _t308 > _t306 else _t308) * 4.0))
+                _t314 = _f(_t305 * _t305)
+                _t323 = _f(_f(1.0 - _f(_t314 * 0.5)) + _f(_f(_t314 * _t314) * _f(_f(_f(_f(2.4537750505260192e-05 * _t314) + -0.0013888254761695862) * _t314) + 0.0416666641831398)))
+                _t332 = _f(_t305 + _f(_t305 * _f(_t314 * _f(_f(_f(_f(_f(_f(2.7237576887273462e-06 * _t314) + -0.00019839989545289427) * _t314) + 0.008333331905305386) * _t314) + -0.1666666716337204))))
+                _t344 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
+                tmp0 = _f(_f(2.0 * zm1) * ((((_t323 if _t313 < 0.5 else -_t332) if _t313 < 1.5 else -_t323) if _t313 < 2.5 else _t332) if (-_t294 if _t294 < 0.0 else _t294) <= 6432.4111328125 else _f(_t344 - _t344)))
+                cpoly1 = _f(-tmp0 - zr1)  # desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient
+                tmp1 = _f(zm1 * zm1)
+                cpoly2 = _f(_f(tmp0 * zr1) + tmp1)
+                cpoly3 = -_f(tmp1 * zr1)
+                L1 = _f(Ack0_1 + cpoly1)  # observer gain by Ackermann's formula
+                L2 = _f(_f(_f(Ack0_2 + _f(Ack1_2 * cpoly1)) + _f(Ack2_2 * cpoly2)) + _f(Ack3_2 * cpoly3))
+                L3 = _f(_f(_f(Ack0_3 + _f(Ack1_3 * cpoly1)) + _f(Ack2_3 * cpoly2)) + _f(Ack3_3 * cpoly3))
+            e1 = _f(y - xd)  # position tracking error at t_k, eq. (24)
+            tmp2 = _f(0.0833333358168602 * _f(Ts * Ts))
+            e2_bias = _f(_f(_f(a0 * tmp2) * xh2) + _f(_f(a1 * tmp2) * xd_ddot))  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
+            e2 = _f(_f(e2_bias - xd_dot) + xh2)  # velocity tracking error at t_k, eq. (24), as the sample's mean
+            sigma1 = None  # set by the branch below
+            sigma2 = None
+            if _f(p.T2) > t:  # phase of Gamma_2 at t_k
+                Gamma2 = _f(_div(1.0, _f(_f(_f(p.T2) + _f(p.mu2)) - t)))  # Gamma_2(t_k) for t < T2, Definition 2, eq. (4)
+                tmp3 = _f(Gamma2 * Gamma2)
+                sigma1 = _f(_f(_f(Gamma2 * _f(p.c1)) + _f(_f(p.c2) * tmp3)) + tmp3)  # d s / d e1 of (25) at t_k, differentiated
+                sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
+            else:
+                Gamma2 = _f(_div(1.0, _f(p.mu2)))  # Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4)
+                sigma1 = _f(_f(_f(Gamma2 * Gamma2) * _f(p.c2)) + _f(Gamma2 * _f(p.c1)))  # d s / d e1 of (25) at t_k, differentiated
+                sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
+            s = _f(_f(e1 * sigma1) + _f(e2 * sigma2))  # sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2
+            delta = (0.0 if tick == 0 else _f(s - s_pred))  # prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample)
+            Gamma2_next = None  # set by the branch below
+            sigma1_next = None
+            sigma2_next = None
+            if _f(p.T2) > _f(_div(_f(float(tick + 1)), rate)):  # phase of Gamma_2 at t0 + Ts
+                Gamma2_next = _f(_div(1.0, _f(_f(_f(p.T2) + _f(p.mu2)) - _f(_div(_f(float(tick + 1)), rate)))))  # Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4)
+                tmp4 = _f(Gamma2_next * Gamma2_next)
+                sigma1_next = _f(_f(_f(Gamma2_next * _f(p.c1)) + _f(_f(p.c2) * tmp4)) + tmp4)  # d s / d e1 of (25) at t0 + Ts, differentiated
+                sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
+            else:
+                Gamma2_next = _f(_div(1.0, _f(p.mu2)))  # Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4)
+                sigma1_next = _f(_f(_f(Gamma2_next * Gamma2_next) * _f(p.c2)) + _f(Gamma2_next * _f(p.c1)))  # d s / d e1 of (25) at t0 + Ts, differentiated
+                sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
+            tmp5 = _f(_f(Phi_12 * xh2) + _f(Phi_13 * xh3))
+            q1 = _f(_f(_f(_f(_f(Phi_11 * y) - _f(_f(0.5 * _f(Ts * Ts)) * xd_ddot)) - _f(Ts * xd_dot)) + tmp5) - xd)  # error at t0 + Ts predicted with u = 0 (ZOH)
+            tmp6 = _f(_f(Phi_22 * xh2) + _f(Phi_23 * xh3))
+            q2 = _f(_f(_f(_f(Phi_21 * y) - _f(Ts * xd_ddot)) + tmp6) - xd_dot)
+            h = _f(Gamma2_next * Ts)  # h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler
+            tmp7 = _f(h * _f(p.k2))
+            delta_in = (tmp7 if delta > tmp7 else (-tmp7 if delta < -tmp7 else delta))  # the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled
+            tmp8 = _f(delta_in + s)
+            r_be = tmp8  # right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~
+            tmp9 = _f(_f(h * _f(p.k1)) + 1.0)
+            tmp10 = math.fabs(r_be)
+            tmp11 = _f(_div(1.0, _f(p.k0)))
+            z_0 = _f((1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * _fmax(_f(_div(_f(tmp10 - tmp7), tmp9)), _f(_div(tmp10, _f(_f(h * _f(_f(p.k1) + _f(_f(p.k2) * tmp11))) + 1.0)))))  # Newton start: the bound of the root nearer 0 (monotone iteration)
+            _t466 = _f(tmp11 * z_0)
+            _t467 = _t466 < 0.0
+            _t469 = (-_t466 if _t467 else _t466)
+            _t470 = _f(_t466 * _t466)
+            _t484 = _f(_t469 * 2.0)
+            _t487 = _f(_f(_f(_t484 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+            _t491 = _f(_f(_t484 - _f(_t487 * 0.693115234375)) - _f(_t487 * 3.194618329871446e-05))
+            _t504 = _t487 > 127.0
+            _t505 = _t487 < -64.0
+            _t511 = (_f(_t487 - 1.0) if _t504 else (_f(_t487 + 64.0) if _t505 else _t487))
+            _t512 = _t511 < 0.0
+            _t514 = (-_t511 if _t512 else _t511)
+            _t515 = _t514 >= 64.0
+            _t518 = (_f(1.0 * (5.421010862427522e-20 if _t512 else 1.8446744073709552e+19)) if _t515 else 1.0)
+            _t520 = (_f(_t514 - 64.0) if _t515 else _t514)
+            _t521 = _t520 >= 32.0
+            _t524 = (_f(_t518 * (2.3283064365386963e-10 if _t512 else 4294967296.0)) if _t521 else _t518)
+            _t526 = (_f(_t520 - 32.0) if _t521 else _t520)
+            _t527 = _t526 >= 16.0
+            _t530 = (_f(_t524 * (1.52587890625e-05 if _t512 else 65536.0)) if _t527 else _t524)
+            _t532 = (_f(_t526 - 16.0) if _t527 else _t526)
+            _t533 = _t532 >= 8.0
+            _t536 = (_f(_t530 * (0.00390625 if _t512 else 256.0)) if _t533 else _t530)
+            _t538 = (_f(_t532 - 8.0) if _t533 else _t532)
+            _t539 = _t538 >= 4.0
+            _t542 = (_f(_t536 * (0.0625 if _t512 else 16.0)) if _t539 else _t536)
+            _t544 = (_f(_t538 - 4.0) if _t539 else _t538)
+            _t545 = _t544 >= 2.0
+            _t548 = (_f(_t542 * (0.25 if _t512 else 4.0)) if _t545 else _t542)
+            _t564 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t484 > 88.72283172607422 else (0.0 if _t484 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t491 + _f(_f(_t491 * _t491) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t491) + 0.008363774046301842) * _t491) + 0.04166654869914055) * _t491) + 0.16666573286056519) * _t491) + 0.5)))) * (2.0 if _t504 else (5.421010862427522e-20 if _t505 else 1.0))) * (_f(_t548 * (0.5 if _t512 else 2.0)) if (_f(_t544 - 2.0) if _t545 else _t544) >= 1.0 else _t548)))) + 1.0))))
+            tmp12 = (_f(_t466 + _f(_t466 * _f(_t470 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t470) + -0.008492988534271717) * _t470) + 0.021810347214341164) * _t470) + -0.053963907063007355) * _t470) + 0.133333221077919) * _t470) + -0.3333333432674408)))) if _t469 < 0.5625 else ((-_t564 if _t467 else _t564) if _t469 <= 9.357486724853516 else ((-1.0 if _t467 else 1.0) if _t469 > 9.357486724853516 else _t469)))
+            tmp13 = _f(tmp11 * tmp7)
+            z_1 = _f(z_0 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp12) - tmp8) + _f(tmp9 * z_0)), _f(_f(tmp13 * _f(1.0 - _f(tmp12 * tmp12))) + tmp9))))  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            _t586 = _f(tmp11 * z_1)
+            _t587 = _t586 < 0.0
+            _t589 = (-_t586 if _t587 else _t586)
+            _t590 = _f(_t586 * _t586)
+            _t604 = _f(_t589 * 2.0)
+            _t607 = _f(_f(_f(_t604 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+            _t611 = _f(_f(_t604 - _f(_t607 * 0.693115234375)) - _f(_t607 * 3.194618329871446e-05))
+            _t624 = _t607 > 127.0
+            _t625 = _t607 < -64.0
+            _t631 = (_f(_t607 - 1.0) if _t624 else (_f(_t607 + 64.0) if _t625 else _t607))
+            _t632 = _t631 < 0.0
+            _t634 = (-_t631 if _t632 else _t631)
+            _t635 = _t634 >= 64.0
+            _t638 = (_f(1.0 * (5.421010862427522e-20 if _t632 else 1.8446744073709552e+19)) if _t635 else 1.0)
+            _t640 = (_f(_t634 - 64.0) if _t635 else _t634)
+            _t641 = _t640 >= 32.0
+            _t644 = (_f(_t638 * (2.3283064365386963e-10 if _t632 else 4294967296.0)) if _t641 else _t638)
+            _t646 = (_f(_t640 - 32.0) if _t641 else _t640)
+            _t647 = _t646 >= 16.0
+            _t650 = (_f(_t644 * (1.52587890625e-05 if _t632 else 65536.0)) if _t647 else _t644)
+            _t652 = (_f(_t646 - 16.0) if _t647 else _t646)
+            _t653 = _t652 >= 8.0
+            _t656 = (_f(_t650 * (0.00390625 if _t632 else 256.0)) if _t653 else _t650)
+            _t658 = (_f(_t652 - 8.0) if _t653 else _t652)
+            _t659 = _t658 >= 4.0
+            _t662 = (_f(_t656 * (0.0625 if _t632 else 16.0)) if _t659 else _t656)
+            _t664 = (_f(_t658 - 4.0) if _t659 else _t658)
+            _t665 = _t664 >= 2.0
+            _t668 = (_f(_t662 * (0.25 if _t632 else 4.0)) if _t665 else _t662)
+            _t684 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t604 > 88.72283172607422 else (0.0 if _t604 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t611 + _f(_f(_t611 * _t611) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t611) + 0.008363774046301842) * _t611) + 0.04166654869914055) * _t611) + 0.16666573286056519) * _t611) + 0.5)))) * (2.0 if _t624 else (5.421010862427522e-20 if _t625 else 1.0))) * (_f(_t668 * (0.5 if _t632 else 2.0)) if (_f(_t664 - 2.0) if _t665 else _t664) >= 1.0 else _t668)))) + 1.0))))
+            tmp14 = (_f(_t586 + _f(_t586 * _f(_t590 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t590) + -0.008492988534271717) * _t590) + 0.021810347214341164) * _t590) + -0.053963907063007355) * _t590) + 0.133333221077919) * _t590) + -0.3333333432674408)))) if _t589 < 0.5625 else ((-_t684 if _t587 else _t684) if _t589 <= 9.357486724853516 else ((-1.0 if _t587 else 1.0) if _t589 > 9.357486724853516 else _t589)))
+            z_2 = _f(z_1 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp14) - tmp8) + _f(tmp9 * z_1)), _f(_f(tmp13 * _f(1.0 - _f(tmp14 * tmp14))) + tmp9))))  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            _t705 = _f(tmp11 * z_2)
+            _t706 = _t705 < 0.0
+            _t708 = (-_t705 if _t706 else _t705)
+            _t709 = _f(_t705 * _t705)
+            _t723 = _f(_t708 * 2.0)
+            _t726 = _f(_f(_f(_t723 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+            _t730 = _f(_f(_t723 - _f(_t726 * 0.693115234375)) - _f(_t726 * 3.194618329871446e-05))
+            _t743 = _t726 > 127.0
+            _t744 = _t726 < -64.0
+            _t750 = (_f(_t726 - 1.0) if _t743 else (_f(_t726 + 64.0) if _t744 else _t726))
+            _t751 = _t750 < 0.0
+            _t753 = (-_t750 if _t751 else _t750)
+            _t754 = _t753 >= 64.0
+            _t757 = (_f(1.0 * (5.421010862427522e-20 if _t751 else 1.8446744073709552e+19)) if _t754 else 1.0)
+            _t759 = (_f(_t753 - 64.0) if _t754 else _t753)
+            _t760 = _t759 >= 32.0
+            _t763 = (_f(_t757 * (2.3283064365386963e-10 if _t751 else 4294967296.0)) if _t760 else _t757)
+            _t765 = (_f(_t759 - 32.0) if _t760 else _t759)
+            _t766 = _t765 >= 16.0
+            _t769 = (_f(_t763 * (1.52587890625e-05 if _t751 else 65536.0)) if _t766 else _t763)
+            _t771 = (_f(_t765 - 16.0) if _t766 else _t765)
+            _t772 = _t771 >= 8.0
+            _t775 = (_f(_t769 * (0.00390625 if _t751 else 256.0)) if _t772 else _t769)
+            _t777 = (_f(_t771 - 8.0) if _t772 else _t771)
+            _t778 = _t777 >= 4.0
+            _t781 = (_f(_t775 * (0.0625 if _t751 else 16.0)) if _t778 else _t775)
+            _t783 = (_f(_t777 - 4.0) if _t778 else _t777)
+            _t784 = _t783 >= 2.0
+            _t787 = (_f(_t781 * (0.25 if _t751 else 4.0)) if _t784 else _t781)
+            _t803 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t723 > 88.72283172607422 else (0.0 if _t723 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t730 + _f(_f(_t730 * _t730) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t730) + 0.008363774046301842) * _t730) + 0.04166654869914055) * _t730) + 0.16666573286056519) * _t730) + 0.5)))) * (2.0 if _t743 else (5.421010862427522e-20 if _t744 else 1.0))) * (_f(_t787 * (0.5 if _t751 else 2.0)) if (_f(_t783 - 2.0) if _t784 else _t783) >= 1.0 else _t787)))) + 1.0))))
+            tmp15 = (_f(_t705 + _f(_t705 * _f(_t709 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t709) + -0.008492988534271717) * _t709) + 0.021810347214341164) * _t709) + -0.053963907063007355) * _t709) + 0.133333221077919) * _t709) + -0.3333333432674408)))) if _t708 < 0.5625 else ((-_t803 if _t706 else _t803) if _t708 <= 9.357486724853516 else ((-1.0 if _t706 else 1.0) if _t708 > 9.357486724853516 else _t708)))
+            z_3 = _f(z_2 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp15) - tmp8) + _f(tmp9 * z_2)), _f(_f(tmp13 * _f(1.0 - _f(tmp15 * tmp15))) + tmp9))))  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            _t824 = _f(tmp11 * z_3)
+            _t825 = _t824 < 0.0
+            _t827 = (-_t824 if _t825 else _t824)
+            _t828 = _f(_t824 * _t824)
+            _t842 = _f(_t827 * 2.0)
+            _t845 = _f(_f(_f(_t842 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+            _t849 = _f(_f(_t842 - _f(_t845 * 0.693115234375)) - _f(_t845 * 3.194618329871446e-05))
+            _t862 = _t845 > 127.0
+            _t863 = _t845 < -64.0
+            _t869 = (_f(_t845 - 1.0) if _t862 else (_f(_t845 + 64.0) if _t863 else _t845))
+            _t870 = _t869 < 0.0
+            _t872 = (-_t869 if _t870 else _t869)
+            _t873 = _t872 >= 64.0
+            _t876 = (_f(1.0 * (5.421010862427522e-20 if _t870 else 1.8446744073709552e+19)) if _t873 else 1.0)
+            _t878 = (_f(_t872 - 64.0) if _t873 else _t872)
+            _t879 = _t878 >= 32.0
+            _t882 = (_f(_t876 * (2.3283064365386963e-10 if _t870 else 4294967296.0)) if _t879 else _t876)
+            _t884 = (_f(_t878 - 32.0) if _t879 else _t878)
+            _t885 = _t884 >= 16.0
+            _t888 = (_f(_t882 * (1.52587890625e-05 if _t870 else 65536.0)) if _t885 else _t882)
+            _t890 = (_f(_t884 - 16.0) if _t885 else _t884)
+            _t891 = _t890 >= 8.0
+            _t894 = (_f(_t888 * (0.00390625 if _t870 else 256.0)) if _t891 else _t888)
+            _t896 = (_f(_t890 - 8.0) if _t891 else _t890)
+            _t897 = _t896 >= 4.0
+            _t900 = (_f(_t894 * (0.0625 if _t870 else 16.0)) if _t897 else _t894)
+            _t902 = (_f(_t896 - 4.0) if _t897 else _t896)
+            _t903 = _t902 >= 2.0
+            _t906 = (_f(_t900 * (0.25 if _t870 else 4.0)) if _t903 else _t900)
+            _t922 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t842 > 88.72283172607422 else (0.0 if _t842 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t849 + _f(_f(_t849 * _t849) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t849) + 0.008363774046301842) * _t849) + 0.04166654869914055) * _t849) + 0.16666573286056519) * _t849) + 0.5)))) * (2.0 if _t862 else (5.421010862427522e-20 if _t863 else 1.0))) * (_f(_t906 * (0.5 if _t870 else 2.0)) if (_f(_t902 - 2.0) if _t903 else _t902) >= 1.0 else _t906)))) + 1.0))))
+            tmp16 = (_f(_t824 + _f(_t824 * _f(_t828 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t828) + -0.008492988534271717) * _t828) + 0.021810347214341164) * _t828) + -0.053963907063007355) * _t828) + 0.133333221077919) * _t828) + -0.3333333432674408)))) if _t827 < 0.5625 else ((-_t922 if _t825 else _t922) if _t827 <= 9.357486724853516 else ((-1.0 if _t825 else 1.0) if _t827 > 9.357486724853516 else _t827)))
+            z_4 = _f(z_3 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp16) - tmp8) + _f(tmp9 * z_3)), _f(_f(tmp13 * _f(1.0 - _f(tmp16 * tmp16))) + tmp9))))  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            _t943 = _f(tmp11 * z_4)
+            _t944 = _t943 < 0.0
+            _t946 = (-_t943 if _t944 else _t943)
+            _t947 = _f(_t943 * _t943)
+            _t961 = _f(_t946 * 2.0)
+            _t964 = _f(_f(_f(_t961 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+            _t968 = _f(_f(_t961 - _f(_t964 * 0.693115234375)) - _f(_t964 * 3.194618329871446e-05))
+            _t981 = _t964 > 127.0
+            _t982 = _t964 < -64.0
+            _t988 = (_f(_t964 - 1.0) if _t981 else (_f(_t964 + 64.0) if _t982 else _t964))
+            _t989 = _t988 < 0.0
+            _t991 = (-_t988 if _t989 else _t988)
+            _t992 = _t991 >= 64.0
+            _t995 = (_f(1.0 * (5.421010862427522e-20 if _t989 else 1.8446744073709552e+19)) if _t992 else 1.0)
+            _t997 = (_f(_t991 - 64.0) if _t992 else _t991)
+            _t998 = _t997 >= 32.0
+            _t1001 = (_f(_t995 * (2.3283064365386963e-10 if _t989 else 4294967296.0)) if _t998 else _t995)
+            _t1003 = (_f(_t997 - 32.0) if _t998 else _t997)
+            _t1004 = _t1003 >= 16.0
+            _t1007 = (_f(_t1001 * (1.52587890625e-05 if _t989 else 65536.0)) if _t1004 else _t1001)
+            _t1009 = (_f(_t1003 - 16.0) if _t1004 else _t1003)
+            _t1010 = _t1009 >= 8.0
+            _t1013 = (_f(_t1007 * (0.00390625 if _t989 else 256.0)) if _t1010 else _t1007)
+            _t1015 = (_f(_t1009 - 8.0) if _t1010 else _t1009)
+            _t1016 = _t1015 >= 4.0
+            _t1019 = (_f(_t1013 * (0.0625 if _t989 else 16.0)) if _t1016 else _t1013)
+            _t1021 = (_f(_t1015 - 4.0) if _t1016 else _t1015)
+            _t1022 = _t1021 >= 2.0
+            _t1025 = (_f(_t1019 * (0.25 if _t989 else 4.0)) if _t1022 else _t1019)
+            _t1041 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t961 > 88.72283172607422 else (0.0 if _t961 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t968 + _f(_f(_t968 * _t968) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t968) + 0.008363774046301842) * _t968) + 0.04166654869914055) * _t968) + 0.16666573286056519) * _t968) + 0.5)))) * (2.0 if _t981 else (5.421010862427522e-20 if _t982 else 1.0))) * (_f(_t1025 * (0.5 if _t989 else 2.0)) if (_f(_t1021 - 2.0) if _t1022 else _t1021) >= 1.0 else _t1025)))) + 1.0))))
+            tmp17 = (_f(_t943 + _f(_t943 * _f(_t947 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t947) + -0.008492988534271717) * _t947) + 0.021810347214341164) * _t947) + -0.053963907063007355) * _t947) + 0.133333221077919) * _t947) + -0.3333333432674408)))) if _t946 < 0.5625 else ((-_t1041 if _t944 else _t1041) if _t946 <= 9.357486724853516 else ((-1.0 if _t944 else 1.0) if _t946 > 9.357486724853516 else _t946)))
+            z_5 = _f(z_4 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp17) - tmp8) + _f(tmp9 * z_4)), _f(_f(tmp13 * _f(1.0 - _f(tmp17 * tmp17))) + tmp9))))  # Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            _t1062 = _f(tmp11 * z_5)
+            _t1063 = _t1062 < 0.0
+            _t1065 = (-_t1062 if _t1063 else _t1062)
+            _t1066 = _f(_t1062 * _t1062)
+            _t1080 = _f(_t1065 * 2.0)
+            _t1083 = _f(_f(_f(_t1080 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+            _t1087 = _f(_f(_t1080 - _f(_t1083 * 0.693115234375)) - _f(_t1083 * 3.194618329871446e-05))
+            _t1100 = _t1083 > 127.0
+            _t1101 = _t1083 < -64.0
+            _t1107 = (_f(_t1083 - 1.0) if _t1100 else (_f(_t1083 + 64.0) if _t1101 else _t1083))
+            _t1108 = _t1107 < 0.0
+            _t1110 = (-_t1107 if _t1108 else _t1107)
+            _t1111 = _t1110 >= 64.0
+            _t1114 = (_f(1.0 * (5.421010862427522e-20 if _t1108 else 1.8446744073709552e+19)) if _t1111 else 1.0)
+            _t1116 = (_f(_t1110 - 64.0) if _t1111 else _t1110)
+            _t1117 = _t1116 >= 32.0
+            _t1120 = (_f(_t1114 * (2.3283064365386963e-10 if _t1108 else 4294967296.0)) if _t1117 else _t1114)
+            _t1122 = (_f(_t1116 - 32.0) if _t1117 else _t1116)
+            _t1123 = _t1122 >= 16.0
+            _t1126 = (_f(_t1120 * (1.52587890625e-05 if _t1108 else 65536.0)) if _t1123 else _t1120)
+            _t1128 = (_f(_t1122 - 16.0) if _t1123 else _t1122)
+            _t1129 = _t1128 >= 8.0
+            _t1132 = (_f(_t1126 * (0.00390625 if _t1108 else 256.0)) if _t1129 else _t1126)
+            _t1134 = (_f(_t1128 - 8.0) if _t1129 else _t1128)
+            _t1135 = _t1134 >= 4.0
+            _t1138 = (_f(_t1132 * (0.0625 if _t1108 else 16.0)) if _t1135 else _t1132)
+            _t1140 = (_f(_t1134 - 4.0) if _t1135 else _t1134)
+            _t1141 = _t1140 >= 2.0
+            _t1144 = (_f(_t1138 * (0.25 if _t1108 else 4.0)) if _t1141 else _t1138)
+            _t1160 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t1080 > 88.72283172607422 else (0.0 if _t1080 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t1087 + _f(_f(_t1087 * _t1087) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t1087) + 0.008363774046301842) * _t1087) + 0.04166654869914055) * _t1087) + 0.16666573286056519) * _t1087) + 0.5)))) * (2.0 if _t1100 else (5.421010862427522e-20 if _t1101 else 1.0))) * (_f(_t1144 * (0.5 if _t1108 else 2.0)) if (_f(_t1140 - 2.0) if _t1141 else _t1140) >= 1.0 else _t1144)))) + 1.0))))
+            tmp18 = (_f(_t1062 + _f(_t1062 * _f(_t1066 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t1066) + -0.008492988534271717) * _t1066) + 0.021810347214341164) * _t1066) + -0.053963907063007355) * _t1066) + 0.133333221077919) * _t1066) + -0.3333333432674408)))) if _t1065 < 0.5625 else ((-_t1160 if _t1063 else _t1160) if _t1065 <= 9.357486724853516 else ((-1.0 if _t1063 else 1.0) if _t1065 > 9.357486724853516 else _t1065)))
+            z_6 = _f(z_5 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp18) - tmp8) + _f(tmp9 * z_5)), _f(_f(tmp13 * _f(1.0 - _f(tmp18 * tmp18))) + tmp9))))  # Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            s_target = _f(z_6 - delta)  # s to aim at: the backward-Euler root less the d~ the prediction misses
+            s_free = _f(_f(q1 * sigma1_next) + _f(sigma2_next * _f(e2_bias + q2)))  # s(t0 + Ts) predicted with u = 0
+            s_gain = _f(_f(Bd_1 * sigma1_next) + _f(Bd_2 * sigma2_next))  # d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)
+            u_raw = _f(_div(_f(s_target - s_free), s_gain))  # the held command that reaches s_target under the ZOH model
+            u = (_f(p.u_max) if _f(p.u_max) < u_raw else (_f(p.u_min) if _f(p.u_min) > u_raw else u_raw))  # command limits [u_min, u_max]
+            s_pred_next = _f(s_free + _f(s_gain * u))  # s(t_k+1) the ZOH model predicts with the applied u
+            xt1 = _f(y - xh1)  # innovation y - xh1
+            xh1_next = _f(_f(_f(_f(Bd_1 * u) + _f(L1 * xt1)) + _f(Phi_11 * xh1)) + tmp5)  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
+            xh2_next = _f(_f(_f(_f(Bd_2 * u) + _f(L2 * xt1)) + _f(Phi_21 * xh1)) + tmp6)
+            xh3_next = _f(_f(L3 * xt1) + xh3)
+            if (math.isfinite(u)
+                    and math.isfinite(xh1_next)
+                    and math.isfinite(xh2_next)
+                    and math.isfinite(xh3_next)
+                    and math.isfinite(s_pred_next)):  # accept the sample only if the command and the next estimate are finite
+                out.u = u
+                out.u_raw = u_raw
+                out.xhat1 = xh1
+                out.xhat2 = xh2
+                out.dhat = xh3
+                out.s = s
+                out.e1 = e1
+                out.rho = rho
+                st.xh1 = xh1_next
+                st.xh2 = xh2_next
+                st.xh3 = xh3_next
+                st.u_prev = u
+                st.s_pred = s_pred_next
+                st.gain_rho = rho
+                st.gain_L1 = L1
+                st.gain_L2 = L2
+                st.gain_L3 = L3
+            else:
+                status = BAD_RESULT
         else:
-            _t30 = _f(rho * root_r1)
-            _t33 = _f(_f(_f(_t30 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-            _t37 = _f(_f(_t30 - _f(_t33 * 0.693115234375)) - _f(_t33 * 3.194618329871446e-05))
-            _t50 = _t33 > 127.0
-            _t51 = _t33 < -64.0
-            _t57 = (_f(_t33 - 1.0) if _t50 else (_f(_t33 + 64.0) if _t51 else _t33))
-            _t58 = _t57 < 0.0
-            _t60 = (-_t57 if _t58 else _t57)
-            _t61 = _t60 >= 64.0
-            _t64 = (_f(1.0 * (5.421010862427522e-20 if _t58 else 1.8446744073709552e+19)) if _t61 else 1.0)
-            _t66 = (_f(_t60 - 64.0) if _t61 else _t60)
-            _t67 = _t66 >= 32.0
-            _t70 = (_f(_t64 * (2.3283064365386963e-10 if _t58 else 4294967296.0)) if _t67 else _t64)
-            _t72 = (_f(_t66 - 32.0) if _t67 else _t66)
-            _t73 = _t72 >= 16.0
-            _t76 = (_f(_t70 * (1.52587890625e-05 if _t58 else 65536.0)) if _t73 else _t70)
-            _t78 = (_f(_t72 - 16.0) if _t73 else _t72)
-            _t79 = _t78 >= 8.0
-            _t82 = (_f(_t76 * (0.00390625 if _t58 else 256.0)) if _t79 else _t76)
-            _t84 = (_f(_t78 - 8.0) if _t79 else _t78)
-            _t85 = _t84 >= 4.0
-            _t88 = (_f(_t82 * (0.0625 if _t58 else 16.0)) if _t85 else _t82)
-            _t90 = (_f(_t84 - 4.0) if _t85 else _t84)
-            _t91 = _t90 >= 2.0
-            _t94 = (_f(_t88 * (0.25 if _t58 else 4.0)) if _t91 else _t88)
-            zr1 = (_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t30 > 88.72283172607422 else (0.0 if _t30 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t37 + _f(_f(_t37 * _t37) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t37) + 0.008363774046301842) * _t37) + 0.04166654869914055) * _t37) + 0.16666573286056519) * _t37) + 0.5)))) * (2.0 if _t50 else (5.421010862427522e-20 if _t51 else 1.0))) * (_f(_t94 * (0.5 if _t58 else 2.0)) if (_f(_t90 - 2.0) if _t91 else _t90) >= 1.0 else _t94))))  # real pole exp(r_i*Ts*rho) of the desired error map
-            _t108 = _f(rho * root_a1)
-            _t111 = _f(_f(_f(_t108 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-            _t115 = _f(_f(_t108 - _f(_t111 * 0.693115234375)) - _f(_t111 * 3.194618329871446e-05))
-            _t128 = _t111 > 127.0
-            _t129 = _t111 < -64.0
-            _t135 = (_f(_t111 - 1.0) if _t128 else (_f(_t111 + 64.0) if _t129 else _t111))
-            _t136 = _t135 < 0.0
-            _t138 = (-_t135 if _t136 else _t135)
-            _t139 = _t138 >= 64.0
-            _t142 = (_f(1.0 * (5.421010862427522e-20 if _t136 else 1.8446744073709552e+19)) if _t139 else 1.0)
-            _t144 = (_f(_t138 - 64.0) if _t139 else _t138)
-            _t145 = _t144 >= 32.0
-            _t148 = (_f(_t142 * (2.3283064365386963e-10 if _t136 else 4294967296.0)) if _t145 else _t142)
-            _t150 = (_f(_t144 - 32.0) if _t145 else _t144)
-            _t151 = _t150 >= 16.0
-            _t154 = (_f(_t148 * (1.52587890625e-05 if _t136 else 65536.0)) if _t151 else _t148)
-            _t156 = (_f(_t150 - 16.0) if _t151 else _t150)
-            _t157 = _t156 >= 8.0
-            _t160 = (_f(_t154 * (0.00390625 if _t136 else 256.0)) if _t157 else _t154)
-            _t162 = (_f(_t156 - 8.0) if _t157 else _t156)
-            _t163 = _t162 >= 4.0
-            _t166 = (_f(_t160 * (0.0625 if _t136 else 16.0)) if _t163 else _t160)
-            _t168 = (_f(_t162 - 4.0) if _t163 else _t162)
-            _t169 = _t168 >= 2.0
-            _t172 = (_f(_t166 * (0.25 if _t136 else 4.0)) if _t169 else _t166)
-            zm1 = (_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t108 > 88.72283172607422 else (0.0 if _t108 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t115 + _f(_f(_t115 * _t115) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t115) + 0.008363774046301842) * _t115) + 0.04166654869914055) * _t115) + 0.16666573286056519) * _t115) + 0.5)))) * (2.0 if _t128 else (5.421010862427522e-20 if _t129 else 1.0))) * (_f(_t172 * (0.5 if _t136 else 2.0)) if (_f(_t168 - 2.0) if _t169 else _t168) >= 1.0 else _t172))))  # modulus exp(alpha_i*Ts*rho) of a complex pole pair
-            _t186 = _f(rho * root_b1)
-            _t189 = _f(_f(_f(_t186 * 0.6366197466850281) + 12582912.0) - 12582912.0)
-            _t197 = _f(_f(_f(_f(_t186 - _f(_t189 * 1.57080078125)) - _f(_t189 * -4.453584551811218e-06)) - _f(_t189 * -8.706138032721356e-10)) - _f(_t189 * 6.223371969669989e-14))
-            _t198 = _f(_t189 * 0.25)
-            _t200 = _f(_f(_t198 + 12582912.0) - 12582912.0)
-            _t205 = _f(_t189 - _f((_f(_t200 - 1.0) if _t200 > _t198 else _t200) * 4.0))
-            _t206 = _f(_t197 * _t197)
-            _t215 = _f(_f(1.0 - _f(_t206 * 0.5)) + _f(_f(_t206 * _t206) * _f(_f(_f(_f(2.4537750505260192e-05 * _t206) + -0.0013888254761695862) * _t206) + 0.0416666641831398)))
-            _t224 = _f(_t197 + _f(_t197 * _f(_t206 * _f(_f(_f(_f(_f(_f(2.7237576887273462e-06 * _t206) + -0.00019839989545289427) * _t206) + 0.008333331905305386) * _t206) + -0.1666666716337204))))
-            _t236 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
-            tmp0 = _f(_f(2.0 * zm1) * ((((_t215 if _t205 < 0.5 else -_t224) if _t205 < 1.5 else -_t215) if _t205 < 2.5 else _t224) if (-_t186 if _t186 < 0.0 else _t186) <= 6432.4111328125 else _f(_t236 - _t236)))
-            cpoly1 = _f(-tmp0 - zr1)  # desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient
-            tmp1 = _f(zm1 * zm1)
-            cpoly2 = _f(_f(tmp0 * zr1) + tmp1)
-            cpoly3 = -_f(tmp1 * zr1)
-            L1 = _f(Ack0_1 + cpoly1)  # observer gain by Ackermann's formula
-            L2 = _f(_f(_f(Ack0_2 + _f(Ack1_2 * cpoly1)) + _f(Ack2_2 * cpoly2)) + _f(Ack3_2 * cpoly3))
-            L3 = _f(_f(_f(Ack0_3 + _f(Ack1_3 * cpoly1)) + _f(Ack2_3 * cpoly2)) + _f(Ack3_3 * cpoly3))
-        e1 = _f(y - xd)  # position tracking error at t_k, eq. (24)
-        tmp2 = _f(0.0833333358168602 * _f(Ts * Ts))
-        e2_bias = _f(_f(_f(a0 * tmp2) * xh2) + _f(_f(a1 * tmp2) * xd_ddot))  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
-        e2 = _f(_f(e2_bias - xd_dot) + xh2)  # velocity tracking error at t_k, eq. (24), as the sample's mean
-        sigma1 = None  # set by the branch below
-        sigma2 = None
-        if _f(p.T2) > t:  # phase of Gamma_2 at t_k
-            Gamma2 = _f(_div(1.0, _f(_f(_f(p.T2) + _f(p.mu2)) - t)))  # Gamma_2(t_k) for t < T2, Definition 2, eq. (4)
-            tmp3 = _f(Gamma2 * Gamma2)
-            sigma1 = _f(_f(_f(Gamma2 * _f(p.c1)) + _f(_f(p.c2) * tmp3)) + tmp3)  # d s / d e1 of (25) at t_k, differentiated
-            sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
-        else:
-            Gamma2 = _f(_div(1.0, _f(p.mu2)))  # Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4)
-            sigma1 = _f(_f(_f(Gamma2 * Gamma2) * _f(p.c2)) + _f(Gamma2 * _f(p.c1)))  # d s / d e1 of (25) at t_k, differentiated
-            sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
-        s = _f(_f(e1 * sigma1) + _f(e2 * sigma2))  # sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2
-        delta = (0.0 if tick == 0 else _f(s - s_pred))  # prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample)
-        Gamma2_next = None  # set by the branch below
-        sigma1_next = None
-        sigma2_next = None
-        if _f(p.T2) > _f(_div(_f(float(((tick + 1) & 0xFFFFFFFF))), rate)):  # phase of Gamma_2 at t0 + Ts
-            Gamma2_next = _f(_div(1.0, _f(_f(_f(p.T2) + _f(p.mu2)) - _f(_div(_f(float(((tick + 1) & 0xFFFFFFFF))), rate)))))  # Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4)
-            tmp4 = _f(Gamma2_next * Gamma2_next)
-            sigma1_next = _f(_f(_f(Gamma2_next * _f(p.c1)) + _f(_f(p.c2) * tmp4)) + tmp4)  # d s / d e1 of (25) at t0 + Ts, differentiated
-            sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
-        else:
-            Gamma2_next = _f(_div(1.0, _f(p.mu2)))  # Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4)
-            sigma1_next = _f(_f(_f(Gamma2_next * Gamma2_next) * _f(p.c2)) + _f(Gamma2_next * _f(p.c1)))  # d s / d e1 of (25) at t0 + Ts, differentiated
-            sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
-        tmp5 = _f(_f(Phi_12 * xh2) + _f(Phi_13 * xh3))
-        q1 = _f(_f(_f(_f(_f(Phi_11 * y) - _f(_f(0.5 * _f(Ts * Ts)) * xd_ddot)) - _f(Ts * xd_dot)) + tmp5) - xd)  # error at t0 + Ts predicted with u = 0 (ZOH)
-        tmp6 = _f(_f(Phi_22 * xh2) + _f(Phi_23 * xh3))
-        q2 = _f(_f(_f(_f(Phi_21 * y) - _f(Ts * xd_ddot)) + tmp6) - xd_dot)
-        h = _f(Gamma2_next * Ts)  # h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler
-        tmp7 = _f(h * _f(p.k2))
-        delta_in = (tmp7 if delta > tmp7 else (-tmp7 if delta < -tmp7 else delta))  # the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled
-        tmp8 = _f(delta_in + s)
-        r_be = tmp8  # right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~
-        tmp9 = _f(_f(h * _f(p.k1)) + 1.0)
-        tmp10 = math.fabs(r_be)
-        tmp11 = _f(_div(1.0, _f(p.k0)))
-        z_0 = _f((1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * _fmax(_f(_div(_f(tmp10 - tmp7), tmp9)), _f(_div(tmp10, _f(_f(h * _f(_f(p.k1) + _f(_f(p.k2) * tmp11))) + 1.0)))))  # Newton start: the bound of the root nearer 0 (monotone iteration)
-        _t358 = _f(tmp11 * z_0)
-        _t359 = _t358 < 0.0
-        _t361 = (-_t358 if _t359 else _t358)
-        _t362 = _f(_t358 * _t358)
-        _t376 = _f(_t361 * 2.0)
-        _t379 = _f(_f(_f(_t376 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-        _t383 = _f(_f(_t376 - _f(_t379 * 0.693115234375)) - _f(_t379 * 3.194618329871446e-05))
-        _t396 = _t379 > 127.0
-        _t397 = _t379 < -64.0
-        _t403 = (_f(_t379 - 1.0) if _t396 else (_f(_t379 + 64.0) if _t397 else _t379))
-        _t404 = _t403 < 0.0
-        _t406 = (-_t403 if _t404 else _t403)
-        _t407 = _t406 >= 64.0
-        _t410 = (_f(1.0 * (5.421010862427522e-20 if _t404 else 1.8446744073709552e+19)) if _t407 else 1.0)
-        _t412 = (_f(_t406 - 64.0) if _t407 else _t406)
-        _t413 = _t412 >= 32.0
-        _t416 = (_f(_t410 * (2.3283064365386963e-10 if _t404 else 4294967296.0)) if _t413 else _t410)
-        _t418 = (_f(_t412 - 32.0) if _t413 else _t412)
-        _t419 = _t418 >= 16.0
-        _t422 = (_f(_t416 * (1.52587890625e-05 if _t404 else 65536.0)) if _t419 else _t416)
-        _t424 = (_f(_t418 - 16.0) if _t419 else _t418)
-        _t425 = _t424 >= 8.0
-        _t428 = (_f(_t422 * (0.00390625 if _t404 else 256.0)) if _t425 else _t422)
-        _t430 = (_f(_t424 - 8.0) if _t425 else _t424)
-        _t431 = _t430 >= 4.0
-        _t434 = (_f(_t428 * (0.0625 if _t404 else 16.0)) if _t431 else _t428)
-        _t436 = (_f(_t430 - 4.0) if _t431 else _t430)
-        _t437 = _t436 >= 2.0
-        _t440 = (_f(_t434 * (0.25 if _t404 else 4.0)) if _t437 else _t434)
-        _t456 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t376 > 88.72283172607422 else (0.0 if _t376 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t383 + _f(_f(_t383 * _t383) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t383) + 0.008363774046301842) * _t383) + 0.04166654869914055) * _t383) + 0.16666573286056519) * _t383) + 0.5)))) * (2.0 if _t396 else (5.421010862427522e-20 if _t397 else 1.0))) * (_f(_t440 * (0.5 if _t404 else 2.0)) if (_f(_t436 - 2.0) if _t437 else _t436) >= 1.0 else _t440)))) + 1.0))))
-        tmp12 = (_f(_t358 + _f(_t358 * _f(_t362 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t362) + -0.008492988534271717) * _t362) + 0.021810347214341164) * _t362) + -0.053963907063007355) * _t362) + 0.133333221077919) * _t362) + -0.3333333432674408)))) if _t361 < 0.5625 else ((-_t456 if _t359 else _t456) if _t361 <= 9.357486724853516 else ((-1.0 if _t359 else 1.0) if _t361 > 9.357486724853516 else _t361)))
-        tmp13 = _f(tmp11 * tmp7)
-        z_1 = _f(z_0 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp12) - tmp8) + _f(tmp9 * z_0)), _f(_f(tmp13 * _f(1.0 - _f(tmp12 * tmp12))) + tmp9))))  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-        _t478 = _f(tmp11 * z_1)
-        _t479 = _t478 < 0.0
-        _t481 = (-_t478 if _t479 else _t478)
-        _t482 = _f(_t478 * _t478)
-        _t496 = _f(_t481 * 2.0)
-        _t499 = _f(_f(_f(_t496 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-        _t503 = _f(_f(_t496 - _f(_t499 * 0.693115234375)) - _f(_t499 * 3.194618329871446e-05))
-        _t516 = _t499 > 127.0
-        _t517 = _t499 < -64.0
-        _t523 = (_f(_t499 - 1.0) if _t516 else (_f(_t499 + 64.0) if _t517 else _t499))
-        _t524 = _t523 < 0.0
-        _t526 = (-_t523 if _t524 else _t523)
-        _t527 = _t526 >= 64.0
-        _t530 = (_f(1.0 * (5.421010862427522e-20 if _t524 else 1.8446744073709552e+19)) if _t527 else 1.0)
-        _t532 = (_f(_t526 - 64.0) if _t527 else _t526)
-        _t533 = _t532 >= 32.0
-        _t536 = (_f(_t530 * (2.3283064365386963e-10 if _t524 else 4294967296.0)) if _t533 else _t530)
-        _t538 = (_f(_t532 - 32.0) if _t533 else _t532)
-        _t539 = _t538 >= 16.0
-        _t542 = (_f(_t536 * (1.52587890625e-05 if _t524 else 65536.0)) if _t539 else _t536)
-        _t544 = (_f(_t538 - 16.0) if _t539 else _t538)
-        _t545 = _t544 >= 8.0
-        _t548 = (_f(_t542 * (0.00390625 if _t524 else 256.0)) if _t545 else _t542)
-        _t550 = (_f(_t544 - 8.0) if _t545 else _t544)
-        _t551 = _t550 >= 4.0
-        _t554 = (_f(_t548 * (0.0625 if _t524 else 16.0)) if _t551 else _t548)
-        _t556 = (_f(_t550 - 4.0) if _t551 else _t550)
-        _t557 = _t556 >= 2.0
-        _t560 = (_f(_t554 * (0.25 if _t524 else 4.0)) if _t557 else _t554)
-        _t576 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t496 > 88.72283172607422 else (0.0 if _t496 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t503 + _f(_f(_t503 * _t503) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t503) + 0.008363774046301842) * _t503) + 0.04166654869914055) * _t503) + 0.16666573286056519) * _t503) + 0.5)))) * (2.0 if _t516 else (5.421010862427522e-20 if _t517 else 1.0))) * (_f(_t560 * (0.5 if _t524 else 2.0)) if (_f(_t556 - 2.0) if _t557 else _t556) >= 1.0 else _t560)))) + 1.0))))
-        tmp14 = (_f(_t478 + _f(_t478 * _f(_t482 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t482) + -0.008492988534271717) * _t482) + 0.021810347214341164) * _t482) + -0.053963907063007355) * _t482) + 0.133333221077919) * _t482) + -0.3333333432674408)))) if _t481 < 0.5625 else ((-_t576 if _t479 else _t576) if _t481 <= 9.357486724853516 else ((-1.0 if _t479 else 1.0) if _t481 > 9.357486724853516 else _t481)))
-        z_2 = _f(z_1 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp14) - tmp8) + _f(tmp9 * z_1)), _f(_f(tmp13 * _f(1.0 - _f(tmp14 * tmp14))) + tmp9))))  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-        _t597 = _f(tmp11 * z_2)
-        _t598 = _t597 < 0.0
-        _t600 = (-_t597 if _t598 else _t597)
-        _t601 = _f(_t597 * _t597)
-        _t615 = _f(_t600 * 2.0)
-        _t618 = _f(_f(_f(_t615 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-        _t622 = _f(_f(_t615 - _f(_t618 * 0.693115234375)) - _f(_t618 * 3.194618329871446e-05))
-        _t635 = _t618 > 127.0
-        _t636 = _t618 < -64.0
-        _t642 = (_f(_t618 - 1.0) if _t635 else (_f(_t618 + 64.0) if _t636 else _t618))
-        _t643 = _t642 < 0.0
-        _t645 = (-_t642 if _t643 else _t642)
-        _t646 = _t645 >= 64.0
-        _t649 = (_f(1.0 * (5.421010862427522e-20 if _t643 else 1.8446744073709552e+19)) if _t646 else 1.0)
-        _t651 = (_f(_t645 - 64.0) if _t646 else _t645)
-        _t652 = _t651 >= 32.0
-        _t655 = (_f(_t649 * (2.3283064365386963e-10 if _t643 else 4294967296.0)) if _t652 else _t649)
-        _t657 = (_f(_t651 - 32.0) if _t652 else _t651)
-        _t658 = _t657 >= 16.0
-        _t661 = (_f(_t655 * (1.52587890625e-05 if _t643 else 65536.0)) if _t658 else _t655)
-        _t663 = (_f(_t657 - 16.0) if _t658 else _t657)
-        _t664 = _t663 >= 8.0
-        _t667 = (_f(_t661 * (0.00390625 if _t643 else 256.0)) if _t664 else _t661)
-        _t669 = (_f(_t663 - 8.0) if _t664 else _t663)
-        _t670 = _t669 >= 4.0
-        _t673 = (_f(_t667 * (0.0625 if _t643 else 16.0)) if _t670 else _t667)
-        _t675 = (_f(_t669 - 4.0) if _t670 else _t669)
-        _t676 = _t675 >= 2.0
-        _t679 = (_f(_t673 * (0.25 if _t643 else 4.0)) if _t676 else _t673)
-        _t695 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t615 > 88.72283172607422 else (0.0 if _t615 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t622 + _f(_f(_t622 * _t622) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t622) + 0.008363774046301842) * _t622) + 0.04166654869914055) * _t622) + 0.16666573286056519) * _t622) + 0.5)))) * (2.0 if _t635 else (5.421010862427522e-20 if _t636 else 1.0))) * (_f(_t679 * (0.5 if _t643 else 2.0)) if (_f(_t675 - 2.0) if _t676 else _t675) >= 1.0 else _t679)))) + 1.0))))
-        tmp15 = (_f(_t597 + _f(_t597 * _f(_t601 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t601) + -0.008492988534271717) * _t601) + 0.021810347214341164) * _t601) + -0.053963907063007355) * _t601) + 0.133333221077919) * _t601) + -0.3333333432674408)))) if _t600 < 0.5625 else ((-_t695 if _t598 else _t695) if _t600 <= 9.357486724853516 else ((-1.0 if _t598 else 1.0) if _t600 > 9.357486724853516 else _t600)))
-        z_3 = _f(z_2 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp15) - tmp8) + _f(tmp9 * z_2)), _f(_f(tmp13 * _f(1.0 - _f(tmp15 * tmp15))) + tmp9))))  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-        _t716 = _f(tmp11 * z_3)
-        _t717 = _t716 < 0.0
-        _t719 = (-_t716 if _t717 else _t716)
-        _t720 = _f(_t716 * _t716)
-        _t734 = _f(_t719 * 2.0)
-        _t737 = _f(_f(_f(_t734 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-        _t741 = _f(_f(_t734 - _f(_t737 * 0.693115234375)) - _f(_t737 * 3.194618329871446e-05))
-        _t754 = _t737 > 127.0
-        _t755 = _t737 < -64.0
-        _t761 = (_f(_t737 - 1.0) if _t754 else (_f(_t737 + 64.0) if _t755 else _t737))
-        _t762 = _t761 < 0.0
-        _t764 = (-_t761 if _t762 else _t761)
-        _t765 = _t764 >= 64.0
-        _t768 = (_f(1.0 * (5.421010862427522e-20 if _t762 else 1.8446744073709552e+19)) if _t765 else 1.0)
-        _t770 = (_f(_t764 - 64.0) if _t765 else _t764)
-        _t771 = _t770 >= 32.0
-        _t774 = (_f(_t768 * (2.3283064365386963e-10 if _t762 else 4294967296.0)) if _t771 else _t768)
-        _t776 = (_f(_t770 - 32.0) if _t771 else _t770)
-        _t777 = _t776 >= 16.0
-        _t780 = (_f(_t774 * (1.52587890625e-05 if _t762 else 65536.0)) if _t777 else _t774)
-        _t782 = (_f(_t776 - 16.0) if _t777 else _t776)
-        _t783 = _t782 >= 8.0
-        _t786 = (_f(_t780 * (0.00390625 if _t762 else 256.0)) if _t783 else _t780)
-        _t788 = (_f(_t782 - 8.0) if _t783 else _t782)
-        _t789 = _t788 >= 4.0
-        _t792 = (_f(_t786 * (0.0625 if _t762 else 16.0)) if _t789 else _t786)
-        _t794 = (_f(_t788 - 4.0) if _t789 else _t788)
-        _t795 = _t794 >= 2.0
-        _t798 = (_f(_t792 * (0.25 if _t762 else 4.0)) if _t795 else _t792)
-        _t814 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t734 > 88.72283172607422 else (0.0 if _t734 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t741 + _f(_f(_t741 * _t741) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t741) + 0.008363774046301842) * _t741) + 0.04166654869914055) * _t741) + 0.16666573286056519) * _t741) + 0.5)))) * (2.0 if _t754 else (5.421010862427522e-20 if _t755 else 1.0))) * (_f(_t798 * (0.5 if _t762 else 2.0)) if (_f(_t794 - 2.0) if _t795 else _t794) >= 1.0 else _t798)))) + 1.0))))
-        tmp16 = (_f(_t716 + _f(_t716 * _f(_t720 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t720) + -0.008492988534271717) * _t720) + 0.021810347214341164) * _t720) + -0.053963907063007355) * _t720) + 0.133333221077919) * _t720) + -0.3333333432674408)))) if _t719 < 0.5625 else ((-_t814 if _t717 else _t814) if _t719 <= 9.357486724853516 else ((-1.0 if _t717 else 1.0) if _t719 > 9.357486724853516 else _t719)))
-        z_4 = _f(z_3 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp16) - tmp8) + _f(tmp9 * z_3)), _f(_f(tmp13 * _f(1.0 - _f(tmp16 * tmp16))) + tmp9))))  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-        _t835 = _f(tmp11 * z_4)
-        _t836 = _t835 < 0.0
-        _t838 = (-_t835 if _t836 else _t835)
-        _t839 = _f(_t835 * _t835)
-        _t853 = _f(_t838 * 2.0)
-        _t856 = _f(_f(_f(_t853 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-        _t860 = _f(_f(_t853 - _f(_t856 * 0.693115234375)) - _f(_t856 * 3.194618329871446e-05))
-        _t873 = _t856 > 127.0
-        _t874 = _t856 < -64.0
-        _t880 = (_f(_t856 - 1.0) if _t873 else (_f(_t856 + 64.0) if _t874 else _t856))
-        _t881 = _t880 < 0.0
-        _t883 = (-_t880 if _t881 else _t880)
-        _t884 = _t883 >= 64.0
-        _t887 = (_f(1.0 * (5.421010862427522e-20 if _t881 else 1.8446744073709552e+19)) if _t884 else 1.0)
-        _t889 = (_f(_t883 - 64.0) if _t884 else _t883)
-        _t890 = _t889 >= 32.0
-        _t893 = (_f(_t887 * (2.3283064365386963e-10 if _t881 else 4294967296.0)) if _t890 else _t887)
-        _t895 = (_f(_t889 - 32.0) if _t890 else _t889)
-        _t896 = _t895 >= 16.0
-        _t899 = (_f(_t893 * (1.52587890625e-05 if _t881 else 65536.0)) if _t896 else _t893)
-        _t901 = (_f(_t895 - 16.0) if _t896 else _t895)
-        _t902 = _t901 >= 8.0
-        _t905 = (_f(_t899 * (0.00390625 if _t881 else 256.0)) if _t902 else _t899)
-        _t907 = (_f(_t901 - 8.0) if _t902 else _t901)
-        _t908 = _t907 >= 4.0
-        _t911 = (_f(_t905 * (0.0625 if _t881 else 16.0)) if _t908 else _t905)
-        _t913 = (_f(_t907 - 4.0) if _t908 else _t907)
-        _t914 = _t913 >= 2.0
-        _t917 = (_f(_t911 * (0.25 if _t881 else 4.0)) if _t914 else _t911)
-        _t933 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t853 > 88.72283172607422 else (0.0 if _t853 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t860 + _f(_f(_t860 * _t860) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t860) + 0.008363774046301842) * _t860) + 0.04166654869914055) * _t860) + 0.16666573286056519) * _t860) + 0.5)))) * (2.0 if _t873 else (5.421010862427522e-20 if _t874 else 1.0))) * (_f(_t917 * (0.5 if _t881 else 2.0)) if (_f(_t913 - 2.0) if _t914 else _t913) >= 1.0 else _t917)))) + 1.0))))
-        tmp17 = (_f(_t835 + _f(_t835 * _f(_t839 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t839) + -0.008492988534271717) * _t839) + 0.021810347214341164) * _t839) + -0.053963907063007355) * _t839) + 0.133333221077919) * _t839) + -0.3333333432674408)))) if _t838 < 0.5625 else ((-_t933 if _t836 else _t933) if _t838 <= 9.357486724853516 else ((-1.0 if _t836 else 1.0) if _t838 > 9.357486724853516 else _t838)))
-        z_5 = _f(z_4 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp17) - tmp8) + _f(tmp9 * z_4)), _f(_f(tmp13 * _f(1.0 - _f(tmp17 * tmp17))) + tmp9))))  # Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-        _t954 = _f(tmp11 * z_5)
-        _t955 = _t954 < 0.0
-        _t957 = (-_t954 if _t955 else _t954)
-        _t958 = _f(_t954 * _t954)
-        _t972 = _f(_t957 * 2.0)
-        _t975 = _f(_f(_f(_t972 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-        _t979 = _f(_f(_t972 - _f(_t975 * 0.693115234375)) - _f(_t975 * 3.194618329871446e-05))
-        _t992 = _t975 > 127.0
-        _t993 = _t975 < -64.0
-        _t999 = (_f(_t975 - 1.0) if _t992 else (_f(_t975 + 64.0) if _t993 else _t975))
-        _t1000 = _t999 < 0.0
-        _t1002 = (-_t999 if _t1000 else _t999)
-        _t1003 = _t1002 >= 64.0
-        _t1006 = (_f(1.0 * (5.421010862427522e-20 if _t1000 else 1.8446744073709552e+19)) if _t1003 else 1.0)
-        _t1008 = (_f(_t1002 - 64.0) if _t1003 else _t1002)
-        _t1009 = _t1008 >= 32.0
-        _t1012 = (_f(_t1006 * (2.3283064365386963e-10 if _t1000 else 4294967296.0)) if _t1009 else _t1006)
-        _t1014 = (_f(_t1008 - 32.0) if _t1009 else _t1008)
-        _t1015 = _t1014 >= 16.0
-        _t1018 = (_f(_t1012 * (1.52587890625e-05 if _t1000 else 65536.0)) if _t1015 else _t1012)
-        _t1020 = (_f(_t1014 - 16.0) if _t1015 else _t1014)
-        _t1021 = _t1020 >= 8.0
-        _t1024 = (_f(_t1018 * (0.00390625 if _t1000 else 256.0)) if _t1021 else _t1018)
-        _t1026 = (_f(_t1020 - 8.0) if _t1021 else _t1020)
-        _t1027 = _t1026 >= 4.0
-        _t1030 = (_f(_t1024 * (0.0625 if _t1000 else 16.0)) if _t1027 else _t1024)
-        _t1032 = (_f(_t1026 - 4.0) if _t1027 else _t1026)
-        _t1033 = _t1032 >= 2.0
-        _t1036 = (_f(_t1030 * (0.25 if _t1000 else 4.0)) if _t1033 else _t1030)
-        _t1052 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t972 > 88.72283172607422 else (0.0 if _t972 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t979 + _f(_f(_t979 * _t979) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t979) + 0.008363774046301842) * _t979) + 0.04166654869914055) * _t979) + 0.16666573286056519) * _t979) + 0.5)))) * (2.0 if _t992 else (5.421010862427522e-20 if _t993 else 1.0))) * (_f(_t1036 * (0.5 if _t1000 else 2.0)) if (_f(_t1032 - 2.0) if _t1033 else _t1032) >= 1.0 else _t1036)))) + 1.0))))
-        tmp18 = (_f(_t954 + _f(_t954 * _f(_t958 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t958) + -0.008492988534271717) * _t958) + 0.021810347214341164) * _t958) + -0.053963907063007355) * _t958) + 0.133333221077919) * _t958) + -0.3333333432674408)))) if _t957 < 0.5625 else ((-_t1052 if _t955 else _t1052) if _t957 <= 9.357486724853516 else ((-1.0 if _t955 else 1.0) if _t957 > 9.357486724853516 else _t957)))
-        z_6 = _f(z_5 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp18) - tmp8) + _f(tmp9 * z_5)), _f(_f(tmp13 * _f(1.0 - _f(tmp18 * tmp18))) + tmp9))))  # Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-        s_target = _f(z_6 - delta)  # s to aim at: the backward-Euler root less the d~ the prediction misses
-        s_free = _f(_f(q1 * sigma1_next) + _f(sigma2_next * _f(e2_bias + q2)))  # s(t0 + Ts) predicted with u = 0
-        s_gain = _f(_f(Bd_1 * sigma1_next) + _f(Bd_2 * sigma2_next))  # d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)
-        u_raw = _f(_div(_f(s_target - s_free), s_gain))  # the held command that reaches s_target under the ZOH model
-        u = (_f(p.u_max) if _f(p.u_max) < u_raw else (_f(p.u_min) if _f(p.u_min) > u_raw else u_raw))  # command limits [u_min, u_max]
-        s_pred_next = _f(s_free + _f(s_gain * u))  # s(t_k+1) the ZOH model predicts with the applied u
-        xt1 = _f(y - xh1)  # innovation y - xh1
-        xh1_next = _f(_f(_f(_f(Bd_1 * u) + _f(L1 * xt1)) + _f(Phi_11 * xh1)) + tmp5)  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
-        xh2_next = _f(_f(_f(_f(Bd_2 * u) + _f(L2 * xt1)) + _f(Phi_21 * xh1)) + tmp6)
-        xh3_next = _f(_f(L3 * xt1) + xh3)
-        if (math.isfinite(u)
-                and math.isfinite(xh1_next)
-                and math.isfinite(xh2_next)
-                and math.isfinite(xh3_next)
-                and math.isfinite(s_pred_next)):  # accept the sample only if the command and the next estimate are finite
-            out.u = u
-            out.u_raw = u_raw
-            out.xhat1 = xh1
-            out.xhat2 = xh2
-            out.dhat = xh3
-            out.s = s
-            out.e1 = e1
-            out.rho = rho
-            st.xh1 = xh1_next
-            st.xh2 = xh2_next
-            st.xh3 = xh3_next
-            st.u_prev = u
-            st.s_pred = s_pred_next
-            st.gain_rho = rho
-            st.gain_L1 = L1
-            st.gain_L2 = L2
-            st.gain_L3 = L3
-        else:
-            status = BAD_RESULT
+            status = BAD_INPUT
     else:
-        status = BAD_INPUT
+        status = BAD_PARAMS
     if status != OK:  # rejected sample: hold the last applied command, report the current estimate
         out.u = u_prev
         out.u_raw = u_prev
         out.xhat1 = xh1
         out.xhat2 = xh2
         out.dhat = xh3
-        out.s = 0.0
-        out.e1 = 0.0
-        out.rho = 0.0
+        out.s = math.nan
+        out.e1 = math.nan
+        out.rho = math.nan
         xh1_pred = _f(_f(_f(_f(Bd_1 * u_prev) + _f(Phi_11 * xh1)) + _f(Phi_12 * xh2)) + _f(Phi_13 * xh3))  # the observer's model alone over Ts: held command, no measurement
         xh2_pred = _f(_f(_f(_f(Bd_2 * u_prev) + _f(Phi_21 * xh1)) + _f(Phi_22 * xh2)) + _f(Phi_23 * xh3))
         xh3_pred = xh3
@@ -628,6 +705,6 @@ def step(st, p, inp, out):
             st.xh1 = xh1_pred
             st.xh2 = xh2_pred
             st.xh3 = xh3_pred
-    if (t < _f(p.T1) or t < _f(p.T2)) and tick < 4294967295:  # advance time until every Gamma is constant; the counter never wraps
-        st.tick = ((tick + 1) & 0xFFFFFFFF)
+    if ((not params_ok) or (t < _f(p.T1) or t < _f(p.T2))) and tick < 4294967295:  # advance time until every Gamma is constant; the counter never wraps
+        st.tick = tick + 1
     return status

@@ -58,18 +58,73 @@ const pteso_ptsmc_sim_a_params pteso_ptsmc_sim_a_default_params = {
     .a_abs_max = 1000000000000.0,
 };
 
-void pteso_ptsmc_sim_a_init(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_params *p)
+int pteso_ptsmc_sim_a_check_params(const pteso_ptsmc_sim_a_params *p)
 {
-    st->xh1 = p->xh1_0;
-    st->xh2 = p->xh2_0;
-    st->xh3 = p->dhat_0;
-    st->u_prev = 0.0;
-    st->gain_rho = 0.0;
-    st->gain_L1 = 0.0;
-    st->gain_L2 = 0.0;
-    st->gain_L3 = 0.0;
-    st->s_pred = 0.0;
+    int status = PTESO_PTSMC_SIM_A_BAD_PARAMS;
+    if (p->rho0 >= 1e-30 && p->rho0 <= 1e+30 && (p->mu1 >= 1e-30 && p->mu1 < 1.0)
+        && (p->T1 >= 1e-30 && p->T1 <= 1e+30)
+        && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30))
+        && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30))
+        && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30))
+        && (p->c1 >= 1e-30 && p->c1 <= 1e+30) && (p->c2 >= 1e-30 && p->c2 <= 1e+30)
+        && (p->k0 >= 1e-30 && p->k0 <= 1e+30) && (p->k1 >= 1e-30 && p->k1 <= 1e+30)
+        && (p->k2 >= 1e-30 && p->k2 <= 1e+30) && (p->mu2 >= 1e-30 && p->mu2 < 1.0)
+        && (p->T2 >= 1e-30 && p->T2 <= 1e+30) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30)
+        && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30)
+        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->T1 < p->T2
+        && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)) { /* every parameter within its range */
+        status = PTESO_PTSMC_SIM_A_OK;
+    }
+    return status;
+}
+
+int pteso_ptsmc_sim_a_set_params(pteso_ptsmc_sim_a_params *dst, const pteso_ptsmc_sim_a_params *src)
+{
+    const int status = pteso_ptsmc_sim_a_check_params(src);
+    if (status == PTESO_PTSMC_SIM_A_OK) {
+        *dst = *src;
+    }
+    return status;
+}
+
+int pteso_ptsmc_sim_a_init(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_params *p)
+{
+    int status = PTESO_PTSMC_SIM_A_OK;
+    if (p->rho0 >= 1e-30 && p->rho0 <= 1e+30 && (p->mu1 >= 1e-30 && p->mu1 < 1.0)
+        && (p->T1 >= 1e-30 && p->T1 <= 1e+30)
+        && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30))
+        && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30))
+        && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30))
+        && (p->c1 >= 1e-30 && p->c1 <= 1e+30) && (p->c2 >= 1e-30 && p->c2 <= 1e+30)
+        && (p->k0 >= 1e-30 && p->k0 <= 1e+30) && (p->k1 >= 1e-30 && p->k1 <= 1e+30)
+        && (p->k2 >= 1e-30 && p->k2 <= 1e+30) && (p->mu2 >= 1e-30 && p->mu2 < 1.0)
+        && (p->T2 >= 1e-30 && p->T2 <= 1e+30) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30)
+        && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30)
+        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->T1 < p->T2
+        && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)) { /* parameters out of range: start from the design's own values */
+        st->xh1 = p->xh1_0;
+        st->xh2 = p->xh2_0;
+        st->xh3 = p->dhat_0;
+        st->u_prev = 0.0;
+        st->gain_rho = 0.0;
+        st->gain_L1 = 0.0;
+        st->gain_L2 = 0.0;
+        st->gain_L3 = 0.0;
+        st->s_pred = 0.0;
+    } else {
+        st->xh1 = 0.0;
+        st->xh2 = 0.0;
+        st->xh3 = 1000000.0;
+        st->u_prev = 0.0;
+        st->gain_rho = 0.0;
+        st->gain_L1 = 0.0;
+        st->gain_L2 = 0.0;
+        st->gain_L3 = 0.0;
+        st->s_pred = 0.0;
+        status = PTESO_PTSMC_SIM_A_BAD_PARAMS;
+    }
     st->tick = 0u;
+    return status;
 }
 
 int pteso_ptsmc_sim_a_step(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_params *p, const pteso_ptsmc_sim_a_input *in, pteso_ptsmc_sim_a_output *out)
@@ -88,356 +143,361 @@ int pteso_ptsmc_sim_a_step(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_
     const uint32_t tick = st->tick;
     const double s_pred = st->s_pred;
     const double t = Ts * ((double)tick); /* time t_k = k*Ts (the counter k stops at max(T1, T2)) */
+    const int params_ok = p->rho0 >= 1e-30 && p->rho0 <= 1e+30 && (p->mu1 >= 1e-30 && p->mu1 < 1.0) && (p->T1 >= 1e-30 && p->T1 <= 1e+30) && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30)) && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30)) && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30)) && (p->c1 >= 1e-30 && p->c1 <= 1e+30) && (p->c2 >= 1e-30 && p->c2 <= 1e+30) && (p->k0 >= 1e-30 && p->k0 <= 1e+30) && (p->k1 >= 1e-30 && p->k1 <= 1e+30) && (p->k2 >= 1e-30 && p->k2 <= 1e+30) && (p->mu2 >= 1e-30 && p->mu2 < 1.0) && (p->T2 >= 1e-30 && p->T2 <= 1e+30) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->T1 < p->T2 && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295); /* every parameter within its range (pt_codegen.paramcheck) */
     int status = PTESO_PTSMC_SIM_A_OK;
-    if (isfinite(y) && fabs(y) <= p->y_abs_max
-        && isfinite(v) && fabs(v) <= p->v_abs_max
-        && isfinite(xd) && fabs(xd) <= p->y_abs_max
-        && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max
-        && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
-        const double Gamma1 = ((p->T1 > t) ? (1.0 / (p->T1 + p->mu1 - t)) : (1.0 / p->mu1)); /* Gamma_1(t), Definition 2, eq. (4) with T1, mu1 */
-        const double rho = Gamma1 * p->rho0; /* rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2) */
-        double L1; /* set by the branch below */
-        double L2;
-        double L3;
-        if (rho == st->gain_rho) { /* L depends on rho alone: reuse the cached gains while rho is unchanged */
-            L1 = st->gain_L1; /* the last sample's gain: rho is unchanged */
-            L2 = st->gain_L2;
-            L3 = st->gain_L3;
+    if (params_ok) { /* parameters out of range: nothing is computed from them */
+        if (isfinite(y) && fabs(y) <= p->y_abs_max
+            && isfinite(v) && fabs(v) <= p->v_abs_max
+            && isfinite(xd) && fabs(xd) <= p->y_abs_max
+            && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max
+            && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+            const double Gamma1 = ((p->T1 > t) ? (1.0 / (p->T1 + p->mu1 - t)) : (1.0 / p->mu1)); /* Gamma_1(t), Definition 2, eq. (4) with T1, mu1 */
+            const double rho = Gamma1 * p->rho0; /* rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2) */
+            double L1; /* set by the branch below */
+            double L2;
+            double L3;
+            if (rho == st->gain_rho) { /* L depends on rho alone: reuse the cached gains while rho is unchanged */
+                L1 = st->gain_L1; /* the last sample's gain: rho is unchanged */
+                L2 = st->gain_L2;
+                L3 = st->gain_L3;
+            } else {
+                const double _t123 = rho * root_r1;
+                const double _t126 = _t123 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t130 = _t123 - _t126 * 0.6931471805598903 - _t126 * 5.497923018708371e-14;
+                const int _t155 = _t126 > 1023.0;
+                const int _t156 = _t126 < -512.0;
+                const double _t162 = ((_t155) ? (_t126 - 1.0) : (((_t156) ? (_t126 + 512.0) : (_t126))));
+                const int _t163 = _t162 < 0.0;
+                const double _t165 = ((_t163) ? (-_t162) : (_t162));
+                const int _t166 = _t165 >= 512.0;
+                const double _t169 = ((_t166) ? (1.0 * ((_t163) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+                const double _t171 = ((_t166) ? (_t165 - 512.0) : (_t165));
+                const int _t172 = _t171 >= 256.0;
+                const double _t175 = ((_t172) ? (_t169 * ((_t163) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t169));
+                const double _t177 = ((_t172) ? (_t171 - 256.0) : (_t171));
+                const int _t178 = _t177 >= 128.0;
+                const double _t181 = ((_t178) ? (_t175 * ((_t163) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t175));
+                const double _t183 = ((_t178) ? (_t177 - 128.0) : (_t177));
+                const int _t184 = _t183 >= 64.0;
+                const double _t187 = ((_t184) ? (_t181 * ((_t163) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t181));
+                const double _t189 = ((_t184) ? (_t183 - 64.0) : (_t183));
+                const int _t190 = _t189 >= 32.0;
+                const double _t193 = ((_t190) ? (_t187 * ((_t163) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t187));
+                const double _t195 = ((_t190) ? (_t189 - 32.0) : (_t189));
+                const int _t196 = _t195 >= 16.0;
+                const double _t199 = ((_t196) ? (_t193 * ((_t163) ? (1.52587890625e-05) : (65536.0))) : (_t193));
+                const double _t201 = ((_t196) ? (_t195 - 16.0) : (_t195));
+                const int _t202 = _t201 >= 8.0;
+                const double _t205 = ((_t202) ? (_t199 * ((_t163) ? (0.00390625) : (256.0))) : (_t199));
+                const double _t207 = ((_t202) ? (_t201 - 8.0) : (_t201));
+                const int _t208 = _t207 >= 4.0;
+                const double _t211 = ((_t208) ? (_t205 * ((_t163) ? (0.0625) : (16.0))) : (_t205));
+                const double _t213 = ((_t208) ? (_t207 - 4.0) : (_t207));
+                const int _t214 = _t213 >= 2.0;
+                const double _t217 = ((_t214) ? (_t211 * ((_t163) ? (0.25) : (4.0))) : (_t211));
+                const double zr1 = ((_t123 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t123 < -745.1332191019412) ? (0.0) : ((1.0 + (_t130 + _t130 * _t130 * ((((((((((2.0915442297780116e-09 * _t130 + 2.5106274733573296e-08) * _t130 + 2.75572718102198e-07) * _t130 + 2.755725283351691e-06) * _t130 + 2.4801587327007187e-05) * _t130 + 0.00019841269876864356) * _t130 + 0.0013888888888883327) * _t130 + 0.008333333333325544) * _t130 + 0.04166666666666667) * _t130 + 0.1666666666666667) * _t130 + 0.5))) * ((_t155) ? (2.0) : (((_t156) ? (7.458340731200207e-155) : (1.0)))) * ((((_t214) ? (_t213 - 2.0) : (_t213)) >= 1.0) ? (_t217 * ((_t163) ? (0.5) : (2.0))) : (_t217)))))); /* real pole exp(r_i*Ts*rho) of the desired error map */
+                const double _t231 = rho * root_a1;
+                const double _t234 = _t231 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t238 = _t231 - _t234 * 0.6931471805598903 - _t234 * 5.497923018708371e-14;
+                const int _t263 = _t234 > 1023.0;
+                const int _t264 = _t234 < -512.0;
+                const double _t270 = ((_t263) ? (_t234 - 1.0) : (((_t264) ? (_t234 + 512.0) : (_t234))));
+                const int _t271 = _t270 < 0.0;
+                const double _t273 = ((_t271) ? (-_t270) : (_t270));
+                const int _t274 = _t273 >= 512.0;
+                const double _t277 = ((_t274) ? (1.0 * ((_t271) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+                const double _t279 = ((_t274) ? (_t273 - 512.0) : (_t273));
+                const int _t280 = _t279 >= 256.0;
+                const double _t283 = ((_t280) ? (_t277 * ((_t271) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t277));
+                const double _t285 = ((_t280) ? (_t279 - 256.0) : (_t279));
+                const int _t286 = _t285 >= 128.0;
+                const double _t289 = ((_t286) ? (_t283 * ((_t271) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t283));
+                const double _t291 = ((_t286) ? (_t285 - 128.0) : (_t285));
+                const int _t292 = _t291 >= 64.0;
+                const double _t295 = ((_t292) ? (_t289 * ((_t271) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t289));
+                const double _t297 = ((_t292) ? (_t291 - 64.0) : (_t291));
+                const int _t298 = _t297 >= 32.0;
+                const double _t301 = ((_t298) ? (_t295 * ((_t271) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t295));
+                const double _t303 = ((_t298) ? (_t297 - 32.0) : (_t297));
+                const int _t304 = _t303 >= 16.0;
+                const double _t307 = ((_t304) ? (_t301 * ((_t271) ? (1.52587890625e-05) : (65536.0))) : (_t301));
+                const double _t309 = ((_t304) ? (_t303 - 16.0) : (_t303));
+                const int _t310 = _t309 >= 8.0;
+                const double _t313 = ((_t310) ? (_t307 * ((_t271) ? (0.00390625) : (256.0))) : (_t307));
+                const double _t315 = ((_t310) ? (_t309 - 8.0) : (_t309));
+                const int _t316 = _t315 >= 4.0;
+                const double _t319 = ((_t316) ? (_t313 * ((_t271) ? (0.0625) : (16.0))) : (_t313));
+                const double _t321 = ((_t316) ? (_t315 - 4.0) : (_t315));
+                const int _t322 = _t321 >= 2.0;
+                const double _t325 = ((_t322) ? (_t319 * ((_t271) ? (0.25) : (4.0))) : (_t319));
+                const double zm1 = ((_t231 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t231 < -745.1332191019412) ? (0.0) : ((1.0 + (_t238 + _t238 * _t238 * ((((((((((2.0915442297780116e-09 * _t238 + 2.5106274733573296e-08) * _t238 + 2.75572718102198e-07) * _t238 + 2.755725283351691e-06) * _t238 + 2.4801587327007187e-05) * _t238 + 0.00019841269876864356) * _t238 + 0.0013888888888883327) * _t238 + 0.008333333333325544) * _t238 + 0.04166666666666667) * _t238 + 0.1666666666666667) * _t238 + 0.5))) * ((_t263) ? (2.0) : (((_t264) ? (7.458340731200207e-155) : (1.0)))) * ((((_t322) ? (_t321 - 2.0) : (_t321)) >= 1.0) ? (_t325 * ((_t271) ? (0.5) : (2.0))) : (_t325)))))); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
+                const double _t339 = rho * root_b1;
+                const double _t342 = _t339 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t350 = _t339 - _t342 * 1.5707963267341256 - _t342 * 6.077100506303966e-11 - _t342 * 2.0222662487111665e-21 - _t342 * 8.4784276603689e-32;
+                const double _t351 = _t342 * 0.25;
+                const double _t353 = _t351 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t358 = _t342 - ((_t353 > _t351) ? (_t353 - 1.0) : (_t353)) * 4.0;
+                const double _t359 = _t350 * _t350;
+                const double _t374 = 1.0 - _t359 * 0.5 + _t359 * _t359 * (((((-1.1379086634729478e-11 * _t359 + 2.0876096058995368e-09) * _t359 + -2.755731702592346e-07) * _t359 + 2.4801587298282115e-05) * _t359 + -0.001388888888888707) * _t359 + 0.041666666666666664);
+                const double _t389 = _t350 + _t350 * (_t359 * ((((((-7.584263996034166e-13 * _t359 + 1.605848950955874e-10) * _t359 + -2.5052105961377e-08) * _t359 + 2.7557319218542833e-06) * _t359 + -0.0001984126984126402) * _t359 + 0.008333333333333331) * _t359 + -0.16666666666666666));
+                const double _t401 = 8.98846567431158e+307 * 8.98846567431158e+307;
+                const double tmp0 = 2.0 * zm1 * ((((_t339 < 0.0) ? (-_t339) : (_t339)) <= 1647097.7568349794) ? (((_t358 < 2.5) ? (((_t358 < 1.5) ? (((_t358 < 0.5) ? (_t374) : (-_t389))) : (-_t374))) : (_t389))) : (_t401 - _t401));
+                const double cpoly1 = -tmp0 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
+                const double tmp1 = zm1 * zm1;
+                const double cpoly2 = tmp0 * zr1 + tmp1;
+                const double cpoly3 = -(tmp1 * zr1);
+                L1 = Ack0_1 + cpoly1; /* observer gain by Ackermann's formula */
+                L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3;
+                L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3;
+            }
+            const double e1 = y - xd; /* position tracking error at t_k, eq. (24) */
+            const double tmp2 = 0.08333333333333333 * (Ts * Ts);
+            const double e2_bias = a0 * tmp2 * v + a1 * tmp2 * xd_ddot; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
+            const double e2 = e2_bias + v - xd_dot; /* velocity tracking error at t_k, eq. (24), as the sample's mean */
+            double sigma1; /* set by the branch below */
+            double sigma2;
+            if (p->T2 > t) { /* phase of Gamma_2 at t_k */
+                const double Gamma2 = 1.0 / (p->T2 + p->mu2 - t); /* Gamma_2(t_k) for t < T2, Definition 2, eq. (4) */
+                const double tmp3 = Gamma2 * Gamma2;
+                sigma1 = Gamma2 * p->c1 + p->c2 * tmp3 + tmp3; /* d s / d e1 of (25) at t_k, differentiated */
+                sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
+            } else {
+                const double Gamma2 = 1.0 / p->mu2; /* Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4) */
+                sigma1 = Gamma2 * Gamma2 * p->c2 + Gamma2 * p->c1; /* d s / d e1 of (25) at t_k, differentiated */
+                sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
+            }
+            const double s = e1 * sigma1 + e2 * sigma2; /* sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2 */
+            const double delta = ((tick == 0u) ? (0.0) : (s - s_pred)); /* prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample) */
+            double Gamma2_next; /* set by the branch below */
+            double sigma1_next;
+            double sigma2_next;
+            if (p->T2 > Ts * ((double)(tick + 1u))) { /* phase of Gamma_2 at t0 + Ts */
+                Gamma2_next = 1.0 / (p->T2 - Ts * ((double)(tick + 1u)) + p->mu2); /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */
+                const double tmp4 = Gamma2_next * Gamma2_next;
+                sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp4 + tmp4; /* d s / d e1 of (25) at t0 + Ts, differentiated */
+                sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
+            } else {
+                Gamma2_next = 1.0 / p->mu2; /* Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4) */
+                sigma1_next = Gamma2_next * Gamma2_next * p->c2 + Gamma2_next * p->c1; /* d s / d e1 of (25) at t0 + Ts, differentiated */
+                sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
+            }
+            const double tmp5 = Phi_13 * xh3;
+            const double q1 = Phi_11 * y + Phi_12 * v - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp5 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
+            const double tmp6 = Phi_23 * xh3;
+            const double q2 = Phi_21 * y + Phi_22 * v - Ts * xd_ddot + tmp6 - xd_dot;
+            const double h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
+            const double tmp7 = h * p->k2;
+            const double delta_in = ((delta > tmp7) ? (tmp7) : (((delta < -tmp7) ? (-tmp7) : (delta)))); /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
+            const double tmp8 = delta_in + s;
+            const double r_be = tmp8; /* right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~ */
+            const double tmp9 = h * p->k1 + 1.0;
+            const double tmp10 = fabs(r_be);
+            const double tmp11 = 1.0 / p->k0;
+            const double z_0 = ((r_be > 0.0) ? (1.0) : (((r_be < 0.0) ? (-1.0) : (0.0)))) * fmax((tmp10 - tmp7) / tmp9, tmp10 / (h * (p->k1 + p->k2 * tmp11) + 1.0)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
+            const double _t523 = tmp11 * z_0;
+            const int _t524 = _t523 < 0.0;
+            const double _t526 = ((_t524) ? (-_t523) : (_t523));
+            const double _t527 = _t523 * _t523;
+            const double _t551 = _t526 * 2.0;
+            const double _t554 = _t551 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+            const double _t558 = _t551 - _t554 * 0.6931471805598903 - _t554 * 5.497923018708371e-14;
+            const int _t583 = _t554 > 1023.0;
+            const int _t584 = _t554 < -512.0;
+            const double _t590 = ((_t583) ? (_t554 - 1.0) : (((_t584) ? (_t554 + 512.0) : (_t554))));
+            const int _t591 = _t590 < 0.0;
+            const double _t593 = ((_t591) ? (-_t590) : (_t590));
+            const int _t594 = _t593 >= 512.0;
+            const double _t597 = ((_t594) ? (1.0 * ((_t591) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+            const double _t599 = ((_t594) ? (_t593 - 512.0) : (_t593));
+            const int _t600 = _t599 >= 256.0;
+            const double _t603 = ((_t600) ? (_t597 * ((_t591) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t597));
+            const double _t605 = ((_t600) ? (_t599 - 256.0) : (_t599));
+            const int _t606 = _t605 >= 128.0;
+            const double _t609 = ((_t606) ? (_t603 * ((_t591) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t603));
+            const double _t611 = ((_t606) ? (_t605 - 128.0) : (_t605));
+            const int _t612 = _t611 >= 64.0;
+            const double _t615 = ((_t612) ? (_t609 * ((_t591) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t609));
+            const double _t617 = ((_t612) ? (_t611 - 64.0) : (_t611));
+            const int _t618 = _t617 >= 32.0;
+            const double _t621 = ((_t618) ? (_t615 * ((_t591) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t615));
+            const double _t623 = ((_t618) ? (_t617 - 32.0) : (_t617));
+            const int _t624 = _t623 >= 16.0;
+            const double _t627 = ((_t624) ? (_t621 * ((_t591) ? (1.52587890625e-05) : (65536.0))) : (_t621));
+            const double _t629 = ((_t624) ? (_t623 - 16.0) : (_t623));
+            const int _t630 = _t629 >= 8.0;
+            const double _t633 = ((_t630) ? (_t627 * ((_t591) ? (0.00390625) : (256.0))) : (_t627));
+            const double _t635 = ((_t630) ? (_t629 - 8.0) : (_t629));
+            const int _t636 = _t635 >= 4.0;
+            const double _t639 = ((_t636) ? (_t633 * ((_t591) ? (0.0625) : (16.0))) : (_t633));
+            const double _t641 = ((_t636) ? (_t635 - 4.0) : (_t635));
+            const int _t642 = _t641 >= 2.0;
+            const double _t645 = ((_t642) ? (_t639 * ((_t591) ? (0.25) : (4.0))) : (_t639));
+            const double _t661 = 1.0 - 2.0 / (((_t551 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t551 < -745.1332191019412) ? (0.0) : ((1.0 + (_t558 + _t558 * _t558 * ((((((((((2.0915442297780116e-09 * _t558 + 2.5106274733573296e-08) * _t558 + 2.75572718102198e-07) * _t558 + 2.755725283351691e-06) * _t558 + 2.4801587327007187e-05) * _t558 + 0.00019841269876864356) * _t558 + 0.0013888888888883327) * _t558 + 0.008333333333325544) * _t558 + 0.04166666666666667) * _t558 + 0.1666666666666667) * _t558 + 0.5))) * ((_t583) ? (2.0) : (((_t584) ? (7.458340731200207e-155) : (1.0)))) * ((((_t642) ? (_t641 - 2.0) : (_t641)) >= 1.0) ? (_t645 * ((_t591) ? (0.5) : (2.0))) : (_t645)))))) + 1.0);
+            const double tmp12 = ((_t526 < 0.5625) ? (_t523 + _t523 * (_t527 * ((((((((((-1.9898241831251593e-05 * _t527 + 8.40708242716277e-05) * _t527 + -0.00023398090241685368) * _t527 + 0.0005887095757993974) * _t527 + -0.0014556145654385027) * _t527 + 0.0035921042943834326) * _t527 + -0.008863233922841213) * _t527 + 0.0218694884724641) * _t527 + -0.05396825396695582) * _t527 + 0.13333333333332298) * _t527 + -0.3333333333333333))) : (((_t526 <= 19.408121055678468) ? (((_t524) ? (-_t661) : (_t661))) : (((_t526 > 19.408121055678468) ? (((_t524) ? (-1.0) : (1.0))) : (_t526))))));
+            const double tmp13 = tmp11 * tmp7;
+            const double z_1 = z_0 - (h * p->k2 * tmp12 - tmp8 + tmp9 * z_0) / (tmp13 * (1.0 - tmp12 * tmp12) + tmp9); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const double _t683 = tmp11 * z_1;
+            const int _t684 = _t683 < 0.0;
+            const double _t686 = ((_t684) ? (-_t683) : (_t683));
+            const double _t687 = _t683 * _t683;
+            const double _t711 = _t686 * 2.0;
+            const double _t714 = _t711 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+            const double _t718 = _t711 - _t714 * 0.6931471805598903 - _t714 * 5.497923018708371e-14;
+            const int _t743 = _t714 > 1023.0;
+            const int _t744 = _t714 < -512.0;
+            const double _t750 = ((_t743) ? (_t714 - 1.0) : (((_t744) ? (_t714 + 512.0) : (_t714))));
+            const int _t751 = _t750 < 0.0;
+            const double _t753 = ((_t751) ? (-_t750) : (_t750));
+            const int _t754 = _t753 >= 512.0;
+            const double _t757 = ((_t754) ? (1.0 * ((_t751) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+            const double _t759 = ((_t754) ? (_t753 - 512.0) : (_t753));
+            const int _t760 = _t759 >= 256.0;
+            const double _t763 = ((_t760) ? (_t757 * ((_t751) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t757));
+            const double _t765 = ((_t760) ? (_t759 - 256.0) : (_t759));
+            const int _t766 = _t765 >= 128.0;
+            const double _t769 = ((_t766) ? (_t763 * ((_t751) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t763));
+            const double _t771 = ((_t766) ? (_t765 - 128.0) : (_t765));
+            const int _t772 = _t771 >= 64.0;
+            const double _t775 = ((_t772) ? (_t769 * ((_t751) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t769));
+            const double _t777 = ((_t772) ? (_t771 - 64.0) : (_t771));
+            const int _t778 = _t777 >= 32.0;
+            const double _t781 = ((_t778) ? (_t775 * ((_t751) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t775));
+            const double _t783 = ((_t778) ? (_t777 - 32.0) : (_t777));
+            const int _t784 = _t783 >= 16.0;
+            const double _t787 = ((_t784) ? (_t781 * ((_t751) ? (1.52587890625e-05) : (65536.0))) : (_t781));
+            const double _t789 = ((_t784) ? (_t783 - 16.0) : (_t783));
+            const int _t790 = _t789 >= 8.0;
+            const double _t793 = ((_t790) ? (_t787 * ((_t751) ? (0.00390625) : (256.0))) : (_t787));
+            const double _t795 = ((_t790) ? (_t789 - 8.0) : (_t789));
+            const int _t796 = _t795 >= 4.0;
+            const double _t799 = ((_t796) ? (_t793 * ((_t751) ? (0.0625) : (16.0))) : (_t793));
+            const double _t801 = ((_t796) ? (_t795 - 4.0) : (_t795));
+            const int _t802 = _t801 >= 2.0;
+            const double _t805 = ((_t802) ? (_t799 * ((_t751) ? (0.25) : (4.0))) : (_t799));
+            const double _t821 = 1.0 - 2.0 / (((_t711 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t711 < -745.1332191019412) ? (0.0) : ((1.0 + (_t718 + _t718 * _t718 * ((((((((((2.0915442297780116e-09 * _t718 + 2.5106274733573296e-08) * _t718 + 2.75572718102198e-07) * _t718 + 2.755725283351691e-06) * _t718 + 2.4801587327007187e-05) * _t718 + 0.00019841269876864356) * _t718 + 0.0013888888888883327) * _t718 + 0.008333333333325544) * _t718 + 0.04166666666666667) * _t718 + 0.1666666666666667) * _t718 + 0.5))) * ((_t743) ? (2.0) : (((_t744) ? (7.458340731200207e-155) : (1.0)))) * ((((_t802) ? (_t801 - 2.0) : (_t801)) >= 1.0) ? (_t805 * ((_t751) ? (0.5) : (2.0))) : (_t805)))))) + 1.0);
+            const double tmp14 = ((_t686 < 0.5625) ? (_t683 + _t683 * (_t687 * ((((((((((-1.9898241831251593e-05 * _t687 + 8.40708242716277e-05) * _t687 + -0.00023398090241685368) * _t687 + 0.0005887095757993974) * _t687 + -0.0014556145654385027) * _t687 + 0.0035921042943834326) * _t687 + -0.008863233922841213) * _t687 + 0.0218694884724641) * _t687 + -0.05396825396695582) * _t687 + 0.13333333333332298) * _t687 + -0.3333333333333333))) : (((_t686 <= 19.408121055678468) ? (((_t684) ? (-_t821) : (_t821))) : (((_t686 > 19.408121055678468) ? (((_t684) ? (-1.0) : (1.0))) : (_t686))))));
+            const double z_2 = z_1 - (h * p->k2 * tmp14 - tmp8 + tmp9 * z_1) / (tmp13 * (1.0 - tmp14 * tmp14) + tmp9); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const double _t842 = tmp11 * z_2;
+            const int _t843 = _t842 < 0.0;
+            const double _t845 = ((_t843) ? (-_t842) : (_t842));
+            const double _t846 = _t842 * _t842;
+            const double _t870 = _t845 * 2.0;
+            const double _t873 = _t870 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+            const double _t877 = _t870 - _t873 * 0.6931471805598903 - _t873 * 5.497923018708371e-14;
+            const int _t902 = _t873 > 1023.0;
+            const int _t903 = _t873 < -512.0;
+            const double _t909 = ((_t902) ? (_t873 - 1.0) : (((_t903) ? (_t873 + 512.0) : (_t873))));
+            const int _t910 = _t909 < 0.0;
+            const double _t912 = ((_t910) ? (-_t909) : (_t909));
+            const int _t913 = _t912 >= 512.0;
+            const double _t916 = ((_t913) ? (1.0 * ((_t910) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+            const double _t918 = ((_t913) ? (_t912 - 512.0) : (_t912));
+            const int _t919 = _t918 >= 256.0;
+            const double _t922 = ((_t919) ? (_t916 * ((_t910) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t916));
+            const double _t924 = ((_t919) ? (_t918 - 256.0) : (_t918));
+            const int _t925 = _t924 >= 128.0;
+            const double _t928 = ((_t925) ? (_t922 * ((_t910) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t922));
+            const double _t930 = ((_t925) ? (_t924 - 128.0) : (_t924));
+            const int _t931 = _t930 >= 64.0;
+            const double _t934 = ((_t931) ? (_t928 * ((_t910) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t928));
+            const double _t936 = ((_t931) ? (_t930 - 64.0) : (_t930));
+            const int _t937 = _t936 >= 32.0;
+            const double _t940 = ((_t937) ? (_t934 * ((_t910) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t934));
+            const double _t942 = ((_t937) ? (_t936 - 32.0) : (_t936));
+            const int _t943 = _t942 >= 16.0;
+            const double _t946 = ((_t943) ? (_t940 * ((_t910) ? (1.52587890625e-05) : (65536.0))) : (_t940));
+            const double _t948 = ((_t943) ? (_t942 - 16.0) : (_t942));
+            const int _t949 = _t948 >= 8.0;
+            const double _t952 = ((_t949) ? (_t946 * ((_t910) ? (0.00390625) : (256.0))) : (_t946));
+            const double _t954 = ((_t949) ? (_t948 - 8.0) : (_t948));
+            const int _t955 = _t954 >= 4.0;
+            const double _t958 = ((_t955) ? (_t952 * ((_t910) ? (0.0625) : (16.0))) : (_t952));
+            const double _t960 = ((_t955) ? (_t954 - 4.0) : (_t954));
+            const int _t961 = _t960 >= 2.0;
+            const double _t964 = ((_t961) ? (_t958 * ((_t910) ? (0.25) : (4.0))) : (_t958));
+            const double _t980 = 1.0 - 2.0 / (((_t870 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t870 < -745.1332191019412) ? (0.0) : ((1.0 + (_t877 + _t877 * _t877 * ((((((((((2.0915442297780116e-09 * _t877 + 2.5106274733573296e-08) * _t877 + 2.75572718102198e-07) * _t877 + 2.755725283351691e-06) * _t877 + 2.4801587327007187e-05) * _t877 + 0.00019841269876864356) * _t877 + 0.0013888888888883327) * _t877 + 0.008333333333325544) * _t877 + 0.04166666666666667) * _t877 + 0.1666666666666667) * _t877 + 0.5))) * ((_t902) ? (2.0) : (((_t903) ? (7.458340731200207e-155) : (1.0)))) * ((((_t961) ? (_t960 - 2.0) : (_t960)) >= 1.0) ? (_t964 * ((_t910) ? (0.5) : (2.0))) : (_t964)))))) + 1.0);
+            const double tmp15 = ((_t845 < 0.5625) ? (_t842 + _t842 * (_t846 * ((((((((((-1.9898241831251593e-05 * _t846 + 8.40708242716277e-05) * _t846 + -0.00023398090241685368) * _t846 + 0.0005887095757993974) * _t846 + -0.0014556145654385027) * _t846 + 0.0035921042943834326) * _t846 + -0.008863233922841213) * _t846 + 0.0218694884724641) * _t846 + -0.05396825396695582) * _t846 + 0.13333333333332298) * _t846 + -0.3333333333333333))) : (((_t845 <= 19.408121055678468) ? (((_t843) ? (-_t980) : (_t980))) : (((_t845 > 19.408121055678468) ? (((_t843) ? (-1.0) : (1.0))) : (_t845))))));
+            const double z_3 = z_2 - (h * p->k2 * tmp15 - tmp8 + tmp9 * z_2) / (tmp13 * (1.0 - tmp15 * tmp15) + tmp9); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const double _t1001 = tmp11 * z_3;
+            const int _t1002 = _t1001 < 0.0;
+            const double _t1004 = ((_t1002) ? (-_t1001) : (_t1001));
+            const double _t1005 = _t1001 * _t1001;
+            const double _t1029 = _t1004 * 2.0;
+            const double _t1032 = _t1029 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+            const double _t1036 = _t1029 - _t1032 * 0.6931471805598903 - _t1032 * 5.497923018708371e-14;
+            const int _t1061 = _t1032 > 1023.0;
+            const int _t1062 = _t1032 < -512.0;
+            const double _t1068 = ((_t1061) ? (_t1032 - 1.0) : (((_t1062) ? (_t1032 + 512.0) : (_t1032))));
+            const int _t1069 = _t1068 < 0.0;
+            const double _t1071 = ((_t1069) ? (-_t1068) : (_t1068));
+            const int _t1072 = _t1071 >= 512.0;
+            const double _t1075 = ((_t1072) ? (1.0 * ((_t1069) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+            const double _t1077 = ((_t1072) ? (_t1071 - 512.0) : (_t1071));
+            const int _t1078 = _t1077 >= 256.0;
+            const double _t1081 = ((_t1078) ? (_t1075 * ((_t1069) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t1075));
+            const double _t1083 = ((_t1078) ? (_t1077 - 256.0) : (_t1077));
+            const int _t1084 = _t1083 >= 128.0;
+            const double _t1087 = ((_t1084) ? (_t1081 * ((_t1069) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t1081));
+            const double _t1089 = ((_t1084) ? (_t1083 - 128.0) : (_t1083));
+            const int _t1090 = _t1089 >= 64.0;
+            const double _t1093 = ((_t1090) ? (_t1087 * ((_t1069) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t1087));
+            const double _t1095 = ((_t1090) ? (_t1089 - 64.0) : (_t1089));
+            const int _t1096 = _t1095 >= 32.0;
+            const double _t1099 = ((_t1096) ? (_t1093 * ((_t1069) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t1093));
+            const double _t1101 = ((_t1096) ? (_t1095 - 32.0) : (_t1095));
+            const int _t1102 = _t1101 >= 16.0;
+            const double _t1105 = ((_t1102) ? (_t1099 * ((_t1069) ? (1.52587890625e-05) : (65536.0))) : (_t1099));
+            const double _t1107 = ((_t1102) ? (_t1101 - 16.0) : (_t1101));
+            const int _t1108 = _t1107 >= 8.0;
+            const double _t1111 = ((_t1108) ? (_t1105 * ((_t1069) ? (0.00390625) : (256.0))) : (_t1105));
+            const double _t1113 = ((_t1108) ? (_t1107 - 8.0) : (_t1107));
+            const int _t1114 = _t1113 >= 4.0;
+            const double _t1117 = ((_t1114) ? (_t1111 * ((_t1069) ? (0.0625) : (16.0))) : (_t1111));
+            const double _t1119 = ((_t1114) ? (_t1113 - 4.0) : (_t1113));
+            const int _t1120 = _t1119 >= 2.0;
+            const double _t1123 = ((_t1120) ? (_t1117 * ((_t1069) ? (0.25) : (4.0))) : (_t1117));
+            const double _t1139 = 1.0 - 2.0 / (((_t1029 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t1029 < -745.1332191019412) ? (0.0) : ((1.0 + (_t1036 + _t1036 * _t1036 * ((((((((((2.0915442297780116e-09 * _t1036 + 2.5106274733573296e-08) * _t1036 + 2.75572718102198e-07) * _t1036 + 2.755725283351691e-06) * _t1036 + 2.4801587327007187e-05) * _t1036 + 0.00019841269876864356) * _t1036 + 0.0013888888888883327) * _t1036 + 0.008333333333325544) * _t1036 + 0.04166666666666667) * _t1036 + 0.1666666666666667) * _t1036 + 0.5))) * ((_t1061) ? (2.0) : (((_t1062) ? (7.458340731200207e-155) : (1.0)))) * ((((_t1120) ? (_t1119 - 2.0) : (_t1119)) >= 1.0) ? (_t1123 * ((_t1069) ? (0.5) : (2.0))) : (_t1123)))))) + 1.0);
+            const double tmp16 = ((_t1004 < 0.5625) ? (_t1001 + _t1001 * (_t1005 * ((((((((((-1.9898241831251593e-05 * _t1005 + 8.40708242716277e-05) * _t1005 + -0.00023398090241685368) * _t1005 + 0.0005887095757993974) * _t1005 + -0.0014556145654385027) * _t1005 + 0.0035921042943834326) * _t1005 + -0.008863233922841213) * _t1005 + 0.0218694884724641) * _t1005 + -0.05396825396695582) * _t1005 + 0.13333333333332298) * _t1005 + -0.3333333333333333))) : (((_t1004 <= 19.408121055678468) ? (((_t1002) ? (-_t1139) : (_t1139))) : (((_t1004 > 19.408121055678468) ? (((_t1002) ? (-1.0) : (1.0))) : (_t1004))))));
+            const double z_4 = z_3 - (h * p->k2 * tmp16 - tmp8 + tmp9 * z_3) / (tmp13 * (1.0 - tmp16 * tmp16) + tmp9); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const double s_target = z_4 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */
+            const double s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2); /* s(t0 + Ts) predicted with u = 0 */
+            const double s_gain = Bd_1 * sigma1_next + Bd_2 * sigma2_next; /* d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0) */
+            const double u_raw = (s_target - s_free) / s_gain; /* the held command that reaches s_target under the ZOH model */
+            const double s_pred_next = s_free + s_gain * u_raw; /* s(t_k+1) the ZOH model predicts with the applied u */
+            const double xt1 = y - xh1; /* innovation y - xh1 */
+            const double xh1_next = Bd_1 * u_raw + L1 * xt1 + Phi_11 * xh1 + Phi_12 * xh2 + tmp5; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
+            const double xh2_next = Bd_2 * u_raw + L2 * xt1 + Phi_21 * xh1 + Phi_22 * xh2 + tmp6;
+            const double xh3_next = L3 * xt1 + xh3;
+            if (isfinite(u_raw)
+                && isfinite(xh1_next)
+                && isfinite(xh2_next)
+                && isfinite(xh3_next)
+                && isfinite(s_pred_next)) { /* accept the sample only if the command and the next estimate are finite */
+                out->u = u_raw;
+                out->u_raw = u_raw;
+                out->xhat1 = xh1;
+                out->xhat2 = xh2;
+                out->dhat = xh3;
+                out->s = s;
+                out->e1 = e1;
+                out->rho = rho;
+                st->xh1 = xh1_next;
+                st->xh2 = xh2_next;
+                st->xh3 = xh3_next;
+                st->u_prev = u_raw;
+                st->s_pred = s_pred_next;
+                st->gain_rho = rho;
+                st->gain_L1 = L1;
+                st->gain_L2 = L2;
+                st->gain_L3 = L3;
+            } else {
+                status = PTESO_PTSMC_SIM_A_BAD_RESULT;
+            }
         } else {
-            const double _t35 = rho * root_r1;
-            const double _t38 = _t35 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-            const double _t42 = _t35 - _t38 * 0.6931471805598903 - _t38 * 5.497923018708371e-14;
-            const int _t67 = _t38 > 1023.0;
-            const int _t68 = _t38 < -512.0;
-            const double _t74 = ((_t67) ? (_t38 - 1.0) : (((_t68) ? (_t38 + 512.0) : (_t38))));
-            const int _t75 = _t74 < 0.0;
-            const double _t77 = ((_t75) ? (-_t74) : (_t74));
-            const int _t78 = _t77 >= 512.0;
-            const double _t81 = ((_t78) ? (1.0 * ((_t75) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-            const double _t83 = ((_t78) ? (_t77 - 512.0) : (_t77));
-            const int _t84 = _t83 >= 256.0;
-            const double _t87 = ((_t84) ? (_t81 * ((_t75) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t81));
-            const double _t89 = ((_t84) ? (_t83 - 256.0) : (_t83));
-            const int _t90 = _t89 >= 128.0;
-            const double _t93 = ((_t90) ? (_t87 * ((_t75) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t87));
-            const double _t95 = ((_t90) ? (_t89 - 128.0) : (_t89));
-            const int _t96 = _t95 >= 64.0;
-            const double _t99 = ((_t96) ? (_t93 * ((_t75) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t93));
-            const double _t101 = ((_t96) ? (_t95 - 64.0) : (_t95));
-            const int _t102 = _t101 >= 32.0;
-            const double _t105 = ((_t102) ? (_t99 * ((_t75) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t99));
-            const double _t107 = ((_t102) ? (_t101 - 32.0) : (_t101));
-            const int _t108 = _t107 >= 16.0;
-            const double _t111 = ((_t108) ? (_t105 * ((_t75) ? (1.52587890625e-05) : (65536.0))) : (_t105));
-            const double _t113 = ((_t108) ? (_t107 - 16.0) : (_t107));
-            const int _t114 = _t113 >= 8.0;
-            const double _t117 = ((_t114) ? (_t111 * ((_t75) ? (0.00390625) : (256.0))) : (_t111));
-            const double _t119 = ((_t114) ? (_t113 - 8.0) : (_t113));
-            const int _t120 = _t119 >= 4.0;
-            const double _t123 = ((_t120) ? (_t117 * ((_t75) ? (0.0625) : (16.0))) : (_t117));
-            const double _t125 = ((_t120) ? (_t119 - 4.0) : (_t119));
-            const int _t126 = _t125 >= 2.0;
-            const double _t129 = ((_t126) ? (_t123 * ((_t75) ? (0.25) : (4.0))) : (_t123));
-            const double zr1 = ((_t35 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t35 < -745.1332191019412) ? (0.0) : ((1.0 + (_t42 + _t42 * _t42 * ((((((((((2.0915442297780116e-09 * _t42 + 2.5106274733573296e-08) * _t42 + 2.75572718102198e-07) * _t42 + 2.755725283351691e-06) * _t42 + 2.4801587327007187e-05) * _t42 + 0.00019841269876864356) * _t42 + 0.0013888888888883327) * _t42 + 0.008333333333325544) * _t42 + 0.04166666666666667) * _t42 + 0.1666666666666667) * _t42 + 0.5))) * ((_t67) ? (2.0) : (((_t68) ? (7.458340731200207e-155) : (1.0)))) * ((((_t126) ? (_t125 - 2.0) : (_t125)) >= 1.0) ? (_t129 * ((_t75) ? (0.5) : (2.0))) : (_t129)))))); /* real pole exp(r_i*Ts*rho) of the desired error map */
-            const double _t143 = rho * root_a1;
-            const double _t146 = _t143 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-            const double _t150 = _t143 - _t146 * 0.6931471805598903 - _t146 * 5.497923018708371e-14;
-            const int _t175 = _t146 > 1023.0;
-            const int _t176 = _t146 < -512.0;
-            const double _t182 = ((_t175) ? (_t146 - 1.0) : (((_t176) ? (_t146 + 512.0) : (_t146))));
-            const int _t183 = _t182 < 0.0;
-            const double _t185 = ((_t183) ? (-_t182) : (_t182));
-            const int _t186 = _t185 >= 512.0;
-            const double _t189 = ((_t186) ? (1.0 * ((_t183) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-            const double _t191 = ((_t186) ? (_t185 - 512.0) : (_t185));
-            const int _t192 = _t191 >= 256.0;
-            const double _t195 = ((_t192) ? (_t189 * ((_t183) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t189));
-            const double _t197 = ((_t192) ? (_t191 - 256.0) : (_t191));
-            const int _t198 = _t197 >= 128.0;
-            const double _t201 = ((_t198) ? (_t195 * ((_t183) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t195));
-            const double _t203 = ((_t198) ? (_t197 - 128.0) : (_t197));
-            const int _t204 = _t203 >= 64.0;
-            const double _t207 = ((_t204) ? (_t201 * ((_t183) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t201));
-            const double _t209 = ((_t204) ? (_t203 - 64.0) : (_t203));
-            const int _t210 = _t209 >= 32.0;
-            const double _t213 = ((_t210) ? (_t207 * ((_t183) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t207));
-            const double _t215 = ((_t210) ? (_t209 - 32.0) : (_t209));
-            const int _t216 = _t215 >= 16.0;
-            const double _t219 = ((_t216) ? (_t213 * ((_t183) ? (1.52587890625e-05) : (65536.0))) : (_t213));
-            const double _t221 = ((_t216) ? (_t215 - 16.0) : (_t215));
-            const int _t222 = _t221 >= 8.0;
-            const double _t225 = ((_t222) ? (_t219 * ((_t183) ? (0.00390625) : (256.0))) : (_t219));
-            const double _t227 = ((_t222) ? (_t221 - 8.0) : (_t221));
-            const int _t228 = _t227 >= 4.0;
-            const double _t231 = ((_t228) ? (_t225 * ((_t183) ? (0.0625) : (16.0))) : (_t225));
-            const double _t233 = ((_t228) ? (_t227 - 4.0) : (_t227));
-            const int _t234 = _t233 >= 2.0;
-            const double _t237 = ((_t234) ? (_t231 * ((_t183) ? (0.25) : (4.0))) : (_t231));
-            const double zm1 = ((_t143 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t143 < -745.1332191019412) ? (0.0) : ((1.0 + (_t150 + _t150 * _t150 * ((((((((((2.0915442297780116e-09 * _t150 + 2.5106274733573296e-08) * _t150 + 2.75572718102198e-07) * _t150 + 2.755725283351691e-06) * _t150 + 2.4801587327007187e-05) * _t150 + 0.00019841269876864356) * _t150 + 0.0013888888888883327) * _t150 + 0.008333333333325544) * _t150 + 0.04166666666666667) * _t150 + 0.1666666666666667) * _t150 + 0.5))) * ((_t175) ? (2.0) : (((_t176) ? (7.458340731200207e-155) : (1.0)))) * ((((_t234) ? (_t233 - 2.0) : (_t233)) >= 1.0) ? (_t237 * ((_t183) ? (0.5) : (2.0))) : (_t237)))))); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
-            const double _t251 = rho * root_b1;
-            const double _t254 = _t251 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
-            const double _t262 = _t251 - _t254 * 1.5707963267341256 - _t254 * 6.077100506303966e-11 - _t254 * 2.0222662487111665e-21 - _t254 * 8.4784276603689e-32;
-            const double _t263 = _t254 * 0.25;
-            const double _t265 = _t263 + 6755399441055744.0 - 6755399441055744.0;
-            const double _t270 = _t254 - ((_t265 > _t263) ? (_t265 - 1.0) : (_t265)) * 4.0;
-            const double _t271 = _t262 * _t262;
-            const double _t286 = 1.0 - _t271 * 0.5 + _t271 * _t271 * (((((-1.1379086634729478e-11 * _t271 + 2.0876096058995368e-09) * _t271 + -2.755731702592346e-07) * _t271 + 2.4801587298282115e-05) * _t271 + -0.001388888888888707) * _t271 + 0.041666666666666664);
-            const double _t301 = _t262 + _t262 * (_t271 * ((((((-7.584263996034166e-13 * _t271 + 1.605848950955874e-10) * _t271 + -2.5052105961377e-08) * _t271 + 2.7557319218542833e-06) * _t271 + -0.0001984126984126402) * _t271 + 0.008333333333333331) * _t271 + -0.16666666666666666));
-            const double _t313 = 8.98846567431158e+307 * 8.98846567431158e+307;
-            const double tmp0 = 2.0 * zm1 * ((((_t251 < 0.0) ? (-_t251) : (_t251)) <= 1647097.7568349794) ? (((_t270 < 2.5) ? (((_t270 < 1.5) ? (((_t270 < 0.5) ? (_t286) : (-_t301))) : (-_t286))) : (_t301))) : (_t313 - _t313));
-            const double cpoly1 = -tmp0 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
-            const double tmp1 = zm1 * zm1;
-            const double cpoly2 = tmp0 * zr1 + tmp1;
-            const double cpoly3 = -(tmp1 * zr1);
-            L1 = Ack0_1 + cpoly1; /* observer gain by Ackermann's formula */
-            L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3;
-            L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3;
-        }
-        const double e1 = y - xd; /* position tracking error at t_k, eq. (24) */
-        const double tmp2 = 0.08333333333333333 * (Ts * Ts);
-        const double e2_bias = a0 * tmp2 * v + a1 * tmp2 * xd_ddot; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
-        const double e2 = e2_bias + v - xd_dot; /* velocity tracking error at t_k, eq. (24), as the sample's mean */
-        double sigma1; /* set by the branch below */
-        double sigma2;
-        if (p->T2 > t) { /* phase of Gamma_2 at t_k */
-            const double Gamma2 = 1.0 / (p->T2 + p->mu2 - t); /* Gamma_2(t_k) for t < T2, Definition 2, eq. (4) */
-            const double tmp3 = Gamma2 * Gamma2;
-            sigma1 = Gamma2 * p->c1 + p->c2 * tmp3 + tmp3; /* d s / d e1 of (25) at t_k, differentiated */
-            sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
-        } else {
-            const double Gamma2 = 1.0 / p->mu2; /* Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4) */
-            sigma1 = Gamma2 * Gamma2 * p->c2 + Gamma2 * p->c1; /* d s / d e1 of (25) at t_k, differentiated */
-            sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
-        }
-        const double s = e1 * sigma1 + e2 * sigma2; /* sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2 */
-        const double delta = ((tick == 0u) ? (0.0) : (s - s_pred)); /* prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample) */
-        double Gamma2_next; /* set by the branch below */
-        double sigma1_next;
-        double sigma2_next;
-        if (p->T2 > Ts * ((double)(tick + 1u))) { /* phase of Gamma_2 at t0 + Ts */
-            Gamma2_next = 1.0 / (p->T2 - Ts * ((double)(tick + 1u)) + p->mu2); /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */
-            const double tmp4 = Gamma2_next * Gamma2_next;
-            sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp4 + tmp4; /* d s / d e1 of (25) at t0 + Ts, differentiated */
-            sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
-        } else {
-            Gamma2_next = 1.0 / p->mu2; /* Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4) */
-            sigma1_next = Gamma2_next * Gamma2_next * p->c2 + Gamma2_next * p->c1; /* d s / d e1 of (25) at t0 + Ts, differentiated */
-            sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
-        }
-        const double tmp5 = Phi_13 * xh3;
-        const double q1 = Phi_11 * y + Phi_12 * v - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp5 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
-        const double tmp6 = Phi_23 * xh3;
-        const double q2 = Phi_21 * y + Phi_22 * v - Ts * xd_ddot + tmp6 - xd_dot;
-        const double h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
-        const double tmp7 = h * p->k2;
-        const double delta_in = ((delta > tmp7) ? (tmp7) : (((delta < -tmp7) ? (-tmp7) : (delta)))); /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
-        const double tmp8 = delta_in + s;
-        const double r_be = tmp8; /* right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~ */
-        const double tmp9 = h * p->k1 + 1.0;
-        const double tmp10 = fabs(r_be);
-        const double tmp11 = 1.0 / p->k0;
-        const double z_0 = ((r_be > 0.0) ? (1.0) : (((r_be < 0.0) ? (-1.0) : (0.0)))) * fmax((tmp10 - tmp7) / tmp9, tmp10 / (h * (p->k1 + p->k2 * tmp11) + 1.0)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
-        const double _t435 = tmp11 * z_0;
-        const int _t436 = _t435 < 0.0;
-        const double _t438 = ((_t436) ? (-_t435) : (_t435));
-        const double _t439 = _t435 * _t435;
-        const double _t463 = _t438 * 2.0;
-        const double _t466 = _t463 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-        const double _t470 = _t463 - _t466 * 0.6931471805598903 - _t466 * 5.497923018708371e-14;
-        const int _t495 = _t466 > 1023.0;
-        const int _t496 = _t466 < -512.0;
-        const double _t502 = ((_t495) ? (_t466 - 1.0) : (((_t496) ? (_t466 + 512.0) : (_t466))));
-        const int _t503 = _t502 < 0.0;
-        const double _t505 = ((_t503) ? (-_t502) : (_t502));
-        const int _t506 = _t505 >= 512.0;
-        const double _t509 = ((_t506) ? (1.0 * ((_t503) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-        const double _t511 = ((_t506) ? (_t505 - 512.0) : (_t505));
-        const int _t512 = _t511 >= 256.0;
-        const double _t515 = ((_t512) ? (_t509 * ((_t503) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t509));
-        const double _t517 = ((_t512) ? (_t511 - 256.0) : (_t511));
-        const int _t518 = _t517 >= 128.0;
-        const double _t521 = ((_t518) ? (_t515 * ((_t503) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t515));
-        const double _t523 = ((_t518) ? (_t517 - 128.0) : (_t517));
-        const int _t524 = _t523 >= 64.0;
-        const double _t527 = ((_t524) ? (_t521 * ((_t503) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t521));
-        const double _t529 = ((_t524) ? (_t523 - 64.0) : (_t523));
-        const int _t530 = _t529 >= 32.0;
-        const double _t533 = ((_t530) ? (_t527 * ((_t503) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t527));
-        const double _t535 = ((_t530) ? (_t529 - 32.0) : (_t529));
-        const int _t536 = _t535 >= 16.0;
-        const double _t539 = ((_t536) ? (_t533 * ((_t503) ? (1.52587890625e-05) : (65536.0))) : (_t533));
-        const double _t541 = ((_t536) ? (_t535 - 16.0) : (_t535));
-        const int _t542 = _t541 >= 8.0;
-        const double _t545 = ((_t542) ? (_t539 * ((_t503) ? (0.00390625) : (256.0))) : (_t539));
-        const double _t547 = ((_t542) ? (_t541 - 8.0) : (_t541));
-        const int _t548 = _t547 >= 4.0;
-        const double _t551 = ((_t548) ? (_t545 * ((_t503) ? (0.0625) : (16.0))) : (_t545));
-        const double _t553 = ((_t548) ? (_t547 - 4.0) : (_t547));
-        const int _t554 = _t553 >= 2.0;
-        const double _t557 = ((_t554) ? (_t551 * ((_t503) ? (0.25) : (4.0))) : (_t551));
-        const double _t573 = 1.0 - 2.0 / (((_t463 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t463 < -745.1332191019412) ? (0.0) : ((1.0 + (_t470 + _t470 * _t470 * ((((((((((2.0915442297780116e-09 * _t470 + 2.5106274733573296e-08) * _t470 + 2.75572718102198e-07) * _t470 + 2.755725283351691e-06) * _t470 + 2.4801587327007187e-05) * _t470 + 0.00019841269876864356) * _t470 + 0.0013888888888883327) * _t470 + 0.008333333333325544) * _t470 + 0.04166666666666667) * _t470 + 0.1666666666666667) * _t470 + 0.5))) * ((_t495) ? (2.0) : (((_t496) ? (7.458340731200207e-155) : (1.0)))) * ((((_t554) ? (_t553 - 2.0) : (_t553)) >= 1.0) ? (_t557 * ((_t503) ? (0.5) : (2.0))) : (_t557)))))) + 1.0);
-        const double tmp12 = ((_t438 < 0.5625) ? (_t435 + _t435 * (_t439 * ((((((((((-1.9898241831251593e-05 * _t439 + 8.40708242716277e-05) * _t439 + -0.00023398090241685368) * _t439 + 0.0005887095757993974) * _t439 + -0.0014556145654385027) * _t439 + 0.0035921042943834326) * _t439 + -0.008863233922841213) * _t439 + 0.0218694884724641) * _t439 + -0.05396825396695582) * _t439 + 0.13333333333332298) * _t439 + -0.3333333333333333))) : (((_t438 <= 19.408121055678468) ? (((_t436) ? (-_t573) : (_t573))) : (((_t438 > 19.408121055678468) ? (((_t436) ? (-1.0) : (1.0))) : (_t438))))));
-        const double tmp13 = tmp11 * tmp7;
-        const double z_1 = z_0 - (h * p->k2 * tmp12 - tmp8 + tmp9 * z_0) / (tmp13 * (1.0 - tmp12 * tmp12) + tmp9); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const double _t595 = tmp11 * z_1;
-        const int _t596 = _t595 < 0.0;
-        const double _t598 = ((_t596) ? (-_t595) : (_t595));
-        const double _t599 = _t595 * _t595;
-        const double _t623 = _t598 * 2.0;
-        const double _t626 = _t623 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-        const double _t630 = _t623 - _t626 * 0.6931471805598903 - _t626 * 5.497923018708371e-14;
-        const int _t655 = _t626 > 1023.0;
-        const int _t656 = _t626 < -512.0;
-        const double _t662 = ((_t655) ? (_t626 - 1.0) : (((_t656) ? (_t626 + 512.0) : (_t626))));
-        const int _t663 = _t662 < 0.0;
-        const double _t665 = ((_t663) ? (-_t662) : (_t662));
-        const int _t666 = _t665 >= 512.0;
-        const double _t669 = ((_t666) ? (1.0 * ((_t663) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-        const double _t671 = ((_t666) ? (_t665 - 512.0) : (_t665));
-        const int _t672 = _t671 >= 256.0;
-        const double _t675 = ((_t672) ? (_t669 * ((_t663) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t669));
-        const double _t677 = ((_t672) ? (_t671 - 256.0) : (_t671));
-        const int _t678 = _t677 >= 128.0;
-        const double _t681 = ((_t678) ? (_t675 * ((_t663) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t675));
-        const double _t683 = ((_t678) ? (_t677 - 128.0) : (_t677));
-        const int _t684 = _t683 >= 64.0;
-        const double _t687 = ((_t684) ? (_t681 * ((_t663) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t681));
-        const double _t689 = ((_t684) ? (_t683 - 64.0) : (_t683));
-        const int _t690 = _t689 >= 32.0;
-        const double _t693 = ((_t690) ? (_t687 * ((_t663) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t687));
-        const double _t695 = ((_t690) ? (_t689 - 32.0) : (_t689));
-        const int _t696 = _t695 >= 16.0;
-        const double _t699 = ((_t696) ? (_t693 * ((_t663) ? (1.52587890625e-05) : (65536.0))) : (_t693));
-        const double _t701 = ((_t696) ? (_t695 - 16.0) : (_t695));
-        const int _t702 = _t701 >= 8.0;
-        const double _t705 = ((_t702) ? (_t699 * ((_t663) ? (0.00390625) : (256.0))) : (_t699));
-        const double _t707 = ((_t702) ? (_t701 - 8.0) : (_t701));
-        const int _t708 = _t707 >= 4.0;
-        const double _t711 = ((_t708) ? (_t705 * ((_t663) ? (0.0625) : (16.0))) : (_t705));
-        const double _t713 = ((_t708) ? (_t707 - 4.0) : (_t707));
-        const int _t714 = _t713 >= 2.0;
-        const double _t717 = ((_t714) ? (_t711 * ((_t663) ? (0.25) : (4.0))) : (_t711));
-        const double _t733 = 1.0 - 2.0 / (((_t623 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t623 < -745.1332191019412) ? (0.0) : ((1.0 + (_t630 + _t630 * _t630 * ((((((((((2.0915442297780116e-09 * _t630 + 2.5106274733573296e-08) * _t630 + 2.75572718102198e-07) * _t630 + 2.755725283351691e-06) * _t630 + 2.4801587327007187e-05) * _t630 + 0.00019841269876864356) * _t630 + 0.0013888888888883327) * _t630 + 0.008333333333325544) * _t630 + 0.04166666666666667) * _t630 + 0.1666666666666667) * _t630 + 0.5))) * ((_t655) ? (2.0) : (((_t656) ? (7.458340731200207e-155) : (1.0)))) * ((((_t714) ? (_t713 - 2.0) : (_t713)) >= 1.0) ? (_t717 * ((_t663) ? (0.5) : (2.0))) : (_t717)))))) + 1.0);
-        const double tmp14 = ((_t598 < 0.5625) ? (_t595 + _t595 * (_t599 * ((((((((((-1.9898241831251593e-05 * _t599 + 8.40708242716277e-05) * _t599 + -0.00023398090241685368) * _t599 + 0.0005887095757993974) * _t599 + -0.0014556145654385027) * _t599 + 0.0035921042943834326) * _t599 + -0.008863233922841213) * _t599 + 0.0218694884724641) * _t599 + -0.05396825396695582) * _t599 + 0.13333333333332298) * _t599 + -0.3333333333333333))) : (((_t598 <= 19.408121055678468) ? (((_t596) ? (-_t733) : (_t733))) : (((_t598 > 19.408121055678468) ? (((_t596) ? (-1.0) : (1.0))) : (_t598))))));
-        const double z_2 = z_1 - (h * p->k2 * tmp14 - tmp8 + tmp9 * z_1) / (tmp13 * (1.0 - tmp14 * tmp14) + tmp9); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const double _t754 = tmp11 * z_2;
-        const int _t755 = _t754 < 0.0;
-        const double _t757 = ((_t755) ? (-_t754) : (_t754));
-        const double _t758 = _t754 * _t754;
-        const double _t782 = _t757 * 2.0;
-        const double _t785 = _t782 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-        const double _t789 = _t782 - _t785 * 0.6931471805598903 - _t785 * 5.497923018708371e-14;
-        const int _t814 = _t785 > 1023.0;
-        const int _t815 = _t785 < -512.0;
-        const double _t821 = ((_t814) ? (_t785 - 1.0) : (((_t815) ? (_t785 + 512.0) : (_t785))));
-        const int _t822 = _t821 < 0.0;
-        const double _t824 = ((_t822) ? (-_t821) : (_t821));
-        const int _t825 = _t824 >= 512.0;
-        const double _t828 = ((_t825) ? (1.0 * ((_t822) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-        const double _t830 = ((_t825) ? (_t824 - 512.0) : (_t824));
-        const int _t831 = _t830 >= 256.0;
-        const double _t834 = ((_t831) ? (_t828 * ((_t822) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t828));
-        const double _t836 = ((_t831) ? (_t830 - 256.0) : (_t830));
-        const int _t837 = _t836 >= 128.0;
-        const double _t840 = ((_t837) ? (_t834 * ((_t822) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t834));
-        const double _t842 = ((_t837) ? (_t836 - 128.0) : (_t836));
-        const int _t843 = _t842 >= 64.0;
-        const double _t846 = ((_t843) ? (_t840 * ((_t822) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t840));
-        const double _t848 = ((_t843) ? (_t842 - 64.0) : (_t842));
-        const int _t849 = _t848 >= 32.0;
-        const double _t852 = ((_t849) ? (_t846 * ((_t822) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t846));
-        const double _t854 = ((_t849) ? (_t848 - 32.0) : (_t848));
-        const int _t855 = _t854 >= 16.0;
-        const double _t858 = ((_t855) ? (_t852 * ((_t822) ? (1.52587890625e-05) : (65536.0))) : (_t852));
-        const double _t860 = ((_t855) ? (_t854 - 16.0) : (_t854));
-        const int _t861 = _t860 >= 8.0;
-        const double _t864 = ((_t861) ? (_t858 * ((_t822) ? (0.00390625) : (256.0))) : (_t858));
-        const double _t866 = ((_t861) ? (_t860 - 8.0) : (_t860));
-        const int _t867 = _t866 >= 4.0;
-        const double _t870 = ((_t867) ? (_t864 * ((_t822) ? (0.0625) : (16.0))) : (_t864));
-        const double _t872 = ((_t867) ? (_t866 - 4.0) : (_t866));
-        const int _t873 = _t872 >= 2.0;
-        const double _t876 = ((_t873) ? (_t870 * ((_t822) ? (0.25) : (4.0))) : (_t870));
-        const double _t892 = 1.0 - 2.0 / (((_t782 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t782 < -745.1332191019412) ? (0.0) : ((1.0 + (_t789 + _t789 * _t789 * ((((((((((2.0915442297780116e-09 * _t789 + 2.5106274733573296e-08) * _t789 + 2.75572718102198e-07) * _t789 + 2.755725283351691e-06) * _t789 + 2.4801587327007187e-05) * _t789 + 0.00019841269876864356) * _t789 + 0.0013888888888883327) * _t789 + 0.008333333333325544) * _t789 + 0.04166666666666667) * _t789 + 0.1666666666666667) * _t789 + 0.5))) * ((_t814) ? (2.0) : (((_t815) ? (7.458340731200207e-155) : (1.0)))) * ((((_t873) ? (_t872 - 2.0) : (_t872)) >= 1.0) ? (_t876 * ((_t822) ? (0.5) : (2.0))) : (_t876)))))) + 1.0);
-        const double tmp15 = ((_t757 < 0.5625) ? (_t754 + _t754 * (_t758 * ((((((((((-1.9898241831251593e-05 * _t758 + 8.40708242716277e-05) * _t758 + -0.00023398090241685368) * _t758 + 0.0005887095757993974) * _t758 + -0.0014556145654385027) * _t758 + 0.0035921042943834326) * _t758 + -0.008863233922841213) * _t758 + 0.0218694884724641) * _t758 + -0.05396825396695582) * _t758 + 0.13333333333332298) * _t758 + -0.3333333333333333))) : (((_t757 <= 19.408121055678468) ? (((_t755) ? (-_t892) : (_t892))) : (((_t757 > 19.408121055678468) ? (((_t755) ? (-1.0) : (1.0))) : (_t757))))));
-        const double z_3 = z_2 - (h * p->k2 * tmp15 - tmp8 + tmp9 * z_2) / (tmp13 * (1.0 - tmp15 * tmp15) + tmp9); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const double _t913 = tmp11 * z_3;
-        const int _t914 = _t913 < 0.0;
-        const double _t916 = ((_t914) ? (-_t913) : (_t913));
-        const double _t917 = _t913 * _t913;
-        const double _t941 = _t916 * 2.0;
-        const double _t944 = _t941 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-        const double _t948 = _t941 - _t944 * 0.6931471805598903 - _t944 * 5.497923018708371e-14;
-        const int _t973 = _t944 > 1023.0;
-        const int _t974 = _t944 < -512.0;
-        const double _t980 = ((_t973) ? (_t944 - 1.0) : (((_t974) ? (_t944 + 512.0) : (_t944))));
-        const int _t981 = _t980 < 0.0;
-        const double _t983 = ((_t981) ? (-_t980) : (_t980));
-        const int _t984 = _t983 >= 512.0;
-        const double _t987 = ((_t984) ? (1.0 * ((_t981) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-        const double _t989 = ((_t984) ? (_t983 - 512.0) : (_t983));
-        const int _t990 = _t989 >= 256.0;
-        const double _t993 = ((_t990) ? (_t987 * ((_t981) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t987));
-        const double _t995 = ((_t990) ? (_t989 - 256.0) : (_t989));
-        const int _t996 = _t995 >= 128.0;
-        const double _t999 = ((_t996) ? (_t993 * ((_t981) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t993));
-        const double _t1001 = ((_t996) ? (_t995 - 128.0) : (_t995));
-        const int _t1002 = _t1001 >= 64.0;
-        const double _t1005 = ((_t1002) ? (_t999 * ((_t981) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t999));
-        const double _t1007 = ((_t1002) ? (_t1001 - 64.0) : (_t1001));
-        const int _t1008 = _t1007 >= 32.0;
-        const double _t1011 = ((_t1008) ? (_t1005 * ((_t981) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t1005));
-        const double _t1013 = ((_t1008) ? (_t1007 - 32.0) : (_t1007));
-        const int _t1014 = _t1013 >= 16.0;
-        const double _t1017 = ((_t1014) ? (_t1011 * ((_t981) ? (1.52587890625e-05) : (65536.0))) : (_t1011));
-        const double _t1019 = ((_t1014) ? (_t1013 - 16.0) : (_t1013));
-        const int _t1020 = _t1019 >= 8.0;
-        const double _t1023 = ((_t1020) ? (_t1017 * ((_t981) ? (0.00390625) : (256.0))) : (_t1017));
-        const double _t1025 = ((_t1020) ? (_t1019 - 8.0) : (_t1019));
-        const int _t1026 = _t1025 >= 4.0;
-        const double _t1029 = ((_t1026) ? (_t1023 * ((_t981) ? (0.0625) : (16.0))) : (_t1023));
-        const double _t1031 = ((_t1026) ? (_t1025 - 4.0) : (_t1025));
-        const int _t1032 = _t1031 >= 2.0;
-        const double _t1035 = ((_t1032) ? (_t1029 * ((_t981) ? (0.25) : (4.0))) : (_t1029));
-        const double _t1051 = 1.0 - 2.0 / (((_t941 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t941 < -745.1332191019412) ? (0.0) : ((1.0 + (_t948 + _t948 * _t948 * ((((((((((2.0915442297780116e-09 * _t948 + 2.5106274733573296e-08) * _t948 + 2.75572718102198e-07) * _t948 + 2.755725283351691e-06) * _t948 + 2.4801587327007187e-05) * _t948 + 0.00019841269876864356) * _t948 + 0.0013888888888883327) * _t948 + 0.008333333333325544) * _t948 + 0.04166666666666667) * _t948 + 0.1666666666666667) * _t948 + 0.5))) * ((_t973) ? (2.0) : (((_t974) ? (7.458340731200207e-155) : (1.0)))) * ((((_t1032) ? (_t1031 - 2.0) : (_t1031)) >= 1.0) ? (_t1035 * ((_t981) ? (0.5) : (2.0))) : (_t1035)))))) + 1.0);
-        const double tmp16 = ((_t916 < 0.5625) ? (_t913 + _t913 * (_t917 * ((((((((((-1.9898241831251593e-05 * _t917 + 8.40708242716277e-05) * _t917 + -0.00023398090241685368) * _t917 + 0.0005887095757993974) * _t917 + -0.0014556145654385027) * _t917 + 0.0035921042943834326) * _t917 + -0.008863233922841213) * _t917 + 0.0218694884724641) * _t917 + -0.05396825396695582) * _t917 + 0.13333333333332298) * _t917 + -0.3333333333333333))) : (((_t916 <= 19.408121055678468) ? (((_t914) ? (-_t1051) : (_t1051))) : (((_t916 > 19.408121055678468) ? (((_t914) ? (-1.0) : (1.0))) : (_t916))))));
-        const double z_4 = z_3 - (h * p->k2 * tmp16 - tmp8 + tmp9 * z_3) / (tmp13 * (1.0 - tmp16 * tmp16) + tmp9); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const double s_target = z_4 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */
-        const double s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2); /* s(t0 + Ts) predicted with u = 0 */
-        const double s_gain = Bd_1 * sigma1_next + Bd_2 * sigma2_next; /* d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0) */
-        const double u_raw = (s_target - s_free) / s_gain; /* the held command that reaches s_target under the ZOH model */
-        const double s_pred_next = s_free + s_gain * u_raw; /* s(t_k+1) the ZOH model predicts with the applied u */
-        const double xt1 = y - xh1; /* innovation y - xh1 */
-        const double xh1_next = Bd_1 * u_raw + L1 * xt1 + Phi_11 * xh1 + Phi_12 * xh2 + tmp5; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
-        const double xh2_next = Bd_2 * u_raw + L2 * xt1 + Phi_21 * xh1 + Phi_22 * xh2 + tmp6;
-        const double xh3_next = L3 * xt1 + xh3;
-        if (isfinite(u_raw)
-            && isfinite(xh1_next)
-            && isfinite(xh2_next)
-            && isfinite(xh3_next)
-            && isfinite(s_pred_next)) { /* accept the sample only if the command and the next estimate are finite */
-            out->u = u_raw;
-            out->u_raw = u_raw;
-            out->xhat1 = xh1;
-            out->xhat2 = xh2;
-            out->dhat = xh3;
-            out->s = s;
-            out->e1 = e1;
-            out->rho = rho;
-            st->xh1 = xh1_next;
-            st->xh2 = xh2_next;
-            st->xh3 = xh3_next;
-            st->u_prev = u_raw;
-            st->s_pred = s_pred_next;
-            st->gain_rho = rho;
-            st->gain_L1 = L1;
-            st->gain_L2 = L2;
-            st->gain_L3 = L3;
-        } else {
-            status = PTESO_PTSMC_SIM_A_BAD_RESULT;
+            status = PTESO_PTSMC_SIM_A_BAD_INPUT;
         }
     } else {
-        status = PTESO_PTSMC_SIM_A_BAD_INPUT;
+        status = PTESO_PTSMC_SIM_A_BAD_PARAMS;
     }
     if (status != PTESO_PTSMC_SIM_A_OK) { /* rejected sample: hold the last applied command, report the current estimate */
         out->u = u_prev;
@@ -445,9 +505,9 @@ int pteso_ptsmc_sim_a_step(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_
         out->xhat1 = xh1;
         out->xhat2 = xh2;
         out->dhat = xh3;
-        out->s = 0.0;
-        out->e1 = 0.0;
-        out->rho = 0.0;
+        out->s = NAN;
+        out->e1 = NAN;
+        out->rho = NAN;
         const double xh1_pred = Bd_1 * u_prev + Phi_11 * xh1 + Phi_12 * xh2 + Phi_13 * xh3; /* the observer's model alone over Ts: held command, no measurement */
         const double xh2_pred = Bd_2 * u_prev + Phi_21 * xh1 + Phi_22 * xh2 + Phi_23 * xh3;
         const double xh3_pred = xh3;
@@ -457,7 +517,7 @@ int pteso_ptsmc_sim_a_step(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_
             st->xh3 = xh3_pred;
         }
     }
-    if ((t < p->T1 || t < p->T2) && tick < UINT32_MAX) { /* advance time until every Gamma is constant; the counter never wraps */
+    if ((!(params_ok) || (t < p->T1 || t < p->T2)) && tick < UINT32_MAX) { /* advance time until every Gamma is constant; the counter never wraps */
         st->tick = tick + 1u;
     }
     return status;

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 OK = 0
 BAD_INPUT = 1
 BAD_RESULT = 2
+BAD_PARAMS = 3
 UINT32_MAX = 4294967295
 
 # Constants folded at generation time.
@@ -165,18 +166,72 @@ class Output:
 DEFAULT_PARAMS = Params()
 
 
+def check_params(p):
+    """OK when every member of ``p`` is within its range, else BAD_PARAMS."""
+    status = BAD_PARAMS
+    if (p.rho0 >= 1e-30 and p.rho0 <= 1e+30 and (p.mu1 >= 1e-30 and p.mu1 < 1.0)
+            and (p.T1 >= 1e-30 and p.T1 <= 1e+30)
+            and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30))
+            and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30))
+            and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30))
+            and (p.c1 >= 1e-30 and p.c1 <= 1e+30) and (p.c2 >= 1e-30 and p.c2 <= 1e+30)
+            and (p.k0 >= 1e-30 and p.k0 <= 1e+30) and (p.k1 >= 1e-30 and p.k1 <= 1e+30)
+            and (p.k2 >= 1e-30 and p.k2 <= 1e+30) and (p.mu2 >= 1e-30 and p.mu2 < 1.0)
+            and (p.T2 >= 1e-30 and p.T2 <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30)
+            and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30)
+            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2
+            and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)):  # every parameter within its range
+        status = OK
+    return status
+
+
+def set_params(dst, src):
+    """Copy ``src`` into ``dst`` only when it passes check_params; returns the status."""
+    status = check_params(src)
+    if status == OK:
+        for name in DEFAULT_PARAMS.__dataclass_fields__:
+            setattr(dst, name, getattr(src, name))
+    return status
+
+
 def init(st, p):
-    """Set ``st`` to the initial estimate of ``p`` (tick = 0)."""
-    st.xh1 = p.xh1_0
-    st.xh2 = p.xh2_0
-    st.xh3 = p.dhat_0
-    st.u_prev = 0.0
-    st.gain_rho = 0.0
-    st.gain_L1 = 0.0
-    st.gain_L2 = 0.0
-    st.gain_L3 = 0.0
-    st.s_pred = 0.0
+    """Set ``st`` to the initial estimate of ``p`` (tick = 0); with ``p`` out of range, of
+    the design's own values (returns BAD_PARAMS)."""
+    status = OK
+    if (p.rho0 >= 1e-30 and p.rho0 <= 1e+30 and (p.mu1 >= 1e-30 and p.mu1 < 1.0)
+            and (p.T1 >= 1e-30 and p.T1 <= 1e+30)
+            and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30))
+            and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30))
+            and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30))
+            and (p.c1 >= 1e-30 and p.c1 <= 1e+30) and (p.c2 >= 1e-30 and p.c2 <= 1e+30)
+            and (p.k0 >= 1e-30 and p.k0 <= 1e+30) and (p.k1 >= 1e-30 and p.k1 <= 1e+30)
+            and (p.k2 >= 1e-30 and p.k2 <= 1e+30) and (p.mu2 >= 1e-30 and p.mu2 < 1.0)
+            and (p.T2 >= 1e-30 and p.T2 <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30)
+            and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30)
+            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2
+            and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)):  # parameters out of range: start from the design's own values
+        st.xh1 = p.xh1_0
+        st.xh2 = p.xh2_0
+        st.xh3 = p.dhat_0
+        st.u_prev = 0.0
+        st.gain_rho = 0.0
+        st.gain_L1 = 0.0
+        st.gain_L2 = 0.0
+        st.gain_L3 = 0.0
+        st.s_pred = 0.0
+    else:
+        st.xh1 = 0.0
+        st.xh2 = 0.0
+        st.xh3 = 1000000.0
+        st.u_prev = 0.0
+        st.gain_rho = 0.0
+        st.gain_L1 = 0.0
+        st.gain_L2 = 0.0
+        st.gain_L3 = 0.0
+        st.s_pred = 0.0
+        status = BAD_PARAMS
     st.tick = 0
+    return status
 
 
 def step(st, p, inp, out):
@@ -195,361 +250,365 @@ def step(st, p, inp, out):
     tick = st.tick
     s_pred = st.s_pred
     t = Ts * float(tick)  # time t_k = k*Ts (the counter k stops at max(T1, T2))
+    params_ok = p.rho0 >= 1e-30 and p.rho0 <= 1e+30 and (p.mu1 >= 1e-30 and p.mu1 < 1.0) and (p.T1 >= 1e-30 and p.T1 <= 1e+30) and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30)) and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30)) and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30)) and (p.c1 >= 1e-30 and p.c1 <= 1e+30) and (p.c2 >= 1e-30 and p.c2 <= 1e+30) and (p.k0 >= 1e-30 and p.k0 <= 1e+30) and (p.k1 >= 1e-30 and p.k1 <= 1e+30) and (p.k2 >= 1e-30 and p.k2 <= 1e+30) and (p.mu2 >= 1e-30 and p.mu2 < 1.0) and (p.T2 >= 1e-30 and p.T2 <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2 and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)  # every parameter within its range (pt_codegen.paramcheck)
     status = OK
-    if (math.isfinite(y) and math.fabs(y) <= p.y_abs_max
-            and math.isfinite(v) and math.fabs(v) <= p.v_abs_max
-            and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max
-            and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max
-            and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
-        Gamma1 = (_div(1.0, p.T1 + p.mu1 - t) if p.T1 > t else _div(1.0, p.mu1))  # Gamma_1(t), Definition 2, eq. (4) with T1, mu1
-        rho = Gamma1 * p.rho0  # rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2)
-        L1 = None  # set by the branch below
-        L2 = None
-        L3 = None
-        if rho == st.gain_rho:  # L depends on rho alone: reuse the cached gains while rho is unchanged
-            L1 = st.gain_L1  # the last sample's gain: rho is unchanged
-            L2 = st.gain_L2
-            L3 = st.gain_L3
+    if params_ok:  # parameters out of range: nothing is computed from them
+        if (math.isfinite(y) and math.fabs(y) <= p.y_abs_max
+                and math.isfinite(v) and math.fabs(v) <= p.v_abs_max
+                and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max
+                and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max
+                and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
+            Gamma1 = (_div(1.0, p.T1 + p.mu1 - t) if p.T1 > t else _div(1.0, p.mu1))  # Gamma_1(t), Definition 2, eq. (4) with T1, mu1
+            rho = Gamma1 * p.rho0  # rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2)
+            L1 = None  # set by the branch below
+            L2 = None
+            L3 = None
+            if rho == st.gain_rho:  # L depends on rho alone: reuse the cached gains while rho is unchanged
+                L1 = st.gain_L1  # the last sample's gain: rho is unchanged
+                L2 = st.gain_L2
+                L3 = st.gain_L3
+            else:
+                _t123 = rho * root_r1
+                _t126 = _t123 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                _t130 = _t123 - _t126 * 0.6931471805598903 - _t126 * 5.497923018708371e-14
+                _t155 = _t126 > 1023.0
+                _t156 = _t126 < -512.0
+                _t162 = (_t126 - 1.0 if _t155 else (_t126 + 512.0 if _t156 else _t126))
+                _t163 = _t162 < 0.0
+                _t165 = (-_t162 if _t163 else _t162)
+                _t166 = _t165 >= 512.0
+                _t169 = (1.0 * (7.458340731200207e-155 if _t163 else 1.3407807929942597e+154) if _t166 else 1.0)
+                _t171 = (_t165 - 512.0 if _t166 else _t165)
+                _t172 = _t171 >= 256.0
+                _t175 = (_t169 * (8.636168555094445e-78 if _t163 else 1.157920892373162e+77) if _t172 else _t169)
+                _t177 = (_t171 - 256.0 if _t172 else _t171)
+                _t178 = _t177 >= 128.0
+                _t181 = (_t175 * (2.938735877055719e-39 if _t163 else 3.402823669209385e+38) if _t178 else _t175)
+                _t183 = (_t177 - 128.0 if _t178 else _t177)
+                _t184 = _t183 >= 64.0
+                _t187 = (_t181 * (5.421010862427522e-20 if _t163 else 1.8446744073709552e+19) if _t184 else _t181)
+                _t189 = (_t183 - 64.0 if _t184 else _t183)
+                _t190 = _t189 >= 32.0
+                _t193 = (_t187 * (2.3283064365386963e-10 if _t163 else 4294967296.0) if _t190 else _t187)
+                _t195 = (_t189 - 32.0 if _t190 else _t189)
+                _t196 = _t195 >= 16.0
+                _t199 = (_t193 * (1.52587890625e-05 if _t163 else 65536.0) if _t196 else _t193)
+                _t201 = (_t195 - 16.0 if _t196 else _t195)
+                _t202 = _t201 >= 8.0
+                _t205 = (_t199 * (0.00390625 if _t163 else 256.0) if _t202 else _t199)
+                _t207 = (_t201 - 8.0 if _t202 else _t201)
+                _t208 = _t207 >= 4.0
+                _t211 = (_t205 * (0.0625 if _t163 else 16.0) if _t208 else _t205)
+                _t213 = (_t207 - 4.0 if _t208 else _t207)
+                _t214 = _t213 >= 2.0
+                _t217 = (_t211 * (0.25 if _t163 else 4.0) if _t214 else _t211)
+                zr1 = (8.98846567431158e+307 * 8.98846567431158e+307 if _t123 > 709.782712893384 else (0.0 if _t123 < -745.1332191019412 else (1.0 + (_t130 + _t130 * _t130 * ((((((((((2.0915442297780116e-09 * _t130 + 2.5106274733573296e-08) * _t130 + 2.75572718102198e-07) * _t130 + 2.755725283351691e-06) * _t130 + 2.4801587327007187e-05) * _t130 + 0.00019841269876864356) * _t130 + 0.0013888888888883327) * _t130 + 0.008333333333325544) * _t130 + 0.04166666666666667) * _t130 + 0.1666666666666667) * _t130 + 0.5))) * (2.0 if _t155 else (7.458340731200207e-155 if _t156 else 1.0)) * (_t217 * (0.5 if _t163 else 2.0) if (_t213 - 2.0 if _t214 else _t213) >= 1.0 else _t217)))  # real pole exp(r_i*Ts*rho) of the desired error map
+                _t231 = rho * root_a1
+                _t234 = _t231 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                _t238 = _t231 - _t234 * 0.6931471805598903 - _t234 * 5.497923018708371e-14
+                _t263 = _t234 > 1023.0
+                _t264 = _t234 < -512.0
+                _t270 = (_t234 - 1.0 if _t263 else (_t234 + 512.0 if _t264 else _t234))
+                _t271 = _t270 < 0.0
+                _t273 = (-_t270 if _t271 else _t270)
+                _t274 = _t273 >= 512.0
+                _t277 = (1.0 * (7.458340731200207e-155 if _t271 else 1.3407807929942597e+154) if _t274 else 1.0)
+                _t279 = (_t273 - 512.0 if _t274 else _t273)
+                _t280 = _t279 >= 256.0
+                _t283 = (_t277 * (8.636168555094445e-78 if _t271 else 1.157920892373162e+77) if _t280 else _t277)
+                _t285 = (_t279 - 256.0 if _t280 else _t279)
+                _t286 = _t285 >= 128.0
+                _t289 = (_t283 * (2.938735877055719e-39 if _t271 else 3.402823669209385e+38) if _t286 else _t283)
+                _t291 = (_t285 - 128.0 if _t286 else _t285)
+                _t292 = _t291 >= 64.0
+                _t295 = (_t289 * (5.421010862427522e-20 if _t271 else 1.8446744073709552e+19) if _t292 else _t289)
+                _t297 = (_t291 - 64.0 if _t292 else _t291)
+                _t298 = _t297 >= 32.0
+                _t301 = (_t295 * (2.3283064365386963e-10 if _t271 else 4294967296.0) if _t298 else _t295)
+                _t303 = (_t297 - 32.0 if _t298 else _t297)
+                _t304 = _t303 >= 16.0
+                _t307 = (_t301 * (1.52587890625e-05 if _t271 else 65536.0) if _t304 else _t301)
+                _t309 = (_t303 - 16.0 if _t304 else _t303)
+                _t310 = _t309 >= 8.0
+                _t313 = (_t307 * (0.00390625 if _t271 else 256.0) if _t310 else _t307)
+                _t315 = (_t309 - 8.0 if _t310 else _t309)
+                _t316 = _t315 >= 4.0
+                _t319 = (_t313 * (0.0625 if _t271 else 16.0) if _t316 else _t313)
+                _t321 = (_t315 - 4.0 if _t316 else _t315)
+                _t322 = _t321 >= 2.0
+                _t325 = (_t319 * (0.25 if _t271 else 4.0) if _t322 else _t319)
+                zm1 = (8.98846567431158e+307 * 8.98846567431158e+307 if _t231 > 709.782712893384 else (0.0 if _t231 < -745.1332191019412 else (1.0 + (_t238 + _t238 * _t238 * ((((((((((2.0915442297780116e-09 * _t238 + 2.5106274733573296e-08) * _t238 + 2.75572718102198e-07) * _t238 + 2.755725283351691e-06) * _t238 + 2.4801587327007187e-05) * _t238 + 0.00019841269876864356) * _t238 + 0.0013888888888883327) * _t238 + 0.008333333333325544) * _t238 + 0.04166666666666667) * _t238 + 0.1666666666666667) * _t238 + 0.5))) * (2.0 if _t263 else (7.458340731200207e-155 if _t264 else 1.0)) * (_t325 * (0.5 if _t271 else 2.0) if (_t321 - 2.0 if _t322 else _t321) >= 1.0 else _t325)))  # modulus exp(alpha_i*Ts*rho) of a complex pole pair
+                _t339 = rho * root_b1
+                _t342 = _t339 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0
+                _t350 = _t339 - _t342 * 1.5707963267341256 - _t342 * 6.077100506303966e-11 - _t342 * 2.0222662487111665e-21 - _t342 * 8.4784276603689e-32
+                _t351 = _t342 * 0.25
+                _t353 = _t351 + 6755399441055744.0 - 6755399441055744.0
+                _t358 = _t342 - (_t353 - 1.0 if _t353 > _t351 else _t353) * 4.0
+                _t359 = _t350 * _t350
+                _t374 = 1.0 - _t359 * 0.5 + _t359 * _t359 * (((((-1.1379086634729478e-11 * _t359 + 2.0876096058995368e-09) * _t359 + -2.755731702592346e-07) * _t359 + 2.4801587298282115e-05) * _t359 + -0.001388888888888707) * _t359 + 0.041666666666666664)
+                _t389 = _t350 + _t350 * (_t359 * ((((((-7.584263996034166e-13 * _t359 + 1.605848950955874e-10) * _t359 + -2.5052105961377e-08) * _t359 + 2.7557319218542833e-06) * _t359 + -0.0001984126984126402) * _t359 + 0.008333333333333331) * _t359 + -0.16666666666666666))
+                _t401 = 8.98846567431158e+307 * 8.98846567431158e+307
+                tmp0 = 2.0 * zm1 * ((((_t374 if _t358 < 0.5 else -_t389) if _t358 < 1.5 else -_t374) if _t358 < 2.5 else _t389) if (-_t339 if _t339 < 0.0 else _t339) <= 1647097.7568349794 else _t401 - _t401)
+                cpoly1 = -tmp0 - zr1  # desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient
+                tmp1 = zm1 * zm1
+                cpoly2 = tmp0 * zr1 + tmp1
+                cpoly3 = -(tmp1 * zr1)
+                L1 = Ack0_1 + cpoly1  # observer gain by Ackermann's formula
+                L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3
+                L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3
+            e1 = y - xd  # position tracking error at t_k, eq. (24)
+            tmp2 = 0.08333333333333333 * (Ts * Ts)
+            e2_bias = a0 * tmp2 * v + a1 * tmp2 * xd_ddot  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
+            e2 = e2_bias + v - xd_dot  # velocity tracking error at t_k, eq. (24), as the sample's mean
+            sigma1 = None  # set by the branch below
+            sigma2 = None
+            if p.T2 > t:  # phase of Gamma_2 at t_k
+                Gamma2 = _div(1.0, p.T2 + p.mu2 - t)  # Gamma_2(t_k) for t < T2, Definition 2, eq. (4)
+                tmp3 = Gamma2 * Gamma2
+                sigma1 = Gamma2 * p.c1 + p.c2 * tmp3 + tmp3  # d s / d e1 of (25) at t_k, differentiated
+                sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
+            else:
+                Gamma2 = _div(1.0, p.mu2)  # Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4)
+                sigma1 = Gamma2 * Gamma2 * p.c2 + Gamma2 * p.c1  # d s / d e1 of (25) at t_k, differentiated
+                sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
+            s = e1 * sigma1 + e2 * sigma2  # sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2
+            delta = (0.0 if tick == 0 else s - s_pred)  # prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample)
+            Gamma2_next = None  # set by the branch below
+            sigma1_next = None
+            sigma2_next = None
+            if p.T2 > Ts * float(tick + 1):  # phase of Gamma_2 at t0 + Ts
+                Gamma2_next = _div(1.0, p.T2 - Ts * float(tick + 1) + p.mu2)  # Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4)
+                tmp4 = Gamma2_next * Gamma2_next
+                sigma1_next = Gamma2_next * p.c1 + p.c2 * tmp4 + tmp4  # d s / d e1 of (25) at t0 + Ts, differentiated
+                sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
+            else:
+                Gamma2_next = _div(1.0, p.mu2)  # Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4)
+                sigma1_next = Gamma2_next * Gamma2_next * p.c2 + Gamma2_next * p.c1  # d s / d e1 of (25) at t0 + Ts, differentiated
+                sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
+            tmp5 = Phi_13 * xh3
+            q1 = Phi_11 * y + Phi_12 * v - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp5 - xd  # error at t0 + Ts predicted with u = 0 (ZOH)
+            tmp6 = Phi_23 * xh3
+            q2 = Phi_21 * y + Phi_22 * v - Ts * xd_ddot + tmp6 - xd_dot
+            h = Gamma2_next * Ts  # h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler
+            tmp7 = h * p.k2
+            delta_in = (tmp7 if delta > tmp7 else (-tmp7 if delta < -tmp7 else delta))  # the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled
+            tmp8 = delta_in + s
+            r_be = tmp8  # right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~
+            tmp9 = h * p.k1 + 1.0
+            tmp10 = math.fabs(r_be)
+            tmp11 = _div(1.0, p.k0)
+            z_0 = (1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * _fmax(_div(tmp10 - tmp7, tmp9), _div(tmp10, h * (p.k1 + p.k2 * tmp11) + 1.0))  # Newton start: the bound of the root nearer 0 (monotone iteration)
+            _t523 = tmp11 * z_0
+            _t524 = _t523 < 0.0
+            _t526 = (-_t523 if _t524 else _t523)
+            _t527 = _t523 * _t523
+            _t551 = _t526 * 2.0
+            _t554 = _t551 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+            _t558 = _t551 - _t554 * 0.6931471805598903 - _t554 * 5.497923018708371e-14
+            _t583 = _t554 > 1023.0
+            _t584 = _t554 < -512.0
+            _t590 = (_t554 - 1.0 if _t583 else (_t554 + 512.0 if _t584 else _t554))
+            _t591 = _t590 < 0.0
+            _t593 = (-_t590 if _t591 else _t590)
+            _t594 = _t593 >= 512.0
+            _t597 = (1.0 * (7.458340731200207e-155 if _t591 else 1.3407807929942597e+154) if _t594 else 1.0)
+            _t599 = (_t593 - 512.0 if _t594 else _t593)
+            _t600 = _t599 >= 256.0
+            _t603 = (_t597 * (8.636168555094445e-78 if _t591 else 1.157920892373162e+77) if _t600 else _t597)
+            _t605 = (_t599 - 256.0 if _t600 else _t599)
+            _t606 = _t605 >= 128.0
+            _t609 = (_t603 * (2.938735877055719e-39 if _t591 else 3.402823669209385e+38) if _t606 else _t603)
+            _t611 = (_t605 - 128.0 if _t606 else _t605)
+            _t612 = _t611 >= 64.0
+            _t615 = (_t609 * (5.421010862427522e-20 if _t591 else 1.8446744073709552e+19) if _t612 else _t609)
+            _t617 = (_t611 - 64.0 if _t612 else _t611)
+            _t618 = _t617 >= 32.0
+            _t621 = (_t615 * (2.3283064365386963e-10 if _t591 else 4294967296.0) if _t618 else _t615)
+            _t623 = (_t617 - 32.0 if _t618 else _t617)
+            _t624 = _t623 >= 16.0
+            _t627 = (_t621 * (1.52587890625e-05 if _t591 else 65536.0) if _t624 else _t621)
+            _t629 = (_t623 - 16.0 if _t624 else _t623)
+            _t630 = _t629 >= 8.0
+            _t633 = (_t627 * (0.00390625 if _t591 else 256.0) if _t630 else _t627)
+            _t635 = (_t629 - 8.0 if _t630 else _t629)
+            _t636 = _t635 >= 4.0
+            _t639 = (_t633 * (0.0625 if _t591 else 16.0) if _t636 else _t633)
+            _t641 = (_t635 - 4.0 if _t636 else _t635)
+            _t642 = _t641 >= 2.0
+            _t645 = (_t639 * (0.25 if _t591 else 4.0) if _t642 else _t639)
+            _t661 = 1.0 - _div(2.0, (8.98846567431158e+307 * 8.98846567431158e+307 if _t551 > 709.782712893384 else (0.0 if _t551 < -745.1332191019412 else (1.0 + (_t558 + _t558 * _t558 * ((((((((((2.0915442297780116e-09 * _t558 + 2.5106274733573296e-08) * _t558 + 2.75572718102198e-07) * _t558 + 2.755725283351691e-06) * _t558 + 2.4801587327007187e-05) * _t558 + 0.00019841269876864356) * _t558 + 0.0013888888888883327) * _t558 + 0.008333333333325544) * _t558 + 0.04166666666666667) * _t558 + 0.1666666666666667) * _t558 + 0.5))) * (2.0 if _t583 else (7.458340731200207e-155 if _t584 else 1.0)) * (_t645 * (0.5 if _t591 else 2.0) if (_t641 - 2.0 if _t642 else _t641) >= 1.0 else _t645))) + 1.0)
+            tmp12 = (_t523 + _t523 * (_t527 * ((((((((((-1.9898241831251593e-05 * _t527 + 8.40708242716277e-05) * _t527 + -0.00023398090241685368) * _t527 + 0.0005887095757993974) * _t527 + -0.0014556145654385027) * _t527 + 0.0035921042943834326) * _t527 + -0.008863233922841213) * _t527 + 0.0218694884724641) * _t527 + -0.05396825396695582) * _t527 + 0.13333333333332298) * _t527 + -0.3333333333333333)) if _t526 < 0.5625 else ((-_t661 if _t524 else _t661) if _t526 <= 19.408121055678468 else ((-1.0 if _t524 else 1.0) if _t526 > 19.408121055678468 else _t526)))
+            tmp13 = tmp11 * tmp7
+            z_1 = z_0 - _div(h * p.k2 * tmp12 - tmp8 + tmp9 * z_0, tmp13 * (1.0 - tmp12 * tmp12) + tmp9)  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            _t683 = tmp11 * z_1
+            _t684 = _t683 < 0.0
+            _t686 = (-_t683 if _t684 else _t683)
+            _t687 = _t683 * _t683
+            _t711 = _t686 * 2.0
+            _t714 = _t711 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+            _t718 = _t711 - _t714 * 0.6931471805598903 - _t714 * 5.497923018708371e-14
+            _t743 = _t714 > 1023.0
+            _t744 = _t714 < -512.0
+            _t750 = (_t714 - 1.0 if _t743 else (_t714 + 512.0 if _t744 else _t714))
+            _t751 = _t750 < 0.0
+            _t753 = (-_t750 if _t751 else _t750)
+            _t754 = _t753 >= 512.0
+            _t757 = (1.0 * (7.458340731200207e-155 if _t751 else 1.3407807929942597e+154) if _t754 else 1.0)
+            _t759 = (_t753 - 512.0 if _t754 else _t753)
+            _t760 = _t759 >= 256.0
+            _t763 = (_t757 * (8.636168555094445e-78 if _t751 else 1.157920892373162e+77) if _t760 else _t757)
+            _t765 = (_t759 - 256.0 if _t760 else _t759)
+            _t766 = _t765 >= 128.0
+            _t769 = (_t763 * (2.938735877055719e-39 if _t751 else 3.402823669209385e+38) if _t766 else _t763)
+            _t771 = (_t765 - 128.0 if _t766 else _t765)
+            _t772 = _t771 >= 64.0
+            _t775 = (_t769 * (5.421010862427522e-20 if _t751 else 1.8446744073709552e+19) if _t772 else _t769)
+            _t777 = (_t771 - 64.0 if _t772 else _t771)
+            _t778 = _t777 >= 32.0
+            _t781 = (_t775 * (2.3283064365386963e-10 if _t751 else 4294967296.0) if _t778 else _t775)
+            _t783 = (_t777 - 32.0 if _t778 else _t777)
+            _t784 = _t783 >= 16.0
+            _t787 = (_t781 * (1.52587890625e-05 if _t751 else 65536.0) if _t784 else _t781)
+            _t789 = (_t783 - 16.0 if _t784 else _t783)
+            _t790 = _t789 >= 8.0
+            _t793 = (_t787 * (0.00390625 if _t751 else 256.0) if _t790 else _t787)
+            _t795 = (_t789 - 8.0 if _t790 else _t789)
+            _t796 = _t795 >= 4.0
+            _t799 = (_t793 * (0.0625 if _t751 else 16.0) if _t796 else _t793)
+            _t801 = (_t795 - 4.0 if _t796 else _t795)
+            _t802 = _t801 >= 2.0
+            _t805 = (_t799 * (0.25 if _t751 else 4.0) if _t802 else _t799)
+            _t821 = 1.0 - _div(2.0, (8.98846567431158e+307 * 8.98846567431158e+307 if _t711 > 709.782712893384 else (0.0 if _t711 < -745.1332191019412 else (1.0 + (_t718 + _t718 * _t718 * ((((((((((2.0915442297780116e-09 * _t718 + 2.5106274733573296e-08) * _t718 + 2.75572718102198e-07) * _t718 + 2.755725283351691e-06) * _t718 + 2.4801587327007187e-05) * _t718 + 0.00019841269876864356) * _t718 + 0.0013888888888883327) * _t718 + 0.008333333333325544) * _t718 + 0.04166666666666667) * _t718 + 0.1666666666666667) * _t718 + 0.5))) * (2.0 if _t743 else (7.458340731200207e-155 if _t744 else 1.0)) * (_t805 * (0.5 if _t751 else 2.0) if (_t801 - 2.0 if _t802 else _t801) >= 1.0 else _t805))) + 1.0)
+            tmp14 = (_t683 + _t683 * (_t687 * ((((((((((-1.9898241831251593e-05 * _t687 + 8.40708242716277e-05) * _t687 + -0.00023398090241685368) * _t687 + 0.0005887095757993974) * _t687 + -0.0014556145654385027) * _t687 + 0.0035921042943834326) * _t687 + -0.008863233922841213) * _t687 + 0.0218694884724641) * _t687 + -0.05396825396695582) * _t687 + 0.13333333333332298) * _t687 + -0.3333333333333333)) if _t686 < 0.5625 else ((-_t821 if _t684 else _t821) if _t686 <= 19.408121055678468 else ((-1.0 if _t684 else 1.0) if _t686 > 19.408121055678468 else _t686)))
+            z_2 = z_1 - _div(h * p.k2 * tmp14 - tmp8 + tmp9 * z_1, tmp13 * (1.0 - tmp14 * tmp14) + tmp9)  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            _t842 = tmp11 * z_2
+            _t843 = _t842 < 0.0
+            _t845 = (-_t842 if _t843 else _t842)
+            _t846 = _t842 * _t842
+            _t870 = _t845 * 2.0
+            _t873 = _t870 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+            _t877 = _t870 - _t873 * 0.6931471805598903 - _t873 * 5.497923018708371e-14
+            _t902 = _t873 > 1023.0
+            _t903 = _t873 < -512.0
+            _t909 = (_t873 - 1.0 if _t902 else (_t873 + 512.0 if _t903 else _t873))
+            _t910 = _t909 < 0.0
+            _t912 = (-_t909 if _t910 else _t909)
+            _t913 = _t912 >= 512.0
+            _t916 = (1.0 * (7.458340731200207e-155 if _t910 else 1.3407807929942597e+154) if _t913 else 1.0)
+            _t918 = (_t912 - 512.0 if _t913 else _t912)
+            _t919 = _t918 >= 256.0
+            _t922 = (_t916 * (8.636168555094445e-78 if _t910 else 1.157920892373162e+77) if _t919 else _t916)
+            _t924 = (_t918 - 256.0 if _t919 else _t918)
+            _t925 = _t924 >= 128.0
+            _t928 = (_t922 * (2.938735877055719e-39 if _t910 else 3.402823669209385e+38) if _t925 else _t922)
+            _t930 = (_t924 - 128.0 if _t925 else _t924)
+            _t931 = _t930 >= 64.0
+            _t934 = (_t928 * (5.421010862427522e-20 if _t910 else 1.8446744073709552e+19) if _t931 else _t928)
+            _t936 = (_t930 - 64.0 if _t931 else _t930)
+            _t937 = _t936 >= 32.0
+            _t940 = (_t934 * (2.3283064365386963e-10 if _t910 else 4294967296.0) if _t937 else _t934)
+            _t942 = (_t936 - 32.0 if _t937 else _t936)
+            _t943 = _t942 >= 16.0
+            _t946 = (_t940 * (1.52587890625e-05 if _t910 else 65536.0) if _t943 else _t940)
+            _t948 = (_t942 - 16.0 if _t943 else _t942)
+            _t949 = _t948 >= 8.0
+            _t952 = (_t946 * (0.00390625 if _t910 else 256.0) if _t949 else _t946)
+            _t954 = (_t948 - 8.0 if _t949 else _t948)
+            _t955 = _t954 >= 4.0
+            _t958 = (_t952 * (0.0625 if _t910 else 16.0) if _t955 else _t952)
+            _t960 = (_t954 - 4.0 if _t955 else _t954)
+            _t961 = _t960 >= 2.0
+            _t964 = (_t958 * (0.25 if _t910 else 4.0) if _t961 else _t958)
+            _t980 = 1.0 - _div(2.0, (8.98846567431158e+307 * 8.98846567431158e+307 if _t870 > 709.782712893384 else (0.0 if _t870 < -745.1332191019412 else (1.0 + (_t877 + _t877 * _t877 * ((((((((((2.0915442297780116e-09 * _t877 + 2.5106274733573296e-08) * _t877 + 2.75572718102198e-07) * _t877 + 2.755725283351691e-06) * _t877 + 2.4801587327007187e-05) * _t877 + 0.00019841269876864356) * _t877 + 0.0013888888888883327) * _t877 + 0.008333333333325544) * _t877 + 0.04166666666666667) * _t877 + 0.1666666666666667) * _t877 + 0.5))) * (2.0 if _t902 else (7.458340731200207e-155 if _t903 else 1.0)) * (_t964 * (0.5 if _t910 else 2.0) if (_t960 - 2.0 if _t961 else _t960) >= 1.0 else _t964))) + 1.0)
+            tmp15 = (_t842 + _t842 * (_t846 * ((((((((((-1.9898241831251593e-05 * _t846 + 8.40708242716277e-05) * _t846 + -0.00023398090241685368) * _t846 + 0.0005887095757993974) * _t846 + -0.0014556145654385027) * _t846 + 0.0035921042943834326) * _t846 + -0.008863233922841213) * _t846 + 0.0218694884724641) * _t846 + -0.05396825396695582) * _t846 + 0.13333333333332298) * _t846 + -0.3333333333333333)) if _t845 < 0.5625 else ((-_t980 if _t843 else _t980) if _t845 <= 19.408121055678468 else ((-1.0 if _t843 else 1.0) if _t845 > 19.408121055678468 else _t845)))
+            z_3 = z_2 - _div(h * p.k2 * tmp15 - tmp8 + tmp9 * z_2, tmp13 * (1.0 - tmp15 * tmp15) + tmp9)  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            _t1001 = tmp11 * z_3
+            _t1002 = _t1001 < 0.0
+            _t1004 = (-_t1001 if _t1002 else _t1001)
+            _t1005 = _t1001 * _t1001
+            _t1029 = _t1004 * 2.0
+            _t1032 = _t1029 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+            _t1036 = _t1029 - _t1032 * 0.6931471805598903 - _t1032 * 5.497923018708371e-14
+            _t1061 = _t1032 > 1023.0
+            _t1062 = _t1032 < -512.0
+            _t1068 = (_t1032 - 1.0 if _t1061 else (_t1032 + 512.0 if _t1062 else _t1032))
+            _t1069 = _t1068 < 0.0
+            _t1071 = (-_t1068 if _t1069 else _t1068)
+            _t1072 = _t1071 >= 512.0
+            _t1075 = (1.0 * (7.458340731200207e-155 if _t1069 else 1.3407807929942597e+154) if _t1072 else 1.0)
+            _t1077 = (_t1071 - 512.0 if _t1072 else _t1071)
+            _t1078 = _t1077 >= 256.0
+            _t1081 = (_t1075 * (8.636168555094445e-78 if _t1069 else 1.157920892373162e+77) if _t1078 else _t1075)
+            _t1083 = (_t1077 - 256.0 if _t1078 else _t1077)
+            _t1084 = _t1083 >= 128.0
+            _t1087 = (_t1081 * (2.938735877055719e-39 if _t1069 else 3.402823669209385e+38) if _t1084 else _t1081)
+            _t1089 = (_t1083 - 128.0 if _t1084 else _t1083)
+            _t1090 = _t1089 >= 64.0
+            _t1093 = (_t1087 * (5.421010862427522e-20 if _t1069 else 1.8446744073709552e+19) if _t1090 else _t1087)
+            _t1095 = (_t1089 - 64.0 if _t1090 else _t1089)
+            _t1096 = _t1095 >= 32.0
+            _t1099 = (_t1093 * (2.3283064365386963e-10 if _t1069 else 4294967296.0) if _t1096 else _t1093)
+            _t1101 = (_t1095 - 32.0 if _t1096 else _t1095)
+            _t1102 = _t1101 >= 16.0
+            _t1105 = (_t1099 * (1.52587890625e-05 if _t1069 else 65536.0) if _t1102 else _t1099)
+            _t1107 = (_t1101 - 16.0 if _t1102 else _t1101)
+            _t1108 = _t1107 >= 8.0
+            _t1111 = (_t1105 * (0.00390625 if _t1069 else 256.0) if _t1108 else _t1105)
+            _t1113 = (_t1107 - 8.0 if _t1108 else _t1107)
+            _t1114 = _t1113 >= 4.0
+            _t1117 = (_t1111 * (0.0625 if _t1069 else 16.0) if _t1114 else _t1111)
+            _t1119 = (_t1113 - 4.0 if _t1114 else _t1113)
+            _t1120 = _t1119 >= 2.0
+            _t1123 = (_t1117 * (0.25 if _t1069 else 4.0) if _t1120 else _t1117)
+            _t1139 = 1.0 - _div(2.0, (8.98846567431158e+307 * 8.98846567431158e+307 if _t1029 > 709.782712893384 else (0.0 if _t1029 < -745.1332191019412 else (1.0 + (_t1036 + _t1036 * _t1036 * ((((((((((2.0915442297780116e-09 * _t1036 + 2.5106274733573296e-08) * _t1036 + 2.75572718102198e-07) * _t1036 + 2.755725283351691e-06) * _t1036 + 2.4801587327007187e-05) * _t1036 + 0.00019841269876864356) * _t1036 + 0.0013888888888883327) * _t1036 + 0.008333333333325544) * _t1036 + 0.04166666666666667) * _t1036 + 0.1666666666666667) * _t1036 + 0.5))) * (2.0 if _t1061 else (7.458340731200207e-155 if _t1062 else 1.0)) * (_t1123 * (0.5 if _t1069 else 2.0) if (_t1119 - 2.0 if _t1120 else _t1119) >= 1.0 else _t1123))) + 1.0)
+            tmp16 = (_t1001 + _t1001 * (_t1005 * ((((((((((-1.9898241831251593e-05 * _t1005 + 8.40708242716277e-05) * _t1005 + -0.00023398090241685368) * _t1005 + 0.0005887095757993974) * _t1005 + -0.0014556145654385027) * _t1005 + 0.0035921042943834326) * _t1005 + -0.008863233922841213) * _t1005 + 0.0218694884724641) * _t1005 + -0.05396825396695582) * _t1005 + 0.13333333333332298) * _t1005 + -0.3333333333333333)) if _t1004 < 0.5625 else ((-_t1139 if _t1002 else _t1139) if _t1004 <= 19.408121055678468 else ((-1.0 if _t1002 else 1.0) if _t1004 > 19.408121055678468 else _t1004)))
+            z_4 = z_3 - _div(h * p.k2 * tmp16 - tmp8 + tmp9 * z_3, tmp13 * (1.0 - tmp16 * tmp16) + tmp9)  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            s_target = z_4 - delta  # s to aim at: the backward-Euler root less the d~ the prediction misses
+            s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2)  # s(t0 + Ts) predicted with u = 0
+            s_gain = Bd_1 * sigma1_next + Bd_2 * sigma2_next  # d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)
+            u_raw = _div(s_target - s_free, s_gain)  # the held command that reaches s_target under the ZOH model
+            s_pred_next = s_free + s_gain * u_raw  # s(t_k+1) the ZOH model predicts with the applied u
+            xt1 = y - xh1  # innovation y - xh1
+            xh1_next = Bd_1 * u_raw + L1 * xt1 + Phi_11 * xh1 + Phi_12 * xh2 + tmp5  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
+            xh2_next = Bd_2 * u_raw + L2 * xt1 + Phi_21 * xh1 + Phi_22 * xh2 + tmp6
+            xh3_next = L3 * xt1 + xh3
+            if (math.isfinite(u_raw)
+                    and math.isfinite(xh1_next)
+                    and math.isfinite(xh2_next)
+                    and math.isfinite(xh3_next)
+                    and math.isfinite(s_pred_next)):  # accept the sample only if the command and the next estimate are finite
+                out.u = u_raw
+                out.u_raw = u_raw
+                out.xhat1 = xh1
+                out.xhat2 = xh2
+                out.dhat = xh3
+                out.s = s
+                out.e1 = e1
+                out.rho = rho
+                st.xh1 = xh1_next
+                st.xh2 = xh2_next
+                st.xh3 = xh3_next
+                st.u_prev = u_raw
+                st.s_pred = s_pred_next
+                st.gain_rho = rho
+                st.gain_L1 = L1
+                st.gain_L2 = L2
+                st.gain_L3 = L3
+            else:
+                status = BAD_RESULT
         else:
-            _t35 = rho * root_r1
-            _t38 = _t35 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-            _t42 = _t35 - _t38 * 0.6931471805598903 - _t38 * 5.497923018708371e-14
-            _t67 = _t38 > 1023.0
-            _t68 = _t38 < -512.0
-            _t74 = (_t38 - 1.0 if _t67 else (_t38 + 512.0 if _t68 else _t38))
-            _t75 = _t74 < 0.0
-            _t77 = (-_t74 if _t75 else _t74)
-            _t78 = _t77 >= 512.0
-            _t81 = (1.0 * (7.458340731200207e-155 if _t75 else 1.3407807929942597e+154) if _t78 else 1.0)
-            _t83 = (_t77 - 512.0 if _t78 else _t77)
-            _t84 = _t83 >= 256.0
-            _t87 = (_t81 * (8.636168555094445e-78 if _t75 else 1.157920892373162e+77) if _t84 else _t81)
-            _t89 = (_t83 - 256.0 if _t84 else _t83)
-            _t90 = _t89 >= 128.0
-            _t93 = (_t87 * (2.938735877055719e-39 if _t75 else 3.402823669209385e+38) if _t90 else _t87)
-            _t95 = (_t89 - 128.0 if _t90 else _t89)
-            _t96 = _t95 >= 64.0
-            _t99 = (_t93 * (5.421010862427522e-20 if _t75 else 1.8446744073709552e+19) if _t96 else _t93)
-            _t101 = (_t95 - 64.0 if _t96 else _t95)
-            _t102 = _t101 >= 32.0
-            _t105 = (_t99 * (2.3283064365386963e-10 if _t75 else 4294967296.0) if _t102 else _t99)
-            _t107 = (_t101 - 32.0 if _t102 else _t101)
-            _t108 = _t107 >= 16.0
-            _t111 = (_t105 * (1.52587890625e-05 if _t75 else 65536.0) if _t108 else _t105)
-            _t113 = (_t107 - 16.0 if _t108 else _t107)
-            _t114 = _t113 >= 8.0
-            _t117 = (_t111 * (0.00390625 if _t75 else 256.0) if _t114 else _t111)
-            _t119 = (_t113 - 8.0 if _t114 else _t113)
-            _t120 = _t119 >= 4.0
-            _t123 = (_t117 * (0.0625 if _t75 else 16.0) if _t120 else _t117)
-            _t125 = (_t119 - 4.0 if _t120 else _t119)
-            _t126 = _t125 >= 2.0
-            _t129 = (_t123 * (0.25 if _t75 else 4.0) if _t126 else _t123)
-            zr1 = (8.98846567431158e+307 * 8.98846567431158e+307 if _t35 > 709.782712893384 else (0.0 if _t35 < -745.1332191019412 else (1.0 + (_t42 + _t42 * _t42 * ((((((((((2.0915442297780116e-09 * _t42 + 2.5106274733573296e-08) * _t42 + 2.75572718102198e-07) * _t42 + 2.755725283351691e-06) * _t42 + 2.4801587327007187e-05) * _t42 + 0.00019841269876864356) * _t42 + 0.0013888888888883327) * _t42 + 0.008333333333325544) * _t42 + 0.04166666666666667) * _t42 + 0.1666666666666667) * _t42 + 0.5))) * (2.0 if _t67 else (7.458340731200207e-155 if _t68 else 1.0)) * (_t129 * (0.5 if _t75 else 2.0) if (_t125 - 2.0 if _t126 else _t125) >= 1.0 else _t129)))  # real pole exp(r_i*Ts*rho) of the desired error map
-            _t143 = rho * root_a1
-            _t146 = _t143 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-            _t150 = _t143 - _t146 * 0.6931471805598903 - _t146 * 5.497923018708371e-14
-            _t175 = _t146 > 1023.0
-            _t176 = _t146 < -512.0
-            _t182 = (_t146 - 1.0 if _t175 else (_t146 + 512.0 if _t176 else _t146))
-            _t183 = _t182 < 0.0
-            _t185 = (-_t182 if _t183 else _t182)
-            _t186 = _t185 >= 512.0
-            _t189 = (1.0 * (7.458340731200207e-155 if _t183 else 1.3407807929942597e+154) if _t186 else 1.0)
-            _t191 = (_t185 - 512.0 if _t186 else _t185)
-            _t192 = _t191 >= 256.0
-            _t195 = (_t189 * (8.636168555094445e-78 if _t183 else 1.157920892373162e+77) if _t192 else _t189)
-            _t197 = (_t191 - 256.0 if _t192 else _t191)
-            _t198 = _t197 >= 128.0
-            _t201 = (_t195 * (2.938735877055719e-39 if _t183 else 3.402823669209385e+38) if _t198 else _t195)
-            _t203 = (_t197 - 128.0 if _t198 else _t197)
-            _t204 = _t203 >= 64.0
-            _t207 = (_t201 * (5.421010862427522e-20 if _t183 else 1.8446744073709552e+19) if _t204 else _t201)
-            _t209 = (_t203 - 64.0 if _t204 else _t203)
-            _t210 = _t209 >= 32.0
-            _t213 = (_t207 * (2.3283064365386963e-10 if _t183 else 4294967296.0) if _t210 else _t207)
-            _t215 = (_t209 - 32.0 if _t210 else _t209)
-            _t216 = _t215 >= 16.0
-            _t219 = (_t213 * (1.52587890625e-05 if _t183 else 65536.0) if _t216 else _t213)
-            _t221 = (_t215 - 16.0 if _t216 else _t215)
-            _t222 = _t221 >= 8.0
-            _t225 = (_t219 * (0.00390625 if _t183 else 256.0) if _t222 else _t219)
-            _t227 = (_t221 - 8.0 if _t222 else _t221)
-            _t228 = _t227 >= 4.0
-            _t231 = (_t225 * (0.0625 if _t183 else 16.0) if _t228 else _t225)
-            _t233 = (_t227 - 4.0 if _t228 else _t227)
-            _t234 = _t233 >= 2.0
-            _t237 = (_t231 * (0.25 if _t183 else 4.0) if _t234 else _t231)
-            zm1 = (8.98846567431158e+307 * 8.98846567431158e+307 if _t143 > 709.782712893384 else (0.0 if _t143 < -745.1332191019412 else (1.0 + (_t150 + _t150 * _t150 * ((((((((((2.0915442297780116e-09 * _t150 + 2.5106274733573296e-08) * _t150 + 2.75572718102198e-07) * _t150 + 2.755725283351691e-06) * _t150 + 2.4801587327007187e-05) * _t150 + 0.00019841269876864356) * _t150 + 0.0013888888888883327) * _t150 + 0.008333333333325544) * _t150 + 0.04166666666666667) * _t150 + 0.1666666666666667) * _t150 + 0.5))) * (2.0 if _t175 else (7.458340731200207e-155 if _t176 else 1.0)) * (_t237 * (0.5 if _t183 else 2.0) if (_t233 - 2.0 if _t234 else _t233) >= 1.0 else _t237)))  # modulus exp(alpha_i*Ts*rho) of a complex pole pair
-            _t251 = rho * root_b1
-            _t254 = _t251 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0
-            _t262 = _t251 - _t254 * 1.5707963267341256 - _t254 * 6.077100506303966e-11 - _t254 * 2.0222662487111665e-21 - _t254 * 8.4784276603689e-32
-            _t263 = _t254 * 0.25
-            _t265 = _t263 + 6755399441055744.0 - 6755399441055744.0
-            _t270 = _t254 - (_t265 - 1.0 if _t265 > _t263 else _t265) * 4.0
-            _t271 = _t262 * _t262
-            _t286 = 1.0 - _t271 * 0.5 + _t271 * _t271 * (((((-1.1379086634729478e-11 * _t271 + 2.0876096058995368e-09) * _t271 + -2.755731702592346e-07) * _t271 + 2.4801587298282115e-05) * _t271 + -0.001388888888888707) * _t271 + 0.041666666666666664)
-            _t301 = _t262 + _t262 * (_t271 * ((((((-7.584263996034166e-13 * _t271 + 1.605848950955874e-10) * _t271 + -2.5052105961377e-08) * _t271 + 2.7557319218542833e-06) * _t271 + -0.0001984126984126402) * _t271 + 0.008333333333333331) * _t271 + -0.16666666666666666))
-            _t313 = 8.98846567431158e+307 * 8.98846567431158e+307
-            tmp0 = 2.0 * zm1 * ((((_t286 if _t270 < 0.5 else -_t301) if _t270 < 1.5 else -_t286) if _t270 < 2.5 else _t301) if (-_t251 if _t251 < 0.0 else _t251) <= 1647097.7568349794 else _t313 - _t313)
-            cpoly1 = -tmp0 - zr1  # desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient
-            tmp1 = zm1 * zm1
-            cpoly2 = tmp0 * zr1 + tmp1
-            cpoly3 = -(tmp1 * zr1)
-            L1 = Ack0_1 + cpoly1  # observer gain by Ackermann's formula
-            L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3
-            L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3
-        e1 = y - xd  # position tracking error at t_k, eq. (24)
-        tmp2 = 0.08333333333333333 * (Ts * Ts)
-        e2_bias = a0 * tmp2 * v + a1 * tmp2 * xd_ddot  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
-        e2 = e2_bias + v - xd_dot  # velocity tracking error at t_k, eq. (24), as the sample's mean
-        sigma1 = None  # set by the branch below
-        sigma2 = None
-        if p.T2 > t:  # phase of Gamma_2 at t_k
-            Gamma2 = _div(1.0, p.T2 + p.mu2 - t)  # Gamma_2(t_k) for t < T2, Definition 2, eq. (4)
-            tmp3 = Gamma2 * Gamma2
-            sigma1 = Gamma2 * p.c1 + p.c2 * tmp3 + tmp3  # d s / d e1 of (25) at t_k, differentiated
-            sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
-        else:
-            Gamma2 = _div(1.0, p.mu2)  # Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4)
-            sigma1 = Gamma2 * Gamma2 * p.c2 + Gamma2 * p.c1  # d s / d e1 of (25) at t_k, differentiated
-            sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
-        s = e1 * sigma1 + e2 * sigma2  # sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2
-        delta = (0.0 if tick == 0 else s - s_pred)  # prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample)
-        Gamma2_next = None  # set by the branch below
-        sigma1_next = None
-        sigma2_next = None
-        if p.T2 > Ts * float(((tick + 1) & 0xFFFFFFFF)):  # phase of Gamma_2 at t0 + Ts
-            Gamma2_next = _div(1.0, p.T2 - Ts * float(((tick + 1) & 0xFFFFFFFF)) + p.mu2)  # Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4)
-            tmp4 = Gamma2_next * Gamma2_next
-            sigma1_next = Gamma2_next * p.c1 + p.c2 * tmp4 + tmp4  # d s / d e1 of (25) at t0 + Ts, differentiated
-            sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
-        else:
-            Gamma2_next = _div(1.0, p.mu2)  # Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4)
-            sigma1_next = Gamma2_next * Gamma2_next * p.c2 + Gamma2_next * p.c1  # d s / d e1 of (25) at t0 + Ts, differentiated
-            sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
-        tmp5 = Phi_13 * xh3
-        q1 = Phi_11 * y + Phi_12 * v - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp5 - xd  # error at t0 + Ts predicted with u = 0 (ZOH)
-        tmp6 = Phi_23 * xh3
-        q2 = Phi_21 * y + Phi_22 * v - Ts * xd_ddot + tmp6 - xd_dot
-        h = Gamma2_next * Ts  # h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler
-        tmp7 = h * p.k2
-        delta_in = (tmp7 if delta > tmp7 else (-tmp7 if delta < -tmp7 else delta))  # the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled
-        tmp8 = delta_in + s
-        r_be = tmp8  # right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~
-        tmp9 = h * p.k1 + 1.0
-        tmp10 = math.fabs(r_be)
-        tmp11 = _div(1.0, p.k0)
-        z_0 = (1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * _fmax(_div(tmp10 - tmp7, tmp9), _div(tmp10, h * (p.k1 + p.k2 * tmp11) + 1.0))  # Newton start: the bound of the root nearer 0 (monotone iteration)
-        _t435 = tmp11 * z_0
-        _t436 = _t435 < 0.0
-        _t438 = (-_t435 if _t436 else _t435)
-        _t439 = _t435 * _t435
-        _t463 = _t438 * 2.0
-        _t466 = _t463 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-        _t470 = _t463 - _t466 * 0.6931471805598903 - _t466 * 5.497923018708371e-14
-        _t495 = _t466 > 1023.0
-        _t496 = _t466 < -512.0
-        _t502 = (_t466 - 1.0 if _t495 else (_t466 + 512.0 if _t496 else _t466))
-        _t503 = _t502 < 0.0
-        _t505 = (-_t502 if _t503 else _t502)
-        _t506 = _t505 >= 512.0
-        _t509 = (1.0 * (7.458340731200207e-155 if _t503 else 1.3407807929942597e+154) if _t506 else 1.0)
-        _t511 = (_t505 - 512.0 if _t506 else _t505)
-        _t512 = _t511 >= 256.0
-        _t515 = (_t509 * (8.636168555094445e-78 if _t503 else 1.157920892373162e+77) if _t512 else _t509)
-        _t517 = (_t511 - 256.0 if _t512 else _t511)
-        _t518 = _t517 >= 128.0
-        _t521 = (_t515 * (2.938735877055719e-39 if _t503 else 3.402823669209385e+38) if _t518 else _t515)
-        _t523 = (_t517 - 128.0 if _t518 else _t517)
-        _t524 = _t523 >= 64.0
-        _t527 = (_t521 * (5.421010862427522e-20 if _t503 else 1.8446744073709552e+19) if _t524 else _t521)
-        _t529 = (_t523 - 64.0 if _t524 else _t523)
-        _t530 = _t529 >= 32.0
-        _t533 = (_t527 * (2.3283064365386963e-10 if _t503 else 4294967296.0) if _t530 else _t527)
-        _t535 = (_t529 - 32.0 if _t530 else _t529)
-        _t536 = _t535 >= 16.0
-        _t539 = (_t533 * (1.52587890625e-05 if _t503 else 65536.0) if _t536 else _t533)
-        _t541 = (_t535 - 16.0 if _t536 else _t535)
-        _t542 = _t541 >= 8.0
-        _t545 = (_t539 * (0.00390625 if _t503 else 256.0) if _t542 else _t539)
-        _t547 = (_t541 - 8.0 if _t542 else _t541)
-        _t548 = _t547 >= 4.0
-        _t551 = (_t545 * (0.0625 if _t503 else 16.0) if _t548 else _t545)
-        _t553 = (_t547 - 4.0 if _t548 else _t547)
-        _t554 = _t553 >= 2.0
-        _t557 = (_t551 * (0.25 if _t503 else 4.0) if _t554 else _t551)
-        _t573 = 1.0 - _div(2.0, (8.98846567431158e+307 * 8.98846567431158e+307 if _t463 > 709.782712893384 else (0.0 if _t463 < -745.1332191019412 else (1.0 + (_t470 + _t470 * _t470 * ((((((((((2.0915442297780116e-09 * _t470 + 2.5106274733573296e-08) * _t470 + 2.75572718102198e-07) * _t470 + 2.755725283351691e-06) * _t470 + 2.4801587327007187e-05) * _t470 + 0.00019841269876864356) * _t470 + 0.0013888888888883327) * _t470 + 0.008333333333325544) * _t470 + 0.04166666666666667) * _t470 + 0.1666666666666667) * _t470 + 0.5))) * (2.0 if _t495 else (7.458340731200207e-155 if _t496 else 1.0)) * (_t557 * (0.5 if _t503 else 2.0) if (_t553 - 2.0 if _t554 else _t553) >= 1.0 else _t557))) + 1.0)
-        tmp12 = (_t435 + _t435 * (_t439 * ((((((((((-1.9898241831251593e-05 * _t439 + 8.40708242716277e-05) * _t439 + -0.00023398090241685368) * _t439 + 0.0005887095757993974) * _t439 + -0.0014556145654385027) * _t439 + 0.0035921042943834326) * _t439 + -0.008863233922841213) * _t439 + 0.0218694884724641) * _t439 + -0.05396825396695582) * _t439 + 0.13333333333332298) * _t439 + -0.3333333333333333)) if _t438 < 0.5625 else ((-_t573 if _t436 else _t573) if _t438 <= 19.408121055678468 else ((-1.0 if _t436 else 1.0) if _t438 > 19.408121055678468 else _t438)))
-        tmp13 = tmp11 * tmp7
-        z_1 = z_0 - _div(h * p.k2 * tmp12 - tmp8 + tmp9 * z_0, tmp13 * (1.0 - tmp12 * tmp12) + tmp9)  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-        _t595 = tmp11 * z_1
-        _t596 = _t595 < 0.0
-        _t598 = (-_t595 if _t596 else _t595)
-        _t599 = _t595 * _t595
-        _t623 = _t598 * 2.0
-        _t626 = _t623 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-        _t630 = _t623 - _t626 * 0.6931471805598903 - _t626 * 5.497923018708371e-14
-        _t655 = _t626 > 1023.0
-        _t656 = _t626 < -512.0
-        _t662 = (_t626 - 1.0 if _t655 else (_t626 + 512.0 if _t656 else _t626))
-        _t663 = _t662 < 0.0
-        _t665 = (-_t662 if _t663 else _t662)
-        _t666 = _t665 >= 512.0
-        _t669 = (1.0 * (7.458340731200207e-155 if _t663 else 1.3407807929942597e+154) if _t666 else 1.0)
-        _t671 = (_t665 - 512.0 if _t666 else _t665)
-        _t672 = _t671 >= 256.0
-        _t675 = (_t669 * (8.636168555094445e-78 if _t663 else 1.157920892373162e+77) if _t672 else _t669)
-        _t677 = (_t671 - 256.0 if _t672 else _t671)
-        _t678 = _t677 >= 128.0
-        _t681 = (_t675 * (2.938735877055719e-39 if _t663 else 3.402823669209385e+38) if _t678 else _t675)
-        _t683 = (_t677 - 128.0 if _t678 else _t677)
-        _t684 = _t683 >= 64.0
-        _t687 = (_t681 * (5.421010862427522e-20 if _t663 else 1.8446744073709552e+19) if _t684 else _t681)
-        _t689 = (_t683 - 64.0 if _t684 else _t683)
-        _t690 = _t689 >= 32.0
-        _t693 = (_t687 * (2.3283064365386963e-10 if _t663 else 4294967296.0) if _t690 else _t687)
-        _t695 = (_t689 - 32.0 if _t690 else _t689)
-        _t696 = _t695 >= 16.0
-        _t699 = (_t693 * (1.52587890625e-05 if _t663 else 65536.0) if _t696 else _t693)
-        _t701 = (_t695 - 16.0 if _t696 else _t695)
-        _t702 = _t701 >= 8.0
-        _t705 = (_t699 * (0.00390625 if _t663 else 256.0) if _t702 else _t699)
-        _t707 = (_t701 - 8.0 if _t702 else _t701)
-        _t708 = _t707 >= 4.0
-        _t711 = (_t705 * (0.0625 if _t663 else 16.0) if _t708 else _t705)
-        _t713 = (_t707 - 4.0 if _t708 else _t707)
-        _t714 = _t713 >= 2.0
-        _t717 = (_t711 * (0.25 if _t663 else 4.0) if _t714 else _t711)
-        _t733 = 1.0 - _div(2.0, (8.98846567431158e+307 * 8.98846567431158e+307 if _t623 > 709.782712893384 else (0.0 if _t623 < -745.1332191019412 else (1.0 + (_t630 + _t630 * _t630 * ((((((((((2.0915442297780116e-09 * _t630 + 2.5106274733573296e-08) * _t630 + 2.75572718102198e-07) * _t630 + 2.755725283351691e-06) * _t630 + 2.4801587327007187e-05) * _t630 + 0.00019841269876864356) * _t630 + 0.0013888888888883327) * _t630 + 0.008333333333325544) * _t630 + 0.04166666666666667) * _t630 + 0.1666666666666667) * _t630 + 0.5))) * (2.0 if _t655 else (7.458340731200207e-155 if _t656 else 1.0)) * (_t717 * (0.5 if _t663 else 2.0) if (_t713 - 2.0 if _t714 else _t713) >= 1.0 else _t717))) + 1.0)
-        tmp14 = (_t595 + _t595 * (_t599 * ((((((((((-1.9898241831251593e-05 * _t599 + 8.40708242716277e-05) * _t599 + -0.00023398090241685368) * _t599 + 0.0005887095757993974) * _t599 + -0.0014556145654385027) * _t599 + 0.0035921042943834326) * _t599 + -0.008863233922841213) * _t599 + 0.0218694884724641) * _t599 + -0.05396825396695582) * _t599 + 0.13333333333332298) * _t599 + -0.3333333333333333)) if _t598 < 0.5625 else ((-_t733 if _t596 else _t733) if _t598 <= 19.408121055678468 else ((-1.0 if _t596 else 1.0) if _t598 > 19.408121055678468 else _t598)))
-        z_2 = z_1 - _div(h * p.k2 * tmp14 - tmp8 + tmp9 * z_1, tmp13 * (1.0 - tmp14 * tmp14) + tmp9)  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-        _t754 = tmp11 * z_2
-        _t755 = _t754 < 0.0
-        _t757 = (-_t754 if _t755 else _t754)
-        _t758 = _t754 * _t754
-        _t782 = _t757 * 2.0
-        _t785 = _t782 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-        _t789 = _t782 - _t785 * 0.6931471805598903 - _t785 * 5.497923018708371e-14
-        _t814 = _t785 > 1023.0
-        _t815 = _t785 < -512.0
-        _t821 = (_t785 - 1.0 if _t814 else (_t785 + 512.0 if _t815 else _t785))
-        _t822 = _t821 < 0.0
-        _t824 = (-_t821 if _t822 else _t821)
-        _t825 = _t824 >= 512.0
-        _t828 = (1.0 * (7.458340731200207e-155 if _t822 else 1.3407807929942597e+154) if _t825 else 1.0)
-        _t830 = (_t824 - 512.0 if _t825 else _t824)
-        _t831 = _t830 >= 256.0
-        _t834 = (_t828 * (8.636168555094445e-78 if _t822 else 1.157920892373162e+77) if _t831 else _t828)
-        _t836 = (_t830 - 256.0 if _t831 else _t830)
-        _t837 = _t836 >= 128.0
-        _t840 = (_t834 * (2.938735877055719e-39 if _t822 else 3.402823669209385e+38) if _t837 else _t834)
-        _t842 = (_t836 - 128.0 if _t837 else _t836)
-        _t843 = _t842 >= 64.0
-        _t846 = (_t840 * (5.421010862427522e-20 if _t822 else 1.8446744073709552e+19) if _t843 else _t840)
-        _t848 = (_t842 - 64.0 if _t843 else _t842)
-        _t849 = _t848 >= 32.0
-        _t852 = (_t846 * (2.3283064365386963e-10 if _t822 else 4294967296.0) if _t849 else _t846)
-        _t854 = (_t848 - 32.0 if _t849 else _t848)
-        _t855 = _t854 >= 16.0
-        _t858 = (_t852 * (1.52587890625e-05 if _t822 else 65536.0) if _t855 else _t852)
-        _t860 = (_t854 - 16.0 if _t855 else _t854)
-        _t861 = _t860 >= 8.0
-        _t864 = (_t858 * (0.00390625 if _t822 else 256.0) if _t861 else _t858)
-        _t866 = (_t860 - 8.0 if _t861 else _t860)
-        _t867 = _t866 >= 4.0
-        _t870 = (_t864 * (0.0625 if _t822 else 16.0) if _t867 else _t864)
-        _t872 = (_t866 - 4.0 if _t867 else _t866)
-        _t873 = _t872 >= 2.0
-        _t876 = (_t870 * (0.25 if _t822 else 4.0) if _t873 else _t870)
-        _t892 = 1.0 - _div(2.0, (8.98846567431158e+307 * 8.98846567431158e+307 if _t782 > 709.782712893384 else (0.0 if _t782 < -745.1332191019412 else (1.0 + (_t789 + _t789 * _t789 * ((((((((((2.0915442297780116e-09 * _t789 + 2.5106274733573296e-08) * _t789 + 2.75572718102198e-07) * _t789 + 2.755725283351691e-06) * _t789 + 2.4801587327007187e-05) * _t789 + 0.00019841269876864356) * _t789 + 0.0013888888888883327) * _t789 + 0.008333333333325544) * _t789 + 0.04166666666666667) * _t789 + 0.1666666666666667) * _t789 + 0.5))) * (2.0 if _t814 else (7.458340731200207e-155 if _t815 else 1.0)) * (_t876 * (0.5 if _t822 else 2.0) if (_t872 - 2.0 if _t873 else _t872) >= 1.0 else _t876))) + 1.0)
-        tmp15 = (_t754 + _t754 * (_t758 * ((((((((((-1.9898241831251593e-05 * _t758 + 8.40708242716277e-05) * _t758 + -0.00023398090241685368) * _t758 + 0.0005887095757993974) * _t758 + -0.0014556145654385027) * _t758 + 0.0035921042943834326) * _t758 + -0.008863233922841213) * _t758 + 0.0218694884724641) * _t758 + -0.05396825396695582) * _t758 + 0.13333333333332298) * _t758 + -0.3333333333333333)) if _t757 < 0.5625 else ((-_t892 if _t755 else _t892) if _t757 <= 19.408121055678468 else ((-1.0 if _t755 else 1.0) if _t757 > 19.408121055678468 else _t757)))
-        z_3 = z_2 - _div(h * p.k2 * tmp15 - tmp8 + tmp9 * z_2, tmp13 * (1.0 - tmp15 * tmp15) + tmp9)  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-        _t913 = tmp11 * z_3
-        _t914 = _t913 < 0.0
-        _t916 = (-_t913 if _t914 else _t913)
-        _t917 = _t913 * _t913
-        _t941 = _t916 * 2.0
-        _t944 = _t941 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-        _t948 = _t941 - _t944 * 0.6931471805598903 - _t944 * 5.497923018708371e-14
-        _t973 = _t944 > 1023.0
-        _t974 = _t944 < -512.0
-        _t980 = (_t944 - 1.0 if _t973 else (_t944 + 512.0 if _t974 else _t944))
-        _t981 = _t980 < 0.0
-        _t983 = (-_t980 if _t981 else _t980)
-        _t984 = _t983 >= 512.0
-        _t987 = (1.0 * (7.458340731200207e-155 if _t981 else 1.3407807929942597e+154) if _t984 else 1.0)
-        _t989 = (_t983 - 512.0 if _t984 else _t983)
-        _t990 = _t989 >= 256.0
-        _t993 = (_t987 * (8.636168555094445e-78 if _t981 else 1.157920892373162e+77) if _t990 else _t987)
-        _t995 = (_t989 - 256.0 if _t990 else _t989)
-        _t996 = _t995 >= 128.0
-        _t999 = (_t993 * (2.938735877055719e-39 if _t981 else 3.402823669209385e+38) if _t996 else _t993)
-        _t1001 = (_t995 - 128.0 if _t996 else _t995)
-        _t1002 = _t1001 >= 64.0
-        _t1005 = (_t999 * (5.421010862427522e-20 if _t981 else 1.8446744073709552e+19) if _t1002 else _t999)
-        _t1007 = (_t1001 - 64.0 if _t1002 else _t1001)
-        _t1008 = _t1007 >= 32.0
-        _t1011 = (_t1005 * (2.3283064365386963e-10 if _t981 else 4294967296.0) if _t1008 else _t1005)
-        _t1013 = (_t1007 - 32.0 if _t1008 else _t1007)
-        _t1014 = _t1013 >= 16.0
-        _t1017 = (_t1011 * (1.52587890625e-05 if _t981 else 65536.0) if _t1014 else _t1011)
-        _t1019 = (_t1013 - 16.0 if _t1014 else _t1013)
-        _t1020 = _t1019 >= 8.0
-        _t1023 = (_t1017 * (0.00390625 if _t981 else 256.0) if _t1020 else _t1017)
-        _t1025 = (_t1019 - 8.0 if _t1020 else _t1019)
-        _t1026 = _t1025 >= 4.0
-        _t1029 = (_t1023 * (0.0625 if _t981 else 16.0) if _t1026 else _t1023)
-        _t1031 = (_t1025 - 4.0 if _t1026 else _t1025)
-        _t1032 = _t1031 >= 2.0
-        _t1035 = (_t1029 * (0.25 if _t981 else 4.0) if _t1032 else _t1029)
-        _t1051 = 1.0 - _div(2.0, (8.98846567431158e+307 * 8.98846567431158e+307 if _t941 > 709.782712893384 else (0.0 if _t941 < -745.1332191019412 else (1.0 + (_t948 + _t948 * _t948 * ((((((((((2.0915442297780116e-09 * _t948 + 2.5106274733573296e-08) * _t948 + 2.75572718102198e-07) * _t948 + 2.755725283351691e-06) * _t948 + 2.4801587327007187e-05) * _t948 + 0.00019841269876864356) * _t948 + 0.0013888888888883327) * _t948 + 0.008333333333325544) * _t948 + 0.04166666666666667) * _t948 + 0.1666666666666667) * _t948 + 0.5))) * (2.0 if _t973 else (7.458340731200207e-155 if _t974 else 1.0)) * (_t1035 * (0.5 if _t981 else 2.0) if (_t1031 - 2.0 if _t1032 else _t1031) >= 1.0 else _t1035))) + 1.0)
-        tmp16 = (_t913 + _t913 * (_t917 * ((((((((((-1.9898241831251593e-05 * _t917 + 8.40708242716277e-05) * _t917 + -0.00023398090241685368) * _t917 + 0.0005887095757993974) * _t917 + -0.0014556145654385027) * _t917 + 0.0035921042943834326) * _t917 + -0.008863233922841213) * _t917 + 0.0218694884724641) * _t917 + -0.05396825396695582) * _t917 + 0.13333333333332298) * _t917 + -0.3333333333333333)) if _t916 < 0.5625 else ((-_t1051 if _t914 else _t1051) if _t916 <= 19.408121055678468 else ((-1.0 if _t914 else 1.0) if _t916 > 19.408121055678468 else _t916)))
-        z_4 = z_3 - _div(h * p.k2 * tmp16 - tmp8 + tmp9 * z_3, tmp13 * (1.0 - tmp16 * tmp16) + tmp9)  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-        s_target = z_4 - delta  # s to aim at: the backward-Euler root less the d~ the prediction misses
-        s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2)  # s(t0 + Ts) predicted with u = 0
-        s_gain = Bd_1 * sigma1_next + Bd_2 * sigma2_next  # d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)
-        u_raw = _div(s_target - s_free, s_gain)  # the held command that reaches s_target under the ZOH model
-        s_pred_next = s_free + s_gain * u_raw  # s(t_k+1) the ZOH model predicts with the applied u
-        xt1 = y - xh1  # innovation y - xh1
-        xh1_next = Bd_1 * u_raw + L1 * xt1 + Phi_11 * xh1 + Phi_12 * xh2 + tmp5  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
-        xh2_next = Bd_2 * u_raw + L2 * xt1 + Phi_21 * xh1 + Phi_22 * xh2 + tmp6
-        xh3_next = L3 * xt1 + xh3
-        if (math.isfinite(u_raw)
-                and math.isfinite(xh1_next)
-                and math.isfinite(xh2_next)
-                and math.isfinite(xh3_next)
-                and math.isfinite(s_pred_next)):  # accept the sample only if the command and the next estimate are finite
-            out.u = u_raw
-            out.u_raw = u_raw
-            out.xhat1 = xh1
-            out.xhat2 = xh2
-            out.dhat = xh3
-            out.s = s
-            out.e1 = e1
-            out.rho = rho
-            st.xh1 = xh1_next
-            st.xh2 = xh2_next
-            st.xh3 = xh3_next
-            st.u_prev = u_raw
-            st.s_pred = s_pred_next
-            st.gain_rho = rho
-            st.gain_L1 = L1
-            st.gain_L2 = L2
-            st.gain_L3 = L3
-        else:
-            status = BAD_RESULT
+            status = BAD_INPUT
     else:
-        status = BAD_INPUT
+        status = BAD_PARAMS
     if status != OK:  # rejected sample: hold the last applied command, report the current estimate
         out.u = u_prev
         out.u_raw = u_prev
         out.xhat1 = xh1
         out.xhat2 = xh2
         out.dhat = xh3
-        out.s = 0.0
-        out.e1 = 0.0
-        out.rho = 0.0
+        out.s = math.nan
+        out.e1 = math.nan
+        out.rho = math.nan
         xh1_pred = Bd_1 * u_prev + Phi_11 * xh1 + Phi_12 * xh2 + Phi_13 * xh3  # the observer's model alone over Ts: held command, no measurement
         xh2_pred = Bd_2 * u_prev + Phi_21 * xh1 + Phi_22 * xh2 + Phi_23 * xh3
         xh3_pred = xh3
@@ -557,6 +616,6 @@ def step(st, p, inp, out):
             st.xh1 = xh1_pred
             st.xh2 = xh2_pred
             st.xh3 = xh3_pred
-    if (t < p.T1 or t < p.T2) and tick < 4294967295:  # advance time until every Gamma is constant; the counter never wraps
-        st.tick = ((tick + 1) & 0xFFFFFFFF)
+    if ((not params_ok) or (t < p.T1 or t < p.T2)) and tick < 4294967295:  # advance time until every Gamma is constant; the counter never wraps
+        st.tick = tick + 1
     return status

@@ -59,18 +59,73 @@ const pteso_ptsmc_sim_a_f32_params pteso_ptsmc_sim_a_f32_default_params = {
     .a_abs_max = 1000000000000.0f,
 };
 
-void pteso_ptsmc_sim_a_f32_init(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsmc_sim_a_f32_params *p)
+int pteso_ptsmc_sim_a_f32_check_params(const pteso_ptsmc_sim_a_f32_params *p)
 {
-    st->xh1 = p->xh1_0;
-    st->xh2 = p->xh2_0;
-    st->xh3 = p->dhat_0;
-    st->u_prev = 0.0f;
-    st->gain_rho = 0.0f;
-    st->gain_L1 = 0.0f;
-    st->gain_L2 = 0.0f;
-    st->gain_L3 = 0.0f;
-    st->s_pred = 0.0f;
+    int status = PTESO_PTSMC_SIM_A_F32_BAD_PARAMS;
+    if (p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f)
+        && (p->T1 >= 1e-30f && p->T1 <= 1e+30f)
+        && (p->xh1_0 >= -1e+30f && p->xh1_0 <= 1e+30f && (p->xh1_0 == 0.0f || fabsf(p->xh1_0) >= 1e-30f))
+        && (p->xh2_0 >= -1e+30f && p->xh2_0 <= 1e+30f && (p->xh2_0 == 0.0f || fabsf(p->xh2_0) >= 1e-30f))
+        && (p->dhat_0 >= -1e+30f && p->dhat_0 <= 1e+30f && (p->dhat_0 == 0.0f || fabsf(p->dhat_0) >= 1e-30f))
+        && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f)
+        && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f)
+        && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f)
+        && (p->T2 >= 1e-30f && p->T2 <= 1e+30f) && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f)
+        && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f)
+        && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->T1 < p->T2
+        && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f)) { /* every parameter within its range */
+        status = PTESO_PTSMC_SIM_A_F32_OK;
+    }
+    return status;
+}
+
+int pteso_ptsmc_sim_a_f32_set_params(pteso_ptsmc_sim_a_f32_params *dst, const pteso_ptsmc_sim_a_f32_params *src)
+{
+    const int status = pteso_ptsmc_sim_a_f32_check_params(src);
+    if (status == PTESO_PTSMC_SIM_A_F32_OK) {
+        *dst = *src;
+    }
+    return status;
+}
+
+int pteso_ptsmc_sim_a_f32_init(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsmc_sim_a_f32_params *p)
+{
+    int status = PTESO_PTSMC_SIM_A_F32_OK;
+    if (p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f)
+        && (p->T1 >= 1e-30f && p->T1 <= 1e+30f)
+        && (p->xh1_0 >= -1e+30f && p->xh1_0 <= 1e+30f && (p->xh1_0 == 0.0f || fabsf(p->xh1_0) >= 1e-30f))
+        && (p->xh2_0 >= -1e+30f && p->xh2_0 <= 1e+30f && (p->xh2_0 == 0.0f || fabsf(p->xh2_0) >= 1e-30f))
+        && (p->dhat_0 >= -1e+30f && p->dhat_0 <= 1e+30f && (p->dhat_0 == 0.0f || fabsf(p->dhat_0) >= 1e-30f))
+        && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f)
+        && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f)
+        && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f)
+        && (p->T2 >= 1e-30f && p->T2 <= 1e+30f) && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f)
+        && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f)
+        && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->T1 < p->T2
+        && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f)) { /* parameters out of range: start from the design's own values */
+        st->xh1 = p->xh1_0;
+        st->xh2 = p->xh2_0;
+        st->xh3 = p->dhat_0;
+        st->u_prev = 0.0f;
+        st->gain_rho = 0.0f;
+        st->gain_L1 = 0.0f;
+        st->gain_L2 = 0.0f;
+        st->gain_L3 = 0.0f;
+        st->s_pred = 0.0f;
+    } else {
+        st->xh1 = 0.0f;
+        st->xh2 = 0.0f;
+        st->xh3 = 1000000.0f;
+        st->u_prev = 0.0f;
+        st->gain_rho = 0.0f;
+        st->gain_L1 = 0.0f;
+        st->gain_L2 = 0.0f;
+        st->gain_L3 = 0.0f;
+        st->s_pred = 0.0f;
+        status = PTESO_PTSMC_SIM_A_F32_BAD_PARAMS;
+    }
     st->tick = 0u;
+    return status;
 }
 
 int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsmc_sim_a_f32_params *p, const pteso_ptsmc_sim_a_f32_input *in, pteso_ptsmc_sim_a_f32_output *out)
@@ -89,302 +144,307 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
     const uint32_t tick = st->tick;
     const float s_pred = st->s_pred;
     const float t = ((float)tick) / rate; /* time t_k = k/rate, correctly rounded: t_k = T exactly when T is on the sample grid */
+    const int params_ok = p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f) && (p->T1 >= 1e-30f && p->T1 <= 1e+30f) && (p->xh1_0 >= -1e+30f && p->xh1_0 <= 1e+30f && (p->xh1_0 == 0.0f || fabsf(p->xh1_0) >= 1e-30f)) && (p->xh2_0 >= -1e+30f && p->xh2_0 <= 1e+30f && (p->xh2_0 == 0.0f || fabsf(p->xh2_0) >= 1e-30f)) && (p->dhat_0 >= -1e+30f && p->dhat_0 <= 1e+30f && (p->dhat_0 == 0.0f || fabsf(p->dhat_0) >= 1e-30f)) && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f) && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f) && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f) && (p->T2 >= 1e-30f && p->T2 <= 1e+30f) && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f) && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f) && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->T1 < p->T2 && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f); /* every parameter within its range (pt_codegen.paramcheck) */
     int status = PTESO_PTSMC_SIM_A_F32_OK;
-    if (isfinite(y) && fabsf(y) <= p->y_abs_max
-        && isfinite(v) && fabsf(v) <= p->v_abs_max
-        && isfinite(xd) && fabsf(xd) <= p->y_abs_max
-        && isfinite(xd_dot) && fabsf(xd_dot) <= p->v_abs_max
-        && isfinite(xd_ddot) && fabsf(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
-        const float Gamma1 = ((p->T1 > t) ? (1.0f / (p->T1 + p->mu1 - t)) : (1.0f / p->mu1)); /* Gamma_1(t), Definition 2, eq. (4) with T1, mu1 */
-        const float rho = Gamma1 * p->rho0; /* rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2) */
-        float L1; /* set by the branch below */
-        float L2;
-        float L3;
-        if (rho == st->gain_rho) { /* L depends on rho alone: reuse the cached gains while rho is unchanged */
-            L1 = st->gain_L1; /* the last sample's gain: rho is unchanged */
-            L2 = st->gain_L2;
-            L3 = st->gain_L3;
+    if (params_ok) { /* parameters out of range: nothing is computed from them */
+        if (isfinite(y) && fabsf(y) <= p->y_abs_max
+            && isfinite(v) && fabsf(v) <= p->v_abs_max
+            && isfinite(xd) && fabsf(xd) <= p->y_abs_max
+            && isfinite(xd_dot) && fabsf(xd_dot) <= p->v_abs_max
+            && isfinite(xd_ddot) && fabsf(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+            const float Gamma1 = ((p->T1 > t) ? (1.0f / (p->T1 + p->mu1 - t)) : (1.0f / p->mu1)); /* Gamma_1(t), Definition 2, eq. (4) with T1, mu1 */
+            const float rho = Gamma1 * p->rho0; /* rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2) */
+            float L1; /* set by the branch below */
+            float L2;
+            float L3;
+            if (rho == st->gain_rho) { /* L depends on rho alone: reuse the cached gains while rho is unchanged */
+                L1 = st->gain_L1; /* the last sample's gain: rho is unchanged */
+                L2 = st->gain_L2;
+                L3 = st->gain_L3;
+            } else {
+                const float _t123 = rho * root_r1;
+                const float _t126 = _t123 * 1.442695f + 12582912.0f - 12582912.0f;
+                const float _t130 = _t123 - _t126 * 0.69311523f - _t126 * 3.1946183e-05f;
+                const int _t143 = _t126 > 127.0f;
+                const int _t144 = _t126 < -64.0f;
+                const float _t150 = ((_t143) ? (_t126 - 1.0f) : (((_t144) ? (_t126 + 64.0f) : (_t126))));
+                const int _t151 = _t150 < 0.0f;
+                const float _t153 = ((_t151) ? (-_t150) : (_t150));
+                const int _t154 = _t153 >= 64.0f;
+                const float _t157 = ((_t154) ? (1.0f * ((_t151) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+                const float _t159 = ((_t154) ? (_t153 - 64.0f) : (_t153));
+                const int _t160 = _t159 >= 32.0f;
+                const float _t163 = ((_t160) ? (_t157 * ((_t151) ? (2.3283064e-10f) : (4294967300.0f))) : (_t157));
+                const float _t165 = ((_t160) ? (_t159 - 32.0f) : (_t159));
+                const int _t166 = _t165 >= 16.0f;
+                const float _t169 = ((_t166) ? (_t163 * ((_t151) ? (1.5258789e-05f) : (65536.0f))) : (_t163));
+                const float _t171 = ((_t166) ? (_t165 - 16.0f) : (_t165));
+                const int _t172 = _t171 >= 8.0f;
+                const float _t175 = ((_t172) ? (_t169 * ((_t151) ? (0.00390625f) : (256.0f))) : (_t169));
+                const float _t177 = ((_t172) ? (_t171 - 8.0f) : (_t171));
+                const int _t178 = _t177 >= 4.0f;
+                const float _t181 = ((_t178) ? (_t175 * ((_t151) ? (0.0625f) : (16.0f))) : (_t175));
+                const float _t183 = ((_t178) ? (_t177 - 4.0f) : (_t177));
+                const int _t184 = _t183 >= 2.0f;
+                const float _t187 = ((_t184) ? (_t181 * ((_t151) ? (0.25f) : (4.0f))) : (_t181));
+                const float zr1 = ((_t123 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t123 < -103.972084f) ? (0.0f) : ((1.0f + (_t130 + _t130 * _t130 * ((((0.0013926927f * _t130 + 0.008363774f) * _t130 + 0.04166655f) * _t130 + 0.16666573f) * _t130 + 0.5f))) * ((_t143) ? (2.0f) : (((_t144) ? (5.421011e-20f) : (1.0f)))) * ((((_t184) ? (_t183 - 2.0f) : (_t183)) >= 1.0f) ? (_t187 * ((_t151) ? (0.5f) : (2.0f))) : (_t187)))))); /* real pole exp(r_i*Ts*rho) of the desired error map */
+                const float _t201 = rho * root_a1;
+                const float _t204 = _t201 * 1.442695f + 12582912.0f - 12582912.0f;
+                const float _t208 = _t201 - _t204 * 0.69311523f - _t204 * 3.1946183e-05f;
+                const int _t221 = _t204 > 127.0f;
+                const int _t222 = _t204 < -64.0f;
+                const float _t228 = ((_t221) ? (_t204 - 1.0f) : (((_t222) ? (_t204 + 64.0f) : (_t204))));
+                const int _t229 = _t228 < 0.0f;
+                const float _t231 = ((_t229) ? (-_t228) : (_t228));
+                const int _t232 = _t231 >= 64.0f;
+                const float _t235 = ((_t232) ? (1.0f * ((_t229) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+                const float _t237 = ((_t232) ? (_t231 - 64.0f) : (_t231));
+                const int _t238 = _t237 >= 32.0f;
+                const float _t241 = ((_t238) ? (_t235 * ((_t229) ? (2.3283064e-10f) : (4294967300.0f))) : (_t235));
+                const float _t243 = ((_t238) ? (_t237 - 32.0f) : (_t237));
+                const int _t244 = _t243 >= 16.0f;
+                const float _t247 = ((_t244) ? (_t241 * ((_t229) ? (1.5258789e-05f) : (65536.0f))) : (_t241));
+                const float _t249 = ((_t244) ? (_t243 - 16.0f) : (_t243));
+                const int _t250 = _t249 >= 8.0f;
+                const float _t253 = ((_t250) ? (_t247 * ((_t229) ? (0.00390625f) : (256.0f))) : (_t247));
+                const float _t255 = ((_t250) ? (_t249 - 8.0f) : (_t249));
+                const int _t256 = _t255 >= 4.0f;
+                const float _t259 = ((_t256) ? (_t253 * ((_t229) ? (0.0625f) : (16.0f))) : (_t253));
+                const float _t261 = ((_t256) ? (_t255 - 4.0f) : (_t255));
+                const int _t262 = _t261 >= 2.0f;
+                const float _t265 = ((_t262) ? (_t259 * ((_t229) ? (0.25f) : (4.0f))) : (_t259));
+                const float zm1 = ((_t201 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t201 < -103.972084f) ? (0.0f) : ((1.0f + (_t208 + _t208 * _t208 * ((((0.0013926927f * _t208 + 0.008363774f) * _t208 + 0.04166655f) * _t208 + 0.16666573f) * _t208 + 0.5f))) * ((_t221) ? (2.0f) : (((_t222) ? (5.421011e-20f) : (1.0f)))) * ((((_t262) ? (_t261 - 2.0f) : (_t261)) >= 1.0f) ? (_t265 * ((_t229) ? (0.5f) : (2.0f))) : (_t265)))))); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
+                const float _t279 = rho * root_b1;
+                const float _t282 = _t279 * 0.63661975f + 12582912.0f - 12582912.0f;
+                const float _t290 = _t279 - _t282 * 1.5708008f - _t282 * -4.4535846e-06f - _t282 * -8.706138e-10f - _t282 * 6.223372e-14f;
+                const float _t291 = _t282 * 0.25f;
+                const float _t293 = _t291 + 12582912.0f - 12582912.0f;
+                const float _t298 = _t282 - ((_t293 > _t291) ? (_t293 - 1.0f) : (_t293)) * 4.0f;
+                const float _t299 = _t290 * _t290;
+                const float _t308 = 1.0f - _t299 * 0.5f + _t299 * _t299 * ((2.453775e-05f * _t299 + -0.0013888255f) * _t299 + 0.041666664f);
+                const float _t317 = _t290 + _t290 * (_t299 * (((2.7237577e-06f * _t299 + -0.0001983999f) * _t299 + 0.008333332f) * _t299 + -0.16666667f));
+                const float _t329 = 1.7014118e+38f * 1.7014118e+38f;
+                const float tmp0 = 2.0f * zm1 * ((((_t279 < 0.0f) ? (-_t279) : (_t279)) <= 6432.411f) ? (((_t298 < 2.5f) ? (((_t298 < 1.5f) ? (((_t298 < 0.5f) ? (_t308) : (-_t317))) : (-_t308))) : (_t317))) : (_t329 - _t329));
+                const float cpoly1 = -tmp0 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
+                const float tmp1 = zm1 * zm1;
+                const float cpoly2 = tmp0 * zr1 + tmp1;
+                const float cpoly3 = -(tmp1 * zr1);
+                L1 = Ack0_1 + cpoly1; /* observer gain by Ackermann's formula */
+                L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3;
+                L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3;
+            }
+            const float e1 = y - xd; /* position tracking error at t_k, eq. (24) */
+            const float tmp2 = 0.083333336f * (Ts * Ts);
+            const float e2_bias = a0 * tmp2 * v + a1 * tmp2 * xd_ddot; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
+            const float e2 = e2_bias + v - xd_dot; /* velocity tracking error at t_k, eq. (24), as the sample's mean */
+            float sigma1; /* set by the branch below */
+            float sigma2;
+            if (p->T2 > t) { /* phase of Gamma_2 at t_k */
+                const float Gamma2 = 1.0f / (p->T2 + p->mu2 - t); /* Gamma_2(t_k) for t < T2, Definition 2, eq. (4) */
+                const float tmp3 = Gamma2 * Gamma2;
+                sigma1 = Gamma2 * p->c1 + p->c2 * tmp3 + tmp3; /* d s / d e1 of (25) at t_k, differentiated */
+                sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
+            } else {
+                const float Gamma2 = 1.0f / p->mu2; /* Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4) */
+                sigma1 = Gamma2 * Gamma2 * p->c2 + Gamma2 * p->c1; /* d s / d e1 of (25) at t_k, differentiated */
+                sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
+            }
+            const float s = e1 * sigma1 + e2 * sigma2; /* sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2 */
+            const float delta = ((tick == 0u) ? (0.0f) : (s - s_pred)); /* prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample) */
+            float Gamma2_next; /* set by the branch below */
+            float sigma1_next;
+            float sigma2_next;
+            if (p->T2 > ((float)(tick + 1u)) / rate) { /* phase of Gamma_2 at t0 + Ts */
+                Gamma2_next = 1.0f / (p->T2 + p->mu2 - ((float)(tick + 1u)) / rate); /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */
+                const float tmp4 = Gamma2_next * Gamma2_next;
+                sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp4 + tmp4; /* d s / d e1 of (25) at t0 + Ts, differentiated */
+                sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
+            } else {
+                Gamma2_next = 1.0f / p->mu2; /* Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4) */
+                sigma1_next = Gamma2_next * Gamma2_next * p->c2 + Gamma2_next * p->c1; /* d s / d e1 of (25) at t0 + Ts, differentiated */
+                sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
+            }
+            const float tmp5 = Phi_13 * xh3;
+            const float q1 = Phi_11 * y + Phi_12 * v - 0.5f * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp5 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
+            const float tmp6 = Phi_23 * xh3;
+            const float q2 = Phi_21 * y + Phi_22 * v - Ts * xd_ddot + tmp6 - xd_dot;
+            const float h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
+            const float tmp7 = h * p->k2;
+            const float delta_in = ((delta > tmp7) ? (tmp7) : (((delta < -tmp7) ? (-tmp7) : (delta)))); /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
+            const float tmp8 = delta_in + s;
+            const float r_be = tmp8; /* right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~ */
+            const float tmp9 = h * p->k1 + 1.0f;
+            const float tmp10 = fabsf(r_be);
+            const float tmp11 = 1.0f / p->k0;
+            const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * fmaxf((tmp10 - tmp7) / tmp9, tmp10 / (h * (p->k1 + p->k2 * tmp11) + 1.0f)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
+            const float _t451 = tmp11 * z_0;
+            const int _t452 = _t451 < 0.0f;
+            const float _t454 = ((_t452) ? (-_t451) : (_t451));
+            const float _t455 = _t451 * _t451;
+            const float _t469 = _t454 * 2.0f;
+            const float _t472 = _t469 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t476 = _t469 - _t472 * 0.69311523f - _t472 * 3.1946183e-05f;
+            const int _t489 = _t472 > 127.0f;
+            const int _t490 = _t472 < -64.0f;
+            const float _t496 = ((_t489) ? (_t472 - 1.0f) : (((_t490) ? (_t472 + 64.0f) : (_t472))));
+            const int _t497 = _t496 < 0.0f;
+            const float _t499 = ((_t497) ? (-_t496) : (_t496));
+            const int _t500 = _t499 >= 64.0f;
+            const float _t503 = ((_t500) ? (1.0f * ((_t497) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t505 = ((_t500) ? (_t499 - 64.0f) : (_t499));
+            const int _t506 = _t505 >= 32.0f;
+            const float _t509 = ((_t506) ? (_t503 * ((_t497) ? (2.3283064e-10f) : (4294967300.0f))) : (_t503));
+            const float _t511 = ((_t506) ? (_t505 - 32.0f) : (_t505));
+            const int _t512 = _t511 >= 16.0f;
+            const float _t515 = ((_t512) ? (_t509 * ((_t497) ? (1.5258789e-05f) : (65536.0f))) : (_t509));
+            const float _t517 = ((_t512) ? (_t511 - 16.0f) : (_t511));
+            const int _t518 = _t517 >= 8.0f;
+            const float _t521 = ((_t518) ? (_t515 * ((_t497) ? (0.00390625f) : (256.0f))) : (_t515));
+            const float _t523 = ((_t518) ? (_t517 - 8.0f) : (_t517));
+            const int _t524 = _t523 >= 4.0f;
+            const float _t527 = ((_t524) ? (_t521 * ((_t497) ? (0.0625f) : (16.0f))) : (_t521));
+            const float _t529 = ((_t524) ? (_t523 - 4.0f) : (_t523));
+            const int _t530 = _t529 >= 2.0f;
+            const float _t533 = ((_t530) ? (_t527 * ((_t497) ? (0.25f) : (4.0f))) : (_t527));
+            const float _t549 = 1.0f - 2.0f / (((_t469 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t469 < -103.972084f) ? (0.0f) : ((1.0f + (_t476 + _t476 * _t476 * ((((0.0013926927f * _t476 + 0.008363774f) * _t476 + 0.04166655f) * _t476 + 0.16666573f) * _t476 + 0.5f))) * ((_t489) ? (2.0f) : (((_t490) ? (5.421011e-20f) : (1.0f)))) * ((((_t530) ? (_t529 - 2.0f) : (_t529)) >= 1.0f) ? (_t533 * ((_t497) ? (0.5f) : (2.0f))) : (_t533)))))) + 1.0f);
+            const float tmp12 = ((_t454 < 0.5625f) ? (_t451 + _t451 * (_t455 * (((((0.0024788957f * _t455 + -0.0084929885f) * _t455 + 0.021810347f) * _t455 + -0.053963907f) * _t455 + 0.13333322f) * _t455 + -0.33333334f))) : (((_t454 <= 9.357487f) ? (((_t452) ? (-_t549) : (_t549))) : (((_t454 > 9.357487f) ? (((_t452) ? (-1.0f) : (1.0f))) : (_t454))))));
+            const float tmp13 = tmp11 * tmp7;
+            const float z_1 = z_0 - (h * p->k2 * tmp12 - tmp8 + tmp9 * z_0) / (tmp13 * (1.0f - tmp12 * tmp12) + tmp9); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float _t571 = tmp11 * z_1;
+            const int _t572 = _t571 < 0.0f;
+            const float _t574 = ((_t572) ? (-_t571) : (_t571));
+            const float _t575 = _t571 * _t571;
+            const float _t589 = _t574 * 2.0f;
+            const float _t592 = _t589 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t596 = _t589 - _t592 * 0.69311523f - _t592 * 3.1946183e-05f;
+            const int _t609 = _t592 > 127.0f;
+            const int _t610 = _t592 < -64.0f;
+            const float _t616 = ((_t609) ? (_t592 - 1.0f) : (((_t610) ? (_t592 + 64.0f) : (_t592))));
+            const int _t617 = _t616 < 0.0f;
+            const float _t619 = ((_t617) ? (-_t616) : (_t616));
+            const int _t620 = _t619 >= 64.0f;
+            const float _t623 = ((_t620) ? (1.0f * ((_t617) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t625 = ((_t620) ? (_t619 - 64.0f) : (_t619));
+            const int _t626 = _t625 >= 32.0f;
+            const float _t629 = ((_t626) ? (_t623 * ((_t617) ? (2.3283064e-10f) : (4294967300.0f))) : (_t623));
+            const float _t631 = ((_t626) ? (_t625 - 32.0f) : (_t625));
+            const int _t632 = _t631 >= 16.0f;
+            const float _t635 = ((_t632) ? (_t629 * ((_t617) ? (1.5258789e-05f) : (65536.0f))) : (_t629));
+            const float _t637 = ((_t632) ? (_t631 - 16.0f) : (_t631));
+            const int _t638 = _t637 >= 8.0f;
+            const float _t641 = ((_t638) ? (_t635 * ((_t617) ? (0.00390625f) : (256.0f))) : (_t635));
+            const float _t643 = ((_t638) ? (_t637 - 8.0f) : (_t637));
+            const int _t644 = _t643 >= 4.0f;
+            const float _t647 = ((_t644) ? (_t641 * ((_t617) ? (0.0625f) : (16.0f))) : (_t641));
+            const float _t649 = ((_t644) ? (_t643 - 4.0f) : (_t643));
+            const int _t650 = _t649 >= 2.0f;
+            const float _t653 = ((_t650) ? (_t647 * ((_t617) ? (0.25f) : (4.0f))) : (_t647));
+            const float _t669 = 1.0f - 2.0f / (((_t589 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t589 < -103.972084f) ? (0.0f) : ((1.0f + (_t596 + _t596 * _t596 * ((((0.0013926927f * _t596 + 0.008363774f) * _t596 + 0.04166655f) * _t596 + 0.16666573f) * _t596 + 0.5f))) * ((_t609) ? (2.0f) : (((_t610) ? (5.421011e-20f) : (1.0f)))) * ((((_t650) ? (_t649 - 2.0f) : (_t649)) >= 1.0f) ? (_t653 * ((_t617) ? (0.5f) : (2.0f))) : (_t653)))))) + 1.0f);
+            const float tmp14 = ((_t574 < 0.5625f) ? (_t571 + _t571 * (_t575 * (((((0.0024788957f * _t575 + -0.0084929885f) * _t575 + 0.021810347f) * _t575 + -0.053963907f) * _t575 + 0.13333322f) * _t575 + -0.33333334f))) : (((_t574 <= 9.357487f) ? (((_t572) ? (-_t669) : (_t669))) : (((_t574 > 9.357487f) ? (((_t572) ? (-1.0f) : (1.0f))) : (_t574))))));
+            const float z_2 = z_1 - (h * p->k2 * tmp14 - tmp8 + tmp9 * z_1) / (tmp13 * (1.0f - tmp14 * tmp14) + tmp9); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float _t690 = tmp11 * z_2;
+            const int _t691 = _t690 < 0.0f;
+            const float _t693 = ((_t691) ? (-_t690) : (_t690));
+            const float _t694 = _t690 * _t690;
+            const float _t708 = _t693 * 2.0f;
+            const float _t711 = _t708 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t715 = _t708 - _t711 * 0.69311523f - _t711 * 3.1946183e-05f;
+            const int _t728 = _t711 > 127.0f;
+            const int _t729 = _t711 < -64.0f;
+            const float _t735 = ((_t728) ? (_t711 - 1.0f) : (((_t729) ? (_t711 + 64.0f) : (_t711))));
+            const int _t736 = _t735 < 0.0f;
+            const float _t738 = ((_t736) ? (-_t735) : (_t735));
+            const int _t739 = _t738 >= 64.0f;
+            const float _t742 = ((_t739) ? (1.0f * ((_t736) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t744 = ((_t739) ? (_t738 - 64.0f) : (_t738));
+            const int _t745 = _t744 >= 32.0f;
+            const float _t748 = ((_t745) ? (_t742 * ((_t736) ? (2.3283064e-10f) : (4294967300.0f))) : (_t742));
+            const float _t750 = ((_t745) ? (_t744 - 32.0f) : (_t744));
+            const int _t751 = _t750 >= 16.0f;
+            const float _t754 = ((_t751) ? (_t748 * ((_t736) ? (1.5258789e-05f) : (65536.0f))) : (_t748));
+            const float _t756 = ((_t751) ? (_t750 - 16.0f) : (_t750));
+            const int _t757 = _t756 >= 8.0f;
+            const float _t760 = ((_t757) ? (_t754 * ((_t736) ? (0.00390625f) : (256.0f))) : (_t754));
+            const float _t762 = ((_t757) ? (_t756 - 8.0f) : (_t756));
+            const int _t763 = _t762 >= 4.0f;
+            const float _t766 = ((_t763) ? (_t760 * ((_t736) ? (0.0625f) : (16.0f))) : (_t760));
+            const float _t768 = ((_t763) ? (_t762 - 4.0f) : (_t762));
+            const int _t769 = _t768 >= 2.0f;
+            const float _t772 = ((_t769) ? (_t766 * ((_t736) ? (0.25f) : (4.0f))) : (_t766));
+            const float _t788 = 1.0f - 2.0f / (((_t708 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t708 < -103.972084f) ? (0.0f) : ((1.0f + (_t715 + _t715 * _t715 * ((((0.0013926927f * _t715 + 0.008363774f) * _t715 + 0.04166655f) * _t715 + 0.16666573f) * _t715 + 0.5f))) * ((_t728) ? (2.0f) : (((_t729) ? (5.421011e-20f) : (1.0f)))) * ((((_t769) ? (_t768 - 2.0f) : (_t768)) >= 1.0f) ? (_t772 * ((_t736) ? (0.5f) : (2.0f))) : (_t772)))))) + 1.0f);
+            const float tmp15 = ((_t693 < 0.5625f) ? (_t690 + _t690 * (_t694 * (((((0.0024788957f * _t694 + -0.0084929885f) * _t694 + 0.021810347f) * _t694 + -0.053963907f) * _t694 + 0.13333322f) * _t694 + -0.33333334f))) : (((_t693 <= 9.357487f) ? (((_t691) ? (-_t788) : (_t788))) : (((_t693 > 9.357487f) ? (((_t691) ? (-1.0f) : (1.0f))) : (_t693))))));
+            const float z_3 = z_2 - (h * p->k2 * tmp15 - tmp8 + tmp9 * z_2) / (tmp13 * (1.0f - tmp15 * tmp15) + tmp9); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float _t809 = tmp11 * z_3;
+            const int _t810 = _t809 < 0.0f;
+            const float _t812 = ((_t810) ? (-_t809) : (_t809));
+            const float _t813 = _t809 * _t809;
+            const float _t827 = _t812 * 2.0f;
+            const float _t830 = _t827 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t834 = _t827 - _t830 * 0.69311523f - _t830 * 3.1946183e-05f;
+            const int _t847 = _t830 > 127.0f;
+            const int _t848 = _t830 < -64.0f;
+            const float _t854 = ((_t847) ? (_t830 - 1.0f) : (((_t848) ? (_t830 + 64.0f) : (_t830))));
+            const int _t855 = _t854 < 0.0f;
+            const float _t857 = ((_t855) ? (-_t854) : (_t854));
+            const int _t858 = _t857 >= 64.0f;
+            const float _t861 = ((_t858) ? (1.0f * ((_t855) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t863 = ((_t858) ? (_t857 - 64.0f) : (_t857));
+            const int _t864 = _t863 >= 32.0f;
+            const float _t867 = ((_t864) ? (_t861 * ((_t855) ? (2.3283064e-10f) : (4294967300.0f))) : (_t861));
+            const float _t869 = ((_t864) ? (_t863 - 32.0f) : (_t863));
+            const int _t870 = _t869 >= 16.0f;
+            const float _t873 = ((_t870) ? (_t867 * ((_t855) ? (1.5258789e-05f) : (65536.0f))) : (_t867));
+            const float _t875 = ((_t870) ? (_t869 - 16.0f) : (_t869));
+            const int _t876 = _t875 >= 8.0f;
+            const float _t879 = ((_t876) ? (_t873 * ((_t855) ? (0.00390625f) : (256.0f))) : (_t873));
+            const float _t881 = ((_t876) ? (_t875 - 8.0f) : (_t875));
+            const int _t882 = _t881 >= 4.0f;
+            const float _t885 = ((_t882) ? (_t879 * ((_t855) ? (0.0625f) : (16.0f))) : (_t879));
+            const float _t887 = ((_t882) ? (_t881 - 4.0f) : (_t881));
+            const int _t888 = _t887 >= 2.0f;
+            const float _t891 = ((_t888) ? (_t885 * ((_t855) ? (0.25f) : (4.0f))) : (_t885));
+            const float _t907 = 1.0f - 2.0f / (((_t827 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t827 < -103.972084f) ? (0.0f) : ((1.0f + (_t834 + _t834 * _t834 * ((((0.0013926927f * _t834 + 0.008363774f) * _t834 + 0.04166655f) * _t834 + 0.16666573f) * _t834 + 0.5f))) * ((_t847) ? (2.0f) : (((_t848) ? (5.421011e-20f) : (1.0f)))) * ((((_t888) ? (_t887 - 2.0f) : (_t887)) >= 1.0f) ? (_t891 * ((_t855) ? (0.5f) : (2.0f))) : (_t891)))))) + 1.0f);
+            const float tmp16 = ((_t812 < 0.5625f) ? (_t809 + _t809 * (_t813 * (((((0.0024788957f * _t813 + -0.0084929885f) * _t813 + 0.021810347f) * _t813 + -0.053963907f) * _t813 + 0.13333322f) * _t813 + -0.33333334f))) : (((_t812 <= 9.357487f) ? (((_t810) ? (-_t907) : (_t907))) : (((_t812 > 9.357487f) ? (((_t810) ? (-1.0f) : (1.0f))) : (_t812))))));
+            const float z_4 = z_3 - (h * p->k2 * tmp16 - tmp8 + tmp9 * z_3) / (tmp13 * (1.0f - tmp16 * tmp16) + tmp9); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float s_target = z_4 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */
+            const float s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2); /* s(t0 + Ts) predicted with u = 0 */
+            const float s_gain = Bd_1 * sigma1_next + Bd_2 * sigma2_next; /* d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0) */
+            const float u_raw = (s_target - s_free) / s_gain; /* the held command that reaches s_target under the ZOH model */
+            const float s_pred_next = s_free + s_gain * u_raw; /* s(t_k+1) the ZOH model predicts with the applied u */
+            const float xt1 = y - xh1; /* innovation y - xh1 */
+            const float xh1_next = Bd_1 * u_raw + L1 * xt1 + Phi_11 * xh1 + Phi_12 * xh2 + tmp5; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
+            const float xh2_next = Bd_2 * u_raw + L2 * xt1 + Phi_21 * xh1 + Phi_22 * xh2 + tmp6;
+            const float xh3_next = L3 * xt1 + xh3;
+            if (isfinite(u_raw)
+                && isfinite(xh1_next)
+                && isfinite(xh2_next)
+                && isfinite(xh3_next)
+                && isfinite(s_pred_next)) { /* accept the sample only if the command and the next estimate are finite */
+                out->u = u_raw;
+                out->u_raw = u_raw;
+                out->xhat1 = xh1;
+                out->xhat2 = xh2;
+                out->dhat = xh3;
+                out->s = s;
+                out->e1 = e1;
+                out->rho = rho;
+                st->xh1 = xh1_next;
+                st->xh2 = xh2_next;
+                st->xh3 = xh3_next;
+                st->u_prev = u_raw;
+                st->s_pred = s_pred_next;
+                st->gain_rho = rho;
+                st->gain_L1 = L1;
+                st->gain_L2 = L2;
+                st->gain_L3 = L3;
+            } else {
+                status = PTESO_PTSMC_SIM_A_F32_BAD_RESULT;
+            }
         } else {
-            const float _t35 = rho * root_r1;
-            const float _t38 = _t35 * 1.442695f + 12582912.0f - 12582912.0f;
-            const float _t42 = _t35 - _t38 * 0.69311523f - _t38 * 3.1946183e-05f;
-            const int _t55 = _t38 > 127.0f;
-            const int _t56 = _t38 < -64.0f;
-            const float _t62 = ((_t55) ? (_t38 - 1.0f) : (((_t56) ? (_t38 + 64.0f) : (_t38))));
-            const int _t63 = _t62 < 0.0f;
-            const float _t65 = ((_t63) ? (-_t62) : (_t62));
-            const int _t66 = _t65 >= 64.0f;
-            const float _t69 = ((_t66) ? (1.0f * ((_t63) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-            const float _t71 = ((_t66) ? (_t65 - 64.0f) : (_t65));
-            const int _t72 = _t71 >= 32.0f;
-            const float _t75 = ((_t72) ? (_t69 * ((_t63) ? (2.3283064e-10f) : (4294967300.0f))) : (_t69));
-            const float _t77 = ((_t72) ? (_t71 - 32.0f) : (_t71));
-            const int _t78 = _t77 >= 16.0f;
-            const float _t81 = ((_t78) ? (_t75 * ((_t63) ? (1.5258789e-05f) : (65536.0f))) : (_t75));
-            const float _t83 = ((_t78) ? (_t77 - 16.0f) : (_t77));
-            const int _t84 = _t83 >= 8.0f;
-            const float _t87 = ((_t84) ? (_t81 * ((_t63) ? (0.00390625f) : (256.0f))) : (_t81));
-            const float _t89 = ((_t84) ? (_t83 - 8.0f) : (_t83));
-            const int _t90 = _t89 >= 4.0f;
-            const float _t93 = ((_t90) ? (_t87 * ((_t63) ? (0.0625f) : (16.0f))) : (_t87));
-            const float _t95 = ((_t90) ? (_t89 - 4.0f) : (_t89));
-            const int _t96 = _t95 >= 2.0f;
-            const float _t99 = ((_t96) ? (_t93 * ((_t63) ? (0.25f) : (4.0f))) : (_t93));
-            const float zr1 = ((_t35 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t35 < -103.972084f) ? (0.0f) : ((1.0f + (_t42 + _t42 * _t42 * ((((0.0013926927f * _t42 + 0.008363774f) * _t42 + 0.04166655f) * _t42 + 0.16666573f) * _t42 + 0.5f))) * ((_t55) ? (2.0f) : (((_t56) ? (5.421011e-20f) : (1.0f)))) * ((((_t96) ? (_t95 - 2.0f) : (_t95)) >= 1.0f) ? (_t99 * ((_t63) ? (0.5f) : (2.0f))) : (_t99)))))); /* real pole exp(r_i*Ts*rho) of the desired error map */
-            const float _t113 = rho * root_a1;
-            const float _t116 = _t113 * 1.442695f + 12582912.0f - 12582912.0f;
-            const float _t120 = _t113 - _t116 * 0.69311523f - _t116 * 3.1946183e-05f;
-            const int _t133 = _t116 > 127.0f;
-            const int _t134 = _t116 < -64.0f;
-            const float _t140 = ((_t133) ? (_t116 - 1.0f) : (((_t134) ? (_t116 + 64.0f) : (_t116))));
-            const int _t141 = _t140 < 0.0f;
-            const float _t143 = ((_t141) ? (-_t140) : (_t140));
-            const int _t144 = _t143 >= 64.0f;
-            const float _t147 = ((_t144) ? (1.0f * ((_t141) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-            const float _t149 = ((_t144) ? (_t143 - 64.0f) : (_t143));
-            const int _t150 = _t149 >= 32.0f;
-            const float _t153 = ((_t150) ? (_t147 * ((_t141) ? (2.3283064e-10f) : (4294967300.0f))) : (_t147));
-            const float _t155 = ((_t150) ? (_t149 - 32.0f) : (_t149));
-            const int _t156 = _t155 >= 16.0f;
-            const float _t159 = ((_t156) ? (_t153 * ((_t141) ? (1.5258789e-05f) : (65536.0f))) : (_t153));
-            const float _t161 = ((_t156) ? (_t155 - 16.0f) : (_t155));
-            const int _t162 = _t161 >= 8.0f;
-            const float _t165 = ((_t162) ? (_t159 * ((_t141) ? (0.00390625f) : (256.0f))) : (_t159));
-            const float _t167 = ((_t162) ? (_t161 - 8.0f) : (_t161));
-            const int _t168 = _t167 >= 4.0f;
-            const float _t171 = ((_t168) ? (_t165 * ((_t141) ? (0.0625f) : (16.0f))) : (_t165));
-            const float _t173 = ((_t168) ? (_t167 - 4.0f) : (_t167));
-            const int _t174 = _t173 >= 2.0f;
-            const float _t177 = ((_t174) ? (_t171 * ((_t141) ? (0.25f) : (4.0f))) : (_t171));
-            const float zm1 = ((_t113 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t113 < -103.972084f) ? (0.0f) : ((1.0f + (_t120 + _t120 * _t120 * ((((0.0013926927f * _t120 + 0.008363774f) * _t120 + 0.04166655f) * _t120 + 0.16666573f) * _t120 + 0.5f))) * ((_t133) ? (2.0f) : (((_t134) ? (5.421011e-20f) : (1.0f)))) * ((((_t174) ? (_t173 - 2.0f) : (_t173)) >= 1.0f) ? (_t177 * ((_t141) ? (0.5f) : (2.0f))) : (_t177)))))); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
-            const float _t191 = rho * root_b1;
-            const float _t194 = _t191 * 0.63661975f + 12582912.0f - 12582912.0f;
-            const float _t202 = _t191 - _t194 * 1.5708008f - _t194 * -4.4535846e-06f - _t194 * -8.706138e-10f - _t194 * 6.223372e-14f;
-            const float _t203 = _t194 * 0.25f;
-            const float _t205 = _t203 + 12582912.0f - 12582912.0f;
-            const float _t210 = _t194 - ((_t205 > _t203) ? (_t205 - 1.0f) : (_t205)) * 4.0f;
-            const float _t211 = _t202 * _t202;
-            const float _t220 = 1.0f - _t211 * 0.5f + _t211 * _t211 * ((2.453775e-05f * _t211 + -0.0013888255f) * _t211 + 0.041666664f);
-            const float _t229 = _t202 + _t202 * (_t211 * (((2.7237577e-06f * _t211 + -0.0001983999f) * _t211 + 0.008333332f) * _t211 + -0.16666667f));
-            const float _t241 = 1.7014118e+38f * 1.7014118e+38f;
-            const float tmp0 = 2.0f * zm1 * ((((_t191 < 0.0f) ? (-_t191) : (_t191)) <= 6432.411f) ? (((_t210 < 2.5f) ? (((_t210 < 1.5f) ? (((_t210 < 0.5f) ? (_t220) : (-_t229))) : (-_t220))) : (_t229))) : (_t241 - _t241));
-            const float cpoly1 = -tmp0 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
-            const float tmp1 = zm1 * zm1;
-            const float cpoly2 = tmp0 * zr1 + tmp1;
-            const float cpoly3 = -(tmp1 * zr1);
-            L1 = Ack0_1 + cpoly1; /* observer gain by Ackermann's formula */
-            L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3;
-            L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3;
-        }
-        const float e1 = y - xd; /* position tracking error at t_k, eq. (24) */
-        const float tmp2 = 0.083333336f * (Ts * Ts);
-        const float e2_bias = a0 * tmp2 * v + a1 * tmp2 * xd_ddot; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
-        const float e2 = e2_bias + v - xd_dot; /* velocity tracking error at t_k, eq. (24), as the sample's mean */
-        float sigma1; /* set by the branch below */
-        float sigma2;
-        if (p->T2 > t) { /* phase of Gamma_2 at t_k */
-            const float Gamma2 = 1.0f / (p->T2 + p->mu2 - t); /* Gamma_2(t_k) for t < T2, Definition 2, eq. (4) */
-            const float tmp3 = Gamma2 * Gamma2;
-            sigma1 = Gamma2 * p->c1 + p->c2 * tmp3 + tmp3; /* d s / d e1 of (25) at t_k, differentiated */
-            sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
-        } else {
-            const float Gamma2 = 1.0f / p->mu2; /* Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4) */
-            sigma1 = Gamma2 * Gamma2 * p->c2 + Gamma2 * p->c1; /* d s / d e1 of (25) at t_k, differentiated */
-            sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
-        }
-        const float s = e1 * sigma1 + e2 * sigma2; /* sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2 */
-        const float delta = ((tick == 0u) ? (0.0f) : (s - s_pred)); /* prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample) */
-        float Gamma2_next; /* set by the branch below */
-        float sigma1_next;
-        float sigma2_next;
-        if (p->T2 > ((float)(tick + 1u)) / rate) { /* phase of Gamma_2 at t0 + Ts */
-            Gamma2_next = 1.0f / (p->T2 + p->mu2 - ((float)(tick + 1u)) / rate); /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */
-            const float tmp4 = Gamma2_next * Gamma2_next;
-            sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp4 + tmp4; /* d s / d e1 of (25) at t0 + Ts, differentiated */
-            sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
-        } else {
-            Gamma2_next = 1.0f / p->mu2; /* Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4) */
-            sigma1_next = Gamma2_next * Gamma2_next * p->c2 + Gamma2_next * p->c1; /* d s / d e1 of (25) at t0 + Ts, differentiated */
-            sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
-        }
-        const float tmp5 = Phi_13 * xh3;
-        const float q1 = Phi_11 * y + Phi_12 * v - 0.5f * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp5 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
-        const float tmp6 = Phi_23 * xh3;
-        const float q2 = Phi_21 * y + Phi_22 * v - Ts * xd_ddot + tmp6 - xd_dot;
-        const float h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
-        const float tmp7 = h * p->k2;
-        const float delta_in = ((delta > tmp7) ? (tmp7) : (((delta < -tmp7) ? (-tmp7) : (delta)))); /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
-        const float tmp8 = delta_in + s;
-        const float r_be = tmp8; /* right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~ */
-        const float tmp9 = h * p->k1 + 1.0f;
-        const float tmp10 = fabsf(r_be);
-        const float tmp11 = 1.0f / p->k0;
-        const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * fmaxf((tmp10 - tmp7) / tmp9, tmp10 / (h * (p->k1 + p->k2 * tmp11) + 1.0f)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
-        const float _t363 = tmp11 * z_0;
-        const int _t364 = _t363 < 0.0f;
-        const float _t366 = ((_t364) ? (-_t363) : (_t363));
-        const float _t367 = _t363 * _t363;
-        const float _t381 = _t366 * 2.0f;
-        const float _t384 = _t381 * 1.442695f + 12582912.0f - 12582912.0f;
-        const float _t388 = _t381 - _t384 * 0.69311523f - _t384 * 3.1946183e-05f;
-        const int _t401 = _t384 > 127.0f;
-        const int _t402 = _t384 < -64.0f;
-        const float _t408 = ((_t401) ? (_t384 - 1.0f) : (((_t402) ? (_t384 + 64.0f) : (_t384))));
-        const int _t409 = _t408 < 0.0f;
-        const float _t411 = ((_t409) ? (-_t408) : (_t408));
-        const int _t412 = _t411 >= 64.0f;
-        const float _t415 = ((_t412) ? (1.0f * ((_t409) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-        const float _t417 = ((_t412) ? (_t411 - 64.0f) : (_t411));
-        const int _t418 = _t417 >= 32.0f;
-        const float _t421 = ((_t418) ? (_t415 * ((_t409) ? (2.3283064e-10f) : (4294967300.0f))) : (_t415));
-        const float _t423 = ((_t418) ? (_t417 - 32.0f) : (_t417));
-        const int _t424 = _t423 >= 16.0f;
-        const float _t427 = ((_t424) ? (_t421 * ((_t409) ? (1.5258789e-05f) : (65536.0f))) : (_t421));
-        const float _t429 = ((_t424) ? (_t423 - 16.0f) : (_t423));
-        const int _t430 = _t429 >= 8.0f;
-        const float _t433 = ((_t430) ? (_t427 * ((_t409) ? (0.00390625f) : (256.0f))) : (_t427));
-        const float _t435 = ((_t430) ? (_t429 - 8.0f) : (_t429));
-        const int _t436 = _t435 >= 4.0f;
-        const float _t439 = ((_t436) ? (_t433 * ((_t409) ? (0.0625f) : (16.0f))) : (_t433));
-        const float _t441 = ((_t436) ? (_t435 - 4.0f) : (_t435));
-        const int _t442 = _t441 >= 2.0f;
-        const float _t445 = ((_t442) ? (_t439 * ((_t409) ? (0.25f) : (4.0f))) : (_t439));
-        const float _t461 = 1.0f - 2.0f / (((_t381 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t381 < -103.972084f) ? (0.0f) : ((1.0f + (_t388 + _t388 * _t388 * ((((0.0013926927f * _t388 + 0.008363774f) * _t388 + 0.04166655f) * _t388 + 0.16666573f) * _t388 + 0.5f))) * ((_t401) ? (2.0f) : (((_t402) ? (5.421011e-20f) : (1.0f)))) * ((((_t442) ? (_t441 - 2.0f) : (_t441)) >= 1.0f) ? (_t445 * ((_t409) ? (0.5f) : (2.0f))) : (_t445)))))) + 1.0f);
-        const float tmp12 = ((_t366 < 0.5625f) ? (_t363 + _t363 * (_t367 * (((((0.0024788957f * _t367 + -0.0084929885f) * _t367 + 0.021810347f) * _t367 + -0.053963907f) * _t367 + 0.13333322f) * _t367 + -0.33333334f))) : (((_t366 <= 9.357487f) ? (((_t364) ? (-_t461) : (_t461))) : (((_t366 > 9.357487f) ? (((_t364) ? (-1.0f) : (1.0f))) : (_t366))))));
-        const float tmp13 = tmp11 * tmp7;
-        const float z_1 = z_0 - (h * p->k2 * tmp12 - tmp8 + tmp9 * z_0) / (tmp13 * (1.0f - tmp12 * tmp12) + tmp9); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const float _t483 = tmp11 * z_1;
-        const int _t484 = _t483 < 0.0f;
-        const float _t486 = ((_t484) ? (-_t483) : (_t483));
-        const float _t487 = _t483 * _t483;
-        const float _t501 = _t486 * 2.0f;
-        const float _t504 = _t501 * 1.442695f + 12582912.0f - 12582912.0f;
-        const float _t508 = _t501 - _t504 * 0.69311523f - _t504 * 3.1946183e-05f;
-        const int _t521 = _t504 > 127.0f;
-        const int _t522 = _t504 < -64.0f;
-        const float _t528 = ((_t521) ? (_t504 - 1.0f) : (((_t522) ? (_t504 + 64.0f) : (_t504))));
-        const int _t529 = _t528 < 0.0f;
-        const float _t531 = ((_t529) ? (-_t528) : (_t528));
-        const int _t532 = _t531 >= 64.0f;
-        const float _t535 = ((_t532) ? (1.0f * ((_t529) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-        const float _t537 = ((_t532) ? (_t531 - 64.0f) : (_t531));
-        const int _t538 = _t537 >= 32.0f;
-        const float _t541 = ((_t538) ? (_t535 * ((_t529) ? (2.3283064e-10f) : (4294967300.0f))) : (_t535));
-        const float _t543 = ((_t538) ? (_t537 - 32.0f) : (_t537));
-        const int _t544 = _t543 >= 16.0f;
-        const float _t547 = ((_t544) ? (_t541 * ((_t529) ? (1.5258789e-05f) : (65536.0f))) : (_t541));
-        const float _t549 = ((_t544) ? (_t543 - 16.0f) : (_t543));
-        const int _t550 = _t549 >= 8.0f;
-        const float _t553 = ((_t550) ? (_t547 * ((_t529) ? (0.00390625f) : (256.0f))) : (_t547));
-        const float _t555 = ((_t550) ? (_t549 - 8.0f) : (_t549));
-        const int _t556 = _t555 >= 4.0f;
-        const float _t559 = ((_t556) ? (_t553 * ((_t529) ? (0.0625f) : (16.0f))) : (_t553));
-        const float _t561 = ((_t556) ? (_t555 - 4.0f) : (_t555));
-        const int _t562 = _t561 >= 2.0f;
-        const float _t565 = ((_t562) ? (_t559 * ((_t529) ? (0.25f) : (4.0f))) : (_t559));
-        const float _t581 = 1.0f - 2.0f / (((_t501 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t501 < -103.972084f) ? (0.0f) : ((1.0f + (_t508 + _t508 * _t508 * ((((0.0013926927f * _t508 + 0.008363774f) * _t508 + 0.04166655f) * _t508 + 0.16666573f) * _t508 + 0.5f))) * ((_t521) ? (2.0f) : (((_t522) ? (5.421011e-20f) : (1.0f)))) * ((((_t562) ? (_t561 - 2.0f) : (_t561)) >= 1.0f) ? (_t565 * ((_t529) ? (0.5f) : (2.0f))) : (_t565)))))) + 1.0f);
-        const float tmp14 = ((_t486 < 0.5625f) ? (_t483 + _t483 * (_t487 * (((((0.0024788957f * _t487 + -0.0084929885f) * _t487 + 0.021810347f) * _t487 + -0.053963907f) * _t487 + 0.13333322f) * _t487 + -0.33333334f))) : (((_t486 <= 9.357487f) ? (((_t484) ? (-_t581) : (_t581))) : (((_t486 > 9.357487f) ? (((_t484) ? (-1.0f) : (1.0f))) : (_t486))))));
-        const float z_2 = z_1 - (h * p->k2 * tmp14 - tmp8 + tmp9 * z_1) / (tmp13 * (1.0f - tmp14 * tmp14) + tmp9); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const float _t602 = tmp11 * z_2;
-        const int _t603 = _t602 < 0.0f;
-        const float _t605 = ((_t603) ? (-_t602) : (_t602));
-        const float _t606 = _t602 * _t602;
-        const float _t620 = _t605 * 2.0f;
-        const float _t623 = _t620 * 1.442695f + 12582912.0f - 12582912.0f;
-        const float _t627 = _t620 - _t623 * 0.69311523f - _t623 * 3.1946183e-05f;
-        const int _t640 = _t623 > 127.0f;
-        const int _t641 = _t623 < -64.0f;
-        const float _t647 = ((_t640) ? (_t623 - 1.0f) : (((_t641) ? (_t623 + 64.0f) : (_t623))));
-        const int _t648 = _t647 < 0.0f;
-        const float _t650 = ((_t648) ? (-_t647) : (_t647));
-        const int _t651 = _t650 >= 64.0f;
-        const float _t654 = ((_t651) ? (1.0f * ((_t648) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-        const float _t656 = ((_t651) ? (_t650 - 64.0f) : (_t650));
-        const int _t657 = _t656 >= 32.0f;
-        const float _t660 = ((_t657) ? (_t654 * ((_t648) ? (2.3283064e-10f) : (4294967300.0f))) : (_t654));
-        const float _t662 = ((_t657) ? (_t656 - 32.0f) : (_t656));
-        const int _t663 = _t662 >= 16.0f;
-        const float _t666 = ((_t663) ? (_t660 * ((_t648) ? (1.5258789e-05f) : (65536.0f))) : (_t660));
-        const float _t668 = ((_t663) ? (_t662 - 16.0f) : (_t662));
-        const int _t669 = _t668 >= 8.0f;
-        const float _t672 = ((_t669) ? (_t666 * ((_t648) ? (0.00390625f) : (256.0f))) : (_t666));
-        const float _t674 = ((_t669) ? (_t668 - 8.0f) : (_t668));
-        const int _t675 = _t674 >= 4.0f;
-        const float _t678 = ((_t675) ? (_t672 * ((_t648) ? (0.0625f) : (16.0f))) : (_t672));
-        const float _t680 = ((_t675) ? (_t674 - 4.0f) : (_t674));
-        const int _t681 = _t680 >= 2.0f;
-        const float _t684 = ((_t681) ? (_t678 * ((_t648) ? (0.25f) : (4.0f))) : (_t678));
-        const float _t700 = 1.0f - 2.0f / (((_t620 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t620 < -103.972084f) ? (0.0f) : ((1.0f + (_t627 + _t627 * _t627 * ((((0.0013926927f * _t627 + 0.008363774f) * _t627 + 0.04166655f) * _t627 + 0.16666573f) * _t627 + 0.5f))) * ((_t640) ? (2.0f) : (((_t641) ? (5.421011e-20f) : (1.0f)))) * ((((_t681) ? (_t680 - 2.0f) : (_t680)) >= 1.0f) ? (_t684 * ((_t648) ? (0.5f) : (2.0f))) : (_t684)))))) + 1.0f);
-        const float tmp15 = ((_t605 < 0.5625f) ? (_t602 + _t602 * (_t606 * (((((0.0024788957f * _t606 + -0.0084929885f) * _t606 + 0.021810347f) * _t606 + -0.053963907f) * _t606 + 0.13333322f) * _t606 + -0.33333334f))) : (((_t605 <= 9.357487f) ? (((_t603) ? (-_t700) : (_t700))) : (((_t605 > 9.357487f) ? (((_t603) ? (-1.0f) : (1.0f))) : (_t605))))));
-        const float z_3 = z_2 - (h * p->k2 * tmp15 - tmp8 + tmp9 * z_2) / (tmp13 * (1.0f - tmp15 * tmp15) + tmp9); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const float _t721 = tmp11 * z_3;
-        const int _t722 = _t721 < 0.0f;
-        const float _t724 = ((_t722) ? (-_t721) : (_t721));
-        const float _t725 = _t721 * _t721;
-        const float _t739 = _t724 * 2.0f;
-        const float _t742 = _t739 * 1.442695f + 12582912.0f - 12582912.0f;
-        const float _t746 = _t739 - _t742 * 0.69311523f - _t742 * 3.1946183e-05f;
-        const int _t759 = _t742 > 127.0f;
-        const int _t760 = _t742 < -64.0f;
-        const float _t766 = ((_t759) ? (_t742 - 1.0f) : (((_t760) ? (_t742 + 64.0f) : (_t742))));
-        const int _t767 = _t766 < 0.0f;
-        const float _t769 = ((_t767) ? (-_t766) : (_t766));
-        const int _t770 = _t769 >= 64.0f;
-        const float _t773 = ((_t770) ? (1.0f * ((_t767) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-        const float _t775 = ((_t770) ? (_t769 - 64.0f) : (_t769));
-        const int _t776 = _t775 >= 32.0f;
-        const float _t779 = ((_t776) ? (_t773 * ((_t767) ? (2.3283064e-10f) : (4294967300.0f))) : (_t773));
-        const float _t781 = ((_t776) ? (_t775 - 32.0f) : (_t775));
-        const int _t782 = _t781 >= 16.0f;
-        const float _t785 = ((_t782) ? (_t779 * ((_t767) ? (1.5258789e-05f) : (65536.0f))) : (_t779));
-        const float _t787 = ((_t782) ? (_t781 - 16.0f) : (_t781));
-        const int _t788 = _t787 >= 8.0f;
-        const float _t791 = ((_t788) ? (_t785 * ((_t767) ? (0.00390625f) : (256.0f))) : (_t785));
-        const float _t793 = ((_t788) ? (_t787 - 8.0f) : (_t787));
-        const int _t794 = _t793 >= 4.0f;
-        const float _t797 = ((_t794) ? (_t791 * ((_t767) ? (0.0625f) : (16.0f))) : (_t791));
-        const float _t799 = ((_t794) ? (_t793 - 4.0f) : (_t793));
-        const int _t800 = _t799 >= 2.0f;
-        const float _t803 = ((_t800) ? (_t797 * ((_t767) ? (0.25f) : (4.0f))) : (_t797));
-        const float _t819 = 1.0f - 2.0f / (((_t739 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t739 < -103.972084f) ? (0.0f) : ((1.0f + (_t746 + _t746 * _t746 * ((((0.0013926927f * _t746 + 0.008363774f) * _t746 + 0.04166655f) * _t746 + 0.16666573f) * _t746 + 0.5f))) * ((_t759) ? (2.0f) : (((_t760) ? (5.421011e-20f) : (1.0f)))) * ((((_t800) ? (_t799 - 2.0f) : (_t799)) >= 1.0f) ? (_t803 * ((_t767) ? (0.5f) : (2.0f))) : (_t803)))))) + 1.0f);
-        const float tmp16 = ((_t724 < 0.5625f) ? (_t721 + _t721 * (_t725 * (((((0.0024788957f * _t725 + -0.0084929885f) * _t725 + 0.021810347f) * _t725 + -0.053963907f) * _t725 + 0.13333322f) * _t725 + -0.33333334f))) : (((_t724 <= 9.357487f) ? (((_t722) ? (-_t819) : (_t819))) : (((_t724 > 9.357487f) ? (((_t722) ? (-1.0f) : (1.0f))) : (_t724))))));
-        const float z_4 = z_3 - (h * p->k2 * tmp16 - tmp8 + tmp9 * z_3) / (tmp13 * (1.0f - tmp16 * tmp16) + tmp9); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-        const float s_target = z_4 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */
-        const float s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2); /* s(t0 + Ts) predicted with u = 0 */
-        const float s_gain = Bd_1 * sigma1_next + Bd_2 * sigma2_next; /* d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0) */
-        const float u_raw = (s_target - s_free) / s_gain; /* the held command that reaches s_target under the ZOH model */
-        const float s_pred_next = s_free + s_gain * u_raw; /* s(t_k+1) the ZOH model predicts with the applied u */
-        const float xt1 = y - xh1; /* innovation y - xh1 */
-        const float xh1_next = Bd_1 * u_raw + L1 * xt1 + Phi_11 * xh1 + Phi_12 * xh2 + tmp5; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
-        const float xh2_next = Bd_2 * u_raw + L2 * xt1 + Phi_21 * xh1 + Phi_22 * xh2 + tmp6;
-        const float xh3_next = L3 * xt1 + xh3;
-        if (isfinite(u_raw)
-            && isfinite(xh1_next)
-            && isfinite(xh2_next)
-            && isfinite(xh3_next)
-            && isfinite(s_pred_next)) { /* accept the sample only if the command and the next estimate are finite */
-            out->u = u_raw;
-            out->u_raw = u_raw;
-            out->xhat1 = xh1;
-            out->xhat2 = xh2;
-            out->dhat = xh3;
-            out->s = s;
-            out->e1 = e1;
-            out->rho = rho;
-            st->xh1 = xh1_next;
-            st->xh2 = xh2_next;
-            st->xh3 = xh3_next;
-            st->u_prev = u_raw;
-            st->s_pred = s_pred_next;
-            st->gain_rho = rho;
-            st->gain_L1 = L1;
-            st->gain_L2 = L2;
-            st->gain_L3 = L3;
-        } else {
-            status = PTESO_PTSMC_SIM_A_F32_BAD_RESULT;
+            status = PTESO_PTSMC_SIM_A_F32_BAD_INPUT;
         }
     } else {
-        status = PTESO_PTSMC_SIM_A_F32_BAD_INPUT;
+        status = PTESO_PTSMC_SIM_A_F32_BAD_PARAMS;
     }
     if (status != PTESO_PTSMC_SIM_A_F32_OK) { /* rejected sample: hold the last applied command, report the current estimate */
         out->u = u_prev;
@@ -392,9 +452,9 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
         out->xhat1 = xh1;
         out->xhat2 = xh2;
         out->dhat = xh3;
-        out->s = 0.0f;
-        out->e1 = 0.0f;
-        out->rho = 0.0f;
+        out->s = NAN;
+        out->e1 = NAN;
+        out->rho = NAN;
         const float xh1_pred = Bd_1 * u_prev + Phi_11 * xh1 + Phi_12 * xh2 + Phi_13 * xh3; /* the observer's model alone over Ts: held command, no measurement */
         const float xh2_pred = Bd_2 * u_prev + Phi_21 * xh1 + Phi_22 * xh2 + Phi_23 * xh3;
         const float xh3_pred = xh3;
@@ -404,7 +464,7 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
             st->xh3 = xh3_pred;
         }
     }
-    if ((t < p->T1 || t < p->T2) && tick < UINT32_MAX) { /* advance time until every Gamma is constant; the counter never wraps */
+    if ((!(params_ok) || (t < p->T1 || t < p->T2)) && tick < UINT32_MAX) { /* advance time until every Gamma is constant; the counter never wraps */
         st->tick = tick + 1u;
     }
     return status;

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 OK = 0
 BAD_INPUT = 1
 BAD_RESULT = 2
+BAD_PARAMS = 3
 UINT32_MAX = 4294967295
 
 # Constants folded at generation time.
@@ -226,18 +227,84 @@ class Output:
 DEFAULT_PARAMS = Params()
 
 
+def check_params(p):
+    """OK when every member of ``p`` is within its range, else BAD_PARAMS."""
+    status = BAD_PARAMS
+    if (_f(p.rho0) >= 1.0000000031710769e-30 and _f(p.rho0) <= 1.0000000150474662e+30
+            and (_f(p.mu1) >= 1.0000000031710769e-30 and _f(p.mu1) < 1.0)
+            and (_f(p.T1) >= 1.0000000031710769e-30 and _f(p.T1) <= 1.0000000150474662e+30)
+            and (_f(p.xh1_0) >= -1.0000000150474662e+30 and _f(p.xh1_0) <= 1.0000000150474662e+30 and (_f(p.xh1_0) == 0.0 or math.fabs(_f(p.xh1_0)) >= 1.0000000031710769e-30))
+            and (_f(p.xh2_0) >= -1.0000000150474662e+30 and _f(p.xh2_0) <= 1.0000000150474662e+30 and (_f(p.xh2_0) == 0.0 or math.fabs(_f(p.xh2_0)) >= 1.0000000031710769e-30))
+            and (_f(p.dhat_0) >= -1.0000000150474662e+30 and _f(p.dhat_0) <= 1.0000000150474662e+30 and (_f(p.dhat_0) == 0.0 or math.fabs(_f(p.dhat_0)) >= 1.0000000031710769e-30))
+            and (_f(p.c1) >= 1.0000000031710769e-30 and _f(p.c1) <= 1.0000000150474662e+30)
+            and (_f(p.c2) >= 1.0000000031710769e-30 and _f(p.c2) <= 1.0000000150474662e+30)
+            and (_f(p.k0) >= 1.0000000031710769e-30 and _f(p.k0) <= 1.0000000150474662e+30)
+            and (_f(p.k1) >= 1.0000000031710769e-30 and _f(p.k1) <= 1.0000000150474662e+30)
+            and (_f(p.k2) >= 1.0000000031710769e-30 and _f(p.k2) <= 1.0000000150474662e+30)
+            and (_f(p.mu2) >= 1.0000000031710769e-30 and _f(p.mu2) < 1.0)
+            and (_f(p.T2) >= 1.0000000031710769e-30 and _f(p.T2) <= 1.0000000150474662e+30)
+            and (_f(p.y_abs_max) >= 1.0000000031710769e-30 and _f(p.y_abs_max) <= 1.0000000150474662e+30)
+            and (_f(p.v_abs_max) >= 1.0000000031710769e-30 and _f(p.v_abs_max) <= 1.0000000150474662e+30)
+            and (_f(p.a_abs_max) >= 1.0000000031710769e-30 and _f(p.a_abs_max) <= 1.0000000150474662e+30)
+            and _f(p.T1) < _f(p.T2) and (_f(p.T1) >= 9.999999747378752e-05 and _f(p.T1) <= 429496.71875)
+            and (_f(p.T2) >= 9.999999747378752e-05 and _f(p.T2) <= 429496.71875)):  # every parameter within its range
+        status = OK
+    return status
+
+
+def set_params(dst, src):
+    """Copy ``src`` into ``dst`` only when it passes check_params; returns the status."""
+    status = check_params(src)
+    if status == OK:
+        for name in DEFAULT_PARAMS.__dataclass_fields__:
+            setattr(dst, name, getattr(src, name))
+    return status
+
+
 def init(st, p):
-    """Set ``st`` to the initial estimate of ``p`` (tick = 0)."""
-    st.xh1 = _f(p.xh1_0)
-    st.xh2 = _f(p.xh2_0)
-    st.xh3 = _f(p.dhat_0)
-    st.u_prev = 0.0
-    st.gain_rho = 0.0
-    st.gain_L1 = 0.0
-    st.gain_L2 = 0.0
-    st.gain_L3 = 0.0
-    st.s_pred = 0.0
+    """Set ``st`` to the initial estimate of ``p`` (tick = 0); with ``p`` out of range, of
+    the design's own values (returns BAD_PARAMS)."""
+    status = OK
+    if (_f(p.rho0) >= 1.0000000031710769e-30 and _f(p.rho0) <= 1.0000000150474662e+30
+            and (_f(p.mu1) >= 1.0000000031710769e-30 and _f(p.mu1) < 1.0)
+            and (_f(p.T1) >= 1.0000000031710769e-30 and _f(p.T1) <= 1.0000000150474662e+30)
+            and (_f(p.xh1_0) >= -1.0000000150474662e+30 and _f(p.xh1_0) <= 1.0000000150474662e+30 and (_f(p.xh1_0) == 0.0 or math.fabs(_f(p.xh1_0)) >= 1.0000000031710769e-30))
+            and (_f(p.xh2_0) >= -1.0000000150474662e+30 and _f(p.xh2_0) <= 1.0000000150474662e+30 and (_f(p.xh2_0) == 0.0 or math.fabs(_f(p.xh2_0)) >= 1.0000000031710769e-30))
+            and (_f(p.dhat_0) >= -1.0000000150474662e+30 and _f(p.dhat_0) <= 1.0000000150474662e+30 and (_f(p.dhat_0) == 0.0 or math.fabs(_f(p.dhat_0)) >= 1.0000000031710769e-30))
+            and (_f(p.c1) >= 1.0000000031710769e-30 and _f(p.c1) <= 1.0000000150474662e+30)
+            and (_f(p.c2) >= 1.0000000031710769e-30 and _f(p.c2) <= 1.0000000150474662e+30)
+            and (_f(p.k0) >= 1.0000000031710769e-30 and _f(p.k0) <= 1.0000000150474662e+30)
+            and (_f(p.k1) >= 1.0000000031710769e-30 and _f(p.k1) <= 1.0000000150474662e+30)
+            and (_f(p.k2) >= 1.0000000031710769e-30 and _f(p.k2) <= 1.0000000150474662e+30)
+            and (_f(p.mu2) >= 1.0000000031710769e-30 and _f(p.mu2) < 1.0)
+            and (_f(p.T2) >= 1.0000000031710769e-30 and _f(p.T2) <= 1.0000000150474662e+30)
+            and (_f(p.y_abs_max) >= 1.0000000031710769e-30 and _f(p.y_abs_max) <= 1.0000000150474662e+30)
+            and (_f(p.v_abs_max) >= 1.0000000031710769e-30 and _f(p.v_abs_max) <= 1.0000000150474662e+30)
+            and (_f(p.a_abs_max) >= 1.0000000031710769e-30 and _f(p.a_abs_max) <= 1.0000000150474662e+30)
+            and _f(p.T1) < _f(p.T2) and (_f(p.T1) >= 9.999999747378752e-05 and _f(p.T1) <= 429496.71875)
+            and (_f(p.T2) >= 9.999999747378752e-05 and _f(p.T2) <= 429496.71875)):  # parameters out of range: start from the design's own values
+        st.xh1 = _f(p.xh1_0)
+        st.xh2 = _f(p.xh2_0)
+        st.xh3 = _f(p.dhat_0)
+        st.u_prev = 0.0
+        st.gain_rho = 0.0
+        st.gain_L1 = 0.0
+        st.gain_L2 = 0.0
+        st.gain_L3 = 0.0
+        st.s_pred = 0.0
+    else:
+        st.xh1 = 0.0
+        st.xh2 = 0.0
+        st.xh3 = 1000000.0
+        st.u_prev = 0.0
+        st.gain_rho = 0.0
+        st.gain_L1 = 0.0
+        st.gain_L2 = 0.0
+        st.gain_L3 = 0.0
+        st.s_pred = 0.0
+        status = BAD_PARAMS
     st.tick = 0
+    return status
 
 
 def step(st, p, inp, out):
@@ -256,307 +323,311 @@ def step(st, p, inp, out):
     tick = st.tick
     s_pred = _f(st.s_pred)
     t = _f(_div(_f(float(tick)), rate))  # time t_k = k/rate, correctly rounded: t_k = T exactly when T is on the sample grid
+    params_ok = _f(p.rho0) >= 1.0000000031710769e-30 and _f(p.rho0) <= 1.0000000150474662e+30 and (_f(p.mu1) >= 1.0000000031710769e-30 and _f(p.mu1) < 1.0) and (_f(p.T1) >= 1.0000000031710769e-30 and _f(p.T1) <= 1.0000000150474662e+30) and (_f(p.xh1_0) >= -1.0000000150474662e+30 and _f(p.xh1_0) <= 1.0000000150474662e+30 and (_f(p.xh1_0) == 0.0 or math.fabs(_f(p.xh1_0)) >= 1.0000000031710769e-30)) and (_f(p.xh2_0) >= -1.0000000150474662e+30 and _f(p.xh2_0) <= 1.0000000150474662e+30 and (_f(p.xh2_0) == 0.0 or math.fabs(_f(p.xh2_0)) >= 1.0000000031710769e-30)) and (_f(p.dhat_0) >= -1.0000000150474662e+30 and _f(p.dhat_0) <= 1.0000000150474662e+30 and (_f(p.dhat_0) == 0.0 or math.fabs(_f(p.dhat_0)) >= 1.0000000031710769e-30)) and (_f(p.c1) >= 1.0000000031710769e-30 and _f(p.c1) <= 1.0000000150474662e+30) and (_f(p.c2) >= 1.0000000031710769e-30 and _f(p.c2) <= 1.0000000150474662e+30) and (_f(p.k0) >= 1.0000000031710769e-30 and _f(p.k0) <= 1.0000000150474662e+30) and (_f(p.k1) >= 1.0000000031710769e-30 and _f(p.k1) <= 1.0000000150474662e+30) and (_f(p.k2) >= 1.0000000031710769e-30 and _f(p.k2) <= 1.0000000150474662e+30) and (_f(p.mu2) >= 1.0000000031710769e-30 and _f(p.mu2) < 1.0) and (_f(p.T2) >= 1.0000000031710769e-30 and _f(p.T2) <= 1.0000000150474662e+30) and (_f(p.y_abs_max) >= 1.0000000031710769e-30 and _f(p.y_abs_max) <= 1.0000000150474662e+30) and (_f(p.v_abs_max) >= 1.0000000031710769e-30 and _f(p.v_abs_max) <= 1.0000000150474662e+30) and (_f(p.a_abs_max) >= 1.0000000031710769e-30 and _f(p.a_abs_max) <= 1.0000000150474662e+30) and _f(p.T1) < _f(p.T2) and (_f(p.T1) >= 9.999999747378752e-05 and _f(p.T1) <= 429496.71875) and (_f(p.T2) >= 9.999999747378752e-05 and _f(p.T2) <= 429496.71875)  # every parameter within its range (pt_codegen.paramcheck)
     status = OK
-    if (math.isfinite(y) and math.fabs(y) <= _f(p.y_abs_max)
-            and math.isfinite(v) and math.fabs(v) <= _f(p.v_abs_max)
-            and math.isfinite(xd) and math.fabs(xd) <= _f(p.y_abs_max)
-            and math.isfinite(xd_dot) and math.fabs(xd_dot) <= _f(p.v_abs_max)
-            and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= _f(p.a_abs_max)):  # every input finite and within its bound
-        Gamma1 = (_f(_div(1.0, _f(_f(_f(p.T1) + _f(p.mu1)) - t))) if _f(p.T1) > t else _f(_div(1.0, _f(p.mu1))))  # Gamma_1(t), Definition 2, eq. (4) with T1, mu1
-        rho = _f(Gamma1 * _f(p.rho0))  # rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2)
-        L1 = None  # set by the branch below
-        L2 = None
-        L3 = None
-        if rho == _f(st.gain_rho):  # L depends on rho alone: reuse the cached gains while rho is unchanged
-            L1 = _f(st.gain_L1)  # the last sample's gain: rho is unchanged
-            L2 = _f(st.gain_L2)
-            L3 = _f(st.gain_L3)
+    if params_ok:  # parameters out of range: nothing is computed from them
+        if (math.isfinite(y) and math.fabs(y) <= _f(p.y_abs_max)
+                and math.isfinite(v) and math.fabs(v) <= _f(p.v_abs_max)
+                and math.isfinite(xd) and math.fabs(xd) <= _f(p.y_abs_max)
+                and math.isfinite(xd_dot) and math.fabs(xd_dot) <= _f(p.v_abs_max)
+                and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= _f(p.a_abs_max)):  # every input finite and within its bound
+            Gamma1 = (_f(_div(1.0, _f(_f(_f(p.T1) + _f(p.mu1)) - t))) if _f(p.T1) > t else _f(_div(1.0, _f(p.mu1))))  # Gamma_1(t), Definition 2, eq. (4) with T1, mu1
+            rho = _f(Gamma1 * _f(p.rho0))  # rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2)
+            L1 = None  # set by the branch below
+            L2 = None
+            L3 = None
+            if rho == _f(st.gain_rho):  # L depends on rho alone: reuse the cached gains while rho is unchanged
+                L1 = _f(st.gain_L1)  # the last sample's gain: rho is unchanged
+                L2 = _f(st.gain_L2)
+                L3 = _f(st.gain_L3)
+            else:
+                _t123 = _f(rho * root_r1)
+                _t126 = _f(_f(_f(_t123 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+                _t130 = _f(_f(_t123 - _f(_t126 * 0.693115234375)) - _f(_t126 * 3.194618329871446e-05))
+                _t143 = _t126 > 127.0
+                _t144 = _t126 < -64.0
+                _t150 = (_f(_t126 - 1.0) if _t143 else (_f(_t126 + 64.0) if _t144 else _t126))
+                _t151 = _t150 < 0.0
+                _t153 = (-_t150 if _t151 else _t150)
+                _t154 = _t153 >= 64.0
+                _t157 = (_f(1.0 * (5.421010862427522e-20 if _t151 else 1.8446744073709552e+19)) if _t154 else 1.0)
+                _t159 = (_f(_t153 - 64.0) if _t154 else _t153)
+                _t160 = _t159 >= 32.0
+                _t163 = (_f(_t157 * (2.3283064365386963e-10 if _t151 else 4294967296.0)) if _t160 else _t157)
+                _t165 = (_f(_t159 - 32.0) if _t160 else _t159)
+                _t166 = _t165 >= 16.0
+                _t169 = (_f(_t163 * (1.52587890625e-05 if _t151 else 65536.0)) if _t166 else _t163)
+                _t171 = (_f(_t165 - 16.0) if _t166 else _t165)
+                _t172 = _t171 >= 8.0
+                _t175 = (_f(_t169 * (0.00390625 if _t151 else 256.0)) if _t172 else _t169)
+                _t177 = (_f(_t171 - 8.0) if _t172 else _t171)
+                _t178 = _t177 >= 4.0
+                _t181 = (_f(_t175 * (0.0625 if _t151 else 16.0)) if _t178 else _t175)
+                _t183 = (_f(_t177 - 4.0) if _t178 else _t177)
+                _t184 = _t183 >= 2.0
+                _t187 = (_f(_t181 * (0.25 if _t151 else 4.0)) if _t184 else _t181)
+                zr1 = (_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t123 > 88.72283172607422 else (0.0 if _t123 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t130 + _f(_f(_t130 * _t130) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t130) + 0.008363774046301842) * _t130) + 0.04166654869914055) * _t130) + 0.16666573286056519) * _t130) + 0.5)))) * (2.0 if _t143 else (5.421010862427522e-20 if _t144 else 1.0))) * (_f(_t187 * (0.5 if _t151 else 2.0)) if (_f(_t183 - 2.0) if _t184 else _t183) >= 1.0 else _t187))))  # real pole exp(r_i*Ts*rho) of the desired error map
+                _t201 = _f(rho * root_a1)
+                _t204 = _f(_f(_f(_t201 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+                _t208 = _f(_f(_t201 - _f(_t204 * 0.693115234375)) - _f(_t204 * 3.194618329871446e-05))
+                _t221 = _t204 > 127.0
+                _t222 = _t204 < -64.0
+                _t228 = (_f(_t204 - 1.0) if _t221 else (_f(_t204 + 64.0) if _t222 else _t204))
+                _t229 = _t228 < 0.0
+                _t231 = (-_t228 if _t229 else _t228)
+                _t232 = _t231 >= 64.0
+                _t235 = (_f(1.0 * (5.421010862427522e-20 if _t229 else 1.8446744073709552e+19)) if _t232 else 1.0)
+                _t237 = (_f(_t231 - 64.0) if _t232 else _t231)
+                _t238 = _t237 >= 32.0
+                _t241 = (_f(_t235 * (2.3283064365386963e-10 if _t229 else 4294967296.0)) if _t238 else _t235)
+                _t243 = (_f(_t237 - 32.0) if _t238 else _t237)
+                _t244 = _t243 >= 16.0
+                _t247 = (_f(_t241 * (1.52587890625e-05 if _t229 else 65536.0)) if _t244 else _t241)
+                _t249 = (_f(_t243 - 16.0) if _t244 else _t243)
+                _t250 = _t249 >= 8.0
+                _t253 = (_f(_t247 * (0.00390625 if _t229 else 256.0)) if _t250 else _t247)
+                _t255 = (_f(_t249 - 8.0) if _t250 else _t249)
+                _t256 = _t255 >= 4.0
+                _t259 = (_f(_t253 * (0.0625 if _t229 else 16.0)) if _t256 else _t253)
+                _t261 = (_f(_t255 - 4.0) if _t256 else _t255)
+                _t262 = _t261 >= 2.0
+                _t265 = (_f(_t259 * (0.25 if _t229 else 4.0)) if _t262 else _t259)
+                zm1 = (_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t201 > 88.72283172607422 else (0.0 if _t201 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t208 + _f(_f(_t208 * _t208) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t208) + 0.008363774046301842) * _t208) + 0.04166654869914055) * _t208) + 0.16666573286056519) * _t208) + 0.5)))) * (2.0 if _t221 else (5.421010862427522e-20 if _t222 else 1.0))) * (_f(_t265 * (0.5 if _t229 else 2.0)) if (_f(_t261 - 2.0) if _t262 else _t261) >= 1.0 else _t265))))  # modulus exp(alpha_i*Ts*rho) of a complex pole pair
+                _t279 = _f(rho * root_b1)
+                _t282 = _f(_f(_f(_t279 * 0.6366197466850281) + 12582912.0) - 12582912.0)
+                _t290 = _f(_f(_f(_f(_t279 - _f(_t282 * 1.57080078125)) - _f(_t282 * -4.453584551811218e-06)) - _f(_t282 * -8.706138032721356e-10)) - _f(_t282 * 6.223371969669989e-14))
+                _t291 = _f(_t282 * 0.25)
+                _t293 = _f(_f(_t291 + 12582912.0) - 12582912.0)
+                _t298 = _f(_t282 - _f((_f(_t293 - 1.0) if _t293 > _t291 else _t293) * 4.0))
+                _t299 = _f(_t290 * _t290)
+                _t308 = _f(_f(1.0 - _f(_t299 * 0.5)) + _f(_f(_t299 * _t299) * _f(_f(_f(_f(2.4537750505260192e-05 * _t299) + -0.0013888254761695862) * _t299) + 0.0416666641831398)))
+                _t317 = _f(_t290 + _f(_t290 * _f(_t299 * _f(_f(_f(_f(_f(_f(2.7237576887273462e-06 * _t299) + -0.00019839989545289427) * _t299) + 0.008333331905305386) * _t299) + -0.1666666716337204))))
+                _t329 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
+                tmp0 = _f(_f(2.0 * zm1) * ((((_t308 if _t298 < 0.5 else -_t317) if _t298 < 1.5 else -_t308) if _t298 < 2.5 else _t317) if (-_t279 if _t279 < 0.0 else _t279) <= 6432.4111328125 else _f(_t329 - _t329)))
+                cpoly1 = _f(-tmp0 - zr1)  # desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient
+                tmp1 = _f(zm1 * zm1)
+                cpoly2 = _f(_f(tmp0 * zr1) + tmp1)
+                cpoly3 = -_f(tmp1 * zr1)
+                L1 = _f(Ack0_1 + cpoly1)  # observer gain by Ackermann's formula
+                L2 = _f(_f(_f(Ack0_2 + _f(Ack1_2 * cpoly1)) + _f(Ack2_2 * cpoly2)) + _f(Ack3_2 * cpoly3))
+                L3 = _f(_f(_f(Ack0_3 + _f(Ack1_3 * cpoly1)) + _f(Ack2_3 * cpoly2)) + _f(Ack3_3 * cpoly3))
+            e1 = _f(y - xd)  # position tracking error at t_k, eq. (24)
+            tmp2 = _f(0.0833333358168602 * _f(Ts * Ts))
+            e2_bias = _f(_f(_f(a0 * tmp2) * v) + _f(_f(a1 * tmp2) * xd_ddot))  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
+            e2 = _f(_f(e2_bias + v) - xd_dot)  # velocity tracking error at t_k, eq. (24), as the sample's mean
+            sigma1 = None  # set by the branch below
+            sigma2 = None
+            if _f(p.T2) > t:  # phase of Gamma_2 at t_k
+                Gamma2 = _f(_div(1.0, _f(_f(_f(p.T2) + _f(p.mu2)) - t)))  # Gamma_2(t_k) for t < T2, Definition 2, eq. (4)
+                tmp3 = _f(Gamma2 * Gamma2)
+                sigma1 = _f(_f(_f(Gamma2 * _f(p.c1)) + _f(_f(p.c2) * tmp3)) + tmp3)  # d s / d e1 of (25) at t_k, differentiated
+                sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
+            else:
+                Gamma2 = _f(_div(1.0, _f(p.mu2)))  # Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4)
+                sigma1 = _f(_f(_f(Gamma2 * Gamma2) * _f(p.c2)) + _f(Gamma2 * _f(p.c1)))  # d s / d e1 of (25) at t_k, differentiated
+                sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
+            s = _f(_f(e1 * sigma1) + _f(e2 * sigma2))  # sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2
+            delta = (0.0 if tick == 0 else _f(s - s_pred))  # prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample)
+            Gamma2_next = None  # set by the branch below
+            sigma1_next = None
+            sigma2_next = None
+            if _f(p.T2) > _f(_div(_f(float(tick + 1)), rate)):  # phase of Gamma_2 at t0 + Ts
+                Gamma2_next = _f(_div(1.0, _f(_f(_f(p.T2) + _f(p.mu2)) - _f(_div(_f(float(tick + 1)), rate)))))  # Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4)
+                tmp4 = _f(Gamma2_next * Gamma2_next)
+                sigma1_next = _f(_f(_f(Gamma2_next * _f(p.c1)) + _f(_f(p.c2) * tmp4)) + tmp4)  # d s / d e1 of (25) at t0 + Ts, differentiated
+                sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
+            else:
+                Gamma2_next = _f(_div(1.0, _f(p.mu2)))  # Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4)
+                sigma1_next = _f(_f(_f(Gamma2_next * Gamma2_next) * _f(p.c2)) + _f(Gamma2_next * _f(p.c1)))  # d s / d e1 of (25) at t0 + Ts, differentiated
+                sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
+            tmp5 = _f(Phi_13 * xh3)
+            q1 = _f(_f(_f(_f(_f(_f(Phi_11 * y) + _f(Phi_12 * v)) - _f(_f(0.5 * _f(Ts * Ts)) * xd_ddot)) - _f(Ts * xd_dot)) + tmp5) - xd)  # error at t0 + Ts predicted with u = 0 (ZOH)
+            tmp6 = _f(Phi_23 * xh3)
+            q2 = _f(_f(_f(_f(_f(Phi_21 * y) + _f(Phi_22 * v)) - _f(Ts * xd_ddot)) + tmp6) - xd_dot)
+            h = _f(Gamma2_next * Ts)  # h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler
+            tmp7 = _f(h * _f(p.k2))
+            delta_in = (tmp7 if delta > tmp7 else (-tmp7 if delta < -tmp7 else delta))  # the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled
+            tmp8 = _f(delta_in + s)
+            r_be = tmp8  # right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~
+            tmp9 = _f(_f(h * _f(p.k1)) + 1.0)
+            tmp10 = math.fabs(r_be)
+            tmp11 = _f(_div(1.0, _f(p.k0)))
+            z_0 = _f((1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * _fmax(_f(_div(_f(tmp10 - tmp7), tmp9)), _f(_div(tmp10, _f(_f(h * _f(_f(p.k1) + _f(_f(p.k2) * tmp11))) + 1.0)))))  # Newton start: the bound of the root nearer 0 (monotone iteration)
+            _t451 = _f(tmp11 * z_0)
+            _t452 = _t451 < 0.0
+            _t454 = (-_t451 if _t452 else _t451)
+            _t455 = _f(_t451 * _t451)
+            _t469 = _f(_t454 * 2.0)
+            _t472 = _f(_f(_f(_t469 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+            _t476 = _f(_f(_t469 - _f(_t472 * 0.693115234375)) - _f(_t472 * 3.194618329871446e-05))
+            _t489 = _t472 > 127.0
+            _t490 = _t472 < -64.0
+            _t496 = (_f(_t472 - 1.0) if _t489 else (_f(_t472 + 64.0) if _t490 else _t472))
+            _t497 = _t496 < 0.0
+            _t499 = (-_t496 if _t497 else _t496)
+            _t500 = _t499 >= 64.0
+            _t503 = (_f(1.0 * (5.421010862427522e-20 if _t497 else 1.8446744073709552e+19)) if _t500 else 1.0)
+            _t505 = (_f(_t499 - 64.0) if _t500 else _t499)
+            _t506 = _t505 >= 32.0
+            _t509 = (_f(_t503 * (2.3283064365386963e-10 if _t497 else 4294967296.0)) if _t506 else _t503)
+            _t511 = (_f(_t505 - 32.0) if _t506 else _t505)
+            _t512 = _t511 >= 16.0
+            _t515 = (_f(_t509 * (1.52587890625e-05 if _t497 else 65536.0)) if _t512 else _t509)
+            _t517 = (_f(_t511 - 16.0) if _t512 else _t511)
+            _t518 = _t517 >= 8.0
+            _t521 = (_f(_t515 * (0.00390625 if _t497 else 256.0)) if _t518 else _t515)
+            _t523 = (_f(_t517 - 8.0) if _t518 else _t517)
+            _t524 = _t523 >= 4.0
+            _t527 = (_f(_t521 * (0.0625 if _t497 else 16.0)) if _t524 else _t521)
+            _t529 = (_f(_t523 - 4.0) if _t524 else _t523)
+            _t530 = _t529 >= 2.0
+            _t533 = (_f(_t527 * (0.25 if _t497 else 4.0)) if _t530 else _t527)
+            _t549 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t469 > 88.72283172607422 else (0.0 if _t469 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t476 + _f(_f(_t476 * _t476) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t476) + 0.008363774046301842) * _t476) + 0.04166654869914055) * _t476) + 0.16666573286056519) * _t476) + 0.5)))) * (2.0 if _t489 else (5.421010862427522e-20 if _t490 else 1.0))) * (_f(_t533 * (0.5 if _t497 else 2.0)) if (_f(_t529 - 2.0) if _t530 else _t529) >= 1.0 else _t533)))) + 1.0))))
+            tmp12 = (_f(_t451 + _f(_t451 * _f(_t455 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t455) + -0.008492988534271717) * _t455) + 0.021810347214341164) * _t455) + -0.053963907063007355) * _t455) + 0.133333221077919) * _t455) + -0.3333333432674408)))) if _t454 < 0.5625 else ((-_t549 if _t452 else _t549) if _t454 <= 9.357486724853516 else ((-1.0 if _t452 else 1.0) if _t454 > 9.357486724853516 else _t454)))
+            tmp13 = _f(tmp11 * tmp7)
+            z_1 = _f(z_0 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp12) - tmp8) + _f(tmp9 * z_0)), _f(_f(tmp13 * _f(1.0 - _f(tmp12 * tmp12))) + tmp9))))  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            _t571 = _f(tmp11 * z_1)
+            _t572 = _t571 < 0.0
+            _t574 = (-_t571 if _t572 else _t571)
+            _t575 = _f(_t571 * _t571)
+            _t589 = _f(_t574 * 2.0)
+            _t592 = _f(_f(_f(_t589 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+            _t596 = _f(_f(_t589 - _f(_t592 * 0.693115234375)) - _f(_t592 * 3.194618329871446e-05))
+            _t609 = _t592 > 127.0
+            _t610 = _t592 < -64.0
+            _t616 = (_f(_t592 - 1.0) if _t609 else (_f(_t592 + 64.0) if _t610 else _t592))
+            _t617 = _t616 < 0.0
+            _t619 = (-_t616 if _t617 else _t616)
+            _t620 = _t619 >= 64.0
+            _t623 = (_f(1.0 * (5.421010862427522e-20 if _t617 else 1.8446744073709552e+19)) if _t620 else 1.0)
+            _t625 = (_f(_t619 - 64.0) if _t620 else _t619)
+            _t626 = _t625 >= 32.0
+            _t629 = (_f(_t623 * (2.3283064365386963e-10 if _t617 else 4294967296.0)) if _t626 else _t623)
+            _t631 = (_f(_t625 - 32.0) if _t626 else _t625)
+            _t632 = _t631 >= 16.0
+            _t635 = (_f(_t629 * (1.52587890625e-05 if _t617 else 65536.0)) if _t632 else _t629)
+            _t637 = (_f(_t631 - 16.0) if _t632 else _t631)
+            _t638 = _t637 >= 8.0
+            _t641 = (_f(_t635 * (0.00390625 if _t617 else 256.0)) if _t638 else _t635)
+            _t643 = (_f(_t637 - 8.0) if _t638 else _t637)
+            _t644 = _t643 >= 4.0
+            _t647 = (_f(_t641 * (0.0625 if _t617 else 16.0)) if _t644 else _t641)
+            _t649 = (_f(_t643 - 4.0) if _t644 else _t643)
+            _t650 = _t649 >= 2.0
+            _t653 = (_f(_t647 * (0.25 if _t617 else 4.0)) if _t650 else _t647)
+            _t669 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t589 > 88.72283172607422 else (0.0 if _t589 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t596 + _f(_f(_t596 * _t596) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t596) + 0.008363774046301842) * _t596) + 0.04166654869914055) * _t596) + 0.16666573286056519) * _t596) + 0.5)))) * (2.0 if _t609 else (5.421010862427522e-20 if _t610 else 1.0))) * (_f(_t653 * (0.5 if _t617 else 2.0)) if (_f(_t649 - 2.0) if _t650 else _t649) >= 1.0 else _t653)))) + 1.0))))
+            tmp14 = (_f(_t571 + _f(_t571 * _f(_t575 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t575) + -0.008492988534271717) * _t575) + 0.021810347214341164) * _t575) + -0.053963907063007355) * _t575) + 0.133333221077919) * _t575) + -0.3333333432674408)))) if _t574 < 0.5625 else ((-_t669 if _t572 else _t669) if _t574 <= 9.357486724853516 else ((-1.0 if _t572 else 1.0) if _t574 > 9.357486724853516 else _t574)))
+            z_2 = _f(z_1 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp14) - tmp8) + _f(tmp9 * z_1)), _f(_f(tmp13 * _f(1.0 - _f(tmp14 * tmp14))) + tmp9))))  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            _t690 = _f(tmp11 * z_2)
+            _t691 = _t690 < 0.0
+            _t693 = (-_t690 if _t691 else _t690)
+            _t694 = _f(_t690 * _t690)
+            _t708 = _f(_t693 * 2.0)
+            _t711 = _f(_f(_f(_t708 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+            _t715 = _f(_f(_t708 - _f(_t711 * 0.693115234375)) - _f(_t711 * 3.194618329871446e-05))
+            _t728 = _t711 > 127.0
+            _t729 = _t711 < -64.0
+            _t735 = (_f(_t711 - 1.0) if _t728 else (_f(_t711 + 64.0) if _t729 else _t711))
+            _t736 = _t735 < 0.0
+            _t738 = (-_t735 if _t736 else _t735)
+            _t739 = _t738 >= 64.0
+            _t742 = (_f(1.0 * (5.421010862427522e-20 if _t736 else 1.8446744073709552e+19)) if _t739 else 1.0)
+            _t744 = (_f(_t738 - 64.0) if _t739 else _t738)
+            _t745 = _t744 >= 32.0
+            _t748 = (_f(_t742 * (2.3283064365386963e-10 if _t736 else 4294967296.0)) if _t745 else _t742)
+            _t750 = (_f(_t744 - 32.0) if _t745 else _t744)
+            _t751 = _t750 >= 16.0
+            _t754 = (_f(_t748 * (1.52587890625e-05 if _t736 else 65536.0)) if _t751 else _t748)
+            _t756 = (_f(_t750 - 16.0) if _t751 else _t750)
+            _t757 = _t756 >= 8.0
+            _t760 = (_f(_t754 * (0.00390625 if _t736 else 256.0)) if _t757 else _t754)
+            _t762 = (_f(_t756 - 8.0) if _t757 else _t756)
+            _t763 = _t762 >= 4.0
+            _t766 = (_f(_t760 * (0.0625 if _t736 else 16.0)) if _t763 else _t760)
+            _t768 = (_f(_t762 - 4.0) if _t763 else _t762)
+            _t769 = _t768 >= 2.0
+            _t772 = (_f(_t766 * (0.25 if _t736 else 4.0)) if _t769 else _t766)
+            _t788 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t708 > 88.72283172607422 else (0.0 if _t708 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t715 + _f(_f(_t715 * _t715) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t715) + 0.008363774046301842) * _t715) + 0.04166654869914055) * _t715) + 0.16666573286056519) * _t715) + 0.5)))) * (2.0 if _t728 else (5.421010862427522e-20 if _t729 else 1.0))) * (_f(_t772 * (0.5 if _t736 else 2.0)) if (_f(_t768 - 2.0) if _t769 else _t768) >= 1.0 else _t772)))) + 1.0))))
+            tmp15 = (_f(_t690 + _f(_t690 * _f(_t694 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t694) + -0.008492988534271717) * _t694) + 0.021810347214341164) * _t694) + -0.053963907063007355) * _t694) + 0.133333221077919) * _t694) + -0.3333333432674408)))) if _t693 < 0.5625 else ((-_t788 if _t691 else _t788) if _t693 <= 9.357486724853516 else ((-1.0 if _t691 else 1.0) if _t693 > 9.357486724853516 else _t693)))
+            z_3 = _f(z_2 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp15) - tmp8) + _f(tmp9 * z_2)), _f(_f(tmp13 * _f(1.0 - _f(tmp15 * tmp15))) + tmp9))))  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            _t809 = _f(tmp11 * z_3)
+            _t810 = _t809 < 0.0
+            _t812 = (-_t809 if _t810 else _t809)
+            _t813 = _f(_t809 * _t809)
+            _t827 = _f(_t812 * 2.0)
+            _t830 = _f(_f(_f(_t827 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+            _t834 = _f(_f(_t827 - _f(_t830 * 0.693115234375)) - _f(_t830 * 3.194618329871446e-05))
+            _t847 = _t830 > 127.0
+            _t848 = _t830 < -64.0
+            _t854 = (_f(_t830 - 1.0) if _t847 else (_f(_t830 + 64.0) if _t848 else _t830))
+            _t855 = _t854 < 0.0
+            _t857 = (-_t854 if _t855 else _t854)
+            _t858 = _t857 >= 64.0
+            _t861 = (_f(1.0 * (5.421010862427522e-20 if _t855 else 1.8446744073709552e+19)) if _t858 else 1.0)
+            _t863 = (_f(_t857 - 64.0) if _t858 else _t857)
+            _t864 = _t863 >= 32.0
+            _t867 = (_f(_t861 * (2.3283064365386963e-10 if _t855 else 4294967296.0)) if _t864 else _t861)
+            _t869 = (_f(_t863 - 32.0) if _t864 else _t863)
+            _t870 = _t869 >= 16.0
+            _t873 = (_f(_t867 * (1.52587890625e-05 if _t855 else 65536.0)) if _t870 else _t867)
+            _t875 = (_f(_t869 - 16.0) if _t870 else _t869)
+            _t876 = _t875 >= 8.0
+            _t879 = (_f(_t873 * (0.00390625 if _t855 else 256.0)) if _t876 else _t873)
+            _t881 = (_f(_t875 - 8.0) if _t876 else _t875)
+            _t882 = _t881 >= 4.0
+            _t885 = (_f(_t879 * (0.0625 if _t855 else 16.0)) if _t882 else _t879)
+            _t887 = (_f(_t881 - 4.0) if _t882 else _t881)
+            _t888 = _t887 >= 2.0
+            _t891 = (_f(_t885 * (0.25 if _t855 else 4.0)) if _t888 else _t885)
+            _t907 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t827 > 88.72283172607422 else (0.0 if _t827 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t834 + _f(_f(_t834 * _t834) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t834) + 0.008363774046301842) * _t834) + 0.04166654869914055) * _t834) + 0.16666573286056519) * _t834) + 0.5)))) * (2.0 if _t847 else (5.421010862427522e-20 if _t848 else 1.0))) * (_f(_t891 * (0.5 if _t855 else 2.0)) if (_f(_t887 - 2.0) if _t888 else _t887) >= 1.0 else _t891)))) + 1.0))))
+            tmp16 = (_f(_t809 + _f(_t809 * _f(_t813 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t813) + -0.008492988534271717) * _t813) + 0.021810347214341164) * _t813) + -0.053963907063007355) * _t813) + 0.133333221077919) * _t813) + -0.3333333432674408)))) if _t812 < 0.5625 else ((-_t907 if _t810 else _t907) if _t812 <= 9.357486724853516 else ((-1.0 if _t810 else 1.0) if _t812 > 9.357486724853516 else _t812)))
+            z_4 = _f(z_3 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp16) - tmp8) + _f(tmp9 * z_3)), _f(_f(tmp13 * _f(1.0 - _f(tmp16 * tmp16))) + tmp9))))  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            s_target = _f(z_4 - delta)  # s to aim at: the backward-Euler root less the d~ the prediction misses
+            s_free = _f(_f(q1 * sigma1_next) + _f(sigma2_next * _f(e2_bias + q2)))  # s(t0 + Ts) predicted with u = 0
+            s_gain = _f(_f(Bd_1 * sigma1_next) + _f(Bd_2 * sigma2_next))  # d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)
+            u_raw = _f(_div(_f(s_target - s_free), s_gain))  # the held command that reaches s_target under the ZOH model
+            s_pred_next = _f(s_free + _f(s_gain * u_raw))  # s(t_k+1) the ZOH model predicts with the applied u
+            xt1 = _f(y - xh1)  # innovation y - xh1
+            xh1_next = _f(_f(_f(_f(_f(Bd_1 * u_raw) + _f(L1 * xt1)) + _f(Phi_11 * xh1)) + _f(Phi_12 * xh2)) + tmp5)  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
+            xh2_next = _f(_f(_f(_f(_f(Bd_2 * u_raw) + _f(L2 * xt1)) + _f(Phi_21 * xh1)) + _f(Phi_22 * xh2)) + tmp6)
+            xh3_next = _f(_f(L3 * xt1) + xh3)
+            if (math.isfinite(u_raw)
+                    and math.isfinite(xh1_next)
+                    and math.isfinite(xh2_next)
+                    and math.isfinite(xh3_next)
+                    and math.isfinite(s_pred_next)):  # accept the sample only if the command and the next estimate are finite
+                out.u = u_raw
+                out.u_raw = u_raw
+                out.xhat1 = xh1
+                out.xhat2 = xh2
+                out.dhat = xh3
+                out.s = s
+                out.e1 = e1
+                out.rho = rho
+                st.xh1 = xh1_next
+                st.xh2 = xh2_next
+                st.xh3 = xh3_next
+                st.u_prev = u_raw
+                st.s_pred = s_pred_next
+                st.gain_rho = rho
+                st.gain_L1 = L1
+                st.gain_L2 = L2
+                st.gain_L3 = L3
+            else:
+                status = BAD_RESULT
         else:
-            _t35 = _f(rho * root_r1)
-            _t38 = _f(_f(_f(_t35 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-            _t42 = _f(_f(_t35 - _f(_t38 * 0.693115234375)) - _f(_t38 * 3.194618329871446e-05))
-            _t55 = _t38 > 127.0
-            _t56 = _t38 < -64.0
-            _t62 = (_f(_t38 - 1.0) if _t55 else (_f(_t38 + 64.0) if _t56 else _t38))
-            _t63 = _t62 < 0.0
-            _t65 = (-_t62 if _t63 else _t62)
-            _t66 = _t65 >= 64.0
-            _t69 = (_f(1.0 * (5.421010862427522e-20 if _t63 else 1.8446744073709552e+19)) if _t66 else 1.0)
-            _t71 = (_f(_t65 - 64.0) if _t66 else _t65)
-            _t72 = _t71 >= 32.0
-            _t75 = (_f(_t69 * (2.3283064365386963e-10 if _t63 else 4294967296.0)) if _t72 else _t69)
-            _t77 = (_f(_t71 - 32.0) if _t72 else _t71)
-            _t78 = _t77 >= 16.0
-            _t81 = (_f(_t75 * (1.52587890625e-05 if _t63 else 65536.0)) if _t78 else _t75)
-            _t83 = (_f(_t77 - 16.0) if _t78 else _t77)
-            _t84 = _t83 >= 8.0
-            _t87 = (_f(_t81 * (0.00390625 if _t63 else 256.0)) if _t84 else _t81)
-            _t89 = (_f(_t83 - 8.0) if _t84 else _t83)
-            _t90 = _t89 >= 4.0
-            _t93 = (_f(_t87 * (0.0625 if _t63 else 16.0)) if _t90 else _t87)
-            _t95 = (_f(_t89 - 4.0) if _t90 else _t89)
-            _t96 = _t95 >= 2.0
-            _t99 = (_f(_t93 * (0.25 if _t63 else 4.0)) if _t96 else _t93)
-            zr1 = (_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t35 > 88.72283172607422 else (0.0 if _t35 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t42 + _f(_f(_t42 * _t42) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t42) + 0.008363774046301842) * _t42) + 0.04166654869914055) * _t42) + 0.16666573286056519) * _t42) + 0.5)))) * (2.0 if _t55 else (5.421010862427522e-20 if _t56 else 1.0))) * (_f(_t99 * (0.5 if _t63 else 2.0)) if (_f(_t95 - 2.0) if _t96 else _t95) >= 1.0 else _t99))))  # real pole exp(r_i*Ts*rho) of the desired error map
-            _t113 = _f(rho * root_a1)
-            _t116 = _f(_f(_f(_t113 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-            _t120 = _f(_f(_t113 - _f(_t116 * 0.693115234375)) - _f(_t116 * 3.194618329871446e-05))
-            _t133 = _t116 > 127.0
-            _t134 = _t116 < -64.0
-            _t140 = (_f(_t116 - 1.0) if _t133 else (_f(_t116 + 64.0) if _t134 else _t116))
-            _t141 = _t140 < 0.0
-            _t143 = (-_t140 if _t141 else _t140)
-            _t144 = _t143 >= 64.0
-            _t147 = (_f(1.0 * (5.421010862427522e-20 if _t141 else 1.8446744073709552e+19)) if _t144 else 1.0)
-            _t149 = (_f(_t143 - 64.0) if _t144 else _t143)
-            _t150 = _t149 >= 32.0
-            _t153 = (_f(_t147 * (2.3283064365386963e-10 if _t141 else 4294967296.0)) if _t150 else _t147)
-            _t155 = (_f(_t149 - 32.0) if _t150 else _t149)
-            _t156 = _t155 >= 16.0
-            _t159 = (_f(_t153 * (1.52587890625e-05 if _t141 else 65536.0)) if _t156 else _t153)
-            _t161 = (_f(_t155 - 16.0) if _t156 else _t155)
-            _t162 = _t161 >= 8.0
-            _t165 = (_f(_t159 * (0.00390625 if _t141 else 256.0)) if _t162 else _t159)
-            _t167 = (_f(_t161 - 8.0) if _t162 else _t161)
-            _t168 = _t167 >= 4.0
-            _t171 = (_f(_t165 * (0.0625 if _t141 else 16.0)) if _t168 else _t165)
-            _t173 = (_f(_t167 - 4.0) if _t168 else _t167)
-            _t174 = _t173 >= 2.0
-            _t177 = (_f(_t171 * (0.25 if _t141 else 4.0)) if _t174 else _t171)
-            zm1 = (_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t113 > 88.72283172607422 else (0.0 if _t113 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t120 + _f(_f(_t120 * _t120) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t120) + 0.008363774046301842) * _t120) + 0.04166654869914055) * _t120) + 0.16666573286056519) * _t120) + 0.5)))) * (2.0 if _t133 else (5.421010862427522e-20 if _t134 else 1.0))) * (_f(_t177 * (0.5 if _t141 else 2.0)) if (_f(_t173 - 2.0) if _t174 else _t173) >= 1.0 else _t177))))  # modulus exp(alpha_i*Ts*rho) of a complex pole pair
-            _t191 = _f(rho * root_b1)
-            _t194 = _f(_f(_f(_t191 * 0.6366197466850281) + 12582912.0) - 12582912.0)
-            _t202 = _f(_f(_f(_f(_t191 - _f(_t194 * 1.57080078125)) - _f(_t194 * -4.453584551811218e-06)) - _f(_t194 * -8.706138032721356e-10)) - _f(_t194 * 6.223371969669989e-14))
-            _t203 = _f(_t194 * 0.25)
-            _t205 = _f(_f(_t203 + 12582912.0) - 12582912.0)
-            _t210 = _f(_t194 - _f((_f(_t205 - 1.0) if _t205 > _t203 else _t205) * 4.0))
-            _t211 = _f(_t202 * _t202)
-            _t220 = _f(_f(1.0 - _f(_t211 * 0.5)) + _f(_f(_t211 * _t211) * _f(_f(_f(_f(2.4537750505260192e-05 * _t211) + -0.0013888254761695862) * _t211) + 0.0416666641831398)))
-            _t229 = _f(_t202 + _f(_t202 * _f(_t211 * _f(_f(_f(_f(_f(_f(2.7237576887273462e-06 * _t211) + -0.00019839989545289427) * _t211) + 0.008333331905305386) * _t211) + -0.1666666716337204))))
-            _t241 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
-            tmp0 = _f(_f(2.0 * zm1) * ((((_t220 if _t210 < 0.5 else -_t229) if _t210 < 1.5 else -_t220) if _t210 < 2.5 else _t229) if (-_t191 if _t191 < 0.0 else _t191) <= 6432.4111328125 else _f(_t241 - _t241)))
-            cpoly1 = _f(-tmp0 - zr1)  # desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient
-            tmp1 = _f(zm1 * zm1)
-            cpoly2 = _f(_f(tmp0 * zr1) + tmp1)
-            cpoly3 = -_f(tmp1 * zr1)
-            L1 = _f(Ack0_1 + cpoly1)  # observer gain by Ackermann's formula
-            L2 = _f(_f(_f(Ack0_2 + _f(Ack1_2 * cpoly1)) + _f(Ack2_2 * cpoly2)) + _f(Ack3_2 * cpoly3))
-            L3 = _f(_f(_f(Ack0_3 + _f(Ack1_3 * cpoly1)) + _f(Ack2_3 * cpoly2)) + _f(Ack3_3 * cpoly3))
-        e1 = _f(y - xd)  # position tracking error at t_k, eq. (24)
-        tmp2 = _f(0.0833333358168602 * _f(Ts * Ts))
-        e2_bias = _f(_f(_f(a0 * tmp2) * v) + _f(_f(a1 * tmp2) * xd_ddot))  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
-        e2 = _f(_f(e2_bias + v) - xd_dot)  # velocity tracking error at t_k, eq. (24), as the sample's mean
-        sigma1 = None  # set by the branch below
-        sigma2 = None
-        if _f(p.T2) > t:  # phase of Gamma_2 at t_k
-            Gamma2 = _f(_div(1.0, _f(_f(_f(p.T2) + _f(p.mu2)) - t)))  # Gamma_2(t_k) for t < T2, Definition 2, eq. (4)
-            tmp3 = _f(Gamma2 * Gamma2)
-            sigma1 = _f(_f(_f(Gamma2 * _f(p.c1)) + _f(_f(p.c2) * tmp3)) + tmp3)  # d s / d e1 of (25) at t_k, differentiated
-            sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
-        else:
-            Gamma2 = _f(_div(1.0, _f(p.mu2)))  # Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4)
-            sigma1 = _f(_f(_f(Gamma2 * Gamma2) * _f(p.c2)) + _f(Gamma2 * _f(p.c1)))  # d s / d e1 of (25) at t_k, differentiated
-            sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
-        s = _f(_f(e1 * sigma1) + _f(e2 * sigma2))  # sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2
-        delta = (0.0 if tick == 0 else _f(s - s_pred))  # prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample)
-        Gamma2_next = None  # set by the branch below
-        sigma1_next = None
-        sigma2_next = None
-        if _f(p.T2) > _f(_div(_f(float(((tick + 1) & 0xFFFFFFFF))), rate)):  # phase of Gamma_2 at t0 + Ts
-            Gamma2_next = _f(_div(1.0, _f(_f(_f(p.T2) + _f(p.mu2)) - _f(_div(_f(float(((tick + 1) & 0xFFFFFFFF))), rate)))))  # Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4)
-            tmp4 = _f(Gamma2_next * Gamma2_next)
-            sigma1_next = _f(_f(_f(Gamma2_next * _f(p.c1)) + _f(_f(p.c2) * tmp4)) + tmp4)  # d s / d e1 of (25) at t0 + Ts, differentiated
-            sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
-        else:
-            Gamma2_next = _f(_div(1.0, _f(p.mu2)))  # Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4)
-            sigma1_next = _f(_f(_f(Gamma2_next * Gamma2_next) * _f(p.c2)) + _f(Gamma2_next * _f(p.c1)))  # d s / d e1 of (25) at t0 + Ts, differentiated
-            sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
-        tmp5 = _f(Phi_13 * xh3)
-        q1 = _f(_f(_f(_f(_f(_f(Phi_11 * y) + _f(Phi_12 * v)) - _f(_f(0.5 * _f(Ts * Ts)) * xd_ddot)) - _f(Ts * xd_dot)) + tmp5) - xd)  # error at t0 + Ts predicted with u = 0 (ZOH)
-        tmp6 = _f(Phi_23 * xh3)
-        q2 = _f(_f(_f(_f(_f(Phi_21 * y) + _f(Phi_22 * v)) - _f(Ts * xd_ddot)) + tmp6) - xd_dot)
-        h = _f(Gamma2_next * Ts)  # h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler
-        tmp7 = _f(h * _f(p.k2))
-        delta_in = (tmp7 if delta > tmp7 else (-tmp7 if delta < -tmp7 else delta))  # the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled
-        tmp8 = _f(delta_in + s)
-        r_be = tmp8  # right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~
-        tmp9 = _f(_f(h * _f(p.k1)) + 1.0)
-        tmp10 = math.fabs(r_be)
-        tmp11 = _f(_div(1.0, _f(p.k0)))
-        z_0 = _f((1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * _fmax(_f(_div(_f(tmp10 - tmp7), tmp9)), _f(_div(tmp10, _f(_f(h * _f(_f(p.k1) + _f(_f(p.k2) * tmp11))) + 1.0)))))  # Newton start: the bound of the root nearer 0 (monotone iteration)
-        _t363 = _f(tmp11 * z_0)
-        _t364 = _t363 < 0.0
-        _t366 = (-_t363 if _t364 else _t363)
-        _t367 = _f(_t363 * _t363)
-        _t381 = _f(_t366 * 2.0)
-        _t384 = _f(_f(_f(_t381 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-        _t388 = _f(_f(_t381 - _f(_t384 * 0.693115234375)) - _f(_t384 * 3.194618329871446e-05))
-        _t401 = _t384 > 127.0
-        _t402 = _t384 < -64.0
-        _t408 = (_f(_t384 - 1.0) if _t401 else (_f(_t384 + 64.0) if _t402 else _t384))
-        _t409 = _t408 < 0.0
-        _t411 = (-_t408 if _t409 else _t408)
-        _t412 = _t411 >= 64.0
-        _t415 = (_f(1.0 * (5.421010862427522e-20 if _t409 else 1.8446744073709552e+19)) if _t412 else 1.0)
-        _t417 = (_f(_t411 - 64.0) if _t412 else _t411)
-        _t418 = _t417 >= 32.0
-        _t421 = (_f(_t415 * (2.3283064365386963e-10 if _t409 else 4294967296.0)) if _t418 else _t415)
-        _t423 = (_f(_t417 - 32.0) if _t418 else _t417)
-        _t424 = _t423 >= 16.0
-        _t427 = (_f(_t421 * (1.52587890625e-05 if _t409 else 65536.0)) if _t424 else _t421)
-        _t429 = (_f(_t423 - 16.0) if _t424 else _t423)
-        _t430 = _t429 >= 8.0
-        _t433 = (_f(_t427 * (0.00390625 if _t409 else 256.0)) if _t430 else _t427)
-        _t435 = (_f(_t429 - 8.0) if _t430 else _t429)
-        _t436 = _t435 >= 4.0
-        _t439 = (_f(_t433 * (0.0625 if _t409 else 16.0)) if _t436 else _t433)
-        _t441 = (_f(_t435 - 4.0) if _t436 else _t435)
-        _t442 = _t441 >= 2.0
-        _t445 = (_f(_t439 * (0.25 if _t409 else 4.0)) if _t442 else _t439)
-        _t461 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t381 > 88.72283172607422 else (0.0 if _t381 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t388 + _f(_f(_t388 * _t388) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t388) + 0.008363774046301842) * _t388) + 0.04166654869914055) * _t388) + 0.16666573286056519) * _t388) + 0.5)))) * (2.0 if _t401 else (5.421010862427522e-20 if _t402 else 1.0))) * (_f(_t445 * (0.5 if _t409 else 2.0)) if (_f(_t441 - 2.0) if _t442 else _t441) >= 1.0 else _t445)))) + 1.0))))
-        tmp12 = (_f(_t363 + _f(_t363 * _f(_t367 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t367) + -0.008492988534271717) * _t367) + 0.021810347214341164) * _t367) + -0.053963907063007355) * _t367) + 0.133333221077919) * _t367) + -0.3333333432674408)))) if _t366 < 0.5625 else ((-_t461 if _t364 else _t461) if _t366 <= 9.357486724853516 else ((-1.0 if _t364 else 1.0) if _t366 > 9.357486724853516 else _t366)))
-        tmp13 = _f(tmp11 * tmp7)
-        z_1 = _f(z_0 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp12) - tmp8) + _f(tmp9 * z_0)), _f(_f(tmp13 * _f(1.0 - _f(tmp12 * tmp12))) + tmp9))))  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-        _t483 = _f(tmp11 * z_1)
-        _t484 = _t483 < 0.0
-        _t486 = (-_t483 if _t484 else _t483)
-        _t487 = _f(_t483 * _t483)
-        _t501 = _f(_t486 * 2.0)
-        _t504 = _f(_f(_f(_t501 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-        _t508 = _f(_f(_t501 - _f(_t504 * 0.693115234375)) - _f(_t504 * 3.194618329871446e-05))
-        _t521 = _t504 > 127.0
-        _t522 = _t504 < -64.0
-        _t528 = (_f(_t504 - 1.0) if _t521 else (_f(_t504 + 64.0) if _t522 else _t504))
-        _t529 = _t528 < 0.0
-        _t531 = (-_t528 if _t529 else _t528)
-        _t532 = _t531 >= 64.0
-        _t535 = (_f(1.0 * (5.421010862427522e-20 if _t529 else 1.8446744073709552e+19)) if _t532 else 1.0)
-        _t537 = (_f(_t531 - 64.0) if _t532 else _t531)
-        _t538 = _t537 >= 32.0
-        _t541 = (_f(_t535 * (2.3283064365386963e-10 if _t529 else 4294967296.0)) if _t538 else _t535)
-        _t543 = (_f(_t537 - 32.0) if _t538 else _t537)
-        _t544 = _t543 >= 16.0
-        _t547 = (_f(_t541 * (1.52587890625e-05 if _t529 else 65536.0)) if _t544 else _t541)
-        _t549 = (_f(_t543 - 16.0) if _t544 else _t543)
-        _t550 = _t549 >= 8.0
-        _t553 = (_f(_t547 * (0.00390625 if _t529 else 256.0)) if _t550 else _t547)
-        _t555 = (_f(_t549 - 8.0) if _t550 else _t549)
-        _t556 = _t555 >= 4.0
-        _t559 = (_f(_t553 * (0.0625 if _t529 else 16.0)) if _t556 else _t553)
-        _t561 = (_f(_t555 - 4.0) if _t556 else _t555)
-        _t562 = _t561 >= 2.0
-        _t565 = (_f(_t559 * (0.25 if _t529 else 4.0)) if _t562 else _t559)
-        _t581 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t501 > 88.72283172607422 else (0.0 if _t501 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t508 + _f(_f(_t508 * _t508) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t508) + 0.008363774046301842) * _t508) + 0.04166654869914055) * _t508) + 0.16666573286056519) * _t508) + 0.5)))) * (2.0 if _t521 else (5.421010862427522e-20 if _t522 else 1.0))) * (_f(_t565 * (0.5 if _t529 else 2.0)) if (_f(_t561 - 2.0) if _t562 else _t561) >= 1.0 else _t565)))) + 1.0))))
-        tmp14 = (_f(_t483 + _f(_t483 * _f(_t487 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t487) + -0.008492988534271717) * _t487) + 0.021810347214341164) * _t487) + -0.053963907063007355) * _t487) + 0.133333221077919) * _t487) + -0.3333333432674408)))) if _t486 < 0.5625 else ((-_t581 if _t484 else _t581) if _t486 <= 9.357486724853516 else ((-1.0 if _t484 else 1.0) if _t486 > 9.357486724853516 else _t486)))
-        z_2 = _f(z_1 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp14) - tmp8) + _f(tmp9 * z_1)), _f(_f(tmp13 * _f(1.0 - _f(tmp14 * tmp14))) + tmp9))))  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-        _t602 = _f(tmp11 * z_2)
-        _t603 = _t602 < 0.0
-        _t605 = (-_t602 if _t603 else _t602)
-        _t606 = _f(_t602 * _t602)
-        _t620 = _f(_t605 * 2.0)
-        _t623 = _f(_f(_f(_t620 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-        _t627 = _f(_f(_t620 - _f(_t623 * 0.693115234375)) - _f(_t623 * 3.194618329871446e-05))
-        _t640 = _t623 > 127.0
-        _t641 = _t623 < -64.0
-        _t647 = (_f(_t623 - 1.0) if _t640 else (_f(_t623 + 64.0) if _t641 else _t623))
-        _t648 = _t647 < 0.0
-        _t650 = (-_t647 if _t648 else _t647)
-        _t651 = _t650 >= 64.0
-        _t654 = (_f(1.0 * (5.421010862427522e-20 if _t648 else 1.8446744073709552e+19)) if _t651 else 1.0)
-        _t656 = (_f(_t650 - 64.0) if _t651 else _t650)
-        _t657 = _t656 >= 32.0
-        _t660 = (_f(_t654 * (2.3283064365386963e-10 if _t648 else 4294967296.0)) if _t657 else _t654)
-        _t662 = (_f(_t656 - 32.0) if _t657 else _t656)
-        _t663 = _t662 >= 16.0
-        _t666 = (_f(_t660 * (1.52587890625e-05 if _t648 else 65536.0)) if _t663 else _t660)
-        _t668 = (_f(_t662 - 16.0) if _t663 else _t662)
-        _t669 = _t668 >= 8.0
-        _t672 = (_f(_t666 * (0.00390625 if _t648 else 256.0)) if _t669 else _t666)
-        _t674 = (_f(_t668 - 8.0) if _t669 else _t668)
-        _t675 = _t674 >= 4.0
-        _t678 = (_f(_t672 * (0.0625 if _t648 else 16.0)) if _t675 else _t672)
-        _t680 = (_f(_t674 - 4.0) if _t675 else _t674)
-        _t681 = _t680 >= 2.0
-        _t684 = (_f(_t678 * (0.25 if _t648 else 4.0)) if _t681 else _t678)
-        _t700 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t620 > 88.72283172607422 else (0.0 if _t620 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t627 + _f(_f(_t627 * _t627) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t627) + 0.008363774046301842) * _t627) + 0.04166654869914055) * _t627) + 0.16666573286056519) * _t627) + 0.5)))) * (2.0 if _t640 else (5.421010862427522e-20 if _t641 else 1.0))) * (_f(_t684 * (0.5 if _t648 else 2.0)) if (_f(_t680 - 2.0) if _t681 else _t680) >= 1.0 else _t684)))) + 1.0))))
-        tmp15 = (_f(_t602 + _f(_t602 * _f(_t606 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t606) + -0.008492988534271717) * _t606) + 0.021810347214341164) * _t606) + -0.053963907063007355) * _t606) + 0.133333221077919) * _t606) + -0.3333333432674408)))) if _t605 < 0.5625 else ((-_t700 if _t603 else _t700) if _t605 <= 9.357486724853516 else ((-1.0 if _t603 else 1.0) if _t605 > 9.357486724853516 else _t605)))
-        z_3 = _f(z_2 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp15) - tmp8) + _f(tmp9 * z_2)), _f(_f(tmp13 * _f(1.0 - _f(tmp15 * tmp15))) + tmp9))))  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-        _t721 = _f(tmp11 * z_3)
-        _t722 = _t721 < 0.0
-        _t724 = (-_t721 if _t722 else _t721)
-        _t725 = _f(_t721 * _t721)
-        _t739 = _f(_t724 * 2.0)
-        _t742 = _f(_f(_f(_t739 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-        _t746 = _f(_f(_t739 - _f(_t742 * 0.693115234375)) - _f(_t742 * 3.194618329871446e-05))
-        _t759 = _t742 > 127.0
-        _t760 = _t742 < -64.0
-        _t766 = (_f(_t742 - 1.0) if _t759 else (_f(_t742 + 64.0) if _t760 else _t742))
-        _t767 = _t766 < 0.0
-        _t769 = (-_t766 if _t767 else _t766)
-        _t770 = _t769 >= 64.0
-        _t773 = (_f(1.0 * (5.421010862427522e-20 if _t767 else 1.8446744073709552e+19)) if _t770 else 1.0)
-        _t775 = (_f(_t769 - 64.0) if _t770 else _t769)
-        _t776 = _t775 >= 32.0
-        _t779 = (_f(_t773 * (2.3283064365386963e-10 if _t767 else 4294967296.0)) if _t776 else _t773)
-        _t781 = (_f(_t775 - 32.0) if _t776 else _t775)
-        _t782 = _t781 >= 16.0
-        _t785 = (_f(_t779 * (1.52587890625e-05 if _t767 else 65536.0)) if _t782 else _t779)
-        _t787 = (_f(_t781 - 16.0) if _t782 else _t781)
-        _t788 = _t787 >= 8.0
-        _t791 = (_f(_t785 * (0.00390625 if _t767 else 256.0)) if _t788 else _t785)
-        _t793 = (_f(_t787 - 8.0) if _t788 else _t787)
-        _t794 = _t793 >= 4.0
-        _t797 = (_f(_t791 * (0.0625 if _t767 else 16.0)) if _t794 else _t791)
-        _t799 = (_f(_t793 - 4.0) if _t794 else _t793)
-        _t800 = _t799 >= 2.0
-        _t803 = (_f(_t797 * (0.25 if _t767 else 4.0)) if _t800 else _t797)
-        _t819 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t739 > 88.72283172607422 else (0.0 if _t739 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t746 + _f(_f(_t746 * _t746) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t746) + 0.008363774046301842) * _t746) + 0.04166654869914055) * _t746) + 0.16666573286056519) * _t746) + 0.5)))) * (2.0 if _t759 else (5.421010862427522e-20 if _t760 else 1.0))) * (_f(_t803 * (0.5 if _t767 else 2.0)) if (_f(_t799 - 2.0) if _t800 else _t799) >= 1.0 else _t803)))) + 1.0))))
-        tmp16 = (_f(_t721 + _f(_t721 * _f(_t725 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t725) + -0.008492988534271717) * _t725) + 0.021810347214341164) * _t725) + -0.053963907063007355) * _t725) + 0.133333221077919) * _t725) + -0.3333333432674408)))) if _t724 < 0.5625 else ((-_t819 if _t722 else _t819) if _t724 <= 9.357486724853516 else ((-1.0 if _t722 else 1.0) if _t724 > 9.357486724853516 else _t724)))
-        z_4 = _f(z_3 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp16) - tmp8) + _f(tmp9 * z_3)), _f(_f(tmp13 * _f(1.0 - _f(tmp16 * tmp16))) + tmp9))))  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-        s_target = _f(z_4 - delta)  # s to aim at: the backward-Euler root less the d~ the prediction misses
-        s_free = _f(_f(q1 * sigma1_next) + _f(sigma2_next * _f(e2_bias + q2)))  # s(t0 + Ts) predicted with u = 0
-        s_gain = _f(_f(Bd_1 * sigma1_next) + _f(Bd_2 * sigma2_next))  # d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)
-        u_raw = _f(_div(_f(s_target - s_free), s_gain))  # the held command that reaches s_target under the ZOH model
-        s_pred_next = _f(s_free + _f(s_gain * u_raw))  # s(t_k+1) the ZOH model predicts with the applied u
-        xt1 = _f(y - xh1)  # innovation y - xh1
-        xh1_next = _f(_f(_f(_f(_f(Bd_1 * u_raw) + _f(L1 * xt1)) + _f(Phi_11 * xh1)) + _f(Phi_12 * xh2)) + tmp5)  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
-        xh2_next = _f(_f(_f(_f(_f(Bd_2 * u_raw) + _f(L2 * xt1)) + _f(Phi_21 * xh1)) + _f(Phi_22 * xh2)) + tmp6)
-        xh3_next = _f(_f(L3 * xt1) + xh3)
-        if (math.isfinite(u_raw)
-                and math.isfinite(xh1_next)
-                and math.isfinite(xh2_next)
-                and math.isfinite(xh3_next)
-                and math.isfinite(s_pred_next)):  # accept the sample only if the command and the next estimate are finite
-            out.u = u_raw
-            out.u_raw = u_raw
-            out.xhat1 = xh1
-            out.xhat2 = xh2
-            out.dhat = xh3
-            out.s = s
-            out.e1 = e1
-            out.rho = rho
-            st.xh1 = xh1_next
-            st.xh2 = xh2_next
-            st.xh3 = xh3_next
-            st.u_prev = u_raw
-            st.s_pred = s_pred_next
-            st.gain_rho = rho
-            st.gain_L1 = L1
-            st.gain_L2 = L2
-            st.gain_L3 = L3
-        else:
-            status = BAD_RESULT
+            status = BAD_INPUT
     else:
-        status = BAD_INPUT
+        status = BAD_PARAMS
     if status != OK:  # rejected sample: hold the last applied command, report the current estimate
         out.u = u_prev
         out.u_raw = u_prev
         out.xhat1 = xh1
         out.xhat2 = xh2
         out.dhat = xh3
-        out.s = 0.0
-        out.e1 = 0.0
-        out.rho = 0.0
+        out.s = math.nan
+        out.e1 = math.nan
+        out.rho = math.nan
         xh1_pred = _f(_f(_f(_f(Bd_1 * u_prev) + _f(Phi_11 * xh1)) + _f(Phi_12 * xh2)) + _f(Phi_13 * xh3))  # the observer's model alone over Ts: held command, no measurement
         xh2_pred = _f(_f(_f(_f(Bd_2 * u_prev) + _f(Phi_21 * xh1)) + _f(Phi_22 * xh2)) + _f(Phi_23 * xh3))
         xh3_pred = xh3
@@ -564,6 +635,6 @@ def step(st, p, inp, out):
             st.xh1 = xh1_pred
             st.xh2 = xh2_pred
             st.xh3 = xh3_pred
-    if (t < _f(p.T1) or t < _f(p.T2)) and tick < 4294967295:  # advance time until every Gamma is constant; the counter never wraps
-        st.tick = ((tick + 1) & 0xFFFFFFFF)
+    if ((not params_ok) or (t < _f(p.T1) or t < _f(p.T2))) and tick < 4294967295:  # advance time until every Gamma is constant; the counter never wraps
+        st.tick = tick + 1
     return status

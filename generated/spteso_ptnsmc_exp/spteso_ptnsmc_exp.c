@@ -41,10 +41,13 @@ static const double Gam_12 = 4.614888152899131e-09; /* Gamma = int_0^Ts expm(A_e
 static const double Gam_21 = -0.014798100351086354; /* Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts) */
 static const double Gam_22 = 8.85500897033777e-05; /* Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts) */
 static const double Gam_33 = 0.0001; /* Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts) */
+static const double a0 = 3206600.0; /* plant (2), folded at generation time */
+static const double a1 = 2372.0; /* plant (2), folded at generation time */
 static const double inv_Ts = 10000.0; /* 1/Ts, folded at generation time */
 static const double inv_Ack1_3 = 8.878724822979046e-09; /* 1/Ack1_3, folded at generation time */
 static const double inv_Gam_11 = 10050.594249016922; /* 1/Gam_11, folded at generation time */
 static const double inv_Gam_12 = 216689975.3294752; /* 1/Gam_12, folded at generation time */
+static const double inv_b0 = 1.9029495718363465e-08; /* 1/b0, folded at generation time */
 
 const spteso_ptnsmc_exp_params spteso_ptnsmc_exp_default_params = {
     .zeta1 = 2878.0,
@@ -67,17 +70,77 @@ const spteso_ptnsmc_exp_params spteso_ptnsmc_exp_default_params = {
     .a_abs_max = 1000000000000.0,
 };
 
-void spteso_ptnsmc_exp_init(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_params *p)
+int spteso_ptnsmc_exp_check_params(const spteso_ptnsmc_exp_params *p)
 {
-    st->xh1 = p->xh1_0;
-    st->xh2 = p->xh2_0;
-    st->xh3 = p->dhat_0;
-    st->u_prev = fmin(p->u_max, fmax(0.0, p->u_min));
-    st->gain_rho = 0.0;
-    st->gain_L1 = 0.0;
-    st->gain_L2 = 0.0;
-    st->gain_L3 = 0.0;
+    int status = SPTESO_PTNSMC_EXP_BAD_PARAMS;
+    if (p->zeta1 >= 1e-30 && p->zeta1 <= 1e+30 && (p->zeta2 >= 1e-30 && p->zeta2 <= 1e+30)
+        && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->T1 >= 1e-30 && p->T1 <= 1e+30)
+        && (p->theta_max >= 1.0 && p->theta_max <= 1e+30)
+        && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30))
+        && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30))
+        && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30))
+        && (p->cp >= 1e-30 && p->cp <= 1e+30) && (p->k3 >= 1e-30 && p->k3 <= 1e+30)
+        && (p->k4 >= 1e-30 && p->k4 <= 1e+30) && (p->T2 >= 1e-30 && p->T2 <= 1e+30)
+        && (p->Theta_max >= 1.0 && p->Theta_max <= 1e+30)
+        && (p->u_min >= -1e+30 && p->u_min <= 1e+30 && (p->u_min == 0.0 || fabs(p->u_min) >= 1e-30))
+        && (p->u_max >= -1e+30 && p->u_max <= 1e+30 && (p->u_max == 0.0 || fabs(p->u_max) >= 1e-30))
+        && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30)
+        && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30)
+        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->u_min < p->u_max && p->T1 < p->T2
+        && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)) { /* every parameter within its range */
+        status = SPTESO_PTNSMC_EXP_OK;
+    }
+    return status;
+}
+
+int spteso_ptnsmc_exp_set_params(spteso_ptnsmc_exp_params *dst, const spteso_ptnsmc_exp_params *src)
+{
+    const int status = spteso_ptnsmc_exp_check_params(src);
+    if (status == SPTESO_PTNSMC_EXP_OK) {
+        *dst = *src;
+    }
+    return status;
+}
+
+int spteso_ptnsmc_exp_init(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_params *p)
+{
+    int status = SPTESO_PTNSMC_EXP_OK;
+    if (p->zeta1 >= 1e-30 && p->zeta1 <= 1e+30 && (p->zeta2 >= 1e-30 && p->zeta2 <= 1e+30)
+        && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->T1 >= 1e-30 && p->T1 <= 1e+30)
+        && (p->theta_max >= 1.0 && p->theta_max <= 1e+30)
+        && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30))
+        && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30))
+        && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30))
+        && (p->cp >= 1e-30 && p->cp <= 1e+30) && (p->k3 >= 1e-30 && p->k3 <= 1e+30)
+        && (p->k4 >= 1e-30 && p->k4 <= 1e+30) && (p->T2 >= 1e-30 && p->T2 <= 1e+30)
+        && (p->Theta_max >= 1.0 && p->Theta_max <= 1e+30)
+        && (p->u_min >= -1e+30 && p->u_min <= 1e+30 && (p->u_min == 0.0 || fabs(p->u_min) >= 1e-30))
+        && (p->u_max >= -1e+30 && p->u_max <= 1e+30 && (p->u_max == 0.0 || fabs(p->u_max) >= 1e-30))
+        && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30)
+        && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30)
+        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->u_min < p->u_max && p->T1 < p->T2
+        && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)) { /* parameters out of range: start from the design's own values */
+        st->xh1 = p->xh1_0;
+        st->xh2 = p->xh2_0;
+        st->xh3 = p->dhat_0;
+        st->u_prev = fmin(p->u_max, fmax(0.0, p->u_min));
+        st->gain_rho = 0.0;
+        st->gain_L1 = 0.0;
+        st->gain_L2 = 0.0;
+        st->gain_L3 = 0.0;
+    } else {
+        st->xh1 = 0.0;
+        st->xh2 = 0.0;
+        st->xh3 = 0.0;
+        st->u_prev = 0.0;
+        st->gain_rho = 0.0;
+        st->gain_L1 = 0.0;
+        st->gain_L2 = 0.0;
+        st->gain_L3 = 0.0;
+        status = SPTESO_PTNSMC_EXP_BAD_PARAMS;
+    }
     st->tick = 0u;
+    return status;
 }
 
 int spteso_ptnsmc_exp_step(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_params *p, const spteso_ptnsmc_exp_input *in, spteso_ptnsmc_exp_output *out)
@@ -94,194 +157,196 @@ int spteso_ptnsmc_exp_step(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
     const double u_prev = st->u_prev;
     const uint32_t tick = st->tick;
     const double t = Ts * ((double)tick); /* time t_k = k*Ts (the counter k stops at max(T1, T2)) */
+    const int params_ok = p->zeta1 >= 1e-30 && p->zeta1 <= 1e+30 && (p->zeta2 >= 1e-30 && p->zeta2 <= 1e+30) && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->T1 >= 1e-30 && p->T1 <= 1e+30) && (p->theta_max >= 1.0 && p->theta_max <= 1e+30) && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30)) && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30)) && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30)) && (p->cp >= 1e-30 && p->cp <= 1e+30) && (p->k3 >= 1e-30 && p->k3 <= 1e+30) && (p->k4 >= 1e-30 && p->k4 <= 1e+30) && (p->T2 >= 1e-30 && p->T2 <= 1e+30) && (p->Theta_max >= 1.0 && p->Theta_max <= 1e+30) && (p->u_min >= -1e+30 && p->u_min <= 1e+30 && (p->u_min == 0.0 || fabs(p->u_min) >= 1e-30)) && (p->u_max >= -1e+30 && p->u_max <= 1e+30 && (p->u_max == 0.0 || fabs(p->u_max) >= 1e-30)) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->u_min < p->u_max && p->T1 < p->T2 && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295); /* every parameter within its range (pt_codegen.paramcheck) */
     int status = SPTESO_PTNSMC_EXP_OK;
-    if (isfinite(y) && fabs(y) <= p->y_abs_max
-        && isfinite(xd) && fabs(xd) <= p->y_abs_max
-        && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max
-        && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
-        const int tmp0 = p->T1 > t;
-        const double Lambda = ((tmp0) ? (1.0) : (0.0)); /* Lambda(t), eq. (39): 1 before T1, 0 from T1 on */
-        const double tmp1 = p->T1 - t;
-        const double theta = ((p->T1 < p->theta_max * tmp1) ? (p->T1 / tmp1) : (((tmp0) ? (p->theta_max) : (1.0)))); /* theta(t), eq. (39), capped at theta_max */
-        double L1; /* set by the branch below */
-        double L2;
-        double L3;
-        if (theta == st->gain_rho) { /* L depends on rho alone: reuse the cached gains while rho is unchanged */
-            L1 = st->gain_L1; /* the last sample's gain: rho is unchanged */
-            L2 = st->gain_L2;
-            L3 = st->gain_L3;
+    if (params_ok) { /* parameters out of range: nothing is computed from them */
+        if (isfinite(y) && fabs(y) <= p->y_abs_max
+            && isfinite(xd) && fabs(xd) <= p->y_abs_max
+            && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max
+            && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+            const int tmp0 = p->T1 > t;
+            const double Lambda = ((tmp0) ? (1.0) : (0.0)); /* Lambda(t), eq. (39): 1 before T1, 0 from T1 on */
+            const double tmp1 = p->T1 - t;
+            const double theta = ((p->T1 < p->theta_max * tmp1) ? (p->T1 / tmp1) : (((tmp0) ? (p->theta_max) : (1.0)))); /* theta(t), eq. (39), capped at theta_max */
+            double L1; /* set by the branch below */
+            double L2;
+            double L3;
+            if (theta == st->gain_rho) { /* L depends on rho alone: reuse the cached gains while rho is unchanged */
+                L1 = st->gain_L1; /* the last sample's gain: rho is unchanged */
+                L2 = st->gain_L2;
+                L3 = st->gain_L3;
+            } else {
+                const double _t139 = root_r1 * theta;
+                const double _t142 = _t139 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t146 = _t139 - _t142 * 0.6931471805598903 - _t142 * 5.497923018708371e-14;
+                const int _t171 = _t142 > 1023.0;
+                const int _t172 = _t142 < -512.0;
+                const double _t178 = ((_t171) ? (_t142 - 1.0) : (((_t172) ? (_t142 + 512.0) : (_t142))));
+                const int _t179 = _t178 < 0.0;
+                const double _t181 = ((_t179) ? (-_t178) : (_t178));
+                const int _t182 = _t181 >= 512.0;
+                const double _t185 = ((_t182) ? (1.0 * ((_t179) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+                const double _t187 = ((_t182) ? (_t181 - 512.0) : (_t181));
+                const int _t188 = _t187 >= 256.0;
+                const double _t191 = ((_t188) ? (_t185 * ((_t179) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t185));
+                const double _t193 = ((_t188) ? (_t187 - 256.0) : (_t187));
+                const int _t194 = _t193 >= 128.0;
+                const double _t197 = ((_t194) ? (_t191 * ((_t179) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t191));
+                const double _t199 = ((_t194) ? (_t193 - 128.0) : (_t193));
+                const int _t200 = _t199 >= 64.0;
+                const double _t203 = ((_t200) ? (_t197 * ((_t179) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t197));
+                const double _t205 = ((_t200) ? (_t199 - 64.0) : (_t199));
+                const int _t206 = _t205 >= 32.0;
+                const double _t209 = ((_t206) ? (_t203 * ((_t179) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t203));
+                const double _t211 = ((_t206) ? (_t205 - 32.0) : (_t205));
+                const int _t212 = _t211 >= 16.0;
+                const double _t215 = ((_t212) ? (_t209 * ((_t179) ? (1.52587890625e-05) : (65536.0))) : (_t209));
+                const double _t217 = ((_t212) ? (_t211 - 16.0) : (_t211));
+                const int _t218 = _t217 >= 8.0;
+                const double _t221 = ((_t218) ? (_t215 * ((_t179) ? (0.00390625) : (256.0))) : (_t215));
+                const double _t223 = ((_t218) ? (_t217 - 8.0) : (_t217));
+                const int _t224 = _t223 >= 4.0;
+                const double _t227 = ((_t224) ? (_t221 * ((_t179) ? (0.0625) : (16.0))) : (_t221));
+                const double _t229 = ((_t224) ? (_t223 - 4.0) : (_t223));
+                const int _t230 = _t229 >= 2.0;
+                const double _t233 = ((_t230) ? (_t227 * ((_t179) ? (0.25) : (4.0))) : (_t227));
+                const double zr1 = ((_t139 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t139 < -745.1332191019412) ? (0.0) : ((1.0 + (_t146 + _t146 * _t146 * ((((((((((2.0915442297780116e-09 * _t146 + 2.5106274733573296e-08) * _t146 + 2.75572718102198e-07) * _t146 + 2.755725283351691e-06) * _t146 + 2.4801587327007187e-05) * _t146 + 0.00019841269876864356) * _t146 + 0.0013888888888883327) * _t146 + 0.008333333333325544) * _t146 + 0.04166666666666667) * _t146 + 0.1666666666666667) * _t146 + 0.5))) * ((_t171) ? (2.0) : (((_t172) ? (7.458340731200207e-155) : (1.0)))) * ((((_t230) ? (_t229 - 2.0) : (_t229)) >= 1.0) ? (_t233 * ((_t179) ? (0.5) : (2.0))) : (_t233)))))); /* real pole exp(r_i*Ts*rho) of the desired error map */
+                const double _t247 = root_a1 * theta;
+                const double _t250 = _t247 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t254 = _t247 - _t250 * 0.6931471805598903 - _t250 * 5.497923018708371e-14;
+                const int _t279 = _t250 > 1023.0;
+                const int _t280 = _t250 < -512.0;
+                const double _t286 = ((_t279) ? (_t250 - 1.0) : (((_t280) ? (_t250 + 512.0) : (_t250))));
+                const int _t287 = _t286 < 0.0;
+                const double _t289 = ((_t287) ? (-_t286) : (_t286));
+                const int _t290 = _t289 >= 512.0;
+                const double _t293 = ((_t290) ? (1.0 * ((_t287) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+                const double _t295 = ((_t290) ? (_t289 - 512.0) : (_t289));
+                const int _t296 = _t295 >= 256.0;
+                const double _t299 = ((_t296) ? (_t293 * ((_t287) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t293));
+                const double _t301 = ((_t296) ? (_t295 - 256.0) : (_t295));
+                const int _t302 = _t301 >= 128.0;
+                const double _t305 = ((_t302) ? (_t299 * ((_t287) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t299));
+                const double _t307 = ((_t302) ? (_t301 - 128.0) : (_t301));
+                const int _t308 = _t307 >= 64.0;
+                const double _t311 = ((_t308) ? (_t305 * ((_t287) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t305));
+                const double _t313 = ((_t308) ? (_t307 - 64.0) : (_t307));
+                const int _t314 = _t313 >= 32.0;
+                const double _t317 = ((_t314) ? (_t311 * ((_t287) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t311));
+                const double _t319 = ((_t314) ? (_t313 - 32.0) : (_t313));
+                const int _t320 = _t319 >= 16.0;
+                const double _t323 = ((_t320) ? (_t317 * ((_t287) ? (1.52587890625e-05) : (65536.0))) : (_t317));
+                const double _t325 = ((_t320) ? (_t319 - 16.0) : (_t319));
+                const int _t326 = _t325 >= 8.0;
+                const double _t329 = ((_t326) ? (_t323 * ((_t287) ? (0.00390625) : (256.0))) : (_t323));
+                const double _t331 = ((_t326) ? (_t325 - 8.0) : (_t325));
+                const int _t332 = _t331 >= 4.0;
+                const double _t335 = ((_t332) ? (_t329 * ((_t287) ? (0.0625) : (16.0))) : (_t329));
+                const double _t337 = ((_t332) ? (_t331 - 4.0) : (_t331));
+                const int _t338 = _t337 >= 2.0;
+                const double _t341 = ((_t338) ? (_t335 * ((_t287) ? (0.25) : (4.0))) : (_t335));
+                const double zm1 = ((_t247 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t247 < -745.1332191019412) ? (0.0) : ((1.0 + (_t254 + _t254 * _t254 * ((((((((((2.0915442297780116e-09 * _t254 + 2.5106274733573296e-08) * _t254 + 2.75572718102198e-07) * _t254 + 2.755725283351691e-06) * _t254 + 2.4801587327007187e-05) * _t254 + 0.00019841269876864356) * _t254 + 0.0013888888888883327) * _t254 + 0.008333333333325544) * _t254 + 0.04166666666666667) * _t254 + 0.1666666666666667) * _t254 + 0.5))) * ((_t279) ? (2.0) : (((_t280) ? (7.458340731200207e-155) : (1.0)))) * ((((_t338) ? (_t337 - 2.0) : (_t337)) >= 1.0) ? (_t341 * ((_t287) ? (0.5) : (2.0))) : (_t341)))))); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
+                const double _t355 = root_b1 * theta;
+                const double _t358 = _t355 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t366 = _t355 - _t358 * 1.5707963267341256 - _t358 * 6.077100506303966e-11 - _t358 * 2.0222662487111665e-21 - _t358 * 8.4784276603689e-32;
+                const double _t367 = _t358 * 0.25;
+                const double _t369 = _t367 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t374 = _t358 - ((_t369 > _t367) ? (_t369 - 1.0) : (_t369)) * 4.0;
+                const double _t375 = _t366 * _t366;
+                const double _t390 = 1.0 - _t375 * 0.5 + _t375 * _t375 * (((((-1.1379086634729478e-11 * _t375 + 2.0876096058995368e-09) * _t375 + -2.755731702592346e-07) * _t375 + 2.4801587298282115e-05) * _t375 + -0.001388888888888707) * _t375 + 0.041666666666666664);
+                const double _t405 = _t366 + _t366 * (_t375 * ((((((-7.584263996034166e-13 * _t375 + 1.605848950955874e-10) * _t375 + -2.5052105961377e-08) * _t375 + 2.7557319218542833e-06) * _t375 + -0.0001984126984126402) * _t375 + 0.008333333333333331) * _t375 + -0.16666666666666666));
+                const double _t417 = 8.98846567431158e+307 * 8.98846567431158e+307;
+                const double tmp2 = 2.0 * zm1 * ((((_t355 < 0.0) ? (-_t355) : (_t355)) <= 1647097.7568349794) ? (((_t374 < 2.5) ? (((_t374 < 1.5) ? (((_t374 < 0.5) ? (_t390) : (-_t405))) : (-_t390))) : (_t405))) : (_t417 - _t417));
+                const double cpoly1 = -tmp2 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
+                const double tmp3 = zm1 * zm1;
+                const double cpoly2 = tmp2 * zr1 + tmp3;
+                const double cpoly3 = -(tmp3 * zr1);
+                L1 = Ack0_1 + cpoly1; /* observer gain by Ackermann's formula */
+                L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3;
+                L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3;
+            }
+            const double tmp4 = p->T2 - t;
+            const int tmp5 = p->T2 < p->Theta_max * tmp4;
+            const double Theta = ((tmp5) ? (p->T2 / tmp4) : (((p->T2 > t) ? (p->Theta_max) : (1.0)))); /* Theta(t), eq. (41), capped at Theta_max */
+            const double dTheta = ((tmp5) ? (p->T2 / (tmp4 * tmp4)) : (0.0)); /* Theta'(t), differentiated from (41) */
+            const double e1 = y - xd; /* position tracking error x1 - xd */
+            const double e2 = xh2 - xd_dot; /* velocity tracking error x2 - xd' */
+            const double tmp6 = Theta * p->cp;
+            const double s = e1 * tmp6 + e2; /* s_p = e2 + cp*Theta*e1, below (40) */
+            const double sigma_s = fmax(-1.0, fmin(1.0, inv_Ts * s / p->k4)); /* implicit sign(s+) of PTNSMC (40): projection of s/(Ts*b) onto [-1, 1] (Acary-Brogliato) */
+            const double tmp7 = Theta * p->k3;
+            const double tmp8 = p->k4 * sigma_s;
+            const double s_next = (s - Ts * tmp8) / (Ts * tmp7 + 1.0); /* s at the end of the sample: backward Euler of the reaching law */
+            const double u_raw = inv_b0 * (a0 * y + a1 * xh2 - p->cp * dTheta * e1 - e2 * tmp6 - s_next * tmp7 - tmp8 + xd_ddot - xh3); /* PTNSMC (40) with its reaching law at the end of the sample (implicit), before command limits */
+            const double u = ((p->u_max < u_raw) ? (p->u_max) : (((p->u_min > u_raw) ? (p->u_min) : (u_raw)))); /* command limits [u_min, u_max] */
+            double xh1_next; /* set by the branch below */
+            double xh2_next;
+            double xh3_next;
+            if (Lambda > 0.0) { /* Lambda of (39): linear phase (exact ZOH, poles exp(theta*r_i*Ts)) or finite-time phase (implicit) */
+                const double xt1 = y - xh1; /* innovation y - xh1 */
+                xh1_next = Bd_1 * u + L1 * xt1 + Phi_11 * xh1 + Phi_12 * xh2 + Phi_13 * xh3; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
+                xh2_next = Bd_2 * u + L2 * xt1 + Phi_21 * xh1 + Phi_22 * xh2 + Phi_23 * xh3;
+                xh3_next = L3 * xt1 + xh3;
+            } else {
+                const double xt1 = y - xh1; /* innovation y - xh1 of the a-priori estimate */
+                const double c_sign = Gam_33 * inv_Ack1_3 * p->zeta3; /* D_13*zeta3: width of the projection of the sign term */
+                const double sigma_obs = fmax(-1.0, fmin(1.0, xt1 / c_sign)); /* implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato) */
+                const double r_cubic = fmax(0.0, fabs(xt1) - c_sign); /* |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0) */
+                const double q0 = fmin(pow(r_cubic, 0.3333333333333333), fmin(inv_Gam_12 * r_cubic / p->zeta2, sqrt(inv_Gam_11 * r_cubic / p->zeta1))); /* Newton start: the smallest one-term bound, within 3x above the root */
+                const double tmp9 = Gam_12 * p->zeta2;
+                const double tmp10 = Gam_11 * p->zeta1;
+                const double tmp11 = 2.0 * tmp10;
+                const double tmp12 = q0 * q0;
+                const double q1 = q0 - (q0 * q0 * q0 + q0 * tmp9 - r_cubic + tmp10 * tmp12) / (q0 * tmp11 + 3.0 * tmp12 + tmp9); /* Newton step on the cubic (convex, increasing: monotone from above) */
+                const double tmp13 = q1 * q1;
+                const double q2 = q1 - (q1 * q1 * q1 + q1 * tmp9 - r_cubic + tmp10 * tmp13) / (q1 * tmp11 + 3.0 * tmp13 + tmp9);
+                const double tmp14 = q2 * q2;
+                const double q3 = q2 - (q2 * q2 * q2 + q2 * tmp9 - r_cubic + tmp10 * tmp14) / (q2 * tmp11 + 3.0 * tmp14 + tmp9);
+                const double tmp15 = q3 * q3;
+                const double q4 = q3 - (q3 * q3 * q3 + q3 * tmp9 - r_cubic + tmp10 * tmp15) / (q3 * tmp11 + 3.0 * tmp15 + tmp9);
+                const double tmp16 = q4 * q4;
+                const double q5 = q4 - (q4 * q4 * q4 + q4 * tmp9 - r_cubic + tmp10 * tmp16) / (q4 * tmp11 + 3.0 * tmp16 + tmp9);
+                const double tmp17 = q5 * q5;
+                const double q6 = q5 - (q5 * q5 * q5 + q5 * tmp9 - r_cubic + tmp10 * tmp17) / (q5 * tmp11 + 3.0 * tmp17 + tmp9);
+                const double tmp18 = ((xt1 > 0.0) ? (1.0) : (((xt1 < 0.0) ? (-1.0) : (0.0))));
+                const double K1 = q6 * q6 * tmp18 * p->zeta1; /* finite-time correction K_j(w) of (38) at the implicit w */
+                const double K2 = q6 * tmp18 * p->zeta2;
+                const double K3 = sigma_obs * p->zeta3;
+                const double tmp19 = Gam_33 * K3;
+                const double tmp20 = inv_Ack1_3 * tmp19;
+                const double xc1 = Gam_11 * K1 + Gam_12 * K2 + tmp20 + xh1; /* corrected estimate xh + D*K(w) at t_k */
+                const double xc2 = Ack1_2 * tmp20 + Gam_21 * K1 + Gam_22 * K2 + xh2;
+                const double xc3 = tmp19 + xh3;
+                xh1_next = Bd_1 * u + Phi_11 * xc1 + Phi_12 * xc2 + Phi_13 * xc3; /* exact ZOH of the model over Ts: Phi*xc + Bd*u */
+                xh2_next = Bd_2 * u + Phi_21 * xc1 + Phi_22 * xc2 + Phi_23 * xc3;
+                xh3_next = xc3;
+            }
+            if (isfinite(u) && isfinite(xh1_next) && isfinite(xh2_next) && isfinite(xh3_next)) { /* accept the sample only if the command and the next estimate are finite */
+                out->u = u;
+                out->u_raw = u_raw;
+                out->xhat1 = xh1;
+                out->xhat2 = xh2;
+                out->dhat = xh3;
+                out->s = s;
+                out->e1 = e1;
+                out->theta = theta;
+                out->Theta = Theta;
+                st->xh1 = xh1_next;
+                st->xh2 = xh2_next;
+                st->xh3 = xh3_next;
+                st->u_prev = u;
+                st->gain_rho = theta;
+                st->gain_L1 = L1;
+                st->gain_L2 = L2;
+                st->gain_L3 = L3;
+            } else {
+                status = SPTESO_PTNSMC_EXP_BAD_RESULT;
+            }
         } else {
-            const double _t31 = root_r1 * theta;
-            const double _t34 = _t31 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-            const double _t38 = _t31 - _t34 * 0.6931471805598903 - _t34 * 5.497923018708371e-14;
-            const int _t63 = _t34 > 1023.0;
-            const int _t64 = _t34 < -512.0;
-            const double _t70 = ((_t63) ? (_t34 - 1.0) : (((_t64) ? (_t34 + 512.0) : (_t34))));
-            const int _t71 = _t70 < 0.0;
-            const double _t73 = ((_t71) ? (-_t70) : (_t70));
-            const int _t74 = _t73 >= 512.0;
-            const double _t77 = ((_t74) ? (1.0 * ((_t71) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-            const double _t79 = ((_t74) ? (_t73 - 512.0) : (_t73));
-            const int _t80 = _t79 >= 256.0;
-            const double _t83 = ((_t80) ? (_t77 * ((_t71) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t77));
-            const double _t85 = ((_t80) ? (_t79 - 256.0) : (_t79));
-            const int _t86 = _t85 >= 128.0;
-            const double _t89 = ((_t86) ? (_t83 * ((_t71) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t83));
-            const double _t91 = ((_t86) ? (_t85 - 128.0) : (_t85));
-            const int _t92 = _t91 >= 64.0;
-            const double _t95 = ((_t92) ? (_t89 * ((_t71) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t89));
-            const double _t97 = ((_t92) ? (_t91 - 64.0) : (_t91));
-            const int _t98 = _t97 >= 32.0;
-            const double _t101 = ((_t98) ? (_t95 * ((_t71) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t95));
-            const double _t103 = ((_t98) ? (_t97 - 32.0) : (_t97));
-            const int _t104 = _t103 >= 16.0;
-            const double _t107 = ((_t104) ? (_t101 * ((_t71) ? (1.52587890625e-05) : (65536.0))) : (_t101));
-            const double _t109 = ((_t104) ? (_t103 - 16.0) : (_t103));
-            const int _t110 = _t109 >= 8.0;
-            const double _t113 = ((_t110) ? (_t107 * ((_t71) ? (0.00390625) : (256.0))) : (_t107));
-            const double _t115 = ((_t110) ? (_t109 - 8.0) : (_t109));
-            const int _t116 = _t115 >= 4.0;
-            const double _t119 = ((_t116) ? (_t113 * ((_t71) ? (0.0625) : (16.0))) : (_t113));
-            const double _t121 = ((_t116) ? (_t115 - 4.0) : (_t115));
-            const int _t122 = _t121 >= 2.0;
-            const double _t125 = ((_t122) ? (_t119 * ((_t71) ? (0.25) : (4.0))) : (_t119));
-            const double zr1 = ((_t31 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t31 < -745.1332191019412) ? (0.0) : ((1.0 + (_t38 + _t38 * _t38 * ((((((((((2.0915442297780116e-09 * _t38 + 2.5106274733573296e-08) * _t38 + 2.75572718102198e-07) * _t38 + 2.755725283351691e-06) * _t38 + 2.4801587327007187e-05) * _t38 + 0.00019841269876864356) * _t38 + 0.0013888888888883327) * _t38 + 0.008333333333325544) * _t38 + 0.04166666666666667) * _t38 + 0.1666666666666667) * _t38 + 0.5))) * ((_t63) ? (2.0) : (((_t64) ? (7.458340731200207e-155) : (1.0)))) * ((((_t122) ? (_t121 - 2.0) : (_t121)) >= 1.0) ? (_t125 * ((_t71) ? (0.5) : (2.0))) : (_t125)))))); /* real pole exp(r_i*Ts*rho) of the desired error map */
-            const double _t139 = root_a1 * theta;
-            const double _t142 = _t139 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-            const double _t146 = _t139 - _t142 * 0.6931471805598903 - _t142 * 5.497923018708371e-14;
-            const int _t171 = _t142 > 1023.0;
-            const int _t172 = _t142 < -512.0;
-            const double _t178 = ((_t171) ? (_t142 - 1.0) : (((_t172) ? (_t142 + 512.0) : (_t142))));
-            const int _t179 = _t178 < 0.0;
-            const double _t181 = ((_t179) ? (-_t178) : (_t178));
-            const int _t182 = _t181 >= 512.0;
-            const double _t185 = ((_t182) ? (1.0 * ((_t179) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-            const double _t187 = ((_t182) ? (_t181 - 512.0) : (_t181));
-            const int _t188 = _t187 >= 256.0;
-            const double _t191 = ((_t188) ? (_t185 * ((_t179) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t185));
-            const double _t193 = ((_t188) ? (_t187 - 256.0) : (_t187));
-            const int _t194 = _t193 >= 128.0;
-            const double _t197 = ((_t194) ? (_t191 * ((_t179) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t191));
-            const double _t199 = ((_t194) ? (_t193 - 128.0) : (_t193));
-            const int _t200 = _t199 >= 64.0;
-            const double _t203 = ((_t200) ? (_t197 * ((_t179) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t197));
-            const double _t205 = ((_t200) ? (_t199 - 64.0) : (_t199));
-            const int _t206 = _t205 >= 32.0;
-            const double _t209 = ((_t206) ? (_t203 * ((_t179) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t203));
-            const double _t211 = ((_t206) ? (_t205 - 32.0) : (_t205));
-            const int _t212 = _t211 >= 16.0;
-            const double _t215 = ((_t212) ? (_t209 * ((_t179) ? (1.52587890625e-05) : (65536.0))) : (_t209));
-            const double _t217 = ((_t212) ? (_t211 - 16.0) : (_t211));
-            const int _t218 = _t217 >= 8.0;
-            const double _t221 = ((_t218) ? (_t215 * ((_t179) ? (0.00390625) : (256.0))) : (_t215));
-            const double _t223 = ((_t218) ? (_t217 - 8.0) : (_t217));
-            const int _t224 = _t223 >= 4.0;
-            const double _t227 = ((_t224) ? (_t221 * ((_t179) ? (0.0625) : (16.0))) : (_t221));
-            const double _t229 = ((_t224) ? (_t223 - 4.0) : (_t223));
-            const int _t230 = _t229 >= 2.0;
-            const double _t233 = ((_t230) ? (_t227 * ((_t179) ? (0.25) : (4.0))) : (_t227));
-            const double zm1 = ((_t139 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t139 < -745.1332191019412) ? (0.0) : ((1.0 + (_t146 + _t146 * _t146 * ((((((((((2.0915442297780116e-09 * _t146 + 2.5106274733573296e-08) * _t146 + 2.75572718102198e-07) * _t146 + 2.755725283351691e-06) * _t146 + 2.4801587327007187e-05) * _t146 + 0.00019841269876864356) * _t146 + 0.0013888888888883327) * _t146 + 0.008333333333325544) * _t146 + 0.04166666666666667) * _t146 + 0.1666666666666667) * _t146 + 0.5))) * ((_t171) ? (2.0) : (((_t172) ? (7.458340731200207e-155) : (1.0)))) * ((((_t230) ? (_t229 - 2.0) : (_t229)) >= 1.0) ? (_t233 * ((_t179) ? (0.5) : (2.0))) : (_t233)))))); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
-            const double _t247 = root_b1 * theta;
-            const double _t250 = _t247 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
-            const double _t258 = _t247 - _t250 * 1.5707963267341256 - _t250 * 6.077100506303966e-11 - _t250 * 2.0222662487111665e-21 - _t250 * 8.4784276603689e-32;
-            const double _t259 = _t250 * 0.25;
-            const double _t261 = _t259 + 6755399441055744.0 - 6755399441055744.0;
-            const double _t266 = _t250 - ((_t261 > _t259) ? (_t261 - 1.0) : (_t261)) * 4.0;
-            const double _t267 = _t258 * _t258;
-            const double _t282 = 1.0 - _t267 * 0.5 + _t267 * _t267 * (((((-1.1379086634729478e-11 * _t267 + 2.0876096058995368e-09) * _t267 + -2.755731702592346e-07) * _t267 + 2.4801587298282115e-05) * _t267 + -0.001388888888888707) * _t267 + 0.041666666666666664);
-            const double _t297 = _t258 + _t258 * (_t267 * ((((((-7.584263996034166e-13 * _t267 + 1.605848950955874e-10) * _t267 + -2.5052105961377e-08) * _t267 + 2.7557319218542833e-06) * _t267 + -0.0001984126984126402) * _t267 + 0.008333333333333331) * _t267 + -0.16666666666666666));
-            const double _t309 = 8.98846567431158e+307 * 8.98846567431158e+307;
-            const double tmp2 = 2.0 * zm1 * ((((_t247 < 0.0) ? (-_t247) : (_t247)) <= 1647097.7568349794) ? (((_t266 < 2.5) ? (((_t266 < 1.5) ? (((_t266 < 0.5) ? (_t282) : (-_t297))) : (-_t282))) : (_t297))) : (_t309 - _t309));
-            const double cpoly1 = -tmp2 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
-            const double tmp3 = zm1 * zm1;
-            const double cpoly2 = tmp2 * zr1 + tmp3;
-            const double cpoly3 = -(tmp3 * zr1);
-            L1 = Ack0_1 + cpoly1; /* observer gain by Ackermann's formula */
-            L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3;
-            L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3;
-        }
-        const double tmp4 = p->T2 - t;
-        const double Theta = ((p->T2 < p->Theta_max * tmp4) ? (p->T2 / tmp4) : (((p->T2 > t) ? (p->Theta_max) : (1.0)))); /* Theta(t), eq. (41), capped at Theta_max */
-        const double e1 = y - xd; /* position tracking error x1 - xd */
-        const double e2 = xh2 - xd_dot; /* velocity tracking error x2 - xd' */
-        const double s = Theta * p->cp * e1 + e2; /* s_p = e2 + cp*Theta*e1, below (40) */
-        const double tmp5 = Ts * ((double)(tick + 1u));
-        const double tmp6 = p->T2 - tmp5;
-        const double Theta_next = ((p->T2 < p->Theta_max * tmp6) ? (p->T2 / tmp6) : (((p->T2 > tmp5) ? (p->Theta_max) : (1.0)))); /* Theta(t_k+1), eq. (41), capped at Theta_max */
-        const double sigma_s = fmax(-1.0, fmin(1.0, inv_Ts * s / p->k4)); /* implicit sign(s+) of PTNSMC (40): projection of s/(Ts*b) onto [-1, 1] (Acary-Brogliato) */
-        const double s_next = (s - Ts * p->k4 * sigma_s) / (Theta * Ts * p->k3 + 1.0); /* s at t_k+1 to reach: backward Euler of the reaching law */
-        const double e1_free = Phi_11 * y + Phi_12 * xh2 + Phi_13 * xh3 - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot - xd; /* error at t_k+1 predicted with u = 0 (ZOH) */
-        const double e2_free = Phi_21 * y + Phi_22 * xh2 + Phi_23 * xh3 - Ts * xd_ddot - xd_dot;
-        const double tmp7 = Theta_next * p->cp;
-        const double s_free = e1_free * tmp7 + e2_free; /* s(t_k+1) predicted with u = 0 */
-        const double s_gain = Bd_1 * tmp7 + Bd_2; /* d s(t_k+1) / d u under the ZOH model (> 0) */
-        const double u_raw = (s_next - s_free) / s_gain; /* PTNSMC (40), implicit: the held command whose predicted s(t_k+1) is the projection target, before command limits */
-        const double u = ((p->u_max < u_raw) ? (p->u_max) : (((p->u_min > u_raw) ? (p->u_min) : (u_raw)))); /* command limits [u_min, u_max] */
-        double xh1_next; /* set by the branch below */
-        double xh2_next;
-        double xh3_next;
-        if (Lambda > 0.0) { /* Lambda of (39): linear phase (exact ZOH, poles exp(theta*r_i*Ts)) or finite-time phase (implicit) */
-            const double xt1 = y - xh1; /* innovation y - xh1 */
-            xh1_next = Bd_1 * u + L1 * xt1 + Phi_11 * xh1 + Phi_12 * xh2 + Phi_13 * xh3; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
-            xh2_next = Bd_2 * u + L2 * xt1 + Phi_21 * xh1 + Phi_22 * xh2 + Phi_23 * xh3;
-            xh3_next = L3 * xt1 + xh3;
-        } else {
-            const double xt1 = y - xh1; /* innovation y - xh1 of the a-priori estimate */
-            const double c_sign = Gam_33 * inv_Ack1_3 * p->zeta3; /* D_13*zeta3: width of the projection of the sign term */
-            const double sigma_obs = fmax(-1.0, fmin(1.0, xt1 / c_sign)); /* implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato) */
-            const double r_cubic = fmax(0.0, fabs(xt1) - c_sign); /* |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0) */
-            const double q0 = fmin(pow(r_cubic, 0.3333333333333333), fmin(inv_Gam_12 * r_cubic / p->zeta2, sqrt(inv_Gam_11 * r_cubic / p->zeta1))); /* Newton start: the smallest one-term bound, within 3x above the root */
-            const double tmp8 = Gam_11 * p->zeta1;
-            const double tmp9 = 2.0 * tmp8;
-            const double tmp10 = q0 * q0;
-            const double tmp11 = Gam_12 * p->zeta2;
-            const double q1 = q0 - (q0 * q0 * q0 + q0 * tmp11 - r_cubic + tmp10 * tmp8) / (q0 * tmp9 + 3.0 * tmp10 + tmp11); /* Newton step on the cubic (convex, increasing: monotone from above) */
-            const double tmp12 = q1 * q1;
-            const double q2 = q1 - (q1 * q1 * q1 + q1 * tmp11 - r_cubic + tmp12 * tmp8) / (q1 * tmp9 + tmp11 + 3.0 * tmp12);
-            const double tmp13 = q2 * q2;
-            const double q3 = q2 - (q2 * q2 * q2 + q2 * tmp11 - r_cubic + tmp13 * tmp8) / (q2 * tmp9 + tmp11 + 3.0 * tmp13);
-            const double tmp14 = q3 * q3;
-            const double q4 = q3 - (q3 * q3 * q3 + q3 * tmp11 - r_cubic + tmp14 * tmp8) / (q3 * tmp9 + tmp11 + 3.0 * tmp14);
-            const double tmp15 = q4 * q4;
-            const double q5 = q4 - (q4 * q4 * q4 + q4 * tmp11 - r_cubic + tmp15 * tmp8) / (q4 * tmp9 + tmp11 + 3.0 * tmp15);
-            const double tmp16 = q5 * q5;
-            const double q6 = q5 - (q5 * q5 * q5 + q5 * tmp11 - r_cubic + tmp16 * tmp8) / (q5 * tmp9 + tmp11 + 3.0 * tmp16);
-            const double tmp17 = ((xt1 > 0.0) ? (1.0) : (((xt1 < 0.0) ? (-1.0) : (0.0))));
-            const double K1 = q6 * q6 * tmp17 * p->zeta1; /* finite-time correction K_j(w) of (38) at the implicit w */
-            const double K2 = q6 * tmp17 * p->zeta2;
-            const double K3 = sigma_obs * p->zeta3;
-            const double tmp18 = Gam_33 * K3;
-            const double tmp19 = inv_Ack1_3 * tmp18;
-            const double xc1 = Gam_11 * K1 + Gam_12 * K2 + tmp19 + xh1; /* corrected estimate xh + D*K(w) at t_k */
-            const double xc2 = Ack1_2 * tmp19 + Gam_21 * K1 + Gam_22 * K2 + xh2;
-            const double xc3 = tmp18 + xh3;
-            xh1_next = Bd_1 * u + Phi_11 * xc1 + Phi_12 * xc2 + Phi_13 * xc3; /* exact ZOH of the model over Ts: Phi*xc + Bd*u */
-            xh2_next = Bd_2 * u + Phi_21 * xc1 + Phi_22 * xc2 + Phi_23 * xc3;
-            xh3_next = xc3;
-        }
-        if (isfinite(u) && isfinite(xh1_next) && isfinite(xh2_next) && isfinite(xh3_next)) { /* accept the sample only if the command and the next estimate are finite */
-            out->u = u;
-            out->u_raw = u_raw;
-            out->xhat1 = xh1;
-            out->xhat2 = xh2;
-            out->dhat = xh3;
-            out->s = s;
-            out->e1 = e1;
-            out->theta = theta;
-            out->Theta = Theta;
-            st->xh1 = xh1_next;
-            st->xh2 = xh2_next;
-            st->xh3 = xh3_next;
-            st->u_prev = u;
-            st->gain_rho = theta;
-            st->gain_L1 = L1;
-            st->gain_L2 = L2;
-            st->gain_L3 = L3;
-        } else {
-            status = SPTESO_PTNSMC_EXP_BAD_RESULT;
+            status = SPTESO_PTNSMC_EXP_BAD_INPUT;
         }
     } else {
-        status = SPTESO_PTNSMC_EXP_BAD_INPUT;
+        status = SPTESO_PTNSMC_EXP_BAD_PARAMS;
     }
     if (status != SPTESO_PTNSMC_EXP_OK) { /* rejected sample: hold the last applied command, report the current estimate */
         out->u = u_prev;
@@ -289,10 +354,10 @@ int spteso_ptnsmc_exp_step(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
         out->xhat1 = xh1;
         out->xhat2 = xh2;
         out->dhat = xh3;
-        out->s = 0.0;
-        out->e1 = 0.0;
-        out->theta = 0.0;
-        out->Theta = 0.0;
+        out->s = NAN;
+        out->e1 = NAN;
+        out->theta = NAN;
+        out->Theta = NAN;
         const double xh1_pred = Bd_1 * u_prev + Phi_11 * xh1 + Phi_12 * xh2 + Phi_13 * xh3; /* the observer's model alone over Ts: held command, no measurement */
         const double xh2_pred = Bd_2 * u_prev + Phi_21 * xh1 + Phi_22 * xh2 + Phi_23 * xh3;
         const double xh3_pred = xh3;
@@ -302,7 +367,7 @@ int spteso_ptnsmc_exp_step(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
             st->xh3 = xh3_pred;
         }
     }
-    if ((t < p->T1 || t < p->T2) && tick < UINT32_MAX) { /* advance time until every Gamma is constant; the counter never wraps */
+    if ((!(params_ok) || (t < p->T1 || t < p->T2)) && tick < UINT32_MAX) { /* advance time until every Gamma is constant; the counter never wraps */
         st->tick = tick + 1u;
     }
     return status;

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 OK = 0
 BAD_INPUT = 1
 BAD_RESULT = 2
+BAD_PARAMS = 3
 UINT32_MAX = 4294967295
 
 # Constants folded at generation time.
@@ -40,10 +41,13 @@ Gam_12 = 4.614888152899131e-09  # Gamma = int_0^Ts expm(A_e*tau) d tau (a correc
 Gam_21 = -0.014798100351086354  # Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts)
 Gam_22 = 8.85500897033777e-05  # Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts)
 Gam_33 = 0.0001  # Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts)
+a0 = 3206600.0  # plant (2), folded at generation time
+a1 = 2372.0  # plant (2), folded at generation time
 inv_Ts = 10000.0  # 1/Ts, folded at generation time
 inv_Ack1_3 = 8.878724822979046e-09  # 1/Ack1_3, folded at generation time
 inv_Gam_11 = 10050.594249016922  # 1/Gam_11, folded at generation time
 inv_Gam_12 = 216689975.3294752  # 1/Gam_12, folded at generation time
+inv_b0 = 1.9029495718363465e-08  # 1/b0, folded at generation time
 
 
 def _div(a, b):
@@ -173,17 +177,76 @@ class Output:
 DEFAULT_PARAMS = Params()
 
 
+def check_params(p):
+    """OK when every member of ``p`` is within its range, else BAD_PARAMS."""
+    status = BAD_PARAMS
+    if (p.zeta1 >= 1e-30 and p.zeta1 <= 1e+30 and (p.zeta2 >= 1e-30 and p.zeta2 <= 1e+30)
+            and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.T1 >= 1e-30 and p.T1 <= 1e+30)
+            and (p.theta_max >= 1.0 and p.theta_max <= 1e+30)
+            and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30))
+            and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30))
+            and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30))
+            and (p.cp >= 1e-30 and p.cp <= 1e+30) and (p.k3 >= 1e-30 and p.k3 <= 1e+30)
+            and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 1e-30 and p.T2 <= 1e+30)
+            and (p.Theta_max >= 1.0 and p.Theta_max <= 1e+30)
+            and (p.u_min >= -1e+30 and p.u_min <= 1e+30 and (p.u_min == 0.0 or math.fabs(p.u_min) >= 1e-30))
+            and (p.u_max >= -1e+30 and p.u_max <= 1e+30 and (p.u_max == 0.0 or math.fabs(p.u_max) >= 1e-30))
+            and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30)
+            and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30)
+            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.u_min < p.u_max and p.T1 < p.T2
+            and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)):  # every parameter within its range
+        status = OK
+    return status
+
+
+def set_params(dst, src):
+    """Copy ``src`` into ``dst`` only when it passes check_params; returns the status."""
+    status = check_params(src)
+    if status == OK:
+        for name in DEFAULT_PARAMS.__dataclass_fields__:
+            setattr(dst, name, getattr(src, name))
+    return status
+
+
 def init(st, p):
-    """Set ``st`` to the initial estimate of ``p`` (tick = 0)."""
-    st.xh1 = p.xh1_0
-    st.xh2 = p.xh2_0
-    st.xh3 = p.dhat_0
-    st.u_prev = _fmin(p.u_max, _fmax(0.0, p.u_min))
-    st.gain_rho = 0.0
-    st.gain_L1 = 0.0
-    st.gain_L2 = 0.0
-    st.gain_L3 = 0.0
+    """Set ``st`` to the initial estimate of ``p`` (tick = 0); with ``p`` out of range, of
+    the design's own values (returns BAD_PARAMS)."""
+    status = OK
+    if (p.zeta1 >= 1e-30 and p.zeta1 <= 1e+30 and (p.zeta2 >= 1e-30 and p.zeta2 <= 1e+30)
+            and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.T1 >= 1e-30 and p.T1 <= 1e+30)
+            and (p.theta_max >= 1.0 and p.theta_max <= 1e+30)
+            and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30))
+            and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30))
+            and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30))
+            and (p.cp >= 1e-30 and p.cp <= 1e+30) and (p.k3 >= 1e-30 and p.k3 <= 1e+30)
+            and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 1e-30 and p.T2 <= 1e+30)
+            and (p.Theta_max >= 1.0 and p.Theta_max <= 1e+30)
+            and (p.u_min >= -1e+30 and p.u_min <= 1e+30 and (p.u_min == 0.0 or math.fabs(p.u_min) >= 1e-30))
+            and (p.u_max >= -1e+30 and p.u_max <= 1e+30 and (p.u_max == 0.0 or math.fabs(p.u_max) >= 1e-30))
+            and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30)
+            and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30)
+            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.u_min < p.u_max and p.T1 < p.T2
+            and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)):  # parameters out of range: start from the design's own values
+        st.xh1 = p.xh1_0
+        st.xh2 = p.xh2_0
+        st.xh3 = p.dhat_0
+        st.u_prev = _fmin(p.u_max, _fmax(0.0, p.u_min))
+        st.gain_rho = 0.0
+        st.gain_L1 = 0.0
+        st.gain_L2 = 0.0
+        st.gain_L3 = 0.0
+    else:
+        st.xh1 = 0.0
+        st.xh2 = 0.0
+        st.xh3 = 0.0
+        st.u_prev = 0.0
+        st.gain_rho = 0.0
+        st.gain_L1 = 0.0
+        st.gain_L2 = 0.0
+        st.gain_L3 = 0.0
+        status = BAD_PARAMS
     st.tick = 0
+    return status
 
 
 def step(st, p, inp, out):
@@ -200,204 +263,205 @@ def step(st, p, inp, out):
     u_prev = st.u_prev
     tick = st.tick
     t = Ts * float(tick)  # time t_k = k*Ts (the counter k stops at max(T1, T2))
+    params_ok = p.zeta1 >= 1e-30 and p.zeta1 <= 1e+30 and (p.zeta2 >= 1e-30 and p.zeta2 <= 1e+30) and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.T1 >= 1e-30 and p.T1 <= 1e+30) and (p.theta_max >= 1.0 and p.theta_max <= 1e+30) and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30)) and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30)) and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30)) and (p.cp >= 1e-30 and p.cp <= 1e+30) and (p.k3 >= 1e-30 and p.k3 <= 1e+30) and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 1e-30 and p.T2 <= 1e+30) and (p.Theta_max >= 1.0 and p.Theta_max <= 1e+30) and (p.u_min >= -1e+30 and p.u_min <= 1e+30 and (p.u_min == 0.0 or math.fabs(p.u_min) >= 1e-30)) and (p.u_max >= -1e+30 and p.u_max <= 1e+30 and (p.u_max == 0.0 or math.fabs(p.u_max) >= 1e-30)) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.u_min < p.u_max and p.T1 < p.T2 and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)  # every parameter within its range (pt_codegen.paramcheck)
     status = OK
-    if (math.isfinite(y) and math.fabs(y) <= p.y_abs_max
-            and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max
-            and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max
-            and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
-        tmp0 = p.T1 > t
-        Lambda = (1.0 if tmp0 else 0.0)  # Lambda(t), eq. (39): 1 before T1, 0 from T1 on
-        tmp1 = p.T1 - t
-        theta = (_div(p.T1, tmp1) if p.T1 < p.theta_max * tmp1 else (p.theta_max if tmp0 else 1.0))  # theta(t), eq. (39), capped at theta_max
-        L1 = None  # set by the branch below
-        L2 = None
-        L3 = None
-        if theta == st.gain_rho:  # L depends on rho alone: reuse the cached gains while rho is unchanged
-            L1 = st.gain_L1  # the last sample's gain: rho is unchanged
-            L2 = st.gain_L2
-            L3 = st.gain_L3
+    if params_ok:  # parameters out of range: nothing is computed from them
+        if (math.isfinite(y) and math.fabs(y) <= p.y_abs_max
+                and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max
+                and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max
+                and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
+            tmp0 = p.T1 > t
+            Lambda = (1.0 if tmp0 else 0.0)  # Lambda(t), eq. (39): 1 before T1, 0 from T1 on
+            tmp1 = p.T1 - t
+            theta = (_div(p.T1, tmp1) if p.T1 < p.theta_max * tmp1 else (p.theta_max if tmp0 else 1.0))  # theta(t), eq. (39), capped at theta_max
+            L1 = None  # set by the branch below
+            L2 = None
+            L3 = None
+            if theta == st.gain_rho:  # L depends on rho alone: reuse the cached gains while rho is unchanged
+                L1 = st.gain_L1  # the last sample's gain: rho is unchanged
+                L2 = st.gain_L2
+                L3 = st.gain_L3
+            else:
+                _t139 = root_r1 * theta
+                _t142 = _t139 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                _t146 = _t139 - _t142 * 0.6931471805598903 - _t142 * 5.497923018708371e-14
+                _t171 = _t142 > 1023.0
+                _t172 = _t142 < -512.0
+                _t178 = (_t142 - 1.0 if _t171 else (_t142 + 512.0 if _t172 else _t142))
+                _t179 = _t178 < 0.0
+                _t181 = (-_t178 if _t179 else _t178)
+                _t182 = _t181 >= 512.0
+                _t185 = (1.0 * (7.458340731200207e-155 if _t179 else 1.3407807929942597e+154) if _t182 else 1.0)
+                _t187 = (_t181 - 512.0 if _t182 else _t181)
+                _t188 = _t187 >= 256.0
+                _t191 = (_t185 * (8.636168555094445e-78 if _t179 else 1.157920892373162e+77) if _t188 else _t185)
+                _t193 = (_t187 - 256.0 if _t188 else _t187)
+                _t194 = _t193 >= 128.0
+                _t197 = (_t191 * (2.938735877055719e-39 if _t179 else 3.402823669209385e+38) if _t194 else _t191)
+                _t199 = (_t193 - 128.0 if _t194 else _t193)
+                _t200 = _t199 >= 64.0
+                _t203 = (_t197 * (5.421010862427522e-20 if _t179 else 1.8446744073709552e+19) if _t200 else _t197)
+                _t205 = (_t199 - 64.0 if _t200 else _t199)
+                _t206 = _t205 >= 32.0
+                _t209 = (_t203 * (2.3283064365386963e-10 if _t179 else 4294967296.0) if _t206 else _t203)
+                _t211 = (_t205 - 32.0 if _t206 else _t205)
+                _t212 = _t211 >= 16.0
+                _t215 = (_t209 * (1.52587890625e-05 if _t179 else 65536.0) if _t212 else _t209)
+                _t217 = (_t211 - 16.0 if _t212 else _t211)
+                _t218 = _t217 >= 8.0
+                _t221 = (_t215 * (0.00390625 if _t179 else 256.0) if _t218 else _t215)
+                _t223 = (_t217 - 8.0 if _t218 else _t217)
+                _t224 = _t223 >= 4.0
+                _t227 = (_t221 * (0.0625 if _t179 else 16.0) if _t224 else _t221)
+                _t229 = (_t223 - 4.0 if _t224 else _t223)
+                _t230 = _t229 >= 2.0
+                _t233 = (_t227 * (0.25 if _t179 else 4.0) if _t230 else _t227)
+                zr1 = (8.98846567431158e+307 * 8.98846567431158e+307 if _t139 > 709.782712893384 else (0.0 if _t139 < -745.1332191019412 else (1.0 + (_t146 + _t146 * _t146 * ((((((((((2.0915442297780116e-09 * _t146 + 2.5106274733573296e-08) * _t146 + 2.75572718102198e-07) * _t146 + 2.755725283351691e-06) * _t146 + 2.4801587327007187e-05) * _t146 + 0.00019841269876864356) * _t146 + 0.0013888888888883327) * _t146 + 0.008333333333325544) * _t146 + 0.04166666666666667) * _t146 + 0.1666666666666667) * _t146 + 0.5))) * (2.0 if _t171 else (7.458340731200207e-155 if _t172 else 1.0)) * (_t233 * (0.5 if _t179 else 2.0) if (_t229 - 2.0 if _t230 else _t229) >= 1.0 else _t233)))  # real pole exp(r_i*Ts*rho) of the desired error map
+                _t247 = root_a1 * theta
+                _t250 = _t247 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                _t254 = _t247 - _t250 * 0.6931471805598903 - _t250 * 5.497923018708371e-14
+                _t279 = _t250 > 1023.0
+                _t280 = _t250 < -512.0
+                _t286 = (_t250 - 1.0 if _t279 else (_t250 + 512.0 if _t280 else _t250))
+                _t287 = _t286 < 0.0
+                _t289 = (-_t286 if _t287 else _t286)
+                _t290 = _t289 >= 512.0
+                _t293 = (1.0 * (7.458340731200207e-155 if _t287 else 1.3407807929942597e+154) if _t290 else 1.0)
+                _t295 = (_t289 - 512.0 if _t290 else _t289)
+                _t296 = _t295 >= 256.0
+                _t299 = (_t293 * (8.636168555094445e-78 if _t287 else 1.157920892373162e+77) if _t296 else _t293)
+                _t301 = (_t295 - 256.0 if _t296 else _t295)
+                _t302 = _t301 >= 128.0
+                _t305 = (_t299 * (2.938735877055719e-39 if _t287 else 3.402823669209385e+38) if _t302 else _t299)
+                _t307 = (_t301 - 128.0 if _t302 else _t301)
+                _t308 = _t307 >= 64.0
+                _t311 = (_t305 * (5.421010862427522e-20 if _t287 else 1.8446744073709552e+19) if _t308 else _t305)
+                _t313 = (_t307 - 64.0 if _t308 else _t307)
+                _t314 = _t313 >= 32.0
+                _t317 = (_t311 * (2.3283064365386963e-10 if _t287 else 4294967296.0) if _t314 else _t311)
+                _t319 = (_t313 - 32.0 if _t314 else _t313)
+                _t320 = _t319 >= 16.0
+                _t323 = (_t317 * (1.52587890625e-05 if _t287 else 65536.0) if _t320 else _t317)
+                _t325 = (_t319 - 16.0 if _t320 else _t319)
+                _t326 = _t325 >= 8.0
+                _t329 = (_t323 * (0.00390625 if _t287 else 256.0) if _t326 else _t323)
+                _t331 = (_t325 - 8.0 if _t326 else _t325)
+                _t332 = _t331 >= 4.0
+                _t335 = (_t329 * (0.0625 if _t287 else 16.0) if _t332 else _t329)
+                _t337 = (_t331 - 4.0 if _t332 else _t331)
+                _t338 = _t337 >= 2.0
+                _t341 = (_t335 * (0.25 if _t287 else 4.0) if _t338 else _t335)
+                zm1 = (8.98846567431158e+307 * 8.98846567431158e+307 if _t247 > 709.782712893384 else (0.0 if _t247 < -745.1332191019412 else (1.0 + (_t254 + _t254 * _t254 * ((((((((((2.0915442297780116e-09 * _t254 + 2.5106274733573296e-08) * _t254 + 2.75572718102198e-07) * _t254 + 2.755725283351691e-06) * _t254 + 2.4801587327007187e-05) * _t254 + 0.00019841269876864356) * _t254 + 0.0013888888888883327) * _t254 + 0.008333333333325544) * _t254 + 0.04166666666666667) * _t254 + 0.1666666666666667) * _t254 + 0.5))) * (2.0 if _t279 else (7.458340731200207e-155 if _t280 else 1.0)) * (_t341 * (0.5 if _t287 else 2.0) if (_t337 - 2.0 if _t338 else _t337) >= 1.0 else _t341)))  # modulus exp(alpha_i*Ts*rho) of a complex pole pair
+                _t355 = root_b1 * theta
+                _t358 = _t355 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0
+                _t366 = _t355 - _t358 * 1.5707963267341256 - _t358 * 6.077100506303966e-11 - _t358 * 2.0222662487111665e-21 - _t358 * 8.4784276603689e-32
+                _t367 = _t358 * 0.25
+                _t369 = _t367 + 6755399441055744.0 - 6755399441055744.0
+                _t374 = _t358 - (_t369 - 1.0 if _t369 > _t367 else _t369) * 4.0
+                _t375 = _t366 * _t366
+                _t390 = 1.0 - _t375 * 0.5 + _t375 * _t375 * (((((-1.1379086634729478e-11 * _t375 + 2.0876096058995368e-09) * _t375 + -2.755731702592346e-07) * _t375 + 2.4801587298282115e-05) * _t375 + -0.001388888888888707) * _t375 + 0.041666666666666664)
+                _t405 = _t366 + _t366 * (_t375 * ((((((-7.584263996034166e-13 * _t375 + 1.605848950955874e-10) * _t375 + -2.5052105961377e-08) * _t375 + 2.7557319218542833e-06) * _t375 + -0.0001984126984126402) * _t375 + 0.008333333333333331) * _t375 + -0.16666666666666666))
+                _t417 = 8.98846567431158e+307 * 8.98846567431158e+307
+                tmp2 = 2.0 * zm1 * ((((_t390 if _t374 < 0.5 else -_t405) if _t374 < 1.5 else -_t390) if _t374 < 2.5 else _t405) if (-_t355 if _t355 < 0.0 else _t355) <= 1647097.7568349794 else _t417 - _t417)
+                cpoly1 = -tmp2 - zr1  # desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient
+                tmp3 = zm1 * zm1
+                cpoly2 = tmp2 * zr1 + tmp3
+                cpoly3 = -(tmp3 * zr1)
+                L1 = Ack0_1 + cpoly1  # observer gain by Ackermann's formula
+                L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3
+                L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3
+            tmp4 = p.T2 - t
+            tmp5 = p.T2 < p.Theta_max * tmp4
+            Theta = (_div(p.T2, tmp4) if tmp5 else (p.Theta_max if p.T2 > t else 1.0))  # Theta(t), eq. (41), capped at Theta_max
+            dTheta = (_div(p.T2, tmp4 * tmp4) if tmp5 else 0.0)  # Theta'(t), differentiated from (41)
+            e1 = y - xd  # position tracking error x1 - xd
+            e2 = xh2 - xd_dot  # velocity tracking error x2 - xd'
+            tmp6 = Theta * p.cp
+            s = e1 * tmp6 + e2  # s_p = e2 + cp*Theta*e1, below (40)
+            sigma_s = _fmax(-1.0, _fmin(1.0, _div(inv_Ts * s, p.k4)))  # implicit sign(s+) of PTNSMC (40): projection of s/(Ts*b) onto [-1, 1] (Acary-Brogliato)
+            tmp7 = Theta * p.k3
+            tmp8 = p.k4 * sigma_s
+            s_next = _div(s - Ts * tmp8, Ts * tmp7 + 1.0)  # s at the end of the sample: backward Euler of the reaching law
+            u_raw = inv_b0 * (a0 * y + a1 * xh2 - p.cp * dTheta * e1 - e2 * tmp6 - s_next * tmp7 - tmp8 + xd_ddot - xh3)  # PTNSMC (40) with its reaching law at the end of the sample (implicit), before command limits
+            u = (p.u_max if p.u_max < u_raw else (p.u_min if p.u_min > u_raw else u_raw))  # command limits [u_min, u_max]
+            xh1_next = None  # set by the branch below
+            xh2_next = None
+            xh3_next = None
+            if Lambda > 0.0:  # Lambda of (39): linear phase (exact ZOH, poles exp(theta*r_i*Ts)) or finite-time phase (implicit)
+                xt1 = y - xh1  # innovation y - xh1
+                xh1_next = Bd_1 * u + L1 * xt1 + Phi_11 * xh1 + Phi_12 * xh2 + Phi_13 * xh3  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
+                xh2_next = Bd_2 * u + L2 * xt1 + Phi_21 * xh1 + Phi_22 * xh2 + Phi_23 * xh3
+                xh3_next = L3 * xt1 + xh3
+            else:
+                xt1 = y - xh1  # innovation y - xh1 of the a-priori estimate
+                c_sign = Gam_33 * inv_Ack1_3 * p.zeta3  # D_13*zeta3: width of the projection of the sign term
+                sigma_obs = _fmax(-1.0, _fmin(1.0, _div(xt1, c_sign)))  # implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato)
+                r_cubic = _fmax(0.0, math.fabs(xt1) - c_sign)  # |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0)
+                q0 = _fmin(_pow(r_cubic, 0.3333333333333333), _fmin(_div(inv_Gam_12 * r_cubic, p.zeta2), _sqrt(_div(inv_Gam_11 * r_cubic, p.zeta1))))  # Newton start: the smallest one-term bound, within 3x above the root
+                tmp9 = Gam_12 * p.zeta2
+                tmp10 = Gam_11 * p.zeta1
+                tmp11 = 2.0 * tmp10
+                tmp12 = q0 * q0
+                q1 = q0 - _div(q0 * q0 * q0 + q0 * tmp9 - r_cubic + tmp10 * tmp12, q0 * tmp11 + 3.0 * tmp12 + tmp9)  # Newton step on the cubic (convex, increasing: monotone from above)
+                tmp13 = q1 * q1
+                q2 = q1 - _div(q1 * q1 * q1 + q1 * tmp9 - r_cubic + tmp10 * tmp13, q1 * tmp11 + 3.0 * tmp13 + tmp9)
+                tmp14 = q2 * q2
+                q3 = q2 - _div(q2 * q2 * q2 + q2 * tmp9 - r_cubic + tmp10 * tmp14, q2 * tmp11 + 3.0 * tmp14 + tmp9)
+                tmp15 = q3 * q3
+                q4 = q3 - _div(q3 * q3 * q3 + q3 * tmp9 - r_cubic + tmp10 * tmp15, q3 * tmp11 + 3.0 * tmp15 + tmp9)
+                tmp16 = q4 * q4
+                q5 = q4 - _div(q4 * q4 * q4 + q4 * tmp9 - r_cubic + tmp10 * tmp16, q4 * tmp11 + 3.0 * tmp16 + tmp9)
+                tmp17 = q5 * q5
+                q6 = q5 - _div(q5 * q5 * q5 + q5 * tmp9 - r_cubic + tmp10 * tmp17, q5 * tmp11 + 3.0 * tmp17 + tmp9)
+                tmp18 = (1.0 if xt1 > 0.0 else (-1.0 if xt1 < 0.0 else 0.0))
+                K1 = q6 * q6 * tmp18 * p.zeta1  # finite-time correction K_j(w) of (38) at the implicit w
+                K2 = q6 * tmp18 * p.zeta2
+                K3 = sigma_obs * p.zeta3
+                tmp19 = Gam_33 * K3
+                tmp20 = inv_Ack1_3 * tmp19
+                xc1 = Gam_11 * K1 + Gam_12 * K2 + tmp20 + xh1  # corrected estimate xh + D*K(w) at t_k
+                xc2 = Ack1_2 * tmp20 + Gam_21 * K1 + Gam_22 * K2 + xh2
+                xc3 = tmp19 + xh3
+                xh1_next = Bd_1 * u + Phi_11 * xc1 + Phi_12 * xc2 + Phi_13 * xc3  # exact ZOH of the model over Ts: Phi*xc + Bd*u
+                xh2_next = Bd_2 * u + Phi_21 * xc1 + Phi_22 * xc2 + Phi_23 * xc3
+                xh3_next = xc3
+            if (math.isfinite(u)
+                    and math.isfinite(xh1_next)
+                    and math.isfinite(xh2_next)
+                    and math.isfinite(xh3_next)):  # accept the sample only if the command and the next estimate are finite
+                out.u = u
+                out.u_raw = u_raw
+                out.xhat1 = xh1
+                out.xhat2 = xh2
+                out.dhat = xh3
+                out.s = s
+                out.e1 = e1
+                out.theta = theta
+                out.Theta = Theta
+                st.xh1 = xh1_next
+                st.xh2 = xh2_next
+                st.xh3 = xh3_next
+                st.u_prev = u
+                st.gain_rho = theta
+                st.gain_L1 = L1
+                st.gain_L2 = L2
+                st.gain_L3 = L3
+            else:
+                status = BAD_RESULT
         else:
-            _t31 = root_r1 * theta
-            _t34 = _t31 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-            _t38 = _t31 - _t34 * 0.6931471805598903 - _t34 * 5.497923018708371e-14
-            _t63 = _t34 > 1023.0
-            _t64 = _t34 < -512.0
-            _t70 = (_t34 - 1.0 if _t63 else (_t34 + 512.0 if _t64 else _t34))
-            _t71 = _t70 < 0.0
-            _t73 = (-_t70 if _t71 else _t70)
-            _t74 = _t73 >= 512.0
-            _t77 = (1.0 * (7.458340731200207e-155 if _t71 else 1.3407807929942597e+154) if _t74 else 1.0)
-            _t79 = (_t73 - 512.0 if _t74 else _t73)
-            _t80 = _t79 >= 256.0
-            _t83 = (_t77 * (8.636168555094445e-78 if _t71 else 1.157920892373162e+77) if _t80 else _t77)
-            _t85 = (_t79 - 256.0 if _t80 else _t79)
-            _t86 = _t85 >= 128.0
-            _t89 = (_t83 * (2.938735877055719e-39 if _t71 else 3.402823669209385e+38) if _t86 else _t83)
-            _t91 = (_t85 - 128.0 if _t86 else _t85)
-            _t92 = _t91 >= 64.0
-            _t95 = (_t89 * (5.421010862427522e-20 if _t71 else 1.8446744073709552e+19) if _t92 else _t89)
-            _t97 = (_t91 - 64.0 if _t92 else _t91)
-            _t98 = _t97 >= 32.0
-            _t101 = (_t95 * (2.3283064365386963e-10 if _t71 else 4294967296.0) if _t98 else _t95)
-            _t103 = (_t97 - 32.0 if _t98 else _t97)
-            _t104 = _t103 >= 16.0
-            _t107 = (_t101 * (1.52587890625e-05 if _t71 else 65536.0) if _t104 else _t101)
-            _t109 = (_t103 - 16.0 if _t104 else _t103)
-            _t110 = _t109 >= 8.0
-            _t113 = (_t107 * (0.00390625 if _t71 else 256.0) if _t110 else _t107)
-            _t115 = (_t109 - 8.0 if _t110 else _t109)
-            _t116 = _t115 >= 4.0
-            _t119 = (_t113 * (0.0625 if _t71 else 16.0) if _t116 else _t113)
-            _t121 = (_t115 - 4.0 if _t116 else _t115)
-            _t122 = _t121 >= 2.0
-            _t125 = (_t119 * (0.25 if _t71 else 4.0) if _t122 else _t119)
-            zr1 = (8.98846567431158e+307 * 8.98846567431158e+307 if _t31 > 709.782712893384 else (0.0 if _t31 < -745.1332191019412 else (1.0 + (_t38 + _t38 * _t38 * ((((((((((2.0915442297780116e-09 * _t38 + 2.5106274733573296e-08) * _t38 + 2.75572718102198e-07) * _t38 + 2.755725283351691e-06) * _t38 + 2.4801587327007187e-05) * _t38 + 0.00019841269876864356) * _t38 + 0.0013888888888883327) * _t38 + 0.008333333333325544) * _t38 + 0.04166666666666667) * _t38 + 0.1666666666666667) * _t38 + 0.5))) * (2.0 if _t63 else (7.458340731200207e-155 if _t64 else 1.0)) * (_t125 * (0.5 if _t71 else 2.0) if (_t121 - 2.0 if _t122 else _t121) >= 1.0 else _t125)))  # real pole exp(r_i*Ts*rho) of the desired error map
-            _t139 = root_a1 * theta
-            _t142 = _t139 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-            _t146 = _t139 - _t142 * 0.6931471805598903 - _t142 * 5.497923018708371e-14
-            _t171 = _t142 > 1023.0
-            _t172 = _t142 < -512.0
-            _t178 = (_t142 - 1.0 if _t171 else (_t142 + 512.0 if _t172 else _t142))
-            _t179 = _t178 < 0.0
-            _t181 = (-_t178 if _t179 else _t178)
-            _t182 = _t181 >= 512.0
-            _t185 = (1.0 * (7.458340731200207e-155 if _t179 else 1.3407807929942597e+154) if _t182 else 1.0)
-            _t187 = (_t181 - 512.0 if _t182 else _t181)
-            _t188 = _t187 >= 256.0
-            _t191 = (_t185 * (8.636168555094445e-78 if _t179 else 1.157920892373162e+77) if _t188 else _t185)
-            _t193 = (_t187 - 256.0 if _t188 else _t187)
-            _t194 = _t193 >= 128.0
-            _t197 = (_t191 * (2.938735877055719e-39 if _t179 else 3.402823669209385e+38) if _t194 else _t191)
-            _t199 = (_t193 - 128.0 if _t194 else _t193)
-            _t200 = _t199 >= 64.0
-            _t203 = (_t197 * (5.421010862427522e-20 if _t179 else 1.8446744073709552e+19) if _t200 else _t197)
-            _t205 = (_t199 - 64.0 if _t200 else _t199)
-            _t206 = _t205 >= 32.0
-            _t209 = (_t203 * (2.3283064365386963e-10 if _t179 else 4294967296.0) if _t206 else _t203)
-            _t211 = (_t205 - 32.0 if _t206 else _t205)
-            _t212 = _t211 >= 16.0
-            _t215 = (_t209 * (1.52587890625e-05 if _t179 else 65536.0) if _t212 else _t209)
-            _t217 = (_t211 - 16.0 if _t212 else _t211)
-            _t218 = _t217 >= 8.0
-            _t221 = (_t215 * (0.00390625 if _t179 else 256.0) if _t218 else _t215)
-            _t223 = (_t217 - 8.0 if _t218 else _t217)
-            _t224 = _t223 >= 4.0
-            _t227 = (_t221 * (0.0625 if _t179 else 16.0) if _t224 else _t221)
-            _t229 = (_t223 - 4.0 if _t224 else _t223)
-            _t230 = _t229 >= 2.0
-            _t233 = (_t227 * (0.25 if _t179 else 4.0) if _t230 else _t227)
-            zm1 = (8.98846567431158e+307 * 8.98846567431158e+307 if _t139 > 709.782712893384 else (0.0 if _t139 < -745.1332191019412 else (1.0 + (_t146 + _t146 * _t146 * ((((((((((2.0915442297780116e-09 * _t146 + 2.5106274733573296e-08) * _t146 + 2.75572718102198e-07) * _t146 + 2.755725283351691e-06) * _t146 + 2.4801587327007187e-05) * _t146 + 0.00019841269876864356) * _t146 + 0.0013888888888883327) * _t146 + 0.008333333333325544) * _t146 + 0.04166666666666667) * _t146 + 0.1666666666666667) * _t146 + 0.5))) * (2.0 if _t171 else (7.458340731200207e-155 if _t172 else 1.0)) * (_t233 * (0.5 if _t179 else 2.0) if (_t229 - 2.0 if _t230 else _t229) >= 1.0 else _t233)))  # modulus exp(alpha_i*Ts*rho) of a complex pole pair
-            _t247 = root_b1 * theta
-            _t250 = _t247 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0
-            _t258 = _t247 - _t250 * 1.5707963267341256 - _t250 * 6.077100506303966e-11 - _t250 * 2.0222662487111665e-21 - _t250 * 8.4784276603689e-32
-            _t259 = _t250 * 0.25
-            _t261 = _t259 + 6755399441055744.0 - 6755399441055744.0
-            _t266 = _t250 - (_t261 - 1.0 if _t261 > _t259 else _t261) * 4.0
-            _t267 = _t258 * _t258
-            _t282 = 1.0 - _t267 * 0.5 + _t267 * _t267 * (((((-1.1379086634729478e-11 * _t267 + 2.0876096058995368e-09) * _t267 + -2.755731702592346e-07) * _t267 + 2.4801587298282115e-05) * _t267 + -0.001388888888888707) * _t267 + 0.041666666666666664)
-            _t297 = _t258 + _t258 * (_t267 * ((((((-7.584263996034166e-13 * _t267 + 1.605848950955874e-10) * _t267 + -2.5052105961377e-08) * _t267 + 2.7557319218542833e-06) * _t267 + -0.0001984126984126402) * _t267 + 0.008333333333333331) * _t267 + -0.16666666666666666))
-            _t309 = 8.98846567431158e+307 * 8.98846567431158e+307
-            tmp2 = 2.0 * zm1 * ((((_t282 if _t266 < 0.5 else -_t297) if _t266 < 1.5 else -_t282) if _t266 < 2.5 else _t297) if (-_t247 if _t247 < 0.0 else _t247) <= 1647097.7568349794 else _t309 - _t309)
-            cpoly1 = -tmp2 - zr1  # desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient
-            tmp3 = zm1 * zm1
-            cpoly2 = tmp2 * zr1 + tmp3
-            cpoly3 = -(tmp3 * zr1)
-            L1 = Ack0_1 + cpoly1  # observer gain by Ackermann's formula
-            L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3
-            L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3
-        tmp4 = p.T2 - t
-        Theta = (_div(p.T2, tmp4) if p.T2 < p.Theta_max * tmp4 else (p.Theta_max if p.T2 > t else 1.0))  # Theta(t), eq. (41), capped at Theta_max
-        e1 = y - xd  # position tracking error x1 - xd
-        e2 = xh2 - xd_dot  # velocity tracking error x2 - xd'
-        s = Theta * p.cp * e1 + e2  # s_p = e2 + cp*Theta*e1, below (40)
-        tmp5 = Ts * float(((tick + 1) & 0xFFFFFFFF))
-        tmp6 = p.T2 - tmp5
-        Theta_next = (_div(p.T2, tmp6) if p.T2 < p.Theta_max * tmp6 else (p.Theta_max if p.T2 > tmp5 else 1.0))  # Theta(t_k+1), eq. (41), capped at Theta_max
-        sigma_s = _fmax(-1.0, _fmin(1.0, _div(inv_Ts * s, p.k4)))  # implicit sign(s+) of PTNSMC (40): projection of s/(Ts*b) onto [-1, 1] (Acary-Brogliato)
-        s_next = _div(s - Ts * p.k4 * sigma_s, Theta * Ts * p.k3 + 1.0)  # s at t_k+1 to reach: backward Euler of the reaching law
-        e1_free = Phi_11 * y + Phi_12 * xh2 + Phi_13 * xh3 - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot - xd  # error at t_k+1 predicted with u = 0 (ZOH)
-        e2_free = Phi_21 * y + Phi_22 * xh2 + Phi_23 * xh3 - Ts * xd_ddot - xd_dot
-        tmp7 = Theta_next * p.cp
-        s_free = e1_free * tmp7 + e2_free  # s(t_k+1) predicted with u = 0
-        s_gain = Bd_1 * tmp7 + Bd_2  # d s(t_k+1) / d u under the ZOH model (> 0)
-        u_raw = _div(s_next - s_free, s_gain)  # PTNSMC (40), implicit: the held command whose predicted s(t_k+1) is the projection target, before command limits
-        u = (p.u_max if p.u_max < u_raw else (p.u_min if p.u_min > u_raw else u_raw))  # command limits [u_min, u_max]
-        xh1_next = None  # set by the branch below
-        xh2_next = None
-        xh3_next = None
-        if Lambda > 0.0:  # Lambda of (39): linear phase (exact ZOH, poles exp(theta*r_i*Ts)) or finite-time phase (implicit)
-            xt1 = y - xh1  # innovation y - xh1
-            xh1_next = Bd_1 * u + L1 * xt1 + Phi_11 * xh1 + Phi_12 * xh2 + Phi_13 * xh3  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
-            xh2_next = Bd_2 * u + L2 * xt1 + Phi_21 * xh1 + Phi_22 * xh2 + Phi_23 * xh3
-            xh3_next = L3 * xt1 + xh3
-        else:
-            xt1 = y - xh1  # innovation y - xh1 of the a-priori estimate
-            c_sign = Gam_33 * inv_Ack1_3 * p.zeta3  # D_13*zeta3: width of the projection of the sign term
-            sigma_obs = _fmax(-1.0, _fmin(1.0, _div(xt1, c_sign)))  # implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato)
-            r_cubic = _fmax(0.0, math.fabs(xt1) - c_sign)  # |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0)
-            q0 = _fmin(_pow(r_cubic, 0.3333333333333333), _fmin(_div(inv_Gam_12 * r_cubic, p.zeta2), _sqrt(_div(inv_Gam_11 * r_cubic, p.zeta1))))  # Newton start: the smallest one-term bound, within 3x above the root
-            tmp8 = Gam_11 * p.zeta1
-            tmp9 = 2.0 * tmp8
-            tmp10 = q0 * q0
-            tmp11 = Gam_12 * p.zeta2
-            q1 = q0 - _div(q0 * q0 * q0 + q0 * tmp11 - r_cubic + tmp10 * tmp8, q0 * tmp9 + 3.0 * tmp10 + tmp11)  # Newton step on the cubic (convex, increasing: monotone from above)
-            tmp12 = q1 * q1
-            q2 = q1 - _div(q1 * q1 * q1 + q1 * tmp11 - r_cubic + tmp12 * tmp8, q1 * tmp9 + tmp11 + 3.0 * tmp12)
-            tmp13 = q2 * q2
-            q3 = q2 - _div(q2 * q2 * q2 + q2 * tmp11 - r_cubic + tmp13 * tmp8, q2 * tmp9 + tmp11 + 3.0 * tmp13)
-            tmp14 = q3 * q3
-            q4 = q3 - _div(q3 * q3 * q3 + q3 * tmp11 - r_cubic + tmp14 * tmp8, q3 * tmp9 + tmp11 + 3.0 * tmp14)
-            tmp15 = q4 * q4
-            q5 = q4 - _div(q4 * q4 * q4 + q4 * tmp11 - r_cubic + tmp15 * tmp8, q4 * tmp9 + tmp11 + 3.0 * tmp15)
-            tmp16 = q5 * q5
-            q6 = q5 - _div(q5 * q5 * q5 + q5 * tmp11 - r_cubic + tmp16 * tmp8, q5 * tmp9 + tmp11 + 3.0 * tmp16)
-            tmp17 = (1.0 if xt1 > 0.0 else (-1.0 if xt1 < 0.0 else 0.0))
-            K1 = q6 * q6 * tmp17 * p.zeta1  # finite-time correction K_j(w) of (38) at the implicit w
-            K2 = q6 * tmp17 * p.zeta2
-            K3 = sigma_obs * p.zeta3
-            tmp18 = Gam_33 * K3
-            tmp19 = inv_Ack1_3 * tmp18
-            xc1 = Gam_11 * K1 + Gam_12 * K2 + tmp19 + xh1  # corrected estimate xh + D*K(w) at t_k
-            xc2 = Ack1_2 * tmp19 + Gam_21 * K1 + Gam_22 * K2 + xh2
-            xc3 = tmp18 + xh3
-            xh1_next = Bd_1 * u + Phi_11 * xc1 + Phi_12 * xc2 + Phi_13 * xc3  # exact ZOH of the model over Ts: Phi*xc + Bd*u
-            xh2_next = Bd_2 * u + Phi_21 * xc1 + Phi_22 * xc2 + Phi_23 * xc3
-            xh3_next = xc3
-        if (math.isfinite(u)
-                and math.isfinite(xh1_next)
-                and math.isfinite(xh2_next)
-                and math.isfinite(xh3_next)):  # accept the sample only if the command and the next estimate are finite
-            out.u = u
-            out.u_raw = u_raw
-            out.xhat1 = xh1
-            out.xhat2 = xh2
-            out.dhat = xh3
-            out.s = s
-            out.e1 = e1
-            out.theta = theta
-            out.Theta = Theta
-            st.xh1 = xh1_next
-            st.xh2 = xh2_next
-            st.xh3 = xh3_next
-            st.u_prev = u
-            st.gain_rho = theta
-            st.gain_L1 = L1
-            st.gain_L2 = L2
-            st.gain_L3 = L3
-        else:
-            status = BAD_RESULT
+            status = BAD_INPUT
     else:
-        status = BAD_INPUT
+        status = BAD_PARAMS
     if status != OK:  # rejected sample: hold the last applied command, report the current estimate
         out.u = u_prev
         out.u_raw = u_prev
         out.xhat1 = xh1
         out.xhat2 = xh2
         out.dhat = xh3
-        out.s = 0.0
-        out.e1 = 0.0
-        out.theta = 0.0
-        out.Theta = 0.0
+        out.s = math.nan
+        out.e1 = math.nan
+        out.theta = math.nan
+        out.Theta = math.nan
         xh1_pred = Bd_1 * u_prev + Phi_11 * xh1 + Phi_12 * xh2 + Phi_13 * xh3  # the observer's model alone over Ts: held command, no measurement
         xh2_pred = Bd_2 * u_prev + Phi_21 * xh1 + Phi_22 * xh2 + Phi_23 * xh3
         xh3_pred = xh3
@@ -405,6 +469,6 @@ def step(st, p, inp, out):
             st.xh1 = xh1_pred
             st.xh2 = xh2_pred
             st.xh3 = xh3_pred
-    if (t < p.T1 or t < p.T2) and tick < 4294967295:  # advance time until every Gamma is constant; the counter never wraps
-        st.tick = ((tick + 1) & 0xFFFFFFFF)
+    if ((not params_ok) or (t < p.T1 or t < p.T2)) and tick < 4294967295:  # advance time until every Gamma is constant; the counter never wraps
+        st.tick = tick + 1
     return status

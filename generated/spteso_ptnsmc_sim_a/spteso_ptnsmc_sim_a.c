@@ -41,10 +41,13 @@ static const double Gam_12 = 4.614888152899131e-09; /* Gamma = int_0^Ts expm(A_e
 static const double Gam_21 = -0.014798100351086354; /* Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts) */
 static const double Gam_22 = 8.85500897033777e-05; /* Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts) */
 static const double Gam_33 = 0.0001; /* Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts) */
+static const double a0 = 3206600.0; /* plant (2), folded at generation time */
+static const double a1 = 2372.0; /* plant (2), folded at generation time */
 static const double inv_Ts = 10000.0; /* 1/Ts, folded at generation time */
 static const double inv_Ack1_3 = 8.878724822979046e-09; /* 1/Ack1_3, folded at generation time */
 static const double inv_Gam_11 = 10050.594249016922; /* 1/Gam_11, folded at generation time */
 static const double inv_Gam_12 = 216689975.3294752; /* 1/Gam_12, folded at generation time */
+static const double inv_b0 = 1.9029495718363465e-08; /* 1/b0, folded at generation time */
 
 const spteso_ptnsmc_sim_a_params spteso_ptnsmc_sim_a_default_params = {
     .zeta1 = 15240.0,
@@ -65,17 +68,73 @@ const spteso_ptnsmc_sim_a_params spteso_ptnsmc_sim_a_default_params = {
     .a_abs_max = 1000000000000.0,
 };
 
-void spteso_ptnsmc_sim_a_init(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_sim_a_params *p)
+int spteso_ptnsmc_sim_a_check_params(const spteso_ptnsmc_sim_a_params *p)
 {
-    st->xh1 = p->xh1_0;
-    st->xh2 = p->xh2_0;
-    st->xh3 = p->dhat_0;
-    st->u_prev = 0.0;
-    st->gain_rho = 0.0;
-    st->gain_L1 = 0.0;
-    st->gain_L2 = 0.0;
-    st->gain_L3 = 0.0;
+    int status = SPTESO_PTNSMC_SIM_A_BAD_PARAMS;
+    if (p->zeta1 >= 1e-30 && p->zeta1 <= 1e+30 && (p->zeta2 >= 1e-30 && p->zeta2 <= 1e+30)
+        && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->T1 >= 1e-30 && p->T1 <= 1e+30)
+        && (p->theta_max >= 1.0 && p->theta_max <= 1e+30)
+        && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30))
+        && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30))
+        && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30))
+        && (p->cp >= 1e-30 && p->cp <= 1e+30) && (p->k3 >= 1e-30 && p->k3 <= 1e+30)
+        && (p->k4 >= 1e-30 && p->k4 <= 1e+30) && (p->T2 >= 1e-30 && p->T2 <= 1e+30)
+        && (p->Theta_max >= 1.0 && p->Theta_max <= 1e+30)
+        && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30)
+        && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30)
+        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->T1 < p->T2
+        && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)) { /* every parameter within its range */
+        status = SPTESO_PTNSMC_SIM_A_OK;
+    }
+    return status;
+}
+
+int spteso_ptnsmc_sim_a_set_params(spteso_ptnsmc_sim_a_params *dst, const spteso_ptnsmc_sim_a_params *src)
+{
+    const int status = spteso_ptnsmc_sim_a_check_params(src);
+    if (status == SPTESO_PTNSMC_SIM_A_OK) {
+        *dst = *src;
+    }
+    return status;
+}
+
+int spteso_ptnsmc_sim_a_init(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_sim_a_params *p)
+{
+    int status = SPTESO_PTNSMC_SIM_A_OK;
+    if (p->zeta1 >= 1e-30 && p->zeta1 <= 1e+30 && (p->zeta2 >= 1e-30 && p->zeta2 <= 1e+30)
+        && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->T1 >= 1e-30 && p->T1 <= 1e+30)
+        && (p->theta_max >= 1.0 && p->theta_max <= 1e+30)
+        && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30))
+        && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30))
+        && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30))
+        && (p->cp >= 1e-30 && p->cp <= 1e+30) && (p->k3 >= 1e-30 && p->k3 <= 1e+30)
+        && (p->k4 >= 1e-30 && p->k4 <= 1e+30) && (p->T2 >= 1e-30 && p->T2 <= 1e+30)
+        && (p->Theta_max >= 1.0 && p->Theta_max <= 1e+30)
+        && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30)
+        && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30)
+        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->T1 < p->T2
+        && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)) { /* parameters out of range: start from the design's own values */
+        st->xh1 = p->xh1_0;
+        st->xh2 = p->xh2_0;
+        st->xh3 = p->dhat_0;
+        st->u_prev = 0.0;
+        st->gain_rho = 0.0;
+        st->gain_L1 = 0.0;
+        st->gain_L2 = 0.0;
+        st->gain_L3 = 0.0;
+    } else {
+        st->xh1 = 0.0;
+        st->xh2 = 0.0;
+        st->xh3 = 1000000.0;
+        st->u_prev = 0.0;
+        st->gain_rho = 0.0;
+        st->gain_L1 = 0.0;
+        st->gain_L2 = 0.0;
+        st->gain_L3 = 0.0;
+        status = SPTESO_PTNSMC_SIM_A_BAD_PARAMS;
+    }
     st->tick = 0u;
+    return status;
 }
 
 int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_sim_a_params *p, const spteso_ptnsmc_sim_a_input *in, spteso_ptnsmc_sim_a_output *out)
@@ -93,194 +152,196 @@ int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
     const double u_prev = st->u_prev;
     const uint32_t tick = st->tick;
     const double t = Ts * ((double)tick); /* time t_k = k*Ts (the counter k stops at max(T1, T2)) */
+    const int params_ok = p->zeta1 >= 1e-30 && p->zeta1 <= 1e+30 && (p->zeta2 >= 1e-30 && p->zeta2 <= 1e+30) && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->T1 >= 1e-30 && p->T1 <= 1e+30) && (p->theta_max >= 1.0 && p->theta_max <= 1e+30) && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30)) && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30)) && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30)) && (p->cp >= 1e-30 && p->cp <= 1e+30) && (p->k3 >= 1e-30 && p->k3 <= 1e+30) && (p->k4 >= 1e-30 && p->k4 <= 1e+30) && (p->T2 >= 1e-30 && p->T2 <= 1e+30) && (p->Theta_max >= 1.0 && p->Theta_max <= 1e+30) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->T1 < p->T2 && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295); /* every parameter within its range (pt_codegen.paramcheck) */
     int status = SPTESO_PTNSMC_SIM_A_OK;
-    if (isfinite(y) && fabs(y) <= p->y_abs_max
-        && isfinite(v) && fabs(v) <= p->v_abs_max
-        && isfinite(xd) && fabs(xd) <= p->y_abs_max
-        && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max
-        && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
-        const int tmp0 = p->T1 > t;
-        const double Lambda = ((tmp0) ? (1.0) : (0.0)); /* Lambda(t), eq. (39): 1 before T1, 0 from T1 on */
-        const double tmp1 = p->T1 - t;
-        const double theta = ((p->T1 < p->theta_max * tmp1) ? (p->T1 / tmp1) : (((tmp0) ? (p->theta_max) : (1.0)))); /* theta(t), eq. (39), capped at theta_max */
-        double L1; /* set by the branch below */
-        double L2;
-        double L3;
-        if (theta == st->gain_rho) { /* L depends on rho alone: reuse the cached gains while rho is unchanged */
-            L1 = st->gain_L1; /* the last sample's gain: rho is unchanged */
-            L2 = st->gain_L2;
-            L3 = st->gain_L3;
+    if (params_ok) { /* parameters out of range: nothing is computed from them */
+        if (isfinite(y) && fabs(y) <= p->y_abs_max
+            && isfinite(v) && fabs(v) <= p->v_abs_max
+            && isfinite(xd) && fabs(xd) <= p->y_abs_max
+            && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max
+            && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+            const int tmp0 = p->T1 > t;
+            const double Lambda = ((tmp0) ? (1.0) : (0.0)); /* Lambda(t), eq. (39): 1 before T1, 0 from T1 on */
+            const double tmp1 = p->T1 - t;
+            const double theta = ((p->T1 < p->theta_max * tmp1) ? (p->T1 / tmp1) : (((tmp0) ? (p->theta_max) : (1.0)))); /* theta(t), eq. (39), capped at theta_max */
+            double L1; /* set by the branch below */
+            double L2;
+            double L3;
+            if (theta == st->gain_rho) { /* L depends on rho alone: reuse the cached gains while rho is unchanged */
+                L1 = st->gain_L1; /* the last sample's gain: rho is unchanged */
+                L2 = st->gain_L2;
+                L3 = st->gain_L3;
+            } else {
+                const double _t124 = root_r1 * theta;
+                const double _t127 = _t124 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t131 = _t124 - _t127 * 0.6931471805598903 - _t127 * 5.497923018708371e-14;
+                const int _t156 = _t127 > 1023.0;
+                const int _t157 = _t127 < -512.0;
+                const double _t163 = ((_t156) ? (_t127 - 1.0) : (((_t157) ? (_t127 + 512.0) : (_t127))));
+                const int _t164 = _t163 < 0.0;
+                const double _t166 = ((_t164) ? (-_t163) : (_t163));
+                const int _t167 = _t166 >= 512.0;
+                const double _t170 = ((_t167) ? (1.0 * ((_t164) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+                const double _t172 = ((_t167) ? (_t166 - 512.0) : (_t166));
+                const int _t173 = _t172 >= 256.0;
+                const double _t176 = ((_t173) ? (_t170 * ((_t164) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t170));
+                const double _t178 = ((_t173) ? (_t172 - 256.0) : (_t172));
+                const int _t179 = _t178 >= 128.0;
+                const double _t182 = ((_t179) ? (_t176 * ((_t164) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t176));
+                const double _t184 = ((_t179) ? (_t178 - 128.0) : (_t178));
+                const int _t185 = _t184 >= 64.0;
+                const double _t188 = ((_t185) ? (_t182 * ((_t164) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t182));
+                const double _t190 = ((_t185) ? (_t184 - 64.0) : (_t184));
+                const int _t191 = _t190 >= 32.0;
+                const double _t194 = ((_t191) ? (_t188 * ((_t164) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t188));
+                const double _t196 = ((_t191) ? (_t190 - 32.0) : (_t190));
+                const int _t197 = _t196 >= 16.0;
+                const double _t200 = ((_t197) ? (_t194 * ((_t164) ? (1.52587890625e-05) : (65536.0))) : (_t194));
+                const double _t202 = ((_t197) ? (_t196 - 16.0) : (_t196));
+                const int _t203 = _t202 >= 8.0;
+                const double _t206 = ((_t203) ? (_t200 * ((_t164) ? (0.00390625) : (256.0))) : (_t200));
+                const double _t208 = ((_t203) ? (_t202 - 8.0) : (_t202));
+                const int _t209 = _t208 >= 4.0;
+                const double _t212 = ((_t209) ? (_t206 * ((_t164) ? (0.0625) : (16.0))) : (_t206));
+                const double _t214 = ((_t209) ? (_t208 - 4.0) : (_t208));
+                const int _t215 = _t214 >= 2.0;
+                const double _t218 = ((_t215) ? (_t212 * ((_t164) ? (0.25) : (4.0))) : (_t212));
+                const double zr1 = ((_t124 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t124 < -745.1332191019412) ? (0.0) : ((1.0 + (_t131 + _t131 * _t131 * ((((((((((2.0915442297780116e-09 * _t131 + 2.5106274733573296e-08) * _t131 + 2.75572718102198e-07) * _t131 + 2.755725283351691e-06) * _t131 + 2.4801587327007187e-05) * _t131 + 0.00019841269876864356) * _t131 + 0.0013888888888883327) * _t131 + 0.008333333333325544) * _t131 + 0.04166666666666667) * _t131 + 0.1666666666666667) * _t131 + 0.5))) * ((_t156) ? (2.0) : (((_t157) ? (7.458340731200207e-155) : (1.0)))) * ((((_t215) ? (_t214 - 2.0) : (_t214)) >= 1.0) ? (_t218 * ((_t164) ? (0.5) : (2.0))) : (_t218)))))); /* real pole exp(r_i*Ts*rho) of the desired error map */
+                const double _t232 = root_a1 * theta;
+                const double _t235 = _t232 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t239 = _t232 - _t235 * 0.6931471805598903 - _t235 * 5.497923018708371e-14;
+                const int _t264 = _t235 > 1023.0;
+                const int _t265 = _t235 < -512.0;
+                const double _t271 = ((_t264) ? (_t235 - 1.0) : (((_t265) ? (_t235 + 512.0) : (_t235))));
+                const int _t272 = _t271 < 0.0;
+                const double _t274 = ((_t272) ? (-_t271) : (_t271));
+                const int _t275 = _t274 >= 512.0;
+                const double _t278 = ((_t275) ? (1.0 * ((_t272) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+                const double _t280 = ((_t275) ? (_t274 - 512.0) : (_t274));
+                const int _t281 = _t280 >= 256.0;
+                const double _t284 = ((_t281) ? (_t278 * ((_t272) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t278));
+                const double _t286 = ((_t281) ? (_t280 - 256.0) : (_t280));
+                const int _t287 = _t286 >= 128.0;
+                const double _t290 = ((_t287) ? (_t284 * ((_t272) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t284));
+                const double _t292 = ((_t287) ? (_t286 - 128.0) : (_t286));
+                const int _t293 = _t292 >= 64.0;
+                const double _t296 = ((_t293) ? (_t290 * ((_t272) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t290));
+                const double _t298 = ((_t293) ? (_t292 - 64.0) : (_t292));
+                const int _t299 = _t298 >= 32.0;
+                const double _t302 = ((_t299) ? (_t296 * ((_t272) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t296));
+                const double _t304 = ((_t299) ? (_t298 - 32.0) : (_t298));
+                const int _t305 = _t304 >= 16.0;
+                const double _t308 = ((_t305) ? (_t302 * ((_t272) ? (1.52587890625e-05) : (65536.0))) : (_t302));
+                const double _t310 = ((_t305) ? (_t304 - 16.0) : (_t304));
+                const int _t311 = _t310 >= 8.0;
+                const double _t314 = ((_t311) ? (_t308 * ((_t272) ? (0.00390625) : (256.0))) : (_t308));
+                const double _t316 = ((_t311) ? (_t310 - 8.0) : (_t310));
+                const int _t317 = _t316 >= 4.0;
+                const double _t320 = ((_t317) ? (_t314 * ((_t272) ? (0.0625) : (16.0))) : (_t314));
+                const double _t322 = ((_t317) ? (_t316 - 4.0) : (_t316));
+                const int _t323 = _t322 >= 2.0;
+                const double _t326 = ((_t323) ? (_t320 * ((_t272) ? (0.25) : (4.0))) : (_t320));
+                const double zm1 = ((_t232 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t232 < -745.1332191019412) ? (0.0) : ((1.0 + (_t239 + _t239 * _t239 * ((((((((((2.0915442297780116e-09 * _t239 + 2.5106274733573296e-08) * _t239 + 2.75572718102198e-07) * _t239 + 2.755725283351691e-06) * _t239 + 2.4801587327007187e-05) * _t239 + 0.00019841269876864356) * _t239 + 0.0013888888888883327) * _t239 + 0.008333333333325544) * _t239 + 0.04166666666666667) * _t239 + 0.1666666666666667) * _t239 + 0.5))) * ((_t264) ? (2.0) : (((_t265) ? (7.458340731200207e-155) : (1.0)))) * ((((_t323) ? (_t322 - 2.0) : (_t322)) >= 1.0) ? (_t326 * ((_t272) ? (0.5) : (2.0))) : (_t326)))))); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
+                const double _t340 = root_b1 * theta;
+                const double _t343 = _t340 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t351 = _t340 - _t343 * 1.5707963267341256 - _t343 * 6.077100506303966e-11 - _t343 * 2.0222662487111665e-21 - _t343 * 8.4784276603689e-32;
+                const double _t352 = _t343 * 0.25;
+                const double _t354 = _t352 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t359 = _t343 - ((_t354 > _t352) ? (_t354 - 1.0) : (_t354)) * 4.0;
+                const double _t360 = _t351 * _t351;
+                const double _t375 = 1.0 - _t360 * 0.5 + _t360 * _t360 * (((((-1.1379086634729478e-11 * _t360 + 2.0876096058995368e-09) * _t360 + -2.755731702592346e-07) * _t360 + 2.4801587298282115e-05) * _t360 + -0.001388888888888707) * _t360 + 0.041666666666666664);
+                const double _t390 = _t351 + _t351 * (_t360 * ((((((-7.584263996034166e-13 * _t360 + 1.605848950955874e-10) * _t360 + -2.5052105961377e-08) * _t360 + 2.7557319218542833e-06) * _t360 + -0.0001984126984126402) * _t360 + 0.008333333333333331) * _t360 + -0.16666666666666666));
+                const double _t402 = 8.98846567431158e+307 * 8.98846567431158e+307;
+                const double tmp2 = 2.0 * zm1 * ((((_t340 < 0.0) ? (-_t340) : (_t340)) <= 1647097.7568349794) ? (((_t359 < 2.5) ? (((_t359 < 1.5) ? (((_t359 < 0.5) ? (_t375) : (-_t390))) : (-_t375))) : (_t390))) : (_t402 - _t402));
+                const double cpoly1 = -tmp2 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
+                const double tmp3 = zm1 * zm1;
+                const double cpoly2 = tmp2 * zr1 + tmp3;
+                const double cpoly3 = -(tmp3 * zr1);
+                L1 = Ack0_1 + cpoly1; /* observer gain by Ackermann's formula */
+                L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3;
+                L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3;
+            }
+            const double tmp4 = p->T2 - t;
+            const int tmp5 = p->T2 < p->Theta_max * tmp4;
+            const double Theta = ((tmp5) ? (p->T2 / tmp4) : (((p->T2 > t) ? (p->Theta_max) : (1.0)))); /* Theta(t), eq. (41), capped at Theta_max */
+            const double dTheta = ((tmp5) ? (p->T2 / (tmp4 * tmp4)) : (0.0)); /* Theta'(t), differentiated from (41) */
+            const double e1 = y - xd; /* position tracking error x1 - xd */
+            const double e2 = v - xd_dot; /* velocity tracking error x2 - xd' */
+            const double tmp6 = Theta * p->cp;
+            const double s = e1 * tmp6 + e2; /* s_p = e2 + cp*Theta*e1, below (40) */
+            const double sigma_s = fmax(-1.0, fmin(1.0, inv_Ts * s / p->k4)); /* implicit sign(s+) of PTNSMC (40): projection of s/(Ts*b) onto [-1, 1] (Acary-Brogliato) */
+            const double tmp7 = Theta * p->k3;
+            const double tmp8 = p->k4 * sigma_s;
+            const double s_next = (s - Ts * tmp8) / (Ts * tmp7 + 1.0); /* s at the end of the sample: backward Euler of the reaching law */
+            const double u_raw = inv_b0 * (a0 * y + a1 * v - p->cp * dTheta * e1 - e2 * tmp6 - s_next * tmp7 - tmp8 + xd_ddot - xh3); /* PTNSMC (40) with its reaching law at the end of the sample (implicit), before command limits */
+            double xh1_next; /* set by the branch below */
+            double xh2_next;
+            double xh3_next;
+            if (Lambda > 0.0) { /* Lambda of (39): linear phase (exact ZOH, poles exp(theta*r_i*Ts)) or finite-time phase (implicit) */
+                const double xt1 = y - xh1; /* innovation y - xh1 */
+                xh1_next = Bd_1 * u_raw + L1 * xt1 + Phi_11 * xh1 + Phi_12 * xh2 + Phi_13 * xh3; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
+                xh2_next = Bd_2 * u_raw + L2 * xt1 + Phi_21 * xh1 + Phi_22 * xh2 + Phi_23 * xh3;
+                xh3_next = L3 * xt1 + xh3;
+            } else {
+                const double xt1 = y - xh1; /* innovation y - xh1 of the a-priori estimate */
+                const double c_sign = Gam_33 * inv_Ack1_3 * p->zeta3; /* D_13*zeta3: width of the projection of the sign term */
+                const double sigma_obs = fmax(-1.0, fmin(1.0, xt1 / c_sign)); /* implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato) */
+                const double r_cubic = fmax(0.0, fabs(xt1) - c_sign); /* |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0) */
+                const double q0 = fmin(pow(r_cubic, 0.3333333333333333), fmin(inv_Gam_12 * r_cubic / p->zeta2, sqrt(inv_Gam_11 * r_cubic / p->zeta1))); /* Newton start: the smallest one-term bound, within 3x above the root */
+                const double tmp9 = Gam_12 * p->zeta2;
+                const double tmp10 = Gam_11 * p->zeta1;
+                const double tmp11 = 2.0 * tmp10;
+                const double tmp12 = q0 * q0;
+                const double q1 = q0 - (q0 * q0 * q0 + q0 * tmp9 - r_cubic + tmp10 * tmp12) / (q0 * tmp11 + 3.0 * tmp12 + tmp9); /* Newton step on the cubic (convex, increasing: monotone from above) */
+                const double tmp13 = q1 * q1;
+                const double q2 = q1 - (q1 * q1 * q1 + q1 * tmp9 - r_cubic + tmp10 * tmp13) / (q1 * tmp11 + 3.0 * tmp13 + tmp9);
+                const double tmp14 = q2 * q2;
+                const double q3 = q2 - (q2 * q2 * q2 + q2 * tmp9 - r_cubic + tmp10 * tmp14) / (q2 * tmp11 + 3.0 * tmp14 + tmp9);
+                const double tmp15 = q3 * q3;
+                const double q4 = q3 - (q3 * q3 * q3 + q3 * tmp9 - r_cubic + tmp10 * tmp15) / (q3 * tmp11 + 3.0 * tmp15 + tmp9);
+                const double tmp16 = q4 * q4;
+                const double q5 = q4 - (q4 * q4 * q4 + q4 * tmp9 - r_cubic + tmp10 * tmp16) / (q4 * tmp11 + 3.0 * tmp16 + tmp9);
+                const double tmp17 = q5 * q5;
+                const double q6 = q5 - (q5 * q5 * q5 + q5 * tmp9 - r_cubic + tmp10 * tmp17) / (q5 * tmp11 + 3.0 * tmp17 + tmp9);
+                const double tmp18 = ((xt1 > 0.0) ? (1.0) : (((xt1 < 0.0) ? (-1.0) : (0.0))));
+                const double K1 = q6 * q6 * tmp18 * p->zeta1; /* finite-time correction K_j(w) of (38) at the implicit w */
+                const double K2 = q6 * tmp18 * p->zeta2;
+                const double K3 = sigma_obs * p->zeta3;
+                const double tmp19 = Gam_33 * K3;
+                const double tmp20 = inv_Ack1_3 * tmp19;
+                const double xc1 = Gam_11 * K1 + Gam_12 * K2 + tmp20 + xh1; /* corrected estimate xh + D*K(w) at t_k */
+                const double xc2 = Ack1_2 * tmp20 + Gam_21 * K1 + Gam_22 * K2 + xh2;
+                const double xc3 = tmp19 + xh3;
+                xh1_next = Bd_1 * u_raw + Phi_11 * xc1 + Phi_12 * xc2 + Phi_13 * xc3; /* exact ZOH of the model over Ts: Phi*xc + Bd*u */
+                xh2_next = Bd_2 * u_raw + Phi_21 * xc1 + Phi_22 * xc2 + Phi_23 * xc3;
+                xh3_next = xc3;
+            }
+            if (isfinite(u_raw) && isfinite(xh1_next) && isfinite(xh2_next) && isfinite(xh3_next)) { /* accept the sample only if the command and the next estimate are finite */
+                out->u = u_raw;
+                out->u_raw = u_raw;
+                out->xhat1 = xh1;
+                out->xhat2 = xh2;
+                out->dhat = xh3;
+                out->s = s;
+                out->e1 = e1;
+                out->theta = theta;
+                out->Theta = Theta;
+                st->xh1 = xh1_next;
+                st->xh2 = xh2_next;
+                st->xh3 = xh3_next;
+                st->u_prev = u_raw;
+                st->gain_rho = theta;
+                st->gain_L1 = L1;
+                st->gain_L2 = L2;
+                st->gain_L3 = L3;
+            } else {
+                status = SPTESO_PTNSMC_SIM_A_BAD_RESULT;
+            }
         } else {
-            const double _t36 = root_r1 * theta;
-            const double _t39 = _t36 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-            const double _t43 = _t36 - _t39 * 0.6931471805598903 - _t39 * 5.497923018708371e-14;
-            const int _t68 = _t39 > 1023.0;
-            const int _t69 = _t39 < -512.0;
-            const double _t75 = ((_t68) ? (_t39 - 1.0) : (((_t69) ? (_t39 + 512.0) : (_t39))));
-            const int _t76 = _t75 < 0.0;
-            const double _t78 = ((_t76) ? (-_t75) : (_t75));
-            const int _t79 = _t78 >= 512.0;
-            const double _t82 = ((_t79) ? (1.0 * ((_t76) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-            const double _t84 = ((_t79) ? (_t78 - 512.0) : (_t78));
-            const int _t85 = _t84 >= 256.0;
-            const double _t88 = ((_t85) ? (_t82 * ((_t76) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t82));
-            const double _t90 = ((_t85) ? (_t84 - 256.0) : (_t84));
-            const int _t91 = _t90 >= 128.0;
-            const double _t94 = ((_t91) ? (_t88 * ((_t76) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t88));
-            const double _t96 = ((_t91) ? (_t90 - 128.0) : (_t90));
-            const int _t97 = _t96 >= 64.0;
-            const double _t100 = ((_t97) ? (_t94 * ((_t76) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t94));
-            const double _t102 = ((_t97) ? (_t96 - 64.0) : (_t96));
-            const int _t103 = _t102 >= 32.0;
-            const double _t106 = ((_t103) ? (_t100 * ((_t76) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t100));
-            const double _t108 = ((_t103) ? (_t102 - 32.0) : (_t102));
-            const int _t109 = _t108 >= 16.0;
-            const double _t112 = ((_t109) ? (_t106 * ((_t76) ? (1.52587890625e-05) : (65536.0))) : (_t106));
-            const double _t114 = ((_t109) ? (_t108 - 16.0) : (_t108));
-            const int _t115 = _t114 >= 8.0;
-            const double _t118 = ((_t115) ? (_t112 * ((_t76) ? (0.00390625) : (256.0))) : (_t112));
-            const double _t120 = ((_t115) ? (_t114 - 8.0) : (_t114));
-            const int _t121 = _t120 >= 4.0;
-            const double _t124 = ((_t121) ? (_t118 * ((_t76) ? (0.0625) : (16.0))) : (_t118));
-            const double _t126 = ((_t121) ? (_t120 - 4.0) : (_t120));
-            const int _t127 = _t126 >= 2.0;
-            const double _t130 = ((_t127) ? (_t124 * ((_t76) ? (0.25) : (4.0))) : (_t124));
-            const double zr1 = ((_t36 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t36 < -745.1332191019412) ? (0.0) : ((1.0 + (_t43 + _t43 * _t43 * ((((((((((2.0915442297780116e-09 * _t43 + 2.5106274733573296e-08) * _t43 + 2.75572718102198e-07) * _t43 + 2.755725283351691e-06) * _t43 + 2.4801587327007187e-05) * _t43 + 0.00019841269876864356) * _t43 + 0.0013888888888883327) * _t43 + 0.008333333333325544) * _t43 + 0.04166666666666667) * _t43 + 0.1666666666666667) * _t43 + 0.5))) * ((_t68) ? (2.0) : (((_t69) ? (7.458340731200207e-155) : (1.0)))) * ((((_t127) ? (_t126 - 2.0) : (_t126)) >= 1.0) ? (_t130 * ((_t76) ? (0.5) : (2.0))) : (_t130)))))); /* real pole exp(r_i*Ts*rho) of the desired error map */
-            const double _t144 = root_a1 * theta;
-            const double _t147 = _t144 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-            const double _t151 = _t144 - _t147 * 0.6931471805598903 - _t147 * 5.497923018708371e-14;
-            const int _t176 = _t147 > 1023.0;
-            const int _t177 = _t147 < -512.0;
-            const double _t183 = ((_t176) ? (_t147 - 1.0) : (((_t177) ? (_t147 + 512.0) : (_t147))));
-            const int _t184 = _t183 < 0.0;
-            const double _t186 = ((_t184) ? (-_t183) : (_t183));
-            const int _t187 = _t186 >= 512.0;
-            const double _t190 = ((_t187) ? (1.0 * ((_t184) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-            const double _t192 = ((_t187) ? (_t186 - 512.0) : (_t186));
-            const int _t193 = _t192 >= 256.0;
-            const double _t196 = ((_t193) ? (_t190 * ((_t184) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t190));
-            const double _t198 = ((_t193) ? (_t192 - 256.0) : (_t192));
-            const int _t199 = _t198 >= 128.0;
-            const double _t202 = ((_t199) ? (_t196 * ((_t184) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t196));
-            const double _t204 = ((_t199) ? (_t198 - 128.0) : (_t198));
-            const int _t205 = _t204 >= 64.0;
-            const double _t208 = ((_t205) ? (_t202 * ((_t184) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t202));
-            const double _t210 = ((_t205) ? (_t204 - 64.0) : (_t204));
-            const int _t211 = _t210 >= 32.0;
-            const double _t214 = ((_t211) ? (_t208 * ((_t184) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t208));
-            const double _t216 = ((_t211) ? (_t210 - 32.0) : (_t210));
-            const int _t217 = _t216 >= 16.0;
-            const double _t220 = ((_t217) ? (_t214 * ((_t184) ? (1.52587890625e-05) : (65536.0))) : (_t214));
-            const double _t222 = ((_t217) ? (_t216 - 16.0) : (_t216));
-            const int _t223 = _t222 >= 8.0;
-            const double _t226 = ((_t223) ? (_t220 * ((_t184) ? (0.00390625) : (256.0))) : (_t220));
-            const double _t228 = ((_t223) ? (_t222 - 8.0) : (_t222));
-            const int _t229 = _t228 >= 4.0;
-            const double _t232 = ((_t229) ? (_t226 * ((_t184) ? (0.0625) : (16.0))) : (_t226));
-            const double _t234 = ((_t229) ? (_t228 - 4.0) : (_t228));
-            const int _t235 = _t234 >= 2.0;
-            const double _t238 = ((_t235) ? (_t232 * ((_t184) ? (0.25) : (4.0))) : (_t232));
-            const double zm1 = ((_t144 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t144 < -745.1332191019412) ? (0.0) : ((1.0 + (_t151 + _t151 * _t151 * ((((((((((2.0915442297780116e-09 * _t151 + 2.5106274733573296e-08) * _t151 + 2.75572718102198e-07) * _t151 + 2.755725283351691e-06) * _t151 + 2.4801587327007187e-05) * _t151 + 0.00019841269876864356) * _t151 + 0.0013888888888883327) * _t151 + 0.008333333333325544) * _t151 + 0.04166666666666667) * _t151 + 0.1666666666666667) * _t151 + 0.5))) * ((_t176) ? (2.0) : (((_t177) ? (7.458340731200207e-155) : (1.0)))) * ((((_t235) ? (_t234 - 2.0) : (_t234)) >= 1.0) ? (_t238 * ((_t184) ? (0.5) : (2.0))) : (_t238)))))); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
-            const double _t252 = root_b1 * theta;
-            const double _t255 = _t252 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
-            const double _t263 = _t252 - _t255 * 1.5707963267341256 - _t255 * 6.077100506303966e-11 - _t255 * 2.0222662487111665e-21 - _t255 * 8.4784276603689e-32;
-            const double _t264 = _t255 * 0.25;
-            const double _t266 = _t264 + 6755399441055744.0 - 6755399441055744.0;
-            const double _t271 = _t255 - ((_t266 > _t264) ? (_t266 - 1.0) : (_t266)) * 4.0;
-            const double _t272 = _t263 * _t263;
-            const double _t287 = 1.0 - _t272 * 0.5 + _t272 * _t272 * (((((-1.1379086634729478e-11 * _t272 + 2.0876096058995368e-09) * _t272 + -2.755731702592346e-07) * _t272 + 2.4801587298282115e-05) * _t272 + -0.001388888888888707) * _t272 + 0.041666666666666664);
-            const double _t302 = _t263 + _t263 * (_t272 * ((((((-7.584263996034166e-13 * _t272 + 1.605848950955874e-10) * _t272 + -2.5052105961377e-08) * _t272 + 2.7557319218542833e-06) * _t272 + -0.0001984126984126402) * _t272 + 0.008333333333333331) * _t272 + -0.16666666666666666));
-            const double _t314 = 8.98846567431158e+307 * 8.98846567431158e+307;
-            const double tmp2 = 2.0 * zm1 * ((((_t252 < 0.0) ? (-_t252) : (_t252)) <= 1647097.7568349794) ? (((_t271 < 2.5) ? (((_t271 < 1.5) ? (((_t271 < 0.5) ? (_t287) : (-_t302))) : (-_t287))) : (_t302))) : (_t314 - _t314));
-            const double cpoly1 = -tmp2 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
-            const double tmp3 = zm1 * zm1;
-            const double cpoly2 = tmp2 * zr1 + tmp3;
-            const double cpoly3 = -(tmp3 * zr1);
-            L1 = Ack0_1 + cpoly1; /* observer gain by Ackermann's formula */
-            L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3;
-            L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3;
-        }
-        const double tmp4 = p->T2 - t;
-        const double Theta = ((p->T2 < p->Theta_max * tmp4) ? (p->T2 / tmp4) : (((p->T2 > t) ? (p->Theta_max) : (1.0)))); /* Theta(t), eq. (41), capped at Theta_max */
-        const double e1 = y - xd; /* position tracking error x1 - xd */
-        const double e2 = v - xd_dot; /* velocity tracking error x2 - xd' */
-        const double s = Theta * p->cp * e1 + e2; /* s_p = e2 + cp*Theta*e1, below (40) */
-        const double tmp5 = Ts * ((double)(tick + 1u));
-        const double tmp6 = p->T2 - tmp5;
-        const double Theta_next = ((p->T2 < p->Theta_max * tmp6) ? (p->T2 / tmp6) : (((p->T2 > tmp5) ? (p->Theta_max) : (1.0)))); /* Theta(t_k+1), eq. (41), capped at Theta_max */
-        const double sigma_s = fmax(-1.0, fmin(1.0, inv_Ts * s / p->k4)); /* implicit sign(s+) of PTNSMC (40): projection of s/(Ts*b) onto [-1, 1] (Acary-Brogliato) */
-        const double s_next = (s - Ts * p->k4 * sigma_s) / (Theta * Ts * p->k3 + 1.0); /* s at t_k+1 to reach: backward Euler of the reaching law */
-        const double e1_free = Phi_11 * y + Phi_12 * v + Phi_13 * xh3 - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot - xd; /* error at t_k+1 predicted with u = 0 (ZOH) */
-        const double e2_free = Phi_21 * y + Phi_22 * v + Phi_23 * xh3 - Ts * xd_ddot - xd_dot;
-        const double tmp7 = Theta_next * p->cp;
-        const double s_free = e1_free * tmp7 + e2_free; /* s(t_k+1) predicted with u = 0 */
-        const double s_gain = Bd_1 * tmp7 + Bd_2; /* d s(t_k+1) / d u under the ZOH model (> 0) */
-        const double u_raw = (s_next - s_free) / s_gain; /* PTNSMC (40), implicit: the held command whose predicted s(t_k+1) is the projection target, before command limits */
-        double xh1_next; /* set by the branch below */
-        double xh2_next;
-        double xh3_next;
-        if (Lambda > 0.0) { /* Lambda of (39): linear phase (exact ZOH, poles exp(theta*r_i*Ts)) or finite-time phase (implicit) */
-            const double xt1 = y - xh1; /* innovation y - xh1 */
-            xh1_next = Bd_1 * u_raw + L1 * xt1 + Phi_11 * xh1 + Phi_12 * xh2 + Phi_13 * xh3; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
-            xh2_next = Bd_2 * u_raw + L2 * xt1 + Phi_21 * xh1 + Phi_22 * xh2 + Phi_23 * xh3;
-            xh3_next = L3 * xt1 + xh3;
-        } else {
-            const double xt1 = y - xh1; /* innovation y - xh1 of the a-priori estimate */
-            const double c_sign = Gam_33 * inv_Ack1_3 * p->zeta3; /* D_13*zeta3: width of the projection of the sign term */
-            const double sigma_obs = fmax(-1.0, fmin(1.0, xt1 / c_sign)); /* implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato) */
-            const double r_cubic = fmax(0.0, fabs(xt1) - c_sign); /* |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0) */
-            const double q0 = fmin(pow(r_cubic, 0.3333333333333333), fmin(inv_Gam_12 * r_cubic / p->zeta2, sqrt(inv_Gam_11 * r_cubic / p->zeta1))); /* Newton start: the smallest one-term bound, within 3x above the root */
-            const double tmp8 = Gam_12 * p->zeta2;
-            const double tmp9 = Gam_11 * p->zeta1;
-            const double tmp10 = 2.0 * tmp9;
-            const double tmp11 = q0 * q0;
-            const double q1 = q0 - (q0 * q0 * q0 + q0 * tmp8 - r_cubic + tmp11 * tmp9) / (q0 * tmp10 + 3.0 * tmp11 + tmp8); /* Newton step on the cubic (convex, increasing: monotone from above) */
-            const double tmp12 = q1 * q1;
-            const double q2 = q1 - (q1 * q1 * q1 + q1 * tmp8 - r_cubic + tmp12 * tmp9) / (q1 * tmp10 + 3.0 * tmp12 + tmp8);
-            const double tmp13 = q2 * q2;
-            const double q3 = q2 - (q2 * q2 * q2 + q2 * tmp8 - r_cubic + tmp13 * tmp9) / (q2 * tmp10 + 3.0 * tmp13 + tmp8);
-            const double tmp14 = q3 * q3;
-            const double q4 = q3 - (q3 * q3 * q3 + q3 * tmp8 - r_cubic + tmp14 * tmp9) / (q3 * tmp10 + 3.0 * tmp14 + tmp8);
-            const double tmp15 = q4 * q4;
-            const double q5 = q4 - (q4 * q4 * q4 + q4 * tmp8 - r_cubic + tmp15 * tmp9) / (q4 * tmp10 + 3.0 * tmp15 + tmp8);
-            const double tmp16 = q5 * q5;
-            const double q6 = q5 - (q5 * q5 * q5 + q5 * tmp8 - r_cubic + tmp16 * tmp9) / (q5 * tmp10 + 3.0 * tmp16 + tmp8);
-            const double tmp17 = ((xt1 > 0.0) ? (1.0) : (((xt1 < 0.0) ? (-1.0) : (0.0))));
-            const double K1 = q6 * q6 * tmp17 * p->zeta1; /* finite-time correction K_j(w) of (38) at the implicit w */
-            const double K2 = q6 * tmp17 * p->zeta2;
-            const double K3 = sigma_obs * p->zeta3;
-            const double tmp18 = Gam_33 * K3;
-            const double tmp19 = inv_Ack1_3 * tmp18;
-            const double xc1 = Gam_11 * K1 + Gam_12 * K2 + tmp19 + xh1; /* corrected estimate xh + D*K(w) at t_k */
-            const double xc2 = Ack1_2 * tmp19 + Gam_21 * K1 + Gam_22 * K2 + xh2;
-            const double xc3 = tmp18 + xh3;
-            xh1_next = Bd_1 * u_raw + Phi_11 * xc1 + Phi_12 * xc2 + Phi_13 * xc3; /* exact ZOH of the model over Ts: Phi*xc + Bd*u */
-            xh2_next = Bd_2 * u_raw + Phi_21 * xc1 + Phi_22 * xc2 + Phi_23 * xc3;
-            xh3_next = xc3;
-        }
-        if (isfinite(u_raw) && isfinite(xh1_next) && isfinite(xh2_next) && isfinite(xh3_next)) { /* accept the sample only if the command and the next estimate are finite */
-            out->u = u_raw;
-            out->u_raw = u_raw;
-            out->xhat1 = xh1;
-            out->xhat2 = xh2;
-            out->dhat = xh3;
-            out->s = s;
-            out->e1 = e1;
-            out->theta = theta;
-            out->Theta = Theta;
-            st->xh1 = xh1_next;
-            st->xh2 = xh2_next;
-            st->xh3 = xh3_next;
-            st->u_prev = u_raw;
-            st->gain_rho = theta;
-            st->gain_L1 = L1;
-            st->gain_L2 = L2;
-            st->gain_L3 = L3;
-        } else {
-            status = SPTESO_PTNSMC_SIM_A_BAD_RESULT;
+            status = SPTESO_PTNSMC_SIM_A_BAD_INPUT;
         }
     } else {
-        status = SPTESO_PTNSMC_SIM_A_BAD_INPUT;
+        status = SPTESO_PTNSMC_SIM_A_BAD_PARAMS;
     }
     if (status != SPTESO_PTNSMC_SIM_A_OK) { /* rejected sample: hold the last applied command, report the current estimate */
         out->u = u_prev;
@@ -288,10 +349,10 @@ int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
         out->xhat1 = xh1;
         out->xhat2 = xh2;
         out->dhat = xh3;
-        out->s = 0.0;
-        out->e1 = 0.0;
-        out->theta = 0.0;
-        out->Theta = 0.0;
+        out->s = NAN;
+        out->e1 = NAN;
+        out->theta = NAN;
+        out->Theta = NAN;
         const double xh1_pred = Bd_1 * u_prev + Phi_11 * xh1 + Phi_12 * xh2 + Phi_13 * xh3; /* the observer's model alone over Ts: held command, no measurement */
         const double xh2_pred = Bd_2 * u_prev + Phi_21 * xh1 + Phi_22 * xh2 + Phi_23 * xh3;
         const double xh3_pred = xh3;
@@ -301,7 +362,7 @@ int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
             st->xh3 = xh3_pred;
         }
     }
-    if ((t < p->T1 || t < p->T2) && tick < UINT32_MAX) { /* advance time until every Gamma is constant; the counter never wraps */
+    if ((!(params_ok) || (t < p->T1 || t < p->T2)) && tick < UINT32_MAX) { /* advance time until every Gamma is constant; the counter never wraps */
         st->tick = tick + 1u;
     }
     return status;

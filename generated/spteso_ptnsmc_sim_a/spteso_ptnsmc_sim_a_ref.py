@@ -11,6 +11,7 @@ from dataclasses import dataclass
 OK = 0
 BAD_INPUT = 1
 BAD_RESULT = 2
+BAD_PARAMS = 3
 UINT32_MAX = 4294967295
 
 # Constants folded at generation time.
@@ -40,10 +41,13 @@ Gam_12 = 4.614888152899131e-09  # Gamma = int_0^Ts expm(A_e*tau) d tau (a correc
 Gam_21 = -0.014798100351086354  # Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts)
 Gam_22 = 8.85500897033777e-05  # Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts)
 Gam_33 = 0.0001  # Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts)
+a0 = 3206600.0  # plant (2), folded at generation time
+a1 = 2372.0  # plant (2), folded at generation time
 inv_Ts = 10000.0  # 1/Ts, folded at generation time
 inv_Ack1_3 = 8.878724822979046e-09  # 1/Ack1_3, folded at generation time
 inv_Gam_11 = 10050.594249016922  # 1/Gam_11, folded at generation time
 inv_Gam_12 = 216689975.3294752  # 1/Gam_12, folded at generation time
+inv_b0 = 1.9029495718363465e-08  # 1/b0, folded at generation time
 
 
 def _div(a, b):
@@ -172,17 +176,72 @@ class Output:
 DEFAULT_PARAMS = Params()
 
 
+def check_params(p):
+    """OK when every member of ``p`` is within its range, else BAD_PARAMS."""
+    status = BAD_PARAMS
+    if (p.zeta1 >= 1e-30 and p.zeta1 <= 1e+30 and (p.zeta2 >= 1e-30 and p.zeta2 <= 1e+30)
+            and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.T1 >= 1e-30 and p.T1 <= 1e+30)
+            and (p.theta_max >= 1.0 and p.theta_max <= 1e+30)
+            and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30))
+            and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30))
+            and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30))
+            and (p.cp >= 1e-30 and p.cp <= 1e+30) and (p.k3 >= 1e-30 and p.k3 <= 1e+30)
+            and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 1e-30 and p.T2 <= 1e+30)
+            and (p.Theta_max >= 1.0 and p.Theta_max <= 1e+30)
+            and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30)
+            and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30)
+            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2
+            and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)):  # every parameter within its range
+        status = OK
+    return status
+
+
+def set_params(dst, src):
+    """Copy ``src`` into ``dst`` only when it passes check_params; returns the status."""
+    status = check_params(src)
+    if status == OK:
+        for name in DEFAULT_PARAMS.__dataclass_fields__:
+            setattr(dst, name, getattr(src, name))
+    return status
+
+
 def init(st, p):
-    """Set ``st`` to the initial estimate of ``p`` (tick = 0)."""
-    st.xh1 = p.xh1_0
-    st.xh2 = p.xh2_0
-    st.xh3 = p.dhat_0
-    st.u_prev = 0.0
-    st.gain_rho = 0.0
-    st.gain_L1 = 0.0
-    st.gain_L2 = 0.0
-    st.gain_L3 = 0.0
+    """Set ``st`` to the initial estimate of ``p`` (tick = 0); with ``p`` out of range, of
+    the design's own values (returns BAD_PARAMS)."""
+    status = OK
+    if (p.zeta1 >= 1e-30 and p.zeta1 <= 1e+30 and (p.zeta2 >= 1e-30 and p.zeta2 <= 1e+30)
+            and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.T1 >= 1e-30 and p.T1 <= 1e+30)
+            and (p.theta_max >= 1.0 and p.theta_max <= 1e+30)
+            and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30))
+            and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30))
+            and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30))
+            and (p.cp >= 1e-30 and p.cp <= 1e+30) and (p.k3 >= 1e-30 and p.k3 <= 1e+30)
+            and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 1e-30 and p.T2 <= 1e+30)
+            and (p.Theta_max >= 1.0 and p.Theta_max <= 1e+30)
+            and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30)
+            and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30)
+            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2
+            and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)):  # parameters out of range: start from the design's own values
+        st.xh1 = p.xh1_0
+        st.xh2 = p.xh2_0
+        st.xh3 = p.dhat_0
+        st.u_prev = 0.0
+        st.gain_rho = 0.0
+        st.gain_L1 = 0.0
+        st.gain_L2 = 0.0
+        st.gain_L3 = 0.0
+    else:
+        st.xh1 = 0.0
+        st.xh2 = 0.0
+        st.xh3 = 1000000.0
+        st.u_prev = 0.0
+        st.gain_rho = 0.0
+        st.gain_L1 = 0.0
+        st.gain_L2 = 0.0
+        st.gain_L3 = 0.0
+        status = BAD_PARAMS
     st.tick = 0
+    return status
 
 
 def step(st, p, inp, out):
@@ -200,204 +259,205 @@ def step(st, p, inp, out):
     u_prev = st.u_prev
     tick = st.tick
     t = Ts * float(tick)  # time t_k = k*Ts (the counter k stops at max(T1, T2))
+    params_ok = p.zeta1 >= 1e-30 and p.zeta1 <= 1e+30 and (p.zeta2 >= 1e-30 and p.zeta2 <= 1e+30) and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.T1 >= 1e-30 and p.T1 <= 1e+30) and (p.theta_max >= 1.0 and p.theta_max <= 1e+30) and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30)) and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30)) and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30)) and (p.cp >= 1e-30 and p.cp <= 1e+30) and (p.k3 >= 1e-30 and p.k3 <= 1e+30) and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 1e-30 and p.T2 <= 1e+30) and (p.Theta_max >= 1.0 and p.Theta_max <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2 and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)  # every parameter within its range (pt_codegen.paramcheck)
     status = OK
-    if (math.isfinite(y) and math.fabs(y) <= p.y_abs_max
-            and math.isfinite(v) and math.fabs(v) <= p.v_abs_max
-            and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max
-            and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max
-            and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
-        tmp0 = p.T1 > t
-        Lambda = (1.0 if tmp0 else 0.0)  # Lambda(t), eq. (39): 1 before T1, 0 from T1 on
-        tmp1 = p.T1 - t
-        theta = (_div(p.T1, tmp1) if p.T1 < p.theta_max * tmp1 else (p.theta_max if tmp0 else 1.0))  # theta(t), eq. (39), capped at theta_max
-        L1 = None  # set by the branch below
-        L2 = None
-        L3 = None
-        if theta == st.gain_rho:  # L depends on rho alone: reuse the cached gains while rho is unchanged
-            L1 = st.gain_L1  # the last sample's gain: rho is unchanged
-            L2 = st.gain_L2
-            L3 = st.gain_L3
+    if params_ok:  # parameters out of range: nothing is computed from them
+        if (math.isfinite(y) and math.fabs(y) <= p.y_abs_max
+                and math.isfinite(v) and math.fabs(v) <= p.v_abs_max
+                and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max
+                and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max
+                and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
+            tmp0 = p.T1 > t
+            Lambda = (1.0 if tmp0 else 0.0)  # Lambda(t), eq. (39): 1 before T1, 0 from T1 on
+            tmp1 = p.T1 - t
+            theta = (_div(p.T1, tmp1) if p.T1 < p.theta_max * tmp1 else (p.theta_max if tmp0 else 1.0))  # theta(t), eq. (39), capped at theta_max
+            L1 = None  # set by the branch below
+            L2 = None
+            L3 = None
+            if theta == st.gain_rho:  # L depends on rho alone: reuse the cached gains while rho is unchanged
+                L1 = st.gain_L1  # the last sample's gain: rho is unchanged
+                L2 = st.gain_L2
+                L3 = st.gain_L3
+            else:
+                _t124 = root_r1 * theta
+                _t127 = _t124 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                _t131 = _t124 - _t127 * 0.6931471805598903 - _t127 * 5.497923018708371e-14
+                _t156 = _t127 > 1023.0
+                _t157 = _t127 < -512.0
+                _t163 = (_t127 - 1.0 if _t156 else (_t127 + 512.0 if _t157 else _t127))
+                _t164 = _t163 < 0.0
+                _t166 = (-_t163 if _t164 else _t163)
+                _t167 = _t166 >= 512.0
+                _t170 = (1.0 * (7.458340731200207e-155 if _t164 else 1.3407807929942597e+154) if _t167 else 1.0)
+                _t172 = (_t166 - 512.0 if _t167 else _t166)
+                _t173 = _t172 >= 256.0
+                _t176 = (_t170 * (8.636168555094445e-78 if _t164 else 1.157920892373162e+77) if _t173 else _t170)
+                _t178 = (_t172 - 256.0 if _t173 else _t172)
+                _t179 = _t178 >= 128.0
+                _t182 = (_t176 * (2.938735877055719e-39 if _t164 else 3.402823669209385e+38) if _t179 else _t176)
+                _t184 = (_t178 - 128.0 if _t179 else _t178)
+                _t185 = _t184 >= 64.0
+                _t188 = (_t182 * (5.421010862427522e-20 if _t164 else 1.8446744073709552e+19) if _t185 else _t182)
+                _t190 = (_t184 - 64.0 if _t185 else _t184)
+                _t191 = _t190 >= 32.0
+                _t194 = (_t188 * (2.3283064365386963e-10 if _t164 else 4294967296.0) if _t191 else _t188)
+                _t196 = (_t190 - 32.0 if _t191 else _t190)
+                _t197 = _t196 >= 16.0
+                _t200 = (_t194 * (1.52587890625e-05 if _t164 else 65536.0) if _t197 else _t194)
+                _t202 = (_t196 - 16.0 if _t197 else _t196)
+                _t203 = _t202 >= 8.0
+                _t206 = (_t200 * (0.00390625 if _t164 else 256.0) if _t203 else _t200)
+                _t208 = (_t202 - 8.0 if _t203 else _t202)
+                _t209 = _t208 >= 4.0
+                _t212 = (_t206 * (0.0625 if _t164 else 16.0) if _t209 else _t206)
+                _t214 = (_t208 - 4.0 if _t209 else _t208)
+                _t215 = _t214 >= 2.0
+                _t218 = (_t212 * (0.25 if _t164 else 4.0) if _t215 else _t212)
+                zr1 = (8.98846567431158e+307 * 8.98846567431158e+307 if _t124 > 709.782712893384 else (0.0 if _t124 < -745.1332191019412 else (1.0 + (_t131 + _t131 * _t131 * ((((((((((2.0915442297780116e-09 * _t131 + 2.5106274733573296e-08) * _t131 + 2.75572718102198e-07) * _t131 + 2.755725283351691e-06) * _t131 + 2.4801587327007187e-05) * _t131 + 0.00019841269876864356) * _t131 + 0.0013888888888883327) * _t131 + 0.008333333333325544) * _t131 + 0.04166666666666667) * _t131 + 0.1666666666666667) * _t131 + 0.5))) * (2.0 if _t156 else (7.458340731200207e-155 if _t157 else 1.0)) * (_t218 * (0.5 if _t164 else 2.0) if (_t214 - 2.0 if _t215 else _t214) >= 1.0 else _t218)))  # real pole exp(r_i*Ts*rho) of the desired error map
+                _t232 = root_a1 * theta
+                _t235 = _t232 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                _t239 = _t232 - _t235 * 0.6931471805598903 - _t235 * 5.497923018708371e-14
+                _t264 = _t235 > 1023.0
+                _t265 = _t235 < -512.0
+                _t271 = (_t235 - 1.0 if _t264 else (_t235 + 512.0 if _t265 else _t235))
+                _t272 = _t271 < 0.0
+                _t274 = (-_t271 if _t272 else _t271)
+                _t275 = _t274 >= 512.0
+                _t278 = (1.0 * (7.458340731200207e-155 if _t272 else 1.3407807929942597e+154) if _t275 else 1.0)
+                _t280 = (_t274 - 512.0 if _t275 else _t274)
+                _t281 = _t280 >= 256.0
+                _t284 = (_t278 * (8.636168555094445e-78 if _t272 else 1.157920892373162e+77) if _t281 else _t278)
+                _t286 = (_t280 - 256.0 if _t281 else _t280)
+                _t287 = _t286 >= 128.0
+                _t290 = (_t284 * (2.938735877055719e-39 if _t272 else 3.402823669209385e+38) if _t287 else _t284)
+                _t292 = (_t286 - 128.0 if _t287 else _t286)
+                _t293 = _t292 >= 64.0
+                _t296 = (_t290 * (5.421010862427522e-20 if _t272 else 1.8446744073709552e+19) if _t293 else _t290)
+                _t298 = (_t292 - 64.0 if _t293 else _t292)
+                _t299 = _t298 >= 32.0
+                _t302 = (_t296 * (2.3283064365386963e-10 if _t272 else 4294967296.0) if _t299 else _t296)
+                _t304 = (_t298 - 32.0 if _t299 else _t298)
+                _t305 = _t304 >= 16.0
+                _t308 = (_t302 * (1.52587890625e-05 if _t272 else 65536.0) if _t305 else _t302)
+                _t310 = (_t304 - 16.0 if _t305 else _t304)
+                _t311 = _t310 >= 8.0
+                _t314 = (_t308 * (0.00390625 if _t272 else 256.0) if _t311 else _t308)
+                _t316 = (_t310 - 8.0 if _t311 else _t310)
+                _t317 = _t316 >= 4.0
+                _t320 = (_t314 * (0.0625 if _t272 else 16.0) if _t317 else _t314)
+                _t322 = (_t316 - 4.0 if _t317 else _t316)
+                _t323 = _t322 >= 2.0
+                _t326 = (_t320 * (0.25 if _t272 else 4.0) if _t323 else _t320)
+                zm1 = (8.98846567431158e+307 * 8.98846567431158e+307 if _t232 > 709.782712893384 else (0.0 if _t232 < -745.1332191019412 else (1.0 + (_t239 + _t239 * _t239 * ((((((((((2.0915442297780116e-09 * _t239 + 2.5106274733573296e-08) * _t239 + 2.75572718102198e-07) * _t239 + 2.755725283351691e-06) * _t239 + 2.4801587327007187e-05) * _t239 + 0.00019841269876864356) * _t239 + 0.0013888888888883327) * _t239 + 0.008333333333325544) * _t239 + 0.04166666666666667) * _t239 + 0.1666666666666667) * _t239 + 0.5))) * (2.0 if _t264 else (7.458340731200207e-155 if _t265 else 1.0)) * (_t326 * (0.5 if _t272 else 2.0) if (_t322 - 2.0 if _t323 else _t322) >= 1.0 else _t326)))  # modulus exp(alpha_i*Ts*rho) of a complex pole pair
+                _t340 = root_b1 * theta
+                _t343 = _t340 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0
+                _t351 = _t340 - _t343 * 1.5707963267341256 - _t343 * 6.077100506303966e-11 - _t343 * 2.0222662487111665e-21 - _t343 * 8.4784276603689e-32
+                _t352 = _t343 * 0.25
+                _t354 = _t352 + 6755399441055744.0 - 6755399441055744.0
+                _t359 = _t343 - (_t354 - 1.0 if _t354 > _t352 else _t354) * 4.0
+                _t360 = _t351 * _t351
+                _t375 = 1.0 - _t360 * 0.5 + _t360 * _t360 * (((((-1.1379086634729478e-11 * _t360 + 2.0876096058995368e-09) * _t360 + -2.755731702592346e-07) * _t360 + 2.4801587298282115e-05) * _t360 + -0.001388888888888707) * _t360 + 0.041666666666666664)
+                _t390 = _t351 + _t351 * (_t360 * ((((((-7.584263996034166e-13 * _t360 + 1.605848950955874e-10) * _t360 + -2.5052105961377e-08) * _t360 + 2.7557319218542833e-06) * _t360 + -0.0001984126984126402) * _t360 + 0.008333333333333331) * _t360 + -0.16666666666666666))
+                _t402 = 8.98846567431158e+307 * 8.98846567431158e+307
+                tmp2 = 2.0 * zm1 * ((((_t375 if _t359 < 0.5 else -_t390) if _t359 < 1.5 else -_t375) if _t359 < 2.5 else _t390) if (-_t340 if _t340 < 0.0 else _t340) <= 1647097.7568349794 else _t402 - _t402)
+                cpoly1 = -tmp2 - zr1  # desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient
+                tmp3 = zm1 * zm1
+                cpoly2 = tmp2 * zr1 + tmp3
+                cpoly3 = -(tmp3 * zr1)
+                L1 = Ack0_1 + cpoly1  # observer gain by Ackermann's formula
+                L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3
+                L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3
+            tmp4 = p.T2 - t
+            tmp5 = p.T2 < p.Theta_max * tmp4
+            Theta = (_div(p.T2, tmp4) if tmp5 else (p.Theta_max if p.T2 > t else 1.0))  # Theta(t), eq. (41), capped at Theta_max
+            dTheta = (_div(p.T2, tmp4 * tmp4) if tmp5 else 0.0)  # Theta'(t), differentiated from (41)
+            e1 = y - xd  # position tracking error x1 - xd
+            e2 = v - xd_dot  # velocity tracking error x2 - xd'
+            tmp6 = Theta * p.cp
+            s = e1 * tmp6 + e2  # s_p = e2 + cp*Theta*e1, below (40)
+            sigma_s = _fmax(-1.0, _fmin(1.0, _div(inv_Ts * s, p.k4)))  # implicit sign(s+) of PTNSMC (40): projection of s/(Ts*b) onto [-1, 1] (Acary-Brogliato)
+            tmp7 = Theta * p.k3
+            tmp8 = p.k4 * sigma_s
+            s_next = _div(s - Ts * tmp8, Ts * tmp7 + 1.0)  # s at the end of the sample: backward Euler of the reaching law
+            u_raw = inv_b0 * (a0 * y + a1 * v - p.cp * dTheta * e1 - e2 * tmp6 - s_next * tmp7 - tmp8 + xd_ddot - xh3)  # PTNSMC (40) with its reaching law at the end of the sample (implicit), before command limits
+            xh1_next = None  # set by the branch below
+            xh2_next = None
+            xh3_next = None
+            if Lambda > 0.0:  # Lambda of (39): linear phase (exact ZOH, poles exp(theta*r_i*Ts)) or finite-time phase (implicit)
+                xt1 = y - xh1  # innovation y - xh1
+                xh1_next = Bd_1 * u_raw + L1 * xt1 + Phi_11 * xh1 + Phi_12 * xh2 + Phi_13 * xh3  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
+                xh2_next = Bd_2 * u_raw + L2 * xt1 + Phi_21 * xh1 + Phi_22 * xh2 + Phi_23 * xh3
+                xh3_next = L3 * xt1 + xh3
+            else:
+                xt1 = y - xh1  # innovation y - xh1 of the a-priori estimate
+                c_sign = Gam_33 * inv_Ack1_3 * p.zeta3  # D_13*zeta3: width of the projection of the sign term
+                sigma_obs = _fmax(-1.0, _fmin(1.0, _div(xt1, c_sign)))  # implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato)
+                r_cubic = _fmax(0.0, math.fabs(xt1) - c_sign)  # |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0)
+                q0 = _fmin(_pow(r_cubic, 0.3333333333333333), _fmin(_div(inv_Gam_12 * r_cubic, p.zeta2), _sqrt(_div(inv_Gam_11 * r_cubic, p.zeta1))))  # Newton start: the smallest one-term bound, within 3x above the root
+                tmp9 = Gam_12 * p.zeta2
+                tmp10 = Gam_11 * p.zeta1
+                tmp11 = 2.0 * tmp10
+                tmp12 = q0 * q0
+                q1 = q0 - _div(q0 * q0 * q0 + q0 * tmp9 - r_cubic + tmp10 * tmp12, q0 * tmp11 + 3.0 * tmp12 + tmp9)  # Newton step on the cubic (convex, increasing: monotone from above)
+                tmp13 = q1 * q1
+                q2 = q1 - _div(q1 * q1 * q1 + q1 * tmp9 - r_cubic + tmp10 * tmp13, q1 * tmp11 + 3.0 * tmp13 + tmp9)
+                tmp14 = q2 * q2
+                q3 = q2 - _div(q2 * q2 * q2 + q2 * tmp9 - r_cubic + tmp10 * tmp14, q2 * tmp11 + 3.0 * tmp14 + tmp9)
+                tmp15 = q3 * q3
+                q4 = q3 - _div(q3 * q3 * q3 + q3 * tmp9 - r_cubic + tmp10 * tmp15, q3 * tmp11 + 3.0 * tmp15 + tmp9)
+                tmp16 = q4 * q4
+                q5 = q4 - _div(q4 * q4 * q4 + q4 * tmp9 - r_cubic + tmp10 * tmp16, q4 * tmp11 + 3.0 * tmp16 + tmp9)
+                tmp17 = q5 * q5
+                q6 = q5 - _div(q5 * q5 * q5 + q5 * tmp9 - r_cubic + tmp10 * tmp17, q5 * tmp11 + 3.0 * tmp17 + tmp9)
+                tmp18 = (1.0 if xt1 > 0.0 else (-1.0 if xt1 < 0.0 else 0.0))
+                K1 = q6 * q6 * tmp18 * p.zeta1  # finite-time correction K_j(w) of (38) at the implicit w
+                K2 = q6 * tmp18 * p.zeta2
+                K3 = sigma_obs * p.zeta3
+                tmp19 = Gam_33 * K3
+                tmp20 = inv_Ack1_3 * tmp19
+                xc1 = Gam_11 * K1 + Gam_12 * K2 + tmp20 + xh1  # corrected estimate xh + D*K(w) at t_k
+                xc2 = Ack1_2 * tmp20 + Gam_21 * K1 + Gam_22 * K2 + xh2
+                xc3 = tmp19 + xh3
+                xh1_next = Bd_1 * u_raw + Phi_11 * xc1 + Phi_12 * xc2 + Phi_13 * xc3  # exact ZOH of the model over Ts: Phi*xc + Bd*u
+                xh2_next = Bd_2 * u_raw + Phi_21 * xc1 + Phi_22 * xc2 + Phi_23 * xc3
+                xh3_next = xc3
+            if (math.isfinite(u_raw)
+                    and math.isfinite(xh1_next)
+                    and math.isfinite(xh2_next)
+                    and math.isfinite(xh3_next)):  # accept the sample only if the command and the next estimate are finite
+                out.u = u_raw
+                out.u_raw = u_raw
+                out.xhat1 = xh1
+                out.xhat2 = xh2
+                out.dhat = xh3
+                out.s = s
+                out.e1 = e1
+                out.theta = theta
+                out.Theta = Theta
+                st.xh1 = xh1_next
+                st.xh2 = xh2_next
+                st.xh3 = xh3_next
+                st.u_prev = u_raw
+                st.gain_rho = theta
+                st.gain_L1 = L1
+                st.gain_L2 = L2
+                st.gain_L3 = L3
+            else:
+                status = BAD_RESULT
         else:
-            _t36 = root_r1 * theta
-            _t39 = _t36 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-            _t43 = _t36 - _t39 * 0.6931471805598903 - _t39 * 5.497923018708371e-14
-            _t68 = _t39 > 1023.0
-            _t69 = _t39 < -512.0
-            _t75 = (_t39 - 1.0 if _t68 else (_t39 + 512.0 if _t69 else _t39))
-            _t76 = _t75 < 0.0
-            _t78 = (-_t75 if _t76 else _t75)
-            _t79 = _t78 >= 512.0
-            _t82 = (1.0 * (7.458340731200207e-155 if _t76 else 1.3407807929942597e+154) if _t79 else 1.0)
-            _t84 = (_t78 - 512.0 if _t79 else _t78)
-            _t85 = _t84 >= 256.0
-            _t88 = (_t82 * (8.636168555094445e-78 if _t76 else 1.157920892373162e+77) if _t85 else _t82)
-            _t90 = (_t84 - 256.0 if _t85 else _t84)
-            _t91 = _t90 >= 128.0
-            _t94 = (_t88 * (2.938735877055719e-39 if _t76 else 3.402823669209385e+38) if _t91 else _t88)
-            _t96 = (_t90 - 128.0 if _t91 else _t90)
-            _t97 = _t96 >= 64.0
-            _t100 = (_t94 * (5.421010862427522e-20 if _t76 else 1.8446744073709552e+19) if _t97 else _t94)
-            _t102 = (_t96 - 64.0 if _t97 else _t96)
-            _t103 = _t102 >= 32.0
-            _t106 = (_t100 * (2.3283064365386963e-10 if _t76 else 4294967296.0) if _t103 else _t100)
-            _t108 = (_t102 - 32.0 if _t103 else _t102)
-            _t109 = _t108 >= 16.0
-            _t112 = (_t106 * (1.52587890625e-05 if _t76 else 65536.0) if _t109 else _t106)
-            _t114 = (_t108 - 16.0 if _t109 else _t108)
-            _t115 = _t114 >= 8.0
-            _t118 = (_t112 * (0.00390625 if _t76 else 256.0) if _t115 else _t112)
-            _t120 = (_t114 - 8.0 if _t115 else _t114)
-            _t121 = _t120 >= 4.0
-            _t124 = (_t118 * (0.0625 if _t76 else 16.0) if _t121 else _t118)
-            _t126 = (_t120 - 4.0 if _t121 else _t120)
-            _t127 = _t126 >= 2.0
-            _t130 = (_t124 * (0.25 if _t76 else 4.0) if _t127 else _t124)
-            zr1 = (8.98846567431158e+307 * 8.98846567431158e+307 if _t36 > 709.782712893384 else (0.0 if _t36 < -745.1332191019412 else (1.0 + (_t43 + _t43 * _t43 * ((((((((((2.0915442297780116e-09 * _t43 + 2.5106274733573296e-08) * _t43 + 2.75572718102198e-07) * _t43 + 2.755725283351691e-06) * _t43 + 2.4801587327007187e-05) * _t43 + 0.00019841269876864356) * _t43 + 0.0013888888888883327) * _t43 + 0.008333333333325544) * _t43 + 0.04166666666666667) * _t43 + 0.1666666666666667) * _t43 + 0.5))) * (2.0 if _t68 else (7.458340731200207e-155 if _t69 else 1.0)) * (_t130 * (0.5 if _t76 else 2.0) if (_t126 - 2.0 if _t127 else _t126) >= 1.0 else _t130)))  # real pole exp(r_i*Ts*rho) of the desired error map
-            _t144 = root_a1 * theta
-            _t147 = _t144 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-            _t151 = _t144 - _t147 * 0.6931471805598903 - _t147 * 5.497923018708371e-14
-            _t176 = _t147 > 1023.0
-            _t177 = _t147 < -512.0
-            _t183 = (_t147 - 1.0 if _t176 else (_t147 + 512.0 if _t177 else _t147))
-            _t184 = _t183 < 0.0
-            _t186 = (-_t183 if _t184 else _t183)
-            _t187 = _t186 >= 512.0
-            _t190 = (1.0 * (7.458340731200207e-155 if _t184 else 1.3407807929942597e+154) if _t187 else 1.0)
-            _t192 = (_t186 - 512.0 if _t187 else _t186)
-            _t193 = _t192 >= 256.0
-            _t196 = (_t190 * (8.636168555094445e-78 if _t184 else 1.157920892373162e+77) if _t193 else _t190)
-            _t198 = (_t192 - 256.0 if _t193 else _t192)
-            _t199 = _t198 >= 128.0
-            _t202 = (_t196 * (2.938735877055719e-39 if _t184 else 3.402823669209385e+38) if _t199 else _t196)
-            _t204 = (_t198 - 128.0 if _t199 else _t198)
-            _t205 = _t204 >= 64.0
-            _t208 = (_t202 * (5.421010862427522e-20 if _t184 else 1.8446744073709552e+19) if _t205 else _t202)
-            _t210 = (_t204 - 64.0 if _t205 else _t204)
-            _t211 = _t210 >= 32.0
-            _t214 = (_t208 * (2.3283064365386963e-10 if _t184 else 4294967296.0) if _t211 else _t208)
-            _t216 = (_t210 - 32.0 if _t211 else _t210)
-            _t217 = _t216 >= 16.0
-            _t220 = (_t214 * (1.52587890625e-05 if _t184 else 65536.0) if _t217 else _t214)
-            _t222 = (_t216 - 16.0 if _t217 else _t216)
-            _t223 = _t222 >= 8.0
-            _t226 = (_t220 * (0.00390625 if _t184 else 256.0) if _t223 else _t220)
-            _t228 = (_t222 - 8.0 if _t223 else _t222)
-            _t229 = _t228 >= 4.0
-            _t232 = (_t226 * (0.0625 if _t184 else 16.0) if _t229 else _t226)
-            _t234 = (_t228 - 4.0 if _t229 else _t228)
-            _t235 = _t234 >= 2.0
-            _t238 = (_t232 * (0.25 if _t184 else 4.0) if _t235 else _t232)
-            zm1 = (8.98846567431158e+307 * 8.98846567431158e+307 if _t144 > 709.782712893384 else (0.0 if _t144 < -745.1332191019412 else (1.0 + (_t151 + _t151 * _t151 * ((((((((((2.0915442297780116e-09 * _t151 + 2.5106274733573296e-08) * _t151 + 2.75572718102198e-07) * _t151 + 2.755725283351691e-06) * _t151 + 2.4801587327007187e-05) * _t151 + 0.00019841269876864356) * _t151 + 0.0013888888888883327) * _t151 + 0.008333333333325544) * _t151 + 0.04166666666666667) * _t151 + 0.1666666666666667) * _t151 + 0.5))) * (2.0 if _t176 else (7.458340731200207e-155 if _t177 else 1.0)) * (_t238 * (0.5 if _t184 else 2.0) if (_t234 - 2.0 if _t235 else _t234) >= 1.0 else _t238)))  # modulus exp(alpha_i*Ts*rho) of a complex pole pair
-            _t252 = root_b1 * theta
-            _t255 = _t252 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0
-            _t263 = _t252 - _t255 * 1.5707963267341256 - _t255 * 6.077100506303966e-11 - _t255 * 2.0222662487111665e-21 - _t255 * 8.4784276603689e-32
-            _t264 = _t255 * 0.25
-            _t266 = _t264 + 6755399441055744.0 - 6755399441055744.0
-            _t271 = _t255 - (_t266 - 1.0 if _t266 > _t264 else _t266) * 4.0
-            _t272 = _t263 * _t263
-            _t287 = 1.0 - _t272 * 0.5 + _t272 * _t272 * (((((-1.1379086634729478e-11 * _t272 + 2.0876096058995368e-09) * _t272 + -2.755731702592346e-07) * _t272 + 2.4801587298282115e-05) * _t272 + -0.001388888888888707) * _t272 + 0.041666666666666664)
-            _t302 = _t263 + _t263 * (_t272 * ((((((-7.584263996034166e-13 * _t272 + 1.605848950955874e-10) * _t272 + -2.5052105961377e-08) * _t272 + 2.7557319218542833e-06) * _t272 + -0.0001984126984126402) * _t272 + 0.008333333333333331) * _t272 + -0.16666666666666666))
-            _t314 = 8.98846567431158e+307 * 8.98846567431158e+307
-            tmp2 = 2.0 * zm1 * ((((_t287 if _t271 < 0.5 else -_t302) if _t271 < 1.5 else -_t287) if _t271 < 2.5 else _t302) if (-_t252 if _t252 < 0.0 else _t252) <= 1647097.7568349794 else _t314 - _t314)
-            cpoly1 = -tmp2 - zr1  # desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient
-            tmp3 = zm1 * zm1
-            cpoly2 = tmp2 * zr1 + tmp3
-            cpoly3 = -(tmp3 * zr1)
-            L1 = Ack0_1 + cpoly1  # observer gain by Ackermann's formula
-            L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3
-            L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3
-        tmp4 = p.T2 - t
-        Theta = (_div(p.T2, tmp4) if p.T2 < p.Theta_max * tmp4 else (p.Theta_max if p.T2 > t else 1.0))  # Theta(t), eq. (41), capped at Theta_max
-        e1 = y - xd  # position tracking error x1 - xd
-        e2 = v - xd_dot  # velocity tracking error x2 - xd'
-        s = Theta * p.cp * e1 + e2  # s_p = e2 + cp*Theta*e1, below (40)
-        tmp5 = Ts * float(((tick + 1) & 0xFFFFFFFF))
-        tmp6 = p.T2 - tmp5
-        Theta_next = (_div(p.T2, tmp6) if p.T2 < p.Theta_max * tmp6 else (p.Theta_max if p.T2 > tmp5 else 1.0))  # Theta(t_k+1), eq. (41), capped at Theta_max
-        sigma_s = _fmax(-1.0, _fmin(1.0, _div(inv_Ts * s, p.k4)))  # implicit sign(s+) of PTNSMC (40): projection of s/(Ts*b) onto [-1, 1] (Acary-Brogliato)
-        s_next = _div(s - Ts * p.k4 * sigma_s, Theta * Ts * p.k3 + 1.0)  # s at t_k+1 to reach: backward Euler of the reaching law
-        e1_free = Phi_11 * y + Phi_12 * v + Phi_13 * xh3 - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot - xd  # error at t_k+1 predicted with u = 0 (ZOH)
-        e2_free = Phi_21 * y + Phi_22 * v + Phi_23 * xh3 - Ts * xd_ddot - xd_dot
-        tmp7 = Theta_next * p.cp
-        s_free = e1_free * tmp7 + e2_free  # s(t_k+1) predicted with u = 0
-        s_gain = Bd_1 * tmp7 + Bd_2  # d s(t_k+1) / d u under the ZOH model (> 0)
-        u_raw = _div(s_next - s_free, s_gain)  # PTNSMC (40), implicit: the held command whose predicted s(t_k+1) is the projection target, before command limits
-        xh1_next = None  # set by the branch below
-        xh2_next = None
-        xh3_next = None
-        if Lambda > 0.0:  # Lambda of (39): linear phase (exact ZOH, poles exp(theta*r_i*Ts)) or finite-time phase (implicit)
-            xt1 = y - xh1  # innovation y - xh1
-            xh1_next = Bd_1 * u_raw + L1 * xt1 + Phi_11 * xh1 + Phi_12 * xh2 + Phi_13 * xh3  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
-            xh2_next = Bd_2 * u_raw + L2 * xt1 + Phi_21 * xh1 + Phi_22 * xh2 + Phi_23 * xh3
-            xh3_next = L3 * xt1 + xh3
-        else:
-            xt1 = y - xh1  # innovation y - xh1 of the a-priori estimate
-            c_sign = Gam_33 * inv_Ack1_3 * p.zeta3  # D_13*zeta3: width of the projection of the sign term
-            sigma_obs = _fmax(-1.0, _fmin(1.0, _div(xt1, c_sign)))  # implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato)
-            r_cubic = _fmax(0.0, math.fabs(xt1) - c_sign)  # |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0)
-            q0 = _fmin(_pow(r_cubic, 0.3333333333333333), _fmin(_div(inv_Gam_12 * r_cubic, p.zeta2), _sqrt(_div(inv_Gam_11 * r_cubic, p.zeta1))))  # Newton start: the smallest one-term bound, within 3x above the root
-            tmp8 = Gam_12 * p.zeta2
-            tmp9 = Gam_11 * p.zeta1
-            tmp10 = 2.0 * tmp9
-            tmp11 = q0 * q0
-            q1 = q0 - _div(q0 * q0 * q0 + q0 * tmp8 - r_cubic + tmp11 * tmp9, q0 * tmp10 + 3.0 * tmp11 + tmp8)  # Newton step on the cubic (convex, increasing: monotone from above)
-            tmp12 = q1 * q1
-            q2 = q1 - _div(q1 * q1 * q1 + q1 * tmp8 - r_cubic + tmp12 * tmp9, q1 * tmp10 + 3.0 * tmp12 + tmp8)
-            tmp13 = q2 * q2
-            q3 = q2 - _div(q2 * q2 * q2 + q2 * tmp8 - r_cubic + tmp13 * tmp9, q2 * tmp10 + 3.0 * tmp13 + tmp8)
-            tmp14 = q3 * q3
-            q4 = q3 - _div(q3 * q3 * q3 + q3 * tmp8 - r_cubic + tmp14 * tmp9, q3 * tmp10 + 3.0 * tmp14 + tmp8)
-            tmp15 = q4 * q4
-            q5 = q4 - _div(q4 * q4 * q4 + q4 * tmp8 - r_cubic + tmp15 * tmp9, q4 * tmp10 + 3.0 * tmp15 + tmp8)
-            tmp16 = q5 * q5
-            q6 = q5 - _div(q5 * q5 * q5 + q5 * tmp8 - r_cubic + tmp16 * tmp9, q5 * tmp10 + 3.0 * tmp16 + tmp8)
-            tmp17 = (1.0 if xt1 > 0.0 else (-1.0 if xt1 < 0.0 else 0.0))
-            K1 = q6 * q6 * tmp17 * p.zeta1  # finite-time correction K_j(w) of (38) at the implicit w
-            K2 = q6 * tmp17 * p.zeta2
-            K3 = sigma_obs * p.zeta3
-            tmp18 = Gam_33 * K3
-            tmp19 = inv_Ack1_3 * tmp18
-            xc1 = Gam_11 * K1 + Gam_12 * K2 + tmp19 + xh1  # corrected estimate xh + D*K(w) at t_k
-            xc2 = Ack1_2 * tmp19 + Gam_21 * K1 + Gam_22 * K2 + xh2
-            xc3 = tmp18 + xh3
-            xh1_next = Bd_1 * u_raw + Phi_11 * xc1 + Phi_12 * xc2 + Phi_13 * xc3  # exact ZOH of the model over Ts: Phi*xc + Bd*u
-            xh2_next = Bd_2 * u_raw + Phi_21 * xc1 + Phi_22 * xc2 + Phi_23 * xc3
-            xh3_next = xc3
-        if (math.isfinite(u_raw)
-                and math.isfinite(xh1_next)
-                and math.isfinite(xh2_next)
-                and math.isfinite(xh3_next)):  # accept the sample only if the command and the next estimate are finite
-            out.u = u_raw
-            out.u_raw = u_raw
-            out.xhat1 = xh1
-            out.xhat2 = xh2
-            out.dhat = xh3
-            out.s = s
-            out.e1 = e1
-            out.theta = theta
-            out.Theta = Theta
-            st.xh1 = xh1_next
-            st.xh2 = xh2_next
-            st.xh3 = xh3_next
-            st.u_prev = u_raw
-            st.gain_rho = theta
-            st.gain_L1 = L1
-            st.gain_L2 = L2
-            st.gain_L3 = L3
-        else:
-            status = BAD_RESULT
+            status = BAD_INPUT
     else:
-        status = BAD_INPUT
+        status = BAD_PARAMS
     if status != OK:  # rejected sample: hold the last applied command, report the current estimate
         out.u = u_prev
         out.u_raw = u_prev
         out.xhat1 = xh1
         out.xhat2 = xh2
         out.dhat = xh3
-        out.s = 0.0
-        out.e1 = 0.0
-        out.theta = 0.0
-        out.Theta = 0.0
+        out.s = math.nan
+        out.e1 = math.nan
+        out.theta = math.nan
+        out.Theta = math.nan
         xh1_pred = Bd_1 * u_prev + Phi_11 * xh1 + Phi_12 * xh2 + Phi_13 * xh3  # the observer's model alone over Ts: held command, no measurement
         xh2_pred = Bd_2 * u_prev + Phi_21 * xh1 + Phi_22 * xh2 + Phi_23 * xh3
         xh3_pred = xh3
@@ -405,6 +465,6 @@ def step(st, p, inp, out):
             st.xh1 = xh1_pred
             st.xh2 = xh2_pred
             st.xh3 = xh3_pred
-    if (t < p.T1 or t < p.T2) and tick < 4294967295:  # advance time until every Gamma is constant; the counter never wraps
-        st.tick = ((tick + 1) & 0xFFFFFFFF)
+    if ((not params_ok) or (t < p.T1 or t < p.T2)) and tick < 4294967295:  # advance time until every Gamma is constant; the counter never wraps
+        st.tick = tick + 1
     return status
