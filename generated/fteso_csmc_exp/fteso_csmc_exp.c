@@ -16,11 +16,18 @@
 
 /* Constants folded at generation time. */
 static const double Ts = 0.0001; /* sample time [s] */
+static const double Phi_11 = 0.9852018996489137; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
+static const double Phi_12 = 8.85500897033777e-05; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
+static const double Phi_13 = 4.614888152899131e-09; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
+static const double Phi_21 = -283.94471764285095; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
+static const double Phi_22 = 0.7751610868725017; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
+static const double Phi_23 = 8.85500897033777e-05; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
+static const double Bd_1 = 0.24251237243484935; /* Bd = int_0^Ts expm(A_e*tau) d tau * B_e */
+static const double Bd_2 = 4653.307213912498; /* Bd = int_0^Ts expm(A_e*tau) d tau * B_e */
 static const double a0 = 3206600.0; /* plant (2), folded at generation time */
 static const double a1 = 2372.0; /* plant (2), folded at generation time */
 static const double b0 = 52550000.0; /* plant (2), folded at generation time */
 static const double inv_Ts = 10000.0; /* 1/Ts, folded at generation time */
-static const double inv_b0 = 1.9029495718363465e-08; /* 1/b0, folded at generation time */
 
 const fteso_csmc_exp_params fteso_csmc_exp_default_params = {
     .eta1 = 400.0,
@@ -116,50 +123,51 @@ int fteso_csmc_exp_step(fteso_csmc_exp_state *st, const fteso_csmc_exp_params *p
             const double e2 = xh2 - xd_dot; /* velocity tracking error x2 - xd' */
             const double s = p->cc * e1 + e2; /* s_c = e2 + cc*e1, below (43) */
             const double sigma_s = fmax(-1.0, fmin(1.0, inv_Ts * s / p->k6)); /* implicit sign(s+) of CSMC (43): projection of s/(Ts*b) onto [-1, 1] (Acary-Brogliato) */
-            const double tmp0 = p->k6 * sigma_s;
-            const double s_next = (s - Ts * tmp0) / (Ts * p->k5 + 1.0); /* s at the end of the sample: backward Euler of the reaching law */
-            const double tmp1 = -(a0 * y);
-            const double tmp2 = xh3 - a1 * xh2;
-            const double u_raw = inv_b0 * (-(p->cc * e2) - p->k5 * s_next - tmp0 - tmp1 - tmp2 + xd_ddot); /* CSMC (43) with its reaching law at the end of the sample (implicit), before command limits */
-            const double tmp3 = xh1 - y;
-            const double f_a1 = xh2 - p->eta1 * tmp3; /* RK4 stage a: FTESO right-hand side */
-            const double tmp4 = fabs(tmp3);
-            const double tmp5 = -((tmp3 > 0.0) ? (1.0) : (((tmp3 < 0.0) ? (-1.0) : (0.0))));
-            const double tmp6 = b0 * u_raw + tmp1;
-            const double f_a2 = p->eta2 * pow(tmp4, p->alpha1) * tmp5 + tmp2 + tmp6;
-            const double f_a3 = p->eta3 * pow(tmp4, p->alpha2) * tmp5;
-            const double tmp7 = 0.5 * Ts;
-            const double xs_b1 = f_a1 * tmp7 + xh1; /* RK4 stage b state */
-            const double xs_b2 = f_a2 * tmp7 + xh2;
-            const double xs_b3 = f_a3 * tmp7 + xh3;
-            const double tmp8 = xs_b1 - y;
-            const double f_b1 = xs_b2 - p->eta1 * tmp8; /* RK4 stage b: FTESO right-hand side */
+            const double s_next = (s - Ts * p->k6 * sigma_s) / (Ts * p->k5 + 1.0); /* s at t_k+1 to reach: backward Euler of the reaching law */
+            const double e1_free = Phi_11 * y + Phi_12 * xh2 + Phi_13 * xh3 - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot - xd; /* error at t_k+1 predicted with u = 0 (ZOH) */
+            const double e2_free = Phi_21 * y + Phi_22 * xh2 + Phi_23 * xh3 - Ts * xd_ddot - xd_dot;
+            const double s_free = p->cc * e1_free + e2_free; /* s(t_k+1) predicted with u = 0 */
+            const double s_gain = Bd_1 * p->cc + Bd_2; /* d s(t_k+1) / d u under the ZOH model (> 0) */
+            const double u_raw = (s_next - s_free) / s_gain; /* CSMC (43), implicit: the held command whose predicted s(t_k+1) is the projection target, before command limits */
+            const double tmp0 = xh1 - y;
+            const double f_a1 = xh2 - p->eta1 * tmp0; /* RK4 stage a: FTESO right-hand side */
+            const double tmp1 = fabs(tmp0);
+            const double tmp2 = -((tmp0 > 0.0) ? (1.0) : (((tmp0 < 0.0) ? (-1.0) : (0.0))));
+            const double tmp3 = b0 * u_raw - a0 * y;
+            const double f_a2 = p->eta2 * pow(tmp1, p->alpha1) * tmp2 - a1 * xh2 + tmp3 + xh3;
+            const double f_a3 = p->eta3 * pow(tmp1, p->alpha2) * tmp2;
+            const double tmp4 = 0.5 * Ts;
+            const double xs_b1 = f_a1 * tmp4 + xh1; /* RK4 stage b state */
+            const double xs_b2 = f_a2 * tmp4 + xh2;
+            const double xs_b3 = f_a3 * tmp4 + xh3;
+            const double tmp5 = xs_b1 - y;
+            const double f_b1 = xs_b2 - p->eta1 * tmp5; /* RK4 stage b: FTESO right-hand side */
+            const double tmp6 = -((tmp5 > 0.0) ? (1.0) : (((tmp5 < 0.0) ? (-1.0) : (0.0))));
+            const double tmp7 = fabs(tmp5);
+            const double f_b2 = p->eta2 * tmp6 * pow(tmp7, p->alpha1) - a1 * xs_b2 + tmp3 + xs_b3;
+            const double f_b3 = p->eta3 * tmp6 * pow(tmp7, p->alpha2);
+            const double xs_c1 = f_b1 * tmp4 + xh1; /* RK4 stage c state */
+            const double xs_c2 = f_b2 * tmp4 + xh2;
+            const double xs_c3 = f_b3 * tmp4 + xh3;
+            const double tmp8 = xs_c1 - y;
+            const double f_c1 = xs_c2 - p->eta1 * tmp8; /* RK4 stage c: FTESO right-hand side */
             const double tmp9 = fabs(tmp8);
             const double tmp10 = -((tmp8 > 0.0) ? (1.0) : (((tmp8 < 0.0) ? (-1.0) : (0.0))));
-            const double f_b2 = p->eta2 * tmp10 * pow(tmp9, p->alpha1) - a1 * xs_b2 + tmp6 + xs_b3;
-            const double f_b3 = p->eta3 * tmp10 * pow(tmp9, p->alpha2);
-            const double xs_c1 = f_b1 * tmp7 + xh1; /* RK4 stage c state */
-            const double xs_c2 = f_b2 * tmp7 + xh2;
-            const double xs_c3 = f_b3 * tmp7 + xh3;
-            const double tmp11 = xs_c1 - y;
-            const double f_c1 = xs_c2 - p->eta1 * tmp11; /* RK4 stage c: FTESO right-hand side */
-            const double tmp12 = fabs(tmp11);
-            const double tmp13 = -((tmp11 > 0.0) ? (1.0) : (((tmp11 < 0.0) ? (-1.0) : (0.0))));
-            const double f_c2 = p->eta2 * pow(tmp12, p->alpha1) * tmp13 - a1 * xs_c2 + tmp6 + xs_c3;
-            const double f_c3 = p->eta3 * pow(tmp12, p->alpha2) * tmp13;
+            const double f_c2 = p->eta2 * tmp10 * pow(tmp9, p->alpha1) - a1 * xs_c2 + tmp3 + xs_c3;
+            const double f_c3 = p->eta3 * tmp10 * pow(tmp9, p->alpha2);
             const double xs_d1 = Ts * f_c1 + xh1; /* RK4 stage d state */
             const double xs_d2 = Ts * f_c2 + xh2;
             const double xs_d3 = Ts * f_c3 + xh3;
-            const double tmp14 = xs_d1 - y;
-            const double f_d1 = xs_d2 - p->eta1 * tmp14; /* RK4 stage d: FTESO right-hand side */
-            const double tmp15 = fabs(tmp14);
-            const double tmp16 = -((tmp14 > 0.0) ? (1.0) : (((tmp14 < 0.0) ? (-1.0) : (0.0))));
-            const double f_d2 = p->eta2 * pow(tmp15, p->alpha1) * tmp16 - a1 * xs_d2 + tmp6 + xs_d3;
-            const double f_d3 = p->eta3 * pow(tmp15, p->alpha2) * tmp16;
-            const double tmp17 = 0.16666666666666666 * Ts;
-            const double xh1_next = tmp17 * (f_a1 + 2.0 * f_b1 + 2.0 * f_c1 + f_d1) + xh1; /* classical RK4 over Ts */
-            const double xh2_next = tmp17 * (f_a2 + 2.0 * f_b2 + 2.0 * f_c2 + f_d2) + xh2;
-            const double xh3_next = tmp17 * (f_a3 + 2.0 * f_b3 + 2.0 * f_c3 + f_d3) + xh3;
+            const double tmp11 = xs_d1 - y;
+            const double f_d1 = xs_d2 - p->eta1 * tmp11; /* RK4 stage d: FTESO right-hand side */
+            const double tmp12 = fabs(tmp11);
+            const double tmp13 = -((tmp11 > 0.0) ? (1.0) : (((tmp11 < 0.0) ? (-1.0) : (0.0))));
+            const double f_d2 = p->eta2 * pow(tmp12, p->alpha1) * tmp13 - a1 * xs_d2 + tmp3 + xs_d3;
+            const double f_d3 = p->eta3 * pow(tmp12, p->alpha2) * tmp13;
+            const double tmp14 = 0.16666666666666666 * Ts;
+            const double xh1_next = tmp14 * (f_a1 + 2.0 * f_b1 + 2.0 * f_c1 + f_d1) + xh1; /* classical RK4 over Ts */
+            const double xh2_next = tmp14 * (f_a2 + 2.0 * f_b2 + 2.0 * f_c2 + f_d2) + xh2;
+            const double xh3_next = tmp14 * (f_a3 + 2.0 * f_b3 + 2.0 * f_c3 + f_d3) + xh3;
             if (isfinite(u_raw) && isfinite(xh1_next) && isfinite(xh2_next) && isfinite(xh3_next)) { /* accept the sample only if the command and the next estimate are finite */
                 out->u = u_raw;
                 out->u_raw = u_raw;

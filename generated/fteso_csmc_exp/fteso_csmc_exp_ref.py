@@ -16,11 +16,18 @@ UINT32_MAX = 4294967295
 
 # Constants folded at generation time.
 Ts = 0.0001  # sample time [s]
+Phi_11 = 0.9852018996489137  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
+Phi_12 = 8.85500897033777e-05  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
+Phi_13 = 4.614888152899131e-09  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
+Phi_21 = -283.94471764285095  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
+Phi_22 = 0.7751610868725017  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
+Phi_23 = 8.85500897033777e-05  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
+Bd_1 = 0.24251237243484935  # Bd = int_0^Ts expm(A_e*tau) d tau * B_e
+Bd_2 = 4653.307213912498  # Bd = int_0^Ts expm(A_e*tau) d tau * B_e
 a0 = 3206600.0  # plant (2), folded at generation time
 a1 = 2372.0  # plant (2), folded at generation time
 b0 = 52550000.0  # plant (2), folded at generation time
 inv_Ts = 10000.0  # 1/Ts, folded at generation time
-inv_b0 = 1.9029495718363465e-08  # 1/b0, folded at generation time
 
 
 def _div(a, b):
@@ -215,50 +222,51 @@ def step(st, p, inp, out):
             e2 = xh2 - xd_dot  # velocity tracking error x2 - xd'
             s = p.cc * e1 + e2  # s_c = e2 + cc*e1, below (43)
             sigma_s = _fmax(-1.0, _fmin(1.0, _div(inv_Ts * s, p.k6)))  # implicit sign(s+) of CSMC (43): projection of s/(Ts*b) onto [-1, 1] (Acary-Brogliato)
-            tmp0 = p.k6 * sigma_s
-            s_next = _div(s - Ts * tmp0, Ts * p.k5 + 1.0)  # s at the end of the sample: backward Euler of the reaching law
-            tmp1 = -(a0 * y)
-            tmp2 = xh3 - a1 * xh2
-            u_raw = inv_b0 * (-(p.cc * e2) - p.k5 * s_next - tmp0 - tmp1 - tmp2 + xd_ddot)  # CSMC (43) with its reaching law at the end of the sample (implicit), before command limits
-            tmp3 = xh1 - y
-            f_a1 = xh2 - p.eta1 * tmp3  # RK4 stage a: FTESO right-hand side
-            tmp4 = math.fabs(tmp3)
-            tmp5 = -(1.0 if tmp3 > 0.0 else (-1.0 if tmp3 < 0.0 else 0.0))
-            tmp6 = b0 * u_raw + tmp1
-            f_a2 = p.eta2 * _pow(tmp4, p.alpha1) * tmp5 + tmp2 + tmp6
-            f_a3 = p.eta3 * _pow(tmp4, p.alpha2) * tmp5
-            tmp7 = 0.5 * Ts
-            xs_b1 = f_a1 * tmp7 + xh1  # RK4 stage b state
-            xs_b2 = f_a2 * tmp7 + xh2
-            xs_b3 = f_a3 * tmp7 + xh3
-            tmp8 = xs_b1 - y
-            f_b1 = xs_b2 - p.eta1 * tmp8  # RK4 stage b: FTESO right-hand side
+            s_next = _div(s - Ts * p.k6 * sigma_s, Ts * p.k5 + 1.0)  # s at t_k+1 to reach: backward Euler of the reaching law
+            e1_free = Phi_11 * y + Phi_12 * xh2 + Phi_13 * xh3 - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot - xd  # error at t_k+1 predicted with u = 0 (ZOH)
+            e2_free = Phi_21 * y + Phi_22 * xh2 + Phi_23 * xh3 - Ts * xd_ddot - xd_dot
+            s_free = p.cc * e1_free + e2_free  # s(t_k+1) predicted with u = 0
+            s_gain = Bd_1 * p.cc + Bd_2  # d s(t_k+1) / d u under the ZOH model (> 0)
+            u_raw = _div(s_next - s_free, s_gain)  # CSMC (43), implicit: the held command whose predicted s(t_k+1) is the projection target, before command limits
+            tmp0 = xh1 - y
+            f_a1 = xh2 - p.eta1 * tmp0  # RK4 stage a: FTESO right-hand side
+            tmp1 = math.fabs(tmp0)
+            tmp2 = -(1.0 if tmp0 > 0.0 else (-1.0 if tmp0 < 0.0 else 0.0))
+            tmp3 = b0 * u_raw - a0 * y
+            f_a2 = p.eta2 * _pow(tmp1, p.alpha1) * tmp2 - a1 * xh2 + tmp3 + xh3
+            f_a3 = p.eta3 * _pow(tmp1, p.alpha2) * tmp2
+            tmp4 = 0.5 * Ts
+            xs_b1 = f_a1 * tmp4 + xh1  # RK4 stage b state
+            xs_b2 = f_a2 * tmp4 + xh2
+            xs_b3 = f_a3 * tmp4 + xh3
+            tmp5 = xs_b1 - y
+            f_b1 = xs_b2 - p.eta1 * tmp5  # RK4 stage b: FTESO right-hand side
+            tmp6 = -(1.0 if tmp5 > 0.0 else (-1.0 if tmp5 < 0.0 else 0.0))
+            tmp7 = math.fabs(tmp5)
+            f_b2 = p.eta2 * tmp6 * _pow(tmp7, p.alpha1) - a1 * xs_b2 + tmp3 + xs_b3
+            f_b3 = p.eta3 * tmp6 * _pow(tmp7, p.alpha2)
+            xs_c1 = f_b1 * tmp4 + xh1  # RK4 stage c state
+            xs_c2 = f_b2 * tmp4 + xh2
+            xs_c3 = f_b3 * tmp4 + xh3
+            tmp8 = xs_c1 - y
+            f_c1 = xs_c2 - p.eta1 * tmp8  # RK4 stage c: FTESO right-hand side
             tmp9 = math.fabs(tmp8)
             tmp10 = -(1.0 if tmp8 > 0.0 else (-1.0 if tmp8 < 0.0 else 0.0))
-            f_b2 = p.eta2 * tmp10 * _pow(tmp9, p.alpha1) - a1 * xs_b2 + tmp6 + xs_b3
-            f_b3 = p.eta3 * tmp10 * _pow(tmp9, p.alpha2)
-            xs_c1 = f_b1 * tmp7 + xh1  # RK4 stage c state
-            xs_c2 = f_b2 * tmp7 + xh2
-            xs_c3 = f_b3 * tmp7 + xh3
-            tmp11 = xs_c1 - y
-            f_c1 = xs_c2 - p.eta1 * tmp11  # RK4 stage c: FTESO right-hand side
-            tmp12 = math.fabs(tmp11)
-            tmp13 = -(1.0 if tmp11 > 0.0 else (-1.0 if tmp11 < 0.0 else 0.0))
-            f_c2 = p.eta2 * _pow(tmp12, p.alpha1) * tmp13 - a1 * xs_c2 + tmp6 + xs_c3
-            f_c3 = p.eta3 * _pow(tmp12, p.alpha2) * tmp13
+            f_c2 = p.eta2 * tmp10 * _pow(tmp9, p.alpha1) - a1 * xs_c2 + tmp3 + xs_c3
+            f_c3 = p.eta3 * tmp10 * _pow(tmp9, p.alpha2)
             xs_d1 = Ts * f_c1 + xh1  # RK4 stage d state
             xs_d2 = Ts * f_c2 + xh2
             xs_d3 = Ts * f_c3 + xh3
-            tmp14 = xs_d1 - y
-            f_d1 = xs_d2 - p.eta1 * tmp14  # RK4 stage d: FTESO right-hand side
-            tmp15 = math.fabs(tmp14)
-            tmp16 = -(1.0 if tmp14 > 0.0 else (-1.0 if tmp14 < 0.0 else 0.0))
-            f_d2 = p.eta2 * _pow(tmp15, p.alpha1) * tmp16 - a1 * xs_d2 + tmp6 + xs_d3
-            f_d3 = p.eta3 * _pow(tmp15, p.alpha2) * tmp16
-            tmp17 = 0.16666666666666666 * Ts
-            xh1_next = tmp17 * (f_a1 + 2.0 * f_b1 + 2.0 * f_c1 + f_d1) + xh1  # classical RK4 over Ts
-            xh2_next = tmp17 * (f_a2 + 2.0 * f_b2 + 2.0 * f_c2 + f_d2) + xh2
-            xh3_next = tmp17 * (f_a3 + 2.0 * f_b3 + 2.0 * f_c3 + f_d3) + xh3
+            tmp11 = xs_d1 - y
+            f_d1 = xs_d2 - p.eta1 * tmp11  # RK4 stage d: FTESO right-hand side
+            tmp12 = math.fabs(tmp11)
+            tmp13 = -(1.0 if tmp11 > 0.0 else (-1.0 if tmp11 < 0.0 else 0.0))
+            f_d2 = p.eta2 * _pow(tmp12, p.alpha1) * tmp13 - a1 * xs_d2 + tmp3 + xs_d3
+            f_d3 = p.eta3 * _pow(tmp12, p.alpha2) * tmp13
+            tmp14 = 0.16666666666666666 * Ts
+            xh1_next = tmp14 * (f_a1 + 2.0 * f_b1 + 2.0 * f_c1 + f_d1) + xh1  # classical RK4 over Ts
+            xh2_next = tmp14 * (f_a2 + 2.0 * f_b2 + 2.0 * f_c2 + f_d2) + xh2
+            xh3_next = tmp14 * (f_a3 + 2.0 * f_b3 + 2.0 * f_c3 + f_d3) + xh3
             if (math.isfinite(u_raw)
                     and math.isfinite(xh1_next)
                     and math.isfinite(xh2_next)

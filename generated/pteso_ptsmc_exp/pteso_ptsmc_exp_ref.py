@@ -381,8 +381,8 @@ def step(st, p, inp, out):
             Gamma2_next = None  # set by the branch below
             sigma1_next = None
             sigma2_next = None
-            if p.T2 > Ts * float(tick + 1):  # phase of Gamma_2 at t0 + Ts
-                Gamma2_next = _div(1.0, p.T2 - Ts * float(tick + 1) + p.mu2)  # Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4)
+            if p.T2 > Ts * float(((tick + 1) & 0xFFFFFFFF)):  # phase of Gamma_2 at t0 + Ts
+                Gamma2_next = _div(1.0, p.T2 - Ts * float(((tick + 1) & 0xFFFFFFFF)) + p.mu2)  # Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4)
                 tmp4 = Gamma2_next * Gamma2_next
                 sigma1_next = Gamma2_next * p.c1 + p.c2 * tmp4 + tmp4  # d s / d e1 of (25) at t0 + Ts, differentiated
                 sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
@@ -705,5 +705,5 @@ def step(st, p, inp, out):
             st.xh2 = xh2_pred
             st.xh3 = xh3_pred
     if ((not params_ok) or (t < p.T1 or t < p.T2)) and tick < 4294967295:  # advance time until every Gamma is constant; the counter never wraps
-        st.tick = tick + 1
+        st.tick = ((tick + 1) & 0xFFFFFFFF)
     return status

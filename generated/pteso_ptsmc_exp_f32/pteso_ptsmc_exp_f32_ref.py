@@ -436,8 +436,8 @@ def step(st, p, inp, out):
             Gamma2_next = None  # set by the branch below
             sigma1_next = None
             sigma2_next = None
-            if _f(p.T2) > _f(_div(_f(float(tick + 1)), rate)):  # phase of Gamma_2 at t0 + Ts
-                Gamma2_next = _f(_div(1.0, _f(_f(_f(p.T2) + _f(p.mu2)) - _f(_div(_f(float(tick + 1)), rate)))))  # Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4)
+            if _f(p.T2) > _f(_div(_f(float(((tick + 1) & 0xFFFFFFFF))), rate)):  # phase of Gamma_2 at t0 + Ts
+                Gamma2_next = _f(_div(1.0, _f(_f(_f(p.T2) + _f(p.mu2)) - _f(_div(_f(float(((tick + 1) & 0xFFFFFFFF))), rate)))))  # Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4)
                 tmp4 = _f(Gamma2_next * Gamma2_next)
                 sigma1_next = _f(_f(_f(Gamma2_next * _f(p.c1)) + _f(_f(p.c2) * tmp4)) + tmp4)  # d s / d e1 of (25) at t0 + Ts, differentiated
                 sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
@@ -706,5 +706,5 @@ def step(st, p, inp, out):
             st.xh2 = xh2_pred
             st.xh3 = xh3_pred
     if ((not params_ok) or (t < _f(p.T1) or t < _f(p.T2))) and tick < 4294967295:  # advance time until every Gamma is constant; the counter never wraps
-        st.tick = tick + 1
+        st.tick = ((tick + 1) & 0xFFFFFFFF)
     return status

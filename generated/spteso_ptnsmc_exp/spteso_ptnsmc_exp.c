@@ -41,13 +41,10 @@ static const double Gam_12 = 4.614888152899131e-09; /* Gamma = int_0^Ts expm(A_e
 static const double Gam_21 = -0.014798100351086354; /* Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts) */
 static const double Gam_22 = 8.85500897033777e-05; /* Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts) */
 static const double Gam_33 = 0.0001; /* Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts) */
-static const double a0 = 3206600.0; /* plant (2), folded at generation time */
-static const double a1 = 2372.0; /* plant (2), folded at generation time */
 static const double inv_Ts = 10000.0; /* 1/Ts, folded at generation time */
 static const double inv_Ack1_3 = 8.878724822979046e-09; /* 1/Ack1_3, folded at generation time */
 static const double inv_Gam_11 = 10050.594249016922; /* 1/Gam_11, folded at generation time */
 static const double inv_Gam_12 = 216689975.3294752; /* 1/Gam_12, folded at generation time */
-static const double inv_b0 = 1.9029495718363465e-08; /* 1/b0, folded at generation time */
 
 const spteso_ptnsmc_exp_params spteso_ptnsmc_exp_default_params = {
     .zeta1 = 2878.0,
@@ -266,18 +263,21 @@ int spteso_ptnsmc_exp_step(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
                 L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3;
             }
             const double tmp4 = p->T2 - t;
-            const int tmp5 = p->T2 < p->Theta_max * tmp4;
-            const double Theta = ((tmp5) ? (p->T2 / tmp4) : (((p->T2 > t) ? (p->Theta_max) : (1.0)))); /* Theta(t), eq. (41), capped at Theta_max */
-            const double dTheta = ((tmp5) ? (p->T2 / (tmp4 * tmp4)) : (0.0)); /* Theta'(t), differentiated from (41) */
+            const double Theta = ((p->T2 < p->Theta_max * tmp4) ? (p->T2 / tmp4) : (((p->T2 > t) ? (p->Theta_max) : (1.0)))); /* Theta(t), eq. (41), capped at Theta_max */
             const double e1 = y - xd; /* position tracking error x1 - xd */
             const double e2 = xh2 - xd_dot; /* velocity tracking error x2 - xd' */
-            const double tmp6 = Theta * p->cp;
-            const double s = e1 * tmp6 + e2; /* s_p = e2 + cp*Theta*e1, below (40) */
+            const double s = Theta * p->cp * e1 + e2; /* s_p = e2 + cp*Theta*e1, below (40) */
+            const double tmp5 = Ts * ((double)(tick + 1u));
+            const double tmp6 = p->T2 - tmp5;
+            const double Theta_next = ((p->T2 < p->Theta_max * tmp6) ? (p->T2 / tmp6) : (((p->T2 > tmp5) ? (p->Theta_max) : (1.0)))); /* Theta(t_k+1), eq. (41), capped at Theta_max */
             const double sigma_s = fmax(-1.0, fmin(1.0, inv_Ts * s / p->k4)); /* implicit sign(s+) of PTNSMC (40): projection of s/(Ts*b) onto [-1, 1] (Acary-Brogliato) */
-            const double tmp7 = Theta * p->k3;
-            const double tmp8 = p->k4 * sigma_s;
-            const double s_next = (s - Ts * tmp8) / (Ts * tmp7 + 1.0); /* s at the end of the sample: backward Euler of the reaching law */
-            const double u_raw = inv_b0 * (a0 * y + a1 * xh2 - p->cp * dTheta * e1 - e2 * tmp6 - s_next * tmp7 - tmp8 + xd_ddot - xh3); /* PTNSMC (40) with its reaching law at the end of the sample (implicit), before command limits */
+            const double s_next = (s - Ts * p->k4 * sigma_s) / (Theta * Ts * p->k3 + 1.0); /* s at t_k+1 to reach: backward Euler of the reaching law */
+            const double e1_free = Phi_11 * y + Phi_12 * xh2 + Phi_13 * xh3 - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot - xd; /* error at t_k+1 predicted with u = 0 (ZOH) */
+            const double e2_free = Phi_21 * y + Phi_22 * xh2 + Phi_23 * xh3 - Ts * xd_ddot - xd_dot;
+            const double tmp7 = Theta_next * p->cp;
+            const double s_free = e1_free * tmp7 + e2_free; /* s(t_k+1) predicted with u = 0 */
+            const double s_gain = Bd_1 * tmp7 + Bd_2; /* d s(t_k+1) / d u under the ZOH model (> 0) */
+            const double u_raw = (s_next - s_free) / s_gain; /* PTNSMC (40), implicit: the held command whose predicted s(t_k+1) is the projection target, before command limits */
             const double u = ((p->u_max < u_raw) ? (p->u_max) : (((p->u_min > u_raw) ? (p->u_min) : (u_raw)))); /* command limits [u_min, u_max] */
             double xh1_next; /* set by the branch below */
             double xh2_next;
@@ -293,30 +293,30 @@ int spteso_ptnsmc_exp_step(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
                 const double sigma_obs = fmax(-1.0, fmin(1.0, xt1 / c_sign)); /* implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato) */
                 const double r_cubic = fmax(0.0, fabs(xt1) - c_sign); /* |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0) */
                 const double q0 = fmin(pow(r_cubic, 0.3333333333333333), fmin(inv_Gam_12 * r_cubic / p->zeta2, sqrt(inv_Gam_11 * r_cubic / p->zeta1))); /* Newton start: the smallest one-term bound, within 3x above the root */
-                const double tmp9 = Gam_12 * p->zeta2;
-                const double tmp10 = Gam_11 * p->zeta1;
-                const double tmp11 = 2.0 * tmp10;
-                const double tmp12 = q0 * q0;
-                const double q1 = q0 - (q0 * q0 * q0 + q0 * tmp9 - r_cubic + tmp10 * tmp12) / (q0 * tmp11 + 3.0 * tmp12 + tmp9); /* Newton step on the cubic (convex, increasing: monotone from above) */
-                const double tmp13 = q1 * q1;
-                const double q2 = q1 - (q1 * q1 * q1 + q1 * tmp9 - r_cubic + tmp10 * tmp13) / (q1 * tmp11 + 3.0 * tmp13 + tmp9);
-                const double tmp14 = q2 * q2;
-                const double q3 = q2 - (q2 * q2 * q2 + q2 * tmp9 - r_cubic + tmp10 * tmp14) / (q2 * tmp11 + 3.0 * tmp14 + tmp9);
-                const double tmp15 = q3 * q3;
-                const double q4 = q3 - (q3 * q3 * q3 + q3 * tmp9 - r_cubic + tmp10 * tmp15) / (q3 * tmp11 + 3.0 * tmp15 + tmp9);
-                const double tmp16 = q4 * q4;
-                const double q5 = q4 - (q4 * q4 * q4 + q4 * tmp9 - r_cubic + tmp10 * tmp16) / (q4 * tmp11 + 3.0 * tmp16 + tmp9);
-                const double tmp17 = q5 * q5;
-                const double q6 = q5 - (q5 * q5 * q5 + q5 * tmp9 - r_cubic + tmp10 * tmp17) / (q5 * tmp11 + 3.0 * tmp17 + tmp9);
-                const double tmp18 = ((xt1 > 0.0) ? (1.0) : (((xt1 < 0.0) ? (-1.0) : (0.0))));
-                const double K1 = q6 * q6 * tmp18 * p->zeta1; /* finite-time correction K_j(w) of (38) at the implicit w */
-                const double K2 = q6 * tmp18 * p->zeta2;
+                const double tmp8 = Gam_11 * p->zeta1;
+                const double tmp9 = 2.0 * tmp8;
+                const double tmp10 = q0 * q0;
+                const double tmp11 = Gam_12 * p->zeta2;
+                const double q1 = q0 - (q0 * q0 * q0 + q0 * tmp11 - r_cubic + tmp10 * tmp8) / (q0 * tmp9 + 3.0 * tmp10 + tmp11); /* Newton step on the cubic (convex, increasing: monotone from above) */
+                const double tmp12 = q1 * q1;
+                const double q2 = q1 - (q1 * q1 * q1 + q1 * tmp11 - r_cubic + tmp12 * tmp8) / (q1 * tmp9 + tmp11 + 3.0 * tmp12);
+                const double tmp13 = q2 * q2;
+                const double q3 = q2 - (q2 * q2 * q2 + q2 * tmp11 - r_cubic + tmp13 * tmp8) / (q2 * tmp9 + tmp11 + 3.0 * tmp13);
+                const double tmp14 = q3 * q3;
+                const double q4 = q3 - (q3 * q3 * q3 + q3 * tmp11 - r_cubic + tmp14 * tmp8) / (q3 * tmp9 + tmp11 + 3.0 * tmp14);
+                const double tmp15 = q4 * q4;
+                const double q5 = q4 - (q4 * q4 * q4 + q4 * tmp11 - r_cubic + tmp15 * tmp8) / (q4 * tmp9 + tmp11 + 3.0 * tmp15);
+                const double tmp16 = q5 * q5;
+                const double q6 = q5 - (q5 * q5 * q5 + q5 * tmp11 - r_cubic + tmp16 * tmp8) / (q5 * tmp9 + tmp11 + 3.0 * tmp16);
+                const double tmp17 = ((xt1 > 0.0) ? (1.0) : (((xt1 < 0.0) ? (-1.0) : (0.0))));
+                const double K1 = q6 * q6 * tmp17 * p->zeta1; /* finite-time correction K_j(w) of (38) at the implicit w */
+                const double K2 = q6 * tmp17 * p->zeta2;
                 const double K3 = sigma_obs * p->zeta3;
-                const double tmp19 = Gam_33 * K3;
-                const double tmp20 = inv_Ack1_3 * tmp19;
-                const double xc1 = Gam_11 * K1 + Gam_12 * K2 + tmp20 + xh1; /* corrected estimate xh + D*K(w) at t_k */
-                const double xc2 = Ack1_2 * tmp20 + Gam_21 * K1 + Gam_22 * K2 + xh2;
-                const double xc3 = tmp19 + xh3;
+                const double tmp18 = Gam_33 * K3;
+                const double tmp19 = inv_Ack1_3 * tmp18;
+                const double xc1 = Gam_11 * K1 + Gam_12 * K2 + tmp19 + xh1; /* corrected estimate xh + D*K(w) at t_k */
+                const double xc2 = Ack1_2 * tmp19 + Gam_21 * K1 + Gam_22 * K2 + xh2;
+                const double xc3 = tmp18 + xh3;
                 xh1_next = Bd_1 * u + Phi_11 * xc1 + Phi_12 * xc2 + Phi_13 * xc3; /* exact ZOH of the model over Ts: Phi*xc + Bd*u */
                 xh2_next = Bd_2 * u + Phi_21 * xc1 + Phi_22 * xc2 + Phi_23 * xc3;
                 xh3_next = xc3;

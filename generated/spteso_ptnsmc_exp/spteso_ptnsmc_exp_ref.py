@@ -41,13 +41,10 @@ Gam_12 = 4.614888152899131e-09  # Gamma = int_0^Ts expm(A_e*tau) d tau (a correc
 Gam_21 = -0.014798100351086354  # Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts)
 Gam_22 = 8.85500897033777e-05  # Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts)
 Gam_33 = 0.0001  # Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts)
-a0 = 3206600.0  # plant (2), folded at generation time
-a1 = 2372.0  # plant (2), folded at generation time
 inv_Ts = 10000.0  # 1/Ts, folded at generation time
 inv_Ack1_3 = 8.878724822979046e-09  # 1/Ack1_3, folded at generation time
 inv_Gam_11 = 10050.594249016922  # 1/Gam_11, folded at generation time
 inv_Gam_12 = 216689975.3294752  # 1/Gam_12, folded at generation time
-inv_b0 = 1.9029495718363465e-08  # 1/b0, folded at generation time
 
 
 def _div(a, b):
@@ -371,18 +368,21 @@ def step(st, p, inp, out):
                 L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3
                 L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3
             tmp4 = p.T2 - t
-            tmp5 = p.T2 < p.Theta_max * tmp4
-            Theta = (_div(p.T2, tmp4) if tmp5 else (p.Theta_max if p.T2 > t else 1.0))  # Theta(t), eq. (41), capped at Theta_max
-            dTheta = (_div(p.T2, tmp4 * tmp4) if tmp5 else 0.0)  # Theta'(t), differentiated from (41)
+            Theta = (_div(p.T2, tmp4) if p.T2 < p.Theta_max * tmp4 else (p.Theta_max if p.T2 > t else 1.0))  # Theta(t), eq. (41), capped at Theta_max
             e1 = y - xd  # position tracking error x1 - xd
             e2 = xh2 - xd_dot  # velocity tracking error x2 - xd'
-            tmp6 = Theta * p.cp
-            s = e1 * tmp6 + e2  # s_p = e2 + cp*Theta*e1, below (40)
+            s = Theta * p.cp * e1 + e2  # s_p = e2 + cp*Theta*e1, below (40)
+            tmp5 = Ts * float(((tick + 1) & 0xFFFFFFFF))
+            tmp6 = p.T2 - tmp5
+            Theta_next = (_div(p.T2, tmp6) if p.T2 < p.Theta_max * tmp6 else (p.Theta_max if p.T2 > tmp5 else 1.0))  # Theta(t_k+1), eq. (41), capped at Theta_max
             sigma_s = _fmax(-1.0, _fmin(1.0, _div(inv_Ts * s, p.k4)))  # implicit sign(s+) of PTNSMC (40): projection of s/(Ts*b) onto [-1, 1] (Acary-Brogliato)
-            tmp7 = Theta * p.k3
-            tmp8 = p.k4 * sigma_s
-            s_next = _div(s - Ts * tmp8, Ts * tmp7 + 1.0)  # s at the end of the sample: backward Euler of the reaching law
-            u_raw = inv_b0 * (a0 * y + a1 * xh2 - p.cp * dTheta * e1 - e2 * tmp6 - s_next * tmp7 - tmp8 + xd_ddot - xh3)  # PTNSMC (40) with its reaching law at the end of the sample (implicit), before command limits
+            s_next = _div(s - Ts * p.k4 * sigma_s, Theta * Ts * p.k3 + 1.0)  # s at t_k+1 to reach: backward Euler of the reaching law
+            e1_free = Phi_11 * y + Phi_12 * xh2 + Phi_13 * xh3 - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot - xd  # error at t_k+1 predicted with u = 0 (ZOH)
+            e2_free = Phi_21 * y + Phi_22 * xh2 + Phi_23 * xh3 - Ts * xd_ddot - xd_dot
+            tmp7 = Theta_next * p.cp
+            s_free = e1_free * tmp7 + e2_free  # s(t_k+1) predicted with u = 0
+            s_gain = Bd_1 * tmp7 + Bd_2  # d s(t_k+1) / d u under the ZOH model (> 0)
+            u_raw = _div(s_next - s_free, s_gain)  # PTNSMC (40), implicit: the held command whose predicted s(t_k+1) is the projection target, before command limits
             u = (p.u_max if p.u_max < u_raw else (p.u_min if p.u_min > u_raw else u_raw))  # command limits [u_min, u_max]
             xh1_next = None  # set by the branch below
             xh2_next = None
@@ -398,30 +398,30 @@ def step(st, p, inp, out):
                 sigma_obs = _fmax(-1.0, _fmin(1.0, _div(xt1, c_sign)))  # implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato)
                 r_cubic = _fmax(0.0, math.fabs(xt1) - c_sign)  # |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0)
                 q0 = _fmin(_pow(r_cubic, 0.3333333333333333), _fmin(_div(inv_Gam_12 * r_cubic, p.zeta2), _sqrt(_div(inv_Gam_11 * r_cubic, p.zeta1))))  # Newton start: the smallest one-term bound, within 3x above the root
-                tmp9 = Gam_12 * p.zeta2
-                tmp10 = Gam_11 * p.zeta1
-                tmp11 = 2.0 * tmp10
-                tmp12 = q0 * q0
-                q1 = q0 - _div(q0 * q0 * q0 + q0 * tmp9 - r_cubic + tmp10 * tmp12, q0 * tmp11 + 3.0 * tmp12 + tmp9)  # Newton step on the cubic (convex, increasing: monotone from above)
-                tmp13 = q1 * q1
-                q2 = q1 - _div(q1 * q1 * q1 + q1 * tmp9 - r_cubic + tmp10 * tmp13, q1 * tmp11 + 3.0 * tmp13 + tmp9)
-                tmp14 = q2 * q2
-                q3 = q2 - _div(q2 * q2 * q2 + q2 * tmp9 - r_cubic + tmp10 * tmp14, q2 * tmp11 + 3.0 * tmp14 + tmp9)
-                tmp15 = q3 * q3
-                q4 = q3 - _div(q3 * q3 * q3 + q3 * tmp9 - r_cubic + tmp10 * tmp15, q3 * tmp11 + 3.0 * tmp15 + tmp9)
-                tmp16 = q4 * q4
-                q5 = q4 - _div(q4 * q4 * q4 + q4 * tmp9 - r_cubic + tmp10 * tmp16, q4 * tmp11 + 3.0 * tmp16 + tmp9)
-                tmp17 = q5 * q5
-                q6 = q5 - _div(q5 * q5 * q5 + q5 * tmp9 - r_cubic + tmp10 * tmp17, q5 * tmp11 + 3.0 * tmp17 + tmp9)
-                tmp18 = (1.0 if xt1 > 0.0 else (-1.0 if xt1 < 0.0 else 0.0))
-                K1 = q6 * q6 * tmp18 * p.zeta1  # finite-time correction K_j(w) of (38) at the implicit w
-                K2 = q6 * tmp18 * p.zeta2
+                tmp8 = Gam_11 * p.zeta1
+                tmp9 = 2.0 * tmp8
+                tmp10 = q0 * q0
+                tmp11 = Gam_12 * p.zeta2
+                q1 = q0 - _div(q0 * q0 * q0 + q0 * tmp11 - r_cubic + tmp10 * tmp8, q0 * tmp9 + 3.0 * tmp10 + tmp11)  # Newton step on the cubic (convex, increasing: monotone from above)
+                tmp12 = q1 * q1
+                q2 = q1 - _div(q1 * q1 * q1 + q1 * tmp11 - r_cubic + tmp12 * tmp8, q1 * tmp9 + tmp11 + 3.0 * tmp12)
+                tmp13 = q2 * q2
+                q3 = q2 - _div(q2 * q2 * q2 + q2 * tmp11 - r_cubic + tmp13 * tmp8, q2 * tmp9 + tmp11 + 3.0 * tmp13)
+                tmp14 = q3 * q3
+                q4 = q3 - _div(q3 * q3 * q3 + q3 * tmp11 - r_cubic + tmp14 * tmp8, q3 * tmp9 + tmp11 + 3.0 * tmp14)
+                tmp15 = q4 * q4
+                q5 = q4 - _div(q4 * q4 * q4 + q4 * tmp11 - r_cubic + tmp15 * tmp8, q4 * tmp9 + tmp11 + 3.0 * tmp15)
+                tmp16 = q5 * q5
+                q6 = q5 - _div(q5 * q5 * q5 + q5 * tmp11 - r_cubic + tmp16 * tmp8, q5 * tmp9 + tmp11 + 3.0 * tmp16)
+                tmp17 = (1.0 if xt1 > 0.0 else (-1.0 if xt1 < 0.0 else 0.0))
+                K1 = q6 * q6 * tmp17 * p.zeta1  # finite-time correction K_j(w) of (38) at the implicit w
+                K2 = q6 * tmp17 * p.zeta2
                 K3 = sigma_obs * p.zeta3
-                tmp19 = Gam_33 * K3
-                tmp20 = inv_Ack1_3 * tmp19
-                xc1 = Gam_11 * K1 + Gam_12 * K2 + tmp20 + xh1  # corrected estimate xh + D*K(w) at t_k
-                xc2 = Ack1_2 * tmp20 + Gam_21 * K1 + Gam_22 * K2 + xh2
-                xc3 = tmp19 + xh3
+                tmp18 = Gam_33 * K3
+                tmp19 = inv_Ack1_3 * tmp18
+                xc1 = Gam_11 * K1 + Gam_12 * K2 + tmp19 + xh1  # corrected estimate xh + D*K(w) at t_k
+                xc2 = Ack1_2 * tmp19 + Gam_21 * K1 + Gam_22 * K2 + xh2
+                xc3 = tmp18 + xh3
                 xh1_next = Bd_1 * u + Phi_11 * xc1 + Phi_12 * xc2 + Phi_13 * xc3  # exact ZOH of the model over Ts: Phi*xc + Bd*u
                 xh2_next = Bd_2 * u + Phi_21 * xc1 + Phi_22 * xc2 + Phi_23 * xc3
                 xh3_next = xc3
@@ -470,5 +470,5 @@ def step(st, p, inp, out):
             st.xh2 = xh2_pred
             st.xh3 = xh3_pred
     if ((not params_ok) or (t < p.T1 or t < p.T2)) and tick < 4294967295:  # advance time until every Gamma is constant; the counter never wraps
-        st.tick = tick + 1
+        st.tick = ((tick + 1) & 0xFFFFFFFF)
     return status
