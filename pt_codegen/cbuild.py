@@ -123,8 +123,13 @@ def strict_flags(manifest: dict) -> list[str]:
 def compile_object(gen_dir: Path, out: Path, compiler: str = "gcc", extra: list[str] | None = None) -> Path:
     """Compile the design's .c to an object file with the strict flags; raise on any warning."""
     m = load_manifest(gen_dir)
+    return compile_source(Path(gen_dir) / m["files"]["source"], m, out, compiler, extra)
+
+
+def compile_source(src: Path, m: dict, out: Path, compiler: str = "gcc", extra: list[str] | None = None) -> Path:
+    """Compile the step source ``src`` of the design of manifest ``m`` with the strict flags;
+    raise :class:`CompileFailed` on any warning."""
     cc = working_compiler(compiler)
-    src = Path(gen_dir) / m["files"]["source"]
     cmd = [cc, *strict_flags(m), *(extra or ["-O2", "-fPIC"]), "-c", str(src), "-o", str(out)]
     res = subprocess.run(cmd, capture_output=True, text=True)
     if res.returncode != 0 or res.stderr.strip():
@@ -193,7 +198,7 @@ def build(gen_dir: str | Path, compiler: str = "gcc", cflags: list[str] | None =
     base.mkdir(parents=True, exist_ok=True)
     so = base / (modname + (sysconfig.get_config_var("EXT_SUFFIX") or ".so"))
     if not so.is_file():
-        _build_module(m, gen_dir, modname, so, compiler, flags)
+        build_module(m, gen_dir, modname, so, compiler, flags)
     spec = importlib.util.spec_from_file_location(modname, so)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
@@ -201,21 +206,24 @@ def build(gen_dir: str | Path, compiler: str = "gcc", cflags: list[str] | None =
     return CDesign(mod.ffi, mod.lib, m)
 
 
-def _build_module(m: dict, gen_dir: Path, modname: str, so: Path, compiler: str, flags: list[str]) -> None:
+def build_module(m: dict, gen_dir: Path, modname: str, so: Path, compiler: str, flags: list[str],
+                  extra_cdef: str = "", extra_source: str = "", glue_flags: tuple[str, ...] = ()) -> None:
     """The design's object (strict flags) and cffi's glue, linked into ``so`` by ``compiler``;
-    built in a fresh folder and moved into place, so concurrent builds never see half a file."""
+    built in a fresh folder and moved into place, so concurrent builds never see half a file.
+    ``extra_cdef``/``extra_source``: more C declared to and compiled into the glue (the sweep's
+    batch simulator), with ``glue_flags``."""
     cc = working_compiler(compiler)
     with tempfile.TemporaryDirectory(dir=so.parent) as tmp:
-        obj = compile_object(gen_dir, Path(tmp) / (m["name"] + ".o"), compiler, flags)
+        obj = compile_source(Path(gen_dir) / m["files"]["source"], m, Path(tmp) / (m["name"] + ".o"), compiler, flags)
         ffi = cffi.FFI()
-        ffi.cdef(cdef(m))
-        ffi.set_source(modname, f'#include "{m["files"]["header"]}"')
+        ffi.cdef(cdef(m) + ("\n" + extra_cdef if extra_cdef else ""))
+        ffi.set_source(modname, extra_source or f'#include "{m["files"]["header"]}"')
         glue = Path(tmp) / f"{modname}.c"
         with contextlib.redirect_stdout(io.StringIO()):  # cffi announces "generating ..." on stdout
             ffi.emit_c_code(str(glue))
         out = Path(tmp) / so.name
         link = [f for f in flags if f.startswith("-fsanitize")]
-        cmd = [cc, "-shared", "-fPIC", "-O2", f"-I{sysconfig.get_paths()['include']}", f"-I{gen_dir}",
+        cmd = [cc, "-shared", "-fPIC", "-O2", *glue_flags, f"-I{sysconfig.get_paths()['include']}", f"-I{gen_dir}",
                str(glue), str(obj), *link, "-o", str(out)]
         res = subprocess.run(cmd, capture_output=True, text=True)
         if res.returncode != 0:

@@ -78,9 +78,12 @@ def test_fteso_alpha_out_of_range_is_refused():
 
 
 def test_sampled_loop_fails_for_large_k5():
-    """Ts*k5 = 3 (k5 = 3e4 at Ts = 1e-4): |1 - 3| = 2 > 1, the gating sampled row fails."""
+    """The paper's law (43) sampled (explicit): Ts*k5 = 3 (k5 = 3e4 at Ts = 1e-4) gives
+    |1 - 3| = 2 > 1, the gating sampled row fails.  The implicit (projection) law's multiplier
+    1/(1 + Ts*k5) is below 1 for every gain: the same k5 passes."""
     d = load_design("fteso_csmc", "exp").with_values(controller__k5=3e4)
-    assert check_design(d, full=False).exit_status == 1
+    assert check_design(d.with_values(design__controller="explicit"), full=False).exit_status == 1
+    assert check_design(d.with_values(design__controller="implicit"), full=False).exit_status == 0
 
 
 def _cli(*args, tmp=None):
@@ -94,7 +97,7 @@ def test_cli_exit_codes(tmp_path):
     assert _cli("spteso_ptnsmc", "--preset", "sim-a").returncode == 0
     assert _cli("fteso_csmc", "--preset", "exp").returncode == 0
     bad = tmp_path / "k5.toml"
-    bad.write_text("[controller]\nk5 = 3.0e4\n")
+    bad.write_text('[design]\ncontroller = "explicit"\n[controller]\nk5 = 3.0e4\n')
     assert _cli("fteso_csmc", "--preset", "exp", "--design-file", str(bad)).returncode == 1
     bad.write_text("[observer]\nalpha1 = 1.2\n")
     assert _cli("fteso_csmc", "--preset", "exp", "--design-file", str(bad)).returncode == 2

@@ -18,21 +18,18 @@ from __future__ import annotations
 
 import hashlib
 import importlib.util
-import os
-import shutil
 import sys
+import sysconfig
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-import cffi
 import numpy as np
 import sympy as sp
 from sympy.printing.lambdarepr import LambdaPrinter
 
 from .. import scenario
-from ..cbuild import cdef as step_cdef
-from ..cbuild import compile_object, find_compiler
+from ..cbuild import build_module, private_cache
 from ..plant import plant_rhs
 from ..design import Design
 from ..backends.c.literals import float_literal
@@ -295,49 +292,28 @@ class Sources:
                    (gen_dir / f["source"]).read_text(encoding="utf-8"), plant_code(design), design.delay)
 
 
-def _build_base() -> Path:
-    return Path(tempfile.gettempdir()) / "pt_codegen_sweep"
-
-
-def _compile(src: Sources, where: Path, modname: str) -> None:
-    """Write the sources into ``where`` and build the cffi module there."""
+def _compile(src: Sources, where: Path, modname: str, so: Path) -> None:
+    """Write the step's sources into ``where`` and link the step (strict flags) with the batch
+    simulator into ``so``, through the same builder as every cffi module of the project."""
     m = src.manifest
-    where.mkdir(parents=True, exist_ok=True)
     (where / m["files"]["header"]).write_text(src.header, encoding="utf-8")
     (where / m["files"]["source"]).write_text(src.source, encoding="utf-8")
-    (where / "manifest.json").write_text(__import__("json").dumps(m), encoding="utf-8")
-    obj = compile_object(where, where / (m["name"] + ".o"), "gcc", ["-O2", "-fPIC"])
-    ffi = cffi.FFI()
-    ffi.cdef(step_cdef(m) + "\n" + sim_cdef(m))
-    ffi.set_source(modname, sim_source(m, src.plant, src.delay), include_dirs=[str(where)], extra_objects=[str(obj)],
-                   extra_compile_args=["-std=c99", "-ffp-contract=off", "-O3"])
-    old = os.environ.get("CC")
-    os.environ["CC"] = find_compiler("gcc")
-    try:
-        ffi.compile(tmpdir=str(where), verbose=False)
-    finally:
-        if old is None:
-            os.environ.pop("CC", None)
-        else:
-            os.environ["CC"] = old
+    build_module(m, where, modname, so, "gcc", ["-O2", "-fPIC"], extra_cdef=sim_cdef(m),
+                 extra_source=sim_source(m, src.plant, src.delay), glue_flags=("-std=c99", "-ffp-contract=off", "-O3"))
 
 
 def build(src: Sources):
-    """The compiled simulator of ``src`` (built once into a folder keyed by its sources; a
-    process that finds no build compiles one in a private folder and moves it into place)."""
+    """The compiled simulator of ``src``: built once into the user's private cache, keyed by its
+    sources (a build is made in a fresh folder and moved into place, so concurrent workers never
+    load half a file)."""
     modname = f"_ptc_sweep_{src.manifest['name']}_{src.key}"
     if modname in sys.modules:
         return sys.modules[modname]
-    final = _build_base() / modname
-    if not list(final.glob(f"{modname}*.so")):
-        tmp = _build_base() / f".{modname}.{os.getpid()}"
-        shutil.rmtree(tmp, ignore_errors=True)
-        _compile(src, tmp, modname)
-        try:
-            os.replace(tmp, final)
-        except OSError:  # another process got there first: use its build
-            shutil.rmtree(tmp, ignore_errors=True)
-    so = next(final.glob(f"{modname}*.so"))
+    base = private_cache("pt_codegen_sweep")
+    so = base / (modname + (sysconfig.get_config_var("EXT_SUFFIX") or ".so"))
+    if not so.is_file():
+        with tempfile.TemporaryDirectory(dir=base) as tmp:
+            _compile(src, Path(tmp), modname, so)
     spec = importlib.util.spec_from_file_location(modname, so)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
