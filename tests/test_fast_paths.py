@@ -70,9 +70,9 @@ def test_gain_cache_never_changes_a_result(name, backend):
 
 
 def test_nan_command_is_rejected_with_limits():
-    """With command limits, a NaN command of the law (here from a NaN gain c1 set at run time)
-    gives status BAD_RESULT and the last applied command, in C and Python: the clamp passes the
-    NaN on to the finiteness check instead of turning it into u_min."""
+    """With command limits, a NaN gain c1 set at run time never passes as a command: the
+    parameter check rejects it (status BAD_PARAMS, 3) and the step holds the last applied
+    command, in C and Python, instead of the clamp turning a NaN command into u_min."""
     require_compiler("gcc")
     for s in (CStepper(GENERATED / "pteso_ptsmc_exp"), PyStepper(GENERATED / "pteso_ptsmc_exp")):
         inp = {"y": 1.0, "xd": 2.0, "xd_dot": 0.0, "xd_ddot": 0.0}
@@ -81,4 +81,4 @@ def test_nan_command_is_rejected_with_limits():
         before = s.state()
         s.set_param("c1", math.nan)
         status, out2 = s.step(inp)
-        assert status == 2 and out2["u"] == out["u"] == before["u_prev"]
+        assert status == 3 and out2["u"] == out["u"] == before["u_prev"]

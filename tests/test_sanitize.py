@@ -112,12 +112,19 @@ def test_sanitizers_catch_a_planted_bug(tmp_path, plant, finding):
     m = load_manifest(gen)
     c = gen / m["files"]["source"]
     text = c.read_text()
-    anchor = "    return status;\n}"
-    assert text.count(anchor) == 1
-    c.write_text(text.replace(anchor, f"    {plant}\n{anchor}"))
+    c.write_text(plant_in_step(text, plant))
     exe = build_driver(gen, replay_source(m), tmp_path / "b", SANITIZE_FLAGS + ["-O0", "-Wno-error"], name="replay")
     r = replay(exe, m, [{n: 0.5 for n in ("y", "v", "xd", "xd_dot", "xd_ddot")}] * 3)
     assert r.returncode != 0 and finding in r.stderr, r.stderr[-2000:]
+
+
+def plant_in_step(text: str, code: str) -> str:
+    """``text`` with ``code`` planted just before the step function's ``return status;`` (the
+    step is the file's last function; init and the parameter checks return a status too)."""
+    anchor = "    return status;\n}"
+    head, sep, tail = text.rpartition(anchor)
+    assert sep and "_step(" in head[head.rfind("\nint "):], "the step function is not the last one"
+    return f"{head}    {code}\n{anchor}{tail}"
 
 
 def sanitized_env() -> dict[str, str]:
@@ -143,7 +150,7 @@ def test_back_to_back_suite_under_sanitizers(tmp_path):
     gen = tmp_path / "planted"
     shutil.copytree(ROOT / "generated" / "pteso_ptsmc_sim_a", gen)
     c = gen / "pteso_ptsmc_sim_a.c"
-    c.write_text(c.read_text().replace("    return status;\n}", "    { volatile int i = 3; int a[3] = {0, 1, 2}; const int *q = a; status += q[i]; }\n    return status;\n}"))
+    c.write_text(plant_in_step(c.read_text(), "{ volatile int i = 3; int a[3] = {0, 1, 2}; const int *q = a; status += q[i]; }"))
     code = ("import sys; from pt_codegen.steppers import CStepper\n"
             f"s = CStepper({str(gen)!r}, cflags=['-O0', '-fPIC', '-Wno-error'])\n"
             "s.step({'y': 0.5, 'v': 0.0, 'xd': 0.5, 'xd_dot': 0.0, 'xd_ddot': 0.0})\nprint('not caught')\n")
