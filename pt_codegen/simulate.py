@@ -140,15 +140,18 @@ def continuous_rhs(design: Design) -> ca.Function:
 
 
 def simulate_continuous(design: Design, x0: tuple[float, float] | None = None, dt: float = 1e-6,
-                        t_end: float | None = None, record_every: int = 10) -> Run:
-    """Fine-step RK4 of the continuous design (the paper's setting)."""
+                        t_end: float | None = None, record_every: int = 10,
+                        max_records: int = CONTINUOUS_RECORDS_MAX) -> Run:
+    """Fine-step RK4 of the continuous design (the paper's setting).  ``max_records`` bounds the
+    allocation (the CLI keeps the default; the reproduction's step table records every step of
+    h = 1e-7 s over 0.3 s, 3e6 records, and asks for that many)."""
     x0 = x0 or design.get("scenario.x0")
     t_end = t_end or design.get("scenario.t_end")
     n_blocks = int(round(t_end / (dt * record_every)))
-    if not 1 <= n_blocks <= CONTINUOUS_RECORDS_MAX:
+    if not 1 <= n_blocks <= max_records:
         raise DesignError(f"scenario.t_end (--t-end) = {t_end!r}: the continuous simulation records every {dt * record_every:g} s "
-                          f"and is limited to {CONTINUOUS_RECORDS_MAX} records: allowed [{dt * record_every:g}, "
-                          f"{CONTINUOUS_RECORDS_MAX * dt * record_every:g}] s (use --rate sampled for longer runs)")
+                          f"and is limited to {max_records} records: allowed [{dt * record_every:g}, "
+                          f"{max_records * dt * record_every:g}] s (use --rate sampled for longer runs)")
     f = continuous_rhs(design)
     t, x = ca.SX.sym("t"), ca.SX.sym("x", 5)
     k1 = f(t, x)[0]

@@ -152,11 +152,16 @@ def test_newton_on_the_cubic_is_accurate(preset: str) -> None:
     r = sp.Symbol("r", positive=True)
     cubic = q**3 + c1 * q**2 + c2 * q
 
+    start = sp.lambdify(r, sp.Min(r ** sp.Rational(1, 3), sp.sqrt(r / c1), r / c2))
+    step = sp.lambdify((q, r), q - (cubic - r) / sp.diff(cubic, q))  # one Newton step, applied n times
+
     def newton(n: int):
-        x = sp.Min(r ** sp.Rational(1, 3), sp.sqrt(r / c1), r / c2)
-        for _ in range(n):
-            x = x - (cubic.subs(q, x) - r) / sp.diff(cubic, q).subs(q, x)
-        return sp.lambdify(r, x)
+        def solve(rv: float) -> float:
+            x = start(rv)
+            for _ in range(n):
+                x = step(x, rv)
+            return x
+        return solve
 
     full, short = newton(spteso_zoh.NEWTON_ITERATIONS), newton(2)
     worst_full = worst_short = 0.0

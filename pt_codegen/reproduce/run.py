@@ -317,7 +317,8 @@ def _step_task(cfg: Config, task: tuple, res: Results) -> StepResult:
             m = same.metrics
         else:
             d, _ = design_for(scheme, "sim-a", "continuous", "best")
-            m = sim_metrics(simulate_continuous(d, x0, dt=h, t_end=cfg.sim_t_end, record_every=1), d)
+            m = sim_metrics(simulate_continuous(d, x0, dt=h, t_end=cfg.sim_t_end, record_every=1,
+                                                max_records=int(round(cfg.sim_t_end / h))), d)
         r.metrics = {k: m[k] for k in STEP_KEYS}
     except Exception as exc:
         r.error = _short_error(exc)
