@@ -16,7 +16,7 @@ from ..cbuild import load_manifest
 from ..discretize import build_step
 from ..steppers import PyStepper
 from .boards import Board
-from .firmware import CALIBRATION, PAINT_BYTES, linker_script, runtime_sources
+from .firmware import CALIBRATION, HARNESS_HELPERS, PAINT_BYTES, linker_script, runtime_sources
 from .target import OPT, _run, emulate_raw
 from .trace import Trace, design_of
 
@@ -51,18 +51,7 @@ def harness_source(gen_dir: Path, ca: dict, n_inputs: int) -> str:
 static const casadi_real x0[{len(x0)}] = {_arr(x0)};
 static const casadi_real par[{max(len(p), 1)}] = {_arr(p or [0.0])};
 
-static void __attribute__((noinline)) pil_spin(uint32_t n)
-{{
-    __asm__ volatile("1: subs %0, %0, #1\\n\\tbne 1b" : "+r"(n) : : "cc");
-}}
-
-static inline __attribute__((always_inline)) uint32_t *pil_sp(void)
-{{
-    uint32_t *sp;
-    __asm__ volatile("mov %0, sp" : "=r"(sp));
-    return sp;
-}}
-
+{HARNESS_HELPERS}
 int main(void)
 {{
     static casadi_real x[2][{ca['nx']}], outv[{ca['no']}], w[{max(ca['nw'], 1)}];

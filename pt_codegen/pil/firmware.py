@@ -17,6 +17,21 @@ from .boards import Board
 HERE = Path(__file__).resolve().parent
 CALIBRATION = (1000, 11000)  # iterations of the two-instruction loop (subs; bne)
 PAINT_BYTES = 8192  # stack region painted below main's sp before each step
+#: C helpers of every timed harness (ours and CasADi's): a calibration loop of known length
+#: (2 instructions per turn) and the stack pointer, for painting.
+HARNESS_HELPERS = r'''static void __attribute__((noinline)) pil_spin(uint32_t n)
+{
+    __asm__ volatile("1: subs %0, %0, #1\n\tbne 1b" : "+r"(n) : : "cc");
+}
+
+static inline __attribute__((always_inline)) uint32_t *pil_sp(void)
+{
+    uint32_t *sp;
+    __asm__ volatile("mov %0, sp" : "=r"(sp));
+    return sp;
+}
+'''
+
 STACK_BYTES = 0x8000
 
 
@@ -52,18 +67,7 @@ def harness_source(m: dict) -> str:
 
 #define PAINT_WORDS {PAINT_BYTES // 4}u
 
-static void __attribute__((noinline)) pil_spin(uint32_t n)
-{{
-    __asm__ volatile("1: subs %0, %0, #1\\n\\tbne 1b" : "+r"(n) : : "cc");
-}}
-
-static inline __attribute__((always_inline)) uint32_t *pil_sp(void)
-{{
-    uint32_t *sp;
-    __asm__ volatile("mov %0, sp" : "=r"(sp));
-    return sp;
-}}
-
+{HARNESS_HELPERS}
 int main(void)
 {{
     {a['st']} st;
