@@ -318,7 +318,7 @@ def _step_task(cfg: Config, task: tuple, res: Results) -> StepResult:
         else:
             d, _ = design_for(scheme, "sim-a", "continuous", "best")
             m = sim_metrics(simulate_continuous(d, x0, dt=h, t_end=cfg.sim_t_end, record_every=1,
-                                                max_records=int(round(cfg.sim_t_end / h))), d)
+                                                max_records=int(round((cfg.sim_t_end or d.get("scenario.t_end")) / h))), d)
         r.metrics = {k: m[k] for k in STEP_KEYS}
     except Exception as exc:
         r.error = _short_error(exc)
