@@ -134,8 +134,9 @@ def notes(results: list[dict]) -> str:
         bounded = r["closed"]["du"][1] <= r["chatter"]
         same = all(abs(a - b) <= 0.01 * abs(a) for a, b in (r["e1_after_T2"], r["dtilde_after_T1"]))
         out.append(f"{r['preset']}: in closed loop the difference after the transient is {g(ratio)} times one step's "
-                   f"(Ts*Gamma2max*(k1 + k2/k0) = {g(r['sliding_number'])}; above 2 the sampled sliding loop chatters, "
-                   f"paper-notes section 5); it is {'within' if bounded else 'BEYOND'} the double run's own "
+                   f"(Ts*Gamma2max*(k1 + k2/k0) = {g(r['sliding_number'])}: above 2 the paper's law (26) sampled chatters, "
+                   f"paper-notes section 5; these designs use the default implicit law, whose s-multiplier "
+                   f"1/(1 + h*K) is below 1 for any gains, docs/sampled.md); it is {'within' if bounded else 'BEYOND'} the double run's own "
                    f"sample-to-sample change of u, and the two runs' max |e1| after T2 and max |d - d_hat| after T1 "
                    f"{'agree within 1 %' if same else 'DIFFER by more than 1 %'}.")
     loud = [r["preset"] for r in results if r["closed"]["du"][1] > 100 * r["one_du"][1]]
