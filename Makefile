@@ -54,7 +54,7 @@ demo: $(STAMP)
 	@echo
 	@echo "demo results in $(DEMO)/: generated C and Python reference in $(DEMO)/pteso_ptsmc_sim_a/,"
 	@echo "metrics in $(DEMO)/continuous.json and $(DEMO)/sampled.json, plots in $(DEMO)/*.png,"
-	@echo "gain conditions in $(DEMO)/conditions.md (sim-a breaks the sampled sliding-loop bound at 10 kHz: 3.53 > 2)"
+	@echo "gain conditions in $(DEMO)/conditions.md (the default implicit law: its sampled-data conditions hold at 10 kHz; the paper's law (26), --controller explicit, breaks Ts*Gamma2max*(k1 + k2/k0) < 2: 3.53)"
 
 test: $(STAMP)
 	$(BIN)/pytest -q
