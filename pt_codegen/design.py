@@ -7,7 +7,6 @@ refused with a message naming the file, the key and the allowed range.
 """
 from __future__ import annotations
 
-import math
 import re
 import tomllib
 from dataclasses import dataclass

@@ -19,7 +19,7 @@ from __future__ import annotations
 import sympy as sp
 
 from .design import TICK_MAX, specs_for
-from .spec import MAGNITUDE_MAX, MAGNITUDE_MIN, ParamSpec
+from .spec import MAGNITUDE_MIN, ParamSpec
 
 #: Prescribed times: at least one sample, at most the counter's reach.
 PRESCRIBED_TIMES = ("T1", "T2")

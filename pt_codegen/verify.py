@@ -212,10 +212,6 @@ class Lockstep:
         if self.c:
             self.c.set_state(values)
 
-    def state(self) -> dict:
-        """The reference's state (the simulator reads the held command from it)."""
-        return self.py.state()
-
     def set_param(self, name: str, value: float) -> None:
         """A run-time parameter in both implementations and in CasADi's evaluation."""
         self.py.set_param(name, value)

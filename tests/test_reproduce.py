@@ -13,7 +13,7 @@ from pt_codegen import metrics
 from pt_codegen.cli import main
 from pt_codegen.reproduce import Config, quick_config, reproduce
 from pt_codegen.reproduce import steps
-from pt_codegen.reproduce.claims import (FAILS, HOLDS, NOT_EVALUATED, all_verdicts, observer_claim, ordering_claims,
+from pt_codegen.reproduce.claims import (FAILS, HOLDS, NOT_EVALUATED, observer_claim, ordering_claims,
                                          smoothness_claims, tracking_sim_claim)
 from pt_codegen.reproduce.paper import FTESO, OURS, SPTESO
 from pt_codegen.reproduce.run import (DIVERGED_DTILDE, DIVERGED_E1, ExpResult, Results, SimResult, StepResult, diverged,

@@ -19,7 +19,6 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from conftest import require_compiler
-from pt_codegen import emit
 from pt_codegen.backends import c as c_backend
 from pt_codegen.design import load_design
 from pt_codegen.discretize import build_step

@@ -50,7 +50,7 @@ def model_description(m: dict, gen_dir) -> str:
         else:
             start = float(getattr(py.params, v["name"]))
             lines.append(f'    <ScalarVariable name="{v["name"]}" valueReference="{v["vr"]}" causality="parameter" variability="tunable" description={desc}><Real start="{start!r}"/></ScalarVariable>')
-    lines.append(f'    <ScalarVariable name="status" valueReference="0" causality="output" variability="discrete" initial="calculated" '
+    lines.append('    <ScalarVariable name="status" valueReference="0" causality="output" variability="discrete" initial="calculated" '
                  'description="0 ok, 1 bad input, 2 bad result"><Integer/></ScalarVariable>')
     lines.append("  </ModelVariables>")
     outs = [i + 1 for i, v in enumerate(vs) if v["kind"] == "output"] + [len(vs) + 1]
