@@ -21,7 +21,7 @@ from types import SimpleNamespace
 import sympy as sp
 
 from .design import COMMON_SPECS, INPUT_LIMITS, Design
-from .ir import (Constant, Field, LetBuilder, StepProgram, common_subexpressions, drop_unused, fold_reciprocals,
+from .ir import (ConstArray, Constant, Field, LetBuilder, StepProgram, common_subexpressions, drop_unused, fold_reciprocals,
                  free_symbols, walk)
 from .schemes import get_scheme, sampled_law
 from .paramcheck import rules as param_rules
@@ -297,13 +297,19 @@ def exact_rate(ts: float) -> int | None:
 
 
 def _const_maker(consts: list[Constant]):
-    def const(name: str, value: float, comment: str) -> sp.Expr:
+    def const(name: str, value: float, comment: str, array: ConstArray | None = None, index: tuple = ()) -> sp.Expr:
         if value in (0.0, 1.0):  # exact: fold, so no multiplication by 0 or 1 is printed
             return sp.Integer(int(value))
         sym = _sym(name)
-        consts.append(Constant(sym, value, comment))
+        consts.append(Constant(sym, value, comment, array, index))
         return sym
     return const
+
+
+def _matrix(name: str, rows, comment: str) -> ConstArray:
+    """The whole matrix (or vector) ``rows`` as one printed array."""
+    values = tuple(tuple(float(x) for x in r) if hasattr(r, "__len__") else float(r) for r in rows)
+    return ConstArray(name, values, comment)
 
 
 def _zoh_model(design: Design, scheme, P, method: str = "zoh"):
@@ -319,8 +325,10 @@ def _zoh_model(design: Design, scheme, P, method: str = "zoh"):
                     require_hurwitz=method == "zoh")
     consts: list[Constant] = []
     const = _const_maker(consts)
-    phi = [[const(f"Phi_{i + 1}{j + 1}", data.phi[i][j], "Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)") for j in range(3)] for i in range(3)]
-    bd = [const(f"Bd_{i + 1}", data.bd[i], "Bd = int_0^Ts expm(A_e*tau) d tau * B_e") for i in range(3)]
+    Phi = _matrix("Phi", data.phi, "Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)")
+    Bd = _matrix("Bd", data.bd, "Bd = int_0^Ts expm(A_e*tau) d tau * B_e")
+    phi = [[const(f"Phi_{i + 1}{j + 1}", data.phi[i][j], Phi.comment, Phi, (i, j)) for j in range(3)] for i in range(3)]
+    bd = [const(f"Bd_{i + 1}", data.bd[i], Bd.comment, Bd, (i,)) for i in range(3)]
     return phi, bd, consts, data
 
 
@@ -353,7 +361,8 @@ def _zoh_observer(lb: LetBuilder, design: Design, scheme, P, rho, model, gain=No
     phi, bd, consts, data = model
     consts = list(consts)
     const = _const_maker(consts)
-    ack = [[const(f"Ack{k}_{i + 1}", data.ack[k][i], f"Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack{k} = Phi^{3 - k} O^-1 e3)") for i in range(3)] for k in range(4)]
+    Ack = _matrix("Ack", data.ack, "Ackermann: L = Ack[0] + c1*Ack[1] + c2*Ack[2] + c3*Ack[3], Ack[k] = Phi^(3-k) O^-1 e3")
+    ack = [[const(f"Ack{k}_{i + 1}", data.ack[k][i], Ack.comment, Ack, (k, i)) for i in range(3)] for k in range(4)]
     rr = [const(f"root_r{i + 1}", r, "real root of s^3 + l1 s^2 + l2 s + l3, times Ts") for i, r in enumerate(data.real_roots)]
     cc = [(const(f"root_a{i + 1}", a, "real part of a complex root pair, times Ts"),
            const(f"root_b{i + 1}", b, "imaginary part of a complex root pair, times Ts"))
@@ -386,7 +395,8 @@ def _zoh_observer(lb: LetBuilder, design: Design, scheme, P, rho, model, gain=No
         ]
 
     nonlinear = hasattr(scheme, "zoh_update")
-    gam = [[const(f"Gam_{i + 1}{j + 1}", data.gam[i][j], "Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts)")
+    Gam = _matrix("Gam", data.gam, "Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts)") if nonlinear else None
+    gam = [[const(f"Gam_{i + 1}{j + 1}", data.gam[i][j], Gam.comment, Gam, (i, j))
             for j in range(3)] for i in range(3)] if nonlinear else None
 
     def update(xh, y, u) -> list[sp.Symbol]:

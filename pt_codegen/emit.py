@@ -67,7 +67,8 @@ def context(prog: StepProgram, design: Design) -> dict:
                                  for bound in dict.fromkeys(prog.input_limits.values())),
         "notes": prog.header_notes,
         "state": prog.state, "params": prog.params, "inputs": prog.inputs, "outputs": prog.outputs,
-        "constants": [{"name": str(k.symbol), "value": k.value, "comment": k.comment} for k in prog.constants],
+        "constants": [{"name": str(k.symbol), "value": k.value, "comment": k.comment, "array": k.array, "index": k.index}
+                      for k in prog.constants],
         "defaults": [(f.name, prog.param_defaults[f.name]) for f in prog.params],
         "tick": prog.tick,
         "nan_outputs": ", ".join(n for n, e in safe_outputs(prog).items() if e is sp.nan) or "none",

@@ -135,12 +135,34 @@ def before_horizon(t_expr: sp.Expr, horizon: sp.Expr) -> sp.Expr:
 
 
 @dataclass(frozen=True)
+class ConstArray:
+    """A matrix or vector fixed at generation time (``Phi``, ``Bd``...), printed once as an array
+    with one comment; ``values`` holds every entry (nested tuples, rows first), the folded 0s and
+    1s included, so the printed array is the whole matrix."""
+
+    name: str
+    values: tuple
+    comment: str = ""
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        shape, v = [], self.values
+        while isinstance(v, tuple):
+            shape.append(len(v))
+            v = v[0]
+        return tuple(shape)
+
+
+@dataclass(frozen=True)
 class Constant:
-    """A number fixed at generation time, printed once as a named constant."""
+    """A number fixed at generation time, printed once as a named constant, or as the entry
+    ``index`` (0-based) of ``array`` when it belongs to one."""
 
     symbol: sp.Symbol
     value: float
     comment: str = ""
+    array: ConstArray | None = None
+    index: tuple = ()
 
 
 @dataclass

@@ -38,8 +38,8 @@ def test_verification_detects_a_wrong_constant(tmp_path):
     shutil.copytree(src, dst)
     c = dst / "pteso_ptsmc_sim_a.c"
     text = c.read_text()
-    assert "static const double Bd_2 = 4653.307213912498;" in text
-    c.write_text(text.replace("Bd_2 = 4653.307213912498;", "Bd_2 = 4653.307218912498;"))
+    assert "static const double Bd[3] = {0.24251237243484935, 4653.307213912498, 0.0};" in text
+    c.write_text(text.replace("4653.307213912498, 0.0};", "4653.307218912498, 0.0};"))
     results = verify(dst, steps=2000, with_casadi=False)
     assert not all(r.ok for r in results)
 

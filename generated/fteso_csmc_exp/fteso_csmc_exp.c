@@ -14,19 +14,20 @@
 #error "fteso_csmc_exp.c needs IEEE arithmetic: its isfinite() checks reject bad input; do not build it with -ffast-math or -ffinite-math-only"
 #endif
 
-/* Constants folded at generation time. */
+/* Constants folded at generation time; the manifest names each array entry (Phi_12 is Phi[0][1]). */
 static const double Ts = 0.0001; /* sample time [s] */
-static const double Phi_11 = 0.9852018996489137; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
-static const double Phi_12 = 8.85500897033777e-05; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
-static const double Phi_13 = 4.614888152899131e-09; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
-static const double Phi_21 = -283.94471764285095; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
-static const double Phi_22 = 0.7751610868725017; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
-static const double Phi_23 = 8.85500897033777e-05; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
-static const double Bd_1 = 0.24251237243484935; /* Bd = int_0^Ts expm(A_e*tau) d tau * B_e */
-static const double Bd_2 = 4653.307213912498; /* Bd = int_0^Ts expm(A_e*tau) d tau * B_e */
-static const double a0 = 3206600.0; /* plant (2), folded at generation time */
-static const double a1 = 2372.0; /* plant (2), folded at generation time */
-static const double b0 = 52550000.0; /* plant (2), folded at generation time */
+/* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
+static const double Phi[3][3] = {
+    {0.9852018996489137, 8.85500897033777e-05, 4.614888152899131e-09},
+    {-283.94471764285095, 0.7751610868725017, 8.85500897033777e-05},
+    {0.0, 0.0, 1.0},
+};
+/* Bd = int_0^Ts expm(A_e*tau) d tau * B_e */
+static const double Bd[3] = {0.24251237243484935, 4653.307213912498, 0.0};
+/* plant (2), folded at generation time */
+static const double a0 = 3206600.0;
+static const double a1 = 2372.0;
+static const double b0 = 52550000.0;
 static const double inv_Ts = 10000.0; /* 1/Ts, folded at generation time */
 
 const fteso_csmc_exp_params fteso_csmc_exp_default_params = {
@@ -124,10 +125,10 @@ int fteso_csmc_exp_step(fteso_csmc_exp_state *st, const fteso_csmc_exp_params *p
             const double s = p->cc * e1 + e2; /* s_c = e2 + cc*e1, below (43) */
             const double sigma_s = fmax(-1.0, fmin(1.0, inv_Ts * s / p->k6)); /* implicit sign(s+) of CSMC (43): projection of s/(Ts*b) onto [-1, 1] (Acary-Brogliato) */
             const double s_next = (s - Ts * p->k6 * sigma_s) / (Ts * p->k5 + 1.0); /* s at t_k+1 to reach: backward Euler of the reaching law */
-            const double e1_free = Phi_11 * y + Phi_12 * xh2 + Phi_13 * xh3 - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot - xd; /* error at t_k+1 predicted with u = 0 (ZOH) */
-            const double e2_free = Phi_21 * y + Phi_22 * xh2 + Phi_23 * xh3 - Ts * xd_ddot - xd_dot;
+            const double e1_free = Phi[0][0] * y + Phi[0][1] * xh2 + Phi[0][2] * xh3 - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot - xd; /* error at t_k+1 predicted with u = 0 (ZOH) */
+            const double e2_free = Phi[1][0] * y + Phi[1][1] * xh2 + Phi[1][2] * xh3 - Ts * xd_ddot - xd_dot;
             const double s_free = p->cc * e1_free + e2_free; /* s(t_k+1) predicted with u = 0 */
-            const double s_gain = Bd_1 * p->cc + Bd_2; /* d s(t_k+1) / d u under the ZOH model (> 0) */
+            const double s_gain = Bd[0] * p->cc + Bd[1]; /* d s(t_k+1) / d u under the ZOH model (> 0) */
             const double u_raw = (s_next - s_free) / s_gain; /* CSMC (43), implicit: the held command whose predicted s(t_k+1) is the projection target, before command limits */
             const double tmp0 = xh1 - y;
             const double f_a1 = xh2 - p->eta1 * tmp0; /* RK4 stage a: FTESO right-hand side */

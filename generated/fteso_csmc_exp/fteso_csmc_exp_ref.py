@@ -14,19 +14,20 @@ BAD_RESULT = 2
 BAD_PARAMS = 3
 UINT32_MAX = 4294967295
 
-# Constants folded at generation time.
+# Constants folded at generation time; the manifest names each array entry (Phi_12 is Phi[0][1]).
 Ts = 0.0001  # sample time [s]
-Phi_11 = 0.9852018996489137  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
-Phi_12 = 8.85500897033777e-05  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
-Phi_13 = 4.614888152899131e-09  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
-Phi_21 = -283.94471764285095  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
-Phi_22 = 0.7751610868725017  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
-Phi_23 = 8.85500897033777e-05  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
-Bd_1 = 0.24251237243484935  # Bd = int_0^Ts expm(A_e*tau) d tau * B_e
-Bd_2 = 4653.307213912498  # Bd = int_0^Ts expm(A_e*tau) d tau * B_e
-a0 = 3206600.0  # plant (2), folded at generation time
-a1 = 2372.0  # plant (2), folded at generation time
-b0 = 52550000.0  # plant (2), folded at generation time
+# Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
+Phi = (
+    (0.9852018996489137, 8.85500897033777e-05, 4.614888152899131e-09),
+    (-283.94471764285095, 0.7751610868725017, 8.85500897033777e-05),
+    (0.0, 0.0, 1.0),
+)
+# Bd = int_0^Ts expm(A_e*tau) d tau * B_e
+Bd = (0.24251237243484935, 4653.307213912498, 0.0)
+# plant (2), folded at generation time
+a0 = 3206600.0
+a1 = 2372.0
+b0 = 52550000.0
 inv_Ts = 10000.0  # 1/Ts, folded at generation time
 
 
@@ -223,10 +224,10 @@ def step(st, p, inp, out):
             s = p.cc * e1 + e2  # s_c = e2 + cc*e1, below (43)
             sigma_s = _fmax(-1.0, _fmin(1.0, _div(inv_Ts * s, p.k6)))  # implicit sign(s+) of CSMC (43): projection of s/(Ts*b) onto [-1, 1] (Acary-Brogliato)
             s_next = _div(s - Ts * p.k6 * sigma_s, Ts * p.k5 + 1.0)  # s at t_k+1 to reach: backward Euler of the reaching law
-            e1_free = Phi_11 * y + Phi_12 * xh2 + Phi_13 * xh3 - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot - xd  # error at t_k+1 predicted with u = 0 (ZOH)
-            e2_free = Phi_21 * y + Phi_22 * xh2 + Phi_23 * xh3 - Ts * xd_ddot - xd_dot
+            e1_free = Phi[0][0] * y + Phi[0][1] * xh2 + Phi[0][2] * xh3 - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot - xd  # error at t_k+1 predicted with u = 0 (ZOH)
+            e2_free = Phi[1][0] * y + Phi[1][1] * xh2 + Phi[1][2] * xh3 - Ts * xd_ddot - xd_dot
             s_free = p.cc * e1_free + e2_free  # s(t_k+1) predicted with u = 0
-            s_gain = Bd_1 * p.cc + Bd_2  # d s(t_k+1) / d u under the ZOH model (> 0)
+            s_gain = Bd[0] * p.cc + Bd[1]  # d s(t_k+1) / d u under the ZOH model (> 0)
             u_raw = _div(s_next - s_free, s_gain)  # CSMC (43), implicit: the held command whose predicted s(t_k+1) is the projection target, before command limits
             tmp0 = xh1 - y
             f_a1 = xh2 - p.eta1 * tmp0  # RK4 stage a: FTESO right-hand side

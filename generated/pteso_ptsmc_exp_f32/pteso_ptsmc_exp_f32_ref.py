@@ -23,31 +23,30 @@ BAD_RESULT = 2
 BAD_PARAMS = 3
 UINT32_MAX = 4294967295
 
-# Constants folded at generation time.
+# Constants folded at generation time; the manifest names each array entry (Phi_12 is Phi[0][1]).
 Ts = 9.999999747378752e-05  # sample time [s]
 rate = 10000.0  # sample rate 1/Ts [Hz], an integer
-Phi_11 = 0.985201895236969  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
-Phi_12 = 8.855009218677878e-05  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
-Phi_13 = 4.61488802727672e-09  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
-Phi_21 = -283.9447326660156  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
-Phi_22 = 0.77516108751297  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
-Phi_23 = 8.855009218677878e-05  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
-Bd_1 = 0.24251237511634827  # Bd = int_0^Ts expm(A_e*tau) d tau * B_e
-Bd_2 = 4653.30712890625  # Bd = int_0^Ts expm(A_e*tau) d tau * B_e
-Ack0_1 = 2.7603631019592285  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3)
-Ack0_2 = 20678.953125  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3)
-Ack0_3 = 112628784.0  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3)
-Ack1_2 = 14177.1943359375  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack1 = Phi^2 O^-1 e3)
-Ack1_3 = 112628784.0  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack1 = Phi^2 O^-1 e3)
-Ack2_2 = 5423.2666015625  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack2 = Phi^1 O^-1 e3)
-Ack2_3 = 112628784.0  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack2 = Phi^1 O^-1 e3)
-Ack3_2 = -5869.77685546875  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack3 = Phi^0 O^-1 e3)
-Ack3_3 = 112628784.0  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack3 = Phi^0 O^-1 e3)
+# Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
+Phi = (
+    (0.985201895236969, 8.855009218677878e-05, 4.61488802727672e-09),
+    (-283.9447326660156, 0.77516108751297, 8.855009218677878e-05),
+    (0.0, 0.0, 1.0),
+)
+# Bd = int_0^Ts expm(A_e*tau) d tau * B_e
+Bd = (0.24251237511634827, 4653.30712890625, 0.0)
+# Ackermann: L = Ack[0] + c1*Ack[1] + c2*Ack[2] + c3*Ack[3], Ack[k] = Phi^(3-k) O^-1 e3
+Ack = (
+    (2.7603631019592285, 20678.953125, 112628784.0),
+    (1.0, 14177.1943359375, 112628784.0),
+    (0.0, 5423.2666015625, 112628784.0),
+    (0.0, -5869.77685546875, 112628784.0),
+)
 root_r1 = -0.0014759718906134367  # real root of s^3 + l1 s^2 + l2 s + l3, times Ts
 root_a1 = -6.201405631145462e-05  # real part of a complex root pair, times Ts
 root_b1 = 0.00011442136747064069  # imaginary part of a complex root pair, times Ts
-a0 = 3206600.0  # plant (2), folded at generation time
-a1 = 2372.0  # plant (2), folded at generation time
+# plant (2), folded at generation time
+a0 = 3206600.0
+a1 = 2372.0
 
 
 def _div(a, b):
@@ -413,9 +412,9 @@ def step(st, p, inp, out):
                 tmp1 = _f(zm1 * zm1)
                 cpoly2 = _f(_f(tmp0 * zr1) + tmp1)
                 cpoly3 = -_f(tmp1 * zr1)
-                L1 = _f(Ack0_1 + cpoly1)  # observer gain by Ackermann's formula
-                L2 = _f(_f(_f(Ack0_2 + _f(Ack1_2 * cpoly1)) + _f(Ack2_2 * cpoly2)) + _f(Ack3_2 * cpoly3))
-                L3 = _f(_f(_f(Ack0_3 + _f(Ack1_3 * cpoly1)) + _f(Ack2_3 * cpoly2)) + _f(Ack3_3 * cpoly3))
+                L1 = _f(Ack[0][0] + cpoly1)  # observer gain by Ackermann's formula
+                L2 = _f(_f(_f(Ack[0][1] + _f(Ack[1][1] * cpoly1)) + _f(Ack[2][1] * cpoly2)) + _f(Ack[3][1] * cpoly3))
+                L3 = _f(_f(_f(Ack[0][2] + _f(Ack[1][2] * cpoly1)) + _f(Ack[2][2] * cpoly2)) + _f(Ack[3][2] * cpoly3))
             e1 = _f(y - xd)  # position tracking error at t_k, eq. (24)
             tmp2 = _f(0.0833333358168602 * _f(Ts * Ts))
             e2_bias = _f(_f(_f(a0 * tmp2) * xh2) + _f(_f(a1 * tmp2) * xd_ddot))  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
@@ -445,10 +444,10 @@ def step(st, p, inp, out):
                 Gamma2_next = _f(_div(1.0, _f(p.mu2)))  # Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4)
                 sigma1_next = _f(_f(_f(Gamma2_next * Gamma2_next) * _f(p.c2)) + _f(Gamma2_next * _f(p.c1)))  # d s / d e1 of (25) at t0 + Ts, differentiated
                 sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
-            tmp5 = _f(_f(Phi_12 * xh2) + _f(Phi_13 * xh3))
-            q1 = _f(_f(_f(_f(_f(Phi_11 * y) - _f(_f(0.5 * _f(Ts * Ts)) * xd_ddot)) - _f(Ts * xd_dot)) + tmp5) - xd)  # error at t0 + Ts predicted with u = 0 (ZOH)
-            tmp6 = _f(_f(Phi_22 * xh2) + _f(Phi_23 * xh3))
-            q2 = _f(_f(_f(_f(Phi_21 * y) - _f(Ts * xd_ddot)) + tmp6) - xd_dot)
+            tmp5 = _f(_f(Phi[0][1] * xh2) + _f(Phi[0][2] * xh3))
+            q1 = _f(_f(_f(_f(_f(Phi[0][0] * y) - _f(_f(0.5 * _f(Ts * Ts)) * xd_ddot)) - _f(Ts * xd_dot)) + tmp5) - xd)  # error at t0 + Ts predicted with u = 0 (ZOH)
+            tmp6 = _f(_f(Phi[1][1] * xh2) + _f(Phi[1][2] * xh3))
+            q2 = _f(_f(_f(_f(Phi[1][0] * y) - _f(Ts * xd_ddot)) + tmp6) - xd_dot)
             h = _f(Gamma2_next * Ts)  # h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler
             tmp7 = _f(h * _f(p.k2))
             delta_in = (tmp7 if delta > tmp7 else (-tmp7 if delta < -tmp7 else delta))  # the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled
@@ -653,13 +652,13 @@ def step(st, p, inp, out):
             z_6 = _f(z_5 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp18) - tmp8) + _f(tmp9 * z_5)), _f(_f(tmp13 * _f(1.0 - _f(tmp18 * tmp18))) + tmp9))))  # Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
             s_target = _f(z_6 - delta)  # s to aim at: the backward-Euler root less the d~ the prediction misses
             s_free = _f(_f(q1 * sigma1_next) + _f(sigma2_next * _f(e2_bias + q2)))  # s(t0 + Ts) predicted with u = 0
-            s_gain = _f(_f(Bd_1 * sigma1_next) + _f(Bd_2 * sigma2_next))  # d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)
+            s_gain = _f(_f(Bd[0] * sigma1_next) + _f(Bd[1] * sigma2_next))  # d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)
             u_raw = _f(_div(_f(s_target - s_free), s_gain))  # the held command that reaches s_target under the ZOH model
             u = (_f(p.u_max) if _f(p.u_max) < u_raw else (_f(p.u_min) if _f(p.u_min) > u_raw else u_raw))  # command limits [u_min, u_max]
             s_pred_next = _f(s_free + _f(s_gain * u))  # s(t_k+1) the ZOH model predicts with the applied u
             xt1 = _f(y - xh1)  # innovation y - xh1
-            xh1_next = _f(_f(_f(_f(Bd_1 * u) + _f(L1 * xt1)) + _f(Phi_11 * xh1)) + tmp5)  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
-            xh2_next = _f(_f(_f(_f(Bd_2 * u) + _f(L2 * xt1)) + _f(Phi_21 * xh1)) + tmp6)
+            xh1_next = _f(_f(_f(_f(Bd[0] * u) + _f(L1 * xt1)) + _f(Phi[0][0] * xh1)) + tmp5)  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
+            xh2_next = _f(_f(_f(_f(Bd[1] * u) + _f(L2 * xt1)) + _f(Phi[1][0] * xh1)) + tmp6)
             xh3_next = _f(_f(L3 * xt1) + xh3)
             if (math.isfinite(u)
                     and math.isfinite(xh1_next)
@@ -698,8 +697,8 @@ def step(st, p, inp, out):
         out.s = math.nan
         out.e1 = math.nan
         out.rho = math.nan
-        xh1_pred = _f(_f(_f(_f(Bd_1 * u_prev) + _f(Phi_11 * xh1)) + _f(Phi_12 * xh2)) + _f(Phi_13 * xh3))  # the observer's model alone over Ts: held command, no measurement
-        xh2_pred = _f(_f(_f(_f(Bd_2 * u_prev) + _f(Phi_21 * xh1)) + _f(Phi_22 * xh2)) + _f(Phi_23 * xh3))
+        xh1_pred = _f(_f(_f(_f(Bd[0] * u_prev) + _f(Phi[0][0] * xh1)) + _f(Phi[0][1] * xh2)) + _f(Phi[0][2] * xh3))  # the observer's model alone over Ts: held command, no measurement
+        xh2_pred = _f(_f(_f(_f(Bd[1] * u_prev) + _f(Phi[1][0] * xh1)) + _f(Phi[1][1] * xh2)) + _f(Phi[1][2] * xh3))
         xh3_pred = xh3
         if math.isfinite(xh1_pred) and math.isfinite(xh2_pred) and math.isfinite(xh3_pred):  # the observer's model alone (held command, no measurement), kept only if finite
             st.xh1 = xh1_pred

@@ -14,31 +14,30 @@
 #error "pteso_ptsmc_sim_a_f32.c needs IEEE arithmetic: its isfinite() checks reject bad input; do not build it with -ffast-math or -ffinite-math-only"
 #endif
 
-/* Constants folded at generation time. */
+/* Constants folded at generation time; the manifest names each array entry (Phi_12 is Phi[0][1]). */
 static const float Ts = 0.0001f; /* sample time [s] */
 static const float rate = 10000.0f; /* sample rate 1/Ts [Hz], an integer */
-static const float Phi_11 = 0.9852019f; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
-static const float Phi_12 = 8.855009e-05f; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
-static const float Phi_13 = 4.614888e-09f; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
-static const float Phi_21 = -283.94473f; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
-static const float Phi_22 = 0.7751611f; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
-static const float Phi_23 = 8.855009e-05f; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
-static const float Bd_1 = 0.24251238f; /* Bd = int_0^Ts expm(A_e*tau) d tau * B_e */
-static const float Bd_2 = 4653.307f; /* Bd = int_0^Ts expm(A_e*tau) d tau * B_e */
-static const float Ack0_1 = 2.760363f; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3) */
-static const float Ack0_2 = 20678.953f; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3) */
-static const float Ack0_3 = 112628780.0f; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3) */
-static const float Ack1_2 = 14177.194f; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack1 = Phi^2 O^-1 e3) */
-static const float Ack1_3 = 112628780.0f; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack1 = Phi^2 O^-1 e3) */
-static const float Ack2_2 = 5423.2666f; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack2 = Phi^1 O^-1 e3) */
-static const float Ack2_3 = 112628780.0f; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack2 = Phi^1 O^-1 e3) */
-static const float Ack3_2 = -5869.777f; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack3 = Phi^0 O^-1 e3) */
-static const float Ack3_3 = 112628780.0f; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack3 = Phi^0 O^-1 e3) */
+/* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
+static const float Phi[3][3] = {
+    {0.9852019f, 8.855009e-05f, 4.614888e-09f},
+    {-283.94473f, 0.7751611f, 8.855009e-05f},
+    {0.0f, 0.0f, 1.0f},
+};
+/* Bd = int_0^Ts expm(A_e*tau) d tau * B_e */
+static const float Bd[3] = {0.24251238f, 4653.307f, 0.0f};
+/* Ackermann: L = Ack[0] + c1*Ack[1] + c2*Ack[2] + c3*Ack[3], Ack[k] = Phi^(3-k) O^-1 e3 */
+static const float Ack[4][3] = {
+    {2.760363f, 20678.953f, 112628780.0f},
+    {1.0f, 14177.194f, 112628780.0f},
+    {0.0f, 5423.2666f, 112628780.0f},
+    {0.0f, -5869.777f, 112628780.0f},
+};
 static const float root_r1 = -9.5708565e-05f; /* real root of s^3 + l1 s^2 + l2 s + l3, times Ts */
 static const float root_a1 = -0.00045214573f; /* real part of a complex root pair, times Ts */
 static const float root_b1 = 0.00033017542f; /* imaginary part of a complex root pair, times Ts */
-static const float a0 = 3206600.0f; /* plant (2), folded at generation time */
-static const float a1 = 2372.0f; /* plant (2), folded at generation time */
+/* plant (2), folded at generation time */
+static const float a0 = 3206600.0f;
+static const float a1 = 2372.0f;
 
 const pteso_ptsmc_sim_a_f32_params pteso_ptsmc_sim_a_f32_default_params = {
     .rho0 = 55.0f,
@@ -229,9 +228,9 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
                 const float tmp1 = zm1 * zm1;
                 const float cpoly2 = tmp0 * zr1 + tmp1;
                 const float cpoly3 = -(tmp1 * zr1);
-                L1 = Ack0_1 + cpoly1; /* observer gain by Ackermann's formula */
-                L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3;
-                L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3;
+                L1 = Ack[0][0] + cpoly1; /* observer gain by Ackermann's formula */
+                L2 = Ack[0][1] + Ack[1][1] * cpoly1 + Ack[2][1] * cpoly2 + Ack[3][1] * cpoly3;
+                L3 = Ack[0][2] + Ack[1][2] * cpoly1 + Ack[2][2] * cpoly2 + Ack[3][2] * cpoly3;
             }
             const float e1 = y - xd; /* position tracking error at t_k, eq. (24) */
             const float tmp2 = 0.083333336f * (Ts * Ts);
@@ -264,10 +263,10 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
                 sigma1_next = Gamma2_next * Gamma2_next * p->c2 + Gamma2_next * p->c1; /* d s / d e1 of (25) at t0 + Ts, differentiated */
                 sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
             }
-            const float tmp5 = Phi_13 * xh3;
-            const float q1 = Phi_11 * y + Phi_12 * v - 0.5f * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp5 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
-            const float tmp6 = Phi_23 * xh3;
-            const float q2 = Phi_21 * y + Phi_22 * v - Ts * xd_ddot + tmp6 - xd_dot;
+            const float tmp5 = Phi[0][2] * xh3;
+            const float q1 = Phi[0][0] * y + Phi[0][1] * v - 0.5f * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp5 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
+            const float tmp6 = Phi[1][2] * xh3;
+            const float q2 = Phi[1][0] * y + Phi[1][1] * v - Ts * xd_ddot + tmp6 - xd_dot;
             const float h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
             const float tmp7 = h * p->k2;
             const float delta_in = ((delta > tmp7) ? (tmp7) : (((delta < -tmp7) ? (-tmp7) : (delta)))); /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
@@ -408,12 +407,12 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
             const float z_4 = z_3 - (h * p->k2 * tmp16 - tmp8 + tmp9 * z_3) / (tmp13 * (1.0f - tmp16 * tmp16) + tmp9); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
             const float s_target = z_4 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */
             const float s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2); /* s(t0 + Ts) predicted with u = 0 */
-            const float s_gain = Bd_1 * sigma1_next + Bd_2 * sigma2_next; /* d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0) */
+            const float s_gain = Bd[0] * sigma1_next + Bd[1] * sigma2_next; /* d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0) */
             const float u_raw = (s_target - s_free) / s_gain; /* the held command that reaches s_target under the ZOH model */
             const float s_pred_next = s_free + s_gain * u_raw; /* s(t_k+1) the ZOH model predicts with the applied u */
             const float xt1 = y - xh1; /* innovation y - xh1 */
-            const float xh1_next = Bd_1 * u_raw + L1 * xt1 + Phi_11 * xh1 + Phi_12 * xh2 + tmp5; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
-            const float xh2_next = Bd_2 * u_raw + L2 * xt1 + Phi_21 * xh1 + Phi_22 * xh2 + tmp6;
+            const float xh1_next = Bd[0] * u_raw + L1 * xt1 + Phi[0][0] * xh1 + Phi[0][1] * xh2 + tmp5; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
+            const float xh2_next = Bd[1] * u_raw + L2 * xt1 + Phi[1][0] * xh1 + Phi[1][1] * xh2 + tmp6;
             const float xh3_next = L3 * xt1 + xh3;
             if (isfinite(u_raw)
                 && isfinite(xh1_next)
@@ -455,8 +454,8 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
         out->s = NAN;
         out->e1 = NAN;
         out->rho = NAN;
-        const float xh1_pred = Bd_1 * u_prev + Phi_11 * xh1 + Phi_12 * xh2 + Phi_13 * xh3; /* the observer's model alone over Ts: held command, no measurement */
-        const float xh2_pred = Bd_2 * u_prev + Phi_21 * xh1 + Phi_22 * xh2 + Phi_23 * xh3;
+        const float xh1_pred = Bd[0] * u_prev + Phi[0][0] * xh1 + Phi[0][1] * xh2 + Phi[0][2] * xh3; /* the observer's model alone over Ts: held command, no measurement */
+        const float xh2_pred = Bd[1] * u_prev + Phi[1][0] * xh1 + Phi[1][1] * xh2 + Phi[1][2] * xh3;
         const float xh3_pred = xh3;
         if (isfinite(xh1_pred) && isfinite(xh2_pred) && isfinite(xh3_pred)) { /* the observer's model alone (held command, no measurement), kept only if finite */
             st->xh1 = xh1_pred;

@@ -14,30 +14,29 @@ BAD_RESULT = 2
 BAD_PARAMS = 3
 UINT32_MAX = 4294967295
 
-# Constants folded at generation time.
+# Constants folded at generation time; the manifest names each array entry (Phi_12 is Phi[0][1]).
 Ts = 0.0001  # sample time [s]
-Phi_11 = 0.9852018996489137  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
-Phi_12 = 8.85500897033777e-05  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
-Phi_13 = 4.614888152899131e-09  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
-Phi_21 = -283.94471764285095  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
-Phi_22 = 0.7751610868725017  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
-Phi_23 = 8.85500897033777e-05  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
-Bd_1 = 0.24251237243484935  # Bd = int_0^Ts expm(A_e*tau) d tau * B_e
-Bd_2 = 4653.307213912498  # Bd = int_0^Ts expm(A_e*tau) d tau * B_e
-Ack0_1 = 2.7603629865214154  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3)
-Ack0_2 = 20678.953823583535  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3)
-Ack0_3 = 112628786.22073048  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3)
-Ack1_2 = 14177.194397795822  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack1 = Phi^2 O^-1 e3)
-Ack1_3 = 112628786.22073048  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack1 = Phi^2 O^-1 e3)
-Ack2_2 = 5423.266655101128  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack2 = Phi^1 O^-1 e3)
-Ack2_3 = 112628786.22073048  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack2 = Phi^1 O^-1 e3)
-Ack3_2 = -5869.776676077514  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack3 = Phi^0 O^-1 e3)
-Ack3_3 = 112628786.22073048  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack3 = Phi^0 O^-1 e3)
+# Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
+Phi = (
+    (0.9852018996489137, 8.85500897033777e-05, 4.614888152899131e-09),
+    (-283.94471764285095, 0.7751610868725017, 8.85500897033777e-05),
+    (0.0, 0.0, 1.0),
+)
+# Bd = int_0^Ts expm(A_e*tau) d tau * B_e
+Bd = (0.24251237243484935, 4653.307213912498, 0.0)
+# Ackermann: L = Ack[0] + c1*Ack[1] + c2*Ack[2] + c3*Ack[3], Ack[k] = Phi^(3-k) O^-1 e3
+Ack = (
+    (2.7603629865214154, 20678.953823583535, 112628786.22073048),
+    (1.0, 14177.194397795822, 112628786.22073048),
+    (0.0, 5423.266655101128, 112628786.22073048),
+    (0.0, -5869.776676077514, 112628786.22073048),
+)
 root_r1 = -9.570856742687754e-05  # real root of s^3 + l1 s^2 + l2 s + l3, times Ts
 root_a1 = -0.00045214571628656125  # real part of a complex root pair, times Ts
 root_b1 = 0.0003301754286674587  # imaginary part of a complex root pair, times Ts
-a0 = 3206600.0  # plant (2), folded at generation time
-a1 = 2372.0  # plant (2), folded at generation time
+# plant (2), folded at generation time
+a0 = 3206600.0
+a1 = 2372.0
 
 
 def _div(a, b):
@@ -353,9 +352,9 @@ def step(st, p, inp, out):
                 tmp1 = zm1 * zm1
                 cpoly2 = tmp0 * zr1 + tmp1
                 cpoly3 = -(tmp1 * zr1)
-                L1 = Ack0_1 + cpoly1  # observer gain by Ackermann's formula
-                L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3
-                L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3
+                L1 = Ack[0][0] + cpoly1  # observer gain by Ackermann's formula
+                L2 = Ack[0][1] + Ack[1][1] * cpoly1 + Ack[2][1] * cpoly2 + Ack[3][1] * cpoly3
+                L3 = Ack[0][2] + Ack[1][2] * cpoly1 + Ack[2][2] * cpoly2 + Ack[3][2] * cpoly3
             e1 = y - xd  # position tracking error at t_k, eq. (24)
             tmp2 = 0.08333333333333333 * (Ts * Ts)
             e2_bias = a0 * tmp2 * v + a1 * tmp2 * xd_ddot  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
@@ -385,10 +384,10 @@ def step(st, p, inp, out):
                 Gamma2_next = _div(1.0, p.mu2)  # Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4)
                 sigma1_next = Gamma2_next * Gamma2_next * p.c2 + Gamma2_next * p.c1  # d s / d e1 of (25) at t0 + Ts, differentiated
                 sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
-            tmp5 = Phi_13 * xh3
-            q1 = Phi_11 * y + Phi_12 * v - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp5 - xd  # error at t0 + Ts predicted with u = 0 (ZOH)
-            tmp6 = Phi_23 * xh3
-            q2 = Phi_21 * y + Phi_22 * v - Ts * xd_ddot + tmp6 - xd_dot
+            tmp5 = Phi[0][2] * xh3
+            q1 = Phi[0][0] * y + Phi[0][1] * v - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp5 - xd  # error at t0 + Ts predicted with u = 0 (ZOH)
+            tmp6 = Phi[1][2] * xh3
+            q2 = Phi[1][0] * y + Phi[1][1] * v - Ts * xd_ddot + tmp6 - xd_dot
             h = Gamma2_next * Ts  # h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler
             tmp7 = h * p.k2
             delta_in = (tmp7 if delta > tmp7 else (-tmp7 if delta < -tmp7 else delta))  # the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled
@@ -565,12 +564,12 @@ def step(st, p, inp, out):
             z_4 = z_3 - _div(h * p.k2 * tmp16 - tmp8 + tmp9 * z_3, tmp13 * (1.0 - tmp16 * tmp16) + tmp9)  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
             s_target = z_4 - delta  # s to aim at: the backward-Euler root less the d~ the prediction misses
             s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2)  # s(t0 + Ts) predicted with u = 0
-            s_gain = Bd_1 * sigma1_next + Bd_2 * sigma2_next  # d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)
+            s_gain = Bd[0] * sigma1_next + Bd[1] * sigma2_next  # d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)
             u_raw = _div(s_target - s_free, s_gain)  # the held command that reaches s_target under the ZOH model
             s_pred_next = s_free + s_gain * u_raw  # s(t_k+1) the ZOH model predicts with the applied u
             xt1 = y - xh1  # innovation y - xh1
-            xh1_next = Bd_1 * u_raw + L1 * xt1 + Phi_11 * xh1 + Phi_12 * xh2 + tmp5  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
-            xh2_next = Bd_2 * u_raw + L2 * xt1 + Phi_21 * xh1 + Phi_22 * xh2 + tmp6
+            xh1_next = Bd[0] * u_raw + L1 * xt1 + Phi[0][0] * xh1 + Phi[0][1] * xh2 + tmp5  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
+            xh2_next = Bd[1] * u_raw + L2 * xt1 + Phi[1][0] * xh1 + Phi[1][1] * xh2 + tmp6
             xh3_next = L3 * xt1 + xh3
             if (math.isfinite(u_raw)
                     and math.isfinite(xh1_next)
@@ -609,8 +608,8 @@ def step(st, p, inp, out):
         out.s = math.nan
         out.e1 = math.nan
         out.rho = math.nan
-        xh1_pred = Bd_1 * u_prev + Phi_11 * xh1 + Phi_12 * xh2 + Phi_13 * xh3  # the observer's model alone over Ts: held command, no measurement
-        xh2_pred = Bd_2 * u_prev + Phi_21 * xh1 + Phi_22 * xh2 + Phi_23 * xh3
+        xh1_pred = Bd[0] * u_prev + Phi[0][0] * xh1 + Phi[0][1] * xh2 + Phi[0][2] * xh3  # the observer's model alone over Ts: held command, no measurement
+        xh2_pred = Bd[1] * u_prev + Phi[1][0] * xh1 + Phi[1][1] * xh2 + Phi[1][2] * xh3
         xh3_pred = xh3
         if math.isfinite(xh1_pred) and math.isfinite(xh2_pred) and math.isfinite(xh3_pred):  # the observer's model alone (held command, no measurement), kept only if finite
             st.xh1 = xh1_pred

@@ -14,33 +14,32 @@
 #error "spteso_ptnsmc_sim_a.c needs IEEE arithmetic: its isfinite() checks reject bad input; do not build it with -ffast-math or -ffinite-math-only"
 #endif
 
-/* Constants folded at generation time. */
+/* Constants folded at generation time; the manifest names each array entry (Phi_12 is Phi[0][1]). */
 static const double Ts = 0.0001; /* sample time [s] */
-static const double Phi_11 = 0.9852018996489137; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
-static const double Phi_12 = 8.85500897033777e-05; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
-static const double Phi_13 = 4.614888152899131e-09; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
-static const double Phi_21 = -283.94471764285095; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
-static const double Phi_22 = 0.7751610868725017; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
-static const double Phi_23 = 8.85500897033777e-05; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
-static const double Bd_1 = 0.24251237243484935; /* Bd = int_0^Ts expm(A_e*tau) d tau * B_e */
-static const double Bd_2 = 4653.307213912498; /* Bd = int_0^Ts expm(A_e*tau) d tau * B_e */
-static const double Ack0_1 = 2.7603629865214154; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3) */
-static const double Ack0_2 = 20678.953823583535; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3) */
-static const double Ack0_3 = 112628786.22073048; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3) */
-static const double Ack1_2 = 14177.194397795822; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack1 = Phi^2 O^-1 e3) */
-static const double Ack1_3 = 112628786.22073048; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack1 = Phi^2 O^-1 e3) */
-static const double Ack2_2 = 5423.266655101128; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack2 = Phi^1 O^-1 e3) */
-static const double Ack2_3 = 112628786.22073048; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack2 = Phi^1 O^-1 e3) */
-static const double Ack3_2 = -5869.776676077514; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack3 = Phi^0 O^-1 e3) */
-static const double Ack3_3 = 112628786.22073048; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack3 = Phi^0 O^-1 e3) */
+/* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
+static const double Phi[3][3] = {
+    {0.9852018996489137, 8.85500897033777e-05, 4.614888152899131e-09},
+    {-283.94471764285095, 0.7751610868725017, 8.85500897033777e-05},
+    {0.0, 0.0, 1.0},
+};
+/* Bd = int_0^Ts expm(A_e*tau) d tau * B_e */
+static const double Bd[3] = {0.24251237243484935, 4653.307213912498, 0.0};
+/* Ackermann: L = Ack[0] + c1*Ack[1] + c2*Ack[2] + c3*Ack[3], Ack[k] = Phi^(3-k) O^-1 e3 */
+static const double Ack[4][3] = {
+    {2.7603629865214154, 20678.953823583535, 112628786.22073048},
+    {1.0, 14177.194397795822, 112628786.22073048},
+    {0.0, 5423.266655101128, 112628786.22073048},
+    {0.0, -5869.776676077514, 112628786.22073048},
+};
 static const double root_r1 = -0.02632510777425152; /* real root of s^3 + l1 s^2 + l2 s + l3, times Ts */
 static const double root_a1 = -0.12433744611287424; /* real part of a complex root pair, times Ts */
 static const double root_b1 = 0.09079540822935313; /* imaginary part of a complex root pair, times Ts */
-static const double Gam_11 = 9.949660440205443e-05; /* Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts) */
-static const double Gam_12 = 4.614888152899131e-09; /* Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts) */
-static const double Gam_21 = -0.014798100351086354; /* Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts) */
-static const double Gam_22 = 8.85500897033777e-05; /* Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts) */
-static const double Gam_33 = 0.0001; /* Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts) */
+/* Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts) */
+static const double Gam[3][3] = {
+    {9.949660440205443e-05, 4.614888152899131e-09, 1.5698733797341974e-13},
+    {-0.014798100351086354, 8.85500897033777e-05, 4.614888152899131e-09},
+    {0.0, 0.0, 0.0001},
+};
 static const double inv_Ts = 10000.0; /* 1/Ts, folded at generation time */
 static const double inv_Ack1_3 = 8.878724822979046e-09; /* 1/Ack1_3, folded at generation time */
 static const double inv_Gam_11 = 10050.594249016922; /* 1/Gam_11, folded at generation time */
@@ -254,9 +253,9 @@ int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
                 const double tmp3 = zm1 * zm1;
                 const double cpoly2 = tmp2 * zr1 + tmp3;
                 const double cpoly3 = -(tmp3 * zr1);
-                L1 = Ack0_1 + cpoly1; /* observer gain by Ackermann's formula */
-                L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3;
-                L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3;
+                L1 = Ack[0][0] + cpoly1; /* observer gain by Ackermann's formula */
+                L2 = Ack[0][1] + Ack[1][1] * cpoly1 + Ack[2][1] * cpoly2 + Ack[3][1] * cpoly3;
+                L3 = Ack[0][2] + Ack[1][2] * cpoly1 + Ack[2][2] * cpoly2 + Ack[3][2] * cpoly3;
             }
             const double tmp4 = p->T2 - t;
             const double Theta = ((p->T2 < p->Theta_max * tmp4) ? (p->T2 / tmp4) : (((p->T2 > t) ? (p->Theta_max) : (1.0)))); /* Theta(t), eq. (41), capped at Theta_max */
@@ -268,28 +267,28 @@ int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
             const double Theta_next = ((p->T2 < p->Theta_max * tmp6) ? (p->T2 / tmp6) : (((p->T2 > tmp5) ? (p->Theta_max) : (1.0)))); /* Theta(t_k+1), eq. (41), capped at Theta_max */
             const double sigma_s = fmax(-1.0, fmin(1.0, inv_Ts * s / p->k4)); /* implicit sign(s+) of PTNSMC (40): projection of s/(Ts*b) onto [-1, 1] (Acary-Brogliato) */
             const double s_next = (s - Ts * p->k4 * sigma_s) / (Theta * Ts * p->k3 + 1.0); /* s at t_k+1 to reach: backward Euler of the reaching law */
-            const double e1_free = Phi_11 * y + Phi_12 * v + Phi_13 * xh3 - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot - xd; /* error at t_k+1 predicted with u = 0 (ZOH) */
-            const double e2_free = Phi_21 * y + Phi_22 * v + Phi_23 * xh3 - Ts * xd_ddot - xd_dot;
+            const double e1_free = Phi[0][0] * y + Phi[0][1] * v + Phi[0][2] * xh3 - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot - xd; /* error at t_k+1 predicted with u = 0 (ZOH) */
+            const double e2_free = Phi[1][0] * y + Phi[1][1] * v + Phi[1][2] * xh3 - Ts * xd_ddot - xd_dot;
             const double tmp7 = Theta_next * p->cp;
             const double s_free = e1_free * tmp7 + e2_free; /* s(t_k+1) predicted with u = 0 */
-            const double s_gain = Bd_1 * tmp7 + Bd_2; /* d s(t_k+1) / d u under the ZOH model (> 0) */
+            const double s_gain = Bd[0] * tmp7 + Bd[1]; /* d s(t_k+1) / d u under the ZOH model (> 0) */
             const double u_raw = (s_next - s_free) / s_gain; /* PTNSMC (40), implicit: the held command whose predicted s(t_k+1) is the projection target, before command limits */
             double xh1_next; /* set by the branch below */
             double xh2_next;
             double xh3_next;
             if (Lambda > 0.0) { /* Lambda of (39): linear phase (exact ZOH, poles exp(theta*r_i*Ts)) or finite-time phase (implicit) */
                 const double xt1 = y - xh1; /* innovation y - xh1 */
-                xh1_next = Bd_1 * u_raw + L1 * xt1 + Phi_11 * xh1 + Phi_12 * xh2 + Phi_13 * xh3; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
-                xh2_next = Bd_2 * u_raw + L2 * xt1 + Phi_21 * xh1 + Phi_22 * xh2 + Phi_23 * xh3;
+                xh1_next = Bd[0] * u_raw + L1 * xt1 + Phi[0][0] * xh1 + Phi[0][1] * xh2 + Phi[0][2] * xh3; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
+                xh2_next = Bd[1] * u_raw + L2 * xt1 + Phi[1][0] * xh1 + Phi[1][1] * xh2 + Phi[1][2] * xh3;
                 xh3_next = L3 * xt1 + xh3;
             } else {
                 const double xt1 = y - xh1; /* innovation y - xh1 of the a-priori estimate */
-                const double c_sign = Gam_33 * inv_Ack1_3 * p->zeta3; /* D_13*zeta3: width of the projection of the sign term */
+                const double c_sign = Gam[2][2] * inv_Ack1_3 * p->zeta3; /* D_13*zeta3: width of the projection of the sign term */
                 const double sigma_obs = fmax(-1.0, fmin(1.0, xt1 / c_sign)); /* implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato) */
                 const double r_cubic = fmax(0.0, fabs(xt1) - c_sign); /* |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0) */
                 const double q0 = fmin(pow(r_cubic, 0.3333333333333333), fmin(inv_Gam_12 * r_cubic / p->zeta2, sqrt(inv_Gam_11 * r_cubic / p->zeta1))); /* Newton start: the smallest one-term bound, within 3x above the root */
-                const double tmp8 = Gam_12 * p->zeta2;
-                const double tmp9 = Gam_11 * p->zeta1;
+                const double tmp8 = Gam[0][1] * p->zeta2;
+                const double tmp9 = Gam[0][0] * p->zeta1;
                 const double tmp10 = 2.0 * tmp9;
                 const double tmp11 = q0 * q0;
                 const double q1 = q0 - (q0 * q0 * q0 + q0 * tmp8 - r_cubic + tmp11 * tmp9) / (q0 * tmp10 + 3.0 * tmp11 + tmp8); /* Newton step on the cubic (convex, increasing: monotone from above) */
@@ -307,13 +306,13 @@ int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
                 const double K1 = q6 * q6 * tmp17 * p->zeta1; /* finite-time correction K_j(w) of (38) at the implicit w */
                 const double K2 = q6 * tmp17 * p->zeta2;
                 const double K3 = sigma_obs * p->zeta3;
-                const double tmp18 = Gam_33 * K3;
+                const double tmp18 = Gam[2][2] * K3;
                 const double tmp19 = inv_Ack1_3 * tmp18;
-                const double xc1 = Gam_11 * K1 + Gam_12 * K2 + tmp19 + xh1; /* corrected estimate xh + D*K(w) at t_k */
-                const double xc2 = Ack1_2 * tmp19 + Gam_21 * K1 + Gam_22 * K2 + xh2;
+                const double xc1 = Gam[0][0] * K1 + Gam[0][1] * K2 + tmp19 + xh1; /* corrected estimate xh + D*K(w) at t_k */
+                const double xc2 = Ack[1][1] * tmp19 + Gam[1][0] * K1 + Gam[1][1] * K2 + xh2;
                 const double xc3 = tmp18 + xh3;
-                xh1_next = Bd_1 * u_raw + Phi_11 * xc1 + Phi_12 * xc2 + Phi_13 * xc3; /* exact ZOH of the model over Ts: Phi*xc + Bd*u */
-                xh2_next = Bd_2 * u_raw + Phi_21 * xc1 + Phi_22 * xc2 + Phi_23 * xc3;
+                xh1_next = Bd[0] * u_raw + Phi[0][0] * xc1 + Phi[0][1] * xc2 + Phi[0][2] * xc3; /* exact ZOH of the model over Ts: Phi*xc + Bd*u */
+                xh2_next = Bd[1] * u_raw + Phi[1][0] * xc1 + Phi[1][1] * xc2 + Phi[1][2] * xc3;
                 xh3_next = xc3;
             }
             if (isfinite(u_raw) && isfinite(xh1_next) && isfinite(xh2_next) && isfinite(xh3_next)) { /* accept the sample only if the command and the next estimate are finite */
@@ -353,8 +352,8 @@ int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
         out->e1 = NAN;
         out->theta = NAN;
         out->Theta = NAN;
-        const double xh1_pred = Bd_1 * u_prev + Phi_11 * xh1 + Phi_12 * xh2 + Phi_13 * xh3; /* the observer's model alone over Ts: held command, no measurement */
-        const double xh2_pred = Bd_2 * u_prev + Phi_21 * xh1 + Phi_22 * xh2 + Phi_23 * xh3;
+        const double xh1_pred = Bd[0] * u_prev + Phi[0][0] * xh1 + Phi[0][1] * xh2 + Phi[0][2] * xh3; /* the observer's model alone over Ts: held command, no measurement */
+        const double xh2_pred = Bd[1] * u_prev + Phi[1][0] * xh1 + Phi[1][1] * xh2 + Phi[1][2] * xh3;
         const double xh3_pred = xh3;
         if (isfinite(xh1_pred) && isfinite(xh2_pred) && isfinite(xh3_pred)) { /* the observer's model alone (held command, no measurement), kept only if finite */
             st->xh1 = xh1_pred;

@@ -70,6 +70,60 @@ def _plan(body: Sequence, counts: Counter, out: set) -> None:
             _plan(st.orelse, counts, out)
 
 
+def constant_blocks(constants: Sequence[dict]) -> list[dict]:
+    """The generation-time constants as printed blocks, in order of first use:
+
+    * ``{"array": ConstArray}``: every constant of one array (``Phi_12`` is ``Phi[0][1]``),
+      printed once as the whole array under one comment (an entry's value is checked against
+      the constant's: the array is the constant, not a second copy of it);
+    * ``{"group": [constant, ...], "comment": text}``: consecutive scalar constants sharing one
+      comment, printed under it (a lone constant keeps its comment on its line).
+
+    ``constants`` are the design context's dicts (name, value, comment, array, index)."""
+    blocks: list[dict] = []
+    seen: dict[str, dict] = {}
+    for c in constants:
+        arr = c.get("array")
+        if arr is not None:
+            entry = arr.values
+            for i in c["index"]:
+                entry = entry[i]
+            if entry != c["value"]:
+                raise ValueError(f"constant {c['name']} = {c['value']!r} is not {arr.name}{list(c['index'])} = {entry!r}")
+            if arr.name not in seen:
+                seen[arr.name] = {"array": arr}
+                blocks.append(seen[arr.name])
+            elif seen[arr.name]["array"] != arr:
+                raise ValueError(f"two different arrays named {arr.name}")
+            continue
+        last = blocks[-1] if blocks else None
+        if last is not None and "group" in last and last["comment"] == c["comment"]:
+            last["group"].append(c)
+        else:
+            blocks.append({"group": [c], "comment": c["comment"]})
+    return blocks
+
+
+def constants_heading(constants: Sequence[dict]) -> str:
+    """The sentence above the constants (how the manifest names an array's entries, when there
+    is an array)."""
+    arrays = [c for c in constants if c.get("array") is not None]
+    if not arrays:
+        return "Constants folded at generation time."
+    c = next((c for c in arrays if any(c["index"])), arrays[0])
+    where = c["array"].name + "".join(f"[{i}]" for i in c["index"])
+    return f"Constants folded at generation time; the manifest names each array entry ({c['name']} is {where})."
+
+
+def array_rows(values, literal, open_: str, close: str, indent: str = "    ") -> list[str]:
+    """An array's initializer as lines (after ``= ``): a vector on one line, a matrix one row a
+    line; ``literal`` prints one number."""
+    if not isinstance(values[0], tuple):
+        return [open_ + ", ".join(literal(v) for v in values) + close]
+    rows = [indent + open_ + ", ".join(literal(v) for v in row) + close + "," for row in values]
+    return [open_] + rows + [close]
+
+
 def split_top(text: str, sep: str) -> list[str]:
     """``text`` split at every ``sep`` outside parentheses."""
     parts, depth, start, i = [], 0, 0, 0

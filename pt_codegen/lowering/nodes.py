@@ -155,10 +155,13 @@ class Load:
 
 @dataclass(frozen=True)
 class Const:
-    """A named generation-time constant (``static const``)."""
+    """A named generation-time constant (``static const``); the entry ``index`` of the array
+    ``array`` when it belongs to one (``Phi_12`` is ``Phi[0][1]``)."""
 
     name: str
     ctype: str
+    array: str = ""
+    index: tuple = ()
 
 
 @dataclass(frozen=True)

@@ -37,10 +37,17 @@ def in_place(prog: StepProgram) -> dict[str, str]:
     return {f.name: "p" for f in prog.params} | {n: "st" for n in prog.cache_fields}
 
 
+def constant_atoms(prog: StepProgram) -> dict:
+    """Name -> :class:`Const` of every generation-time constant (an array entry by its index)."""
+    real = real_type(prog)
+    return {c.symbol.name: Const(c.symbol.name, real, c.array.name if c.array else "", c.index)
+            for c in prog.constants}
+
+
 def environment(prog: StepProgram) -> dict:
     """Name -> atom for the symbols a step list reads that are not its own locals."""
     real = real_type(prog)
-    env: dict = {c.symbol.name: Const(c.symbol.name, real) for c in prog.constants}
+    env: dict = constant_atoms(prog)
     kinds = {f.name: field_type(prog, f.ctype) for f in prog.state}
     for name, struct in in_place(prog).items():
         env[name] = Load(struct, name, kinds.get(name, real))
@@ -202,7 +209,7 @@ def check_list(prog: StepProgram) -> list:
 
 def init_environment(prog: StepProgram) -> dict:
     real = real_type(prog)
-    env = {c.symbol.name: Const(c.symbol.name, real) for c in prog.constants}
+    env = constant_atoms(prog)
     env.update({f.name: Load("p", f.name, real) for f in prog.params})
     env.update({n: Status(n) for n in STATUS})
     return env

@@ -6,6 +6,7 @@ from pathlib import Path
 
 from ...lowering.nodes import Function
 from .. import jinja_env
+from ..printing import array_rows, constant_blocks, constants_heading
 from .literals import float_literal
 from .printer import CPrinter
 
@@ -33,6 +34,31 @@ def templates_dir() -> Path:
     return Path(__file__).resolve().parent / "templates"
 
 
+def constant_lines(constants: list[dict], cfg: CConfig) -> list[str]:
+    """The ``static const`` definitions: an array whole under one comment, a run of scalars
+    that share a comment under it, a lone scalar with its comment on its line."""
+    def lit(v: float) -> str:
+        return float_literal(v, cfg.single)
+
+    out: list[str] = [f"/* {constants_heading(constants)} */"]
+    for b in constant_blocks(constants):
+        if "array" in b:
+            a = b["array"]
+            head = f"static const {cfg.real} {a.name}{''.join(f'[{n}]' for n in a.shape)} = "
+            rows = array_rows(a.values, lit, "{", "}")
+            rows[0] = head + rows[0]
+            rows[-1] += ";"
+            out += [f"/* {a.comment} */"] + rows
+            continue
+        group, comment = b["group"], b["comment"]
+        if len(group) == 1 or not comment:
+            out += [f"static const {cfg.real} {c['name']} = {lit(c['value'])};" + (f" /* {comment} */" if comment else "")
+                    for c in group]
+        else:
+            out += [f"/* {comment} */"] + [f"static const {cfg.real} {c['name']} = {lit(c['value'])};" for c in group]
+    return out
+
+
 def render(ctx: dict, init: Function, step: Function, cfg: CConfig, check: Function | None = None) -> dict[str, str]:
     """File name -> text of the header and the source; ``ctx`` is the design's shared context."""
     upper = ctx["upper"]
@@ -41,7 +67,7 @@ def render(ctx: dict, init: Function, step: Function, cfg: CConfig, check: Funct
         real=cfg.real,
         required_flags=REQUIRED_FLAGS,
         ts_c=float_literal(ctx["Ts_value"], cfg.single),
-        constants=[{"name": k["name"], "c": float_literal(k["value"], cfg.single), "comment": k["comment"]} for k in ctx["constants"]],
+        constant_lines=constant_lines(ctx["constants"], cfg),
         defaults=[{"name": n, "c": float_literal(v, cfg.single)} for n, v in ctx["defaults"]],
         init_lines=CPrinter(cfg.single, upper).lines(init.body),
         step_lines=CPrinter(cfg.single, upper).lines(step.body),

@@ -51,6 +51,8 @@ class CPrinter(BlockPrinter):
             return _STRUCT[a.struct] + a.field, PREC["atom"]
         if isinstance(a, Status):
             return f"{self.upper}_{a.name}", PREC["atom"]
+        if isinstance(a, Const) and a.array:
+            return a.array + "".join(f"[{i}]" for i in a.index), PREC["atom"]
         if isinstance(a, (Var, Const)):
             return a.name, PREC["atom"]
         raise TypeError(f"not an atom: {a!r}")

@@ -6,6 +6,7 @@ from pathlib import Path
 
 from ...lowering.nodes import Function
 from .. import jinja_env
+from ..printing import array_rows, constant_blocks, constants_heading
 from .printer import PyPrinter, python_literal
 
 PY_TYPES = {"double": "float", "float": "float", "int32_t": "int", "uint32_t": "int", "uint64_t": "int"}
@@ -27,12 +28,36 @@ def templates_dir() -> Path:
     return Path(__file__).resolve().parent / "templates"
 
 
+def constant_lines(constants: list[dict], cfg: PyConfig) -> list[str]:
+    """The constants as module globals, grouped as the C prints them (an array is a tuple of
+    rows, read by the same index as in C)."""
+    def lit(v: float) -> str:
+        return python_literal(v, cfg.single)
+
+    out: list[str] = [f"# {constants_heading(constants)}"]
+    for b in constant_blocks(constants):
+        if "array" in b:
+            a = b["array"]
+            rows = array_rows(a.values, lit, "(", ")")
+            if len(rows) == 1 and len(a.values) == 1:
+                rows = [rows[0][:-1] + ",)"]
+            rows[0] = f"{a.name} = {rows[0]}"
+            out += [f"# {a.comment}"] + rows
+            continue
+        group, comment = b["group"], b["comment"]
+        if len(group) == 1 or not comment:
+            out += [f"{c['name']} = {lit(c['value'])}" + (f"  # {comment}" if comment else "") for c in group]
+        else:
+            out += [f"# {comment}"] + [f"{c['name']} = {lit(c['value'])}" for c in group]
+    return out
+
+
 def render(ctx: dict, init: Function, step: Function, cfg: PyConfig, check: Function | None = None) -> dict[str, str]:
     """File name -> text of the Python reference."""
     c = dict(ctx)
     c.update(
         py_types=PY_TYPES,
-        constants=[{"name": k["name"], "py": python_literal(k["value"], cfg.single), "comment": k["comment"]} for k in ctx["constants"]],
+        constant_lines=constant_lines(ctx["constants"], cfg),
         defaults=[{"name": n, "py": python_literal(v, cfg.single)} for n, v in ctx["defaults"]],
         init_lines=PyPrinter(cfg.single).lines(init.body),
         step_lines=PyPrinter(cfg.single).lines(step.body),

@@ -71,6 +71,8 @@ class PyPrinter(BlockPrinter):
             if self.single and a.ctype in _REAL:  # the C struct member is a float
                 return f"_f({text})", PREC["atom"]
             return text, PREC["atom"]
+        if isinstance(a, Const) and a.array:
+            return a.array + "".join(f"[{i}]" for i in a.index), PREC["atom"]
         if isinstance(a, (Var, Const, Status)):
             return a.name, PREC["atom"]
         raise TypeError(f"not an atom: {a!r}")
