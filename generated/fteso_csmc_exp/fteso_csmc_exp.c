@@ -212,7 +212,7 @@ int fteso_csmc_exp_step(fteso_csmc_exp_state *st, const fteso_csmc_exp_params *p
         const double ptmp11 = Ts * (-ptmp0 - ptmp10 - ptmp9);
         const double ptmp12 = 0.16666666666666666 * Ts;
         const double xh1_pred = ptmp12 * (ptmp11 + ptmp4 + ptmp7 + 6.0 * xh2) + xh1; /* the observer's model alone over Ts: held command, no measurement */
-        const double xh2_pred = ptmp12 * (-(a0 * (Ts * ptmp8 + xh1)) - a1 * (ptmp11 + xh2) + 6.0 * b0 * u_prev - 2.0 * ptmp10 - 2.0 * ptmp2 - ptmp3 - 2.0 * ptmp6 - 2.0 * ptmp9 + 6.0 * xh3) + xh2;
+        const double xh2_pred = ptmp12 * (6.0 * b0 * u_prev - a0 * (Ts * ptmp8 + xh1) - a1 * (ptmp11 + xh2) - 2.0 * ptmp10 - 2.0 * ptmp2 - ptmp3 - 2.0 * ptmp6 - 2.0 * ptmp9 + 6.0 * xh3) + xh2;
         const double xh3_pred = xh3;
         if (isfinite(xh1_pred) && isfinite(xh2_pred) && isfinite(xh3_pred)) { /* the observer's model alone (held command, no measurement), kept only if finite */
             st->xh1 = xh1_pred;

@@ -159,9 +159,7 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
             && isfinite(xd_ddot) && fabsf(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
             const float Gamma1 = ((p->T1 > t) ? (1.0f / (p->T1 + p->mu1 - t)) : (1.0f / p->mu1)); /* Gamma_1(t), Definition 2, eq. (4) with T1, mu1 */
             const float rho = Gamma1 * p->rho0; /* rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2) */
-            float L1; /* set by the branch below */
-            float L2;
-            float L3;
+            float L1, L2, L3;
             if (rho == st->gain_rho) { /* L depends on rho alone: reuse the cached gains while rho is unchanged */
                 L1 = st->gain_L1; /* the last sample's gain: rho is unchanged */
                 L2 = st->gain_L2;
@@ -226,8 +224,8 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
                 const float _t308 = _t306 + 12582912.0f - 12582912.0f;
                 const float _t313 = _t297 - ((_t308 > _t306) ? (_t308 - 1.0f) : (_t308)) * 4.0f;
                 const float _t314 = _t305 * _t305;
-                const float _t323 = 1.0f - _t314 * 0.5f + _t314 * _t314 * ((2.453775e-05f * _t314 + -0.0013888255f) * _t314 + 0.041666664f);
-                const float _t332 = _t305 + _t305 * (_t314 * (((2.7237577e-06f * _t314 + -0.0001983999f) * _t314 + 0.008333332f) * _t314 + -0.16666667f));
+                const float _t323 = 1.0f - _t314 * 0.5f + _t314 * _t314 * ((2.453775e-05f * _t314 - 0.0013888255f) * _t314 + 0.041666664f);
+                const float _t332 = _t305 + _t305 * (_t314 * (((2.7237577e-06f * _t314 - 0.0001983999f) * _t314 + 0.008333332f) * _t314 - 0.16666667f));
                 const float _t344 = 1.7014118e+38f * 1.7014118e+38f;
                 const float tmp0 = 2.0f * zm1 * ((((_t294 < 0.0f) ? (-_t294) : (_t294)) <= 6432.411f) ? (((_t313 < 2.5f) ? (((_t313 < 1.5f) ? (((_t313 < 0.5f) ? (_t323) : (-_t332))) : (-_t323))) : (_t332))) : (_t344 - _t344));
                 const float cpoly1 = -tmp0 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
@@ -242,8 +240,7 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
             const float tmp2 = 0.083333336f * (Ts * Ts);
             const float e2_bias = a0 * tmp2 * xh2 + a1 * tmp2 * xd_ddot; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
             const float e2 = e2_bias - xd_dot + xh2; /* velocity tracking error at t_k, eq. (24), as the sample's mean */
-            float sigma1; /* set by the branch below */
-            float sigma2;
+            float sigma1, sigma2;
             if (p->T2 > t) { /* phase of Gamma_2 at t_k */
                 const float Gamma2 = 1.0f / (p->T2 + p->mu2 - t); /* Gamma_2(t_k) for t < T2, Definition 2, eq. (4) */
                 const float tmp3 = Gamma2 * Gamma2;
@@ -251,23 +248,22 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
                 sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
             } else {
                 const float Gamma2 = 1.0f / p->mu2; /* Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4) */
-                sigma1 = Gamma2 * Gamma2 * p->c2 + Gamma2 * p->c1; /* d s / d e1 of (25) at t_k, differentiated */
-                sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
+                sigma1 = Gamma2 * Gamma2 * p->c2 + Gamma2 * p->c1;
+                sigma2 = Gamma2;
             }
             const float s = e1 * sigma1 + e2 * sigma2; /* sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2 */
             const float delta = ((tick == 0u) ? (0.0f) : (s - s_pred)); /* prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample) */
-            float Gamma2_next; /* set by the branch below */
-            float sigma1_next;
-            float sigma2_next;
-            if (p->T2 > ((float)(tick + 1u)) / rate) { /* phase of Gamma_2 at t0 + Ts */
-                Gamma2_next = 1.0f / (p->T2 + p->mu2 - ((float)(tick + 1u)) / rate); /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */
+            const float t_next = ((float)(tick + 1u)) / rate; /* time t0 + Ts */
+            float Gamma2_next, sigma1_next, sigma2_next;
+            if (p->T2 > t_next) { /* phase of Gamma_2 at t0 + Ts */
+                Gamma2_next = 1.0f / (p->T2 + p->mu2 - t_next); /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */
                 const float tmp4 = Gamma2_next * Gamma2_next;
                 sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp4 + tmp4; /* d s / d e1 of (25) at t0 + Ts, differentiated */
                 sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
             } else {
                 Gamma2_next = 1.0f / p->mu2; /* Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4) */
-                sigma1_next = Gamma2_next * Gamma2_next * p->c2 + Gamma2_next * p->c1; /* d s / d e1 of (25) at t0 + Ts, differentiated */
-                sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
+                sigma1_next = Gamma2_next * Gamma2_next * p->c2 + Gamma2_next * p->c1;
+                sigma2_next = Gamma2_next;
             }
             const float tmp5 = Phi[0][1] * xh2 + Phi[0][2] * xh3;
             const float q1 = Phi[0][0] * y - 0.5f * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp5 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
@@ -282,198 +278,198 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
             const float tmp10 = fabsf(r_be);
             const float tmp11 = 1.0f / p->k0;
             const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * fmaxf((tmp10 - tmp7) / tmp9, tmp10 / (h * (p->k1 + p->k2 * tmp11) + 1.0f)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
-            const float _t466 = tmp11 * z_0;
-            const int _t467 = _t466 < 0.0f;
-            const float _t469 = ((_t467) ? (-_t466) : (_t466));
-            const float _t470 = _t466 * _t466;
-            const float _t484 = _t469 * 2.0f;
-            const float _t487 = _t484 * 1.442695f + 12582912.0f - 12582912.0f;
-            const float _t491 = _t484 - _t487 * 0.69311523f - _t487 * 3.1946183e-05f;
-            const int _t504 = _t487 > 127.0f;
-            const int _t505 = _t487 < -64.0f;
-            const float _t511 = ((_t504) ? (_t487 - 1.0f) : (((_t505) ? (_t487 + 64.0f) : (_t487))));
-            const int _t512 = _t511 < 0.0f;
-            const float _t514 = ((_t512) ? (-_t511) : (_t511));
-            const int _t515 = _t514 >= 64.0f;
-            const float _t518 = ((_t515) ? (1.0f * ((_t512) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-            const float _t520 = ((_t515) ? (_t514 - 64.0f) : (_t514));
-            const int _t521 = _t520 >= 32.0f;
-            const float _t524 = ((_t521) ? (_t518 * ((_t512) ? (2.3283064e-10f) : (4294967300.0f))) : (_t518));
-            const float _t526 = ((_t521) ? (_t520 - 32.0f) : (_t520));
-            const int _t527 = _t526 >= 16.0f;
-            const float _t530 = ((_t527) ? (_t524 * ((_t512) ? (1.5258789e-05f) : (65536.0f))) : (_t524));
-            const float _t532 = ((_t527) ? (_t526 - 16.0f) : (_t526));
-            const int _t533 = _t532 >= 8.0f;
-            const float _t536 = ((_t533) ? (_t530 * ((_t512) ? (0.00390625f) : (256.0f))) : (_t530));
-            const float _t538 = ((_t533) ? (_t532 - 8.0f) : (_t532));
-            const int _t539 = _t538 >= 4.0f;
-            const float _t542 = ((_t539) ? (_t536 * ((_t512) ? (0.0625f) : (16.0f))) : (_t536));
-            const float _t544 = ((_t539) ? (_t538 - 4.0f) : (_t538));
-            const int _t545 = _t544 >= 2.0f;
-            const float _t548 = ((_t545) ? (_t542 * ((_t512) ? (0.25f) : (4.0f))) : (_t542));
-            const float _t564 = 1.0f - 2.0f / (((_t484 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t484 < -103.972084f) ? (0.0f) : ((1.0f + (_t491 + _t491 * _t491 * ((((0.0013926927f * _t491 + 0.008363774f) * _t491 + 0.04166655f) * _t491 + 0.16666573f) * _t491 + 0.5f))) * ((_t504) ? (2.0f) : (((_t505) ? (5.421011e-20f) : (1.0f)))) * ((((_t545) ? (_t544 - 2.0f) : (_t544)) >= 1.0f) ? (_t548 * ((_t512) ? (0.5f) : (2.0f))) : (_t548)))))) + 1.0f);
-            const float tmp12 = ((_t469 < 0.5625f) ? (_t466 + _t466 * (_t470 * (((((0.0024788957f * _t470 + -0.0084929885f) * _t470 + 0.021810347f) * _t470 + -0.053963907f) * _t470 + 0.13333322f) * _t470 + -0.33333334f))) : (((_t469 <= 9.357487f) ? (((_t467) ? (-_t564) : (_t564))) : (((_t469 > 9.357487f) ? (((_t467) ? (-1.0f) : (1.0f))) : (_t469))))));
+            const float _t463 = tmp11 * z_0;
+            const int _t464 = _t463 < 0.0f;
+            const float _t466 = ((_t464) ? (-_t463) : (_t463));
+            const float _t467 = _t463 * _t463;
+            const float _t481 = _t466 * 2.0f;
+            const float _t484 = _t481 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t488 = _t481 - _t484 * 0.69311523f - _t484 * 3.1946183e-05f;
+            const int _t501 = _t484 > 127.0f;
+            const int _t502 = _t484 < -64.0f;
+            const float _t508 = ((_t501) ? (_t484 - 1.0f) : (((_t502) ? (_t484 + 64.0f) : (_t484))));
+            const int _t509 = _t508 < 0.0f;
+            const float _t511 = ((_t509) ? (-_t508) : (_t508));
+            const int _t512 = _t511 >= 64.0f;
+            const float _t515 = ((_t512) ? (1.0f * ((_t509) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t517 = ((_t512) ? (_t511 - 64.0f) : (_t511));
+            const int _t518 = _t517 >= 32.0f;
+            const float _t521 = ((_t518) ? (_t515 * ((_t509) ? (2.3283064e-10f) : (4294967300.0f))) : (_t515));
+            const float _t523 = ((_t518) ? (_t517 - 32.0f) : (_t517));
+            const int _t524 = _t523 >= 16.0f;
+            const float _t527 = ((_t524) ? (_t521 * ((_t509) ? (1.5258789e-05f) : (65536.0f))) : (_t521));
+            const float _t529 = ((_t524) ? (_t523 - 16.0f) : (_t523));
+            const int _t530 = _t529 >= 8.0f;
+            const float _t533 = ((_t530) ? (_t527 * ((_t509) ? (0.00390625f) : (256.0f))) : (_t527));
+            const float _t535 = ((_t530) ? (_t529 - 8.0f) : (_t529));
+            const int _t536 = _t535 >= 4.0f;
+            const float _t539 = ((_t536) ? (_t533 * ((_t509) ? (0.0625f) : (16.0f))) : (_t533));
+            const float _t541 = ((_t536) ? (_t535 - 4.0f) : (_t535));
+            const int _t542 = _t541 >= 2.0f;
+            const float _t545 = ((_t542) ? (_t539 * ((_t509) ? (0.25f) : (4.0f))) : (_t539));
+            const float _t561 = 1.0f - 2.0f / (((_t481 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t481 < -103.972084f) ? (0.0f) : ((1.0f + (_t488 + _t488 * _t488 * ((((0.0013926927f * _t488 + 0.008363774f) * _t488 + 0.04166655f) * _t488 + 0.16666573f) * _t488 + 0.5f))) * ((_t501) ? (2.0f) : (((_t502) ? (5.421011e-20f) : (1.0f)))) * ((((_t542) ? (_t541 - 2.0f) : (_t541)) >= 1.0f) ? (_t545 * ((_t509) ? (0.5f) : (2.0f))) : (_t545)))))) + 1.0f);
+            const float tmp12 = ((_t466 < 0.5625f) ? (_t463 + _t463 * (_t467 * (((((0.0024788957f * _t467 - 0.0084929885f) * _t467 + 0.021810347f) * _t467 - 0.053963907f) * _t467 + 0.13333322f) * _t467 - 0.33333334f))) : (((_t466 <= 9.357487f) ? (((_t464) ? (-_t561) : (_t561))) : (((_t466 > 9.357487f) ? (((_t464) ? (-1.0f) : (1.0f))) : (_t466))))));
             const float tmp13 = tmp11 * tmp7;
             const float z_1 = z_0 - (h * p->k2 * tmp12 - tmp8 + tmp9 * z_0) / (tmp13 * (1.0f - tmp12 * tmp12) + tmp9); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t586 = tmp11 * z_1;
-            const int _t587 = _t586 < 0.0f;
-            const float _t589 = ((_t587) ? (-_t586) : (_t586));
-            const float _t590 = _t586 * _t586;
-            const float _t604 = _t589 * 2.0f;
-            const float _t607 = _t604 * 1.442695f + 12582912.0f - 12582912.0f;
-            const float _t611 = _t604 - _t607 * 0.69311523f - _t607 * 3.1946183e-05f;
-            const int _t624 = _t607 > 127.0f;
-            const int _t625 = _t607 < -64.0f;
-            const float _t631 = ((_t624) ? (_t607 - 1.0f) : (((_t625) ? (_t607 + 64.0f) : (_t607))));
-            const int _t632 = _t631 < 0.0f;
-            const float _t634 = ((_t632) ? (-_t631) : (_t631));
-            const int _t635 = _t634 >= 64.0f;
-            const float _t638 = ((_t635) ? (1.0f * ((_t632) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-            const float _t640 = ((_t635) ? (_t634 - 64.0f) : (_t634));
-            const int _t641 = _t640 >= 32.0f;
-            const float _t644 = ((_t641) ? (_t638 * ((_t632) ? (2.3283064e-10f) : (4294967300.0f))) : (_t638));
-            const float _t646 = ((_t641) ? (_t640 - 32.0f) : (_t640));
-            const int _t647 = _t646 >= 16.0f;
-            const float _t650 = ((_t647) ? (_t644 * ((_t632) ? (1.5258789e-05f) : (65536.0f))) : (_t644));
-            const float _t652 = ((_t647) ? (_t646 - 16.0f) : (_t646));
-            const int _t653 = _t652 >= 8.0f;
-            const float _t656 = ((_t653) ? (_t650 * ((_t632) ? (0.00390625f) : (256.0f))) : (_t650));
-            const float _t658 = ((_t653) ? (_t652 - 8.0f) : (_t652));
-            const int _t659 = _t658 >= 4.0f;
-            const float _t662 = ((_t659) ? (_t656 * ((_t632) ? (0.0625f) : (16.0f))) : (_t656));
-            const float _t664 = ((_t659) ? (_t658 - 4.0f) : (_t658));
-            const int _t665 = _t664 >= 2.0f;
-            const float _t668 = ((_t665) ? (_t662 * ((_t632) ? (0.25f) : (4.0f))) : (_t662));
-            const float _t684 = 1.0f - 2.0f / (((_t604 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t604 < -103.972084f) ? (0.0f) : ((1.0f + (_t611 + _t611 * _t611 * ((((0.0013926927f * _t611 + 0.008363774f) * _t611 + 0.04166655f) * _t611 + 0.16666573f) * _t611 + 0.5f))) * ((_t624) ? (2.0f) : (((_t625) ? (5.421011e-20f) : (1.0f)))) * ((((_t665) ? (_t664 - 2.0f) : (_t664)) >= 1.0f) ? (_t668 * ((_t632) ? (0.5f) : (2.0f))) : (_t668)))))) + 1.0f);
-            const float tmp14 = ((_t589 < 0.5625f) ? (_t586 + _t586 * (_t590 * (((((0.0024788957f * _t590 + -0.0084929885f) * _t590 + 0.021810347f) * _t590 + -0.053963907f) * _t590 + 0.13333322f) * _t590 + -0.33333334f))) : (((_t589 <= 9.357487f) ? (((_t587) ? (-_t684) : (_t684))) : (((_t589 > 9.357487f) ? (((_t587) ? (-1.0f) : (1.0f))) : (_t589))))));
+            const float _t583 = tmp11 * z_1;
+            const int _t584 = _t583 < 0.0f;
+            const float _t586 = ((_t584) ? (-_t583) : (_t583));
+            const float _t587 = _t583 * _t583;
+            const float _t601 = _t586 * 2.0f;
+            const float _t604 = _t601 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t608 = _t601 - _t604 * 0.69311523f - _t604 * 3.1946183e-05f;
+            const int _t621 = _t604 > 127.0f;
+            const int _t622 = _t604 < -64.0f;
+            const float _t628 = ((_t621) ? (_t604 - 1.0f) : (((_t622) ? (_t604 + 64.0f) : (_t604))));
+            const int _t629 = _t628 < 0.0f;
+            const float _t631 = ((_t629) ? (-_t628) : (_t628));
+            const int _t632 = _t631 >= 64.0f;
+            const float _t635 = ((_t632) ? (1.0f * ((_t629) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t637 = ((_t632) ? (_t631 - 64.0f) : (_t631));
+            const int _t638 = _t637 >= 32.0f;
+            const float _t641 = ((_t638) ? (_t635 * ((_t629) ? (2.3283064e-10f) : (4294967300.0f))) : (_t635));
+            const float _t643 = ((_t638) ? (_t637 - 32.0f) : (_t637));
+            const int _t644 = _t643 >= 16.0f;
+            const float _t647 = ((_t644) ? (_t641 * ((_t629) ? (1.5258789e-05f) : (65536.0f))) : (_t641));
+            const float _t649 = ((_t644) ? (_t643 - 16.0f) : (_t643));
+            const int _t650 = _t649 >= 8.0f;
+            const float _t653 = ((_t650) ? (_t647 * ((_t629) ? (0.00390625f) : (256.0f))) : (_t647));
+            const float _t655 = ((_t650) ? (_t649 - 8.0f) : (_t649));
+            const int _t656 = _t655 >= 4.0f;
+            const float _t659 = ((_t656) ? (_t653 * ((_t629) ? (0.0625f) : (16.0f))) : (_t653));
+            const float _t661 = ((_t656) ? (_t655 - 4.0f) : (_t655));
+            const int _t662 = _t661 >= 2.0f;
+            const float _t665 = ((_t662) ? (_t659 * ((_t629) ? (0.25f) : (4.0f))) : (_t659));
+            const float _t681 = 1.0f - 2.0f / (((_t601 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t601 < -103.972084f) ? (0.0f) : ((1.0f + (_t608 + _t608 * _t608 * ((((0.0013926927f * _t608 + 0.008363774f) * _t608 + 0.04166655f) * _t608 + 0.16666573f) * _t608 + 0.5f))) * ((_t621) ? (2.0f) : (((_t622) ? (5.421011e-20f) : (1.0f)))) * ((((_t662) ? (_t661 - 2.0f) : (_t661)) >= 1.0f) ? (_t665 * ((_t629) ? (0.5f) : (2.0f))) : (_t665)))))) + 1.0f);
+            const float tmp14 = ((_t586 < 0.5625f) ? (_t583 + _t583 * (_t587 * (((((0.0024788957f * _t587 - 0.0084929885f) * _t587 + 0.021810347f) * _t587 - 0.053963907f) * _t587 + 0.13333322f) * _t587 - 0.33333334f))) : (((_t586 <= 9.357487f) ? (((_t584) ? (-_t681) : (_t681))) : (((_t586 > 9.357487f) ? (((_t584) ? (-1.0f) : (1.0f))) : (_t586))))));
             const float z_2 = z_1 - (h * p->k2 * tmp14 - tmp8 + tmp9 * z_1) / (tmp13 * (1.0f - tmp14 * tmp14) + tmp9); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t705 = tmp11 * z_2;
-            const int _t706 = _t705 < 0.0f;
-            const float _t708 = ((_t706) ? (-_t705) : (_t705));
-            const float _t709 = _t705 * _t705;
-            const float _t723 = _t708 * 2.0f;
-            const float _t726 = _t723 * 1.442695f + 12582912.0f - 12582912.0f;
-            const float _t730 = _t723 - _t726 * 0.69311523f - _t726 * 3.1946183e-05f;
-            const int _t743 = _t726 > 127.0f;
-            const int _t744 = _t726 < -64.0f;
-            const float _t750 = ((_t743) ? (_t726 - 1.0f) : (((_t744) ? (_t726 + 64.0f) : (_t726))));
-            const int _t751 = _t750 < 0.0f;
-            const float _t753 = ((_t751) ? (-_t750) : (_t750));
-            const int _t754 = _t753 >= 64.0f;
-            const float _t757 = ((_t754) ? (1.0f * ((_t751) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-            const float _t759 = ((_t754) ? (_t753 - 64.0f) : (_t753));
-            const int _t760 = _t759 >= 32.0f;
-            const float _t763 = ((_t760) ? (_t757 * ((_t751) ? (2.3283064e-10f) : (4294967300.0f))) : (_t757));
-            const float _t765 = ((_t760) ? (_t759 - 32.0f) : (_t759));
-            const int _t766 = _t765 >= 16.0f;
-            const float _t769 = ((_t766) ? (_t763 * ((_t751) ? (1.5258789e-05f) : (65536.0f))) : (_t763));
-            const float _t771 = ((_t766) ? (_t765 - 16.0f) : (_t765));
-            const int _t772 = _t771 >= 8.0f;
-            const float _t775 = ((_t772) ? (_t769 * ((_t751) ? (0.00390625f) : (256.0f))) : (_t769));
-            const float _t777 = ((_t772) ? (_t771 - 8.0f) : (_t771));
-            const int _t778 = _t777 >= 4.0f;
-            const float _t781 = ((_t778) ? (_t775 * ((_t751) ? (0.0625f) : (16.0f))) : (_t775));
-            const float _t783 = ((_t778) ? (_t777 - 4.0f) : (_t777));
-            const int _t784 = _t783 >= 2.0f;
-            const float _t787 = ((_t784) ? (_t781 * ((_t751) ? (0.25f) : (4.0f))) : (_t781));
-            const float _t803 = 1.0f - 2.0f / (((_t723 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t723 < -103.972084f) ? (0.0f) : ((1.0f + (_t730 + _t730 * _t730 * ((((0.0013926927f * _t730 + 0.008363774f) * _t730 + 0.04166655f) * _t730 + 0.16666573f) * _t730 + 0.5f))) * ((_t743) ? (2.0f) : (((_t744) ? (5.421011e-20f) : (1.0f)))) * ((((_t784) ? (_t783 - 2.0f) : (_t783)) >= 1.0f) ? (_t787 * ((_t751) ? (0.5f) : (2.0f))) : (_t787)))))) + 1.0f);
-            const float tmp15 = ((_t708 < 0.5625f) ? (_t705 + _t705 * (_t709 * (((((0.0024788957f * _t709 + -0.0084929885f) * _t709 + 0.021810347f) * _t709 + -0.053963907f) * _t709 + 0.13333322f) * _t709 + -0.33333334f))) : (((_t708 <= 9.357487f) ? (((_t706) ? (-_t803) : (_t803))) : (((_t708 > 9.357487f) ? (((_t706) ? (-1.0f) : (1.0f))) : (_t708))))));
+            const float _t702 = tmp11 * z_2;
+            const int _t703 = _t702 < 0.0f;
+            const float _t705 = ((_t703) ? (-_t702) : (_t702));
+            const float _t706 = _t702 * _t702;
+            const float _t720 = _t705 * 2.0f;
+            const float _t723 = _t720 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t727 = _t720 - _t723 * 0.69311523f - _t723 * 3.1946183e-05f;
+            const int _t740 = _t723 > 127.0f;
+            const int _t741 = _t723 < -64.0f;
+            const float _t747 = ((_t740) ? (_t723 - 1.0f) : (((_t741) ? (_t723 + 64.0f) : (_t723))));
+            const int _t748 = _t747 < 0.0f;
+            const float _t750 = ((_t748) ? (-_t747) : (_t747));
+            const int _t751 = _t750 >= 64.0f;
+            const float _t754 = ((_t751) ? (1.0f * ((_t748) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t756 = ((_t751) ? (_t750 - 64.0f) : (_t750));
+            const int _t757 = _t756 >= 32.0f;
+            const float _t760 = ((_t757) ? (_t754 * ((_t748) ? (2.3283064e-10f) : (4294967300.0f))) : (_t754));
+            const float _t762 = ((_t757) ? (_t756 - 32.0f) : (_t756));
+            const int _t763 = _t762 >= 16.0f;
+            const float _t766 = ((_t763) ? (_t760 * ((_t748) ? (1.5258789e-05f) : (65536.0f))) : (_t760));
+            const float _t768 = ((_t763) ? (_t762 - 16.0f) : (_t762));
+            const int _t769 = _t768 >= 8.0f;
+            const float _t772 = ((_t769) ? (_t766 * ((_t748) ? (0.00390625f) : (256.0f))) : (_t766));
+            const float _t774 = ((_t769) ? (_t768 - 8.0f) : (_t768));
+            const int _t775 = _t774 >= 4.0f;
+            const float _t778 = ((_t775) ? (_t772 * ((_t748) ? (0.0625f) : (16.0f))) : (_t772));
+            const float _t780 = ((_t775) ? (_t774 - 4.0f) : (_t774));
+            const int _t781 = _t780 >= 2.0f;
+            const float _t784 = ((_t781) ? (_t778 * ((_t748) ? (0.25f) : (4.0f))) : (_t778));
+            const float _t800 = 1.0f - 2.0f / (((_t720 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t720 < -103.972084f) ? (0.0f) : ((1.0f + (_t727 + _t727 * _t727 * ((((0.0013926927f * _t727 + 0.008363774f) * _t727 + 0.04166655f) * _t727 + 0.16666573f) * _t727 + 0.5f))) * ((_t740) ? (2.0f) : (((_t741) ? (5.421011e-20f) : (1.0f)))) * ((((_t781) ? (_t780 - 2.0f) : (_t780)) >= 1.0f) ? (_t784 * ((_t748) ? (0.5f) : (2.0f))) : (_t784)))))) + 1.0f);
+            const float tmp15 = ((_t705 < 0.5625f) ? (_t702 + _t702 * (_t706 * (((((0.0024788957f * _t706 - 0.0084929885f) * _t706 + 0.021810347f) * _t706 - 0.053963907f) * _t706 + 0.13333322f) * _t706 - 0.33333334f))) : (((_t705 <= 9.357487f) ? (((_t703) ? (-_t800) : (_t800))) : (((_t705 > 9.357487f) ? (((_t703) ? (-1.0f) : (1.0f))) : (_t705))))));
             const float z_3 = z_2 - (h * p->k2 * tmp15 - tmp8 + tmp9 * z_2) / (tmp13 * (1.0f - tmp15 * tmp15) + tmp9); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t824 = tmp11 * z_3;
-            const int _t825 = _t824 < 0.0f;
-            const float _t827 = ((_t825) ? (-_t824) : (_t824));
-            const float _t828 = _t824 * _t824;
-            const float _t842 = _t827 * 2.0f;
-            const float _t845 = _t842 * 1.442695f + 12582912.0f - 12582912.0f;
-            const float _t849 = _t842 - _t845 * 0.69311523f - _t845 * 3.1946183e-05f;
-            const int _t862 = _t845 > 127.0f;
-            const int _t863 = _t845 < -64.0f;
-            const float _t869 = ((_t862) ? (_t845 - 1.0f) : (((_t863) ? (_t845 + 64.0f) : (_t845))));
-            const int _t870 = _t869 < 0.0f;
-            const float _t872 = ((_t870) ? (-_t869) : (_t869));
-            const int _t873 = _t872 >= 64.0f;
-            const float _t876 = ((_t873) ? (1.0f * ((_t870) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-            const float _t878 = ((_t873) ? (_t872 - 64.0f) : (_t872));
-            const int _t879 = _t878 >= 32.0f;
-            const float _t882 = ((_t879) ? (_t876 * ((_t870) ? (2.3283064e-10f) : (4294967300.0f))) : (_t876));
-            const float _t884 = ((_t879) ? (_t878 - 32.0f) : (_t878));
-            const int _t885 = _t884 >= 16.0f;
-            const float _t888 = ((_t885) ? (_t882 * ((_t870) ? (1.5258789e-05f) : (65536.0f))) : (_t882));
-            const float _t890 = ((_t885) ? (_t884 - 16.0f) : (_t884));
-            const int _t891 = _t890 >= 8.0f;
-            const float _t894 = ((_t891) ? (_t888 * ((_t870) ? (0.00390625f) : (256.0f))) : (_t888));
-            const float _t896 = ((_t891) ? (_t890 - 8.0f) : (_t890));
-            const int _t897 = _t896 >= 4.0f;
-            const float _t900 = ((_t897) ? (_t894 * ((_t870) ? (0.0625f) : (16.0f))) : (_t894));
-            const float _t902 = ((_t897) ? (_t896 - 4.0f) : (_t896));
-            const int _t903 = _t902 >= 2.0f;
-            const float _t906 = ((_t903) ? (_t900 * ((_t870) ? (0.25f) : (4.0f))) : (_t900));
-            const float _t922 = 1.0f - 2.0f / (((_t842 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t842 < -103.972084f) ? (0.0f) : ((1.0f + (_t849 + _t849 * _t849 * ((((0.0013926927f * _t849 + 0.008363774f) * _t849 + 0.04166655f) * _t849 + 0.16666573f) * _t849 + 0.5f))) * ((_t862) ? (2.0f) : (((_t863) ? (5.421011e-20f) : (1.0f)))) * ((((_t903) ? (_t902 - 2.0f) : (_t902)) >= 1.0f) ? (_t906 * ((_t870) ? (0.5f) : (2.0f))) : (_t906)))))) + 1.0f);
-            const float tmp16 = ((_t827 < 0.5625f) ? (_t824 + _t824 * (_t828 * (((((0.0024788957f * _t828 + -0.0084929885f) * _t828 + 0.021810347f) * _t828 + -0.053963907f) * _t828 + 0.13333322f) * _t828 + -0.33333334f))) : (((_t827 <= 9.357487f) ? (((_t825) ? (-_t922) : (_t922))) : (((_t827 > 9.357487f) ? (((_t825) ? (-1.0f) : (1.0f))) : (_t827))))));
+            const float _t821 = tmp11 * z_3;
+            const int _t822 = _t821 < 0.0f;
+            const float _t824 = ((_t822) ? (-_t821) : (_t821));
+            const float _t825 = _t821 * _t821;
+            const float _t839 = _t824 * 2.0f;
+            const float _t842 = _t839 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t846 = _t839 - _t842 * 0.69311523f - _t842 * 3.1946183e-05f;
+            const int _t859 = _t842 > 127.0f;
+            const int _t860 = _t842 < -64.0f;
+            const float _t866 = ((_t859) ? (_t842 - 1.0f) : (((_t860) ? (_t842 + 64.0f) : (_t842))));
+            const int _t867 = _t866 < 0.0f;
+            const float _t869 = ((_t867) ? (-_t866) : (_t866));
+            const int _t870 = _t869 >= 64.0f;
+            const float _t873 = ((_t870) ? (1.0f * ((_t867) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t875 = ((_t870) ? (_t869 - 64.0f) : (_t869));
+            const int _t876 = _t875 >= 32.0f;
+            const float _t879 = ((_t876) ? (_t873 * ((_t867) ? (2.3283064e-10f) : (4294967300.0f))) : (_t873));
+            const float _t881 = ((_t876) ? (_t875 - 32.0f) : (_t875));
+            const int _t882 = _t881 >= 16.0f;
+            const float _t885 = ((_t882) ? (_t879 * ((_t867) ? (1.5258789e-05f) : (65536.0f))) : (_t879));
+            const float _t887 = ((_t882) ? (_t881 - 16.0f) : (_t881));
+            const int _t888 = _t887 >= 8.0f;
+            const float _t891 = ((_t888) ? (_t885 * ((_t867) ? (0.00390625f) : (256.0f))) : (_t885));
+            const float _t893 = ((_t888) ? (_t887 - 8.0f) : (_t887));
+            const int _t894 = _t893 >= 4.0f;
+            const float _t897 = ((_t894) ? (_t891 * ((_t867) ? (0.0625f) : (16.0f))) : (_t891));
+            const float _t899 = ((_t894) ? (_t893 - 4.0f) : (_t893));
+            const int _t900 = _t899 >= 2.0f;
+            const float _t903 = ((_t900) ? (_t897 * ((_t867) ? (0.25f) : (4.0f))) : (_t897));
+            const float _t919 = 1.0f - 2.0f / (((_t839 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t839 < -103.972084f) ? (0.0f) : ((1.0f + (_t846 + _t846 * _t846 * ((((0.0013926927f * _t846 + 0.008363774f) * _t846 + 0.04166655f) * _t846 + 0.16666573f) * _t846 + 0.5f))) * ((_t859) ? (2.0f) : (((_t860) ? (5.421011e-20f) : (1.0f)))) * ((((_t900) ? (_t899 - 2.0f) : (_t899)) >= 1.0f) ? (_t903 * ((_t867) ? (0.5f) : (2.0f))) : (_t903)))))) + 1.0f);
+            const float tmp16 = ((_t824 < 0.5625f) ? (_t821 + _t821 * (_t825 * (((((0.0024788957f * _t825 - 0.0084929885f) * _t825 + 0.021810347f) * _t825 - 0.053963907f) * _t825 + 0.13333322f) * _t825 - 0.33333334f))) : (((_t824 <= 9.357487f) ? (((_t822) ? (-_t919) : (_t919))) : (((_t824 > 9.357487f) ? (((_t822) ? (-1.0f) : (1.0f))) : (_t824))))));
             const float z_4 = z_3 - (h * p->k2 * tmp16 - tmp8 + tmp9 * z_3) / (tmp13 * (1.0f - tmp16 * tmp16) + tmp9); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t943 = tmp11 * z_4;
-            const int _t944 = _t943 < 0.0f;
-            const float _t946 = ((_t944) ? (-_t943) : (_t943));
-            const float _t947 = _t943 * _t943;
-            const float _t961 = _t946 * 2.0f;
-            const float _t964 = _t961 * 1.442695f + 12582912.0f - 12582912.0f;
-            const float _t968 = _t961 - _t964 * 0.69311523f - _t964 * 3.1946183e-05f;
-            const int _t981 = _t964 > 127.0f;
-            const int _t982 = _t964 < -64.0f;
-            const float _t988 = ((_t981) ? (_t964 - 1.0f) : (((_t982) ? (_t964 + 64.0f) : (_t964))));
-            const int _t989 = _t988 < 0.0f;
-            const float _t991 = ((_t989) ? (-_t988) : (_t988));
-            const int _t992 = _t991 >= 64.0f;
-            const float _t995 = ((_t992) ? (1.0f * ((_t989) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-            const float _t997 = ((_t992) ? (_t991 - 64.0f) : (_t991));
-            const int _t998 = _t997 >= 32.0f;
-            const float _t1001 = ((_t998) ? (_t995 * ((_t989) ? (2.3283064e-10f) : (4294967300.0f))) : (_t995));
-            const float _t1003 = ((_t998) ? (_t997 - 32.0f) : (_t997));
-            const int _t1004 = _t1003 >= 16.0f;
-            const float _t1007 = ((_t1004) ? (_t1001 * ((_t989) ? (1.5258789e-05f) : (65536.0f))) : (_t1001));
-            const float _t1009 = ((_t1004) ? (_t1003 - 16.0f) : (_t1003));
-            const int _t1010 = _t1009 >= 8.0f;
-            const float _t1013 = ((_t1010) ? (_t1007 * ((_t989) ? (0.00390625f) : (256.0f))) : (_t1007));
-            const float _t1015 = ((_t1010) ? (_t1009 - 8.0f) : (_t1009));
-            const int _t1016 = _t1015 >= 4.0f;
-            const float _t1019 = ((_t1016) ? (_t1013 * ((_t989) ? (0.0625f) : (16.0f))) : (_t1013));
-            const float _t1021 = ((_t1016) ? (_t1015 - 4.0f) : (_t1015));
-            const int _t1022 = _t1021 >= 2.0f;
-            const float _t1025 = ((_t1022) ? (_t1019 * ((_t989) ? (0.25f) : (4.0f))) : (_t1019));
-            const float _t1041 = 1.0f - 2.0f / (((_t961 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t961 < -103.972084f) ? (0.0f) : ((1.0f + (_t968 + _t968 * _t968 * ((((0.0013926927f * _t968 + 0.008363774f) * _t968 + 0.04166655f) * _t968 + 0.16666573f) * _t968 + 0.5f))) * ((_t981) ? (2.0f) : (((_t982) ? (5.421011e-20f) : (1.0f)))) * ((((_t1022) ? (_t1021 - 2.0f) : (_t1021)) >= 1.0f) ? (_t1025 * ((_t989) ? (0.5f) : (2.0f))) : (_t1025)))))) + 1.0f);
-            const float tmp17 = ((_t946 < 0.5625f) ? (_t943 + _t943 * (_t947 * (((((0.0024788957f * _t947 + -0.0084929885f) * _t947 + 0.021810347f) * _t947 + -0.053963907f) * _t947 + 0.13333322f) * _t947 + -0.33333334f))) : (((_t946 <= 9.357487f) ? (((_t944) ? (-_t1041) : (_t1041))) : (((_t946 > 9.357487f) ? (((_t944) ? (-1.0f) : (1.0f))) : (_t946))))));
+            const float _t940 = tmp11 * z_4;
+            const int _t941 = _t940 < 0.0f;
+            const float _t943 = ((_t941) ? (-_t940) : (_t940));
+            const float _t944 = _t940 * _t940;
+            const float _t958 = _t943 * 2.0f;
+            const float _t961 = _t958 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t965 = _t958 - _t961 * 0.69311523f - _t961 * 3.1946183e-05f;
+            const int _t978 = _t961 > 127.0f;
+            const int _t979 = _t961 < -64.0f;
+            const float _t985 = ((_t978) ? (_t961 - 1.0f) : (((_t979) ? (_t961 + 64.0f) : (_t961))));
+            const int _t986 = _t985 < 0.0f;
+            const float _t988 = ((_t986) ? (-_t985) : (_t985));
+            const int _t989 = _t988 >= 64.0f;
+            const float _t992 = ((_t989) ? (1.0f * ((_t986) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t994 = ((_t989) ? (_t988 - 64.0f) : (_t988));
+            const int _t995 = _t994 >= 32.0f;
+            const float _t998 = ((_t995) ? (_t992 * ((_t986) ? (2.3283064e-10f) : (4294967300.0f))) : (_t992));
+            const float _t1000 = ((_t995) ? (_t994 - 32.0f) : (_t994));
+            const int _t1001 = _t1000 >= 16.0f;
+            const float _t1004 = ((_t1001) ? (_t998 * ((_t986) ? (1.5258789e-05f) : (65536.0f))) : (_t998));
+            const float _t1006 = ((_t1001) ? (_t1000 - 16.0f) : (_t1000));
+            const int _t1007 = _t1006 >= 8.0f;
+            const float _t1010 = ((_t1007) ? (_t1004 * ((_t986) ? (0.00390625f) : (256.0f))) : (_t1004));
+            const float _t1012 = ((_t1007) ? (_t1006 - 8.0f) : (_t1006));
+            const int _t1013 = _t1012 >= 4.0f;
+            const float _t1016 = ((_t1013) ? (_t1010 * ((_t986) ? (0.0625f) : (16.0f))) : (_t1010));
+            const float _t1018 = ((_t1013) ? (_t1012 - 4.0f) : (_t1012));
+            const int _t1019 = _t1018 >= 2.0f;
+            const float _t1022 = ((_t1019) ? (_t1016 * ((_t986) ? (0.25f) : (4.0f))) : (_t1016));
+            const float _t1038 = 1.0f - 2.0f / (((_t958 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t958 < -103.972084f) ? (0.0f) : ((1.0f + (_t965 + _t965 * _t965 * ((((0.0013926927f * _t965 + 0.008363774f) * _t965 + 0.04166655f) * _t965 + 0.16666573f) * _t965 + 0.5f))) * ((_t978) ? (2.0f) : (((_t979) ? (5.421011e-20f) : (1.0f)))) * ((((_t1019) ? (_t1018 - 2.0f) : (_t1018)) >= 1.0f) ? (_t1022 * ((_t986) ? (0.5f) : (2.0f))) : (_t1022)))))) + 1.0f);
+            const float tmp17 = ((_t943 < 0.5625f) ? (_t940 + _t940 * (_t944 * (((((0.0024788957f * _t944 - 0.0084929885f) * _t944 + 0.021810347f) * _t944 - 0.053963907f) * _t944 + 0.13333322f) * _t944 - 0.33333334f))) : (((_t943 <= 9.357487f) ? (((_t941) ? (-_t1038) : (_t1038))) : (((_t943 > 9.357487f) ? (((_t941) ? (-1.0f) : (1.0f))) : (_t943))))));
             const float z_5 = z_4 - (h * p->k2 * tmp17 - tmp8 + tmp9 * z_4) / (tmp13 * (1.0f - tmp17 * tmp17) + tmp9); /* Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t1062 = tmp11 * z_5;
-            const int _t1063 = _t1062 < 0.0f;
-            const float _t1065 = ((_t1063) ? (-_t1062) : (_t1062));
-            const float _t1066 = _t1062 * _t1062;
-            const float _t1080 = _t1065 * 2.0f;
-            const float _t1083 = _t1080 * 1.442695f + 12582912.0f - 12582912.0f;
-            const float _t1087 = _t1080 - _t1083 * 0.69311523f - _t1083 * 3.1946183e-05f;
-            const int _t1100 = _t1083 > 127.0f;
-            const int _t1101 = _t1083 < -64.0f;
-            const float _t1107 = ((_t1100) ? (_t1083 - 1.0f) : (((_t1101) ? (_t1083 + 64.0f) : (_t1083))));
-            const int _t1108 = _t1107 < 0.0f;
-            const float _t1110 = ((_t1108) ? (-_t1107) : (_t1107));
-            const int _t1111 = _t1110 >= 64.0f;
-            const float _t1114 = ((_t1111) ? (1.0f * ((_t1108) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-            const float _t1116 = ((_t1111) ? (_t1110 - 64.0f) : (_t1110));
-            const int _t1117 = _t1116 >= 32.0f;
-            const float _t1120 = ((_t1117) ? (_t1114 * ((_t1108) ? (2.3283064e-10f) : (4294967300.0f))) : (_t1114));
-            const float _t1122 = ((_t1117) ? (_t1116 - 32.0f) : (_t1116));
-            const int _t1123 = _t1122 >= 16.0f;
-            const float _t1126 = ((_t1123) ? (_t1120 * ((_t1108) ? (1.5258789e-05f) : (65536.0f))) : (_t1120));
-            const float _t1128 = ((_t1123) ? (_t1122 - 16.0f) : (_t1122));
-            const int _t1129 = _t1128 >= 8.0f;
-            const float _t1132 = ((_t1129) ? (_t1126 * ((_t1108) ? (0.00390625f) : (256.0f))) : (_t1126));
-            const float _t1134 = ((_t1129) ? (_t1128 - 8.0f) : (_t1128));
-            const int _t1135 = _t1134 >= 4.0f;
-            const float _t1138 = ((_t1135) ? (_t1132 * ((_t1108) ? (0.0625f) : (16.0f))) : (_t1132));
-            const float _t1140 = ((_t1135) ? (_t1134 - 4.0f) : (_t1134));
-            const int _t1141 = _t1140 >= 2.0f;
-            const float _t1144 = ((_t1141) ? (_t1138 * ((_t1108) ? (0.25f) : (4.0f))) : (_t1138));
-            const float _t1160 = 1.0f - 2.0f / (((_t1080 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t1080 < -103.972084f) ? (0.0f) : ((1.0f + (_t1087 + _t1087 * _t1087 * ((((0.0013926927f * _t1087 + 0.008363774f) * _t1087 + 0.04166655f) * _t1087 + 0.16666573f) * _t1087 + 0.5f))) * ((_t1100) ? (2.0f) : (((_t1101) ? (5.421011e-20f) : (1.0f)))) * ((((_t1141) ? (_t1140 - 2.0f) : (_t1140)) >= 1.0f) ? (_t1144 * ((_t1108) ? (0.5f) : (2.0f))) : (_t1144)))))) + 1.0f);
-            const float tmp18 = ((_t1065 < 0.5625f) ? (_t1062 + _t1062 * (_t1066 * (((((0.0024788957f * _t1066 + -0.0084929885f) * _t1066 + 0.021810347f) * _t1066 + -0.053963907f) * _t1066 + 0.13333322f) * _t1066 + -0.33333334f))) : (((_t1065 <= 9.357487f) ? (((_t1063) ? (-_t1160) : (_t1160))) : (((_t1065 > 9.357487f) ? (((_t1063) ? (-1.0f) : (1.0f))) : (_t1065))))));
+            const float _t1059 = tmp11 * z_5;
+            const int _t1060 = _t1059 < 0.0f;
+            const float _t1062 = ((_t1060) ? (-_t1059) : (_t1059));
+            const float _t1063 = _t1059 * _t1059;
+            const float _t1077 = _t1062 * 2.0f;
+            const float _t1080 = _t1077 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t1084 = _t1077 - _t1080 * 0.69311523f - _t1080 * 3.1946183e-05f;
+            const int _t1097 = _t1080 > 127.0f;
+            const int _t1098 = _t1080 < -64.0f;
+            const float _t1104 = ((_t1097) ? (_t1080 - 1.0f) : (((_t1098) ? (_t1080 + 64.0f) : (_t1080))));
+            const int _t1105 = _t1104 < 0.0f;
+            const float _t1107 = ((_t1105) ? (-_t1104) : (_t1104));
+            const int _t1108 = _t1107 >= 64.0f;
+            const float _t1111 = ((_t1108) ? (1.0f * ((_t1105) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t1113 = ((_t1108) ? (_t1107 - 64.0f) : (_t1107));
+            const int _t1114 = _t1113 >= 32.0f;
+            const float _t1117 = ((_t1114) ? (_t1111 * ((_t1105) ? (2.3283064e-10f) : (4294967300.0f))) : (_t1111));
+            const float _t1119 = ((_t1114) ? (_t1113 - 32.0f) : (_t1113));
+            const int _t1120 = _t1119 >= 16.0f;
+            const float _t1123 = ((_t1120) ? (_t1117 * ((_t1105) ? (1.5258789e-05f) : (65536.0f))) : (_t1117));
+            const float _t1125 = ((_t1120) ? (_t1119 - 16.0f) : (_t1119));
+            const int _t1126 = _t1125 >= 8.0f;
+            const float _t1129 = ((_t1126) ? (_t1123 * ((_t1105) ? (0.00390625f) : (256.0f))) : (_t1123));
+            const float _t1131 = ((_t1126) ? (_t1125 - 8.0f) : (_t1125));
+            const int _t1132 = _t1131 >= 4.0f;
+            const float _t1135 = ((_t1132) ? (_t1129 * ((_t1105) ? (0.0625f) : (16.0f))) : (_t1129));
+            const float _t1137 = ((_t1132) ? (_t1131 - 4.0f) : (_t1131));
+            const int _t1138 = _t1137 >= 2.0f;
+            const float _t1141 = ((_t1138) ? (_t1135 * ((_t1105) ? (0.25f) : (4.0f))) : (_t1135));
+            const float _t1157 = 1.0f - 2.0f / (((_t1077 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t1077 < -103.972084f) ? (0.0f) : ((1.0f + (_t1084 + _t1084 * _t1084 * ((((0.0013926927f * _t1084 + 0.008363774f) * _t1084 + 0.04166655f) * _t1084 + 0.16666573f) * _t1084 + 0.5f))) * ((_t1097) ? (2.0f) : (((_t1098) ? (5.421011e-20f) : (1.0f)))) * ((((_t1138) ? (_t1137 - 2.0f) : (_t1137)) >= 1.0f) ? (_t1141 * ((_t1105) ? (0.5f) : (2.0f))) : (_t1141)))))) + 1.0f);
+            const float tmp18 = ((_t1062 < 0.5625f) ? (_t1059 + _t1059 * (_t1063 * (((((0.0024788957f * _t1063 - 0.0084929885f) * _t1063 + 0.021810347f) * _t1063 - 0.053963907f) * _t1063 + 0.13333322f) * _t1063 - 0.33333334f))) : (((_t1062 <= 9.357487f) ? (((_t1060) ? (-_t1157) : (_t1157))) : (((_t1062 > 9.357487f) ? (((_t1060) ? (-1.0f) : (1.0f))) : (_t1062))))));
             const float z_6 = z_5 - (h * p->k2 * tmp18 - tmp8 + tmp9 * z_5) / (tmp13 * (1.0f - tmp18 * tmp18) + tmp9); /* Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
             const float s_target = z_6 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */
             const float s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2); /* s(t0 + Ts) predicted with u = 0 */

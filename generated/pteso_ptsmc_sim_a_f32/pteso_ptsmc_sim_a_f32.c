@@ -153,9 +153,7 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
             && isfinite(xd_ddot) && fabsf(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
             const float Gamma1 = ((p->T1 > t) ? (1.0f / (p->T1 + p->mu1 - t)) : (1.0f / p->mu1)); /* Gamma_1(t), Definition 2, eq. (4) with T1, mu1 */
             const float rho = Gamma1 * p->rho0; /* rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2) */
-            float L1; /* set by the branch below */
-            float L2;
-            float L3;
+            float L1, L2, L3;
             if (rho == st->gain_rho) { /* L depends on rho alone: reuse the cached gains while rho is unchanged */
                 L1 = st->gain_L1; /* the last sample's gain: rho is unchanged */
                 L2 = st->gain_L2;
@@ -220,8 +218,8 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
                 const float _t293 = _t291 + 12582912.0f - 12582912.0f;
                 const float _t298 = _t282 - ((_t293 > _t291) ? (_t293 - 1.0f) : (_t293)) * 4.0f;
                 const float _t299 = _t290 * _t290;
-                const float _t308 = 1.0f - _t299 * 0.5f + _t299 * _t299 * ((2.453775e-05f * _t299 + -0.0013888255f) * _t299 + 0.041666664f);
-                const float _t317 = _t290 + _t290 * (_t299 * (((2.7237577e-06f * _t299 + -0.0001983999f) * _t299 + 0.008333332f) * _t299 + -0.16666667f));
+                const float _t308 = 1.0f - _t299 * 0.5f + _t299 * _t299 * ((2.453775e-05f * _t299 - 0.0013888255f) * _t299 + 0.041666664f);
+                const float _t317 = _t290 + _t290 * (_t299 * (((2.7237577e-06f * _t299 - 0.0001983999f) * _t299 + 0.008333332f) * _t299 - 0.16666667f));
                 const float _t329 = 1.7014118e+38f * 1.7014118e+38f;
                 const float tmp0 = 2.0f * zm1 * ((((_t279 < 0.0f) ? (-_t279) : (_t279)) <= 6432.411f) ? (((_t298 < 2.5f) ? (((_t298 < 1.5f) ? (((_t298 < 0.5f) ? (_t308) : (-_t317))) : (-_t308))) : (_t317))) : (_t329 - _t329));
                 const float cpoly1 = -tmp0 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
@@ -236,8 +234,7 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
             const float tmp2 = 0.083333336f * (Ts * Ts);
             const float e2_bias = a0 * tmp2 * v + a1 * tmp2 * xd_ddot; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
             const float e2 = e2_bias + v - xd_dot; /* velocity tracking error at t_k, eq. (24), as the sample's mean */
-            float sigma1; /* set by the branch below */
-            float sigma2;
+            float sigma1, sigma2;
             if (p->T2 > t) { /* phase of Gamma_2 at t_k */
                 const float Gamma2 = 1.0f / (p->T2 + p->mu2 - t); /* Gamma_2(t_k) for t < T2, Definition 2, eq. (4) */
                 const float tmp3 = Gamma2 * Gamma2;
@@ -245,23 +242,22 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
                 sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
             } else {
                 const float Gamma2 = 1.0f / p->mu2; /* Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4) */
-                sigma1 = Gamma2 * Gamma2 * p->c2 + Gamma2 * p->c1; /* d s / d e1 of (25) at t_k, differentiated */
-                sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
+                sigma1 = Gamma2 * Gamma2 * p->c2 + Gamma2 * p->c1;
+                sigma2 = Gamma2;
             }
             const float s = e1 * sigma1 + e2 * sigma2; /* sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2 */
             const float delta = ((tick == 0u) ? (0.0f) : (s - s_pred)); /* prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample) */
-            float Gamma2_next; /* set by the branch below */
-            float sigma1_next;
-            float sigma2_next;
-            if (p->T2 > ((float)(tick + 1u)) / rate) { /* phase of Gamma_2 at t0 + Ts */
-                Gamma2_next = 1.0f / (p->T2 + p->mu2 - ((float)(tick + 1u)) / rate); /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */
+            const float t_next = ((float)(tick + 1u)) / rate; /* time t0 + Ts */
+            float Gamma2_next, sigma1_next, sigma2_next;
+            if (p->T2 > t_next) { /* phase of Gamma_2 at t0 + Ts */
+                Gamma2_next = 1.0f / (p->T2 + p->mu2 - t_next); /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */
                 const float tmp4 = Gamma2_next * Gamma2_next;
                 sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp4 + tmp4; /* d s / d e1 of (25) at t0 + Ts, differentiated */
                 sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
             } else {
                 Gamma2_next = 1.0f / p->mu2; /* Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4) */
-                sigma1_next = Gamma2_next * Gamma2_next * p->c2 + Gamma2_next * p->c1; /* d s / d e1 of (25) at t0 + Ts, differentiated */
-                sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
+                sigma1_next = Gamma2_next * Gamma2_next * p->c2 + Gamma2_next * p->c1;
+                sigma2_next = Gamma2_next;
             }
             const float tmp5 = Phi[0][2] * xh3;
             const float q1 = Phi[0][0] * y + Phi[0][1] * v - 0.5f * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp5 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
@@ -276,134 +272,134 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
             const float tmp10 = fabsf(r_be);
             const float tmp11 = 1.0f / p->k0;
             const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * fmaxf((tmp10 - tmp7) / tmp9, tmp10 / (h * (p->k1 + p->k2 * tmp11) + 1.0f)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
-            const float _t451 = tmp11 * z_0;
-            const int _t452 = _t451 < 0.0f;
-            const float _t454 = ((_t452) ? (-_t451) : (_t451));
-            const float _t455 = _t451 * _t451;
-            const float _t469 = _t454 * 2.0f;
-            const float _t472 = _t469 * 1.442695f + 12582912.0f - 12582912.0f;
-            const float _t476 = _t469 - _t472 * 0.69311523f - _t472 * 3.1946183e-05f;
-            const int _t489 = _t472 > 127.0f;
-            const int _t490 = _t472 < -64.0f;
-            const float _t496 = ((_t489) ? (_t472 - 1.0f) : (((_t490) ? (_t472 + 64.0f) : (_t472))));
-            const int _t497 = _t496 < 0.0f;
-            const float _t499 = ((_t497) ? (-_t496) : (_t496));
-            const int _t500 = _t499 >= 64.0f;
-            const float _t503 = ((_t500) ? (1.0f * ((_t497) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-            const float _t505 = ((_t500) ? (_t499 - 64.0f) : (_t499));
-            const int _t506 = _t505 >= 32.0f;
-            const float _t509 = ((_t506) ? (_t503 * ((_t497) ? (2.3283064e-10f) : (4294967300.0f))) : (_t503));
-            const float _t511 = ((_t506) ? (_t505 - 32.0f) : (_t505));
-            const int _t512 = _t511 >= 16.0f;
-            const float _t515 = ((_t512) ? (_t509 * ((_t497) ? (1.5258789e-05f) : (65536.0f))) : (_t509));
-            const float _t517 = ((_t512) ? (_t511 - 16.0f) : (_t511));
-            const int _t518 = _t517 >= 8.0f;
-            const float _t521 = ((_t518) ? (_t515 * ((_t497) ? (0.00390625f) : (256.0f))) : (_t515));
-            const float _t523 = ((_t518) ? (_t517 - 8.0f) : (_t517));
-            const int _t524 = _t523 >= 4.0f;
-            const float _t527 = ((_t524) ? (_t521 * ((_t497) ? (0.0625f) : (16.0f))) : (_t521));
-            const float _t529 = ((_t524) ? (_t523 - 4.0f) : (_t523));
-            const int _t530 = _t529 >= 2.0f;
-            const float _t533 = ((_t530) ? (_t527 * ((_t497) ? (0.25f) : (4.0f))) : (_t527));
-            const float _t549 = 1.0f - 2.0f / (((_t469 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t469 < -103.972084f) ? (0.0f) : ((1.0f + (_t476 + _t476 * _t476 * ((((0.0013926927f * _t476 + 0.008363774f) * _t476 + 0.04166655f) * _t476 + 0.16666573f) * _t476 + 0.5f))) * ((_t489) ? (2.0f) : (((_t490) ? (5.421011e-20f) : (1.0f)))) * ((((_t530) ? (_t529 - 2.0f) : (_t529)) >= 1.0f) ? (_t533 * ((_t497) ? (0.5f) : (2.0f))) : (_t533)))))) + 1.0f);
-            const float tmp12 = ((_t454 < 0.5625f) ? (_t451 + _t451 * (_t455 * (((((0.0024788957f * _t455 + -0.0084929885f) * _t455 + 0.021810347f) * _t455 + -0.053963907f) * _t455 + 0.13333322f) * _t455 + -0.33333334f))) : (((_t454 <= 9.357487f) ? (((_t452) ? (-_t549) : (_t549))) : (((_t454 > 9.357487f) ? (((_t452) ? (-1.0f) : (1.0f))) : (_t454))))));
+            const float _t448 = tmp11 * z_0;
+            const int _t449 = _t448 < 0.0f;
+            const float _t451 = ((_t449) ? (-_t448) : (_t448));
+            const float _t452 = _t448 * _t448;
+            const float _t466 = _t451 * 2.0f;
+            const float _t469 = _t466 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t473 = _t466 - _t469 * 0.69311523f - _t469 * 3.1946183e-05f;
+            const int _t486 = _t469 > 127.0f;
+            const int _t487 = _t469 < -64.0f;
+            const float _t493 = ((_t486) ? (_t469 - 1.0f) : (((_t487) ? (_t469 + 64.0f) : (_t469))));
+            const int _t494 = _t493 < 0.0f;
+            const float _t496 = ((_t494) ? (-_t493) : (_t493));
+            const int _t497 = _t496 >= 64.0f;
+            const float _t500 = ((_t497) ? (1.0f * ((_t494) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t502 = ((_t497) ? (_t496 - 64.0f) : (_t496));
+            const int _t503 = _t502 >= 32.0f;
+            const float _t506 = ((_t503) ? (_t500 * ((_t494) ? (2.3283064e-10f) : (4294967300.0f))) : (_t500));
+            const float _t508 = ((_t503) ? (_t502 - 32.0f) : (_t502));
+            const int _t509 = _t508 >= 16.0f;
+            const float _t512 = ((_t509) ? (_t506 * ((_t494) ? (1.5258789e-05f) : (65536.0f))) : (_t506));
+            const float _t514 = ((_t509) ? (_t508 - 16.0f) : (_t508));
+            const int _t515 = _t514 >= 8.0f;
+            const float _t518 = ((_t515) ? (_t512 * ((_t494) ? (0.00390625f) : (256.0f))) : (_t512));
+            const float _t520 = ((_t515) ? (_t514 - 8.0f) : (_t514));
+            const int _t521 = _t520 >= 4.0f;
+            const float _t524 = ((_t521) ? (_t518 * ((_t494) ? (0.0625f) : (16.0f))) : (_t518));
+            const float _t526 = ((_t521) ? (_t520 - 4.0f) : (_t520));
+            const int _t527 = _t526 >= 2.0f;
+            const float _t530 = ((_t527) ? (_t524 * ((_t494) ? (0.25f) : (4.0f))) : (_t524));
+            const float _t546 = 1.0f - 2.0f / (((_t466 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t466 < -103.972084f) ? (0.0f) : ((1.0f + (_t473 + _t473 * _t473 * ((((0.0013926927f * _t473 + 0.008363774f) * _t473 + 0.04166655f) * _t473 + 0.16666573f) * _t473 + 0.5f))) * ((_t486) ? (2.0f) : (((_t487) ? (5.421011e-20f) : (1.0f)))) * ((((_t527) ? (_t526 - 2.0f) : (_t526)) >= 1.0f) ? (_t530 * ((_t494) ? (0.5f) : (2.0f))) : (_t530)))))) + 1.0f);
+            const float tmp12 = ((_t451 < 0.5625f) ? (_t448 + _t448 * (_t452 * (((((0.0024788957f * _t452 - 0.0084929885f) * _t452 + 0.021810347f) * _t452 - 0.053963907f) * _t452 + 0.13333322f) * _t452 - 0.33333334f))) : (((_t451 <= 9.357487f) ? (((_t449) ? (-_t546) : (_t546))) : (((_t451 > 9.357487f) ? (((_t449) ? (-1.0f) : (1.0f))) : (_t451))))));
             const float tmp13 = tmp11 * tmp7;
             const float z_1 = z_0 - (h * p->k2 * tmp12 - tmp8 + tmp9 * z_0) / (tmp13 * (1.0f - tmp12 * tmp12) + tmp9); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t571 = tmp11 * z_1;
-            const int _t572 = _t571 < 0.0f;
-            const float _t574 = ((_t572) ? (-_t571) : (_t571));
-            const float _t575 = _t571 * _t571;
-            const float _t589 = _t574 * 2.0f;
-            const float _t592 = _t589 * 1.442695f + 12582912.0f - 12582912.0f;
-            const float _t596 = _t589 - _t592 * 0.69311523f - _t592 * 3.1946183e-05f;
-            const int _t609 = _t592 > 127.0f;
-            const int _t610 = _t592 < -64.0f;
-            const float _t616 = ((_t609) ? (_t592 - 1.0f) : (((_t610) ? (_t592 + 64.0f) : (_t592))));
-            const int _t617 = _t616 < 0.0f;
-            const float _t619 = ((_t617) ? (-_t616) : (_t616));
-            const int _t620 = _t619 >= 64.0f;
-            const float _t623 = ((_t620) ? (1.0f * ((_t617) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-            const float _t625 = ((_t620) ? (_t619 - 64.0f) : (_t619));
-            const int _t626 = _t625 >= 32.0f;
-            const float _t629 = ((_t626) ? (_t623 * ((_t617) ? (2.3283064e-10f) : (4294967300.0f))) : (_t623));
-            const float _t631 = ((_t626) ? (_t625 - 32.0f) : (_t625));
-            const int _t632 = _t631 >= 16.0f;
-            const float _t635 = ((_t632) ? (_t629 * ((_t617) ? (1.5258789e-05f) : (65536.0f))) : (_t629));
-            const float _t637 = ((_t632) ? (_t631 - 16.0f) : (_t631));
-            const int _t638 = _t637 >= 8.0f;
-            const float _t641 = ((_t638) ? (_t635 * ((_t617) ? (0.00390625f) : (256.0f))) : (_t635));
-            const float _t643 = ((_t638) ? (_t637 - 8.0f) : (_t637));
-            const int _t644 = _t643 >= 4.0f;
-            const float _t647 = ((_t644) ? (_t641 * ((_t617) ? (0.0625f) : (16.0f))) : (_t641));
-            const float _t649 = ((_t644) ? (_t643 - 4.0f) : (_t643));
-            const int _t650 = _t649 >= 2.0f;
-            const float _t653 = ((_t650) ? (_t647 * ((_t617) ? (0.25f) : (4.0f))) : (_t647));
-            const float _t669 = 1.0f - 2.0f / (((_t589 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t589 < -103.972084f) ? (0.0f) : ((1.0f + (_t596 + _t596 * _t596 * ((((0.0013926927f * _t596 + 0.008363774f) * _t596 + 0.04166655f) * _t596 + 0.16666573f) * _t596 + 0.5f))) * ((_t609) ? (2.0f) : (((_t610) ? (5.421011e-20f) : (1.0f)))) * ((((_t650) ? (_t649 - 2.0f) : (_t649)) >= 1.0f) ? (_t653 * ((_t617) ? (0.5f) : (2.0f))) : (_t653)))))) + 1.0f);
-            const float tmp14 = ((_t574 < 0.5625f) ? (_t571 + _t571 * (_t575 * (((((0.0024788957f * _t575 + -0.0084929885f) * _t575 + 0.021810347f) * _t575 + -0.053963907f) * _t575 + 0.13333322f) * _t575 + -0.33333334f))) : (((_t574 <= 9.357487f) ? (((_t572) ? (-_t669) : (_t669))) : (((_t574 > 9.357487f) ? (((_t572) ? (-1.0f) : (1.0f))) : (_t574))))));
+            const float _t568 = tmp11 * z_1;
+            const int _t569 = _t568 < 0.0f;
+            const float _t571 = ((_t569) ? (-_t568) : (_t568));
+            const float _t572 = _t568 * _t568;
+            const float _t586 = _t571 * 2.0f;
+            const float _t589 = _t586 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t593 = _t586 - _t589 * 0.69311523f - _t589 * 3.1946183e-05f;
+            const int _t606 = _t589 > 127.0f;
+            const int _t607 = _t589 < -64.0f;
+            const float _t613 = ((_t606) ? (_t589 - 1.0f) : (((_t607) ? (_t589 + 64.0f) : (_t589))));
+            const int _t614 = _t613 < 0.0f;
+            const float _t616 = ((_t614) ? (-_t613) : (_t613));
+            const int _t617 = _t616 >= 64.0f;
+            const float _t620 = ((_t617) ? (1.0f * ((_t614) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t622 = ((_t617) ? (_t616 - 64.0f) : (_t616));
+            const int _t623 = _t622 >= 32.0f;
+            const float _t626 = ((_t623) ? (_t620 * ((_t614) ? (2.3283064e-10f) : (4294967300.0f))) : (_t620));
+            const float _t628 = ((_t623) ? (_t622 - 32.0f) : (_t622));
+            const int _t629 = _t628 >= 16.0f;
+            const float _t632 = ((_t629) ? (_t626 * ((_t614) ? (1.5258789e-05f) : (65536.0f))) : (_t626));
+            const float _t634 = ((_t629) ? (_t628 - 16.0f) : (_t628));
+            const int _t635 = _t634 >= 8.0f;
+            const float _t638 = ((_t635) ? (_t632 * ((_t614) ? (0.00390625f) : (256.0f))) : (_t632));
+            const float _t640 = ((_t635) ? (_t634 - 8.0f) : (_t634));
+            const int _t641 = _t640 >= 4.0f;
+            const float _t644 = ((_t641) ? (_t638 * ((_t614) ? (0.0625f) : (16.0f))) : (_t638));
+            const float _t646 = ((_t641) ? (_t640 - 4.0f) : (_t640));
+            const int _t647 = _t646 >= 2.0f;
+            const float _t650 = ((_t647) ? (_t644 * ((_t614) ? (0.25f) : (4.0f))) : (_t644));
+            const float _t666 = 1.0f - 2.0f / (((_t586 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t586 < -103.972084f) ? (0.0f) : ((1.0f + (_t593 + _t593 * _t593 * ((((0.0013926927f * _t593 + 0.008363774f) * _t593 + 0.04166655f) * _t593 + 0.16666573f) * _t593 + 0.5f))) * ((_t606) ? (2.0f) : (((_t607) ? (5.421011e-20f) : (1.0f)))) * ((((_t647) ? (_t646 - 2.0f) : (_t646)) >= 1.0f) ? (_t650 * ((_t614) ? (0.5f) : (2.0f))) : (_t650)))))) + 1.0f);
+            const float tmp14 = ((_t571 < 0.5625f) ? (_t568 + _t568 * (_t572 * (((((0.0024788957f * _t572 - 0.0084929885f) * _t572 + 0.021810347f) * _t572 - 0.053963907f) * _t572 + 0.13333322f) * _t572 - 0.33333334f))) : (((_t571 <= 9.357487f) ? (((_t569) ? (-_t666) : (_t666))) : (((_t571 > 9.357487f) ? (((_t569) ? (-1.0f) : (1.0f))) : (_t571))))));
             const float z_2 = z_1 - (h * p->k2 * tmp14 - tmp8 + tmp9 * z_1) / (tmp13 * (1.0f - tmp14 * tmp14) + tmp9); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t690 = tmp11 * z_2;
-            const int _t691 = _t690 < 0.0f;
-            const float _t693 = ((_t691) ? (-_t690) : (_t690));
-            const float _t694 = _t690 * _t690;
-            const float _t708 = _t693 * 2.0f;
-            const float _t711 = _t708 * 1.442695f + 12582912.0f - 12582912.0f;
-            const float _t715 = _t708 - _t711 * 0.69311523f - _t711 * 3.1946183e-05f;
-            const int _t728 = _t711 > 127.0f;
-            const int _t729 = _t711 < -64.0f;
-            const float _t735 = ((_t728) ? (_t711 - 1.0f) : (((_t729) ? (_t711 + 64.0f) : (_t711))));
-            const int _t736 = _t735 < 0.0f;
-            const float _t738 = ((_t736) ? (-_t735) : (_t735));
-            const int _t739 = _t738 >= 64.0f;
-            const float _t742 = ((_t739) ? (1.0f * ((_t736) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-            const float _t744 = ((_t739) ? (_t738 - 64.0f) : (_t738));
-            const int _t745 = _t744 >= 32.0f;
-            const float _t748 = ((_t745) ? (_t742 * ((_t736) ? (2.3283064e-10f) : (4294967300.0f))) : (_t742));
-            const float _t750 = ((_t745) ? (_t744 - 32.0f) : (_t744));
-            const int _t751 = _t750 >= 16.0f;
-            const float _t754 = ((_t751) ? (_t748 * ((_t736) ? (1.5258789e-05f) : (65536.0f))) : (_t748));
-            const float _t756 = ((_t751) ? (_t750 - 16.0f) : (_t750));
-            const int _t757 = _t756 >= 8.0f;
-            const float _t760 = ((_t757) ? (_t754 * ((_t736) ? (0.00390625f) : (256.0f))) : (_t754));
-            const float _t762 = ((_t757) ? (_t756 - 8.0f) : (_t756));
-            const int _t763 = _t762 >= 4.0f;
-            const float _t766 = ((_t763) ? (_t760 * ((_t736) ? (0.0625f) : (16.0f))) : (_t760));
-            const float _t768 = ((_t763) ? (_t762 - 4.0f) : (_t762));
-            const int _t769 = _t768 >= 2.0f;
-            const float _t772 = ((_t769) ? (_t766 * ((_t736) ? (0.25f) : (4.0f))) : (_t766));
-            const float _t788 = 1.0f - 2.0f / (((_t708 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t708 < -103.972084f) ? (0.0f) : ((1.0f + (_t715 + _t715 * _t715 * ((((0.0013926927f * _t715 + 0.008363774f) * _t715 + 0.04166655f) * _t715 + 0.16666573f) * _t715 + 0.5f))) * ((_t728) ? (2.0f) : (((_t729) ? (5.421011e-20f) : (1.0f)))) * ((((_t769) ? (_t768 - 2.0f) : (_t768)) >= 1.0f) ? (_t772 * ((_t736) ? (0.5f) : (2.0f))) : (_t772)))))) + 1.0f);
-            const float tmp15 = ((_t693 < 0.5625f) ? (_t690 + _t690 * (_t694 * (((((0.0024788957f * _t694 + -0.0084929885f) * _t694 + 0.021810347f) * _t694 + -0.053963907f) * _t694 + 0.13333322f) * _t694 + -0.33333334f))) : (((_t693 <= 9.357487f) ? (((_t691) ? (-_t788) : (_t788))) : (((_t693 > 9.357487f) ? (((_t691) ? (-1.0f) : (1.0f))) : (_t693))))));
+            const float _t687 = tmp11 * z_2;
+            const int _t688 = _t687 < 0.0f;
+            const float _t690 = ((_t688) ? (-_t687) : (_t687));
+            const float _t691 = _t687 * _t687;
+            const float _t705 = _t690 * 2.0f;
+            const float _t708 = _t705 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t712 = _t705 - _t708 * 0.69311523f - _t708 * 3.1946183e-05f;
+            const int _t725 = _t708 > 127.0f;
+            const int _t726 = _t708 < -64.0f;
+            const float _t732 = ((_t725) ? (_t708 - 1.0f) : (((_t726) ? (_t708 + 64.0f) : (_t708))));
+            const int _t733 = _t732 < 0.0f;
+            const float _t735 = ((_t733) ? (-_t732) : (_t732));
+            const int _t736 = _t735 >= 64.0f;
+            const float _t739 = ((_t736) ? (1.0f * ((_t733) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t741 = ((_t736) ? (_t735 - 64.0f) : (_t735));
+            const int _t742 = _t741 >= 32.0f;
+            const float _t745 = ((_t742) ? (_t739 * ((_t733) ? (2.3283064e-10f) : (4294967300.0f))) : (_t739));
+            const float _t747 = ((_t742) ? (_t741 - 32.0f) : (_t741));
+            const int _t748 = _t747 >= 16.0f;
+            const float _t751 = ((_t748) ? (_t745 * ((_t733) ? (1.5258789e-05f) : (65536.0f))) : (_t745));
+            const float _t753 = ((_t748) ? (_t747 - 16.0f) : (_t747));
+            const int _t754 = _t753 >= 8.0f;
+            const float _t757 = ((_t754) ? (_t751 * ((_t733) ? (0.00390625f) : (256.0f))) : (_t751));
+            const float _t759 = ((_t754) ? (_t753 - 8.0f) : (_t753));
+            const int _t760 = _t759 >= 4.0f;
+            const float _t763 = ((_t760) ? (_t757 * ((_t733) ? (0.0625f) : (16.0f))) : (_t757));
+            const float _t765 = ((_t760) ? (_t759 - 4.0f) : (_t759));
+            const int _t766 = _t765 >= 2.0f;
+            const float _t769 = ((_t766) ? (_t763 * ((_t733) ? (0.25f) : (4.0f))) : (_t763));
+            const float _t785 = 1.0f - 2.0f / (((_t705 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t705 < -103.972084f) ? (0.0f) : ((1.0f + (_t712 + _t712 * _t712 * ((((0.0013926927f * _t712 + 0.008363774f) * _t712 + 0.04166655f) * _t712 + 0.16666573f) * _t712 + 0.5f))) * ((_t725) ? (2.0f) : (((_t726) ? (5.421011e-20f) : (1.0f)))) * ((((_t766) ? (_t765 - 2.0f) : (_t765)) >= 1.0f) ? (_t769 * ((_t733) ? (0.5f) : (2.0f))) : (_t769)))))) + 1.0f);
+            const float tmp15 = ((_t690 < 0.5625f) ? (_t687 + _t687 * (_t691 * (((((0.0024788957f * _t691 - 0.0084929885f) * _t691 + 0.021810347f) * _t691 - 0.053963907f) * _t691 + 0.13333322f) * _t691 - 0.33333334f))) : (((_t690 <= 9.357487f) ? (((_t688) ? (-_t785) : (_t785))) : (((_t690 > 9.357487f) ? (((_t688) ? (-1.0f) : (1.0f))) : (_t690))))));
             const float z_3 = z_2 - (h * p->k2 * tmp15 - tmp8 + tmp9 * z_2) / (tmp13 * (1.0f - tmp15 * tmp15) + tmp9); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t809 = tmp11 * z_3;
-            const int _t810 = _t809 < 0.0f;
-            const float _t812 = ((_t810) ? (-_t809) : (_t809));
-            const float _t813 = _t809 * _t809;
-            const float _t827 = _t812 * 2.0f;
-            const float _t830 = _t827 * 1.442695f + 12582912.0f - 12582912.0f;
-            const float _t834 = _t827 - _t830 * 0.69311523f - _t830 * 3.1946183e-05f;
-            const int _t847 = _t830 > 127.0f;
-            const int _t848 = _t830 < -64.0f;
-            const float _t854 = ((_t847) ? (_t830 - 1.0f) : (((_t848) ? (_t830 + 64.0f) : (_t830))));
-            const int _t855 = _t854 < 0.0f;
-            const float _t857 = ((_t855) ? (-_t854) : (_t854));
-            const int _t858 = _t857 >= 64.0f;
-            const float _t861 = ((_t858) ? (1.0f * ((_t855) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-            const float _t863 = ((_t858) ? (_t857 - 64.0f) : (_t857));
-            const int _t864 = _t863 >= 32.0f;
-            const float _t867 = ((_t864) ? (_t861 * ((_t855) ? (2.3283064e-10f) : (4294967300.0f))) : (_t861));
-            const float _t869 = ((_t864) ? (_t863 - 32.0f) : (_t863));
-            const int _t870 = _t869 >= 16.0f;
-            const float _t873 = ((_t870) ? (_t867 * ((_t855) ? (1.5258789e-05f) : (65536.0f))) : (_t867));
-            const float _t875 = ((_t870) ? (_t869 - 16.0f) : (_t869));
-            const int _t876 = _t875 >= 8.0f;
-            const float _t879 = ((_t876) ? (_t873 * ((_t855) ? (0.00390625f) : (256.0f))) : (_t873));
-            const float _t881 = ((_t876) ? (_t875 - 8.0f) : (_t875));
-            const int _t882 = _t881 >= 4.0f;
-            const float _t885 = ((_t882) ? (_t879 * ((_t855) ? (0.0625f) : (16.0f))) : (_t879));
-            const float _t887 = ((_t882) ? (_t881 - 4.0f) : (_t881));
-            const int _t888 = _t887 >= 2.0f;
-            const float _t891 = ((_t888) ? (_t885 * ((_t855) ? (0.25f) : (4.0f))) : (_t885));
-            const float _t907 = 1.0f - 2.0f / (((_t827 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t827 < -103.972084f) ? (0.0f) : ((1.0f + (_t834 + _t834 * _t834 * ((((0.0013926927f * _t834 + 0.008363774f) * _t834 + 0.04166655f) * _t834 + 0.16666573f) * _t834 + 0.5f))) * ((_t847) ? (2.0f) : (((_t848) ? (5.421011e-20f) : (1.0f)))) * ((((_t888) ? (_t887 - 2.0f) : (_t887)) >= 1.0f) ? (_t891 * ((_t855) ? (0.5f) : (2.0f))) : (_t891)))))) + 1.0f);
-            const float tmp16 = ((_t812 < 0.5625f) ? (_t809 + _t809 * (_t813 * (((((0.0024788957f * _t813 + -0.0084929885f) * _t813 + 0.021810347f) * _t813 + -0.053963907f) * _t813 + 0.13333322f) * _t813 + -0.33333334f))) : (((_t812 <= 9.357487f) ? (((_t810) ? (-_t907) : (_t907))) : (((_t812 > 9.357487f) ? (((_t810) ? (-1.0f) : (1.0f))) : (_t812))))));
+            const float _t806 = tmp11 * z_3;
+            const int _t807 = _t806 < 0.0f;
+            const float _t809 = ((_t807) ? (-_t806) : (_t806));
+            const float _t810 = _t806 * _t806;
+            const float _t824 = _t809 * 2.0f;
+            const float _t827 = _t824 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t831 = _t824 - _t827 * 0.69311523f - _t827 * 3.1946183e-05f;
+            const int _t844 = _t827 > 127.0f;
+            const int _t845 = _t827 < -64.0f;
+            const float _t851 = ((_t844) ? (_t827 - 1.0f) : (((_t845) ? (_t827 + 64.0f) : (_t827))));
+            const int _t852 = _t851 < 0.0f;
+            const float _t854 = ((_t852) ? (-_t851) : (_t851));
+            const int _t855 = _t854 >= 64.0f;
+            const float _t858 = ((_t855) ? (1.0f * ((_t852) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t860 = ((_t855) ? (_t854 - 64.0f) : (_t854));
+            const int _t861 = _t860 >= 32.0f;
+            const float _t864 = ((_t861) ? (_t858 * ((_t852) ? (2.3283064e-10f) : (4294967300.0f))) : (_t858));
+            const float _t866 = ((_t861) ? (_t860 - 32.0f) : (_t860));
+            const int _t867 = _t866 >= 16.0f;
+            const float _t870 = ((_t867) ? (_t864 * ((_t852) ? (1.5258789e-05f) : (65536.0f))) : (_t864));
+            const float _t872 = ((_t867) ? (_t866 - 16.0f) : (_t866));
+            const int _t873 = _t872 >= 8.0f;
+            const float _t876 = ((_t873) ? (_t870 * ((_t852) ? (0.00390625f) : (256.0f))) : (_t870));
+            const float _t878 = ((_t873) ? (_t872 - 8.0f) : (_t872));
+            const int _t879 = _t878 >= 4.0f;
+            const float _t882 = ((_t879) ? (_t876 * ((_t852) ? (0.0625f) : (16.0f))) : (_t876));
+            const float _t884 = ((_t879) ? (_t878 - 4.0f) : (_t878));
+            const int _t885 = _t884 >= 2.0f;
+            const float _t888 = ((_t885) ? (_t882 * ((_t852) ? (0.25f) : (4.0f))) : (_t882));
+            const float _t904 = 1.0f - 2.0f / (((_t824 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t824 < -103.972084f) ? (0.0f) : ((1.0f + (_t831 + _t831 * _t831 * ((((0.0013926927f * _t831 + 0.008363774f) * _t831 + 0.04166655f) * _t831 + 0.16666573f) * _t831 + 0.5f))) * ((_t844) ? (2.0f) : (((_t845) ? (5.421011e-20f) : (1.0f)))) * ((((_t885) ? (_t884 - 2.0f) : (_t884)) >= 1.0f) ? (_t888 * ((_t852) ? (0.5f) : (2.0f))) : (_t888)))))) + 1.0f);
+            const float tmp16 = ((_t809 < 0.5625f) ? (_t806 + _t806 * (_t810 * (((((0.0024788957f * _t810 - 0.0084929885f) * _t810 + 0.021810347f) * _t810 - 0.053963907f) * _t810 + 0.13333322f) * _t810 - 0.33333334f))) : (((_t809 <= 9.357487f) ? (((_t807) ? (-_t904) : (_t904))) : (((_t809 > 9.357487f) ? (((_t807) ? (-1.0f) : (1.0f))) : (_t809))))));
             const float z_4 = z_3 - (h * p->k2 * tmp16 - tmp8 + tmp9 * z_3) / (tmp13 * (1.0f - tmp16 * tmp16) + tmp9); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
             const float s_target = z_4 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */
             const float s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2); /* s(t0 + Ts) predicted with u = 0 */

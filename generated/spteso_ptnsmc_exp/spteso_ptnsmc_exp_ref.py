@@ -270,9 +270,7 @@ def step(st, p, inp, out):
             Lambda = (1.0 if tmp0 else 0.0)  # Lambda(t), eq. (39): 1 before T1, 0 from T1 on
             tmp1 = p.T1 - t
             theta = (_div(p.T1, tmp1) if p.T1 < p.theta_max * tmp1 else (p.theta_max if tmp0 else 1.0))  # theta(t), eq. (39), capped at theta_max
-            L1 = None  # set by the branch below
-            L2 = None
-            L3 = None
+            L1 = L2 = L3 = None
             if theta == st.gain_rho:  # L depends on rho alone: reuse the cached gains while rho is unchanged
                 L1 = st.gain_L1  # the last sample's gain: rho is unchanged
                 L2 = st.gain_L2
@@ -355,8 +353,8 @@ def step(st, p, inp, out):
                 _t369 = _t367 + 6755399441055744.0 - 6755399441055744.0
                 _t374 = _t358 - (_t369 - 1.0 if _t369 > _t367 else _t369) * 4.0
                 _t375 = _t366 * _t366
-                _t390 = 1.0 - _t375 * 0.5 + _t375 * _t375 * (((((-1.1379086634729478e-11 * _t375 + 2.0876096058995368e-09) * _t375 + -2.755731702592346e-07) * _t375 + 2.4801587298282115e-05) * _t375 + -0.001388888888888707) * _t375 + 0.041666666666666664)
-                _t405 = _t366 + _t366 * (_t375 * ((((((-7.584263996034166e-13 * _t375 + 1.605848950955874e-10) * _t375 + -2.5052105961377e-08) * _t375 + 2.7557319218542833e-06) * _t375 + -0.0001984126984126402) * _t375 + 0.008333333333333331) * _t375 + -0.16666666666666666))
+                _t390 = 1.0 - _t375 * 0.5 + _t375 * _t375 * (((((-1.1379086634729478e-11 * _t375 + 2.0876096058995368e-09) * _t375 - 2.755731702592346e-07) * _t375 + 2.4801587298282115e-05) * _t375 - 0.001388888888888707) * _t375 + 0.041666666666666664)
+                _t405 = _t366 + _t366 * (_t375 * ((((((-7.584263996034166e-13 * _t375 + 1.605848950955874e-10) * _t375 - 2.5052105961377e-08) * _t375 + 2.7557319218542833e-06) * _t375 - 0.0001984126984126402) * _t375 + 0.008333333333333331) * _t375 - 0.16666666666666666))
                 _t417 = 8.98846567431158e+307 * 8.98846567431158e+307
                 tmp2 = 2.0 * zm1 * ((((_t390 if _t374 < 0.5 else -_t405) if _t374 < 1.5 else -_t390) if _t374 < 2.5 else _t405) if (-_t355 if _t355 < 0.0 else _t355) <= 1647097.7568349794 else _t417 - _t417)
                 cpoly1 = -tmp2 - zr1  # desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient
@@ -383,9 +381,7 @@ def step(st, p, inp, out):
             s_gain = Bd[0] * tmp7 + Bd[1]  # d s(t_k+1) / d u under the ZOH model (> 0)
             u_raw = _div(s_next - s_free, s_gain)  # PTNSMC (40), implicit: the held command whose predicted s(t_k+1) is the projection target, before command limits
             u = (p.u_max if p.u_max < u_raw else (p.u_min if p.u_min > u_raw else u_raw))  # command limits [u_min, u_max]
-            xh1_next = None  # set by the branch below
-            xh2_next = None
-            xh3_next = None
+            xh1_next = xh2_next = xh3_next = None
             if Lambda > 0.0:  # Lambda of (39): linear phase (exact ZOH, poles exp(theta*r_i*Ts)) or finite-time phase (implicit)
                 xt1 = y - xh1  # innovation y - xh1
                 xh1_next = Bd[0] * u + L1 * xt1 + Phi[0][0] * xh1 + Phi[0][1] * xh2 + Phi[0][2] * xh3  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)

@@ -160,9 +160,7 @@ int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
             const double Lambda = ((tmp0) ? (1.0) : (0.0)); /* Lambda(t), eq. (39): 1 before T1, 0 from T1 on */
             const double tmp1 = p->T1 - t;
             const double theta = ((p->T1 < p->theta_max * tmp1) ? (p->T1 / tmp1) : (((tmp0) ? (p->theta_max) : (1.0)))); /* theta(t), eq. (39), capped at theta_max */
-            double L1; /* set by the branch below */
-            double L2;
-            double L3;
+            double L1, L2, L3;
             if (theta == st->gain_rho) { /* L depends on rho alone: reuse the cached gains while rho is unchanged */
                 L1 = st->gain_L1; /* the last sample's gain: rho is unchanged */
                 L2 = st->gain_L2;
@@ -245,8 +243,8 @@ int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
                 const double _t354 = _t352 + 6755399441055744.0 - 6755399441055744.0;
                 const double _t359 = _t343 - ((_t354 > _t352) ? (_t354 - 1.0) : (_t354)) * 4.0;
                 const double _t360 = _t351 * _t351;
-                const double _t375 = 1.0 - _t360 * 0.5 + _t360 * _t360 * (((((-1.1379086634729478e-11 * _t360 + 2.0876096058995368e-09) * _t360 + -2.755731702592346e-07) * _t360 + 2.4801587298282115e-05) * _t360 + -0.001388888888888707) * _t360 + 0.041666666666666664);
-                const double _t390 = _t351 + _t351 * (_t360 * ((((((-7.584263996034166e-13 * _t360 + 1.605848950955874e-10) * _t360 + -2.5052105961377e-08) * _t360 + 2.7557319218542833e-06) * _t360 + -0.0001984126984126402) * _t360 + 0.008333333333333331) * _t360 + -0.16666666666666666));
+                const double _t375 = 1.0 - _t360 * 0.5 + _t360 * _t360 * (((((-1.1379086634729478e-11 * _t360 + 2.0876096058995368e-09) * _t360 - 2.755731702592346e-07) * _t360 + 2.4801587298282115e-05) * _t360 - 0.001388888888888707) * _t360 + 0.041666666666666664);
+                const double _t390 = _t351 + _t351 * (_t360 * ((((((-7.584263996034166e-13 * _t360 + 1.605848950955874e-10) * _t360 - 2.5052105961377e-08) * _t360 + 2.7557319218542833e-06) * _t360 - 0.0001984126984126402) * _t360 + 0.008333333333333331) * _t360 - 0.16666666666666666));
                 const double _t402 = 8.98846567431158e+307 * 8.98846567431158e+307;
                 const double tmp2 = 2.0 * zm1 * ((((_t340 < 0.0) ? (-_t340) : (_t340)) <= 1647097.7568349794) ? (((_t359 < 2.5) ? (((_t359 < 1.5) ? (((_t359 < 0.5) ? (_t375) : (-_t390))) : (-_t375))) : (_t390))) : (_t402 - _t402));
                 const double cpoly1 = -tmp2 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
@@ -273,9 +271,7 @@ int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
             const double s_free = e1_free * tmp7 + e2_free; /* s(t_k+1) predicted with u = 0 */
             const double s_gain = Bd[0] * tmp7 + Bd[1]; /* d s(t_k+1) / d u under the ZOH model (> 0) */
             const double u_raw = (s_next - s_free) / s_gain; /* PTNSMC (40), implicit: the held command whose predicted s(t_k+1) is the projection target, before command limits */
-            double xh1_next; /* set by the branch below */
-            double xh2_next;
-            double xh3_next;
+            double xh1_next, xh2_next, xh3_next;
             if (Lambda > 0.0) { /* Lambda of (39): linear phase (exact ZOH, poles exp(theta*r_i*Ts)) or finite-time phase (implicit) */
                 const double xt1 = y - xh1; /* innovation y - xh1 */
                 xh1_next = Bd[0] * u_raw + L1 * xt1 + Phi[0][0] * xh1 + Phi[0][1] * xh2 + Phi[0][2] * xh3; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */

@@ -5,10 +5,11 @@ parenthesised where precedence requires, evaluates the same operations on the sa
 """
 from __future__ import annotations
 
+import math
 from collections import Counter
 from typing import Iterator, Sequence
 
-from ..lowering.nodes import Comment, LDeclare, LIf, LReturn, LSet, LStore, Op, Var
+from ..lowering.nodes import REAL_TYPES, Comment, LDeclare, LIf, LReturn, LSet, LStore, Lit, Op, Var
 
 #: Binding strength of printed forms (higher binds tighter), the same in C and Python for the
 #: operators printed bare; conditionals and ``not`` are always printed parenthesised.
@@ -169,6 +170,7 @@ class BlockPrinter:
     def __init__(self) -> None:
         self.pending: dict[str, tuple[str, int]] = {}
         self.nested: frozenset[str] = frozenset()
+        self.shown: set[str] = set()
 
     def lines(self, body: Sequence, depth: int = 1) -> list[str]:
         self.nested = nested_temporaries(body)
@@ -186,35 +188,62 @@ class BlockPrinter:
         return f"({text})" if p < prec or (strict and p == prec) else text
 
     def binary(self, sym: str, op: str, a, b) -> tuple[str, int]:
+        if op in ("add", "sub") and isinstance(b, Lit) and b.ctype in REAL_TYPES and not math.isnan(b.value) \
+                and math.copysign(1.0, b.value) < 0:
+            # a + -c is a - c (IEEE: x - y is x + (-y), the same operation): printed the natural way
+            op, b = ("sub" if op == "add" else "add"), Lit.of(-b.value, b.ctype)
+            sym = self.symbol(op)
         p = PREC[op]
         compare = p in (55, 60)
         left = self.wrap(a, p, strict=compare)
         right = self.wrap(b, p, strict=True)
         return f"{left} {sym} {right}", p
 
-    def _comment(self, st, last: list) -> str:
+    def _comment(self, st, last: list, skip: frozenset = frozenset()) -> str:
+        """The comment ``st`` shows: none when it says nothing, repeats the one above it, or was
+        shown in the other arm of the same branch (``skip``)."""
         text = getattr(st, "comment", "")
-        if text in SILENT or text == last[0]:
+        if text in SILENT or text == last[0] or text in skip:
             return ""
         last[0] = text
+        self.shown.add(text)
         return text
 
-    def _block(self, body: Sequence, depth: int) -> list[str]:
+    def arms(self, st: LIf, depth: int) -> tuple[list[str], list[str]]:
+        """The lines of both arms; the else arm leaves out the comments the then arm shows."""
+        outer, self.shown = self.shown, set()
+        then = self._block(st.then, depth + 1)
+        shown, self.shown = self.shown, outer
+        orelse = self._block(st.orelse, depth + 1, frozenset(shown))
+        self.shown |= shown
+        return then, orelse
+
+    def _block(self, body: Sequence, depth: int, skip: frozenset = frozenset()) -> list[str]:
         pad = self.indent * depth
         out: list[str] = []
         last = [""]
-        for st in body:
+        body = list(body)
+        i = 0
+        while i < len(body):
+            st = body[i]
+            i += 1
             if isinstance(st, Op):
                 text = self.op_text(st)
                 if st.target in self.nested:
                     self.pending[st.target] = text
                     continue
-                out.append(pad + self.let_line(st, text[0], self._comment(st, last)))
+                out.append(pad + self.let_line(st, text[0], self._comment(st, last, skip)))
             elif isinstance(st, Comment):
                 out.append(pad + self.comment_line(st.text))
                 last[0] = ""
             elif isinstance(st, LIf):
-                out += self.if_lines(st, pad, depth, self._comment(st, last))
+                out += self.if_lines(st, pad, depth, self._comment(st, last, skip))
+            elif isinstance(st, LDeclare) and st.init is None:
+                names = [st.name]  # one line for a run of declarations of one type (set below)
+                while i < len(body) and isinstance(body[i], LDeclare) and body[i].init is None and body[i].ctype == st.ctype:
+                    names.append(body[i].name)
+                    i += 1
+                out.append(pad + self.declare_line(st.ctype, names, self._comment(st, last, skip)))
             else:
-                out.append(pad + self.simple_line(st, self._comment(st, last)))
+                out.append(pad + self.simple_line(st, self._comment(st, last, skip)))
         return out

@@ -2,9 +2,9 @@
 
 This is the only place where evaluation order and rounding are decided:
 
-* a sum is folded left to right over SymPy's printed term order (a leading negative term is
-  swapped with a following positive one, ``-xd + y`` becomes ``y - xd``: the same rounding),
-  negative terms are subtracted;
+* a sum is folded left to right over SymPy's printed term order, its first positive term moved
+  to the front (``-xd + y`` becomes ``y - xd``, ``-a - b + c`` becomes ``c - a - b``), negative
+  terms are subtracted;
 * a product is folded left to right over its factors, factors with a negative exponent form
   one denominator (``a*b/(c*d)``), an integer power up to 4 is a product (never ``pow``);
 * an integer operand of a real operation is converted by an explicit ``cast``;
@@ -161,9 +161,10 @@ class Lowerer:
         ctype = self.type_of(e)
         terms = list(e.as_ordered_terms())
         neg = [t.could_extract_minus_sign() for t in terms]
-        if len(terms) > 1 and neg[0] and not neg[1]:
-            terms[0], terms[1] = terms[1], terms[0]
-            neg[0], neg[1] = neg[1], neg[0]
+        first = next((i for i, n in enumerate(neg) if not n), 0)
+        if first:  # natural order: the first positive term leads (y - xd, not -xd + y)
+            terms.insert(0, terms.pop(first))
+            neg.insert(0, neg.pop(first))
         acc = self._operand(-terms[0] if neg[0] else terms[0], ctype)
         if neg[0]:
             acc = self.emit("neg", (acc,), ctype)

@@ -62,7 +62,7 @@ def body_list(body) -> list:
         if isinstance(st, Branch):
             first = {str(a.target): a for a in _top(st.then)}
             for t in st.targets:
-                out.append(Declare(str(t), "bool" if is_bool_expr(first[str(t)].expr) else "real", None, "set by the branch below"))
+                out.append(Declare(str(t), "bool" if is_bool_expr(first[str(t)].expr) else "real"))
             out.append(If(st.cond, tuple(_arm(st.then, st.targets)), tuple(_arm(st.orelse, st.targets)), st.comment))
         else:
             out.append(Let(str(st.target), st.expr, "bool" if is_bool_expr(st.expr) else "real", st.comment))

@@ -104,8 +104,9 @@ def header_notes(design) -> list[str]:
 
 def observer_gain(lb: LetBuilder, P: SimpleNamespace, t: sp.Expr, tag: str = "") -> sp.Symbol:
     """rho(t) = rho0*Gamma1(t) as named statements; ``tag`` distinguishes RK4 stage times."""
-    G1 = lb.let(f"Gamma1{tag}", gamma(t, P.T1, P.mu1), "Gamma_1(t), Definition 2, eq. (4) with T1, mu1")
-    return lb.let(f"rho{tag}", P.rho0 * G1, "rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2)")
+    at = "t" if not tag else sp.sstr(t)
+    G1 = lb.let(f"Gamma1{tag}", gamma(t, P.T1, P.mu1), f"Gamma_1({at}), Definition 2, eq. (4) with T1, mu1")
+    return lb.let(f"rho{tag}", P.rho0 * G1, f"rho({at}) = rho0*Gamma_1({at}) (paper-notes sec. 2)")
 
 
 def observer_rhs(P: SimpleNamespace, xh: list[sp.Expr], y, v, u, rho) -> list[sp.Expr]:

@@ -220,8 +220,12 @@ def _phase_value(expr: sp.Expr, piece: sp.Expr, tt: sp.Symbol, g: sp.Symbol, for
 
 
 def _sigmas(lb: LetBuilder, P: SimpleNamespace, form: SurfaceForm, at: sp.Expr, tag: str, when: str) -> list[sp.Symbol]:
-    """Branch on the phase of Gamma2 at ``at``: lets Gamma2{tag}, sigma1{tag}, sigma2{tag}."""
+    """Branch on the phase of Gamma2 at ``at``: lets Gamma2{tag}, sigma1{tag}, sigma2{tag} (and
+    t{tag} = ``at`` when it is not a symbol already: the time is computed once, for the phase
+    test and the branch)."""
     tt = sp.Symbol("tau", real=True)
+    if not at.is_Symbol:
+        at = lb.let(f"t{tag}", at, f"time {when}")
     (piece_tr, cond_tr), (piece_ss, _) = gamma_phases(tt, P.T2, P.mu2)
     names = [f"Gamma2{tag}", f"sigma1{tag}", f"sigma2{tag}"]
 

@@ -165,8 +165,9 @@ def header_notes(design) -> list[str]:
 
 def observer_gain(lb: LetBuilder, P: SimpleNamespace, t: sp.Expr, tag: str = "") -> tuple[sp.Symbol, sp.Symbol]:
     """(Lambda(t), theta(t)) of (39) as named statements; ``tag`` distinguishes RK4 stage times."""
-    lam = lb.let(f"Lambda{tag}", switch(t, P.T1), "Lambda(t), eq. (39): 1 before T1, 0 from T1 on")
-    theta = lb.let(f"theta{tag}", inverse_time(t, P.T1, P.theta_max), "theta(t), eq. (39), capped at theta_max")
+    at = "t" if not tag else sp.sstr(t)
+    lam = lb.let(f"Lambda{tag}", switch(t, P.T1), f"Lambda({at}), eq. (39): 1 before T1, 0 from T1 on")
+    theta = lb.let(f"theta{tag}", inverse_time(t, P.T1, P.theta_max), f"theta({at}), eq. (39), capped at theta_max")
     return lam, theta
 
 

@@ -34,6 +34,11 @@ class CPrinter(BlockPrinter):
         self.upper = upper
 
     # ------------------------------------------------------------------ expressions
+    @staticmethod
+    def symbol(op: str) -> str:
+        """The operator text of the binary ``op``."""
+        return _SYM[op]
+
     def literal(self, lit: Lit) -> str:
         if lit.ctype in ("double", "float") and lit.value != lit.value:
             return "NAN"  # <math.h>: an output not computed on a rejected sample
@@ -88,6 +93,9 @@ class CPrinter(BlockPrinter):
     def let_line(self, op: Op, text: str, comment: str) -> str:
         return f"const {c_type(op.ctype)} {op.target} = {text};{self._tail(comment)}"
 
+    def declare_line(self, ctype: str, names: list[str], comment: str) -> str:
+        return f"{c_type(ctype)} {', '.join(names)};{self._tail(comment)}"
+
     def simple_line(self, st, comment: str) -> str:
         if isinstance(st, LDeclare):
             init = "" if st.init is None else " = " + self.expr(st.init)[0]
@@ -104,9 +112,10 @@ class CPrinter(BlockPrinter):
         cond = wrap_condition(self.expr(st.cond)[0], "&&", "isfinite(")
         cont = "\n" + pad + "    "
         lines = [f"{pad}if ({cont.join(cond)}) {{{self._tail(comment)}"]
-        lines += self._block(st.then, depth + 1)
+        then, orelse = self.arms(st, depth)
+        lines += then
         if st.orelse:
             lines.append(pad + "} else {")
-            lines += self._block(st.orelse, depth + 1)
+            lines += orelse
         lines.append(pad + "}")
         return lines

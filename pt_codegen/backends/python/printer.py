@@ -55,6 +55,11 @@ class PyPrinter(BlockPrinter):
         return text, None
 
     # ------------------------------------------------------------------ expressions
+    @staticmethod
+    def symbol(op: str) -> str:
+        """The operator text of the binary ``op``."""
+        return _SYM[op]
+
     def atom_text(self, a) -> tuple[str, int]:
         if isinstance(a, Lit):
             if a.ctype in _REAL and a.value != a.value:
@@ -120,6 +125,9 @@ class PyPrinter(BlockPrinter):
     def let_line(self, op: Op, text: str, comment: str) -> str:
         return f"{op.target} = {text}{self._tail(comment)}"
 
+    def declare_line(self, ctype: str, names: list[str], comment: str) -> str:
+        return f"{' = '.join(names)} = None{self._tail(comment)}"
+
     def simple_line(self, st, comment: str) -> str:
         if isinstance(st, LDeclare):
             init = "None" if st.init is None else self.expr(st.init)[0]
@@ -136,8 +144,9 @@ class PyPrinter(BlockPrinter):
         cond = wrap_condition(self.expr(st.cond)[0], "and", "math.isfinite(")
         text = cond[0] if len(cond) == 1 else "(" + ("\n" + pad + "        ").join(cond) + ")"
         lines = [f"{pad}if {text}:{self._tail(comment)}"]
-        lines += self._block(st.then, depth + 1) or [pad + self.indent + "pass"]
+        then, orelse = self.arms(st, depth)
+        lines += then or [pad + self.indent + "pass"]
         if st.orelse:
             lines.append(pad + "else:")
-            lines += self._block(st.orelse, depth + 1) or [pad + self.indent + "pass"]
+            lines += orelse or [pad + self.indent + "pass"]
         return lines

@@ -1,0 +1,142 @@
+"""The generated C and Python read like hand-written code (issue 10 item 8), on the committed
+designs and on variants generated here with the current code (so a generator defect shows even
+before ``make generated``):
+
+* one comment per block: no comment text on two lines of a file;
+* natural term order: ``y - xd``, not ``-xd + y``; ``x - 0.5``, not ``x + -0.5``;
+* the time of every sample on the grid computed once per step (t_k, t_k+1...);
+* matrices as whole arrays read by index (``Phi[0][1]``), no ``Phi_12`` scalar in the code.
+"""
+from __future__ import annotations
+
+import collections
+import re
+from pathlib import Path
+
+import pytest
+import sympy as sp
+
+from conftest import COMMITTED
+from printing_helpers import check_literals_round_trip, print_both
+from pt_codegen.backends.c.printer import CPrinter
+from pt_codegen.backends.python.printer import PyPrinter
+from pt_codegen.lowering.nodes import Lit, Op, Var
+
+#: Variants beyond the committed designs: RK4 stage gains, the explicit law, the nonlinear
+#: ZOH phase, float32 (scheme, preset, design values).
+VARIANTS = [
+    ("pteso_ptsmc", "sim-a", {"design__discretization": "rk4", "design__controller": "explicit"}),
+    ("pteso_ptsmc", "sim-a", {"design__precision": "single"}),
+    ("spteso_ptnsmc", "exp", {"design__discretization": "rk4"}),
+    ("fteso_csmc", "exp", {"design__discretization": "euler", "design__controller": "explicit"}),
+]
+
+
+def _render(scheme: str, preset: str, values: dict) -> dict[str, str]:
+    from pt_codegen.design import load_design
+    from pt_codegen.discretize import build_step
+    from pt_codegen.emit import render
+
+    d = load_design(scheme, preset).with_values(**values)
+    return render(build_step(d), d)
+
+
+@pytest.fixture(scope="module")
+def fresh(tmp_path_factory) -> list[Path]:
+    """The variants, generated with the current code into a temporary folder each."""
+    dirs = []
+    for k, (scheme, preset, values) in enumerate(VARIANTS):
+        files = _render(scheme, preset, values)
+        d = tmp_path_factory.mktemp(f"variant{k}")
+        for name, text in files.items():
+            (d / name).write_text(text)
+        dirs.append(d)
+    return dirs
+
+
+@pytest.fixture(scope="module")
+def sources(fresh) -> dict[str, str]:
+    """File label -> text of every C source and Python reference: committed and fresh."""
+    out = {}
+    for gen_dir in [*COMMITTED, *fresh]:
+        for p in sorted(gen_dir.iterdir()):
+            if p.suffix in (".c", ".py"):
+                out[f"{gen_dir}/{p.name}"] = p.read_text()
+    return out
+
+
+def comments(label: str, text: str) -> list[str]:
+    """The comment texts of a C source (``/* ... */``) or a Python file (``# ...``)."""
+    if label.endswith(".c"):
+        return re.findall(r"/\*\s*(.*?)\s*\*/", text, re.S)
+    return re.findall(r"#\s(.*)$", text, re.M)
+
+
+def step_body(label: str, text: str) -> str:
+    """The step function's text (C ``*_step(...) {...}`` or Python ``def step``)."""
+    key = "_step(" if label.endswith(".c") else "\ndef step("
+    return text[text.index(key):]
+
+
+def test_one_comment_per_block(sources):
+    """No comment text appears on two lines of one file: a run of statements that share a
+    comment shows it once, an array shows it once, the else arm does not repeat the then arm's."""
+    for label, text in sources.items():
+        repeated = {c: n for c, n in collections.Counter(comments(label, text)).items() if n > 1}
+        assert not repeated, (label, repeated)
+
+
+_NEG_FIRST = re.compile(r"(?:= |\(|return )-[A-Za-z_][\w\[\]]*(?:->\w+)? [+] ")
+_ADD_NEG_LITERAL = re.compile(r" [+-] -\d")
+
+
+def test_natural_term_order(sources):
+    """A sum starts with a positive term where it has one, and a negative literal is subtracted,
+    not added: in the printers (one expression each) and in every generated file."""
+    y, xd, a, b, c = sp.symbols("y xd a b c", real=True)
+    assert print_both(y - xd, ["y", "xd"]) == ("y - xd", "y - xd")
+    assert print_both(c - a - b, ["a", "b", "c"])[0] == "c - a - b"
+    assert print_both(-a - b, ["a", "b"])[0] == "-a - b"
+    x = Var("x", "double")
+    op = Op("r", "double", "add", (x, Lit.of(-0.5, "double")), named=True)
+    assert CPrinter(False, "X").lines([op], 0) == ["const double r = x - 0.5;"]
+    assert PyPrinter(False).lines([op], 0) == ["r = x - 0.5"]
+    for label, text in sources.items():
+        body = step_body(label, text)
+        assert not _NEG_FIRST.search(body), (label, _NEG_FIRST.search(body).group(0))
+        assert not _ADD_NEG_LITERAL.search(body), (label, _ADD_NEG_LITERAL.search(body).group(0))
+
+
+#: t_k and t_k+n as the C prints them: k*Ts (double) or k/rate (float32).
+_TIME_C = re.compile(r"Ts \* \(\((?:double|float)\)\(?tick(?: \+ \d+u)?\)?\)|\(\((?:double|float)\)\(?tick(?: \+ \d+u)?\)?\) / rate")
+
+
+def test_time_computed_once(sources):
+    """Each sample time (t_k, t_k+1, ...) is computed on one line of the C step: the phase tests
+    and the branches read the named time."""
+    for label, text in sources.items():
+        if not label.endswith(".c"):
+            continue
+        body = step_body(label, text)
+        seen = collections.Counter(m.group(0) for m in _TIME_C.finditer(body))
+        assert seen or "tick" not in body, label  # the pattern finds t_k where there is a counter
+        assert all(n == 1 for n in seen.values()), (label, seen)
+
+
+def test_matrices_are_arrays(sources):
+    """Phi (and Bd, Ack, Gam where a design has them) is one array, read by index in the step;
+    no entry is printed as a scalar constant of its own."""
+    for label, text in sources.items():
+        if not label.endswith(".c") or "Phi" not in text:
+            continue
+        assert re.search(r"^static const (double|float) Phi\[3\]\[3\] = \{$", text, re.M), label
+        assert re.search(r"\bPhi\[\d\]\[\d\]", step_body(label, text)), label
+        code = re.sub(r"/\*.*?\*/", "", text, flags=re.S)  # the manifest's names only in comments
+        assert not re.search(r"\b(Phi|Bd|Gam|Ack\d)_\d+\b", code), label
+
+
+def test_fresh_arrays_round_trip(fresh):
+    """The variants' constants and arrays parse back to the generator's numbers in the C and the
+    Python (the committed designs: tests/test_codegen.py::test_literals_round_trip)."""
+    for d in fresh:
+        check_literals_round_trip(d)
