@@ -100,16 +100,19 @@ def test_planted_defects_are_caught(base, sim):
     trace, _ = _batch(sim, base, [{"k0": 3e3}], substeps=9)
     assert _max_rel_diff(run, trace[0]) > 1e-9
     from pt_codegen.backends.c.printer import CPrinter
-    from pt_codegen.lowering.nodes import Let, Return, Var
+    from pt_codegen.lowering.nodes import Return, Var
     from pt_codegen.lowering.ops import Lowerer
     from pt_codegen.plant import plant_rhs
+    from pt_codegen.sweep.csim import _summed_in_order
     import sympy as sp
 
     f1, f2 = plant_code(base)
     x1, x2, u, d, a0, a1, b0 = (sp.Symbol(n, real=True) for n in ("x1", "x2", "u", "d", "a0", "a1", "b0"))
     env = {n: Var(n, "double") for n in ("a0", "a1", "b0", "x1", "x2", "u", "d")}
-    ops = Lowerer(env, "double").lower([Let("f2", plant_rhs(x1, x2, u, d, a0, a1, b0)[1], "double"), Return("f2")])
-    symbolic_order = "\n".join(CPrinter(False, "X").lines(ops))  # SymPy's own term order
+    rhs = plant_rhs(x1, x2, u, d, a0, a1, b0)[1]
+    # SymPy's own term order, -a0*x1 - a1*x2 + b0*u + d, summed left to right as it stands
+    ops = Lowerer(env, "double").lower([*_summed_in_order(rhs, list(rhs.as_ordered_terms()), "f2"), Return("f2")])
+    symbolic_order = "\n".join(CPrinter(False, "X").lines(ops))
     assert symbolic_order != f2
     src = Sources.from_dir(generated_dir_for(base), load_manifest(generated_dir_for(base)), base)
     other = BatchSim(Sources(src.manifest, src.header, src.source, (f1, symbolic_order)))
