@@ -9,7 +9,7 @@ import math
 from collections import Counter
 from typing import Iterator, Sequence
 
-from ..lowering.nodes import REAL_TYPES, Comment, LDeclare, LIf, LReturn, LSet, LStore, Lit, Op, Var
+from pt_codegen.lowering.nodes import REAL_TYPES, Comment, LDeclare, LIf, LReturn, LSet, LStore, Lit, Op, Var
 
 #: Binding strength of printed forms (higher binds tighter), the same in C and Python for the
 #: operators printed bare; conditionals and ``not`` are always printed parenthesised.
