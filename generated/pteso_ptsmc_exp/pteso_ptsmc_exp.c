@@ -14,30 +14,29 @@
 #error "pteso_ptsmc_exp.c needs IEEE arithmetic: its isfinite() checks reject bad input; do not build it with -ffast-math or -ffinite-math-only"
 #endif
 
-/* Constants folded at generation time. */
+/* Constants folded at generation time; the manifest names each array entry (Phi_12 is Phi[0][1]). */
 static const double Ts = 0.0001; /* sample time [s] */
-static const double Phi_11 = 0.9852018996489137; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
-static const double Phi_12 = 8.85500897033777e-05; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
-static const double Phi_13 = 4.614888152899131e-09; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
-static const double Phi_21 = -283.94471764285095; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
-static const double Phi_22 = 0.7751610868725017; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
-static const double Phi_23 = 8.85500897033777e-05; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
-static const double Bd_1 = 0.24251237243484935; /* Bd = int_0^Ts expm(A_e*tau) d tau * B_e */
-static const double Bd_2 = 4653.307213912498; /* Bd = int_0^Ts expm(A_e*tau) d tau * B_e */
-static const double Ack0_1 = 2.7603629865214154; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3) */
-static const double Ack0_2 = 20678.953823583535; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3) */
-static const double Ack0_3 = 112628786.22073048; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3) */
-static const double Ack1_2 = 14177.194397795822; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack1 = Phi^2 O^-1 e3) */
-static const double Ack1_3 = 112628786.22073048; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack1 = Phi^2 O^-1 e3) */
-static const double Ack2_2 = 5423.266655101128; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack2 = Phi^1 O^-1 e3) */
-static const double Ack2_3 = 112628786.22073048; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack2 = Phi^1 O^-1 e3) */
-static const double Ack3_2 = -5869.776676077514; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack3 = Phi^0 O^-1 e3) */
-static const double Ack3_3 = 112628786.22073048; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack3 = Phi^0 O^-1 e3) */
+/* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
+static const double Phi[3][3] = {
+    {0.9852018996489137, 8.85500897033777e-05, 4.614888152899131e-09},
+    {-283.94471764285095, 0.7751610868725017, 8.85500897033777e-05},
+    {0.0, 0.0, 1.0},
+};
+/* Bd = int_0^Ts expm(A_e*tau) d tau * B_e */
+static const double Bd[3] = {0.24251237243484935, 4653.307213912498, 0.0};
+/* Ackermann: L = Ack[0] + c1*Ack[1] + c2*Ack[2] + c3*Ack[3], Ack[k] = Phi^(3-k) O^-1 e3 */
+static const double Ack[4][3] = {
+    {2.7603629865214154, 20678.953823583535, 112628786.22073048},
+    {1.0, 14177.194397795822, 112628786.22073048},
+    {0.0, 5423.266655101128, 112628786.22073048},
+    {0.0, -5869.776676077514, 112628786.22073048},
+};
 static const double root_r1 = -0.00147597188698241; /* real root of s^3 + l1 s^2 + l2 s + l3, times Ts */
 static const double root_a1 = -6.201405650879498e-05; /* real part of a complex root pair, times Ts */
 static const double root_b1 = 0.00011442136507612609; /* imaginary part of a complex root pair, times Ts */
-static const double a0 = 3206600.0; /* plant (2), folded at generation time */
-static const double a1 = 2372.0; /* plant (2), folded at generation time */
+/* plant (2), folded at generation time */
+static const double a0 = 3206600.0;
+static const double a1 = 2372.0;
 
 const pteso_ptsmc_exp_params pteso_ptsmc_exp_default_params = {
     .rho0 = 20.0,
@@ -159,9 +158,7 @@ int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
             && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
             const double Gamma1 = ((p->T1 > t) ? (1.0 / (p->T1 + p->mu1 - t)) : (1.0 / p->mu1)); /* Gamma_1(t), Definition 2, eq. (4) with T1, mu1 */
             const double rho = Gamma1 * p->rho0; /* rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2) */
-            double L1; /* set by the branch below */
-            double L2;
-            double L3;
+            double L1, L2, L3;
             if (rho == st->gain_rho) { /* L depends on rho alone: reuse the cached gains while rho is unchanged */
                 L1 = st->gain_L1; /* the last sample's gain: rho is unchanged */
                 L2 = st->gain_L2;
@@ -244,24 +241,23 @@ int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
                 const double _t368 = _t366 + 6755399441055744.0 - 6755399441055744.0;
                 const double _t373 = _t357 - ((_t368 > _t366) ? (_t368 - 1.0) : (_t368)) * 4.0;
                 const double _t374 = _t365 * _t365;
-                const double _t389 = 1.0 - _t374 * 0.5 + _t374 * _t374 * (((((-1.1379086634729478e-11 * _t374 + 2.0876096058995368e-09) * _t374 + -2.755731702592346e-07) * _t374 + 2.4801587298282115e-05) * _t374 + -0.001388888888888707) * _t374 + 0.041666666666666664);
-                const double _t404 = _t365 + _t365 * (_t374 * ((((((-7.584263996034166e-13 * _t374 + 1.605848950955874e-10) * _t374 + -2.5052105961377e-08) * _t374 + 2.7557319218542833e-06) * _t374 + -0.0001984126984126402) * _t374 + 0.008333333333333331) * _t374 + -0.16666666666666666));
+                const double _t389 = 1.0 - _t374 * 0.5 + _t374 * _t374 * (((((-1.1379086634729478e-11 * _t374 + 2.0876096058995368e-09) * _t374 - 2.755731702592346e-07) * _t374 + 2.4801587298282115e-05) * _t374 - 0.001388888888888707) * _t374 + 0.041666666666666664);
+                const double _t404 = _t365 + _t365 * (_t374 * ((((((-7.584263996034166e-13 * _t374 + 1.605848950955874e-10) * _t374 - 2.5052105961377e-08) * _t374 + 2.7557319218542833e-06) * _t374 - 0.0001984126984126402) * _t374 + 0.008333333333333331) * _t374 - 0.16666666666666666));
                 const double _t416 = 8.98846567431158e+307 * 8.98846567431158e+307;
                 const double tmp0 = 2.0 * zm1 * ((((_t354 < 0.0) ? (-_t354) : (_t354)) <= 1647097.7568349794) ? (((_t373 < 2.5) ? (((_t373 < 1.5) ? (((_t373 < 0.5) ? (_t389) : (-_t404))) : (-_t389))) : (_t404))) : (_t416 - _t416));
                 const double cpoly1 = -tmp0 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
                 const double tmp1 = zm1 * zm1;
                 const double cpoly2 = tmp0 * zr1 + tmp1;
                 const double cpoly3 = -(tmp1 * zr1);
-                L1 = Ack0_1 + cpoly1; /* observer gain by Ackermann's formula */
-                L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3;
-                L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3;
+                L1 = Ack[0][0] + cpoly1; /* observer gain by Ackermann's formula */
+                L2 = Ack[0][1] + Ack[1][1] * cpoly1 + Ack[2][1] * cpoly2 + Ack[3][1] * cpoly3;
+                L3 = Ack[0][2] + Ack[1][2] * cpoly1 + Ack[2][2] * cpoly2 + Ack[3][2] * cpoly3;
             }
             const double e1 = y - xd; /* position tracking error at t_k, eq. (24) */
             const double tmp2 = 0.08333333333333333 * (Ts * Ts);
             const double e2_bias = a0 * tmp2 * xh2 + a1 * tmp2 * xd_ddot; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
             const double e2 = e2_bias - xd_dot + xh2; /* velocity tracking error at t_k, eq. (24), as the sample's mean */
-            double sigma1; /* set by the branch below */
-            double sigma2;
+            double sigma1, sigma2;
             if (p->T2 > t) { /* phase of Gamma_2 at t_k */
                 const double Gamma2 = 1.0 / (p->T2 + p->mu2 - t); /* Gamma_2(t_k) for t < T2, Definition 2, eq. (4) */
                 const double tmp3 = Gamma2 * Gamma2;
@@ -269,28 +265,27 @@ int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
                 sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
             } else {
                 const double Gamma2 = 1.0 / p->mu2; /* Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4) */
-                sigma1 = Gamma2 * Gamma2 * p->c2 + Gamma2 * p->c1; /* d s / d e1 of (25) at t_k, differentiated */
-                sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
+                sigma1 = Gamma2 * Gamma2 * p->c2 + Gamma2 * p->c1;
+                sigma2 = Gamma2;
             }
             const double s = e1 * sigma1 + e2 * sigma2; /* sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2 */
             const double delta = ((tick == 0u) ? (0.0) : (s - s_pred)); /* prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample) */
-            double Gamma2_next; /* set by the branch below */
-            double sigma1_next;
-            double sigma2_next;
-            if (p->T2 > Ts * ((double)(tick + 1u))) { /* phase of Gamma_2 at t0 + Ts */
-                Gamma2_next = 1.0 / (p->T2 - Ts * ((double)(tick + 1u)) + p->mu2); /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */
+            const double t_next = Ts * ((double)(tick + 1u)); /* time t0 + Ts */
+            double Gamma2_next, sigma1_next, sigma2_next;
+            if (p->T2 > t_next) { /* phase of Gamma_2 at t0 + Ts */
+                Gamma2_next = 1.0 / (p->T2 + p->mu2 - t_next); /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */
                 const double tmp4 = Gamma2_next * Gamma2_next;
                 sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp4 + tmp4; /* d s / d e1 of (25) at t0 + Ts, differentiated */
                 sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
             } else {
                 Gamma2_next = 1.0 / p->mu2; /* Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4) */
-                sigma1_next = Gamma2_next * Gamma2_next * p->c2 + Gamma2_next * p->c1; /* d s / d e1 of (25) at t0 + Ts, differentiated */
-                sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
+                sigma1_next = Gamma2_next * Gamma2_next * p->c2 + Gamma2_next * p->c1;
+                sigma2_next = Gamma2_next;
             }
-            const double tmp5 = Phi_12 * xh2 + Phi_13 * xh3;
-            const double q1 = Phi_11 * y - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp5 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
-            const double tmp6 = Phi_22 * xh2 + Phi_23 * xh3;
-            const double q2 = Phi_21 * y - Ts * xd_ddot + tmp6 - xd_dot;
+            const double tmp5 = Phi[0][1] * xh2 + Phi[0][2] * xh3;
+            const double q1 = Phi[0][0] * y - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp5 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
+            const double tmp6 = Phi[1][1] * xh2 + Phi[1][2] * xh3;
+            const double q2 = Phi[1][0] * y - Ts * xd_ddot + tmp6 - xd_dot;
             const double h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
             const double tmp7 = h * p->k2;
             const double delta_in = ((delta > tmp7) ? (tmp7) : (((delta < -tmp7) ? (-tmp7) : (delta)))); /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
@@ -300,262 +295,262 @@ int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
             const double tmp10 = fabs(r_be);
             const double tmp11 = 1.0 / p->k0;
             const double z_0 = ((r_be > 0.0) ? (1.0) : (((r_be < 0.0) ? (-1.0) : (0.0)))) * fmax((tmp10 - tmp7) / tmp9, tmp10 / (h * (p->k1 + p->k2 * tmp11) + 1.0)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
-            const double _t538 = tmp11 * z_0;
-            const int _t539 = _t538 < 0.0;
-            const double _t541 = ((_t539) ? (-_t538) : (_t538));
-            const double _t542 = _t538 * _t538;
-            const double _t566 = _t541 * 2.0;
-            const double _t569 = _t566 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-            const double _t573 = _t566 - _t569 * 0.6931471805598903 - _t569 * 5.497923018708371e-14;
-            const int _t598 = _t569 > 1023.0;
-            const int _t599 = _t569 < -512.0;
-            const double _t605 = ((_t598) ? (_t569 - 1.0) : (((_t599) ? (_t569 + 512.0) : (_t569))));
-            const int _t606 = _t605 < 0.0;
-            const double _t608 = ((_t606) ? (-_t605) : (_t605));
-            const int _t609 = _t608 >= 512.0;
-            const double _t612 = ((_t609) ? (1.0 * ((_t606) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-            const double _t614 = ((_t609) ? (_t608 - 512.0) : (_t608));
-            const int _t615 = _t614 >= 256.0;
-            const double _t618 = ((_t615) ? (_t612 * ((_t606) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t612));
-            const double _t620 = ((_t615) ? (_t614 - 256.0) : (_t614));
-            const int _t621 = _t620 >= 128.0;
-            const double _t624 = ((_t621) ? (_t618 * ((_t606) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t618));
-            const double _t626 = ((_t621) ? (_t620 - 128.0) : (_t620));
-            const int _t627 = _t626 >= 64.0;
-            const double _t630 = ((_t627) ? (_t624 * ((_t606) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t624));
-            const double _t632 = ((_t627) ? (_t626 - 64.0) : (_t626));
-            const int _t633 = _t632 >= 32.0;
-            const double _t636 = ((_t633) ? (_t630 * ((_t606) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t630));
-            const double _t638 = ((_t633) ? (_t632 - 32.0) : (_t632));
-            const int _t639 = _t638 >= 16.0;
-            const double _t642 = ((_t639) ? (_t636 * ((_t606) ? (1.52587890625e-05) : (65536.0))) : (_t636));
-            const double _t644 = ((_t639) ? (_t638 - 16.0) : (_t638));
-            const int _t645 = _t644 >= 8.0;
-            const double _t648 = ((_t645) ? (_t642 * ((_t606) ? (0.00390625) : (256.0))) : (_t642));
-            const double _t650 = ((_t645) ? (_t644 - 8.0) : (_t644));
-            const int _t651 = _t650 >= 4.0;
-            const double _t654 = ((_t651) ? (_t648 * ((_t606) ? (0.0625) : (16.0))) : (_t648));
-            const double _t656 = ((_t651) ? (_t650 - 4.0) : (_t650));
-            const int _t657 = _t656 >= 2.0;
-            const double _t660 = ((_t657) ? (_t654 * ((_t606) ? (0.25) : (4.0))) : (_t654));
-            const double _t676 = 1.0 - 2.0 / (((_t566 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t566 < -745.1332191019412) ? (0.0) : ((1.0 + (_t573 + _t573 * _t573 * ((((((((((2.0915442297780116e-09 * _t573 + 2.5106274733573296e-08) * _t573 + 2.75572718102198e-07) * _t573 + 2.755725283351691e-06) * _t573 + 2.4801587327007187e-05) * _t573 + 0.00019841269876864356) * _t573 + 0.0013888888888883327) * _t573 + 0.008333333333325544) * _t573 + 0.04166666666666667) * _t573 + 0.1666666666666667) * _t573 + 0.5))) * ((_t598) ? (2.0) : (((_t599) ? (7.458340731200207e-155) : (1.0)))) * ((((_t657) ? (_t656 - 2.0) : (_t656)) >= 1.0) ? (_t660 * ((_t606) ? (0.5) : (2.0))) : (_t660)))))) + 1.0);
-            const double tmp12 = ((_t541 < 0.5625) ? (_t538 + _t538 * (_t542 * ((((((((((-1.9898241831251593e-05 * _t542 + 8.40708242716277e-05) * _t542 + -0.00023398090241685368) * _t542 + 0.0005887095757993974) * _t542 + -0.0014556145654385027) * _t542 + 0.0035921042943834326) * _t542 + -0.008863233922841213) * _t542 + 0.0218694884724641) * _t542 + -0.05396825396695582) * _t542 + 0.13333333333332298) * _t542 + -0.3333333333333333))) : (((_t541 <= 19.408121055678468) ? (((_t539) ? (-_t676) : (_t676))) : (((_t541 > 19.408121055678468) ? (((_t539) ? (-1.0) : (1.0))) : (_t541))))));
+            const double _t535 = tmp11 * z_0;
+            const int _t536 = _t535 < 0.0;
+            const double _t538 = ((_t536) ? (-_t535) : (_t535));
+            const double _t539 = _t535 * _t535;
+            const double _t563 = _t538 * 2.0;
+            const double _t566 = _t563 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+            const double _t570 = _t563 - _t566 * 0.6931471805598903 - _t566 * 5.497923018708371e-14;
+            const int _t595 = _t566 > 1023.0;
+            const int _t596 = _t566 < -512.0;
+            const double _t602 = ((_t595) ? (_t566 - 1.0) : (((_t596) ? (_t566 + 512.0) : (_t566))));
+            const int _t603 = _t602 < 0.0;
+            const double _t605 = ((_t603) ? (-_t602) : (_t602));
+            const int _t606 = _t605 >= 512.0;
+            const double _t609 = ((_t606) ? (1.0 * ((_t603) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+            const double _t611 = ((_t606) ? (_t605 - 512.0) : (_t605));
+            const int _t612 = _t611 >= 256.0;
+            const double _t615 = ((_t612) ? (_t609 * ((_t603) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t609));
+            const double _t617 = ((_t612) ? (_t611 - 256.0) : (_t611));
+            const int _t618 = _t617 >= 128.0;
+            const double _t621 = ((_t618) ? (_t615 * ((_t603) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t615));
+            const double _t623 = ((_t618) ? (_t617 - 128.0) : (_t617));
+            const int _t624 = _t623 >= 64.0;
+            const double _t627 = ((_t624) ? (_t621 * ((_t603) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t621));
+            const double _t629 = ((_t624) ? (_t623 - 64.0) : (_t623));
+            const int _t630 = _t629 >= 32.0;
+            const double _t633 = ((_t630) ? (_t627 * ((_t603) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t627));
+            const double _t635 = ((_t630) ? (_t629 - 32.0) : (_t629));
+            const int _t636 = _t635 >= 16.0;
+            const double _t639 = ((_t636) ? (_t633 * ((_t603) ? (1.52587890625e-05) : (65536.0))) : (_t633));
+            const double _t641 = ((_t636) ? (_t635 - 16.0) : (_t635));
+            const int _t642 = _t641 >= 8.0;
+            const double _t645 = ((_t642) ? (_t639 * ((_t603) ? (0.00390625) : (256.0))) : (_t639));
+            const double _t647 = ((_t642) ? (_t641 - 8.0) : (_t641));
+            const int _t648 = _t647 >= 4.0;
+            const double _t651 = ((_t648) ? (_t645 * ((_t603) ? (0.0625) : (16.0))) : (_t645));
+            const double _t653 = ((_t648) ? (_t647 - 4.0) : (_t647));
+            const int _t654 = _t653 >= 2.0;
+            const double _t657 = ((_t654) ? (_t651 * ((_t603) ? (0.25) : (4.0))) : (_t651));
+            const double _t673 = 1.0 - 2.0 / (((_t563 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t563 < -745.1332191019412) ? (0.0) : ((1.0 + (_t570 + _t570 * _t570 * ((((((((((2.0915442297780116e-09 * _t570 + 2.5106274733573296e-08) * _t570 + 2.75572718102198e-07) * _t570 + 2.755725283351691e-06) * _t570 + 2.4801587327007187e-05) * _t570 + 0.00019841269876864356) * _t570 + 0.0013888888888883327) * _t570 + 0.008333333333325544) * _t570 + 0.04166666666666667) * _t570 + 0.1666666666666667) * _t570 + 0.5))) * ((_t595) ? (2.0) : (((_t596) ? (7.458340731200207e-155) : (1.0)))) * ((((_t654) ? (_t653 - 2.0) : (_t653)) >= 1.0) ? (_t657 * ((_t603) ? (0.5) : (2.0))) : (_t657)))))) + 1.0);
+            const double tmp12 = ((_t538 < 0.5625) ? (_t535 + _t535 * (_t539 * ((((((((((-1.9898241831251593e-05 * _t539 + 8.40708242716277e-05) * _t539 - 0.00023398090241685368) * _t539 + 0.0005887095757993974) * _t539 - 0.0014556145654385027) * _t539 + 0.0035921042943834326) * _t539 - 0.008863233922841213) * _t539 + 0.0218694884724641) * _t539 - 0.05396825396695582) * _t539 + 0.13333333333332298) * _t539 - 0.3333333333333333))) : (((_t538 <= 19.408121055678468) ? (((_t536) ? (-_t673) : (_t673))) : (((_t538 > 19.408121055678468) ? (((_t536) ? (-1.0) : (1.0))) : (_t538))))));
             const double tmp13 = tmp11 * tmp7;
             const double z_1 = z_0 - (h * p->k2 * tmp12 - tmp8 + tmp9 * z_0) / (tmp13 * (1.0 - tmp12 * tmp12) + tmp9); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double _t698 = tmp11 * z_1;
-            const int _t699 = _t698 < 0.0;
-            const double _t701 = ((_t699) ? (-_t698) : (_t698));
-            const double _t702 = _t698 * _t698;
-            const double _t726 = _t701 * 2.0;
-            const double _t729 = _t726 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-            const double _t733 = _t726 - _t729 * 0.6931471805598903 - _t729 * 5.497923018708371e-14;
-            const int _t758 = _t729 > 1023.0;
-            const int _t759 = _t729 < -512.0;
-            const double _t765 = ((_t758) ? (_t729 - 1.0) : (((_t759) ? (_t729 + 512.0) : (_t729))));
-            const int _t766 = _t765 < 0.0;
-            const double _t768 = ((_t766) ? (-_t765) : (_t765));
-            const int _t769 = _t768 >= 512.0;
-            const double _t772 = ((_t769) ? (1.0 * ((_t766) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-            const double _t774 = ((_t769) ? (_t768 - 512.0) : (_t768));
-            const int _t775 = _t774 >= 256.0;
-            const double _t778 = ((_t775) ? (_t772 * ((_t766) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t772));
-            const double _t780 = ((_t775) ? (_t774 - 256.0) : (_t774));
-            const int _t781 = _t780 >= 128.0;
-            const double _t784 = ((_t781) ? (_t778 * ((_t766) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t778));
-            const double _t786 = ((_t781) ? (_t780 - 128.0) : (_t780));
-            const int _t787 = _t786 >= 64.0;
-            const double _t790 = ((_t787) ? (_t784 * ((_t766) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t784));
-            const double _t792 = ((_t787) ? (_t786 - 64.0) : (_t786));
-            const int _t793 = _t792 >= 32.0;
-            const double _t796 = ((_t793) ? (_t790 * ((_t766) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t790));
-            const double _t798 = ((_t793) ? (_t792 - 32.0) : (_t792));
-            const int _t799 = _t798 >= 16.0;
-            const double _t802 = ((_t799) ? (_t796 * ((_t766) ? (1.52587890625e-05) : (65536.0))) : (_t796));
-            const double _t804 = ((_t799) ? (_t798 - 16.0) : (_t798));
-            const int _t805 = _t804 >= 8.0;
-            const double _t808 = ((_t805) ? (_t802 * ((_t766) ? (0.00390625) : (256.0))) : (_t802));
-            const double _t810 = ((_t805) ? (_t804 - 8.0) : (_t804));
-            const int _t811 = _t810 >= 4.0;
-            const double _t814 = ((_t811) ? (_t808 * ((_t766) ? (0.0625) : (16.0))) : (_t808));
-            const double _t816 = ((_t811) ? (_t810 - 4.0) : (_t810));
-            const int _t817 = _t816 >= 2.0;
-            const double _t820 = ((_t817) ? (_t814 * ((_t766) ? (0.25) : (4.0))) : (_t814));
-            const double _t836 = 1.0 - 2.0 / (((_t726 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t726 < -745.1332191019412) ? (0.0) : ((1.0 + (_t733 + _t733 * _t733 * ((((((((((2.0915442297780116e-09 * _t733 + 2.5106274733573296e-08) * _t733 + 2.75572718102198e-07) * _t733 + 2.755725283351691e-06) * _t733 + 2.4801587327007187e-05) * _t733 + 0.00019841269876864356) * _t733 + 0.0013888888888883327) * _t733 + 0.008333333333325544) * _t733 + 0.04166666666666667) * _t733 + 0.1666666666666667) * _t733 + 0.5))) * ((_t758) ? (2.0) : (((_t759) ? (7.458340731200207e-155) : (1.0)))) * ((((_t817) ? (_t816 - 2.0) : (_t816)) >= 1.0) ? (_t820 * ((_t766) ? (0.5) : (2.0))) : (_t820)))))) + 1.0);
-            const double tmp14 = ((_t701 < 0.5625) ? (_t698 + _t698 * (_t702 * ((((((((((-1.9898241831251593e-05 * _t702 + 8.40708242716277e-05) * _t702 + -0.00023398090241685368) * _t702 + 0.0005887095757993974) * _t702 + -0.0014556145654385027) * _t702 + 0.0035921042943834326) * _t702 + -0.008863233922841213) * _t702 + 0.0218694884724641) * _t702 + -0.05396825396695582) * _t702 + 0.13333333333332298) * _t702 + -0.3333333333333333))) : (((_t701 <= 19.408121055678468) ? (((_t699) ? (-_t836) : (_t836))) : (((_t701 > 19.408121055678468) ? (((_t699) ? (-1.0) : (1.0))) : (_t701))))));
+            const double _t695 = tmp11 * z_1;
+            const int _t696 = _t695 < 0.0;
+            const double _t698 = ((_t696) ? (-_t695) : (_t695));
+            const double _t699 = _t695 * _t695;
+            const double _t723 = _t698 * 2.0;
+            const double _t726 = _t723 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+            const double _t730 = _t723 - _t726 * 0.6931471805598903 - _t726 * 5.497923018708371e-14;
+            const int _t755 = _t726 > 1023.0;
+            const int _t756 = _t726 < -512.0;
+            const double _t762 = ((_t755) ? (_t726 - 1.0) : (((_t756) ? (_t726 + 512.0) : (_t726))));
+            const int _t763 = _t762 < 0.0;
+            const double _t765 = ((_t763) ? (-_t762) : (_t762));
+            const int _t766 = _t765 >= 512.0;
+            const double _t769 = ((_t766) ? (1.0 * ((_t763) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+            const double _t771 = ((_t766) ? (_t765 - 512.0) : (_t765));
+            const int _t772 = _t771 >= 256.0;
+            const double _t775 = ((_t772) ? (_t769 * ((_t763) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t769));
+            const double _t777 = ((_t772) ? (_t771 - 256.0) : (_t771));
+            const int _t778 = _t777 >= 128.0;
+            const double _t781 = ((_t778) ? (_t775 * ((_t763) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t775));
+            const double _t783 = ((_t778) ? (_t777 - 128.0) : (_t777));
+            const int _t784 = _t783 >= 64.0;
+            const double _t787 = ((_t784) ? (_t781 * ((_t763) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t781));
+            const double _t789 = ((_t784) ? (_t783 - 64.0) : (_t783));
+            const int _t790 = _t789 >= 32.0;
+            const double _t793 = ((_t790) ? (_t787 * ((_t763) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t787));
+            const double _t795 = ((_t790) ? (_t789 - 32.0) : (_t789));
+            const int _t796 = _t795 >= 16.0;
+            const double _t799 = ((_t796) ? (_t793 * ((_t763) ? (1.52587890625e-05) : (65536.0))) : (_t793));
+            const double _t801 = ((_t796) ? (_t795 - 16.0) : (_t795));
+            const int _t802 = _t801 >= 8.0;
+            const double _t805 = ((_t802) ? (_t799 * ((_t763) ? (0.00390625) : (256.0))) : (_t799));
+            const double _t807 = ((_t802) ? (_t801 - 8.0) : (_t801));
+            const int _t808 = _t807 >= 4.0;
+            const double _t811 = ((_t808) ? (_t805 * ((_t763) ? (0.0625) : (16.0))) : (_t805));
+            const double _t813 = ((_t808) ? (_t807 - 4.0) : (_t807));
+            const int _t814 = _t813 >= 2.0;
+            const double _t817 = ((_t814) ? (_t811 * ((_t763) ? (0.25) : (4.0))) : (_t811));
+            const double _t833 = 1.0 - 2.0 / (((_t723 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t723 < -745.1332191019412) ? (0.0) : ((1.0 + (_t730 + _t730 * _t730 * ((((((((((2.0915442297780116e-09 * _t730 + 2.5106274733573296e-08) * _t730 + 2.75572718102198e-07) * _t730 + 2.755725283351691e-06) * _t730 + 2.4801587327007187e-05) * _t730 + 0.00019841269876864356) * _t730 + 0.0013888888888883327) * _t730 + 0.008333333333325544) * _t730 + 0.04166666666666667) * _t730 + 0.1666666666666667) * _t730 + 0.5))) * ((_t755) ? (2.0) : (((_t756) ? (7.458340731200207e-155) : (1.0)))) * ((((_t814) ? (_t813 - 2.0) : (_t813)) >= 1.0) ? (_t817 * ((_t763) ? (0.5) : (2.0))) : (_t817)))))) + 1.0);
+            const double tmp14 = ((_t698 < 0.5625) ? (_t695 + _t695 * (_t699 * ((((((((((-1.9898241831251593e-05 * _t699 + 8.40708242716277e-05) * _t699 - 0.00023398090241685368) * _t699 + 0.0005887095757993974) * _t699 - 0.0014556145654385027) * _t699 + 0.0035921042943834326) * _t699 - 0.008863233922841213) * _t699 + 0.0218694884724641) * _t699 - 0.05396825396695582) * _t699 + 0.13333333333332298) * _t699 - 0.3333333333333333))) : (((_t698 <= 19.408121055678468) ? (((_t696) ? (-_t833) : (_t833))) : (((_t698 > 19.408121055678468) ? (((_t696) ? (-1.0) : (1.0))) : (_t698))))));
             const double z_2 = z_1 - (h * p->k2 * tmp14 - tmp8 + tmp9 * z_1) / (tmp13 * (1.0 - tmp14 * tmp14) + tmp9); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double _t857 = tmp11 * z_2;
-            const int _t858 = _t857 < 0.0;
-            const double _t860 = ((_t858) ? (-_t857) : (_t857));
-            const double _t861 = _t857 * _t857;
-            const double _t885 = _t860 * 2.0;
-            const double _t888 = _t885 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-            const double _t892 = _t885 - _t888 * 0.6931471805598903 - _t888 * 5.497923018708371e-14;
-            const int _t917 = _t888 > 1023.0;
-            const int _t918 = _t888 < -512.0;
-            const double _t924 = ((_t917) ? (_t888 - 1.0) : (((_t918) ? (_t888 + 512.0) : (_t888))));
-            const int _t925 = _t924 < 0.0;
-            const double _t927 = ((_t925) ? (-_t924) : (_t924));
-            const int _t928 = _t927 >= 512.0;
-            const double _t931 = ((_t928) ? (1.0 * ((_t925) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-            const double _t933 = ((_t928) ? (_t927 - 512.0) : (_t927));
-            const int _t934 = _t933 >= 256.0;
-            const double _t937 = ((_t934) ? (_t931 * ((_t925) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t931));
-            const double _t939 = ((_t934) ? (_t933 - 256.0) : (_t933));
-            const int _t940 = _t939 >= 128.0;
-            const double _t943 = ((_t940) ? (_t937 * ((_t925) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t937));
-            const double _t945 = ((_t940) ? (_t939 - 128.0) : (_t939));
-            const int _t946 = _t945 >= 64.0;
-            const double _t949 = ((_t946) ? (_t943 * ((_t925) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t943));
-            const double _t951 = ((_t946) ? (_t945 - 64.0) : (_t945));
-            const int _t952 = _t951 >= 32.0;
-            const double _t955 = ((_t952) ? (_t949 * ((_t925) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t949));
-            const double _t957 = ((_t952) ? (_t951 - 32.0) : (_t951));
-            const int _t958 = _t957 >= 16.0;
-            const double _t961 = ((_t958) ? (_t955 * ((_t925) ? (1.52587890625e-05) : (65536.0))) : (_t955));
-            const double _t963 = ((_t958) ? (_t957 - 16.0) : (_t957));
-            const int _t964 = _t963 >= 8.0;
-            const double _t967 = ((_t964) ? (_t961 * ((_t925) ? (0.00390625) : (256.0))) : (_t961));
-            const double _t969 = ((_t964) ? (_t963 - 8.0) : (_t963));
-            const int _t970 = _t969 >= 4.0;
-            const double _t973 = ((_t970) ? (_t967 * ((_t925) ? (0.0625) : (16.0))) : (_t967));
-            const double _t975 = ((_t970) ? (_t969 - 4.0) : (_t969));
-            const int _t976 = _t975 >= 2.0;
-            const double _t979 = ((_t976) ? (_t973 * ((_t925) ? (0.25) : (4.0))) : (_t973));
-            const double _t995 = 1.0 - 2.0 / (((_t885 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t885 < -745.1332191019412) ? (0.0) : ((1.0 + (_t892 + _t892 * _t892 * ((((((((((2.0915442297780116e-09 * _t892 + 2.5106274733573296e-08) * _t892 + 2.75572718102198e-07) * _t892 + 2.755725283351691e-06) * _t892 + 2.4801587327007187e-05) * _t892 + 0.00019841269876864356) * _t892 + 0.0013888888888883327) * _t892 + 0.008333333333325544) * _t892 + 0.04166666666666667) * _t892 + 0.1666666666666667) * _t892 + 0.5))) * ((_t917) ? (2.0) : (((_t918) ? (7.458340731200207e-155) : (1.0)))) * ((((_t976) ? (_t975 - 2.0) : (_t975)) >= 1.0) ? (_t979 * ((_t925) ? (0.5) : (2.0))) : (_t979)))))) + 1.0);
-            const double tmp15 = ((_t860 < 0.5625) ? (_t857 + _t857 * (_t861 * ((((((((((-1.9898241831251593e-05 * _t861 + 8.40708242716277e-05) * _t861 + -0.00023398090241685368) * _t861 + 0.0005887095757993974) * _t861 + -0.0014556145654385027) * _t861 + 0.0035921042943834326) * _t861 + -0.008863233922841213) * _t861 + 0.0218694884724641) * _t861 + -0.05396825396695582) * _t861 + 0.13333333333332298) * _t861 + -0.3333333333333333))) : (((_t860 <= 19.408121055678468) ? (((_t858) ? (-_t995) : (_t995))) : (((_t860 > 19.408121055678468) ? (((_t858) ? (-1.0) : (1.0))) : (_t860))))));
+            const double _t854 = tmp11 * z_2;
+            const int _t855 = _t854 < 0.0;
+            const double _t857 = ((_t855) ? (-_t854) : (_t854));
+            const double _t858 = _t854 * _t854;
+            const double _t882 = _t857 * 2.0;
+            const double _t885 = _t882 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+            const double _t889 = _t882 - _t885 * 0.6931471805598903 - _t885 * 5.497923018708371e-14;
+            const int _t914 = _t885 > 1023.0;
+            const int _t915 = _t885 < -512.0;
+            const double _t921 = ((_t914) ? (_t885 - 1.0) : (((_t915) ? (_t885 + 512.0) : (_t885))));
+            const int _t922 = _t921 < 0.0;
+            const double _t924 = ((_t922) ? (-_t921) : (_t921));
+            const int _t925 = _t924 >= 512.0;
+            const double _t928 = ((_t925) ? (1.0 * ((_t922) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+            const double _t930 = ((_t925) ? (_t924 - 512.0) : (_t924));
+            const int _t931 = _t930 >= 256.0;
+            const double _t934 = ((_t931) ? (_t928 * ((_t922) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t928));
+            const double _t936 = ((_t931) ? (_t930 - 256.0) : (_t930));
+            const int _t937 = _t936 >= 128.0;
+            const double _t940 = ((_t937) ? (_t934 * ((_t922) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t934));
+            const double _t942 = ((_t937) ? (_t936 - 128.0) : (_t936));
+            const int _t943 = _t942 >= 64.0;
+            const double _t946 = ((_t943) ? (_t940 * ((_t922) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t940));
+            const double _t948 = ((_t943) ? (_t942 - 64.0) : (_t942));
+            const int _t949 = _t948 >= 32.0;
+            const double _t952 = ((_t949) ? (_t946 * ((_t922) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t946));
+            const double _t954 = ((_t949) ? (_t948 - 32.0) : (_t948));
+            const int _t955 = _t954 >= 16.0;
+            const double _t958 = ((_t955) ? (_t952 * ((_t922) ? (1.52587890625e-05) : (65536.0))) : (_t952));
+            const double _t960 = ((_t955) ? (_t954 - 16.0) : (_t954));
+            const int _t961 = _t960 >= 8.0;
+            const double _t964 = ((_t961) ? (_t958 * ((_t922) ? (0.00390625) : (256.0))) : (_t958));
+            const double _t966 = ((_t961) ? (_t960 - 8.0) : (_t960));
+            const int _t967 = _t966 >= 4.0;
+            const double _t970 = ((_t967) ? (_t964 * ((_t922) ? (0.0625) : (16.0))) : (_t964));
+            const double _t972 = ((_t967) ? (_t966 - 4.0) : (_t966));
+            const int _t973 = _t972 >= 2.0;
+            const double _t976 = ((_t973) ? (_t970 * ((_t922) ? (0.25) : (4.0))) : (_t970));
+            const double _t992 = 1.0 - 2.0 / (((_t882 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t882 < -745.1332191019412) ? (0.0) : ((1.0 + (_t889 + _t889 * _t889 * ((((((((((2.0915442297780116e-09 * _t889 + 2.5106274733573296e-08) * _t889 + 2.75572718102198e-07) * _t889 + 2.755725283351691e-06) * _t889 + 2.4801587327007187e-05) * _t889 + 0.00019841269876864356) * _t889 + 0.0013888888888883327) * _t889 + 0.008333333333325544) * _t889 + 0.04166666666666667) * _t889 + 0.1666666666666667) * _t889 + 0.5))) * ((_t914) ? (2.0) : (((_t915) ? (7.458340731200207e-155) : (1.0)))) * ((((_t973) ? (_t972 - 2.0) : (_t972)) >= 1.0) ? (_t976 * ((_t922) ? (0.5) : (2.0))) : (_t976)))))) + 1.0);
+            const double tmp15 = ((_t857 < 0.5625) ? (_t854 + _t854 * (_t858 * ((((((((((-1.9898241831251593e-05 * _t858 + 8.40708242716277e-05) * _t858 - 0.00023398090241685368) * _t858 + 0.0005887095757993974) * _t858 - 0.0014556145654385027) * _t858 + 0.0035921042943834326) * _t858 - 0.008863233922841213) * _t858 + 0.0218694884724641) * _t858 - 0.05396825396695582) * _t858 + 0.13333333333332298) * _t858 - 0.3333333333333333))) : (((_t857 <= 19.408121055678468) ? (((_t855) ? (-_t992) : (_t992))) : (((_t857 > 19.408121055678468) ? (((_t855) ? (-1.0) : (1.0))) : (_t857))))));
             const double z_3 = z_2 - (h * p->k2 * tmp15 - tmp8 + tmp9 * z_2) / (tmp13 * (1.0 - tmp15 * tmp15) + tmp9); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double _t1016 = tmp11 * z_3;
-            const int _t1017 = _t1016 < 0.0;
-            const double _t1019 = ((_t1017) ? (-_t1016) : (_t1016));
-            const double _t1020 = _t1016 * _t1016;
-            const double _t1044 = _t1019 * 2.0;
-            const double _t1047 = _t1044 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-            const double _t1051 = _t1044 - _t1047 * 0.6931471805598903 - _t1047 * 5.497923018708371e-14;
-            const int _t1076 = _t1047 > 1023.0;
-            const int _t1077 = _t1047 < -512.0;
-            const double _t1083 = ((_t1076) ? (_t1047 - 1.0) : (((_t1077) ? (_t1047 + 512.0) : (_t1047))));
-            const int _t1084 = _t1083 < 0.0;
-            const double _t1086 = ((_t1084) ? (-_t1083) : (_t1083));
-            const int _t1087 = _t1086 >= 512.0;
-            const double _t1090 = ((_t1087) ? (1.0 * ((_t1084) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-            const double _t1092 = ((_t1087) ? (_t1086 - 512.0) : (_t1086));
-            const int _t1093 = _t1092 >= 256.0;
-            const double _t1096 = ((_t1093) ? (_t1090 * ((_t1084) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t1090));
-            const double _t1098 = ((_t1093) ? (_t1092 - 256.0) : (_t1092));
-            const int _t1099 = _t1098 >= 128.0;
-            const double _t1102 = ((_t1099) ? (_t1096 * ((_t1084) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t1096));
-            const double _t1104 = ((_t1099) ? (_t1098 - 128.0) : (_t1098));
-            const int _t1105 = _t1104 >= 64.0;
-            const double _t1108 = ((_t1105) ? (_t1102 * ((_t1084) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t1102));
-            const double _t1110 = ((_t1105) ? (_t1104 - 64.0) : (_t1104));
-            const int _t1111 = _t1110 >= 32.0;
-            const double _t1114 = ((_t1111) ? (_t1108 * ((_t1084) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t1108));
-            const double _t1116 = ((_t1111) ? (_t1110 - 32.0) : (_t1110));
-            const int _t1117 = _t1116 >= 16.0;
-            const double _t1120 = ((_t1117) ? (_t1114 * ((_t1084) ? (1.52587890625e-05) : (65536.0))) : (_t1114));
-            const double _t1122 = ((_t1117) ? (_t1116 - 16.0) : (_t1116));
-            const int _t1123 = _t1122 >= 8.0;
-            const double _t1126 = ((_t1123) ? (_t1120 * ((_t1084) ? (0.00390625) : (256.0))) : (_t1120));
-            const double _t1128 = ((_t1123) ? (_t1122 - 8.0) : (_t1122));
-            const int _t1129 = _t1128 >= 4.0;
-            const double _t1132 = ((_t1129) ? (_t1126 * ((_t1084) ? (0.0625) : (16.0))) : (_t1126));
-            const double _t1134 = ((_t1129) ? (_t1128 - 4.0) : (_t1128));
-            const int _t1135 = _t1134 >= 2.0;
-            const double _t1138 = ((_t1135) ? (_t1132 * ((_t1084) ? (0.25) : (4.0))) : (_t1132));
-            const double _t1154 = 1.0 - 2.0 / (((_t1044 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t1044 < -745.1332191019412) ? (0.0) : ((1.0 + (_t1051 + _t1051 * _t1051 * ((((((((((2.0915442297780116e-09 * _t1051 + 2.5106274733573296e-08) * _t1051 + 2.75572718102198e-07) * _t1051 + 2.755725283351691e-06) * _t1051 + 2.4801587327007187e-05) * _t1051 + 0.00019841269876864356) * _t1051 + 0.0013888888888883327) * _t1051 + 0.008333333333325544) * _t1051 + 0.04166666666666667) * _t1051 + 0.1666666666666667) * _t1051 + 0.5))) * ((_t1076) ? (2.0) : (((_t1077) ? (7.458340731200207e-155) : (1.0)))) * ((((_t1135) ? (_t1134 - 2.0) : (_t1134)) >= 1.0) ? (_t1138 * ((_t1084) ? (0.5) : (2.0))) : (_t1138)))))) + 1.0);
-            const double tmp16 = ((_t1019 < 0.5625) ? (_t1016 + _t1016 * (_t1020 * ((((((((((-1.9898241831251593e-05 * _t1020 + 8.40708242716277e-05) * _t1020 + -0.00023398090241685368) * _t1020 + 0.0005887095757993974) * _t1020 + -0.0014556145654385027) * _t1020 + 0.0035921042943834326) * _t1020 + -0.008863233922841213) * _t1020 + 0.0218694884724641) * _t1020 + -0.05396825396695582) * _t1020 + 0.13333333333332298) * _t1020 + -0.3333333333333333))) : (((_t1019 <= 19.408121055678468) ? (((_t1017) ? (-_t1154) : (_t1154))) : (((_t1019 > 19.408121055678468) ? (((_t1017) ? (-1.0) : (1.0))) : (_t1019))))));
+            const double _t1013 = tmp11 * z_3;
+            const int _t1014 = _t1013 < 0.0;
+            const double _t1016 = ((_t1014) ? (-_t1013) : (_t1013));
+            const double _t1017 = _t1013 * _t1013;
+            const double _t1041 = _t1016 * 2.0;
+            const double _t1044 = _t1041 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+            const double _t1048 = _t1041 - _t1044 * 0.6931471805598903 - _t1044 * 5.497923018708371e-14;
+            const int _t1073 = _t1044 > 1023.0;
+            const int _t1074 = _t1044 < -512.0;
+            const double _t1080 = ((_t1073) ? (_t1044 - 1.0) : (((_t1074) ? (_t1044 + 512.0) : (_t1044))));
+            const int _t1081 = _t1080 < 0.0;
+            const double _t1083 = ((_t1081) ? (-_t1080) : (_t1080));
+            const int _t1084 = _t1083 >= 512.0;
+            const double _t1087 = ((_t1084) ? (1.0 * ((_t1081) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+            const double _t1089 = ((_t1084) ? (_t1083 - 512.0) : (_t1083));
+            const int _t1090 = _t1089 >= 256.0;
+            const double _t1093 = ((_t1090) ? (_t1087 * ((_t1081) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t1087));
+            const double _t1095 = ((_t1090) ? (_t1089 - 256.0) : (_t1089));
+            const int _t1096 = _t1095 >= 128.0;
+            const double _t1099 = ((_t1096) ? (_t1093 * ((_t1081) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t1093));
+            const double _t1101 = ((_t1096) ? (_t1095 - 128.0) : (_t1095));
+            const int _t1102 = _t1101 >= 64.0;
+            const double _t1105 = ((_t1102) ? (_t1099 * ((_t1081) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t1099));
+            const double _t1107 = ((_t1102) ? (_t1101 - 64.0) : (_t1101));
+            const int _t1108 = _t1107 >= 32.0;
+            const double _t1111 = ((_t1108) ? (_t1105 * ((_t1081) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t1105));
+            const double _t1113 = ((_t1108) ? (_t1107 - 32.0) : (_t1107));
+            const int _t1114 = _t1113 >= 16.0;
+            const double _t1117 = ((_t1114) ? (_t1111 * ((_t1081) ? (1.52587890625e-05) : (65536.0))) : (_t1111));
+            const double _t1119 = ((_t1114) ? (_t1113 - 16.0) : (_t1113));
+            const int _t1120 = _t1119 >= 8.0;
+            const double _t1123 = ((_t1120) ? (_t1117 * ((_t1081) ? (0.00390625) : (256.0))) : (_t1117));
+            const double _t1125 = ((_t1120) ? (_t1119 - 8.0) : (_t1119));
+            const int _t1126 = _t1125 >= 4.0;
+            const double _t1129 = ((_t1126) ? (_t1123 * ((_t1081) ? (0.0625) : (16.0))) : (_t1123));
+            const double _t1131 = ((_t1126) ? (_t1125 - 4.0) : (_t1125));
+            const int _t1132 = _t1131 >= 2.0;
+            const double _t1135 = ((_t1132) ? (_t1129 * ((_t1081) ? (0.25) : (4.0))) : (_t1129));
+            const double _t1151 = 1.0 - 2.0 / (((_t1041 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t1041 < -745.1332191019412) ? (0.0) : ((1.0 + (_t1048 + _t1048 * _t1048 * ((((((((((2.0915442297780116e-09 * _t1048 + 2.5106274733573296e-08) * _t1048 + 2.75572718102198e-07) * _t1048 + 2.755725283351691e-06) * _t1048 + 2.4801587327007187e-05) * _t1048 + 0.00019841269876864356) * _t1048 + 0.0013888888888883327) * _t1048 + 0.008333333333325544) * _t1048 + 0.04166666666666667) * _t1048 + 0.1666666666666667) * _t1048 + 0.5))) * ((_t1073) ? (2.0) : (((_t1074) ? (7.458340731200207e-155) : (1.0)))) * ((((_t1132) ? (_t1131 - 2.0) : (_t1131)) >= 1.0) ? (_t1135 * ((_t1081) ? (0.5) : (2.0))) : (_t1135)))))) + 1.0);
+            const double tmp16 = ((_t1016 < 0.5625) ? (_t1013 + _t1013 * (_t1017 * ((((((((((-1.9898241831251593e-05 * _t1017 + 8.40708242716277e-05) * _t1017 - 0.00023398090241685368) * _t1017 + 0.0005887095757993974) * _t1017 - 0.0014556145654385027) * _t1017 + 0.0035921042943834326) * _t1017 - 0.008863233922841213) * _t1017 + 0.0218694884724641) * _t1017 - 0.05396825396695582) * _t1017 + 0.13333333333332298) * _t1017 - 0.3333333333333333))) : (((_t1016 <= 19.408121055678468) ? (((_t1014) ? (-_t1151) : (_t1151))) : (((_t1016 > 19.408121055678468) ? (((_t1014) ? (-1.0) : (1.0))) : (_t1016))))));
             const double z_4 = z_3 - (h * p->k2 * tmp16 - tmp8 + tmp9 * z_3) / (tmp13 * (1.0 - tmp16 * tmp16) + tmp9); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double _t1175 = tmp11 * z_4;
-            const int _t1176 = _t1175 < 0.0;
-            const double _t1178 = ((_t1176) ? (-_t1175) : (_t1175));
-            const double _t1179 = _t1175 * _t1175;
-            const double _t1203 = _t1178 * 2.0;
-            const double _t1206 = _t1203 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-            const double _t1210 = _t1203 - _t1206 * 0.6931471805598903 - _t1206 * 5.497923018708371e-14;
-            const int _t1235 = _t1206 > 1023.0;
-            const int _t1236 = _t1206 < -512.0;
-            const double _t1242 = ((_t1235) ? (_t1206 - 1.0) : (((_t1236) ? (_t1206 + 512.0) : (_t1206))));
-            const int _t1243 = _t1242 < 0.0;
-            const double _t1245 = ((_t1243) ? (-_t1242) : (_t1242));
-            const int _t1246 = _t1245 >= 512.0;
-            const double _t1249 = ((_t1246) ? (1.0 * ((_t1243) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-            const double _t1251 = ((_t1246) ? (_t1245 - 512.0) : (_t1245));
-            const int _t1252 = _t1251 >= 256.0;
-            const double _t1255 = ((_t1252) ? (_t1249 * ((_t1243) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t1249));
-            const double _t1257 = ((_t1252) ? (_t1251 - 256.0) : (_t1251));
-            const int _t1258 = _t1257 >= 128.0;
-            const double _t1261 = ((_t1258) ? (_t1255 * ((_t1243) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t1255));
-            const double _t1263 = ((_t1258) ? (_t1257 - 128.0) : (_t1257));
-            const int _t1264 = _t1263 >= 64.0;
-            const double _t1267 = ((_t1264) ? (_t1261 * ((_t1243) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t1261));
-            const double _t1269 = ((_t1264) ? (_t1263 - 64.0) : (_t1263));
-            const int _t1270 = _t1269 >= 32.0;
-            const double _t1273 = ((_t1270) ? (_t1267 * ((_t1243) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t1267));
-            const double _t1275 = ((_t1270) ? (_t1269 - 32.0) : (_t1269));
-            const int _t1276 = _t1275 >= 16.0;
-            const double _t1279 = ((_t1276) ? (_t1273 * ((_t1243) ? (1.52587890625e-05) : (65536.0))) : (_t1273));
-            const double _t1281 = ((_t1276) ? (_t1275 - 16.0) : (_t1275));
-            const int _t1282 = _t1281 >= 8.0;
-            const double _t1285 = ((_t1282) ? (_t1279 * ((_t1243) ? (0.00390625) : (256.0))) : (_t1279));
-            const double _t1287 = ((_t1282) ? (_t1281 - 8.0) : (_t1281));
-            const int _t1288 = _t1287 >= 4.0;
-            const double _t1291 = ((_t1288) ? (_t1285 * ((_t1243) ? (0.0625) : (16.0))) : (_t1285));
-            const double _t1293 = ((_t1288) ? (_t1287 - 4.0) : (_t1287));
-            const int _t1294 = _t1293 >= 2.0;
-            const double _t1297 = ((_t1294) ? (_t1291 * ((_t1243) ? (0.25) : (4.0))) : (_t1291));
-            const double _t1313 = 1.0 - 2.0 / (((_t1203 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t1203 < -745.1332191019412) ? (0.0) : ((1.0 + (_t1210 + _t1210 * _t1210 * ((((((((((2.0915442297780116e-09 * _t1210 + 2.5106274733573296e-08) * _t1210 + 2.75572718102198e-07) * _t1210 + 2.755725283351691e-06) * _t1210 + 2.4801587327007187e-05) * _t1210 + 0.00019841269876864356) * _t1210 + 0.0013888888888883327) * _t1210 + 0.008333333333325544) * _t1210 + 0.04166666666666667) * _t1210 + 0.1666666666666667) * _t1210 + 0.5))) * ((_t1235) ? (2.0) : (((_t1236) ? (7.458340731200207e-155) : (1.0)))) * ((((_t1294) ? (_t1293 - 2.0) : (_t1293)) >= 1.0) ? (_t1297 * ((_t1243) ? (0.5) : (2.0))) : (_t1297)))))) + 1.0);
-            const double tmp17 = ((_t1178 < 0.5625) ? (_t1175 + _t1175 * (_t1179 * ((((((((((-1.9898241831251593e-05 * _t1179 + 8.40708242716277e-05) * _t1179 + -0.00023398090241685368) * _t1179 + 0.0005887095757993974) * _t1179 + -0.0014556145654385027) * _t1179 + 0.0035921042943834326) * _t1179 + -0.008863233922841213) * _t1179 + 0.0218694884724641) * _t1179 + -0.05396825396695582) * _t1179 + 0.13333333333332298) * _t1179 + -0.3333333333333333))) : (((_t1178 <= 19.408121055678468) ? (((_t1176) ? (-_t1313) : (_t1313))) : (((_t1178 > 19.408121055678468) ? (((_t1176) ? (-1.0) : (1.0))) : (_t1178))))));
+            const double _t1172 = tmp11 * z_4;
+            const int _t1173 = _t1172 < 0.0;
+            const double _t1175 = ((_t1173) ? (-_t1172) : (_t1172));
+            const double _t1176 = _t1172 * _t1172;
+            const double _t1200 = _t1175 * 2.0;
+            const double _t1203 = _t1200 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+            const double _t1207 = _t1200 - _t1203 * 0.6931471805598903 - _t1203 * 5.497923018708371e-14;
+            const int _t1232 = _t1203 > 1023.0;
+            const int _t1233 = _t1203 < -512.0;
+            const double _t1239 = ((_t1232) ? (_t1203 - 1.0) : (((_t1233) ? (_t1203 + 512.0) : (_t1203))));
+            const int _t1240 = _t1239 < 0.0;
+            const double _t1242 = ((_t1240) ? (-_t1239) : (_t1239));
+            const int _t1243 = _t1242 >= 512.0;
+            const double _t1246 = ((_t1243) ? (1.0 * ((_t1240) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+            const double _t1248 = ((_t1243) ? (_t1242 - 512.0) : (_t1242));
+            const int _t1249 = _t1248 >= 256.0;
+            const double _t1252 = ((_t1249) ? (_t1246 * ((_t1240) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t1246));
+            const double _t1254 = ((_t1249) ? (_t1248 - 256.0) : (_t1248));
+            const int _t1255 = _t1254 >= 128.0;
+            const double _t1258 = ((_t1255) ? (_t1252 * ((_t1240) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t1252));
+            const double _t1260 = ((_t1255) ? (_t1254 - 128.0) : (_t1254));
+            const int _t1261 = _t1260 >= 64.0;
+            const double _t1264 = ((_t1261) ? (_t1258 * ((_t1240) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t1258));
+            const double _t1266 = ((_t1261) ? (_t1260 - 64.0) : (_t1260));
+            const int _t1267 = _t1266 >= 32.0;
+            const double _t1270 = ((_t1267) ? (_t1264 * ((_t1240) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t1264));
+            const double _t1272 = ((_t1267) ? (_t1266 - 32.0) : (_t1266));
+            const int _t1273 = _t1272 >= 16.0;
+            const double _t1276 = ((_t1273) ? (_t1270 * ((_t1240) ? (1.52587890625e-05) : (65536.0))) : (_t1270));
+            const double _t1278 = ((_t1273) ? (_t1272 - 16.0) : (_t1272));
+            const int _t1279 = _t1278 >= 8.0;
+            const double _t1282 = ((_t1279) ? (_t1276 * ((_t1240) ? (0.00390625) : (256.0))) : (_t1276));
+            const double _t1284 = ((_t1279) ? (_t1278 - 8.0) : (_t1278));
+            const int _t1285 = _t1284 >= 4.0;
+            const double _t1288 = ((_t1285) ? (_t1282 * ((_t1240) ? (0.0625) : (16.0))) : (_t1282));
+            const double _t1290 = ((_t1285) ? (_t1284 - 4.0) : (_t1284));
+            const int _t1291 = _t1290 >= 2.0;
+            const double _t1294 = ((_t1291) ? (_t1288 * ((_t1240) ? (0.25) : (4.0))) : (_t1288));
+            const double _t1310 = 1.0 - 2.0 / (((_t1200 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t1200 < -745.1332191019412) ? (0.0) : ((1.0 + (_t1207 + _t1207 * _t1207 * ((((((((((2.0915442297780116e-09 * _t1207 + 2.5106274733573296e-08) * _t1207 + 2.75572718102198e-07) * _t1207 + 2.755725283351691e-06) * _t1207 + 2.4801587327007187e-05) * _t1207 + 0.00019841269876864356) * _t1207 + 0.0013888888888883327) * _t1207 + 0.008333333333325544) * _t1207 + 0.04166666666666667) * _t1207 + 0.1666666666666667) * _t1207 + 0.5))) * ((_t1232) ? (2.0) : (((_t1233) ? (7.458340731200207e-155) : (1.0)))) * ((((_t1291) ? (_t1290 - 2.0) : (_t1290)) >= 1.0) ? (_t1294 * ((_t1240) ? (0.5) : (2.0))) : (_t1294)))))) + 1.0);
+            const double tmp17 = ((_t1175 < 0.5625) ? (_t1172 + _t1172 * (_t1176 * ((((((((((-1.9898241831251593e-05 * _t1176 + 8.40708242716277e-05) * _t1176 - 0.00023398090241685368) * _t1176 + 0.0005887095757993974) * _t1176 - 0.0014556145654385027) * _t1176 + 0.0035921042943834326) * _t1176 - 0.008863233922841213) * _t1176 + 0.0218694884724641) * _t1176 - 0.05396825396695582) * _t1176 + 0.13333333333332298) * _t1176 - 0.3333333333333333))) : (((_t1175 <= 19.408121055678468) ? (((_t1173) ? (-_t1310) : (_t1310))) : (((_t1175 > 19.408121055678468) ? (((_t1173) ? (-1.0) : (1.0))) : (_t1175))))));
             const double z_5 = z_4 - (h * p->k2 * tmp17 - tmp8 + tmp9 * z_4) / (tmp13 * (1.0 - tmp17 * tmp17) + tmp9); /* Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double _t1334 = tmp11 * z_5;
-            const int _t1335 = _t1334 < 0.0;
-            const double _t1337 = ((_t1335) ? (-_t1334) : (_t1334));
-            const double _t1338 = _t1334 * _t1334;
-            const double _t1362 = _t1337 * 2.0;
-            const double _t1365 = _t1362 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-            const double _t1369 = _t1362 - _t1365 * 0.6931471805598903 - _t1365 * 5.497923018708371e-14;
-            const int _t1394 = _t1365 > 1023.0;
-            const int _t1395 = _t1365 < -512.0;
-            const double _t1401 = ((_t1394) ? (_t1365 - 1.0) : (((_t1395) ? (_t1365 + 512.0) : (_t1365))));
-            const int _t1402 = _t1401 < 0.0;
-            const double _t1404 = ((_t1402) ? (-_t1401) : (_t1401));
-            const int _t1405 = _t1404 >= 512.0;
-            const double _t1408 = ((_t1405) ? (1.0 * ((_t1402) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-            const double _t1410 = ((_t1405) ? (_t1404 - 512.0) : (_t1404));
-            const int _t1411 = _t1410 >= 256.0;
-            const double _t1414 = ((_t1411) ? (_t1408 * ((_t1402) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t1408));
-            const double _t1416 = ((_t1411) ? (_t1410 - 256.0) : (_t1410));
-            const int _t1417 = _t1416 >= 128.0;
-            const double _t1420 = ((_t1417) ? (_t1414 * ((_t1402) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t1414));
-            const double _t1422 = ((_t1417) ? (_t1416 - 128.0) : (_t1416));
-            const int _t1423 = _t1422 >= 64.0;
-            const double _t1426 = ((_t1423) ? (_t1420 * ((_t1402) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t1420));
-            const double _t1428 = ((_t1423) ? (_t1422 - 64.0) : (_t1422));
-            const int _t1429 = _t1428 >= 32.0;
-            const double _t1432 = ((_t1429) ? (_t1426 * ((_t1402) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t1426));
-            const double _t1434 = ((_t1429) ? (_t1428 - 32.0) : (_t1428));
-            const int _t1435 = _t1434 >= 16.0;
-            const double _t1438 = ((_t1435) ? (_t1432 * ((_t1402) ? (1.52587890625e-05) : (65536.0))) : (_t1432));
-            const double _t1440 = ((_t1435) ? (_t1434 - 16.0) : (_t1434));
-            const int _t1441 = _t1440 >= 8.0;
-            const double _t1444 = ((_t1441) ? (_t1438 * ((_t1402) ? (0.00390625) : (256.0))) : (_t1438));
-            const double _t1446 = ((_t1441) ? (_t1440 - 8.0) : (_t1440));
-            const int _t1447 = _t1446 >= 4.0;
-            const double _t1450 = ((_t1447) ? (_t1444 * ((_t1402) ? (0.0625) : (16.0))) : (_t1444));
-            const double _t1452 = ((_t1447) ? (_t1446 - 4.0) : (_t1446));
-            const int _t1453 = _t1452 >= 2.0;
-            const double _t1456 = ((_t1453) ? (_t1450 * ((_t1402) ? (0.25) : (4.0))) : (_t1450));
-            const double _t1472 = 1.0 - 2.0 / (((_t1362 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t1362 < -745.1332191019412) ? (0.0) : ((1.0 + (_t1369 + _t1369 * _t1369 * ((((((((((2.0915442297780116e-09 * _t1369 + 2.5106274733573296e-08) * _t1369 + 2.75572718102198e-07) * _t1369 + 2.755725283351691e-06) * _t1369 + 2.4801587327007187e-05) * _t1369 + 0.00019841269876864356) * _t1369 + 0.0013888888888883327) * _t1369 + 0.008333333333325544) * _t1369 + 0.04166666666666667) * _t1369 + 0.1666666666666667) * _t1369 + 0.5))) * ((_t1394) ? (2.0) : (((_t1395) ? (7.458340731200207e-155) : (1.0)))) * ((((_t1453) ? (_t1452 - 2.0) : (_t1452)) >= 1.0) ? (_t1456 * ((_t1402) ? (0.5) : (2.0))) : (_t1456)))))) + 1.0);
-            const double tmp18 = ((_t1337 < 0.5625) ? (_t1334 + _t1334 * (_t1338 * ((((((((((-1.9898241831251593e-05 * _t1338 + 8.40708242716277e-05) * _t1338 + -0.00023398090241685368) * _t1338 + 0.0005887095757993974) * _t1338 + -0.0014556145654385027) * _t1338 + 0.0035921042943834326) * _t1338 + -0.008863233922841213) * _t1338 + 0.0218694884724641) * _t1338 + -0.05396825396695582) * _t1338 + 0.13333333333332298) * _t1338 + -0.3333333333333333))) : (((_t1337 <= 19.408121055678468) ? (((_t1335) ? (-_t1472) : (_t1472))) : (((_t1337 > 19.408121055678468) ? (((_t1335) ? (-1.0) : (1.0))) : (_t1337))))));
+            const double _t1331 = tmp11 * z_5;
+            const int _t1332 = _t1331 < 0.0;
+            const double _t1334 = ((_t1332) ? (-_t1331) : (_t1331));
+            const double _t1335 = _t1331 * _t1331;
+            const double _t1359 = _t1334 * 2.0;
+            const double _t1362 = _t1359 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+            const double _t1366 = _t1359 - _t1362 * 0.6931471805598903 - _t1362 * 5.497923018708371e-14;
+            const int _t1391 = _t1362 > 1023.0;
+            const int _t1392 = _t1362 < -512.0;
+            const double _t1398 = ((_t1391) ? (_t1362 - 1.0) : (((_t1392) ? (_t1362 + 512.0) : (_t1362))));
+            const int _t1399 = _t1398 < 0.0;
+            const double _t1401 = ((_t1399) ? (-_t1398) : (_t1398));
+            const int _t1402 = _t1401 >= 512.0;
+            const double _t1405 = ((_t1402) ? (1.0 * ((_t1399) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+            const double _t1407 = ((_t1402) ? (_t1401 - 512.0) : (_t1401));
+            const int _t1408 = _t1407 >= 256.0;
+            const double _t1411 = ((_t1408) ? (_t1405 * ((_t1399) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t1405));
+            const double _t1413 = ((_t1408) ? (_t1407 - 256.0) : (_t1407));
+            const int _t1414 = _t1413 >= 128.0;
+            const double _t1417 = ((_t1414) ? (_t1411 * ((_t1399) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t1411));
+            const double _t1419 = ((_t1414) ? (_t1413 - 128.0) : (_t1413));
+            const int _t1420 = _t1419 >= 64.0;
+            const double _t1423 = ((_t1420) ? (_t1417 * ((_t1399) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t1417));
+            const double _t1425 = ((_t1420) ? (_t1419 - 64.0) : (_t1419));
+            const int _t1426 = _t1425 >= 32.0;
+            const double _t1429 = ((_t1426) ? (_t1423 * ((_t1399) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t1423));
+            const double _t1431 = ((_t1426) ? (_t1425 - 32.0) : (_t1425));
+            const int _t1432 = _t1431 >= 16.0;
+            const double _t1435 = ((_t1432) ? (_t1429 * ((_t1399) ? (1.52587890625e-05) : (65536.0))) : (_t1429));
+            const double _t1437 = ((_t1432) ? (_t1431 - 16.0) : (_t1431));
+            const int _t1438 = _t1437 >= 8.0;
+            const double _t1441 = ((_t1438) ? (_t1435 * ((_t1399) ? (0.00390625) : (256.0))) : (_t1435));
+            const double _t1443 = ((_t1438) ? (_t1437 - 8.0) : (_t1437));
+            const int _t1444 = _t1443 >= 4.0;
+            const double _t1447 = ((_t1444) ? (_t1441 * ((_t1399) ? (0.0625) : (16.0))) : (_t1441));
+            const double _t1449 = ((_t1444) ? (_t1443 - 4.0) : (_t1443));
+            const int _t1450 = _t1449 >= 2.0;
+            const double _t1453 = ((_t1450) ? (_t1447 * ((_t1399) ? (0.25) : (4.0))) : (_t1447));
+            const double _t1469 = 1.0 - 2.0 / (((_t1359 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t1359 < -745.1332191019412) ? (0.0) : ((1.0 + (_t1366 + _t1366 * _t1366 * ((((((((((2.0915442297780116e-09 * _t1366 + 2.5106274733573296e-08) * _t1366 + 2.75572718102198e-07) * _t1366 + 2.755725283351691e-06) * _t1366 + 2.4801587327007187e-05) * _t1366 + 0.00019841269876864356) * _t1366 + 0.0013888888888883327) * _t1366 + 0.008333333333325544) * _t1366 + 0.04166666666666667) * _t1366 + 0.1666666666666667) * _t1366 + 0.5))) * ((_t1391) ? (2.0) : (((_t1392) ? (7.458340731200207e-155) : (1.0)))) * ((((_t1450) ? (_t1449 - 2.0) : (_t1449)) >= 1.0) ? (_t1453 * ((_t1399) ? (0.5) : (2.0))) : (_t1453)))))) + 1.0);
+            const double tmp18 = ((_t1334 < 0.5625) ? (_t1331 + _t1331 * (_t1335 * ((((((((((-1.9898241831251593e-05 * _t1335 + 8.40708242716277e-05) * _t1335 - 0.00023398090241685368) * _t1335 + 0.0005887095757993974) * _t1335 - 0.0014556145654385027) * _t1335 + 0.0035921042943834326) * _t1335 - 0.008863233922841213) * _t1335 + 0.0218694884724641) * _t1335 - 0.05396825396695582) * _t1335 + 0.13333333333332298) * _t1335 - 0.3333333333333333))) : (((_t1334 <= 19.408121055678468) ? (((_t1332) ? (-_t1469) : (_t1469))) : (((_t1334 > 19.408121055678468) ? (((_t1332) ? (-1.0) : (1.0))) : (_t1334))))));
             const double z_6 = z_5 - (h * p->k2 * tmp18 - tmp8 + tmp9 * z_5) / (tmp13 * (1.0 - tmp18 * tmp18) + tmp9); /* Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
             const double s_target = z_6 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */
             const double s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2); /* s(t0 + Ts) predicted with u = 0 */
-            const double s_gain = Bd_1 * sigma1_next + Bd_2 * sigma2_next; /* d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0) */
+            const double s_gain = Bd[0] * sigma1_next + Bd[1] * sigma2_next; /* d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0) */
             const double u_raw = (s_target - s_free) / s_gain; /* the held command that reaches s_target under the ZOH model */
             const double u = ((p->u_max < u_raw) ? (p->u_max) : (((p->u_min > u_raw) ? (p->u_min) : (u_raw)))); /* command limits [u_min, u_max] */
             const double s_pred_next = s_free + s_gain * u; /* s(t_k+1) the ZOH model predicts with the applied u */
             const double xt1 = y - xh1; /* innovation y - xh1 */
-            const double xh1_next = Bd_1 * u + L1 * xt1 + Phi_11 * xh1 + tmp5; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
-            const double xh2_next = Bd_2 * u + L2 * xt1 + Phi_21 * xh1 + tmp6;
+            const double xh1_next = Bd[0] * u + L1 * xt1 + Phi[0][0] * xh1 + tmp5; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
+            const double xh2_next = Bd[1] * u + L2 * xt1 + Phi[1][0] * xh1 + tmp6;
             const double xh3_next = L3 * xt1 + xh3;
             if (isfinite(u)
                 && isfinite(xh1_next)
@@ -597,8 +592,8 @@ int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
         out->s = NAN;
         out->e1 = NAN;
         out->rho = NAN;
-        const double xh1_pred = Bd_1 * u_prev + Phi_11 * xh1 + Phi_12 * xh2 + Phi_13 * xh3; /* the observer's model alone over Ts: held command, no measurement */
-        const double xh2_pred = Bd_2 * u_prev + Phi_21 * xh1 + Phi_22 * xh2 + Phi_23 * xh3;
+        const double xh1_pred = Bd[0] * u_prev + Phi[0][0] * xh1 + Phi[0][1] * xh2 + Phi[0][2] * xh3; /* the observer's model alone over Ts: held command, no measurement */
+        const double xh2_pred = Bd[1] * u_prev + Phi[1][0] * xh1 + Phi[1][1] * xh2 + Phi[1][2] * xh3;
         const double xh3_pred = xh3;
         if (isfinite(xh1_pred) && isfinite(xh2_pred) && isfinite(xh3_pred)) { /* the observer's model alone (held command, no measurement), kept only if finite */
             st->xh1 = xh1_pred;

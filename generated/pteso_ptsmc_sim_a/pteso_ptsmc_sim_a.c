@@ -14,30 +14,29 @@
 #error "pteso_ptsmc_sim_a.c needs IEEE arithmetic: its isfinite() checks reject bad input; do not build it with -ffast-math or -ffinite-math-only"
 #endif
 
-/* Constants folded at generation time. */
+/* Constants folded at generation time; the manifest names each array entry (Phi_12 is Phi[0][1]). */
 static const double Ts = 0.0001; /* sample time [s] */
-static const double Phi_11 = 0.9852018996489137; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
-static const double Phi_12 = 8.85500897033777e-05; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
-static const double Phi_13 = 4.614888152899131e-09; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
-static const double Phi_21 = -283.94471764285095; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
-static const double Phi_22 = 0.7751610868725017; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
-static const double Phi_23 = 8.85500897033777e-05; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
-static const double Bd_1 = 0.24251237243484935; /* Bd = int_0^Ts expm(A_e*tau) d tau * B_e */
-static const double Bd_2 = 4653.307213912498; /* Bd = int_0^Ts expm(A_e*tau) d tau * B_e */
-static const double Ack0_1 = 2.7603629865214154; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3) */
-static const double Ack0_2 = 20678.953823583535; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3) */
-static const double Ack0_3 = 112628786.22073048; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3) */
-static const double Ack1_2 = 14177.194397795822; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack1 = Phi^2 O^-1 e3) */
-static const double Ack1_3 = 112628786.22073048; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack1 = Phi^2 O^-1 e3) */
-static const double Ack2_2 = 5423.266655101128; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack2 = Phi^1 O^-1 e3) */
-static const double Ack2_3 = 112628786.22073048; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack2 = Phi^1 O^-1 e3) */
-static const double Ack3_2 = -5869.776676077514; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack3 = Phi^0 O^-1 e3) */
-static const double Ack3_3 = 112628786.22073048; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack3 = Phi^0 O^-1 e3) */
+/* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
+static const double Phi[3][3] = {
+    {0.9852018996489137, 8.85500897033777e-05, 4.614888152899131e-09},
+    {-283.94471764285095, 0.7751610868725017, 8.85500897033777e-05},
+    {0.0, 0.0, 1.0},
+};
+/* Bd = int_0^Ts expm(A_e*tau) d tau * B_e */
+static const double Bd[3] = {0.24251237243484935, 4653.307213912498, 0.0};
+/* Ackermann: L = Ack[0] + c1*Ack[1] + c2*Ack[2] + c3*Ack[3], Ack[k] = Phi^(3-k) O^-1 e3 */
+static const double Ack[4][3] = {
+    {2.7603629865214154, 20678.953823583535, 112628786.22073048},
+    {1.0, 14177.194397795822, 112628786.22073048},
+    {0.0, 5423.266655101128, 112628786.22073048},
+    {0.0, -5869.776676077514, 112628786.22073048},
+};
 static const double root_r1 = -9.570856742687754e-05; /* real root of s^3 + l1 s^2 + l2 s + l3, times Ts */
 static const double root_a1 = -0.00045214571628656125; /* real part of a complex root pair, times Ts */
 static const double root_b1 = 0.0003301754286674587; /* imaginary part of a complex root pair, times Ts */
-static const double a0 = 3206600.0; /* plant (2), folded at generation time */
-static const double a1 = 2372.0; /* plant (2), folded at generation time */
+/* plant (2), folded at generation time */
+static const double a0 = 3206600.0;
+static const double a1 = 2372.0;
 
 const pteso_ptsmc_sim_a_params pteso_ptsmc_sim_a_default_params = {
     .rho0 = 55.0,
@@ -153,9 +152,7 @@ int pteso_ptsmc_sim_a_step(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_
             && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
             const double Gamma1 = ((p->T1 > t) ? (1.0 / (p->T1 + p->mu1 - t)) : (1.0 / p->mu1)); /* Gamma_1(t), Definition 2, eq. (4) with T1, mu1 */
             const double rho = Gamma1 * p->rho0; /* rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2) */
-            double L1; /* set by the branch below */
-            double L2;
-            double L3;
+            double L1, L2, L3;
             if (rho == st->gain_rho) { /* L depends on rho alone: reuse the cached gains while rho is unchanged */
                 L1 = st->gain_L1; /* the last sample's gain: rho is unchanged */
                 L2 = st->gain_L2;
@@ -238,24 +235,23 @@ int pteso_ptsmc_sim_a_step(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_
                 const double _t353 = _t351 + 6755399441055744.0 - 6755399441055744.0;
                 const double _t358 = _t342 - ((_t353 > _t351) ? (_t353 - 1.0) : (_t353)) * 4.0;
                 const double _t359 = _t350 * _t350;
-                const double _t374 = 1.0 - _t359 * 0.5 + _t359 * _t359 * (((((-1.1379086634729478e-11 * _t359 + 2.0876096058995368e-09) * _t359 + -2.755731702592346e-07) * _t359 + 2.4801587298282115e-05) * _t359 + -0.001388888888888707) * _t359 + 0.041666666666666664);
-                const double _t389 = _t350 + _t350 * (_t359 * ((((((-7.584263996034166e-13 * _t359 + 1.605848950955874e-10) * _t359 + -2.5052105961377e-08) * _t359 + 2.7557319218542833e-06) * _t359 + -0.0001984126984126402) * _t359 + 0.008333333333333331) * _t359 + -0.16666666666666666));
+                const double _t374 = 1.0 - _t359 * 0.5 + _t359 * _t359 * (((((-1.1379086634729478e-11 * _t359 + 2.0876096058995368e-09) * _t359 - 2.755731702592346e-07) * _t359 + 2.4801587298282115e-05) * _t359 - 0.001388888888888707) * _t359 + 0.041666666666666664);
+                const double _t389 = _t350 + _t350 * (_t359 * ((((((-7.584263996034166e-13 * _t359 + 1.605848950955874e-10) * _t359 - 2.5052105961377e-08) * _t359 + 2.7557319218542833e-06) * _t359 - 0.0001984126984126402) * _t359 + 0.008333333333333331) * _t359 - 0.16666666666666666));
                 const double _t401 = 8.98846567431158e+307 * 8.98846567431158e+307;
                 const double tmp0 = 2.0 * zm1 * ((((_t339 < 0.0) ? (-_t339) : (_t339)) <= 1647097.7568349794) ? (((_t358 < 2.5) ? (((_t358 < 1.5) ? (((_t358 < 0.5) ? (_t374) : (-_t389))) : (-_t374))) : (_t389))) : (_t401 - _t401));
                 const double cpoly1 = -tmp0 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
                 const double tmp1 = zm1 * zm1;
                 const double cpoly2 = tmp0 * zr1 + tmp1;
                 const double cpoly3 = -(tmp1 * zr1);
-                L1 = Ack0_1 + cpoly1; /* observer gain by Ackermann's formula */
-                L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3;
-                L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3;
+                L1 = Ack[0][0] + cpoly1; /* observer gain by Ackermann's formula */
+                L2 = Ack[0][1] + Ack[1][1] * cpoly1 + Ack[2][1] * cpoly2 + Ack[3][1] * cpoly3;
+                L3 = Ack[0][2] + Ack[1][2] * cpoly1 + Ack[2][2] * cpoly2 + Ack[3][2] * cpoly3;
             }
             const double e1 = y - xd; /* position tracking error at t_k, eq. (24) */
             const double tmp2 = 0.08333333333333333 * (Ts * Ts);
             const double e2_bias = a0 * tmp2 * v + a1 * tmp2 * xd_ddot; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
             const double e2 = e2_bias + v - xd_dot; /* velocity tracking error at t_k, eq. (24), as the sample's mean */
-            double sigma1; /* set by the branch below */
-            double sigma2;
+            double sigma1, sigma2;
             if (p->T2 > t) { /* phase of Gamma_2 at t_k */
                 const double Gamma2 = 1.0 / (p->T2 + p->mu2 - t); /* Gamma_2(t_k) for t < T2, Definition 2, eq. (4) */
                 const double tmp3 = Gamma2 * Gamma2;
@@ -263,28 +259,27 @@ int pteso_ptsmc_sim_a_step(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_
                 sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
             } else {
                 const double Gamma2 = 1.0 / p->mu2; /* Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4) */
-                sigma1 = Gamma2 * Gamma2 * p->c2 + Gamma2 * p->c1; /* d s / d e1 of (25) at t_k, differentiated */
-                sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
+                sigma1 = Gamma2 * Gamma2 * p->c2 + Gamma2 * p->c1;
+                sigma2 = Gamma2;
             }
             const double s = e1 * sigma1 + e2 * sigma2; /* sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2 */
             const double delta = ((tick == 0u) ? (0.0) : (s - s_pred)); /* prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample) */
-            double Gamma2_next; /* set by the branch below */
-            double sigma1_next;
-            double sigma2_next;
-            if (p->T2 > Ts * ((double)(tick + 1u))) { /* phase of Gamma_2 at t0 + Ts */
-                Gamma2_next = 1.0 / (p->T2 - Ts * ((double)(tick + 1u)) + p->mu2); /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */
+            const double t_next = Ts * ((double)(tick + 1u)); /* time t0 + Ts */
+            double Gamma2_next, sigma1_next, sigma2_next;
+            if (p->T2 > t_next) { /* phase of Gamma_2 at t0 + Ts */
+                Gamma2_next = 1.0 / (p->T2 + p->mu2 - t_next); /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */
                 const double tmp4 = Gamma2_next * Gamma2_next;
                 sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp4 + tmp4; /* d s / d e1 of (25) at t0 + Ts, differentiated */
                 sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
             } else {
                 Gamma2_next = 1.0 / p->mu2; /* Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4) */
-                sigma1_next = Gamma2_next * Gamma2_next * p->c2 + Gamma2_next * p->c1; /* d s / d e1 of (25) at t0 + Ts, differentiated */
-                sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
+                sigma1_next = Gamma2_next * Gamma2_next * p->c2 + Gamma2_next * p->c1;
+                sigma2_next = Gamma2_next;
             }
-            const double tmp5 = Phi_13 * xh3;
-            const double q1 = Phi_11 * y + Phi_12 * v - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp5 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
-            const double tmp6 = Phi_23 * xh3;
-            const double q2 = Phi_21 * y + Phi_22 * v - Ts * xd_ddot + tmp6 - xd_dot;
+            const double tmp5 = Phi[0][2] * xh3;
+            const double q1 = Phi[0][0] * y + Phi[0][1] * v - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp5 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
+            const double tmp6 = Phi[1][2] * xh3;
+            const double q2 = Phi[1][0] * y + Phi[1][1] * v - Ts * xd_ddot + tmp6 - xd_dot;
             const double h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
             const double tmp7 = h * p->k2;
             const double delta_in = ((delta > tmp7) ? (tmp7) : (((delta < -tmp7) ? (-tmp7) : (delta)))); /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
@@ -294,179 +289,179 @@ int pteso_ptsmc_sim_a_step(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_
             const double tmp10 = fabs(r_be);
             const double tmp11 = 1.0 / p->k0;
             const double z_0 = ((r_be > 0.0) ? (1.0) : (((r_be < 0.0) ? (-1.0) : (0.0)))) * fmax((tmp10 - tmp7) / tmp9, tmp10 / (h * (p->k1 + p->k2 * tmp11) + 1.0)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
-            const double _t523 = tmp11 * z_0;
-            const int _t524 = _t523 < 0.0;
-            const double _t526 = ((_t524) ? (-_t523) : (_t523));
-            const double _t527 = _t523 * _t523;
-            const double _t551 = _t526 * 2.0;
-            const double _t554 = _t551 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-            const double _t558 = _t551 - _t554 * 0.6931471805598903 - _t554 * 5.497923018708371e-14;
-            const int _t583 = _t554 > 1023.0;
-            const int _t584 = _t554 < -512.0;
-            const double _t590 = ((_t583) ? (_t554 - 1.0) : (((_t584) ? (_t554 + 512.0) : (_t554))));
-            const int _t591 = _t590 < 0.0;
-            const double _t593 = ((_t591) ? (-_t590) : (_t590));
-            const int _t594 = _t593 >= 512.0;
-            const double _t597 = ((_t594) ? (1.0 * ((_t591) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-            const double _t599 = ((_t594) ? (_t593 - 512.0) : (_t593));
-            const int _t600 = _t599 >= 256.0;
-            const double _t603 = ((_t600) ? (_t597 * ((_t591) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t597));
-            const double _t605 = ((_t600) ? (_t599 - 256.0) : (_t599));
-            const int _t606 = _t605 >= 128.0;
-            const double _t609 = ((_t606) ? (_t603 * ((_t591) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t603));
-            const double _t611 = ((_t606) ? (_t605 - 128.0) : (_t605));
-            const int _t612 = _t611 >= 64.0;
-            const double _t615 = ((_t612) ? (_t609 * ((_t591) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t609));
-            const double _t617 = ((_t612) ? (_t611 - 64.0) : (_t611));
-            const int _t618 = _t617 >= 32.0;
-            const double _t621 = ((_t618) ? (_t615 * ((_t591) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t615));
-            const double _t623 = ((_t618) ? (_t617 - 32.0) : (_t617));
-            const int _t624 = _t623 >= 16.0;
-            const double _t627 = ((_t624) ? (_t621 * ((_t591) ? (1.52587890625e-05) : (65536.0))) : (_t621));
-            const double _t629 = ((_t624) ? (_t623 - 16.0) : (_t623));
-            const int _t630 = _t629 >= 8.0;
-            const double _t633 = ((_t630) ? (_t627 * ((_t591) ? (0.00390625) : (256.0))) : (_t627));
-            const double _t635 = ((_t630) ? (_t629 - 8.0) : (_t629));
-            const int _t636 = _t635 >= 4.0;
-            const double _t639 = ((_t636) ? (_t633 * ((_t591) ? (0.0625) : (16.0))) : (_t633));
-            const double _t641 = ((_t636) ? (_t635 - 4.0) : (_t635));
-            const int _t642 = _t641 >= 2.0;
-            const double _t645 = ((_t642) ? (_t639 * ((_t591) ? (0.25) : (4.0))) : (_t639));
-            const double _t661 = 1.0 - 2.0 / (((_t551 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t551 < -745.1332191019412) ? (0.0) : ((1.0 + (_t558 + _t558 * _t558 * ((((((((((2.0915442297780116e-09 * _t558 + 2.5106274733573296e-08) * _t558 + 2.75572718102198e-07) * _t558 + 2.755725283351691e-06) * _t558 + 2.4801587327007187e-05) * _t558 + 0.00019841269876864356) * _t558 + 0.0013888888888883327) * _t558 + 0.008333333333325544) * _t558 + 0.04166666666666667) * _t558 + 0.1666666666666667) * _t558 + 0.5))) * ((_t583) ? (2.0) : (((_t584) ? (7.458340731200207e-155) : (1.0)))) * ((((_t642) ? (_t641 - 2.0) : (_t641)) >= 1.0) ? (_t645 * ((_t591) ? (0.5) : (2.0))) : (_t645)))))) + 1.0);
-            const double tmp12 = ((_t526 < 0.5625) ? (_t523 + _t523 * (_t527 * ((((((((((-1.9898241831251593e-05 * _t527 + 8.40708242716277e-05) * _t527 + -0.00023398090241685368) * _t527 + 0.0005887095757993974) * _t527 + -0.0014556145654385027) * _t527 + 0.0035921042943834326) * _t527 + -0.008863233922841213) * _t527 + 0.0218694884724641) * _t527 + -0.05396825396695582) * _t527 + 0.13333333333332298) * _t527 + -0.3333333333333333))) : (((_t526 <= 19.408121055678468) ? (((_t524) ? (-_t661) : (_t661))) : (((_t526 > 19.408121055678468) ? (((_t524) ? (-1.0) : (1.0))) : (_t526))))));
+            const double _t520 = tmp11 * z_0;
+            const int _t521 = _t520 < 0.0;
+            const double _t523 = ((_t521) ? (-_t520) : (_t520));
+            const double _t524 = _t520 * _t520;
+            const double _t548 = _t523 * 2.0;
+            const double _t551 = _t548 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+            const double _t555 = _t548 - _t551 * 0.6931471805598903 - _t551 * 5.497923018708371e-14;
+            const int _t580 = _t551 > 1023.0;
+            const int _t581 = _t551 < -512.0;
+            const double _t587 = ((_t580) ? (_t551 - 1.0) : (((_t581) ? (_t551 + 512.0) : (_t551))));
+            const int _t588 = _t587 < 0.0;
+            const double _t590 = ((_t588) ? (-_t587) : (_t587));
+            const int _t591 = _t590 >= 512.0;
+            const double _t594 = ((_t591) ? (1.0 * ((_t588) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+            const double _t596 = ((_t591) ? (_t590 - 512.0) : (_t590));
+            const int _t597 = _t596 >= 256.0;
+            const double _t600 = ((_t597) ? (_t594 * ((_t588) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t594));
+            const double _t602 = ((_t597) ? (_t596 - 256.0) : (_t596));
+            const int _t603 = _t602 >= 128.0;
+            const double _t606 = ((_t603) ? (_t600 * ((_t588) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t600));
+            const double _t608 = ((_t603) ? (_t602 - 128.0) : (_t602));
+            const int _t609 = _t608 >= 64.0;
+            const double _t612 = ((_t609) ? (_t606 * ((_t588) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t606));
+            const double _t614 = ((_t609) ? (_t608 - 64.0) : (_t608));
+            const int _t615 = _t614 >= 32.0;
+            const double _t618 = ((_t615) ? (_t612 * ((_t588) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t612));
+            const double _t620 = ((_t615) ? (_t614 - 32.0) : (_t614));
+            const int _t621 = _t620 >= 16.0;
+            const double _t624 = ((_t621) ? (_t618 * ((_t588) ? (1.52587890625e-05) : (65536.0))) : (_t618));
+            const double _t626 = ((_t621) ? (_t620 - 16.0) : (_t620));
+            const int _t627 = _t626 >= 8.0;
+            const double _t630 = ((_t627) ? (_t624 * ((_t588) ? (0.00390625) : (256.0))) : (_t624));
+            const double _t632 = ((_t627) ? (_t626 - 8.0) : (_t626));
+            const int _t633 = _t632 >= 4.0;
+            const double _t636 = ((_t633) ? (_t630 * ((_t588) ? (0.0625) : (16.0))) : (_t630));
+            const double _t638 = ((_t633) ? (_t632 - 4.0) : (_t632));
+            const int _t639 = _t638 >= 2.0;
+            const double _t642 = ((_t639) ? (_t636 * ((_t588) ? (0.25) : (4.0))) : (_t636));
+            const double _t658 = 1.0 - 2.0 / (((_t548 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t548 < -745.1332191019412) ? (0.0) : ((1.0 + (_t555 + _t555 * _t555 * ((((((((((2.0915442297780116e-09 * _t555 + 2.5106274733573296e-08) * _t555 + 2.75572718102198e-07) * _t555 + 2.755725283351691e-06) * _t555 + 2.4801587327007187e-05) * _t555 + 0.00019841269876864356) * _t555 + 0.0013888888888883327) * _t555 + 0.008333333333325544) * _t555 + 0.04166666666666667) * _t555 + 0.1666666666666667) * _t555 + 0.5))) * ((_t580) ? (2.0) : (((_t581) ? (7.458340731200207e-155) : (1.0)))) * ((((_t639) ? (_t638 - 2.0) : (_t638)) >= 1.0) ? (_t642 * ((_t588) ? (0.5) : (2.0))) : (_t642)))))) + 1.0);
+            const double tmp12 = ((_t523 < 0.5625) ? (_t520 + _t520 * (_t524 * ((((((((((-1.9898241831251593e-05 * _t524 + 8.40708242716277e-05) * _t524 - 0.00023398090241685368) * _t524 + 0.0005887095757993974) * _t524 - 0.0014556145654385027) * _t524 + 0.0035921042943834326) * _t524 - 0.008863233922841213) * _t524 + 0.0218694884724641) * _t524 - 0.05396825396695582) * _t524 + 0.13333333333332298) * _t524 - 0.3333333333333333))) : (((_t523 <= 19.408121055678468) ? (((_t521) ? (-_t658) : (_t658))) : (((_t523 > 19.408121055678468) ? (((_t521) ? (-1.0) : (1.0))) : (_t523))))));
             const double tmp13 = tmp11 * tmp7;
             const double z_1 = z_0 - (h * p->k2 * tmp12 - tmp8 + tmp9 * z_0) / (tmp13 * (1.0 - tmp12 * tmp12) + tmp9); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double _t683 = tmp11 * z_1;
-            const int _t684 = _t683 < 0.0;
-            const double _t686 = ((_t684) ? (-_t683) : (_t683));
-            const double _t687 = _t683 * _t683;
-            const double _t711 = _t686 * 2.0;
-            const double _t714 = _t711 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-            const double _t718 = _t711 - _t714 * 0.6931471805598903 - _t714 * 5.497923018708371e-14;
-            const int _t743 = _t714 > 1023.0;
-            const int _t744 = _t714 < -512.0;
-            const double _t750 = ((_t743) ? (_t714 - 1.0) : (((_t744) ? (_t714 + 512.0) : (_t714))));
-            const int _t751 = _t750 < 0.0;
-            const double _t753 = ((_t751) ? (-_t750) : (_t750));
-            const int _t754 = _t753 >= 512.0;
-            const double _t757 = ((_t754) ? (1.0 * ((_t751) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-            const double _t759 = ((_t754) ? (_t753 - 512.0) : (_t753));
-            const int _t760 = _t759 >= 256.0;
-            const double _t763 = ((_t760) ? (_t757 * ((_t751) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t757));
-            const double _t765 = ((_t760) ? (_t759 - 256.0) : (_t759));
-            const int _t766 = _t765 >= 128.0;
-            const double _t769 = ((_t766) ? (_t763 * ((_t751) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t763));
-            const double _t771 = ((_t766) ? (_t765 - 128.0) : (_t765));
-            const int _t772 = _t771 >= 64.0;
-            const double _t775 = ((_t772) ? (_t769 * ((_t751) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t769));
-            const double _t777 = ((_t772) ? (_t771 - 64.0) : (_t771));
-            const int _t778 = _t777 >= 32.0;
-            const double _t781 = ((_t778) ? (_t775 * ((_t751) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t775));
-            const double _t783 = ((_t778) ? (_t777 - 32.0) : (_t777));
-            const int _t784 = _t783 >= 16.0;
-            const double _t787 = ((_t784) ? (_t781 * ((_t751) ? (1.52587890625e-05) : (65536.0))) : (_t781));
-            const double _t789 = ((_t784) ? (_t783 - 16.0) : (_t783));
-            const int _t790 = _t789 >= 8.0;
-            const double _t793 = ((_t790) ? (_t787 * ((_t751) ? (0.00390625) : (256.0))) : (_t787));
-            const double _t795 = ((_t790) ? (_t789 - 8.0) : (_t789));
-            const int _t796 = _t795 >= 4.0;
-            const double _t799 = ((_t796) ? (_t793 * ((_t751) ? (0.0625) : (16.0))) : (_t793));
-            const double _t801 = ((_t796) ? (_t795 - 4.0) : (_t795));
-            const int _t802 = _t801 >= 2.0;
-            const double _t805 = ((_t802) ? (_t799 * ((_t751) ? (0.25) : (4.0))) : (_t799));
-            const double _t821 = 1.0 - 2.0 / (((_t711 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t711 < -745.1332191019412) ? (0.0) : ((1.0 + (_t718 + _t718 * _t718 * ((((((((((2.0915442297780116e-09 * _t718 + 2.5106274733573296e-08) * _t718 + 2.75572718102198e-07) * _t718 + 2.755725283351691e-06) * _t718 + 2.4801587327007187e-05) * _t718 + 0.00019841269876864356) * _t718 + 0.0013888888888883327) * _t718 + 0.008333333333325544) * _t718 + 0.04166666666666667) * _t718 + 0.1666666666666667) * _t718 + 0.5))) * ((_t743) ? (2.0) : (((_t744) ? (7.458340731200207e-155) : (1.0)))) * ((((_t802) ? (_t801 - 2.0) : (_t801)) >= 1.0) ? (_t805 * ((_t751) ? (0.5) : (2.0))) : (_t805)))))) + 1.0);
-            const double tmp14 = ((_t686 < 0.5625) ? (_t683 + _t683 * (_t687 * ((((((((((-1.9898241831251593e-05 * _t687 + 8.40708242716277e-05) * _t687 + -0.00023398090241685368) * _t687 + 0.0005887095757993974) * _t687 + -0.0014556145654385027) * _t687 + 0.0035921042943834326) * _t687 + -0.008863233922841213) * _t687 + 0.0218694884724641) * _t687 + -0.05396825396695582) * _t687 + 0.13333333333332298) * _t687 + -0.3333333333333333))) : (((_t686 <= 19.408121055678468) ? (((_t684) ? (-_t821) : (_t821))) : (((_t686 > 19.408121055678468) ? (((_t684) ? (-1.0) : (1.0))) : (_t686))))));
+            const double _t680 = tmp11 * z_1;
+            const int _t681 = _t680 < 0.0;
+            const double _t683 = ((_t681) ? (-_t680) : (_t680));
+            const double _t684 = _t680 * _t680;
+            const double _t708 = _t683 * 2.0;
+            const double _t711 = _t708 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+            const double _t715 = _t708 - _t711 * 0.6931471805598903 - _t711 * 5.497923018708371e-14;
+            const int _t740 = _t711 > 1023.0;
+            const int _t741 = _t711 < -512.0;
+            const double _t747 = ((_t740) ? (_t711 - 1.0) : (((_t741) ? (_t711 + 512.0) : (_t711))));
+            const int _t748 = _t747 < 0.0;
+            const double _t750 = ((_t748) ? (-_t747) : (_t747));
+            const int _t751 = _t750 >= 512.0;
+            const double _t754 = ((_t751) ? (1.0 * ((_t748) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+            const double _t756 = ((_t751) ? (_t750 - 512.0) : (_t750));
+            const int _t757 = _t756 >= 256.0;
+            const double _t760 = ((_t757) ? (_t754 * ((_t748) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t754));
+            const double _t762 = ((_t757) ? (_t756 - 256.0) : (_t756));
+            const int _t763 = _t762 >= 128.0;
+            const double _t766 = ((_t763) ? (_t760 * ((_t748) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t760));
+            const double _t768 = ((_t763) ? (_t762 - 128.0) : (_t762));
+            const int _t769 = _t768 >= 64.0;
+            const double _t772 = ((_t769) ? (_t766 * ((_t748) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t766));
+            const double _t774 = ((_t769) ? (_t768 - 64.0) : (_t768));
+            const int _t775 = _t774 >= 32.0;
+            const double _t778 = ((_t775) ? (_t772 * ((_t748) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t772));
+            const double _t780 = ((_t775) ? (_t774 - 32.0) : (_t774));
+            const int _t781 = _t780 >= 16.0;
+            const double _t784 = ((_t781) ? (_t778 * ((_t748) ? (1.52587890625e-05) : (65536.0))) : (_t778));
+            const double _t786 = ((_t781) ? (_t780 - 16.0) : (_t780));
+            const int _t787 = _t786 >= 8.0;
+            const double _t790 = ((_t787) ? (_t784 * ((_t748) ? (0.00390625) : (256.0))) : (_t784));
+            const double _t792 = ((_t787) ? (_t786 - 8.0) : (_t786));
+            const int _t793 = _t792 >= 4.0;
+            const double _t796 = ((_t793) ? (_t790 * ((_t748) ? (0.0625) : (16.0))) : (_t790));
+            const double _t798 = ((_t793) ? (_t792 - 4.0) : (_t792));
+            const int _t799 = _t798 >= 2.0;
+            const double _t802 = ((_t799) ? (_t796 * ((_t748) ? (0.25) : (4.0))) : (_t796));
+            const double _t818 = 1.0 - 2.0 / (((_t708 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t708 < -745.1332191019412) ? (0.0) : ((1.0 + (_t715 + _t715 * _t715 * ((((((((((2.0915442297780116e-09 * _t715 + 2.5106274733573296e-08) * _t715 + 2.75572718102198e-07) * _t715 + 2.755725283351691e-06) * _t715 + 2.4801587327007187e-05) * _t715 + 0.00019841269876864356) * _t715 + 0.0013888888888883327) * _t715 + 0.008333333333325544) * _t715 + 0.04166666666666667) * _t715 + 0.1666666666666667) * _t715 + 0.5))) * ((_t740) ? (2.0) : (((_t741) ? (7.458340731200207e-155) : (1.0)))) * ((((_t799) ? (_t798 - 2.0) : (_t798)) >= 1.0) ? (_t802 * ((_t748) ? (0.5) : (2.0))) : (_t802)))))) + 1.0);
+            const double tmp14 = ((_t683 < 0.5625) ? (_t680 + _t680 * (_t684 * ((((((((((-1.9898241831251593e-05 * _t684 + 8.40708242716277e-05) * _t684 - 0.00023398090241685368) * _t684 + 0.0005887095757993974) * _t684 - 0.0014556145654385027) * _t684 + 0.0035921042943834326) * _t684 - 0.008863233922841213) * _t684 + 0.0218694884724641) * _t684 - 0.05396825396695582) * _t684 + 0.13333333333332298) * _t684 - 0.3333333333333333))) : (((_t683 <= 19.408121055678468) ? (((_t681) ? (-_t818) : (_t818))) : (((_t683 > 19.408121055678468) ? (((_t681) ? (-1.0) : (1.0))) : (_t683))))));
             const double z_2 = z_1 - (h * p->k2 * tmp14 - tmp8 + tmp9 * z_1) / (tmp13 * (1.0 - tmp14 * tmp14) + tmp9); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double _t842 = tmp11 * z_2;
-            const int _t843 = _t842 < 0.0;
-            const double _t845 = ((_t843) ? (-_t842) : (_t842));
-            const double _t846 = _t842 * _t842;
-            const double _t870 = _t845 * 2.0;
-            const double _t873 = _t870 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-            const double _t877 = _t870 - _t873 * 0.6931471805598903 - _t873 * 5.497923018708371e-14;
-            const int _t902 = _t873 > 1023.0;
-            const int _t903 = _t873 < -512.0;
-            const double _t909 = ((_t902) ? (_t873 - 1.0) : (((_t903) ? (_t873 + 512.0) : (_t873))));
-            const int _t910 = _t909 < 0.0;
-            const double _t912 = ((_t910) ? (-_t909) : (_t909));
-            const int _t913 = _t912 >= 512.0;
-            const double _t916 = ((_t913) ? (1.0 * ((_t910) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-            const double _t918 = ((_t913) ? (_t912 - 512.0) : (_t912));
-            const int _t919 = _t918 >= 256.0;
-            const double _t922 = ((_t919) ? (_t916 * ((_t910) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t916));
-            const double _t924 = ((_t919) ? (_t918 - 256.0) : (_t918));
-            const int _t925 = _t924 >= 128.0;
-            const double _t928 = ((_t925) ? (_t922 * ((_t910) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t922));
-            const double _t930 = ((_t925) ? (_t924 - 128.0) : (_t924));
-            const int _t931 = _t930 >= 64.0;
-            const double _t934 = ((_t931) ? (_t928 * ((_t910) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t928));
-            const double _t936 = ((_t931) ? (_t930 - 64.0) : (_t930));
-            const int _t937 = _t936 >= 32.0;
-            const double _t940 = ((_t937) ? (_t934 * ((_t910) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t934));
-            const double _t942 = ((_t937) ? (_t936 - 32.0) : (_t936));
-            const int _t943 = _t942 >= 16.0;
-            const double _t946 = ((_t943) ? (_t940 * ((_t910) ? (1.52587890625e-05) : (65536.0))) : (_t940));
-            const double _t948 = ((_t943) ? (_t942 - 16.0) : (_t942));
-            const int _t949 = _t948 >= 8.0;
-            const double _t952 = ((_t949) ? (_t946 * ((_t910) ? (0.00390625) : (256.0))) : (_t946));
-            const double _t954 = ((_t949) ? (_t948 - 8.0) : (_t948));
-            const int _t955 = _t954 >= 4.0;
-            const double _t958 = ((_t955) ? (_t952 * ((_t910) ? (0.0625) : (16.0))) : (_t952));
-            const double _t960 = ((_t955) ? (_t954 - 4.0) : (_t954));
-            const int _t961 = _t960 >= 2.0;
-            const double _t964 = ((_t961) ? (_t958 * ((_t910) ? (0.25) : (4.0))) : (_t958));
-            const double _t980 = 1.0 - 2.0 / (((_t870 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t870 < -745.1332191019412) ? (0.0) : ((1.0 + (_t877 + _t877 * _t877 * ((((((((((2.0915442297780116e-09 * _t877 + 2.5106274733573296e-08) * _t877 + 2.75572718102198e-07) * _t877 + 2.755725283351691e-06) * _t877 + 2.4801587327007187e-05) * _t877 + 0.00019841269876864356) * _t877 + 0.0013888888888883327) * _t877 + 0.008333333333325544) * _t877 + 0.04166666666666667) * _t877 + 0.1666666666666667) * _t877 + 0.5))) * ((_t902) ? (2.0) : (((_t903) ? (7.458340731200207e-155) : (1.0)))) * ((((_t961) ? (_t960 - 2.0) : (_t960)) >= 1.0) ? (_t964 * ((_t910) ? (0.5) : (2.0))) : (_t964)))))) + 1.0);
-            const double tmp15 = ((_t845 < 0.5625) ? (_t842 + _t842 * (_t846 * ((((((((((-1.9898241831251593e-05 * _t846 + 8.40708242716277e-05) * _t846 + -0.00023398090241685368) * _t846 + 0.0005887095757993974) * _t846 + -0.0014556145654385027) * _t846 + 0.0035921042943834326) * _t846 + -0.008863233922841213) * _t846 + 0.0218694884724641) * _t846 + -0.05396825396695582) * _t846 + 0.13333333333332298) * _t846 + -0.3333333333333333))) : (((_t845 <= 19.408121055678468) ? (((_t843) ? (-_t980) : (_t980))) : (((_t845 > 19.408121055678468) ? (((_t843) ? (-1.0) : (1.0))) : (_t845))))));
+            const double _t839 = tmp11 * z_2;
+            const int _t840 = _t839 < 0.0;
+            const double _t842 = ((_t840) ? (-_t839) : (_t839));
+            const double _t843 = _t839 * _t839;
+            const double _t867 = _t842 * 2.0;
+            const double _t870 = _t867 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+            const double _t874 = _t867 - _t870 * 0.6931471805598903 - _t870 * 5.497923018708371e-14;
+            const int _t899 = _t870 > 1023.0;
+            const int _t900 = _t870 < -512.0;
+            const double _t906 = ((_t899) ? (_t870 - 1.0) : (((_t900) ? (_t870 + 512.0) : (_t870))));
+            const int _t907 = _t906 < 0.0;
+            const double _t909 = ((_t907) ? (-_t906) : (_t906));
+            const int _t910 = _t909 >= 512.0;
+            const double _t913 = ((_t910) ? (1.0 * ((_t907) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+            const double _t915 = ((_t910) ? (_t909 - 512.0) : (_t909));
+            const int _t916 = _t915 >= 256.0;
+            const double _t919 = ((_t916) ? (_t913 * ((_t907) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t913));
+            const double _t921 = ((_t916) ? (_t915 - 256.0) : (_t915));
+            const int _t922 = _t921 >= 128.0;
+            const double _t925 = ((_t922) ? (_t919 * ((_t907) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t919));
+            const double _t927 = ((_t922) ? (_t921 - 128.0) : (_t921));
+            const int _t928 = _t927 >= 64.0;
+            const double _t931 = ((_t928) ? (_t925 * ((_t907) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t925));
+            const double _t933 = ((_t928) ? (_t927 - 64.0) : (_t927));
+            const int _t934 = _t933 >= 32.0;
+            const double _t937 = ((_t934) ? (_t931 * ((_t907) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t931));
+            const double _t939 = ((_t934) ? (_t933 - 32.0) : (_t933));
+            const int _t940 = _t939 >= 16.0;
+            const double _t943 = ((_t940) ? (_t937 * ((_t907) ? (1.52587890625e-05) : (65536.0))) : (_t937));
+            const double _t945 = ((_t940) ? (_t939 - 16.0) : (_t939));
+            const int _t946 = _t945 >= 8.0;
+            const double _t949 = ((_t946) ? (_t943 * ((_t907) ? (0.00390625) : (256.0))) : (_t943));
+            const double _t951 = ((_t946) ? (_t945 - 8.0) : (_t945));
+            const int _t952 = _t951 >= 4.0;
+            const double _t955 = ((_t952) ? (_t949 * ((_t907) ? (0.0625) : (16.0))) : (_t949));
+            const double _t957 = ((_t952) ? (_t951 - 4.0) : (_t951));
+            const int _t958 = _t957 >= 2.0;
+            const double _t961 = ((_t958) ? (_t955 * ((_t907) ? (0.25) : (4.0))) : (_t955));
+            const double _t977 = 1.0 - 2.0 / (((_t867 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t867 < -745.1332191019412) ? (0.0) : ((1.0 + (_t874 + _t874 * _t874 * ((((((((((2.0915442297780116e-09 * _t874 + 2.5106274733573296e-08) * _t874 + 2.75572718102198e-07) * _t874 + 2.755725283351691e-06) * _t874 + 2.4801587327007187e-05) * _t874 + 0.00019841269876864356) * _t874 + 0.0013888888888883327) * _t874 + 0.008333333333325544) * _t874 + 0.04166666666666667) * _t874 + 0.1666666666666667) * _t874 + 0.5))) * ((_t899) ? (2.0) : (((_t900) ? (7.458340731200207e-155) : (1.0)))) * ((((_t958) ? (_t957 - 2.0) : (_t957)) >= 1.0) ? (_t961 * ((_t907) ? (0.5) : (2.0))) : (_t961)))))) + 1.0);
+            const double tmp15 = ((_t842 < 0.5625) ? (_t839 + _t839 * (_t843 * ((((((((((-1.9898241831251593e-05 * _t843 + 8.40708242716277e-05) * _t843 - 0.00023398090241685368) * _t843 + 0.0005887095757993974) * _t843 - 0.0014556145654385027) * _t843 + 0.0035921042943834326) * _t843 - 0.008863233922841213) * _t843 + 0.0218694884724641) * _t843 - 0.05396825396695582) * _t843 + 0.13333333333332298) * _t843 - 0.3333333333333333))) : (((_t842 <= 19.408121055678468) ? (((_t840) ? (-_t977) : (_t977))) : (((_t842 > 19.408121055678468) ? (((_t840) ? (-1.0) : (1.0))) : (_t842))))));
             const double z_3 = z_2 - (h * p->k2 * tmp15 - tmp8 + tmp9 * z_2) / (tmp13 * (1.0 - tmp15 * tmp15) + tmp9); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double _t1001 = tmp11 * z_3;
-            const int _t1002 = _t1001 < 0.0;
-            const double _t1004 = ((_t1002) ? (-_t1001) : (_t1001));
-            const double _t1005 = _t1001 * _t1001;
-            const double _t1029 = _t1004 * 2.0;
-            const double _t1032 = _t1029 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-            const double _t1036 = _t1029 - _t1032 * 0.6931471805598903 - _t1032 * 5.497923018708371e-14;
-            const int _t1061 = _t1032 > 1023.0;
-            const int _t1062 = _t1032 < -512.0;
-            const double _t1068 = ((_t1061) ? (_t1032 - 1.0) : (((_t1062) ? (_t1032 + 512.0) : (_t1032))));
-            const int _t1069 = _t1068 < 0.0;
-            const double _t1071 = ((_t1069) ? (-_t1068) : (_t1068));
-            const int _t1072 = _t1071 >= 512.0;
-            const double _t1075 = ((_t1072) ? (1.0 * ((_t1069) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-            const double _t1077 = ((_t1072) ? (_t1071 - 512.0) : (_t1071));
-            const int _t1078 = _t1077 >= 256.0;
-            const double _t1081 = ((_t1078) ? (_t1075 * ((_t1069) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t1075));
-            const double _t1083 = ((_t1078) ? (_t1077 - 256.0) : (_t1077));
-            const int _t1084 = _t1083 >= 128.0;
-            const double _t1087 = ((_t1084) ? (_t1081 * ((_t1069) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t1081));
-            const double _t1089 = ((_t1084) ? (_t1083 - 128.0) : (_t1083));
-            const int _t1090 = _t1089 >= 64.0;
-            const double _t1093 = ((_t1090) ? (_t1087 * ((_t1069) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t1087));
-            const double _t1095 = ((_t1090) ? (_t1089 - 64.0) : (_t1089));
-            const int _t1096 = _t1095 >= 32.0;
-            const double _t1099 = ((_t1096) ? (_t1093 * ((_t1069) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t1093));
-            const double _t1101 = ((_t1096) ? (_t1095 - 32.0) : (_t1095));
-            const int _t1102 = _t1101 >= 16.0;
-            const double _t1105 = ((_t1102) ? (_t1099 * ((_t1069) ? (1.52587890625e-05) : (65536.0))) : (_t1099));
-            const double _t1107 = ((_t1102) ? (_t1101 - 16.0) : (_t1101));
-            const int _t1108 = _t1107 >= 8.0;
-            const double _t1111 = ((_t1108) ? (_t1105 * ((_t1069) ? (0.00390625) : (256.0))) : (_t1105));
-            const double _t1113 = ((_t1108) ? (_t1107 - 8.0) : (_t1107));
-            const int _t1114 = _t1113 >= 4.0;
-            const double _t1117 = ((_t1114) ? (_t1111 * ((_t1069) ? (0.0625) : (16.0))) : (_t1111));
-            const double _t1119 = ((_t1114) ? (_t1113 - 4.0) : (_t1113));
-            const int _t1120 = _t1119 >= 2.0;
-            const double _t1123 = ((_t1120) ? (_t1117 * ((_t1069) ? (0.25) : (4.0))) : (_t1117));
-            const double _t1139 = 1.0 - 2.0 / (((_t1029 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t1029 < -745.1332191019412) ? (0.0) : ((1.0 + (_t1036 + _t1036 * _t1036 * ((((((((((2.0915442297780116e-09 * _t1036 + 2.5106274733573296e-08) * _t1036 + 2.75572718102198e-07) * _t1036 + 2.755725283351691e-06) * _t1036 + 2.4801587327007187e-05) * _t1036 + 0.00019841269876864356) * _t1036 + 0.0013888888888883327) * _t1036 + 0.008333333333325544) * _t1036 + 0.04166666666666667) * _t1036 + 0.1666666666666667) * _t1036 + 0.5))) * ((_t1061) ? (2.0) : (((_t1062) ? (7.458340731200207e-155) : (1.0)))) * ((((_t1120) ? (_t1119 - 2.0) : (_t1119)) >= 1.0) ? (_t1123 * ((_t1069) ? (0.5) : (2.0))) : (_t1123)))))) + 1.0);
-            const double tmp16 = ((_t1004 < 0.5625) ? (_t1001 + _t1001 * (_t1005 * ((((((((((-1.9898241831251593e-05 * _t1005 + 8.40708242716277e-05) * _t1005 + -0.00023398090241685368) * _t1005 + 0.0005887095757993974) * _t1005 + -0.0014556145654385027) * _t1005 + 0.0035921042943834326) * _t1005 + -0.008863233922841213) * _t1005 + 0.0218694884724641) * _t1005 + -0.05396825396695582) * _t1005 + 0.13333333333332298) * _t1005 + -0.3333333333333333))) : (((_t1004 <= 19.408121055678468) ? (((_t1002) ? (-_t1139) : (_t1139))) : (((_t1004 > 19.408121055678468) ? (((_t1002) ? (-1.0) : (1.0))) : (_t1004))))));
+            const double _t998 = tmp11 * z_3;
+            const int _t999 = _t998 < 0.0;
+            const double _t1001 = ((_t999) ? (-_t998) : (_t998));
+            const double _t1002 = _t998 * _t998;
+            const double _t1026 = _t1001 * 2.0;
+            const double _t1029 = _t1026 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+            const double _t1033 = _t1026 - _t1029 * 0.6931471805598903 - _t1029 * 5.497923018708371e-14;
+            const int _t1058 = _t1029 > 1023.0;
+            const int _t1059 = _t1029 < -512.0;
+            const double _t1065 = ((_t1058) ? (_t1029 - 1.0) : (((_t1059) ? (_t1029 + 512.0) : (_t1029))));
+            const int _t1066 = _t1065 < 0.0;
+            const double _t1068 = ((_t1066) ? (-_t1065) : (_t1065));
+            const int _t1069 = _t1068 >= 512.0;
+            const double _t1072 = ((_t1069) ? (1.0 * ((_t1066) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+            const double _t1074 = ((_t1069) ? (_t1068 - 512.0) : (_t1068));
+            const int _t1075 = _t1074 >= 256.0;
+            const double _t1078 = ((_t1075) ? (_t1072 * ((_t1066) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t1072));
+            const double _t1080 = ((_t1075) ? (_t1074 - 256.0) : (_t1074));
+            const int _t1081 = _t1080 >= 128.0;
+            const double _t1084 = ((_t1081) ? (_t1078 * ((_t1066) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t1078));
+            const double _t1086 = ((_t1081) ? (_t1080 - 128.0) : (_t1080));
+            const int _t1087 = _t1086 >= 64.0;
+            const double _t1090 = ((_t1087) ? (_t1084 * ((_t1066) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t1084));
+            const double _t1092 = ((_t1087) ? (_t1086 - 64.0) : (_t1086));
+            const int _t1093 = _t1092 >= 32.0;
+            const double _t1096 = ((_t1093) ? (_t1090 * ((_t1066) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t1090));
+            const double _t1098 = ((_t1093) ? (_t1092 - 32.0) : (_t1092));
+            const int _t1099 = _t1098 >= 16.0;
+            const double _t1102 = ((_t1099) ? (_t1096 * ((_t1066) ? (1.52587890625e-05) : (65536.0))) : (_t1096));
+            const double _t1104 = ((_t1099) ? (_t1098 - 16.0) : (_t1098));
+            const int _t1105 = _t1104 >= 8.0;
+            const double _t1108 = ((_t1105) ? (_t1102 * ((_t1066) ? (0.00390625) : (256.0))) : (_t1102));
+            const double _t1110 = ((_t1105) ? (_t1104 - 8.0) : (_t1104));
+            const int _t1111 = _t1110 >= 4.0;
+            const double _t1114 = ((_t1111) ? (_t1108 * ((_t1066) ? (0.0625) : (16.0))) : (_t1108));
+            const double _t1116 = ((_t1111) ? (_t1110 - 4.0) : (_t1110));
+            const int _t1117 = _t1116 >= 2.0;
+            const double _t1120 = ((_t1117) ? (_t1114 * ((_t1066) ? (0.25) : (4.0))) : (_t1114));
+            const double _t1136 = 1.0 - 2.0 / (((_t1026 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t1026 < -745.1332191019412) ? (0.0) : ((1.0 + (_t1033 + _t1033 * _t1033 * ((((((((((2.0915442297780116e-09 * _t1033 + 2.5106274733573296e-08) * _t1033 + 2.75572718102198e-07) * _t1033 + 2.755725283351691e-06) * _t1033 + 2.4801587327007187e-05) * _t1033 + 0.00019841269876864356) * _t1033 + 0.0013888888888883327) * _t1033 + 0.008333333333325544) * _t1033 + 0.04166666666666667) * _t1033 + 0.1666666666666667) * _t1033 + 0.5))) * ((_t1058) ? (2.0) : (((_t1059) ? (7.458340731200207e-155) : (1.0)))) * ((((_t1117) ? (_t1116 - 2.0) : (_t1116)) >= 1.0) ? (_t1120 * ((_t1066) ? (0.5) : (2.0))) : (_t1120)))))) + 1.0);
+            const double tmp16 = ((_t1001 < 0.5625) ? (_t998 + _t998 * (_t1002 * ((((((((((-1.9898241831251593e-05 * _t1002 + 8.40708242716277e-05) * _t1002 - 0.00023398090241685368) * _t1002 + 0.0005887095757993974) * _t1002 - 0.0014556145654385027) * _t1002 + 0.0035921042943834326) * _t1002 - 0.008863233922841213) * _t1002 + 0.0218694884724641) * _t1002 - 0.05396825396695582) * _t1002 + 0.13333333333332298) * _t1002 - 0.3333333333333333))) : (((_t1001 <= 19.408121055678468) ? (((_t999) ? (-_t1136) : (_t1136))) : (((_t1001 > 19.408121055678468) ? (((_t999) ? (-1.0) : (1.0))) : (_t1001))))));
             const double z_4 = z_3 - (h * p->k2 * tmp16 - tmp8 + tmp9 * z_3) / (tmp13 * (1.0 - tmp16 * tmp16) + tmp9); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
             const double s_target = z_4 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */
             const double s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2); /* s(t0 + Ts) predicted with u = 0 */
-            const double s_gain = Bd_1 * sigma1_next + Bd_2 * sigma2_next; /* d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0) */
+            const double s_gain = Bd[0] * sigma1_next + Bd[1] * sigma2_next; /* d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0) */
             const double u_raw = (s_target - s_free) / s_gain; /* the held command that reaches s_target under the ZOH model */
             const double s_pred_next = s_free + s_gain * u_raw; /* s(t_k+1) the ZOH model predicts with the applied u */
             const double xt1 = y - xh1; /* innovation y - xh1 */
-            const double xh1_next = Bd_1 * u_raw + L1 * xt1 + Phi_11 * xh1 + Phi_12 * xh2 + tmp5; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
-            const double xh2_next = Bd_2 * u_raw + L2 * xt1 + Phi_21 * xh1 + Phi_22 * xh2 + tmp6;
+            const double xh1_next = Bd[0] * u_raw + L1 * xt1 + Phi[0][0] * xh1 + Phi[0][1] * xh2 + tmp5; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
+            const double xh2_next = Bd[1] * u_raw + L2 * xt1 + Phi[1][0] * xh1 + Phi[1][1] * xh2 + tmp6;
             const double xh3_next = L3 * xt1 + xh3;
             if (isfinite(u_raw)
                 && isfinite(xh1_next)
@@ -508,8 +503,8 @@ int pteso_ptsmc_sim_a_step(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_
         out->s = NAN;
         out->e1 = NAN;
         out->rho = NAN;
-        const double xh1_pred = Bd_1 * u_prev + Phi_11 * xh1 + Phi_12 * xh2 + Phi_13 * xh3; /* the observer's model alone over Ts: held command, no measurement */
-        const double xh2_pred = Bd_2 * u_prev + Phi_21 * xh1 + Phi_22 * xh2 + Phi_23 * xh3;
+        const double xh1_pred = Bd[0] * u_prev + Phi[0][0] * xh1 + Phi[0][1] * xh2 + Phi[0][2] * xh3; /* the observer's model alone over Ts: held command, no measurement */
+        const double xh2_pred = Bd[1] * u_prev + Phi[1][0] * xh1 + Phi[1][1] * xh2 + Phi[1][2] * xh3;
         const double xh3_pred = xh3;
         if (isfinite(xh1_pred) && isfinite(xh2_pred) && isfinite(xh3_pred)) { /* the observer's model alone (held command, no measurement), kept only if finite */
             st->xh1 = xh1_pred;

@@ -23,31 +23,30 @@ BAD_RESULT = 2
 BAD_PARAMS = 3
 UINT32_MAX = 4294967295
 
-# Constants folded at generation time.
+# Constants folded at generation time; the manifest names each array entry (Phi_12 is Phi[0][1]).
 Ts = 9.999999747378752e-05  # sample time [s]
 rate = 10000.0  # sample rate 1/Ts [Hz], an integer
-Phi_11 = 0.985201895236969  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
-Phi_12 = 8.855009218677878e-05  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
-Phi_13 = 4.61488802727672e-09  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
-Phi_21 = -283.9447326660156  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
-Phi_22 = 0.77516108751297  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
-Phi_23 = 8.855009218677878e-05  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
-Bd_1 = 0.24251237511634827  # Bd = int_0^Ts expm(A_e*tau) d tau * B_e
-Bd_2 = 4653.30712890625  # Bd = int_0^Ts expm(A_e*tau) d tau * B_e
-Ack0_1 = 2.7603631019592285  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3)
-Ack0_2 = 20678.953125  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3)
-Ack0_3 = 112628784.0  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3)
-Ack1_2 = 14177.1943359375  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack1 = Phi^2 O^-1 e3)
-Ack1_3 = 112628784.0  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack1 = Phi^2 O^-1 e3)
-Ack2_2 = 5423.2666015625  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack2 = Phi^1 O^-1 e3)
-Ack2_3 = 112628784.0  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack2 = Phi^1 O^-1 e3)
-Ack3_2 = -5869.77685546875  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack3 = Phi^0 O^-1 e3)
-Ack3_3 = 112628784.0  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack3 = Phi^0 O^-1 e3)
+# Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
+Phi = (
+    (0.985201895236969, 8.855009218677878e-05, 4.61488802727672e-09),
+    (-283.9447326660156, 0.77516108751297, 8.855009218677878e-05),
+    (0.0, 0.0, 1.0),
+)
+# Bd = int_0^Ts expm(A_e*tau) d tau * B_e
+Bd = (0.24251237511634827, 4653.30712890625, 0.0)
+# Ackermann: L = Ack[0] + c1*Ack[1] + c2*Ack[2] + c3*Ack[3], Ack[k] = Phi^(3-k) O^-1 e3
+Ack = (
+    (2.7603631019592285, 20678.953125, 112628784.0),
+    (1.0, 14177.1943359375, 112628784.0),
+    (0.0, 5423.2666015625, 112628784.0),
+    (0.0, -5869.77685546875, 112628784.0),
+)
 root_r1 = -9.570856491336599e-05  # real root of s^3 + l1 s^2 + l2 s + l3, times Ts
 root_a1 = -0.00045214573037810624  # real part of a complex root pair, times Ts
 root_b1 = 0.0003301754186395556  # imaginary part of a complex root pair, times Ts
-a0 = 3206600.0  # plant (2), folded at generation time
-a1 = 2372.0  # plant (2), folded at generation time
+# plant (2), folded at generation time
+a0 = 3206600.0
+a1 = 2372.0
 
 
 def _div(a, b):
@@ -333,9 +332,7 @@ def step(st, p, inp, out):
                 and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= _f(p.a_abs_max)):  # every input finite and within its bound
             Gamma1 = (_f(_div(1.0, _f(_f(_f(p.T1) + _f(p.mu1)) - t))) if _f(p.T1) > t else _f(_div(1.0, _f(p.mu1))))  # Gamma_1(t), Definition 2, eq. (4) with T1, mu1
             rho = _f(Gamma1 * _f(p.rho0))  # rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2)
-            L1 = None  # set by the branch below
-            L2 = None
-            L3 = None
+            L1 = L2 = L3 = None
             if rho == _f(st.gain_rho):  # L depends on rho alone: reuse the cached gains while rho is unchanged
                 L1 = _f(st.gain_L1)  # the last sample's gain: rho is unchanged
                 L2 = _f(st.gain_L2)
@@ -400,23 +397,22 @@ def step(st, p, inp, out):
                 _t293 = _f(_f(_t291 + 12582912.0) - 12582912.0)
                 _t298 = _f(_t282 - _f((_f(_t293 - 1.0) if _t293 > _t291 else _t293) * 4.0))
                 _t299 = _f(_t290 * _t290)
-                _t308 = _f(_f(1.0 - _f(_t299 * 0.5)) + _f(_f(_t299 * _t299) * _f(_f(_f(_f(2.4537750505260192e-05 * _t299) + -0.0013888254761695862) * _t299) + 0.0416666641831398)))
-                _t317 = _f(_t290 + _f(_t290 * _f(_t299 * _f(_f(_f(_f(_f(_f(2.7237576887273462e-06 * _t299) + -0.00019839989545289427) * _t299) + 0.008333331905305386) * _t299) + -0.1666666716337204))))
+                _t308 = _f(_f(1.0 - _f(_t299 * 0.5)) + _f(_f(_t299 * _t299) * _f(_f(_f(_f(2.4537750505260192e-05 * _t299) - 0.0013888254761695862) * _t299) + 0.0416666641831398)))
+                _t317 = _f(_t290 + _f(_t290 * _f(_t299 * _f(_f(_f(_f(_f(_f(2.7237576887273462e-06 * _t299) - 0.00019839989545289427) * _t299) + 0.008333331905305386) * _t299) - 0.1666666716337204))))
                 _t329 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
                 tmp0 = _f(_f(2.0 * zm1) * ((((_t308 if _t298 < 0.5 else -_t317) if _t298 < 1.5 else -_t308) if _t298 < 2.5 else _t317) if (-_t279 if _t279 < 0.0 else _t279) <= 6432.4111328125 else _f(_t329 - _t329)))
                 cpoly1 = _f(-tmp0 - zr1)  # desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient
                 tmp1 = _f(zm1 * zm1)
                 cpoly2 = _f(_f(tmp0 * zr1) + tmp1)
                 cpoly3 = -_f(tmp1 * zr1)
-                L1 = _f(Ack0_1 + cpoly1)  # observer gain by Ackermann's formula
-                L2 = _f(_f(_f(Ack0_2 + _f(Ack1_2 * cpoly1)) + _f(Ack2_2 * cpoly2)) + _f(Ack3_2 * cpoly3))
-                L3 = _f(_f(_f(Ack0_3 + _f(Ack1_3 * cpoly1)) + _f(Ack2_3 * cpoly2)) + _f(Ack3_3 * cpoly3))
+                L1 = _f(Ack[0][0] + cpoly1)  # observer gain by Ackermann's formula
+                L2 = _f(_f(_f(Ack[0][1] + _f(Ack[1][1] * cpoly1)) + _f(Ack[2][1] * cpoly2)) + _f(Ack[3][1] * cpoly3))
+                L3 = _f(_f(_f(Ack[0][2] + _f(Ack[1][2] * cpoly1)) + _f(Ack[2][2] * cpoly2)) + _f(Ack[3][2] * cpoly3))
             e1 = _f(y - xd)  # position tracking error at t_k, eq. (24)
             tmp2 = _f(0.0833333358168602 * _f(Ts * Ts))
             e2_bias = _f(_f(_f(a0 * tmp2) * v) + _f(_f(a1 * tmp2) * xd_ddot))  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
             e2 = _f(_f(e2_bias + v) - xd_dot)  # velocity tracking error at t_k, eq. (24), as the sample's mean
-            sigma1 = None  # set by the branch below
-            sigma2 = None
+            sigma1 = sigma2 = None
             if _f(p.T2) > t:  # phase of Gamma_2 at t_k
                 Gamma2 = _f(_div(1.0, _f(_f(_f(p.T2) + _f(p.mu2)) - t)))  # Gamma_2(t_k) for t < T2, Definition 2, eq. (4)
                 tmp3 = _f(Gamma2 * Gamma2)
@@ -424,26 +420,25 @@ def step(st, p, inp, out):
                 sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
             else:
                 Gamma2 = _f(_div(1.0, _f(p.mu2)))  # Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4)
-                sigma1 = _f(_f(_f(Gamma2 * Gamma2) * _f(p.c2)) + _f(Gamma2 * _f(p.c1)))  # d s / d e1 of (25) at t_k, differentiated
-                sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
+                sigma1 = _f(_f(_f(Gamma2 * Gamma2) * _f(p.c2)) + _f(Gamma2 * _f(p.c1)))
+                sigma2 = Gamma2
             s = _f(_f(e1 * sigma1) + _f(e2 * sigma2))  # sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2
             delta = (0.0 if tick == 0 else _f(s - s_pred))  # prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample)
-            Gamma2_next = None  # set by the branch below
-            sigma1_next = None
-            sigma2_next = None
-            if _f(p.T2) > _f(_div(_f(float(((tick + 1) & 0xFFFFFFFF))), rate)):  # phase of Gamma_2 at t0 + Ts
-                Gamma2_next = _f(_div(1.0, _f(_f(_f(p.T2) + _f(p.mu2)) - _f(_div(_f(float(((tick + 1) & 0xFFFFFFFF))), rate)))))  # Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4)
+            t_next = _f(_div(_f(float(((tick + 1) & 0xFFFFFFFF))), rate))  # time t0 + Ts
+            Gamma2_next = sigma1_next = sigma2_next = None
+            if _f(p.T2) > t_next:  # phase of Gamma_2 at t0 + Ts
+                Gamma2_next = _f(_div(1.0, _f(_f(_f(p.T2) + _f(p.mu2)) - t_next)))  # Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4)
                 tmp4 = _f(Gamma2_next * Gamma2_next)
                 sigma1_next = _f(_f(_f(Gamma2_next * _f(p.c1)) + _f(_f(p.c2) * tmp4)) + tmp4)  # d s / d e1 of (25) at t0 + Ts, differentiated
                 sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
             else:
                 Gamma2_next = _f(_div(1.0, _f(p.mu2)))  # Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4)
-                sigma1_next = _f(_f(_f(Gamma2_next * Gamma2_next) * _f(p.c2)) + _f(Gamma2_next * _f(p.c1)))  # d s / d e1 of (25) at t0 + Ts, differentiated
-                sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
-            tmp5 = _f(Phi_13 * xh3)
-            q1 = _f(_f(_f(_f(_f(_f(Phi_11 * y) + _f(Phi_12 * v)) - _f(_f(0.5 * _f(Ts * Ts)) * xd_ddot)) - _f(Ts * xd_dot)) + tmp5) - xd)  # error at t0 + Ts predicted with u = 0 (ZOH)
-            tmp6 = _f(Phi_23 * xh3)
-            q2 = _f(_f(_f(_f(_f(Phi_21 * y) + _f(Phi_22 * v)) - _f(Ts * xd_ddot)) + tmp6) - xd_dot)
+                sigma1_next = _f(_f(_f(Gamma2_next * Gamma2_next) * _f(p.c2)) + _f(Gamma2_next * _f(p.c1)))
+                sigma2_next = Gamma2_next
+            tmp5 = _f(Phi[0][2] * xh3)
+            q1 = _f(_f(_f(_f(_f(_f(Phi[0][0] * y) + _f(Phi[0][1] * v)) - _f(_f(0.5 * _f(Ts * Ts)) * xd_ddot)) - _f(Ts * xd_dot)) + tmp5) - xd)  # error at t0 + Ts predicted with u = 0 (ZOH)
+            tmp6 = _f(Phi[1][2] * xh3)
+            q2 = _f(_f(_f(_f(_f(Phi[1][0] * y) + _f(Phi[1][1] * v)) - _f(Ts * xd_ddot)) + tmp6) - xd_dot)
             h = _f(Gamma2_next * Ts)  # h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler
             tmp7 = _f(h * _f(p.k2))
             delta_in = (tmp7 if delta > tmp7 else (-tmp7 if delta < -tmp7 else delta))  # the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled
@@ -453,143 +448,143 @@ def step(st, p, inp, out):
             tmp10 = math.fabs(r_be)
             tmp11 = _f(_div(1.0, _f(p.k0)))
             z_0 = _f((1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * _fmax(_f(_div(_f(tmp10 - tmp7), tmp9)), _f(_div(tmp10, _f(_f(h * _f(_f(p.k1) + _f(_f(p.k2) * tmp11))) + 1.0)))))  # Newton start: the bound of the root nearer 0 (monotone iteration)
-            _t451 = _f(tmp11 * z_0)
-            _t452 = _t451 < 0.0
-            _t454 = (-_t451 if _t452 else _t451)
-            _t455 = _f(_t451 * _t451)
-            _t469 = _f(_t454 * 2.0)
-            _t472 = _f(_f(_f(_t469 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-            _t476 = _f(_f(_t469 - _f(_t472 * 0.693115234375)) - _f(_t472 * 3.194618329871446e-05))
-            _t489 = _t472 > 127.0
-            _t490 = _t472 < -64.0
-            _t496 = (_f(_t472 - 1.0) if _t489 else (_f(_t472 + 64.0) if _t490 else _t472))
-            _t497 = _t496 < 0.0
-            _t499 = (-_t496 if _t497 else _t496)
-            _t500 = _t499 >= 64.0
-            _t503 = (_f(1.0 * (5.421010862427522e-20 if _t497 else 1.8446744073709552e+19)) if _t500 else 1.0)
-            _t505 = (_f(_t499 - 64.0) if _t500 else _t499)
-            _t506 = _t505 >= 32.0
-            _t509 = (_f(_t503 * (2.3283064365386963e-10 if _t497 else 4294967296.0)) if _t506 else _t503)
-            _t511 = (_f(_t505 - 32.0) if _t506 else _t505)
-            _t512 = _t511 >= 16.0
-            _t515 = (_f(_t509 * (1.52587890625e-05 if _t497 else 65536.0)) if _t512 else _t509)
-            _t517 = (_f(_t511 - 16.0) if _t512 else _t511)
-            _t518 = _t517 >= 8.0
-            _t521 = (_f(_t515 * (0.00390625 if _t497 else 256.0)) if _t518 else _t515)
-            _t523 = (_f(_t517 - 8.0) if _t518 else _t517)
-            _t524 = _t523 >= 4.0
-            _t527 = (_f(_t521 * (0.0625 if _t497 else 16.0)) if _t524 else _t521)
-            _t529 = (_f(_t523 - 4.0) if _t524 else _t523)
-            _t530 = _t529 >= 2.0
-            _t533 = (_f(_t527 * (0.25 if _t497 else 4.0)) if _t530 else _t527)
-            _t549 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t469 > 88.72283172607422 else (0.0 if _t469 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t476 + _f(_f(_t476 * _t476) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t476) + 0.008363774046301842) * _t476) + 0.04166654869914055) * _t476) + 0.16666573286056519) * _t476) + 0.5)))) * (2.0 if _t489 else (5.421010862427522e-20 if _t490 else 1.0))) * (_f(_t533 * (0.5 if _t497 else 2.0)) if (_f(_t529 - 2.0) if _t530 else _t529) >= 1.0 else _t533)))) + 1.0))))
-            tmp12 = (_f(_t451 + _f(_t451 * _f(_t455 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t455) + -0.008492988534271717) * _t455) + 0.021810347214341164) * _t455) + -0.053963907063007355) * _t455) + 0.133333221077919) * _t455) + -0.3333333432674408)))) if _t454 < 0.5625 else ((-_t549 if _t452 else _t549) if _t454 <= 9.357486724853516 else ((-1.0 if _t452 else 1.0) if _t454 > 9.357486724853516 else _t454)))
+            _t448 = _f(tmp11 * z_0)
+            _t449 = _t448 < 0.0
+            _t451 = (-_t448 if _t449 else _t448)
+            _t452 = _f(_t448 * _t448)
+            _t466 = _f(_t451 * 2.0)
+            _t469 = _f(_f(_f(_t466 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+            _t473 = _f(_f(_t466 - _f(_t469 * 0.693115234375)) - _f(_t469 * 3.194618329871446e-05))
+            _t486 = _t469 > 127.0
+            _t487 = _t469 < -64.0
+            _t493 = (_f(_t469 - 1.0) if _t486 else (_f(_t469 + 64.0) if _t487 else _t469))
+            _t494 = _t493 < 0.0
+            _t496 = (-_t493 if _t494 else _t493)
+            _t497 = _t496 >= 64.0
+            _t500 = (_f(1.0 * (5.421010862427522e-20 if _t494 else 1.8446744073709552e+19)) if _t497 else 1.0)
+            _t502 = (_f(_t496 - 64.0) if _t497 else _t496)
+            _t503 = _t502 >= 32.0
+            _t506 = (_f(_t500 * (2.3283064365386963e-10 if _t494 else 4294967296.0)) if _t503 else _t500)
+            _t508 = (_f(_t502 - 32.0) if _t503 else _t502)
+            _t509 = _t508 >= 16.0
+            _t512 = (_f(_t506 * (1.52587890625e-05 if _t494 else 65536.0)) if _t509 else _t506)
+            _t514 = (_f(_t508 - 16.0) if _t509 else _t508)
+            _t515 = _t514 >= 8.0
+            _t518 = (_f(_t512 * (0.00390625 if _t494 else 256.0)) if _t515 else _t512)
+            _t520 = (_f(_t514 - 8.0) if _t515 else _t514)
+            _t521 = _t520 >= 4.0
+            _t524 = (_f(_t518 * (0.0625 if _t494 else 16.0)) if _t521 else _t518)
+            _t526 = (_f(_t520 - 4.0) if _t521 else _t520)
+            _t527 = _t526 >= 2.0
+            _t530 = (_f(_t524 * (0.25 if _t494 else 4.0)) if _t527 else _t524)
+            _t546 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t466 > 88.72283172607422 else (0.0 if _t466 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t473 + _f(_f(_t473 * _t473) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t473) + 0.008363774046301842) * _t473) + 0.04166654869914055) * _t473) + 0.16666573286056519) * _t473) + 0.5)))) * (2.0 if _t486 else (5.421010862427522e-20 if _t487 else 1.0))) * (_f(_t530 * (0.5 if _t494 else 2.0)) if (_f(_t526 - 2.0) if _t527 else _t526) >= 1.0 else _t530)))) + 1.0))))
+            tmp12 = (_f(_t448 + _f(_t448 * _f(_t452 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t452) - 0.008492988534271717) * _t452) + 0.021810347214341164) * _t452) - 0.053963907063007355) * _t452) + 0.133333221077919) * _t452) - 0.3333333432674408)))) if _t451 < 0.5625 else ((-_t546 if _t449 else _t546) if _t451 <= 9.357486724853516 else ((-1.0 if _t449 else 1.0) if _t451 > 9.357486724853516 else _t451)))
             tmp13 = _f(tmp11 * tmp7)
             z_1 = _f(z_0 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp12) - tmp8) + _f(tmp9 * z_0)), _f(_f(tmp13 * _f(1.0 - _f(tmp12 * tmp12))) + tmp9))))  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t571 = _f(tmp11 * z_1)
-            _t572 = _t571 < 0.0
-            _t574 = (-_t571 if _t572 else _t571)
-            _t575 = _f(_t571 * _t571)
-            _t589 = _f(_t574 * 2.0)
-            _t592 = _f(_f(_f(_t589 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-            _t596 = _f(_f(_t589 - _f(_t592 * 0.693115234375)) - _f(_t592 * 3.194618329871446e-05))
-            _t609 = _t592 > 127.0
-            _t610 = _t592 < -64.0
-            _t616 = (_f(_t592 - 1.0) if _t609 else (_f(_t592 + 64.0) if _t610 else _t592))
-            _t617 = _t616 < 0.0
-            _t619 = (-_t616 if _t617 else _t616)
-            _t620 = _t619 >= 64.0
-            _t623 = (_f(1.0 * (5.421010862427522e-20 if _t617 else 1.8446744073709552e+19)) if _t620 else 1.0)
-            _t625 = (_f(_t619 - 64.0) if _t620 else _t619)
-            _t626 = _t625 >= 32.0
-            _t629 = (_f(_t623 * (2.3283064365386963e-10 if _t617 else 4294967296.0)) if _t626 else _t623)
-            _t631 = (_f(_t625 - 32.0) if _t626 else _t625)
-            _t632 = _t631 >= 16.0
-            _t635 = (_f(_t629 * (1.52587890625e-05 if _t617 else 65536.0)) if _t632 else _t629)
-            _t637 = (_f(_t631 - 16.0) if _t632 else _t631)
-            _t638 = _t637 >= 8.0
-            _t641 = (_f(_t635 * (0.00390625 if _t617 else 256.0)) if _t638 else _t635)
-            _t643 = (_f(_t637 - 8.0) if _t638 else _t637)
-            _t644 = _t643 >= 4.0
-            _t647 = (_f(_t641 * (0.0625 if _t617 else 16.0)) if _t644 else _t641)
-            _t649 = (_f(_t643 - 4.0) if _t644 else _t643)
-            _t650 = _t649 >= 2.0
-            _t653 = (_f(_t647 * (0.25 if _t617 else 4.0)) if _t650 else _t647)
-            _t669 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t589 > 88.72283172607422 else (0.0 if _t589 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t596 + _f(_f(_t596 * _t596) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t596) + 0.008363774046301842) * _t596) + 0.04166654869914055) * _t596) + 0.16666573286056519) * _t596) + 0.5)))) * (2.0 if _t609 else (5.421010862427522e-20 if _t610 else 1.0))) * (_f(_t653 * (0.5 if _t617 else 2.0)) if (_f(_t649 - 2.0) if _t650 else _t649) >= 1.0 else _t653)))) + 1.0))))
-            tmp14 = (_f(_t571 + _f(_t571 * _f(_t575 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t575) + -0.008492988534271717) * _t575) + 0.021810347214341164) * _t575) + -0.053963907063007355) * _t575) + 0.133333221077919) * _t575) + -0.3333333432674408)))) if _t574 < 0.5625 else ((-_t669 if _t572 else _t669) if _t574 <= 9.357486724853516 else ((-1.0 if _t572 else 1.0) if _t574 > 9.357486724853516 else _t574)))
+            _t568 = _f(tmp11 * z_1)
+            _t569 = _t568 < 0.0
+            _t571 = (-_t568 if _t569 else _t568)
+            _t572 = _f(_t568 * _t568)
+            _t586 = _f(_t571 * 2.0)
+            _t589 = _f(_f(_f(_t586 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+            _t593 = _f(_f(_t586 - _f(_t589 * 0.693115234375)) - _f(_t589 * 3.194618329871446e-05))
+            _t606 = _t589 > 127.0
+            _t607 = _t589 < -64.0
+            _t613 = (_f(_t589 - 1.0) if _t606 else (_f(_t589 + 64.0) if _t607 else _t589))
+            _t614 = _t613 < 0.0
+            _t616 = (-_t613 if _t614 else _t613)
+            _t617 = _t616 >= 64.0
+            _t620 = (_f(1.0 * (5.421010862427522e-20 if _t614 else 1.8446744073709552e+19)) if _t617 else 1.0)
+            _t622 = (_f(_t616 - 64.0) if _t617 else _t616)
+            _t623 = _t622 >= 32.0
+            _t626 = (_f(_t620 * (2.3283064365386963e-10 if _t614 else 4294967296.0)) if _t623 else _t620)
+            _t628 = (_f(_t622 - 32.0) if _t623 else _t622)
+            _t629 = _t628 >= 16.0
+            _t632 = (_f(_t626 * (1.52587890625e-05 if _t614 else 65536.0)) if _t629 else _t626)
+            _t634 = (_f(_t628 - 16.0) if _t629 else _t628)
+            _t635 = _t634 >= 8.0
+            _t638 = (_f(_t632 * (0.00390625 if _t614 else 256.0)) if _t635 else _t632)
+            _t640 = (_f(_t634 - 8.0) if _t635 else _t634)
+            _t641 = _t640 >= 4.0
+            _t644 = (_f(_t638 * (0.0625 if _t614 else 16.0)) if _t641 else _t638)
+            _t646 = (_f(_t640 - 4.0) if _t641 else _t640)
+            _t647 = _t646 >= 2.0
+            _t650 = (_f(_t644 * (0.25 if _t614 else 4.0)) if _t647 else _t644)
+            _t666 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t586 > 88.72283172607422 else (0.0 if _t586 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t593 + _f(_f(_t593 * _t593) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t593) + 0.008363774046301842) * _t593) + 0.04166654869914055) * _t593) + 0.16666573286056519) * _t593) + 0.5)))) * (2.0 if _t606 else (5.421010862427522e-20 if _t607 else 1.0))) * (_f(_t650 * (0.5 if _t614 else 2.0)) if (_f(_t646 - 2.0) if _t647 else _t646) >= 1.0 else _t650)))) + 1.0))))
+            tmp14 = (_f(_t568 + _f(_t568 * _f(_t572 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t572) - 0.008492988534271717) * _t572) + 0.021810347214341164) * _t572) - 0.053963907063007355) * _t572) + 0.133333221077919) * _t572) - 0.3333333432674408)))) if _t571 < 0.5625 else ((-_t666 if _t569 else _t666) if _t571 <= 9.357486724853516 else ((-1.0 if _t569 else 1.0) if _t571 > 9.357486724853516 else _t571)))
             z_2 = _f(z_1 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp14) - tmp8) + _f(tmp9 * z_1)), _f(_f(tmp13 * _f(1.0 - _f(tmp14 * tmp14))) + tmp9))))  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t690 = _f(tmp11 * z_2)
-            _t691 = _t690 < 0.0
-            _t693 = (-_t690 if _t691 else _t690)
-            _t694 = _f(_t690 * _t690)
-            _t708 = _f(_t693 * 2.0)
-            _t711 = _f(_f(_f(_t708 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-            _t715 = _f(_f(_t708 - _f(_t711 * 0.693115234375)) - _f(_t711 * 3.194618329871446e-05))
-            _t728 = _t711 > 127.0
-            _t729 = _t711 < -64.0
-            _t735 = (_f(_t711 - 1.0) if _t728 else (_f(_t711 + 64.0) if _t729 else _t711))
-            _t736 = _t735 < 0.0
-            _t738 = (-_t735 if _t736 else _t735)
-            _t739 = _t738 >= 64.0
-            _t742 = (_f(1.0 * (5.421010862427522e-20 if _t736 else 1.8446744073709552e+19)) if _t739 else 1.0)
-            _t744 = (_f(_t738 - 64.0) if _t739 else _t738)
-            _t745 = _t744 >= 32.0
-            _t748 = (_f(_t742 * (2.3283064365386963e-10 if _t736 else 4294967296.0)) if _t745 else _t742)
-            _t750 = (_f(_t744 - 32.0) if _t745 else _t744)
-            _t751 = _t750 >= 16.0
-            _t754 = (_f(_t748 * (1.52587890625e-05 if _t736 else 65536.0)) if _t751 else _t748)
-            _t756 = (_f(_t750 - 16.0) if _t751 else _t750)
-            _t757 = _t756 >= 8.0
-            _t760 = (_f(_t754 * (0.00390625 if _t736 else 256.0)) if _t757 else _t754)
-            _t762 = (_f(_t756 - 8.0) if _t757 else _t756)
-            _t763 = _t762 >= 4.0
-            _t766 = (_f(_t760 * (0.0625 if _t736 else 16.0)) if _t763 else _t760)
-            _t768 = (_f(_t762 - 4.0) if _t763 else _t762)
-            _t769 = _t768 >= 2.0
-            _t772 = (_f(_t766 * (0.25 if _t736 else 4.0)) if _t769 else _t766)
-            _t788 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t708 > 88.72283172607422 else (0.0 if _t708 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t715 + _f(_f(_t715 * _t715) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t715) + 0.008363774046301842) * _t715) + 0.04166654869914055) * _t715) + 0.16666573286056519) * _t715) + 0.5)))) * (2.0 if _t728 else (5.421010862427522e-20 if _t729 else 1.0))) * (_f(_t772 * (0.5 if _t736 else 2.0)) if (_f(_t768 - 2.0) if _t769 else _t768) >= 1.0 else _t772)))) + 1.0))))
-            tmp15 = (_f(_t690 + _f(_t690 * _f(_t694 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t694) + -0.008492988534271717) * _t694) + 0.021810347214341164) * _t694) + -0.053963907063007355) * _t694) + 0.133333221077919) * _t694) + -0.3333333432674408)))) if _t693 < 0.5625 else ((-_t788 if _t691 else _t788) if _t693 <= 9.357486724853516 else ((-1.0 if _t691 else 1.0) if _t693 > 9.357486724853516 else _t693)))
+            _t687 = _f(tmp11 * z_2)
+            _t688 = _t687 < 0.0
+            _t690 = (-_t687 if _t688 else _t687)
+            _t691 = _f(_t687 * _t687)
+            _t705 = _f(_t690 * 2.0)
+            _t708 = _f(_f(_f(_t705 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+            _t712 = _f(_f(_t705 - _f(_t708 * 0.693115234375)) - _f(_t708 * 3.194618329871446e-05))
+            _t725 = _t708 > 127.0
+            _t726 = _t708 < -64.0
+            _t732 = (_f(_t708 - 1.0) if _t725 else (_f(_t708 + 64.0) if _t726 else _t708))
+            _t733 = _t732 < 0.0
+            _t735 = (-_t732 if _t733 else _t732)
+            _t736 = _t735 >= 64.0
+            _t739 = (_f(1.0 * (5.421010862427522e-20 if _t733 else 1.8446744073709552e+19)) if _t736 else 1.0)
+            _t741 = (_f(_t735 - 64.0) if _t736 else _t735)
+            _t742 = _t741 >= 32.0
+            _t745 = (_f(_t739 * (2.3283064365386963e-10 if _t733 else 4294967296.0)) if _t742 else _t739)
+            _t747 = (_f(_t741 - 32.0) if _t742 else _t741)
+            _t748 = _t747 >= 16.0
+            _t751 = (_f(_t745 * (1.52587890625e-05 if _t733 else 65536.0)) if _t748 else _t745)
+            _t753 = (_f(_t747 - 16.0) if _t748 else _t747)
+            _t754 = _t753 >= 8.0
+            _t757 = (_f(_t751 * (0.00390625 if _t733 else 256.0)) if _t754 else _t751)
+            _t759 = (_f(_t753 - 8.0) if _t754 else _t753)
+            _t760 = _t759 >= 4.0
+            _t763 = (_f(_t757 * (0.0625 if _t733 else 16.0)) if _t760 else _t757)
+            _t765 = (_f(_t759 - 4.0) if _t760 else _t759)
+            _t766 = _t765 >= 2.0
+            _t769 = (_f(_t763 * (0.25 if _t733 else 4.0)) if _t766 else _t763)
+            _t785 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t705 > 88.72283172607422 else (0.0 if _t705 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t712 + _f(_f(_t712 * _t712) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t712) + 0.008363774046301842) * _t712) + 0.04166654869914055) * _t712) + 0.16666573286056519) * _t712) + 0.5)))) * (2.0 if _t725 else (5.421010862427522e-20 if _t726 else 1.0))) * (_f(_t769 * (0.5 if _t733 else 2.0)) if (_f(_t765 - 2.0) if _t766 else _t765) >= 1.0 else _t769)))) + 1.0))))
+            tmp15 = (_f(_t687 + _f(_t687 * _f(_t691 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t691) - 0.008492988534271717) * _t691) + 0.021810347214341164) * _t691) - 0.053963907063007355) * _t691) + 0.133333221077919) * _t691) - 0.3333333432674408)))) if _t690 < 0.5625 else ((-_t785 if _t688 else _t785) if _t690 <= 9.357486724853516 else ((-1.0 if _t688 else 1.0) if _t690 > 9.357486724853516 else _t690)))
             z_3 = _f(z_2 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp15) - tmp8) + _f(tmp9 * z_2)), _f(_f(tmp13 * _f(1.0 - _f(tmp15 * tmp15))) + tmp9))))  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t809 = _f(tmp11 * z_3)
-            _t810 = _t809 < 0.0
-            _t812 = (-_t809 if _t810 else _t809)
-            _t813 = _f(_t809 * _t809)
-            _t827 = _f(_t812 * 2.0)
-            _t830 = _f(_f(_f(_t827 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-            _t834 = _f(_f(_t827 - _f(_t830 * 0.693115234375)) - _f(_t830 * 3.194618329871446e-05))
-            _t847 = _t830 > 127.0
-            _t848 = _t830 < -64.0
-            _t854 = (_f(_t830 - 1.0) if _t847 else (_f(_t830 + 64.0) if _t848 else _t830))
-            _t855 = _t854 < 0.0
-            _t857 = (-_t854 if _t855 else _t854)
-            _t858 = _t857 >= 64.0
-            _t861 = (_f(1.0 * (5.421010862427522e-20 if _t855 else 1.8446744073709552e+19)) if _t858 else 1.0)
-            _t863 = (_f(_t857 - 64.0) if _t858 else _t857)
-            _t864 = _t863 >= 32.0
-            _t867 = (_f(_t861 * (2.3283064365386963e-10 if _t855 else 4294967296.0)) if _t864 else _t861)
-            _t869 = (_f(_t863 - 32.0) if _t864 else _t863)
-            _t870 = _t869 >= 16.0
-            _t873 = (_f(_t867 * (1.52587890625e-05 if _t855 else 65536.0)) if _t870 else _t867)
-            _t875 = (_f(_t869 - 16.0) if _t870 else _t869)
-            _t876 = _t875 >= 8.0
-            _t879 = (_f(_t873 * (0.00390625 if _t855 else 256.0)) if _t876 else _t873)
-            _t881 = (_f(_t875 - 8.0) if _t876 else _t875)
-            _t882 = _t881 >= 4.0
-            _t885 = (_f(_t879 * (0.0625 if _t855 else 16.0)) if _t882 else _t879)
-            _t887 = (_f(_t881 - 4.0) if _t882 else _t881)
-            _t888 = _t887 >= 2.0
-            _t891 = (_f(_t885 * (0.25 if _t855 else 4.0)) if _t888 else _t885)
-            _t907 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t827 > 88.72283172607422 else (0.0 if _t827 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t834 + _f(_f(_t834 * _t834) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t834) + 0.008363774046301842) * _t834) + 0.04166654869914055) * _t834) + 0.16666573286056519) * _t834) + 0.5)))) * (2.0 if _t847 else (5.421010862427522e-20 if _t848 else 1.0))) * (_f(_t891 * (0.5 if _t855 else 2.0)) if (_f(_t887 - 2.0) if _t888 else _t887) >= 1.0 else _t891)))) + 1.0))))
-            tmp16 = (_f(_t809 + _f(_t809 * _f(_t813 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t813) + -0.008492988534271717) * _t813) + 0.021810347214341164) * _t813) + -0.053963907063007355) * _t813) + 0.133333221077919) * _t813) + -0.3333333432674408)))) if _t812 < 0.5625 else ((-_t907 if _t810 else _t907) if _t812 <= 9.357486724853516 else ((-1.0 if _t810 else 1.0) if _t812 > 9.357486724853516 else _t812)))
+            _t806 = _f(tmp11 * z_3)
+            _t807 = _t806 < 0.0
+            _t809 = (-_t806 if _t807 else _t806)
+            _t810 = _f(_t806 * _t806)
+            _t824 = _f(_t809 * 2.0)
+            _t827 = _f(_f(_f(_t824 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+            _t831 = _f(_f(_t824 - _f(_t827 * 0.693115234375)) - _f(_t827 * 3.194618329871446e-05))
+            _t844 = _t827 > 127.0
+            _t845 = _t827 < -64.0
+            _t851 = (_f(_t827 - 1.0) if _t844 else (_f(_t827 + 64.0) if _t845 else _t827))
+            _t852 = _t851 < 0.0
+            _t854 = (-_t851 if _t852 else _t851)
+            _t855 = _t854 >= 64.0
+            _t858 = (_f(1.0 * (5.421010862427522e-20 if _t852 else 1.8446744073709552e+19)) if _t855 else 1.0)
+            _t860 = (_f(_t854 - 64.0) if _t855 else _t854)
+            _t861 = _t860 >= 32.0
+            _t864 = (_f(_t858 * (2.3283064365386963e-10 if _t852 else 4294967296.0)) if _t861 else _t858)
+            _t866 = (_f(_t860 - 32.0) if _t861 else _t860)
+            _t867 = _t866 >= 16.0
+            _t870 = (_f(_t864 * (1.52587890625e-05 if _t852 else 65536.0)) if _t867 else _t864)
+            _t872 = (_f(_t866 - 16.0) if _t867 else _t866)
+            _t873 = _t872 >= 8.0
+            _t876 = (_f(_t870 * (0.00390625 if _t852 else 256.0)) if _t873 else _t870)
+            _t878 = (_f(_t872 - 8.0) if _t873 else _t872)
+            _t879 = _t878 >= 4.0
+            _t882 = (_f(_t876 * (0.0625 if _t852 else 16.0)) if _t879 else _t876)
+            _t884 = (_f(_t878 - 4.0) if _t879 else _t878)
+            _t885 = _t884 >= 2.0
+            _t888 = (_f(_t882 * (0.25 if _t852 else 4.0)) if _t885 else _t882)
+            _t904 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t824 > 88.72283172607422 else (0.0 if _t824 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t831 + _f(_f(_t831 * _t831) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t831) + 0.008363774046301842) * _t831) + 0.04166654869914055) * _t831) + 0.16666573286056519) * _t831) + 0.5)))) * (2.0 if _t844 else (5.421010862427522e-20 if _t845 else 1.0))) * (_f(_t888 * (0.5 if _t852 else 2.0)) if (_f(_t884 - 2.0) if _t885 else _t884) >= 1.0 else _t888)))) + 1.0))))
+            tmp16 = (_f(_t806 + _f(_t806 * _f(_t810 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t810) - 0.008492988534271717) * _t810) + 0.021810347214341164) * _t810) - 0.053963907063007355) * _t810) + 0.133333221077919) * _t810) - 0.3333333432674408)))) if _t809 < 0.5625 else ((-_t904 if _t807 else _t904) if _t809 <= 9.357486724853516 else ((-1.0 if _t807 else 1.0) if _t809 > 9.357486724853516 else _t809)))
             z_4 = _f(z_3 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp16) - tmp8) + _f(tmp9 * z_3)), _f(_f(tmp13 * _f(1.0 - _f(tmp16 * tmp16))) + tmp9))))  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
             s_target = _f(z_4 - delta)  # s to aim at: the backward-Euler root less the d~ the prediction misses
             s_free = _f(_f(q1 * sigma1_next) + _f(sigma2_next * _f(e2_bias + q2)))  # s(t0 + Ts) predicted with u = 0
-            s_gain = _f(_f(Bd_1 * sigma1_next) + _f(Bd_2 * sigma2_next))  # d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)
+            s_gain = _f(_f(Bd[0] * sigma1_next) + _f(Bd[1] * sigma2_next))  # d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)
             u_raw = _f(_div(_f(s_target - s_free), s_gain))  # the held command that reaches s_target under the ZOH model
             s_pred_next = _f(s_free + _f(s_gain * u_raw))  # s(t_k+1) the ZOH model predicts with the applied u
             xt1 = _f(y - xh1)  # innovation y - xh1
-            xh1_next = _f(_f(_f(_f(_f(Bd_1 * u_raw) + _f(L1 * xt1)) + _f(Phi_11 * xh1)) + _f(Phi_12 * xh2)) + tmp5)  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
-            xh2_next = _f(_f(_f(_f(_f(Bd_2 * u_raw) + _f(L2 * xt1)) + _f(Phi_21 * xh1)) + _f(Phi_22 * xh2)) + tmp6)
+            xh1_next = _f(_f(_f(_f(_f(Bd[0] * u_raw) + _f(L1 * xt1)) + _f(Phi[0][0] * xh1)) + _f(Phi[0][1] * xh2)) + tmp5)  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
+            xh2_next = _f(_f(_f(_f(_f(Bd[1] * u_raw) + _f(L2 * xt1)) + _f(Phi[1][0] * xh1)) + _f(Phi[1][1] * xh2)) + tmp6)
             xh3_next = _f(_f(L3 * xt1) + xh3)
             if (math.isfinite(u_raw)
                     and math.isfinite(xh1_next)
@@ -628,8 +623,8 @@ def step(st, p, inp, out):
         out.s = math.nan
         out.e1 = math.nan
         out.rho = math.nan
-        xh1_pred = _f(_f(_f(_f(Bd_1 * u_prev) + _f(Phi_11 * xh1)) + _f(Phi_12 * xh2)) + _f(Phi_13 * xh3))  # the observer's model alone over Ts: held command, no measurement
-        xh2_pred = _f(_f(_f(_f(Bd_2 * u_prev) + _f(Phi_21 * xh1)) + _f(Phi_22 * xh2)) + _f(Phi_23 * xh3))
+        xh1_pred = _f(_f(_f(_f(Bd[0] * u_prev) + _f(Phi[0][0] * xh1)) + _f(Phi[0][1] * xh2)) + _f(Phi[0][2] * xh3))  # the observer's model alone over Ts: held command, no measurement
+        xh2_pred = _f(_f(_f(_f(Bd[1] * u_prev) + _f(Phi[1][0] * xh1)) + _f(Phi[1][1] * xh2)) + _f(Phi[1][2] * xh3))
         xh3_pred = xh3
         if math.isfinite(xh1_pred) and math.isfinite(xh2_pred) and math.isfinite(xh3_pred):  # the observer's model alone (held command, no measurement), kept only if finite
             st.xh1 = xh1_pred
