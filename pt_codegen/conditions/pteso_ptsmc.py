@@ -18,7 +18,7 @@ from .eso_error import ObserverAnalysis, analyse_observer, residual_after_T1, sc
 from .model import (AGREES, DIFFERS, FAILS, UNCHECKED, Condition, LambdaMax, LambdaMin, Norm,
                     SpectralRadius, SupOver, fmt, mstr, status_of)
 from .observed import Observations
-from .ptsmc import lemma2_value, paper_sliding, positive_parameters, signal_symbols, sliding_derivation
+from .ptsmc import PAPER_C_STAR, lemma2_value, paper_sliding, positive_parameters, signal_symbols, sliding_derivation
 from ..discretize import build_step
 from .implicit import implicit_rows
 from .sampled import closed_loop_map, loop_state, observer_error_map
@@ -80,10 +80,10 @@ def lemma_rows() -> list[Condition]:
             "(11); derived", "derivation",
             sp.Eq(L2.df.subs(sp.Symbol("xi", positive=True), xi), 0),
             (("chi*", _mp(L2.chi_star)), ("c* = f(chi*)", _mp(L2.value)), ("f''(chi*)", _mp(L2.second_derivative, 6)),
-             ("f at 0 and oo", f"0, {L2.limit_at_infinity}"), ("paper", "0.2785")),
-            AGREES if L2.value <= mpmath.mpf("0.2785") and abs(L2.value - mpmath.mpf("0.2785")) < 5e-5 else DIFFERS,
-            note=(f"c* = W(1/e) and chi* = (1 + W(1/e))/2 to {L2.lambert_w_digits} digits; the paper's 0.2785 is c* "
-                  "rounded up, so (11) holds as printed. The maximiser is 0.6392, not 1.1997 as paper-notes "
+             ("f at 0 and oo", f"0, {L2.limit_at_infinity}"), ("paper", PAPER_C_STAR)),
+            AGREES if L2.value <= mpmath.mpf(PAPER_C_STAR) and abs(L2.value - mpmath.mpf(PAPER_C_STAR)) < 5e-5 else DIFFERS,
+            note=(f"c* = W(1/e) and chi* = (1 + W(1/e))/2 to {L2.lambert_w_digits} digits; the paper's {PAPER_C_STAR} is c* "
+                  f"rounded up, so (11) holds as printed. The maximiser is {_mp(L2.chi_star, 4)}, not 1.1997 as paper-notes "
                   "section 3 says"),
         ),
         Condition(
@@ -247,9 +247,14 @@ def controller_rows(design: Design, an: ObserverAnalysis, obs: list[Observations
     rows.append(Condition(
         "controller.29", G_SMC, "Lyapunov derivative of V_s = s^2/2", "(29); derived", "derivation",
         sp.Eq(sp.Symbol("Vdot_s"), d.Vdot), (("eta_s", sp.sstr(d.eta_s)), ("delta_s", sp.sstr(d.delta_s)),
+                                              ("attained at s", f"{sp.sstr(d.delta_s_argmax)} = {fmt(_f(d.delta_s_argmax, design))}"),
+                                              ("delta_s here", fmt(_f(d.delta_s, design))),
+                                              ("Lemma 2 residue", sp.sstr(d.lemma2_residue)),
                                               ("paper delta_s", sp.sstr(paper["(29) delta_s"]))),
         AGREES if ok29 else DIFFERS,
-        note=f"needs |dtilde| <= k2; c* = {_mp(lemma2().value, 10)} (Lemma 2; paper: 0.2785), sup Gamma2 = 1/mu2",
+        note=(f"needs |dtilde| <= k2; V_s' <= -eta_s Gamma2 V_s + {sp.sstr(d.lemma2_coefficient)}*(|s| - s tanh(s/{sp.sstr(d.lemma2_sigma)})), "
+              f"sup over s by Lemma 2 (chi* = {_mp(lemma2().chi_star, 10)}, c* = {_mp(lemma2().value, 10)}; paper: {PAPER_C_STAR}), "
+              f"over Gamma2 at sup Gamma2 = {sp.sstr(d.G2max)}"),
     ))
     to_pos, back = positive_parameters(scheme)
     z1s = sp.Symbol("z1", real=True)

@@ -21,13 +21,18 @@ from ..lyapunov import comparison_after, gamma_pieces, gamma_range, lemma2
 from ..plant import plant_rhs
 
 
-#: Lemma 2's constant as a symbol in the derived forms; its value is :func:`lemma2_value`.
+#: Lemma 2's constant and its maximiser as symbols in the derived forms; their values are
+#: :func:`lemma2_value` (both from :func:`pt_codegen.lyapunov.lemma2`, the root of f').
 C_STAR = sp.Symbol("c^*", positive=True)
+CHI_STAR = sp.Symbol("chi^*", positive=True)
+#: The constant of Lemma 2 (11) as the paper prints it: a claim the derivation is checked against.
+PAPER_C_STAR = "0.2785"
 
 
 def lemma2_value() -> dict[sp.Symbol, sp.Float]:
-    """{C_STAR: c*} at 30 digits, to substitute before evaluating a derived form."""
-    return {C_STAR: sp.Float(str(lemma2().value), 30)}
+    """{C_STAR: c*, CHI_STAR: chi*} at 30 digits, to substitute before evaluating a derived form."""
+    L2 = lemma2()
+    return {C_STAR: sp.Float(str(L2.value), 30), CHI_STAR: sp.Float(str(L2.chi_star), 30)}
 
 
 def signal_symbols() -> SimpleNamespace:
@@ -80,9 +85,12 @@ class SlidingDerivation:
     s_est: sp.Expr  # s as the controller computes it with xh2
     Vdot: sp.Expr  # s*F: the first line of (29)
     eta_s: sp.Expr
-    delta_s: sp.Expr
+    delta_s: sp.Expr  # sup over s and Gamma2 of delta_s_rest: K(sup Gamma2)*sigma*c*
     delta_s_rest: sp.Expr  # the bounded part G2*k2*(|s| - s tanh(s/k0)) before Lemma 2
-    lemma2_residue: sp.Expr  # delta_s_rest/(G2 k2 k0) - f(s/k0): 0
+    lemma2_sigma: sp.Expr  # sigma of the tanh(s/sigma) in delta_s_rest, read off it (k0)
+    lemma2_coefficient: sp.Expr  # K in delta_s_rest = K*(|s| - s tanh(s/sigma)), read off it (G2*k2)
+    lemma2_residue: sp.Expr  # delta_s_rest(s = sigma*xi)/(K sigma) - f(xi), simplified: 0 (asserted)
+    delta_s_argmax: sp.Expr  # the s at which delta_s is attained: sigma*chi*
     S_floor: sp.Expr  # sqrt(2*delta_s*mu2/eta_s): (31) once V_s(T2) is below the residual
     z1dot: sp.Expr  # (32), in s and z1
     eta_z1: sp.Expr
@@ -134,6 +142,46 @@ def _closed_loop_sdot(scheme: ModuleType, seen_velocity: sp.Expr) -> tuple[sp.Ex
     return sp.expand(sdot), ctrl.s
 
 
+@dataclass(frozen=True)
+class Lemma2Bound:
+    """Lemma 2 applied to the bounded part B(s, Gamma2) of V_s' (see :func:`lemma2_bound`)."""
+
+    sigma: sp.Expr
+    coefficient: sp.Expr
+    residue: sp.Expr
+    argmax: sp.Expr
+    delta: sp.Expr
+
+
+def lemma2_bound(scheme: ModuleType, bound: sp.Expr, s: sp.Symbol, G2: sp.Symbol, G2max: sp.Expr) -> Lemma2Bound:
+    """delta_s = sup over s and Gamma2 of ``bound`` = K*(|s| - s*tanh(s/sigma)), derived.
+
+    sigma is read off the one tanh in ``bound``, K off its s*tanh(s/sigma) term; the residue
+    bound(s = sigma*xi)/(K*sigma) - f(xi), f Lemma 2's |chi| - chi*tanh(chi), must simplify to 0
+    (else AssertionError: the derivation changed and Lemma 2 no longer applies as used).  Then
+    sup_s bound = K*sigma*c* at s = sigma*chi* (Lemma 2), and K, increasing in Gamma2 (asserted),
+    takes its sup at ``G2max``."""
+    tanhs = {a for a in bound.atoms(sp.tanh) if a.has(s)}
+    if len(tanhs) != 1:
+        raise AssertionError(f"Lemma 2 needs one tanh(s/sigma) in the bounded part of V_s', found {sorted(map(str, tanhs))}")
+    (th,) = tanhs
+    sigma = sp.simplify(s / th.args[0])
+    if sigma.has(s):
+        raise AssertionError(f"the tanh in the bounded part of V_s' is not tanh(s/sigma): {th}")
+    K = sp.factor_terms(-sp.expand(bound).coeff(s * th))
+    to_pos, back = positive_parameters(scheme)
+    xi = sp.Symbol("xi", real=True)
+    f = lemma2().f.subs(sp.Symbol("chi", real=True), xi)
+    G2p = sp.Symbol(str(G2), positive=True)
+    residue = sp.simplify(sp.expand((bound.subs(s, sigma * xi) / (K * sigma)).subs(to_pos).subs(G2, G2p) - f))
+    if residue != 0:
+        raise AssertionError(f"Lemma 2 residue of V_s' is {residue}, not 0: the bounded part is not K*(|s| - s tanh(s/sigma))")
+    slope = sp.diff(K, G2).subs(to_pos)
+    if not (slope.is_positive and sigma.subs(to_pos).is_positive):
+        raise AssertionError(f"Lemma 2 bound: K = {K} must increase with Gamma2 and sigma = {sigma} be positive")
+    return Lemma2Bound(sigma, K, residue, sigma * CHI_STAR, sp.factor_terms(K.subs(G2, G2max) * sigma * C_STAR))
+
+
 @functools.lru_cache(maxsize=None)
 def sliding_derivation(scheme: ModuleType) -> SlidingDerivation:
     """(28), (29), (31)-(37) and the sampled scalar-loop bound, all derived (see module doc)."""
@@ -162,15 +210,11 @@ def sliding_derivation(scheme: ModuleType) -> SlidingDerivation:
     if sp.diff(coef, q.dtilde) != 0:
         raise AssertionError("V_s' is not linear in dtilde")
     rest_bound = sp.factor_terms(rest.subs(q.dtilde, 0) + sp.Abs(coef).subs(sp.Abs(q.G2), q.G2) * P.k2)
-    xi = sp.Symbol("xi", real=True)
-    L2 = lemma2()
-    k0p = sp.Symbol("k0", positive=True)
-    residue = sp.expand(sp.expand(rest_bound.subs(q.S, P.k0 * xi) / (q.G2 * P.k2 * P.k0) - L2.f.subs(sp.Symbol("chi", real=True), xi)).subs(P.k0, k0p))
     tt = sp.Symbol("tau", real=True)
     G2min, G2max = gamma_range(P.T2, P.mu2)
-    delta_s = C_STAR * P.k0 * P.k2 * G2max  # C_STAR: Lemma 2's constant, see lemma2_value()
+    lem = lemma2_bound(scheme, rest_bound, q.S, q.G2, G2max)
     cs = comparison_after()
-    V_res = cs.residual.xreplace({cs.delta: delta_s, cs.eta: eta_s, cs.mu: P.mu2})
+    V_res = cs.residual.xreplace({cs.delta: lem.delta, cs.eta: eta_s, cs.mu: P.mu2})
     S_floor = sp.sqrt(2 * V_res)
 
     # (32)-(34): z2 = z1' from the surface (25), V_z1 = z1^2/2, Young on z1*s.
@@ -218,7 +262,8 @@ def sliding_derivation(scheme: ModuleType) -> SlidingDerivation:
     cond = sp.StrictLessThan(Ts * rate.subs(q.G2, G2max), interval.sup, evaluate=False)
     return SlidingDerivation(
         sdot_measured=sdot_m, F=F, residual_estimated=residual, s_true=s_true, s_est=s_est, Vdot=Vdot,
-        eta_s=eta_s, delta_s=delta_s, delta_s_rest=rest_bound, lemma2_residue=residue, S_floor=sp.simplify(S_floor),
+        eta_s=eta_s, delta_s=lem.delta, delta_s_rest=rest_bound, lemma2_sigma=lem.sigma, lemma2_coefficient=lem.coefficient,
+        lemma2_residue=lem.residue, delta_s_argmax=lem.argmax, S_floor=sp.simplify(S_floor),
         z1dot=z1dot, eta_z1=eta_z1, delta_z1=delta_z1, eps_z_max=eps_max, Z1_floor=Z1_floor, E1=E1, E2=E2,
         e2_after_T2=e2_after, lin_rate=rate, sampled_multiplier=mult, sampled_condition=cond, eps_z=eps, Ts=Ts,
         G2max=G2max,
@@ -234,7 +279,7 @@ def paper_sliding(scheme: ModuleType) -> dict[str, sp.Expr]:
     return {
         "(28)": q.G2 * (q.dtilde - P.k1 * q.S - P.k2 * sp.tanh(q.S / P.k0)),
         "(29) eta_s": 2 * P.k1,
-        "(29) delta_s": sp.Float("0.2785") * P.k0 * P.k2 / P.mu2,
+        "(29) delta_s": sp.Float(PAPER_C_STAR) * P.k0 * P.k2 / P.mu2,
         "(32)": -P.c1 * z1 - P.c2 * q.G2 * z1 + q.S,
         "(33) eta_z1": 2 * P.c2,
         "(35)": P.mu2 * Zb,
