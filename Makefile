@@ -30,7 +30,7 @@ help:
 	@echo "make float32-report  rerun scripts/float32_report.py -> docs/float32.md"
 	@echo "make cross      build every generated design for a Cortex-M4F and the host; sizes and stack -> docs/embedded.md"
 	@echo "make bench      generated step vs CasADi's generated code (time, callgrind) -> docs/benchmark.md"
-	@echo "make elementary-report  measure the generated exp, cos, sin, tanh against mpmath -> docs/elementary.md"
+	@echo "make elementary-report  measure the generated exp, expm1, cos, sin, tanh against mpmath -> docs/elementary.md"
 	@echo "make pil-short  the PIL alone (every committed design, both CPUs, bit for bit; no CasADi, no doc): CI's version"
 	@echo "make pil        every committed design on an emulated Cortex-M4F and M7 (QEMU), bit for bit; cost -> docs/embedded.md"
 	@echo "make sweep-demo a k0 x k1 gain grid over a +-20% true plant on Dask (results in $(SWEEP_DEMO)/)"

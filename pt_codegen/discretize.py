@@ -19,6 +19,7 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 import sympy as sp
+from sympy.codegen.cfunctions import expm1
 
 from .design import COMMON_SPECS, INPUT_LIMITS, Design
 from .ir import (Constant, Field, LetBuilder, StepProgram, common_subexpressions, drop_unused, fold_reciprocals,
@@ -26,7 +27,7 @@ from .ir import (Constant, Field, LetBuilder, StepProgram, common_subexpressions
 from .schemes import get_scheme, sampled_law
 from .paramcheck import rules as param_rules
 from .schemes.projection import Model as ProjectionModel
-from .zoh import desired_coefficients, zoh_data
+from .zoh import shifted_coefficients, zoh_data
 
 REF_INPUTS = [
     Field("xd", unit="um", doc="desired position x_d(t_k)"),
@@ -353,22 +354,32 @@ def _zoh_observer(lb: LetBuilder, design: Design, scheme, P, rho, model, gain=No
     phi, bd, consts, data = model
     consts = list(consts)
     const = _const_maker(consts)
-    ack = [[const(f"Ack{k}_{i + 1}", data.ack[k][i], f"Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack{k} = Phi^{3 - k} O^-1 e3)") for i in range(3)] for k in range(4)]
+    nack = [[const(f"NAck{k}_{i + 1}", data.nack[k][i],
+                   f"Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck{k} = N^{3 - k} O^-1 e3)")
+             for i in range(3)] for k in range(4)]
     rr = [const(f"root_r{i + 1}", r, "real root of s^3 + l1 s^2 + l2 s + l3, times Ts") for i, r in enumerate(data.real_roots)]
     cc = [(const(f"root_a{i + 1}", a, "real part of a complex root pair, times Ts"),
-           const(f"root_b{i + 1}", b, "imaginary part of a complex root pair, times Ts"))
+           const(f"root_h{i + 1}", b / 2, "half the imaginary part of a complex root pair, times Ts"))
           for i, (a, b) in enumerate(data.complex_roots)]
     names = [f"L{i + 1}" for i in range(3)]
 
     def fresh(arm: LetBuilder) -> None:
-        poles = [arm.let(f"zr{i + 1}", sp.exp(r * rho), "real pole exp(r_i*Ts*rho) of the desired error map")
-                 for i, r in enumerate(rr)]
-        pairs = [(arm.let(f"zm{i + 1}", sp.exp(a * rho), "modulus exp(alpha_i*Ts*rho) of a complex pole pair"), sp.cos(b * rho))
-                 for i, (a, b) in enumerate(cc)]
-        c = [arm.let(f"cpoly{i + 1}", ci, "desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient")
-             for i, ci in enumerate(desired_coefficients(poles, pairs))]
+        # the desired polynomial in q = z - 1 from expm1 and sin(theta/2): every coefficient a
+        # sum of positive products (see :func:`.zoh.shifted_coefficients`), no cancellation
+        real = [arm.let(f"zq{i + 1}", -expm1(r * rho), "1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i")
+                for i, r in enumerate(rr)]
+        pairs = []
+        for i, (a, h) in enumerate(cc):
+            em = arm.let(f"zem{i + 1}", expm1(a * rho), "m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta)")
+            sh = arm.let(f"zsh{i + 1}", sp.sin(h * rho), "sin(theta/2), theta = beta_i*Ts*rho")
+            g = arm.let(f"zg{i + 1}", 4 * (1 + em) * sh * sh, "4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta))")
+            pairs.append((arm.let(f"zb{i + 1}", g - 2 * em, "q coefficient of the pair: 2*(1 - m*cos(theta)) > 0"),
+                          arm.let(f"zc{i + 1}", em * em + g, "constant of the pair: |m*exp(i theta) - 1|^2 > 0")))
+        d = [arm.let(f"dpoly{i + 1}", di, "desired discrete polynomial in q = z - 1, coefficient")
+             for i, di in enumerate(shifted_coefficients(real, pairs))]
         for i, n in enumerate(names):
-            arm.let(n, ack[0][i] + c[0] * ack[1][i] + c[1] * ack[2][i] + c[2] * ack[3][i], "observer gain by Ackermann's formula")
+            arm.let(n, nack[0][i] + d[0] * nack[1][i] + d[1] * nack[2][i] + d[2] * nack[3][i],
+                    "observer gain by Ackermann's formula in N = Phi - I")
 
     def cached(arm: LetBuilder) -> None:
         for n in names:
@@ -386,6 +397,9 @@ def _zoh_observer(lb: LetBuilder, design: Design, scheme, P, rho, model, gain=No
         ]
 
     nonlinear = hasattr(scheme, "zoh_update")
+    # the Phi-basis vectors: a nonlinear phase's correction uses Ack1 = Phi^2 O^-1 e3 (the deadbeat gain)
+    ack = [[const(f"Ack{k}_{i + 1}", data.ack[k][i], f"Ack{k} = Phi^{3 - k} O^-1 e3 (Ackermann's vectors)") for i in range(3)]
+           for k in range(4)] if nonlinear else None
     gam = [[const(f"Gam_{i + 1}{j + 1}", data.gam[i][j], "Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts)")
             for j in range(3)] for i in range(3)] if nonlinear else None
 

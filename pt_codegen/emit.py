@@ -110,7 +110,7 @@ def render(prog: StepProgram, design: Design, cfg: CConfig | None = None,
            expand_call: ExpandCall | None = elementary_expand) -> dict[str, str]:
     """File name -> text for one design: header, source, Python reference, manifest.
     ``expand_call``: the lowering's hook that may replace a libm call by operations; by default
-    the generated elementary functions (:mod:`.elementary`: exp, cos, sin, tanh from + - * /
+    the generated elementary functions (:mod:`.elementary`: exp, expm1, cos, sin, tanh from + - * /
     and comparisons, so the step calls no C library function for them); None keeps the calls."""
     cfg = cfg or CConfig(precision=design.precision)
     ctx = context(prog, design)

@@ -99,8 +99,9 @@ def _check_zoh_constants(design, where: str, observer: bool) -> None:
     named += [(f"Gam_{i + 1}{j + 1}", x) for i, r in enumerate(data.gam) for j, x in enumerate(r)]
     if observer:
         named += [(f"Ack{k}_{i + 1}", x) for k, v in enumerate(data.ack) for i, x in enumerate(v)]
+        named += [(f"NAck{k}_{i + 1}", x) for k, v in enumerate(data.nack) for i, x in enumerate(v)]
         named += [(f"root_r{i + 1}", x) for i, x in enumerate(data.real_roots)]
-        named += [(f"root_{c}{i + 1}", x) for i, ab in enumerate(data.complex_roots) for c, x in zip("ab", ab)]
+        named += [(f"root_{c}{i + 1}", x) for i, (a, b) in enumerate(data.complex_roots) for c, x in (("a", a), ("h", b / 2))]
     single = design.precision == "single"
     for name, x in named:
         if not _representable(x, single):

@@ -9,9 +9,20 @@ has its gain placed by Ackermann's formula at z_i = exp(lambda_i*Ts), lambda_i =
 r_i the roots of s^3 + l1 s^2 + l2 s + l3: the continuous design's poles, mapped.  Ackermann's
 gain is linear in the desired polynomial's coefficients c1..c3,
 
-    L = Phi^3 w + c1*Phi^2 w + c2*Phi w + c3*w,   w = O^-1 e3,  O = [C; C Phi; C Phi^2],
+    L = Phi^3 w + c1*Phi^2 w + c2*Phi w + c3*w,   w = O^-1 e3,  O = [C; C Phi; C Phi^2].
 
-so only c1..c3 (exponentials and a cosine of rho_k) are computed on line.  ``Gamma`` =
+The step does not use that form: at small rho*Ts the poles z_i crowd at 1, c1..c3 approach the
+binomial coefficients and the sum cancels (L3 = w3*(1 + c1 + c2 + c3) = w3*prod(1 - z_i)).  It
+uses the same polynomial in q = z - 1 and N = Phi - I = expm(A_e Ts) - I (computed as such,
+never as a difference of doubles):
+
+    L = N^3 w + d1*N^2 w + d2*N w + d3*w,   prod(q - (z_i - 1)) = q^3 + d1 q^2 + d2 q + d3,
+
+(the same w: [C; C N; C N^2] = T*O with T unit lower triangular), with z_i - 1 = expm1(r_i rho Ts)
+and, for a pair m*exp(+-i theta), m = 1 + expm1(alpha rho Ts) and the factor
+q^2 + (4 m s^2 - 2 (m - 1)) q + ((m - 1)^2 + 4 m s^2), s = sin(theta/2): for stable poles
+(r_i, alpha < 0, theta < pi) every coefficient is a sum of positive terms, so no gain is formed by
+cancellation; N's third row is 0, so L3 = d3*w3 exactly.  ``Gamma`` =
 int_0^Ts expm(A_e*tau) d tau maps a correction input held over the sample to the state at its
 end (the SPTESO's implicit finite-time phase, :mod:`.schemes.spteso_zoh`, uses it).  All matrices are
 computed with mpmath at 40 digits and rounded once to double, so the printed constants do not
@@ -32,6 +43,7 @@ class ZohObserverData:
     phi: list[list[float]]  # 3x3
     bd: list[float]  # 3
     ack: list[list[float]]  # 4 vectors of 3: Phi^3 w, Phi^2 w, Phi w, w
+    nack: list[list[float]]  # 4 vectors of 3: N^3 w, N^2 w, N w, w with N = Phi - I (the step's basis)
     gam: list[list[float]]  # 3x3: Gamma = int_0^Ts expm(A_e*tau) d tau (a correction input held over Ts)
     real_roots: list[float]  # r_i * Ts for real roots
     complex_roots: list[tuple[float, float]]  # (alpha*Ts, beta*Ts) for each pair alpha +- i beta
@@ -85,6 +97,7 @@ def zoh_data(a0: float, a1: float, b0: float, ts: float, poly: list[float],
         for k, v in enumerate(vecs[:3]):
             v[0] = mpmath.mpf(1 if k == 2 else 0)
         ack = [[float(vecs[3 - k][i] / D[i]) for i in range(3)] for k in range(4)]
+        nack = _shifted_vectors(phi_s, w, D)
         real, cplx = _scaled_roots(poly, T)
         if require_hurwitz and (any(x >= 0 for x in real) or any(a >= 0 for a, _ in cplx)):
             raise ValueError("observer polynomial s^3 + l1 s^2 + l2 s + l3 is not Hurwitz")
@@ -92,10 +105,32 @@ def zoh_data(a0: float, a1: float, b0: float, ts: float, poly: list[float],
             phi=[[float(phi[i][j]) for j in range(3)] for i in range(3)],
             bd=[float(x) for x in bd],
             ack=ack,
+            nack=nack,
             gam=[[float(gam[i][j]) for j in range(3)] for i in range(3)],
             real_roots=sorted(real),
             complex_roots=sorted(cplx),
         )
+
+
+def _shifted_vectors(phi_s, w, D) -> list[list[float]]:
+    """N^3 w, N^2 w, N w, w (N = Phi - I, in the scaled units of :func:`zoh_data`), unscaled.
+
+    O_N = [C; C N; C N^2] has O_N w = e3, so the first entries of w, N w, N^2 w are 0, 0, 1, and
+    N's third row is 0 (d is constant in the model), so N^k w has third entry 0 for k >= 1: both
+    set exactly (the 40-digit solve leaves residues of 1e-40)."""
+    N = phi_s - mpmath.eye(3)
+    for j in range(3):
+        N[2, j] = mpmath.mpf(0)
+    vecs, v = [], w
+    for _ in range(4):
+        vecs.append(v)
+        v = N * v
+    for k, v in enumerate(vecs):
+        if k < 3:
+            v[0] = mpmath.mpf(1 if k == 2 else 0)
+        if k >= 1:
+            v[2] = mpmath.mpf(0)
+    return [[float(vecs[3 - k][i] / D[i]) for i in range(3)] for k in range(4)]
 
 
 def _scaled_roots(poly: list[float], T) -> tuple[list[float], list[tuple[float, float]]]:
@@ -118,18 +153,20 @@ def _scaled_roots(poly: list[float], T) -> tuple[list[float], list[tuple[float, 
     return real, cplx
 
 
-def desired_coefficients(real_poles: list[sp.Expr], complex_pairs: list[tuple[sp.Expr, sp.Expr]]) -> list[sp.Expr]:
-    """Coefficients c1, c2, c3 of prod(z - p_i) * prod(z^2 - 2 m cos(theta) z + m^2).
+def shifted_coefficients(real_terms: list[sp.Expr], pair_terms: list[tuple[sp.Expr, sp.Expr]]) -> list[sp.Expr]:
+    """Coefficients d1, d2, d3 of prod(q + p_i) * prod(q^2 + b_j q + c_j), q = z - 1.
 
-    ``real_poles`` are the real poles p_i = exp(r_i*Ts*rho); ``complex_pairs`` hold, for each
-    pair m*exp(+-i theta), the modulus m = exp(alpha*Ts*rho) and cos(theta), theta = beta*Ts*rho.
-    Given as named symbols, m^2 is a product, not a second exponential."""
-    z = sp.Symbol("z")
+    ``real_terms`` are p_i = -(z_i - 1) = -expm1(r_i*Ts*rho) (positive for a stable pole);
+    ``pair_terms`` hold, for each pair m*exp(+-i theta), b = 4 m s^2 - 2 em and
+    c = em^2 + 4 m s^2 (em = m - 1 = expm1(alpha*Ts*rho), s = sin(theta/2), m = 1 + em: from
+    m*cos(theta) - 1 = em - 2 m s^2 and |m*exp(i theta) - 1|^2 = em^2 + 4 m s^2), positive too.
+    Given as named symbols, each coefficient is a sum of products: nothing cancels."""
+    q = sp.Symbol("q")
     poly = sp.Integer(1)
-    for p in real_poles:
-        poly *= z - p
-    for m, cos_theta in complex_pairs:
-        poly *= z**2 - 2 * m * cos_theta * z + m**2
-    coeffs = sp.Poly(sp.expand(poly), z).all_coeffs()
+    for p in real_terms:
+        poly *= q + p
+    for b, c in pair_terms:
+        poly *= q**2 + b * q + c
+    coeffs = sp.Poly(sp.expand(poly), q).all_coeffs()
     assert len(coeffs) == 4
     return coeffs[1:]

@@ -18,9 +18,11 @@ from pt_codegen.elementary.functions import build  # noqa: E402
 from pt_codegen.elementary.names import NAMES  # noqa: E402
 
 BEGIN, END = "<!-- elementary:begin -->", "<!-- elementary:end -->"
-#: The arguments the committed designs pass: exp(rho*r*Ts) and cos(rho*b*Ts) with rho up to
+#: The arguments the committed designs pass: exp(rho*r*Ts), expm1(rho*r*Ts) and cos(rho*b*Ts) with rho up to
 #: rho0/mu1 (|x| < 1 for every preset), tanh(s/k0) (any value): the sweeps below cover them.
-STEP_SPANS = {"exp": (-1.0, 0.0), "cos": (-1.0, 1.0), "sin": (-1.0, 1.0), "tanh": (-10.0, 10.0)}
+STEP_SPANS = {"exp": (-1.0, 0.0), "expm1": (-1.0, 0.0), "cos": (-1.0, 1.0), "sin": (-1.0, 1.0), "tanh": (-10.0, 10.0)}
+#: The kernel a function evaluates (expm1 shares exp's).
+KERNEL = {"expm1": "exp"}
 
 
 def table() -> str:
@@ -31,7 +33,7 @@ def table() -> str:
             full = measure(name, precision)
             step = measure(name, precision, span=STEP_SPANS[name])
             ops, _ = build(name, precision)
-            out.append(f"| {name} | {'float32' if precision == 'single' else 'float64'} | {DEGREES[precision][name]} | {len(ops)} | "
+            out.append(f"| {name} | {'float32' if precision == 'single' else 'float64'} | {DEGREES[precision][KERNEL.get(name, name)]} | {len(ops)} | "
                        f"[{full.lo:.7g}, {full.hi:.7g}] | {full.points:,} | {full.max_ulp:.3f} | {ACCURACY[precision][name]} | "
                        f"{step.max_ulp:.3f} on [{step.lo:g}, {step.hi:g}] |")
             print(out[-1], flush=True)

@@ -31,6 +31,7 @@ from pt_codegen.design import load_design  # noqa: E402
 from pt_codegen.phases import switch_samples  # noqa: E402
 from pt_codegen.simulate import simulate_sampled  # noqa: E402
 from pt_codegen.steppers import CStepper, generated_dir_for  # noqa: E402
+from pt_codegen.zoh_accuracy import gain_errors, phi_basis_errors  # noqa: E402
 
 T_END = 10.0
 #: (label, preset, overrides): the paper's presets, and sim-a with k0 = 1e4, whose sampled
@@ -155,7 +156,7 @@ def page(results: list[dict]) -> str:
     add("")
     add("`pt-codegen generate DESIGN --precision single` (design key `design.precision = \"single\"`) writes the")
     add("same step in float32: every variable and constant `float`, `f`-suffixed literals, float32 `tanh`,")
-    add("`exp`, `cos` generated from + - * / and comparisons (`docs/elementary.md`; no C library call),")
+    add("`exp`, `expm1`, `sin` generated from + - * / and comparisons (`docs/elementary.md`; no C library call),")
     add("`fminf`/`fmaxf`, `fabsf`, `(float)tick`; the default name gets the suffix `_f32`, the")
     add("manifest says `\"precision\": \"float\"`.  It compiles with no diagnostic under the strict flags plus")
     add("`-Wdouble-promotion -Wfloat-conversion` with gcc and clang (`tests/test_codegen.py`,")
@@ -224,6 +225,7 @@ def page(results: list[dict]) -> str:
     for r in results:
         add(f"| {r['preset']} | {g(r['e1_after_T2'][0])} / {g(r['e1_after_T2'][1])} | {g(r['dtilde_after_T1'][0])} / {g(r['dtilde_after_T1'][1])} |")
     add("")
+    L += gain_section()
     add("## How the float32 design is verified")
     add("")
     add("* **Python reference.**  The reference and the C are printed by independent printers from one")
@@ -231,7 +233,7 @@ def page(results: list[dict]) -> str:
     add("  in the same order (the C built with `-ffp-contract=off`); in single precision")
     add("  every `+ - * /` is rounded to float32 (`_f`, via `struct`).  That emulation is exact: a double")
     add("  `+ - * /` or `sqrt` of float32 operands, rounded to float32, equals the float32 operation")
-    add("  (53 >= 2*24 + 2 bits).  `tanh`, `exp`, `cos` are not the C library's: the lowering expands each")
+    add("  (53 >= 2*24 + 2 bits).  `tanh`, `exp`, `expm1`, `sin` are not the C library's: the lowering expands each")
     add("  call into + - * / and comparisons (`pt_codegen/elementary`, about an ulp from the exact value,")
     add("  `docs/elementary.md`), which both printers print, so the C and the reference agree bit for bit")
     add("  (`pt-codegen verify`: bit patterns compared, every field equal; hypothesis tests in")
@@ -246,6 +248,38 @@ def page(results: list[dict]) -> str:
     add("  clang): `-ffp-contract=fast` on an FMA target changes the roundings.")
     add("")
     return "\n".join(L) + "\n"
+
+
+#: rho values of the gain table: the exp preset's range (rho0*Gamma1 from 500 to 1000), sim-a's
+#: (1833 to 2750) and beyond on both sides.
+GAIN_RHOS = (100.0, 200.0, 500.0, 1000.0, 2000.0, 2750.0, 5000.0)
+
+
+def gain_section() -> list[str]:
+    """The zoh observer's gain L(rho) against a 50-digit reference, emitted step and Phi basis."""
+    out = ["## The zoh observer's gain L(rho)", "",
+           "The gain the emitted step computes (its printed reference run for one sample with rho0 set for",
+           "each rho; bit for bit the C's) against Ackermann's formula on the exact ZOH model in mpmath at 50",
+           "digits (`pt_codegen/zoh_accuracy.py`).  The step forms the desired polynomial in q = z - 1 from",
+           "expm1 and sin(theta/2) and applies it in N = Phi - I (`docs/design.md`); \"Phi basis\" is the",
+           "formula it replaced (L = Ack0 + c1 Ack1 + c2 Ack2 + c3 Ack3, c1..c3 from exp and cos, L3 =",
+           "w3 (1 + c1 + c2 + c3)), evaluated with numpy in the same precision.  Error: the largest over",
+           "L1..L3 of |L_i - exact| / max(|exact|, |Phi_i1 - exact|), i.e. relative to the gain or to the",
+           "error-map entry it sets, whichever is larger (L2 passes through 0 near rho = 500 for sim-a).",
+           "`tests/test_zoh_gain.py` holds the step to 1e-6 (float32) and 4e-15 (double) from rho = 100",
+           "to 5000 and checks that the Phi basis breaks that.", "",
+           "| preset | precision | " + " | ".join(f"rho = {r:g}" for r in GAIN_RHOS) + " |",
+           "|---|---|" + "---:|" * len(GAIN_RHOS)]
+    for preset in ("sim-a", "exp"):
+        for precision in ("single", "double"):
+            d = load_design("pteso_ptsmc", preset)
+            d = d.with_values(design__precision="single") if precision == "single" else d
+            step = gain_errors(d, list(GAIN_RHOS))
+            old = phi_basis_errors(d, list(GAIN_RHOS))
+            name = "float32" if precision == "single" else "double"
+            out.append(f"| {preset} | {name}: step | " + " | ".join(f"{e.worst:.1e}" for e in step) + " |")
+            out.append(f"| {preset} | {name}: Phi basis | " + " | ".join(f"{e.worst:.1e}" for e in old) + " |")
+    return out + [""]
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -48,6 +48,14 @@ def _exp(x):
         return math.inf
 
 
+def _expm1(x):
+    """C's expm1: overflows to inf (no exception)."""
+    try:
+        return math.expm1(x)
+    except OverflowError:
+        return math.inf
+
+
 def _cos(x):
     """C's cos: NaN for an infinite argument (no exception)."""
     return math.nan if math.isinf(x) else math.cos(x)

@@ -25,18 +25,15 @@ static const float Phi_22 = 0.7751611f; /* Phi = expm(A_e*Ts), ZOH of (2) over (
 static const float Phi_23 = 8.855009e-05f; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
 static const float Bd_1 = 0.24251238f; /* Bd = int_0^Ts expm(A_e*tau) d tau * B_e */
 static const float Bd_2 = 4653.307f; /* Bd = int_0^Ts expm(A_e*tau) d tau * B_e */
-static const float Ack0_1 = 2.760363f; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3) */
-static const float Ack0_2 = 20678.953f; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3) */
-static const float Ack0_3 = 112628780.0f; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3) */
-static const float Ack1_2 = 14177.194f; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack1 = Phi^2 O^-1 e3) */
-static const float Ack1_3 = 112628780.0f; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack1 = Phi^2 O^-1 e3) */
-static const float Ack2_2 = 5423.2666f; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack2 = Phi^1 O^-1 e3) */
-static const float Ack2_3 = 112628780.0f; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack2 = Phi^1 O^-1 e3) */
-static const float Ack3_2 = -5869.777f; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack3 = Phi^0 O^-1 e3) */
-static const float Ack3_3 = 112628780.0f; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack3 = Phi^0 O^-1 e3) */
+static const float NAck0_1 = -0.23963702f; /* Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck0 = N^3 O^-1 e3) */
+static const float NAck0_2 = 286.94727f; /* Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck0 = N^3 O^-1 e3) */
+static const float NAck1_2 = -2539.1155f; /* Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck1 = N^2 O^-1 e3) */
+static const float NAck2_2 = 11293.043f; /* Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck2 = N^1 O^-1 e3) */
+static const float NAck3_2 = -5869.777f; /* Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck3 = N^0 O^-1 e3) */
+static const float NAck3_3 = 112628780.0f; /* Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck3 = N^0 O^-1 e3) */
 static const float root_r1 = -0.0014759719f; /* real root of s^3 + l1 s^2 + l2 s + l3, times Ts */
 static const float root_a1 = -6.2014056e-05f; /* real part of a complex root pair, times Ts */
-static const float root_b1 = 0.00011442137f; /* imaginary part of a complex root pair, times Ts */
+static const float root_h1 = 5.7210684e-05f; /* half the imaginary part of a complex root pair, times Ts */
 static const float a0 = 3206600.0f; /* plant (2), folded at generation time */
 static const float a1 = 2372.0f; /* plant (2), folded at generation time */
 
@@ -171,6 +168,7 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
                 const float _t138 = rho * root_r1;
                 const float _t141 = _t138 * 1.442695f + 12582912.0f - 12582912.0f;
                 const float _t145 = _t138 - _t141 * 0.69311523f - _t141 * 3.1946183e-05f;
+                const float _t156 = _t145 + _t145 * _t145 * ((((0.0013926927f * _t145 + 0.008363774f) * _t145 + 0.04166655f) * _t145 + 0.16666573f) * _t145 + 0.5f);
                 const int _t158 = _t141 > 127.0f;
                 const int _t159 = _t141 < -64.0f;
                 const float _t165 = ((_t158) ? (_t141 - 1.0f) : (((_t159) ? (_t141 + 64.0f) : (_t141))));
@@ -193,62 +191,65 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
                 const float _t198 = ((_t193) ? (_t192 - 4.0f) : (_t192));
                 const int _t199 = _t198 >= 2.0f;
                 const float _t202 = ((_t199) ? (_t196 * ((_t166) ? (0.25f) : (4.0f))) : (_t196));
-                const float zr1 = ((_t138 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t138 < -103.972084f) ? (0.0f) : ((1.0f + (_t145 + _t145 * _t145 * ((((0.0013926927f * _t145 + 0.008363774f) * _t145 + 0.04166655f) * _t145 + 0.16666573f) * _t145 + 0.5f))) * ((_t158) ? (2.0f) : (((_t159) ? (5.421011e-20f) : (1.0f)))) * ((((_t199) ? (_t198 - 2.0f) : (_t198)) >= 1.0f) ? (_t202 * ((_t166) ? (0.5f) : (2.0f))) : (_t202)))))); /* real pole exp(r_i*Ts*rho) of the desired error map */
-                const float _t216 = rho * root_a1;
-                const float _t219 = _t216 * 1.442695f + 12582912.0f - 12582912.0f;
-                const float _t223 = _t216 - _t219 * 0.69311523f - _t219 * 3.1946183e-05f;
-                const int _t236 = _t219 > 127.0f;
-                const int _t237 = _t219 < -64.0f;
-                const float _t243 = ((_t236) ? (_t219 - 1.0f) : (((_t237) ? (_t219 + 64.0f) : (_t219))));
-                const int _t244 = _t243 < 0.0f;
-                const float _t246 = ((_t244) ? (-_t243) : (_t243));
-                const int _t247 = _t246 >= 64.0f;
-                const float _t250 = ((_t247) ? (1.0f * ((_t244) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-                const float _t252 = ((_t247) ? (_t246 - 64.0f) : (_t246));
-                const int _t253 = _t252 >= 32.0f;
-                const float _t256 = ((_t253) ? (_t250 * ((_t244) ? (2.3283064e-10f) : (4294967300.0f))) : (_t250));
-                const float _t258 = ((_t253) ? (_t252 - 32.0f) : (_t252));
-                const int _t259 = _t258 >= 16.0f;
-                const float _t262 = ((_t259) ? (_t256 * ((_t244) ? (1.5258789e-05f) : (65536.0f))) : (_t256));
-                const float _t264 = ((_t259) ? (_t258 - 16.0f) : (_t258));
-                const int _t265 = _t264 >= 8.0f;
-                const float _t268 = ((_t265) ? (_t262 * ((_t244) ? (0.00390625f) : (256.0f))) : (_t262));
-                const float _t270 = ((_t265) ? (_t264 - 8.0f) : (_t264));
-                const int _t271 = _t270 >= 4.0f;
-                const float _t274 = ((_t271) ? (_t268 * ((_t244) ? (0.0625f) : (16.0f))) : (_t268));
-                const float _t276 = ((_t271) ? (_t270 - 4.0f) : (_t270));
-                const int _t277 = _t276 >= 2.0f;
-                const float _t280 = ((_t277) ? (_t274 * ((_t244) ? (0.25f) : (4.0f))) : (_t274));
-                const float zm1 = ((_t216 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t216 < -103.972084f) ? (0.0f) : ((1.0f + (_t223 + _t223 * _t223 * ((((0.0013926927f * _t223 + 0.008363774f) * _t223 + 0.04166655f) * _t223 + 0.16666573f) * _t223 + 0.5f))) * ((_t236) ? (2.0f) : (((_t237) ? (5.421011e-20f) : (1.0f)))) * ((((_t277) ? (_t276 - 2.0f) : (_t276)) >= 1.0f) ? (_t280 * ((_t244) ? (0.5f) : (2.0f))) : (_t280)))))); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
-                const float _t294 = rho * root_b1;
-                const float _t297 = _t294 * 0.63661975f + 12582912.0f - 12582912.0f;
-                const float _t305 = _t294 - _t297 * 1.5708008f - _t297 * -4.4535846e-06f - _t297 * -8.706138e-10f - _t297 * 6.223372e-14f;
-                const float _t306 = _t297 * 0.25f;
-                const float _t308 = _t306 + 12582912.0f - 12582912.0f;
-                const float _t313 = _t297 - ((_t308 > _t306) ? (_t308 - 1.0f) : (_t308)) * 4.0f;
-                const float _t314 = _t305 * _t305;
-                const float _t323 = 1.0f - _t314 * 0.5f + _t314 * _t314 * ((2.453775e-05f * _t314 + -0.0013888255f) * _t314 + 0.041666664f);
-                const float _t332 = _t305 + _t305 * (_t314 * (((2.7237577e-06f * _t314 + -0.0001983999f) * _t314 + 0.008333332f) * _t314 + -0.16666667f));
-                const float _t344 = 1.7014118e+38f * 1.7014118e+38f;
-                const float tmp0 = 2.0f * zm1 * ((((_t294 < 0.0f) ? (-_t294) : (_t294)) <= 6432.411f) ? (((_t313 < 2.5f) ? (((_t313 < 1.5f) ? (((_t313 < 0.5f) ? (_t323) : (-_t332))) : (-_t323))) : (_t332))) : (_t344 - _t344));
-                const float cpoly1 = -tmp0 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
-                const float tmp1 = zm1 * zm1;
-                const float cpoly2 = tmp0 * zr1 + tmp1;
-                const float cpoly3 = -(tmp1 * zr1);
-                L1 = Ack0_1 + cpoly1; /* observer gain by Ackermann's formula */
-                L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3;
-                L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3;
+                const float zq1 = -((_t141 == 0.0f) ? (_t156) : (((_t141 == 1.0f) ? (_t156 * 2.0f + 1.0f) : (((_t141 == -1.0f) ? (_t156 * 0.5f - 0.5f) : (((_t138 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t138 < -103.972084f) ? (0.0f) : ((1.0f + _t156) * ((_t158) ? (2.0f) : (((_t159) ? (5.421011e-20f) : (1.0f)))) * ((((_t199) ? (_t198 - 2.0f) : (_t198)) >= 1.0f) ? (_t202 * ((_t166) ? (0.5f) : (2.0f))) : (_t202)))))) - 1.0f)))))); /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
+                const float _t228 = rho * root_a1;
+                const float _t231 = _t228 * 1.442695f + 12582912.0f - 12582912.0f;
+                const float _t235 = _t228 - _t231 * 0.69311523f - _t231 * 3.1946183e-05f;
+                const float _t246 = _t235 + _t235 * _t235 * ((((0.0013926927f * _t235 + 0.008363774f) * _t235 + 0.04166655f) * _t235 + 0.16666573f) * _t235 + 0.5f);
+                const int _t248 = _t231 > 127.0f;
+                const int _t249 = _t231 < -64.0f;
+                const float _t255 = ((_t248) ? (_t231 - 1.0f) : (((_t249) ? (_t231 + 64.0f) : (_t231))));
+                const int _t256 = _t255 < 0.0f;
+                const float _t258 = ((_t256) ? (-_t255) : (_t255));
+                const int _t259 = _t258 >= 64.0f;
+                const float _t262 = ((_t259) ? (1.0f * ((_t256) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+                const float _t264 = ((_t259) ? (_t258 - 64.0f) : (_t258));
+                const int _t265 = _t264 >= 32.0f;
+                const float _t268 = ((_t265) ? (_t262 * ((_t256) ? (2.3283064e-10f) : (4294967300.0f))) : (_t262));
+                const float _t270 = ((_t265) ? (_t264 - 32.0f) : (_t264));
+                const int _t271 = _t270 >= 16.0f;
+                const float _t274 = ((_t271) ? (_t268 * ((_t256) ? (1.5258789e-05f) : (65536.0f))) : (_t268));
+                const float _t276 = ((_t271) ? (_t270 - 16.0f) : (_t270));
+                const int _t277 = _t276 >= 8.0f;
+                const float _t280 = ((_t277) ? (_t274 * ((_t256) ? (0.00390625f) : (256.0f))) : (_t274));
+                const float _t282 = ((_t277) ? (_t276 - 8.0f) : (_t276));
+                const int _t283 = _t282 >= 4.0f;
+                const float _t286 = ((_t283) ? (_t280 * ((_t256) ? (0.0625f) : (16.0f))) : (_t280));
+                const float _t288 = ((_t283) ? (_t282 - 4.0f) : (_t282));
+                const int _t289 = _t288 >= 2.0f;
+                const float _t292 = ((_t289) ? (_t286 * ((_t256) ? (0.25f) : (4.0f))) : (_t286));
+                const float zem1 = ((_t231 == 0.0f) ? (_t246) : (((_t231 == 1.0f) ? (_t246 * 2.0f + 1.0f) : (((_t231 == -1.0f) ? (_t246 * 0.5f - 0.5f) : (((_t228 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t228 < -103.972084f) ? (0.0f) : ((1.0f + _t246) * ((_t248) ? (2.0f) : (((_t249) ? (5.421011e-20f) : (1.0f)))) * ((((_t289) ? (_t288 - 2.0f) : (_t288)) >= 1.0f) ? (_t292 * ((_t256) ? (0.5f) : (2.0f))) : (_t292)))))) - 1.0f)))))); /* m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta) */
+                const float _t317 = rho * root_h1;
+                const float _t320 = _t317 * 0.63661975f + 12582912.0f - 12582912.0f;
+                const float _t328 = _t317 - _t320 * 1.5708008f - _t320 * -4.4535846e-06f - _t320 * -8.706138e-10f - _t320 * 6.223372e-14f;
+                const float _t329 = _t320 * 0.25f;
+                const float _t331 = _t329 + 12582912.0f - 12582912.0f;
+                const float _t336 = _t320 - ((_t331 > _t329) ? (_t331 - 1.0f) : (_t331)) * 4.0f;
+                const float _t337 = _t328 * _t328;
+                const float _t346 = 1.0f - _t337 * 0.5f + _t337 * _t337 * ((2.453775e-05f * _t337 + -0.0013888255f) * _t337 + 0.041666664f);
+                const float _t355 = _t328 + _t328 * (_t337 * (((2.7237577e-06f * _t337 + -0.0001983999f) * _t337 + 0.008333332f) * _t337 + -0.16666667f));
+                const float _t367 = 1.7014118e+38f * 1.7014118e+38f;
+                const float zsh1 = ((((_t317 < 0.0f) ? (-_t317) : (_t317)) <= 6432.411f) ? (((_t336 < 2.5f) ? (((_t336 < 1.5f) ? (((_t336 < 0.5f) ? (_t355) : (_t346))) : (-_t355))) : (-_t346))) : (_t367 - _t367)); /* sin(theta/2), theta = beta_i*Ts*rho */
+                const float zg1 = zsh1 * zsh1 * (4.0f * zem1 + 4.0f); /* 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta)) */
+                const float zb1 = zg1 - 2.0f * zem1; /* q coefficient of the pair: 2*(1 - m*cos(theta)) > 0 */
+                const float zc1 = zem1 * zem1 + zg1; /* constant of the pair: |m*exp(i theta) - 1|^2 > 0 */
+                const float dpoly1 = zb1 + zq1; /* desired discrete polynomial in q = z - 1, coefficient */
+                const float dpoly2 = zb1 * zq1 + zc1;
+                const float dpoly3 = zc1 * zq1;
+                L1 = NAck0_1 + dpoly1; /* observer gain by Ackermann's formula in N = Phi - I */
+                L2 = NAck0_2 + NAck1_2 * dpoly1 + NAck2_2 * dpoly2 + NAck3_2 * dpoly3;
+                L3 = NAck3_3 * dpoly3;
             }
             const float e1 = y - xd; /* position tracking error at t_k, eq. (24) */
-            const float tmp2 = 0.083333336f * (Ts * Ts);
-            const float e2_bias = a0 * tmp2 * xh2 + a1 * tmp2 * xd_ddot; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
+            const float tmp0 = 0.083333336f * (Ts * Ts);
+            const float e2_bias = a0 * tmp0 * xh2 + a1 * tmp0 * xd_ddot; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
             const float e2 = e2_bias - xd_dot + xh2; /* velocity tracking error at t_k, eq. (24), as the sample's mean */
             float sigma1; /* set by the branch below */
             float sigma2;
             if (p->T2 > t) { /* phase of Gamma_2 at t_k */
                 const float Gamma2 = 1.0f / (p->T2 + p->mu2 - t); /* Gamma_2(t_k) for t < T2, Definition 2, eq. (4) */
-                const float tmp3 = Gamma2 * Gamma2;
-                sigma1 = Gamma2 * p->c1 + p->c2 * tmp3 + tmp3; /* d s / d e1 of (25) at t_k, differentiated */
+                const float tmp1 = Gamma2 * Gamma2;
+                sigma1 = Gamma2 * p->c1 + p->c2 * tmp1 + tmp1; /* d s / d e1 of (25) at t_k, differentiated */
                 sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
             } else {
                 const float Gamma2 = 1.0f / p->mu2; /* Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4) */
@@ -262,220 +263,220 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
             float sigma2_next;
             if (p->T2 > ((float)(tick + 1u)) / rate) { /* phase of Gamma_2 at t0 + Ts */
                 Gamma2_next = 1.0f / (p->T2 + p->mu2 - ((float)(tick + 1u)) / rate); /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */
-                const float tmp4 = Gamma2_next * Gamma2_next;
-                sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp4 + tmp4; /* d s / d e1 of (25) at t0 + Ts, differentiated */
+                const float tmp2 = Gamma2_next * Gamma2_next;
+                sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp2 + tmp2; /* d s / d e1 of (25) at t0 + Ts, differentiated */
                 sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
             } else {
                 Gamma2_next = 1.0f / p->mu2; /* Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4) */
                 sigma1_next = Gamma2_next * Gamma2_next * p->c2 + Gamma2_next * p->c1; /* d s / d e1 of (25) at t0 + Ts, differentiated */
                 sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
             }
-            const float tmp5 = Phi_12 * xh2 + Phi_13 * xh3;
-            const float q1 = Phi_11 * y - 0.5f * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp5 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
-            const float tmp6 = Phi_22 * xh2 + Phi_23 * xh3;
-            const float q2 = Phi_21 * y - Ts * xd_ddot + tmp6 - xd_dot;
+            const float tmp3 = Phi_12 * xh2 + Phi_13 * xh3;
+            const float q1 = Phi_11 * y - 0.5f * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp3 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
+            const float tmp4 = Phi_22 * xh2 + Phi_23 * xh3;
+            const float q2 = Phi_21 * y - Ts * xd_ddot + tmp4 - xd_dot;
             const float h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
-            const float tmp7 = h * p->k2;
-            const float delta_in = ((delta > tmp7) ? (tmp7) : (((delta < -tmp7) ? (-tmp7) : (delta)))); /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
-            const float tmp8 = delta_in + s;
-            const float r_be = tmp8; /* right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~ */
-            const float tmp9 = h * p->k1 + 1.0f;
-            const float tmp10 = fabsf(r_be);
-            const float tmp11 = 1.0f / p->k0;
-            const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * fmaxf((tmp10 - tmp7) / tmp9, tmp10 / (h * (p->k1 + p->k2 * tmp11) + 1.0f)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
-            const float _t466 = tmp11 * z_0;
-            const int _t467 = _t466 < 0.0f;
-            const float _t469 = ((_t467) ? (-_t466) : (_t466));
-            const float _t470 = _t466 * _t466;
-            const float _t484 = _t469 * 2.0f;
-            const float _t487 = _t484 * 1.442695f + 12582912.0f - 12582912.0f;
-            const float _t491 = _t484 - _t487 * 0.69311523f - _t487 * 3.1946183e-05f;
-            const int _t504 = _t487 > 127.0f;
-            const int _t505 = _t487 < -64.0f;
-            const float _t511 = ((_t504) ? (_t487 - 1.0f) : (((_t505) ? (_t487 + 64.0f) : (_t487))));
-            const int _t512 = _t511 < 0.0f;
-            const float _t514 = ((_t512) ? (-_t511) : (_t511));
-            const int _t515 = _t514 >= 64.0f;
-            const float _t518 = ((_t515) ? (1.0f * ((_t512) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-            const float _t520 = ((_t515) ? (_t514 - 64.0f) : (_t514));
-            const int _t521 = _t520 >= 32.0f;
-            const float _t524 = ((_t521) ? (_t518 * ((_t512) ? (2.3283064e-10f) : (4294967300.0f))) : (_t518));
-            const float _t526 = ((_t521) ? (_t520 - 32.0f) : (_t520));
-            const int _t527 = _t526 >= 16.0f;
-            const float _t530 = ((_t527) ? (_t524 * ((_t512) ? (1.5258789e-05f) : (65536.0f))) : (_t524));
-            const float _t532 = ((_t527) ? (_t526 - 16.0f) : (_t526));
-            const int _t533 = _t532 >= 8.0f;
-            const float _t536 = ((_t533) ? (_t530 * ((_t512) ? (0.00390625f) : (256.0f))) : (_t530));
-            const float _t538 = ((_t533) ? (_t532 - 8.0f) : (_t532));
-            const int _t539 = _t538 >= 4.0f;
-            const float _t542 = ((_t539) ? (_t536 * ((_t512) ? (0.0625f) : (16.0f))) : (_t536));
-            const float _t544 = ((_t539) ? (_t538 - 4.0f) : (_t538));
-            const int _t545 = _t544 >= 2.0f;
-            const float _t548 = ((_t545) ? (_t542 * ((_t512) ? (0.25f) : (4.0f))) : (_t542));
-            const float _t564 = 1.0f - 2.0f / (((_t484 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t484 < -103.972084f) ? (0.0f) : ((1.0f + (_t491 + _t491 * _t491 * ((((0.0013926927f * _t491 + 0.008363774f) * _t491 + 0.04166655f) * _t491 + 0.16666573f) * _t491 + 0.5f))) * ((_t504) ? (2.0f) : (((_t505) ? (5.421011e-20f) : (1.0f)))) * ((((_t545) ? (_t544 - 2.0f) : (_t544)) >= 1.0f) ? (_t548 * ((_t512) ? (0.5f) : (2.0f))) : (_t548)))))) + 1.0f);
-            const float tmp12 = ((_t469 < 0.5625f) ? (_t466 + _t466 * (_t470 * (((((0.0024788957f * _t470 + -0.0084929885f) * _t470 + 0.021810347f) * _t470 + -0.053963907f) * _t470 + 0.13333322f) * _t470 + -0.33333334f))) : (((_t469 <= 9.357487f) ? (((_t467) ? (-_t564) : (_t564))) : (((_t469 > 9.357487f) ? (((_t467) ? (-1.0f) : (1.0f))) : (_t469))))));
-            const float tmp13 = tmp11 * tmp7;
-            const float z_1 = z_0 - (h * p->k2 * tmp12 - tmp8 + tmp9 * z_0) / (tmp13 * (1.0f - tmp12 * tmp12) + tmp9); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t586 = tmp11 * z_1;
-            const int _t587 = _t586 < 0.0f;
-            const float _t589 = ((_t587) ? (-_t586) : (_t586));
-            const float _t590 = _t586 * _t586;
-            const float _t604 = _t589 * 2.0f;
-            const float _t607 = _t604 * 1.442695f + 12582912.0f - 12582912.0f;
-            const float _t611 = _t604 - _t607 * 0.69311523f - _t607 * 3.1946183e-05f;
-            const int _t624 = _t607 > 127.0f;
-            const int _t625 = _t607 < -64.0f;
-            const float _t631 = ((_t624) ? (_t607 - 1.0f) : (((_t625) ? (_t607 + 64.0f) : (_t607))));
-            const int _t632 = _t631 < 0.0f;
-            const float _t634 = ((_t632) ? (-_t631) : (_t631));
-            const int _t635 = _t634 >= 64.0f;
-            const float _t638 = ((_t635) ? (1.0f * ((_t632) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-            const float _t640 = ((_t635) ? (_t634 - 64.0f) : (_t634));
-            const int _t641 = _t640 >= 32.0f;
-            const float _t644 = ((_t641) ? (_t638 * ((_t632) ? (2.3283064e-10f) : (4294967300.0f))) : (_t638));
-            const float _t646 = ((_t641) ? (_t640 - 32.0f) : (_t640));
-            const int _t647 = _t646 >= 16.0f;
-            const float _t650 = ((_t647) ? (_t644 * ((_t632) ? (1.5258789e-05f) : (65536.0f))) : (_t644));
-            const float _t652 = ((_t647) ? (_t646 - 16.0f) : (_t646));
-            const int _t653 = _t652 >= 8.0f;
-            const float _t656 = ((_t653) ? (_t650 * ((_t632) ? (0.00390625f) : (256.0f))) : (_t650));
-            const float _t658 = ((_t653) ? (_t652 - 8.0f) : (_t652));
-            const int _t659 = _t658 >= 4.0f;
-            const float _t662 = ((_t659) ? (_t656 * ((_t632) ? (0.0625f) : (16.0f))) : (_t656));
-            const float _t664 = ((_t659) ? (_t658 - 4.0f) : (_t658));
-            const int _t665 = _t664 >= 2.0f;
-            const float _t668 = ((_t665) ? (_t662 * ((_t632) ? (0.25f) : (4.0f))) : (_t662));
-            const float _t684 = 1.0f - 2.0f / (((_t604 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t604 < -103.972084f) ? (0.0f) : ((1.0f + (_t611 + _t611 * _t611 * ((((0.0013926927f * _t611 + 0.008363774f) * _t611 + 0.04166655f) * _t611 + 0.16666573f) * _t611 + 0.5f))) * ((_t624) ? (2.0f) : (((_t625) ? (5.421011e-20f) : (1.0f)))) * ((((_t665) ? (_t664 - 2.0f) : (_t664)) >= 1.0f) ? (_t668 * ((_t632) ? (0.5f) : (2.0f))) : (_t668)))))) + 1.0f);
-            const float tmp14 = ((_t589 < 0.5625f) ? (_t586 + _t586 * (_t590 * (((((0.0024788957f * _t590 + -0.0084929885f) * _t590 + 0.021810347f) * _t590 + -0.053963907f) * _t590 + 0.13333322f) * _t590 + -0.33333334f))) : (((_t589 <= 9.357487f) ? (((_t587) ? (-_t684) : (_t684))) : (((_t589 > 9.357487f) ? (((_t587) ? (-1.0f) : (1.0f))) : (_t589))))));
-            const float z_2 = z_1 - (h * p->k2 * tmp14 - tmp8 + tmp9 * z_1) / (tmp13 * (1.0f - tmp14 * tmp14) + tmp9); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t705 = tmp11 * z_2;
-            const int _t706 = _t705 < 0.0f;
-            const float _t708 = ((_t706) ? (-_t705) : (_t705));
-            const float _t709 = _t705 * _t705;
-            const float _t723 = _t708 * 2.0f;
-            const float _t726 = _t723 * 1.442695f + 12582912.0f - 12582912.0f;
-            const float _t730 = _t723 - _t726 * 0.69311523f - _t726 * 3.1946183e-05f;
-            const int _t743 = _t726 > 127.0f;
-            const int _t744 = _t726 < -64.0f;
-            const float _t750 = ((_t743) ? (_t726 - 1.0f) : (((_t744) ? (_t726 + 64.0f) : (_t726))));
-            const int _t751 = _t750 < 0.0f;
-            const float _t753 = ((_t751) ? (-_t750) : (_t750));
-            const int _t754 = _t753 >= 64.0f;
-            const float _t757 = ((_t754) ? (1.0f * ((_t751) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-            const float _t759 = ((_t754) ? (_t753 - 64.0f) : (_t753));
-            const int _t760 = _t759 >= 32.0f;
-            const float _t763 = ((_t760) ? (_t757 * ((_t751) ? (2.3283064e-10f) : (4294967300.0f))) : (_t757));
-            const float _t765 = ((_t760) ? (_t759 - 32.0f) : (_t759));
-            const int _t766 = _t765 >= 16.0f;
-            const float _t769 = ((_t766) ? (_t763 * ((_t751) ? (1.5258789e-05f) : (65536.0f))) : (_t763));
-            const float _t771 = ((_t766) ? (_t765 - 16.0f) : (_t765));
-            const int _t772 = _t771 >= 8.0f;
-            const float _t775 = ((_t772) ? (_t769 * ((_t751) ? (0.00390625f) : (256.0f))) : (_t769));
-            const float _t777 = ((_t772) ? (_t771 - 8.0f) : (_t771));
-            const int _t778 = _t777 >= 4.0f;
-            const float _t781 = ((_t778) ? (_t775 * ((_t751) ? (0.0625f) : (16.0f))) : (_t775));
-            const float _t783 = ((_t778) ? (_t777 - 4.0f) : (_t777));
-            const int _t784 = _t783 >= 2.0f;
-            const float _t787 = ((_t784) ? (_t781 * ((_t751) ? (0.25f) : (4.0f))) : (_t781));
-            const float _t803 = 1.0f - 2.0f / (((_t723 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t723 < -103.972084f) ? (0.0f) : ((1.0f + (_t730 + _t730 * _t730 * ((((0.0013926927f * _t730 + 0.008363774f) * _t730 + 0.04166655f) * _t730 + 0.16666573f) * _t730 + 0.5f))) * ((_t743) ? (2.0f) : (((_t744) ? (5.421011e-20f) : (1.0f)))) * ((((_t784) ? (_t783 - 2.0f) : (_t783)) >= 1.0f) ? (_t787 * ((_t751) ? (0.5f) : (2.0f))) : (_t787)))))) + 1.0f);
-            const float tmp15 = ((_t708 < 0.5625f) ? (_t705 + _t705 * (_t709 * (((((0.0024788957f * _t709 + -0.0084929885f) * _t709 + 0.021810347f) * _t709 + -0.053963907f) * _t709 + 0.13333322f) * _t709 + -0.33333334f))) : (((_t708 <= 9.357487f) ? (((_t706) ? (-_t803) : (_t803))) : (((_t708 > 9.357487f) ? (((_t706) ? (-1.0f) : (1.0f))) : (_t708))))));
-            const float z_3 = z_2 - (h * p->k2 * tmp15 - tmp8 + tmp9 * z_2) / (tmp13 * (1.0f - tmp15 * tmp15) + tmp9); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t824 = tmp11 * z_3;
-            const int _t825 = _t824 < 0.0f;
-            const float _t827 = ((_t825) ? (-_t824) : (_t824));
-            const float _t828 = _t824 * _t824;
-            const float _t842 = _t827 * 2.0f;
-            const float _t845 = _t842 * 1.442695f + 12582912.0f - 12582912.0f;
-            const float _t849 = _t842 - _t845 * 0.69311523f - _t845 * 3.1946183e-05f;
-            const int _t862 = _t845 > 127.0f;
-            const int _t863 = _t845 < -64.0f;
-            const float _t869 = ((_t862) ? (_t845 - 1.0f) : (((_t863) ? (_t845 + 64.0f) : (_t845))));
-            const int _t870 = _t869 < 0.0f;
-            const float _t872 = ((_t870) ? (-_t869) : (_t869));
-            const int _t873 = _t872 >= 64.0f;
-            const float _t876 = ((_t873) ? (1.0f * ((_t870) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-            const float _t878 = ((_t873) ? (_t872 - 64.0f) : (_t872));
-            const int _t879 = _t878 >= 32.0f;
-            const float _t882 = ((_t879) ? (_t876 * ((_t870) ? (2.3283064e-10f) : (4294967300.0f))) : (_t876));
-            const float _t884 = ((_t879) ? (_t878 - 32.0f) : (_t878));
-            const int _t885 = _t884 >= 16.0f;
-            const float _t888 = ((_t885) ? (_t882 * ((_t870) ? (1.5258789e-05f) : (65536.0f))) : (_t882));
-            const float _t890 = ((_t885) ? (_t884 - 16.0f) : (_t884));
-            const int _t891 = _t890 >= 8.0f;
-            const float _t894 = ((_t891) ? (_t888 * ((_t870) ? (0.00390625f) : (256.0f))) : (_t888));
-            const float _t896 = ((_t891) ? (_t890 - 8.0f) : (_t890));
-            const int _t897 = _t896 >= 4.0f;
-            const float _t900 = ((_t897) ? (_t894 * ((_t870) ? (0.0625f) : (16.0f))) : (_t894));
-            const float _t902 = ((_t897) ? (_t896 - 4.0f) : (_t896));
-            const int _t903 = _t902 >= 2.0f;
-            const float _t906 = ((_t903) ? (_t900 * ((_t870) ? (0.25f) : (4.0f))) : (_t900));
-            const float _t922 = 1.0f - 2.0f / (((_t842 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t842 < -103.972084f) ? (0.0f) : ((1.0f + (_t849 + _t849 * _t849 * ((((0.0013926927f * _t849 + 0.008363774f) * _t849 + 0.04166655f) * _t849 + 0.16666573f) * _t849 + 0.5f))) * ((_t862) ? (2.0f) : (((_t863) ? (5.421011e-20f) : (1.0f)))) * ((((_t903) ? (_t902 - 2.0f) : (_t902)) >= 1.0f) ? (_t906 * ((_t870) ? (0.5f) : (2.0f))) : (_t906)))))) + 1.0f);
-            const float tmp16 = ((_t827 < 0.5625f) ? (_t824 + _t824 * (_t828 * (((((0.0024788957f * _t828 + -0.0084929885f) * _t828 + 0.021810347f) * _t828 + -0.053963907f) * _t828 + 0.13333322f) * _t828 + -0.33333334f))) : (((_t827 <= 9.357487f) ? (((_t825) ? (-_t922) : (_t922))) : (((_t827 > 9.357487f) ? (((_t825) ? (-1.0f) : (1.0f))) : (_t827))))));
-            const float z_4 = z_3 - (h * p->k2 * tmp16 - tmp8 + tmp9 * z_3) / (tmp13 * (1.0f - tmp16 * tmp16) + tmp9); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t943 = tmp11 * z_4;
-            const int _t944 = _t943 < 0.0f;
-            const float _t946 = ((_t944) ? (-_t943) : (_t943));
-            const float _t947 = _t943 * _t943;
-            const float _t961 = _t946 * 2.0f;
-            const float _t964 = _t961 * 1.442695f + 12582912.0f - 12582912.0f;
-            const float _t968 = _t961 - _t964 * 0.69311523f - _t964 * 3.1946183e-05f;
-            const int _t981 = _t964 > 127.0f;
-            const int _t982 = _t964 < -64.0f;
-            const float _t988 = ((_t981) ? (_t964 - 1.0f) : (((_t982) ? (_t964 + 64.0f) : (_t964))));
-            const int _t989 = _t988 < 0.0f;
-            const float _t991 = ((_t989) ? (-_t988) : (_t988));
-            const int _t992 = _t991 >= 64.0f;
-            const float _t995 = ((_t992) ? (1.0f * ((_t989) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-            const float _t997 = ((_t992) ? (_t991 - 64.0f) : (_t991));
-            const int _t998 = _t997 >= 32.0f;
-            const float _t1001 = ((_t998) ? (_t995 * ((_t989) ? (2.3283064e-10f) : (4294967300.0f))) : (_t995));
-            const float _t1003 = ((_t998) ? (_t997 - 32.0f) : (_t997));
-            const int _t1004 = _t1003 >= 16.0f;
-            const float _t1007 = ((_t1004) ? (_t1001 * ((_t989) ? (1.5258789e-05f) : (65536.0f))) : (_t1001));
-            const float _t1009 = ((_t1004) ? (_t1003 - 16.0f) : (_t1003));
-            const int _t1010 = _t1009 >= 8.0f;
-            const float _t1013 = ((_t1010) ? (_t1007 * ((_t989) ? (0.00390625f) : (256.0f))) : (_t1007));
-            const float _t1015 = ((_t1010) ? (_t1009 - 8.0f) : (_t1009));
-            const int _t1016 = _t1015 >= 4.0f;
-            const float _t1019 = ((_t1016) ? (_t1013 * ((_t989) ? (0.0625f) : (16.0f))) : (_t1013));
-            const float _t1021 = ((_t1016) ? (_t1015 - 4.0f) : (_t1015));
-            const int _t1022 = _t1021 >= 2.0f;
-            const float _t1025 = ((_t1022) ? (_t1019 * ((_t989) ? (0.25f) : (4.0f))) : (_t1019));
-            const float _t1041 = 1.0f - 2.0f / (((_t961 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t961 < -103.972084f) ? (0.0f) : ((1.0f + (_t968 + _t968 * _t968 * ((((0.0013926927f * _t968 + 0.008363774f) * _t968 + 0.04166655f) * _t968 + 0.16666573f) * _t968 + 0.5f))) * ((_t981) ? (2.0f) : (((_t982) ? (5.421011e-20f) : (1.0f)))) * ((((_t1022) ? (_t1021 - 2.0f) : (_t1021)) >= 1.0f) ? (_t1025 * ((_t989) ? (0.5f) : (2.0f))) : (_t1025)))))) + 1.0f);
-            const float tmp17 = ((_t946 < 0.5625f) ? (_t943 + _t943 * (_t947 * (((((0.0024788957f * _t947 + -0.0084929885f) * _t947 + 0.021810347f) * _t947 + -0.053963907f) * _t947 + 0.13333322f) * _t947 + -0.33333334f))) : (((_t946 <= 9.357487f) ? (((_t944) ? (-_t1041) : (_t1041))) : (((_t946 > 9.357487f) ? (((_t944) ? (-1.0f) : (1.0f))) : (_t946))))));
-            const float z_5 = z_4 - (h * p->k2 * tmp17 - tmp8 + tmp9 * z_4) / (tmp13 * (1.0f - tmp17 * tmp17) + tmp9); /* Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t1062 = tmp11 * z_5;
-            const int _t1063 = _t1062 < 0.0f;
-            const float _t1065 = ((_t1063) ? (-_t1062) : (_t1062));
-            const float _t1066 = _t1062 * _t1062;
-            const float _t1080 = _t1065 * 2.0f;
-            const float _t1083 = _t1080 * 1.442695f + 12582912.0f - 12582912.0f;
-            const float _t1087 = _t1080 - _t1083 * 0.69311523f - _t1083 * 3.1946183e-05f;
-            const int _t1100 = _t1083 > 127.0f;
-            const int _t1101 = _t1083 < -64.0f;
-            const float _t1107 = ((_t1100) ? (_t1083 - 1.0f) : (((_t1101) ? (_t1083 + 64.0f) : (_t1083))));
-            const int _t1108 = _t1107 < 0.0f;
-            const float _t1110 = ((_t1108) ? (-_t1107) : (_t1107));
-            const int _t1111 = _t1110 >= 64.0f;
-            const float _t1114 = ((_t1111) ? (1.0f * ((_t1108) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-            const float _t1116 = ((_t1111) ? (_t1110 - 64.0f) : (_t1110));
-            const int _t1117 = _t1116 >= 32.0f;
-            const float _t1120 = ((_t1117) ? (_t1114 * ((_t1108) ? (2.3283064e-10f) : (4294967300.0f))) : (_t1114));
-            const float _t1122 = ((_t1117) ? (_t1116 - 32.0f) : (_t1116));
-            const int _t1123 = _t1122 >= 16.0f;
-            const float _t1126 = ((_t1123) ? (_t1120 * ((_t1108) ? (1.5258789e-05f) : (65536.0f))) : (_t1120));
-            const float _t1128 = ((_t1123) ? (_t1122 - 16.0f) : (_t1122));
-            const int _t1129 = _t1128 >= 8.0f;
-            const float _t1132 = ((_t1129) ? (_t1126 * ((_t1108) ? (0.00390625f) : (256.0f))) : (_t1126));
-            const float _t1134 = ((_t1129) ? (_t1128 - 8.0f) : (_t1128));
-            const int _t1135 = _t1134 >= 4.0f;
-            const float _t1138 = ((_t1135) ? (_t1132 * ((_t1108) ? (0.0625f) : (16.0f))) : (_t1132));
-            const float _t1140 = ((_t1135) ? (_t1134 - 4.0f) : (_t1134));
-            const int _t1141 = _t1140 >= 2.0f;
-            const float _t1144 = ((_t1141) ? (_t1138 * ((_t1108) ? (0.25f) : (4.0f))) : (_t1138));
-            const float _t1160 = 1.0f - 2.0f / (((_t1080 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t1080 < -103.972084f) ? (0.0f) : ((1.0f + (_t1087 + _t1087 * _t1087 * ((((0.0013926927f * _t1087 + 0.008363774f) * _t1087 + 0.04166655f) * _t1087 + 0.16666573f) * _t1087 + 0.5f))) * ((_t1100) ? (2.0f) : (((_t1101) ? (5.421011e-20f) : (1.0f)))) * ((((_t1141) ? (_t1140 - 2.0f) : (_t1140)) >= 1.0f) ? (_t1144 * ((_t1108) ? (0.5f) : (2.0f))) : (_t1144)))))) + 1.0f);
-            const float tmp18 = ((_t1065 < 0.5625f) ? (_t1062 + _t1062 * (_t1066 * (((((0.0024788957f * _t1066 + -0.0084929885f) * _t1066 + 0.021810347f) * _t1066 + -0.053963907f) * _t1066 + 0.13333322f) * _t1066 + -0.33333334f))) : (((_t1065 <= 9.357487f) ? (((_t1063) ? (-_t1160) : (_t1160))) : (((_t1065 > 9.357487f) ? (((_t1063) ? (-1.0f) : (1.0f))) : (_t1065))))));
-            const float z_6 = z_5 - (h * p->k2 * tmp18 - tmp8 + tmp9 * z_5) / (tmp13 * (1.0f - tmp18 * tmp18) + tmp9); /* Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float tmp5 = h * p->k2;
+            const float delta_in = ((delta > tmp5) ? (tmp5) : (((delta < -tmp5) ? (-tmp5) : (delta)))); /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
+            const float tmp6 = delta_in + s;
+            const float r_be = tmp6; /* right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~ */
+            const float tmp7 = 1.0f / p->k0;
+            const float tmp8 = h * p->k1 + 1.0f;
+            const float tmp9 = fabsf(r_be);
+            const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * fmaxf((tmp9 - tmp5) / tmp8, tmp9 / (h * (p->k1 + p->k2 * tmp7) + 1.0f)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
+            const float _t487 = tmp7 * z_0;
+            const int _t488 = _t487 < 0.0f;
+            const float _t490 = ((_t488) ? (-_t487) : (_t487));
+            const float _t491 = _t487 * _t487;
+            const float _t505 = _t490 * 2.0f;
+            const float _t508 = _t505 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t512 = _t505 - _t508 * 0.69311523f - _t508 * 3.1946183e-05f;
+            const int _t525 = _t508 > 127.0f;
+            const int _t526 = _t508 < -64.0f;
+            const float _t532 = ((_t525) ? (_t508 - 1.0f) : (((_t526) ? (_t508 + 64.0f) : (_t508))));
+            const int _t533 = _t532 < 0.0f;
+            const float _t535 = ((_t533) ? (-_t532) : (_t532));
+            const int _t536 = _t535 >= 64.0f;
+            const float _t539 = ((_t536) ? (1.0f * ((_t533) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t541 = ((_t536) ? (_t535 - 64.0f) : (_t535));
+            const int _t542 = _t541 >= 32.0f;
+            const float _t545 = ((_t542) ? (_t539 * ((_t533) ? (2.3283064e-10f) : (4294967300.0f))) : (_t539));
+            const float _t547 = ((_t542) ? (_t541 - 32.0f) : (_t541));
+            const int _t548 = _t547 >= 16.0f;
+            const float _t551 = ((_t548) ? (_t545 * ((_t533) ? (1.5258789e-05f) : (65536.0f))) : (_t545));
+            const float _t553 = ((_t548) ? (_t547 - 16.0f) : (_t547));
+            const int _t554 = _t553 >= 8.0f;
+            const float _t557 = ((_t554) ? (_t551 * ((_t533) ? (0.00390625f) : (256.0f))) : (_t551));
+            const float _t559 = ((_t554) ? (_t553 - 8.0f) : (_t553));
+            const int _t560 = _t559 >= 4.0f;
+            const float _t563 = ((_t560) ? (_t557 * ((_t533) ? (0.0625f) : (16.0f))) : (_t557));
+            const float _t565 = ((_t560) ? (_t559 - 4.0f) : (_t559));
+            const int _t566 = _t565 >= 2.0f;
+            const float _t569 = ((_t566) ? (_t563 * ((_t533) ? (0.25f) : (4.0f))) : (_t563));
+            const float _t585 = 1.0f - 2.0f / (((_t505 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t505 < -103.972084f) ? (0.0f) : ((1.0f + (_t512 + _t512 * _t512 * ((((0.0013926927f * _t512 + 0.008363774f) * _t512 + 0.04166655f) * _t512 + 0.16666573f) * _t512 + 0.5f))) * ((_t525) ? (2.0f) : (((_t526) ? (5.421011e-20f) : (1.0f)))) * ((((_t566) ? (_t565 - 2.0f) : (_t565)) >= 1.0f) ? (_t569 * ((_t533) ? (0.5f) : (2.0f))) : (_t569)))))) + 1.0f);
+            const float tmp10 = ((_t490 < 0.5625f) ? (_t487 + _t487 * (_t491 * (((((0.0024788957f * _t491 + -0.0084929885f) * _t491 + 0.021810347f) * _t491 + -0.053963907f) * _t491 + 0.13333322f) * _t491 + -0.33333334f))) : (((_t490 <= 9.357487f) ? (((_t488) ? (-_t585) : (_t585))) : (((_t490 > 9.357487f) ? (((_t488) ? (-1.0f) : (1.0f))) : (_t490))))));
+            const float tmp11 = tmp5 * tmp7;
+            const float z_1 = z_0 - (h * p->k2 * tmp10 - tmp6 + tmp8 * z_0) / (tmp11 * (1.0f - tmp10 * tmp10) + tmp8); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float _t607 = tmp7 * z_1;
+            const int _t608 = _t607 < 0.0f;
+            const float _t610 = ((_t608) ? (-_t607) : (_t607));
+            const float _t611 = _t607 * _t607;
+            const float _t625 = _t610 * 2.0f;
+            const float _t628 = _t625 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t632 = _t625 - _t628 * 0.69311523f - _t628 * 3.1946183e-05f;
+            const int _t645 = _t628 > 127.0f;
+            const int _t646 = _t628 < -64.0f;
+            const float _t652 = ((_t645) ? (_t628 - 1.0f) : (((_t646) ? (_t628 + 64.0f) : (_t628))));
+            const int _t653 = _t652 < 0.0f;
+            const float _t655 = ((_t653) ? (-_t652) : (_t652));
+            const int _t656 = _t655 >= 64.0f;
+            const float _t659 = ((_t656) ? (1.0f * ((_t653) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t661 = ((_t656) ? (_t655 - 64.0f) : (_t655));
+            const int _t662 = _t661 >= 32.0f;
+            const float _t665 = ((_t662) ? (_t659 * ((_t653) ? (2.3283064e-10f) : (4294967300.0f))) : (_t659));
+            const float _t667 = ((_t662) ? (_t661 - 32.0f) : (_t661));
+            const int _t668 = _t667 >= 16.0f;
+            const float _t671 = ((_t668) ? (_t665 * ((_t653) ? (1.5258789e-05f) : (65536.0f))) : (_t665));
+            const float _t673 = ((_t668) ? (_t667 - 16.0f) : (_t667));
+            const int _t674 = _t673 >= 8.0f;
+            const float _t677 = ((_t674) ? (_t671 * ((_t653) ? (0.00390625f) : (256.0f))) : (_t671));
+            const float _t679 = ((_t674) ? (_t673 - 8.0f) : (_t673));
+            const int _t680 = _t679 >= 4.0f;
+            const float _t683 = ((_t680) ? (_t677 * ((_t653) ? (0.0625f) : (16.0f))) : (_t677));
+            const float _t685 = ((_t680) ? (_t679 - 4.0f) : (_t679));
+            const int _t686 = _t685 >= 2.0f;
+            const float _t689 = ((_t686) ? (_t683 * ((_t653) ? (0.25f) : (4.0f))) : (_t683));
+            const float _t705 = 1.0f - 2.0f / (((_t625 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t625 < -103.972084f) ? (0.0f) : ((1.0f + (_t632 + _t632 * _t632 * ((((0.0013926927f * _t632 + 0.008363774f) * _t632 + 0.04166655f) * _t632 + 0.16666573f) * _t632 + 0.5f))) * ((_t645) ? (2.0f) : (((_t646) ? (5.421011e-20f) : (1.0f)))) * ((((_t686) ? (_t685 - 2.0f) : (_t685)) >= 1.0f) ? (_t689 * ((_t653) ? (0.5f) : (2.0f))) : (_t689)))))) + 1.0f);
+            const float tmp12 = ((_t610 < 0.5625f) ? (_t607 + _t607 * (_t611 * (((((0.0024788957f * _t611 + -0.0084929885f) * _t611 + 0.021810347f) * _t611 + -0.053963907f) * _t611 + 0.13333322f) * _t611 + -0.33333334f))) : (((_t610 <= 9.357487f) ? (((_t608) ? (-_t705) : (_t705))) : (((_t610 > 9.357487f) ? (((_t608) ? (-1.0f) : (1.0f))) : (_t610))))));
+            const float z_2 = z_1 - (h * p->k2 * tmp12 - tmp6 + tmp8 * z_1) / (tmp11 * (1.0f - tmp12 * tmp12) + tmp8); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float _t726 = tmp7 * z_2;
+            const int _t727 = _t726 < 0.0f;
+            const float _t729 = ((_t727) ? (-_t726) : (_t726));
+            const float _t730 = _t726 * _t726;
+            const float _t744 = _t729 * 2.0f;
+            const float _t747 = _t744 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t751 = _t744 - _t747 * 0.69311523f - _t747 * 3.1946183e-05f;
+            const int _t764 = _t747 > 127.0f;
+            const int _t765 = _t747 < -64.0f;
+            const float _t771 = ((_t764) ? (_t747 - 1.0f) : (((_t765) ? (_t747 + 64.0f) : (_t747))));
+            const int _t772 = _t771 < 0.0f;
+            const float _t774 = ((_t772) ? (-_t771) : (_t771));
+            const int _t775 = _t774 >= 64.0f;
+            const float _t778 = ((_t775) ? (1.0f * ((_t772) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t780 = ((_t775) ? (_t774 - 64.0f) : (_t774));
+            const int _t781 = _t780 >= 32.0f;
+            const float _t784 = ((_t781) ? (_t778 * ((_t772) ? (2.3283064e-10f) : (4294967300.0f))) : (_t778));
+            const float _t786 = ((_t781) ? (_t780 - 32.0f) : (_t780));
+            const int _t787 = _t786 >= 16.0f;
+            const float _t790 = ((_t787) ? (_t784 * ((_t772) ? (1.5258789e-05f) : (65536.0f))) : (_t784));
+            const float _t792 = ((_t787) ? (_t786 - 16.0f) : (_t786));
+            const int _t793 = _t792 >= 8.0f;
+            const float _t796 = ((_t793) ? (_t790 * ((_t772) ? (0.00390625f) : (256.0f))) : (_t790));
+            const float _t798 = ((_t793) ? (_t792 - 8.0f) : (_t792));
+            const int _t799 = _t798 >= 4.0f;
+            const float _t802 = ((_t799) ? (_t796 * ((_t772) ? (0.0625f) : (16.0f))) : (_t796));
+            const float _t804 = ((_t799) ? (_t798 - 4.0f) : (_t798));
+            const int _t805 = _t804 >= 2.0f;
+            const float _t808 = ((_t805) ? (_t802 * ((_t772) ? (0.25f) : (4.0f))) : (_t802));
+            const float _t824 = 1.0f - 2.0f / (((_t744 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t744 < -103.972084f) ? (0.0f) : ((1.0f + (_t751 + _t751 * _t751 * ((((0.0013926927f * _t751 + 0.008363774f) * _t751 + 0.04166655f) * _t751 + 0.16666573f) * _t751 + 0.5f))) * ((_t764) ? (2.0f) : (((_t765) ? (5.421011e-20f) : (1.0f)))) * ((((_t805) ? (_t804 - 2.0f) : (_t804)) >= 1.0f) ? (_t808 * ((_t772) ? (0.5f) : (2.0f))) : (_t808)))))) + 1.0f);
+            const float tmp13 = ((_t729 < 0.5625f) ? (_t726 + _t726 * (_t730 * (((((0.0024788957f * _t730 + -0.0084929885f) * _t730 + 0.021810347f) * _t730 + -0.053963907f) * _t730 + 0.13333322f) * _t730 + -0.33333334f))) : (((_t729 <= 9.357487f) ? (((_t727) ? (-_t824) : (_t824))) : (((_t729 > 9.357487f) ? (((_t727) ? (-1.0f) : (1.0f))) : (_t729))))));
+            const float z_3 = z_2 - (h * p->k2 * tmp13 - tmp6 + tmp8 * z_2) / (tmp11 * (1.0f - tmp13 * tmp13) + tmp8); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float _t845 = tmp7 * z_3;
+            const int _t846 = _t845 < 0.0f;
+            const float _t848 = ((_t846) ? (-_t845) : (_t845));
+            const float _t849 = _t845 * _t845;
+            const float _t863 = _t848 * 2.0f;
+            const float _t866 = _t863 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t870 = _t863 - _t866 * 0.69311523f - _t866 * 3.1946183e-05f;
+            const int _t883 = _t866 > 127.0f;
+            const int _t884 = _t866 < -64.0f;
+            const float _t890 = ((_t883) ? (_t866 - 1.0f) : (((_t884) ? (_t866 + 64.0f) : (_t866))));
+            const int _t891 = _t890 < 0.0f;
+            const float _t893 = ((_t891) ? (-_t890) : (_t890));
+            const int _t894 = _t893 >= 64.0f;
+            const float _t897 = ((_t894) ? (1.0f * ((_t891) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t899 = ((_t894) ? (_t893 - 64.0f) : (_t893));
+            const int _t900 = _t899 >= 32.0f;
+            const float _t903 = ((_t900) ? (_t897 * ((_t891) ? (2.3283064e-10f) : (4294967300.0f))) : (_t897));
+            const float _t905 = ((_t900) ? (_t899 - 32.0f) : (_t899));
+            const int _t906 = _t905 >= 16.0f;
+            const float _t909 = ((_t906) ? (_t903 * ((_t891) ? (1.5258789e-05f) : (65536.0f))) : (_t903));
+            const float _t911 = ((_t906) ? (_t905 - 16.0f) : (_t905));
+            const int _t912 = _t911 >= 8.0f;
+            const float _t915 = ((_t912) ? (_t909 * ((_t891) ? (0.00390625f) : (256.0f))) : (_t909));
+            const float _t917 = ((_t912) ? (_t911 - 8.0f) : (_t911));
+            const int _t918 = _t917 >= 4.0f;
+            const float _t921 = ((_t918) ? (_t915 * ((_t891) ? (0.0625f) : (16.0f))) : (_t915));
+            const float _t923 = ((_t918) ? (_t917 - 4.0f) : (_t917));
+            const int _t924 = _t923 >= 2.0f;
+            const float _t927 = ((_t924) ? (_t921 * ((_t891) ? (0.25f) : (4.0f))) : (_t921));
+            const float _t943 = 1.0f - 2.0f / (((_t863 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t863 < -103.972084f) ? (0.0f) : ((1.0f + (_t870 + _t870 * _t870 * ((((0.0013926927f * _t870 + 0.008363774f) * _t870 + 0.04166655f) * _t870 + 0.16666573f) * _t870 + 0.5f))) * ((_t883) ? (2.0f) : (((_t884) ? (5.421011e-20f) : (1.0f)))) * ((((_t924) ? (_t923 - 2.0f) : (_t923)) >= 1.0f) ? (_t927 * ((_t891) ? (0.5f) : (2.0f))) : (_t927)))))) + 1.0f);
+            const float tmp14 = ((_t848 < 0.5625f) ? (_t845 + _t845 * (_t849 * (((((0.0024788957f * _t849 + -0.0084929885f) * _t849 + 0.021810347f) * _t849 + -0.053963907f) * _t849 + 0.13333322f) * _t849 + -0.33333334f))) : (((_t848 <= 9.357487f) ? (((_t846) ? (-_t943) : (_t943))) : (((_t848 > 9.357487f) ? (((_t846) ? (-1.0f) : (1.0f))) : (_t848))))));
+            const float z_4 = z_3 - (h * p->k2 * tmp14 - tmp6 + tmp8 * z_3) / (tmp11 * (1.0f - tmp14 * tmp14) + tmp8); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float _t964 = tmp7 * z_4;
+            const int _t965 = _t964 < 0.0f;
+            const float _t967 = ((_t965) ? (-_t964) : (_t964));
+            const float _t968 = _t964 * _t964;
+            const float _t982 = _t967 * 2.0f;
+            const float _t985 = _t982 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t989 = _t982 - _t985 * 0.69311523f - _t985 * 3.1946183e-05f;
+            const int _t1002 = _t985 > 127.0f;
+            const int _t1003 = _t985 < -64.0f;
+            const float _t1009 = ((_t1002) ? (_t985 - 1.0f) : (((_t1003) ? (_t985 + 64.0f) : (_t985))));
+            const int _t1010 = _t1009 < 0.0f;
+            const float _t1012 = ((_t1010) ? (-_t1009) : (_t1009));
+            const int _t1013 = _t1012 >= 64.0f;
+            const float _t1016 = ((_t1013) ? (1.0f * ((_t1010) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t1018 = ((_t1013) ? (_t1012 - 64.0f) : (_t1012));
+            const int _t1019 = _t1018 >= 32.0f;
+            const float _t1022 = ((_t1019) ? (_t1016 * ((_t1010) ? (2.3283064e-10f) : (4294967300.0f))) : (_t1016));
+            const float _t1024 = ((_t1019) ? (_t1018 - 32.0f) : (_t1018));
+            const int _t1025 = _t1024 >= 16.0f;
+            const float _t1028 = ((_t1025) ? (_t1022 * ((_t1010) ? (1.5258789e-05f) : (65536.0f))) : (_t1022));
+            const float _t1030 = ((_t1025) ? (_t1024 - 16.0f) : (_t1024));
+            const int _t1031 = _t1030 >= 8.0f;
+            const float _t1034 = ((_t1031) ? (_t1028 * ((_t1010) ? (0.00390625f) : (256.0f))) : (_t1028));
+            const float _t1036 = ((_t1031) ? (_t1030 - 8.0f) : (_t1030));
+            const int _t1037 = _t1036 >= 4.0f;
+            const float _t1040 = ((_t1037) ? (_t1034 * ((_t1010) ? (0.0625f) : (16.0f))) : (_t1034));
+            const float _t1042 = ((_t1037) ? (_t1036 - 4.0f) : (_t1036));
+            const int _t1043 = _t1042 >= 2.0f;
+            const float _t1046 = ((_t1043) ? (_t1040 * ((_t1010) ? (0.25f) : (4.0f))) : (_t1040));
+            const float _t1062 = 1.0f - 2.0f / (((_t982 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t982 < -103.972084f) ? (0.0f) : ((1.0f + (_t989 + _t989 * _t989 * ((((0.0013926927f * _t989 + 0.008363774f) * _t989 + 0.04166655f) * _t989 + 0.16666573f) * _t989 + 0.5f))) * ((_t1002) ? (2.0f) : (((_t1003) ? (5.421011e-20f) : (1.0f)))) * ((((_t1043) ? (_t1042 - 2.0f) : (_t1042)) >= 1.0f) ? (_t1046 * ((_t1010) ? (0.5f) : (2.0f))) : (_t1046)))))) + 1.0f);
+            const float tmp15 = ((_t967 < 0.5625f) ? (_t964 + _t964 * (_t968 * (((((0.0024788957f * _t968 + -0.0084929885f) * _t968 + 0.021810347f) * _t968 + -0.053963907f) * _t968 + 0.13333322f) * _t968 + -0.33333334f))) : (((_t967 <= 9.357487f) ? (((_t965) ? (-_t1062) : (_t1062))) : (((_t967 > 9.357487f) ? (((_t965) ? (-1.0f) : (1.0f))) : (_t967))))));
+            const float z_5 = z_4 - (h * p->k2 * tmp15 - tmp6 + tmp8 * z_4) / (tmp11 * (1.0f - tmp15 * tmp15) + tmp8); /* Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float _t1083 = tmp7 * z_5;
+            const int _t1084 = _t1083 < 0.0f;
+            const float _t1086 = ((_t1084) ? (-_t1083) : (_t1083));
+            const float _t1087 = _t1083 * _t1083;
+            const float _t1101 = _t1086 * 2.0f;
+            const float _t1104 = _t1101 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t1108 = _t1101 - _t1104 * 0.69311523f - _t1104 * 3.1946183e-05f;
+            const int _t1121 = _t1104 > 127.0f;
+            const int _t1122 = _t1104 < -64.0f;
+            const float _t1128 = ((_t1121) ? (_t1104 - 1.0f) : (((_t1122) ? (_t1104 + 64.0f) : (_t1104))));
+            const int _t1129 = _t1128 < 0.0f;
+            const float _t1131 = ((_t1129) ? (-_t1128) : (_t1128));
+            const int _t1132 = _t1131 >= 64.0f;
+            const float _t1135 = ((_t1132) ? (1.0f * ((_t1129) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t1137 = ((_t1132) ? (_t1131 - 64.0f) : (_t1131));
+            const int _t1138 = _t1137 >= 32.0f;
+            const float _t1141 = ((_t1138) ? (_t1135 * ((_t1129) ? (2.3283064e-10f) : (4294967300.0f))) : (_t1135));
+            const float _t1143 = ((_t1138) ? (_t1137 - 32.0f) : (_t1137));
+            const int _t1144 = _t1143 >= 16.0f;
+            const float _t1147 = ((_t1144) ? (_t1141 * ((_t1129) ? (1.5258789e-05f) : (65536.0f))) : (_t1141));
+            const float _t1149 = ((_t1144) ? (_t1143 - 16.0f) : (_t1143));
+            const int _t1150 = _t1149 >= 8.0f;
+            const float _t1153 = ((_t1150) ? (_t1147 * ((_t1129) ? (0.00390625f) : (256.0f))) : (_t1147));
+            const float _t1155 = ((_t1150) ? (_t1149 - 8.0f) : (_t1149));
+            const int _t1156 = _t1155 >= 4.0f;
+            const float _t1159 = ((_t1156) ? (_t1153 * ((_t1129) ? (0.0625f) : (16.0f))) : (_t1153));
+            const float _t1161 = ((_t1156) ? (_t1155 - 4.0f) : (_t1155));
+            const int _t1162 = _t1161 >= 2.0f;
+            const float _t1165 = ((_t1162) ? (_t1159 * ((_t1129) ? (0.25f) : (4.0f))) : (_t1159));
+            const float _t1181 = 1.0f - 2.0f / (((_t1101 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t1101 < -103.972084f) ? (0.0f) : ((1.0f + (_t1108 + _t1108 * _t1108 * ((((0.0013926927f * _t1108 + 0.008363774f) * _t1108 + 0.04166655f) * _t1108 + 0.16666573f) * _t1108 + 0.5f))) * ((_t1121) ? (2.0f) : (((_t1122) ? (5.421011e-20f) : (1.0f)))) * ((((_t1162) ? (_t1161 - 2.0f) : (_t1161)) >= 1.0f) ? (_t1165 * ((_t1129) ? (0.5f) : (2.0f))) : (_t1165)))))) + 1.0f);
+            const float tmp16 = ((_t1086 < 0.5625f) ? (_t1083 + _t1083 * (_t1087 * (((((0.0024788957f * _t1087 + -0.0084929885f) * _t1087 + 0.021810347f) * _t1087 + -0.053963907f) * _t1087 + 0.13333322f) * _t1087 + -0.33333334f))) : (((_t1086 <= 9.357487f) ? (((_t1084) ? (-_t1181) : (_t1181))) : (((_t1086 > 9.357487f) ? (((_t1084) ? (-1.0f) : (1.0f))) : (_t1086))))));
+            const float z_6 = z_5 - (h * p->k2 * tmp16 - tmp6 + tmp8 * z_5) / (tmp11 * (1.0f - tmp16 * tmp16) + tmp8); /* Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
             const float s_target = z_6 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */
             const float s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2); /* s(t0 + Ts) predicted with u = 0 */
             const float s_gain = Bd_1 * sigma1_next + Bd_2 * sigma2_next; /* d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0) */
@@ -483,8 +484,8 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
             const float u = ((p->u_max < u_raw) ? (p->u_max) : (((p->u_min > u_raw) ? (p->u_min) : (u_raw)))); /* command limits [u_min, u_max] */
             const float s_pred_next = s_free + s_gain * u; /* s(t_k+1) the ZOH model predicts with the applied u */
             const float xt1 = y - xh1; /* innovation y - xh1 */
-            const float xh1_next = Bd_1 * u + L1 * xt1 + Phi_11 * xh1 + tmp5; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
-            const float xh2_next = Bd_2 * u + L2 * xt1 + Phi_21 * xh1 + tmp6;
+            const float xh1_next = Bd_1 * u + L1 * xt1 + Phi_11 * xh1 + tmp3; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
+            const float xh2_next = Bd_2 * u + L2 * xt1 + Phi_21 * xh1 + tmp4;
             const float xh3_next = L3 * xt1 + xh3;
             if (isfinite(u)
                 && isfinite(xh1_next)

@@ -34,18 +34,15 @@ Phi_22 = 0.77516108751297  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
 Phi_23 = 8.855009218677878e-05  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
 Bd_1 = 0.24251237511634827  # Bd = int_0^Ts expm(A_e*tau) d tau * B_e
 Bd_2 = 4653.30712890625  # Bd = int_0^Ts expm(A_e*tau) d tau * B_e
-Ack0_1 = 2.7603631019592285  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3)
-Ack0_2 = 20678.953125  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3)
-Ack0_3 = 112628784.0  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3)
-Ack1_2 = 14177.1943359375  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack1 = Phi^2 O^-1 e3)
-Ack1_3 = 112628784.0  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack1 = Phi^2 O^-1 e3)
-Ack2_2 = 5423.2666015625  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack2 = Phi^1 O^-1 e3)
-Ack2_3 = 112628784.0  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack2 = Phi^1 O^-1 e3)
-Ack3_2 = -5869.77685546875  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack3 = Phi^0 O^-1 e3)
-Ack3_3 = 112628784.0  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack3 = Phi^0 O^-1 e3)
+NAck0_1 = -0.23963701725006104  # Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck0 = N^3 O^-1 e3)
+NAck0_2 = 286.947265625  # Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck0 = N^3 O^-1 e3)
+NAck1_2 = -2539.115478515625  # Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck1 = N^2 O^-1 e3)
+NAck2_2 = 11293.04296875  # Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck2 = N^1 O^-1 e3)
+NAck3_2 = -5869.77685546875  # Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck3 = N^0 O^-1 e3)
+NAck3_3 = 112628784.0  # Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck3 = N^0 O^-1 e3)
 root_r1 = -0.0014759718906134367  # real root of s^3 + l1 s^2 + l2 s + l3, times Ts
 root_a1 = -6.201405631145462e-05  # real part of a complex root pair, times Ts
-root_b1 = 0.00011442136747064069  # imaginary part of a complex root pair, times Ts
+root_h1 = 5.7210683735320345e-05  # half the imaginary part of a complex root pair, times Ts
 a0 = 3206600.0  # plant (2), folded at generation time
 a1 = 2372.0  # plant (2), folded at generation time
 
@@ -64,6 +61,14 @@ def _exp(x):
     """C's exp: overflows to inf (no exception)."""
     try:
         return math.exp(x)
+    except OverflowError:
+        return math.inf
+
+
+def _expm1(x):
+    """C's expm1: overflows to inf (no exception)."""
+    try:
+        return math.expm1(x)
     except OverflowError:
         return math.inf
 
@@ -125,7 +130,7 @@ def _load_libm():
 
 
 _LIBM = _load_libm()
-_DOUBLE_OF = {"tanhf": math.tanh, "expf": _exp, "cosf": _cos, "sinf": _sin, "logf": _log, "atanf": math.atan}
+_DOUBLE_OF = {"tanhf": math.tanh, "expf": _exp, "expm1f": _expm1, "cosf": _cos, "sinf": _sin, "logf": _log, "atanf": math.atan}
 LIBM_FLOAT = False
 
 
@@ -349,6 +354,7 @@ def step(st, p, inp, out):
                 _t138 = _f(rho * root_r1)
                 _t141 = _f(_f(_f(_t138 * 1.4426950216293335) + 12582912.0) - 12582912.0)
                 _t145 = _f(_f(_t138 - _f(_t141 * 0.693115234375)) - _f(_t141 * 3.194618329871446e-05))
+                _t156 = _f(_t145 + _f(_f(_t145 * _t145) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t145) + 0.008363774046301842) * _t145) + 0.04166654869914055) * _t145) + 0.16666573286056519) * _t145) + 0.5)))
                 _t158 = _t141 > 127.0
                 _t159 = _t141 < -64.0
                 _t165 = (_f(_t141 - 1.0) if _t158 else (_f(_t141 + 64.0) if _t159 else _t141))
@@ -371,61 +377,64 @@ def step(st, p, inp, out):
                 _t198 = (_f(_t192 - 4.0) if _t193 else _t192)
                 _t199 = _t198 >= 2.0
                 _t202 = (_f(_t196 * (0.25 if _t166 else 4.0)) if _t199 else _t196)
-                zr1 = (_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t138 > 88.72283172607422 else (0.0 if _t138 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t145 + _f(_f(_t145 * _t145) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t145) + 0.008363774046301842) * _t145) + 0.04166654869914055) * _t145) + 0.16666573286056519) * _t145) + 0.5)))) * (2.0 if _t158 else (5.421010862427522e-20 if _t159 else 1.0))) * (_f(_t202 * (0.5 if _t166 else 2.0)) if (_f(_t198 - 2.0) if _t199 else _t198) >= 1.0 else _t202))))  # real pole exp(r_i*Ts*rho) of the desired error map
-                _t216 = _f(rho * root_a1)
-                _t219 = _f(_f(_f(_t216 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-                _t223 = _f(_f(_t216 - _f(_t219 * 0.693115234375)) - _f(_t219 * 3.194618329871446e-05))
-                _t236 = _t219 > 127.0
-                _t237 = _t219 < -64.0
-                _t243 = (_f(_t219 - 1.0) if _t236 else (_f(_t219 + 64.0) if _t237 else _t219))
-                _t244 = _t243 < 0.0
-                _t246 = (-_t243 if _t244 else _t243)
-                _t247 = _t246 >= 64.0
-                _t250 = (_f(1.0 * (5.421010862427522e-20 if _t244 else 1.8446744073709552e+19)) if _t247 else 1.0)
-                _t252 = (_f(_t246 - 64.0) if _t247 else _t246)
-                _t253 = _t252 >= 32.0
-                _t256 = (_f(_t250 * (2.3283064365386963e-10 if _t244 else 4294967296.0)) if _t253 else _t250)
-                _t258 = (_f(_t252 - 32.0) if _t253 else _t252)
-                _t259 = _t258 >= 16.0
-                _t262 = (_f(_t256 * (1.52587890625e-05 if _t244 else 65536.0)) if _t259 else _t256)
-                _t264 = (_f(_t258 - 16.0) if _t259 else _t258)
-                _t265 = _t264 >= 8.0
-                _t268 = (_f(_t262 * (0.00390625 if _t244 else 256.0)) if _t265 else _t262)
-                _t270 = (_f(_t264 - 8.0) if _t265 else _t264)
-                _t271 = _t270 >= 4.0
-                _t274 = (_f(_t268 * (0.0625 if _t244 else 16.0)) if _t271 else _t268)
-                _t276 = (_f(_t270 - 4.0) if _t271 else _t270)
-                _t277 = _t276 >= 2.0
-                _t280 = (_f(_t274 * (0.25 if _t244 else 4.0)) if _t277 else _t274)
-                zm1 = (_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t216 > 88.72283172607422 else (0.0 if _t216 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t223 + _f(_f(_t223 * _t223) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t223) + 0.008363774046301842) * _t223) + 0.04166654869914055) * _t223) + 0.16666573286056519) * _t223) + 0.5)))) * (2.0 if _t236 else (5.421010862427522e-20 if _t237 else 1.0))) * (_f(_t280 * (0.5 if _t244 else 2.0)) if (_f(_t276 - 2.0) if _t277 else _t276) >= 1.0 else _t280))))  # modulus exp(alpha_i*Ts*rho) of a complex pole pair
-                _t294 = _f(rho * root_b1)
-                _t297 = _f(_f(_f(_t294 * 0.6366197466850281) + 12582912.0) - 12582912.0)
-                _t305 = _f(_f(_f(_f(_t294 - _f(_t297 * 1.57080078125)) - _f(_t297 * -4.453584551811218e-06)) - _f(_t297 * -8.706138032721356e-10)) - _f(_t297 * 6.223371969669989e-14))
-                _t306 = _f(_t297 * 0.25)
-                _t308 = _f(_f(_t306 + 12582912.0) - 12582912.0)
-                _t313 = _f(_t297 - _f((_f(_t308 - 1.0) if _t308 > _t306 else _t308) * 4.0))
-                _t314 = _f(_t305 * _t305)
-                _t323 = _f(_f(1.0 - _f(_t314 * 0.5)) + _f(_f(_t314 * _t314) * _f(_f(_f(_f(2.4537750505260192e-05 * _t314) + -0.0013888254761695862) * _t314) + 0.0416666641831398)))
-                _t332 = _f(_t305 + _f(_t305 * _f(_t314 * _f(_f(_f(_f(_f(_f(2.7237576887273462e-06 * _t314) + -0.00019839989545289427) * _t314) + 0.008333331905305386) * _t314) + -0.1666666716337204))))
-                _t344 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
-                tmp0 = _f(_f(2.0 * zm1) * ((((_t323 if _t313 < 0.5 else -_t332) if _t313 < 1.5 else -_t323) if _t313 < 2.5 else _t332) if (-_t294 if _t294 < 0.0 else _t294) <= 6432.4111328125 else _f(_t344 - _t344)))
-                cpoly1 = _f(-tmp0 - zr1)  # desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient
-                tmp1 = _f(zm1 * zm1)
-                cpoly2 = _f(_f(tmp0 * zr1) + tmp1)
-                cpoly3 = -_f(tmp1 * zr1)
-                L1 = _f(Ack0_1 + cpoly1)  # observer gain by Ackermann's formula
-                L2 = _f(_f(_f(Ack0_2 + _f(Ack1_2 * cpoly1)) + _f(Ack2_2 * cpoly2)) + _f(Ack3_2 * cpoly3))
-                L3 = _f(_f(_f(Ack0_3 + _f(Ack1_3 * cpoly1)) + _f(Ack2_3 * cpoly2)) + _f(Ack3_3 * cpoly3))
+                zq1 = -(_t156 if _t141 == 0.0 else (_f(_f(_t156 * 2.0) + 1.0) if _t141 == 1.0 else (_f(_f(_t156 * 0.5) - 0.5) if _t141 == -1.0 else _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t138 > 88.72283172607422 else (0.0 if _t138 < -103.97208404541016 else _f(_f(_f(1.0 + _t156) * (2.0 if _t158 else (5.421010862427522e-20 if _t159 else 1.0))) * (_f(_t202 * (0.5 if _t166 else 2.0)) if (_f(_t198 - 2.0) if _t199 else _t198) >= 1.0 else _t202)))) - 1.0))))  # 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i
+                _t228 = _f(rho * root_a1)
+                _t231 = _f(_f(_f(_t228 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+                _t235 = _f(_f(_t228 - _f(_t231 * 0.693115234375)) - _f(_t231 * 3.194618329871446e-05))
+                _t246 = _f(_t235 + _f(_f(_t235 * _t235) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t235) + 0.008363774046301842) * _t235) + 0.04166654869914055) * _t235) + 0.16666573286056519) * _t235) + 0.5)))
+                _t248 = _t231 > 127.0
+                _t249 = _t231 < -64.0
+                _t255 = (_f(_t231 - 1.0) if _t248 else (_f(_t231 + 64.0) if _t249 else _t231))
+                _t256 = _t255 < 0.0
+                _t258 = (-_t255 if _t256 else _t255)
+                _t259 = _t258 >= 64.0
+                _t262 = (_f(1.0 * (5.421010862427522e-20 if _t256 else 1.8446744073709552e+19)) if _t259 else 1.0)
+                _t264 = (_f(_t258 - 64.0) if _t259 else _t258)
+                _t265 = _t264 >= 32.0
+                _t268 = (_f(_t262 * (2.3283064365386963e-10 if _t256 else 4294967296.0)) if _t265 else _t262)
+                _t270 = (_f(_t264 - 32.0) if _t265 else _t264)
+                _t271 = _t270 >= 16.0
+                _t274 = (_f(_t268 * (1.52587890625e-05 if _t256 else 65536.0)) if _t271 else _t268)
+                _t276 = (_f(_t270 - 16.0) if _t271 else _t270)
+                _t277 = _t276 >= 8.0
+                _t280 = (_f(_t274 * (0.00390625 if _t256 else 256.0)) if _t277 else _t274)
+                _t282 = (_f(_t276 - 8.0) if _t277 else _t276)
+                _t283 = _t282 >= 4.0
+                _t286 = (_f(_t280 * (0.0625 if _t256 else 16.0)) if _t283 else _t280)
+                _t288 = (_f(_t282 - 4.0) if _t283 else _t282)
+                _t289 = _t288 >= 2.0
+                _t292 = (_f(_t286 * (0.25 if _t256 else 4.0)) if _t289 else _t286)
+                zem1 = (_t246 if _t231 == 0.0 else (_f(_f(_t246 * 2.0) + 1.0) if _t231 == 1.0 else (_f(_f(_t246 * 0.5) - 0.5) if _t231 == -1.0 else _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t228 > 88.72283172607422 else (0.0 if _t228 < -103.97208404541016 else _f(_f(_f(1.0 + _t246) * (2.0 if _t248 else (5.421010862427522e-20 if _t249 else 1.0))) * (_f(_t292 * (0.5 if _t256 else 2.0)) if (_f(_t288 - 2.0) if _t289 else _t288) >= 1.0 else _t292)))) - 1.0))))  # m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta)
+                _t317 = _f(rho * root_h1)
+                _t320 = _f(_f(_f(_t317 * 0.6366197466850281) + 12582912.0) - 12582912.0)
+                _t328 = _f(_f(_f(_f(_t317 - _f(_t320 * 1.57080078125)) - _f(_t320 * -4.453584551811218e-06)) - _f(_t320 * -8.706138032721356e-10)) - _f(_t320 * 6.223371969669989e-14))
+                _t329 = _f(_t320 * 0.25)
+                _t331 = _f(_f(_t329 + 12582912.0) - 12582912.0)
+                _t336 = _f(_t320 - _f((_f(_t331 - 1.0) if _t331 > _t329 else _t331) * 4.0))
+                _t337 = _f(_t328 * _t328)
+                _t346 = _f(_f(1.0 - _f(_t337 * 0.5)) + _f(_f(_t337 * _t337) * _f(_f(_f(_f(2.4537750505260192e-05 * _t337) + -0.0013888254761695862) * _t337) + 0.0416666641831398)))
+                _t355 = _f(_t328 + _f(_t328 * _f(_t337 * _f(_f(_f(_f(_f(_f(2.7237576887273462e-06 * _t337) + -0.00019839989545289427) * _t337) + 0.008333331905305386) * _t337) + -0.1666666716337204))))
+                _t367 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
+                zsh1 = ((((_t355 if _t336 < 0.5 else _t346) if _t336 < 1.5 else -_t355) if _t336 < 2.5 else -_t346) if (-_t317 if _t317 < 0.0 else _t317) <= 6432.4111328125 else _f(_t367 - _t367))  # sin(theta/2), theta = beta_i*Ts*rho
+                zg1 = _f(_f(zsh1 * zsh1) * _f(_f(4.0 * zem1) + 4.0))  # 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta))
+                zb1 = _f(zg1 - _f(2.0 * zem1))  # q coefficient of the pair: 2*(1 - m*cos(theta)) > 0
+                zc1 = _f(_f(zem1 * zem1) + zg1)  # constant of the pair: |m*exp(i theta) - 1|^2 > 0
+                dpoly1 = _f(zb1 + zq1)  # desired discrete polynomial in q = z - 1, coefficient
+                dpoly2 = _f(_f(zb1 * zq1) + zc1)
+                dpoly3 = _f(zc1 * zq1)
+                L1 = _f(NAck0_1 + dpoly1)  # observer gain by Ackermann's formula in N = Phi - I
+                L2 = _f(_f(_f(NAck0_2 + _f(NAck1_2 * dpoly1)) + _f(NAck2_2 * dpoly2)) + _f(NAck3_2 * dpoly3))
+                L3 = _f(NAck3_3 * dpoly3)
             e1 = _f(y - xd)  # position tracking error at t_k, eq. (24)
-            tmp2 = _f(0.0833333358168602 * _f(Ts * Ts))
-            e2_bias = _f(_f(_f(a0 * tmp2) * xh2) + _f(_f(a1 * tmp2) * xd_ddot))  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
+            tmp0 = _f(0.0833333358168602 * _f(Ts * Ts))
+            e2_bias = _f(_f(_f(a0 * tmp0) * xh2) + _f(_f(a1 * tmp0) * xd_ddot))  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
             e2 = _f(_f(e2_bias - xd_dot) + xh2)  # velocity tracking error at t_k, eq. (24), as the sample's mean
             sigma1 = None  # set by the branch below
             sigma2 = None
             if _f(p.T2) > t:  # phase of Gamma_2 at t_k
                 Gamma2 = _f(_div(1.0, _f(_f(_f(p.T2) + _f(p.mu2)) - t)))  # Gamma_2(t_k) for t < T2, Definition 2, eq. (4)
-                tmp3 = _f(Gamma2 * Gamma2)
-                sigma1 = _f(_f(_f(Gamma2 * _f(p.c1)) + _f(_f(p.c2) * tmp3)) + tmp3)  # d s / d e1 of (25) at t_k, differentiated
+                tmp1 = _f(Gamma2 * Gamma2)
+                sigma1 = _f(_f(_f(Gamma2 * _f(p.c1)) + _f(_f(p.c2) * tmp1)) + tmp1)  # d s / d e1 of (25) at t_k, differentiated
                 sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
             else:
                 Gamma2 = _f(_div(1.0, _f(p.mu2)))  # Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4)
@@ -438,219 +447,219 @@ def step(st, p, inp, out):
             sigma2_next = None
             if _f(p.T2) > _f(_div(_f(float(((tick + 1) & 0xFFFFFFFF))), rate)):  # phase of Gamma_2 at t0 + Ts
                 Gamma2_next = _f(_div(1.0, _f(_f(_f(p.T2) + _f(p.mu2)) - _f(_div(_f(float(((tick + 1) & 0xFFFFFFFF))), rate)))))  # Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4)
-                tmp4 = _f(Gamma2_next * Gamma2_next)
-                sigma1_next = _f(_f(_f(Gamma2_next * _f(p.c1)) + _f(_f(p.c2) * tmp4)) + tmp4)  # d s / d e1 of (25) at t0 + Ts, differentiated
+                tmp2 = _f(Gamma2_next * Gamma2_next)
+                sigma1_next = _f(_f(_f(Gamma2_next * _f(p.c1)) + _f(_f(p.c2) * tmp2)) + tmp2)  # d s / d e1 of (25) at t0 + Ts, differentiated
                 sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
             else:
                 Gamma2_next = _f(_div(1.0, _f(p.mu2)))  # Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4)
                 sigma1_next = _f(_f(_f(Gamma2_next * Gamma2_next) * _f(p.c2)) + _f(Gamma2_next * _f(p.c1)))  # d s / d e1 of (25) at t0 + Ts, differentiated
                 sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
-            tmp5 = _f(_f(Phi_12 * xh2) + _f(Phi_13 * xh3))
-            q1 = _f(_f(_f(_f(_f(Phi_11 * y) - _f(_f(0.5 * _f(Ts * Ts)) * xd_ddot)) - _f(Ts * xd_dot)) + tmp5) - xd)  # error at t0 + Ts predicted with u = 0 (ZOH)
-            tmp6 = _f(_f(Phi_22 * xh2) + _f(Phi_23 * xh3))
-            q2 = _f(_f(_f(_f(Phi_21 * y) - _f(Ts * xd_ddot)) + tmp6) - xd_dot)
+            tmp3 = _f(_f(Phi_12 * xh2) + _f(Phi_13 * xh3))
+            q1 = _f(_f(_f(_f(_f(Phi_11 * y) - _f(_f(0.5 * _f(Ts * Ts)) * xd_ddot)) - _f(Ts * xd_dot)) + tmp3) - xd)  # error at t0 + Ts predicted with u = 0 (ZOH)
+            tmp4 = _f(_f(Phi_22 * xh2) + _f(Phi_23 * xh3))
+            q2 = _f(_f(_f(_f(Phi_21 * y) - _f(Ts * xd_ddot)) + tmp4) - xd_dot)
             h = _f(Gamma2_next * Ts)  # h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler
-            tmp7 = _f(h * _f(p.k2))
-            delta_in = (tmp7 if delta > tmp7 else (-tmp7 if delta < -tmp7 else delta))  # the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled
-            tmp8 = _f(delta_in + s)
-            r_be = tmp8  # right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~
-            tmp9 = _f(_f(h * _f(p.k1)) + 1.0)
-            tmp10 = math.fabs(r_be)
-            tmp11 = _f(_div(1.0, _f(p.k0)))
-            z_0 = _f((1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * _fmax(_f(_div(_f(tmp10 - tmp7), tmp9)), _f(_div(tmp10, _f(_f(h * _f(_f(p.k1) + _f(_f(p.k2) * tmp11))) + 1.0)))))  # Newton start: the bound of the root nearer 0 (monotone iteration)
-            _t466 = _f(tmp11 * z_0)
-            _t467 = _t466 < 0.0
-            _t469 = (-_t466 if _t467 else _t466)
-            _t470 = _f(_t466 * _t466)
-            _t484 = _f(_t469 * 2.0)
-            _t487 = _f(_f(_f(_t484 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-            _t491 = _f(_f(_t484 - _f(_t487 * 0.693115234375)) - _f(_t487 * 3.194618329871446e-05))
-            _t504 = _t487 > 127.0
-            _t505 = _t487 < -64.0
-            _t511 = (_f(_t487 - 1.0) if _t504 else (_f(_t487 + 64.0) if _t505 else _t487))
-            _t512 = _t511 < 0.0
-            _t514 = (-_t511 if _t512 else _t511)
-            _t515 = _t514 >= 64.0
-            _t518 = (_f(1.0 * (5.421010862427522e-20 if _t512 else 1.8446744073709552e+19)) if _t515 else 1.0)
-            _t520 = (_f(_t514 - 64.0) if _t515 else _t514)
-            _t521 = _t520 >= 32.0
-            _t524 = (_f(_t518 * (2.3283064365386963e-10 if _t512 else 4294967296.0)) if _t521 else _t518)
-            _t526 = (_f(_t520 - 32.0) if _t521 else _t520)
-            _t527 = _t526 >= 16.0
-            _t530 = (_f(_t524 * (1.52587890625e-05 if _t512 else 65536.0)) if _t527 else _t524)
-            _t532 = (_f(_t526 - 16.0) if _t527 else _t526)
-            _t533 = _t532 >= 8.0
-            _t536 = (_f(_t530 * (0.00390625 if _t512 else 256.0)) if _t533 else _t530)
-            _t538 = (_f(_t532 - 8.0) if _t533 else _t532)
-            _t539 = _t538 >= 4.0
-            _t542 = (_f(_t536 * (0.0625 if _t512 else 16.0)) if _t539 else _t536)
-            _t544 = (_f(_t538 - 4.0) if _t539 else _t538)
-            _t545 = _t544 >= 2.0
-            _t548 = (_f(_t542 * (0.25 if _t512 else 4.0)) if _t545 else _t542)
-            _t564 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t484 > 88.72283172607422 else (0.0 if _t484 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t491 + _f(_f(_t491 * _t491) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t491) + 0.008363774046301842) * _t491) + 0.04166654869914055) * _t491) + 0.16666573286056519) * _t491) + 0.5)))) * (2.0 if _t504 else (5.421010862427522e-20 if _t505 else 1.0))) * (_f(_t548 * (0.5 if _t512 else 2.0)) if (_f(_t544 - 2.0) if _t545 else _t544) >= 1.0 else _t548)))) + 1.0))))
-            tmp12 = (_f(_t466 + _f(_t466 * _f(_t470 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t470) + -0.008492988534271717) * _t470) + 0.021810347214341164) * _t470) + -0.053963907063007355) * _t470) + 0.133333221077919) * _t470) + -0.3333333432674408)))) if _t469 < 0.5625 else ((-_t564 if _t467 else _t564) if _t469 <= 9.357486724853516 else ((-1.0 if _t467 else 1.0) if _t469 > 9.357486724853516 else _t469)))
-            tmp13 = _f(tmp11 * tmp7)
-            z_1 = _f(z_0 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp12) - tmp8) + _f(tmp9 * z_0)), _f(_f(tmp13 * _f(1.0 - _f(tmp12 * tmp12))) + tmp9))))  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t586 = _f(tmp11 * z_1)
-            _t587 = _t586 < 0.0
-            _t589 = (-_t586 if _t587 else _t586)
-            _t590 = _f(_t586 * _t586)
-            _t604 = _f(_t589 * 2.0)
-            _t607 = _f(_f(_f(_t604 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-            _t611 = _f(_f(_t604 - _f(_t607 * 0.693115234375)) - _f(_t607 * 3.194618329871446e-05))
-            _t624 = _t607 > 127.0
-            _t625 = _t607 < -64.0
-            _t631 = (_f(_t607 - 1.0) if _t624 else (_f(_t607 + 64.0) if _t625 else _t607))
-            _t632 = _t631 < 0.0
-            _t634 = (-_t631 if _t632 else _t631)
-            _t635 = _t634 >= 64.0
-            _t638 = (_f(1.0 * (5.421010862427522e-20 if _t632 else 1.8446744073709552e+19)) if _t635 else 1.0)
-            _t640 = (_f(_t634 - 64.0) if _t635 else _t634)
-            _t641 = _t640 >= 32.0
-            _t644 = (_f(_t638 * (2.3283064365386963e-10 if _t632 else 4294967296.0)) if _t641 else _t638)
-            _t646 = (_f(_t640 - 32.0) if _t641 else _t640)
-            _t647 = _t646 >= 16.0
-            _t650 = (_f(_t644 * (1.52587890625e-05 if _t632 else 65536.0)) if _t647 else _t644)
-            _t652 = (_f(_t646 - 16.0) if _t647 else _t646)
-            _t653 = _t652 >= 8.0
-            _t656 = (_f(_t650 * (0.00390625 if _t632 else 256.0)) if _t653 else _t650)
-            _t658 = (_f(_t652 - 8.0) if _t653 else _t652)
-            _t659 = _t658 >= 4.0
-            _t662 = (_f(_t656 * (0.0625 if _t632 else 16.0)) if _t659 else _t656)
-            _t664 = (_f(_t658 - 4.0) if _t659 else _t658)
-            _t665 = _t664 >= 2.0
-            _t668 = (_f(_t662 * (0.25 if _t632 else 4.0)) if _t665 else _t662)
-            _t684 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t604 > 88.72283172607422 else (0.0 if _t604 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t611 + _f(_f(_t611 * _t611) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t611) + 0.008363774046301842) * _t611) + 0.04166654869914055) * _t611) + 0.16666573286056519) * _t611) + 0.5)))) * (2.0 if _t624 else (5.421010862427522e-20 if _t625 else 1.0))) * (_f(_t668 * (0.5 if _t632 else 2.0)) if (_f(_t664 - 2.0) if _t665 else _t664) >= 1.0 else _t668)))) + 1.0))))
-            tmp14 = (_f(_t586 + _f(_t586 * _f(_t590 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t590) + -0.008492988534271717) * _t590) + 0.021810347214341164) * _t590) + -0.053963907063007355) * _t590) + 0.133333221077919) * _t590) + -0.3333333432674408)))) if _t589 < 0.5625 else ((-_t684 if _t587 else _t684) if _t589 <= 9.357486724853516 else ((-1.0 if _t587 else 1.0) if _t589 > 9.357486724853516 else _t589)))
-            z_2 = _f(z_1 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp14) - tmp8) + _f(tmp9 * z_1)), _f(_f(tmp13 * _f(1.0 - _f(tmp14 * tmp14))) + tmp9))))  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t705 = _f(tmp11 * z_2)
-            _t706 = _t705 < 0.0
-            _t708 = (-_t705 if _t706 else _t705)
-            _t709 = _f(_t705 * _t705)
-            _t723 = _f(_t708 * 2.0)
-            _t726 = _f(_f(_f(_t723 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-            _t730 = _f(_f(_t723 - _f(_t726 * 0.693115234375)) - _f(_t726 * 3.194618329871446e-05))
-            _t743 = _t726 > 127.0
-            _t744 = _t726 < -64.0
-            _t750 = (_f(_t726 - 1.0) if _t743 else (_f(_t726 + 64.0) if _t744 else _t726))
-            _t751 = _t750 < 0.0
-            _t753 = (-_t750 if _t751 else _t750)
-            _t754 = _t753 >= 64.0
-            _t757 = (_f(1.0 * (5.421010862427522e-20 if _t751 else 1.8446744073709552e+19)) if _t754 else 1.0)
-            _t759 = (_f(_t753 - 64.0) if _t754 else _t753)
-            _t760 = _t759 >= 32.0
-            _t763 = (_f(_t757 * (2.3283064365386963e-10 if _t751 else 4294967296.0)) if _t760 else _t757)
-            _t765 = (_f(_t759 - 32.0) if _t760 else _t759)
-            _t766 = _t765 >= 16.0
-            _t769 = (_f(_t763 * (1.52587890625e-05 if _t751 else 65536.0)) if _t766 else _t763)
-            _t771 = (_f(_t765 - 16.0) if _t766 else _t765)
-            _t772 = _t771 >= 8.0
-            _t775 = (_f(_t769 * (0.00390625 if _t751 else 256.0)) if _t772 else _t769)
-            _t777 = (_f(_t771 - 8.0) if _t772 else _t771)
-            _t778 = _t777 >= 4.0
-            _t781 = (_f(_t775 * (0.0625 if _t751 else 16.0)) if _t778 else _t775)
-            _t783 = (_f(_t777 - 4.0) if _t778 else _t777)
-            _t784 = _t783 >= 2.0
-            _t787 = (_f(_t781 * (0.25 if _t751 else 4.0)) if _t784 else _t781)
-            _t803 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t723 > 88.72283172607422 else (0.0 if _t723 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t730 + _f(_f(_t730 * _t730) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t730) + 0.008363774046301842) * _t730) + 0.04166654869914055) * _t730) + 0.16666573286056519) * _t730) + 0.5)))) * (2.0 if _t743 else (5.421010862427522e-20 if _t744 else 1.0))) * (_f(_t787 * (0.5 if _t751 else 2.0)) if (_f(_t783 - 2.0) if _t784 else _t783) >= 1.0 else _t787)))) + 1.0))))
-            tmp15 = (_f(_t705 + _f(_t705 * _f(_t709 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t709) + -0.008492988534271717) * _t709) + 0.021810347214341164) * _t709) + -0.053963907063007355) * _t709) + 0.133333221077919) * _t709) + -0.3333333432674408)))) if _t708 < 0.5625 else ((-_t803 if _t706 else _t803) if _t708 <= 9.357486724853516 else ((-1.0 if _t706 else 1.0) if _t708 > 9.357486724853516 else _t708)))
-            z_3 = _f(z_2 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp15) - tmp8) + _f(tmp9 * z_2)), _f(_f(tmp13 * _f(1.0 - _f(tmp15 * tmp15))) + tmp9))))  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t824 = _f(tmp11 * z_3)
-            _t825 = _t824 < 0.0
-            _t827 = (-_t824 if _t825 else _t824)
-            _t828 = _f(_t824 * _t824)
-            _t842 = _f(_t827 * 2.0)
-            _t845 = _f(_f(_f(_t842 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-            _t849 = _f(_f(_t842 - _f(_t845 * 0.693115234375)) - _f(_t845 * 3.194618329871446e-05))
-            _t862 = _t845 > 127.0
-            _t863 = _t845 < -64.0
-            _t869 = (_f(_t845 - 1.0) if _t862 else (_f(_t845 + 64.0) if _t863 else _t845))
-            _t870 = _t869 < 0.0
-            _t872 = (-_t869 if _t870 else _t869)
-            _t873 = _t872 >= 64.0
-            _t876 = (_f(1.0 * (5.421010862427522e-20 if _t870 else 1.8446744073709552e+19)) if _t873 else 1.0)
-            _t878 = (_f(_t872 - 64.0) if _t873 else _t872)
-            _t879 = _t878 >= 32.0
-            _t882 = (_f(_t876 * (2.3283064365386963e-10 if _t870 else 4294967296.0)) if _t879 else _t876)
-            _t884 = (_f(_t878 - 32.0) if _t879 else _t878)
-            _t885 = _t884 >= 16.0
-            _t888 = (_f(_t882 * (1.52587890625e-05 if _t870 else 65536.0)) if _t885 else _t882)
-            _t890 = (_f(_t884 - 16.0) if _t885 else _t884)
-            _t891 = _t890 >= 8.0
-            _t894 = (_f(_t888 * (0.00390625 if _t870 else 256.0)) if _t891 else _t888)
-            _t896 = (_f(_t890 - 8.0) if _t891 else _t890)
-            _t897 = _t896 >= 4.0
-            _t900 = (_f(_t894 * (0.0625 if _t870 else 16.0)) if _t897 else _t894)
-            _t902 = (_f(_t896 - 4.0) if _t897 else _t896)
-            _t903 = _t902 >= 2.0
-            _t906 = (_f(_t900 * (0.25 if _t870 else 4.0)) if _t903 else _t900)
-            _t922 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t842 > 88.72283172607422 else (0.0 if _t842 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t849 + _f(_f(_t849 * _t849) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t849) + 0.008363774046301842) * _t849) + 0.04166654869914055) * _t849) + 0.16666573286056519) * _t849) + 0.5)))) * (2.0 if _t862 else (5.421010862427522e-20 if _t863 else 1.0))) * (_f(_t906 * (0.5 if _t870 else 2.0)) if (_f(_t902 - 2.0) if _t903 else _t902) >= 1.0 else _t906)))) + 1.0))))
-            tmp16 = (_f(_t824 + _f(_t824 * _f(_t828 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t828) + -0.008492988534271717) * _t828) + 0.021810347214341164) * _t828) + -0.053963907063007355) * _t828) + 0.133333221077919) * _t828) + -0.3333333432674408)))) if _t827 < 0.5625 else ((-_t922 if _t825 else _t922) if _t827 <= 9.357486724853516 else ((-1.0 if _t825 else 1.0) if _t827 > 9.357486724853516 else _t827)))
-            z_4 = _f(z_3 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp16) - tmp8) + _f(tmp9 * z_3)), _f(_f(tmp13 * _f(1.0 - _f(tmp16 * tmp16))) + tmp9))))  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t943 = _f(tmp11 * z_4)
-            _t944 = _t943 < 0.0
-            _t946 = (-_t943 if _t944 else _t943)
-            _t947 = _f(_t943 * _t943)
-            _t961 = _f(_t946 * 2.0)
-            _t964 = _f(_f(_f(_t961 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-            _t968 = _f(_f(_t961 - _f(_t964 * 0.693115234375)) - _f(_t964 * 3.194618329871446e-05))
-            _t981 = _t964 > 127.0
-            _t982 = _t964 < -64.0
-            _t988 = (_f(_t964 - 1.0) if _t981 else (_f(_t964 + 64.0) if _t982 else _t964))
-            _t989 = _t988 < 0.0
-            _t991 = (-_t988 if _t989 else _t988)
-            _t992 = _t991 >= 64.0
-            _t995 = (_f(1.0 * (5.421010862427522e-20 if _t989 else 1.8446744073709552e+19)) if _t992 else 1.0)
-            _t997 = (_f(_t991 - 64.0) if _t992 else _t991)
-            _t998 = _t997 >= 32.0
-            _t1001 = (_f(_t995 * (2.3283064365386963e-10 if _t989 else 4294967296.0)) if _t998 else _t995)
-            _t1003 = (_f(_t997 - 32.0) if _t998 else _t997)
-            _t1004 = _t1003 >= 16.0
-            _t1007 = (_f(_t1001 * (1.52587890625e-05 if _t989 else 65536.0)) if _t1004 else _t1001)
-            _t1009 = (_f(_t1003 - 16.0) if _t1004 else _t1003)
-            _t1010 = _t1009 >= 8.0
-            _t1013 = (_f(_t1007 * (0.00390625 if _t989 else 256.0)) if _t1010 else _t1007)
-            _t1015 = (_f(_t1009 - 8.0) if _t1010 else _t1009)
-            _t1016 = _t1015 >= 4.0
-            _t1019 = (_f(_t1013 * (0.0625 if _t989 else 16.0)) if _t1016 else _t1013)
-            _t1021 = (_f(_t1015 - 4.0) if _t1016 else _t1015)
-            _t1022 = _t1021 >= 2.0
-            _t1025 = (_f(_t1019 * (0.25 if _t989 else 4.0)) if _t1022 else _t1019)
-            _t1041 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t961 > 88.72283172607422 else (0.0 if _t961 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t968 + _f(_f(_t968 * _t968) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t968) + 0.008363774046301842) * _t968) + 0.04166654869914055) * _t968) + 0.16666573286056519) * _t968) + 0.5)))) * (2.0 if _t981 else (5.421010862427522e-20 if _t982 else 1.0))) * (_f(_t1025 * (0.5 if _t989 else 2.0)) if (_f(_t1021 - 2.0) if _t1022 else _t1021) >= 1.0 else _t1025)))) + 1.0))))
-            tmp17 = (_f(_t943 + _f(_t943 * _f(_t947 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t947) + -0.008492988534271717) * _t947) + 0.021810347214341164) * _t947) + -0.053963907063007355) * _t947) + 0.133333221077919) * _t947) + -0.3333333432674408)))) if _t946 < 0.5625 else ((-_t1041 if _t944 else _t1041) if _t946 <= 9.357486724853516 else ((-1.0 if _t944 else 1.0) if _t946 > 9.357486724853516 else _t946)))
-            z_5 = _f(z_4 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp17) - tmp8) + _f(tmp9 * z_4)), _f(_f(tmp13 * _f(1.0 - _f(tmp17 * tmp17))) + tmp9))))  # Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t1062 = _f(tmp11 * z_5)
-            _t1063 = _t1062 < 0.0
-            _t1065 = (-_t1062 if _t1063 else _t1062)
-            _t1066 = _f(_t1062 * _t1062)
-            _t1080 = _f(_t1065 * 2.0)
-            _t1083 = _f(_f(_f(_t1080 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-            _t1087 = _f(_f(_t1080 - _f(_t1083 * 0.693115234375)) - _f(_t1083 * 3.194618329871446e-05))
-            _t1100 = _t1083 > 127.0
-            _t1101 = _t1083 < -64.0
-            _t1107 = (_f(_t1083 - 1.0) if _t1100 else (_f(_t1083 + 64.0) if _t1101 else _t1083))
-            _t1108 = _t1107 < 0.0
-            _t1110 = (-_t1107 if _t1108 else _t1107)
-            _t1111 = _t1110 >= 64.0
-            _t1114 = (_f(1.0 * (5.421010862427522e-20 if _t1108 else 1.8446744073709552e+19)) if _t1111 else 1.0)
-            _t1116 = (_f(_t1110 - 64.0) if _t1111 else _t1110)
-            _t1117 = _t1116 >= 32.0
-            _t1120 = (_f(_t1114 * (2.3283064365386963e-10 if _t1108 else 4294967296.0)) if _t1117 else _t1114)
-            _t1122 = (_f(_t1116 - 32.0) if _t1117 else _t1116)
-            _t1123 = _t1122 >= 16.0
-            _t1126 = (_f(_t1120 * (1.52587890625e-05 if _t1108 else 65536.0)) if _t1123 else _t1120)
-            _t1128 = (_f(_t1122 - 16.0) if _t1123 else _t1122)
-            _t1129 = _t1128 >= 8.0
-            _t1132 = (_f(_t1126 * (0.00390625 if _t1108 else 256.0)) if _t1129 else _t1126)
-            _t1134 = (_f(_t1128 - 8.0) if _t1129 else _t1128)
-            _t1135 = _t1134 >= 4.0
-            _t1138 = (_f(_t1132 * (0.0625 if _t1108 else 16.0)) if _t1135 else _t1132)
-            _t1140 = (_f(_t1134 - 4.0) if _t1135 else _t1134)
-            _t1141 = _t1140 >= 2.0
-            _t1144 = (_f(_t1138 * (0.25 if _t1108 else 4.0)) if _t1141 else _t1138)
-            _t1160 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t1080 > 88.72283172607422 else (0.0 if _t1080 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t1087 + _f(_f(_t1087 * _t1087) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t1087) + 0.008363774046301842) * _t1087) + 0.04166654869914055) * _t1087) + 0.16666573286056519) * _t1087) + 0.5)))) * (2.0 if _t1100 else (5.421010862427522e-20 if _t1101 else 1.0))) * (_f(_t1144 * (0.5 if _t1108 else 2.0)) if (_f(_t1140 - 2.0) if _t1141 else _t1140) >= 1.0 else _t1144)))) + 1.0))))
-            tmp18 = (_f(_t1062 + _f(_t1062 * _f(_t1066 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t1066) + -0.008492988534271717) * _t1066) + 0.021810347214341164) * _t1066) + -0.053963907063007355) * _t1066) + 0.133333221077919) * _t1066) + -0.3333333432674408)))) if _t1065 < 0.5625 else ((-_t1160 if _t1063 else _t1160) if _t1065 <= 9.357486724853516 else ((-1.0 if _t1063 else 1.0) if _t1065 > 9.357486724853516 else _t1065)))
-            z_6 = _f(z_5 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp18) - tmp8) + _f(tmp9 * z_5)), _f(_f(tmp13 * _f(1.0 - _f(tmp18 * tmp18))) + tmp9))))  # Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            tmp5 = _f(h * _f(p.k2))
+            delta_in = (tmp5 if delta > tmp5 else (-tmp5 if delta < -tmp5 else delta))  # the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled
+            tmp6 = _f(delta_in + s)
+            r_be = tmp6  # right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~
+            tmp7 = _f(_div(1.0, _f(p.k0)))
+            tmp8 = _f(_f(h * _f(p.k1)) + 1.0)
+            tmp9 = math.fabs(r_be)
+            z_0 = _f((1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * _fmax(_f(_div(_f(tmp9 - tmp5), tmp8)), _f(_div(tmp9, _f(_f(h * _f(_f(p.k1) + _f(_f(p.k2) * tmp7))) + 1.0)))))  # Newton start: the bound of the root nearer 0 (monotone iteration)
+            _t487 = _f(tmp7 * z_0)
+            _t488 = _t487 < 0.0
+            _t490 = (-_t487 if _t488 else _t487)
+            _t491 = _f(_t487 * _t487)
+            _t505 = _f(_t490 * 2.0)
+            _t508 = _f(_f(_f(_t505 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+            _t512 = _f(_f(_t505 - _f(_t508 * 0.693115234375)) - _f(_t508 * 3.194618329871446e-05))
+            _t525 = _t508 > 127.0
+            _t526 = _t508 < -64.0
+            _t532 = (_f(_t508 - 1.0) if _t525 else (_f(_t508 + 64.0) if _t526 else _t508))
+            _t533 = _t532 < 0.0
+            _t535 = (-_t532 if _t533 else _t532)
+            _t536 = _t535 >= 64.0
+            _t539 = (_f(1.0 * (5.421010862427522e-20 if _t533 else 1.8446744073709552e+19)) if _t536 else 1.0)
+            _t541 = (_f(_t535 - 64.0) if _t536 else _t535)
+            _t542 = _t541 >= 32.0
+            _t545 = (_f(_t539 * (2.3283064365386963e-10 if _t533 else 4294967296.0)) if _t542 else _t539)
+            _t547 = (_f(_t541 - 32.0) if _t542 else _t541)
+            _t548 = _t547 >= 16.0
+            _t551 = (_f(_t545 * (1.52587890625e-05 if _t533 else 65536.0)) if _t548 else _t545)
+            _t553 = (_f(_t547 - 16.0) if _t548 else _t547)
+            _t554 = _t553 >= 8.0
+            _t557 = (_f(_t551 * (0.00390625 if _t533 else 256.0)) if _t554 else _t551)
+            _t559 = (_f(_t553 - 8.0) if _t554 else _t553)
+            _t560 = _t559 >= 4.0
+            _t563 = (_f(_t557 * (0.0625 if _t533 else 16.0)) if _t560 else _t557)
+            _t565 = (_f(_t559 - 4.0) if _t560 else _t559)
+            _t566 = _t565 >= 2.0
+            _t569 = (_f(_t563 * (0.25 if _t533 else 4.0)) if _t566 else _t563)
+            _t585 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t505 > 88.72283172607422 else (0.0 if _t505 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t512 + _f(_f(_t512 * _t512) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t512) + 0.008363774046301842) * _t512) + 0.04166654869914055) * _t512) + 0.16666573286056519) * _t512) + 0.5)))) * (2.0 if _t525 else (5.421010862427522e-20 if _t526 else 1.0))) * (_f(_t569 * (0.5 if _t533 else 2.0)) if (_f(_t565 - 2.0) if _t566 else _t565) >= 1.0 else _t569)))) + 1.0))))
+            tmp10 = (_f(_t487 + _f(_t487 * _f(_t491 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t491) + -0.008492988534271717) * _t491) + 0.021810347214341164) * _t491) + -0.053963907063007355) * _t491) + 0.133333221077919) * _t491) + -0.3333333432674408)))) if _t490 < 0.5625 else ((-_t585 if _t488 else _t585) if _t490 <= 9.357486724853516 else ((-1.0 if _t488 else 1.0) if _t490 > 9.357486724853516 else _t490)))
+            tmp11 = _f(tmp5 * tmp7)
+            z_1 = _f(z_0 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp10) - tmp6) + _f(tmp8 * z_0)), _f(_f(tmp11 * _f(1.0 - _f(tmp10 * tmp10))) + tmp8))))  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            _t607 = _f(tmp7 * z_1)
+            _t608 = _t607 < 0.0
+            _t610 = (-_t607 if _t608 else _t607)
+            _t611 = _f(_t607 * _t607)
+            _t625 = _f(_t610 * 2.0)
+            _t628 = _f(_f(_f(_t625 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+            _t632 = _f(_f(_t625 - _f(_t628 * 0.693115234375)) - _f(_t628 * 3.194618329871446e-05))
+            _t645 = _t628 > 127.0
+            _t646 = _t628 < -64.0
+            _t652 = (_f(_t628 - 1.0) if _t645 else (_f(_t628 + 64.0) if _t646 else _t628))
+            _t653 = _t652 < 0.0
+            _t655 = (-_t652 if _t653 else _t652)
+            _t656 = _t655 >= 64.0
+            _t659 = (_f(1.0 * (5.421010862427522e-20 if _t653 else 1.8446744073709552e+19)) if _t656 else 1.0)
+            _t661 = (_f(_t655 - 64.0) if _t656 else _t655)
+            _t662 = _t661 >= 32.0
+            _t665 = (_f(_t659 * (2.3283064365386963e-10 if _t653 else 4294967296.0)) if _t662 else _t659)
+            _t667 = (_f(_t661 - 32.0) if _t662 else _t661)
+            _t668 = _t667 >= 16.0
+            _t671 = (_f(_t665 * (1.52587890625e-05 if _t653 else 65536.0)) if _t668 else _t665)
+            _t673 = (_f(_t667 - 16.0) if _t668 else _t667)
+            _t674 = _t673 >= 8.0
+            _t677 = (_f(_t671 * (0.00390625 if _t653 else 256.0)) if _t674 else _t671)
+            _t679 = (_f(_t673 - 8.0) if _t674 else _t673)
+            _t680 = _t679 >= 4.0
+            _t683 = (_f(_t677 * (0.0625 if _t653 else 16.0)) if _t680 else _t677)
+            _t685 = (_f(_t679 - 4.0) if _t680 else _t679)
+            _t686 = _t685 >= 2.0
+            _t689 = (_f(_t683 * (0.25 if _t653 else 4.0)) if _t686 else _t683)
+            _t705 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t625 > 88.72283172607422 else (0.0 if _t625 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t632 + _f(_f(_t632 * _t632) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t632) + 0.008363774046301842) * _t632) + 0.04166654869914055) * _t632) + 0.16666573286056519) * _t632) + 0.5)))) * (2.0 if _t645 else (5.421010862427522e-20 if _t646 else 1.0))) * (_f(_t689 * (0.5 if _t653 else 2.0)) if (_f(_t685 - 2.0) if _t686 else _t685) >= 1.0 else _t689)))) + 1.0))))
+            tmp12 = (_f(_t607 + _f(_t607 * _f(_t611 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t611) + -0.008492988534271717) * _t611) + 0.021810347214341164) * _t611) + -0.053963907063007355) * _t611) + 0.133333221077919) * _t611) + -0.3333333432674408)))) if _t610 < 0.5625 else ((-_t705 if _t608 else _t705) if _t610 <= 9.357486724853516 else ((-1.0 if _t608 else 1.0) if _t610 > 9.357486724853516 else _t610)))
+            z_2 = _f(z_1 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp12) - tmp6) + _f(tmp8 * z_1)), _f(_f(tmp11 * _f(1.0 - _f(tmp12 * tmp12))) + tmp8))))  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            _t726 = _f(tmp7 * z_2)
+            _t727 = _t726 < 0.0
+            _t729 = (-_t726 if _t727 else _t726)
+            _t730 = _f(_t726 * _t726)
+            _t744 = _f(_t729 * 2.0)
+            _t747 = _f(_f(_f(_t744 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+            _t751 = _f(_f(_t744 - _f(_t747 * 0.693115234375)) - _f(_t747 * 3.194618329871446e-05))
+            _t764 = _t747 > 127.0
+            _t765 = _t747 < -64.0
+            _t771 = (_f(_t747 - 1.0) if _t764 else (_f(_t747 + 64.0) if _t765 else _t747))
+            _t772 = _t771 < 0.0
+            _t774 = (-_t771 if _t772 else _t771)
+            _t775 = _t774 >= 64.0
+            _t778 = (_f(1.0 * (5.421010862427522e-20 if _t772 else 1.8446744073709552e+19)) if _t775 else 1.0)
+            _t780 = (_f(_t774 - 64.0) if _t775 else _t774)
+            _t781 = _t780 >= 32.0
+            _t784 = (_f(_t778 * (2.3283064365386963e-10 if _t772 else 4294967296.0)) if _t781 else _t778)
+            _t786 = (_f(_t780 - 32.0) if _t781 else _t780)
+            _t787 = _t786 >= 16.0
+            _t790 = (_f(_t784 * (1.52587890625e-05 if _t772 else 65536.0)) if _t787 else _t784)
+            _t792 = (_f(_t786 - 16.0) if _t787 else _t786)
+            _t793 = _t792 >= 8.0
+            _t796 = (_f(_t790 * (0.00390625 if _t772 else 256.0)) if _t793 else _t790)
+            _t798 = (_f(_t792 - 8.0) if _t793 else _t792)
+            _t799 = _t798 >= 4.0
+            _t802 = (_f(_t796 * (0.0625 if _t772 else 16.0)) if _t799 else _t796)
+            _t804 = (_f(_t798 - 4.0) if _t799 else _t798)
+            _t805 = _t804 >= 2.0
+            _t808 = (_f(_t802 * (0.25 if _t772 else 4.0)) if _t805 else _t802)
+            _t824 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t744 > 88.72283172607422 else (0.0 if _t744 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t751 + _f(_f(_t751 * _t751) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t751) + 0.008363774046301842) * _t751) + 0.04166654869914055) * _t751) + 0.16666573286056519) * _t751) + 0.5)))) * (2.0 if _t764 else (5.421010862427522e-20 if _t765 else 1.0))) * (_f(_t808 * (0.5 if _t772 else 2.0)) if (_f(_t804 - 2.0) if _t805 else _t804) >= 1.0 else _t808)))) + 1.0))))
+            tmp13 = (_f(_t726 + _f(_t726 * _f(_t730 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t730) + -0.008492988534271717) * _t730) + 0.021810347214341164) * _t730) + -0.053963907063007355) * _t730) + 0.133333221077919) * _t730) + -0.3333333432674408)))) if _t729 < 0.5625 else ((-_t824 if _t727 else _t824) if _t729 <= 9.357486724853516 else ((-1.0 if _t727 else 1.0) if _t729 > 9.357486724853516 else _t729)))
+            z_3 = _f(z_2 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp13) - tmp6) + _f(tmp8 * z_2)), _f(_f(tmp11 * _f(1.0 - _f(tmp13 * tmp13))) + tmp8))))  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            _t845 = _f(tmp7 * z_3)
+            _t846 = _t845 < 0.0
+            _t848 = (-_t845 if _t846 else _t845)
+            _t849 = _f(_t845 * _t845)
+            _t863 = _f(_t848 * 2.0)
+            _t866 = _f(_f(_f(_t863 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+            _t870 = _f(_f(_t863 - _f(_t866 * 0.693115234375)) - _f(_t866 * 3.194618329871446e-05))
+            _t883 = _t866 > 127.0
+            _t884 = _t866 < -64.0
+            _t890 = (_f(_t866 - 1.0) if _t883 else (_f(_t866 + 64.0) if _t884 else _t866))
+            _t891 = _t890 < 0.0
+            _t893 = (-_t890 if _t891 else _t890)
+            _t894 = _t893 >= 64.0
+            _t897 = (_f(1.0 * (5.421010862427522e-20 if _t891 else 1.8446744073709552e+19)) if _t894 else 1.0)
+            _t899 = (_f(_t893 - 64.0) if _t894 else _t893)
+            _t900 = _t899 >= 32.0
+            _t903 = (_f(_t897 * (2.3283064365386963e-10 if _t891 else 4294967296.0)) if _t900 else _t897)
+            _t905 = (_f(_t899 - 32.0) if _t900 else _t899)
+            _t906 = _t905 >= 16.0
+            _t909 = (_f(_t903 * (1.52587890625e-05 if _t891 else 65536.0)) if _t906 else _t903)
+            _t911 = (_f(_t905 - 16.0) if _t906 else _t905)
+            _t912 = _t911 >= 8.0
+            _t915 = (_f(_t909 * (0.00390625 if _t891 else 256.0)) if _t912 else _t909)
+            _t917 = (_f(_t911 - 8.0) if _t912 else _t911)
+            _t918 = _t917 >= 4.0
+            _t921 = (_f(_t915 * (0.0625 if _t891 else 16.0)) if _t918 else _t915)
+            _t923 = (_f(_t917 - 4.0) if _t918 else _t917)
+            _t924 = _t923 >= 2.0
+            _t927 = (_f(_t921 * (0.25 if _t891 else 4.0)) if _t924 else _t921)
+            _t943 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t863 > 88.72283172607422 else (0.0 if _t863 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t870 + _f(_f(_t870 * _t870) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t870) + 0.008363774046301842) * _t870) + 0.04166654869914055) * _t870) + 0.16666573286056519) * _t870) + 0.5)))) * (2.0 if _t883 else (5.421010862427522e-20 if _t884 else 1.0))) * (_f(_t927 * (0.5 if _t891 else 2.0)) if (_f(_t923 - 2.0) if _t924 else _t923) >= 1.0 else _t927)))) + 1.0))))
+            tmp14 = (_f(_t845 + _f(_t845 * _f(_t849 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t849) + -0.008492988534271717) * _t849) + 0.021810347214341164) * _t849) + -0.053963907063007355) * _t849) + 0.133333221077919) * _t849) + -0.3333333432674408)))) if _t848 < 0.5625 else ((-_t943 if _t846 else _t943) if _t848 <= 9.357486724853516 else ((-1.0 if _t846 else 1.0) if _t848 > 9.357486724853516 else _t848)))
+            z_4 = _f(z_3 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp14) - tmp6) + _f(tmp8 * z_3)), _f(_f(tmp11 * _f(1.0 - _f(tmp14 * tmp14))) + tmp8))))  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            _t964 = _f(tmp7 * z_4)
+            _t965 = _t964 < 0.0
+            _t967 = (-_t964 if _t965 else _t964)
+            _t968 = _f(_t964 * _t964)
+            _t982 = _f(_t967 * 2.0)
+            _t985 = _f(_f(_f(_t982 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+            _t989 = _f(_f(_t982 - _f(_t985 * 0.693115234375)) - _f(_t985 * 3.194618329871446e-05))
+            _t1002 = _t985 > 127.0
+            _t1003 = _t985 < -64.0
+            _t1009 = (_f(_t985 - 1.0) if _t1002 else (_f(_t985 + 64.0) if _t1003 else _t985))
+            _t1010 = _t1009 < 0.0
+            _t1012 = (-_t1009 if _t1010 else _t1009)
+            _t1013 = _t1012 >= 64.0
+            _t1016 = (_f(1.0 * (5.421010862427522e-20 if _t1010 else 1.8446744073709552e+19)) if _t1013 else 1.0)
+            _t1018 = (_f(_t1012 - 64.0) if _t1013 else _t1012)
+            _t1019 = _t1018 >= 32.0
+            _t1022 = (_f(_t1016 * (2.3283064365386963e-10 if _t1010 else 4294967296.0)) if _t1019 else _t1016)
+            _t1024 = (_f(_t1018 - 32.0) if _t1019 else _t1018)
+            _t1025 = _t1024 >= 16.0
+            _t1028 = (_f(_t1022 * (1.52587890625e-05 if _t1010 else 65536.0)) if _t1025 else _t1022)
+            _t1030 = (_f(_t1024 - 16.0) if _t1025 else _t1024)
+            _t1031 = _t1030 >= 8.0
+            _t1034 = (_f(_t1028 * (0.00390625 if _t1010 else 256.0)) if _t1031 else _t1028)
+            _t1036 = (_f(_t1030 - 8.0) if _t1031 else _t1030)
+            _t1037 = _t1036 >= 4.0
+            _t1040 = (_f(_t1034 * (0.0625 if _t1010 else 16.0)) if _t1037 else _t1034)
+            _t1042 = (_f(_t1036 - 4.0) if _t1037 else _t1036)
+            _t1043 = _t1042 >= 2.0
+            _t1046 = (_f(_t1040 * (0.25 if _t1010 else 4.0)) if _t1043 else _t1040)
+            _t1062 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t982 > 88.72283172607422 else (0.0 if _t982 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t989 + _f(_f(_t989 * _t989) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t989) + 0.008363774046301842) * _t989) + 0.04166654869914055) * _t989) + 0.16666573286056519) * _t989) + 0.5)))) * (2.0 if _t1002 else (5.421010862427522e-20 if _t1003 else 1.0))) * (_f(_t1046 * (0.5 if _t1010 else 2.0)) if (_f(_t1042 - 2.0) if _t1043 else _t1042) >= 1.0 else _t1046)))) + 1.0))))
+            tmp15 = (_f(_t964 + _f(_t964 * _f(_t968 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t968) + -0.008492988534271717) * _t968) + 0.021810347214341164) * _t968) + -0.053963907063007355) * _t968) + 0.133333221077919) * _t968) + -0.3333333432674408)))) if _t967 < 0.5625 else ((-_t1062 if _t965 else _t1062) if _t967 <= 9.357486724853516 else ((-1.0 if _t965 else 1.0) if _t967 > 9.357486724853516 else _t967)))
+            z_5 = _f(z_4 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp15) - tmp6) + _f(tmp8 * z_4)), _f(_f(tmp11 * _f(1.0 - _f(tmp15 * tmp15))) + tmp8))))  # Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            _t1083 = _f(tmp7 * z_5)
+            _t1084 = _t1083 < 0.0
+            _t1086 = (-_t1083 if _t1084 else _t1083)
+            _t1087 = _f(_t1083 * _t1083)
+            _t1101 = _f(_t1086 * 2.0)
+            _t1104 = _f(_f(_f(_t1101 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+            _t1108 = _f(_f(_t1101 - _f(_t1104 * 0.693115234375)) - _f(_t1104 * 3.194618329871446e-05))
+            _t1121 = _t1104 > 127.0
+            _t1122 = _t1104 < -64.0
+            _t1128 = (_f(_t1104 - 1.0) if _t1121 else (_f(_t1104 + 64.0) if _t1122 else _t1104))
+            _t1129 = _t1128 < 0.0
+            _t1131 = (-_t1128 if _t1129 else _t1128)
+            _t1132 = _t1131 >= 64.0
+            _t1135 = (_f(1.0 * (5.421010862427522e-20 if _t1129 else 1.8446744073709552e+19)) if _t1132 else 1.0)
+            _t1137 = (_f(_t1131 - 64.0) if _t1132 else _t1131)
+            _t1138 = _t1137 >= 32.0
+            _t1141 = (_f(_t1135 * (2.3283064365386963e-10 if _t1129 else 4294967296.0)) if _t1138 else _t1135)
+            _t1143 = (_f(_t1137 - 32.0) if _t1138 else _t1137)
+            _t1144 = _t1143 >= 16.0
+            _t1147 = (_f(_t1141 * (1.52587890625e-05 if _t1129 else 65536.0)) if _t1144 else _t1141)
+            _t1149 = (_f(_t1143 - 16.0) if _t1144 else _t1143)
+            _t1150 = _t1149 >= 8.0
+            _t1153 = (_f(_t1147 * (0.00390625 if _t1129 else 256.0)) if _t1150 else _t1147)
+            _t1155 = (_f(_t1149 - 8.0) if _t1150 else _t1149)
+            _t1156 = _t1155 >= 4.0
+            _t1159 = (_f(_t1153 * (0.0625 if _t1129 else 16.0)) if _t1156 else _t1153)
+            _t1161 = (_f(_t1155 - 4.0) if _t1156 else _t1155)
+            _t1162 = _t1161 >= 2.0
+            _t1165 = (_f(_t1159 * (0.25 if _t1129 else 4.0)) if _t1162 else _t1159)
+            _t1181 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t1101 > 88.72283172607422 else (0.0 if _t1101 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t1108 + _f(_f(_t1108 * _t1108) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t1108) + 0.008363774046301842) * _t1108) + 0.04166654869914055) * _t1108) + 0.16666573286056519) * _t1108) + 0.5)))) * (2.0 if _t1121 else (5.421010862427522e-20 if _t1122 else 1.0))) * (_f(_t1165 * (0.5 if _t1129 else 2.0)) if (_f(_t1161 - 2.0) if _t1162 else _t1161) >= 1.0 else _t1165)))) + 1.0))))
+            tmp16 = (_f(_t1083 + _f(_t1083 * _f(_t1087 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t1087) + -0.008492988534271717) * _t1087) + 0.021810347214341164) * _t1087) + -0.053963907063007355) * _t1087) + 0.133333221077919) * _t1087) + -0.3333333432674408)))) if _t1086 < 0.5625 else ((-_t1181 if _t1084 else _t1181) if _t1086 <= 9.357486724853516 else ((-1.0 if _t1084 else 1.0) if _t1086 > 9.357486724853516 else _t1086)))
+            z_6 = _f(z_5 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp16) - tmp6) + _f(tmp8 * z_5)), _f(_f(tmp11 * _f(1.0 - _f(tmp16 * tmp16))) + tmp8))))  # Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
             s_target = _f(z_6 - delta)  # s to aim at: the backward-Euler root less the d~ the prediction misses
             s_free = _f(_f(q1 * sigma1_next) + _f(sigma2_next * _f(e2_bias + q2)))  # s(t0 + Ts) predicted with u = 0
             s_gain = _f(_f(Bd_1 * sigma1_next) + _f(Bd_2 * sigma2_next))  # d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)
@@ -658,8 +667,8 @@ def step(st, p, inp, out):
             u = (_f(p.u_max) if _f(p.u_max) < u_raw else (_f(p.u_min) if _f(p.u_min) > u_raw else u_raw))  # command limits [u_min, u_max]
             s_pred_next = _f(s_free + _f(s_gain * u))  # s(t_k+1) the ZOH model predicts with the applied u
             xt1 = _f(y - xh1)  # innovation y - xh1
-            xh1_next = _f(_f(_f(_f(Bd_1 * u) + _f(L1 * xt1)) + _f(Phi_11 * xh1)) + tmp5)  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
-            xh2_next = _f(_f(_f(_f(Bd_2 * u) + _f(L2 * xt1)) + _f(Phi_21 * xh1)) + tmp6)
+            xh1_next = _f(_f(_f(_f(Bd_1 * u) + _f(L1 * xt1)) + _f(Phi_11 * xh1)) + tmp3)  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
+            xh2_next = _f(_f(_f(_f(Bd_2 * u) + _f(L2 * xt1)) + _f(Phi_21 * xh1)) + tmp4)
             xh3_next = _f(_f(L3 * xt1) + xh3)
             if (math.isfinite(u)
                     and math.isfinite(xh1_next)

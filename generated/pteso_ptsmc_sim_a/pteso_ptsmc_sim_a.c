@@ -24,18 +24,15 @@ static const double Phi_22 = 0.7751610868725017; /* Phi = expm(A_e*Ts), ZOH of (
 static const double Phi_23 = 8.85500897033777e-05; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
 static const double Bd_1 = 0.24251237243484935; /* Bd = int_0^Ts expm(A_e*tau) d tau * B_e */
 static const double Bd_2 = 4653.307213912498; /* Bd = int_0^Ts expm(A_e*tau) d tau * B_e */
-static const double Ack0_1 = 2.7603629865214154; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3) */
-static const double Ack0_2 = 20678.953823583535; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3) */
-static const double Ack0_3 = 112628786.22073048; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3) */
-static const double Ack1_2 = 14177.194397795822; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack1 = Phi^2 O^-1 e3) */
-static const double Ack1_3 = 112628786.22073048; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack1 = Phi^2 O^-1 e3) */
-static const double Ack2_2 = 5423.266655101128; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack2 = Phi^1 O^-1 e3) */
-static const double Ack2_3 = 112628786.22073048; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack2 = Phi^1 O^-1 e3) */
-static const double Ack3_2 = -5869.776676077514; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack3 = Phi^0 O^-1 e3) */
-static const double Ack3_3 = 112628786.22073048; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack3 = Phi^0 O^-1 e3) */
+static const double NAck0_1 = -0.2396370134785846; /* Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck0 = N^3 O^-1 e3) */
+static const double NAck0_2 = 286.9472715769681; /* Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck0 = N^3 O^-1 e3) */
+static const double NAck1_2 = -2539.115588483948; /* Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck1 = N^2 O^-1 e3) */
+static const double NAck2_2 = 11293.043331178642; /* Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck2 = N^1 O^-1 e3) */
+static const double NAck3_2 = -5869.776676077514; /* Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck3 = N^0 O^-1 e3) */
+static const double NAck3_3 = 112628786.22073048; /* Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck3 = N^0 O^-1 e3) */
 static const double root_r1 = -9.570856742687754e-05; /* real root of s^3 + l1 s^2 + l2 s + l3, times Ts */
 static const double root_a1 = -0.00045214571628656125; /* real part of a complex root pair, times Ts */
-static const double root_b1 = 0.0003301754286674587; /* imaginary part of a complex root pair, times Ts */
+static const double root_h1 = 0.00016508771433372936; /* half the imaginary part of a complex root pair, times Ts */
 static const double a0 = 3206600.0; /* plant (2), folded at generation time */
 static const double a1 = 2372.0; /* plant (2), folded at generation time */
 
@@ -164,6 +161,7 @@ int pteso_ptsmc_sim_a_step(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_
                 const double _t123 = rho * root_r1;
                 const double _t126 = _t123 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
                 const double _t130 = _t123 - _t126 * 0.6931471805598903 - _t126 * 5.497923018708371e-14;
+                const double _t153 = _t130 + _t130 * _t130 * ((((((((((2.0915442297780116e-09 * _t130 + 2.5106274733573296e-08) * _t130 + 2.75572718102198e-07) * _t130 + 2.755725283351691e-06) * _t130 + 2.4801587327007187e-05) * _t130 + 0.00019841269876864356) * _t130 + 0.0013888888888883327) * _t130 + 0.008333333333325544) * _t130 + 0.04166666666666667) * _t130 + 0.1666666666666667) * _t130 + 0.5);
                 const int _t155 = _t126 > 1023.0;
                 const int _t156 = _t126 < -512.0;
                 const double _t162 = ((_t155) ? (_t126 - 1.0) : (((_t156) ? (_t126 + 512.0) : (_t126))));
@@ -195,71 +193,74 @@ int pteso_ptsmc_sim_a_step(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_
                 const double _t213 = ((_t208) ? (_t207 - 4.0) : (_t207));
                 const int _t214 = _t213 >= 2.0;
                 const double _t217 = ((_t214) ? (_t211 * ((_t163) ? (0.25) : (4.0))) : (_t211));
-                const double zr1 = ((_t123 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t123 < -745.1332191019412) ? (0.0) : ((1.0 + (_t130 + _t130 * _t130 * ((((((((((2.0915442297780116e-09 * _t130 + 2.5106274733573296e-08) * _t130 + 2.75572718102198e-07) * _t130 + 2.755725283351691e-06) * _t130 + 2.4801587327007187e-05) * _t130 + 0.00019841269876864356) * _t130 + 0.0013888888888883327) * _t130 + 0.008333333333325544) * _t130 + 0.04166666666666667) * _t130 + 0.1666666666666667) * _t130 + 0.5))) * ((_t155) ? (2.0) : (((_t156) ? (7.458340731200207e-155) : (1.0)))) * ((((_t214) ? (_t213 - 2.0) : (_t213)) >= 1.0) ? (_t217 * ((_t163) ? (0.5) : (2.0))) : (_t217)))))); /* real pole exp(r_i*Ts*rho) of the desired error map */
-                const double _t231 = rho * root_a1;
-                const double _t234 = _t231 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                const double _t238 = _t231 - _t234 * 0.6931471805598903 - _t234 * 5.497923018708371e-14;
-                const int _t263 = _t234 > 1023.0;
-                const int _t264 = _t234 < -512.0;
-                const double _t270 = ((_t263) ? (_t234 - 1.0) : (((_t264) ? (_t234 + 512.0) : (_t234))));
-                const int _t271 = _t270 < 0.0;
-                const double _t273 = ((_t271) ? (-_t270) : (_t270));
-                const int _t274 = _t273 >= 512.0;
-                const double _t277 = ((_t274) ? (1.0 * ((_t271) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-                const double _t279 = ((_t274) ? (_t273 - 512.0) : (_t273));
-                const int _t280 = _t279 >= 256.0;
-                const double _t283 = ((_t280) ? (_t277 * ((_t271) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t277));
-                const double _t285 = ((_t280) ? (_t279 - 256.0) : (_t279));
-                const int _t286 = _t285 >= 128.0;
-                const double _t289 = ((_t286) ? (_t283 * ((_t271) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t283));
-                const double _t291 = ((_t286) ? (_t285 - 128.0) : (_t285));
-                const int _t292 = _t291 >= 64.0;
-                const double _t295 = ((_t292) ? (_t289 * ((_t271) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t289));
-                const double _t297 = ((_t292) ? (_t291 - 64.0) : (_t291));
-                const int _t298 = _t297 >= 32.0;
-                const double _t301 = ((_t298) ? (_t295 * ((_t271) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t295));
-                const double _t303 = ((_t298) ? (_t297 - 32.0) : (_t297));
-                const int _t304 = _t303 >= 16.0;
-                const double _t307 = ((_t304) ? (_t301 * ((_t271) ? (1.52587890625e-05) : (65536.0))) : (_t301));
-                const double _t309 = ((_t304) ? (_t303 - 16.0) : (_t303));
-                const int _t310 = _t309 >= 8.0;
-                const double _t313 = ((_t310) ? (_t307 * ((_t271) ? (0.00390625) : (256.0))) : (_t307));
-                const double _t315 = ((_t310) ? (_t309 - 8.0) : (_t309));
-                const int _t316 = _t315 >= 4.0;
-                const double _t319 = ((_t316) ? (_t313 * ((_t271) ? (0.0625) : (16.0))) : (_t313));
-                const double _t321 = ((_t316) ? (_t315 - 4.0) : (_t315));
-                const int _t322 = _t321 >= 2.0;
-                const double _t325 = ((_t322) ? (_t319 * ((_t271) ? (0.25) : (4.0))) : (_t319));
-                const double zm1 = ((_t231 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t231 < -745.1332191019412) ? (0.0) : ((1.0 + (_t238 + _t238 * _t238 * ((((((((((2.0915442297780116e-09 * _t238 + 2.5106274733573296e-08) * _t238 + 2.75572718102198e-07) * _t238 + 2.755725283351691e-06) * _t238 + 2.4801587327007187e-05) * _t238 + 0.00019841269876864356) * _t238 + 0.0013888888888883327) * _t238 + 0.008333333333325544) * _t238 + 0.04166666666666667) * _t238 + 0.1666666666666667) * _t238 + 0.5))) * ((_t263) ? (2.0) : (((_t264) ? (7.458340731200207e-155) : (1.0)))) * ((((_t322) ? (_t321 - 2.0) : (_t321)) >= 1.0) ? (_t325 * ((_t271) ? (0.5) : (2.0))) : (_t325)))))); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
-                const double _t339 = rho * root_b1;
-                const double _t342 = _t339 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
-                const double _t350 = _t339 - _t342 * 1.5707963267341256 - _t342 * 6.077100506303966e-11 - _t342 * 2.0222662487111665e-21 - _t342 * 8.4784276603689e-32;
-                const double _t351 = _t342 * 0.25;
-                const double _t353 = _t351 + 6755399441055744.0 - 6755399441055744.0;
-                const double _t358 = _t342 - ((_t353 > _t351) ? (_t353 - 1.0) : (_t353)) * 4.0;
-                const double _t359 = _t350 * _t350;
-                const double _t374 = 1.0 - _t359 * 0.5 + _t359 * _t359 * (((((-1.1379086634729478e-11 * _t359 + 2.0876096058995368e-09) * _t359 + -2.755731702592346e-07) * _t359 + 2.4801587298282115e-05) * _t359 + -0.001388888888888707) * _t359 + 0.041666666666666664);
-                const double _t389 = _t350 + _t350 * (_t359 * ((((((-7.584263996034166e-13 * _t359 + 1.605848950955874e-10) * _t359 + -2.5052105961377e-08) * _t359 + 2.7557319218542833e-06) * _t359 + -0.0001984126984126402) * _t359 + 0.008333333333333331) * _t359 + -0.16666666666666666));
-                const double _t401 = 8.98846567431158e+307 * 8.98846567431158e+307;
-                const double tmp0 = 2.0 * zm1 * ((((_t339 < 0.0) ? (-_t339) : (_t339)) <= 1647097.7568349794) ? (((_t358 < 2.5) ? (((_t358 < 1.5) ? (((_t358 < 0.5) ? (_t374) : (-_t389))) : (-_t374))) : (_t389))) : (_t401 - _t401));
-                const double cpoly1 = -tmp0 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
-                const double tmp1 = zm1 * zm1;
-                const double cpoly2 = tmp0 * zr1 + tmp1;
-                const double cpoly3 = -(tmp1 * zr1);
-                L1 = Ack0_1 + cpoly1; /* observer gain by Ackermann's formula */
-                L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3;
-                L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3;
+                const double zq1 = -((_t126 == 0.0) ? (_t153) : (((_t126 == 1.0) ? (_t153 * 2.0 + 1.0) : (((_t126 == -1.0) ? (_t153 * 0.5 - 0.5) : (((_t123 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t123 < -745.1332191019412) ? (0.0) : ((1.0 + _t153) * ((_t155) ? (2.0) : (((_t156) ? (7.458340731200207e-155) : (1.0)))) * ((((_t214) ? (_t213 - 2.0) : (_t213)) >= 1.0) ? (_t217 * ((_t163) ? (0.5) : (2.0))) : (_t217)))))) - 1.0)))))); /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
+                const double _t243 = rho * root_a1;
+                const double _t246 = _t243 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t250 = _t243 - _t246 * 0.6931471805598903 - _t246 * 5.497923018708371e-14;
+                const double _t273 = _t250 + _t250 * _t250 * ((((((((((2.0915442297780116e-09 * _t250 + 2.5106274733573296e-08) * _t250 + 2.75572718102198e-07) * _t250 + 2.755725283351691e-06) * _t250 + 2.4801587327007187e-05) * _t250 + 0.00019841269876864356) * _t250 + 0.0013888888888883327) * _t250 + 0.008333333333325544) * _t250 + 0.04166666666666667) * _t250 + 0.1666666666666667) * _t250 + 0.5);
+                const int _t275 = _t246 > 1023.0;
+                const int _t276 = _t246 < -512.0;
+                const double _t282 = ((_t275) ? (_t246 - 1.0) : (((_t276) ? (_t246 + 512.0) : (_t246))));
+                const int _t283 = _t282 < 0.0;
+                const double _t285 = ((_t283) ? (-_t282) : (_t282));
+                const int _t286 = _t285 >= 512.0;
+                const double _t289 = ((_t286) ? (1.0 * ((_t283) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+                const double _t291 = ((_t286) ? (_t285 - 512.0) : (_t285));
+                const int _t292 = _t291 >= 256.0;
+                const double _t295 = ((_t292) ? (_t289 * ((_t283) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t289));
+                const double _t297 = ((_t292) ? (_t291 - 256.0) : (_t291));
+                const int _t298 = _t297 >= 128.0;
+                const double _t301 = ((_t298) ? (_t295 * ((_t283) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t295));
+                const double _t303 = ((_t298) ? (_t297 - 128.0) : (_t297));
+                const int _t304 = _t303 >= 64.0;
+                const double _t307 = ((_t304) ? (_t301 * ((_t283) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t301));
+                const double _t309 = ((_t304) ? (_t303 - 64.0) : (_t303));
+                const int _t310 = _t309 >= 32.0;
+                const double _t313 = ((_t310) ? (_t307 * ((_t283) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t307));
+                const double _t315 = ((_t310) ? (_t309 - 32.0) : (_t309));
+                const int _t316 = _t315 >= 16.0;
+                const double _t319 = ((_t316) ? (_t313 * ((_t283) ? (1.52587890625e-05) : (65536.0))) : (_t313));
+                const double _t321 = ((_t316) ? (_t315 - 16.0) : (_t315));
+                const int _t322 = _t321 >= 8.0;
+                const double _t325 = ((_t322) ? (_t319 * ((_t283) ? (0.00390625) : (256.0))) : (_t319));
+                const double _t327 = ((_t322) ? (_t321 - 8.0) : (_t321));
+                const int _t328 = _t327 >= 4.0;
+                const double _t331 = ((_t328) ? (_t325 * ((_t283) ? (0.0625) : (16.0))) : (_t325));
+                const double _t333 = ((_t328) ? (_t327 - 4.0) : (_t327));
+                const int _t334 = _t333 >= 2.0;
+                const double _t337 = ((_t334) ? (_t331 * ((_t283) ? (0.25) : (4.0))) : (_t331));
+                const double zem1 = ((_t246 == 0.0) ? (_t273) : (((_t246 == 1.0) ? (_t273 * 2.0 + 1.0) : (((_t246 == -1.0) ? (_t273 * 0.5 - 0.5) : (((_t243 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t243 < -745.1332191019412) ? (0.0) : ((1.0 + _t273) * ((_t275) ? (2.0) : (((_t276) ? (7.458340731200207e-155) : (1.0)))) * ((((_t334) ? (_t333 - 2.0) : (_t333)) >= 1.0) ? (_t337 * ((_t283) ? (0.5) : (2.0))) : (_t337)))))) - 1.0)))))); /* m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta) */
+                const double _t362 = rho * root_h1;
+                const double _t365 = _t362 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t373 = _t362 - _t365 * 1.5707963267341256 - _t365 * 6.077100506303966e-11 - _t365 * 2.0222662487111665e-21 - _t365 * 8.4784276603689e-32;
+                const double _t374 = _t365 * 0.25;
+                const double _t376 = _t374 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t381 = _t365 - ((_t376 > _t374) ? (_t376 - 1.0) : (_t376)) * 4.0;
+                const double _t382 = _t373 * _t373;
+                const double _t397 = 1.0 - _t382 * 0.5 + _t382 * _t382 * (((((-1.1379086634729478e-11 * _t382 + 2.0876096058995368e-09) * _t382 + -2.755731702592346e-07) * _t382 + 2.4801587298282115e-05) * _t382 + -0.001388888888888707) * _t382 + 0.041666666666666664);
+                const double _t412 = _t373 + _t373 * (_t382 * ((((((-7.584263996034166e-13 * _t382 + 1.605848950955874e-10) * _t382 + -2.5052105961377e-08) * _t382 + 2.7557319218542833e-06) * _t382 + -0.0001984126984126402) * _t382 + 0.008333333333333331) * _t382 + -0.16666666666666666));
+                const double _t424 = 8.98846567431158e+307 * 8.98846567431158e+307;
+                const double zsh1 = ((((_t362 < 0.0) ? (-_t362) : (_t362)) <= 1647097.7568349794) ? (((_t381 < 2.5) ? (((_t381 < 1.5) ? (((_t381 < 0.5) ? (_t412) : (_t397))) : (-_t412))) : (-_t397))) : (_t424 - _t424)); /* sin(theta/2), theta = beta_i*Ts*rho */
+                const double zg1 = zsh1 * zsh1 * (4.0 * zem1 + 4.0); /* 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta)) */
+                const double zb1 = zg1 - 2.0 * zem1; /* q coefficient of the pair: 2*(1 - m*cos(theta)) > 0 */
+                const double zc1 = zem1 * zem1 + zg1; /* constant of the pair: |m*exp(i theta) - 1|^2 > 0 */
+                const double dpoly1 = zb1 + zq1; /* desired discrete polynomial in q = z - 1, coefficient */
+                const double dpoly2 = zb1 * zq1 + zc1;
+                const double dpoly3 = zc1 * zq1;
+                L1 = NAck0_1 + dpoly1; /* observer gain by Ackermann's formula in N = Phi - I */
+                L2 = NAck0_2 + NAck1_2 * dpoly1 + NAck2_2 * dpoly2 + NAck3_2 * dpoly3;
+                L3 = NAck3_3 * dpoly3;
             }
             const double e1 = y - xd; /* position tracking error at t_k, eq. (24) */
-            const double tmp2 = 0.08333333333333333 * (Ts * Ts);
-            const double e2_bias = a0 * tmp2 * v + a1 * tmp2 * xd_ddot; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
+            const double tmp0 = 0.08333333333333333 * (Ts * Ts);
+            const double e2_bias = a0 * tmp0 * v + a1 * tmp0 * xd_ddot; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
             const double e2 = e2_bias + v - xd_dot; /* velocity tracking error at t_k, eq. (24), as the sample's mean */
             double sigma1; /* set by the branch below */
             double sigma2;
             if (p->T2 > t) { /* phase of Gamma_2 at t_k */
                 const double Gamma2 = 1.0 / (p->T2 + p->mu2 - t); /* Gamma_2(t_k) for t < T2, Definition 2, eq. (4) */
-                const double tmp3 = Gamma2 * Gamma2;
-                sigma1 = Gamma2 * p->c1 + p->c2 * tmp3 + tmp3; /* d s / d e1 of (25) at t_k, differentiated */
+                const double tmp1 = Gamma2 * Gamma2;
+                sigma1 = Gamma2 * p->c1 + p->c2 * tmp1 + tmp1; /* d s / d e1 of (25) at t_k, differentiated */
                 sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
             } else {
                 const double Gamma2 = 1.0 / p->mu2; /* Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4) */
@@ -273,200 +274,200 @@ int pteso_ptsmc_sim_a_step(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_
             double sigma2_next;
             if (p->T2 > Ts * ((double)(tick + 1u))) { /* phase of Gamma_2 at t0 + Ts */
                 Gamma2_next = 1.0 / (p->T2 - Ts * ((double)(tick + 1u)) + p->mu2); /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */
-                const double tmp4 = Gamma2_next * Gamma2_next;
-                sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp4 + tmp4; /* d s / d e1 of (25) at t0 + Ts, differentiated */
+                const double tmp2 = Gamma2_next * Gamma2_next;
+                sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp2 + tmp2; /* d s / d e1 of (25) at t0 + Ts, differentiated */
                 sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
             } else {
                 Gamma2_next = 1.0 / p->mu2; /* Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4) */
                 sigma1_next = Gamma2_next * Gamma2_next * p->c2 + Gamma2_next * p->c1; /* d s / d e1 of (25) at t0 + Ts, differentiated */
                 sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
             }
-            const double tmp5 = Phi_13 * xh3;
-            const double q1 = Phi_11 * y + Phi_12 * v - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp5 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
-            const double tmp6 = Phi_23 * xh3;
-            const double q2 = Phi_21 * y + Phi_22 * v - Ts * xd_ddot + tmp6 - xd_dot;
+            const double tmp3 = Phi_13 * xh3;
+            const double q1 = Phi_11 * y + Phi_12 * v - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp3 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
+            const double tmp4 = Phi_23 * xh3;
+            const double q2 = Phi_21 * y + Phi_22 * v - Ts * xd_ddot + tmp4 - xd_dot;
             const double h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
-            const double tmp7 = h * p->k2;
-            const double delta_in = ((delta > tmp7) ? (tmp7) : (((delta < -tmp7) ? (-tmp7) : (delta)))); /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
-            const double tmp8 = delta_in + s;
-            const double r_be = tmp8; /* right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~ */
-            const double tmp9 = h * p->k1 + 1.0;
-            const double tmp10 = fabs(r_be);
-            const double tmp11 = 1.0 / p->k0;
-            const double z_0 = ((r_be > 0.0) ? (1.0) : (((r_be < 0.0) ? (-1.0) : (0.0)))) * fmax((tmp10 - tmp7) / tmp9, tmp10 / (h * (p->k1 + p->k2 * tmp11) + 1.0)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
-            const double _t523 = tmp11 * z_0;
-            const int _t524 = _t523 < 0.0;
-            const double _t526 = ((_t524) ? (-_t523) : (_t523));
-            const double _t527 = _t523 * _t523;
-            const double _t551 = _t526 * 2.0;
-            const double _t554 = _t551 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-            const double _t558 = _t551 - _t554 * 0.6931471805598903 - _t554 * 5.497923018708371e-14;
-            const int _t583 = _t554 > 1023.0;
-            const int _t584 = _t554 < -512.0;
-            const double _t590 = ((_t583) ? (_t554 - 1.0) : (((_t584) ? (_t554 + 512.0) : (_t554))));
-            const int _t591 = _t590 < 0.0;
-            const double _t593 = ((_t591) ? (-_t590) : (_t590));
-            const int _t594 = _t593 >= 512.0;
-            const double _t597 = ((_t594) ? (1.0 * ((_t591) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-            const double _t599 = ((_t594) ? (_t593 - 512.0) : (_t593));
-            const int _t600 = _t599 >= 256.0;
-            const double _t603 = ((_t600) ? (_t597 * ((_t591) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t597));
-            const double _t605 = ((_t600) ? (_t599 - 256.0) : (_t599));
-            const int _t606 = _t605 >= 128.0;
-            const double _t609 = ((_t606) ? (_t603 * ((_t591) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t603));
-            const double _t611 = ((_t606) ? (_t605 - 128.0) : (_t605));
-            const int _t612 = _t611 >= 64.0;
-            const double _t615 = ((_t612) ? (_t609 * ((_t591) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t609));
-            const double _t617 = ((_t612) ? (_t611 - 64.0) : (_t611));
-            const int _t618 = _t617 >= 32.0;
-            const double _t621 = ((_t618) ? (_t615 * ((_t591) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t615));
-            const double _t623 = ((_t618) ? (_t617 - 32.0) : (_t617));
-            const int _t624 = _t623 >= 16.0;
-            const double _t627 = ((_t624) ? (_t621 * ((_t591) ? (1.52587890625e-05) : (65536.0))) : (_t621));
-            const double _t629 = ((_t624) ? (_t623 - 16.0) : (_t623));
-            const int _t630 = _t629 >= 8.0;
-            const double _t633 = ((_t630) ? (_t627 * ((_t591) ? (0.00390625) : (256.0))) : (_t627));
-            const double _t635 = ((_t630) ? (_t629 - 8.0) : (_t629));
-            const int _t636 = _t635 >= 4.0;
-            const double _t639 = ((_t636) ? (_t633 * ((_t591) ? (0.0625) : (16.0))) : (_t633));
-            const double _t641 = ((_t636) ? (_t635 - 4.0) : (_t635));
-            const int _t642 = _t641 >= 2.0;
-            const double _t645 = ((_t642) ? (_t639 * ((_t591) ? (0.25) : (4.0))) : (_t639));
-            const double _t661 = 1.0 - 2.0 / (((_t551 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t551 < -745.1332191019412) ? (0.0) : ((1.0 + (_t558 + _t558 * _t558 * ((((((((((2.0915442297780116e-09 * _t558 + 2.5106274733573296e-08) * _t558 + 2.75572718102198e-07) * _t558 + 2.755725283351691e-06) * _t558 + 2.4801587327007187e-05) * _t558 + 0.00019841269876864356) * _t558 + 0.0013888888888883327) * _t558 + 0.008333333333325544) * _t558 + 0.04166666666666667) * _t558 + 0.1666666666666667) * _t558 + 0.5))) * ((_t583) ? (2.0) : (((_t584) ? (7.458340731200207e-155) : (1.0)))) * ((((_t642) ? (_t641 - 2.0) : (_t641)) >= 1.0) ? (_t645 * ((_t591) ? (0.5) : (2.0))) : (_t645)))))) + 1.0);
-            const double tmp12 = ((_t526 < 0.5625) ? (_t523 + _t523 * (_t527 * ((((((((((-1.9898241831251593e-05 * _t527 + 8.40708242716277e-05) * _t527 + -0.00023398090241685368) * _t527 + 0.0005887095757993974) * _t527 + -0.0014556145654385027) * _t527 + 0.0035921042943834326) * _t527 + -0.008863233922841213) * _t527 + 0.0218694884724641) * _t527 + -0.05396825396695582) * _t527 + 0.13333333333332298) * _t527 + -0.3333333333333333))) : (((_t526 <= 19.408121055678468) ? (((_t524) ? (-_t661) : (_t661))) : (((_t526 > 19.408121055678468) ? (((_t524) ? (-1.0) : (1.0))) : (_t526))))));
-            const double tmp13 = tmp11 * tmp7;
-            const double z_1 = z_0 - (h * p->k2 * tmp12 - tmp8 + tmp9 * z_0) / (tmp13 * (1.0 - tmp12 * tmp12) + tmp9); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double _t683 = tmp11 * z_1;
-            const int _t684 = _t683 < 0.0;
-            const double _t686 = ((_t684) ? (-_t683) : (_t683));
-            const double _t687 = _t683 * _t683;
-            const double _t711 = _t686 * 2.0;
-            const double _t714 = _t711 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-            const double _t718 = _t711 - _t714 * 0.6931471805598903 - _t714 * 5.497923018708371e-14;
-            const int _t743 = _t714 > 1023.0;
-            const int _t744 = _t714 < -512.0;
-            const double _t750 = ((_t743) ? (_t714 - 1.0) : (((_t744) ? (_t714 + 512.0) : (_t714))));
-            const int _t751 = _t750 < 0.0;
-            const double _t753 = ((_t751) ? (-_t750) : (_t750));
-            const int _t754 = _t753 >= 512.0;
-            const double _t757 = ((_t754) ? (1.0 * ((_t751) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-            const double _t759 = ((_t754) ? (_t753 - 512.0) : (_t753));
-            const int _t760 = _t759 >= 256.0;
-            const double _t763 = ((_t760) ? (_t757 * ((_t751) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t757));
-            const double _t765 = ((_t760) ? (_t759 - 256.0) : (_t759));
-            const int _t766 = _t765 >= 128.0;
-            const double _t769 = ((_t766) ? (_t763 * ((_t751) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t763));
-            const double _t771 = ((_t766) ? (_t765 - 128.0) : (_t765));
-            const int _t772 = _t771 >= 64.0;
-            const double _t775 = ((_t772) ? (_t769 * ((_t751) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t769));
-            const double _t777 = ((_t772) ? (_t771 - 64.0) : (_t771));
-            const int _t778 = _t777 >= 32.0;
-            const double _t781 = ((_t778) ? (_t775 * ((_t751) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t775));
-            const double _t783 = ((_t778) ? (_t777 - 32.0) : (_t777));
-            const int _t784 = _t783 >= 16.0;
-            const double _t787 = ((_t784) ? (_t781 * ((_t751) ? (1.52587890625e-05) : (65536.0))) : (_t781));
-            const double _t789 = ((_t784) ? (_t783 - 16.0) : (_t783));
-            const int _t790 = _t789 >= 8.0;
-            const double _t793 = ((_t790) ? (_t787 * ((_t751) ? (0.00390625) : (256.0))) : (_t787));
-            const double _t795 = ((_t790) ? (_t789 - 8.0) : (_t789));
-            const int _t796 = _t795 >= 4.0;
-            const double _t799 = ((_t796) ? (_t793 * ((_t751) ? (0.0625) : (16.0))) : (_t793));
-            const double _t801 = ((_t796) ? (_t795 - 4.0) : (_t795));
-            const int _t802 = _t801 >= 2.0;
-            const double _t805 = ((_t802) ? (_t799 * ((_t751) ? (0.25) : (4.0))) : (_t799));
-            const double _t821 = 1.0 - 2.0 / (((_t711 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t711 < -745.1332191019412) ? (0.0) : ((1.0 + (_t718 + _t718 * _t718 * ((((((((((2.0915442297780116e-09 * _t718 + 2.5106274733573296e-08) * _t718 + 2.75572718102198e-07) * _t718 + 2.755725283351691e-06) * _t718 + 2.4801587327007187e-05) * _t718 + 0.00019841269876864356) * _t718 + 0.0013888888888883327) * _t718 + 0.008333333333325544) * _t718 + 0.04166666666666667) * _t718 + 0.1666666666666667) * _t718 + 0.5))) * ((_t743) ? (2.0) : (((_t744) ? (7.458340731200207e-155) : (1.0)))) * ((((_t802) ? (_t801 - 2.0) : (_t801)) >= 1.0) ? (_t805 * ((_t751) ? (0.5) : (2.0))) : (_t805)))))) + 1.0);
-            const double tmp14 = ((_t686 < 0.5625) ? (_t683 + _t683 * (_t687 * ((((((((((-1.9898241831251593e-05 * _t687 + 8.40708242716277e-05) * _t687 + -0.00023398090241685368) * _t687 + 0.0005887095757993974) * _t687 + -0.0014556145654385027) * _t687 + 0.0035921042943834326) * _t687 + -0.008863233922841213) * _t687 + 0.0218694884724641) * _t687 + -0.05396825396695582) * _t687 + 0.13333333333332298) * _t687 + -0.3333333333333333))) : (((_t686 <= 19.408121055678468) ? (((_t684) ? (-_t821) : (_t821))) : (((_t686 > 19.408121055678468) ? (((_t684) ? (-1.0) : (1.0))) : (_t686))))));
-            const double z_2 = z_1 - (h * p->k2 * tmp14 - tmp8 + tmp9 * z_1) / (tmp13 * (1.0 - tmp14 * tmp14) + tmp9); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double _t842 = tmp11 * z_2;
-            const int _t843 = _t842 < 0.0;
-            const double _t845 = ((_t843) ? (-_t842) : (_t842));
-            const double _t846 = _t842 * _t842;
-            const double _t870 = _t845 * 2.0;
-            const double _t873 = _t870 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-            const double _t877 = _t870 - _t873 * 0.6931471805598903 - _t873 * 5.497923018708371e-14;
-            const int _t902 = _t873 > 1023.0;
-            const int _t903 = _t873 < -512.0;
-            const double _t909 = ((_t902) ? (_t873 - 1.0) : (((_t903) ? (_t873 + 512.0) : (_t873))));
-            const int _t910 = _t909 < 0.0;
-            const double _t912 = ((_t910) ? (-_t909) : (_t909));
-            const int _t913 = _t912 >= 512.0;
-            const double _t916 = ((_t913) ? (1.0 * ((_t910) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-            const double _t918 = ((_t913) ? (_t912 - 512.0) : (_t912));
-            const int _t919 = _t918 >= 256.0;
-            const double _t922 = ((_t919) ? (_t916 * ((_t910) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t916));
-            const double _t924 = ((_t919) ? (_t918 - 256.0) : (_t918));
-            const int _t925 = _t924 >= 128.0;
-            const double _t928 = ((_t925) ? (_t922 * ((_t910) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t922));
-            const double _t930 = ((_t925) ? (_t924 - 128.0) : (_t924));
-            const int _t931 = _t930 >= 64.0;
-            const double _t934 = ((_t931) ? (_t928 * ((_t910) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t928));
-            const double _t936 = ((_t931) ? (_t930 - 64.0) : (_t930));
-            const int _t937 = _t936 >= 32.0;
-            const double _t940 = ((_t937) ? (_t934 * ((_t910) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t934));
-            const double _t942 = ((_t937) ? (_t936 - 32.0) : (_t936));
-            const int _t943 = _t942 >= 16.0;
-            const double _t946 = ((_t943) ? (_t940 * ((_t910) ? (1.52587890625e-05) : (65536.0))) : (_t940));
-            const double _t948 = ((_t943) ? (_t942 - 16.0) : (_t942));
-            const int _t949 = _t948 >= 8.0;
-            const double _t952 = ((_t949) ? (_t946 * ((_t910) ? (0.00390625) : (256.0))) : (_t946));
-            const double _t954 = ((_t949) ? (_t948 - 8.0) : (_t948));
-            const int _t955 = _t954 >= 4.0;
-            const double _t958 = ((_t955) ? (_t952 * ((_t910) ? (0.0625) : (16.0))) : (_t952));
-            const double _t960 = ((_t955) ? (_t954 - 4.0) : (_t954));
-            const int _t961 = _t960 >= 2.0;
-            const double _t964 = ((_t961) ? (_t958 * ((_t910) ? (0.25) : (4.0))) : (_t958));
-            const double _t980 = 1.0 - 2.0 / (((_t870 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t870 < -745.1332191019412) ? (0.0) : ((1.0 + (_t877 + _t877 * _t877 * ((((((((((2.0915442297780116e-09 * _t877 + 2.5106274733573296e-08) * _t877 + 2.75572718102198e-07) * _t877 + 2.755725283351691e-06) * _t877 + 2.4801587327007187e-05) * _t877 + 0.00019841269876864356) * _t877 + 0.0013888888888883327) * _t877 + 0.008333333333325544) * _t877 + 0.04166666666666667) * _t877 + 0.1666666666666667) * _t877 + 0.5))) * ((_t902) ? (2.0) : (((_t903) ? (7.458340731200207e-155) : (1.0)))) * ((((_t961) ? (_t960 - 2.0) : (_t960)) >= 1.0) ? (_t964 * ((_t910) ? (0.5) : (2.0))) : (_t964)))))) + 1.0);
-            const double tmp15 = ((_t845 < 0.5625) ? (_t842 + _t842 * (_t846 * ((((((((((-1.9898241831251593e-05 * _t846 + 8.40708242716277e-05) * _t846 + -0.00023398090241685368) * _t846 + 0.0005887095757993974) * _t846 + -0.0014556145654385027) * _t846 + 0.0035921042943834326) * _t846 + -0.008863233922841213) * _t846 + 0.0218694884724641) * _t846 + -0.05396825396695582) * _t846 + 0.13333333333332298) * _t846 + -0.3333333333333333))) : (((_t845 <= 19.408121055678468) ? (((_t843) ? (-_t980) : (_t980))) : (((_t845 > 19.408121055678468) ? (((_t843) ? (-1.0) : (1.0))) : (_t845))))));
-            const double z_3 = z_2 - (h * p->k2 * tmp15 - tmp8 + tmp9 * z_2) / (tmp13 * (1.0 - tmp15 * tmp15) + tmp9); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double _t1001 = tmp11 * z_3;
-            const int _t1002 = _t1001 < 0.0;
-            const double _t1004 = ((_t1002) ? (-_t1001) : (_t1001));
-            const double _t1005 = _t1001 * _t1001;
-            const double _t1029 = _t1004 * 2.0;
-            const double _t1032 = _t1029 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-            const double _t1036 = _t1029 - _t1032 * 0.6931471805598903 - _t1032 * 5.497923018708371e-14;
-            const int _t1061 = _t1032 > 1023.0;
-            const int _t1062 = _t1032 < -512.0;
-            const double _t1068 = ((_t1061) ? (_t1032 - 1.0) : (((_t1062) ? (_t1032 + 512.0) : (_t1032))));
-            const int _t1069 = _t1068 < 0.0;
-            const double _t1071 = ((_t1069) ? (-_t1068) : (_t1068));
-            const int _t1072 = _t1071 >= 512.0;
-            const double _t1075 = ((_t1072) ? (1.0 * ((_t1069) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-            const double _t1077 = ((_t1072) ? (_t1071 - 512.0) : (_t1071));
-            const int _t1078 = _t1077 >= 256.0;
-            const double _t1081 = ((_t1078) ? (_t1075 * ((_t1069) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t1075));
-            const double _t1083 = ((_t1078) ? (_t1077 - 256.0) : (_t1077));
-            const int _t1084 = _t1083 >= 128.0;
-            const double _t1087 = ((_t1084) ? (_t1081 * ((_t1069) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t1081));
-            const double _t1089 = ((_t1084) ? (_t1083 - 128.0) : (_t1083));
-            const int _t1090 = _t1089 >= 64.0;
-            const double _t1093 = ((_t1090) ? (_t1087 * ((_t1069) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t1087));
-            const double _t1095 = ((_t1090) ? (_t1089 - 64.0) : (_t1089));
-            const int _t1096 = _t1095 >= 32.0;
-            const double _t1099 = ((_t1096) ? (_t1093 * ((_t1069) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t1093));
-            const double _t1101 = ((_t1096) ? (_t1095 - 32.0) : (_t1095));
-            const int _t1102 = _t1101 >= 16.0;
-            const double _t1105 = ((_t1102) ? (_t1099 * ((_t1069) ? (1.52587890625e-05) : (65536.0))) : (_t1099));
-            const double _t1107 = ((_t1102) ? (_t1101 - 16.0) : (_t1101));
-            const int _t1108 = _t1107 >= 8.0;
-            const double _t1111 = ((_t1108) ? (_t1105 * ((_t1069) ? (0.00390625) : (256.0))) : (_t1105));
-            const double _t1113 = ((_t1108) ? (_t1107 - 8.0) : (_t1107));
-            const int _t1114 = _t1113 >= 4.0;
-            const double _t1117 = ((_t1114) ? (_t1111 * ((_t1069) ? (0.0625) : (16.0))) : (_t1111));
-            const double _t1119 = ((_t1114) ? (_t1113 - 4.0) : (_t1113));
-            const int _t1120 = _t1119 >= 2.0;
-            const double _t1123 = ((_t1120) ? (_t1117 * ((_t1069) ? (0.25) : (4.0))) : (_t1117));
-            const double _t1139 = 1.0 - 2.0 / (((_t1029 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t1029 < -745.1332191019412) ? (0.0) : ((1.0 + (_t1036 + _t1036 * _t1036 * ((((((((((2.0915442297780116e-09 * _t1036 + 2.5106274733573296e-08) * _t1036 + 2.75572718102198e-07) * _t1036 + 2.755725283351691e-06) * _t1036 + 2.4801587327007187e-05) * _t1036 + 0.00019841269876864356) * _t1036 + 0.0013888888888883327) * _t1036 + 0.008333333333325544) * _t1036 + 0.04166666666666667) * _t1036 + 0.1666666666666667) * _t1036 + 0.5))) * ((_t1061) ? (2.0) : (((_t1062) ? (7.458340731200207e-155) : (1.0)))) * ((((_t1120) ? (_t1119 - 2.0) : (_t1119)) >= 1.0) ? (_t1123 * ((_t1069) ? (0.5) : (2.0))) : (_t1123)))))) + 1.0);
-            const double tmp16 = ((_t1004 < 0.5625) ? (_t1001 + _t1001 * (_t1005 * ((((((((((-1.9898241831251593e-05 * _t1005 + 8.40708242716277e-05) * _t1005 + -0.00023398090241685368) * _t1005 + 0.0005887095757993974) * _t1005 + -0.0014556145654385027) * _t1005 + 0.0035921042943834326) * _t1005 + -0.008863233922841213) * _t1005 + 0.0218694884724641) * _t1005 + -0.05396825396695582) * _t1005 + 0.13333333333332298) * _t1005 + -0.3333333333333333))) : (((_t1004 <= 19.408121055678468) ? (((_t1002) ? (-_t1139) : (_t1139))) : (((_t1004 > 19.408121055678468) ? (((_t1002) ? (-1.0) : (1.0))) : (_t1004))))));
-            const double z_4 = z_3 - (h * p->k2 * tmp16 - tmp8 + tmp9 * z_3) / (tmp13 * (1.0 - tmp16 * tmp16) + tmp9); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const double tmp5 = h * p->k2;
+            const double delta_in = ((delta > tmp5) ? (tmp5) : (((delta < -tmp5) ? (-tmp5) : (delta)))); /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
+            const double tmp6 = delta_in + s;
+            const double r_be = tmp6; /* right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~ */
+            const double tmp7 = 1.0 / p->k0;
+            const double tmp8 = h * p->k1 + 1.0;
+            const double tmp9 = fabs(r_be);
+            const double z_0 = ((r_be > 0.0) ? (1.0) : (((r_be < 0.0) ? (-1.0) : (0.0)))) * fmax((tmp9 - tmp5) / tmp8, tmp9 / (h * (p->k1 + p->k2 * tmp7) + 1.0)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
+            const double _t544 = tmp7 * z_0;
+            const int _t545 = _t544 < 0.0;
+            const double _t547 = ((_t545) ? (-_t544) : (_t544));
+            const double _t548 = _t544 * _t544;
+            const double _t572 = _t547 * 2.0;
+            const double _t575 = _t572 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+            const double _t579 = _t572 - _t575 * 0.6931471805598903 - _t575 * 5.497923018708371e-14;
+            const int _t604 = _t575 > 1023.0;
+            const int _t605 = _t575 < -512.0;
+            const double _t611 = ((_t604) ? (_t575 - 1.0) : (((_t605) ? (_t575 + 512.0) : (_t575))));
+            const int _t612 = _t611 < 0.0;
+            const double _t614 = ((_t612) ? (-_t611) : (_t611));
+            const int _t615 = _t614 >= 512.0;
+            const double _t618 = ((_t615) ? (1.0 * ((_t612) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+            const double _t620 = ((_t615) ? (_t614 - 512.0) : (_t614));
+            const int _t621 = _t620 >= 256.0;
+            const double _t624 = ((_t621) ? (_t618 * ((_t612) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t618));
+            const double _t626 = ((_t621) ? (_t620 - 256.0) : (_t620));
+            const int _t627 = _t626 >= 128.0;
+            const double _t630 = ((_t627) ? (_t624 * ((_t612) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t624));
+            const double _t632 = ((_t627) ? (_t626 - 128.0) : (_t626));
+            const int _t633 = _t632 >= 64.0;
+            const double _t636 = ((_t633) ? (_t630 * ((_t612) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t630));
+            const double _t638 = ((_t633) ? (_t632 - 64.0) : (_t632));
+            const int _t639 = _t638 >= 32.0;
+            const double _t642 = ((_t639) ? (_t636 * ((_t612) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t636));
+            const double _t644 = ((_t639) ? (_t638 - 32.0) : (_t638));
+            const int _t645 = _t644 >= 16.0;
+            const double _t648 = ((_t645) ? (_t642 * ((_t612) ? (1.52587890625e-05) : (65536.0))) : (_t642));
+            const double _t650 = ((_t645) ? (_t644 - 16.0) : (_t644));
+            const int _t651 = _t650 >= 8.0;
+            const double _t654 = ((_t651) ? (_t648 * ((_t612) ? (0.00390625) : (256.0))) : (_t648));
+            const double _t656 = ((_t651) ? (_t650 - 8.0) : (_t650));
+            const int _t657 = _t656 >= 4.0;
+            const double _t660 = ((_t657) ? (_t654 * ((_t612) ? (0.0625) : (16.0))) : (_t654));
+            const double _t662 = ((_t657) ? (_t656 - 4.0) : (_t656));
+            const int _t663 = _t662 >= 2.0;
+            const double _t666 = ((_t663) ? (_t660 * ((_t612) ? (0.25) : (4.0))) : (_t660));
+            const double _t682 = 1.0 - 2.0 / (((_t572 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t572 < -745.1332191019412) ? (0.0) : ((1.0 + (_t579 + _t579 * _t579 * ((((((((((2.0915442297780116e-09 * _t579 + 2.5106274733573296e-08) * _t579 + 2.75572718102198e-07) * _t579 + 2.755725283351691e-06) * _t579 + 2.4801587327007187e-05) * _t579 + 0.00019841269876864356) * _t579 + 0.0013888888888883327) * _t579 + 0.008333333333325544) * _t579 + 0.04166666666666667) * _t579 + 0.1666666666666667) * _t579 + 0.5))) * ((_t604) ? (2.0) : (((_t605) ? (7.458340731200207e-155) : (1.0)))) * ((((_t663) ? (_t662 - 2.0) : (_t662)) >= 1.0) ? (_t666 * ((_t612) ? (0.5) : (2.0))) : (_t666)))))) + 1.0);
+            const double tmp10 = ((_t547 < 0.5625) ? (_t544 + _t544 * (_t548 * ((((((((((-1.9898241831251593e-05 * _t548 + 8.40708242716277e-05) * _t548 + -0.00023398090241685368) * _t548 + 0.0005887095757993974) * _t548 + -0.0014556145654385027) * _t548 + 0.0035921042943834326) * _t548 + -0.008863233922841213) * _t548 + 0.0218694884724641) * _t548 + -0.05396825396695582) * _t548 + 0.13333333333332298) * _t548 + -0.3333333333333333))) : (((_t547 <= 19.408121055678468) ? (((_t545) ? (-_t682) : (_t682))) : (((_t547 > 19.408121055678468) ? (((_t545) ? (-1.0) : (1.0))) : (_t547))))));
+            const double tmp11 = tmp5 * tmp7;
+            const double z_1 = z_0 - (h * p->k2 * tmp10 - tmp6 + tmp8 * z_0) / (tmp11 * (1.0 - tmp10 * tmp10) + tmp8); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const double _t704 = tmp7 * z_1;
+            const int _t705 = _t704 < 0.0;
+            const double _t707 = ((_t705) ? (-_t704) : (_t704));
+            const double _t708 = _t704 * _t704;
+            const double _t732 = _t707 * 2.0;
+            const double _t735 = _t732 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+            const double _t739 = _t732 - _t735 * 0.6931471805598903 - _t735 * 5.497923018708371e-14;
+            const int _t764 = _t735 > 1023.0;
+            const int _t765 = _t735 < -512.0;
+            const double _t771 = ((_t764) ? (_t735 - 1.0) : (((_t765) ? (_t735 + 512.0) : (_t735))));
+            const int _t772 = _t771 < 0.0;
+            const double _t774 = ((_t772) ? (-_t771) : (_t771));
+            const int _t775 = _t774 >= 512.0;
+            const double _t778 = ((_t775) ? (1.0 * ((_t772) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+            const double _t780 = ((_t775) ? (_t774 - 512.0) : (_t774));
+            const int _t781 = _t780 >= 256.0;
+            const double _t784 = ((_t781) ? (_t778 * ((_t772) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t778));
+            const double _t786 = ((_t781) ? (_t780 - 256.0) : (_t780));
+            const int _t787 = _t786 >= 128.0;
+            const double _t790 = ((_t787) ? (_t784 * ((_t772) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t784));
+            const double _t792 = ((_t787) ? (_t786 - 128.0) : (_t786));
+            const int _t793 = _t792 >= 64.0;
+            const double _t796 = ((_t793) ? (_t790 * ((_t772) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t790));
+            const double _t798 = ((_t793) ? (_t792 - 64.0) : (_t792));
+            const int _t799 = _t798 >= 32.0;
+            const double _t802 = ((_t799) ? (_t796 * ((_t772) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t796));
+            const double _t804 = ((_t799) ? (_t798 - 32.0) : (_t798));
+            const int _t805 = _t804 >= 16.0;
+            const double _t808 = ((_t805) ? (_t802 * ((_t772) ? (1.52587890625e-05) : (65536.0))) : (_t802));
+            const double _t810 = ((_t805) ? (_t804 - 16.0) : (_t804));
+            const int _t811 = _t810 >= 8.0;
+            const double _t814 = ((_t811) ? (_t808 * ((_t772) ? (0.00390625) : (256.0))) : (_t808));
+            const double _t816 = ((_t811) ? (_t810 - 8.0) : (_t810));
+            const int _t817 = _t816 >= 4.0;
+            const double _t820 = ((_t817) ? (_t814 * ((_t772) ? (0.0625) : (16.0))) : (_t814));
+            const double _t822 = ((_t817) ? (_t816 - 4.0) : (_t816));
+            const int _t823 = _t822 >= 2.0;
+            const double _t826 = ((_t823) ? (_t820 * ((_t772) ? (0.25) : (4.0))) : (_t820));
+            const double _t842 = 1.0 - 2.0 / (((_t732 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t732 < -745.1332191019412) ? (0.0) : ((1.0 + (_t739 + _t739 * _t739 * ((((((((((2.0915442297780116e-09 * _t739 + 2.5106274733573296e-08) * _t739 + 2.75572718102198e-07) * _t739 + 2.755725283351691e-06) * _t739 + 2.4801587327007187e-05) * _t739 + 0.00019841269876864356) * _t739 + 0.0013888888888883327) * _t739 + 0.008333333333325544) * _t739 + 0.04166666666666667) * _t739 + 0.1666666666666667) * _t739 + 0.5))) * ((_t764) ? (2.0) : (((_t765) ? (7.458340731200207e-155) : (1.0)))) * ((((_t823) ? (_t822 - 2.0) : (_t822)) >= 1.0) ? (_t826 * ((_t772) ? (0.5) : (2.0))) : (_t826)))))) + 1.0);
+            const double tmp12 = ((_t707 < 0.5625) ? (_t704 + _t704 * (_t708 * ((((((((((-1.9898241831251593e-05 * _t708 + 8.40708242716277e-05) * _t708 + -0.00023398090241685368) * _t708 + 0.0005887095757993974) * _t708 + -0.0014556145654385027) * _t708 + 0.0035921042943834326) * _t708 + -0.008863233922841213) * _t708 + 0.0218694884724641) * _t708 + -0.05396825396695582) * _t708 + 0.13333333333332298) * _t708 + -0.3333333333333333))) : (((_t707 <= 19.408121055678468) ? (((_t705) ? (-_t842) : (_t842))) : (((_t707 > 19.408121055678468) ? (((_t705) ? (-1.0) : (1.0))) : (_t707))))));
+            const double z_2 = z_1 - (h * p->k2 * tmp12 - tmp6 + tmp8 * z_1) / (tmp11 * (1.0 - tmp12 * tmp12) + tmp8); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const double _t863 = tmp7 * z_2;
+            const int _t864 = _t863 < 0.0;
+            const double _t866 = ((_t864) ? (-_t863) : (_t863));
+            const double _t867 = _t863 * _t863;
+            const double _t891 = _t866 * 2.0;
+            const double _t894 = _t891 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+            const double _t898 = _t891 - _t894 * 0.6931471805598903 - _t894 * 5.497923018708371e-14;
+            const int _t923 = _t894 > 1023.0;
+            const int _t924 = _t894 < -512.0;
+            const double _t930 = ((_t923) ? (_t894 - 1.0) : (((_t924) ? (_t894 + 512.0) : (_t894))));
+            const int _t931 = _t930 < 0.0;
+            const double _t933 = ((_t931) ? (-_t930) : (_t930));
+            const int _t934 = _t933 >= 512.0;
+            const double _t937 = ((_t934) ? (1.0 * ((_t931) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+            const double _t939 = ((_t934) ? (_t933 - 512.0) : (_t933));
+            const int _t940 = _t939 >= 256.0;
+            const double _t943 = ((_t940) ? (_t937 * ((_t931) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t937));
+            const double _t945 = ((_t940) ? (_t939 - 256.0) : (_t939));
+            const int _t946 = _t945 >= 128.0;
+            const double _t949 = ((_t946) ? (_t943 * ((_t931) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t943));
+            const double _t951 = ((_t946) ? (_t945 - 128.0) : (_t945));
+            const int _t952 = _t951 >= 64.0;
+            const double _t955 = ((_t952) ? (_t949 * ((_t931) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t949));
+            const double _t957 = ((_t952) ? (_t951 - 64.0) : (_t951));
+            const int _t958 = _t957 >= 32.0;
+            const double _t961 = ((_t958) ? (_t955 * ((_t931) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t955));
+            const double _t963 = ((_t958) ? (_t957 - 32.0) : (_t957));
+            const int _t964 = _t963 >= 16.0;
+            const double _t967 = ((_t964) ? (_t961 * ((_t931) ? (1.52587890625e-05) : (65536.0))) : (_t961));
+            const double _t969 = ((_t964) ? (_t963 - 16.0) : (_t963));
+            const int _t970 = _t969 >= 8.0;
+            const double _t973 = ((_t970) ? (_t967 * ((_t931) ? (0.00390625) : (256.0))) : (_t967));
+            const double _t975 = ((_t970) ? (_t969 - 8.0) : (_t969));
+            const int _t976 = _t975 >= 4.0;
+            const double _t979 = ((_t976) ? (_t973 * ((_t931) ? (0.0625) : (16.0))) : (_t973));
+            const double _t981 = ((_t976) ? (_t975 - 4.0) : (_t975));
+            const int _t982 = _t981 >= 2.0;
+            const double _t985 = ((_t982) ? (_t979 * ((_t931) ? (0.25) : (4.0))) : (_t979));
+            const double _t1001 = 1.0 - 2.0 / (((_t891 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t891 < -745.1332191019412) ? (0.0) : ((1.0 + (_t898 + _t898 * _t898 * ((((((((((2.0915442297780116e-09 * _t898 + 2.5106274733573296e-08) * _t898 + 2.75572718102198e-07) * _t898 + 2.755725283351691e-06) * _t898 + 2.4801587327007187e-05) * _t898 + 0.00019841269876864356) * _t898 + 0.0013888888888883327) * _t898 + 0.008333333333325544) * _t898 + 0.04166666666666667) * _t898 + 0.1666666666666667) * _t898 + 0.5))) * ((_t923) ? (2.0) : (((_t924) ? (7.458340731200207e-155) : (1.0)))) * ((((_t982) ? (_t981 - 2.0) : (_t981)) >= 1.0) ? (_t985 * ((_t931) ? (0.5) : (2.0))) : (_t985)))))) + 1.0);
+            const double tmp13 = ((_t866 < 0.5625) ? (_t863 + _t863 * (_t867 * ((((((((((-1.9898241831251593e-05 * _t867 + 8.40708242716277e-05) * _t867 + -0.00023398090241685368) * _t867 + 0.0005887095757993974) * _t867 + -0.0014556145654385027) * _t867 + 0.0035921042943834326) * _t867 + -0.008863233922841213) * _t867 + 0.0218694884724641) * _t867 + -0.05396825396695582) * _t867 + 0.13333333333332298) * _t867 + -0.3333333333333333))) : (((_t866 <= 19.408121055678468) ? (((_t864) ? (-_t1001) : (_t1001))) : (((_t866 > 19.408121055678468) ? (((_t864) ? (-1.0) : (1.0))) : (_t866))))));
+            const double z_3 = z_2 - (h * p->k2 * tmp13 - tmp6 + tmp8 * z_2) / (tmp11 * (1.0 - tmp13 * tmp13) + tmp8); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const double _t1022 = tmp7 * z_3;
+            const int _t1023 = _t1022 < 0.0;
+            const double _t1025 = ((_t1023) ? (-_t1022) : (_t1022));
+            const double _t1026 = _t1022 * _t1022;
+            const double _t1050 = _t1025 * 2.0;
+            const double _t1053 = _t1050 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+            const double _t1057 = _t1050 - _t1053 * 0.6931471805598903 - _t1053 * 5.497923018708371e-14;
+            const int _t1082 = _t1053 > 1023.0;
+            const int _t1083 = _t1053 < -512.0;
+            const double _t1089 = ((_t1082) ? (_t1053 - 1.0) : (((_t1083) ? (_t1053 + 512.0) : (_t1053))));
+            const int _t1090 = _t1089 < 0.0;
+            const double _t1092 = ((_t1090) ? (-_t1089) : (_t1089));
+            const int _t1093 = _t1092 >= 512.0;
+            const double _t1096 = ((_t1093) ? (1.0 * ((_t1090) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+            const double _t1098 = ((_t1093) ? (_t1092 - 512.0) : (_t1092));
+            const int _t1099 = _t1098 >= 256.0;
+            const double _t1102 = ((_t1099) ? (_t1096 * ((_t1090) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t1096));
+            const double _t1104 = ((_t1099) ? (_t1098 - 256.0) : (_t1098));
+            const int _t1105 = _t1104 >= 128.0;
+            const double _t1108 = ((_t1105) ? (_t1102 * ((_t1090) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t1102));
+            const double _t1110 = ((_t1105) ? (_t1104 - 128.0) : (_t1104));
+            const int _t1111 = _t1110 >= 64.0;
+            const double _t1114 = ((_t1111) ? (_t1108 * ((_t1090) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t1108));
+            const double _t1116 = ((_t1111) ? (_t1110 - 64.0) : (_t1110));
+            const int _t1117 = _t1116 >= 32.0;
+            const double _t1120 = ((_t1117) ? (_t1114 * ((_t1090) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t1114));
+            const double _t1122 = ((_t1117) ? (_t1116 - 32.0) : (_t1116));
+            const int _t1123 = _t1122 >= 16.0;
+            const double _t1126 = ((_t1123) ? (_t1120 * ((_t1090) ? (1.52587890625e-05) : (65536.0))) : (_t1120));
+            const double _t1128 = ((_t1123) ? (_t1122 - 16.0) : (_t1122));
+            const int _t1129 = _t1128 >= 8.0;
+            const double _t1132 = ((_t1129) ? (_t1126 * ((_t1090) ? (0.00390625) : (256.0))) : (_t1126));
+            const double _t1134 = ((_t1129) ? (_t1128 - 8.0) : (_t1128));
+            const int _t1135 = _t1134 >= 4.0;
+            const double _t1138 = ((_t1135) ? (_t1132 * ((_t1090) ? (0.0625) : (16.0))) : (_t1132));
+            const double _t1140 = ((_t1135) ? (_t1134 - 4.0) : (_t1134));
+            const int _t1141 = _t1140 >= 2.0;
+            const double _t1144 = ((_t1141) ? (_t1138 * ((_t1090) ? (0.25) : (4.0))) : (_t1138));
+            const double _t1160 = 1.0 - 2.0 / (((_t1050 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t1050 < -745.1332191019412) ? (0.0) : ((1.0 + (_t1057 + _t1057 * _t1057 * ((((((((((2.0915442297780116e-09 * _t1057 + 2.5106274733573296e-08) * _t1057 + 2.75572718102198e-07) * _t1057 + 2.755725283351691e-06) * _t1057 + 2.4801587327007187e-05) * _t1057 + 0.00019841269876864356) * _t1057 + 0.0013888888888883327) * _t1057 + 0.008333333333325544) * _t1057 + 0.04166666666666667) * _t1057 + 0.1666666666666667) * _t1057 + 0.5))) * ((_t1082) ? (2.0) : (((_t1083) ? (7.458340731200207e-155) : (1.0)))) * ((((_t1141) ? (_t1140 - 2.0) : (_t1140)) >= 1.0) ? (_t1144 * ((_t1090) ? (0.5) : (2.0))) : (_t1144)))))) + 1.0);
+            const double tmp14 = ((_t1025 < 0.5625) ? (_t1022 + _t1022 * (_t1026 * ((((((((((-1.9898241831251593e-05 * _t1026 + 8.40708242716277e-05) * _t1026 + -0.00023398090241685368) * _t1026 + 0.0005887095757993974) * _t1026 + -0.0014556145654385027) * _t1026 + 0.0035921042943834326) * _t1026 + -0.008863233922841213) * _t1026 + 0.0218694884724641) * _t1026 + -0.05396825396695582) * _t1026 + 0.13333333333332298) * _t1026 + -0.3333333333333333))) : (((_t1025 <= 19.408121055678468) ? (((_t1023) ? (-_t1160) : (_t1160))) : (((_t1025 > 19.408121055678468) ? (((_t1023) ? (-1.0) : (1.0))) : (_t1025))))));
+            const double z_4 = z_3 - (h * p->k2 * tmp14 - tmp6 + tmp8 * z_3) / (tmp11 * (1.0 - tmp14 * tmp14) + tmp8); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
             const double s_target = z_4 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */
             const double s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2); /* s(t0 + Ts) predicted with u = 0 */
             const double s_gain = Bd_1 * sigma1_next + Bd_2 * sigma2_next; /* d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0) */
             const double u_raw = (s_target - s_free) / s_gain; /* the held command that reaches s_target under the ZOH model */
             const double s_pred_next = s_free + s_gain * u_raw; /* s(t_k+1) the ZOH model predicts with the applied u */
             const double xt1 = y - xh1; /* innovation y - xh1 */
-            const double xh1_next = Bd_1 * u_raw + L1 * xt1 + Phi_11 * xh1 + Phi_12 * xh2 + tmp5; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
-            const double xh2_next = Bd_2 * u_raw + L2 * xt1 + Phi_21 * xh1 + Phi_22 * xh2 + tmp6;
+            const double xh1_next = Bd_1 * u_raw + L1 * xt1 + Phi_11 * xh1 + Phi_12 * xh2 + tmp3; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
+            const double xh2_next = Bd_2 * u_raw + L2 * xt1 + Phi_21 * xh1 + Phi_22 * xh2 + tmp4;
             const double xh3_next = L3 * xt1 + xh3;
             if (isfinite(u_raw)
                 && isfinite(xh1_next)

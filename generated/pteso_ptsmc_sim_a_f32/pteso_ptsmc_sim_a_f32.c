@@ -25,18 +25,15 @@ static const float Phi_22 = 0.7751611f; /* Phi = expm(A_e*Ts), ZOH of (2) over (
 static const float Phi_23 = 8.855009e-05f; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
 static const float Bd_1 = 0.24251238f; /* Bd = int_0^Ts expm(A_e*tau) d tau * B_e */
 static const float Bd_2 = 4653.307f; /* Bd = int_0^Ts expm(A_e*tau) d tau * B_e */
-static const float Ack0_1 = 2.760363f; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3) */
-static const float Ack0_2 = 20678.953f; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3) */
-static const float Ack0_3 = 112628780.0f; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3) */
-static const float Ack1_2 = 14177.194f; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack1 = Phi^2 O^-1 e3) */
-static const float Ack1_3 = 112628780.0f; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack1 = Phi^2 O^-1 e3) */
-static const float Ack2_2 = 5423.2666f; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack2 = Phi^1 O^-1 e3) */
-static const float Ack2_3 = 112628780.0f; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack2 = Phi^1 O^-1 e3) */
-static const float Ack3_2 = -5869.777f; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack3 = Phi^0 O^-1 e3) */
-static const float Ack3_3 = 112628780.0f; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack3 = Phi^0 O^-1 e3) */
+static const float NAck0_1 = -0.23963702f; /* Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck0 = N^3 O^-1 e3) */
+static const float NAck0_2 = 286.94727f; /* Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck0 = N^3 O^-1 e3) */
+static const float NAck1_2 = -2539.1155f; /* Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck1 = N^2 O^-1 e3) */
+static const float NAck2_2 = 11293.043f; /* Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck2 = N^1 O^-1 e3) */
+static const float NAck3_2 = -5869.777f; /* Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck3 = N^0 O^-1 e3) */
+static const float NAck3_3 = 112628780.0f; /* Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck3 = N^0 O^-1 e3) */
 static const float root_r1 = -9.5708565e-05f; /* real root of s^3 + l1 s^2 + l2 s + l3, times Ts */
 static const float root_a1 = -0.00045214573f; /* real part of a complex root pair, times Ts */
-static const float root_b1 = 0.00033017542f; /* imaginary part of a complex root pair, times Ts */
+static const float root_h1 = 0.00016508771f; /* half the imaginary part of a complex root pair, times Ts */
 static const float a0 = 3206600.0f; /* plant (2), folded at generation time */
 static const float a1 = 2372.0f; /* plant (2), folded at generation time */
 
@@ -165,6 +162,7 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
                 const float _t123 = rho * root_r1;
                 const float _t126 = _t123 * 1.442695f + 12582912.0f - 12582912.0f;
                 const float _t130 = _t123 - _t126 * 0.69311523f - _t126 * 3.1946183e-05f;
+                const float _t141 = _t130 + _t130 * _t130 * ((((0.0013926927f * _t130 + 0.008363774f) * _t130 + 0.04166655f) * _t130 + 0.16666573f) * _t130 + 0.5f);
                 const int _t143 = _t126 > 127.0f;
                 const int _t144 = _t126 < -64.0f;
                 const float _t150 = ((_t143) ? (_t126 - 1.0f) : (((_t144) ? (_t126 + 64.0f) : (_t126))));
@@ -187,62 +185,65 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
                 const float _t183 = ((_t178) ? (_t177 - 4.0f) : (_t177));
                 const int _t184 = _t183 >= 2.0f;
                 const float _t187 = ((_t184) ? (_t181 * ((_t151) ? (0.25f) : (4.0f))) : (_t181));
-                const float zr1 = ((_t123 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t123 < -103.972084f) ? (0.0f) : ((1.0f + (_t130 + _t130 * _t130 * ((((0.0013926927f * _t130 + 0.008363774f) * _t130 + 0.04166655f) * _t130 + 0.16666573f) * _t130 + 0.5f))) * ((_t143) ? (2.0f) : (((_t144) ? (5.421011e-20f) : (1.0f)))) * ((((_t184) ? (_t183 - 2.0f) : (_t183)) >= 1.0f) ? (_t187 * ((_t151) ? (0.5f) : (2.0f))) : (_t187)))))); /* real pole exp(r_i*Ts*rho) of the desired error map */
-                const float _t201 = rho * root_a1;
-                const float _t204 = _t201 * 1.442695f + 12582912.0f - 12582912.0f;
-                const float _t208 = _t201 - _t204 * 0.69311523f - _t204 * 3.1946183e-05f;
-                const int _t221 = _t204 > 127.0f;
-                const int _t222 = _t204 < -64.0f;
-                const float _t228 = ((_t221) ? (_t204 - 1.0f) : (((_t222) ? (_t204 + 64.0f) : (_t204))));
-                const int _t229 = _t228 < 0.0f;
-                const float _t231 = ((_t229) ? (-_t228) : (_t228));
-                const int _t232 = _t231 >= 64.0f;
-                const float _t235 = ((_t232) ? (1.0f * ((_t229) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-                const float _t237 = ((_t232) ? (_t231 - 64.0f) : (_t231));
-                const int _t238 = _t237 >= 32.0f;
-                const float _t241 = ((_t238) ? (_t235 * ((_t229) ? (2.3283064e-10f) : (4294967300.0f))) : (_t235));
-                const float _t243 = ((_t238) ? (_t237 - 32.0f) : (_t237));
-                const int _t244 = _t243 >= 16.0f;
-                const float _t247 = ((_t244) ? (_t241 * ((_t229) ? (1.5258789e-05f) : (65536.0f))) : (_t241));
-                const float _t249 = ((_t244) ? (_t243 - 16.0f) : (_t243));
-                const int _t250 = _t249 >= 8.0f;
-                const float _t253 = ((_t250) ? (_t247 * ((_t229) ? (0.00390625f) : (256.0f))) : (_t247));
-                const float _t255 = ((_t250) ? (_t249 - 8.0f) : (_t249));
-                const int _t256 = _t255 >= 4.0f;
-                const float _t259 = ((_t256) ? (_t253 * ((_t229) ? (0.0625f) : (16.0f))) : (_t253));
-                const float _t261 = ((_t256) ? (_t255 - 4.0f) : (_t255));
-                const int _t262 = _t261 >= 2.0f;
-                const float _t265 = ((_t262) ? (_t259 * ((_t229) ? (0.25f) : (4.0f))) : (_t259));
-                const float zm1 = ((_t201 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t201 < -103.972084f) ? (0.0f) : ((1.0f + (_t208 + _t208 * _t208 * ((((0.0013926927f * _t208 + 0.008363774f) * _t208 + 0.04166655f) * _t208 + 0.16666573f) * _t208 + 0.5f))) * ((_t221) ? (2.0f) : (((_t222) ? (5.421011e-20f) : (1.0f)))) * ((((_t262) ? (_t261 - 2.0f) : (_t261)) >= 1.0f) ? (_t265 * ((_t229) ? (0.5f) : (2.0f))) : (_t265)))))); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
-                const float _t279 = rho * root_b1;
-                const float _t282 = _t279 * 0.63661975f + 12582912.0f - 12582912.0f;
-                const float _t290 = _t279 - _t282 * 1.5708008f - _t282 * -4.4535846e-06f - _t282 * -8.706138e-10f - _t282 * 6.223372e-14f;
-                const float _t291 = _t282 * 0.25f;
-                const float _t293 = _t291 + 12582912.0f - 12582912.0f;
-                const float _t298 = _t282 - ((_t293 > _t291) ? (_t293 - 1.0f) : (_t293)) * 4.0f;
-                const float _t299 = _t290 * _t290;
-                const float _t308 = 1.0f - _t299 * 0.5f + _t299 * _t299 * ((2.453775e-05f * _t299 + -0.0013888255f) * _t299 + 0.041666664f);
-                const float _t317 = _t290 + _t290 * (_t299 * (((2.7237577e-06f * _t299 + -0.0001983999f) * _t299 + 0.008333332f) * _t299 + -0.16666667f));
-                const float _t329 = 1.7014118e+38f * 1.7014118e+38f;
-                const float tmp0 = 2.0f * zm1 * ((((_t279 < 0.0f) ? (-_t279) : (_t279)) <= 6432.411f) ? (((_t298 < 2.5f) ? (((_t298 < 1.5f) ? (((_t298 < 0.5f) ? (_t308) : (-_t317))) : (-_t308))) : (_t317))) : (_t329 - _t329));
-                const float cpoly1 = -tmp0 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
-                const float tmp1 = zm1 * zm1;
-                const float cpoly2 = tmp0 * zr1 + tmp1;
-                const float cpoly3 = -(tmp1 * zr1);
-                L1 = Ack0_1 + cpoly1; /* observer gain by Ackermann's formula */
-                L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3;
-                L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3;
+                const float zq1 = -((_t126 == 0.0f) ? (_t141) : (((_t126 == 1.0f) ? (_t141 * 2.0f + 1.0f) : (((_t126 == -1.0f) ? (_t141 * 0.5f - 0.5f) : (((_t123 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t123 < -103.972084f) ? (0.0f) : ((1.0f + _t141) * ((_t143) ? (2.0f) : (((_t144) ? (5.421011e-20f) : (1.0f)))) * ((((_t184) ? (_t183 - 2.0f) : (_t183)) >= 1.0f) ? (_t187 * ((_t151) ? (0.5f) : (2.0f))) : (_t187)))))) - 1.0f)))))); /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
+                const float _t213 = rho * root_a1;
+                const float _t216 = _t213 * 1.442695f + 12582912.0f - 12582912.0f;
+                const float _t220 = _t213 - _t216 * 0.69311523f - _t216 * 3.1946183e-05f;
+                const float _t231 = _t220 + _t220 * _t220 * ((((0.0013926927f * _t220 + 0.008363774f) * _t220 + 0.04166655f) * _t220 + 0.16666573f) * _t220 + 0.5f);
+                const int _t233 = _t216 > 127.0f;
+                const int _t234 = _t216 < -64.0f;
+                const float _t240 = ((_t233) ? (_t216 - 1.0f) : (((_t234) ? (_t216 + 64.0f) : (_t216))));
+                const int _t241 = _t240 < 0.0f;
+                const float _t243 = ((_t241) ? (-_t240) : (_t240));
+                const int _t244 = _t243 >= 64.0f;
+                const float _t247 = ((_t244) ? (1.0f * ((_t241) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+                const float _t249 = ((_t244) ? (_t243 - 64.0f) : (_t243));
+                const int _t250 = _t249 >= 32.0f;
+                const float _t253 = ((_t250) ? (_t247 * ((_t241) ? (2.3283064e-10f) : (4294967300.0f))) : (_t247));
+                const float _t255 = ((_t250) ? (_t249 - 32.0f) : (_t249));
+                const int _t256 = _t255 >= 16.0f;
+                const float _t259 = ((_t256) ? (_t253 * ((_t241) ? (1.5258789e-05f) : (65536.0f))) : (_t253));
+                const float _t261 = ((_t256) ? (_t255 - 16.0f) : (_t255));
+                const int _t262 = _t261 >= 8.0f;
+                const float _t265 = ((_t262) ? (_t259 * ((_t241) ? (0.00390625f) : (256.0f))) : (_t259));
+                const float _t267 = ((_t262) ? (_t261 - 8.0f) : (_t261));
+                const int _t268 = _t267 >= 4.0f;
+                const float _t271 = ((_t268) ? (_t265 * ((_t241) ? (0.0625f) : (16.0f))) : (_t265));
+                const float _t273 = ((_t268) ? (_t267 - 4.0f) : (_t267));
+                const int _t274 = _t273 >= 2.0f;
+                const float _t277 = ((_t274) ? (_t271 * ((_t241) ? (0.25f) : (4.0f))) : (_t271));
+                const float zem1 = ((_t216 == 0.0f) ? (_t231) : (((_t216 == 1.0f) ? (_t231 * 2.0f + 1.0f) : (((_t216 == -1.0f) ? (_t231 * 0.5f - 0.5f) : (((_t213 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t213 < -103.972084f) ? (0.0f) : ((1.0f + _t231) * ((_t233) ? (2.0f) : (((_t234) ? (5.421011e-20f) : (1.0f)))) * ((((_t274) ? (_t273 - 2.0f) : (_t273)) >= 1.0f) ? (_t277 * ((_t241) ? (0.5f) : (2.0f))) : (_t277)))))) - 1.0f)))))); /* m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta) */
+                const float _t302 = rho * root_h1;
+                const float _t305 = _t302 * 0.63661975f + 12582912.0f - 12582912.0f;
+                const float _t313 = _t302 - _t305 * 1.5708008f - _t305 * -4.4535846e-06f - _t305 * -8.706138e-10f - _t305 * 6.223372e-14f;
+                const float _t314 = _t305 * 0.25f;
+                const float _t316 = _t314 + 12582912.0f - 12582912.0f;
+                const float _t321 = _t305 - ((_t316 > _t314) ? (_t316 - 1.0f) : (_t316)) * 4.0f;
+                const float _t322 = _t313 * _t313;
+                const float _t331 = 1.0f - _t322 * 0.5f + _t322 * _t322 * ((2.453775e-05f * _t322 + -0.0013888255f) * _t322 + 0.041666664f);
+                const float _t340 = _t313 + _t313 * (_t322 * (((2.7237577e-06f * _t322 + -0.0001983999f) * _t322 + 0.008333332f) * _t322 + -0.16666667f));
+                const float _t352 = 1.7014118e+38f * 1.7014118e+38f;
+                const float zsh1 = ((((_t302 < 0.0f) ? (-_t302) : (_t302)) <= 6432.411f) ? (((_t321 < 2.5f) ? (((_t321 < 1.5f) ? (((_t321 < 0.5f) ? (_t340) : (_t331))) : (-_t340))) : (-_t331))) : (_t352 - _t352)); /* sin(theta/2), theta = beta_i*Ts*rho */
+                const float zg1 = zsh1 * zsh1 * (4.0f * zem1 + 4.0f); /* 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta)) */
+                const float zb1 = zg1 - 2.0f * zem1; /* q coefficient of the pair: 2*(1 - m*cos(theta)) > 0 */
+                const float zc1 = zem1 * zem1 + zg1; /* constant of the pair: |m*exp(i theta) - 1|^2 > 0 */
+                const float dpoly1 = zb1 + zq1; /* desired discrete polynomial in q = z - 1, coefficient */
+                const float dpoly2 = zb1 * zq1 + zc1;
+                const float dpoly3 = zc1 * zq1;
+                L1 = NAck0_1 + dpoly1; /* observer gain by Ackermann's formula in N = Phi - I */
+                L2 = NAck0_2 + NAck1_2 * dpoly1 + NAck2_2 * dpoly2 + NAck3_2 * dpoly3;
+                L3 = NAck3_3 * dpoly3;
             }
             const float e1 = y - xd; /* position tracking error at t_k, eq. (24) */
-            const float tmp2 = 0.083333336f * (Ts * Ts);
-            const float e2_bias = a0 * tmp2 * v + a1 * tmp2 * xd_ddot; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
+            const float tmp0 = 0.083333336f * (Ts * Ts);
+            const float e2_bias = a0 * tmp0 * v + a1 * tmp0 * xd_ddot; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
             const float e2 = e2_bias + v - xd_dot; /* velocity tracking error at t_k, eq. (24), as the sample's mean */
             float sigma1; /* set by the branch below */
             float sigma2;
             if (p->T2 > t) { /* phase of Gamma_2 at t_k */
                 const float Gamma2 = 1.0f / (p->T2 + p->mu2 - t); /* Gamma_2(t_k) for t < T2, Definition 2, eq. (4) */
-                const float tmp3 = Gamma2 * Gamma2;
-                sigma1 = Gamma2 * p->c1 + p->c2 * tmp3 + tmp3; /* d s / d e1 of (25) at t_k, differentiated */
+                const float tmp1 = Gamma2 * Gamma2;
+                sigma1 = Gamma2 * p->c1 + p->c2 * tmp1 + tmp1; /* d s / d e1 of (25) at t_k, differentiated */
                 sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
             } else {
                 const float Gamma2 = 1.0f / p->mu2; /* Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4) */
@@ -256,164 +257,164 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
             float sigma2_next;
             if (p->T2 > ((float)(tick + 1u)) / rate) { /* phase of Gamma_2 at t0 + Ts */
                 Gamma2_next = 1.0f / (p->T2 + p->mu2 - ((float)(tick + 1u)) / rate); /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */
-                const float tmp4 = Gamma2_next * Gamma2_next;
-                sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp4 + tmp4; /* d s / d e1 of (25) at t0 + Ts, differentiated */
+                const float tmp2 = Gamma2_next * Gamma2_next;
+                sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp2 + tmp2; /* d s / d e1 of (25) at t0 + Ts, differentiated */
                 sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
             } else {
                 Gamma2_next = 1.0f / p->mu2; /* Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4) */
                 sigma1_next = Gamma2_next * Gamma2_next * p->c2 + Gamma2_next * p->c1; /* d s / d e1 of (25) at t0 + Ts, differentiated */
                 sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
             }
-            const float tmp5 = Phi_13 * xh3;
-            const float q1 = Phi_11 * y + Phi_12 * v - 0.5f * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp5 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
-            const float tmp6 = Phi_23 * xh3;
-            const float q2 = Phi_21 * y + Phi_22 * v - Ts * xd_ddot + tmp6 - xd_dot;
+            const float tmp3 = Phi_13 * xh3;
+            const float q1 = Phi_11 * y + Phi_12 * v - 0.5f * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp3 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
+            const float tmp4 = Phi_23 * xh3;
+            const float q2 = Phi_21 * y + Phi_22 * v - Ts * xd_ddot + tmp4 - xd_dot;
             const float h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
-            const float tmp7 = h * p->k2;
-            const float delta_in = ((delta > tmp7) ? (tmp7) : (((delta < -tmp7) ? (-tmp7) : (delta)))); /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
-            const float tmp8 = delta_in + s;
-            const float r_be = tmp8; /* right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~ */
-            const float tmp9 = h * p->k1 + 1.0f;
-            const float tmp10 = fabsf(r_be);
-            const float tmp11 = 1.0f / p->k0;
-            const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * fmaxf((tmp10 - tmp7) / tmp9, tmp10 / (h * (p->k1 + p->k2 * tmp11) + 1.0f)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
-            const float _t451 = tmp11 * z_0;
-            const int _t452 = _t451 < 0.0f;
-            const float _t454 = ((_t452) ? (-_t451) : (_t451));
-            const float _t455 = _t451 * _t451;
-            const float _t469 = _t454 * 2.0f;
-            const float _t472 = _t469 * 1.442695f + 12582912.0f - 12582912.0f;
-            const float _t476 = _t469 - _t472 * 0.69311523f - _t472 * 3.1946183e-05f;
-            const int _t489 = _t472 > 127.0f;
-            const int _t490 = _t472 < -64.0f;
-            const float _t496 = ((_t489) ? (_t472 - 1.0f) : (((_t490) ? (_t472 + 64.0f) : (_t472))));
-            const int _t497 = _t496 < 0.0f;
-            const float _t499 = ((_t497) ? (-_t496) : (_t496));
-            const int _t500 = _t499 >= 64.0f;
-            const float _t503 = ((_t500) ? (1.0f * ((_t497) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-            const float _t505 = ((_t500) ? (_t499 - 64.0f) : (_t499));
-            const int _t506 = _t505 >= 32.0f;
-            const float _t509 = ((_t506) ? (_t503 * ((_t497) ? (2.3283064e-10f) : (4294967300.0f))) : (_t503));
-            const float _t511 = ((_t506) ? (_t505 - 32.0f) : (_t505));
-            const int _t512 = _t511 >= 16.0f;
-            const float _t515 = ((_t512) ? (_t509 * ((_t497) ? (1.5258789e-05f) : (65536.0f))) : (_t509));
-            const float _t517 = ((_t512) ? (_t511 - 16.0f) : (_t511));
-            const int _t518 = _t517 >= 8.0f;
-            const float _t521 = ((_t518) ? (_t515 * ((_t497) ? (0.00390625f) : (256.0f))) : (_t515));
-            const float _t523 = ((_t518) ? (_t517 - 8.0f) : (_t517));
-            const int _t524 = _t523 >= 4.0f;
-            const float _t527 = ((_t524) ? (_t521 * ((_t497) ? (0.0625f) : (16.0f))) : (_t521));
-            const float _t529 = ((_t524) ? (_t523 - 4.0f) : (_t523));
-            const int _t530 = _t529 >= 2.0f;
-            const float _t533 = ((_t530) ? (_t527 * ((_t497) ? (0.25f) : (4.0f))) : (_t527));
-            const float _t549 = 1.0f - 2.0f / (((_t469 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t469 < -103.972084f) ? (0.0f) : ((1.0f + (_t476 + _t476 * _t476 * ((((0.0013926927f * _t476 + 0.008363774f) * _t476 + 0.04166655f) * _t476 + 0.16666573f) * _t476 + 0.5f))) * ((_t489) ? (2.0f) : (((_t490) ? (5.421011e-20f) : (1.0f)))) * ((((_t530) ? (_t529 - 2.0f) : (_t529)) >= 1.0f) ? (_t533 * ((_t497) ? (0.5f) : (2.0f))) : (_t533)))))) + 1.0f);
-            const float tmp12 = ((_t454 < 0.5625f) ? (_t451 + _t451 * (_t455 * (((((0.0024788957f * _t455 + -0.0084929885f) * _t455 + 0.021810347f) * _t455 + -0.053963907f) * _t455 + 0.13333322f) * _t455 + -0.33333334f))) : (((_t454 <= 9.357487f) ? (((_t452) ? (-_t549) : (_t549))) : (((_t454 > 9.357487f) ? (((_t452) ? (-1.0f) : (1.0f))) : (_t454))))));
-            const float tmp13 = tmp11 * tmp7;
-            const float z_1 = z_0 - (h * p->k2 * tmp12 - tmp8 + tmp9 * z_0) / (tmp13 * (1.0f - tmp12 * tmp12) + tmp9); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t571 = tmp11 * z_1;
-            const int _t572 = _t571 < 0.0f;
-            const float _t574 = ((_t572) ? (-_t571) : (_t571));
-            const float _t575 = _t571 * _t571;
-            const float _t589 = _t574 * 2.0f;
-            const float _t592 = _t589 * 1.442695f + 12582912.0f - 12582912.0f;
-            const float _t596 = _t589 - _t592 * 0.69311523f - _t592 * 3.1946183e-05f;
-            const int _t609 = _t592 > 127.0f;
-            const int _t610 = _t592 < -64.0f;
-            const float _t616 = ((_t609) ? (_t592 - 1.0f) : (((_t610) ? (_t592 + 64.0f) : (_t592))));
-            const int _t617 = _t616 < 0.0f;
-            const float _t619 = ((_t617) ? (-_t616) : (_t616));
-            const int _t620 = _t619 >= 64.0f;
-            const float _t623 = ((_t620) ? (1.0f * ((_t617) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-            const float _t625 = ((_t620) ? (_t619 - 64.0f) : (_t619));
-            const int _t626 = _t625 >= 32.0f;
-            const float _t629 = ((_t626) ? (_t623 * ((_t617) ? (2.3283064e-10f) : (4294967300.0f))) : (_t623));
-            const float _t631 = ((_t626) ? (_t625 - 32.0f) : (_t625));
-            const int _t632 = _t631 >= 16.0f;
-            const float _t635 = ((_t632) ? (_t629 * ((_t617) ? (1.5258789e-05f) : (65536.0f))) : (_t629));
-            const float _t637 = ((_t632) ? (_t631 - 16.0f) : (_t631));
-            const int _t638 = _t637 >= 8.0f;
-            const float _t641 = ((_t638) ? (_t635 * ((_t617) ? (0.00390625f) : (256.0f))) : (_t635));
-            const float _t643 = ((_t638) ? (_t637 - 8.0f) : (_t637));
-            const int _t644 = _t643 >= 4.0f;
-            const float _t647 = ((_t644) ? (_t641 * ((_t617) ? (0.0625f) : (16.0f))) : (_t641));
-            const float _t649 = ((_t644) ? (_t643 - 4.0f) : (_t643));
-            const int _t650 = _t649 >= 2.0f;
-            const float _t653 = ((_t650) ? (_t647 * ((_t617) ? (0.25f) : (4.0f))) : (_t647));
-            const float _t669 = 1.0f - 2.0f / (((_t589 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t589 < -103.972084f) ? (0.0f) : ((1.0f + (_t596 + _t596 * _t596 * ((((0.0013926927f * _t596 + 0.008363774f) * _t596 + 0.04166655f) * _t596 + 0.16666573f) * _t596 + 0.5f))) * ((_t609) ? (2.0f) : (((_t610) ? (5.421011e-20f) : (1.0f)))) * ((((_t650) ? (_t649 - 2.0f) : (_t649)) >= 1.0f) ? (_t653 * ((_t617) ? (0.5f) : (2.0f))) : (_t653)))))) + 1.0f);
-            const float tmp14 = ((_t574 < 0.5625f) ? (_t571 + _t571 * (_t575 * (((((0.0024788957f * _t575 + -0.0084929885f) * _t575 + 0.021810347f) * _t575 + -0.053963907f) * _t575 + 0.13333322f) * _t575 + -0.33333334f))) : (((_t574 <= 9.357487f) ? (((_t572) ? (-_t669) : (_t669))) : (((_t574 > 9.357487f) ? (((_t572) ? (-1.0f) : (1.0f))) : (_t574))))));
-            const float z_2 = z_1 - (h * p->k2 * tmp14 - tmp8 + tmp9 * z_1) / (tmp13 * (1.0f - tmp14 * tmp14) + tmp9); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t690 = tmp11 * z_2;
-            const int _t691 = _t690 < 0.0f;
-            const float _t693 = ((_t691) ? (-_t690) : (_t690));
-            const float _t694 = _t690 * _t690;
-            const float _t708 = _t693 * 2.0f;
-            const float _t711 = _t708 * 1.442695f + 12582912.0f - 12582912.0f;
-            const float _t715 = _t708 - _t711 * 0.69311523f - _t711 * 3.1946183e-05f;
-            const int _t728 = _t711 > 127.0f;
-            const int _t729 = _t711 < -64.0f;
-            const float _t735 = ((_t728) ? (_t711 - 1.0f) : (((_t729) ? (_t711 + 64.0f) : (_t711))));
-            const int _t736 = _t735 < 0.0f;
-            const float _t738 = ((_t736) ? (-_t735) : (_t735));
-            const int _t739 = _t738 >= 64.0f;
-            const float _t742 = ((_t739) ? (1.0f * ((_t736) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-            const float _t744 = ((_t739) ? (_t738 - 64.0f) : (_t738));
-            const int _t745 = _t744 >= 32.0f;
-            const float _t748 = ((_t745) ? (_t742 * ((_t736) ? (2.3283064e-10f) : (4294967300.0f))) : (_t742));
-            const float _t750 = ((_t745) ? (_t744 - 32.0f) : (_t744));
-            const int _t751 = _t750 >= 16.0f;
-            const float _t754 = ((_t751) ? (_t748 * ((_t736) ? (1.5258789e-05f) : (65536.0f))) : (_t748));
-            const float _t756 = ((_t751) ? (_t750 - 16.0f) : (_t750));
-            const int _t757 = _t756 >= 8.0f;
-            const float _t760 = ((_t757) ? (_t754 * ((_t736) ? (0.00390625f) : (256.0f))) : (_t754));
-            const float _t762 = ((_t757) ? (_t756 - 8.0f) : (_t756));
-            const int _t763 = _t762 >= 4.0f;
-            const float _t766 = ((_t763) ? (_t760 * ((_t736) ? (0.0625f) : (16.0f))) : (_t760));
-            const float _t768 = ((_t763) ? (_t762 - 4.0f) : (_t762));
-            const int _t769 = _t768 >= 2.0f;
-            const float _t772 = ((_t769) ? (_t766 * ((_t736) ? (0.25f) : (4.0f))) : (_t766));
-            const float _t788 = 1.0f - 2.0f / (((_t708 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t708 < -103.972084f) ? (0.0f) : ((1.0f + (_t715 + _t715 * _t715 * ((((0.0013926927f * _t715 + 0.008363774f) * _t715 + 0.04166655f) * _t715 + 0.16666573f) * _t715 + 0.5f))) * ((_t728) ? (2.0f) : (((_t729) ? (5.421011e-20f) : (1.0f)))) * ((((_t769) ? (_t768 - 2.0f) : (_t768)) >= 1.0f) ? (_t772 * ((_t736) ? (0.5f) : (2.0f))) : (_t772)))))) + 1.0f);
-            const float tmp15 = ((_t693 < 0.5625f) ? (_t690 + _t690 * (_t694 * (((((0.0024788957f * _t694 + -0.0084929885f) * _t694 + 0.021810347f) * _t694 + -0.053963907f) * _t694 + 0.13333322f) * _t694 + -0.33333334f))) : (((_t693 <= 9.357487f) ? (((_t691) ? (-_t788) : (_t788))) : (((_t693 > 9.357487f) ? (((_t691) ? (-1.0f) : (1.0f))) : (_t693))))));
-            const float z_3 = z_2 - (h * p->k2 * tmp15 - tmp8 + tmp9 * z_2) / (tmp13 * (1.0f - tmp15 * tmp15) + tmp9); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t809 = tmp11 * z_3;
-            const int _t810 = _t809 < 0.0f;
-            const float _t812 = ((_t810) ? (-_t809) : (_t809));
-            const float _t813 = _t809 * _t809;
-            const float _t827 = _t812 * 2.0f;
-            const float _t830 = _t827 * 1.442695f + 12582912.0f - 12582912.0f;
-            const float _t834 = _t827 - _t830 * 0.69311523f - _t830 * 3.1946183e-05f;
-            const int _t847 = _t830 > 127.0f;
-            const int _t848 = _t830 < -64.0f;
-            const float _t854 = ((_t847) ? (_t830 - 1.0f) : (((_t848) ? (_t830 + 64.0f) : (_t830))));
-            const int _t855 = _t854 < 0.0f;
-            const float _t857 = ((_t855) ? (-_t854) : (_t854));
-            const int _t858 = _t857 >= 64.0f;
-            const float _t861 = ((_t858) ? (1.0f * ((_t855) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-            const float _t863 = ((_t858) ? (_t857 - 64.0f) : (_t857));
-            const int _t864 = _t863 >= 32.0f;
-            const float _t867 = ((_t864) ? (_t861 * ((_t855) ? (2.3283064e-10f) : (4294967300.0f))) : (_t861));
-            const float _t869 = ((_t864) ? (_t863 - 32.0f) : (_t863));
-            const int _t870 = _t869 >= 16.0f;
-            const float _t873 = ((_t870) ? (_t867 * ((_t855) ? (1.5258789e-05f) : (65536.0f))) : (_t867));
-            const float _t875 = ((_t870) ? (_t869 - 16.0f) : (_t869));
-            const int _t876 = _t875 >= 8.0f;
-            const float _t879 = ((_t876) ? (_t873 * ((_t855) ? (0.00390625f) : (256.0f))) : (_t873));
-            const float _t881 = ((_t876) ? (_t875 - 8.0f) : (_t875));
-            const int _t882 = _t881 >= 4.0f;
-            const float _t885 = ((_t882) ? (_t879 * ((_t855) ? (0.0625f) : (16.0f))) : (_t879));
-            const float _t887 = ((_t882) ? (_t881 - 4.0f) : (_t881));
-            const int _t888 = _t887 >= 2.0f;
-            const float _t891 = ((_t888) ? (_t885 * ((_t855) ? (0.25f) : (4.0f))) : (_t885));
-            const float _t907 = 1.0f - 2.0f / (((_t827 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t827 < -103.972084f) ? (0.0f) : ((1.0f + (_t834 + _t834 * _t834 * ((((0.0013926927f * _t834 + 0.008363774f) * _t834 + 0.04166655f) * _t834 + 0.16666573f) * _t834 + 0.5f))) * ((_t847) ? (2.0f) : (((_t848) ? (5.421011e-20f) : (1.0f)))) * ((((_t888) ? (_t887 - 2.0f) : (_t887)) >= 1.0f) ? (_t891 * ((_t855) ? (0.5f) : (2.0f))) : (_t891)))))) + 1.0f);
-            const float tmp16 = ((_t812 < 0.5625f) ? (_t809 + _t809 * (_t813 * (((((0.0024788957f * _t813 + -0.0084929885f) * _t813 + 0.021810347f) * _t813 + -0.053963907f) * _t813 + 0.13333322f) * _t813 + -0.33333334f))) : (((_t812 <= 9.357487f) ? (((_t810) ? (-_t907) : (_t907))) : (((_t812 > 9.357487f) ? (((_t810) ? (-1.0f) : (1.0f))) : (_t812))))));
-            const float z_4 = z_3 - (h * p->k2 * tmp16 - tmp8 + tmp9 * z_3) / (tmp13 * (1.0f - tmp16 * tmp16) + tmp9); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float tmp5 = h * p->k2;
+            const float delta_in = ((delta > tmp5) ? (tmp5) : (((delta < -tmp5) ? (-tmp5) : (delta)))); /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
+            const float tmp6 = delta_in + s;
+            const float r_be = tmp6; /* right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~ */
+            const float tmp7 = 1.0f / p->k0;
+            const float tmp8 = h * p->k1 + 1.0f;
+            const float tmp9 = fabsf(r_be);
+            const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * fmaxf((tmp9 - tmp5) / tmp8, tmp9 / (h * (p->k1 + p->k2 * tmp7) + 1.0f)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
+            const float _t472 = tmp7 * z_0;
+            const int _t473 = _t472 < 0.0f;
+            const float _t475 = ((_t473) ? (-_t472) : (_t472));
+            const float _t476 = _t472 * _t472;
+            const float _t490 = _t475 * 2.0f;
+            const float _t493 = _t490 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t497 = _t490 - _t493 * 0.69311523f - _t493 * 3.1946183e-05f;
+            const int _t510 = _t493 > 127.0f;
+            const int _t511 = _t493 < -64.0f;
+            const float _t517 = ((_t510) ? (_t493 - 1.0f) : (((_t511) ? (_t493 + 64.0f) : (_t493))));
+            const int _t518 = _t517 < 0.0f;
+            const float _t520 = ((_t518) ? (-_t517) : (_t517));
+            const int _t521 = _t520 >= 64.0f;
+            const float _t524 = ((_t521) ? (1.0f * ((_t518) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t526 = ((_t521) ? (_t520 - 64.0f) : (_t520));
+            const int _t527 = _t526 >= 32.0f;
+            const float _t530 = ((_t527) ? (_t524 * ((_t518) ? (2.3283064e-10f) : (4294967300.0f))) : (_t524));
+            const float _t532 = ((_t527) ? (_t526 - 32.0f) : (_t526));
+            const int _t533 = _t532 >= 16.0f;
+            const float _t536 = ((_t533) ? (_t530 * ((_t518) ? (1.5258789e-05f) : (65536.0f))) : (_t530));
+            const float _t538 = ((_t533) ? (_t532 - 16.0f) : (_t532));
+            const int _t539 = _t538 >= 8.0f;
+            const float _t542 = ((_t539) ? (_t536 * ((_t518) ? (0.00390625f) : (256.0f))) : (_t536));
+            const float _t544 = ((_t539) ? (_t538 - 8.0f) : (_t538));
+            const int _t545 = _t544 >= 4.0f;
+            const float _t548 = ((_t545) ? (_t542 * ((_t518) ? (0.0625f) : (16.0f))) : (_t542));
+            const float _t550 = ((_t545) ? (_t544 - 4.0f) : (_t544));
+            const int _t551 = _t550 >= 2.0f;
+            const float _t554 = ((_t551) ? (_t548 * ((_t518) ? (0.25f) : (4.0f))) : (_t548));
+            const float _t570 = 1.0f - 2.0f / (((_t490 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t490 < -103.972084f) ? (0.0f) : ((1.0f + (_t497 + _t497 * _t497 * ((((0.0013926927f * _t497 + 0.008363774f) * _t497 + 0.04166655f) * _t497 + 0.16666573f) * _t497 + 0.5f))) * ((_t510) ? (2.0f) : (((_t511) ? (5.421011e-20f) : (1.0f)))) * ((((_t551) ? (_t550 - 2.0f) : (_t550)) >= 1.0f) ? (_t554 * ((_t518) ? (0.5f) : (2.0f))) : (_t554)))))) + 1.0f);
+            const float tmp10 = ((_t475 < 0.5625f) ? (_t472 + _t472 * (_t476 * (((((0.0024788957f * _t476 + -0.0084929885f) * _t476 + 0.021810347f) * _t476 + -0.053963907f) * _t476 + 0.13333322f) * _t476 + -0.33333334f))) : (((_t475 <= 9.357487f) ? (((_t473) ? (-_t570) : (_t570))) : (((_t475 > 9.357487f) ? (((_t473) ? (-1.0f) : (1.0f))) : (_t475))))));
+            const float tmp11 = tmp5 * tmp7;
+            const float z_1 = z_0 - (h * p->k2 * tmp10 - tmp6 + tmp8 * z_0) / (tmp11 * (1.0f - tmp10 * tmp10) + tmp8); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float _t592 = tmp7 * z_1;
+            const int _t593 = _t592 < 0.0f;
+            const float _t595 = ((_t593) ? (-_t592) : (_t592));
+            const float _t596 = _t592 * _t592;
+            const float _t610 = _t595 * 2.0f;
+            const float _t613 = _t610 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t617 = _t610 - _t613 * 0.69311523f - _t613 * 3.1946183e-05f;
+            const int _t630 = _t613 > 127.0f;
+            const int _t631 = _t613 < -64.0f;
+            const float _t637 = ((_t630) ? (_t613 - 1.0f) : (((_t631) ? (_t613 + 64.0f) : (_t613))));
+            const int _t638 = _t637 < 0.0f;
+            const float _t640 = ((_t638) ? (-_t637) : (_t637));
+            const int _t641 = _t640 >= 64.0f;
+            const float _t644 = ((_t641) ? (1.0f * ((_t638) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t646 = ((_t641) ? (_t640 - 64.0f) : (_t640));
+            const int _t647 = _t646 >= 32.0f;
+            const float _t650 = ((_t647) ? (_t644 * ((_t638) ? (2.3283064e-10f) : (4294967300.0f))) : (_t644));
+            const float _t652 = ((_t647) ? (_t646 - 32.0f) : (_t646));
+            const int _t653 = _t652 >= 16.0f;
+            const float _t656 = ((_t653) ? (_t650 * ((_t638) ? (1.5258789e-05f) : (65536.0f))) : (_t650));
+            const float _t658 = ((_t653) ? (_t652 - 16.0f) : (_t652));
+            const int _t659 = _t658 >= 8.0f;
+            const float _t662 = ((_t659) ? (_t656 * ((_t638) ? (0.00390625f) : (256.0f))) : (_t656));
+            const float _t664 = ((_t659) ? (_t658 - 8.0f) : (_t658));
+            const int _t665 = _t664 >= 4.0f;
+            const float _t668 = ((_t665) ? (_t662 * ((_t638) ? (0.0625f) : (16.0f))) : (_t662));
+            const float _t670 = ((_t665) ? (_t664 - 4.0f) : (_t664));
+            const int _t671 = _t670 >= 2.0f;
+            const float _t674 = ((_t671) ? (_t668 * ((_t638) ? (0.25f) : (4.0f))) : (_t668));
+            const float _t690 = 1.0f - 2.0f / (((_t610 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t610 < -103.972084f) ? (0.0f) : ((1.0f + (_t617 + _t617 * _t617 * ((((0.0013926927f * _t617 + 0.008363774f) * _t617 + 0.04166655f) * _t617 + 0.16666573f) * _t617 + 0.5f))) * ((_t630) ? (2.0f) : (((_t631) ? (5.421011e-20f) : (1.0f)))) * ((((_t671) ? (_t670 - 2.0f) : (_t670)) >= 1.0f) ? (_t674 * ((_t638) ? (0.5f) : (2.0f))) : (_t674)))))) + 1.0f);
+            const float tmp12 = ((_t595 < 0.5625f) ? (_t592 + _t592 * (_t596 * (((((0.0024788957f * _t596 + -0.0084929885f) * _t596 + 0.021810347f) * _t596 + -0.053963907f) * _t596 + 0.13333322f) * _t596 + -0.33333334f))) : (((_t595 <= 9.357487f) ? (((_t593) ? (-_t690) : (_t690))) : (((_t595 > 9.357487f) ? (((_t593) ? (-1.0f) : (1.0f))) : (_t595))))));
+            const float z_2 = z_1 - (h * p->k2 * tmp12 - tmp6 + tmp8 * z_1) / (tmp11 * (1.0f - tmp12 * tmp12) + tmp8); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float _t711 = tmp7 * z_2;
+            const int _t712 = _t711 < 0.0f;
+            const float _t714 = ((_t712) ? (-_t711) : (_t711));
+            const float _t715 = _t711 * _t711;
+            const float _t729 = _t714 * 2.0f;
+            const float _t732 = _t729 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t736 = _t729 - _t732 * 0.69311523f - _t732 * 3.1946183e-05f;
+            const int _t749 = _t732 > 127.0f;
+            const int _t750 = _t732 < -64.0f;
+            const float _t756 = ((_t749) ? (_t732 - 1.0f) : (((_t750) ? (_t732 + 64.0f) : (_t732))));
+            const int _t757 = _t756 < 0.0f;
+            const float _t759 = ((_t757) ? (-_t756) : (_t756));
+            const int _t760 = _t759 >= 64.0f;
+            const float _t763 = ((_t760) ? (1.0f * ((_t757) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t765 = ((_t760) ? (_t759 - 64.0f) : (_t759));
+            const int _t766 = _t765 >= 32.0f;
+            const float _t769 = ((_t766) ? (_t763 * ((_t757) ? (2.3283064e-10f) : (4294967300.0f))) : (_t763));
+            const float _t771 = ((_t766) ? (_t765 - 32.0f) : (_t765));
+            const int _t772 = _t771 >= 16.0f;
+            const float _t775 = ((_t772) ? (_t769 * ((_t757) ? (1.5258789e-05f) : (65536.0f))) : (_t769));
+            const float _t777 = ((_t772) ? (_t771 - 16.0f) : (_t771));
+            const int _t778 = _t777 >= 8.0f;
+            const float _t781 = ((_t778) ? (_t775 * ((_t757) ? (0.00390625f) : (256.0f))) : (_t775));
+            const float _t783 = ((_t778) ? (_t777 - 8.0f) : (_t777));
+            const int _t784 = _t783 >= 4.0f;
+            const float _t787 = ((_t784) ? (_t781 * ((_t757) ? (0.0625f) : (16.0f))) : (_t781));
+            const float _t789 = ((_t784) ? (_t783 - 4.0f) : (_t783));
+            const int _t790 = _t789 >= 2.0f;
+            const float _t793 = ((_t790) ? (_t787 * ((_t757) ? (0.25f) : (4.0f))) : (_t787));
+            const float _t809 = 1.0f - 2.0f / (((_t729 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t729 < -103.972084f) ? (0.0f) : ((1.0f + (_t736 + _t736 * _t736 * ((((0.0013926927f * _t736 + 0.008363774f) * _t736 + 0.04166655f) * _t736 + 0.16666573f) * _t736 + 0.5f))) * ((_t749) ? (2.0f) : (((_t750) ? (5.421011e-20f) : (1.0f)))) * ((((_t790) ? (_t789 - 2.0f) : (_t789)) >= 1.0f) ? (_t793 * ((_t757) ? (0.5f) : (2.0f))) : (_t793)))))) + 1.0f);
+            const float tmp13 = ((_t714 < 0.5625f) ? (_t711 + _t711 * (_t715 * (((((0.0024788957f * _t715 + -0.0084929885f) * _t715 + 0.021810347f) * _t715 + -0.053963907f) * _t715 + 0.13333322f) * _t715 + -0.33333334f))) : (((_t714 <= 9.357487f) ? (((_t712) ? (-_t809) : (_t809))) : (((_t714 > 9.357487f) ? (((_t712) ? (-1.0f) : (1.0f))) : (_t714))))));
+            const float z_3 = z_2 - (h * p->k2 * tmp13 - tmp6 + tmp8 * z_2) / (tmp11 * (1.0f - tmp13 * tmp13) + tmp8); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float _t830 = tmp7 * z_3;
+            const int _t831 = _t830 < 0.0f;
+            const float _t833 = ((_t831) ? (-_t830) : (_t830));
+            const float _t834 = _t830 * _t830;
+            const float _t848 = _t833 * 2.0f;
+            const float _t851 = _t848 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t855 = _t848 - _t851 * 0.69311523f - _t851 * 3.1946183e-05f;
+            const int _t868 = _t851 > 127.0f;
+            const int _t869 = _t851 < -64.0f;
+            const float _t875 = ((_t868) ? (_t851 - 1.0f) : (((_t869) ? (_t851 + 64.0f) : (_t851))));
+            const int _t876 = _t875 < 0.0f;
+            const float _t878 = ((_t876) ? (-_t875) : (_t875));
+            const int _t879 = _t878 >= 64.0f;
+            const float _t882 = ((_t879) ? (1.0f * ((_t876) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t884 = ((_t879) ? (_t878 - 64.0f) : (_t878));
+            const int _t885 = _t884 >= 32.0f;
+            const float _t888 = ((_t885) ? (_t882 * ((_t876) ? (2.3283064e-10f) : (4294967300.0f))) : (_t882));
+            const float _t890 = ((_t885) ? (_t884 - 32.0f) : (_t884));
+            const int _t891 = _t890 >= 16.0f;
+            const float _t894 = ((_t891) ? (_t888 * ((_t876) ? (1.5258789e-05f) : (65536.0f))) : (_t888));
+            const float _t896 = ((_t891) ? (_t890 - 16.0f) : (_t890));
+            const int _t897 = _t896 >= 8.0f;
+            const float _t900 = ((_t897) ? (_t894 * ((_t876) ? (0.00390625f) : (256.0f))) : (_t894));
+            const float _t902 = ((_t897) ? (_t896 - 8.0f) : (_t896));
+            const int _t903 = _t902 >= 4.0f;
+            const float _t906 = ((_t903) ? (_t900 * ((_t876) ? (0.0625f) : (16.0f))) : (_t900));
+            const float _t908 = ((_t903) ? (_t902 - 4.0f) : (_t902));
+            const int _t909 = _t908 >= 2.0f;
+            const float _t912 = ((_t909) ? (_t906 * ((_t876) ? (0.25f) : (4.0f))) : (_t906));
+            const float _t928 = 1.0f - 2.0f / (((_t848 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t848 < -103.972084f) ? (0.0f) : ((1.0f + (_t855 + _t855 * _t855 * ((((0.0013926927f * _t855 + 0.008363774f) * _t855 + 0.04166655f) * _t855 + 0.16666573f) * _t855 + 0.5f))) * ((_t868) ? (2.0f) : (((_t869) ? (5.421011e-20f) : (1.0f)))) * ((((_t909) ? (_t908 - 2.0f) : (_t908)) >= 1.0f) ? (_t912 * ((_t876) ? (0.5f) : (2.0f))) : (_t912)))))) + 1.0f);
+            const float tmp14 = ((_t833 < 0.5625f) ? (_t830 + _t830 * (_t834 * (((((0.0024788957f * _t834 + -0.0084929885f) * _t834 + 0.021810347f) * _t834 + -0.053963907f) * _t834 + 0.13333322f) * _t834 + -0.33333334f))) : (((_t833 <= 9.357487f) ? (((_t831) ? (-_t928) : (_t928))) : (((_t833 > 9.357487f) ? (((_t831) ? (-1.0f) : (1.0f))) : (_t833))))));
+            const float z_4 = z_3 - (h * p->k2 * tmp14 - tmp6 + tmp8 * z_3) / (tmp11 * (1.0f - tmp14 * tmp14) + tmp8); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
             const float s_target = z_4 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */
             const float s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2); /* s(t0 + Ts) predicted with u = 0 */
             const float s_gain = Bd_1 * sigma1_next + Bd_2 * sigma2_next; /* d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0) */
             const float u_raw = (s_target - s_free) / s_gain; /* the held command that reaches s_target under the ZOH model */
             const float s_pred_next = s_free + s_gain * u_raw; /* s(t_k+1) the ZOH model predicts with the applied u */
             const float xt1 = y - xh1; /* innovation y - xh1 */
-            const float xh1_next = Bd_1 * u_raw + L1 * xt1 + Phi_11 * xh1 + Phi_12 * xh2 + tmp5; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
-            const float xh2_next = Bd_2 * u_raw + L2 * xt1 + Phi_21 * xh1 + Phi_22 * xh2 + tmp6;
+            const float xh1_next = Bd_1 * u_raw + L1 * xt1 + Phi_11 * xh1 + Phi_12 * xh2 + tmp3; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
+            const float xh2_next = Bd_2 * u_raw + L2 * xt1 + Phi_21 * xh1 + Phi_22 * xh2 + tmp4;
             const float xh3_next = L3 * xt1 + xh3;
             if (isfinite(u_raw)
                 && isfinite(xh1_next)

@@ -6,11 +6,11 @@
  *
  * Sample time Ts = 0.0001 s (10000.0 Hz).
  * Discretization: zoh. Velocity: measured.
- * Folded at generation time: Ts, rate, Phi_11, Phi_12, Phi_13, Phi_21, Phi_22, Phi_23, Bd_1, Bd_2, Ack0_1, Ack0_2, Ack0_3, Ack1_2, Ack1_3, Ack2_2, Ack2_3, Ack3_2, Ack3_3, root_r1, root_a1, root_b1, a0, a1.
+ * Folded at generation time: Ts, rate, Phi_11, Phi_12, Phi_13, Phi_21, Phi_22, Phi_23, Bd_1, Bd_2, NAck0_1, NAck0_2, NAck1_2, NAck2_2, NAck3_2, NAck3_3, root_r1, root_a1, root_h1, a0, a1.
  * The zoh observer's pole pattern (l1, l2, l3) and the plant model are folded in; rho0, mu1 and T1 stay tunable.
  * The observer gains L(rho) are cached in the state (gain_*): recomputed only when rho changes (t < T1, or a retuned rho0 or mu1).
  * Controller: implicit (the sampled-data law: backward Euler of (28), 4 Newton steps, ZOH prediction of the errors); see docs/sampled.md.
- * Elementary functions (exp, cos, tanh) are generated from + - * / and comparisons (pt_codegen.elementary), not called from the C library: exp <= 1.1 ulp, cos <= 2.3 ulp, tanh <= 1.4 ulp of the exact value (measured against mpmath); the same bits on every IEEE-754 target compiled with -ffp-contract=off.
+ * Elementary functions (expm1, sin, tanh) are generated from + - * / and comparisons (pt_codegen.elementary), not called from the C library: expm1 <= 1.7 ulp, sin <= 2.4 ulp, tanh <= 1.4 ulp of the exact value (measured against mpmath); the same bits on every IEEE-754 target compiled with -ffp-contract=off.
  *
  * Units: position um, velocity um/s, disturbance um/s^2 (d = Delta/m), command V at the
  * amplifier input, time s.

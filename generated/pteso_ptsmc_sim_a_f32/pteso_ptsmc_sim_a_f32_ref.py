@@ -34,18 +34,15 @@ Phi_22 = 0.77516108751297  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
 Phi_23 = 8.855009218677878e-05  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
 Bd_1 = 0.24251237511634827  # Bd = int_0^Ts expm(A_e*tau) d tau * B_e
 Bd_2 = 4653.30712890625  # Bd = int_0^Ts expm(A_e*tau) d tau * B_e
-Ack0_1 = 2.7603631019592285  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3)
-Ack0_2 = 20678.953125  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3)
-Ack0_3 = 112628784.0  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3)
-Ack1_2 = 14177.1943359375  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack1 = Phi^2 O^-1 e3)
-Ack1_3 = 112628784.0  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack1 = Phi^2 O^-1 e3)
-Ack2_2 = 5423.2666015625  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack2 = Phi^1 O^-1 e3)
-Ack2_3 = 112628784.0  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack2 = Phi^1 O^-1 e3)
-Ack3_2 = -5869.77685546875  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack3 = Phi^0 O^-1 e3)
-Ack3_3 = 112628784.0  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack3 = Phi^0 O^-1 e3)
+NAck0_1 = -0.23963701725006104  # Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck0 = N^3 O^-1 e3)
+NAck0_2 = 286.947265625  # Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck0 = N^3 O^-1 e3)
+NAck1_2 = -2539.115478515625  # Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck1 = N^2 O^-1 e3)
+NAck2_2 = 11293.04296875  # Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck2 = N^1 O^-1 e3)
+NAck3_2 = -5869.77685546875  # Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck3 = N^0 O^-1 e3)
+NAck3_3 = 112628784.0  # Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck3 = N^0 O^-1 e3)
 root_r1 = -9.570856491336599e-05  # real root of s^3 + l1 s^2 + l2 s + l3, times Ts
 root_a1 = -0.00045214573037810624  # real part of a complex root pair, times Ts
-root_b1 = 0.0003301754186395556  # imaginary part of a complex root pair, times Ts
+root_h1 = 0.0001650877093197778  # half the imaginary part of a complex root pair, times Ts
 a0 = 3206600.0  # plant (2), folded at generation time
 a1 = 2372.0  # plant (2), folded at generation time
 
@@ -64,6 +61,14 @@ def _exp(x):
     """C's exp: overflows to inf (no exception)."""
     try:
         return math.exp(x)
+    except OverflowError:
+        return math.inf
+
+
+def _expm1(x):
+    """C's expm1: overflows to inf (no exception)."""
+    try:
+        return math.expm1(x)
     except OverflowError:
         return math.inf
 
@@ -125,7 +130,7 @@ def _load_libm():
 
 
 _LIBM = _load_libm()
-_DOUBLE_OF = {"tanhf": math.tanh, "expf": _exp, "cosf": _cos, "sinf": _sin, "logf": _log, "atanf": math.atan}
+_DOUBLE_OF = {"tanhf": math.tanh, "expf": _exp, "expm1f": _expm1, "cosf": _cos, "sinf": _sin, "logf": _log, "atanf": math.atan}
 LIBM_FLOAT = False
 
 
@@ -344,6 +349,7 @@ def step(st, p, inp, out):
                 _t123 = _f(rho * root_r1)
                 _t126 = _f(_f(_f(_t123 * 1.4426950216293335) + 12582912.0) - 12582912.0)
                 _t130 = _f(_f(_t123 - _f(_t126 * 0.693115234375)) - _f(_t126 * 3.194618329871446e-05))
+                _t141 = _f(_t130 + _f(_f(_t130 * _t130) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t130) + 0.008363774046301842) * _t130) + 0.04166654869914055) * _t130) + 0.16666573286056519) * _t130) + 0.5)))
                 _t143 = _t126 > 127.0
                 _t144 = _t126 < -64.0
                 _t150 = (_f(_t126 - 1.0) if _t143 else (_f(_t126 + 64.0) if _t144 else _t126))
@@ -366,61 +372,64 @@ def step(st, p, inp, out):
                 _t183 = (_f(_t177 - 4.0) if _t178 else _t177)
                 _t184 = _t183 >= 2.0
                 _t187 = (_f(_t181 * (0.25 if _t151 else 4.0)) if _t184 else _t181)
-                zr1 = (_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t123 > 88.72283172607422 else (0.0 if _t123 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t130 + _f(_f(_t130 * _t130) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t130) + 0.008363774046301842) * _t130) + 0.04166654869914055) * _t130) + 0.16666573286056519) * _t130) + 0.5)))) * (2.0 if _t143 else (5.421010862427522e-20 if _t144 else 1.0))) * (_f(_t187 * (0.5 if _t151 else 2.0)) if (_f(_t183 - 2.0) if _t184 else _t183) >= 1.0 else _t187))))  # real pole exp(r_i*Ts*rho) of the desired error map
-                _t201 = _f(rho * root_a1)
-                _t204 = _f(_f(_f(_t201 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-                _t208 = _f(_f(_t201 - _f(_t204 * 0.693115234375)) - _f(_t204 * 3.194618329871446e-05))
-                _t221 = _t204 > 127.0
-                _t222 = _t204 < -64.0
-                _t228 = (_f(_t204 - 1.0) if _t221 else (_f(_t204 + 64.0) if _t222 else _t204))
-                _t229 = _t228 < 0.0
-                _t231 = (-_t228 if _t229 else _t228)
-                _t232 = _t231 >= 64.0
-                _t235 = (_f(1.0 * (5.421010862427522e-20 if _t229 else 1.8446744073709552e+19)) if _t232 else 1.0)
-                _t237 = (_f(_t231 - 64.0) if _t232 else _t231)
-                _t238 = _t237 >= 32.0
-                _t241 = (_f(_t235 * (2.3283064365386963e-10 if _t229 else 4294967296.0)) if _t238 else _t235)
-                _t243 = (_f(_t237 - 32.0) if _t238 else _t237)
-                _t244 = _t243 >= 16.0
-                _t247 = (_f(_t241 * (1.52587890625e-05 if _t229 else 65536.0)) if _t244 else _t241)
-                _t249 = (_f(_t243 - 16.0) if _t244 else _t243)
-                _t250 = _t249 >= 8.0
-                _t253 = (_f(_t247 * (0.00390625 if _t229 else 256.0)) if _t250 else _t247)
-                _t255 = (_f(_t249 - 8.0) if _t250 else _t249)
-                _t256 = _t255 >= 4.0
-                _t259 = (_f(_t253 * (0.0625 if _t229 else 16.0)) if _t256 else _t253)
-                _t261 = (_f(_t255 - 4.0) if _t256 else _t255)
-                _t262 = _t261 >= 2.0
-                _t265 = (_f(_t259 * (0.25 if _t229 else 4.0)) if _t262 else _t259)
-                zm1 = (_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t201 > 88.72283172607422 else (0.0 if _t201 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t208 + _f(_f(_t208 * _t208) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t208) + 0.008363774046301842) * _t208) + 0.04166654869914055) * _t208) + 0.16666573286056519) * _t208) + 0.5)))) * (2.0 if _t221 else (5.421010862427522e-20 if _t222 else 1.0))) * (_f(_t265 * (0.5 if _t229 else 2.0)) if (_f(_t261 - 2.0) if _t262 else _t261) >= 1.0 else _t265))))  # modulus exp(alpha_i*Ts*rho) of a complex pole pair
-                _t279 = _f(rho * root_b1)
-                _t282 = _f(_f(_f(_t279 * 0.6366197466850281) + 12582912.0) - 12582912.0)
-                _t290 = _f(_f(_f(_f(_t279 - _f(_t282 * 1.57080078125)) - _f(_t282 * -4.453584551811218e-06)) - _f(_t282 * -8.706138032721356e-10)) - _f(_t282 * 6.223371969669989e-14))
-                _t291 = _f(_t282 * 0.25)
-                _t293 = _f(_f(_t291 + 12582912.0) - 12582912.0)
-                _t298 = _f(_t282 - _f((_f(_t293 - 1.0) if _t293 > _t291 else _t293) * 4.0))
-                _t299 = _f(_t290 * _t290)
-                _t308 = _f(_f(1.0 - _f(_t299 * 0.5)) + _f(_f(_t299 * _t299) * _f(_f(_f(_f(2.4537750505260192e-05 * _t299) + -0.0013888254761695862) * _t299) + 0.0416666641831398)))
-                _t317 = _f(_t290 + _f(_t290 * _f(_t299 * _f(_f(_f(_f(_f(_f(2.7237576887273462e-06 * _t299) + -0.00019839989545289427) * _t299) + 0.008333331905305386) * _t299) + -0.1666666716337204))))
-                _t329 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
-                tmp0 = _f(_f(2.0 * zm1) * ((((_t308 if _t298 < 0.5 else -_t317) if _t298 < 1.5 else -_t308) if _t298 < 2.5 else _t317) if (-_t279 if _t279 < 0.0 else _t279) <= 6432.4111328125 else _f(_t329 - _t329)))
-                cpoly1 = _f(-tmp0 - zr1)  # desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient
-                tmp1 = _f(zm1 * zm1)
-                cpoly2 = _f(_f(tmp0 * zr1) + tmp1)
-                cpoly3 = -_f(tmp1 * zr1)
-                L1 = _f(Ack0_1 + cpoly1)  # observer gain by Ackermann's formula
-                L2 = _f(_f(_f(Ack0_2 + _f(Ack1_2 * cpoly1)) + _f(Ack2_2 * cpoly2)) + _f(Ack3_2 * cpoly3))
-                L3 = _f(_f(_f(Ack0_3 + _f(Ack1_3 * cpoly1)) + _f(Ack2_3 * cpoly2)) + _f(Ack3_3 * cpoly3))
+                zq1 = -(_t141 if _t126 == 0.0 else (_f(_f(_t141 * 2.0) + 1.0) if _t126 == 1.0 else (_f(_f(_t141 * 0.5) - 0.5) if _t126 == -1.0 else _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t123 > 88.72283172607422 else (0.0 if _t123 < -103.97208404541016 else _f(_f(_f(1.0 + _t141) * (2.0 if _t143 else (5.421010862427522e-20 if _t144 else 1.0))) * (_f(_t187 * (0.5 if _t151 else 2.0)) if (_f(_t183 - 2.0) if _t184 else _t183) >= 1.0 else _t187)))) - 1.0))))  # 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i
+                _t213 = _f(rho * root_a1)
+                _t216 = _f(_f(_f(_t213 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+                _t220 = _f(_f(_t213 - _f(_t216 * 0.693115234375)) - _f(_t216 * 3.194618329871446e-05))
+                _t231 = _f(_t220 + _f(_f(_t220 * _t220) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t220) + 0.008363774046301842) * _t220) + 0.04166654869914055) * _t220) + 0.16666573286056519) * _t220) + 0.5)))
+                _t233 = _t216 > 127.0
+                _t234 = _t216 < -64.0
+                _t240 = (_f(_t216 - 1.0) if _t233 else (_f(_t216 + 64.0) if _t234 else _t216))
+                _t241 = _t240 < 0.0
+                _t243 = (-_t240 if _t241 else _t240)
+                _t244 = _t243 >= 64.0
+                _t247 = (_f(1.0 * (5.421010862427522e-20 if _t241 else 1.8446744073709552e+19)) if _t244 else 1.0)
+                _t249 = (_f(_t243 - 64.0) if _t244 else _t243)
+                _t250 = _t249 >= 32.0
+                _t253 = (_f(_t247 * (2.3283064365386963e-10 if _t241 else 4294967296.0)) if _t250 else _t247)
+                _t255 = (_f(_t249 - 32.0) if _t250 else _t249)
+                _t256 = _t255 >= 16.0
+                _t259 = (_f(_t253 * (1.52587890625e-05 if _t241 else 65536.0)) if _t256 else _t253)
+                _t261 = (_f(_t255 - 16.0) if _t256 else _t255)
+                _t262 = _t261 >= 8.0
+                _t265 = (_f(_t259 * (0.00390625 if _t241 else 256.0)) if _t262 else _t259)
+                _t267 = (_f(_t261 - 8.0) if _t262 else _t261)
+                _t268 = _t267 >= 4.0
+                _t271 = (_f(_t265 * (0.0625 if _t241 else 16.0)) if _t268 else _t265)
+                _t273 = (_f(_t267 - 4.0) if _t268 else _t267)
+                _t274 = _t273 >= 2.0
+                _t277 = (_f(_t271 * (0.25 if _t241 else 4.0)) if _t274 else _t271)
+                zem1 = (_t231 if _t216 == 0.0 else (_f(_f(_t231 * 2.0) + 1.0) if _t216 == 1.0 else (_f(_f(_t231 * 0.5) - 0.5) if _t216 == -1.0 else _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t213 > 88.72283172607422 else (0.0 if _t213 < -103.97208404541016 else _f(_f(_f(1.0 + _t231) * (2.0 if _t233 else (5.421010862427522e-20 if _t234 else 1.0))) * (_f(_t277 * (0.5 if _t241 else 2.0)) if (_f(_t273 - 2.0) if _t274 else _t273) >= 1.0 else _t277)))) - 1.0))))  # m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta)
+                _t302 = _f(rho * root_h1)
+                _t305 = _f(_f(_f(_t302 * 0.6366197466850281) + 12582912.0) - 12582912.0)
+                _t313 = _f(_f(_f(_f(_t302 - _f(_t305 * 1.57080078125)) - _f(_t305 * -4.453584551811218e-06)) - _f(_t305 * -8.706138032721356e-10)) - _f(_t305 * 6.223371969669989e-14))
+                _t314 = _f(_t305 * 0.25)
+                _t316 = _f(_f(_t314 + 12582912.0) - 12582912.0)
+                _t321 = _f(_t305 - _f((_f(_t316 - 1.0) if _t316 > _t314 else _t316) * 4.0))
+                _t322 = _f(_t313 * _t313)
+                _t331 = _f(_f(1.0 - _f(_t322 * 0.5)) + _f(_f(_t322 * _t322) * _f(_f(_f(_f(2.4537750505260192e-05 * _t322) + -0.0013888254761695862) * _t322) + 0.0416666641831398)))
+                _t340 = _f(_t313 + _f(_t313 * _f(_t322 * _f(_f(_f(_f(_f(_f(2.7237576887273462e-06 * _t322) + -0.00019839989545289427) * _t322) + 0.008333331905305386) * _t322) + -0.1666666716337204))))
+                _t352 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
+                zsh1 = ((((_t340 if _t321 < 0.5 else _t331) if _t321 < 1.5 else -_t340) if _t321 < 2.5 else -_t331) if (-_t302 if _t302 < 0.0 else _t302) <= 6432.4111328125 else _f(_t352 - _t352))  # sin(theta/2), theta = beta_i*Ts*rho
+                zg1 = _f(_f(zsh1 * zsh1) * _f(_f(4.0 * zem1) + 4.0))  # 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta))
+                zb1 = _f(zg1 - _f(2.0 * zem1))  # q coefficient of the pair: 2*(1 - m*cos(theta)) > 0
+                zc1 = _f(_f(zem1 * zem1) + zg1)  # constant of the pair: |m*exp(i theta) - 1|^2 > 0
+                dpoly1 = _f(zb1 + zq1)  # desired discrete polynomial in q = z - 1, coefficient
+                dpoly2 = _f(_f(zb1 * zq1) + zc1)
+                dpoly3 = _f(zc1 * zq1)
+                L1 = _f(NAck0_1 + dpoly1)  # observer gain by Ackermann's formula in N = Phi - I
+                L2 = _f(_f(_f(NAck0_2 + _f(NAck1_2 * dpoly1)) + _f(NAck2_2 * dpoly2)) + _f(NAck3_2 * dpoly3))
+                L3 = _f(NAck3_3 * dpoly3)
             e1 = _f(y - xd)  # position tracking error at t_k, eq. (24)
-            tmp2 = _f(0.0833333358168602 * _f(Ts * Ts))
-            e2_bias = _f(_f(_f(a0 * tmp2) * v) + _f(_f(a1 * tmp2) * xd_ddot))  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
+            tmp0 = _f(0.0833333358168602 * _f(Ts * Ts))
+            e2_bias = _f(_f(_f(a0 * tmp0) * v) + _f(_f(a1 * tmp0) * xd_ddot))  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
             e2 = _f(_f(e2_bias + v) - xd_dot)  # velocity tracking error at t_k, eq. (24), as the sample's mean
             sigma1 = None  # set by the branch below
             sigma2 = None
             if _f(p.T2) > t:  # phase of Gamma_2 at t_k
                 Gamma2 = _f(_div(1.0, _f(_f(_f(p.T2) + _f(p.mu2)) - t)))  # Gamma_2(t_k) for t < T2, Definition 2, eq. (4)
-                tmp3 = _f(Gamma2 * Gamma2)
-                sigma1 = _f(_f(_f(Gamma2 * _f(p.c1)) + _f(_f(p.c2) * tmp3)) + tmp3)  # d s / d e1 of (25) at t_k, differentiated
+                tmp1 = _f(Gamma2 * Gamma2)
+                sigma1 = _f(_f(_f(Gamma2 * _f(p.c1)) + _f(_f(p.c2) * tmp1)) + tmp1)  # d s / d e1 of (25) at t_k, differentiated
                 sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
             else:
                 Gamma2 = _f(_div(1.0, _f(p.mu2)))  # Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4)
@@ -433,163 +442,163 @@ def step(st, p, inp, out):
             sigma2_next = None
             if _f(p.T2) > _f(_div(_f(float(((tick + 1) & 0xFFFFFFFF))), rate)):  # phase of Gamma_2 at t0 + Ts
                 Gamma2_next = _f(_div(1.0, _f(_f(_f(p.T2) + _f(p.mu2)) - _f(_div(_f(float(((tick + 1) & 0xFFFFFFFF))), rate)))))  # Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4)
-                tmp4 = _f(Gamma2_next * Gamma2_next)
-                sigma1_next = _f(_f(_f(Gamma2_next * _f(p.c1)) + _f(_f(p.c2) * tmp4)) + tmp4)  # d s / d e1 of (25) at t0 + Ts, differentiated
+                tmp2 = _f(Gamma2_next * Gamma2_next)
+                sigma1_next = _f(_f(_f(Gamma2_next * _f(p.c1)) + _f(_f(p.c2) * tmp2)) + tmp2)  # d s / d e1 of (25) at t0 + Ts, differentiated
                 sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
             else:
                 Gamma2_next = _f(_div(1.0, _f(p.mu2)))  # Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4)
                 sigma1_next = _f(_f(_f(Gamma2_next * Gamma2_next) * _f(p.c2)) + _f(Gamma2_next * _f(p.c1)))  # d s / d e1 of (25) at t0 + Ts, differentiated
                 sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
-            tmp5 = _f(Phi_13 * xh3)
-            q1 = _f(_f(_f(_f(_f(_f(Phi_11 * y) + _f(Phi_12 * v)) - _f(_f(0.5 * _f(Ts * Ts)) * xd_ddot)) - _f(Ts * xd_dot)) + tmp5) - xd)  # error at t0 + Ts predicted with u = 0 (ZOH)
-            tmp6 = _f(Phi_23 * xh3)
-            q2 = _f(_f(_f(_f(_f(Phi_21 * y) + _f(Phi_22 * v)) - _f(Ts * xd_ddot)) + tmp6) - xd_dot)
+            tmp3 = _f(Phi_13 * xh3)
+            q1 = _f(_f(_f(_f(_f(_f(Phi_11 * y) + _f(Phi_12 * v)) - _f(_f(0.5 * _f(Ts * Ts)) * xd_ddot)) - _f(Ts * xd_dot)) + tmp3) - xd)  # error at t0 + Ts predicted with u = 0 (ZOH)
+            tmp4 = _f(Phi_23 * xh3)
+            q2 = _f(_f(_f(_f(_f(Phi_21 * y) + _f(Phi_22 * v)) - _f(Ts * xd_ddot)) + tmp4) - xd_dot)
             h = _f(Gamma2_next * Ts)  # h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler
-            tmp7 = _f(h * _f(p.k2))
-            delta_in = (tmp7 if delta > tmp7 else (-tmp7 if delta < -tmp7 else delta))  # the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled
-            tmp8 = _f(delta_in + s)
-            r_be = tmp8  # right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~
-            tmp9 = _f(_f(h * _f(p.k1)) + 1.0)
-            tmp10 = math.fabs(r_be)
-            tmp11 = _f(_div(1.0, _f(p.k0)))
-            z_0 = _f((1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * _fmax(_f(_div(_f(tmp10 - tmp7), tmp9)), _f(_div(tmp10, _f(_f(h * _f(_f(p.k1) + _f(_f(p.k2) * tmp11))) + 1.0)))))  # Newton start: the bound of the root nearer 0 (monotone iteration)
-            _t451 = _f(tmp11 * z_0)
-            _t452 = _t451 < 0.0
-            _t454 = (-_t451 if _t452 else _t451)
-            _t455 = _f(_t451 * _t451)
-            _t469 = _f(_t454 * 2.0)
-            _t472 = _f(_f(_f(_t469 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-            _t476 = _f(_f(_t469 - _f(_t472 * 0.693115234375)) - _f(_t472 * 3.194618329871446e-05))
-            _t489 = _t472 > 127.0
-            _t490 = _t472 < -64.0
-            _t496 = (_f(_t472 - 1.0) if _t489 else (_f(_t472 + 64.0) if _t490 else _t472))
-            _t497 = _t496 < 0.0
-            _t499 = (-_t496 if _t497 else _t496)
-            _t500 = _t499 >= 64.0
-            _t503 = (_f(1.0 * (5.421010862427522e-20 if _t497 else 1.8446744073709552e+19)) if _t500 else 1.0)
-            _t505 = (_f(_t499 - 64.0) if _t500 else _t499)
-            _t506 = _t505 >= 32.0
-            _t509 = (_f(_t503 * (2.3283064365386963e-10 if _t497 else 4294967296.0)) if _t506 else _t503)
-            _t511 = (_f(_t505 - 32.0) if _t506 else _t505)
-            _t512 = _t511 >= 16.0
-            _t515 = (_f(_t509 * (1.52587890625e-05 if _t497 else 65536.0)) if _t512 else _t509)
-            _t517 = (_f(_t511 - 16.0) if _t512 else _t511)
-            _t518 = _t517 >= 8.0
-            _t521 = (_f(_t515 * (0.00390625 if _t497 else 256.0)) if _t518 else _t515)
-            _t523 = (_f(_t517 - 8.0) if _t518 else _t517)
-            _t524 = _t523 >= 4.0
-            _t527 = (_f(_t521 * (0.0625 if _t497 else 16.0)) if _t524 else _t521)
-            _t529 = (_f(_t523 - 4.0) if _t524 else _t523)
-            _t530 = _t529 >= 2.0
-            _t533 = (_f(_t527 * (0.25 if _t497 else 4.0)) if _t530 else _t527)
-            _t549 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t469 > 88.72283172607422 else (0.0 if _t469 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t476 + _f(_f(_t476 * _t476) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t476) + 0.008363774046301842) * _t476) + 0.04166654869914055) * _t476) + 0.16666573286056519) * _t476) + 0.5)))) * (2.0 if _t489 else (5.421010862427522e-20 if _t490 else 1.0))) * (_f(_t533 * (0.5 if _t497 else 2.0)) if (_f(_t529 - 2.0) if _t530 else _t529) >= 1.0 else _t533)))) + 1.0))))
-            tmp12 = (_f(_t451 + _f(_t451 * _f(_t455 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t455) + -0.008492988534271717) * _t455) + 0.021810347214341164) * _t455) + -0.053963907063007355) * _t455) + 0.133333221077919) * _t455) + -0.3333333432674408)))) if _t454 < 0.5625 else ((-_t549 if _t452 else _t549) if _t454 <= 9.357486724853516 else ((-1.0 if _t452 else 1.0) if _t454 > 9.357486724853516 else _t454)))
-            tmp13 = _f(tmp11 * tmp7)
-            z_1 = _f(z_0 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp12) - tmp8) + _f(tmp9 * z_0)), _f(_f(tmp13 * _f(1.0 - _f(tmp12 * tmp12))) + tmp9))))  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t571 = _f(tmp11 * z_1)
-            _t572 = _t571 < 0.0
-            _t574 = (-_t571 if _t572 else _t571)
-            _t575 = _f(_t571 * _t571)
-            _t589 = _f(_t574 * 2.0)
-            _t592 = _f(_f(_f(_t589 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-            _t596 = _f(_f(_t589 - _f(_t592 * 0.693115234375)) - _f(_t592 * 3.194618329871446e-05))
-            _t609 = _t592 > 127.0
-            _t610 = _t592 < -64.0
-            _t616 = (_f(_t592 - 1.0) if _t609 else (_f(_t592 + 64.0) if _t610 else _t592))
-            _t617 = _t616 < 0.0
-            _t619 = (-_t616 if _t617 else _t616)
-            _t620 = _t619 >= 64.0
-            _t623 = (_f(1.0 * (5.421010862427522e-20 if _t617 else 1.8446744073709552e+19)) if _t620 else 1.0)
-            _t625 = (_f(_t619 - 64.0) if _t620 else _t619)
-            _t626 = _t625 >= 32.0
-            _t629 = (_f(_t623 * (2.3283064365386963e-10 if _t617 else 4294967296.0)) if _t626 else _t623)
-            _t631 = (_f(_t625 - 32.0) if _t626 else _t625)
-            _t632 = _t631 >= 16.0
-            _t635 = (_f(_t629 * (1.52587890625e-05 if _t617 else 65536.0)) if _t632 else _t629)
-            _t637 = (_f(_t631 - 16.0) if _t632 else _t631)
-            _t638 = _t637 >= 8.0
-            _t641 = (_f(_t635 * (0.00390625 if _t617 else 256.0)) if _t638 else _t635)
-            _t643 = (_f(_t637 - 8.0) if _t638 else _t637)
-            _t644 = _t643 >= 4.0
-            _t647 = (_f(_t641 * (0.0625 if _t617 else 16.0)) if _t644 else _t641)
-            _t649 = (_f(_t643 - 4.0) if _t644 else _t643)
-            _t650 = _t649 >= 2.0
-            _t653 = (_f(_t647 * (0.25 if _t617 else 4.0)) if _t650 else _t647)
-            _t669 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t589 > 88.72283172607422 else (0.0 if _t589 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t596 + _f(_f(_t596 * _t596) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t596) + 0.008363774046301842) * _t596) + 0.04166654869914055) * _t596) + 0.16666573286056519) * _t596) + 0.5)))) * (2.0 if _t609 else (5.421010862427522e-20 if _t610 else 1.0))) * (_f(_t653 * (0.5 if _t617 else 2.0)) if (_f(_t649 - 2.0) if _t650 else _t649) >= 1.0 else _t653)))) + 1.0))))
-            tmp14 = (_f(_t571 + _f(_t571 * _f(_t575 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t575) + -0.008492988534271717) * _t575) + 0.021810347214341164) * _t575) + -0.053963907063007355) * _t575) + 0.133333221077919) * _t575) + -0.3333333432674408)))) if _t574 < 0.5625 else ((-_t669 if _t572 else _t669) if _t574 <= 9.357486724853516 else ((-1.0 if _t572 else 1.0) if _t574 > 9.357486724853516 else _t574)))
-            z_2 = _f(z_1 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp14) - tmp8) + _f(tmp9 * z_1)), _f(_f(tmp13 * _f(1.0 - _f(tmp14 * tmp14))) + tmp9))))  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t690 = _f(tmp11 * z_2)
-            _t691 = _t690 < 0.0
-            _t693 = (-_t690 if _t691 else _t690)
-            _t694 = _f(_t690 * _t690)
-            _t708 = _f(_t693 * 2.0)
-            _t711 = _f(_f(_f(_t708 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-            _t715 = _f(_f(_t708 - _f(_t711 * 0.693115234375)) - _f(_t711 * 3.194618329871446e-05))
-            _t728 = _t711 > 127.0
-            _t729 = _t711 < -64.0
-            _t735 = (_f(_t711 - 1.0) if _t728 else (_f(_t711 + 64.0) if _t729 else _t711))
-            _t736 = _t735 < 0.0
-            _t738 = (-_t735 if _t736 else _t735)
-            _t739 = _t738 >= 64.0
-            _t742 = (_f(1.0 * (5.421010862427522e-20 if _t736 else 1.8446744073709552e+19)) if _t739 else 1.0)
-            _t744 = (_f(_t738 - 64.0) if _t739 else _t738)
-            _t745 = _t744 >= 32.0
-            _t748 = (_f(_t742 * (2.3283064365386963e-10 if _t736 else 4294967296.0)) if _t745 else _t742)
-            _t750 = (_f(_t744 - 32.0) if _t745 else _t744)
-            _t751 = _t750 >= 16.0
-            _t754 = (_f(_t748 * (1.52587890625e-05 if _t736 else 65536.0)) if _t751 else _t748)
-            _t756 = (_f(_t750 - 16.0) if _t751 else _t750)
-            _t757 = _t756 >= 8.0
-            _t760 = (_f(_t754 * (0.00390625 if _t736 else 256.0)) if _t757 else _t754)
-            _t762 = (_f(_t756 - 8.0) if _t757 else _t756)
-            _t763 = _t762 >= 4.0
-            _t766 = (_f(_t760 * (0.0625 if _t736 else 16.0)) if _t763 else _t760)
-            _t768 = (_f(_t762 - 4.0) if _t763 else _t762)
-            _t769 = _t768 >= 2.0
-            _t772 = (_f(_t766 * (0.25 if _t736 else 4.0)) if _t769 else _t766)
-            _t788 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t708 > 88.72283172607422 else (0.0 if _t708 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t715 + _f(_f(_t715 * _t715) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t715) + 0.008363774046301842) * _t715) + 0.04166654869914055) * _t715) + 0.16666573286056519) * _t715) + 0.5)))) * (2.0 if _t728 else (5.421010862427522e-20 if _t729 else 1.0))) * (_f(_t772 * (0.5 if _t736 else 2.0)) if (_f(_t768 - 2.0) if _t769 else _t768) >= 1.0 else _t772)))) + 1.0))))
-            tmp15 = (_f(_t690 + _f(_t690 * _f(_t694 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t694) + -0.008492988534271717) * _t694) + 0.021810347214341164) * _t694) + -0.053963907063007355) * _t694) + 0.133333221077919) * _t694) + -0.3333333432674408)))) if _t693 < 0.5625 else ((-_t788 if _t691 else _t788) if _t693 <= 9.357486724853516 else ((-1.0 if _t691 else 1.0) if _t693 > 9.357486724853516 else _t693)))
-            z_3 = _f(z_2 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp15) - tmp8) + _f(tmp9 * z_2)), _f(_f(tmp13 * _f(1.0 - _f(tmp15 * tmp15))) + tmp9))))  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t809 = _f(tmp11 * z_3)
-            _t810 = _t809 < 0.0
-            _t812 = (-_t809 if _t810 else _t809)
-            _t813 = _f(_t809 * _t809)
-            _t827 = _f(_t812 * 2.0)
-            _t830 = _f(_f(_f(_t827 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-            _t834 = _f(_f(_t827 - _f(_t830 * 0.693115234375)) - _f(_t830 * 3.194618329871446e-05))
-            _t847 = _t830 > 127.0
-            _t848 = _t830 < -64.0
-            _t854 = (_f(_t830 - 1.0) if _t847 else (_f(_t830 + 64.0) if _t848 else _t830))
-            _t855 = _t854 < 0.0
-            _t857 = (-_t854 if _t855 else _t854)
-            _t858 = _t857 >= 64.0
-            _t861 = (_f(1.0 * (5.421010862427522e-20 if _t855 else 1.8446744073709552e+19)) if _t858 else 1.0)
-            _t863 = (_f(_t857 - 64.0) if _t858 else _t857)
-            _t864 = _t863 >= 32.0
-            _t867 = (_f(_t861 * (2.3283064365386963e-10 if _t855 else 4294967296.0)) if _t864 else _t861)
-            _t869 = (_f(_t863 - 32.0) if _t864 else _t863)
-            _t870 = _t869 >= 16.0
-            _t873 = (_f(_t867 * (1.52587890625e-05 if _t855 else 65536.0)) if _t870 else _t867)
-            _t875 = (_f(_t869 - 16.0) if _t870 else _t869)
-            _t876 = _t875 >= 8.0
-            _t879 = (_f(_t873 * (0.00390625 if _t855 else 256.0)) if _t876 else _t873)
-            _t881 = (_f(_t875 - 8.0) if _t876 else _t875)
-            _t882 = _t881 >= 4.0
-            _t885 = (_f(_t879 * (0.0625 if _t855 else 16.0)) if _t882 else _t879)
-            _t887 = (_f(_t881 - 4.0) if _t882 else _t881)
-            _t888 = _t887 >= 2.0
-            _t891 = (_f(_t885 * (0.25 if _t855 else 4.0)) if _t888 else _t885)
-            _t907 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t827 > 88.72283172607422 else (0.0 if _t827 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t834 + _f(_f(_t834 * _t834) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t834) + 0.008363774046301842) * _t834) + 0.04166654869914055) * _t834) + 0.16666573286056519) * _t834) + 0.5)))) * (2.0 if _t847 else (5.421010862427522e-20 if _t848 else 1.0))) * (_f(_t891 * (0.5 if _t855 else 2.0)) if (_f(_t887 - 2.0) if _t888 else _t887) >= 1.0 else _t891)))) + 1.0))))
-            tmp16 = (_f(_t809 + _f(_t809 * _f(_t813 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t813) + -0.008492988534271717) * _t813) + 0.021810347214341164) * _t813) + -0.053963907063007355) * _t813) + 0.133333221077919) * _t813) + -0.3333333432674408)))) if _t812 < 0.5625 else ((-_t907 if _t810 else _t907) if _t812 <= 9.357486724853516 else ((-1.0 if _t810 else 1.0) if _t812 > 9.357486724853516 else _t812)))
-            z_4 = _f(z_3 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp16) - tmp8) + _f(tmp9 * z_3)), _f(_f(tmp13 * _f(1.0 - _f(tmp16 * tmp16))) + tmp9))))  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            tmp5 = _f(h * _f(p.k2))
+            delta_in = (tmp5 if delta > tmp5 else (-tmp5 if delta < -tmp5 else delta))  # the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled
+            tmp6 = _f(delta_in + s)
+            r_be = tmp6  # right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~
+            tmp7 = _f(_div(1.0, _f(p.k0)))
+            tmp8 = _f(_f(h * _f(p.k1)) + 1.0)
+            tmp9 = math.fabs(r_be)
+            z_0 = _f((1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * _fmax(_f(_div(_f(tmp9 - tmp5), tmp8)), _f(_div(tmp9, _f(_f(h * _f(_f(p.k1) + _f(_f(p.k2) * tmp7))) + 1.0)))))  # Newton start: the bound of the root nearer 0 (monotone iteration)
+            _t472 = _f(tmp7 * z_0)
+            _t473 = _t472 < 0.0
+            _t475 = (-_t472 if _t473 else _t472)
+            _t476 = _f(_t472 * _t472)
+            _t490 = _f(_t475 * 2.0)
+            _t493 = _f(_f(_f(_t490 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+            _t497 = _f(_f(_t490 - _f(_t493 * 0.693115234375)) - _f(_t493 * 3.194618329871446e-05))
+            _t510 = _t493 > 127.0
+            _t511 = _t493 < -64.0
+            _t517 = (_f(_t493 - 1.0) if _t510 else (_f(_t493 + 64.0) if _t511 else _t493))
+            _t518 = _t517 < 0.0
+            _t520 = (-_t517 if _t518 else _t517)
+            _t521 = _t520 >= 64.0
+            _t524 = (_f(1.0 * (5.421010862427522e-20 if _t518 else 1.8446744073709552e+19)) if _t521 else 1.0)
+            _t526 = (_f(_t520 - 64.0) if _t521 else _t520)
+            _t527 = _t526 >= 32.0
+            _t530 = (_f(_t524 * (2.3283064365386963e-10 if _t518 else 4294967296.0)) if _t527 else _t524)
+            _t532 = (_f(_t526 - 32.0) if _t527 else _t526)
+            _t533 = _t532 >= 16.0
+            _t536 = (_f(_t530 * (1.52587890625e-05 if _t518 else 65536.0)) if _t533 else _t530)
+            _t538 = (_f(_t532 - 16.0) if _t533 else _t532)
+            _t539 = _t538 >= 8.0
+            _t542 = (_f(_t536 * (0.00390625 if _t518 else 256.0)) if _t539 else _t536)
+            _t544 = (_f(_t538 - 8.0) if _t539 else _t538)
+            _t545 = _t544 >= 4.0
+            _t548 = (_f(_t542 * (0.0625 if _t518 else 16.0)) if _t545 else _t542)
+            _t550 = (_f(_t544 - 4.0) if _t545 else _t544)
+            _t551 = _t550 >= 2.0
+            _t554 = (_f(_t548 * (0.25 if _t518 else 4.0)) if _t551 else _t548)
+            _t570 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t490 > 88.72283172607422 else (0.0 if _t490 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t497 + _f(_f(_t497 * _t497) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t497) + 0.008363774046301842) * _t497) + 0.04166654869914055) * _t497) + 0.16666573286056519) * _t497) + 0.5)))) * (2.0 if _t510 else (5.421010862427522e-20 if _t511 else 1.0))) * (_f(_t554 * (0.5 if _t518 else 2.0)) if (_f(_t550 - 2.0) if _t551 else _t550) >= 1.0 else _t554)))) + 1.0))))
+            tmp10 = (_f(_t472 + _f(_t472 * _f(_t476 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t476) + -0.008492988534271717) * _t476) + 0.021810347214341164) * _t476) + -0.053963907063007355) * _t476) + 0.133333221077919) * _t476) + -0.3333333432674408)))) if _t475 < 0.5625 else ((-_t570 if _t473 else _t570) if _t475 <= 9.357486724853516 else ((-1.0 if _t473 else 1.0) if _t475 > 9.357486724853516 else _t475)))
+            tmp11 = _f(tmp5 * tmp7)
+            z_1 = _f(z_0 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp10) - tmp6) + _f(tmp8 * z_0)), _f(_f(tmp11 * _f(1.0 - _f(tmp10 * tmp10))) + tmp8))))  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            _t592 = _f(tmp7 * z_1)
+            _t593 = _t592 < 0.0
+            _t595 = (-_t592 if _t593 else _t592)
+            _t596 = _f(_t592 * _t592)
+            _t610 = _f(_t595 * 2.0)
+            _t613 = _f(_f(_f(_t610 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+            _t617 = _f(_f(_t610 - _f(_t613 * 0.693115234375)) - _f(_t613 * 3.194618329871446e-05))
+            _t630 = _t613 > 127.0
+            _t631 = _t613 < -64.0
+            _t637 = (_f(_t613 - 1.0) if _t630 else (_f(_t613 + 64.0) if _t631 else _t613))
+            _t638 = _t637 < 0.0
+            _t640 = (-_t637 if _t638 else _t637)
+            _t641 = _t640 >= 64.0
+            _t644 = (_f(1.0 * (5.421010862427522e-20 if _t638 else 1.8446744073709552e+19)) if _t641 else 1.0)
+            _t646 = (_f(_t640 - 64.0) if _t641 else _t640)
+            _t647 = _t646 >= 32.0
+            _t650 = (_f(_t644 * (2.3283064365386963e-10 if _t638 else 4294967296.0)) if _t647 else _t644)
+            _t652 = (_f(_t646 - 32.0) if _t647 else _t646)
+            _t653 = _t652 >= 16.0
+            _t656 = (_f(_t650 * (1.52587890625e-05 if _t638 else 65536.0)) if _t653 else _t650)
+            _t658 = (_f(_t652 - 16.0) if _t653 else _t652)
+            _t659 = _t658 >= 8.0
+            _t662 = (_f(_t656 * (0.00390625 if _t638 else 256.0)) if _t659 else _t656)
+            _t664 = (_f(_t658 - 8.0) if _t659 else _t658)
+            _t665 = _t664 >= 4.0
+            _t668 = (_f(_t662 * (0.0625 if _t638 else 16.0)) if _t665 else _t662)
+            _t670 = (_f(_t664 - 4.0) if _t665 else _t664)
+            _t671 = _t670 >= 2.0
+            _t674 = (_f(_t668 * (0.25 if _t638 else 4.0)) if _t671 else _t668)
+            _t690 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t610 > 88.72283172607422 else (0.0 if _t610 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t617 + _f(_f(_t617 * _t617) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t617) + 0.008363774046301842) * _t617) + 0.04166654869914055) * _t617) + 0.16666573286056519) * _t617) + 0.5)))) * (2.0 if _t630 else (5.421010862427522e-20 if _t631 else 1.0))) * (_f(_t674 * (0.5 if _t638 else 2.0)) if (_f(_t670 - 2.0) if _t671 else _t670) >= 1.0 else _t674)))) + 1.0))))
+            tmp12 = (_f(_t592 + _f(_t592 * _f(_t596 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t596) + -0.008492988534271717) * _t596) + 0.021810347214341164) * _t596) + -0.053963907063007355) * _t596) + 0.133333221077919) * _t596) + -0.3333333432674408)))) if _t595 < 0.5625 else ((-_t690 if _t593 else _t690) if _t595 <= 9.357486724853516 else ((-1.0 if _t593 else 1.0) if _t595 > 9.357486724853516 else _t595)))
+            z_2 = _f(z_1 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp12) - tmp6) + _f(tmp8 * z_1)), _f(_f(tmp11 * _f(1.0 - _f(tmp12 * tmp12))) + tmp8))))  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            _t711 = _f(tmp7 * z_2)
+            _t712 = _t711 < 0.0
+            _t714 = (-_t711 if _t712 else _t711)
+            _t715 = _f(_t711 * _t711)
+            _t729 = _f(_t714 * 2.0)
+            _t732 = _f(_f(_f(_t729 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+            _t736 = _f(_f(_t729 - _f(_t732 * 0.693115234375)) - _f(_t732 * 3.194618329871446e-05))
+            _t749 = _t732 > 127.0
+            _t750 = _t732 < -64.0
+            _t756 = (_f(_t732 - 1.0) if _t749 else (_f(_t732 + 64.0) if _t750 else _t732))
+            _t757 = _t756 < 0.0
+            _t759 = (-_t756 if _t757 else _t756)
+            _t760 = _t759 >= 64.0
+            _t763 = (_f(1.0 * (5.421010862427522e-20 if _t757 else 1.8446744073709552e+19)) if _t760 else 1.0)
+            _t765 = (_f(_t759 - 64.0) if _t760 else _t759)
+            _t766 = _t765 >= 32.0
+            _t769 = (_f(_t763 * (2.3283064365386963e-10 if _t757 else 4294967296.0)) if _t766 else _t763)
+            _t771 = (_f(_t765 - 32.0) if _t766 else _t765)
+            _t772 = _t771 >= 16.0
+            _t775 = (_f(_t769 * (1.52587890625e-05 if _t757 else 65536.0)) if _t772 else _t769)
+            _t777 = (_f(_t771 - 16.0) if _t772 else _t771)
+            _t778 = _t777 >= 8.0
+            _t781 = (_f(_t775 * (0.00390625 if _t757 else 256.0)) if _t778 else _t775)
+            _t783 = (_f(_t777 - 8.0) if _t778 else _t777)
+            _t784 = _t783 >= 4.0
+            _t787 = (_f(_t781 * (0.0625 if _t757 else 16.0)) if _t784 else _t781)
+            _t789 = (_f(_t783 - 4.0) if _t784 else _t783)
+            _t790 = _t789 >= 2.0
+            _t793 = (_f(_t787 * (0.25 if _t757 else 4.0)) if _t790 else _t787)
+            _t809 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t729 > 88.72283172607422 else (0.0 if _t729 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t736 + _f(_f(_t736 * _t736) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t736) + 0.008363774046301842) * _t736) + 0.04166654869914055) * _t736) + 0.16666573286056519) * _t736) + 0.5)))) * (2.0 if _t749 else (5.421010862427522e-20 if _t750 else 1.0))) * (_f(_t793 * (0.5 if _t757 else 2.0)) if (_f(_t789 - 2.0) if _t790 else _t789) >= 1.0 else _t793)))) + 1.0))))
+            tmp13 = (_f(_t711 + _f(_t711 * _f(_t715 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t715) + -0.008492988534271717) * _t715) + 0.021810347214341164) * _t715) + -0.053963907063007355) * _t715) + 0.133333221077919) * _t715) + -0.3333333432674408)))) if _t714 < 0.5625 else ((-_t809 if _t712 else _t809) if _t714 <= 9.357486724853516 else ((-1.0 if _t712 else 1.0) if _t714 > 9.357486724853516 else _t714)))
+            z_3 = _f(z_2 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp13) - tmp6) + _f(tmp8 * z_2)), _f(_f(tmp11 * _f(1.0 - _f(tmp13 * tmp13))) + tmp8))))  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            _t830 = _f(tmp7 * z_3)
+            _t831 = _t830 < 0.0
+            _t833 = (-_t830 if _t831 else _t830)
+            _t834 = _f(_t830 * _t830)
+            _t848 = _f(_t833 * 2.0)
+            _t851 = _f(_f(_f(_t848 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+            _t855 = _f(_f(_t848 - _f(_t851 * 0.693115234375)) - _f(_t851 * 3.194618329871446e-05))
+            _t868 = _t851 > 127.0
+            _t869 = _t851 < -64.0
+            _t875 = (_f(_t851 - 1.0) if _t868 else (_f(_t851 + 64.0) if _t869 else _t851))
+            _t876 = _t875 < 0.0
+            _t878 = (-_t875 if _t876 else _t875)
+            _t879 = _t878 >= 64.0
+            _t882 = (_f(1.0 * (5.421010862427522e-20 if _t876 else 1.8446744073709552e+19)) if _t879 else 1.0)
+            _t884 = (_f(_t878 - 64.0) if _t879 else _t878)
+            _t885 = _t884 >= 32.0
+            _t888 = (_f(_t882 * (2.3283064365386963e-10 if _t876 else 4294967296.0)) if _t885 else _t882)
+            _t890 = (_f(_t884 - 32.0) if _t885 else _t884)
+            _t891 = _t890 >= 16.0
+            _t894 = (_f(_t888 * (1.52587890625e-05 if _t876 else 65536.0)) if _t891 else _t888)
+            _t896 = (_f(_t890 - 16.0) if _t891 else _t890)
+            _t897 = _t896 >= 8.0
+            _t900 = (_f(_t894 * (0.00390625 if _t876 else 256.0)) if _t897 else _t894)
+            _t902 = (_f(_t896 - 8.0) if _t897 else _t896)
+            _t903 = _t902 >= 4.0
+            _t906 = (_f(_t900 * (0.0625 if _t876 else 16.0)) if _t903 else _t900)
+            _t908 = (_f(_t902 - 4.0) if _t903 else _t902)
+            _t909 = _t908 >= 2.0
+            _t912 = (_f(_t906 * (0.25 if _t876 else 4.0)) if _t909 else _t906)
+            _t928 = _f(1.0 - _f(_div(2.0, _f((_f(1.7014118346046923e+38 * 1.7014118346046923e+38) if _t848 > 88.72283172607422 else (0.0 if _t848 < -103.97208404541016 else _f(_f(_f(1.0 + _f(_t855 + _f(_f(_t855 * _t855) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t855) + 0.008363774046301842) * _t855) + 0.04166654869914055) * _t855) + 0.16666573286056519) * _t855) + 0.5)))) * (2.0 if _t868 else (5.421010862427522e-20 if _t869 else 1.0))) * (_f(_t912 * (0.5 if _t876 else 2.0)) if (_f(_t908 - 2.0) if _t909 else _t908) >= 1.0 else _t912)))) + 1.0))))
+            tmp14 = (_f(_t830 + _f(_t830 * _f(_t834 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t834) + -0.008492988534271717) * _t834) + 0.021810347214341164) * _t834) + -0.053963907063007355) * _t834) + 0.133333221077919) * _t834) + -0.3333333432674408)))) if _t833 < 0.5625 else ((-_t928 if _t831 else _t928) if _t833 <= 9.357486724853516 else ((-1.0 if _t831 else 1.0) if _t833 > 9.357486724853516 else _t833)))
+            z_4 = _f(z_3 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp14) - tmp6) + _f(tmp8 * z_3)), _f(_f(tmp11 * _f(1.0 - _f(tmp14 * tmp14))) + tmp8))))  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
             s_target = _f(z_4 - delta)  # s to aim at: the backward-Euler root less the d~ the prediction misses
             s_free = _f(_f(q1 * sigma1_next) + _f(sigma2_next * _f(e2_bias + q2)))  # s(t0 + Ts) predicted with u = 0
             s_gain = _f(_f(Bd_1 * sigma1_next) + _f(Bd_2 * sigma2_next))  # d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)
             u_raw = _f(_div(_f(s_target - s_free), s_gain))  # the held command that reaches s_target under the ZOH model
             s_pred_next = _f(s_free + _f(s_gain * u_raw))  # s(t_k+1) the ZOH model predicts with the applied u
             xt1 = _f(y - xh1)  # innovation y - xh1
-            xh1_next = _f(_f(_f(_f(_f(Bd_1 * u_raw) + _f(L1 * xt1)) + _f(Phi_11 * xh1)) + _f(Phi_12 * xh2)) + tmp5)  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
-            xh2_next = _f(_f(_f(_f(_f(Bd_2 * u_raw) + _f(L2 * xt1)) + _f(Phi_21 * xh1)) + _f(Phi_22 * xh2)) + tmp6)
+            xh1_next = _f(_f(_f(_f(_f(Bd_1 * u_raw) + _f(L1 * xt1)) + _f(Phi_11 * xh1)) + _f(Phi_12 * xh2)) + tmp3)  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
+            xh2_next = _f(_f(_f(_f(_f(Bd_2 * u_raw) + _f(L2 * xt1)) + _f(Phi_21 * xh1)) + _f(Phi_22 * xh2)) + tmp4)
             xh3_next = _f(_f(L3 * xt1) + xh3)
             if (math.isfinite(u_raw)
                     and math.isfinite(xh1_next)

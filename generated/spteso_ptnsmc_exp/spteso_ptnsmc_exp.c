@@ -24,18 +24,16 @@ static const double Phi_22 = 0.7751610868725017; /* Phi = expm(A_e*Ts), ZOH of (
 static const double Phi_23 = 8.85500897033777e-05; /* Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d) */
 static const double Bd_1 = 0.24251237243484935; /* Bd = int_0^Ts expm(A_e*tau) d tau * B_e */
 static const double Bd_2 = 4653.307213912498; /* Bd = int_0^Ts expm(A_e*tau) d tau * B_e */
-static const double Ack0_1 = 2.7603629865214154; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3) */
-static const double Ack0_2 = 20678.953823583535; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3) */
-static const double Ack0_3 = 112628786.22073048; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3) */
-static const double Ack1_2 = 14177.194397795822; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack1 = Phi^2 O^-1 e3) */
-static const double Ack1_3 = 112628786.22073048; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack1 = Phi^2 O^-1 e3) */
-static const double Ack2_2 = 5423.266655101128; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack2 = Phi^1 O^-1 e3) */
-static const double Ack2_3 = 112628786.22073048; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack2 = Phi^1 O^-1 e3) */
-static const double Ack3_2 = -5869.776676077514; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack3 = Phi^0 O^-1 e3) */
-static const double Ack3_3 = 112628786.22073048; /* Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack3 = Phi^0 O^-1 e3) */
+static const double NAck0_1 = -0.2396370134785846; /* Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck0 = N^3 O^-1 e3) */
+static const double NAck0_2 = 286.9472715769681; /* Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck0 = N^3 O^-1 e3) */
+static const double NAck1_2 = -2539.115588483948; /* Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck1 = N^2 O^-1 e3) */
+static const double NAck2_2 = 11293.043331178642; /* Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck2 = N^1 O^-1 e3) */
+static const double NAck3_2 = -5869.776676077514; /* Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck3 = N^0 O^-1 e3) */
+static const double NAck3_3 = 112628786.22073048; /* Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck3 = N^0 O^-1 e3) */
 static const double root_r1 = -0.08855831321894461; /* real root of s^3 + l1 s^2 + l2 s + l3, times Ts */
 static const double root_a1 = -0.003720843390527699; /* real part of a complex root pair, times Ts */
-static const double root_b1 = 0.006865281904567565; /* imaginary part of a complex root pair, times Ts */
+static const double root_h1 = 0.0034326409522837825; /* half the imaginary part of a complex root pair, times Ts */
+static const double Ack1_2 = 14177.194397795822; /* Ack1 = Phi^2 O^-1 e3 (Ackermann's vectors) */
 static const double Gam_11 = 9.949660440205443e-05; /* Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts) */
 static const double Gam_12 = 4.614888152899131e-09; /* Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts) */
 static const double Gam_21 = -0.014798100351086354; /* Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts) */
@@ -176,6 +174,7 @@ int spteso_ptnsmc_exp_step(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
                 const double _t139 = root_r1 * theta;
                 const double _t142 = _t139 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
                 const double _t146 = _t139 - _t142 * 0.6931471805598903 - _t142 * 5.497923018708371e-14;
+                const double _t169 = _t146 + _t146 * _t146 * ((((((((((2.0915442297780116e-09 * _t146 + 2.5106274733573296e-08) * _t146 + 2.75572718102198e-07) * _t146 + 2.755725283351691e-06) * _t146 + 2.4801587327007187e-05) * _t146 + 0.00019841269876864356) * _t146 + 0.0013888888888883327) * _t146 + 0.008333333333325544) * _t146 + 0.04166666666666667) * _t146 + 0.1666666666666667) * _t146 + 0.5);
                 const int _t171 = _t142 > 1023.0;
                 const int _t172 = _t142 < -512.0;
                 const double _t178 = ((_t171) ? (_t142 - 1.0) : (((_t172) ? (_t142 + 512.0) : (_t142))));
@@ -207,76 +206,79 @@ int spteso_ptnsmc_exp_step(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
                 const double _t229 = ((_t224) ? (_t223 - 4.0) : (_t223));
                 const int _t230 = _t229 >= 2.0;
                 const double _t233 = ((_t230) ? (_t227 * ((_t179) ? (0.25) : (4.0))) : (_t227));
-                const double zr1 = ((_t139 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t139 < -745.1332191019412) ? (0.0) : ((1.0 + (_t146 + _t146 * _t146 * ((((((((((2.0915442297780116e-09 * _t146 + 2.5106274733573296e-08) * _t146 + 2.75572718102198e-07) * _t146 + 2.755725283351691e-06) * _t146 + 2.4801587327007187e-05) * _t146 + 0.00019841269876864356) * _t146 + 0.0013888888888883327) * _t146 + 0.008333333333325544) * _t146 + 0.04166666666666667) * _t146 + 0.1666666666666667) * _t146 + 0.5))) * ((_t171) ? (2.0) : (((_t172) ? (7.458340731200207e-155) : (1.0)))) * ((((_t230) ? (_t229 - 2.0) : (_t229)) >= 1.0) ? (_t233 * ((_t179) ? (0.5) : (2.0))) : (_t233)))))); /* real pole exp(r_i*Ts*rho) of the desired error map */
-                const double _t247 = root_a1 * theta;
-                const double _t250 = _t247 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                const double _t254 = _t247 - _t250 * 0.6931471805598903 - _t250 * 5.497923018708371e-14;
-                const int _t279 = _t250 > 1023.0;
-                const int _t280 = _t250 < -512.0;
-                const double _t286 = ((_t279) ? (_t250 - 1.0) : (((_t280) ? (_t250 + 512.0) : (_t250))));
-                const int _t287 = _t286 < 0.0;
-                const double _t289 = ((_t287) ? (-_t286) : (_t286));
-                const int _t290 = _t289 >= 512.0;
-                const double _t293 = ((_t290) ? (1.0 * ((_t287) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-                const double _t295 = ((_t290) ? (_t289 - 512.0) : (_t289));
-                const int _t296 = _t295 >= 256.0;
-                const double _t299 = ((_t296) ? (_t293 * ((_t287) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t293));
-                const double _t301 = ((_t296) ? (_t295 - 256.0) : (_t295));
-                const int _t302 = _t301 >= 128.0;
-                const double _t305 = ((_t302) ? (_t299 * ((_t287) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t299));
-                const double _t307 = ((_t302) ? (_t301 - 128.0) : (_t301));
-                const int _t308 = _t307 >= 64.0;
-                const double _t311 = ((_t308) ? (_t305 * ((_t287) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t305));
-                const double _t313 = ((_t308) ? (_t307 - 64.0) : (_t307));
-                const int _t314 = _t313 >= 32.0;
-                const double _t317 = ((_t314) ? (_t311 * ((_t287) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t311));
-                const double _t319 = ((_t314) ? (_t313 - 32.0) : (_t313));
-                const int _t320 = _t319 >= 16.0;
-                const double _t323 = ((_t320) ? (_t317 * ((_t287) ? (1.52587890625e-05) : (65536.0))) : (_t317));
-                const double _t325 = ((_t320) ? (_t319 - 16.0) : (_t319));
-                const int _t326 = _t325 >= 8.0;
-                const double _t329 = ((_t326) ? (_t323 * ((_t287) ? (0.00390625) : (256.0))) : (_t323));
-                const double _t331 = ((_t326) ? (_t325 - 8.0) : (_t325));
-                const int _t332 = _t331 >= 4.0;
-                const double _t335 = ((_t332) ? (_t329 * ((_t287) ? (0.0625) : (16.0))) : (_t329));
-                const double _t337 = ((_t332) ? (_t331 - 4.0) : (_t331));
-                const int _t338 = _t337 >= 2.0;
-                const double _t341 = ((_t338) ? (_t335 * ((_t287) ? (0.25) : (4.0))) : (_t335));
-                const double zm1 = ((_t247 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t247 < -745.1332191019412) ? (0.0) : ((1.0 + (_t254 + _t254 * _t254 * ((((((((((2.0915442297780116e-09 * _t254 + 2.5106274733573296e-08) * _t254 + 2.75572718102198e-07) * _t254 + 2.755725283351691e-06) * _t254 + 2.4801587327007187e-05) * _t254 + 0.00019841269876864356) * _t254 + 0.0013888888888883327) * _t254 + 0.008333333333325544) * _t254 + 0.04166666666666667) * _t254 + 0.1666666666666667) * _t254 + 0.5))) * ((_t279) ? (2.0) : (((_t280) ? (7.458340731200207e-155) : (1.0)))) * ((((_t338) ? (_t337 - 2.0) : (_t337)) >= 1.0) ? (_t341 * ((_t287) ? (0.5) : (2.0))) : (_t341)))))); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
-                const double _t355 = root_b1 * theta;
-                const double _t358 = _t355 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
-                const double _t366 = _t355 - _t358 * 1.5707963267341256 - _t358 * 6.077100506303966e-11 - _t358 * 2.0222662487111665e-21 - _t358 * 8.4784276603689e-32;
-                const double _t367 = _t358 * 0.25;
-                const double _t369 = _t367 + 6755399441055744.0 - 6755399441055744.0;
-                const double _t374 = _t358 - ((_t369 > _t367) ? (_t369 - 1.0) : (_t369)) * 4.0;
-                const double _t375 = _t366 * _t366;
-                const double _t390 = 1.0 - _t375 * 0.5 + _t375 * _t375 * (((((-1.1379086634729478e-11 * _t375 + 2.0876096058995368e-09) * _t375 + -2.755731702592346e-07) * _t375 + 2.4801587298282115e-05) * _t375 + -0.001388888888888707) * _t375 + 0.041666666666666664);
-                const double _t405 = _t366 + _t366 * (_t375 * ((((((-7.584263996034166e-13 * _t375 + 1.605848950955874e-10) * _t375 + -2.5052105961377e-08) * _t375 + 2.7557319218542833e-06) * _t375 + -0.0001984126984126402) * _t375 + 0.008333333333333331) * _t375 + -0.16666666666666666));
-                const double _t417 = 8.98846567431158e+307 * 8.98846567431158e+307;
-                const double tmp2 = 2.0 * zm1 * ((((_t355 < 0.0) ? (-_t355) : (_t355)) <= 1647097.7568349794) ? (((_t374 < 2.5) ? (((_t374 < 1.5) ? (((_t374 < 0.5) ? (_t390) : (-_t405))) : (-_t390))) : (_t405))) : (_t417 - _t417));
-                const double cpoly1 = -tmp2 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
-                const double tmp3 = zm1 * zm1;
-                const double cpoly2 = tmp2 * zr1 + tmp3;
-                const double cpoly3 = -(tmp3 * zr1);
-                L1 = Ack0_1 + cpoly1; /* observer gain by Ackermann's formula */
-                L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3;
-                L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3;
+                const double zq1 = -((_t142 == 0.0) ? (_t169) : (((_t142 == 1.0) ? (_t169 * 2.0 + 1.0) : (((_t142 == -1.0) ? (_t169 * 0.5 - 0.5) : (((_t139 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t139 < -745.1332191019412) ? (0.0) : ((1.0 + _t169) * ((_t171) ? (2.0) : (((_t172) ? (7.458340731200207e-155) : (1.0)))) * ((((_t230) ? (_t229 - 2.0) : (_t229)) >= 1.0) ? (_t233 * ((_t179) ? (0.5) : (2.0))) : (_t233)))))) - 1.0)))))); /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
+                const double _t259 = root_a1 * theta;
+                const double _t262 = _t259 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t266 = _t259 - _t262 * 0.6931471805598903 - _t262 * 5.497923018708371e-14;
+                const double _t289 = _t266 + _t266 * _t266 * ((((((((((2.0915442297780116e-09 * _t266 + 2.5106274733573296e-08) * _t266 + 2.75572718102198e-07) * _t266 + 2.755725283351691e-06) * _t266 + 2.4801587327007187e-05) * _t266 + 0.00019841269876864356) * _t266 + 0.0013888888888883327) * _t266 + 0.008333333333325544) * _t266 + 0.04166666666666667) * _t266 + 0.1666666666666667) * _t266 + 0.5);
+                const int _t291 = _t262 > 1023.0;
+                const int _t292 = _t262 < -512.0;
+                const double _t298 = ((_t291) ? (_t262 - 1.0) : (((_t292) ? (_t262 + 512.0) : (_t262))));
+                const int _t299 = _t298 < 0.0;
+                const double _t301 = ((_t299) ? (-_t298) : (_t298));
+                const int _t302 = _t301 >= 512.0;
+                const double _t305 = ((_t302) ? (1.0 * ((_t299) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+                const double _t307 = ((_t302) ? (_t301 - 512.0) : (_t301));
+                const int _t308 = _t307 >= 256.0;
+                const double _t311 = ((_t308) ? (_t305 * ((_t299) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t305));
+                const double _t313 = ((_t308) ? (_t307 - 256.0) : (_t307));
+                const int _t314 = _t313 >= 128.0;
+                const double _t317 = ((_t314) ? (_t311 * ((_t299) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t311));
+                const double _t319 = ((_t314) ? (_t313 - 128.0) : (_t313));
+                const int _t320 = _t319 >= 64.0;
+                const double _t323 = ((_t320) ? (_t317 * ((_t299) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t317));
+                const double _t325 = ((_t320) ? (_t319 - 64.0) : (_t319));
+                const int _t326 = _t325 >= 32.0;
+                const double _t329 = ((_t326) ? (_t323 * ((_t299) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t323));
+                const double _t331 = ((_t326) ? (_t325 - 32.0) : (_t325));
+                const int _t332 = _t331 >= 16.0;
+                const double _t335 = ((_t332) ? (_t329 * ((_t299) ? (1.52587890625e-05) : (65536.0))) : (_t329));
+                const double _t337 = ((_t332) ? (_t331 - 16.0) : (_t331));
+                const int _t338 = _t337 >= 8.0;
+                const double _t341 = ((_t338) ? (_t335 * ((_t299) ? (0.00390625) : (256.0))) : (_t335));
+                const double _t343 = ((_t338) ? (_t337 - 8.0) : (_t337));
+                const int _t344 = _t343 >= 4.0;
+                const double _t347 = ((_t344) ? (_t341 * ((_t299) ? (0.0625) : (16.0))) : (_t341));
+                const double _t349 = ((_t344) ? (_t343 - 4.0) : (_t343));
+                const int _t350 = _t349 >= 2.0;
+                const double _t353 = ((_t350) ? (_t347 * ((_t299) ? (0.25) : (4.0))) : (_t347));
+                const double zem1 = ((_t262 == 0.0) ? (_t289) : (((_t262 == 1.0) ? (_t289 * 2.0 + 1.0) : (((_t262 == -1.0) ? (_t289 * 0.5 - 0.5) : (((_t259 > 709.782712893384) ? (8.98846567431158e+307 * 8.98846567431158e+307) : (((_t259 < -745.1332191019412) ? (0.0) : ((1.0 + _t289) * ((_t291) ? (2.0) : (((_t292) ? (7.458340731200207e-155) : (1.0)))) * ((((_t350) ? (_t349 - 2.0) : (_t349)) >= 1.0) ? (_t353 * ((_t299) ? (0.5) : (2.0))) : (_t353)))))) - 1.0)))))); /* m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta) */
+                const double _t378 = root_h1 * theta;
+                const double _t381 = _t378 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t389 = _t378 - _t381 * 1.5707963267341256 - _t381 * 6.077100506303966e-11 - _t381 * 2.0222662487111665e-21 - _t381 * 8.4784276603689e-32;
+                const double _t390 = _t381 * 0.25;
+                const double _t392 = _t390 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t397 = _t381 - ((_t392 > _t390) ? (_t392 - 1.0) : (_t392)) * 4.0;
+                const double _t398 = _t389 * _t389;
+                const double _t413 = 1.0 - _t398 * 0.5 + _t398 * _t398 * (((((-1.1379086634729478e-11 * _t398 + 2.0876096058995368e-09) * _t398 + -2.755731702592346e-07) * _t398 + 2.4801587298282115e-05) * _t398 + -0.001388888888888707) * _t398 + 0.041666666666666664);
+                const double _t428 = _t389 + _t389 * (_t398 * ((((((-7.584263996034166e-13 * _t398 + 1.605848950955874e-10) * _t398 + -2.5052105961377e-08) * _t398 + 2.7557319218542833e-06) * _t398 + -0.0001984126984126402) * _t398 + 0.008333333333333331) * _t398 + -0.16666666666666666));
+                const double _t440 = 8.98846567431158e+307 * 8.98846567431158e+307;
+                const double zsh1 = ((((_t378 < 0.0) ? (-_t378) : (_t378)) <= 1647097.7568349794) ? (((_t397 < 2.5) ? (((_t397 < 1.5) ? (((_t397 < 0.5) ? (_t428) : (_t413))) : (-_t428))) : (-_t413))) : (_t440 - _t440)); /* sin(theta/2), theta = beta_i*Ts*rho */
+                const double zg1 = zsh1 * zsh1 * (4.0 * zem1 + 4.0); /* 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta)) */
+                const double zb1 = zg1 - 2.0 * zem1; /* q coefficient of the pair: 2*(1 - m*cos(theta)) > 0 */
+                const double zc1 = zem1 * zem1 + zg1; /* constant of the pair: |m*exp(i theta) - 1|^2 > 0 */
+                const double dpoly1 = zb1 + zq1; /* desired discrete polynomial in q = z - 1, coefficient */
+                const double dpoly2 = zb1 * zq1 + zc1;
+                const double dpoly3 = zc1 * zq1;
+                L1 = NAck0_1 + dpoly1; /* observer gain by Ackermann's formula in N = Phi - I */
+                L2 = NAck0_2 + NAck1_2 * dpoly1 + NAck2_2 * dpoly2 + NAck3_2 * dpoly3;
+                L3 = NAck3_3 * dpoly3;
             }
-            const double tmp4 = p->T2 - t;
-            const double Theta = ((p->T2 < p->Theta_max * tmp4) ? (p->T2 / tmp4) : (((p->T2 > t) ? (p->Theta_max) : (1.0)))); /* Theta(t), eq. (41), capped at Theta_max */
+            const double tmp2 = p->T2 - t;
+            const double Theta = ((p->T2 < p->Theta_max * tmp2) ? (p->T2 / tmp2) : (((p->T2 > t) ? (p->Theta_max) : (1.0)))); /* Theta(t), eq. (41), capped at Theta_max */
             const double e1 = y - xd; /* position tracking error x1 - xd */
             const double e2 = xh2 - xd_dot; /* velocity tracking error x2 - xd' */
             const double s = Theta * p->cp * e1 + e2; /* s_p = e2 + cp*Theta*e1, below (40) */
-            const double tmp5 = Ts * ((double)(tick + 1u));
-            const double tmp6 = p->T2 - tmp5;
-            const double Theta_next = ((p->T2 < p->Theta_max * tmp6) ? (p->T2 / tmp6) : (((p->T2 > tmp5) ? (p->Theta_max) : (1.0)))); /* Theta(t_k+1), eq. (41), capped at Theta_max */
+            const double tmp3 = Ts * ((double)(tick + 1u));
+            const double tmp4 = p->T2 - tmp3;
+            const double Theta_next = ((p->T2 < p->Theta_max * tmp4) ? (p->T2 / tmp4) : (((p->T2 > tmp3) ? (p->Theta_max) : (1.0)))); /* Theta(t_k+1), eq. (41), capped at Theta_max */
             const double sigma_s = fmax(-1.0, fmin(1.0, inv_Ts * s / p->k4)); /* implicit sign(s+) of PTNSMC (40): projection of s/(Ts*b) onto [-1, 1] (Acary-Brogliato) */
             const double s_next = (s - Ts * p->k4 * sigma_s) / (Theta * Ts * p->k3 + 1.0); /* s at t_k+1 to reach: backward Euler of the reaching law */
             const double e1_free = Phi_11 * y + Phi_12 * xh2 + Phi_13 * xh3 - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot - xd; /* error at t_k+1 predicted with u = 0 (ZOH) */
             const double e2_free = Phi_21 * y + Phi_22 * xh2 + Phi_23 * xh3 - Ts * xd_ddot - xd_dot;
-            const double tmp7 = Theta_next * p->cp;
-            const double s_free = e1_free * tmp7 + e2_free; /* s(t_k+1) predicted with u = 0 */
-            const double s_gain = Bd_1 * tmp7 + Bd_2; /* d s(t_k+1) / d u under the ZOH model (> 0) */
+            const double tmp5 = Theta_next * p->cp;
+            const double s_free = e1_free * tmp5 + e2_free; /* s(t_k+1) predicted with u = 0 */
+            const double s_gain = Bd_1 * tmp5 + Bd_2; /* d s(t_k+1) / d u under the ZOH model (> 0) */
             const double u_raw = (s_next - s_free) / s_gain; /* PTNSMC (40), implicit: the held command whose predicted s(t_k+1) is the projection target, before command limits */
             const double u = ((p->u_max < u_raw) ? (p->u_max) : (((p->u_min > u_raw) ? (p->u_min) : (u_raw)))); /* command limits [u_min, u_max] */
             double xh1_next; /* set by the branch below */
@@ -293,30 +295,30 @@ int spteso_ptnsmc_exp_step(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
                 const double sigma_obs = fmax(-1.0, fmin(1.0, xt1 / c_sign)); /* implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato) */
                 const double r_cubic = fmax(0.0, fabs(xt1) - c_sign); /* |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0) */
                 const double q0 = fmin(pow(r_cubic, 0.3333333333333333), fmin(inv_Gam_12 * r_cubic / p->zeta2, sqrt(inv_Gam_11 * r_cubic / p->zeta1))); /* Newton start: the smallest one-term bound, within 3x above the root */
+                const double tmp6 = q0 * q0;
+                const double tmp7 = Gam_12 * p->zeta2;
                 const double tmp8 = Gam_11 * p->zeta1;
                 const double tmp9 = 2.0 * tmp8;
-                const double tmp10 = q0 * q0;
-                const double tmp11 = Gam_12 * p->zeta2;
-                const double q1 = q0 - (q0 * q0 * q0 + q0 * tmp11 - r_cubic + tmp10 * tmp8) / (q0 * tmp9 + 3.0 * tmp10 + tmp11); /* Newton step on the cubic (convex, increasing: monotone from above) */
-                const double tmp12 = q1 * q1;
-                const double q2 = q1 - (q1 * q1 * q1 + q1 * tmp11 - r_cubic + tmp12 * tmp8) / (q1 * tmp9 + tmp11 + 3.0 * tmp12);
-                const double tmp13 = q2 * q2;
-                const double q3 = q2 - (q2 * q2 * q2 + q2 * tmp11 - r_cubic + tmp13 * tmp8) / (q2 * tmp9 + tmp11 + 3.0 * tmp13);
-                const double tmp14 = q3 * q3;
-                const double q4 = q3 - (q3 * q3 * q3 + q3 * tmp11 - r_cubic + tmp14 * tmp8) / (q3 * tmp9 + tmp11 + 3.0 * tmp14);
-                const double tmp15 = q4 * q4;
-                const double q5 = q4 - (q4 * q4 * q4 + q4 * tmp11 - r_cubic + tmp15 * tmp8) / (q4 * tmp9 + tmp11 + 3.0 * tmp15);
-                const double tmp16 = q5 * q5;
-                const double q6 = q5 - (q5 * q5 * q5 + q5 * tmp11 - r_cubic + tmp16 * tmp8) / (q5 * tmp9 + tmp11 + 3.0 * tmp16);
-                const double tmp17 = ((xt1 > 0.0) ? (1.0) : (((xt1 < 0.0) ? (-1.0) : (0.0))));
-                const double K1 = q6 * q6 * tmp17 * p->zeta1; /* finite-time correction K_j(w) of (38) at the implicit w */
-                const double K2 = q6 * tmp17 * p->zeta2;
+                const double q1 = q0 - (q0 * q0 * q0 + q0 * tmp7 - r_cubic + tmp6 * tmp8) / (q0 * tmp9 + 3.0 * tmp6 + tmp7); /* Newton step on the cubic (convex, increasing: monotone from above) */
+                const double tmp10 = q1 * q1;
+                const double q2 = q1 - (q1 * q1 * q1 + q1 * tmp7 - r_cubic + tmp10 * tmp8) / (q1 * tmp9 + 3.0 * tmp10 + tmp7);
+                const double tmp11 = q2 * q2;
+                const double q3 = q2 - (q2 * q2 * q2 + q2 * tmp7 - r_cubic + tmp11 * tmp8) / (q2 * tmp9 + 3.0 * tmp11 + tmp7);
+                const double tmp12 = q3 * q3;
+                const double q4 = q3 - (q3 * q3 * q3 + q3 * tmp7 - r_cubic + tmp12 * tmp8) / (q3 * tmp9 + 3.0 * tmp12 + tmp7);
+                const double tmp13 = q4 * q4;
+                const double q5 = q4 - (q4 * q4 * q4 + q4 * tmp7 - r_cubic + tmp13 * tmp8) / (q4 * tmp9 + 3.0 * tmp13 + tmp7);
+                const double tmp14 = q5 * q5;
+                const double q6 = q5 - (q5 * q5 * q5 + q5 * tmp7 - r_cubic + tmp14 * tmp8) / (q5 * tmp9 + 3.0 * tmp14 + tmp7);
+                const double tmp15 = ((xt1 > 0.0) ? (1.0) : (((xt1 < 0.0) ? (-1.0) : (0.0))));
+                const double K1 = q6 * q6 * tmp15 * p->zeta1; /* finite-time correction K_j(w) of (38) at the implicit w */
+                const double K2 = q6 * tmp15 * p->zeta2;
                 const double K3 = sigma_obs * p->zeta3;
-                const double tmp18 = Gam_33 * K3;
-                const double tmp19 = inv_Ack1_3 * tmp18;
-                const double xc1 = Gam_11 * K1 + Gam_12 * K2 + tmp19 + xh1; /* corrected estimate xh + D*K(w) at t_k */
-                const double xc2 = Ack1_2 * tmp19 + Gam_21 * K1 + Gam_22 * K2 + xh2;
-                const double xc3 = tmp18 + xh3;
+                const double tmp16 = Gam_33 * K3;
+                const double tmp17 = inv_Ack1_3 * tmp16;
+                const double xc1 = Gam_11 * K1 + Gam_12 * K2 + tmp17 + xh1; /* corrected estimate xh + D*K(w) at t_k */
+                const double xc2 = Ack1_2 * tmp17 + Gam_21 * K1 + Gam_22 * K2 + xh2;
+                const double xc3 = tmp16 + xh3;
                 xh1_next = Bd_1 * u + Phi_11 * xc1 + Phi_12 * xc2 + Phi_13 * xc3; /* exact ZOH of the model over Ts: Phi*xc + Bd*u */
                 xh2_next = Bd_2 * u + Phi_21 * xc1 + Phi_22 * xc2 + Phi_23 * xc3;
                 xh3_next = xc3;

@@ -6,7 +6,7 @@
  *
  * Sample time Ts = 0.0001 s (10000.0 Hz).
  * Discretization: zoh. Velocity: estimated.
- * Folded at generation time: Ts, Phi_11, Phi_12, Phi_13, Phi_21, Phi_22, Phi_23, Bd_1, Bd_2, Ack0_1, Ack0_2, Ack0_3, Ack1_2, Ack1_3, Ack2_2, Ack2_3, Ack3_2, Ack3_3, root_r1, root_a1, root_b1, Gam_11, Gam_12, Gam_21, Gam_22, Gam_33, inv_Ts, inv_Ack1_3, inv_Gam_11, inv_Gam_12.
+ * Folded at generation time: Ts, Phi_11, Phi_12, Phi_13, Phi_21, Phi_22, Phi_23, Bd_1, Bd_2, NAck0_1, NAck0_2, NAck1_2, NAck2_2, NAck3_2, NAck3_3, root_r1, root_a1, root_h1, Ack1_2, Gam_11, Gam_12, Gam_21, Gam_22, Gam_33, inv_Ts, inv_Ack1_3, inv_Gam_11, inv_Gam_12.
  * The zoh observer's pole pattern (phi1, phi2, phi3), the exponents and the plant model are folded in; T1, theta_max and zeta1..zeta3 stay tunable.
  * The observer gains L(rho) are cached in the state (gain_*): recomputed only when rho changes (t < T1, or a retuned rho0 or mu1).
  * Controller: implicit (the reaching law's sign() discretized as a projection, backward Euler; closed form, no iteration).
@@ -16,7 +16,7 @@
  * reached at exact grid times before T, so the cap only catches a time rounded to just
  * below T or a T off the grid).  From T on: Lambda = 0, theta = Theta = 1.
  * [x]^alpha = pow(fabs(x), alpha)*sign(x): 0 at x = 0; alpha = 0 gives sign(x).
- * Elementary functions (exp, cos) are generated from + - * / and comparisons (pt_codegen.elementary), not called from the C library: exp <= 1.0 ulp, cos <= 2.1 ulp of the exact value (measured against mpmath); the same bits on every IEEE-754 target compiled with -ffp-contract=off.
+ * Elementary functions (expm1, sin) are generated from + - * / and comparisons (pt_codegen.elementary), not called from the C library: expm1 <= 1.9 ulp, sin <= 2.0 ulp of the exact value (measured against mpmath); the same bits on every IEEE-754 target compiled with -ffp-contract=off.
  *
  * Units: position um, velocity um/s, disturbance um/s^2 (d = Delta/m), command V at the
  * amplifier input, time s.

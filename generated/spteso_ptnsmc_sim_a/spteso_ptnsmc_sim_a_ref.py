@@ -24,18 +24,16 @@ Phi_22 = 0.7751610868725017  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
 Phi_23 = 8.85500897033777e-05  # Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)
 Bd_1 = 0.24251237243484935  # Bd = int_0^Ts expm(A_e*tau) d tau * B_e
 Bd_2 = 4653.307213912498  # Bd = int_0^Ts expm(A_e*tau) d tau * B_e
-Ack0_1 = 2.7603629865214154  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3)
-Ack0_2 = 20678.953823583535  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3)
-Ack0_3 = 112628786.22073048  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack0 = Phi^3 O^-1 e3)
-Ack1_2 = 14177.194397795822  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack1 = Phi^2 O^-1 e3)
-Ack1_3 = 112628786.22073048  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack1 = Phi^2 O^-1 e3)
-Ack2_2 = 5423.266655101128  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack2 = Phi^1 O^-1 e3)
-Ack2_3 = 112628786.22073048  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack2 = Phi^1 O^-1 e3)
-Ack3_2 = -5869.776676077514  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack3 = Phi^0 O^-1 e3)
-Ack3_3 = 112628786.22073048  # Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack3 = Phi^0 O^-1 e3)
+NAck0_1 = -0.2396370134785846  # Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck0 = N^3 O^-1 e3)
+NAck0_2 = 286.9472715769681  # Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck0 = N^3 O^-1 e3)
+NAck1_2 = -2539.115588483948  # Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck1 = N^2 O^-1 e3)
+NAck2_2 = 11293.043331178642  # Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck2 = N^1 O^-1 e3)
+NAck3_2 = -5869.776676077514  # Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck3 = N^0 O^-1 e3)
+NAck3_3 = 112628786.22073048  # Ackermann in N = Phi - I: L = NAck0 + d1*NAck1 + d2*NAck2 + d3*NAck3 (NAck3 = N^0 O^-1 e3)
 root_r1 = -0.02632510777425152  # real root of s^3 + l1 s^2 + l2 s + l3, times Ts
 root_a1 = -0.12433744611287424  # real part of a complex root pair, times Ts
-root_b1 = 0.09079540822935313  # imaginary part of a complex root pair, times Ts
+root_h1 = 0.045397704114676564  # half the imaginary part of a complex root pair, times Ts
+Ack1_2 = 14177.194397795822  # Ack1 = Phi^2 O^-1 e3 (Ackermann's vectors)
 Gam_11 = 9.949660440205443e-05  # Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts)
 Gam_12 = 4.614888152899131e-09  # Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts)
 Gam_21 = -0.014798100351086354  # Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts)
@@ -61,6 +59,14 @@ def _exp(x):
     """C's exp: overflows to inf (no exception)."""
     try:
         return math.exp(x)
+    except OverflowError:
+        return math.inf
+
+
+def _expm1(x):
+    """C's expm1: overflows to inf (no exception)."""
+    try:
+        return math.expm1(x)
     except OverflowError:
         return math.inf
 
@@ -279,6 +285,7 @@ def step(st, p, inp, out):
                 _t124 = root_r1 * theta
                 _t127 = _t124 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
                 _t131 = _t124 - _t127 * 0.6931471805598903 - _t127 * 5.497923018708371e-14
+                _t154 = _t131 + _t131 * _t131 * ((((((((((2.0915442297780116e-09 * _t131 + 2.5106274733573296e-08) * _t131 + 2.75572718102198e-07) * _t131 + 2.755725283351691e-06) * _t131 + 2.4801587327007187e-05) * _t131 + 0.00019841269876864356) * _t131 + 0.0013888888888883327) * _t131 + 0.008333333333325544) * _t131 + 0.04166666666666667) * _t131 + 0.1666666666666667) * _t131 + 0.5)
                 _t156 = _t127 > 1023.0
                 _t157 = _t127 < -512.0
                 _t163 = (_t127 - 1.0 if _t156 else (_t127 + 512.0 if _t157 else _t127))
@@ -310,75 +317,78 @@ def step(st, p, inp, out):
                 _t214 = (_t208 - 4.0 if _t209 else _t208)
                 _t215 = _t214 >= 2.0
                 _t218 = (_t212 * (0.25 if _t164 else 4.0) if _t215 else _t212)
-                zr1 = (8.98846567431158e+307 * 8.98846567431158e+307 if _t124 > 709.782712893384 else (0.0 if _t124 < -745.1332191019412 else (1.0 + (_t131 + _t131 * _t131 * ((((((((((2.0915442297780116e-09 * _t131 + 2.5106274733573296e-08) * _t131 + 2.75572718102198e-07) * _t131 + 2.755725283351691e-06) * _t131 + 2.4801587327007187e-05) * _t131 + 0.00019841269876864356) * _t131 + 0.0013888888888883327) * _t131 + 0.008333333333325544) * _t131 + 0.04166666666666667) * _t131 + 0.1666666666666667) * _t131 + 0.5))) * (2.0 if _t156 else (7.458340731200207e-155 if _t157 else 1.0)) * (_t218 * (0.5 if _t164 else 2.0) if (_t214 - 2.0 if _t215 else _t214) >= 1.0 else _t218)))  # real pole exp(r_i*Ts*rho) of the desired error map
-                _t232 = root_a1 * theta
-                _t235 = _t232 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                _t239 = _t232 - _t235 * 0.6931471805598903 - _t235 * 5.497923018708371e-14
-                _t264 = _t235 > 1023.0
-                _t265 = _t235 < -512.0
-                _t271 = (_t235 - 1.0 if _t264 else (_t235 + 512.0 if _t265 else _t235))
-                _t272 = _t271 < 0.0
-                _t274 = (-_t271 if _t272 else _t271)
-                _t275 = _t274 >= 512.0
-                _t278 = (1.0 * (7.458340731200207e-155 if _t272 else 1.3407807929942597e+154) if _t275 else 1.0)
-                _t280 = (_t274 - 512.0 if _t275 else _t274)
-                _t281 = _t280 >= 256.0
-                _t284 = (_t278 * (8.636168555094445e-78 if _t272 else 1.157920892373162e+77) if _t281 else _t278)
-                _t286 = (_t280 - 256.0 if _t281 else _t280)
-                _t287 = _t286 >= 128.0
-                _t290 = (_t284 * (2.938735877055719e-39 if _t272 else 3.402823669209385e+38) if _t287 else _t284)
-                _t292 = (_t286 - 128.0 if _t287 else _t286)
-                _t293 = _t292 >= 64.0
-                _t296 = (_t290 * (5.421010862427522e-20 if _t272 else 1.8446744073709552e+19) if _t293 else _t290)
-                _t298 = (_t292 - 64.0 if _t293 else _t292)
-                _t299 = _t298 >= 32.0
-                _t302 = (_t296 * (2.3283064365386963e-10 if _t272 else 4294967296.0) if _t299 else _t296)
-                _t304 = (_t298 - 32.0 if _t299 else _t298)
-                _t305 = _t304 >= 16.0
-                _t308 = (_t302 * (1.52587890625e-05 if _t272 else 65536.0) if _t305 else _t302)
-                _t310 = (_t304 - 16.0 if _t305 else _t304)
-                _t311 = _t310 >= 8.0
-                _t314 = (_t308 * (0.00390625 if _t272 else 256.0) if _t311 else _t308)
-                _t316 = (_t310 - 8.0 if _t311 else _t310)
-                _t317 = _t316 >= 4.0
-                _t320 = (_t314 * (0.0625 if _t272 else 16.0) if _t317 else _t314)
-                _t322 = (_t316 - 4.0 if _t317 else _t316)
-                _t323 = _t322 >= 2.0
-                _t326 = (_t320 * (0.25 if _t272 else 4.0) if _t323 else _t320)
-                zm1 = (8.98846567431158e+307 * 8.98846567431158e+307 if _t232 > 709.782712893384 else (0.0 if _t232 < -745.1332191019412 else (1.0 + (_t239 + _t239 * _t239 * ((((((((((2.0915442297780116e-09 * _t239 + 2.5106274733573296e-08) * _t239 + 2.75572718102198e-07) * _t239 + 2.755725283351691e-06) * _t239 + 2.4801587327007187e-05) * _t239 + 0.00019841269876864356) * _t239 + 0.0013888888888883327) * _t239 + 0.008333333333325544) * _t239 + 0.04166666666666667) * _t239 + 0.1666666666666667) * _t239 + 0.5))) * (2.0 if _t264 else (7.458340731200207e-155 if _t265 else 1.0)) * (_t326 * (0.5 if _t272 else 2.0) if (_t322 - 2.0 if _t323 else _t322) >= 1.0 else _t326)))  # modulus exp(alpha_i*Ts*rho) of a complex pole pair
-                _t340 = root_b1 * theta
-                _t343 = _t340 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0
-                _t351 = _t340 - _t343 * 1.5707963267341256 - _t343 * 6.077100506303966e-11 - _t343 * 2.0222662487111665e-21 - _t343 * 8.4784276603689e-32
-                _t352 = _t343 * 0.25
-                _t354 = _t352 + 6755399441055744.0 - 6755399441055744.0
-                _t359 = _t343 - (_t354 - 1.0 if _t354 > _t352 else _t354) * 4.0
-                _t360 = _t351 * _t351
-                _t375 = 1.0 - _t360 * 0.5 + _t360 * _t360 * (((((-1.1379086634729478e-11 * _t360 + 2.0876096058995368e-09) * _t360 + -2.755731702592346e-07) * _t360 + 2.4801587298282115e-05) * _t360 + -0.001388888888888707) * _t360 + 0.041666666666666664)
-                _t390 = _t351 + _t351 * (_t360 * ((((((-7.584263996034166e-13 * _t360 + 1.605848950955874e-10) * _t360 + -2.5052105961377e-08) * _t360 + 2.7557319218542833e-06) * _t360 + -0.0001984126984126402) * _t360 + 0.008333333333333331) * _t360 + -0.16666666666666666))
-                _t402 = 8.98846567431158e+307 * 8.98846567431158e+307
-                tmp2 = 2.0 * zm1 * ((((_t375 if _t359 < 0.5 else -_t390) if _t359 < 1.5 else -_t375) if _t359 < 2.5 else _t390) if (-_t340 if _t340 < 0.0 else _t340) <= 1647097.7568349794 else _t402 - _t402)
-                cpoly1 = -tmp2 - zr1  # desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient
-                tmp3 = zm1 * zm1
-                cpoly2 = tmp2 * zr1 + tmp3
-                cpoly3 = -(tmp3 * zr1)
-                L1 = Ack0_1 + cpoly1  # observer gain by Ackermann's formula
-                L2 = Ack0_2 + Ack1_2 * cpoly1 + Ack2_2 * cpoly2 + Ack3_2 * cpoly3
-                L3 = Ack0_3 + Ack1_3 * cpoly1 + Ack2_3 * cpoly2 + Ack3_3 * cpoly3
-            tmp4 = p.T2 - t
-            Theta = (_div(p.T2, tmp4) if p.T2 < p.Theta_max * tmp4 else (p.Theta_max if p.T2 > t else 1.0))  # Theta(t), eq. (41), capped at Theta_max
+                zq1 = -(_t154 if _t127 == 0.0 else (_t154 * 2.0 + 1.0 if _t127 == 1.0 else (_t154 * 0.5 - 0.5 if _t127 == -1.0 else (8.98846567431158e+307 * 8.98846567431158e+307 if _t124 > 709.782712893384 else (0.0 if _t124 < -745.1332191019412 else (1.0 + _t154) * (2.0 if _t156 else (7.458340731200207e-155 if _t157 else 1.0)) * (_t218 * (0.5 if _t164 else 2.0) if (_t214 - 2.0 if _t215 else _t214) >= 1.0 else _t218))) - 1.0)))  # 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i
+                _t244 = root_a1 * theta
+                _t247 = _t244 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                _t251 = _t244 - _t247 * 0.6931471805598903 - _t247 * 5.497923018708371e-14
+                _t274 = _t251 + _t251 * _t251 * ((((((((((2.0915442297780116e-09 * _t251 + 2.5106274733573296e-08) * _t251 + 2.75572718102198e-07) * _t251 + 2.755725283351691e-06) * _t251 + 2.4801587327007187e-05) * _t251 + 0.00019841269876864356) * _t251 + 0.0013888888888883327) * _t251 + 0.008333333333325544) * _t251 + 0.04166666666666667) * _t251 + 0.1666666666666667) * _t251 + 0.5)
+                _t276 = _t247 > 1023.0
+                _t277 = _t247 < -512.0
+                _t283 = (_t247 - 1.0 if _t276 else (_t247 + 512.0 if _t277 else _t247))
+                _t284 = _t283 < 0.0
+                _t286 = (-_t283 if _t284 else _t283)
+                _t287 = _t286 >= 512.0
+                _t290 = (1.0 * (7.458340731200207e-155 if _t284 else 1.3407807929942597e+154) if _t287 else 1.0)
+                _t292 = (_t286 - 512.0 if _t287 else _t286)
+                _t293 = _t292 >= 256.0
+                _t296 = (_t290 * (8.636168555094445e-78 if _t284 else 1.157920892373162e+77) if _t293 else _t290)
+                _t298 = (_t292 - 256.0 if _t293 else _t292)
+                _t299 = _t298 >= 128.0
+                _t302 = (_t296 * (2.938735877055719e-39 if _t284 else 3.402823669209385e+38) if _t299 else _t296)
+                _t304 = (_t298 - 128.0 if _t299 else _t298)
+                _t305 = _t304 >= 64.0
+                _t308 = (_t302 * (5.421010862427522e-20 if _t284 else 1.8446744073709552e+19) if _t305 else _t302)
+                _t310 = (_t304 - 64.0 if _t305 else _t304)
+                _t311 = _t310 >= 32.0
+                _t314 = (_t308 * (2.3283064365386963e-10 if _t284 else 4294967296.0) if _t311 else _t308)
+                _t316 = (_t310 - 32.0 if _t311 else _t310)
+                _t317 = _t316 >= 16.0
+                _t320 = (_t314 * (1.52587890625e-05 if _t284 else 65536.0) if _t317 else _t314)
+                _t322 = (_t316 - 16.0 if _t317 else _t316)
+                _t323 = _t322 >= 8.0
+                _t326 = (_t320 * (0.00390625 if _t284 else 256.0) if _t323 else _t320)
+                _t328 = (_t322 - 8.0 if _t323 else _t322)
+                _t329 = _t328 >= 4.0
+                _t332 = (_t326 * (0.0625 if _t284 else 16.0) if _t329 else _t326)
+                _t334 = (_t328 - 4.0 if _t329 else _t328)
+                _t335 = _t334 >= 2.0
+                _t338 = (_t332 * (0.25 if _t284 else 4.0) if _t335 else _t332)
+                zem1 = (_t274 if _t247 == 0.0 else (_t274 * 2.0 + 1.0 if _t247 == 1.0 else (_t274 * 0.5 - 0.5 if _t247 == -1.0 else (8.98846567431158e+307 * 8.98846567431158e+307 if _t244 > 709.782712893384 else (0.0 if _t244 < -745.1332191019412 else (1.0 + _t274) * (2.0 if _t276 else (7.458340731200207e-155 if _t277 else 1.0)) * (_t338 * (0.5 if _t284 else 2.0) if (_t334 - 2.0 if _t335 else _t334) >= 1.0 else _t338))) - 1.0)))  # m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta)
+                _t363 = root_h1 * theta
+                _t366 = _t363 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0
+                _t374 = _t363 - _t366 * 1.5707963267341256 - _t366 * 6.077100506303966e-11 - _t366 * 2.0222662487111665e-21 - _t366 * 8.4784276603689e-32
+                _t375 = _t366 * 0.25
+                _t377 = _t375 + 6755399441055744.0 - 6755399441055744.0
+                _t382 = _t366 - (_t377 - 1.0 if _t377 > _t375 else _t377) * 4.0
+                _t383 = _t374 * _t374
+                _t398 = 1.0 - _t383 * 0.5 + _t383 * _t383 * (((((-1.1379086634729478e-11 * _t383 + 2.0876096058995368e-09) * _t383 + -2.755731702592346e-07) * _t383 + 2.4801587298282115e-05) * _t383 + -0.001388888888888707) * _t383 + 0.041666666666666664)
+                _t413 = _t374 + _t374 * (_t383 * ((((((-7.584263996034166e-13 * _t383 + 1.605848950955874e-10) * _t383 + -2.5052105961377e-08) * _t383 + 2.7557319218542833e-06) * _t383 + -0.0001984126984126402) * _t383 + 0.008333333333333331) * _t383 + -0.16666666666666666))
+                _t425 = 8.98846567431158e+307 * 8.98846567431158e+307
+                zsh1 = ((((_t413 if _t382 < 0.5 else _t398) if _t382 < 1.5 else -_t413) if _t382 < 2.5 else -_t398) if (-_t363 if _t363 < 0.0 else _t363) <= 1647097.7568349794 else _t425 - _t425)  # sin(theta/2), theta = beta_i*Ts*rho
+                zg1 = zsh1 * zsh1 * (4.0 * zem1 + 4.0)  # 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta))
+                zb1 = zg1 - 2.0 * zem1  # q coefficient of the pair: 2*(1 - m*cos(theta)) > 0
+                zc1 = zem1 * zem1 + zg1  # constant of the pair: |m*exp(i theta) - 1|^2 > 0
+                dpoly1 = zb1 + zq1  # desired discrete polynomial in q = z - 1, coefficient
+                dpoly2 = zb1 * zq1 + zc1
+                dpoly3 = zc1 * zq1
+                L1 = NAck0_1 + dpoly1  # observer gain by Ackermann's formula in N = Phi - I
+                L2 = NAck0_2 + NAck1_2 * dpoly1 + NAck2_2 * dpoly2 + NAck3_2 * dpoly3
+                L3 = NAck3_3 * dpoly3
+            tmp2 = p.T2 - t
+            Theta = (_div(p.T2, tmp2) if p.T2 < p.Theta_max * tmp2 else (p.Theta_max if p.T2 > t else 1.0))  # Theta(t), eq. (41), capped at Theta_max
             e1 = y - xd  # position tracking error x1 - xd
             e2 = v - xd_dot  # velocity tracking error x2 - xd'
             s = Theta * p.cp * e1 + e2  # s_p = e2 + cp*Theta*e1, below (40)
-            tmp5 = Ts * float(((tick + 1) & 0xFFFFFFFF))
-            tmp6 = p.T2 - tmp5
-            Theta_next = (_div(p.T2, tmp6) if p.T2 < p.Theta_max * tmp6 else (p.Theta_max if p.T2 > tmp5 else 1.0))  # Theta(t_k+1), eq. (41), capped at Theta_max
+            tmp3 = Ts * float(((tick + 1) & 0xFFFFFFFF))
+            tmp4 = p.T2 - tmp3
+            Theta_next = (_div(p.T2, tmp4) if p.T2 < p.Theta_max * tmp4 else (p.Theta_max if p.T2 > tmp3 else 1.0))  # Theta(t_k+1), eq. (41), capped at Theta_max
             sigma_s = _fmax(-1.0, _fmin(1.0, _div(inv_Ts * s, p.k4)))  # implicit sign(s+) of PTNSMC (40): projection of s/(Ts*b) onto [-1, 1] (Acary-Brogliato)
             s_next = _div(s - Ts * p.k4 * sigma_s, Theta * Ts * p.k3 + 1.0)  # s at t_k+1 to reach: backward Euler of the reaching law
             e1_free = Phi_11 * y + Phi_12 * v + Phi_13 * xh3 - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot - xd  # error at t_k+1 predicted with u = 0 (ZOH)
             e2_free = Phi_21 * y + Phi_22 * v + Phi_23 * xh3 - Ts * xd_ddot - xd_dot
-            tmp7 = Theta_next * p.cp
-            s_free = e1_free * tmp7 + e2_free  # s(t_k+1) predicted with u = 0
-            s_gain = Bd_1 * tmp7 + Bd_2  # d s(t_k+1) / d u under the ZOH model (> 0)
+            tmp5 = Theta_next * p.cp
+            s_free = e1_free * tmp5 + e2_free  # s(t_k+1) predicted with u = 0
+            s_gain = Bd_1 * tmp5 + Bd_2  # d s(t_k+1) / d u under the ZOH model (> 0)
             u_raw = _div(s_next - s_free, s_gain)  # PTNSMC (40), implicit: the held command whose predicted s(t_k+1) is the projection target, before command limits
             xh1_next = None  # set by the branch below
             xh2_next = None
@@ -394,30 +404,30 @@ def step(st, p, inp, out):
                 sigma_obs = _fmax(-1.0, _fmin(1.0, _div(xt1, c_sign)))  # implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato)
                 r_cubic = _fmax(0.0, math.fabs(xt1) - c_sign)  # |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0)
                 q0 = _fmin(_pow(r_cubic, 0.3333333333333333), _fmin(_div(inv_Gam_12 * r_cubic, p.zeta2), _sqrt(_div(inv_Gam_11 * r_cubic, p.zeta1))))  # Newton start: the smallest one-term bound, within 3x above the root
-                tmp8 = Gam_12 * p.zeta2
-                tmp9 = Gam_11 * p.zeta1
-                tmp10 = 2.0 * tmp9
-                tmp11 = q0 * q0
-                q1 = q0 - _div(q0 * q0 * q0 + q0 * tmp8 - r_cubic + tmp11 * tmp9, q0 * tmp10 + 3.0 * tmp11 + tmp8)  # Newton step on the cubic (convex, increasing: monotone from above)
-                tmp12 = q1 * q1
-                q2 = q1 - _div(q1 * q1 * q1 + q1 * tmp8 - r_cubic + tmp12 * tmp9, q1 * tmp10 + 3.0 * tmp12 + tmp8)
-                tmp13 = q2 * q2
-                q3 = q2 - _div(q2 * q2 * q2 + q2 * tmp8 - r_cubic + tmp13 * tmp9, q2 * tmp10 + 3.0 * tmp13 + tmp8)
-                tmp14 = q3 * q3
-                q4 = q3 - _div(q3 * q3 * q3 + q3 * tmp8 - r_cubic + tmp14 * tmp9, q3 * tmp10 + 3.0 * tmp14 + tmp8)
-                tmp15 = q4 * q4
-                q5 = q4 - _div(q4 * q4 * q4 + q4 * tmp8 - r_cubic + tmp15 * tmp9, q4 * tmp10 + 3.0 * tmp15 + tmp8)
-                tmp16 = q5 * q5
-                q6 = q5 - _div(q5 * q5 * q5 + q5 * tmp8 - r_cubic + tmp16 * tmp9, q5 * tmp10 + 3.0 * tmp16 + tmp8)
-                tmp17 = (1.0 if xt1 > 0.0 else (-1.0 if xt1 < 0.0 else 0.0))
-                K1 = q6 * q6 * tmp17 * p.zeta1  # finite-time correction K_j(w) of (38) at the implicit w
-                K2 = q6 * tmp17 * p.zeta2
+                tmp6 = Gam_11 * p.zeta1
+                tmp7 = 2.0 * tmp6
+                tmp8 = q0 * q0
+                tmp9 = Gam_12 * p.zeta2
+                q1 = q0 - _div(q0 * q0 * q0 + q0 * tmp9 - r_cubic + tmp6 * tmp8, q0 * tmp7 + 3.0 * tmp8 + tmp9)  # Newton step on the cubic (convex, increasing: monotone from above)
+                tmp10 = q1 * q1
+                q2 = q1 - _div(q1 * q1 * q1 + q1 * tmp9 - r_cubic + tmp10 * tmp6, q1 * tmp7 + 3.0 * tmp10 + tmp9)
+                tmp11 = q2 * q2
+                q3 = q2 - _div(q2 * q2 * q2 + q2 * tmp9 - r_cubic + tmp11 * tmp6, q2 * tmp7 + 3.0 * tmp11 + tmp9)
+                tmp12 = q3 * q3
+                q4 = q3 - _div(q3 * q3 * q3 + q3 * tmp9 - r_cubic + tmp12 * tmp6, q3 * tmp7 + 3.0 * tmp12 + tmp9)
+                tmp13 = q4 * q4
+                q5 = q4 - _div(q4 * q4 * q4 + q4 * tmp9 - r_cubic + tmp13 * tmp6, q4 * tmp7 + 3.0 * tmp13 + tmp9)
+                tmp14 = q5 * q5
+                q6 = q5 - _div(q5 * q5 * q5 + q5 * tmp9 - r_cubic + tmp14 * tmp6, q5 * tmp7 + 3.0 * tmp14 + tmp9)
+                tmp15 = (1.0 if xt1 > 0.0 else (-1.0 if xt1 < 0.0 else 0.0))
+                K1 = q6 * q6 * tmp15 * p.zeta1  # finite-time correction K_j(w) of (38) at the implicit w
+                K2 = q6 * tmp15 * p.zeta2
                 K3 = sigma_obs * p.zeta3
-                tmp18 = Gam_33 * K3
-                tmp19 = inv_Ack1_3 * tmp18
-                xc1 = Gam_11 * K1 + Gam_12 * K2 + tmp19 + xh1  # corrected estimate xh + D*K(w) at t_k
-                xc2 = Ack1_2 * tmp19 + Gam_21 * K1 + Gam_22 * K2 + xh2
-                xc3 = tmp18 + xh3
+                tmp16 = Gam_33 * K3
+                tmp17 = inv_Ack1_3 * tmp16
+                xc1 = Gam_11 * K1 + Gam_12 * K2 + tmp17 + xh1  # corrected estimate xh + D*K(w) at t_k
+                xc2 = Ack1_2 * tmp17 + Gam_21 * K1 + Gam_22 * K2 + xh2
+                xc3 = tmp16 + xh3
                 xh1_next = Bd_1 * u_raw + Phi_11 * xc1 + Phi_12 * xc2 + Phi_13 * xc3  # exact ZOH of the model over Ts: Phi*xc + Bd*u
                 xh2_next = Bd_2 * u_raw + Phi_21 * xc1 + Phi_22 * xc2 + Phi_23 * xc3
                 xh3_next = xc3

@@ -19,14 +19,14 @@ from .evaluate import evaluate
 from .formats import FORMATS
 from .functions import _exp_thresholds, build, reduction_limit
 
-_MP = {"exp": mp.exp, "cos": mp.cos, "sin": mp.sin, "tanh": mp.tanh}
-_NP = {"exp": np.exp, "cos": np.cos, "sin": np.sin, "tanh": np.tanh}
+_MP = {"exp": mp.exp, "expm1": mp.expm1, "cos": mp.cos, "sin": mp.sin, "tanh": mp.tanh}
+_NP = {"exp": np.exp, "expm1": np.expm1, "cos": np.cos, "sin": np.sin, "tanh": np.tanh}
 
 
 def domain(name: str, precision: str) -> tuple[float, float]:
     """The interval the sweep covers: where the function is neither constant nor NaN by rule."""
     fmt = FORMATS[precision]
-    if name == "exp":
+    if name in ("exp", "expm1"):
         over, under = _exp_thresholds(fmt)
         return under, over
     if name in ("cos", "sin"):

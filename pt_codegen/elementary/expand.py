@@ -1,4 +1,4 @@
-"""The lowering's ``expand_call`` hook: a call of exp, cos, sin or tanh (float or double)
+"""The lowering's ``expand_call`` hook: a call of exp, expm1, cos, sin or tanh (float or double)
 becomes the operations of :mod:`.functions`, spliced into the step's op list, so the printed C
 and the printed Python reference compute it with the same + - * / and comparisons (no C library
 call, the same bits on every IEEE machine)."""
@@ -11,12 +11,12 @@ from .functions import build
 from .names import GENERATED
 
 #: The stated error bound in ulps: the largest error the sweeps of :mod:`.accuracy` measured
-#: (domain: exp where finite and nonzero, cos/sin |x| <= (2^B - 1)*pi/2, tanh |x| <= 10 in
+#: (domain: exp and expm1 where exp is finite and nonzero, cos/sin |x| <= (2^B - 1)*pi/2, tanh |x| <= 10 in
 #: single, 20 in double; and the step's own argument ranges), rounded up to a tenth.  A measured
 #: maximum, not a proof; tests/test_elementary.py re-measures and fails beyond it.
 ACCURACY = {
-    "single": {"exp": 1.1, "cos": 2.3, "sin": 2.4, "tanh": 1.4},
-    "double": {"exp": 1.0, "cos": 2.1, "sin": 2.0, "tanh": 1.3},
+    "single": {"exp": 1.1, "expm1": 1.7, "cos": 2.3, "sin": 2.4, "tanh": 1.4},
+    "double": {"exp": 1.0, "expm1": 1.9, "cos": 2.1, "sin": 2.0, "tanh": 1.3},
 }
 ARG = "x"
 

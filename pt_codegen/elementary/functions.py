@@ -9,6 +9,10 @@ from ``+ - * /``, comparisons and selects only (:mod:`.ops`):
   comparisons (k's binary digits), applied as (p*s_a)*s_b so that only the last product rounds
   (also into the subnormal range); x above the overflow threshold gives +inf, below the underflow
   threshold +0, NaN gives NaN.
+* **expm1**: exp's reduction and kernel; where k = 0 (|x| <= ln2/2, r = x exactly) the kernel's
+  r + r^2*g(r) itself, with no 1 added and subtracted, so small arguments keep their relative
+  accuracy; 2*(exp(r) - 1) + 1 for k = 1, (exp(r) - 1)/2 - 1/2 for k = -1, exp(x) - 1 beyond
+  (no cancellation there); +inf, -1 and NaN as exp gives +inf, +0 and NaN.
 * **cos**, **sin**: n = round(x*2/pi) (magic trick), r = x - n*(c1 + c2 + c3 + c4) with four
   pieces of pi/2 (the first three short enough that n*ci is exact for |n| <= 2^B), the quadrant
   n mod 4 from floor(n/4) (magic trick again, all exact), then the cos or sin kernel with its
@@ -88,6 +92,20 @@ def _inf(s: Seq, fmt: Format) -> str:
 
 def _exp(s: Seq, x: str, fmt: Format) -> str:
     """Statements of exp(x) (see the module docstring); returns the result's name."""
+    return _exp_core(s, x, fmt)[2]
+
+
+def _expm1(s: Seq, x: str, fmt: Format) -> str:
+    """Statements of expm1(x) = exp(x) - 1 without its cancellation near 0 (module docstring)."""
+    kf, em, res = _exp_core(s, x, fmt)
+    near = s.select(s.cmp("eq", kf, 1.0), s.add(s.mul(em, 2.0), 1.0, "2*(exp(r) - 1) + 1, k = 1"),
+                    s.select(s.cmp("eq", kf, -1.0), s.sub(s.mul(em, 0.5), 0.5, "(exp(r) - 1)/2 - 1/2, k = -1"),
+                             s.sub(res, 1.0, "exp(x) - 1, |k| >= 2: no cancellation")))
+    return s.select(s.cmp("eq", kf, 0.0), em, near, "expm1(x): r + r^2*g(r) itself where k = 0 (r = x)")
+
+
+def _exp_core(s: Seq, x: str, fmt: Format) -> tuple[str, str, str]:
+    """(k, exp(r) - 1 = r + r^2*g(r), exp(x)): the statements exp and expm1 share."""
     c = COEFFICIENTS[fmt.name]["exp"]
     over, under = _exp_thresholds(fmt)
     with mp.workdps(50):
@@ -97,7 +115,8 @@ def _exp(s: Seq, x: str, fmt: Format) -> str:
     kf = s.sub(s.add(t, fmt.magic, "round to an integer: add 1.5*2^(p-1)"), fmt.magic, "k = round(x/ln2)")
     r = s.sub(s.sub(x, s.mul(kf, ln2_hi), "exact (Cody-Waite)"), s.mul(kf, ln2_lo), "r = x - k*ln2, |r| <= ln2/2")
     q = s.horner([float.fromhex(h) for h in c], r, "exp kernel g(r)")
-    p = s.add(1.0, s.add(r, s.mul(s.mul(r, r), q)), "exp(r) = 1 + (r + r^2*g(r))")
+    em = s.add(r, s.mul(s.mul(r, r), q), "exp(r) - 1 = r + r^2*g(r)")
+    p = s.add(1.0, em, "exp(r) = 1 + (r + r^2*g(r))")
     # 2^k = s_a*s_b: s_a = 2 (k > emax) or 2^-LOW (k < -LOW) so that s_b = 2^k' is normal.
     low = 2 ** int(math.log2(fmt.emax))
     big = s.cmp("gt", kf, float(fmt.emax))
@@ -116,7 +135,7 @@ def _exp(s: Seq, x: str, fmt: Format) -> str:
         bit //= 2
     res = s.mul(s.mul(p, sa), sb, "exp(r)*2^k: only this product rounds")
     res = s.select(s.cmp("lt", x, under), 0.0, res, "underflow to +0")
-    return s.select(s.cmp("gt", x, over), _inf(s, fmt), res, "overflow to +inf")
+    return kf, em, s.select(s.cmp("gt", x, over), _inf(s, fmt), res, "overflow to +inf")
 
 
 def _trig(s: Seq, x: str, fmt: Format, want: str) -> str:
@@ -173,6 +192,8 @@ def build(name: str, precision: str, x: str = "x", prefix: str = "e") -> tuple[l
     s = Seq(prefix)
     if name == "exp":
         res = _exp(s, x, fmt)
+    elif name == "expm1":
+        res = _expm1(s, x, fmt)
     elif name in ("cos", "sin"):
         res = _trig(s, x, fmt, name)
     elif name == "tanh":

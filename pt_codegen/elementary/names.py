@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 #: The functions :mod:`.functions` defines.
-NAMES = ("exp", "cos", "sin", "tanh")
+NAMES = ("exp", "expm1", "cos", "sin", "tanh")
 GENERATED = frozenset(NAMES)
 
 

@@ -22,6 +22,7 @@ from __future__ import annotations
 from typing import Callable, Sequence
 
 import sympy as sp
+from sympy.codegen.cfunctions import expm1
 
 from .nodes import (All, Any_, Comment, Const, Declare, If, LDeclare, LIf, Let, Lit, Load, LReturn, LSet,
                     LStore, Op, REAL_TYPES, Return, Set, Status, Store, Var, is_bool_expr)
@@ -37,7 +38,7 @@ class IsFinite(sp.Function):
 
 
 _REL = {"<": "lt", "<=": "le", ">": "gt", ">=": "ge", "==": "eq", "!=": "ne"}
-_CALLS = {sp.tanh: "tanh", sp.exp: "exp", sp.cos: "cos", sp.sin: "sin", sp.log: "log", sp.atan: "atan"}
+_CALLS = {sp.tanh: "tanh", sp.exp: "exp", expm1: "expm1", sp.cos: "cos", sp.sin: "sin", sp.log: "log", sp.atan: "atan"}
 
 
 class Lowerer:

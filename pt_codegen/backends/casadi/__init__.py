@@ -10,11 +10,12 @@ from typing import Callable
 
 import casadi as ca
 import sympy as sp
+from sympy.codegen.cfunctions import expm1
 
 from ...ir import Branch, StepProgram, before_horizon
 
 _FUNCS: dict[type, Callable] = {
-    sp.tanh: ca.tanh, sp.exp: ca.exp, sp.cos: ca.cos, sp.sin: ca.sin, sp.log: ca.log,
+    sp.tanh: ca.tanh, sp.exp: ca.exp, expm1: ca.expm1, sp.cos: ca.cos, sp.sin: ca.sin, sp.log: ca.log,
     sp.Abs: ca.fabs, sp.sign: ca.sign, sp.atan: ca.atan,
 }
 
