@@ -19,6 +19,7 @@ import numpy as np
 from .design import Design
 from .discretize import build_step
 from .emit import render
+from .ir import StepProgram
 from .zoh import zoh_data
 
 DPS = 50
@@ -63,9 +64,10 @@ def exact_gain(design: Design, rho: float) -> tuple[float, float, float]:
         return tuple(float(mpmath.re(L[i])) for i in range(3))
 
 
-def load_reference(design: Design) -> types.ModuleType:
-    """The design's printed Python reference as a module (rendered in process, not from disk)."""
-    files = render(build_step(design), design)
+def load_reference(design: Design, prog: StepProgram | None = None) -> types.ModuleType:
+    """The design's printed Python reference as a module (rendered in process from ``prog``, its
+    step, built when not given; nothing read from disk)."""
+    files = render(prog or build_step(design), design)
     name = f"_pt_codegen_zoh_accuracy_{design.name}_ref"
     mod = types.ModuleType(name)
     sys.modules[name] = mod  # its dataclasses look their module up while being defined

@@ -22,6 +22,7 @@ from .ptsmc import PAPER_C_STAR, lemma2_value, paper_sliding, positive_parameter
 from ..discretize import build_step
 from .implicit import implicit_rows
 from .sampled import closed_loop_map, loop_state, observer_error_map
+from .transient import transient_row
 
 G_L2 = "Lemma 2 (tanh bound)"
 G_L1 = "Lemma 1 (comparison equation)"
@@ -408,6 +409,8 @@ def sampled_rows(design: Design, obs: list[Observations], full: bool = True) -> 
                      if design.velocity == "measured" and not em.reads_v else "")
                   + ("" if used else f"; not this design's discretization ({design.discretization})")),
         ))
+    if full:  # not in generate's check: it runs the step 4*T1/Ts times
+        rows.append(transient_row(design, progs[design.discretization], G_TS))
     for method in methods:
         used = method == design.discretization
         prog = progs[method]
