@@ -364,22 +364,7 @@ def _zoh_observer(lb: LetBuilder, design: Design, scheme, P, rho, model, gain=No
     names = [f"L{i + 1}" for i in range(3)]
 
     def fresh(arm: LetBuilder) -> None:
-        # the desired polynomial in q = z - 1 from expm1 and sin(theta/2): every coefficient a
-        # sum of positive products (see :func:`.zoh.shifted_coefficients`), no cancellation
-        real = [arm.let(f"zq{i + 1}", -expm1(r * rho), "1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i")
-                for i, r in enumerate(rr)]
-        pairs = []
-        for i, (a, h) in enumerate(cc):
-            em = arm.let(f"zem{i + 1}", expm1(a * rho), "m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta)")
-            sh = arm.let(f"zsh{i + 1}", sp.sin(h * rho), "sin(theta/2), theta = beta_i*Ts*rho")
-            g = arm.let(f"zg{i + 1}", 4 * (1 + em) * sh * sh, "4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta))")
-            pairs.append((arm.let(f"zb{i + 1}", g - 2 * em, "q coefficient of the pair: 2*(1 - m*cos(theta)) > 0"),
-                          arm.let(f"zc{i + 1}", em * em + g, "constant of the pair: |m*exp(i theta) - 1|^2 > 0")))
-        d = [arm.let(f"dpoly{i + 1}", di, "desired discrete polynomial in q = z - 1, coefficient")
-             for i, di in enumerate(shifted_coefficients(real, pairs))]
-        for i, n in enumerate(names):
-            arm.let(n, nack[0][i] + d[0] * nack[1][i] + d[1] * nack[2][i] + d[2] * nack[3][i],
-                    "observer gain by Ackermann's formula in N = Phi - I")
+        _gain_statements(arm, rho, nack, rr, cc, names)
 
     def cached(arm: LetBuilder) -> None:
         for n in names:
@@ -412,6 +397,27 @@ def _zoh_observer(lb: LetBuilder, design: Design, scheme, P, rho, model, gain=No
         return [sum(phi[i][j] * xh[j] for j in range(3)) + bd[i] * u for i in range(3)]
 
     return update, consts, model
+
+
+def _gain_statements(arm: LetBuilder, rho, nack, rr, cc, names: list[str]) -> None:
+    """Lets L(rho) by Ackermann's formula in N = Phi - I (``nack``: N^(3-k) O^-1 e3) from the
+    desired polynomial in q = z - 1, built from expm1 and sin(theta/2) of the roots times Ts
+    (``rr`` real, ``cc`` (alpha, beta/2) pairs): every coefficient a sum of positive products
+    (:func:`.zoh.shifted_coefficients`), so no gain is formed by cancellation."""
+    real = [arm.let(f"zq{i + 1}", -expm1(r * rho), "1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i")
+            for i, r in enumerate(rr)]
+    pairs = []
+    for i, (a, h) in enumerate(cc):
+        em = arm.let(f"zem{i + 1}", expm1(a * rho), "m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta)")
+        sh = arm.let(f"zsh{i + 1}", sp.sin(h * rho), "sin(theta/2), theta = beta_i*Ts*rho")
+        g = arm.let(f"zg{i + 1}", 4 * (1 + em) * sh * sh, "4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta))")
+        pairs.append((arm.let(f"zb{i + 1}", g - 2 * em, "q coefficient of the pair: 2*(1 - m*cos(theta)) > 0"),
+                      arm.let(f"zc{i + 1}", em * em + g, "constant of the pair: |m*exp(i theta) - 1|^2 > 0")))
+    d = [arm.let(f"dpoly{i + 1}", di, "desired discrete polynomial in q = z - 1, coefficient")
+         for i, di in enumerate(shifted_coefficients(real, pairs))]
+    for i, n in enumerate(names):
+        arm.let(n, nack[0][i] + d[0] * nack[1][i] + d[1] * nack[2][i] + d[2] * nack[3][i],
+                "observer gain by Ackermann's formula in N = Phi - I")
 
 
 def _model_rhs(scheme, P, xs: list[sp.Expr], u: sp.Expr, gain) -> list[sp.Expr]:
