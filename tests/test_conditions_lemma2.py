@@ -10,9 +10,9 @@ import pytest
 import scipy.optimize
 import sympy as sp
 
-from pt_codegen.conditions.ptsmc import lemma2_value, signal_symbols, sliding_derivation
-from pt_codegen.design import load_design
-from pt_codegen.schemes import pteso_ptsmc as scheme
+from pt_codegen.analysis.conditions.ptsmc import lemma2_value, signal_symbols, sliding_derivation
+from pt_codegen.design.design import load_design
+from pt_codegen.model.schemes import pteso_ptsmc as scheme
 
 P = scheme.symbols()
 

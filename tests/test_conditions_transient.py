@@ -6,11 +6,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pt_codegen.conditions import transient
-from pt_codegen.conditions.model import FAILS, HOLDS
-from pt_codegen.design import load_design
-from pt_codegen.discretize import build_step
-from pt_codegen.zoh_accuracy import load_reference
+from pt_codegen.analysis.conditions import transient
+from pt_codegen.analysis.conditions.model import FAILS, HOLDS
+from pt_codegen.design.design import load_design
+from pt_codegen.lowering.discretize import build_step
+from pt_codegen.lowering.zoh_accuracy import load_reference
 
 
 @pytest.fixture(scope="module")
