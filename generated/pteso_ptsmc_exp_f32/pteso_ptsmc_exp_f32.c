@@ -25,16 +25,16 @@ static const float Phi[3][3] = {
 };
 /* Bd = int_0^Ts expm(A_e*tau) d tau * B_e */
 static const float Bd[3] = {0.24251238f, 4653.307f, 0.0f};
-/* Ackermann: L = Ack[0] + c1*Ack[1] + c2*Ack[2] + c3*Ack[3], Ack[k] = Phi^(3-k) O^-1 e3 */
-static const float Ack[4][3] = {
-    {2.760363f, 20678.953f, 112628780.0f},
-    {1.0f, 14177.194f, 112628780.0f},
-    {0.0f, 5423.2666f, 112628780.0f},
+/* Ackermann in N = Phi - I: L = NAck[0] + d1*NAck[1] + d2*NAck[2] + d3*NAck[3], NAck[k] = N^(3-k) O^-1 e3 */
+static const float NAck[4][3] = {
+    {-0.23963702f, 286.94727f, 0.0f},
+    {1.0f, -2539.1155f, 0.0f},
+    {0.0f, 11293.043f, 0.0f},
     {0.0f, -5869.777f, 112628780.0f},
 };
 static const float root_r1 = -0.0014759719f; /* real root of s^3 + l1 s^2 + l2 s + l3, times Ts */
 static const float root_a1 = -6.2014056e-05f; /* real part of a complex root pair, times Ts */
-static const float root_b1 = 0.00011442137f; /* imaginary part of a complex root pair, times Ts */
+static const float root_h1 = 5.7210684e-05f; /* half the imaginary part of a complex root pair, times Ts */
 /* plant (2), folded at generation time */
 static const float a0 = 3206600.0f;
 static const float a1 = 2372.0f;
@@ -168,6 +168,7 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
                 const float _t138 = rho * root_r1;
                 const float _t141 = _t138 * 1.442695f + 12582912.0f - 12582912.0f;
                 const float _t145 = _t138 - _t141 * 0.69311523f - _t141 * 3.1946183e-05f;
+                const float _t156 = _t145 + _t145 * _t145 * ((((0.0013926927f * _t145 + 0.008363774f) * _t145 + 0.04166655f) * _t145 + 0.16666573f) * _t145 + 0.5f);
                 const int _t158 = _t141 > 127.0f;
                 const int _t159 = _t141 < -64.0f;
                 const float _t165 = ((_t158) ? (_t141 - 1.0f) : (((_t159) ? (_t141 + 64.0f) : (_t141))));
@@ -190,61 +191,64 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
                 const float _t198 = ((_t193) ? (_t192 - 4.0f) : (_t192));
                 const int _t199 = _t198 >= 2.0f;
                 const float _t202 = ((_t199) ? (_t196 * ((_t166) ? (0.25f) : (4.0f))) : (_t196));
-                const float zr1 = ((_t138 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t138 < -103.972084f) ? (0.0f) : ((1.0f + (_t145 + _t145 * _t145 * ((((0.0013926927f * _t145 + 0.008363774f) * _t145 + 0.04166655f) * _t145 + 0.16666573f) * _t145 + 0.5f))) * ((_t158) ? (2.0f) : (((_t159) ? (5.421011e-20f) : (1.0f)))) * ((((_t199) ? (_t198 - 2.0f) : (_t198)) >= 1.0f) ? (_t202 * ((_t166) ? (0.5f) : (2.0f))) : (_t202)))))); /* real pole exp(r_i*Ts*rho) of the desired error map */
-                const float _t216 = rho * root_a1;
-                const float _t219 = _t216 * 1.442695f + 12582912.0f - 12582912.0f;
-                const float _t223 = _t216 - _t219 * 0.69311523f - _t219 * 3.1946183e-05f;
-                const int _t236 = _t219 > 127.0f;
-                const int _t237 = _t219 < -64.0f;
-                const float _t243 = ((_t236) ? (_t219 - 1.0f) : (((_t237) ? (_t219 + 64.0f) : (_t219))));
-                const int _t244 = _t243 < 0.0f;
-                const float _t246 = ((_t244) ? (-_t243) : (_t243));
-                const int _t247 = _t246 >= 64.0f;
-                const float _t250 = ((_t247) ? (1.0f * ((_t244) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-                const float _t252 = ((_t247) ? (_t246 - 64.0f) : (_t246));
-                const int _t253 = _t252 >= 32.0f;
-                const float _t256 = ((_t253) ? (_t250 * ((_t244) ? (2.3283064e-10f) : (4294967300.0f))) : (_t250));
-                const float _t258 = ((_t253) ? (_t252 - 32.0f) : (_t252));
-                const int _t259 = _t258 >= 16.0f;
-                const float _t262 = ((_t259) ? (_t256 * ((_t244) ? (1.5258789e-05f) : (65536.0f))) : (_t256));
-                const float _t264 = ((_t259) ? (_t258 - 16.0f) : (_t258));
-                const int _t265 = _t264 >= 8.0f;
-                const float _t268 = ((_t265) ? (_t262 * ((_t244) ? (0.00390625f) : (256.0f))) : (_t262));
-                const float _t270 = ((_t265) ? (_t264 - 8.0f) : (_t264));
-                const int _t271 = _t270 >= 4.0f;
-                const float _t274 = ((_t271) ? (_t268 * ((_t244) ? (0.0625f) : (16.0f))) : (_t268));
-                const float _t276 = ((_t271) ? (_t270 - 4.0f) : (_t270));
-                const int _t277 = _t276 >= 2.0f;
-                const float _t280 = ((_t277) ? (_t274 * ((_t244) ? (0.25f) : (4.0f))) : (_t274));
-                const float zm1 = ((_t216 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t216 < -103.972084f) ? (0.0f) : ((1.0f + (_t223 + _t223 * _t223 * ((((0.0013926927f * _t223 + 0.008363774f) * _t223 + 0.04166655f) * _t223 + 0.16666573f) * _t223 + 0.5f))) * ((_t236) ? (2.0f) : (((_t237) ? (5.421011e-20f) : (1.0f)))) * ((((_t277) ? (_t276 - 2.0f) : (_t276)) >= 1.0f) ? (_t280 * ((_t244) ? (0.5f) : (2.0f))) : (_t280)))))); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
-                const float _t294 = rho * root_b1;
-                const float _t297 = _t294 * 0.63661975f + 12582912.0f - 12582912.0f;
-                const float _t305 = _t294 - _t297 * 1.5708008f - _t297 * -4.4535846e-06f - _t297 * -8.706138e-10f - _t297 * 6.223372e-14f;
-                const float _t306 = _t297 * 0.25f;
-                const float _t308 = _t306 + 12582912.0f - 12582912.0f;
-                const float _t313 = _t297 - ((_t308 > _t306) ? (_t308 - 1.0f) : (_t308)) * 4.0f;
-                const float _t314 = _t305 * _t305;
-                const float _t323 = 1.0f - _t314 * 0.5f + _t314 * _t314 * ((2.453775e-05f * _t314 - 0.0013888255f) * _t314 + 0.041666664f);
-                const float _t332 = _t305 + _t305 * (_t314 * (((2.7237577e-06f * _t314 - 0.0001983999f) * _t314 + 0.008333332f) * _t314 - 0.16666667f));
-                const float _t344 = 1.7014118e+38f * 1.7014118e+38f;
-                const float tmp0 = 2.0f * zm1 * ((((_t294 < 0.0f) ? (-_t294) : (_t294)) <= 6432.411f) ? (((_t313 < 2.5f) ? (((_t313 < 1.5f) ? (((_t313 < 0.5f) ? (_t323) : (-_t332))) : (-_t323))) : (_t332))) : (_t344 - _t344));
-                const float cpoly1 = -tmp0 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
-                const float tmp1 = zm1 * zm1;
-                const float cpoly2 = tmp0 * zr1 + tmp1;
-                const float cpoly3 = -(tmp1 * zr1);
-                L1 = Ack[0][0] + cpoly1; /* observer gain by Ackermann's formula */
-                L2 = Ack[0][1] + Ack[1][1] * cpoly1 + Ack[2][1] * cpoly2 + Ack[3][1] * cpoly3;
-                L3 = Ack[0][2] + Ack[1][2] * cpoly1 + Ack[2][2] * cpoly2 + Ack[3][2] * cpoly3;
+                const float zq1 = -((_t141 == 0.0f) ? (_t156) : (((_t141 == 1.0f) ? (_t156 * 2.0f + 1.0f) : (((_t141 == -1.0f) ? (_t156 * 0.5f - 0.5f) : (((_t138 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t138 < -103.972084f) ? (0.0f) : ((1.0f + _t156) * ((_t158) ? (2.0f) : (((_t159) ? (5.421011e-20f) : (1.0f)))) * ((((_t199) ? (_t198 - 2.0f) : (_t198)) >= 1.0f) ? (_t202 * ((_t166) ? (0.5f) : (2.0f))) : (_t202)))))) - 1.0f)))))); /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
+                const float _t228 = rho * root_a1;
+                const float _t231 = _t228 * 1.442695f + 12582912.0f - 12582912.0f;
+                const float _t235 = _t228 - _t231 * 0.69311523f - _t231 * 3.1946183e-05f;
+                const float _t246 = _t235 + _t235 * _t235 * ((((0.0013926927f * _t235 + 0.008363774f) * _t235 + 0.04166655f) * _t235 + 0.16666573f) * _t235 + 0.5f);
+                const int _t248 = _t231 > 127.0f;
+                const int _t249 = _t231 < -64.0f;
+                const float _t255 = ((_t248) ? (_t231 - 1.0f) : (((_t249) ? (_t231 + 64.0f) : (_t231))));
+                const int _t256 = _t255 < 0.0f;
+                const float _t258 = ((_t256) ? (-_t255) : (_t255));
+                const int _t259 = _t258 >= 64.0f;
+                const float _t262 = ((_t259) ? (1.0f * ((_t256) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+                const float _t264 = ((_t259) ? (_t258 - 64.0f) : (_t258));
+                const int _t265 = _t264 >= 32.0f;
+                const float _t268 = ((_t265) ? (_t262 * ((_t256) ? (2.3283064e-10f) : (4294967300.0f))) : (_t262));
+                const float _t270 = ((_t265) ? (_t264 - 32.0f) : (_t264));
+                const int _t271 = _t270 >= 16.0f;
+                const float _t274 = ((_t271) ? (_t268 * ((_t256) ? (1.5258789e-05f) : (65536.0f))) : (_t268));
+                const float _t276 = ((_t271) ? (_t270 - 16.0f) : (_t270));
+                const int _t277 = _t276 >= 8.0f;
+                const float _t280 = ((_t277) ? (_t274 * ((_t256) ? (0.00390625f) : (256.0f))) : (_t274));
+                const float _t282 = ((_t277) ? (_t276 - 8.0f) : (_t276));
+                const int _t283 = _t282 >= 4.0f;
+                const float _t286 = ((_t283) ? (_t280 * ((_t256) ? (0.0625f) : (16.0f))) : (_t280));
+                const float _t288 = ((_t283) ? (_t282 - 4.0f) : (_t282));
+                const int _t289 = _t288 >= 2.0f;
+                const float _t292 = ((_t289) ? (_t286 * ((_t256) ? (0.25f) : (4.0f))) : (_t286));
+                const float zem1 = ((_t231 == 0.0f) ? (_t246) : (((_t231 == 1.0f) ? (_t246 * 2.0f + 1.0f) : (((_t231 == -1.0f) ? (_t246 * 0.5f - 0.5f) : (((_t228 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t228 < -103.972084f) ? (0.0f) : ((1.0f + _t246) * ((_t248) ? (2.0f) : (((_t249) ? (5.421011e-20f) : (1.0f)))) * ((((_t289) ? (_t288 - 2.0f) : (_t288)) >= 1.0f) ? (_t292 * ((_t256) ? (0.5f) : (2.0f))) : (_t292)))))) - 1.0f)))))); /* m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta) */
+                const float _t317 = rho * root_h1;
+                const float _t320 = _t317 * 0.63661975f + 12582912.0f - 12582912.0f;
+                const float _t328 = _t317 - _t320 * 1.5708008f - _t320 * -4.4535846e-06f - _t320 * -8.706138e-10f - _t320 * 6.223372e-14f;
+                const float _t329 = _t320 * 0.25f;
+                const float _t331 = _t329 + 12582912.0f - 12582912.0f;
+                const float _t336 = _t320 - ((_t331 > _t329) ? (_t331 - 1.0f) : (_t331)) * 4.0f;
+                const float _t337 = _t328 * _t328;
+                const float _t346 = 1.0f - _t337 * 0.5f + _t337 * _t337 * ((2.453775e-05f * _t337 - 0.0013888255f) * _t337 + 0.041666664f);
+                const float _t355 = _t328 + _t328 * (_t337 * (((2.7237577e-06f * _t337 - 0.0001983999f) * _t337 + 0.008333332f) * _t337 - 0.16666667f));
+                const float _t367 = 1.7014118e+38f * 1.7014118e+38f;
+                const float zsh1 = ((((_t317 < 0.0f) ? (-_t317) : (_t317)) <= 6432.411f) ? (((_t336 < 2.5f) ? (((_t336 < 1.5f) ? (((_t336 < 0.5f) ? (_t355) : (_t346))) : (-_t355))) : (-_t346))) : (_t367 - _t367)); /* sin(theta/2), theta = beta_i*Ts*rho */
+                const float zg1 = zsh1 * zsh1 * (4.0f * zem1 + 4.0f); /* 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta)) */
+                const float zb1 = zg1 - 2.0f * zem1; /* q coefficient of the pair: 2*(1 - m*cos(theta)) > 0 */
+                const float zc1 = zem1 * zem1 + zg1; /* constant of the pair: |m*exp(i theta) - 1|^2 > 0 */
+                const float dpoly1 = zb1 + zq1; /* desired discrete polynomial in q = z - 1, coefficient */
+                const float dpoly2 = zb1 * zq1 + zc1;
+                const float dpoly3 = zc1 * zq1;
+                L1 = NAck[0][0] + dpoly1; /* observer gain by Ackermann's formula in N = Phi - I */
+                L2 = NAck[0][1] + NAck[1][1] * dpoly1 + NAck[2][1] * dpoly2 + NAck[3][1] * dpoly3;
+                L3 = NAck[3][2] * dpoly3;
             }
             const float e1 = y - xd; /* position tracking error at t_k, eq. (24) */
-            const float tmp2 = 0.083333336f * (Ts * Ts);
-            const float e2_bias = a0 * tmp2 * xh2 + a1 * tmp2 * xd_ddot; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
+            const float tmp0 = 0.083333336f * (Ts * Ts);
+            const float e2_bias = a0 * tmp0 * xh2 + a1 * tmp0 * xd_ddot; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
             const float e2 = e2_bias - xd_dot + xh2; /* velocity tracking error at t_k, eq. (24), as the sample's mean */
             float sigma1, sigma2;
             if (p->T2 > t) { /* phase of Gamma_2 at t_k */
                 const float Gamma2 = 1.0f / (p->T2 + p->mu2 - t); /* Gamma_2(t_k) for t < T2, Definition 2, eq. (4) */
-                const float tmp3 = Gamma2 * Gamma2;
-                sigma1 = Gamma2 * p->c1 + p->c2 * tmp3 + tmp3; /* d s / d e1 of (25) at t_k, differentiated */
+                const float tmp1 = Gamma2 * Gamma2;
+                sigma1 = Gamma2 * p->c1 + p->c2 * tmp1 + tmp1; /* d s / d e1 of (25) at t_k, differentiated */
                 sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
             } else {
                 const float Gamma2 = 1.0f / p->mu2; /* Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4) */
@@ -257,220 +261,220 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
             float Gamma2_next, sigma1_next, sigma2_next;
             if (p->T2 > t_next) { /* phase of Gamma_2 at t0 + Ts */
                 Gamma2_next = 1.0f / (p->T2 + p->mu2 - t_next); /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */
-                const float tmp4 = Gamma2_next * Gamma2_next;
-                sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp4 + tmp4; /* d s / d e1 of (25) at t0 + Ts, differentiated */
+                const float tmp2 = Gamma2_next * Gamma2_next;
+                sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp2 + tmp2; /* d s / d e1 of (25) at t0 + Ts, differentiated */
                 sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
             } else {
                 Gamma2_next = 1.0f / p->mu2; /* Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4) */
                 sigma1_next = Gamma2_next * Gamma2_next * p->c2 + Gamma2_next * p->c1;
                 sigma2_next = Gamma2_next;
             }
-            const float tmp5 = Phi[0][1] * xh2 + Phi[0][2] * xh3;
-            const float q1 = Phi[0][0] * y - 0.5f * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp5 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
-            const float tmp6 = Phi[1][1] * xh2 + Phi[1][2] * xh3;
-            const float q2 = Phi[1][0] * y - Ts * xd_ddot + tmp6 - xd_dot;
+            const float tmp3 = Phi[0][1] * xh2 + Phi[0][2] * xh3;
+            const float q1 = Phi[0][0] * y - 0.5f * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp3 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
+            const float tmp4 = Phi[1][1] * xh2 + Phi[1][2] * xh3;
+            const float q2 = Phi[1][0] * y - Ts * xd_ddot + tmp4 - xd_dot;
             const float h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
-            const float tmp7 = h * p->k2;
-            const float delta_in = ((delta > tmp7) ? (tmp7) : (((delta < -tmp7) ? (-tmp7) : (delta)))); /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
-            const float tmp8 = delta_in + s;
-            const float r_be = tmp8; /* right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~ */
-            const float tmp9 = h * p->k1 + 1.0f;
-            const float tmp10 = fabsf(r_be);
-            const float tmp11 = 1.0f / p->k0;
-            const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * fmaxf((tmp10 - tmp7) / tmp9, tmp10 / (h * (p->k1 + p->k2 * tmp11) + 1.0f)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
-            const float _t463 = tmp11 * z_0;
-            const int _t464 = _t463 < 0.0f;
-            const float _t466 = ((_t464) ? (-_t463) : (_t463));
-            const float _t467 = _t463 * _t463;
-            const float _t481 = _t466 * 2.0f;
-            const float _t484 = _t481 * 1.442695f + 12582912.0f - 12582912.0f;
-            const float _t488 = _t481 - _t484 * 0.69311523f - _t484 * 3.1946183e-05f;
-            const int _t501 = _t484 > 127.0f;
-            const int _t502 = _t484 < -64.0f;
-            const float _t508 = ((_t501) ? (_t484 - 1.0f) : (((_t502) ? (_t484 + 64.0f) : (_t484))));
-            const int _t509 = _t508 < 0.0f;
-            const float _t511 = ((_t509) ? (-_t508) : (_t508));
-            const int _t512 = _t511 >= 64.0f;
-            const float _t515 = ((_t512) ? (1.0f * ((_t509) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-            const float _t517 = ((_t512) ? (_t511 - 64.0f) : (_t511));
-            const int _t518 = _t517 >= 32.0f;
-            const float _t521 = ((_t518) ? (_t515 * ((_t509) ? (2.3283064e-10f) : (4294967300.0f))) : (_t515));
-            const float _t523 = ((_t518) ? (_t517 - 32.0f) : (_t517));
-            const int _t524 = _t523 >= 16.0f;
-            const float _t527 = ((_t524) ? (_t521 * ((_t509) ? (1.5258789e-05f) : (65536.0f))) : (_t521));
-            const float _t529 = ((_t524) ? (_t523 - 16.0f) : (_t523));
-            const int _t530 = _t529 >= 8.0f;
-            const float _t533 = ((_t530) ? (_t527 * ((_t509) ? (0.00390625f) : (256.0f))) : (_t527));
-            const float _t535 = ((_t530) ? (_t529 - 8.0f) : (_t529));
-            const int _t536 = _t535 >= 4.0f;
-            const float _t539 = ((_t536) ? (_t533 * ((_t509) ? (0.0625f) : (16.0f))) : (_t533));
-            const float _t541 = ((_t536) ? (_t535 - 4.0f) : (_t535));
-            const int _t542 = _t541 >= 2.0f;
-            const float _t545 = ((_t542) ? (_t539 * ((_t509) ? (0.25f) : (4.0f))) : (_t539));
-            const float _t561 = 1.0f - 2.0f / (((_t481 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t481 < -103.972084f) ? (0.0f) : ((1.0f + (_t488 + _t488 * _t488 * ((((0.0013926927f * _t488 + 0.008363774f) * _t488 + 0.04166655f) * _t488 + 0.16666573f) * _t488 + 0.5f))) * ((_t501) ? (2.0f) : (((_t502) ? (5.421011e-20f) : (1.0f)))) * ((((_t542) ? (_t541 - 2.0f) : (_t541)) >= 1.0f) ? (_t545 * ((_t509) ? (0.5f) : (2.0f))) : (_t545)))))) + 1.0f);
-            const float tmp12 = ((_t466 < 0.5625f) ? (_t463 + _t463 * (_t467 * (((((0.0024788957f * _t467 - 0.0084929885f) * _t467 + 0.021810347f) * _t467 - 0.053963907f) * _t467 + 0.13333322f) * _t467 - 0.33333334f))) : (((_t466 <= 9.357487f) ? (((_t464) ? (-_t561) : (_t561))) : (((_t466 > 9.357487f) ? (((_t464) ? (-1.0f) : (1.0f))) : (_t466))))));
-            const float tmp13 = tmp11 * tmp7;
-            const float z_1 = z_0 - (h * p->k2 * tmp12 - tmp8 + tmp9 * z_0) / (tmp13 * (1.0f - tmp12 * tmp12) + tmp9); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t583 = tmp11 * z_1;
-            const int _t584 = _t583 < 0.0f;
-            const float _t586 = ((_t584) ? (-_t583) : (_t583));
-            const float _t587 = _t583 * _t583;
-            const float _t601 = _t586 * 2.0f;
-            const float _t604 = _t601 * 1.442695f + 12582912.0f - 12582912.0f;
-            const float _t608 = _t601 - _t604 * 0.69311523f - _t604 * 3.1946183e-05f;
-            const int _t621 = _t604 > 127.0f;
-            const int _t622 = _t604 < -64.0f;
-            const float _t628 = ((_t621) ? (_t604 - 1.0f) : (((_t622) ? (_t604 + 64.0f) : (_t604))));
-            const int _t629 = _t628 < 0.0f;
-            const float _t631 = ((_t629) ? (-_t628) : (_t628));
-            const int _t632 = _t631 >= 64.0f;
-            const float _t635 = ((_t632) ? (1.0f * ((_t629) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-            const float _t637 = ((_t632) ? (_t631 - 64.0f) : (_t631));
-            const int _t638 = _t637 >= 32.0f;
-            const float _t641 = ((_t638) ? (_t635 * ((_t629) ? (2.3283064e-10f) : (4294967300.0f))) : (_t635));
-            const float _t643 = ((_t638) ? (_t637 - 32.0f) : (_t637));
-            const int _t644 = _t643 >= 16.0f;
-            const float _t647 = ((_t644) ? (_t641 * ((_t629) ? (1.5258789e-05f) : (65536.0f))) : (_t641));
-            const float _t649 = ((_t644) ? (_t643 - 16.0f) : (_t643));
-            const int _t650 = _t649 >= 8.0f;
-            const float _t653 = ((_t650) ? (_t647 * ((_t629) ? (0.00390625f) : (256.0f))) : (_t647));
-            const float _t655 = ((_t650) ? (_t649 - 8.0f) : (_t649));
-            const int _t656 = _t655 >= 4.0f;
-            const float _t659 = ((_t656) ? (_t653 * ((_t629) ? (0.0625f) : (16.0f))) : (_t653));
-            const float _t661 = ((_t656) ? (_t655 - 4.0f) : (_t655));
-            const int _t662 = _t661 >= 2.0f;
-            const float _t665 = ((_t662) ? (_t659 * ((_t629) ? (0.25f) : (4.0f))) : (_t659));
-            const float _t681 = 1.0f - 2.0f / (((_t601 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t601 < -103.972084f) ? (0.0f) : ((1.0f + (_t608 + _t608 * _t608 * ((((0.0013926927f * _t608 + 0.008363774f) * _t608 + 0.04166655f) * _t608 + 0.16666573f) * _t608 + 0.5f))) * ((_t621) ? (2.0f) : (((_t622) ? (5.421011e-20f) : (1.0f)))) * ((((_t662) ? (_t661 - 2.0f) : (_t661)) >= 1.0f) ? (_t665 * ((_t629) ? (0.5f) : (2.0f))) : (_t665)))))) + 1.0f);
-            const float tmp14 = ((_t586 < 0.5625f) ? (_t583 + _t583 * (_t587 * (((((0.0024788957f * _t587 - 0.0084929885f) * _t587 + 0.021810347f) * _t587 - 0.053963907f) * _t587 + 0.13333322f) * _t587 - 0.33333334f))) : (((_t586 <= 9.357487f) ? (((_t584) ? (-_t681) : (_t681))) : (((_t586 > 9.357487f) ? (((_t584) ? (-1.0f) : (1.0f))) : (_t586))))));
-            const float z_2 = z_1 - (h * p->k2 * tmp14 - tmp8 + tmp9 * z_1) / (tmp13 * (1.0f - tmp14 * tmp14) + tmp9); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t702 = tmp11 * z_2;
-            const int _t703 = _t702 < 0.0f;
-            const float _t705 = ((_t703) ? (-_t702) : (_t702));
-            const float _t706 = _t702 * _t702;
-            const float _t720 = _t705 * 2.0f;
-            const float _t723 = _t720 * 1.442695f + 12582912.0f - 12582912.0f;
-            const float _t727 = _t720 - _t723 * 0.69311523f - _t723 * 3.1946183e-05f;
-            const int _t740 = _t723 > 127.0f;
-            const int _t741 = _t723 < -64.0f;
-            const float _t747 = ((_t740) ? (_t723 - 1.0f) : (((_t741) ? (_t723 + 64.0f) : (_t723))));
-            const int _t748 = _t747 < 0.0f;
-            const float _t750 = ((_t748) ? (-_t747) : (_t747));
-            const int _t751 = _t750 >= 64.0f;
-            const float _t754 = ((_t751) ? (1.0f * ((_t748) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-            const float _t756 = ((_t751) ? (_t750 - 64.0f) : (_t750));
-            const int _t757 = _t756 >= 32.0f;
-            const float _t760 = ((_t757) ? (_t754 * ((_t748) ? (2.3283064e-10f) : (4294967300.0f))) : (_t754));
-            const float _t762 = ((_t757) ? (_t756 - 32.0f) : (_t756));
-            const int _t763 = _t762 >= 16.0f;
-            const float _t766 = ((_t763) ? (_t760 * ((_t748) ? (1.5258789e-05f) : (65536.0f))) : (_t760));
-            const float _t768 = ((_t763) ? (_t762 - 16.0f) : (_t762));
-            const int _t769 = _t768 >= 8.0f;
-            const float _t772 = ((_t769) ? (_t766 * ((_t748) ? (0.00390625f) : (256.0f))) : (_t766));
-            const float _t774 = ((_t769) ? (_t768 - 8.0f) : (_t768));
-            const int _t775 = _t774 >= 4.0f;
-            const float _t778 = ((_t775) ? (_t772 * ((_t748) ? (0.0625f) : (16.0f))) : (_t772));
-            const float _t780 = ((_t775) ? (_t774 - 4.0f) : (_t774));
-            const int _t781 = _t780 >= 2.0f;
-            const float _t784 = ((_t781) ? (_t778 * ((_t748) ? (0.25f) : (4.0f))) : (_t778));
-            const float _t800 = 1.0f - 2.0f / (((_t720 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t720 < -103.972084f) ? (0.0f) : ((1.0f + (_t727 + _t727 * _t727 * ((((0.0013926927f * _t727 + 0.008363774f) * _t727 + 0.04166655f) * _t727 + 0.16666573f) * _t727 + 0.5f))) * ((_t740) ? (2.0f) : (((_t741) ? (5.421011e-20f) : (1.0f)))) * ((((_t781) ? (_t780 - 2.0f) : (_t780)) >= 1.0f) ? (_t784 * ((_t748) ? (0.5f) : (2.0f))) : (_t784)))))) + 1.0f);
-            const float tmp15 = ((_t705 < 0.5625f) ? (_t702 + _t702 * (_t706 * (((((0.0024788957f * _t706 - 0.0084929885f) * _t706 + 0.021810347f) * _t706 - 0.053963907f) * _t706 + 0.13333322f) * _t706 - 0.33333334f))) : (((_t705 <= 9.357487f) ? (((_t703) ? (-_t800) : (_t800))) : (((_t705 > 9.357487f) ? (((_t703) ? (-1.0f) : (1.0f))) : (_t705))))));
-            const float z_3 = z_2 - (h * p->k2 * tmp15 - tmp8 + tmp9 * z_2) / (tmp13 * (1.0f - tmp15 * tmp15) + tmp9); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t821 = tmp11 * z_3;
-            const int _t822 = _t821 < 0.0f;
-            const float _t824 = ((_t822) ? (-_t821) : (_t821));
-            const float _t825 = _t821 * _t821;
-            const float _t839 = _t824 * 2.0f;
-            const float _t842 = _t839 * 1.442695f + 12582912.0f - 12582912.0f;
-            const float _t846 = _t839 - _t842 * 0.69311523f - _t842 * 3.1946183e-05f;
-            const int _t859 = _t842 > 127.0f;
-            const int _t860 = _t842 < -64.0f;
-            const float _t866 = ((_t859) ? (_t842 - 1.0f) : (((_t860) ? (_t842 + 64.0f) : (_t842))));
-            const int _t867 = _t866 < 0.0f;
-            const float _t869 = ((_t867) ? (-_t866) : (_t866));
-            const int _t870 = _t869 >= 64.0f;
-            const float _t873 = ((_t870) ? (1.0f * ((_t867) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-            const float _t875 = ((_t870) ? (_t869 - 64.0f) : (_t869));
-            const int _t876 = _t875 >= 32.0f;
-            const float _t879 = ((_t876) ? (_t873 * ((_t867) ? (2.3283064e-10f) : (4294967300.0f))) : (_t873));
-            const float _t881 = ((_t876) ? (_t875 - 32.0f) : (_t875));
-            const int _t882 = _t881 >= 16.0f;
-            const float _t885 = ((_t882) ? (_t879 * ((_t867) ? (1.5258789e-05f) : (65536.0f))) : (_t879));
-            const float _t887 = ((_t882) ? (_t881 - 16.0f) : (_t881));
-            const int _t888 = _t887 >= 8.0f;
-            const float _t891 = ((_t888) ? (_t885 * ((_t867) ? (0.00390625f) : (256.0f))) : (_t885));
-            const float _t893 = ((_t888) ? (_t887 - 8.0f) : (_t887));
-            const int _t894 = _t893 >= 4.0f;
-            const float _t897 = ((_t894) ? (_t891 * ((_t867) ? (0.0625f) : (16.0f))) : (_t891));
-            const float _t899 = ((_t894) ? (_t893 - 4.0f) : (_t893));
-            const int _t900 = _t899 >= 2.0f;
-            const float _t903 = ((_t900) ? (_t897 * ((_t867) ? (0.25f) : (4.0f))) : (_t897));
-            const float _t919 = 1.0f - 2.0f / (((_t839 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t839 < -103.972084f) ? (0.0f) : ((1.0f + (_t846 + _t846 * _t846 * ((((0.0013926927f * _t846 + 0.008363774f) * _t846 + 0.04166655f) * _t846 + 0.16666573f) * _t846 + 0.5f))) * ((_t859) ? (2.0f) : (((_t860) ? (5.421011e-20f) : (1.0f)))) * ((((_t900) ? (_t899 - 2.0f) : (_t899)) >= 1.0f) ? (_t903 * ((_t867) ? (0.5f) : (2.0f))) : (_t903)))))) + 1.0f);
-            const float tmp16 = ((_t824 < 0.5625f) ? (_t821 + _t821 * (_t825 * (((((0.0024788957f * _t825 - 0.0084929885f) * _t825 + 0.021810347f) * _t825 - 0.053963907f) * _t825 + 0.13333322f) * _t825 - 0.33333334f))) : (((_t824 <= 9.357487f) ? (((_t822) ? (-_t919) : (_t919))) : (((_t824 > 9.357487f) ? (((_t822) ? (-1.0f) : (1.0f))) : (_t824))))));
-            const float z_4 = z_3 - (h * p->k2 * tmp16 - tmp8 + tmp9 * z_3) / (tmp13 * (1.0f - tmp16 * tmp16) + tmp9); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t940 = tmp11 * z_4;
-            const int _t941 = _t940 < 0.0f;
-            const float _t943 = ((_t941) ? (-_t940) : (_t940));
-            const float _t944 = _t940 * _t940;
-            const float _t958 = _t943 * 2.0f;
-            const float _t961 = _t958 * 1.442695f + 12582912.0f - 12582912.0f;
-            const float _t965 = _t958 - _t961 * 0.69311523f - _t961 * 3.1946183e-05f;
-            const int _t978 = _t961 > 127.0f;
-            const int _t979 = _t961 < -64.0f;
-            const float _t985 = ((_t978) ? (_t961 - 1.0f) : (((_t979) ? (_t961 + 64.0f) : (_t961))));
-            const int _t986 = _t985 < 0.0f;
-            const float _t988 = ((_t986) ? (-_t985) : (_t985));
-            const int _t989 = _t988 >= 64.0f;
-            const float _t992 = ((_t989) ? (1.0f * ((_t986) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-            const float _t994 = ((_t989) ? (_t988 - 64.0f) : (_t988));
-            const int _t995 = _t994 >= 32.0f;
-            const float _t998 = ((_t995) ? (_t992 * ((_t986) ? (2.3283064e-10f) : (4294967300.0f))) : (_t992));
-            const float _t1000 = ((_t995) ? (_t994 - 32.0f) : (_t994));
-            const int _t1001 = _t1000 >= 16.0f;
-            const float _t1004 = ((_t1001) ? (_t998 * ((_t986) ? (1.5258789e-05f) : (65536.0f))) : (_t998));
-            const float _t1006 = ((_t1001) ? (_t1000 - 16.0f) : (_t1000));
-            const int _t1007 = _t1006 >= 8.0f;
-            const float _t1010 = ((_t1007) ? (_t1004 * ((_t986) ? (0.00390625f) : (256.0f))) : (_t1004));
-            const float _t1012 = ((_t1007) ? (_t1006 - 8.0f) : (_t1006));
-            const int _t1013 = _t1012 >= 4.0f;
-            const float _t1016 = ((_t1013) ? (_t1010 * ((_t986) ? (0.0625f) : (16.0f))) : (_t1010));
-            const float _t1018 = ((_t1013) ? (_t1012 - 4.0f) : (_t1012));
-            const int _t1019 = _t1018 >= 2.0f;
-            const float _t1022 = ((_t1019) ? (_t1016 * ((_t986) ? (0.25f) : (4.0f))) : (_t1016));
-            const float _t1038 = 1.0f - 2.0f / (((_t958 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t958 < -103.972084f) ? (0.0f) : ((1.0f + (_t965 + _t965 * _t965 * ((((0.0013926927f * _t965 + 0.008363774f) * _t965 + 0.04166655f) * _t965 + 0.16666573f) * _t965 + 0.5f))) * ((_t978) ? (2.0f) : (((_t979) ? (5.421011e-20f) : (1.0f)))) * ((((_t1019) ? (_t1018 - 2.0f) : (_t1018)) >= 1.0f) ? (_t1022 * ((_t986) ? (0.5f) : (2.0f))) : (_t1022)))))) + 1.0f);
-            const float tmp17 = ((_t943 < 0.5625f) ? (_t940 + _t940 * (_t944 * (((((0.0024788957f * _t944 - 0.0084929885f) * _t944 + 0.021810347f) * _t944 - 0.053963907f) * _t944 + 0.13333322f) * _t944 - 0.33333334f))) : (((_t943 <= 9.357487f) ? (((_t941) ? (-_t1038) : (_t1038))) : (((_t943 > 9.357487f) ? (((_t941) ? (-1.0f) : (1.0f))) : (_t943))))));
-            const float z_5 = z_4 - (h * p->k2 * tmp17 - tmp8 + tmp9 * z_4) / (tmp13 * (1.0f - tmp17 * tmp17) + tmp9); /* Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t1059 = tmp11 * z_5;
-            const int _t1060 = _t1059 < 0.0f;
-            const float _t1062 = ((_t1060) ? (-_t1059) : (_t1059));
-            const float _t1063 = _t1059 * _t1059;
-            const float _t1077 = _t1062 * 2.0f;
-            const float _t1080 = _t1077 * 1.442695f + 12582912.0f - 12582912.0f;
-            const float _t1084 = _t1077 - _t1080 * 0.69311523f - _t1080 * 3.1946183e-05f;
-            const int _t1097 = _t1080 > 127.0f;
-            const int _t1098 = _t1080 < -64.0f;
-            const float _t1104 = ((_t1097) ? (_t1080 - 1.0f) : (((_t1098) ? (_t1080 + 64.0f) : (_t1080))));
-            const int _t1105 = _t1104 < 0.0f;
-            const float _t1107 = ((_t1105) ? (-_t1104) : (_t1104));
-            const int _t1108 = _t1107 >= 64.0f;
-            const float _t1111 = ((_t1108) ? (1.0f * ((_t1105) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-            const float _t1113 = ((_t1108) ? (_t1107 - 64.0f) : (_t1107));
-            const int _t1114 = _t1113 >= 32.0f;
-            const float _t1117 = ((_t1114) ? (_t1111 * ((_t1105) ? (2.3283064e-10f) : (4294967300.0f))) : (_t1111));
-            const float _t1119 = ((_t1114) ? (_t1113 - 32.0f) : (_t1113));
-            const int _t1120 = _t1119 >= 16.0f;
-            const float _t1123 = ((_t1120) ? (_t1117 * ((_t1105) ? (1.5258789e-05f) : (65536.0f))) : (_t1117));
-            const float _t1125 = ((_t1120) ? (_t1119 - 16.0f) : (_t1119));
-            const int _t1126 = _t1125 >= 8.0f;
-            const float _t1129 = ((_t1126) ? (_t1123 * ((_t1105) ? (0.00390625f) : (256.0f))) : (_t1123));
-            const float _t1131 = ((_t1126) ? (_t1125 - 8.0f) : (_t1125));
-            const int _t1132 = _t1131 >= 4.0f;
-            const float _t1135 = ((_t1132) ? (_t1129 * ((_t1105) ? (0.0625f) : (16.0f))) : (_t1129));
-            const float _t1137 = ((_t1132) ? (_t1131 - 4.0f) : (_t1131));
-            const int _t1138 = _t1137 >= 2.0f;
-            const float _t1141 = ((_t1138) ? (_t1135 * ((_t1105) ? (0.25f) : (4.0f))) : (_t1135));
-            const float _t1157 = 1.0f - 2.0f / (((_t1077 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t1077 < -103.972084f) ? (0.0f) : ((1.0f + (_t1084 + _t1084 * _t1084 * ((((0.0013926927f * _t1084 + 0.008363774f) * _t1084 + 0.04166655f) * _t1084 + 0.16666573f) * _t1084 + 0.5f))) * ((_t1097) ? (2.0f) : (((_t1098) ? (5.421011e-20f) : (1.0f)))) * ((((_t1138) ? (_t1137 - 2.0f) : (_t1137)) >= 1.0f) ? (_t1141 * ((_t1105) ? (0.5f) : (2.0f))) : (_t1141)))))) + 1.0f);
-            const float tmp18 = ((_t1062 < 0.5625f) ? (_t1059 + _t1059 * (_t1063 * (((((0.0024788957f * _t1063 - 0.0084929885f) * _t1063 + 0.021810347f) * _t1063 - 0.053963907f) * _t1063 + 0.13333322f) * _t1063 - 0.33333334f))) : (((_t1062 <= 9.357487f) ? (((_t1060) ? (-_t1157) : (_t1157))) : (((_t1062 > 9.357487f) ? (((_t1060) ? (-1.0f) : (1.0f))) : (_t1062))))));
-            const float z_6 = z_5 - (h * p->k2 * tmp18 - tmp8 + tmp9 * z_5) / (tmp13 * (1.0f - tmp18 * tmp18) + tmp9); /* Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float tmp5 = h * p->k2;
+            const float delta_in = ((delta > tmp5) ? (tmp5) : (((delta < -tmp5) ? (-tmp5) : (delta)))); /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
+            const float tmp6 = delta_in + s;
+            const float r_be = tmp6; /* right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~ */
+            const float tmp7 = 1.0f / p->k0;
+            const float tmp8 = h * p->k1 + 1.0f;
+            const float tmp9 = fabsf(r_be);
+            const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * fmaxf((tmp9 - tmp5) / tmp8, tmp9 / (h * (p->k1 + p->k2 * tmp7) + 1.0f)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
+            const float _t484 = tmp7 * z_0;
+            const int _t485 = _t484 < 0.0f;
+            const float _t487 = ((_t485) ? (-_t484) : (_t484));
+            const float _t488 = _t484 * _t484;
+            const float _t502 = _t487 * 2.0f;
+            const float _t505 = _t502 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t509 = _t502 - _t505 * 0.69311523f - _t505 * 3.1946183e-05f;
+            const int _t522 = _t505 > 127.0f;
+            const int _t523 = _t505 < -64.0f;
+            const float _t529 = ((_t522) ? (_t505 - 1.0f) : (((_t523) ? (_t505 + 64.0f) : (_t505))));
+            const int _t530 = _t529 < 0.0f;
+            const float _t532 = ((_t530) ? (-_t529) : (_t529));
+            const int _t533 = _t532 >= 64.0f;
+            const float _t536 = ((_t533) ? (1.0f * ((_t530) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t538 = ((_t533) ? (_t532 - 64.0f) : (_t532));
+            const int _t539 = _t538 >= 32.0f;
+            const float _t542 = ((_t539) ? (_t536 * ((_t530) ? (2.3283064e-10f) : (4294967300.0f))) : (_t536));
+            const float _t544 = ((_t539) ? (_t538 - 32.0f) : (_t538));
+            const int _t545 = _t544 >= 16.0f;
+            const float _t548 = ((_t545) ? (_t542 * ((_t530) ? (1.5258789e-05f) : (65536.0f))) : (_t542));
+            const float _t550 = ((_t545) ? (_t544 - 16.0f) : (_t544));
+            const int _t551 = _t550 >= 8.0f;
+            const float _t554 = ((_t551) ? (_t548 * ((_t530) ? (0.00390625f) : (256.0f))) : (_t548));
+            const float _t556 = ((_t551) ? (_t550 - 8.0f) : (_t550));
+            const int _t557 = _t556 >= 4.0f;
+            const float _t560 = ((_t557) ? (_t554 * ((_t530) ? (0.0625f) : (16.0f))) : (_t554));
+            const float _t562 = ((_t557) ? (_t556 - 4.0f) : (_t556));
+            const int _t563 = _t562 >= 2.0f;
+            const float _t566 = ((_t563) ? (_t560 * ((_t530) ? (0.25f) : (4.0f))) : (_t560));
+            const float _t582 = 1.0f - 2.0f / (((_t502 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t502 < -103.972084f) ? (0.0f) : ((1.0f + (_t509 + _t509 * _t509 * ((((0.0013926927f * _t509 + 0.008363774f) * _t509 + 0.04166655f) * _t509 + 0.16666573f) * _t509 + 0.5f))) * ((_t522) ? (2.0f) : (((_t523) ? (5.421011e-20f) : (1.0f)))) * ((((_t563) ? (_t562 - 2.0f) : (_t562)) >= 1.0f) ? (_t566 * ((_t530) ? (0.5f) : (2.0f))) : (_t566)))))) + 1.0f);
+            const float tmp10 = ((_t487 < 0.5625f) ? (_t484 + _t484 * (_t488 * (((((0.0024788957f * _t488 - 0.0084929885f) * _t488 + 0.021810347f) * _t488 - 0.053963907f) * _t488 + 0.13333322f) * _t488 - 0.33333334f))) : (((_t487 <= 9.357487f) ? (((_t485) ? (-_t582) : (_t582))) : (((_t487 > 9.357487f) ? (((_t485) ? (-1.0f) : (1.0f))) : (_t487))))));
+            const float tmp11 = tmp5 * tmp7;
+            const float z_1 = z_0 - (h * p->k2 * tmp10 - tmp6 + tmp8 * z_0) / (tmp11 * (1.0f - tmp10 * tmp10) + tmp8); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float _t604 = tmp7 * z_1;
+            const int _t605 = _t604 < 0.0f;
+            const float _t607 = ((_t605) ? (-_t604) : (_t604));
+            const float _t608 = _t604 * _t604;
+            const float _t622 = _t607 * 2.0f;
+            const float _t625 = _t622 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t629 = _t622 - _t625 * 0.69311523f - _t625 * 3.1946183e-05f;
+            const int _t642 = _t625 > 127.0f;
+            const int _t643 = _t625 < -64.0f;
+            const float _t649 = ((_t642) ? (_t625 - 1.0f) : (((_t643) ? (_t625 + 64.0f) : (_t625))));
+            const int _t650 = _t649 < 0.0f;
+            const float _t652 = ((_t650) ? (-_t649) : (_t649));
+            const int _t653 = _t652 >= 64.0f;
+            const float _t656 = ((_t653) ? (1.0f * ((_t650) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t658 = ((_t653) ? (_t652 - 64.0f) : (_t652));
+            const int _t659 = _t658 >= 32.0f;
+            const float _t662 = ((_t659) ? (_t656 * ((_t650) ? (2.3283064e-10f) : (4294967300.0f))) : (_t656));
+            const float _t664 = ((_t659) ? (_t658 - 32.0f) : (_t658));
+            const int _t665 = _t664 >= 16.0f;
+            const float _t668 = ((_t665) ? (_t662 * ((_t650) ? (1.5258789e-05f) : (65536.0f))) : (_t662));
+            const float _t670 = ((_t665) ? (_t664 - 16.0f) : (_t664));
+            const int _t671 = _t670 >= 8.0f;
+            const float _t674 = ((_t671) ? (_t668 * ((_t650) ? (0.00390625f) : (256.0f))) : (_t668));
+            const float _t676 = ((_t671) ? (_t670 - 8.0f) : (_t670));
+            const int _t677 = _t676 >= 4.0f;
+            const float _t680 = ((_t677) ? (_t674 * ((_t650) ? (0.0625f) : (16.0f))) : (_t674));
+            const float _t682 = ((_t677) ? (_t676 - 4.0f) : (_t676));
+            const int _t683 = _t682 >= 2.0f;
+            const float _t686 = ((_t683) ? (_t680 * ((_t650) ? (0.25f) : (4.0f))) : (_t680));
+            const float _t702 = 1.0f - 2.0f / (((_t622 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t622 < -103.972084f) ? (0.0f) : ((1.0f + (_t629 + _t629 * _t629 * ((((0.0013926927f * _t629 + 0.008363774f) * _t629 + 0.04166655f) * _t629 + 0.16666573f) * _t629 + 0.5f))) * ((_t642) ? (2.0f) : (((_t643) ? (5.421011e-20f) : (1.0f)))) * ((((_t683) ? (_t682 - 2.0f) : (_t682)) >= 1.0f) ? (_t686 * ((_t650) ? (0.5f) : (2.0f))) : (_t686)))))) + 1.0f);
+            const float tmp12 = ((_t607 < 0.5625f) ? (_t604 + _t604 * (_t608 * (((((0.0024788957f * _t608 - 0.0084929885f) * _t608 + 0.021810347f) * _t608 - 0.053963907f) * _t608 + 0.13333322f) * _t608 - 0.33333334f))) : (((_t607 <= 9.357487f) ? (((_t605) ? (-_t702) : (_t702))) : (((_t607 > 9.357487f) ? (((_t605) ? (-1.0f) : (1.0f))) : (_t607))))));
+            const float z_2 = z_1 - (h * p->k2 * tmp12 - tmp6 + tmp8 * z_1) / (tmp11 * (1.0f - tmp12 * tmp12) + tmp8); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float _t723 = tmp7 * z_2;
+            const int _t724 = _t723 < 0.0f;
+            const float _t726 = ((_t724) ? (-_t723) : (_t723));
+            const float _t727 = _t723 * _t723;
+            const float _t741 = _t726 * 2.0f;
+            const float _t744 = _t741 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t748 = _t741 - _t744 * 0.69311523f - _t744 * 3.1946183e-05f;
+            const int _t761 = _t744 > 127.0f;
+            const int _t762 = _t744 < -64.0f;
+            const float _t768 = ((_t761) ? (_t744 - 1.0f) : (((_t762) ? (_t744 + 64.0f) : (_t744))));
+            const int _t769 = _t768 < 0.0f;
+            const float _t771 = ((_t769) ? (-_t768) : (_t768));
+            const int _t772 = _t771 >= 64.0f;
+            const float _t775 = ((_t772) ? (1.0f * ((_t769) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t777 = ((_t772) ? (_t771 - 64.0f) : (_t771));
+            const int _t778 = _t777 >= 32.0f;
+            const float _t781 = ((_t778) ? (_t775 * ((_t769) ? (2.3283064e-10f) : (4294967300.0f))) : (_t775));
+            const float _t783 = ((_t778) ? (_t777 - 32.0f) : (_t777));
+            const int _t784 = _t783 >= 16.0f;
+            const float _t787 = ((_t784) ? (_t781 * ((_t769) ? (1.5258789e-05f) : (65536.0f))) : (_t781));
+            const float _t789 = ((_t784) ? (_t783 - 16.0f) : (_t783));
+            const int _t790 = _t789 >= 8.0f;
+            const float _t793 = ((_t790) ? (_t787 * ((_t769) ? (0.00390625f) : (256.0f))) : (_t787));
+            const float _t795 = ((_t790) ? (_t789 - 8.0f) : (_t789));
+            const int _t796 = _t795 >= 4.0f;
+            const float _t799 = ((_t796) ? (_t793 * ((_t769) ? (0.0625f) : (16.0f))) : (_t793));
+            const float _t801 = ((_t796) ? (_t795 - 4.0f) : (_t795));
+            const int _t802 = _t801 >= 2.0f;
+            const float _t805 = ((_t802) ? (_t799 * ((_t769) ? (0.25f) : (4.0f))) : (_t799));
+            const float _t821 = 1.0f - 2.0f / (((_t741 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t741 < -103.972084f) ? (0.0f) : ((1.0f + (_t748 + _t748 * _t748 * ((((0.0013926927f * _t748 + 0.008363774f) * _t748 + 0.04166655f) * _t748 + 0.16666573f) * _t748 + 0.5f))) * ((_t761) ? (2.0f) : (((_t762) ? (5.421011e-20f) : (1.0f)))) * ((((_t802) ? (_t801 - 2.0f) : (_t801)) >= 1.0f) ? (_t805 * ((_t769) ? (0.5f) : (2.0f))) : (_t805)))))) + 1.0f);
+            const float tmp13 = ((_t726 < 0.5625f) ? (_t723 + _t723 * (_t727 * (((((0.0024788957f * _t727 - 0.0084929885f) * _t727 + 0.021810347f) * _t727 - 0.053963907f) * _t727 + 0.13333322f) * _t727 - 0.33333334f))) : (((_t726 <= 9.357487f) ? (((_t724) ? (-_t821) : (_t821))) : (((_t726 > 9.357487f) ? (((_t724) ? (-1.0f) : (1.0f))) : (_t726))))));
+            const float z_3 = z_2 - (h * p->k2 * tmp13 - tmp6 + tmp8 * z_2) / (tmp11 * (1.0f - tmp13 * tmp13) + tmp8); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float _t842 = tmp7 * z_3;
+            const int _t843 = _t842 < 0.0f;
+            const float _t845 = ((_t843) ? (-_t842) : (_t842));
+            const float _t846 = _t842 * _t842;
+            const float _t860 = _t845 * 2.0f;
+            const float _t863 = _t860 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t867 = _t860 - _t863 * 0.69311523f - _t863 * 3.1946183e-05f;
+            const int _t880 = _t863 > 127.0f;
+            const int _t881 = _t863 < -64.0f;
+            const float _t887 = ((_t880) ? (_t863 - 1.0f) : (((_t881) ? (_t863 + 64.0f) : (_t863))));
+            const int _t888 = _t887 < 0.0f;
+            const float _t890 = ((_t888) ? (-_t887) : (_t887));
+            const int _t891 = _t890 >= 64.0f;
+            const float _t894 = ((_t891) ? (1.0f * ((_t888) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t896 = ((_t891) ? (_t890 - 64.0f) : (_t890));
+            const int _t897 = _t896 >= 32.0f;
+            const float _t900 = ((_t897) ? (_t894 * ((_t888) ? (2.3283064e-10f) : (4294967300.0f))) : (_t894));
+            const float _t902 = ((_t897) ? (_t896 - 32.0f) : (_t896));
+            const int _t903 = _t902 >= 16.0f;
+            const float _t906 = ((_t903) ? (_t900 * ((_t888) ? (1.5258789e-05f) : (65536.0f))) : (_t900));
+            const float _t908 = ((_t903) ? (_t902 - 16.0f) : (_t902));
+            const int _t909 = _t908 >= 8.0f;
+            const float _t912 = ((_t909) ? (_t906 * ((_t888) ? (0.00390625f) : (256.0f))) : (_t906));
+            const float _t914 = ((_t909) ? (_t908 - 8.0f) : (_t908));
+            const int _t915 = _t914 >= 4.0f;
+            const float _t918 = ((_t915) ? (_t912 * ((_t888) ? (0.0625f) : (16.0f))) : (_t912));
+            const float _t920 = ((_t915) ? (_t914 - 4.0f) : (_t914));
+            const int _t921 = _t920 >= 2.0f;
+            const float _t924 = ((_t921) ? (_t918 * ((_t888) ? (0.25f) : (4.0f))) : (_t918));
+            const float _t940 = 1.0f - 2.0f / (((_t860 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t860 < -103.972084f) ? (0.0f) : ((1.0f + (_t867 + _t867 * _t867 * ((((0.0013926927f * _t867 + 0.008363774f) * _t867 + 0.04166655f) * _t867 + 0.16666573f) * _t867 + 0.5f))) * ((_t880) ? (2.0f) : (((_t881) ? (5.421011e-20f) : (1.0f)))) * ((((_t921) ? (_t920 - 2.0f) : (_t920)) >= 1.0f) ? (_t924 * ((_t888) ? (0.5f) : (2.0f))) : (_t924)))))) + 1.0f);
+            const float tmp14 = ((_t845 < 0.5625f) ? (_t842 + _t842 * (_t846 * (((((0.0024788957f * _t846 - 0.0084929885f) * _t846 + 0.021810347f) * _t846 - 0.053963907f) * _t846 + 0.13333322f) * _t846 - 0.33333334f))) : (((_t845 <= 9.357487f) ? (((_t843) ? (-_t940) : (_t940))) : (((_t845 > 9.357487f) ? (((_t843) ? (-1.0f) : (1.0f))) : (_t845))))));
+            const float z_4 = z_3 - (h * p->k2 * tmp14 - tmp6 + tmp8 * z_3) / (tmp11 * (1.0f - tmp14 * tmp14) + tmp8); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float _t961 = tmp7 * z_4;
+            const int _t962 = _t961 < 0.0f;
+            const float _t964 = ((_t962) ? (-_t961) : (_t961));
+            const float _t965 = _t961 * _t961;
+            const float _t979 = _t964 * 2.0f;
+            const float _t982 = _t979 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t986 = _t979 - _t982 * 0.69311523f - _t982 * 3.1946183e-05f;
+            const int _t999 = _t982 > 127.0f;
+            const int _t1000 = _t982 < -64.0f;
+            const float _t1006 = ((_t999) ? (_t982 - 1.0f) : (((_t1000) ? (_t982 + 64.0f) : (_t982))));
+            const int _t1007 = _t1006 < 0.0f;
+            const float _t1009 = ((_t1007) ? (-_t1006) : (_t1006));
+            const int _t1010 = _t1009 >= 64.0f;
+            const float _t1013 = ((_t1010) ? (1.0f * ((_t1007) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t1015 = ((_t1010) ? (_t1009 - 64.0f) : (_t1009));
+            const int _t1016 = _t1015 >= 32.0f;
+            const float _t1019 = ((_t1016) ? (_t1013 * ((_t1007) ? (2.3283064e-10f) : (4294967300.0f))) : (_t1013));
+            const float _t1021 = ((_t1016) ? (_t1015 - 32.0f) : (_t1015));
+            const int _t1022 = _t1021 >= 16.0f;
+            const float _t1025 = ((_t1022) ? (_t1019 * ((_t1007) ? (1.5258789e-05f) : (65536.0f))) : (_t1019));
+            const float _t1027 = ((_t1022) ? (_t1021 - 16.0f) : (_t1021));
+            const int _t1028 = _t1027 >= 8.0f;
+            const float _t1031 = ((_t1028) ? (_t1025 * ((_t1007) ? (0.00390625f) : (256.0f))) : (_t1025));
+            const float _t1033 = ((_t1028) ? (_t1027 - 8.0f) : (_t1027));
+            const int _t1034 = _t1033 >= 4.0f;
+            const float _t1037 = ((_t1034) ? (_t1031 * ((_t1007) ? (0.0625f) : (16.0f))) : (_t1031));
+            const float _t1039 = ((_t1034) ? (_t1033 - 4.0f) : (_t1033));
+            const int _t1040 = _t1039 >= 2.0f;
+            const float _t1043 = ((_t1040) ? (_t1037 * ((_t1007) ? (0.25f) : (4.0f))) : (_t1037));
+            const float _t1059 = 1.0f - 2.0f / (((_t979 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t979 < -103.972084f) ? (0.0f) : ((1.0f + (_t986 + _t986 * _t986 * ((((0.0013926927f * _t986 + 0.008363774f) * _t986 + 0.04166655f) * _t986 + 0.16666573f) * _t986 + 0.5f))) * ((_t999) ? (2.0f) : (((_t1000) ? (5.421011e-20f) : (1.0f)))) * ((((_t1040) ? (_t1039 - 2.0f) : (_t1039)) >= 1.0f) ? (_t1043 * ((_t1007) ? (0.5f) : (2.0f))) : (_t1043)))))) + 1.0f);
+            const float tmp15 = ((_t964 < 0.5625f) ? (_t961 + _t961 * (_t965 * (((((0.0024788957f * _t965 - 0.0084929885f) * _t965 + 0.021810347f) * _t965 - 0.053963907f) * _t965 + 0.13333322f) * _t965 - 0.33333334f))) : (((_t964 <= 9.357487f) ? (((_t962) ? (-_t1059) : (_t1059))) : (((_t964 > 9.357487f) ? (((_t962) ? (-1.0f) : (1.0f))) : (_t964))))));
+            const float z_5 = z_4 - (h * p->k2 * tmp15 - tmp6 + tmp8 * z_4) / (tmp11 * (1.0f - tmp15 * tmp15) + tmp8); /* Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float _t1080 = tmp7 * z_5;
+            const int _t1081 = _t1080 < 0.0f;
+            const float _t1083 = ((_t1081) ? (-_t1080) : (_t1080));
+            const float _t1084 = _t1080 * _t1080;
+            const float _t1098 = _t1083 * 2.0f;
+            const float _t1101 = _t1098 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t1105 = _t1098 - _t1101 * 0.69311523f - _t1101 * 3.1946183e-05f;
+            const int _t1118 = _t1101 > 127.0f;
+            const int _t1119 = _t1101 < -64.0f;
+            const float _t1125 = ((_t1118) ? (_t1101 - 1.0f) : (((_t1119) ? (_t1101 + 64.0f) : (_t1101))));
+            const int _t1126 = _t1125 < 0.0f;
+            const float _t1128 = ((_t1126) ? (-_t1125) : (_t1125));
+            const int _t1129 = _t1128 >= 64.0f;
+            const float _t1132 = ((_t1129) ? (1.0f * ((_t1126) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t1134 = ((_t1129) ? (_t1128 - 64.0f) : (_t1128));
+            const int _t1135 = _t1134 >= 32.0f;
+            const float _t1138 = ((_t1135) ? (_t1132 * ((_t1126) ? (2.3283064e-10f) : (4294967300.0f))) : (_t1132));
+            const float _t1140 = ((_t1135) ? (_t1134 - 32.0f) : (_t1134));
+            const int _t1141 = _t1140 >= 16.0f;
+            const float _t1144 = ((_t1141) ? (_t1138 * ((_t1126) ? (1.5258789e-05f) : (65536.0f))) : (_t1138));
+            const float _t1146 = ((_t1141) ? (_t1140 - 16.0f) : (_t1140));
+            const int _t1147 = _t1146 >= 8.0f;
+            const float _t1150 = ((_t1147) ? (_t1144 * ((_t1126) ? (0.00390625f) : (256.0f))) : (_t1144));
+            const float _t1152 = ((_t1147) ? (_t1146 - 8.0f) : (_t1146));
+            const int _t1153 = _t1152 >= 4.0f;
+            const float _t1156 = ((_t1153) ? (_t1150 * ((_t1126) ? (0.0625f) : (16.0f))) : (_t1150));
+            const float _t1158 = ((_t1153) ? (_t1152 - 4.0f) : (_t1152));
+            const int _t1159 = _t1158 >= 2.0f;
+            const float _t1162 = ((_t1159) ? (_t1156 * ((_t1126) ? (0.25f) : (4.0f))) : (_t1156));
+            const float _t1178 = 1.0f - 2.0f / (((_t1098 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t1098 < -103.972084f) ? (0.0f) : ((1.0f + (_t1105 + _t1105 * _t1105 * ((((0.0013926927f * _t1105 + 0.008363774f) * _t1105 + 0.04166655f) * _t1105 + 0.16666573f) * _t1105 + 0.5f))) * ((_t1118) ? (2.0f) : (((_t1119) ? (5.421011e-20f) : (1.0f)))) * ((((_t1159) ? (_t1158 - 2.0f) : (_t1158)) >= 1.0f) ? (_t1162 * ((_t1126) ? (0.5f) : (2.0f))) : (_t1162)))))) + 1.0f);
+            const float tmp16 = ((_t1083 < 0.5625f) ? (_t1080 + _t1080 * (_t1084 * (((((0.0024788957f * _t1084 - 0.0084929885f) * _t1084 + 0.021810347f) * _t1084 - 0.053963907f) * _t1084 + 0.13333322f) * _t1084 - 0.33333334f))) : (((_t1083 <= 9.357487f) ? (((_t1081) ? (-_t1178) : (_t1178))) : (((_t1083 > 9.357487f) ? (((_t1081) ? (-1.0f) : (1.0f))) : (_t1083))))));
+            const float z_6 = z_5 - (h * p->k2 * tmp16 - tmp6 + tmp8 * z_5) / (tmp11 * (1.0f - tmp16 * tmp16) + tmp8); /* Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
             const float s_target = z_6 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */
             const float s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2); /* s(t0 + Ts) predicted with u = 0 */
             const float s_gain = Bd[0] * sigma1_next + Bd[1] * sigma2_next; /* d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0) */
@@ -478,8 +482,8 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
             const float u = ((p->u_max < u_raw) ? (p->u_max) : (((p->u_min > u_raw) ? (p->u_min) : (u_raw)))); /* command limits [u_min, u_max] */
             const float s_pred_next = s_free + s_gain * u; /* s(t_k+1) the ZOH model predicts with the applied u */
             const float xt1 = y - xh1; /* innovation y - xh1 */
-            const float xh1_next = Bd[0] * u + L1 * xt1 + Phi[0][0] * xh1 + tmp5; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
-            const float xh2_next = Bd[1] * u + L2 * xt1 + Phi[1][0] * xh1 + tmp6;
+            const float xh1_next = Bd[0] * u + L1 * xt1 + Phi[0][0] * xh1 + tmp3; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
+            const float xh2_next = Bd[1] * u + L2 * xt1 + Phi[1][0] * xh1 + tmp4;
             const float xh3_next = L3 * xt1 + xh3;
             if (isfinite(u)
                 && isfinite(xh1_next)

@@ -25,16 +25,16 @@ static const float Phi[3][3] = {
 };
 /* Bd = int_0^Ts expm(A_e*tau) d tau * B_e */
 static const float Bd[3] = {0.24251238f, 4653.307f, 0.0f};
-/* Ackermann: L = Ack[0] + c1*Ack[1] + c2*Ack[2] + c3*Ack[3], Ack[k] = Phi^(3-k) O^-1 e3 */
-static const float Ack[4][3] = {
-    {2.760363f, 20678.953f, 112628780.0f},
-    {1.0f, 14177.194f, 112628780.0f},
-    {0.0f, 5423.2666f, 112628780.0f},
+/* Ackermann in N = Phi - I: L = NAck[0] + d1*NAck[1] + d2*NAck[2] + d3*NAck[3], NAck[k] = N^(3-k) O^-1 e3 */
+static const float NAck[4][3] = {
+    {-0.23963702f, 286.94727f, 0.0f},
+    {1.0f, -2539.1155f, 0.0f},
+    {0.0f, 11293.043f, 0.0f},
     {0.0f, -5869.777f, 112628780.0f},
 };
 static const float root_r1 = -9.5708565e-05f; /* real root of s^3 + l1 s^2 + l2 s + l3, times Ts */
 static const float root_a1 = -0.00045214573f; /* real part of a complex root pair, times Ts */
-static const float root_b1 = 0.00033017542f; /* imaginary part of a complex root pair, times Ts */
+static const float root_h1 = 0.00016508771f; /* half the imaginary part of a complex root pair, times Ts */
 /* plant (2), folded at generation time */
 static const float a0 = 3206600.0f;
 static const float a1 = 2372.0f;
@@ -162,6 +162,7 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
                 const float _t123 = rho * root_r1;
                 const float _t126 = _t123 * 1.442695f + 12582912.0f - 12582912.0f;
                 const float _t130 = _t123 - _t126 * 0.69311523f - _t126 * 3.1946183e-05f;
+                const float _t141 = _t130 + _t130 * _t130 * ((((0.0013926927f * _t130 + 0.008363774f) * _t130 + 0.04166655f) * _t130 + 0.16666573f) * _t130 + 0.5f);
                 const int _t143 = _t126 > 127.0f;
                 const int _t144 = _t126 < -64.0f;
                 const float _t150 = ((_t143) ? (_t126 - 1.0f) : (((_t144) ? (_t126 + 64.0f) : (_t126))));
@@ -184,61 +185,64 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
                 const float _t183 = ((_t178) ? (_t177 - 4.0f) : (_t177));
                 const int _t184 = _t183 >= 2.0f;
                 const float _t187 = ((_t184) ? (_t181 * ((_t151) ? (0.25f) : (4.0f))) : (_t181));
-                const float zr1 = ((_t123 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t123 < -103.972084f) ? (0.0f) : ((1.0f + (_t130 + _t130 * _t130 * ((((0.0013926927f * _t130 + 0.008363774f) * _t130 + 0.04166655f) * _t130 + 0.16666573f) * _t130 + 0.5f))) * ((_t143) ? (2.0f) : (((_t144) ? (5.421011e-20f) : (1.0f)))) * ((((_t184) ? (_t183 - 2.0f) : (_t183)) >= 1.0f) ? (_t187 * ((_t151) ? (0.5f) : (2.0f))) : (_t187)))))); /* real pole exp(r_i*Ts*rho) of the desired error map */
-                const float _t201 = rho * root_a1;
-                const float _t204 = _t201 * 1.442695f + 12582912.0f - 12582912.0f;
-                const float _t208 = _t201 - _t204 * 0.69311523f - _t204 * 3.1946183e-05f;
-                const int _t221 = _t204 > 127.0f;
-                const int _t222 = _t204 < -64.0f;
-                const float _t228 = ((_t221) ? (_t204 - 1.0f) : (((_t222) ? (_t204 + 64.0f) : (_t204))));
-                const int _t229 = _t228 < 0.0f;
-                const float _t231 = ((_t229) ? (-_t228) : (_t228));
-                const int _t232 = _t231 >= 64.0f;
-                const float _t235 = ((_t232) ? (1.0f * ((_t229) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-                const float _t237 = ((_t232) ? (_t231 - 64.0f) : (_t231));
-                const int _t238 = _t237 >= 32.0f;
-                const float _t241 = ((_t238) ? (_t235 * ((_t229) ? (2.3283064e-10f) : (4294967300.0f))) : (_t235));
-                const float _t243 = ((_t238) ? (_t237 - 32.0f) : (_t237));
-                const int _t244 = _t243 >= 16.0f;
-                const float _t247 = ((_t244) ? (_t241 * ((_t229) ? (1.5258789e-05f) : (65536.0f))) : (_t241));
-                const float _t249 = ((_t244) ? (_t243 - 16.0f) : (_t243));
-                const int _t250 = _t249 >= 8.0f;
-                const float _t253 = ((_t250) ? (_t247 * ((_t229) ? (0.00390625f) : (256.0f))) : (_t247));
-                const float _t255 = ((_t250) ? (_t249 - 8.0f) : (_t249));
-                const int _t256 = _t255 >= 4.0f;
-                const float _t259 = ((_t256) ? (_t253 * ((_t229) ? (0.0625f) : (16.0f))) : (_t253));
-                const float _t261 = ((_t256) ? (_t255 - 4.0f) : (_t255));
-                const int _t262 = _t261 >= 2.0f;
-                const float _t265 = ((_t262) ? (_t259 * ((_t229) ? (0.25f) : (4.0f))) : (_t259));
-                const float zm1 = ((_t201 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t201 < -103.972084f) ? (0.0f) : ((1.0f + (_t208 + _t208 * _t208 * ((((0.0013926927f * _t208 + 0.008363774f) * _t208 + 0.04166655f) * _t208 + 0.16666573f) * _t208 + 0.5f))) * ((_t221) ? (2.0f) : (((_t222) ? (5.421011e-20f) : (1.0f)))) * ((((_t262) ? (_t261 - 2.0f) : (_t261)) >= 1.0f) ? (_t265 * ((_t229) ? (0.5f) : (2.0f))) : (_t265)))))); /* modulus exp(alpha_i*Ts*rho) of a complex pole pair */
-                const float _t279 = rho * root_b1;
-                const float _t282 = _t279 * 0.63661975f + 12582912.0f - 12582912.0f;
-                const float _t290 = _t279 - _t282 * 1.5708008f - _t282 * -4.4535846e-06f - _t282 * -8.706138e-10f - _t282 * 6.223372e-14f;
-                const float _t291 = _t282 * 0.25f;
-                const float _t293 = _t291 + 12582912.0f - 12582912.0f;
-                const float _t298 = _t282 - ((_t293 > _t291) ? (_t293 - 1.0f) : (_t293)) * 4.0f;
-                const float _t299 = _t290 * _t290;
-                const float _t308 = 1.0f - _t299 * 0.5f + _t299 * _t299 * ((2.453775e-05f * _t299 - 0.0013888255f) * _t299 + 0.041666664f);
-                const float _t317 = _t290 + _t290 * (_t299 * (((2.7237577e-06f * _t299 - 0.0001983999f) * _t299 + 0.008333332f) * _t299 - 0.16666667f));
-                const float _t329 = 1.7014118e+38f * 1.7014118e+38f;
-                const float tmp0 = 2.0f * zm1 * ((((_t279 < 0.0f) ? (-_t279) : (_t279)) <= 6432.411f) ? (((_t298 < 2.5f) ? (((_t298 < 1.5f) ? (((_t298 < 0.5f) ? (_t308) : (-_t317))) : (-_t308))) : (_t317))) : (_t329 - _t329));
-                const float cpoly1 = -tmp0 - zr1; /* desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient */
-                const float tmp1 = zm1 * zm1;
-                const float cpoly2 = tmp0 * zr1 + tmp1;
-                const float cpoly3 = -(tmp1 * zr1);
-                L1 = Ack[0][0] + cpoly1; /* observer gain by Ackermann's formula */
-                L2 = Ack[0][1] + Ack[1][1] * cpoly1 + Ack[2][1] * cpoly2 + Ack[3][1] * cpoly3;
-                L3 = Ack[0][2] + Ack[1][2] * cpoly1 + Ack[2][2] * cpoly2 + Ack[3][2] * cpoly3;
+                const float zq1 = -((_t126 == 0.0f) ? (_t141) : (((_t126 == 1.0f) ? (_t141 * 2.0f + 1.0f) : (((_t126 == -1.0f) ? (_t141 * 0.5f - 0.5f) : (((_t123 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t123 < -103.972084f) ? (0.0f) : ((1.0f + _t141) * ((_t143) ? (2.0f) : (((_t144) ? (5.421011e-20f) : (1.0f)))) * ((((_t184) ? (_t183 - 2.0f) : (_t183)) >= 1.0f) ? (_t187 * ((_t151) ? (0.5f) : (2.0f))) : (_t187)))))) - 1.0f)))))); /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
+                const float _t213 = rho * root_a1;
+                const float _t216 = _t213 * 1.442695f + 12582912.0f - 12582912.0f;
+                const float _t220 = _t213 - _t216 * 0.69311523f - _t216 * 3.1946183e-05f;
+                const float _t231 = _t220 + _t220 * _t220 * ((((0.0013926927f * _t220 + 0.008363774f) * _t220 + 0.04166655f) * _t220 + 0.16666573f) * _t220 + 0.5f);
+                const int _t233 = _t216 > 127.0f;
+                const int _t234 = _t216 < -64.0f;
+                const float _t240 = ((_t233) ? (_t216 - 1.0f) : (((_t234) ? (_t216 + 64.0f) : (_t216))));
+                const int _t241 = _t240 < 0.0f;
+                const float _t243 = ((_t241) ? (-_t240) : (_t240));
+                const int _t244 = _t243 >= 64.0f;
+                const float _t247 = ((_t244) ? (1.0f * ((_t241) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+                const float _t249 = ((_t244) ? (_t243 - 64.0f) : (_t243));
+                const int _t250 = _t249 >= 32.0f;
+                const float _t253 = ((_t250) ? (_t247 * ((_t241) ? (2.3283064e-10f) : (4294967300.0f))) : (_t247));
+                const float _t255 = ((_t250) ? (_t249 - 32.0f) : (_t249));
+                const int _t256 = _t255 >= 16.0f;
+                const float _t259 = ((_t256) ? (_t253 * ((_t241) ? (1.5258789e-05f) : (65536.0f))) : (_t253));
+                const float _t261 = ((_t256) ? (_t255 - 16.0f) : (_t255));
+                const int _t262 = _t261 >= 8.0f;
+                const float _t265 = ((_t262) ? (_t259 * ((_t241) ? (0.00390625f) : (256.0f))) : (_t259));
+                const float _t267 = ((_t262) ? (_t261 - 8.0f) : (_t261));
+                const int _t268 = _t267 >= 4.0f;
+                const float _t271 = ((_t268) ? (_t265 * ((_t241) ? (0.0625f) : (16.0f))) : (_t265));
+                const float _t273 = ((_t268) ? (_t267 - 4.0f) : (_t267));
+                const int _t274 = _t273 >= 2.0f;
+                const float _t277 = ((_t274) ? (_t271 * ((_t241) ? (0.25f) : (4.0f))) : (_t271));
+                const float zem1 = ((_t216 == 0.0f) ? (_t231) : (((_t216 == 1.0f) ? (_t231 * 2.0f + 1.0f) : (((_t216 == -1.0f) ? (_t231 * 0.5f - 0.5f) : (((_t213 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t213 < -103.972084f) ? (0.0f) : ((1.0f + _t231) * ((_t233) ? (2.0f) : (((_t234) ? (5.421011e-20f) : (1.0f)))) * ((((_t274) ? (_t273 - 2.0f) : (_t273)) >= 1.0f) ? (_t277 * ((_t241) ? (0.5f) : (2.0f))) : (_t277)))))) - 1.0f)))))); /* m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta) */
+                const float _t302 = rho * root_h1;
+                const float _t305 = _t302 * 0.63661975f + 12582912.0f - 12582912.0f;
+                const float _t313 = _t302 - _t305 * 1.5708008f - _t305 * -4.4535846e-06f - _t305 * -8.706138e-10f - _t305 * 6.223372e-14f;
+                const float _t314 = _t305 * 0.25f;
+                const float _t316 = _t314 + 12582912.0f - 12582912.0f;
+                const float _t321 = _t305 - ((_t316 > _t314) ? (_t316 - 1.0f) : (_t316)) * 4.0f;
+                const float _t322 = _t313 * _t313;
+                const float _t331 = 1.0f - _t322 * 0.5f + _t322 * _t322 * ((2.453775e-05f * _t322 - 0.0013888255f) * _t322 + 0.041666664f);
+                const float _t340 = _t313 + _t313 * (_t322 * (((2.7237577e-06f * _t322 - 0.0001983999f) * _t322 + 0.008333332f) * _t322 - 0.16666667f));
+                const float _t352 = 1.7014118e+38f * 1.7014118e+38f;
+                const float zsh1 = ((((_t302 < 0.0f) ? (-_t302) : (_t302)) <= 6432.411f) ? (((_t321 < 2.5f) ? (((_t321 < 1.5f) ? (((_t321 < 0.5f) ? (_t340) : (_t331))) : (-_t340))) : (-_t331))) : (_t352 - _t352)); /* sin(theta/2), theta = beta_i*Ts*rho */
+                const float zg1 = zsh1 * zsh1 * (4.0f * zem1 + 4.0f); /* 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta)) */
+                const float zb1 = zg1 - 2.0f * zem1; /* q coefficient of the pair: 2*(1 - m*cos(theta)) > 0 */
+                const float zc1 = zem1 * zem1 + zg1; /* constant of the pair: |m*exp(i theta) - 1|^2 > 0 */
+                const float dpoly1 = zb1 + zq1; /* desired discrete polynomial in q = z - 1, coefficient */
+                const float dpoly2 = zb1 * zq1 + zc1;
+                const float dpoly3 = zc1 * zq1;
+                L1 = NAck[0][0] + dpoly1; /* observer gain by Ackermann's formula in N = Phi - I */
+                L2 = NAck[0][1] + NAck[1][1] * dpoly1 + NAck[2][1] * dpoly2 + NAck[3][1] * dpoly3;
+                L3 = NAck[3][2] * dpoly3;
             }
             const float e1 = y - xd; /* position tracking error at t_k, eq. (24) */
-            const float tmp2 = 0.083333336f * (Ts * Ts);
-            const float e2_bias = a0 * tmp2 * v + a1 * tmp2 * xd_ddot; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
+            const float tmp0 = 0.083333336f * (Ts * Ts);
+            const float e2_bias = a0 * tmp0 * v + a1 * tmp0 * xd_ddot; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
             const float e2 = e2_bias + v - xd_dot; /* velocity tracking error at t_k, eq. (24), as the sample's mean */
             float sigma1, sigma2;
             if (p->T2 > t) { /* phase of Gamma_2 at t_k */
                 const float Gamma2 = 1.0f / (p->T2 + p->mu2 - t); /* Gamma_2(t_k) for t < T2, Definition 2, eq. (4) */
-                const float tmp3 = Gamma2 * Gamma2;
-                sigma1 = Gamma2 * p->c1 + p->c2 * tmp3 + tmp3; /* d s / d e1 of (25) at t_k, differentiated */
+                const float tmp1 = Gamma2 * Gamma2;
+                sigma1 = Gamma2 * p->c1 + p->c2 * tmp1 + tmp1; /* d s / d e1 of (25) at t_k, differentiated */
                 sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
             } else {
                 const float Gamma2 = 1.0f / p->mu2; /* Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4) */
@@ -251,164 +255,164 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
             float Gamma2_next, sigma1_next, sigma2_next;
             if (p->T2 > t_next) { /* phase of Gamma_2 at t0 + Ts */
                 Gamma2_next = 1.0f / (p->T2 + p->mu2 - t_next); /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */
-                const float tmp4 = Gamma2_next * Gamma2_next;
-                sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp4 + tmp4; /* d s / d e1 of (25) at t0 + Ts, differentiated */
+                const float tmp2 = Gamma2_next * Gamma2_next;
+                sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp2 + tmp2; /* d s / d e1 of (25) at t0 + Ts, differentiated */
                 sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
             } else {
                 Gamma2_next = 1.0f / p->mu2; /* Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4) */
                 sigma1_next = Gamma2_next * Gamma2_next * p->c2 + Gamma2_next * p->c1;
                 sigma2_next = Gamma2_next;
             }
-            const float tmp5 = Phi[0][2] * xh3;
-            const float q1 = Phi[0][0] * y + Phi[0][1] * v - 0.5f * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp5 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
-            const float tmp6 = Phi[1][2] * xh3;
-            const float q2 = Phi[1][0] * y + Phi[1][1] * v - Ts * xd_ddot + tmp6 - xd_dot;
+            const float tmp3 = Phi[0][2] * xh3;
+            const float q1 = Phi[0][0] * y + Phi[0][1] * v - 0.5f * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp3 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
+            const float tmp4 = Phi[1][2] * xh3;
+            const float q2 = Phi[1][0] * y + Phi[1][1] * v - Ts * xd_ddot + tmp4 - xd_dot;
             const float h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
-            const float tmp7 = h * p->k2;
-            const float delta_in = ((delta > tmp7) ? (tmp7) : (((delta < -tmp7) ? (-tmp7) : (delta)))); /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
-            const float tmp8 = delta_in + s;
-            const float r_be = tmp8; /* right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~ */
-            const float tmp9 = h * p->k1 + 1.0f;
-            const float tmp10 = fabsf(r_be);
-            const float tmp11 = 1.0f / p->k0;
-            const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * fmaxf((tmp10 - tmp7) / tmp9, tmp10 / (h * (p->k1 + p->k2 * tmp11) + 1.0f)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
-            const float _t448 = tmp11 * z_0;
-            const int _t449 = _t448 < 0.0f;
-            const float _t451 = ((_t449) ? (-_t448) : (_t448));
-            const float _t452 = _t448 * _t448;
-            const float _t466 = _t451 * 2.0f;
-            const float _t469 = _t466 * 1.442695f + 12582912.0f - 12582912.0f;
-            const float _t473 = _t466 - _t469 * 0.69311523f - _t469 * 3.1946183e-05f;
-            const int _t486 = _t469 > 127.0f;
-            const int _t487 = _t469 < -64.0f;
-            const float _t493 = ((_t486) ? (_t469 - 1.0f) : (((_t487) ? (_t469 + 64.0f) : (_t469))));
-            const int _t494 = _t493 < 0.0f;
-            const float _t496 = ((_t494) ? (-_t493) : (_t493));
-            const int _t497 = _t496 >= 64.0f;
-            const float _t500 = ((_t497) ? (1.0f * ((_t494) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-            const float _t502 = ((_t497) ? (_t496 - 64.0f) : (_t496));
-            const int _t503 = _t502 >= 32.0f;
-            const float _t506 = ((_t503) ? (_t500 * ((_t494) ? (2.3283064e-10f) : (4294967300.0f))) : (_t500));
-            const float _t508 = ((_t503) ? (_t502 - 32.0f) : (_t502));
-            const int _t509 = _t508 >= 16.0f;
-            const float _t512 = ((_t509) ? (_t506 * ((_t494) ? (1.5258789e-05f) : (65536.0f))) : (_t506));
-            const float _t514 = ((_t509) ? (_t508 - 16.0f) : (_t508));
-            const int _t515 = _t514 >= 8.0f;
-            const float _t518 = ((_t515) ? (_t512 * ((_t494) ? (0.00390625f) : (256.0f))) : (_t512));
-            const float _t520 = ((_t515) ? (_t514 - 8.0f) : (_t514));
-            const int _t521 = _t520 >= 4.0f;
-            const float _t524 = ((_t521) ? (_t518 * ((_t494) ? (0.0625f) : (16.0f))) : (_t518));
-            const float _t526 = ((_t521) ? (_t520 - 4.0f) : (_t520));
-            const int _t527 = _t526 >= 2.0f;
-            const float _t530 = ((_t527) ? (_t524 * ((_t494) ? (0.25f) : (4.0f))) : (_t524));
-            const float _t546 = 1.0f - 2.0f / (((_t466 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t466 < -103.972084f) ? (0.0f) : ((1.0f + (_t473 + _t473 * _t473 * ((((0.0013926927f * _t473 + 0.008363774f) * _t473 + 0.04166655f) * _t473 + 0.16666573f) * _t473 + 0.5f))) * ((_t486) ? (2.0f) : (((_t487) ? (5.421011e-20f) : (1.0f)))) * ((((_t527) ? (_t526 - 2.0f) : (_t526)) >= 1.0f) ? (_t530 * ((_t494) ? (0.5f) : (2.0f))) : (_t530)))))) + 1.0f);
-            const float tmp12 = ((_t451 < 0.5625f) ? (_t448 + _t448 * (_t452 * (((((0.0024788957f * _t452 - 0.0084929885f) * _t452 + 0.021810347f) * _t452 - 0.053963907f) * _t452 + 0.13333322f) * _t452 - 0.33333334f))) : (((_t451 <= 9.357487f) ? (((_t449) ? (-_t546) : (_t546))) : (((_t451 > 9.357487f) ? (((_t449) ? (-1.0f) : (1.0f))) : (_t451))))));
-            const float tmp13 = tmp11 * tmp7;
-            const float z_1 = z_0 - (h * p->k2 * tmp12 - tmp8 + tmp9 * z_0) / (tmp13 * (1.0f - tmp12 * tmp12) + tmp9); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t568 = tmp11 * z_1;
-            const int _t569 = _t568 < 0.0f;
-            const float _t571 = ((_t569) ? (-_t568) : (_t568));
-            const float _t572 = _t568 * _t568;
-            const float _t586 = _t571 * 2.0f;
-            const float _t589 = _t586 * 1.442695f + 12582912.0f - 12582912.0f;
-            const float _t593 = _t586 - _t589 * 0.69311523f - _t589 * 3.1946183e-05f;
-            const int _t606 = _t589 > 127.0f;
-            const int _t607 = _t589 < -64.0f;
-            const float _t613 = ((_t606) ? (_t589 - 1.0f) : (((_t607) ? (_t589 + 64.0f) : (_t589))));
-            const int _t614 = _t613 < 0.0f;
-            const float _t616 = ((_t614) ? (-_t613) : (_t613));
-            const int _t617 = _t616 >= 64.0f;
-            const float _t620 = ((_t617) ? (1.0f * ((_t614) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-            const float _t622 = ((_t617) ? (_t616 - 64.0f) : (_t616));
-            const int _t623 = _t622 >= 32.0f;
-            const float _t626 = ((_t623) ? (_t620 * ((_t614) ? (2.3283064e-10f) : (4294967300.0f))) : (_t620));
-            const float _t628 = ((_t623) ? (_t622 - 32.0f) : (_t622));
-            const int _t629 = _t628 >= 16.0f;
-            const float _t632 = ((_t629) ? (_t626 * ((_t614) ? (1.5258789e-05f) : (65536.0f))) : (_t626));
-            const float _t634 = ((_t629) ? (_t628 - 16.0f) : (_t628));
-            const int _t635 = _t634 >= 8.0f;
-            const float _t638 = ((_t635) ? (_t632 * ((_t614) ? (0.00390625f) : (256.0f))) : (_t632));
-            const float _t640 = ((_t635) ? (_t634 - 8.0f) : (_t634));
-            const int _t641 = _t640 >= 4.0f;
-            const float _t644 = ((_t641) ? (_t638 * ((_t614) ? (0.0625f) : (16.0f))) : (_t638));
-            const float _t646 = ((_t641) ? (_t640 - 4.0f) : (_t640));
-            const int _t647 = _t646 >= 2.0f;
-            const float _t650 = ((_t647) ? (_t644 * ((_t614) ? (0.25f) : (4.0f))) : (_t644));
-            const float _t666 = 1.0f - 2.0f / (((_t586 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t586 < -103.972084f) ? (0.0f) : ((1.0f + (_t593 + _t593 * _t593 * ((((0.0013926927f * _t593 + 0.008363774f) * _t593 + 0.04166655f) * _t593 + 0.16666573f) * _t593 + 0.5f))) * ((_t606) ? (2.0f) : (((_t607) ? (5.421011e-20f) : (1.0f)))) * ((((_t647) ? (_t646 - 2.0f) : (_t646)) >= 1.0f) ? (_t650 * ((_t614) ? (0.5f) : (2.0f))) : (_t650)))))) + 1.0f);
-            const float tmp14 = ((_t571 < 0.5625f) ? (_t568 + _t568 * (_t572 * (((((0.0024788957f * _t572 - 0.0084929885f) * _t572 + 0.021810347f) * _t572 - 0.053963907f) * _t572 + 0.13333322f) * _t572 - 0.33333334f))) : (((_t571 <= 9.357487f) ? (((_t569) ? (-_t666) : (_t666))) : (((_t571 > 9.357487f) ? (((_t569) ? (-1.0f) : (1.0f))) : (_t571))))));
-            const float z_2 = z_1 - (h * p->k2 * tmp14 - tmp8 + tmp9 * z_1) / (tmp13 * (1.0f - tmp14 * tmp14) + tmp9); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t687 = tmp11 * z_2;
-            const int _t688 = _t687 < 0.0f;
-            const float _t690 = ((_t688) ? (-_t687) : (_t687));
-            const float _t691 = _t687 * _t687;
-            const float _t705 = _t690 * 2.0f;
-            const float _t708 = _t705 * 1.442695f + 12582912.0f - 12582912.0f;
-            const float _t712 = _t705 - _t708 * 0.69311523f - _t708 * 3.1946183e-05f;
-            const int _t725 = _t708 > 127.0f;
-            const int _t726 = _t708 < -64.0f;
-            const float _t732 = ((_t725) ? (_t708 - 1.0f) : (((_t726) ? (_t708 + 64.0f) : (_t708))));
-            const int _t733 = _t732 < 0.0f;
-            const float _t735 = ((_t733) ? (-_t732) : (_t732));
-            const int _t736 = _t735 >= 64.0f;
-            const float _t739 = ((_t736) ? (1.0f * ((_t733) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-            const float _t741 = ((_t736) ? (_t735 - 64.0f) : (_t735));
-            const int _t742 = _t741 >= 32.0f;
-            const float _t745 = ((_t742) ? (_t739 * ((_t733) ? (2.3283064e-10f) : (4294967300.0f))) : (_t739));
-            const float _t747 = ((_t742) ? (_t741 - 32.0f) : (_t741));
-            const int _t748 = _t747 >= 16.0f;
-            const float _t751 = ((_t748) ? (_t745 * ((_t733) ? (1.5258789e-05f) : (65536.0f))) : (_t745));
-            const float _t753 = ((_t748) ? (_t747 - 16.0f) : (_t747));
-            const int _t754 = _t753 >= 8.0f;
-            const float _t757 = ((_t754) ? (_t751 * ((_t733) ? (0.00390625f) : (256.0f))) : (_t751));
-            const float _t759 = ((_t754) ? (_t753 - 8.0f) : (_t753));
-            const int _t760 = _t759 >= 4.0f;
-            const float _t763 = ((_t760) ? (_t757 * ((_t733) ? (0.0625f) : (16.0f))) : (_t757));
-            const float _t765 = ((_t760) ? (_t759 - 4.0f) : (_t759));
-            const int _t766 = _t765 >= 2.0f;
-            const float _t769 = ((_t766) ? (_t763 * ((_t733) ? (0.25f) : (4.0f))) : (_t763));
-            const float _t785 = 1.0f - 2.0f / (((_t705 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t705 < -103.972084f) ? (0.0f) : ((1.0f + (_t712 + _t712 * _t712 * ((((0.0013926927f * _t712 + 0.008363774f) * _t712 + 0.04166655f) * _t712 + 0.16666573f) * _t712 + 0.5f))) * ((_t725) ? (2.0f) : (((_t726) ? (5.421011e-20f) : (1.0f)))) * ((((_t766) ? (_t765 - 2.0f) : (_t765)) >= 1.0f) ? (_t769 * ((_t733) ? (0.5f) : (2.0f))) : (_t769)))))) + 1.0f);
-            const float tmp15 = ((_t690 < 0.5625f) ? (_t687 + _t687 * (_t691 * (((((0.0024788957f * _t691 - 0.0084929885f) * _t691 + 0.021810347f) * _t691 - 0.053963907f) * _t691 + 0.13333322f) * _t691 - 0.33333334f))) : (((_t690 <= 9.357487f) ? (((_t688) ? (-_t785) : (_t785))) : (((_t690 > 9.357487f) ? (((_t688) ? (-1.0f) : (1.0f))) : (_t690))))));
-            const float z_3 = z_2 - (h * p->k2 * tmp15 - tmp8 + tmp9 * z_2) / (tmp13 * (1.0f - tmp15 * tmp15) + tmp9); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t806 = tmp11 * z_3;
-            const int _t807 = _t806 < 0.0f;
-            const float _t809 = ((_t807) ? (-_t806) : (_t806));
-            const float _t810 = _t806 * _t806;
-            const float _t824 = _t809 * 2.0f;
-            const float _t827 = _t824 * 1.442695f + 12582912.0f - 12582912.0f;
-            const float _t831 = _t824 - _t827 * 0.69311523f - _t827 * 3.1946183e-05f;
-            const int _t844 = _t827 > 127.0f;
-            const int _t845 = _t827 < -64.0f;
-            const float _t851 = ((_t844) ? (_t827 - 1.0f) : (((_t845) ? (_t827 + 64.0f) : (_t827))));
-            const int _t852 = _t851 < 0.0f;
-            const float _t854 = ((_t852) ? (-_t851) : (_t851));
-            const int _t855 = _t854 >= 64.0f;
-            const float _t858 = ((_t855) ? (1.0f * ((_t852) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-            const float _t860 = ((_t855) ? (_t854 - 64.0f) : (_t854));
-            const int _t861 = _t860 >= 32.0f;
-            const float _t864 = ((_t861) ? (_t858 * ((_t852) ? (2.3283064e-10f) : (4294967300.0f))) : (_t858));
-            const float _t866 = ((_t861) ? (_t860 - 32.0f) : (_t860));
-            const int _t867 = _t866 >= 16.0f;
-            const float _t870 = ((_t867) ? (_t864 * ((_t852) ? (1.5258789e-05f) : (65536.0f))) : (_t864));
-            const float _t872 = ((_t867) ? (_t866 - 16.0f) : (_t866));
-            const int _t873 = _t872 >= 8.0f;
-            const float _t876 = ((_t873) ? (_t870 * ((_t852) ? (0.00390625f) : (256.0f))) : (_t870));
-            const float _t878 = ((_t873) ? (_t872 - 8.0f) : (_t872));
-            const int _t879 = _t878 >= 4.0f;
-            const float _t882 = ((_t879) ? (_t876 * ((_t852) ? (0.0625f) : (16.0f))) : (_t876));
-            const float _t884 = ((_t879) ? (_t878 - 4.0f) : (_t878));
-            const int _t885 = _t884 >= 2.0f;
-            const float _t888 = ((_t885) ? (_t882 * ((_t852) ? (0.25f) : (4.0f))) : (_t882));
-            const float _t904 = 1.0f - 2.0f / (((_t824 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t824 < -103.972084f) ? (0.0f) : ((1.0f + (_t831 + _t831 * _t831 * ((((0.0013926927f * _t831 + 0.008363774f) * _t831 + 0.04166655f) * _t831 + 0.16666573f) * _t831 + 0.5f))) * ((_t844) ? (2.0f) : (((_t845) ? (5.421011e-20f) : (1.0f)))) * ((((_t885) ? (_t884 - 2.0f) : (_t884)) >= 1.0f) ? (_t888 * ((_t852) ? (0.5f) : (2.0f))) : (_t888)))))) + 1.0f);
-            const float tmp16 = ((_t809 < 0.5625f) ? (_t806 + _t806 * (_t810 * (((((0.0024788957f * _t810 - 0.0084929885f) * _t810 + 0.021810347f) * _t810 - 0.053963907f) * _t810 + 0.13333322f) * _t810 - 0.33333334f))) : (((_t809 <= 9.357487f) ? (((_t807) ? (-_t904) : (_t904))) : (((_t809 > 9.357487f) ? (((_t807) ? (-1.0f) : (1.0f))) : (_t809))))));
-            const float z_4 = z_3 - (h * p->k2 * tmp16 - tmp8 + tmp9 * z_3) / (tmp13 * (1.0f - tmp16 * tmp16) + tmp9); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float tmp5 = h * p->k2;
+            const float delta_in = ((delta > tmp5) ? (tmp5) : (((delta < -tmp5) ? (-tmp5) : (delta)))); /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
+            const float tmp6 = delta_in + s;
+            const float r_be = tmp6; /* right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~ */
+            const float tmp7 = 1.0f / p->k0;
+            const float tmp8 = h * p->k1 + 1.0f;
+            const float tmp9 = fabsf(r_be);
+            const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * fmaxf((tmp9 - tmp5) / tmp8, tmp9 / (h * (p->k1 + p->k2 * tmp7) + 1.0f)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
+            const float _t469 = tmp7 * z_0;
+            const int _t470 = _t469 < 0.0f;
+            const float _t472 = ((_t470) ? (-_t469) : (_t469));
+            const float _t473 = _t469 * _t469;
+            const float _t487 = _t472 * 2.0f;
+            const float _t490 = _t487 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t494 = _t487 - _t490 * 0.69311523f - _t490 * 3.1946183e-05f;
+            const int _t507 = _t490 > 127.0f;
+            const int _t508 = _t490 < -64.0f;
+            const float _t514 = ((_t507) ? (_t490 - 1.0f) : (((_t508) ? (_t490 + 64.0f) : (_t490))));
+            const int _t515 = _t514 < 0.0f;
+            const float _t517 = ((_t515) ? (-_t514) : (_t514));
+            const int _t518 = _t517 >= 64.0f;
+            const float _t521 = ((_t518) ? (1.0f * ((_t515) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t523 = ((_t518) ? (_t517 - 64.0f) : (_t517));
+            const int _t524 = _t523 >= 32.0f;
+            const float _t527 = ((_t524) ? (_t521 * ((_t515) ? (2.3283064e-10f) : (4294967300.0f))) : (_t521));
+            const float _t529 = ((_t524) ? (_t523 - 32.0f) : (_t523));
+            const int _t530 = _t529 >= 16.0f;
+            const float _t533 = ((_t530) ? (_t527 * ((_t515) ? (1.5258789e-05f) : (65536.0f))) : (_t527));
+            const float _t535 = ((_t530) ? (_t529 - 16.0f) : (_t529));
+            const int _t536 = _t535 >= 8.0f;
+            const float _t539 = ((_t536) ? (_t533 * ((_t515) ? (0.00390625f) : (256.0f))) : (_t533));
+            const float _t541 = ((_t536) ? (_t535 - 8.0f) : (_t535));
+            const int _t542 = _t541 >= 4.0f;
+            const float _t545 = ((_t542) ? (_t539 * ((_t515) ? (0.0625f) : (16.0f))) : (_t539));
+            const float _t547 = ((_t542) ? (_t541 - 4.0f) : (_t541));
+            const int _t548 = _t547 >= 2.0f;
+            const float _t551 = ((_t548) ? (_t545 * ((_t515) ? (0.25f) : (4.0f))) : (_t545));
+            const float _t567 = 1.0f - 2.0f / (((_t487 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t487 < -103.972084f) ? (0.0f) : ((1.0f + (_t494 + _t494 * _t494 * ((((0.0013926927f * _t494 + 0.008363774f) * _t494 + 0.04166655f) * _t494 + 0.16666573f) * _t494 + 0.5f))) * ((_t507) ? (2.0f) : (((_t508) ? (5.421011e-20f) : (1.0f)))) * ((((_t548) ? (_t547 - 2.0f) : (_t547)) >= 1.0f) ? (_t551 * ((_t515) ? (0.5f) : (2.0f))) : (_t551)))))) + 1.0f);
+            const float tmp10 = ((_t472 < 0.5625f) ? (_t469 + _t469 * (_t473 * (((((0.0024788957f * _t473 - 0.0084929885f) * _t473 + 0.021810347f) * _t473 - 0.053963907f) * _t473 + 0.13333322f) * _t473 - 0.33333334f))) : (((_t472 <= 9.357487f) ? (((_t470) ? (-_t567) : (_t567))) : (((_t472 > 9.357487f) ? (((_t470) ? (-1.0f) : (1.0f))) : (_t472))))));
+            const float tmp11 = tmp5 * tmp7;
+            const float z_1 = z_0 - (h * p->k2 * tmp10 - tmp6 + tmp8 * z_0) / (tmp11 * (1.0f - tmp10 * tmp10) + tmp8); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float _t589 = tmp7 * z_1;
+            const int _t590 = _t589 < 0.0f;
+            const float _t592 = ((_t590) ? (-_t589) : (_t589));
+            const float _t593 = _t589 * _t589;
+            const float _t607 = _t592 * 2.0f;
+            const float _t610 = _t607 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t614 = _t607 - _t610 * 0.69311523f - _t610 * 3.1946183e-05f;
+            const int _t627 = _t610 > 127.0f;
+            const int _t628 = _t610 < -64.0f;
+            const float _t634 = ((_t627) ? (_t610 - 1.0f) : (((_t628) ? (_t610 + 64.0f) : (_t610))));
+            const int _t635 = _t634 < 0.0f;
+            const float _t637 = ((_t635) ? (-_t634) : (_t634));
+            const int _t638 = _t637 >= 64.0f;
+            const float _t641 = ((_t638) ? (1.0f * ((_t635) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t643 = ((_t638) ? (_t637 - 64.0f) : (_t637));
+            const int _t644 = _t643 >= 32.0f;
+            const float _t647 = ((_t644) ? (_t641 * ((_t635) ? (2.3283064e-10f) : (4294967300.0f))) : (_t641));
+            const float _t649 = ((_t644) ? (_t643 - 32.0f) : (_t643));
+            const int _t650 = _t649 >= 16.0f;
+            const float _t653 = ((_t650) ? (_t647 * ((_t635) ? (1.5258789e-05f) : (65536.0f))) : (_t647));
+            const float _t655 = ((_t650) ? (_t649 - 16.0f) : (_t649));
+            const int _t656 = _t655 >= 8.0f;
+            const float _t659 = ((_t656) ? (_t653 * ((_t635) ? (0.00390625f) : (256.0f))) : (_t653));
+            const float _t661 = ((_t656) ? (_t655 - 8.0f) : (_t655));
+            const int _t662 = _t661 >= 4.0f;
+            const float _t665 = ((_t662) ? (_t659 * ((_t635) ? (0.0625f) : (16.0f))) : (_t659));
+            const float _t667 = ((_t662) ? (_t661 - 4.0f) : (_t661));
+            const int _t668 = _t667 >= 2.0f;
+            const float _t671 = ((_t668) ? (_t665 * ((_t635) ? (0.25f) : (4.0f))) : (_t665));
+            const float _t687 = 1.0f - 2.0f / (((_t607 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t607 < -103.972084f) ? (0.0f) : ((1.0f + (_t614 + _t614 * _t614 * ((((0.0013926927f * _t614 + 0.008363774f) * _t614 + 0.04166655f) * _t614 + 0.16666573f) * _t614 + 0.5f))) * ((_t627) ? (2.0f) : (((_t628) ? (5.421011e-20f) : (1.0f)))) * ((((_t668) ? (_t667 - 2.0f) : (_t667)) >= 1.0f) ? (_t671 * ((_t635) ? (0.5f) : (2.0f))) : (_t671)))))) + 1.0f);
+            const float tmp12 = ((_t592 < 0.5625f) ? (_t589 + _t589 * (_t593 * (((((0.0024788957f * _t593 - 0.0084929885f) * _t593 + 0.021810347f) * _t593 - 0.053963907f) * _t593 + 0.13333322f) * _t593 - 0.33333334f))) : (((_t592 <= 9.357487f) ? (((_t590) ? (-_t687) : (_t687))) : (((_t592 > 9.357487f) ? (((_t590) ? (-1.0f) : (1.0f))) : (_t592))))));
+            const float z_2 = z_1 - (h * p->k2 * tmp12 - tmp6 + tmp8 * z_1) / (tmp11 * (1.0f - tmp12 * tmp12) + tmp8); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float _t708 = tmp7 * z_2;
+            const int _t709 = _t708 < 0.0f;
+            const float _t711 = ((_t709) ? (-_t708) : (_t708));
+            const float _t712 = _t708 * _t708;
+            const float _t726 = _t711 * 2.0f;
+            const float _t729 = _t726 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t733 = _t726 - _t729 * 0.69311523f - _t729 * 3.1946183e-05f;
+            const int _t746 = _t729 > 127.0f;
+            const int _t747 = _t729 < -64.0f;
+            const float _t753 = ((_t746) ? (_t729 - 1.0f) : (((_t747) ? (_t729 + 64.0f) : (_t729))));
+            const int _t754 = _t753 < 0.0f;
+            const float _t756 = ((_t754) ? (-_t753) : (_t753));
+            const int _t757 = _t756 >= 64.0f;
+            const float _t760 = ((_t757) ? (1.0f * ((_t754) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t762 = ((_t757) ? (_t756 - 64.0f) : (_t756));
+            const int _t763 = _t762 >= 32.0f;
+            const float _t766 = ((_t763) ? (_t760 * ((_t754) ? (2.3283064e-10f) : (4294967300.0f))) : (_t760));
+            const float _t768 = ((_t763) ? (_t762 - 32.0f) : (_t762));
+            const int _t769 = _t768 >= 16.0f;
+            const float _t772 = ((_t769) ? (_t766 * ((_t754) ? (1.5258789e-05f) : (65536.0f))) : (_t766));
+            const float _t774 = ((_t769) ? (_t768 - 16.0f) : (_t768));
+            const int _t775 = _t774 >= 8.0f;
+            const float _t778 = ((_t775) ? (_t772 * ((_t754) ? (0.00390625f) : (256.0f))) : (_t772));
+            const float _t780 = ((_t775) ? (_t774 - 8.0f) : (_t774));
+            const int _t781 = _t780 >= 4.0f;
+            const float _t784 = ((_t781) ? (_t778 * ((_t754) ? (0.0625f) : (16.0f))) : (_t778));
+            const float _t786 = ((_t781) ? (_t780 - 4.0f) : (_t780));
+            const int _t787 = _t786 >= 2.0f;
+            const float _t790 = ((_t787) ? (_t784 * ((_t754) ? (0.25f) : (4.0f))) : (_t784));
+            const float _t806 = 1.0f - 2.0f / (((_t726 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t726 < -103.972084f) ? (0.0f) : ((1.0f + (_t733 + _t733 * _t733 * ((((0.0013926927f * _t733 + 0.008363774f) * _t733 + 0.04166655f) * _t733 + 0.16666573f) * _t733 + 0.5f))) * ((_t746) ? (2.0f) : (((_t747) ? (5.421011e-20f) : (1.0f)))) * ((((_t787) ? (_t786 - 2.0f) : (_t786)) >= 1.0f) ? (_t790 * ((_t754) ? (0.5f) : (2.0f))) : (_t790)))))) + 1.0f);
+            const float tmp13 = ((_t711 < 0.5625f) ? (_t708 + _t708 * (_t712 * (((((0.0024788957f * _t712 - 0.0084929885f) * _t712 + 0.021810347f) * _t712 - 0.053963907f) * _t712 + 0.13333322f) * _t712 - 0.33333334f))) : (((_t711 <= 9.357487f) ? (((_t709) ? (-_t806) : (_t806))) : (((_t711 > 9.357487f) ? (((_t709) ? (-1.0f) : (1.0f))) : (_t711))))));
+            const float z_3 = z_2 - (h * p->k2 * tmp13 - tmp6 + tmp8 * z_2) / (tmp11 * (1.0f - tmp13 * tmp13) + tmp8); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float _t827 = tmp7 * z_3;
+            const int _t828 = _t827 < 0.0f;
+            const float _t830 = ((_t828) ? (-_t827) : (_t827));
+            const float _t831 = _t827 * _t827;
+            const float _t845 = _t830 * 2.0f;
+            const float _t848 = _t845 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float _t852 = _t845 - _t848 * 0.69311523f - _t848 * 3.1946183e-05f;
+            const int _t865 = _t848 > 127.0f;
+            const int _t866 = _t848 < -64.0f;
+            const float _t872 = ((_t865) ? (_t848 - 1.0f) : (((_t866) ? (_t848 + 64.0f) : (_t848))));
+            const int _t873 = _t872 < 0.0f;
+            const float _t875 = ((_t873) ? (-_t872) : (_t872));
+            const int _t876 = _t875 >= 64.0f;
+            const float _t879 = ((_t876) ? (1.0f * ((_t873) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+            const float _t881 = ((_t876) ? (_t875 - 64.0f) : (_t875));
+            const int _t882 = _t881 >= 32.0f;
+            const float _t885 = ((_t882) ? (_t879 * ((_t873) ? (2.3283064e-10f) : (4294967300.0f))) : (_t879));
+            const float _t887 = ((_t882) ? (_t881 - 32.0f) : (_t881));
+            const int _t888 = _t887 >= 16.0f;
+            const float _t891 = ((_t888) ? (_t885 * ((_t873) ? (1.5258789e-05f) : (65536.0f))) : (_t885));
+            const float _t893 = ((_t888) ? (_t887 - 16.0f) : (_t887));
+            const int _t894 = _t893 >= 8.0f;
+            const float _t897 = ((_t894) ? (_t891 * ((_t873) ? (0.00390625f) : (256.0f))) : (_t891));
+            const float _t899 = ((_t894) ? (_t893 - 8.0f) : (_t893));
+            const int _t900 = _t899 >= 4.0f;
+            const float _t903 = ((_t900) ? (_t897 * ((_t873) ? (0.0625f) : (16.0f))) : (_t897));
+            const float _t905 = ((_t900) ? (_t899 - 4.0f) : (_t899));
+            const int _t906 = _t905 >= 2.0f;
+            const float _t909 = ((_t906) ? (_t903 * ((_t873) ? (0.25f) : (4.0f))) : (_t903));
+            const float _t925 = 1.0f - 2.0f / (((_t845 > 88.72283f) ? (1.7014118e+38f * 1.7014118e+38f) : (((_t845 < -103.972084f) ? (0.0f) : ((1.0f + (_t852 + _t852 * _t852 * ((((0.0013926927f * _t852 + 0.008363774f) * _t852 + 0.04166655f) * _t852 + 0.16666573f) * _t852 + 0.5f))) * ((_t865) ? (2.0f) : (((_t866) ? (5.421011e-20f) : (1.0f)))) * ((((_t906) ? (_t905 - 2.0f) : (_t905)) >= 1.0f) ? (_t909 * ((_t873) ? (0.5f) : (2.0f))) : (_t909)))))) + 1.0f);
+            const float tmp14 = ((_t830 < 0.5625f) ? (_t827 + _t827 * (_t831 * (((((0.0024788957f * _t831 - 0.0084929885f) * _t831 + 0.021810347f) * _t831 - 0.053963907f) * _t831 + 0.13333322f) * _t831 - 0.33333334f))) : (((_t830 <= 9.357487f) ? (((_t828) ? (-_t925) : (_t925))) : (((_t830 > 9.357487f) ? (((_t828) ? (-1.0f) : (1.0f))) : (_t830))))));
+            const float z_4 = z_3 - (h * p->k2 * tmp14 - tmp6 + tmp8 * z_3) / (tmp11 * (1.0f - tmp14 * tmp14) + tmp8); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
             const float s_target = z_4 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */
             const float s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2); /* s(t0 + Ts) predicted with u = 0 */
             const float s_gain = Bd[0] * sigma1_next + Bd[1] * sigma2_next; /* d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0) */
             const float u_raw = (s_target - s_free) / s_gain; /* the held command that reaches s_target under the ZOH model */
             const float s_pred_next = s_free + s_gain * u_raw; /* s(t_k+1) the ZOH model predicts with the applied u */
             const float xt1 = y - xh1; /* innovation y - xh1 */
-            const float xh1_next = Bd[0] * u_raw + L1 * xt1 + Phi[0][0] * xh1 + Phi[0][1] * xh2 + tmp5; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
-            const float xh2_next = Bd[1] * u_raw + L2 * xt1 + Phi[1][0] * xh1 + Phi[1][1] * xh2 + tmp6;
+            const float xh1_next = Bd[0] * u_raw + L1 * xt1 + Phi[0][0] * xh1 + Phi[0][1] * xh2 + tmp3; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
+            const float xh2_next = Bd[1] * u_raw + L2 * xt1 + Phi[1][0] * xh1 + Phi[1][1] * xh2 + tmp4;
             const float xh3_next = L3 * xt1 + xh3;
             if (isfinite(u_raw)
                 && isfinite(xh1_next)

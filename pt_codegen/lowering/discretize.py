@@ -19,6 +19,7 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 import sympy as sp
+from sympy.codegen.cfunctions import expm1
 
 from pt_codegen.design.design import COMMON_SPECS, INPUT_LIMITS, Design
 from pt_codegen.lowering.ir import (ConstArray, Constant, Field, LetBuilder, StepProgram, common_subexpressions, drop_unused, fold_reciprocals,
@@ -26,7 +27,7 @@ from pt_codegen.lowering.ir import (ConstArray, Constant, Field, LetBuilder, Ste
 from pt_codegen.model.schemes import get_scheme, sampled_law
 from pt_codegen.lowering.paramcheck import rules as param_rules
 from pt_codegen.model.schemes.projection import Model as ProjectionModel
-from pt_codegen.lowering.zoh import desired_coefficients, zoh_data
+from pt_codegen.lowering.zoh import shifted_coefficients, zoh_data
 
 REF_INPUTS = [
     Field("xd", unit="um", doc="desired position x_d(t_k)"),
@@ -361,23 +362,17 @@ def _zoh_observer(lb: LetBuilder, design: Design, scheme, P, rho, model, gain=No
     phi, bd, consts, data = model
     consts = list(consts)
     const = _const_maker(consts)
-    Ack = _matrix("Ack", data.ack, "Ackermann: L = Ack[0] + c1*Ack[1] + c2*Ack[2] + c3*Ack[3], Ack[k] = Phi^(3-k) O^-1 e3")
-    ack = [[const(f"Ack{k}_{i + 1}", data.ack[k][i], Ack.comment, Ack, (k, i)) for i in range(3)] for k in range(4)]
+    NAck = _matrix("NAck", data.nack, "Ackermann in N = Phi - I: L = NAck[0] + d1*NAck[1] + d2*NAck[2] + d3*NAck[3], "
+                   "NAck[k] = N^(3-k) O^-1 e3")
+    nack = [[const(f"NAck{k}_{i + 1}", data.nack[k][i], NAck.comment, NAck, (k, i)) for i in range(3)] for k in range(4)]
     rr = [const(f"root_r{i + 1}", r, "real root of s^3 + l1 s^2 + l2 s + l3, times Ts") for i, r in enumerate(data.real_roots)]
     cc = [(const(f"root_a{i + 1}", a, "real part of a complex root pair, times Ts"),
-           const(f"root_b{i + 1}", b, "imaginary part of a complex root pair, times Ts"))
+           const(f"root_h{i + 1}", b / 2, "half the imaginary part of a complex root pair, times Ts"))
           for i, (a, b) in enumerate(data.complex_roots)]
     names = [f"L{i + 1}" for i in range(3)]
 
     def fresh(arm: LetBuilder) -> None:
-        poles = [arm.let(f"zr{i + 1}", sp.exp(r * rho), "real pole exp(r_i*Ts*rho) of the desired error map")
-                 for i, r in enumerate(rr)]
-        pairs = [(arm.let(f"zm{i + 1}", sp.exp(a * rho), "modulus exp(alpha_i*Ts*rho) of a complex pole pair"), sp.cos(b * rho))
-                 for i, (a, b) in enumerate(cc)]
-        c = [arm.let(f"cpoly{i + 1}", ci, "desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient")
-             for i, ci in enumerate(desired_coefficients(poles, pairs))]
-        for i, n in enumerate(names):
-            arm.let(n, ack[0][i] + c[0] * ack[1][i] + c[1] * ack[2][i] + c[2] * ack[3][i], "observer gain by Ackermann's formula")
+        _gain_statements(arm, rho, nack, rr, cc, names)
 
     def cached(arm: LetBuilder) -> None:
         for n in names:
@@ -395,6 +390,10 @@ def _zoh_observer(lb: LetBuilder, design: Design, scheme, P, rho, model, gain=No
         ]
 
     nonlinear = hasattr(scheme, "zoh_update")
+    # the Phi-basis vectors: a nonlinear phase's correction uses Ack1 = Phi^2 O^-1 e3 (the deadbeat gain)
+    Ack = _matrix("Ack", data.ack, "Ack[k] = Phi^(3-k) O^-1 e3 (Ackermann's vectors)") if nonlinear else None
+    ack = [[const(f"Ack{k}_{i + 1}", data.ack[k][i], Ack.comment, Ack, (k, i)) for i in range(3)]
+           for k in range(4)] if nonlinear else None
     Gam = _matrix("Gam", data.gam, "Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts)") if nonlinear else None
     gam = [[const(f"Gam_{i + 1}{j + 1}", data.gam[i][j], Gam.comment, Gam, (i, j))
             for j in range(3)] for i in range(3)] if nonlinear else None
@@ -408,6 +407,27 @@ def _zoh_observer(lb: LetBuilder, design: Design, scheme, P, rho, model, gain=No
         return [sum(phi[i][j] * xh[j] for j in range(3)) + bd[i] * u for i in range(3)]
 
     return update, consts, model
+
+
+def _gain_statements(arm: LetBuilder, rho, nack, rr, cc, names: list[str]) -> None:
+    """Lets L(rho) by Ackermann's formula in N = Phi - I (``nack``: N^(3-k) O^-1 e3) from the
+    desired polynomial in q = z - 1, built from expm1 and sin(theta/2) of the roots times Ts
+    (``rr`` real, ``cc`` (alpha, beta/2) pairs): every coefficient a sum of positive products
+    (:func:`.zoh.shifted_coefficients`), so no gain is formed by cancellation."""
+    real = [arm.let(f"zq{i + 1}", -expm1(r * rho), "1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i")
+            for i, r in enumerate(rr)]
+    pairs = []
+    for i, (a, h) in enumerate(cc):
+        em = arm.let(f"zem{i + 1}", expm1(a * rho), "m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta)")
+        sh = arm.let(f"zsh{i + 1}", sp.sin(h * rho), "sin(theta/2), theta = beta_i*Ts*rho")
+        g = arm.let(f"zg{i + 1}", 4 * (1 + em) * sh * sh, "4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta))")
+        pairs.append((arm.let(f"zb{i + 1}", g - 2 * em, "q coefficient of the pair: 2*(1 - m*cos(theta)) > 0"),
+                      arm.let(f"zc{i + 1}", em * em + g, "constant of the pair: |m*exp(i theta) - 1|^2 > 0")))
+    d = [arm.let(f"dpoly{i + 1}", di, "desired discrete polynomial in q = z - 1, coefficient")
+         for i, di in enumerate(shifted_coefficients(real, pairs))]
+    for i, n in enumerate(names):
+        arm.let(n, nack[0][i] + d[0] * nack[1][i] + d[1] * nack[2][i] + d[2] * nack[3][i],
+                "observer gain by Ackermann's formula in N = Phi - I")
 
 
 def _model_rhs(scheme, P, xs: list[sp.Expr], u: sp.Expr, gain) -> list[sp.Expr]:
