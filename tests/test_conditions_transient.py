@@ -26,7 +26,7 @@ def test_maps_are_the_steps_phi_minus_gain(sim_a):
     ref = load_reference(d, prog)
     Ts = d.Ts
     scale = np.array([1.0, Ts, Ts**2])
-    phi = np.array([[getattr(ref, f"Phi_{i + 1}{j + 1}", 1.0 if i == j else 0.0) for j in range(3)] for i in range(3)])
+    phi = np.array(ref.Phi, dtype=float)
     for k in (0, 57, transient.transient_samples(d) - 1):
         J = transient._step_map(ref, d, k, scale)
         st, p, inp, out = ref.State(), ref.Params(), ref.Input(), ref.Output()
@@ -49,13 +49,15 @@ def test_sampled_observer_contracts_like_the_continuous_one(sim_a):
 
 
 def test_a_sign_flipped_gain_makes_the_row_fail(sim_a, monkeypatch):
-    """Planted: L3's constant NAck3_3 negated in the loaded step (L3 = -d3*w3).  The error maps
+    """Planted: L3's constant NAck[3][2] negated in the loaded step (L3 = -d3*w3).  The error maps
     then grow the error: ||D P D^-1|| > 1 and the row fails and blocks the report."""
     d, prog = sim_a
 
     def planted(design, prog_=None):
         ref = load_reference(design, prog_)
-        ref.NAck3_3 = -ref.NAck3_3
+        rows = [list(r) for r in ref.NAck]
+        rows[3][2] = -rows[3][2]
+        ref.NAck = tuple(tuple(r) for r in rows)
         return ref
 
     monkeypatch.setattr(transient, "load_reference", planted)

@@ -61,7 +61,7 @@ def _step_map(ref: ModuleType, design: Design, k: int, scale: np.ndarray) -> np.
     """J_k in the scaled units: columns from one-sided differences of the (affine) update."""
     scheme = get_scheme(design.scheme)
     names = list(scheme.STATE)
-    bd = np.array([getattr(ref, f"Bd_{i + 1}", 0.0) for i in range(3)])
+    bd = np.array(ref.Bd, dtype=float)  # the step's own Bd array
 
     def update(xh: np.ndarray) -> np.ndarray:
         st, p, inp, out = ref.State(), ref.Params(), ref.Input(), ref.Output()
