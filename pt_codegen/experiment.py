@@ -88,8 +88,10 @@ def run_metrics(run: StageRun, w: Windows) -> dict[str, float]:
 
 
 def simulate_on_stage(design: Design, signal: Signal, windows: Windows = Windows(), seed: int = 1,
-                      stage: StageParams | None = None, backend: str = "c", stepper=None) -> StageRun:
-    """Closed loop of ``design``'s generated step with the simulated stage, tracking ``signal``."""
+                      stage: StageParams | None = None, backend: str = "c", stepper=None,
+                      x0: tuple[float, float] = (0.0, 0.0)) -> StageRun:
+    """Closed loop of ``design``'s generated step with the simulated stage, tracking ``signal``
+    from the initial position and velocity ``x0`` (the stage at rest otherwise: h = 0, V = 0)."""
     params = stage or params_for(design)
     if abs(params.Ts - design.Ts) > 1e-15:
         raise DesignError(f"{design.name}: sample time {design.Ts!r} differs from the stage's {params.Ts!r}")
@@ -99,7 +101,7 @@ def simulate_on_stage(design: Design, signal: Signal, windows: Windows = Windows
                           "(use a design with design.velocity = \"estimated\")")
     stepper.reset()
     plant = PiezoStage(params, seed)
-    plant.reset()
+    plant.reset(x0)
     ref = signal.numeric()
     n = int(round(windows.t_end / params.Ts)) + 1
     rec = np.zeros((n, 12))

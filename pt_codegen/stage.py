@@ -70,12 +70,20 @@ def stage_rhs(x1: sp.Expr, x2: sp.Expr, volts: sp.Expr, h: sp.Expr, a0, a1, b0, 
     return plant_rhs(x1, x2, volts / gain, -a0 * h, a0, a1, b0)
 
 
-_SLOPE: Callable[..., float] = sp.lambdify((_h, _sigma, _A, _B, _G), bouc_wen_slope(_h, _sigma, _A, _B, _G), modules="math")
-_MECH: Callable[..., list] = sp.lambdify((_x1, _x2, _V, _h, _a0, _a1, _b0, _gain),
-                                          list(stage_rhs(_x1, _x2, _V, _h, _a0, _a1, _b0, _gain)), modules="math")
 _u = sp.Symbol("u", real=True)
-_NOMINAL_ACC: Callable[..., float] = sp.lambdify((_x1, _x2, _u, _a0, _a1, _b0),
-                                                 plant_rhs(_x1, _x2, _u, 0, _a0, _a1, _b0)[1], modules="math")
+
+#: The stage's equations, once: name -> (arguments, expression).  The Python simulation below
+#: lambdifies them; the sweep's batch simulator (:mod:`pt_codegen.sweep.cstage`) prints the very
+#: same expressions as C.  ``slope``: dh/dV of the Bouc-Wen operator along a monotone transition;
+#: ``mech``: (x1', x2') of the stage; ``nominal_acc``: x2' of the controllers' model (2) with d = 0.
+EQUATIONS: dict[str, tuple[tuple[sp.Symbol, ...], object]] = {
+    "slope": ((_h, _sigma, _A, _B, _G), bouc_wen_slope(_h, _sigma, _A, _B, _G)),
+    "mech": ((_x1, _x2, _V, _h, _a0, _a1, _b0, _gain), list(stage_rhs(_x1, _x2, _V, _h, _a0, _a1, _b0, _gain))),
+    "nominal_acc": ((_x1, _x2, _u, _a0, _a1, _b0), plant_rhs(_x1, _x2, _u, 0, _a0, _a1, _b0)[1]),
+}
+_SLOPE: Callable[..., float] = sp.lambdify(*EQUATIONS["slope"], modules="math")
+_MECH: Callable[..., list] = sp.lambdify(*EQUATIONS["mech"], modules="math")
+_NOMINAL_ACC: Callable[..., float] = sp.lambdify(*EQUATIONS["nominal_acc"], modules="math")
 
 
 # --- parameters -----------------------------------------------------------------------------

@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 from . import add_design_args, load_from_args
+from ..sweep.plan import PLANTS
 
 
 def add_parser(sub) -> None:
@@ -32,7 +33,14 @@ def add_parser(sub) -> None:
     g.add_argument("--scheduler", metavar="ADDR", help="address of a running Dask scheduler (tcp://host:port)")
     p.add_argument("--timeout", type=float, default=10.0, metavar="S", help="seconds to reach --scheduler (default 10)")
     p.add_argument("--chunk", type=int, default=64, metavar="N", help="runs per Dask task (default 64)")
-    p.add_argument("--substeps", type=int, default=10, metavar="N", help="RK4 sub-steps per sample (default 10)")
+    p.add_argument("--plant", choices=PLANTS, default="model",
+                   help="the true plant: model (default: the plant (2), with the scenario's disturbance and "
+                        "sim.noise_std) or stage (the simulated piezo stage of pt_codegen/stage.py: Bouc-Wen hysteresis, "
+                        "x10 amplifier clipped to -20..120 V, noisy quantized sensor; plant.* keys set its mechanics, "
+                        "stage.amp_gain, v_min, v_max, bw_alpha, bw_B, bw_G, noise_rms, quantum, dv_max the rest; needs "
+                        "a design that estimates the velocity, e.g. --preset exp)")
+    p.add_argument("--substeps", type=int, metavar="N",
+                   help="RK4 sub-steps per sample (default 10; with --plant stage the stage's own 4)")
     p.add_argument("--traces", action="store_true", help="also keep every run's trace (DIR/traces/*.npz)")
     p.add_argument("--conditions", choices=("auto", "all", "closed", "none"), default="auto",
                    help="verdicts of the gain conditions per run: all (a full report per distinct controller design, "
@@ -62,12 +70,13 @@ def _check_args(args: argparse.Namespace) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ..sweep.engine import TaskFailed, make_context, run_sweep
-    from ..sweep.plan import Plan, check_values, key_kinds, parse_axis
+    from ..sweep.plan import Plan, check_plant_keys, check_values, key_kinds, parse_axis
     from ..sweep.report import Totals, write_report
 
     _check_args(args)
     base = load_from_args(args)
-    kinds = key_kinds(base)
+    check_plant_keys(args.grid, args.plant)
+    kinds = key_kinds(base, args.plant)
     axes = tuple(parse_axis(g, kinds, args.samples is not None) for g in args.grid)
     dup = {a.key for a in axes if sum(b.key == a.key for b in axes) > 1}
     if dup:
@@ -75,9 +84,9 @@ def run(args: argparse.Namespace) -> int:
         raise DesignError(f"--grid: key {sorted(dup)[0]!r} given twice")
     plan = Plan(axes, args.samples, args.seed)
     check_values(plan, base, args.retune)
-    ctx = make_context(base, plan, args.retune, args.substeps, args.conditions, args.traces)
+    ctx = make_context(base, plan, args.retune, args.substeps, args.conditions, args.traces, args.plant)
     print(f"{base.name}: {len(plan)} runs ({'Monte Carlo, seed ' + str(args.seed) if args.samples else 'grid'}) "
-          f"over {', '.join(plan.keys)}; {len(ctx.builds)} build(s); conditions: {ctx.conditions}", file=sys.stderr)
+          f"over {', '.join(plan.keys)}; plant: {ctx.plant}; {len(ctx.builds)} build(s); conditions: {ctx.conditions}", file=sys.stderr)
     totals = Totals(ctx)
     try:
         res = run_sweep(ctx, Path(args.out), args.workers, args.scheduler, args.chunk, not args.quiet, args.timeout,

@@ -36,6 +36,7 @@ from ..backends.c.literals import float_literal
 from ..backends.c.printer import CPrinter
 from ..lowering.nodes import Let, Return, Var
 from ..lowering.ops import Lowerer
+from .cstage import stage_cdef, stage_functions, stage_source
 
 #: Columns of a run's trace, in order.
 TRACE = ("t", "x1", "x2", "xd", "u", "dhat", "d", "status")
@@ -279,17 +280,30 @@ class Sources:
     source: str
     plant: tuple[str, str]
     delay: int = 0
+    stage: str = ""  # C of the stage's equations (cstage.stage_functions): also build the stage's entry point
+
+    def sim_cdef(self) -> str:
+        return sim_cdef(self.manifest) + ("\n" + stage_cdef(self.manifest) if self.stage else "")
+
+    def sim_source(self) -> str:
+        text = sim_source(self.manifest, self.plant, self.delay)
+        if self.stage:
+            text += stage_source(self.manifest, self.stage, len(TRACE), float_literal(DIVERGED_UM))
+        return text
 
     @property
     def key(self) -> str:
-        text = self.header + self.source + sim_source(self.manifest, self.plant, self.delay)
+        text = self.header + self.source + self.sim_source()
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     @classmethod
-    def from_dir(cls, gen_dir: Path, manifest: dict, design: Design) -> "Sources":
+    def from_dir(cls, gen_dir: Path, manifest: dict, design: Design, stage: bool = False) -> "Sources":
+        """The sources of the design generated in ``gen_dir``; ``stage``: with the simulated
+        stage's entry point (``--plant stage``)."""
         f = manifest["files"]
         return cls(manifest, (gen_dir / f["header"]).read_text(encoding="utf-8"),
-                   (gen_dir / f["source"]).read_text(encoding="utf-8"), plant_code(design), design.delay)
+                   (gen_dir / f["source"]).read_text(encoding="utf-8"), plant_code(design), design.delay,
+                   stage_functions() if stage else "")
 
 
 def _compile(src: Sources, where: Path, modname: str, so: Path) -> None:
@@ -298,8 +312,8 @@ def _compile(src: Sources, where: Path, modname: str, so: Path) -> None:
     m = src.manifest
     (where / m["files"]["header"]).write_text(src.header, encoding="utf-8")
     (where / m["files"]["source"]).write_text(src.source, encoding="utf-8")
-    build_module(m, where, modname, so, "gcc", ["-O2", "-fPIC"], extra_cdef=sim_cdef(m),
-                 extra_source=sim_source(m, src.plant, src.delay), glue_flags=("-std=c99", "-ffp-contract=off", "-O3"))
+    build_module(m, where, modname, so, "gcc", ["-O2", "-fPIC"], extra_cdef=src.sim_cdef(),
+                 extra_source=src.sim_source(), glue_flags=("-std=c99", "-ffp-contract=off", "-O3"))
 
 
 def build(src: Sources):
@@ -333,6 +347,31 @@ class BatchSim:
         self._pa_type = m["structs"]["params"]["type"] + " *"
         self._default = getattr(self.lib, m["structs"]["params"]["default"])
 
+    def _params(self, params: list[dict[str, float]]):
+        p = self.ffi.new(self._pa_type.replace(" *", f"[{len(params)}]"))
+        for i, pv in enumerate(params):
+            p[i] = self._default
+            for k, v in pv.items():
+                setattr(p[i], k, v)
+        return p
+
+    def stage_batch(self, params: list[dict[str, float]], stages: list[dict[str, float]], noise: np.ndarray | None,
+                    ref: np.ndarray, n: int, substeps: int) -> tuple[np.ndarray, np.ndarray]:
+        """Simulate len(params) runs on the simulated stage (a build with ``stage``): ``stages``
+        (:func:`.cstage.struct_values` per run), ``noise`` (runs x n standard normals, or None),
+        ``ref`` (the reference table of :func:`signal_tables`).  Returns traces and ``done``."""
+        m = len(params)
+        s = self.ffi.new(f"ptc_sweep_stage[{m}]")
+        for i, sv in enumerate(stages):
+            for k, v in sv.items():
+                setattr(s[i], k, v)
+        trace = np.empty((m, n, len(TRACE)))
+        done = np.empty(m, dtype=np.int32)
+        z = self.ffi.NULL if noise is None else self.ffi.from_buffer("double[]", np.ascontiguousarray(noise))
+        self.lib.ptc_sweep_stage_batch(m, self._params(params), s, n, substeps, self.ffi.from_buffer("double[]", ref),
+                                       z, self.ffi.from_buffer("double[]", trace), self.ffi.from_buffer("int32_t[]", done))
+        return trace, done
+
     def batch(self, params: list[dict[str, float]], scenarios: list[dict[str, float]],
               seeds: list[int], tables: tuple[np.ndarray, np.ndarray], n: int,
               substeps: int = 10) -> tuple[np.ndarray, np.ndarray]:
@@ -341,12 +380,9 @@ class BatchSim:
         plant, x1_0, x2_0, noise_std), ``seeds`` (sensor noise).  Returns the traces (runs x n x
         8; rows past ``done`` undefined) and ``done`` (samples simulated per run)."""
         m = len(params)
-        p = self.ffi.new(self._pa_type.replace(" *", f"[{m}]"))
+        p = self._params(params)
         s = self.ffi.new(f"ptc_sweep_scenario[{m}]")
-        for i, (pv, sv, seed) in enumerate(zip(params, scenarios, seeds)):
-            p[i] = self._default
-            for k, v in pv.items():
-                setattr(p[i], k, v)
+        for i, (sv, seed) in enumerate(zip(scenarios, seeds)):
             for k in SCENARIO_FIELDS:
                 setattr(s[i], k, sv.get(k, 0.0))
             s[i].noise_seed = seed & 0xFFFFFFFFFFFFFFFF

@@ -26,6 +26,7 @@ from ..design import Design
 from ..spec import DesignError
 from ..steppers import generated_dir_for
 from .csim import Sources, build
+from .cstage import DEFAULT_SUBSTEPS
 from .outcome import AUTO_MAX_DESIGNS, Verdicts
 from .plan import Plan, design_overrides
 from .worker import Context, run_chunk
@@ -47,8 +48,19 @@ class Outcome:
     files: list[Path] = field(default_factory=list)
 
 
-def _builds(base: Design, plan: Plan, classes: dict[str, str],
-            retune: bool) -> tuple[dict[tuple, Sources], frozenset[str], dict[tuple, Design]]:
+def _check_stage(design: Design, m: dict) -> None:
+    """Refuse a design the simulated stage cannot run (as simulate_on_stage refuses it)."""
+    if any(f["name"] == "v" for f in m["structs"]["input"]["fields"]):
+        raise DesignError(f"--plant stage: {design.name}'s step needs a measured velocity 'v' (design.velocity = "
+                          f"{design.velocity!r}); the stage measures position only: use a design with design.velocity = "
+                          "\"estimated\" (e.g. --preset exp)")
+    if design.delay:
+        raise DesignError(f"--plant stage: design.delay = {design.delay}; the stage applies the command in the sample "
+                          "it is computed (as pt_codegen.experiment does): allowed design.delay = 0")
+
+
+def _builds(base: Design, plan: Plan, classes: dict[str, str], retune: bool,
+            plant: str = "model") -> tuple[dict[tuple, Sources], frozenset[str], dict[tuple, Design]]:
     """Generate and build every design the runs need (one per distinct value of the folded keys)."""
     keys = [k for k in plan.keys if classes[k] == "build"]
     axes = {a.key: a for a in plan.axes}
@@ -68,7 +80,9 @@ def _builds(base: Design, plan: Plan, classes: dict[str, str],
         m = load_manifest(gen)
         names = frozenset(f["name"] for f in m["structs"]["params"]["fields"])
         runtime = names if runtime is None else runtime & names
-        out[combo] = src = Sources.from_dir(gen, m, design)
+        if plant == "stage":
+            _check_stage(design, m)
+        out[combo] = src = Sources.from_dir(gen, m, design, stage=plant == "stage")
         build(src)  # compile here once; local workers find the build
     return out, runtime or frozenset(), designs
 
@@ -84,21 +98,25 @@ def distinct_designs(plan: Plan, classes: dict[str, str]) -> float:
     return math.prod(len(a.values) for a in seen)
 
 
-def make_context(base: Design, plan: Plan, retune: bool, substeps: int = 10, conditions: str = "auto",
-                 traces: bool = False) -> Context:
+def make_context(base: Design, plan: Plan, retune: bool, substeps: int | None = None, conditions: str = "auto",
+                 traces: bool = False, plant: str = "model") -> Context:
     """Everything the chunks need, with every build made; ``conditions``: a mode of
-    :class:`~.outcome.Verdicts` or ``auto`` (``all`` up to AUTO_MAX_DESIGNS distinct designs)."""
+    :class:`~.outcome.Verdicts` or ``auto`` (``all`` up to AUTO_MAX_DESIGNS distinct designs);
+    ``plant``: ``model`` (the plant (2)) or ``stage`` (the simulated stage of pt_codegen.stage);
+    ``substeps``: RK4 sub-steps per sample (default 10 for the model, the stage's own 4)."""
     from ..cbuild import load_manifest as _lm
 
+    if substeps is None:
+        substeps = DEFAULT_SUBSTEPS if plant == "stage" else 10
     gen = generated_dir_for(base)
     runtime0 = frozenset(f["name"] for f in _lm(gen)["structs"]["params"]["fields"])
     classes = Context.classes_of(plan, runtime0, retune)
-    builds, runtime, designs = _builds(base, plan, classes, retune)
+    builds, runtime, designs = _builds(base, plan, classes, retune, plant)
     classes = Context.classes_of(plan, runtime, retune)
     if conditions == "auto":
         conditions = "all" if distinct_designs(plan, classes) <= AUTO_MAX_DESIGNS else "closed"
     verdicts = Verdicts(designs, conditions) if conditions != "none" else None
-    return Context(base, plan, retune, runtime, builds, substeps, conditions, verdicts, traces, classes)
+    return Context(base, plan, retune, runtime, builds, substeps, conditions, verdicts, traces, classes, plant)
 
 
 def _client(workers: int | None, scheduler: str | None, timeout: float):

@@ -12,6 +12,8 @@ Each key falls in one of these classes:
   model, folded in the generated code), unless ``retune``: then they are ``build`` keys too;
 * ``signal``: the scenario's reference, disturbance and ``t_end`` (tabulated once per value);
 * ``state``: the initial plant state; ``noise``: the sensor noise;
+* ``stage``: a parameter of the simulated stage (``stage.bw_alpha``, ``stage.noise_rms``, ...;
+  ``--plant stage`` only);
 * ``build``: folded into the generated code (``design.Ts``, the discretization, the zoh pole
   pattern, ...): one generated design and one build per distinct value.
 
@@ -31,6 +33,8 @@ from ..design import Design, specs_for
 from ..spec import DesignError
 
 EXTRA_KEYS = {"scenario.x0.1": "state", "scenario.x0.2": "state", "sim.noise_std": "noise"}
+STAGE_PREFIX = "stage."
+PLANTS = ("model", "stage")
 TRUE_PLANT = ("plant.a0", "plant.a1", "plant.b0")
 SIGNAL_PREFIX = "scenario."
 _NUM = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
@@ -100,18 +104,39 @@ def parse_axis(text: str, kinds: dict[str, str], monte_carlo: bool = False) -> A
         raise _bad(text, f"{key} takes numbers") from None
 
 
-def key_kinds(design: Design) -> dict[str, str]:
-    """Every key a sweep of ``design`` accepts -> its value kind."""
+def key_kinds(design: Design, plant: str = "model") -> dict[str, str]:
+    """Every key a sweep of ``design`` accepts -> its value kind (``plant``: model or stage)."""
+    from .cstage import STAGE_KEYS
+
     kinds = {p: s.kind for p, s in specs_for(design.scheme).items()
              if s.kind != "vector2" and p not in ("design.name", "design.description", "design.precision")}
     kinds.update({k: "real" for k in EXTRA_KEYS})
+    if plant == "stage":
+        kinds.update({STAGE_PREFIX + k: "real" for k in STAGE_KEYS})
     return kinds
+
+
+def check_plant_keys(texts: list[str], plant: str) -> None:
+    """Refuse a ``--grid`` key the plant does not have: ``stage.*`` without ``--plant stage``; the
+    scenario's disturbance and ``sim.noise_std`` with it (the stage's only disturbance is its
+    hysteresis and clipping; its sensor noise is ``stage.noise_rms``)."""
+    for text in texts:
+        key = text.split("=", 1)[0].strip()
+        if key.startswith(STAGE_PREFIX) and plant != "stage":
+            raise DesignError(f"--grid {text!r}: {key} is a key of the simulated stage; give --plant stage")
+        if plant == "stage" and (key == "sim.noise_std" or key.startswith("scenario.d_")):
+            alt = "stage.noise_rms (the stage's sensor noise, um)" if key == "sim.noise_std" else \
+                "stage.* keys (its only disturbance is the hysteresis and the voltage clipping)"
+            raise DesignError(f"--grid {text!r}: the simulated stage (--plant stage) does not use {key}; "
+                              f"allowed instead: {alt}")
 
 
 def classify(key: str, runtime: set[str], retune: bool) -> str:
     """The class of ``key`` (see the module docstring); ``runtime``: the params struct's members."""
     if key in EXTRA_KEYS:
         return EXTRA_KEYS[key]
+    if key.startswith(STAGE_PREFIX):
+        return "stage"
     if key in TRUE_PLANT:
         return "build" if retune else "plant"
     if key.startswith(SIGNAL_PREFIX):
@@ -130,7 +155,7 @@ def design_overrides(point: dict, base: Design, retune: bool) -> dict[str, objec
     for key, v in point.items():
         if key in ("scenario.x0.1", "scenario.x0.2"):
             x0[int(key[-1]) - 1] = v
-        elif key == "sim.noise_std" or (key in TRUE_PLANT and not retune):
+        elif key == "sim.noise_std" or key.startswith(STAGE_PREFIX) or (key in TRUE_PLANT and not retune):
             continue
         else:
             out[key.replace(".", "__", 1)] = v
@@ -181,6 +206,13 @@ def check_values(plan: Plan, base: Design, retune: bool) -> None:
             if a.key == "sim.noise_std":
                 if not (isinstance(v, float) and math.isfinite(v) and v >= 0):
                     raise DesignError(f"--grid {a.key}: value {v!r} out of range; allowed: >= 0 (um)")
+                continue
+            if a.key.startswith(STAGE_PREFIX):
+                from .cstage import stage_for, stage_problem
+
+                why = stage_problem(stage_for(base, {}, {a.key[len(STAGE_PREFIX):]: v}, 1))
+                if why:
+                    raise DesignError(f"--grid {a.key}={v!r}: out of range: {why}")
                 continue
             try:
                 base.with_values(**design_overrides({a.key: v}, base, True))

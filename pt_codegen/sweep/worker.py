@@ -15,6 +15,7 @@ import numpy as np
 from ..design import Design
 from ..schemes import get_scheme
 from ..spec import DesignError
+from . import cstage
 from .csim import BatchSim, Sources, signal_tables
 from .outcome import METRICS, Verdicts, batch_metrics
 from .plan import TRUE_PLANT, Plan, classify, design_overrides
@@ -34,6 +35,7 @@ class Context:
     verdicts: Verdicts | None = None  # made by the driver (its rows and closed forms)
     traces: bool = False
     classes: dict[str, str] = field(default_factory=dict)
+    plant: str = "model"  # model: the plant (2); stage: the simulated stage of pt_codegen.stage
 
     @staticmethod
     def classes_of(plan: Plan, runtime: frozenset[str], retune: bool) -> dict[str, str]:
@@ -111,6 +113,18 @@ def _signal_key(ctx: Context, r: _Run) -> tuple:
     return ctx.build_key(r.point) + sig
 
 
+def _stages(ctx: Context, runs: list[_Run], members: list[int], ins: list) -> tuple[list, list[int], str]:
+    """The simulated stage of each run (its true plant and stage keys), the noise seeds, and
+    why a run's stage values are refused ('' when none is)."""
+    stages, seeds = [], []
+    for j, x in zip(members, ins):
+        over = {k[len("stage."):]: v for k, v in runs[j].point.items() if ctx.classes[k] == "stage"}
+        true = {k: x[1][k] for k in ("a0", "a1", "b0")}
+        stages.append(cstage.stage_for(runs[j].design, true, over, ctx.substeps))
+        seeds.append(ctx.plan.noise_seed(runs[j].index))
+    return stages, seeds, next((w for w in map(cstage.stage_problem, stages) if w), "")
+
+
 def _simulate(ctx: Context, runs: list[_Run], members: list[int], key: tuple, noisy: bool, res: dict,
               traces: dict) -> None:
     """Runs ``members`` (sharing their signals and build) through the simulator, into ``res``."""
@@ -119,8 +133,22 @@ def _simulate(ctx: Context, runs: list[_Run], members: list[int], key: tuple, no
     ins = [_inputs(ctx, runs[j]) for j in members]
     n = ins[0][4]
     tables = _lru(_TABLES, key + (n, ctx.substeps), lambda: signal_tables(first.design, n, ctx.substeps), 8)
-    trace, done = sim.batch([x[0] for x in ins], [x[1] for x in ins],
-                            [ctx.plan.noise_seed(runs[j].index) if noisy else 0 for j in members], tables, n, ctx.substeps)
+    if ctx.plant == "stage":
+        stages, seeds, why = _stages(ctx, runs, members, ins)
+        if why:  # a range of stage keys crossed (v_min >= v_max): those runs are refused one by one
+            good = [j for j, st in zip(members, stages) if not cstage.stage_problem(st)]
+            for j, st in zip(members, stages):
+                runs[j].error = cstage.stage_problem(st)
+            if good:
+                _simulate(ctx, runs, good, key, noisy, res, traces)
+            return
+        structs = [cstage.struct_values(st, (x[1]["x1_0"], x[1]["x2_0"])) for st, x in zip(stages, ins)]
+        trace, done = sim.stage_batch([x[0] for x in ins], structs,
+                                      cstage.noise_table(stages, seeds, n), tables[0], n, ctx.substeps)
+    else:
+        trace, done = sim.batch([x[0] for x in ins], [x[1] for x in ins],
+                                [ctx.plan.noise_seed(runs[j].index) if noisy else 0 for j in members], tables, n,
+                                ctx.substeps)
     got = batch_metrics(trace, done, np.array([x[2] for x in ins]), np.array([x[3] for x in ins]))
     for name, values in got.items():
         res[name][members] = values
