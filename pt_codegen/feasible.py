@@ -18,6 +18,7 @@ message naming the keys and the allowed range instead of failing deep inside a c
 """
 from __future__ import annotations
 
+import functools
 import math
 
 from .schemes import get_scheme
@@ -84,16 +85,28 @@ def _representable(x: float, single: bool) -> bool:
 def _check_zoh_constants(design, where: str, observer: bool) -> None:
     """The ZOH model's constants (and, for the zoh ``observer``, its Ackermann vectors and
     roots) are numbers the C can hold."""
-    from .zoh import zoh_data
-
     found = observer_polynomial(design) if observer else None
     keys = "design.Ts, plant.a0, plant.a1, plant.b0" + (", " + ", ".join(found[1]) if found else "")
     # only the zoh observer reads the polynomial; the implicit law alone does not
     poly = found[0] if found else [1.0, 3.0, 3.0, 1.0]
+    why = _zoh_problem(design.param("a0"), design.param("a1"), design.param("b0"), design.Ts,
+                       tuple(float(c) for c in poly), observer, design.precision == "single")
+    if why:
+        raise DesignError(f"{where}: keys {keys}: {why}")
+
+
+@functools.lru_cache(maxsize=512)
+def _zoh_problem(a0: float, a1: float, b0: float, ts: float, poly: tuple[float, ...], observer: bool,
+                 single: bool) -> str:
+    """Why the ZOH constants of these numbers cannot be used ('' when they can).  Cached: the
+    mpmath computation takes ~15 ms, and a gain sweep validates many designs that share their
+    plant model, sample time and observer polynomial."""
+    from .zoh import zoh_data
+
     try:
-        data = zoh_data(design.param("a0"), design.param("a1"), design.param("b0"), design.Ts, poly, require_hurwitz=observer)
+        data = zoh_data(a0, a1, b0, ts, list(poly), require_hurwitz=observer)
     except (ArithmeticError, ValueError) as exc:
-        raise DesignError(f"{where}: keys {keys}: the exact ZOH model cannot be computed for these values ({exc})") from None
+        return f"the exact ZOH model cannot be computed for these values ({exc})"
     named = [(f"Phi_{i + 1}{j + 1}", x) for i, r in enumerate(data.phi) for j, x in enumerate(r)]
     named += [(f"Bd_{i + 1}", x) for i, x in enumerate(data.bd)]
     named += [(f"Gam_{i + 1}{j + 1}", x) for i, r in enumerate(data.gam) for j, x in enumerate(r)]
@@ -101,12 +114,12 @@ def _check_zoh_constants(design, where: str, observer: bool) -> None:
         named += [(f"Ack{k}_{i + 1}", x) for k, v in enumerate(data.ack) for i, x in enumerate(v)]
         named += [(f"root_r{i + 1}", x) for i, x in enumerate(data.real_roots)]
         named += [(f"root_{c}{i + 1}", x) for i, ab in enumerate(data.complex_roots) for c, x in zip("ab", ab)]
-    single = design.precision == "single"
     for name, x in named:
         if not _representable(x, single):
             what = "float32" if single else "double"
-            raise DesignError(f"{where}: keys {keys}: the ZOH observer's constant {name} = {x!r} is not a normal {what} "
-                              "number (overflow or underflow); bring these values closer to the presets'")
+            return (f"the ZOH observer's constant {name} = {x!r} is not a normal {what} number (overflow or "
+                    "underflow); bring these values closer to the presets'")
+    return ""
 
 
 def check_feasible(design, where: str) -> None:

@@ -32,7 +32,8 @@ def add_parser(sub) -> None:
     g.add_argument("--workers", type=int, metavar="N", help="LocalCluster of N worker processes (default: one per core)")
     g.add_argument("--scheduler", metavar="ADDR", help="address of a running Dask scheduler (tcp://host:port)")
     p.add_argument("--timeout", type=float, default=10.0, metavar="S", help="seconds to reach --scheduler (default 10)")
-    p.add_argument("--chunk", type=int, default=64, metavar="N", help="runs per Dask task (default 64)")
+    p.add_argument("--chunk", type=int, metavar="N",
+                   help="runs per Dask task (default: about 16 tasks per worker, 64 to 1024 runs; 64 with --traces)")
     p.add_argument("--plant", choices=PLANTS, default="model",
                    help="the true plant: model (default: the plant (2), with the scenario's disturbance and "
                         "sim.noise_std) or stage (the simulated piezo stage of pt_codegen/stage.py: Bouc-Wen hysteresis, "

@@ -16,6 +16,7 @@ the functions the Python simulation uses, at every time it uses them.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib.util
 import sys
@@ -291,8 +292,9 @@ class Sources:
             text += stage_source(self.manifest, self.stage, len(TRACE), float_literal(DIVERGED_UM))
         return text
 
-    @property
+    @functools.cached_property
     def key(self) -> str:
+        """The hash of everything built (computed once: every batch looks its simulator up by it)."""
         text = self.header + self.source + self.sim_source()
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 

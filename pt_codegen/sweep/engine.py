@@ -17,7 +17,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
@@ -144,16 +143,9 @@ def _client(workers: int | None, scheduler: str | None, timeout: float):
     return Client(cluster), cluster
 
 
-def _table(cols: dict, schema: pa.Schema | None) -> pa.Table:
-    df = pd.DataFrame(cols)
-    for c in df.columns:
-        if c.startswith("holds:"):
-            df[c] = df[c].astype("boolean")
-    return pa.Table.from_pandas(df, schema=schema, preserve_index=False)
-
-
 class _Writer:
-    """Appends chunks, in run order, to results.csv and results.parquet (and traces/ if asked)."""
+    """Appends chunks, in run order, to results.csv and results.parquet (and traces/ if asked).
+    The rows come formatted from the workers (:func:`.rows.chunk_rows`): the driver appends."""
 
     def __init__(self, out: Path) -> None:
         self.out = out
@@ -163,14 +155,15 @@ class _Writer:
         self.rows = 0
 
     def write(self, part: dict, start: int) -> None:
-        table = _table(part["columns"], self.schema)
+        table = part["table"]
         if self.pq is None:
-            self.schema = table.schema.remove_metadata()
-            table = table.replace_schema_metadata(None)
+            self.schema = table.schema
             self.pq = pq.ParquetWriter(self.out / RESULTS[1], self.schema)
+        elif table.schema != self.schema:  # e.g. a column that is all empty in this chunk
+            table = table.cast(self.schema)
         self.pq.write_table(table)
-        table.to_pandas().to_csv(self.csv, header=self.rows == 0, index=False, float_format="%.17g",
-                                 lineterminator="\n")
+        text = part["csv"]
+        self.csv.write(text if self.rows == 0 else text[text.index("\n") + 1:])
         self.rows += table.num_rows
         if part["traces"]:
             tdir = self.out / "traces"
@@ -229,10 +222,25 @@ def _drain(done_parts: dict, next_start: int, writer: "_Writer", guard: "_Guard"
     return next_start
 
 
+#: Chunks per worker when the chunk size is automatic: few enough that Dask's per-task cost and
+#: the driver's per-chunk writes stay small beside the work, enough to balance the workers.
+CHUNKS_PER_WORKER = 16
+#: Bounds of the automatic chunk size (runs); with traces kept the lower one (they are big).
+CHUNK_MIN, CHUNK_MAX = 64, 1024
+
+
+def auto_chunk(total: int, workers: int, traces: bool) -> int:
+    """Runs per task when ``--chunk`` is not given."""
+    if traces:
+        return CHUNK_MIN
+    return max(CHUNK_MIN, min(CHUNK_MAX, math.ceil(total / (CHUNKS_PER_WORKER * max(workers, 1)))))
+
+
 def run_sweep(ctx: Context, out: Path, workers: int | None = None, scheduler: str | None = None,
-              chunk: int = 64, progress: bool = True, timeout: float = 10.0, on_chunk=None) -> Outcome:
-    """Run every run of ``ctx.plan`` on Dask; rows to ``out``.  ``on_chunk(part)`` sees each
-    chunk once written (the summary's running totals)."""
+              chunk: int | None = None, progress: bool = True, timeout: float = 10.0, on_chunk=None) -> Outcome:
+    """Run every run of ``ctx.plan`` on Dask; rows to ``out``.  ``chunk``: runs per task (default
+    :func:`auto_chunk`); ``on_chunk(part)`` sees each chunk once written (the summary's running
+    totals)."""
     from distributed import as_completed
     from tqdm import tqdm
 
@@ -242,7 +250,7 @@ def run_sweep(ctx: Context, out: Path, workers: int | None = None, scheduler: st
     out.mkdir(parents=True, exist_ok=True)
     writer = _Writer(out)
     t0, c0 = time.perf_counter(), time.process_time()
-    pending = list(reversed(_chunks(total, chunk)))
+    pending: list[tuple[int, int]] = []
     bar = tqdm(total=total, unit="run", disable=not progress, dynamic_ncols=True, smoothing=0.1)
     futures = {}
     cpu0: dict = {}
@@ -252,6 +260,7 @@ def run_sweep(ctx: Context, out: Path, workers: int | None = None, scheduler: st
     old_handler = signal.signal(signal.SIGINT, guard.handler) if signal.getsignal(signal.SIGINT) is signal.default_int_handler else None
     try:
         result.workers = len(client.scheduler_info()["workers"])
+        pending = list(reversed(_chunks(total, chunk or auto_chunk(total, result.workers, ctx.traces))))
         cpu0 = client.run(time.process_time)
         ctx_f = client.scatter(ctx, broadcast=True)
         inflight = max(2, 3 * max(result.workers, 1))

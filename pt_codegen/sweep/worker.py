@@ -18,6 +18,7 @@ from ..spec import DesignError
 from . import cstage
 from .csim import BatchSim, Sources, signal_tables
 from .outcome import METRICS, Verdicts, batch_metrics
+from .rows import chunk_rows
 from .plan import TRUE_PLANT, Plan, classify, design_overrides
 
 
@@ -158,7 +159,8 @@ def _simulate(ctx: Context, runs: list[_Run], members: list[int], key: tuple, no
 
 
 def run_chunk(ctx: Context, start: int, stop: int) -> dict:
-    """Runs start..stop-1: {'columns': {name: array}, 'traces': {...} or None}."""
+    """Runs start..stop-1: {'columns': {name: values}, 'table': the rows as an Arrow table, 'csv':
+    the same as CSV text (header first), 'traces': {...} or None}."""
     runs = [_prepare(ctx, i) for i in range(start, stop)]
     m = len(runs)
     res = {name: np.full(m, np.nan) for name in METRICS}
@@ -183,4 +185,5 @@ def run_chunk(ctx: Context, start: int, stop: int) -> dict:
         for k in ver.keys:
             cols["holds:" + k] = [p.get(k) for p in per]
     cols["error"] = [r.error for r in runs]
-    return {"columns": cols, "traces": traces if ctx.traces else None}
+    table, csv = chunk_rows(cols)
+    return {"columns": cols, "table": table, "csv": csv, "traces": traces if ctx.traces else None}
