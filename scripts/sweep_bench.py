@@ -4,8 +4,11 @@
 1. Per run, on one core (CPU time of this process): ``simulate_sampled`` (what ``simulate --rate
    sampled`` runs once the design is generated: the generated C through cffi, the plant by
    Python RK4) against the sweep's chunk function (batch simulator in C, metrics, closed-form
-   verdicts) and the bare C simulator call; the blocks alternate, medians are reported.
-2. Scaling: the same grid through Dask with 1 and 2 worker processes (wall time).
+   verdicts) and the bare C simulator call; the blocks alternate, medians are reported.  The same
+   for the simulated stage: ``simulate_on_stage`` against the batch simulator's stage.
+2. Scaling: the same grid through Dask with 1 and 2 worker processes (wall time), alternating;
+   with ``--quiet-wait S`` each waits up to S seconds for the 1-min load to fall below
+   ``--quiet-load`` (other sessions share the machine), and the load is reported.
 3. A large sweep (>= 10^4 runs) through the command itself, its wall time and its table.
 
 It rewrites the part of docs/sweep.md between the ``<!-- sweep-bench:begin -->`` and
@@ -33,7 +36,8 @@ from pt_codegen.docblock import replace_block  # noqa: E402
 from pt_codegen.simulate import simulate_sampled  # noqa: E402
 from pt_codegen.steppers import generated_dir_for, make_stepper  # noqa: E402
 from pt_codegen.sweep.csim import BatchSim, Sources, signal_tables  # noqa: E402
-from pt_codegen.sweep.engine import make_context, run_sweep  # noqa: E402
+from pt_codegen.sweep.cstage import DEFAULT_SUBSTEPS  # noqa: E402
+from pt_codegen.sweep.engine import auto_chunk, make_context, run_sweep  # noqa: E402
 from pt_codegen.sweep.plan import Plan, key_kinds, parse_axis  # noqa: E402
 from pt_codegen.sweep.worker import run_chunk  # noqa: E402
 
@@ -70,7 +74,28 @@ def per_run(design, blocks: int, py_runs: int, chunk: int) -> dict:
             "python_all": py, "sweep_all": sw, "t_end": design.get("scenario.t_end"), "n": n}
 
 
-def scaling(design, workers: int, chunk: int) -> tuple[float, float, float]:
+def per_run_stage(blocks: int) -> dict:
+    """CPU seconds per run on the simulated stage (--plant stage, preset exp): the Python stage
+    (simulate_on_stage) against the batch simulator's stage (32 runs per call)."""
+    from pt_codegen.sweep import cstage
+
+    design = load_design("pteso_ptsmc", "exp")
+    stepper = make_stepper(design)
+    gen = generated_dir_for(design)
+    sim = BatchSim(Sources.from_dir(gen, load_manifest(gen), design, stage=True))
+    n = int(round(design.get("scenario.t_end") / design.Ts))
+    ref = signal_tables(design, n, 1)[0]
+    st = cstage.stage_for(design, {}, {}, cstage.DEFAULT_SUBSTEPS)
+    structs = [cstage.struct_values(st, (0.0, 0.0))] * 32
+    py, c = [], []
+    for b in range(blocks):
+        py.append(_cpu(lambda: cstage.python_run(design, st, b, n, stepper=stepper)))
+        noise = cstage.noise_table([st] * 32, list(range(32)), n)
+        c.append(_cpu(lambda: sim.stage_batch([{}] * 32, structs, noise, ref, n, cstage.DEFAULT_SUBSTEPS)) / 32)
+    return {"python": statistics.median(py), "c": statistics.median(c), "t_end": design.get("scenario.t_end"), "n": n}
+
+
+def scaling(design, workers: int, chunk: int | None) -> tuple[float, float, float]:
     """(wall s, CPU s of the worker processes, CPU s of the driver) of the GRID sweep on
     ``workers`` workers."""
     kinds = key_kinds(design)
@@ -113,17 +138,49 @@ def lost_line(out: Path, design) -> str:
             "limits.y_abs_max): all with " + ", ".join(rng(k) for k in ("controller.k1", "plant.a0", "plant.b0")) + ".\n\n")
 
 
+def _wait_quiet(load: float, wait: float) -> float:
+    """Wait up to ``wait`` s for the 1-min load average to fall below ``load``; the load then."""
+    t = time.monotonic()
+    while os.getloadavg()[0] >= load and time.monotonic() - t < wait:
+        time.sleep(5)
+    return os.getloadavg()[0]
+
+
 def _load() -> str:
     return "%.1f, %.1f, %.1f" % os.getloadavg()
 
 
-def section(p: dict, walls: dict, big: tuple, summary: str, loads: list[str]) -> str:
-    rate = lambda s: p["t_end"] / s  # noqa: E731  closed-loop seconds per core-second
-    w1, w2 = (statistics.median(x[0] for x in walls[w]) for w in (1, 2))
-    c1, c2 = (statistics.median(x[1] for x in walls[w]) for w in (1, 2))
-    d1, d2 = (statistics.median(x[2] for x in walls[w]) for w in (1, 2))
+def _scaling_lines(p: dict, walls: dict) -> list[str]:
     runs = p["grid_runs"]
     sim_s = runs * p["t_end"]
+    med = {w: [statistics.median(x[i] for x in walls[w]) for i in range(4)] for w in (1, 2)}
+    w1 = med[1][0]
+    rows = []
+    for w in (1, 2):
+        wall, cpu, drv, load = med[w]
+        rows.append(f"| {w} | {wall:.1f} | {runs / wall:.0f} | {cpu:.1f} | {drv:.1f} | {(cpu + drv) / wall:.2f} | "
+                    f"{sim_s / cpu:.0f} | {sim_s / (cpu + drv):.0f} | {w1 / wall:.2f}x | {load:.1f} |")
+    reps = "; ".join(f"{w} worker(s): " + ", ".join(f"{a:.1f} s wall / {b:.1f} worker CPU s / {c:.1f} driver CPU s "
+                                                     f"(load {d:.1f})" for a, b, c, d in walls[w]) for w in (1, 2))
+    return [
+        f"### Scaling with Dask workers ({runs} runs: {', '.join(f'`{g}`' for g in GRID)})", "",
+        "| workers | wall s | runs/s (wall) | worker CPU s | driver CPU s | cores obtained | closed-loop s per worker "
+        "core-s | closed-loop s per core-s (workers + driver) | wall speed-up | 1-min load before |",
+        "|---|---|---|---|---|---|---|---|---|---|", *rows, "",
+        f"Medians of the repeats (1 and 2 workers alternating): {reps}. Chunks of "
+        f"{auto_chunk(runs, 1, False)} runs with 1 worker and {auto_chunk(runs, 2, False)} with 2 (the default, "
+        "about 16 per worker). LocalCluster start-up is excluded; the worker CPU seconds include everything the "
+        "worker processes did meanwhile (unpickling the context, building designs and verdicts, formatting the "
+        "rows, Dask's own work). \"Cores obtained\" is the CPU time of the workers and the driver over the wall "
+        "time: what the sweep got of the 2 cores. The wall-time speed-up is the ratio of cores obtained times the "
+        "ratio of work per core-second; the latter staying the same with 2 workers as with 1 is what "
+        "near-linear scaling means, the former is bounded by the other jobs sharing the 2 cores (the 1-min load "
+        "average counts them, and this sweep's own processes once it runs).", ""]
+
+
+def section(p: dict, ps: dict, walls: dict, big: tuple, summary: str, loads: list[str]) -> str:
+    rate = lambda s: p["t_end"] / s  # noqa: E731  closed-loop seconds per core-second
+    srate = lambda s: ps["t_end"] / s  # noqa: E731
     lines = [
         f"Measured by `scripts/sweep_bench.py` (`make sweep-bench`) on {platform.machine()}, {os.cpu_count()} cores, "
         f"Python {platform.python_version()}. **The machine's 2 cores are shared with other agents' jobs while this "
@@ -135,25 +192,19 @@ def section(p: dict, walls: dict, big: tuple, summary: str, loads: list[str]) ->
         "|---|---|---|---|",
         f"| `simulate --rate sampled` (simulate_sampled: generated C via cffi, plant in Python) | {1e3 * p['python']:.2f} | "
         f"{rate(p['python']):.1f} | 1 |",
-        f"| sweep chunk (batch simulator in C + metrics + closed-form verdicts, per run) | {1e3 * p['sweep']:.3f} | "
-        f"{rate(p['sweep']):.0f} | {p['python'] / p['sweep']:.0f}x |",
+        f"| sweep chunk (batch simulator in C + metrics + closed-form verdicts + formatted rows, per run) | "
+        f"{1e3 * p['sweep']:.3f} | {rate(p['sweep']):.0f} | {p['python'] / p['sweep']:.0f}x |",
         f"| batch simulator alone (C, 32 runs per call) | {1e3 * p['c']:.3f} | {rate(p['c']):.0f} | "
         f"{p['python'] / p['c']:.0f}x |", "",
         f"Medians of {len(p['python_all'])} alternating blocks; simulate_sampled per block (ms): "
         + ", ".join(f"{1e3 * x:.1f}" for x in p["python_all"]) + "; sweep chunk (ms): "
         + ", ".join(f"{1e3 * x:.3f}" for x in p["sweep_all"]) + ".", "",
-        f"### Scaling with Dask workers ({runs} runs: {', '.join(f'`{g}`' for g in GRID)})", "",
-        "| workers | wall s | runs/s (wall) | worker CPU s | driver CPU s | closed-loop s per worker core-s | wall speed-up |",
-        "|---|---|---|---|---|---|---|",
-        f"| 1 | {w1:.1f} | {runs / w1:.0f} | {c1:.1f} | {d1:.1f} | {sim_s / c1:.0f} | 1 |",
-        f"| 2 | {w2:.1f} | {runs / w2:.0f} | {c2:.1f} | {d2:.1f} | {sim_s / c2:.0f} | {w1 / w2:.2f}x |", "",
-        "Medians of the repeats (1 and 2 workers alternating): "
-        + "; ".join(f"{w} worker(s) " + ", ".join(f"{a:.1f} s wall / {b:.1f} worker CPU s" for a, b, _ in walls[w])
-                    for w in (1, 2))
-        + ". LocalCluster start-up is excluded; the worker CPU seconds include everything the worker processes did "
-        "meanwhile (unpickling the context, building the verdicts, Dask's own work). Scaling is near-linear when "
-        "the closed-loop seconds per worker core-second stay the same with 2 workers as with 1; the wall-time "
-        "speed-up on this machine is bounded by the other jobs sharing its 2 cores.", "",
+        f"On the simulated stage (`--plant stage`, preset exp, implicit law, {ps['t_end']:g} s = {ps['n']} samples, "
+        f"{DEFAULT_SUBSTEPS} RK4 sub-steps, hysteresis, noise): `simulate_on_stage` (Python stage, generated C "
+        f"step through cffi) {1e3 * ps['python']:.1f} ms per run ({srate(ps['python']):.1f} closed-loop s per "
+        f"core-s), the batch simulator's stage {1e3 * ps['c']:.3f} ms per run ({srate(ps['c']):.0f}), "
+        f"{ps['python'] / ps['c']:.0f}x.", "",
+        *_scaling_lines(p, walls),
         f"### A sweep of {big[2]} runs", "",
         f"`{big[1]}` finished in **{big[0]:.0f} s** wall time (command start to exit, 2 workers, including design "
         "generation, compilation, cluster start-up, plots). Its summary:", "",
@@ -166,6 +217,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--doc", type=Path, default=ROOT / "docs" / "sweep.md")
     ap.add_argument("--blocks", type=int, default=7)
     ap.add_argument("--reps", type=int, default=2)
+    ap.add_argument("--quiet-load", type=float, default=1.0, help="1-min load to wait for before a scaling run")
+    ap.add_argument("--quiet-wait", type=float, default=0.0, help="seconds to wait at most for it (default 0)")
     args = ap.parse_args(argv)
     loads = [_load()]
     design = load_design("pteso_ptsmc", "sim-a").with_values(design__controller="explicit")
@@ -174,10 +227,13 @@ def main(argv: list[str] | None = None) -> int:
     kinds = key_kinds(design)
     p["grid_runs"] = len(Plan(tuple(parse_axis(g, kinds) for g in GRID)))
     walls: dict[int, list] = {}
+    ps = per_run_stage(max(3, args.blocks // 2))
+    print(f"stage per run: python {ps['python']:.4f} s, C {ps['c']:.5f} s", flush=True)
     for w in (1, 2) * args.reps:  # alternating, so both see the same load on average
-        walls.setdefault(w, []).append(scaling(design, w, 64))
+        before = _wait_quiet(args.quiet_load, args.quiet_wait)
+        walls.setdefault(w, []).append(scaling(design, w, None) + (before,))
         print(f"{w} worker(s): {walls[w][-1][0]:.1f} s wall, {walls[w][-1][1]:.1f} worker CPU s, "
-              f"{walls[w][-1][2]:.1f} driver CPU s", flush=True)
+              f"{walls[w][-1][2]:.1f} driver CPU s, load {before:.1f} before", flush=True)
     loads.append(_load())
     out = ROOT / "out" / "sweep-big"
     wall, cmd = big_sweep(out, 2)
@@ -193,7 +249,7 @@ def main(argv: list[str] | None = None) -> int:
             shutil.copyfile(out / png, figs / png)
     summary = ("#### What the runs showed\n\n" + body.strip() + "\n\n" + lost_line(out, design) + "\n![flip fraction](sweep/heatmap_flip_fraction_after_T2.png)\n\n"
                "![max e1](sweep/heatmap_max_e1_after_T2.png)")
-    replace_block(args.doc, BEGIN, END, section(p, walls, (wall, cmd, nruns), summary, loads) + "\n", "Sweeps")
+    replace_block(args.doc, BEGIN, END, section(p, ps, walls, (wall, cmd, nruns), summary, loads) + "\n", "Sweeps")
     print(f"wrote {args.doc}")
     return 0
 

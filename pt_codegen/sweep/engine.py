@@ -89,7 +89,7 @@ def _builds(base: Design, plan: Plan, classes: dict[str, str], retune: bool,
 def distinct_designs(plan: Plan, classes: dict[str, str]) -> float:
     """How many distinct controller designs the runs have (inf: a Monte Carlo range of a key the
     controller sees)."""
-    seen = [a for a in plan.axes if classes[a.key] not in ("plant", "noise")]
+    seen = [a for a in plan.axes if classes[a.key] not in ("plant", "noise", "stage")]
     if plan.samples is not None:
         if any(a.is_range for a in seen):
             return float("inf")

@@ -107,7 +107,8 @@ def summary_text(ctx: Context, res, totals: Totals, conditions, plots: list[str]
               + (" -- **interrupted** (Ctrl-C); the finished runs are kept." if res.interrupted else "."), "",
               f"Design: Ts = {b.Ts:g} s, discretization {b.discretization}, controller {b.controller}, velocity "
               f"{b.velocity}; {len(ctx.builds)} build(s) of the batch simulator, {ctx.substeps} RK4 sub-steps per "
-              "sample. " + ("Plant keys change the controller's model too (--retune)." if ctx.retune else
+              "sample. " + ("True plant: the simulated stage of pt_codegen/stage.py (--plant stage: hysteresis, "
+                            "clipped amplifier, noisy quantized sensor). " if ctx.plant == "stage" else "") + ("Plant keys change the controller's model too (--retune)." if ctx.retune else
                             "Plant keys change the true plant only: the controller keeps its model."), "",
               *_axes_text(ctx), "", "## What the runs showed", "",
               f"A run chatters when more than {CHATTER_FLIP:g} of its command increments after T2 alternate in sign.", "",
