@@ -138,6 +138,30 @@ def lost_line(out: Path, design) -> str:
             "limits.y_abs_max): all with " + ", ".join(rng(k) for k in ("controller.k1", "plant.a0", "plant.b0")) + ".\n\n")
 
 
+def _spin(seconds: float, q) -> None:
+    t0, c0 = time.perf_counter(), time.process_time()
+    while time.perf_counter() - t0 < seconds:
+        pass
+    q.put(time.process_time() - c0)
+
+
+def cores_available(processes: int, seconds: float = 3.0) -> float:
+    """CPU seconds per second that ``processes`` busy processes obtain now: what the machine
+    grants this session (its 2 cores are shared with other sessions, which a per-session CPU
+    share divides: under load, a second busy process does not get a second core)."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("spawn")
+    q = ctx.Queue()
+    ps = [ctx.Process(target=_spin, args=(seconds, q)) for _ in range(processes)]
+    for proc in ps:
+        proc.start()
+    cpu = sum(q.get() for _ in ps)
+    for proc in ps:
+        proc.join()
+    return cpu / seconds
+
+
 def _wait_quiet(load: float, wait: float) -> float:
     """Wait up to ``wait`` s for the 1-min load average to fall below ``load``; the load then."""
     t = time.monotonic()
@@ -153,29 +177,33 @@ def _load() -> str:
 def _scaling_lines(p: dict, walls: dict) -> list[str]:
     runs = p["grid_runs"]
     sim_s = runs * p["t_end"]
-    med = {w: [statistics.median(x[i] for x in walls[w]) for i in range(4)] for w in (1, 2)}
+    med = {w: [statistics.median(x[i] for x in walls[w]) for i in range(5)] for w in (1, 2)}
     w1 = med[1][0]
     rows = []
     for w in (1, 2):
-        wall, cpu, drv, load = med[w]
+        wall, cpu, drv, load, avail = med[w]
         rows.append(f"| {w} | {wall:.1f} | {runs / wall:.0f} | {cpu:.1f} | {drv:.1f} | {(cpu + drv) / wall:.2f} | "
-                    f"{sim_s / cpu:.0f} | {sim_s / (cpu + drv):.0f} | {w1 / wall:.2f}x | {load:.1f} |")
+                    f"{avail:.2f} | {sim_s / cpu:.0f} | {sim_s / (cpu + drv):.0f} | {w1 / wall:.2f}x | {load:.1f} |")
     reps = "; ".join(f"{w} worker(s): " + ", ".join(f"{a:.1f} s wall / {b:.1f} worker CPU s / {c:.1f} driver CPU s "
-                                                     f"(load {d:.1f})" for a, b, c, d in walls[w]) for w in (1, 2))
+                                                     f"(load {d:.1f}, {e:.2f} cores)" for a, b, c, d, e in walls[w])
+                     for w in (1, 2))
     return [
         f"### Scaling with Dask workers ({runs} runs: {', '.join(f'`{g}`' for g in GRID)})", "",
-        "| workers | wall s | runs/s (wall) | worker CPU s | driver CPU s | cores obtained | closed-loop s per worker "
-        "core-s | closed-loop s per core-s (workers + driver) | wall speed-up | 1-min load before |",
-        "|---|---|---|---|---|---|---|---|---|---|", *rows, "",
+        "| workers | wall s | runs/s (wall) | worker CPU s | driver CPU s | cores obtained | cores available to as "
+        "many busy processes | closed-loop s per worker core-s | closed-loop s per core-s (workers + driver) | wall "
+        "speed-up | 1-min load before |",
+        "|---|---|---|---|---|---|---|---|---|---|---|", *rows, "",
         f"Medians of the repeats (1 and 2 workers alternating): {reps}. Chunks of "
         f"{auto_chunk(runs, 1, False)} runs with 1 worker and {auto_chunk(runs, 2, False)} with 2 (the default, "
         "about 16 per worker). LocalCluster start-up is excluded; the worker CPU seconds include everything the "
         "worker processes did meanwhile (unpickling the context, building designs and verdicts, formatting the "
         "rows, Dask's own work). \"Cores obtained\" is the CPU time of the workers and the driver over the wall "
-        "time: what the sweep got of the 2 cores. The wall-time speed-up is the ratio of cores obtained times the "
-        "ratio of work per core-second; the latter staying the same with 2 workers as with 1 is what "
-        "near-linear scaling means, the former is bounded by the other jobs sharing the 2 cores (the 1-min load "
-        "average counts them, and this sweep's own processes once it runs).", ""]
+        "time: what the sweep got of the 2 cores; \"cores available\" is what as many busy processes (a spin loop "
+        "each, 3 s) obtained just before (`cores_available`): the machine's bound at that moment. The wall-time "
+        "speed-up is the ratio of cores obtained times the ratio of work per core-second; the latter staying the "
+        "same with 2 workers as with 1 is what near-linear scaling means, the former is bounded by the other "
+        "sessions: the machine divides its 2 cores per session, so under load a second busy process gets no "
+        "second core (measured here: 1 and 2 spinning processes both obtained 0.28 cores at load 11).", ""]
 
 
 def section(p: dict, ps: dict, walls: dict, big: tuple, summary: str, loads: list[str]) -> str:
@@ -231,9 +259,11 @@ def main(argv: list[str] | None = None) -> int:
     print(f"stage per run: python {ps['python']:.4f} s, C {ps['c']:.5f} s", flush=True)
     for w in (1, 2) * args.reps:  # alternating, so both see the same load on average
         before = _wait_quiet(args.quiet_load, args.quiet_wait)
-        walls.setdefault(w, []).append(scaling(design, w, None) + (before,))
+        avail = cores_available(w)
+        walls.setdefault(w, []).append(scaling(design, w, None) + (before, avail))
         print(f"{w} worker(s): {walls[w][-1][0]:.1f} s wall, {walls[w][-1][1]:.1f} worker CPU s, "
-              f"{walls[w][-1][2]:.1f} driver CPU s, load {before:.1f} before", flush=True)
+              f"{walls[w][-1][2]:.1f} driver CPU s, load {before:.1f} before, {avail:.2f} cores for {w} busy "
+              "process(es) just before", flush=True)
     loads.append(_load())
     out = ROOT / "out" / "sweep-big"
     wall, cmd = big_sweep(out, 2)

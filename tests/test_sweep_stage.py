@@ -198,3 +198,32 @@ def test_bad_stage_input_exit_2(tmp_path, capsys, args, says):
     assert rc == 2 and len(lines) == 1 and "Traceback" not in err, err
     assert says in lines[0], lines[0]
     assert not (out / "results.csv").exists()
+
+
+STRICT = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-Wconversion", "-fsyntax-only"]
+
+
+def _strict(src: Sources, gen, text: str | None = None):
+    import subprocess
+    import tempfile
+    from pathlib import Path
+
+    with tempfile.TemporaryDirectory() as tmp:
+        f = Path(tmp) / "sim.c"
+        f.write_text(src.sim_source() if text is None else text)
+        return subprocess.run(["gcc", *STRICT, f"-I{gen}", str(f)], capture_output=True, text=True)
+
+
+@pytest.mark.parametrize("over", [{}, {"design__delay": "1"}, {"design__precision": "single"}], ids=str)
+def test_batch_simulator_is_strict_clean(over):
+    """The batch simulator's C (plant model and stage) compiles under the project's strict flags;
+    the planted defect: without its (void) of the delay buffer, -Werror rejects it."""
+    require_compiler("gcc")
+    design = load_design("pteso_ptsmc", "exp").with_values(**over)
+    gen = generated_dir_for(design)
+    src = Sources.from_dir(gen, load_manifest(gen), design, stage=True)
+    res = _strict(src, gen)
+    assert res.returncode == 0, res.stderr
+    if not over:
+        bad = _strict(src, gen, src.sim_source().replace("(void)held;", ""))
+        assert bad.returncode != 0 and "held" in bad.stderr

@@ -205,6 +205,7 @@ static void ptc_sweep_lanes(int32_t w, const {a['pa']} *p, const ptc_sweep_scena
     uint64_t rng[PTC_LANES];
     int live[PTC_LANES];
     int32_t k, j, r;
+    (void)held; /* read only with a one-sample delay */
     for (r = 0; r < w; ++r) {{
         {a['init']}(&st[r], &p[r]);
         x1[r] = s[r].x1_0; x2[r] = s[r].x2_0; u[r] = 0.0; held[r] = {held0};
