@@ -227,3 +227,19 @@ def test_batch_simulator_is_strict_clean(over):
     if not over:
         bad = _strict(src, gen, src.sim_source().replace("(void)held;", ""))
         assert bad.returncode != 0 and "held" in bad.stderr
+
+
+def test_crossed_stage_limits_refuse_that_run_only(exp):
+    """stage.v_min and stage.v_max each allowed, but crossed in one run: that run gets its error
+    (and no figures), the others are simulated."""
+    from pt_codegen.sweep.engine import make_context
+    from pt_codegen.sweep.plan import Plan, check_values, key_kinds, parse_axis
+    from pt_codegen.sweep.worker import run_chunk
+
+    require_compiler("gcc")
+    kinds = key_kinds(exp, "stage")
+    plan = Plan(tuple(parse_axis(g, kinds) for g in ("stage.v_min=-20,60", "stage.v_max=50,120")))
+    check_values(plan, exp, False)  # each value alone is allowed
+    rows = run_chunk(make_context(exp, plan, False, conditions="none", plant="stage"), 0, len(plan))["columns"]
+    assert rows["error"] == ["", "", "stage.v_max = 50.0: allowed > stage.v_min = 60.0", ""]
+    assert np.isnan(rows["max_e1_after_T2"][2]) and np.isfinite(rows["max_e1_after_T2"][[0, 1, 3]]).all()
