@@ -142,8 +142,9 @@ sweep-demo: $(STAMP)
 	@sed -n '/^### `sampled.sliding_loop`/,/^| fails/p' $(SWEEP_DEMO)/summary.md
 	@echo "results, summary and plots in $(SWEEP_DEMO)/"
 
+# SWEEP_BENCH_ARGS="--quiet-wait 600": wait up to 10 min for a quiet machine before each scaling run
 sweep-bench: $(STAMP)
-	$(PY) scripts/sweep_bench.py
+	$(PY) scripts/sweep_bench.py $(SWEEP_BENCH_ARGS)
 
 clean:
 	rm -rf out build *.egg-info .pytest_cache
