@@ -9,8 +9,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from . import add_design_args, load_from_args
-from ..sweep.plan import PLANTS
+from pt_codegen.commands import add_design_args, load_from_args
+from pt_codegen.sim.sweep.plan import PLANTS
 
 
 def add_parser(sub) -> None:
@@ -36,7 +36,7 @@ def add_parser(sub) -> None:
                    help="runs per Dask task (default: about 16 tasks per worker, 64 to 1024 runs; 64 with --traces)")
     p.add_argument("--plant", choices=PLANTS, default="model",
                    help="the true plant: model (default: the plant (2), with the scenario's disturbance and "
-                        "sim.noise_std) or stage (the simulated piezo stage of pt_codegen/stage.py: Bouc-Wen hysteresis, "
+                        "sim.noise_std) or stage (the simulated piezo stage of pt_codegen/model/stage.py: Bouc-Wen hysteresis, "
                         "x10 amplifier clipped to -20..120 V, noisy quantized sensor; plant.* keys set its mechanics, "
                         "stage.amp_gain, v_min, v_max, bw_alpha, bw_B, bw_G, noise_rms, quantum, dv_max the rest; needs "
                         "a design that estimates the velocity, e.g. --preset exp)")
@@ -54,8 +54,8 @@ def add_parser(sub) -> None:
 
 
 def _check_args(args: argparse.Namespace) -> None:
-    from ..spec import DesignError
-    from ..sweep.engine import RESULTS
+    from pt_codegen.design.spec import DesignError
+    from pt_codegen.sim.sweep.engine import RESULTS
 
     for name, lo in (("samples", 1), ("workers", 1), ("chunk", 1), ("substeps", 1)):
         v = getattr(args, name)
@@ -70,9 +70,9 @@ def _check_args(args: argparse.Namespace) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..sweep.engine import TaskFailed, make_context, run_sweep
-    from ..sweep.plan import Plan, check_plant_keys, check_values, key_kinds, parse_axis
-    from ..sweep.report import Totals, write_report
+    from pt_codegen.sim.sweep.engine import TaskFailed, make_context, run_sweep
+    from pt_codegen.sim.sweep.plan import Plan, check_plant_keys, check_values, key_kinds, parse_axis
+    from pt_codegen.sim.sweep.report import Totals, write_report
 
     _check_args(args)
     base = load_from_args(args)
@@ -81,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
     axes = tuple(parse_axis(g, kinds, args.samples is not None) for g in args.grid)
     dup = {a.key for a in axes if sum(b.key == a.key for b in axes) > 1}
     if dup:
-        from ..spec import DesignError
+        from pt_codegen.design.spec import DesignError
         raise DesignError(f"--grid: key {sorted(dup)[0]!r} given twice")
     plan = Plan(axes, args.samples, args.seed)
     check_values(plan, base, args.retune)
