@@ -26,7 +26,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 import sympy as sp
 
-from pt_codegen.model import scenario
+from pt_codegen.model import signals
 from pt_codegen.backends.c.printer import CPrinter
 from pt_codegen.design.design import Design
 from pt_codegen.lowering.nodes import Let, Return, Var
@@ -231,7 +231,7 @@ class ScenarioReference:
     title: str = "scenario reference"
 
     def numeric(self):
-        return scenario.numeric(scenario.reference_derivatives(self.design))
+        return signals.numeric(signals.reference_derivatives(self.design))
 
 
 def python_run(design: Design, stage: StageParams, seed: int, n: int, stepper=None) -> np.ndarray:
