@@ -17,7 +17,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
@@ -26,6 +25,7 @@ from pt_codegen.design.design import Design
 from pt_codegen.design.spec import DesignError
 from pt_codegen.backends.steppers import generated_dir_for
 from pt_codegen.sim.sweep.csim import Sources, build
+from pt_codegen.sim.sweep.cstage import DEFAULT_SUBSTEPS
 from pt_codegen.sim.sweep.outcome import AUTO_MAX_DESIGNS, Verdicts
 from pt_codegen.sim.sweep.plan import Plan, design_overrides
 from pt_codegen.sim.sweep.worker import Context, run_chunk
@@ -47,8 +47,19 @@ class Outcome:
     files: list[Path] = field(default_factory=list)
 
 
-def _builds(base: Design, plan: Plan, classes: dict[str, str],
-            retune: bool) -> tuple[dict[tuple, Sources], frozenset[str], dict[tuple, Design]]:
+def _check_stage(design: Design, m: dict) -> None:
+    """Refuse a design the simulated stage cannot run (as simulate_on_stage refuses it)."""
+    if any(f["name"] == "v" for f in m["structs"]["input"]["fields"]):
+        raise DesignError(f"--plant stage: {design.name}'s step needs a measured velocity 'v' (design.velocity = "
+                          f"{design.velocity!r}); the stage measures position only: use a design with design.velocity = "
+                          "\"estimated\" (e.g. --preset exp)")
+    if design.delay:
+        raise DesignError(f"--plant stage: design.delay = {design.delay}; the stage applies the command in the sample "
+                          "it is computed (as pt_codegen.sim.experiment does): allowed design.delay = 0")
+
+
+def _builds(base: Design, plan: Plan, classes: dict[str, str], retune: bool,
+            plant: str = "model") -> tuple[dict[tuple, Sources], frozenset[str], dict[tuple, Design]]:
     """Generate and build every design the runs need (one per distinct value of the folded keys)."""
     keys = [k for k in plan.keys if classes[k] == "build"]
     axes = {a.key: a for a in plan.axes}
@@ -68,7 +79,9 @@ def _builds(base: Design, plan: Plan, classes: dict[str, str],
         m = load_manifest(gen)
         names = frozenset(f["name"] for f in m["structs"]["params"]["fields"])
         runtime = names if runtime is None else runtime & names
-        out[combo] = src = Sources.from_dir(gen, m, design)
+        if plant == "stage":
+            _check_stage(design, m)
+        out[combo] = src = Sources.from_dir(gen, m, design, stage=plant == "stage")
         build(src)  # compile here once; local workers find the build
     return out, runtime or frozenset(), designs
 
@@ -76,7 +89,7 @@ def _builds(base: Design, plan: Plan, classes: dict[str, str],
 def distinct_designs(plan: Plan, classes: dict[str, str]) -> float:
     """How many distinct controller designs the runs have (inf: a Monte Carlo range of a key the
     controller sees)."""
-    seen = [a for a in plan.axes if classes[a.key] not in ("plant", "noise")]
+    seen = [a for a in plan.axes if classes[a.key] not in ("plant", "noise", "stage")]
     if plan.samples is not None:
         if any(a.is_range for a in seen):
             return float("inf")
@@ -84,21 +97,25 @@ def distinct_designs(plan: Plan, classes: dict[str, str]) -> float:
     return math.prod(len(a.values) for a in seen)
 
 
-def make_context(base: Design, plan: Plan, retune: bool, substeps: int = 10, conditions: str = "auto",
-                 traces: bool = False) -> Context:
+def make_context(base: Design, plan: Plan, retune: bool, substeps: int | None = None, conditions: str = "auto",
+                 traces: bool = False, plant: str = "model") -> Context:
     """Everything the chunks need, with every build made; ``conditions``: a mode of
-    :class:`~.outcome.Verdicts` or ``auto`` (``all`` up to AUTO_MAX_DESIGNS distinct designs)."""
+    :class:`~.outcome.Verdicts` or ``auto`` (``all`` up to AUTO_MAX_DESIGNS distinct designs);
+    ``plant``: ``model`` (the plant (2)) or ``stage`` (the simulated stage of pt_codegen.model.stage);
+    ``substeps``: RK4 sub-steps per sample (default 10 for the model, the stage's own 4)."""
     from pt_codegen.backends.c.build import load_manifest as _lm
 
+    if substeps is None:
+        substeps = DEFAULT_SUBSTEPS if plant == "stage" else 10
     gen = generated_dir_for(base)
     runtime0 = frozenset(f["name"] for f in _lm(gen)["structs"]["params"]["fields"])
     classes = Context.classes_of(plan, runtime0, retune)
-    builds, runtime, designs = _builds(base, plan, classes, retune)
+    builds, runtime, designs = _builds(base, plan, classes, retune, plant)
     classes = Context.classes_of(plan, runtime, retune)
     if conditions == "auto":
         conditions = "all" if distinct_designs(plan, classes) <= AUTO_MAX_DESIGNS else "closed"
     verdicts = Verdicts(designs, conditions) if conditions != "none" else None
-    return Context(base, plan, retune, runtime, builds, substeps, conditions, verdicts, traces, classes)
+    return Context(base, plan, retune, runtime, builds, substeps, conditions, verdicts, traces, classes, plant)
 
 
 def _client(workers: int | None, scheduler: str | None, timeout: float):
@@ -126,16 +143,9 @@ def _client(workers: int | None, scheduler: str | None, timeout: float):
     return Client(cluster), cluster
 
 
-def _table(cols: dict, schema: pa.Schema | None) -> pa.Table:
-    df = pd.DataFrame(cols)
-    for c in df.columns:
-        if c.startswith("holds:"):
-            df[c] = df[c].astype("boolean")
-    return pa.Table.from_pandas(df, schema=schema, preserve_index=False)
-
-
 class _Writer:
-    """Appends chunks, in run order, to results.csv and results.parquet (and traces/ if asked)."""
+    """Appends chunks, in run order, to results.csv and results.parquet (and traces/ if asked).
+    The rows come formatted from the workers (:func:`.rows.chunk_rows`): the driver appends."""
 
     def __init__(self, out: Path) -> None:
         self.out = out
@@ -145,14 +155,15 @@ class _Writer:
         self.rows = 0
 
     def write(self, part: dict, start: int) -> None:
-        table = _table(part["columns"], self.schema)
+        table = part["table"]
         if self.pq is None:
-            self.schema = table.schema.remove_metadata()
-            table = table.replace_schema_metadata(None)
+            self.schema = table.schema
             self.pq = pq.ParquetWriter(self.out / RESULTS[1], self.schema)
+        elif table.schema != self.schema:  # e.g. a column that is all empty in this chunk
+            table = table.cast(self.schema)
         self.pq.write_table(table)
-        table.to_pandas().to_csv(self.csv, header=self.rows == 0, index=False, float_format="%.17g",
-                                 lineterminator="\n")
+        text = part["csv"]
+        self.csv.write(text if self.rows == 0 else text[text.index("\n") + 1:])
         self.rows += table.num_rows
         if part["traces"]:
             tdir = self.out / "traces"
@@ -211,10 +222,25 @@ def _drain(done_parts: dict, next_start: int, writer: "_Writer", guard: "_Guard"
     return next_start
 
 
+#: Chunks per worker when the chunk size is automatic: few enough that Dask's per-task cost and
+#: the driver's per-chunk writes stay small beside the work, enough to balance the workers.
+CHUNKS_PER_WORKER = 16
+#: Bounds of the automatic chunk size (runs); with traces kept the lower one (they are big).
+CHUNK_MIN, CHUNK_MAX = 64, 1024
+
+
+def auto_chunk(total: int, workers: int, traces: bool) -> int:
+    """Runs per task when ``--chunk`` is not given."""
+    if traces:
+        return CHUNK_MIN
+    return max(CHUNK_MIN, min(CHUNK_MAX, math.ceil(total / (CHUNKS_PER_WORKER * max(workers, 1)))))
+
+
 def run_sweep(ctx: Context, out: Path, workers: int | None = None, scheduler: str | None = None,
-              chunk: int = 64, progress: bool = True, timeout: float = 10.0, on_chunk=None) -> Outcome:
-    """Run every run of ``ctx.plan`` on Dask; rows to ``out``.  ``on_chunk(part)`` sees each
-    chunk once written (the summary's running totals)."""
+              chunk: int | None = None, progress: bool = True, timeout: float = 10.0, on_chunk=None) -> Outcome:
+    """Run every run of ``ctx.plan`` on Dask; rows to ``out``.  ``chunk``: runs per task (default
+    :func:`auto_chunk`); ``on_chunk(part)`` sees each chunk once written (the summary's running
+    totals)."""
     from distributed import as_completed
     from tqdm import tqdm
 
@@ -224,7 +250,7 @@ def run_sweep(ctx: Context, out: Path, workers: int | None = None, scheduler: st
     out.mkdir(parents=True, exist_ok=True)
     writer = _Writer(out)
     t0, c0 = time.perf_counter(), time.process_time()
-    pending = list(reversed(_chunks(total, chunk)))
+    pending: list[tuple[int, int]] = []
     bar = tqdm(total=total, unit="run", disable=not progress, dynamic_ncols=True, smoothing=0.1)
     futures = {}
     cpu0: dict = {}
@@ -234,6 +260,7 @@ def run_sweep(ctx: Context, out: Path, workers: int | None = None, scheduler: st
     old_handler = signal.signal(signal.SIGINT, guard.handler) if signal.getsignal(signal.SIGINT) is signal.default_int_handler else None
     try:
         result.workers = len(client.scheduler_info()["workers"])
+        pending = list(reversed(_chunks(total, chunk or auto_chunk(total, result.workers, ctx.traces))))
         cpu0 = client.run(time.process_time)
         ctx_f = client.scatter(ctx, broadcast=True)
         inflight = max(2, 3 * max(result.workers, 1))
