@@ -44,8 +44,12 @@ _CALLS = {sp.tanh: "tanh", sp.exp: "exp", expm1: "expm1", sp.cos: "cos", sp.sin:
 class Lowerer:
     """Lowers step-list statements in order; ``env`` maps every free symbol's name to an atom."""
 
-    def __init__(self, env: dict, real: str, expand_call: ExpandCall | None = None) -> None:
+    def __init__(self, env: dict, real: str, expand_call: ExpandCall | None = None,
+                 natural_order: bool = True) -> None:
+        """``natural_order``: a sum's first positive term leads (the generated step); False keeps
+        SymPy's printed term order, for code that must round as a lambdified twin does."""
         self.env = dict(env)
+        self.natural_order = natural_order
         self.real = real
         self.expand_call = expand_call
         self.count = 0
@@ -163,7 +167,7 @@ class Lowerer:
         terms = list(e.as_ordered_terms())
         neg = [t.could_extract_minus_sign() for t in terms]
         first = next((i for i, n in enumerate(neg) if not n), 0)
-        if first:  # natural order: the first positive term leads (y - xd, not -xd + y)
+        if first and self.natural_order:  # natural order: the first positive term leads (y - xd, not -xd + y)
             terms.insert(0, terms.pop(first))
             neg.insert(0, neg.pop(first))
         acc = self._operand(-terms[0] if neg[0] else terms[0], ctype)

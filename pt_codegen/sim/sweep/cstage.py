@@ -69,7 +69,9 @@ def struct_values(p: StageParams, x0: tuple[float, float]) -> dict[str, float]:
 
 def _function(name: str, expr, args: tuple[sp.Symbol, ...]) -> str:
     env = {a.name: Var(a.name, "double") for a in args}
-    ops = Lowerer(env, "double").lower([Let("r", expr, "double"), Return("r")])
+    # SymPy's own term order: the Python stage lambdifies the same expressions, and the two must
+    # round alike (bit for bit)
+    ops = Lowerer(env, "double", natural_order=False).lower([Let("r", expr, "double"), Return("r")])
     params = ", ".join(f"double {a.name}" for a in args)
     unused = " ".join(f"(void){a.name};" for a in args if a not in sp.sympify(expr).free_symbols)
     body = "\n".join(CPrinter(False, "PTC_SWEEP").lines(ops))
