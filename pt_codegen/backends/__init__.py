@@ -15,3 +15,9 @@ def jinja_env(templates: Path) -> jinja2.Environment:
         loader=jinja2.FileSystemLoader(str(templates)), undefined=jinja2.StrictUndefined,
         keep_trailing_newline=True, trim_blocks=True, lstrip_blocks=True, autoescape=False,
     )
+
+
+def render_template(templates: Path, template: str, /, **context: object) -> str:
+    """The file ``template`` of the folder ``templates`` rendered with ``context`` (any names,
+    ``name`` and ``templates`` included)."""
+    return jinja_env(templates).get_template(template).render(context)

@@ -11,12 +11,13 @@ from pathlib import Path
 
 import casadi
 
+from pt_codegen.backends import render_template
 from pt_codegen.backends.casadi import step_function
 from pt_codegen.backends.c.build import load_manifest
 from pt_codegen.lowering.discretize import build_step
 from pt_codegen.backends.steppers import PyStepper
 from pt_codegen.pil.boards import Board
-from pt_codegen.pil.firmware import CALIBRATION, HARNESS_HELPERS, PAINT_BYTES, linker_script, runtime_sources
+from pt_codegen.pil.firmware import CALIBRATION, PAINT_BYTES, TEMPLATES, linker_script, runtime_sources
 from pt_codegen.pil.target import OPT, _run, emulate_raw
 from pt_codegen.pil.trace import Trace, design_of
 
@@ -36,82 +37,24 @@ def _arr(vals) -> str:
 
 
 def harness_source(gen_dir: Path, ca: dict, n_inputs: int) -> str:
+    """C source of the PIL harness of CasADi's step for the design in ``gen_dir``: its initial
+    state and parameters are the reference's (see :func:`harness_text`)."""
     py = PyStepper(gen_dir)
     m = load_manifest(gen_dir)
     x0 = [float(py.state()[f["name"]]) for f in m["structs"]["state"]["fields"]]
     p = [float(getattr(py.params, f["name"])) for f in m["structs"]["params"]["fields"]]
-    n1, n2 = CALIBRATION
-    return f"""/* PIL harness of CasADi's generated step, written by pt_codegen.pil.casadi_target. */
-#include <stdint.h>
-#include <string.h>
-#include "pil_rt.h"
-#include "casadi_step.h"
+    return harness_text(x0, p, ca, n_inputs)
 
-#define PAINT_WORDS {PAINT_BYTES // 4}u
-static const casadi_real x0[{len(x0)}] = {_arr(x0)};
-static const casadi_real par[{max(len(p), 1)}] = {_arr(p or [0.0])};
 
-{HARNESS_HELPERS}
-int main(void)
-{{
-    static casadi_real x[2][{ca['nx']}], outv[{ca['no']}], w[{max(ca['nw'], 1)}];
-    static casadi_int iw[{max(ca['niw'], 1)}];
-    static const casadi_real *arg[{max(ca['narg'], 3)}];
-    static casadi_real *res[{max(ca['nres'], 2)}];
-    casadi_real row[{n_inputs}];
-    uint8_t rec[512];
-    uint32_t n = 0u, k, cal[4], t0, t1, cur = 0u;
-    const int fi = pil_open("pil_in.bin", 1);
-    const int fo = pil_open("pil_out.bin", 5);
-    if (fi < 0 || fo < 0 || pil_read(fi, &n, 4u) != 0) {{
-        return 4;
-    }}
-    pil_timer_start();
-    t0 = pil_timer_now(); t1 = pil_timer_now(); cal[0] = t0 - t1;
-    t0 = pil_timer_now(); pil_spin({n1}u); t1 = pil_timer_now(); cal[1] = t0 - t1;
-    t0 = pil_timer_now(); pil_spin({n2}u); t1 = pil_timer_now(); cal[2] = t0 - t1;
-    cal[3] = pil_stack_size();
-    if (pil_write(fo, cal, sizeof cal) != 0) {{
-        return 6;
-    }}
-    memcpy(x[0], x0, sizeof x0);
-    for (k = 0u; k < n; ++k) {{
-        uint32_t w32, *sp, *lo;
-        const int32_t status = 0;
-        if (pil_read(fi, row, sizeof row) != 0) {{
-            return 5;
-        }}
-        arg[0] = x[cur];
-        arg[1] = par;
-        arg[2] = row;
-        res[0] = outv;
-        res[1] = x[1u - cur];
-        sp = pil_sp();
-        lo = sp - PAINT_WORDS;
-        for (w32 = 0u; w32 < PAINT_WORDS - 4u; ++w32) {{
-            lo[w32] = PIL_PAINT;
-        }}
-        t0 = pil_timer_now();
-        (void)casadi_step(arg, res, iw, w, 0);
-        t1 = pil_timer_now();
-        for (w32 = 0u; w32 < PAINT_WORDS - 4u && lo[w32] == PIL_PAINT; ++w32) {{
-        }}
-        w32 = (PAINT_WORDS - w32) * 4u;
-        t1 = t0 - t1;
-        cur = 1u - cur;
-        memcpy(rec, &status, 4u);
-        memcpy(rec + 4, &t1, 4u);
-        memcpy(rec + 8, &w32, 4u);
-        memcpy(rec + 12, outv, sizeof outv);
-        if (pil_write(fo, rec, 12u + (uint32_t)sizeof outv) != 0) {{
-            return 6;
-        }}
-    }}
-    pil_close(fi);
-    pil_close(fo);
-    return 0;
-}}
-"""
+def harness_text(x0: list[float], p: list[float], ca: dict, n_inputs: int) -> str:
+    """C source of the PIL harness of CasADi's step (templates/casadi_harness.c.j2): initial
+    state ``x0``, parameters ``p``, ``ca`` the sizes of :func:`write_casadi`, ``n_inputs`` reals
+    per input record."""
+    return render_template(
+        TEMPLATES, "casadi_harness.c.j2", paint_words=PAINT_BYTES // 4, spin=CALIBRATION, n_inputs=n_inputs,
+        n_x0=len(x0), x0=_arr(x0), n_par=max(len(p), 1), par=_arr(p or [0.0]), nx=ca["nx"], no=ca["no"],
+        nw=max(ca["nw"], 1), niw=max(ca["niw"], 1), narg=max(ca["narg"], 3), nres=max(ca["nres"], 2),
+    )
 
 
 def build_image(gen_dir: Path, board: Board, work: Path, cc: str, n_inputs: int) -> tuple[Path, dict]:
