@@ -78,7 +78,7 @@ def replay(exe: Path, m: dict, inputs: list[dict[str, float]], timeout: float = 
     """Run the replay harness on ``inputs``; a sanitizer finding gives a nonzero return code
     and its report in ``stderr``."""
     a = c_api(m)
-    outputs = [n for n, _ in a["outputs"]]
+    out_names = [n for n, _ in a["outputs"]]
     data = b"".join(struct.pack(f"<{len(a['inputs'])}d", *(r[n] for n in a["inputs"])) for r in inputs)
     res = subprocess.run([str(exe)], input=data, capture_output=True, timeout=timeout)
     nres = len(a["outputs"]) + len(a["state"])
@@ -88,8 +88,8 @@ def replay(exe: Path, m: dict, inputs: list[dict[str, float]], timeout: float = 
     for off in range(0, len(blob) - size + 1, size):
         statuses.append(struct.unpack_from("<i", blob, off)[0])
         vals = struct.unpack_from(f"<{nres}d", blob, off + 4)
-        outputs.append(dict(zip(outputs, vals)))
-        states.append({n: (int(v) if t != "float" and t != "double" else v) for (n, t), v in zip(a["state"], vals[len(outputs):])})
+        outputs.append(dict(zip(out_names, vals)))
+        states.append({n: (int(v) if t != "float" and t != "double" else v) for (n, t), v in zip(a["state"], vals[len(out_names):])})
     return Replay(statuses, outputs, states, res.stderr.decode(errors="replace"), res.returncode)
 
 
