@@ -6,6 +6,7 @@ generated C checks the printers and templates, not only the arithmetic.
 """
 from __future__ import annotations
 
+import operator
 from typing import Callable
 
 import casadi as ca
@@ -30,81 +31,85 @@ _FOLDS: dict[type, Callable] = {sp.Min: ca.fmin, sp.Max: ca.fmax, sp.And: ca.log
 ZERO = "__zero__"
 
 
-def to_casadi(expr: sp.Expr, env: dict[sp.Symbol, ca.SX]) -> ca.SX:
-    """Translate one SymPy expression; ``env`` maps every free symbol to an SX (or number)."""
-    zero = env.get(ZERO)
+#: SymPy relations and the CasADi comparison they become.
+_RELATIONS: dict[type, Callable] = {
+    sp.StrictLessThan: operator.lt, sp.StrictGreaterThan: operator.gt, sp.LessThan: operator.le,
+    sp.GreaterThan: operator.ge, sp.Equality: operator.eq, sp.Unequality: operator.ne,
+}
 
-    def tr(e):
+
+class _Translator:
+    """SymPy -> SX over ``env``; each kind of node has its method (see :func:`to_casadi`)."""
+
+    def __init__(self, env: dict) -> None:
+        self.env, self.zero = env, env.get(ZERO)
+
+    def __call__(self, e: sp.Basic) -> ca.SX:
         if e.is_Symbol:
-            return env[e]
+            return self.env[e]
         if e.is_Number or e.is_NumberSymbol:
-            if zero is not None and e == 0:
-                return zero
-            return ca.SX(float(e))
-        if isinstance(e, sp.sign) and zero is not None:
-            a = tr(e.args[0])
-            return ca.if_else(a > 0, 1, ca.if_else(a < 0, -1, zero))
+            return self.zero if self.zero is not None and e == 0 else ca.SX(float(e))
+        if isinstance(e, sp.sign) and self.zero is not None:
+            a = self(e.args[0])
+            return ca.if_else(a > 0, 1, ca.if_else(a < 0, -1, self.zero))
         if e == sp.true:
             return ca.SX(1.0)
         if e == sp.false:
             return ca.SX(0.0)
         if e.is_Add:
-            out = tr(e.args[0])
-            for a in e.args[1:]:
-                out = out + tr(a)
-            return out
+            return self.fold(operator.add, e.args)
         if e.is_Mul:
-            out = tr(e.args[0])
-            for a in e.args[1:]:
-                out = out * tr(a)
-            return out
+            return self.fold(operator.mul, e.args)
         if e.is_Pow:
-            base, ex = e.args
-            if ex.is_Integer and int(ex) > 0:
-                b = tr(base)
-                out = b
-                for _ in range(int(ex) - 1):
-                    out = out * b
-                return out
-            if ex.is_Integer and int(ex) < 0:
-                b = tr(base)
-                out = b
-                for _ in range(-int(ex) - 1):
-                    out = out * b
-                return 1.0 / out
-            if ex == sp.S.Half:
-                return ca.sqrt(tr(base))
-            return tr(base) ** tr(ex)
+            return self.power(*e.args)
         if isinstance(e, sp.Piecewise):
-            *pairs, (last, _) = e.args
-            out = tr(last)
-            for val, cond in reversed(pairs):
-                out = ca.if_else(tr(cond), tr(val), out)
-            return out
-        if isinstance(e, sp.StrictLessThan):
-            return tr(e.lhs) < tr(e.rhs)
-        if isinstance(e, sp.StrictGreaterThan):
-            return tr(e.lhs) > tr(e.rhs)
-        if isinstance(e, sp.LessThan):
-            return tr(e.lhs) <= tr(e.rhs)
-        if isinstance(e, sp.GreaterThan):
-            return tr(e.lhs) >= tr(e.rhs)
-        if isinstance(e, sp.Equality):
-            return tr(e.lhs) == tr(e.rhs)
-        if isinstance(e, sp.Unequality):
-            return tr(e.lhs) != tr(e.rhs)
-        for cls, fold in _FOLDS.items():  # n-ary operators, folded left to right
+            return self.piecewise(e.args)
+        return self.function(e)
+
+    def fold(self, op: Callable, args) -> ca.SX:
+        """``op`` folded left to right over the translated ``args``."""
+        out = self(args[0])
+        for a in args[1:]:
+            out = op(out, self(a))
+        return out
+
+    def power(self, base: sp.Expr, ex: sp.Expr) -> ca.SX:
+        """Integer powers as repeated products (a reciprocal for negative ones), 1/2 as sqrt."""
+        if ex.is_Integer and int(ex) != 0:
+            b = self(base)
+            out = b
+            for _ in range(abs(int(ex)) - 1):
+                out = out * b
+            return out if int(ex) > 0 else 1.0 / out
+        if ex == sp.S.Half:
+            return ca.sqrt(self(base))
+        return self(base) ** self(ex)
+
+    def piecewise(self, args) -> ca.SX:
+        """Nested ``if_else`` from the last (default) piece outwards."""
+        *pairs, (last, _) = args
+        out = self(last)
+        for val, cond in reversed(pairs):
+            out = ca.if_else(self(cond), self(val), out)
+        return out
+
+    def function(self, e: sp.Basic) -> ca.SX:
+        """Relations, n-ary operators (folded left to right) and elementary functions."""
+        for cls, rel in _RELATIONS.items():
             if isinstance(e, cls):
-                out = tr(e.args[0])
-                for a in e.args[1:]:
-                    out = fold(out, tr(a))
-                return out
+                return rel(self(e.lhs), self(e.rhs))
+        for cls, fold in _FOLDS.items():
+            if isinstance(e, cls):
+                return self.fold(fold, e.args)
         for cls, fn in _FUNCS.items():
             if isinstance(e, cls):
-                return fn(*[tr(a) for a in e.args])
+                return fn(*[self(a) for a in e.args])
         raise NotImplementedError(f"no CasADi translation for {type(e).__name__}: {e}")
 
-    return tr(expr)
+
+def to_casadi(expr: sp.Expr, env: dict[sp.Symbol, ca.SX]) -> ca.SX:
+    """Translate one SymPy expression; ``env`` maps every free symbol to an SX (or number)."""
+    return _Translator(env)(expr)
 
 
 def evaluate_body(body, env: dict) -> dict:
