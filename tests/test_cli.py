@@ -54,3 +54,15 @@ def test_verify_and_simulate_commands(tmp_path):
     assert json.loads(mj.read_text())["metrics"]["max_abs_e1_after_T2"] < 0.05
     assert png.stat().st_size > 10_000
     assert run("simulate", "pteso_ptsmc", "--x0", "oops").returncode == 2
+
+
+def test_float32_of_a_pow_scheme_is_refused_with_one_line(tmp_path):
+    """The baselines' signed power calls pow, which has no generated float32 form: asking for
+    single precision is bad input (exit 2, one line naming the key and what is allowed), not an
+    internal error, and nothing is written."""
+    for scheme, preset in (("fteso_csmc", "exp"), ("spteso_ptnsmc", "sim-a")):
+        r = run("generate", scheme, "--preset", preset, "--precision", "single", "--out", str(tmp_path / "out"))
+        assert r.returncode == 2, r.stderr
+        lines = r.stderr.strip().splitlines()
+        assert len(lines) == 1 and "design.precision" in lines[0] and "allowed: 'double'" in lines[0], r.stderr
+    assert not (tmp_path / "out").exists()

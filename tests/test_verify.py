@@ -55,7 +55,7 @@ def _variants():
         for method in sch.DISCRETIZATIONS:
             for ctl in getattr(sch, "CONTROLLERS", ("explicit",)):
                 for delay in getattr(sch, "DELAYS", ("0",)):
-                    for precision in ("double", "single"):
+                    for precision in getattr(sch, "PRECISIONS", ("double", "single")):
                         out.append((name, preset, method, ctl, delay, precision))
     return out
 
@@ -65,8 +65,8 @@ def test_every_variant_verifies(variant):
     """Every discretization, controller and precision of every scheme (not only the committed
     designs): C and Python bit for bit, and CasADi's account of the whole step (statuses and
     rejected samples included) on 300 closed-loop and 300 random samples plus the rejection
-    paths, and the manifest against the design.  A variant the design rules refuse (the
-    baselines in float32) is skipped with the reason."""
+    paths, and the manifest against the design.  A variant the design rules refuse is skipped
+    with the reason; the baselines' float32 is not a variant (their PRECISIONS is double only)."""
     from pt_codegen.design.design import load_design
     from pt_codegen.design.spec import DesignError
     from pt_codegen.backends.steppers import generated_dir_for
@@ -78,7 +78,7 @@ def test_every_variant_verifies(variant):
                                                   design__delay=delay,
                                                   design__precision=precision)
         gen = generated_dir_for(d)
-    except (DesignError, ValueError) as exc:
+    except DesignError as exc:
         pytest.skip(f"refused by the design rules: {exc}")
     results = verify(gen, steps=300)
     assert all(r.ok for r in results), "\n".join(r.table() for r in results)

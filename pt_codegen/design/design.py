@@ -267,7 +267,9 @@ def _validate(scheme: str, preset: str, raw: dict, sources: tuple[str, ...],
     if values["design.discretization"] not in supported:
         raise DesignError(f"{where}: key 'design.discretization' = {values['design.discretization']!r} is not supported by "
                           f"design {scheme!r}; allowed: {', '.join(supported)}")
-    for key, allowed in (("controller", get_scheme(scheme).CONTROLLERS), ("delay", get_scheme(scheme).DELAYS)):
+    sch = get_scheme(scheme)
+    for key, allowed in (("controller", sch.CONTROLLERS), ("delay", sch.DELAYS),
+                         ("precision", getattr(sch, "PRECISIONS", PRECISIONS))):
         if f"design.{key}" in values and values[f"design.{key}"] not in allowed:
             raise DesignError(f"{where}: key 'design.{key}' = {values[f'design.{key}']!r} is not supported by "
                               f"design {scheme!r}; allowed: {', '.join(repr(a) for a in allowed)}")

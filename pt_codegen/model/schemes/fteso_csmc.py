@@ -70,6 +70,9 @@ DISCRETIZATIONS = ("euler", "rk4")
 #: Samplings of the control law this scheme supports (first: the default), see design.CONTROLLERS:
 #: implicit takes the reaching law at the sample's end, sign as a projection (:mod:`.projection`).
 CONTROLLERS = ("implicit", "explicit")
+#: Precisions the generated step supports: the signed power [x]^alpha calls pow, which has no
+#: generated float32 form (docs/elementary.md), so this scheme is double only.
+PRECISIONS = ("double",)
 
 #: Computation delays (samples, as design-file strings) this scheme supports.
 DELAYS = ("0",)

@@ -103,6 +103,9 @@ DISCRETIZATIONS = ("euler", "rk4", "zoh")
 
 #: Samplings of the control law this scheme supports (first: the default), see design.CONTROLLERS.
 CONTROLLERS = ("implicit", "explicit")
+#: Precisions the generated step supports: the signed power [x]^alpha calls pow, which has no
+#: generated float32 form (docs/elementary.md), so this scheme is double only.
+PRECISIONS = ("double",)
 
 #: Header note of the zoh observer (what is folded).
 ZOH_NOTE = ("The zoh observer's pole pattern (phi1, phi2, phi3), the exponents and the plant model are folded in; "
