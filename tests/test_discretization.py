@@ -109,3 +109,46 @@ def test_one_step_against_solve_ivp(method, order_tol):
     change = np.abs(exact - xh0)
     err = np.abs(nxt[:3] - exact)
     assert np.all(err <= order_tol * change + 1e-9), (err, change)
+
+
+def _rk4_reference(d, inp, u, xh0, t0):
+    """Classical RK4 of the continuous PTESO over [t0, t0 + Ts], the gain rho at each stage's
+    own time (t0, t0 + Ts/2, t0 + Ts/2, t0 + Ts), independent of the generated statements."""
+    from pt_codegen.schemes import pteso_ptsmc as scheme
+
+    P = scheme.symbols()
+    vals = {getattr(P, k): d.param(k) for k in vars(P)}
+    tt = sp.Symbol("t")
+    xh = sp.symbols("a b c")
+    rho = (P.rho0 * sp.Piecewise((1 / (P.T1 + P.mu1 - tt), tt < P.T1), (1 / P.mu1, True))).subs(vals)
+    rhs = [e.subs(vals) for e in scheme.observer_rhs(P, list(xh), inp["y"], inp["v"], u, rho)]
+    fn = sp.lambdify((tt, xh), rhs, "math")
+    h = d.Ts
+    x = np.array(xh0, dtype=float)
+    k1 = np.array(fn(t0, x))
+    k2 = np.array(fn(t0 + h / 2, x + h / 2 * k1))
+    k3 = np.array(fn(t0 + h / 2, x + h / 2 * k2))
+    k4 = np.array(fn(t0 + h, x + h * k3))
+    return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+@pytest.mark.parametrize("where", ["straddles T1", "at T1", "steady"])
+def test_rk4_stage_gains_at_their_times(where):
+    """The rk4 update takes each stage's gain at the stage's time before the horizon and the
+    gain at t_k after it (a branch of the step): against an independent RK4 whose gain is
+    evaluated at every stage time, on a sample whose stages straddle T1 (the stage gains
+    differ), one that starts at T1, and one in the steady phase.  (Planted defect: the branch
+    with its arms swapped fails the first case.)"""
+    d = load_design("pteso_ptsmc", "sim-a").with_values(design__discretization="rk4", design__controller="explicit")
+    prog = build_step(d)
+    f = step_function(prog)
+    params = [prog.param_defaults[p.name] for p in prog.params]
+    T1, T2 = d.param("T1"), d.param("T2")
+    tick = {"straddles T1": int(np.floor(T1 / d.Ts - 0.5)), "at T1": int(round(T1 / d.Ts)),
+            "steady": int(np.ceil(max(T1, T2) / d.Ts)) + 3}[where]
+    xh0 = [4.0, 100.0, 2e5]
+    inp = {"y": 5.0, "v": 10.0, "xd": 0.0, "xd_dot": 0.0, "xd_ddot": 0.0}
+    outs, nxt = (np.array(v).ravel() for v in f([*xh0, 0.0, tick], params, [inp[p.name] for p in prog.inputs]))
+    t0 = min(tick * d.Ts, max(T1, T2)) if where == "steady" else tick * d.Ts
+    ref = _rk4_reference(d, inp, float(outs[0]), xh0, t0)
+    assert np.allclose(nxt[:3], ref, rtol=1e-12, atol=1e-9), (nxt[:3], ref)
