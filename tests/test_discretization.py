@@ -134,11 +134,10 @@ def _rk4_reference(d, inp, u, xh0, t0):
 
 @pytest.mark.parametrize("where", ["straddles T1", "at T1", "steady"])
 def test_rk4_stage_gains_at_their_times(where):
-    """The rk4 update takes each stage's gain at the stage's time before the horizon and the
-    gain at t_k after it (a branch of the step): against an independent RK4 whose gain is
-    evaluated at every stage time, on a sample whose stages straddle T1 (the stage gains
-    differ), one that starts at T1, and one in the steady phase.  (Planted defect: the branch
-    with its arms swapped fails the first case.)"""
+    """The rk4 update takes each stage's gain at the stage's time: against an independent RK4
+    whose gain is evaluated at every stage time, on a sample whose stages straddle T1 (the stage
+    gains differ), one that starts at T1, and one in the steady phase.  (Planted defect: stage
+    d at the mid-sample gain fails the first case.)"""
     d = load_design("pteso_ptsmc", "sim-a").with_values(design__discretization="rk4", design__controller="explicit")
     prog = build_step(d)
     f = step_function(prog)

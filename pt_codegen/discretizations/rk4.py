@@ -1,9 +1,8 @@
 """Classical Runge-Kutta over Ts, the observer's time-varying gains (the scheme's
 ``observer_gain``) evaluated at t, t + Ts/2 (stages b and c) and t + Ts.
 
-Once t >= the scheme's horizon no gain varies (the sample counter stops there: t_k stays at the
-horizon, so every later sample already relies on it), and the four stages share the gain at t:
-the update is a branch, the stage gains computed apart before the horizon, once after it.
+(A branch that shares the gain at t_k among the stages once t >= the horizon was measured and
+dropped: 10 instructions fewer per steady sample, 51 more per transient one with gcc -O2.)
 """
 from __future__ import annotations
 
@@ -11,7 +10,7 @@ from typing import Callable, Sequence
 
 import sympy as sp
 
-from ..ir import LetBuilder, before_horizon
+from ..ir import LetBuilder
 from . import Discretization, StepContext, model_rhs
 
 #: Stage tags and the fraction of Ts at which each stage's state is taken (a: the start).
@@ -45,22 +44,11 @@ class RK4(Discretization):
         self.gain = None
 
     def update(self, ctx: StepContext, u: sp.Expr) -> list[sp.Symbol]:
-        scheme, P, t, Ts = ctx.scheme, ctx.P, ctx.t, ctx.Ts
-        gain = self.gain = scheme.observer_gain(ctx.lb, P, t)  # at t_k, before the branch: an output may show it
-        names = [f"{n}_next" for n in scheme.STATE]
-        if not ctx.timed:  # no gain depends on time
-            return self._stages(ctx, ctx.lb, u, (gain,) * 4)
-
-        def varying(arm: LetBuilder) -> None:
-            mid = scheme.observer_gain(arm, P, t + Ts / 2, "_mid")
-            end = scheme.observer_gain(arm, P, t + Ts, "_end")
-            self._stages(ctx, arm, u, (gain, mid, mid, end))
-
-        def constant(arm: LetBuilder) -> None:
-            self._stages(ctx, arm, u, (gain,) * 4)
-
-        return ctx.lb.branch(before_horizon(t, scheme.horizon(P)), varying, constant, names,
-                             "RK4 stage gains: varying before the horizon, the gain at t_k after it")
+        scheme, P, t, Ts, lb = ctx.scheme, ctx.P, ctx.t, ctx.Ts, ctx.lb
+        gain = self.gain = scheme.observer_gain(lb, P, t)
+        mid = scheme.observer_gain(lb, P, t + Ts / 2, "_mid")
+        end = scheme.observer_gain(lb, P, t + Ts, "_end")
+        return self._stages(ctx, lb, u, (gain, mid, mid, end))
 
     def _stages(self, ctx: StepContext, lb: LetBuilder, u: sp.Expr, gains: tuple) -> list[sp.Symbol]:
         scheme = ctx.scheme
