@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
-"""The cost of the sampled-data law: scripts/bench.py on sim-a with the implicit law (the
-default), the same design with the explicit law (26), each against CasADi's generated code of
-the same step.  Writes the block between ``<!-- bench-sampled:begin -->`` and
+"""The cost of the sampled-data law and of the observer's discretization: scripts/bench.py on
+sim-a with the implicit law (the default) and the explicit law (26), each with the zoh observer
+(the default) and the rk4 one, in double and (the implicit law) float32, each against CasADi's
+generated code of the same step.  Writes the block between ``<!-- bench-sampled:begin -->`` and
 ``<!-- bench-sampled:end -->`` of docs/benchmark.md (``make bench-sampled``).  A measurement:
 it prints ratios against the peer measured in the same run and never fails on one."""
 from __future__ import annotations
@@ -22,6 +23,9 @@ from pt_codegen.docblock import replace_block  # noqa: E402
 from pt_codegen.generate import generate  # noqa: E402
 
 BEGIN, END = "<!-- bench-sampled:begin -->", "<!-- bench-sampled:end -->"
+#: (discretization, controller, precision) of the variants measured.
+VARIANTS = (("zoh", "implicit", "double"), ("zoh", "explicit", "double"), ("rk4", "implicit", "double"),
+            ("rk4", "explicit", "double"), ("zoh", "implicit", "single"), ("rk4", "implicit", "single"))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -37,15 +41,18 @@ def main(argv: list[str] | None = None) -> int:
     base = load_design("pteso_ptsmc", "sim-a")
     results, times = [], []
     with tempfile.TemporaryDirectory(prefix="ptc-bench-sampled-") as tmp:
-        for law in ("implicit", "explicit"):
-            d = base.with_values(design__controller=law, design__name=f"pteso_ptsmc_sim_a_{law}")
+        for method, law, precision in VARIANTS:
+            name = f"pteso_ptsmc_sim_a_{method}_{law}" + ("_f32" if precision == "single" else "")
+            d = base.with_values(design__discretization=method, design__controller=law, design__precision=precision,
+                                 design__name=name)
             gen_dir = generate(d, Path(tmp) / "gen")
             r, t = bench.bench_design(gen_dir, compilers, args.repeats, 2000, False, Path(tmp))
             results += r
             times.append(t)
-    intro = ("sim-a, the sampled-data law (`implicit`, the default) and the paper's (26) (`explicit`), each "
-             "against CasADi's generated code of the same step; measured by `make bench-sampled` "
-             "(`scripts/bench_sampled.py`, the tables of `scripts/bench.py`).\n\n")
+    intro = ("sim-a, the sampled-data law (`implicit`, the default) and the paper's (26) (`explicit`), with the "
+             "`zoh` observer (the default) and the `rk4` one, each against CasADi's generated code of the same "
+             "step (CasADi's is double precision also for the float32 designs, `_f32`); measured by "
+             "`make bench-sampled` (`scripts/bench_sampled.py`, the tables of `scripts/bench.py`).\n\n")
     section = intro + bench.tables(results, times, args.repeats, header)
     print(section)
     replace_block(args.doc, BEGIN, END, section, "Benchmark")

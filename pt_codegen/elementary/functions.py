@@ -86,8 +86,13 @@ def _inf(s: Seq, fmt: Format) -> str:
     return s.mul(big, big, "+inf")
 
 
-def _exp(s: Seq, x: str, fmt: Format) -> str:
-    """Statements of exp(x) (see the module docstring); returns the result's name."""
+def _exp(s: Seq, x: str, fmt: Format, domain: tuple[float, float] | None = None) -> str:
+    """Statements of exp(x) (see the module docstring); returns the result's name.
+
+    ``domain`` (lo, hi): the only arguments whose result is used (tanh's exp(2|x|)).  The
+    statements that are the identity there are left out (the overflow and underflow selects,
+    the scale s_a = 1, the sign of k, the binary digits of 2^k above the largest k): over the
+    domain the result is the same bit for bit, elsewhere it is not defined."""
     c = COEFFICIENTS[fmt.name]["exp"]
     over, under = _exp_thresholds(fmt)
     with mp.workdps(50):
@@ -98,25 +103,41 @@ def _exp(s: Seq, x: str, fmt: Format) -> str:
     r = s.sub(s.sub(x, s.mul(kf, ln2_hi), "exact (Cody-Waite)"), s.mul(kf, ln2_lo), "r = x - k*ln2, |r| <= ln2/2")
     q = s.horner([float.fromhex(h) for h in c], r, "exp kernel g(r)")
     p = s.add(1.0, s.add(r, s.mul(s.mul(r, r), q)), "exp(r) = 1 + (r + r^2*g(r))")
-    # 2^k = s_a*s_b: s_a = 2 (k > emax) or 2^-LOW (k < -LOW) so that s_b = 2^k' is normal.
     low = 2 ** int(math.log2(fmt.emax))
-    big = s.cmp("gt", kf, float(fmt.emax))
-    small = s.cmp("lt", kf, float(-low))
-    sa = s.select(big, 2.0, s.select(small, 2.0 ** -low, 1.0), "s_a")
-    k1 = s.select(big, s.sub(kf, 1.0), s.select(small, s.add(kf, float(low)), kf), "k' = k - log2(s_a)")
-    neg = s.cmp("lt", k1, 0.0, "k' < 0")
-    kk = s.select(neg, s.neg(k1), k1, "|k'|")
+    k_lo, k_hi = (-math.inf, math.inf) if domain is None else (math.floor(domain[0] / math.log(2)) - 1,
+                                                                 math.ceil(domain[1] / math.log(2)) + 1)
+    if -low <= k_lo and k_hi <= fmt.emax:  # s_a = 1: 2^k is normal
+        sa, k1 = 1.0, kf
+    else:  # 2^k = s_a*s_b: s_a = 2 (k > emax) or 2^-LOW (k < -LOW) so that s_b = 2^k' is normal.
+        big = s.cmp("gt", kf, float(fmt.emax))
+        small = s.cmp("lt", kf, float(-low))
+        sa = s.select(big, 2.0, s.select(small, 2.0 ** -low, 1.0), "s_a")
+        k1 = s.select(big, s.sub(kf, 1.0), s.select(small, s.add(kf, float(low)), kf), "k' = k - log2(s_a)")
+    sb = _power_of_two(s, k1, low if k_hi > low else 2 ** int(math.log2(max(k_hi, 1))), k_lo >= 0)
+    res = s.mul(p, sb, "exp(r)*2^k") if sa == 1.0 else s.mul(s.mul(p, sa), sb, "exp(r)*2^k: only this product rounds")
+    if domain is not None and under < domain[0] and domain[1] < over:
+        return res
+    res = s.select(s.cmp("lt", x, under), 0.0, res, "underflow to +0")
+    return s.select(s.cmp("gt", x, over), _inf(s, fmt), res, "overflow to +inf")
+
+
+def _power_of_two(s: Seq, k1: str, top: int, nonnegative: bool) -> str | float:
+    """2^k1 for an integer |k1| < 2*top as a product of exact powers of two selected by k1's
+    binary digits (``nonnegative``: k1 >= 0 is known, no sign test)."""
+    if nonnegative:
+        neg, kk = None, k1
+    else:
+        neg = s.cmp("lt", k1, 0.0, "k' < 0")
+        kk = s.select(neg, s.neg(k1), k1, "|k'|")
     sb: str | float = 1.0
-    bit = low
+    bit = top
     while bit >= 1:
         has = s.cmp("ge", kk, float(bit), f"binary digit {bit} of |k'|")
-        factor = s.select(neg, 2.0 ** -bit, 2.0 ** bit)
+        factor = 2.0 ** bit if neg is None else s.select(neg, 2.0 ** -bit, 2.0 ** bit)
         sb = s.select(has, s.mul(sb, factor), sb, "exact power of two")
         kk = s.select(has, s.sub(kk, float(bit)), kk)
         bit //= 2
-    res = s.mul(s.mul(p, sa), sb, "exp(r)*2^k: only this product rounds")
-    res = s.select(s.cmp("lt", x, under), 0.0, res, "underflow to +0")
-    return s.select(s.cmp("gt", x, over), _inf(s, fmt), res, "overflow to +inf")
+    return sb
 
 
 def _trig(s: Seq, x: str, fmt: Format, want: str) -> str:
@@ -159,7 +180,7 @@ def _tanh(s: Seq, x: str, fmt: Format) -> str:
     ax = s.select(neg, s.neg(x), x, "|x|")
     z = s.mul(x, x)
     small = s.add(x, s.mul(x, s.mul(z, s.horner(c, z, "tanh kernel"))), "tanh(x) = x + x*z*g(z)")
-    e = _exp(s, s.mul(ax, 2.0), fmt)
+    e = _exp(s, s.mul(ax, 2.0), fmt, (2.0 * TANH_SMALL, 2.0 * one_at))  # used only for |x| in [TANH_SMALL, one_at]
     m = s.sub(1.0, s.div(2.0, s.add(e, 1.0)), "tanh(|x|) = 1 - 2/(exp(2|x|) + 1)")
     mid = s.select(neg, s.neg(m), m)
     sign = s.select(neg, -1.0, 1.0)

@@ -5,14 +5,16 @@ from __future__ import annotations
 from ..ir import StepProgram
 from .nodes import Function
 from .ops import ExpandCall, Lowerer
+from .sink import lazy_selects
 from .step import check_list, environment, init_environment, init_list, real_type, whole_step
 
 
 def lower_program(prog: StepProgram, expand_call: ExpandCall | None = None) -> tuple[Function, Function]:
-    """The ``init`` and ``step`` functions of ``prog`` as op lists."""
+    """The ``init`` and ``step`` functions of ``prog`` as op lists (the step's selects with
+    costly arms as branches: :mod:`.sink`)."""
     real = real_type(prog)
     init = Lowerer(init_environment(prog), real, expand_call).lower(init_list(prog))
-    step = Lowerer(environment(prog), real, expand_call).lower(whole_step(prog))
+    step = lazy_selects(Lowerer(environment(prog), real, expand_call).lower(whole_step(prog)))
     return Function("init", init), Function("step", step)
 
 
