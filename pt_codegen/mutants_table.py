@@ -108,9 +108,9 @@ MUTANTS = [
     # --- optimisation passes
     _g("lazy-arms-swapped", "pass (lazy arms)", "a select turned into a branch with its arms swapped",
        "pt_codegen/lowering/sink.py", "LIf(sel.args[0], arms[0], arms[1])", "LIf(sel.args[0], arms[1], arms[0])"),
-    _g("lazy-arm-takes-shared-op", "pass (lazy arms)", "an operation another statement reads moved into an arm",
-       "pt_codegen/lowering/sink.py", "            if not users.get(body[k].target, set()) <= allowed:",
-       "            if False:"),
+    _g("lazy-arm-takes-shared-op", "pass (lazy arms)", "an operation a later statement reads moved into an arm",
+       "pt_codegen/lowering/sink.py", "allowed = cand | ({i} if body[k].target == value.name else set())",
+       "allowed = cand | {i} | set(range(i + 1, len(body)))"),
     _g("cse-negation-lost", "pass (CSE)", "a negated temporary inlined without its sign", IR,
        "            trivial[tmp] = texpr\n", "            trivial[tmp] = -texpr if texpr.is_Mul else texpr\n"),
     _g("cse-temporary-renumbered", "pass (CSE)", "two temporaries given one name", IR,
