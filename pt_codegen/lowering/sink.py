@@ -14,6 +14,7 @@ Arms of fewer than :data:`MIN_OPS` operations stay a conditional expression.
 """
 from __future__ import annotations
 
+import heapq
 from typing import Iterator, Sequence
 
 from .nodes import LDeclare, LIf, LReturn, LSet, LStore, Op, Var
@@ -53,66 +54,69 @@ def _reads(st) -> set[str]:
     return names
 
 
-def _users(body: list) -> dict[str, set[int]]:
-    """Name -> indices of the statements of ``body`` that read it."""
+def _users(reads: list[set[str]]) -> dict[str, set[int]]:
+    """Name -> indices of the statements (their ``reads``) that read it."""
     users: dict[str, set[int]] = {}
-    for k, st in enumerate(body):
-        for n in _reads(st):
+    for k, names in enumerate(reads):
+        for n in names:
             users.setdefault(n, set()).add(k)
     return users
 
 
-def _exclusive(body: list, i: int, arm: int, users: dict[str, set[int]]) -> set[int]:
+def _exclusive(body: list, i: int, arm: int, users: dict[str, set[int]], defs: dict[str, int]) -> set[int]:
     """Indices of the ops before ``i`` that compute arm ``arm`` (1 or 2) of the select at ``i``
-    and that nothing but that arm reads."""
+    and that nothing but that arm reads.  The ops are examined from the select back (an op's
+    readers all come after it), so each is decided once its readers are."""
     sel = body[i]
     value = sel.args[arm]
-    if not isinstance(value, Var) or any(isinstance(a, Var) and a.name == value.name
-                                         for j, a in enumerate(sel.args) if j != arm):
+    if not isinstance(value, Var) or value.name not in defs or users.get(value.name) != {i}:
         return set()
-    defs = {st.target: k for k, st in enumerate(body[:i]) if isinstance(st, Op)}
-    cand: set[int] = set()
-    stack = [value.name]
-    while stack:
-        k = defs.get(stack.pop())
-        if k is None or k in cand:
+    if any(isinstance(a, Var) and a.name == value.name for j, a in enumerate(sel.args) if j != arm):
+        return set()
+    chosen: set[int] = set()
+    heap = [-defs[value.name]]
+    seen = set(heap)
+    while heap:
+        k = -heapq.heappop(heap)
+        if k != defs[value.name] and not users.get(body[k].target, set()) <= chosen:
             continue
-        cand.add(k)
-        stack += [a.name for a in body[k].args if isinstance(a, Var)]
-    changed = True
-    while changed:
-        changed = False
-        for k in sorted(cand):
-            allowed = cand | ({i} if body[k].target == value.name else set())
-            if not users.get(body[k].target, set()) <= allowed:
-                cand.discard(k)
-                changed = True
-    return cand if value.name in {body[k].target for k in cand} else set()
+        chosen.add(k)
+        for a in body[k].args:
+            if isinstance(a, Var) and a.name in defs and -defs[a.name] not in seen:
+                seen.add(-defs[a.name])
+                heapq.heappush(heap, -defs[a.name])
+    return chosen
 
 
 def _block(body: list) -> list:
     """One block: from the last statement back, so an outer select takes its inner ones along
     (they are then handled inside the new arms)."""
+    reads = [_reads(st) for st in body]
+    users = _users(reads)
+    defs = {st.target: k for k, st in enumerate(body) if isinstance(st, Op)}
     i = len(body) - 1
     while i >= 0:
         st = body[i]
         if isinstance(st, Op) and st.op == "select":
-            users = _users(body)
-            then, orelse = _exclusive(body, i, 1, users), _exclusive(body, i, 2, users)
+            then, orelse = _exclusive(body, i, 1, users, defs), _exclusive(body, i, 2, users, defs)
             if max(len(then), len(orelse)) >= MIN_OPS:
-                body, i = _branch(body, i, then, orelse)
+                body, reads, i = _branch(body, reads, i, then, orelse)
+                users = _users(reads)
+                defs = {st.target: k for k, st in enumerate(body) if isinstance(st, Op)}
         i -= 1
     return body
 
 
-def _branch(body: list, i: int, then: set[int], orelse: set[int]) -> tuple[list, int]:
-    """``body`` with the select at ``i`` replaced by a declaration and a branch holding the ops
-    of ``then`` and ``orelse``; returns it and the index of the declaration."""
+def _branch(body: list, reads: list, i: int, then: set[int], orelse: set[int]) -> tuple[list, list, int]:
+    """``body`` (and its ``reads``) with the select at ``i`` replaced by a declaration and a
+    branch holding the ops of ``then`` and ``orelse``; returns them and the declaration's index."""
     sel = body[i]
     arms = []
     for idx, value in ((then, sel.args[1]), (orelse, sel.args[2])):
         arms.append(tuple(body[k] for k in sorted(idx)) + (LSet(sel.target, value),))
     moved = then | orelse
-    kept = [st for k, st in enumerate(body[:i]) if k not in moved]
+    keep = [k for k in range(i) if k not in moved]
+    branch_reads = set().union(*(reads[k] for k in moved), _reads(sel))
     new = [LDeclare(sel.target, sel.ctype, None, sel.comment), LIf(sel.args[0], arms[0], arms[1])]
-    return kept + new + body[i + 1:], len(kept)
+    return ([body[k] for k in keep] + new + body[i + 1:], [reads[k] for k in keep] + [set(), branch_reads] + reads[i + 1:],
+            len(keep))
