@@ -2,7 +2,7 @@
 
 t < T1 (Lambda = 1): (38) is linear in xh, with poles theta(t)*r_i, r_i the roots of
 s^3 + phi1 s^2 + phi2 s + phi3.  It gets the PTESO's exact zero-order-hold observer
-(:func:`pt_codegen.discretize._zoh_observer`, :mod:`pt_codegen.zoh`): Phi = expm(A_e*Ts) of the
+(:class:`pt_codegen.discretizations.zoh_observer.ZOH`, :mod:`pt_codegen.zoh`): Phi = expm(A_e*Ts) of the
 nominal extended model, gain by Ackermann's formula at z_i = exp(theta_k*r_i*Ts).
 
 t >= T1 (Lambda = 0): the finite-time correction K(xt1) = (zeta1*[xt1]^alpha1, zeta2*[xt1]^alpha2,
