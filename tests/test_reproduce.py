@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from pt_codegen import metrics
+from pt_codegen.analysis import metrics
 from pt_codegen.cli import main
 from pt_codegen.reproduce import Config, quick_config, reproduce
 from pt_codegen.reproduce import steps
@@ -18,7 +18,7 @@ from pt_codegen.reproduce.claims import (FAILS, HOLDS, NOT_EVALUATED, observer_c
 from pt_codegen.reproduce.paper import FTESO, OURS, SPTESO
 from pt_codegen.reproduce.run import (DIVERGED_DTILDE, DIVERGED_E1, ExpResult, Results, SimResult, StepResult, diverged,
                                       settling)
-from pt_codegen.signals import SIGNALS
+from pt_codegen.model.signals import SIGNALS
 
 # --- metrics, against closed forms ------------------------------------------------------------
 

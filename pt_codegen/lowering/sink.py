@@ -17,7 +17,7 @@ from __future__ import annotations
 import heapq
 from typing import Iterator, Sequence
 
-from .nodes import LDeclare, LIf, LReturn, LSet, LStore, Op, Var
+from pt_codegen.lowering.nodes import LDeclare, LIf, LReturn, LSet, LStore, Op, Var
 
 #: The smallest arm (operations that move with it) worth a branch.
 MIN_OPS = 4

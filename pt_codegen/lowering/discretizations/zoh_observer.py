@@ -1,0 +1,138 @@
+"""The exact ZOH discretization of the nominal extended model with the continuous design's
+time-varying poles mapped to z = exp(lambda*Ts) (the matrices: :mod:`pt_codegen.lowering.zoh`); only for
+schemes whose observer is linear in xh (``scheme.DISCRETIZATIONS``).  The gains L(rho) depend on
+rho alone and are cached in the state."""
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import sympy as sp
+
+from pt_codegen.design.design import Design
+from pt_codegen.lowering.ir import Constant, Field, LetBuilder
+from pt_codegen.lowering.zoh import desired_coefficients, zoh_data
+from pt_codegen.lowering.discretizations import Discretization, StepContext, sym
+
+#: The zoh observer's gain cache: L(rho) depends on rho alone, so the gains of the last sample are
+#: reused while rho is unchanged (every sample once t >= T1, whatever the parameters).
+GAIN_CACHE = (
+    Field("gain_rho", unit="1/s", doc="rho the cached gains belong to (0: none yet; rho > 0 always)"),
+    Field("gain_L1", unit="-", doc="cached observer gain L1(gain_rho)"),
+    Field("gain_L2", unit="1/s", doc="cached observer gain L2(gain_rho)"),
+    Field("gain_L3", unit="1/s^2", doc="cached observer gain L3(gain_rho)"),
+)
+GAIN_NAMES = ("L1", "L2", "L3")
+
+
+def const_maker(consts: list[Constant]):
+    """``const(name, value, comment)``: a named constant appended to ``consts`` (0 and 1 folded)."""
+    def const(name: str, value: float, comment: str) -> sp.Expr:
+        if value in (0.0, 1.0):  # exact: fold, so no multiplication by 0 or 1 is printed
+            return sp.Integer(int(value))
+        s = sym(name)
+        consts.append(Constant(s, value, comment))
+        return s
+    return const
+
+
+def zoh_model(design: Design, scheme, P, method: str = "zoh"):
+    """(phi, bd, constants, data): the exact ZOH of the nominal model (2) over (x1, x2, d) at Ts
+    as named constants (Phi_ij, Bd_i), shared by the zoh observer and the implicit law
+    (``method`` zoh: the observer's gain is placed from ``data``, which needs a Hurwitz
+    polynomial; the implicit law alone uses Phi and Bd only)."""
+    # a scheme without a linear observer (FTESO) needs Phi and Bd only: any Hurwitz polynomial
+    # fills the unused root data
+    poly = ([float(c.xreplace({s: design.param(k) for k, s in vars(P).items()})) for c in scheme.observer_polynomial(P)]
+            if hasattr(scheme, "observer_polynomial") else [1.0, 6.0, 11.0, 6.0])
+    data = zoh_data(design.param("a0"), design.param("a1"), design.param("b0"), design.Ts, poly,
+                    require_hurwitz=method == "zoh")
+    consts: list[Constant] = []
+    const = const_maker(consts)
+    phi = [[const(f"Phi_{i + 1}{j + 1}", data.phi[i][j], "Phi = expm(A_e*Ts), ZOH of (2) over (x1, x2, d)") for j in range(3)] for i in range(3)]
+    bd = [const(f"Bd_{i + 1}", data.bd[i], "Bd = int_0^Ts expm(A_e*tau) d tau * B_e") for i in range(3)]
+    return phi, bd, consts, data
+
+
+def _model(phi, bd, xh, u) -> list[sp.Expr]:
+    """Phi*xh + Bd*u."""
+    return [sum(phi[i][j] * xh[j] for j in range(3)) + bd[i] * u for i in range(3)]
+
+
+class ZOH(Discretization):
+    """The ZOH observer: gains first (before the controller), cached while rho is unchanged."""
+
+    name = "zoh"
+    state = GAIN_CACHE
+    cache_fields = tuple(f.name for f in GAIN_CACHE)
+
+    def before_controller(self, ctx: StepContext) -> None:
+        # The gains need only t: computed first, so the calls to exp and cos come before the
+        # controller's values exist (fewer values to keep across the calls).
+        scheme, lb = ctx.scheme, ctx.lb
+        self.gain = scheme.observer_gain(lb, ctx.P, ctx.t)
+        self.rho = getattr(scheme, "zoh_gain_scale", lambda g: g)(self.gain)  # what multiplies the roots
+        phi, bd, consts, data = ctx.model
+        consts = list(consts)
+        const = const_maker(consts)
+        self.ack = [[const(f"Ack{k}_{i + 1}", data.ack[k][i], f"Ackermann: L = Ack0 + c1*Ack1 + c2*Ack2 + c3*Ack3 (Ack{k} = Phi^{3 - k} O^-1 e3)")
+                     for i in range(3)] for k in range(4)]
+        self.gains = lb.branch(sp.Eq(self.rho, sym("gain_rho")), self._cached, lambda arm: self._fresh(arm, const, data),
+                               list(GAIN_NAMES), "L depends on rho alone: reuse the cached gains while rho is unchanged")
+        nonlinear = hasattr(scheme, "zoh_update")
+        self.gam = [[const(f"Gam_{i + 1}{j + 1}", data.gam[i][j], "Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts)")
+                     for j in range(3)] for i in range(3)] if nonlinear else None
+        ctx.constants += consts
+
+    def _fresh(self, arm: LetBuilder, const, data) -> None:
+        rho, ack = self.rho, self.ack
+        rr = [const(f"root_r{i + 1}", r, "real root of s^3 + l1 s^2 + l2 s + l3, times Ts") for i, r in enumerate(data.real_roots)]
+        cc = [(const(f"root_a{i + 1}", a, "real part of a complex root pair, times Ts"),
+               const(f"root_b{i + 1}", b, "imaginary part of a complex root pair, times Ts"))
+              for i, (a, b) in enumerate(data.complex_roots)]
+        poles = [arm.let(f"zr{i + 1}", sp.exp(r * rho), "real pole exp(r_i*Ts*rho) of the desired error map")
+                 for i, r in enumerate(rr)]
+        pairs = [(arm.let(f"zm{i + 1}", sp.exp(a * rho), "modulus exp(alpha_i*Ts*rho) of a complex pole pair"), sp.cos(b * rho))
+                 for i, (a, b) in enumerate(cc)]
+        c = [arm.let(f"cpoly{i + 1}", ci, "desired discrete polynomial prod(z - exp(r_i*rho*Ts)), coefficient")
+             for i, ci in enumerate(desired_coefficients(poles, pairs))]
+        for i, n in enumerate(GAIN_NAMES):
+            arm.let(n, ack[0][i] + c[0] * ack[1][i] + c[1] * ack[2][i] + c[2] * ack[3][i], "observer gain by Ackermann's formula")
+
+    @staticmethod
+    def _cached(arm: LetBuilder) -> None:
+        for n in GAIN_NAMES:
+            arm.let(n, sym(f"gain_{n}"), "the last sample's gain: rho is unchanged")
+
+    def _linear(self, ctx: StepContext, arm: LetBuilder, xh, y, u) -> list[sp.Symbol]:
+        phi, bd = ctx.model[0], ctx.model[1]
+        xt1 = arm.let("xt1", y - xh[0], "innovation y - xh1")
+        return [arm.let(f"{n}_next", sum(phi[i][j] * xh[j] for j in range(3)) + bd[i] * u + self.gains[i] * xt1,
+                        "ZOH observer: Phi*xh + Bd*u + L*(y - xh1)")
+                for i, n in enumerate(ctx.scheme.STATE)]
+
+    def update(self, ctx: StepContext, u: sp.Expr) -> list[sp.Symbol]:
+        """Phi*xh + Bd*u + L*(y - xh1); a scheme with ``zoh_update`` (a nonlinear phase) lets its
+        own update from the linear one and Phi, Bd, Gamma."""
+        if self.gam is None:
+            return self._linear(ctx, ctx.lb, ctx.xh, ctx.y, u)
+        phi, bd = ctx.model[0], ctx.model[1]
+        z = SimpleNamespace(phi=phi, bd=bd, gam=self.gam, ack=self.ack,
+                            linear=lambda arm, xh, y, uu: self._linear(ctx, arm, xh, y, uu))
+        return ctx.scheme.zoh_update(ctx.lb, ctx.P, self.gain, ctx.xh, ctx.y, u, z)
+
+    def prediction(self, ctx: StepContext) -> list[sp.Expr]:
+        """Phi*xh + Bd*u_prev: no measurement, so no gain."""
+        return _model(ctx.model[0], ctx.model[1], ctx.xh, ctx.u_prev)
+
+    def next_state(self, ctx: StepContext) -> dict[str, sp.Expr]:
+        out: dict[str, sp.Expr] = {"gain_rho": self.rho}
+        out.update({f"gain_{n}": sym(n) for n in GAIN_NAMES})
+        return out
+
+    def state_init(self) -> dict[str, sp.Expr]:
+        return {f.name: sp.Integer(0) for f in GAIN_CACHE}
+
+    def notes(self, ctx: StepContext) -> list[str]:
+        return [getattr(ctx.scheme, "ZOH_NOTE", "The zoh observer's pole pattern (l1, l2, l3) and the plant model are folded in; "
+                                                "rho0, mu1 and T1 stay tunable."),
+                "The observer gains L(rho) are cached in the state (gain_*): recomputed only when rho changes (t < T1, or a retuned rho0 or mu1)."]
