@@ -67,11 +67,12 @@ def _ops_outside_branches(body, inside: bool = False):
 
 
 def test_tanh_exp_is_computed_in_its_arm_only():
-    """In the lowered step of the explicit sim-a design, every operation of tanh's exp(2|x|)
+    """In the lowered step of the explicit sim-a design (rk4: the zoh observer's gain calls expm1,
+    whose exp core has the same 1/ln 2 multiplication), every operation of tanh's exp(2|x|)
     (recognised by its 1/ln 2 multiplication) sits inside a branch that the body of the
     sliding-mode phase opens for it, not in the phase's straight-line code (without the pass it
     is: planted by replacing the pass by the identity, this test fails)."""
-    d = load_design("pteso_ptsmc", "sim-a").with_values(design__controller="explicit")
+    d = load_design("pteso_ptsmc", "sim-a").with_values(design__controller="explicit", design__discretization="rk4")
     prog = build_step(d)
     _, step = lowering.lower_program(prog, expand_call)
     inv_ln2 = (1 / math.log(2)).hex()
