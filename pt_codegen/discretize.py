@@ -52,6 +52,10 @@ GAIN_CACHE = [
     Field("gain_L3", unit="1/s^2", doc="cached observer gain L3(gain_rho)"),
 ]
 
+#: Where a scheme has no sample counter, the implicit projection law tells its first sample (no
+#: prediction to compare with yet) by this flag.
+PRIMED = Field("primed", unit="-", doc="0 before the first sample, 1 after (s_pred holds a prediction)")
+
 
 def _sym(name: str) -> sp.Symbol:
     return sp.Symbol(name, real=True)
@@ -81,8 +85,11 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
     implicit = design.controller == "implicit"
     # the predictive sampled-data law (its own state), or a scheme's implicit projection law
     predictive = implicit and hasattr(scheme, "sampled_controller")
-    if predictive:
+    projected = implicit and not predictive
+    if implicit:  # both keep the s the last sample predicted (the d~ emulation)
         state += sampled_law.STATE
+    if projected and not timed:  # no sample counter to tell the first sample
+        state += [PRIMED]
     limit_keys = sorted({INPUT_LIMITS[f.name] for f in inputs if f.name in INPUT_LIMITS}, key=list(INPUT_LIMITS.values()).index)
     reserved = {f.name for f in inputs + state} | {s.key for s in scheme.SPECS} | {
         "a0", "a1", "b0", "Ts", "rate", "u_min", "u_max", "status"} | set(limit_keys)
@@ -129,8 +136,10 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
         if method != "zoh":
             constants += model_consts
         t_next = (tick + 1) / _sym("rate") if rate is not None else (tick + 1) * Ts
-        u_raw = scheme.controller(lb, P, t, y, x2, xh[2], xd, xd_dot, xd_ddot,
-                                  implicit=ProjectionModel(phi, bd, Ts, t_next if timed else t))
+        first = sp.Eq(tick, 0) if timed else sp.Eq(_sym(PRIMED.name), 0)
+        law = scheme.controller(lb, P, t, y, x2, xh[2], xd, xd_dot, xd_ddot,
+                                implicit=ProjectionModel(phi, bd, Ts, t_next if timed else t, first=first))
+        u_raw = law.u_raw
     else:
         u_raw = scheme.controller(lb, P, t, y, x2, xh[2], xd, xd_dot, xd_ddot)
     if design.limits:
@@ -185,6 +194,8 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
     next_state = {n: s for n, s in zip(scheme.STATE, nxt)}
     next_state["u_prev"] = u
     next_state.update(extra_next)
+    if projected and not timed:
+        next_state[PRIMED.name] = lb.let("primed_next", sp.Integer(1), "a sample has run: s_pred holds a prediction")
     if method == "zoh":
         next_state["gain_rho"] = rho
         next_state.update({f"gain_L{i}": _sym(f"L{i}") for i in (1, 2, 3)})
@@ -236,8 +247,10 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
     state_init["u_prev"] = u0
     if method == "zoh":
         state_init.update({f.name: sp.Integer(0) for f in GAIN_CACHE})
-    if predictive:
+    if implicit:
         state_init.update({f.name: sp.Integer(0) for f in sampled_law.STATE})
+    if projected and not timed:
+        state_init[PRIMED.name] = sp.Integer(0)
     notes = [
         f"Discretization: {method}. Velocity: {design.velocity}.",
         "Folded at generation time: " + ", ".join(str(c.symbol) for c in constants) + ".",

@@ -153,16 +153,20 @@ def control_law(P: SimpleNamespace, x1, x2, dhat, xd_ddot, e2, s) -> sp.Expr:
 
 
 def controller(lb: LetBuilder, P: SimpleNamespace, t, y, x2, dhat, xd, xd_dot, xd_ddot,
-               implicit: "projection.Model | None" = None) -> sp.Symbol:
-    """Named statements from e1 to the unlimited command u_raw; returns u_raw.  ``implicit``
-    (the one-sample ZOH model): the reaching law at the sample's end, sign as a projection, the
-    target reached at t_k+1 under the model (:func:`.projection.predictive_law`)."""
+               implicit: "projection.Model | None" = None):
+    """Named statements from e1 to the unlimited command u_raw; returns u_raw, or with
+    ``implicit`` (the one-sample ZOH model) the :class:`.sampled_law.Law` of the implicit law: the
+    reaching law at the sample's end with the emulated d~, sign as a projection, the target
+    reached at t_k+1 under the model (:func:`.projection.predictive_law`)."""
     e1 = lb.let("e1", y - xd, "position tracking error x1 - xd")
-    e2 = lb.let("e2", x2 - xd_dot, "velocity tracking error x2 - xd'")
+    if implicit is not None:
+        e2, bias = projection.held_velocity_error(lb, P, implicit, x2, xd_dot, xd_ddot)
+    else:
+        e2 = lb.let("e2", x2 - xd_dot, "velocity tracking error x2 - xd'")
     s = lb.let("s", sliding_variable(P, e1, e2), "s_c = e2 + cc*e1, below (43)")
     law = lambda s_r: control_law(P, y, x2, dhat, xd_ddot, e2, s_r)  # noqa: E731
     if implicit is not None:
         return projection.predictive_law(lb, law, s, sliding_variable(P, e1, e2), e2, P.b0,
                                          lambda a, b: sliding_variable(P, a, b), [y, x2, dhat],
-                                         (xd, xd_dot, xd_ddot), implicit, "CSMC (43)")
+                                         (xd, xd_dot, xd_ddot), implicit, "CSMC (43)", bias)
     return lb.let("u_raw", law(s), "CSMC control law, eq. (43), before command limits")

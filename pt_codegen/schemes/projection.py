@@ -29,6 +29,7 @@ from typing import Callable
 import sympy as sp
 
 from ..ir import LetBuilder
+from .sampled_law import EMULATION_HOLD, Law, velocity_bias
 
 #: The sample time: the folded constant of every step.
 TS = sp.Symbol("Ts", real=True)
@@ -70,32 +71,69 @@ def implicit_law(lb: LetBuilder, law: Callable[[sp.Expr], sp.Expr], s: sp.Symbol
 class Model:
     """The one-sample nominal ZOH model the predictive law uses: x(t_k+1) = Phi*x + Bd*u over
     (x1, x2, d), u held (``phi`` 3x3, ``bd`` 3: the zoh observer's own constants), the sample
-    time symbol and t_k+1."""
+    time symbol and t_k+1; ``s_pred`` the state that holds the s the last sample predicted for
+    this one and ``first`` the condition of the first sample (no prediction yet)."""
 
-    def __init__(self, phi, bd, Ts: sp.Symbol, t_next: sp.Expr) -> None:
+    def __init__(self, phi, bd, Ts: sp.Symbol, t_next: sp.Expr, s_pred: sp.Symbol | None = None,
+                 first: sp.Expr = sp.false) -> None:
         self.phi, self.bd, self.Ts, self.t_next = phi, bd, Ts, t_next
+        self.s_pred = s_pred if s_pred is not None else sp.Symbol("s_pred", real=True)
+        self.first = first
+
+
+def held_velocity_error(lb: LetBuilder, P, model: Model, x2: sp.Expr, xd_dot: sp.Expr, xd_ddot: sp.Expr) -> tuple[sp.Symbol, sp.Symbol]:
+    """(e2, c): the velocity error as the held sample's mean, as the proposed law takes it: c =
+    the trapezoid error of e2 over the sample (:func:`.sampled_law.velocity_bias`, derived from
+    the plant (2)), added to e2 in every s."""
+    c = lb.let("e2_bias", velocity_bias(P, model.Ts, x2, xd_ddot),
+               "mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''")
+    return lb.let("e2", x2 - xd_dot + c, "velocity tracking error x2 - xd', as the sample's mean"), c
+
+
+def emulation(lb: LetBuilder, s: sp.Symbol, b: sp.Expr, model: Model) -> tuple[sp.Symbol, sp.Symbol]:
+    """(delta, delta_in): the last sample's prediction error of s, Ts*d~ of s' = d~ + rho
+    (0 at the first sample), and the part of it the reaching law sees, held to
+    |d~| <= EMULATION_HOLD*b, where the sign term still makes s^2 decrease (the proposed law's
+    rule, :data:`.sampled_law.EMULATION_HOLD`, with its k2 read as this law's b)."""
+    delta = lb.let("delta", sp.Piecewise((0, model.first), (s - model.s_pred, True)),
+                   "prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample)")
+    hb = model.Ts * EMULATION_HOLD * b
+    d_in = lb.let("delta_in", sp.Piecewise((hb, delta > hb), (-hb, delta < -hb), (delta, True)),
+                  "the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess is cancelled")
+    return delta, d_in
 
 
 def predictive_law(lb: LetBuilder, law: Callable[[sp.Expr], sp.Expr], s: sp.Symbol, s_expr: sp.Expr, e2: sp.Symbol,
                    b0: sp.Expr, surface_next: Callable[[sp.Expr, sp.Expr], sp.Expr], x0: list, ref: tuple,
-                   model: Model, name: str) -> sp.Symbol:
-    """The implicit law with the same prediction the proposed scheme's sampled-data law makes:
-    the projection target s+ (backward Euler of the reaching law, closed form) is reached at
-    t_k+1 under the nominal ZOH model with u held, instead of through the continuous-time
-    cancellation evaluated at t_k.  ``surface_next(e1, e2)`` is the scheme's surface at t_k+1
-    (linear in the errors), ``x0`` = (y, x2, d_hat) at t_k, ``ref`` = (xd, xd', xd'') at t_k
-    (x_d'' held over the sample).  Closed form, no iteration."""
+                   model: Model, name: str, bias: sp.Expr = sp.Integer(0)):
+    """The implicit law with the treatment the proposed scheme's sampled-data law gets
+    (:mod:`.sampled_law`): the projection target s+ (backward Euler of the reaching law, closed
+    form) from s_k plus the emulated d~ (:func:`emulation`), less the whole last miss delta (it
+    arrives unpredicted), reached at t_k+1 under the nominal ZOH model with u held.
+    ``surface_next(e1, e2)`` is the scheme's surface at t_k+1 (linear in the errors), ``x0`` =
+    (y, x2, d_hat) at t_k, ``ref`` = (xd, xd', xd'') at t_k (x_d'' held over the sample),
+    ``bias`` the held-sample velocity bias added to the predicted e2 (as it is to e2 in s).
+    Closed form, no iteration.  Returns a :class:`.sampled_law.Law` (its ``finish`` lets the s
+    predicted for t_k+1 with the applied command, the next ``s_pred``)."""
     _, a, b = reaching_law(law, s_expr, e2, b0)
-    splus, sigma0 = step_solution(a, b, s)
+    delta, d_in = emulation(lb, s, b, model)
+    splus, sigma0 = step_solution(a, b, s + d_in)
     sigma = lb.let("sigma_s", sp.Max(-1, sp.Min(1, sigma0)),
-                   f"implicit sign(s+) of {name}: projection of s/(Ts*b) onto [-1, 1] (Acary-Brogliato)")
-    target = lb.let("s_next", splus.xreplace({_SIGMA: sigma}), "s at t_k+1 to reach: backward Euler of the reaching law")
+                   f"implicit sign(s+) of {name}: projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato)")
+    s_next = lb.let("s_next", splus.xreplace({_SIGMA: sigma}),
+                    "s at t_k+1 with the emulated d~: backward Euler of the reaching law")
+    target = lb.let("s_target", s_next - delta, "s to aim at: the backward-Euler value less the d~ the prediction misses")
     xd, xd_dot, xd_ddot = ref
     Ts, phi, bd = model.Ts, model.phi, model.bd
     r1, rd1 = xd + Ts * xd_dot + Ts**2 / 2 * xd_ddot, xd_dot + Ts * xd_ddot
     q = [lb.let(f"e{i + 1}_free", sum(phi[i][j] * x0[j] for j in range(3)) - rr, "error at t_k+1 predicted with u = 0 (ZOH)")
          for i, rr in enumerate((r1, rd1))]
-    free = lb.let("s_free", surface_next(q[0], q[1]), "s(t_k+1) predicted with u = 0")
+    free = lb.let("s_free", surface_next(q[0], q[1] + bias), "s(t_k+1) predicted with u = 0")
     gain = lb.let("s_gain", surface_next(bd[0], bd[1]), "d s(t_k+1) / d u under the ZOH model (> 0)")
-    return lb.let("u_raw", (target - free) / gain,
-                  f"{name}, implicit: the held command whose predicted s(t_k+1) is the projection target, before command limits")
+    u_raw = lb.let("u_raw", (target - free) / gain,
+                   f"{name}, implicit: the held command whose predicted s(t_k+1) is the target, before command limits")
+
+    def finish(lb2: LetBuilder, u: sp.Expr) -> dict[str, sp.Symbol]:
+        return {model.s_pred.name: lb2.let("s_pred_next", free + gain * u, "s(t_k+1) the ZOH model predicts with the applied u")}
+
+    return Law(u_raw, finish)

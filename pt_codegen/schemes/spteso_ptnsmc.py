@@ -219,21 +219,25 @@ def control_law(P: SimpleNamespace, x1, x2, dhat, xd_ddot, e1, e2, s, Theta, dTh
 
 
 def controller(lb: LetBuilder, P: SimpleNamespace, t, y, x2, dhat, xd, xd_dot, xd_ddot,
-               implicit: "projection.Model | None" = None) -> sp.Symbol:
-    """Named statements from Theta to the unlimited command u_raw; returns u_raw.  ``implicit``
-    (the one-sample ZOH model): the reaching law at the sample's end, sign as a projection, the
-    target reached at t_k+1 under the model (:func:`.projection.predictive_law`)."""
+               implicit: "projection.Model | None" = None):
+    """Named statements from Theta to the unlimited command u_raw; returns u_raw, or with
+    ``implicit`` (the one-sample ZOH model) the :class:`.sampled_law.Law` of the implicit law: the
+    reaching law at the sample's end with the emulated d~, sign as a projection, the target
+    reached at t_k+1 under the model (:func:`.projection.predictive_law`)."""
     tt = sp.Symbol("tau", real=True)
     Thf = inverse_time(tt, P.T2, P.Theta_max)
     Th = lb.let("Theta", Thf.subs(tt, t), "Theta(t), eq. (41), capped at Theta_max")
     dTh = lb.let("dTheta", sp.diff(Thf, tt).subs(tt, t), "Theta'(t), differentiated from (41)")
     e1 = lb.let("e1", y - xd, "position tracking error x1 - xd")
-    e2 = lb.let("e2", x2 - xd_dot, "velocity tracking error x2 - xd'")
+    if implicit is not None:
+        e2, bias = projection.held_velocity_error(lb, P, implicit, x2, xd_dot, xd_ddot)
+    else:
+        e2 = lb.let("e2", x2 - xd_dot, "velocity tracking error x2 - xd'")
     s = lb.let("s", sliding_variable(P, e1, e2, Th), "s_p = e2 + cp*Theta*e1, below (40)")
     law = lambda s_r: control_law(P, y, x2, dhat, xd_ddot, e1, e2, s_r, Th, dTh)  # noqa: E731
     if implicit is not None:
         Th_n = lb.let("Theta_next", Thf.subs(tt, implicit.t_next), "Theta(t_k+1), eq. (41), capped at Theta_max")
         return projection.predictive_law(lb, law, s, sliding_variable(P, e1, e2, Th), e2, P.b0,
                                          lambda a, b: sliding_variable(P, a, b, Th_n), [y, x2, dhat],
-                                         (xd, xd_dot, xd_ddot), implicit, "PTNSMC (40)")
+                                         (xd, xd_dot, xd_ddot), implicit, "PTNSMC (40)", bias)
     return lb.let("u_raw", law(s), "PTNSMC control law, eq. (40), before command limits")
