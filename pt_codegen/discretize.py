@@ -23,7 +23,7 @@ import sympy as sp
 from .design import COMMON_SPECS, INPUT_LIMITS, Design
 from .ir import (Constant, Field, LetBuilder, StepProgram, common_subexpressions, drop_unused, fold_reciprocals,
                  free_symbols, walk)
-from .schemes import get_scheme, sampled_law
+from .schemes import get_scheme, projection, sampled_law
 from .paramcheck import rules as param_rules
 from .schemes.projection import Model as ProjectionModel
 from .zoh import desired_coefficients, zoh_data
@@ -86,8 +86,9 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
     # the predictive sampled-data law (its own state), or a scheme's implicit projection law
     predictive = implicit and hasattr(scheme, "sampled_controller")
     projected = implicit and not predictive
+    law_state = sampled_law.STATE if predictive else projection.STATE
     if implicit:  # both keep the s the last sample predicted (the d~ emulation)
-        state += sampled_law.STATE
+        state += law_state
     if projected and not timed:  # no sample counter to tell the first sample
         state += [PRIMED]
     limit_keys = sorted({INPUT_LIMITS[f.name] for f in inputs if f.name in INPUT_LIMITS}, key=list(INPUT_LIMITS.values()).index)
@@ -248,7 +249,7 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
     if method == "zoh":
         state_init.update({f.name: sp.Integer(0) for f in GAIN_CACHE})
     if implicit:
-        state_init.update({f.name: sp.Integer(0) for f in sampled_law.STATE})
+        state_init.update({f.name: sp.Integer(0) for f in law_state})
     if projected and not timed:
         state_init[PRIMED.name] = sp.Integer(0)
     notes = [
@@ -264,7 +265,8 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
                      "ZOH prediction of the errors); see docs/sampled.md.")
     elif implicit:
         notes.append("Controller: implicit (the reaching law's sign() discretized as a projection, backward Euler; "
-                     "closed form, no iteration).")
+                     "closed form, no iteration; d~ emulated by s_pred and e2 taken as the held sample's mean, "
+                     "as the sampled-data law does).")
     if design.delay:
         notes.append("Delay: 1 sample: apply out.u at the next sample; the observer advances with the command applied now (u_prev).")
     notes += scheme.header_notes(design)

@@ -74,9 +74,12 @@ def test_presets_load_and_refuse_zoh(scheme: str, preset: str) -> None:
 
 
 def test_fteso_step_has_no_sample_counter() -> None:
-    """FTESO-CSMC has no time-varying gain: no tick in the state and no horizon; SPTESO keeps
-    its counter, stopping at max(T1, T2)."""
+    """FTESO-CSMC has no time-varying gain: no tick in the state and no horizon (its implicit
+    law's d~ emulation tells the first sample by a flag instead; the explicit law keeps no
+    more than the observer and u_prev); SPTESO keeps its counter, stopping at max(T1, T2)."""
     prog = build_step(load_design("fteso_csmc", "exp"))
+    assert [f.name for f in prog.state] == ["xh1", "xh2", "xh3", "u_prev", "s_pred", "primed"]
+    prog = build_step(load_design("fteso_csmc", "exp").with_values(design__controller="explicit"))
     assert [f.name for f in prog.state] == ["xh1", "xh2", "xh3", "u_prev"]
     assert prog.tick is None and prog.time_horizon is None
     prog = build_step(load_design("spteso_ptnsmc", "sim-a"))
@@ -243,7 +246,7 @@ def test_signed_power_at_zero(scheme: str, preset: str, tmp_path: Path) -> None:
         assert st["xh1"] == ts * 3.0
     f = step_function(build_step(d))
     prog = build_step(d)
-    vec = {"xh1": 0.0, "xh2": 3.0, "xh3": 5.0, "u_prev": 0.0, "tick": round(max(
+    vec = {"xh1": 0.0, "xh2": 3.0, "xh3": 5.0, "u_prev": 0.0, "s_pred": 0.0, "primed": 0.0, "tick": round(max(
         d.param("T1"), d.param("T2")) / ts) + 1 if scheme == "spteso_ptnsmc" else 0}
     params = [py.params.__dict__[p.name] for p in prog.params]
     _, nxt = f([vec[x.name] for x in prog.state], params, [_inputs(0.0, 0.0)[x.name] for x in prog.inputs])

@@ -16,8 +16,9 @@ from pt_codegen.reproduce import steps
 from pt_codegen.reproduce.claims import (FAILS, HOLDS, NOT_EVALUATED, observer_claim, ordering_claims,
                                          smoothness_claims, tracking_sim_claim)
 from pt_codegen.reproduce.paper import FTESO, OURS, SPTESO
-from pt_codegen.reproduce.run import (DIVERGED_DTILDE, DIVERGED_E1, ExpResult, Results, SimResult, StepResult, diverged,
-                                      settling)
+from pt_codegen.reproduce.claims import BROKEN_MARK, all_verdicts
+from pt_codegen.reproduce.run import (DIVERGED_DTILDE, DIVERGED_E1, LIMIT_FRACTION, ExpResult, Results, SimResult, StepResult,
+                                      broken, broken_reason, diverged, limit_fraction, settling)
 from pt_codegen.signals import SIGNALS
 
 # --- metrics, against closed forms ------------------------------------------------------------
@@ -108,6 +109,37 @@ def test_divergence_rule():
     assert diverged(t, x, x, x, d, late, 0.1)
 
 
+def test_broken_rule():
+    """Broken: diverged; or u at a command limit in more than LIMIT_FRACTION of the samples (the
+    clamp's exact output counts, a value just inside does not); or the judged window's max
+    |e1| above max |x_d| there (worse than no control).  A run just inside every bound is not
+    broken; the reason names what broke."""
+    t = np.linspace(0.0, 1.0, 1001)
+    xd = 10.0 + 10.0 * np.sin(2 * np.pi * 5 * t)  # max |x_d| = 20 over any window of a period
+    u = np.zeros_like(t)
+    ok = {"diverged": False, "limit_fraction": 0.0}
+    assert broken(ok, t, 19.9 * np.ones_like(t), xd, 0.2) == ""
+    assert broken(dict(ok, diverged=True), t, 0 * t, xd, 0.2) == "diverged"
+    lost = broken(ok, t, np.where(t > 0.5, 20.5, 0.0), xd, 0.2)
+    assert lost.startswith("lost the reference") and "20.5" in lost
+    assert broken(ok, t, np.where(t < 0.1, 500.0, 0.0), xd, 0.2) == ""  # before the judged window
+    assert broken(ok, t, np.where(t > 0.5, np.nan, 0.0), xd, 0.2).startswith("lost")  # NaN never passes
+    lim = (-2.0, 12.0)
+    n = int(LIMIT_FRACTION * t.size) + 1  # just over the share
+    pinned = u.copy()
+    pinned[:n] = 12.0
+    assert limit_fraction(pinned, lim) > LIMIT_FRACTION
+    assert "command limit" in broken(dict(ok, limit_fraction=limit_fraction(pinned, lim)), t, 0 * t, xd, 0.2)
+    pinned[:n] = np.nextafter(12.0, 0.0)  # inside the limit: not at it
+    assert limit_fraction(pinned, lim) == 0.0
+    pinned[: n - 2] = -2.0
+    assert limit_fraction(pinned, lim) <= LIMIT_FRACTION
+    assert limit_fraction(pinned, None) == 0.0
+    # broken_reason reads a run's metrics: a diverged flag alone (an old JSON) still counts
+    assert broken_reason(SimResult(OURS, "sim-a", (5.0, 0.0), "sampled", metrics={"diverged": True})) == "diverged"
+    assert broken_reason(SimResult(OURS, "sim-a", (5.0, 0.0), "sampled", metrics={"diverged": False, "broken": ""})) == ""
+
+
 # --- signals ----------------------------------------------------------------------------------
 
 
@@ -177,22 +209,28 @@ def test_smoothness_rule_needs_the_lowest_value():
     assert status["the proposed scheme gives the smoothest u (lowest total variation)"] == FAILS
 
 
-def test_no_verdict_rests_on_a_diverged_run():
-    """A planted diverged run (finite figures, ``diverged`` set) turns every verdict that needs it
-    into "not evaluated": the Table 2 ordering, Figure 9, and the section 4.1 comparisons with
-    SPTESO-PTNSMC, sampled; the same figures without the flag give holds / does not hold."""
+@pytest.mark.parametrize("breakage", [{"diverged": True},
+                                      {"broken": "u at a command limit in 40 % of the samples"},
+                                      {"broken": "lost the reference, max abs(e1) 106 um > max abs(x_d) 20 um"}])
+def test_no_verdict_rests_on_a_broken_run(breakage):
+    """A planted broken run (finite figures; diverged, or pinned at a command limit, or lost the
+    reference) turns every verdict that needs it into "not evaluated": the Table 2 ordering,
+    Figure 9, and the section 4.1 comparisons with SPTESO-PTNSMC, sampled; its figures are
+    marked with why.  The same figures without the flag give holds / does not hold."""
     cfg = Config(signals=("sine5",), sim_presets=("sim-a",), x0s=((5.0, 0.0),), rates=("sampled",), variants=("best",))
     exp = {OURS: {"mpte": 1, "iae": 1, "itae": 1, "u_peak": 1.0, "u_rms": 0.5, "u_total_variation": 3.0},
            FTESO: {"mpte": 2, "iae": 2, "itae": 2, "u_peak": 2.0, "u_rms": 0.6, "u_total_variation": 4.0},
            SPTESO: {"mpte": 3, "iae": 3, "itae": 3, "u_peak": 3.0, "u_rms": 0.7, "u_total_variation": 5.0}}
     sim = {"max_abs_dtilde_after_T1": 1e4, "max_abs_e1_after_T2": 1e-3}
+    healthy = {"diverged": False, "broken": ""}
 
     def results(flag: bool) -> Results:
-        res = _fake({"sine5": {k: dict(v) for k, v in exp.items()}}, cfg)
-        res.exp_run(SPTESO, "sine5").metrics["diverged"] = flag
-        res.sim.append(SimResult(OURS, "sim-a", (5.0, 0.0), "sampled", metrics=dict(sim, diverged=False)))
+        bad = dict(healthy, **breakage) if flag else healthy
+        res = _fake({"sine5": {k: dict(v, **healthy) for k, v in exp.items()}}, cfg)
+        res.exp_run(SPTESO, "sine5").metrics.update(bad)
+        res.sim.append(SimResult(OURS, "sim-a", (5.0, 0.0), "sampled", metrics=dict(sim, **healthy)))
         res.sim.append(SimResult(SPTESO, "sim-a", (5.0, 0.0), "sampled",
-                                 metrics={"max_abs_dtilde_after_T1": 2e4, "max_abs_e1_after_T2": 2e-3, "diverged": flag}))
+                                 metrics={"max_abs_dtilde_after_T1": 2e4, "max_abs_e1_after_T2": 2e-3, **bad}))
         return res
 
     for flag, allowed in ((True, {NOT_EVALUATED}), (False, {HOLDS, FAILS})):
@@ -200,7 +238,35 @@ def test_no_verdict_rests_on_a_diverged_run():
         verdicts = ordering_claims(res) + smoothness_claims(res)[1:] + observer_claim(res) + tracking_sim_claim(res)
         assert {v.status for v in verdicts} == allowed, [(v.claim, v.status) for v in verdicts]
         if flag:
-            assert all("(diverged)" in v.evidence or v.evidence == "see the line above" for v in verdicts)
+            assert all(BROKEN_MARK in v.evidence or v.evidence == "see the line above" for v in verdicts)
+            assert all(BROKEN_MARK in v.evidence for v in all_verdicts(res) if v.status == NOT_EVALUATED
+                       and v.evidence != "see the line above" and "SPTESO" in v.evidence + v.claim)
+
+
+def test_a_real_pinned_run_is_broken():
+    """End to end through the experiment's own metrics: the proposed design with its command
+    limit lowered below what the 5 Hz sine needs sits at the limit; one limited to -2..-1.5 V
+    also holds the stage below 0 and loses the reference; exp_metrics calls both broken (and
+    names why), a verdict resting on one is not evaluated, and the unchanged design is not
+    broken."""
+    from pt_codegen.design import load_design
+    from pt_codegen.experiment import Windows, simulate_on_stage
+    from pt_codegen.reproduce.run import exp_metrics
+
+    w = Windows(t_end=0.3, t_steady=0.1)
+    good = load_design(OURS, "exp")
+    pinned = good.with_values(limits__u_max=0.3, design__name="pinned")
+    m_good = exp_metrics(simulate_on_stage(good, SIGNALS["sine5"], w), good, w)
+    m_bad = exp_metrics(simulate_on_stage(pinned, SIGNALS["sine5"], w), pinned, w)
+    assert m_good["broken"] == "" and not m_bad["diverged"]
+    assert "command limit" in m_bad["broken"] and "lost" not in m_bad["broken"]
+    away = good.with_values(limits__u_min=-2.0, limits__u_max=-1.5, design__name="away")
+    m_away = exp_metrics(simulate_on_stage(away, SIGNALS["sine5"], w), away, w)
+    assert "command limit" in m_away["broken"] and "lost the reference" in m_away["broken"]
+    cfg = Config(signals=("sine5",), sim_presets=(), rates=(), variants=("best",))
+    others = {FTESO: {"mpte": 2, "iae": 2, "itae": 2}, SPTESO: {"mpte": 3, "iae": 3, "itae": 3}}
+    res = _fake({"sine5": {OURS: m_bad, **others}}, cfg)
+    assert {v.status for v in ordering_claims(res)} == {NOT_EVALUATED}
 
 
 def test_step_crossing_and_dependence():

@@ -68,6 +68,8 @@ typedef struct {
     double xh2; /* [um/s] observer state */
     double xh3; /* [um/s^2] observer state */
     double u_prev; /* [V] last applied command (the safe output on rejected input) */
+    double s_pred; /* [um/s] s the last sample predicted for this sample (its error emulates d~) */
+    double primed; /* [-] 0 before the first sample, 1 after (s_pred holds a prediction) */
 } fteso_csmc_exp_state;
 
 /* Run-time parameters: may be retuned between steps without regenerating. */

@@ -104,6 +104,8 @@ class State:
     xh2: float = 0.0  # [um/s] observer state
     xh3: float = 0.0  # [um/s^2] observer state
     u_prev: float = 0.0  # [V] last applied command (the safe output on rejected input)
+    s_pred: float = 0.0  # [um/s] s the last sample predicted for this sample (its error emulates d~)
+    primed: float = 0.0  # [-] 0 before the first sample, 1 after (s_pred holds a prediction)
 
 
 @dataclass
@@ -190,11 +192,15 @@ def init(st, p):
         st.xh2 = p.xh2_0
         st.xh3 = p.dhat_0
         st.u_prev = 0.0
+        st.s_pred = 0.0
+        st.primed = 0.0
     else:
         st.xh1 = 0.0
         st.xh2 = 0.0
         st.xh3 = 0.0
         st.u_prev = 0.0
+        st.s_pred = 0.0
+        st.primed = 0.0
         status = BAD_PARAMS
     return status
 
@@ -211,6 +217,8 @@ def step(st, p, inp, out):
     xh2 = st.xh2
     xh3 = st.xh3
     u_prev = st.u_prev
+    s_pred = st.s_pred
+    primed = st.primed
     params_ok = p.eta1 >= 1e-30 and p.eta1 <= 1e+30 and (p.eta2 >= 1e-30 and p.eta2 <= 1e+30) and (p.eta3 >= 1e-30 and p.eta3 <= 1e+30) and (p.alpha1 >= 1e-30 and p.alpha1 < 1.0) and (p.alpha2 >= 1e-30 and p.alpha2 < 1.0) and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30)) and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30)) and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30)) and (p.cc >= 1e-30 and p.cc <= 1e+30) and (p.k5 >= 1e-30 and p.k5 <= 1e+30) and (p.k6 >= 1e-30 and p.k6 <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30)  # every parameter within its range (pt_codegen.paramcheck)
     status = OK
     if params_ok:  # parameters out of range: nothing is computed from them
@@ -219,58 +227,70 @@ def step(st, p, inp, out):
                 and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max
                 and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
             e1 = y - xd  # position tracking error x1 - xd
-            e2 = xh2 - xd_dot  # velocity tracking error x2 - xd'
+            tmp0 = Ts * Ts
+            tmp1 = tmp0 * xd_ddot
+            e2_bias = 0.08333333333333333 * a0 * tmp0 * xh2 + 0.08333333333333333 * a1 * tmp1  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
+            e2 = e2_bias - xd_dot + xh2  # velocity tracking error x2 - xd', as the sample's mean
             s = p.cc * e1 + e2  # s_c = e2 + cc*e1, below (43)
-            sigma_s = _fmax(-1.0, _fmin(1.0, _div(inv_Ts * s, p.k6)))  # implicit sign(s+) of CSMC (43): projection of s/(Ts*b) onto [-1, 1] (Acary-Brogliato)
-            s_next = _div(s - Ts * p.k6 * sigma_s, Ts * p.k5 + 1.0)  # s at t_k+1 to reach: backward Euler of the reaching law
-            e1_free = Phi_11 * y + Phi_12 * xh2 + Phi_13 * xh3 - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot - xd  # error at t_k+1 predicted with u = 0 (ZOH)
+            delta = (0.0 if primed == 0.0 else s - s_pred)  # prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample)
+            tmp2 = Ts * p.k6
+            delta_in = (tmp2 if delta > tmp2 else (-tmp2 if delta < -tmp2 else delta))  # the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess is cancelled
+            tmp3 = delta_in + s
+            sigma_s = _fmax(-1.0, _fmin(1.0, _div(inv_Ts * tmp3, p.k6)))  # implicit sign(s+) of CSMC (43): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato)
+            s_next = _div(tmp3 - sigma_s * tmp2, Ts * p.k5 + 1.0)  # s at t_k+1 with the emulated d~: backward Euler of the reaching law
+            s_target = s_next - delta  # s to aim at: the backward-Euler value less the d~ the prediction misses
+            e1_free = Phi_11 * y + Phi_12 * xh2 + Phi_13 * xh3 - Ts * xd_dot - 0.5 * tmp1 - xd  # error at t_k+1 predicted with u = 0 (ZOH)
             e2_free = Phi_21 * y + Phi_22 * xh2 + Phi_23 * xh3 - Ts * xd_ddot - xd_dot
-            s_free = p.cc * e1_free + e2_free  # s(t_k+1) predicted with u = 0
+            s_free = p.cc * e1_free + e2_bias + e2_free  # s(t_k+1) predicted with u = 0
             s_gain = Bd_1 * p.cc + Bd_2  # d s(t_k+1) / d u under the ZOH model (> 0)
-            u_raw = _div(s_next - s_free, s_gain)  # CSMC (43), implicit: the held command whose predicted s(t_k+1) is the projection target, before command limits
-            tmp0 = xh1 - y
-            f_a1 = xh2 - p.eta1 * tmp0  # RK4 stage a: FTESO right-hand side
-            tmp1 = math.fabs(tmp0)
-            tmp2 = -(1.0 if tmp0 > 0.0 else (-1.0 if tmp0 < 0.0 else 0.0))
-            tmp3 = b0 * u_raw - a0 * y
-            f_a2 = p.eta2 * _pow(tmp1, p.alpha1) * tmp2 - a1 * xh2 + tmp3 + xh3
-            f_a3 = p.eta3 * _pow(tmp1, p.alpha2) * tmp2
-            tmp4 = 0.5 * Ts
-            xs_b1 = f_a1 * tmp4 + xh1  # RK4 stage b state
-            xs_b2 = f_a2 * tmp4 + xh2
-            xs_b3 = f_a3 * tmp4 + xh3
-            tmp5 = xs_b1 - y
-            f_b1 = xs_b2 - p.eta1 * tmp5  # RK4 stage b: FTESO right-hand side
-            tmp6 = -(1.0 if tmp5 > 0.0 else (-1.0 if tmp5 < 0.0 else 0.0))
-            tmp7 = math.fabs(tmp5)
-            f_b2 = p.eta2 * tmp6 * _pow(tmp7, p.alpha1) - a1 * xs_b2 + tmp3 + xs_b3
-            f_b3 = p.eta3 * tmp6 * _pow(tmp7, p.alpha2)
-            xs_c1 = f_b1 * tmp4 + xh1  # RK4 stage c state
-            xs_c2 = f_b2 * tmp4 + xh2
-            xs_c3 = f_b3 * tmp4 + xh3
-            tmp8 = xs_c1 - y
-            f_c1 = xs_c2 - p.eta1 * tmp8  # RK4 stage c: FTESO right-hand side
-            tmp9 = math.fabs(tmp8)
-            tmp10 = -(1.0 if tmp8 > 0.0 else (-1.0 if tmp8 < 0.0 else 0.0))
-            f_c2 = p.eta2 * tmp10 * _pow(tmp9, p.alpha1) - a1 * xs_c2 + tmp3 + xs_c3
-            f_c3 = p.eta3 * tmp10 * _pow(tmp9, p.alpha2)
+            u_raw = _div(s_target - s_free, s_gain)  # CSMC (43), implicit: the held command whose predicted s(t_k+1) is the target, before command limits
+            s_pred_next = s_free + s_gain * u_raw  # s(t_k+1) the ZOH model predicts with the applied u
+            tmp4 = xh1 - y
+            f_a1 = xh2 - p.eta1 * tmp4  # RK4 stage a: FTESO right-hand side
+            tmp5 = -(1.0 if tmp4 > 0.0 else (-1.0 if tmp4 < 0.0 else 0.0))
+            tmp6 = b0 * u_raw - a0 * y
+            tmp7 = math.fabs(tmp4)
+            f_a2 = p.eta2 * tmp5 * _pow(tmp7, p.alpha1) - a1 * xh2 + tmp6 + xh3
+            f_a3 = p.eta3 * tmp5 * _pow(tmp7, p.alpha2)
+            tmp8 = 0.5 * Ts
+            xs_b1 = f_a1 * tmp8 + xh1  # RK4 stage b state
+            xs_b2 = f_a2 * tmp8 + xh2
+            xs_b3 = f_a3 * tmp8 + xh3
+            tmp9 = xs_b1 - y
+            f_b1 = xs_b2 - p.eta1 * tmp9  # RK4 stage b: FTESO right-hand side
+            tmp10 = math.fabs(tmp9)
+            tmp11 = -(1.0 if tmp9 > 0.0 else (-1.0 if tmp9 < 0.0 else 0.0))
+            f_b2 = p.eta2 * _pow(tmp10, p.alpha1) * tmp11 - a1 * xs_b2 + tmp6 + xs_b3
+            f_b3 = p.eta3 * _pow(tmp10, p.alpha2) * tmp11
+            xs_c1 = f_b1 * tmp8 + xh1  # RK4 stage c state
+            xs_c2 = f_b2 * tmp8 + xh2
+            xs_c3 = f_b3 * tmp8 + xh3
+            tmp12 = xs_c1 - y
+            f_c1 = xs_c2 - p.eta1 * tmp12  # RK4 stage c: FTESO right-hand side
+            tmp13 = math.fabs(tmp12)
+            tmp14 = -(1.0 if tmp12 > 0.0 else (-1.0 if tmp12 < 0.0 else 0.0))
+            f_c2 = p.eta2 * _pow(tmp13, p.alpha1) * tmp14 - a1 * xs_c2 + tmp6 + xs_c3
+            f_c3 = p.eta3 * _pow(tmp13, p.alpha2) * tmp14
             xs_d1 = Ts * f_c1 + xh1  # RK4 stage d state
             xs_d2 = Ts * f_c2 + xh2
             xs_d3 = Ts * f_c3 + xh3
-            tmp11 = xs_d1 - y
-            f_d1 = xs_d2 - p.eta1 * tmp11  # RK4 stage d: FTESO right-hand side
-            tmp12 = math.fabs(tmp11)
-            tmp13 = -(1.0 if tmp11 > 0.0 else (-1.0 if tmp11 < 0.0 else 0.0))
-            f_d2 = p.eta2 * _pow(tmp12, p.alpha1) * tmp13 - a1 * xs_d2 + tmp3 + xs_d3
-            f_d3 = p.eta3 * _pow(tmp12, p.alpha2) * tmp13
-            tmp14 = 0.16666666666666666 * Ts
-            xh1_next = tmp14 * (f_a1 + 2.0 * f_b1 + 2.0 * f_c1 + f_d1) + xh1  # classical RK4 over Ts
-            xh2_next = tmp14 * (f_a2 + 2.0 * f_b2 + 2.0 * f_c2 + f_d2) + xh2
-            xh3_next = tmp14 * (f_a3 + 2.0 * f_b3 + 2.0 * f_c3 + f_d3) + xh3
+            tmp15 = xs_d1 - y
+            f_d1 = xs_d2 - p.eta1 * tmp15  # RK4 stage d: FTESO right-hand side
+            tmp16 = math.fabs(tmp15)
+            tmp17 = -(1.0 if tmp15 > 0.0 else (-1.0 if tmp15 < 0.0 else 0.0))
+            f_d2 = p.eta2 * _pow(tmp16, p.alpha1) * tmp17 - a1 * xs_d2 + tmp6 + xs_d3
+            f_d3 = p.eta3 * _pow(tmp16, p.alpha2) * tmp17
+            tmp18 = 0.16666666666666666 * Ts
+            xh1_next = tmp18 * (f_a1 + 2.0 * f_b1 + 2.0 * f_c1 + f_d1) + xh1  # classical RK4 over Ts
+            xh2_next = tmp18 * (f_a2 + 2.0 * f_b2 + 2.0 * f_c2 + f_d2) + xh2
+            xh3_next = tmp18 * (f_a3 + 2.0 * f_b3 + 2.0 * f_c3 + f_d3) + xh3
+            primed_next = 1.0  # a sample has run: s_pred holds a prediction
             if (math.isfinite(u_raw)
                     and math.isfinite(xh1_next)
                     and math.isfinite(xh2_next)
-                    and math.isfinite(xh3_next)):  # accept the sample only if the command and the next estimate are finite
+                    and math.isfinite(xh3_next)
+                    and math.isfinite(s_pred_next)
+                    and math.isfinite(primed_next)):  # accept the sample only if the command and the next estimate are finite
                 out.u = u_raw
                 out.u_raw = u_raw
                 out.xhat1 = xh1
@@ -282,6 +302,8 @@ def step(st, p, inp, out):
                 st.xh2 = xh2_next
                 st.xh3 = xh3_next
                 st.u_prev = u_raw
+                st.s_pred = s_pred_next
+                st.primed = primed_next
             else:
                 status = BAD_RESULT
         else:

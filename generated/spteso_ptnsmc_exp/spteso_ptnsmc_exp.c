@@ -41,6 +41,8 @@ static const double Gam_12 = 4.614888152899131e-09; /* Gamma = int_0^Ts expm(A_e
 static const double Gam_21 = -0.014798100351086354; /* Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts) */
 static const double Gam_22 = 8.85500897033777e-05; /* Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts) */
 static const double Gam_33 = 0.0001; /* Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts) */
+static const double a0 = 3206600.0; /* plant (2), folded at generation time */
+static const double a1 = 2372.0; /* plant (2), folded at generation time */
 static const double inv_Ts = 10000.0; /* 1/Ts, folded at generation time */
 static const double inv_Ack1_3 = 8.878724822979046e-09; /* 1/Ack1_3, folded at generation time */
 static const double inv_Gam_11 = 10050.594249016922; /* 1/Gam_11, folded at generation time */
@@ -125,6 +127,7 @@ int spteso_ptnsmc_exp_init(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
         st->gain_L1 = 0.0;
         st->gain_L2 = 0.0;
         st->gain_L3 = 0.0;
+        st->s_pred = 0.0;
     } else {
         st->xh1 = 0.0;
         st->xh2 = 0.0;
@@ -134,6 +137,7 @@ int spteso_ptnsmc_exp_init(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
         st->gain_L1 = 0.0;
         st->gain_L2 = 0.0;
         st->gain_L3 = 0.0;
+        st->s_pred = 0.0;
         status = SPTESO_PTNSMC_EXP_BAD_PARAMS;
     }
     st->tick = 0u;
@@ -153,6 +157,7 @@ int spteso_ptnsmc_exp_step(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
     const double xh3 = st->xh3;
     const double u_prev = st->u_prev;
     const uint32_t tick = st->tick;
+    const double s_pred = st->s_pred;
     const double t = Ts * ((double)tick); /* time t_k = k*Ts (the counter k stops at max(T1, T2)) */
     const int params_ok = p->zeta1 >= 1e-30 && p->zeta1 <= 1e+30 && (p->zeta2 >= 1e-30 && p->zeta2 <= 1e+30) && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->T1 >= 1e-30 && p->T1 <= 1e+30) && (p->theta_max >= 1.0 && p->theta_max <= 1e+30) && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30)) && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30)) && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30)) && (p->cp >= 1e-30 && p->cp <= 1e+30) && (p->k3 >= 1e-30 && p->k3 <= 1e+30) && (p->k4 >= 1e-30 && p->k4 <= 1e+30) && (p->T2 >= 1e-30 && p->T2 <= 1e+30) && (p->Theta_max >= 1.0 && p->Theta_max <= 1e+30) && (p->u_min >= -1e+30 && p->u_min <= 1e+30 && (p->u_min == 0.0 || fabs(p->u_min) >= 1e-30)) && (p->u_max >= -1e+30 && p->u_max <= 1e+30 && (p->u_max == 0.0 || fabs(p->u_max) >= 1e-30)) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->u_min < p->u_max && p->T1 < p->T2 && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295); /* every parameter within its range (pt_codegen.paramcheck) */
     int status = SPTESO_PTNSMC_EXP_OK;
@@ -265,20 +270,29 @@ int spteso_ptnsmc_exp_step(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
             const double tmp4 = p->T2 - t;
             const double Theta = ((p->T2 < p->Theta_max * tmp4) ? (p->T2 / tmp4) : (((p->T2 > t) ? (p->Theta_max) : (1.0)))); /* Theta(t), eq. (41), capped at Theta_max */
             const double e1 = y - xd; /* position tracking error x1 - xd */
-            const double e2 = xh2 - xd_dot; /* velocity tracking error x2 - xd' */
+            const double tmp5 = Ts * Ts;
+            const double tmp6 = tmp5 * xd_ddot;
+            const double e2_bias = 0.08333333333333333 * a0 * tmp5 * xh2 + 0.08333333333333333 * a1 * tmp6; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
+            const double e2 = e2_bias - xd_dot + xh2; /* velocity tracking error x2 - xd', as the sample's mean */
             const double s = Theta * p->cp * e1 + e2; /* s_p = e2 + cp*Theta*e1, below (40) */
-            const double tmp5 = Ts * ((double)(tick + 1u));
-            const double tmp6 = p->T2 - tmp5;
-            const double Theta_next = ((p->T2 < p->Theta_max * tmp6) ? (p->T2 / tmp6) : (((p->T2 > tmp5) ? (p->Theta_max) : (1.0)))); /* Theta(t_k+1), eq. (41), capped at Theta_max */
-            const double sigma_s = fmax(-1.0, fmin(1.0, inv_Ts * s / p->k4)); /* implicit sign(s+) of PTNSMC (40): projection of s/(Ts*b) onto [-1, 1] (Acary-Brogliato) */
-            const double s_next = (s - Ts * p->k4 * sigma_s) / (Theta * Ts * p->k3 + 1.0); /* s at t_k+1 to reach: backward Euler of the reaching law */
-            const double e1_free = Phi_11 * y + Phi_12 * xh2 + Phi_13 * xh3 - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot - xd; /* error at t_k+1 predicted with u = 0 (ZOH) */
+            const double tmp7 = Ts * ((double)(tick + 1u));
+            const double tmp8 = p->T2 - tmp7;
+            const double Theta_next = ((p->T2 < p->Theta_max * tmp8) ? (p->T2 / tmp8) : (((p->T2 > tmp7) ? (p->Theta_max) : (1.0)))); /* Theta(t_k+1), eq. (41), capped at Theta_max */
+            const double delta = ((tick == 0u) ? (0.0) : (s - s_pred)); /* prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample) */
+            const double tmp9 = Ts * p->k4;
+            const double delta_in = ((delta > tmp9) ? (tmp9) : (((delta < -tmp9) ? (-tmp9) : (delta)))); /* the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess is cancelled */
+            const double tmp10 = delta_in + s;
+            const double sigma_s = fmax(-1.0, fmin(1.0, inv_Ts * tmp10 / p->k4)); /* implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato) */
+            const double s_next = (tmp10 - sigma_s * tmp9) / (Theta * Ts * p->k3 + 1.0); /* s at t_k+1 with the emulated d~: backward Euler of the reaching law */
+            const double s_target = s_next - delta; /* s to aim at: the backward-Euler value less the d~ the prediction misses */
+            const double e1_free = Phi_11 * y + Phi_12 * xh2 + Phi_13 * xh3 - Ts * xd_dot - 0.5 * tmp6 - xd; /* error at t_k+1 predicted with u = 0 (ZOH) */
             const double e2_free = Phi_21 * y + Phi_22 * xh2 + Phi_23 * xh3 - Ts * xd_ddot - xd_dot;
-            const double tmp7 = Theta_next * p->cp;
-            const double s_free = e1_free * tmp7 + e2_free; /* s(t_k+1) predicted with u = 0 */
-            const double s_gain = Bd_1 * tmp7 + Bd_2; /* d s(t_k+1) / d u under the ZOH model (> 0) */
-            const double u_raw = (s_next - s_free) / s_gain; /* PTNSMC (40), implicit: the held command whose predicted s(t_k+1) is the projection target, before command limits */
+            const double tmp11 = Theta_next * p->cp;
+            const double s_free = e1_free * tmp11 + e2_bias + e2_free; /* s(t_k+1) predicted with u = 0 */
+            const double s_gain = Bd_1 * tmp11 + Bd_2; /* d s(t_k+1) / d u under the ZOH model (> 0) */
+            const double u_raw = (s_target - s_free) / s_gain; /* PTNSMC (40), implicit: the held command whose predicted s(t_k+1) is the target, before command limits */
             const double u = ((p->u_max < u_raw) ? (p->u_max) : (((p->u_min > u_raw) ? (p->u_min) : (u_raw)))); /* command limits [u_min, u_max] */
+            const double s_pred_next = s_free + s_gain * u; /* s(t_k+1) the ZOH model predicts with the applied u */
             double xh1_next; /* set by the branch below */
             double xh2_next;
             double xh3_next;
@@ -293,35 +307,39 @@ int spteso_ptnsmc_exp_step(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
                 const double sigma_obs = fmax(-1.0, fmin(1.0, xt1 / c_sign)); /* implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato) */
                 const double r_cubic = fmax(0.0, fabs(xt1) - c_sign); /* |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0) */
                 const double q0 = fmin(pow(r_cubic, 0.3333333333333333), fmin(inv_Gam_12 * r_cubic / p->zeta2, sqrt(inv_Gam_11 * r_cubic / p->zeta1))); /* Newton start: the smallest one-term bound, within 3x above the root */
-                const double tmp8 = Gam_11 * p->zeta1;
-                const double tmp9 = 2.0 * tmp8;
-                const double tmp10 = q0 * q0;
-                const double tmp11 = Gam_12 * p->zeta2;
-                const double q1 = q0 - (q0 * q0 * q0 + q0 * tmp11 - r_cubic + tmp10 * tmp8) / (q0 * tmp9 + 3.0 * tmp10 + tmp11); /* Newton step on the cubic (convex, increasing: monotone from above) */
-                const double tmp12 = q1 * q1;
-                const double q2 = q1 - (q1 * q1 * q1 + q1 * tmp11 - r_cubic + tmp12 * tmp8) / (q1 * tmp9 + tmp11 + 3.0 * tmp12);
-                const double tmp13 = q2 * q2;
-                const double q3 = q2 - (q2 * q2 * q2 + q2 * tmp11 - r_cubic + tmp13 * tmp8) / (q2 * tmp9 + tmp11 + 3.0 * tmp13);
-                const double tmp14 = q3 * q3;
-                const double q4 = q3 - (q3 * q3 * q3 + q3 * tmp11 - r_cubic + tmp14 * tmp8) / (q3 * tmp9 + tmp11 + 3.0 * tmp14);
-                const double tmp15 = q4 * q4;
-                const double q5 = q4 - (q4 * q4 * q4 + q4 * tmp11 - r_cubic + tmp15 * tmp8) / (q4 * tmp9 + tmp11 + 3.0 * tmp15);
-                const double tmp16 = q5 * q5;
-                const double q6 = q5 - (q5 * q5 * q5 + q5 * tmp11 - r_cubic + tmp16 * tmp8) / (q5 * tmp9 + tmp11 + 3.0 * tmp16);
-                const double tmp17 = ((xt1 > 0.0) ? (1.0) : (((xt1 < 0.0) ? (-1.0) : (0.0))));
-                const double K1 = q6 * q6 * tmp17 * p->zeta1; /* finite-time correction K_j(w) of (38) at the implicit w */
-                const double K2 = q6 * tmp17 * p->zeta2;
+                const double tmp12 = q0 * q0;
+                const double tmp13 = Gam_12 * p->zeta2;
+                const double tmp14 = Gam_11 * p->zeta1;
+                const double tmp15 = 2.0 * tmp14;
+                const double q1 = q0 - (q0 * q0 * q0 + q0 * tmp13 - r_cubic + tmp12 * tmp14) / (q0 * tmp15 + 3.0 * tmp12 + tmp13); /* Newton step on the cubic (convex, increasing: monotone from above) */
+                const double tmp16 = q1 * q1;
+                const double q2 = q1 - (q1 * q1 * q1 + q1 * tmp13 - r_cubic + tmp14 * tmp16) / (q1 * tmp15 + tmp13 + 3.0 * tmp16);
+                const double tmp17 = q2 * q2;
+                const double q3 = q2 - (q2 * q2 * q2 + q2 * tmp13 - r_cubic + tmp14 * tmp17) / (q2 * tmp15 + tmp13 + 3.0 * tmp17);
+                const double tmp18 = q3 * q3;
+                const double q4 = q3 - (q3 * q3 * q3 + q3 * tmp13 - r_cubic + tmp14 * tmp18) / (q3 * tmp15 + tmp13 + 3.0 * tmp18);
+                const double tmp19 = q4 * q4;
+                const double q5 = q4 - (q4 * q4 * q4 + q4 * tmp13 - r_cubic + tmp14 * tmp19) / (q4 * tmp15 + tmp13 + 3.0 * tmp19);
+                const double tmp20 = q5 * q5;
+                const double q6 = q5 - (q5 * q5 * q5 + q5 * tmp13 - r_cubic + tmp14 * tmp20) / (q5 * tmp15 + tmp13 + 3.0 * tmp20);
+                const double tmp21 = ((xt1 > 0.0) ? (1.0) : (((xt1 < 0.0) ? (-1.0) : (0.0))));
+                const double K1 = q6 * q6 * tmp21 * p->zeta1; /* finite-time correction K_j(w) of (38) at the implicit w */
+                const double K2 = q6 * tmp21 * p->zeta2;
                 const double K3 = sigma_obs * p->zeta3;
-                const double tmp18 = Gam_33 * K3;
-                const double tmp19 = inv_Ack1_3 * tmp18;
-                const double xc1 = Gam_11 * K1 + Gam_12 * K2 + tmp19 + xh1; /* corrected estimate xh + D*K(w) at t_k */
-                const double xc2 = Ack1_2 * tmp19 + Gam_21 * K1 + Gam_22 * K2 + xh2;
-                const double xc3 = tmp18 + xh3;
+                const double tmp22 = Gam_33 * K3;
+                const double tmp23 = inv_Ack1_3 * tmp22;
+                const double xc1 = Gam_11 * K1 + Gam_12 * K2 + tmp23 + xh1; /* corrected estimate xh + D*K(w) at t_k */
+                const double xc2 = Ack1_2 * tmp23 + Gam_21 * K1 + Gam_22 * K2 + xh2;
+                const double xc3 = tmp22 + xh3;
                 xh1_next = Bd_1 * u + Phi_11 * xc1 + Phi_12 * xc2 + Phi_13 * xc3; /* exact ZOH of the model over Ts: Phi*xc + Bd*u */
                 xh2_next = Bd_2 * u + Phi_21 * xc1 + Phi_22 * xc2 + Phi_23 * xc3;
                 xh3_next = xc3;
             }
-            if (isfinite(u) && isfinite(xh1_next) && isfinite(xh2_next) && isfinite(xh3_next)) { /* accept the sample only if the command and the next estimate are finite */
+            if (isfinite(u)
+                && isfinite(xh1_next)
+                && isfinite(xh2_next)
+                && isfinite(xh3_next)
+                && isfinite(s_pred_next)) { /* accept the sample only if the command and the next estimate are finite */
                 out->u = u;
                 out->u_raw = u_raw;
                 out->xhat1 = xh1;
@@ -335,6 +353,7 @@ int spteso_ptnsmc_exp_step(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
                 st->xh2 = xh2_next;
                 st->xh3 = xh3_next;
                 st->u_prev = u;
+                st->s_pred = s_pred_next;
                 st->gain_rho = theta;
                 st->gain_L1 = L1;
                 st->gain_L2 = L2;

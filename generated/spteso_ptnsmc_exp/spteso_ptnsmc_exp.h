@@ -6,7 +6,7 @@
  *
  * Sample time Ts = 0.0001 s (10000.0 Hz).
  * Discretization: zoh. Velocity: estimated.
- * Folded at generation time: Ts, Phi_11, Phi_12, Phi_13, Phi_21, Phi_22, Phi_23, Bd_1, Bd_2, Ack0_1, Ack0_2, Ack0_3, Ack1_2, Ack1_3, Ack2_2, Ack2_3, Ack3_2, Ack3_3, root_r1, root_a1, root_b1, Gam_11, Gam_12, Gam_21, Gam_22, Gam_33, inv_Ts, inv_Ack1_3, inv_Gam_11, inv_Gam_12.
+ * Folded at generation time: Ts, Phi_11, Phi_12, Phi_13, Phi_21, Phi_22, Phi_23, Bd_1, Bd_2, Ack0_1, Ack0_2, Ack0_3, Ack1_2, Ack1_3, Ack2_2, Ack2_3, Ack3_2, Ack3_3, root_r1, root_a1, root_b1, Gam_11, Gam_12, Gam_21, Gam_22, Gam_33, a0, a1, inv_Ts, inv_Ack1_3, inv_Gam_11, inv_Gam_12.
  * The zoh observer's pole pattern (phi1, phi2, phi3), the exponents and the plant model are folded in; T1, theta_max and zeta1..zeta3 stay tunable.
  * The observer gains L(rho) are cached in the state (gain_*): recomputed only when rho changes (t < T1, or a retuned rho0 or mu1).
  * Controller: implicit (the reaching law's sign() discretized as a projection, backward Euler; closed form, no iteration).
@@ -89,6 +89,7 @@ typedef struct {
     double gain_L1; /* [-] cached observer gain L1(gain_rho) */
     double gain_L2; /* [1/s] cached observer gain L2(gain_rho) */
     double gain_L3; /* [1/s^2] cached observer gain L3(gain_rho) */
+    double s_pred; /* [um/s] s the last sample predicted for this sample (its error emulates d~) */
 } spteso_ptnsmc_exp_state;
 
 /* Run-time parameters: may be retuned between steps without regenerating. */

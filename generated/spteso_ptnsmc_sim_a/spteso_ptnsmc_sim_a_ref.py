@@ -41,6 +41,8 @@ Gam_12 = 4.614888152899131e-09  # Gamma = int_0^Ts expm(A_e*tau) d tau (a correc
 Gam_21 = -0.014798100351086354  # Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts)
 Gam_22 = 8.85500897033777e-05  # Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts)
 Gam_33 = 0.0001  # Gamma = int_0^Ts expm(A_e*tau) d tau (a correction held over Ts)
+a0 = 3206600.0  # plant (2), folded at generation time
+a1 = 2372.0  # plant (2), folded at generation time
 inv_Ts = 10000.0  # 1/Ts, folded at generation time
 inv_Ack1_3 = 8.878724822979046e-09  # 1/Ack1_3, folded at generation time
 inv_Gam_11 = 10050.594249016922  # 1/Gam_11, folded at generation time
@@ -126,6 +128,7 @@ class State:
     gain_L1: float = 0.0  # [-] cached observer gain L1(gain_rho)
     gain_L2: float = 0.0  # [1/s] cached observer gain L2(gain_rho)
     gain_L3: float = 0.0  # [1/s^2] cached observer gain L3(gain_rho)
+    s_pred: float = 0.0  # [um/s] s the last sample predicted for this sample (its error emulates d~)
 
 
 @dataclass
@@ -227,6 +230,7 @@ def init(st, p):
         st.gain_L1 = 0.0
         st.gain_L2 = 0.0
         st.gain_L3 = 0.0
+        st.s_pred = 0.0
     else:
         st.xh1 = 0.0
         st.xh2 = 0.0
@@ -236,6 +240,7 @@ def init(st, p):
         st.gain_L1 = 0.0
         st.gain_L2 = 0.0
         st.gain_L3 = 0.0
+        st.s_pred = 0.0
         status = BAD_PARAMS
     st.tick = 0
     return status
@@ -255,6 +260,7 @@ def step(st, p, inp, out):
     xh3 = st.xh3
     u_prev = st.u_prev
     tick = st.tick
+    s_pred = st.s_pred
     t = Ts * float(tick)  # time t_k = k*Ts (the counter k stops at max(T1, T2))
     params_ok = p.zeta1 >= 1e-30 and p.zeta1 <= 1e+30 and (p.zeta2 >= 1e-30 and p.zeta2 <= 1e+30) and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.T1 >= 1e-30 and p.T1 <= 1e+30) and (p.theta_max >= 1.0 and p.theta_max <= 1e+30) and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30)) and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30)) and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30)) and (p.cp >= 1e-30 and p.cp <= 1e+30) and (p.k3 >= 1e-30 and p.k3 <= 1e+30) and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 1e-30 and p.T2 <= 1e+30) and (p.Theta_max >= 1.0 and p.Theta_max <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2 and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)  # every parameter within its range (pt_codegen.paramcheck)
     status = OK
@@ -367,19 +373,28 @@ def step(st, p, inp, out):
             tmp4 = p.T2 - t
             Theta = (_div(p.T2, tmp4) if p.T2 < p.Theta_max * tmp4 else (p.Theta_max if p.T2 > t else 1.0))  # Theta(t), eq. (41), capped at Theta_max
             e1 = y - xd  # position tracking error x1 - xd
-            e2 = v - xd_dot  # velocity tracking error x2 - xd'
+            tmp5 = Ts * Ts
+            tmp6 = tmp5 * xd_ddot
+            e2_bias = 0.08333333333333333 * a0 * tmp5 * v + 0.08333333333333333 * a1 * tmp6  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
+            e2 = e2_bias + v - xd_dot  # velocity tracking error x2 - xd', as the sample's mean
             s = Theta * p.cp * e1 + e2  # s_p = e2 + cp*Theta*e1, below (40)
-            tmp5 = Ts * float(((tick + 1) & 0xFFFFFFFF))
-            tmp6 = p.T2 - tmp5
-            Theta_next = (_div(p.T2, tmp6) if p.T2 < p.Theta_max * tmp6 else (p.Theta_max if p.T2 > tmp5 else 1.0))  # Theta(t_k+1), eq. (41), capped at Theta_max
-            sigma_s = _fmax(-1.0, _fmin(1.0, _div(inv_Ts * s, p.k4)))  # implicit sign(s+) of PTNSMC (40): projection of s/(Ts*b) onto [-1, 1] (Acary-Brogliato)
-            s_next = _div(s - Ts * p.k4 * sigma_s, Theta * Ts * p.k3 + 1.0)  # s at t_k+1 to reach: backward Euler of the reaching law
-            e1_free = Phi_11 * y + Phi_12 * v + Phi_13 * xh3 - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot - xd  # error at t_k+1 predicted with u = 0 (ZOH)
+            tmp7 = Ts * float(((tick + 1) & 0xFFFFFFFF))
+            tmp8 = p.T2 - tmp7
+            Theta_next = (_div(p.T2, tmp8) if p.T2 < p.Theta_max * tmp8 else (p.Theta_max if p.T2 > tmp7 else 1.0))  # Theta(t_k+1), eq. (41), capped at Theta_max
+            delta = (0.0 if tick == 0 else s - s_pred)  # prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample)
+            tmp9 = Ts * p.k4
+            delta_in = (tmp9 if delta > tmp9 else (-tmp9 if delta < -tmp9 else delta))  # the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess is cancelled
+            tmp10 = delta_in + s
+            sigma_s = _fmax(-1.0, _fmin(1.0, _div(inv_Ts * tmp10, p.k4)))  # implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato)
+            s_next = _div(tmp10 - sigma_s * tmp9, Theta * Ts * p.k3 + 1.0)  # s at t_k+1 with the emulated d~: backward Euler of the reaching law
+            s_target = s_next - delta  # s to aim at: the backward-Euler value less the d~ the prediction misses
+            e1_free = Phi_11 * y + Phi_12 * v + Phi_13 * xh3 - Ts * xd_dot - 0.5 * tmp6 - xd  # error at t_k+1 predicted with u = 0 (ZOH)
             e2_free = Phi_21 * y + Phi_22 * v + Phi_23 * xh3 - Ts * xd_ddot - xd_dot
-            tmp7 = Theta_next * p.cp
-            s_free = e1_free * tmp7 + e2_free  # s(t_k+1) predicted with u = 0
-            s_gain = Bd_1 * tmp7 + Bd_2  # d s(t_k+1) / d u under the ZOH model (> 0)
-            u_raw = _div(s_next - s_free, s_gain)  # PTNSMC (40), implicit: the held command whose predicted s(t_k+1) is the projection target, before command limits
+            tmp11 = Theta_next * p.cp
+            s_free = e1_free * tmp11 + e2_bias + e2_free  # s(t_k+1) predicted with u = 0
+            s_gain = Bd_1 * tmp11 + Bd_2  # d s(t_k+1) / d u under the ZOH model (> 0)
+            u_raw = _div(s_target - s_free, s_gain)  # PTNSMC (40), implicit: the held command whose predicted s(t_k+1) is the target, before command limits
+            s_pred_next = s_free + s_gain * u_raw  # s(t_k+1) the ZOH model predicts with the applied u
             xh1_next = None  # set by the branch below
             xh2_next = None
             xh3_next = None
@@ -394,37 +409,38 @@ def step(st, p, inp, out):
                 sigma_obs = _fmax(-1.0, _fmin(1.0, _div(xt1, c_sign)))  # implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato)
                 r_cubic = _fmax(0.0, math.fabs(xt1) - c_sign)  # |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0)
                 q0 = _fmin(_pow(r_cubic, 0.3333333333333333), _fmin(_div(inv_Gam_12 * r_cubic, p.zeta2), _sqrt(_div(inv_Gam_11 * r_cubic, p.zeta1))))  # Newton start: the smallest one-term bound, within 3x above the root
-                tmp8 = Gam_12 * p.zeta2
-                tmp9 = Gam_11 * p.zeta1
-                tmp10 = 2.0 * tmp9
-                tmp11 = q0 * q0
-                q1 = q0 - _div(q0 * q0 * q0 + q0 * tmp8 - r_cubic + tmp11 * tmp9, q0 * tmp10 + 3.0 * tmp11 + tmp8)  # Newton step on the cubic (convex, increasing: monotone from above)
-                tmp12 = q1 * q1
-                q2 = q1 - _div(q1 * q1 * q1 + q1 * tmp8 - r_cubic + tmp12 * tmp9, q1 * tmp10 + 3.0 * tmp12 + tmp8)
-                tmp13 = q2 * q2
-                q3 = q2 - _div(q2 * q2 * q2 + q2 * tmp8 - r_cubic + tmp13 * tmp9, q2 * tmp10 + 3.0 * tmp13 + tmp8)
-                tmp14 = q3 * q3
-                q4 = q3 - _div(q3 * q3 * q3 + q3 * tmp8 - r_cubic + tmp14 * tmp9, q3 * tmp10 + 3.0 * tmp14 + tmp8)
-                tmp15 = q4 * q4
-                q5 = q4 - _div(q4 * q4 * q4 + q4 * tmp8 - r_cubic + tmp15 * tmp9, q4 * tmp10 + 3.0 * tmp15 + tmp8)
-                tmp16 = q5 * q5
-                q6 = q5 - _div(q5 * q5 * q5 + q5 * tmp8 - r_cubic + tmp16 * tmp9, q5 * tmp10 + 3.0 * tmp16 + tmp8)
-                tmp17 = (1.0 if xt1 > 0.0 else (-1.0 if xt1 < 0.0 else 0.0))
-                K1 = q6 * q6 * tmp17 * p.zeta1  # finite-time correction K_j(w) of (38) at the implicit w
-                K2 = q6 * tmp17 * p.zeta2
+                tmp12 = q0 * q0
+                tmp13 = Gam_12 * p.zeta2
+                tmp14 = Gam_11 * p.zeta1
+                tmp15 = 2.0 * tmp14
+                q1 = q0 - _div(q0 * q0 * q0 + q0 * tmp13 - r_cubic + tmp12 * tmp14, q0 * tmp15 + 3.0 * tmp12 + tmp13)  # Newton step on the cubic (convex, increasing: monotone from above)
+                tmp16 = q1 * q1
+                q2 = q1 - _div(q1 * q1 * q1 + q1 * tmp13 - r_cubic + tmp14 * tmp16, q1 * tmp15 + tmp13 + 3.0 * tmp16)
+                tmp17 = q2 * q2
+                q3 = q2 - _div(q2 * q2 * q2 + q2 * tmp13 - r_cubic + tmp14 * tmp17, q2 * tmp15 + tmp13 + 3.0 * tmp17)
+                tmp18 = q3 * q3
+                q4 = q3 - _div(q3 * q3 * q3 + q3 * tmp13 - r_cubic + tmp14 * tmp18, q3 * tmp15 + tmp13 + 3.0 * tmp18)
+                tmp19 = q4 * q4
+                q5 = q4 - _div(q4 * q4 * q4 + q4 * tmp13 - r_cubic + tmp14 * tmp19, q4 * tmp15 + tmp13 + 3.0 * tmp19)
+                tmp20 = q5 * q5
+                q6 = q5 - _div(q5 * q5 * q5 + q5 * tmp13 - r_cubic + tmp14 * tmp20, q5 * tmp15 + tmp13 + 3.0 * tmp20)
+                tmp21 = (1.0 if xt1 > 0.0 else (-1.0 if xt1 < 0.0 else 0.0))
+                K1 = q6 * q6 * tmp21 * p.zeta1  # finite-time correction K_j(w) of (38) at the implicit w
+                K2 = q6 * tmp21 * p.zeta2
                 K3 = sigma_obs * p.zeta3
-                tmp18 = Gam_33 * K3
-                tmp19 = inv_Ack1_3 * tmp18
-                xc1 = Gam_11 * K1 + Gam_12 * K2 + tmp19 + xh1  # corrected estimate xh + D*K(w) at t_k
-                xc2 = Ack1_2 * tmp19 + Gam_21 * K1 + Gam_22 * K2 + xh2
-                xc3 = tmp18 + xh3
+                tmp22 = Gam_33 * K3
+                tmp23 = inv_Ack1_3 * tmp22
+                xc1 = Gam_11 * K1 + Gam_12 * K2 + tmp23 + xh1  # corrected estimate xh + D*K(w) at t_k
+                xc2 = Ack1_2 * tmp23 + Gam_21 * K1 + Gam_22 * K2 + xh2
+                xc3 = tmp22 + xh3
                 xh1_next = Bd_1 * u_raw + Phi_11 * xc1 + Phi_12 * xc2 + Phi_13 * xc3  # exact ZOH of the model over Ts: Phi*xc + Bd*u
                 xh2_next = Bd_2 * u_raw + Phi_21 * xc1 + Phi_22 * xc2 + Phi_23 * xc3
                 xh3_next = xc3
             if (math.isfinite(u_raw)
                     and math.isfinite(xh1_next)
                     and math.isfinite(xh2_next)
-                    and math.isfinite(xh3_next)):  # accept the sample only if the command and the next estimate are finite
+                    and math.isfinite(xh3_next)
+                    and math.isfinite(s_pred_next)):  # accept the sample only if the command and the next estimate are finite
                 out.u = u_raw
                 out.u_raw = u_raw
                 out.xhat1 = xh1
@@ -438,6 +454,7 @@ def step(st, p, inp, out):
                 st.xh2 = xh2_next
                 st.xh3 = xh3_next
                 st.u_prev = u_raw
+                st.s_pred = s_pred_next
                 st.gain_rho = theta
                 st.gain_L1 = L1
                 st.gain_L2 = L2

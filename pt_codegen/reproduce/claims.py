@@ -1,7 +1,8 @@
 """The paper's claims, each checked against the runs with a rule stated before the numbers.
 
 A verdict is "holds here", "does not hold here" or "not evaluated" (a run it needs is missing,
-failed or diverged: no verdict rests on a diverged run).  The rules are fixed here; nothing in
+failed or broken -- diverged, at a command limit, or lost the reference, :data:`.run.LIMIT_FRACTION`
+-- so no verdict rests on a broken run).  The rules are fixed here; nothing in
 them depends on the outcome.  Sampled claims are checked for every law of ``config.variants``
 (the toolchain's best sampled law and the paper's law as printed); continuous-time comparisons
 of the proposed scheme with SPTESO-PTNSMC say whether they change with the integration step h
@@ -14,7 +15,7 @@ from dataclasses import dataclass
 
 from .paper import FTESO, LABELS, OURS, SECTION_41_IMPROVEMENT, SPTESO, TABLE_2_ORDER
 from . import steps
-from .run import SETTLE_FACTOR, STEADY_SPAN, Results
+from .run import SETTLE_FACTOR, STEADY_SPAN, Results, broken_reason
 
 HOLDS, FAILS, NOT_EVALUATED = "holds here", "does not hold here", "not evaluated"
 
@@ -52,23 +53,24 @@ def _status(ok: bool | None) -> str:
 
 def _m(r, key):
     """A run's figure for a rule: None (the verdict is not evaluated) when the run is missing,
-    failed, or diverged: a verdict never rests on a diverged run."""
-    if r is None or r.error or key not in r.metrics or r.metrics.get("diverged"):
+    failed, or broken (:func:`.run.broken_reason`): a verdict never rests on a broken run."""
+    if r is None or r.error or key not in r.metrics or broken_reason(r):
         return None
     return r.metrics[key]
 
 
+#: How the evidence marks a figure of a broken run (the tests look for it).
+BROKEN_MARK = "(broken: "
+
+
 def _show(r, key) -> str:
-    """A run's figure for the evidence, marked when the run diverged or sat at a voltage
-    limit for more than a tenth of the samples (then a low figure means little)."""
+    """A run's figure for the evidence, marked with why when the run is broken."""
     if r is None or r.error or key not in r.metrics:
         return "failed" if (r is not None and r.error) else "n/a"
     txt = _fmt(r.metrics[key])
-    if r.metrics.get("diverged"):
-        txt += " (diverged)"
-    sat = r.metrics.get("volts_saturated_fraction", 0.0)
-    if sat > 0.1:
-        txt += f" (at a voltage limit {100 * sat:.0f} % of the time)"
+    why = broken_reason(r)
+    if why:
+        txt += f" {BROKEN_MARK}{why})"
     return txt
 
 
@@ -263,13 +265,14 @@ def ordering_claims(res: Results) -> list[Verdict]:
     return out
 
 
-DIVERGED_NOTE = (" -- a run marked (diverged) left every meaningful range: a verdict resting on it is not evaluated")
+BROKEN_NOTE = (" -- a run marked (broken: ...) diverged, sat at a command limit or lost the reference: its figures measure "
+               "the failure, not the law, so a verdict resting on it is not evaluated")
 
 
 def all_verdicts(res: Results) -> list[Verdict]:
     """Every claim, in the order of the report."""
     out = ordering_claims(res) + tracking_sim_claim(res) + observer_claim(res) + convergence_claim(res) + smoothness_claims(res)
     for v in out:
-        if "(diverged)" in v.evidence:
-            v.evidence += DIVERGED_NOTE
+        if BROKEN_MARK in v.evidence:
+            v.evidence += BROKEN_NOTE
     return out

@@ -15,7 +15,7 @@ import numpy as np  # noqa: E402
 from ..signals import SIGNALS  # noqa: E402
 from ..stage import StageParams, open_loop_response  # noqa: E402
 from .paper import LABELS, OURS  # noqa: E402
-from .run import Results  # noqa: E402
+from .run import Results, broken_reason  # noqa: E402
 
 COLORS = {OURS: "tab:red", "spteso_ptnsmc": "tab:blue", "fteso_csmc": "tab:green"}
 _META = {"Software": None}
@@ -34,6 +34,11 @@ def _label(scheme: str) -> str:
 
 def _diverged(r) -> bool:
     return bool(r.metrics.get("diverged"))
+
+
+def _mark(r) -> str:
+    """The legend's mark of a broken run (:func:`.run.broken_reason`)."""
+    return " (diverged)" if _diverged(r) else (" (broken)" if broken_reason(r) else "")
 
 
 def _clip_to(axis, series: list[np.ndarray], symlog: bool = False) -> None:
@@ -130,7 +135,7 @@ def section41(res: Results, rate: str, preset: str, path: Path) -> Path | None:
         T1, T2 = col[0].metrics.get("T1", np.nan), col[0].metrics.get("T2", np.nan)
         t_hi = float(np.nanmax([T1, T2]))
         for r in col:
-            lab = _label(r.scheme) + (" (diverged)" if _diverged(r) else "")
+            lab = _label(r.scheme) + _mark(r)
             for i, (get, _) in enumerate(_SIM_ROWS):
                 for k in (2 * j, 2 * j + 1):
                     ax[i, k].plot(r.run.t, get(r.run), color=COLORS.get(r.scheme), lw=0.9, label=lab if i != 3 else f"d_hat, {lab}")
@@ -176,7 +181,7 @@ def experiment(res: Results, signal: str, path: Path) -> Path | None:
             times[name] = None
     t_hi = 1.5 * max(t for t in times.values() if t is not None) if any(times.values()) else 0.1
     for r in runs:
-        lab = _label(r.scheme) + (" (diverged)" if _diverged(r) else "")
+        lab = _label(r.scheme) + _mark(r)
         for i, (get, _) in enumerate(_EXP_ROWS):
             for k in (0, 1):
                 ax[i, k].plot(r.run.t, get(r.run), color=COLORS.get(r.scheme), lw=0.6, label=lab)

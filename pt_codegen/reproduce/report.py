@@ -16,11 +16,16 @@ from ..stage import RAKOTONDRABE_BW, StageParams
 from . import figures, steps
 from .claims import FAILS, HOLDS, Verdict, all_verdicts
 from .paper import ESTIMATION_ERROR, ESTIMATION_ERROR_DERIVED, LABELS, SECTION_41_MAX_DTILDE, TABLE_2
-from .run import CONTINUOUS_CAPS, DIVERGED_DTILDE, DIVERGED_E1, SETTLE_FACTOR, STEADY_SPAN, VARIANTS, Results
+from .run import (CONTINUOUS_CAPS, DIVERGED_DTILDE, DIVERGED_E1, LIMIT_FRACTION, SETTLE_FACTOR, STEADY_SPAN, VARIANTS, Results,
+                  broken_reason)
 from .summary import discretization_lines, summary_table
 
 DIVERGENCE_RULE = (f"a series is not finite, or max abs(e1) > {DIVERGED_E1:g} um, or max abs(d - d_hat) after T1 > "
                    f"{DIVERGED_DTILDE:g} x max abs(d)")
+BROKEN_RULE = (f"diverged ({DIVERGENCE_RULE}), or u at a command limit in more than {100 * LIMIT_FRACTION:g} % of the "
+               "samples (the figures would measure the limiter), or lost the reference: max abs(e1) over the judged "
+               "window (t >= T2; the experiment's steady window) above max abs(x_d) there, the error of a stage left at "
+               "rest at x = 0 (no control at all). No verdict rests on a broken run")
 
 
 def _g(x, digits: int = 3) -> str:
@@ -129,10 +134,10 @@ def _sim_section(res: Results) -> list[str]:
            " whatever Ts (see the step table). *sampled*: the generated C step "
            "at 10 kHz, command held, plant integrated in between (`simulate_sampled`), with each law of the section above. "
            f"Settling time: the last time abs(e1) exceeds {SETTLE_FACTOR:g}x its steady level (max abs(e1) over the last "
-           f"{STEADY_SPAN:g} s). Diverged: {DIVERGENCE_RULE}. Sign-flip fraction: share of consecutive increments of u that change sign after T2 "
+           f"{STEADY_SPAN:g} s). Broken: {BROKEN_RULE}. Sign-flip fraction: share of consecutive increments of u that change sign after T2 "
            "(about 0 smooth, about 1 for Nyquist chattering).", "",
            "| scheme | preset | x0 | rate | law | max abs(d - d_hat), t >= T1 | paper | max abs(e1), t >= T2 [um] | settle time [s] (T2) | "
-           "peak abs(d - d_hat), t < T1 | peak abs(u) [V] | RMS u [V] | TV(u), t >= T2 [V] | sign-flip fraction | diverged |",
+           "peak abs(d - d_hat), t < T1 | peak abs(u) [V] | RMS u [V] | TV(u), t >= T2 [V] | sign-flip fraction | broken |",
            "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in res.sim:
         law = "-" if r.rate == "continuous" else (("best" if r.variant == "best" else "as printed")
@@ -146,7 +151,7 @@ def _sim_section(res: Results) -> list[str]:
                    f"{_g(paper)} | {_g(m['max_abs_e1_after_T2'])} | {_g(m['settle_time'])} ({_g(m['T2'])}) | "
                    f"{_g(m['peak_abs_dtilde_before_T1'])} | {_g(m['u_peak'])} | {_g(m['u_rms'])} | "
                    f"{_g(m['u_total_variation_after_T2'])} | {_g(m['u_sign_flip_fraction_after_T2'], 2)} | "
-                   f"{'**yes**' if m['diverged'] else 'no'} |")
+                   f"{('**' + broken_reason(r) + '**') if broken_reason(r) else 'no'} |")
     out.append("")
     out.append("The paper's 1.33e4 / 1.62e4 are for [T1, T2] = [0.01, 0.1]; the paper does not say which initial state, "
                "so they are set beside sim-a, x0 = [5, 0].")
@@ -240,8 +245,8 @@ def _table2_rows(res: Results, schemes: list[str], variant: str) -> list[str]:
                 r = res.exp_run(s, sig, variant)
                 paper = TABLE_2.get(sig, {}).get(s, {}).get(key)
                 val = "failed" if (r and r.error) else (_g(r.metrics[key]) if r else "-")
-                if r and not r.error and r.metrics.get("diverged"):
-                    val += " **diverged**"
+                if r and not r.error and broken_reason(r):
+                    val += " **broken**"
                 cells.append(f"{val} ({_g(paper)})")
             out.append(f"| {SIGNALS[sig].title} | {key.upper()} | " + " | ".join(cells) + " |")
     return out
@@ -254,10 +259,14 @@ def _fig9_rows(res: Results, schemes: list[str], variant: str) -> list[str]:
                           ("u_total_variation_steady", "TV(u), steady window [V]"),
                           ("u_sign_flip_fraction_steady", "sign-flip fraction, steady"),
                           ("volts_saturated_fraction", "share of samples at a voltage limit"),
-                          ("diverged", "diverged")):
+                          ("limit_fraction", "share of samples at a command limit"),
+                          ("broken", "broken")):
             cells = []
             for s in schemes:
                 r = res.exp_run(s, sig, variant)
+                if key == "broken":
+                    cells.append("failed" if (r and r.error) else ((broken_reason(r) or "no") if r else "-"))
+                    continue
                 cells.append("failed" if (r and r.error) else (_g(r.metrics[key]) if r else "-"))
             out.append(f"| {SIGNALS[sig].title} | {name} | " + " | ".join(cells) + " |")
     return out
@@ -266,7 +275,7 @@ def _fig9_rows(res: Results, schemes: list[str], variant: str) -> list[str]:
 def _verdict_section(verdicts: list[Verdict]) -> list[str]:
     out = ["## Evidence for each verdict", "",
            "Each rule is fixed in `pt_codegen/reproduce/claims.py` before any number is seen; nothing was tuned. A verdict "
-           "that rests on a diverged run is not evaluated.", "",
+           f"that rests on a broken run is not evaluated (broken: {BROKEN_RULE}).", "",
            "| claim | where | verdict | numbers |", "| --- | --- | --- | --- |"]
     for v in verdicts:
         mark = {HOLDS: "**holds here**", FAILS: "**does not hold here**"}.get(v.status, v.status)

@@ -31,6 +31,14 @@ STEADY_SPAN = 0.1
 DIVERGED_E1 = 1e3
 DIVERGED_DTILDE = 1e3
 
+#: A run is broken -- its figures measure a failure, not the law, so no verdict may rest on it --
+#: when it diverged (above), when its command sat at a command limit for more than
+#: LIMIT_FRACTION of the run's samples (the figures then measure the limiter: the report's
+#: "at a voltage limit" mark uses the same share), or when it lost the reference: its max |e1|
+#: over the judged window (after T2; the experiment's steady window) exceeds max |x_d| there,
+#: the error of a stage left at rest at x = 0, i.e. of no control at all.
+LIMIT_FRACTION = 0.1
+
 #: The sampled laws each scheme runs with: the toolchain's best (the preset: its best observer
 #: discretization and its default, sampled-data controller) and the paper's law as printed (the
 #: same observer, the control law evaluated at t_k and held: ``design.controller = "explicit"``).
@@ -175,6 +183,40 @@ def diverged(t, x1, xd, u, d, dhat, t_obs: float) -> bool:
     return bool(metrics.mpte(t, np.asarray(d) - np.asarray(dhat), t_obs, None) > DIVERGED_DTILDE * max(dmax, 1.0))
 
 
+def limit_fraction(u, limits: tuple[float, float] | None) -> float:
+    """Share of the samples whose command sits at a command limit (0 without limits)."""
+    if limits is None:
+        return 0.0
+    u = np.asarray(u)
+    lo, hi = limits
+    return float(np.mean((u <= lo) | (u >= hi)))
+
+
+def broken(m: dict, t, e1, xd, t_from: float) -> str:
+    """Why a run is broken (the rule above), "" when it is not.  ``m`` holds ``diverged`` and
+    ``limit_fraction``; ``t_from`` starts the judged window of |e1|."""
+    why = []
+    if m["diverged"]:
+        why.append("diverged")
+    if m["limit_fraction"] > LIMIT_FRACTION:
+        why.append(f"u at a command limit in {100 * m['limit_fraction']:.0f} % of the samples")
+    err, ref = metrics.mpte(t, e1, t_from, None), metrics.mpte(t, xd, t_from, None)
+    if not (err <= ref):
+        why.append(f"lost the reference, max abs(e1) {err:.3g} um > max abs(x_d) {ref:.3g} um")
+    return "; ".join(why)
+
+
+def broken_reason(r) -> str:
+    """Why the run ``r`` (any result with ``metrics``) is broken, "" when it is not or has no
+    figures; a diverged run is broken whatever else its metrics say."""
+    if r is None or not r.metrics:
+        return ""
+    why = r.metrics.get("broken", "")
+    if r.metrics.get("diverged") and "diverged" not in why:
+        why = "diverged" + ("; " + why if why else "")
+    return why
+
+
 def sim_metrics(run: Run, design: Design) -> dict[str, float]:
     """Section 4.1 figures: run.metrics plus settling, chattering and the windowed u figures."""
     T1, T2 = design.param("T1"), design.param("T2")
@@ -186,12 +228,15 @@ def sim_metrics(run: Run, design: Design) -> dict[str, float]:
     m["u_sign_flip_fraction_after_T2"] = metrics.sign_flip_fraction(run.u[metrics.window_mask(run.t, T2, None)])
     m["finite"] = bool(np.all(np.isfinite(run.x1)) and np.all(np.isfinite(run.u)))
     m["diverged"] = diverged(run.t, run.x1, run.xd, run.u, run.d, run.dhat, T1)
+    m["limit_fraction"] = limit_fraction(run.u, design.limits)
+    m["broken"] = broken(m, run.t, run.e1, run.xd, T2)
     return m
 
 
-def exp_metrics(run: StageRun, design: Design) -> dict[str, float]:
-    """Experiment figures: run.metrics plus settling of the measured error and divergence
-    (d_hat judged after T1 when the design has one, else over the whole run)."""
+def exp_metrics(run: StageRun, design: Design, windows: Windows = Windows()) -> dict[str, float]:
+    """Experiment figures: run.metrics plus settling of the measured error, divergence (d_hat
+    judged after T1 when the design has one, else over the whole run) and the broken rule
+    (|e1| judged over the steady window)."""
     m = dict(run.metrics)
     m.update(settling(run.t, run.e1, span=0.2))
     m["finite"] = bool(np.all(np.isfinite(run.x1)) and np.all(np.isfinite(run.u)))
@@ -200,6 +245,8 @@ def exp_metrics(run: StageRun, design: Design) -> dict[str, float]:
     except KeyError:
         t_obs = 0.0
     m["diverged"] = diverged(run.t, run.x1, run.xd, run.u, run.d, run.dhat, t_obs)
+    m["limit_fraction"] = limit_fraction(run.u, design.limits)
+    m["broken"] = broken(m, run.t, run.e1, run.xd, windows.t_steady)
     return m
 
 
@@ -295,7 +342,7 @@ def _exp_task(cfg: Config, task: tuple, done: dict) -> ExpResult:
         if key not in done:  # one compiled step per design, reset by every run
             done[key] = make_stepper(d, cfg.backend)
         r.run = simulate_on_stage(d, SIGNALS[sig], cfg.windows, seed=cfg.seed, stepper=done[key])
-        r.metrics = exp_metrics(r.run, d)
+        r.metrics = exp_metrics(r.run, d, cfg.windows)
     except Exception as exc:
         r.error = _short_error(exc)
     if variant == "best":
@@ -304,7 +351,7 @@ def _exp_task(cfg: Config, task: tuple, done: dict) -> ExpResult:
 
 
 #: The step table's figures (a run's full metrics stay in the section 4.1 table).
-STEP_KEYS = ("max_abs_dtilde_after_T1", "max_abs_e1_after_T2", "diverged")
+STEP_KEYS = ("max_abs_dtilde_after_T1", "max_abs_e1_after_T2", "diverged", "broken")
 
 
 def _step_task(cfg: Config, task: tuple, res: Results) -> StepResult:

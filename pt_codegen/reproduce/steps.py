@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 
 from .paper import LABELS, OURS, SPTESO
-from .run import CONTINUOUS_CAPS, Results
+from .run import CONTINUOUS_CAPS, Results, broken_reason
 
 #: What the step table compares: (metric key, what it is, unit).
 COMPARED = (("max_abs_dtilde_after_T1", "max abs(d - d_hat), t >= T1", "um/s^2"),
@@ -20,13 +20,13 @@ COMPARED = (("max_abs_dtilde_after_T1", "max abs(d - d_hat), t >= T1", "um/s^2")
 
 def _value(res: Results, scheme: str, h: float, key: str) -> float | None:
     r = res.step_run(scheme, h)
-    if r is None or r.error or r.metrics.get("diverged"):
+    if r is None or r.error or broken_reason(r):
         return None
     return r.metrics.get(key)
 
 
 def curve(res: Results, key: str) -> list[tuple[float, float, float]]:
-    """(h, proposed, SPTESO) for every h where both runs exist and did not diverge, largest h first."""
+    """(h, proposed, SPTESO) for every h where both runs exist and are not broken, largest h first."""
     out = []
     for h in sorted(res.config.step_hs, reverse=True):
         a, b = _value(res, OURS, h, key), _value(res, SPTESO, h, key)
@@ -102,7 +102,7 @@ def section(res: Results) -> list[str]:
                     cells.append("failed")
                 else:
                     v = r.metrics[key]
-                    cells.append(f"{v:.3g}" + (" (diverged)" if r.metrics.get("diverged") else ""))
+                    cells.append(f"{v:.3g}" + (f" (broken: {broken_reason(r)})" if broken_reason(r) else ""))
         out.append(f"| {h:g} | " + " | ".join(cells) + " |")
     out.append("")
     for key, what, _ in COMPARED:

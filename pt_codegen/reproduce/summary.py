@@ -18,8 +18,8 @@ def _mark(status: str) -> str:
 def summary_table(verdicts: list[Verdict]) -> list[str]:
     """One row per verdict: claim, where, the paper's figure, ours, verdict (and h-dependence)."""
     out = ["## Summary", "",
-           f"Verdicts: *{HOLDS}*, *{FAILS}*, or *{NOT_EVALUATED}* (a run it needs is missing, failed or diverged: "
-           "no verdict rests on a diverged run). Evidence and rules below.", "",
+           f"Verdicts: *{HOLDS}*, *{FAILS}*, or *{NOT_EVALUATED}* (a run it needs is missing, failed or broken -- "
+           "diverged, at a command limit, or lost the reference: no verdict rests on a broken run). Evidence and rules below.", "",
            "| claim | where | paper | ours | verdict |", "| --- | --- | --- | --- | --- |"]
     for v in verdicts:
         mark = _mark(v.status)

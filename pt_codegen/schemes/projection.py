@@ -28,8 +28,11 @@ from typing import Callable
 
 import sympy as sp
 
-from ..ir import LetBuilder
+from ..ir import Field, LetBuilder
 from .sampled_law import EMULATION_HOLD, Law, velocity_bias
+
+#: State the implicit law keeps between samples (the sliding variables of (40) and (43) are in um/s).
+STATE = [Field("s_pred", unit="um/s", doc="s the last sample predicted for this sample (its error emulates d~)")]
 
 #: The sample time: the folded constant of every step.
 TS = sp.Symbol("Ts", real=True)
