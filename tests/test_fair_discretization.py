@@ -45,40 +45,48 @@ def _law(scheme, implicit: bool) -> dict[str, sp.Expr]:
 @pytest.mark.slow
 @pytest.mark.parametrize("scheme", [spteso_ptnsmc, fteso_csmc])
 def test_implicit_statements_equal_the_projection_law(scheme) -> None:
-    """The inlined statements of the implicit law equal the law stated here by hand: sigma =
-    clamp(s/(Ts*b), -1, 1), s+ = (s - Ts*b*sigma)/(1 + Ts*a) (PTNSMC: a = k3*Theta(t_k), b = k4;
-    CSMC: a = k5, b = k6), and u such that the surface at t_k+1 of the ZOH prediction
-    Phi*(y, x2, d_hat) + Bd*u against x_d(t_k+1) (Taylor, x_d'' held) is s+.  Catches a wrong
-    coefficient, a wrong threshold, a term left explicit or a wrong prediction."""
+    """The inlined statements of the implicit law equal the law stated here by hand: e2 as the
+    held sample's mean, e2 + c with c = Ts^2/12*(a0*x2 + a1*xd''); delta = s - s_pred, held to
+    |delta_in| <= Ts*b; sigma = clamp((s + delta_in)/(Ts*b), -1, 1), s+ = (s + delta_in -
+    Ts*b*sigma)/(1 + Ts*a) (PTNSMC: a = k3*Theta(t_k), b = k4; CSMC: a = k5, b = k6); target s+ -
+    delta; and u such that the surface at t_k+1 of the ZOH prediction Phi*(y, x2, d_hat) + Bd*u
+    against x_d(t_k+1) (Taylor, x_d'' held), e2 biased by c, is the target; the next s_pred is
+    that prediction with the applied u.  Catches a wrong coefficient, a wrong threshold, a term
+    left explicit, a wrong prediction, a missing or wrongly held emulation, or a missing bias."""
     P = scheme.symbols()
     ts = projection.TS
     ex, im = _law(scheme, False), _law(scheme, True)
-    s = ex["s"]
     y, x2, dhat, xd, xd_dot, xd_ddot = SIGNALS
+    c = ts**2 / 12 * (P.a0 * x2 + P.a1 * xd_ddot)
+    s = ex["s"] + c
     if scheme is spteso_ptnsmc:
         a, b = P.k3 * ex["Theta"], P.k4
         cp_next = P.cp * im["Theta_next"]
     else:
         a, b = P.k5, P.k6
         cp_next = P.cc
-    sigma = sp.Max(-1, sp.Min(1, s / (ts * b)))
-    splus = (s - ts * b * sigma) / (1 + ts * a)
+    delta = s - _sym("s_pred")
+    d_in = sp.Max(-ts * b, sp.Min(ts * b, delta))
+    sigma = sp.Max(-1, sp.Min(1, (s + d_in) / (ts * b)))
+    splus = (s + d_in - ts * b * sigma) / (1 + ts * a)
     u = sp.Symbol("u_")
     x_next = [sum(PHI[i][j] * v for j, v in enumerate((y, x2, dhat))) + BD[i] * u for i in range(2)]
     e1n = x_next[0] - (xd + ts * xd_dot + ts**2 / 2 * xd_ddot)
-    e2n = x_next[1] - (xd_dot + ts * xd_ddot)
-    (want,) = sp.solve(sp.Eq(e2n + cp_next * e1n, splus), u)
-    # numerically at random points (both regimes of the clamp): the inlined expressions are large
+    e2n = x_next[1] - (xd_dot + ts * xd_ddot) + c
+    (want,) = sp.solve(sp.Eq(e2n + cp_next * e1n, splus - delta), u)
+    # numerically at random points (every regime of the clamps): the inlined expressions are large
     # (Piecewise Theta, Max/Min), symbolic simplification is too slow for the default suite
     rng = np.random.default_rng(3)
     syms = sorted((im["u_raw"].free_symbols | want.free_symbols | im["s_next"].free_symbols) - {u}, key=str)
     f = sp.lambdify(syms, [im["u_raw"], want, im["s_next"], splus], modules="math")
-    for k in range(40):
+    for k in range(60):
         vals = {x: float(rng.uniform(0.5, 2.0)) for x in syms}
         vals[_sym("t")] = 0.05 * rng.uniform(0.0, 1.0)
         vals[sp.Symbol("Ts", real=True)] = 1e-4
         if k % 2:  # large |s|: the clamp saturates
             vals[_sym("y")] = 50.0 * rng.uniform(-1, 1)
+        if k % 3 == 1:  # a miss beyond the hold, either sign
+            vals[_sym("s_pred")] = 1e5 * rng.uniform(-1, 1)
         got_u, want_u, got_s, want_s = f(*[vals[x] for x in syms])
         assert got_u == pytest.approx(want_u, rel=1e-9, abs=1e-12)
         assert got_s == pytest.approx(want_s, rel=1e-9, abs=1e-12)

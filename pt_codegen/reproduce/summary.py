@@ -53,5 +53,6 @@ def discretization_lines(res: Results) -> list[str]:
             "for the SPTESO it holds until T1, and from T1 on the finite-time correction is taken at its implicit value with "
             "sign(xt1) as a projection (`pt_codegen/schemes/spteso_zoh.py`). `implicit` baseline controllers take the reaching "
             "law at the end of the sample with sign(s) as a projection (`pt_codegen/schemes/projection.py`, Acary & Brogliato "
-            "2010). `rk4` is classical Runge-Kutta over the sample with y, v, u held.", ""]
+            "2010), with the proposed law's d~ emulation (the last sample's prediction miss fed back, held to the switching "
+            "gain's set) and e2 as the held sample's mean (docs/design.md, \"The baselines at 10 kHz\"). `rk4` is classical Runge-Kutta over the sample with y, v, u held.", ""]
     return out

@@ -18,9 +18,24 @@ through the continuous-time cancellation evaluated at t_k (:func:`predictive_law
 is linear in the errors, so u is one division).  Everything is derived here from the scheme's
 law and surface: the reaching law is the part of b0*(ds/de2)*u that depends on s and sign(s)
 (x2' = ... + b0*u, so ds'/du = b0*ds/de2), checked to be linear in both; s+ and the threshold
-come from sympy's solve.  Unlike the proposed scheme's law it does not emulate d~ (no state),
-so a residual |s| ~ Ts*|d - d_hat| stays.  :func:`implicit_law` is the projection without the
-prediction (the scheme's own law with s+ and sigma substituted), kept for comparison.
+come from sympy's solve.  :func:`implicit_law` is the projection without the prediction (the
+scheme's own law with s+ and sigma substituted), kept for comparison.
+
+The law gets the two sample-level treatments of the proposed scheme's sampled-data law
+(:mod:`.sampled_law`), by the same rules and from the same derivations:
+
+* **d~ emulation** (state ``s_pred``): delta = s_k - (the s the last sample predicted for t_k
+  under the model with the applied u) is Ts*d~, what the model missed.  The backward-Euler step
+  starts from s_k + delta_in, delta held to |delta_in| <= Ts*b (the set where the sign term still
+  makes s^2 decrease: the proposed law holds its d~ to k2 the same way), and the command aims at
+  s+ - delta (the whole miss arrives again, unpredicted).  Without it a miss of Ts*b per sample
+  cancels the reaching step exactly and s stops moving: on the stage, after T1, with
+  |d - d_hat| > k4 (the SPTESO's d_hat slewing at its limit zeta3), SPTESO-PTNSMC sat at
+  s ~ 1.5e3 um/s for 0.3 s and its composite-signal MPTE was 106 um (docs/design.md).
+* **held-sample velocity bias**: e2 is taken as its mean over the held sample, e2 + c with c the
+  trapezoid error (:func:`.sampled_law.velocity_bias`, from the plant (2)), in s and in the
+  predicted s; without it the surface sits off by c (sim-a, SPTESO-PTNSMC: max |e1| after T2
+  0.035 um against 4.0e-4 with it; with neither treatment 0.038, with the bias alone 0.011).
 """
 from __future__ import annotations
 
