@@ -344,7 +344,8 @@ def test_full_reproduction(tmp_path):
     docs/reproduction is reproduced byte for byte (report, metrics, every PNG; regenerate with
     `make reproduce` after any change that moves a number), and no file is missing or extra.
     Every planned run ran; no run diverged (section 4.1, experiment, step table); no verdict
-    reads holds / does not hold on a diverged run; Table 2 and Figure 9 have finite figures for
+    reads holds / does not hold on a broken run (diverged, pinned at a command limit or lost
+    the reference), and every broken run is named in the report; Table 2 and Figure 9 have finite figures for
     all three schemes; the report holds the step table and the h-dependence sentences."""
     from pathlib import Path
 
@@ -362,7 +363,10 @@ def test_full_reproduction(tmp_path):
             assert isinstance(r["metrics"][key], float) and math.isfinite(r["metrics"][key])
     assert {r["scheme"] for r in data["experiment"]} == {OURS, FTESO, SPTESO}
     for v in data["verdicts"]:
-        assert v["status"] == NOT_EVALUATED or "(diverged)" not in v["evidence"]
+        assert v["status"] == NOT_EVALUATED or BROKEN_MARK not in v["evidence"]
+    broken_runs = [r for r in runs if r["metrics"].get("broken")]
+    for r in broken_runs:  # every broken run is named in the report's tables
+        assert r["metrics"]["broken"] in (tmp_path / "report.md").read_text()
     report = (tmp_path / "report.md").read_text()
     assert "### Continuous time across the integration step h" in report
     assert len(data["verdicts"]) >= 10
