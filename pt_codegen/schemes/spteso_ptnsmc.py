@@ -45,8 +45,9 @@ Discretization
     zeta3*Ts per sample.
 Controller (``design.controller``)
     implicit (default): the reaching law -k3*Theta*s_p - k4*sign(s_p) of (40) taken at the end
-    of the sample, sign as a projection, and the target reached at t_k+1 under the ZOH model
-    (:mod:`.projection`); explicit: (40) at t_k, held.
+    of the sample, sign as a projection, and the target reached at t_k+1 under the ZOH model,
+    with the proposed law's d~ emulation and held-sample velocity bias (:mod:`.projection`);
+    explicit: (40) at t_k, held.
 """
 from __future__ import annotations
 
