@@ -73,7 +73,9 @@ def test_implicit_statements_equal_the_projection_law(scheme) -> None:
     x_next = [sum(PHI[i][j] * v for j, v in enumerate((y, x2, dhat))) + BD[i] * u for i in range(2)]
     e1n = x_next[0] - (xd + ts * xd_dot + ts**2 / 2 * xd_ddot)
     e2n = x_next[1] - (xd_dot + ts * xd_ddot) + c
-    (want,) = sp.solve(sp.Eq(e2n + cp_next * e1n, splus - delta), u)
+    target = sp.Symbol("target_")
+    (want,) = sp.solve(sp.Eq(e2n + cp_next * e1n, target), u)  # linear in u: solve, then put the target in
+    want = want.xreplace({target: splus - delta})
     # numerically at random points (every regime of the clamps): the inlined expressions are large
     # (Piecewise Theta, Max/Min), symbolic simplification is too slow for the default suite
     rng = np.random.default_rng(3)
