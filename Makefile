@@ -65,7 +65,7 @@ test-slow: $(STAMP)
 test-mutants: $(STAMP)
 	nice $(PY) scripts/mutants.py
 
-# ASan inside Python needs gcc's runtime preloaded; PT_CODEGEN_SANITIZE makes pt_codegen.cbuild
+# ASan inside Python needs gcc's runtime preloaded; PT_CODEGEN_SANITIZE makes pt_codegen.backends.c.build
 # build every cffi module with the sanitizers (gcc only).  The standalone harness tests
 # (tests/test_sanitize.py, in the default suite too) need no preload.
 test-sanitize: $(STAMP)
@@ -85,10 +85,10 @@ generated: $(STAMP)
 	@for d in $(GENERATED_SINGLE); do $(PTC) generate $${d%%:*} --preset $${d#*:} --precision single --out generated || exit 1; done
 
 results: $(STAMP)
-	$(PY) -m pt_codegen.results docs/results.md
+	$(PY) -m pt_codegen.analysis.results docs/results.md
 
 sampled: $(STAMP)
-	$(PY) -m pt_codegen.sampled_report docs/sampled.md
+	$(PY) -m pt_codegen.analysis.sampled_report docs/sampled.md
 
 reproduce: $(STAMP)
 	$(PTC) reproduce --out docs/reproduction

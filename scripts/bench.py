@@ -43,13 +43,13 @@ import casadi  # noqa: E402
 import sympy as sp  # noqa: E402
 
 from pt_codegen.backends.casadi import step_function  # noqa: E402
-from pt_codegen.cbuild import load_manifest, load_reference  # noqa: E402
-from pt_codegen.design import Design, design_from_values  # noqa: E402
-from pt_codegen.discretize import build_step  # noqa: E402
-from pt_codegen.generate import generate  # noqa: E402
-from pt_codegen.simulate import simulate_sampled  # noqa: E402
-from pt_codegen.steppers import PyStepper  # noqa: E402
-from pt_codegen.docblock import replace_block  # noqa: E402
+from pt_codegen.backends.c.build import load_manifest, load_reference  # noqa: E402
+from pt_codegen.design.design import Design, design_from_values  # noqa: E402
+from pt_codegen.lowering.discretize import build_step  # noqa: E402
+from pt_codegen.backends.generate import generate  # noqa: E402
+from pt_codegen.sim.simulate import simulate_sampled  # noqa: E402
+from pt_codegen.backends.steppers import PyStepper  # noqa: E402
+from pt_codegen.analysis.docblock import replace_block  # noqa: E402
 
 HARNESS = Path(__file__).resolve().parent / "bench_harness.c"
 PHASES = ("early", "transient", "steady")

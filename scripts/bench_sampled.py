@@ -17,9 +17,9 @@ sys.path.insert(0, str(ROOT / "scripts"))
 
 import bench  # noqa: E402
 
-from pt_codegen.design import load_design  # noqa: E402
-from pt_codegen.docblock import replace_block  # noqa: E402
-from pt_codegen.generate import generate  # noqa: E402
+from pt_codegen.design.design import load_design  # noqa: E402
+from pt_codegen.analysis.docblock import replace_block  # noqa: E402
+from pt_codegen.backends.generate import generate  # noqa: E402
 
 BEGIN, END = "<!-- bench-sampled:begin -->", "<!-- bench-sampled:end -->"
 

@@ -10,12 +10,12 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from pt_codegen.docblock import replace_block  # noqa: E402
-from pt_codegen.elementary.accuracy import measure  # noqa: E402
-from pt_codegen.elementary.expand import ACCURACY  # noqa: E402
-from pt_codegen.elementary.fit import DEGREES  # noqa: E402
-from pt_codegen.elementary.functions import build  # noqa: E402
-from pt_codegen.elementary.names import NAMES  # noqa: E402
+from pt_codegen.analysis.docblock import replace_block  # noqa: E402
+from pt_codegen.lowering.elementary.accuracy import measure  # noqa: E402
+from pt_codegen.lowering.elementary.expand import ACCURACY  # noqa: E402
+from pt_codegen.lowering.elementary.fit import DEGREES  # noqa: E402
+from pt_codegen.lowering.elementary.functions import build  # noqa: E402
+from pt_codegen.lowering.elementary.names import NAMES  # noqa: E402
 
 BEGIN, END = "<!-- elementary:begin -->", "<!-- elementary:end -->"
 #: The arguments the committed designs pass: exp(rho*r*Ts) and cos(rho*b*Ts) with rho up to

@@ -10,7 +10,7 @@ For each preset (sim-a, exp) the double and the single design are generated and 
    the double run's inputs, one sample at a time: the rounding of one float32 step, without
    the loop's amplification;
 3. the counter values of both runs are compared sample by sample, and the first sample of
-   each Gamma's constant phase is read from the outputs (pt_codegen.phases) in both
+   each Gamma's constant phase is read from the outputs (pt_codegen.analysis.phases) in both
    precisions and compared with k = T/Ts; also what a naive float32 t = Ts*k would give.
 
 Deterministic: no dates, no paths; numbers in 3 significant digits.
@@ -27,10 +27,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from pt_codegen.design import load_design  # noqa: E402
-from pt_codegen.phases import switch_samples  # noqa: E402
-from pt_codegen.simulate import simulate_sampled  # noqa: E402
-from pt_codegen.steppers import CStepper, generated_dir_for  # noqa: E402
+from pt_codegen.design.design import load_design  # noqa: E402
+from pt_codegen.analysis.phases import switch_samples  # noqa: E402
+from pt_codegen.sim.simulate import simulate_sampled  # noqa: E402
+from pt_codegen.backends.steppers import CStepper, generated_dir_for  # noqa: E402
 
 T_END = 10.0
 #: (label, preset, overrides): the paper's presets, and sim-a with k0 = 1e4, whose sampled
@@ -195,14 +195,14 @@ def page(results: list[dict]) -> str:
             f"{r['rho_values_after_T1'][0]}, {r['rho_values_after_T1'][1]} |")
     add("")
     add("The phase samples are read from the step's outputs (rho = rho0/mu1 and s = c1/mu2 + c2/mu2^2")
-    add("once Gamma is constant, `pt_codegen/phases.py`).  `tests/test_precision.py` checks the same for")
+    add("once Gamma is constant, `pt_codegen/analysis/phases.py`).  `tests/test_precision.py` checks the same for")
     add("sim-a, sim-b and exp, and, with hypothesis, for T1 < T2 anywhere on the grid or off it by at least")
     add("1 % of a sample, set at run time.")
     add("")
     add(f"## Deviation from float64 in closed loop (10 kHz, {T_END:g} s)")
     add("")
     add("Each controller closes its own loop with the plant (the continuous plant with the preset's")
-    add("disturbance, RK4 sub-steps; `pt_codegen.simulate.simulate_sampled`), same scenario, x(0) of the")
+    add("disturbance, RK4 sub-steps; `pt_codegen.sim.simulate.simulate_sampled`), same scenario, x(0) of the")
     add("preset.  Transient: t < max(T1, T2); after: t >= max(T1, T2).  \"One step\": the float32 step")
     add("taken from the double run's state (rounded to float32) with the double run's inputs, every")
     add("sample: the rounding of one float32 step, without the loop.  \"max \\|u[k+1] - u[k]\\|\": the")
@@ -232,7 +232,7 @@ def page(results: list[dict]) -> str:
     add("  every `+ - * /` is rounded to float32 (`_f`, via `struct`).  That emulation is exact: a double")
     add("  `+ - * /` or `sqrt` of float32 operands, rounded to float32, equals the float32 operation")
     add("  (53 >= 2*24 + 2 bits).  `tanh`, `exp`, `cos` are not the C library's: the lowering expands each")
-    add("  call into + - * / and comparisons (`pt_codegen/elementary`, about an ulp from the exact value,")
+    add("  call into + - * / and comparisons (`pt_codegen/lowering/elementary`, about an ulp from the exact value,")
     add("  `docs/elementary.md`), which both printers print, so the C and the reference agree bit for bit")
     add("  (`pt-codegen verify`: bit patterns compared, every field equal; hypothesis tests in")
     add("  `tests/test_properties.py`: bit-equal on random inputs, states and parameters, NaN and inf included)")

@@ -1,7 +1,7 @@
 """Run the mutation suite and write docs/mutants.md (``make test-mutants``).
 
-Every mutant of :data:`pt_codegen.mutants_table.MUTANTS` is planted in a temporary copy and
-checked in a fresh process (see :mod:`pt_codegen.mutation`).  Exit 1 when a mutant survives that
+Every mutant of :data:`pt_codegen.verify.mutants_table.MUTANTS` is planted in a temporary copy and
+checked in a fresh process (see :mod:`pt_codegen.verify.mutation`).  Exit 1 when a mutant survives that
 is not explained; the report names every survivor.
 """
 from __future__ import annotations
@@ -13,8 +13,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from pt_codegen.mutants_table import MUTANTS  # noqa: E402
-from pt_codegen.mutation import report, run_mutant  # noqa: E402
+from pt_codegen.verify.mutants_table import MUTANTS  # noqa: E402
+from pt_codegen.verify.mutation import report, run_mutant  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -29,8 +29,8 @@ sys.path.insert(0, str(ROOT / "scripts"))
 
 import cross_report  # noqa: E402
 
-from pt_codegen.cbuild import load_manifest  # noqa: E402
-from pt_codegen.docblock import replace_block  # noqa: E402
+from pt_codegen.backends.c.build import load_manifest  # noqa: E402
+from pt_codegen.analysis.docblock import replace_block  # noqa: E402
 from pt_codegen.pil import casadi_target  # noqa: E402
 from pt_codegen.pil.boards import BOARDS  # noqa: E402
 from pt_codegen.pil.check import run_pil  # noqa: E402

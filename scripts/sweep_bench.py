@@ -27,15 +27,15 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from pt_codegen.cbuild import load_manifest  # noqa: E402
-from pt_codegen.design import load_design  # noqa: E402
-from pt_codegen.docblock import replace_block  # noqa: E402
-from pt_codegen.simulate import simulate_sampled  # noqa: E402
-from pt_codegen.steppers import generated_dir_for, make_stepper  # noqa: E402
-from pt_codegen.sweep.csim import BatchSim, Sources, signal_tables  # noqa: E402
-from pt_codegen.sweep.engine import make_context, run_sweep  # noqa: E402
-from pt_codegen.sweep.plan import Plan, key_kinds, parse_axis  # noqa: E402
-from pt_codegen.sweep.worker import run_chunk  # noqa: E402
+from pt_codegen.backends.c.build import load_manifest  # noqa: E402
+from pt_codegen.design.design import load_design  # noqa: E402
+from pt_codegen.analysis.docblock import replace_block  # noqa: E402
+from pt_codegen.sim.simulate import simulate_sampled  # noqa: E402
+from pt_codegen.backends.steppers import generated_dir_for, make_stepper  # noqa: E402
+from pt_codegen.sim.sweep.csim import BatchSim, Sources, signal_tables  # noqa: E402
+from pt_codegen.sim.sweep.engine import make_context, run_sweep  # noqa: E402
+from pt_codegen.sim.sweep.plan import Plan, key_kinds, parse_axis  # noqa: E402
+from pt_codegen.sim.sweep.worker import run_chunk  # noqa: E402
 
 BEGIN, END = "<!-- sweep-bench:begin -->", "<!-- sweep-bench:end -->"
 GRID = ("controller.k0=300:3e4:16:log", "controller.k1=5:40:16", "plant.a0=2.56e6:3.85e6:4", "plant.a1=1900:2850:4",

@@ -14,18 +14,18 @@ import pytest
 import sympy as sp
 
 from pt_codegen.backends.casadi import step_function
-from pt_codegen.cbuild import STRICT_FLAGS, compile_object, find_compiler, CompilerMissing
-from pt_codegen.design import load_design
-from pt_codegen.discretize import build_step
-from pt_codegen.emit import render
-from pt_codegen.generate import generate
-from pt_codegen.plant import plant_rhs
-from pt_codegen.schemes import fteso_csmc, get_scheme, spteso_ptnsmc
-from pt_codegen.simulate import simulate_continuous, simulate_sampled
-from pt_codegen.spec import DesignError
-from pt_codegen.steppers import CStepper, PyStepper
-from pt_codegen.timevarying import inverse_time, switch
-from pt_codegen.verify import verify
+from pt_codegen.backends.c.build import STRICT_FLAGS, compile_object, find_compiler, CompilerMissing
+from pt_codegen.design.design import load_design
+from pt_codegen.lowering.discretize import build_step
+from pt_codegen.backends.emit import render
+from pt_codegen.backends.generate import generate
+from pt_codegen.model.plant import plant_rhs
+from pt_codegen.model.schemes import fteso_csmc, get_scheme, spteso_ptnsmc
+from pt_codegen.sim.simulate import simulate_continuous, simulate_sampled
+from pt_codegen.design.spec import DesignError
+from pt_codegen.backends.steppers import CStepper, PyStepper
+from pt_codegen.model.timevarying import inverse_time, switch
+from pt_codegen.verify.backtoback import verify
 
 ROOT = Path(__file__).resolve().parents[1]
 GENERATED = ROOT / "generated"
@@ -266,7 +266,7 @@ def test_printers_signed_power() -> None:
     """[x]^alpha lowers to the libm pow of fabs times a three-way sign, printed alike in both
     languages (no integer-power expansion for a symbolic or non-integer exponent), and
     alpha = 0 folds to the sign alone."""
-    from pt_codegen.sigpow import sig
+    from pt_codegen.model.sigpow import sig
     from printing_helpers import print_both
 
     x, a = sp.symbols("x alpha", real=True)
@@ -296,7 +296,7 @@ def test_pow_bit_identical_c_python() -> None:
 def test_committed_generated_is_fresh(key: tuple[str, str]) -> None:
     """generated/<dir> is what the current code renders for the preset, byte for byte (so the
     pteso_ptsmc folder also proves its output did not change with the generalisation)."""
-    from pt_codegen.outdir import prepared
+    from pt_codegen.backends.outdir import prepared
 
     d = load_design(*key)
     files = prepared(render(build_step(d), d))
@@ -322,7 +322,7 @@ def test_strict_compile(folder: str, compiler: str, tmp_path: Path) -> None:
 @pytest.mark.parametrize("folder", sorted(COMMITTED.values()))
 def test_verify_back_to_back(folder: str) -> None:
     """C (gcc) against the Python reference within 1e-12 of each field's range and CasADi within
-    1e-12 (the tolerances of pt_codegen.verify, argued there), over 10,000 closed-loop steps and
+    1e-12 (the tolerances of pt_codegen.verify.backtoback, argued there), over 10,000 closed-loop steps and
     10,000 random-input steps (CasADi is compared on the accepted steps only: a diverging
     baseline's rejected samples have no arithmetic to compare)."""
     results = verify(GENERATED / folder, steps=10_000)

@@ -10,7 +10,7 @@ import sys
 import pytest
 
 from conftest import COMMITTED, GENERATED, ROOT, require_compiler
-from pt_codegen.cbuild import STRICT_FLAGS, load_manifest, strict_flags
+from pt_codegen.backends.c.build import STRICT_FLAGS, load_manifest, strict_flags
 
 ALLOWED_TYPES = {"double", "float", "int32_t", "uint32_t", "uint64_t"}
 
@@ -89,8 +89,8 @@ def test_literals_round_trip(committed_dir):
 def _regenerate_all(out, hashseed: str) -> None:
     code = (
         "import json, pathlib, sys\n"
-        "from pt_codegen.design import design_from_values\n"
-        "from pt_codegen.generate import generate\n"
+        "from pt_codegen.design.design import design_from_values\n"
+        "from pt_codegen.backends.generate import generate\n"
         "for m in sys.argv[2:]:\n"
         "    man = json.loads(pathlib.Path(m).read_text())\n"
         "    d = design_from_values(man['design'], man['preset'], man['design_values'], m)\n"
@@ -115,7 +115,7 @@ def test_generated_is_up_to_date_and_deterministic(tmp_path, hashseed):
 
 def test_manifest_matches_preset_values():
     """The committed designs carry their preset's values (not stale ones)."""
-    from pt_codegen.design import load_design
+    from pt_codegen.design.design import load_design
 
     for d in COMMITTED:
         m = json.loads((d / "manifest.json").read_text())

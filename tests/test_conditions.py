@@ -11,17 +11,17 @@ import scipy.integrate
 import scipy.linalg
 import sympy as sp
 
-from pt_codegen.conditions import CONDITION_SETS, check_design, observe
-from pt_codegen.conditions.eso_error import analyse_observer, scaled_error_dynamics
-from pt_codegen.conditions.model import FAILS, HOLDS, UNCHECKED
-from pt_codegen.conditions.ptsmc import lemma2_value, paper_sliding, signal_symbols, sliding_derivation, surface_samples
-from pt_codegen.conditions.report import markdown, text
-from pt_codegen.conditions.sampled import closed_loop_map, observer_error_map
-from pt_codegen.design import load_design
-from pt_codegen.gamma import gamma
-from pt_codegen.lyapunov import comparison_solutions, lemma1_checks, lemma2, routh_hurwitz, solve_lyapunov
-from pt_codegen.schemes import pteso_ptsmc as scheme
-from pt_codegen.spec import DesignError
+from pt_codegen.analysis.conditions import CONDITION_SETS, check_design, observe
+from pt_codegen.analysis.conditions.eso_error import analyse_observer, scaled_error_dynamics
+from pt_codegen.analysis.conditions.model import FAILS, HOLDS, UNCHECKED
+from pt_codegen.analysis.conditions.ptsmc import lemma2_value, paper_sliding, signal_symbols, sliding_derivation, surface_samples
+from pt_codegen.analysis.conditions.report import markdown, text
+from pt_codegen.analysis.conditions.sampled import closed_loop_map, observer_error_map
+from pt_codegen.design.design import load_design
+from pt_codegen.model.gamma import gamma
+from pt_codegen.analysis.lyapunov import comparison_solutions, lemma1_checks, lemma2, routh_hurwitz, solve_lyapunov
+from pt_codegen.model.schemes import pteso_ptsmc as scheme
+from pt_codegen.design.spec import DesignError
 
 ROOT = Path(__file__).resolve().parents[1]
 P = scheme.symbols()
@@ -406,7 +406,7 @@ def test_unchecked_without_simulation():
 
 def test_unknown_scheme_has_no_condition_set():
     """Only the schemes in CONDITION_SETS have conditions; asking for another is a DesignError."""
-    from pt_codegen.conditions import _conditions_function
+    from pt_codegen.analysis.conditions import _conditions_function
 
     assert set(CONDITION_SETS) == {"pteso_ptsmc", "spteso_ptnsmc", "fteso_csmc"}
     with pytest.raises(DesignError, match="no gain conditions"):

@@ -1,4 +1,4 @@
-"""Gain conditions of the two baselines (pt_codegen.conditions.spteso_ptnsmc / fteso_csmc)."""
+"""Gain conditions of the two baselines (pt_codegen.analysis.conditions.spteso_ptnsmc / fteso_csmc)."""
 from __future__ import annotations
 
 import subprocess
@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from pt_codegen.conditions import check_design
-from pt_codegen.conditions.baseline_smc import sliding_identity
-from pt_codegen.conditions.model import FAILS, HOLDS, UNCHECKED
-from pt_codegen.conditions.observed import Observations
-from pt_codegen.conditions import fteso_csmc as fc, spteso_ptnsmc as sc
-from pt_codegen.design import load_design
-from pt_codegen.schemes import fteso_csmc, spteso_ptnsmc
-from pt_codegen.spec import DesignError
+from pt_codegen.analysis.conditions import check_design
+from pt_codegen.analysis.conditions.baseline_smc import sliding_identity
+from pt_codegen.analysis.conditions.model import FAILS, HOLDS, UNCHECKED
+from pt_codegen.analysis.conditions.observed import Observations
+from pt_codegen.analysis.conditions import fteso_csmc as fc, spteso_ptnsmc as sc
+from pt_codegen.design.design import load_design
+from pt_codegen.model.schemes import fteso_csmc, spteso_ptnsmc
+from pt_codegen.design.spec import DesignError
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -36,7 +36,7 @@ def test_csmc_sliding_identity_and_estimated_residual():
     est = sliding_identity(fteso_csmc, "all", None, fc.paper_sliding, estimated=True)
     assert not est.holds
     P = fteso_csmc.symbols()
-    from pt_codegen.conditions._baseline_rows import linear_residual_coefficient
+    from pt_codegen.analysis.conditions._baseline_rows import linear_residual_coefficient
     assert sp.simplify(linear_residual_coefficient(est) - (P.cc + P.k5 - P.a1)) == 0
 
 

@@ -3,8 +3,8 @@ from __future__ import annotations
 
 import pytest
 
-from pt_codegen.design import load_design, preset_names
-from pt_codegen.spec import DesignError
+from pt_codegen.design.design import load_design, preset_names
+from pt_codegen.design.spec import DesignError
 
 
 def write(tmp_path, text: str):

@@ -8,10 +8,10 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
 from pt_codegen.backends.casadi import step_function
-from pt_codegen.design import load_design
-from pt_codegen.discretize import build_step
-from pt_codegen.plant import extended_matrices
-from pt_codegen.zoh import zoh_data
+from pt_codegen.design.design import load_design
+from pt_codegen.lowering.discretize import build_step
+from pt_codegen.model.plant import extended_matrices
+from pt_codegen.lowering.zoh import zoh_data
 
 
 @pytest.mark.parametrize("preset", ["sim-a", "exp"])
@@ -83,7 +83,7 @@ def test_one_step_against_solve_ivp(method, order_tol):
     continuous PTESO over [t, t+Ts] with y, v, u held, at Ts = 1e-6 so that l1*rho*Ts ~ 0.02:
     RK4's local error is then O((rho*Ts)^5) ~ 1e-9 of the state change; Euler's is
     O((rho*Ts)^2) ~ a few percent."""
-    from pt_codegen.schemes import pteso_ptsmc as scheme
+    from pt_codegen.model.schemes import pteso_ptsmc as scheme
 
     # the paper's law (26): its state is the observer's, u_prev and the counter
     d = load_design("pteso_ptsmc", "sim-a").with_values(design__discretization=method, design__Ts=1e-6,

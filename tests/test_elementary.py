@@ -13,14 +13,14 @@ import numpy as np
 import pytest
 
 from conftest import require_compiler
-from pt_codegen.elementary import fit, functions
-from pt_codegen.elementary.accuracy import measure
+from pt_codegen.lowering.elementary import fit, functions
+from pt_codegen.lowering.elementary.accuracy import measure
 from pt_codegen.backends.c.printer import CPrinter
 from pt_codegen.backends.python.printer import PyPrinter
-from pt_codegen.elementary.evaluate import evaluate
-from pt_codegen.elementary.expand import ACCURACY, expansion
-from pt_codegen.elementary.names import NAMES
-from pt_codegen.elementary.ops import ARITH, COMPARE
+from pt_codegen.lowering.elementary.evaluate import evaluate
+from pt_codegen.lowering.elementary.expand import ACCURACY, expansion
+from pt_codegen.lowering.elementary.names import NAMES
+from pt_codegen.lowering.elementary.ops import ARITH, COMPARE
 from pt_codegen.lowering.nodes import LReturn, Var
 
 CASES = [(n, p) for p in ("single", "double") for n in NAMES]
@@ -38,7 +38,7 @@ def _printed(name: str, single: bool) -> tuple[str, str]:
 
 
 def test_committed_coefficients_are_the_fit():
-    """coefficients.py is what `python -m pt_codegen.elementary.fit` writes today."""
+    """coefficients.py is what `python -m pt_codegen.lowering.elementary.fit` writes today."""
     assert (Path(fit.__file__).with_name("coefficients.py")).read_text() == fit.source()
 
 

@@ -13,15 +13,15 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from pt_codegen.design import load_design
-from pt_codegen.generate import generate
-from pt_codegen.ir import LetBuilder
-from pt_codegen.schemes import fteso_csmc, projection, spteso_ptnsmc, spteso_zoh
-from pt_codegen.simulate import simulate_sampled
-from pt_codegen.steppers import CStepper, PyStepper
-from pt_codegen.zoh import zoh_data
+from pt_codegen.design.design import load_design
+from pt_codegen.backends.generate import generate
+from pt_codegen.lowering.ir import LetBuilder
+from pt_codegen.model.schemes import fteso_csmc, projection, spteso_ptnsmc, spteso_zoh
+from pt_codegen.sim.simulate import simulate_sampled
+from pt_codegen.backends.steppers import CStepper, PyStepper
+from pt_codegen.lowering.zoh import zoh_data
 
-from pt_codegen.conditions.baseline_smc import inline
+from pt_codegen.analysis.conditions.baseline_smc import inline
 
 
 def _sym(n: str) -> sp.Symbol:

@@ -16,7 +16,7 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from pt_codegen.cli import main
-from pt_codegen.design import load_design, specs_for
+from pt_codegen.design.design import load_design, specs_for
 
 PRESET = load_design("pteso_ptsmc", "sim-a").values
 SPECS = specs_for("pteso_ptsmc")

@@ -13,14 +13,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from conftest import GENERATED, require_compiler
-from pt_codegen.cbuild import SINGLE_FLAGS, STRICT_FLAGS, load_manifest
-from pt_codegen.design import load_design
-from pt_codegen.generate import generate
-from pt_codegen.phases import probe_inputs, switch_samples
+from pt_codegen.backends.c.build import SINGLE_FLAGS, STRICT_FLAGS, load_manifest
+from pt_codegen.design.design import load_design
+from pt_codegen.backends.generate import generate
+from pt_codegen.analysis.phases import probe_inputs, switch_samples
 from pt_codegen.lowering.nodes import to_float32
-from pt_codegen.spec import DesignError
-from pt_codegen.steppers import CStepper, PyStepper, generated_dir_for
-from pt_codegen.verify import verify
+from pt_codegen.design.spec import DesignError
+from pt_codegen.backends.steppers import CStepper, PyStepper, generated_dir_for
+from pt_codegen.verify.backtoback import verify
 
 PAIRS = [("pteso_ptsmc_sim_a", "pteso_ptsmc_sim_a_f32"), ("pteso_ptsmc_exp", "pteso_ptsmc_exp_f32")]
 
@@ -105,7 +105,7 @@ def test_cli_generate_precision_single(tmp_path):
 
 def test_float32_step_does_not_depend_on_the_c_library():
     """The float32 step calls no libm function (tanhf, expf, cosf are generated from + - * / and
-    comparisons, pt_codegen.elementary): C and reference agree exactly whether or not the
+    comparisons, pt_codegen.lowering.elementary): C and reference agree exactly whether or not the
     reference could load the C library's float functions."""
     require_compiler("gcc")
     gen_dir = GENERATED / "pteso_ptsmc_sim_a_f32"
@@ -120,7 +120,7 @@ def test_float32_step_does_not_depend_on_the_c_library():
 
 def switch_ticks(stepper, T1: float, T2: float, around: tuple[int, int]) -> tuple[int | None, int | None]:
     """Set T1, T2 at run time; the first sample of each Gamma's constant phase near ``around``
-    (read from the outputs, see pt_codegen.phases)."""
+    (read from the outputs, see pt_codegen.analysis.phases)."""
     stepper.set_param("T1", T1)
     stepper.set_param("T2", T2)
     return switch_samples(stepper, around)
@@ -180,7 +180,7 @@ def test_time_stays_a_division_by_the_rate(tmp_path):
     grid), in the statement list and in the counter's stop: the reciprocal folding of the fast
     step (1/b0 -> inv_b0) must not turn it into tick*inv_rate, which is not correctly rounded
     (1000*float32(1e-4) < 0.1 would move the phase switch).  Exact symbolic comparison."""
-    from pt_codegen.discretize import build_step
+    from pt_codegen.lowering.discretize import build_step
     import sympy as sp
 
     f = tmp_path / "d.toml"

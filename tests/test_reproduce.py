@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from pt_codegen import metrics
+from pt_codegen.analysis import metrics
 from pt_codegen.cli import main
 from pt_codegen.reproduce import Config, quick_config, reproduce
 from pt_codegen.reproduce import steps
@@ -19,7 +19,7 @@ from pt_codegen.reproduce.paper import FTESO, OURS, SPTESO
 from pt_codegen.reproduce.claims import BROKEN_MARK, all_verdicts
 from pt_codegen.reproduce.run import (DIVERGED_DTILDE, DIVERGED_E1, LIMIT_FRACTION, ExpResult, Results, SimResult, StepResult,
                                       broken, broken_reason, diverged, limit_fraction, settling)
-from pt_codegen.signals import SIGNALS
+from pt_codegen.model.signals import SIGNALS
 
 # --- metrics, against closed forms ------------------------------------------------------------
 
@@ -249,8 +249,8 @@ def test_a_real_pinned_run_is_broken():
     also holds the stage below 0 and loses the reference; exp_metrics calls both broken (and
     names why), a verdict resting on one is not evaluated, and the unchanged design is not
     broken."""
-    from pt_codegen.design import load_design
-    from pt_codegen.experiment import Windows, simulate_on_stage
+    from pt_codegen.design.design import load_design
+    from pt_codegen.sim.experiment import Windows, simulate_on_stage
     from pt_codegen.reproduce.run import exp_metrics
 
     w = Windows(t_end=0.3, t_steady=0.1)

@@ -12,7 +12,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from conftest import GENERATED, require_compiler
-from pt_codegen.steppers import CStepper, PyStepper
+from pt_codegen.backends.steppers import CStepper, PyStepper
 
 BAD_PARAMS = 3
 EXP, SIM_A = "pteso_ptsmc_exp", "pteso_ptsmc_sim_a"
@@ -205,13 +205,13 @@ def _cached(name):
 @settings(max_examples=80, deadline=None)
 @given(data=st.data())
 def test_every_design_the_loader_accepts_passes_the_run_time_check(data):
-    """The run-time rules (pt_codegen.paramcheck, printed into the C) and the design loader agree:
+    """The run-time rules (pt_codegen.lowering.paramcheck, printed into the C) and the design loader agree:
     random values of the run-time keys (near the preset, at the ends of their ranges, T1 and T2
     near Ts and the counter's reach) that the loader accepts satisfy every rule."""
-    from pt_codegen.design import load_design
-    from pt_codegen.discretize import build_step
-    from pt_codegen.paramcheck import holds, rules
-    from pt_codegen.spec import DesignError
+    from pt_codegen.design.design import load_design
+    from pt_codegen.lowering.discretize import build_step
+    from pt_codegen.lowering.paramcheck import holds, rules
+    from pt_codegen.design.spec import DesignError
 
     preset = data.draw(st.sampled_from(["sim-a", "exp"]))
     base = load_design("pteso_ptsmc", preset)

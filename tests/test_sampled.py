@@ -10,16 +10,16 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from pt_codegen import metrics
-from pt_codegen.conditions.implicit import implicit_loop
-from pt_codegen.design import load_design
-from pt_codegen.discretize import build_step
-from pt_codegen.gamma import gamma
-from pt_codegen.ir import LetBuilder
-from pt_codegen.schemes import pteso_ptsmc as scheme
-from pt_codegen.schemes import sampled_law
-from pt_codegen.simulate import simulate_sampled
-from pt_codegen.zoh import zoh_data
+from pt_codegen.analysis import metrics
+from pt_codegen.analysis.conditions.implicit import implicit_loop
+from pt_codegen.design.design import load_design
+from pt_codegen.lowering.discretize import build_step
+from pt_codegen.model.gamma import gamma
+from pt_codegen.lowering.ir import LetBuilder
+from pt_codegen.model.schemes import pteso_ptsmc as scheme
+from pt_codegen.model.schemes import sampled_law
+from pt_codegen.sim.simulate import simulate_sampled
+from pt_codegen.lowering.zoh import zoh_data
 
 P = scheme.symbols()
 NUM = {P.a0: sp.Rational("3.2066e6"), P.a1: 2372, P.b0: sp.Rational("5.255e7"), P.c1: 10, P.c2: 10, P.k0: 3000, P.k1: 20, P.k2: 10**6, P.mu2: sp.Rational(1, 100), P.T2: sp.Rational(1, 10)}
@@ -52,7 +52,7 @@ def _law_values(delay: int, tick: int, surface=None) -> dict:
 
 def _evaluate(body, env: dict) -> dict:
     """Every statement of ``body`` in order at 50 digits (the arm its condition selects)."""
-    from pt_codegen.ir import Branch
+    from pt_codegen.lowering.ir import Branch
 
     env = dict(env)
     for st in body:
@@ -145,7 +145,7 @@ def test_newton_root_meets_its_accuracy(preset):
 
 
 def _walk(body):
-    from pt_codegen.ir import walk
+    from pt_codegen.lowering.ir import walk
 
     return walk(body)
 
@@ -173,7 +173,7 @@ def test_generate_gate_reads_the_implicit_conditions(monkeypatch):
     """sim-a: the explicit law fails its 3.53 bound (gating); the implicit design does not gate on it,
     and its own rows hold; with too few Newton steps allowed (planted: at most 2) its Newton row
     fails and gates."""
-    from pt_codegen.conditions import failing_conditions
+    from pt_codegen.analysis.conditions import failing_conditions
 
     imp = load_design("pteso_ptsmc", "sim-a")
     assert imp.controller == "implicit"
@@ -233,8 +233,8 @@ def _grid_run(factors, gen_dir=None):
     plant = {k: d.param(k) * f for k, f in zip(("a0", "a1", "b0"), factors)}
     stepper = None
     if gen_dir is not None:  # generated now, not from the cache keyed by the sources
-        from pt_codegen.generate import generate
-        from pt_codegen.steppers import make_stepper
+        from pt_codegen.backends.generate import generate
+        from pt_codegen.backends.steppers import make_stepper
 
         stepper = make_stepper(d, "c", generate(d, gen_dir))
     return _figures(d, (5.0, 0.0), plant, stepper)
@@ -267,8 +267,8 @@ def test_c_python_casadi_agree_for_the_other_laws(tmp_path, controller, delay):
     """The committed designs cover the implicit law without delay; the delay and the explicit law
     are verified here the same way (C and Python reference bit for bit, CasADi within 1e-12)."""
     from conftest import require_compiler
-    from pt_codegen.generate import generate
-    from pt_codegen.verify import verify
+    from pt_codegen.backends.generate import generate
+    from pt_codegen.verify.backtoback import verify
 
     require_compiler("gcc")
     d = load_design("pteso_ptsmc", "sim-a").with_values(design__controller=controller, design__delay=delay)

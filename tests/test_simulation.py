@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from conftest import require_compiler
-from pt_codegen.design import load_design
-from pt_codegen.simulate import simulate_continuous, simulate_sampled
+from pt_codegen.design.design import load_design
+from pt_codegen.sim.simulate import simulate_continuous, simulate_sampled
 
 
 @pytest.fixture(scope="module")

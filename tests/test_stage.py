@@ -1,4 +1,4 @@
-"""The simulated piezo stage (pt_codegen.stage): hysteresis, rate dependence, sensor, limits,
+"""The simulated piezo stage (pt_codegen.model.stage): hysteresis, rate dependence, sensor, limits,
 and the accuracy of its integration."""
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from pt_codegen.stage import PiezoStage, StageParams, bouc_wen_jump, open_loop_response
+from pt_codegen.model.stage import PiezoStage, StageParams, bouc_wen_jump, open_loop_response
 
 P = StageParams()
 

@@ -3,10 +3,10 @@ from __future__ import annotations
 
 import sympy as sp
 
-from pt_codegen.gamma import gamma, gamma_derivative
-from pt_codegen.ir import LetBuilder, inline
-from pt_codegen.plant import plant_rhs
-from pt_codegen.schemes import pteso_ptsmc as scheme
+from pt_codegen.model.gamma import gamma, gamma_derivative
+from pt_codegen.lowering.ir import LetBuilder, inline
+from pt_codegen.model.plant import plant_rhs
+from pt_codegen.model.schemes import pteso_ptsmc as scheme
 
 
 def test_gamma_derivatives_match_definition_2():

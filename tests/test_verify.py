@@ -6,7 +6,7 @@ import shutil
 import pytest
 
 from conftest import require_compiler
-from pt_codegen.verify import BITWISE, TOL_C, TOL_CASADI, TOL_SINGLE, verify
+from pt_codegen.verify.backtoback import BITWISE, TOL_C, TOL_CASADI, TOL_SINGLE, verify
 
 
 @pytest.mark.parametrize("compiler", ["gcc", "clang"])
@@ -46,7 +46,7 @@ def test_verification_detects_a_wrong_constant(tmp_path):
 
 def _variants():
     """Every scheme x discretization x controller x delay x precision the schemes declare."""
-    from pt_codegen.schemes import SCHEMES, get_scheme
+    from pt_codegen.model.schemes import SCHEMES, get_scheme
 
     out = []
     for name in sorted(SCHEMES):
@@ -67,9 +67,9 @@ def test_every_variant_verifies(variant):
     rejected samples included) on 300 closed-loop and 300 random samples plus the rejection
     paths, and the manifest against the design.  A variant the design rules refuse (the
     baselines in float32) is skipped with the reason."""
-    from pt_codegen.design import load_design
-    from pt_codegen.spec import DesignError
-    from pt_codegen.steppers import generated_dir_for
+    from pt_codegen.design.design import load_design
+    from pt_codegen.design.spec import DesignError
+    from pt_codegen.backends.steppers import generated_dir_for
 
     require_compiler("gcc")
     name, preset, method, ctl, delay, precision = variant

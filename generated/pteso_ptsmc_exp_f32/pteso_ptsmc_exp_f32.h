@@ -10,7 +10,7 @@
  * The zoh observer's pole pattern (l1, l2, l3) and the plant model are folded in; rho0, mu1 and T1 stay tunable.
  * The observer gains L(rho) are cached in the state (gain_*): recomputed only when rho changes (t < T1, or a retuned rho0 or mu1).
  * Controller: implicit (the sampled-data law: backward Euler of (28), 6 Newton steps, ZOH prediction of the errors); see docs/sampled.md.
- * Elementary functions (exp, cos, tanh) are generated from + - * / and comparisons (pt_codegen.elementary), not called from the C library: exp <= 1.1 ulp, cos <= 2.3 ulp, tanh <= 1.4 ulp of the exact value (measured against mpmath); the same bits on every IEEE-754 target compiled with -ffp-contract=off.
+ * Elementary functions (exp, cos, tanh) are generated from + - * / and comparisons (pt_codegen.lowering.elementary), not called from the C library: exp <= 1.1 ulp, cos <= 2.3 ulp, tanh <= 1.4 ulp of the exact value (measured against mpmath); the same bits on every IEEE-754 target compiled with -ffp-contract=off.
  *
  * Units: position um, velocity um/s, disturbance um/s^2 (d = Delta/m), command V at the
  * amplifier input, time s.

@@ -16,7 +16,7 @@
  * reached at exact grid times before T, so the cap only catches a time rounded to just
  * below T or a T off the grid).  From T on: Lambda = 0, theta = Theta = 1.
  * [x]^alpha = pow(fabs(x), alpha)*sign(x): 0 at x = 0; alpha = 0 gives sign(x).
- * Elementary functions (exp, cos) are generated from + - * / and comparisons (pt_codegen.elementary), not called from the C library: exp <= 1.0 ulp, cos <= 2.1 ulp of the exact value (measured against mpmath); the same bits on every IEEE-754 target compiled with -ffp-contract=off.
+ * Elementary functions (exp, cos) are generated from + - * / and comparisons (pt_codegen.lowering.elementary), not called from the C library: exp <= 1.0 ulp, cos <= 2.1 ulp of the exact value (measured against mpmath); the same bits on every IEEE-754 target compiled with -ffp-contract=off.
  *
  * Units: position um, velocity um/s, disturbance um/s^2 (d = Delta/m), command V at the
  * amplifier input, time s.

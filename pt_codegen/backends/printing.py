@@ -8,7 +8,7 @@ from __future__ import annotations
 from collections import Counter
 from typing import Iterator, Sequence
 
-from ..lowering.nodes import Comment, LDeclare, LIf, LReturn, LSet, LStore, Op, Var
+from pt_codegen.lowering.nodes import Comment, LDeclare, LIf, LReturn, LSet, LStore, Op, Var
 
 #: Binding strength of printed forms (higher binds tighter), the same in C and Python for the
 #: operators printed bare; conditionals and ``not`` are always printed parenthesised.

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..design import CONTROLLERS, DELAYS, DISCRETIZATIONS, PRECISIONS
+from pt_codegen.design.design import CONTROLLERS, DELAYS, DISCRETIZATIONS, PRECISIONS
 
 
 def add_design_args(p: argparse.ArgumentParser) -> None:
@@ -21,7 +21,7 @@ def add_design_args(p: argparse.ArgumentParser) -> None:
 def load_from_args(args: argparse.Namespace):
     """The design the arguments name: preset, then --design-file, then the options, validated
     once (so --discretization rk4 applies before the zoh-only checks of the preset's default)."""
-    from ..design import load_design
+    from pt_codegen.design.design import load_design
 
     options = {f"design.{k}": (f"--{k}", getattr(args, k)) for k in ("discretization", "controller", "delay", "precision")
                if getattr(args, k, None)}

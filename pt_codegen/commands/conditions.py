@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import argparse
 
-from ..outdir import write_file
-from . import add_design_args, load_from_args
+from pt_codegen.backends.outdir import write_file
+from pt_codegen.commands import add_design_args, load_from_args
 
 _CHOICES = ("sampled", "continuous", "both")
 
@@ -27,8 +27,8 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..conditions import check_design
-    from ..conditions.report import markdown, text
+    from pt_codegen.analysis.conditions import check_design
+    from pt_codegen.analysis.conditions.report import markdown, text
 
     design = load_from_args(args)
     sim = args.from_simulation

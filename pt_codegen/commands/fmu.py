@@ -19,8 +19,8 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..cbuild import CompilerMissing, load_manifest
-    from ..fmu.build import FmuError, build_fmu
+    from pt_codegen.backends.c.build import CompilerMissing, load_manifest
+    from pt_codegen.fmu.build import FmuError, build_fmu
 
     gen = Path(args.dir)
     if not (gen / "manifest.json").is_file():

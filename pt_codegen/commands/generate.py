@@ -5,8 +5,8 @@ import argparse
 import shlex
 import sys
 
-from ..spec import shown
-from . import add_design_args, load_from_args
+from pt_codegen.design.spec import shown
+from pt_codegen.commands import add_design_args, load_from_args
 
 
 def add_parser(sub) -> None:
@@ -29,8 +29,8 @@ def conditions_command(args: argparse.Namespace) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..conditions import failing_conditions
-    from ..generate import generate
+    from pt_codegen.analysis.conditions import failing_conditions
+    from pt_codegen.backends.generate import generate
 
     design = load_from_args(args)
     failing = failing_conditions(design)

@@ -22,8 +22,8 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..pil.check import run_pil, write_json
-    from ..pil.target import PilError
+    from pt_codegen.pil.check import run_pil, write_json
+    from pt_codegen.pil.target import PilError
 
     try:
         r = run_pil(Path(args.dir), args.cpu, args.steps, args.timeout)
@@ -44,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"pil: first mismatch at sample {f.sample}, field {f.field}: target {f.target}, reference {f.reference}"
               f" ({', '.join(f'{k} {v}' for k, v in sorted(r.fields_mismatched.items()))} samples)")
     if not r.bit_exact_required:
-        from ..pil.check import LIBM_TOL
+        from pt_codegen.pil.check import LIBM_TOL
         worst = max(r.max_rel_diff, key=r.max_rel_diff.get)
         print(f"  the step calls the C library's {', '.join(r.libm)}: not bit-exact across C libraries; largest "
               f"difference {r.max_rel_diff[worst]:.3g} of the range ({worst}), tolerance {LIBM_TOL:g}")

@@ -7,8 +7,8 @@ import json
 import math
 from pathlib import Path
 
-from ..spec import DesignError, shown
-from . import add_design_args, load_from_args
+from pt_codegen.design.spec import DesignError, shown
+from pt_codegen.commands import add_design_args, load_from_args
 
 #: What a null in the metrics JSON means (JSON has no NaN).
 NULL_MEANS = "null: not defined for this run (e.g. max |e1| after T2 when the run ends before T2)"
@@ -56,9 +56,9 @@ def metrics_document(design_name: str, label: str, metrics: dict[str, float]) ->
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..outdir import write_file
-    from ..plots import plot_runs
-    from ..simulate import simulate_continuous, simulate_sampled
+    from pt_codegen.backends.outdir import write_file
+    from pt_codegen.analysis.plots import plot_runs
+    from pt_codegen.sim.simulate import simulate_continuous, simulate_sampled
 
     design = load_from_args(args)
     if args.x0 is not None:

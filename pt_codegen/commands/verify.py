@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ..design import SIM_SAMPLES_MAX
+from pt_codegen.design.design import SIM_SAMPLES_MAX
 
 
 def _steps(text: str) -> int:
@@ -37,9 +37,9 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..cbuild import CompileFailed, CompilerMissing, working_compiler
-    from ..manifest import load_checked
-    from ..verify import verify
+    from pt_codegen.backends.c.build import CompileFailed, CompilerMissing, working_compiler
+    from pt_codegen.backends.manifest import load_checked
+    from pt_codegen.verify.backtoback import verify
 
     load_checked(args.dir)  # ManifestError / DesignError: exit 2, before compiling anything
     try:

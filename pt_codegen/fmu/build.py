@@ -10,9 +10,9 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-from ..cbuild import find_compiler, load_manifest
-from .model import model_description
-from .wrapper import source
+from pt_codegen.backends.c.build import find_compiler, load_manifest
+from pt_codegen.fmu.model import model_description
+from pt_codegen.fmu.wrapper import source
 
 
 class FmuError(RuntimeError):

@@ -1,5 +1,5 @@
 """Closed loop of the FMU with the plant, through FMPy: the co-simulation master of
-:func:`pt_codegen.simulate.simulate_sampled` (same plant, RK4 sub-steps, command held), with the
+:func:`pt_codegen.sim.simulate.simulate_sampled` (same plant, RK4 sub-steps, command held), with the
 FMU as the controller: at each communication point t_k it sets the inputs, reads the outputs
 (the step's u(t_k)) and calls ``fmi2DoStep(t_k, Ts)``."""
 from __future__ import annotations
@@ -9,9 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..pil.trace import design_of
-from ..simulate import simulate_sampled
-from ..steppers import PyStepper
+from pt_codegen.pil.trace import design_of
+from pt_codegen.sim.simulate import simulate_sampled
+from pt_codegen.backends.steppers import PyStepper
 
 
 class FmuStepper:

@@ -8,7 +8,7 @@ inputs), so the FMU gives the reference's numbers.
 """
 from __future__ import annotations
 
-from .model import variables
+from pt_codegen.fmu.model import variables
 
 
 def source(m: dict) -> str:
@@ -202,5 +202,5 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2Stri
 
 
 def _guid(m: dict) -> str:
-    from .model import guid
+    from pt_codegen.fmu.model import guid
     return guid(m)

@@ -2,10 +2,10 @@
 (:mod:`.step`) -> single-operation statements (:mod:`.ops`), which the backends print."""
 from __future__ import annotations
 
-from ..ir import StepProgram
-from .nodes import Function
-from .ops import ExpandCall, Lowerer
-from .step import check_list, environment, init_environment, init_list, real_type, whole_step
+from pt_codegen.lowering.ir import StepProgram
+from pt_codegen.lowering.nodes import Function
+from pt_codegen.lowering.ops import ExpandCall, Lowerer
+from pt_codegen.lowering.step import check_list, environment, init_environment, init_list, real_type, whole_step
 
 
 def lower_program(prog: StepProgram, expand_call: ExpandCall | None = None) -> tuple[Function, Function]:

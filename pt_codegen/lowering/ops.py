@@ -23,7 +23,7 @@ from typing import Callable, Sequence
 
 import sympy as sp
 
-from .nodes import (All, Any_, Comment, Const, Declare, If, LDeclare, LIf, Let, Lit, Load, LReturn, LSet,
+from pt_codegen.lowering.nodes import (All, Any_, Comment, Const, Declare, If, LDeclare, LIf, Let, Lit, Load, LReturn, LSet,
                     LStore, Op, REAL_TYPES, Return, Set, Status, Store, Var, is_bool_expr)
 
 ExpandCall = Callable[[str, tuple, str], "list[Op] | None"]

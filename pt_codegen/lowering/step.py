@@ -1,6 +1,6 @@
 """The whole step of a design as one step list (:mod:`.nodes`), built from its StepProgram.
 
-Written once, here, for every backend: the parameter check (:mod:`pt_codegen.paramcheck`), the
+Written once, here, for every backend: the parameter check (:mod:`pt_codegen.lowering.paramcheck`), the
 input checks (finite and within bounds), the body, the finiteness test of the results, the
 write-back of outputs and state, the safe outputs and the model-only prediction of a rejected
 sample, and the tick advance.  :func:`init_list` is the ``init`` function and
@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ..ir import Assignment, Branch, StepProgram, before_horizon
-from .nodes import All, Any_, Comment, Const, Declare, If, Let, Lit, Load, Return, Set, Status, Store, is_bool_expr
-from .ops import IsFinite
+from pt_codegen.lowering.ir import Assignment, Branch, StepProgram, before_horizon
+from pt_codegen.lowering.nodes import All, Any_, Comment, Const, Declare, If, Let, Lit, Load, Return, Set, Status, Store, is_bool_expr
+from pt_codegen.lowering.ops import IsFinite
 
 STATUS = {"OK": 0, "BAD_INPUT": 1, "BAD_RESULT": 2, "BAD_PARAMS": 3}
 PARAMS_OK = "params_ok"
@@ -143,7 +143,7 @@ def whole_step(prog: StepProgram) -> list:
     hoisted = bool(prog.tick) and bool(body) and isinstance(body[0], Let) and body[0].name == t_name
     if hoisted:  # the time is computed once, for the body and the tick advance
         out.append(body.pop(0))
-    out.append(Let(PARAMS_OK, params_check(prog), "bool", "every parameter within its range (pt_codegen.paramcheck)"))
+    out.append(Let(PARAMS_OK, params_check(prog), "bool", "every parameter within its range (pt_codegen.lowering.paramcheck)"))
     out.append(Declare("status", "int", Status("OK")))
     commit = [Store("out", f.name, prog.outputs_map[f.name], real) for f in prog.outputs]
     kinds = {f.name: field_type(prog, f.ctype) for f in prog.state}

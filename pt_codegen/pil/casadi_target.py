@@ -11,14 +11,14 @@ from pathlib import Path
 
 import casadi
 
-from ..backends.casadi import step_function
-from ..cbuild import load_manifest
-from ..discretize import build_step
-from ..steppers import PyStepper
-from .boards import Board
-from .firmware import CALIBRATION, HARNESS_HELPERS, PAINT_BYTES, linker_script, runtime_sources
-from .target import OPT, _run, emulate_raw
-from .trace import Trace, design_of
+from pt_codegen.backends.casadi import step_function
+from pt_codegen.backends.c.build import load_manifest
+from pt_codegen.lowering.discretize import build_step
+from pt_codegen.backends.steppers import PyStepper
+from pt_codegen.pil.boards import Board
+from pt_codegen.pil.firmware import CALIBRATION, HARNESS_HELPERS, PAINT_BYTES, linker_script, runtime_sources
+from pt_codegen.pil.target import OPT, _run, emulate_raw
+from pt_codegen.pil.trace import Trace, design_of
 
 
 def write_casadi(gen_dir: Path, work: Path, real: str) -> dict:

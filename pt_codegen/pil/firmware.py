@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .boards import Board
+from pt_codegen.pil.boards import Board
 
 HERE = Path(__file__).resolve().parent
 CALIBRATION = (1000, 11000)  # iterations of the two-instruction loop (subs; bne)

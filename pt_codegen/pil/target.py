@@ -7,10 +7,10 @@ import subprocess
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..cbuild import load_manifest, strict_flags
-from .boards import Board
-from .firmware import CALIBRATION, harness_source, linker_script, record_layout, runtime_sources
-from .trace import field_size
+from pt_codegen.backends.c.build import load_manifest, strict_flags
+from pt_codegen.pil.boards import Board
+from pt_codegen.pil.firmware import CALIBRATION, harness_source, linker_script, record_layout, runtime_sources
+from pt_codegen.pil.trace import field_size
 
 NEWLIB_INCLUDE = Path("/usr/lib/arm-none-eabi/include")
 TOOLS = {

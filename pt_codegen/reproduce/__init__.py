@@ -8,12 +8,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .run import Config, Results, quick_config, run_all
+from pt_codegen.reproduce.run import Config, Results, quick_config, run_all
 
 
 def reproduce(out_dir: str | Path, config: Config | None = None, progress: bool = True) -> tuple[Results, dict[str, Path]]:
     """Make every run of ``config`` (default: the full reproduction) and write the outputs."""
-    from .report import write
+    from pt_codegen.reproduce.report import write
 
     res = run_all(config or Config(), progress=progress)
     return res, write(res, out_dir)

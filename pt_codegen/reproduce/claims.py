@@ -13,9 +13,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .paper import FTESO, LABELS, OURS, SECTION_41_IMPROVEMENT, SPTESO, TABLE_2_ORDER
-from . import steps
-from .run import SETTLE_FACTOR, STEADY_SPAN, Results, broken_reason
+from pt_codegen.reproduce.paper import FTESO, LABELS, OURS, SECTION_41_IMPROVEMENT, SPTESO, TABLE_2_ORDER
+from pt_codegen.reproduce import steps
+from pt_codegen.reproduce.run import SETTLE_FACTOR, STEADY_SPAN, Results, broken_reason
 
 HOLDS, FAILS, NOT_EVALUATED = "holds here", "does not hold here", "not evaluated"
 

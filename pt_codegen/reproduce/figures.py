@@ -12,10 +12,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..signals import SIGNALS  # noqa: E402
-from ..stage import StageParams, open_loop_response  # noqa: E402
-from .paper import LABELS, OURS  # noqa: E402
-from .run import Results, broken_reason  # noqa: E402
+from pt_codegen.model.signals import SIGNALS  # noqa: E402
+from pt_codegen.model.stage import StageParams, open_loop_response  # noqa: E402
+from pt_codegen.reproduce.paper import LABELS, OURS  # noqa: E402
+from pt_codegen.reproduce.run import Results, broken_reason  # noqa: E402
 
 COLORS = {OURS: "tab:red", "spteso_ptnsmc": "tab:blue", "fteso_csmc": "tab:green"}
 _META = {"Software": None}

@@ -11,14 +11,15 @@ import os
 from dataclasses import asdict
 from pathlib import Path
 
-from ..signals import SIGNALS
-from ..stage import RAKOTONDRABE_BW, StageParams
-from . import figures, steps
-from .claims import FAILS, HOLDS, Verdict, all_verdicts
-from .paper import ESTIMATION_ERROR, ESTIMATION_ERROR_DERIVED, LABELS, SECTION_41_MAX_DTILDE, TABLE_2
-from .run import (CONTINUOUS_CAPS, DIVERGED_DTILDE, DIVERGED_E1, LIMIT_FRACTION, SETTLE_FACTOR, STEADY_SPAN, VARIANTS, Results,
+from pt_codegen.model.signals import SIGNALS
+from pt_codegen.model.stage import RAKOTONDRABE_BW, StageParams
+from pt_codegen.reproduce import figures
+from pt_codegen.reproduce import steps
+from pt_codegen.reproduce.claims import FAILS, HOLDS, Verdict, all_verdicts
+from pt_codegen.reproduce.paper import ESTIMATION_ERROR, ESTIMATION_ERROR_DERIVED, LABELS, SECTION_41_MAX_DTILDE, TABLE_2
+from pt_codegen.reproduce.run import (CONTINUOUS_CAPS, DIVERGED_DTILDE, DIVERGED_E1, LIMIT_FRACTION, SETTLE_FACTOR, STEADY_SPAN, VARIANTS, Results,
                   broken_reason)
-from .summary import discretization_lines, summary_table
+from pt_codegen.reproduce.summary import discretization_lines, summary_table
 
 DIVERGENCE_RULE = (f"a series is not finite, or max abs(e1) > {DIVERGED_E1:g} um, or max abs(d - d_hat) after T1 > "
                    f"{DIVERGED_DTILDE:g} x max abs(d)")
@@ -98,7 +99,7 @@ def _stage_section(p: StageParams) -> list[str]:
     return [
         "## The simulated stage",
         "",
-        "The controllers keep the nominal model (2); only the stage knows the truth (`pt_codegen/stage.py`, details and "
+        "The controllers keep the nominal model (2); only the stage knows the truth (`pt_codegen/model/stage.py`, details and "
         "sources in `docs/stage.md`):",
         "",
         "    x1' = x2,  x2' = -a0*x1 - a1*x2 + b0*V/10 - a0*h          (plant (2) with d = -a0*h)",

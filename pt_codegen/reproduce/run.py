@@ -11,14 +11,14 @@ from typing import Callable
 
 import numpy as np
 
-from .. import metrics
-from ..design import Design, load_design, preset_names, specs_for
-from ..experiment import StageRun, Windows, simulate_on_stage
-from ..schemes import SCHEMES
-from ..signals import SIGNALS
-from ..simulate import Run, simulate_continuous, simulate_sampled
-from ..steppers import make_stepper
-from .paper import FTESO, OURS, SPTESO
+from pt_codegen.analysis import metrics
+from pt_codegen.design.design import Design, load_design, preset_names, specs_for
+from pt_codegen.sim.experiment import StageRun, Windows, simulate_on_stage
+from pt_codegen.model.schemes import SCHEMES
+from pt_codegen.model.signals import SIGNALS
+from pt_codegen.sim.simulate import Run, simulate_continuous, simulate_sampled
+from pt_codegen.backends.steppers import make_stepper
+from pt_codegen.reproduce.paper import FTESO, OURS, SPTESO
 
 #: A run's figures are "converged by T" when, after T, |e1| never exceeds this many times the
 #: steady level (the max |e1| over the last ``STEADY_SPAN`` seconds of the run).

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import math
 
-from .paper import LABELS, OURS, SPTESO
-from .run import CONTINUOUS_CAPS, Results, broken_reason
+from pt_codegen.reproduce.paper import LABELS, OURS, SPTESO
+from pt_codegen.reproduce.run import CONTINUOUS_CAPS, Results, broken_reason
 
 #: What the step table compares: (metric key, what it is, unit).
 COMPARED = (("max_abs_dtilde_after_T1", "max abs(d - d_hat), t >= T1", "um/s^2"),

@@ -2,9 +2,9 @@
 discretization every scheme runs with."""
 from __future__ import annotations
 
-from .claims import FAILS, HOLDS, NOT_EVALUATED, Verdict
-from .paper import LABELS
-from .run import VARIANTS, Results
+from pt_codegen.reproduce.claims import FAILS, HOLDS, NOT_EVALUATED, Verdict
+from pt_codegen.reproduce.paper import LABELS
+from pt_codegen.reproduce.run import VARIANTS, Results
 
 
 def _cell(text: str) -> str:
@@ -51,8 +51,8 @@ def discretization_lines(res: Results) -> list[str]:
                    f"controller `{d.controller}`{same}.")
     out += ["", "`zoh` is the exact zero-order-hold observer of the nominal extended model (poles exp(lambda_i(t_k)*Ts)); "
             "for the SPTESO it holds until T1, and from T1 on the finite-time correction is taken at its implicit value with "
-            "sign(xt1) as a projection (`pt_codegen/schemes/spteso_zoh.py`). `implicit` baseline controllers take the reaching "
-            "law at the end of the sample with sign(s) as a projection (`pt_codegen/schemes/projection.py`, Acary & Brogliato "
+            "sign(xt1) as a projection (`pt_codegen/model/schemes/spteso_zoh.py`). `implicit` baseline controllers take the reaching "
+            "law at the end of the sample with sign(s) as a projection (`pt_codegen/model/schemes/projection.py`, Acary & Brogliato "
             "2010), with the proposed law's d~ emulation (the last sample's prediction miss fed back, held to the switching "
             "gain's set) and e2 as the held sample's mean (docs/design.md, \"The baselines at 10 kHz\"). `rk4` is classical Runge-Kutta over the sample with y, v, u held.", ""]
     return out

@@ -4,10 +4,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from ...lowering.nodes import Function
-from .. import jinja_env
-from .literals import float_literal
-from .printer import CPrinter
+from pt_codegen.lowering.nodes import Function
+from pt_codegen.backends import jinja_env
+from pt_codegen.backends.c.literals import float_literal
+from pt_codegen.backends.c.printer import CPrinter
 
 #: Flags the generated C requires (stated in the header): IEEE semantics, no contraction.
 REQUIRED_FLAGS = "-std=c99 -ffp-contract=off, and never -ffast-math or -ffinite-math-only"

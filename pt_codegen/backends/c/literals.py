@@ -8,7 +8,7 @@ import struct
 from decimal import Decimal
 from fractions import Fraction
 
-from ...lowering.nodes import to_float32
+from pt_codegen.lowering.nodes import to_float32
 
 _F32 = struct.Struct("<f")
 _U32 = struct.Struct("<I")

@@ -9,9 +9,9 @@ op list's exact bits.
 """
 from __future__ import annotations
 
-from ...lowering.nodes import Const, LDeclare, LIf, LReturn, LSet, LStore, Lit, Load, Op, Status, Var
-from ..printing import PREC, BlockPrinter, wrap_condition
-from .literals import float_literal
+from pt_codegen.lowering.nodes import Const, LDeclare, LIf, LReturn, LSet, LStore, Lit, Load, Op, Status, Var
+from pt_codegen.backends.printing import PREC, BlockPrinter, wrap_condition
+from pt_codegen.backends.c.literals import float_literal
 
 _SYM = {"add": "+", "sub": "-", "mul": "*", "div": "/", "lt": "<", "le": "<=", "gt": ">", "ge": ">=",
         "eq": "==", "ne": "!=", "and": "&&", "or": "||"}

@@ -22,8 +22,8 @@ import sys
 import casadi as ca
 import sympy as sp
 
-from ...ir import StepProgram, before_horizon
-from . import ZERO, evaluate_body, to_casadi
+from pt_codegen.lowering.ir import StepProgram, before_horizon
+from pt_codegen.backends.casadi import ZERO, evaluate_body, to_casadi
 
 FLT_MAX = 3.4028234663852886e38
 UINT32_MAX = 2**32 - 1

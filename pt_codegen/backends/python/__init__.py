@@ -4,9 +4,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from ...lowering.nodes import Function
-from .. import jinja_env
-from .printer import PyPrinter, python_literal
+from pt_codegen.lowering.nodes import Function
+from pt_codegen.backends import jinja_env
+from pt_codegen.backends.python.printer import PyPrinter, python_literal
 
 PY_TYPES = {"double": "float", "float": "float", "int32_t": "int", "uint32_t": "int", "uint64_t": "int"}
 

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import math
 
-from ...lowering.nodes import Const, LDeclare, LIf, LReturn, LSet, LStore, Lit, Load, Op, Status, Var, to_float32
-from ..printing import PREC, BlockPrinter, wrap_condition
+from pt_codegen.lowering.nodes import Const, LDeclare, LIf, LReturn, LSet, LStore, Lit, Load, Op, Status, Var, to_float32
+from pt_codegen.backends.printing import PREC, BlockPrinter, wrap_condition
 
 #: Unsigned C types and the mask that reduces a Python int to their range.
 _UNSIGNED_MASK = {"uint32_t": "0xFFFFFFFF", "uint64_t": "0xFFFFFFFFFFFFFFFF"}

@@ -1,0 +1,77 @@
+"""Lyapunov gain conditions, derived symbolically from the scheme definitions and checked for a design.
+
+One module per scheme provides ``conditions(design, observations, full) -> list[Condition]``;
+:data:`CONDITION_SETS` maps scheme names to those functions.  To add a scheme (e.g. the
+baselines' k4, k6 > sup |d - d_hat| and the FTESO exponents in (0, 1)), write
+``pt_codegen/analysis/conditions/<scheme>.py`` with that function and add one line here.
+"""
+from __future__ import annotations
+
+import importlib
+from typing import Callable
+
+from pt_codegen.design.design import Design, changed_values
+from pt_codegen.design.spec import DesignError
+from pt_codegen.analysis.conditions.model import FAILS, HOLDS, UNCHECKED, Condition, Report
+from pt_codegen.analysis.conditions.observed import RATES, Observations, observe
+
+#: scheme name -> module (under pt_codegen.analysis.conditions) with ``conditions(...)``.
+CONDITION_SETS: dict[str, str] = {
+    "pteso_ptsmc": "pt_codegen.analysis.conditions.pteso_ptsmc",
+    "spteso_ptnsmc": "pt_codegen.analysis.conditions.spteso_ptnsmc",
+    "fteso_csmc": "pt_codegen.analysis.conditions.fteso_csmc",
+}
+
+__all__ = ["CONDITION_SETS", "Condition", "Report", "check_design", "has_conditions", "failing_conditions",
+           "RATES", "Observations", "observe", "HOLDS", "FAILS", "UNCHECKED"]
+
+
+def has_conditions(scheme: str) -> bool:
+    return scheme in CONDITION_SETS
+
+
+def _conditions_function(scheme: str) -> Callable[..., list[Condition]]:
+    if scheme not in CONDITION_SETS:
+        raise DesignError(f"no gain conditions are known for design {scheme!r}; known: {', '.join(sorted(CONDITION_SETS))}")
+    return importlib.import_module(CONDITION_SETS[scheme]).conditions
+
+
+def check_design(design: Design, rates: tuple[str, ...] = (), full: bool = True) -> Report:
+    """The conditions report of ``design``; ``rates`` ('sampled', 'continuous') adds simulations;
+    ``full=False`` keeps only the rows that can gate (faster: no derivations, no other
+    discretizations)."""
+    import sympy.core.random as sympy_random
+
+    # simplify/equals probe expressions at random points: a fixed seed makes every report's
+    # derivation take the same path (and time) in every process
+    sympy_random.seed(20261214)
+    fn = _conditions_function(design.scheme)
+    obs = [observe(design, r) for r in rates]
+    try:
+        rows = fn(design, obs, full)
+    except DesignError:
+        raise
+    except (ArithmeticError, ValueError, TypeError) as exc:
+        # Values inside every key's range whose conditions overflow or leave the reals in
+        # double (e.g. l1 = 1e20: the Lyapunov matrix is no longer positive definite in
+        # floating point): the design is numerically infeasible, i.e. bad input.
+        changed = ", ".join(f"'{k}' = {v!r}" for k, v in changed_values(design).items()) or "none"
+        raise DesignError(f"{design.sources[-1]}: the gain conditions cannot be evaluated in double precision for this "
+                          f"design ({type(exc).__name__}: {exc}); keys changed from preset {design.preset}: {changed}; "
+                          "bring them closer to the preset's") from None
+    settings = (
+        ("Ts", f"{design.Ts:g} s"),
+        ("discretization", design.discretization),
+        ("velocity", design.velocity),
+        ("limits", "none" if design.limits is None else f"[{design.limits[0]:g}, {design.limits[1]:g}] V"),
+    )
+    return Report(design.name, design.scheme, design.preset, design.sources, settings, tuple(rows),
+                  tuple(o.label for o in obs))
+
+
+def failing_conditions(design: Design) -> list[Condition]:
+    """The gating rows that fail without simulation (what ``generate`` warns about); empty for a
+    scheme without a condition set."""
+    if not has_conditions(design.scheme):
+        return []
+    return check_design(design, full=False).failing

@@ -1,0 +1,337 @@
+"""Back-to-back verification of a generated design: C (cffi) against the Python reference,
+and CasADi's evaluation of the same symbolic step as a second oracle.
+
+Errors are reported per field as max |a - b| and as that maximum divided by the field's range
+(max |reference| over the run; 1 where the field stays at 0), so that a field that crosses zero
+does not blow the relative figure up.
+
+Tolerances, and why:
+* C vs Python: bit for bit (``BITWISE``).  Both are printed, by independent printers, from one
+  lowered list of single operations (:mod:`pt_codegen.lowering`), with the same literals' exact
+  bits, in IEEE double, calling the same libm for tanh, exp and cos: every output and state
+  field must have the same bit pattern (any NaN matches any NaN: IEEE leaves a NaN's sign and
+  payload to the hardware) and the same status at every step.
+* CasADi vs Python, 1e-12 of the range: CasADi sums and multiplies in its own graph order, so
+  roundings differ by a few ulp per operation; the step is evaluated from the reference's state
+  at every sample (no accumulation), and the observer's large gains (up to ~1e8) amplify an ulp
+  of the innovation.  Measured at most 5.9e-15 over the committed double designs (pteso_ptsmc
+  exp): 1e-12 keeps a margin of 170 while any misprinted operation or literal beyond its 12th
+  digit fails.  CasADi evaluates the statements before lowering, so this checks the lowering
+  and both printers.
+
+Single precision (manifest ``precision`` = ``float``):
+
+* C vs Python, bit for bit when the reference calls the C library's own float functions
+  (``LIBM_FLOAT``; ctypes, same libm as the compiled C): every other operation is emulated
+  exactly (a double + - * / of float32 values, rounded to float32, is the float32 operation).  Without
+  the C library's functions the reference uses the float32 rounding of the double functions,
+  which differs from glibc's tanhf in ~11 % of arguments by an ulp; those ulps feed the observer
+  state, and the tolerance is TOL_SINGLE (measured: 8.9e-6 of d_hat's range, sim-a, 10,000
+  closed-loop steps).
+* CasADi vs Python, TOL_SINGLE = 1e-3 of the range: CasADi evaluates the step in double (the
+  "float64 twin", with the design's double parameters, so phase tests decide as in double)
+  from the float32 reference's state and float32-rounded inputs, one step at a time (no
+  accumulation); the difference is the float32 rounding of one step: float32's unit roundoff
+  6e-8 times the step's amplification (sums of terms up to ~15x the result, e.g. Phi_21*xh1
+  against xh2, the Ackermann gain's cancellation, and the implicit law's Newton steps on the
+  predicted sliding variable, whose terms reach ~4e3 times it).  Measured over pteso_ptsmc
+  sim-a, sim-b, exp x zoh, rk4, euler x implicit, explicit (3000 steps each, every run): at
+  most 2.3e-4 (exp, zoh, implicit, st.s_pred), 5.7e-5 for every other; 1e-3 keeps a margin of 4
+  while a wrong statement gives errors of order 1.  The statuses must be equal.  Samples whose
+  values exceed 2**64 are not compared (``TWIN_RANGE``).
+* Both precisions: CasADi compares values only while the estimate is in the operating range
+  (``Lockstep._operating``); beyond, the status and the safe outputs of a rejected sample.
+"""
+from __future__ import annotations
+
+import math
+import random
+import struct
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from pt_codegen.backends.casadi.oracle import checked_step_function
+from pt_codegen.lowering.nodes import to_float32
+from pt_codegen.backends.manifest import load_checked
+from pt_codegen.backends.steppers import CStepper, PyStepper
+from pt_codegen.verify.cases import manifest_check, rejection_run
+
+#: The tolerance of a bit-for-bit comparison (every field's bit pattern equal).
+BITWISE = 0.0
+TOL_C = BITWISE
+TOL_CASADI = 1e-12
+TOL_SINGLE = 1e-3
+
+
+def same_bits(a: float, b: float) -> bool:
+    """Bitwise equal as IEEE doubles (a float32 value is exact in a double), any NaN matching
+    any NaN; integers equal."""
+    if isinstance(a, int) and isinstance(b, int):
+        return a == b
+    a, b = float(a), float(b)
+    if a != a or b != b:
+        return a != a and b != b
+    return struct.pack("<d", a) == struct.pack("<d", b)
+
+
+@dataclass
+class FieldStats:
+    """Errors of one field.  Without ``floor`` the relative error is the largest error over the
+    field's range (max |reference|); with ``floor`` (a run whose values span hundreds of
+    decades, the rejection paths) it is the largest of |error| / max(|reference|, floor) per
+    sample, ``floor`` being the field's range in an ordinary run."""
+
+    max_abs: float = 0.0
+    scale: float = 0.0
+    differ: int = 0  # samples whose bit patterns differ
+    floor: float | None = None
+    max_rel: float = 0.0
+
+    def add(self, a: float, ref: float) -> None:
+        if not same_bits(a, ref):
+            self.differ += 1
+            d = abs(float(a) - float(ref))
+            self.max_abs = max(self.max_abs, d) if math.isfinite(d) else math.inf
+            if self.floor is not None:
+                r = d / max(abs(ref), self.floor, 1e-300) if math.isfinite(d) else math.inf
+                self.max_rel = max(self.max_rel, r)
+        if math.isfinite(ref):
+            self.scale = max(self.scale, abs(ref))
+
+    @property
+    def rel(self) -> float:
+        if self.floor is not None:
+            return self.max_rel
+        return self.max_abs / self.scale if self.scale > 0 else self.max_abs
+
+
+@dataclass
+class Comparison:
+    """Per-field error statistics of one pair of implementations on one input sequence."""
+
+    label: str
+    tolerance: float
+    steps: int = 0
+    fields: dict[str, FieldStats] = field(default_factory=dict)
+    status_mismatch: int = 0
+    floors: dict[str, float] | None = None
+    skipped: int = 0  # samples not compared (float32 twin out of its range, see TWIN_RANGE)
+    status_only: int = 0  # samples compared by status and safe outputs only (see Lockstep._operating)
+
+    def add(self, name: str, a: float, ref: float) -> None:
+        if name not in self.fields:
+            floor = None if self.floors is None else (self.floors.get(name) or 1.0)
+            self.fields[name] = FieldStats(floor=floor)
+        self.fields[name].add(a, ref)
+
+    @property
+    def ok(self) -> bool:
+        if self.status_mismatch:
+            return False
+        if self.tolerance == BITWISE:
+            return all(f.differ == 0 for f in self.fields.values())
+        return all(f.rel <= self.tolerance for f in self.fields.values())
+
+    def table(self) -> str:
+        how = "bit for bit" if self.tolerance == BITWISE else f"tolerance {self.tolerance:g} of each field's range"
+        lines = [f"{self.label}: {self.steps} steps, {how} -> {'PASS' if self.ok else 'FAIL'}",
+                 f"  {'field':<12} {'max abs err':>12} {'max rel err':>12} {'range':>12} {'differ':>7}"]
+        for n, f in self.fields.items():
+            lines.append(f"  {n:<12} {f.max_abs:12.3e} {f.rel:12.3e} {f.scale:12.3e} {f.differ:7d}")
+        if self.status_mismatch:
+            lines.append(f"  status codes differed at {self.status_mismatch} steps")
+        if self.status_only:
+            lines.append(f"  {self.status_only} samples outside the operating range: status (and safe outputs) compared only")
+        if self.skipped:
+            lines.append(f"  {self.skipped} samples beyond the float64 twin's range (|value| > 2**64) not compared")
+        return "\n".join(lines)
+
+
+class Lockstep:
+    """Drives the Python reference and compares the C (and CasADi) against it at each step.
+
+    CasADi (:func:`~pt_codegen.backends.casadi.oracle.checked_step_function`) evaluates the
+    step from the reference's state before the sample, with the design's own parameter values
+    (not the generated defaults, so a default that disagrees with the design shows), status
+    and rejected samples included."""
+
+    def __init__(self, py: PyStepper, c: CStepper | None, casadi_fn, prog, cmp_c: Comparison, cmp_ca: Comparison | None) -> None:
+        self.py, self.c, self.f, self.prog = py, c, casadi_fn, prog
+        self.cmp_c, self.cmp_ca = cmp_c, cmp_ca
+        self.inputs = py.inputs
+        self.single = prog.precision == "single"
+        # The float64 twin of a float32 design uses the design's (double) values too, so a
+        # phase test such as T2 > t decides as in the double design.
+        self.params = {f.name: prog.param_defaults[f.name] for f in prog.params}
+        #: "full": status, outputs and next state; "status": the status, and the (safe) outputs
+        #: of a rejected sample; "off".
+        self.casadi_mode = "full"
+        self._real = {f.name for f in prog.state if f.ctype == "double"}
+
+    def reset(self) -> None:
+        self.py.reset()
+        if self.c:
+            self.c.reset()
+
+    def compare_init(self) -> None:
+        """``init`` with the current parameters in both implementations: states bit for bit."""
+        if not self.c:
+            return
+        self.py.reset()
+        self.c.reset()
+        for n, v in self.c.state().items():
+            self.cmp_c.add("init st." + n, v, self.py.state()[n])
+
+    def _operating(self, before: dict) -> bool:
+        """The estimate before the sample is in the operating range: |xh1|, |xh2|, |xh3| within
+        the bounds of a position, velocity and acceleration input (y_abs_max, v_abs_max,
+        a_abs_max).  Beyond (a diverging run: an estimate of 1e16 um/s^2), values such as the
+        implicit law's predicted s, formed by cancelling terms of that size, carry errors of
+        the terms' rounding, not the result's; there CasADi checks the status (and the safe
+        outputs) only."""
+        names = list(self.prog.predict_state)
+        keys = ("y_abs_max", "v_abs_max", "a_abs_max")
+        for n, k in zip(names, keys):
+            bound = self.params.get(k)
+            v = float(before[n])
+            if bound is not None and math.isfinite(v) and abs(v) > bound:
+                return False
+        return True
+
+    def state(self) -> dict:
+        """The reference's state (the simulation reads the initial command from it)."""
+        return self.py.state()
+
+    def set_state(self, values: dict) -> None:
+        """The same state in both implementations (a float32 state rounds as C's struct does)."""
+        if self.single:
+            values = {n: (to_float32(v) if n in self._real else v) for n, v in values.items()}
+        self.py.set_state(values)
+        if self.c:
+            self.c.set_state(values)
+
+    def set_param(self, name: str, value: float) -> None:
+        """A run-time parameter in both implementations and in CasADi's evaluation."""
+        self.py.set_param(name, value)
+        if self.c:
+            self.c.set_param(name, value)
+        self.params[name] = value
+
+    def step(self, inputs: dict[str, float]):
+        before = self.py.state()
+        s_py, o_py = self.py.step(inputs)
+        after = self.py.state()
+        if self.c:
+            s_c, o_c = self.c.step(inputs)
+            self.cmp_c.steps += 1
+            self.cmp_c.status_mismatch += int(s_c != s_py)
+            for n in o_py:
+                self.cmp_c.add(n, o_c[n], o_py[n])
+            for n, v in self.c.state().items():
+                self.cmp_c.add("st." + n, v, after[n])
+        if self.cmp_ca is not None and self.casadi_mode != "off":
+            self._casadi(before, inputs, s_py, o_py, after)
+        return s_py, o_py
+
+    def _casadi(self, before, inputs, s_py, o_py, after) -> None:
+        x = [float(before[f.name]) for f in self.prog.state]
+        u = [to_float32(inputs[f.name]) if self.single else inputs[f.name] for f in self.prog.inputs]
+        p = [self.params[f.name] for f in self.prog.params]
+        status, outs, nxt = self.f(x, p, u, 0.0)
+        outs, nxt = np.array(outs).ravel(), np.array(nxt).ravel()
+        if self.single and not _in_twin_range(x, outs, nxt):
+            self.cmp_ca.skipped += 1
+            return
+        self.cmp_ca.steps += 1
+        self.cmp_ca.status_mismatch += int(int(float(status)) != s_py)
+        status_only = self.casadi_mode == "status" or not self._operating(before)
+        self.cmp_ca.status_only += int(status_only)
+        if status_only and s_py == 0:
+            return
+        for i, fo in enumerate(self.prog.outputs):
+            self.cmp_ca.add(fo.name, float(outs[i]), o_py[fo.name])
+        if status_only:
+            return
+        for i, fs in enumerate(self.prog.state):
+            self.cmp_ca.add("st." + fs.name, float(nxt[i]), float(after[fs.name]))
+
+
+#: A float32 sample is compared with the float64 twin only while every value it reads and
+#: writes stays below 2**64 in magnitude: beyond, a float32 product (gains up to ~1e8, squared
+#: in places) may overflow where the double one does not, and the status would differ for
+#: that reason alone (a diverging design, e.g. euler at the section 4.1 gains, gets there).
+TWIN_RANGE = 2.0**64
+
+
+def _in_twin_range(*vectors) -> bool:
+    return all(not (abs(v) > TWIN_RANGE) or not math.isfinite(v) for vec in vectors for v in vec)
+
+
+def random_inputs(names: list[str], steps: int, seed: int) -> list[dict[str, float]]:
+    """Random but plausible samples: positions in -10..30 um, velocities to +-3e3 um/s..."""
+    rng = random.Random(seed)
+    scale = {"y": (-10, 30), "v": (-3e3, 3e3), "xd": (0, 20), "xd_dot": (-7e2, 7e2), "xd_ddot": (-4e4, 4e4)}
+    return [{n: rng.uniform(*scale.get(n, (-1, 1))) for n in names} for _ in range(steps)]
+
+
+def tolerances(single: bool, libm_float: bool) -> tuple[float, float]:
+    """(C vs Python, CasADi vs Python) tolerances, relative to each field's range (see above)."""
+    if not single:
+        return TOL_C, TOL_CASADI
+    return (TOL_C if libm_float else TOL_SINGLE), TOL_SINGLE
+
+
+def verify(gen_dir: str | Path, steps: int = 10_000, seed: int = 0, compiler: str = "gcc",
+           cflags: list[str] | None = None, with_casadi: bool = True,
+           reference_libm: bool = True) -> list[Comparison]:
+    """Closed loop (plant simulation) and random inputs; C and CasADi against the reference.
+
+    ``reference_libm=False`` makes a single-precision reference use the float32 rounding of
+    the double math functions instead of the C library's float functions (and so the looser
+    C-vs-Python tolerance).
+    """
+    from pt_codegen.sim.simulate import simulate_sampled
+
+    gen_dir = Path(gen_dir)
+    m, design, prog = load_checked(gen_dir)  # bad input (ManifestError, exit 2) before any check
+    f = checked_step_function(prog) if with_casadi else None
+    py = PyStepper(gen_dir)
+    c = CStepper(gen_dir, compiler, cflags)
+    single = m["precision"] == "float"
+    if single:
+        py.mod.use_libm(reference_libm)
+    tol_c, tol_ca = tolerances(single, getattr(py.mod, "LIBM_FLOAT", False))
+    what = "float32 " if single else ""
+    twin = "CasADi (float64 twin)" if single else "CasADi"
+    results = []
+    for label, mode in (("closed loop", "loop"), ("random inputs", "random")):
+        cmp_c = Comparison(f"{what}C ({compiler}) vs Python reference, {label}", tol_c)
+        cmp_ca = Comparison(f"{twin} vs {what}Python reference, {label}", tol_ca) if with_casadi else None
+        lock = Lockstep(py, c, f, prog, cmp_c, cmp_ca)
+        if mode == "loop":
+            simulate_sampled(design, t_end=steps * design.Ts, stepper=lock)
+        else:
+            lock.reset()
+            for inp in random_inputs(py.inputs, steps, seed):
+                lock.step(inp)
+        results += [cmp_c] + ([cmp_ca] if cmp_ca else [])
+    cmp_c = Comparison(f"{what}C ({compiler}) vs Python reference, rejection paths", tol_c)
+    floors = {n: fs.scale for n, fs in results[-1].fields.items()} if with_casadi else None
+    cmp_ca = Comparison(f"{twin} vs {what}Python reference, rejection paths", tol_ca, floors=floors) if with_casadi else None
+    lock = Lockstep(py, c, f, prog, cmp_c, cmp_ca)
+    lock.reset()
+    inputs = random_inputs(py.inputs, 200, seed + 1)
+    for inp in inputs:
+        lock.step(inp)
+    rejection_run(lock, prog, inputs[-1], seed)
+    results += [cmp_c] + ([cmp_ca] if cmp_ca else [])
+    c_defaults = {n: getattr(c.params, n) for n in prog.param_defaults}
+    py_defaults = {n: getattr(py.mod.DEFAULT_PARAMS, n) for n in prog.param_defaults}
+    chk = manifest_check(m, design, prog, c_defaults, py_defaults)
+    if single and reference_libm and not getattr(py.mod, "LIBM_FLOAT", False):
+        chk.problems.append("the float32 reference could not bind the C library's float functions (LIBM_FLOAT is "
+                            "False): C and Python cannot be compared bit for bit here")
+    results.append(chk)
+    return results
