@@ -46,7 +46,7 @@ from pt_codegen.backends.casadi import step_function  # noqa: E402
 from pt_codegen.backends.c.build import load_manifest, load_reference  # noqa: E402
 from pt_codegen.design.design import Design, design_from_values  # noqa: E402
 from pt_codegen.lowering.discretize import build_step  # noqa: E402
-from pt_codegen.backends.generate import generate  # noqa: E402
+from pt_codegen.backends.emit import generate  # noqa: E402
 from pt_codegen.sim.simulate import simulate_sampled  # noqa: E402
 from pt_codegen.backends.steppers import PyStepper  # noqa: E402
 from pt_codegen.analysis.docblock import replace_block  # noqa: E402

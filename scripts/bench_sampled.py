@@ -19,7 +19,7 @@ import bench  # noqa: E402
 
 from pt_codegen.design.design import load_design  # noqa: E402
 from pt_codegen.analysis.docblock import replace_block  # noqa: E402
-from pt_codegen.backends.generate import generate  # noqa: E402
+from pt_codegen.backends.emit import generate  # noqa: E402
 
 BEGIN, END = "<!-- bench-sampled:begin -->", "<!-- bench-sampled:end -->"
 

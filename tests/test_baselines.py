@@ -18,7 +18,7 @@ from pt_codegen.backends.c.build import STRICT_FLAGS, compile_object, find_compi
 from pt_codegen.design.design import load_design
 from pt_codegen.lowering.discretize import build_step
 from pt_codegen.backends.emit import render
-from pt_codegen.backends.generate import generate
+from pt_codegen.backends.emit import generate
 from pt_codegen.model.plant import plant_rhs
 from pt_codegen.model.schemes import fteso_csmc, get_scheme, spteso_ptnsmc
 from pt_codegen.sim.simulate import simulate_continuous, simulate_sampled
@@ -266,7 +266,7 @@ def test_printers_signed_power() -> None:
     """[x]^alpha lowers to the libm pow of fabs times a three-way sign, printed alike in both
     languages (no integer-power expansion for a symbolic or non-integer exponent), and
     alpha = 0 folds to the sign alone."""
-    from pt_codegen.model.sigpow import sig
+    from pt_codegen.model.schemes.common import sig
     from printing_helpers import print_both
 
     x, a = sp.symbols("x alpha", real=True)

@@ -90,7 +90,7 @@ def _regenerate_all(out, hashseed: str) -> None:
     code = (
         "import json, pathlib, sys\n"
         "from pt_codegen.design.design import design_from_values\n"
-        "from pt_codegen.backends.generate import generate\n"
+        "from pt_codegen.backends.emit import generate\n"
         "for m in sys.argv[2:]:\n"
         "    man = json.loads(pathlib.Path(m).read_text())\n"
         "    d = design_from_values(man['design'], man['preset'], man['design_values'], m)\n"

@@ -18,7 +18,7 @@ from pt_codegen.analysis.conditions.ptsmc import lemma2_value, paper_sliding, si
 from pt_codegen.analysis.conditions.report import markdown, text
 from pt_codegen.analysis.conditions.sampled import closed_loop_map, observer_error_map
 from pt_codegen.design.design import load_design
-from pt_codegen.model.gamma import gamma
+from pt_codegen.model.timevarying import gamma
 from pt_codegen.analysis.lyapunov import comparison_solutions, lemma1_checks, lemma2, routh_hurwitz, solve_lyapunov
 from pt_codegen.model.schemes import pteso_ptsmc as scheme
 from pt_codegen.design.spec import DesignError

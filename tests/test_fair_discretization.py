@@ -14,7 +14,7 @@ import pytest
 import sympy as sp
 
 from pt_codegen.design.design import load_design
-from pt_codegen.backends.generate import generate
+from pt_codegen.backends.emit import generate
 from pt_codegen.lowering.ir import LetBuilder
 from pt_codegen.model.schemes import fteso_csmc, projection, spteso_ptnsmc, spteso_zoh
 from pt_codegen.sim.simulate import simulate_sampled

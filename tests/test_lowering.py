@@ -15,7 +15,7 @@ from pt_codegen.design.design import load_design
 from pt_codegen.lowering.discretize import build_step
 from pt_codegen.backends.emit import render
 from pt_codegen.backends.outdir import write_generated
-from pt_codegen.backends.generate import generate
+from pt_codegen.backends.emit import generate
 from pt_codegen.lowering import lower_program
 from pt_codegen.lowering.nodes import OPS, Const, LIf, Lit, Load, Op, Status, Var
 from pt_codegen.verify.backtoback import verify

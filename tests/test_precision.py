@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from conftest import GENERATED, require_compiler
 from pt_codegen.backends.c.build import SINGLE_FLAGS, STRICT_FLAGS, load_manifest
 from pt_codegen.design.design import load_design
-from pt_codegen.backends.generate import generate
+from pt_codegen.backends.emit import generate
 from pt_codegen.analysis.phases import probe_inputs, switch_samples
 from pt_codegen.lowering.nodes import to_float32
 from pt_codegen.design.spec import DesignError

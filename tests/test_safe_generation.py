@@ -24,7 +24,7 @@ from pt_codegen.design.design import load_design
 from pt_codegen.lowering.discretize import build_step
 from pt_codegen.backends.emit import render
 from pt_codegen.backends.outdir import OutputError, write_generated
-from pt_codegen.backends.generate import generate
+from pt_codegen.backends.emit import generate
 from pt_codegen.design.spec import DesignError
 
 

@@ -14,7 +14,7 @@ from pt_codegen.analysis import metrics
 from pt_codegen.analysis.conditions.implicit import implicit_loop
 from pt_codegen.design.design import load_design
 from pt_codegen.lowering.discretize import build_step
-from pt_codegen.model.gamma import gamma
+from pt_codegen.model.timevarying import gamma
 from pt_codegen.lowering.ir import LetBuilder
 from pt_codegen.model.schemes import pteso_ptsmc as scheme
 from pt_codegen.model.schemes import sampled_law
@@ -233,7 +233,7 @@ def _grid_run(factors, gen_dir=None):
     plant = {k: d.param(k) * f for k, f in zip(("a0", "a1", "b0"), factors)}
     stepper = None
     if gen_dir is not None:  # generated now, not from the cache keyed by the sources
-        from pt_codegen.backends.generate import generate
+        from pt_codegen.backends.emit import generate
         from pt_codegen.backends.steppers import make_stepper
 
         stepper = make_stepper(d, "c", generate(d, gen_dir))
@@ -267,7 +267,7 @@ def test_c_python_casadi_agree_for_the_other_laws(tmp_path, controller, delay):
     """The committed designs cover the implicit law without delay; the delay and the explicit law
     are verified here the same way (C and Python reference bit for bit, CasADi within 1e-12)."""
     from conftest import require_compiler
-    from pt_codegen.backends.generate import generate
+    from pt_codegen.backends.emit import generate
     from pt_codegen.verify.backtoback import verify
 
     require_compiler("gcc")

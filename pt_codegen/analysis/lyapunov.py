@@ -1,6 +1,6 @@
 """Design-independent results the paper's proofs rest on, derived with SymPy.
 
-* Definition 2's Gamma (from :func:`pt_codegen.model.gamma.gamma`): its two pieces, its range.
+* Definition 2's Gamma (from :func:`pt_codegen.model.timevarying.gamma`): its two pieces, its range.
 * Lemma 2: the constant of 0 <= |chi| - chi*tanh(chi/sigma) <= c*sigma, from the symbolic
   derivative, to high precision (mpmath).
 * Lemma 1: the comparison equation V' = -eta*Gamma(t)*V + delta solved with ``dsolve`` on
@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import mpmath
 import sympy as sp
 
-from pt_codegen.model.gamma import gamma
+from pt_codegen.model.timevarying import gamma
 
 
 def _seeded(fn):

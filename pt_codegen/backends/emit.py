@@ -1,4 +1,5 @@
-"""Render a design: lower its StepProgram once, print it with each backend, write a manifest.
+"""Generate a design: validate, discretize, lower its StepProgram once, print it with each
+backend, write a manifest, and write the folder atomically.
 
 The backends only print the lowered op list; they know nothing of the paper.  Output is
 deterministic (no dates, paths or versions); :mod:`.outdir` writes it (atomically, and only
@@ -7,21 +8,23 @@ over a folder pt-codegen made).
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import sympy as sp
 
 from pt_codegen.backends import c as c_backend
 from pt_codegen.backends import python as py_backend
 from pt_codegen.backends.c import CConfig
+from pt_codegen.backends.outdir import MARK, MARK_KEY, write_generated
 from pt_codegen.design.design import Design, check_description, check_prefix, preset_names
-from pt_codegen.lowering.ir import StepProgram
+from pt_codegen.lowering import lower_check, lower_program
+from pt_codegen.lowering.discretize import build_step
 from pt_codegen.lowering.elementary.expand import expand_call as elementary_expand
 from pt_codegen.lowering.elementary.expand import header_note
 from pt_codegen.lowering.elementary.names import NAMES as ELEMENTARY
-from pt_codegen.lowering import lower_check, lower_program
+from pt_codegen.lowering.ir import StepProgram
 from pt_codegen.lowering.ops import ExpandCall
 from pt_codegen.lowering.step import safe_outputs
-from pt_codegen.backends.outdir import MARK, MARK_KEY
 from pt_codegen.model.schemes import SCHEMES, get_scheme
 
 __all__ = ["CConfig", "context", "manifest", "render"]
@@ -131,3 +134,19 @@ def render(prog: StepProgram, design: Design, cfg: CConfig | None = None,
     files.update(py_backend.render(ctx, init, step, py_backend.PyConfig(cfg.precision), check))
     files["manifest.json"] = json.dumps(manifest(prog, design, cfg), indent=2, sort_keys=False) + "\n"
     return files
+
+
+def output_dir(design: Design, out: str | Path) -> Path:
+    return Path(out) / design.name
+
+
+def generate(design: Design, out: str | Path = "generated", discretization: str | None = None,
+             precision: str | None = None) -> Path:
+    """Write ``<out>/<design name>/`` with the header, source, Python reference and manifest."""
+    if discretization:
+        design = design.with_values(design__discretization=discretization)
+    if precision:
+        design = design.with_values(design__precision=precision)
+    prog = build_step(design)
+    files = render(prog, design, CConfig(precision=design.precision))
+    return write_generated(files, output_dir(design, out))

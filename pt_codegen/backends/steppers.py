@@ -8,7 +8,7 @@ from pathlib import Path
 
 from pt_codegen.backends.c.build import build, load_manifest, load_reference, private_cache
 from pt_codegen.design.design import Design
-from pt_codegen.backends.generate import generate
+from pt_codegen.backends.emit import generate
 
 
 def _code_fingerprint() -> str:

@@ -30,7 +30,7 @@ def conditions_command(args: argparse.Namespace) -> str:
 
 def run(args: argparse.Namespace) -> int:
     from pt_codegen.analysis.conditions import failing_conditions
-    from pt_codegen.backends.generate import generate
+    from pt_codegen.backends.emit import generate
 
     design = load_from_args(args)
     failing = failing_conditions(design)

@@ -1,4 +1,7 @@
-"""Reference signals of the experiment section (4.2), symbolic in t (like :mod:`.scenario`).
+"""Reference signals and disturbances, symbolic in t: the scenario of section 4.1 and the
+reference signals of the experiment section (4.2).
+
+The experiment's signals:
 
 Each signal is a sum of sines plus an offset, x_d(t) = offset + sum_i A_i*sin(2*pi*f_i*t + phi_i),
 written once as a SymPy expression; x_d' and x_d'' are obtained by differentiation.
@@ -10,14 +13,45 @@ x_d(0) = 0 with x_d'(0) = 0 and staying within 0..20 um (the range of section 4.
 * ``sine5``:     10*sin(2*pi*5*t - pi/2) + 10
 * ``sine20``:    10*sin(2*pi*20*t - pi/2) + 10
 * ``composite``: 10 + 5*sin(2*pi*5*t - pi/2) + 3*sin(2*pi*10*t - pi/2) + 2*sin(2*pi*20*t - pi/2)
+
+The scenario of section 4.1: the reference trajectory and lumped disturbance of a design's
+``[scenario]``, xd(t) = A*sin(2*pi*f*t + phi) + offset and d(t) = D*sin(2*pi*fd*(t + shift)) (section 4.1:
+xd = 10 sin(20 pi t - pi/2) + 10, d = 5e5 sin(20 pi (t + 2))).  The reference's derivatives
+are obtained by differentiation.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import sympy as sp
 
-from pt_codegen.model.scenario import T, numeric
+from pt_codegen.design.design import Design
+
+T = sp.Symbol("t", real=True)
+
+
+def reference(design: Design) -> sp.Expr:
+    g = design.get
+    return g("scenario.xd_amplitude") * sp.sin(2 * sp.pi * g("scenario.xd_frequency") * T + g("scenario.xd_phase")) + g("scenario.xd_offset")
+
+
+def disturbance(design: Design) -> sp.Expr:
+    g = design.get
+    return g("scenario.d_amplitude") * sp.sin(2 * sp.pi * g("scenario.d_frequency") * (T + g("scenario.d_time_shift")))
+
+
+def reference_derivatives(design: Design) -> list[sp.Expr]:
+    """[xd, xd', xd''] as expressions of t."""
+    xd = reference(design)
+    return [xd, sp.diff(xd, T), sp.diff(xd, T, 2)]
+
+
+def numeric(exprs: list[sp.Expr]) -> Callable[[float], tuple[float, ...]]:
+    """A fast float -> tuple function of t (math module)."""
+    f = sp.lambdify(T, exprs, modules="math")
+    return lambda t: tuple(f(t))
+
 
 HALF_PI = sp.pi / 2
 
@@ -41,7 +75,7 @@ class Signal:
     components: tuple[Sine, ...]
 
     def expr(self) -> sp.Expr:
-        """x_d(t) as a SymPy expression of :data:`pt_codegen.model.scenario.T`."""
+        """x_d(t) as a SymPy expression of :data:`pt_codegen.model.signals.T`."""
         return sp.Float(self.offset) + sum(
             (sp.Float(c.amplitude) * sp.sin(2 * sp.pi * sp.Float(c.frequency) * T + c.phase) for c in self.components),
             sp.Integer(0),

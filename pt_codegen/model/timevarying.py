@@ -1,6 +1,10 @@
-"""The time-varying functions of the baselines: Lambda(t), theta(t) of (39) and Theta(t) of (41).
+"""The time-varying functions: Gamma(t) of (4) (Definition 2, Zeng et al., 2025b) of the PTESO
+and PTSMC, and the baselines' Lambda(t), theta(t) of (39) and Theta(t) of (41).
 
-Written once as SymPy ``Piecewise``; derivatives are obtained by differentiation, never typed.
+Each is written once as a SymPy ``Piecewise``; derivatives are obtained by differentiation,
+never typed.
+
+The baselines' theta and Theta:
 
 theta(t) = T/(T - t) grows without bound as t -> T from below.  A sampled (or numerically
 integrated) implementation evaluates it at the times it is given, and ``k*Ts`` (or an RK4
@@ -20,6 +24,23 @@ grid, puts an evaluation time closer to T than Ts/2.
 from __future__ import annotations
 
 import sympy as sp
+
+
+def gamma(t: sp.Expr, T: sp.Expr, mu: sp.Expr) -> sp.Expr:
+    """Gamma(t) of eq. (4): 1/(T + mu - t) for 0 <= t < T, 1/mu for t >= T."""
+    return sp.Piecewise((1 / (T + mu - t), t < T), (1 / mu, True))
+
+
+def gamma_derivative(t: sp.Symbol, T: sp.Expr, mu: sp.Expr, order: int) -> sp.Expr:
+    """The ``order``-th time derivative of :func:`gamma`, by symbolic differentiation."""
+    return sp.diff(gamma(t, T, mu), t, order) if order else gamma(t, T, mu)
+
+
+def gamma_phases(t: sp.Expr, T: sp.Expr, mu: sp.Expr) -> list[tuple[sp.Expr, sp.Expr]]:
+    """The pieces of :func:`gamma` as (expression, condition) pairs in order; the last
+    condition is ``True``.  Within a phase Gamma is one smooth expression, so its derivatives
+    there are the derivatives of that piece."""
+    return [(e, c) for e, c in gamma(t, T, mu).args]
 
 
 def switch(t: sp.Expr, T: sp.Expr) -> sp.Expr:

@@ -10,7 +10,7 @@ import numpy as np
 import sympy as sp
 
 from pt_codegen.analysis import metrics
-from pt_codegen.model import scenario
+from pt_codegen.model import signals
 from pt_codegen.backends.casadi import evaluate_body, to_casadi
 from pt_codegen.design.design import Design
 from pt_codegen.lowering.ir import LetBuilder
@@ -52,10 +52,10 @@ def plant_function(design: Design, plant: dict[str, float] | None = None):
     """Float function (t, x1, x2, u) -> (x1', x2') of the true plant with the scenario's d(t);
     ``plant`` gives the true a0, a1, b0 where they differ from the design's model."""
     x1, x2, u = sp.symbols("x1 x2 u", real=True)
-    d = scenario.disturbance(design)
+    d = signals.disturbance(design)
     true = {k: design.param(k) for k in ("a0", "a1", "b0")} | (plant or {})
     f = plant_rhs(x1, x2, u, d, true["a0"], true["a1"], true["b0"])
-    return sp.lambdify((scenario.T, x1, x2, u), list(f), modules="math")
+    return sp.lambdify((signals.T, x1, x2, u), list(f), modules="math")
 
 
 def simulate_sampled(design: Design, x0: tuple[float, float] | None = None, backend: str = "c",
@@ -73,8 +73,8 @@ def simulate_sampled(design: Design, x0: tuple[float, float] | None = None, back
     n = int(round(t_end / ts))
     stepper = stepper or make_stepper(design, backend)
     stepper.reset()
-    ref = scenario.numeric(scenario.reference_derivatives(design))
-    dist = scenario.numeric([scenario.disturbance(design)])
+    ref = signals.numeric(signals.reference_derivatives(design))
+    dist = signals.numeric([signals.disturbance(design)])
     f = plant_function(design, plant)
     true = {k: design.param(k) for k in ("a0", "a1", "b0")} | (plant or {})
     da0, da1, db0 = (true[k] - design.param(k) for k in ("a0", "a1", "b0"))
@@ -115,7 +115,7 @@ def continuous_rhs(design: Design) -> ca.Function:
     sym = lambda n: sp.Symbol(n, real=True)  # noqa: E731
     t, x1, x2 = sym("t"), sym("x1_true"), sym("x2_true")
     xh = [sym(n) for n in scheme.STATE]
-    y_ref = scenario.reference_derivatives(design)
+    y_ref = signals.reference_derivatives(design)
     xd, xd_dot, xd_ddot = sym("xd"), sym("xd_dot"), sym("xd_ddot")
     measured = design.velocity == "measured"
     lb = LetBuilder()
@@ -124,7 +124,7 @@ def continuous_rhs(design: Design) -> ca.Function:
         u = lb.let("u", sp.Min(sp.Max(u, sym("u_min")), sym("u_max")))
     gain = scheme.observer_gain(lb, P, t)
     fobs = scheme.observer_rhs(P, xh, x1, x2 if measured else xh[1], u, gain)
-    dist = scenario.disturbance(design).subs(scenario.T, t)
+    dist = signals.disturbance(design).subs(signals.T, t)
     fpl = plant_rhs(x1, x2, u, dist, P.a0, P.a1, P.b0)
     ct = ca.SX.sym("t")
     cx = ca.SX.sym("x", 5)
@@ -134,7 +134,7 @@ def continuous_rhs(design: Design) -> ca.Function:
     if design.limits:
         env[sym("u_min")], env[sym("u_max")] = (ca.SX(v) for v in design.limits)
     for s_, e in zip((xd, xd_dot, xd_ddot), y_ref):
-        env[s_] = to_casadi(e.subs(scenario.T, t), env)
+        env[s_] = to_casadi(e.subs(signals.T, t), env)
     evaluate_body(lb.body, env)
     rhs = ca.vertcat(*[to_casadi(e, env) for e in list(fpl) + fobs])
     return ca.Function("closed_loop", [ct, cx], [rhs, ca.vertcat(env[u], cx[4], to_casadi(dist, env), env[xd])])

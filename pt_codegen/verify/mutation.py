@@ -41,7 +41,7 @@ try:
     dirs = []
     if spec["kind"] == "generator":
         from pt_codegen.design.design import load_design
-        from pt_codegen.backends.generate import generate
+        from pt_codegen.backends.emit import generate
         for scheme, preset, precision, *extra in spec["designs"]:
             d = load_design(scheme, preset).with_values(design__precision=precision, **(extra[0] if extra else {}))
             dirs.append(generate(d, spec["out"]))

@@ -223,9 +223,9 @@ def scenario_d0(design) -> float:
     """Assumption 1's d0 >= sup_t |d'(t)| for the design's scenario disturbance: d' expanded into
     terms, each trigonometric factor bounded by 1 (exact for the scenario's single sinusoid, an
     upper bound for a sum)."""
-    from pt_codegen.model import scenario
+    from pt_codegen.model import signals
 
-    dd = sp.expand(sp.diff(scenario.disturbance(design), scenario.T))
+    dd = sp.expand(sp.diff(signals.disturbance(design), signals.T))
     trig = (sp.sin, sp.cos)
     bound = 0.0
     for term in sp.Add.make_args(dd):

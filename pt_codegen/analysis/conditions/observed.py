@@ -13,9 +13,9 @@ from types import ModuleType
 import numpy as np
 import sympy as sp
 
-from pt_codegen.model import scenario
+from pt_codegen.model import signals
 from pt_codegen.design.design import Design
-from pt_codegen.model.gamma import gamma
+from pt_codegen.model.timevarying import gamma
 from pt_codegen.model.schemes import get_scheme
 from pt_codegen.analysis.conditions.ptsmc import signal_symbols, sliding_derivation, surface_samples
 
@@ -88,9 +88,9 @@ def from_run(design: Design, label: str, rate: str, t, x1, x2, u, d, dhat, xh2=N
     scheme = get_scheme(design.scheme)
     if not hasattr(scheme, "sliding_surface"):
         return _baseline_run(design, scheme, label, rate, t, x1, x2, u, d, dhat, xh2)
-    ref = scenario.reference_derivatives(design)
-    fx = sp.lambdify(scenario.T, ref[0], modules="numpy")
-    fv = sp.lambdify(scenario.T, ref[1], modules="numpy")
+    ref = signals.reference_derivatives(design)
+    fx = sp.lambdify(signals.T, ref[0], modules="numpy")
+    fv = sp.lambdify(signals.T, ref[1], modules="numpy")
     t = np.asarray(t, dtype=float)
     xd = _vectorised(fx, t)
     xd_dot = _vectorised(fv, t)
@@ -112,10 +112,10 @@ def _baseline_run(design: Design, scheme: ModuleType, label: str, rate: str, t, 
     controller window starts); dtilde_eff is left to the scheme's condition module."""
     from pt_codegen.analysis.conditions.baseline_smc import sampled_s
 
-    ref = scenario.reference_derivatives(design)
+    ref = signals.reference_derivatives(design)
     t = np.asarray(t, dtype=float)
-    xd = _vectorised(sp.lambdify(scenario.T, ref[0], modules="numpy"), t)
-    xd_dot = _vectorised(sp.lambdify(scenario.T, ref[1], modules="numpy"), t)
+    xd = _vectorised(sp.lambdify(signals.T, ref[0], modules="numpy"), t)
+    xd_dot = _vectorised(sp.lambdify(signals.T, ref[1], modules="numpy"), t)
     x1, x2 = np.asarray(x1, dtype=float), np.asarray(x2, dtype=float)
     s = _vectorised(sampled_s(scheme, design), t, x1, x2, xd, xd_dot)
     T1, T2 = scheme.metric_times(design)
@@ -144,7 +144,7 @@ class _Recorder:
 
 def observe(design: Design, rate: str) -> Observations:
     """Run the design's scenario (x0, t_end of its preset) at ``rate`` and collect observations."""
-    from pt_codegen.backends.generate import generate
+    from pt_codegen.backends.emit import generate
     from pt_codegen.sim.simulate import simulate_continuous, simulate_sampled
     from pt_codegen.backends.steppers import make_stepper
 

@@ -16,7 +16,7 @@ from types import ModuleType, SimpleNamespace
 
 import sympy as sp
 
-from pt_codegen.model.gamma import gamma
+from pt_codegen.model.timevarying import gamma
 from pt_codegen.analysis.lyapunov import comparison_after, gamma_pieces, gamma_range, lemma2
 from pt_codegen.model.plant import plant_rhs
 

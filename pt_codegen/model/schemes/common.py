@@ -1,5 +1,14 @@
 """Pieces every scheme of this paper shares: the extended-state observer's state, the parameter
-symbols, the T1 < T2 relation and the prescribed-time horizon."""
+symbols, the T1 < T2 relation, the prescribed-time horizon, and the signed power of the
+baselines' finite-time observers.
+
+The signed power [x]^alpha := |x|^alpha * sign(x) of the finite-time observers (38), (42).
+
+At x = 0 it is 0 for every alpha >= 0 (|0|^alpha is 1 for alpha = 0 and 0 otherwise, and
+sign(0) = 0); with alpha = 0 it is sign(x).  Printed as ``pow(fabs(x), alpha)`` times a
+three-way sign in C and ``math.pow(math.fabs(x), alpha)`` in Python: both call the C
+library's ``pow``, so the two agree bit for bit.  Derivatives are not needed anywhere.
+"""
 from __future__ import annotations
 
 from types import SimpleNamespace
@@ -35,3 +44,8 @@ def prescribed_horizon(P: SimpleNamespace) -> sp.Expr:
 def prescribed_metric_times(design) -> tuple[float, float]:
     """Window starts of the metrics: max |d - d_hat| over t >= T1, max |e1| over t >= T2."""
     return design.param("T1"), design.param("T2")
+
+
+def sig(x: sp.Expr, alpha: sp.Expr) -> sp.Expr:
+    """[x]^alpha = |x|^alpha * sign(x)."""
+    return sp.Abs(x) ** alpha * sp.sign(x)

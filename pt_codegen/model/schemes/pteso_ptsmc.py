@@ -20,7 +20,7 @@ from types import SimpleNamespace
 
 import sympy as sp
 
-from pt_codegen.model.gamma import gamma, gamma_phases
+from pt_codegen.model.timevarying import gamma, gamma_phases
 from pt_codegen.lowering.ir import Field, LetBuilder
 from pt_codegen.model.schemes import sampled_law
 from pt_codegen.model.schemes.common import (ESO_STATE, ESO_STATE_INIT, ESO_STATE_UNITS, prescribed_horizon,

@@ -28,7 +28,7 @@ from typing import Callable
 import numpy as np
 import sympy as sp
 
-from pt_codegen.model.gamma import gamma_phases
+from pt_codegen.model.timevarying import gamma_phases
 from pt_codegen.lowering.ir import Field, LetBuilder
 
 #: State the law keeps between samples.

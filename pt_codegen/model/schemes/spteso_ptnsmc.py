@@ -57,7 +57,7 @@ from types import SimpleNamespace
 import sympy as sp
 
 from pt_codegen.lowering.ir import Field, LetBuilder
-from pt_codegen.model.sigpow import sig
+from pt_codegen.model.schemes.common import sig
 from pt_codegen.model.schemes.common import (ESO_STATE, ESO_STATE_INIT, ESO_STATE_UNITS, prescribed_horizon,
                      prescribed_metric_times, symbols_for, t1_before_t2)
 from pt_codegen.design.spec import ParamSpec, any_real, positive

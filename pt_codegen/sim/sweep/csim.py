@@ -28,7 +28,7 @@ import numpy as np
 import sympy as sp
 from sympy.printing.lambdarepr import LambdaPrinter
 
-from pt_codegen.model import scenario
+from pt_codegen.model import signals
 from pt_codegen.backends.c.build import build_module, private_cache
 from pt_codegen.model.plant import plant_rhs
 from pt_codegen.design.design import Design
@@ -73,7 +73,7 @@ def plant_code(design: Design) -> tuple[str, str]:
     amplifies a difference in the last bit."""
     x1, x2, u, d, a0, a1, b0 = (sp.Symbol(n, real=True) for n in ("x1", "x2", "u", "d", "a0", "a1", "b0"))
     f1, f2 = plant_rhs(x1, x2, u, d, a0, a1, b0)
-    _, f2_num = plant_rhs(x1, x2, u, scenario.disturbance(design), design.param("a0"), design.param("a1"),
+    _, f2_num = plant_rhs(x1, x2, u, signals.disturbance(design), design.param("a0"), design.param("a1"),
                           design.param("b0"))
     states = {x1, x2, u}
     by_state = {frozenset(t.free_symbols & states): t for t in sp.Add.make_args(f2)}
@@ -90,8 +90,8 @@ def signal_tables(design: Design, n: int, substeps: int) -> tuple[np.ndarray, np
     """The reference (xd, xd', xd'' per sample) and the disturbance (d(t_k), then d at tj,
     tj + h/2, tj + h per sub-step), evaluated by the very functions and at the very times
     :func:`pt_codegen.sim.simulate.simulate_sampled` evaluates them."""
-    ref_f = scenario.numeric(scenario.reference_derivatives(design))
-    dist_f = scenario.numeric([scenario.disturbance(design)])
+    ref_f = signals.numeric(signals.reference_derivatives(design))
+    dist_f = signals.numeric([signals.disturbance(design)])
     ts = design.Ts
     h = ts / substeps
     ref = np.empty(3 * n)
