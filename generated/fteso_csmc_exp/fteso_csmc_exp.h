@@ -7,7 +7,7 @@
  * Sample time Ts = 0.0001 s (10000.0 Hz).
  * Discretization: rk4. Velocity: estimated.
  * Folded at generation time: Ts, Phi_11, Phi_12, Phi_13, Phi_21, Phi_22, Phi_23, Bd_1, Bd_2, a0, a1, b0, inv_Ts.
- * Controller: implicit (the reaching law's sign() discretized as a projection, backward Euler; closed form, no iteration).
+ * Controller: implicit (the sampled-data law: backward Euler of (28), 0 Newton steps, ZOH prediction of the errors); see docs/sampled.md.
  * No gain depends on time: the step has no sample counter.
  * [x]^alpha = pow(fabs(x), alpha)*sign(x): 0 at x = 0.
  *
@@ -68,6 +68,8 @@ typedef struct {
     double xh2; /* [um/s] observer state */
     double xh3; /* [um/s^2] observer state */
     double u_prev; /* [V] last applied command (the safe output on rejected input) */
+    double s_pred; /* [um/s] s the last sample predicted for this sample (its error emulates d~) */
+    double primed; /* [-] 0 before the first sample, 1 after (s_pred holds a prediction) */
 } fteso_csmc_exp_state;
 
 /* Run-time parameters: may be retuned between steps without regenerating. */

@@ -29,6 +29,7 @@ from pt_codegen.lowering.discretizations.zoh_observer import zoh_model
 from pt_codegen.lowering.ir import Constant, Field, LetBuilder, StepProgram, free_symbols, walk
 from pt_codegen.lowering.paramcheck import rules as param_rules
 from pt_codegen.model.schemes import get_scheme, sampled_law
+from pt_codegen.model.schemes import projection
 from pt_codegen.model.schemes.projection import Model as ProjectionModel
 
 REF_INPUTS = [
@@ -53,6 +54,11 @@ class Interface:
     inputs: list[Field]
     state: list[Field]
     limit_keys: list[str]
+
+
+#: Where a scheme has no sample counter, the implicit projection law tells its first sample (no
+#: prediction to compare with yet) by this flag.
+PRIMED = Field("primed", unit="-", doc="0 before the first sample, 1 after (s_pred holds a prediction)")
 
 
 @dataclass
@@ -86,6 +92,8 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
     next_state["u_prev"] = ctl.u
     next_state.update(extra_next)
     next_state.update(disc.next_state(ctx))
+    if _projected(design, scheme) and not ctx.timed:
+        next_state[PRIMED.name] = ctx.lb.let("primed_next", sp.Integer(1), "a sample has run: s_pred holds a prediction")
     body = prune(ctx.lb.body, list(outputs_map.values()) + list(next_state.values()))
     _check_body(ctx, body, iface, outputs_map)
     plant = [Constant(_sym(k), design.param(k), "plant (2), folded at generation time") for k in ("a0", "a1", "b0")]
@@ -111,7 +119,7 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
     )
 
 
-def _interface(design: Design, scheme, disc: Discretization, timed: bool, predictive: bool) -> Interface:
+def _interface(design: Design, scheme, disc: Discretization, timed: bool) -> Interface:
     inputs = [Field("y", unit="um", doc="measured position x1(t_k)")]
     if design.velocity == "measured":
         inputs.append(Field("v", unit="um/s", doc="measured velocity x2(t_k)"))
@@ -121,8 +129,9 @@ def _interface(design: Design, scheme, disc: Discretization, timed: bool, predic
     if timed:
         state.append(Field("tick", "uint32_t", unit="samples", doc="sample counter; stops once t >= max(T1, T2)"))
     state += list(disc.state)
-    if predictive:  # the predictive sampled-data law's own state
-        state += sampled_law.STATE
+    state += _law_state(design, scheme)  # both implicit laws keep the s the last sample predicted (d~ emulation)
+    if _projected(design, scheme) and not timed:  # no sample counter to tell the first sample
+        state.append(PRIMED)
     order = list(INPUT_LIMITS.values())
     limit_keys = sorted({INPUT_LIMITS[f.name] for f in inputs if f.name in INPUT_LIMITS}, key=order.index)
     return Interface(inputs, state, limit_keys)
@@ -133,11 +142,23 @@ def _predictive(design: Design, scheme) -> bool:
     return design.controller == "implicit" and hasattr(scheme, "sampled_controller")
 
 
+def _projected(design: Design, scheme) -> bool:
+    """A scheme's implicit projection law (the baselines')."""
+    return design.controller == "implicit" and not hasattr(scheme, "sampled_controller")
+
+
+def _law_state(design: Design, scheme) -> list[Field]:
+    """The implicit law's own state fields (none for the explicit law)."""
+    if _predictive(design, scheme):
+        return list(sampled_law.STATE)
+    return list(projection.STATE) if _projected(design, scheme) else []
+
+
 def _context(design: Design, method: str, scheme, disc: Discretization) -> tuple[StepContext, Interface]:
     """The statement builder with the time t_k let, the constants Ts (and the rate), the model."""
     P = scheme.symbols()
     timed = scheme.horizon(P) is not None
-    iface = _interface(design, scheme, disc, timed, _predictive(design, scheme))
+    iface = _interface(design, scheme, disc, timed)
     reserved = {f.name for f in iface.inputs + iface.state} | {s.key for s in scheme.SPECS} | {
         "a0", "a1", "b0", "Ts", "rate", "u_min", "u_max", "status"} | set(iface.limit_keys)
     lb = LetBuilder(reserved)
@@ -176,7 +197,9 @@ def _control(ctx: StepContext) -> Control:
         u_raw = law.u_raw
     elif design.controller == "implicit":  # the scheme's implicit (projection) law, predicted by the same model
         t_next = ctx_time(ctx, 1) if ctx.timed else t
-        u_raw = scheme.controller(lb, P, t, y, x2, dhat, *ref, implicit=ProjectionModel(phi, bd, ctx.Ts, t_next))
+        first = sp.Eq(_sym("tick"), 0) if ctx.timed else sp.Eq(_sym(PRIMED.name), 0)
+        law = scheme.controller(lb, P, t, y, x2, dhat, *ref, implicit=ProjectionModel(phi, bd, ctx.Ts, t_next, first=first))
+        u_raw = law.u_raw
     else:
         u_raw = scheme.controller(lb, P, t, y, x2, dhat, *ref)
     if not design.limits:
@@ -246,8 +269,9 @@ def _state_init(ctx: StepContext, disc: Discretization) -> dict[str, sp.Expr]:
     state_init = {n: _sym(k) for n, k in ctx.scheme.STATE_INIT.items()}
     state_init["u_prev"] = u0
     state_init.update(disc.state_init())
-    if _predictive(ctx.design, ctx.scheme):
-        state_init.update({f.name: sp.Integer(0) for f in sampled_law.STATE})
+    state_init.update({f.name: sp.Integer(0) for f in _law_state(ctx.design, ctx.scheme)})
+    if _projected(ctx.design, ctx.scheme) and not ctx.timed:
+        state_init[PRIMED.name] = sp.Integer(0)
     return state_init
 
 
@@ -263,7 +287,8 @@ def _notes(ctx: StepContext, disc: Discretization, constants: list[Constant], ct
                      "ZOH prediction of the errors); see docs/sampled.md.")
     elif design.controller == "implicit":
         notes.append("Controller: implicit (the reaching law's sign() discretized as a projection, backward Euler; "
-                     "closed form, no iteration).")
+                     "closed form, no iteration; d~ emulated by s_pred and e2 taken as the held sample's mean, "
+                     "as the sampled-data law does).")
     if design.delay:
         notes.append("Delay: 1 sample: apply out.u at the next sample; the observer advances with the command applied now (u_prev).")
     return notes + ctx.scheme.header_notes(design)

@@ -18,8 +18,8 @@ def _mark(status: str) -> str:
 def summary_table(verdicts: list[Verdict]) -> list[str]:
     """One row per verdict: claim, where, the paper's figure, ours, verdict (and h-dependence)."""
     out = ["## Summary", "",
-           f"Verdicts: *{HOLDS}*, *{FAILS}*, or *{NOT_EVALUATED}* (a run it needs is missing, failed or diverged: "
-           "no verdict rests on a diverged run). Evidence and rules below.", "",
+           f"Verdicts: *{HOLDS}*, *{FAILS}*, or *{NOT_EVALUATED}* (a run it needs is missing, failed or broken -- "
+           "diverged, at a command limit, or lost the reference: no verdict rests on a broken run). Evidence and rules below.", "",
            "| claim | where | paper | ours | verdict |", "| --- | --- | --- | --- | --- |"]
     for v in verdicts:
         mark = _mark(v.status)
@@ -53,5 +53,6 @@ def discretization_lines(res: Results) -> list[str]:
             "for the SPTESO it holds until T1, and from T1 on the finite-time correction is taken at its implicit value with "
             "sign(xt1) as a projection (`pt_codegen/model/schemes/spteso_zoh.py`). `implicit` baseline controllers take the reaching "
             "law at the end of the sample with sign(s) as a projection (`pt_codegen/model/schemes/projection.py`, Acary & Brogliato "
-            "2010). `rk4` is classical Runge-Kutta over the sample with y, v, u held.", ""]
+            "2010), with the proposed law's d~ emulation (the last sample's prediction miss fed back, held to the switching "
+            "gain's set) and e2 as the held sample's mean (docs/design.md, \"The baselines at 10 kHz\"). `rk4` is classical Runge-Kutta over the sample with y, v, u held.", ""]
     return out
