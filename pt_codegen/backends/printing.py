@@ -7,9 +7,9 @@ from __future__ import annotations
 
 import math
 from collections import Counter
-from typing import Iterator, Sequence
+from typing import Sequence
 
-from pt_codegen.lowering.nodes import REAL_TYPES, Comment, LDeclare, LIf, LReturn, LSet, LStore, Lit, Op, Var
+from pt_codegen.lowering.nodes import REAL_TYPES, Comment, LDeclare, LIf, Lit, Op, Var, atoms_read
 
 #: Binding strength of printed forms (higher binds tighter), the same in C and Python for the
 #: operators printed bare; conditionals and ``not`` are always printed parenthesised.
@@ -19,20 +19,6 @@ PREC = {"atom": 100, "unary": 90, "mul": 80, "div": 80, "add": 70, "sub": 70, "l
 #: Comments that say nothing a reader needs.
 SILENT = frozenset({"common subexpression", ""})
 
-
-def atoms_read(st) -> Iterator:
-    """The atoms a statement reads (not those of nested blocks)."""
-    if isinstance(st, Op):
-        yield from st.args
-    elif isinstance(st, LDeclare):
-        if st.init is not None:
-            yield st.init
-    elif isinstance(st, (LSet, LStore)):
-        yield st.value
-    elif isinstance(st, LIf):
-        yield st.cond
-    elif isinstance(st, LReturn):
-        yield st.value
 
 
 def _uses(body: Sequence, counts: Counter) -> None:

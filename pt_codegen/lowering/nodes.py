@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 import struct
 from dataclasses import dataclass
-from typing import Union
+from typing import Iterator, Union
 
 import sympy as sp
 
@@ -273,3 +273,18 @@ def is_bool_expr(expr) -> bool:
     if isinstance(expr, sp.Symbol):
         return False
     return isinstance(expr, (sp.logic.boolalg.Boolean, sp.core.relational.Relational))
+
+
+def atoms_read(st) -> Iterator:
+    """The atoms a statement reads (not those of nested blocks)."""
+    if isinstance(st, Op):
+        yield from st.args
+    elif isinstance(st, LDeclare):
+        if st.init is not None:
+            yield st.init
+    elif isinstance(st, (LSet, LStore)):
+        yield st.value
+    elif isinstance(st, LIf):
+        yield st.cond
+    elif isinstance(st, LReturn):
+        yield st.value

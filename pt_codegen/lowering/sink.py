@@ -15,9 +15,9 @@ Arms of fewer than :data:`MIN_OPS` operations stay a conditional expression.
 from __future__ import annotations
 
 import heapq
-from typing import Iterator, Sequence
+from typing import Sequence
 
-from pt_codegen.lowering.nodes import LDeclare, LIf, LReturn, LSet, LStore, Op, Var
+from pt_codegen.lowering.nodes import LDeclare, LIf, LSet, Op, Var, atoms_read
 
 #: The smallest arm (operations that move with it) worth a branch.
 MIN_OPS = 4
@@ -30,24 +30,9 @@ def lazy_selects(body: Sequence) -> list:
             if isinstance(st, LIf) else st for st in out]
 
 
-def _direct(st) -> Iterator:
-    """The atoms ``st`` itself reads (not those of nested blocks)."""
-    if isinstance(st, Op):
-        yield from st.args
-    elif isinstance(st, LDeclare):
-        if st.init is not None:
-            yield st.init
-    elif isinstance(st, (LSet, LStore)):
-        yield st.value
-    elif isinstance(st, LIf):
-        yield st.cond
-    elif isinstance(st, LReturn):
-        yield st.value
-
-
 def _reads(st) -> set[str]:
     """Names ``st`` reads, nested blocks included."""
-    names = {a.name for a in _direct(st) if isinstance(a, Var)}
+    names = {a.name for a in atoms_read(st) if isinstance(a, Var)}
     if isinstance(st, LIf):
         for inner in st.then + st.orelse:
             names |= _reads(inner)
