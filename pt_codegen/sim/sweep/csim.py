@@ -29,6 +29,8 @@ import numpy as np
 import sympy as sp
 from sympy.printing.lambdarepr import LambdaPrinter
 
+from pt_codegen.backends import render_template
+from pt_codegen.backends.c.harness import c_api
 from pt_codegen.model import signals
 from pt_codegen.backends.c.build import build_module, private_cache
 from pt_codegen.model.plant import plant_rhs
@@ -48,6 +50,9 @@ SCENARIO_FIELDS = ("a0", "a1", "b0", "da0", "da1", "db0", "x1_0", "x2_0", "noise
 #: A run counts as diverged (and stops) once |x1| exceeds this or a state is not finite [um].
 DIVERGED_UM = 1.0e6
 
+
+#: The C templates of the batch simulator (``sim.c.j2``) and of its stage (``stage.c.j2``).
+TEMPLATES = Path(__file__).resolve().parent / "templates"
 
 _PLANT_ARGS = ("a0", "a1", "b0", "x1", "x2", "u", "d")
 
@@ -110,14 +115,6 @@ def signal_tables(design: Design, n: int, substeps: int) -> tuple[np.ndarray, np
     return ref, dist
 
 
-def _api(m: dict) -> dict:
-    s = m["structs"]
-    return {"hdr": m["files"]["header"], "st": s["state"]["type"], "pa": s["params"]["type"],
-            "in": s["input"]["type"], "out": s["output"]["type"], "init": m["functions"]["init"],
-            "step": m["functions"]["step"], "real": "float" if m["precision"] == "float" else "double",
-            "inputs": [f["name"] for f in s["input"]["fields"]]}
-
-
 #: Runs advanced together, sample by sample (their plant sub-steps are independent, so the CPU
 #: overlaps them; each run's arithmetic is exactly that of a run alone).
 LANES = 8
@@ -133,144 +130,14 @@ def sim_cdef(m: dict) -> str:
 
 
 def sim_source(m: dict, plant: tuple[str, str], delay: int = 0) -> str:
-    """C source of the batch simulator for the design of manifest ``m``; ``plant``: the C
-    bodies of x1' and x2' (:func:`plant_code`); ``delay``: the design's computation delay in
-    samples (1: the command computed at t_k is applied from t_k+1, as in simulate_sampled)."""
-    a = _api(m)
+    """C source of the batch simulator (templates/sim.c.j2) for the design of manifest ``m``;
+    ``plant``: the C bodies of x1' and x2' (:func:`plant_code`); ``delay``: the design's
+    computation delay in samples (1: the command computed at t_k is applied from t_k+1, as in
+    simulate_sampled)."""
     has_prev = any(f["name"] == "u_prev" for f in m["structs"]["state"]["fields"])
-    held0 = "(double)st[r].u_prev" if has_prev else "0.0"
-    apply = ("u[r] = held[r];\n            held[r] = (double)out.u;" if delay else "u[r] = (double)out.u;")
-    r = a["real"]
-    ts = float_literal(float(m["Ts"]))
-    v_line = f"            in.v = ({r})x2[r];\n" if "v" in a["inputs"] else ""
-    fields = "\n".join(f"    double {n};" for n in SCENARIO_FIELDS)
-    nt = len(TRACE)
-    return f"""/* batch closed-loop simulator, written by pt_codegen.sim.sweep.csim; do not edit */
-#include <math.h>
-#include <stdint.h>
-#include "{a['hdr']}"
-
-#define PTC_LANES {LANES}
-
-typedef struct {{
-{fields}
-    uint64_t noise_seed;
-}} ptc_sweep_scenario;
-
-void ptc_sweep_batch(int32_t m, const {a['pa']} *p, const ptc_sweep_scenario *s, int32_t n, int32_t substeps,
-                     const double *ref, const double *dist, double *trace, int32_t *done);
-
-/* x1' and x2' of the plant (2), pt_codegen.model.plant.plant_rhs */
-static double ptc_sweep_f1(double a0, double a1, double b0, double x1, double x2, double u, double d)
-{{
-    (void)a0; (void)a1; (void)b0; (void)x1; (void)x2; (void)u; (void)d;
-{plant[0]}
-}}
-
-static double ptc_sweep_f2(double a0, double a1, double b0, double x1, double x2, double u, double d)
-{{
-{plant[1]}
-}}
-
-/* splitmix64 and Box-Muller: the sensor noise of one run, from its seed alone */
-static uint64_t ptc_sweep_next(uint64_t *x)
-{{
-    uint64_t z = (*x += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-}}
-
-static double ptc_sweep_gauss(uint64_t *x)
-{{
-    const double u1 = ((double)(ptc_sweep_next(x) >> 11) + 1.0) / 9007199254740993.0;
-    const double u2 = (double)(ptc_sweep_next(x) >> 11) / 9007199254740992.0;
-    return sqrt(-2.0 * log(u1)) * cos(6.283185307179586 * u2);
-}}
-
-/* Up to PTC_LANES runs side by side: per sample, each run's step, then the plant sub-steps of
- * all of them.  ref: xd, xd', xd'' per sample; dist: per sample d(t_k), then per sub-step d at
- * tj, tj + h/2, tj + h (pt_codegen.sim.sweep.csim.signal_tables).  trace: per run n rows of {nt}
- * doubles ({', '.join(TRACE)}); done: samples simulated per run (n, or fewer once the plant
- * diverged: |x1| > {DIVERGED_UM:g} um or a state not finite). */
-static void ptc_sweep_lanes(int32_t w, const {a['pa']} *p, const ptc_sweep_scenario *s, int32_t n, int32_t substeps,
-                            const double *ref, const double *dist, double *trace, int32_t *done)
-{{
-    const double ts = {ts};
-    const double h = ts / (double)substeps;
-    {a['st']} st[PTC_LANES];
-    {a['in']} in;
-    {a['out']} out;
-    double x1[PTC_LANES], x2[PTC_LANES], u[PTC_LANES], held[PTC_LANES], a0[PTC_LANES], a1[PTC_LANES], b0[PTC_LANES];
-    uint64_t rng[PTC_LANES];
-    int live[PTC_LANES];
-    int32_t k, j, r;
-    (void)held; /* read only with a one-sample delay */
-    for (r = 0; r < w; ++r) {{
-        {a['init']}(&st[r], &p[r]);
-        x1[r] = s[r].x1_0; x2[r] = s[r].x2_0; u[r] = 0.0; held[r] = {held0};
-        a0[r] = s[r].a0; a1[r] = s[r].a1; b0[r] = s[r].b0;
-        rng[r] = s[r].noise_seed;
-        live[r] = 1;
-        done[r] = n;
-    }}
-    for (k = 0; k < n; ++k) {{
-        const double t = (double)k * ts;
-        const double *dk = dist + (int64_t)k * (1 + 3 * (int64_t)substeps);
-        for (r = 0; r < w; ++r) {{
-            double *rec = trace + ((int64_t)r * n + k) * {nt};
-            int status;
-            if (!live[r]) {{
-                continue;
-            }}
-            in.y = ({r})(s[r].noise_std > 0.0 ? x1[r] + s[r].noise_std * ptc_sweep_gauss(&rng[r]) : x1[r]);
-{v_line}            in.xd = ({r})ref[3 * k];
-            in.xd_dot = ({r})ref[3 * k + 1];
-            in.xd_ddot = ({r})ref[3 * k + 2];
-            status = {a['step']}(&st[r], &p[r], &in, &out);
-            {apply}
-            rec[0] = t; rec[1] = x1[r]; rec[2] = x2[r]; rec[3] = ref[3 * k]; rec[4] = u[r];
-            /* the lumped disturbance the controller's model sees (simulate_sampled's record) */
-            rec[5] = (double)out.dhat; rec[6] = dk[0] - s[r].da0 * x1[r] - s[r].da1 * x2[r] + s[r].db0 * u[r];
-            rec[7] = (double)status;
-        }}
-        for (j = 0; j < substeps; ++j) {{
-            const double d1 = dk[1 + 3 * j], d2 = dk[2 + 3 * j], d4 = dk[3 + 3 * j];
-            for (r = 0; r < w; ++r) {{
-                const double ka1 = ptc_sweep_f1(a0[r], a1[r], b0[r], x1[r], x2[r], u[r], d1);
-                const double kb1 = ptc_sweep_f2(a0[r], a1[r], b0[r], x1[r], x2[r], u[r], d1);
-                const double ka2 = ptc_sweep_f1(a0[r], a1[r], b0[r], x1[r] + h / 2 * ka1, x2[r] + h / 2 * kb1, u[r], d2);
-                const double kb2 = ptc_sweep_f2(a0[r], a1[r], b0[r], x1[r] + h / 2 * ka1, x2[r] + h / 2 * kb1, u[r], d2);
-                const double ka3 = ptc_sweep_f1(a0[r], a1[r], b0[r], x1[r] + h / 2 * ka2, x2[r] + h / 2 * kb2, u[r], d2);
-                const double kb3 = ptc_sweep_f2(a0[r], a1[r], b0[r], x1[r] + h / 2 * ka2, x2[r] + h / 2 * kb2, u[r], d2);
-                const double ka4 = ptc_sweep_f1(a0[r], a1[r], b0[r], x1[r] + h * ka3, x2[r] + h * kb3, u[r], d4);
-                const double kb4 = ptc_sweep_f2(a0[r], a1[r], b0[r], x1[r] + h * ka3, x2[r] + h * kb3, u[r], d4);
-                x1[r] += h / 6 * (ka1 + 2 * ka2 + 2 * ka3 + ka4);
-                x2[r] += h / 6 * (kb1 + 2 * kb2 + 2 * kb3 + kb4);
-            }}
-        }}
-        for (r = 0; r < w; ++r) {{
-            if (live[r] && (!(isfinite(x1[r]) && isfinite(x2[r])) || fabs(x1[r]) > {float_literal(DIVERGED_UM)})) {{
-                live[r] = 0;
-                done[r] = k + 1;
-            }}
-            if (!live[r]) {{
-                x1[r] = 0.0; x2[r] = 0.0; u[r] = 0.0;
-            }}
-        }}
-    }}
-}}
-
-void ptc_sweep_batch(int32_t m, const {a['pa']} *p, const ptc_sweep_scenario *s, int32_t n, int32_t substeps,
-                     const double *ref, const double *dist, double *trace, int32_t *done)
-{{
-    int32_t b;
-    for (b = 0; b < m; b += PTC_LANES) {{
-        const int32_t w = m - b < PTC_LANES ? m - b : PTC_LANES;
-        ptc_sweep_lanes(w, p + b, s + b, n, substeps, ref, dist, trace + (int64_t)b * n * {nt}, done + b);
-    }}
-}}
-"""
+    return render_template(TEMPLATES, "sim.c.j2", **c_api(m), lanes=LANES, fields=SCENARIO_FIELDS, f1=plant[0],
+                           f2=plant[1], trace=TRACE, ts=float_literal(float(m["Ts"])), has_prev=has_prev,
+                           delay=delay, diverged_um=DIVERGED_UM, diverged=float_literal(DIVERGED_UM))
 
 
 @dataclass(frozen=True)

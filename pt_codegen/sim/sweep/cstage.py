@@ -22,10 +22,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+from pathlib import Path
 
 import numpy as np
 import sympy as sp
 
+from pt_codegen.backends import render_template
+from pt_codegen.backends.c.harness import c_api
 from pt_codegen.model import signals
 from pt_codegen.backends.c.printer import CPrinter
 from pt_codegen.design.design import Design
@@ -40,6 +43,8 @@ STAGE_KEYS = ("amp_gain", "v_min", "v_max", "bw_alpha", "bw_B", "bw_G", "noise_r
 STAGE_FIELDS = ("a0", "a1", "b0", "amp_gain", "v_min", "v_max", "bw_A", "bw_B", "bw_G", "noise_rms", "quantum",
                 "dv_max", "Ts", "x1_0", "x2_0")
 DEFAULT_SUBSTEPS = StageParams().substeps
+#: The C template of the stage's batch entry point.
+TEMPLATES = Path(__file__).resolve().parent / "templates"
 
 
 def stage_problem(p: StageParams) -> str:
@@ -99,116 +104,11 @@ def stage_cdef(m: dict) -> str:
 
 
 def stage_source(m: dict, functions: str, ntrace: int, diverged: str) -> str:
-    """C of ``ptc_sweep_stage_batch`` (appended to the batch simulator's translation unit):
-    ``functions``: :func:`stage_functions`; ``ntrace``: doubles per trace row; ``diverged``: the
-    divergence bound's literal."""
-    s = m["structs"]
-    pa, st, inp, out = s["params"]["type"], s["state"]["type"], s["input"]["type"], s["output"]["type"]
-    r = "float" if m["precision"] == "float" else "double"
-    members = "\n".join(f"    double {n};" for n in STAGE_FIELDS)
-    return f"""
-/* the simulated stage of pt_codegen.model.stage (--plant stage); its equations printed from
- * pt_codegen.model.stage.EQUATIONS, the procedure that of PiezoStage and simulate_on_stage */
-typedef struct {{
-{members}
-}} ptc_sweep_stage;
-
-void ptc_sweep_stage_batch(int32_t m, const {pa} *p, const ptc_sweep_stage *s, int32_t n, int32_t substeps,
-                           const double *ref, const double *noise, double *trace, int32_t *done);
-
-{functions}
-/* pt_codegen.model.stage.bouc_wen_jump: h after V moves monotonically from v0 to v1 */
-static double ptc_stage_jump(double h, double v0, double v1, const ptc_sweep_stage *s)
-{{
-    const double dv = v1 - v0;
-    double sigma, step;
-    int64_t i, steps;
-    if (dv == 0.0) {{
-        return h;
-    }}
-    sigma = dv > 0 ? 1.0 : -1.0;
-    steps = (int64_t)ceil(fabs(dv) / s->dv_max);
-    if (steps < 1) {{
-        steps = 1;
-    }}
-    step = dv / (double)steps;
-    for (i = 0; i < steps; ++i) {{
-        const double k1 = ptc_stage_slope(h, sigma, s->bw_A, s->bw_B, s->bw_G);
-        const double k2 = ptc_stage_slope(h + step / 2 * k1, sigma, s->bw_A, s->bw_B, s->bw_G);
-        const double k3 = ptc_stage_slope(h + step / 2 * k2, sigma, s->bw_A, s->bw_B, s->bw_G);
-        const double k4 = ptc_stage_slope(h + step * k3, sigma, s->bw_A, s->bw_B, s->bw_G);
-        h += step / 6 * (k1 + 2 * k2 + 2 * k3 + k4);
-    }}
-    return h;
-}}
-
-/* one run on the stage: PiezoStage.measure, the step, PiezoStage.apply, per sample */
-static void ptc_stage_run(const {pa} *p, const ptc_sweep_stage *s, int32_t n, int32_t substeps, const double *ref,
-                          const double *z, double *trace, int32_t *done)
-{{
-    const double hs = s->Ts / (double)substeps;
-    {st} st;
-    {inp} in;
-    {out} out;
-    double x1 = s->x1_0, x2 = s->x2_0, h = 0.0, volts = 0.0;
-    int32_t k, j;
-    {m['functions']['init']}(&st, p);
-    *done = n;
-    for (k = 0; k < n; ++k) {{
-        double *rec = trace + (int64_t)k * {ntrace};
-        const double raw = x1 + s->noise_rms * (z ? z[k] : 0.0);
-        const double y = s->quantum > 0 ? s->quantum * nearbyint(raw / s->quantum) : raw;
-        double u, v;
-        int status;
-        in.y = ({r})y;
-        in.xd = ({r})ref[3 * k];
-        in.xd_dot = ({r})ref[3 * k + 1];
-        in.xd_ddot = ({r})ref[3 * k + 2];
-        status = {m['functions']['step']}(&st, p, &in, &out);
-        u = (double)out.u;
-        rec[0] = (double)k * s->Ts; rec[1] = x1; rec[2] = x2; rec[3] = ref[3 * k]; rec[4] = u;
-        rec[5] = (double)out.dhat; rec[7] = (double)status;
-        v = s->amp_gain * u;
-        if (v < s->v_min) {{
-            v = s->v_min;
-        }}
-        if (v > s->v_max) {{
-            v = s->v_max;
-        }}
-        h = ptc_stage_jump(h, volts, v, s);
-        volts = v;
-        for (j = 0; j < substeps; ++j) {{
-            const double a1 = ptc_stage_mech1(x1, x2, v, h, s->a0, s->a1, s->b0, s->amp_gain);
-            const double b1 = ptc_stage_mech2(x1, x2, v, h, s->a0, s->a1, s->b0, s->amp_gain);
-            const double a2 = ptc_stage_mech1(x1 + hs / 2 * a1, x2 + hs / 2 * b1, v, h, s->a0, s->a1, s->b0, s->amp_gain);
-            const double b2 = ptc_stage_mech2(x1 + hs / 2 * a1, x2 + hs / 2 * b1, v, h, s->a0, s->a1, s->b0, s->amp_gain);
-            const double a3 = ptc_stage_mech1(x1 + hs / 2 * a2, x2 + hs / 2 * b2, v, h, s->a0, s->a1, s->b0, s->amp_gain);
-            const double b3 = ptc_stage_mech2(x1 + hs / 2 * a2, x2 + hs / 2 * b2, v, h, s->a0, s->a1, s->b0, s->amp_gain);
-            const double a4 = ptc_stage_mech1(x1 + hs * a3, x2 + hs * b3, v, h, s->a0, s->a1, s->b0, s->amp_gain);
-            const double b4 = ptc_stage_mech2(x1 + hs * a3, x2 + hs * b3, v, h, s->a0, s->a1, s->b0, s->amp_gain);
-            x1 += hs / 6 * (a1 + 2 * a2 + 2 * a3 + a4);
-            x2 += hs / 6 * (b1 + 2 * b2 + 2 * b3 + b4);
-        }}
-        /* PiezoStage.lumped_disturbance(u), after the sample's integration */
-        rec[6] = ptc_stage_mech2(x1, x2, volts, h, s->a0, s->a1, s->b0, s->amp_gain)
-                 - ptc_stage_nominal_acc(x1, x2, u, s->a0, s->a1, s->b0);
-        if (!(isfinite(x1) && isfinite(x2)) || fabs(x1) > {diverged}) {{
-            *done = k + 1;
-            return;
-        }}
-    }}
-}}
-
-void ptc_sweep_stage_batch(int32_t m, const {pa} *p, const ptc_sweep_stage *s, int32_t n, int32_t substeps,
-                           const double *ref, const double *noise, double *trace, int32_t *done)
-{{
-    int32_t b;
-    for (b = 0; b < m; ++b) {{
-        ptc_stage_run(p + b, s + b, n, substeps, ref, noise ? noise + (int64_t)b * n : 0, trace + (int64_t)b * n * {ntrace},
-                      done + b);
-    }}
-}}
-"""
+    """C of ``ptc_sweep_stage_batch`` (templates/stage.c.j2, appended to the batch simulator's
+    translation unit): ``functions``: :func:`stage_functions`; ``ntrace``: doubles per trace
+    row; ``diverged``: the divergence bound's literal."""
+    return render_template(TEMPLATES, "stage.c.j2", **c_api(m), fields=STAGE_FIELDS, functions=functions,
+                           ntrace=ntrace, diverged=diverged)
 
 
 def noise_table(stages: list[StageParams], seeds: list[int], n: int) -> np.ndarray | None:
