@@ -1,8 +1,8 @@
 """The conditions report of the PTESO-based PTSMC (the paper's scheme).
 
-Assembles rows from the derivations in :mod:`.eso_error`, :mod:`.ptsmc`, :mod:`.sampled` and
-:mod:`pt_codegen.analysis.lyapunov`; adds the design's numbers and, when observations are given, the
-comparison with simulation.  ``conditions(design, observations, derivations)`` is the function
+Assembles rows from the derivations in :mod:`.eso_error`, :mod:`.ptsmc` and
+:mod:`pt_codegen.analysis.lyapunov` and the sampled-data rows of :mod:`.pteso_ptsmc_sampled`; adds
+the design's numbers and, when observations are given, the comparison with simulation.  ``conditions(design, observations, derivations)`` is the function
 the registry in :mod:`pt_codegen.analysis.conditions` calls.
 """
 from __future__ import annotations
@@ -11,47 +11,21 @@ import mpmath
 import numpy as np
 import sympy as sp
 
-from pt_codegen.design.design import DISCRETIZATIONS, Design
+from pt_codegen.design.design import Design
 from pt_codegen.analysis.lyapunov import comparison_solutions, lemma1_checks, lemma2
 from pt_codegen.model.schemes import pteso_ptsmc as scheme
 from pt_codegen.analysis.conditions.eso_error import ObserverAnalysis, analyse_observer, residual_after_T1, scenario_d0
+from pt_codegen.analysis.conditions._pteso_ptsmc_common import P as _P, gt as _gt, params as _params, value as _f
 from pt_codegen.analysis.conditions.model import (AGREES, DIFFERS, FAILS, UNCHECKED, Condition, LambdaMax, LambdaMin, Norm,
-                    SpectralRadius, SupOver, fmt, mstr, status_of)
+                    SupOver, fmt, mstr, status_of)
 from pt_codegen.analysis.conditions.observed import Observations
 from pt_codegen.analysis.conditions.ptsmc import PAPER_C_STAR, lemma2_value, paper_sliding, positive_parameters, signal_symbols, sliding_derivation
-from pt_codegen.lowering.discretize import build_step
-from pt_codegen.analysis.conditions.implicit import implicit_rows
-from pt_codegen.analysis.conditions.sampled import closed_loop_map, loop_state, observer_error_map
-from pt_codegen.analysis.conditions.transient import transient_row
+from pt_codegen.analysis.conditions.pteso_ptsmc_sampled import sampled_rows
 
 G_L2 = "Lemma 2 (tanh bound)"
 G_L1 = "Lemma 1 (comparison equation)"
 G_OBS = "PTESO: scaled error dynamics and gains"
 G_SMC = "PTSMC: sliding dynamics and residual set"
-G_TS = "Sampled data at the design's Ts"
-
-_P = scheme.symbols()
-
-
-def _gt(a, b) -> sp.Relational:
-    return sp.StrictGreaterThan(a, b, evaluate=False)
-
-
-def _lt(a, b) -> sp.Relational:
-    return sp.StrictLessThan(a, b, evaluate=False)
-
-
-def _params(design: Design) -> dict[str, float]:
-    return {k: float(design.param(k)) for k in vars(_P)}
-
-
-def _subs(design: Design) -> dict[sp.Symbol, float]:
-    return {getattr(_P, k): v for k, v in _params(design).items()}
-
-
-def _f(expr: sp.Expr, design: Design, extra: dict | None = None) -> float:
-    return float(sp.N(sp.sympify(expr).xreplace({**_subs(design), **lemma2_value(), **(extra or {})})))
-
 
 def _mp(x: mpmath.mpf, digits: int = 20) -> str:
     with mpmath.workdps(digits + 5):
@@ -115,7 +89,8 @@ def lemma_rows() -> list[Condition]:
 
 # --- observer ----------------------------------------------------------------------------------
 
-def observer_rows(design: Design, an: ObserverAnalysis, obs: list[Observations]) -> list[Condition]:
+def _observer_derivation_rows(design: Design, an: ObserverAnalysis) -> list[Condition]:
+    """The scaled error dynamics, their characteristic polynomial and its Routh-Hurwitz conditions."""
     err = an.err
     rows: list[Condition] = []
     # paper-notes section 2's A, D (and the -a1 term with estimated velocity): the claims checked
@@ -146,12 +121,13 @@ def observer_rows(design: Design, an: ObserverAnalysis, obs: list[Observations])
             status_of(holds),
             note="" if holds else "A is not Hurwitz: no quadratic Lyapunov function exists, the PTESO error does not converge",
         ))
+    return rows
+
+
+def _observer_gain_rows(design: Design, an: ObserverAnalysis) -> list[Condition]:
+    """P of the Lyapunov equation, the conditions on rho0 and Lemma 1's constants (A Hurwitz)."""
     Pm, Dm, Rm = sp.MatrixSymbol("P", 3, 3), sp.MatrixSymbol("D", 3, 3), sp.MatrixSymbol("R", 3, 3)
-    if not an.hurwitz:
-        for key, title in (("lyapunov_P", "A'P + PA = -I with P > 0"), ("rho0", "condition on rho0")):
-            rows.append(Condition(f"observer.{key}", G_OBS, title, "derived", "condition", None, (), FAILS,
-                                  note="not defined: the Routh-Hurwitz condition fails"))
-        return rows
+    rows: list[Condition] = []
     rows.append(Condition(
         "observer.lyapunov_P", G_OBS, "Lyapunov equation A'P + PA = -I, P > 0", "solved symbolically; scipy cross-check",
         "condition", _gt(LambdaMin(Pm), 0),
@@ -189,6 +165,13 @@ def observer_rows(design: Design, an: ObserverAnalysis, obs: list[Observations])
         status_of(an.eta > 0), gating=False,
         note="delta = (|Pe3| d0)^2 / (eps Gamma1(0) (rho0 Gamma1(0))^4), d0 = sup|d'| of the scenario",
     ))
+    return rows
+
+
+def _observer_residual_rows(an: ObserverAnalysis, obs: list[Observations]) -> list[Condition]:
+    """The residual bound on |d - d_hat| after T1, against each run."""
+    Pm = sp.MatrixSymbol("P", 3, 3)
+    rows: list[Condition] = []
     res = residual_after_T1()
     e3 = sp.MatrixSymbol("e_3", 3, 1)
     shown = res.dtilde.xreplace({res.Pe3: Norm(Pm * e3), res.lam_max: LambdaMax(Pm), res.lam_min: LambdaMin(Pm),
@@ -210,6 +193,18 @@ def observer_rows(design: Design, an: ObserverAnalysis, obs: list[Observations])
     return rows
 
 
+def observer_rows(design: Design, an: ObserverAnalysis, obs: list[Observations]) -> list[Condition]:
+    """The PTESO's rows: its error dynamics, gains and residual bound (only the first when the
+    observer polynomial is not Hurwitz)."""
+    rows = _observer_derivation_rows(design, an)
+    if not an.hurwitz:
+        for key, title in (("lyapunov_P", "A'P + PA = -I with P > 0"), ("rho0", "condition on rho0")):
+            rows.append(Condition(f"observer.{key}", G_OBS, title, "derived", "condition", None, (), FAILS,
+                                  note="not defined: the Routh-Hurwitz condition fails"))
+        return rows
+    return rows + _observer_gain_rows(design, an) + _observer_residual_rows(an, obs)
+
+
 # --- controller --------------------------------------------------------------------------------
 
 def _effective_lipschitz(design: Design) -> float:
@@ -225,8 +220,8 @@ def _effective_lipschitz(design: Design) -> float:
     return max(vals)
 
 
-def controller_rows(design: Design, an: ObserverAnalysis, obs: list[Observations]) -> list[Condition]:
-    d = sliding_derivation(scheme)
+def _sliding_rows(design: Design, d, estimated: bool) -> list[Condition]:
+    """The sliding dynamics (28), the Lyapunov derivative (29) and (32)-(37), derived against the paper."""
     paper = paper_sliding(scheme)
     rows: list[Condition] = []
     sdot = sp.Symbol("sdot")
@@ -236,7 +231,6 @@ def controller_rows(design: Design, an: ObserverAnalysis, obs: list[Observations
         "(28); d/dt of (25) along (2) with (26)", "derivation", sp.Eq(sdot, d.F), (), AGREES if ok28 else DIFFERS,
         note="s' has no other dependence once x2 is eliminated for s",
     ))
-    estimated = design.velocity == "estimated"
     if estimated:
         rows.append(Condition(
             "controller.28_estimated", G_SMC, "closed-loop sliding dynamics with v = xh2",
@@ -268,7 +262,11 @@ def controller_rows(design: Design, an: ObserverAnalysis, obs: list[Observations
         same = sp.simplify((derived - printed).subs(to_pos)) == 0
         rows.append(Condition(f"controller.{key}", G_SMC, label, f"({key}); derived", "derivation", sp.Eq(sp.Symbol(lhs), derived),
                               (), AGREES if same else DIFFERS))
+    return rows
 
+
+def _k2_design_row(design: Design, an: ObserverAnalysis, estimated: bool) -> Condition:
+    """k2 above the derived bound on |dtilde| (|dtilde_eff| with estimated velocity) after T2."""
     k2 = design.param("k2")
     if estimated:
         lip = _effective_lipschitz(design)
@@ -281,11 +279,18 @@ def controller_rows(design: Design, an: ObserverAnalysis, obs: list[Observations
         bound, what = an.dtilde_bound, "dtilde"
         vals = (("k2", fmt(k2)), ("D~ bound", fmt(bound)))
         form = _gt(_P.k2, sp.Symbol("Dtilde"))
-    rows.append(Condition(
+    return Condition(
         "controller.k2_design", G_SMC, f"k2 above the derived bound on |{what}| after T2", "(26), (29); derived bound",
         "condition", form, vals, status_of(k2 > bound) if bound == bound else UNCHECKED,
         note="the premise of (29) for t >= T2, from the observer's asymptotic residual bound (no simulation needed)",
-    ))
+    )
+
+
+def _k2_observed_rows(design: Design, obs: list[Observations], estimated: bool) -> list[Condition]:
+    """k2 against the observed sup |dtilde| (|dtilde_eff|) after T1 and over all t, per run."""
+    k2 = design.param("k2")
+    what = "dtilde_eff" if estimated else "dtilde"
+    rows: list[Condition] = []
     if not obs:
         for key, title, span in (("k2_after_T1", f"k2 > sup |{what}| for t >= T1", "t >= T1"),
                                  ("k2_all", f"k2 > sup |{what}| for all t (as the paper states)", "t >= 0")):
@@ -314,8 +319,16 @@ def controller_rows(design: Design, an: ObserverAnalysis, obs: list[Observations
             note="fails during the observer's transient (t < T1) when d_hat(0) is far from d(0); (29) then does not "
                  "hold on [0, T1) and the paper's bound on [0, T2) is not established" if k2 <= s0 else "",
         ))
-    rows += _radius_rows(design, d, obs)
     return rows
+
+
+def controller_rows(design: Design, an: ObserverAnalysis, obs: list[Observations]) -> list[Condition]:
+    """The PTSMC's rows: its sliding dynamics, the conditions on k2 and the residual radii."""
+    d = sliding_derivation(scheme)
+    estimated = design.velocity == "estimated"
+    rows = _sliding_rows(design, d, estimated)
+    rows.append(_k2_design_row(design, an, estimated))
+    return rows + _k2_observed_rows(design, obs, estimated) + _radius_rows(design, d, obs)
 
 
 def _radius_rows(design: Design, d, obs: list[Observations]) -> list[Condition]:
@@ -358,75 +371,6 @@ def _radius_rows(design: Design, d, obs: list[Observations]) -> list[Condition]:
                 f"controller.radius.{k}.{o.rate}", G_SMC, f"residual radius {k} for t >= T2 [{o.rate}]", src[k], "bound", forms[k],
                 ((k, fmt(radius[k])),) + extra + ((f"observed max {what[k]}, t >= T2", fmt(seen[k])),),
                 status_of(seen[k] <= radius[k]), note=_ratio_note(radius[k], seen[k]),
-            ))
-    return rows
-
-
-# --- sampled data ------------------------------------------------------------------------------
-
-def sampled_rows(design: Design, obs: list[Observations], full: bool = True) -> list[Condition]:
-    """Sampled-data rows; ``full=False`` skips the discretizations the design does not use."""
-    d = sliding_derivation(scheme)
-    Ts = design.Ts
-    value = _f(d.sampled_condition.lhs, design, {d.Ts: Ts})
-    mult = _f(d.sampled_multiplier, design, {d.Ts: Ts, signal_symbols().G2: _f(d.G2max, design)})
-    note = "s_{k+1} = s_k + Ts*F(s_k) (u held over the sample), linearised at s = 0: multiplier 1 - Ts*Gamma2*(k1 + k2/k0)"
-    for o in obs:
-        if o.rate == "sampled":
-            note += f"; sampled run: {fmt(100 * o.du_alternation(o.T2), 3)}% of the command increments after T2 change sign"
-    rows = [Condition(
-        "sampled.sliding_loop", G_TS, "sampled sliding loop free of sign-alternating (Nyquist) chatter",
-        "derived from (28)", "condition", d.sampled_condition,
-        (("Ts*Gamma2max*(k1 + k2/k0)", fmt(value, 3)), ("multiplier", fmt(mult, 3)), ("Ts", fmt(Ts))),
-        status_of(value < 2), gating=design.controller == "explicit",
-        note=note + ("" if design.controller == "explicit" else "; the explicit law's bound (26), not this design's law"),
-    )]
-    rows += implicit_rows(design, scheme, G_TS)
-    methods = DISCRETIZATIONS if full else (design.discretization,)
-    progs: dict[str, object] = {}
-    for method in methods:
-        try:
-            progs[method] = build_step(design, method)
-        except (ValueError, ArithmeticError) as exc:  # e.g. zoh refuses a non-Hurwitz polynomial
-            progs[method] = exc
-    for method in methods:
-        used = method == design.discretization
-        J = sp.Symbol(f"J_{method}")
-        prog = progs[method]
-        if isinstance(prog, Exception):
-            rows.append(Condition(f"sampled.observer.{method}", G_TS, f"observer error map ({method}) at the largest gain",
-                                  "build_step", "condition", _lt(SpectralRadius(J), 1), (), UNCHECKED,
-                                  gating=used, note=f"no step: {prog}"))
-            continue
-        em = observer_error_map(design, method, prog)
-        rows.append(Condition(
-            f"sampled.observer.{method}", G_TS, f"observer error map ({method}) at the largest gain",
-            "Jacobian of the generated step", "condition", _lt(SpectralRadius(J), 1),
-            (("spectral radius", fmt(em.spectral_radius)), ("rho", fmt(em.rho)), ("rho*Ts", fmt(em.rho * Ts))),
-            status_of(em.spectral_radius < 1), gating=used,
-            note=("J = d xh_{k+1} / d xh_k with u held, t >= max(T1, T2)"
-                  + ("; this step does not read the measured v (its model uses xh2)"
-                     if design.velocity == "measured" and not em.reads_v else "")
-                  + ("" if used else f"; not this design's discretization ({design.discretization})")),
-        ))
-    if full:  # not in generate's check: it runs the step 4*T1/Ts times
-        rows.append(transient_row(design, progs[design.discretization], G_TS))
-    for method in methods:
-        used = method == design.discretization
-        prog = progs[method]
-        if isinstance(prog, Exception):
-            rows.append(Condition(f"sampled.closed_loop.{method}", G_TS, f"sampled closed loop ({method})", "build_step + ZOH plant",
-                                  "condition", None, (), UNCHECKED, gating=used, note=f"no step: {prog}"))
-            continue
-        for m in (closed_loop_map(design, method, w, prog) for w in (1, 0)):
-            label = "tanh' = 1 (linearised at s = 0)" if m.tanh_slope else "tanh' = 0 (tanh saturated)"
-            rows.append(Condition(
-                f"sampled.closed_loop.{method}.tanh{m.tanh_slope}", G_TS, f"sampled closed loop ({method}), {label}",
-                "Jacobian of generated step + exact ZOH of (2)", "condition",
-                _lt(SpectralRadius(sp.Symbol(f"Jcl_{method}")), 1),
-                (("spectral radius", fmt(m.spectral_radius)),), status_of(m.spectral_radius < 1), gating=used,
-                note=("state (" + ", ".join(["x1", "x2", *scheme.STATE, *loop_state(design, prog)]) + "), origin, t >= max(T1, T2)"
-                      + ("" if used else f"; not this design's discretization ({design.discretization})")),
             ))
     return rows
 
