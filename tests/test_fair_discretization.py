@@ -243,3 +243,19 @@ def test_sampled_spteso_stays_bounded_at_10khz(preset: str) -> None:
         assert r.metrics["max_abs_dtilde_after_T1"] < 1e5, (x0, r.metrics)
         print(f"\n{d.name} x0={x0}: max|d-dhat| after T1 {r.metrics['max_abs_dtilde_after_T1']:.3g}, "
               f"max|e1| after T2 {r.metrics['max_abs_e1_after_T2']:.3g}")
+
+
+@pytest.mark.parametrize("scheme, preset, law", [
+    ("pteso_ptsmc", "sim-a", "the sampled-data law"),
+    ("spteso_ptnsmc", "sim-a", "discretized as a projection"),
+    ("fteso_csmc", "exp", "discretized as a projection"),
+])
+def test_header_names_the_implicit_law_the_step_uses(scheme: str, preset: str, law: str) -> None:
+    """The header's controller line names the law actually generated: the baselines' projection
+    law is not described as the sampled-data law (a defect the merge of the two laws' shared
+    state once produced: '0 Newton steps' in the baselines' headers)."""
+    from pt_codegen.lowering.discretize import build_step
+
+    notes = build_step(load_design(scheme, preset)).header_notes
+    controller = [n for n in notes if n.startswith("Controller: implicit")]
+    assert len(controller) == 1 and law in controller[0], controller

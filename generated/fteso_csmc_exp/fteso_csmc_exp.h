@@ -7,7 +7,7 @@
  * Sample time Ts = 0.0001 s (10000.0 Hz).
  * Discretization: rk4. Velocity: estimated.
  * Folded at generation time: Ts, Phi_11, Phi_12, Phi_13, Phi_21, Phi_22, Phi_23, Bd_1, Bd_2, a0, a1, b0, inv_Ts.
- * Controller: implicit (the sampled-data law: backward Euler of (28), 0 Newton steps, ZOH prediction of the errors); see docs/sampled.md.
+ * Controller: implicit (the reaching law's sign() discretized as a projection, backward Euler; closed form, no iteration; d~ emulated by s_pred and e2 taken as the held sample's mean, as the sampled-data law does).
  * No gain depends on time: the step has no sample counter.
  * [x]^alpha = pow(fabs(x), alpha)*sign(x): 0 at x = 0.
  *

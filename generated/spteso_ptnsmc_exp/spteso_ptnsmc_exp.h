@@ -9,7 +9,7 @@
  * Folded at generation time: Ts, Phi_11, Phi_12, Phi_13, Phi_21, Phi_22, Phi_23, Bd_1, Bd_2, NAck0_1, NAck0_2, NAck1_2, NAck2_2, NAck3_2, NAck3_3, root_r1, root_a1, root_h1, Ack1_2, Gam_11, Gam_12, Gam_21, Gam_22, Gam_33, a0, a1, inv_Ts, inv_Ack1_3, inv_Gam_11, inv_Gam_12.
  * The zoh observer's pole pattern (phi1, phi2, phi3), the exponents and the plant model are folded in; T1, theta_max and zeta1..zeta3 stay tunable.
  * The observer gains L(rho) are cached in the state (gain_*): recomputed only when rho changes (t < T1, or a retuned rho0 or mu1).
- * Controller: implicit (the sampled-data law: backward Euler of (28), 0 Newton steps, ZOH prediction of the errors); see docs/sampled.md.
+ * Controller: implicit (the reaching law's sign() discretized as a projection, backward Euler; closed form, no iteration; d~ emulated by s_pred and e2 taken as the held sample's mean, as the sampled-data law does).
  * theta(t) = T1/(T1 - t) (39) and Theta(t) = T2/(T2 - t) (41) are unbounded at T1, T2: the
  * step evaluates them only at its own times (t_k; rk4 also t_k + Ts/2, t_k + Ts) and caps
  * them at theta_max, Theta_max (defaults 400, 800; 2*T/Ts = 400, 800 is never

@@ -63,7 +63,7 @@ PRIMED = Field("primed", unit="-", doc="0 before the first sample, 1 after (s_pr
 
 @dataclass
 class Control:
-    """The control law's statements: the limited and raw command, the sampled law (or None)."""
+    """The control law's statements: the limited and raw command, the implicit law (or None)."""
 
     u: sp.Expr
     u_raw: sp.Expr
@@ -129,9 +129,7 @@ def _interface(design: Design, scheme, disc: Discretization, timed: bool) -> Int
     if timed:
         state.append(Field("tick", "uint32_t", unit="samples", doc="sample counter; stops once t >= max(T1, T2)"))
     state += list(disc.state)
-    state += _law_state(design, scheme)  # both implicit laws keep the s the last sample predicted (d~ emulation)
-    if _projected(design, scheme) and not timed:  # no sample counter to tell the first sample
-        state.append(PRIMED)
+    state += _law_state(design, scheme, timed)
     order = list(INPUT_LIMITS.values())
     limit_keys = sorted({INPUT_LIMITS[f.name] for f in inputs if f.name in INPUT_LIMITS}, key=order.index)
     return Interface(inputs, state, limit_keys)
@@ -147,11 +145,15 @@ def _projected(design: Design, scheme) -> bool:
     return design.controller == "implicit" and not hasattr(scheme, "sampled_controller")
 
 
-def _law_state(design: Design, scheme) -> list[Field]:
-    """The implicit law's own state fields (none for the explicit law)."""
+def _law_state(design: Design, scheme, timed: bool) -> list[Field]:
+    """The implicit law's own state fields, all starting at 0 (none for the explicit law): both
+    implicit laws keep the s the last sample predicted (the d~ emulation); a projection law
+    without a sample counter also keeps the flag that tells its first sample."""
     if _predictive(design, scheme):
         return list(sampled_law.STATE)
-    return list(projection.STATE) if _projected(design, scheme) else []
+    if _projected(design, scheme):
+        return list(projection.STATE) + ([] if timed else [PRIMED])
+    return []
 
 
 def _context(design: Design, method: str, scheme, disc: Discretization) -> tuple[StepContext, Interface]:
@@ -269,9 +271,7 @@ def _state_init(ctx: StepContext, disc: Discretization) -> dict[str, sp.Expr]:
     state_init = {n: _sym(k) for n, k in ctx.scheme.STATE_INIT.items()}
     state_init["u_prev"] = u0
     state_init.update(disc.state_init())
-    state_init.update({f.name: sp.Integer(0) for f in _law_state(ctx.design, ctx.scheme)})
-    if _projected(ctx.design, ctx.scheme) and not ctx.timed:
-        state_init[PRIMED.name] = sp.Integer(0)
+    state_init.update({f.name: sp.Integer(0) for f in _law_state(ctx.design, ctx.scheme, ctx.timed)})
     return state_init
 
 
@@ -282,7 +282,7 @@ def _notes(ctx: StepContext, disc: Discretization, constants: list[Constant], ct
         "Folded at generation time: " + ", ".join(str(c.symbol) for c in constants) + ".",
     ]
     notes += disc.notes(ctx)
-    if ctl.law is not None:
+    if _predictive(design, ctx.scheme):
         notes.append(f"Controller: implicit (the sampled-data law: backward Euler of (28), {ctl.iterations} Newton steps, "
                      "ZOH prediction of the errors); see docs/sampled.md.")
     elif design.controller == "implicit":
