@@ -31,7 +31,7 @@ from pt_codegen.design.design import load_design  # noqa: E402
 from pt_codegen.analysis.phases import switch_samples  # noqa: E402
 from pt_codegen.sim.simulate import simulate_sampled  # noqa: E402
 from pt_codegen.backends.steppers import CStepper, generated_dir_for  # noqa: E402
-from pt_codegen.lowering.zoh_accuracy import gain_errors, phi_basis_errors  # noqa: E402
+from pt_codegen.analysis.zoh_accuracy import gain_errors, phi_basis_errors  # noqa: E402
 
 T_END = 10.0
 #: (label, preset, overrides): the paper's presets, and sim-a with k0 = 1e4, whose sampled
@@ -260,7 +260,7 @@ def gain_section() -> list[str]:
     out = ["## The zoh observer's gain L(rho)", "",
            "The gain the emitted step computes (its printed reference run for one sample with rho0 set for",
            "each rho; bit for bit the C's) against Ackermann's formula on the exact ZOH model in mpmath at 50",
-           "digits (`pt_codegen/lowering/zoh_accuracy.py`).  The step forms the desired polynomial in q = z - 1 from",
+           "digits (`pt_codegen/analysis/zoh_accuracy.py`).  The step forms the desired polynomial in q = z - 1 from",
            "expm1 and sin(theta/2) and applies it in N = Phi - I (`docs/design.md`); \"Phi basis\" is the",
            "formula it replaced (L = Ack0 + c1 Ack1 + c2 Ack2 + c3 Ack3, c1..c3 from exp and cos, L3 =",
            "w3 (1 + c1 + c2 + c3)), evaluated with numpy in the same precision.  Error: the largest over",

@@ -10,7 +10,7 @@ from pt_codegen.analysis.conditions import transient
 from pt_codegen.analysis.conditions.model import FAILS, HOLDS
 from pt_codegen.design.design import load_design
 from pt_codegen.lowering.discretize import build_step
-from pt_codegen.lowering.zoh_accuracy import load_reference
+from pt_codegen.analysis.zoh_accuracy import load_reference
 
 
 @pytest.fixture(scope="module")

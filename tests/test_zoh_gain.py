@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from pt_codegen.design.design import load_design
-from pt_codegen.lowering.zoh_accuracy import gain_errors, phi_basis_errors
+from pt_codegen.analysis.zoh_accuracy import gain_errors, phi_basis_errors
 
 RHOS = [float(r) for r in np.geomspace(100.0, 5000.0, 13)] + [500.0]
 #: relative error allowed (of each gain, against the larger of the gain and the error-map entry it sets)

@@ -31,7 +31,7 @@ from pt_codegen.lowering.discretize import build_step, exact_rate
 from pt_codegen.lowering.ir import StepProgram
 from pt_codegen.model.plant import plant_rhs
 from pt_codegen.model.schemes import get_scheme
-from pt_codegen.lowering.zoh_accuracy import load_reference
+from pt_codegen.analysis.zoh_accuracy import load_reference
 from pt_codegen.analysis.conditions.model import UNCHECKED, Condition, Norm, fmt, status_of
 
 
