@@ -44,7 +44,7 @@ from typing import Callable
 import sympy as sp
 
 from pt_codegen.lowering.ir import Field, LetBuilder
-from pt_codegen.model.schemes.sampled_law import EMULATION_HOLD, Law, velocity_bias
+from pt_codegen.model.schemes.sampled_law import EMULATION_HOLD, Law, held_miss, prediction_miss, velocity_bias
 
 #: State the implicit law keeps between samples (the sliding variables of (40) and (43) are in um/s).
 STATE = [Field("s_pred", unit="um/s", doc="s the last sample predicted for this sample (its error emulates d~)")]
@@ -113,11 +113,10 @@ def emulation(lb: LetBuilder, s: sp.Symbol, b: sp.Expr, model: Model) -> tuple[s
     (0 at the first sample), and the part of it the reaching law sees, held to
     |d~| <= EMULATION_HOLD*b, where the sign term still makes s^2 decrease (the proposed law's
     rule, :data:`.sampled_law.EMULATION_HOLD`, with its k2 read as this law's b)."""
-    delta = lb.let("delta", sp.Piecewise((0, model.first), (s - model.s_pred, True)),
-                   "prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample)")
-    hb = model.Ts * EMULATION_HOLD * b
-    d_in = lb.let("delta_in", sp.Piecewise((hb, delta > hb), (-hb, delta < -hb), (delta, True)),
-                  "the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess is cancelled")
+    delta = prediction_miss(lb, s, model.s_pred, model.first,
+                            "prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample)")
+    d_in = held_miss(lb, delta, model.Ts * EMULATION_HOLD * b,
+                     "the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess is cancelled")
     return delta, d_in
 
 

@@ -208,6 +208,18 @@ def velocity_bias(P: SimpleNamespace, Ts: sp.Expr, x2: sp.Expr, xd_ddot: sp.Expr
 
 # --- the statements ------------------------------------------------------------------------------
 
+def prediction_miss(lb: LetBuilder, s: sp.Expr, s_pred: sp.Expr, first: sp.Expr, comment: str) -> sp.Symbol:
+    """delta = s_k - s_pred, the last sample's prediction error of s (the emulated d~ times the
+    step), 0 at the first sample (no prediction yet).  Shared by the baselines' projection laws."""
+    return lb.let("delta", sp.Piecewise((0, first), (s - s_pred, True)), comment)
+
+
+def held_miss(lb: LetBuilder, delta: sp.Expr, bound: sp.Expr, comment: str) -> sp.Symbol:
+    """delta_in: ``delta`` held to |delta_in| <= ``bound`` (EMULATION_HOLD times the switching
+    gain, times the step), the part of the miss the reaching law may see; the excess is cancelled."""
+    return lb.let("delta_in", sp.Piecewise((bound, delta > bound), (-bound, delta < -bound), (delta, True)), comment)
+
+
 def _phase_value(expr: sp.Expr, piece: sp.Expr, tt: sp.Symbol, g: sp.Symbol, form: SurfaceForm, at: sp.Expr) -> sp.Expr:
     """``expr`` (in G2, dG2) for the Gamma2 ``piece`` of tau at time ``at``, every power of the
     piece written over the named Gamma2 value ``g`` (one division per phase)."""
@@ -254,8 +266,8 @@ def implicit_controller(lb: LetBuilder, P: SimpleNamespace, scheme: ModuleType, 
     _, sig1_k, sig2_k = _sigmas(lb, P, form, setup.time(0), "", "t_k")
     s = lb.let("s", sig1_k * e1 + sig2_k * e2, "sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2")
     first = setup.first
-    delta = lb.let("delta", sp.Piecewise((0, first), (s - setup.s_pred, True)),
-                   "prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample)")
+    delta = prediction_miss(lb, s, setup.s_pred, first,
+                            "prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample)")
 
     def ref(n: int) -> tuple[sp.Expr, sp.Expr]:
         """x_d, x_d' at t_k+n, x_d'' held over the samples (as the command is)."""
@@ -281,8 +293,7 @@ def implicit_controller(lb: LetBuilder, P: SimpleNamespace, scheme: ModuleType, 
          for i, rr in enumerate((r1, rd1))]
     h = lb.let("h", Ts * G2n, "h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler")
     hb = h * EMULATION_HOLD * res.bound
-    d_in = lb.let("delta_in", sp.Piecewise((hb, delta > hb), (-hb, delta < -hb), (delta, True)),
-                  "the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled")
+    d_in = held_miss(lb, delta, hb, "the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled")
     if s_start is None:
         s_start = lb.let("s_start", s_now + d_in, "s(t_k+1): the prediction plus the last sample's miss (held to |d~| <= k2)")
     r = lb.let("r_be", s_start + d_in, "right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~")
