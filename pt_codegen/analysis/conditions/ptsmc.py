@@ -182,15 +182,16 @@ def lemma2_bound(scheme: ModuleType, bound: sp.Expr, s: sp.Symbol, G2: sp.Symbol
     return Lemma2Bound(sigma, K, residue, sigma * CHI_STAR, sp.factor_terms(K.subs(G2, G2max) * sigma * C_STAR))
 
 
-@functools.lru_cache(maxsize=None)
-def sliding_derivation(scheme: ModuleType) -> SlidingDerivation:
-    """(28), (29), (31)-(37) and the sampled scalar-loop bound, all derived (see module doc)."""
+def _sliding_dynamics(scheme: ModuleType) -> tuple[sp.Expr, sp.Expr, sp.Expr, sp.Expr, sp.Expr]:
+    """(s' measured, s with the true x2, F of (28), residual with estimated velocity, s with xh2).
+
+    F is s' after the change of variables x2 -> s (s is affine in x2 with coefficient
+    Gamma2 > 0) and d -> d_hat + dtilde; it must depend on s, dtilde, Gamma2 and the gains only."""
     P = scheme.symbols()
     q = signal_symbols()
     sdot_m, s_true = _closed_loop_sdot(scheme, q.x2)
     if sdot_m.has(sp.Symbol("dddGamma2", real=True)):
         raise AssertionError("s' depends on Gamma2''': the surface is not of relative degree one")
-    # change of variables x2 -> s (s is affine in x2 with coefficient Gamma2 > 0), d -> d_hat + dtilde
     (x2_of_s,) = sp.solve(sp.Eq(s_true, q.S), q.x2)
     F = sp.factor_terms(sp.expand(sdot_m.subs(q.x2, x2_of_s).subs(q.d, q.dhat + q.dtilde)))
     extra = F.free_symbols - {q.S, q.dtilde, q.G2, P.k0, P.k1, P.k2}
@@ -198,10 +199,27 @@ def sliding_derivation(scheme: ModuleType) -> SlidingDerivation:
         raise AssertionError(f"closed-loop s' still depends on {extra}")
     sdot_e, s_est = _closed_loop_sdot(scheme, q.xh2)
     F_true = F.subs({q.S: s_true, q.dtilde: q.d - q.dhat})
-    residual = sp.expand(sdot_e - F_true)
+    return sdot_m, s_true, F, sp.expand(sdot_e - F_true), s_est
 
-    # (29): V_s = s^2/2, V_s' = s*F.  The part quadratic in s without dtilde and tanh gives eta_s;
-    # the rest is linear in dtilde; with |dtilde| <= k2 it is at most G2*k2*(|s| - s*tanh(s/k0)).
+
+@dataclass(frozen=True)
+class _SlidingBound:
+    """(29) and (31): V_s' = s*F split into -eta_s*Gamma2*V_s and a bounded part, and S's floor."""
+
+    Vdot: sp.Expr
+    eta_s: sp.Expr
+    rest_bound: sp.Expr
+    lemma: Lemma2Bound
+    S_floor: sp.Expr
+    G2max: sp.Expr
+
+
+def _sliding_bound(scheme: ModuleType, F: sp.Expr) -> _SlidingBound:
+    """(29): V_s = s^2/2, V_s' = s*F.  The part quadratic in s without dtilde and tanh gives
+    eta_s; the rest is linear in dtilde; with |dtilde| <= k2 it is at most
+    G2*k2*(|s| - s*tanh(s/k0)), bounded by Lemma 2.  (31): S = sqrt(2*V_s residual)."""
+    P = scheme.symbols()
+    q = signal_symbols()
     Vdot = sp.expand(q.S * F)
     quad = sp.Add(*[a for a in sp.Add.make_args(Vdot) if not a.has(q.dtilde) and not a.has(sp.tanh)])
     eta_s = sp.simplify(-quad / (q.G2 * q.S**2 / 2))
@@ -210,14 +228,29 @@ def sliding_derivation(scheme: ModuleType) -> SlidingDerivation:
     if sp.diff(coef, q.dtilde) != 0:
         raise AssertionError("V_s' is not linear in dtilde")
     rest_bound = sp.factor_terms(rest.subs(q.dtilde, 0) + sp.Abs(coef).subs(sp.Abs(q.G2), q.G2) * P.k2)
-    tt = sp.Symbol("tau", real=True)
     G2min, G2max = gamma_range(P.T2, P.mu2)
     lem = lemma2_bound(scheme, rest_bound, q.S, q.G2, G2max)
     cs = comparison_after()
     V_res = cs.residual.xreplace({cs.delta: lem.delta, cs.eta: eta_s, cs.mu: P.mu2})
-    S_floor = sp.sqrt(2 * V_res)
+    return _SlidingBound(Vdot, eta_s, rest_bound, lem, sp.simplify(sp.sqrt(2 * V_res)), G2max)
 
-    # (32)-(34): z2 = z1' from the surface (25), V_z1 = z1^2/2, Young on z1*s.
+
+@dataclass(frozen=True)
+class _Z1Bound:
+    """(32)-(34): z1' in s and z1, its Lyapunov rate and residual, and Z1's floor."""
+
+    z1dot: sp.Expr
+    eta_z1: sp.Expr
+    delta_z1: sp.Expr
+    eps_z: sp.Symbol
+    eps_z_max: sp.Expr
+    Z1_floor: sp.Expr
+
+
+def _z1_bound(scheme: ModuleType) -> _Z1Bound:
+    """(32)-(34): z2 = z1' from the surface (25), V_z1 = z1^2/2, Young on z1*s with eps_z."""
+    P = scheme.symbols()
+    q = signal_symbols()
     z1, z2, eps = sp.symbols("z1 z2", real=True) + (sp.Symbol("epsilon_z", positive=True),)
     (z1dot,) = sp.solve(sp.Eq(scheme.sliding_surface(P, z1, z2, q.G2), q.S), z2)
     Vz = sp.expand(z1 * z1dot)
@@ -230,11 +263,19 @@ def sliding_derivation(scheme: ModuleType) -> SlidingDerivation:
     (eps_max,) = sp.solve(sp.Eq(cpart, 0), eps)
     eta_z1 = sp.simplify(-2 * gpart / q.G2)
     delta_z1 = q.Sbar**2 / (2 * eps)
+    cs = comparison_after()
     Vz_res = cs.residual.xreplace({cs.delta: delta_z1, cs.eta: eta_z1, cs.mu: P.mu2})
     Z1_floor = sp.simplify(sp.sqrt(2 * Vz_res).subs(eps, eps_max))
+    return _Z1Bound(z1dot, eta_z1, delta_z1, eps, eps_max, Z1_floor)
 
-    # (35), (37): from z1 = Gamma2*e1 and z2 = z1' after T2 (Gamma2 = 1/mu2, Gamma2' = 0)
-    t = sp.Symbol("t", real=True)
+
+def _error_radii(scheme: ModuleType, z1dot: sp.Expr) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
+    """(E1 of (35) in Z1, E2 of (37) in S and Z1, e2 after T2 as a combination of s and z1), from
+    z1 = Gamma2*e1 and z2 = z1' after T2 (Gamma2 = 1/mu2, Gamma2' = 0)."""
+    P = scheme.symbols()
+    q = signal_symbols()
+    z1, z2 = sp.symbols("z1 z2", real=True)
+    t, tt = sp.Symbol("t", real=True), sp.Symbol("tau", real=True)
     G2f, e1f, z1f, z2f, _ = scheme.surface_functions(P, t)
     Zs = sp.Symbol("Z1", positive=True)
     (e1_of_z1,) = sp.solve(sp.Eq(z1f, Zs), e1f)
@@ -249,9 +290,14 @@ def sliding_derivation(scheme: ModuleType) -> SlidingDerivation:
     E2 = sp.simplify(sum(sp.Abs(sp.diff(e2_after, v)) * b for v, b in ((q.S, Sb), (z1, Zb))).subs(to_pos)).subs(back)
     if sp.simplify(e2_after - sp.diff(e2_after, q.S) * q.S - sp.diff(e2_after, z1) * z1) != 0:
         raise AssertionError("e2 after T2 is not linear in (s, z1)")
+    return E1, E2, e2_after
 
-    # sampled scalar loop: u held over [t_k, t_k + Ts) makes s' = F(s_k) constant there,
-    # s_{k+1} = s_k + Ts*F(s_k); linearised at s = 0 (dtilde = 0): multiplier 1 + Ts*F'(0).
+
+def _sampled_scalar_loop(F: sp.Expr, G2max: sp.Expr) -> tuple[sp.Expr, sp.Expr, sp.Relational, sp.Symbol]:
+    """(rate, multiplier, condition, Ts) of the sampled scalar loop: u held over [t_k, t_k + Ts)
+    makes s' = F(s_k) constant there, s_{k+1} = s_k + Ts*F(s_k); linearised at s = 0
+    (dtilde = 0): multiplier 1 + Ts*F'(0), stable iff Ts*rate at sup Gamma2 < 2."""
+    q = signal_symbols()
     Ts, x = sp.Symbol("Ts", positive=True), sp.Symbol("x", real=True)
     dF0 = sp.diff(F, q.S).subs({q.S: 0, q.dtilde: 0})
     rate = sp.simplify(-dF0)
@@ -260,13 +306,25 @@ def sliding_derivation(scheme: ModuleType) -> SlidingDerivation:
     if interval != sp.Interval.open(0, 2):
         raise AssertionError(f"|1 - x| < 1 gave {interval}")
     cond = sp.StrictLessThan(Ts * rate.subs(q.G2, G2max), interval.sup, evaluate=False)
+    return rate, mult, cond, Ts
+
+
+@functools.lru_cache(maxsize=None)
+def sliding_derivation(scheme: ModuleType) -> SlidingDerivation:
+    """(28), (29), (31)-(37) and the sampled scalar-loop bound, all derived (see module doc)."""
+    sdot_m, s_true, F, residual, s_est = _sliding_dynamics(scheme)
+    sb = _sliding_bound(scheme, F)
+    lem = sb.lemma
+    zb = _z1_bound(scheme)
+    E1, E2, e2_after = _error_radii(scheme, zb.z1dot)
+    rate, mult, cond, Ts = _sampled_scalar_loop(F, sb.G2max)
     return SlidingDerivation(
-        sdot_measured=sdot_m, F=F, residual_estimated=residual, s_true=s_true, s_est=s_est, Vdot=Vdot,
-        eta_s=eta_s, delta_s=lem.delta, delta_s_rest=rest_bound, lemma2_sigma=lem.sigma, lemma2_coefficient=lem.coefficient,
-        lemma2_residue=lem.residue, delta_s_argmax=lem.argmax, S_floor=sp.simplify(S_floor),
-        z1dot=z1dot, eta_z1=eta_z1, delta_z1=delta_z1, eps_z_max=eps_max, Z1_floor=Z1_floor, E1=E1, E2=E2,
-        e2_after_T2=e2_after, lin_rate=rate, sampled_multiplier=mult, sampled_condition=cond, eps_z=eps, Ts=Ts,
-        G2max=G2max,
+        sdot_measured=sdot_m, F=F, residual_estimated=residual, s_true=s_true, s_est=s_est, Vdot=sb.Vdot,
+        eta_s=sb.eta_s, delta_s=lem.delta, delta_s_rest=sb.rest_bound, lemma2_sigma=lem.sigma,
+        lemma2_coefficient=lem.coefficient, lemma2_residue=lem.residue, delta_s_argmax=lem.argmax,
+        S_floor=sb.S_floor, z1dot=zb.z1dot, eta_z1=zb.eta_z1, delta_z1=zb.delta_z1, eps_z_max=zb.eps_z_max,
+        Z1_floor=zb.Z1_floor, E1=E1, E2=E2, e2_after_T2=e2_after, lin_rate=rate, sampled_multiplier=mult,
+        sampled_condition=cond, eps_z=zb.eps_z, Ts=Ts, G2max=sb.G2max,
     )
 
 
