@@ -15,6 +15,7 @@ import signal
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 import pyarrow as pa
@@ -236,12 +237,84 @@ def auto_chunk(total: int, workers: int, traces: bool) -> int:
     return max(CHUNK_MIN, min(CHUNK_MAX, math.ceil(total / (CHUNKS_PER_WORKER * max(workers, 1)))))
 
 
+def _collect(f, futures: dict, done_parts: dict[int, dict]) -> None:
+    """Move a finished future's chunk from ``futures`` to ``done_parts`` (keyed by its first run);
+    TaskFailed, in one line, if the chunk raised on its worker."""
+    s, e = futures.pop(f)
+    try:
+        done_parts[s] = f.result()
+    except Exception as exc:  # noqa: BLE001 (a worker's failure, reported in one line)
+        raise TaskFailed(f"runs {s}..{e - 1} failed on a Dask worker: {type(exc).__name__}: "
+                         f"{str(exc).splitlines()[0] if str(exc) else ''}") from None
+    f.release()
+
+
+def _dispatch(client, ctx: Context, chunk: int | None, result: Outcome, cpu0: dict, futures: dict,
+              done_parts: dict[int, dict], drain: Callable[[int], int]) -> None:
+    """Submit the chunks of ``ctx.plan`` with at most a few per worker in flight or waiting, and
+    ``drain`` (the next run to write -> the next after writing) after each finished one.
+    Fills ``result.workers``, ``cpu0`` (the workers' CPU clocks at the start), ``futures`` (the
+    chunks on the cluster) and ``done_parts`` (finished chunks not yet written)."""
+    from distributed import as_completed
+
+    result.workers = len(client.scheduler_info()["workers"])
+    total = result.total
+    pending = list(reversed(_chunks(total, chunk or auto_chunk(total, result.workers, ctx.traces))))
+    cpu0.update(client.run(time.process_time))
+    ctx_f = client.scatter(ctx, broadcast=True)
+    inflight = max(2, 3 * max(result.workers, 1))
+    ac = as_completed()
+
+    def submit() -> None:
+        while pending and len(futures) + len(done_parts) < inflight:  # waiting chunks count too
+            s, e = pending.pop()
+            f = client.submit(run_chunk, ctx_f, s, e, pure=False)
+            futures[f] = (s, e)
+            ac.add(f)
+
+    next_start = 0
+    submit()
+    for f in ac:
+        _collect(f, futures, done_parts)
+        next_start = drain(next_start)
+        submit()
+
+
+def _keep_finished(futures: dict, done_parts: dict[int, dict], writer: _Writer, on_chunk, result: Outcome) -> None:
+    """After Ctrl-C: cancel the pending chunks and write the finished ones, even after a gap."""
+    for f in list(futures):
+        f.cancel()
+    for s in sorted(done_parts):  # finished, but after a gap: kept all the same
+        writer.write(done_parts[s], s)
+        if on_chunk:
+            on_chunk(done_parts[s])
+        result.finished += len(done_parts[s]["columns"]["run"])
+
+
+def _worker_cpu(client, cpu0: dict) -> float:
+    """CPU seconds the workers used since ``cpu0`` (nan if they are gone)."""
+    try:
+        cpu1 = client.run(time.process_time)
+        return sum(cpu1[w] - cpu0[w] for w in cpu1 if w in cpu0)
+    except Exception:  # noqa: BLE001 (workers gone: the figure is simply unknown)
+        return float("nan")
+
+
+def _shutdown(client, cluster) -> None:
+    """Close the client and the local cluster, if any."""
+    try:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    except Exception:  # noqa: BLE001 (a cluster torn down by Ctrl-C: nothing left to keep)
+        pass
+
+
 def run_sweep(ctx: Context, out: Path, workers: int | None = None, scheduler: str | None = None,
               chunk: int | None = None, progress: bool = True, timeout: float = 10.0, on_chunk=None) -> Outcome:
     """Run every run of ``ctx.plan`` on Dask; rows to ``out``.  ``chunk``: runs per task (default
     :func:`auto_chunk`); ``on_chunk(part)`` sees each chunk once written (the summary's running
     totals)."""
-    from distributed import as_completed
     from tqdm import tqdm
 
     total = len(ctx.plan)
@@ -250,67 +323,27 @@ def run_sweep(ctx: Context, out: Path, workers: int | None = None, scheduler: st
     out.mkdir(parents=True, exist_ok=True)
     writer = _Writer(out)
     t0, c0 = time.perf_counter(), time.process_time()
-    pending: list[tuple[int, int]] = []
     bar = tqdm(total=total, unit="run", disable=not progress, dynamic_ncols=True, smoothing=0.1)
-    futures = {}
+    futures: dict = {}
     cpu0: dict = {}
     done_parts: dict[int, dict] = {}
-    next_start = 0
     guard = _Guard()
     old_handler = signal.signal(signal.SIGINT, guard.handler) if signal.getsignal(signal.SIGINT) is signal.default_int_handler else None
     try:
-        result.workers = len(client.scheduler_info()["workers"])
-        pending = list(reversed(_chunks(total, chunk or auto_chunk(total, result.workers, ctx.traces))))
-        cpu0 = client.run(time.process_time)
-        ctx_f = client.scatter(ctx, broadcast=True)
-        inflight = max(2, 3 * max(result.workers, 1))
-        ac = as_completed()
-
-        def submit() -> None:
-            while pending and len(futures) + len(done_parts) < inflight:  # waiting chunks count too
-                s, e = pending.pop()
-                f = client.submit(run_chunk, ctx_f, s, e, pure=False)
-                futures[f] = (s, e)
-                ac.add(f)
-
-        submit()
-        for f in ac:
-            s, e = futures.pop(f)
-            try:
-                done_parts[s] = f.result()
-            except Exception as exc:  # noqa: BLE001 (a worker's failure, reported in one line)
-                raise TaskFailed(f"runs {s}..{e - 1} failed on a Dask worker: {type(exc).__name__}: "
-                                 f"{str(exc).splitlines()[0] if str(exc) else ''}") from None
-            f.release()
-            next_start = _drain(done_parts, next_start, writer, guard, on_chunk, result, bar)
-            submit()
+        _dispatch(client, ctx, chunk, result, cpu0, futures, done_parts,
+                  lambda start: _drain(done_parts, start, writer, guard, on_chunk, result, bar))
     except KeyboardInterrupt:
         guard.critical = True  # a second Ctrl-C no longer interrupts the clean-up
         result.interrupted = True
-        for f in list(futures):
-            f.cancel()
-        for s in sorted(done_parts):  # finished, but after a gap: kept all the same
-            writer.write(done_parts[s], s)
-            if on_chunk:
-                on_chunk(done_parts[s])
-            result.finished += len(done_parts[s]["columns"]["run"])
+        _keep_finished(futures, done_parts, writer, on_chunk, result)
     finally:
-        try:
-            cpu1 = client.run(time.process_time)
-            result.worker_cpu_s = sum(cpu1[w] - cpu0[w] for w in cpu1 if w in cpu0)
-        except Exception:  # noqa: BLE001 (workers gone: the figure is simply unknown)
-            pass
+        result.worker_cpu_s = _worker_cpu(client, cpu0)
         if old_handler is not None:
             signal.signal(signal.SIGINT, old_handler)
         bar.close()
         writer.close()
         result.wall_s = time.perf_counter() - t0
         result.driver_cpu_s = time.process_time() - c0
-        try:
-            client.close()
-            if cluster is not None:
-                cluster.close()
-        except Exception:  # noqa: BLE001 (a cluster torn down by Ctrl-C: nothing left to keep)
-            pass
+        _shutdown(client, cluster)
     result.files = [out / f for f in RESULTS]
     return result
