@@ -118,13 +118,10 @@ def _num(expr: sp.Expr, values: dict) -> float:
     return float(sp.N(sp.sympify(expr).xreplace(values)))
 
 
-def analyse_observer(scheme: ModuleType, values: dict[str, float], velocity: str, d0: float) -> ObserverAnalysis:
-    """Everything of the observer's Lyapunov analysis at the design's numbers.
-
-    ``values`` maps scheme parameter keys (l1, rho0, mu1, T1, a1, ...) to numbers."""
-    err = scaled_error_dynamics(scheme, velocity)
+def _characteristic_fields(scheme: ModuleType, err: ScaledErrorDynamics, sub: dict) -> dict:
+    """ObserverAnalysis's fields from det(s I - A): the polynomial, whether it is the scheme's
+    ``observer_polynomial``, its Routh-Hurwitz conditions and their values at ``sub``."""
     P_ = scheme.symbols()
-    sub = {getattr(P_, k): v for k, v in values.items() if hasattr(P_, k)}
     s = sp.Symbol("s")
     char = sp.expand((s * sp.eye(3) - err.A).det())
     scheme_poly = sum(c * s ** (3 - i) for i, c in enumerate(scheme.observer_polynomial(P_)))
@@ -132,60 +129,87 @@ def analyse_observer(scheme: ModuleType, values: dict[str, float], velocity: str
     coeffs = sp.Poly(char, s).all_coeffs()
     rh = routh_hurwitz(coeffs)
     rh_values = [(_num(c.lhs, sub), _num(c.rhs, sub), bool(_num(c.lhs, sub) > _num(c.rhs, sub))) for c in rh]
-    hurwitz = all(h for *_, h in rh_values)
+    return dict(char_poly=char, s=s, poly_matches_scheme=matches, rh_conditions=rh, rh_values=rh_values,
+                hurwitz=all(h for *_, h in rh_values))
+
+
+def _lyapunov_fields(err: ScaledErrorDynamics, sub: dict) -> dict:
+    """ObserverAnalysis's fields from P of A'P + PA = -I: symbolic, at ``sub``, its relative
+    difference from SciPy's solution, and its extreme eigenvalues."""
     A_num = np.array(err.A.xreplace(sub).evalf(), dtype=float)
-    nan = float("nan")
-    base = dict(err=err, char_poly=char, s=s, poly_matches_scheme=matches, rh_conditions=rh,
-                rh_values=rh_values, d0=d0, hurwitz=hurwitz,
-                rho_bar=values["rho0"] / values["mu1"])
-    if not hurwitz:
-        return ObserverAnalysis(P_symbolic=None, P=None, P_scipy_rel_diff=nan, lam_min=nan, lam_max=nan,
-                                Pe3=nan, rho0_min=nan, rho0_min_pieces=[], rho0_norm=nan, alpha=nan,
-                                eta=nan, delta=nan, dtilde_bound=nan, x2tilde_bound=nan, **base)
     P_sym = solve_lyapunov(err.A, sp.eye(3))
     P = np.array(P_sym.xreplace(sub).evalf(), dtype=float)
     P_sc = scipy.linalg.solve_continuous_lyapunov(A_num.T, -np.eye(3))
     rel = float(np.max(np.abs(P - P_sc)) / np.max(np.abs(P_sc)))
     eig = np.linalg.eigvalsh(P)
-    lam_min, lam_max = float(eig[0]), float(eig[-1])
+    return dict(P_symbolic=P_sym, P=P, P_scipy_rel_diff=rel, lam_min=float(eig[0]), lam_max=float(eig[-1]))
+
+
+def _rho0_pieces(ND: np.ndarray, NR: np.ndarray, values: dict[str, float]) -> tuple[list[tuple[str, float]], float]:
+    """(lambda(t) at each end point of Gamma1's two pieces, Gamma1(0)): piece 1 is t in [0, T1),
+    Gamma1 in [g_lo, g_hi), kappa = 1; piece 2 Gamma1 = g_hi, kappa = 0."""
+    T1, mu1 = sp.Symbol("T1"), sp.Symbol("mu1")
+    kappa = gamma_log_derivative(T1, mu1)
+    g_lo, g_hi = (_num(x, {T1: values["T1"], mu1: values["mu1"]}) for x in gamma_range(T1, mu1))
+    pieces = []
+    for where, kap, G in (("t = 0", kappa[0], g_lo), ("t -> T1-", kappa[0], g_hi), ("t >= T1", kappa[1], g_hi)):
+        lam = float(np.max(np.linalg.eigvalsh(-float(kap) * ND + NR / G)))
+        pieces.append((where, lam))
+    return pieces, g_lo
+
+
+def _lemma1_constants(margin: float, lam_max: float, Pe3: float, d0: float, g_lo: float, rho0: float) -> tuple[float, float]:
+    """(eta, delta) of Lemma 1's form on t >= 0, V' <= -eta*Gamma1*V + delta, with Young's
+    eps = margin/2: 2|Pe3| d0 |xbar| / rho^2 <= eps*Gamma1*|xbar|^2 + (|Pe3| d0)^2 / (eps*Gamma1*rho^4),
+    largest at the smallest Gamma1 (t = 0).  nan for both without a margin."""
+    if not margin > 0:
+        return float("nan"), float("nan")
+    eps = margin / 2
+    return (margin - eps) / lam_max, (Pe3 * d0) ** 2 / (eps * g_lo * (rho0 * g_lo) ** 4)
+
+
+def _residual_bounds(Pe3: float, d0: float, lam_max: float, lam_min: float, alpha: float,
+                     rho_bar: float) -> tuple[float, float]:
+    """(|d - d_hat|, |x2 - xh2|) bounds after T1 (:func:`residual_after_T1`); nan unless alpha > 0."""
+    if not alpha > 0:
+        return float("nan"), float("nan")
+    res = residual_after_T1()
+    nums = {res.Pe3: Pe3, res.d0: d0, res.lam_max: lam_max, res.lam_min: lam_min, res.alpha: alpha, res.rho_bar: rho_bar}
+    dt_bound, x2_bound = (float(e.xreplace(nums)) for e in (res.dtilde, res.x2tilde))
+    return dt_bound, x2_bound
+
+
+def analyse_observer(scheme: ModuleType, values: dict[str, float], velocity: str, d0: float) -> ObserverAnalysis:
+    """Everything of the observer's Lyapunov analysis at the design's numbers.
+
+    ``values`` maps scheme parameter keys (l1, rho0, mu1, T1, a1, ...) to numbers."""
+    err = scaled_error_dynamics(scheme, velocity)
+    P_ = scheme.symbols()
+    sub = {getattr(P_, k): v for k, v in values.items() if hasattr(P_, k)}
+    poly = _characteristic_fields(scheme, err, sub)
+    nan = float("nan")
+    base = dict(err=err, d0=d0, rho_bar=values["rho0"] / values["mu1"], **poly)
+    if not poly["hurwitz"]:
+        return ObserverAnalysis(P_symbolic=None, P=None, P_scipy_rel_diff=nan, lam_min=nan, lam_max=nan,
+                                Pe3=nan, rho0_min=nan, rho0_min_pieces=[], rho0_norm=nan, alpha=nan,
+                                eta=nan, delta=nan, dtilde_bound=nan, x2tilde_bound=nan, **base)
+    lyap = _lyapunov_fields(err, sub)
+    P, lam_min, lam_max = lyap["P"], lyap["lam_min"], lyap["lam_max"]
     D = np.array(err.D, dtype=float)
     R = np.array(err.R.xreplace(sub).evalf(), dtype=float)
     w_dir = np.array((err.w * err.rho**2).applyfunc(sp.simplify), dtype=float).ravel()  # w = e3/rho^2
     Pe3 = float(np.linalg.norm(P @ w_dir))
     NR = R.T @ P + P @ R
-    ND = D.T @ P + P @ D
-    T1, mu1, rho0 = sp.Symbol("T1"), sp.Symbol("mu1"), values["rho0"]
-    kappa = gamma_log_derivative(T1, mu1)
-    g_lo, g_hi = (_num(x, {T1: values["T1"], mu1: values["mu1"]}) for x in gamma_range(T1, mu1))
-    pieces = []
-    # piece 1: t in [0, T1), Gamma1 in [g_lo, g_hi), kappa = 1; piece 2: Gamma1 = g_hi, kappa = 0
-    for where, kap, G in (("t = 0", kappa[0], g_lo), ("t -> T1-", kappa[0], g_hi), ("t >= T1", kappa[1], g_hi)):
-        lam = float(np.max(np.linalg.eigvalsh(-float(kap) * ND + NR / G)))
-        pieces.append((where, lam))
+    pieces, g_lo = _rho0_pieces(D.T @ P + P @ D, NR, values)
     rho0_min = max(lam for _, lam in pieces)
     rho0_norm = 2 * float(np.linalg.norm(P @ D, 2)) + 2 * float(np.linalg.norm(P @ R, 2)) / g_lo
     rho_bar = base["rho_bar"]
     alpha = float(np.min(np.linalg.eigvalsh(rho_bar * np.eye(3) - NR)))
-    margin = rho0 - rho0_min
-    if margin > 0:
-        # Lemma 1 form on t >= 0: V' <= -eta*Gamma1*V + delta with Young's eps = margin/2:
-        # 2|Pe3| d0 |xbar| / rho^2 <= eps*Gamma1*|xbar|^2 + (|Pe3| d0)^2 / (eps*Gamma1*rho^4),
-        # largest at the smallest Gamma1 (t = 0).
-        eps = margin / 2
-        eta = (margin - eps) / lam_max
-        delta = (Pe3 * d0) ** 2 / (eps * g_lo * (rho0 * g_lo) ** 4)
-    else:
-        eta = delta = nan
-    res = residual_after_T1()
-    if alpha > 0:
-        nums = {res.Pe3: Pe3, res.d0: d0, res.lam_max: lam_max, res.lam_min: lam_min, res.alpha: alpha, res.rho_bar: rho_bar}
-        dt_bound, x2_bound = (float(e.xreplace(nums)) for e in (res.dtilde, res.x2tilde))
-    else:
-        dt_bound = x2_bound = nan
+    eta, delta = _lemma1_constants(values["rho0"] - rho0_min, lam_max, Pe3, d0, g_lo, values["rho0"])
+    dt_bound, x2_bound = _residual_bounds(Pe3, d0, lam_max, lam_min, alpha, rho_bar)
     return ObserverAnalysis(
-        P_symbolic=P_sym, P=P, P_scipy_rel_diff=rel, lam_min=lam_min, lam_max=lam_max, Pe3=Pe3,
-        rho0_min=rho0_min, rho0_min_pieces=pieces, rho0_norm=rho0_norm, alpha=alpha,
-        eta=eta, delta=delta, dtilde_bound=dt_bound, x2tilde_bound=x2_bound, **base)
+        Pe3=Pe3, rho0_min=rho0_min, rho0_min_pieces=pieces, rho0_norm=rho0_norm, alpha=alpha,
+        eta=eta, delta=delta, dtilde_bound=dt_bound, x2tilde_bound=x2_bound, **lyap, **base)
 
 
 @dataclass(frozen=True)
