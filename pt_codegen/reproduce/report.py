@@ -171,9 +171,9 @@ def _sim_section(res: Results) -> list[str]:
     return out
 
 
-def _exp_section(res: Results) -> list[str]:
+def _exp_intro(res: Results) -> list[str]:
+    """The experiment's setting, its signals and the definitions of the figures of merit."""
     w = res.config.windows
-    schemes = list(res.config.exp_schemes)
     out = ["## Section 4.2: the experiment, on the simulated stage", "",
            f"Each scheme's `{res.config.exp_preset}` preset (Table 1 gains), its generated C step at 10 kHz reading the "
            f"strain gauge only; the stage starts at rest at x = 0 = x_d(0); the run lasts {w.t_end:g} s; noise seed "
@@ -189,11 +189,11 @@ def _exp_section(res: Results) -> list[str]:
             "duration, so compare ratios between schemes rather than absolute IAE/ITAE); **peak** and **RMS** of u (amplifier "
             "input, V) and its **total variation** (sum of abs(u[k+1] - u[k])) over the whole run. "
             "Cells: this reproduction (paper).", ""]
-    head = "| signal | figure | " + " | ".join(LABELS.get(s, s) for s in schemes) + " |"
-    for variant in res.config.variants:
-        out += [f"Table 2, {VARIANTS[variant]}:", "", head, "|" + " --- |" * (2 + len(schemes))]
-        out += _table2_rows(res, schemes, variant)
-        out.append("")
+    return out
+
+
+def _itae_ratio_lines(res: Results, schemes: list[str]) -> list[str]:
+    """ITAE/IAE of every run beside the paper's (nothing if no run has an IAE)."""
     ratios = []
     for sig in res.config.signals:
         for s in schemes:
@@ -203,18 +203,18 @@ def _exp_section(res: Results) -> list[str]:
                 here = r.metrics["itae"] / r.metrics["iae"]
                 there = p["itae"] / p["iae"] if p else None
                 ratios.append(f"{SIGNALS[sig].title}, {LABELS.get(s, s)}: {here:.3g} s ({_g(there)} s)")
-    if ratios:
-        out += ["ITAE/IAE (best law), the error-weighted mean time (T/2 for an error spread evenly over [0, T]), here (paper): "
-                + "; ".join(ratios) + ". Where the paper's ratio is well below half our run length, its runs were shorter "
-                "or its error more concentrated early; its absolute IAE and ITAE are not comparable with ours.", ""]
-    out += ["Figure 9 (the paper gives only that the proposed scheme has the lowest peak and RMS), and smoothness:", ""]
-    for variant in res.config.variants:
-        out += [f"{VARIANTS[variant][0].upper()}{VARIANTS[variant][1:]}:", "", head, "|" + " --- |" * (2 + len(schemes))]
-        out += _fig9_rows(res, schemes, variant)
-        out.append("")
-    out += ["Observers (best law): max abs(y - xhat1) over the whole run, this reproduction (paper; * = derived from the paper's "
-            "percentages); and max abs(d - d_hat) over the steady window with the true d only a simulation knows:", "",
-            "| signal | figure | " + " | ".join(LABELS.get(s, s) for s in schemes) + " |", "|" + " --- |" * (2 + len(schemes))]
+    if not ratios:
+        return []
+    return ["ITAE/IAE (best law), the error-weighted mean time (T/2 for an error spread evenly over [0, T]), here (paper): "
+            + "; ".join(ratios) + ". Where the paper's ratio is well below half our run length, its runs were shorter "
+            "or its error more concentrated early; its absolute IAE and ITAE are not comparable with ours.", ""]
+
+
+def _observer_table(res: Results, schemes: list[str]) -> list[str]:
+    """Max abs(y - xhat1) beside the paper's, and max abs(d - d_hat) over the steady window."""
+    out = ["Observers (best law): max abs(y - xhat1) over the whole run, this reproduction (paper; * = derived from the paper's "
+           "percentages); and max abs(d - d_hat) over the steady window with the true d only a simulation knows:", "",
+           "| signal | figure | " + " | ".join(LABELS.get(s, s) for s in schemes) + " |", "|" + " --- |" * (2 + len(schemes))]
     for sig in res.config.signals:
         cells, cells_d = [], []
         for s in schemes:
@@ -227,13 +227,39 @@ def _exp_section(res: Results) -> list[str]:
         out.append(f"| {SIGNALS[sig].title} | max abs(y - xhat1) [um] | " + " | ".join(cells) + " |")
         out.append(f"| {SIGNALS[sig].title} | max abs(d - d_hat), steady [um/s^2] | " + " | ".join(cells_d) + " |")
     out.append("")
-    out += _sliding_factor_lines(res.exp, "above 2: the sampled sliding loop alternates every sample")
-    out.append("")
+    return out
+
+
+def _exp_figures(res: Results) -> list[str]:
+    """The experiment's figure links (Figures 6-9), for the runs that exist."""
+    out = []
     for i, sig in enumerate(res.config.signals):
         if any(r.signal == sig and r.run is not None for r in res.exp):
             out += [f"![{sig}](fig{6 + i}_{sig}.png)", ""]
     if any(r.run is not None for r in res.exp):
         out += ["![u peak and RMS](fig9_u_peak_rms.png)", ""]
+    return out
+
+
+def _exp_section(res: Results) -> list[str]:
+    """Section 4.2 of the report: Table 2, Figure 9, the observers and the figures."""
+    schemes = list(res.config.exp_schemes)
+    out = _exp_intro(res)
+    head = "| signal | figure | " + " | ".join(LABELS.get(s, s) for s in schemes) + " |"
+    for variant in res.config.variants:
+        out += [f"Table 2, {VARIANTS[variant]}:", "", head, "|" + " --- |" * (2 + len(schemes))]
+        out += _table2_rows(res, schemes, variant)
+        out.append("")
+    out += _itae_ratio_lines(res, schemes)
+    out += ["Figure 9 (the paper gives only that the proposed scheme has the lowest peak and RMS), and smoothness:", ""]
+    for variant in res.config.variants:
+        out += [f"{VARIANTS[variant][0].upper()}{VARIANTS[variant][1:]}:", "", head, "|" + " --- |" * (2 + len(schemes))]
+        out += _fig9_rows(res, schemes, variant)
+        out.append("")
+    out += _observer_table(res, schemes)
+    out += _sliding_factor_lines(res.exp, "above 2: the sampled sliding loop alternates every sample")
+    out.append("")
+    out += _exp_figures(res)
     return out
 
 
