@@ -70,33 +70,9 @@ def zoh_data(a0: float, a1: float, b0: float, ts: float, poly: list[float],
         phi_s = mpmath.matrix([[M[i, j] for j in range(3)] for i in range(3)])
         phi = [[M[i, j] * D[j] / D[i] for j in range(3)] for i in range(3)]
         bd = [M[i, 3] / D[i] for i in range(3)]
-        # Gamma = int_0^Ts expm(A_e*tau) d tau = Ts * D^-1 Gamma~ D, Gamma~ = int_0^1 expm(A~*s) ds:
-        # the top right of expm([[A~, I], [0, 0]])
-        G = mpmath.matrix(6, 6)
-        for i in range(3):
-            for j in range(3):
-                G[i, j] = A[i, j]
-            G[i, i + 3] = 1
-        gam_s = mpmath.expm(G)
-        gam = [[T * gam_s[i, j + 3] * D[j] / D[i] for j in range(3)] for i in range(3)]
-        C = mpmath.matrix([[1, 0, 0]])
-        O = mpmath.matrix(3, 3)
-        row = C
-        for k in range(3):
-            for j in range(3):
-                O[k, j] = row[0, j]
-            row = row * phi_s
-        w = mpmath.lu_solve(O, mpmath.matrix([0, 0, 1]))
-        vecs = []
-        v = w
-        for _ in range(4):
-            vecs.append(v)
-            v = phi_s * v
-        # O*w = e3 makes the first entries of w, Phi*w, Phi^2*w exactly 0, 0, 1; clear the
-        # 1e-40 residue of the 40-digit solve so it is not printed as a constant.
-        for k, v in enumerate(vecs[:3]):
-            v[0] = mpmath.mpf(1 if k == 2 else 0)
-        ack = [[float(vecs[3 - k][i] / D[i]) for i in range(3)] for k in range(4)]
+        gam = _held_input_map(A, T, D)
+        w = _ackermann_w(phi_s)
+        ack = _ackermann_vectors(phi_s, w, D)
         nack = _shifted_vectors(phi_s, w, D)
         real, cplx = _scaled_roots(poly, T)
         if require_hurwitz and (any(x >= 0 for x in real) or any(a >= 0 for a, _ in cplx)):
@@ -110,6 +86,45 @@ def zoh_data(a0: float, a1: float, b0: float, ts: float, poly: list[float],
             real_roots=sorted(real),
             complex_roots=sorted(cplx),
         )
+
+
+def _held_input_map(A, T, D) -> list[list]:
+    """Gamma = int_0^Ts expm(A_e*tau) d tau = Ts * D^-1 Gamma~ D, Gamma~ = int_0^1 expm(A~*s) ds:
+    the top right of expm([[A~, I], [0, 0]]) (``A``: the scaled model of :func:`zoh_data`)."""
+    G = mpmath.matrix(6, 6)
+    for i in range(3):
+        for j in range(3):
+            G[i, j] = A[i, j]
+        G[i, i + 3] = 1
+    gam_s = mpmath.expm(G)
+    return [[T * gam_s[i, j + 3] * D[j] / D[i] for j in range(3)] for i in range(3)]
+
+
+def _ackermann_w(phi_s):
+    """w = O^-1 e3, O = [C; C Phi; C Phi^2], C = [1, 0, 0] (in the scaled units of :func:`zoh_data`)."""
+    C = mpmath.matrix([[1, 0, 0]])
+    O = mpmath.matrix(3, 3)
+    row = C
+    for k in range(3):
+        for j in range(3):
+            O[k, j] = row[0, j]
+        row = row * phi_s
+    return mpmath.lu_solve(O, mpmath.matrix([0, 0, 1]))
+
+
+def _ackermann_vectors(phi_s, w, D) -> list[list[float]]:
+    """Phi^3 w, Phi^2 w, Phi w, w (in the scaled units of :func:`zoh_data`), unscaled.
+
+    O*w = e3 makes the first entries of w, Phi*w, Phi^2*w exactly 0, 0, 1; the 1e-40 residue of
+    the 40-digit solve is cleared so it is not printed as a constant."""
+    vecs = []
+    v = w
+    for _ in range(4):
+        vecs.append(v)
+        v = phi_s * v
+    for k, v in enumerate(vecs[:3]):
+        v[0] = mpmath.mpf(1 if k == 2 else 0)
+    return [[float(vecs[3 - k][i] / D[i]) for i in range(3)] for k in range(4)]
 
 
 def _shifted_vectors(phi_s, w, D) -> list[list[float]]:
