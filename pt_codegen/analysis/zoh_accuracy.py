@@ -9,7 +9,6 @@ and L = p(Phi) O^-1 e3 (Ackermann, p the monic polynomial with roots exp(r_i rho
 """
 from __future__ import annotations
 
-import sys
 import types
 from dataclasses import dataclass
 
@@ -19,6 +18,7 @@ import numpy as np
 from pt_codegen.design.design import Design
 from pt_codegen.lowering.discretize import build_step
 from pt_codegen.backends.emit import render
+from pt_codegen.backends.python import import_reference
 from pt_codegen.lowering.ir import StepProgram
 from pt_codegen.lowering.zoh import zoh_data
 
@@ -68,14 +68,8 @@ def load_reference(design: Design, prog: StepProgram | None = None) -> types.Mod
     """The design's printed Python reference as a module (rendered in process from ``prog``, its
     step, built when not given; nothing read from disk)."""
     files = render(prog or build_step(design), design)
-    name = f"_pt_codegen_zoh_accuracy_{design.name}_ref"
-    mod = types.ModuleType(name)
-    sys.modules[name] = mod  # its dataclasses look their module up while being defined
-    try:
-        exec(compile(files[f"{design.name}_ref.py"], f"<{design.name}_ref.py>", "exec"), mod.__dict__)  # noqa: S102
-    finally:
-        del sys.modules[name]
-    return mod
+    return import_reference(files[f"{design.name}_ref.py"], f"<{design.name}_ref.py>",
+                            f"_pt_codegen_zoh_accuracy_{design.name}_ref")
 
 
 def step_gain(ref: types.ModuleType, design: Design, rho: float) -> tuple[float, tuple[float, float, float]]:

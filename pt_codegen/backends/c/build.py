@@ -27,6 +27,8 @@ from pathlib import Path
 
 import cffi
 
+from pt_codegen.backends.python import import_reference
+
 STRICT_FLAGS = ["-std=c99", "-ffp-contract=off", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-Wconversion", "-Wshadow"]
 SINGLE_FLAGS = ["-Wdouble-promotion", "-Wfloat-conversion"]
 HOW_TO_GET = {
@@ -232,13 +234,11 @@ def build_module(m: dict, gen_dir: Path, modname: str, so: Path, compiler: str, 
 
 
 def load_reference(gen_dir: str | Path):
-    """Import the generated Python reference of ``gen_dir`` as a module."""
+    """Import the generated Python reference of ``gen_dir`` as a module (its file's text run by
+    :func:`pt_codegen.backends.python.import_reference`)."""
     gen_dir = Path(gen_dir).resolve()
     m = load_manifest(gen_dir)
     path = gen_dir / m["files"]["python_reference"]
-    key = hashlib.sha256(path.read_bytes()).hexdigest()[:12]
-    name = f"_ptref_{m['name']}_{key}"
-    spec = importlib.util.spec_from_file_location(name, path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    source = path.read_bytes()
+    key = hashlib.sha256(source).hexdigest()[:12]
+    return import_reference(source, str(path), f"_ptref_{m['name']}_{key}")

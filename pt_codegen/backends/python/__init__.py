@@ -1,6 +1,8 @@
 """The Python backend: ``<name>_ref.py``, the reference, from the lowered op list."""
 from __future__ import annotations
 
+import sys
+import types
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,6 +28,19 @@ class PyConfig:
 def templates_dir() -> Path:
     """The Python templates (installed with the package)."""
     return Path(__file__).resolve().parent / "templates"
+
+
+def import_reference(source: str | bytes, filename: str, name: str) -> types.ModuleType:
+    """The printed Python reference ``source`` run as a module called ``name``; ``filename``
+    names it in tracebacks.  Nothing is read or written: the caller brings the text (from a
+    generated folder or rendered in process) and the module is not left in ``sys.modules``."""
+    mod = types.ModuleType(name)
+    sys.modules[name] = mod  # its dataclasses look their module up while being defined
+    try:
+        exec(compile(source, filename, "exec"), mod.__dict__)  # noqa: S102
+    finally:
+        del sys.modules[name]
+    return mod
 
 
 def constant_lines(constants: list[dict], cfg: PyConfig) -> list[str]:
