@@ -24,9 +24,9 @@ import sympy as sp
 
 from pt_codegen.design.design import COMMON_SPECS, INPUT_LIMITS, Design
 from pt_codegen.lowering.discretizations import Discretization, StepContext, get_discretization, sym as _sym
-from pt_codegen.lowering.discretizations.passes import optimise, prune
+from pt_codegen.lowering.discretizations.passes import optimise
 from pt_codegen.lowering.discretizations.zoh_observer import zoh_model
-from pt_codegen.lowering.ir import Constant, Field, LetBuilder, StepProgram, free_symbols, walk
+from pt_codegen.lowering.ir import Constant, Field, LetBuilder, StepProgram, drop_unused, free_symbols, walk
 from pt_codegen.lowering.paramcheck import rules as param_rules
 from pt_codegen.model.schemes import get_scheme, sampled_law
 from pt_codegen.model.schemes import projection
@@ -94,7 +94,7 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
     next_state.update(disc.next_state(ctx))
     if _projected(design, scheme) and not ctx.timed:
         next_state[PRIMED.name] = ctx.lb.let("primed_next", sp.Integer(1), "a sample has run: s_pred holds a prediction")
-    body = prune(ctx.lb.body, list(outputs_map.values()) + list(next_state.values()))
+    body = drop_unused(ctx.lb.body, list(outputs_map.values()) + list(next_state.values()))
     _check_body(ctx, body, iface, outputs_map)
     plant = [Constant(_sym(k), design.param(k), "plant (2), folded at generation time") for k in ("a0", "a1", "b0")]
     plb = LetBuilder()

@@ -1,6 +1,7 @@
 """The optimisation passes over the assembled step, in their order:
 
-1. :func:`~pt_codegen.lowering.ir.drop_unused`: statements nothing reads are dropped (before CSE);
+1. :func:`~pt_codegen.lowering.ir.drop_unused`: statements nothing reads are dropped (before CSE;
+   build_step calls it on the body, the outputs and the next state as roots);
 2. :func:`~pt_codegen.lowering.ir.fold_reciprocals`: a division by a generation-time constant becomes a
    multiplication by its reciprocal, rounded once (step and prediction share the ``inv_*``);
 3. :func:`~pt_codegen.lowering.ir.common_subexpressions`: SymPy's CSE over each straight run.
@@ -9,9 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import sympy as sp
-
-from pt_codegen.lowering.ir import Constant, Statement, common_subexpressions, drop_unused, fold_reciprocals
+from pt_codegen.lowering.ir import Constant, Statement, common_subexpressions, fold_reciprocals
 
 
 @dataclass
@@ -23,11 +22,6 @@ class Optimised:
     predict: list[Statement]
     inverses: list[Constant]
     source: dict
-
-
-def prune(body: list[Statement], roots: list[sp.Expr]) -> list[Statement]:
-    """Pass 1 on the body: the statements the outputs and the next state need."""
-    return drop_unused(body, roots)
 
 
 def optimise(body: list[Statement], predict: list[Statement], constants: list[Constant]) -> Optimised:
