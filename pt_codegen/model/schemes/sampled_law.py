@@ -253,6 +253,18 @@ def _sigmas(lb: LetBuilder, P: SimpleNamespace, form: SurfaceForm, at: sp.Expr, 
                      f"phase of Gamma_2 at {when}")
 
 
+def _newton_root(lb: LetBuilder, res: Residual, r: sp.Expr, h: sp.Expr, s_start: sp.Expr, d_in: sp.Expr,
+                 iterations: int) -> sp.Symbol:
+    """Lets the Newton iterates z_0 .. z_n of the backward-Euler equation R = 0 with right side
+    ``r`` (from :func:`newton_start`, ``iterations`` fixed steps); returns the last."""
+    z = lb.let("z_0", newton_start(res, r, h), "Newton start: the bound of the root nearer 0 (monotone iteration)")
+    for i in range(1, iterations + 1):
+        env = {res.z: z, res.s0: s_start, res.delta: d_in, res.h: h}
+        z = lb.let(f"z_{i}", z - res.R.xreplace(env) / res.dR.xreplace(env),
+                   f"Newton step {i} on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))")
+    return z
+
+
 def implicit_controller(lb: LetBuilder, P: SimpleNamespace, scheme: ModuleType, setup: Setup,
                         y, x2, dhat, xd, xd_dot, xd_ddot) -> Law:
     """Lets the sampled-data law (module docstring); returns its :class:`Law`."""
@@ -297,11 +309,7 @@ def implicit_controller(lb: LetBuilder, P: SimpleNamespace, scheme: ModuleType, 
     if s_start is None:
         s_start = lb.let("s_start", s_now + d_in, "s(t_k+1): the prediction plus the last sample's miss (held to |d~| <= k2)")
     r = lb.let("r_be", s_start + d_in, "right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~")
-    z = lb.let("z_0", newton_start(res, r, h), "Newton start: the bound of the root nearer 0 (monotone iteration)")
-    for i in range(1, setup.iterations + 1):
-        env = {res.z: z, res.s0: s_start, res.delta: d_in, res.h: h}
-        z = lb.let(f"z_{i}", z - res.R.xreplace(env) / res.dR.xreplace(env),
-                   f"Newton step {i} on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))")
+    z = _newton_root(lb, res, r, h, s_start, d_in, setup.iterations)
     target = lb.let("s_target", z - delta, "s to aim at: the backward-Euler root less the d~ the prediction misses")
     sq = lb.let("s_free", sg1n * q[0] + sg2n * (q[1] + c), "s(t0 + Ts) predicted with u = 0")
     sb = lb.let("s_gain", sg1n * bd[0] + sg2n * bd[1], "d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)")
