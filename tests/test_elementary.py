@@ -45,12 +45,14 @@ def test_committed_coefficients_are_the_fit():
 @pytest.mark.parametrize("name,precision", CASES)
 def test_only_arithmetic_and_comparisons(name, precision):
     ops, _ = functions.build(name, precision)
-    assert {op.kind for op in ops} <= set(ARITH) | set(COMPARE) | {"neg", "select"}
+    assert {op.kind for op in ops} <= set(ARITH) | set(COMPARE) | {"neg", "abs", "select"}
     c, py = _printed(name, precision == "single")
     body = re.sub(r"/\*.*?\*/", "", c.split("{", 1)[1], flags=re.S)
-    assert set(re.findall(r"\b([A-Za-z_]\w*)\s*\(", body)) <= {"return"}  # no call at all in the C body
+    # no call in the C body but fabs (the sign bit cleared: exact, an instruction on any FPU)
+    assert set(re.findall(r"\b([A-Za-z_]\w*)\s*\(", body)) <= {"return", "fabs", "fabsf"}
     code = "\n".join(line.split("#")[0] for line in py.splitlines()[2:])
-    assert set(re.findall(r"\b([A-Za-z_]\w*)\s*\(", code)) <= {"_f", "_div", "if", "else", "return"}  # rounding and C's x/0 only
+    # rounding, C's x/0 and fabs only
+    assert set(re.findall(r"\b([A-Za-z_]\w*)\s*\(", code)) <= {"_f", "_div", "fabs", "if", "else", "return"}
 
 
 @pytest.mark.parametrize("name,precision", CASES)

@@ -76,7 +76,17 @@ def context(prog: StepProgram, design: Design) -> dict:
         "tick": prog.tick,
         "nan_outputs": ", ".join(n for n, e in safe_outputs(prog).items() if e is sp.nan) or "none",
         "param_ranges": ";\n *   ".join(sp.sstr(r) for r in prog.param_rules) or "none",
+        "init_only_text": _init_only_text(prog),
     }
+
+
+def _init_only_text(prog: StepProgram) -> str:
+    """Which members only init checks: those of the rules the step leaves out (it never reads them)."""
+    left = [r for r in prog.param_rules if r not in prog.step_param_rules]
+    names = sorted({str(s) for r in left for s in r.free_symbols}, key=[f.name for f in prog.params].index)
+    if not names:
+        return ""
+    return f"\n * except {', '.join(names)} (only init reads them)"
 
 
 def manifest(prog: StepProgram, design: Design, cfg: CConfig) -> dict:

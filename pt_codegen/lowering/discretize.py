@@ -27,7 +27,7 @@ from pt_codegen.lowering.discretizations import Discretization, StepContext, get
 from pt_codegen.lowering.discretizations.passes import optimise, prune
 from pt_codegen.lowering.discretizations.zoh_observer import zoh_model
 from pt_codegen.lowering.ir import Constant, Field, LetBuilder, StepProgram, free_symbols, walk
-from pt_codegen.lowering.paramcheck import rules as param_rules
+from pt_codegen.lowering.paramcheck import rules as param_rules, step_rules
 from pt_codegen.model.schemes import get_scheme, sampled_law
 from pt_codegen.model.schemes import projection
 from pt_codegen.model.schemes.projection import Model as ProjectionModel
@@ -104,6 +104,7 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
     used = free_symbols(opt.body) | free_symbols(opt.predict) | {ctx.u_prev}
     params, defaults = _params(ctx, iface, used)
     constants = [c for c in ctx.constants + plant + opt.inverses if c.symbol in used]
+    all_rules = tuple(rule for _, rule in param_rules(design, params))
     return StepProgram(
         name=design.name, state=iface.state, params=params, inputs=iface.inputs,
         outputs=list(COMMON_OUTPUTS) + [f for f, _ in scheme.OUTPUTS], constants=constants,
@@ -115,7 +116,7 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
         predict_state=dict(zip(scheme.STATE, pred_syms)),
         input_limits={f.name: INPUT_LIMITS[f.name] for f in iface.inputs if f.name in INPUT_LIMITS},
         precision=design.precision, source=opt.source,
-        param_rules=tuple(rule for _, rule in param_rules(design, params)),
+        param_rules=all_rules, step_param_rules=step_rules(all_rules, _init_only(scheme, used)),
     )
 
 
@@ -241,6 +242,11 @@ def _check_body(ctx: StepContext, body, iface: Interface, outputs_map: dict) -> 
         raise ValueError(f"scheme {ctx.design.scheme!r}: outputs show undefined statements {missing}")
     if not ctx.timed and ctx.t in free_symbols(body):
         raise ValueError(f"scheme {ctx.design.scheme!r} uses t but declares no horizon (no sample counter)")
+
+
+def _init_only(scheme, used: set) -> set[sp.Symbol]:
+    """The parameters only init reads: the initial estimate's keys the step body never uses."""
+    return {_sym(k) for k in scheme.STATE_INIT.values()} - set(used)
 
 
 def _params(ctx: StepContext, iface: Interface, used: set) -> tuple[list[Field], dict[str, float]]:

@@ -212,9 +212,12 @@ class StepProgram:
     #: The statements before the optimisation passes (reciprocal folding, CSE): ``body``,
     #: ``predict`` and the ``constants`` they read; CasADi's oracle evaluates these.
     source: dict = field(default_factory=dict)
-    #: Relations every run-time parameter must satisfy (pt_codegen.lowering.paramcheck): the step and
+    #: Relations every run-time parameter must satisfy (pt_codegen.lowering.paramcheck): init and
     #: <name>_check_params() reject params that break one (status BAD_PARAMS).
     param_rules: tuple = ()
+    #: The subset of ``param_rules`` the step checks every sample: those over the parameters
+    #: the step reads (not the initial estimate, which only init reads).
+    step_param_rules: tuple = ()
 
     def symbol(self, name: str) -> sp.Symbol:
         return sp.Symbol(name, real=True)

@@ -8,7 +8,11 @@ lo/hi, every number's magnitude in [1e-30, 1e30] or 0) and the same relations be
 * T1 < T2 (the scheme's own ``cross_checks``: the disturbance is estimated before the
   controller converges), where both are run-time parameters;
 * Ts <= T and T <= (2^32 - 1)*Ts for every prescribed time T (one sample at least; within the
-  uint32 counter's reach, so the counter never freezes short of the horizon).
+  uint32 counter's reach, so the counter never freezes short of the horizon), folded into T's
+  own range (one interval, two comparisons).
+
+init and check_params check every rule; the step checks those over the parameters it reads
+(:func:`step_rules`: not the initial estimate, which only init reads).
 
 :func:`rules` returns each as (key, SymPy relation over the parameter symbols); the lowering
 (:mod:`pt_codegen.lowering.step`) turns them into statements of the step list, so the C and the
@@ -29,9 +33,16 @@ def _sym(name: str) -> sp.Symbol:
     return sp.Symbol(name, real=True)
 
 
-def range_rule(spec: ParamSpec, x: sp.Symbol) -> sp.Basic:
-    """``x`` inside ``spec``'s range, as SymPy relations (NaN fails every comparison)."""
+def range_rule(spec: ParamSpec, x: sp.Symbol, within: tuple[float, float] | None = None) -> sp.Basic:
+    """``x`` inside ``spec``'s range, as SymPy relations (NaN fails every comparison); with
+    ``within`` = (lo, hi), inside the intersection of that closed interval and the range (one
+    lower and one upper comparison, not two of each)."""
     lo, hi, lo_in, hi_in = spec.bounds()
+    if within is not None:
+        if within[0] > lo or (within[0] == lo and lo_in):
+            lo, lo_in = within[0], True
+        if within[1] < hi or (within[1] == hi and hi_in):
+            hi, hi_in = within[1], True
     if lo >= 0.0 and not (lo == 0.0 and lo_in):  # a positive key: the magnitude floor is its lower end
         low = max(lo, MAGNITUDE_MIN)
         lower = sp.GreaterThan(x, sp.Float(low)) if (lo_in or low > lo) else sp.StrictGreaterThan(x, sp.Float(low))
@@ -53,17 +64,21 @@ def rules(design, params: list) -> list[tuple[str, sp.Basic]]:
         if section in ("plant", "observer", "controller", "limits"):
             by_key.setdefault(key, spec)
     names = [f.name for f in params]
-    out = [(by_key[n].path, range_rule(by_key[n], _sym(n))) for n in names]
+    ts = design.Ts
+    reach = {n: (ts, TICK_MAX * ts) for n in PRESCRIBED_TIMES}
+    out = [(by_key[n].path, range_rule(by_key[n], _sym(n), reach.get(n))) for n in names]
     if "u_min" in names and "u_max" in names:
         out.append(("limits.u_min", sp.StrictLessThan(_sym("u_min"), _sym("u_max"))))
     if "T1" in names and "T2" in names:
         out.append(("observer.T1", sp.StrictLessThan(_sym("T1"), _sym("T2"))))
-    ts = design.Ts
-    for n in PRESCRIBED_TIMES:
-        if n in names:
-            out.append((by_key[n].path, sp.And(sp.GreaterThan(_sym(n), sp.Float(ts)),
-                                               sp.LessThan(_sym(n), sp.Float(TICK_MAX * ts)), evaluate=False)))
     return out
+
+
+def step_rules(rules_: list[sp.Basic], init_only: set[sp.Symbol]) -> tuple[sp.Basic, ...]:
+    """The rules the step itself checks: those over parameters the step reads.  A rule only
+    about ``init_only`` parameters (the initial estimate, read by init alone) is left to init
+    and check_params: the step computes nothing from it."""
+    return tuple(r for r in rules_ if not (r.free_symbols and r.free_symbols <= init_only))
 
 
 def holds(rule: sp.Basic, values: dict[str, float]) -> bool:

@@ -115,9 +115,11 @@ def safe_outputs(prog: StepProgram) -> dict[str, sp.Expr]:
     return safe
 
 
-def params_check(prog: StepProgram) -> All:
-    """Every run-time parameter within its range and every relation between them."""
-    return All(tuple(prog.param_rules)) if prog.param_rules else All((sp.true,))
+def params_check(prog: StepProgram, step: bool = False) -> All:
+    """Every run-time parameter within its range and every relation between them (init and
+    check_params); with ``step``, the rules over what the step reads (``step_param_rules``)."""
+    rules = prog.step_param_rules if step else prog.param_rules
+    return All(tuple(rules)) if rules else All((sp.true,))
 
 
 def result_checks(prog: StepProgram) -> list[sp.Symbol]:
@@ -127,12 +129,16 @@ def result_checks(prog: StepProgram) -> list[sp.Symbol]:
 
 
 def input_checks(prog: StepProgram) -> All:
+    """Every input finite and within its bound.  For a bounded input the one comparison
+    |x| <= bound is both: it is false for NaN and for +-inf, the bound being finite (a parameter
+    the step checks first, at most 1e30), so no separate isfinite is printed for it."""
     terms = []
     for f in prog.inputs:
         x = _sym(f.name)
-        terms.append(IsFinite(x))
         if f.name in prog.input_limits:
             terms.append(sp.LessThan(sp.Abs(x), _sym(prog.input_limits[f.name])))
+        else:
+            terms.append(IsFinite(x))
     return All(tuple(terms))
 
 
@@ -150,7 +156,8 @@ def whole_step(prog: StepProgram) -> list:
     hoisted = bool(prog.tick) and bool(body) and isinstance(body[0], Let) and body[0].name == t_name
     if hoisted:  # the time is computed once, for the body and the tick advance
         out.append(body.pop(0))
-    out.append(Let(PARAMS_OK, params_check(prog), "bool", "every parameter within its range (pt_codegen.lowering.paramcheck)"))
+    out.append(Let(PARAMS_OK, params_check(prog, step=True), "bool",
+                   "every parameter the step reads within its range (pt_codegen.lowering.paramcheck)"))
     out.append(Declare("status", "int", Status("OK")))
     commit = [Store("out", f.name, prog.outputs_map[f.name], real) for f in prog.outputs]
     kinds = {f.name: field_type(prog, f.ctype) for f in prog.state}

@@ -5,8 +5,8 @@ before reciprocal folding and CSE) and before any lowering, and independently of
 :mod:`pt_codegen.lowering.step` (which writes the same rules once for the generated code): so a
 defect in the lowering, in either printer or in an emitted file shows as a disagreement.
 
-The rules, as ``docs/design.md`` states them: a sample is accepted when every parameter
-satisfies its rule (``prog.param_rules``, from the ParamSpecs), every input is finite and within
+The rules, as ``docs/design.md`` states them: a sample is accepted when every parameter the
+step reads satisfies its rule (``prog.step_param_rules``, from the ParamSpecs), every input is finite and within
 its bound and every value the step writes back (the next estimate and the command; not the gain
 cache, a pure function of the rest) is finite; then the outputs and the next state are the
 step's.  Otherwise the status is 3 (bad parameters), 1 (bad input) or 2 (bad result), the
@@ -64,7 +64,7 @@ def checked_step_function(prog: StepProgram) -> ca.Function:
     for c in source["constants"]:
         env[c.symbol] = ca.SX(c.value)
     base = dict(env)
-    params_ok = _all(to_casadi(r, base) for r in prog.param_rules)
+    params_ok = _all(to_casadi(r, base) for r in prog.step_param_rules)
     inputs_ok = _all(
         ca.logic_and(finite(env[_sym(f.name)], largest),
                      ca.fabs(env[_sym(f.name)]) <= env[_sym(prog.input_limits[f.name])] if f.name in prog.input_limits else 1)

@@ -35,6 +35,8 @@ def evaluate(ops: list[Op], result: str, inputs: dict[str, np.ndarray], precisio
                 v = a[0] / a[1]
             elif k == "neg":
                 v = -a[0]
+            elif k == "abs":
+                v = np.abs(a[0])
             elif k == "select":
                 v = np.where(a[0], a[1], a[2])
             else:

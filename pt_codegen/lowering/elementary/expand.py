@@ -31,13 +31,16 @@ def _template(name: str, ctype: str) -> tuple[Op, ...]:
     out = []
     for op in ops:
         args = tuple(Lit.of(a, ctype) if isinstance(a, float) else Var(a, types.get(a, ctype)) for a in op.args)
-        out.append(Op(op.target, types[op.target], op.kind, args))
+        if op.kind == "abs":  # the lowering's own absolute value: a call of fabs (C) / math.fabs (Python)
+            out.append(Op(op.target, types[op.target], "call", args, "fabs"))
+        else:
+            out.append(Op(op.target, types[op.target], op.kind, args))
     return tuple(out)
 
 
 def expansion(name: str, x, ctype: str) -> list[Op]:
     """The operations of ``name(x)`` in ``ctype``, ``x`` an atom of the lowering."""
-    return [Op(op.target, op.ctype, op.op, tuple(x if isinstance(a, Var) and a.name == ARG else a for a in op.args))
+    return [Op(op.target, op.ctype, op.op, tuple(x if isinstance(a, Var) and a.name == ARG else a for a in op.args), op.fn)
             for op in _template(name, ctype)]
 
 

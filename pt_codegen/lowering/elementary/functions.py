@@ -148,7 +148,7 @@ def _power_of_two(s: Seq, k1: str, top: int, nonnegative: bool) -> str | float:
         neg, kk = None, k1
     else:
         neg = s.cmp("lt", k1, 0.0, "k' < 0")
-        kk = s.select(neg, s.neg(k1), k1, "|k'|")
+        kk = s.abs(k1, "|k'|")
     sb: str | float = 1.0
     bit = top
     while bit >= 1:
@@ -186,7 +186,7 @@ def _trig(s: Seq, x: str, fmt: Format, want: str) -> str:
     else:
         table = (a, b, na, nb)
     res = s.select(s.cmp("lt", quad, 2.5), s.select(s.cmp("lt", quad, 1.5), s.select(s.cmp("lt", quad, 0.5), table[0], table[1]), table[2]), table[3])
-    ax = s.select(s.cmp("lt", x, 0.0), s.neg(x), x, "|x|")
+    ax = s.abs(x, "|x|")
     inf = _inf(s, fmt)
     nan = s.sub(inf, inf, "NaN")
     return s.select(s.cmp("le", ax, reduction_limit(fmt.name)), res, nan, f"{want}(x); NaN beyond the reduction's domain")
@@ -197,7 +197,7 @@ def _tanh(s: Seq, x: str, fmt: Format) -> str:
     with mp.workdps(50):
         one_at = fmt.round(float(mp.log(mp.mpf(2) ** (fmt.p + 3)) / 2))  # 1 - tanh < ulp(1)/4 beyond
     neg = s.cmp("lt", x, 0.0)
-    ax = s.select(neg, s.neg(x), x, "|x|")
+    ax = s.abs(x, "|x|")
     z = s.mul(x, x)
     small = s.add(x, s.mul(x, s.mul(z, s.horner(c, z, "tanh kernel"))), "tanh(x) = x + x*z*g(z)")
     e = _exp(s, s.mul(ax, 2.0), fmt, (2.0 * TANH_SMALL, 2.0 * one_at))  # used only for |x| in [TANH_SMALL, one_at]

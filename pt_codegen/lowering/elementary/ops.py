@@ -1,6 +1,7 @@
 """A tiny statement list of single IEEE operations, the form the elementary functions take.
 
-Every statement is one of ``+ - * /``, a negation, a comparison or a select (``c ? a : b``)
+Every statement is one of ``+ - * /``, a negation, an absolute value (the sign bit cleared:
+exact, C's ``fabs``), a comparison or a select (``c ? a : b``)
 over named values and constants; nothing else.  Such a list gives the same bits on every
 IEEE-754 machine that evaluates each operation in the declared format (C's
 ``FLT_EVAL_METHOD == 0``, no contraction into fused multiply-adds): that is what makes the
@@ -17,7 +18,7 @@ from typing import Union
 #: truth value) and ``select`` (truth value, value if true, value if false).
 ARITH = {"add": "+", "sub": "-", "mul": "*", "div": "/"}
 COMPARE = {"lt": "<", "le": "<=", "gt": ">", "ge": ">=", "eq": "=="}
-KINDS = frozenset(ARITH) | frozenset(COMPARE) | {"neg", "select"}
+KINDS = frozenset(ARITH) | frozenset(COMPARE) | {"neg", "abs", "select"}
 
 Operand = Union[str, float]  # a name, or a constant (exactly representable in the format)
 
@@ -66,6 +67,11 @@ class Seq:
 
     def neg(self, a: Operand, comment: str = "") -> str:
         return self._new("neg", (a,), comment)
+
+    def abs(self, a: Operand, comment: str = "") -> str:
+        """|a| with the sign bit cleared (|-0| = +0, |NaN| = NaN): one instruction on any FPU,
+        where ``a < 0 ? -a : a`` is a compare, a branch or blend, and a negation."""
+        return self._new("abs", (a,), comment)
 
     def cmp(self, kind: str, a: Operand, b: Operand, comment: str = "") -> str:
         if kind not in COMPARE:
