@@ -119,13 +119,11 @@ int fteso_csmc_exp_step(fteso_csmc_exp_state *st, const fteso_csmc_exp_params *p
     const double u_prev = st->u_prev;
     const double s_pred = st->s_pred;
     const double primed = st->primed;
-    const int params_ok = p->eta1 >= 1e-30 && p->eta1 <= 1e+30 && (p->eta2 >= 1e-30 && p->eta2 <= 1e+30) && (p->eta3 >= 1e-30 && p->eta3 <= 1e+30) && (p->alpha1 >= 1e-30 && p->alpha1 < 1.0) && (p->alpha2 >= 1e-30 && p->alpha2 < 1.0) && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30)) && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30)) && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30)) && (p->cc >= 1e-30 && p->cc <= 1e+30) && (p->k5 >= 1e-30 && p->k5 <= 1e+30) && (p->k6 >= 1e-30 && p->k6 <= 1e+30) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30); /* every parameter within its range (pt_codegen.lowering.paramcheck) */
+    const int params_ok = p->eta1 >= 1e-30 && p->eta1 <= 1e+30 && (p->eta2 >= 1e-30 && p->eta2 <= 1e+30) && (p->eta3 >= 1e-30 && p->eta3 <= 1e+30) && (p->alpha1 >= 1e-30 && p->alpha1 < 1.0) && (p->alpha2 >= 1e-30 && p->alpha2 < 1.0) && (p->cc >= 1e-30 && p->cc <= 1e+30) && (p->k5 >= 1e-30 && p->k5 <= 1e+30) && (p->k6 >= 1e-30 && p->k6 <= 1e+30) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30); /* every parameter the step reads within its range (pt_codegen.lowering.paramcheck) */
     int status = FTESO_CSMC_EXP_OK;
     if (params_ok) { /* parameters out of range: nothing is computed from them */
-        if (isfinite(y) && fabs(y) <= p->y_abs_max
-            && isfinite(xd) && fabs(xd) <= p->y_abs_max
-            && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max
-            && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+        if (fabs(y) <= p->y_abs_max && fabs(xd) <= p->y_abs_max && fabs(xd_dot) <= p->v_abs_max
+            && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
             const double e1 = y - xd; /* position tracking error x1 - xd */
             const double tmp0 = Ts * Ts;
             const double tmp1 = tmp0 * xd_ddot;
@@ -134,15 +132,17 @@ int fteso_csmc_exp_step(fteso_csmc_exp_state *st, const fteso_csmc_exp_params *p
             const double s = p->cc * e1 + e2; /* s_c = e2 + cc*e1, below (43) */
             const double delta = ((primed == 0.0) ? (0.0) : (s - s_pred)); /* prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample) */
             const double tmp2 = Ts * p->k6;
-            const int _t107 = delta > tmp2;
+            const int _t72 = delta > tmp2;
             double delta_in; /* the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess is cancelled */
-            if (_t107) {
+            if (_t72) {
                 delta_in = tmp2;
             } else {
                 delta_in = ((delta < -tmp2) ? (-tmp2) : (delta));
             }
             const double tmp3 = delta_in + s;
-            const double sigma_s = fmax(-1.0, fmin(1.0, inv_Ts * tmp3 / p->k6)); /* implicit sign(s+) of CSMC (43): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato) */
+            const double _t80 = inv_Ts * tmp3 / p->k6;
+            const double _t84 = ((_t80 < 1.0) ? (_t80) : (((1.0 == 1.0) ? (1.0) : (_t80))));
+            const double sigma_s = ((-1.0 < _t84) ? (_t84) : (((-1.0 == -1.0) ? (-1.0) : (_t84)))); /* implicit sign(s+) of CSMC (43): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato) */
             const double s_next = (tmp3 - sigma_s * tmp2) / (Ts * p->k5 + 1.0); /* s at t_k+1 with the emulated d~: backward Euler of the reaching law */
             const double s_target = s_next - delta; /* s to aim at: the backward-Euler value less the d~ the prediction misses */
             const double e1_free = Phi[0][0] * y + Phi[0][1] * xh2 + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp1 - xd; /* error at t_k+1 predicted with u = 0 (ZOH) */

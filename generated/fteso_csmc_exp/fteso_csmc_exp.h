@@ -27,11 +27,13 @@
  *                              advanced by the observer's model alone with that command
  *                              (no measurement; held if that is not finite either); the state stays usable.
  *   FTESO_CSMC_EXP_BAD_RESULT  2  the update would be non-finite: handled as BAD_INPUT.
- *   FTESO_CSMC_EXP_BAD_PARAMS  3  a member of p is outside its range (below): nothing is computed
- *                              from p; handled as BAD_INPUT, and time keeps advancing.
+ *   FTESO_CSMC_EXP_BAD_PARAMS  3  a member of p the step reads is outside its range (below): nothing
+ *                              is computed from p; handled as BAD_INPUT, and time keeps advancing.
  * On every rejected sample the outputs that were not computed (s, e1) are NaN.
- * Parameter ranges, checked by fteso_csmc_exp_check_params() and by every step (so a member written
- * directly is caught too): (eta1 >= 1.0e-30) & (eta1 <= 1.0e+30);
+ * Parameter ranges, checked by fteso_csmc_exp_check_params() and fteso_csmc_exp_init(), and by every
+ * step (so a member written directly is caught too)
+ * except xh1_0, xh2_0, dhat_0 (only init reads them):
+ *   (eta1 >= 1.0e-30) & (eta1 <= 1.0e+30);
  *   (eta2 >= 1.0e-30) & (eta2 <= 1.0e+30);
  *   (eta3 >= 1.0e-30) & (eta3 <= 1.0e+30);
  *   (alpha1 >= 1.0e-30) & (alpha1 < 1.0);

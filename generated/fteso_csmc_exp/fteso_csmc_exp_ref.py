@@ -228,13 +228,11 @@ def step(st, p, inp, out):
     u_prev = st.u_prev
     s_pred = st.s_pred
     primed = st.primed
-    params_ok = p.eta1 >= 1e-30 and p.eta1 <= 1e+30 and (p.eta2 >= 1e-30 and p.eta2 <= 1e+30) and (p.eta3 >= 1e-30 and p.eta3 <= 1e+30) and (p.alpha1 >= 1e-30 and p.alpha1 < 1.0) and (p.alpha2 >= 1e-30 and p.alpha2 < 1.0) and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30)) and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30)) and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30)) and (p.cc >= 1e-30 and p.cc <= 1e+30) and (p.k5 >= 1e-30 and p.k5 <= 1e+30) and (p.k6 >= 1e-30 and p.k6 <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30)  # every parameter within its range (pt_codegen.lowering.paramcheck)
+    params_ok = p.eta1 >= 1e-30 and p.eta1 <= 1e+30 and (p.eta2 >= 1e-30 and p.eta2 <= 1e+30) and (p.eta3 >= 1e-30 and p.eta3 <= 1e+30) and (p.alpha1 >= 1e-30 and p.alpha1 < 1.0) and (p.alpha2 >= 1e-30 and p.alpha2 < 1.0) and (p.cc >= 1e-30 and p.cc <= 1e+30) and (p.k5 >= 1e-30 and p.k5 <= 1e+30) and (p.k6 >= 1e-30 and p.k6 <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30)  # every parameter the step reads within its range (pt_codegen.lowering.paramcheck)
     status = OK
     if params_ok:  # parameters out of range: nothing is computed from them
-        if (math.isfinite(y) and math.fabs(y) <= p.y_abs_max
-                and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max
-                and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max
-                and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
+        if (math.fabs(y) <= p.y_abs_max and math.fabs(xd) <= p.y_abs_max
+                and math.fabs(xd_dot) <= p.v_abs_max and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
             e1 = y - xd  # position tracking error x1 - xd
             tmp0 = Ts * Ts
             tmp1 = tmp0 * xd_ddot
@@ -243,14 +241,16 @@ def step(st, p, inp, out):
             s = p.cc * e1 + e2  # s_c = e2 + cc*e1, below (43)
             delta = (0.0 if primed == 0.0 else s - s_pred)  # prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample)
             tmp2 = Ts * p.k6
-            _t107 = delta > tmp2
+            _t72 = delta > tmp2
             delta_in = None  # the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess is cancelled
-            if _t107:
+            if _t72:
                 delta_in = tmp2
             else:
                 delta_in = (-tmp2 if delta < -tmp2 else delta)
             tmp3 = delta_in + s
-            sigma_s = _fmax(-1.0, _fmin(1.0, _div(inv_Ts * tmp3, p.k6)))  # implicit sign(s+) of CSMC (43): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato)
+            _t80 = _div(inv_Ts * tmp3, p.k6)
+            _t84 = (_t80 if _t80 < 1.0 else (1.0 if 1.0 == 1.0 else _t80))
+            sigma_s = (_t84 if -1.0 < _t84 else (-1.0 if -1.0 == -1.0 else _t84))  # implicit sign(s+) of CSMC (43): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato)
             s_next = _div(tmp3 - sigma_s * tmp2, Ts * p.k5 + 1.0)  # s at t_k+1 with the emulated d~: backward Euler of the reaching law
             s_target = s_next - delta  # s to aim at: the backward-Euler value less the d~ the prediction misses
             e1_free = Phi[0][0] * y + Phi[0][1] * xh2 + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp1 - xd  # error at t_k+1 predicted with u = 0 (ZOH)

@@ -29,13 +29,15 @@
  *                              (no measurement; held if that is not finite either); time
  *                              advances; the state stays usable.
  *   PTESO_PTSMC_EXP_BAD_RESULT  2  the update would be non-finite: handled as BAD_INPUT.
- *   PTESO_PTSMC_EXP_BAD_PARAMS  3  a member of p is outside its range (below): nothing is computed
- *                              from p; handled as BAD_INPUT, and time keeps advancing.
+ *   PTESO_PTSMC_EXP_BAD_PARAMS  3  a member of p the step reads is outside its range (below): nothing
+ *                              is computed from p; handled as BAD_INPUT, and time keeps advancing.
  * On every rejected sample the outputs that were not computed (s, e1, rho) are NaN.
- * Parameter ranges, checked by pteso_ptsmc_exp_check_params() and by every step (so a member written
- * directly is caught too): (rho0 >= 1.0e-30) & (rho0 <= 1.0e+30);
+ * Parameter ranges, checked by pteso_ptsmc_exp_check_params() and pteso_ptsmc_exp_init(), and by every
+ * step (so a member written directly is caught too)
+ * except xh1_0, xh2_0, dhat_0 (only init reads them):
+ *   (rho0 >= 1.0e-30) & (rho0 <= 1.0e+30);
  *   (mu1 >= 1.0e-30) & (mu1 < 1.0);
- *   (T1 >= 1.0e-30) & (T1 <= 1.0e+30);
+ *   (T1 >= 0.0001) & (T1 <= 429496.7295);
  *   (xh1_0 >= -1.0e+30) & (xh1_0 <= 1.0e+30) & (Eq(xh1_0, 0) | (Abs(xh1_0) >= 1.0e-30));
  *   (xh2_0 >= -1.0e+30) & (xh2_0 <= 1.0e+30) & (Eq(xh2_0, 0) | (Abs(xh2_0) >= 1.0e-30));
  *   (dhat_0 >= -1.0e+30) & (dhat_0 <= 1.0e+30) & (Eq(dhat_0, 0) | (Abs(dhat_0) >= 1.0e-30));
@@ -45,16 +47,14 @@
  *   (k1 >= 1.0e-30) & (k1 <= 1.0e+30);
  *   (k2 >= 1.0e-30) & (k2 <= 1.0e+30);
  *   (mu2 >= 1.0e-30) & (mu2 < 1.0);
- *   (T2 >= 1.0e-30) & (T2 <= 1.0e+30);
+ *   (T2 >= 0.0001) & (T2 <= 429496.7295);
  *   (u_min >= -1.0e+30) & (u_min <= 1.0e+30) & (Eq(u_min, 0) | (Abs(u_min) >= 1.0e-30));
  *   (u_max >= -1.0e+30) & (u_max <= 1.0e+30) & (Eq(u_max, 0) | (Abs(u_max) >= 1.0e-30));
  *   (y_abs_max >= 1.0e-30) & (y_abs_max <= 1.0e+30);
  *   (v_abs_max >= 1.0e-30) & (v_abs_max <= 1.0e+30);
  *   (a_abs_max >= 1.0e-30) & (a_abs_max <= 1.0e+30);
  *   u_min < u_max;
- *   T1 < T2;
- *   (T1 >= 0.0001) & (T1 <= 429496.7295);
- *   (T2 >= 0.0001) & (T2 <= 429496.7295).
+ *   T1 < T2.
  * Input bounds, members of the params struct: |y|, |xd| <= y_abs_max; |xd_dot| <= v_abs_max; |xd_ddot| <= a_abs_max.
  *
  * Required compiler flags: -std=c99 -ffp-contract=off, and never -ffast-math or -ffinite-math-only.  The checks above rely on IEEE

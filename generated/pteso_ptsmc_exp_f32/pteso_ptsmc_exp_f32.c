@@ -64,20 +64,19 @@ int pteso_ptsmc_exp_f32_check_params(const pteso_ptsmc_exp_f32_params *p)
 {
     int status = PTESO_PTSMC_EXP_F32_BAD_PARAMS;
     if (p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f)
-        && (p->T1 >= 1e-30f && p->T1 <= 1e+30f)
+        && (p->T1 >= 0.0001f && p->T1 <= 429496.72f)
         && (p->xh1_0 >= -1e+30f && p->xh1_0 <= 1e+30f && (p->xh1_0 == 0.0f || fabsf(p->xh1_0) >= 1e-30f))
         && (p->xh2_0 >= -1e+30f && p->xh2_0 <= 1e+30f && (p->xh2_0 == 0.0f || fabsf(p->xh2_0) >= 1e-30f))
         && (p->dhat_0 >= -1e+30f && p->dhat_0 <= 1e+30f && (p->dhat_0 == 0.0f || fabsf(p->dhat_0) >= 1e-30f))
         && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f)
         && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f)
         && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f)
-        && (p->T2 >= 1e-30f && p->T2 <= 1e+30f)
+        && (p->T2 >= 0.0001f && p->T2 <= 429496.72f)
         && (p->u_min >= -1e+30f && p->u_min <= 1e+30f && (p->u_min == 0.0f || fabsf(p->u_min) >= 1e-30f))
         && (p->u_max >= -1e+30f && p->u_max <= 1e+30f && (p->u_max == 0.0f || fabsf(p->u_max) >= 1e-30f))
         && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f)
         && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f)
-        && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->u_min < p->u_max && p->T1 < p->T2
-        && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f)) { /* every parameter within its range */
+        && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->u_min < p->u_max && p->T1 < p->T2) { /* every parameter within its range */
         status = PTESO_PTSMC_EXP_F32_OK;
     }
     return status;
@@ -96,24 +95,24 @@ int pteso_ptsmc_exp_f32_init(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
 {
     int status = PTESO_PTSMC_EXP_F32_OK;
     if (p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f)
-        && (p->T1 >= 1e-30f && p->T1 <= 1e+30f)
+        && (p->T1 >= 0.0001f && p->T1 <= 429496.72f)
         && (p->xh1_0 >= -1e+30f && p->xh1_0 <= 1e+30f && (p->xh1_0 == 0.0f || fabsf(p->xh1_0) >= 1e-30f))
         && (p->xh2_0 >= -1e+30f && p->xh2_0 <= 1e+30f && (p->xh2_0 == 0.0f || fabsf(p->xh2_0) >= 1e-30f))
         && (p->dhat_0 >= -1e+30f && p->dhat_0 <= 1e+30f && (p->dhat_0 == 0.0f || fabsf(p->dhat_0) >= 1e-30f))
         && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f)
         && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f)
         && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f)
-        && (p->T2 >= 1e-30f && p->T2 <= 1e+30f)
+        && (p->T2 >= 0.0001f && p->T2 <= 429496.72f)
         && (p->u_min >= -1e+30f && p->u_min <= 1e+30f && (p->u_min == 0.0f || fabsf(p->u_min) >= 1e-30f))
         && (p->u_max >= -1e+30f && p->u_max <= 1e+30f && (p->u_max == 0.0f || fabsf(p->u_max) >= 1e-30f))
         && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f)
         && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f)
-        && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->u_min < p->u_max && p->T1 < p->T2
-        && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f)) { /* parameters out of range: start from the design's own values */
+        && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->u_min < p->u_max && p->T1 < p->T2) { /* parameters out of range: start from the design's own values */
         st->xh1 = p->xh1_0;
         st->xh2 = p->xh2_0;
         st->xh3 = p->dhat_0;
-        st->u_prev = fminf(p->u_max, fmaxf(0.0f, p->u_min));
+        const float _t104 = ((0.0f < p->u_min) ? (p->u_min) : (((0.0f == 0.0f) ? (0.0f) : (p->u_min))));
+        st->u_prev = ((_t104 < p->u_max) ? (_t104) : (((p->u_max == p->u_max) ? (p->u_max) : (_t104))));
         st->gain_rho = 0.0f;
         st->gain_L1 = 0.0f;
         st->gain_L2 = 0.0f;
@@ -150,13 +149,11 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
     const uint32_t tick = st->tick;
     const float s_pred = st->s_pred;
     const float t = ((float)tick) / rate; /* time t_k = k/rate, correctly rounded: t_k = T exactly when T is on the sample grid */
-    const int params_ok = p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f) && (p->T1 >= 1e-30f && p->T1 <= 1e+30f) && (p->xh1_0 >= -1e+30f && p->xh1_0 <= 1e+30f && (p->xh1_0 == 0.0f || fabsf(p->xh1_0) >= 1e-30f)) && (p->xh2_0 >= -1e+30f && p->xh2_0 <= 1e+30f && (p->xh2_0 == 0.0f || fabsf(p->xh2_0) >= 1e-30f)) && (p->dhat_0 >= -1e+30f && p->dhat_0 <= 1e+30f && (p->dhat_0 == 0.0f || fabsf(p->dhat_0) >= 1e-30f)) && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f) && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f) && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f) && (p->T2 >= 1e-30f && p->T2 <= 1e+30f) && (p->u_min >= -1e+30f && p->u_min <= 1e+30f && (p->u_min == 0.0f || fabsf(p->u_min) >= 1e-30f)) && (p->u_max >= -1e+30f && p->u_max <= 1e+30f && (p->u_max == 0.0f || fabsf(p->u_max) >= 1e-30f)) && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f) && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f) && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->u_min < p->u_max && p->T1 < p->T2 && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f); /* every parameter within its range (pt_codegen.lowering.paramcheck) */
+    const int params_ok = p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f) && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f) && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f) && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f) && (p->u_min >= -1e+30f && p->u_min <= 1e+30f && (p->u_min == 0.0f || fabsf(p->u_min) >= 1e-30f)) && (p->u_max >= -1e+30f && p->u_max <= 1e+30f && (p->u_max == 0.0f || fabsf(p->u_max) >= 1e-30f)) && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f) && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f) && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->u_min < p->u_max && p->T1 < p->T2; /* every parameter the step reads within its range (pt_codegen.lowering.paramcheck) */
     int status = PTESO_PTSMC_EXP_F32_OK;
     if (params_ok) { /* parameters out of range: nothing is computed from them */
-        if (isfinite(y) && fabsf(y) <= p->y_abs_max
-            && isfinite(xd) && fabsf(xd) <= p->y_abs_max
-            && isfinite(xd_dot) && fabsf(xd_dot) <= p->v_abs_max
-            && isfinite(xd_ddot) && fabsf(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+        if (fabsf(y) <= p->y_abs_max && fabsf(xd) <= p->y_abs_max && fabsf(xd_dot) <= p->v_abs_max
+            && fabsf(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
             const float Gamma1 = ((p->T1 > t) ? (1.0f / (p->T1 + p->mu1 - t)) : (1.0f / p->mu1)); /* Gamma_1(t), Definition 2, eq. (4) with T1, mu1 */
             const float rho = Gamma1 * p->rho0; /* rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2) */
             float L1, L2, L3;
@@ -165,152 +162,152 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
                 L2 = st->gain_L2;
                 L3 = st->gain_L3;
             } else {
-                const float _t138 = rho * root_r1;
-                const float _t141 = _t138 * 1.442695f + 12582912.0f - 12582912.0f;
-                const float _t145 = _t138 - _t141 * 0.69311523f - _t141 * 3.1946183e-05f;
-                const float _t156 = _t145 + _t145 * _t145 * ((((0.0013926927f * _t145 + 0.008363774f) * _t145 + 0.04166655f) * _t145 + 0.16666573f) * _t145 + 0.5f);
-                const int _t225 = _t141 == 0.0f;
-                float _t226;
-                if (_t225) {
-                    _t226 = _t156;
+                const float _t95 = rho * root_r1;
+                const float _t98 = _t95 * 1.442695f + 12582912.0f - 12582912.0f;
+                const float _t102 = _t95 - _t98 * 0.69311523f - _t98 * 3.1946183e-05f;
+                const float _t113 = _t102 + _t102 * _t102 * ((((0.0013926927f * _t102 + 0.008363774f) * _t102 + 0.04166655f) * _t102 + 0.16666573f) * _t102 + 0.5f);
+                const int _t181 = _t98 == 0.0f;
+                float _t182;
+                if (_t181) {
+                    _t182 = _t113;
                 } else {
-                    const int _t216 = _t141 == 1.0f;
-                    float _t224;
-                    if (_t216) {
-                        _t224 = _t156 * 2.0f + 1.0f;
+                    const int _t172 = _t98 == 1.0f;
+                    float _t180;
+                    if (_t172) {
+                        _t180 = _t113 * 2.0f + 1.0f;
                     } else {
-                        const int _t219 = _t141 == -1.0f;
-                        float _t223;
-                        if (_t219) {
-                            _t223 = _t156 * 0.5f - 0.5f;
+                        const int _t175 = _t98 == -1.0f;
+                        float _t179;
+                        if (_t175) {
+                            _t179 = _t113 * 0.5f - 0.5f;
                         } else {
-                            const int _t213 = _t138 > 88.72283f;
-                            float _t215;
-                            if (_t213) {
-                                _t215 = 1.7014118e+38f * 1.7014118e+38f;
+                            const int _t169 = _t95 > 88.72283f;
+                            float _t171;
+                            if (_t169) {
+                                _t171 = 1.7014118e+38f * 1.7014118e+38f;
                             } else {
-                                const int _t211 = _t138 < -103.972084f;
-                                float _t212;
-                                if (_t211) {
-                                    _t212 = 0.0f;
+                                const int _t167 = _t95 < -103.972084f;
+                                float _t168;
+                                if (_t167) {
+                                    _t168 = 0.0f;
                                 } else {
-                                    const int _t158 = _t141 > 127.0f;
-                                    const int _t159 = _t141 < -64.0f;
-                                    const float _t165 = ((_t158) ? (_t141 - 1.0f) : (((_t159) ? (_t141 + 64.0f) : (_t141))));
-                                    const int _t166 = _t165 < 0.0f;
-                                    const float _t168 = ((_t166) ? (-_t165) : (_t165));
-                                    const int _t169 = _t168 >= 64.0f;
-                                    const float _t172 = ((_t169) ? (1.0f * ((_t166) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-                                    const float _t174 = ((_t169) ? (_t168 - 64.0f) : (_t168));
-                                    const int _t175 = _t174 >= 32.0f;
-                                    const float _t178 = ((_t175) ? (_t172 * ((_t166) ? (2.3283064e-10f) : (4294967300.0f))) : (_t172));
-                                    const float _t180 = ((_t175) ? (_t174 - 32.0f) : (_t174));
-                                    const int _t181 = _t180 >= 16.0f;
-                                    const float _t184 = ((_t181) ? (_t178 * ((_t166) ? (1.5258789e-05f) : (65536.0f))) : (_t178));
-                                    const float _t186 = ((_t181) ? (_t180 - 16.0f) : (_t180));
-                                    const int _t187 = _t186 >= 8.0f;
-                                    const float _t190 = ((_t187) ? (_t184 * ((_t166) ? (0.00390625f) : (256.0f))) : (_t184));
-                                    const float _t192 = ((_t187) ? (_t186 - 8.0f) : (_t186));
-                                    const int _t193 = _t192 >= 4.0f;
-                                    const float _t196 = ((_t193) ? (_t190 * ((_t166) ? (0.0625f) : (16.0f))) : (_t190));
-                                    const float _t198 = ((_t193) ? (_t192 - 4.0f) : (_t192));
-                                    const int _t199 = _t198 >= 2.0f;
-                                    const float _t202 = ((_t199) ? (_t196 * ((_t166) ? (0.25f) : (4.0f))) : (_t196));
-                                    _t212 = (1.0f + _t156) * ((_t158) ? (2.0f) : (((_t159) ? (5.421011e-20f) : (1.0f)))) * ((((_t199) ? (_t198 - 2.0f) : (_t198)) >= 1.0f) ? (_t202 * ((_t166) ? (0.5f) : (2.0f))) : (_t202));
+                                    const int _t115 = _t98 > 127.0f;
+                                    const int _t116 = _t98 < -64.0f;
+                                    const float _t122 = ((_t115) ? (_t98 - 1.0f) : (((_t116) ? (_t98 + 64.0f) : (_t98))));
+                                    const int _t123 = _t122 < 0.0f;
+                                    const float _t124 = fabsf(_t122);
+                                    const int _t125 = _t124 >= 64.0f;
+                                    const float _t128 = ((_t125) ? (1.0f * ((_t123) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+                                    const float _t130 = ((_t125) ? (_t124 - 64.0f) : (_t124));
+                                    const int _t131 = _t130 >= 32.0f;
+                                    const float _t134 = ((_t131) ? (_t128 * ((_t123) ? (2.3283064e-10f) : (4294967300.0f))) : (_t128));
+                                    const float _t136 = ((_t131) ? (_t130 - 32.0f) : (_t130));
+                                    const int _t137 = _t136 >= 16.0f;
+                                    const float _t140 = ((_t137) ? (_t134 * ((_t123) ? (1.5258789e-05f) : (65536.0f))) : (_t134));
+                                    const float _t142 = ((_t137) ? (_t136 - 16.0f) : (_t136));
+                                    const int _t143 = _t142 >= 8.0f;
+                                    const float _t146 = ((_t143) ? (_t140 * ((_t123) ? (0.00390625f) : (256.0f))) : (_t140));
+                                    const float _t148 = ((_t143) ? (_t142 - 8.0f) : (_t142));
+                                    const int _t149 = _t148 >= 4.0f;
+                                    const float _t152 = ((_t149) ? (_t146 * ((_t123) ? (0.0625f) : (16.0f))) : (_t146));
+                                    const float _t154 = ((_t149) ? (_t148 - 4.0f) : (_t148));
+                                    const int _t155 = _t154 >= 2.0f;
+                                    const float _t158 = ((_t155) ? (_t152 * ((_t123) ? (0.25f) : (4.0f))) : (_t152));
+                                    _t168 = (1.0f + _t113) * ((_t115) ? (2.0f) : (((_t116) ? (5.421011e-20f) : (1.0f)))) * ((((_t155) ? (_t154 - 2.0f) : (_t154)) >= 1.0f) ? (_t158 * ((_t123) ? (0.5f) : (2.0f))) : (_t158));
                                 }
-                                _t215 = _t212;
+                                _t171 = _t168;
                             }
-                            _t223 = _t215 - 1.0f;
+                            _t179 = _t171 - 1.0f;
                         }
-                        _t224 = _t223;
+                        _t180 = _t179;
                     }
-                    _t226 = _t224;
+                    _t182 = _t180;
                 }
-                const float zq1 = -_t226; /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
-                const float _t228 = rho * root_a1;
-                const float _t231 = _t228 * 1.442695f + 12582912.0f - 12582912.0f;
-                const float _t235 = _t228 - _t231 * 0.69311523f - _t231 * 3.1946183e-05f;
-                const float _t246 = _t235 + _t235 * _t235 * ((((0.0013926927f * _t235 + 0.008363774f) * _t235 + 0.04166655f) * _t235 + 0.16666573f) * _t235 + 0.5f);
-                const int _t315 = _t231 == 0.0f;
+                const float zq1 = -_t182; /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
+                const float _t184 = rho * root_a1;
+                const float _t187 = _t184 * 1.442695f + 12582912.0f - 12582912.0f;
+                const float _t191 = _t184 - _t187 * 0.69311523f - _t187 * 3.1946183e-05f;
+                const float _t202 = _t191 + _t191 * _t191 * ((((0.0013926927f * _t191 + 0.008363774f) * _t191 + 0.04166655f) * _t191 + 0.16666573f) * _t191 + 0.5f);
+                const int _t270 = _t187 == 0.0f;
                 float zem1; /* m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta) */
-                if (_t315) {
-                    zem1 = _t246;
+                if (_t270) {
+                    zem1 = _t202;
                 } else {
-                    const int _t306 = _t231 == 1.0f;
-                    float _t314;
-                    if (_t306) {
-                        _t314 = _t246 * 2.0f + 1.0f;
+                    const int _t261 = _t187 == 1.0f;
+                    float _t269;
+                    if (_t261) {
+                        _t269 = _t202 * 2.0f + 1.0f;
                     } else {
-                        const int _t309 = _t231 == -1.0f;
-                        float _t313;
-                        if (_t309) {
-                            _t313 = _t246 * 0.5f - 0.5f;
+                        const int _t264 = _t187 == -1.0f;
+                        float _t268;
+                        if (_t264) {
+                            _t268 = _t202 * 0.5f - 0.5f;
                         } else {
-                            const int _t303 = _t228 > 88.72283f;
-                            float _t305;
-                            if (_t303) {
-                                _t305 = 1.7014118e+38f * 1.7014118e+38f;
+                            const int _t258 = _t184 > 88.72283f;
+                            float _t260;
+                            if (_t258) {
+                                _t260 = 1.7014118e+38f * 1.7014118e+38f;
                             } else {
-                                const int _t301 = _t228 < -103.972084f;
-                                float _t302;
-                                if (_t301) {
-                                    _t302 = 0.0f;
+                                const int _t256 = _t184 < -103.972084f;
+                                float _t257;
+                                if (_t256) {
+                                    _t257 = 0.0f;
                                 } else {
-                                    const int _t248 = _t231 > 127.0f;
-                                    const int _t249 = _t231 < -64.0f;
-                                    const float _t255 = ((_t248) ? (_t231 - 1.0f) : (((_t249) ? (_t231 + 64.0f) : (_t231))));
-                                    const int _t256 = _t255 < 0.0f;
-                                    const float _t258 = ((_t256) ? (-_t255) : (_t255));
-                                    const int _t259 = _t258 >= 64.0f;
-                                    const float _t262 = ((_t259) ? (1.0f * ((_t256) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-                                    const float _t264 = ((_t259) ? (_t258 - 64.0f) : (_t258));
-                                    const int _t265 = _t264 >= 32.0f;
-                                    const float _t268 = ((_t265) ? (_t262 * ((_t256) ? (2.3283064e-10f) : (4294967300.0f))) : (_t262));
-                                    const float _t270 = ((_t265) ? (_t264 - 32.0f) : (_t264));
-                                    const int _t271 = _t270 >= 16.0f;
-                                    const float _t274 = ((_t271) ? (_t268 * ((_t256) ? (1.5258789e-05f) : (65536.0f))) : (_t268));
-                                    const float _t276 = ((_t271) ? (_t270 - 16.0f) : (_t270));
-                                    const int _t277 = _t276 >= 8.0f;
-                                    const float _t280 = ((_t277) ? (_t274 * ((_t256) ? (0.00390625f) : (256.0f))) : (_t274));
-                                    const float _t282 = ((_t277) ? (_t276 - 8.0f) : (_t276));
-                                    const int _t283 = _t282 >= 4.0f;
-                                    const float _t286 = ((_t283) ? (_t280 * ((_t256) ? (0.0625f) : (16.0f))) : (_t280));
-                                    const float _t288 = ((_t283) ? (_t282 - 4.0f) : (_t282));
-                                    const int _t289 = _t288 >= 2.0f;
-                                    const float _t292 = ((_t289) ? (_t286 * ((_t256) ? (0.25f) : (4.0f))) : (_t286));
-                                    _t302 = (1.0f + _t246) * ((_t248) ? (2.0f) : (((_t249) ? (5.421011e-20f) : (1.0f)))) * ((((_t289) ? (_t288 - 2.0f) : (_t288)) >= 1.0f) ? (_t292 * ((_t256) ? (0.5f) : (2.0f))) : (_t292));
+                                    const int _t204 = _t187 > 127.0f;
+                                    const int _t205 = _t187 < -64.0f;
+                                    const float _t211 = ((_t204) ? (_t187 - 1.0f) : (((_t205) ? (_t187 + 64.0f) : (_t187))));
+                                    const int _t212 = _t211 < 0.0f;
+                                    const float _t213 = fabsf(_t211);
+                                    const int _t214 = _t213 >= 64.0f;
+                                    const float _t217 = ((_t214) ? (1.0f * ((_t212) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+                                    const float _t219 = ((_t214) ? (_t213 - 64.0f) : (_t213));
+                                    const int _t220 = _t219 >= 32.0f;
+                                    const float _t223 = ((_t220) ? (_t217 * ((_t212) ? (2.3283064e-10f) : (4294967300.0f))) : (_t217));
+                                    const float _t225 = ((_t220) ? (_t219 - 32.0f) : (_t219));
+                                    const int _t226 = _t225 >= 16.0f;
+                                    const float _t229 = ((_t226) ? (_t223 * ((_t212) ? (1.5258789e-05f) : (65536.0f))) : (_t223));
+                                    const float _t231 = ((_t226) ? (_t225 - 16.0f) : (_t225));
+                                    const int _t232 = _t231 >= 8.0f;
+                                    const float _t235 = ((_t232) ? (_t229 * ((_t212) ? (0.00390625f) : (256.0f))) : (_t229));
+                                    const float _t237 = ((_t232) ? (_t231 - 8.0f) : (_t231));
+                                    const int _t238 = _t237 >= 4.0f;
+                                    const float _t241 = ((_t238) ? (_t235 * ((_t212) ? (0.0625f) : (16.0f))) : (_t235));
+                                    const float _t243 = ((_t238) ? (_t237 - 4.0f) : (_t237));
+                                    const int _t244 = _t243 >= 2.0f;
+                                    const float _t247 = ((_t244) ? (_t241 * ((_t212) ? (0.25f) : (4.0f))) : (_t241));
+                                    _t257 = (1.0f + _t202) * ((_t204) ? (2.0f) : (((_t205) ? (5.421011e-20f) : (1.0f)))) * ((((_t244) ? (_t243 - 2.0f) : (_t243)) >= 1.0f) ? (_t247 * ((_t212) ? (0.5f) : (2.0f))) : (_t247));
                                 }
-                                _t305 = _t302;
+                                _t260 = _t257;
                             }
-                            _t313 = _t305 - 1.0f;
+                            _t268 = _t260 - 1.0f;
                         }
-                        _t314 = _t313;
+                        _t269 = _t268;
                     }
-                    zem1 = _t314;
+                    zem1 = _t269;
                 }
-                const float _t317 = rho * root_h1;
-                const int _t369 = ((_t317 < 0.0f) ? (-_t317) : (_t317)) <= 6432.411f;
+                const float _t272 = rho * root_h1;
+                const int _t322 = fabsf(_t272) <= 6432.411f;
                 float zsh1; /* sin(theta/2), theta = beta_i*Ts*rho */
-                if (_t369) {
-                    const float _t320 = _t317 * 0.63661975f + 12582912.0f - 12582912.0f;
-                    const float _t328 = _t317 - _t320 * 1.5708008f - _t320 * -4.4535846e-06f - _t320 * -8.706138e-10f - _t320 * 6.223372e-14f;
-                    const float _t329 = _t320 * 0.25f;
-                    const float _t331 = _t329 + 12582912.0f - 12582912.0f;
-                    const float _t336 = _t320 - ((_t331 > _t329) ? (_t331 - 1.0f) : (_t331)) * 4.0f;
-                    const float _t337 = _t328 * _t328;
-                    const float _t346 = 1.0f - _t337 * 0.5f + _t337 * _t337 * ((2.453775e-05f * _t337 - 0.0013888255f) * _t337 + 0.041666664f);
-                    const int _t358 = _t336 < 2.5f;
-                    float _t363;
-                    if (_t358) {
-                        const float _t355 = _t328 + _t328 * (_t337 * (((2.7237577e-06f * _t337 - 0.0001983999f) * _t337 + 0.008333332f) * _t337 - 0.16666667f));
-                        _t363 = ((_t336 < 1.5f) ? (((_t336 < 0.5f) ? (_t355) : (_t346))) : (-_t355));
+                if (_t322) {
+                    const float _t275 = _t272 * 0.63661975f + 12582912.0f - 12582912.0f;
+                    const float _t283 = _t272 - _t275 * 1.5708008f - _t275 * -4.4535846e-06f - _t275 * -8.706138e-10f - _t275 * 6.223372e-14f;
+                    const float _t284 = _t275 * 0.25f;
+                    const float _t286 = _t284 + 12582912.0f - 12582912.0f;
+                    const float _t291 = _t275 - ((_t286 > _t284) ? (_t286 - 1.0f) : (_t286)) * 4.0f;
+                    const float _t292 = _t283 * _t283;
+                    const float _t301 = 1.0f - _t292 * 0.5f + _t292 * _t292 * ((2.453775e-05f * _t292 - 0.0013888255f) * _t292 + 0.041666664f);
+                    const int _t313 = _t291 < 2.5f;
+                    float _t318;
+                    if (_t313) {
+                        const float _t310 = _t283 + _t283 * (_t292 * (((2.7237577e-06f * _t292 - 0.0001983999f) * _t292 + 0.008333332f) * _t292 - 0.16666667f));
+                        _t318 = ((_t291 < 1.5f) ? (((_t291 < 0.5f) ? (_t310) : (_t301))) : (-_t310));
                     } else {
-                        _t363 = -_t346;
+                        _t318 = -_t301;
                     }
-                    zsh1 = _t363;
+                    zsh1 = _t318;
                 } else {
-                    const float _t367 = 1.7014118e+38f * 1.7014118e+38f;
-                    zsh1 = _t367 - _t367;
+                    const float _t320 = 1.7014118e+38f * 1.7014118e+38f;
+                    zsh1 = _t320 - _t320;
                 }
                 const float zg1 = zsh1 * zsh1 * (4.0f * zem1 + 4.0f); /* 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta)) */
                 const float zb1 = zg1 - 2.0f * zem1; /* q coefficient of the pair: 2*(1 - m*cos(theta)) > 0 */
@@ -357,9 +354,9 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
             const float q2 = Phi[1][0] * y - Ts * xd_ddot + tmp4 - xd_dot;
             const float h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
             const float tmp5 = h * p->k2;
-            const int _t460 = delta > tmp5;
+            const int _t413 = delta > tmp5;
             float delta_in; /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
-            if (_t460) {
+            if (_t413) {
                 delta_in = tmp5;
             } else {
                 delta_in = ((delta < -tmp5) ? (-tmp5) : (delta));
@@ -369,210 +366,212 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
             const float tmp7 = 1.0f / p->k0;
             const float tmp8 = h * p->k1 + 1.0f;
             const float tmp9 = fabsf(r_be);
-            const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * fmaxf((tmp9 - tmp5) / tmp8, tmp9 / (h * (p->k1 + p->k2 * tmp7) + 1.0f)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
-            const float _t484 = tmp7 * z_0;
-            const int _t485 = _t484 < 0.0f;
-            const float _t487 = ((_t485) ? (-_t484) : (_t484));
-            const int _t554 = _t487 < 0.5625f;
+            const float _t429 = (tmp9 - tmp5) / tmp8;
+            const float _t434 = tmp9 / (h * (p->k1 + p->k2 * tmp7) + 1.0f);
+            const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * ((_t429 < _t434) ? (_t434) : (((_t429 == _t429) ? (_t429) : (_t434)))); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
+            const float _t440 = tmp7 * z_0;
+            const float _t442 = fabsf(_t440);
+            const int _t509 = _t442 < 0.5625f;
             float tmp10;
-            if (_t554) {
-                const float _t488 = _t484 * _t484;
-                tmp10 = _t484 + _t484 * (_t488 * (((((0.0024788957f * _t488 - 0.0084929885f) * _t488 + 0.021810347f) * _t488 - 0.053963907f) * _t488 + 0.13333322f) * _t488 - 0.33333334f));
+            if (_t509) {
+                const float _t443 = _t440 * _t440;
+                tmp10 = _t440 + _t440 * (_t443 * (((((0.0024788957f * _t443 - 0.0084929885f) * _t443 + 0.021810347f) * _t443 - 0.053963907f) * _t443 + 0.13333322f) * _t443 - 0.33333334f));
             } else {
-                const int _t555 = _t487 <= 9.357487f;
-                float _t556;
-                if (_t555) {
-                    const float _t502 = _t487 * 2.0f;
-                    const float _t505 = _t502 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t509 = _t502 - _t505 * 0.69311523f - _t505 * 3.1946183e-05f;
-                    const int _t522 = _t505 >= 16.0f;
-                    const float _t524 = ((_t522) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t526 = ((_t522) ? (_t505 - 16.0f) : (_t505));
-                    const int _t527 = _t526 >= 8.0f;
-                    const float _t529 = ((_t527) ? (_t524 * 256.0f) : (_t524));
-                    const float _t531 = ((_t527) ? (_t526 - 8.0f) : (_t526));
-                    const int _t532 = _t531 >= 4.0f;
-                    const float _t534 = ((_t532) ? (_t529 * 16.0f) : (_t529));
-                    const float _t536 = ((_t532) ? (_t531 - 4.0f) : (_t531));
-                    const int _t537 = _t536 >= 2.0f;
-                    const float _t539 = ((_t537) ? (_t534 * 4.0f) : (_t534));
-                    const float _t548 = 1.0f - 2.0f / ((1.0f + (_t509 + _t509 * _t509 * ((((0.0013926927f * _t509 + 0.008363774f) * _t509 + 0.04166655f) * _t509 + 0.16666573f) * _t509 + 0.5f))) * ((((_t537) ? (_t536 - 2.0f) : (_t536)) >= 1.0f) ? (_t539 * 2.0f) : (_t539)) + 1.0f);
-                    _t556 = ((_t485) ? (-_t548) : (_t548));
+                const int _t441 = _t440 < 0.0f;
+                const int _t510 = _t442 <= 9.357487f;
+                float _t511;
+                if (_t510) {
+                    const float _t457 = _t442 * 2.0f;
+                    const float _t460 = _t457 * 1.442695f + 12582912.0f - 12582912.0f;
+                    const float _t464 = _t457 - _t460 * 0.69311523f - _t460 * 3.1946183e-05f;
+                    const int _t477 = _t460 >= 16.0f;
+                    const float _t479 = ((_t477) ? (1.0f * 65536.0f) : (1.0f));
+                    const float _t481 = ((_t477) ? (_t460 - 16.0f) : (_t460));
+                    const int _t482 = _t481 >= 8.0f;
+                    const float _t484 = ((_t482) ? (_t479 * 256.0f) : (_t479));
+                    const float _t486 = ((_t482) ? (_t481 - 8.0f) : (_t481));
+                    const int _t487 = _t486 >= 4.0f;
+                    const float _t489 = ((_t487) ? (_t484 * 16.0f) : (_t484));
+                    const float _t491 = ((_t487) ? (_t486 - 4.0f) : (_t486));
+                    const int _t492 = _t491 >= 2.0f;
+                    const float _t494 = ((_t492) ? (_t489 * 4.0f) : (_t489));
+                    const float _t503 = 1.0f - 2.0f / ((1.0f + (_t464 + _t464 * _t464 * ((((0.0013926927f * _t464 + 0.008363774f) * _t464 + 0.04166655f) * _t464 + 0.16666573f) * _t464 + 0.5f))) * ((((_t492) ? (_t491 - 2.0f) : (_t491)) >= 1.0f) ? (_t494 * 2.0f) : (_t494)) + 1.0f);
+                    _t511 = ((_t441) ? (-_t503) : (_t503));
                 } else {
-                    _t556 = ((_t487 > 9.357487f) ? (((_t485) ? (-1.0f) : (1.0f))) : (_t487));
+                    _t511 = ((_t442 > 9.357487f) ? (((_t441) ? (-1.0f) : (1.0f))) : (_t442));
                 }
-                tmp10 = _t556;
+                tmp10 = _t511;
             }
             const float tmp11 = tmp5 * tmp7;
             const float z_1 = z_0 - (h * p->k2 * tmp10 - tmp6 + tmp8 * z_0) / (tmp11 * (1.0f - tmp10 * tmp10) + tmp8); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t570 = tmp7 * z_1;
-            const int _t571 = _t570 < 0.0f;
-            const float _t573 = ((_t571) ? (-_t570) : (_t570));
-            const int _t640 = _t573 < 0.5625f;
+            const float _t525 = tmp7 * z_1;
+            const float _t527 = fabsf(_t525);
+            const int _t594 = _t527 < 0.5625f;
             float tmp12;
-            if (_t640) {
-                const float _t574 = _t570 * _t570;
-                tmp12 = _t570 + _t570 * (_t574 * (((((0.0024788957f * _t574 - 0.0084929885f) * _t574 + 0.021810347f) * _t574 - 0.053963907f) * _t574 + 0.13333322f) * _t574 - 0.33333334f));
+            if (_t594) {
+                const float _t528 = _t525 * _t525;
+                tmp12 = _t525 + _t525 * (_t528 * (((((0.0024788957f * _t528 - 0.0084929885f) * _t528 + 0.021810347f) * _t528 - 0.053963907f) * _t528 + 0.13333322f) * _t528 - 0.33333334f));
             } else {
-                const int _t641 = _t573 <= 9.357487f;
-                float _t642;
-                if (_t641) {
-                    const float _t588 = _t573 * 2.0f;
-                    const float _t591 = _t588 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t595 = _t588 - _t591 * 0.69311523f - _t591 * 3.1946183e-05f;
-                    const int _t608 = _t591 >= 16.0f;
-                    const float _t610 = ((_t608) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t612 = ((_t608) ? (_t591 - 16.0f) : (_t591));
-                    const int _t613 = _t612 >= 8.0f;
-                    const float _t615 = ((_t613) ? (_t610 * 256.0f) : (_t610));
-                    const float _t617 = ((_t613) ? (_t612 - 8.0f) : (_t612));
-                    const int _t618 = _t617 >= 4.0f;
-                    const float _t620 = ((_t618) ? (_t615 * 16.0f) : (_t615));
-                    const float _t622 = ((_t618) ? (_t617 - 4.0f) : (_t617));
-                    const int _t623 = _t622 >= 2.0f;
-                    const float _t625 = ((_t623) ? (_t620 * 4.0f) : (_t620));
-                    const float _t634 = 1.0f - 2.0f / ((1.0f + (_t595 + _t595 * _t595 * ((((0.0013926927f * _t595 + 0.008363774f) * _t595 + 0.04166655f) * _t595 + 0.16666573f) * _t595 + 0.5f))) * ((((_t623) ? (_t622 - 2.0f) : (_t622)) >= 1.0f) ? (_t625 * 2.0f) : (_t625)) + 1.0f);
-                    _t642 = ((_t571) ? (-_t634) : (_t634));
+                const int _t526 = _t525 < 0.0f;
+                const int _t595 = _t527 <= 9.357487f;
+                float _t596;
+                if (_t595) {
+                    const float _t542 = _t527 * 2.0f;
+                    const float _t545 = _t542 * 1.442695f + 12582912.0f - 12582912.0f;
+                    const float _t549 = _t542 - _t545 * 0.69311523f - _t545 * 3.1946183e-05f;
+                    const int _t562 = _t545 >= 16.0f;
+                    const float _t564 = ((_t562) ? (1.0f * 65536.0f) : (1.0f));
+                    const float _t566 = ((_t562) ? (_t545 - 16.0f) : (_t545));
+                    const int _t567 = _t566 >= 8.0f;
+                    const float _t569 = ((_t567) ? (_t564 * 256.0f) : (_t564));
+                    const float _t571 = ((_t567) ? (_t566 - 8.0f) : (_t566));
+                    const int _t572 = _t571 >= 4.0f;
+                    const float _t574 = ((_t572) ? (_t569 * 16.0f) : (_t569));
+                    const float _t576 = ((_t572) ? (_t571 - 4.0f) : (_t571));
+                    const int _t577 = _t576 >= 2.0f;
+                    const float _t579 = ((_t577) ? (_t574 * 4.0f) : (_t574));
+                    const float _t588 = 1.0f - 2.0f / ((1.0f + (_t549 + _t549 * _t549 * ((((0.0013926927f * _t549 + 0.008363774f) * _t549 + 0.04166655f) * _t549 + 0.16666573f) * _t549 + 0.5f))) * ((((_t577) ? (_t576 - 2.0f) : (_t576)) >= 1.0f) ? (_t579 * 2.0f) : (_t579)) + 1.0f);
+                    _t596 = ((_t526) ? (-_t588) : (_t588));
                 } else {
-                    _t642 = ((_t573 > 9.357487f) ? (((_t571) ? (-1.0f) : (1.0f))) : (_t573));
+                    _t596 = ((_t527 > 9.357487f) ? (((_t526) ? (-1.0f) : (1.0f))) : (_t527));
                 }
-                tmp12 = _t642;
+                tmp12 = _t596;
             }
             const float z_2 = z_1 - (h * p->k2 * tmp12 - tmp6 + tmp8 * z_1) / (tmp11 * (1.0f - tmp12 * tmp12) + tmp8); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t655 = tmp7 * z_2;
-            const int _t656 = _t655 < 0.0f;
-            const float _t658 = ((_t656) ? (-_t655) : (_t655));
-            const int _t725 = _t658 < 0.5625f;
+            const float _t609 = tmp7 * z_2;
+            const float _t611 = fabsf(_t609);
+            const int _t678 = _t611 < 0.5625f;
             float tmp13;
-            if (_t725) {
-                const float _t659 = _t655 * _t655;
-                tmp13 = _t655 + _t655 * (_t659 * (((((0.0024788957f * _t659 - 0.0084929885f) * _t659 + 0.021810347f) * _t659 - 0.053963907f) * _t659 + 0.13333322f) * _t659 - 0.33333334f));
+            if (_t678) {
+                const float _t612 = _t609 * _t609;
+                tmp13 = _t609 + _t609 * (_t612 * (((((0.0024788957f * _t612 - 0.0084929885f) * _t612 + 0.021810347f) * _t612 - 0.053963907f) * _t612 + 0.13333322f) * _t612 - 0.33333334f));
             } else {
-                const int _t726 = _t658 <= 9.357487f;
-                float _t727;
-                if (_t726) {
-                    const float _t673 = _t658 * 2.0f;
-                    const float _t676 = _t673 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t680 = _t673 - _t676 * 0.69311523f - _t676 * 3.1946183e-05f;
-                    const int _t693 = _t676 >= 16.0f;
-                    const float _t695 = ((_t693) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t697 = ((_t693) ? (_t676 - 16.0f) : (_t676));
-                    const int _t698 = _t697 >= 8.0f;
-                    const float _t700 = ((_t698) ? (_t695 * 256.0f) : (_t695));
-                    const float _t702 = ((_t698) ? (_t697 - 8.0f) : (_t697));
-                    const int _t703 = _t702 >= 4.0f;
-                    const float _t705 = ((_t703) ? (_t700 * 16.0f) : (_t700));
-                    const float _t707 = ((_t703) ? (_t702 - 4.0f) : (_t702));
-                    const int _t708 = _t707 >= 2.0f;
-                    const float _t710 = ((_t708) ? (_t705 * 4.0f) : (_t705));
-                    const float _t719 = 1.0f - 2.0f / ((1.0f + (_t680 + _t680 * _t680 * ((((0.0013926927f * _t680 + 0.008363774f) * _t680 + 0.04166655f) * _t680 + 0.16666573f) * _t680 + 0.5f))) * ((((_t708) ? (_t707 - 2.0f) : (_t707)) >= 1.0f) ? (_t710 * 2.0f) : (_t710)) + 1.0f);
-                    _t727 = ((_t656) ? (-_t719) : (_t719));
+                const int _t610 = _t609 < 0.0f;
+                const int _t679 = _t611 <= 9.357487f;
+                float _t680;
+                if (_t679) {
+                    const float _t626 = _t611 * 2.0f;
+                    const float _t629 = _t626 * 1.442695f + 12582912.0f - 12582912.0f;
+                    const float _t633 = _t626 - _t629 * 0.69311523f - _t629 * 3.1946183e-05f;
+                    const int _t646 = _t629 >= 16.0f;
+                    const float _t648 = ((_t646) ? (1.0f * 65536.0f) : (1.0f));
+                    const float _t650 = ((_t646) ? (_t629 - 16.0f) : (_t629));
+                    const int _t651 = _t650 >= 8.0f;
+                    const float _t653 = ((_t651) ? (_t648 * 256.0f) : (_t648));
+                    const float _t655 = ((_t651) ? (_t650 - 8.0f) : (_t650));
+                    const int _t656 = _t655 >= 4.0f;
+                    const float _t658 = ((_t656) ? (_t653 * 16.0f) : (_t653));
+                    const float _t660 = ((_t656) ? (_t655 - 4.0f) : (_t655));
+                    const int _t661 = _t660 >= 2.0f;
+                    const float _t663 = ((_t661) ? (_t658 * 4.0f) : (_t658));
+                    const float _t672 = 1.0f - 2.0f / ((1.0f + (_t633 + _t633 * _t633 * ((((0.0013926927f * _t633 + 0.008363774f) * _t633 + 0.04166655f) * _t633 + 0.16666573f) * _t633 + 0.5f))) * ((((_t661) ? (_t660 - 2.0f) : (_t660)) >= 1.0f) ? (_t663 * 2.0f) : (_t663)) + 1.0f);
+                    _t680 = ((_t610) ? (-_t672) : (_t672));
                 } else {
-                    _t727 = ((_t658 > 9.357487f) ? (((_t656) ? (-1.0f) : (1.0f))) : (_t658));
+                    _t680 = ((_t611 > 9.357487f) ? (((_t610) ? (-1.0f) : (1.0f))) : (_t611));
                 }
-                tmp13 = _t727;
+                tmp13 = _t680;
             }
             const float z_3 = z_2 - (h * p->k2 * tmp13 - tmp6 + tmp8 * z_2) / (tmp11 * (1.0f - tmp13 * tmp13) + tmp8); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t740 = tmp7 * z_3;
-            const int _t741 = _t740 < 0.0f;
-            const float _t743 = ((_t741) ? (-_t740) : (_t740));
-            const int _t810 = _t743 < 0.5625f;
+            const float _t693 = tmp7 * z_3;
+            const float _t695 = fabsf(_t693);
+            const int _t762 = _t695 < 0.5625f;
             float tmp14;
-            if (_t810) {
-                const float _t744 = _t740 * _t740;
-                tmp14 = _t740 + _t740 * (_t744 * (((((0.0024788957f * _t744 - 0.0084929885f) * _t744 + 0.021810347f) * _t744 - 0.053963907f) * _t744 + 0.13333322f) * _t744 - 0.33333334f));
+            if (_t762) {
+                const float _t696 = _t693 * _t693;
+                tmp14 = _t693 + _t693 * (_t696 * (((((0.0024788957f * _t696 - 0.0084929885f) * _t696 + 0.021810347f) * _t696 - 0.053963907f) * _t696 + 0.13333322f) * _t696 - 0.33333334f));
             } else {
-                const int _t811 = _t743 <= 9.357487f;
-                float _t812;
-                if (_t811) {
-                    const float _t758 = _t743 * 2.0f;
-                    const float _t761 = _t758 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t765 = _t758 - _t761 * 0.69311523f - _t761 * 3.1946183e-05f;
-                    const int _t778 = _t761 >= 16.0f;
-                    const float _t780 = ((_t778) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t782 = ((_t778) ? (_t761 - 16.0f) : (_t761));
-                    const int _t783 = _t782 >= 8.0f;
-                    const float _t785 = ((_t783) ? (_t780 * 256.0f) : (_t780));
-                    const float _t787 = ((_t783) ? (_t782 - 8.0f) : (_t782));
-                    const int _t788 = _t787 >= 4.0f;
-                    const float _t790 = ((_t788) ? (_t785 * 16.0f) : (_t785));
-                    const float _t792 = ((_t788) ? (_t787 - 4.0f) : (_t787));
-                    const int _t793 = _t792 >= 2.0f;
-                    const float _t795 = ((_t793) ? (_t790 * 4.0f) : (_t790));
-                    const float _t804 = 1.0f - 2.0f / ((1.0f + (_t765 + _t765 * _t765 * ((((0.0013926927f * _t765 + 0.008363774f) * _t765 + 0.04166655f) * _t765 + 0.16666573f) * _t765 + 0.5f))) * ((((_t793) ? (_t792 - 2.0f) : (_t792)) >= 1.0f) ? (_t795 * 2.0f) : (_t795)) + 1.0f);
-                    _t812 = ((_t741) ? (-_t804) : (_t804));
+                const int _t694 = _t693 < 0.0f;
+                const int _t763 = _t695 <= 9.357487f;
+                float _t764;
+                if (_t763) {
+                    const float _t710 = _t695 * 2.0f;
+                    const float _t713 = _t710 * 1.442695f + 12582912.0f - 12582912.0f;
+                    const float _t717 = _t710 - _t713 * 0.69311523f - _t713 * 3.1946183e-05f;
+                    const int _t730 = _t713 >= 16.0f;
+                    const float _t732 = ((_t730) ? (1.0f * 65536.0f) : (1.0f));
+                    const float _t734 = ((_t730) ? (_t713 - 16.0f) : (_t713));
+                    const int _t735 = _t734 >= 8.0f;
+                    const float _t737 = ((_t735) ? (_t732 * 256.0f) : (_t732));
+                    const float _t739 = ((_t735) ? (_t734 - 8.0f) : (_t734));
+                    const int _t740 = _t739 >= 4.0f;
+                    const float _t742 = ((_t740) ? (_t737 * 16.0f) : (_t737));
+                    const float _t744 = ((_t740) ? (_t739 - 4.0f) : (_t739));
+                    const int _t745 = _t744 >= 2.0f;
+                    const float _t747 = ((_t745) ? (_t742 * 4.0f) : (_t742));
+                    const float _t756 = 1.0f - 2.0f / ((1.0f + (_t717 + _t717 * _t717 * ((((0.0013926927f * _t717 + 0.008363774f) * _t717 + 0.04166655f) * _t717 + 0.16666573f) * _t717 + 0.5f))) * ((((_t745) ? (_t744 - 2.0f) : (_t744)) >= 1.0f) ? (_t747 * 2.0f) : (_t747)) + 1.0f);
+                    _t764 = ((_t694) ? (-_t756) : (_t756));
                 } else {
-                    _t812 = ((_t743 > 9.357487f) ? (((_t741) ? (-1.0f) : (1.0f))) : (_t743));
+                    _t764 = ((_t695 > 9.357487f) ? (((_t694) ? (-1.0f) : (1.0f))) : (_t695));
                 }
-                tmp14 = _t812;
+                tmp14 = _t764;
             }
             const float z_4 = z_3 - (h * p->k2 * tmp14 - tmp6 + tmp8 * z_3) / (tmp11 * (1.0f - tmp14 * tmp14) + tmp8); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t825 = tmp7 * z_4;
-            const int _t826 = _t825 < 0.0f;
-            const float _t828 = ((_t826) ? (-_t825) : (_t825));
-            const int _t895 = _t828 < 0.5625f;
+            const float _t777 = tmp7 * z_4;
+            const float _t779 = fabsf(_t777);
+            const int _t846 = _t779 < 0.5625f;
             float tmp15;
-            if (_t895) {
-                const float _t829 = _t825 * _t825;
-                tmp15 = _t825 + _t825 * (_t829 * (((((0.0024788957f * _t829 - 0.0084929885f) * _t829 + 0.021810347f) * _t829 - 0.053963907f) * _t829 + 0.13333322f) * _t829 - 0.33333334f));
+            if (_t846) {
+                const float _t780 = _t777 * _t777;
+                tmp15 = _t777 + _t777 * (_t780 * (((((0.0024788957f * _t780 - 0.0084929885f) * _t780 + 0.021810347f) * _t780 - 0.053963907f) * _t780 + 0.13333322f) * _t780 - 0.33333334f));
             } else {
-                const int _t896 = _t828 <= 9.357487f;
-                float _t897;
-                if (_t896) {
-                    const float _t843 = _t828 * 2.0f;
-                    const float _t846 = _t843 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t850 = _t843 - _t846 * 0.69311523f - _t846 * 3.1946183e-05f;
-                    const int _t863 = _t846 >= 16.0f;
-                    const float _t865 = ((_t863) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t867 = ((_t863) ? (_t846 - 16.0f) : (_t846));
-                    const int _t868 = _t867 >= 8.0f;
-                    const float _t870 = ((_t868) ? (_t865 * 256.0f) : (_t865));
-                    const float _t872 = ((_t868) ? (_t867 - 8.0f) : (_t867));
-                    const int _t873 = _t872 >= 4.0f;
-                    const float _t875 = ((_t873) ? (_t870 * 16.0f) : (_t870));
-                    const float _t877 = ((_t873) ? (_t872 - 4.0f) : (_t872));
-                    const int _t878 = _t877 >= 2.0f;
-                    const float _t880 = ((_t878) ? (_t875 * 4.0f) : (_t875));
-                    const float _t889 = 1.0f - 2.0f / ((1.0f + (_t850 + _t850 * _t850 * ((((0.0013926927f * _t850 + 0.008363774f) * _t850 + 0.04166655f) * _t850 + 0.16666573f) * _t850 + 0.5f))) * ((((_t878) ? (_t877 - 2.0f) : (_t877)) >= 1.0f) ? (_t880 * 2.0f) : (_t880)) + 1.0f);
-                    _t897 = ((_t826) ? (-_t889) : (_t889));
+                const int _t778 = _t777 < 0.0f;
+                const int _t847 = _t779 <= 9.357487f;
+                float _t848;
+                if (_t847) {
+                    const float _t794 = _t779 * 2.0f;
+                    const float _t797 = _t794 * 1.442695f + 12582912.0f - 12582912.0f;
+                    const float _t801 = _t794 - _t797 * 0.69311523f - _t797 * 3.1946183e-05f;
+                    const int _t814 = _t797 >= 16.0f;
+                    const float _t816 = ((_t814) ? (1.0f * 65536.0f) : (1.0f));
+                    const float _t818 = ((_t814) ? (_t797 - 16.0f) : (_t797));
+                    const int _t819 = _t818 >= 8.0f;
+                    const float _t821 = ((_t819) ? (_t816 * 256.0f) : (_t816));
+                    const float _t823 = ((_t819) ? (_t818 - 8.0f) : (_t818));
+                    const int _t824 = _t823 >= 4.0f;
+                    const float _t826 = ((_t824) ? (_t821 * 16.0f) : (_t821));
+                    const float _t828 = ((_t824) ? (_t823 - 4.0f) : (_t823));
+                    const int _t829 = _t828 >= 2.0f;
+                    const float _t831 = ((_t829) ? (_t826 * 4.0f) : (_t826));
+                    const float _t840 = 1.0f - 2.0f / ((1.0f + (_t801 + _t801 * _t801 * ((((0.0013926927f * _t801 + 0.008363774f) * _t801 + 0.04166655f) * _t801 + 0.16666573f) * _t801 + 0.5f))) * ((((_t829) ? (_t828 - 2.0f) : (_t828)) >= 1.0f) ? (_t831 * 2.0f) : (_t831)) + 1.0f);
+                    _t848 = ((_t778) ? (-_t840) : (_t840));
                 } else {
-                    _t897 = ((_t828 > 9.357487f) ? (((_t826) ? (-1.0f) : (1.0f))) : (_t828));
+                    _t848 = ((_t779 > 9.357487f) ? (((_t778) ? (-1.0f) : (1.0f))) : (_t779));
                 }
-                tmp15 = _t897;
+                tmp15 = _t848;
             }
             const float z_5 = z_4 - (h * p->k2 * tmp15 - tmp6 + tmp8 * z_4) / (tmp11 * (1.0f - tmp15 * tmp15) + tmp8); /* Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t910 = tmp7 * z_5;
-            const int _t911 = _t910 < 0.0f;
-            const float _t913 = ((_t911) ? (-_t910) : (_t910));
-            const int _t980 = _t913 < 0.5625f;
+            const float _t861 = tmp7 * z_5;
+            const float _t863 = fabsf(_t861);
+            const int _t930 = _t863 < 0.5625f;
             float tmp16;
-            if (_t980) {
-                const float _t914 = _t910 * _t910;
-                tmp16 = _t910 + _t910 * (_t914 * (((((0.0024788957f * _t914 - 0.0084929885f) * _t914 + 0.021810347f) * _t914 - 0.053963907f) * _t914 + 0.13333322f) * _t914 - 0.33333334f));
+            if (_t930) {
+                const float _t864 = _t861 * _t861;
+                tmp16 = _t861 + _t861 * (_t864 * (((((0.0024788957f * _t864 - 0.0084929885f) * _t864 + 0.021810347f) * _t864 - 0.053963907f) * _t864 + 0.13333322f) * _t864 - 0.33333334f));
             } else {
-                const int _t981 = _t913 <= 9.357487f;
-                float _t982;
-                if (_t981) {
-                    const float _t928 = _t913 * 2.0f;
-                    const float _t931 = _t928 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t935 = _t928 - _t931 * 0.69311523f - _t931 * 3.1946183e-05f;
-                    const int _t948 = _t931 >= 16.0f;
-                    const float _t950 = ((_t948) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t952 = ((_t948) ? (_t931 - 16.0f) : (_t931));
-                    const int _t953 = _t952 >= 8.0f;
-                    const float _t955 = ((_t953) ? (_t950 * 256.0f) : (_t950));
-                    const float _t957 = ((_t953) ? (_t952 - 8.0f) : (_t952));
-                    const int _t958 = _t957 >= 4.0f;
-                    const float _t960 = ((_t958) ? (_t955 * 16.0f) : (_t955));
-                    const float _t962 = ((_t958) ? (_t957 - 4.0f) : (_t957));
-                    const int _t963 = _t962 >= 2.0f;
-                    const float _t965 = ((_t963) ? (_t960 * 4.0f) : (_t960));
-                    const float _t974 = 1.0f - 2.0f / ((1.0f + (_t935 + _t935 * _t935 * ((((0.0013926927f * _t935 + 0.008363774f) * _t935 + 0.04166655f) * _t935 + 0.16666573f) * _t935 + 0.5f))) * ((((_t963) ? (_t962 - 2.0f) : (_t962)) >= 1.0f) ? (_t965 * 2.0f) : (_t965)) + 1.0f);
-                    _t982 = ((_t911) ? (-_t974) : (_t974));
+                const int _t862 = _t861 < 0.0f;
+                const int _t931 = _t863 <= 9.357487f;
+                float _t932;
+                if (_t931) {
+                    const float _t878 = _t863 * 2.0f;
+                    const float _t881 = _t878 * 1.442695f + 12582912.0f - 12582912.0f;
+                    const float _t885 = _t878 - _t881 * 0.69311523f - _t881 * 3.1946183e-05f;
+                    const int _t898 = _t881 >= 16.0f;
+                    const float _t900 = ((_t898) ? (1.0f * 65536.0f) : (1.0f));
+                    const float _t902 = ((_t898) ? (_t881 - 16.0f) : (_t881));
+                    const int _t903 = _t902 >= 8.0f;
+                    const float _t905 = ((_t903) ? (_t900 * 256.0f) : (_t900));
+                    const float _t907 = ((_t903) ? (_t902 - 8.0f) : (_t902));
+                    const int _t908 = _t907 >= 4.0f;
+                    const float _t910 = ((_t908) ? (_t905 * 16.0f) : (_t905));
+                    const float _t912 = ((_t908) ? (_t907 - 4.0f) : (_t907));
+                    const int _t913 = _t912 >= 2.0f;
+                    const float _t915 = ((_t913) ? (_t910 * 4.0f) : (_t910));
+                    const float _t924 = 1.0f - 2.0f / ((1.0f + (_t885 + _t885 * _t885 * ((((0.0013926927f * _t885 + 0.008363774f) * _t885 + 0.04166655f) * _t885 + 0.16666573f) * _t885 + 0.5f))) * ((((_t913) ? (_t912 - 2.0f) : (_t912)) >= 1.0f) ? (_t915 * 2.0f) : (_t915)) + 1.0f);
+                    _t932 = ((_t862) ? (-_t924) : (_t924));
                 } else {
-                    _t982 = ((_t913 > 9.357487f) ? (((_t911) ? (-1.0f) : (1.0f))) : (_t913));
+                    _t932 = ((_t863 > 9.357487f) ? (((_t862) ? (-1.0f) : (1.0f))) : (_t863));
                 }
-                tmp16 = _t982;
+                tmp16 = _t932;
             }
             const float z_6 = z_5 - (h * p->k2 * tmp16 - tmp6 + tmp8 * z_5) / (tmp11 * (1.0f - tmp16 * tmp16) + tmp8); /* Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
             const float s_target = z_6 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */

@@ -62,17 +62,17 @@ int pteso_ptsmc_sim_a_f32_check_params(const pteso_ptsmc_sim_a_f32_params *p)
 {
     int status = PTESO_PTSMC_SIM_A_F32_BAD_PARAMS;
     if (p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f)
-        && (p->T1 >= 1e-30f && p->T1 <= 1e+30f)
+        && (p->T1 >= 0.0001f && p->T1 <= 429496.72f)
         && (p->xh1_0 >= -1e+30f && p->xh1_0 <= 1e+30f && (p->xh1_0 == 0.0f || fabsf(p->xh1_0) >= 1e-30f))
         && (p->xh2_0 >= -1e+30f && p->xh2_0 <= 1e+30f && (p->xh2_0 == 0.0f || fabsf(p->xh2_0) >= 1e-30f))
         && (p->dhat_0 >= -1e+30f && p->dhat_0 <= 1e+30f && (p->dhat_0 == 0.0f || fabsf(p->dhat_0) >= 1e-30f))
         && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f)
         && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f)
         && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f)
-        && (p->T2 >= 1e-30f && p->T2 <= 1e+30f) && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f)
+        && (p->T2 >= 0.0001f && p->T2 <= 429496.72f)
+        && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f)
         && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f)
-        && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->T1 < p->T2
-        && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f)) { /* every parameter within its range */
+        && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->T1 < p->T2) { /* every parameter within its range */
         status = PTESO_PTSMC_SIM_A_F32_OK;
     }
     return status;
@@ -91,17 +91,17 @@ int pteso_ptsmc_sim_a_f32_init(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
 {
     int status = PTESO_PTSMC_SIM_A_F32_OK;
     if (p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f)
-        && (p->T1 >= 1e-30f && p->T1 <= 1e+30f)
+        && (p->T1 >= 0.0001f && p->T1 <= 429496.72f)
         && (p->xh1_0 >= -1e+30f && p->xh1_0 <= 1e+30f && (p->xh1_0 == 0.0f || fabsf(p->xh1_0) >= 1e-30f))
         && (p->xh2_0 >= -1e+30f && p->xh2_0 <= 1e+30f && (p->xh2_0 == 0.0f || fabsf(p->xh2_0) >= 1e-30f))
         && (p->dhat_0 >= -1e+30f && p->dhat_0 <= 1e+30f && (p->dhat_0 == 0.0f || fabsf(p->dhat_0) >= 1e-30f))
         && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f)
         && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f)
         && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f)
-        && (p->T2 >= 1e-30f && p->T2 <= 1e+30f) && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f)
+        && (p->T2 >= 0.0001f && p->T2 <= 429496.72f)
+        && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f)
         && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f)
-        && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->T1 < p->T2
-        && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f)) { /* parameters out of range: start from the design's own values */
+        && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->T1 < p->T2) { /* parameters out of range: start from the design's own values */
         st->xh1 = p->xh1_0;
         st->xh2 = p->xh2_0;
         st->xh3 = p->dhat_0;
@@ -143,14 +143,11 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
     const uint32_t tick = st->tick;
     const float s_pred = st->s_pred;
     const float t = ((float)tick) / rate; /* time t_k = k/rate, correctly rounded: t_k = T exactly when T is on the sample grid */
-    const int params_ok = p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f) && (p->T1 >= 1e-30f && p->T1 <= 1e+30f) && (p->xh1_0 >= -1e+30f && p->xh1_0 <= 1e+30f && (p->xh1_0 == 0.0f || fabsf(p->xh1_0) >= 1e-30f)) && (p->xh2_0 >= -1e+30f && p->xh2_0 <= 1e+30f && (p->xh2_0 == 0.0f || fabsf(p->xh2_0) >= 1e-30f)) && (p->dhat_0 >= -1e+30f && p->dhat_0 <= 1e+30f && (p->dhat_0 == 0.0f || fabsf(p->dhat_0) >= 1e-30f)) && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f) && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f) && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f) && (p->T2 >= 1e-30f && p->T2 <= 1e+30f) && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f) && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f) && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->T1 < p->T2 && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f); /* every parameter within its range (pt_codegen.lowering.paramcheck) */
+    const int params_ok = p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f) && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f) && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f) && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f) && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f) && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f) && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->T1 < p->T2; /* every parameter the step reads within its range (pt_codegen.lowering.paramcheck) */
     int status = PTESO_PTSMC_SIM_A_F32_OK;
     if (params_ok) { /* parameters out of range: nothing is computed from them */
-        if (isfinite(y) && fabsf(y) <= p->y_abs_max
-            && isfinite(v) && fabsf(v) <= p->v_abs_max
-            && isfinite(xd) && fabsf(xd) <= p->y_abs_max
-            && isfinite(xd_dot) && fabsf(xd_dot) <= p->v_abs_max
-            && isfinite(xd_ddot) && fabsf(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+        if (fabsf(y) <= p->y_abs_max && fabsf(v) <= p->v_abs_max && fabsf(xd) <= p->y_abs_max
+            && fabsf(xd_dot) <= p->v_abs_max && fabsf(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
             const float Gamma1 = ((p->T1 > t) ? (1.0f / (p->T1 + p->mu1 - t)) : (1.0f / p->mu1)); /* Gamma_1(t), Definition 2, eq. (4) with T1, mu1 */
             const float rho = Gamma1 * p->rho0; /* rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2) */
             float L1, L2, L3;
@@ -159,152 +156,152 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
                 L2 = st->gain_L2;
                 L3 = st->gain_L3;
             } else {
-                const float _t123 = rho * root_r1;
-                const float _t126 = _t123 * 1.442695f + 12582912.0f - 12582912.0f;
-                const float _t130 = _t123 - _t126 * 0.69311523f - _t126 * 3.1946183e-05f;
-                const float _t141 = _t130 + _t130 * _t130 * ((((0.0013926927f * _t130 + 0.008363774f) * _t130 + 0.04166655f) * _t130 + 0.16666573f) * _t130 + 0.5f);
-                const int _t210 = _t126 == 0.0f;
-                float _t211;
-                if (_t210) {
-                    _t211 = _t141;
+                const float _t78 = rho * root_r1;
+                const float _t81 = _t78 * 1.442695f + 12582912.0f - 12582912.0f;
+                const float _t85 = _t78 - _t81 * 0.69311523f - _t81 * 3.1946183e-05f;
+                const float _t96 = _t85 + _t85 * _t85 * ((((0.0013926927f * _t85 + 0.008363774f) * _t85 + 0.04166655f) * _t85 + 0.16666573f) * _t85 + 0.5f);
+                const int _t164 = _t81 == 0.0f;
+                float _t165;
+                if (_t164) {
+                    _t165 = _t96;
                 } else {
-                    const int _t201 = _t126 == 1.0f;
-                    float _t209;
-                    if (_t201) {
-                        _t209 = _t141 * 2.0f + 1.0f;
+                    const int _t155 = _t81 == 1.0f;
+                    float _t163;
+                    if (_t155) {
+                        _t163 = _t96 * 2.0f + 1.0f;
                     } else {
-                        const int _t204 = _t126 == -1.0f;
-                        float _t208;
-                        if (_t204) {
-                            _t208 = _t141 * 0.5f - 0.5f;
+                        const int _t158 = _t81 == -1.0f;
+                        float _t162;
+                        if (_t158) {
+                            _t162 = _t96 * 0.5f - 0.5f;
                         } else {
-                            const int _t198 = _t123 > 88.72283f;
-                            float _t200;
-                            if (_t198) {
-                                _t200 = 1.7014118e+38f * 1.7014118e+38f;
+                            const int _t152 = _t78 > 88.72283f;
+                            float _t154;
+                            if (_t152) {
+                                _t154 = 1.7014118e+38f * 1.7014118e+38f;
                             } else {
-                                const int _t196 = _t123 < -103.972084f;
-                                float _t197;
-                                if (_t196) {
-                                    _t197 = 0.0f;
+                                const int _t150 = _t78 < -103.972084f;
+                                float _t151;
+                                if (_t150) {
+                                    _t151 = 0.0f;
                                 } else {
-                                    const int _t143 = _t126 > 127.0f;
-                                    const int _t144 = _t126 < -64.0f;
-                                    const float _t150 = ((_t143) ? (_t126 - 1.0f) : (((_t144) ? (_t126 + 64.0f) : (_t126))));
-                                    const int _t151 = _t150 < 0.0f;
-                                    const float _t153 = ((_t151) ? (-_t150) : (_t150));
-                                    const int _t154 = _t153 >= 64.0f;
-                                    const float _t157 = ((_t154) ? (1.0f * ((_t151) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-                                    const float _t159 = ((_t154) ? (_t153 - 64.0f) : (_t153));
-                                    const int _t160 = _t159 >= 32.0f;
-                                    const float _t163 = ((_t160) ? (_t157 * ((_t151) ? (2.3283064e-10f) : (4294967300.0f))) : (_t157));
-                                    const float _t165 = ((_t160) ? (_t159 - 32.0f) : (_t159));
-                                    const int _t166 = _t165 >= 16.0f;
-                                    const float _t169 = ((_t166) ? (_t163 * ((_t151) ? (1.5258789e-05f) : (65536.0f))) : (_t163));
-                                    const float _t171 = ((_t166) ? (_t165 - 16.0f) : (_t165));
-                                    const int _t172 = _t171 >= 8.0f;
-                                    const float _t175 = ((_t172) ? (_t169 * ((_t151) ? (0.00390625f) : (256.0f))) : (_t169));
-                                    const float _t177 = ((_t172) ? (_t171 - 8.0f) : (_t171));
-                                    const int _t178 = _t177 >= 4.0f;
-                                    const float _t181 = ((_t178) ? (_t175 * ((_t151) ? (0.0625f) : (16.0f))) : (_t175));
-                                    const float _t183 = ((_t178) ? (_t177 - 4.0f) : (_t177));
-                                    const int _t184 = _t183 >= 2.0f;
-                                    const float _t187 = ((_t184) ? (_t181 * ((_t151) ? (0.25f) : (4.0f))) : (_t181));
-                                    _t197 = (1.0f + _t141) * ((_t143) ? (2.0f) : (((_t144) ? (5.421011e-20f) : (1.0f)))) * ((((_t184) ? (_t183 - 2.0f) : (_t183)) >= 1.0f) ? (_t187 * ((_t151) ? (0.5f) : (2.0f))) : (_t187));
+                                    const int _t98 = _t81 > 127.0f;
+                                    const int _t99 = _t81 < -64.0f;
+                                    const float _t105 = ((_t98) ? (_t81 - 1.0f) : (((_t99) ? (_t81 + 64.0f) : (_t81))));
+                                    const int _t106 = _t105 < 0.0f;
+                                    const float _t107 = fabsf(_t105);
+                                    const int _t108 = _t107 >= 64.0f;
+                                    const float _t111 = ((_t108) ? (1.0f * ((_t106) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+                                    const float _t113 = ((_t108) ? (_t107 - 64.0f) : (_t107));
+                                    const int _t114 = _t113 >= 32.0f;
+                                    const float _t117 = ((_t114) ? (_t111 * ((_t106) ? (2.3283064e-10f) : (4294967300.0f))) : (_t111));
+                                    const float _t119 = ((_t114) ? (_t113 - 32.0f) : (_t113));
+                                    const int _t120 = _t119 >= 16.0f;
+                                    const float _t123 = ((_t120) ? (_t117 * ((_t106) ? (1.5258789e-05f) : (65536.0f))) : (_t117));
+                                    const float _t125 = ((_t120) ? (_t119 - 16.0f) : (_t119));
+                                    const int _t126 = _t125 >= 8.0f;
+                                    const float _t129 = ((_t126) ? (_t123 * ((_t106) ? (0.00390625f) : (256.0f))) : (_t123));
+                                    const float _t131 = ((_t126) ? (_t125 - 8.0f) : (_t125));
+                                    const int _t132 = _t131 >= 4.0f;
+                                    const float _t135 = ((_t132) ? (_t129 * ((_t106) ? (0.0625f) : (16.0f))) : (_t129));
+                                    const float _t137 = ((_t132) ? (_t131 - 4.0f) : (_t131));
+                                    const int _t138 = _t137 >= 2.0f;
+                                    const float _t141 = ((_t138) ? (_t135 * ((_t106) ? (0.25f) : (4.0f))) : (_t135));
+                                    _t151 = (1.0f + _t96) * ((_t98) ? (2.0f) : (((_t99) ? (5.421011e-20f) : (1.0f)))) * ((((_t138) ? (_t137 - 2.0f) : (_t137)) >= 1.0f) ? (_t141 * ((_t106) ? (0.5f) : (2.0f))) : (_t141));
                                 }
-                                _t200 = _t197;
+                                _t154 = _t151;
                             }
-                            _t208 = _t200 - 1.0f;
+                            _t162 = _t154 - 1.0f;
                         }
-                        _t209 = _t208;
+                        _t163 = _t162;
                     }
-                    _t211 = _t209;
+                    _t165 = _t163;
                 }
-                const float zq1 = -_t211; /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
-                const float _t213 = rho * root_a1;
-                const float _t216 = _t213 * 1.442695f + 12582912.0f - 12582912.0f;
-                const float _t220 = _t213 - _t216 * 0.69311523f - _t216 * 3.1946183e-05f;
-                const float _t231 = _t220 + _t220 * _t220 * ((((0.0013926927f * _t220 + 0.008363774f) * _t220 + 0.04166655f) * _t220 + 0.16666573f) * _t220 + 0.5f);
-                const int _t300 = _t216 == 0.0f;
+                const float zq1 = -_t165; /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
+                const float _t167 = rho * root_a1;
+                const float _t170 = _t167 * 1.442695f + 12582912.0f - 12582912.0f;
+                const float _t174 = _t167 - _t170 * 0.69311523f - _t170 * 3.1946183e-05f;
+                const float _t185 = _t174 + _t174 * _t174 * ((((0.0013926927f * _t174 + 0.008363774f) * _t174 + 0.04166655f) * _t174 + 0.16666573f) * _t174 + 0.5f);
+                const int _t253 = _t170 == 0.0f;
                 float zem1; /* m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta) */
-                if (_t300) {
-                    zem1 = _t231;
+                if (_t253) {
+                    zem1 = _t185;
                 } else {
-                    const int _t291 = _t216 == 1.0f;
-                    float _t299;
-                    if (_t291) {
-                        _t299 = _t231 * 2.0f + 1.0f;
+                    const int _t244 = _t170 == 1.0f;
+                    float _t252;
+                    if (_t244) {
+                        _t252 = _t185 * 2.0f + 1.0f;
                     } else {
-                        const int _t294 = _t216 == -1.0f;
-                        float _t298;
-                        if (_t294) {
-                            _t298 = _t231 * 0.5f - 0.5f;
+                        const int _t247 = _t170 == -1.0f;
+                        float _t251;
+                        if (_t247) {
+                            _t251 = _t185 * 0.5f - 0.5f;
                         } else {
-                            const int _t288 = _t213 > 88.72283f;
-                            float _t290;
-                            if (_t288) {
-                                _t290 = 1.7014118e+38f * 1.7014118e+38f;
+                            const int _t241 = _t167 > 88.72283f;
+                            float _t243;
+                            if (_t241) {
+                                _t243 = 1.7014118e+38f * 1.7014118e+38f;
                             } else {
-                                const int _t286 = _t213 < -103.972084f;
-                                float _t287;
-                                if (_t286) {
-                                    _t287 = 0.0f;
+                                const int _t239 = _t167 < -103.972084f;
+                                float _t240;
+                                if (_t239) {
+                                    _t240 = 0.0f;
                                 } else {
-                                    const int _t233 = _t216 > 127.0f;
-                                    const int _t234 = _t216 < -64.0f;
-                                    const float _t240 = ((_t233) ? (_t216 - 1.0f) : (((_t234) ? (_t216 + 64.0f) : (_t216))));
-                                    const int _t241 = _t240 < 0.0f;
-                                    const float _t243 = ((_t241) ? (-_t240) : (_t240));
-                                    const int _t244 = _t243 >= 64.0f;
-                                    const float _t247 = ((_t244) ? (1.0f * ((_t241) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-                                    const float _t249 = ((_t244) ? (_t243 - 64.0f) : (_t243));
-                                    const int _t250 = _t249 >= 32.0f;
-                                    const float _t253 = ((_t250) ? (_t247 * ((_t241) ? (2.3283064e-10f) : (4294967300.0f))) : (_t247));
-                                    const float _t255 = ((_t250) ? (_t249 - 32.0f) : (_t249));
-                                    const int _t256 = _t255 >= 16.0f;
-                                    const float _t259 = ((_t256) ? (_t253 * ((_t241) ? (1.5258789e-05f) : (65536.0f))) : (_t253));
-                                    const float _t261 = ((_t256) ? (_t255 - 16.0f) : (_t255));
-                                    const int _t262 = _t261 >= 8.0f;
-                                    const float _t265 = ((_t262) ? (_t259 * ((_t241) ? (0.00390625f) : (256.0f))) : (_t259));
-                                    const float _t267 = ((_t262) ? (_t261 - 8.0f) : (_t261));
-                                    const int _t268 = _t267 >= 4.0f;
-                                    const float _t271 = ((_t268) ? (_t265 * ((_t241) ? (0.0625f) : (16.0f))) : (_t265));
-                                    const float _t273 = ((_t268) ? (_t267 - 4.0f) : (_t267));
-                                    const int _t274 = _t273 >= 2.0f;
-                                    const float _t277 = ((_t274) ? (_t271 * ((_t241) ? (0.25f) : (4.0f))) : (_t271));
-                                    _t287 = (1.0f + _t231) * ((_t233) ? (2.0f) : (((_t234) ? (5.421011e-20f) : (1.0f)))) * ((((_t274) ? (_t273 - 2.0f) : (_t273)) >= 1.0f) ? (_t277 * ((_t241) ? (0.5f) : (2.0f))) : (_t277));
+                                    const int _t187 = _t170 > 127.0f;
+                                    const int _t188 = _t170 < -64.0f;
+                                    const float _t194 = ((_t187) ? (_t170 - 1.0f) : (((_t188) ? (_t170 + 64.0f) : (_t170))));
+                                    const int _t195 = _t194 < 0.0f;
+                                    const float _t196 = fabsf(_t194);
+                                    const int _t197 = _t196 >= 64.0f;
+                                    const float _t200 = ((_t197) ? (1.0f * ((_t195) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+                                    const float _t202 = ((_t197) ? (_t196 - 64.0f) : (_t196));
+                                    const int _t203 = _t202 >= 32.0f;
+                                    const float _t206 = ((_t203) ? (_t200 * ((_t195) ? (2.3283064e-10f) : (4294967300.0f))) : (_t200));
+                                    const float _t208 = ((_t203) ? (_t202 - 32.0f) : (_t202));
+                                    const int _t209 = _t208 >= 16.0f;
+                                    const float _t212 = ((_t209) ? (_t206 * ((_t195) ? (1.5258789e-05f) : (65536.0f))) : (_t206));
+                                    const float _t214 = ((_t209) ? (_t208 - 16.0f) : (_t208));
+                                    const int _t215 = _t214 >= 8.0f;
+                                    const float _t218 = ((_t215) ? (_t212 * ((_t195) ? (0.00390625f) : (256.0f))) : (_t212));
+                                    const float _t220 = ((_t215) ? (_t214 - 8.0f) : (_t214));
+                                    const int _t221 = _t220 >= 4.0f;
+                                    const float _t224 = ((_t221) ? (_t218 * ((_t195) ? (0.0625f) : (16.0f))) : (_t218));
+                                    const float _t226 = ((_t221) ? (_t220 - 4.0f) : (_t220));
+                                    const int _t227 = _t226 >= 2.0f;
+                                    const float _t230 = ((_t227) ? (_t224 * ((_t195) ? (0.25f) : (4.0f))) : (_t224));
+                                    _t240 = (1.0f + _t185) * ((_t187) ? (2.0f) : (((_t188) ? (5.421011e-20f) : (1.0f)))) * ((((_t227) ? (_t226 - 2.0f) : (_t226)) >= 1.0f) ? (_t230 * ((_t195) ? (0.5f) : (2.0f))) : (_t230));
                                 }
-                                _t290 = _t287;
+                                _t243 = _t240;
                             }
-                            _t298 = _t290 - 1.0f;
+                            _t251 = _t243 - 1.0f;
                         }
-                        _t299 = _t298;
+                        _t252 = _t251;
                     }
-                    zem1 = _t299;
+                    zem1 = _t252;
                 }
-                const float _t302 = rho * root_h1;
-                const int _t354 = ((_t302 < 0.0f) ? (-_t302) : (_t302)) <= 6432.411f;
+                const float _t255 = rho * root_h1;
+                const int _t305 = fabsf(_t255) <= 6432.411f;
                 float zsh1; /* sin(theta/2), theta = beta_i*Ts*rho */
-                if (_t354) {
-                    const float _t305 = _t302 * 0.63661975f + 12582912.0f - 12582912.0f;
-                    const float _t313 = _t302 - _t305 * 1.5708008f - _t305 * -4.4535846e-06f - _t305 * -8.706138e-10f - _t305 * 6.223372e-14f;
-                    const float _t314 = _t305 * 0.25f;
-                    const float _t316 = _t314 + 12582912.0f - 12582912.0f;
-                    const float _t321 = _t305 - ((_t316 > _t314) ? (_t316 - 1.0f) : (_t316)) * 4.0f;
-                    const float _t322 = _t313 * _t313;
-                    const float _t331 = 1.0f - _t322 * 0.5f + _t322 * _t322 * ((2.453775e-05f * _t322 - 0.0013888255f) * _t322 + 0.041666664f);
-                    const int _t343 = _t321 < 2.5f;
-                    float _t348;
-                    if (_t343) {
-                        const float _t340 = _t313 + _t313 * (_t322 * (((2.7237577e-06f * _t322 - 0.0001983999f) * _t322 + 0.008333332f) * _t322 - 0.16666667f));
-                        _t348 = ((_t321 < 1.5f) ? (((_t321 < 0.5f) ? (_t340) : (_t331))) : (-_t340));
+                if (_t305) {
+                    const float _t258 = _t255 * 0.63661975f + 12582912.0f - 12582912.0f;
+                    const float _t266 = _t255 - _t258 * 1.5708008f - _t258 * -4.4535846e-06f - _t258 * -8.706138e-10f - _t258 * 6.223372e-14f;
+                    const float _t267 = _t258 * 0.25f;
+                    const float _t269 = _t267 + 12582912.0f - 12582912.0f;
+                    const float _t274 = _t258 - ((_t269 > _t267) ? (_t269 - 1.0f) : (_t269)) * 4.0f;
+                    const float _t275 = _t266 * _t266;
+                    const float _t284 = 1.0f - _t275 * 0.5f + _t275 * _t275 * ((2.453775e-05f * _t275 - 0.0013888255f) * _t275 + 0.041666664f);
+                    const int _t296 = _t274 < 2.5f;
+                    float _t301;
+                    if (_t296) {
+                        const float _t293 = _t266 + _t266 * (_t275 * (((2.7237577e-06f * _t275 - 0.0001983999f) * _t275 + 0.008333332f) * _t275 - 0.16666667f));
+                        _t301 = ((_t274 < 1.5f) ? (((_t274 < 0.5f) ? (_t293) : (_t284))) : (-_t293));
                     } else {
-                        _t348 = -_t331;
+                        _t301 = -_t284;
                     }
-                    zsh1 = _t348;
+                    zsh1 = _t301;
                 } else {
-                    const float _t352 = 1.7014118e+38f * 1.7014118e+38f;
-                    zsh1 = _t352 - _t352;
+                    const float _t303 = 1.7014118e+38f * 1.7014118e+38f;
+                    zsh1 = _t303 - _t303;
                 }
                 const float zg1 = zsh1 * zsh1 * (4.0f * zem1 + 4.0f); /* 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta)) */
                 const float zb1 = zg1 - 2.0f * zem1; /* q coefficient of the pair: 2*(1 - m*cos(theta)) > 0 */
@@ -351,9 +348,9 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
             const float q2 = Phi[1][0] * y + Phi[1][1] * v - Ts * xd_ddot + tmp4 - xd_dot;
             const float h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
             const float tmp5 = h * p->k2;
-            const int _t445 = delta > tmp5;
+            const int _t396 = delta > tmp5;
             float delta_in; /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
-            if (_t445) {
+            if (_t396) {
                 delta_in = tmp5;
             } else {
                 delta_in = ((delta < -tmp5) ? (-tmp5) : (delta));
@@ -363,142 +360,144 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
             const float tmp7 = 1.0f / p->k0;
             const float tmp8 = h * p->k1 + 1.0f;
             const float tmp9 = fabsf(r_be);
-            const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * fmaxf((tmp9 - tmp5) / tmp8, tmp9 / (h * (p->k1 + p->k2 * tmp7) + 1.0f)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
-            const float _t469 = tmp7 * z_0;
-            const int _t470 = _t469 < 0.0f;
-            const float _t472 = ((_t470) ? (-_t469) : (_t469));
-            const int _t539 = _t472 < 0.5625f;
+            const float _t412 = (tmp9 - tmp5) / tmp8;
+            const float _t417 = tmp9 / (h * (p->k1 + p->k2 * tmp7) + 1.0f);
+            const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * ((_t412 < _t417) ? (_t417) : (((_t412 == _t412) ? (_t412) : (_t417)))); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
+            const float _t423 = tmp7 * z_0;
+            const float _t425 = fabsf(_t423);
+            const int _t492 = _t425 < 0.5625f;
             float tmp10;
-            if (_t539) {
-                const float _t473 = _t469 * _t469;
-                tmp10 = _t469 + _t469 * (_t473 * (((((0.0024788957f * _t473 - 0.0084929885f) * _t473 + 0.021810347f) * _t473 - 0.053963907f) * _t473 + 0.13333322f) * _t473 - 0.33333334f));
+            if (_t492) {
+                const float _t426 = _t423 * _t423;
+                tmp10 = _t423 + _t423 * (_t426 * (((((0.0024788957f * _t426 - 0.0084929885f) * _t426 + 0.021810347f) * _t426 - 0.053963907f) * _t426 + 0.13333322f) * _t426 - 0.33333334f));
             } else {
-                const int _t540 = _t472 <= 9.357487f;
-                float _t541;
-                if (_t540) {
-                    const float _t487 = _t472 * 2.0f;
-                    const float _t490 = _t487 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t494 = _t487 - _t490 * 0.69311523f - _t490 * 3.1946183e-05f;
-                    const int _t507 = _t490 >= 16.0f;
-                    const float _t509 = ((_t507) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t511 = ((_t507) ? (_t490 - 16.0f) : (_t490));
-                    const int _t512 = _t511 >= 8.0f;
-                    const float _t514 = ((_t512) ? (_t509 * 256.0f) : (_t509));
-                    const float _t516 = ((_t512) ? (_t511 - 8.0f) : (_t511));
-                    const int _t517 = _t516 >= 4.0f;
-                    const float _t519 = ((_t517) ? (_t514 * 16.0f) : (_t514));
-                    const float _t521 = ((_t517) ? (_t516 - 4.0f) : (_t516));
-                    const int _t522 = _t521 >= 2.0f;
-                    const float _t524 = ((_t522) ? (_t519 * 4.0f) : (_t519));
-                    const float _t533 = 1.0f - 2.0f / ((1.0f + (_t494 + _t494 * _t494 * ((((0.0013926927f * _t494 + 0.008363774f) * _t494 + 0.04166655f) * _t494 + 0.16666573f) * _t494 + 0.5f))) * ((((_t522) ? (_t521 - 2.0f) : (_t521)) >= 1.0f) ? (_t524 * 2.0f) : (_t524)) + 1.0f);
-                    _t541 = ((_t470) ? (-_t533) : (_t533));
+                const int _t424 = _t423 < 0.0f;
+                const int _t493 = _t425 <= 9.357487f;
+                float _t494;
+                if (_t493) {
+                    const float _t440 = _t425 * 2.0f;
+                    const float _t443 = _t440 * 1.442695f + 12582912.0f - 12582912.0f;
+                    const float _t447 = _t440 - _t443 * 0.69311523f - _t443 * 3.1946183e-05f;
+                    const int _t460 = _t443 >= 16.0f;
+                    const float _t462 = ((_t460) ? (1.0f * 65536.0f) : (1.0f));
+                    const float _t464 = ((_t460) ? (_t443 - 16.0f) : (_t443));
+                    const int _t465 = _t464 >= 8.0f;
+                    const float _t467 = ((_t465) ? (_t462 * 256.0f) : (_t462));
+                    const float _t469 = ((_t465) ? (_t464 - 8.0f) : (_t464));
+                    const int _t470 = _t469 >= 4.0f;
+                    const float _t472 = ((_t470) ? (_t467 * 16.0f) : (_t467));
+                    const float _t474 = ((_t470) ? (_t469 - 4.0f) : (_t469));
+                    const int _t475 = _t474 >= 2.0f;
+                    const float _t477 = ((_t475) ? (_t472 * 4.0f) : (_t472));
+                    const float _t486 = 1.0f - 2.0f / ((1.0f + (_t447 + _t447 * _t447 * ((((0.0013926927f * _t447 + 0.008363774f) * _t447 + 0.04166655f) * _t447 + 0.16666573f) * _t447 + 0.5f))) * ((((_t475) ? (_t474 - 2.0f) : (_t474)) >= 1.0f) ? (_t477 * 2.0f) : (_t477)) + 1.0f);
+                    _t494 = ((_t424) ? (-_t486) : (_t486));
                 } else {
-                    _t541 = ((_t472 > 9.357487f) ? (((_t470) ? (-1.0f) : (1.0f))) : (_t472));
+                    _t494 = ((_t425 > 9.357487f) ? (((_t424) ? (-1.0f) : (1.0f))) : (_t425));
                 }
-                tmp10 = _t541;
+                tmp10 = _t494;
             }
             const float tmp11 = tmp5 * tmp7;
             const float z_1 = z_0 - (h * p->k2 * tmp10 - tmp6 + tmp8 * z_0) / (tmp11 * (1.0f - tmp10 * tmp10) + tmp8); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t555 = tmp7 * z_1;
-            const int _t556 = _t555 < 0.0f;
-            const float _t558 = ((_t556) ? (-_t555) : (_t555));
-            const int _t625 = _t558 < 0.5625f;
+            const float _t508 = tmp7 * z_1;
+            const float _t510 = fabsf(_t508);
+            const int _t577 = _t510 < 0.5625f;
             float tmp12;
-            if (_t625) {
-                const float _t559 = _t555 * _t555;
-                tmp12 = _t555 + _t555 * (_t559 * (((((0.0024788957f * _t559 - 0.0084929885f) * _t559 + 0.021810347f) * _t559 - 0.053963907f) * _t559 + 0.13333322f) * _t559 - 0.33333334f));
+            if (_t577) {
+                const float _t511 = _t508 * _t508;
+                tmp12 = _t508 + _t508 * (_t511 * (((((0.0024788957f * _t511 - 0.0084929885f) * _t511 + 0.021810347f) * _t511 - 0.053963907f) * _t511 + 0.13333322f) * _t511 - 0.33333334f));
             } else {
-                const int _t626 = _t558 <= 9.357487f;
-                float _t627;
-                if (_t626) {
-                    const float _t573 = _t558 * 2.0f;
-                    const float _t576 = _t573 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t580 = _t573 - _t576 * 0.69311523f - _t576 * 3.1946183e-05f;
-                    const int _t593 = _t576 >= 16.0f;
-                    const float _t595 = ((_t593) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t597 = ((_t593) ? (_t576 - 16.0f) : (_t576));
-                    const int _t598 = _t597 >= 8.0f;
-                    const float _t600 = ((_t598) ? (_t595 * 256.0f) : (_t595));
-                    const float _t602 = ((_t598) ? (_t597 - 8.0f) : (_t597));
-                    const int _t603 = _t602 >= 4.0f;
-                    const float _t605 = ((_t603) ? (_t600 * 16.0f) : (_t600));
-                    const float _t607 = ((_t603) ? (_t602 - 4.0f) : (_t602));
-                    const int _t608 = _t607 >= 2.0f;
-                    const float _t610 = ((_t608) ? (_t605 * 4.0f) : (_t605));
-                    const float _t619 = 1.0f - 2.0f / ((1.0f + (_t580 + _t580 * _t580 * ((((0.0013926927f * _t580 + 0.008363774f) * _t580 + 0.04166655f) * _t580 + 0.16666573f) * _t580 + 0.5f))) * ((((_t608) ? (_t607 - 2.0f) : (_t607)) >= 1.0f) ? (_t610 * 2.0f) : (_t610)) + 1.0f);
-                    _t627 = ((_t556) ? (-_t619) : (_t619));
+                const int _t509 = _t508 < 0.0f;
+                const int _t578 = _t510 <= 9.357487f;
+                float _t579;
+                if (_t578) {
+                    const float _t525 = _t510 * 2.0f;
+                    const float _t528 = _t525 * 1.442695f + 12582912.0f - 12582912.0f;
+                    const float _t532 = _t525 - _t528 * 0.69311523f - _t528 * 3.1946183e-05f;
+                    const int _t545 = _t528 >= 16.0f;
+                    const float _t547 = ((_t545) ? (1.0f * 65536.0f) : (1.0f));
+                    const float _t549 = ((_t545) ? (_t528 - 16.0f) : (_t528));
+                    const int _t550 = _t549 >= 8.0f;
+                    const float _t552 = ((_t550) ? (_t547 * 256.0f) : (_t547));
+                    const float _t554 = ((_t550) ? (_t549 - 8.0f) : (_t549));
+                    const int _t555 = _t554 >= 4.0f;
+                    const float _t557 = ((_t555) ? (_t552 * 16.0f) : (_t552));
+                    const float _t559 = ((_t555) ? (_t554 - 4.0f) : (_t554));
+                    const int _t560 = _t559 >= 2.0f;
+                    const float _t562 = ((_t560) ? (_t557 * 4.0f) : (_t557));
+                    const float _t571 = 1.0f - 2.0f / ((1.0f + (_t532 + _t532 * _t532 * ((((0.0013926927f * _t532 + 0.008363774f) * _t532 + 0.04166655f) * _t532 + 0.16666573f) * _t532 + 0.5f))) * ((((_t560) ? (_t559 - 2.0f) : (_t559)) >= 1.0f) ? (_t562 * 2.0f) : (_t562)) + 1.0f);
+                    _t579 = ((_t509) ? (-_t571) : (_t571));
                 } else {
-                    _t627 = ((_t558 > 9.357487f) ? (((_t556) ? (-1.0f) : (1.0f))) : (_t558));
+                    _t579 = ((_t510 > 9.357487f) ? (((_t509) ? (-1.0f) : (1.0f))) : (_t510));
                 }
-                tmp12 = _t627;
+                tmp12 = _t579;
             }
             const float z_2 = z_1 - (h * p->k2 * tmp12 - tmp6 + tmp8 * z_1) / (tmp11 * (1.0f - tmp12 * tmp12) + tmp8); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t640 = tmp7 * z_2;
-            const int _t641 = _t640 < 0.0f;
-            const float _t643 = ((_t641) ? (-_t640) : (_t640));
-            const int _t710 = _t643 < 0.5625f;
+            const float _t592 = tmp7 * z_2;
+            const float _t594 = fabsf(_t592);
+            const int _t661 = _t594 < 0.5625f;
             float tmp13;
-            if (_t710) {
-                const float _t644 = _t640 * _t640;
-                tmp13 = _t640 + _t640 * (_t644 * (((((0.0024788957f * _t644 - 0.0084929885f) * _t644 + 0.021810347f) * _t644 - 0.053963907f) * _t644 + 0.13333322f) * _t644 - 0.33333334f));
+            if (_t661) {
+                const float _t595 = _t592 * _t592;
+                tmp13 = _t592 + _t592 * (_t595 * (((((0.0024788957f * _t595 - 0.0084929885f) * _t595 + 0.021810347f) * _t595 - 0.053963907f) * _t595 + 0.13333322f) * _t595 - 0.33333334f));
             } else {
-                const int _t711 = _t643 <= 9.357487f;
-                float _t712;
-                if (_t711) {
-                    const float _t658 = _t643 * 2.0f;
-                    const float _t661 = _t658 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t665 = _t658 - _t661 * 0.69311523f - _t661 * 3.1946183e-05f;
-                    const int _t678 = _t661 >= 16.0f;
-                    const float _t680 = ((_t678) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t682 = ((_t678) ? (_t661 - 16.0f) : (_t661));
-                    const int _t683 = _t682 >= 8.0f;
-                    const float _t685 = ((_t683) ? (_t680 * 256.0f) : (_t680));
-                    const float _t687 = ((_t683) ? (_t682 - 8.0f) : (_t682));
-                    const int _t688 = _t687 >= 4.0f;
-                    const float _t690 = ((_t688) ? (_t685 * 16.0f) : (_t685));
-                    const float _t692 = ((_t688) ? (_t687 - 4.0f) : (_t687));
-                    const int _t693 = _t692 >= 2.0f;
-                    const float _t695 = ((_t693) ? (_t690 * 4.0f) : (_t690));
-                    const float _t704 = 1.0f - 2.0f / ((1.0f + (_t665 + _t665 * _t665 * ((((0.0013926927f * _t665 + 0.008363774f) * _t665 + 0.04166655f) * _t665 + 0.16666573f) * _t665 + 0.5f))) * ((((_t693) ? (_t692 - 2.0f) : (_t692)) >= 1.0f) ? (_t695 * 2.0f) : (_t695)) + 1.0f);
-                    _t712 = ((_t641) ? (-_t704) : (_t704));
+                const int _t593 = _t592 < 0.0f;
+                const int _t662 = _t594 <= 9.357487f;
+                float _t663;
+                if (_t662) {
+                    const float _t609 = _t594 * 2.0f;
+                    const float _t612 = _t609 * 1.442695f + 12582912.0f - 12582912.0f;
+                    const float _t616 = _t609 - _t612 * 0.69311523f - _t612 * 3.1946183e-05f;
+                    const int _t629 = _t612 >= 16.0f;
+                    const float _t631 = ((_t629) ? (1.0f * 65536.0f) : (1.0f));
+                    const float _t633 = ((_t629) ? (_t612 - 16.0f) : (_t612));
+                    const int _t634 = _t633 >= 8.0f;
+                    const float _t636 = ((_t634) ? (_t631 * 256.0f) : (_t631));
+                    const float _t638 = ((_t634) ? (_t633 - 8.0f) : (_t633));
+                    const int _t639 = _t638 >= 4.0f;
+                    const float _t641 = ((_t639) ? (_t636 * 16.0f) : (_t636));
+                    const float _t643 = ((_t639) ? (_t638 - 4.0f) : (_t638));
+                    const int _t644 = _t643 >= 2.0f;
+                    const float _t646 = ((_t644) ? (_t641 * 4.0f) : (_t641));
+                    const float _t655 = 1.0f - 2.0f / ((1.0f + (_t616 + _t616 * _t616 * ((((0.0013926927f * _t616 + 0.008363774f) * _t616 + 0.04166655f) * _t616 + 0.16666573f) * _t616 + 0.5f))) * ((((_t644) ? (_t643 - 2.0f) : (_t643)) >= 1.0f) ? (_t646 * 2.0f) : (_t646)) + 1.0f);
+                    _t663 = ((_t593) ? (-_t655) : (_t655));
                 } else {
-                    _t712 = ((_t643 > 9.357487f) ? (((_t641) ? (-1.0f) : (1.0f))) : (_t643));
+                    _t663 = ((_t594 > 9.357487f) ? (((_t593) ? (-1.0f) : (1.0f))) : (_t594));
                 }
-                tmp13 = _t712;
+                tmp13 = _t663;
             }
             const float z_3 = z_2 - (h * p->k2 * tmp13 - tmp6 + tmp8 * z_2) / (tmp11 * (1.0f - tmp13 * tmp13) + tmp8); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t725 = tmp7 * z_3;
-            const int _t726 = _t725 < 0.0f;
-            const float _t728 = ((_t726) ? (-_t725) : (_t725));
-            const int _t795 = _t728 < 0.5625f;
+            const float _t676 = tmp7 * z_3;
+            const float _t678 = fabsf(_t676);
+            const int _t745 = _t678 < 0.5625f;
             float tmp14;
-            if (_t795) {
-                const float _t729 = _t725 * _t725;
-                tmp14 = _t725 + _t725 * (_t729 * (((((0.0024788957f * _t729 - 0.0084929885f) * _t729 + 0.021810347f) * _t729 - 0.053963907f) * _t729 + 0.13333322f) * _t729 - 0.33333334f));
+            if (_t745) {
+                const float _t679 = _t676 * _t676;
+                tmp14 = _t676 + _t676 * (_t679 * (((((0.0024788957f * _t679 - 0.0084929885f) * _t679 + 0.021810347f) * _t679 - 0.053963907f) * _t679 + 0.13333322f) * _t679 - 0.33333334f));
             } else {
-                const int _t796 = _t728 <= 9.357487f;
-                float _t797;
-                if (_t796) {
-                    const float _t743 = _t728 * 2.0f;
-                    const float _t746 = _t743 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t750 = _t743 - _t746 * 0.69311523f - _t746 * 3.1946183e-05f;
-                    const int _t763 = _t746 >= 16.0f;
-                    const float _t765 = ((_t763) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t767 = ((_t763) ? (_t746 - 16.0f) : (_t746));
-                    const int _t768 = _t767 >= 8.0f;
-                    const float _t770 = ((_t768) ? (_t765 * 256.0f) : (_t765));
-                    const float _t772 = ((_t768) ? (_t767 - 8.0f) : (_t767));
-                    const int _t773 = _t772 >= 4.0f;
-                    const float _t775 = ((_t773) ? (_t770 * 16.0f) : (_t770));
-                    const float _t777 = ((_t773) ? (_t772 - 4.0f) : (_t772));
-                    const int _t778 = _t777 >= 2.0f;
-                    const float _t780 = ((_t778) ? (_t775 * 4.0f) : (_t775));
-                    const float _t789 = 1.0f - 2.0f / ((1.0f + (_t750 + _t750 * _t750 * ((((0.0013926927f * _t750 + 0.008363774f) * _t750 + 0.04166655f) * _t750 + 0.16666573f) * _t750 + 0.5f))) * ((((_t778) ? (_t777 - 2.0f) : (_t777)) >= 1.0f) ? (_t780 * 2.0f) : (_t780)) + 1.0f);
-                    _t797 = ((_t726) ? (-_t789) : (_t789));
+                const int _t677 = _t676 < 0.0f;
+                const int _t746 = _t678 <= 9.357487f;
+                float _t747;
+                if (_t746) {
+                    const float _t693 = _t678 * 2.0f;
+                    const float _t696 = _t693 * 1.442695f + 12582912.0f - 12582912.0f;
+                    const float _t700 = _t693 - _t696 * 0.69311523f - _t696 * 3.1946183e-05f;
+                    const int _t713 = _t696 >= 16.0f;
+                    const float _t715 = ((_t713) ? (1.0f * 65536.0f) : (1.0f));
+                    const float _t717 = ((_t713) ? (_t696 - 16.0f) : (_t696));
+                    const int _t718 = _t717 >= 8.0f;
+                    const float _t720 = ((_t718) ? (_t715 * 256.0f) : (_t715));
+                    const float _t722 = ((_t718) ? (_t717 - 8.0f) : (_t717));
+                    const int _t723 = _t722 >= 4.0f;
+                    const float _t725 = ((_t723) ? (_t720 * 16.0f) : (_t720));
+                    const float _t727 = ((_t723) ? (_t722 - 4.0f) : (_t722));
+                    const int _t728 = _t727 >= 2.0f;
+                    const float _t730 = ((_t728) ? (_t725 * 4.0f) : (_t725));
+                    const float _t739 = 1.0f - 2.0f / ((1.0f + (_t700 + _t700 * _t700 * ((((0.0013926927f * _t700 + 0.008363774f) * _t700 + 0.04166655f) * _t700 + 0.16666573f) * _t700 + 0.5f))) * ((((_t728) ? (_t727 - 2.0f) : (_t727)) >= 1.0f) ? (_t730 * 2.0f) : (_t730)) + 1.0f);
+                    _t747 = ((_t677) ? (-_t739) : (_t739));
                 } else {
-                    _t797 = ((_t728 > 9.357487f) ? (((_t726) ? (-1.0f) : (1.0f))) : (_t728));
+                    _t747 = ((_t678 > 9.357487f) ? (((_t677) ? (-1.0f) : (1.0f))) : (_t678));
                 }
-                tmp14 = _t797;
+                tmp14 = _t747;
             }
             const float z_4 = z_3 - (h * p->k2 * tmp14 - tmp6 + tmp8 * z_3) / (tmp11 * (1.0f - tmp14 * tmp14) + tmp8); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
             const float s_target = z_4 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */

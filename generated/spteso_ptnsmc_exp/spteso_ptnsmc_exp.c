@@ -80,20 +80,19 @@ int spteso_ptnsmc_exp_check_params(const spteso_ptnsmc_exp_params *p)
 {
     int status = SPTESO_PTNSMC_EXP_BAD_PARAMS;
     if (p->zeta1 >= 1e-30 && p->zeta1 <= 1e+30 && (p->zeta2 >= 1e-30 && p->zeta2 <= 1e+30)
-        && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->T1 >= 1e-30 && p->T1 <= 1e+30)
+        && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->T1 >= 0.0001 && p->T1 <= 429496.7295)
         && (p->theta_max >= 1.0 && p->theta_max <= 1e+30)
         && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30))
         && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30))
         && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30))
         && (p->cp >= 1e-30 && p->cp <= 1e+30) && (p->k3 >= 1e-30 && p->k3 <= 1e+30)
-        && (p->k4 >= 1e-30 && p->k4 <= 1e+30) && (p->T2 >= 1e-30 && p->T2 <= 1e+30)
+        && (p->k4 >= 1e-30 && p->k4 <= 1e+30) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)
         && (p->Theta_max >= 1.0 && p->Theta_max <= 1e+30)
         && (p->u_min >= -1e+30 && p->u_min <= 1e+30 && (p->u_min == 0.0 || fabs(p->u_min) >= 1e-30))
         && (p->u_max >= -1e+30 && p->u_max <= 1e+30 && (p->u_max == 0.0 || fabs(p->u_max) >= 1e-30))
         && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30)
         && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30)
-        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->u_min < p->u_max && p->T1 < p->T2
-        && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)) { /* every parameter within its range */
+        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->u_min < p->u_max && p->T1 < p->T2) { /* every parameter within its range */
         status = SPTESO_PTNSMC_EXP_OK;
     }
     return status;
@@ -112,24 +111,24 @@ int spteso_ptnsmc_exp_init(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
 {
     int status = SPTESO_PTNSMC_EXP_OK;
     if (p->zeta1 >= 1e-30 && p->zeta1 <= 1e+30 && (p->zeta2 >= 1e-30 && p->zeta2 <= 1e+30)
-        && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->T1 >= 1e-30 && p->T1 <= 1e+30)
+        && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->T1 >= 0.0001 && p->T1 <= 429496.7295)
         && (p->theta_max >= 1.0 && p->theta_max <= 1e+30)
         && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30))
         && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30))
         && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30))
         && (p->cp >= 1e-30 && p->cp <= 1e+30) && (p->k3 >= 1e-30 && p->k3 <= 1e+30)
-        && (p->k4 >= 1e-30 && p->k4 <= 1e+30) && (p->T2 >= 1e-30 && p->T2 <= 1e+30)
+        && (p->k4 >= 1e-30 && p->k4 <= 1e+30) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)
         && (p->Theta_max >= 1.0 && p->Theta_max <= 1e+30)
         && (p->u_min >= -1e+30 && p->u_min <= 1e+30 && (p->u_min == 0.0 || fabs(p->u_min) >= 1e-30))
         && (p->u_max >= -1e+30 && p->u_max <= 1e+30 && (p->u_max == 0.0 || fabs(p->u_max) >= 1e-30))
         && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30)
         && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30)
-        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->u_min < p->u_max && p->T1 < p->T2
-        && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)) { /* parameters out of range: start from the design's own values */
+        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->u_min < p->u_max && p->T1 < p->T2) { /* parameters out of range: start from the design's own values */
         st->xh1 = p->xh1_0;
         st->xh2 = p->xh2_0;
         st->xh3 = p->dhat_0;
-        st->u_prev = fmin(p->u_max, fmax(0.0, p->u_min));
+        const double _t104 = ((0.0 < p->u_min) ? (p->u_min) : (((0.0 == 0.0) ? (0.0) : (p->u_min))));
+        st->u_prev = ((_t104 < p->u_max) ? (_t104) : (((p->u_max == p->u_max) ? (p->u_max) : (_t104))));
         st->gain_rho = 0.0;
         st->gain_L1 = 0.0;
         st->gain_L2 = 0.0;
@@ -166,13 +165,11 @@ int spteso_ptnsmc_exp_step(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
     const uint32_t tick = st->tick;
     const double s_pred = st->s_pred;
     const double t = Ts * ((double)tick); /* time t_k = k*Ts (the counter k stops at max(T1, T2)) */
-    const int params_ok = p->zeta1 >= 1e-30 && p->zeta1 <= 1e+30 && (p->zeta2 >= 1e-30 && p->zeta2 <= 1e+30) && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->T1 >= 1e-30 && p->T1 <= 1e+30) && (p->theta_max >= 1.0 && p->theta_max <= 1e+30) && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30)) && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30)) && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30)) && (p->cp >= 1e-30 && p->cp <= 1e+30) && (p->k3 >= 1e-30 && p->k3 <= 1e+30) && (p->k4 >= 1e-30 && p->k4 <= 1e+30) && (p->T2 >= 1e-30 && p->T2 <= 1e+30) && (p->Theta_max >= 1.0 && p->Theta_max <= 1e+30) && (p->u_min >= -1e+30 && p->u_min <= 1e+30 && (p->u_min == 0.0 || fabs(p->u_min) >= 1e-30)) && (p->u_max >= -1e+30 && p->u_max <= 1e+30 && (p->u_max == 0.0 || fabs(p->u_max) >= 1e-30)) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->u_min < p->u_max && p->T1 < p->T2 && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295); /* every parameter within its range (pt_codegen.lowering.paramcheck) */
+    const int params_ok = p->zeta1 >= 1e-30 && p->zeta1 <= 1e+30 && (p->zeta2 >= 1e-30 && p->zeta2 <= 1e+30) && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->theta_max >= 1.0 && p->theta_max <= 1e+30) && (p->cp >= 1e-30 && p->cp <= 1e+30) && (p->k3 >= 1e-30 && p->k3 <= 1e+30) && (p->k4 >= 1e-30 && p->k4 <= 1e+30) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295) && (p->Theta_max >= 1.0 && p->Theta_max <= 1e+30) && (p->u_min >= -1e+30 && p->u_min <= 1e+30 && (p->u_min == 0.0 || fabs(p->u_min) >= 1e-30)) && (p->u_max >= -1e+30 && p->u_max <= 1e+30 && (p->u_max == 0.0 || fabs(p->u_max) >= 1e-30)) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->u_min < p->u_max && p->T1 < p->T2; /* every parameter the step reads within its range (pt_codegen.lowering.paramcheck) */
     int status = SPTESO_PTNSMC_EXP_OK;
     if (params_ok) { /* parameters out of range: nothing is computed from them */
-        if (isfinite(y) && fabs(y) <= p->y_abs_max
-            && isfinite(xd) && fabs(xd) <= p->y_abs_max
-            && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max
-            && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+        if (fabs(y) <= p->y_abs_max && fabs(xd) <= p->y_abs_max && fabs(xd_dot) <= p->v_abs_max
+            && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
             const int tmp0 = p->T1 > t;
             const double Lambda = ((tmp0) ? (1.0) : (0.0)); /* Lambda(t), eq. (39): 1 before T1, 0 from T1 on */
             const double tmp1 = p->T1 - t;
@@ -183,170 +180,170 @@ int spteso_ptnsmc_exp_step(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
                 L2 = st->gain_L2;
                 L3 = st->gain_L3;
             } else {
-                const double _t139 = root_r1 * theta;
-                const double _t142 = _t139 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                const double _t146 = _t139 - _t142 * 0.6931471805598903 - _t142 * 5.497923018708371e-14;
-                const double _t169 = _t146 + _t146 * _t146 * ((((((((((2.0915442297780116e-09 * _t146 + 2.5106274733573296e-08) * _t146 + 2.75572718102198e-07) * _t146 + 2.755725283351691e-06) * _t146 + 2.4801587327007187e-05) * _t146 + 0.00019841269876864356) * _t146 + 0.0013888888888883327) * _t146 + 0.008333333333325544) * _t146 + 0.04166666666666667) * _t146 + 0.1666666666666667) * _t146 + 0.5);
-                const int _t256 = _t142 == 0.0;
-                double _t257;
-                if (_t256) {
-                    _t257 = _t169;
+                const double _t96 = root_r1 * theta;
+                const double _t99 = _t96 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t103 = _t96 - _t99 * 0.6931471805598903 - _t99 * 5.497923018708371e-14;
+                const double _t126 = _t103 + _t103 * _t103 * ((((((((((2.0915442297780116e-09 * _t103 + 2.5106274733573296e-08) * _t103 + 2.75572718102198e-07) * _t103 + 2.755725283351691e-06) * _t103 + 2.4801587327007187e-05) * _t103 + 0.00019841269876864356) * _t103 + 0.0013888888888883327) * _t103 + 0.008333333333325544) * _t103 + 0.04166666666666667) * _t103 + 0.1666666666666667) * _t103 + 0.5);
+                const int _t212 = _t99 == 0.0;
+                double _t213;
+                if (_t212) {
+                    _t213 = _t126;
                 } else {
-                    const int _t247 = _t142 == 1.0;
-                    double _t255;
-                    if (_t247) {
-                        _t255 = _t169 * 2.0 + 1.0;
+                    const int _t203 = _t99 == 1.0;
+                    double _t211;
+                    if (_t203) {
+                        _t211 = _t126 * 2.0 + 1.0;
                     } else {
-                        const int _t250 = _t142 == -1.0;
-                        double _t254;
-                        if (_t250) {
-                            _t254 = _t169 * 0.5 - 0.5;
+                        const int _t206 = _t99 == -1.0;
+                        double _t210;
+                        if (_t206) {
+                            _t210 = _t126 * 0.5 - 0.5;
                         } else {
-                            const int _t244 = _t139 > 709.782712893384;
-                            double _t246;
-                            if (_t244) {
-                                _t246 = 8.98846567431158e+307 * 8.98846567431158e+307;
+                            const int _t200 = _t96 > 709.782712893384;
+                            double _t202;
+                            if (_t200) {
+                                _t202 = 8.98846567431158e+307 * 8.98846567431158e+307;
                             } else {
-                                const int _t242 = _t139 < -745.1332191019412;
-                                double _t243;
-                                if (_t242) {
-                                    _t243 = 0.0;
+                                const int _t198 = _t96 < -745.1332191019412;
+                                double _t199;
+                                if (_t198) {
+                                    _t199 = 0.0;
                                 } else {
-                                    const int _t171 = _t142 > 1023.0;
-                                    const int _t172 = _t142 < -512.0;
-                                    const double _t178 = ((_t171) ? (_t142 - 1.0) : (((_t172) ? (_t142 + 512.0) : (_t142))));
-                                    const int _t179 = _t178 < 0.0;
-                                    const double _t181 = ((_t179) ? (-_t178) : (_t178));
-                                    const int _t182 = _t181 >= 512.0;
-                                    const double _t185 = ((_t182) ? (1.0 * ((_t179) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-                                    const double _t187 = ((_t182) ? (_t181 - 512.0) : (_t181));
-                                    const int _t188 = _t187 >= 256.0;
-                                    const double _t191 = ((_t188) ? (_t185 * ((_t179) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t185));
-                                    const double _t193 = ((_t188) ? (_t187 - 256.0) : (_t187));
-                                    const int _t194 = _t193 >= 128.0;
-                                    const double _t197 = ((_t194) ? (_t191 * ((_t179) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t191));
-                                    const double _t199 = ((_t194) ? (_t193 - 128.0) : (_t193));
-                                    const int _t200 = _t199 >= 64.0;
-                                    const double _t203 = ((_t200) ? (_t197 * ((_t179) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t197));
-                                    const double _t205 = ((_t200) ? (_t199 - 64.0) : (_t199));
-                                    const int _t206 = _t205 >= 32.0;
-                                    const double _t209 = ((_t206) ? (_t203 * ((_t179) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t203));
-                                    const double _t211 = ((_t206) ? (_t205 - 32.0) : (_t205));
-                                    const int _t212 = _t211 >= 16.0;
-                                    const double _t215 = ((_t212) ? (_t209 * ((_t179) ? (1.52587890625e-05) : (65536.0))) : (_t209));
-                                    const double _t217 = ((_t212) ? (_t211 - 16.0) : (_t211));
-                                    const int _t218 = _t217 >= 8.0;
-                                    const double _t221 = ((_t218) ? (_t215 * ((_t179) ? (0.00390625) : (256.0))) : (_t215));
-                                    const double _t223 = ((_t218) ? (_t217 - 8.0) : (_t217));
-                                    const int _t224 = _t223 >= 4.0;
-                                    const double _t227 = ((_t224) ? (_t221 * ((_t179) ? (0.0625) : (16.0))) : (_t221));
-                                    const double _t229 = ((_t224) ? (_t223 - 4.0) : (_t223));
-                                    const int _t230 = _t229 >= 2.0;
-                                    const double _t233 = ((_t230) ? (_t227 * ((_t179) ? (0.25) : (4.0))) : (_t227));
-                                    _t243 = (1.0 + _t169) * ((_t171) ? (2.0) : (((_t172) ? (7.458340731200207e-155) : (1.0)))) * ((((_t230) ? (_t229 - 2.0) : (_t229)) >= 1.0) ? (_t233 * ((_t179) ? (0.5) : (2.0))) : (_t233));
+                                    const int _t128 = _t99 > 1023.0;
+                                    const int _t129 = _t99 < -512.0;
+                                    const double _t135 = ((_t128) ? (_t99 - 1.0) : (((_t129) ? (_t99 + 512.0) : (_t99))));
+                                    const int _t136 = _t135 < 0.0;
+                                    const double _t137 = fabs(_t135);
+                                    const int _t138 = _t137 >= 512.0;
+                                    const double _t141 = ((_t138) ? (1.0 * ((_t136) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+                                    const double _t143 = ((_t138) ? (_t137 - 512.0) : (_t137));
+                                    const int _t144 = _t143 >= 256.0;
+                                    const double _t147 = ((_t144) ? (_t141 * ((_t136) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t141));
+                                    const double _t149 = ((_t144) ? (_t143 - 256.0) : (_t143));
+                                    const int _t150 = _t149 >= 128.0;
+                                    const double _t153 = ((_t150) ? (_t147 * ((_t136) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t147));
+                                    const double _t155 = ((_t150) ? (_t149 - 128.0) : (_t149));
+                                    const int _t156 = _t155 >= 64.0;
+                                    const double _t159 = ((_t156) ? (_t153 * ((_t136) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t153));
+                                    const double _t161 = ((_t156) ? (_t155 - 64.0) : (_t155));
+                                    const int _t162 = _t161 >= 32.0;
+                                    const double _t165 = ((_t162) ? (_t159 * ((_t136) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t159));
+                                    const double _t167 = ((_t162) ? (_t161 - 32.0) : (_t161));
+                                    const int _t168 = _t167 >= 16.0;
+                                    const double _t171 = ((_t168) ? (_t165 * ((_t136) ? (1.52587890625e-05) : (65536.0))) : (_t165));
+                                    const double _t173 = ((_t168) ? (_t167 - 16.0) : (_t167));
+                                    const int _t174 = _t173 >= 8.0;
+                                    const double _t177 = ((_t174) ? (_t171 * ((_t136) ? (0.00390625) : (256.0))) : (_t171));
+                                    const double _t179 = ((_t174) ? (_t173 - 8.0) : (_t173));
+                                    const int _t180 = _t179 >= 4.0;
+                                    const double _t183 = ((_t180) ? (_t177 * ((_t136) ? (0.0625) : (16.0))) : (_t177));
+                                    const double _t185 = ((_t180) ? (_t179 - 4.0) : (_t179));
+                                    const int _t186 = _t185 >= 2.0;
+                                    const double _t189 = ((_t186) ? (_t183 * ((_t136) ? (0.25) : (4.0))) : (_t183));
+                                    _t199 = (1.0 + _t126) * ((_t128) ? (2.0) : (((_t129) ? (7.458340731200207e-155) : (1.0)))) * ((((_t186) ? (_t185 - 2.0) : (_t185)) >= 1.0) ? (_t189 * ((_t136) ? (0.5) : (2.0))) : (_t189));
                                 }
-                                _t246 = _t243;
+                                _t202 = _t199;
                             }
-                            _t254 = _t246 - 1.0;
+                            _t210 = _t202 - 1.0;
                         }
-                        _t255 = _t254;
+                        _t211 = _t210;
                     }
-                    _t257 = _t255;
+                    _t213 = _t211;
                 }
-                const double zq1 = -_t257; /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
-                const double _t259 = root_a1 * theta;
-                const double _t262 = _t259 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                const double _t266 = _t259 - _t262 * 0.6931471805598903 - _t262 * 5.497923018708371e-14;
-                const double _t289 = _t266 + _t266 * _t266 * ((((((((((2.0915442297780116e-09 * _t266 + 2.5106274733573296e-08) * _t266 + 2.75572718102198e-07) * _t266 + 2.755725283351691e-06) * _t266 + 2.4801587327007187e-05) * _t266 + 0.00019841269876864356) * _t266 + 0.0013888888888883327) * _t266 + 0.008333333333325544) * _t266 + 0.04166666666666667) * _t266 + 0.1666666666666667) * _t266 + 0.5);
-                const int _t376 = _t262 == 0.0;
+                const double zq1 = -_t213; /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
+                const double _t215 = root_a1 * theta;
+                const double _t218 = _t215 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t222 = _t215 - _t218 * 0.6931471805598903 - _t218 * 5.497923018708371e-14;
+                const double _t245 = _t222 + _t222 * _t222 * ((((((((((2.0915442297780116e-09 * _t222 + 2.5106274733573296e-08) * _t222 + 2.75572718102198e-07) * _t222 + 2.755725283351691e-06) * _t222 + 2.4801587327007187e-05) * _t222 + 0.00019841269876864356) * _t222 + 0.0013888888888883327) * _t222 + 0.008333333333325544) * _t222 + 0.04166666666666667) * _t222 + 0.1666666666666667) * _t222 + 0.5);
+                const int _t331 = _t218 == 0.0;
                 double zem1; /* m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta) */
-                if (_t376) {
-                    zem1 = _t289;
+                if (_t331) {
+                    zem1 = _t245;
                 } else {
-                    const int _t367 = _t262 == 1.0;
-                    double _t375;
-                    if (_t367) {
-                        _t375 = _t289 * 2.0 + 1.0;
+                    const int _t322 = _t218 == 1.0;
+                    double _t330;
+                    if (_t322) {
+                        _t330 = _t245 * 2.0 + 1.0;
                     } else {
-                        const int _t370 = _t262 == -1.0;
-                        double _t374;
-                        if (_t370) {
-                            _t374 = _t289 * 0.5 - 0.5;
+                        const int _t325 = _t218 == -1.0;
+                        double _t329;
+                        if (_t325) {
+                            _t329 = _t245 * 0.5 - 0.5;
                         } else {
-                            const int _t364 = _t259 > 709.782712893384;
-                            double _t366;
-                            if (_t364) {
-                                _t366 = 8.98846567431158e+307 * 8.98846567431158e+307;
+                            const int _t319 = _t215 > 709.782712893384;
+                            double _t321;
+                            if (_t319) {
+                                _t321 = 8.98846567431158e+307 * 8.98846567431158e+307;
                             } else {
-                                const int _t362 = _t259 < -745.1332191019412;
-                                double _t363;
-                                if (_t362) {
-                                    _t363 = 0.0;
+                                const int _t317 = _t215 < -745.1332191019412;
+                                double _t318;
+                                if (_t317) {
+                                    _t318 = 0.0;
                                 } else {
-                                    const int _t291 = _t262 > 1023.0;
-                                    const int _t292 = _t262 < -512.0;
-                                    const double _t298 = ((_t291) ? (_t262 - 1.0) : (((_t292) ? (_t262 + 512.0) : (_t262))));
-                                    const int _t299 = _t298 < 0.0;
-                                    const double _t301 = ((_t299) ? (-_t298) : (_t298));
-                                    const int _t302 = _t301 >= 512.0;
-                                    const double _t305 = ((_t302) ? (1.0 * ((_t299) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-                                    const double _t307 = ((_t302) ? (_t301 - 512.0) : (_t301));
-                                    const int _t308 = _t307 >= 256.0;
-                                    const double _t311 = ((_t308) ? (_t305 * ((_t299) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t305));
-                                    const double _t313 = ((_t308) ? (_t307 - 256.0) : (_t307));
-                                    const int _t314 = _t313 >= 128.0;
-                                    const double _t317 = ((_t314) ? (_t311 * ((_t299) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t311));
-                                    const double _t319 = ((_t314) ? (_t313 - 128.0) : (_t313));
-                                    const int _t320 = _t319 >= 64.0;
-                                    const double _t323 = ((_t320) ? (_t317 * ((_t299) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t317));
-                                    const double _t325 = ((_t320) ? (_t319 - 64.0) : (_t319));
-                                    const int _t326 = _t325 >= 32.0;
-                                    const double _t329 = ((_t326) ? (_t323 * ((_t299) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t323));
-                                    const double _t331 = ((_t326) ? (_t325 - 32.0) : (_t325));
-                                    const int _t332 = _t331 >= 16.0;
-                                    const double _t335 = ((_t332) ? (_t329 * ((_t299) ? (1.52587890625e-05) : (65536.0))) : (_t329));
-                                    const double _t337 = ((_t332) ? (_t331 - 16.0) : (_t331));
-                                    const int _t338 = _t337 >= 8.0;
-                                    const double _t341 = ((_t338) ? (_t335 * ((_t299) ? (0.00390625) : (256.0))) : (_t335));
-                                    const double _t343 = ((_t338) ? (_t337 - 8.0) : (_t337));
-                                    const int _t344 = _t343 >= 4.0;
-                                    const double _t347 = ((_t344) ? (_t341 * ((_t299) ? (0.0625) : (16.0))) : (_t341));
-                                    const double _t349 = ((_t344) ? (_t343 - 4.0) : (_t343));
-                                    const int _t350 = _t349 >= 2.0;
-                                    const double _t353 = ((_t350) ? (_t347 * ((_t299) ? (0.25) : (4.0))) : (_t347));
-                                    _t363 = (1.0 + _t289) * ((_t291) ? (2.0) : (((_t292) ? (7.458340731200207e-155) : (1.0)))) * ((((_t350) ? (_t349 - 2.0) : (_t349)) >= 1.0) ? (_t353 * ((_t299) ? (0.5) : (2.0))) : (_t353));
+                                    const int _t247 = _t218 > 1023.0;
+                                    const int _t248 = _t218 < -512.0;
+                                    const double _t254 = ((_t247) ? (_t218 - 1.0) : (((_t248) ? (_t218 + 512.0) : (_t218))));
+                                    const int _t255 = _t254 < 0.0;
+                                    const double _t256 = fabs(_t254);
+                                    const int _t257 = _t256 >= 512.0;
+                                    const double _t260 = ((_t257) ? (1.0 * ((_t255) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+                                    const double _t262 = ((_t257) ? (_t256 - 512.0) : (_t256));
+                                    const int _t263 = _t262 >= 256.0;
+                                    const double _t266 = ((_t263) ? (_t260 * ((_t255) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t260));
+                                    const double _t268 = ((_t263) ? (_t262 - 256.0) : (_t262));
+                                    const int _t269 = _t268 >= 128.0;
+                                    const double _t272 = ((_t269) ? (_t266 * ((_t255) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t266));
+                                    const double _t274 = ((_t269) ? (_t268 - 128.0) : (_t268));
+                                    const int _t275 = _t274 >= 64.0;
+                                    const double _t278 = ((_t275) ? (_t272 * ((_t255) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t272));
+                                    const double _t280 = ((_t275) ? (_t274 - 64.0) : (_t274));
+                                    const int _t281 = _t280 >= 32.0;
+                                    const double _t284 = ((_t281) ? (_t278 * ((_t255) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t278));
+                                    const double _t286 = ((_t281) ? (_t280 - 32.0) : (_t280));
+                                    const int _t287 = _t286 >= 16.0;
+                                    const double _t290 = ((_t287) ? (_t284 * ((_t255) ? (1.52587890625e-05) : (65536.0))) : (_t284));
+                                    const double _t292 = ((_t287) ? (_t286 - 16.0) : (_t286));
+                                    const int _t293 = _t292 >= 8.0;
+                                    const double _t296 = ((_t293) ? (_t290 * ((_t255) ? (0.00390625) : (256.0))) : (_t290));
+                                    const double _t298 = ((_t293) ? (_t292 - 8.0) : (_t292));
+                                    const int _t299 = _t298 >= 4.0;
+                                    const double _t302 = ((_t299) ? (_t296 * ((_t255) ? (0.0625) : (16.0))) : (_t296));
+                                    const double _t304 = ((_t299) ? (_t298 - 4.0) : (_t298));
+                                    const int _t305 = _t304 >= 2.0;
+                                    const double _t308 = ((_t305) ? (_t302 * ((_t255) ? (0.25) : (4.0))) : (_t302));
+                                    _t318 = (1.0 + _t245) * ((_t247) ? (2.0) : (((_t248) ? (7.458340731200207e-155) : (1.0)))) * ((((_t305) ? (_t304 - 2.0) : (_t304)) >= 1.0) ? (_t308 * ((_t255) ? (0.5) : (2.0))) : (_t308));
                                 }
-                                _t366 = _t363;
+                                _t321 = _t318;
                             }
-                            _t374 = _t366 - 1.0;
+                            _t329 = _t321 - 1.0;
                         }
-                        _t375 = _t374;
+                        _t330 = _t329;
                     }
-                    zem1 = _t375;
+                    zem1 = _t330;
                 }
-                const double _t378 = root_h1 * theta;
-                const int _t442 = ((_t378 < 0.0) ? (-_t378) : (_t378)) <= 1647097.7568349794;
+                const double _t333 = root_h1 * theta;
+                const int _t395 = fabs(_t333) <= 1647097.7568349794;
                 double zsh1; /* sin(theta/2), theta = beta_i*Ts*rho */
-                if (_t442) {
-                    const double _t381 = _t378 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t389 = _t378 - _t381 * 1.5707963267341256 - _t381 * 6.077100506303966e-11 - _t381 * 2.0222662487111665e-21 - _t381 * 8.4784276603689e-32;
-                    const double _t390 = _t381 * 0.25;
-                    const double _t392 = _t390 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t397 = _t381 - ((_t392 > _t390) ? (_t392 - 1.0) : (_t392)) * 4.0;
-                    const double _t398 = _t389 * _t389;
-                    const double _t413 = 1.0 - _t398 * 0.5 + _t398 * _t398 * (((((-1.1379086634729478e-11 * _t398 + 2.0876096058995368e-09) * _t398 - 2.755731702592346e-07) * _t398 + 2.4801587298282115e-05) * _t398 - 0.001388888888888707) * _t398 + 0.041666666666666664);
-                    const int _t431 = _t397 < 2.5;
-                    double _t436;
-                    if (_t431) {
-                        const double _t428 = _t389 + _t389 * (_t398 * ((((((-7.584263996034166e-13 * _t398 + 1.605848950955874e-10) * _t398 - 2.5052105961377e-08) * _t398 + 2.7557319218542833e-06) * _t398 - 0.0001984126984126402) * _t398 + 0.008333333333333331) * _t398 - 0.16666666666666666));
-                        _t436 = ((_t397 < 1.5) ? (((_t397 < 0.5) ? (_t428) : (_t413))) : (-_t428));
+                if (_t395) {
+                    const double _t336 = _t333 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
+                    const double _t344 = _t333 - _t336 * 1.5707963267341256 - _t336 * 6.077100506303966e-11 - _t336 * 2.0222662487111665e-21 - _t336 * 8.4784276603689e-32;
+                    const double _t345 = _t336 * 0.25;
+                    const double _t347 = _t345 + 6755399441055744.0 - 6755399441055744.0;
+                    const double _t352 = _t336 - ((_t347 > _t345) ? (_t347 - 1.0) : (_t347)) * 4.0;
+                    const double _t353 = _t344 * _t344;
+                    const double _t368 = 1.0 - _t353 * 0.5 + _t353 * _t353 * (((((-1.1379086634729478e-11 * _t353 + 2.0876096058995368e-09) * _t353 - 2.755731702592346e-07) * _t353 + 2.4801587298282115e-05) * _t353 - 0.001388888888888707) * _t353 + 0.041666666666666664);
+                    const int _t386 = _t352 < 2.5;
+                    double _t391;
+                    if (_t386) {
+                        const double _t383 = _t344 + _t344 * (_t353 * ((((((-7.584263996034166e-13 * _t353 + 1.605848950955874e-10) * _t353 - 2.5052105961377e-08) * _t353 + 2.7557319218542833e-06) * _t353 - 0.0001984126984126402) * _t353 + 0.008333333333333331) * _t353 - 0.16666666666666666));
+                        _t391 = ((_t352 < 1.5) ? (((_t352 < 0.5) ? (_t383) : (_t368))) : (-_t383));
                     } else {
-                        _t436 = -_t413;
+                        _t391 = -_t368;
                     }
-                    zsh1 = _t436;
+                    zsh1 = _t391;
                 } else {
-                    const double _t440 = 8.98846567431158e+307 * 8.98846567431158e+307;
-                    zsh1 = _t440 - _t440;
+                    const double _t393 = 8.98846567431158e+307 * 8.98846567431158e+307;
+                    zsh1 = _t393 - _t393;
                 }
                 const double zg1 = zsh1 * zsh1 * (4.0 * zem1 + 4.0); /* 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta)) */
                 const double zb1 = zg1 - 2.0 * zem1; /* q coefficient of the pair: 2*(1 - m*cos(theta)) > 0 */
@@ -371,15 +368,17 @@ int spteso_ptnsmc_exp_step(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
             const double Theta_next = ((p->T2 < p->Theta_max * tmp6) ? (p->T2 / tmp6) : (((p->T2 > tmp5) ? (p->Theta_max) : (1.0)))); /* Theta(t_k+1), eq. (41), capped at Theta_max */
             const double delta = ((tick == 0u) ? (0.0) : (s - s_pred)); /* prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample) */
             const double tmp7 = Ts * p->k4;
-            const int _t499 = delta > tmp7;
+            const int _t452 = delta > tmp7;
             double delta_in; /* the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess is cancelled */
-            if (_t499) {
+            if (_t452) {
                 delta_in = tmp7;
             } else {
                 delta_in = ((delta < -tmp7) ? (-tmp7) : (delta));
             }
             const double tmp8 = delta_in + s;
-            const double sigma_s = fmax(-1.0, fmin(1.0, inv_Ts * tmp8 / p->k4)); /* implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato) */
+            const double _t460 = inv_Ts * tmp8 / p->k4;
+            const double _t464 = ((_t460 < 1.0) ? (_t460) : (((1.0 == 1.0) ? (1.0) : (_t460))));
+            const double sigma_s = ((-1.0 < _t464) ? (_t464) : (((-1.0 == -1.0) ? (-1.0) : (_t464)))); /* implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato) */
             const double s_next = (tmp8 - sigma_s * tmp7) / (Theta * Ts * p->k3 + 1.0); /* s at t_k+1 with the emulated d~: backward Euler of the reaching law */
             const double s_target = s_next - delta; /* s to aim at: the backward-Euler value less the d~ the prediction misses */
             const double e1_free = Phi[0][0] * y + Phi[0][1] * xh2 + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp4 - xd; /* error at t_k+1 predicted with u = 0 (ZOH) */
@@ -399,9 +398,16 @@ int spteso_ptnsmc_exp_step(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
             } else {
                 const double xt1 = y - xh1; /* innovation y - xh1 of the a-priori estimate */
                 const double c_sign = Gam[2][2] * inv_Ack1_3 * p->zeta3; /* D_13*zeta3: width of the projection of the sign term */
-                const double sigma_obs = fmax(-1.0, fmin(1.0, xt1 / c_sign)); /* implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato) */
-                const double r_cubic = fmax(0.0, fabs(xt1) - c_sign); /* |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0) */
-                const double q0 = fmin(pow(r_cubic, 0.3333333333333333), fmin(inv_Gam_12 * r_cubic / p->zeta2, sqrt(inv_Gam_11 * r_cubic / p->zeta1))); /* Newton start: the smallest one-term bound, within 3x above the root */
+                const double _t533 = xt1 / c_sign;
+                const double _t537 = ((_t533 < 1.0) ? (_t533) : (((1.0 == 1.0) ? (1.0) : (_t533))));
+                const double sigma_obs = ((-1.0 < _t537) ? (_t537) : (((-1.0 == -1.0) ? (-1.0) : (_t537)))); /* implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato) */
+                const double _t543 = fabs(xt1) - c_sign;
+                const double r_cubic = ((0.0 < _t543) ? (_t543) : (((0.0 == 0.0) ? (0.0) : (_t543)))); /* |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0) */
+                const double _t548 = pow(r_cubic, 0.3333333333333333);
+                const double _t550 = inv_Gam_12 * r_cubic / p->zeta2;
+                const double _t553 = sqrt(inv_Gam_11 * r_cubic / p->zeta1);
+                const double _t557 = ((_t553 < _t550) ? (_t553) : (((_t550 == _t550) ? (_t550) : (_t553))));
+                const double q0 = ((_t557 < _t548) ? (_t557) : (((_t548 == _t548) ? (_t548) : (_t557)))); /* Newton start: the smallest one-term bound, within 3x above the root */
                 const double tmp10 = q0 * q0;
                 const double tmp11 = Gam[0][1] * p->zeta2;
                 const double tmp12 = Gam[0][0] * p->zeta1;

@@ -196,20 +196,19 @@ def check_params(p):
     """OK when every member of ``p`` is within its range, else BAD_PARAMS."""
     status = BAD_PARAMS
     if (p.zeta1 >= 1e-30 and p.zeta1 <= 1e+30 and (p.zeta2 >= 1e-30 and p.zeta2 <= 1e+30)
-            and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.T1 >= 1e-30 and p.T1 <= 1e+30)
+            and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.T1 >= 0.0001 and p.T1 <= 429496.7295)
             and (p.theta_max >= 1.0 and p.theta_max <= 1e+30)
             and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30))
             and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30))
             and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30))
             and (p.cp >= 1e-30 and p.cp <= 1e+30) and (p.k3 >= 1e-30 and p.k3 <= 1e+30)
-            and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 1e-30 and p.T2 <= 1e+30)
+            and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)
             and (p.Theta_max >= 1.0 and p.Theta_max <= 1e+30)
             and (p.u_min >= -1e+30 and p.u_min <= 1e+30 and (p.u_min == 0.0 or math.fabs(p.u_min) >= 1e-30))
             and (p.u_max >= -1e+30 and p.u_max <= 1e+30 and (p.u_max == 0.0 or math.fabs(p.u_max) >= 1e-30))
             and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30)
             and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30)
-            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.u_min < p.u_max and p.T1 < p.T2
-            and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)):  # every parameter within its range
+            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.u_min < p.u_max and p.T1 < p.T2):  # every parameter within its range
         status = OK
     return status
 
@@ -228,24 +227,24 @@ def init(st, p):
     the design's own values (returns BAD_PARAMS)."""
     status = OK
     if (p.zeta1 >= 1e-30 and p.zeta1 <= 1e+30 and (p.zeta2 >= 1e-30 and p.zeta2 <= 1e+30)
-            and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.T1 >= 1e-30 and p.T1 <= 1e+30)
+            and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.T1 >= 0.0001 and p.T1 <= 429496.7295)
             and (p.theta_max >= 1.0 and p.theta_max <= 1e+30)
             and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30))
             and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30))
             and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30))
             and (p.cp >= 1e-30 and p.cp <= 1e+30) and (p.k3 >= 1e-30 and p.k3 <= 1e+30)
-            and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 1e-30 and p.T2 <= 1e+30)
+            and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)
             and (p.Theta_max >= 1.0 and p.Theta_max <= 1e+30)
             and (p.u_min >= -1e+30 and p.u_min <= 1e+30 and (p.u_min == 0.0 or math.fabs(p.u_min) >= 1e-30))
             and (p.u_max >= -1e+30 and p.u_max <= 1e+30 and (p.u_max == 0.0 or math.fabs(p.u_max) >= 1e-30))
             and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30)
             and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30)
-            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.u_min < p.u_max and p.T1 < p.T2
-            and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)):  # parameters out of range: start from the design's own values
+            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.u_min < p.u_max and p.T1 < p.T2):  # parameters out of range: start from the design's own values
         st.xh1 = p.xh1_0
         st.xh2 = p.xh2_0
         st.xh3 = p.dhat_0
-        st.u_prev = _fmin(p.u_max, _fmax(0.0, p.u_min))
+        _t104 = (p.u_min if 0.0 < p.u_min else (0.0 if 0.0 == 0.0 else p.u_min))
+        st.u_prev = (_t104 if _t104 < p.u_max else (p.u_max if p.u_max == p.u_max else _t104))
         st.gain_rho = 0.0
         st.gain_L1 = 0.0
         st.gain_L2 = 0.0
@@ -281,13 +280,11 @@ def step(st, p, inp, out):
     tick = st.tick
     s_pred = st.s_pred
     t = Ts * float(tick)  # time t_k = k*Ts (the counter k stops at max(T1, T2))
-    params_ok = p.zeta1 >= 1e-30 and p.zeta1 <= 1e+30 and (p.zeta2 >= 1e-30 and p.zeta2 <= 1e+30) and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.T1 >= 1e-30 and p.T1 <= 1e+30) and (p.theta_max >= 1.0 and p.theta_max <= 1e+30) and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30)) and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30)) and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30)) and (p.cp >= 1e-30 and p.cp <= 1e+30) and (p.k3 >= 1e-30 and p.k3 <= 1e+30) and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 1e-30 and p.T2 <= 1e+30) and (p.Theta_max >= 1.0 and p.Theta_max <= 1e+30) and (p.u_min >= -1e+30 and p.u_min <= 1e+30 and (p.u_min == 0.0 or math.fabs(p.u_min) >= 1e-30)) and (p.u_max >= -1e+30 and p.u_max <= 1e+30 and (p.u_max == 0.0 or math.fabs(p.u_max) >= 1e-30)) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.u_min < p.u_max and p.T1 < p.T2 and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)  # every parameter within its range (pt_codegen.lowering.paramcheck)
+    params_ok = p.zeta1 >= 1e-30 and p.zeta1 <= 1e+30 and (p.zeta2 >= 1e-30 and p.zeta2 <= 1e+30) and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.theta_max >= 1.0 and p.theta_max <= 1e+30) and (p.cp >= 1e-30 and p.cp <= 1e+30) and (p.k3 >= 1e-30 and p.k3 <= 1e+30) and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295) and (p.Theta_max >= 1.0 and p.Theta_max <= 1e+30) and (p.u_min >= -1e+30 and p.u_min <= 1e+30 and (p.u_min == 0.0 or math.fabs(p.u_min) >= 1e-30)) and (p.u_max >= -1e+30 and p.u_max <= 1e+30 and (p.u_max == 0.0 or math.fabs(p.u_max) >= 1e-30)) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.u_min < p.u_max and p.T1 < p.T2  # every parameter the step reads within its range (pt_codegen.lowering.paramcheck)
     status = OK
     if params_ok:  # parameters out of range: nothing is computed from them
-        if (math.isfinite(y) and math.fabs(y) <= p.y_abs_max
-                and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max
-                and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max
-                and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
+        if (math.fabs(y) <= p.y_abs_max and math.fabs(xd) <= p.y_abs_max
+                and math.fabs(xd_dot) <= p.v_abs_max and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
             tmp0 = p.T1 > t
             Lambda = (1.0 if tmp0 else 0.0)  # Lambda(t), eq. (39): 1 before T1, 0 from T1 on
             tmp1 = p.T1 - t
@@ -298,159 +295,159 @@ def step(st, p, inp, out):
                 L2 = st.gain_L2
                 L3 = st.gain_L3
             else:
-                _t139 = root_r1 * theta
-                _t142 = _t139 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                _t146 = _t139 - _t142 * 0.6931471805598903 - _t142 * 5.497923018708371e-14
-                _t169 = _t146 + _t146 * _t146 * ((((((((((2.0915442297780116e-09 * _t146 + 2.5106274733573296e-08) * _t146 + 2.75572718102198e-07) * _t146 + 2.755725283351691e-06) * _t146 + 2.4801587327007187e-05) * _t146 + 0.00019841269876864356) * _t146 + 0.0013888888888883327) * _t146 + 0.008333333333325544) * _t146 + 0.04166666666666667) * _t146 + 0.1666666666666667) * _t146 + 0.5)
-                _t256 = _t142 == 0.0
-                _t257 = None
-                if _t256:
-                    _t257 = _t169
+                _t96 = root_r1 * theta
+                _t99 = _t96 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                _t103 = _t96 - _t99 * 0.6931471805598903 - _t99 * 5.497923018708371e-14
+                _t126 = _t103 + _t103 * _t103 * ((((((((((2.0915442297780116e-09 * _t103 + 2.5106274733573296e-08) * _t103 + 2.75572718102198e-07) * _t103 + 2.755725283351691e-06) * _t103 + 2.4801587327007187e-05) * _t103 + 0.00019841269876864356) * _t103 + 0.0013888888888883327) * _t103 + 0.008333333333325544) * _t103 + 0.04166666666666667) * _t103 + 0.1666666666666667) * _t103 + 0.5)
+                _t212 = _t99 == 0.0
+                _t213 = None
+                if _t212:
+                    _t213 = _t126
                 else:
-                    _t247 = _t142 == 1.0
-                    _t255 = None
-                    if _t247:
-                        _t255 = _t169 * 2.0 + 1.0
+                    _t203 = _t99 == 1.0
+                    _t211 = None
+                    if _t203:
+                        _t211 = _t126 * 2.0 + 1.0
                     else:
-                        _t250 = _t142 == -1.0
-                        _t254 = None
-                        if _t250:
-                            _t254 = _t169 * 0.5 - 0.5
+                        _t206 = _t99 == -1.0
+                        _t210 = None
+                        if _t206:
+                            _t210 = _t126 * 0.5 - 0.5
                         else:
-                            _t244 = _t139 > 709.782712893384
-                            _t246 = None
-                            if _t244:
-                                _t246 = 8.98846567431158e+307 * 8.98846567431158e+307
+                            _t200 = _t96 > 709.782712893384
+                            _t202 = None
+                            if _t200:
+                                _t202 = 8.98846567431158e+307 * 8.98846567431158e+307
                             else:
-                                _t242 = _t139 < -745.1332191019412
-                                _t243 = None
-                                if _t242:
-                                    _t243 = 0.0
+                                _t198 = _t96 < -745.1332191019412
+                                _t199 = None
+                                if _t198:
+                                    _t199 = 0.0
                                 else:
-                                    _t171 = _t142 > 1023.0
-                                    _t172 = _t142 < -512.0
-                                    _t178 = (_t142 - 1.0 if _t171 else (_t142 + 512.0 if _t172 else _t142))
-                                    _t179 = _t178 < 0.0
-                                    _t181 = (-_t178 if _t179 else _t178)
-                                    _t182 = _t181 >= 512.0
-                                    _t185 = (1.0 * (7.458340731200207e-155 if _t179 else 1.3407807929942597e+154) if _t182 else 1.0)
-                                    _t187 = (_t181 - 512.0 if _t182 else _t181)
-                                    _t188 = _t187 >= 256.0
-                                    _t191 = (_t185 * (8.636168555094445e-78 if _t179 else 1.157920892373162e+77) if _t188 else _t185)
-                                    _t193 = (_t187 - 256.0 if _t188 else _t187)
-                                    _t194 = _t193 >= 128.0
-                                    _t197 = (_t191 * (2.938735877055719e-39 if _t179 else 3.402823669209385e+38) if _t194 else _t191)
-                                    _t199 = (_t193 - 128.0 if _t194 else _t193)
-                                    _t200 = _t199 >= 64.0
-                                    _t203 = (_t197 * (5.421010862427522e-20 if _t179 else 1.8446744073709552e+19) if _t200 else _t197)
-                                    _t205 = (_t199 - 64.0 if _t200 else _t199)
-                                    _t206 = _t205 >= 32.0
-                                    _t209 = (_t203 * (2.3283064365386963e-10 if _t179 else 4294967296.0) if _t206 else _t203)
-                                    _t211 = (_t205 - 32.0 if _t206 else _t205)
-                                    _t212 = _t211 >= 16.0
-                                    _t215 = (_t209 * (1.52587890625e-05 if _t179 else 65536.0) if _t212 else _t209)
-                                    _t217 = (_t211 - 16.0 if _t212 else _t211)
-                                    _t218 = _t217 >= 8.0
-                                    _t221 = (_t215 * (0.00390625 if _t179 else 256.0) if _t218 else _t215)
-                                    _t223 = (_t217 - 8.0 if _t218 else _t217)
-                                    _t224 = _t223 >= 4.0
-                                    _t227 = (_t221 * (0.0625 if _t179 else 16.0) if _t224 else _t221)
-                                    _t229 = (_t223 - 4.0 if _t224 else _t223)
-                                    _t230 = _t229 >= 2.0
-                                    _t233 = (_t227 * (0.25 if _t179 else 4.0) if _t230 else _t227)
-                                    _t243 = (1.0 + _t169) * (2.0 if _t171 else (7.458340731200207e-155 if _t172 else 1.0)) * (_t233 * (0.5 if _t179 else 2.0) if (_t229 - 2.0 if _t230 else _t229) >= 1.0 else _t233)
-                                _t246 = _t243
-                            _t254 = _t246 - 1.0
-                        _t255 = _t254
-                    _t257 = _t255
-                zq1 = -_t257  # 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i
-                _t259 = root_a1 * theta
-                _t262 = _t259 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                _t266 = _t259 - _t262 * 0.6931471805598903 - _t262 * 5.497923018708371e-14
-                _t289 = _t266 + _t266 * _t266 * ((((((((((2.0915442297780116e-09 * _t266 + 2.5106274733573296e-08) * _t266 + 2.75572718102198e-07) * _t266 + 2.755725283351691e-06) * _t266 + 2.4801587327007187e-05) * _t266 + 0.00019841269876864356) * _t266 + 0.0013888888888883327) * _t266 + 0.008333333333325544) * _t266 + 0.04166666666666667) * _t266 + 0.1666666666666667) * _t266 + 0.5)
-                _t376 = _t262 == 0.0
+                                    _t128 = _t99 > 1023.0
+                                    _t129 = _t99 < -512.0
+                                    _t135 = (_t99 - 1.0 if _t128 else (_t99 + 512.0 if _t129 else _t99))
+                                    _t136 = _t135 < 0.0
+                                    _t137 = math.fabs(_t135)
+                                    _t138 = _t137 >= 512.0
+                                    _t141 = (1.0 * (7.458340731200207e-155 if _t136 else 1.3407807929942597e+154) if _t138 else 1.0)
+                                    _t143 = (_t137 - 512.0 if _t138 else _t137)
+                                    _t144 = _t143 >= 256.0
+                                    _t147 = (_t141 * (8.636168555094445e-78 if _t136 else 1.157920892373162e+77) if _t144 else _t141)
+                                    _t149 = (_t143 - 256.0 if _t144 else _t143)
+                                    _t150 = _t149 >= 128.0
+                                    _t153 = (_t147 * (2.938735877055719e-39 if _t136 else 3.402823669209385e+38) if _t150 else _t147)
+                                    _t155 = (_t149 - 128.0 if _t150 else _t149)
+                                    _t156 = _t155 >= 64.0
+                                    _t159 = (_t153 * (5.421010862427522e-20 if _t136 else 1.8446744073709552e+19) if _t156 else _t153)
+                                    _t161 = (_t155 - 64.0 if _t156 else _t155)
+                                    _t162 = _t161 >= 32.0
+                                    _t165 = (_t159 * (2.3283064365386963e-10 if _t136 else 4294967296.0) if _t162 else _t159)
+                                    _t167 = (_t161 - 32.0 if _t162 else _t161)
+                                    _t168 = _t167 >= 16.0
+                                    _t171 = (_t165 * (1.52587890625e-05 if _t136 else 65536.0) if _t168 else _t165)
+                                    _t173 = (_t167 - 16.0 if _t168 else _t167)
+                                    _t174 = _t173 >= 8.0
+                                    _t177 = (_t171 * (0.00390625 if _t136 else 256.0) if _t174 else _t171)
+                                    _t179 = (_t173 - 8.0 if _t174 else _t173)
+                                    _t180 = _t179 >= 4.0
+                                    _t183 = (_t177 * (0.0625 if _t136 else 16.0) if _t180 else _t177)
+                                    _t185 = (_t179 - 4.0 if _t180 else _t179)
+                                    _t186 = _t185 >= 2.0
+                                    _t189 = (_t183 * (0.25 if _t136 else 4.0) if _t186 else _t183)
+                                    _t199 = (1.0 + _t126) * (2.0 if _t128 else (7.458340731200207e-155 if _t129 else 1.0)) * (_t189 * (0.5 if _t136 else 2.0) if (_t185 - 2.0 if _t186 else _t185) >= 1.0 else _t189)
+                                _t202 = _t199
+                            _t210 = _t202 - 1.0
+                        _t211 = _t210
+                    _t213 = _t211
+                zq1 = -_t213  # 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i
+                _t215 = root_a1 * theta
+                _t218 = _t215 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                _t222 = _t215 - _t218 * 0.6931471805598903 - _t218 * 5.497923018708371e-14
+                _t245 = _t222 + _t222 * _t222 * ((((((((((2.0915442297780116e-09 * _t222 + 2.5106274733573296e-08) * _t222 + 2.75572718102198e-07) * _t222 + 2.755725283351691e-06) * _t222 + 2.4801587327007187e-05) * _t222 + 0.00019841269876864356) * _t222 + 0.0013888888888883327) * _t222 + 0.008333333333325544) * _t222 + 0.04166666666666667) * _t222 + 0.1666666666666667) * _t222 + 0.5)
+                _t331 = _t218 == 0.0
                 zem1 = None  # m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta)
-                if _t376:
-                    zem1 = _t289
+                if _t331:
+                    zem1 = _t245
                 else:
-                    _t367 = _t262 == 1.0
-                    _t375 = None
-                    if _t367:
-                        _t375 = _t289 * 2.0 + 1.0
+                    _t322 = _t218 == 1.0
+                    _t330 = None
+                    if _t322:
+                        _t330 = _t245 * 2.0 + 1.0
                     else:
-                        _t370 = _t262 == -1.0
-                        _t374 = None
-                        if _t370:
-                            _t374 = _t289 * 0.5 - 0.5
+                        _t325 = _t218 == -1.0
+                        _t329 = None
+                        if _t325:
+                            _t329 = _t245 * 0.5 - 0.5
                         else:
-                            _t364 = _t259 > 709.782712893384
-                            _t366 = None
-                            if _t364:
-                                _t366 = 8.98846567431158e+307 * 8.98846567431158e+307
+                            _t319 = _t215 > 709.782712893384
+                            _t321 = None
+                            if _t319:
+                                _t321 = 8.98846567431158e+307 * 8.98846567431158e+307
                             else:
-                                _t362 = _t259 < -745.1332191019412
-                                _t363 = None
-                                if _t362:
-                                    _t363 = 0.0
+                                _t317 = _t215 < -745.1332191019412
+                                _t318 = None
+                                if _t317:
+                                    _t318 = 0.0
                                 else:
-                                    _t291 = _t262 > 1023.0
-                                    _t292 = _t262 < -512.0
-                                    _t298 = (_t262 - 1.0 if _t291 else (_t262 + 512.0 if _t292 else _t262))
-                                    _t299 = _t298 < 0.0
-                                    _t301 = (-_t298 if _t299 else _t298)
-                                    _t302 = _t301 >= 512.0
-                                    _t305 = (1.0 * (7.458340731200207e-155 if _t299 else 1.3407807929942597e+154) if _t302 else 1.0)
-                                    _t307 = (_t301 - 512.0 if _t302 else _t301)
-                                    _t308 = _t307 >= 256.0
-                                    _t311 = (_t305 * (8.636168555094445e-78 if _t299 else 1.157920892373162e+77) if _t308 else _t305)
-                                    _t313 = (_t307 - 256.0 if _t308 else _t307)
-                                    _t314 = _t313 >= 128.0
-                                    _t317 = (_t311 * (2.938735877055719e-39 if _t299 else 3.402823669209385e+38) if _t314 else _t311)
-                                    _t319 = (_t313 - 128.0 if _t314 else _t313)
-                                    _t320 = _t319 >= 64.0
-                                    _t323 = (_t317 * (5.421010862427522e-20 if _t299 else 1.8446744073709552e+19) if _t320 else _t317)
-                                    _t325 = (_t319 - 64.0 if _t320 else _t319)
-                                    _t326 = _t325 >= 32.0
-                                    _t329 = (_t323 * (2.3283064365386963e-10 if _t299 else 4294967296.0) if _t326 else _t323)
-                                    _t331 = (_t325 - 32.0 if _t326 else _t325)
-                                    _t332 = _t331 >= 16.0
-                                    _t335 = (_t329 * (1.52587890625e-05 if _t299 else 65536.0) if _t332 else _t329)
-                                    _t337 = (_t331 - 16.0 if _t332 else _t331)
-                                    _t338 = _t337 >= 8.0
-                                    _t341 = (_t335 * (0.00390625 if _t299 else 256.0) if _t338 else _t335)
-                                    _t343 = (_t337 - 8.0 if _t338 else _t337)
-                                    _t344 = _t343 >= 4.0
-                                    _t347 = (_t341 * (0.0625 if _t299 else 16.0) if _t344 else _t341)
-                                    _t349 = (_t343 - 4.0 if _t344 else _t343)
-                                    _t350 = _t349 >= 2.0
-                                    _t353 = (_t347 * (0.25 if _t299 else 4.0) if _t350 else _t347)
-                                    _t363 = (1.0 + _t289) * (2.0 if _t291 else (7.458340731200207e-155 if _t292 else 1.0)) * (_t353 * (0.5 if _t299 else 2.0) if (_t349 - 2.0 if _t350 else _t349) >= 1.0 else _t353)
-                                _t366 = _t363
-                            _t374 = _t366 - 1.0
-                        _t375 = _t374
-                    zem1 = _t375
-                _t378 = root_h1 * theta
-                _t442 = (-_t378 if _t378 < 0.0 else _t378) <= 1647097.7568349794
+                                    _t247 = _t218 > 1023.0
+                                    _t248 = _t218 < -512.0
+                                    _t254 = (_t218 - 1.0 if _t247 else (_t218 + 512.0 if _t248 else _t218))
+                                    _t255 = _t254 < 0.0
+                                    _t256 = math.fabs(_t254)
+                                    _t257 = _t256 >= 512.0
+                                    _t260 = (1.0 * (7.458340731200207e-155 if _t255 else 1.3407807929942597e+154) if _t257 else 1.0)
+                                    _t262 = (_t256 - 512.0 if _t257 else _t256)
+                                    _t263 = _t262 >= 256.0
+                                    _t266 = (_t260 * (8.636168555094445e-78 if _t255 else 1.157920892373162e+77) if _t263 else _t260)
+                                    _t268 = (_t262 - 256.0 if _t263 else _t262)
+                                    _t269 = _t268 >= 128.0
+                                    _t272 = (_t266 * (2.938735877055719e-39 if _t255 else 3.402823669209385e+38) if _t269 else _t266)
+                                    _t274 = (_t268 - 128.0 if _t269 else _t268)
+                                    _t275 = _t274 >= 64.0
+                                    _t278 = (_t272 * (5.421010862427522e-20 if _t255 else 1.8446744073709552e+19) if _t275 else _t272)
+                                    _t280 = (_t274 - 64.0 if _t275 else _t274)
+                                    _t281 = _t280 >= 32.0
+                                    _t284 = (_t278 * (2.3283064365386963e-10 if _t255 else 4294967296.0) if _t281 else _t278)
+                                    _t286 = (_t280 - 32.0 if _t281 else _t280)
+                                    _t287 = _t286 >= 16.0
+                                    _t290 = (_t284 * (1.52587890625e-05 if _t255 else 65536.0) if _t287 else _t284)
+                                    _t292 = (_t286 - 16.0 if _t287 else _t286)
+                                    _t293 = _t292 >= 8.0
+                                    _t296 = (_t290 * (0.00390625 if _t255 else 256.0) if _t293 else _t290)
+                                    _t298 = (_t292 - 8.0 if _t293 else _t292)
+                                    _t299 = _t298 >= 4.0
+                                    _t302 = (_t296 * (0.0625 if _t255 else 16.0) if _t299 else _t296)
+                                    _t304 = (_t298 - 4.0 if _t299 else _t298)
+                                    _t305 = _t304 >= 2.0
+                                    _t308 = (_t302 * (0.25 if _t255 else 4.0) if _t305 else _t302)
+                                    _t318 = (1.0 + _t245) * (2.0 if _t247 else (7.458340731200207e-155 if _t248 else 1.0)) * (_t308 * (0.5 if _t255 else 2.0) if (_t304 - 2.0 if _t305 else _t304) >= 1.0 else _t308)
+                                _t321 = _t318
+                            _t329 = _t321 - 1.0
+                        _t330 = _t329
+                    zem1 = _t330
+                _t333 = root_h1 * theta
+                _t395 = math.fabs(_t333) <= 1647097.7568349794
                 zsh1 = None  # sin(theta/2), theta = beta_i*Ts*rho
-                if _t442:
-                    _t381 = _t378 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0
-                    _t389 = _t378 - _t381 * 1.5707963267341256 - _t381 * 6.077100506303966e-11 - _t381 * 2.0222662487111665e-21 - _t381 * 8.4784276603689e-32
-                    _t390 = _t381 * 0.25
-                    _t392 = _t390 + 6755399441055744.0 - 6755399441055744.0
-                    _t397 = _t381 - (_t392 - 1.0 if _t392 > _t390 else _t392) * 4.0
-                    _t398 = _t389 * _t389
-                    _t413 = 1.0 - _t398 * 0.5 + _t398 * _t398 * (((((-1.1379086634729478e-11 * _t398 + 2.0876096058995368e-09) * _t398 - 2.755731702592346e-07) * _t398 + 2.4801587298282115e-05) * _t398 - 0.001388888888888707) * _t398 + 0.041666666666666664)
-                    _t431 = _t397 < 2.5
-                    _t436 = None
-                    if _t431:
-                        _t428 = _t389 + _t389 * (_t398 * ((((((-7.584263996034166e-13 * _t398 + 1.605848950955874e-10) * _t398 - 2.5052105961377e-08) * _t398 + 2.7557319218542833e-06) * _t398 - 0.0001984126984126402) * _t398 + 0.008333333333333331) * _t398 - 0.16666666666666666))
-                        _t436 = ((_t428 if _t397 < 0.5 else _t413) if _t397 < 1.5 else -_t428)
+                if _t395:
+                    _t336 = _t333 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0
+                    _t344 = _t333 - _t336 * 1.5707963267341256 - _t336 * 6.077100506303966e-11 - _t336 * 2.0222662487111665e-21 - _t336 * 8.4784276603689e-32
+                    _t345 = _t336 * 0.25
+                    _t347 = _t345 + 6755399441055744.0 - 6755399441055744.0
+                    _t352 = _t336 - (_t347 - 1.0 if _t347 > _t345 else _t347) * 4.0
+                    _t353 = _t344 * _t344
+                    _t368 = 1.0 - _t353 * 0.5 + _t353 * _t353 * (((((-1.1379086634729478e-11 * _t353 + 2.0876096058995368e-09) * _t353 - 2.755731702592346e-07) * _t353 + 2.4801587298282115e-05) * _t353 - 0.001388888888888707) * _t353 + 0.041666666666666664)
+                    _t386 = _t352 < 2.5
+                    _t391 = None
+                    if _t386:
+                        _t383 = _t344 + _t344 * (_t353 * ((((((-7.584263996034166e-13 * _t353 + 1.605848950955874e-10) * _t353 - 2.5052105961377e-08) * _t353 + 2.7557319218542833e-06) * _t353 - 0.0001984126984126402) * _t353 + 0.008333333333333331) * _t353 - 0.16666666666666666))
+                        _t391 = ((_t383 if _t352 < 0.5 else _t368) if _t352 < 1.5 else -_t383)
                     else:
-                        _t436 = -_t413
-                    zsh1 = _t436
+                        _t391 = -_t368
+                    zsh1 = _t391
                 else:
-                    _t440 = 8.98846567431158e+307 * 8.98846567431158e+307
-                    zsh1 = _t440 - _t440
+                    _t393 = 8.98846567431158e+307 * 8.98846567431158e+307
+                    zsh1 = _t393 - _t393
                 zg1 = zsh1 * zsh1 * (4.0 * zem1 + 4.0)  # 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta))
                 zb1 = zg1 - 2.0 * zem1  # q coefficient of the pair: 2*(1 - m*cos(theta)) > 0
                 zc1 = zem1 * zem1 + zg1  # constant of the pair: |m*exp(i theta) - 1|^2 > 0
@@ -473,14 +470,16 @@ def step(st, p, inp, out):
             Theta_next = (_div(p.T2, tmp6) if p.T2 < p.Theta_max * tmp6 else (p.Theta_max if p.T2 > tmp5 else 1.0))  # Theta(t_k+1), eq. (41), capped at Theta_max
             delta = (0.0 if tick == 0 else s - s_pred)  # prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample)
             tmp7 = Ts * p.k4
-            _t499 = delta > tmp7
+            _t452 = delta > tmp7
             delta_in = None  # the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess is cancelled
-            if _t499:
+            if _t452:
                 delta_in = tmp7
             else:
                 delta_in = (-tmp7 if delta < -tmp7 else delta)
             tmp8 = delta_in + s
-            sigma_s = _fmax(-1.0, _fmin(1.0, _div(inv_Ts * tmp8, p.k4)))  # implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato)
+            _t460 = _div(inv_Ts * tmp8, p.k4)
+            _t464 = (_t460 if _t460 < 1.0 else (1.0 if 1.0 == 1.0 else _t460))
+            sigma_s = (_t464 if -1.0 < _t464 else (-1.0 if -1.0 == -1.0 else _t464))  # implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato)
             s_next = _div(tmp8 - sigma_s * tmp7, Theta * Ts * p.k3 + 1.0)  # s at t_k+1 with the emulated d~: backward Euler of the reaching law
             s_target = s_next - delta  # s to aim at: the backward-Euler value less the d~ the prediction misses
             e1_free = Phi[0][0] * y + Phi[0][1] * xh2 + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp4 - xd  # error at t_k+1 predicted with u = 0 (ZOH)
@@ -500,9 +499,16 @@ def step(st, p, inp, out):
             else:
                 xt1 = y - xh1  # innovation y - xh1 of the a-priori estimate
                 c_sign = Gam[2][2] * inv_Ack1_3 * p.zeta3  # D_13*zeta3: width of the projection of the sign term
-                sigma_obs = _fmax(-1.0, _fmin(1.0, _div(xt1, c_sign)))  # implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato)
-                r_cubic = _fmax(0.0, math.fabs(xt1) - c_sign)  # |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0)
-                q0 = _fmin(_pow(r_cubic, 0.3333333333333333), _fmin(_div(inv_Gam_12 * r_cubic, p.zeta2), _sqrt(_div(inv_Gam_11 * r_cubic, p.zeta1))))  # Newton start: the smallest one-term bound, within 3x above the root
+                _t533 = _div(xt1, c_sign)
+                _t537 = (_t533 if _t533 < 1.0 else (1.0 if 1.0 == 1.0 else _t533))
+                sigma_obs = (_t537 if -1.0 < _t537 else (-1.0 if -1.0 == -1.0 else _t537))  # implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato)
+                _t543 = math.fabs(xt1) - c_sign
+                r_cubic = (_t543 if 0.0 < _t543 else (0.0 if 0.0 == 0.0 else _t543))  # |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0)
+                _t548 = _pow(r_cubic, 0.3333333333333333)
+                _t550 = _div(inv_Gam_12 * r_cubic, p.zeta2)
+                _t553 = _sqrt(_div(inv_Gam_11 * r_cubic, p.zeta1))
+                _t557 = (_t553 if _t553 < _t550 else (_t550 if _t550 == _t550 else _t553))
+                q0 = (_t557 if _t557 < _t548 else (_t548 if _t548 == _t548 else _t557))  # Newton start: the smallest one-term bound, within 3x above the root
                 tmp10 = q0 * q0
                 tmp11 = Gam[0][1] * p.zeta2
                 tmp12 = Gam[0][0] * p.zeta1

@@ -78,18 +78,17 @@ int spteso_ptnsmc_sim_a_check_params(const spteso_ptnsmc_sim_a_params *p)
 {
     int status = SPTESO_PTNSMC_SIM_A_BAD_PARAMS;
     if (p->zeta1 >= 1e-30 && p->zeta1 <= 1e+30 && (p->zeta2 >= 1e-30 && p->zeta2 <= 1e+30)
-        && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->T1 >= 1e-30 && p->T1 <= 1e+30)
+        && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->T1 >= 0.0001 && p->T1 <= 429496.7295)
         && (p->theta_max >= 1.0 && p->theta_max <= 1e+30)
         && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30))
         && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30))
         && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30))
         && (p->cp >= 1e-30 && p->cp <= 1e+30) && (p->k3 >= 1e-30 && p->k3 <= 1e+30)
-        && (p->k4 >= 1e-30 && p->k4 <= 1e+30) && (p->T2 >= 1e-30 && p->T2 <= 1e+30)
+        && (p->k4 >= 1e-30 && p->k4 <= 1e+30) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)
         && (p->Theta_max >= 1.0 && p->Theta_max <= 1e+30)
         && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30)
         && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30)
-        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->T1 < p->T2
-        && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)) { /* every parameter within its range */
+        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->T1 < p->T2) { /* every parameter within its range */
         status = SPTESO_PTNSMC_SIM_A_OK;
     }
     return status;
@@ -108,18 +107,17 @@ int spteso_ptnsmc_sim_a_init(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
 {
     int status = SPTESO_PTNSMC_SIM_A_OK;
     if (p->zeta1 >= 1e-30 && p->zeta1 <= 1e+30 && (p->zeta2 >= 1e-30 && p->zeta2 <= 1e+30)
-        && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->T1 >= 1e-30 && p->T1 <= 1e+30)
+        && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->T1 >= 0.0001 && p->T1 <= 429496.7295)
         && (p->theta_max >= 1.0 && p->theta_max <= 1e+30)
         && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30))
         && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30))
         && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30))
         && (p->cp >= 1e-30 && p->cp <= 1e+30) && (p->k3 >= 1e-30 && p->k3 <= 1e+30)
-        && (p->k4 >= 1e-30 && p->k4 <= 1e+30) && (p->T2 >= 1e-30 && p->T2 <= 1e+30)
+        && (p->k4 >= 1e-30 && p->k4 <= 1e+30) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)
         && (p->Theta_max >= 1.0 && p->Theta_max <= 1e+30)
         && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30)
         && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30)
-        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->T1 < p->T2
-        && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)) { /* parameters out of range: start from the design's own values */
+        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->T1 < p->T2) { /* parameters out of range: start from the design's own values */
         st->xh1 = p->xh1_0;
         st->xh2 = p->xh2_0;
         st->xh3 = p->dhat_0;
@@ -161,14 +159,11 @@ int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
     const uint32_t tick = st->tick;
     const double s_pred = st->s_pred;
     const double t = Ts * ((double)tick); /* time t_k = k*Ts (the counter k stops at max(T1, T2)) */
-    const int params_ok = p->zeta1 >= 1e-30 && p->zeta1 <= 1e+30 && (p->zeta2 >= 1e-30 && p->zeta2 <= 1e+30) && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->T1 >= 1e-30 && p->T1 <= 1e+30) && (p->theta_max >= 1.0 && p->theta_max <= 1e+30) && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30)) && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30)) && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30)) && (p->cp >= 1e-30 && p->cp <= 1e+30) && (p->k3 >= 1e-30 && p->k3 <= 1e+30) && (p->k4 >= 1e-30 && p->k4 <= 1e+30) && (p->T2 >= 1e-30 && p->T2 <= 1e+30) && (p->Theta_max >= 1.0 && p->Theta_max <= 1e+30) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->T1 < p->T2 && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295); /* every parameter within its range (pt_codegen.lowering.paramcheck) */
+    const int params_ok = p->zeta1 >= 1e-30 && p->zeta1 <= 1e+30 && (p->zeta2 >= 1e-30 && p->zeta2 <= 1e+30) && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->theta_max >= 1.0 && p->theta_max <= 1e+30) && (p->cp >= 1e-30 && p->cp <= 1e+30) && (p->k3 >= 1e-30 && p->k3 <= 1e+30) && (p->k4 >= 1e-30 && p->k4 <= 1e+30) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295) && (p->Theta_max >= 1.0 && p->Theta_max <= 1e+30) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->T1 < p->T2; /* every parameter the step reads within its range (pt_codegen.lowering.paramcheck) */
     int status = SPTESO_PTNSMC_SIM_A_OK;
     if (params_ok) { /* parameters out of range: nothing is computed from them */
-        if (isfinite(y) && fabs(y) <= p->y_abs_max
-            && isfinite(v) && fabs(v) <= p->v_abs_max
-            && isfinite(xd) && fabs(xd) <= p->y_abs_max
-            && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max
-            && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+        if (fabs(y) <= p->y_abs_max && fabs(v) <= p->v_abs_max && fabs(xd) <= p->y_abs_max
+            && fabs(xd_dot) <= p->v_abs_max && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
             const int tmp0 = p->T1 > t;
             const double Lambda = ((tmp0) ? (1.0) : (0.0)); /* Lambda(t), eq. (39): 1 before T1, 0 from T1 on */
             const double tmp1 = p->T1 - t;
@@ -179,170 +174,170 @@ int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
                 L2 = st->gain_L2;
                 L3 = st->gain_L3;
             } else {
-                const double _t124 = root_r1 * theta;
-                const double _t127 = _t124 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                const double _t131 = _t124 - _t127 * 0.6931471805598903 - _t127 * 5.497923018708371e-14;
-                const double _t154 = _t131 + _t131 * _t131 * ((((((((((2.0915442297780116e-09 * _t131 + 2.5106274733573296e-08) * _t131 + 2.75572718102198e-07) * _t131 + 2.755725283351691e-06) * _t131 + 2.4801587327007187e-05) * _t131 + 0.00019841269876864356) * _t131 + 0.0013888888888883327) * _t131 + 0.008333333333325544) * _t131 + 0.04166666666666667) * _t131 + 0.1666666666666667) * _t131 + 0.5);
-                const int _t241 = _t127 == 0.0;
-                double _t242;
-                if (_t241) {
-                    _t242 = _t154;
+                const double _t79 = root_r1 * theta;
+                const double _t82 = _t79 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t86 = _t79 - _t82 * 0.6931471805598903 - _t82 * 5.497923018708371e-14;
+                const double _t109 = _t86 + _t86 * _t86 * ((((((((((2.0915442297780116e-09 * _t86 + 2.5106274733573296e-08) * _t86 + 2.75572718102198e-07) * _t86 + 2.755725283351691e-06) * _t86 + 2.4801587327007187e-05) * _t86 + 0.00019841269876864356) * _t86 + 0.0013888888888883327) * _t86 + 0.008333333333325544) * _t86 + 0.04166666666666667) * _t86 + 0.1666666666666667) * _t86 + 0.5);
+                const int _t195 = _t82 == 0.0;
+                double _t196;
+                if (_t195) {
+                    _t196 = _t109;
                 } else {
-                    const int _t232 = _t127 == 1.0;
-                    double _t240;
-                    if (_t232) {
-                        _t240 = _t154 * 2.0 + 1.0;
+                    const int _t186 = _t82 == 1.0;
+                    double _t194;
+                    if (_t186) {
+                        _t194 = _t109 * 2.0 + 1.0;
                     } else {
-                        const int _t235 = _t127 == -1.0;
-                        double _t239;
-                        if (_t235) {
-                            _t239 = _t154 * 0.5 - 0.5;
+                        const int _t189 = _t82 == -1.0;
+                        double _t193;
+                        if (_t189) {
+                            _t193 = _t109 * 0.5 - 0.5;
                         } else {
-                            const int _t229 = _t124 > 709.782712893384;
-                            double _t231;
-                            if (_t229) {
-                                _t231 = 8.98846567431158e+307 * 8.98846567431158e+307;
+                            const int _t183 = _t79 > 709.782712893384;
+                            double _t185;
+                            if (_t183) {
+                                _t185 = 8.98846567431158e+307 * 8.98846567431158e+307;
                             } else {
-                                const int _t227 = _t124 < -745.1332191019412;
-                                double _t228;
-                                if (_t227) {
-                                    _t228 = 0.0;
+                                const int _t181 = _t79 < -745.1332191019412;
+                                double _t182;
+                                if (_t181) {
+                                    _t182 = 0.0;
                                 } else {
-                                    const int _t156 = _t127 > 1023.0;
-                                    const int _t157 = _t127 < -512.0;
-                                    const double _t163 = ((_t156) ? (_t127 - 1.0) : (((_t157) ? (_t127 + 512.0) : (_t127))));
-                                    const int _t164 = _t163 < 0.0;
-                                    const double _t166 = ((_t164) ? (-_t163) : (_t163));
-                                    const int _t167 = _t166 >= 512.0;
-                                    const double _t170 = ((_t167) ? (1.0 * ((_t164) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-                                    const double _t172 = ((_t167) ? (_t166 - 512.0) : (_t166));
-                                    const int _t173 = _t172 >= 256.0;
-                                    const double _t176 = ((_t173) ? (_t170 * ((_t164) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t170));
-                                    const double _t178 = ((_t173) ? (_t172 - 256.0) : (_t172));
-                                    const int _t179 = _t178 >= 128.0;
-                                    const double _t182 = ((_t179) ? (_t176 * ((_t164) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t176));
-                                    const double _t184 = ((_t179) ? (_t178 - 128.0) : (_t178));
-                                    const int _t185 = _t184 >= 64.0;
-                                    const double _t188 = ((_t185) ? (_t182 * ((_t164) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t182));
-                                    const double _t190 = ((_t185) ? (_t184 - 64.0) : (_t184));
-                                    const int _t191 = _t190 >= 32.0;
-                                    const double _t194 = ((_t191) ? (_t188 * ((_t164) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t188));
-                                    const double _t196 = ((_t191) ? (_t190 - 32.0) : (_t190));
-                                    const int _t197 = _t196 >= 16.0;
-                                    const double _t200 = ((_t197) ? (_t194 * ((_t164) ? (1.52587890625e-05) : (65536.0))) : (_t194));
-                                    const double _t202 = ((_t197) ? (_t196 - 16.0) : (_t196));
-                                    const int _t203 = _t202 >= 8.0;
-                                    const double _t206 = ((_t203) ? (_t200 * ((_t164) ? (0.00390625) : (256.0))) : (_t200));
-                                    const double _t208 = ((_t203) ? (_t202 - 8.0) : (_t202));
-                                    const int _t209 = _t208 >= 4.0;
-                                    const double _t212 = ((_t209) ? (_t206 * ((_t164) ? (0.0625) : (16.0))) : (_t206));
-                                    const double _t214 = ((_t209) ? (_t208 - 4.0) : (_t208));
-                                    const int _t215 = _t214 >= 2.0;
-                                    const double _t218 = ((_t215) ? (_t212 * ((_t164) ? (0.25) : (4.0))) : (_t212));
-                                    _t228 = (1.0 + _t154) * ((_t156) ? (2.0) : (((_t157) ? (7.458340731200207e-155) : (1.0)))) * ((((_t215) ? (_t214 - 2.0) : (_t214)) >= 1.0) ? (_t218 * ((_t164) ? (0.5) : (2.0))) : (_t218));
+                                    const int _t111 = _t82 > 1023.0;
+                                    const int _t112 = _t82 < -512.0;
+                                    const double _t118 = ((_t111) ? (_t82 - 1.0) : (((_t112) ? (_t82 + 512.0) : (_t82))));
+                                    const int _t119 = _t118 < 0.0;
+                                    const double _t120 = fabs(_t118);
+                                    const int _t121 = _t120 >= 512.0;
+                                    const double _t124 = ((_t121) ? (1.0 * ((_t119) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+                                    const double _t126 = ((_t121) ? (_t120 - 512.0) : (_t120));
+                                    const int _t127 = _t126 >= 256.0;
+                                    const double _t130 = ((_t127) ? (_t124 * ((_t119) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t124));
+                                    const double _t132 = ((_t127) ? (_t126 - 256.0) : (_t126));
+                                    const int _t133 = _t132 >= 128.0;
+                                    const double _t136 = ((_t133) ? (_t130 * ((_t119) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t130));
+                                    const double _t138 = ((_t133) ? (_t132 - 128.0) : (_t132));
+                                    const int _t139 = _t138 >= 64.0;
+                                    const double _t142 = ((_t139) ? (_t136 * ((_t119) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t136));
+                                    const double _t144 = ((_t139) ? (_t138 - 64.0) : (_t138));
+                                    const int _t145 = _t144 >= 32.0;
+                                    const double _t148 = ((_t145) ? (_t142 * ((_t119) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t142));
+                                    const double _t150 = ((_t145) ? (_t144 - 32.0) : (_t144));
+                                    const int _t151 = _t150 >= 16.0;
+                                    const double _t154 = ((_t151) ? (_t148 * ((_t119) ? (1.52587890625e-05) : (65536.0))) : (_t148));
+                                    const double _t156 = ((_t151) ? (_t150 - 16.0) : (_t150));
+                                    const int _t157 = _t156 >= 8.0;
+                                    const double _t160 = ((_t157) ? (_t154 * ((_t119) ? (0.00390625) : (256.0))) : (_t154));
+                                    const double _t162 = ((_t157) ? (_t156 - 8.0) : (_t156));
+                                    const int _t163 = _t162 >= 4.0;
+                                    const double _t166 = ((_t163) ? (_t160 * ((_t119) ? (0.0625) : (16.0))) : (_t160));
+                                    const double _t168 = ((_t163) ? (_t162 - 4.0) : (_t162));
+                                    const int _t169 = _t168 >= 2.0;
+                                    const double _t172 = ((_t169) ? (_t166 * ((_t119) ? (0.25) : (4.0))) : (_t166));
+                                    _t182 = (1.0 + _t109) * ((_t111) ? (2.0) : (((_t112) ? (7.458340731200207e-155) : (1.0)))) * ((((_t169) ? (_t168 - 2.0) : (_t168)) >= 1.0) ? (_t172 * ((_t119) ? (0.5) : (2.0))) : (_t172));
                                 }
-                                _t231 = _t228;
+                                _t185 = _t182;
                             }
-                            _t239 = _t231 - 1.0;
+                            _t193 = _t185 - 1.0;
                         }
-                        _t240 = _t239;
+                        _t194 = _t193;
                     }
-                    _t242 = _t240;
+                    _t196 = _t194;
                 }
-                const double zq1 = -_t242; /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
-                const double _t244 = root_a1 * theta;
-                const double _t247 = _t244 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                const double _t251 = _t244 - _t247 * 0.6931471805598903 - _t247 * 5.497923018708371e-14;
-                const double _t274 = _t251 + _t251 * _t251 * ((((((((((2.0915442297780116e-09 * _t251 + 2.5106274733573296e-08) * _t251 + 2.75572718102198e-07) * _t251 + 2.755725283351691e-06) * _t251 + 2.4801587327007187e-05) * _t251 + 0.00019841269876864356) * _t251 + 0.0013888888888883327) * _t251 + 0.008333333333325544) * _t251 + 0.04166666666666667) * _t251 + 0.1666666666666667) * _t251 + 0.5);
-                const int _t361 = _t247 == 0.0;
+                const double zq1 = -_t196; /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
+                const double _t198 = root_a1 * theta;
+                const double _t201 = _t198 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t205 = _t198 - _t201 * 0.6931471805598903 - _t201 * 5.497923018708371e-14;
+                const double _t228 = _t205 + _t205 * _t205 * ((((((((((2.0915442297780116e-09 * _t205 + 2.5106274733573296e-08) * _t205 + 2.75572718102198e-07) * _t205 + 2.755725283351691e-06) * _t205 + 2.4801587327007187e-05) * _t205 + 0.00019841269876864356) * _t205 + 0.0013888888888883327) * _t205 + 0.008333333333325544) * _t205 + 0.04166666666666667) * _t205 + 0.1666666666666667) * _t205 + 0.5);
+                const int _t314 = _t201 == 0.0;
                 double zem1; /* m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta) */
-                if (_t361) {
-                    zem1 = _t274;
+                if (_t314) {
+                    zem1 = _t228;
                 } else {
-                    const int _t352 = _t247 == 1.0;
-                    double _t360;
-                    if (_t352) {
-                        _t360 = _t274 * 2.0 + 1.0;
+                    const int _t305 = _t201 == 1.0;
+                    double _t313;
+                    if (_t305) {
+                        _t313 = _t228 * 2.0 + 1.0;
                     } else {
-                        const int _t355 = _t247 == -1.0;
-                        double _t359;
-                        if (_t355) {
-                            _t359 = _t274 * 0.5 - 0.5;
+                        const int _t308 = _t201 == -1.0;
+                        double _t312;
+                        if (_t308) {
+                            _t312 = _t228 * 0.5 - 0.5;
                         } else {
-                            const int _t349 = _t244 > 709.782712893384;
-                            double _t351;
-                            if (_t349) {
-                                _t351 = 8.98846567431158e+307 * 8.98846567431158e+307;
+                            const int _t302 = _t198 > 709.782712893384;
+                            double _t304;
+                            if (_t302) {
+                                _t304 = 8.98846567431158e+307 * 8.98846567431158e+307;
                             } else {
-                                const int _t347 = _t244 < -745.1332191019412;
-                                double _t348;
-                                if (_t347) {
-                                    _t348 = 0.0;
+                                const int _t300 = _t198 < -745.1332191019412;
+                                double _t301;
+                                if (_t300) {
+                                    _t301 = 0.0;
                                 } else {
-                                    const int _t276 = _t247 > 1023.0;
-                                    const int _t277 = _t247 < -512.0;
-                                    const double _t283 = ((_t276) ? (_t247 - 1.0) : (((_t277) ? (_t247 + 512.0) : (_t247))));
-                                    const int _t284 = _t283 < 0.0;
-                                    const double _t286 = ((_t284) ? (-_t283) : (_t283));
-                                    const int _t287 = _t286 >= 512.0;
-                                    const double _t290 = ((_t287) ? (1.0 * ((_t284) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-                                    const double _t292 = ((_t287) ? (_t286 - 512.0) : (_t286));
-                                    const int _t293 = _t292 >= 256.0;
-                                    const double _t296 = ((_t293) ? (_t290 * ((_t284) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t290));
-                                    const double _t298 = ((_t293) ? (_t292 - 256.0) : (_t292));
-                                    const int _t299 = _t298 >= 128.0;
-                                    const double _t302 = ((_t299) ? (_t296 * ((_t284) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t296));
-                                    const double _t304 = ((_t299) ? (_t298 - 128.0) : (_t298));
-                                    const int _t305 = _t304 >= 64.0;
-                                    const double _t308 = ((_t305) ? (_t302 * ((_t284) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t302));
-                                    const double _t310 = ((_t305) ? (_t304 - 64.0) : (_t304));
-                                    const int _t311 = _t310 >= 32.0;
-                                    const double _t314 = ((_t311) ? (_t308 * ((_t284) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t308));
-                                    const double _t316 = ((_t311) ? (_t310 - 32.0) : (_t310));
-                                    const int _t317 = _t316 >= 16.0;
-                                    const double _t320 = ((_t317) ? (_t314 * ((_t284) ? (1.52587890625e-05) : (65536.0))) : (_t314));
-                                    const double _t322 = ((_t317) ? (_t316 - 16.0) : (_t316));
-                                    const int _t323 = _t322 >= 8.0;
-                                    const double _t326 = ((_t323) ? (_t320 * ((_t284) ? (0.00390625) : (256.0))) : (_t320));
-                                    const double _t328 = ((_t323) ? (_t322 - 8.0) : (_t322));
-                                    const int _t329 = _t328 >= 4.0;
-                                    const double _t332 = ((_t329) ? (_t326 * ((_t284) ? (0.0625) : (16.0))) : (_t326));
-                                    const double _t334 = ((_t329) ? (_t328 - 4.0) : (_t328));
-                                    const int _t335 = _t334 >= 2.0;
-                                    const double _t338 = ((_t335) ? (_t332 * ((_t284) ? (0.25) : (4.0))) : (_t332));
-                                    _t348 = (1.0 + _t274) * ((_t276) ? (2.0) : (((_t277) ? (7.458340731200207e-155) : (1.0)))) * ((((_t335) ? (_t334 - 2.0) : (_t334)) >= 1.0) ? (_t338 * ((_t284) ? (0.5) : (2.0))) : (_t338));
+                                    const int _t230 = _t201 > 1023.0;
+                                    const int _t231 = _t201 < -512.0;
+                                    const double _t237 = ((_t230) ? (_t201 - 1.0) : (((_t231) ? (_t201 + 512.0) : (_t201))));
+                                    const int _t238 = _t237 < 0.0;
+                                    const double _t239 = fabs(_t237);
+                                    const int _t240 = _t239 >= 512.0;
+                                    const double _t243 = ((_t240) ? (1.0 * ((_t238) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+                                    const double _t245 = ((_t240) ? (_t239 - 512.0) : (_t239));
+                                    const int _t246 = _t245 >= 256.0;
+                                    const double _t249 = ((_t246) ? (_t243 * ((_t238) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t243));
+                                    const double _t251 = ((_t246) ? (_t245 - 256.0) : (_t245));
+                                    const int _t252 = _t251 >= 128.0;
+                                    const double _t255 = ((_t252) ? (_t249 * ((_t238) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t249));
+                                    const double _t257 = ((_t252) ? (_t251 - 128.0) : (_t251));
+                                    const int _t258 = _t257 >= 64.0;
+                                    const double _t261 = ((_t258) ? (_t255 * ((_t238) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t255));
+                                    const double _t263 = ((_t258) ? (_t257 - 64.0) : (_t257));
+                                    const int _t264 = _t263 >= 32.0;
+                                    const double _t267 = ((_t264) ? (_t261 * ((_t238) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t261));
+                                    const double _t269 = ((_t264) ? (_t263 - 32.0) : (_t263));
+                                    const int _t270 = _t269 >= 16.0;
+                                    const double _t273 = ((_t270) ? (_t267 * ((_t238) ? (1.52587890625e-05) : (65536.0))) : (_t267));
+                                    const double _t275 = ((_t270) ? (_t269 - 16.0) : (_t269));
+                                    const int _t276 = _t275 >= 8.0;
+                                    const double _t279 = ((_t276) ? (_t273 * ((_t238) ? (0.00390625) : (256.0))) : (_t273));
+                                    const double _t281 = ((_t276) ? (_t275 - 8.0) : (_t275));
+                                    const int _t282 = _t281 >= 4.0;
+                                    const double _t285 = ((_t282) ? (_t279 * ((_t238) ? (0.0625) : (16.0))) : (_t279));
+                                    const double _t287 = ((_t282) ? (_t281 - 4.0) : (_t281));
+                                    const int _t288 = _t287 >= 2.0;
+                                    const double _t291 = ((_t288) ? (_t285 * ((_t238) ? (0.25) : (4.0))) : (_t285));
+                                    _t301 = (1.0 + _t228) * ((_t230) ? (2.0) : (((_t231) ? (7.458340731200207e-155) : (1.0)))) * ((((_t288) ? (_t287 - 2.0) : (_t287)) >= 1.0) ? (_t291 * ((_t238) ? (0.5) : (2.0))) : (_t291));
                                 }
-                                _t351 = _t348;
+                                _t304 = _t301;
                             }
-                            _t359 = _t351 - 1.0;
+                            _t312 = _t304 - 1.0;
                         }
-                        _t360 = _t359;
+                        _t313 = _t312;
                     }
-                    zem1 = _t360;
+                    zem1 = _t313;
                 }
-                const double _t363 = root_h1 * theta;
-                const int _t427 = ((_t363 < 0.0) ? (-_t363) : (_t363)) <= 1647097.7568349794;
+                const double _t316 = root_h1 * theta;
+                const int _t378 = fabs(_t316) <= 1647097.7568349794;
                 double zsh1; /* sin(theta/2), theta = beta_i*Ts*rho */
-                if (_t427) {
-                    const double _t366 = _t363 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t374 = _t363 - _t366 * 1.5707963267341256 - _t366 * 6.077100506303966e-11 - _t366 * 2.0222662487111665e-21 - _t366 * 8.4784276603689e-32;
-                    const double _t375 = _t366 * 0.25;
-                    const double _t377 = _t375 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t382 = _t366 - ((_t377 > _t375) ? (_t377 - 1.0) : (_t377)) * 4.0;
-                    const double _t383 = _t374 * _t374;
-                    const double _t398 = 1.0 - _t383 * 0.5 + _t383 * _t383 * (((((-1.1379086634729478e-11 * _t383 + 2.0876096058995368e-09) * _t383 - 2.755731702592346e-07) * _t383 + 2.4801587298282115e-05) * _t383 - 0.001388888888888707) * _t383 + 0.041666666666666664);
-                    const int _t416 = _t382 < 2.5;
-                    double _t421;
-                    if (_t416) {
-                        const double _t413 = _t374 + _t374 * (_t383 * ((((((-7.584263996034166e-13 * _t383 + 1.605848950955874e-10) * _t383 - 2.5052105961377e-08) * _t383 + 2.7557319218542833e-06) * _t383 - 0.0001984126984126402) * _t383 + 0.008333333333333331) * _t383 - 0.16666666666666666));
-                        _t421 = ((_t382 < 1.5) ? (((_t382 < 0.5) ? (_t413) : (_t398))) : (-_t413));
+                if (_t378) {
+                    const double _t319 = _t316 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
+                    const double _t327 = _t316 - _t319 * 1.5707963267341256 - _t319 * 6.077100506303966e-11 - _t319 * 2.0222662487111665e-21 - _t319 * 8.4784276603689e-32;
+                    const double _t328 = _t319 * 0.25;
+                    const double _t330 = _t328 + 6755399441055744.0 - 6755399441055744.0;
+                    const double _t335 = _t319 - ((_t330 > _t328) ? (_t330 - 1.0) : (_t330)) * 4.0;
+                    const double _t336 = _t327 * _t327;
+                    const double _t351 = 1.0 - _t336 * 0.5 + _t336 * _t336 * (((((-1.1379086634729478e-11 * _t336 + 2.0876096058995368e-09) * _t336 - 2.755731702592346e-07) * _t336 + 2.4801587298282115e-05) * _t336 - 0.001388888888888707) * _t336 + 0.041666666666666664);
+                    const int _t369 = _t335 < 2.5;
+                    double _t374;
+                    if (_t369) {
+                        const double _t366 = _t327 + _t327 * (_t336 * ((((((-7.584263996034166e-13 * _t336 + 1.605848950955874e-10) * _t336 - 2.5052105961377e-08) * _t336 + 2.7557319218542833e-06) * _t336 - 0.0001984126984126402) * _t336 + 0.008333333333333331) * _t336 - 0.16666666666666666));
+                        _t374 = ((_t335 < 1.5) ? (((_t335 < 0.5) ? (_t366) : (_t351))) : (-_t366));
                     } else {
-                        _t421 = -_t398;
+                        _t374 = -_t351;
                     }
-                    zsh1 = _t421;
+                    zsh1 = _t374;
                 } else {
-                    const double _t425 = 8.98846567431158e+307 * 8.98846567431158e+307;
-                    zsh1 = _t425 - _t425;
+                    const double _t376 = 8.98846567431158e+307 * 8.98846567431158e+307;
+                    zsh1 = _t376 - _t376;
                 }
                 const double zg1 = zsh1 * zsh1 * (4.0 * zem1 + 4.0); /* 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta)) */
                 const double zb1 = zg1 - 2.0 * zem1; /* q coefficient of the pair: 2*(1 - m*cos(theta)) > 0 */
@@ -367,15 +362,17 @@ int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
             const double Theta_next = ((p->T2 < p->Theta_max * tmp6) ? (p->T2 / tmp6) : (((p->T2 > tmp5) ? (p->Theta_max) : (1.0)))); /* Theta(t_k+1), eq. (41), capped at Theta_max */
             const double delta = ((tick == 0u) ? (0.0) : (s - s_pred)); /* prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample) */
             const double tmp7 = Ts * p->k4;
-            const int _t484 = delta > tmp7;
+            const int _t435 = delta > tmp7;
             double delta_in; /* the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess is cancelled */
-            if (_t484) {
+            if (_t435) {
                 delta_in = tmp7;
             } else {
                 delta_in = ((delta < -tmp7) ? (-tmp7) : (delta));
             }
             const double tmp8 = delta_in + s;
-            const double sigma_s = fmax(-1.0, fmin(1.0, inv_Ts * tmp8 / p->k4)); /* implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato) */
+            const double _t443 = inv_Ts * tmp8 / p->k4;
+            const double _t447 = ((_t443 < 1.0) ? (_t443) : (((1.0 == 1.0) ? (1.0) : (_t443))));
+            const double sigma_s = ((-1.0 < _t447) ? (_t447) : (((-1.0 == -1.0) ? (-1.0) : (_t447)))); /* implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato) */
             const double s_next = (tmp8 - sigma_s * tmp7) / (Theta * Ts * p->k3 + 1.0); /* s at t_k+1 with the emulated d~: backward Euler of the reaching law */
             const double s_target = s_next - delta; /* s to aim at: the backward-Euler value less the d~ the prediction misses */
             const double e1_free = Phi[0][0] * y + Phi[0][1] * v + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp4 - xd; /* error at t_k+1 predicted with u = 0 (ZOH) */
@@ -394,9 +391,16 @@ int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
             } else {
                 const double xt1 = y - xh1; /* innovation y - xh1 of the a-priori estimate */
                 const double c_sign = Gam[2][2] * inv_Ack1_3 * p->zeta3; /* D_13*zeta3: width of the projection of the sign term */
-                const double sigma_obs = fmax(-1.0, fmin(1.0, xt1 / c_sign)); /* implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato) */
-                const double r_cubic = fmax(0.0, fabs(xt1) - c_sign); /* |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0) */
-                const double q0 = fmin(pow(r_cubic, 0.3333333333333333), fmin(inv_Gam_12 * r_cubic / p->zeta2, sqrt(inv_Gam_11 * r_cubic / p->zeta1))); /* Newton start: the smallest one-term bound, within 3x above the root */
+                const double _t512 = xt1 / c_sign;
+                const double _t516 = ((_t512 < 1.0) ? (_t512) : (((1.0 == 1.0) ? (1.0) : (_t512))));
+                const double sigma_obs = ((-1.0 < _t516) ? (_t516) : (((-1.0 == -1.0) ? (-1.0) : (_t516)))); /* implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato) */
+                const double _t522 = fabs(xt1) - c_sign;
+                const double r_cubic = ((0.0 < _t522) ? (_t522) : (((0.0 == 0.0) ? (0.0) : (_t522)))); /* |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0) */
+                const double _t527 = pow(r_cubic, 0.3333333333333333);
+                const double _t529 = inv_Gam_12 * r_cubic / p->zeta2;
+                const double _t532 = sqrt(inv_Gam_11 * r_cubic / p->zeta1);
+                const double _t536 = ((_t532 < _t529) ? (_t532) : (((_t529 == _t529) ? (_t529) : (_t532))));
+                const double q0 = ((_t536 < _t527) ? (_t536) : (((_t527 == _t527) ? (_t527) : (_t536)))); /* Newton start: the smallest one-term bound, within 3x above the root */
                 const double tmp10 = q0 * q0;
                 const double tmp11 = Gam[0][1] * p->zeta2;
                 const double tmp12 = Gam[0][0] * p->zeta1;

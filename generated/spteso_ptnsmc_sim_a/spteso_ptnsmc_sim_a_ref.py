@@ -195,18 +195,17 @@ def check_params(p):
     """OK when every member of ``p`` is within its range, else BAD_PARAMS."""
     status = BAD_PARAMS
     if (p.zeta1 >= 1e-30 and p.zeta1 <= 1e+30 and (p.zeta2 >= 1e-30 and p.zeta2 <= 1e+30)
-            and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.T1 >= 1e-30 and p.T1 <= 1e+30)
+            and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.T1 >= 0.0001 and p.T1 <= 429496.7295)
             and (p.theta_max >= 1.0 and p.theta_max <= 1e+30)
             and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30))
             and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30))
             and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30))
             and (p.cp >= 1e-30 and p.cp <= 1e+30) and (p.k3 >= 1e-30 and p.k3 <= 1e+30)
-            and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 1e-30 and p.T2 <= 1e+30)
+            and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)
             and (p.Theta_max >= 1.0 and p.Theta_max <= 1e+30)
             and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30)
             and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30)
-            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2
-            and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)):  # every parameter within its range
+            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2):  # every parameter within its range
         status = OK
     return status
 
@@ -225,18 +224,17 @@ def init(st, p):
     the design's own values (returns BAD_PARAMS)."""
     status = OK
     if (p.zeta1 >= 1e-30 and p.zeta1 <= 1e+30 and (p.zeta2 >= 1e-30 and p.zeta2 <= 1e+30)
-            and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.T1 >= 1e-30 and p.T1 <= 1e+30)
+            and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.T1 >= 0.0001 and p.T1 <= 429496.7295)
             and (p.theta_max >= 1.0 and p.theta_max <= 1e+30)
             and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30))
             and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30))
             and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30))
             and (p.cp >= 1e-30 and p.cp <= 1e+30) and (p.k3 >= 1e-30 and p.k3 <= 1e+30)
-            and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 1e-30 and p.T2 <= 1e+30)
+            and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)
             and (p.Theta_max >= 1.0 and p.Theta_max <= 1e+30)
             and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30)
             and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30)
-            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2
-            and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)):  # parameters out of range: start from the design's own values
+            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2):  # parameters out of range: start from the design's own values
         st.xh1 = p.xh1_0
         st.xh2 = p.xh2_0
         st.xh3 = p.dhat_0
@@ -277,14 +275,11 @@ def step(st, p, inp, out):
     tick = st.tick
     s_pred = st.s_pred
     t = Ts * float(tick)  # time t_k = k*Ts (the counter k stops at max(T1, T2))
-    params_ok = p.zeta1 >= 1e-30 and p.zeta1 <= 1e+30 and (p.zeta2 >= 1e-30 and p.zeta2 <= 1e+30) and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.T1 >= 1e-30 and p.T1 <= 1e+30) and (p.theta_max >= 1.0 and p.theta_max <= 1e+30) and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30)) and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30)) and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30)) and (p.cp >= 1e-30 and p.cp <= 1e+30) and (p.k3 >= 1e-30 and p.k3 <= 1e+30) and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 1e-30 and p.T2 <= 1e+30) and (p.Theta_max >= 1.0 and p.Theta_max <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2 and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)  # every parameter within its range (pt_codegen.lowering.paramcheck)
+    params_ok = p.zeta1 >= 1e-30 and p.zeta1 <= 1e+30 and (p.zeta2 >= 1e-30 and p.zeta2 <= 1e+30) and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.theta_max >= 1.0 and p.theta_max <= 1e+30) and (p.cp >= 1e-30 and p.cp <= 1e+30) and (p.k3 >= 1e-30 and p.k3 <= 1e+30) and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295) and (p.Theta_max >= 1.0 and p.Theta_max <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2  # every parameter the step reads within its range (pt_codegen.lowering.paramcheck)
     status = OK
     if params_ok:  # parameters out of range: nothing is computed from them
-        if (math.isfinite(y) and math.fabs(y) <= p.y_abs_max
-                and math.isfinite(v) and math.fabs(v) <= p.v_abs_max
-                and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max
-                and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max
-                and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
+        if (math.fabs(y) <= p.y_abs_max and math.fabs(v) <= p.v_abs_max and math.fabs(xd) <= p.y_abs_max
+                and math.fabs(xd_dot) <= p.v_abs_max and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
             tmp0 = p.T1 > t
             Lambda = (1.0 if tmp0 else 0.0)  # Lambda(t), eq. (39): 1 before T1, 0 from T1 on
             tmp1 = p.T1 - t
@@ -295,159 +290,159 @@ def step(st, p, inp, out):
                 L2 = st.gain_L2
                 L3 = st.gain_L3
             else:
-                _t124 = root_r1 * theta
-                _t127 = _t124 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                _t131 = _t124 - _t127 * 0.6931471805598903 - _t127 * 5.497923018708371e-14
-                _t154 = _t131 + _t131 * _t131 * ((((((((((2.0915442297780116e-09 * _t131 + 2.5106274733573296e-08) * _t131 + 2.75572718102198e-07) * _t131 + 2.755725283351691e-06) * _t131 + 2.4801587327007187e-05) * _t131 + 0.00019841269876864356) * _t131 + 0.0013888888888883327) * _t131 + 0.008333333333325544) * _t131 + 0.04166666666666667) * _t131 + 0.1666666666666667) * _t131 + 0.5)
-                _t241 = _t127 == 0.0
-                _t242 = None
-                if _t241:
-                    _t242 = _t154
+                _t79 = root_r1 * theta
+                _t82 = _t79 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                _t86 = _t79 - _t82 * 0.6931471805598903 - _t82 * 5.497923018708371e-14
+                _t109 = _t86 + _t86 * _t86 * ((((((((((2.0915442297780116e-09 * _t86 + 2.5106274733573296e-08) * _t86 + 2.75572718102198e-07) * _t86 + 2.755725283351691e-06) * _t86 + 2.4801587327007187e-05) * _t86 + 0.00019841269876864356) * _t86 + 0.0013888888888883327) * _t86 + 0.008333333333325544) * _t86 + 0.04166666666666667) * _t86 + 0.1666666666666667) * _t86 + 0.5)
+                _t195 = _t82 == 0.0
+                _t196 = None
+                if _t195:
+                    _t196 = _t109
                 else:
-                    _t232 = _t127 == 1.0
-                    _t240 = None
-                    if _t232:
-                        _t240 = _t154 * 2.0 + 1.0
+                    _t186 = _t82 == 1.0
+                    _t194 = None
+                    if _t186:
+                        _t194 = _t109 * 2.0 + 1.0
                     else:
-                        _t235 = _t127 == -1.0
-                        _t239 = None
-                        if _t235:
-                            _t239 = _t154 * 0.5 - 0.5
+                        _t189 = _t82 == -1.0
+                        _t193 = None
+                        if _t189:
+                            _t193 = _t109 * 0.5 - 0.5
                         else:
-                            _t229 = _t124 > 709.782712893384
-                            _t231 = None
-                            if _t229:
-                                _t231 = 8.98846567431158e+307 * 8.98846567431158e+307
+                            _t183 = _t79 > 709.782712893384
+                            _t185 = None
+                            if _t183:
+                                _t185 = 8.98846567431158e+307 * 8.98846567431158e+307
                             else:
-                                _t227 = _t124 < -745.1332191019412
-                                _t228 = None
-                                if _t227:
-                                    _t228 = 0.0
+                                _t181 = _t79 < -745.1332191019412
+                                _t182 = None
+                                if _t181:
+                                    _t182 = 0.0
                                 else:
-                                    _t156 = _t127 > 1023.0
-                                    _t157 = _t127 < -512.0
-                                    _t163 = (_t127 - 1.0 if _t156 else (_t127 + 512.0 if _t157 else _t127))
-                                    _t164 = _t163 < 0.0
-                                    _t166 = (-_t163 if _t164 else _t163)
-                                    _t167 = _t166 >= 512.0
-                                    _t170 = (1.0 * (7.458340731200207e-155 if _t164 else 1.3407807929942597e+154) if _t167 else 1.0)
-                                    _t172 = (_t166 - 512.0 if _t167 else _t166)
-                                    _t173 = _t172 >= 256.0
-                                    _t176 = (_t170 * (8.636168555094445e-78 if _t164 else 1.157920892373162e+77) if _t173 else _t170)
-                                    _t178 = (_t172 - 256.0 if _t173 else _t172)
-                                    _t179 = _t178 >= 128.0
-                                    _t182 = (_t176 * (2.938735877055719e-39 if _t164 else 3.402823669209385e+38) if _t179 else _t176)
-                                    _t184 = (_t178 - 128.0 if _t179 else _t178)
-                                    _t185 = _t184 >= 64.0
-                                    _t188 = (_t182 * (5.421010862427522e-20 if _t164 else 1.8446744073709552e+19) if _t185 else _t182)
-                                    _t190 = (_t184 - 64.0 if _t185 else _t184)
-                                    _t191 = _t190 >= 32.0
-                                    _t194 = (_t188 * (2.3283064365386963e-10 if _t164 else 4294967296.0) if _t191 else _t188)
-                                    _t196 = (_t190 - 32.0 if _t191 else _t190)
-                                    _t197 = _t196 >= 16.0
-                                    _t200 = (_t194 * (1.52587890625e-05 if _t164 else 65536.0) if _t197 else _t194)
-                                    _t202 = (_t196 - 16.0 if _t197 else _t196)
-                                    _t203 = _t202 >= 8.0
-                                    _t206 = (_t200 * (0.00390625 if _t164 else 256.0) if _t203 else _t200)
-                                    _t208 = (_t202 - 8.0 if _t203 else _t202)
-                                    _t209 = _t208 >= 4.0
-                                    _t212 = (_t206 * (0.0625 if _t164 else 16.0) if _t209 else _t206)
-                                    _t214 = (_t208 - 4.0 if _t209 else _t208)
-                                    _t215 = _t214 >= 2.0
-                                    _t218 = (_t212 * (0.25 if _t164 else 4.0) if _t215 else _t212)
-                                    _t228 = (1.0 + _t154) * (2.0 if _t156 else (7.458340731200207e-155 if _t157 else 1.0)) * (_t218 * (0.5 if _t164 else 2.0) if (_t214 - 2.0 if _t215 else _t214) >= 1.0 else _t218)
-                                _t231 = _t228
-                            _t239 = _t231 - 1.0
-                        _t240 = _t239
-                    _t242 = _t240
-                zq1 = -_t242  # 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i
-                _t244 = root_a1 * theta
-                _t247 = _t244 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                _t251 = _t244 - _t247 * 0.6931471805598903 - _t247 * 5.497923018708371e-14
-                _t274 = _t251 + _t251 * _t251 * ((((((((((2.0915442297780116e-09 * _t251 + 2.5106274733573296e-08) * _t251 + 2.75572718102198e-07) * _t251 + 2.755725283351691e-06) * _t251 + 2.4801587327007187e-05) * _t251 + 0.00019841269876864356) * _t251 + 0.0013888888888883327) * _t251 + 0.008333333333325544) * _t251 + 0.04166666666666667) * _t251 + 0.1666666666666667) * _t251 + 0.5)
-                _t361 = _t247 == 0.0
+                                    _t111 = _t82 > 1023.0
+                                    _t112 = _t82 < -512.0
+                                    _t118 = (_t82 - 1.0 if _t111 else (_t82 + 512.0 if _t112 else _t82))
+                                    _t119 = _t118 < 0.0
+                                    _t120 = math.fabs(_t118)
+                                    _t121 = _t120 >= 512.0
+                                    _t124 = (1.0 * (7.458340731200207e-155 if _t119 else 1.3407807929942597e+154) if _t121 else 1.0)
+                                    _t126 = (_t120 - 512.0 if _t121 else _t120)
+                                    _t127 = _t126 >= 256.0
+                                    _t130 = (_t124 * (8.636168555094445e-78 if _t119 else 1.157920892373162e+77) if _t127 else _t124)
+                                    _t132 = (_t126 - 256.0 if _t127 else _t126)
+                                    _t133 = _t132 >= 128.0
+                                    _t136 = (_t130 * (2.938735877055719e-39 if _t119 else 3.402823669209385e+38) if _t133 else _t130)
+                                    _t138 = (_t132 - 128.0 if _t133 else _t132)
+                                    _t139 = _t138 >= 64.0
+                                    _t142 = (_t136 * (5.421010862427522e-20 if _t119 else 1.8446744073709552e+19) if _t139 else _t136)
+                                    _t144 = (_t138 - 64.0 if _t139 else _t138)
+                                    _t145 = _t144 >= 32.0
+                                    _t148 = (_t142 * (2.3283064365386963e-10 if _t119 else 4294967296.0) if _t145 else _t142)
+                                    _t150 = (_t144 - 32.0 if _t145 else _t144)
+                                    _t151 = _t150 >= 16.0
+                                    _t154 = (_t148 * (1.52587890625e-05 if _t119 else 65536.0) if _t151 else _t148)
+                                    _t156 = (_t150 - 16.0 if _t151 else _t150)
+                                    _t157 = _t156 >= 8.0
+                                    _t160 = (_t154 * (0.00390625 if _t119 else 256.0) if _t157 else _t154)
+                                    _t162 = (_t156 - 8.0 if _t157 else _t156)
+                                    _t163 = _t162 >= 4.0
+                                    _t166 = (_t160 * (0.0625 if _t119 else 16.0) if _t163 else _t160)
+                                    _t168 = (_t162 - 4.0 if _t163 else _t162)
+                                    _t169 = _t168 >= 2.0
+                                    _t172 = (_t166 * (0.25 if _t119 else 4.0) if _t169 else _t166)
+                                    _t182 = (1.0 + _t109) * (2.0 if _t111 else (7.458340731200207e-155 if _t112 else 1.0)) * (_t172 * (0.5 if _t119 else 2.0) if (_t168 - 2.0 if _t169 else _t168) >= 1.0 else _t172)
+                                _t185 = _t182
+                            _t193 = _t185 - 1.0
+                        _t194 = _t193
+                    _t196 = _t194
+                zq1 = -_t196  # 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i
+                _t198 = root_a1 * theta
+                _t201 = _t198 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                _t205 = _t198 - _t201 * 0.6931471805598903 - _t201 * 5.497923018708371e-14
+                _t228 = _t205 + _t205 * _t205 * ((((((((((2.0915442297780116e-09 * _t205 + 2.5106274733573296e-08) * _t205 + 2.75572718102198e-07) * _t205 + 2.755725283351691e-06) * _t205 + 2.4801587327007187e-05) * _t205 + 0.00019841269876864356) * _t205 + 0.0013888888888883327) * _t205 + 0.008333333333325544) * _t205 + 0.04166666666666667) * _t205 + 0.1666666666666667) * _t205 + 0.5)
+                _t314 = _t201 == 0.0
                 zem1 = None  # m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta)
-                if _t361:
-                    zem1 = _t274
+                if _t314:
+                    zem1 = _t228
                 else:
-                    _t352 = _t247 == 1.0
-                    _t360 = None
-                    if _t352:
-                        _t360 = _t274 * 2.0 + 1.0
+                    _t305 = _t201 == 1.0
+                    _t313 = None
+                    if _t305:
+                        _t313 = _t228 * 2.0 + 1.0
                     else:
-                        _t355 = _t247 == -1.0
-                        _t359 = None
-                        if _t355:
-                            _t359 = _t274 * 0.5 - 0.5
+                        _t308 = _t201 == -1.0
+                        _t312 = None
+                        if _t308:
+                            _t312 = _t228 * 0.5 - 0.5
                         else:
-                            _t349 = _t244 > 709.782712893384
-                            _t351 = None
-                            if _t349:
-                                _t351 = 8.98846567431158e+307 * 8.98846567431158e+307
+                            _t302 = _t198 > 709.782712893384
+                            _t304 = None
+                            if _t302:
+                                _t304 = 8.98846567431158e+307 * 8.98846567431158e+307
                             else:
-                                _t347 = _t244 < -745.1332191019412
-                                _t348 = None
-                                if _t347:
-                                    _t348 = 0.0
+                                _t300 = _t198 < -745.1332191019412
+                                _t301 = None
+                                if _t300:
+                                    _t301 = 0.0
                                 else:
-                                    _t276 = _t247 > 1023.0
-                                    _t277 = _t247 < -512.0
-                                    _t283 = (_t247 - 1.0 if _t276 else (_t247 + 512.0 if _t277 else _t247))
-                                    _t284 = _t283 < 0.0
-                                    _t286 = (-_t283 if _t284 else _t283)
-                                    _t287 = _t286 >= 512.0
-                                    _t290 = (1.0 * (7.458340731200207e-155 if _t284 else 1.3407807929942597e+154) if _t287 else 1.0)
-                                    _t292 = (_t286 - 512.0 if _t287 else _t286)
-                                    _t293 = _t292 >= 256.0
-                                    _t296 = (_t290 * (8.636168555094445e-78 if _t284 else 1.157920892373162e+77) if _t293 else _t290)
-                                    _t298 = (_t292 - 256.0 if _t293 else _t292)
-                                    _t299 = _t298 >= 128.0
-                                    _t302 = (_t296 * (2.938735877055719e-39 if _t284 else 3.402823669209385e+38) if _t299 else _t296)
-                                    _t304 = (_t298 - 128.0 if _t299 else _t298)
-                                    _t305 = _t304 >= 64.0
-                                    _t308 = (_t302 * (5.421010862427522e-20 if _t284 else 1.8446744073709552e+19) if _t305 else _t302)
-                                    _t310 = (_t304 - 64.0 if _t305 else _t304)
-                                    _t311 = _t310 >= 32.0
-                                    _t314 = (_t308 * (2.3283064365386963e-10 if _t284 else 4294967296.0) if _t311 else _t308)
-                                    _t316 = (_t310 - 32.0 if _t311 else _t310)
-                                    _t317 = _t316 >= 16.0
-                                    _t320 = (_t314 * (1.52587890625e-05 if _t284 else 65536.0) if _t317 else _t314)
-                                    _t322 = (_t316 - 16.0 if _t317 else _t316)
-                                    _t323 = _t322 >= 8.0
-                                    _t326 = (_t320 * (0.00390625 if _t284 else 256.0) if _t323 else _t320)
-                                    _t328 = (_t322 - 8.0 if _t323 else _t322)
-                                    _t329 = _t328 >= 4.0
-                                    _t332 = (_t326 * (0.0625 if _t284 else 16.0) if _t329 else _t326)
-                                    _t334 = (_t328 - 4.0 if _t329 else _t328)
-                                    _t335 = _t334 >= 2.0
-                                    _t338 = (_t332 * (0.25 if _t284 else 4.0) if _t335 else _t332)
-                                    _t348 = (1.0 + _t274) * (2.0 if _t276 else (7.458340731200207e-155 if _t277 else 1.0)) * (_t338 * (0.5 if _t284 else 2.0) if (_t334 - 2.0 if _t335 else _t334) >= 1.0 else _t338)
-                                _t351 = _t348
-                            _t359 = _t351 - 1.0
-                        _t360 = _t359
-                    zem1 = _t360
-                _t363 = root_h1 * theta
-                _t427 = (-_t363 if _t363 < 0.0 else _t363) <= 1647097.7568349794
+                                    _t230 = _t201 > 1023.0
+                                    _t231 = _t201 < -512.0
+                                    _t237 = (_t201 - 1.0 if _t230 else (_t201 + 512.0 if _t231 else _t201))
+                                    _t238 = _t237 < 0.0
+                                    _t239 = math.fabs(_t237)
+                                    _t240 = _t239 >= 512.0
+                                    _t243 = (1.0 * (7.458340731200207e-155 if _t238 else 1.3407807929942597e+154) if _t240 else 1.0)
+                                    _t245 = (_t239 - 512.0 if _t240 else _t239)
+                                    _t246 = _t245 >= 256.0
+                                    _t249 = (_t243 * (8.636168555094445e-78 if _t238 else 1.157920892373162e+77) if _t246 else _t243)
+                                    _t251 = (_t245 - 256.0 if _t246 else _t245)
+                                    _t252 = _t251 >= 128.0
+                                    _t255 = (_t249 * (2.938735877055719e-39 if _t238 else 3.402823669209385e+38) if _t252 else _t249)
+                                    _t257 = (_t251 - 128.0 if _t252 else _t251)
+                                    _t258 = _t257 >= 64.0
+                                    _t261 = (_t255 * (5.421010862427522e-20 if _t238 else 1.8446744073709552e+19) if _t258 else _t255)
+                                    _t263 = (_t257 - 64.0 if _t258 else _t257)
+                                    _t264 = _t263 >= 32.0
+                                    _t267 = (_t261 * (2.3283064365386963e-10 if _t238 else 4294967296.0) if _t264 else _t261)
+                                    _t269 = (_t263 - 32.0 if _t264 else _t263)
+                                    _t270 = _t269 >= 16.0
+                                    _t273 = (_t267 * (1.52587890625e-05 if _t238 else 65536.0) if _t270 else _t267)
+                                    _t275 = (_t269 - 16.0 if _t270 else _t269)
+                                    _t276 = _t275 >= 8.0
+                                    _t279 = (_t273 * (0.00390625 if _t238 else 256.0) if _t276 else _t273)
+                                    _t281 = (_t275 - 8.0 if _t276 else _t275)
+                                    _t282 = _t281 >= 4.0
+                                    _t285 = (_t279 * (0.0625 if _t238 else 16.0) if _t282 else _t279)
+                                    _t287 = (_t281 - 4.0 if _t282 else _t281)
+                                    _t288 = _t287 >= 2.0
+                                    _t291 = (_t285 * (0.25 if _t238 else 4.0) if _t288 else _t285)
+                                    _t301 = (1.0 + _t228) * (2.0 if _t230 else (7.458340731200207e-155 if _t231 else 1.0)) * (_t291 * (0.5 if _t238 else 2.0) if (_t287 - 2.0 if _t288 else _t287) >= 1.0 else _t291)
+                                _t304 = _t301
+                            _t312 = _t304 - 1.0
+                        _t313 = _t312
+                    zem1 = _t313
+                _t316 = root_h1 * theta
+                _t378 = math.fabs(_t316) <= 1647097.7568349794
                 zsh1 = None  # sin(theta/2), theta = beta_i*Ts*rho
-                if _t427:
-                    _t366 = _t363 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0
-                    _t374 = _t363 - _t366 * 1.5707963267341256 - _t366 * 6.077100506303966e-11 - _t366 * 2.0222662487111665e-21 - _t366 * 8.4784276603689e-32
-                    _t375 = _t366 * 0.25
-                    _t377 = _t375 + 6755399441055744.0 - 6755399441055744.0
-                    _t382 = _t366 - (_t377 - 1.0 if _t377 > _t375 else _t377) * 4.0
-                    _t383 = _t374 * _t374
-                    _t398 = 1.0 - _t383 * 0.5 + _t383 * _t383 * (((((-1.1379086634729478e-11 * _t383 + 2.0876096058995368e-09) * _t383 - 2.755731702592346e-07) * _t383 + 2.4801587298282115e-05) * _t383 - 0.001388888888888707) * _t383 + 0.041666666666666664)
-                    _t416 = _t382 < 2.5
-                    _t421 = None
-                    if _t416:
-                        _t413 = _t374 + _t374 * (_t383 * ((((((-7.584263996034166e-13 * _t383 + 1.605848950955874e-10) * _t383 - 2.5052105961377e-08) * _t383 + 2.7557319218542833e-06) * _t383 - 0.0001984126984126402) * _t383 + 0.008333333333333331) * _t383 - 0.16666666666666666))
-                        _t421 = ((_t413 if _t382 < 0.5 else _t398) if _t382 < 1.5 else -_t413)
+                if _t378:
+                    _t319 = _t316 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0
+                    _t327 = _t316 - _t319 * 1.5707963267341256 - _t319 * 6.077100506303966e-11 - _t319 * 2.0222662487111665e-21 - _t319 * 8.4784276603689e-32
+                    _t328 = _t319 * 0.25
+                    _t330 = _t328 + 6755399441055744.0 - 6755399441055744.0
+                    _t335 = _t319 - (_t330 - 1.0 if _t330 > _t328 else _t330) * 4.0
+                    _t336 = _t327 * _t327
+                    _t351 = 1.0 - _t336 * 0.5 + _t336 * _t336 * (((((-1.1379086634729478e-11 * _t336 + 2.0876096058995368e-09) * _t336 - 2.755731702592346e-07) * _t336 + 2.4801587298282115e-05) * _t336 - 0.001388888888888707) * _t336 + 0.041666666666666664)
+                    _t369 = _t335 < 2.5
+                    _t374 = None
+                    if _t369:
+                        _t366 = _t327 + _t327 * (_t336 * ((((((-7.584263996034166e-13 * _t336 + 1.605848950955874e-10) * _t336 - 2.5052105961377e-08) * _t336 + 2.7557319218542833e-06) * _t336 - 0.0001984126984126402) * _t336 + 0.008333333333333331) * _t336 - 0.16666666666666666))
+                        _t374 = ((_t366 if _t335 < 0.5 else _t351) if _t335 < 1.5 else -_t366)
                     else:
-                        _t421 = -_t398
-                    zsh1 = _t421
+                        _t374 = -_t351
+                    zsh1 = _t374
                 else:
-                    _t425 = 8.98846567431158e+307 * 8.98846567431158e+307
-                    zsh1 = _t425 - _t425
+                    _t376 = 8.98846567431158e+307 * 8.98846567431158e+307
+                    zsh1 = _t376 - _t376
                 zg1 = zsh1 * zsh1 * (4.0 * zem1 + 4.0)  # 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta))
                 zb1 = zg1 - 2.0 * zem1  # q coefficient of the pair: 2*(1 - m*cos(theta)) > 0
                 zc1 = zem1 * zem1 + zg1  # constant of the pair: |m*exp(i theta) - 1|^2 > 0
@@ -470,14 +465,16 @@ def step(st, p, inp, out):
             Theta_next = (_div(p.T2, tmp6) if p.T2 < p.Theta_max * tmp6 else (p.Theta_max if p.T2 > tmp5 else 1.0))  # Theta(t_k+1), eq. (41), capped at Theta_max
             delta = (0.0 if tick == 0 else s - s_pred)  # prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample)
             tmp7 = Ts * p.k4
-            _t484 = delta > tmp7
+            _t435 = delta > tmp7
             delta_in = None  # the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess is cancelled
-            if _t484:
+            if _t435:
                 delta_in = tmp7
             else:
                 delta_in = (-tmp7 if delta < -tmp7 else delta)
             tmp8 = delta_in + s
-            sigma_s = _fmax(-1.0, _fmin(1.0, _div(inv_Ts * tmp8, p.k4)))  # implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato)
+            _t443 = _div(inv_Ts * tmp8, p.k4)
+            _t447 = (_t443 if _t443 < 1.0 else (1.0 if 1.0 == 1.0 else _t443))
+            sigma_s = (_t447 if -1.0 < _t447 else (-1.0 if -1.0 == -1.0 else _t447))  # implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato)
             s_next = _div(tmp8 - sigma_s * tmp7, Theta * Ts * p.k3 + 1.0)  # s at t_k+1 with the emulated d~: backward Euler of the reaching law
             s_target = s_next - delta  # s to aim at: the backward-Euler value less the d~ the prediction misses
             e1_free = Phi[0][0] * y + Phi[0][1] * v + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp4 - xd  # error at t_k+1 predicted with u = 0 (ZOH)
@@ -496,9 +493,16 @@ def step(st, p, inp, out):
             else:
                 xt1 = y - xh1  # innovation y - xh1 of the a-priori estimate
                 c_sign = Gam[2][2] * inv_Ack1_3 * p.zeta3  # D_13*zeta3: width of the projection of the sign term
-                sigma_obs = _fmax(-1.0, _fmin(1.0, _div(xt1, c_sign)))  # implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato)
-                r_cubic = _fmax(0.0, math.fabs(xt1) - c_sign)  # |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0)
-                q0 = _fmin(_pow(r_cubic, 0.3333333333333333), _fmin(_div(inv_Gam_12 * r_cubic, p.zeta2), _sqrt(_div(inv_Gam_11 * r_cubic, p.zeta1))))  # Newton start: the smallest one-term bound, within 3x above the root
+                _t512 = _div(xt1, c_sign)
+                _t516 = (_t512 if _t512 < 1.0 else (1.0 if 1.0 == 1.0 else _t512))
+                sigma_obs = (_t516 if -1.0 < _t516 else (-1.0 if -1.0 == -1.0 else _t516))  # implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato)
+                _t522 = math.fabs(xt1) - c_sign
+                r_cubic = (_t522 if 0.0 < _t522 else (0.0 if 0.0 == 0.0 else _t522))  # |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0)
+                _t527 = _pow(r_cubic, 0.3333333333333333)
+                _t529 = _div(inv_Gam_12 * r_cubic, p.zeta2)
+                _t532 = _sqrt(_div(inv_Gam_11 * r_cubic, p.zeta1))
+                _t536 = (_t532 if _t532 < _t529 else (_t529 if _t529 == _t529 else _t532))
+                q0 = (_t536 if _t536 < _t527 else (_t527 if _t527 == _t527 else _t536))  # Newton start: the smallest one-term bound, within 3x above the root
                 tmp10 = q0 * q0
                 tmp11 = Gam[0][1] * p.zeta2
                 tmp12 = Gam[0][0] * p.zeta1

@@ -230,6 +230,15 @@ class Lowerer:
             raise ValueError("expand_call returned no operations")
         return res
 
+    def _min_max(self, is_max: bool, a, b, ctype: str):
+        """C's fmax(a, b) / fmin(a, b), NaN rule included (a NaN operand is ignored, NaN only if
+        both are), as two comparisons and two selects: ``b`` if it is strictly beyond ``a``, else
+        ``a`` unless ``a`` is NaN (``a == a`` fails).  Inline: no library call, the same bits in
+        C and Python (where a call would be one C library's choice among the +-0 it may return)."""
+        beyond = self.emit("lt", (a, b) if is_max else (b, a), "bool")
+        a_or_b = self.emit("select", (self.emit("eq", (a, a), "bool"), a, b), ctype)
+        return self.emit("select", (beyond, b, a_or_b), ctype)
+
     def _other(self, e):
         real = self.real
         if isinstance(e, IsFinite):
@@ -240,10 +249,9 @@ class Lowerer:
         if isinstance(e, sp.Abs):
             return self.emit("call", (self._operand(e.args[0], real),), real, "fabs")
         if isinstance(e, (sp.Min, sp.Max)):
-            fn = "fmin" if isinstance(e, sp.Min) else "fmax"
             a = e.args[0]
             b = e.args[1] if len(e.args) == 2 else type(e)(*e.args[1:])
-            return self.emit("call", (self._operand(a, real), self._operand(b, real)), real, fn)
+            return self._min_max(isinstance(e, sp.Max), self._operand(a, real), self._operand(b, real), real)
         if isinstance(e, sp.sign):
             a = self._operand(e.args[0], real)
             zero = Lit.of(0, real)

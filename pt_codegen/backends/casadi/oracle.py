@@ -6,8 +6,8 @@ before reciprocal folding and CSE) and before any lowering, and independently of
 defect in the lowering, in either printer or in an emitted file shows as a disagreement.
 
 The rules, as ``docs/design.md`` states them: a sample is accepted when every parameter the
-step reads satisfies its rule (``prog.step_param_rules``, from the ParamSpecs), every input is finite and within
-its bound and every value the step writes back (the next estimate and the command; not the gain
+step reads satisfies its rule (``prog.param_rules`` from the ParamSpecs, those over what the
+statements read: :func:`read_rules`), every input is finite and within its bound and every value the step writes back (the next estimate and the command; not the gain
 cache, a pure function of the rest) is finite; then the outputs and the next state are the
 step's.  Otherwise the status is 3 (bad parameters), 1 (bad input) or 2 (bad result), the
 outputs are the current estimate, the last applied command and NaN for the rest (not computed),
@@ -22,7 +22,7 @@ import sys
 import casadi as ca
 import sympy as sp
 
-from pt_codegen.lowering.ir import StepProgram, before_horizon
+from pt_codegen.lowering.ir import StepProgram, before_horizon, free_symbols
 from pt_codegen.backends.casadi import ZERO, evaluate_body, to_casadi
 
 FLT_MAX = 3.4028234663852886e38
@@ -47,6 +47,17 @@ def _all(terms):
     return out
 
 
+def read_rules(prog: StepProgram, source: dict) -> list:
+    """The parameter rules a sample is judged by, derived here from the statements (not taken
+    from the lowering's ``step_param_rules``): every rule that reads a parameter the body, the
+    prediction, the input bounds or the horizon read, or reads none."""
+    read = free_symbols(source["body"]) | free_symbols(source["predict"])
+    read |= {_sym(n) for n in prog.input_limits.values()}
+    if prog.time_horizon is not None:
+        read |= sp.sympify(prog.time_horizon).free_symbols
+    return [r for r in prog.param_rules if not r.free_symbols or r.free_symbols & read]
+
+
 def checked_step_function(prog: StepProgram) -> ca.Function:
     """``f(state, params, input, zero) -> (status, outputs, next_state)`` over vectors in the
     manifest's field order (``tick`` carried as a real number); ``zero`` is 0 (see
@@ -64,7 +75,7 @@ def checked_step_function(prog: StepProgram) -> ca.Function:
     for c in source["constants"]:
         env[c.symbol] = ca.SX(c.value)
     base = dict(env)
-    params_ok = _all(to_casadi(r, base) for r in prog.step_param_rules)
+    params_ok = _all(to_casadi(r, base) for r in read_rules(prog, source))
     inputs_ok = _all(
         ca.logic_and(finite(env[_sym(f.name)], largest),
                      ca.fabs(env[_sym(f.name)]) <= env[_sym(prog.input_limits[f.name])] if f.name in prog.input_limits else 1)
