@@ -231,13 +231,14 @@ class Lowerer:
         return res
 
     def _min_max(self, is_max: bool, a, b, ctype: str):
-        """C's fmax(a, b) / fmin(a, b), NaN rule included (a NaN operand is ignored, NaN only if
-        both are), as two comparisons and two selects: ``b`` if it is strictly beyond ``a``, else
-        ``a`` unless ``a`` is NaN (``a == a`` fails).  Inline: no library call, the same bits in
-        C and Python (where a call would be one C library's choice among the +-0 it may return)."""
+        """max(a, b) / min(a, b) as two comparisons and two selects: ``b`` if it is strictly
+        beyond ``a`` or NaN (``b != b``), else ``a``.  A NaN operand gives NaN (unlike C's
+        fmax/fmin, which ignore it): a command limit Min(Max(u, u_min), u_max) then passes a NaN
+        command on to the result check, which rejects the sample, where fmax would turn it into
+        u_min with status OK.  Inline: no library call, the same bits in C and Python."""
         beyond = self.emit("lt", (a, b) if is_max else (b, a), "bool")
-        a_or_b = self.emit("select", (self.emit("eq", (a, a), "bool"), a, b), ctype)
-        return self.emit("select", (beyond, b, a_or_b), ctype)
+        b_nan = self.emit("ne", (b, b), "bool")
+        return self.emit("select", (self.emit("or", (beyond, b_nan), "bool"), b, a), ctype)
 
     def _other(self, e):
         real = self.real
