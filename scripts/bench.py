@@ -24,6 +24,7 @@ missing or a build or run fails.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import platform
 import re
@@ -42,7 +43,7 @@ sys.path.insert(0, str(ROOT))
 import casadi  # noqa: E402
 import sympy as sp  # noqa: E402
 
-from pt_codegen.backends.casadi import step_function  # noqa: E402
+from pt_codegen.backends.casadi import bare_state, step_function  # noqa: E402
 from pt_codegen.backends.c.build import load_manifest, load_reference  # noqa: E402
 from pt_codegen.design.design import Design, design_from_values  # noqa: E402
 from pt_codegen.lowering.discretize import build_step  # noqa: E402
@@ -172,7 +173,7 @@ def verify_seconds(gen_dir: Path) -> tuple[float, bool]:
 
 
 def _c_array(values: list[float]) -> str:
-    return "{" + ", ".join(repr(float(v)) for v in values) + "}"
+    return "{" + ", ".join("NAN" if math.isnan(float(v)) else repr(float(v)) for v in values) + "}"
 
 
 def write_casadi(design: Design, build: Path) -> dict:
@@ -182,7 +183,8 @@ def write_casadi(design: Design, build: Path) -> dict:
     cg = casadi.CodeGenerator("casadi_step.c", {"with_header": True})
     cg.add(f)
     cg.generate(str(build) + os.sep)
-    return {"nw": int(f.sz_w()), "niw": int(f.sz_iw()), "nx": len(prog.state), "no": len(prog.outputs),
+    return {"nw": int(f.sz_w()), "niw": int(f.sz_iw()), "nx": len(bare_state(prog)), "no": len(prog.outputs),
+            "state": [s.name for s in bare_state(prog)],
             "u_index": [o.name for o in prog.outputs].index("u"), "instructions": int(f.n_instructions())}
 
 
@@ -190,7 +192,7 @@ def write_config(gen_dir: Path, build: Path, trace: Trace, ca: dict) -> None:
     """bench_config.h: the design's names, the trace (struct and row form), CasADi's start."""
     m = load_manifest(gen_dir)
     py = PyStepper(gen_dir)
-    x0 = [float(py.state()[f["name"]]) for f in m["structs"]["state"]["fields"]]
+    x0 = [float(py.state()[name]) for name in ca["state"]]
     p = [float(getattr(py.params, f["name"])) for f in m["structs"]["params"]["fields"]]
     s = m["structs"]
     lines = [

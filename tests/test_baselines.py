@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from pt_codegen.backends.casadi import step_function
+from pt_codegen.backends.casadi import bare_state, step_function
 from pt_codegen.backends.c.build import STRICT_FLAGS, compile_object, find_compiler, CompilerMissing
 from pt_codegen.design.design import load_design
 from pt_codegen.lowering.discretize import build_step
@@ -78,9 +78,9 @@ def test_fteso_step_has_no_sample_counter() -> None:
     law's d~ emulation tells the first sample by a flag instead; the explicit law keeps no
     more than the observer and u_prev); SPTESO keeps its counter, stopping at max(T1, T2)."""
     prog = build_step(load_design("fteso_csmc", "exp"))
-    assert [f.name for f in prog.state] == ["xh1", "xh2", "xh3", "u_prev", "s_pred", "primed"]
+    assert [f.name for f in bare_state(prog)] == ["xh1", "xh2", "xh3", "u_prev", "s_pred", "primed"]
     prog = build_step(load_design("fteso_csmc", "exp").with_values(design__controller="explicit"))
-    assert [f.name for f in prog.state] == ["xh1", "xh2", "xh3", "u_prev"]
+    assert [f.name for f in bare_state(prog)] == ["xh1", "xh2", "xh3", "u_prev"]
     assert prog.tick is None and prog.time_horizon is None
     prog = build_step(load_design("spteso_ptnsmc", "sim-a"))
     assert "tick" in [f.name for f in prog.state] and prog.time_horizon is not None
@@ -249,8 +249,8 @@ def test_signed_power_at_zero(scheme: str, preset: str, tmp_path: Path) -> None:
     vec = {"xh1": 0.0, "xh2": 3.0, "xh3": 5.0, "u_prev": 0.0, "s_pred": 0.0, "primed": 0.0, "tick": round(max(
         d.param("T1"), d.param("T2")) / ts) + 1 if scheme == "spteso_ptnsmc" else 0}
     params = [py.params.__dict__[p.name] for p in prog.params]
-    _, nxt = f([vec[x.name] for x in prog.state], params, [_inputs(0.0, 0.0)[x.name] for x in prog.inputs])
-    nxt = dict(zip([x.name for x in prog.state], np.array(nxt).ravel()))
+    _, nxt = f([vec[x.name] for x in bare_state(prog)], params, [_inputs(0.0, 0.0)[x.name] for x in prog.inputs])
+    nxt = dict(zip([x.name for x in bare_state(prog)], np.array(nxt).ravel()))
     assert nxt["xh3"] == 5.0 and math.isfinite(nxt["xh1"])
     if scheme == "spteso_ptnsmc":
         zeta3 = d.param("zeta3")

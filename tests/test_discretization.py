@@ -7,7 +7,7 @@ import sympy as sp
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
-from pt_codegen.backends.casadi import step_function
+from pt_codegen.backends.casadi import bare_state, step_function
 from pt_codegen.design.design import load_design
 from pt_codegen.lowering.discretize import build_step
 from pt_codegen.model.plant import extended_matrices
@@ -59,7 +59,7 @@ def test_zoh_observer_poles_are_mapped_continuous_poles(preset):
 def _state_vector(prog, **values) -> np.ndarray:
     """The CasADi step's state vector in the program's field order; fields not given are 0
     (for the zoh gain cache: empty, so the gains are computed afresh)."""
-    return np.array([float(values.get(f.name, 0.0)) for f in prog.state])
+    return np.array([float(values.get(f.name, 0.0)) for f in bare_state(prog)])
 
 
 def _control_coupling(f, x0, params, u, prog, design):

@@ -9,6 +9,7 @@
 
 #include <math.h>
 #include <stdint.h>
+#include <string.h>
 
 #if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
 #error "fteso_csmc_exp.c needs IEEE arithmetic: its isfinite() checks reject bad input; do not build it with -ffast-math or -ffinite-math-only"
@@ -93,6 +94,18 @@ int fteso_csmc_exp_init(fteso_csmc_exp_state *st, const fteso_csmc_exp_params *p
         st->u_prev = 0.0;
         st->s_pred = 0.0;
         st->primed = 0.0;
+        st->seen_eta1 = NAN;
+        st->seen_eta2 = NAN;
+        st->seen_eta3 = NAN;
+        st->seen_alpha1 = NAN;
+        st->seen_alpha2 = NAN;
+        st->seen_cc = NAN;
+        st->seen_k5 = NAN;
+        st->seen_k6 = NAN;
+        st->seen_y_abs_max = NAN;
+        st->seen_v_abs_max = NAN;
+        st->seen_a_abs_max = NAN;
+        st->seen_ok = 0u;
     } else {
         st->xh1 = 0.0;
         st->xh2 = 0.0;
@@ -100,9 +113,58 @@ int fteso_csmc_exp_init(fteso_csmc_exp_state *st, const fteso_csmc_exp_params *p
         st->u_prev = 0.0;
         st->s_pred = 0.0;
         st->primed = 0.0;
+        st->seen_eta1 = NAN;
+        st->seen_eta2 = NAN;
+        st->seen_eta3 = NAN;
+        st->seen_alpha1 = NAN;
+        st->seen_alpha2 = NAN;
+        st->seen_cc = NAN;
+        st->seen_k5 = NAN;
+        st->seen_k6 = NAN;
+        st->seen_y_abs_max = NAN;
+        st->seen_v_abs_max = NAN;
+        st->seen_a_abs_max = NAN;
+        st->seen_ok = 0u;
         status = FTESO_CSMC_EXP_BAD_PARAMS;
     }
     return status;
+}
+
+/* a and b have the same bits (the key of the parameter check cache): +0 and -0 differ, a NaN is itself. */
+static int same_bits(const double a, const double b)
+{
+    return memcmp(&a, &b, sizeof a) == 0;
+}
+
+#if defined(__GNUC__)
+#define FTESO_CSMC_EXP_NOINLINE __attribute__((noinline))
+#else
+#define FTESO_CSMC_EXP_NOINLINE
+#endif
+
+/* The step's parameter check, run only when p differs bit for bit from the values it last saw
+ * (st->seen_*): stores them and the verdict (st->seen_ok), returns the verdict.  Out of line on
+ * purpose: inlined into the step, gcc loads every member of p on every sample. */
+FTESO_CSMC_EXP_NOINLINE static int recheck_params(fteso_csmc_exp_state *st, const fteso_csmc_exp_params *p)
+{
+    const int params_ok = p->eta1 >= 1e-30 && p->eta1 <= 1e+30 && (p->eta2 >= 1e-30 && p->eta2 <= 1e+30) && (p->eta3 >= 1e-30 && p->eta3 <= 1e+30) && (p->alpha1 >= 1e-30 && p->alpha1 < 1.0) && (p->alpha2 >= 1e-30 && p->alpha2 < 1.0) && (p->cc >= 1e-30 && p->cc <= 1e+30) && (p->k5 >= 1e-30 && p->k5 <= 1e+30) && (p->k6 >= 1e-30 && p->k6 <= 1e+30) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30); /* every parameter the step reads within its range (pt_codegen.lowering.paramcheck) */
+    st->seen_eta1 = p->eta1;
+    st->seen_eta2 = p->eta2;
+    st->seen_eta3 = p->eta3;
+    st->seen_alpha1 = p->alpha1;
+    st->seen_alpha2 = p->alpha2;
+    st->seen_cc = p->cc;
+    st->seen_k5 = p->k5;
+    st->seen_k6 = p->k6;
+    st->seen_y_abs_max = p->y_abs_max;
+    st->seen_v_abs_max = p->v_abs_max;
+    st->seen_a_abs_max = p->a_abs_max;
+    if (params_ok) {
+        st->seen_ok = 1u;
+    } else {
+        st->seen_ok = 0u;
+    }
+    return params_ok;
 }
 
 int fteso_csmc_exp_step(fteso_csmc_exp_state *st, const fteso_csmc_exp_params *p, const fteso_csmc_exp_input *in, fteso_csmc_exp_output *out)
@@ -119,7 +181,17 @@ int fteso_csmc_exp_step(fteso_csmc_exp_state *st, const fteso_csmc_exp_params *p
     const double u_prev = st->u_prev;
     const double s_pred = st->s_pred;
     const double primed = st->primed;
-    const int params_ok = p->eta1 >= 1e-30 && p->eta1 <= 1e+30 && (p->eta2 >= 1e-30 && p->eta2 <= 1e+30) && (p->eta3 >= 1e-30 && p->eta3 <= 1e+30) && (p->alpha1 >= 1e-30 && p->alpha1 < 1.0) && (p->alpha2 >= 1e-30 && p->alpha2 < 1.0) && (p->cc >= 1e-30 && p->cc <= 1e+30) && (p->k5 >= 1e-30 && p->k5 <= 1e+30) && (p->k6 >= 1e-30 && p->k6 <= 1e+30) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30); /* every parameter the step reads within its range (pt_codegen.lowering.paramcheck) */
+    int params_ok;
+    if (same_bits(p->eta1, st->seen_eta1) && same_bits(p->eta2, st->seen_eta2)
+        && same_bits(p->eta3, st->seen_eta3) && same_bits(p->alpha1, st->seen_alpha1)
+        && same_bits(p->alpha2, st->seen_alpha2) && same_bits(p->cc, st->seen_cc)
+        && same_bits(p->k5, st->seen_k5) && same_bits(p->k6, st->seen_k6)
+        && same_bits(p->y_abs_max, st->seen_y_abs_max) && same_bits(p->v_abs_max, st->seen_v_abs_max)
+        && same_bits(p->a_abs_max, st->seen_a_abs_max)) { /* p as the last check saw it, bit for bit: that check's verdict stands */
+        params_ok = st->seen_ok != 0u;
+    } else {
+        params_ok = recheck_params(st, p);
+    }
     int status = FTESO_CSMC_EXP_OK;
     if (params_ok) { /* parameters out of range: nothing is computed from them */
         if (fabs(y) <= p->y_abs_max && fabs(xd) <= p->y_abs_max && fabs(xd_dot) <= p->v_abs_max
@@ -132,17 +204,17 @@ int fteso_csmc_exp_step(fteso_csmc_exp_state *st, const fteso_csmc_exp_params *p
             const double s = p->cc * e1 + e2; /* s_c = e2 + cc*e1, below (43) */
             const double delta = ((primed == 0.0) ? (0.0) : (s - s_pred)); /* prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample) */
             const double tmp2 = Ts * p->k6;
-            const int _t72 = delta > tmp2;
+            const int _t52 = delta > tmp2;
             double delta_in; /* the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess is cancelled */
-            if (_t72) {
+            if (_t52) {
                 delta_in = tmp2;
             } else {
                 delta_in = ((delta < -tmp2) ? (-tmp2) : (delta));
             }
             const double tmp3 = delta_in + s;
-            const double _t80 = inv_Ts * tmp3 / p->k6;
-            const double _t84 = ((_t80 < 1.0) ? (_t80) : (((1.0 == 1.0) ? (1.0) : (_t80))));
-            const double sigma_s = ((-1.0 < _t84) ? (_t84) : (((-1.0 == -1.0) ? (-1.0) : (_t84)))); /* implicit sign(s+) of CSMC (43): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato) */
+            const double _t60 = inv_Ts * tmp3 / p->k6;
+            const double _t64 = ((_t60 < 1.0 || _t60 != _t60) ? (_t60) : (1.0));
+            const double sigma_s = ((-1.0 < _t64 || _t64 != _t64) ? (_t64) : (-1.0)); /* implicit sign(s+) of CSMC (43): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato) */
             const double s_next = (tmp3 - sigma_s * tmp2) / (Ts * p->k5 + 1.0); /* s at t_k+1 with the emulated d~: backward Euler of the reaching law */
             const double s_target = s_next - delta; /* s to aim at: the backward-Euler value less the d~ the prediction misses */
             const double e1_free = Phi[0][0] * y + Phi[0][1] * xh2 + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp1 - xd; /* error at t_k+1 predicted with u = 0 (ZOH) */

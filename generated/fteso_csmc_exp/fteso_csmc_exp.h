@@ -47,6 +47,9 @@
  *   (y_abs_max >= 1.0e-30) & (y_abs_max <= 1.0e+30);
  *   (v_abs_max >= 1.0e-30) & (v_abs_max <= 1.0e+30);
  *   (a_abs_max >= 1.0e-30) & (a_abs_max <= 1.0e+30).
+ * The step keeps the values its last check saw in the state (st->seen_*, st->seen_ok) and
+ * checks again only when a member of p differs from them bit for bit (memcmp), so an unchanged
+ * p costs one comparison a member.
  * Input bounds, members of the params struct: |y|, |xd| <= y_abs_max; |xd_dot| <= v_abs_max; |xd_ddot| <= a_abs_max.
  *
  * Required compiler flags: -std=c99 -ffp-contract=off, and never -ffast-math or -ffinite-math-only.  The checks above rely on IEEE
@@ -72,6 +75,18 @@ typedef struct {
     double u_prev; /* [V] last applied command (the safe output on rejected input) */
     double s_pred; /* [um/s] s the last sample predicted for this sample (its error emulates d~) */
     double primed; /* [-] 0 before the first sample, 1 after (s_pred holds a prediction) */
+    double seen_eta1; /* [1/s] eta1 as the last parameter check saw it (NaN: none yet) */
+    double seen_eta2; /* [um^(1-alpha1)/s^2] eta2 as the last parameter check saw it (NaN: none yet) */
+    double seen_eta3; /* [um^(1-alpha2)/s^3] eta3 as the last parameter check saw it (NaN: none yet) */
+    double seen_alpha1; /* [-] alpha1 as the last parameter check saw it (NaN: none yet) */
+    double seen_alpha2; /* [-] alpha2 as the last parameter check saw it (NaN: none yet) */
+    double seen_cc; /* [1/s] cc as the last parameter check saw it (NaN: none yet) */
+    double seen_k5; /* [1/s] k5 as the last parameter check saw it (NaN: none yet) */
+    double seen_k6; /* [um/s^2] k6 as the last parameter check saw it (NaN: none yet) */
+    double seen_y_abs_max; /* [um] y_abs_max as the last parameter check saw it (NaN: none yet) */
+    double seen_v_abs_max; /* [um/s] v_abs_max as the last parameter check saw it (NaN: none yet) */
+    double seen_a_abs_max; /* [um/s^2] a_abs_max as the last parameter check saw it (NaN: none yet) */
+    uint32_t seen_ok; /* [-] 1 if those values passed the step's parameter check, else 0 */
 } fteso_csmc_exp_state;
 
 /* Run-time parameters: may be retuned between steps without regenerating. */

@@ -6,6 +6,7 @@ FTESO-based CSMC (baseline, eqs. (42)-(43)): finite-time ESO + conventional slid
 Arithmetic follows C's IEEE semantics (x/0 = inf, exp overflows to inf) through the helpers below.
 """
 import math
+import struct
 from dataclasses import dataclass
 
 OK = 0
@@ -115,6 +116,18 @@ class State:
     u_prev: float = 0.0  # [V] last applied command (the safe output on rejected input)
     s_pred: float = 0.0  # [um/s] s the last sample predicted for this sample (its error emulates d~)
     primed: float = 0.0  # [-] 0 before the first sample, 1 after (s_pred holds a prediction)
+    seen_eta1: float = 0.0  # [1/s] eta1 as the last parameter check saw it (NaN: none yet)
+    seen_eta2: float = 0.0  # [um^(1-alpha1)/s^2] eta2 as the last parameter check saw it (NaN: none yet)
+    seen_eta3: float = 0.0  # [um^(1-alpha2)/s^3] eta3 as the last parameter check saw it (NaN: none yet)
+    seen_alpha1: float = 0.0  # [-] alpha1 as the last parameter check saw it (NaN: none yet)
+    seen_alpha2: float = 0.0  # [-] alpha2 as the last parameter check saw it (NaN: none yet)
+    seen_cc: float = 0.0  # [1/s] cc as the last parameter check saw it (NaN: none yet)
+    seen_k5: float = 0.0  # [1/s] k5 as the last parameter check saw it (NaN: none yet)
+    seen_k6: float = 0.0  # [um/s^2] k6 as the last parameter check saw it (NaN: none yet)
+    seen_y_abs_max: float = 0.0  # [um] y_abs_max as the last parameter check saw it (NaN: none yet)
+    seen_v_abs_max: float = 0.0  # [um/s] v_abs_max as the last parameter check saw it (NaN: none yet)
+    seen_a_abs_max: float = 0.0  # [um/s^2] a_abs_max as the last parameter check saw it (NaN: none yet)
+    seen_ok: int = 0  # [-] 1 if those values passed the step's parameter check, else 0
 
 
 @dataclass
@@ -203,6 +216,18 @@ def init(st, p):
         st.u_prev = 0.0
         st.s_pred = 0.0
         st.primed = 0.0
+        st.seen_eta1 = math.nan
+        st.seen_eta2 = math.nan
+        st.seen_eta3 = math.nan
+        st.seen_alpha1 = math.nan
+        st.seen_alpha2 = math.nan
+        st.seen_cc = math.nan
+        st.seen_k5 = math.nan
+        st.seen_k6 = math.nan
+        st.seen_y_abs_max = math.nan
+        st.seen_v_abs_max = math.nan
+        st.seen_a_abs_max = math.nan
+        st.seen_ok = 0
     else:
         st.xh1 = 0.0
         st.xh2 = 0.0
@@ -210,8 +235,50 @@ def init(st, p):
         st.u_prev = 0.0
         st.s_pred = 0.0
         st.primed = 0.0
+        st.seen_eta1 = math.nan
+        st.seen_eta2 = math.nan
+        st.seen_eta3 = math.nan
+        st.seen_alpha1 = math.nan
+        st.seen_alpha2 = math.nan
+        st.seen_cc = math.nan
+        st.seen_k5 = math.nan
+        st.seen_k6 = math.nan
+        st.seen_y_abs_max = math.nan
+        st.seen_v_abs_max = math.nan
+        st.seen_a_abs_max = math.nan
+        st.seen_ok = 0
         status = BAD_PARAMS
     return status
+
+
+_BITS = struct.Struct("<d")
+
+
+def _same_bits(a, b):
+    """a and b have the same bits, as C's memcmp of the two doubles sees them."""
+    return _BITS.pack(a) == _BITS.pack(b)
+
+
+def _recheck_params(st, p):
+    """The step's parameter check, run only when p differs bit for bit from the values it last
+    saw (st.seen_*): stores them and the verdict (st.seen_ok), returns the verdict."""
+    params_ok = p.eta1 >= 1e-30 and p.eta1 <= 1e+30 and (p.eta2 >= 1e-30 and p.eta2 <= 1e+30) and (p.eta3 >= 1e-30 and p.eta3 <= 1e+30) and (p.alpha1 >= 1e-30 and p.alpha1 < 1.0) and (p.alpha2 >= 1e-30 and p.alpha2 < 1.0) and (p.cc >= 1e-30 and p.cc <= 1e+30) and (p.k5 >= 1e-30 and p.k5 <= 1e+30) and (p.k6 >= 1e-30 and p.k6 <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30)  # every parameter the step reads within its range (pt_codegen.lowering.paramcheck)
+    st.seen_eta1 = p.eta1
+    st.seen_eta2 = p.eta2
+    st.seen_eta3 = p.eta3
+    st.seen_alpha1 = p.alpha1
+    st.seen_alpha2 = p.alpha2
+    st.seen_cc = p.cc
+    st.seen_k5 = p.k5
+    st.seen_k6 = p.k6
+    st.seen_y_abs_max = p.y_abs_max
+    st.seen_v_abs_max = p.v_abs_max
+    st.seen_a_abs_max = p.a_abs_max
+    if params_ok:
+        st.seen_ok = 1
+    else:
+        st.seen_ok = 0
+    return params_ok
 
 
 def step(st, p, inp, out):
@@ -228,7 +295,16 @@ def step(st, p, inp, out):
     u_prev = st.u_prev
     s_pred = st.s_pred
     primed = st.primed
-    params_ok = p.eta1 >= 1e-30 and p.eta1 <= 1e+30 and (p.eta2 >= 1e-30 and p.eta2 <= 1e+30) and (p.eta3 >= 1e-30 and p.eta3 <= 1e+30) and (p.alpha1 >= 1e-30 and p.alpha1 < 1.0) and (p.alpha2 >= 1e-30 and p.alpha2 < 1.0) and (p.cc >= 1e-30 and p.cc <= 1e+30) and (p.k5 >= 1e-30 and p.k5 <= 1e+30) and (p.k6 >= 1e-30 and p.k6 <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30)  # every parameter the step reads within its range (pt_codegen.lowering.paramcheck)
+    params_ok = None
+    if (_same_bits(p.eta1, st.seen_eta1) and _same_bits(p.eta2, st.seen_eta2)
+            and _same_bits(p.eta3, st.seen_eta3) and _same_bits(p.alpha1, st.seen_alpha1)
+            and _same_bits(p.alpha2, st.seen_alpha2) and _same_bits(p.cc, st.seen_cc)
+            and _same_bits(p.k5, st.seen_k5) and _same_bits(p.k6, st.seen_k6)
+            and _same_bits(p.y_abs_max, st.seen_y_abs_max) and _same_bits(p.v_abs_max, st.seen_v_abs_max)
+            and _same_bits(p.a_abs_max, st.seen_a_abs_max)):  # p as the last check saw it, bit for bit: that check's verdict stands
+        params_ok = st.seen_ok != 0
+    else:
+        params_ok = _recheck_params(st, p)
     status = OK
     if params_ok:  # parameters out of range: nothing is computed from them
         if (math.fabs(y) <= p.y_abs_max and math.fabs(xd) <= p.y_abs_max
@@ -241,16 +317,16 @@ def step(st, p, inp, out):
             s = p.cc * e1 + e2  # s_c = e2 + cc*e1, below (43)
             delta = (0.0 if primed == 0.0 else s - s_pred)  # prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample)
             tmp2 = Ts * p.k6
-            _t72 = delta > tmp2
+            _t52 = delta > tmp2
             delta_in = None  # the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess is cancelled
-            if _t72:
+            if _t52:
                 delta_in = tmp2
             else:
                 delta_in = (-tmp2 if delta < -tmp2 else delta)
             tmp3 = delta_in + s
-            _t80 = _div(inv_Ts * tmp3, p.k6)
-            _t84 = (_t80 if _t80 < 1.0 else (1.0 if 1.0 == 1.0 else _t80))
-            sigma_s = (_t84 if -1.0 < _t84 else (-1.0 if -1.0 == -1.0 else _t84))  # implicit sign(s+) of CSMC (43): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato)
+            _t60 = _div(inv_Ts * tmp3, p.k6)
+            _t64 = (_t60 if _t60 < 1.0 or _t60 != _t60 else 1.0)
+            sigma_s = (_t64 if -1.0 < _t64 or _t64 != _t64 else -1.0)  # implicit sign(s+) of CSMC (43): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato)
             s_next = _div(tmp3 - sigma_s * tmp2, Ts * p.k5 + 1.0)  # s at t_k+1 with the emulated d~: backward Euler of the reaching law
             s_target = s_next - delta  # s to aim at: the backward-Euler value less the d~ the prediction misses
             e1_free = Phi[0][0] * y + Phi[0][1] * xh2 + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp1 - xd  # error at t_k+1 predicted with u = 0 (ZOH)

@@ -9,6 +9,7 @@
 
 #include <math.h>
 #include <stdint.h>
+#include <string.h>
 
 #if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
 #error "pteso_ptsmc_exp.c needs IEEE arithmetic: its isfinite() checks reject bad input; do not build it with -ffast-math or -ffinite-math-only"
@@ -110,13 +111,29 @@ int pteso_ptsmc_exp_init(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
         st->xh1 = p->xh1_0;
         st->xh2 = p->xh2_0;
         st->xh3 = p->dhat_0;
-        const double _t104 = ((0.0 < p->u_min) ? (p->u_min) : (((0.0 == 0.0) ? (0.0) : (p->u_min))));
-        st->u_prev = ((_t104 < p->u_max) ? (_t104) : (((p->u_max == p->u_max) ? (p->u_max) : (_t104))));
+        const double _t104 = ((0.0 < p->u_min || p->u_min != p->u_min) ? (p->u_min) : (0.0));
+        st->u_prev = ((_t104 < p->u_max || _t104 != _t104) ? (_t104) : (p->u_max));
         st->gain_rho = 0.0;
         st->gain_L1 = 0.0;
         st->gain_L2 = 0.0;
         st->gain_L3 = 0.0;
         st->s_pred = 0.0;
+        st->seen_rho0 = NAN;
+        st->seen_mu1 = NAN;
+        st->seen_T1 = NAN;
+        st->seen_c1 = NAN;
+        st->seen_c2 = NAN;
+        st->seen_k0 = NAN;
+        st->seen_k1 = NAN;
+        st->seen_k2 = NAN;
+        st->seen_mu2 = NAN;
+        st->seen_T2 = NAN;
+        st->seen_u_min = NAN;
+        st->seen_u_max = NAN;
+        st->seen_y_abs_max = NAN;
+        st->seen_v_abs_max = NAN;
+        st->seen_a_abs_max = NAN;
+        st->seen_ok = 0u;
     } else {
         st->xh1 = 0.0;
         st->xh2 = 0.0;
@@ -127,10 +144,67 @@ int pteso_ptsmc_exp_init(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
         st->gain_L2 = 0.0;
         st->gain_L3 = 0.0;
         st->s_pred = 0.0;
+        st->seen_rho0 = NAN;
+        st->seen_mu1 = NAN;
+        st->seen_T1 = NAN;
+        st->seen_c1 = NAN;
+        st->seen_c2 = NAN;
+        st->seen_k0 = NAN;
+        st->seen_k1 = NAN;
+        st->seen_k2 = NAN;
+        st->seen_mu2 = NAN;
+        st->seen_T2 = NAN;
+        st->seen_u_min = NAN;
+        st->seen_u_max = NAN;
+        st->seen_y_abs_max = NAN;
+        st->seen_v_abs_max = NAN;
+        st->seen_a_abs_max = NAN;
+        st->seen_ok = 0u;
         status = PTESO_PTSMC_EXP_BAD_PARAMS;
     }
     st->tick = 0u;
     return status;
+}
+
+/* a and b have the same bits (the key of the parameter check cache): +0 and -0 differ, a NaN is itself. */
+static int same_bits(const double a, const double b)
+{
+    return memcmp(&a, &b, sizeof a) == 0;
+}
+
+#if defined(__GNUC__)
+#define PTESO_PTSMC_EXP_NOINLINE __attribute__((noinline))
+#else
+#define PTESO_PTSMC_EXP_NOINLINE
+#endif
+
+/* The step's parameter check, run only when p differs bit for bit from the values it last saw
+ * (st->seen_*): stores them and the verdict (st->seen_ok), returns the verdict.  Out of line on
+ * purpose: inlined into the step, gcc loads every member of p on every sample. */
+PTESO_PTSMC_EXP_NOINLINE static int recheck_params(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params *p)
+{
+    const int params_ok = p->rho0 >= 1e-30 && p->rho0 <= 1e+30 && (p->mu1 >= 1e-30 && p->mu1 < 1.0) && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->c1 >= 1e-30 && p->c1 <= 1e+30) && (p->c2 >= 1e-30 && p->c2 <= 1e+30) && (p->k0 >= 1e-30 && p->k0 <= 1e+30) && (p->k1 >= 1e-30 && p->k1 <= 1e+30) && (p->k2 >= 1e-30 && p->k2 <= 1e+30) && (p->mu2 >= 1e-30 && p->mu2 < 1.0) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295) && (p->u_min >= -1e+30 && p->u_min <= 1e+30 && (p->u_min == 0.0 || fabs(p->u_min) >= 1e-30)) && (p->u_max >= -1e+30 && p->u_max <= 1e+30 && (p->u_max == 0.0 || fabs(p->u_max) >= 1e-30)) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->u_min < p->u_max && p->T1 < p->T2; /* every parameter the step reads within its range (pt_codegen.lowering.paramcheck) */
+    st->seen_rho0 = p->rho0;
+    st->seen_mu1 = p->mu1;
+    st->seen_T1 = p->T1;
+    st->seen_c1 = p->c1;
+    st->seen_c2 = p->c2;
+    st->seen_k0 = p->k0;
+    st->seen_k1 = p->k1;
+    st->seen_k2 = p->k2;
+    st->seen_mu2 = p->mu2;
+    st->seen_T2 = p->T2;
+    st->seen_u_min = p->u_min;
+    st->seen_u_max = p->u_max;
+    st->seen_y_abs_max = p->y_abs_max;
+    st->seen_v_abs_max = p->v_abs_max;
+    st->seen_a_abs_max = p->a_abs_max;
+    if (params_ok) {
+        st->seen_ok = 1u;
+    } else {
+        st->seen_ok = 0u;
+    }
+    return params_ok;
 }
 
 int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params *p, const pteso_ptsmc_exp_input *in, pteso_ptsmc_exp_output *out)
@@ -148,7 +222,19 @@ int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
     const uint32_t tick = st->tick;
     const double s_pred = st->s_pred;
     const double t = Ts * ((double)tick); /* time t_k = k*Ts (the counter k stops at max(T1, T2)) */
-    const int params_ok = p->rho0 >= 1e-30 && p->rho0 <= 1e+30 && (p->mu1 >= 1e-30 && p->mu1 < 1.0) && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->c1 >= 1e-30 && p->c1 <= 1e+30) && (p->c2 >= 1e-30 && p->c2 <= 1e+30) && (p->k0 >= 1e-30 && p->k0 <= 1e+30) && (p->k1 >= 1e-30 && p->k1 <= 1e+30) && (p->k2 >= 1e-30 && p->k2 <= 1e+30) && (p->mu2 >= 1e-30 && p->mu2 < 1.0) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295) && (p->u_min >= -1e+30 && p->u_min <= 1e+30 && (p->u_min == 0.0 || fabs(p->u_min) >= 1e-30)) && (p->u_max >= -1e+30 && p->u_max <= 1e+30 && (p->u_max == 0.0 || fabs(p->u_max) >= 1e-30)) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->u_min < p->u_max && p->T1 < p->T2; /* every parameter the step reads within its range (pt_codegen.lowering.paramcheck) */
+    int params_ok;
+    if (same_bits(p->rho0, st->seen_rho0) && same_bits(p->mu1, st->seen_mu1)
+        && same_bits(p->T1, st->seen_T1) && same_bits(p->c1, st->seen_c1)
+        && same_bits(p->c2, st->seen_c2) && same_bits(p->k0, st->seen_k0)
+        && same_bits(p->k1, st->seen_k1) && same_bits(p->k2, st->seen_k2)
+        && same_bits(p->mu2, st->seen_mu2) && same_bits(p->T2, st->seen_T2)
+        && same_bits(p->u_min, st->seen_u_min) && same_bits(p->u_max, st->seen_u_max)
+        && same_bits(p->y_abs_max, st->seen_y_abs_max) && same_bits(p->v_abs_max, st->seen_v_abs_max)
+        && same_bits(p->a_abs_max, st->seen_a_abs_max)) { /* p as the last check saw it, bit for bit: that check's verdict stands */
+        params_ok = st->seen_ok != 0u;
+    } else {
+        params_ok = recheck_params(st, p);
+    }
     int status = PTESO_PTSMC_EXP_OK;
     if (params_ok) { /* parameters out of range: nothing is computed from them */
         if (fabs(y) <= p->y_abs_max && fabs(xd) <= p->y_abs_max && fabs(xd_dot) <= p->v_abs_max
@@ -161,170 +247,170 @@ int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
                 L2 = st->gain_L2;
                 L3 = st->gain_L3;
             } else {
-                const double _t95 = rho * root_r1;
-                const double _t98 = _t95 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                const double _t102 = _t95 - _t98 * 0.6931471805598903 - _t98 * 5.497923018708371e-14;
-                const double _t125 = _t102 + _t102 * _t102 * ((((((((((2.0915442297780116e-09 * _t102 + 2.5106274733573296e-08) * _t102 + 2.75572718102198e-07) * _t102 + 2.755725283351691e-06) * _t102 + 2.4801587327007187e-05) * _t102 + 0.00019841269876864356) * _t102 + 0.0013888888888883327) * _t102 + 0.008333333333325544) * _t102 + 0.04166666666666667) * _t102 + 0.1666666666666667) * _t102 + 0.5);
-                const int _t211 = _t98 == 0.0;
-                double _t212;
-                if (_t211) {
-                    _t212 = _t125;
+                const double _t53 = rho * root_r1;
+                const double _t56 = _t53 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t60 = _t53 - _t56 * 0.6931471805598903 - _t56 * 5.497923018708371e-14;
+                const double _t83 = _t60 + _t60 * _t60 * ((((((((((2.0915442297780116e-09 * _t60 + 2.5106274733573296e-08) * _t60 + 2.75572718102198e-07) * _t60 + 2.755725283351691e-06) * _t60 + 2.4801587327007187e-05) * _t60 + 0.00019841269876864356) * _t60 + 0.0013888888888883327) * _t60 + 0.008333333333325544) * _t60 + 0.04166666666666667) * _t60 + 0.1666666666666667) * _t60 + 0.5);
+                const int _t169 = _t56 == 0.0;
+                double _t170;
+                if (_t169) {
+                    _t170 = _t83;
                 } else {
-                    const int _t202 = _t98 == 1.0;
-                    double _t210;
-                    if (_t202) {
-                        _t210 = _t125 * 2.0 + 1.0;
+                    const int _t160 = _t56 == 1.0;
+                    double _t168;
+                    if (_t160) {
+                        _t168 = _t83 * 2.0 + 1.0;
                     } else {
-                        const int _t205 = _t98 == -1.0;
-                        double _t209;
-                        if (_t205) {
-                            _t209 = _t125 * 0.5 - 0.5;
+                        const int _t163 = _t56 == -1.0;
+                        double _t167;
+                        if (_t163) {
+                            _t167 = _t83 * 0.5 - 0.5;
                         } else {
-                            const int _t199 = _t95 > 709.782712893384;
-                            double _t201;
-                            if (_t199) {
-                                _t201 = 8.98846567431158e+307 * 8.98846567431158e+307;
+                            const int _t157 = _t53 > 709.782712893384;
+                            double _t159;
+                            if (_t157) {
+                                _t159 = 8.98846567431158e+307 * 8.98846567431158e+307;
                             } else {
-                                const int _t197 = _t95 < -745.1332191019412;
-                                double _t198;
-                                if (_t197) {
-                                    _t198 = 0.0;
+                                const int _t155 = _t53 < -745.1332191019412;
+                                double _t156;
+                                if (_t155) {
+                                    _t156 = 0.0;
                                 } else {
-                                    const int _t127 = _t98 > 1023.0;
-                                    const int _t128 = _t98 < -512.0;
-                                    const double _t134 = ((_t127) ? (_t98 - 1.0) : (((_t128) ? (_t98 + 512.0) : (_t98))));
-                                    const int _t135 = _t134 < 0.0;
-                                    const double _t136 = fabs(_t134);
-                                    const int _t137 = _t136 >= 512.0;
-                                    const double _t140 = ((_t137) ? (1.0 * ((_t135) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-                                    const double _t142 = ((_t137) ? (_t136 - 512.0) : (_t136));
-                                    const int _t143 = _t142 >= 256.0;
-                                    const double _t146 = ((_t143) ? (_t140 * ((_t135) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t140));
-                                    const double _t148 = ((_t143) ? (_t142 - 256.0) : (_t142));
-                                    const int _t149 = _t148 >= 128.0;
-                                    const double _t152 = ((_t149) ? (_t146 * ((_t135) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t146));
-                                    const double _t154 = ((_t149) ? (_t148 - 128.0) : (_t148));
-                                    const int _t155 = _t154 >= 64.0;
-                                    const double _t158 = ((_t155) ? (_t152 * ((_t135) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t152));
-                                    const double _t160 = ((_t155) ? (_t154 - 64.0) : (_t154));
-                                    const int _t161 = _t160 >= 32.0;
-                                    const double _t164 = ((_t161) ? (_t158 * ((_t135) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t158));
-                                    const double _t166 = ((_t161) ? (_t160 - 32.0) : (_t160));
-                                    const int _t167 = _t166 >= 16.0;
-                                    const double _t170 = ((_t167) ? (_t164 * ((_t135) ? (1.52587890625e-05) : (65536.0))) : (_t164));
-                                    const double _t172 = ((_t167) ? (_t166 - 16.0) : (_t166));
-                                    const int _t173 = _t172 >= 8.0;
-                                    const double _t176 = ((_t173) ? (_t170 * ((_t135) ? (0.00390625) : (256.0))) : (_t170));
-                                    const double _t178 = ((_t173) ? (_t172 - 8.0) : (_t172));
-                                    const int _t179 = _t178 >= 4.0;
-                                    const double _t182 = ((_t179) ? (_t176 * ((_t135) ? (0.0625) : (16.0))) : (_t176));
-                                    const double _t184 = ((_t179) ? (_t178 - 4.0) : (_t178));
-                                    const int _t185 = _t184 >= 2.0;
-                                    const double _t188 = ((_t185) ? (_t182 * ((_t135) ? (0.25) : (4.0))) : (_t182));
-                                    _t198 = (1.0 + _t125) * ((_t127) ? (2.0) : (((_t128) ? (7.458340731200207e-155) : (1.0)))) * ((((_t185) ? (_t184 - 2.0) : (_t184)) >= 1.0) ? (_t188 * ((_t135) ? (0.5) : (2.0))) : (_t188));
+                                    const int _t85 = _t56 > 1023.0;
+                                    const int _t86 = _t56 < -512.0;
+                                    const double _t92 = ((_t85) ? (_t56 - 1.0) : (((_t86) ? (_t56 + 512.0) : (_t56))));
+                                    const int _t93 = _t92 < 0.0;
+                                    const double _t94 = fabs(_t92);
+                                    const int _t95 = _t94 >= 512.0;
+                                    const double _t98 = ((_t95) ? (1.0 * ((_t93) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+                                    const double _t100 = ((_t95) ? (_t94 - 512.0) : (_t94));
+                                    const int _t101 = _t100 >= 256.0;
+                                    const double _t104 = ((_t101) ? (_t98 * ((_t93) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t98));
+                                    const double _t106 = ((_t101) ? (_t100 - 256.0) : (_t100));
+                                    const int _t107 = _t106 >= 128.0;
+                                    const double _t110 = ((_t107) ? (_t104 * ((_t93) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t104));
+                                    const double _t112 = ((_t107) ? (_t106 - 128.0) : (_t106));
+                                    const int _t113 = _t112 >= 64.0;
+                                    const double _t116 = ((_t113) ? (_t110 * ((_t93) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t110));
+                                    const double _t118 = ((_t113) ? (_t112 - 64.0) : (_t112));
+                                    const int _t119 = _t118 >= 32.0;
+                                    const double _t122 = ((_t119) ? (_t116 * ((_t93) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t116));
+                                    const double _t124 = ((_t119) ? (_t118 - 32.0) : (_t118));
+                                    const int _t125 = _t124 >= 16.0;
+                                    const double _t128 = ((_t125) ? (_t122 * ((_t93) ? (1.52587890625e-05) : (65536.0))) : (_t122));
+                                    const double _t130 = ((_t125) ? (_t124 - 16.0) : (_t124));
+                                    const int _t131 = _t130 >= 8.0;
+                                    const double _t134 = ((_t131) ? (_t128 * ((_t93) ? (0.00390625) : (256.0))) : (_t128));
+                                    const double _t136 = ((_t131) ? (_t130 - 8.0) : (_t130));
+                                    const int _t137 = _t136 >= 4.0;
+                                    const double _t140 = ((_t137) ? (_t134 * ((_t93) ? (0.0625) : (16.0))) : (_t134));
+                                    const double _t142 = ((_t137) ? (_t136 - 4.0) : (_t136));
+                                    const int _t143 = _t142 >= 2.0;
+                                    const double _t146 = ((_t143) ? (_t140 * ((_t93) ? (0.25) : (4.0))) : (_t140));
+                                    _t156 = (1.0 + _t83) * ((_t85) ? (2.0) : (((_t86) ? (7.458340731200207e-155) : (1.0)))) * ((((_t143) ? (_t142 - 2.0) : (_t142)) >= 1.0) ? (_t146 * ((_t93) ? (0.5) : (2.0))) : (_t146));
                                 }
-                                _t201 = _t198;
+                                _t159 = _t156;
                             }
-                            _t209 = _t201 - 1.0;
+                            _t167 = _t159 - 1.0;
                         }
-                        _t210 = _t209;
+                        _t168 = _t167;
                     }
-                    _t212 = _t210;
+                    _t170 = _t168;
                 }
-                const double zq1 = -_t212; /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
-                const double _t214 = rho * root_a1;
-                const double _t217 = _t214 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                const double _t221 = _t214 - _t217 * 0.6931471805598903 - _t217 * 5.497923018708371e-14;
-                const double _t244 = _t221 + _t221 * _t221 * ((((((((((2.0915442297780116e-09 * _t221 + 2.5106274733573296e-08) * _t221 + 2.75572718102198e-07) * _t221 + 2.755725283351691e-06) * _t221 + 2.4801587327007187e-05) * _t221 + 0.00019841269876864356) * _t221 + 0.0013888888888883327) * _t221 + 0.008333333333325544) * _t221 + 0.04166666666666667) * _t221 + 0.1666666666666667) * _t221 + 0.5);
-                const int _t330 = _t217 == 0.0;
+                const double zq1 = -_t170; /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
+                const double _t172 = rho * root_a1;
+                const double _t175 = _t172 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t179 = _t172 - _t175 * 0.6931471805598903 - _t175 * 5.497923018708371e-14;
+                const double _t202 = _t179 + _t179 * _t179 * ((((((((((2.0915442297780116e-09 * _t179 + 2.5106274733573296e-08) * _t179 + 2.75572718102198e-07) * _t179 + 2.755725283351691e-06) * _t179 + 2.4801587327007187e-05) * _t179 + 0.00019841269876864356) * _t179 + 0.0013888888888883327) * _t179 + 0.008333333333325544) * _t179 + 0.04166666666666667) * _t179 + 0.1666666666666667) * _t179 + 0.5);
+                const int _t288 = _t175 == 0.0;
                 double zem1; /* m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta) */
-                if (_t330) {
-                    zem1 = _t244;
+                if (_t288) {
+                    zem1 = _t202;
                 } else {
-                    const int _t321 = _t217 == 1.0;
-                    double _t329;
-                    if (_t321) {
-                        _t329 = _t244 * 2.0 + 1.0;
+                    const int _t279 = _t175 == 1.0;
+                    double _t287;
+                    if (_t279) {
+                        _t287 = _t202 * 2.0 + 1.0;
                     } else {
-                        const int _t324 = _t217 == -1.0;
-                        double _t328;
-                        if (_t324) {
-                            _t328 = _t244 * 0.5 - 0.5;
+                        const int _t282 = _t175 == -1.0;
+                        double _t286;
+                        if (_t282) {
+                            _t286 = _t202 * 0.5 - 0.5;
                         } else {
-                            const int _t318 = _t214 > 709.782712893384;
-                            double _t320;
-                            if (_t318) {
-                                _t320 = 8.98846567431158e+307 * 8.98846567431158e+307;
+                            const int _t276 = _t172 > 709.782712893384;
+                            double _t278;
+                            if (_t276) {
+                                _t278 = 8.98846567431158e+307 * 8.98846567431158e+307;
                             } else {
-                                const int _t316 = _t214 < -745.1332191019412;
-                                double _t317;
-                                if (_t316) {
-                                    _t317 = 0.0;
+                                const int _t274 = _t172 < -745.1332191019412;
+                                double _t275;
+                                if (_t274) {
+                                    _t275 = 0.0;
                                 } else {
-                                    const int _t246 = _t217 > 1023.0;
-                                    const int _t247 = _t217 < -512.0;
-                                    const double _t253 = ((_t246) ? (_t217 - 1.0) : (((_t247) ? (_t217 + 512.0) : (_t217))));
-                                    const int _t254 = _t253 < 0.0;
-                                    const double _t255 = fabs(_t253);
-                                    const int _t256 = _t255 >= 512.0;
-                                    const double _t259 = ((_t256) ? (1.0 * ((_t254) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-                                    const double _t261 = ((_t256) ? (_t255 - 512.0) : (_t255));
-                                    const int _t262 = _t261 >= 256.0;
-                                    const double _t265 = ((_t262) ? (_t259 * ((_t254) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t259));
-                                    const double _t267 = ((_t262) ? (_t261 - 256.0) : (_t261));
-                                    const int _t268 = _t267 >= 128.0;
-                                    const double _t271 = ((_t268) ? (_t265 * ((_t254) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t265));
-                                    const double _t273 = ((_t268) ? (_t267 - 128.0) : (_t267));
-                                    const int _t274 = _t273 >= 64.0;
-                                    const double _t277 = ((_t274) ? (_t271 * ((_t254) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t271));
-                                    const double _t279 = ((_t274) ? (_t273 - 64.0) : (_t273));
-                                    const int _t280 = _t279 >= 32.0;
-                                    const double _t283 = ((_t280) ? (_t277 * ((_t254) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t277));
-                                    const double _t285 = ((_t280) ? (_t279 - 32.0) : (_t279));
-                                    const int _t286 = _t285 >= 16.0;
-                                    const double _t289 = ((_t286) ? (_t283 * ((_t254) ? (1.52587890625e-05) : (65536.0))) : (_t283));
-                                    const double _t291 = ((_t286) ? (_t285 - 16.0) : (_t285));
-                                    const int _t292 = _t291 >= 8.0;
-                                    const double _t295 = ((_t292) ? (_t289 * ((_t254) ? (0.00390625) : (256.0))) : (_t289));
-                                    const double _t297 = ((_t292) ? (_t291 - 8.0) : (_t291));
-                                    const int _t298 = _t297 >= 4.0;
-                                    const double _t301 = ((_t298) ? (_t295 * ((_t254) ? (0.0625) : (16.0))) : (_t295));
-                                    const double _t303 = ((_t298) ? (_t297 - 4.0) : (_t297));
-                                    const int _t304 = _t303 >= 2.0;
-                                    const double _t307 = ((_t304) ? (_t301 * ((_t254) ? (0.25) : (4.0))) : (_t301));
-                                    _t317 = (1.0 + _t244) * ((_t246) ? (2.0) : (((_t247) ? (7.458340731200207e-155) : (1.0)))) * ((((_t304) ? (_t303 - 2.0) : (_t303)) >= 1.0) ? (_t307 * ((_t254) ? (0.5) : (2.0))) : (_t307));
+                                    const int _t204 = _t175 > 1023.0;
+                                    const int _t205 = _t175 < -512.0;
+                                    const double _t211 = ((_t204) ? (_t175 - 1.0) : (((_t205) ? (_t175 + 512.0) : (_t175))));
+                                    const int _t212 = _t211 < 0.0;
+                                    const double _t213 = fabs(_t211);
+                                    const int _t214 = _t213 >= 512.0;
+                                    const double _t217 = ((_t214) ? (1.0 * ((_t212) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+                                    const double _t219 = ((_t214) ? (_t213 - 512.0) : (_t213));
+                                    const int _t220 = _t219 >= 256.0;
+                                    const double _t223 = ((_t220) ? (_t217 * ((_t212) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t217));
+                                    const double _t225 = ((_t220) ? (_t219 - 256.0) : (_t219));
+                                    const int _t226 = _t225 >= 128.0;
+                                    const double _t229 = ((_t226) ? (_t223 * ((_t212) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t223));
+                                    const double _t231 = ((_t226) ? (_t225 - 128.0) : (_t225));
+                                    const int _t232 = _t231 >= 64.0;
+                                    const double _t235 = ((_t232) ? (_t229 * ((_t212) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t229));
+                                    const double _t237 = ((_t232) ? (_t231 - 64.0) : (_t231));
+                                    const int _t238 = _t237 >= 32.0;
+                                    const double _t241 = ((_t238) ? (_t235 * ((_t212) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t235));
+                                    const double _t243 = ((_t238) ? (_t237 - 32.0) : (_t237));
+                                    const int _t244 = _t243 >= 16.0;
+                                    const double _t247 = ((_t244) ? (_t241 * ((_t212) ? (1.52587890625e-05) : (65536.0))) : (_t241));
+                                    const double _t249 = ((_t244) ? (_t243 - 16.0) : (_t243));
+                                    const int _t250 = _t249 >= 8.0;
+                                    const double _t253 = ((_t250) ? (_t247 * ((_t212) ? (0.00390625) : (256.0))) : (_t247));
+                                    const double _t255 = ((_t250) ? (_t249 - 8.0) : (_t249));
+                                    const int _t256 = _t255 >= 4.0;
+                                    const double _t259 = ((_t256) ? (_t253 * ((_t212) ? (0.0625) : (16.0))) : (_t253));
+                                    const double _t261 = ((_t256) ? (_t255 - 4.0) : (_t255));
+                                    const int _t262 = _t261 >= 2.0;
+                                    const double _t265 = ((_t262) ? (_t259 * ((_t212) ? (0.25) : (4.0))) : (_t259));
+                                    _t275 = (1.0 + _t202) * ((_t204) ? (2.0) : (((_t205) ? (7.458340731200207e-155) : (1.0)))) * ((((_t262) ? (_t261 - 2.0) : (_t261)) >= 1.0) ? (_t265 * ((_t212) ? (0.5) : (2.0))) : (_t265));
                                 }
-                                _t320 = _t317;
+                                _t278 = _t275;
                             }
-                            _t328 = _t320 - 1.0;
+                            _t286 = _t278 - 1.0;
                         }
-                        _t329 = _t328;
+                        _t287 = _t286;
                     }
-                    zem1 = _t329;
+                    zem1 = _t287;
                 }
-                const double _t332 = rho * root_h1;
-                const int _t394 = fabs(_t332) <= 1647097.7568349794;
+                const double _t290 = rho * root_h1;
+                const int _t352 = fabs(_t290) <= 1647097.7568349794;
                 double zsh1; /* sin(theta/2), theta = beta_i*Ts*rho */
-                if (_t394) {
-                    const double _t335 = _t332 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t343 = _t332 - _t335 * 1.5707963267341256 - _t335 * 6.077100506303966e-11 - _t335 * 2.0222662487111665e-21 - _t335 * 8.4784276603689e-32;
-                    const double _t344 = _t335 * 0.25;
-                    const double _t346 = _t344 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t351 = _t335 - ((_t346 > _t344) ? (_t346 - 1.0) : (_t346)) * 4.0;
-                    const double _t352 = _t343 * _t343;
-                    const double _t367 = 1.0 - _t352 * 0.5 + _t352 * _t352 * (((((-1.1379086634729478e-11 * _t352 + 2.0876096058995368e-09) * _t352 - 2.755731702592346e-07) * _t352 + 2.4801587298282115e-05) * _t352 - 0.001388888888888707) * _t352 + 0.041666666666666664);
-                    const int _t385 = _t351 < 2.5;
-                    double _t390;
-                    if (_t385) {
-                        const double _t382 = _t343 + _t343 * (_t352 * ((((((-7.584263996034166e-13 * _t352 + 1.605848950955874e-10) * _t352 - 2.5052105961377e-08) * _t352 + 2.7557319218542833e-06) * _t352 - 0.0001984126984126402) * _t352 + 0.008333333333333331) * _t352 - 0.16666666666666666));
-                        _t390 = ((_t351 < 1.5) ? (((_t351 < 0.5) ? (_t382) : (_t367))) : (-_t382));
+                if (_t352) {
+                    const double _t293 = _t290 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
+                    const double _t301 = _t290 - _t293 * 1.5707963267341256 - _t293 * 6.077100506303966e-11 - _t293 * 2.0222662487111665e-21 - _t293 * 8.4784276603689e-32;
+                    const double _t302 = _t293 * 0.25;
+                    const double _t304 = _t302 + 6755399441055744.0 - 6755399441055744.0;
+                    const double _t309 = _t293 - ((_t304 > _t302) ? (_t304 - 1.0) : (_t304)) * 4.0;
+                    const double _t310 = _t301 * _t301;
+                    const double _t325 = 1.0 - _t310 * 0.5 + _t310 * _t310 * (((((-1.1379086634729478e-11 * _t310 + 2.0876096058995368e-09) * _t310 - 2.755731702592346e-07) * _t310 + 2.4801587298282115e-05) * _t310 - 0.001388888888888707) * _t310 + 0.041666666666666664);
+                    const int _t343 = _t309 < 2.5;
+                    double _t348;
+                    if (_t343) {
+                        const double _t340 = _t301 + _t301 * (_t310 * ((((((-7.584263996034166e-13 * _t310 + 1.605848950955874e-10) * _t310 - 2.5052105961377e-08) * _t310 + 2.7557319218542833e-06) * _t310 - 0.0001984126984126402) * _t310 + 0.008333333333333331) * _t310 - 0.16666666666666666));
+                        _t348 = ((_t309 < 1.5) ? (((_t309 < 0.5) ? (_t340) : (_t325))) : (-_t340));
                     } else {
-                        _t390 = -_t367;
+                        _t348 = -_t325;
                     }
-                    zsh1 = _t390;
+                    zsh1 = _t348;
                 } else {
-                    const double _t392 = 8.98846567431158e+307 * 8.98846567431158e+307;
-                    zsh1 = _t392 - _t392;
+                    const double _t350 = 8.98846567431158e+307 * 8.98846567431158e+307;
+                    zsh1 = _t350 - _t350;
                 }
                 const double zg1 = zsh1 * zsh1 * (4.0 * zem1 + 4.0); /* 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta)) */
                 const double zb1 = zg1 - 2.0 * zem1; /* q coefficient of the pair: 2*(1 - m*cos(theta)) > 0 */
@@ -371,9 +457,9 @@ int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
             const double q2 = Phi[1][0] * y - Ts * xd_ddot + tmp4 - xd_dot;
             const double h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
             const double tmp5 = h * p->k2;
-            const int _t485 = delta > tmp5;
+            const int _t443 = delta > tmp5;
             double delta_in; /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
-            if (_t485) {
+            if (_t443) {
                 delta_in = tmp5;
             } else {
                 delta_in = ((delta < -tmp5) ? (-tmp5) : (delta));
@@ -383,230 +469,230 @@ int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
             const double tmp7 = 1.0 / p->k0;
             const double tmp8 = h * p->k1 + 1.0;
             const double tmp9 = fabs(r_be);
-            const double _t501 = (tmp9 - tmp5) / tmp8;
-            const double _t506 = tmp9 / (h * (p->k1 + p->k2 * tmp7) + 1.0);
-            const double z_0 = ((r_be > 0.0) ? (1.0) : (((r_be < 0.0) ? (-1.0) : (0.0)))) * ((_t501 < _t506) ? (_t506) : (((_t501 == _t501) ? (_t501) : (_t506)))); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
-            const double _t512 = tmp7 * z_0;
-            const double _t514 = fabs(_t512);
-            const int _t608 = _t514 < 0.5625;
+            const double _t459 = (tmp9 - tmp5) / tmp8;
+            const double _t464 = tmp9 / (h * (p->k1 + p->k2 * tmp7) + 1.0);
+            const double z_0 = ((r_be > 0.0) ? (1.0) : (((r_be < 0.0) ? (-1.0) : (0.0)))) * ((_t459 < _t464 || _t464 != _t464) ? (_t464) : (_t459)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
+            const double _t470 = tmp7 * z_0;
+            const double _t472 = fabs(_t470);
+            const int _t566 = _t472 < 0.5625;
             double tmp10;
-            if (_t608) {
-                const double _t515 = _t512 * _t512;
-                tmp10 = _t512 + _t512 * (_t515 * ((((((((((-1.9898241831251593e-05 * _t515 + 8.40708242716277e-05) * _t515 - 0.00023398090241685368) * _t515 + 0.0005887095757993974) * _t515 - 0.0014556145654385027) * _t515 + 0.0035921042943834326) * _t515 - 0.008863233922841213) * _t515 + 0.0218694884724641) * _t515 - 0.05396825396695582) * _t515 + 0.13333333333332298) * _t515 - 0.3333333333333333));
+            if (_t566) {
+                const double _t473 = _t470 * _t470;
+                tmp10 = _t470 + _t470 * (_t473 * ((((((((((-1.9898241831251593e-05 * _t473 + 8.40708242716277e-05) * _t473 - 0.00023398090241685368) * _t473 + 0.0005887095757993974) * _t473 - 0.0014556145654385027) * _t473 + 0.0035921042943834326) * _t473 - 0.008863233922841213) * _t473 + 0.0218694884724641) * _t473 - 0.05396825396695582) * _t473 + 0.13333333333332298) * _t473 - 0.3333333333333333));
             } else {
-                const int _t513 = _t512 < 0.0;
-                const int _t609 = _t514 <= 19.408121055678468;
-                double _t610;
-                if (_t609) {
-                    const double _t539 = _t514 * 2.0;
-                    const double _t542 = _t539 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t546 = _t539 - _t542 * 0.6931471805598903 - _t542 * 5.497923018708371e-14;
-                    const int _t571 = _t542 >= 32.0;
-                    const double _t573 = ((_t571) ? (1.0 * 4294967296.0) : (1.0));
-                    const double _t575 = ((_t571) ? (_t542 - 32.0) : (_t542));
-                    const int _t576 = _t575 >= 16.0;
-                    const double _t578 = ((_t576) ? (_t573 * 65536.0) : (_t573));
-                    const double _t580 = ((_t576) ? (_t575 - 16.0) : (_t575));
-                    const int _t581 = _t580 >= 8.0;
-                    const double _t583 = ((_t581) ? (_t578 * 256.0) : (_t578));
-                    const double _t585 = ((_t581) ? (_t580 - 8.0) : (_t580));
-                    const int _t586 = _t585 >= 4.0;
-                    const double _t588 = ((_t586) ? (_t583 * 16.0) : (_t583));
-                    const double _t590 = ((_t586) ? (_t585 - 4.0) : (_t585));
-                    const int _t591 = _t590 >= 2.0;
-                    const double _t593 = ((_t591) ? (_t588 * 4.0) : (_t588));
-                    const double _t602 = 1.0 - 2.0 / ((1.0 + (_t546 + _t546 * _t546 * ((((((((((2.0915442297780116e-09 * _t546 + 2.5106274733573296e-08) * _t546 + 2.75572718102198e-07) * _t546 + 2.755725283351691e-06) * _t546 + 2.4801587327007187e-05) * _t546 + 0.00019841269876864356) * _t546 + 0.0013888888888883327) * _t546 + 0.008333333333325544) * _t546 + 0.04166666666666667) * _t546 + 0.1666666666666667) * _t546 + 0.5))) * ((((_t591) ? (_t590 - 2.0) : (_t590)) >= 1.0) ? (_t593 * 2.0) : (_t593)) + 1.0);
-                    _t610 = ((_t513) ? (-_t602) : (_t602));
+                const int _t471 = _t470 < 0.0;
+                const int _t567 = _t472 <= 19.408121055678468;
+                double _t568;
+                if (_t567) {
+                    const double _t497 = _t472 * 2.0;
+                    const double _t500 = _t497 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                    const double _t504 = _t497 - _t500 * 0.6931471805598903 - _t500 * 5.497923018708371e-14;
+                    const int _t529 = _t500 >= 32.0;
+                    const double _t531 = ((_t529) ? (1.0 * 4294967296.0) : (1.0));
+                    const double _t533 = ((_t529) ? (_t500 - 32.0) : (_t500));
+                    const int _t534 = _t533 >= 16.0;
+                    const double _t536 = ((_t534) ? (_t531 * 65536.0) : (_t531));
+                    const double _t538 = ((_t534) ? (_t533 - 16.0) : (_t533));
+                    const int _t539 = _t538 >= 8.0;
+                    const double _t541 = ((_t539) ? (_t536 * 256.0) : (_t536));
+                    const double _t543 = ((_t539) ? (_t538 - 8.0) : (_t538));
+                    const int _t544 = _t543 >= 4.0;
+                    const double _t546 = ((_t544) ? (_t541 * 16.0) : (_t541));
+                    const double _t548 = ((_t544) ? (_t543 - 4.0) : (_t543));
+                    const int _t549 = _t548 >= 2.0;
+                    const double _t551 = ((_t549) ? (_t546 * 4.0) : (_t546));
+                    const double _t560 = 1.0 - 2.0 / ((1.0 + (_t504 + _t504 * _t504 * ((((((((((2.0915442297780116e-09 * _t504 + 2.5106274733573296e-08) * _t504 + 2.75572718102198e-07) * _t504 + 2.755725283351691e-06) * _t504 + 2.4801587327007187e-05) * _t504 + 0.00019841269876864356) * _t504 + 0.0013888888888883327) * _t504 + 0.008333333333325544) * _t504 + 0.04166666666666667) * _t504 + 0.1666666666666667) * _t504 + 0.5))) * ((((_t549) ? (_t548 - 2.0) : (_t548)) >= 1.0) ? (_t551 * 2.0) : (_t551)) + 1.0);
+                    _t568 = ((_t471) ? (-_t560) : (_t560));
                 } else {
-                    _t610 = ((_t514 > 19.408121055678468) ? (((_t513) ? (-1.0) : (1.0))) : (_t514));
+                    _t568 = ((_t472 > 19.408121055678468) ? (((_t471) ? (-1.0) : (1.0))) : (_t472));
                 }
-                tmp10 = _t610;
+                tmp10 = _t568;
             }
             const double tmp11 = tmp5 * tmp7;
             const double z_1 = z_0 - (h * p->k2 * tmp10 - tmp6 + tmp8 * z_0) / (tmp11 * (1.0 - tmp10 * tmp10) + tmp8); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double _t624 = tmp7 * z_1;
-            const double _t626 = fabs(_t624);
-            const int _t720 = _t626 < 0.5625;
+            const double _t582 = tmp7 * z_1;
+            const double _t584 = fabs(_t582);
+            const int _t678 = _t584 < 0.5625;
             double tmp12;
-            if (_t720) {
-                const double _t627 = _t624 * _t624;
-                tmp12 = _t624 + _t624 * (_t627 * ((((((((((-1.9898241831251593e-05 * _t627 + 8.40708242716277e-05) * _t627 - 0.00023398090241685368) * _t627 + 0.0005887095757993974) * _t627 - 0.0014556145654385027) * _t627 + 0.0035921042943834326) * _t627 - 0.008863233922841213) * _t627 + 0.0218694884724641) * _t627 - 0.05396825396695582) * _t627 + 0.13333333333332298) * _t627 - 0.3333333333333333));
+            if (_t678) {
+                const double _t585 = _t582 * _t582;
+                tmp12 = _t582 + _t582 * (_t585 * ((((((((((-1.9898241831251593e-05 * _t585 + 8.40708242716277e-05) * _t585 - 0.00023398090241685368) * _t585 + 0.0005887095757993974) * _t585 - 0.0014556145654385027) * _t585 + 0.0035921042943834326) * _t585 - 0.008863233922841213) * _t585 + 0.0218694884724641) * _t585 - 0.05396825396695582) * _t585 + 0.13333333333332298) * _t585 - 0.3333333333333333));
             } else {
-                const int _t625 = _t624 < 0.0;
-                const int _t721 = _t626 <= 19.408121055678468;
-                double _t722;
-                if (_t721) {
-                    const double _t651 = _t626 * 2.0;
-                    const double _t654 = _t651 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t658 = _t651 - _t654 * 0.6931471805598903 - _t654 * 5.497923018708371e-14;
-                    const int _t683 = _t654 >= 32.0;
-                    const double _t685 = ((_t683) ? (1.0 * 4294967296.0) : (1.0));
-                    const double _t687 = ((_t683) ? (_t654 - 32.0) : (_t654));
-                    const int _t688 = _t687 >= 16.0;
-                    const double _t690 = ((_t688) ? (_t685 * 65536.0) : (_t685));
-                    const double _t692 = ((_t688) ? (_t687 - 16.0) : (_t687));
-                    const int _t693 = _t692 >= 8.0;
-                    const double _t695 = ((_t693) ? (_t690 * 256.0) : (_t690));
-                    const double _t697 = ((_t693) ? (_t692 - 8.0) : (_t692));
-                    const int _t698 = _t697 >= 4.0;
-                    const double _t700 = ((_t698) ? (_t695 * 16.0) : (_t695));
-                    const double _t702 = ((_t698) ? (_t697 - 4.0) : (_t697));
-                    const int _t703 = _t702 >= 2.0;
-                    const double _t705 = ((_t703) ? (_t700 * 4.0) : (_t700));
-                    const double _t714 = 1.0 - 2.0 / ((1.0 + (_t658 + _t658 * _t658 * ((((((((((2.0915442297780116e-09 * _t658 + 2.5106274733573296e-08) * _t658 + 2.75572718102198e-07) * _t658 + 2.755725283351691e-06) * _t658 + 2.4801587327007187e-05) * _t658 + 0.00019841269876864356) * _t658 + 0.0013888888888883327) * _t658 + 0.008333333333325544) * _t658 + 0.04166666666666667) * _t658 + 0.1666666666666667) * _t658 + 0.5))) * ((((_t703) ? (_t702 - 2.0) : (_t702)) >= 1.0) ? (_t705 * 2.0) : (_t705)) + 1.0);
-                    _t722 = ((_t625) ? (-_t714) : (_t714));
+                const int _t583 = _t582 < 0.0;
+                const int _t679 = _t584 <= 19.408121055678468;
+                double _t680;
+                if (_t679) {
+                    const double _t609 = _t584 * 2.0;
+                    const double _t612 = _t609 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                    const double _t616 = _t609 - _t612 * 0.6931471805598903 - _t612 * 5.497923018708371e-14;
+                    const int _t641 = _t612 >= 32.0;
+                    const double _t643 = ((_t641) ? (1.0 * 4294967296.0) : (1.0));
+                    const double _t645 = ((_t641) ? (_t612 - 32.0) : (_t612));
+                    const int _t646 = _t645 >= 16.0;
+                    const double _t648 = ((_t646) ? (_t643 * 65536.0) : (_t643));
+                    const double _t650 = ((_t646) ? (_t645 - 16.0) : (_t645));
+                    const int _t651 = _t650 >= 8.0;
+                    const double _t653 = ((_t651) ? (_t648 * 256.0) : (_t648));
+                    const double _t655 = ((_t651) ? (_t650 - 8.0) : (_t650));
+                    const int _t656 = _t655 >= 4.0;
+                    const double _t658 = ((_t656) ? (_t653 * 16.0) : (_t653));
+                    const double _t660 = ((_t656) ? (_t655 - 4.0) : (_t655));
+                    const int _t661 = _t660 >= 2.0;
+                    const double _t663 = ((_t661) ? (_t658 * 4.0) : (_t658));
+                    const double _t672 = 1.0 - 2.0 / ((1.0 + (_t616 + _t616 * _t616 * ((((((((((2.0915442297780116e-09 * _t616 + 2.5106274733573296e-08) * _t616 + 2.75572718102198e-07) * _t616 + 2.755725283351691e-06) * _t616 + 2.4801587327007187e-05) * _t616 + 0.00019841269876864356) * _t616 + 0.0013888888888883327) * _t616 + 0.008333333333325544) * _t616 + 0.04166666666666667) * _t616 + 0.1666666666666667) * _t616 + 0.5))) * ((((_t661) ? (_t660 - 2.0) : (_t660)) >= 1.0) ? (_t663 * 2.0) : (_t663)) + 1.0);
+                    _t680 = ((_t583) ? (-_t672) : (_t672));
                 } else {
-                    _t722 = ((_t626 > 19.408121055678468) ? (((_t625) ? (-1.0) : (1.0))) : (_t626));
+                    _t680 = ((_t584 > 19.408121055678468) ? (((_t583) ? (-1.0) : (1.0))) : (_t584));
                 }
-                tmp12 = _t722;
+                tmp12 = _t680;
             }
             const double z_2 = z_1 - (h * p->k2 * tmp12 - tmp6 + tmp8 * z_1) / (tmp11 * (1.0 - tmp12 * tmp12) + tmp8); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double _t735 = tmp7 * z_2;
-            const double _t737 = fabs(_t735);
-            const int _t831 = _t737 < 0.5625;
+            const double _t693 = tmp7 * z_2;
+            const double _t695 = fabs(_t693);
+            const int _t789 = _t695 < 0.5625;
             double tmp13;
-            if (_t831) {
-                const double _t738 = _t735 * _t735;
-                tmp13 = _t735 + _t735 * (_t738 * ((((((((((-1.9898241831251593e-05 * _t738 + 8.40708242716277e-05) * _t738 - 0.00023398090241685368) * _t738 + 0.0005887095757993974) * _t738 - 0.0014556145654385027) * _t738 + 0.0035921042943834326) * _t738 - 0.008863233922841213) * _t738 + 0.0218694884724641) * _t738 - 0.05396825396695582) * _t738 + 0.13333333333332298) * _t738 - 0.3333333333333333));
+            if (_t789) {
+                const double _t696 = _t693 * _t693;
+                tmp13 = _t693 + _t693 * (_t696 * ((((((((((-1.9898241831251593e-05 * _t696 + 8.40708242716277e-05) * _t696 - 0.00023398090241685368) * _t696 + 0.0005887095757993974) * _t696 - 0.0014556145654385027) * _t696 + 0.0035921042943834326) * _t696 - 0.008863233922841213) * _t696 + 0.0218694884724641) * _t696 - 0.05396825396695582) * _t696 + 0.13333333333332298) * _t696 - 0.3333333333333333));
             } else {
-                const int _t736 = _t735 < 0.0;
-                const int _t832 = _t737 <= 19.408121055678468;
-                double _t833;
-                if (_t832) {
-                    const double _t762 = _t737 * 2.0;
-                    const double _t765 = _t762 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t769 = _t762 - _t765 * 0.6931471805598903 - _t765 * 5.497923018708371e-14;
-                    const int _t794 = _t765 >= 32.0;
-                    const double _t796 = ((_t794) ? (1.0 * 4294967296.0) : (1.0));
-                    const double _t798 = ((_t794) ? (_t765 - 32.0) : (_t765));
-                    const int _t799 = _t798 >= 16.0;
-                    const double _t801 = ((_t799) ? (_t796 * 65536.0) : (_t796));
-                    const double _t803 = ((_t799) ? (_t798 - 16.0) : (_t798));
-                    const int _t804 = _t803 >= 8.0;
-                    const double _t806 = ((_t804) ? (_t801 * 256.0) : (_t801));
-                    const double _t808 = ((_t804) ? (_t803 - 8.0) : (_t803));
-                    const int _t809 = _t808 >= 4.0;
-                    const double _t811 = ((_t809) ? (_t806 * 16.0) : (_t806));
-                    const double _t813 = ((_t809) ? (_t808 - 4.0) : (_t808));
-                    const int _t814 = _t813 >= 2.0;
-                    const double _t816 = ((_t814) ? (_t811 * 4.0) : (_t811));
-                    const double _t825 = 1.0 - 2.0 / ((1.0 + (_t769 + _t769 * _t769 * ((((((((((2.0915442297780116e-09 * _t769 + 2.5106274733573296e-08) * _t769 + 2.75572718102198e-07) * _t769 + 2.755725283351691e-06) * _t769 + 2.4801587327007187e-05) * _t769 + 0.00019841269876864356) * _t769 + 0.0013888888888883327) * _t769 + 0.008333333333325544) * _t769 + 0.04166666666666667) * _t769 + 0.1666666666666667) * _t769 + 0.5))) * ((((_t814) ? (_t813 - 2.0) : (_t813)) >= 1.0) ? (_t816 * 2.0) : (_t816)) + 1.0);
-                    _t833 = ((_t736) ? (-_t825) : (_t825));
+                const int _t694 = _t693 < 0.0;
+                const int _t790 = _t695 <= 19.408121055678468;
+                double _t791;
+                if (_t790) {
+                    const double _t720 = _t695 * 2.0;
+                    const double _t723 = _t720 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                    const double _t727 = _t720 - _t723 * 0.6931471805598903 - _t723 * 5.497923018708371e-14;
+                    const int _t752 = _t723 >= 32.0;
+                    const double _t754 = ((_t752) ? (1.0 * 4294967296.0) : (1.0));
+                    const double _t756 = ((_t752) ? (_t723 - 32.0) : (_t723));
+                    const int _t757 = _t756 >= 16.0;
+                    const double _t759 = ((_t757) ? (_t754 * 65536.0) : (_t754));
+                    const double _t761 = ((_t757) ? (_t756 - 16.0) : (_t756));
+                    const int _t762 = _t761 >= 8.0;
+                    const double _t764 = ((_t762) ? (_t759 * 256.0) : (_t759));
+                    const double _t766 = ((_t762) ? (_t761 - 8.0) : (_t761));
+                    const int _t767 = _t766 >= 4.0;
+                    const double _t769 = ((_t767) ? (_t764 * 16.0) : (_t764));
+                    const double _t771 = ((_t767) ? (_t766 - 4.0) : (_t766));
+                    const int _t772 = _t771 >= 2.0;
+                    const double _t774 = ((_t772) ? (_t769 * 4.0) : (_t769));
+                    const double _t783 = 1.0 - 2.0 / ((1.0 + (_t727 + _t727 * _t727 * ((((((((((2.0915442297780116e-09 * _t727 + 2.5106274733573296e-08) * _t727 + 2.75572718102198e-07) * _t727 + 2.755725283351691e-06) * _t727 + 2.4801587327007187e-05) * _t727 + 0.00019841269876864356) * _t727 + 0.0013888888888883327) * _t727 + 0.008333333333325544) * _t727 + 0.04166666666666667) * _t727 + 0.1666666666666667) * _t727 + 0.5))) * ((((_t772) ? (_t771 - 2.0) : (_t771)) >= 1.0) ? (_t774 * 2.0) : (_t774)) + 1.0);
+                    _t791 = ((_t694) ? (-_t783) : (_t783));
                 } else {
-                    _t833 = ((_t737 > 19.408121055678468) ? (((_t736) ? (-1.0) : (1.0))) : (_t737));
+                    _t791 = ((_t695 > 19.408121055678468) ? (((_t694) ? (-1.0) : (1.0))) : (_t695));
                 }
-                tmp13 = _t833;
+                tmp13 = _t791;
             }
             const double z_3 = z_2 - (h * p->k2 * tmp13 - tmp6 + tmp8 * z_2) / (tmp11 * (1.0 - tmp13 * tmp13) + tmp8); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double _t846 = tmp7 * z_3;
-            const double _t848 = fabs(_t846);
-            const int _t942 = _t848 < 0.5625;
+            const double _t804 = tmp7 * z_3;
+            const double _t806 = fabs(_t804);
+            const int _t900 = _t806 < 0.5625;
             double tmp14;
-            if (_t942) {
-                const double _t849 = _t846 * _t846;
-                tmp14 = _t846 + _t846 * (_t849 * ((((((((((-1.9898241831251593e-05 * _t849 + 8.40708242716277e-05) * _t849 - 0.00023398090241685368) * _t849 + 0.0005887095757993974) * _t849 - 0.0014556145654385027) * _t849 + 0.0035921042943834326) * _t849 - 0.008863233922841213) * _t849 + 0.0218694884724641) * _t849 - 0.05396825396695582) * _t849 + 0.13333333333332298) * _t849 - 0.3333333333333333));
+            if (_t900) {
+                const double _t807 = _t804 * _t804;
+                tmp14 = _t804 + _t804 * (_t807 * ((((((((((-1.9898241831251593e-05 * _t807 + 8.40708242716277e-05) * _t807 - 0.00023398090241685368) * _t807 + 0.0005887095757993974) * _t807 - 0.0014556145654385027) * _t807 + 0.0035921042943834326) * _t807 - 0.008863233922841213) * _t807 + 0.0218694884724641) * _t807 - 0.05396825396695582) * _t807 + 0.13333333333332298) * _t807 - 0.3333333333333333));
             } else {
-                const int _t847 = _t846 < 0.0;
-                const int _t943 = _t848 <= 19.408121055678468;
-                double _t944;
-                if (_t943) {
-                    const double _t873 = _t848 * 2.0;
-                    const double _t876 = _t873 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t880 = _t873 - _t876 * 0.6931471805598903 - _t876 * 5.497923018708371e-14;
-                    const int _t905 = _t876 >= 32.0;
-                    const double _t907 = ((_t905) ? (1.0 * 4294967296.0) : (1.0));
-                    const double _t909 = ((_t905) ? (_t876 - 32.0) : (_t876));
-                    const int _t910 = _t909 >= 16.0;
-                    const double _t912 = ((_t910) ? (_t907 * 65536.0) : (_t907));
-                    const double _t914 = ((_t910) ? (_t909 - 16.0) : (_t909));
-                    const int _t915 = _t914 >= 8.0;
-                    const double _t917 = ((_t915) ? (_t912 * 256.0) : (_t912));
-                    const double _t919 = ((_t915) ? (_t914 - 8.0) : (_t914));
-                    const int _t920 = _t919 >= 4.0;
-                    const double _t922 = ((_t920) ? (_t917 * 16.0) : (_t917));
-                    const double _t924 = ((_t920) ? (_t919 - 4.0) : (_t919));
-                    const int _t925 = _t924 >= 2.0;
-                    const double _t927 = ((_t925) ? (_t922 * 4.0) : (_t922));
-                    const double _t936 = 1.0 - 2.0 / ((1.0 + (_t880 + _t880 * _t880 * ((((((((((2.0915442297780116e-09 * _t880 + 2.5106274733573296e-08) * _t880 + 2.75572718102198e-07) * _t880 + 2.755725283351691e-06) * _t880 + 2.4801587327007187e-05) * _t880 + 0.00019841269876864356) * _t880 + 0.0013888888888883327) * _t880 + 0.008333333333325544) * _t880 + 0.04166666666666667) * _t880 + 0.1666666666666667) * _t880 + 0.5))) * ((((_t925) ? (_t924 - 2.0) : (_t924)) >= 1.0) ? (_t927 * 2.0) : (_t927)) + 1.0);
-                    _t944 = ((_t847) ? (-_t936) : (_t936));
+                const int _t805 = _t804 < 0.0;
+                const int _t901 = _t806 <= 19.408121055678468;
+                double _t902;
+                if (_t901) {
+                    const double _t831 = _t806 * 2.0;
+                    const double _t834 = _t831 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                    const double _t838 = _t831 - _t834 * 0.6931471805598903 - _t834 * 5.497923018708371e-14;
+                    const int _t863 = _t834 >= 32.0;
+                    const double _t865 = ((_t863) ? (1.0 * 4294967296.0) : (1.0));
+                    const double _t867 = ((_t863) ? (_t834 - 32.0) : (_t834));
+                    const int _t868 = _t867 >= 16.0;
+                    const double _t870 = ((_t868) ? (_t865 * 65536.0) : (_t865));
+                    const double _t872 = ((_t868) ? (_t867 - 16.0) : (_t867));
+                    const int _t873 = _t872 >= 8.0;
+                    const double _t875 = ((_t873) ? (_t870 * 256.0) : (_t870));
+                    const double _t877 = ((_t873) ? (_t872 - 8.0) : (_t872));
+                    const int _t878 = _t877 >= 4.0;
+                    const double _t880 = ((_t878) ? (_t875 * 16.0) : (_t875));
+                    const double _t882 = ((_t878) ? (_t877 - 4.0) : (_t877));
+                    const int _t883 = _t882 >= 2.0;
+                    const double _t885 = ((_t883) ? (_t880 * 4.0) : (_t880));
+                    const double _t894 = 1.0 - 2.0 / ((1.0 + (_t838 + _t838 * _t838 * ((((((((((2.0915442297780116e-09 * _t838 + 2.5106274733573296e-08) * _t838 + 2.75572718102198e-07) * _t838 + 2.755725283351691e-06) * _t838 + 2.4801587327007187e-05) * _t838 + 0.00019841269876864356) * _t838 + 0.0013888888888883327) * _t838 + 0.008333333333325544) * _t838 + 0.04166666666666667) * _t838 + 0.1666666666666667) * _t838 + 0.5))) * ((((_t883) ? (_t882 - 2.0) : (_t882)) >= 1.0) ? (_t885 * 2.0) : (_t885)) + 1.0);
+                    _t902 = ((_t805) ? (-_t894) : (_t894));
                 } else {
-                    _t944 = ((_t848 > 19.408121055678468) ? (((_t847) ? (-1.0) : (1.0))) : (_t848));
+                    _t902 = ((_t806 > 19.408121055678468) ? (((_t805) ? (-1.0) : (1.0))) : (_t806));
                 }
-                tmp14 = _t944;
+                tmp14 = _t902;
             }
             const double z_4 = z_3 - (h * p->k2 * tmp14 - tmp6 + tmp8 * z_3) / (tmp11 * (1.0 - tmp14 * tmp14) + tmp8); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double _t957 = tmp7 * z_4;
-            const double _t959 = fabs(_t957);
-            const int _t1053 = _t959 < 0.5625;
+            const double _t915 = tmp7 * z_4;
+            const double _t917 = fabs(_t915);
+            const int _t1011 = _t917 < 0.5625;
             double tmp15;
-            if (_t1053) {
-                const double _t960 = _t957 * _t957;
-                tmp15 = _t957 + _t957 * (_t960 * ((((((((((-1.9898241831251593e-05 * _t960 + 8.40708242716277e-05) * _t960 - 0.00023398090241685368) * _t960 + 0.0005887095757993974) * _t960 - 0.0014556145654385027) * _t960 + 0.0035921042943834326) * _t960 - 0.008863233922841213) * _t960 + 0.0218694884724641) * _t960 - 0.05396825396695582) * _t960 + 0.13333333333332298) * _t960 - 0.3333333333333333));
+            if (_t1011) {
+                const double _t918 = _t915 * _t915;
+                tmp15 = _t915 + _t915 * (_t918 * ((((((((((-1.9898241831251593e-05 * _t918 + 8.40708242716277e-05) * _t918 - 0.00023398090241685368) * _t918 + 0.0005887095757993974) * _t918 - 0.0014556145654385027) * _t918 + 0.0035921042943834326) * _t918 - 0.008863233922841213) * _t918 + 0.0218694884724641) * _t918 - 0.05396825396695582) * _t918 + 0.13333333333332298) * _t918 - 0.3333333333333333));
             } else {
-                const int _t958 = _t957 < 0.0;
-                const int _t1054 = _t959 <= 19.408121055678468;
-                double _t1055;
-                if (_t1054) {
-                    const double _t984 = _t959 * 2.0;
-                    const double _t987 = _t984 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t991 = _t984 - _t987 * 0.6931471805598903 - _t987 * 5.497923018708371e-14;
-                    const int _t1016 = _t987 >= 32.0;
-                    const double _t1018 = ((_t1016) ? (1.0 * 4294967296.0) : (1.0));
-                    const double _t1020 = ((_t1016) ? (_t987 - 32.0) : (_t987));
-                    const int _t1021 = _t1020 >= 16.0;
-                    const double _t1023 = ((_t1021) ? (_t1018 * 65536.0) : (_t1018));
-                    const double _t1025 = ((_t1021) ? (_t1020 - 16.0) : (_t1020));
-                    const int _t1026 = _t1025 >= 8.0;
-                    const double _t1028 = ((_t1026) ? (_t1023 * 256.0) : (_t1023));
-                    const double _t1030 = ((_t1026) ? (_t1025 - 8.0) : (_t1025));
-                    const int _t1031 = _t1030 >= 4.0;
-                    const double _t1033 = ((_t1031) ? (_t1028 * 16.0) : (_t1028));
-                    const double _t1035 = ((_t1031) ? (_t1030 - 4.0) : (_t1030));
-                    const int _t1036 = _t1035 >= 2.0;
-                    const double _t1038 = ((_t1036) ? (_t1033 * 4.0) : (_t1033));
-                    const double _t1047 = 1.0 - 2.0 / ((1.0 + (_t991 + _t991 * _t991 * ((((((((((2.0915442297780116e-09 * _t991 + 2.5106274733573296e-08) * _t991 + 2.75572718102198e-07) * _t991 + 2.755725283351691e-06) * _t991 + 2.4801587327007187e-05) * _t991 + 0.00019841269876864356) * _t991 + 0.0013888888888883327) * _t991 + 0.008333333333325544) * _t991 + 0.04166666666666667) * _t991 + 0.1666666666666667) * _t991 + 0.5))) * ((((_t1036) ? (_t1035 - 2.0) : (_t1035)) >= 1.0) ? (_t1038 * 2.0) : (_t1038)) + 1.0);
-                    _t1055 = ((_t958) ? (-_t1047) : (_t1047));
+                const int _t916 = _t915 < 0.0;
+                const int _t1012 = _t917 <= 19.408121055678468;
+                double _t1013;
+                if (_t1012) {
+                    const double _t942 = _t917 * 2.0;
+                    const double _t945 = _t942 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                    const double _t949 = _t942 - _t945 * 0.6931471805598903 - _t945 * 5.497923018708371e-14;
+                    const int _t974 = _t945 >= 32.0;
+                    const double _t976 = ((_t974) ? (1.0 * 4294967296.0) : (1.0));
+                    const double _t978 = ((_t974) ? (_t945 - 32.0) : (_t945));
+                    const int _t979 = _t978 >= 16.0;
+                    const double _t981 = ((_t979) ? (_t976 * 65536.0) : (_t976));
+                    const double _t983 = ((_t979) ? (_t978 - 16.0) : (_t978));
+                    const int _t984 = _t983 >= 8.0;
+                    const double _t986 = ((_t984) ? (_t981 * 256.0) : (_t981));
+                    const double _t988 = ((_t984) ? (_t983 - 8.0) : (_t983));
+                    const int _t989 = _t988 >= 4.0;
+                    const double _t991 = ((_t989) ? (_t986 * 16.0) : (_t986));
+                    const double _t993 = ((_t989) ? (_t988 - 4.0) : (_t988));
+                    const int _t994 = _t993 >= 2.0;
+                    const double _t996 = ((_t994) ? (_t991 * 4.0) : (_t991));
+                    const double _t1005 = 1.0 - 2.0 / ((1.0 + (_t949 + _t949 * _t949 * ((((((((((2.0915442297780116e-09 * _t949 + 2.5106274733573296e-08) * _t949 + 2.75572718102198e-07) * _t949 + 2.755725283351691e-06) * _t949 + 2.4801587327007187e-05) * _t949 + 0.00019841269876864356) * _t949 + 0.0013888888888883327) * _t949 + 0.008333333333325544) * _t949 + 0.04166666666666667) * _t949 + 0.1666666666666667) * _t949 + 0.5))) * ((((_t994) ? (_t993 - 2.0) : (_t993)) >= 1.0) ? (_t996 * 2.0) : (_t996)) + 1.0);
+                    _t1013 = ((_t916) ? (-_t1005) : (_t1005));
                 } else {
-                    _t1055 = ((_t959 > 19.408121055678468) ? (((_t958) ? (-1.0) : (1.0))) : (_t959));
+                    _t1013 = ((_t917 > 19.408121055678468) ? (((_t916) ? (-1.0) : (1.0))) : (_t917));
                 }
-                tmp15 = _t1055;
+                tmp15 = _t1013;
             }
             const double z_5 = z_4 - (h * p->k2 * tmp15 - tmp6 + tmp8 * z_4) / (tmp11 * (1.0 - tmp15 * tmp15) + tmp8); /* Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double _t1068 = tmp7 * z_5;
-            const double _t1070 = fabs(_t1068);
-            const int _t1164 = _t1070 < 0.5625;
+            const double _t1026 = tmp7 * z_5;
+            const double _t1028 = fabs(_t1026);
+            const int _t1122 = _t1028 < 0.5625;
             double tmp16;
-            if (_t1164) {
-                const double _t1071 = _t1068 * _t1068;
-                tmp16 = _t1068 + _t1068 * (_t1071 * ((((((((((-1.9898241831251593e-05 * _t1071 + 8.40708242716277e-05) * _t1071 - 0.00023398090241685368) * _t1071 + 0.0005887095757993974) * _t1071 - 0.0014556145654385027) * _t1071 + 0.0035921042943834326) * _t1071 - 0.008863233922841213) * _t1071 + 0.0218694884724641) * _t1071 - 0.05396825396695582) * _t1071 + 0.13333333333332298) * _t1071 - 0.3333333333333333));
+            if (_t1122) {
+                const double _t1029 = _t1026 * _t1026;
+                tmp16 = _t1026 + _t1026 * (_t1029 * ((((((((((-1.9898241831251593e-05 * _t1029 + 8.40708242716277e-05) * _t1029 - 0.00023398090241685368) * _t1029 + 0.0005887095757993974) * _t1029 - 0.0014556145654385027) * _t1029 + 0.0035921042943834326) * _t1029 - 0.008863233922841213) * _t1029 + 0.0218694884724641) * _t1029 - 0.05396825396695582) * _t1029 + 0.13333333333332298) * _t1029 - 0.3333333333333333));
             } else {
-                const int _t1069 = _t1068 < 0.0;
-                const int _t1165 = _t1070 <= 19.408121055678468;
-                double _t1166;
-                if (_t1165) {
-                    const double _t1095 = _t1070 * 2.0;
-                    const double _t1098 = _t1095 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t1102 = _t1095 - _t1098 * 0.6931471805598903 - _t1098 * 5.497923018708371e-14;
-                    const int _t1127 = _t1098 >= 32.0;
-                    const double _t1129 = ((_t1127) ? (1.0 * 4294967296.0) : (1.0));
-                    const double _t1131 = ((_t1127) ? (_t1098 - 32.0) : (_t1098));
-                    const int _t1132 = _t1131 >= 16.0;
-                    const double _t1134 = ((_t1132) ? (_t1129 * 65536.0) : (_t1129));
-                    const double _t1136 = ((_t1132) ? (_t1131 - 16.0) : (_t1131));
-                    const int _t1137 = _t1136 >= 8.0;
-                    const double _t1139 = ((_t1137) ? (_t1134 * 256.0) : (_t1134));
-                    const double _t1141 = ((_t1137) ? (_t1136 - 8.0) : (_t1136));
-                    const int _t1142 = _t1141 >= 4.0;
-                    const double _t1144 = ((_t1142) ? (_t1139 * 16.0) : (_t1139));
-                    const double _t1146 = ((_t1142) ? (_t1141 - 4.0) : (_t1141));
-                    const int _t1147 = _t1146 >= 2.0;
-                    const double _t1149 = ((_t1147) ? (_t1144 * 4.0) : (_t1144));
-                    const double _t1158 = 1.0 - 2.0 / ((1.0 + (_t1102 + _t1102 * _t1102 * ((((((((((2.0915442297780116e-09 * _t1102 + 2.5106274733573296e-08) * _t1102 + 2.75572718102198e-07) * _t1102 + 2.755725283351691e-06) * _t1102 + 2.4801587327007187e-05) * _t1102 + 0.00019841269876864356) * _t1102 + 0.0013888888888883327) * _t1102 + 0.008333333333325544) * _t1102 + 0.04166666666666667) * _t1102 + 0.1666666666666667) * _t1102 + 0.5))) * ((((_t1147) ? (_t1146 - 2.0) : (_t1146)) >= 1.0) ? (_t1149 * 2.0) : (_t1149)) + 1.0);
-                    _t1166 = ((_t1069) ? (-_t1158) : (_t1158));
+                const int _t1027 = _t1026 < 0.0;
+                const int _t1123 = _t1028 <= 19.408121055678468;
+                double _t1124;
+                if (_t1123) {
+                    const double _t1053 = _t1028 * 2.0;
+                    const double _t1056 = _t1053 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                    const double _t1060 = _t1053 - _t1056 * 0.6931471805598903 - _t1056 * 5.497923018708371e-14;
+                    const int _t1085 = _t1056 >= 32.0;
+                    const double _t1087 = ((_t1085) ? (1.0 * 4294967296.0) : (1.0));
+                    const double _t1089 = ((_t1085) ? (_t1056 - 32.0) : (_t1056));
+                    const int _t1090 = _t1089 >= 16.0;
+                    const double _t1092 = ((_t1090) ? (_t1087 * 65536.0) : (_t1087));
+                    const double _t1094 = ((_t1090) ? (_t1089 - 16.0) : (_t1089));
+                    const int _t1095 = _t1094 >= 8.0;
+                    const double _t1097 = ((_t1095) ? (_t1092 * 256.0) : (_t1092));
+                    const double _t1099 = ((_t1095) ? (_t1094 - 8.0) : (_t1094));
+                    const int _t1100 = _t1099 >= 4.0;
+                    const double _t1102 = ((_t1100) ? (_t1097 * 16.0) : (_t1097));
+                    const double _t1104 = ((_t1100) ? (_t1099 - 4.0) : (_t1099));
+                    const int _t1105 = _t1104 >= 2.0;
+                    const double _t1107 = ((_t1105) ? (_t1102 * 4.0) : (_t1102));
+                    const double _t1116 = 1.0 - 2.0 / ((1.0 + (_t1060 + _t1060 * _t1060 * ((((((((((2.0915442297780116e-09 * _t1060 + 2.5106274733573296e-08) * _t1060 + 2.75572718102198e-07) * _t1060 + 2.755725283351691e-06) * _t1060 + 2.4801587327007187e-05) * _t1060 + 0.00019841269876864356) * _t1060 + 0.0013888888888883327) * _t1060 + 0.008333333333325544) * _t1060 + 0.04166666666666667) * _t1060 + 0.1666666666666667) * _t1060 + 0.5))) * ((((_t1105) ? (_t1104 - 2.0) : (_t1104)) >= 1.0) ? (_t1107 * 2.0) : (_t1107)) + 1.0);
+                    _t1124 = ((_t1027) ? (-_t1116) : (_t1116));
                 } else {
-                    _t1166 = ((_t1070 > 19.408121055678468) ? (((_t1069) ? (-1.0) : (1.0))) : (_t1070));
+                    _t1124 = ((_t1028 > 19.408121055678468) ? (((_t1027) ? (-1.0) : (1.0))) : (_t1028));
                 }
-                tmp16 = _t1166;
+                tmp16 = _t1124;
             }
             const double z_6 = z_5 - (h * p->k2 * tmp16 - tmp6 + tmp8 * z_5) / (tmp11 * (1.0 - tmp16 * tmp16) + tmp8); /* Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
             const double s_target = z_6 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */

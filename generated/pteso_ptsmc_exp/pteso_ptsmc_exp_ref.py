@@ -6,6 +6,7 @@ PTESO-based PTSMC (Yang et al.): prescribed-time ESO + prescribed-time sliding-m
 Arithmetic follows C's IEEE semantics (x/0 = inf, exp overflows to inf) through the helpers below.
 """
 import math
+import struct
 from dataclasses import dataclass
 
 OK = 0
@@ -127,6 +128,22 @@ class State:
     gain_L2: float = 0.0  # [1/s] cached observer gain L2(gain_rho)
     gain_L3: float = 0.0  # [1/s^2] cached observer gain L3(gain_rho)
     s_pred: float = 0.0  # [um/s^2 (scaled)] s the last sample predicted for this sample (its error emulates d~ in (28))
+    seen_rho0: float = 0.0  # [-] rho0 as the last parameter check saw it (NaN: none yet)
+    seen_mu1: float = 0.0  # [s] mu1 as the last parameter check saw it (NaN: none yet)
+    seen_T1: float = 0.0  # [s] T1 as the last parameter check saw it (NaN: none yet)
+    seen_c1: float = 0.0  # [1/s] c1 as the last parameter check saw it (NaN: none yet)
+    seen_c2: float = 0.0  # [-] c2 as the last parameter check saw it (NaN: none yet)
+    seen_k0: float = 0.0  # [um/s^2] k0 as the last parameter check saw it (NaN: none yet)
+    seen_k1: float = 0.0  # [-] k1 as the last parameter check saw it (NaN: none yet)
+    seen_k2: float = 0.0  # [um/s^2] k2 as the last parameter check saw it (NaN: none yet)
+    seen_mu2: float = 0.0  # [s] mu2 as the last parameter check saw it (NaN: none yet)
+    seen_T2: float = 0.0  # [s] T2 as the last parameter check saw it (NaN: none yet)
+    seen_u_min: float = 0.0  # [V] u_min as the last parameter check saw it (NaN: none yet)
+    seen_u_max: float = 0.0  # [V] u_max as the last parameter check saw it (NaN: none yet)
+    seen_y_abs_max: float = 0.0  # [um] y_abs_max as the last parameter check saw it (NaN: none yet)
+    seen_v_abs_max: float = 0.0  # [um/s] v_abs_max as the last parameter check saw it (NaN: none yet)
+    seen_a_abs_max: float = 0.0  # [um/s^2] a_abs_max as the last parameter check saw it (NaN: none yet)
+    seen_ok: int = 0  # [-] 1 if those values passed the step's parameter check, else 0
 
 
 @dataclass
@@ -225,13 +242,29 @@ def init(st, p):
         st.xh1 = p.xh1_0
         st.xh2 = p.xh2_0
         st.xh3 = p.dhat_0
-        _t104 = (p.u_min if 0.0 < p.u_min else (0.0 if 0.0 == 0.0 else p.u_min))
-        st.u_prev = (_t104 if _t104 < p.u_max else (p.u_max if p.u_max == p.u_max else _t104))
+        _t104 = (p.u_min if 0.0 < p.u_min or p.u_min != p.u_min else 0.0)
+        st.u_prev = (_t104 if _t104 < p.u_max or _t104 != _t104 else p.u_max)
         st.gain_rho = 0.0
         st.gain_L1 = 0.0
         st.gain_L2 = 0.0
         st.gain_L3 = 0.0
         st.s_pred = 0.0
+        st.seen_rho0 = math.nan
+        st.seen_mu1 = math.nan
+        st.seen_T1 = math.nan
+        st.seen_c1 = math.nan
+        st.seen_c2 = math.nan
+        st.seen_k0 = math.nan
+        st.seen_k1 = math.nan
+        st.seen_k2 = math.nan
+        st.seen_mu2 = math.nan
+        st.seen_T2 = math.nan
+        st.seen_u_min = math.nan
+        st.seen_u_max = math.nan
+        st.seen_y_abs_max = math.nan
+        st.seen_v_abs_max = math.nan
+        st.seen_a_abs_max = math.nan
+        st.seen_ok = 0
     else:
         st.xh1 = 0.0
         st.xh2 = 0.0
@@ -242,9 +275,59 @@ def init(st, p):
         st.gain_L2 = 0.0
         st.gain_L3 = 0.0
         st.s_pred = 0.0
+        st.seen_rho0 = math.nan
+        st.seen_mu1 = math.nan
+        st.seen_T1 = math.nan
+        st.seen_c1 = math.nan
+        st.seen_c2 = math.nan
+        st.seen_k0 = math.nan
+        st.seen_k1 = math.nan
+        st.seen_k2 = math.nan
+        st.seen_mu2 = math.nan
+        st.seen_T2 = math.nan
+        st.seen_u_min = math.nan
+        st.seen_u_max = math.nan
+        st.seen_y_abs_max = math.nan
+        st.seen_v_abs_max = math.nan
+        st.seen_a_abs_max = math.nan
+        st.seen_ok = 0
         status = BAD_PARAMS
     st.tick = 0
     return status
+
+
+_BITS = struct.Struct("<d")
+
+
+def _same_bits(a, b):
+    """a and b have the same bits, as C's memcmp of the two doubles sees them."""
+    return _BITS.pack(a) == _BITS.pack(b)
+
+
+def _recheck_params(st, p):
+    """The step's parameter check, run only when p differs bit for bit from the values it last
+    saw (st.seen_*): stores them and the verdict (st.seen_ok), returns the verdict."""
+    params_ok = p.rho0 >= 1e-30 and p.rho0 <= 1e+30 and (p.mu1 >= 1e-30 and p.mu1 < 1.0) and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.c1 >= 1e-30 and p.c1 <= 1e+30) and (p.c2 >= 1e-30 and p.c2 <= 1e+30) and (p.k0 >= 1e-30 and p.k0 <= 1e+30) and (p.k1 >= 1e-30 and p.k1 <= 1e+30) and (p.k2 >= 1e-30 and p.k2 <= 1e+30) and (p.mu2 >= 1e-30 and p.mu2 < 1.0) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295) and (p.u_min >= -1e+30 and p.u_min <= 1e+30 and (p.u_min == 0.0 or math.fabs(p.u_min) >= 1e-30)) and (p.u_max >= -1e+30 and p.u_max <= 1e+30 and (p.u_max == 0.0 or math.fabs(p.u_max) >= 1e-30)) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.u_min < p.u_max and p.T1 < p.T2  # every parameter the step reads within its range (pt_codegen.lowering.paramcheck)
+    st.seen_rho0 = p.rho0
+    st.seen_mu1 = p.mu1
+    st.seen_T1 = p.T1
+    st.seen_c1 = p.c1
+    st.seen_c2 = p.c2
+    st.seen_k0 = p.k0
+    st.seen_k1 = p.k1
+    st.seen_k2 = p.k2
+    st.seen_mu2 = p.mu2
+    st.seen_T2 = p.T2
+    st.seen_u_min = p.u_min
+    st.seen_u_max = p.u_max
+    st.seen_y_abs_max = p.y_abs_max
+    st.seen_v_abs_max = p.v_abs_max
+    st.seen_a_abs_max = p.a_abs_max
+    if params_ok:
+        st.seen_ok = 1
+    else:
+        st.seen_ok = 0
+    return params_ok
 
 
 def step(st, p, inp, out):
@@ -262,7 +345,18 @@ def step(st, p, inp, out):
     tick = st.tick
     s_pred = st.s_pred
     t = Ts * float(tick)  # time t_k = k*Ts (the counter k stops at max(T1, T2))
-    params_ok = p.rho0 >= 1e-30 and p.rho0 <= 1e+30 and (p.mu1 >= 1e-30 and p.mu1 < 1.0) and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.c1 >= 1e-30 and p.c1 <= 1e+30) and (p.c2 >= 1e-30 and p.c2 <= 1e+30) and (p.k0 >= 1e-30 and p.k0 <= 1e+30) and (p.k1 >= 1e-30 and p.k1 <= 1e+30) and (p.k2 >= 1e-30 and p.k2 <= 1e+30) and (p.mu2 >= 1e-30 and p.mu2 < 1.0) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295) and (p.u_min >= -1e+30 and p.u_min <= 1e+30 and (p.u_min == 0.0 or math.fabs(p.u_min) >= 1e-30)) and (p.u_max >= -1e+30 and p.u_max <= 1e+30 and (p.u_max == 0.0 or math.fabs(p.u_max) >= 1e-30)) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.u_min < p.u_max and p.T1 < p.T2  # every parameter the step reads within its range (pt_codegen.lowering.paramcheck)
+    params_ok = None
+    if (_same_bits(p.rho0, st.seen_rho0) and _same_bits(p.mu1, st.seen_mu1)
+            and _same_bits(p.T1, st.seen_T1) and _same_bits(p.c1, st.seen_c1)
+            and _same_bits(p.c2, st.seen_c2) and _same_bits(p.k0, st.seen_k0)
+            and _same_bits(p.k1, st.seen_k1) and _same_bits(p.k2, st.seen_k2)
+            and _same_bits(p.mu2, st.seen_mu2) and _same_bits(p.T2, st.seen_T2)
+            and _same_bits(p.u_min, st.seen_u_min) and _same_bits(p.u_max, st.seen_u_max)
+            and _same_bits(p.y_abs_max, st.seen_y_abs_max) and _same_bits(p.v_abs_max, st.seen_v_abs_max)
+            and _same_bits(p.a_abs_max, st.seen_a_abs_max)):  # p as the last check saw it, bit for bit: that check's verdict stands
+        params_ok = st.seen_ok != 0
+    else:
+        params_ok = _recheck_params(st, p)
     status = OK
     if params_ok:  # parameters out of range: nothing is computed from them
         if (math.fabs(y) <= p.y_abs_max and math.fabs(xd) <= p.y_abs_max
@@ -275,159 +369,159 @@ def step(st, p, inp, out):
                 L2 = st.gain_L2
                 L3 = st.gain_L3
             else:
-                _t95 = rho * root_r1
-                _t98 = _t95 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                _t102 = _t95 - _t98 * 0.6931471805598903 - _t98 * 5.497923018708371e-14
-                _t125 = _t102 + _t102 * _t102 * ((((((((((2.0915442297780116e-09 * _t102 + 2.5106274733573296e-08) * _t102 + 2.75572718102198e-07) * _t102 + 2.755725283351691e-06) * _t102 + 2.4801587327007187e-05) * _t102 + 0.00019841269876864356) * _t102 + 0.0013888888888883327) * _t102 + 0.008333333333325544) * _t102 + 0.04166666666666667) * _t102 + 0.1666666666666667) * _t102 + 0.5)
-                _t211 = _t98 == 0.0
-                _t212 = None
-                if _t211:
-                    _t212 = _t125
+                _t53 = rho * root_r1
+                _t56 = _t53 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                _t60 = _t53 - _t56 * 0.6931471805598903 - _t56 * 5.497923018708371e-14
+                _t83 = _t60 + _t60 * _t60 * ((((((((((2.0915442297780116e-09 * _t60 + 2.5106274733573296e-08) * _t60 + 2.75572718102198e-07) * _t60 + 2.755725283351691e-06) * _t60 + 2.4801587327007187e-05) * _t60 + 0.00019841269876864356) * _t60 + 0.0013888888888883327) * _t60 + 0.008333333333325544) * _t60 + 0.04166666666666667) * _t60 + 0.1666666666666667) * _t60 + 0.5)
+                _t169 = _t56 == 0.0
+                _t170 = None
+                if _t169:
+                    _t170 = _t83
                 else:
-                    _t202 = _t98 == 1.0
-                    _t210 = None
-                    if _t202:
-                        _t210 = _t125 * 2.0 + 1.0
+                    _t160 = _t56 == 1.0
+                    _t168 = None
+                    if _t160:
+                        _t168 = _t83 * 2.0 + 1.0
                     else:
-                        _t205 = _t98 == -1.0
-                        _t209 = None
-                        if _t205:
-                            _t209 = _t125 * 0.5 - 0.5
+                        _t163 = _t56 == -1.0
+                        _t167 = None
+                        if _t163:
+                            _t167 = _t83 * 0.5 - 0.5
                         else:
-                            _t199 = _t95 > 709.782712893384
-                            _t201 = None
-                            if _t199:
-                                _t201 = 8.98846567431158e+307 * 8.98846567431158e+307
+                            _t157 = _t53 > 709.782712893384
+                            _t159 = None
+                            if _t157:
+                                _t159 = 8.98846567431158e+307 * 8.98846567431158e+307
                             else:
-                                _t197 = _t95 < -745.1332191019412
-                                _t198 = None
-                                if _t197:
-                                    _t198 = 0.0
+                                _t155 = _t53 < -745.1332191019412
+                                _t156 = None
+                                if _t155:
+                                    _t156 = 0.0
                                 else:
-                                    _t127 = _t98 > 1023.0
-                                    _t128 = _t98 < -512.0
-                                    _t134 = (_t98 - 1.0 if _t127 else (_t98 + 512.0 if _t128 else _t98))
-                                    _t135 = _t134 < 0.0
-                                    _t136 = math.fabs(_t134)
-                                    _t137 = _t136 >= 512.0
-                                    _t140 = (1.0 * (7.458340731200207e-155 if _t135 else 1.3407807929942597e+154) if _t137 else 1.0)
-                                    _t142 = (_t136 - 512.0 if _t137 else _t136)
-                                    _t143 = _t142 >= 256.0
-                                    _t146 = (_t140 * (8.636168555094445e-78 if _t135 else 1.157920892373162e+77) if _t143 else _t140)
-                                    _t148 = (_t142 - 256.0 if _t143 else _t142)
-                                    _t149 = _t148 >= 128.0
-                                    _t152 = (_t146 * (2.938735877055719e-39 if _t135 else 3.402823669209385e+38) if _t149 else _t146)
-                                    _t154 = (_t148 - 128.0 if _t149 else _t148)
-                                    _t155 = _t154 >= 64.0
-                                    _t158 = (_t152 * (5.421010862427522e-20 if _t135 else 1.8446744073709552e+19) if _t155 else _t152)
-                                    _t160 = (_t154 - 64.0 if _t155 else _t154)
-                                    _t161 = _t160 >= 32.0
-                                    _t164 = (_t158 * (2.3283064365386963e-10 if _t135 else 4294967296.0) if _t161 else _t158)
-                                    _t166 = (_t160 - 32.0 if _t161 else _t160)
-                                    _t167 = _t166 >= 16.0
-                                    _t170 = (_t164 * (1.52587890625e-05 if _t135 else 65536.0) if _t167 else _t164)
-                                    _t172 = (_t166 - 16.0 if _t167 else _t166)
-                                    _t173 = _t172 >= 8.0
-                                    _t176 = (_t170 * (0.00390625 if _t135 else 256.0) if _t173 else _t170)
-                                    _t178 = (_t172 - 8.0 if _t173 else _t172)
-                                    _t179 = _t178 >= 4.0
-                                    _t182 = (_t176 * (0.0625 if _t135 else 16.0) if _t179 else _t176)
-                                    _t184 = (_t178 - 4.0 if _t179 else _t178)
-                                    _t185 = _t184 >= 2.0
-                                    _t188 = (_t182 * (0.25 if _t135 else 4.0) if _t185 else _t182)
-                                    _t198 = (1.0 + _t125) * (2.0 if _t127 else (7.458340731200207e-155 if _t128 else 1.0)) * (_t188 * (0.5 if _t135 else 2.0) if (_t184 - 2.0 if _t185 else _t184) >= 1.0 else _t188)
-                                _t201 = _t198
-                            _t209 = _t201 - 1.0
-                        _t210 = _t209
-                    _t212 = _t210
-                zq1 = -_t212  # 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i
-                _t214 = rho * root_a1
-                _t217 = _t214 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                _t221 = _t214 - _t217 * 0.6931471805598903 - _t217 * 5.497923018708371e-14
-                _t244 = _t221 + _t221 * _t221 * ((((((((((2.0915442297780116e-09 * _t221 + 2.5106274733573296e-08) * _t221 + 2.75572718102198e-07) * _t221 + 2.755725283351691e-06) * _t221 + 2.4801587327007187e-05) * _t221 + 0.00019841269876864356) * _t221 + 0.0013888888888883327) * _t221 + 0.008333333333325544) * _t221 + 0.04166666666666667) * _t221 + 0.1666666666666667) * _t221 + 0.5)
-                _t330 = _t217 == 0.0
+                                    _t85 = _t56 > 1023.0
+                                    _t86 = _t56 < -512.0
+                                    _t92 = (_t56 - 1.0 if _t85 else (_t56 + 512.0 if _t86 else _t56))
+                                    _t93 = _t92 < 0.0
+                                    _t94 = math.fabs(_t92)
+                                    _t95 = _t94 >= 512.0
+                                    _t98 = (1.0 * (7.458340731200207e-155 if _t93 else 1.3407807929942597e+154) if _t95 else 1.0)
+                                    _t100 = (_t94 - 512.0 if _t95 else _t94)
+                                    _t101 = _t100 >= 256.0
+                                    _t104 = (_t98 * (8.636168555094445e-78 if _t93 else 1.157920892373162e+77) if _t101 else _t98)
+                                    _t106 = (_t100 - 256.0 if _t101 else _t100)
+                                    _t107 = _t106 >= 128.0
+                                    _t110 = (_t104 * (2.938735877055719e-39 if _t93 else 3.402823669209385e+38) if _t107 else _t104)
+                                    _t112 = (_t106 - 128.0 if _t107 else _t106)
+                                    _t113 = _t112 >= 64.0
+                                    _t116 = (_t110 * (5.421010862427522e-20 if _t93 else 1.8446744073709552e+19) if _t113 else _t110)
+                                    _t118 = (_t112 - 64.0 if _t113 else _t112)
+                                    _t119 = _t118 >= 32.0
+                                    _t122 = (_t116 * (2.3283064365386963e-10 if _t93 else 4294967296.0) if _t119 else _t116)
+                                    _t124 = (_t118 - 32.0 if _t119 else _t118)
+                                    _t125 = _t124 >= 16.0
+                                    _t128 = (_t122 * (1.52587890625e-05 if _t93 else 65536.0) if _t125 else _t122)
+                                    _t130 = (_t124 - 16.0 if _t125 else _t124)
+                                    _t131 = _t130 >= 8.0
+                                    _t134 = (_t128 * (0.00390625 if _t93 else 256.0) if _t131 else _t128)
+                                    _t136 = (_t130 - 8.0 if _t131 else _t130)
+                                    _t137 = _t136 >= 4.0
+                                    _t140 = (_t134 * (0.0625 if _t93 else 16.0) if _t137 else _t134)
+                                    _t142 = (_t136 - 4.0 if _t137 else _t136)
+                                    _t143 = _t142 >= 2.0
+                                    _t146 = (_t140 * (0.25 if _t93 else 4.0) if _t143 else _t140)
+                                    _t156 = (1.0 + _t83) * (2.0 if _t85 else (7.458340731200207e-155 if _t86 else 1.0)) * (_t146 * (0.5 if _t93 else 2.0) if (_t142 - 2.0 if _t143 else _t142) >= 1.0 else _t146)
+                                _t159 = _t156
+                            _t167 = _t159 - 1.0
+                        _t168 = _t167
+                    _t170 = _t168
+                zq1 = -_t170  # 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i
+                _t172 = rho * root_a1
+                _t175 = _t172 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                _t179 = _t172 - _t175 * 0.6931471805598903 - _t175 * 5.497923018708371e-14
+                _t202 = _t179 + _t179 * _t179 * ((((((((((2.0915442297780116e-09 * _t179 + 2.5106274733573296e-08) * _t179 + 2.75572718102198e-07) * _t179 + 2.755725283351691e-06) * _t179 + 2.4801587327007187e-05) * _t179 + 0.00019841269876864356) * _t179 + 0.0013888888888883327) * _t179 + 0.008333333333325544) * _t179 + 0.04166666666666667) * _t179 + 0.1666666666666667) * _t179 + 0.5)
+                _t288 = _t175 == 0.0
                 zem1 = None  # m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta)
-                if _t330:
-                    zem1 = _t244
+                if _t288:
+                    zem1 = _t202
                 else:
-                    _t321 = _t217 == 1.0
-                    _t329 = None
-                    if _t321:
-                        _t329 = _t244 * 2.0 + 1.0
+                    _t279 = _t175 == 1.0
+                    _t287 = None
+                    if _t279:
+                        _t287 = _t202 * 2.0 + 1.0
                     else:
-                        _t324 = _t217 == -1.0
-                        _t328 = None
-                        if _t324:
-                            _t328 = _t244 * 0.5 - 0.5
+                        _t282 = _t175 == -1.0
+                        _t286 = None
+                        if _t282:
+                            _t286 = _t202 * 0.5 - 0.5
                         else:
-                            _t318 = _t214 > 709.782712893384
-                            _t320 = None
-                            if _t318:
-                                _t320 = 8.98846567431158e+307 * 8.98846567431158e+307
+                            _t276 = _t172 > 709.782712893384
+                            _t278 = None
+                            if _t276:
+                                _t278 = 8.98846567431158e+307 * 8.98846567431158e+307
                             else:
-                                _t316 = _t214 < -745.1332191019412
-                                _t317 = None
-                                if _t316:
-                                    _t317 = 0.0
+                                _t274 = _t172 < -745.1332191019412
+                                _t275 = None
+                                if _t274:
+                                    _t275 = 0.0
                                 else:
-                                    _t246 = _t217 > 1023.0
-                                    _t247 = _t217 < -512.0
-                                    _t253 = (_t217 - 1.0 if _t246 else (_t217 + 512.0 if _t247 else _t217))
-                                    _t254 = _t253 < 0.0
-                                    _t255 = math.fabs(_t253)
-                                    _t256 = _t255 >= 512.0
-                                    _t259 = (1.0 * (7.458340731200207e-155 if _t254 else 1.3407807929942597e+154) if _t256 else 1.0)
-                                    _t261 = (_t255 - 512.0 if _t256 else _t255)
-                                    _t262 = _t261 >= 256.0
-                                    _t265 = (_t259 * (8.636168555094445e-78 if _t254 else 1.157920892373162e+77) if _t262 else _t259)
-                                    _t267 = (_t261 - 256.0 if _t262 else _t261)
-                                    _t268 = _t267 >= 128.0
-                                    _t271 = (_t265 * (2.938735877055719e-39 if _t254 else 3.402823669209385e+38) if _t268 else _t265)
-                                    _t273 = (_t267 - 128.0 if _t268 else _t267)
-                                    _t274 = _t273 >= 64.0
-                                    _t277 = (_t271 * (5.421010862427522e-20 if _t254 else 1.8446744073709552e+19) if _t274 else _t271)
-                                    _t279 = (_t273 - 64.0 if _t274 else _t273)
-                                    _t280 = _t279 >= 32.0
-                                    _t283 = (_t277 * (2.3283064365386963e-10 if _t254 else 4294967296.0) if _t280 else _t277)
-                                    _t285 = (_t279 - 32.0 if _t280 else _t279)
-                                    _t286 = _t285 >= 16.0
-                                    _t289 = (_t283 * (1.52587890625e-05 if _t254 else 65536.0) if _t286 else _t283)
-                                    _t291 = (_t285 - 16.0 if _t286 else _t285)
-                                    _t292 = _t291 >= 8.0
-                                    _t295 = (_t289 * (0.00390625 if _t254 else 256.0) if _t292 else _t289)
-                                    _t297 = (_t291 - 8.0 if _t292 else _t291)
-                                    _t298 = _t297 >= 4.0
-                                    _t301 = (_t295 * (0.0625 if _t254 else 16.0) if _t298 else _t295)
-                                    _t303 = (_t297 - 4.0 if _t298 else _t297)
-                                    _t304 = _t303 >= 2.0
-                                    _t307 = (_t301 * (0.25 if _t254 else 4.0) if _t304 else _t301)
-                                    _t317 = (1.0 + _t244) * (2.0 if _t246 else (7.458340731200207e-155 if _t247 else 1.0)) * (_t307 * (0.5 if _t254 else 2.0) if (_t303 - 2.0 if _t304 else _t303) >= 1.0 else _t307)
-                                _t320 = _t317
-                            _t328 = _t320 - 1.0
-                        _t329 = _t328
-                    zem1 = _t329
-                _t332 = rho * root_h1
-                _t394 = math.fabs(_t332) <= 1647097.7568349794
+                                    _t204 = _t175 > 1023.0
+                                    _t205 = _t175 < -512.0
+                                    _t211 = (_t175 - 1.0 if _t204 else (_t175 + 512.0 if _t205 else _t175))
+                                    _t212 = _t211 < 0.0
+                                    _t213 = math.fabs(_t211)
+                                    _t214 = _t213 >= 512.0
+                                    _t217 = (1.0 * (7.458340731200207e-155 if _t212 else 1.3407807929942597e+154) if _t214 else 1.0)
+                                    _t219 = (_t213 - 512.0 if _t214 else _t213)
+                                    _t220 = _t219 >= 256.0
+                                    _t223 = (_t217 * (8.636168555094445e-78 if _t212 else 1.157920892373162e+77) if _t220 else _t217)
+                                    _t225 = (_t219 - 256.0 if _t220 else _t219)
+                                    _t226 = _t225 >= 128.0
+                                    _t229 = (_t223 * (2.938735877055719e-39 if _t212 else 3.402823669209385e+38) if _t226 else _t223)
+                                    _t231 = (_t225 - 128.0 if _t226 else _t225)
+                                    _t232 = _t231 >= 64.0
+                                    _t235 = (_t229 * (5.421010862427522e-20 if _t212 else 1.8446744073709552e+19) if _t232 else _t229)
+                                    _t237 = (_t231 - 64.0 if _t232 else _t231)
+                                    _t238 = _t237 >= 32.0
+                                    _t241 = (_t235 * (2.3283064365386963e-10 if _t212 else 4294967296.0) if _t238 else _t235)
+                                    _t243 = (_t237 - 32.0 if _t238 else _t237)
+                                    _t244 = _t243 >= 16.0
+                                    _t247 = (_t241 * (1.52587890625e-05 if _t212 else 65536.0) if _t244 else _t241)
+                                    _t249 = (_t243 - 16.0 if _t244 else _t243)
+                                    _t250 = _t249 >= 8.0
+                                    _t253 = (_t247 * (0.00390625 if _t212 else 256.0) if _t250 else _t247)
+                                    _t255 = (_t249 - 8.0 if _t250 else _t249)
+                                    _t256 = _t255 >= 4.0
+                                    _t259 = (_t253 * (0.0625 if _t212 else 16.0) if _t256 else _t253)
+                                    _t261 = (_t255 - 4.0 if _t256 else _t255)
+                                    _t262 = _t261 >= 2.0
+                                    _t265 = (_t259 * (0.25 if _t212 else 4.0) if _t262 else _t259)
+                                    _t275 = (1.0 + _t202) * (2.0 if _t204 else (7.458340731200207e-155 if _t205 else 1.0)) * (_t265 * (0.5 if _t212 else 2.0) if (_t261 - 2.0 if _t262 else _t261) >= 1.0 else _t265)
+                                _t278 = _t275
+                            _t286 = _t278 - 1.0
+                        _t287 = _t286
+                    zem1 = _t287
+                _t290 = rho * root_h1
+                _t352 = math.fabs(_t290) <= 1647097.7568349794
                 zsh1 = None  # sin(theta/2), theta = beta_i*Ts*rho
-                if _t394:
-                    _t335 = _t332 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0
-                    _t343 = _t332 - _t335 * 1.5707963267341256 - _t335 * 6.077100506303966e-11 - _t335 * 2.0222662487111665e-21 - _t335 * 8.4784276603689e-32
-                    _t344 = _t335 * 0.25
-                    _t346 = _t344 + 6755399441055744.0 - 6755399441055744.0
-                    _t351 = _t335 - (_t346 - 1.0 if _t346 > _t344 else _t346) * 4.0
-                    _t352 = _t343 * _t343
-                    _t367 = 1.0 - _t352 * 0.5 + _t352 * _t352 * (((((-1.1379086634729478e-11 * _t352 + 2.0876096058995368e-09) * _t352 - 2.755731702592346e-07) * _t352 + 2.4801587298282115e-05) * _t352 - 0.001388888888888707) * _t352 + 0.041666666666666664)
-                    _t385 = _t351 < 2.5
-                    _t390 = None
-                    if _t385:
-                        _t382 = _t343 + _t343 * (_t352 * ((((((-7.584263996034166e-13 * _t352 + 1.605848950955874e-10) * _t352 - 2.5052105961377e-08) * _t352 + 2.7557319218542833e-06) * _t352 - 0.0001984126984126402) * _t352 + 0.008333333333333331) * _t352 - 0.16666666666666666))
-                        _t390 = ((_t382 if _t351 < 0.5 else _t367) if _t351 < 1.5 else -_t382)
+                if _t352:
+                    _t293 = _t290 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0
+                    _t301 = _t290 - _t293 * 1.5707963267341256 - _t293 * 6.077100506303966e-11 - _t293 * 2.0222662487111665e-21 - _t293 * 8.4784276603689e-32
+                    _t302 = _t293 * 0.25
+                    _t304 = _t302 + 6755399441055744.0 - 6755399441055744.0
+                    _t309 = _t293 - (_t304 - 1.0 if _t304 > _t302 else _t304) * 4.0
+                    _t310 = _t301 * _t301
+                    _t325 = 1.0 - _t310 * 0.5 + _t310 * _t310 * (((((-1.1379086634729478e-11 * _t310 + 2.0876096058995368e-09) * _t310 - 2.755731702592346e-07) * _t310 + 2.4801587298282115e-05) * _t310 - 0.001388888888888707) * _t310 + 0.041666666666666664)
+                    _t343 = _t309 < 2.5
+                    _t348 = None
+                    if _t343:
+                        _t340 = _t301 + _t301 * (_t310 * ((((((-7.584263996034166e-13 * _t310 + 1.605848950955874e-10) * _t310 - 2.5052105961377e-08) * _t310 + 2.7557319218542833e-06) * _t310 - 0.0001984126984126402) * _t310 + 0.008333333333333331) * _t310 - 0.16666666666666666))
+                        _t348 = ((_t340 if _t309 < 0.5 else _t325) if _t309 < 1.5 else -_t340)
                     else:
-                        _t390 = -_t367
-                    zsh1 = _t390
+                        _t348 = -_t325
+                    zsh1 = _t348
                 else:
-                    _t392 = 8.98846567431158e+307 * 8.98846567431158e+307
-                    zsh1 = _t392 - _t392
+                    _t350 = 8.98846567431158e+307 * 8.98846567431158e+307
+                    zsh1 = _t350 - _t350
                 zg1 = zsh1 * zsh1 * (4.0 * zem1 + 4.0)  # 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta))
                 zb1 = zg1 - 2.0 * zem1  # q coefficient of the pair: 2*(1 - m*cos(theta)) > 0
                 zc1 = zem1 * zem1 + zg1  # constant of the pair: |m*exp(i theta) - 1|^2 > 0
@@ -470,9 +564,9 @@ def step(st, p, inp, out):
             q2 = Phi[1][0] * y - Ts * xd_ddot + tmp4 - xd_dot
             h = Gamma2_next * Ts  # h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler
             tmp5 = h * p.k2
-            _t485 = delta > tmp5
+            _t443 = delta > tmp5
             delta_in = None  # the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled
-            if _t485:
+            if _t443:
                 delta_in = tmp5
             else:
                 delta_in = (-tmp5 if delta < -tmp5 else delta)
@@ -481,219 +575,219 @@ def step(st, p, inp, out):
             tmp7 = _div(1.0, p.k0)
             tmp8 = h * p.k1 + 1.0
             tmp9 = math.fabs(r_be)
-            _t501 = _div(tmp9 - tmp5, tmp8)
-            _t506 = _div(tmp9, h * (p.k1 + p.k2 * tmp7) + 1.0)
-            z_0 = (1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * (_t506 if _t501 < _t506 else (_t501 if _t501 == _t501 else _t506))  # Newton start: the bound of the root nearer 0 (monotone iteration)
-            _t512 = tmp7 * z_0
-            _t514 = math.fabs(_t512)
-            _t608 = _t514 < 0.5625
+            _t459 = _div(tmp9 - tmp5, tmp8)
+            _t464 = _div(tmp9, h * (p.k1 + p.k2 * tmp7) + 1.0)
+            z_0 = (1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * (_t464 if _t459 < _t464 or _t464 != _t464 else _t459)  # Newton start: the bound of the root nearer 0 (monotone iteration)
+            _t470 = tmp7 * z_0
+            _t472 = math.fabs(_t470)
+            _t566 = _t472 < 0.5625
             tmp10 = None
-            if _t608:
-                _t515 = _t512 * _t512
-                tmp10 = _t512 + _t512 * (_t515 * ((((((((((-1.9898241831251593e-05 * _t515 + 8.40708242716277e-05) * _t515 - 0.00023398090241685368) * _t515 + 0.0005887095757993974) * _t515 - 0.0014556145654385027) * _t515 + 0.0035921042943834326) * _t515 - 0.008863233922841213) * _t515 + 0.0218694884724641) * _t515 - 0.05396825396695582) * _t515 + 0.13333333333332298) * _t515 - 0.3333333333333333))
+            if _t566:
+                _t473 = _t470 * _t470
+                tmp10 = _t470 + _t470 * (_t473 * ((((((((((-1.9898241831251593e-05 * _t473 + 8.40708242716277e-05) * _t473 - 0.00023398090241685368) * _t473 + 0.0005887095757993974) * _t473 - 0.0014556145654385027) * _t473 + 0.0035921042943834326) * _t473 - 0.008863233922841213) * _t473 + 0.0218694884724641) * _t473 - 0.05396825396695582) * _t473 + 0.13333333333332298) * _t473 - 0.3333333333333333))
             else:
-                _t513 = _t512 < 0.0
-                _t609 = _t514 <= 19.408121055678468
-                _t610 = None
-                if _t609:
-                    _t539 = _t514 * 2.0
-                    _t542 = _t539 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                    _t546 = _t539 - _t542 * 0.6931471805598903 - _t542 * 5.497923018708371e-14
-                    _t571 = _t542 >= 32.0
-                    _t573 = (1.0 * 4294967296.0 if _t571 else 1.0)
-                    _t575 = (_t542 - 32.0 if _t571 else _t542)
-                    _t576 = _t575 >= 16.0
-                    _t578 = (_t573 * 65536.0 if _t576 else _t573)
-                    _t580 = (_t575 - 16.0 if _t576 else _t575)
-                    _t581 = _t580 >= 8.0
-                    _t583 = (_t578 * 256.0 if _t581 else _t578)
-                    _t585 = (_t580 - 8.0 if _t581 else _t580)
-                    _t586 = _t585 >= 4.0
-                    _t588 = (_t583 * 16.0 if _t586 else _t583)
-                    _t590 = (_t585 - 4.0 if _t586 else _t585)
-                    _t591 = _t590 >= 2.0
-                    _t593 = (_t588 * 4.0 if _t591 else _t588)
-                    _t602 = 1.0 - _div(2.0, (1.0 + (_t546 + _t546 * _t546 * ((((((((((2.0915442297780116e-09 * _t546 + 2.5106274733573296e-08) * _t546 + 2.75572718102198e-07) * _t546 + 2.755725283351691e-06) * _t546 + 2.4801587327007187e-05) * _t546 + 0.00019841269876864356) * _t546 + 0.0013888888888883327) * _t546 + 0.008333333333325544) * _t546 + 0.04166666666666667) * _t546 + 0.1666666666666667) * _t546 + 0.5))) * (_t593 * 2.0 if (_t590 - 2.0 if _t591 else _t590) >= 1.0 else _t593) + 1.0)
-                    _t610 = (-_t602 if _t513 else _t602)
+                _t471 = _t470 < 0.0
+                _t567 = _t472 <= 19.408121055678468
+                _t568 = None
+                if _t567:
+                    _t497 = _t472 * 2.0
+                    _t500 = _t497 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                    _t504 = _t497 - _t500 * 0.6931471805598903 - _t500 * 5.497923018708371e-14
+                    _t529 = _t500 >= 32.0
+                    _t531 = (1.0 * 4294967296.0 if _t529 else 1.0)
+                    _t533 = (_t500 - 32.0 if _t529 else _t500)
+                    _t534 = _t533 >= 16.0
+                    _t536 = (_t531 * 65536.0 if _t534 else _t531)
+                    _t538 = (_t533 - 16.0 if _t534 else _t533)
+                    _t539 = _t538 >= 8.0
+                    _t541 = (_t536 * 256.0 if _t539 else _t536)
+                    _t543 = (_t538 - 8.0 if _t539 else _t538)
+                    _t544 = _t543 >= 4.0
+                    _t546 = (_t541 * 16.0 if _t544 else _t541)
+                    _t548 = (_t543 - 4.0 if _t544 else _t543)
+                    _t549 = _t548 >= 2.0
+                    _t551 = (_t546 * 4.0 if _t549 else _t546)
+                    _t560 = 1.0 - _div(2.0, (1.0 + (_t504 + _t504 * _t504 * ((((((((((2.0915442297780116e-09 * _t504 + 2.5106274733573296e-08) * _t504 + 2.75572718102198e-07) * _t504 + 2.755725283351691e-06) * _t504 + 2.4801587327007187e-05) * _t504 + 0.00019841269876864356) * _t504 + 0.0013888888888883327) * _t504 + 0.008333333333325544) * _t504 + 0.04166666666666667) * _t504 + 0.1666666666666667) * _t504 + 0.5))) * (_t551 * 2.0 if (_t548 - 2.0 if _t549 else _t548) >= 1.0 else _t551) + 1.0)
+                    _t568 = (-_t560 if _t471 else _t560)
                 else:
-                    _t610 = ((-1.0 if _t513 else 1.0) if _t514 > 19.408121055678468 else _t514)
-                tmp10 = _t610
+                    _t568 = ((-1.0 if _t471 else 1.0) if _t472 > 19.408121055678468 else _t472)
+                tmp10 = _t568
             tmp11 = tmp5 * tmp7
             z_1 = z_0 - _div(h * p.k2 * tmp10 - tmp6 + tmp8 * z_0, tmp11 * (1.0 - tmp10 * tmp10) + tmp8)  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t624 = tmp7 * z_1
-            _t626 = math.fabs(_t624)
-            _t720 = _t626 < 0.5625
+            _t582 = tmp7 * z_1
+            _t584 = math.fabs(_t582)
+            _t678 = _t584 < 0.5625
             tmp12 = None
-            if _t720:
-                _t627 = _t624 * _t624
-                tmp12 = _t624 + _t624 * (_t627 * ((((((((((-1.9898241831251593e-05 * _t627 + 8.40708242716277e-05) * _t627 - 0.00023398090241685368) * _t627 + 0.0005887095757993974) * _t627 - 0.0014556145654385027) * _t627 + 0.0035921042943834326) * _t627 - 0.008863233922841213) * _t627 + 0.0218694884724641) * _t627 - 0.05396825396695582) * _t627 + 0.13333333333332298) * _t627 - 0.3333333333333333))
+            if _t678:
+                _t585 = _t582 * _t582
+                tmp12 = _t582 + _t582 * (_t585 * ((((((((((-1.9898241831251593e-05 * _t585 + 8.40708242716277e-05) * _t585 - 0.00023398090241685368) * _t585 + 0.0005887095757993974) * _t585 - 0.0014556145654385027) * _t585 + 0.0035921042943834326) * _t585 - 0.008863233922841213) * _t585 + 0.0218694884724641) * _t585 - 0.05396825396695582) * _t585 + 0.13333333333332298) * _t585 - 0.3333333333333333))
             else:
-                _t625 = _t624 < 0.0
-                _t721 = _t626 <= 19.408121055678468
-                _t722 = None
-                if _t721:
-                    _t651 = _t626 * 2.0
-                    _t654 = _t651 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                    _t658 = _t651 - _t654 * 0.6931471805598903 - _t654 * 5.497923018708371e-14
-                    _t683 = _t654 >= 32.0
-                    _t685 = (1.0 * 4294967296.0 if _t683 else 1.0)
-                    _t687 = (_t654 - 32.0 if _t683 else _t654)
-                    _t688 = _t687 >= 16.0
-                    _t690 = (_t685 * 65536.0 if _t688 else _t685)
-                    _t692 = (_t687 - 16.0 if _t688 else _t687)
-                    _t693 = _t692 >= 8.0
-                    _t695 = (_t690 * 256.0 if _t693 else _t690)
-                    _t697 = (_t692 - 8.0 if _t693 else _t692)
-                    _t698 = _t697 >= 4.0
-                    _t700 = (_t695 * 16.0 if _t698 else _t695)
-                    _t702 = (_t697 - 4.0 if _t698 else _t697)
-                    _t703 = _t702 >= 2.0
-                    _t705 = (_t700 * 4.0 if _t703 else _t700)
-                    _t714 = 1.0 - _div(2.0, (1.0 + (_t658 + _t658 * _t658 * ((((((((((2.0915442297780116e-09 * _t658 + 2.5106274733573296e-08) * _t658 + 2.75572718102198e-07) * _t658 + 2.755725283351691e-06) * _t658 + 2.4801587327007187e-05) * _t658 + 0.00019841269876864356) * _t658 + 0.0013888888888883327) * _t658 + 0.008333333333325544) * _t658 + 0.04166666666666667) * _t658 + 0.1666666666666667) * _t658 + 0.5))) * (_t705 * 2.0 if (_t702 - 2.0 if _t703 else _t702) >= 1.0 else _t705) + 1.0)
-                    _t722 = (-_t714 if _t625 else _t714)
+                _t583 = _t582 < 0.0
+                _t679 = _t584 <= 19.408121055678468
+                _t680 = None
+                if _t679:
+                    _t609 = _t584 * 2.0
+                    _t612 = _t609 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                    _t616 = _t609 - _t612 * 0.6931471805598903 - _t612 * 5.497923018708371e-14
+                    _t641 = _t612 >= 32.0
+                    _t643 = (1.0 * 4294967296.0 if _t641 else 1.0)
+                    _t645 = (_t612 - 32.0 if _t641 else _t612)
+                    _t646 = _t645 >= 16.0
+                    _t648 = (_t643 * 65536.0 if _t646 else _t643)
+                    _t650 = (_t645 - 16.0 if _t646 else _t645)
+                    _t651 = _t650 >= 8.0
+                    _t653 = (_t648 * 256.0 if _t651 else _t648)
+                    _t655 = (_t650 - 8.0 if _t651 else _t650)
+                    _t656 = _t655 >= 4.0
+                    _t658 = (_t653 * 16.0 if _t656 else _t653)
+                    _t660 = (_t655 - 4.0 if _t656 else _t655)
+                    _t661 = _t660 >= 2.0
+                    _t663 = (_t658 * 4.0 if _t661 else _t658)
+                    _t672 = 1.0 - _div(2.0, (1.0 + (_t616 + _t616 * _t616 * ((((((((((2.0915442297780116e-09 * _t616 + 2.5106274733573296e-08) * _t616 + 2.75572718102198e-07) * _t616 + 2.755725283351691e-06) * _t616 + 2.4801587327007187e-05) * _t616 + 0.00019841269876864356) * _t616 + 0.0013888888888883327) * _t616 + 0.008333333333325544) * _t616 + 0.04166666666666667) * _t616 + 0.1666666666666667) * _t616 + 0.5))) * (_t663 * 2.0 if (_t660 - 2.0 if _t661 else _t660) >= 1.0 else _t663) + 1.0)
+                    _t680 = (-_t672 if _t583 else _t672)
                 else:
-                    _t722 = ((-1.0 if _t625 else 1.0) if _t626 > 19.408121055678468 else _t626)
-                tmp12 = _t722
+                    _t680 = ((-1.0 if _t583 else 1.0) if _t584 > 19.408121055678468 else _t584)
+                tmp12 = _t680
             z_2 = z_1 - _div(h * p.k2 * tmp12 - tmp6 + tmp8 * z_1, tmp11 * (1.0 - tmp12 * tmp12) + tmp8)  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t735 = tmp7 * z_2
-            _t737 = math.fabs(_t735)
-            _t831 = _t737 < 0.5625
+            _t693 = tmp7 * z_2
+            _t695 = math.fabs(_t693)
+            _t789 = _t695 < 0.5625
             tmp13 = None
-            if _t831:
-                _t738 = _t735 * _t735
-                tmp13 = _t735 + _t735 * (_t738 * ((((((((((-1.9898241831251593e-05 * _t738 + 8.40708242716277e-05) * _t738 - 0.00023398090241685368) * _t738 + 0.0005887095757993974) * _t738 - 0.0014556145654385027) * _t738 + 0.0035921042943834326) * _t738 - 0.008863233922841213) * _t738 + 0.0218694884724641) * _t738 - 0.05396825396695582) * _t738 + 0.13333333333332298) * _t738 - 0.3333333333333333))
+            if _t789:
+                _t696 = _t693 * _t693
+                tmp13 = _t693 + _t693 * (_t696 * ((((((((((-1.9898241831251593e-05 * _t696 + 8.40708242716277e-05) * _t696 - 0.00023398090241685368) * _t696 + 0.0005887095757993974) * _t696 - 0.0014556145654385027) * _t696 + 0.0035921042943834326) * _t696 - 0.008863233922841213) * _t696 + 0.0218694884724641) * _t696 - 0.05396825396695582) * _t696 + 0.13333333333332298) * _t696 - 0.3333333333333333))
             else:
-                _t736 = _t735 < 0.0
-                _t832 = _t737 <= 19.408121055678468
-                _t833 = None
-                if _t832:
-                    _t762 = _t737 * 2.0
-                    _t765 = _t762 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                    _t769 = _t762 - _t765 * 0.6931471805598903 - _t765 * 5.497923018708371e-14
-                    _t794 = _t765 >= 32.0
-                    _t796 = (1.0 * 4294967296.0 if _t794 else 1.0)
-                    _t798 = (_t765 - 32.0 if _t794 else _t765)
-                    _t799 = _t798 >= 16.0
-                    _t801 = (_t796 * 65536.0 if _t799 else _t796)
-                    _t803 = (_t798 - 16.0 if _t799 else _t798)
-                    _t804 = _t803 >= 8.0
-                    _t806 = (_t801 * 256.0 if _t804 else _t801)
-                    _t808 = (_t803 - 8.0 if _t804 else _t803)
-                    _t809 = _t808 >= 4.0
-                    _t811 = (_t806 * 16.0 if _t809 else _t806)
-                    _t813 = (_t808 - 4.0 if _t809 else _t808)
-                    _t814 = _t813 >= 2.0
-                    _t816 = (_t811 * 4.0 if _t814 else _t811)
-                    _t825 = 1.0 - _div(2.0, (1.0 + (_t769 + _t769 * _t769 * ((((((((((2.0915442297780116e-09 * _t769 + 2.5106274733573296e-08) * _t769 + 2.75572718102198e-07) * _t769 + 2.755725283351691e-06) * _t769 + 2.4801587327007187e-05) * _t769 + 0.00019841269876864356) * _t769 + 0.0013888888888883327) * _t769 + 0.008333333333325544) * _t769 + 0.04166666666666667) * _t769 + 0.1666666666666667) * _t769 + 0.5))) * (_t816 * 2.0 if (_t813 - 2.0 if _t814 else _t813) >= 1.0 else _t816) + 1.0)
-                    _t833 = (-_t825 if _t736 else _t825)
+                _t694 = _t693 < 0.0
+                _t790 = _t695 <= 19.408121055678468
+                _t791 = None
+                if _t790:
+                    _t720 = _t695 * 2.0
+                    _t723 = _t720 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                    _t727 = _t720 - _t723 * 0.6931471805598903 - _t723 * 5.497923018708371e-14
+                    _t752 = _t723 >= 32.0
+                    _t754 = (1.0 * 4294967296.0 if _t752 else 1.0)
+                    _t756 = (_t723 - 32.0 if _t752 else _t723)
+                    _t757 = _t756 >= 16.0
+                    _t759 = (_t754 * 65536.0 if _t757 else _t754)
+                    _t761 = (_t756 - 16.0 if _t757 else _t756)
+                    _t762 = _t761 >= 8.0
+                    _t764 = (_t759 * 256.0 if _t762 else _t759)
+                    _t766 = (_t761 - 8.0 if _t762 else _t761)
+                    _t767 = _t766 >= 4.0
+                    _t769 = (_t764 * 16.0 if _t767 else _t764)
+                    _t771 = (_t766 - 4.0 if _t767 else _t766)
+                    _t772 = _t771 >= 2.0
+                    _t774 = (_t769 * 4.0 if _t772 else _t769)
+                    _t783 = 1.0 - _div(2.0, (1.0 + (_t727 + _t727 * _t727 * ((((((((((2.0915442297780116e-09 * _t727 + 2.5106274733573296e-08) * _t727 + 2.75572718102198e-07) * _t727 + 2.755725283351691e-06) * _t727 + 2.4801587327007187e-05) * _t727 + 0.00019841269876864356) * _t727 + 0.0013888888888883327) * _t727 + 0.008333333333325544) * _t727 + 0.04166666666666667) * _t727 + 0.1666666666666667) * _t727 + 0.5))) * (_t774 * 2.0 if (_t771 - 2.0 if _t772 else _t771) >= 1.0 else _t774) + 1.0)
+                    _t791 = (-_t783 if _t694 else _t783)
                 else:
-                    _t833 = ((-1.0 if _t736 else 1.0) if _t737 > 19.408121055678468 else _t737)
-                tmp13 = _t833
+                    _t791 = ((-1.0 if _t694 else 1.0) if _t695 > 19.408121055678468 else _t695)
+                tmp13 = _t791
             z_3 = z_2 - _div(h * p.k2 * tmp13 - tmp6 + tmp8 * z_2, tmp11 * (1.0 - tmp13 * tmp13) + tmp8)  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t846 = tmp7 * z_3
-            _t848 = math.fabs(_t846)
-            _t942 = _t848 < 0.5625
+            _t804 = tmp7 * z_3
+            _t806 = math.fabs(_t804)
+            _t900 = _t806 < 0.5625
             tmp14 = None
-            if _t942:
-                _t849 = _t846 * _t846
-                tmp14 = _t846 + _t846 * (_t849 * ((((((((((-1.9898241831251593e-05 * _t849 + 8.40708242716277e-05) * _t849 - 0.00023398090241685368) * _t849 + 0.0005887095757993974) * _t849 - 0.0014556145654385027) * _t849 + 0.0035921042943834326) * _t849 - 0.008863233922841213) * _t849 + 0.0218694884724641) * _t849 - 0.05396825396695582) * _t849 + 0.13333333333332298) * _t849 - 0.3333333333333333))
+            if _t900:
+                _t807 = _t804 * _t804
+                tmp14 = _t804 + _t804 * (_t807 * ((((((((((-1.9898241831251593e-05 * _t807 + 8.40708242716277e-05) * _t807 - 0.00023398090241685368) * _t807 + 0.0005887095757993974) * _t807 - 0.0014556145654385027) * _t807 + 0.0035921042943834326) * _t807 - 0.008863233922841213) * _t807 + 0.0218694884724641) * _t807 - 0.05396825396695582) * _t807 + 0.13333333333332298) * _t807 - 0.3333333333333333))
             else:
-                _t847 = _t846 < 0.0
-                _t943 = _t848 <= 19.408121055678468
-                _t944 = None
-                if _t943:
-                    _t873 = _t848 * 2.0
-                    _t876 = _t873 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                    _t880 = _t873 - _t876 * 0.6931471805598903 - _t876 * 5.497923018708371e-14
-                    _t905 = _t876 >= 32.0
-                    _t907 = (1.0 * 4294967296.0 if _t905 else 1.0)
-                    _t909 = (_t876 - 32.0 if _t905 else _t876)
-                    _t910 = _t909 >= 16.0
-                    _t912 = (_t907 * 65536.0 if _t910 else _t907)
-                    _t914 = (_t909 - 16.0 if _t910 else _t909)
-                    _t915 = _t914 >= 8.0
-                    _t917 = (_t912 * 256.0 if _t915 else _t912)
-                    _t919 = (_t914 - 8.0 if _t915 else _t914)
-                    _t920 = _t919 >= 4.0
-                    _t922 = (_t917 * 16.0 if _t920 else _t917)
-                    _t924 = (_t919 - 4.0 if _t920 else _t919)
-                    _t925 = _t924 >= 2.0
-                    _t927 = (_t922 * 4.0 if _t925 else _t922)
-                    _t936 = 1.0 - _div(2.0, (1.0 + (_t880 + _t880 * _t880 * ((((((((((2.0915442297780116e-09 * _t880 + 2.5106274733573296e-08) * _t880 + 2.75572718102198e-07) * _t880 + 2.755725283351691e-06) * _t880 + 2.4801587327007187e-05) * _t880 + 0.00019841269876864356) * _t880 + 0.0013888888888883327) * _t880 + 0.008333333333325544) * _t880 + 0.04166666666666667) * _t880 + 0.1666666666666667) * _t880 + 0.5))) * (_t927 * 2.0 if (_t924 - 2.0 if _t925 else _t924) >= 1.0 else _t927) + 1.0)
-                    _t944 = (-_t936 if _t847 else _t936)
+                _t805 = _t804 < 0.0
+                _t901 = _t806 <= 19.408121055678468
+                _t902 = None
+                if _t901:
+                    _t831 = _t806 * 2.0
+                    _t834 = _t831 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                    _t838 = _t831 - _t834 * 0.6931471805598903 - _t834 * 5.497923018708371e-14
+                    _t863 = _t834 >= 32.0
+                    _t865 = (1.0 * 4294967296.0 if _t863 else 1.0)
+                    _t867 = (_t834 - 32.0 if _t863 else _t834)
+                    _t868 = _t867 >= 16.0
+                    _t870 = (_t865 * 65536.0 if _t868 else _t865)
+                    _t872 = (_t867 - 16.0 if _t868 else _t867)
+                    _t873 = _t872 >= 8.0
+                    _t875 = (_t870 * 256.0 if _t873 else _t870)
+                    _t877 = (_t872 - 8.0 if _t873 else _t872)
+                    _t878 = _t877 >= 4.0
+                    _t880 = (_t875 * 16.0 if _t878 else _t875)
+                    _t882 = (_t877 - 4.0 if _t878 else _t877)
+                    _t883 = _t882 >= 2.0
+                    _t885 = (_t880 * 4.0 if _t883 else _t880)
+                    _t894 = 1.0 - _div(2.0, (1.0 + (_t838 + _t838 * _t838 * ((((((((((2.0915442297780116e-09 * _t838 + 2.5106274733573296e-08) * _t838 + 2.75572718102198e-07) * _t838 + 2.755725283351691e-06) * _t838 + 2.4801587327007187e-05) * _t838 + 0.00019841269876864356) * _t838 + 0.0013888888888883327) * _t838 + 0.008333333333325544) * _t838 + 0.04166666666666667) * _t838 + 0.1666666666666667) * _t838 + 0.5))) * (_t885 * 2.0 if (_t882 - 2.0 if _t883 else _t882) >= 1.0 else _t885) + 1.0)
+                    _t902 = (-_t894 if _t805 else _t894)
                 else:
-                    _t944 = ((-1.0 if _t847 else 1.0) if _t848 > 19.408121055678468 else _t848)
-                tmp14 = _t944
+                    _t902 = ((-1.0 if _t805 else 1.0) if _t806 > 19.408121055678468 else _t806)
+                tmp14 = _t902
             z_4 = z_3 - _div(h * p.k2 * tmp14 - tmp6 + tmp8 * z_3, tmp11 * (1.0 - tmp14 * tmp14) + tmp8)  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t957 = tmp7 * z_4
-            _t959 = math.fabs(_t957)
-            _t1053 = _t959 < 0.5625
+            _t915 = tmp7 * z_4
+            _t917 = math.fabs(_t915)
+            _t1011 = _t917 < 0.5625
             tmp15 = None
-            if _t1053:
-                _t960 = _t957 * _t957
-                tmp15 = _t957 + _t957 * (_t960 * ((((((((((-1.9898241831251593e-05 * _t960 + 8.40708242716277e-05) * _t960 - 0.00023398090241685368) * _t960 + 0.0005887095757993974) * _t960 - 0.0014556145654385027) * _t960 + 0.0035921042943834326) * _t960 - 0.008863233922841213) * _t960 + 0.0218694884724641) * _t960 - 0.05396825396695582) * _t960 + 0.13333333333332298) * _t960 - 0.3333333333333333))
+            if _t1011:
+                _t918 = _t915 * _t915
+                tmp15 = _t915 + _t915 * (_t918 * ((((((((((-1.9898241831251593e-05 * _t918 + 8.40708242716277e-05) * _t918 - 0.00023398090241685368) * _t918 + 0.0005887095757993974) * _t918 - 0.0014556145654385027) * _t918 + 0.0035921042943834326) * _t918 - 0.008863233922841213) * _t918 + 0.0218694884724641) * _t918 - 0.05396825396695582) * _t918 + 0.13333333333332298) * _t918 - 0.3333333333333333))
             else:
-                _t958 = _t957 < 0.0
-                _t1054 = _t959 <= 19.408121055678468
-                _t1055 = None
-                if _t1054:
-                    _t984 = _t959 * 2.0
-                    _t987 = _t984 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                    _t991 = _t984 - _t987 * 0.6931471805598903 - _t987 * 5.497923018708371e-14
-                    _t1016 = _t987 >= 32.0
-                    _t1018 = (1.0 * 4294967296.0 if _t1016 else 1.0)
-                    _t1020 = (_t987 - 32.0 if _t1016 else _t987)
-                    _t1021 = _t1020 >= 16.0
-                    _t1023 = (_t1018 * 65536.0 if _t1021 else _t1018)
-                    _t1025 = (_t1020 - 16.0 if _t1021 else _t1020)
-                    _t1026 = _t1025 >= 8.0
-                    _t1028 = (_t1023 * 256.0 if _t1026 else _t1023)
-                    _t1030 = (_t1025 - 8.0 if _t1026 else _t1025)
-                    _t1031 = _t1030 >= 4.0
-                    _t1033 = (_t1028 * 16.0 if _t1031 else _t1028)
-                    _t1035 = (_t1030 - 4.0 if _t1031 else _t1030)
-                    _t1036 = _t1035 >= 2.0
-                    _t1038 = (_t1033 * 4.0 if _t1036 else _t1033)
-                    _t1047 = 1.0 - _div(2.0, (1.0 + (_t991 + _t991 * _t991 * ((((((((((2.0915442297780116e-09 * _t991 + 2.5106274733573296e-08) * _t991 + 2.75572718102198e-07) * _t991 + 2.755725283351691e-06) * _t991 + 2.4801587327007187e-05) * _t991 + 0.00019841269876864356) * _t991 + 0.0013888888888883327) * _t991 + 0.008333333333325544) * _t991 + 0.04166666666666667) * _t991 + 0.1666666666666667) * _t991 + 0.5))) * (_t1038 * 2.0 if (_t1035 - 2.0 if _t1036 else _t1035) >= 1.0 else _t1038) + 1.0)
-                    _t1055 = (-_t1047 if _t958 else _t1047)
+                _t916 = _t915 < 0.0
+                _t1012 = _t917 <= 19.408121055678468
+                _t1013 = None
+                if _t1012:
+                    _t942 = _t917 * 2.0
+                    _t945 = _t942 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                    _t949 = _t942 - _t945 * 0.6931471805598903 - _t945 * 5.497923018708371e-14
+                    _t974 = _t945 >= 32.0
+                    _t976 = (1.0 * 4294967296.0 if _t974 else 1.0)
+                    _t978 = (_t945 - 32.0 if _t974 else _t945)
+                    _t979 = _t978 >= 16.0
+                    _t981 = (_t976 * 65536.0 if _t979 else _t976)
+                    _t983 = (_t978 - 16.0 if _t979 else _t978)
+                    _t984 = _t983 >= 8.0
+                    _t986 = (_t981 * 256.0 if _t984 else _t981)
+                    _t988 = (_t983 - 8.0 if _t984 else _t983)
+                    _t989 = _t988 >= 4.0
+                    _t991 = (_t986 * 16.0 if _t989 else _t986)
+                    _t993 = (_t988 - 4.0 if _t989 else _t988)
+                    _t994 = _t993 >= 2.0
+                    _t996 = (_t991 * 4.0 if _t994 else _t991)
+                    _t1005 = 1.0 - _div(2.0, (1.0 + (_t949 + _t949 * _t949 * ((((((((((2.0915442297780116e-09 * _t949 + 2.5106274733573296e-08) * _t949 + 2.75572718102198e-07) * _t949 + 2.755725283351691e-06) * _t949 + 2.4801587327007187e-05) * _t949 + 0.00019841269876864356) * _t949 + 0.0013888888888883327) * _t949 + 0.008333333333325544) * _t949 + 0.04166666666666667) * _t949 + 0.1666666666666667) * _t949 + 0.5))) * (_t996 * 2.0 if (_t993 - 2.0 if _t994 else _t993) >= 1.0 else _t996) + 1.0)
+                    _t1013 = (-_t1005 if _t916 else _t1005)
                 else:
-                    _t1055 = ((-1.0 if _t958 else 1.0) if _t959 > 19.408121055678468 else _t959)
-                tmp15 = _t1055
+                    _t1013 = ((-1.0 if _t916 else 1.0) if _t917 > 19.408121055678468 else _t917)
+                tmp15 = _t1013
             z_5 = z_4 - _div(h * p.k2 * tmp15 - tmp6 + tmp8 * z_4, tmp11 * (1.0 - tmp15 * tmp15) + tmp8)  # Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t1068 = tmp7 * z_5
-            _t1070 = math.fabs(_t1068)
-            _t1164 = _t1070 < 0.5625
+            _t1026 = tmp7 * z_5
+            _t1028 = math.fabs(_t1026)
+            _t1122 = _t1028 < 0.5625
             tmp16 = None
-            if _t1164:
-                _t1071 = _t1068 * _t1068
-                tmp16 = _t1068 + _t1068 * (_t1071 * ((((((((((-1.9898241831251593e-05 * _t1071 + 8.40708242716277e-05) * _t1071 - 0.00023398090241685368) * _t1071 + 0.0005887095757993974) * _t1071 - 0.0014556145654385027) * _t1071 + 0.0035921042943834326) * _t1071 - 0.008863233922841213) * _t1071 + 0.0218694884724641) * _t1071 - 0.05396825396695582) * _t1071 + 0.13333333333332298) * _t1071 - 0.3333333333333333))
+            if _t1122:
+                _t1029 = _t1026 * _t1026
+                tmp16 = _t1026 + _t1026 * (_t1029 * ((((((((((-1.9898241831251593e-05 * _t1029 + 8.40708242716277e-05) * _t1029 - 0.00023398090241685368) * _t1029 + 0.0005887095757993974) * _t1029 - 0.0014556145654385027) * _t1029 + 0.0035921042943834326) * _t1029 - 0.008863233922841213) * _t1029 + 0.0218694884724641) * _t1029 - 0.05396825396695582) * _t1029 + 0.13333333333332298) * _t1029 - 0.3333333333333333))
             else:
-                _t1069 = _t1068 < 0.0
-                _t1165 = _t1070 <= 19.408121055678468
-                _t1166 = None
-                if _t1165:
-                    _t1095 = _t1070 * 2.0
-                    _t1098 = _t1095 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                    _t1102 = _t1095 - _t1098 * 0.6931471805598903 - _t1098 * 5.497923018708371e-14
-                    _t1127 = _t1098 >= 32.0
-                    _t1129 = (1.0 * 4294967296.0 if _t1127 else 1.0)
-                    _t1131 = (_t1098 - 32.0 if _t1127 else _t1098)
-                    _t1132 = _t1131 >= 16.0
-                    _t1134 = (_t1129 * 65536.0 if _t1132 else _t1129)
-                    _t1136 = (_t1131 - 16.0 if _t1132 else _t1131)
-                    _t1137 = _t1136 >= 8.0
-                    _t1139 = (_t1134 * 256.0 if _t1137 else _t1134)
-                    _t1141 = (_t1136 - 8.0 if _t1137 else _t1136)
-                    _t1142 = _t1141 >= 4.0
-                    _t1144 = (_t1139 * 16.0 if _t1142 else _t1139)
-                    _t1146 = (_t1141 - 4.0 if _t1142 else _t1141)
-                    _t1147 = _t1146 >= 2.0
-                    _t1149 = (_t1144 * 4.0 if _t1147 else _t1144)
-                    _t1158 = 1.0 - _div(2.0, (1.0 + (_t1102 + _t1102 * _t1102 * ((((((((((2.0915442297780116e-09 * _t1102 + 2.5106274733573296e-08) * _t1102 + 2.75572718102198e-07) * _t1102 + 2.755725283351691e-06) * _t1102 + 2.4801587327007187e-05) * _t1102 + 0.00019841269876864356) * _t1102 + 0.0013888888888883327) * _t1102 + 0.008333333333325544) * _t1102 + 0.04166666666666667) * _t1102 + 0.1666666666666667) * _t1102 + 0.5))) * (_t1149 * 2.0 if (_t1146 - 2.0 if _t1147 else _t1146) >= 1.0 else _t1149) + 1.0)
-                    _t1166 = (-_t1158 if _t1069 else _t1158)
+                _t1027 = _t1026 < 0.0
+                _t1123 = _t1028 <= 19.408121055678468
+                _t1124 = None
+                if _t1123:
+                    _t1053 = _t1028 * 2.0
+                    _t1056 = _t1053 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                    _t1060 = _t1053 - _t1056 * 0.6931471805598903 - _t1056 * 5.497923018708371e-14
+                    _t1085 = _t1056 >= 32.0
+                    _t1087 = (1.0 * 4294967296.0 if _t1085 else 1.0)
+                    _t1089 = (_t1056 - 32.0 if _t1085 else _t1056)
+                    _t1090 = _t1089 >= 16.0
+                    _t1092 = (_t1087 * 65536.0 if _t1090 else _t1087)
+                    _t1094 = (_t1089 - 16.0 if _t1090 else _t1089)
+                    _t1095 = _t1094 >= 8.0
+                    _t1097 = (_t1092 * 256.0 if _t1095 else _t1092)
+                    _t1099 = (_t1094 - 8.0 if _t1095 else _t1094)
+                    _t1100 = _t1099 >= 4.0
+                    _t1102 = (_t1097 * 16.0 if _t1100 else _t1097)
+                    _t1104 = (_t1099 - 4.0 if _t1100 else _t1099)
+                    _t1105 = _t1104 >= 2.0
+                    _t1107 = (_t1102 * 4.0 if _t1105 else _t1102)
+                    _t1116 = 1.0 - _div(2.0, (1.0 + (_t1060 + _t1060 * _t1060 * ((((((((((2.0915442297780116e-09 * _t1060 + 2.5106274733573296e-08) * _t1060 + 2.75572718102198e-07) * _t1060 + 2.755725283351691e-06) * _t1060 + 2.4801587327007187e-05) * _t1060 + 0.00019841269876864356) * _t1060 + 0.0013888888888883327) * _t1060 + 0.008333333333325544) * _t1060 + 0.04166666666666667) * _t1060 + 0.1666666666666667) * _t1060 + 0.5))) * (_t1107 * 2.0 if (_t1104 - 2.0 if _t1105 else _t1104) >= 1.0 else _t1107) + 1.0)
+                    _t1124 = (-_t1116 if _t1027 else _t1116)
                 else:
-                    _t1166 = ((-1.0 if _t1069 else 1.0) if _t1070 > 19.408121055678468 else _t1070)
-                tmp16 = _t1166
+                    _t1124 = ((-1.0 if _t1027 else 1.0) if _t1028 > 19.408121055678468 else _t1028)
+                tmp16 = _t1124
             z_6 = z_5 - _div(h * p.k2 * tmp16 - tmp6 + tmp8 * z_5, tmp11 * (1.0 - tmp16 * tmp16) + tmp8)  # Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
             s_target = z_6 - delta  # s to aim at: the backward-Euler root less the d~ the prediction misses
             s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2)  # s(t0 + Ts) predicted with u = 0

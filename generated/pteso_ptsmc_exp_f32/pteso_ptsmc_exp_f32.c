@@ -9,6 +9,7 @@
 
 #include <math.h>
 #include <stdint.h>
+#include <string.h>
 
 #if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
 #error "pteso_ptsmc_exp_f32.c needs IEEE arithmetic: its isfinite() checks reject bad input; do not build it with -ffast-math or -ffinite-math-only"
@@ -111,13 +112,29 @@ int pteso_ptsmc_exp_f32_init(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
         st->xh1 = p->xh1_0;
         st->xh2 = p->xh2_0;
         st->xh3 = p->dhat_0;
-        const float _t104 = ((0.0f < p->u_min) ? (p->u_min) : (((0.0f == 0.0f) ? (0.0f) : (p->u_min))));
-        st->u_prev = ((_t104 < p->u_max) ? (_t104) : (((p->u_max == p->u_max) ? (p->u_max) : (_t104))));
+        const float _t104 = ((0.0f < p->u_min || p->u_min != p->u_min) ? (p->u_min) : (0.0f));
+        st->u_prev = ((_t104 < p->u_max || _t104 != _t104) ? (_t104) : (p->u_max));
         st->gain_rho = 0.0f;
         st->gain_L1 = 0.0f;
         st->gain_L2 = 0.0f;
         st->gain_L3 = 0.0f;
         st->s_pred = 0.0f;
+        st->seen_rho0 = NAN;
+        st->seen_mu1 = NAN;
+        st->seen_T1 = NAN;
+        st->seen_c1 = NAN;
+        st->seen_c2 = NAN;
+        st->seen_k0 = NAN;
+        st->seen_k1 = NAN;
+        st->seen_k2 = NAN;
+        st->seen_mu2 = NAN;
+        st->seen_T2 = NAN;
+        st->seen_u_min = NAN;
+        st->seen_u_max = NAN;
+        st->seen_y_abs_max = NAN;
+        st->seen_v_abs_max = NAN;
+        st->seen_a_abs_max = NAN;
+        st->seen_ok = 0u;
     } else {
         st->xh1 = 0.0f;
         st->xh2 = 0.0f;
@@ -128,10 +145,67 @@ int pteso_ptsmc_exp_f32_init(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
         st->gain_L2 = 0.0f;
         st->gain_L3 = 0.0f;
         st->s_pred = 0.0f;
+        st->seen_rho0 = NAN;
+        st->seen_mu1 = NAN;
+        st->seen_T1 = NAN;
+        st->seen_c1 = NAN;
+        st->seen_c2 = NAN;
+        st->seen_k0 = NAN;
+        st->seen_k1 = NAN;
+        st->seen_k2 = NAN;
+        st->seen_mu2 = NAN;
+        st->seen_T2 = NAN;
+        st->seen_u_min = NAN;
+        st->seen_u_max = NAN;
+        st->seen_y_abs_max = NAN;
+        st->seen_v_abs_max = NAN;
+        st->seen_a_abs_max = NAN;
+        st->seen_ok = 0u;
         status = PTESO_PTSMC_EXP_F32_BAD_PARAMS;
     }
     st->tick = 0u;
     return status;
+}
+
+/* a and b have the same bits (the key of the parameter check cache): +0 and -0 differ, a NaN is itself. */
+static int same_bits(const float a, const float b)
+{
+    return memcmp(&a, &b, sizeof a) == 0;
+}
+
+#if defined(__GNUC__)
+#define PTESO_PTSMC_EXP_F32_NOINLINE __attribute__((noinline))
+#else
+#define PTESO_PTSMC_EXP_F32_NOINLINE
+#endif
+
+/* The step's parameter check, run only when p differs bit for bit from the values it last saw
+ * (st->seen_*): stores them and the verdict (st->seen_ok), returns the verdict.  Out of line on
+ * purpose: inlined into the step, gcc loads every member of p on every sample. */
+PTESO_PTSMC_EXP_F32_NOINLINE static int recheck_params(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_exp_f32_params *p)
+{
+    const int params_ok = p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f) && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f) && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f) && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f) && (p->u_min >= -1e+30f && p->u_min <= 1e+30f && (p->u_min == 0.0f || fabsf(p->u_min) >= 1e-30f)) && (p->u_max >= -1e+30f && p->u_max <= 1e+30f && (p->u_max == 0.0f || fabsf(p->u_max) >= 1e-30f)) && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f) && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f) && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->u_min < p->u_max && p->T1 < p->T2; /* every parameter the step reads within its range (pt_codegen.lowering.paramcheck) */
+    st->seen_rho0 = p->rho0;
+    st->seen_mu1 = p->mu1;
+    st->seen_T1 = p->T1;
+    st->seen_c1 = p->c1;
+    st->seen_c2 = p->c2;
+    st->seen_k0 = p->k0;
+    st->seen_k1 = p->k1;
+    st->seen_k2 = p->k2;
+    st->seen_mu2 = p->mu2;
+    st->seen_T2 = p->T2;
+    st->seen_u_min = p->u_min;
+    st->seen_u_max = p->u_max;
+    st->seen_y_abs_max = p->y_abs_max;
+    st->seen_v_abs_max = p->v_abs_max;
+    st->seen_a_abs_max = p->a_abs_max;
+    if (params_ok) {
+        st->seen_ok = 1u;
+    } else {
+        st->seen_ok = 0u;
+    }
+    return params_ok;
 }
 
 int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_exp_f32_params *p, const pteso_ptsmc_exp_f32_input *in, pteso_ptsmc_exp_f32_output *out)
@@ -149,7 +223,19 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
     const uint32_t tick = st->tick;
     const float s_pred = st->s_pred;
     const float t = ((float)tick) / rate; /* time t_k = k/rate, correctly rounded: t_k = T exactly when T is on the sample grid */
-    const int params_ok = p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f) && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f) && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f) && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f) && (p->u_min >= -1e+30f && p->u_min <= 1e+30f && (p->u_min == 0.0f || fabsf(p->u_min) >= 1e-30f)) && (p->u_max >= -1e+30f && p->u_max <= 1e+30f && (p->u_max == 0.0f || fabsf(p->u_max) >= 1e-30f)) && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f) && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f) && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->u_min < p->u_max && p->T1 < p->T2; /* every parameter the step reads within its range (pt_codegen.lowering.paramcheck) */
+    int params_ok;
+    if (same_bits(p->rho0, st->seen_rho0) && same_bits(p->mu1, st->seen_mu1)
+        && same_bits(p->T1, st->seen_T1) && same_bits(p->c1, st->seen_c1)
+        && same_bits(p->c2, st->seen_c2) && same_bits(p->k0, st->seen_k0)
+        && same_bits(p->k1, st->seen_k1) && same_bits(p->k2, st->seen_k2)
+        && same_bits(p->mu2, st->seen_mu2) && same_bits(p->T2, st->seen_T2)
+        && same_bits(p->u_min, st->seen_u_min) && same_bits(p->u_max, st->seen_u_max)
+        && same_bits(p->y_abs_max, st->seen_y_abs_max) && same_bits(p->v_abs_max, st->seen_v_abs_max)
+        && same_bits(p->a_abs_max, st->seen_a_abs_max)) { /* p as the last check saw it, bit for bit: that check's verdict stands */
+        params_ok = st->seen_ok != 0u;
+    } else {
+        params_ok = recheck_params(st, p);
+    }
     int status = PTESO_PTSMC_EXP_F32_OK;
     if (params_ok) { /* parameters out of range: nothing is computed from them */
         if (fabsf(y) <= p->y_abs_max && fabsf(xd) <= p->y_abs_max && fabsf(xd_dot) <= p->v_abs_max
@@ -162,152 +248,152 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
                 L2 = st->gain_L2;
                 L3 = st->gain_L3;
             } else {
-                const float _t95 = rho * root_r1;
-                const float _t98 = _t95 * 1.442695f + 12582912.0f - 12582912.0f;
-                const float _t102 = _t95 - _t98 * 0.69311523f - _t98 * 3.1946183e-05f;
-                const float _t113 = _t102 + _t102 * _t102 * ((((0.0013926927f * _t102 + 0.008363774f) * _t102 + 0.04166655f) * _t102 + 0.16666573f) * _t102 + 0.5f);
-                const int _t181 = _t98 == 0.0f;
-                float _t182;
-                if (_t181) {
-                    _t182 = _t113;
+                const float _t53 = rho * root_r1;
+                const float _t56 = _t53 * 1.442695f + 12582912.0f - 12582912.0f;
+                const float _t60 = _t53 - _t56 * 0.69311523f - _t56 * 3.1946183e-05f;
+                const float _t71 = _t60 + _t60 * _t60 * ((((0.0013926927f * _t60 + 0.008363774f) * _t60 + 0.04166655f) * _t60 + 0.16666573f) * _t60 + 0.5f);
+                const int _t139 = _t56 == 0.0f;
+                float _t140;
+                if (_t139) {
+                    _t140 = _t71;
                 } else {
-                    const int _t172 = _t98 == 1.0f;
-                    float _t180;
-                    if (_t172) {
-                        _t180 = _t113 * 2.0f + 1.0f;
+                    const int _t130 = _t56 == 1.0f;
+                    float _t138;
+                    if (_t130) {
+                        _t138 = _t71 * 2.0f + 1.0f;
                     } else {
-                        const int _t175 = _t98 == -1.0f;
-                        float _t179;
-                        if (_t175) {
-                            _t179 = _t113 * 0.5f - 0.5f;
+                        const int _t133 = _t56 == -1.0f;
+                        float _t137;
+                        if (_t133) {
+                            _t137 = _t71 * 0.5f - 0.5f;
                         } else {
-                            const int _t169 = _t95 > 88.72283f;
-                            float _t171;
-                            if (_t169) {
-                                _t171 = 1.7014118e+38f * 1.7014118e+38f;
+                            const int _t127 = _t53 > 88.72283f;
+                            float _t129;
+                            if (_t127) {
+                                _t129 = 1.7014118e+38f * 1.7014118e+38f;
                             } else {
-                                const int _t167 = _t95 < -103.972084f;
-                                float _t168;
-                                if (_t167) {
-                                    _t168 = 0.0f;
+                                const int _t125 = _t53 < -103.972084f;
+                                float _t126;
+                                if (_t125) {
+                                    _t126 = 0.0f;
                                 } else {
-                                    const int _t115 = _t98 > 127.0f;
-                                    const int _t116 = _t98 < -64.0f;
-                                    const float _t122 = ((_t115) ? (_t98 - 1.0f) : (((_t116) ? (_t98 + 64.0f) : (_t98))));
-                                    const int _t123 = _t122 < 0.0f;
-                                    const float _t124 = fabsf(_t122);
-                                    const int _t125 = _t124 >= 64.0f;
-                                    const float _t128 = ((_t125) ? (1.0f * ((_t123) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-                                    const float _t130 = ((_t125) ? (_t124 - 64.0f) : (_t124));
-                                    const int _t131 = _t130 >= 32.0f;
-                                    const float _t134 = ((_t131) ? (_t128 * ((_t123) ? (2.3283064e-10f) : (4294967300.0f))) : (_t128));
-                                    const float _t136 = ((_t131) ? (_t130 - 32.0f) : (_t130));
-                                    const int _t137 = _t136 >= 16.0f;
-                                    const float _t140 = ((_t137) ? (_t134 * ((_t123) ? (1.5258789e-05f) : (65536.0f))) : (_t134));
-                                    const float _t142 = ((_t137) ? (_t136 - 16.0f) : (_t136));
-                                    const int _t143 = _t142 >= 8.0f;
-                                    const float _t146 = ((_t143) ? (_t140 * ((_t123) ? (0.00390625f) : (256.0f))) : (_t140));
-                                    const float _t148 = ((_t143) ? (_t142 - 8.0f) : (_t142));
-                                    const int _t149 = _t148 >= 4.0f;
-                                    const float _t152 = ((_t149) ? (_t146 * ((_t123) ? (0.0625f) : (16.0f))) : (_t146));
-                                    const float _t154 = ((_t149) ? (_t148 - 4.0f) : (_t148));
-                                    const int _t155 = _t154 >= 2.0f;
-                                    const float _t158 = ((_t155) ? (_t152 * ((_t123) ? (0.25f) : (4.0f))) : (_t152));
-                                    _t168 = (1.0f + _t113) * ((_t115) ? (2.0f) : (((_t116) ? (5.421011e-20f) : (1.0f)))) * ((((_t155) ? (_t154 - 2.0f) : (_t154)) >= 1.0f) ? (_t158 * ((_t123) ? (0.5f) : (2.0f))) : (_t158));
+                                    const int _t73 = _t56 > 127.0f;
+                                    const int _t74 = _t56 < -64.0f;
+                                    const float _t80 = ((_t73) ? (_t56 - 1.0f) : (((_t74) ? (_t56 + 64.0f) : (_t56))));
+                                    const int _t81 = _t80 < 0.0f;
+                                    const float _t82 = fabsf(_t80);
+                                    const int _t83 = _t82 >= 64.0f;
+                                    const float _t86 = ((_t83) ? (1.0f * ((_t81) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+                                    const float _t88 = ((_t83) ? (_t82 - 64.0f) : (_t82));
+                                    const int _t89 = _t88 >= 32.0f;
+                                    const float _t92 = ((_t89) ? (_t86 * ((_t81) ? (2.3283064e-10f) : (4294967300.0f))) : (_t86));
+                                    const float _t94 = ((_t89) ? (_t88 - 32.0f) : (_t88));
+                                    const int _t95 = _t94 >= 16.0f;
+                                    const float _t98 = ((_t95) ? (_t92 * ((_t81) ? (1.5258789e-05f) : (65536.0f))) : (_t92));
+                                    const float _t100 = ((_t95) ? (_t94 - 16.0f) : (_t94));
+                                    const int _t101 = _t100 >= 8.0f;
+                                    const float _t104 = ((_t101) ? (_t98 * ((_t81) ? (0.00390625f) : (256.0f))) : (_t98));
+                                    const float _t106 = ((_t101) ? (_t100 - 8.0f) : (_t100));
+                                    const int _t107 = _t106 >= 4.0f;
+                                    const float _t110 = ((_t107) ? (_t104 * ((_t81) ? (0.0625f) : (16.0f))) : (_t104));
+                                    const float _t112 = ((_t107) ? (_t106 - 4.0f) : (_t106));
+                                    const int _t113 = _t112 >= 2.0f;
+                                    const float _t116 = ((_t113) ? (_t110 * ((_t81) ? (0.25f) : (4.0f))) : (_t110));
+                                    _t126 = (1.0f + _t71) * ((_t73) ? (2.0f) : (((_t74) ? (5.421011e-20f) : (1.0f)))) * ((((_t113) ? (_t112 - 2.0f) : (_t112)) >= 1.0f) ? (_t116 * ((_t81) ? (0.5f) : (2.0f))) : (_t116));
                                 }
-                                _t171 = _t168;
+                                _t129 = _t126;
                             }
-                            _t179 = _t171 - 1.0f;
+                            _t137 = _t129 - 1.0f;
                         }
-                        _t180 = _t179;
+                        _t138 = _t137;
                     }
-                    _t182 = _t180;
+                    _t140 = _t138;
                 }
-                const float zq1 = -_t182; /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
-                const float _t184 = rho * root_a1;
-                const float _t187 = _t184 * 1.442695f + 12582912.0f - 12582912.0f;
-                const float _t191 = _t184 - _t187 * 0.69311523f - _t187 * 3.1946183e-05f;
-                const float _t202 = _t191 + _t191 * _t191 * ((((0.0013926927f * _t191 + 0.008363774f) * _t191 + 0.04166655f) * _t191 + 0.16666573f) * _t191 + 0.5f);
-                const int _t270 = _t187 == 0.0f;
+                const float zq1 = -_t140; /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
+                const float _t142 = rho * root_a1;
+                const float _t145 = _t142 * 1.442695f + 12582912.0f - 12582912.0f;
+                const float _t149 = _t142 - _t145 * 0.69311523f - _t145 * 3.1946183e-05f;
+                const float _t160 = _t149 + _t149 * _t149 * ((((0.0013926927f * _t149 + 0.008363774f) * _t149 + 0.04166655f) * _t149 + 0.16666573f) * _t149 + 0.5f);
+                const int _t228 = _t145 == 0.0f;
                 float zem1; /* m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta) */
-                if (_t270) {
-                    zem1 = _t202;
+                if (_t228) {
+                    zem1 = _t160;
                 } else {
-                    const int _t261 = _t187 == 1.0f;
-                    float _t269;
-                    if (_t261) {
-                        _t269 = _t202 * 2.0f + 1.0f;
+                    const int _t219 = _t145 == 1.0f;
+                    float _t227;
+                    if (_t219) {
+                        _t227 = _t160 * 2.0f + 1.0f;
                     } else {
-                        const int _t264 = _t187 == -1.0f;
-                        float _t268;
-                        if (_t264) {
-                            _t268 = _t202 * 0.5f - 0.5f;
+                        const int _t222 = _t145 == -1.0f;
+                        float _t226;
+                        if (_t222) {
+                            _t226 = _t160 * 0.5f - 0.5f;
                         } else {
-                            const int _t258 = _t184 > 88.72283f;
-                            float _t260;
-                            if (_t258) {
-                                _t260 = 1.7014118e+38f * 1.7014118e+38f;
+                            const int _t216 = _t142 > 88.72283f;
+                            float _t218;
+                            if (_t216) {
+                                _t218 = 1.7014118e+38f * 1.7014118e+38f;
                             } else {
-                                const int _t256 = _t184 < -103.972084f;
-                                float _t257;
-                                if (_t256) {
-                                    _t257 = 0.0f;
+                                const int _t214 = _t142 < -103.972084f;
+                                float _t215;
+                                if (_t214) {
+                                    _t215 = 0.0f;
                                 } else {
-                                    const int _t204 = _t187 > 127.0f;
-                                    const int _t205 = _t187 < -64.0f;
-                                    const float _t211 = ((_t204) ? (_t187 - 1.0f) : (((_t205) ? (_t187 + 64.0f) : (_t187))));
-                                    const int _t212 = _t211 < 0.0f;
-                                    const float _t213 = fabsf(_t211);
-                                    const int _t214 = _t213 >= 64.0f;
-                                    const float _t217 = ((_t214) ? (1.0f * ((_t212) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-                                    const float _t219 = ((_t214) ? (_t213 - 64.0f) : (_t213));
-                                    const int _t220 = _t219 >= 32.0f;
-                                    const float _t223 = ((_t220) ? (_t217 * ((_t212) ? (2.3283064e-10f) : (4294967300.0f))) : (_t217));
-                                    const float _t225 = ((_t220) ? (_t219 - 32.0f) : (_t219));
-                                    const int _t226 = _t225 >= 16.0f;
-                                    const float _t229 = ((_t226) ? (_t223 * ((_t212) ? (1.5258789e-05f) : (65536.0f))) : (_t223));
-                                    const float _t231 = ((_t226) ? (_t225 - 16.0f) : (_t225));
-                                    const int _t232 = _t231 >= 8.0f;
-                                    const float _t235 = ((_t232) ? (_t229 * ((_t212) ? (0.00390625f) : (256.0f))) : (_t229));
-                                    const float _t237 = ((_t232) ? (_t231 - 8.0f) : (_t231));
-                                    const int _t238 = _t237 >= 4.0f;
-                                    const float _t241 = ((_t238) ? (_t235 * ((_t212) ? (0.0625f) : (16.0f))) : (_t235));
-                                    const float _t243 = ((_t238) ? (_t237 - 4.0f) : (_t237));
-                                    const int _t244 = _t243 >= 2.0f;
-                                    const float _t247 = ((_t244) ? (_t241 * ((_t212) ? (0.25f) : (4.0f))) : (_t241));
-                                    _t257 = (1.0f + _t202) * ((_t204) ? (2.0f) : (((_t205) ? (5.421011e-20f) : (1.0f)))) * ((((_t244) ? (_t243 - 2.0f) : (_t243)) >= 1.0f) ? (_t247 * ((_t212) ? (0.5f) : (2.0f))) : (_t247));
+                                    const int _t162 = _t145 > 127.0f;
+                                    const int _t163 = _t145 < -64.0f;
+                                    const float _t169 = ((_t162) ? (_t145 - 1.0f) : (((_t163) ? (_t145 + 64.0f) : (_t145))));
+                                    const int _t170 = _t169 < 0.0f;
+                                    const float _t171 = fabsf(_t169);
+                                    const int _t172 = _t171 >= 64.0f;
+                                    const float _t175 = ((_t172) ? (1.0f * ((_t170) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+                                    const float _t177 = ((_t172) ? (_t171 - 64.0f) : (_t171));
+                                    const int _t178 = _t177 >= 32.0f;
+                                    const float _t181 = ((_t178) ? (_t175 * ((_t170) ? (2.3283064e-10f) : (4294967300.0f))) : (_t175));
+                                    const float _t183 = ((_t178) ? (_t177 - 32.0f) : (_t177));
+                                    const int _t184 = _t183 >= 16.0f;
+                                    const float _t187 = ((_t184) ? (_t181 * ((_t170) ? (1.5258789e-05f) : (65536.0f))) : (_t181));
+                                    const float _t189 = ((_t184) ? (_t183 - 16.0f) : (_t183));
+                                    const int _t190 = _t189 >= 8.0f;
+                                    const float _t193 = ((_t190) ? (_t187 * ((_t170) ? (0.00390625f) : (256.0f))) : (_t187));
+                                    const float _t195 = ((_t190) ? (_t189 - 8.0f) : (_t189));
+                                    const int _t196 = _t195 >= 4.0f;
+                                    const float _t199 = ((_t196) ? (_t193 * ((_t170) ? (0.0625f) : (16.0f))) : (_t193));
+                                    const float _t201 = ((_t196) ? (_t195 - 4.0f) : (_t195));
+                                    const int _t202 = _t201 >= 2.0f;
+                                    const float _t205 = ((_t202) ? (_t199 * ((_t170) ? (0.25f) : (4.0f))) : (_t199));
+                                    _t215 = (1.0f + _t160) * ((_t162) ? (2.0f) : (((_t163) ? (5.421011e-20f) : (1.0f)))) * ((((_t202) ? (_t201 - 2.0f) : (_t201)) >= 1.0f) ? (_t205 * ((_t170) ? (0.5f) : (2.0f))) : (_t205));
                                 }
-                                _t260 = _t257;
+                                _t218 = _t215;
                             }
-                            _t268 = _t260 - 1.0f;
+                            _t226 = _t218 - 1.0f;
                         }
-                        _t269 = _t268;
+                        _t227 = _t226;
                     }
-                    zem1 = _t269;
+                    zem1 = _t227;
                 }
-                const float _t272 = rho * root_h1;
-                const int _t322 = fabsf(_t272) <= 6432.411f;
+                const float _t230 = rho * root_h1;
+                const int _t280 = fabsf(_t230) <= 6432.411f;
                 float zsh1; /* sin(theta/2), theta = beta_i*Ts*rho */
-                if (_t322) {
-                    const float _t275 = _t272 * 0.63661975f + 12582912.0f - 12582912.0f;
-                    const float _t283 = _t272 - _t275 * 1.5708008f - _t275 * -4.4535846e-06f - _t275 * -8.706138e-10f - _t275 * 6.223372e-14f;
-                    const float _t284 = _t275 * 0.25f;
-                    const float _t286 = _t284 + 12582912.0f - 12582912.0f;
-                    const float _t291 = _t275 - ((_t286 > _t284) ? (_t286 - 1.0f) : (_t286)) * 4.0f;
-                    const float _t292 = _t283 * _t283;
-                    const float _t301 = 1.0f - _t292 * 0.5f + _t292 * _t292 * ((2.453775e-05f * _t292 - 0.0013888255f) * _t292 + 0.041666664f);
-                    const int _t313 = _t291 < 2.5f;
-                    float _t318;
-                    if (_t313) {
-                        const float _t310 = _t283 + _t283 * (_t292 * (((2.7237577e-06f * _t292 - 0.0001983999f) * _t292 + 0.008333332f) * _t292 - 0.16666667f));
-                        _t318 = ((_t291 < 1.5f) ? (((_t291 < 0.5f) ? (_t310) : (_t301))) : (-_t310));
+                if (_t280) {
+                    const float _t233 = _t230 * 0.63661975f + 12582912.0f - 12582912.0f;
+                    const float _t241 = _t230 - _t233 * 1.5708008f - _t233 * -4.4535846e-06f - _t233 * -8.706138e-10f - _t233 * 6.223372e-14f;
+                    const float _t242 = _t233 * 0.25f;
+                    const float _t244 = _t242 + 12582912.0f - 12582912.0f;
+                    const float _t249 = _t233 - ((_t244 > _t242) ? (_t244 - 1.0f) : (_t244)) * 4.0f;
+                    const float _t250 = _t241 * _t241;
+                    const float _t259 = 1.0f - _t250 * 0.5f + _t250 * _t250 * ((2.453775e-05f * _t250 - 0.0013888255f) * _t250 + 0.041666664f);
+                    const int _t271 = _t249 < 2.5f;
+                    float _t276;
+                    if (_t271) {
+                        const float _t268 = _t241 + _t241 * (_t250 * (((2.7237577e-06f * _t250 - 0.0001983999f) * _t250 + 0.008333332f) * _t250 - 0.16666667f));
+                        _t276 = ((_t249 < 1.5f) ? (((_t249 < 0.5f) ? (_t268) : (_t259))) : (-_t268));
                     } else {
-                        _t318 = -_t301;
+                        _t276 = -_t259;
                     }
-                    zsh1 = _t318;
+                    zsh1 = _t276;
                 } else {
-                    const float _t320 = 1.7014118e+38f * 1.7014118e+38f;
-                    zsh1 = _t320 - _t320;
+                    const float _t278 = 1.7014118e+38f * 1.7014118e+38f;
+                    zsh1 = _t278 - _t278;
                 }
                 const float zg1 = zsh1 * zsh1 * (4.0f * zem1 + 4.0f); /* 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta)) */
                 const float zb1 = zg1 - 2.0f * zem1; /* q coefficient of the pair: 2*(1 - m*cos(theta)) > 0 */
@@ -354,9 +440,9 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
             const float q2 = Phi[1][0] * y - Ts * xd_ddot + tmp4 - xd_dot;
             const float h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
             const float tmp5 = h * p->k2;
-            const int _t413 = delta > tmp5;
+            const int _t371 = delta > tmp5;
             float delta_in; /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
-            if (_t413) {
+            if (_t371) {
                 delta_in = tmp5;
             } else {
                 delta_in = ((delta < -tmp5) ? (-tmp5) : (delta));
@@ -366,212 +452,212 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
             const float tmp7 = 1.0f / p->k0;
             const float tmp8 = h * p->k1 + 1.0f;
             const float tmp9 = fabsf(r_be);
-            const float _t429 = (tmp9 - tmp5) / tmp8;
-            const float _t434 = tmp9 / (h * (p->k1 + p->k2 * tmp7) + 1.0f);
-            const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * ((_t429 < _t434) ? (_t434) : (((_t429 == _t429) ? (_t429) : (_t434)))); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
-            const float _t440 = tmp7 * z_0;
-            const float _t442 = fabsf(_t440);
-            const int _t509 = _t442 < 0.5625f;
+            const float _t387 = (tmp9 - tmp5) / tmp8;
+            const float _t392 = tmp9 / (h * (p->k1 + p->k2 * tmp7) + 1.0f);
+            const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * ((_t387 < _t392 || _t392 != _t392) ? (_t392) : (_t387)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
+            const float _t398 = tmp7 * z_0;
+            const float _t400 = fabsf(_t398);
+            const int _t467 = _t400 < 0.5625f;
             float tmp10;
-            if (_t509) {
-                const float _t443 = _t440 * _t440;
-                tmp10 = _t440 + _t440 * (_t443 * (((((0.0024788957f * _t443 - 0.0084929885f) * _t443 + 0.021810347f) * _t443 - 0.053963907f) * _t443 + 0.13333322f) * _t443 - 0.33333334f));
+            if (_t467) {
+                const float _t401 = _t398 * _t398;
+                tmp10 = _t398 + _t398 * (_t401 * (((((0.0024788957f * _t401 - 0.0084929885f) * _t401 + 0.021810347f) * _t401 - 0.053963907f) * _t401 + 0.13333322f) * _t401 - 0.33333334f));
             } else {
-                const int _t441 = _t440 < 0.0f;
-                const int _t510 = _t442 <= 9.357487f;
-                float _t511;
-                if (_t510) {
-                    const float _t457 = _t442 * 2.0f;
-                    const float _t460 = _t457 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t464 = _t457 - _t460 * 0.69311523f - _t460 * 3.1946183e-05f;
-                    const int _t477 = _t460 >= 16.0f;
-                    const float _t479 = ((_t477) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t481 = ((_t477) ? (_t460 - 16.0f) : (_t460));
-                    const int _t482 = _t481 >= 8.0f;
-                    const float _t484 = ((_t482) ? (_t479 * 256.0f) : (_t479));
-                    const float _t486 = ((_t482) ? (_t481 - 8.0f) : (_t481));
-                    const int _t487 = _t486 >= 4.0f;
-                    const float _t489 = ((_t487) ? (_t484 * 16.0f) : (_t484));
-                    const float _t491 = ((_t487) ? (_t486 - 4.0f) : (_t486));
-                    const int _t492 = _t491 >= 2.0f;
-                    const float _t494 = ((_t492) ? (_t489 * 4.0f) : (_t489));
-                    const float _t503 = 1.0f - 2.0f / ((1.0f + (_t464 + _t464 * _t464 * ((((0.0013926927f * _t464 + 0.008363774f) * _t464 + 0.04166655f) * _t464 + 0.16666573f) * _t464 + 0.5f))) * ((((_t492) ? (_t491 - 2.0f) : (_t491)) >= 1.0f) ? (_t494 * 2.0f) : (_t494)) + 1.0f);
-                    _t511 = ((_t441) ? (-_t503) : (_t503));
+                const int _t399 = _t398 < 0.0f;
+                const int _t468 = _t400 <= 9.357487f;
+                float _t469;
+                if (_t468) {
+                    const float _t415 = _t400 * 2.0f;
+                    const float _t418 = _t415 * 1.442695f + 12582912.0f - 12582912.0f;
+                    const float _t422 = _t415 - _t418 * 0.69311523f - _t418 * 3.1946183e-05f;
+                    const int _t435 = _t418 >= 16.0f;
+                    const float _t437 = ((_t435) ? (1.0f * 65536.0f) : (1.0f));
+                    const float _t439 = ((_t435) ? (_t418 - 16.0f) : (_t418));
+                    const int _t440 = _t439 >= 8.0f;
+                    const float _t442 = ((_t440) ? (_t437 * 256.0f) : (_t437));
+                    const float _t444 = ((_t440) ? (_t439 - 8.0f) : (_t439));
+                    const int _t445 = _t444 >= 4.0f;
+                    const float _t447 = ((_t445) ? (_t442 * 16.0f) : (_t442));
+                    const float _t449 = ((_t445) ? (_t444 - 4.0f) : (_t444));
+                    const int _t450 = _t449 >= 2.0f;
+                    const float _t452 = ((_t450) ? (_t447 * 4.0f) : (_t447));
+                    const float _t461 = 1.0f - 2.0f / ((1.0f + (_t422 + _t422 * _t422 * ((((0.0013926927f * _t422 + 0.008363774f) * _t422 + 0.04166655f) * _t422 + 0.16666573f) * _t422 + 0.5f))) * ((((_t450) ? (_t449 - 2.0f) : (_t449)) >= 1.0f) ? (_t452 * 2.0f) : (_t452)) + 1.0f);
+                    _t469 = ((_t399) ? (-_t461) : (_t461));
                 } else {
-                    _t511 = ((_t442 > 9.357487f) ? (((_t441) ? (-1.0f) : (1.0f))) : (_t442));
+                    _t469 = ((_t400 > 9.357487f) ? (((_t399) ? (-1.0f) : (1.0f))) : (_t400));
                 }
-                tmp10 = _t511;
+                tmp10 = _t469;
             }
             const float tmp11 = tmp5 * tmp7;
             const float z_1 = z_0 - (h * p->k2 * tmp10 - tmp6 + tmp8 * z_0) / (tmp11 * (1.0f - tmp10 * tmp10) + tmp8); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t525 = tmp7 * z_1;
-            const float _t527 = fabsf(_t525);
-            const int _t594 = _t527 < 0.5625f;
+            const float _t483 = tmp7 * z_1;
+            const float _t485 = fabsf(_t483);
+            const int _t552 = _t485 < 0.5625f;
             float tmp12;
-            if (_t594) {
-                const float _t528 = _t525 * _t525;
-                tmp12 = _t525 + _t525 * (_t528 * (((((0.0024788957f * _t528 - 0.0084929885f) * _t528 + 0.021810347f) * _t528 - 0.053963907f) * _t528 + 0.13333322f) * _t528 - 0.33333334f));
+            if (_t552) {
+                const float _t486 = _t483 * _t483;
+                tmp12 = _t483 + _t483 * (_t486 * (((((0.0024788957f * _t486 - 0.0084929885f) * _t486 + 0.021810347f) * _t486 - 0.053963907f) * _t486 + 0.13333322f) * _t486 - 0.33333334f));
             } else {
-                const int _t526 = _t525 < 0.0f;
-                const int _t595 = _t527 <= 9.357487f;
-                float _t596;
-                if (_t595) {
-                    const float _t542 = _t527 * 2.0f;
-                    const float _t545 = _t542 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t549 = _t542 - _t545 * 0.69311523f - _t545 * 3.1946183e-05f;
-                    const int _t562 = _t545 >= 16.0f;
-                    const float _t564 = ((_t562) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t566 = ((_t562) ? (_t545 - 16.0f) : (_t545));
-                    const int _t567 = _t566 >= 8.0f;
-                    const float _t569 = ((_t567) ? (_t564 * 256.0f) : (_t564));
-                    const float _t571 = ((_t567) ? (_t566 - 8.0f) : (_t566));
-                    const int _t572 = _t571 >= 4.0f;
-                    const float _t574 = ((_t572) ? (_t569 * 16.0f) : (_t569));
-                    const float _t576 = ((_t572) ? (_t571 - 4.0f) : (_t571));
-                    const int _t577 = _t576 >= 2.0f;
-                    const float _t579 = ((_t577) ? (_t574 * 4.0f) : (_t574));
-                    const float _t588 = 1.0f - 2.0f / ((1.0f + (_t549 + _t549 * _t549 * ((((0.0013926927f * _t549 + 0.008363774f) * _t549 + 0.04166655f) * _t549 + 0.16666573f) * _t549 + 0.5f))) * ((((_t577) ? (_t576 - 2.0f) : (_t576)) >= 1.0f) ? (_t579 * 2.0f) : (_t579)) + 1.0f);
-                    _t596 = ((_t526) ? (-_t588) : (_t588));
+                const int _t484 = _t483 < 0.0f;
+                const int _t553 = _t485 <= 9.357487f;
+                float _t554;
+                if (_t553) {
+                    const float _t500 = _t485 * 2.0f;
+                    const float _t503 = _t500 * 1.442695f + 12582912.0f - 12582912.0f;
+                    const float _t507 = _t500 - _t503 * 0.69311523f - _t503 * 3.1946183e-05f;
+                    const int _t520 = _t503 >= 16.0f;
+                    const float _t522 = ((_t520) ? (1.0f * 65536.0f) : (1.0f));
+                    const float _t524 = ((_t520) ? (_t503 - 16.0f) : (_t503));
+                    const int _t525 = _t524 >= 8.0f;
+                    const float _t527 = ((_t525) ? (_t522 * 256.0f) : (_t522));
+                    const float _t529 = ((_t525) ? (_t524 - 8.0f) : (_t524));
+                    const int _t530 = _t529 >= 4.0f;
+                    const float _t532 = ((_t530) ? (_t527 * 16.0f) : (_t527));
+                    const float _t534 = ((_t530) ? (_t529 - 4.0f) : (_t529));
+                    const int _t535 = _t534 >= 2.0f;
+                    const float _t537 = ((_t535) ? (_t532 * 4.0f) : (_t532));
+                    const float _t546 = 1.0f - 2.0f / ((1.0f + (_t507 + _t507 * _t507 * ((((0.0013926927f * _t507 + 0.008363774f) * _t507 + 0.04166655f) * _t507 + 0.16666573f) * _t507 + 0.5f))) * ((((_t535) ? (_t534 - 2.0f) : (_t534)) >= 1.0f) ? (_t537 * 2.0f) : (_t537)) + 1.0f);
+                    _t554 = ((_t484) ? (-_t546) : (_t546));
                 } else {
-                    _t596 = ((_t527 > 9.357487f) ? (((_t526) ? (-1.0f) : (1.0f))) : (_t527));
+                    _t554 = ((_t485 > 9.357487f) ? (((_t484) ? (-1.0f) : (1.0f))) : (_t485));
                 }
-                tmp12 = _t596;
+                tmp12 = _t554;
             }
             const float z_2 = z_1 - (h * p->k2 * tmp12 - tmp6 + tmp8 * z_1) / (tmp11 * (1.0f - tmp12 * tmp12) + tmp8); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t609 = tmp7 * z_2;
-            const float _t611 = fabsf(_t609);
-            const int _t678 = _t611 < 0.5625f;
+            const float _t567 = tmp7 * z_2;
+            const float _t569 = fabsf(_t567);
+            const int _t636 = _t569 < 0.5625f;
             float tmp13;
-            if (_t678) {
-                const float _t612 = _t609 * _t609;
-                tmp13 = _t609 + _t609 * (_t612 * (((((0.0024788957f * _t612 - 0.0084929885f) * _t612 + 0.021810347f) * _t612 - 0.053963907f) * _t612 + 0.13333322f) * _t612 - 0.33333334f));
+            if (_t636) {
+                const float _t570 = _t567 * _t567;
+                tmp13 = _t567 + _t567 * (_t570 * (((((0.0024788957f * _t570 - 0.0084929885f) * _t570 + 0.021810347f) * _t570 - 0.053963907f) * _t570 + 0.13333322f) * _t570 - 0.33333334f));
             } else {
-                const int _t610 = _t609 < 0.0f;
-                const int _t679 = _t611 <= 9.357487f;
-                float _t680;
-                if (_t679) {
-                    const float _t626 = _t611 * 2.0f;
-                    const float _t629 = _t626 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t633 = _t626 - _t629 * 0.69311523f - _t629 * 3.1946183e-05f;
-                    const int _t646 = _t629 >= 16.0f;
-                    const float _t648 = ((_t646) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t650 = ((_t646) ? (_t629 - 16.0f) : (_t629));
-                    const int _t651 = _t650 >= 8.0f;
-                    const float _t653 = ((_t651) ? (_t648 * 256.0f) : (_t648));
-                    const float _t655 = ((_t651) ? (_t650 - 8.0f) : (_t650));
-                    const int _t656 = _t655 >= 4.0f;
-                    const float _t658 = ((_t656) ? (_t653 * 16.0f) : (_t653));
-                    const float _t660 = ((_t656) ? (_t655 - 4.0f) : (_t655));
-                    const int _t661 = _t660 >= 2.0f;
-                    const float _t663 = ((_t661) ? (_t658 * 4.0f) : (_t658));
-                    const float _t672 = 1.0f - 2.0f / ((1.0f + (_t633 + _t633 * _t633 * ((((0.0013926927f * _t633 + 0.008363774f) * _t633 + 0.04166655f) * _t633 + 0.16666573f) * _t633 + 0.5f))) * ((((_t661) ? (_t660 - 2.0f) : (_t660)) >= 1.0f) ? (_t663 * 2.0f) : (_t663)) + 1.0f);
-                    _t680 = ((_t610) ? (-_t672) : (_t672));
+                const int _t568 = _t567 < 0.0f;
+                const int _t637 = _t569 <= 9.357487f;
+                float _t638;
+                if (_t637) {
+                    const float _t584 = _t569 * 2.0f;
+                    const float _t587 = _t584 * 1.442695f + 12582912.0f - 12582912.0f;
+                    const float _t591 = _t584 - _t587 * 0.69311523f - _t587 * 3.1946183e-05f;
+                    const int _t604 = _t587 >= 16.0f;
+                    const float _t606 = ((_t604) ? (1.0f * 65536.0f) : (1.0f));
+                    const float _t608 = ((_t604) ? (_t587 - 16.0f) : (_t587));
+                    const int _t609 = _t608 >= 8.0f;
+                    const float _t611 = ((_t609) ? (_t606 * 256.0f) : (_t606));
+                    const float _t613 = ((_t609) ? (_t608 - 8.0f) : (_t608));
+                    const int _t614 = _t613 >= 4.0f;
+                    const float _t616 = ((_t614) ? (_t611 * 16.0f) : (_t611));
+                    const float _t618 = ((_t614) ? (_t613 - 4.0f) : (_t613));
+                    const int _t619 = _t618 >= 2.0f;
+                    const float _t621 = ((_t619) ? (_t616 * 4.0f) : (_t616));
+                    const float _t630 = 1.0f - 2.0f / ((1.0f + (_t591 + _t591 * _t591 * ((((0.0013926927f * _t591 + 0.008363774f) * _t591 + 0.04166655f) * _t591 + 0.16666573f) * _t591 + 0.5f))) * ((((_t619) ? (_t618 - 2.0f) : (_t618)) >= 1.0f) ? (_t621 * 2.0f) : (_t621)) + 1.0f);
+                    _t638 = ((_t568) ? (-_t630) : (_t630));
                 } else {
-                    _t680 = ((_t611 > 9.357487f) ? (((_t610) ? (-1.0f) : (1.0f))) : (_t611));
+                    _t638 = ((_t569 > 9.357487f) ? (((_t568) ? (-1.0f) : (1.0f))) : (_t569));
                 }
-                tmp13 = _t680;
+                tmp13 = _t638;
             }
             const float z_3 = z_2 - (h * p->k2 * tmp13 - tmp6 + tmp8 * z_2) / (tmp11 * (1.0f - tmp13 * tmp13) + tmp8); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t693 = tmp7 * z_3;
-            const float _t695 = fabsf(_t693);
-            const int _t762 = _t695 < 0.5625f;
+            const float _t651 = tmp7 * z_3;
+            const float _t653 = fabsf(_t651);
+            const int _t720 = _t653 < 0.5625f;
             float tmp14;
-            if (_t762) {
-                const float _t696 = _t693 * _t693;
-                tmp14 = _t693 + _t693 * (_t696 * (((((0.0024788957f * _t696 - 0.0084929885f) * _t696 + 0.021810347f) * _t696 - 0.053963907f) * _t696 + 0.13333322f) * _t696 - 0.33333334f));
+            if (_t720) {
+                const float _t654 = _t651 * _t651;
+                tmp14 = _t651 + _t651 * (_t654 * (((((0.0024788957f * _t654 - 0.0084929885f) * _t654 + 0.021810347f) * _t654 - 0.053963907f) * _t654 + 0.13333322f) * _t654 - 0.33333334f));
             } else {
-                const int _t694 = _t693 < 0.0f;
-                const int _t763 = _t695 <= 9.357487f;
-                float _t764;
-                if (_t763) {
-                    const float _t710 = _t695 * 2.0f;
-                    const float _t713 = _t710 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t717 = _t710 - _t713 * 0.69311523f - _t713 * 3.1946183e-05f;
-                    const int _t730 = _t713 >= 16.0f;
-                    const float _t732 = ((_t730) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t734 = ((_t730) ? (_t713 - 16.0f) : (_t713));
-                    const int _t735 = _t734 >= 8.0f;
-                    const float _t737 = ((_t735) ? (_t732 * 256.0f) : (_t732));
-                    const float _t739 = ((_t735) ? (_t734 - 8.0f) : (_t734));
-                    const int _t740 = _t739 >= 4.0f;
-                    const float _t742 = ((_t740) ? (_t737 * 16.0f) : (_t737));
-                    const float _t744 = ((_t740) ? (_t739 - 4.0f) : (_t739));
-                    const int _t745 = _t744 >= 2.0f;
-                    const float _t747 = ((_t745) ? (_t742 * 4.0f) : (_t742));
-                    const float _t756 = 1.0f - 2.0f / ((1.0f + (_t717 + _t717 * _t717 * ((((0.0013926927f * _t717 + 0.008363774f) * _t717 + 0.04166655f) * _t717 + 0.16666573f) * _t717 + 0.5f))) * ((((_t745) ? (_t744 - 2.0f) : (_t744)) >= 1.0f) ? (_t747 * 2.0f) : (_t747)) + 1.0f);
-                    _t764 = ((_t694) ? (-_t756) : (_t756));
+                const int _t652 = _t651 < 0.0f;
+                const int _t721 = _t653 <= 9.357487f;
+                float _t722;
+                if (_t721) {
+                    const float _t668 = _t653 * 2.0f;
+                    const float _t671 = _t668 * 1.442695f + 12582912.0f - 12582912.0f;
+                    const float _t675 = _t668 - _t671 * 0.69311523f - _t671 * 3.1946183e-05f;
+                    const int _t688 = _t671 >= 16.0f;
+                    const float _t690 = ((_t688) ? (1.0f * 65536.0f) : (1.0f));
+                    const float _t692 = ((_t688) ? (_t671 - 16.0f) : (_t671));
+                    const int _t693 = _t692 >= 8.0f;
+                    const float _t695 = ((_t693) ? (_t690 * 256.0f) : (_t690));
+                    const float _t697 = ((_t693) ? (_t692 - 8.0f) : (_t692));
+                    const int _t698 = _t697 >= 4.0f;
+                    const float _t700 = ((_t698) ? (_t695 * 16.0f) : (_t695));
+                    const float _t702 = ((_t698) ? (_t697 - 4.0f) : (_t697));
+                    const int _t703 = _t702 >= 2.0f;
+                    const float _t705 = ((_t703) ? (_t700 * 4.0f) : (_t700));
+                    const float _t714 = 1.0f - 2.0f / ((1.0f + (_t675 + _t675 * _t675 * ((((0.0013926927f * _t675 + 0.008363774f) * _t675 + 0.04166655f) * _t675 + 0.16666573f) * _t675 + 0.5f))) * ((((_t703) ? (_t702 - 2.0f) : (_t702)) >= 1.0f) ? (_t705 * 2.0f) : (_t705)) + 1.0f);
+                    _t722 = ((_t652) ? (-_t714) : (_t714));
                 } else {
-                    _t764 = ((_t695 > 9.357487f) ? (((_t694) ? (-1.0f) : (1.0f))) : (_t695));
+                    _t722 = ((_t653 > 9.357487f) ? (((_t652) ? (-1.0f) : (1.0f))) : (_t653));
                 }
-                tmp14 = _t764;
+                tmp14 = _t722;
             }
             const float z_4 = z_3 - (h * p->k2 * tmp14 - tmp6 + tmp8 * z_3) / (tmp11 * (1.0f - tmp14 * tmp14) + tmp8); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t777 = tmp7 * z_4;
-            const float _t779 = fabsf(_t777);
-            const int _t846 = _t779 < 0.5625f;
+            const float _t735 = tmp7 * z_4;
+            const float _t737 = fabsf(_t735);
+            const int _t804 = _t737 < 0.5625f;
             float tmp15;
-            if (_t846) {
-                const float _t780 = _t777 * _t777;
-                tmp15 = _t777 + _t777 * (_t780 * (((((0.0024788957f * _t780 - 0.0084929885f) * _t780 + 0.021810347f) * _t780 - 0.053963907f) * _t780 + 0.13333322f) * _t780 - 0.33333334f));
+            if (_t804) {
+                const float _t738 = _t735 * _t735;
+                tmp15 = _t735 + _t735 * (_t738 * (((((0.0024788957f * _t738 - 0.0084929885f) * _t738 + 0.021810347f) * _t738 - 0.053963907f) * _t738 + 0.13333322f) * _t738 - 0.33333334f));
             } else {
-                const int _t778 = _t777 < 0.0f;
-                const int _t847 = _t779 <= 9.357487f;
-                float _t848;
-                if (_t847) {
-                    const float _t794 = _t779 * 2.0f;
-                    const float _t797 = _t794 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t801 = _t794 - _t797 * 0.69311523f - _t797 * 3.1946183e-05f;
-                    const int _t814 = _t797 >= 16.0f;
-                    const float _t816 = ((_t814) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t818 = ((_t814) ? (_t797 - 16.0f) : (_t797));
-                    const int _t819 = _t818 >= 8.0f;
-                    const float _t821 = ((_t819) ? (_t816 * 256.0f) : (_t816));
-                    const float _t823 = ((_t819) ? (_t818 - 8.0f) : (_t818));
-                    const int _t824 = _t823 >= 4.0f;
-                    const float _t826 = ((_t824) ? (_t821 * 16.0f) : (_t821));
-                    const float _t828 = ((_t824) ? (_t823 - 4.0f) : (_t823));
-                    const int _t829 = _t828 >= 2.0f;
-                    const float _t831 = ((_t829) ? (_t826 * 4.0f) : (_t826));
-                    const float _t840 = 1.0f - 2.0f / ((1.0f + (_t801 + _t801 * _t801 * ((((0.0013926927f * _t801 + 0.008363774f) * _t801 + 0.04166655f) * _t801 + 0.16666573f) * _t801 + 0.5f))) * ((((_t829) ? (_t828 - 2.0f) : (_t828)) >= 1.0f) ? (_t831 * 2.0f) : (_t831)) + 1.0f);
-                    _t848 = ((_t778) ? (-_t840) : (_t840));
+                const int _t736 = _t735 < 0.0f;
+                const int _t805 = _t737 <= 9.357487f;
+                float _t806;
+                if (_t805) {
+                    const float _t752 = _t737 * 2.0f;
+                    const float _t755 = _t752 * 1.442695f + 12582912.0f - 12582912.0f;
+                    const float _t759 = _t752 - _t755 * 0.69311523f - _t755 * 3.1946183e-05f;
+                    const int _t772 = _t755 >= 16.0f;
+                    const float _t774 = ((_t772) ? (1.0f * 65536.0f) : (1.0f));
+                    const float _t776 = ((_t772) ? (_t755 - 16.0f) : (_t755));
+                    const int _t777 = _t776 >= 8.0f;
+                    const float _t779 = ((_t777) ? (_t774 * 256.0f) : (_t774));
+                    const float _t781 = ((_t777) ? (_t776 - 8.0f) : (_t776));
+                    const int _t782 = _t781 >= 4.0f;
+                    const float _t784 = ((_t782) ? (_t779 * 16.0f) : (_t779));
+                    const float _t786 = ((_t782) ? (_t781 - 4.0f) : (_t781));
+                    const int _t787 = _t786 >= 2.0f;
+                    const float _t789 = ((_t787) ? (_t784 * 4.0f) : (_t784));
+                    const float _t798 = 1.0f - 2.0f / ((1.0f + (_t759 + _t759 * _t759 * ((((0.0013926927f * _t759 + 0.008363774f) * _t759 + 0.04166655f) * _t759 + 0.16666573f) * _t759 + 0.5f))) * ((((_t787) ? (_t786 - 2.0f) : (_t786)) >= 1.0f) ? (_t789 * 2.0f) : (_t789)) + 1.0f);
+                    _t806 = ((_t736) ? (-_t798) : (_t798));
                 } else {
-                    _t848 = ((_t779 > 9.357487f) ? (((_t778) ? (-1.0f) : (1.0f))) : (_t779));
+                    _t806 = ((_t737 > 9.357487f) ? (((_t736) ? (-1.0f) : (1.0f))) : (_t737));
                 }
-                tmp15 = _t848;
+                tmp15 = _t806;
             }
             const float z_5 = z_4 - (h * p->k2 * tmp15 - tmp6 + tmp8 * z_4) / (tmp11 * (1.0f - tmp15 * tmp15) + tmp8); /* Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t861 = tmp7 * z_5;
-            const float _t863 = fabsf(_t861);
-            const int _t930 = _t863 < 0.5625f;
+            const float _t819 = tmp7 * z_5;
+            const float _t821 = fabsf(_t819);
+            const int _t888 = _t821 < 0.5625f;
             float tmp16;
-            if (_t930) {
-                const float _t864 = _t861 * _t861;
-                tmp16 = _t861 + _t861 * (_t864 * (((((0.0024788957f * _t864 - 0.0084929885f) * _t864 + 0.021810347f) * _t864 - 0.053963907f) * _t864 + 0.13333322f) * _t864 - 0.33333334f));
+            if (_t888) {
+                const float _t822 = _t819 * _t819;
+                tmp16 = _t819 + _t819 * (_t822 * (((((0.0024788957f * _t822 - 0.0084929885f) * _t822 + 0.021810347f) * _t822 - 0.053963907f) * _t822 + 0.13333322f) * _t822 - 0.33333334f));
             } else {
-                const int _t862 = _t861 < 0.0f;
-                const int _t931 = _t863 <= 9.357487f;
-                float _t932;
-                if (_t931) {
-                    const float _t878 = _t863 * 2.0f;
-                    const float _t881 = _t878 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t885 = _t878 - _t881 * 0.69311523f - _t881 * 3.1946183e-05f;
-                    const int _t898 = _t881 >= 16.0f;
-                    const float _t900 = ((_t898) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t902 = ((_t898) ? (_t881 - 16.0f) : (_t881));
-                    const int _t903 = _t902 >= 8.0f;
-                    const float _t905 = ((_t903) ? (_t900 * 256.0f) : (_t900));
-                    const float _t907 = ((_t903) ? (_t902 - 8.0f) : (_t902));
-                    const int _t908 = _t907 >= 4.0f;
-                    const float _t910 = ((_t908) ? (_t905 * 16.0f) : (_t905));
-                    const float _t912 = ((_t908) ? (_t907 - 4.0f) : (_t907));
-                    const int _t913 = _t912 >= 2.0f;
-                    const float _t915 = ((_t913) ? (_t910 * 4.0f) : (_t910));
-                    const float _t924 = 1.0f - 2.0f / ((1.0f + (_t885 + _t885 * _t885 * ((((0.0013926927f * _t885 + 0.008363774f) * _t885 + 0.04166655f) * _t885 + 0.16666573f) * _t885 + 0.5f))) * ((((_t913) ? (_t912 - 2.0f) : (_t912)) >= 1.0f) ? (_t915 * 2.0f) : (_t915)) + 1.0f);
-                    _t932 = ((_t862) ? (-_t924) : (_t924));
+                const int _t820 = _t819 < 0.0f;
+                const int _t889 = _t821 <= 9.357487f;
+                float _t890;
+                if (_t889) {
+                    const float _t836 = _t821 * 2.0f;
+                    const float _t839 = _t836 * 1.442695f + 12582912.0f - 12582912.0f;
+                    const float _t843 = _t836 - _t839 * 0.69311523f - _t839 * 3.1946183e-05f;
+                    const int _t856 = _t839 >= 16.0f;
+                    const float _t858 = ((_t856) ? (1.0f * 65536.0f) : (1.0f));
+                    const float _t860 = ((_t856) ? (_t839 - 16.0f) : (_t839));
+                    const int _t861 = _t860 >= 8.0f;
+                    const float _t863 = ((_t861) ? (_t858 * 256.0f) : (_t858));
+                    const float _t865 = ((_t861) ? (_t860 - 8.0f) : (_t860));
+                    const int _t866 = _t865 >= 4.0f;
+                    const float _t868 = ((_t866) ? (_t863 * 16.0f) : (_t863));
+                    const float _t870 = ((_t866) ? (_t865 - 4.0f) : (_t865));
+                    const int _t871 = _t870 >= 2.0f;
+                    const float _t873 = ((_t871) ? (_t868 * 4.0f) : (_t868));
+                    const float _t882 = 1.0f - 2.0f / ((1.0f + (_t843 + _t843 * _t843 * ((((0.0013926927f * _t843 + 0.008363774f) * _t843 + 0.04166655f) * _t843 + 0.16666573f) * _t843 + 0.5f))) * ((((_t871) ? (_t870 - 2.0f) : (_t870)) >= 1.0f) ? (_t873 * 2.0f) : (_t873)) + 1.0f);
+                    _t890 = ((_t820) ? (-_t882) : (_t882));
                 } else {
-                    _t932 = ((_t863 > 9.357487f) ? (((_t862) ? (-1.0f) : (1.0f))) : (_t863));
+                    _t890 = ((_t821 > 9.357487f) ? (((_t820) ? (-1.0f) : (1.0f))) : (_t821));
                 }
-                tmp16 = _t932;
+                tmp16 = _t890;
             }
             const float z_6 = z_5 - (h * p->k2 * tmp16 - tmp6 + tmp8 * z_5) / (tmp11 * (1.0f - tmp16 * tmp16) + tmp8); /* Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
             const float s_target = z_6 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */

@@ -188,6 +188,22 @@ class State:
     gain_L2: float = 0.0  # [1/s] cached observer gain L2(gain_rho)
     gain_L3: float = 0.0  # [1/s^2] cached observer gain L3(gain_rho)
     s_pred: float = 0.0  # [um/s^2 (scaled)] s the last sample predicted for this sample (its error emulates d~ in (28))
+    seen_rho0: float = 0.0  # [-] rho0 as the last parameter check saw it (NaN: none yet)
+    seen_mu1: float = 0.0  # [s] mu1 as the last parameter check saw it (NaN: none yet)
+    seen_T1: float = 0.0  # [s] T1 as the last parameter check saw it (NaN: none yet)
+    seen_c1: float = 0.0  # [1/s] c1 as the last parameter check saw it (NaN: none yet)
+    seen_c2: float = 0.0  # [-] c2 as the last parameter check saw it (NaN: none yet)
+    seen_k0: float = 0.0  # [um/s^2] k0 as the last parameter check saw it (NaN: none yet)
+    seen_k1: float = 0.0  # [-] k1 as the last parameter check saw it (NaN: none yet)
+    seen_k2: float = 0.0  # [um/s^2] k2 as the last parameter check saw it (NaN: none yet)
+    seen_mu2: float = 0.0  # [s] mu2 as the last parameter check saw it (NaN: none yet)
+    seen_T2: float = 0.0  # [s] T2 as the last parameter check saw it (NaN: none yet)
+    seen_u_min: float = 0.0  # [V] u_min as the last parameter check saw it (NaN: none yet)
+    seen_u_max: float = 0.0  # [V] u_max as the last parameter check saw it (NaN: none yet)
+    seen_y_abs_max: float = 0.0  # [um] y_abs_max as the last parameter check saw it (NaN: none yet)
+    seen_v_abs_max: float = 0.0  # [um/s] v_abs_max as the last parameter check saw it (NaN: none yet)
+    seen_a_abs_max: float = 0.0  # [um/s^2] a_abs_max as the last parameter check saw it (NaN: none yet)
+    seen_ok: int = 0  # [-] 1 if those values passed the step's parameter check, else 0
 
 
 @dataclass
@@ -296,13 +312,29 @@ def init(st, p):
         st.xh1 = _f(p.xh1_0)
         st.xh2 = _f(p.xh2_0)
         st.xh3 = _f(p.dhat_0)
-        _t104 = (_f(p.u_min) if 0.0 < _f(p.u_min) else (0.0 if 0.0 == 0.0 else _f(p.u_min)))
-        st.u_prev = (_t104 if _t104 < _f(p.u_max) else (_f(p.u_max) if _f(p.u_max) == _f(p.u_max) else _t104))
+        _t104 = (_f(p.u_min) if 0.0 < _f(p.u_min) or _f(p.u_min) != _f(p.u_min) else 0.0)
+        st.u_prev = (_t104 if _t104 < _f(p.u_max) or _t104 != _t104 else _f(p.u_max))
         st.gain_rho = 0.0
         st.gain_L1 = 0.0
         st.gain_L2 = 0.0
         st.gain_L3 = 0.0
         st.s_pred = 0.0
+        st.seen_rho0 = math.nan
+        st.seen_mu1 = math.nan
+        st.seen_T1 = math.nan
+        st.seen_c1 = math.nan
+        st.seen_c2 = math.nan
+        st.seen_k0 = math.nan
+        st.seen_k1 = math.nan
+        st.seen_k2 = math.nan
+        st.seen_mu2 = math.nan
+        st.seen_T2 = math.nan
+        st.seen_u_min = math.nan
+        st.seen_u_max = math.nan
+        st.seen_y_abs_max = math.nan
+        st.seen_v_abs_max = math.nan
+        st.seen_a_abs_max = math.nan
+        st.seen_ok = 0
     else:
         st.xh1 = 0.0
         st.xh2 = 0.0
@@ -313,9 +345,59 @@ def init(st, p):
         st.gain_L2 = 0.0
         st.gain_L3 = 0.0
         st.s_pred = 0.0
+        st.seen_rho0 = math.nan
+        st.seen_mu1 = math.nan
+        st.seen_T1 = math.nan
+        st.seen_c1 = math.nan
+        st.seen_c2 = math.nan
+        st.seen_k0 = math.nan
+        st.seen_k1 = math.nan
+        st.seen_k2 = math.nan
+        st.seen_mu2 = math.nan
+        st.seen_T2 = math.nan
+        st.seen_u_min = math.nan
+        st.seen_u_max = math.nan
+        st.seen_y_abs_max = math.nan
+        st.seen_v_abs_max = math.nan
+        st.seen_a_abs_max = math.nan
+        st.seen_ok = 0
         status = BAD_PARAMS
     st.tick = 0
     return status
+
+
+_BITS = struct.Struct("<f")
+
+
+def _same_bits(a, b):
+    """a and b have the same bits, as C's memcmp of the two floats sees them."""
+    return _BITS.pack(_f(a)) == _BITS.pack(_f(b))
+
+
+def _recheck_params(st, p):
+    """The step's parameter check, run only when p differs bit for bit from the values it last
+    saw (st.seen_*): stores them and the verdict (st.seen_ok), returns the verdict."""
+    params_ok = _f(p.rho0) >= 1.0000000031710769e-30 and _f(p.rho0) <= 1.0000000150474662e+30 and (_f(p.mu1) >= 1.0000000031710769e-30 and _f(p.mu1) < 1.0) and (_f(p.T1) >= 9.999999747378752e-05 and _f(p.T1) <= 429496.71875) and (_f(p.c1) >= 1.0000000031710769e-30 and _f(p.c1) <= 1.0000000150474662e+30) and (_f(p.c2) >= 1.0000000031710769e-30 and _f(p.c2) <= 1.0000000150474662e+30) and (_f(p.k0) >= 1.0000000031710769e-30 and _f(p.k0) <= 1.0000000150474662e+30) and (_f(p.k1) >= 1.0000000031710769e-30 and _f(p.k1) <= 1.0000000150474662e+30) and (_f(p.k2) >= 1.0000000031710769e-30 and _f(p.k2) <= 1.0000000150474662e+30) and (_f(p.mu2) >= 1.0000000031710769e-30 and _f(p.mu2) < 1.0) and (_f(p.T2) >= 9.999999747378752e-05 and _f(p.T2) <= 429496.71875) and (_f(p.u_min) >= -1.0000000150474662e+30 and _f(p.u_min) <= 1.0000000150474662e+30 and (_f(p.u_min) == 0.0 or math.fabs(_f(p.u_min)) >= 1.0000000031710769e-30)) and (_f(p.u_max) >= -1.0000000150474662e+30 and _f(p.u_max) <= 1.0000000150474662e+30 and (_f(p.u_max) == 0.0 or math.fabs(_f(p.u_max)) >= 1.0000000031710769e-30)) and (_f(p.y_abs_max) >= 1.0000000031710769e-30 and _f(p.y_abs_max) <= 1.0000000150474662e+30) and (_f(p.v_abs_max) >= 1.0000000031710769e-30 and _f(p.v_abs_max) <= 1.0000000150474662e+30) and (_f(p.a_abs_max) >= 1.0000000031710769e-30 and _f(p.a_abs_max) <= 1.0000000150474662e+30) and _f(p.u_min) < _f(p.u_max) and _f(p.T1) < _f(p.T2)  # every parameter the step reads within its range (pt_codegen.lowering.paramcheck)
+    st.seen_rho0 = _f(p.rho0)
+    st.seen_mu1 = _f(p.mu1)
+    st.seen_T1 = _f(p.T1)
+    st.seen_c1 = _f(p.c1)
+    st.seen_c2 = _f(p.c2)
+    st.seen_k0 = _f(p.k0)
+    st.seen_k1 = _f(p.k1)
+    st.seen_k2 = _f(p.k2)
+    st.seen_mu2 = _f(p.mu2)
+    st.seen_T2 = _f(p.T2)
+    st.seen_u_min = _f(p.u_min)
+    st.seen_u_max = _f(p.u_max)
+    st.seen_y_abs_max = _f(p.y_abs_max)
+    st.seen_v_abs_max = _f(p.v_abs_max)
+    st.seen_a_abs_max = _f(p.a_abs_max)
+    if params_ok:
+        st.seen_ok = 1
+    else:
+        st.seen_ok = 0
+    return params_ok
 
 
 def step(st, p, inp, out):
@@ -333,7 +415,19 @@ def step(st, p, inp, out):
     tick = st.tick
     s_pred = _f(st.s_pred)
     t = _f(_div(_f(float(tick)), rate))  # time t_k = k/rate, correctly rounded: t_k = T exactly when T is on the sample grid
-    params_ok = _f(p.rho0) >= 1.0000000031710769e-30 and _f(p.rho0) <= 1.0000000150474662e+30 and (_f(p.mu1) >= 1.0000000031710769e-30 and _f(p.mu1) < 1.0) and (_f(p.T1) >= 9.999999747378752e-05 and _f(p.T1) <= 429496.71875) and (_f(p.c1) >= 1.0000000031710769e-30 and _f(p.c1) <= 1.0000000150474662e+30) and (_f(p.c2) >= 1.0000000031710769e-30 and _f(p.c2) <= 1.0000000150474662e+30) and (_f(p.k0) >= 1.0000000031710769e-30 and _f(p.k0) <= 1.0000000150474662e+30) and (_f(p.k1) >= 1.0000000031710769e-30 and _f(p.k1) <= 1.0000000150474662e+30) and (_f(p.k2) >= 1.0000000031710769e-30 and _f(p.k2) <= 1.0000000150474662e+30) and (_f(p.mu2) >= 1.0000000031710769e-30 and _f(p.mu2) < 1.0) and (_f(p.T2) >= 9.999999747378752e-05 and _f(p.T2) <= 429496.71875) and (_f(p.u_min) >= -1.0000000150474662e+30 and _f(p.u_min) <= 1.0000000150474662e+30 and (_f(p.u_min) == 0.0 or math.fabs(_f(p.u_min)) >= 1.0000000031710769e-30)) and (_f(p.u_max) >= -1.0000000150474662e+30 and _f(p.u_max) <= 1.0000000150474662e+30 and (_f(p.u_max) == 0.0 or math.fabs(_f(p.u_max)) >= 1.0000000031710769e-30)) and (_f(p.y_abs_max) >= 1.0000000031710769e-30 and _f(p.y_abs_max) <= 1.0000000150474662e+30) and (_f(p.v_abs_max) >= 1.0000000031710769e-30 and _f(p.v_abs_max) <= 1.0000000150474662e+30) and (_f(p.a_abs_max) >= 1.0000000031710769e-30 and _f(p.a_abs_max) <= 1.0000000150474662e+30) and _f(p.u_min) < _f(p.u_max) and _f(p.T1) < _f(p.T2)  # every parameter the step reads within its range (pt_codegen.lowering.paramcheck)
+    params_ok = None
+    if (_same_bits(_f(p.rho0), _f(st.seen_rho0)) and _same_bits(_f(p.mu1), _f(st.seen_mu1))
+            and _same_bits(_f(p.T1), _f(st.seen_T1)) and _same_bits(_f(p.c1), _f(st.seen_c1))
+            and _same_bits(_f(p.c2), _f(st.seen_c2)) and _same_bits(_f(p.k0), _f(st.seen_k0))
+            and _same_bits(_f(p.k1), _f(st.seen_k1)) and _same_bits(_f(p.k2), _f(st.seen_k2))
+            and _same_bits(_f(p.mu2), _f(st.seen_mu2)) and _same_bits(_f(p.T2), _f(st.seen_T2))
+            and _same_bits(_f(p.u_min), _f(st.seen_u_min)) and _same_bits(_f(p.u_max), _f(st.seen_u_max))
+            and _same_bits(_f(p.y_abs_max), _f(st.seen_y_abs_max))
+            and _same_bits(_f(p.v_abs_max), _f(st.seen_v_abs_max))
+            and _same_bits(_f(p.a_abs_max), _f(st.seen_a_abs_max))):  # p as the last check saw it, bit for bit: that check's verdict stands
+        params_ok = st.seen_ok != 0
+    else:
+        params_ok = _recheck_params(st, p)
     status = OK
     if params_ok:  # parameters out of range: nothing is computed from them
         if (math.fabs(y) <= _f(p.y_abs_max) and math.fabs(xd) <= _f(p.y_abs_max)
@@ -346,141 +440,141 @@ def step(st, p, inp, out):
                 L2 = _f(st.gain_L2)
                 L3 = _f(st.gain_L3)
             else:
-                _t95 = _f(rho * root_r1)
-                _t98 = _f(_f(_f(_t95 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-                _t102 = _f(_f(_t95 - _f(_t98 * 0.693115234375)) - _f(_t98 * 3.194618329871446e-05))
-                _t113 = _f(_t102 + _f(_f(_t102 * _t102) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t102) + 0.008363774046301842) * _t102) + 0.04166654869914055) * _t102) + 0.16666573286056519) * _t102) + 0.5)))
-                _t181 = _t98 == 0.0
-                _t182 = None
-                if _t181:
-                    _t182 = _t113
+                _t53 = _f(rho * root_r1)
+                _t56 = _f(_f(_f(_t53 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+                _t60 = _f(_f(_t53 - _f(_t56 * 0.693115234375)) - _f(_t56 * 3.194618329871446e-05))
+                _t71 = _f(_t60 + _f(_f(_t60 * _t60) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t60) + 0.008363774046301842) * _t60) + 0.04166654869914055) * _t60) + 0.16666573286056519) * _t60) + 0.5)))
+                _t139 = _t56 == 0.0
+                _t140 = None
+                if _t139:
+                    _t140 = _t71
                 else:
-                    _t172 = _t98 == 1.0
-                    _t180 = None
-                    if _t172:
-                        _t180 = _f(_f(_t113 * 2.0) + 1.0)
+                    _t130 = _t56 == 1.0
+                    _t138 = None
+                    if _t130:
+                        _t138 = _f(_f(_t71 * 2.0) + 1.0)
                     else:
-                        _t175 = _t98 == -1.0
-                        _t179 = None
-                        if _t175:
-                            _t179 = _f(_f(_t113 * 0.5) - 0.5)
+                        _t133 = _t56 == -1.0
+                        _t137 = None
+                        if _t133:
+                            _t137 = _f(_f(_t71 * 0.5) - 0.5)
                         else:
-                            _t169 = _t95 > 88.72283172607422
-                            _t171 = None
-                            if _t169:
-                                _t171 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
+                            _t127 = _t53 > 88.72283172607422
+                            _t129 = None
+                            if _t127:
+                                _t129 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
                             else:
-                                _t167 = _t95 < -103.97208404541016
-                                _t168 = None
-                                if _t167:
-                                    _t168 = 0.0
+                                _t125 = _t53 < -103.97208404541016
+                                _t126 = None
+                                if _t125:
+                                    _t126 = 0.0
                                 else:
-                                    _t115 = _t98 > 127.0
-                                    _t116 = _t98 < -64.0
-                                    _t122 = (_f(_t98 - 1.0) if _t115 else (_f(_t98 + 64.0) if _t116 else _t98))
-                                    _t123 = _t122 < 0.0
-                                    _t124 = math.fabs(_t122)
-                                    _t125 = _t124 >= 64.0
-                                    _t128 = (_f(1.0 * (5.421010862427522e-20 if _t123 else 1.8446744073709552e+19)) if _t125 else 1.0)
-                                    _t130 = (_f(_t124 - 64.0) if _t125 else _t124)
-                                    _t131 = _t130 >= 32.0
-                                    _t134 = (_f(_t128 * (2.3283064365386963e-10 if _t123 else 4294967296.0)) if _t131 else _t128)
-                                    _t136 = (_f(_t130 - 32.0) if _t131 else _t130)
-                                    _t137 = _t136 >= 16.0
-                                    _t140 = (_f(_t134 * (1.52587890625e-05 if _t123 else 65536.0)) if _t137 else _t134)
-                                    _t142 = (_f(_t136 - 16.0) if _t137 else _t136)
-                                    _t143 = _t142 >= 8.0
-                                    _t146 = (_f(_t140 * (0.00390625 if _t123 else 256.0)) if _t143 else _t140)
-                                    _t148 = (_f(_t142 - 8.0) if _t143 else _t142)
-                                    _t149 = _t148 >= 4.0
-                                    _t152 = (_f(_t146 * (0.0625 if _t123 else 16.0)) if _t149 else _t146)
-                                    _t154 = (_f(_t148 - 4.0) if _t149 else _t148)
-                                    _t155 = _t154 >= 2.0
-                                    _t158 = (_f(_t152 * (0.25 if _t123 else 4.0)) if _t155 else _t152)
-                                    _t168 = _f(_f(_f(1.0 + _t113) * (2.0 if _t115 else (5.421010862427522e-20 if _t116 else 1.0))) * (_f(_t158 * (0.5 if _t123 else 2.0)) if (_f(_t154 - 2.0) if _t155 else _t154) >= 1.0 else _t158))
-                                _t171 = _t168
-                            _t179 = _f(_t171 - 1.0)
-                        _t180 = _t179
-                    _t182 = _t180
-                zq1 = -_t182  # 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i
-                _t184 = _f(rho * root_a1)
-                _t187 = _f(_f(_f(_t184 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-                _t191 = _f(_f(_t184 - _f(_t187 * 0.693115234375)) - _f(_t187 * 3.194618329871446e-05))
-                _t202 = _f(_t191 + _f(_f(_t191 * _t191) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t191) + 0.008363774046301842) * _t191) + 0.04166654869914055) * _t191) + 0.16666573286056519) * _t191) + 0.5)))
-                _t270 = _t187 == 0.0
+                                    _t73 = _t56 > 127.0
+                                    _t74 = _t56 < -64.0
+                                    _t80 = (_f(_t56 - 1.0) if _t73 else (_f(_t56 + 64.0) if _t74 else _t56))
+                                    _t81 = _t80 < 0.0
+                                    _t82 = math.fabs(_t80)
+                                    _t83 = _t82 >= 64.0
+                                    _t86 = (_f(1.0 * (5.421010862427522e-20 if _t81 else 1.8446744073709552e+19)) if _t83 else 1.0)
+                                    _t88 = (_f(_t82 - 64.0) if _t83 else _t82)
+                                    _t89 = _t88 >= 32.0
+                                    _t92 = (_f(_t86 * (2.3283064365386963e-10 if _t81 else 4294967296.0)) if _t89 else _t86)
+                                    _t94 = (_f(_t88 - 32.0) if _t89 else _t88)
+                                    _t95 = _t94 >= 16.0
+                                    _t98 = (_f(_t92 * (1.52587890625e-05 if _t81 else 65536.0)) if _t95 else _t92)
+                                    _t100 = (_f(_t94 - 16.0) if _t95 else _t94)
+                                    _t101 = _t100 >= 8.0
+                                    _t104 = (_f(_t98 * (0.00390625 if _t81 else 256.0)) if _t101 else _t98)
+                                    _t106 = (_f(_t100 - 8.0) if _t101 else _t100)
+                                    _t107 = _t106 >= 4.0
+                                    _t110 = (_f(_t104 * (0.0625 if _t81 else 16.0)) if _t107 else _t104)
+                                    _t112 = (_f(_t106 - 4.0) if _t107 else _t106)
+                                    _t113 = _t112 >= 2.0
+                                    _t116 = (_f(_t110 * (0.25 if _t81 else 4.0)) if _t113 else _t110)
+                                    _t126 = _f(_f(_f(1.0 + _t71) * (2.0 if _t73 else (5.421010862427522e-20 if _t74 else 1.0))) * (_f(_t116 * (0.5 if _t81 else 2.0)) if (_f(_t112 - 2.0) if _t113 else _t112) >= 1.0 else _t116))
+                                _t129 = _t126
+                            _t137 = _f(_t129 - 1.0)
+                        _t138 = _t137
+                    _t140 = _t138
+                zq1 = -_t140  # 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i
+                _t142 = _f(rho * root_a1)
+                _t145 = _f(_f(_f(_t142 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+                _t149 = _f(_f(_t142 - _f(_t145 * 0.693115234375)) - _f(_t145 * 3.194618329871446e-05))
+                _t160 = _f(_t149 + _f(_f(_t149 * _t149) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t149) + 0.008363774046301842) * _t149) + 0.04166654869914055) * _t149) + 0.16666573286056519) * _t149) + 0.5)))
+                _t228 = _t145 == 0.0
                 zem1 = None  # m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta)
-                if _t270:
-                    zem1 = _t202
+                if _t228:
+                    zem1 = _t160
                 else:
-                    _t261 = _t187 == 1.0
-                    _t269 = None
-                    if _t261:
-                        _t269 = _f(_f(_t202 * 2.0) + 1.0)
+                    _t219 = _t145 == 1.0
+                    _t227 = None
+                    if _t219:
+                        _t227 = _f(_f(_t160 * 2.0) + 1.0)
                     else:
-                        _t264 = _t187 == -1.0
-                        _t268 = None
-                        if _t264:
-                            _t268 = _f(_f(_t202 * 0.5) - 0.5)
+                        _t222 = _t145 == -1.0
+                        _t226 = None
+                        if _t222:
+                            _t226 = _f(_f(_t160 * 0.5) - 0.5)
                         else:
-                            _t258 = _t184 > 88.72283172607422
-                            _t260 = None
-                            if _t258:
-                                _t260 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
+                            _t216 = _t142 > 88.72283172607422
+                            _t218 = None
+                            if _t216:
+                                _t218 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
                             else:
-                                _t256 = _t184 < -103.97208404541016
-                                _t257 = None
-                                if _t256:
-                                    _t257 = 0.0
+                                _t214 = _t142 < -103.97208404541016
+                                _t215 = None
+                                if _t214:
+                                    _t215 = 0.0
                                 else:
-                                    _t204 = _t187 > 127.0
-                                    _t205 = _t187 < -64.0
-                                    _t211 = (_f(_t187 - 1.0) if _t204 else (_f(_t187 + 64.0) if _t205 else _t187))
-                                    _t212 = _t211 < 0.0
-                                    _t213 = math.fabs(_t211)
-                                    _t214 = _t213 >= 64.0
-                                    _t217 = (_f(1.0 * (5.421010862427522e-20 if _t212 else 1.8446744073709552e+19)) if _t214 else 1.0)
-                                    _t219 = (_f(_t213 - 64.0) if _t214 else _t213)
-                                    _t220 = _t219 >= 32.0
-                                    _t223 = (_f(_t217 * (2.3283064365386963e-10 if _t212 else 4294967296.0)) if _t220 else _t217)
-                                    _t225 = (_f(_t219 - 32.0) if _t220 else _t219)
-                                    _t226 = _t225 >= 16.0
-                                    _t229 = (_f(_t223 * (1.52587890625e-05 if _t212 else 65536.0)) if _t226 else _t223)
-                                    _t231 = (_f(_t225 - 16.0) if _t226 else _t225)
-                                    _t232 = _t231 >= 8.0
-                                    _t235 = (_f(_t229 * (0.00390625 if _t212 else 256.0)) if _t232 else _t229)
-                                    _t237 = (_f(_t231 - 8.0) if _t232 else _t231)
-                                    _t238 = _t237 >= 4.0
-                                    _t241 = (_f(_t235 * (0.0625 if _t212 else 16.0)) if _t238 else _t235)
-                                    _t243 = (_f(_t237 - 4.0) if _t238 else _t237)
-                                    _t244 = _t243 >= 2.0
-                                    _t247 = (_f(_t241 * (0.25 if _t212 else 4.0)) if _t244 else _t241)
-                                    _t257 = _f(_f(_f(1.0 + _t202) * (2.0 if _t204 else (5.421010862427522e-20 if _t205 else 1.0))) * (_f(_t247 * (0.5 if _t212 else 2.0)) if (_f(_t243 - 2.0) if _t244 else _t243) >= 1.0 else _t247))
-                                _t260 = _t257
-                            _t268 = _f(_t260 - 1.0)
-                        _t269 = _t268
-                    zem1 = _t269
-                _t272 = _f(rho * root_h1)
-                _t322 = math.fabs(_t272) <= 6432.4111328125
+                                    _t162 = _t145 > 127.0
+                                    _t163 = _t145 < -64.0
+                                    _t169 = (_f(_t145 - 1.0) if _t162 else (_f(_t145 + 64.0) if _t163 else _t145))
+                                    _t170 = _t169 < 0.0
+                                    _t171 = math.fabs(_t169)
+                                    _t172 = _t171 >= 64.0
+                                    _t175 = (_f(1.0 * (5.421010862427522e-20 if _t170 else 1.8446744073709552e+19)) if _t172 else 1.0)
+                                    _t177 = (_f(_t171 - 64.0) if _t172 else _t171)
+                                    _t178 = _t177 >= 32.0
+                                    _t181 = (_f(_t175 * (2.3283064365386963e-10 if _t170 else 4294967296.0)) if _t178 else _t175)
+                                    _t183 = (_f(_t177 - 32.0) if _t178 else _t177)
+                                    _t184 = _t183 >= 16.0
+                                    _t187 = (_f(_t181 * (1.52587890625e-05 if _t170 else 65536.0)) if _t184 else _t181)
+                                    _t189 = (_f(_t183 - 16.0) if _t184 else _t183)
+                                    _t190 = _t189 >= 8.0
+                                    _t193 = (_f(_t187 * (0.00390625 if _t170 else 256.0)) if _t190 else _t187)
+                                    _t195 = (_f(_t189 - 8.0) if _t190 else _t189)
+                                    _t196 = _t195 >= 4.0
+                                    _t199 = (_f(_t193 * (0.0625 if _t170 else 16.0)) if _t196 else _t193)
+                                    _t201 = (_f(_t195 - 4.0) if _t196 else _t195)
+                                    _t202 = _t201 >= 2.0
+                                    _t205 = (_f(_t199 * (0.25 if _t170 else 4.0)) if _t202 else _t199)
+                                    _t215 = _f(_f(_f(1.0 + _t160) * (2.0 if _t162 else (5.421010862427522e-20 if _t163 else 1.0))) * (_f(_t205 * (0.5 if _t170 else 2.0)) if (_f(_t201 - 2.0) if _t202 else _t201) >= 1.0 else _t205))
+                                _t218 = _t215
+                            _t226 = _f(_t218 - 1.0)
+                        _t227 = _t226
+                    zem1 = _t227
+                _t230 = _f(rho * root_h1)
+                _t280 = math.fabs(_t230) <= 6432.4111328125
                 zsh1 = None  # sin(theta/2), theta = beta_i*Ts*rho
-                if _t322:
-                    _t275 = _f(_f(_f(_t272 * 0.6366197466850281) + 12582912.0) - 12582912.0)
-                    _t283 = _f(_f(_f(_f(_t272 - _f(_t275 * 1.57080078125)) - _f(_t275 * -4.453584551811218e-06)) - _f(_t275 * -8.706138032721356e-10)) - _f(_t275 * 6.223371969669989e-14))
-                    _t284 = _f(_t275 * 0.25)
-                    _t286 = _f(_f(_t284 + 12582912.0) - 12582912.0)
-                    _t291 = _f(_t275 - _f((_f(_t286 - 1.0) if _t286 > _t284 else _t286) * 4.0))
-                    _t292 = _f(_t283 * _t283)
-                    _t301 = _f(_f(1.0 - _f(_t292 * 0.5)) + _f(_f(_t292 * _t292) * _f(_f(_f(_f(2.4537750505260192e-05 * _t292) - 0.0013888254761695862) * _t292) + 0.0416666641831398)))
-                    _t313 = _t291 < 2.5
-                    _t318 = None
-                    if _t313:
-                        _t310 = _f(_t283 + _f(_t283 * _f(_t292 * _f(_f(_f(_f(_f(_f(2.7237576887273462e-06 * _t292) - 0.00019839989545289427) * _t292) + 0.008333331905305386) * _t292) - 0.1666666716337204))))
-                        _t318 = ((_t310 if _t291 < 0.5 else _t301) if _t291 < 1.5 else -_t310)
+                if _t280:
+                    _t233 = _f(_f(_f(_t230 * 0.6366197466850281) + 12582912.0) - 12582912.0)
+                    _t241 = _f(_f(_f(_f(_t230 - _f(_t233 * 1.57080078125)) - _f(_t233 * -4.453584551811218e-06)) - _f(_t233 * -8.706138032721356e-10)) - _f(_t233 * 6.223371969669989e-14))
+                    _t242 = _f(_t233 * 0.25)
+                    _t244 = _f(_f(_t242 + 12582912.0) - 12582912.0)
+                    _t249 = _f(_t233 - _f((_f(_t244 - 1.0) if _t244 > _t242 else _t244) * 4.0))
+                    _t250 = _f(_t241 * _t241)
+                    _t259 = _f(_f(1.0 - _f(_t250 * 0.5)) + _f(_f(_t250 * _t250) * _f(_f(_f(_f(2.4537750505260192e-05 * _t250) - 0.0013888254761695862) * _t250) + 0.0416666641831398)))
+                    _t271 = _t249 < 2.5
+                    _t276 = None
+                    if _t271:
+                        _t268 = _f(_t241 + _f(_t241 * _f(_t250 * _f(_f(_f(_f(_f(_f(2.7237576887273462e-06 * _t250) - 0.00019839989545289427) * _t250) + 0.008333331905305386) * _t250) - 0.1666666716337204))))
+                        _t276 = ((_t268 if _t249 < 0.5 else _t259) if _t249 < 1.5 else -_t268)
                     else:
-                        _t318 = -_t301
-                    zsh1 = _t318
+                        _t276 = -_t259
+                    zsh1 = _t276
                 else:
-                    _t320 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
-                    zsh1 = _f(_t320 - _t320)
+                    _t278 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
+                    zsh1 = _f(_t278 - _t278)
                 zg1 = _f(_f(zsh1 * zsh1) * _f(_f(4.0 * zem1) + 4.0))  # 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta))
                 zb1 = _f(zg1 - _f(2.0 * zem1))  # q coefficient of the pair: 2*(1 - m*cos(theta)) > 0
                 zc1 = _f(_f(zem1 * zem1) + zg1)  # constant of the pair: |m*exp(i theta) - 1|^2 > 0
@@ -523,9 +617,9 @@ def step(st, p, inp, out):
             q2 = _f(_f(_f(_f(Phi[1][0] * y) - _f(Ts * xd_ddot)) + tmp4) - xd_dot)
             h = _f(Gamma2_next * Ts)  # h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler
             tmp5 = _f(h * _f(p.k2))
-            _t413 = delta > tmp5
+            _t371 = delta > tmp5
             delta_in = None  # the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled
-            if _t413:
+            if _t371:
                 delta_in = tmp5
             else:
                 delta_in = (-tmp5 if delta < -tmp5 else delta)
@@ -534,201 +628,201 @@ def step(st, p, inp, out):
             tmp7 = _f(_div(1.0, _f(p.k0)))
             tmp8 = _f(_f(h * _f(p.k1)) + 1.0)
             tmp9 = math.fabs(r_be)
-            _t429 = _f(_div(_f(tmp9 - tmp5), tmp8))
-            _t434 = _f(_div(tmp9, _f(_f(h * _f(_f(p.k1) + _f(_f(p.k2) * tmp7))) + 1.0)))
-            z_0 = _f((1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * (_t434 if _t429 < _t434 else (_t429 if _t429 == _t429 else _t434)))  # Newton start: the bound of the root nearer 0 (monotone iteration)
-            _t440 = _f(tmp7 * z_0)
-            _t442 = math.fabs(_t440)
-            _t509 = _t442 < 0.5625
+            _t387 = _f(_div(_f(tmp9 - tmp5), tmp8))
+            _t392 = _f(_div(tmp9, _f(_f(h * _f(_f(p.k1) + _f(_f(p.k2) * tmp7))) + 1.0)))
+            z_0 = _f((1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * (_t392 if _t387 < _t392 or _t392 != _t392 else _t387))  # Newton start: the bound of the root nearer 0 (monotone iteration)
+            _t398 = _f(tmp7 * z_0)
+            _t400 = math.fabs(_t398)
+            _t467 = _t400 < 0.5625
             tmp10 = None
-            if _t509:
-                _t443 = _f(_t440 * _t440)
-                tmp10 = _f(_t440 + _f(_t440 * _f(_t443 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t443) - 0.008492988534271717) * _t443) + 0.021810347214341164) * _t443) - 0.053963907063007355) * _t443) + 0.133333221077919) * _t443) - 0.3333333432674408))))
+            if _t467:
+                _t401 = _f(_t398 * _t398)
+                tmp10 = _f(_t398 + _f(_t398 * _f(_t401 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t401) - 0.008492988534271717) * _t401) + 0.021810347214341164) * _t401) - 0.053963907063007355) * _t401) + 0.133333221077919) * _t401) - 0.3333333432674408))))
             else:
-                _t441 = _t440 < 0.0
-                _t510 = _t442 <= 9.357486724853516
-                _t511 = None
-                if _t510:
-                    _t457 = _f(_t442 * 2.0)
-                    _t460 = _f(_f(_f(_t457 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-                    _t464 = _f(_f(_t457 - _f(_t460 * 0.693115234375)) - _f(_t460 * 3.194618329871446e-05))
-                    _t477 = _t460 >= 16.0
-                    _t479 = (_f(1.0 * 65536.0) if _t477 else 1.0)
-                    _t481 = (_f(_t460 - 16.0) if _t477 else _t460)
-                    _t482 = _t481 >= 8.0
-                    _t484 = (_f(_t479 * 256.0) if _t482 else _t479)
-                    _t486 = (_f(_t481 - 8.0) if _t482 else _t481)
-                    _t487 = _t486 >= 4.0
-                    _t489 = (_f(_t484 * 16.0) if _t487 else _t484)
-                    _t491 = (_f(_t486 - 4.0) if _t487 else _t486)
-                    _t492 = _t491 >= 2.0
-                    _t494 = (_f(_t489 * 4.0) if _t492 else _t489)
-                    _t503 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t464 + _f(_f(_t464 * _t464) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t464) + 0.008363774046301842) * _t464) + 0.04166654869914055) * _t464) + 0.16666573286056519) * _t464) + 0.5)))) * (_f(_t494 * 2.0) if (_f(_t491 - 2.0) if _t492 else _t491) >= 1.0 else _t494)) + 1.0))))
-                    _t511 = (-_t503 if _t441 else _t503)
+                _t399 = _t398 < 0.0
+                _t468 = _t400 <= 9.357486724853516
+                _t469 = None
+                if _t468:
+                    _t415 = _f(_t400 * 2.0)
+                    _t418 = _f(_f(_f(_t415 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+                    _t422 = _f(_f(_t415 - _f(_t418 * 0.693115234375)) - _f(_t418 * 3.194618329871446e-05))
+                    _t435 = _t418 >= 16.0
+                    _t437 = (_f(1.0 * 65536.0) if _t435 else 1.0)
+                    _t439 = (_f(_t418 - 16.0) if _t435 else _t418)
+                    _t440 = _t439 >= 8.0
+                    _t442 = (_f(_t437 * 256.0) if _t440 else _t437)
+                    _t444 = (_f(_t439 - 8.0) if _t440 else _t439)
+                    _t445 = _t444 >= 4.0
+                    _t447 = (_f(_t442 * 16.0) if _t445 else _t442)
+                    _t449 = (_f(_t444 - 4.0) if _t445 else _t444)
+                    _t450 = _t449 >= 2.0
+                    _t452 = (_f(_t447 * 4.0) if _t450 else _t447)
+                    _t461 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t422 + _f(_f(_t422 * _t422) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t422) + 0.008363774046301842) * _t422) + 0.04166654869914055) * _t422) + 0.16666573286056519) * _t422) + 0.5)))) * (_f(_t452 * 2.0) if (_f(_t449 - 2.0) if _t450 else _t449) >= 1.0 else _t452)) + 1.0))))
+                    _t469 = (-_t461 if _t399 else _t461)
                 else:
-                    _t511 = ((-1.0 if _t441 else 1.0) if _t442 > 9.357486724853516 else _t442)
-                tmp10 = _t511
+                    _t469 = ((-1.0 if _t399 else 1.0) if _t400 > 9.357486724853516 else _t400)
+                tmp10 = _t469
             tmp11 = _f(tmp5 * tmp7)
             z_1 = _f(z_0 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp10) - tmp6) + _f(tmp8 * z_0)), _f(_f(tmp11 * _f(1.0 - _f(tmp10 * tmp10))) + tmp8))))  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t525 = _f(tmp7 * z_1)
-            _t527 = math.fabs(_t525)
-            _t594 = _t527 < 0.5625
+            _t483 = _f(tmp7 * z_1)
+            _t485 = math.fabs(_t483)
+            _t552 = _t485 < 0.5625
             tmp12 = None
-            if _t594:
-                _t528 = _f(_t525 * _t525)
-                tmp12 = _f(_t525 + _f(_t525 * _f(_t528 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t528) - 0.008492988534271717) * _t528) + 0.021810347214341164) * _t528) - 0.053963907063007355) * _t528) + 0.133333221077919) * _t528) - 0.3333333432674408))))
+            if _t552:
+                _t486 = _f(_t483 * _t483)
+                tmp12 = _f(_t483 + _f(_t483 * _f(_t486 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t486) - 0.008492988534271717) * _t486) + 0.021810347214341164) * _t486) - 0.053963907063007355) * _t486) + 0.133333221077919) * _t486) - 0.3333333432674408))))
             else:
-                _t526 = _t525 < 0.0
-                _t595 = _t527 <= 9.357486724853516
-                _t596 = None
-                if _t595:
-                    _t542 = _f(_t527 * 2.0)
-                    _t545 = _f(_f(_f(_t542 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-                    _t549 = _f(_f(_t542 - _f(_t545 * 0.693115234375)) - _f(_t545 * 3.194618329871446e-05))
-                    _t562 = _t545 >= 16.0
-                    _t564 = (_f(1.0 * 65536.0) if _t562 else 1.0)
-                    _t566 = (_f(_t545 - 16.0) if _t562 else _t545)
-                    _t567 = _t566 >= 8.0
-                    _t569 = (_f(_t564 * 256.0) if _t567 else _t564)
-                    _t571 = (_f(_t566 - 8.0) if _t567 else _t566)
-                    _t572 = _t571 >= 4.0
-                    _t574 = (_f(_t569 * 16.0) if _t572 else _t569)
-                    _t576 = (_f(_t571 - 4.0) if _t572 else _t571)
-                    _t577 = _t576 >= 2.0
-                    _t579 = (_f(_t574 * 4.0) if _t577 else _t574)
-                    _t588 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t549 + _f(_f(_t549 * _t549) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t549) + 0.008363774046301842) * _t549) + 0.04166654869914055) * _t549) + 0.16666573286056519) * _t549) + 0.5)))) * (_f(_t579 * 2.0) if (_f(_t576 - 2.0) if _t577 else _t576) >= 1.0 else _t579)) + 1.0))))
-                    _t596 = (-_t588 if _t526 else _t588)
+                _t484 = _t483 < 0.0
+                _t553 = _t485 <= 9.357486724853516
+                _t554 = None
+                if _t553:
+                    _t500 = _f(_t485 * 2.0)
+                    _t503 = _f(_f(_f(_t500 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+                    _t507 = _f(_f(_t500 - _f(_t503 * 0.693115234375)) - _f(_t503 * 3.194618329871446e-05))
+                    _t520 = _t503 >= 16.0
+                    _t522 = (_f(1.0 * 65536.0) if _t520 else 1.0)
+                    _t524 = (_f(_t503 - 16.0) if _t520 else _t503)
+                    _t525 = _t524 >= 8.0
+                    _t527 = (_f(_t522 * 256.0) if _t525 else _t522)
+                    _t529 = (_f(_t524 - 8.0) if _t525 else _t524)
+                    _t530 = _t529 >= 4.0
+                    _t532 = (_f(_t527 * 16.0) if _t530 else _t527)
+                    _t534 = (_f(_t529 - 4.0) if _t530 else _t529)
+                    _t535 = _t534 >= 2.0
+                    _t537 = (_f(_t532 * 4.0) if _t535 else _t532)
+                    _t546 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t507 + _f(_f(_t507 * _t507) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t507) + 0.008363774046301842) * _t507) + 0.04166654869914055) * _t507) + 0.16666573286056519) * _t507) + 0.5)))) * (_f(_t537 * 2.0) if (_f(_t534 - 2.0) if _t535 else _t534) >= 1.0 else _t537)) + 1.0))))
+                    _t554 = (-_t546 if _t484 else _t546)
                 else:
-                    _t596 = ((-1.0 if _t526 else 1.0) if _t527 > 9.357486724853516 else _t527)
-                tmp12 = _t596
+                    _t554 = ((-1.0 if _t484 else 1.0) if _t485 > 9.357486724853516 else _t485)
+                tmp12 = _t554
             z_2 = _f(z_1 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp12) - tmp6) + _f(tmp8 * z_1)), _f(_f(tmp11 * _f(1.0 - _f(tmp12 * tmp12))) + tmp8))))  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t609 = _f(tmp7 * z_2)
-            _t611 = math.fabs(_t609)
-            _t678 = _t611 < 0.5625
+            _t567 = _f(tmp7 * z_2)
+            _t569 = math.fabs(_t567)
+            _t636 = _t569 < 0.5625
             tmp13 = None
-            if _t678:
-                _t612 = _f(_t609 * _t609)
-                tmp13 = _f(_t609 + _f(_t609 * _f(_t612 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t612) - 0.008492988534271717) * _t612) + 0.021810347214341164) * _t612) - 0.053963907063007355) * _t612) + 0.133333221077919) * _t612) - 0.3333333432674408))))
+            if _t636:
+                _t570 = _f(_t567 * _t567)
+                tmp13 = _f(_t567 + _f(_t567 * _f(_t570 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t570) - 0.008492988534271717) * _t570) + 0.021810347214341164) * _t570) - 0.053963907063007355) * _t570) + 0.133333221077919) * _t570) - 0.3333333432674408))))
             else:
-                _t610 = _t609 < 0.0
-                _t679 = _t611 <= 9.357486724853516
-                _t680 = None
-                if _t679:
-                    _t626 = _f(_t611 * 2.0)
-                    _t629 = _f(_f(_f(_t626 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-                    _t633 = _f(_f(_t626 - _f(_t629 * 0.693115234375)) - _f(_t629 * 3.194618329871446e-05))
-                    _t646 = _t629 >= 16.0
-                    _t648 = (_f(1.0 * 65536.0) if _t646 else 1.0)
-                    _t650 = (_f(_t629 - 16.0) if _t646 else _t629)
-                    _t651 = _t650 >= 8.0
-                    _t653 = (_f(_t648 * 256.0) if _t651 else _t648)
-                    _t655 = (_f(_t650 - 8.0) if _t651 else _t650)
-                    _t656 = _t655 >= 4.0
-                    _t658 = (_f(_t653 * 16.0) if _t656 else _t653)
-                    _t660 = (_f(_t655 - 4.0) if _t656 else _t655)
-                    _t661 = _t660 >= 2.0
-                    _t663 = (_f(_t658 * 4.0) if _t661 else _t658)
-                    _t672 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t633 + _f(_f(_t633 * _t633) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t633) + 0.008363774046301842) * _t633) + 0.04166654869914055) * _t633) + 0.16666573286056519) * _t633) + 0.5)))) * (_f(_t663 * 2.0) if (_f(_t660 - 2.0) if _t661 else _t660) >= 1.0 else _t663)) + 1.0))))
-                    _t680 = (-_t672 if _t610 else _t672)
+                _t568 = _t567 < 0.0
+                _t637 = _t569 <= 9.357486724853516
+                _t638 = None
+                if _t637:
+                    _t584 = _f(_t569 * 2.0)
+                    _t587 = _f(_f(_f(_t584 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+                    _t591 = _f(_f(_t584 - _f(_t587 * 0.693115234375)) - _f(_t587 * 3.194618329871446e-05))
+                    _t604 = _t587 >= 16.0
+                    _t606 = (_f(1.0 * 65536.0) if _t604 else 1.0)
+                    _t608 = (_f(_t587 - 16.0) if _t604 else _t587)
+                    _t609 = _t608 >= 8.0
+                    _t611 = (_f(_t606 * 256.0) if _t609 else _t606)
+                    _t613 = (_f(_t608 - 8.0) if _t609 else _t608)
+                    _t614 = _t613 >= 4.0
+                    _t616 = (_f(_t611 * 16.0) if _t614 else _t611)
+                    _t618 = (_f(_t613 - 4.0) if _t614 else _t613)
+                    _t619 = _t618 >= 2.0
+                    _t621 = (_f(_t616 * 4.0) if _t619 else _t616)
+                    _t630 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t591 + _f(_f(_t591 * _t591) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t591) + 0.008363774046301842) * _t591) + 0.04166654869914055) * _t591) + 0.16666573286056519) * _t591) + 0.5)))) * (_f(_t621 * 2.0) if (_f(_t618 - 2.0) if _t619 else _t618) >= 1.0 else _t621)) + 1.0))))
+                    _t638 = (-_t630 if _t568 else _t630)
                 else:
-                    _t680 = ((-1.0 if _t610 else 1.0) if _t611 > 9.357486724853516 else _t611)
-                tmp13 = _t680
+                    _t638 = ((-1.0 if _t568 else 1.0) if _t569 > 9.357486724853516 else _t569)
+                tmp13 = _t638
             z_3 = _f(z_2 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp13) - tmp6) + _f(tmp8 * z_2)), _f(_f(tmp11 * _f(1.0 - _f(tmp13 * tmp13))) + tmp8))))  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t693 = _f(tmp7 * z_3)
-            _t695 = math.fabs(_t693)
-            _t762 = _t695 < 0.5625
+            _t651 = _f(tmp7 * z_3)
+            _t653 = math.fabs(_t651)
+            _t720 = _t653 < 0.5625
             tmp14 = None
-            if _t762:
-                _t696 = _f(_t693 * _t693)
-                tmp14 = _f(_t693 + _f(_t693 * _f(_t696 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t696) - 0.008492988534271717) * _t696) + 0.021810347214341164) * _t696) - 0.053963907063007355) * _t696) + 0.133333221077919) * _t696) - 0.3333333432674408))))
+            if _t720:
+                _t654 = _f(_t651 * _t651)
+                tmp14 = _f(_t651 + _f(_t651 * _f(_t654 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t654) - 0.008492988534271717) * _t654) + 0.021810347214341164) * _t654) - 0.053963907063007355) * _t654) + 0.133333221077919) * _t654) - 0.3333333432674408))))
             else:
-                _t694 = _t693 < 0.0
-                _t763 = _t695 <= 9.357486724853516
-                _t764 = None
-                if _t763:
-                    _t710 = _f(_t695 * 2.0)
-                    _t713 = _f(_f(_f(_t710 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-                    _t717 = _f(_f(_t710 - _f(_t713 * 0.693115234375)) - _f(_t713 * 3.194618329871446e-05))
-                    _t730 = _t713 >= 16.0
-                    _t732 = (_f(1.0 * 65536.0) if _t730 else 1.0)
-                    _t734 = (_f(_t713 - 16.0) if _t730 else _t713)
-                    _t735 = _t734 >= 8.0
-                    _t737 = (_f(_t732 * 256.0) if _t735 else _t732)
-                    _t739 = (_f(_t734 - 8.0) if _t735 else _t734)
-                    _t740 = _t739 >= 4.0
-                    _t742 = (_f(_t737 * 16.0) if _t740 else _t737)
-                    _t744 = (_f(_t739 - 4.0) if _t740 else _t739)
-                    _t745 = _t744 >= 2.0
-                    _t747 = (_f(_t742 * 4.0) if _t745 else _t742)
-                    _t756 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t717 + _f(_f(_t717 * _t717) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t717) + 0.008363774046301842) * _t717) + 0.04166654869914055) * _t717) + 0.16666573286056519) * _t717) + 0.5)))) * (_f(_t747 * 2.0) if (_f(_t744 - 2.0) if _t745 else _t744) >= 1.0 else _t747)) + 1.0))))
-                    _t764 = (-_t756 if _t694 else _t756)
+                _t652 = _t651 < 0.0
+                _t721 = _t653 <= 9.357486724853516
+                _t722 = None
+                if _t721:
+                    _t668 = _f(_t653 * 2.0)
+                    _t671 = _f(_f(_f(_t668 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+                    _t675 = _f(_f(_t668 - _f(_t671 * 0.693115234375)) - _f(_t671 * 3.194618329871446e-05))
+                    _t688 = _t671 >= 16.0
+                    _t690 = (_f(1.0 * 65536.0) if _t688 else 1.0)
+                    _t692 = (_f(_t671 - 16.0) if _t688 else _t671)
+                    _t693 = _t692 >= 8.0
+                    _t695 = (_f(_t690 * 256.0) if _t693 else _t690)
+                    _t697 = (_f(_t692 - 8.0) if _t693 else _t692)
+                    _t698 = _t697 >= 4.0
+                    _t700 = (_f(_t695 * 16.0) if _t698 else _t695)
+                    _t702 = (_f(_t697 - 4.0) if _t698 else _t697)
+                    _t703 = _t702 >= 2.0
+                    _t705 = (_f(_t700 * 4.0) if _t703 else _t700)
+                    _t714 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t675 + _f(_f(_t675 * _t675) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t675) + 0.008363774046301842) * _t675) + 0.04166654869914055) * _t675) + 0.16666573286056519) * _t675) + 0.5)))) * (_f(_t705 * 2.0) if (_f(_t702 - 2.0) if _t703 else _t702) >= 1.0 else _t705)) + 1.0))))
+                    _t722 = (-_t714 if _t652 else _t714)
                 else:
-                    _t764 = ((-1.0 if _t694 else 1.0) if _t695 > 9.357486724853516 else _t695)
-                tmp14 = _t764
+                    _t722 = ((-1.0 if _t652 else 1.0) if _t653 > 9.357486724853516 else _t653)
+                tmp14 = _t722
             z_4 = _f(z_3 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp14) - tmp6) + _f(tmp8 * z_3)), _f(_f(tmp11 * _f(1.0 - _f(tmp14 * tmp14))) + tmp8))))  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t777 = _f(tmp7 * z_4)
-            _t779 = math.fabs(_t777)
-            _t846 = _t779 < 0.5625
+            _t735 = _f(tmp7 * z_4)
+            _t737 = math.fabs(_t735)
+            _t804 = _t737 < 0.5625
             tmp15 = None
-            if _t846:
-                _t780 = _f(_t777 * _t777)
-                tmp15 = _f(_t777 + _f(_t777 * _f(_t780 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t780) - 0.008492988534271717) * _t780) + 0.021810347214341164) * _t780) - 0.053963907063007355) * _t780) + 0.133333221077919) * _t780) - 0.3333333432674408))))
+            if _t804:
+                _t738 = _f(_t735 * _t735)
+                tmp15 = _f(_t735 + _f(_t735 * _f(_t738 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t738) - 0.008492988534271717) * _t738) + 0.021810347214341164) * _t738) - 0.053963907063007355) * _t738) + 0.133333221077919) * _t738) - 0.3333333432674408))))
             else:
-                _t778 = _t777 < 0.0
-                _t847 = _t779 <= 9.357486724853516
-                _t848 = None
-                if _t847:
-                    _t794 = _f(_t779 * 2.0)
-                    _t797 = _f(_f(_f(_t794 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-                    _t801 = _f(_f(_t794 - _f(_t797 * 0.693115234375)) - _f(_t797 * 3.194618329871446e-05))
-                    _t814 = _t797 >= 16.0
-                    _t816 = (_f(1.0 * 65536.0) if _t814 else 1.0)
-                    _t818 = (_f(_t797 - 16.0) if _t814 else _t797)
-                    _t819 = _t818 >= 8.0
-                    _t821 = (_f(_t816 * 256.0) if _t819 else _t816)
-                    _t823 = (_f(_t818 - 8.0) if _t819 else _t818)
-                    _t824 = _t823 >= 4.0
-                    _t826 = (_f(_t821 * 16.0) if _t824 else _t821)
-                    _t828 = (_f(_t823 - 4.0) if _t824 else _t823)
-                    _t829 = _t828 >= 2.0
-                    _t831 = (_f(_t826 * 4.0) if _t829 else _t826)
-                    _t840 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t801 + _f(_f(_t801 * _t801) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t801) + 0.008363774046301842) * _t801) + 0.04166654869914055) * _t801) + 0.16666573286056519) * _t801) + 0.5)))) * (_f(_t831 * 2.0) if (_f(_t828 - 2.0) if _t829 else _t828) >= 1.0 else _t831)) + 1.0))))
-                    _t848 = (-_t840 if _t778 else _t840)
+                _t736 = _t735 < 0.0
+                _t805 = _t737 <= 9.357486724853516
+                _t806 = None
+                if _t805:
+                    _t752 = _f(_t737 * 2.0)
+                    _t755 = _f(_f(_f(_t752 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+                    _t759 = _f(_f(_t752 - _f(_t755 * 0.693115234375)) - _f(_t755 * 3.194618329871446e-05))
+                    _t772 = _t755 >= 16.0
+                    _t774 = (_f(1.0 * 65536.0) if _t772 else 1.0)
+                    _t776 = (_f(_t755 - 16.0) if _t772 else _t755)
+                    _t777 = _t776 >= 8.0
+                    _t779 = (_f(_t774 * 256.0) if _t777 else _t774)
+                    _t781 = (_f(_t776 - 8.0) if _t777 else _t776)
+                    _t782 = _t781 >= 4.0
+                    _t784 = (_f(_t779 * 16.0) if _t782 else _t779)
+                    _t786 = (_f(_t781 - 4.0) if _t782 else _t781)
+                    _t787 = _t786 >= 2.0
+                    _t789 = (_f(_t784 * 4.0) if _t787 else _t784)
+                    _t798 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t759 + _f(_f(_t759 * _t759) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t759) + 0.008363774046301842) * _t759) + 0.04166654869914055) * _t759) + 0.16666573286056519) * _t759) + 0.5)))) * (_f(_t789 * 2.0) if (_f(_t786 - 2.0) if _t787 else _t786) >= 1.0 else _t789)) + 1.0))))
+                    _t806 = (-_t798 if _t736 else _t798)
                 else:
-                    _t848 = ((-1.0 if _t778 else 1.0) if _t779 > 9.357486724853516 else _t779)
-                tmp15 = _t848
+                    _t806 = ((-1.0 if _t736 else 1.0) if _t737 > 9.357486724853516 else _t737)
+                tmp15 = _t806
             z_5 = _f(z_4 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp15) - tmp6) + _f(tmp8 * z_4)), _f(_f(tmp11 * _f(1.0 - _f(tmp15 * tmp15))) + tmp8))))  # Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t861 = _f(tmp7 * z_5)
-            _t863 = math.fabs(_t861)
-            _t930 = _t863 < 0.5625
+            _t819 = _f(tmp7 * z_5)
+            _t821 = math.fabs(_t819)
+            _t888 = _t821 < 0.5625
             tmp16 = None
-            if _t930:
-                _t864 = _f(_t861 * _t861)
-                tmp16 = _f(_t861 + _f(_t861 * _f(_t864 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t864) - 0.008492988534271717) * _t864) + 0.021810347214341164) * _t864) - 0.053963907063007355) * _t864) + 0.133333221077919) * _t864) - 0.3333333432674408))))
+            if _t888:
+                _t822 = _f(_t819 * _t819)
+                tmp16 = _f(_t819 + _f(_t819 * _f(_t822 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t822) - 0.008492988534271717) * _t822) + 0.021810347214341164) * _t822) - 0.053963907063007355) * _t822) + 0.133333221077919) * _t822) - 0.3333333432674408))))
             else:
-                _t862 = _t861 < 0.0
-                _t931 = _t863 <= 9.357486724853516
-                _t932 = None
-                if _t931:
-                    _t878 = _f(_t863 * 2.0)
-                    _t881 = _f(_f(_f(_t878 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-                    _t885 = _f(_f(_t878 - _f(_t881 * 0.693115234375)) - _f(_t881 * 3.194618329871446e-05))
-                    _t898 = _t881 >= 16.0
-                    _t900 = (_f(1.0 * 65536.0) if _t898 else 1.0)
-                    _t902 = (_f(_t881 - 16.0) if _t898 else _t881)
-                    _t903 = _t902 >= 8.0
-                    _t905 = (_f(_t900 * 256.0) if _t903 else _t900)
-                    _t907 = (_f(_t902 - 8.0) if _t903 else _t902)
-                    _t908 = _t907 >= 4.0
-                    _t910 = (_f(_t905 * 16.0) if _t908 else _t905)
-                    _t912 = (_f(_t907 - 4.0) if _t908 else _t907)
-                    _t913 = _t912 >= 2.0
-                    _t915 = (_f(_t910 * 4.0) if _t913 else _t910)
-                    _t924 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t885 + _f(_f(_t885 * _t885) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t885) + 0.008363774046301842) * _t885) + 0.04166654869914055) * _t885) + 0.16666573286056519) * _t885) + 0.5)))) * (_f(_t915 * 2.0) if (_f(_t912 - 2.0) if _t913 else _t912) >= 1.0 else _t915)) + 1.0))))
-                    _t932 = (-_t924 if _t862 else _t924)
+                _t820 = _t819 < 0.0
+                _t889 = _t821 <= 9.357486724853516
+                _t890 = None
+                if _t889:
+                    _t836 = _f(_t821 * 2.0)
+                    _t839 = _f(_f(_f(_t836 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+                    _t843 = _f(_f(_t836 - _f(_t839 * 0.693115234375)) - _f(_t839 * 3.194618329871446e-05))
+                    _t856 = _t839 >= 16.0
+                    _t858 = (_f(1.0 * 65536.0) if _t856 else 1.0)
+                    _t860 = (_f(_t839 - 16.0) if _t856 else _t839)
+                    _t861 = _t860 >= 8.0
+                    _t863 = (_f(_t858 * 256.0) if _t861 else _t858)
+                    _t865 = (_f(_t860 - 8.0) if _t861 else _t860)
+                    _t866 = _t865 >= 4.0
+                    _t868 = (_f(_t863 * 16.0) if _t866 else _t863)
+                    _t870 = (_f(_t865 - 4.0) if _t866 else _t865)
+                    _t871 = _t870 >= 2.0
+                    _t873 = (_f(_t868 * 4.0) if _t871 else _t868)
+                    _t882 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t843 + _f(_f(_t843 * _t843) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t843) + 0.008363774046301842) * _t843) + 0.04166654869914055) * _t843) + 0.16666573286056519) * _t843) + 0.5)))) * (_f(_t873 * 2.0) if (_f(_t870 - 2.0) if _t871 else _t870) >= 1.0 else _t873)) + 1.0))))
+                    _t890 = (-_t882 if _t820 else _t882)
                 else:
-                    _t932 = ((-1.0 if _t862 else 1.0) if _t863 > 9.357486724853516 else _t863)
-                tmp16 = _t932
+                    _t890 = ((-1.0 if _t820 else 1.0) if _t821 > 9.357486724853516 else _t821)
+                tmp16 = _t890
             z_6 = _f(z_5 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp16) - tmp6) + _f(tmp8 * z_5)), _f(_f(tmp11 * _f(1.0 - _f(tmp16 * tmp16))) + tmp8))))  # Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
             s_target = _f(z_6 - delta)  # s to aim at: the backward-Euler root less the d~ the prediction misses
             s_free = _f(_f(q1 * sigma1_next) + _f(sigma2_next * _f(e2_bias + q2)))  # s(t0 + Ts) predicted with u = 0

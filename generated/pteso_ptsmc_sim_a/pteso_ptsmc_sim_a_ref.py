@@ -6,6 +6,7 @@ PTESO-based PTSMC (Yang et al.): prescribed-time ESO + prescribed-time sliding-m
 Arithmetic follows C's IEEE semantics (x/0 = inf, exp overflows to inf) through the helpers below.
 """
 import math
+import struct
 from dataclasses import dataclass
 
 OK = 0
@@ -127,6 +128,20 @@ class State:
     gain_L2: float = 0.0  # [1/s] cached observer gain L2(gain_rho)
     gain_L3: float = 0.0  # [1/s^2] cached observer gain L3(gain_rho)
     s_pred: float = 0.0  # [um/s^2 (scaled)] s the last sample predicted for this sample (its error emulates d~ in (28))
+    seen_rho0: float = 0.0  # [-] rho0 as the last parameter check saw it (NaN: none yet)
+    seen_mu1: float = 0.0  # [s] mu1 as the last parameter check saw it (NaN: none yet)
+    seen_T1: float = 0.0  # [s] T1 as the last parameter check saw it (NaN: none yet)
+    seen_c1: float = 0.0  # [1/s] c1 as the last parameter check saw it (NaN: none yet)
+    seen_c2: float = 0.0  # [-] c2 as the last parameter check saw it (NaN: none yet)
+    seen_k0: float = 0.0  # [um/s^2] k0 as the last parameter check saw it (NaN: none yet)
+    seen_k1: float = 0.0  # [-] k1 as the last parameter check saw it (NaN: none yet)
+    seen_k2: float = 0.0  # [um/s^2] k2 as the last parameter check saw it (NaN: none yet)
+    seen_mu2: float = 0.0  # [s] mu2 as the last parameter check saw it (NaN: none yet)
+    seen_T2: float = 0.0  # [s] T2 as the last parameter check saw it (NaN: none yet)
+    seen_y_abs_max: float = 0.0  # [um] y_abs_max as the last parameter check saw it (NaN: none yet)
+    seen_v_abs_max: float = 0.0  # [um/s] v_abs_max as the last parameter check saw it (NaN: none yet)
+    seen_a_abs_max: float = 0.0  # [um/s^2] a_abs_max as the last parameter check saw it (NaN: none yet)
+    seen_ok: int = 0  # [-] 1 if those values passed the step's parameter check, else 0
 
 
 @dataclass
@@ -224,6 +239,20 @@ def init(st, p):
         st.gain_L2 = 0.0
         st.gain_L3 = 0.0
         st.s_pred = 0.0
+        st.seen_rho0 = math.nan
+        st.seen_mu1 = math.nan
+        st.seen_T1 = math.nan
+        st.seen_c1 = math.nan
+        st.seen_c2 = math.nan
+        st.seen_k0 = math.nan
+        st.seen_k1 = math.nan
+        st.seen_k2 = math.nan
+        st.seen_mu2 = math.nan
+        st.seen_T2 = math.nan
+        st.seen_y_abs_max = math.nan
+        st.seen_v_abs_max = math.nan
+        st.seen_a_abs_max = math.nan
+        st.seen_ok = 0
     else:
         st.xh1 = 0.0
         st.xh2 = 0.0
@@ -234,9 +263,55 @@ def init(st, p):
         st.gain_L2 = 0.0
         st.gain_L3 = 0.0
         st.s_pred = 0.0
+        st.seen_rho0 = math.nan
+        st.seen_mu1 = math.nan
+        st.seen_T1 = math.nan
+        st.seen_c1 = math.nan
+        st.seen_c2 = math.nan
+        st.seen_k0 = math.nan
+        st.seen_k1 = math.nan
+        st.seen_k2 = math.nan
+        st.seen_mu2 = math.nan
+        st.seen_T2 = math.nan
+        st.seen_y_abs_max = math.nan
+        st.seen_v_abs_max = math.nan
+        st.seen_a_abs_max = math.nan
+        st.seen_ok = 0
         status = BAD_PARAMS
     st.tick = 0
     return status
+
+
+_BITS = struct.Struct("<d")
+
+
+def _same_bits(a, b):
+    """a and b have the same bits, as C's memcmp of the two doubles sees them."""
+    return _BITS.pack(a) == _BITS.pack(b)
+
+
+def _recheck_params(st, p):
+    """The step's parameter check, run only when p differs bit for bit from the values it last
+    saw (st.seen_*): stores them and the verdict (st.seen_ok), returns the verdict."""
+    params_ok = p.rho0 >= 1e-30 and p.rho0 <= 1e+30 and (p.mu1 >= 1e-30 and p.mu1 < 1.0) and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.c1 >= 1e-30 and p.c1 <= 1e+30) and (p.c2 >= 1e-30 and p.c2 <= 1e+30) and (p.k0 >= 1e-30 and p.k0 <= 1e+30) and (p.k1 >= 1e-30 and p.k1 <= 1e+30) and (p.k2 >= 1e-30 and p.k2 <= 1e+30) and (p.mu2 >= 1e-30 and p.mu2 < 1.0) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2  # every parameter the step reads within its range (pt_codegen.lowering.paramcheck)
+    st.seen_rho0 = p.rho0
+    st.seen_mu1 = p.mu1
+    st.seen_T1 = p.T1
+    st.seen_c1 = p.c1
+    st.seen_c2 = p.c2
+    st.seen_k0 = p.k0
+    st.seen_k1 = p.k1
+    st.seen_k2 = p.k2
+    st.seen_mu2 = p.mu2
+    st.seen_T2 = p.T2
+    st.seen_y_abs_max = p.y_abs_max
+    st.seen_v_abs_max = p.v_abs_max
+    st.seen_a_abs_max = p.a_abs_max
+    if params_ok:
+        st.seen_ok = 1
+    else:
+        st.seen_ok = 0
+    return params_ok
 
 
 def step(st, p, inp, out):
@@ -255,7 +330,17 @@ def step(st, p, inp, out):
     tick = st.tick
     s_pred = st.s_pred
     t = Ts * float(tick)  # time t_k = k*Ts (the counter k stops at max(T1, T2))
-    params_ok = p.rho0 >= 1e-30 and p.rho0 <= 1e+30 and (p.mu1 >= 1e-30 and p.mu1 < 1.0) and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.c1 >= 1e-30 and p.c1 <= 1e+30) and (p.c2 >= 1e-30 and p.c2 <= 1e+30) and (p.k0 >= 1e-30 and p.k0 <= 1e+30) and (p.k1 >= 1e-30 and p.k1 <= 1e+30) and (p.k2 >= 1e-30 and p.k2 <= 1e+30) and (p.mu2 >= 1e-30 and p.mu2 < 1.0) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2  # every parameter the step reads within its range (pt_codegen.lowering.paramcheck)
+    params_ok = None
+    if (_same_bits(p.rho0, st.seen_rho0) and _same_bits(p.mu1, st.seen_mu1)
+            and _same_bits(p.T1, st.seen_T1) and _same_bits(p.c1, st.seen_c1)
+            and _same_bits(p.c2, st.seen_c2) and _same_bits(p.k0, st.seen_k0)
+            and _same_bits(p.k1, st.seen_k1) and _same_bits(p.k2, st.seen_k2)
+            and _same_bits(p.mu2, st.seen_mu2) and _same_bits(p.T2, st.seen_T2)
+            and _same_bits(p.y_abs_max, st.seen_y_abs_max) and _same_bits(p.v_abs_max, st.seen_v_abs_max)
+            and _same_bits(p.a_abs_max, st.seen_a_abs_max)):  # p as the last check saw it, bit for bit: that check's verdict stands
+        params_ok = st.seen_ok != 0
+    else:
+        params_ok = _recheck_params(st, p)
     status = OK
     if params_ok:  # parameters out of range: nothing is computed from them
         if (math.fabs(y) <= p.y_abs_max and math.fabs(v) <= p.v_abs_max and math.fabs(xd) <= p.y_abs_max
@@ -268,159 +353,159 @@ def step(st, p, inp, out):
                 L2 = st.gain_L2
                 L3 = st.gain_L3
             else:
-                _t78 = rho * root_r1
-                _t81 = _t78 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                _t85 = _t78 - _t81 * 0.6931471805598903 - _t81 * 5.497923018708371e-14
-                _t108 = _t85 + _t85 * _t85 * ((((((((((2.0915442297780116e-09 * _t85 + 2.5106274733573296e-08) * _t85 + 2.75572718102198e-07) * _t85 + 2.755725283351691e-06) * _t85 + 2.4801587327007187e-05) * _t85 + 0.00019841269876864356) * _t85 + 0.0013888888888883327) * _t85 + 0.008333333333325544) * _t85 + 0.04166666666666667) * _t85 + 0.1666666666666667) * _t85 + 0.5)
-                _t194 = _t81 == 0.0
-                _t195 = None
-                if _t194:
-                    _t195 = _t108
+                _t52 = rho * root_r1
+                _t55 = _t52 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                _t59 = _t52 - _t55 * 0.6931471805598903 - _t55 * 5.497923018708371e-14
+                _t82 = _t59 + _t59 * _t59 * ((((((((((2.0915442297780116e-09 * _t59 + 2.5106274733573296e-08) * _t59 + 2.75572718102198e-07) * _t59 + 2.755725283351691e-06) * _t59 + 2.4801587327007187e-05) * _t59 + 0.00019841269876864356) * _t59 + 0.0013888888888883327) * _t59 + 0.008333333333325544) * _t59 + 0.04166666666666667) * _t59 + 0.1666666666666667) * _t59 + 0.5)
+                _t168 = _t55 == 0.0
+                _t169 = None
+                if _t168:
+                    _t169 = _t82
                 else:
-                    _t185 = _t81 == 1.0
-                    _t193 = None
-                    if _t185:
-                        _t193 = _t108 * 2.0 + 1.0
+                    _t159 = _t55 == 1.0
+                    _t167 = None
+                    if _t159:
+                        _t167 = _t82 * 2.0 + 1.0
                     else:
-                        _t188 = _t81 == -1.0
-                        _t192 = None
-                        if _t188:
-                            _t192 = _t108 * 0.5 - 0.5
+                        _t162 = _t55 == -1.0
+                        _t166 = None
+                        if _t162:
+                            _t166 = _t82 * 0.5 - 0.5
                         else:
-                            _t182 = _t78 > 709.782712893384
-                            _t184 = None
-                            if _t182:
-                                _t184 = 8.98846567431158e+307 * 8.98846567431158e+307
+                            _t156 = _t52 > 709.782712893384
+                            _t158 = None
+                            if _t156:
+                                _t158 = 8.98846567431158e+307 * 8.98846567431158e+307
                             else:
-                                _t180 = _t78 < -745.1332191019412
-                                _t181 = None
-                                if _t180:
-                                    _t181 = 0.0
+                                _t154 = _t52 < -745.1332191019412
+                                _t155 = None
+                                if _t154:
+                                    _t155 = 0.0
                                 else:
-                                    _t110 = _t81 > 1023.0
-                                    _t111 = _t81 < -512.0
-                                    _t117 = (_t81 - 1.0 if _t110 else (_t81 + 512.0 if _t111 else _t81))
-                                    _t118 = _t117 < 0.0
-                                    _t119 = math.fabs(_t117)
-                                    _t120 = _t119 >= 512.0
-                                    _t123 = (1.0 * (7.458340731200207e-155 if _t118 else 1.3407807929942597e+154) if _t120 else 1.0)
-                                    _t125 = (_t119 - 512.0 if _t120 else _t119)
-                                    _t126 = _t125 >= 256.0
-                                    _t129 = (_t123 * (8.636168555094445e-78 if _t118 else 1.157920892373162e+77) if _t126 else _t123)
-                                    _t131 = (_t125 - 256.0 if _t126 else _t125)
-                                    _t132 = _t131 >= 128.0
-                                    _t135 = (_t129 * (2.938735877055719e-39 if _t118 else 3.402823669209385e+38) if _t132 else _t129)
-                                    _t137 = (_t131 - 128.0 if _t132 else _t131)
-                                    _t138 = _t137 >= 64.0
-                                    _t141 = (_t135 * (5.421010862427522e-20 if _t118 else 1.8446744073709552e+19) if _t138 else _t135)
-                                    _t143 = (_t137 - 64.0 if _t138 else _t137)
-                                    _t144 = _t143 >= 32.0
-                                    _t147 = (_t141 * (2.3283064365386963e-10 if _t118 else 4294967296.0) if _t144 else _t141)
-                                    _t149 = (_t143 - 32.0 if _t144 else _t143)
-                                    _t150 = _t149 >= 16.0
-                                    _t153 = (_t147 * (1.52587890625e-05 if _t118 else 65536.0) if _t150 else _t147)
-                                    _t155 = (_t149 - 16.0 if _t150 else _t149)
-                                    _t156 = _t155 >= 8.0
-                                    _t159 = (_t153 * (0.00390625 if _t118 else 256.0) if _t156 else _t153)
-                                    _t161 = (_t155 - 8.0 if _t156 else _t155)
-                                    _t162 = _t161 >= 4.0
-                                    _t165 = (_t159 * (0.0625 if _t118 else 16.0) if _t162 else _t159)
-                                    _t167 = (_t161 - 4.0 if _t162 else _t161)
-                                    _t168 = _t167 >= 2.0
-                                    _t171 = (_t165 * (0.25 if _t118 else 4.0) if _t168 else _t165)
-                                    _t181 = (1.0 + _t108) * (2.0 if _t110 else (7.458340731200207e-155 if _t111 else 1.0)) * (_t171 * (0.5 if _t118 else 2.0) if (_t167 - 2.0 if _t168 else _t167) >= 1.0 else _t171)
-                                _t184 = _t181
-                            _t192 = _t184 - 1.0
-                        _t193 = _t192
-                    _t195 = _t193
-                zq1 = -_t195  # 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i
-                _t197 = rho * root_a1
-                _t200 = _t197 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                _t204 = _t197 - _t200 * 0.6931471805598903 - _t200 * 5.497923018708371e-14
-                _t227 = _t204 + _t204 * _t204 * ((((((((((2.0915442297780116e-09 * _t204 + 2.5106274733573296e-08) * _t204 + 2.75572718102198e-07) * _t204 + 2.755725283351691e-06) * _t204 + 2.4801587327007187e-05) * _t204 + 0.00019841269876864356) * _t204 + 0.0013888888888883327) * _t204 + 0.008333333333325544) * _t204 + 0.04166666666666667) * _t204 + 0.1666666666666667) * _t204 + 0.5)
-                _t313 = _t200 == 0.0
+                                    _t84 = _t55 > 1023.0
+                                    _t85 = _t55 < -512.0
+                                    _t91 = (_t55 - 1.0 if _t84 else (_t55 + 512.0 if _t85 else _t55))
+                                    _t92 = _t91 < 0.0
+                                    _t93 = math.fabs(_t91)
+                                    _t94 = _t93 >= 512.0
+                                    _t97 = (1.0 * (7.458340731200207e-155 if _t92 else 1.3407807929942597e+154) if _t94 else 1.0)
+                                    _t99 = (_t93 - 512.0 if _t94 else _t93)
+                                    _t100 = _t99 >= 256.0
+                                    _t103 = (_t97 * (8.636168555094445e-78 if _t92 else 1.157920892373162e+77) if _t100 else _t97)
+                                    _t105 = (_t99 - 256.0 if _t100 else _t99)
+                                    _t106 = _t105 >= 128.0
+                                    _t109 = (_t103 * (2.938735877055719e-39 if _t92 else 3.402823669209385e+38) if _t106 else _t103)
+                                    _t111 = (_t105 - 128.0 if _t106 else _t105)
+                                    _t112 = _t111 >= 64.0
+                                    _t115 = (_t109 * (5.421010862427522e-20 if _t92 else 1.8446744073709552e+19) if _t112 else _t109)
+                                    _t117 = (_t111 - 64.0 if _t112 else _t111)
+                                    _t118 = _t117 >= 32.0
+                                    _t121 = (_t115 * (2.3283064365386963e-10 if _t92 else 4294967296.0) if _t118 else _t115)
+                                    _t123 = (_t117 - 32.0 if _t118 else _t117)
+                                    _t124 = _t123 >= 16.0
+                                    _t127 = (_t121 * (1.52587890625e-05 if _t92 else 65536.0) if _t124 else _t121)
+                                    _t129 = (_t123 - 16.0 if _t124 else _t123)
+                                    _t130 = _t129 >= 8.0
+                                    _t133 = (_t127 * (0.00390625 if _t92 else 256.0) if _t130 else _t127)
+                                    _t135 = (_t129 - 8.0 if _t130 else _t129)
+                                    _t136 = _t135 >= 4.0
+                                    _t139 = (_t133 * (0.0625 if _t92 else 16.0) if _t136 else _t133)
+                                    _t141 = (_t135 - 4.0 if _t136 else _t135)
+                                    _t142 = _t141 >= 2.0
+                                    _t145 = (_t139 * (0.25 if _t92 else 4.0) if _t142 else _t139)
+                                    _t155 = (1.0 + _t82) * (2.0 if _t84 else (7.458340731200207e-155 if _t85 else 1.0)) * (_t145 * (0.5 if _t92 else 2.0) if (_t141 - 2.0 if _t142 else _t141) >= 1.0 else _t145)
+                                _t158 = _t155
+                            _t166 = _t158 - 1.0
+                        _t167 = _t166
+                    _t169 = _t167
+                zq1 = -_t169  # 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i
+                _t171 = rho * root_a1
+                _t174 = _t171 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                _t178 = _t171 - _t174 * 0.6931471805598903 - _t174 * 5.497923018708371e-14
+                _t201 = _t178 + _t178 * _t178 * ((((((((((2.0915442297780116e-09 * _t178 + 2.5106274733573296e-08) * _t178 + 2.75572718102198e-07) * _t178 + 2.755725283351691e-06) * _t178 + 2.4801587327007187e-05) * _t178 + 0.00019841269876864356) * _t178 + 0.0013888888888883327) * _t178 + 0.008333333333325544) * _t178 + 0.04166666666666667) * _t178 + 0.1666666666666667) * _t178 + 0.5)
+                _t287 = _t174 == 0.0
                 zem1 = None  # m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta)
-                if _t313:
-                    zem1 = _t227
+                if _t287:
+                    zem1 = _t201
                 else:
-                    _t304 = _t200 == 1.0
-                    _t312 = None
-                    if _t304:
-                        _t312 = _t227 * 2.0 + 1.0
+                    _t278 = _t174 == 1.0
+                    _t286 = None
+                    if _t278:
+                        _t286 = _t201 * 2.0 + 1.0
                     else:
-                        _t307 = _t200 == -1.0
-                        _t311 = None
-                        if _t307:
-                            _t311 = _t227 * 0.5 - 0.5
+                        _t281 = _t174 == -1.0
+                        _t285 = None
+                        if _t281:
+                            _t285 = _t201 * 0.5 - 0.5
                         else:
-                            _t301 = _t197 > 709.782712893384
-                            _t303 = None
-                            if _t301:
-                                _t303 = 8.98846567431158e+307 * 8.98846567431158e+307
+                            _t275 = _t171 > 709.782712893384
+                            _t277 = None
+                            if _t275:
+                                _t277 = 8.98846567431158e+307 * 8.98846567431158e+307
                             else:
-                                _t299 = _t197 < -745.1332191019412
-                                _t300 = None
-                                if _t299:
-                                    _t300 = 0.0
+                                _t273 = _t171 < -745.1332191019412
+                                _t274 = None
+                                if _t273:
+                                    _t274 = 0.0
                                 else:
-                                    _t229 = _t200 > 1023.0
-                                    _t230 = _t200 < -512.0
-                                    _t236 = (_t200 - 1.0 if _t229 else (_t200 + 512.0 if _t230 else _t200))
-                                    _t237 = _t236 < 0.0
-                                    _t238 = math.fabs(_t236)
-                                    _t239 = _t238 >= 512.0
-                                    _t242 = (1.0 * (7.458340731200207e-155 if _t237 else 1.3407807929942597e+154) if _t239 else 1.0)
-                                    _t244 = (_t238 - 512.0 if _t239 else _t238)
-                                    _t245 = _t244 >= 256.0
-                                    _t248 = (_t242 * (8.636168555094445e-78 if _t237 else 1.157920892373162e+77) if _t245 else _t242)
-                                    _t250 = (_t244 - 256.0 if _t245 else _t244)
-                                    _t251 = _t250 >= 128.0
-                                    _t254 = (_t248 * (2.938735877055719e-39 if _t237 else 3.402823669209385e+38) if _t251 else _t248)
-                                    _t256 = (_t250 - 128.0 if _t251 else _t250)
-                                    _t257 = _t256 >= 64.0
-                                    _t260 = (_t254 * (5.421010862427522e-20 if _t237 else 1.8446744073709552e+19) if _t257 else _t254)
-                                    _t262 = (_t256 - 64.0 if _t257 else _t256)
-                                    _t263 = _t262 >= 32.0
-                                    _t266 = (_t260 * (2.3283064365386963e-10 if _t237 else 4294967296.0) if _t263 else _t260)
-                                    _t268 = (_t262 - 32.0 if _t263 else _t262)
-                                    _t269 = _t268 >= 16.0
-                                    _t272 = (_t266 * (1.52587890625e-05 if _t237 else 65536.0) if _t269 else _t266)
-                                    _t274 = (_t268 - 16.0 if _t269 else _t268)
-                                    _t275 = _t274 >= 8.0
-                                    _t278 = (_t272 * (0.00390625 if _t237 else 256.0) if _t275 else _t272)
-                                    _t280 = (_t274 - 8.0 if _t275 else _t274)
-                                    _t281 = _t280 >= 4.0
-                                    _t284 = (_t278 * (0.0625 if _t237 else 16.0) if _t281 else _t278)
-                                    _t286 = (_t280 - 4.0 if _t281 else _t280)
-                                    _t287 = _t286 >= 2.0
-                                    _t290 = (_t284 * (0.25 if _t237 else 4.0) if _t287 else _t284)
-                                    _t300 = (1.0 + _t227) * (2.0 if _t229 else (7.458340731200207e-155 if _t230 else 1.0)) * (_t290 * (0.5 if _t237 else 2.0) if (_t286 - 2.0 if _t287 else _t286) >= 1.0 else _t290)
-                                _t303 = _t300
-                            _t311 = _t303 - 1.0
-                        _t312 = _t311
-                    zem1 = _t312
-                _t315 = rho * root_h1
-                _t377 = math.fabs(_t315) <= 1647097.7568349794
+                                    _t203 = _t174 > 1023.0
+                                    _t204 = _t174 < -512.0
+                                    _t210 = (_t174 - 1.0 if _t203 else (_t174 + 512.0 if _t204 else _t174))
+                                    _t211 = _t210 < 0.0
+                                    _t212 = math.fabs(_t210)
+                                    _t213 = _t212 >= 512.0
+                                    _t216 = (1.0 * (7.458340731200207e-155 if _t211 else 1.3407807929942597e+154) if _t213 else 1.0)
+                                    _t218 = (_t212 - 512.0 if _t213 else _t212)
+                                    _t219 = _t218 >= 256.0
+                                    _t222 = (_t216 * (8.636168555094445e-78 if _t211 else 1.157920892373162e+77) if _t219 else _t216)
+                                    _t224 = (_t218 - 256.0 if _t219 else _t218)
+                                    _t225 = _t224 >= 128.0
+                                    _t228 = (_t222 * (2.938735877055719e-39 if _t211 else 3.402823669209385e+38) if _t225 else _t222)
+                                    _t230 = (_t224 - 128.0 if _t225 else _t224)
+                                    _t231 = _t230 >= 64.0
+                                    _t234 = (_t228 * (5.421010862427522e-20 if _t211 else 1.8446744073709552e+19) if _t231 else _t228)
+                                    _t236 = (_t230 - 64.0 if _t231 else _t230)
+                                    _t237 = _t236 >= 32.0
+                                    _t240 = (_t234 * (2.3283064365386963e-10 if _t211 else 4294967296.0) if _t237 else _t234)
+                                    _t242 = (_t236 - 32.0 if _t237 else _t236)
+                                    _t243 = _t242 >= 16.0
+                                    _t246 = (_t240 * (1.52587890625e-05 if _t211 else 65536.0) if _t243 else _t240)
+                                    _t248 = (_t242 - 16.0 if _t243 else _t242)
+                                    _t249 = _t248 >= 8.0
+                                    _t252 = (_t246 * (0.00390625 if _t211 else 256.0) if _t249 else _t246)
+                                    _t254 = (_t248 - 8.0 if _t249 else _t248)
+                                    _t255 = _t254 >= 4.0
+                                    _t258 = (_t252 * (0.0625 if _t211 else 16.0) if _t255 else _t252)
+                                    _t260 = (_t254 - 4.0 if _t255 else _t254)
+                                    _t261 = _t260 >= 2.0
+                                    _t264 = (_t258 * (0.25 if _t211 else 4.0) if _t261 else _t258)
+                                    _t274 = (1.0 + _t201) * (2.0 if _t203 else (7.458340731200207e-155 if _t204 else 1.0)) * (_t264 * (0.5 if _t211 else 2.0) if (_t260 - 2.0 if _t261 else _t260) >= 1.0 else _t264)
+                                _t277 = _t274
+                            _t285 = _t277 - 1.0
+                        _t286 = _t285
+                    zem1 = _t286
+                _t289 = rho * root_h1
+                _t351 = math.fabs(_t289) <= 1647097.7568349794
                 zsh1 = None  # sin(theta/2), theta = beta_i*Ts*rho
-                if _t377:
-                    _t318 = _t315 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0
-                    _t326 = _t315 - _t318 * 1.5707963267341256 - _t318 * 6.077100506303966e-11 - _t318 * 2.0222662487111665e-21 - _t318 * 8.4784276603689e-32
-                    _t327 = _t318 * 0.25
-                    _t329 = _t327 + 6755399441055744.0 - 6755399441055744.0
-                    _t334 = _t318 - (_t329 - 1.0 if _t329 > _t327 else _t329) * 4.0
-                    _t335 = _t326 * _t326
-                    _t350 = 1.0 - _t335 * 0.5 + _t335 * _t335 * (((((-1.1379086634729478e-11 * _t335 + 2.0876096058995368e-09) * _t335 - 2.755731702592346e-07) * _t335 + 2.4801587298282115e-05) * _t335 - 0.001388888888888707) * _t335 + 0.041666666666666664)
-                    _t368 = _t334 < 2.5
-                    _t373 = None
-                    if _t368:
-                        _t365 = _t326 + _t326 * (_t335 * ((((((-7.584263996034166e-13 * _t335 + 1.605848950955874e-10) * _t335 - 2.5052105961377e-08) * _t335 + 2.7557319218542833e-06) * _t335 - 0.0001984126984126402) * _t335 + 0.008333333333333331) * _t335 - 0.16666666666666666))
-                        _t373 = ((_t365 if _t334 < 0.5 else _t350) if _t334 < 1.5 else -_t365)
+                if _t351:
+                    _t292 = _t289 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0
+                    _t300 = _t289 - _t292 * 1.5707963267341256 - _t292 * 6.077100506303966e-11 - _t292 * 2.0222662487111665e-21 - _t292 * 8.4784276603689e-32
+                    _t301 = _t292 * 0.25
+                    _t303 = _t301 + 6755399441055744.0 - 6755399441055744.0
+                    _t308 = _t292 - (_t303 - 1.0 if _t303 > _t301 else _t303) * 4.0
+                    _t309 = _t300 * _t300
+                    _t324 = 1.0 - _t309 * 0.5 + _t309 * _t309 * (((((-1.1379086634729478e-11 * _t309 + 2.0876096058995368e-09) * _t309 - 2.755731702592346e-07) * _t309 + 2.4801587298282115e-05) * _t309 - 0.001388888888888707) * _t309 + 0.041666666666666664)
+                    _t342 = _t308 < 2.5
+                    _t347 = None
+                    if _t342:
+                        _t339 = _t300 + _t300 * (_t309 * ((((((-7.584263996034166e-13 * _t309 + 1.605848950955874e-10) * _t309 - 2.5052105961377e-08) * _t309 + 2.7557319218542833e-06) * _t309 - 0.0001984126984126402) * _t309 + 0.008333333333333331) * _t309 - 0.16666666666666666))
+                        _t347 = ((_t339 if _t308 < 0.5 else _t324) if _t308 < 1.5 else -_t339)
                     else:
-                        _t373 = -_t350
-                    zsh1 = _t373
+                        _t347 = -_t324
+                    zsh1 = _t347
                 else:
-                    _t375 = 8.98846567431158e+307 * 8.98846567431158e+307
-                    zsh1 = _t375 - _t375
+                    _t349 = 8.98846567431158e+307 * 8.98846567431158e+307
+                    zsh1 = _t349 - _t349
                 zg1 = zsh1 * zsh1 * (4.0 * zem1 + 4.0)  # 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta))
                 zb1 = zg1 - 2.0 * zem1  # q coefficient of the pair: 2*(1 - m*cos(theta)) > 0
                 zc1 = zem1 * zem1 + zg1  # constant of the pair: |m*exp(i theta) - 1|^2 > 0
@@ -463,9 +548,9 @@ def step(st, p, inp, out):
             q2 = Phi[1][0] * y + Phi[1][1] * v - Ts * xd_ddot + tmp4 - xd_dot
             h = Gamma2_next * Ts  # h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler
             tmp5 = h * p.k2
-            _t468 = delta > tmp5
+            _t442 = delta > tmp5
             delta_in = None  # the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled
-            if _t468:
+            if _t442:
                 delta_in = tmp5
             else:
                 delta_in = (-tmp5 if delta < -tmp5 else delta)
@@ -474,149 +559,149 @@ def step(st, p, inp, out):
             tmp7 = _div(1.0, p.k0)
             tmp8 = h * p.k1 + 1.0
             tmp9 = math.fabs(r_be)
-            _t484 = _div(tmp9 - tmp5, tmp8)
-            _t489 = _div(tmp9, h * (p.k1 + p.k2 * tmp7) + 1.0)
-            z_0 = (1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * (_t489 if _t484 < _t489 else (_t484 if _t484 == _t484 else _t489))  # Newton start: the bound of the root nearer 0 (monotone iteration)
-            _t495 = tmp7 * z_0
-            _t497 = math.fabs(_t495)
-            _t591 = _t497 < 0.5625
+            _t458 = _div(tmp9 - tmp5, tmp8)
+            _t463 = _div(tmp9, h * (p.k1 + p.k2 * tmp7) + 1.0)
+            z_0 = (1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * (_t463 if _t458 < _t463 or _t463 != _t463 else _t458)  # Newton start: the bound of the root nearer 0 (monotone iteration)
+            _t469 = tmp7 * z_0
+            _t471 = math.fabs(_t469)
+            _t565 = _t471 < 0.5625
             tmp10 = None
-            if _t591:
-                _t498 = _t495 * _t495
-                tmp10 = _t495 + _t495 * (_t498 * ((((((((((-1.9898241831251593e-05 * _t498 + 8.40708242716277e-05) * _t498 - 0.00023398090241685368) * _t498 + 0.0005887095757993974) * _t498 - 0.0014556145654385027) * _t498 + 0.0035921042943834326) * _t498 - 0.008863233922841213) * _t498 + 0.0218694884724641) * _t498 - 0.05396825396695582) * _t498 + 0.13333333333332298) * _t498 - 0.3333333333333333))
+            if _t565:
+                _t472 = _t469 * _t469
+                tmp10 = _t469 + _t469 * (_t472 * ((((((((((-1.9898241831251593e-05 * _t472 + 8.40708242716277e-05) * _t472 - 0.00023398090241685368) * _t472 + 0.0005887095757993974) * _t472 - 0.0014556145654385027) * _t472 + 0.0035921042943834326) * _t472 - 0.008863233922841213) * _t472 + 0.0218694884724641) * _t472 - 0.05396825396695582) * _t472 + 0.13333333333332298) * _t472 - 0.3333333333333333))
             else:
-                _t496 = _t495 < 0.0
-                _t592 = _t497 <= 19.408121055678468
-                _t593 = None
-                if _t592:
-                    _t522 = _t497 * 2.0
-                    _t525 = _t522 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                    _t529 = _t522 - _t525 * 0.6931471805598903 - _t525 * 5.497923018708371e-14
-                    _t554 = _t525 >= 32.0
-                    _t556 = (1.0 * 4294967296.0 if _t554 else 1.0)
-                    _t558 = (_t525 - 32.0 if _t554 else _t525)
-                    _t559 = _t558 >= 16.0
-                    _t561 = (_t556 * 65536.0 if _t559 else _t556)
-                    _t563 = (_t558 - 16.0 if _t559 else _t558)
-                    _t564 = _t563 >= 8.0
-                    _t566 = (_t561 * 256.0 if _t564 else _t561)
-                    _t568 = (_t563 - 8.0 if _t564 else _t563)
-                    _t569 = _t568 >= 4.0
-                    _t571 = (_t566 * 16.0 if _t569 else _t566)
-                    _t573 = (_t568 - 4.0 if _t569 else _t568)
-                    _t574 = _t573 >= 2.0
-                    _t576 = (_t571 * 4.0 if _t574 else _t571)
-                    _t585 = 1.0 - _div(2.0, (1.0 + (_t529 + _t529 * _t529 * ((((((((((2.0915442297780116e-09 * _t529 + 2.5106274733573296e-08) * _t529 + 2.75572718102198e-07) * _t529 + 2.755725283351691e-06) * _t529 + 2.4801587327007187e-05) * _t529 + 0.00019841269876864356) * _t529 + 0.0013888888888883327) * _t529 + 0.008333333333325544) * _t529 + 0.04166666666666667) * _t529 + 0.1666666666666667) * _t529 + 0.5))) * (_t576 * 2.0 if (_t573 - 2.0 if _t574 else _t573) >= 1.0 else _t576) + 1.0)
-                    _t593 = (-_t585 if _t496 else _t585)
+                _t470 = _t469 < 0.0
+                _t566 = _t471 <= 19.408121055678468
+                _t567 = None
+                if _t566:
+                    _t496 = _t471 * 2.0
+                    _t499 = _t496 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                    _t503 = _t496 - _t499 * 0.6931471805598903 - _t499 * 5.497923018708371e-14
+                    _t528 = _t499 >= 32.0
+                    _t530 = (1.0 * 4294967296.0 if _t528 else 1.0)
+                    _t532 = (_t499 - 32.0 if _t528 else _t499)
+                    _t533 = _t532 >= 16.0
+                    _t535 = (_t530 * 65536.0 if _t533 else _t530)
+                    _t537 = (_t532 - 16.0 if _t533 else _t532)
+                    _t538 = _t537 >= 8.0
+                    _t540 = (_t535 * 256.0 if _t538 else _t535)
+                    _t542 = (_t537 - 8.0 if _t538 else _t537)
+                    _t543 = _t542 >= 4.0
+                    _t545 = (_t540 * 16.0 if _t543 else _t540)
+                    _t547 = (_t542 - 4.0 if _t543 else _t542)
+                    _t548 = _t547 >= 2.0
+                    _t550 = (_t545 * 4.0 if _t548 else _t545)
+                    _t559 = 1.0 - _div(2.0, (1.0 + (_t503 + _t503 * _t503 * ((((((((((2.0915442297780116e-09 * _t503 + 2.5106274733573296e-08) * _t503 + 2.75572718102198e-07) * _t503 + 2.755725283351691e-06) * _t503 + 2.4801587327007187e-05) * _t503 + 0.00019841269876864356) * _t503 + 0.0013888888888883327) * _t503 + 0.008333333333325544) * _t503 + 0.04166666666666667) * _t503 + 0.1666666666666667) * _t503 + 0.5))) * (_t550 * 2.0 if (_t547 - 2.0 if _t548 else _t547) >= 1.0 else _t550) + 1.0)
+                    _t567 = (-_t559 if _t470 else _t559)
                 else:
-                    _t593 = ((-1.0 if _t496 else 1.0) if _t497 > 19.408121055678468 else _t497)
-                tmp10 = _t593
+                    _t567 = ((-1.0 if _t470 else 1.0) if _t471 > 19.408121055678468 else _t471)
+                tmp10 = _t567
             tmp11 = tmp5 * tmp7
             z_1 = z_0 - _div(h * p.k2 * tmp10 - tmp6 + tmp8 * z_0, tmp11 * (1.0 - tmp10 * tmp10) + tmp8)  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t607 = tmp7 * z_1
-            _t609 = math.fabs(_t607)
-            _t703 = _t609 < 0.5625
+            _t581 = tmp7 * z_1
+            _t583 = math.fabs(_t581)
+            _t677 = _t583 < 0.5625
             tmp12 = None
-            if _t703:
-                _t610 = _t607 * _t607
-                tmp12 = _t607 + _t607 * (_t610 * ((((((((((-1.9898241831251593e-05 * _t610 + 8.40708242716277e-05) * _t610 - 0.00023398090241685368) * _t610 + 0.0005887095757993974) * _t610 - 0.0014556145654385027) * _t610 + 0.0035921042943834326) * _t610 - 0.008863233922841213) * _t610 + 0.0218694884724641) * _t610 - 0.05396825396695582) * _t610 + 0.13333333333332298) * _t610 - 0.3333333333333333))
+            if _t677:
+                _t584 = _t581 * _t581
+                tmp12 = _t581 + _t581 * (_t584 * ((((((((((-1.9898241831251593e-05 * _t584 + 8.40708242716277e-05) * _t584 - 0.00023398090241685368) * _t584 + 0.0005887095757993974) * _t584 - 0.0014556145654385027) * _t584 + 0.0035921042943834326) * _t584 - 0.008863233922841213) * _t584 + 0.0218694884724641) * _t584 - 0.05396825396695582) * _t584 + 0.13333333333332298) * _t584 - 0.3333333333333333))
             else:
-                _t608 = _t607 < 0.0
-                _t704 = _t609 <= 19.408121055678468
-                _t705 = None
-                if _t704:
-                    _t634 = _t609 * 2.0
-                    _t637 = _t634 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                    _t641 = _t634 - _t637 * 0.6931471805598903 - _t637 * 5.497923018708371e-14
-                    _t666 = _t637 >= 32.0
-                    _t668 = (1.0 * 4294967296.0 if _t666 else 1.0)
-                    _t670 = (_t637 - 32.0 if _t666 else _t637)
-                    _t671 = _t670 >= 16.0
-                    _t673 = (_t668 * 65536.0 if _t671 else _t668)
-                    _t675 = (_t670 - 16.0 if _t671 else _t670)
-                    _t676 = _t675 >= 8.0
-                    _t678 = (_t673 * 256.0 if _t676 else _t673)
-                    _t680 = (_t675 - 8.0 if _t676 else _t675)
-                    _t681 = _t680 >= 4.0
-                    _t683 = (_t678 * 16.0 if _t681 else _t678)
-                    _t685 = (_t680 - 4.0 if _t681 else _t680)
-                    _t686 = _t685 >= 2.0
-                    _t688 = (_t683 * 4.0 if _t686 else _t683)
-                    _t697 = 1.0 - _div(2.0, (1.0 + (_t641 + _t641 * _t641 * ((((((((((2.0915442297780116e-09 * _t641 + 2.5106274733573296e-08) * _t641 + 2.75572718102198e-07) * _t641 + 2.755725283351691e-06) * _t641 + 2.4801587327007187e-05) * _t641 + 0.00019841269876864356) * _t641 + 0.0013888888888883327) * _t641 + 0.008333333333325544) * _t641 + 0.04166666666666667) * _t641 + 0.1666666666666667) * _t641 + 0.5))) * (_t688 * 2.0 if (_t685 - 2.0 if _t686 else _t685) >= 1.0 else _t688) + 1.0)
-                    _t705 = (-_t697 if _t608 else _t697)
+                _t582 = _t581 < 0.0
+                _t678 = _t583 <= 19.408121055678468
+                _t679 = None
+                if _t678:
+                    _t608 = _t583 * 2.0
+                    _t611 = _t608 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                    _t615 = _t608 - _t611 * 0.6931471805598903 - _t611 * 5.497923018708371e-14
+                    _t640 = _t611 >= 32.0
+                    _t642 = (1.0 * 4294967296.0 if _t640 else 1.0)
+                    _t644 = (_t611 - 32.0 if _t640 else _t611)
+                    _t645 = _t644 >= 16.0
+                    _t647 = (_t642 * 65536.0 if _t645 else _t642)
+                    _t649 = (_t644 - 16.0 if _t645 else _t644)
+                    _t650 = _t649 >= 8.0
+                    _t652 = (_t647 * 256.0 if _t650 else _t647)
+                    _t654 = (_t649 - 8.0 if _t650 else _t649)
+                    _t655 = _t654 >= 4.0
+                    _t657 = (_t652 * 16.0 if _t655 else _t652)
+                    _t659 = (_t654 - 4.0 if _t655 else _t654)
+                    _t660 = _t659 >= 2.0
+                    _t662 = (_t657 * 4.0 if _t660 else _t657)
+                    _t671 = 1.0 - _div(2.0, (1.0 + (_t615 + _t615 * _t615 * ((((((((((2.0915442297780116e-09 * _t615 + 2.5106274733573296e-08) * _t615 + 2.75572718102198e-07) * _t615 + 2.755725283351691e-06) * _t615 + 2.4801587327007187e-05) * _t615 + 0.00019841269876864356) * _t615 + 0.0013888888888883327) * _t615 + 0.008333333333325544) * _t615 + 0.04166666666666667) * _t615 + 0.1666666666666667) * _t615 + 0.5))) * (_t662 * 2.0 if (_t659 - 2.0 if _t660 else _t659) >= 1.0 else _t662) + 1.0)
+                    _t679 = (-_t671 if _t582 else _t671)
                 else:
-                    _t705 = ((-1.0 if _t608 else 1.0) if _t609 > 19.408121055678468 else _t609)
-                tmp12 = _t705
+                    _t679 = ((-1.0 if _t582 else 1.0) if _t583 > 19.408121055678468 else _t583)
+                tmp12 = _t679
             z_2 = z_1 - _div(h * p.k2 * tmp12 - tmp6 + tmp8 * z_1, tmp11 * (1.0 - tmp12 * tmp12) + tmp8)  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t718 = tmp7 * z_2
-            _t720 = math.fabs(_t718)
-            _t814 = _t720 < 0.5625
+            _t692 = tmp7 * z_2
+            _t694 = math.fabs(_t692)
+            _t788 = _t694 < 0.5625
             tmp13 = None
-            if _t814:
-                _t721 = _t718 * _t718
-                tmp13 = _t718 + _t718 * (_t721 * ((((((((((-1.9898241831251593e-05 * _t721 + 8.40708242716277e-05) * _t721 - 0.00023398090241685368) * _t721 + 0.0005887095757993974) * _t721 - 0.0014556145654385027) * _t721 + 0.0035921042943834326) * _t721 - 0.008863233922841213) * _t721 + 0.0218694884724641) * _t721 - 0.05396825396695582) * _t721 + 0.13333333333332298) * _t721 - 0.3333333333333333))
+            if _t788:
+                _t695 = _t692 * _t692
+                tmp13 = _t692 + _t692 * (_t695 * ((((((((((-1.9898241831251593e-05 * _t695 + 8.40708242716277e-05) * _t695 - 0.00023398090241685368) * _t695 + 0.0005887095757993974) * _t695 - 0.0014556145654385027) * _t695 + 0.0035921042943834326) * _t695 - 0.008863233922841213) * _t695 + 0.0218694884724641) * _t695 - 0.05396825396695582) * _t695 + 0.13333333333332298) * _t695 - 0.3333333333333333))
             else:
-                _t719 = _t718 < 0.0
-                _t815 = _t720 <= 19.408121055678468
-                _t816 = None
-                if _t815:
-                    _t745 = _t720 * 2.0
-                    _t748 = _t745 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                    _t752 = _t745 - _t748 * 0.6931471805598903 - _t748 * 5.497923018708371e-14
-                    _t777 = _t748 >= 32.0
-                    _t779 = (1.0 * 4294967296.0 if _t777 else 1.0)
-                    _t781 = (_t748 - 32.0 if _t777 else _t748)
-                    _t782 = _t781 >= 16.0
-                    _t784 = (_t779 * 65536.0 if _t782 else _t779)
-                    _t786 = (_t781 - 16.0 if _t782 else _t781)
-                    _t787 = _t786 >= 8.0
-                    _t789 = (_t784 * 256.0 if _t787 else _t784)
-                    _t791 = (_t786 - 8.0 if _t787 else _t786)
-                    _t792 = _t791 >= 4.0
-                    _t794 = (_t789 * 16.0 if _t792 else _t789)
-                    _t796 = (_t791 - 4.0 if _t792 else _t791)
-                    _t797 = _t796 >= 2.0
-                    _t799 = (_t794 * 4.0 if _t797 else _t794)
-                    _t808 = 1.0 - _div(2.0, (1.0 + (_t752 + _t752 * _t752 * ((((((((((2.0915442297780116e-09 * _t752 + 2.5106274733573296e-08) * _t752 + 2.75572718102198e-07) * _t752 + 2.755725283351691e-06) * _t752 + 2.4801587327007187e-05) * _t752 + 0.00019841269876864356) * _t752 + 0.0013888888888883327) * _t752 + 0.008333333333325544) * _t752 + 0.04166666666666667) * _t752 + 0.1666666666666667) * _t752 + 0.5))) * (_t799 * 2.0 if (_t796 - 2.0 if _t797 else _t796) >= 1.0 else _t799) + 1.0)
-                    _t816 = (-_t808 if _t719 else _t808)
+                _t693 = _t692 < 0.0
+                _t789 = _t694 <= 19.408121055678468
+                _t790 = None
+                if _t789:
+                    _t719 = _t694 * 2.0
+                    _t722 = _t719 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                    _t726 = _t719 - _t722 * 0.6931471805598903 - _t722 * 5.497923018708371e-14
+                    _t751 = _t722 >= 32.0
+                    _t753 = (1.0 * 4294967296.0 if _t751 else 1.0)
+                    _t755 = (_t722 - 32.0 if _t751 else _t722)
+                    _t756 = _t755 >= 16.0
+                    _t758 = (_t753 * 65536.0 if _t756 else _t753)
+                    _t760 = (_t755 - 16.0 if _t756 else _t755)
+                    _t761 = _t760 >= 8.0
+                    _t763 = (_t758 * 256.0 if _t761 else _t758)
+                    _t765 = (_t760 - 8.0 if _t761 else _t760)
+                    _t766 = _t765 >= 4.0
+                    _t768 = (_t763 * 16.0 if _t766 else _t763)
+                    _t770 = (_t765 - 4.0 if _t766 else _t765)
+                    _t771 = _t770 >= 2.0
+                    _t773 = (_t768 * 4.0 if _t771 else _t768)
+                    _t782 = 1.0 - _div(2.0, (1.0 + (_t726 + _t726 * _t726 * ((((((((((2.0915442297780116e-09 * _t726 + 2.5106274733573296e-08) * _t726 + 2.75572718102198e-07) * _t726 + 2.755725283351691e-06) * _t726 + 2.4801587327007187e-05) * _t726 + 0.00019841269876864356) * _t726 + 0.0013888888888883327) * _t726 + 0.008333333333325544) * _t726 + 0.04166666666666667) * _t726 + 0.1666666666666667) * _t726 + 0.5))) * (_t773 * 2.0 if (_t770 - 2.0 if _t771 else _t770) >= 1.0 else _t773) + 1.0)
+                    _t790 = (-_t782 if _t693 else _t782)
                 else:
-                    _t816 = ((-1.0 if _t719 else 1.0) if _t720 > 19.408121055678468 else _t720)
-                tmp13 = _t816
+                    _t790 = ((-1.0 if _t693 else 1.0) if _t694 > 19.408121055678468 else _t694)
+                tmp13 = _t790
             z_3 = z_2 - _div(h * p.k2 * tmp13 - tmp6 + tmp8 * z_2, tmp11 * (1.0 - tmp13 * tmp13) + tmp8)  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t829 = tmp7 * z_3
-            _t831 = math.fabs(_t829)
-            _t925 = _t831 < 0.5625
+            _t803 = tmp7 * z_3
+            _t805 = math.fabs(_t803)
+            _t899 = _t805 < 0.5625
             tmp14 = None
-            if _t925:
-                _t832 = _t829 * _t829
-                tmp14 = _t829 + _t829 * (_t832 * ((((((((((-1.9898241831251593e-05 * _t832 + 8.40708242716277e-05) * _t832 - 0.00023398090241685368) * _t832 + 0.0005887095757993974) * _t832 - 0.0014556145654385027) * _t832 + 0.0035921042943834326) * _t832 - 0.008863233922841213) * _t832 + 0.0218694884724641) * _t832 - 0.05396825396695582) * _t832 + 0.13333333333332298) * _t832 - 0.3333333333333333))
+            if _t899:
+                _t806 = _t803 * _t803
+                tmp14 = _t803 + _t803 * (_t806 * ((((((((((-1.9898241831251593e-05 * _t806 + 8.40708242716277e-05) * _t806 - 0.00023398090241685368) * _t806 + 0.0005887095757993974) * _t806 - 0.0014556145654385027) * _t806 + 0.0035921042943834326) * _t806 - 0.008863233922841213) * _t806 + 0.0218694884724641) * _t806 - 0.05396825396695582) * _t806 + 0.13333333333332298) * _t806 - 0.3333333333333333))
             else:
-                _t830 = _t829 < 0.0
-                _t926 = _t831 <= 19.408121055678468
-                _t927 = None
-                if _t926:
-                    _t856 = _t831 * 2.0
-                    _t859 = _t856 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                    _t863 = _t856 - _t859 * 0.6931471805598903 - _t859 * 5.497923018708371e-14
-                    _t888 = _t859 >= 32.0
-                    _t890 = (1.0 * 4294967296.0 if _t888 else 1.0)
-                    _t892 = (_t859 - 32.0 if _t888 else _t859)
-                    _t893 = _t892 >= 16.0
-                    _t895 = (_t890 * 65536.0 if _t893 else _t890)
-                    _t897 = (_t892 - 16.0 if _t893 else _t892)
-                    _t898 = _t897 >= 8.0
-                    _t900 = (_t895 * 256.0 if _t898 else _t895)
-                    _t902 = (_t897 - 8.0 if _t898 else _t897)
-                    _t903 = _t902 >= 4.0
-                    _t905 = (_t900 * 16.0 if _t903 else _t900)
-                    _t907 = (_t902 - 4.0 if _t903 else _t902)
-                    _t908 = _t907 >= 2.0
-                    _t910 = (_t905 * 4.0 if _t908 else _t905)
-                    _t919 = 1.0 - _div(2.0, (1.0 + (_t863 + _t863 * _t863 * ((((((((((2.0915442297780116e-09 * _t863 + 2.5106274733573296e-08) * _t863 + 2.75572718102198e-07) * _t863 + 2.755725283351691e-06) * _t863 + 2.4801587327007187e-05) * _t863 + 0.00019841269876864356) * _t863 + 0.0013888888888883327) * _t863 + 0.008333333333325544) * _t863 + 0.04166666666666667) * _t863 + 0.1666666666666667) * _t863 + 0.5))) * (_t910 * 2.0 if (_t907 - 2.0 if _t908 else _t907) >= 1.0 else _t910) + 1.0)
-                    _t927 = (-_t919 if _t830 else _t919)
+                _t804 = _t803 < 0.0
+                _t900 = _t805 <= 19.408121055678468
+                _t901 = None
+                if _t900:
+                    _t830 = _t805 * 2.0
+                    _t833 = _t830 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                    _t837 = _t830 - _t833 * 0.6931471805598903 - _t833 * 5.497923018708371e-14
+                    _t862 = _t833 >= 32.0
+                    _t864 = (1.0 * 4294967296.0 if _t862 else 1.0)
+                    _t866 = (_t833 - 32.0 if _t862 else _t833)
+                    _t867 = _t866 >= 16.0
+                    _t869 = (_t864 * 65536.0 if _t867 else _t864)
+                    _t871 = (_t866 - 16.0 if _t867 else _t866)
+                    _t872 = _t871 >= 8.0
+                    _t874 = (_t869 * 256.0 if _t872 else _t869)
+                    _t876 = (_t871 - 8.0 if _t872 else _t871)
+                    _t877 = _t876 >= 4.0
+                    _t879 = (_t874 * 16.0 if _t877 else _t874)
+                    _t881 = (_t876 - 4.0 if _t877 else _t876)
+                    _t882 = _t881 >= 2.0
+                    _t884 = (_t879 * 4.0 if _t882 else _t879)
+                    _t893 = 1.0 - _div(2.0, (1.0 + (_t837 + _t837 * _t837 * ((((((((((2.0915442297780116e-09 * _t837 + 2.5106274733573296e-08) * _t837 + 2.75572718102198e-07) * _t837 + 2.755725283351691e-06) * _t837 + 2.4801587327007187e-05) * _t837 + 0.00019841269876864356) * _t837 + 0.0013888888888883327) * _t837 + 0.008333333333325544) * _t837 + 0.04166666666666667) * _t837 + 0.1666666666666667) * _t837 + 0.5))) * (_t884 * 2.0 if (_t881 - 2.0 if _t882 else _t881) >= 1.0 else _t884) + 1.0)
+                    _t901 = (-_t893 if _t804 else _t893)
                 else:
-                    _t927 = ((-1.0 if _t830 else 1.0) if _t831 > 19.408121055678468 else _t831)
-                tmp14 = _t927
+                    _t901 = ((-1.0 if _t804 else 1.0) if _t805 > 19.408121055678468 else _t805)
+                tmp14 = _t901
             z_4 = z_3 - _div(h * p.k2 * tmp14 - tmp6 + tmp8 * z_3, tmp11 * (1.0 - tmp14 * tmp14) + tmp8)  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
             s_target = z_4 - delta  # s to aim at: the backward-Euler root less the d~ the prediction misses
             s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2)  # s(t0 + Ts) predicted with u = 0

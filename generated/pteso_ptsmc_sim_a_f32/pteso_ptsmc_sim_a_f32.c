@@ -9,6 +9,7 @@
 
 #include <math.h>
 #include <stdint.h>
+#include <string.h>
 
 #if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
 #error "pteso_ptsmc_sim_a_f32.c needs IEEE arithmetic: its isfinite() checks reject bad input; do not build it with -ffast-math or -ffinite-math-only"
@@ -111,6 +112,20 @@ int pteso_ptsmc_sim_a_f32_init(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
         st->gain_L2 = 0.0f;
         st->gain_L3 = 0.0f;
         st->s_pred = 0.0f;
+        st->seen_rho0 = NAN;
+        st->seen_mu1 = NAN;
+        st->seen_T1 = NAN;
+        st->seen_c1 = NAN;
+        st->seen_c2 = NAN;
+        st->seen_k0 = NAN;
+        st->seen_k1 = NAN;
+        st->seen_k2 = NAN;
+        st->seen_mu2 = NAN;
+        st->seen_T2 = NAN;
+        st->seen_y_abs_max = NAN;
+        st->seen_v_abs_max = NAN;
+        st->seen_a_abs_max = NAN;
+        st->seen_ok = 0u;
     } else {
         st->xh1 = 0.0f;
         st->xh2 = 0.0f;
@@ -121,10 +136,63 @@ int pteso_ptsmc_sim_a_f32_init(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
         st->gain_L2 = 0.0f;
         st->gain_L3 = 0.0f;
         st->s_pred = 0.0f;
+        st->seen_rho0 = NAN;
+        st->seen_mu1 = NAN;
+        st->seen_T1 = NAN;
+        st->seen_c1 = NAN;
+        st->seen_c2 = NAN;
+        st->seen_k0 = NAN;
+        st->seen_k1 = NAN;
+        st->seen_k2 = NAN;
+        st->seen_mu2 = NAN;
+        st->seen_T2 = NAN;
+        st->seen_y_abs_max = NAN;
+        st->seen_v_abs_max = NAN;
+        st->seen_a_abs_max = NAN;
+        st->seen_ok = 0u;
         status = PTESO_PTSMC_SIM_A_F32_BAD_PARAMS;
     }
     st->tick = 0u;
     return status;
+}
+
+/* a and b have the same bits (the key of the parameter check cache): +0 and -0 differ, a NaN is itself. */
+static int same_bits(const float a, const float b)
+{
+    return memcmp(&a, &b, sizeof a) == 0;
+}
+
+#if defined(__GNUC__)
+#define PTESO_PTSMC_SIM_A_F32_NOINLINE __attribute__((noinline))
+#else
+#define PTESO_PTSMC_SIM_A_F32_NOINLINE
+#endif
+
+/* The step's parameter check, run only when p differs bit for bit from the values it last saw
+ * (st->seen_*): stores them and the verdict (st->seen_ok), returns the verdict.  Out of line on
+ * purpose: inlined into the step, gcc loads every member of p on every sample. */
+PTESO_PTSMC_SIM_A_F32_NOINLINE static int recheck_params(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsmc_sim_a_f32_params *p)
+{
+    const int params_ok = p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f) && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f) && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f) && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f) && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f) && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f) && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->T1 < p->T2; /* every parameter the step reads within its range (pt_codegen.lowering.paramcheck) */
+    st->seen_rho0 = p->rho0;
+    st->seen_mu1 = p->mu1;
+    st->seen_T1 = p->T1;
+    st->seen_c1 = p->c1;
+    st->seen_c2 = p->c2;
+    st->seen_k0 = p->k0;
+    st->seen_k1 = p->k1;
+    st->seen_k2 = p->k2;
+    st->seen_mu2 = p->mu2;
+    st->seen_T2 = p->T2;
+    st->seen_y_abs_max = p->y_abs_max;
+    st->seen_v_abs_max = p->v_abs_max;
+    st->seen_a_abs_max = p->a_abs_max;
+    if (params_ok) {
+        st->seen_ok = 1u;
+    } else {
+        st->seen_ok = 0u;
+    }
+    return params_ok;
 }
 
 int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsmc_sim_a_f32_params *p, const pteso_ptsmc_sim_a_f32_input *in, pteso_ptsmc_sim_a_f32_output *out)
@@ -143,7 +211,18 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
     const uint32_t tick = st->tick;
     const float s_pred = st->s_pred;
     const float t = ((float)tick) / rate; /* time t_k = k/rate, correctly rounded: t_k = T exactly when T is on the sample grid */
-    const int params_ok = p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f) && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f) && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f) && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f) && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f) && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f) && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->T1 < p->T2; /* every parameter the step reads within its range (pt_codegen.lowering.paramcheck) */
+    int params_ok;
+    if (same_bits(p->rho0, st->seen_rho0) && same_bits(p->mu1, st->seen_mu1)
+        && same_bits(p->T1, st->seen_T1) && same_bits(p->c1, st->seen_c1)
+        && same_bits(p->c2, st->seen_c2) && same_bits(p->k0, st->seen_k0)
+        && same_bits(p->k1, st->seen_k1) && same_bits(p->k2, st->seen_k2)
+        && same_bits(p->mu2, st->seen_mu2) && same_bits(p->T2, st->seen_T2)
+        && same_bits(p->y_abs_max, st->seen_y_abs_max) && same_bits(p->v_abs_max, st->seen_v_abs_max)
+        && same_bits(p->a_abs_max, st->seen_a_abs_max)) { /* p as the last check saw it, bit for bit: that check's verdict stands */
+        params_ok = st->seen_ok != 0u;
+    } else {
+        params_ok = recheck_params(st, p);
+    }
     int status = PTESO_PTSMC_SIM_A_F32_OK;
     if (params_ok) { /* parameters out of range: nothing is computed from them */
         if (fabsf(y) <= p->y_abs_max && fabsf(v) <= p->v_abs_max && fabsf(xd) <= p->y_abs_max
@@ -156,152 +235,152 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
                 L2 = st->gain_L2;
                 L3 = st->gain_L3;
             } else {
-                const float _t78 = rho * root_r1;
-                const float _t81 = _t78 * 1.442695f + 12582912.0f - 12582912.0f;
-                const float _t85 = _t78 - _t81 * 0.69311523f - _t81 * 3.1946183e-05f;
-                const float _t96 = _t85 + _t85 * _t85 * ((((0.0013926927f * _t85 + 0.008363774f) * _t85 + 0.04166655f) * _t85 + 0.16666573f) * _t85 + 0.5f);
-                const int _t164 = _t81 == 0.0f;
-                float _t165;
-                if (_t164) {
-                    _t165 = _t96;
+                const float _t52 = rho * root_r1;
+                const float _t55 = _t52 * 1.442695f + 12582912.0f - 12582912.0f;
+                const float _t59 = _t52 - _t55 * 0.69311523f - _t55 * 3.1946183e-05f;
+                const float _t70 = _t59 + _t59 * _t59 * ((((0.0013926927f * _t59 + 0.008363774f) * _t59 + 0.04166655f) * _t59 + 0.16666573f) * _t59 + 0.5f);
+                const int _t138 = _t55 == 0.0f;
+                float _t139;
+                if (_t138) {
+                    _t139 = _t70;
                 } else {
-                    const int _t155 = _t81 == 1.0f;
-                    float _t163;
-                    if (_t155) {
-                        _t163 = _t96 * 2.0f + 1.0f;
+                    const int _t129 = _t55 == 1.0f;
+                    float _t137;
+                    if (_t129) {
+                        _t137 = _t70 * 2.0f + 1.0f;
                     } else {
-                        const int _t158 = _t81 == -1.0f;
-                        float _t162;
-                        if (_t158) {
-                            _t162 = _t96 * 0.5f - 0.5f;
+                        const int _t132 = _t55 == -1.0f;
+                        float _t136;
+                        if (_t132) {
+                            _t136 = _t70 * 0.5f - 0.5f;
                         } else {
-                            const int _t152 = _t78 > 88.72283f;
-                            float _t154;
-                            if (_t152) {
-                                _t154 = 1.7014118e+38f * 1.7014118e+38f;
+                            const int _t126 = _t52 > 88.72283f;
+                            float _t128;
+                            if (_t126) {
+                                _t128 = 1.7014118e+38f * 1.7014118e+38f;
                             } else {
-                                const int _t150 = _t78 < -103.972084f;
-                                float _t151;
-                                if (_t150) {
-                                    _t151 = 0.0f;
+                                const int _t124 = _t52 < -103.972084f;
+                                float _t125;
+                                if (_t124) {
+                                    _t125 = 0.0f;
                                 } else {
-                                    const int _t98 = _t81 > 127.0f;
-                                    const int _t99 = _t81 < -64.0f;
-                                    const float _t105 = ((_t98) ? (_t81 - 1.0f) : (((_t99) ? (_t81 + 64.0f) : (_t81))));
-                                    const int _t106 = _t105 < 0.0f;
-                                    const float _t107 = fabsf(_t105);
-                                    const int _t108 = _t107 >= 64.0f;
-                                    const float _t111 = ((_t108) ? (1.0f * ((_t106) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-                                    const float _t113 = ((_t108) ? (_t107 - 64.0f) : (_t107));
-                                    const int _t114 = _t113 >= 32.0f;
-                                    const float _t117 = ((_t114) ? (_t111 * ((_t106) ? (2.3283064e-10f) : (4294967300.0f))) : (_t111));
-                                    const float _t119 = ((_t114) ? (_t113 - 32.0f) : (_t113));
-                                    const int _t120 = _t119 >= 16.0f;
-                                    const float _t123 = ((_t120) ? (_t117 * ((_t106) ? (1.5258789e-05f) : (65536.0f))) : (_t117));
-                                    const float _t125 = ((_t120) ? (_t119 - 16.0f) : (_t119));
-                                    const int _t126 = _t125 >= 8.0f;
-                                    const float _t129 = ((_t126) ? (_t123 * ((_t106) ? (0.00390625f) : (256.0f))) : (_t123));
-                                    const float _t131 = ((_t126) ? (_t125 - 8.0f) : (_t125));
-                                    const int _t132 = _t131 >= 4.0f;
-                                    const float _t135 = ((_t132) ? (_t129 * ((_t106) ? (0.0625f) : (16.0f))) : (_t129));
-                                    const float _t137 = ((_t132) ? (_t131 - 4.0f) : (_t131));
-                                    const int _t138 = _t137 >= 2.0f;
-                                    const float _t141 = ((_t138) ? (_t135 * ((_t106) ? (0.25f) : (4.0f))) : (_t135));
-                                    _t151 = (1.0f + _t96) * ((_t98) ? (2.0f) : (((_t99) ? (5.421011e-20f) : (1.0f)))) * ((((_t138) ? (_t137 - 2.0f) : (_t137)) >= 1.0f) ? (_t141 * ((_t106) ? (0.5f) : (2.0f))) : (_t141));
+                                    const int _t72 = _t55 > 127.0f;
+                                    const int _t73 = _t55 < -64.0f;
+                                    const float _t79 = ((_t72) ? (_t55 - 1.0f) : (((_t73) ? (_t55 + 64.0f) : (_t55))));
+                                    const int _t80 = _t79 < 0.0f;
+                                    const float _t81 = fabsf(_t79);
+                                    const int _t82 = _t81 >= 64.0f;
+                                    const float _t85 = ((_t82) ? (1.0f * ((_t80) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+                                    const float _t87 = ((_t82) ? (_t81 - 64.0f) : (_t81));
+                                    const int _t88 = _t87 >= 32.0f;
+                                    const float _t91 = ((_t88) ? (_t85 * ((_t80) ? (2.3283064e-10f) : (4294967300.0f))) : (_t85));
+                                    const float _t93 = ((_t88) ? (_t87 - 32.0f) : (_t87));
+                                    const int _t94 = _t93 >= 16.0f;
+                                    const float _t97 = ((_t94) ? (_t91 * ((_t80) ? (1.5258789e-05f) : (65536.0f))) : (_t91));
+                                    const float _t99 = ((_t94) ? (_t93 - 16.0f) : (_t93));
+                                    const int _t100 = _t99 >= 8.0f;
+                                    const float _t103 = ((_t100) ? (_t97 * ((_t80) ? (0.00390625f) : (256.0f))) : (_t97));
+                                    const float _t105 = ((_t100) ? (_t99 - 8.0f) : (_t99));
+                                    const int _t106 = _t105 >= 4.0f;
+                                    const float _t109 = ((_t106) ? (_t103 * ((_t80) ? (0.0625f) : (16.0f))) : (_t103));
+                                    const float _t111 = ((_t106) ? (_t105 - 4.0f) : (_t105));
+                                    const int _t112 = _t111 >= 2.0f;
+                                    const float _t115 = ((_t112) ? (_t109 * ((_t80) ? (0.25f) : (4.0f))) : (_t109));
+                                    _t125 = (1.0f + _t70) * ((_t72) ? (2.0f) : (((_t73) ? (5.421011e-20f) : (1.0f)))) * ((((_t112) ? (_t111 - 2.0f) : (_t111)) >= 1.0f) ? (_t115 * ((_t80) ? (0.5f) : (2.0f))) : (_t115));
                                 }
-                                _t154 = _t151;
+                                _t128 = _t125;
                             }
-                            _t162 = _t154 - 1.0f;
+                            _t136 = _t128 - 1.0f;
                         }
-                        _t163 = _t162;
+                        _t137 = _t136;
                     }
-                    _t165 = _t163;
+                    _t139 = _t137;
                 }
-                const float zq1 = -_t165; /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
-                const float _t167 = rho * root_a1;
-                const float _t170 = _t167 * 1.442695f + 12582912.0f - 12582912.0f;
-                const float _t174 = _t167 - _t170 * 0.69311523f - _t170 * 3.1946183e-05f;
-                const float _t185 = _t174 + _t174 * _t174 * ((((0.0013926927f * _t174 + 0.008363774f) * _t174 + 0.04166655f) * _t174 + 0.16666573f) * _t174 + 0.5f);
-                const int _t253 = _t170 == 0.0f;
+                const float zq1 = -_t139; /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
+                const float _t141 = rho * root_a1;
+                const float _t144 = _t141 * 1.442695f + 12582912.0f - 12582912.0f;
+                const float _t148 = _t141 - _t144 * 0.69311523f - _t144 * 3.1946183e-05f;
+                const float _t159 = _t148 + _t148 * _t148 * ((((0.0013926927f * _t148 + 0.008363774f) * _t148 + 0.04166655f) * _t148 + 0.16666573f) * _t148 + 0.5f);
+                const int _t227 = _t144 == 0.0f;
                 float zem1; /* m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta) */
-                if (_t253) {
-                    zem1 = _t185;
+                if (_t227) {
+                    zem1 = _t159;
                 } else {
-                    const int _t244 = _t170 == 1.0f;
-                    float _t252;
-                    if (_t244) {
-                        _t252 = _t185 * 2.0f + 1.0f;
+                    const int _t218 = _t144 == 1.0f;
+                    float _t226;
+                    if (_t218) {
+                        _t226 = _t159 * 2.0f + 1.0f;
                     } else {
-                        const int _t247 = _t170 == -1.0f;
-                        float _t251;
-                        if (_t247) {
-                            _t251 = _t185 * 0.5f - 0.5f;
+                        const int _t221 = _t144 == -1.0f;
+                        float _t225;
+                        if (_t221) {
+                            _t225 = _t159 * 0.5f - 0.5f;
                         } else {
-                            const int _t241 = _t167 > 88.72283f;
-                            float _t243;
-                            if (_t241) {
-                                _t243 = 1.7014118e+38f * 1.7014118e+38f;
+                            const int _t215 = _t141 > 88.72283f;
+                            float _t217;
+                            if (_t215) {
+                                _t217 = 1.7014118e+38f * 1.7014118e+38f;
                             } else {
-                                const int _t239 = _t167 < -103.972084f;
-                                float _t240;
-                                if (_t239) {
-                                    _t240 = 0.0f;
+                                const int _t213 = _t141 < -103.972084f;
+                                float _t214;
+                                if (_t213) {
+                                    _t214 = 0.0f;
                                 } else {
-                                    const int _t187 = _t170 > 127.0f;
-                                    const int _t188 = _t170 < -64.0f;
-                                    const float _t194 = ((_t187) ? (_t170 - 1.0f) : (((_t188) ? (_t170 + 64.0f) : (_t170))));
-                                    const int _t195 = _t194 < 0.0f;
-                                    const float _t196 = fabsf(_t194);
-                                    const int _t197 = _t196 >= 64.0f;
-                                    const float _t200 = ((_t197) ? (1.0f * ((_t195) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-                                    const float _t202 = ((_t197) ? (_t196 - 64.0f) : (_t196));
-                                    const int _t203 = _t202 >= 32.0f;
-                                    const float _t206 = ((_t203) ? (_t200 * ((_t195) ? (2.3283064e-10f) : (4294967300.0f))) : (_t200));
-                                    const float _t208 = ((_t203) ? (_t202 - 32.0f) : (_t202));
-                                    const int _t209 = _t208 >= 16.0f;
-                                    const float _t212 = ((_t209) ? (_t206 * ((_t195) ? (1.5258789e-05f) : (65536.0f))) : (_t206));
-                                    const float _t214 = ((_t209) ? (_t208 - 16.0f) : (_t208));
-                                    const int _t215 = _t214 >= 8.0f;
-                                    const float _t218 = ((_t215) ? (_t212 * ((_t195) ? (0.00390625f) : (256.0f))) : (_t212));
-                                    const float _t220 = ((_t215) ? (_t214 - 8.0f) : (_t214));
-                                    const int _t221 = _t220 >= 4.0f;
-                                    const float _t224 = ((_t221) ? (_t218 * ((_t195) ? (0.0625f) : (16.0f))) : (_t218));
-                                    const float _t226 = ((_t221) ? (_t220 - 4.0f) : (_t220));
-                                    const int _t227 = _t226 >= 2.0f;
-                                    const float _t230 = ((_t227) ? (_t224 * ((_t195) ? (0.25f) : (4.0f))) : (_t224));
-                                    _t240 = (1.0f + _t185) * ((_t187) ? (2.0f) : (((_t188) ? (5.421011e-20f) : (1.0f)))) * ((((_t227) ? (_t226 - 2.0f) : (_t226)) >= 1.0f) ? (_t230 * ((_t195) ? (0.5f) : (2.0f))) : (_t230));
+                                    const int _t161 = _t144 > 127.0f;
+                                    const int _t162 = _t144 < -64.0f;
+                                    const float _t168 = ((_t161) ? (_t144 - 1.0f) : (((_t162) ? (_t144 + 64.0f) : (_t144))));
+                                    const int _t169 = _t168 < 0.0f;
+                                    const float _t170 = fabsf(_t168);
+                                    const int _t171 = _t170 >= 64.0f;
+                                    const float _t174 = ((_t171) ? (1.0f * ((_t169) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+                                    const float _t176 = ((_t171) ? (_t170 - 64.0f) : (_t170));
+                                    const int _t177 = _t176 >= 32.0f;
+                                    const float _t180 = ((_t177) ? (_t174 * ((_t169) ? (2.3283064e-10f) : (4294967300.0f))) : (_t174));
+                                    const float _t182 = ((_t177) ? (_t176 - 32.0f) : (_t176));
+                                    const int _t183 = _t182 >= 16.0f;
+                                    const float _t186 = ((_t183) ? (_t180 * ((_t169) ? (1.5258789e-05f) : (65536.0f))) : (_t180));
+                                    const float _t188 = ((_t183) ? (_t182 - 16.0f) : (_t182));
+                                    const int _t189 = _t188 >= 8.0f;
+                                    const float _t192 = ((_t189) ? (_t186 * ((_t169) ? (0.00390625f) : (256.0f))) : (_t186));
+                                    const float _t194 = ((_t189) ? (_t188 - 8.0f) : (_t188));
+                                    const int _t195 = _t194 >= 4.0f;
+                                    const float _t198 = ((_t195) ? (_t192 * ((_t169) ? (0.0625f) : (16.0f))) : (_t192));
+                                    const float _t200 = ((_t195) ? (_t194 - 4.0f) : (_t194));
+                                    const int _t201 = _t200 >= 2.0f;
+                                    const float _t204 = ((_t201) ? (_t198 * ((_t169) ? (0.25f) : (4.0f))) : (_t198));
+                                    _t214 = (1.0f + _t159) * ((_t161) ? (2.0f) : (((_t162) ? (5.421011e-20f) : (1.0f)))) * ((((_t201) ? (_t200 - 2.0f) : (_t200)) >= 1.0f) ? (_t204 * ((_t169) ? (0.5f) : (2.0f))) : (_t204));
                                 }
-                                _t243 = _t240;
+                                _t217 = _t214;
                             }
-                            _t251 = _t243 - 1.0f;
+                            _t225 = _t217 - 1.0f;
                         }
-                        _t252 = _t251;
+                        _t226 = _t225;
                     }
-                    zem1 = _t252;
+                    zem1 = _t226;
                 }
-                const float _t255 = rho * root_h1;
-                const int _t305 = fabsf(_t255) <= 6432.411f;
+                const float _t229 = rho * root_h1;
+                const int _t279 = fabsf(_t229) <= 6432.411f;
                 float zsh1; /* sin(theta/2), theta = beta_i*Ts*rho */
-                if (_t305) {
-                    const float _t258 = _t255 * 0.63661975f + 12582912.0f - 12582912.0f;
-                    const float _t266 = _t255 - _t258 * 1.5708008f - _t258 * -4.4535846e-06f - _t258 * -8.706138e-10f - _t258 * 6.223372e-14f;
-                    const float _t267 = _t258 * 0.25f;
-                    const float _t269 = _t267 + 12582912.0f - 12582912.0f;
-                    const float _t274 = _t258 - ((_t269 > _t267) ? (_t269 - 1.0f) : (_t269)) * 4.0f;
-                    const float _t275 = _t266 * _t266;
-                    const float _t284 = 1.0f - _t275 * 0.5f + _t275 * _t275 * ((2.453775e-05f * _t275 - 0.0013888255f) * _t275 + 0.041666664f);
-                    const int _t296 = _t274 < 2.5f;
-                    float _t301;
-                    if (_t296) {
-                        const float _t293 = _t266 + _t266 * (_t275 * (((2.7237577e-06f * _t275 - 0.0001983999f) * _t275 + 0.008333332f) * _t275 - 0.16666667f));
-                        _t301 = ((_t274 < 1.5f) ? (((_t274 < 0.5f) ? (_t293) : (_t284))) : (-_t293));
+                if (_t279) {
+                    const float _t232 = _t229 * 0.63661975f + 12582912.0f - 12582912.0f;
+                    const float _t240 = _t229 - _t232 * 1.5708008f - _t232 * -4.4535846e-06f - _t232 * -8.706138e-10f - _t232 * 6.223372e-14f;
+                    const float _t241 = _t232 * 0.25f;
+                    const float _t243 = _t241 + 12582912.0f - 12582912.0f;
+                    const float _t248 = _t232 - ((_t243 > _t241) ? (_t243 - 1.0f) : (_t243)) * 4.0f;
+                    const float _t249 = _t240 * _t240;
+                    const float _t258 = 1.0f - _t249 * 0.5f + _t249 * _t249 * ((2.453775e-05f * _t249 - 0.0013888255f) * _t249 + 0.041666664f);
+                    const int _t270 = _t248 < 2.5f;
+                    float _t275;
+                    if (_t270) {
+                        const float _t267 = _t240 + _t240 * (_t249 * (((2.7237577e-06f * _t249 - 0.0001983999f) * _t249 + 0.008333332f) * _t249 - 0.16666667f));
+                        _t275 = ((_t248 < 1.5f) ? (((_t248 < 0.5f) ? (_t267) : (_t258))) : (-_t267));
                     } else {
-                        _t301 = -_t284;
+                        _t275 = -_t258;
                     }
-                    zsh1 = _t301;
+                    zsh1 = _t275;
                 } else {
-                    const float _t303 = 1.7014118e+38f * 1.7014118e+38f;
-                    zsh1 = _t303 - _t303;
+                    const float _t277 = 1.7014118e+38f * 1.7014118e+38f;
+                    zsh1 = _t277 - _t277;
                 }
                 const float zg1 = zsh1 * zsh1 * (4.0f * zem1 + 4.0f); /* 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta)) */
                 const float zb1 = zg1 - 2.0f * zem1; /* q coefficient of the pair: 2*(1 - m*cos(theta)) > 0 */
@@ -348,9 +427,9 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
             const float q2 = Phi[1][0] * y + Phi[1][1] * v - Ts * xd_ddot + tmp4 - xd_dot;
             const float h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
             const float tmp5 = h * p->k2;
-            const int _t396 = delta > tmp5;
+            const int _t370 = delta > tmp5;
             float delta_in; /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
-            if (_t396) {
+            if (_t370) {
                 delta_in = tmp5;
             } else {
                 delta_in = ((delta < -tmp5) ? (-tmp5) : (delta));
@@ -360,144 +439,144 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
             const float tmp7 = 1.0f / p->k0;
             const float tmp8 = h * p->k1 + 1.0f;
             const float tmp9 = fabsf(r_be);
-            const float _t412 = (tmp9 - tmp5) / tmp8;
-            const float _t417 = tmp9 / (h * (p->k1 + p->k2 * tmp7) + 1.0f);
-            const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * ((_t412 < _t417) ? (_t417) : (((_t412 == _t412) ? (_t412) : (_t417)))); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
-            const float _t423 = tmp7 * z_0;
-            const float _t425 = fabsf(_t423);
-            const int _t492 = _t425 < 0.5625f;
+            const float _t386 = (tmp9 - tmp5) / tmp8;
+            const float _t391 = tmp9 / (h * (p->k1 + p->k2 * tmp7) + 1.0f);
+            const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * ((_t386 < _t391 || _t391 != _t391) ? (_t391) : (_t386)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
+            const float _t397 = tmp7 * z_0;
+            const float _t399 = fabsf(_t397);
+            const int _t466 = _t399 < 0.5625f;
             float tmp10;
-            if (_t492) {
-                const float _t426 = _t423 * _t423;
-                tmp10 = _t423 + _t423 * (_t426 * (((((0.0024788957f * _t426 - 0.0084929885f) * _t426 + 0.021810347f) * _t426 - 0.053963907f) * _t426 + 0.13333322f) * _t426 - 0.33333334f));
+            if (_t466) {
+                const float _t400 = _t397 * _t397;
+                tmp10 = _t397 + _t397 * (_t400 * (((((0.0024788957f * _t400 - 0.0084929885f) * _t400 + 0.021810347f) * _t400 - 0.053963907f) * _t400 + 0.13333322f) * _t400 - 0.33333334f));
             } else {
-                const int _t424 = _t423 < 0.0f;
-                const int _t493 = _t425 <= 9.357487f;
-                float _t494;
-                if (_t493) {
-                    const float _t440 = _t425 * 2.0f;
-                    const float _t443 = _t440 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t447 = _t440 - _t443 * 0.69311523f - _t443 * 3.1946183e-05f;
-                    const int _t460 = _t443 >= 16.0f;
-                    const float _t462 = ((_t460) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t464 = ((_t460) ? (_t443 - 16.0f) : (_t443));
-                    const int _t465 = _t464 >= 8.0f;
-                    const float _t467 = ((_t465) ? (_t462 * 256.0f) : (_t462));
-                    const float _t469 = ((_t465) ? (_t464 - 8.0f) : (_t464));
-                    const int _t470 = _t469 >= 4.0f;
-                    const float _t472 = ((_t470) ? (_t467 * 16.0f) : (_t467));
-                    const float _t474 = ((_t470) ? (_t469 - 4.0f) : (_t469));
-                    const int _t475 = _t474 >= 2.0f;
-                    const float _t477 = ((_t475) ? (_t472 * 4.0f) : (_t472));
-                    const float _t486 = 1.0f - 2.0f / ((1.0f + (_t447 + _t447 * _t447 * ((((0.0013926927f * _t447 + 0.008363774f) * _t447 + 0.04166655f) * _t447 + 0.16666573f) * _t447 + 0.5f))) * ((((_t475) ? (_t474 - 2.0f) : (_t474)) >= 1.0f) ? (_t477 * 2.0f) : (_t477)) + 1.0f);
-                    _t494 = ((_t424) ? (-_t486) : (_t486));
+                const int _t398 = _t397 < 0.0f;
+                const int _t467 = _t399 <= 9.357487f;
+                float _t468;
+                if (_t467) {
+                    const float _t414 = _t399 * 2.0f;
+                    const float _t417 = _t414 * 1.442695f + 12582912.0f - 12582912.0f;
+                    const float _t421 = _t414 - _t417 * 0.69311523f - _t417 * 3.1946183e-05f;
+                    const int _t434 = _t417 >= 16.0f;
+                    const float _t436 = ((_t434) ? (1.0f * 65536.0f) : (1.0f));
+                    const float _t438 = ((_t434) ? (_t417 - 16.0f) : (_t417));
+                    const int _t439 = _t438 >= 8.0f;
+                    const float _t441 = ((_t439) ? (_t436 * 256.0f) : (_t436));
+                    const float _t443 = ((_t439) ? (_t438 - 8.0f) : (_t438));
+                    const int _t444 = _t443 >= 4.0f;
+                    const float _t446 = ((_t444) ? (_t441 * 16.0f) : (_t441));
+                    const float _t448 = ((_t444) ? (_t443 - 4.0f) : (_t443));
+                    const int _t449 = _t448 >= 2.0f;
+                    const float _t451 = ((_t449) ? (_t446 * 4.0f) : (_t446));
+                    const float _t460 = 1.0f - 2.0f / ((1.0f + (_t421 + _t421 * _t421 * ((((0.0013926927f * _t421 + 0.008363774f) * _t421 + 0.04166655f) * _t421 + 0.16666573f) * _t421 + 0.5f))) * ((((_t449) ? (_t448 - 2.0f) : (_t448)) >= 1.0f) ? (_t451 * 2.0f) : (_t451)) + 1.0f);
+                    _t468 = ((_t398) ? (-_t460) : (_t460));
                 } else {
-                    _t494 = ((_t425 > 9.357487f) ? (((_t424) ? (-1.0f) : (1.0f))) : (_t425));
+                    _t468 = ((_t399 > 9.357487f) ? (((_t398) ? (-1.0f) : (1.0f))) : (_t399));
                 }
-                tmp10 = _t494;
+                tmp10 = _t468;
             }
             const float tmp11 = tmp5 * tmp7;
             const float z_1 = z_0 - (h * p->k2 * tmp10 - tmp6 + tmp8 * z_0) / (tmp11 * (1.0f - tmp10 * tmp10) + tmp8); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t508 = tmp7 * z_1;
-            const float _t510 = fabsf(_t508);
-            const int _t577 = _t510 < 0.5625f;
+            const float _t482 = tmp7 * z_1;
+            const float _t484 = fabsf(_t482);
+            const int _t551 = _t484 < 0.5625f;
             float tmp12;
-            if (_t577) {
-                const float _t511 = _t508 * _t508;
-                tmp12 = _t508 + _t508 * (_t511 * (((((0.0024788957f * _t511 - 0.0084929885f) * _t511 + 0.021810347f) * _t511 - 0.053963907f) * _t511 + 0.13333322f) * _t511 - 0.33333334f));
+            if (_t551) {
+                const float _t485 = _t482 * _t482;
+                tmp12 = _t482 + _t482 * (_t485 * (((((0.0024788957f * _t485 - 0.0084929885f) * _t485 + 0.021810347f) * _t485 - 0.053963907f) * _t485 + 0.13333322f) * _t485 - 0.33333334f));
             } else {
-                const int _t509 = _t508 < 0.0f;
-                const int _t578 = _t510 <= 9.357487f;
-                float _t579;
-                if (_t578) {
-                    const float _t525 = _t510 * 2.0f;
-                    const float _t528 = _t525 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t532 = _t525 - _t528 * 0.69311523f - _t528 * 3.1946183e-05f;
-                    const int _t545 = _t528 >= 16.0f;
-                    const float _t547 = ((_t545) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t549 = ((_t545) ? (_t528 - 16.0f) : (_t528));
-                    const int _t550 = _t549 >= 8.0f;
-                    const float _t552 = ((_t550) ? (_t547 * 256.0f) : (_t547));
-                    const float _t554 = ((_t550) ? (_t549 - 8.0f) : (_t549));
-                    const int _t555 = _t554 >= 4.0f;
-                    const float _t557 = ((_t555) ? (_t552 * 16.0f) : (_t552));
-                    const float _t559 = ((_t555) ? (_t554 - 4.0f) : (_t554));
-                    const int _t560 = _t559 >= 2.0f;
-                    const float _t562 = ((_t560) ? (_t557 * 4.0f) : (_t557));
-                    const float _t571 = 1.0f - 2.0f / ((1.0f + (_t532 + _t532 * _t532 * ((((0.0013926927f * _t532 + 0.008363774f) * _t532 + 0.04166655f) * _t532 + 0.16666573f) * _t532 + 0.5f))) * ((((_t560) ? (_t559 - 2.0f) : (_t559)) >= 1.0f) ? (_t562 * 2.0f) : (_t562)) + 1.0f);
-                    _t579 = ((_t509) ? (-_t571) : (_t571));
+                const int _t483 = _t482 < 0.0f;
+                const int _t552 = _t484 <= 9.357487f;
+                float _t553;
+                if (_t552) {
+                    const float _t499 = _t484 * 2.0f;
+                    const float _t502 = _t499 * 1.442695f + 12582912.0f - 12582912.0f;
+                    const float _t506 = _t499 - _t502 * 0.69311523f - _t502 * 3.1946183e-05f;
+                    const int _t519 = _t502 >= 16.0f;
+                    const float _t521 = ((_t519) ? (1.0f * 65536.0f) : (1.0f));
+                    const float _t523 = ((_t519) ? (_t502 - 16.0f) : (_t502));
+                    const int _t524 = _t523 >= 8.0f;
+                    const float _t526 = ((_t524) ? (_t521 * 256.0f) : (_t521));
+                    const float _t528 = ((_t524) ? (_t523 - 8.0f) : (_t523));
+                    const int _t529 = _t528 >= 4.0f;
+                    const float _t531 = ((_t529) ? (_t526 * 16.0f) : (_t526));
+                    const float _t533 = ((_t529) ? (_t528 - 4.0f) : (_t528));
+                    const int _t534 = _t533 >= 2.0f;
+                    const float _t536 = ((_t534) ? (_t531 * 4.0f) : (_t531));
+                    const float _t545 = 1.0f - 2.0f / ((1.0f + (_t506 + _t506 * _t506 * ((((0.0013926927f * _t506 + 0.008363774f) * _t506 + 0.04166655f) * _t506 + 0.16666573f) * _t506 + 0.5f))) * ((((_t534) ? (_t533 - 2.0f) : (_t533)) >= 1.0f) ? (_t536 * 2.0f) : (_t536)) + 1.0f);
+                    _t553 = ((_t483) ? (-_t545) : (_t545));
                 } else {
-                    _t579 = ((_t510 > 9.357487f) ? (((_t509) ? (-1.0f) : (1.0f))) : (_t510));
+                    _t553 = ((_t484 > 9.357487f) ? (((_t483) ? (-1.0f) : (1.0f))) : (_t484));
                 }
-                tmp12 = _t579;
+                tmp12 = _t553;
             }
             const float z_2 = z_1 - (h * p->k2 * tmp12 - tmp6 + tmp8 * z_1) / (tmp11 * (1.0f - tmp12 * tmp12) + tmp8); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t592 = tmp7 * z_2;
-            const float _t594 = fabsf(_t592);
-            const int _t661 = _t594 < 0.5625f;
+            const float _t566 = tmp7 * z_2;
+            const float _t568 = fabsf(_t566);
+            const int _t635 = _t568 < 0.5625f;
             float tmp13;
-            if (_t661) {
-                const float _t595 = _t592 * _t592;
-                tmp13 = _t592 + _t592 * (_t595 * (((((0.0024788957f * _t595 - 0.0084929885f) * _t595 + 0.021810347f) * _t595 - 0.053963907f) * _t595 + 0.13333322f) * _t595 - 0.33333334f));
+            if (_t635) {
+                const float _t569 = _t566 * _t566;
+                tmp13 = _t566 + _t566 * (_t569 * (((((0.0024788957f * _t569 - 0.0084929885f) * _t569 + 0.021810347f) * _t569 - 0.053963907f) * _t569 + 0.13333322f) * _t569 - 0.33333334f));
             } else {
-                const int _t593 = _t592 < 0.0f;
-                const int _t662 = _t594 <= 9.357487f;
-                float _t663;
-                if (_t662) {
-                    const float _t609 = _t594 * 2.0f;
-                    const float _t612 = _t609 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t616 = _t609 - _t612 * 0.69311523f - _t612 * 3.1946183e-05f;
-                    const int _t629 = _t612 >= 16.0f;
-                    const float _t631 = ((_t629) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t633 = ((_t629) ? (_t612 - 16.0f) : (_t612));
-                    const int _t634 = _t633 >= 8.0f;
-                    const float _t636 = ((_t634) ? (_t631 * 256.0f) : (_t631));
-                    const float _t638 = ((_t634) ? (_t633 - 8.0f) : (_t633));
-                    const int _t639 = _t638 >= 4.0f;
-                    const float _t641 = ((_t639) ? (_t636 * 16.0f) : (_t636));
-                    const float _t643 = ((_t639) ? (_t638 - 4.0f) : (_t638));
-                    const int _t644 = _t643 >= 2.0f;
-                    const float _t646 = ((_t644) ? (_t641 * 4.0f) : (_t641));
-                    const float _t655 = 1.0f - 2.0f / ((1.0f + (_t616 + _t616 * _t616 * ((((0.0013926927f * _t616 + 0.008363774f) * _t616 + 0.04166655f) * _t616 + 0.16666573f) * _t616 + 0.5f))) * ((((_t644) ? (_t643 - 2.0f) : (_t643)) >= 1.0f) ? (_t646 * 2.0f) : (_t646)) + 1.0f);
-                    _t663 = ((_t593) ? (-_t655) : (_t655));
+                const int _t567 = _t566 < 0.0f;
+                const int _t636 = _t568 <= 9.357487f;
+                float _t637;
+                if (_t636) {
+                    const float _t583 = _t568 * 2.0f;
+                    const float _t586 = _t583 * 1.442695f + 12582912.0f - 12582912.0f;
+                    const float _t590 = _t583 - _t586 * 0.69311523f - _t586 * 3.1946183e-05f;
+                    const int _t603 = _t586 >= 16.0f;
+                    const float _t605 = ((_t603) ? (1.0f * 65536.0f) : (1.0f));
+                    const float _t607 = ((_t603) ? (_t586 - 16.0f) : (_t586));
+                    const int _t608 = _t607 >= 8.0f;
+                    const float _t610 = ((_t608) ? (_t605 * 256.0f) : (_t605));
+                    const float _t612 = ((_t608) ? (_t607 - 8.0f) : (_t607));
+                    const int _t613 = _t612 >= 4.0f;
+                    const float _t615 = ((_t613) ? (_t610 * 16.0f) : (_t610));
+                    const float _t617 = ((_t613) ? (_t612 - 4.0f) : (_t612));
+                    const int _t618 = _t617 >= 2.0f;
+                    const float _t620 = ((_t618) ? (_t615 * 4.0f) : (_t615));
+                    const float _t629 = 1.0f - 2.0f / ((1.0f + (_t590 + _t590 * _t590 * ((((0.0013926927f * _t590 + 0.008363774f) * _t590 + 0.04166655f) * _t590 + 0.16666573f) * _t590 + 0.5f))) * ((((_t618) ? (_t617 - 2.0f) : (_t617)) >= 1.0f) ? (_t620 * 2.0f) : (_t620)) + 1.0f);
+                    _t637 = ((_t567) ? (-_t629) : (_t629));
                 } else {
-                    _t663 = ((_t594 > 9.357487f) ? (((_t593) ? (-1.0f) : (1.0f))) : (_t594));
+                    _t637 = ((_t568 > 9.357487f) ? (((_t567) ? (-1.0f) : (1.0f))) : (_t568));
                 }
-                tmp13 = _t663;
+                tmp13 = _t637;
             }
             const float z_3 = z_2 - (h * p->k2 * tmp13 - tmp6 + tmp8 * z_2) / (tmp11 * (1.0f - tmp13 * tmp13) + tmp8); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t676 = tmp7 * z_3;
-            const float _t678 = fabsf(_t676);
-            const int _t745 = _t678 < 0.5625f;
+            const float _t650 = tmp7 * z_3;
+            const float _t652 = fabsf(_t650);
+            const int _t719 = _t652 < 0.5625f;
             float tmp14;
-            if (_t745) {
-                const float _t679 = _t676 * _t676;
-                tmp14 = _t676 + _t676 * (_t679 * (((((0.0024788957f * _t679 - 0.0084929885f) * _t679 + 0.021810347f) * _t679 - 0.053963907f) * _t679 + 0.13333322f) * _t679 - 0.33333334f));
+            if (_t719) {
+                const float _t653 = _t650 * _t650;
+                tmp14 = _t650 + _t650 * (_t653 * (((((0.0024788957f * _t653 - 0.0084929885f) * _t653 + 0.021810347f) * _t653 - 0.053963907f) * _t653 + 0.13333322f) * _t653 - 0.33333334f));
             } else {
-                const int _t677 = _t676 < 0.0f;
-                const int _t746 = _t678 <= 9.357487f;
-                float _t747;
-                if (_t746) {
-                    const float _t693 = _t678 * 2.0f;
-                    const float _t696 = _t693 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t700 = _t693 - _t696 * 0.69311523f - _t696 * 3.1946183e-05f;
-                    const int _t713 = _t696 >= 16.0f;
-                    const float _t715 = ((_t713) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t717 = ((_t713) ? (_t696 - 16.0f) : (_t696));
-                    const int _t718 = _t717 >= 8.0f;
-                    const float _t720 = ((_t718) ? (_t715 * 256.0f) : (_t715));
-                    const float _t722 = ((_t718) ? (_t717 - 8.0f) : (_t717));
-                    const int _t723 = _t722 >= 4.0f;
-                    const float _t725 = ((_t723) ? (_t720 * 16.0f) : (_t720));
-                    const float _t727 = ((_t723) ? (_t722 - 4.0f) : (_t722));
-                    const int _t728 = _t727 >= 2.0f;
-                    const float _t730 = ((_t728) ? (_t725 * 4.0f) : (_t725));
-                    const float _t739 = 1.0f - 2.0f / ((1.0f + (_t700 + _t700 * _t700 * ((((0.0013926927f * _t700 + 0.008363774f) * _t700 + 0.04166655f) * _t700 + 0.16666573f) * _t700 + 0.5f))) * ((((_t728) ? (_t727 - 2.0f) : (_t727)) >= 1.0f) ? (_t730 * 2.0f) : (_t730)) + 1.0f);
-                    _t747 = ((_t677) ? (-_t739) : (_t739));
+                const int _t651 = _t650 < 0.0f;
+                const int _t720 = _t652 <= 9.357487f;
+                float _t721;
+                if (_t720) {
+                    const float _t667 = _t652 * 2.0f;
+                    const float _t670 = _t667 * 1.442695f + 12582912.0f - 12582912.0f;
+                    const float _t674 = _t667 - _t670 * 0.69311523f - _t670 * 3.1946183e-05f;
+                    const int _t687 = _t670 >= 16.0f;
+                    const float _t689 = ((_t687) ? (1.0f * 65536.0f) : (1.0f));
+                    const float _t691 = ((_t687) ? (_t670 - 16.0f) : (_t670));
+                    const int _t692 = _t691 >= 8.0f;
+                    const float _t694 = ((_t692) ? (_t689 * 256.0f) : (_t689));
+                    const float _t696 = ((_t692) ? (_t691 - 8.0f) : (_t691));
+                    const int _t697 = _t696 >= 4.0f;
+                    const float _t699 = ((_t697) ? (_t694 * 16.0f) : (_t694));
+                    const float _t701 = ((_t697) ? (_t696 - 4.0f) : (_t696));
+                    const int _t702 = _t701 >= 2.0f;
+                    const float _t704 = ((_t702) ? (_t699 * 4.0f) : (_t699));
+                    const float _t713 = 1.0f - 2.0f / ((1.0f + (_t674 + _t674 * _t674 * ((((0.0013926927f * _t674 + 0.008363774f) * _t674 + 0.04166655f) * _t674 + 0.16666573f) * _t674 + 0.5f))) * ((((_t702) ? (_t701 - 2.0f) : (_t701)) >= 1.0f) ? (_t704 * 2.0f) : (_t704)) + 1.0f);
+                    _t721 = ((_t651) ? (-_t713) : (_t713));
                 } else {
-                    _t747 = ((_t678 > 9.357487f) ? (((_t677) ? (-1.0f) : (1.0f))) : (_t678));
+                    _t721 = ((_t652 > 9.357487f) ? (((_t651) ? (-1.0f) : (1.0f))) : (_t652));
                 }
-                tmp14 = _t747;
+                tmp14 = _t721;
             }
             const float z_4 = z_3 - (h * p->k2 * tmp14 - tmp6 + tmp8 * z_3) / (tmp11 * (1.0f - tmp14 * tmp14) + tmp8); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
             const float s_target = z_4 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */

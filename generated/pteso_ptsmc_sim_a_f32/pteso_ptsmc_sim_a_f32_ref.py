@@ -188,6 +188,20 @@ class State:
     gain_L2: float = 0.0  # [1/s] cached observer gain L2(gain_rho)
     gain_L3: float = 0.0  # [1/s^2] cached observer gain L3(gain_rho)
     s_pred: float = 0.0  # [um/s^2 (scaled)] s the last sample predicted for this sample (its error emulates d~ in (28))
+    seen_rho0: float = 0.0  # [-] rho0 as the last parameter check saw it (NaN: none yet)
+    seen_mu1: float = 0.0  # [s] mu1 as the last parameter check saw it (NaN: none yet)
+    seen_T1: float = 0.0  # [s] T1 as the last parameter check saw it (NaN: none yet)
+    seen_c1: float = 0.0  # [1/s] c1 as the last parameter check saw it (NaN: none yet)
+    seen_c2: float = 0.0  # [-] c2 as the last parameter check saw it (NaN: none yet)
+    seen_k0: float = 0.0  # [um/s^2] k0 as the last parameter check saw it (NaN: none yet)
+    seen_k1: float = 0.0  # [-] k1 as the last parameter check saw it (NaN: none yet)
+    seen_k2: float = 0.0  # [um/s^2] k2 as the last parameter check saw it (NaN: none yet)
+    seen_mu2: float = 0.0  # [s] mu2 as the last parameter check saw it (NaN: none yet)
+    seen_T2: float = 0.0  # [s] T2 as the last parameter check saw it (NaN: none yet)
+    seen_y_abs_max: float = 0.0  # [um] y_abs_max as the last parameter check saw it (NaN: none yet)
+    seen_v_abs_max: float = 0.0  # [um/s] v_abs_max as the last parameter check saw it (NaN: none yet)
+    seen_a_abs_max: float = 0.0  # [um/s^2] a_abs_max as the last parameter check saw it (NaN: none yet)
+    seen_ok: int = 0  # [-] 1 if those values passed the step's parameter check, else 0
 
 
 @dataclass
@@ -297,6 +311,20 @@ def init(st, p):
         st.gain_L2 = 0.0
         st.gain_L3 = 0.0
         st.s_pred = 0.0
+        st.seen_rho0 = math.nan
+        st.seen_mu1 = math.nan
+        st.seen_T1 = math.nan
+        st.seen_c1 = math.nan
+        st.seen_c2 = math.nan
+        st.seen_k0 = math.nan
+        st.seen_k1 = math.nan
+        st.seen_k2 = math.nan
+        st.seen_mu2 = math.nan
+        st.seen_T2 = math.nan
+        st.seen_y_abs_max = math.nan
+        st.seen_v_abs_max = math.nan
+        st.seen_a_abs_max = math.nan
+        st.seen_ok = 0
     else:
         st.xh1 = 0.0
         st.xh2 = 0.0
@@ -307,9 +335,55 @@ def init(st, p):
         st.gain_L2 = 0.0
         st.gain_L3 = 0.0
         st.s_pred = 0.0
+        st.seen_rho0 = math.nan
+        st.seen_mu1 = math.nan
+        st.seen_T1 = math.nan
+        st.seen_c1 = math.nan
+        st.seen_c2 = math.nan
+        st.seen_k0 = math.nan
+        st.seen_k1 = math.nan
+        st.seen_k2 = math.nan
+        st.seen_mu2 = math.nan
+        st.seen_T2 = math.nan
+        st.seen_y_abs_max = math.nan
+        st.seen_v_abs_max = math.nan
+        st.seen_a_abs_max = math.nan
+        st.seen_ok = 0
         status = BAD_PARAMS
     st.tick = 0
     return status
+
+
+_BITS = struct.Struct("<f")
+
+
+def _same_bits(a, b):
+    """a and b have the same bits, as C's memcmp of the two floats sees them."""
+    return _BITS.pack(_f(a)) == _BITS.pack(_f(b))
+
+
+def _recheck_params(st, p):
+    """The step's parameter check, run only when p differs bit for bit from the values it last
+    saw (st.seen_*): stores them and the verdict (st.seen_ok), returns the verdict."""
+    params_ok = _f(p.rho0) >= 1.0000000031710769e-30 and _f(p.rho0) <= 1.0000000150474662e+30 and (_f(p.mu1) >= 1.0000000031710769e-30 and _f(p.mu1) < 1.0) and (_f(p.T1) >= 9.999999747378752e-05 and _f(p.T1) <= 429496.71875) and (_f(p.c1) >= 1.0000000031710769e-30 and _f(p.c1) <= 1.0000000150474662e+30) and (_f(p.c2) >= 1.0000000031710769e-30 and _f(p.c2) <= 1.0000000150474662e+30) and (_f(p.k0) >= 1.0000000031710769e-30 and _f(p.k0) <= 1.0000000150474662e+30) and (_f(p.k1) >= 1.0000000031710769e-30 and _f(p.k1) <= 1.0000000150474662e+30) and (_f(p.k2) >= 1.0000000031710769e-30 and _f(p.k2) <= 1.0000000150474662e+30) and (_f(p.mu2) >= 1.0000000031710769e-30 and _f(p.mu2) < 1.0) and (_f(p.T2) >= 9.999999747378752e-05 and _f(p.T2) <= 429496.71875) and (_f(p.y_abs_max) >= 1.0000000031710769e-30 and _f(p.y_abs_max) <= 1.0000000150474662e+30) and (_f(p.v_abs_max) >= 1.0000000031710769e-30 and _f(p.v_abs_max) <= 1.0000000150474662e+30) and (_f(p.a_abs_max) >= 1.0000000031710769e-30 and _f(p.a_abs_max) <= 1.0000000150474662e+30) and _f(p.T1) < _f(p.T2)  # every parameter the step reads within its range (pt_codegen.lowering.paramcheck)
+    st.seen_rho0 = _f(p.rho0)
+    st.seen_mu1 = _f(p.mu1)
+    st.seen_T1 = _f(p.T1)
+    st.seen_c1 = _f(p.c1)
+    st.seen_c2 = _f(p.c2)
+    st.seen_k0 = _f(p.k0)
+    st.seen_k1 = _f(p.k1)
+    st.seen_k2 = _f(p.k2)
+    st.seen_mu2 = _f(p.mu2)
+    st.seen_T2 = _f(p.T2)
+    st.seen_y_abs_max = _f(p.y_abs_max)
+    st.seen_v_abs_max = _f(p.v_abs_max)
+    st.seen_a_abs_max = _f(p.a_abs_max)
+    if params_ok:
+        st.seen_ok = 1
+    else:
+        st.seen_ok = 0
+    return params_ok
 
 
 def step(st, p, inp, out):
@@ -328,7 +402,18 @@ def step(st, p, inp, out):
     tick = st.tick
     s_pred = _f(st.s_pred)
     t = _f(_div(_f(float(tick)), rate))  # time t_k = k/rate, correctly rounded: t_k = T exactly when T is on the sample grid
-    params_ok = _f(p.rho0) >= 1.0000000031710769e-30 and _f(p.rho0) <= 1.0000000150474662e+30 and (_f(p.mu1) >= 1.0000000031710769e-30 and _f(p.mu1) < 1.0) and (_f(p.T1) >= 9.999999747378752e-05 and _f(p.T1) <= 429496.71875) and (_f(p.c1) >= 1.0000000031710769e-30 and _f(p.c1) <= 1.0000000150474662e+30) and (_f(p.c2) >= 1.0000000031710769e-30 and _f(p.c2) <= 1.0000000150474662e+30) and (_f(p.k0) >= 1.0000000031710769e-30 and _f(p.k0) <= 1.0000000150474662e+30) and (_f(p.k1) >= 1.0000000031710769e-30 and _f(p.k1) <= 1.0000000150474662e+30) and (_f(p.k2) >= 1.0000000031710769e-30 and _f(p.k2) <= 1.0000000150474662e+30) and (_f(p.mu2) >= 1.0000000031710769e-30 and _f(p.mu2) < 1.0) and (_f(p.T2) >= 9.999999747378752e-05 and _f(p.T2) <= 429496.71875) and (_f(p.y_abs_max) >= 1.0000000031710769e-30 and _f(p.y_abs_max) <= 1.0000000150474662e+30) and (_f(p.v_abs_max) >= 1.0000000031710769e-30 and _f(p.v_abs_max) <= 1.0000000150474662e+30) and (_f(p.a_abs_max) >= 1.0000000031710769e-30 and _f(p.a_abs_max) <= 1.0000000150474662e+30) and _f(p.T1) < _f(p.T2)  # every parameter the step reads within its range (pt_codegen.lowering.paramcheck)
+    params_ok = None
+    if (_same_bits(_f(p.rho0), _f(st.seen_rho0)) and _same_bits(_f(p.mu1), _f(st.seen_mu1))
+            and _same_bits(_f(p.T1), _f(st.seen_T1)) and _same_bits(_f(p.c1), _f(st.seen_c1))
+            and _same_bits(_f(p.c2), _f(st.seen_c2)) and _same_bits(_f(p.k0), _f(st.seen_k0))
+            and _same_bits(_f(p.k1), _f(st.seen_k1)) and _same_bits(_f(p.k2), _f(st.seen_k2))
+            and _same_bits(_f(p.mu2), _f(st.seen_mu2)) and _same_bits(_f(p.T2), _f(st.seen_T2))
+            and _same_bits(_f(p.y_abs_max), _f(st.seen_y_abs_max))
+            and _same_bits(_f(p.v_abs_max), _f(st.seen_v_abs_max))
+            and _same_bits(_f(p.a_abs_max), _f(st.seen_a_abs_max))):  # p as the last check saw it, bit for bit: that check's verdict stands
+        params_ok = st.seen_ok != 0
+    else:
+        params_ok = _recheck_params(st, p)
     status = OK
     if params_ok:  # parameters out of range: nothing is computed from them
         if (math.fabs(y) <= _f(p.y_abs_max) and math.fabs(v) <= _f(p.v_abs_max)
@@ -342,141 +427,141 @@ def step(st, p, inp, out):
                 L2 = _f(st.gain_L2)
                 L3 = _f(st.gain_L3)
             else:
-                _t78 = _f(rho * root_r1)
-                _t81 = _f(_f(_f(_t78 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-                _t85 = _f(_f(_t78 - _f(_t81 * 0.693115234375)) - _f(_t81 * 3.194618329871446e-05))
-                _t96 = _f(_t85 + _f(_f(_t85 * _t85) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t85) + 0.008363774046301842) * _t85) + 0.04166654869914055) * _t85) + 0.16666573286056519) * _t85) + 0.5)))
-                _t164 = _t81 == 0.0
-                _t165 = None
-                if _t164:
-                    _t165 = _t96
+                _t52 = _f(rho * root_r1)
+                _t55 = _f(_f(_f(_t52 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+                _t59 = _f(_f(_t52 - _f(_t55 * 0.693115234375)) - _f(_t55 * 3.194618329871446e-05))
+                _t70 = _f(_t59 + _f(_f(_t59 * _t59) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t59) + 0.008363774046301842) * _t59) + 0.04166654869914055) * _t59) + 0.16666573286056519) * _t59) + 0.5)))
+                _t138 = _t55 == 0.0
+                _t139 = None
+                if _t138:
+                    _t139 = _t70
                 else:
-                    _t155 = _t81 == 1.0
-                    _t163 = None
-                    if _t155:
-                        _t163 = _f(_f(_t96 * 2.0) + 1.0)
+                    _t129 = _t55 == 1.0
+                    _t137 = None
+                    if _t129:
+                        _t137 = _f(_f(_t70 * 2.0) + 1.0)
                     else:
-                        _t158 = _t81 == -1.0
-                        _t162 = None
-                        if _t158:
-                            _t162 = _f(_f(_t96 * 0.5) - 0.5)
+                        _t132 = _t55 == -1.0
+                        _t136 = None
+                        if _t132:
+                            _t136 = _f(_f(_t70 * 0.5) - 0.5)
                         else:
-                            _t152 = _t78 > 88.72283172607422
-                            _t154 = None
-                            if _t152:
-                                _t154 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
+                            _t126 = _t52 > 88.72283172607422
+                            _t128 = None
+                            if _t126:
+                                _t128 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
                             else:
-                                _t150 = _t78 < -103.97208404541016
-                                _t151 = None
-                                if _t150:
-                                    _t151 = 0.0
+                                _t124 = _t52 < -103.97208404541016
+                                _t125 = None
+                                if _t124:
+                                    _t125 = 0.0
                                 else:
-                                    _t98 = _t81 > 127.0
-                                    _t99 = _t81 < -64.0
-                                    _t105 = (_f(_t81 - 1.0) if _t98 else (_f(_t81 + 64.0) if _t99 else _t81))
-                                    _t106 = _t105 < 0.0
-                                    _t107 = math.fabs(_t105)
-                                    _t108 = _t107 >= 64.0
-                                    _t111 = (_f(1.0 * (5.421010862427522e-20 if _t106 else 1.8446744073709552e+19)) if _t108 else 1.0)
-                                    _t113 = (_f(_t107 - 64.0) if _t108 else _t107)
-                                    _t114 = _t113 >= 32.0
-                                    _t117 = (_f(_t111 * (2.3283064365386963e-10 if _t106 else 4294967296.0)) if _t114 else _t111)
-                                    _t119 = (_f(_t113 - 32.0) if _t114 else _t113)
-                                    _t120 = _t119 >= 16.0
-                                    _t123 = (_f(_t117 * (1.52587890625e-05 if _t106 else 65536.0)) if _t120 else _t117)
-                                    _t125 = (_f(_t119 - 16.0) if _t120 else _t119)
-                                    _t126 = _t125 >= 8.0
-                                    _t129 = (_f(_t123 * (0.00390625 if _t106 else 256.0)) if _t126 else _t123)
-                                    _t131 = (_f(_t125 - 8.0) if _t126 else _t125)
-                                    _t132 = _t131 >= 4.0
-                                    _t135 = (_f(_t129 * (0.0625 if _t106 else 16.0)) if _t132 else _t129)
-                                    _t137 = (_f(_t131 - 4.0) if _t132 else _t131)
-                                    _t138 = _t137 >= 2.0
-                                    _t141 = (_f(_t135 * (0.25 if _t106 else 4.0)) if _t138 else _t135)
-                                    _t151 = _f(_f(_f(1.0 + _t96) * (2.0 if _t98 else (5.421010862427522e-20 if _t99 else 1.0))) * (_f(_t141 * (0.5 if _t106 else 2.0)) if (_f(_t137 - 2.0) if _t138 else _t137) >= 1.0 else _t141))
-                                _t154 = _t151
-                            _t162 = _f(_t154 - 1.0)
-                        _t163 = _t162
-                    _t165 = _t163
-                zq1 = -_t165  # 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i
-                _t167 = _f(rho * root_a1)
-                _t170 = _f(_f(_f(_t167 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-                _t174 = _f(_f(_t167 - _f(_t170 * 0.693115234375)) - _f(_t170 * 3.194618329871446e-05))
-                _t185 = _f(_t174 + _f(_f(_t174 * _t174) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t174) + 0.008363774046301842) * _t174) + 0.04166654869914055) * _t174) + 0.16666573286056519) * _t174) + 0.5)))
-                _t253 = _t170 == 0.0
+                                    _t72 = _t55 > 127.0
+                                    _t73 = _t55 < -64.0
+                                    _t79 = (_f(_t55 - 1.0) if _t72 else (_f(_t55 + 64.0) if _t73 else _t55))
+                                    _t80 = _t79 < 0.0
+                                    _t81 = math.fabs(_t79)
+                                    _t82 = _t81 >= 64.0
+                                    _t85 = (_f(1.0 * (5.421010862427522e-20 if _t80 else 1.8446744073709552e+19)) if _t82 else 1.0)
+                                    _t87 = (_f(_t81 - 64.0) if _t82 else _t81)
+                                    _t88 = _t87 >= 32.0
+                                    _t91 = (_f(_t85 * (2.3283064365386963e-10 if _t80 else 4294967296.0)) if _t88 else _t85)
+                                    _t93 = (_f(_t87 - 32.0) if _t88 else _t87)
+                                    _t94 = _t93 >= 16.0
+                                    _t97 = (_f(_t91 * (1.52587890625e-05 if _t80 else 65536.0)) if _t94 else _t91)
+                                    _t99 = (_f(_t93 - 16.0) if _t94 else _t93)
+                                    _t100 = _t99 >= 8.0
+                                    _t103 = (_f(_t97 * (0.00390625 if _t80 else 256.0)) if _t100 else _t97)
+                                    _t105 = (_f(_t99 - 8.0) if _t100 else _t99)
+                                    _t106 = _t105 >= 4.0
+                                    _t109 = (_f(_t103 * (0.0625 if _t80 else 16.0)) if _t106 else _t103)
+                                    _t111 = (_f(_t105 - 4.0) if _t106 else _t105)
+                                    _t112 = _t111 >= 2.0
+                                    _t115 = (_f(_t109 * (0.25 if _t80 else 4.0)) if _t112 else _t109)
+                                    _t125 = _f(_f(_f(1.0 + _t70) * (2.0 if _t72 else (5.421010862427522e-20 if _t73 else 1.0))) * (_f(_t115 * (0.5 if _t80 else 2.0)) if (_f(_t111 - 2.0) if _t112 else _t111) >= 1.0 else _t115))
+                                _t128 = _t125
+                            _t136 = _f(_t128 - 1.0)
+                        _t137 = _t136
+                    _t139 = _t137
+                zq1 = -_t139  # 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i
+                _t141 = _f(rho * root_a1)
+                _t144 = _f(_f(_f(_t141 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+                _t148 = _f(_f(_t141 - _f(_t144 * 0.693115234375)) - _f(_t144 * 3.194618329871446e-05))
+                _t159 = _f(_t148 + _f(_f(_t148 * _t148) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t148) + 0.008363774046301842) * _t148) + 0.04166654869914055) * _t148) + 0.16666573286056519) * _t148) + 0.5)))
+                _t227 = _t144 == 0.0
                 zem1 = None  # m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta)
-                if _t253:
-                    zem1 = _t185
+                if _t227:
+                    zem1 = _t159
                 else:
-                    _t244 = _t170 == 1.0
-                    _t252 = None
-                    if _t244:
-                        _t252 = _f(_f(_t185 * 2.0) + 1.0)
+                    _t218 = _t144 == 1.0
+                    _t226 = None
+                    if _t218:
+                        _t226 = _f(_f(_t159 * 2.0) + 1.0)
                     else:
-                        _t247 = _t170 == -1.0
-                        _t251 = None
-                        if _t247:
-                            _t251 = _f(_f(_t185 * 0.5) - 0.5)
+                        _t221 = _t144 == -1.0
+                        _t225 = None
+                        if _t221:
+                            _t225 = _f(_f(_t159 * 0.5) - 0.5)
                         else:
-                            _t241 = _t167 > 88.72283172607422
-                            _t243 = None
-                            if _t241:
-                                _t243 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
+                            _t215 = _t141 > 88.72283172607422
+                            _t217 = None
+                            if _t215:
+                                _t217 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
                             else:
-                                _t239 = _t167 < -103.97208404541016
-                                _t240 = None
-                                if _t239:
-                                    _t240 = 0.0
+                                _t213 = _t141 < -103.97208404541016
+                                _t214 = None
+                                if _t213:
+                                    _t214 = 0.0
                                 else:
-                                    _t187 = _t170 > 127.0
-                                    _t188 = _t170 < -64.0
-                                    _t194 = (_f(_t170 - 1.0) if _t187 else (_f(_t170 + 64.0) if _t188 else _t170))
-                                    _t195 = _t194 < 0.0
-                                    _t196 = math.fabs(_t194)
-                                    _t197 = _t196 >= 64.0
-                                    _t200 = (_f(1.0 * (5.421010862427522e-20 if _t195 else 1.8446744073709552e+19)) if _t197 else 1.0)
-                                    _t202 = (_f(_t196 - 64.0) if _t197 else _t196)
-                                    _t203 = _t202 >= 32.0
-                                    _t206 = (_f(_t200 * (2.3283064365386963e-10 if _t195 else 4294967296.0)) if _t203 else _t200)
-                                    _t208 = (_f(_t202 - 32.0) if _t203 else _t202)
-                                    _t209 = _t208 >= 16.0
-                                    _t212 = (_f(_t206 * (1.52587890625e-05 if _t195 else 65536.0)) if _t209 else _t206)
-                                    _t214 = (_f(_t208 - 16.0) if _t209 else _t208)
-                                    _t215 = _t214 >= 8.0
-                                    _t218 = (_f(_t212 * (0.00390625 if _t195 else 256.0)) if _t215 else _t212)
-                                    _t220 = (_f(_t214 - 8.0) if _t215 else _t214)
-                                    _t221 = _t220 >= 4.0
-                                    _t224 = (_f(_t218 * (0.0625 if _t195 else 16.0)) if _t221 else _t218)
-                                    _t226 = (_f(_t220 - 4.0) if _t221 else _t220)
-                                    _t227 = _t226 >= 2.0
-                                    _t230 = (_f(_t224 * (0.25 if _t195 else 4.0)) if _t227 else _t224)
-                                    _t240 = _f(_f(_f(1.0 + _t185) * (2.0 if _t187 else (5.421010862427522e-20 if _t188 else 1.0))) * (_f(_t230 * (0.5 if _t195 else 2.0)) if (_f(_t226 - 2.0) if _t227 else _t226) >= 1.0 else _t230))
-                                _t243 = _t240
-                            _t251 = _f(_t243 - 1.0)
-                        _t252 = _t251
-                    zem1 = _t252
-                _t255 = _f(rho * root_h1)
-                _t305 = math.fabs(_t255) <= 6432.4111328125
+                                    _t161 = _t144 > 127.0
+                                    _t162 = _t144 < -64.0
+                                    _t168 = (_f(_t144 - 1.0) if _t161 else (_f(_t144 + 64.0) if _t162 else _t144))
+                                    _t169 = _t168 < 0.0
+                                    _t170 = math.fabs(_t168)
+                                    _t171 = _t170 >= 64.0
+                                    _t174 = (_f(1.0 * (5.421010862427522e-20 if _t169 else 1.8446744073709552e+19)) if _t171 else 1.0)
+                                    _t176 = (_f(_t170 - 64.0) if _t171 else _t170)
+                                    _t177 = _t176 >= 32.0
+                                    _t180 = (_f(_t174 * (2.3283064365386963e-10 if _t169 else 4294967296.0)) if _t177 else _t174)
+                                    _t182 = (_f(_t176 - 32.0) if _t177 else _t176)
+                                    _t183 = _t182 >= 16.0
+                                    _t186 = (_f(_t180 * (1.52587890625e-05 if _t169 else 65536.0)) if _t183 else _t180)
+                                    _t188 = (_f(_t182 - 16.0) if _t183 else _t182)
+                                    _t189 = _t188 >= 8.0
+                                    _t192 = (_f(_t186 * (0.00390625 if _t169 else 256.0)) if _t189 else _t186)
+                                    _t194 = (_f(_t188 - 8.0) if _t189 else _t188)
+                                    _t195 = _t194 >= 4.0
+                                    _t198 = (_f(_t192 * (0.0625 if _t169 else 16.0)) if _t195 else _t192)
+                                    _t200 = (_f(_t194 - 4.0) if _t195 else _t194)
+                                    _t201 = _t200 >= 2.0
+                                    _t204 = (_f(_t198 * (0.25 if _t169 else 4.0)) if _t201 else _t198)
+                                    _t214 = _f(_f(_f(1.0 + _t159) * (2.0 if _t161 else (5.421010862427522e-20 if _t162 else 1.0))) * (_f(_t204 * (0.5 if _t169 else 2.0)) if (_f(_t200 - 2.0) if _t201 else _t200) >= 1.0 else _t204))
+                                _t217 = _t214
+                            _t225 = _f(_t217 - 1.0)
+                        _t226 = _t225
+                    zem1 = _t226
+                _t229 = _f(rho * root_h1)
+                _t279 = math.fabs(_t229) <= 6432.4111328125
                 zsh1 = None  # sin(theta/2), theta = beta_i*Ts*rho
-                if _t305:
-                    _t258 = _f(_f(_f(_t255 * 0.6366197466850281) + 12582912.0) - 12582912.0)
-                    _t266 = _f(_f(_f(_f(_t255 - _f(_t258 * 1.57080078125)) - _f(_t258 * -4.453584551811218e-06)) - _f(_t258 * -8.706138032721356e-10)) - _f(_t258 * 6.223371969669989e-14))
-                    _t267 = _f(_t258 * 0.25)
-                    _t269 = _f(_f(_t267 + 12582912.0) - 12582912.0)
-                    _t274 = _f(_t258 - _f((_f(_t269 - 1.0) if _t269 > _t267 else _t269) * 4.0))
-                    _t275 = _f(_t266 * _t266)
-                    _t284 = _f(_f(1.0 - _f(_t275 * 0.5)) + _f(_f(_t275 * _t275) * _f(_f(_f(_f(2.4537750505260192e-05 * _t275) - 0.0013888254761695862) * _t275) + 0.0416666641831398)))
-                    _t296 = _t274 < 2.5
-                    _t301 = None
-                    if _t296:
-                        _t293 = _f(_t266 + _f(_t266 * _f(_t275 * _f(_f(_f(_f(_f(_f(2.7237576887273462e-06 * _t275) - 0.00019839989545289427) * _t275) + 0.008333331905305386) * _t275) - 0.1666666716337204))))
-                        _t301 = ((_t293 if _t274 < 0.5 else _t284) if _t274 < 1.5 else -_t293)
+                if _t279:
+                    _t232 = _f(_f(_f(_t229 * 0.6366197466850281) + 12582912.0) - 12582912.0)
+                    _t240 = _f(_f(_f(_f(_t229 - _f(_t232 * 1.57080078125)) - _f(_t232 * -4.453584551811218e-06)) - _f(_t232 * -8.706138032721356e-10)) - _f(_t232 * 6.223371969669989e-14))
+                    _t241 = _f(_t232 * 0.25)
+                    _t243 = _f(_f(_t241 + 12582912.0) - 12582912.0)
+                    _t248 = _f(_t232 - _f((_f(_t243 - 1.0) if _t243 > _t241 else _t243) * 4.0))
+                    _t249 = _f(_t240 * _t240)
+                    _t258 = _f(_f(1.0 - _f(_t249 * 0.5)) + _f(_f(_t249 * _t249) * _f(_f(_f(_f(2.4537750505260192e-05 * _t249) - 0.0013888254761695862) * _t249) + 0.0416666641831398)))
+                    _t270 = _t248 < 2.5
+                    _t275 = None
+                    if _t270:
+                        _t267 = _f(_t240 + _f(_t240 * _f(_t249 * _f(_f(_f(_f(_f(_f(2.7237576887273462e-06 * _t249) - 0.00019839989545289427) * _t249) + 0.008333331905305386) * _t249) - 0.1666666716337204))))
+                        _t275 = ((_t267 if _t248 < 0.5 else _t258) if _t248 < 1.5 else -_t267)
                     else:
-                        _t301 = -_t284
-                    zsh1 = _t301
+                        _t275 = -_t258
+                    zsh1 = _t275
                 else:
-                    _t303 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
-                    zsh1 = _f(_t303 - _t303)
+                    _t277 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
+                    zsh1 = _f(_t277 - _t277)
                 zg1 = _f(_f(zsh1 * zsh1) * _f(_f(4.0 * zem1) + 4.0))  # 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta))
                 zb1 = _f(zg1 - _f(2.0 * zem1))  # q coefficient of the pair: 2*(1 - m*cos(theta)) > 0
                 zc1 = _f(_f(zem1 * zem1) + zg1)  # constant of the pair: |m*exp(i theta) - 1|^2 > 0
@@ -519,9 +604,9 @@ def step(st, p, inp, out):
             q2 = _f(_f(_f(_f(_f(Phi[1][0] * y) + _f(Phi[1][1] * v)) - _f(Ts * xd_ddot)) + tmp4) - xd_dot)
             h = _f(Gamma2_next * Ts)  # h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler
             tmp5 = _f(h * _f(p.k2))
-            _t396 = delta > tmp5
+            _t370 = delta > tmp5
             delta_in = None  # the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled
-            if _t396:
+            if _t370:
                 delta_in = tmp5
             else:
                 delta_in = (-tmp5 if delta < -tmp5 else delta)
@@ -530,137 +615,137 @@ def step(st, p, inp, out):
             tmp7 = _f(_div(1.0, _f(p.k0)))
             tmp8 = _f(_f(h * _f(p.k1)) + 1.0)
             tmp9 = math.fabs(r_be)
-            _t412 = _f(_div(_f(tmp9 - tmp5), tmp8))
-            _t417 = _f(_div(tmp9, _f(_f(h * _f(_f(p.k1) + _f(_f(p.k2) * tmp7))) + 1.0)))
-            z_0 = _f((1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * (_t417 if _t412 < _t417 else (_t412 if _t412 == _t412 else _t417)))  # Newton start: the bound of the root nearer 0 (monotone iteration)
-            _t423 = _f(tmp7 * z_0)
-            _t425 = math.fabs(_t423)
-            _t492 = _t425 < 0.5625
+            _t386 = _f(_div(_f(tmp9 - tmp5), tmp8))
+            _t391 = _f(_div(tmp9, _f(_f(h * _f(_f(p.k1) + _f(_f(p.k2) * tmp7))) + 1.0)))
+            z_0 = _f((1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * (_t391 if _t386 < _t391 or _t391 != _t391 else _t386))  # Newton start: the bound of the root nearer 0 (monotone iteration)
+            _t397 = _f(tmp7 * z_0)
+            _t399 = math.fabs(_t397)
+            _t466 = _t399 < 0.5625
             tmp10 = None
-            if _t492:
-                _t426 = _f(_t423 * _t423)
-                tmp10 = _f(_t423 + _f(_t423 * _f(_t426 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t426) - 0.008492988534271717) * _t426) + 0.021810347214341164) * _t426) - 0.053963907063007355) * _t426) + 0.133333221077919) * _t426) - 0.3333333432674408))))
+            if _t466:
+                _t400 = _f(_t397 * _t397)
+                tmp10 = _f(_t397 + _f(_t397 * _f(_t400 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t400) - 0.008492988534271717) * _t400) + 0.021810347214341164) * _t400) - 0.053963907063007355) * _t400) + 0.133333221077919) * _t400) - 0.3333333432674408))))
             else:
-                _t424 = _t423 < 0.0
-                _t493 = _t425 <= 9.357486724853516
-                _t494 = None
-                if _t493:
-                    _t440 = _f(_t425 * 2.0)
-                    _t443 = _f(_f(_f(_t440 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-                    _t447 = _f(_f(_t440 - _f(_t443 * 0.693115234375)) - _f(_t443 * 3.194618329871446e-05))
-                    _t460 = _t443 >= 16.0
-                    _t462 = (_f(1.0 * 65536.0) if _t460 else 1.0)
-                    _t464 = (_f(_t443 - 16.0) if _t460 else _t443)
-                    _t465 = _t464 >= 8.0
-                    _t467 = (_f(_t462 * 256.0) if _t465 else _t462)
-                    _t469 = (_f(_t464 - 8.0) if _t465 else _t464)
-                    _t470 = _t469 >= 4.0
-                    _t472 = (_f(_t467 * 16.0) if _t470 else _t467)
-                    _t474 = (_f(_t469 - 4.0) if _t470 else _t469)
-                    _t475 = _t474 >= 2.0
-                    _t477 = (_f(_t472 * 4.0) if _t475 else _t472)
-                    _t486 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t447 + _f(_f(_t447 * _t447) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t447) + 0.008363774046301842) * _t447) + 0.04166654869914055) * _t447) + 0.16666573286056519) * _t447) + 0.5)))) * (_f(_t477 * 2.0) if (_f(_t474 - 2.0) if _t475 else _t474) >= 1.0 else _t477)) + 1.0))))
-                    _t494 = (-_t486 if _t424 else _t486)
+                _t398 = _t397 < 0.0
+                _t467 = _t399 <= 9.357486724853516
+                _t468 = None
+                if _t467:
+                    _t414 = _f(_t399 * 2.0)
+                    _t417 = _f(_f(_f(_t414 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+                    _t421 = _f(_f(_t414 - _f(_t417 * 0.693115234375)) - _f(_t417 * 3.194618329871446e-05))
+                    _t434 = _t417 >= 16.0
+                    _t436 = (_f(1.0 * 65536.0) if _t434 else 1.0)
+                    _t438 = (_f(_t417 - 16.0) if _t434 else _t417)
+                    _t439 = _t438 >= 8.0
+                    _t441 = (_f(_t436 * 256.0) if _t439 else _t436)
+                    _t443 = (_f(_t438 - 8.0) if _t439 else _t438)
+                    _t444 = _t443 >= 4.0
+                    _t446 = (_f(_t441 * 16.0) if _t444 else _t441)
+                    _t448 = (_f(_t443 - 4.0) if _t444 else _t443)
+                    _t449 = _t448 >= 2.0
+                    _t451 = (_f(_t446 * 4.0) if _t449 else _t446)
+                    _t460 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t421 + _f(_f(_t421 * _t421) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t421) + 0.008363774046301842) * _t421) + 0.04166654869914055) * _t421) + 0.16666573286056519) * _t421) + 0.5)))) * (_f(_t451 * 2.0) if (_f(_t448 - 2.0) if _t449 else _t448) >= 1.0 else _t451)) + 1.0))))
+                    _t468 = (-_t460 if _t398 else _t460)
                 else:
-                    _t494 = ((-1.0 if _t424 else 1.0) if _t425 > 9.357486724853516 else _t425)
-                tmp10 = _t494
+                    _t468 = ((-1.0 if _t398 else 1.0) if _t399 > 9.357486724853516 else _t399)
+                tmp10 = _t468
             tmp11 = _f(tmp5 * tmp7)
             z_1 = _f(z_0 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp10) - tmp6) + _f(tmp8 * z_0)), _f(_f(tmp11 * _f(1.0 - _f(tmp10 * tmp10))) + tmp8))))  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t508 = _f(tmp7 * z_1)
-            _t510 = math.fabs(_t508)
-            _t577 = _t510 < 0.5625
+            _t482 = _f(tmp7 * z_1)
+            _t484 = math.fabs(_t482)
+            _t551 = _t484 < 0.5625
             tmp12 = None
-            if _t577:
-                _t511 = _f(_t508 * _t508)
-                tmp12 = _f(_t508 + _f(_t508 * _f(_t511 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t511) - 0.008492988534271717) * _t511) + 0.021810347214341164) * _t511) - 0.053963907063007355) * _t511) + 0.133333221077919) * _t511) - 0.3333333432674408))))
+            if _t551:
+                _t485 = _f(_t482 * _t482)
+                tmp12 = _f(_t482 + _f(_t482 * _f(_t485 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t485) - 0.008492988534271717) * _t485) + 0.021810347214341164) * _t485) - 0.053963907063007355) * _t485) + 0.133333221077919) * _t485) - 0.3333333432674408))))
             else:
-                _t509 = _t508 < 0.0
-                _t578 = _t510 <= 9.357486724853516
-                _t579 = None
-                if _t578:
-                    _t525 = _f(_t510 * 2.0)
-                    _t528 = _f(_f(_f(_t525 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-                    _t532 = _f(_f(_t525 - _f(_t528 * 0.693115234375)) - _f(_t528 * 3.194618329871446e-05))
-                    _t545 = _t528 >= 16.0
-                    _t547 = (_f(1.0 * 65536.0) if _t545 else 1.0)
-                    _t549 = (_f(_t528 - 16.0) if _t545 else _t528)
-                    _t550 = _t549 >= 8.0
-                    _t552 = (_f(_t547 * 256.0) if _t550 else _t547)
-                    _t554 = (_f(_t549 - 8.0) if _t550 else _t549)
-                    _t555 = _t554 >= 4.0
-                    _t557 = (_f(_t552 * 16.0) if _t555 else _t552)
-                    _t559 = (_f(_t554 - 4.0) if _t555 else _t554)
-                    _t560 = _t559 >= 2.0
-                    _t562 = (_f(_t557 * 4.0) if _t560 else _t557)
-                    _t571 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t532 + _f(_f(_t532 * _t532) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t532) + 0.008363774046301842) * _t532) + 0.04166654869914055) * _t532) + 0.16666573286056519) * _t532) + 0.5)))) * (_f(_t562 * 2.0) if (_f(_t559 - 2.0) if _t560 else _t559) >= 1.0 else _t562)) + 1.0))))
-                    _t579 = (-_t571 if _t509 else _t571)
+                _t483 = _t482 < 0.0
+                _t552 = _t484 <= 9.357486724853516
+                _t553 = None
+                if _t552:
+                    _t499 = _f(_t484 * 2.0)
+                    _t502 = _f(_f(_f(_t499 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+                    _t506 = _f(_f(_t499 - _f(_t502 * 0.693115234375)) - _f(_t502 * 3.194618329871446e-05))
+                    _t519 = _t502 >= 16.0
+                    _t521 = (_f(1.0 * 65536.0) if _t519 else 1.0)
+                    _t523 = (_f(_t502 - 16.0) if _t519 else _t502)
+                    _t524 = _t523 >= 8.0
+                    _t526 = (_f(_t521 * 256.0) if _t524 else _t521)
+                    _t528 = (_f(_t523 - 8.0) if _t524 else _t523)
+                    _t529 = _t528 >= 4.0
+                    _t531 = (_f(_t526 * 16.0) if _t529 else _t526)
+                    _t533 = (_f(_t528 - 4.0) if _t529 else _t528)
+                    _t534 = _t533 >= 2.0
+                    _t536 = (_f(_t531 * 4.0) if _t534 else _t531)
+                    _t545 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t506 + _f(_f(_t506 * _t506) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t506) + 0.008363774046301842) * _t506) + 0.04166654869914055) * _t506) + 0.16666573286056519) * _t506) + 0.5)))) * (_f(_t536 * 2.0) if (_f(_t533 - 2.0) if _t534 else _t533) >= 1.0 else _t536)) + 1.0))))
+                    _t553 = (-_t545 if _t483 else _t545)
                 else:
-                    _t579 = ((-1.0 if _t509 else 1.0) if _t510 > 9.357486724853516 else _t510)
-                tmp12 = _t579
+                    _t553 = ((-1.0 if _t483 else 1.0) if _t484 > 9.357486724853516 else _t484)
+                tmp12 = _t553
             z_2 = _f(z_1 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp12) - tmp6) + _f(tmp8 * z_1)), _f(_f(tmp11 * _f(1.0 - _f(tmp12 * tmp12))) + tmp8))))  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t592 = _f(tmp7 * z_2)
-            _t594 = math.fabs(_t592)
-            _t661 = _t594 < 0.5625
+            _t566 = _f(tmp7 * z_2)
+            _t568 = math.fabs(_t566)
+            _t635 = _t568 < 0.5625
             tmp13 = None
-            if _t661:
-                _t595 = _f(_t592 * _t592)
-                tmp13 = _f(_t592 + _f(_t592 * _f(_t595 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t595) - 0.008492988534271717) * _t595) + 0.021810347214341164) * _t595) - 0.053963907063007355) * _t595) + 0.133333221077919) * _t595) - 0.3333333432674408))))
+            if _t635:
+                _t569 = _f(_t566 * _t566)
+                tmp13 = _f(_t566 + _f(_t566 * _f(_t569 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t569) - 0.008492988534271717) * _t569) + 0.021810347214341164) * _t569) - 0.053963907063007355) * _t569) + 0.133333221077919) * _t569) - 0.3333333432674408))))
             else:
-                _t593 = _t592 < 0.0
-                _t662 = _t594 <= 9.357486724853516
-                _t663 = None
-                if _t662:
-                    _t609 = _f(_t594 * 2.0)
-                    _t612 = _f(_f(_f(_t609 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-                    _t616 = _f(_f(_t609 - _f(_t612 * 0.693115234375)) - _f(_t612 * 3.194618329871446e-05))
-                    _t629 = _t612 >= 16.0
-                    _t631 = (_f(1.0 * 65536.0) if _t629 else 1.0)
-                    _t633 = (_f(_t612 - 16.0) if _t629 else _t612)
-                    _t634 = _t633 >= 8.0
-                    _t636 = (_f(_t631 * 256.0) if _t634 else _t631)
-                    _t638 = (_f(_t633 - 8.0) if _t634 else _t633)
-                    _t639 = _t638 >= 4.0
-                    _t641 = (_f(_t636 * 16.0) if _t639 else _t636)
-                    _t643 = (_f(_t638 - 4.0) if _t639 else _t638)
-                    _t644 = _t643 >= 2.0
-                    _t646 = (_f(_t641 * 4.0) if _t644 else _t641)
-                    _t655 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t616 + _f(_f(_t616 * _t616) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t616) + 0.008363774046301842) * _t616) + 0.04166654869914055) * _t616) + 0.16666573286056519) * _t616) + 0.5)))) * (_f(_t646 * 2.0) if (_f(_t643 - 2.0) if _t644 else _t643) >= 1.0 else _t646)) + 1.0))))
-                    _t663 = (-_t655 if _t593 else _t655)
+                _t567 = _t566 < 0.0
+                _t636 = _t568 <= 9.357486724853516
+                _t637 = None
+                if _t636:
+                    _t583 = _f(_t568 * 2.0)
+                    _t586 = _f(_f(_f(_t583 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+                    _t590 = _f(_f(_t583 - _f(_t586 * 0.693115234375)) - _f(_t586 * 3.194618329871446e-05))
+                    _t603 = _t586 >= 16.0
+                    _t605 = (_f(1.0 * 65536.0) if _t603 else 1.0)
+                    _t607 = (_f(_t586 - 16.0) if _t603 else _t586)
+                    _t608 = _t607 >= 8.0
+                    _t610 = (_f(_t605 * 256.0) if _t608 else _t605)
+                    _t612 = (_f(_t607 - 8.0) if _t608 else _t607)
+                    _t613 = _t612 >= 4.0
+                    _t615 = (_f(_t610 * 16.0) if _t613 else _t610)
+                    _t617 = (_f(_t612 - 4.0) if _t613 else _t612)
+                    _t618 = _t617 >= 2.0
+                    _t620 = (_f(_t615 * 4.0) if _t618 else _t615)
+                    _t629 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t590 + _f(_f(_t590 * _t590) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t590) + 0.008363774046301842) * _t590) + 0.04166654869914055) * _t590) + 0.16666573286056519) * _t590) + 0.5)))) * (_f(_t620 * 2.0) if (_f(_t617 - 2.0) if _t618 else _t617) >= 1.0 else _t620)) + 1.0))))
+                    _t637 = (-_t629 if _t567 else _t629)
                 else:
-                    _t663 = ((-1.0 if _t593 else 1.0) if _t594 > 9.357486724853516 else _t594)
-                tmp13 = _t663
+                    _t637 = ((-1.0 if _t567 else 1.0) if _t568 > 9.357486724853516 else _t568)
+                tmp13 = _t637
             z_3 = _f(z_2 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp13) - tmp6) + _f(tmp8 * z_2)), _f(_f(tmp11 * _f(1.0 - _f(tmp13 * tmp13))) + tmp8))))  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t676 = _f(tmp7 * z_3)
-            _t678 = math.fabs(_t676)
-            _t745 = _t678 < 0.5625
+            _t650 = _f(tmp7 * z_3)
+            _t652 = math.fabs(_t650)
+            _t719 = _t652 < 0.5625
             tmp14 = None
-            if _t745:
-                _t679 = _f(_t676 * _t676)
-                tmp14 = _f(_t676 + _f(_t676 * _f(_t679 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t679) - 0.008492988534271717) * _t679) + 0.021810347214341164) * _t679) - 0.053963907063007355) * _t679) + 0.133333221077919) * _t679) - 0.3333333432674408))))
+            if _t719:
+                _t653 = _f(_t650 * _t650)
+                tmp14 = _f(_t650 + _f(_t650 * _f(_t653 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t653) - 0.008492988534271717) * _t653) + 0.021810347214341164) * _t653) - 0.053963907063007355) * _t653) + 0.133333221077919) * _t653) - 0.3333333432674408))))
             else:
-                _t677 = _t676 < 0.0
-                _t746 = _t678 <= 9.357486724853516
-                _t747 = None
-                if _t746:
-                    _t693 = _f(_t678 * 2.0)
-                    _t696 = _f(_f(_f(_t693 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-                    _t700 = _f(_f(_t693 - _f(_t696 * 0.693115234375)) - _f(_t696 * 3.194618329871446e-05))
-                    _t713 = _t696 >= 16.0
-                    _t715 = (_f(1.0 * 65536.0) if _t713 else 1.0)
-                    _t717 = (_f(_t696 - 16.0) if _t713 else _t696)
-                    _t718 = _t717 >= 8.0
-                    _t720 = (_f(_t715 * 256.0) if _t718 else _t715)
-                    _t722 = (_f(_t717 - 8.0) if _t718 else _t717)
-                    _t723 = _t722 >= 4.0
-                    _t725 = (_f(_t720 * 16.0) if _t723 else _t720)
-                    _t727 = (_f(_t722 - 4.0) if _t723 else _t722)
-                    _t728 = _t727 >= 2.0
-                    _t730 = (_f(_t725 * 4.0) if _t728 else _t725)
-                    _t739 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t700 + _f(_f(_t700 * _t700) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t700) + 0.008363774046301842) * _t700) + 0.04166654869914055) * _t700) + 0.16666573286056519) * _t700) + 0.5)))) * (_f(_t730 * 2.0) if (_f(_t727 - 2.0) if _t728 else _t727) >= 1.0 else _t730)) + 1.0))))
-                    _t747 = (-_t739 if _t677 else _t739)
+                _t651 = _t650 < 0.0
+                _t720 = _t652 <= 9.357486724853516
+                _t721 = None
+                if _t720:
+                    _t667 = _f(_t652 * 2.0)
+                    _t670 = _f(_f(_f(_t667 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+                    _t674 = _f(_f(_t667 - _f(_t670 * 0.693115234375)) - _f(_t670 * 3.194618329871446e-05))
+                    _t687 = _t670 >= 16.0
+                    _t689 = (_f(1.0 * 65536.0) if _t687 else 1.0)
+                    _t691 = (_f(_t670 - 16.0) if _t687 else _t670)
+                    _t692 = _t691 >= 8.0
+                    _t694 = (_f(_t689 * 256.0) if _t692 else _t689)
+                    _t696 = (_f(_t691 - 8.0) if _t692 else _t691)
+                    _t697 = _t696 >= 4.0
+                    _t699 = (_f(_t694 * 16.0) if _t697 else _t694)
+                    _t701 = (_f(_t696 - 4.0) if _t697 else _t696)
+                    _t702 = _t701 >= 2.0
+                    _t704 = (_f(_t699 * 4.0) if _t702 else _t699)
+                    _t713 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t674 + _f(_f(_t674 * _t674) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t674) + 0.008363774046301842) * _t674) + 0.04166654869914055) * _t674) + 0.16666573286056519) * _t674) + 0.5)))) * (_f(_t704 * 2.0) if (_f(_t701 - 2.0) if _t702 else _t701) >= 1.0 else _t704)) + 1.0))))
+                    _t721 = (-_t713 if _t651 else _t713)
                 else:
-                    _t747 = ((-1.0 if _t677 else 1.0) if _t678 > 9.357486724853516 else _t678)
-                tmp14 = _t747
+                    _t721 = ((-1.0 if _t651 else 1.0) if _t652 > 9.357486724853516 else _t652)
+                tmp14 = _t721
             z_4 = _f(z_3 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp14) - tmp6) + _f(tmp8 * z_3)), _f(_f(tmp11 * _f(1.0 - _f(tmp14 * tmp14))) + tmp8))))  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
             s_target = _f(z_4 - delta)  # s to aim at: the backward-Euler root less the d~ the prediction misses
             s_free = _f(_f(q1 * sigma1_next) + _f(sigma2_next * _f(e2_bias + q2)))  # s(t0 + Ts) predicted with u = 0

@@ -9,6 +9,7 @@
 
 #include <math.h>
 #include <stdint.h>
+#include <string.h>
 
 #if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
 #error "pteso_ptsmc_sim_b.c needs IEEE arithmetic: its isfinite() checks reject bad input; do not build it with -ffast-math or -ffinite-math-only"
@@ -108,6 +109,20 @@ int pteso_ptsmc_sim_b_init(pteso_ptsmc_sim_b_state *st, const pteso_ptsmc_sim_b_
         st->gain_L2 = 0.0;
         st->gain_L3 = 0.0;
         st->s_pred = 0.0;
+        st->seen_rho0 = NAN;
+        st->seen_mu1 = NAN;
+        st->seen_T1 = NAN;
+        st->seen_c1 = NAN;
+        st->seen_c2 = NAN;
+        st->seen_k0 = NAN;
+        st->seen_k1 = NAN;
+        st->seen_k2 = NAN;
+        st->seen_mu2 = NAN;
+        st->seen_T2 = NAN;
+        st->seen_y_abs_max = NAN;
+        st->seen_v_abs_max = NAN;
+        st->seen_a_abs_max = NAN;
+        st->seen_ok = 0u;
     } else {
         st->xh1 = 0.0;
         st->xh2 = 0.0;
@@ -118,10 +133,63 @@ int pteso_ptsmc_sim_b_init(pteso_ptsmc_sim_b_state *st, const pteso_ptsmc_sim_b_
         st->gain_L2 = 0.0;
         st->gain_L3 = 0.0;
         st->s_pred = 0.0;
+        st->seen_rho0 = NAN;
+        st->seen_mu1 = NAN;
+        st->seen_T1 = NAN;
+        st->seen_c1 = NAN;
+        st->seen_c2 = NAN;
+        st->seen_k0 = NAN;
+        st->seen_k1 = NAN;
+        st->seen_k2 = NAN;
+        st->seen_mu2 = NAN;
+        st->seen_T2 = NAN;
+        st->seen_y_abs_max = NAN;
+        st->seen_v_abs_max = NAN;
+        st->seen_a_abs_max = NAN;
+        st->seen_ok = 0u;
         status = PTESO_PTSMC_SIM_B_BAD_PARAMS;
     }
     st->tick = 0u;
     return status;
+}
+
+/* a and b have the same bits (the key of the parameter check cache): +0 and -0 differ, a NaN is itself. */
+static int same_bits(const double a, const double b)
+{
+    return memcmp(&a, &b, sizeof a) == 0;
+}
+
+#if defined(__GNUC__)
+#define PTESO_PTSMC_SIM_B_NOINLINE __attribute__((noinline))
+#else
+#define PTESO_PTSMC_SIM_B_NOINLINE
+#endif
+
+/* The step's parameter check, run only when p differs bit for bit from the values it last saw
+ * (st->seen_*): stores them and the verdict (st->seen_ok), returns the verdict.  Out of line on
+ * purpose: inlined into the step, gcc loads every member of p on every sample. */
+PTESO_PTSMC_SIM_B_NOINLINE static int recheck_params(pteso_ptsmc_sim_b_state *st, const pteso_ptsmc_sim_b_params *p)
+{
+    const int params_ok = p->rho0 >= 1e-30 && p->rho0 <= 1e+30 && (p->mu1 >= 1e-30 && p->mu1 < 1.0) && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->c1 >= 1e-30 && p->c1 <= 1e+30) && (p->c2 >= 1e-30 && p->c2 <= 1e+30) && (p->k0 >= 1e-30 && p->k0 <= 1e+30) && (p->k1 >= 1e-30 && p->k1 <= 1e+30) && (p->k2 >= 1e-30 && p->k2 <= 1e+30) && (p->mu2 >= 1e-30 && p->mu2 < 1.0) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->T1 < p->T2; /* every parameter the step reads within its range (pt_codegen.lowering.paramcheck) */
+    st->seen_rho0 = p->rho0;
+    st->seen_mu1 = p->mu1;
+    st->seen_T1 = p->T1;
+    st->seen_c1 = p->c1;
+    st->seen_c2 = p->c2;
+    st->seen_k0 = p->k0;
+    st->seen_k1 = p->k1;
+    st->seen_k2 = p->k2;
+    st->seen_mu2 = p->mu2;
+    st->seen_T2 = p->T2;
+    st->seen_y_abs_max = p->y_abs_max;
+    st->seen_v_abs_max = p->v_abs_max;
+    st->seen_a_abs_max = p->a_abs_max;
+    if (params_ok) {
+        st->seen_ok = 1u;
+    } else {
+        st->seen_ok = 0u;
+    }
+    return params_ok;
 }
 
 int pteso_ptsmc_sim_b_step(pteso_ptsmc_sim_b_state *st, const pteso_ptsmc_sim_b_params *p, const pteso_ptsmc_sim_b_input *in, pteso_ptsmc_sim_b_output *out)
@@ -140,7 +208,18 @@ int pteso_ptsmc_sim_b_step(pteso_ptsmc_sim_b_state *st, const pteso_ptsmc_sim_b_
     const uint32_t tick = st->tick;
     const double s_pred = st->s_pred;
     const double t = Ts * ((double)tick); /* time t_k = k*Ts (the counter k stops at max(T1, T2)) */
-    const int params_ok = p->rho0 >= 1e-30 && p->rho0 <= 1e+30 && (p->mu1 >= 1e-30 && p->mu1 < 1.0) && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->c1 >= 1e-30 && p->c1 <= 1e+30) && (p->c2 >= 1e-30 && p->c2 <= 1e+30) && (p->k0 >= 1e-30 && p->k0 <= 1e+30) && (p->k1 >= 1e-30 && p->k1 <= 1e+30) && (p->k2 >= 1e-30 && p->k2 <= 1e+30) && (p->mu2 >= 1e-30 && p->mu2 < 1.0) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->T1 < p->T2; /* every parameter the step reads within its range (pt_codegen.lowering.paramcheck) */
+    int params_ok;
+    if (same_bits(p->rho0, st->seen_rho0) && same_bits(p->mu1, st->seen_mu1)
+        && same_bits(p->T1, st->seen_T1) && same_bits(p->c1, st->seen_c1)
+        && same_bits(p->c2, st->seen_c2) && same_bits(p->k0, st->seen_k0)
+        && same_bits(p->k1, st->seen_k1) && same_bits(p->k2, st->seen_k2)
+        && same_bits(p->mu2, st->seen_mu2) && same_bits(p->T2, st->seen_T2)
+        && same_bits(p->y_abs_max, st->seen_y_abs_max) && same_bits(p->v_abs_max, st->seen_v_abs_max)
+        && same_bits(p->a_abs_max, st->seen_a_abs_max)) { /* p as the last check saw it, bit for bit: that check's verdict stands */
+        params_ok = st->seen_ok != 0u;
+    } else {
+        params_ok = recheck_params(st, p);
+    }
     int status = PTESO_PTSMC_SIM_B_OK;
     if (params_ok) { /* parameters out of range: nothing is computed from them */
         if (fabs(y) <= p->y_abs_max && fabs(v) <= p->v_abs_max && fabs(xd) <= p->y_abs_max
@@ -153,170 +232,170 @@ int pteso_ptsmc_sim_b_step(pteso_ptsmc_sim_b_state *st, const pteso_ptsmc_sim_b_
                 L2 = st->gain_L2;
                 L3 = st->gain_L3;
             } else {
-                const double _t78 = rho * root_r1;
-                const double _t81 = _t78 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                const double _t85 = _t78 - _t81 * 0.6931471805598903 - _t81 * 5.497923018708371e-14;
-                const double _t108 = _t85 + _t85 * _t85 * ((((((((((2.0915442297780116e-09 * _t85 + 2.5106274733573296e-08) * _t85 + 2.75572718102198e-07) * _t85 + 2.755725283351691e-06) * _t85 + 2.4801587327007187e-05) * _t85 + 0.00019841269876864356) * _t85 + 0.0013888888888883327) * _t85 + 0.008333333333325544) * _t85 + 0.04166666666666667) * _t85 + 0.1666666666666667) * _t85 + 0.5);
-                const int _t194 = _t81 == 0.0;
-                double _t195;
-                if (_t194) {
-                    _t195 = _t108;
+                const double _t52 = rho * root_r1;
+                const double _t55 = _t52 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t59 = _t52 - _t55 * 0.6931471805598903 - _t55 * 5.497923018708371e-14;
+                const double _t82 = _t59 + _t59 * _t59 * ((((((((((2.0915442297780116e-09 * _t59 + 2.5106274733573296e-08) * _t59 + 2.75572718102198e-07) * _t59 + 2.755725283351691e-06) * _t59 + 2.4801587327007187e-05) * _t59 + 0.00019841269876864356) * _t59 + 0.0013888888888883327) * _t59 + 0.008333333333325544) * _t59 + 0.04166666666666667) * _t59 + 0.1666666666666667) * _t59 + 0.5);
+                const int _t168 = _t55 == 0.0;
+                double _t169;
+                if (_t168) {
+                    _t169 = _t82;
                 } else {
-                    const int _t185 = _t81 == 1.0;
-                    double _t193;
-                    if (_t185) {
-                        _t193 = _t108 * 2.0 + 1.0;
+                    const int _t159 = _t55 == 1.0;
+                    double _t167;
+                    if (_t159) {
+                        _t167 = _t82 * 2.0 + 1.0;
                     } else {
-                        const int _t188 = _t81 == -1.0;
-                        double _t192;
-                        if (_t188) {
-                            _t192 = _t108 * 0.5 - 0.5;
+                        const int _t162 = _t55 == -1.0;
+                        double _t166;
+                        if (_t162) {
+                            _t166 = _t82 * 0.5 - 0.5;
                         } else {
-                            const int _t182 = _t78 > 709.782712893384;
-                            double _t184;
-                            if (_t182) {
-                                _t184 = 8.98846567431158e+307 * 8.98846567431158e+307;
+                            const int _t156 = _t52 > 709.782712893384;
+                            double _t158;
+                            if (_t156) {
+                                _t158 = 8.98846567431158e+307 * 8.98846567431158e+307;
                             } else {
-                                const int _t180 = _t78 < -745.1332191019412;
-                                double _t181;
-                                if (_t180) {
-                                    _t181 = 0.0;
+                                const int _t154 = _t52 < -745.1332191019412;
+                                double _t155;
+                                if (_t154) {
+                                    _t155 = 0.0;
                                 } else {
-                                    const int _t110 = _t81 > 1023.0;
-                                    const int _t111 = _t81 < -512.0;
-                                    const double _t117 = ((_t110) ? (_t81 - 1.0) : (((_t111) ? (_t81 + 512.0) : (_t81))));
-                                    const int _t118 = _t117 < 0.0;
-                                    const double _t119 = fabs(_t117);
-                                    const int _t120 = _t119 >= 512.0;
-                                    const double _t123 = ((_t120) ? (1.0 * ((_t118) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-                                    const double _t125 = ((_t120) ? (_t119 - 512.0) : (_t119));
-                                    const int _t126 = _t125 >= 256.0;
-                                    const double _t129 = ((_t126) ? (_t123 * ((_t118) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t123));
-                                    const double _t131 = ((_t126) ? (_t125 - 256.0) : (_t125));
-                                    const int _t132 = _t131 >= 128.0;
-                                    const double _t135 = ((_t132) ? (_t129 * ((_t118) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t129));
-                                    const double _t137 = ((_t132) ? (_t131 - 128.0) : (_t131));
-                                    const int _t138 = _t137 >= 64.0;
-                                    const double _t141 = ((_t138) ? (_t135 * ((_t118) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t135));
-                                    const double _t143 = ((_t138) ? (_t137 - 64.0) : (_t137));
-                                    const int _t144 = _t143 >= 32.0;
-                                    const double _t147 = ((_t144) ? (_t141 * ((_t118) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t141));
-                                    const double _t149 = ((_t144) ? (_t143 - 32.0) : (_t143));
-                                    const int _t150 = _t149 >= 16.0;
-                                    const double _t153 = ((_t150) ? (_t147 * ((_t118) ? (1.52587890625e-05) : (65536.0))) : (_t147));
-                                    const double _t155 = ((_t150) ? (_t149 - 16.0) : (_t149));
-                                    const int _t156 = _t155 >= 8.0;
-                                    const double _t159 = ((_t156) ? (_t153 * ((_t118) ? (0.00390625) : (256.0))) : (_t153));
-                                    const double _t161 = ((_t156) ? (_t155 - 8.0) : (_t155));
-                                    const int _t162 = _t161 >= 4.0;
-                                    const double _t165 = ((_t162) ? (_t159 * ((_t118) ? (0.0625) : (16.0))) : (_t159));
-                                    const double _t167 = ((_t162) ? (_t161 - 4.0) : (_t161));
-                                    const int _t168 = _t167 >= 2.0;
-                                    const double _t171 = ((_t168) ? (_t165 * ((_t118) ? (0.25) : (4.0))) : (_t165));
-                                    _t181 = (1.0 + _t108) * ((_t110) ? (2.0) : (((_t111) ? (7.458340731200207e-155) : (1.0)))) * ((((_t168) ? (_t167 - 2.0) : (_t167)) >= 1.0) ? (_t171 * ((_t118) ? (0.5) : (2.0))) : (_t171));
+                                    const int _t84 = _t55 > 1023.0;
+                                    const int _t85 = _t55 < -512.0;
+                                    const double _t91 = ((_t84) ? (_t55 - 1.0) : (((_t85) ? (_t55 + 512.0) : (_t55))));
+                                    const int _t92 = _t91 < 0.0;
+                                    const double _t93 = fabs(_t91);
+                                    const int _t94 = _t93 >= 512.0;
+                                    const double _t97 = ((_t94) ? (1.0 * ((_t92) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+                                    const double _t99 = ((_t94) ? (_t93 - 512.0) : (_t93));
+                                    const int _t100 = _t99 >= 256.0;
+                                    const double _t103 = ((_t100) ? (_t97 * ((_t92) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t97));
+                                    const double _t105 = ((_t100) ? (_t99 - 256.0) : (_t99));
+                                    const int _t106 = _t105 >= 128.0;
+                                    const double _t109 = ((_t106) ? (_t103 * ((_t92) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t103));
+                                    const double _t111 = ((_t106) ? (_t105 - 128.0) : (_t105));
+                                    const int _t112 = _t111 >= 64.0;
+                                    const double _t115 = ((_t112) ? (_t109 * ((_t92) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t109));
+                                    const double _t117 = ((_t112) ? (_t111 - 64.0) : (_t111));
+                                    const int _t118 = _t117 >= 32.0;
+                                    const double _t121 = ((_t118) ? (_t115 * ((_t92) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t115));
+                                    const double _t123 = ((_t118) ? (_t117 - 32.0) : (_t117));
+                                    const int _t124 = _t123 >= 16.0;
+                                    const double _t127 = ((_t124) ? (_t121 * ((_t92) ? (1.52587890625e-05) : (65536.0))) : (_t121));
+                                    const double _t129 = ((_t124) ? (_t123 - 16.0) : (_t123));
+                                    const int _t130 = _t129 >= 8.0;
+                                    const double _t133 = ((_t130) ? (_t127 * ((_t92) ? (0.00390625) : (256.0))) : (_t127));
+                                    const double _t135 = ((_t130) ? (_t129 - 8.0) : (_t129));
+                                    const int _t136 = _t135 >= 4.0;
+                                    const double _t139 = ((_t136) ? (_t133 * ((_t92) ? (0.0625) : (16.0))) : (_t133));
+                                    const double _t141 = ((_t136) ? (_t135 - 4.0) : (_t135));
+                                    const int _t142 = _t141 >= 2.0;
+                                    const double _t145 = ((_t142) ? (_t139 * ((_t92) ? (0.25) : (4.0))) : (_t139));
+                                    _t155 = (1.0 + _t82) * ((_t84) ? (2.0) : (((_t85) ? (7.458340731200207e-155) : (1.0)))) * ((((_t142) ? (_t141 - 2.0) : (_t141)) >= 1.0) ? (_t145 * ((_t92) ? (0.5) : (2.0))) : (_t145));
                                 }
-                                _t184 = _t181;
+                                _t158 = _t155;
                             }
-                            _t192 = _t184 - 1.0;
+                            _t166 = _t158 - 1.0;
                         }
-                        _t193 = _t192;
+                        _t167 = _t166;
                     }
-                    _t195 = _t193;
+                    _t169 = _t167;
                 }
-                const double zq1 = -_t195; /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
-                const double _t197 = rho * root_a1;
-                const double _t200 = _t197 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                const double _t204 = _t197 - _t200 * 0.6931471805598903 - _t200 * 5.497923018708371e-14;
-                const double _t227 = _t204 + _t204 * _t204 * ((((((((((2.0915442297780116e-09 * _t204 + 2.5106274733573296e-08) * _t204 + 2.75572718102198e-07) * _t204 + 2.755725283351691e-06) * _t204 + 2.4801587327007187e-05) * _t204 + 0.00019841269876864356) * _t204 + 0.0013888888888883327) * _t204 + 0.008333333333325544) * _t204 + 0.04166666666666667) * _t204 + 0.1666666666666667) * _t204 + 0.5);
-                const int _t313 = _t200 == 0.0;
+                const double zq1 = -_t169; /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
+                const double _t171 = rho * root_a1;
+                const double _t174 = _t171 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t178 = _t171 - _t174 * 0.6931471805598903 - _t174 * 5.497923018708371e-14;
+                const double _t201 = _t178 + _t178 * _t178 * ((((((((((2.0915442297780116e-09 * _t178 + 2.5106274733573296e-08) * _t178 + 2.75572718102198e-07) * _t178 + 2.755725283351691e-06) * _t178 + 2.4801587327007187e-05) * _t178 + 0.00019841269876864356) * _t178 + 0.0013888888888883327) * _t178 + 0.008333333333325544) * _t178 + 0.04166666666666667) * _t178 + 0.1666666666666667) * _t178 + 0.5);
+                const int _t287 = _t174 == 0.0;
                 double zem1; /* m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta) */
-                if (_t313) {
-                    zem1 = _t227;
+                if (_t287) {
+                    zem1 = _t201;
                 } else {
-                    const int _t304 = _t200 == 1.0;
-                    double _t312;
-                    if (_t304) {
-                        _t312 = _t227 * 2.0 + 1.0;
+                    const int _t278 = _t174 == 1.0;
+                    double _t286;
+                    if (_t278) {
+                        _t286 = _t201 * 2.0 + 1.0;
                     } else {
-                        const int _t307 = _t200 == -1.0;
-                        double _t311;
-                        if (_t307) {
-                            _t311 = _t227 * 0.5 - 0.5;
+                        const int _t281 = _t174 == -1.0;
+                        double _t285;
+                        if (_t281) {
+                            _t285 = _t201 * 0.5 - 0.5;
                         } else {
-                            const int _t301 = _t197 > 709.782712893384;
-                            double _t303;
-                            if (_t301) {
-                                _t303 = 8.98846567431158e+307 * 8.98846567431158e+307;
+                            const int _t275 = _t171 > 709.782712893384;
+                            double _t277;
+                            if (_t275) {
+                                _t277 = 8.98846567431158e+307 * 8.98846567431158e+307;
                             } else {
-                                const int _t299 = _t197 < -745.1332191019412;
-                                double _t300;
-                                if (_t299) {
-                                    _t300 = 0.0;
+                                const int _t273 = _t171 < -745.1332191019412;
+                                double _t274;
+                                if (_t273) {
+                                    _t274 = 0.0;
                                 } else {
-                                    const int _t229 = _t200 > 1023.0;
-                                    const int _t230 = _t200 < -512.0;
-                                    const double _t236 = ((_t229) ? (_t200 - 1.0) : (((_t230) ? (_t200 + 512.0) : (_t200))));
-                                    const int _t237 = _t236 < 0.0;
-                                    const double _t238 = fabs(_t236);
-                                    const int _t239 = _t238 >= 512.0;
-                                    const double _t242 = ((_t239) ? (1.0 * ((_t237) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-                                    const double _t244 = ((_t239) ? (_t238 - 512.0) : (_t238));
-                                    const int _t245 = _t244 >= 256.0;
-                                    const double _t248 = ((_t245) ? (_t242 * ((_t237) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t242));
-                                    const double _t250 = ((_t245) ? (_t244 - 256.0) : (_t244));
-                                    const int _t251 = _t250 >= 128.0;
-                                    const double _t254 = ((_t251) ? (_t248 * ((_t237) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t248));
-                                    const double _t256 = ((_t251) ? (_t250 - 128.0) : (_t250));
-                                    const int _t257 = _t256 >= 64.0;
-                                    const double _t260 = ((_t257) ? (_t254 * ((_t237) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t254));
-                                    const double _t262 = ((_t257) ? (_t256 - 64.0) : (_t256));
-                                    const int _t263 = _t262 >= 32.0;
-                                    const double _t266 = ((_t263) ? (_t260 * ((_t237) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t260));
-                                    const double _t268 = ((_t263) ? (_t262 - 32.0) : (_t262));
-                                    const int _t269 = _t268 >= 16.0;
-                                    const double _t272 = ((_t269) ? (_t266 * ((_t237) ? (1.52587890625e-05) : (65536.0))) : (_t266));
-                                    const double _t274 = ((_t269) ? (_t268 - 16.0) : (_t268));
-                                    const int _t275 = _t274 >= 8.0;
-                                    const double _t278 = ((_t275) ? (_t272 * ((_t237) ? (0.00390625) : (256.0))) : (_t272));
-                                    const double _t280 = ((_t275) ? (_t274 - 8.0) : (_t274));
-                                    const int _t281 = _t280 >= 4.0;
-                                    const double _t284 = ((_t281) ? (_t278 * ((_t237) ? (0.0625) : (16.0))) : (_t278));
-                                    const double _t286 = ((_t281) ? (_t280 - 4.0) : (_t280));
-                                    const int _t287 = _t286 >= 2.0;
-                                    const double _t290 = ((_t287) ? (_t284 * ((_t237) ? (0.25) : (4.0))) : (_t284));
-                                    _t300 = (1.0 + _t227) * ((_t229) ? (2.0) : (((_t230) ? (7.458340731200207e-155) : (1.0)))) * ((((_t287) ? (_t286 - 2.0) : (_t286)) >= 1.0) ? (_t290 * ((_t237) ? (0.5) : (2.0))) : (_t290));
+                                    const int _t203 = _t174 > 1023.0;
+                                    const int _t204 = _t174 < -512.0;
+                                    const double _t210 = ((_t203) ? (_t174 - 1.0) : (((_t204) ? (_t174 + 512.0) : (_t174))));
+                                    const int _t211 = _t210 < 0.0;
+                                    const double _t212 = fabs(_t210);
+                                    const int _t213 = _t212 >= 512.0;
+                                    const double _t216 = ((_t213) ? (1.0 * ((_t211) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+                                    const double _t218 = ((_t213) ? (_t212 - 512.0) : (_t212));
+                                    const int _t219 = _t218 >= 256.0;
+                                    const double _t222 = ((_t219) ? (_t216 * ((_t211) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t216));
+                                    const double _t224 = ((_t219) ? (_t218 - 256.0) : (_t218));
+                                    const int _t225 = _t224 >= 128.0;
+                                    const double _t228 = ((_t225) ? (_t222 * ((_t211) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t222));
+                                    const double _t230 = ((_t225) ? (_t224 - 128.0) : (_t224));
+                                    const int _t231 = _t230 >= 64.0;
+                                    const double _t234 = ((_t231) ? (_t228 * ((_t211) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t228));
+                                    const double _t236 = ((_t231) ? (_t230 - 64.0) : (_t230));
+                                    const int _t237 = _t236 >= 32.0;
+                                    const double _t240 = ((_t237) ? (_t234 * ((_t211) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t234));
+                                    const double _t242 = ((_t237) ? (_t236 - 32.0) : (_t236));
+                                    const int _t243 = _t242 >= 16.0;
+                                    const double _t246 = ((_t243) ? (_t240 * ((_t211) ? (1.52587890625e-05) : (65536.0))) : (_t240));
+                                    const double _t248 = ((_t243) ? (_t242 - 16.0) : (_t242));
+                                    const int _t249 = _t248 >= 8.0;
+                                    const double _t252 = ((_t249) ? (_t246 * ((_t211) ? (0.00390625) : (256.0))) : (_t246));
+                                    const double _t254 = ((_t249) ? (_t248 - 8.0) : (_t248));
+                                    const int _t255 = _t254 >= 4.0;
+                                    const double _t258 = ((_t255) ? (_t252 * ((_t211) ? (0.0625) : (16.0))) : (_t252));
+                                    const double _t260 = ((_t255) ? (_t254 - 4.0) : (_t254));
+                                    const int _t261 = _t260 >= 2.0;
+                                    const double _t264 = ((_t261) ? (_t258 * ((_t211) ? (0.25) : (4.0))) : (_t258));
+                                    _t274 = (1.0 + _t201) * ((_t203) ? (2.0) : (((_t204) ? (7.458340731200207e-155) : (1.0)))) * ((((_t261) ? (_t260 - 2.0) : (_t260)) >= 1.0) ? (_t264 * ((_t211) ? (0.5) : (2.0))) : (_t264));
                                 }
-                                _t303 = _t300;
+                                _t277 = _t274;
                             }
-                            _t311 = _t303 - 1.0;
+                            _t285 = _t277 - 1.0;
                         }
-                        _t312 = _t311;
+                        _t286 = _t285;
                     }
-                    zem1 = _t312;
+                    zem1 = _t286;
                 }
-                const double _t315 = rho * root_h1;
-                const int _t377 = fabs(_t315) <= 1647097.7568349794;
+                const double _t289 = rho * root_h1;
+                const int _t351 = fabs(_t289) <= 1647097.7568349794;
                 double zsh1; /* sin(theta/2), theta = beta_i*Ts*rho */
-                if (_t377) {
-                    const double _t318 = _t315 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t326 = _t315 - _t318 * 1.5707963267341256 - _t318 * 6.077100506303966e-11 - _t318 * 2.0222662487111665e-21 - _t318 * 8.4784276603689e-32;
-                    const double _t327 = _t318 * 0.25;
-                    const double _t329 = _t327 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t334 = _t318 - ((_t329 > _t327) ? (_t329 - 1.0) : (_t329)) * 4.0;
-                    const double _t335 = _t326 * _t326;
-                    const double _t350 = 1.0 - _t335 * 0.5 + _t335 * _t335 * (((((-1.1379086634729478e-11 * _t335 + 2.0876096058995368e-09) * _t335 - 2.755731702592346e-07) * _t335 + 2.4801587298282115e-05) * _t335 - 0.001388888888888707) * _t335 + 0.041666666666666664);
-                    const int _t368 = _t334 < 2.5;
-                    double _t373;
-                    if (_t368) {
-                        const double _t365 = _t326 + _t326 * (_t335 * ((((((-7.584263996034166e-13 * _t335 + 1.605848950955874e-10) * _t335 - 2.5052105961377e-08) * _t335 + 2.7557319218542833e-06) * _t335 - 0.0001984126984126402) * _t335 + 0.008333333333333331) * _t335 - 0.16666666666666666));
-                        _t373 = ((_t334 < 1.5) ? (((_t334 < 0.5) ? (_t365) : (_t350))) : (-_t365));
+                if (_t351) {
+                    const double _t292 = _t289 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
+                    const double _t300 = _t289 - _t292 * 1.5707963267341256 - _t292 * 6.077100506303966e-11 - _t292 * 2.0222662487111665e-21 - _t292 * 8.4784276603689e-32;
+                    const double _t301 = _t292 * 0.25;
+                    const double _t303 = _t301 + 6755399441055744.0 - 6755399441055744.0;
+                    const double _t308 = _t292 - ((_t303 > _t301) ? (_t303 - 1.0) : (_t303)) * 4.0;
+                    const double _t309 = _t300 * _t300;
+                    const double _t324 = 1.0 - _t309 * 0.5 + _t309 * _t309 * (((((-1.1379086634729478e-11 * _t309 + 2.0876096058995368e-09) * _t309 - 2.755731702592346e-07) * _t309 + 2.4801587298282115e-05) * _t309 - 0.001388888888888707) * _t309 + 0.041666666666666664);
+                    const int _t342 = _t308 < 2.5;
+                    double _t347;
+                    if (_t342) {
+                        const double _t339 = _t300 + _t300 * (_t309 * ((((((-7.584263996034166e-13 * _t309 + 1.605848950955874e-10) * _t309 - 2.5052105961377e-08) * _t309 + 2.7557319218542833e-06) * _t309 - 0.0001984126984126402) * _t309 + 0.008333333333333331) * _t309 - 0.16666666666666666));
+                        _t347 = ((_t308 < 1.5) ? (((_t308 < 0.5) ? (_t339) : (_t324))) : (-_t339));
                     } else {
-                        _t373 = -_t350;
+                        _t347 = -_t324;
                     }
-                    zsh1 = _t373;
+                    zsh1 = _t347;
                 } else {
-                    const double _t375 = 8.98846567431158e+307 * 8.98846567431158e+307;
-                    zsh1 = _t375 - _t375;
+                    const double _t349 = 8.98846567431158e+307 * 8.98846567431158e+307;
+                    zsh1 = _t349 - _t349;
                 }
                 const double zg1 = zsh1 * zsh1 * (4.0 * zem1 + 4.0); /* 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta)) */
                 const double zb1 = zg1 - 2.0 * zem1; /* q coefficient of the pair: 2*(1 - m*cos(theta)) > 0 */
@@ -363,9 +442,9 @@ int pteso_ptsmc_sim_b_step(pteso_ptsmc_sim_b_state *st, const pteso_ptsmc_sim_b_
             const double q2 = Phi[1][0] * y + Phi[1][1] * v - Ts * xd_ddot + tmp4 - xd_dot;
             const double h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
             const double tmp5 = h * p->k2;
-            const int _t468 = delta > tmp5;
+            const int _t442 = delta > tmp5;
             double delta_in; /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
-            if (_t468) {
+            if (_t442) {
                 delta_in = tmp5;
             } else {
                 delta_in = ((delta < -tmp5) ? (-tmp5) : (delta));
@@ -375,156 +454,156 @@ int pteso_ptsmc_sim_b_step(pteso_ptsmc_sim_b_state *st, const pteso_ptsmc_sim_b_
             const double tmp7 = 1.0 / p->k0;
             const double tmp8 = h * p->k1 + 1.0;
             const double tmp9 = fabs(r_be);
-            const double _t484 = (tmp9 - tmp5) / tmp8;
-            const double _t489 = tmp9 / (h * (p->k1 + p->k2 * tmp7) + 1.0);
-            const double z_0 = ((r_be > 0.0) ? (1.0) : (((r_be < 0.0) ? (-1.0) : (0.0)))) * ((_t484 < _t489) ? (_t489) : (((_t484 == _t484) ? (_t484) : (_t489)))); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
-            const double _t495 = tmp7 * z_0;
-            const double _t497 = fabs(_t495);
-            const int _t591 = _t497 < 0.5625;
+            const double _t458 = (tmp9 - tmp5) / tmp8;
+            const double _t463 = tmp9 / (h * (p->k1 + p->k2 * tmp7) + 1.0);
+            const double z_0 = ((r_be > 0.0) ? (1.0) : (((r_be < 0.0) ? (-1.0) : (0.0)))) * ((_t458 < _t463 || _t463 != _t463) ? (_t463) : (_t458)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
+            const double _t469 = tmp7 * z_0;
+            const double _t471 = fabs(_t469);
+            const int _t565 = _t471 < 0.5625;
             double tmp10;
-            if (_t591) {
-                const double _t498 = _t495 * _t495;
-                tmp10 = _t495 + _t495 * (_t498 * ((((((((((-1.9898241831251593e-05 * _t498 + 8.40708242716277e-05) * _t498 - 0.00023398090241685368) * _t498 + 0.0005887095757993974) * _t498 - 0.0014556145654385027) * _t498 + 0.0035921042943834326) * _t498 - 0.008863233922841213) * _t498 + 0.0218694884724641) * _t498 - 0.05396825396695582) * _t498 + 0.13333333333332298) * _t498 - 0.3333333333333333));
+            if (_t565) {
+                const double _t472 = _t469 * _t469;
+                tmp10 = _t469 + _t469 * (_t472 * ((((((((((-1.9898241831251593e-05 * _t472 + 8.40708242716277e-05) * _t472 - 0.00023398090241685368) * _t472 + 0.0005887095757993974) * _t472 - 0.0014556145654385027) * _t472 + 0.0035921042943834326) * _t472 - 0.008863233922841213) * _t472 + 0.0218694884724641) * _t472 - 0.05396825396695582) * _t472 + 0.13333333333332298) * _t472 - 0.3333333333333333));
             } else {
-                const int _t496 = _t495 < 0.0;
-                const int _t592 = _t497 <= 19.408121055678468;
-                double _t593;
-                if (_t592) {
-                    const double _t522 = _t497 * 2.0;
-                    const double _t525 = _t522 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t529 = _t522 - _t525 * 0.6931471805598903 - _t525 * 5.497923018708371e-14;
-                    const int _t554 = _t525 >= 32.0;
-                    const double _t556 = ((_t554) ? (1.0 * 4294967296.0) : (1.0));
-                    const double _t558 = ((_t554) ? (_t525 - 32.0) : (_t525));
-                    const int _t559 = _t558 >= 16.0;
-                    const double _t561 = ((_t559) ? (_t556 * 65536.0) : (_t556));
-                    const double _t563 = ((_t559) ? (_t558 - 16.0) : (_t558));
-                    const int _t564 = _t563 >= 8.0;
-                    const double _t566 = ((_t564) ? (_t561 * 256.0) : (_t561));
-                    const double _t568 = ((_t564) ? (_t563 - 8.0) : (_t563));
-                    const int _t569 = _t568 >= 4.0;
-                    const double _t571 = ((_t569) ? (_t566 * 16.0) : (_t566));
-                    const double _t573 = ((_t569) ? (_t568 - 4.0) : (_t568));
-                    const int _t574 = _t573 >= 2.0;
-                    const double _t576 = ((_t574) ? (_t571 * 4.0) : (_t571));
-                    const double _t585 = 1.0 - 2.0 / ((1.0 + (_t529 + _t529 * _t529 * ((((((((((2.0915442297780116e-09 * _t529 + 2.5106274733573296e-08) * _t529 + 2.75572718102198e-07) * _t529 + 2.755725283351691e-06) * _t529 + 2.4801587327007187e-05) * _t529 + 0.00019841269876864356) * _t529 + 0.0013888888888883327) * _t529 + 0.008333333333325544) * _t529 + 0.04166666666666667) * _t529 + 0.1666666666666667) * _t529 + 0.5))) * ((((_t574) ? (_t573 - 2.0) : (_t573)) >= 1.0) ? (_t576 * 2.0) : (_t576)) + 1.0);
-                    _t593 = ((_t496) ? (-_t585) : (_t585));
+                const int _t470 = _t469 < 0.0;
+                const int _t566 = _t471 <= 19.408121055678468;
+                double _t567;
+                if (_t566) {
+                    const double _t496 = _t471 * 2.0;
+                    const double _t499 = _t496 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                    const double _t503 = _t496 - _t499 * 0.6931471805598903 - _t499 * 5.497923018708371e-14;
+                    const int _t528 = _t499 >= 32.0;
+                    const double _t530 = ((_t528) ? (1.0 * 4294967296.0) : (1.0));
+                    const double _t532 = ((_t528) ? (_t499 - 32.0) : (_t499));
+                    const int _t533 = _t532 >= 16.0;
+                    const double _t535 = ((_t533) ? (_t530 * 65536.0) : (_t530));
+                    const double _t537 = ((_t533) ? (_t532 - 16.0) : (_t532));
+                    const int _t538 = _t537 >= 8.0;
+                    const double _t540 = ((_t538) ? (_t535 * 256.0) : (_t535));
+                    const double _t542 = ((_t538) ? (_t537 - 8.0) : (_t537));
+                    const int _t543 = _t542 >= 4.0;
+                    const double _t545 = ((_t543) ? (_t540 * 16.0) : (_t540));
+                    const double _t547 = ((_t543) ? (_t542 - 4.0) : (_t542));
+                    const int _t548 = _t547 >= 2.0;
+                    const double _t550 = ((_t548) ? (_t545 * 4.0) : (_t545));
+                    const double _t559 = 1.0 - 2.0 / ((1.0 + (_t503 + _t503 * _t503 * ((((((((((2.0915442297780116e-09 * _t503 + 2.5106274733573296e-08) * _t503 + 2.75572718102198e-07) * _t503 + 2.755725283351691e-06) * _t503 + 2.4801587327007187e-05) * _t503 + 0.00019841269876864356) * _t503 + 0.0013888888888883327) * _t503 + 0.008333333333325544) * _t503 + 0.04166666666666667) * _t503 + 0.1666666666666667) * _t503 + 0.5))) * ((((_t548) ? (_t547 - 2.0) : (_t547)) >= 1.0) ? (_t550 * 2.0) : (_t550)) + 1.0);
+                    _t567 = ((_t470) ? (-_t559) : (_t559));
                 } else {
-                    _t593 = ((_t497 > 19.408121055678468) ? (((_t496) ? (-1.0) : (1.0))) : (_t497));
+                    _t567 = ((_t471 > 19.408121055678468) ? (((_t470) ? (-1.0) : (1.0))) : (_t471));
                 }
-                tmp10 = _t593;
+                tmp10 = _t567;
             }
             const double tmp11 = tmp5 * tmp7;
             const double z_1 = z_0 - (h * p->k2 * tmp10 - tmp6 + tmp8 * z_0) / (tmp11 * (1.0 - tmp10 * tmp10) + tmp8); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double _t607 = tmp7 * z_1;
-            const double _t609 = fabs(_t607);
-            const int _t703 = _t609 < 0.5625;
+            const double _t581 = tmp7 * z_1;
+            const double _t583 = fabs(_t581);
+            const int _t677 = _t583 < 0.5625;
             double tmp12;
-            if (_t703) {
-                const double _t610 = _t607 * _t607;
-                tmp12 = _t607 + _t607 * (_t610 * ((((((((((-1.9898241831251593e-05 * _t610 + 8.40708242716277e-05) * _t610 - 0.00023398090241685368) * _t610 + 0.0005887095757993974) * _t610 - 0.0014556145654385027) * _t610 + 0.0035921042943834326) * _t610 - 0.008863233922841213) * _t610 + 0.0218694884724641) * _t610 - 0.05396825396695582) * _t610 + 0.13333333333332298) * _t610 - 0.3333333333333333));
+            if (_t677) {
+                const double _t584 = _t581 * _t581;
+                tmp12 = _t581 + _t581 * (_t584 * ((((((((((-1.9898241831251593e-05 * _t584 + 8.40708242716277e-05) * _t584 - 0.00023398090241685368) * _t584 + 0.0005887095757993974) * _t584 - 0.0014556145654385027) * _t584 + 0.0035921042943834326) * _t584 - 0.008863233922841213) * _t584 + 0.0218694884724641) * _t584 - 0.05396825396695582) * _t584 + 0.13333333333332298) * _t584 - 0.3333333333333333));
             } else {
-                const int _t608 = _t607 < 0.0;
-                const int _t704 = _t609 <= 19.408121055678468;
-                double _t705;
-                if (_t704) {
-                    const double _t634 = _t609 * 2.0;
-                    const double _t637 = _t634 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t641 = _t634 - _t637 * 0.6931471805598903 - _t637 * 5.497923018708371e-14;
-                    const int _t666 = _t637 >= 32.0;
-                    const double _t668 = ((_t666) ? (1.0 * 4294967296.0) : (1.0));
-                    const double _t670 = ((_t666) ? (_t637 - 32.0) : (_t637));
-                    const int _t671 = _t670 >= 16.0;
-                    const double _t673 = ((_t671) ? (_t668 * 65536.0) : (_t668));
-                    const double _t675 = ((_t671) ? (_t670 - 16.0) : (_t670));
-                    const int _t676 = _t675 >= 8.0;
-                    const double _t678 = ((_t676) ? (_t673 * 256.0) : (_t673));
-                    const double _t680 = ((_t676) ? (_t675 - 8.0) : (_t675));
-                    const int _t681 = _t680 >= 4.0;
-                    const double _t683 = ((_t681) ? (_t678 * 16.0) : (_t678));
-                    const double _t685 = ((_t681) ? (_t680 - 4.0) : (_t680));
-                    const int _t686 = _t685 >= 2.0;
-                    const double _t688 = ((_t686) ? (_t683 * 4.0) : (_t683));
-                    const double _t697 = 1.0 - 2.0 / ((1.0 + (_t641 + _t641 * _t641 * ((((((((((2.0915442297780116e-09 * _t641 + 2.5106274733573296e-08) * _t641 + 2.75572718102198e-07) * _t641 + 2.755725283351691e-06) * _t641 + 2.4801587327007187e-05) * _t641 + 0.00019841269876864356) * _t641 + 0.0013888888888883327) * _t641 + 0.008333333333325544) * _t641 + 0.04166666666666667) * _t641 + 0.1666666666666667) * _t641 + 0.5))) * ((((_t686) ? (_t685 - 2.0) : (_t685)) >= 1.0) ? (_t688 * 2.0) : (_t688)) + 1.0);
-                    _t705 = ((_t608) ? (-_t697) : (_t697));
+                const int _t582 = _t581 < 0.0;
+                const int _t678 = _t583 <= 19.408121055678468;
+                double _t679;
+                if (_t678) {
+                    const double _t608 = _t583 * 2.0;
+                    const double _t611 = _t608 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                    const double _t615 = _t608 - _t611 * 0.6931471805598903 - _t611 * 5.497923018708371e-14;
+                    const int _t640 = _t611 >= 32.0;
+                    const double _t642 = ((_t640) ? (1.0 * 4294967296.0) : (1.0));
+                    const double _t644 = ((_t640) ? (_t611 - 32.0) : (_t611));
+                    const int _t645 = _t644 >= 16.0;
+                    const double _t647 = ((_t645) ? (_t642 * 65536.0) : (_t642));
+                    const double _t649 = ((_t645) ? (_t644 - 16.0) : (_t644));
+                    const int _t650 = _t649 >= 8.0;
+                    const double _t652 = ((_t650) ? (_t647 * 256.0) : (_t647));
+                    const double _t654 = ((_t650) ? (_t649 - 8.0) : (_t649));
+                    const int _t655 = _t654 >= 4.0;
+                    const double _t657 = ((_t655) ? (_t652 * 16.0) : (_t652));
+                    const double _t659 = ((_t655) ? (_t654 - 4.0) : (_t654));
+                    const int _t660 = _t659 >= 2.0;
+                    const double _t662 = ((_t660) ? (_t657 * 4.0) : (_t657));
+                    const double _t671 = 1.0 - 2.0 / ((1.0 + (_t615 + _t615 * _t615 * ((((((((((2.0915442297780116e-09 * _t615 + 2.5106274733573296e-08) * _t615 + 2.75572718102198e-07) * _t615 + 2.755725283351691e-06) * _t615 + 2.4801587327007187e-05) * _t615 + 0.00019841269876864356) * _t615 + 0.0013888888888883327) * _t615 + 0.008333333333325544) * _t615 + 0.04166666666666667) * _t615 + 0.1666666666666667) * _t615 + 0.5))) * ((((_t660) ? (_t659 - 2.0) : (_t659)) >= 1.0) ? (_t662 * 2.0) : (_t662)) + 1.0);
+                    _t679 = ((_t582) ? (-_t671) : (_t671));
                 } else {
-                    _t705 = ((_t609 > 19.408121055678468) ? (((_t608) ? (-1.0) : (1.0))) : (_t609));
+                    _t679 = ((_t583 > 19.408121055678468) ? (((_t582) ? (-1.0) : (1.0))) : (_t583));
                 }
-                tmp12 = _t705;
+                tmp12 = _t679;
             }
             const double z_2 = z_1 - (h * p->k2 * tmp12 - tmp6 + tmp8 * z_1) / (tmp11 * (1.0 - tmp12 * tmp12) + tmp8); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double _t718 = tmp7 * z_2;
-            const double _t720 = fabs(_t718);
-            const int _t814 = _t720 < 0.5625;
+            const double _t692 = tmp7 * z_2;
+            const double _t694 = fabs(_t692);
+            const int _t788 = _t694 < 0.5625;
             double tmp13;
-            if (_t814) {
-                const double _t721 = _t718 * _t718;
-                tmp13 = _t718 + _t718 * (_t721 * ((((((((((-1.9898241831251593e-05 * _t721 + 8.40708242716277e-05) * _t721 - 0.00023398090241685368) * _t721 + 0.0005887095757993974) * _t721 - 0.0014556145654385027) * _t721 + 0.0035921042943834326) * _t721 - 0.008863233922841213) * _t721 + 0.0218694884724641) * _t721 - 0.05396825396695582) * _t721 + 0.13333333333332298) * _t721 - 0.3333333333333333));
+            if (_t788) {
+                const double _t695 = _t692 * _t692;
+                tmp13 = _t692 + _t692 * (_t695 * ((((((((((-1.9898241831251593e-05 * _t695 + 8.40708242716277e-05) * _t695 - 0.00023398090241685368) * _t695 + 0.0005887095757993974) * _t695 - 0.0014556145654385027) * _t695 + 0.0035921042943834326) * _t695 - 0.008863233922841213) * _t695 + 0.0218694884724641) * _t695 - 0.05396825396695582) * _t695 + 0.13333333333332298) * _t695 - 0.3333333333333333));
             } else {
-                const int _t719 = _t718 < 0.0;
-                const int _t815 = _t720 <= 19.408121055678468;
-                double _t816;
-                if (_t815) {
-                    const double _t745 = _t720 * 2.0;
-                    const double _t748 = _t745 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t752 = _t745 - _t748 * 0.6931471805598903 - _t748 * 5.497923018708371e-14;
-                    const int _t777 = _t748 >= 32.0;
-                    const double _t779 = ((_t777) ? (1.0 * 4294967296.0) : (1.0));
-                    const double _t781 = ((_t777) ? (_t748 - 32.0) : (_t748));
-                    const int _t782 = _t781 >= 16.0;
-                    const double _t784 = ((_t782) ? (_t779 * 65536.0) : (_t779));
-                    const double _t786 = ((_t782) ? (_t781 - 16.0) : (_t781));
-                    const int _t787 = _t786 >= 8.0;
-                    const double _t789 = ((_t787) ? (_t784 * 256.0) : (_t784));
-                    const double _t791 = ((_t787) ? (_t786 - 8.0) : (_t786));
-                    const int _t792 = _t791 >= 4.0;
-                    const double _t794 = ((_t792) ? (_t789 * 16.0) : (_t789));
-                    const double _t796 = ((_t792) ? (_t791 - 4.0) : (_t791));
-                    const int _t797 = _t796 >= 2.0;
-                    const double _t799 = ((_t797) ? (_t794 * 4.0) : (_t794));
-                    const double _t808 = 1.0 - 2.0 / ((1.0 + (_t752 + _t752 * _t752 * ((((((((((2.0915442297780116e-09 * _t752 + 2.5106274733573296e-08) * _t752 + 2.75572718102198e-07) * _t752 + 2.755725283351691e-06) * _t752 + 2.4801587327007187e-05) * _t752 + 0.00019841269876864356) * _t752 + 0.0013888888888883327) * _t752 + 0.008333333333325544) * _t752 + 0.04166666666666667) * _t752 + 0.1666666666666667) * _t752 + 0.5))) * ((((_t797) ? (_t796 - 2.0) : (_t796)) >= 1.0) ? (_t799 * 2.0) : (_t799)) + 1.0);
-                    _t816 = ((_t719) ? (-_t808) : (_t808));
+                const int _t693 = _t692 < 0.0;
+                const int _t789 = _t694 <= 19.408121055678468;
+                double _t790;
+                if (_t789) {
+                    const double _t719 = _t694 * 2.0;
+                    const double _t722 = _t719 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                    const double _t726 = _t719 - _t722 * 0.6931471805598903 - _t722 * 5.497923018708371e-14;
+                    const int _t751 = _t722 >= 32.0;
+                    const double _t753 = ((_t751) ? (1.0 * 4294967296.0) : (1.0));
+                    const double _t755 = ((_t751) ? (_t722 - 32.0) : (_t722));
+                    const int _t756 = _t755 >= 16.0;
+                    const double _t758 = ((_t756) ? (_t753 * 65536.0) : (_t753));
+                    const double _t760 = ((_t756) ? (_t755 - 16.0) : (_t755));
+                    const int _t761 = _t760 >= 8.0;
+                    const double _t763 = ((_t761) ? (_t758 * 256.0) : (_t758));
+                    const double _t765 = ((_t761) ? (_t760 - 8.0) : (_t760));
+                    const int _t766 = _t765 >= 4.0;
+                    const double _t768 = ((_t766) ? (_t763 * 16.0) : (_t763));
+                    const double _t770 = ((_t766) ? (_t765 - 4.0) : (_t765));
+                    const int _t771 = _t770 >= 2.0;
+                    const double _t773 = ((_t771) ? (_t768 * 4.0) : (_t768));
+                    const double _t782 = 1.0 - 2.0 / ((1.0 + (_t726 + _t726 * _t726 * ((((((((((2.0915442297780116e-09 * _t726 + 2.5106274733573296e-08) * _t726 + 2.75572718102198e-07) * _t726 + 2.755725283351691e-06) * _t726 + 2.4801587327007187e-05) * _t726 + 0.00019841269876864356) * _t726 + 0.0013888888888883327) * _t726 + 0.008333333333325544) * _t726 + 0.04166666666666667) * _t726 + 0.1666666666666667) * _t726 + 0.5))) * ((((_t771) ? (_t770 - 2.0) : (_t770)) >= 1.0) ? (_t773 * 2.0) : (_t773)) + 1.0);
+                    _t790 = ((_t693) ? (-_t782) : (_t782));
                 } else {
-                    _t816 = ((_t720 > 19.408121055678468) ? (((_t719) ? (-1.0) : (1.0))) : (_t720));
+                    _t790 = ((_t694 > 19.408121055678468) ? (((_t693) ? (-1.0) : (1.0))) : (_t694));
                 }
-                tmp13 = _t816;
+                tmp13 = _t790;
             }
             const double z_3 = z_2 - (h * p->k2 * tmp13 - tmp6 + tmp8 * z_2) / (tmp11 * (1.0 - tmp13 * tmp13) + tmp8); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double _t829 = tmp7 * z_3;
-            const double _t831 = fabs(_t829);
-            const int _t925 = _t831 < 0.5625;
+            const double _t803 = tmp7 * z_3;
+            const double _t805 = fabs(_t803);
+            const int _t899 = _t805 < 0.5625;
             double tmp14;
-            if (_t925) {
-                const double _t832 = _t829 * _t829;
-                tmp14 = _t829 + _t829 * (_t832 * ((((((((((-1.9898241831251593e-05 * _t832 + 8.40708242716277e-05) * _t832 - 0.00023398090241685368) * _t832 + 0.0005887095757993974) * _t832 - 0.0014556145654385027) * _t832 + 0.0035921042943834326) * _t832 - 0.008863233922841213) * _t832 + 0.0218694884724641) * _t832 - 0.05396825396695582) * _t832 + 0.13333333333332298) * _t832 - 0.3333333333333333));
+            if (_t899) {
+                const double _t806 = _t803 * _t803;
+                tmp14 = _t803 + _t803 * (_t806 * ((((((((((-1.9898241831251593e-05 * _t806 + 8.40708242716277e-05) * _t806 - 0.00023398090241685368) * _t806 + 0.0005887095757993974) * _t806 - 0.0014556145654385027) * _t806 + 0.0035921042943834326) * _t806 - 0.008863233922841213) * _t806 + 0.0218694884724641) * _t806 - 0.05396825396695582) * _t806 + 0.13333333333332298) * _t806 - 0.3333333333333333));
             } else {
-                const int _t830 = _t829 < 0.0;
-                const int _t926 = _t831 <= 19.408121055678468;
-                double _t927;
-                if (_t926) {
-                    const double _t856 = _t831 * 2.0;
-                    const double _t859 = _t856 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t863 = _t856 - _t859 * 0.6931471805598903 - _t859 * 5.497923018708371e-14;
-                    const int _t888 = _t859 >= 32.0;
-                    const double _t890 = ((_t888) ? (1.0 * 4294967296.0) : (1.0));
-                    const double _t892 = ((_t888) ? (_t859 - 32.0) : (_t859));
-                    const int _t893 = _t892 >= 16.0;
-                    const double _t895 = ((_t893) ? (_t890 * 65536.0) : (_t890));
-                    const double _t897 = ((_t893) ? (_t892 - 16.0) : (_t892));
-                    const int _t898 = _t897 >= 8.0;
-                    const double _t900 = ((_t898) ? (_t895 * 256.0) : (_t895));
-                    const double _t902 = ((_t898) ? (_t897 - 8.0) : (_t897));
-                    const int _t903 = _t902 >= 4.0;
-                    const double _t905 = ((_t903) ? (_t900 * 16.0) : (_t900));
-                    const double _t907 = ((_t903) ? (_t902 - 4.0) : (_t902));
-                    const int _t908 = _t907 >= 2.0;
-                    const double _t910 = ((_t908) ? (_t905 * 4.0) : (_t905));
-                    const double _t919 = 1.0 - 2.0 / ((1.0 + (_t863 + _t863 * _t863 * ((((((((((2.0915442297780116e-09 * _t863 + 2.5106274733573296e-08) * _t863 + 2.75572718102198e-07) * _t863 + 2.755725283351691e-06) * _t863 + 2.4801587327007187e-05) * _t863 + 0.00019841269876864356) * _t863 + 0.0013888888888883327) * _t863 + 0.008333333333325544) * _t863 + 0.04166666666666667) * _t863 + 0.1666666666666667) * _t863 + 0.5))) * ((((_t908) ? (_t907 - 2.0) : (_t907)) >= 1.0) ? (_t910 * 2.0) : (_t910)) + 1.0);
-                    _t927 = ((_t830) ? (-_t919) : (_t919));
+                const int _t804 = _t803 < 0.0;
+                const int _t900 = _t805 <= 19.408121055678468;
+                double _t901;
+                if (_t900) {
+                    const double _t830 = _t805 * 2.0;
+                    const double _t833 = _t830 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                    const double _t837 = _t830 - _t833 * 0.6931471805598903 - _t833 * 5.497923018708371e-14;
+                    const int _t862 = _t833 >= 32.0;
+                    const double _t864 = ((_t862) ? (1.0 * 4294967296.0) : (1.0));
+                    const double _t866 = ((_t862) ? (_t833 - 32.0) : (_t833));
+                    const int _t867 = _t866 >= 16.0;
+                    const double _t869 = ((_t867) ? (_t864 * 65536.0) : (_t864));
+                    const double _t871 = ((_t867) ? (_t866 - 16.0) : (_t866));
+                    const int _t872 = _t871 >= 8.0;
+                    const double _t874 = ((_t872) ? (_t869 * 256.0) : (_t869));
+                    const double _t876 = ((_t872) ? (_t871 - 8.0) : (_t871));
+                    const int _t877 = _t876 >= 4.0;
+                    const double _t879 = ((_t877) ? (_t874 * 16.0) : (_t874));
+                    const double _t881 = ((_t877) ? (_t876 - 4.0) : (_t876));
+                    const int _t882 = _t881 >= 2.0;
+                    const double _t884 = ((_t882) ? (_t879 * 4.0) : (_t879));
+                    const double _t893 = 1.0 - 2.0 / ((1.0 + (_t837 + _t837 * _t837 * ((((((((((2.0915442297780116e-09 * _t837 + 2.5106274733573296e-08) * _t837 + 2.75572718102198e-07) * _t837 + 2.755725283351691e-06) * _t837 + 2.4801587327007187e-05) * _t837 + 0.00019841269876864356) * _t837 + 0.0013888888888883327) * _t837 + 0.008333333333325544) * _t837 + 0.04166666666666667) * _t837 + 0.1666666666666667) * _t837 + 0.5))) * ((((_t882) ? (_t881 - 2.0) : (_t881)) >= 1.0) ? (_t884 * 2.0) : (_t884)) + 1.0);
+                    _t901 = ((_t804) ? (-_t893) : (_t893));
                 } else {
-                    _t927 = ((_t831 > 19.408121055678468) ? (((_t830) ? (-1.0) : (1.0))) : (_t831));
+                    _t901 = ((_t805 > 19.408121055678468) ? (((_t804) ? (-1.0) : (1.0))) : (_t805));
                 }
-                tmp14 = _t927;
+                tmp14 = _t901;
             }
             const double z_4 = z_3 - (h * p->k2 * tmp14 - tmp6 + tmp8 * z_3) / (tmp11 * (1.0 - tmp14 * tmp14) + tmp8); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
             const double s_target = z_4 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */

@@ -52,6 +52,9 @@
  *   (v_abs_max >= 1.0e-30) & (v_abs_max <= 1.0e+30);
  *   (a_abs_max >= 1.0e-30) & (a_abs_max <= 1.0e+30);
  *   T1 < T2.
+ * The step keeps the values its last check saw in the state (st->seen_*, st->seen_ok) and
+ * checks again only when a member of p differs from them bit for bit (memcmp), so an unchanged
+ * p costs one comparison a member.
  * Input bounds, members of the params struct: |y|, |xd| <= y_abs_max; |v|, |xd_dot| <= v_abs_max; |xd_ddot| <= a_abs_max.
  *
  * Required compiler flags: -std=c99 -ffp-contract=off, and never -ffast-math or -ffinite-math-only.  The checks above rely on IEEE
@@ -81,6 +84,20 @@ typedef struct {
     double gain_L2; /* [1/s] cached observer gain L2(gain_rho) */
     double gain_L3; /* [1/s^2] cached observer gain L3(gain_rho) */
     double s_pred; /* [um/s^2 (scaled)] s the last sample predicted for this sample (its error emulates d~ in (28)) */
+    double seen_rho0; /* [-] rho0 as the last parameter check saw it (NaN: none yet) */
+    double seen_mu1; /* [s] mu1 as the last parameter check saw it (NaN: none yet) */
+    double seen_T1; /* [s] T1 as the last parameter check saw it (NaN: none yet) */
+    double seen_c1; /* [1/s] c1 as the last parameter check saw it (NaN: none yet) */
+    double seen_c2; /* [-] c2 as the last parameter check saw it (NaN: none yet) */
+    double seen_k0; /* [um/s^2] k0 as the last parameter check saw it (NaN: none yet) */
+    double seen_k1; /* [-] k1 as the last parameter check saw it (NaN: none yet) */
+    double seen_k2; /* [um/s^2] k2 as the last parameter check saw it (NaN: none yet) */
+    double seen_mu2; /* [s] mu2 as the last parameter check saw it (NaN: none yet) */
+    double seen_T2; /* [s] T2 as the last parameter check saw it (NaN: none yet) */
+    double seen_y_abs_max; /* [um] y_abs_max as the last parameter check saw it (NaN: none yet) */
+    double seen_v_abs_max; /* [um/s] v_abs_max as the last parameter check saw it (NaN: none yet) */
+    double seen_a_abs_max; /* [um/s^2] a_abs_max as the last parameter check saw it (NaN: none yet) */
+    uint32_t seen_ok; /* [-] 1 if those values passed the step's parameter check, else 0 */
 } pteso_ptsmc_sim_b_state;
 
 /* Run-time parameters: may be retuned between steps without regenerating. */

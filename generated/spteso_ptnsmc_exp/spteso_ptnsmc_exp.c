@@ -9,6 +9,7 @@
 
 #include <math.h>
 #include <stdint.h>
+#include <string.h>
 
 #if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
 #error "spteso_ptnsmc_exp.c needs IEEE arithmetic: its isfinite() checks reject bad input; do not build it with -ffast-math or -ffinite-math-only"
@@ -127,13 +128,29 @@ int spteso_ptnsmc_exp_init(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
         st->xh1 = p->xh1_0;
         st->xh2 = p->xh2_0;
         st->xh3 = p->dhat_0;
-        const double _t104 = ((0.0 < p->u_min) ? (p->u_min) : (((0.0 == 0.0) ? (0.0) : (p->u_min))));
-        st->u_prev = ((_t104 < p->u_max) ? (_t104) : (((p->u_max == p->u_max) ? (p->u_max) : (_t104))));
+        const double _t104 = ((0.0 < p->u_min || p->u_min != p->u_min) ? (p->u_min) : (0.0));
+        st->u_prev = ((_t104 < p->u_max || _t104 != _t104) ? (_t104) : (p->u_max));
         st->gain_rho = 0.0;
         st->gain_L1 = 0.0;
         st->gain_L2 = 0.0;
         st->gain_L3 = 0.0;
         st->s_pred = 0.0;
+        st->seen_zeta1 = NAN;
+        st->seen_zeta2 = NAN;
+        st->seen_zeta3 = NAN;
+        st->seen_T1 = NAN;
+        st->seen_theta_max = NAN;
+        st->seen_cp = NAN;
+        st->seen_k3 = NAN;
+        st->seen_k4 = NAN;
+        st->seen_T2 = NAN;
+        st->seen_Theta_max = NAN;
+        st->seen_u_min = NAN;
+        st->seen_u_max = NAN;
+        st->seen_y_abs_max = NAN;
+        st->seen_v_abs_max = NAN;
+        st->seen_a_abs_max = NAN;
+        st->seen_ok = 0u;
     } else {
         st->xh1 = 0.0;
         st->xh2 = 0.0;
@@ -144,10 +161,67 @@ int spteso_ptnsmc_exp_init(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
         st->gain_L2 = 0.0;
         st->gain_L3 = 0.0;
         st->s_pred = 0.0;
+        st->seen_zeta1 = NAN;
+        st->seen_zeta2 = NAN;
+        st->seen_zeta3 = NAN;
+        st->seen_T1 = NAN;
+        st->seen_theta_max = NAN;
+        st->seen_cp = NAN;
+        st->seen_k3 = NAN;
+        st->seen_k4 = NAN;
+        st->seen_T2 = NAN;
+        st->seen_Theta_max = NAN;
+        st->seen_u_min = NAN;
+        st->seen_u_max = NAN;
+        st->seen_y_abs_max = NAN;
+        st->seen_v_abs_max = NAN;
+        st->seen_a_abs_max = NAN;
+        st->seen_ok = 0u;
         status = SPTESO_PTNSMC_EXP_BAD_PARAMS;
     }
     st->tick = 0u;
     return status;
+}
+
+/* a and b have the same bits (the key of the parameter check cache): +0 and -0 differ, a NaN is itself. */
+static int same_bits(const double a, const double b)
+{
+    return memcmp(&a, &b, sizeof a) == 0;
+}
+
+#if defined(__GNUC__)
+#define SPTESO_PTNSMC_EXP_NOINLINE __attribute__((noinline))
+#else
+#define SPTESO_PTNSMC_EXP_NOINLINE
+#endif
+
+/* The step's parameter check, run only when p differs bit for bit from the values it last saw
+ * (st->seen_*): stores them and the verdict (st->seen_ok), returns the verdict.  Out of line on
+ * purpose: inlined into the step, gcc loads every member of p on every sample. */
+SPTESO_PTNSMC_EXP_NOINLINE static int recheck_params(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_params *p)
+{
+    const int params_ok = p->zeta1 >= 1e-30 && p->zeta1 <= 1e+30 && (p->zeta2 >= 1e-30 && p->zeta2 <= 1e+30) && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->theta_max >= 1.0 && p->theta_max <= 1e+30) && (p->cp >= 1e-30 && p->cp <= 1e+30) && (p->k3 >= 1e-30 && p->k3 <= 1e+30) && (p->k4 >= 1e-30 && p->k4 <= 1e+30) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295) && (p->Theta_max >= 1.0 && p->Theta_max <= 1e+30) && (p->u_min >= -1e+30 && p->u_min <= 1e+30 && (p->u_min == 0.0 || fabs(p->u_min) >= 1e-30)) && (p->u_max >= -1e+30 && p->u_max <= 1e+30 && (p->u_max == 0.0 || fabs(p->u_max) >= 1e-30)) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->u_min < p->u_max && p->T1 < p->T2; /* every parameter the step reads within its range (pt_codegen.lowering.paramcheck) */
+    st->seen_zeta1 = p->zeta1;
+    st->seen_zeta2 = p->zeta2;
+    st->seen_zeta3 = p->zeta3;
+    st->seen_T1 = p->T1;
+    st->seen_theta_max = p->theta_max;
+    st->seen_cp = p->cp;
+    st->seen_k3 = p->k3;
+    st->seen_k4 = p->k4;
+    st->seen_T2 = p->T2;
+    st->seen_Theta_max = p->Theta_max;
+    st->seen_u_min = p->u_min;
+    st->seen_u_max = p->u_max;
+    st->seen_y_abs_max = p->y_abs_max;
+    st->seen_v_abs_max = p->v_abs_max;
+    st->seen_a_abs_max = p->a_abs_max;
+    if (params_ok) {
+        st->seen_ok = 1u;
+    } else {
+        st->seen_ok = 0u;
+    }
+    return params_ok;
 }
 
 int spteso_ptnsmc_exp_step(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_params *p, const spteso_ptnsmc_exp_input *in, spteso_ptnsmc_exp_output *out)
@@ -165,7 +239,19 @@ int spteso_ptnsmc_exp_step(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
     const uint32_t tick = st->tick;
     const double s_pred = st->s_pred;
     const double t = Ts * ((double)tick); /* time t_k = k*Ts (the counter k stops at max(T1, T2)) */
-    const int params_ok = p->zeta1 >= 1e-30 && p->zeta1 <= 1e+30 && (p->zeta2 >= 1e-30 && p->zeta2 <= 1e+30) && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->theta_max >= 1.0 && p->theta_max <= 1e+30) && (p->cp >= 1e-30 && p->cp <= 1e+30) && (p->k3 >= 1e-30 && p->k3 <= 1e+30) && (p->k4 >= 1e-30 && p->k4 <= 1e+30) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295) && (p->Theta_max >= 1.0 && p->Theta_max <= 1e+30) && (p->u_min >= -1e+30 && p->u_min <= 1e+30 && (p->u_min == 0.0 || fabs(p->u_min) >= 1e-30)) && (p->u_max >= -1e+30 && p->u_max <= 1e+30 && (p->u_max == 0.0 || fabs(p->u_max) >= 1e-30)) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->u_min < p->u_max && p->T1 < p->T2; /* every parameter the step reads within its range (pt_codegen.lowering.paramcheck) */
+    int params_ok;
+    if (same_bits(p->zeta1, st->seen_zeta1) && same_bits(p->zeta2, st->seen_zeta2)
+        && same_bits(p->zeta3, st->seen_zeta3) && same_bits(p->T1, st->seen_T1)
+        && same_bits(p->theta_max, st->seen_theta_max) && same_bits(p->cp, st->seen_cp)
+        && same_bits(p->k3, st->seen_k3) && same_bits(p->k4, st->seen_k4)
+        && same_bits(p->T2, st->seen_T2) && same_bits(p->Theta_max, st->seen_Theta_max)
+        && same_bits(p->u_min, st->seen_u_min) && same_bits(p->u_max, st->seen_u_max)
+        && same_bits(p->y_abs_max, st->seen_y_abs_max) && same_bits(p->v_abs_max, st->seen_v_abs_max)
+        && same_bits(p->a_abs_max, st->seen_a_abs_max)) { /* p as the last check saw it, bit for bit: that check's verdict stands */
+        params_ok = st->seen_ok != 0u;
+    } else {
+        params_ok = recheck_params(st, p);
+    }
     int status = SPTESO_PTNSMC_EXP_OK;
     if (params_ok) { /* parameters out of range: nothing is computed from them */
         if (fabs(y) <= p->y_abs_max && fabs(xd) <= p->y_abs_max && fabs(xd_dot) <= p->v_abs_max
@@ -180,170 +266,170 @@ int spteso_ptnsmc_exp_step(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
                 L2 = st->gain_L2;
                 L3 = st->gain_L3;
             } else {
-                const double _t96 = root_r1 * theta;
-                const double _t99 = _t96 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                const double _t103 = _t96 - _t99 * 0.6931471805598903 - _t99 * 5.497923018708371e-14;
-                const double _t126 = _t103 + _t103 * _t103 * ((((((((((2.0915442297780116e-09 * _t103 + 2.5106274733573296e-08) * _t103 + 2.75572718102198e-07) * _t103 + 2.755725283351691e-06) * _t103 + 2.4801587327007187e-05) * _t103 + 0.00019841269876864356) * _t103 + 0.0013888888888883327) * _t103 + 0.008333333333325544) * _t103 + 0.04166666666666667) * _t103 + 0.1666666666666667) * _t103 + 0.5);
-                const int _t212 = _t99 == 0.0;
-                double _t213;
-                if (_t212) {
-                    _t213 = _t126;
+                const double _t54 = root_r1 * theta;
+                const double _t57 = _t54 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t61 = _t54 - _t57 * 0.6931471805598903 - _t57 * 5.497923018708371e-14;
+                const double _t84 = _t61 + _t61 * _t61 * ((((((((((2.0915442297780116e-09 * _t61 + 2.5106274733573296e-08) * _t61 + 2.75572718102198e-07) * _t61 + 2.755725283351691e-06) * _t61 + 2.4801587327007187e-05) * _t61 + 0.00019841269876864356) * _t61 + 0.0013888888888883327) * _t61 + 0.008333333333325544) * _t61 + 0.04166666666666667) * _t61 + 0.1666666666666667) * _t61 + 0.5);
+                const int _t170 = _t57 == 0.0;
+                double _t171;
+                if (_t170) {
+                    _t171 = _t84;
                 } else {
-                    const int _t203 = _t99 == 1.0;
-                    double _t211;
-                    if (_t203) {
-                        _t211 = _t126 * 2.0 + 1.0;
+                    const int _t161 = _t57 == 1.0;
+                    double _t169;
+                    if (_t161) {
+                        _t169 = _t84 * 2.0 + 1.0;
                     } else {
-                        const int _t206 = _t99 == -1.0;
-                        double _t210;
-                        if (_t206) {
-                            _t210 = _t126 * 0.5 - 0.5;
+                        const int _t164 = _t57 == -1.0;
+                        double _t168;
+                        if (_t164) {
+                            _t168 = _t84 * 0.5 - 0.5;
                         } else {
-                            const int _t200 = _t96 > 709.782712893384;
-                            double _t202;
-                            if (_t200) {
-                                _t202 = 8.98846567431158e+307 * 8.98846567431158e+307;
+                            const int _t158 = _t54 > 709.782712893384;
+                            double _t160;
+                            if (_t158) {
+                                _t160 = 8.98846567431158e+307 * 8.98846567431158e+307;
                             } else {
-                                const int _t198 = _t96 < -745.1332191019412;
-                                double _t199;
-                                if (_t198) {
-                                    _t199 = 0.0;
+                                const int _t156 = _t54 < -745.1332191019412;
+                                double _t157;
+                                if (_t156) {
+                                    _t157 = 0.0;
                                 } else {
-                                    const int _t128 = _t99 > 1023.0;
-                                    const int _t129 = _t99 < -512.0;
-                                    const double _t135 = ((_t128) ? (_t99 - 1.0) : (((_t129) ? (_t99 + 512.0) : (_t99))));
-                                    const int _t136 = _t135 < 0.0;
-                                    const double _t137 = fabs(_t135);
-                                    const int _t138 = _t137 >= 512.0;
-                                    const double _t141 = ((_t138) ? (1.0 * ((_t136) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-                                    const double _t143 = ((_t138) ? (_t137 - 512.0) : (_t137));
-                                    const int _t144 = _t143 >= 256.0;
-                                    const double _t147 = ((_t144) ? (_t141 * ((_t136) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t141));
-                                    const double _t149 = ((_t144) ? (_t143 - 256.0) : (_t143));
-                                    const int _t150 = _t149 >= 128.0;
-                                    const double _t153 = ((_t150) ? (_t147 * ((_t136) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t147));
-                                    const double _t155 = ((_t150) ? (_t149 - 128.0) : (_t149));
-                                    const int _t156 = _t155 >= 64.0;
-                                    const double _t159 = ((_t156) ? (_t153 * ((_t136) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t153));
-                                    const double _t161 = ((_t156) ? (_t155 - 64.0) : (_t155));
-                                    const int _t162 = _t161 >= 32.0;
-                                    const double _t165 = ((_t162) ? (_t159 * ((_t136) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t159));
-                                    const double _t167 = ((_t162) ? (_t161 - 32.0) : (_t161));
-                                    const int _t168 = _t167 >= 16.0;
-                                    const double _t171 = ((_t168) ? (_t165 * ((_t136) ? (1.52587890625e-05) : (65536.0))) : (_t165));
-                                    const double _t173 = ((_t168) ? (_t167 - 16.0) : (_t167));
-                                    const int _t174 = _t173 >= 8.0;
-                                    const double _t177 = ((_t174) ? (_t171 * ((_t136) ? (0.00390625) : (256.0))) : (_t171));
-                                    const double _t179 = ((_t174) ? (_t173 - 8.0) : (_t173));
-                                    const int _t180 = _t179 >= 4.0;
-                                    const double _t183 = ((_t180) ? (_t177 * ((_t136) ? (0.0625) : (16.0))) : (_t177));
-                                    const double _t185 = ((_t180) ? (_t179 - 4.0) : (_t179));
-                                    const int _t186 = _t185 >= 2.0;
-                                    const double _t189 = ((_t186) ? (_t183 * ((_t136) ? (0.25) : (4.0))) : (_t183));
-                                    _t199 = (1.0 + _t126) * ((_t128) ? (2.0) : (((_t129) ? (7.458340731200207e-155) : (1.0)))) * ((((_t186) ? (_t185 - 2.0) : (_t185)) >= 1.0) ? (_t189 * ((_t136) ? (0.5) : (2.0))) : (_t189));
+                                    const int _t86 = _t57 > 1023.0;
+                                    const int _t87 = _t57 < -512.0;
+                                    const double _t93 = ((_t86) ? (_t57 - 1.0) : (((_t87) ? (_t57 + 512.0) : (_t57))));
+                                    const int _t94 = _t93 < 0.0;
+                                    const double _t95 = fabs(_t93);
+                                    const int _t96 = _t95 >= 512.0;
+                                    const double _t99 = ((_t96) ? (1.0 * ((_t94) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+                                    const double _t101 = ((_t96) ? (_t95 - 512.0) : (_t95));
+                                    const int _t102 = _t101 >= 256.0;
+                                    const double _t105 = ((_t102) ? (_t99 * ((_t94) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t99));
+                                    const double _t107 = ((_t102) ? (_t101 - 256.0) : (_t101));
+                                    const int _t108 = _t107 >= 128.0;
+                                    const double _t111 = ((_t108) ? (_t105 * ((_t94) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t105));
+                                    const double _t113 = ((_t108) ? (_t107 - 128.0) : (_t107));
+                                    const int _t114 = _t113 >= 64.0;
+                                    const double _t117 = ((_t114) ? (_t111 * ((_t94) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t111));
+                                    const double _t119 = ((_t114) ? (_t113 - 64.0) : (_t113));
+                                    const int _t120 = _t119 >= 32.0;
+                                    const double _t123 = ((_t120) ? (_t117 * ((_t94) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t117));
+                                    const double _t125 = ((_t120) ? (_t119 - 32.0) : (_t119));
+                                    const int _t126 = _t125 >= 16.0;
+                                    const double _t129 = ((_t126) ? (_t123 * ((_t94) ? (1.52587890625e-05) : (65536.0))) : (_t123));
+                                    const double _t131 = ((_t126) ? (_t125 - 16.0) : (_t125));
+                                    const int _t132 = _t131 >= 8.0;
+                                    const double _t135 = ((_t132) ? (_t129 * ((_t94) ? (0.00390625) : (256.0))) : (_t129));
+                                    const double _t137 = ((_t132) ? (_t131 - 8.0) : (_t131));
+                                    const int _t138 = _t137 >= 4.0;
+                                    const double _t141 = ((_t138) ? (_t135 * ((_t94) ? (0.0625) : (16.0))) : (_t135));
+                                    const double _t143 = ((_t138) ? (_t137 - 4.0) : (_t137));
+                                    const int _t144 = _t143 >= 2.0;
+                                    const double _t147 = ((_t144) ? (_t141 * ((_t94) ? (0.25) : (4.0))) : (_t141));
+                                    _t157 = (1.0 + _t84) * ((_t86) ? (2.0) : (((_t87) ? (7.458340731200207e-155) : (1.0)))) * ((((_t144) ? (_t143 - 2.0) : (_t143)) >= 1.0) ? (_t147 * ((_t94) ? (0.5) : (2.0))) : (_t147));
                                 }
-                                _t202 = _t199;
+                                _t160 = _t157;
                             }
-                            _t210 = _t202 - 1.0;
+                            _t168 = _t160 - 1.0;
                         }
-                        _t211 = _t210;
+                        _t169 = _t168;
                     }
-                    _t213 = _t211;
+                    _t171 = _t169;
                 }
-                const double zq1 = -_t213; /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
-                const double _t215 = root_a1 * theta;
-                const double _t218 = _t215 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                const double _t222 = _t215 - _t218 * 0.6931471805598903 - _t218 * 5.497923018708371e-14;
-                const double _t245 = _t222 + _t222 * _t222 * ((((((((((2.0915442297780116e-09 * _t222 + 2.5106274733573296e-08) * _t222 + 2.75572718102198e-07) * _t222 + 2.755725283351691e-06) * _t222 + 2.4801587327007187e-05) * _t222 + 0.00019841269876864356) * _t222 + 0.0013888888888883327) * _t222 + 0.008333333333325544) * _t222 + 0.04166666666666667) * _t222 + 0.1666666666666667) * _t222 + 0.5);
-                const int _t331 = _t218 == 0.0;
+                const double zq1 = -_t171; /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
+                const double _t173 = root_a1 * theta;
+                const double _t176 = _t173 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t180 = _t173 - _t176 * 0.6931471805598903 - _t176 * 5.497923018708371e-14;
+                const double _t203 = _t180 + _t180 * _t180 * ((((((((((2.0915442297780116e-09 * _t180 + 2.5106274733573296e-08) * _t180 + 2.75572718102198e-07) * _t180 + 2.755725283351691e-06) * _t180 + 2.4801587327007187e-05) * _t180 + 0.00019841269876864356) * _t180 + 0.0013888888888883327) * _t180 + 0.008333333333325544) * _t180 + 0.04166666666666667) * _t180 + 0.1666666666666667) * _t180 + 0.5);
+                const int _t289 = _t176 == 0.0;
                 double zem1; /* m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta) */
-                if (_t331) {
-                    zem1 = _t245;
+                if (_t289) {
+                    zem1 = _t203;
                 } else {
-                    const int _t322 = _t218 == 1.0;
-                    double _t330;
-                    if (_t322) {
-                        _t330 = _t245 * 2.0 + 1.0;
+                    const int _t280 = _t176 == 1.0;
+                    double _t288;
+                    if (_t280) {
+                        _t288 = _t203 * 2.0 + 1.0;
                     } else {
-                        const int _t325 = _t218 == -1.0;
-                        double _t329;
-                        if (_t325) {
-                            _t329 = _t245 * 0.5 - 0.5;
+                        const int _t283 = _t176 == -1.0;
+                        double _t287;
+                        if (_t283) {
+                            _t287 = _t203 * 0.5 - 0.5;
                         } else {
-                            const int _t319 = _t215 > 709.782712893384;
-                            double _t321;
-                            if (_t319) {
-                                _t321 = 8.98846567431158e+307 * 8.98846567431158e+307;
+                            const int _t277 = _t173 > 709.782712893384;
+                            double _t279;
+                            if (_t277) {
+                                _t279 = 8.98846567431158e+307 * 8.98846567431158e+307;
                             } else {
-                                const int _t317 = _t215 < -745.1332191019412;
-                                double _t318;
-                                if (_t317) {
-                                    _t318 = 0.0;
+                                const int _t275 = _t173 < -745.1332191019412;
+                                double _t276;
+                                if (_t275) {
+                                    _t276 = 0.0;
                                 } else {
-                                    const int _t247 = _t218 > 1023.0;
-                                    const int _t248 = _t218 < -512.0;
-                                    const double _t254 = ((_t247) ? (_t218 - 1.0) : (((_t248) ? (_t218 + 512.0) : (_t218))));
-                                    const int _t255 = _t254 < 0.0;
-                                    const double _t256 = fabs(_t254);
-                                    const int _t257 = _t256 >= 512.0;
-                                    const double _t260 = ((_t257) ? (1.0 * ((_t255) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-                                    const double _t262 = ((_t257) ? (_t256 - 512.0) : (_t256));
-                                    const int _t263 = _t262 >= 256.0;
-                                    const double _t266 = ((_t263) ? (_t260 * ((_t255) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t260));
-                                    const double _t268 = ((_t263) ? (_t262 - 256.0) : (_t262));
-                                    const int _t269 = _t268 >= 128.0;
-                                    const double _t272 = ((_t269) ? (_t266 * ((_t255) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t266));
-                                    const double _t274 = ((_t269) ? (_t268 - 128.0) : (_t268));
-                                    const int _t275 = _t274 >= 64.0;
-                                    const double _t278 = ((_t275) ? (_t272 * ((_t255) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t272));
-                                    const double _t280 = ((_t275) ? (_t274 - 64.0) : (_t274));
-                                    const int _t281 = _t280 >= 32.0;
-                                    const double _t284 = ((_t281) ? (_t278 * ((_t255) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t278));
-                                    const double _t286 = ((_t281) ? (_t280 - 32.0) : (_t280));
-                                    const int _t287 = _t286 >= 16.0;
-                                    const double _t290 = ((_t287) ? (_t284 * ((_t255) ? (1.52587890625e-05) : (65536.0))) : (_t284));
-                                    const double _t292 = ((_t287) ? (_t286 - 16.0) : (_t286));
-                                    const int _t293 = _t292 >= 8.0;
-                                    const double _t296 = ((_t293) ? (_t290 * ((_t255) ? (0.00390625) : (256.0))) : (_t290));
-                                    const double _t298 = ((_t293) ? (_t292 - 8.0) : (_t292));
-                                    const int _t299 = _t298 >= 4.0;
-                                    const double _t302 = ((_t299) ? (_t296 * ((_t255) ? (0.0625) : (16.0))) : (_t296));
-                                    const double _t304 = ((_t299) ? (_t298 - 4.0) : (_t298));
-                                    const int _t305 = _t304 >= 2.0;
-                                    const double _t308 = ((_t305) ? (_t302 * ((_t255) ? (0.25) : (4.0))) : (_t302));
-                                    _t318 = (1.0 + _t245) * ((_t247) ? (2.0) : (((_t248) ? (7.458340731200207e-155) : (1.0)))) * ((((_t305) ? (_t304 - 2.0) : (_t304)) >= 1.0) ? (_t308 * ((_t255) ? (0.5) : (2.0))) : (_t308));
+                                    const int _t205 = _t176 > 1023.0;
+                                    const int _t206 = _t176 < -512.0;
+                                    const double _t212 = ((_t205) ? (_t176 - 1.0) : (((_t206) ? (_t176 + 512.0) : (_t176))));
+                                    const int _t213 = _t212 < 0.0;
+                                    const double _t214 = fabs(_t212);
+                                    const int _t215 = _t214 >= 512.0;
+                                    const double _t218 = ((_t215) ? (1.0 * ((_t213) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+                                    const double _t220 = ((_t215) ? (_t214 - 512.0) : (_t214));
+                                    const int _t221 = _t220 >= 256.0;
+                                    const double _t224 = ((_t221) ? (_t218 * ((_t213) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t218));
+                                    const double _t226 = ((_t221) ? (_t220 - 256.0) : (_t220));
+                                    const int _t227 = _t226 >= 128.0;
+                                    const double _t230 = ((_t227) ? (_t224 * ((_t213) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t224));
+                                    const double _t232 = ((_t227) ? (_t226 - 128.0) : (_t226));
+                                    const int _t233 = _t232 >= 64.0;
+                                    const double _t236 = ((_t233) ? (_t230 * ((_t213) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t230));
+                                    const double _t238 = ((_t233) ? (_t232 - 64.0) : (_t232));
+                                    const int _t239 = _t238 >= 32.0;
+                                    const double _t242 = ((_t239) ? (_t236 * ((_t213) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t236));
+                                    const double _t244 = ((_t239) ? (_t238 - 32.0) : (_t238));
+                                    const int _t245 = _t244 >= 16.0;
+                                    const double _t248 = ((_t245) ? (_t242 * ((_t213) ? (1.52587890625e-05) : (65536.0))) : (_t242));
+                                    const double _t250 = ((_t245) ? (_t244 - 16.0) : (_t244));
+                                    const int _t251 = _t250 >= 8.0;
+                                    const double _t254 = ((_t251) ? (_t248 * ((_t213) ? (0.00390625) : (256.0))) : (_t248));
+                                    const double _t256 = ((_t251) ? (_t250 - 8.0) : (_t250));
+                                    const int _t257 = _t256 >= 4.0;
+                                    const double _t260 = ((_t257) ? (_t254 * ((_t213) ? (0.0625) : (16.0))) : (_t254));
+                                    const double _t262 = ((_t257) ? (_t256 - 4.0) : (_t256));
+                                    const int _t263 = _t262 >= 2.0;
+                                    const double _t266 = ((_t263) ? (_t260 * ((_t213) ? (0.25) : (4.0))) : (_t260));
+                                    _t276 = (1.0 + _t203) * ((_t205) ? (2.0) : (((_t206) ? (7.458340731200207e-155) : (1.0)))) * ((((_t263) ? (_t262 - 2.0) : (_t262)) >= 1.0) ? (_t266 * ((_t213) ? (0.5) : (2.0))) : (_t266));
                                 }
-                                _t321 = _t318;
+                                _t279 = _t276;
                             }
-                            _t329 = _t321 - 1.0;
+                            _t287 = _t279 - 1.0;
                         }
-                        _t330 = _t329;
+                        _t288 = _t287;
                     }
-                    zem1 = _t330;
+                    zem1 = _t288;
                 }
-                const double _t333 = root_h1 * theta;
-                const int _t395 = fabs(_t333) <= 1647097.7568349794;
+                const double _t291 = root_h1 * theta;
+                const int _t353 = fabs(_t291) <= 1647097.7568349794;
                 double zsh1; /* sin(theta/2), theta = beta_i*Ts*rho */
-                if (_t395) {
-                    const double _t336 = _t333 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t344 = _t333 - _t336 * 1.5707963267341256 - _t336 * 6.077100506303966e-11 - _t336 * 2.0222662487111665e-21 - _t336 * 8.4784276603689e-32;
-                    const double _t345 = _t336 * 0.25;
-                    const double _t347 = _t345 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t352 = _t336 - ((_t347 > _t345) ? (_t347 - 1.0) : (_t347)) * 4.0;
-                    const double _t353 = _t344 * _t344;
-                    const double _t368 = 1.0 - _t353 * 0.5 + _t353 * _t353 * (((((-1.1379086634729478e-11 * _t353 + 2.0876096058995368e-09) * _t353 - 2.755731702592346e-07) * _t353 + 2.4801587298282115e-05) * _t353 - 0.001388888888888707) * _t353 + 0.041666666666666664);
-                    const int _t386 = _t352 < 2.5;
-                    double _t391;
-                    if (_t386) {
-                        const double _t383 = _t344 + _t344 * (_t353 * ((((((-7.584263996034166e-13 * _t353 + 1.605848950955874e-10) * _t353 - 2.5052105961377e-08) * _t353 + 2.7557319218542833e-06) * _t353 - 0.0001984126984126402) * _t353 + 0.008333333333333331) * _t353 - 0.16666666666666666));
-                        _t391 = ((_t352 < 1.5) ? (((_t352 < 0.5) ? (_t383) : (_t368))) : (-_t383));
+                if (_t353) {
+                    const double _t294 = _t291 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
+                    const double _t302 = _t291 - _t294 * 1.5707963267341256 - _t294 * 6.077100506303966e-11 - _t294 * 2.0222662487111665e-21 - _t294 * 8.4784276603689e-32;
+                    const double _t303 = _t294 * 0.25;
+                    const double _t305 = _t303 + 6755399441055744.0 - 6755399441055744.0;
+                    const double _t310 = _t294 - ((_t305 > _t303) ? (_t305 - 1.0) : (_t305)) * 4.0;
+                    const double _t311 = _t302 * _t302;
+                    const double _t326 = 1.0 - _t311 * 0.5 + _t311 * _t311 * (((((-1.1379086634729478e-11 * _t311 + 2.0876096058995368e-09) * _t311 - 2.755731702592346e-07) * _t311 + 2.4801587298282115e-05) * _t311 - 0.001388888888888707) * _t311 + 0.041666666666666664);
+                    const int _t344 = _t310 < 2.5;
+                    double _t349;
+                    if (_t344) {
+                        const double _t341 = _t302 + _t302 * (_t311 * ((((((-7.584263996034166e-13 * _t311 + 1.605848950955874e-10) * _t311 - 2.5052105961377e-08) * _t311 + 2.7557319218542833e-06) * _t311 - 0.0001984126984126402) * _t311 + 0.008333333333333331) * _t311 - 0.16666666666666666));
+                        _t349 = ((_t310 < 1.5) ? (((_t310 < 0.5) ? (_t341) : (_t326))) : (-_t341));
                     } else {
-                        _t391 = -_t368;
+                        _t349 = -_t326;
                     }
-                    zsh1 = _t391;
+                    zsh1 = _t349;
                 } else {
-                    const double _t393 = 8.98846567431158e+307 * 8.98846567431158e+307;
-                    zsh1 = _t393 - _t393;
+                    const double _t351 = 8.98846567431158e+307 * 8.98846567431158e+307;
+                    zsh1 = _t351 - _t351;
                 }
                 const double zg1 = zsh1 * zsh1 * (4.0 * zem1 + 4.0); /* 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta)) */
                 const double zb1 = zg1 - 2.0 * zem1; /* q coefficient of the pair: 2*(1 - m*cos(theta)) > 0 */
@@ -368,17 +454,17 @@ int spteso_ptnsmc_exp_step(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
             const double Theta_next = ((p->T2 < p->Theta_max * tmp6) ? (p->T2 / tmp6) : (((p->T2 > tmp5) ? (p->Theta_max) : (1.0)))); /* Theta(t_k+1), eq. (41), capped at Theta_max */
             const double delta = ((tick == 0u) ? (0.0) : (s - s_pred)); /* prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample) */
             const double tmp7 = Ts * p->k4;
-            const int _t452 = delta > tmp7;
+            const int _t410 = delta > tmp7;
             double delta_in; /* the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess is cancelled */
-            if (_t452) {
+            if (_t410) {
                 delta_in = tmp7;
             } else {
                 delta_in = ((delta < -tmp7) ? (-tmp7) : (delta));
             }
             const double tmp8 = delta_in + s;
-            const double _t460 = inv_Ts * tmp8 / p->k4;
-            const double _t464 = ((_t460 < 1.0) ? (_t460) : (((1.0 == 1.0) ? (1.0) : (_t460))));
-            const double sigma_s = ((-1.0 < _t464) ? (_t464) : (((-1.0 == -1.0) ? (-1.0) : (_t464)))); /* implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato) */
+            const double _t418 = inv_Ts * tmp8 / p->k4;
+            const double _t422 = ((_t418 < 1.0 || _t418 != _t418) ? (_t418) : (1.0));
+            const double sigma_s = ((-1.0 < _t422 || _t422 != _t422) ? (_t422) : (-1.0)); /* implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato) */
             const double s_next = (tmp8 - sigma_s * tmp7) / (Theta * Ts * p->k3 + 1.0); /* s at t_k+1 with the emulated d~: backward Euler of the reaching law */
             const double s_target = s_next - delta; /* s to aim at: the backward-Euler value less the d~ the prediction misses */
             const double e1_free = Phi[0][0] * y + Phi[0][1] * xh2 + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp4 - xd; /* error at t_k+1 predicted with u = 0 (ZOH) */
@@ -398,16 +484,16 @@ int spteso_ptnsmc_exp_step(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
             } else {
                 const double xt1 = y - xh1; /* innovation y - xh1 of the a-priori estimate */
                 const double c_sign = Gam[2][2] * inv_Ack1_3 * p->zeta3; /* D_13*zeta3: width of the projection of the sign term */
-                const double _t533 = xt1 / c_sign;
-                const double _t537 = ((_t533 < 1.0) ? (_t533) : (((1.0 == 1.0) ? (1.0) : (_t533))));
-                const double sigma_obs = ((-1.0 < _t537) ? (_t537) : (((-1.0 == -1.0) ? (-1.0) : (_t537)))); /* implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato) */
-                const double _t543 = fabs(xt1) - c_sign;
-                const double r_cubic = ((0.0 < _t543) ? (_t543) : (((0.0 == 0.0) ? (0.0) : (_t543)))); /* |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0) */
-                const double _t548 = pow(r_cubic, 0.3333333333333333);
-                const double _t550 = inv_Gam_12 * r_cubic / p->zeta2;
-                const double _t553 = sqrt(inv_Gam_11 * r_cubic / p->zeta1);
-                const double _t557 = ((_t553 < _t550) ? (_t553) : (((_t550 == _t550) ? (_t550) : (_t553))));
-                const double q0 = ((_t557 < _t548) ? (_t557) : (((_t548 == _t548) ? (_t548) : (_t557)))); /* Newton start: the smallest one-term bound, within 3x above the root */
+                const double _t491 = xt1 / c_sign;
+                const double _t495 = ((_t491 < 1.0 || _t491 != _t491) ? (_t491) : (1.0));
+                const double sigma_obs = ((-1.0 < _t495 || _t495 != _t495) ? (_t495) : (-1.0)); /* implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato) */
+                const double _t501 = fabs(xt1) - c_sign;
+                const double r_cubic = ((0.0 < _t501 || _t501 != _t501) ? (_t501) : (0.0)); /* |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0) */
+                const double _t506 = pow(r_cubic, 0.3333333333333333);
+                const double _t508 = inv_Gam_12 * r_cubic / p->zeta2;
+                const double _t511 = sqrt(inv_Gam_11 * r_cubic / p->zeta1);
+                const double _t515 = ((_t511 < _t508 || _t511 != _t511) ? (_t511) : (_t508));
+                const double q0 = ((_t515 < _t506 || _t515 != _t515) ? (_t515) : (_t506)); /* Newton start: the smallest one-term bound, within 3x above the root */
                 const double tmp10 = q0 * q0;
                 const double tmp11 = Gam[0][1] * p->zeta2;
                 const double tmp12 = Gam[0][0] * p->zeta1;

@@ -6,6 +6,7 @@ SPTESO-based PTNSMC (baseline, eqs. (38)-(41)): switching prescribed-time ESO + 
 Arithmetic follows C's IEEE semantics (x/0 = inf, exp overflows to inf) through the helpers below.
 """
 import math
+import struct
 from dataclasses import dataclass
 
 OK = 0
@@ -144,6 +145,22 @@ class State:
     gain_L2: float = 0.0  # [1/s] cached observer gain L2(gain_rho)
     gain_L3: float = 0.0  # [1/s^2] cached observer gain L3(gain_rho)
     s_pred: float = 0.0  # [um/s] s the last sample predicted for this sample (its error emulates d~)
+    seen_zeta1: float = 0.0  # [um^(1-alpha1)/s] zeta1 as the last parameter check saw it (NaN: none yet)
+    seen_zeta2: float = 0.0  # [um^(1-alpha2)/s^2] zeta2 as the last parameter check saw it (NaN: none yet)
+    seen_zeta3: float = 0.0  # [um^(1-alpha3)/s^3] zeta3 as the last parameter check saw it (NaN: none yet)
+    seen_T1: float = 0.0  # [s] T1 as the last parameter check saw it (NaN: none yet)
+    seen_theta_max: float = 0.0  # [-] theta_max as the last parameter check saw it (NaN: none yet)
+    seen_cp: float = 0.0  # [1/s] cp as the last parameter check saw it (NaN: none yet)
+    seen_k3: float = 0.0  # [1/s] k3 as the last parameter check saw it (NaN: none yet)
+    seen_k4: float = 0.0  # [um/s^2] k4 as the last parameter check saw it (NaN: none yet)
+    seen_T2: float = 0.0  # [s] T2 as the last parameter check saw it (NaN: none yet)
+    seen_Theta_max: float = 0.0  # [-] Theta_max as the last parameter check saw it (NaN: none yet)
+    seen_u_min: float = 0.0  # [V] u_min as the last parameter check saw it (NaN: none yet)
+    seen_u_max: float = 0.0  # [V] u_max as the last parameter check saw it (NaN: none yet)
+    seen_y_abs_max: float = 0.0  # [um] y_abs_max as the last parameter check saw it (NaN: none yet)
+    seen_v_abs_max: float = 0.0  # [um/s] v_abs_max as the last parameter check saw it (NaN: none yet)
+    seen_a_abs_max: float = 0.0  # [um/s^2] a_abs_max as the last parameter check saw it (NaN: none yet)
+    seen_ok: int = 0  # [-] 1 if those values passed the step's parameter check, else 0
 
 
 @dataclass
@@ -243,13 +260,29 @@ def init(st, p):
         st.xh1 = p.xh1_0
         st.xh2 = p.xh2_0
         st.xh3 = p.dhat_0
-        _t104 = (p.u_min if 0.0 < p.u_min else (0.0 if 0.0 == 0.0 else p.u_min))
-        st.u_prev = (_t104 if _t104 < p.u_max else (p.u_max if p.u_max == p.u_max else _t104))
+        _t104 = (p.u_min if 0.0 < p.u_min or p.u_min != p.u_min else 0.0)
+        st.u_prev = (_t104 if _t104 < p.u_max or _t104 != _t104 else p.u_max)
         st.gain_rho = 0.0
         st.gain_L1 = 0.0
         st.gain_L2 = 0.0
         st.gain_L3 = 0.0
         st.s_pred = 0.0
+        st.seen_zeta1 = math.nan
+        st.seen_zeta2 = math.nan
+        st.seen_zeta3 = math.nan
+        st.seen_T1 = math.nan
+        st.seen_theta_max = math.nan
+        st.seen_cp = math.nan
+        st.seen_k3 = math.nan
+        st.seen_k4 = math.nan
+        st.seen_T2 = math.nan
+        st.seen_Theta_max = math.nan
+        st.seen_u_min = math.nan
+        st.seen_u_max = math.nan
+        st.seen_y_abs_max = math.nan
+        st.seen_v_abs_max = math.nan
+        st.seen_a_abs_max = math.nan
+        st.seen_ok = 0
     else:
         st.xh1 = 0.0
         st.xh2 = 0.0
@@ -260,9 +293,59 @@ def init(st, p):
         st.gain_L2 = 0.0
         st.gain_L3 = 0.0
         st.s_pred = 0.0
+        st.seen_zeta1 = math.nan
+        st.seen_zeta2 = math.nan
+        st.seen_zeta3 = math.nan
+        st.seen_T1 = math.nan
+        st.seen_theta_max = math.nan
+        st.seen_cp = math.nan
+        st.seen_k3 = math.nan
+        st.seen_k4 = math.nan
+        st.seen_T2 = math.nan
+        st.seen_Theta_max = math.nan
+        st.seen_u_min = math.nan
+        st.seen_u_max = math.nan
+        st.seen_y_abs_max = math.nan
+        st.seen_v_abs_max = math.nan
+        st.seen_a_abs_max = math.nan
+        st.seen_ok = 0
         status = BAD_PARAMS
     st.tick = 0
     return status
+
+
+_BITS = struct.Struct("<d")
+
+
+def _same_bits(a, b):
+    """a and b have the same bits, as C's memcmp of the two doubles sees them."""
+    return _BITS.pack(a) == _BITS.pack(b)
+
+
+def _recheck_params(st, p):
+    """The step's parameter check, run only when p differs bit for bit from the values it last
+    saw (st.seen_*): stores them and the verdict (st.seen_ok), returns the verdict."""
+    params_ok = p.zeta1 >= 1e-30 and p.zeta1 <= 1e+30 and (p.zeta2 >= 1e-30 and p.zeta2 <= 1e+30) and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.theta_max >= 1.0 and p.theta_max <= 1e+30) and (p.cp >= 1e-30 and p.cp <= 1e+30) and (p.k3 >= 1e-30 and p.k3 <= 1e+30) and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295) and (p.Theta_max >= 1.0 and p.Theta_max <= 1e+30) and (p.u_min >= -1e+30 and p.u_min <= 1e+30 and (p.u_min == 0.0 or math.fabs(p.u_min) >= 1e-30)) and (p.u_max >= -1e+30 and p.u_max <= 1e+30 and (p.u_max == 0.0 or math.fabs(p.u_max) >= 1e-30)) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.u_min < p.u_max and p.T1 < p.T2  # every parameter the step reads within its range (pt_codegen.lowering.paramcheck)
+    st.seen_zeta1 = p.zeta1
+    st.seen_zeta2 = p.zeta2
+    st.seen_zeta3 = p.zeta3
+    st.seen_T1 = p.T1
+    st.seen_theta_max = p.theta_max
+    st.seen_cp = p.cp
+    st.seen_k3 = p.k3
+    st.seen_k4 = p.k4
+    st.seen_T2 = p.T2
+    st.seen_Theta_max = p.Theta_max
+    st.seen_u_min = p.u_min
+    st.seen_u_max = p.u_max
+    st.seen_y_abs_max = p.y_abs_max
+    st.seen_v_abs_max = p.v_abs_max
+    st.seen_a_abs_max = p.a_abs_max
+    if params_ok:
+        st.seen_ok = 1
+    else:
+        st.seen_ok = 0
+    return params_ok
 
 
 def step(st, p, inp, out):
@@ -280,7 +363,18 @@ def step(st, p, inp, out):
     tick = st.tick
     s_pred = st.s_pred
     t = Ts * float(tick)  # time t_k = k*Ts (the counter k stops at max(T1, T2))
-    params_ok = p.zeta1 >= 1e-30 and p.zeta1 <= 1e+30 and (p.zeta2 >= 1e-30 and p.zeta2 <= 1e+30) and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.theta_max >= 1.0 and p.theta_max <= 1e+30) and (p.cp >= 1e-30 and p.cp <= 1e+30) and (p.k3 >= 1e-30 and p.k3 <= 1e+30) and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295) and (p.Theta_max >= 1.0 and p.Theta_max <= 1e+30) and (p.u_min >= -1e+30 and p.u_min <= 1e+30 and (p.u_min == 0.0 or math.fabs(p.u_min) >= 1e-30)) and (p.u_max >= -1e+30 and p.u_max <= 1e+30 and (p.u_max == 0.0 or math.fabs(p.u_max) >= 1e-30)) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.u_min < p.u_max and p.T1 < p.T2  # every parameter the step reads within its range (pt_codegen.lowering.paramcheck)
+    params_ok = None
+    if (_same_bits(p.zeta1, st.seen_zeta1) and _same_bits(p.zeta2, st.seen_zeta2)
+            and _same_bits(p.zeta3, st.seen_zeta3) and _same_bits(p.T1, st.seen_T1)
+            and _same_bits(p.theta_max, st.seen_theta_max) and _same_bits(p.cp, st.seen_cp)
+            and _same_bits(p.k3, st.seen_k3) and _same_bits(p.k4, st.seen_k4)
+            and _same_bits(p.T2, st.seen_T2) and _same_bits(p.Theta_max, st.seen_Theta_max)
+            and _same_bits(p.u_min, st.seen_u_min) and _same_bits(p.u_max, st.seen_u_max)
+            and _same_bits(p.y_abs_max, st.seen_y_abs_max) and _same_bits(p.v_abs_max, st.seen_v_abs_max)
+            and _same_bits(p.a_abs_max, st.seen_a_abs_max)):  # p as the last check saw it, bit for bit: that check's verdict stands
+        params_ok = st.seen_ok != 0
+    else:
+        params_ok = _recheck_params(st, p)
     status = OK
     if params_ok:  # parameters out of range: nothing is computed from them
         if (math.fabs(y) <= p.y_abs_max and math.fabs(xd) <= p.y_abs_max
@@ -295,159 +389,159 @@ def step(st, p, inp, out):
                 L2 = st.gain_L2
                 L3 = st.gain_L3
             else:
-                _t96 = root_r1 * theta
-                _t99 = _t96 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                _t103 = _t96 - _t99 * 0.6931471805598903 - _t99 * 5.497923018708371e-14
-                _t126 = _t103 + _t103 * _t103 * ((((((((((2.0915442297780116e-09 * _t103 + 2.5106274733573296e-08) * _t103 + 2.75572718102198e-07) * _t103 + 2.755725283351691e-06) * _t103 + 2.4801587327007187e-05) * _t103 + 0.00019841269876864356) * _t103 + 0.0013888888888883327) * _t103 + 0.008333333333325544) * _t103 + 0.04166666666666667) * _t103 + 0.1666666666666667) * _t103 + 0.5)
-                _t212 = _t99 == 0.0
-                _t213 = None
-                if _t212:
-                    _t213 = _t126
+                _t54 = root_r1 * theta
+                _t57 = _t54 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                _t61 = _t54 - _t57 * 0.6931471805598903 - _t57 * 5.497923018708371e-14
+                _t84 = _t61 + _t61 * _t61 * ((((((((((2.0915442297780116e-09 * _t61 + 2.5106274733573296e-08) * _t61 + 2.75572718102198e-07) * _t61 + 2.755725283351691e-06) * _t61 + 2.4801587327007187e-05) * _t61 + 0.00019841269876864356) * _t61 + 0.0013888888888883327) * _t61 + 0.008333333333325544) * _t61 + 0.04166666666666667) * _t61 + 0.1666666666666667) * _t61 + 0.5)
+                _t170 = _t57 == 0.0
+                _t171 = None
+                if _t170:
+                    _t171 = _t84
                 else:
-                    _t203 = _t99 == 1.0
-                    _t211 = None
-                    if _t203:
-                        _t211 = _t126 * 2.0 + 1.0
+                    _t161 = _t57 == 1.0
+                    _t169 = None
+                    if _t161:
+                        _t169 = _t84 * 2.0 + 1.0
                     else:
-                        _t206 = _t99 == -1.0
-                        _t210 = None
-                        if _t206:
-                            _t210 = _t126 * 0.5 - 0.5
+                        _t164 = _t57 == -1.0
+                        _t168 = None
+                        if _t164:
+                            _t168 = _t84 * 0.5 - 0.5
                         else:
-                            _t200 = _t96 > 709.782712893384
-                            _t202 = None
-                            if _t200:
-                                _t202 = 8.98846567431158e+307 * 8.98846567431158e+307
+                            _t158 = _t54 > 709.782712893384
+                            _t160 = None
+                            if _t158:
+                                _t160 = 8.98846567431158e+307 * 8.98846567431158e+307
                             else:
-                                _t198 = _t96 < -745.1332191019412
-                                _t199 = None
-                                if _t198:
-                                    _t199 = 0.0
+                                _t156 = _t54 < -745.1332191019412
+                                _t157 = None
+                                if _t156:
+                                    _t157 = 0.0
                                 else:
-                                    _t128 = _t99 > 1023.0
-                                    _t129 = _t99 < -512.0
-                                    _t135 = (_t99 - 1.0 if _t128 else (_t99 + 512.0 if _t129 else _t99))
-                                    _t136 = _t135 < 0.0
-                                    _t137 = math.fabs(_t135)
-                                    _t138 = _t137 >= 512.0
-                                    _t141 = (1.0 * (7.458340731200207e-155 if _t136 else 1.3407807929942597e+154) if _t138 else 1.0)
-                                    _t143 = (_t137 - 512.0 if _t138 else _t137)
-                                    _t144 = _t143 >= 256.0
-                                    _t147 = (_t141 * (8.636168555094445e-78 if _t136 else 1.157920892373162e+77) if _t144 else _t141)
-                                    _t149 = (_t143 - 256.0 if _t144 else _t143)
-                                    _t150 = _t149 >= 128.0
-                                    _t153 = (_t147 * (2.938735877055719e-39 if _t136 else 3.402823669209385e+38) if _t150 else _t147)
-                                    _t155 = (_t149 - 128.0 if _t150 else _t149)
-                                    _t156 = _t155 >= 64.0
-                                    _t159 = (_t153 * (5.421010862427522e-20 if _t136 else 1.8446744073709552e+19) if _t156 else _t153)
-                                    _t161 = (_t155 - 64.0 if _t156 else _t155)
-                                    _t162 = _t161 >= 32.0
-                                    _t165 = (_t159 * (2.3283064365386963e-10 if _t136 else 4294967296.0) if _t162 else _t159)
-                                    _t167 = (_t161 - 32.0 if _t162 else _t161)
-                                    _t168 = _t167 >= 16.0
-                                    _t171 = (_t165 * (1.52587890625e-05 if _t136 else 65536.0) if _t168 else _t165)
-                                    _t173 = (_t167 - 16.0 if _t168 else _t167)
-                                    _t174 = _t173 >= 8.0
-                                    _t177 = (_t171 * (0.00390625 if _t136 else 256.0) if _t174 else _t171)
-                                    _t179 = (_t173 - 8.0 if _t174 else _t173)
-                                    _t180 = _t179 >= 4.0
-                                    _t183 = (_t177 * (0.0625 if _t136 else 16.0) if _t180 else _t177)
-                                    _t185 = (_t179 - 4.0 if _t180 else _t179)
-                                    _t186 = _t185 >= 2.0
-                                    _t189 = (_t183 * (0.25 if _t136 else 4.0) if _t186 else _t183)
-                                    _t199 = (1.0 + _t126) * (2.0 if _t128 else (7.458340731200207e-155 if _t129 else 1.0)) * (_t189 * (0.5 if _t136 else 2.0) if (_t185 - 2.0 if _t186 else _t185) >= 1.0 else _t189)
-                                _t202 = _t199
-                            _t210 = _t202 - 1.0
-                        _t211 = _t210
-                    _t213 = _t211
-                zq1 = -_t213  # 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i
-                _t215 = root_a1 * theta
-                _t218 = _t215 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                _t222 = _t215 - _t218 * 0.6931471805598903 - _t218 * 5.497923018708371e-14
-                _t245 = _t222 + _t222 * _t222 * ((((((((((2.0915442297780116e-09 * _t222 + 2.5106274733573296e-08) * _t222 + 2.75572718102198e-07) * _t222 + 2.755725283351691e-06) * _t222 + 2.4801587327007187e-05) * _t222 + 0.00019841269876864356) * _t222 + 0.0013888888888883327) * _t222 + 0.008333333333325544) * _t222 + 0.04166666666666667) * _t222 + 0.1666666666666667) * _t222 + 0.5)
-                _t331 = _t218 == 0.0
+                                    _t86 = _t57 > 1023.0
+                                    _t87 = _t57 < -512.0
+                                    _t93 = (_t57 - 1.0 if _t86 else (_t57 + 512.0 if _t87 else _t57))
+                                    _t94 = _t93 < 0.0
+                                    _t95 = math.fabs(_t93)
+                                    _t96 = _t95 >= 512.0
+                                    _t99 = (1.0 * (7.458340731200207e-155 if _t94 else 1.3407807929942597e+154) if _t96 else 1.0)
+                                    _t101 = (_t95 - 512.0 if _t96 else _t95)
+                                    _t102 = _t101 >= 256.0
+                                    _t105 = (_t99 * (8.636168555094445e-78 if _t94 else 1.157920892373162e+77) if _t102 else _t99)
+                                    _t107 = (_t101 - 256.0 if _t102 else _t101)
+                                    _t108 = _t107 >= 128.0
+                                    _t111 = (_t105 * (2.938735877055719e-39 if _t94 else 3.402823669209385e+38) if _t108 else _t105)
+                                    _t113 = (_t107 - 128.0 if _t108 else _t107)
+                                    _t114 = _t113 >= 64.0
+                                    _t117 = (_t111 * (5.421010862427522e-20 if _t94 else 1.8446744073709552e+19) if _t114 else _t111)
+                                    _t119 = (_t113 - 64.0 if _t114 else _t113)
+                                    _t120 = _t119 >= 32.0
+                                    _t123 = (_t117 * (2.3283064365386963e-10 if _t94 else 4294967296.0) if _t120 else _t117)
+                                    _t125 = (_t119 - 32.0 if _t120 else _t119)
+                                    _t126 = _t125 >= 16.0
+                                    _t129 = (_t123 * (1.52587890625e-05 if _t94 else 65536.0) if _t126 else _t123)
+                                    _t131 = (_t125 - 16.0 if _t126 else _t125)
+                                    _t132 = _t131 >= 8.0
+                                    _t135 = (_t129 * (0.00390625 if _t94 else 256.0) if _t132 else _t129)
+                                    _t137 = (_t131 - 8.0 if _t132 else _t131)
+                                    _t138 = _t137 >= 4.0
+                                    _t141 = (_t135 * (0.0625 if _t94 else 16.0) if _t138 else _t135)
+                                    _t143 = (_t137 - 4.0 if _t138 else _t137)
+                                    _t144 = _t143 >= 2.0
+                                    _t147 = (_t141 * (0.25 if _t94 else 4.0) if _t144 else _t141)
+                                    _t157 = (1.0 + _t84) * (2.0 if _t86 else (7.458340731200207e-155 if _t87 else 1.0)) * (_t147 * (0.5 if _t94 else 2.0) if (_t143 - 2.0 if _t144 else _t143) >= 1.0 else _t147)
+                                _t160 = _t157
+                            _t168 = _t160 - 1.0
+                        _t169 = _t168
+                    _t171 = _t169
+                zq1 = -_t171  # 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i
+                _t173 = root_a1 * theta
+                _t176 = _t173 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                _t180 = _t173 - _t176 * 0.6931471805598903 - _t176 * 5.497923018708371e-14
+                _t203 = _t180 + _t180 * _t180 * ((((((((((2.0915442297780116e-09 * _t180 + 2.5106274733573296e-08) * _t180 + 2.75572718102198e-07) * _t180 + 2.755725283351691e-06) * _t180 + 2.4801587327007187e-05) * _t180 + 0.00019841269876864356) * _t180 + 0.0013888888888883327) * _t180 + 0.008333333333325544) * _t180 + 0.04166666666666667) * _t180 + 0.1666666666666667) * _t180 + 0.5)
+                _t289 = _t176 == 0.0
                 zem1 = None  # m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta)
-                if _t331:
-                    zem1 = _t245
+                if _t289:
+                    zem1 = _t203
                 else:
-                    _t322 = _t218 == 1.0
-                    _t330 = None
-                    if _t322:
-                        _t330 = _t245 * 2.0 + 1.0
+                    _t280 = _t176 == 1.0
+                    _t288 = None
+                    if _t280:
+                        _t288 = _t203 * 2.0 + 1.0
                     else:
-                        _t325 = _t218 == -1.0
-                        _t329 = None
-                        if _t325:
-                            _t329 = _t245 * 0.5 - 0.5
+                        _t283 = _t176 == -1.0
+                        _t287 = None
+                        if _t283:
+                            _t287 = _t203 * 0.5 - 0.5
                         else:
-                            _t319 = _t215 > 709.782712893384
-                            _t321 = None
-                            if _t319:
-                                _t321 = 8.98846567431158e+307 * 8.98846567431158e+307
+                            _t277 = _t173 > 709.782712893384
+                            _t279 = None
+                            if _t277:
+                                _t279 = 8.98846567431158e+307 * 8.98846567431158e+307
                             else:
-                                _t317 = _t215 < -745.1332191019412
-                                _t318 = None
-                                if _t317:
-                                    _t318 = 0.0
+                                _t275 = _t173 < -745.1332191019412
+                                _t276 = None
+                                if _t275:
+                                    _t276 = 0.0
                                 else:
-                                    _t247 = _t218 > 1023.0
-                                    _t248 = _t218 < -512.0
-                                    _t254 = (_t218 - 1.0 if _t247 else (_t218 + 512.0 if _t248 else _t218))
-                                    _t255 = _t254 < 0.0
-                                    _t256 = math.fabs(_t254)
-                                    _t257 = _t256 >= 512.0
-                                    _t260 = (1.0 * (7.458340731200207e-155 if _t255 else 1.3407807929942597e+154) if _t257 else 1.0)
-                                    _t262 = (_t256 - 512.0 if _t257 else _t256)
-                                    _t263 = _t262 >= 256.0
-                                    _t266 = (_t260 * (8.636168555094445e-78 if _t255 else 1.157920892373162e+77) if _t263 else _t260)
-                                    _t268 = (_t262 - 256.0 if _t263 else _t262)
-                                    _t269 = _t268 >= 128.0
-                                    _t272 = (_t266 * (2.938735877055719e-39 if _t255 else 3.402823669209385e+38) if _t269 else _t266)
-                                    _t274 = (_t268 - 128.0 if _t269 else _t268)
-                                    _t275 = _t274 >= 64.0
-                                    _t278 = (_t272 * (5.421010862427522e-20 if _t255 else 1.8446744073709552e+19) if _t275 else _t272)
-                                    _t280 = (_t274 - 64.0 if _t275 else _t274)
-                                    _t281 = _t280 >= 32.0
-                                    _t284 = (_t278 * (2.3283064365386963e-10 if _t255 else 4294967296.0) if _t281 else _t278)
-                                    _t286 = (_t280 - 32.0 if _t281 else _t280)
-                                    _t287 = _t286 >= 16.0
-                                    _t290 = (_t284 * (1.52587890625e-05 if _t255 else 65536.0) if _t287 else _t284)
-                                    _t292 = (_t286 - 16.0 if _t287 else _t286)
-                                    _t293 = _t292 >= 8.0
-                                    _t296 = (_t290 * (0.00390625 if _t255 else 256.0) if _t293 else _t290)
-                                    _t298 = (_t292 - 8.0 if _t293 else _t292)
-                                    _t299 = _t298 >= 4.0
-                                    _t302 = (_t296 * (0.0625 if _t255 else 16.0) if _t299 else _t296)
-                                    _t304 = (_t298 - 4.0 if _t299 else _t298)
-                                    _t305 = _t304 >= 2.0
-                                    _t308 = (_t302 * (0.25 if _t255 else 4.0) if _t305 else _t302)
-                                    _t318 = (1.0 + _t245) * (2.0 if _t247 else (7.458340731200207e-155 if _t248 else 1.0)) * (_t308 * (0.5 if _t255 else 2.0) if (_t304 - 2.0 if _t305 else _t304) >= 1.0 else _t308)
-                                _t321 = _t318
-                            _t329 = _t321 - 1.0
-                        _t330 = _t329
-                    zem1 = _t330
-                _t333 = root_h1 * theta
-                _t395 = math.fabs(_t333) <= 1647097.7568349794
+                                    _t205 = _t176 > 1023.0
+                                    _t206 = _t176 < -512.0
+                                    _t212 = (_t176 - 1.0 if _t205 else (_t176 + 512.0 if _t206 else _t176))
+                                    _t213 = _t212 < 0.0
+                                    _t214 = math.fabs(_t212)
+                                    _t215 = _t214 >= 512.0
+                                    _t218 = (1.0 * (7.458340731200207e-155 if _t213 else 1.3407807929942597e+154) if _t215 else 1.0)
+                                    _t220 = (_t214 - 512.0 if _t215 else _t214)
+                                    _t221 = _t220 >= 256.0
+                                    _t224 = (_t218 * (8.636168555094445e-78 if _t213 else 1.157920892373162e+77) if _t221 else _t218)
+                                    _t226 = (_t220 - 256.0 if _t221 else _t220)
+                                    _t227 = _t226 >= 128.0
+                                    _t230 = (_t224 * (2.938735877055719e-39 if _t213 else 3.402823669209385e+38) if _t227 else _t224)
+                                    _t232 = (_t226 - 128.0 if _t227 else _t226)
+                                    _t233 = _t232 >= 64.0
+                                    _t236 = (_t230 * (5.421010862427522e-20 if _t213 else 1.8446744073709552e+19) if _t233 else _t230)
+                                    _t238 = (_t232 - 64.0 if _t233 else _t232)
+                                    _t239 = _t238 >= 32.0
+                                    _t242 = (_t236 * (2.3283064365386963e-10 if _t213 else 4294967296.0) if _t239 else _t236)
+                                    _t244 = (_t238 - 32.0 if _t239 else _t238)
+                                    _t245 = _t244 >= 16.0
+                                    _t248 = (_t242 * (1.52587890625e-05 if _t213 else 65536.0) if _t245 else _t242)
+                                    _t250 = (_t244 - 16.0 if _t245 else _t244)
+                                    _t251 = _t250 >= 8.0
+                                    _t254 = (_t248 * (0.00390625 if _t213 else 256.0) if _t251 else _t248)
+                                    _t256 = (_t250 - 8.0 if _t251 else _t250)
+                                    _t257 = _t256 >= 4.0
+                                    _t260 = (_t254 * (0.0625 if _t213 else 16.0) if _t257 else _t254)
+                                    _t262 = (_t256 - 4.0 if _t257 else _t256)
+                                    _t263 = _t262 >= 2.0
+                                    _t266 = (_t260 * (0.25 if _t213 else 4.0) if _t263 else _t260)
+                                    _t276 = (1.0 + _t203) * (2.0 if _t205 else (7.458340731200207e-155 if _t206 else 1.0)) * (_t266 * (0.5 if _t213 else 2.0) if (_t262 - 2.0 if _t263 else _t262) >= 1.0 else _t266)
+                                _t279 = _t276
+                            _t287 = _t279 - 1.0
+                        _t288 = _t287
+                    zem1 = _t288
+                _t291 = root_h1 * theta
+                _t353 = math.fabs(_t291) <= 1647097.7568349794
                 zsh1 = None  # sin(theta/2), theta = beta_i*Ts*rho
-                if _t395:
-                    _t336 = _t333 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0
-                    _t344 = _t333 - _t336 * 1.5707963267341256 - _t336 * 6.077100506303966e-11 - _t336 * 2.0222662487111665e-21 - _t336 * 8.4784276603689e-32
-                    _t345 = _t336 * 0.25
-                    _t347 = _t345 + 6755399441055744.0 - 6755399441055744.0
-                    _t352 = _t336 - (_t347 - 1.0 if _t347 > _t345 else _t347) * 4.0
-                    _t353 = _t344 * _t344
-                    _t368 = 1.0 - _t353 * 0.5 + _t353 * _t353 * (((((-1.1379086634729478e-11 * _t353 + 2.0876096058995368e-09) * _t353 - 2.755731702592346e-07) * _t353 + 2.4801587298282115e-05) * _t353 - 0.001388888888888707) * _t353 + 0.041666666666666664)
-                    _t386 = _t352 < 2.5
-                    _t391 = None
-                    if _t386:
-                        _t383 = _t344 + _t344 * (_t353 * ((((((-7.584263996034166e-13 * _t353 + 1.605848950955874e-10) * _t353 - 2.5052105961377e-08) * _t353 + 2.7557319218542833e-06) * _t353 - 0.0001984126984126402) * _t353 + 0.008333333333333331) * _t353 - 0.16666666666666666))
-                        _t391 = ((_t383 if _t352 < 0.5 else _t368) if _t352 < 1.5 else -_t383)
+                if _t353:
+                    _t294 = _t291 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0
+                    _t302 = _t291 - _t294 * 1.5707963267341256 - _t294 * 6.077100506303966e-11 - _t294 * 2.0222662487111665e-21 - _t294 * 8.4784276603689e-32
+                    _t303 = _t294 * 0.25
+                    _t305 = _t303 + 6755399441055744.0 - 6755399441055744.0
+                    _t310 = _t294 - (_t305 - 1.0 if _t305 > _t303 else _t305) * 4.0
+                    _t311 = _t302 * _t302
+                    _t326 = 1.0 - _t311 * 0.5 + _t311 * _t311 * (((((-1.1379086634729478e-11 * _t311 + 2.0876096058995368e-09) * _t311 - 2.755731702592346e-07) * _t311 + 2.4801587298282115e-05) * _t311 - 0.001388888888888707) * _t311 + 0.041666666666666664)
+                    _t344 = _t310 < 2.5
+                    _t349 = None
+                    if _t344:
+                        _t341 = _t302 + _t302 * (_t311 * ((((((-7.584263996034166e-13 * _t311 + 1.605848950955874e-10) * _t311 - 2.5052105961377e-08) * _t311 + 2.7557319218542833e-06) * _t311 - 0.0001984126984126402) * _t311 + 0.008333333333333331) * _t311 - 0.16666666666666666))
+                        _t349 = ((_t341 if _t310 < 0.5 else _t326) if _t310 < 1.5 else -_t341)
                     else:
-                        _t391 = -_t368
-                    zsh1 = _t391
+                        _t349 = -_t326
+                    zsh1 = _t349
                 else:
-                    _t393 = 8.98846567431158e+307 * 8.98846567431158e+307
-                    zsh1 = _t393 - _t393
+                    _t351 = 8.98846567431158e+307 * 8.98846567431158e+307
+                    zsh1 = _t351 - _t351
                 zg1 = zsh1 * zsh1 * (4.0 * zem1 + 4.0)  # 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta))
                 zb1 = zg1 - 2.0 * zem1  # q coefficient of the pair: 2*(1 - m*cos(theta)) > 0
                 zc1 = zem1 * zem1 + zg1  # constant of the pair: |m*exp(i theta) - 1|^2 > 0
@@ -470,16 +564,16 @@ def step(st, p, inp, out):
             Theta_next = (_div(p.T2, tmp6) if p.T2 < p.Theta_max * tmp6 else (p.Theta_max if p.T2 > tmp5 else 1.0))  # Theta(t_k+1), eq. (41), capped at Theta_max
             delta = (0.0 if tick == 0 else s - s_pred)  # prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample)
             tmp7 = Ts * p.k4
-            _t452 = delta > tmp7
+            _t410 = delta > tmp7
             delta_in = None  # the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess is cancelled
-            if _t452:
+            if _t410:
                 delta_in = tmp7
             else:
                 delta_in = (-tmp7 if delta < -tmp7 else delta)
             tmp8 = delta_in + s
-            _t460 = _div(inv_Ts * tmp8, p.k4)
-            _t464 = (_t460 if _t460 < 1.0 else (1.0 if 1.0 == 1.0 else _t460))
-            sigma_s = (_t464 if -1.0 < _t464 else (-1.0 if -1.0 == -1.0 else _t464))  # implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato)
+            _t418 = _div(inv_Ts * tmp8, p.k4)
+            _t422 = (_t418 if _t418 < 1.0 or _t418 != _t418 else 1.0)
+            sigma_s = (_t422 if -1.0 < _t422 or _t422 != _t422 else -1.0)  # implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato)
             s_next = _div(tmp8 - sigma_s * tmp7, Theta * Ts * p.k3 + 1.0)  # s at t_k+1 with the emulated d~: backward Euler of the reaching law
             s_target = s_next - delta  # s to aim at: the backward-Euler value less the d~ the prediction misses
             e1_free = Phi[0][0] * y + Phi[0][1] * xh2 + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp4 - xd  # error at t_k+1 predicted with u = 0 (ZOH)
@@ -499,16 +593,16 @@ def step(st, p, inp, out):
             else:
                 xt1 = y - xh1  # innovation y - xh1 of the a-priori estimate
                 c_sign = Gam[2][2] * inv_Ack1_3 * p.zeta3  # D_13*zeta3: width of the projection of the sign term
-                _t533 = _div(xt1, c_sign)
-                _t537 = (_t533 if _t533 < 1.0 else (1.0 if 1.0 == 1.0 else _t533))
-                sigma_obs = (_t537 if -1.0 < _t537 else (-1.0 if -1.0 == -1.0 else _t537))  # implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato)
-                _t543 = math.fabs(xt1) - c_sign
-                r_cubic = (_t543 if 0.0 < _t543 else (0.0 if 0.0 == 0.0 else _t543))  # |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0)
-                _t548 = _pow(r_cubic, 0.3333333333333333)
-                _t550 = _div(inv_Gam_12 * r_cubic, p.zeta2)
-                _t553 = _sqrt(_div(inv_Gam_11 * r_cubic, p.zeta1))
-                _t557 = (_t553 if _t553 < _t550 else (_t550 if _t550 == _t550 else _t553))
-                q0 = (_t557 if _t557 < _t548 else (_t548 if _t548 == _t548 else _t557))  # Newton start: the smallest one-term bound, within 3x above the root
+                _t491 = _div(xt1, c_sign)
+                _t495 = (_t491 if _t491 < 1.0 or _t491 != _t491 else 1.0)
+                sigma_obs = (_t495 if -1.0 < _t495 or _t495 != _t495 else -1.0)  # implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato)
+                _t501 = math.fabs(xt1) - c_sign
+                r_cubic = (_t501 if 0.0 < _t501 or _t501 != _t501 else 0.0)  # |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0)
+                _t506 = _pow(r_cubic, 0.3333333333333333)
+                _t508 = _div(inv_Gam_12 * r_cubic, p.zeta2)
+                _t511 = _sqrt(_div(inv_Gam_11 * r_cubic, p.zeta1))
+                _t515 = (_t511 if _t511 < _t508 or _t511 != _t511 else _t508)
+                q0 = (_t515 if _t515 < _t506 or _t515 != _t515 else _t506)  # Newton start: the smallest one-term bound, within 3x above the root
                 tmp10 = q0 * q0
                 tmp11 = Gam[0][1] * p.zeta2
                 tmp12 = Gam[0][0] * p.zeta1

@@ -9,6 +9,7 @@
 
 #include <math.h>
 #include <stdint.h>
+#include <string.h>
 
 #if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
 #error "spteso_ptnsmc_sim_a.c needs IEEE arithmetic: its isfinite() checks reject bad input; do not build it with -ffast-math or -ffinite-math-only"
@@ -127,6 +128,20 @@ int spteso_ptnsmc_sim_a_init(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
         st->gain_L2 = 0.0;
         st->gain_L3 = 0.0;
         st->s_pred = 0.0;
+        st->seen_zeta1 = NAN;
+        st->seen_zeta2 = NAN;
+        st->seen_zeta3 = NAN;
+        st->seen_T1 = NAN;
+        st->seen_theta_max = NAN;
+        st->seen_cp = NAN;
+        st->seen_k3 = NAN;
+        st->seen_k4 = NAN;
+        st->seen_T2 = NAN;
+        st->seen_Theta_max = NAN;
+        st->seen_y_abs_max = NAN;
+        st->seen_v_abs_max = NAN;
+        st->seen_a_abs_max = NAN;
+        st->seen_ok = 0u;
     } else {
         st->xh1 = 0.0;
         st->xh2 = 0.0;
@@ -137,10 +152,63 @@ int spteso_ptnsmc_sim_a_init(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
         st->gain_L2 = 0.0;
         st->gain_L3 = 0.0;
         st->s_pred = 0.0;
+        st->seen_zeta1 = NAN;
+        st->seen_zeta2 = NAN;
+        st->seen_zeta3 = NAN;
+        st->seen_T1 = NAN;
+        st->seen_theta_max = NAN;
+        st->seen_cp = NAN;
+        st->seen_k3 = NAN;
+        st->seen_k4 = NAN;
+        st->seen_T2 = NAN;
+        st->seen_Theta_max = NAN;
+        st->seen_y_abs_max = NAN;
+        st->seen_v_abs_max = NAN;
+        st->seen_a_abs_max = NAN;
+        st->seen_ok = 0u;
         status = SPTESO_PTNSMC_SIM_A_BAD_PARAMS;
     }
     st->tick = 0u;
     return status;
+}
+
+/* a and b have the same bits (the key of the parameter check cache): +0 and -0 differ, a NaN is itself. */
+static int same_bits(const double a, const double b)
+{
+    return memcmp(&a, &b, sizeof a) == 0;
+}
+
+#if defined(__GNUC__)
+#define SPTESO_PTNSMC_SIM_A_NOINLINE __attribute__((noinline))
+#else
+#define SPTESO_PTNSMC_SIM_A_NOINLINE
+#endif
+
+/* The step's parameter check, run only when p differs bit for bit from the values it last saw
+ * (st->seen_*): stores them and the verdict (st->seen_ok), returns the verdict.  Out of line on
+ * purpose: inlined into the step, gcc loads every member of p on every sample. */
+SPTESO_PTNSMC_SIM_A_NOINLINE static int recheck_params(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_sim_a_params *p)
+{
+    const int params_ok = p->zeta1 >= 1e-30 && p->zeta1 <= 1e+30 && (p->zeta2 >= 1e-30 && p->zeta2 <= 1e+30) && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->theta_max >= 1.0 && p->theta_max <= 1e+30) && (p->cp >= 1e-30 && p->cp <= 1e+30) && (p->k3 >= 1e-30 && p->k3 <= 1e+30) && (p->k4 >= 1e-30 && p->k4 <= 1e+30) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295) && (p->Theta_max >= 1.0 && p->Theta_max <= 1e+30) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->T1 < p->T2; /* every parameter the step reads within its range (pt_codegen.lowering.paramcheck) */
+    st->seen_zeta1 = p->zeta1;
+    st->seen_zeta2 = p->zeta2;
+    st->seen_zeta3 = p->zeta3;
+    st->seen_T1 = p->T1;
+    st->seen_theta_max = p->theta_max;
+    st->seen_cp = p->cp;
+    st->seen_k3 = p->k3;
+    st->seen_k4 = p->k4;
+    st->seen_T2 = p->T2;
+    st->seen_Theta_max = p->Theta_max;
+    st->seen_y_abs_max = p->y_abs_max;
+    st->seen_v_abs_max = p->v_abs_max;
+    st->seen_a_abs_max = p->a_abs_max;
+    if (params_ok) {
+        st->seen_ok = 1u;
+    } else {
+        st->seen_ok = 0u;
+    }
+    return params_ok;
 }
 
 int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_sim_a_params *p, const spteso_ptnsmc_sim_a_input *in, spteso_ptnsmc_sim_a_output *out)
@@ -159,7 +227,18 @@ int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
     const uint32_t tick = st->tick;
     const double s_pred = st->s_pred;
     const double t = Ts * ((double)tick); /* time t_k = k*Ts (the counter k stops at max(T1, T2)) */
-    const int params_ok = p->zeta1 >= 1e-30 && p->zeta1 <= 1e+30 && (p->zeta2 >= 1e-30 && p->zeta2 <= 1e+30) && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->theta_max >= 1.0 && p->theta_max <= 1e+30) && (p->cp >= 1e-30 && p->cp <= 1e+30) && (p->k3 >= 1e-30 && p->k3 <= 1e+30) && (p->k4 >= 1e-30 && p->k4 <= 1e+30) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295) && (p->Theta_max >= 1.0 && p->Theta_max <= 1e+30) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->T1 < p->T2; /* every parameter the step reads within its range (pt_codegen.lowering.paramcheck) */
+    int params_ok;
+    if (same_bits(p->zeta1, st->seen_zeta1) && same_bits(p->zeta2, st->seen_zeta2)
+        && same_bits(p->zeta3, st->seen_zeta3) && same_bits(p->T1, st->seen_T1)
+        && same_bits(p->theta_max, st->seen_theta_max) && same_bits(p->cp, st->seen_cp)
+        && same_bits(p->k3, st->seen_k3) && same_bits(p->k4, st->seen_k4)
+        && same_bits(p->T2, st->seen_T2) && same_bits(p->Theta_max, st->seen_Theta_max)
+        && same_bits(p->y_abs_max, st->seen_y_abs_max) && same_bits(p->v_abs_max, st->seen_v_abs_max)
+        && same_bits(p->a_abs_max, st->seen_a_abs_max)) { /* p as the last check saw it, bit for bit: that check's verdict stands */
+        params_ok = st->seen_ok != 0u;
+    } else {
+        params_ok = recheck_params(st, p);
+    }
     int status = SPTESO_PTNSMC_SIM_A_OK;
     if (params_ok) { /* parameters out of range: nothing is computed from them */
         if (fabs(y) <= p->y_abs_max && fabs(v) <= p->v_abs_max && fabs(xd) <= p->y_abs_max
@@ -174,170 +253,170 @@ int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
                 L2 = st->gain_L2;
                 L3 = st->gain_L3;
             } else {
-                const double _t79 = root_r1 * theta;
-                const double _t82 = _t79 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                const double _t86 = _t79 - _t82 * 0.6931471805598903 - _t82 * 5.497923018708371e-14;
-                const double _t109 = _t86 + _t86 * _t86 * ((((((((((2.0915442297780116e-09 * _t86 + 2.5106274733573296e-08) * _t86 + 2.75572718102198e-07) * _t86 + 2.755725283351691e-06) * _t86 + 2.4801587327007187e-05) * _t86 + 0.00019841269876864356) * _t86 + 0.0013888888888883327) * _t86 + 0.008333333333325544) * _t86 + 0.04166666666666667) * _t86 + 0.1666666666666667) * _t86 + 0.5);
-                const int _t195 = _t82 == 0.0;
-                double _t196;
-                if (_t195) {
-                    _t196 = _t109;
+                const double _t53 = root_r1 * theta;
+                const double _t56 = _t53 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t60 = _t53 - _t56 * 0.6931471805598903 - _t56 * 5.497923018708371e-14;
+                const double _t83 = _t60 + _t60 * _t60 * ((((((((((2.0915442297780116e-09 * _t60 + 2.5106274733573296e-08) * _t60 + 2.75572718102198e-07) * _t60 + 2.755725283351691e-06) * _t60 + 2.4801587327007187e-05) * _t60 + 0.00019841269876864356) * _t60 + 0.0013888888888883327) * _t60 + 0.008333333333325544) * _t60 + 0.04166666666666667) * _t60 + 0.1666666666666667) * _t60 + 0.5);
+                const int _t169 = _t56 == 0.0;
+                double _t170;
+                if (_t169) {
+                    _t170 = _t83;
                 } else {
-                    const int _t186 = _t82 == 1.0;
-                    double _t194;
-                    if (_t186) {
-                        _t194 = _t109 * 2.0 + 1.0;
+                    const int _t160 = _t56 == 1.0;
+                    double _t168;
+                    if (_t160) {
+                        _t168 = _t83 * 2.0 + 1.0;
                     } else {
-                        const int _t189 = _t82 == -1.0;
-                        double _t193;
-                        if (_t189) {
-                            _t193 = _t109 * 0.5 - 0.5;
+                        const int _t163 = _t56 == -1.0;
+                        double _t167;
+                        if (_t163) {
+                            _t167 = _t83 * 0.5 - 0.5;
                         } else {
-                            const int _t183 = _t79 > 709.782712893384;
-                            double _t185;
-                            if (_t183) {
-                                _t185 = 8.98846567431158e+307 * 8.98846567431158e+307;
+                            const int _t157 = _t53 > 709.782712893384;
+                            double _t159;
+                            if (_t157) {
+                                _t159 = 8.98846567431158e+307 * 8.98846567431158e+307;
                             } else {
-                                const int _t181 = _t79 < -745.1332191019412;
-                                double _t182;
-                                if (_t181) {
-                                    _t182 = 0.0;
+                                const int _t155 = _t53 < -745.1332191019412;
+                                double _t156;
+                                if (_t155) {
+                                    _t156 = 0.0;
                                 } else {
-                                    const int _t111 = _t82 > 1023.0;
-                                    const int _t112 = _t82 < -512.0;
-                                    const double _t118 = ((_t111) ? (_t82 - 1.0) : (((_t112) ? (_t82 + 512.0) : (_t82))));
-                                    const int _t119 = _t118 < 0.0;
-                                    const double _t120 = fabs(_t118);
-                                    const int _t121 = _t120 >= 512.0;
-                                    const double _t124 = ((_t121) ? (1.0 * ((_t119) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-                                    const double _t126 = ((_t121) ? (_t120 - 512.0) : (_t120));
-                                    const int _t127 = _t126 >= 256.0;
-                                    const double _t130 = ((_t127) ? (_t124 * ((_t119) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t124));
-                                    const double _t132 = ((_t127) ? (_t126 - 256.0) : (_t126));
-                                    const int _t133 = _t132 >= 128.0;
-                                    const double _t136 = ((_t133) ? (_t130 * ((_t119) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t130));
-                                    const double _t138 = ((_t133) ? (_t132 - 128.0) : (_t132));
-                                    const int _t139 = _t138 >= 64.0;
-                                    const double _t142 = ((_t139) ? (_t136 * ((_t119) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t136));
-                                    const double _t144 = ((_t139) ? (_t138 - 64.0) : (_t138));
-                                    const int _t145 = _t144 >= 32.0;
-                                    const double _t148 = ((_t145) ? (_t142 * ((_t119) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t142));
-                                    const double _t150 = ((_t145) ? (_t144 - 32.0) : (_t144));
-                                    const int _t151 = _t150 >= 16.0;
-                                    const double _t154 = ((_t151) ? (_t148 * ((_t119) ? (1.52587890625e-05) : (65536.0))) : (_t148));
-                                    const double _t156 = ((_t151) ? (_t150 - 16.0) : (_t150));
-                                    const int _t157 = _t156 >= 8.0;
-                                    const double _t160 = ((_t157) ? (_t154 * ((_t119) ? (0.00390625) : (256.0))) : (_t154));
-                                    const double _t162 = ((_t157) ? (_t156 - 8.0) : (_t156));
-                                    const int _t163 = _t162 >= 4.0;
-                                    const double _t166 = ((_t163) ? (_t160 * ((_t119) ? (0.0625) : (16.0))) : (_t160));
-                                    const double _t168 = ((_t163) ? (_t162 - 4.0) : (_t162));
-                                    const int _t169 = _t168 >= 2.0;
-                                    const double _t172 = ((_t169) ? (_t166 * ((_t119) ? (0.25) : (4.0))) : (_t166));
-                                    _t182 = (1.0 + _t109) * ((_t111) ? (2.0) : (((_t112) ? (7.458340731200207e-155) : (1.0)))) * ((((_t169) ? (_t168 - 2.0) : (_t168)) >= 1.0) ? (_t172 * ((_t119) ? (0.5) : (2.0))) : (_t172));
+                                    const int _t85 = _t56 > 1023.0;
+                                    const int _t86 = _t56 < -512.0;
+                                    const double _t92 = ((_t85) ? (_t56 - 1.0) : (((_t86) ? (_t56 + 512.0) : (_t56))));
+                                    const int _t93 = _t92 < 0.0;
+                                    const double _t94 = fabs(_t92);
+                                    const int _t95 = _t94 >= 512.0;
+                                    const double _t98 = ((_t95) ? (1.0 * ((_t93) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+                                    const double _t100 = ((_t95) ? (_t94 - 512.0) : (_t94));
+                                    const int _t101 = _t100 >= 256.0;
+                                    const double _t104 = ((_t101) ? (_t98 * ((_t93) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t98));
+                                    const double _t106 = ((_t101) ? (_t100 - 256.0) : (_t100));
+                                    const int _t107 = _t106 >= 128.0;
+                                    const double _t110 = ((_t107) ? (_t104 * ((_t93) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t104));
+                                    const double _t112 = ((_t107) ? (_t106 - 128.0) : (_t106));
+                                    const int _t113 = _t112 >= 64.0;
+                                    const double _t116 = ((_t113) ? (_t110 * ((_t93) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t110));
+                                    const double _t118 = ((_t113) ? (_t112 - 64.0) : (_t112));
+                                    const int _t119 = _t118 >= 32.0;
+                                    const double _t122 = ((_t119) ? (_t116 * ((_t93) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t116));
+                                    const double _t124 = ((_t119) ? (_t118 - 32.0) : (_t118));
+                                    const int _t125 = _t124 >= 16.0;
+                                    const double _t128 = ((_t125) ? (_t122 * ((_t93) ? (1.52587890625e-05) : (65536.0))) : (_t122));
+                                    const double _t130 = ((_t125) ? (_t124 - 16.0) : (_t124));
+                                    const int _t131 = _t130 >= 8.0;
+                                    const double _t134 = ((_t131) ? (_t128 * ((_t93) ? (0.00390625) : (256.0))) : (_t128));
+                                    const double _t136 = ((_t131) ? (_t130 - 8.0) : (_t130));
+                                    const int _t137 = _t136 >= 4.0;
+                                    const double _t140 = ((_t137) ? (_t134 * ((_t93) ? (0.0625) : (16.0))) : (_t134));
+                                    const double _t142 = ((_t137) ? (_t136 - 4.0) : (_t136));
+                                    const int _t143 = _t142 >= 2.0;
+                                    const double _t146 = ((_t143) ? (_t140 * ((_t93) ? (0.25) : (4.0))) : (_t140));
+                                    _t156 = (1.0 + _t83) * ((_t85) ? (2.0) : (((_t86) ? (7.458340731200207e-155) : (1.0)))) * ((((_t143) ? (_t142 - 2.0) : (_t142)) >= 1.0) ? (_t146 * ((_t93) ? (0.5) : (2.0))) : (_t146));
                                 }
-                                _t185 = _t182;
+                                _t159 = _t156;
                             }
-                            _t193 = _t185 - 1.0;
+                            _t167 = _t159 - 1.0;
                         }
-                        _t194 = _t193;
+                        _t168 = _t167;
                     }
-                    _t196 = _t194;
+                    _t170 = _t168;
                 }
-                const double zq1 = -_t196; /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
-                const double _t198 = root_a1 * theta;
-                const double _t201 = _t198 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                const double _t205 = _t198 - _t201 * 0.6931471805598903 - _t201 * 5.497923018708371e-14;
-                const double _t228 = _t205 + _t205 * _t205 * ((((((((((2.0915442297780116e-09 * _t205 + 2.5106274733573296e-08) * _t205 + 2.75572718102198e-07) * _t205 + 2.755725283351691e-06) * _t205 + 2.4801587327007187e-05) * _t205 + 0.00019841269876864356) * _t205 + 0.0013888888888883327) * _t205 + 0.008333333333325544) * _t205 + 0.04166666666666667) * _t205 + 0.1666666666666667) * _t205 + 0.5);
-                const int _t314 = _t201 == 0.0;
+                const double zq1 = -_t170; /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
+                const double _t172 = root_a1 * theta;
+                const double _t175 = _t172 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t179 = _t172 - _t175 * 0.6931471805598903 - _t175 * 5.497923018708371e-14;
+                const double _t202 = _t179 + _t179 * _t179 * ((((((((((2.0915442297780116e-09 * _t179 + 2.5106274733573296e-08) * _t179 + 2.75572718102198e-07) * _t179 + 2.755725283351691e-06) * _t179 + 2.4801587327007187e-05) * _t179 + 0.00019841269876864356) * _t179 + 0.0013888888888883327) * _t179 + 0.008333333333325544) * _t179 + 0.04166666666666667) * _t179 + 0.1666666666666667) * _t179 + 0.5);
+                const int _t288 = _t175 == 0.0;
                 double zem1; /* m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta) */
-                if (_t314) {
-                    zem1 = _t228;
+                if (_t288) {
+                    zem1 = _t202;
                 } else {
-                    const int _t305 = _t201 == 1.0;
-                    double _t313;
-                    if (_t305) {
-                        _t313 = _t228 * 2.0 + 1.0;
+                    const int _t279 = _t175 == 1.0;
+                    double _t287;
+                    if (_t279) {
+                        _t287 = _t202 * 2.0 + 1.0;
                     } else {
-                        const int _t308 = _t201 == -1.0;
-                        double _t312;
-                        if (_t308) {
-                            _t312 = _t228 * 0.5 - 0.5;
+                        const int _t282 = _t175 == -1.0;
+                        double _t286;
+                        if (_t282) {
+                            _t286 = _t202 * 0.5 - 0.5;
                         } else {
-                            const int _t302 = _t198 > 709.782712893384;
-                            double _t304;
-                            if (_t302) {
-                                _t304 = 8.98846567431158e+307 * 8.98846567431158e+307;
+                            const int _t276 = _t172 > 709.782712893384;
+                            double _t278;
+                            if (_t276) {
+                                _t278 = 8.98846567431158e+307 * 8.98846567431158e+307;
                             } else {
-                                const int _t300 = _t198 < -745.1332191019412;
-                                double _t301;
-                                if (_t300) {
-                                    _t301 = 0.0;
+                                const int _t274 = _t172 < -745.1332191019412;
+                                double _t275;
+                                if (_t274) {
+                                    _t275 = 0.0;
                                 } else {
-                                    const int _t230 = _t201 > 1023.0;
-                                    const int _t231 = _t201 < -512.0;
-                                    const double _t237 = ((_t230) ? (_t201 - 1.0) : (((_t231) ? (_t201 + 512.0) : (_t201))));
-                                    const int _t238 = _t237 < 0.0;
-                                    const double _t239 = fabs(_t237);
-                                    const int _t240 = _t239 >= 512.0;
-                                    const double _t243 = ((_t240) ? (1.0 * ((_t238) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-                                    const double _t245 = ((_t240) ? (_t239 - 512.0) : (_t239));
-                                    const int _t246 = _t245 >= 256.0;
-                                    const double _t249 = ((_t246) ? (_t243 * ((_t238) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t243));
-                                    const double _t251 = ((_t246) ? (_t245 - 256.0) : (_t245));
-                                    const int _t252 = _t251 >= 128.0;
-                                    const double _t255 = ((_t252) ? (_t249 * ((_t238) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t249));
-                                    const double _t257 = ((_t252) ? (_t251 - 128.0) : (_t251));
-                                    const int _t258 = _t257 >= 64.0;
-                                    const double _t261 = ((_t258) ? (_t255 * ((_t238) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t255));
-                                    const double _t263 = ((_t258) ? (_t257 - 64.0) : (_t257));
-                                    const int _t264 = _t263 >= 32.0;
-                                    const double _t267 = ((_t264) ? (_t261 * ((_t238) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t261));
-                                    const double _t269 = ((_t264) ? (_t263 - 32.0) : (_t263));
-                                    const int _t270 = _t269 >= 16.0;
-                                    const double _t273 = ((_t270) ? (_t267 * ((_t238) ? (1.52587890625e-05) : (65536.0))) : (_t267));
-                                    const double _t275 = ((_t270) ? (_t269 - 16.0) : (_t269));
-                                    const int _t276 = _t275 >= 8.0;
-                                    const double _t279 = ((_t276) ? (_t273 * ((_t238) ? (0.00390625) : (256.0))) : (_t273));
-                                    const double _t281 = ((_t276) ? (_t275 - 8.0) : (_t275));
-                                    const int _t282 = _t281 >= 4.0;
-                                    const double _t285 = ((_t282) ? (_t279 * ((_t238) ? (0.0625) : (16.0))) : (_t279));
-                                    const double _t287 = ((_t282) ? (_t281 - 4.0) : (_t281));
-                                    const int _t288 = _t287 >= 2.0;
-                                    const double _t291 = ((_t288) ? (_t285 * ((_t238) ? (0.25) : (4.0))) : (_t285));
-                                    _t301 = (1.0 + _t228) * ((_t230) ? (2.0) : (((_t231) ? (7.458340731200207e-155) : (1.0)))) * ((((_t288) ? (_t287 - 2.0) : (_t287)) >= 1.0) ? (_t291 * ((_t238) ? (0.5) : (2.0))) : (_t291));
+                                    const int _t204 = _t175 > 1023.0;
+                                    const int _t205 = _t175 < -512.0;
+                                    const double _t211 = ((_t204) ? (_t175 - 1.0) : (((_t205) ? (_t175 + 512.0) : (_t175))));
+                                    const int _t212 = _t211 < 0.0;
+                                    const double _t213 = fabs(_t211);
+                                    const int _t214 = _t213 >= 512.0;
+                                    const double _t217 = ((_t214) ? (1.0 * ((_t212) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+                                    const double _t219 = ((_t214) ? (_t213 - 512.0) : (_t213));
+                                    const int _t220 = _t219 >= 256.0;
+                                    const double _t223 = ((_t220) ? (_t217 * ((_t212) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t217));
+                                    const double _t225 = ((_t220) ? (_t219 - 256.0) : (_t219));
+                                    const int _t226 = _t225 >= 128.0;
+                                    const double _t229 = ((_t226) ? (_t223 * ((_t212) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t223));
+                                    const double _t231 = ((_t226) ? (_t225 - 128.0) : (_t225));
+                                    const int _t232 = _t231 >= 64.0;
+                                    const double _t235 = ((_t232) ? (_t229 * ((_t212) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t229));
+                                    const double _t237 = ((_t232) ? (_t231 - 64.0) : (_t231));
+                                    const int _t238 = _t237 >= 32.0;
+                                    const double _t241 = ((_t238) ? (_t235 * ((_t212) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t235));
+                                    const double _t243 = ((_t238) ? (_t237 - 32.0) : (_t237));
+                                    const int _t244 = _t243 >= 16.0;
+                                    const double _t247 = ((_t244) ? (_t241 * ((_t212) ? (1.52587890625e-05) : (65536.0))) : (_t241));
+                                    const double _t249 = ((_t244) ? (_t243 - 16.0) : (_t243));
+                                    const int _t250 = _t249 >= 8.0;
+                                    const double _t253 = ((_t250) ? (_t247 * ((_t212) ? (0.00390625) : (256.0))) : (_t247));
+                                    const double _t255 = ((_t250) ? (_t249 - 8.0) : (_t249));
+                                    const int _t256 = _t255 >= 4.0;
+                                    const double _t259 = ((_t256) ? (_t253 * ((_t212) ? (0.0625) : (16.0))) : (_t253));
+                                    const double _t261 = ((_t256) ? (_t255 - 4.0) : (_t255));
+                                    const int _t262 = _t261 >= 2.0;
+                                    const double _t265 = ((_t262) ? (_t259 * ((_t212) ? (0.25) : (4.0))) : (_t259));
+                                    _t275 = (1.0 + _t202) * ((_t204) ? (2.0) : (((_t205) ? (7.458340731200207e-155) : (1.0)))) * ((((_t262) ? (_t261 - 2.0) : (_t261)) >= 1.0) ? (_t265 * ((_t212) ? (0.5) : (2.0))) : (_t265));
                                 }
-                                _t304 = _t301;
+                                _t278 = _t275;
                             }
-                            _t312 = _t304 - 1.0;
+                            _t286 = _t278 - 1.0;
                         }
-                        _t313 = _t312;
+                        _t287 = _t286;
                     }
-                    zem1 = _t313;
+                    zem1 = _t287;
                 }
-                const double _t316 = root_h1 * theta;
-                const int _t378 = fabs(_t316) <= 1647097.7568349794;
+                const double _t290 = root_h1 * theta;
+                const int _t352 = fabs(_t290) <= 1647097.7568349794;
                 double zsh1; /* sin(theta/2), theta = beta_i*Ts*rho */
-                if (_t378) {
-                    const double _t319 = _t316 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t327 = _t316 - _t319 * 1.5707963267341256 - _t319 * 6.077100506303966e-11 - _t319 * 2.0222662487111665e-21 - _t319 * 8.4784276603689e-32;
-                    const double _t328 = _t319 * 0.25;
-                    const double _t330 = _t328 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t335 = _t319 - ((_t330 > _t328) ? (_t330 - 1.0) : (_t330)) * 4.0;
-                    const double _t336 = _t327 * _t327;
-                    const double _t351 = 1.0 - _t336 * 0.5 + _t336 * _t336 * (((((-1.1379086634729478e-11 * _t336 + 2.0876096058995368e-09) * _t336 - 2.755731702592346e-07) * _t336 + 2.4801587298282115e-05) * _t336 - 0.001388888888888707) * _t336 + 0.041666666666666664);
-                    const int _t369 = _t335 < 2.5;
-                    double _t374;
-                    if (_t369) {
-                        const double _t366 = _t327 + _t327 * (_t336 * ((((((-7.584263996034166e-13 * _t336 + 1.605848950955874e-10) * _t336 - 2.5052105961377e-08) * _t336 + 2.7557319218542833e-06) * _t336 - 0.0001984126984126402) * _t336 + 0.008333333333333331) * _t336 - 0.16666666666666666));
-                        _t374 = ((_t335 < 1.5) ? (((_t335 < 0.5) ? (_t366) : (_t351))) : (-_t366));
+                if (_t352) {
+                    const double _t293 = _t290 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
+                    const double _t301 = _t290 - _t293 * 1.5707963267341256 - _t293 * 6.077100506303966e-11 - _t293 * 2.0222662487111665e-21 - _t293 * 8.4784276603689e-32;
+                    const double _t302 = _t293 * 0.25;
+                    const double _t304 = _t302 + 6755399441055744.0 - 6755399441055744.0;
+                    const double _t309 = _t293 - ((_t304 > _t302) ? (_t304 - 1.0) : (_t304)) * 4.0;
+                    const double _t310 = _t301 * _t301;
+                    const double _t325 = 1.0 - _t310 * 0.5 + _t310 * _t310 * (((((-1.1379086634729478e-11 * _t310 + 2.0876096058995368e-09) * _t310 - 2.755731702592346e-07) * _t310 + 2.4801587298282115e-05) * _t310 - 0.001388888888888707) * _t310 + 0.041666666666666664);
+                    const int _t343 = _t309 < 2.5;
+                    double _t348;
+                    if (_t343) {
+                        const double _t340 = _t301 + _t301 * (_t310 * ((((((-7.584263996034166e-13 * _t310 + 1.605848950955874e-10) * _t310 - 2.5052105961377e-08) * _t310 + 2.7557319218542833e-06) * _t310 - 0.0001984126984126402) * _t310 + 0.008333333333333331) * _t310 - 0.16666666666666666));
+                        _t348 = ((_t309 < 1.5) ? (((_t309 < 0.5) ? (_t340) : (_t325))) : (-_t340));
                     } else {
-                        _t374 = -_t351;
+                        _t348 = -_t325;
                     }
-                    zsh1 = _t374;
+                    zsh1 = _t348;
                 } else {
-                    const double _t376 = 8.98846567431158e+307 * 8.98846567431158e+307;
-                    zsh1 = _t376 - _t376;
+                    const double _t350 = 8.98846567431158e+307 * 8.98846567431158e+307;
+                    zsh1 = _t350 - _t350;
                 }
                 const double zg1 = zsh1 * zsh1 * (4.0 * zem1 + 4.0); /* 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta)) */
                 const double zb1 = zg1 - 2.0 * zem1; /* q coefficient of the pair: 2*(1 - m*cos(theta)) > 0 */
@@ -362,17 +441,17 @@ int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
             const double Theta_next = ((p->T2 < p->Theta_max * tmp6) ? (p->T2 / tmp6) : (((p->T2 > tmp5) ? (p->Theta_max) : (1.0)))); /* Theta(t_k+1), eq. (41), capped at Theta_max */
             const double delta = ((tick == 0u) ? (0.0) : (s - s_pred)); /* prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample) */
             const double tmp7 = Ts * p->k4;
-            const int _t435 = delta > tmp7;
+            const int _t409 = delta > tmp7;
             double delta_in; /* the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess is cancelled */
-            if (_t435) {
+            if (_t409) {
                 delta_in = tmp7;
             } else {
                 delta_in = ((delta < -tmp7) ? (-tmp7) : (delta));
             }
             const double tmp8 = delta_in + s;
-            const double _t443 = inv_Ts * tmp8 / p->k4;
-            const double _t447 = ((_t443 < 1.0) ? (_t443) : (((1.0 == 1.0) ? (1.0) : (_t443))));
-            const double sigma_s = ((-1.0 < _t447) ? (_t447) : (((-1.0 == -1.0) ? (-1.0) : (_t447)))); /* implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato) */
+            const double _t417 = inv_Ts * tmp8 / p->k4;
+            const double _t421 = ((_t417 < 1.0 || _t417 != _t417) ? (_t417) : (1.0));
+            const double sigma_s = ((-1.0 < _t421 || _t421 != _t421) ? (_t421) : (-1.0)); /* implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato) */
             const double s_next = (tmp8 - sigma_s * tmp7) / (Theta * Ts * p->k3 + 1.0); /* s at t_k+1 with the emulated d~: backward Euler of the reaching law */
             const double s_target = s_next - delta; /* s to aim at: the backward-Euler value less the d~ the prediction misses */
             const double e1_free = Phi[0][0] * y + Phi[0][1] * v + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp4 - xd; /* error at t_k+1 predicted with u = 0 (ZOH) */
@@ -391,16 +470,16 @@ int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
             } else {
                 const double xt1 = y - xh1; /* innovation y - xh1 of the a-priori estimate */
                 const double c_sign = Gam[2][2] * inv_Ack1_3 * p->zeta3; /* D_13*zeta3: width of the projection of the sign term */
-                const double _t512 = xt1 / c_sign;
-                const double _t516 = ((_t512 < 1.0) ? (_t512) : (((1.0 == 1.0) ? (1.0) : (_t512))));
-                const double sigma_obs = ((-1.0 < _t516) ? (_t516) : (((-1.0 == -1.0) ? (-1.0) : (_t516)))); /* implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato) */
-                const double _t522 = fabs(xt1) - c_sign;
-                const double r_cubic = ((0.0 < _t522) ? (_t522) : (((0.0 == 0.0) ? (0.0) : (_t522)))); /* |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0) */
-                const double _t527 = pow(r_cubic, 0.3333333333333333);
-                const double _t529 = inv_Gam_12 * r_cubic / p->zeta2;
-                const double _t532 = sqrt(inv_Gam_11 * r_cubic / p->zeta1);
-                const double _t536 = ((_t532 < _t529) ? (_t532) : (((_t529 == _t529) ? (_t529) : (_t532))));
-                const double q0 = ((_t536 < _t527) ? (_t536) : (((_t527 == _t527) ? (_t527) : (_t536)))); /* Newton start: the smallest one-term bound, within 3x above the root */
+                const double _t486 = xt1 / c_sign;
+                const double _t490 = ((_t486 < 1.0 || _t486 != _t486) ? (_t486) : (1.0));
+                const double sigma_obs = ((-1.0 < _t490 || _t490 != _t490) ? (_t490) : (-1.0)); /* implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato) */
+                const double _t496 = fabs(xt1) - c_sign;
+                const double r_cubic = ((0.0 < _t496 || _t496 != _t496) ? (_t496) : (0.0)); /* |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0) */
+                const double _t501 = pow(r_cubic, 0.3333333333333333);
+                const double _t503 = inv_Gam_12 * r_cubic / p->zeta2;
+                const double _t506 = sqrt(inv_Gam_11 * r_cubic / p->zeta1);
+                const double _t510 = ((_t506 < _t503 || _t506 != _t506) ? (_t506) : (_t503));
+                const double q0 = ((_t510 < _t501 || _t510 != _t510) ? (_t510) : (_t501)); /* Newton start: the smallest one-term bound, within 3x above the root */
                 const double tmp10 = q0 * q0;
                 const double tmp11 = Gam[0][1] * p->zeta2;
                 const double tmp12 = Gam[0][0] * p->zeta1;

@@ -58,6 +58,9 @@
  *   (v_abs_max >= 1.0e-30) & (v_abs_max <= 1.0e+30);
  *   (a_abs_max >= 1.0e-30) & (a_abs_max <= 1.0e+30);
  *   T1 < T2.
+ * The step keeps the values its last check saw in the state (st->seen_*, st->seen_ok) and
+ * checks again only when a member of p differs from them bit for bit (memcmp), so an unchanged
+ * p costs one comparison a member.
  * Input bounds, members of the params struct: |y|, |xd| <= y_abs_max; |v|, |xd_dot| <= v_abs_max; |xd_ddot| <= a_abs_max.
  *
  * Required compiler flags: -std=c99 -ffp-contract=off, and never -ffast-math or -ffinite-math-only.  The checks above rely on IEEE
@@ -87,6 +90,20 @@ typedef struct {
     double gain_L2; /* [1/s] cached observer gain L2(gain_rho) */
     double gain_L3; /* [1/s^2] cached observer gain L3(gain_rho) */
     double s_pred; /* [um/s] s the last sample predicted for this sample (its error emulates d~) */
+    double seen_zeta1; /* [um^(1-alpha1)/s] zeta1 as the last parameter check saw it (NaN: none yet) */
+    double seen_zeta2; /* [um^(1-alpha2)/s^2] zeta2 as the last parameter check saw it (NaN: none yet) */
+    double seen_zeta3; /* [um^(1-alpha3)/s^3] zeta3 as the last parameter check saw it (NaN: none yet) */
+    double seen_T1; /* [s] T1 as the last parameter check saw it (NaN: none yet) */
+    double seen_theta_max; /* [-] theta_max as the last parameter check saw it (NaN: none yet) */
+    double seen_cp; /* [1/s] cp as the last parameter check saw it (NaN: none yet) */
+    double seen_k3; /* [1/s] k3 as the last parameter check saw it (NaN: none yet) */
+    double seen_k4; /* [um/s^2] k4 as the last parameter check saw it (NaN: none yet) */
+    double seen_T2; /* [s] T2 as the last parameter check saw it (NaN: none yet) */
+    double seen_Theta_max; /* [-] Theta_max as the last parameter check saw it (NaN: none yet) */
+    double seen_y_abs_max; /* [um] y_abs_max as the last parameter check saw it (NaN: none yet) */
+    double seen_v_abs_max; /* [um/s] v_abs_max as the last parameter check saw it (NaN: none yet) */
+    double seen_a_abs_max; /* [um/s^2] a_abs_max as the last parameter check saw it (NaN: none yet) */
+    uint32_t seen_ok; /* [-] 1 if those values passed the step's parameter check, else 0 */
 } spteso_ptnsmc_sim_a_state;
 
 /* Run-time parameters: may be retuned between steps without regenerating. */

@@ -6,6 +6,7 @@ SPTESO-based PTNSMC (baseline, eqs. (38)-(41)): switching prescribed-time ESO + 
 Arithmetic follows C's IEEE semantics (x/0 = inf, exp overflows to inf) through the helpers below.
 """
 import math
+import struct
 from dataclasses import dataclass
 
 OK = 0
@@ -144,6 +145,20 @@ class State:
     gain_L2: float = 0.0  # [1/s] cached observer gain L2(gain_rho)
     gain_L3: float = 0.0  # [1/s^2] cached observer gain L3(gain_rho)
     s_pred: float = 0.0  # [um/s] s the last sample predicted for this sample (its error emulates d~)
+    seen_zeta1: float = 0.0  # [um^(1-alpha1)/s] zeta1 as the last parameter check saw it (NaN: none yet)
+    seen_zeta2: float = 0.0  # [um^(1-alpha2)/s^2] zeta2 as the last parameter check saw it (NaN: none yet)
+    seen_zeta3: float = 0.0  # [um^(1-alpha3)/s^3] zeta3 as the last parameter check saw it (NaN: none yet)
+    seen_T1: float = 0.0  # [s] T1 as the last parameter check saw it (NaN: none yet)
+    seen_theta_max: float = 0.0  # [-] theta_max as the last parameter check saw it (NaN: none yet)
+    seen_cp: float = 0.0  # [1/s] cp as the last parameter check saw it (NaN: none yet)
+    seen_k3: float = 0.0  # [1/s] k3 as the last parameter check saw it (NaN: none yet)
+    seen_k4: float = 0.0  # [um/s^2] k4 as the last parameter check saw it (NaN: none yet)
+    seen_T2: float = 0.0  # [s] T2 as the last parameter check saw it (NaN: none yet)
+    seen_Theta_max: float = 0.0  # [-] Theta_max as the last parameter check saw it (NaN: none yet)
+    seen_y_abs_max: float = 0.0  # [um] y_abs_max as the last parameter check saw it (NaN: none yet)
+    seen_v_abs_max: float = 0.0  # [um/s] v_abs_max as the last parameter check saw it (NaN: none yet)
+    seen_a_abs_max: float = 0.0  # [um/s^2] a_abs_max as the last parameter check saw it (NaN: none yet)
+    seen_ok: int = 0  # [-] 1 if those values passed the step's parameter check, else 0
 
 
 @dataclass
@@ -244,6 +259,20 @@ def init(st, p):
         st.gain_L2 = 0.0
         st.gain_L3 = 0.0
         st.s_pred = 0.0
+        st.seen_zeta1 = math.nan
+        st.seen_zeta2 = math.nan
+        st.seen_zeta3 = math.nan
+        st.seen_T1 = math.nan
+        st.seen_theta_max = math.nan
+        st.seen_cp = math.nan
+        st.seen_k3 = math.nan
+        st.seen_k4 = math.nan
+        st.seen_T2 = math.nan
+        st.seen_Theta_max = math.nan
+        st.seen_y_abs_max = math.nan
+        st.seen_v_abs_max = math.nan
+        st.seen_a_abs_max = math.nan
+        st.seen_ok = 0
     else:
         st.xh1 = 0.0
         st.xh2 = 0.0
@@ -254,9 +283,55 @@ def init(st, p):
         st.gain_L2 = 0.0
         st.gain_L3 = 0.0
         st.s_pred = 0.0
+        st.seen_zeta1 = math.nan
+        st.seen_zeta2 = math.nan
+        st.seen_zeta3 = math.nan
+        st.seen_T1 = math.nan
+        st.seen_theta_max = math.nan
+        st.seen_cp = math.nan
+        st.seen_k3 = math.nan
+        st.seen_k4 = math.nan
+        st.seen_T2 = math.nan
+        st.seen_Theta_max = math.nan
+        st.seen_y_abs_max = math.nan
+        st.seen_v_abs_max = math.nan
+        st.seen_a_abs_max = math.nan
+        st.seen_ok = 0
         status = BAD_PARAMS
     st.tick = 0
     return status
+
+
+_BITS = struct.Struct("<d")
+
+
+def _same_bits(a, b):
+    """a and b have the same bits, as C's memcmp of the two doubles sees them."""
+    return _BITS.pack(a) == _BITS.pack(b)
+
+
+def _recheck_params(st, p):
+    """The step's parameter check, run only when p differs bit for bit from the values it last
+    saw (st.seen_*): stores them and the verdict (st.seen_ok), returns the verdict."""
+    params_ok = p.zeta1 >= 1e-30 and p.zeta1 <= 1e+30 and (p.zeta2 >= 1e-30 and p.zeta2 <= 1e+30) and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.theta_max >= 1.0 and p.theta_max <= 1e+30) and (p.cp >= 1e-30 and p.cp <= 1e+30) and (p.k3 >= 1e-30 and p.k3 <= 1e+30) and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295) and (p.Theta_max >= 1.0 and p.Theta_max <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2  # every parameter the step reads within its range (pt_codegen.lowering.paramcheck)
+    st.seen_zeta1 = p.zeta1
+    st.seen_zeta2 = p.zeta2
+    st.seen_zeta3 = p.zeta3
+    st.seen_T1 = p.T1
+    st.seen_theta_max = p.theta_max
+    st.seen_cp = p.cp
+    st.seen_k3 = p.k3
+    st.seen_k4 = p.k4
+    st.seen_T2 = p.T2
+    st.seen_Theta_max = p.Theta_max
+    st.seen_y_abs_max = p.y_abs_max
+    st.seen_v_abs_max = p.v_abs_max
+    st.seen_a_abs_max = p.a_abs_max
+    if params_ok:
+        st.seen_ok = 1
+    else:
+        st.seen_ok = 0
+    return params_ok
 
 
 def step(st, p, inp, out):
@@ -275,7 +350,17 @@ def step(st, p, inp, out):
     tick = st.tick
     s_pred = st.s_pred
     t = Ts * float(tick)  # time t_k = k*Ts (the counter k stops at max(T1, T2))
-    params_ok = p.zeta1 >= 1e-30 and p.zeta1 <= 1e+30 and (p.zeta2 >= 1e-30 and p.zeta2 <= 1e+30) and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.theta_max >= 1.0 and p.theta_max <= 1e+30) and (p.cp >= 1e-30 and p.cp <= 1e+30) and (p.k3 >= 1e-30 and p.k3 <= 1e+30) and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295) and (p.Theta_max >= 1.0 and p.Theta_max <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2  # every parameter the step reads within its range (pt_codegen.lowering.paramcheck)
+    params_ok = None
+    if (_same_bits(p.zeta1, st.seen_zeta1) and _same_bits(p.zeta2, st.seen_zeta2)
+            and _same_bits(p.zeta3, st.seen_zeta3) and _same_bits(p.T1, st.seen_T1)
+            and _same_bits(p.theta_max, st.seen_theta_max) and _same_bits(p.cp, st.seen_cp)
+            and _same_bits(p.k3, st.seen_k3) and _same_bits(p.k4, st.seen_k4)
+            and _same_bits(p.T2, st.seen_T2) and _same_bits(p.Theta_max, st.seen_Theta_max)
+            and _same_bits(p.y_abs_max, st.seen_y_abs_max) and _same_bits(p.v_abs_max, st.seen_v_abs_max)
+            and _same_bits(p.a_abs_max, st.seen_a_abs_max)):  # p as the last check saw it, bit for bit: that check's verdict stands
+        params_ok = st.seen_ok != 0
+    else:
+        params_ok = _recheck_params(st, p)
     status = OK
     if params_ok:  # parameters out of range: nothing is computed from them
         if (math.fabs(y) <= p.y_abs_max and math.fabs(v) <= p.v_abs_max and math.fabs(xd) <= p.y_abs_max
@@ -290,159 +375,159 @@ def step(st, p, inp, out):
                 L2 = st.gain_L2
                 L3 = st.gain_L3
             else:
-                _t79 = root_r1 * theta
-                _t82 = _t79 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                _t86 = _t79 - _t82 * 0.6931471805598903 - _t82 * 5.497923018708371e-14
-                _t109 = _t86 + _t86 * _t86 * ((((((((((2.0915442297780116e-09 * _t86 + 2.5106274733573296e-08) * _t86 + 2.75572718102198e-07) * _t86 + 2.755725283351691e-06) * _t86 + 2.4801587327007187e-05) * _t86 + 0.00019841269876864356) * _t86 + 0.0013888888888883327) * _t86 + 0.008333333333325544) * _t86 + 0.04166666666666667) * _t86 + 0.1666666666666667) * _t86 + 0.5)
-                _t195 = _t82 == 0.0
-                _t196 = None
-                if _t195:
-                    _t196 = _t109
+                _t53 = root_r1 * theta
+                _t56 = _t53 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                _t60 = _t53 - _t56 * 0.6931471805598903 - _t56 * 5.497923018708371e-14
+                _t83 = _t60 + _t60 * _t60 * ((((((((((2.0915442297780116e-09 * _t60 + 2.5106274733573296e-08) * _t60 + 2.75572718102198e-07) * _t60 + 2.755725283351691e-06) * _t60 + 2.4801587327007187e-05) * _t60 + 0.00019841269876864356) * _t60 + 0.0013888888888883327) * _t60 + 0.008333333333325544) * _t60 + 0.04166666666666667) * _t60 + 0.1666666666666667) * _t60 + 0.5)
+                _t169 = _t56 == 0.0
+                _t170 = None
+                if _t169:
+                    _t170 = _t83
                 else:
-                    _t186 = _t82 == 1.0
-                    _t194 = None
-                    if _t186:
-                        _t194 = _t109 * 2.0 + 1.0
+                    _t160 = _t56 == 1.0
+                    _t168 = None
+                    if _t160:
+                        _t168 = _t83 * 2.0 + 1.0
                     else:
-                        _t189 = _t82 == -1.0
-                        _t193 = None
-                        if _t189:
-                            _t193 = _t109 * 0.5 - 0.5
+                        _t163 = _t56 == -1.0
+                        _t167 = None
+                        if _t163:
+                            _t167 = _t83 * 0.5 - 0.5
                         else:
-                            _t183 = _t79 > 709.782712893384
-                            _t185 = None
-                            if _t183:
-                                _t185 = 8.98846567431158e+307 * 8.98846567431158e+307
+                            _t157 = _t53 > 709.782712893384
+                            _t159 = None
+                            if _t157:
+                                _t159 = 8.98846567431158e+307 * 8.98846567431158e+307
                             else:
-                                _t181 = _t79 < -745.1332191019412
-                                _t182 = None
-                                if _t181:
-                                    _t182 = 0.0
+                                _t155 = _t53 < -745.1332191019412
+                                _t156 = None
+                                if _t155:
+                                    _t156 = 0.0
                                 else:
-                                    _t111 = _t82 > 1023.0
-                                    _t112 = _t82 < -512.0
-                                    _t118 = (_t82 - 1.0 if _t111 else (_t82 + 512.0 if _t112 else _t82))
-                                    _t119 = _t118 < 0.0
-                                    _t120 = math.fabs(_t118)
-                                    _t121 = _t120 >= 512.0
-                                    _t124 = (1.0 * (7.458340731200207e-155 if _t119 else 1.3407807929942597e+154) if _t121 else 1.0)
-                                    _t126 = (_t120 - 512.0 if _t121 else _t120)
-                                    _t127 = _t126 >= 256.0
-                                    _t130 = (_t124 * (8.636168555094445e-78 if _t119 else 1.157920892373162e+77) if _t127 else _t124)
-                                    _t132 = (_t126 - 256.0 if _t127 else _t126)
-                                    _t133 = _t132 >= 128.0
-                                    _t136 = (_t130 * (2.938735877055719e-39 if _t119 else 3.402823669209385e+38) if _t133 else _t130)
-                                    _t138 = (_t132 - 128.0 if _t133 else _t132)
-                                    _t139 = _t138 >= 64.0
-                                    _t142 = (_t136 * (5.421010862427522e-20 if _t119 else 1.8446744073709552e+19) if _t139 else _t136)
-                                    _t144 = (_t138 - 64.0 if _t139 else _t138)
-                                    _t145 = _t144 >= 32.0
-                                    _t148 = (_t142 * (2.3283064365386963e-10 if _t119 else 4294967296.0) if _t145 else _t142)
-                                    _t150 = (_t144 - 32.0 if _t145 else _t144)
-                                    _t151 = _t150 >= 16.0
-                                    _t154 = (_t148 * (1.52587890625e-05 if _t119 else 65536.0) if _t151 else _t148)
-                                    _t156 = (_t150 - 16.0 if _t151 else _t150)
-                                    _t157 = _t156 >= 8.0
-                                    _t160 = (_t154 * (0.00390625 if _t119 else 256.0) if _t157 else _t154)
-                                    _t162 = (_t156 - 8.0 if _t157 else _t156)
-                                    _t163 = _t162 >= 4.0
-                                    _t166 = (_t160 * (0.0625 if _t119 else 16.0) if _t163 else _t160)
-                                    _t168 = (_t162 - 4.0 if _t163 else _t162)
-                                    _t169 = _t168 >= 2.0
-                                    _t172 = (_t166 * (0.25 if _t119 else 4.0) if _t169 else _t166)
-                                    _t182 = (1.0 + _t109) * (2.0 if _t111 else (7.458340731200207e-155 if _t112 else 1.0)) * (_t172 * (0.5 if _t119 else 2.0) if (_t168 - 2.0 if _t169 else _t168) >= 1.0 else _t172)
-                                _t185 = _t182
-                            _t193 = _t185 - 1.0
-                        _t194 = _t193
-                    _t196 = _t194
-                zq1 = -_t196  # 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i
-                _t198 = root_a1 * theta
-                _t201 = _t198 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                _t205 = _t198 - _t201 * 0.6931471805598903 - _t201 * 5.497923018708371e-14
-                _t228 = _t205 + _t205 * _t205 * ((((((((((2.0915442297780116e-09 * _t205 + 2.5106274733573296e-08) * _t205 + 2.75572718102198e-07) * _t205 + 2.755725283351691e-06) * _t205 + 2.4801587327007187e-05) * _t205 + 0.00019841269876864356) * _t205 + 0.0013888888888883327) * _t205 + 0.008333333333325544) * _t205 + 0.04166666666666667) * _t205 + 0.1666666666666667) * _t205 + 0.5)
-                _t314 = _t201 == 0.0
+                                    _t85 = _t56 > 1023.0
+                                    _t86 = _t56 < -512.0
+                                    _t92 = (_t56 - 1.0 if _t85 else (_t56 + 512.0 if _t86 else _t56))
+                                    _t93 = _t92 < 0.0
+                                    _t94 = math.fabs(_t92)
+                                    _t95 = _t94 >= 512.0
+                                    _t98 = (1.0 * (7.458340731200207e-155 if _t93 else 1.3407807929942597e+154) if _t95 else 1.0)
+                                    _t100 = (_t94 - 512.0 if _t95 else _t94)
+                                    _t101 = _t100 >= 256.0
+                                    _t104 = (_t98 * (8.636168555094445e-78 if _t93 else 1.157920892373162e+77) if _t101 else _t98)
+                                    _t106 = (_t100 - 256.0 if _t101 else _t100)
+                                    _t107 = _t106 >= 128.0
+                                    _t110 = (_t104 * (2.938735877055719e-39 if _t93 else 3.402823669209385e+38) if _t107 else _t104)
+                                    _t112 = (_t106 - 128.0 if _t107 else _t106)
+                                    _t113 = _t112 >= 64.0
+                                    _t116 = (_t110 * (5.421010862427522e-20 if _t93 else 1.8446744073709552e+19) if _t113 else _t110)
+                                    _t118 = (_t112 - 64.0 if _t113 else _t112)
+                                    _t119 = _t118 >= 32.0
+                                    _t122 = (_t116 * (2.3283064365386963e-10 if _t93 else 4294967296.0) if _t119 else _t116)
+                                    _t124 = (_t118 - 32.0 if _t119 else _t118)
+                                    _t125 = _t124 >= 16.0
+                                    _t128 = (_t122 * (1.52587890625e-05 if _t93 else 65536.0) if _t125 else _t122)
+                                    _t130 = (_t124 - 16.0 if _t125 else _t124)
+                                    _t131 = _t130 >= 8.0
+                                    _t134 = (_t128 * (0.00390625 if _t93 else 256.0) if _t131 else _t128)
+                                    _t136 = (_t130 - 8.0 if _t131 else _t130)
+                                    _t137 = _t136 >= 4.0
+                                    _t140 = (_t134 * (0.0625 if _t93 else 16.0) if _t137 else _t134)
+                                    _t142 = (_t136 - 4.0 if _t137 else _t136)
+                                    _t143 = _t142 >= 2.0
+                                    _t146 = (_t140 * (0.25 if _t93 else 4.0) if _t143 else _t140)
+                                    _t156 = (1.0 + _t83) * (2.0 if _t85 else (7.458340731200207e-155 if _t86 else 1.0)) * (_t146 * (0.5 if _t93 else 2.0) if (_t142 - 2.0 if _t143 else _t142) >= 1.0 else _t146)
+                                _t159 = _t156
+                            _t167 = _t159 - 1.0
+                        _t168 = _t167
+                    _t170 = _t168
+                zq1 = -_t170  # 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i
+                _t172 = root_a1 * theta
+                _t175 = _t172 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                _t179 = _t172 - _t175 * 0.6931471805598903 - _t175 * 5.497923018708371e-14
+                _t202 = _t179 + _t179 * _t179 * ((((((((((2.0915442297780116e-09 * _t179 + 2.5106274733573296e-08) * _t179 + 2.75572718102198e-07) * _t179 + 2.755725283351691e-06) * _t179 + 2.4801587327007187e-05) * _t179 + 0.00019841269876864356) * _t179 + 0.0013888888888883327) * _t179 + 0.008333333333325544) * _t179 + 0.04166666666666667) * _t179 + 0.1666666666666667) * _t179 + 0.5)
+                _t288 = _t175 == 0.0
                 zem1 = None  # m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta)
-                if _t314:
-                    zem1 = _t228
+                if _t288:
+                    zem1 = _t202
                 else:
-                    _t305 = _t201 == 1.0
-                    _t313 = None
-                    if _t305:
-                        _t313 = _t228 * 2.0 + 1.0
+                    _t279 = _t175 == 1.0
+                    _t287 = None
+                    if _t279:
+                        _t287 = _t202 * 2.0 + 1.0
                     else:
-                        _t308 = _t201 == -1.0
-                        _t312 = None
-                        if _t308:
-                            _t312 = _t228 * 0.5 - 0.5
+                        _t282 = _t175 == -1.0
+                        _t286 = None
+                        if _t282:
+                            _t286 = _t202 * 0.5 - 0.5
                         else:
-                            _t302 = _t198 > 709.782712893384
-                            _t304 = None
-                            if _t302:
-                                _t304 = 8.98846567431158e+307 * 8.98846567431158e+307
+                            _t276 = _t172 > 709.782712893384
+                            _t278 = None
+                            if _t276:
+                                _t278 = 8.98846567431158e+307 * 8.98846567431158e+307
                             else:
-                                _t300 = _t198 < -745.1332191019412
-                                _t301 = None
-                                if _t300:
-                                    _t301 = 0.0
+                                _t274 = _t172 < -745.1332191019412
+                                _t275 = None
+                                if _t274:
+                                    _t275 = 0.0
                                 else:
-                                    _t230 = _t201 > 1023.0
-                                    _t231 = _t201 < -512.0
-                                    _t237 = (_t201 - 1.0 if _t230 else (_t201 + 512.0 if _t231 else _t201))
-                                    _t238 = _t237 < 0.0
-                                    _t239 = math.fabs(_t237)
-                                    _t240 = _t239 >= 512.0
-                                    _t243 = (1.0 * (7.458340731200207e-155 if _t238 else 1.3407807929942597e+154) if _t240 else 1.0)
-                                    _t245 = (_t239 - 512.0 if _t240 else _t239)
-                                    _t246 = _t245 >= 256.0
-                                    _t249 = (_t243 * (8.636168555094445e-78 if _t238 else 1.157920892373162e+77) if _t246 else _t243)
-                                    _t251 = (_t245 - 256.0 if _t246 else _t245)
-                                    _t252 = _t251 >= 128.0
-                                    _t255 = (_t249 * (2.938735877055719e-39 if _t238 else 3.402823669209385e+38) if _t252 else _t249)
-                                    _t257 = (_t251 - 128.0 if _t252 else _t251)
-                                    _t258 = _t257 >= 64.0
-                                    _t261 = (_t255 * (5.421010862427522e-20 if _t238 else 1.8446744073709552e+19) if _t258 else _t255)
-                                    _t263 = (_t257 - 64.0 if _t258 else _t257)
-                                    _t264 = _t263 >= 32.0
-                                    _t267 = (_t261 * (2.3283064365386963e-10 if _t238 else 4294967296.0) if _t264 else _t261)
-                                    _t269 = (_t263 - 32.0 if _t264 else _t263)
-                                    _t270 = _t269 >= 16.0
-                                    _t273 = (_t267 * (1.52587890625e-05 if _t238 else 65536.0) if _t270 else _t267)
-                                    _t275 = (_t269 - 16.0 if _t270 else _t269)
-                                    _t276 = _t275 >= 8.0
-                                    _t279 = (_t273 * (0.00390625 if _t238 else 256.0) if _t276 else _t273)
-                                    _t281 = (_t275 - 8.0 if _t276 else _t275)
-                                    _t282 = _t281 >= 4.0
-                                    _t285 = (_t279 * (0.0625 if _t238 else 16.0) if _t282 else _t279)
-                                    _t287 = (_t281 - 4.0 if _t282 else _t281)
-                                    _t288 = _t287 >= 2.0
-                                    _t291 = (_t285 * (0.25 if _t238 else 4.0) if _t288 else _t285)
-                                    _t301 = (1.0 + _t228) * (2.0 if _t230 else (7.458340731200207e-155 if _t231 else 1.0)) * (_t291 * (0.5 if _t238 else 2.0) if (_t287 - 2.0 if _t288 else _t287) >= 1.0 else _t291)
-                                _t304 = _t301
-                            _t312 = _t304 - 1.0
-                        _t313 = _t312
-                    zem1 = _t313
-                _t316 = root_h1 * theta
-                _t378 = math.fabs(_t316) <= 1647097.7568349794
+                                    _t204 = _t175 > 1023.0
+                                    _t205 = _t175 < -512.0
+                                    _t211 = (_t175 - 1.0 if _t204 else (_t175 + 512.0 if _t205 else _t175))
+                                    _t212 = _t211 < 0.0
+                                    _t213 = math.fabs(_t211)
+                                    _t214 = _t213 >= 512.0
+                                    _t217 = (1.0 * (7.458340731200207e-155 if _t212 else 1.3407807929942597e+154) if _t214 else 1.0)
+                                    _t219 = (_t213 - 512.0 if _t214 else _t213)
+                                    _t220 = _t219 >= 256.0
+                                    _t223 = (_t217 * (8.636168555094445e-78 if _t212 else 1.157920892373162e+77) if _t220 else _t217)
+                                    _t225 = (_t219 - 256.0 if _t220 else _t219)
+                                    _t226 = _t225 >= 128.0
+                                    _t229 = (_t223 * (2.938735877055719e-39 if _t212 else 3.402823669209385e+38) if _t226 else _t223)
+                                    _t231 = (_t225 - 128.0 if _t226 else _t225)
+                                    _t232 = _t231 >= 64.0
+                                    _t235 = (_t229 * (5.421010862427522e-20 if _t212 else 1.8446744073709552e+19) if _t232 else _t229)
+                                    _t237 = (_t231 - 64.0 if _t232 else _t231)
+                                    _t238 = _t237 >= 32.0
+                                    _t241 = (_t235 * (2.3283064365386963e-10 if _t212 else 4294967296.0) if _t238 else _t235)
+                                    _t243 = (_t237 - 32.0 if _t238 else _t237)
+                                    _t244 = _t243 >= 16.0
+                                    _t247 = (_t241 * (1.52587890625e-05 if _t212 else 65536.0) if _t244 else _t241)
+                                    _t249 = (_t243 - 16.0 if _t244 else _t243)
+                                    _t250 = _t249 >= 8.0
+                                    _t253 = (_t247 * (0.00390625 if _t212 else 256.0) if _t250 else _t247)
+                                    _t255 = (_t249 - 8.0 if _t250 else _t249)
+                                    _t256 = _t255 >= 4.0
+                                    _t259 = (_t253 * (0.0625 if _t212 else 16.0) if _t256 else _t253)
+                                    _t261 = (_t255 - 4.0 if _t256 else _t255)
+                                    _t262 = _t261 >= 2.0
+                                    _t265 = (_t259 * (0.25 if _t212 else 4.0) if _t262 else _t259)
+                                    _t275 = (1.0 + _t202) * (2.0 if _t204 else (7.458340731200207e-155 if _t205 else 1.0)) * (_t265 * (0.5 if _t212 else 2.0) if (_t261 - 2.0 if _t262 else _t261) >= 1.0 else _t265)
+                                _t278 = _t275
+                            _t286 = _t278 - 1.0
+                        _t287 = _t286
+                    zem1 = _t287
+                _t290 = root_h1 * theta
+                _t352 = math.fabs(_t290) <= 1647097.7568349794
                 zsh1 = None  # sin(theta/2), theta = beta_i*Ts*rho
-                if _t378:
-                    _t319 = _t316 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0
-                    _t327 = _t316 - _t319 * 1.5707963267341256 - _t319 * 6.077100506303966e-11 - _t319 * 2.0222662487111665e-21 - _t319 * 8.4784276603689e-32
-                    _t328 = _t319 * 0.25
-                    _t330 = _t328 + 6755399441055744.0 - 6755399441055744.0
-                    _t335 = _t319 - (_t330 - 1.0 if _t330 > _t328 else _t330) * 4.0
-                    _t336 = _t327 * _t327
-                    _t351 = 1.0 - _t336 * 0.5 + _t336 * _t336 * (((((-1.1379086634729478e-11 * _t336 + 2.0876096058995368e-09) * _t336 - 2.755731702592346e-07) * _t336 + 2.4801587298282115e-05) * _t336 - 0.001388888888888707) * _t336 + 0.041666666666666664)
-                    _t369 = _t335 < 2.5
-                    _t374 = None
-                    if _t369:
-                        _t366 = _t327 + _t327 * (_t336 * ((((((-7.584263996034166e-13 * _t336 + 1.605848950955874e-10) * _t336 - 2.5052105961377e-08) * _t336 + 2.7557319218542833e-06) * _t336 - 0.0001984126984126402) * _t336 + 0.008333333333333331) * _t336 - 0.16666666666666666))
-                        _t374 = ((_t366 if _t335 < 0.5 else _t351) if _t335 < 1.5 else -_t366)
+                if _t352:
+                    _t293 = _t290 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0
+                    _t301 = _t290 - _t293 * 1.5707963267341256 - _t293 * 6.077100506303966e-11 - _t293 * 2.0222662487111665e-21 - _t293 * 8.4784276603689e-32
+                    _t302 = _t293 * 0.25
+                    _t304 = _t302 + 6755399441055744.0 - 6755399441055744.0
+                    _t309 = _t293 - (_t304 - 1.0 if _t304 > _t302 else _t304) * 4.0
+                    _t310 = _t301 * _t301
+                    _t325 = 1.0 - _t310 * 0.5 + _t310 * _t310 * (((((-1.1379086634729478e-11 * _t310 + 2.0876096058995368e-09) * _t310 - 2.755731702592346e-07) * _t310 + 2.4801587298282115e-05) * _t310 - 0.001388888888888707) * _t310 + 0.041666666666666664)
+                    _t343 = _t309 < 2.5
+                    _t348 = None
+                    if _t343:
+                        _t340 = _t301 + _t301 * (_t310 * ((((((-7.584263996034166e-13 * _t310 + 1.605848950955874e-10) * _t310 - 2.5052105961377e-08) * _t310 + 2.7557319218542833e-06) * _t310 - 0.0001984126984126402) * _t310 + 0.008333333333333331) * _t310 - 0.16666666666666666))
+                        _t348 = ((_t340 if _t309 < 0.5 else _t325) if _t309 < 1.5 else -_t340)
                     else:
-                        _t374 = -_t351
-                    zsh1 = _t374
+                        _t348 = -_t325
+                    zsh1 = _t348
                 else:
-                    _t376 = 8.98846567431158e+307 * 8.98846567431158e+307
-                    zsh1 = _t376 - _t376
+                    _t350 = 8.98846567431158e+307 * 8.98846567431158e+307
+                    zsh1 = _t350 - _t350
                 zg1 = zsh1 * zsh1 * (4.0 * zem1 + 4.0)  # 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta))
                 zb1 = zg1 - 2.0 * zem1  # q coefficient of the pair: 2*(1 - m*cos(theta)) > 0
                 zc1 = zem1 * zem1 + zg1  # constant of the pair: |m*exp(i theta) - 1|^2 > 0
@@ -465,16 +550,16 @@ def step(st, p, inp, out):
             Theta_next = (_div(p.T2, tmp6) if p.T2 < p.Theta_max * tmp6 else (p.Theta_max if p.T2 > tmp5 else 1.0))  # Theta(t_k+1), eq. (41), capped at Theta_max
             delta = (0.0 if tick == 0 else s - s_pred)  # prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample)
             tmp7 = Ts * p.k4
-            _t435 = delta > tmp7
+            _t409 = delta > tmp7
             delta_in = None  # the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess is cancelled
-            if _t435:
+            if _t409:
                 delta_in = tmp7
             else:
                 delta_in = (-tmp7 if delta < -tmp7 else delta)
             tmp8 = delta_in + s
-            _t443 = _div(inv_Ts * tmp8, p.k4)
-            _t447 = (_t443 if _t443 < 1.0 else (1.0 if 1.0 == 1.0 else _t443))
-            sigma_s = (_t447 if -1.0 < _t447 else (-1.0 if -1.0 == -1.0 else _t447))  # implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato)
+            _t417 = _div(inv_Ts * tmp8, p.k4)
+            _t421 = (_t417 if _t417 < 1.0 or _t417 != _t417 else 1.0)
+            sigma_s = (_t421 if -1.0 < _t421 or _t421 != _t421 else -1.0)  # implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato)
             s_next = _div(tmp8 - sigma_s * tmp7, Theta * Ts * p.k3 + 1.0)  # s at t_k+1 with the emulated d~: backward Euler of the reaching law
             s_target = s_next - delta  # s to aim at: the backward-Euler value less the d~ the prediction misses
             e1_free = Phi[0][0] * y + Phi[0][1] * v + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp4 - xd  # error at t_k+1 predicted with u = 0 (ZOH)
@@ -493,16 +578,16 @@ def step(st, p, inp, out):
             else:
                 xt1 = y - xh1  # innovation y - xh1 of the a-priori estimate
                 c_sign = Gam[2][2] * inv_Ack1_3 * p.zeta3  # D_13*zeta3: width of the projection of the sign term
-                _t512 = _div(xt1, c_sign)
-                _t516 = (_t512 if _t512 < 1.0 else (1.0 if 1.0 == 1.0 else _t512))
-                sigma_obs = (_t516 if -1.0 < _t516 else (-1.0 if -1.0 == -1.0 else _t516))  # implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato)
-                _t522 = math.fabs(xt1) - c_sign
-                r_cubic = (_t522 if 0.0 < _t522 else (0.0 if 0.0 == 0.0 else _t522))  # |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0)
-                _t527 = _pow(r_cubic, 0.3333333333333333)
-                _t529 = _div(inv_Gam_12 * r_cubic, p.zeta2)
-                _t532 = _sqrt(_div(inv_Gam_11 * r_cubic, p.zeta1))
-                _t536 = (_t532 if _t532 < _t529 else (_t529 if _t529 == _t529 else _t532))
-                q0 = (_t536 if _t536 < _t527 else (_t527 if _t527 == _t527 else _t536))  # Newton start: the smallest one-term bound, within 3x above the root
+                _t486 = _div(xt1, c_sign)
+                _t490 = (_t486 if _t486 < 1.0 or _t486 != _t486 else 1.0)
+                sigma_obs = (_t490 if -1.0 < _t490 or _t490 != _t490 else -1.0)  # implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato)
+                _t496 = math.fabs(xt1) - c_sign
+                r_cubic = (_t496 if 0.0 < _t496 or _t496 != _t496 else 0.0)  # |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0)
+                _t501 = _pow(r_cubic, 0.3333333333333333)
+                _t503 = _div(inv_Gam_12 * r_cubic, p.zeta2)
+                _t506 = _sqrt(_div(inv_Gam_11 * r_cubic, p.zeta1))
+                _t510 = (_t506 if _t506 < _t503 or _t506 != _t506 else _t503)
+                q0 = (_t510 if _t510 < _t501 or _t510 != _t510 else _t501)  # Newton start: the smallest one-term bound, within 3x above the root
                 tmp10 = q0 * q0
                 tmp11 = Gam[0][1] * p.zeta2
                 tmp12 = Gam[0][0] * p.zeta1

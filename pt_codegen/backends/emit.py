@@ -17,7 +17,7 @@ from pt_codegen.backends import python as py_backend
 from pt_codegen.backends.c import CConfig
 from pt_codegen.backends.outdir import MARK, MARK_KEY, write_generated
 from pt_codegen.design.design import Design, check_description, check_prefix, preset_names
-from pt_codegen.lowering import lower_check, lower_program
+from pt_codegen.lowering import lower_check, lower_program, lower_recheck
 from pt_codegen.lowering.discretize import build_step
 from pt_codegen.lowering.elementary.expand import expand_call as elementary_expand
 from pt_codegen.lowering.elementary.expand import header_note
@@ -77,6 +77,7 @@ def context(prog: StepProgram, design: Design) -> dict:
         "nan_outputs": ", ".join(n for n, e in safe_outputs(prog).items() if e is sp.nan) or "none",
         "param_ranges": ";\n *   ".join(sp.sstr(r) for r in prog.param_rules) or "none",
         "init_only_text": _init_only_text(prog),
+        "seen_fields": bool(prog.seen_fields),
     }
 
 
@@ -140,9 +141,9 @@ def render(prog: StepProgram, design: Design, cfg: CConfig | None = None,
     if expanded:
         real = "float" if design.precision == "single" else "double"
         ctx["notes"] = [*ctx["notes"], header_note(real, [n for n in ELEMENTARY if n in expanded])]
-    check = lower_check(prog)
-    files = c_backend.render(ctx, init, step, cfg, check)
-    files.update(py_backend.render(ctx, init, step, py_backend.PyConfig(cfg.precision), check))
+    check, recheck = lower_check(prog), lower_recheck(prog)
+    files = c_backend.render(ctx, init, step, cfg, check, recheck)
+    files.update(py_backend.render(ctx, init, step, py_backend.PyConfig(cfg.precision), check, recheck))
     files["manifest.json"] = json.dumps(manifest(prog, design, cfg), indent=2, sort_keys=False) + "\n"
     return files
 

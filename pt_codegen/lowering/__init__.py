@@ -6,7 +6,7 @@ from pt_codegen.lowering.ir import StepProgram
 from pt_codegen.lowering.nodes import Function
 from pt_codegen.lowering.ops import ExpandCall, Lowerer
 from pt_codegen.lowering.sink import lazy_selects
-from pt_codegen.lowering.step import check_list, environment, init_environment, init_list, real_type, whole_step
+from pt_codegen.lowering.step import check_list, environment, init_environment, init_list, real_type, recheck_list, whole_step
 
 
 def lower_program(prog: StepProgram, expand_call: ExpandCall | None = None) -> tuple[Function, Function]:
@@ -21,3 +21,10 @@ def lower_program(prog: StepProgram, expand_call: ExpandCall | None = None) -> t
 def lower_check(prog: StepProgram) -> Function:
     """The ``check_params`` function of ``prog`` as an op list."""
     return Function("check_params", Lowerer(init_environment(prog), real_type(prog)).lower(check_list(prog)))
+
+
+def lower_recheck(prog: StepProgram) -> Function | None:
+    """The step's out-of-line parameter check as an op list, or None (no check cache)."""
+    if not prog.seen_fields:
+        return None
+    return Function("recheck_params", Lowerer(environment(prog), real_type(prog)).lower(recheck_list(prog)))

@@ -17,6 +17,9 @@ import sympy as sp
 
 #: Scalar C types a struct field may have, with the Python type used by the reference.
 C_TYPES = ("double", "float", "int32_t", "uint32_t", "uint64_t")
+#: The state field holding the verdict of the step's last parameter check (1: passed); see
+#: pt_codegen.lowering.paramcheck.seen_fields.
+SEEN_OK = "seen_ok"
 
 C_KEYWORDS = _C_KEYWORDS = frozenset(
     """auto break case char const continue default do double else enum extern float for goto if
@@ -218,6 +221,10 @@ class StepProgram:
     #: The subset of ``param_rules`` the step checks every sample: those over the parameters
     #: the step reads (not the initial estimate, which only init reads).
     step_param_rules: tuple = ()
+    #: The step's parameter check cache (pt_codegen.lowering.paramcheck.seen_fields): parameter
+    #: name -> the state field holding its last checked value, and ``seen_ok`` -> the verdict's
+    #: field.  These fields are in ``cache_fields`` too.
+    seen_fields: dict[str, str] = field(default_factory=dict)
 
     def symbol(self, name: str) -> sp.Symbol:
         return sp.Symbol(name, real=True)

@@ -22,6 +22,9 @@ from typing import Iterator, Union
 import sympy as sp
 
 REAL_TYPES = ("double", "float")
+#: The call of the step's out-of-line parameter check (a static function of the generated file,
+#: called with the state and the parameters: ``recheck_params(st, p)``).
+RECHECK = "recheck_params"
 INT_TYPES = ("int32_t", "uint32_t", "uint64_t", "int")
 #: ``bool`` is a truth value (C ``int``, Python ``bool``); ``status`` the step's return code.
 TYPES = REAL_TYPES + INT_TYPES + ("bool",)

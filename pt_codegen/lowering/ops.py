@@ -24,6 +24,7 @@ from typing import Callable, Sequence
 import sympy as sp
 from sympy.codegen.cfunctions import expm1
 
+from pt_codegen.lowering.nodes import RECHECK
 from pt_codegen.lowering.nodes import (All, Any_, Comment, Const, Declare, If, LDeclare, LIf, Let, Lit, Load, LReturn, LSet,
                     LStore, Op, REAL_TYPES, Return, Set, Status, Store, Var, is_bool_expr)
 
@@ -35,6 +36,23 @@ class IsFinite(sp.Function):
 
     is_Boolean = True
     nargs = 1
+
+
+class SameBits(sp.Function):
+    """a and b have the same bits (the parameter check cache's key: +0 and -0 differ, a NaN
+    equals itself bit for bit).  A truth value; printed as a memcmp of the two values (C) and a
+    comparison of their packed bytes (Python)."""
+
+    is_Boolean = True
+    nargs = 2
+
+
+class RecheckParams(sp.Function):
+    """The step's parameter check run out of line (:func:`pt_codegen.lowering.step.recheck_list`):
+    stores p's values and the verdict in the state's check cache, returns the verdict."""
+
+    is_Boolean = True
+    nargs = 0
 
 
 _REL = {"<": "lt", "<=": "le", ">": "gt", ">=": "ge", "==": "eq", "!=": "ne"}
@@ -244,6 +262,10 @@ class Lowerer:
         real = self.real
         if isinstance(e, IsFinite):
             return self.emit("call", (self._operand(e.args[0], real),), "bool", "isfinite")
+        if isinstance(e, SameBits):
+            return self.emit("call", tuple(self._operand(a, real) for a in e.args), "bool", "same_bits")
+        if isinstance(e, RecheckParams):
+            return self.emit("call", (), "bool", RECHECK)
         for cls, fn in _CALLS.items():
             if isinstance(e, cls):
                 return self._call(fn, tuple(self._operand(a, real) for a in e.args), real)

@@ -12,7 +12,8 @@ lo/hi, every number's magnitude in [1e-30, 1e30] or 0) and the same relations be
   own range (one interval, two comparisons).
 
 init and check_params check every rule; the step checks those over the parameters it reads
-(:func:`step_rules`: not the initial estimate, which only init reads).
+(:func:`step_rules`: not the initial estimate, which only init reads), and only when p differs
+bit for bit from the values its last check saw (:func:`seen_fields`, a cache in the state).
 
 :func:`rules` returns each as (key, SymPy relation over the parameter symbols); the lowering
 (:mod:`pt_codegen.lowering.step`) turns them into statements of the step list, so the C and the
@@ -24,6 +25,7 @@ import sympy as sp
 
 from pt_codegen.design.design import TICK_MAX, specs_for
 from pt_codegen.design.spec import MAGNITUDE_MIN, ParamSpec
+from pt_codegen.lowering.ir import SEEN_OK, Field
 
 #: Prescribed times: at least one sample, at most the counter's reach.
 PRESCRIBED_TIMES = ("T1", "T2")
@@ -79,6 +81,20 @@ def step_rules(rules_: list[sp.Basic], init_only: set[sp.Symbol]) -> tuple[sp.Ba
     about ``init_only`` parameters (the initial estimate, read by init alone) is left to init
     and check_params: the step computes nothing from it."""
     return tuple(r for r in rules_ if not (r.free_symbols and r.free_symbols <= init_only))
+
+
+def seen_fields(params: list[Field], rules_: tuple) -> dict[str, Field]:
+    """The step's check cache: for every parameter ``rules_`` read, a state field holding its
+    value as the last check saw it, and :data:`SEEN_OK` the verdict.  The step runs the check
+    again only when some member of p differs from that copy bit for bit: every rule is a
+    function of the bits it reads, so the cached verdict is the check's own, and a member
+    written directly is still caught on the next sample."""
+    read = {s.name for r in rules_ for s in r.free_symbols}
+    out = {f.name: Field(f"seen_{f.name}", unit=f.unit, doc=f"{f.name} as the last parameter check saw it (NaN: none yet)")
+           for f in params if f.name in read}
+    if out:
+        out[SEEN_OK] = Field(SEEN_OK, "uint32_t", unit="-", doc="1 if those values passed the step's parameter check, else 0")
+    return out
 
 
 def holds(rule: sp.Basic, values: dict[str, float]) -> bool:

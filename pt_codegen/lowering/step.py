@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import sympy as sp
 
-from pt_codegen.lowering.ir import Assignment, Branch, StepProgram, before_horizon
+from pt_codegen.lowering.ir import SEEN_OK, Assignment, Branch, StepProgram, before_horizon
 from pt_codegen.lowering.nodes import All, Any_, Comment, Const, Declare, If, Let, Lit, Load, Return, Set, Status, Store, is_bool_expr
-from pt_codegen.lowering.ops import IsFinite
+from pt_codegen.lowering.ops import IsFinite, RecheckParams, SameBits
 
 STATUS = {"OK": 0, "BAD_INPUT": 1, "BAD_RESULT": 2, "BAD_PARAMS": 3}
 PARAMS_OK = "params_ok"
@@ -122,6 +122,39 @@ def params_check(prog: StepProgram, step: bool = False) -> All:
     return All(tuple(rules)) if rules else All((sp.true,))
 
 
+PARAMS_WHAT = "every parameter the step reads within its range (pt_codegen.lowering.paramcheck)"
+
+
+def _seen(prog: StepProgram) -> dict[str, str]:
+    return {k: v for k, v in prog.seen_fields.items() if k != SEEN_OK}
+
+
+def params_verdict(prog: StepProgram) -> list:
+    """``params_ok`` of the step.  With a check cache (``prog.seen_fields``) the rules run
+    (out of line: :func:`recheck_list`) only when p differs bit for bit from the values they
+    last saw; otherwise the verdict stored then stands."""
+    seen = _seen(prog)
+    if not seen:
+        return [Let(PARAMS_OK, params_check(prog, step=True), "bool", PARAMS_WHAT)]
+    same = All(tuple(SameBits(_sym(k), _sym(v)) for k, v in seen.items()))
+    return [Declare(PARAMS_OK, "bool"),
+            If(same, (Set(PARAMS_OK, sp.Ne(_sym(prog.seen_fields[SEEN_OK]), 0)),),
+               (Set(PARAMS_OK, RecheckParams()),),
+               "p as the last check saw it, bit for bit: that check's verdict stands")]
+
+
+def recheck_list(prog: StepProgram) -> list:
+    """The step list of the out-of-line check: the step's rules over p; p's values and the
+    verdict stored in the check cache (whatever the verdict); returns the verdict."""
+    real = real_type(prog)
+    ok_field = prog.seen_fields[SEEN_OK]
+    return [Let(PARAMS_OK, params_check(prog, step=True), "bool", PARAMS_WHAT),
+            *(Store("st", v, _sym(k), real) for k, v in _seen(prog).items()),
+            If(_sym(PARAMS_OK), (Store("st", ok_field, Lit.of(1, "uint32_t"), "uint32_t"),),
+               (Store("st", ok_field, Lit.of(0, "uint32_t"), "uint32_t"),)),
+            Return(PARAMS_OK)]
+
+
 def result_checks(prog: StepProgram) -> list[sp.Symbol]:
     """The values whose finiteness accepts a sample: the command and every next state (not the
     u_prev copy of the command, nor the gain cache: a pure function of the other values)."""
@@ -156,8 +189,7 @@ def whole_step(prog: StepProgram) -> list:
     hoisted = bool(prog.tick) and bool(body) and isinstance(body[0], Let) and body[0].name == t_name
     if hoisted:  # the time is computed once, for the body and the tick advance
         out.append(body.pop(0))
-    out.append(Let(PARAMS_OK, params_check(prog, step=True), "bool",
-                   "every parameter the step reads within its range (pt_codegen.lowering.paramcheck)"))
+    out += params_verdict(prog)
     out.append(Declare("status", "int", Status("OK")))
     commit = [Store("out", f.name, prog.outputs_map[f.name], real) for f in prog.outputs]
     kinds = {f.name: field_type(prog, f.ctype) for f in prog.state}

@@ -12,7 +12,7 @@ from pathlib import Path
 import casadi
 
 from pt_codegen.backends import render_template
-from pt_codegen.backends.casadi import step_function
+from pt_codegen.backends.casadi import bare_state, step_function
 from pt_codegen.backends.c.build import load_manifest
 from pt_codegen.lowering.discretize import build_step
 from pt_codegen.backends.steppers import PyStepper
@@ -29,7 +29,8 @@ def write_casadi(gen_dir: Path, work: Path, real: str) -> dict:
     cg.add(f)
     cg.generate(str(work) + os.sep)
     return {"nw": int(f.sz_w()), "niw": int(f.sz_iw()), "narg": int(f.sz_arg()), "nres": int(f.sz_res()),
-            "nx": len(prog.state), "no": len(prog.outputs), "outputs": [o.name for o in prog.outputs]}
+            "nx": len(bare_state(prog)), "no": len(prog.outputs), "outputs": [o.name for o in prog.outputs],
+            "state": [s.name for s in bare_state(prog)]}
 
 
 def _arr(vals) -> str:
@@ -41,7 +42,7 @@ def harness_source(gen_dir: Path, ca: dict, n_inputs: int) -> str:
     state and parameters are the reference's (see :func:`harness_text`)."""
     py = PyStepper(gen_dir)
     m = load_manifest(gen_dir)
-    x0 = [float(py.state()[f["name"]]) for f in m["structs"]["state"]["fields"]]
+    x0 = [float(py.state()[name]) for name in ca["state"]]
     p = [float(getattr(py.params, f["name"])) for f in m["structs"]["params"]["fields"]]
     return harness_text(x0, p, ca, n_inputs)
 

@@ -59,7 +59,8 @@ def constant_lines(constants: list[dict], cfg: CConfig) -> list[str]:
     return out
 
 
-def render(ctx: dict, init: Function, step: Function, cfg: CConfig, check: Function | None = None) -> dict[str, str]:
+def render(ctx: dict, init: Function, step: Function, cfg: CConfig, check: Function | None = None,
+           recheck: Function | None = None) -> dict[str, str]:
     """File name -> text of the header and the source; ``ctx`` is the design's shared context."""
     upper = ctx["upper"]
     c = dict(ctx)
@@ -72,6 +73,7 @@ def render(ctx: dict, init: Function, step: Function, cfg: CConfig, check: Funct
         init_lines=CPrinter(cfg.single, upper).lines(init.body),
         step_lines=CPrinter(cfg.single, upper).lines(step.body),
         check_lines=CPrinter(cfg.single, upper).lines(check.body) if check else None,
+        recheck_lines=CPrinter(cfg.single, upper).lines(recheck.body) if recheck else None,
     )
     env = jinja_env(templates_dir())
     name = ctx["name"]

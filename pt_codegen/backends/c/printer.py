@@ -9,7 +9,7 @@ op list's exact bits.
 """
 from __future__ import annotations
 
-from pt_codegen.lowering.nodes import Const, LDeclare, LIf, LReturn, LSet, LStore, Lit, Load, Op, Status, Var
+from pt_codegen.lowering.nodes import RECHECK, Const, LDeclare, LIf, LReturn, LSet, LStore, Lit, Load, Op, Status, Var
 from pt_codegen.backends.printing import PREC, BlockPrinter, wrap_condition
 from pt_codegen.backends.c.literals import float_literal
 
@@ -74,7 +74,8 @@ class CPrinter(BlockPrinter):
             return f"(({c_type(op.ctype)}){self.wrap(args[0], PREC['atom'])})", PREC["atom"]
         if k == "call":
             fn = op.fn + ("f" if self.single and op.fn in _SUFFIXED else "")
-            return f"{fn}({', '.join(self.expr(a)[0] for a in args)})", PREC["atom"]
+            inner = "st, p" if op.fn == RECHECK else ", ".join(self.expr(a)[0] for a in args)
+            return f"{fn}({inner})", PREC["atom"]
         if k == "select":
             c, a, b = (self.expr(x)[0] for x in args)
             return f"(({c}) ? ({a}) : ({b}))", PREC["atom"]

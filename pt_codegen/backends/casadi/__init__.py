@@ -129,18 +129,27 @@ def evaluate_body(body, env: dict) -> dict:
     return env
 
 
+def bare_state(prog: StepProgram) -> list:
+    """The state fields of :func:`step_function`: the step's, without the parameter check's
+    cache (``seen_*``), since the bare step has no parameter check."""
+    seen = set(prog.seen_fields.values())
+    return [f for f in prog.state if f.name not in seen]
+
+
 def step_function(prog: StepProgram, name: str | None = None) -> ca.Function:
     """The discrete step as ``f(state, params, input) -> (outputs, next_state)`` over vectors.
 
-    Vectors follow the manifest's field order; ``tick`` is carried as a real number.  The
-    status logic (non-finite input) is not part of it: it is the arithmetic oracle.
+    Vectors follow the manifest's field order (the state's: :func:`bare_state`); ``tick`` is
+    carried as a real number.  The status logic (parameter checks, non-finite input) is not part
+    of it: it is the arithmetic oracle.
     """
     sym = lambda n: sp.Symbol(n, real=True)  # noqa: E731
-    xs = ca.SX.sym("state", len(prog.state))
+    state = bare_state(prog)
+    xs = ca.SX.sym("state", len(state))
     ps = ca.SX.sym("params", len(prog.params))
     us = ca.SX.sym("input", len(prog.inputs))
     env: dict = {}
-    for vec, fields in ((xs, prog.state), (ps, prog.params), (us, prog.inputs)):
+    for vec, fields in ((xs, state), (ps, prog.params), (us, prog.inputs)):
         for i, f in enumerate(fields):
             env[sym(f.name)] = vec[i]
     for c in prog.constants:
@@ -148,7 +157,7 @@ def step_function(prog: StepProgram, name: str | None = None) -> ca.Function:
     evaluate_body(prog.body, env)
     outs = ca.vertcat(*[env[prog.outputs_map[f.name]] for f in prog.outputs])
     nxt = []
-    for f in prog.state:
+    for f in state:
         if f.name == prog.tick:
             tick = env[sym(prog.tick)]
             if prog.time_horizon is None:

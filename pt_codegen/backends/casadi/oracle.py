@@ -12,7 +12,9 @@ cache, a pure function of the rest) is finite; then the outputs and the next sta
 step's.  Otherwise the status is 3 (bad parameters), 1 (bad input) or 2 (bad result), the
 outputs are the current estimate, the last applied command and NaN for the rest (not computed),
 and the estimate advances by the observer's model alone when that is finite (else it is held);
-the gain cache and the command are kept.  The tick advances while t is before the horizon (or,
+the gain cache and the command are kept.  The parameter check's cache (``seen_*``) holds p and
+``seen_ok`` the verdict, whatever the status (the step stores them when p differs from the copy
+bit for bit; otherwise the copy has p's bits already).  The tick advances while t is before the horizon (or,
 with bad parameters, whatever the horizon) and below UINT32_MAX.
 """
 from __future__ import annotations
@@ -22,7 +24,7 @@ import sys
 import casadi as ca
 import sympy as sp
 
-from pt_codegen.lowering.ir import StepProgram, before_horizon, free_symbols
+from pt_codegen.lowering.ir import SEEN_OK, StepProgram, before_horizon, free_symbols
 from pt_codegen.backends.casadi import ZERO, evaluate_body, to_casadi
 
 FLT_MAX = 3.4028234663852886e38
@@ -85,6 +87,7 @@ def checked_step_function(prog: StepProgram) -> ca.Function:
     results_ok = _all(finite(v, largest) for v in written)
     accepted = ca.logic_and(params_ok, ca.logic_and(inputs_ok, results_ok))
     status = ca.if_else(params_ok, ca.if_else(inputs_ok, ca.if_else(results_ok, 0, 2), 1), 3)
+    seen = {f: (ca.if_else(params_ok, 1, 0) if k == SEEN_OK else base[_sym(k)]) for k, f in prog.seen_fields.items()}
     state_names = {f.name for f in prog.state}
     outs = []
     for f in prog.outputs:
@@ -109,6 +112,9 @@ def checked_step_function(prog: StepProgram) -> ca.Function:
                 before = to_casadi(before_horizon(prog.time_of_tick(), prog.time_horizon), base)
                 go = ca.logic_and(ca.logic_or(ca.logic_not(params_ok), before), old < UINT32_MAX)
                 nxt.append(ca.if_else(go, old + 1, old))
+            continue
+        if f.name in seen:  # the check cache: p as the step saw it, and the verdict
+            nxt.append(seen[f.name])
             continue
         rejected = ca.if_else(pred_ok, predicted[f.name], old) if f.name in predicted else old
         nxt.append(ca.if_else(accepted, env[prog.next_state[f.name]], rejected))

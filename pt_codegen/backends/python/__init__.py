@@ -52,7 +52,8 @@ def constant_lines(constants: list[dict], cfg: PyConfig) -> list[str]:
     return out
 
 
-def render(ctx: dict, init: Function, step: Function, cfg: PyConfig, check: Function | None = None) -> dict[str, str]:
+def render(ctx: dict, init: Function, step: Function, cfg: PyConfig, check: Function | None = None,
+           recheck: Function | None = None) -> dict[str, str]:
     """File name -> text of the Python reference."""
     c = dict(ctx)
     c.update(
@@ -62,5 +63,6 @@ def render(ctx: dict, init: Function, step: Function, cfg: PyConfig, check: Func
         init_lines=PyPrinter(cfg.single).lines(init.body),
         step_lines=PyPrinter(cfg.single).lines(step.body),
         check_lines=PyPrinter(cfg.single).lines(check.body) if check else None,
+        recheck_lines=PyPrinter(cfg.single).lines(recheck.body) if recheck else None,
     )
     return {f"{ctx['name']}_ref.py": jinja_env(templates_dir()).get_template("ref.py.j2").render(c)}

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 
-from pt_codegen.lowering.nodes import Const, LDeclare, LIf, LReturn, LSet, LStore, Lit, Load, Op, Status, Var, to_float32
+from pt_codegen.lowering.nodes import RECHECK, Const, LDeclare, LIf, LReturn, LSet, LStore, Lit, Load, Op, Status, Var, to_float32
 from pt_codegen.backends.printing import PREC, BlockPrinter, wrap_condition
 
 #: Unsigned C types and the mask that reduces a Python int to their range.
@@ -20,9 +20,10 @@ _SYM = {"add": "+", "sub": "-", "mul": "*", "lt": "<", "le": "<=", "gt": ">", "g
         "ne": "!=", "and": "and", "or": "or"}
 _CALLS_DOUBLE = {"tanh": "math.tanh", "exp": "_exp", "expm1": "_expm1", "cos": "_cos", "sin": "_sin", "log": "_log", "sqrt": "_sqrt",
                  "atan": "math.atan", "fabs": "math.fabs", "pow": "_pow", "fmin": "_fmin", "fmax": "_fmax",
-                 "isfinite": "math.isfinite"}
+                 "isfinite": "math.isfinite", "same_bits": "_same_bits", "recheck_params": "_recheck_params"}
 _CALLS_SINGLE = {"tanh": "_tanhf", "exp": "_expf", "expm1": "_expm1f", "cos": "_cosf", "sin": "_sinf", "log": "_logf", "sqrt": "_sqrtf",
-                 "atan": "_atanf", "fabs": "math.fabs", "fmin": "_fmin", "fmax": "_fmax", "isfinite": "math.isfinite"}
+                 "atan": "_atanf", "fabs": "math.fabs", "fmin": "_fmin", "fmax": "_fmax", "isfinite": "math.isfinite",
+                 "same_bits": "_same_bits", "recheck_params": "_recheck_params"}
 _STRUCT = {"st": "st.", "p": "p.", "in": "inp.", "out": "out."}
 _REAL = ("double", "float")
 
@@ -106,7 +107,8 @@ class PyPrinter(BlockPrinter):
         if k == "call":
             if op.fn not in self.calls:
                 raise ValueError(f"no Python form of the call {op.fn!r} in {'single' if self.single else 'double'} precision")
-            return f"{self.calls[op.fn]}({', '.join(self.expr(a)[0] for a in args)})", PREC["atom"]
+            inner = "st, p" if op.fn == RECHECK else ", ".join(self.expr(a)[0] for a in args)
+            return f"{self.calls[op.fn]}({inner})", PREC["atom"]
         if k == "select":
             c, a, b = (self.expr(x)[0] for x in args)
             return f"({a} if {c} else {b})", PREC["atom"]
