@@ -9,6 +9,7 @@
 
 #include <math.h>
 #include <stdint.h>
+#include <string.h>
 
 #if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
 #error "pteso_ptsmc_exp.c needs IEEE arithmetic: its isfinite() checks reject bad input; do not build it with -ffast-math or -ffinite-math-only"
@@ -63,20 +64,19 @@ int pteso_ptsmc_exp_check_params(const pteso_ptsmc_exp_params *p)
 {
     int status = PTESO_PTSMC_EXP_BAD_PARAMS;
     if (p->rho0 >= 1e-30 && p->rho0 <= 1e+30 && (p->mu1 >= 1e-30 && p->mu1 < 1.0)
-        && (p->T1 >= 1e-30 && p->T1 <= 1e+30)
+        && (p->T1 >= 0.0001 && p->T1 <= 429496.7295)
         && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30))
         && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30))
         && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30))
         && (p->c1 >= 1e-30 && p->c1 <= 1e+30) && (p->c2 >= 1e-30 && p->c2 <= 1e+30)
         && (p->k0 >= 1e-30 && p->k0 <= 1e+30) && (p->k1 >= 1e-30 && p->k1 <= 1e+30)
         && (p->k2 >= 1e-30 && p->k2 <= 1e+30) && (p->mu2 >= 1e-30 && p->mu2 < 1.0)
-        && (p->T2 >= 1e-30 && p->T2 <= 1e+30)
+        && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)
         && (p->u_min >= -1e+30 && p->u_min <= 1e+30 && (p->u_min == 0.0 || fabs(p->u_min) >= 1e-30))
         && (p->u_max >= -1e+30 && p->u_max <= 1e+30 && (p->u_max == 0.0 || fabs(p->u_max) >= 1e-30))
         && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30)
         && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30)
-        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->u_min < p->u_max && p->T1 < p->T2
-        && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)) { /* every parameter within its range */
+        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->u_min < p->u_max && p->T1 < p->T2) { /* every parameter within its range */
         status = PTESO_PTSMC_EXP_OK;
     }
     return status;
@@ -95,29 +95,45 @@ int pteso_ptsmc_exp_init(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
 {
     int status = PTESO_PTSMC_EXP_OK;
     if (p->rho0 >= 1e-30 && p->rho0 <= 1e+30 && (p->mu1 >= 1e-30 && p->mu1 < 1.0)
-        && (p->T1 >= 1e-30 && p->T1 <= 1e+30)
+        && (p->T1 >= 0.0001 && p->T1 <= 429496.7295)
         && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30))
         && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30))
         && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30))
         && (p->c1 >= 1e-30 && p->c1 <= 1e+30) && (p->c2 >= 1e-30 && p->c2 <= 1e+30)
         && (p->k0 >= 1e-30 && p->k0 <= 1e+30) && (p->k1 >= 1e-30 && p->k1 <= 1e+30)
         && (p->k2 >= 1e-30 && p->k2 <= 1e+30) && (p->mu2 >= 1e-30 && p->mu2 < 1.0)
-        && (p->T2 >= 1e-30 && p->T2 <= 1e+30)
+        && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)
         && (p->u_min >= -1e+30 && p->u_min <= 1e+30 && (p->u_min == 0.0 || fabs(p->u_min) >= 1e-30))
         && (p->u_max >= -1e+30 && p->u_max <= 1e+30 && (p->u_max == 0.0 || fabs(p->u_max) >= 1e-30))
         && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30)
         && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30)
-        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->u_min < p->u_max && p->T1 < p->T2
-        && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)) { /* parameters out of range: start from the design's own values */
+        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->u_min < p->u_max && p->T1 < p->T2) { /* parameters out of range: start from the design's own values */
         st->xh1 = p->xh1_0;
         st->xh2 = p->xh2_0;
         st->xh3 = p->dhat_0;
-        st->u_prev = fmin(p->u_max, fmax(0.0, p->u_min));
+        const double _t104 = ((0.0 < p->u_min || p->u_min != p->u_min) ? (p->u_min) : (0.0));
+        st->u_prev = ((_t104 < p->u_max || _t104 != _t104) ? (_t104) : (p->u_max));
         st->gain_rho = 0.0;
         st->gain_L1 = 0.0;
         st->gain_L2 = 0.0;
         st->gain_L3 = 0.0;
         st->s_pred = 0.0;
+        st->seen_rho0 = NAN;
+        st->seen_mu1 = NAN;
+        st->seen_T1 = NAN;
+        st->seen_c1 = NAN;
+        st->seen_c2 = NAN;
+        st->seen_k0 = NAN;
+        st->seen_k1 = NAN;
+        st->seen_k2 = NAN;
+        st->seen_mu2 = NAN;
+        st->seen_T2 = NAN;
+        st->seen_u_min = NAN;
+        st->seen_u_max = NAN;
+        st->seen_y_abs_max = NAN;
+        st->seen_v_abs_max = NAN;
+        st->seen_a_abs_max = NAN;
+        st->seen_ok = 0u;
     } else {
         st->xh1 = 0.0;
         st->xh2 = 0.0;
@@ -128,10 +144,67 @@ int pteso_ptsmc_exp_init(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
         st->gain_L2 = 0.0;
         st->gain_L3 = 0.0;
         st->s_pred = 0.0;
+        st->seen_rho0 = NAN;
+        st->seen_mu1 = NAN;
+        st->seen_T1 = NAN;
+        st->seen_c1 = NAN;
+        st->seen_c2 = NAN;
+        st->seen_k0 = NAN;
+        st->seen_k1 = NAN;
+        st->seen_k2 = NAN;
+        st->seen_mu2 = NAN;
+        st->seen_T2 = NAN;
+        st->seen_u_min = NAN;
+        st->seen_u_max = NAN;
+        st->seen_y_abs_max = NAN;
+        st->seen_v_abs_max = NAN;
+        st->seen_a_abs_max = NAN;
+        st->seen_ok = 0u;
         status = PTESO_PTSMC_EXP_BAD_PARAMS;
     }
     st->tick = 0u;
     return status;
+}
+
+/* a and b have the same bits (the key of the parameter check cache): +0 and -0 differ, a NaN is itself. */
+static int same_bits(const double a, const double b)
+{
+    return memcmp(&a, &b, sizeof a) == 0;
+}
+
+#if defined(__GNUC__)
+#define PTESO_PTSMC_EXP_NOINLINE __attribute__((noinline))
+#else
+#define PTESO_PTSMC_EXP_NOINLINE
+#endif
+
+/* The step's parameter check, run only when p differs bit for bit from the values it last saw
+ * (st->seen_*): stores them and the verdict (st->seen_ok), returns the verdict.  Out of line on
+ * purpose: inlined into the step, gcc loads every member of p on every sample. */
+PTESO_PTSMC_EXP_NOINLINE static int recheck_params(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params *p)
+{
+    const int params_ok = p->rho0 >= 1e-30 && p->rho0 <= 1e+30 && (p->mu1 >= 1e-30 && p->mu1 < 1.0) && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->c1 >= 1e-30 && p->c1 <= 1e+30) && (p->c2 >= 1e-30 && p->c2 <= 1e+30) && (p->k0 >= 1e-30 && p->k0 <= 1e+30) && (p->k1 >= 1e-30 && p->k1 <= 1e+30) && (p->k2 >= 1e-30 && p->k2 <= 1e+30) && (p->mu2 >= 1e-30 && p->mu2 < 1.0) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295) && (p->u_min >= -1e+30 && p->u_min <= 1e+30 && (p->u_min == 0.0 || fabs(p->u_min) >= 1e-30)) && (p->u_max >= -1e+30 && p->u_max <= 1e+30 && (p->u_max == 0.0 || fabs(p->u_max) >= 1e-30)) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->u_min < p->u_max && p->T1 < p->T2; /* every parameter the step reads within its range (pt_codegen.lowering.paramcheck) */
+    st->seen_rho0 = p->rho0;
+    st->seen_mu1 = p->mu1;
+    st->seen_T1 = p->T1;
+    st->seen_c1 = p->c1;
+    st->seen_c2 = p->c2;
+    st->seen_k0 = p->k0;
+    st->seen_k1 = p->k1;
+    st->seen_k2 = p->k2;
+    st->seen_mu2 = p->mu2;
+    st->seen_T2 = p->T2;
+    st->seen_u_min = p->u_min;
+    st->seen_u_max = p->u_max;
+    st->seen_y_abs_max = p->y_abs_max;
+    st->seen_v_abs_max = p->v_abs_max;
+    st->seen_a_abs_max = p->a_abs_max;
+    if (params_ok) {
+        st->seen_ok = 1u;
+    } else {
+        st->seen_ok = 0u;
+    }
+    return params_ok;
 }
 
 int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params *p, const pteso_ptsmc_exp_input *in, pteso_ptsmc_exp_output *out)
@@ -149,13 +222,23 @@ int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
     const uint32_t tick = st->tick;
     const double s_pred = st->s_pred;
     const double t = Ts * ((double)tick); /* time t_k = k*Ts (the counter k stops at max(T1, T2)) */
-    const int params_ok = p->rho0 >= 1e-30 && p->rho0 <= 1e+30 && (p->mu1 >= 1e-30 && p->mu1 < 1.0) && (p->T1 >= 1e-30 && p->T1 <= 1e+30) && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30)) && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30)) && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30)) && (p->c1 >= 1e-30 && p->c1 <= 1e+30) && (p->c2 >= 1e-30 && p->c2 <= 1e+30) && (p->k0 >= 1e-30 && p->k0 <= 1e+30) && (p->k1 >= 1e-30 && p->k1 <= 1e+30) && (p->k2 >= 1e-30 && p->k2 <= 1e+30) && (p->mu2 >= 1e-30 && p->mu2 < 1.0) && (p->T2 >= 1e-30 && p->T2 <= 1e+30) && (p->u_min >= -1e+30 && p->u_min <= 1e+30 && (p->u_min == 0.0 || fabs(p->u_min) >= 1e-30)) && (p->u_max >= -1e+30 && p->u_max <= 1e+30 && (p->u_max == 0.0 || fabs(p->u_max) >= 1e-30)) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->u_min < p->u_max && p->T1 < p->T2 && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295); /* every parameter within its range (pt_codegen.lowering.paramcheck) */
+    int params_ok;
+    if (same_bits(p->rho0, st->seen_rho0) && same_bits(p->mu1, st->seen_mu1)
+        && same_bits(p->T1, st->seen_T1) && same_bits(p->c1, st->seen_c1)
+        && same_bits(p->c2, st->seen_c2) && same_bits(p->k0, st->seen_k0)
+        && same_bits(p->k1, st->seen_k1) && same_bits(p->k2, st->seen_k2)
+        && same_bits(p->mu2, st->seen_mu2) && same_bits(p->T2, st->seen_T2)
+        && same_bits(p->u_min, st->seen_u_min) && same_bits(p->u_max, st->seen_u_max)
+        && same_bits(p->y_abs_max, st->seen_y_abs_max) && same_bits(p->v_abs_max, st->seen_v_abs_max)
+        && same_bits(p->a_abs_max, st->seen_a_abs_max)) { /* p as the last check saw it, bit for bit: that check's verdict stands */
+        params_ok = st->seen_ok != 0u;
+    } else {
+        params_ok = recheck_params(st, p);
+    }
     int status = PTESO_PTSMC_EXP_OK;
     if (params_ok) { /* parameters out of range: nothing is computed from them */
-        if (isfinite(y) && fabs(y) <= p->y_abs_max
-            && isfinite(xd) && fabs(xd) <= p->y_abs_max
-            && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max
-            && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+        if (fabs(y) <= p->y_abs_max && fabs(xd) <= p->y_abs_max && fabs(xd_dot) <= p->v_abs_max
+            && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
             const double Gamma1 = ((p->T1 > t) ? (1.0 / (p->T1 + p->mu1 - t)) : (1.0 / p->mu1)); /* Gamma_1(t), Definition 2, eq. (4) with T1, mu1 */
             const double rho = Gamma1 * p->rho0; /* rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2) */
             double L1, L2, L3;
@@ -164,170 +247,170 @@ int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
                 L2 = st->gain_L2;
                 L3 = st->gain_L3;
             } else {
-                const double _t138 = rho * root_r1;
-                const double _t141 = _t138 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                const double _t145 = _t138 - _t141 * 0.6931471805598903 - _t141 * 5.497923018708371e-14;
-                const double _t168 = _t145 + _t145 * _t145 * ((((((((((2.0915442297780116e-09 * _t145 + 2.5106274733573296e-08) * _t145 + 2.75572718102198e-07) * _t145 + 2.755725283351691e-06) * _t145 + 2.4801587327007187e-05) * _t145 + 0.00019841269876864356) * _t145 + 0.0013888888888883327) * _t145 + 0.008333333333325544) * _t145 + 0.04166666666666667) * _t145 + 0.1666666666666667) * _t145 + 0.5);
-                const int _t255 = _t141 == 0.0;
-                double _t256;
-                if (_t255) {
-                    _t256 = _t168;
+                const double _t53 = rho * root_r1;
+                const double _t56 = _t53 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t60 = _t53 - _t56 * 0.6931471805598903 - _t56 * 5.497923018708371e-14;
+                const double _t83 = _t60 + _t60 * _t60 * ((((((((((2.0915442297780116e-09 * _t60 + 2.5106274733573296e-08) * _t60 + 2.75572718102198e-07) * _t60 + 2.755725283351691e-06) * _t60 + 2.4801587327007187e-05) * _t60 + 0.00019841269876864356) * _t60 + 0.0013888888888883327) * _t60 + 0.008333333333325544) * _t60 + 0.04166666666666667) * _t60 + 0.1666666666666667) * _t60 + 0.5);
+                const int _t169 = _t56 == 0.0;
+                double _t170;
+                if (_t169) {
+                    _t170 = _t83;
                 } else {
-                    const int _t246 = _t141 == 1.0;
-                    double _t254;
-                    if (_t246) {
-                        _t254 = _t168 * 2.0 + 1.0;
+                    const int _t160 = _t56 == 1.0;
+                    double _t168;
+                    if (_t160) {
+                        _t168 = _t83 * 2.0 + 1.0;
                     } else {
-                        const int _t249 = _t141 == -1.0;
-                        double _t253;
-                        if (_t249) {
-                            _t253 = _t168 * 0.5 - 0.5;
+                        const int _t163 = _t56 == -1.0;
+                        double _t167;
+                        if (_t163) {
+                            _t167 = _t83 * 0.5 - 0.5;
                         } else {
-                            const int _t243 = _t138 > 709.782712893384;
-                            double _t245;
-                            if (_t243) {
-                                _t245 = 8.98846567431158e+307 * 8.98846567431158e+307;
+                            const int _t157 = _t53 > 709.782712893384;
+                            double _t159;
+                            if (_t157) {
+                                _t159 = 8.98846567431158e+307 * 8.98846567431158e+307;
                             } else {
-                                const int _t241 = _t138 < -745.1332191019412;
-                                double _t242;
-                                if (_t241) {
-                                    _t242 = 0.0;
+                                const int _t155 = _t53 < -745.1332191019412;
+                                double _t156;
+                                if (_t155) {
+                                    _t156 = 0.0;
                                 } else {
-                                    const int _t170 = _t141 > 1023.0;
-                                    const int _t171 = _t141 < -512.0;
-                                    const double _t177 = ((_t170) ? (_t141 - 1.0) : (((_t171) ? (_t141 + 512.0) : (_t141))));
-                                    const int _t178 = _t177 < 0.0;
-                                    const double _t180 = ((_t178) ? (-_t177) : (_t177));
-                                    const int _t181 = _t180 >= 512.0;
-                                    const double _t184 = ((_t181) ? (1.0 * ((_t178) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-                                    const double _t186 = ((_t181) ? (_t180 - 512.0) : (_t180));
-                                    const int _t187 = _t186 >= 256.0;
-                                    const double _t190 = ((_t187) ? (_t184 * ((_t178) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t184));
-                                    const double _t192 = ((_t187) ? (_t186 - 256.0) : (_t186));
-                                    const int _t193 = _t192 >= 128.0;
-                                    const double _t196 = ((_t193) ? (_t190 * ((_t178) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t190));
-                                    const double _t198 = ((_t193) ? (_t192 - 128.0) : (_t192));
-                                    const int _t199 = _t198 >= 64.0;
-                                    const double _t202 = ((_t199) ? (_t196 * ((_t178) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t196));
-                                    const double _t204 = ((_t199) ? (_t198 - 64.0) : (_t198));
-                                    const int _t205 = _t204 >= 32.0;
-                                    const double _t208 = ((_t205) ? (_t202 * ((_t178) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t202));
-                                    const double _t210 = ((_t205) ? (_t204 - 32.0) : (_t204));
-                                    const int _t211 = _t210 >= 16.0;
-                                    const double _t214 = ((_t211) ? (_t208 * ((_t178) ? (1.52587890625e-05) : (65536.0))) : (_t208));
-                                    const double _t216 = ((_t211) ? (_t210 - 16.0) : (_t210));
-                                    const int _t217 = _t216 >= 8.0;
-                                    const double _t220 = ((_t217) ? (_t214 * ((_t178) ? (0.00390625) : (256.0))) : (_t214));
-                                    const double _t222 = ((_t217) ? (_t216 - 8.0) : (_t216));
-                                    const int _t223 = _t222 >= 4.0;
-                                    const double _t226 = ((_t223) ? (_t220 * ((_t178) ? (0.0625) : (16.0))) : (_t220));
-                                    const double _t228 = ((_t223) ? (_t222 - 4.0) : (_t222));
-                                    const int _t229 = _t228 >= 2.0;
-                                    const double _t232 = ((_t229) ? (_t226 * ((_t178) ? (0.25) : (4.0))) : (_t226));
-                                    _t242 = (1.0 + _t168) * ((_t170) ? (2.0) : (((_t171) ? (7.458340731200207e-155) : (1.0)))) * ((((_t229) ? (_t228 - 2.0) : (_t228)) >= 1.0) ? (_t232 * ((_t178) ? (0.5) : (2.0))) : (_t232));
+                                    const int _t85 = _t56 > 1023.0;
+                                    const int _t86 = _t56 < -512.0;
+                                    const double _t92 = ((_t85) ? (_t56 - 1.0) : (((_t86) ? (_t56 + 512.0) : (_t56))));
+                                    const int _t93 = _t92 < 0.0;
+                                    const double _t94 = fabs(_t92);
+                                    const int _t95 = _t94 >= 512.0;
+                                    const double _t98 = ((_t95) ? (1.0 * ((_t93) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+                                    const double _t100 = ((_t95) ? (_t94 - 512.0) : (_t94));
+                                    const int _t101 = _t100 >= 256.0;
+                                    const double _t104 = ((_t101) ? (_t98 * ((_t93) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t98));
+                                    const double _t106 = ((_t101) ? (_t100 - 256.0) : (_t100));
+                                    const int _t107 = _t106 >= 128.0;
+                                    const double _t110 = ((_t107) ? (_t104 * ((_t93) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t104));
+                                    const double _t112 = ((_t107) ? (_t106 - 128.0) : (_t106));
+                                    const int _t113 = _t112 >= 64.0;
+                                    const double _t116 = ((_t113) ? (_t110 * ((_t93) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t110));
+                                    const double _t118 = ((_t113) ? (_t112 - 64.0) : (_t112));
+                                    const int _t119 = _t118 >= 32.0;
+                                    const double _t122 = ((_t119) ? (_t116 * ((_t93) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t116));
+                                    const double _t124 = ((_t119) ? (_t118 - 32.0) : (_t118));
+                                    const int _t125 = _t124 >= 16.0;
+                                    const double _t128 = ((_t125) ? (_t122 * ((_t93) ? (1.52587890625e-05) : (65536.0))) : (_t122));
+                                    const double _t130 = ((_t125) ? (_t124 - 16.0) : (_t124));
+                                    const int _t131 = _t130 >= 8.0;
+                                    const double _t134 = ((_t131) ? (_t128 * ((_t93) ? (0.00390625) : (256.0))) : (_t128));
+                                    const double _t136 = ((_t131) ? (_t130 - 8.0) : (_t130));
+                                    const int _t137 = _t136 >= 4.0;
+                                    const double _t140 = ((_t137) ? (_t134 * ((_t93) ? (0.0625) : (16.0))) : (_t134));
+                                    const double _t142 = ((_t137) ? (_t136 - 4.0) : (_t136));
+                                    const int _t143 = _t142 >= 2.0;
+                                    const double _t146 = ((_t143) ? (_t140 * ((_t93) ? (0.25) : (4.0))) : (_t140));
+                                    _t156 = (1.0 + _t83) * ((_t85) ? (2.0) : (((_t86) ? (7.458340731200207e-155) : (1.0)))) * ((((_t143) ? (_t142 - 2.0) : (_t142)) >= 1.0) ? (_t146 * ((_t93) ? (0.5) : (2.0))) : (_t146));
                                 }
-                                _t245 = _t242;
+                                _t159 = _t156;
                             }
-                            _t253 = _t245 - 1.0;
+                            _t167 = _t159 - 1.0;
                         }
-                        _t254 = _t253;
+                        _t168 = _t167;
                     }
-                    _t256 = _t254;
+                    _t170 = _t168;
                 }
-                const double zq1 = -_t256; /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
-                const double _t258 = rho * root_a1;
-                const double _t261 = _t258 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                const double _t265 = _t258 - _t261 * 0.6931471805598903 - _t261 * 5.497923018708371e-14;
-                const double _t288 = _t265 + _t265 * _t265 * ((((((((((2.0915442297780116e-09 * _t265 + 2.5106274733573296e-08) * _t265 + 2.75572718102198e-07) * _t265 + 2.755725283351691e-06) * _t265 + 2.4801587327007187e-05) * _t265 + 0.00019841269876864356) * _t265 + 0.0013888888888883327) * _t265 + 0.008333333333325544) * _t265 + 0.04166666666666667) * _t265 + 0.1666666666666667) * _t265 + 0.5);
-                const int _t375 = _t261 == 0.0;
+                const double zq1 = -_t170; /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
+                const double _t172 = rho * root_a1;
+                const double _t175 = _t172 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t179 = _t172 - _t175 * 0.6931471805598903 - _t175 * 5.497923018708371e-14;
+                const double _t202 = _t179 + _t179 * _t179 * ((((((((((2.0915442297780116e-09 * _t179 + 2.5106274733573296e-08) * _t179 + 2.75572718102198e-07) * _t179 + 2.755725283351691e-06) * _t179 + 2.4801587327007187e-05) * _t179 + 0.00019841269876864356) * _t179 + 0.0013888888888883327) * _t179 + 0.008333333333325544) * _t179 + 0.04166666666666667) * _t179 + 0.1666666666666667) * _t179 + 0.5);
+                const int _t288 = _t175 == 0.0;
                 double zem1; /* m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta) */
-                if (_t375) {
-                    zem1 = _t288;
+                if (_t288) {
+                    zem1 = _t202;
                 } else {
-                    const int _t366 = _t261 == 1.0;
-                    double _t374;
-                    if (_t366) {
-                        _t374 = _t288 * 2.0 + 1.0;
+                    const int _t279 = _t175 == 1.0;
+                    double _t287;
+                    if (_t279) {
+                        _t287 = _t202 * 2.0 + 1.0;
                     } else {
-                        const int _t369 = _t261 == -1.0;
-                        double _t373;
-                        if (_t369) {
-                            _t373 = _t288 * 0.5 - 0.5;
+                        const int _t282 = _t175 == -1.0;
+                        double _t286;
+                        if (_t282) {
+                            _t286 = _t202 * 0.5 - 0.5;
                         } else {
-                            const int _t363 = _t258 > 709.782712893384;
-                            double _t365;
-                            if (_t363) {
-                                _t365 = 8.98846567431158e+307 * 8.98846567431158e+307;
+                            const int _t276 = _t172 > 709.782712893384;
+                            double _t278;
+                            if (_t276) {
+                                _t278 = 8.98846567431158e+307 * 8.98846567431158e+307;
                             } else {
-                                const int _t361 = _t258 < -745.1332191019412;
-                                double _t362;
-                                if (_t361) {
-                                    _t362 = 0.0;
+                                const int _t274 = _t172 < -745.1332191019412;
+                                double _t275;
+                                if (_t274) {
+                                    _t275 = 0.0;
                                 } else {
-                                    const int _t290 = _t261 > 1023.0;
-                                    const int _t291 = _t261 < -512.0;
-                                    const double _t297 = ((_t290) ? (_t261 - 1.0) : (((_t291) ? (_t261 + 512.0) : (_t261))));
-                                    const int _t298 = _t297 < 0.0;
-                                    const double _t300 = ((_t298) ? (-_t297) : (_t297));
-                                    const int _t301 = _t300 >= 512.0;
-                                    const double _t304 = ((_t301) ? (1.0 * ((_t298) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-                                    const double _t306 = ((_t301) ? (_t300 - 512.0) : (_t300));
-                                    const int _t307 = _t306 >= 256.0;
-                                    const double _t310 = ((_t307) ? (_t304 * ((_t298) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t304));
-                                    const double _t312 = ((_t307) ? (_t306 - 256.0) : (_t306));
-                                    const int _t313 = _t312 >= 128.0;
-                                    const double _t316 = ((_t313) ? (_t310 * ((_t298) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t310));
-                                    const double _t318 = ((_t313) ? (_t312 - 128.0) : (_t312));
-                                    const int _t319 = _t318 >= 64.0;
-                                    const double _t322 = ((_t319) ? (_t316 * ((_t298) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t316));
-                                    const double _t324 = ((_t319) ? (_t318 - 64.0) : (_t318));
-                                    const int _t325 = _t324 >= 32.0;
-                                    const double _t328 = ((_t325) ? (_t322 * ((_t298) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t322));
-                                    const double _t330 = ((_t325) ? (_t324 - 32.0) : (_t324));
-                                    const int _t331 = _t330 >= 16.0;
-                                    const double _t334 = ((_t331) ? (_t328 * ((_t298) ? (1.52587890625e-05) : (65536.0))) : (_t328));
-                                    const double _t336 = ((_t331) ? (_t330 - 16.0) : (_t330));
-                                    const int _t337 = _t336 >= 8.0;
-                                    const double _t340 = ((_t337) ? (_t334 * ((_t298) ? (0.00390625) : (256.0))) : (_t334));
-                                    const double _t342 = ((_t337) ? (_t336 - 8.0) : (_t336));
-                                    const int _t343 = _t342 >= 4.0;
-                                    const double _t346 = ((_t343) ? (_t340 * ((_t298) ? (0.0625) : (16.0))) : (_t340));
-                                    const double _t348 = ((_t343) ? (_t342 - 4.0) : (_t342));
-                                    const int _t349 = _t348 >= 2.0;
-                                    const double _t352 = ((_t349) ? (_t346 * ((_t298) ? (0.25) : (4.0))) : (_t346));
-                                    _t362 = (1.0 + _t288) * ((_t290) ? (2.0) : (((_t291) ? (7.458340731200207e-155) : (1.0)))) * ((((_t349) ? (_t348 - 2.0) : (_t348)) >= 1.0) ? (_t352 * ((_t298) ? (0.5) : (2.0))) : (_t352));
+                                    const int _t204 = _t175 > 1023.0;
+                                    const int _t205 = _t175 < -512.0;
+                                    const double _t211 = ((_t204) ? (_t175 - 1.0) : (((_t205) ? (_t175 + 512.0) : (_t175))));
+                                    const int _t212 = _t211 < 0.0;
+                                    const double _t213 = fabs(_t211);
+                                    const int _t214 = _t213 >= 512.0;
+                                    const double _t217 = ((_t214) ? (1.0 * ((_t212) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+                                    const double _t219 = ((_t214) ? (_t213 - 512.0) : (_t213));
+                                    const int _t220 = _t219 >= 256.0;
+                                    const double _t223 = ((_t220) ? (_t217 * ((_t212) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t217));
+                                    const double _t225 = ((_t220) ? (_t219 - 256.0) : (_t219));
+                                    const int _t226 = _t225 >= 128.0;
+                                    const double _t229 = ((_t226) ? (_t223 * ((_t212) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t223));
+                                    const double _t231 = ((_t226) ? (_t225 - 128.0) : (_t225));
+                                    const int _t232 = _t231 >= 64.0;
+                                    const double _t235 = ((_t232) ? (_t229 * ((_t212) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t229));
+                                    const double _t237 = ((_t232) ? (_t231 - 64.0) : (_t231));
+                                    const int _t238 = _t237 >= 32.0;
+                                    const double _t241 = ((_t238) ? (_t235 * ((_t212) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t235));
+                                    const double _t243 = ((_t238) ? (_t237 - 32.0) : (_t237));
+                                    const int _t244 = _t243 >= 16.0;
+                                    const double _t247 = ((_t244) ? (_t241 * ((_t212) ? (1.52587890625e-05) : (65536.0))) : (_t241));
+                                    const double _t249 = ((_t244) ? (_t243 - 16.0) : (_t243));
+                                    const int _t250 = _t249 >= 8.0;
+                                    const double _t253 = ((_t250) ? (_t247 * ((_t212) ? (0.00390625) : (256.0))) : (_t247));
+                                    const double _t255 = ((_t250) ? (_t249 - 8.0) : (_t249));
+                                    const int _t256 = _t255 >= 4.0;
+                                    const double _t259 = ((_t256) ? (_t253 * ((_t212) ? (0.0625) : (16.0))) : (_t253));
+                                    const double _t261 = ((_t256) ? (_t255 - 4.0) : (_t255));
+                                    const int _t262 = _t261 >= 2.0;
+                                    const double _t265 = ((_t262) ? (_t259 * ((_t212) ? (0.25) : (4.0))) : (_t259));
+                                    _t275 = (1.0 + _t202) * ((_t204) ? (2.0) : (((_t205) ? (7.458340731200207e-155) : (1.0)))) * ((((_t262) ? (_t261 - 2.0) : (_t261)) >= 1.0) ? (_t265 * ((_t212) ? (0.5) : (2.0))) : (_t265));
                                 }
-                                _t365 = _t362;
+                                _t278 = _t275;
                             }
-                            _t373 = _t365 - 1.0;
+                            _t286 = _t278 - 1.0;
                         }
-                        _t374 = _t373;
+                        _t287 = _t286;
                     }
-                    zem1 = _t374;
+                    zem1 = _t287;
                 }
-                const double _t377 = rho * root_h1;
-                const int _t441 = ((_t377 < 0.0) ? (-_t377) : (_t377)) <= 1647097.7568349794;
+                const double _t290 = rho * root_h1;
+                const int _t352 = fabs(_t290) <= 1647097.7568349794;
                 double zsh1; /* sin(theta/2), theta = beta_i*Ts*rho */
-                if (_t441) {
-                    const double _t380 = _t377 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t388 = _t377 - _t380 * 1.5707963267341256 - _t380 * 6.077100506303966e-11 - _t380 * 2.0222662487111665e-21 - _t380 * 8.4784276603689e-32;
-                    const double _t389 = _t380 * 0.25;
-                    const double _t391 = _t389 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t396 = _t380 - ((_t391 > _t389) ? (_t391 - 1.0) : (_t391)) * 4.0;
-                    const double _t397 = _t388 * _t388;
-                    const double _t412 = 1.0 - _t397 * 0.5 + _t397 * _t397 * (((((-1.1379086634729478e-11 * _t397 + 2.0876096058995368e-09) * _t397 - 2.755731702592346e-07) * _t397 + 2.4801587298282115e-05) * _t397 - 0.001388888888888707) * _t397 + 0.041666666666666664);
-                    const int _t430 = _t396 < 2.5;
-                    double _t435;
-                    if (_t430) {
-                        const double _t427 = _t388 + _t388 * (_t397 * ((((((-7.584263996034166e-13 * _t397 + 1.605848950955874e-10) * _t397 - 2.5052105961377e-08) * _t397 + 2.7557319218542833e-06) * _t397 - 0.0001984126984126402) * _t397 + 0.008333333333333331) * _t397 - 0.16666666666666666));
-                        _t435 = ((_t396 < 1.5) ? (((_t396 < 0.5) ? (_t427) : (_t412))) : (-_t427));
+                if (_t352) {
+                    const double _t293 = _t290 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
+                    const double _t301 = _t290 - _t293 * 1.5707963267341256 - _t293 * 6.077100506303966e-11 - _t293 * 2.0222662487111665e-21 - _t293 * 8.4784276603689e-32;
+                    const double _t302 = _t293 * 0.25;
+                    const double _t304 = _t302 + 6755399441055744.0 - 6755399441055744.0;
+                    const double _t309 = _t293 - ((_t304 > _t302) ? (_t304 - 1.0) : (_t304)) * 4.0;
+                    const double _t310 = _t301 * _t301;
+                    const double _t325 = 1.0 - _t310 * 0.5 + _t310 * _t310 * (((((-1.1379086634729478e-11 * _t310 + 2.0876096058995368e-09) * _t310 - 2.755731702592346e-07) * _t310 + 2.4801587298282115e-05) * _t310 - 0.001388888888888707) * _t310 + 0.041666666666666664);
+                    const int _t343 = _t309 < 2.5;
+                    double _t348;
+                    if (_t343) {
+                        const double _t340 = _t301 + _t301 * (_t310 * ((((((-7.584263996034166e-13 * _t310 + 1.605848950955874e-10) * _t310 - 2.5052105961377e-08) * _t310 + 2.7557319218542833e-06) * _t310 - 0.0001984126984126402) * _t310 + 0.008333333333333331) * _t310 - 0.16666666666666666));
+                        _t348 = ((_t309 < 1.5) ? (((_t309 < 0.5) ? (_t340) : (_t325))) : (-_t340));
                     } else {
-                        _t435 = -_t412;
+                        _t348 = -_t325;
                     }
-                    zsh1 = _t435;
+                    zsh1 = _t348;
                 } else {
-                    const double _t439 = 8.98846567431158e+307 * 8.98846567431158e+307;
-                    zsh1 = _t439 - _t439;
+                    const double _t350 = 8.98846567431158e+307 * 8.98846567431158e+307;
+                    zsh1 = _t350 - _t350;
                 }
                 const double zg1 = zsh1 * zsh1 * (4.0 * zem1 + 4.0); /* 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta)) */
                 const double zb1 = zg1 - 2.0 * zem1; /* q coefficient of the pair: 2*(1 - m*cos(theta)) > 0 */
@@ -374,9 +457,9 @@ int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
             const double q2 = Phi[1][0] * y - Ts * xd_ddot + tmp4 - xd_dot;
             const double h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
             const double tmp5 = h * p->k2;
-            const int _t532 = delta > tmp5;
+            const int _t443 = delta > tmp5;
             double delta_in; /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
-            if (_t532) {
+            if (_t443) {
                 delta_in = tmp5;
             } else {
                 delta_in = ((delta < -tmp5) ? (-tmp5) : (delta));
@@ -386,228 +469,230 @@ int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
             const double tmp7 = 1.0 / p->k0;
             const double tmp8 = h * p->k1 + 1.0;
             const double tmp9 = fabs(r_be);
-            const double z_0 = ((r_be > 0.0) ? (1.0) : (((r_be < 0.0) ? (-1.0) : (0.0)))) * fmax((tmp9 - tmp5) / tmp8, tmp9 / (h * (p->k1 + p->k2 * tmp7) + 1.0)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
-            const double _t556 = tmp7 * z_0;
-            const int _t557 = _t556 < 0.0;
-            const double _t559 = ((_t557) ? (-_t556) : (_t556));
-            const int _t653 = _t559 < 0.5625;
+            const double _t459 = (tmp9 - tmp5) / tmp8;
+            const double _t464 = tmp9 / (h * (p->k1 + p->k2 * tmp7) + 1.0);
+            const double z_0 = ((r_be > 0.0) ? (1.0) : (((r_be < 0.0) ? (-1.0) : (0.0)))) * ((_t459 < _t464 || _t464 != _t464) ? (_t464) : (_t459)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
+            const double _t470 = tmp7 * z_0;
+            const double _t472 = fabs(_t470);
+            const int _t566 = _t472 < 0.5625;
             double tmp10;
-            if (_t653) {
-                const double _t560 = _t556 * _t556;
-                tmp10 = _t556 + _t556 * (_t560 * ((((((((((-1.9898241831251593e-05 * _t560 + 8.40708242716277e-05) * _t560 - 0.00023398090241685368) * _t560 + 0.0005887095757993974) * _t560 - 0.0014556145654385027) * _t560 + 0.0035921042943834326) * _t560 - 0.008863233922841213) * _t560 + 0.0218694884724641) * _t560 - 0.05396825396695582) * _t560 + 0.13333333333332298) * _t560 - 0.3333333333333333));
+            if (_t566) {
+                const double _t473 = _t470 * _t470;
+                tmp10 = _t470 + _t470 * (_t473 * ((((((((((-1.9898241831251593e-05 * _t473 + 8.40708242716277e-05) * _t473 - 0.00023398090241685368) * _t473 + 0.0005887095757993974) * _t473 - 0.0014556145654385027) * _t473 + 0.0035921042943834326) * _t473 - 0.008863233922841213) * _t473 + 0.0218694884724641) * _t473 - 0.05396825396695582) * _t473 + 0.13333333333332298) * _t473 - 0.3333333333333333));
             } else {
-                const int _t654 = _t559 <= 19.408121055678468;
-                double _t655;
-                if (_t654) {
-                    const double _t584 = _t559 * 2.0;
-                    const double _t587 = _t584 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t591 = _t584 - _t587 * 0.6931471805598903 - _t587 * 5.497923018708371e-14;
-                    const int _t616 = _t587 >= 32.0;
-                    const double _t618 = ((_t616) ? (1.0 * 4294967296.0) : (1.0));
-                    const double _t620 = ((_t616) ? (_t587 - 32.0) : (_t587));
-                    const int _t621 = _t620 >= 16.0;
-                    const double _t623 = ((_t621) ? (_t618 * 65536.0) : (_t618));
-                    const double _t625 = ((_t621) ? (_t620 - 16.0) : (_t620));
-                    const int _t626 = _t625 >= 8.0;
-                    const double _t628 = ((_t626) ? (_t623 * 256.0) : (_t623));
-                    const double _t630 = ((_t626) ? (_t625 - 8.0) : (_t625));
-                    const int _t631 = _t630 >= 4.0;
-                    const double _t633 = ((_t631) ? (_t628 * 16.0) : (_t628));
-                    const double _t635 = ((_t631) ? (_t630 - 4.0) : (_t630));
-                    const int _t636 = _t635 >= 2.0;
-                    const double _t638 = ((_t636) ? (_t633 * 4.0) : (_t633));
-                    const double _t647 = 1.0 - 2.0 / ((1.0 + (_t591 + _t591 * _t591 * ((((((((((2.0915442297780116e-09 * _t591 + 2.5106274733573296e-08) * _t591 + 2.75572718102198e-07) * _t591 + 2.755725283351691e-06) * _t591 + 2.4801587327007187e-05) * _t591 + 0.00019841269876864356) * _t591 + 0.0013888888888883327) * _t591 + 0.008333333333325544) * _t591 + 0.04166666666666667) * _t591 + 0.1666666666666667) * _t591 + 0.5))) * ((((_t636) ? (_t635 - 2.0) : (_t635)) >= 1.0) ? (_t638 * 2.0) : (_t638)) + 1.0);
-                    _t655 = ((_t557) ? (-_t647) : (_t647));
+                const int _t471 = _t470 < 0.0;
+                const int _t567 = _t472 <= 19.408121055678468;
+                double _t568;
+                if (_t567) {
+                    const double _t497 = _t472 * 2.0;
+                    const double _t500 = _t497 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                    const double _t504 = _t497 - _t500 * 0.6931471805598903 - _t500 * 5.497923018708371e-14;
+                    const int _t529 = _t500 >= 32.0;
+                    const double _t531 = ((_t529) ? (1.0 * 4294967296.0) : (1.0));
+                    const double _t533 = ((_t529) ? (_t500 - 32.0) : (_t500));
+                    const int _t534 = _t533 >= 16.0;
+                    const double _t536 = ((_t534) ? (_t531 * 65536.0) : (_t531));
+                    const double _t538 = ((_t534) ? (_t533 - 16.0) : (_t533));
+                    const int _t539 = _t538 >= 8.0;
+                    const double _t541 = ((_t539) ? (_t536 * 256.0) : (_t536));
+                    const double _t543 = ((_t539) ? (_t538 - 8.0) : (_t538));
+                    const int _t544 = _t543 >= 4.0;
+                    const double _t546 = ((_t544) ? (_t541 * 16.0) : (_t541));
+                    const double _t548 = ((_t544) ? (_t543 - 4.0) : (_t543));
+                    const int _t549 = _t548 >= 2.0;
+                    const double _t551 = ((_t549) ? (_t546 * 4.0) : (_t546));
+                    const double _t560 = 1.0 - 2.0 / ((1.0 + (_t504 + _t504 * _t504 * ((((((((((2.0915442297780116e-09 * _t504 + 2.5106274733573296e-08) * _t504 + 2.75572718102198e-07) * _t504 + 2.755725283351691e-06) * _t504 + 2.4801587327007187e-05) * _t504 + 0.00019841269876864356) * _t504 + 0.0013888888888883327) * _t504 + 0.008333333333325544) * _t504 + 0.04166666666666667) * _t504 + 0.1666666666666667) * _t504 + 0.5))) * ((((_t549) ? (_t548 - 2.0) : (_t548)) >= 1.0) ? (_t551 * 2.0) : (_t551)) + 1.0);
+                    _t568 = ((_t471) ? (-_t560) : (_t560));
                 } else {
-                    _t655 = ((_t559 > 19.408121055678468) ? (((_t557) ? (-1.0) : (1.0))) : (_t559));
+                    _t568 = ((_t472 > 19.408121055678468) ? (((_t471) ? (-1.0) : (1.0))) : (_t472));
                 }
-                tmp10 = _t655;
+                tmp10 = _t568;
             }
             const double tmp11 = tmp5 * tmp7;
             const double z_1 = z_0 - (h * p->k2 * tmp10 - tmp6 + tmp8 * z_0) / (tmp11 * (1.0 - tmp10 * tmp10) + tmp8); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double _t669 = tmp7 * z_1;
-            const int _t670 = _t669 < 0.0;
-            const double _t672 = ((_t670) ? (-_t669) : (_t669));
-            const int _t766 = _t672 < 0.5625;
+            const double _t582 = tmp7 * z_1;
+            const double _t584 = fabs(_t582);
+            const int _t678 = _t584 < 0.5625;
             double tmp12;
-            if (_t766) {
-                const double _t673 = _t669 * _t669;
-                tmp12 = _t669 + _t669 * (_t673 * ((((((((((-1.9898241831251593e-05 * _t673 + 8.40708242716277e-05) * _t673 - 0.00023398090241685368) * _t673 + 0.0005887095757993974) * _t673 - 0.0014556145654385027) * _t673 + 0.0035921042943834326) * _t673 - 0.008863233922841213) * _t673 + 0.0218694884724641) * _t673 - 0.05396825396695582) * _t673 + 0.13333333333332298) * _t673 - 0.3333333333333333));
+            if (_t678) {
+                const double _t585 = _t582 * _t582;
+                tmp12 = _t582 + _t582 * (_t585 * ((((((((((-1.9898241831251593e-05 * _t585 + 8.40708242716277e-05) * _t585 - 0.00023398090241685368) * _t585 + 0.0005887095757993974) * _t585 - 0.0014556145654385027) * _t585 + 0.0035921042943834326) * _t585 - 0.008863233922841213) * _t585 + 0.0218694884724641) * _t585 - 0.05396825396695582) * _t585 + 0.13333333333332298) * _t585 - 0.3333333333333333));
             } else {
-                const int _t767 = _t672 <= 19.408121055678468;
-                double _t768;
-                if (_t767) {
-                    const double _t697 = _t672 * 2.0;
-                    const double _t700 = _t697 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t704 = _t697 - _t700 * 0.6931471805598903 - _t700 * 5.497923018708371e-14;
-                    const int _t729 = _t700 >= 32.0;
-                    const double _t731 = ((_t729) ? (1.0 * 4294967296.0) : (1.0));
-                    const double _t733 = ((_t729) ? (_t700 - 32.0) : (_t700));
-                    const int _t734 = _t733 >= 16.0;
-                    const double _t736 = ((_t734) ? (_t731 * 65536.0) : (_t731));
-                    const double _t738 = ((_t734) ? (_t733 - 16.0) : (_t733));
-                    const int _t739 = _t738 >= 8.0;
-                    const double _t741 = ((_t739) ? (_t736 * 256.0) : (_t736));
-                    const double _t743 = ((_t739) ? (_t738 - 8.0) : (_t738));
-                    const int _t744 = _t743 >= 4.0;
-                    const double _t746 = ((_t744) ? (_t741 * 16.0) : (_t741));
-                    const double _t748 = ((_t744) ? (_t743 - 4.0) : (_t743));
-                    const int _t749 = _t748 >= 2.0;
-                    const double _t751 = ((_t749) ? (_t746 * 4.0) : (_t746));
-                    const double _t760 = 1.0 - 2.0 / ((1.0 + (_t704 + _t704 * _t704 * ((((((((((2.0915442297780116e-09 * _t704 + 2.5106274733573296e-08) * _t704 + 2.75572718102198e-07) * _t704 + 2.755725283351691e-06) * _t704 + 2.4801587327007187e-05) * _t704 + 0.00019841269876864356) * _t704 + 0.0013888888888883327) * _t704 + 0.008333333333325544) * _t704 + 0.04166666666666667) * _t704 + 0.1666666666666667) * _t704 + 0.5))) * ((((_t749) ? (_t748 - 2.0) : (_t748)) >= 1.0) ? (_t751 * 2.0) : (_t751)) + 1.0);
-                    _t768 = ((_t670) ? (-_t760) : (_t760));
+                const int _t583 = _t582 < 0.0;
+                const int _t679 = _t584 <= 19.408121055678468;
+                double _t680;
+                if (_t679) {
+                    const double _t609 = _t584 * 2.0;
+                    const double _t612 = _t609 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                    const double _t616 = _t609 - _t612 * 0.6931471805598903 - _t612 * 5.497923018708371e-14;
+                    const int _t641 = _t612 >= 32.0;
+                    const double _t643 = ((_t641) ? (1.0 * 4294967296.0) : (1.0));
+                    const double _t645 = ((_t641) ? (_t612 - 32.0) : (_t612));
+                    const int _t646 = _t645 >= 16.0;
+                    const double _t648 = ((_t646) ? (_t643 * 65536.0) : (_t643));
+                    const double _t650 = ((_t646) ? (_t645 - 16.0) : (_t645));
+                    const int _t651 = _t650 >= 8.0;
+                    const double _t653 = ((_t651) ? (_t648 * 256.0) : (_t648));
+                    const double _t655 = ((_t651) ? (_t650 - 8.0) : (_t650));
+                    const int _t656 = _t655 >= 4.0;
+                    const double _t658 = ((_t656) ? (_t653 * 16.0) : (_t653));
+                    const double _t660 = ((_t656) ? (_t655 - 4.0) : (_t655));
+                    const int _t661 = _t660 >= 2.0;
+                    const double _t663 = ((_t661) ? (_t658 * 4.0) : (_t658));
+                    const double _t672 = 1.0 - 2.0 / ((1.0 + (_t616 + _t616 * _t616 * ((((((((((2.0915442297780116e-09 * _t616 + 2.5106274733573296e-08) * _t616 + 2.75572718102198e-07) * _t616 + 2.755725283351691e-06) * _t616 + 2.4801587327007187e-05) * _t616 + 0.00019841269876864356) * _t616 + 0.0013888888888883327) * _t616 + 0.008333333333325544) * _t616 + 0.04166666666666667) * _t616 + 0.1666666666666667) * _t616 + 0.5))) * ((((_t661) ? (_t660 - 2.0) : (_t660)) >= 1.0) ? (_t663 * 2.0) : (_t663)) + 1.0);
+                    _t680 = ((_t583) ? (-_t672) : (_t672));
                 } else {
-                    _t768 = ((_t672 > 19.408121055678468) ? (((_t670) ? (-1.0) : (1.0))) : (_t672));
+                    _t680 = ((_t584 > 19.408121055678468) ? (((_t583) ? (-1.0) : (1.0))) : (_t584));
                 }
-                tmp12 = _t768;
+                tmp12 = _t680;
             }
             const double z_2 = z_1 - (h * p->k2 * tmp12 - tmp6 + tmp8 * z_1) / (tmp11 * (1.0 - tmp12 * tmp12) + tmp8); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double _t781 = tmp7 * z_2;
-            const int _t782 = _t781 < 0.0;
-            const double _t784 = ((_t782) ? (-_t781) : (_t781));
-            const int _t878 = _t784 < 0.5625;
+            const double _t693 = tmp7 * z_2;
+            const double _t695 = fabs(_t693);
+            const int _t789 = _t695 < 0.5625;
             double tmp13;
-            if (_t878) {
-                const double _t785 = _t781 * _t781;
-                tmp13 = _t781 + _t781 * (_t785 * ((((((((((-1.9898241831251593e-05 * _t785 + 8.40708242716277e-05) * _t785 - 0.00023398090241685368) * _t785 + 0.0005887095757993974) * _t785 - 0.0014556145654385027) * _t785 + 0.0035921042943834326) * _t785 - 0.008863233922841213) * _t785 + 0.0218694884724641) * _t785 - 0.05396825396695582) * _t785 + 0.13333333333332298) * _t785 - 0.3333333333333333));
+            if (_t789) {
+                const double _t696 = _t693 * _t693;
+                tmp13 = _t693 + _t693 * (_t696 * ((((((((((-1.9898241831251593e-05 * _t696 + 8.40708242716277e-05) * _t696 - 0.00023398090241685368) * _t696 + 0.0005887095757993974) * _t696 - 0.0014556145654385027) * _t696 + 0.0035921042943834326) * _t696 - 0.008863233922841213) * _t696 + 0.0218694884724641) * _t696 - 0.05396825396695582) * _t696 + 0.13333333333332298) * _t696 - 0.3333333333333333));
             } else {
-                const int _t879 = _t784 <= 19.408121055678468;
-                double _t880;
-                if (_t879) {
-                    const double _t809 = _t784 * 2.0;
-                    const double _t812 = _t809 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t816 = _t809 - _t812 * 0.6931471805598903 - _t812 * 5.497923018708371e-14;
-                    const int _t841 = _t812 >= 32.0;
-                    const double _t843 = ((_t841) ? (1.0 * 4294967296.0) : (1.0));
-                    const double _t845 = ((_t841) ? (_t812 - 32.0) : (_t812));
-                    const int _t846 = _t845 >= 16.0;
-                    const double _t848 = ((_t846) ? (_t843 * 65536.0) : (_t843));
-                    const double _t850 = ((_t846) ? (_t845 - 16.0) : (_t845));
-                    const int _t851 = _t850 >= 8.0;
-                    const double _t853 = ((_t851) ? (_t848 * 256.0) : (_t848));
-                    const double _t855 = ((_t851) ? (_t850 - 8.0) : (_t850));
-                    const int _t856 = _t855 >= 4.0;
-                    const double _t858 = ((_t856) ? (_t853 * 16.0) : (_t853));
-                    const double _t860 = ((_t856) ? (_t855 - 4.0) : (_t855));
-                    const int _t861 = _t860 >= 2.0;
-                    const double _t863 = ((_t861) ? (_t858 * 4.0) : (_t858));
-                    const double _t872 = 1.0 - 2.0 / ((1.0 + (_t816 + _t816 * _t816 * ((((((((((2.0915442297780116e-09 * _t816 + 2.5106274733573296e-08) * _t816 + 2.75572718102198e-07) * _t816 + 2.755725283351691e-06) * _t816 + 2.4801587327007187e-05) * _t816 + 0.00019841269876864356) * _t816 + 0.0013888888888883327) * _t816 + 0.008333333333325544) * _t816 + 0.04166666666666667) * _t816 + 0.1666666666666667) * _t816 + 0.5))) * ((((_t861) ? (_t860 - 2.0) : (_t860)) >= 1.0) ? (_t863 * 2.0) : (_t863)) + 1.0);
-                    _t880 = ((_t782) ? (-_t872) : (_t872));
+                const int _t694 = _t693 < 0.0;
+                const int _t790 = _t695 <= 19.408121055678468;
+                double _t791;
+                if (_t790) {
+                    const double _t720 = _t695 * 2.0;
+                    const double _t723 = _t720 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                    const double _t727 = _t720 - _t723 * 0.6931471805598903 - _t723 * 5.497923018708371e-14;
+                    const int _t752 = _t723 >= 32.0;
+                    const double _t754 = ((_t752) ? (1.0 * 4294967296.0) : (1.0));
+                    const double _t756 = ((_t752) ? (_t723 - 32.0) : (_t723));
+                    const int _t757 = _t756 >= 16.0;
+                    const double _t759 = ((_t757) ? (_t754 * 65536.0) : (_t754));
+                    const double _t761 = ((_t757) ? (_t756 - 16.0) : (_t756));
+                    const int _t762 = _t761 >= 8.0;
+                    const double _t764 = ((_t762) ? (_t759 * 256.0) : (_t759));
+                    const double _t766 = ((_t762) ? (_t761 - 8.0) : (_t761));
+                    const int _t767 = _t766 >= 4.0;
+                    const double _t769 = ((_t767) ? (_t764 * 16.0) : (_t764));
+                    const double _t771 = ((_t767) ? (_t766 - 4.0) : (_t766));
+                    const int _t772 = _t771 >= 2.0;
+                    const double _t774 = ((_t772) ? (_t769 * 4.0) : (_t769));
+                    const double _t783 = 1.0 - 2.0 / ((1.0 + (_t727 + _t727 * _t727 * ((((((((((2.0915442297780116e-09 * _t727 + 2.5106274733573296e-08) * _t727 + 2.75572718102198e-07) * _t727 + 2.755725283351691e-06) * _t727 + 2.4801587327007187e-05) * _t727 + 0.00019841269876864356) * _t727 + 0.0013888888888883327) * _t727 + 0.008333333333325544) * _t727 + 0.04166666666666667) * _t727 + 0.1666666666666667) * _t727 + 0.5))) * ((((_t772) ? (_t771 - 2.0) : (_t771)) >= 1.0) ? (_t774 * 2.0) : (_t774)) + 1.0);
+                    _t791 = ((_t694) ? (-_t783) : (_t783));
                 } else {
-                    _t880 = ((_t784 > 19.408121055678468) ? (((_t782) ? (-1.0) : (1.0))) : (_t784));
+                    _t791 = ((_t695 > 19.408121055678468) ? (((_t694) ? (-1.0) : (1.0))) : (_t695));
                 }
-                tmp13 = _t880;
+                tmp13 = _t791;
             }
             const double z_3 = z_2 - (h * p->k2 * tmp13 - tmp6 + tmp8 * z_2) / (tmp11 * (1.0 - tmp13 * tmp13) + tmp8); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double _t893 = tmp7 * z_3;
-            const int _t894 = _t893 < 0.0;
-            const double _t896 = ((_t894) ? (-_t893) : (_t893));
-            const int _t990 = _t896 < 0.5625;
+            const double _t804 = tmp7 * z_3;
+            const double _t806 = fabs(_t804);
+            const int _t900 = _t806 < 0.5625;
             double tmp14;
-            if (_t990) {
-                const double _t897 = _t893 * _t893;
-                tmp14 = _t893 + _t893 * (_t897 * ((((((((((-1.9898241831251593e-05 * _t897 + 8.40708242716277e-05) * _t897 - 0.00023398090241685368) * _t897 + 0.0005887095757993974) * _t897 - 0.0014556145654385027) * _t897 + 0.0035921042943834326) * _t897 - 0.008863233922841213) * _t897 + 0.0218694884724641) * _t897 - 0.05396825396695582) * _t897 + 0.13333333333332298) * _t897 - 0.3333333333333333));
+            if (_t900) {
+                const double _t807 = _t804 * _t804;
+                tmp14 = _t804 + _t804 * (_t807 * ((((((((((-1.9898241831251593e-05 * _t807 + 8.40708242716277e-05) * _t807 - 0.00023398090241685368) * _t807 + 0.0005887095757993974) * _t807 - 0.0014556145654385027) * _t807 + 0.0035921042943834326) * _t807 - 0.008863233922841213) * _t807 + 0.0218694884724641) * _t807 - 0.05396825396695582) * _t807 + 0.13333333333332298) * _t807 - 0.3333333333333333));
             } else {
-                const int _t991 = _t896 <= 19.408121055678468;
-                double _t992;
-                if (_t991) {
-                    const double _t921 = _t896 * 2.0;
-                    const double _t924 = _t921 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t928 = _t921 - _t924 * 0.6931471805598903 - _t924 * 5.497923018708371e-14;
-                    const int _t953 = _t924 >= 32.0;
-                    const double _t955 = ((_t953) ? (1.0 * 4294967296.0) : (1.0));
-                    const double _t957 = ((_t953) ? (_t924 - 32.0) : (_t924));
-                    const int _t958 = _t957 >= 16.0;
-                    const double _t960 = ((_t958) ? (_t955 * 65536.0) : (_t955));
-                    const double _t962 = ((_t958) ? (_t957 - 16.0) : (_t957));
-                    const int _t963 = _t962 >= 8.0;
-                    const double _t965 = ((_t963) ? (_t960 * 256.0) : (_t960));
-                    const double _t967 = ((_t963) ? (_t962 - 8.0) : (_t962));
-                    const int _t968 = _t967 >= 4.0;
-                    const double _t970 = ((_t968) ? (_t965 * 16.0) : (_t965));
-                    const double _t972 = ((_t968) ? (_t967 - 4.0) : (_t967));
-                    const int _t973 = _t972 >= 2.0;
-                    const double _t975 = ((_t973) ? (_t970 * 4.0) : (_t970));
-                    const double _t984 = 1.0 - 2.0 / ((1.0 + (_t928 + _t928 * _t928 * ((((((((((2.0915442297780116e-09 * _t928 + 2.5106274733573296e-08) * _t928 + 2.75572718102198e-07) * _t928 + 2.755725283351691e-06) * _t928 + 2.4801587327007187e-05) * _t928 + 0.00019841269876864356) * _t928 + 0.0013888888888883327) * _t928 + 0.008333333333325544) * _t928 + 0.04166666666666667) * _t928 + 0.1666666666666667) * _t928 + 0.5))) * ((((_t973) ? (_t972 - 2.0) : (_t972)) >= 1.0) ? (_t975 * 2.0) : (_t975)) + 1.0);
-                    _t992 = ((_t894) ? (-_t984) : (_t984));
+                const int _t805 = _t804 < 0.0;
+                const int _t901 = _t806 <= 19.408121055678468;
+                double _t902;
+                if (_t901) {
+                    const double _t831 = _t806 * 2.0;
+                    const double _t834 = _t831 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                    const double _t838 = _t831 - _t834 * 0.6931471805598903 - _t834 * 5.497923018708371e-14;
+                    const int _t863 = _t834 >= 32.0;
+                    const double _t865 = ((_t863) ? (1.0 * 4294967296.0) : (1.0));
+                    const double _t867 = ((_t863) ? (_t834 - 32.0) : (_t834));
+                    const int _t868 = _t867 >= 16.0;
+                    const double _t870 = ((_t868) ? (_t865 * 65536.0) : (_t865));
+                    const double _t872 = ((_t868) ? (_t867 - 16.0) : (_t867));
+                    const int _t873 = _t872 >= 8.0;
+                    const double _t875 = ((_t873) ? (_t870 * 256.0) : (_t870));
+                    const double _t877 = ((_t873) ? (_t872 - 8.0) : (_t872));
+                    const int _t878 = _t877 >= 4.0;
+                    const double _t880 = ((_t878) ? (_t875 * 16.0) : (_t875));
+                    const double _t882 = ((_t878) ? (_t877 - 4.0) : (_t877));
+                    const int _t883 = _t882 >= 2.0;
+                    const double _t885 = ((_t883) ? (_t880 * 4.0) : (_t880));
+                    const double _t894 = 1.0 - 2.0 / ((1.0 + (_t838 + _t838 * _t838 * ((((((((((2.0915442297780116e-09 * _t838 + 2.5106274733573296e-08) * _t838 + 2.75572718102198e-07) * _t838 + 2.755725283351691e-06) * _t838 + 2.4801587327007187e-05) * _t838 + 0.00019841269876864356) * _t838 + 0.0013888888888883327) * _t838 + 0.008333333333325544) * _t838 + 0.04166666666666667) * _t838 + 0.1666666666666667) * _t838 + 0.5))) * ((((_t883) ? (_t882 - 2.0) : (_t882)) >= 1.0) ? (_t885 * 2.0) : (_t885)) + 1.0);
+                    _t902 = ((_t805) ? (-_t894) : (_t894));
                 } else {
-                    _t992 = ((_t896 > 19.408121055678468) ? (((_t894) ? (-1.0) : (1.0))) : (_t896));
+                    _t902 = ((_t806 > 19.408121055678468) ? (((_t805) ? (-1.0) : (1.0))) : (_t806));
                 }
-                tmp14 = _t992;
+                tmp14 = _t902;
             }
             const double z_4 = z_3 - (h * p->k2 * tmp14 - tmp6 + tmp8 * z_3) / (tmp11 * (1.0 - tmp14 * tmp14) + tmp8); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double _t1005 = tmp7 * z_4;
-            const int _t1006 = _t1005 < 0.0;
-            const double _t1008 = ((_t1006) ? (-_t1005) : (_t1005));
-            const int _t1102 = _t1008 < 0.5625;
+            const double _t915 = tmp7 * z_4;
+            const double _t917 = fabs(_t915);
+            const int _t1011 = _t917 < 0.5625;
             double tmp15;
-            if (_t1102) {
-                const double _t1009 = _t1005 * _t1005;
-                tmp15 = _t1005 + _t1005 * (_t1009 * ((((((((((-1.9898241831251593e-05 * _t1009 + 8.40708242716277e-05) * _t1009 - 0.00023398090241685368) * _t1009 + 0.0005887095757993974) * _t1009 - 0.0014556145654385027) * _t1009 + 0.0035921042943834326) * _t1009 - 0.008863233922841213) * _t1009 + 0.0218694884724641) * _t1009 - 0.05396825396695582) * _t1009 + 0.13333333333332298) * _t1009 - 0.3333333333333333));
+            if (_t1011) {
+                const double _t918 = _t915 * _t915;
+                tmp15 = _t915 + _t915 * (_t918 * ((((((((((-1.9898241831251593e-05 * _t918 + 8.40708242716277e-05) * _t918 - 0.00023398090241685368) * _t918 + 0.0005887095757993974) * _t918 - 0.0014556145654385027) * _t918 + 0.0035921042943834326) * _t918 - 0.008863233922841213) * _t918 + 0.0218694884724641) * _t918 - 0.05396825396695582) * _t918 + 0.13333333333332298) * _t918 - 0.3333333333333333));
             } else {
-                const int _t1103 = _t1008 <= 19.408121055678468;
-                double _t1104;
-                if (_t1103) {
-                    const double _t1033 = _t1008 * 2.0;
-                    const double _t1036 = _t1033 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t1040 = _t1033 - _t1036 * 0.6931471805598903 - _t1036 * 5.497923018708371e-14;
-                    const int _t1065 = _t1036 >= 32.0;
-                    const double _t1067 = ((_t1065) ? (1.0 * 4294967296.0) : (1.0));
-                    const double _t1069 = ((_t1065) ? (_t1036 - 32.0) : (_t1036));
-                    const int _t1070 = _t1069 >= 16.0;
-                    const double _t1072 = ((_t1070) ? (_t1067 * 65536.0) : (_t1067));
-                    const double _t1074 = ((_t1070) ? (_t1069 - 16.0) : (_t1069));
-                    const int _t1075 = _t1074 >= 8.0;
-                    const double _t1077 = ((_t1075) ? (_t1072 * 256.0) : (_t1072));
-                    const double _t1079 = ((_t1075) ? (_t1074 - 8.0) : (_t1074));
-                    const int _t1080 = _t1079 >= 4.0;
-                    const double _t1082 = ((_t1080) ? (_t1077 * 16.0) : (_t1077));
-                    const double _t1084 = ((_t1080) ? (_t1079 - 4.0) : (_t1079));
-                    const int _t1085 = _t1084 >= 2.0;
-                    const double _t1087 = ((_t1085) ? (_t1082 * 4.0) : (_t1082));
-                    const double _t1096 = 1.0 - 2.0 / ((1.0 + (_t1040 + _t1040 * _t1040 * ((((((((((2.0915442297780116e-09 * _t1040 + 2.5106274733573296e-08) * _t1040 + 2.75572718102198e-07) * _t1040 + 2.755725283351691e-06) * _t1040 + 2.4801587327007187e-05) * _t1040 + 0.00019841269876864356) * _t1040 + 0.0013888888888883327) * _t1040 + 0.008333333333325544) * _t1040 + 0.04166666666666667) * _t1040 + 0.1666666666666667) * _t1040 + 0.5))) * ((((_t1085) ? (_t1084 - 2.0) : (_t1084)) >= 1.0) ? (_t1087 * 2.0) : (_t1087)) + 1.0);
-                    _t1104 = ((_t1006) ? (-_t1096) : (_t1096));
+                const int _t916 = _t915 < 0.0;
+                const int _t1012 = _t917 <= 19.408121055678468;
+                double _t1013;
+                if (_t1012) {
+                    const double _t942 = _t917 * 2.0;
+                    const double _t945 = _t942 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                    const double _t949 = _t942 - _t945 * 0.6931471805598903 - _t945 * 5.497923018708371e-14;
+                    const int _t974 = _t945 >= 32.0;
+                    const double _t976 = ((_t974) ? (1.0 * 4294967296.0) : (1.0));
+                    const double _t978 = ((_t974) ? (_t945 - 32.0) : (_t945));
+                    const int _t979 = _t978 >= 16.0;
+                    const double _t981 = ((_t979) ? (_t976 * 65536.0) : (_t976));
+                    const double _t983 = ((_t979) ? (_t978 - 16.0) : (_t978));
+                    const int _t984 = _t983 >= 8.0;
+                    const double _t986 = ((_t984) ? (_t981 * 256.0) : (_t981));
+                    const double _t988 = ((_t984) ? (_t983 - 8.0) : (_t983));
+                    const int _t989 = _t988 >= 4.0;
+                    const double _t991 = ((_t989) ? (_t986 * 16.0) : (_t986));
+                    const double _t993 = ((_t989) ? (_t988 - 4.0) : (_t988));
+                    const int _t994 = _t993 >= 2.0;
+                    const double _t996 = ((_t994) ? (_t991 * 4.0) : (_t991));
+                    const double _t1005 = 1.0 - 2.0 / ((1.0 + (_t949 + _t949 * _t949 * ((((((((((2.0915442297780116e-09 * _t949 + 2.5106274733573296e-08) * _t949 + 2.75572718102198e-07) * _t949 + 2.755725283351691e-06) * _t949 + 2.4801587327007187e-05) * _t949 + 0.00019841269876864356) * _t949 + 0.0013888888888883327) * _t949 + 0.008333333333325544) * _t949 + 0.04166666666666667) * _t949 + 0.1666666666666667) * _t949 + 0.5))) * ((((_t994) ? (_t993 - 2.0) : (_t993)) >= 1.0) ? (_t996 * 2.0) : (_t996)) + 1.0);
+                    _t1013 = ((_t916) ? (-_t1005) : (_t1005));
                 } else {
-                    _t1104 = ((_t1008 > 19.408121055678468) ? (((_t1006) ? (-1.0) : (1.0))) : (_t1008));
+                    _t1013 = ((_t917 > 19.408121055678468) ? (((_t916) ? (-1.0) : (1.0))) : (_t917));
                 }
-                tmp15 = _t1104;
+                tmp15 = _t1013;
             }
             const double z_5 = z_4 - (h * p->k2 * tmp15 - tmp6 + tmp8 * z_4) / (tmp11 * (1.0 - tmp15 * tmp15) + tmp8); /* Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double _t1117 = tmp7 * z_5;
-            const int _t1118 = _t1117 < 0.0;
-            const double _t1120 = ((_t1118) ? (-_t1117) : (_t1117));
-            const int _t1214 = _t1120 < 0.5625;
+            const double _t1026 = tmp7 * z_5;
+            const double _t1028 = fabs(_t1026);
+            const int _t1122 = _t1028 < 0.5625;
             double tmp16;
-            if (_t1214) {
-                const double _t1121 = _t1117 * _t1117;
-                tmp16 = _t1117 + _t1117 * (_t1121 * ((((((((((-1.9898241831251593e-05 * _t1121 + 8.40708242716277e-05) * _t1121 - 0.00023398090241685368) * _t1121 + 0.0005887095757993974) * _t1121 - 0.0014556145654385027) * _t1121 + 0.0035921042943834326) * _t1121 - 0.008863233922841213) * _t1121 + 0.0218694884724641) * _t1121 - 0.05396825396695582) * _t1121 + 0.13333333333332298) * _t1121 - 0.3333333333333333));
+            if (_t1122) {
+                const double _t1029 = _t1026 * _t1026;
+                tmp16 = _t1026 + _t1026 * (_t1029 * ((((((((((-1.9898241831251593e-05 * _t1029 + 8.40708242716277e-05) * _t1029 - 0.00023398090241685368) * _t1029 + 0.0005887095757993974) * _t1029 - 0.0014556145654385027) * _t1029 + 0.0035921042943834326) * _t1029 - 0.008863233922841213) * _t1029 + 0.0218694884724641) * _t1029 - 0.05396825396695582) * _t1029 + 0.13333333333332298) * _t1029 - 0.3333333333333333));
             } else {
-                const int _t1215 = _t1120 <= 19.408121055678468;
-                double _t1216;
-                if (_t1215) {
-                    const double _t1145 = _t1120 * 2.0;
-                    const double _t1148 = _t1145 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t1152 = _t1145 - _t1148 * 0.6931471805598903 - _t1148 * 5.497923018708371e-14;
-                    const int _t1177 = _t1148 >= 32.0;
-                    const double _t1179 = ((_t1177) ? (1.0 * 4294967296.0) : (1.0));
-                    const double _t1181 = ((_t1177) ? (_t1148 - 32.0) : (_t1148));
-                    const int _t1182 = _t1181 >= 16.0;
-                    const double _t1184 = ((_t1182) ? (_t1179 * 65536.0) : (_t1179));
-                    const double _t1186 = ((_t1182) ? (_t1181 - 16.0) : (_t1181));
-                    const int _t1187 = _t1186 >= 8.0;
-                    const double _t1189 = ((_t1187) ? (_t1184 * 256.0) : (_t1184));
-                    const double _t1191 = ((_t1187) ? (_t1186 - 8.0) : (_t1186));
-                    const int _t1192 = _t1191 >= 4.0;
-                    const double _t1194 = ((_t1192) ? (_t1189 * 16.0) : (_t1189));
-                    const double _t1196 = ((_t1192) ? (_t1191 - 4.0) : (_t1191));
-                    const int _t1197 = _t1196 >= 2.0;
-                    const double _t1199 = ((_t1197) ? (_t1194 * 4.0) : (_t1194));
-                    const double _t1208 = 1.0 - 2.0 / ((1.0 + (_t1152 + _t1152 * _t1152 * ((((((((((2.0915442297780116e-09 * _t1152 + 2.5106274733573296e-08) * _t1152 + 2.75572718102198e-07) * _t1152 + 2.755725283351691e-06) * _t1152 + 2.4801587327007187e-05) * _t1152 + 0.00019841269876864356) * _t1152 + 0.0013888888888883327) * _t1152 + 0.008333333333325544) * _t1152 + 0.04166666666666667) * _t1152 + 0.1666666666666667) * _t1152 + 0.5))) * ((((_t1197) ? (_t1196 - 2.0) : (_t1196)) >= 1.0) ? (_t1199 * 2.0) : (_t1199)) + 1.0);
-                    _t1216 = ((_t1118) ? (-_t1208) : (_t1208));
+                const int _t1027 = _t1026 < 0.0;
+                const int _t1123 = _t1028 <= 19.408121055678468;
+                double _t1124;
+                if (_t1123) {
+                    const double _t1053 = _t1028 * 2.0;
+                    const double _t1056 = _t1053 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                    const double _t1060 = _t1053 - _t1056 * 0.6931471805598903 - _t1056 * 5.497923018708371e-14;
+                    const int _t1085 = _t1056 >= 32.0;
+                    const double _t1087 = ((_t1085) ? (1.0 * 4294967296.0) : (1.0));
+                    const double _t1089 = ((_t1085) ? (_t1056 - 32.0) : (_t1056));
+                    const int _t1090 = _t1089 >= 16.0;
+                    const double _t1092 = ((_t1090) ? (_t1087 * 65536.0) : (_t1087));
+                    const double _t1094 = ((_t1090) ? (_t1089 - 16.0) : (_t1089));
+                    const int _t1095 = _t1094 >= 8.0;
+                    const double _t1097 = ((_t1095) ? (_t1092 * 256.0) : (_t1092));
+                    const double _t1099 = ((_t1095) ? (_t1094 - 8.0) : (_t1094));
+                    const int _t1100 = _t1099 >= 4.0;
+                    const double _t1102 = ((_t1100) ? (_t1097 * 16.0) : (_t1097));
+                    const double _t1104 = ((_t1100) ? (_t1099 - 4.0) : (_t1099));
+                    const int _t1105 = _t1104 >= 2.0;
+                    const double _t1107 = ((_t1105) ? (_t1102 * 4.0) : (_t1102));
+                    const double _t1116 = 1.0 - 2.0 / ((1.0 + (_t1060 + _t1060 * _t1060 * ((((((((((2.0915442297780116e-09 * _t1060 + 2.5106274733573296e-08) * _t1060 + 2.75572718102198e-07) * _t1060 + 2.755725283351691e-06) * _t1060 + 2.4801587327007187e-05) * _t1060 + 0.00019841269876864356) * _t1060 + 0.0013888888888883327) * _t1060 + 0.008333333333325544) * _t1060 + 0.04166666666666667) * _t1060 + 0.1666666666666667) * _t1060 + 0.5))) * ((((_t1105) ? (_t1104 - 2.0) : (_t1104)) >= 1.0) ? (_t1107 * 2.0) : (_t1107)) + 1.0);
+                    _t1124 = ((_t1027) ? (-_t1116) : (_t1116));
                 } else {
-                    _t1216 = ((_t1120 > 19.408121055678468) ? (((_t1118) ? (-1.0) : (1.0))) : (_t1120));
+                    _t1124 = ((_t1028 > 19.408121055678468) ? (((_t1027) ? (-1.0) : (1.0))) : (_t1028));
                 }
-                tmp16 = _t1216;
+                tmp16 = _t1124;
             }
             const double z_6 = z_5 - (h * p->k2 * tmp16 - tmp6 + tmp8 * z_5) / (tmp11 * (1.0 - tmp16 * tmp16) + tmp8); /* Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
             const double s_target = z_6 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */

@@ -6,6 +6,7 @@ PTESO-based PTSMC (Yang et al.): prescribed-time ESO + prescribed-time sliding-m
 Arithmetic follows C's IEEE semantics (x/0 = inf, exp overflows to inf) through the helpers below.
 """
 import math
+import struct
 from dataclasses import dataclass
 
 OK = 0
@@ -127,6 +128,22 @@ class State:
     gain_L2: float = 0.0  # [1/s] cached observer gain L2(gain_rho)
     gain_L3: float = 0.0  # [1/s^2] cached observer gain L3(gain_rho)
     s_pred: float = 0.0  # [um/s^2 (scaled)] s the last sample predicted for this sample (its error emulates d~ in (28))
+    seen_rho0: float = 0.0  # [-] rho0 as the last parameter check saw it (NaN: none yet)
+    seen_mu1: float = 0.0  # [s] mu1 as the last parameter check saw it (NaN: none yet)
+    seen_T1: float = 0.0  # [s] T1 as the last parameter check saw it (NaN: none yet)
+    seen_c1: float = 0.0  # [1/s] c1 as the last parameter check saw it (NaN: none yet)
+    seen_c2: float = 0.0  # [-] c2 as the last parameter check saw it (NaN: none yet)
+    seen_k0: float = 0.0  # [um/s^2] k0 as the last parameter check saw it (NaN: none yet)
+    seen_k1: float = 0.0  # [-] k1 as the last parameter check saw it (NaN: none yet)
+    seen_k2: float = 0.0  # [um/s^2] k2 as the last parameter check saw it (NaN: none yet)
+    seen_mu2: float = 0.0  # [s] mu2 as the last parameter check saw it (NaN: none yet)
+    seen_T2: float = 0.0  # [s] T2 as the last parameter check saw it (NaN: none yet)
+    seen_u_min: float = 0.0  # [V] u_min as the last parameter check saw it (NaN: none yet)
+    seen_u_max: float = 0.0  # [V] u_max as the last parameter check saw it (NaN: none yet)
+    seen_y_abs_max: float = 0.0  # [um] y_abs_max as the last parameter check saw it (NaN: none yet)
+    seen_v_abs_max: float = 0.0  # [um/s] v_abs_max as the last parameter check saw it (NaN: none yet)
+    seen_a_abs_max: float = 0.0  # [um/s^2] a_abs_max as the last parameter check saw it (NaN: none yet)
+    seen_ok: int = 0  # [-] 1 if those values passed the step's parameter check, else 0
 
 
 @dataclass
@@ -178,20 +195,19 @@ def check_params(p):
     """OK when every member of ``p`` is within its range, else BAD_PARAMS."""
     status = BAD_PARAMS
     if (p.rho0 >= 1e-30 and p.rho0 <= 1e+30 and (p.mu1 >= 1e-30 and p.mu1 < 1.0)
-            and (p.T1 >= 1e-30 and p.T1 <= 1e+30)
+            and (p.T1 >= 0.0001 and p.T1 <= 429496.7295)
             and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30))
             and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30))
             and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30))
             and (p.c1 >= 1e-30 and p.c1 <= 1e+30) and (p.c2 >= 1e-30 and p.c2 <= 1e+30)
             and (p.k0 >= 1e-30 and p.k0 <= 1e+30) and (p.k1 >= 1e-30 and p.k1 <= 1e+30)
             and (p.k2 >= 1e-30 and p.k2 <= 1e+30) and (p.mu2 >= 1e-30 and p.mu2 < 1.0)
-            and (p.T2 >= 1e-30 and p.T2 <= 1e+30)
+            and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)
             and (p.u_min >= -1e+30 and p.u_min <= 1e+30 and (p.u_min == 0.0 or math.fabs(p.u_min) >= 1e-30))
             and (p.u_max >= -1e+30 and p.u_max <= 1e+30 and (p.u_max == 0.0 or math.fabs(p.u_max) >= 1e-30))
             and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30)
             and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30)
-            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.u_min < p.u_max and p.T1 < p.T2
-            and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)):  # every parameter within its range
+            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.u_min < p.u_max and p.T1 < p.T2):  # every parameter within its range
         status = OK
     return status
 
@@ -210,29 +226,45 @@ def init(st, p):
     the design's own values (returns BAD_PARAMS)."""
     status = OK
     if (p.rho0 >= 1e-30 and p.rho0 <= 1e+30 and (p.mu1 >= 1e-30 and p.mu1 < 1.0)
-            and (p.T1 >= 1e-30 and p.T1 <= 1e+30)
+            and (p.T1 >= 0.0001 and p.T1 <= 429496.7295)
             and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30))
             and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30))
             and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30))
             and (p.c1 >= 1e-30 and p.c1 <= 1e+30) and (p.c2 >= 1e-30 and p.c2 <= 1e+30)
             and (p.k0 >= 1e-30 and p.k0 <= 1e+30) and (p.k1 >= 1e-30 and p.k1 <= 1e+30)
             and (p.k2 >= 1e-30 and p.k2 <= 1e+30) and (p.mu2 >= 1e-30 and p.mu2 < 1.0)
-            and (p.T2 >= 1e-30 and p.T2 <= 1e+30)
+            and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)
             and (p.u_min >= -1e+30 and p.u_min <= 1e+30 and (p.u_min == 0.0 or math.fabs(p.u_min) >= 1e-30))
             and (p.u_max >= -1e+30 and p.u_max <= 1e+30 and (p.u_max == 0.0 or math.fabs(p.u_max) >= 1e-30))
             and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30)
             and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30)
-            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.u_min < p.u_max and p.T1 < p.T2
-            and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)):  # parameters out of range: start from the design's own values
+            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.u_min < p.u_max and p.T1 < p.T2):  # parameters out of range: start from the design's own values
         st.xh1 = p.xh1_0
         st.xh2 = p.xh2_0
         st.xh3 = p.dhat_0
-        st.u_prev = _fmin(p.u_max, _fmax(0.0, p.u_min))
+        _t104 = (p.u_min if 0.0 < p.u_min or p.u_min != p.u_min else 0.0)
+        st.u_prev = (_t104 if _t104 < p.u_max or _t104 != _t104 else p.u_max)
         st.gain_rho = 0.0
         st.gain_L1 = 0.0
         st.gain_L2 = 0.0
         st.gain_L3 = 0.0
         st.s_pred = 0.0
+        st.seen_rho0 = math.nan
+        st.seen_mu1 = math.nan
+        st.seen_T1 = math.nan
+        st.seen_c1 = math.nan
+        st.seen_c2 = math.nan
+        st.seen_k0 = math.nan
+        st.seen_k1 = math.nan
+        st.seen_k2 = math.nan
+        st.seen_mu2 = math.nan
+        st.seen_T2 = math.nan
+        st.seen_u_min = math.nan
+        st.seen_u_max = math.nan
+        st.seen_y_abs_max = math.nan
+        st.seen_v_abs_max = math.nan
+        st.seen_a_abs_max = math.nan
+        st.seen_ok = 0
     else:
         st.xh1 = 0.0
         st.xh2 = 0.0
@@ -243,9 +275,59 @@ def init(st, p):
         st.gain_L2 = 0.0
         st.gain_L3 = 0.0
         st.s_pred = 0.0
+        st.seen_rho0 = math.nan
+        st.seen_mu1 = math.nan
+        st.seen_T1 = math.nan
+        st.seen_c1 = math.nan
+        st.seen_c2 = math.nan
+        st.seen_k0 = math.nan
+        st.seen_k1 = math.nan
+        st.seen_k2 = math.nan
+        st.seen_mu2 = math.nan
+        st.seen_T2 = math.nan
+        st.seen_u_min = math.nan
+        st.seen_u_max = math.nan
+        st.seen_y_abs_max = math.nan
+        st.seen_v_abs_max = math.nan
+        st.seen_a_abs_max = math.nan
+        st.seen_ok = 0
         status = BAD_PARAMS
     st.tick = 0
     return status
+
+
+_BITS = struct.Struct("<d")
+
+
+def _same_bits(a, b):
+    """a and b have the same bits, as C's memcmp of the two doubles sees them."""
+    return _BITS.pack(a) == _BITS.pack(b)
+
+
+def _recheck_params(st, p):
+    """The step's parameter check, run only when p differs bit for bit from the values it last
+    saw (st.seen_*): stores them and the verdict (st.seen_ok), returns the verdict."""
+    params_ok = p.rho0 >= 1e-30 and p.rho0 <= 1e+30 and (p.mu1 >= 1e-30 and p.mu1 < 1.0) and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.c1 >= 1e-30 and p.c1 <= 1e+30) and (p.c2 >= 1e-30 and p.c2 <= 1e+30) and (p.k0 >= 1e-30 and p.k0 <= 1e+30) and (p.k1 >= 1e-30 and p.k1 <= 1e+30) and (p.k2 >= 1e-30 and p.k2 <= 1e+30) and (p.mu2 >= 1e-30 and p.mu2 < 1.0) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295) and (p.u_min >= -1e+30 and p.u_min <= 1e+30 and (p.u_min == 0.0 or math.fabs(p.u_min) >= 1e-30)) and (p.u_max >= -1e+30 and p.u_max <= 1e+30 and (p.u_max == 0.0 or math.fabs(p.u_max) >= 1e-30)) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.u_min < p.u_max and p.T1 < p.T2  # every parameter the step reads within its range (pt_codegen.lowering.paramcheck)
+    st.seen_rho0 = p.rho0
+    st.seen_mu1 = p.mu1
+    st.seen_T1 = p.T1
+    st.seen_c1 = p.c1
+    st.seen_c2 = p.c2
+    st.seen_k0 = p.k0
+    st.seen_k1 = p.k1
+    st.seen_k2 = p.k2
+    st.seen_mu2 = p.mu2
+    st.seen_T2 = p.T2
+    st.seen_u_min = p.u_min
+    st.seen_u_max = p.u_max
+    st.seen_y_abs_max = p.y_abs_max
+    st.seen_v_abs_max = p.v_abs_max
+    st.seen_a_abs_max = p.a_abs_max
+    if params_ok:
+        st.seen_ok = 1
+    else:
+        st.seen_ok = 0
+    return params_ok
 
 
 def step(st, p, inp, out):
@@ -263,13 +345,22 @@ def step(st, p, inp, out):
     tick = st.tick
     s_pred = st.s_pred
     t = Ts * float(tick)  # time t_k = k*Ts (the counter k stops at max(T1, T2))
-    params_ok = p.rho0 >= 1e-30 and p.rho0 <= 1e+30 and (p.mu1 >= 1e-30 and p.mu1 < 1.0) and (p.T1 >= 1e-30 and p.T1 <= 1e+30) and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30)) and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30)) and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30)) and (p.c1 >= 1e-30 and p.c1 <= 1e+30) and (p.c2 >= 1e-30 and p.c2 <= 1e+30) and (p.k0 >= 1e-30 and p.k0 <= 1e+30) and (p.k1 >= 1e-30 and p.k1 <= 1e+30) and (p.k2 >= 1e-30 and p.k2 <= 1e+30) and (p.mu2 >= 1e-30 and p.mu2 < 1.0) and (p.T2 >= 1e-30 and p.T2 <= 1e+30) and (p.u_min >= -1e+30 and p.u_min <= 1e+30 and (p.u_min == 0.0 or math.fabs(p.u_min) >= 1e-30)) and (p.u_max >= -1e+30 and p.u_max <= 1e+30 and (p.u_max == 0.0 or math.fabs(p.u_max) >= 1e-30)) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.u_min < p.u_max and p.T1 < p.T2 and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)  # every parameter within its range (pt_codegen.lowering.paramcheck)
+    params_ok = None
+    if (_same_bits(p.rho0, st.seen_rho0) and _same_bits(p.mu1, st.seen_mu1)
+            and _same_bits(p.T1, st.seen_T1) and _same_bits(p.c1, st.seen_c1)
+            and _same_bits(p.c2, st.seen_c2) and _same_bits(p.k0, st.seen_k0)
+            and _same_bits(p.k1, st.seen_k1) and _same_bits(p.k2, st.seen_k2)
+            and _same_bits(p.mu2, st.seen_mu2) and _same_bits(p.T2, st.seen_T2)
+            and _same_bits(p.u_min, st.seen_u_min) and _same_bits(p.u_max, st.seen_u_max)
+            and _same_bits(p.y_abs_max, st.seen_y_abs_max) and _same_bits(p.v_abs_max, st.seen_v_abs_max)
+            and _same_bits(p.a_abs_max, st.seen_a_abs_max)):  # p as the last check saw it, bit for bit: that check's verdict stands
+        params_ok = st.seen_ok != 0
+    else:
+        params_ok = _recheck_params(st, p)
     status = OK
     if params_ok:  # parameters out of range: nothing is computed from them
-        if (math.isfinite(y) and math.fabs(y) <= p.y_abs_max
-                and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max
-                and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max
-                and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
+        if (math.fabs(y) <= p.y_abs_max and math.fabs(xd) <= p.y_abs_max
+                and math.fabs(xd_dot) <= p.v_abs_max and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
             Gamma1 = (_div(1.0, p.T1 + p.mu1 - t) if p.T1 > t else _div(1.0, p.mu1))  # Gamma_1(t), Definition 2, eq. (4) with T1, mu1
             rho = Gamma1 * p.rho0  # rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2)
             L1 = L2 = L3 = None
@@ -278,159 +369,159 @@ def step(st, p, inp, out):
                 L2 = st.gain_L2
                 L3 = st.gain_L3
             else:
-                _t138 = rho * root_r1
-                _t141 = _t138 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                _t145 = _t138 - _t141 * 0.6931471805598903 - _t141 * 5.497923018708371e-14
-                _t168 = _t145 + _t145 * _t145 * ((((((((((2.0915442297780116e-09 * _t145 + 2.5106274733573296e-08) * _t145 + 2.75572718102198e-07) * _t145 + 2.755725283351691e-06) * _t145 + 2.4801587327007187e-05) * _t145 + 0.00019841269876864356) * _t145 + 0.0013888888888883327) * _t145 + 0.008333333333325544) * _t145 + 0.04166666666666667) * _t145 + 0.1666666666666667) * _t145 + 0.5)
-                _t255 = _t141 == 0.0
-                _t256 = None
-                if _t255:
-                    _t256 = _t168
+                _t53 = rho * root_r1
+                _t56 = _t53 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                _t60 = _t53 - _t56 * 0.6931471805598903 - _t56 * 5.497923018708371e-14
+                _t83 = _t60 + _t60 * _t60 * ((((((((((2.0915442297780116e-09 * _t60 + 2.5106274733573296e-08) * _t60 + 2.75572718102198e-07) * _t60 + 2.755725283351691e-06) * _t60 + 2.4801587327007187e-05) * _t60 + 0.00019841269876864356) * _t60 + 0.0013888888888883327) * _t60 + 0.008333333333325544) * _t60 + 0.04166666666666667) * _t60 + 0.1666666666666667) * _t60 + 0.5)
+                _t169 = _t56 == 0.0
+                _t170 = None
+                if _t169:
+                    _t170 = _t83
                 else:
-                    _t246 = _t141 == 1.0
-                    _t254 = None
-                    if _t246:
-                        _t254 = _t168 * 2.0 + 1.0
+                    _t160 = _t56 == 1.0
+                    _t168 = None
+                    if _t160:
+                        _t168 = _t83 * 2.0 + 1.0
                     else:
-                        _t249 = _t141 == -1.0
-                        _t253 = None
-                        if _t249:
-                            _t253 = _t168 * 0.5 - 0.5
+                        _t163 = _t56 == -1.0
+                        _t167 = None
+                        if _t163:
+                            _t167 = _t83 * 0.5 - 0.5
                         else:
-                            _t243 = _t138 > 709.782712893384
-                            _t245 = None
-                            if _t243:
-                                _t245 = 8.98846567431158e+307 * 8.98846567431158e+307
+                            _t157 = _t53 > 709.782712893384
+                            _t159 = None
+                            if _t157:
+                                _t159 = 8.98846567431158e+307 * 8.98846567431158e+307
                             else:
-                                _t241 = _t138 < -745.1332191019412
-                                _t242 = None
-                                if _t241:
-                                    _t242 = 0.0
+                                _t155 = _t53 < -745.1332191019412
+                                _t156 = None
+                                if _t155:
+                                    _t156 = 0.0
                                 else:
-                                    _t170 = _t141 > 1023.0
-                                    _t171 = _t141 < -512.0
-                                    _t177 = (_t141 - 1.0 if _t170 else (_t141 + 512.0 if _t171 else _t141))
-                                    _t178 = _t177 < 0.0
-                                    _t180 = (-_t177 if _t178 else _t177)
-                                    _t181 = _t180 >= 512.0
-                                    _t184 = (1.0 * (7.458340731200207e-155 if _t178 else 1.3407807929942597e+154) if _t181 else 1.0)
-                                    _t186 = (_t180 - 512.0 if _t181 else _t180)
-                                    _t187 = _t186 >= 256.0
-                                    _t190 = (_t184 * (8.636168555094445e-78 if _t178 else 1.157920892373162e+77) if _t187 else _t184)
-                                    _t192 = (_t186 - 256.0 if _t187 else _t186)
-                                    _t193 = _t192 >= 128.0
-                                    _t196 = (_t190 * (2.938735877055719e-39 if _t178 else 3.402823669209385e+38) if _t193 else _t190)
-                                    _t198 = (_t192 - 128.0 if _t193 else _t192)
-                                    _t199 = _t198 >= 64.0
-                                    _t202 = (_t196 * (5.421010862427522e-20 if _t178 else 1.8446744073709552e+19) if _t199 else _t196)
-                                    _t204 = (_t198 - 64.0 if _t199 else _t198)
-                                    _t205 = _t204 >= 32.0
-                                    _t208 = (_t202 * (2.3283064365386963e-10 if _t178 else 4294967296.0) if _t205 else _t202)
-                                    _t210 = (_t204 - 32.0 if _t205 else _t204)
-                                    _t211 = _t210 >= 16.0
-                                    _t214 = (_t208 * (1.52587890625e-05 if _t178 else 65536.0) if _t211 else _t208)
-                                    _t216 = (_t210 - 16.0 if _t211 else _t210)
-                                    _t217 = _t216 >= 8.0
-                                    _t220 = (_t214 * (0.00390625 if _t178 else 256.0) if _t217 else _t214)
-                                    _t222 = (_t216 - 8.0 if _t217 else _t216)
-                                    _t223 = _t222 >= 4.0
-                                    _t226 = (_t220 * (0.0625 if _t178 else 16.0) if _t223 else _t220)
-                                    _t228 = (_t222 - 4.0 if _t223 else _t222)
-                                    _t229 = _t228 >= 2.0
-                                    _t232 = (_t226 * (0.25 if _t178 else 4.0) if _t229 else _t226)
-                                    _t242 = (1.0 + _t168) * (2.0 if _t170 else (7.458340731200207e-155 if _t171 else 1.0)) * (_t232 * (0.5 if _t178 else 2.0) if (_t228 - 2.0 if _t229 else _t228) >= 1.0 else _t232)
-                                _t245 = _t242
-                            _t253 = _t245 - 1.0
-                        _t254 = _t253
-                    _t256 = _t254
-                zq1 = -_t256  # 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i
-                _t258 = rho * root_a1
-                _t261 = _t258 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                _t265 = _t258 - _t261 * 0.6931471805598903 - _t261 * 5.497923018708371e-14
-                _t288 = _t265 + _t265 * _t265 * ((((((((((2.0915442297780116e-09 * _t265 + 2.5106274733573296e-08) * _t265 + 2.75572718102198e-07) * _t265 + 2.755725283351691e-06) * _t265 + 2.4801587327007187e-05) * _t265 + 0.00019841269876864356) * _t265 + 0.0013888888888883327) * _t265 + 0.008333333333325544) * _t265 + 0.04166666666666667) * _t265 + 0.1666666666666667) * _t265 + 0.5)
-                _t375 = _t261 == 0.0
+                                    _t85 = _t56 > 1023.0
+                                    _t86 = _t56 < -512.0
+                                    _t92 = (_t56 - 1.0 if _t85 else (_t56 + 512.0 if _t86 else _t56))
+                                    _t93 = _t92 < 0.0
+                                    _t94 = math.fabs(_t92)
+                                    _t95 = _t94 >= 512.0
+                                    _t98 = (1.0 * (7.458340731200207e-155 if _t93 else 1.3407807929942597e+154) if _t95 else 1.0)
+                                    _t100 = (_t94 - 512.0 if _t95 else _t94)
+                                    _t101 = _t100 >= 256.0
+                                    _t104 = (_t98 * (8.636168555094445e-78 if _t93 else 1.157920892373162e+77) if _t101 else _t98)
+                                    _t106 = (_t100 - 256.0 if _t101 else _t100)
+                                    _t107 = _t106 >= 128.0
+                                    _t110 = (_t104 * (2.938735877055719e-39 if _t93 else 3.402823669209385e+38) if _t107 else _t104)
+                                    _t112 = (_t106 - 128.0 if _t107 else _t106)
+                                    _t113 = _t112 >= 64.0
+                                    _t116 = (_t110 * (5.421010862427522e-20 if _t93 else 1.8446744073709552e+19) if _t113 else _t110)
+                                    _t118 = (_t112 - 64.0 if _t113 else _t112)
+                                    _t119 = _t118 >= 32.0
+                                    _t122 = (_t116 * (2.3283064365386963e-10 if _t93 else 4294967296.0) if _t119 else _t116)
+                                    _t124 = (_t118 - 32.0 if _t119 else _t118)
+                                    _t125 = _t124 >= 16.0
+                                    _t128 = (_t122 * (1.52587890625e-05 if _t93 else 65536.0) if _t125 else _t122)
+                                    _t130 = (_t124 - 16.0 if _t125 else _t124)
+                                    _t131 = _t130 >= 8.0
+                                    _t134 = (_t128 * (0.00390625 if _t93 else 256.0) if _t131 else _t128)
+                                    _t136 = (_t130 - 8.0 if _t131 else _t130)
+                                    _t137 = _t136 >= 4.0
+                                    _t140 = (_t134 * (0.0625 if _t93 else 16.0) if _t137 else _t134)
+                                    _t142 = (_t136 - 4.0 if _t137 else _t136)
+                                    _t143 = _t142 >= 2.0
+                                    _t146 = (_t140 * (0.25 if _t93 else 4.0) if _t143 else _t140)
+                                    _t156 = (1.0 + _t83) * (2.0 if _t85 else (7.458340731200207e-155 if _t86 else 1.0)) * (_t146 * (0.5 if _t93 else 2.0) if (_t142 - 2.0 if _t143 else _t142) >= 1.0 else _t146)
+                                _t159 = _t156
+                            _t167 = _t159 - 1.0
+                        _t168 = _t167
+                    _t170 = _t168
+                zq1 = -_t170  # 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i
+                _t172 = rho * root_a1
+                _t175 = _t172 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                _t179 = _t172 - _t175 * 0.6931471805598903 - _t175 * 5.497923018708371e-14
+                _t202 = _t179 + _t179 * _t179 * ((((((((((2.0915442297780116e-09 * _t179 + 2.5106274733573296e-08) * _t179 + 2.75572718102198e-07) * _t179 + 2.755725283351691e-06) * _t179 + 2.4801587327007187e-05) * _t179 + 0.00019841269876864356) * _t179 + 0.0013888888888883327) * _t179 + 0.008333333333325544) * _t179 + 0.04166666666666667) * _t179 + 0.1666666666666667) * _t179 + 0.5)
+                _t288 = _t175 == 0.0
                 zem1 = None  # m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta)
-                if _t375:
-                    zem1 = _t288
+                if _t288:
+                    zem1 = _t202
                 else:
-                    _t366 = _t261 == 1.0
-                    _t374 = None
-                    if _t366:
-                        _t374 = _t288 * 2.0 + 1.0
+                    _t279 = _t175 == 1.0
+                    _t287 = None
+                    if _t279:
+                        _t287 = _t202 * 2.0 + 1.0
                     else:
-                        _t369 = _t261 == -1.0
-                        _t373 = None
-                        if _t369:
-                            _t373 = _t288 * 0.5 - 0.5
+                        _t282 = _t175 == -1.0
+                        _t286 = None
+                        if _t282:
+                            _t286 = _t202 * 0.5 - 0.5
                         else:
-                            _t363 = _t258 > 709.782712893384
-                            _t365 = None
-                            if _t363:
-                                _t365 = 8.98846567431158e+307 * 8.98846567431158e+307
+                            _t276 = _t172 > 709.782712893384
+                            _t278 = None
+                            if _t276:
+                                _t278 = 8.98846567431158e+307 * 8.98846567431158e+307
                             else:
-                                _t361 = _t258 < -745.1332191019412
-                                _t362 = None
-                                if _t361:
-                                    _t362 = 0.0
+                                _t274 = _t172 < -745.1332191019412
+                                _t275 = None
+                                if _t274:
+                                    _t275 = 0.0
                                 else:
-                                    _t290 = _t261 > 1023.0
-                                    _t291 = _t261 < -512.0
-                                    _t297 = (_t261 - 1.0 if _t290 else (_t261 + 512.0 if _t291 else _t261))
-                                    _t298 = _t297 < 0.0
-                                    _t300 = (-_t297 if _t298 else _t297)
-                                    _t301 = _t300 >= 512.0
-                                    _t304 = (1.0 * (7.458340731200207e-155 if _t298 else 1.3407807929942597e+154) if _t301 else 1.0)
-                                    _t306 = (_t300 - 512.0 if _t301 else _t300)
-                                    _t307 = _t306 >= 256.0
-                                    _t310 = (_t304 * (8.636168555094445e-78 if _t298 else 1.157920892373162e+77) if _t307 else _t304)
-                                    _t312 = (_t306 - 256.0 if _t307 else _t306)
-                                    _t313 = _t312 >= 128.0
-                                    _t316 = (_t310 * (2.938735877055719e-39 if _t298 else 3.402823669209385e+38) if _t313 else _t310)
-                                    _t318 = (_t312 - 128.0 if _t313 else _t312)
-                                    _t319 = _t318 >= 64.0
-                                    _t322 = (_t316 * (5.421010862427522e-20 if _t298 else 1.8446744073709552e+19) if _t319 else _t316)
-                                    _t324 = (_t318 - 64.0 if _t319 else _t318)
-                                    _t325 = _t324 >= 32.0
-                                    _t328 = (_t322 * (2.3283064365386963e-10 if _t298 else 4294967296.0) if _t325 else _t322)
-                                    _t330 = (_t324 - 32.0 if _t325 else _t324)
-                                    _t331 = _t330 >= 16.0
-                                    _t334 = (_t328 * (1.52587890625e-05 if _t298 else 65536.0) if _t331 else _t328)
-                                    _t336 = (_t330 - 16.0 if _t331 else _t330)
-                                    _t337 = _t336 >= 8.0
-                                    _t340 = (_t334 * (0.00390625 if _t298 else 256.0) if _t337 else _t334)
-                                    _t342 = (_t336 - 8.0 if _t337 else _t336)
-                                    _t343 = _t342 >= 4.0
-                                    _t346 = (_t340 * (0.0625 if _t298 else 16.0) if _t343 else _t340)
-                                    _t348 = (_t342 - 4.0 if _t343 else _t342)
-                                    _t349 = _t348 >= 2.0
-                                    _t352 = (_t346 * (0.25 if _t298 else 4.0) if _t349 else _t346)
-                                    _t362 = (1.0 + _t288) * (2.0 if _t290 else (7.458340731200207e-155 if _t291 else 1.0)) * (_t352 * (0.5 if _t298 else 2.0) if (_t348 - 2.0 if _t349 else _t348) >= 1.0 else _t352)
-                                _t365 = _t362
-                            _t373 = _t365 - 1.0
-                        _t374 = _t373
-                    zem1 = _t374
-                _t377 = rho * root_h1
-                _t441 = (-_t377 if _t377 < 0.0 else _t377) <= 1647097.7568349794
+                                    _t204 = _t175 > 1023.0
+                                    _t205 = _t175 < -512.0
+                                    _t211 = (_t175 - 1.0 if _t204 else (_t175 + 512.0 if _t205 else _t175))
+                                    _t212 = _t211 < 0.0
+                                    _t213 = math.fabs(_t211)
+                                    _t214 = _t213 >= 512.0
+                                    _t217 = (1.0 * (7.458340731200207e-155 if _t212 else 1.3407807929942597e+154) if _t214 else 1.0)
+                                    _t219 = (_t213 - 512.0 if _t214 else _t213)
+                                    _t220 = _t219 >= 256.0
+                                    _t223 = (_t217 * (8.636168555094445e-78 if _t212 else 1.157920892373162e+77) if _t220 else _t217)
+                                    _t225 = (_t219 - 256.0 if _t220 else _t219)
+                                    _t226 = _t225 >= 128.0
+                                    _t229 = (_t223 * (2.938735877055719e-39 if _t212 else 3.402823669209385e+38) if _t226 else _t223)
+                                    _t231 = (_t225 - 128.0 if _t226 else _t225)
+                                    _t232 = _t231 >= 64.0
+                                    _t235 = (_t229 * (5.421010862427522e-20 if _t212 else 1.8446744073709552e+19) if _t232 else _t229)
+                                    _t237 = (_t231 - 64.0 if _t232 else _t231)
+                                    _t238 = _t237 >= 32.0
+                                    _t241 = (_t235 * (2.3283064365386963e-10 if _t212 else 4294967296.0) if _t238 else _t235)
+                                    _t243 = (_t237 - 32.0 if _t238 else _t237)
+                                    _t244 = _t243 >= 16.0
+                                    _t247 = (_t241 * (1.52587890625e-05 if _t212 else 65536.0) if _t244 else _t241)
+                                    _t249 = (_t243 - 16.0 if _t244 else _t243)
+                                    _t250 = _t249 >= 8.0
+                                    _t253 = (_t247 * (0.00390625 if _t212 else 256.0) if _t250 else _t247)
+                                    _t255 = (_t249 - 8.0 if _t250 else _t249)
+                                    _t256 = _t255 >= 4.0
+                                    _t259 = (_t253 * (0.0625 if _t212 else 16.0) if _t256 else _t253)
+                                    _t261 = (_t255 - 4.0 if _t256 else _t255)
+                                    _t262 = _t261 >= 2.0
+                                    _t265 = (_t259 * (0.25 if _t212 else 4.0) if _t262 else _t259)
+                                    _t275 = (1.0 + _t202) * (2.0 if _t204 else (7.458340731200207e-155 if _t205 else 1.0)) * (_t265 * (0.5 if _t212 else 2.0) if (_t261 - 2.0 if _t262 else _t261) >= 1.0 else _t265)
+                                _t278 = _t275
+                            _t286 = _t278 - 1.0
+                        _t287 = _t286
+                    zem1 = _t287
+                _t290 = rho * root_h1
+                _t352 = math.fabs(_t290) <= 1647097.7568349794
                 zsh1 = None  # sin(theta/2), theta = beta_i*Ts*rho
-                if _t441:
-                    _t380 = _t377 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0
-                    _t388 = _t377 - _t380 * 1.5707963267341256 - _t380 * 6.077100506303966e-11 - _t380 * 2.0222662487111665e-21 - _t380 * 8.4784276603689e-32
-                    _t389 = _t380 * 0.25
-                    _t391 = _t389 + 6755399441055744.0 - 6755399441055744.0
-                    _t396 = _t380 - (_t391 - 1.0 if _t391 > _t389 else _t391) * 4.0
-                    _t397 = _t388 * _t388
-                    _t412 = 1.0 - _t397 * 0.5 + _t397 * _t397 * (((((-1.1379086634729478e-11 * _t397 + 2.0876096058995368e-09) * _t397 - 2.755731702592346e-07) * _t397 + 2.4801587298282115e-05) * _t397 - 0.001388888888888707) * _t397 + 0.041666666666666664)
-                    _t430 = _t396 < 2.5
-                    _t435 = None
-                    if _t430:
-                        _t427 = _t388 + _t388 * (_t397 * ((((((-7.584263996034166e-13 * _t397 + 1.605848950955874e-10) * _t397 - 2.5052105961377e-08) * _t397 + 2.7557319218542833e-06) * _t397 - 0.0001984126984126402) * _t397 + 0.008333333333333331) * _t397 - 0.16666666666666666))
-                        _t435 = ((_t427 if _t396 < 0.5 else _t412) if _t396 < 1.5 else -_t427)
+                if _t352:
+                    _t293 = _t290 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0
+                    _t301 = _t290 - _t293 * 1.5707963267341256 - _t293 * 6.077100506303966e-11 - _t293 * 2.0222662487111665e-21 - _t293 * 8.4784276603689e-32
+                    _t302 = _t293 * 0.25
+                    _t304 = _t302 + 6755399441055744.0 - 6755399441055744.0
+                    _t309 = _t293 - (_t304 - 1.0 if _t304 > _t302 else _t304) * 4.0
+                    _t310 = _t301 * _t301
+                    _t325 = 1.0 - _t310 * 0.5 + _t310 * _t310 * (((((-1.1379086634729478e-11 * _t310 + 2.0876096058995368e-09) * _t310 - 2.755731702592346e-07) * _t310 + 2.4801587298282115e-05) * _t310 - 0.001388888888888707) * _t310 + 0.041666666666666664)
+                    _t343 = _t309 < 2.5
+                    _t348 = None
+                    if _t343:
+                        _t340 = _t301 + _t301 * (_t310 * ((((((-7.584263996034166e-13 * _t310 + 1.605848950955874e-10) * _t310 - 2.5052105961377e-08) * _t310 + 2.7557319218542833e-06) * _t310 - 0.0001984126984126402) * _t310 + 0.008333333333333331) * _t310 - 0.16666666666666666))
+                        _t348 = ((_t340 if _t309 < 0.5 else _t325) if _t309 < 1.5 else -_t340)
                     else:
-                        _t435 = -_t412
-                    zsh1 = _t435
+                        _t348 = -_t325
+                    zsh1 = _t348
                 else:
-                    _t439 = 8.98846567431158e+307 * 8.98846567431158e+307
-                    zsh1 = _t439 - _t439
+                    _t350 = 8.98846567431158e+307 * 8.98846567431158e+307
+                    zsh1 = _t350 - _t350
                 zg1 = zsh1 * zsh1 * (4.0 * zem1 + 4.0)  # 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta))
                 zb1 = zg1 - 2.0 * zem1  # q coefficient of the pair: 2*(1 - m*cos(theta)) > 0
                 zc1 = zem1 * zem1 + zg1  # constant of the pair: |m*exp(i theta) - 1|^2 > 0
@@ -473,9 +564,9 @@ def step(st, p, inp, out):
             q2 = Phi[1][0] * y - Ts * xd_ddot + tmp4 - xd_dot
             h = Gamma2_next * Ts  # h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler
             tmp5 = h * p.k2
-            _t532 = delta > tmp5
+            _t443 = delta > tmp5
             delta_in = None  # the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled
-            if _t532:
+            if _t443:
                 delta_in = tmp5
             else:
                 delta_in = (-tmp5 if delta < -tmp5 else delta)
@@ -484,217 +575,219 @@ def step(st, p, inp, out):
             tmp7 = _div(1.0, p.k0)
             tmp8 = h * p.k1 + 1.0
             tmp9 = math.fabs(r_be)
-            z_0 = (1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * _fmax(_div(tmp9 - tmp5, tmp8), _div(tmp9, h * (p.k1 + p.k2 * tmp7) + 1.0))  # Newton start: the bound of the root nearer 0 (monotone iteration)
-            _t556 = tmp7 * z_0
-            _t557 = _t556 < 0.0
-            _t559 = (-_t556 if _t557 else _t556)
-            _t653 = _t559 < 0.5625
+            _t459 = _div(tmp9 - tmp5, tmp8)
+            _t464 = _div(tmp9, h * (p.k1 + p.k2 * tmp7) + 1.0)
+            z_0 = (1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * (_t464 if _t459 < _t464 or _t464 != _t464 else _t459)  # Newton start: the bound of the root nearer 0 (monotone iteration)
+            _t470 = tmp7 * z_0
+            _t472 = math.fabs(_t470)
+            _t566 = _t472 < 0.5625
             tmp10 = None
-            if _t653:
-                _t560 = _t556 * _t556
-                tmp10 = _t556 + _t556 * (_t560 * ((((((((((-1.9898241831251593e-05 * _t560 + 8.40708242716277e-05) * _t560 - 0.00023398090241685368) * _t560 + 0.0005887095757993974) * _t560 - 0.0014556145654385027) * _t560 + 0.0035921042943834326) * _t560 - 0.008863233922841213) * _t560 + 0.0218694884724641) * _t560 - 0.05396825396695582) * _t560 + 0.13333333333332298) * _t560 - 0.3333333333333333))
+            if _t566:
+                _t473 = _t470 * _t470
+                tmp10 = _t470 + _t470 * (_t473 * ((((((((((-1.9898241831251593e-05 * _t473 + 8.40708242716277e-05) * _t473 - 0.00023398090241685368) * _t473 + 0.0005887095757993974) * _t473 - 0.0014556145654385027) * _t473 + 0.0035921042943834326) * _t473 - 0.008863233922841213) * _t473 + 0.0218694884724641) * _t473 - 0.05396825396695582) * _t473 + 0.13333333333332298) * _t473 - 0.3333333333333333))
             else:
-                _t654 = _t559 <= 19.408121055678468
-                _t655 = None
-                if _t654:
-                    _t584 = _t559 * 2.0
-                    _t587 = _t584 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                    _t591 = _t584 - _t587 * 0.6931471805598903 - _t587 * 5.497923018708371e-14
-                    _t616 = _t587 >= 32.0
-                    _t618 = (1.0 * 4294967296.0 if _t616 else 1.0)
-                    _t620 = (_t587 - 32.0 if _t616 else _t587)
-                    _t621 = _t620 >= 16.0
-                    _t623 = (_t618 * 65536.0 if _t621 else _t618)
-                    _t625 = (_t620 - 16.0 if _t621 else _t620)
-                    _t626 = _t625 >= 8.0
-                    _t628 = (_t623 * 256.0 if _t626 else _t623)
-                    _t630 = (_t625 - 8.0 if _t626 else _t625)
-                    _t631 = _t630 >= 4.0
-                    _t633 = (_t628 * 16.0 if _t631 else _t628)
-                    _t635 = (_t630 - 4.0 if _t631 else _t630)
-                    _t636 = _t635 >= 2.0
-                    _t638 = (_t633 * 4.0 if _t636 else _t633)
-                    _t647 = 1.0 - _div(2.0, (1.0 + (_t591 + _t591 * _t591 * ((((((((((2.0915442297780116e-09 * _t591 + 2.5106274733573296e-08) * _t591 + 2.75572718102198e-07) * _t591 + 2.755725283351691e-06) * _t591 + 2.4801587327007187e-05) * _t591 + 0.00019841269876864356) * _t591 + 0.0013888888888883327) * _t591 + 0.008333333333325544) * _t591 + 0.04166666666666667) * _t591 + 0.1666666666666667) * _t591 + 0.5))) * (_t638 * 2.0 if (_t635 - 2.0 if _t636 else _t635) >= 1.0 else _t638) + 1.0)
-                    _t655 = (-_t647 if _t557 else _t647)
+                _t471 = _t470 < 0.0
+                _t567 = _t472 <= 19.408121055678468
+                _t568 = None
+                if _t567:
+                    _t497 = _t472 * 2.0
+                    _t500 = _t497 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                    _t504 = _t497 - _t500 * 0.6931471805598903 - _t500 * 5.497923018708371e-14
+                    _t529 = _t500 >= 32.0
+                    _t531 = (1.0 * 4294967296.0 if _t529 else 1.0)
+                    _t533 = (_t500 - 32.0 if _t529 else _t500)
+                    _t534 = _t533 >= 16.0
+                    _t536 = (_t531 * 65536.0 if _t534 else _t531)
+                    _t538 = (_t533 - 16.0 if _t534 else _t533)
+                    _t539 = _t538 >= 8.0
+                    _t541 = (_t536 * 256.0 if _t539 else _t536)
+                    _t543 = (_t538 - 8.0 if _t539 else _t538)
+                    _t544 = _t543 >= 4.0
+                    _t546 = (_t541 * 16.0 if _t544 else _t541)
+                    _t548 = (_t543 - 4.0 if _t544 else _t543)
+                    _t549 = _t548 >= 2.0
+                    _t551 = (_t546 * 4.0 if _t549 else _t546)
+                    _t560 = 1.0 - _div(2.0, (1.0 + (_t504 + _t504 * _t504 * ((((((((((2.0915442297780116e-09 * _t504 + 2.5106274733573296e-08) * _t504 + 2.75572718102198e-07) * _t504 + 2.755725283351691e-06) * _t504 + 2.4801587327007187e-05) * _t504 + 0.00019841269876864356) * _t504 + 0.0013888888888883327) * _t504 + 0.008333333333325544) * _t504 + 0.04166666666666667) * _t504 + 0.1666666666666667) * _t504 + 0.5))) * (_t551 * 2.0 if (_t548 - 2.0 if _t549 else _t548) >= 1.0 else _t551) + 1.0)
+                    _t568 = (-_t560 if _t471 else _t560)
                 else:
-                    _t655 = ((-1.0 if _t557 else 1.0) if _t559 > 19.408121055678468 else _t559)
-                tmp10 = _t655
+                    _t568 = ((-1.0 if _t471 else 1.0) if _t472 > 19.408121055678468 else _t472)
+                tmp10 = _t568
             tmp11 = tmp5 * tmp7
             z_1 = z_0 - _div(h * p.k2 * tmp10 - tmp6 + tmp8 * z_0, tmp11 * (1.0 - tmp10 * tmp10) + tmp8)  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t669 = tmp7 * z_1
-            _t670 = _t669 < 0.0
-            _t672 = (-_t669 if _t670 else _t669)
-            _t766 = _t672 < 0.5625
+            _t582 = tmp7 * z_1
+            _t584 = math.fabs(_t582)
+            _t678 = _t584 < 0.5625
             tmp12 = None
-            if _t766:
-                _t673 = _t669 * _t669
-                tmp12 = _t669 + _t669 * (_t673 * ((((((((((-1.9898241831251593e-05 * _t673 + 8.40708242716277e-05) * _t673 - 0.00023398090241685368) * _t673 + 0.0005887095757993974) * _t673 - 0.0014556145654385027) * _t673 + 0.0035921042943834326) * _t673 - 0.008863233922841213) * _t673 + 0.0218694884724641) * _t673 - 0.05396825396695582) * _t673 + 0.13333333333332298) * _t673 - 0.3333333333333333))
+            if _t678:
+                _t585 = _t582 * _t582
+                tmp12 = _t582 + _t582 * (_t585 * ((((((((((-1.9898241831251593e-05 * _t585 + 8.40708242716277e-05) * _t585 - 0.00023398090241685368) * _t585 + 0.0005887095757993974) * _t585 - 0.0014556145654385027) * _t585 + 0.0035921042943834326) * _t585 - 0.008863233922841213) * _t585 + 0.0218694884724641) * _t585 - 0.05396825396695582) * _t585 + 0.13333333333332298) * _t585 - 0.3333333333333333))
             else:
-                _t767 = _t672 <= 19.408121055678468
-                _t768 = None
-                if _t767:
-                    _t697 = _t672 * 2.0
-                    _t700 = _t697 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                    _t704 = _t697 - _t700 * 0.6931471805598903 - _t700 * 5.497923018708371e-14
-                    _t729 = _t700 >= 32.0
-                    _t731 = (1.0 * 4294967296.0 if _t729 else 1.0)
-                    _t733 = (_t700 - 32.0 if _t729 else _t700)
-                    _t734 = _t733 >= 16.0
-                    _t736 = (_t731 * 65536.0 if _t734 else _t731)
-                    _t738 = (_t733 - 16.0 if _t734 else _t733)
-                    _t739 = _t738 >= 8.0
-                    _t741 = (_t736 * 256.0 if _t739 else _t736)
-                    _t743 = (_t738 - 8.0 if _t739 else _t738)
-                    _t744 = _t743 >= 4.0
-                    _t746 = (_t741 * 16.0 if _t744 else _t741)
-                    _t748 = (_t743 - 4.0 if _t744 else _t743)
-                    _t749 = _t748 >= 2.0
-                    _t751 = (_t746 * 4.0 if _t749 else _t746)
-                    _t760 = 1.0 - _div(2.0, (1.0 + (_t704 + _t704 * _t704 * ((((((((((2.0915442297780116e-09 * _t704 + 2.5106274733573296e-08) * _t704 + 2.75572718102198e-07) * _t704 + 2.755725283351691e-06) * _t704 + 2.4801587327007187e-05) * _t704 + 0.00019841269876864356) * _t704 + 0.0013888888888883327) * _t704 + 0.008333333333325544) * _t704 + 0.04166666666666667) * _t704 + 0.1666666666666667) * _t704 + 0.5))) * (_t751 * 2.0 if (_t748 - 2.0 if _t749 else _t748) >= 1.0 else _t751) + 1.0)
-                    _t768 = (-_t760 if _t670 else _t760)
+                _t583 = _t582 < 0.0
+                _t679 = _t584 <= 19.408121055678468
+                _t680 = None
+                if _t679:
+                    _t609 = _t584 * 2.0
+                    _t612 = _t609 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                    _t616 = _t609 - _t612 * 0.6931471805598903 - _t612 * 5.497923018708371e-14
+                    _t641 = _t612 >= 32.0
+                    _t643 = (1.0 * 4294967296.0 if _t641 else 1.0)
+                    _t645 = (_t612 - 32.0 if _t641 else _t612)
+                    _t646 = _t645 >= 16.0
+                    _t648 = (_t643 * 65536.0 if _t646 else _t643)
+                    _t650 = (_t645 - 16.0 if _t646 else _t645)
+                    _t651 = _t650 >= 8.0
+                    _t653 = (_t648 * 256.0 if _t651 else _t648)
+                    _t655 = (_t650 - 8.0 if _t651 else _t650)
+                    _t656 = _t655 >= 4.0
+                    _t658 = (_t653 * 16.0 if _t656 else _t653)
+                    _t660 = (_t655 - 4.0 if _t656 else _t655)
+                    _t661 = _t660 >= 2.0
+                    _t663 = (_t658 * 4.0 if _t661 else _t658)
+                    _t672 = 1.0 - _div(2.0, (1.0 + (_t616 + _t616 * _t616 * ((((((((((2.0915442297780116e-09 * _t616 + 2.5106274733573296e-08) * _t616 + 2.75572718102198e-07) * _t616 + 2.755725283351691e-06) * _t616 + 2.4801587327007187e-05) * _t616 + 0.00019841269876864356) * _t616 + 0.0013888888888883327) * _t616 + 0.008333333333325544) * _t616 + 0.04166666666666667) * _t616 + 0.1666666666666667) * _t616 + 0.5))) * (_t663 * 2.0 if (_t660 - 2.0 if _t661 else _t660) >= 1.0 else _t663) + 1.0)
+                    _t680 = (-_t672 if _t583 else _t672)
                 else:
-                    _t768 = ((-1.0 if _t670 else 1.0) if _t672 > 19.408121055678468 else _t672)
-                tmp12 = _t768
+                    _t680 = ((-1.0 if _t583 else 1.0) if _t584 > 19.408121055678468 else _t584)
+                tmp12 = _t680
             z_2 = z_1 - _div(h * p.k2 * tmp12 - tmp6 + tmp8 * z_1, tmp11 * (1.0 - tmp12 * tmp12) + tmp8)  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t781 = tmp7 * z_2
-            _t782 = _t781 < 0.0
-            _t784 = (-_t781 if _t782 else _t781)
-            _t878 = _t784 < 0.5625
+            _t693 = tmp7 * z_2
+            _t695 = math.fabs(_t693)
+            _t789 = _t695 < 0.5625
             tmp13 = None
-            if _t878:
-                _t785 = _t781 * _t781
-                tmp13 = _t781 + _t781 * (_t785 * ((((((((((-1.9898241831251593e-05 * _t785 + 8.40708242716277e-05) * _t785 - 0.00023398090241685368) * _t785 + 0.0005887095757993974) * _t785 - 0.0014556145654385027) * _t785 + 0.0035921042943834326) * _t785 - 0.008863233922841213) * _t785 + 0.0218694884724641) * _t785 - 0.05396825396695582) * _t785 + 0.13333333333332298) * _t785 - 0.3333333333333333))
+            if _t789:
+                _t696 = _t693 * _t693
+                tmp13 = _t693 + _t693 * (_t696 * ((((((((((-1.9898241831251593e-05 * _t696 + 8.40708242716277e-05) * _t696 - 0.00023398090241685368) * _t696 + 0.0005887095757993974) * _t696 - 0.0014556145654385027) * _t696 + 0.0035921042943834326) * _t696 - 0.008863233922841213) * _t696 + 0.0218694884724641) * _t696 - 0.05396825396695582) * _t696 + 0.13333333333332298) * _t696 - 0.3333333333333333))
             else:
-                _t879 = _t784 <= 19.408121055678468
-                _t880 = None
-                if _t879:
-                    _t809 = _t784 * 2.0
-                    _t812 = _t809 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                    _t816 = _t809 - _t812 * 0.6931471805598903 - _t812 * 5.497923018708371e-14
-                    _t841 = _t812 >= 32.0
-                    _t843 = (1.0 * 4294967296.0 if _t841 else 1.0)
-                    _t845 = (_t812 - 32.0 if _t841 else _t812)
-                    _t846 = _t845 >= 16.0
-                    _t848 = (_t843 * 65536.0 if _t846 else _t843)
-                    _t850 = (_t845 - 16.0 if _t846 else _t845)
-                    _t851 = _t850 >= 8.0
-                    _t853 = (_t848 * 256.0 if _t851 else _t848)
-                    _t855 = (_t850 - 8.0 if _t851 else _t850)
-                    _t856 = _t855 >= 4.0
-                    _t858 = (_t853 * 16.0 if _t856 else _t853)
-                    _t860 = (_t855 - 4.0 if _t856 else _t855)
-                    _t861 = _t860 >= 2.0
-                    _t863 = (_t858 * 4.0 if _t861 else _t858)
-                    _t872 = 1.0 - _div(2.0, (1.0 + (_t816 + _t816 * _t816 * ((((((((((2.0915442297780116e-09 * _t816 + 2.5106274733573296e-08) * _t816 + 2.75572718102198e-07) * _t816 + 2.755725283351691e-06) * _t816 + 2.4801587327007187e-05) * _t816 + 0.00019841269876864356) * _t816 + 0.0013888888888883327) * _t816 + 0.008333333333325544) * _t816 + 0.04166666666666667) * _t816 + 0.1666666666666667) * _t816 + 0.5))) * (_t863 * 2.0 if (_t860 - 2.0 if _t861 else _t860) >= 1.0 else _t863) + 1.0)
-                    _t880 = (-_t872 if _t782 else _t872)
+                _t694 = _t693 < 0.0
+                _t790 = _t695 <= 19.408121055678468
+                _t791 = None
+                if _t790:
+                    _t720 = _t695 * 2.0
+                    _t723 = _t720 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                    _t727 = _t720 - _t723 * 0.6931471805598903 - _t723 * 5.497923018708371e-14
+                    _t752 = _t723 >= 32.0
+                    _t754 = (1.0 * 4294967296.0 if _t752 else 1.0)
+                    _t756 = (_t723 - 32.0 if _t752 else _t723)
+                    _t757 = _t756 >= 16.0
+                    _t759 = (_t754 * 65536.0 if _t757 else _t754)
+                    _t761 = (_t756 - 16.0 if _t757 else _t756)
+                    _t762 = _t761 >= 8.0
+                    _t764 = (_t759 * 256.0 if _t762 else _t759)
+                    _t766 = (_t761 - 8.0 if _t762 else _t761)
+                    _t767 = _t766 >= 4.0
+                    _t769 = (_t764 * 16.0 if _t767 else _t764)
+                    _t771 = (_t766 - 4.0 if _t767 else _t766)
+                    _t772 = _t771 >= 2.0
+                    _t774 = (_t769 * 4.0 if _t772 else _t769)
+                    _t783 = 1.0 - _div(2.0, (1.0 + (_t727 + _t727 * _t727 * ((((((((((2.0915442297780116e-09 * _t727 + 2.5106274733573296e-08) * _t727 + 2.75572718102198e-07) * _t727 + 2.755725283351691e-06) * _t727 + 2.4801587327007187e-05) * _t727 + 0.00019841269876864356) * _t727 + 0.0013888888888883327) * _t727 + 0.008333333333325544) * _t727 + 0.04166666666666667) * _t727 + 0.1666666666666667) * _t727 + 0.5))) * (_t774 * 2.0 if (_t771 - 2.0 if _t772 else _t771) >= 1.0 else _t774) + 1.0)
+                    _t791 = (-_t783 if _t694 else _t783)
                 else:
-                    _t880 = ((-1.0 if _t782 else 1.0) if _t784 > 19.408121055678468 else _t784)
-                tmp13 = _t880
+                    _t791 = ((-1.0 if _t694 else 1.0) if _t695 > 19.408121055678468 else _t695)
+                tmp13 = _t791
             z_3 = z_2 - _div(h * p.k2 * tmp13 - tmp6 + tmp8 * z_2, tmp11 * (1.0 - tmp13 * tmp13) + tmp8)  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t893 = tmp7 * z_3
-            _t894 = _t893 < 0.0
-            _t896 = (-_t893 if _t894 else _t893)
-            _t990 = _t896 < 0.5625
+            _t804 = tmp7 * z_3
+            _t806 = math.fabs(_t804)
+            _t900 = _t806 < 0.5625
             tmp14 = None
-            if _t990:
-                _t897 = _t893 * _t893
-                tmp14 = _t893 + _t893 * (_t897 * ((((((((((-1.9898241831251593e-05 * _t897 + 8.40708242716277e-05) * _t897 - 0.00023398090241685368) * _t897 + 0.0005887095757993974) * _t897 - 0.0014556145654385027) * _t897 + 0.0035921042943834326) * _t897 - 0.008863233922841213) * _t897 + 0.0218694884724641) * _t897 - 0.05396825396695582) * _t897 + 0.13333333333332298) * _t897 - 0.3333333333333333))
+            if _t900:
+                _t807 = _t804 * _t804
+                tmp14 = _t804 + _t804 * (_t807 * ((((((((((-1.9898241831251593e-05 * _t807 + 8.40708242716277e-05) * _t807 - 0.00023398090241685368) * _t807 + 0.0005887095757993974) * _t807 - 0.0014556145654385027) * _t807 + 0.0035921042943834326) * _t807 - 0.008863233922841213) * _t807 + 0.0218694884724641) * _t807 - 0.05396825396695582) * _t807 + 0.13333333333332298) * _t807 - 0.3333333333333333))
             else:
-                _t991 = _t896 <= 19.408121055678468
-                _t992 = None
-                if _t991:
-                    _t921 = _t896 * 2.0
-                    _t924 = _t921 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                    _t928 = _t921 - _t924 * 0.6931471805598903 - _t924 * 5.497923018708371e-14
-                    _t953 = _t924 >= 32.0
-                    _t955 = (1.0 * 4294967296.0 if _t953 else 1.0)
-                    _t957 = (_t924 - 32.0 if _t953 else _t924)
-                    _t958 = _t957 >= 16.0
-                    _t960 = (_t955 * 65536.0 if _t958 else _t955)
-                    _t962 = (_t957 - 16.0 if _t958 else _t957)
-                    _t963 = _t962 >= 8.0
-                    _t965 = (_t960 * 256.0 if _t963 else _t960)
-                    _t967 = (_t962 - 8.0 if _t963 else _t962)
-                    _t968 = _t967 >= 4.0
-                    _t970 = (_t965 * 16.0 if _t968 else _t965)
-                    _t972 = (_t967 - 4.0 if _t968 else _t967)
-                    _t973 = _t972 >= 2.0
-                    _t975 = (_t970 * 4.0 if _t973 else _t970)
-                    _t984 = 1.0 - _div(2.0, (1.0 + (_t928 + _t928 * _t928 * ((((((((((2.0915442297780116e-09 * _t928 + 2.5106274733573296e-08) * _t928 + 2.75572718102198e-07) * _t928 + 2.755725283351691e-06) * _t928 + 2.4801587327007187e-05) * _t928 + 0.00019841269876864356) * _t928 + 0.0013888888888883327) * _t928 + 0.008333333333325544) * _t928 + 0.04166666666666667) * _t928 + 0.1666666666666667) * _t928 + 0.5))) * (_t975 * 2.0 if (_t972 - 2.0 if _t973 else _t972) >= 1.0 else _t975) + 1.0)
-                    _t992 = (-_t984 if _t894 else _t984)
+                _t805 = _t804 < 0.0
+                _t901 = _t806 <= 19.408121055678468
+                _t902 = None
+                if _t901:
+                    _t831 = _t806 * 2.0
+                    _t834 = _t831 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                    _t838 = _t831 - _t834 * 0.6931471805598903 - _t834 * 5.497923018708371e-14
+                    _t863 = _t834 >= 32.0
+                    _t865 = (1.0 * 4294967296.0 if _t863 else 1.0)
+                    _t867 = (_t834 - 32.0 if _t863 else _t834)
+                    _t868 = _t867 >= 16.0
+                    _t870 = (_t865 * 65536.0 if _t868 else _t865)
+                    _t872 = (_t867 - 16.0 if _t868 else _t867)
+                    _t873 = _t872 >= 8.0
+                    _t875 = (_t870 * 256.0 if _t873 else _t870)
+                    _t877 = (_t872 - 8.0 if _t873 else _t872)
+                    _t878 = _t877 >= 4.0
+                    _t880 = (_t875 * 16.0 if _t878 else _t875)
+                    _t882 = (_t877 - 4.0 if _t878 else _t877)
+                    _t883 = _t882 >= 2.0
+                    _t885 = (_t880 * 4.0 if _t883 else _t880)
+                    _t894 = 1.0 - _div(2.0, (1.0 + (_t838 + _t838 * _t838 * ((((((((((2.0915442297780116e-09 * _t838 + 2.5106274733573296e-08) * _t838 + 2.75572718102198e-07) * _t838 + 2.755725283351691e-06) * _t838 + 2.4801587327007187e-05) * _t838 + 0.00019841269876864356) * _t838 + 0.0013888888888883327) * _t838 + 0.008333333333325544) * _t838 + 0.04166666666666667) * _t838 + 0.1666666666666667) * _t838 + 0.5))) * (_t885 * 2.0 if (_t882 - 2.0 if _t883 else _t882) >= 1.0 else _t885) + 1.0)
+                    _t902 = (-_t894 if _t805 else _t894)
                 else:
-                    _t992 = ((-1.0 if _t894 else 1.0) if _t896 > 19.408121055678468 else _t896)
-                tmp14 = _t992
+                    _t902 = ((-1.0 if _t805 else 1.0) if _t806 > 19.408121055678468 else _t806)
+                tmp14 = _t902
             z_4 = z_3 - _div(h * p.k2 * tmp14 - tmp6 + tmp8 * z_3, tmp11 * (1.0 - tmp14 * tmp14) + tmp8)  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t1005 = tmp7 * z_4
-            _t1006 = _t1005 < 0.0
-            _t1008 = (-_t1005 if _t1006 else _t1005)
-            _t1102 = _t1008 < 0.5625
+            _t915 = tmp7 * z_4
+            _t917 = math.fabs(_t915)
+            _t1011 = _t917 < 0.5625
             tmp15 = None
-            if _t1102:
-                _t1009 = _t1005 * _t1005
-                tmp15 = _t1005 + _t1005 * (_t1009 * ((((((((((-1.9898241831251593e-05 * _t1009 + 8.40708242716277e-05) * _t1009 - 0.00023398090241685368) * _t1009 + 0.0005887095757993974) * _t1009 - 0.0014556145654385027) * _t1009 + 0.0035921042943834326) * _t1009 - 0.008863233922841213) * _t1009 + 0.0218694884724641) * _t1009 - 0.05396825396695582) * _t1009 + 0.13333333333332298) * _t1009 - 0.3333333333333333))
+            if _t1011:
+                _t918 = _t915 * _t915
+                tmp15 = _t915 + _t915 * (_t918 * ((((((((((-1.9898241831251593e-05 * _t918 + 8.40708242716277e-05) * _t918 - 0.00023398090241685368) * _t918 + 0.0005887095757993974) * _t918 - 0.0014556145654385027) * _t918 + 0.0035921042943834326) * _t918 - 0.008863233922841213) * _t918 + 0.0218694884724641) * _t918 - 0.05396825396695582) * _t918 + 0.13333333333332298) * _t918 - 0.3333333333333333))
             else:
-                _t1103 = _t1008 <= 19.408121055678468
-                _t1104 = None
-                if _t1103:
-                    _t1033 = _t1008 * 2.0
-                    _t1036 = _t1033 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                    _t1040 = _t1033 - _t1036 * 0.6931471805598903 - _t1036 * 5.497923018708371e-14
-                    _t1065 = _t1036 >= 32.0
-                    _t1067 = (1.0 * 4294967296.0 if _t1065 else 1.0)
-                    _t1069 = (_t1036 - 32.0 if _t1065 else _t1036)
-                    _t1070 = _t1069 >= 16.0
-                    _t1072 = (_t1067 * 65536.0 if _t1070 else _t1067)
-                    _t1074 = (_t1069 - 16.0 if _t1070 else _t1069)
-                    _t1075 = _t1074 >= 8.0
-                    _t1077 = (_t1072 * 256.0 if _t1075 else _t1072)
-                    _t1079 = (_t1074 - 8.0 if _t1075 else _t1074)
-                    _t1080 = _t1079 >= 4.0
-                    _t1082 = (_t1077 * 16.0 if _t1080 else _t1077)
-                    _t1084 = (_t1079 - 4.0 if _t1080 else _t1079)
-                    _t1085 = _t1084 >= 2.0
-                    _t1087 = (_t1082 * 4.0 if _t1085 else _t1082)
-                    _t1096 = 1.0 - _div(2.0, (1.0 + (_t1040 + _t1040 * _t1040 * ((((((((((2.0915442297780116e-09 * _t1040 + 2.5106274733573296e-08) * _t1040 + 2.75572718102198e-07) * _t1040 + 2.755725283351691e-06) * _t1040 + 2.4801587327007187e-05) * _t1040 + 0.00019841269876864356) * _t1040 + 0.0013888888888883327) * _t1040 + 0.008333333333325544) * _t1040 + 0.04166666666666667) * _t1040 + 0.1666666666666667) * _t1040 + 0.5))) * (_t1087 * 2.0 if (_t1084 - 2.0 if _t1085 else _t1084) >= 1.0 else _t1087) + 1.0)
-                    _t1104 = (-_t1096 if _t1006 else _t1096)
+                _t916 = _t915 < 0.0
+                _t1012 = _t917 <= 19.408121055678468
+                _t1013 = None
+                if _t1012:
+                    _t942 = _t917 * 2.0
+                    _t945 = _t942 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                    _t949 = _t942 - _t945 * 0.6931471805598903 - _t945 * 5.497923018708371e-14
+                    _t974 = _t945 >= 32.0
+                    _t976 = (1.0 * 4294967296.0 if _t974 else 1.0)
+                    _t978 = (_t945 - 32.0 if _t974 else _t945)
+                    _t979 = _t978 >= 16.0
+                    _t981 = (_t976 * 65536.0 if _t979 else _t976)
+                    _t983 = (_t978 - 16.0 if _t979 else _t978)
+                    _t984 = _t983 >= 8.0
+                    _t986 = (_t981 * 256.0 if _t984 else _t981)
+                    _t988 = (_t983 - 8.0 if _t984 else _t983)
+                    _t989 = _t988 >= 4.0
+                    _t991 = (_t986 * 16.0 if _t989 else _t986)
+                    _t993 = (_t988 - 4.0 if _t989 else _t988)
+                    _t994 = _t993 >= 2.0
+                    _t996 = (_t991 * 4.0 if _t994 else _t991)
+                    _t1005 = 1.0 - _div(2.0, (1.0 + (_t949 + _t949 * _t949 * ((((((((((2.0915442297780116e-09 * _t949 + 2.5106274733573296e-08) * _t949 + 2.75572718102198e-07) * _t949 + 2.755725283351691e-06) * _t949 + 2.4801587327007187e-05) * _t949 + 0.00019841269876864356) * _t949 + 0.0013888888888883327) * _t949 + 0.008333333333325544) * _t949 + 0.04166666666666667) * _t949 + 0.1666666666666667) * _t949 + 0.5))) * (_t996 * 2.0 if (_t993 - 2.0 if _t994 else _t993) >= 1.0 else _t996) + 1.0)
+                    _t1013 = (-_t1005 if _t916 else _t1005)
                 else:
-                    _t1104 = ((-1.0 if _t1006 else 1.0) if _t1008 > 19.408121055678468 else _t1008)
-                tmp15 = _t1104
+                    _t1013 = ((-1.0 if _t916 else 1.0) if _t917 > 19.408121055678468 else _t917)
+                tmp15 = _t1013
             z_5 = z_4 - _div(h * p.k2 * tmp15 - tmp6 + tmp8 * z_4, tmp11 * (1.0 - tmp15 * tmp15) + tmp8)  # Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t1117 = tmp7 * z_5
-            _t1118 = _t1117 < 0.0
-            _t1120 = (-_t1117 if _t1118 else _t1117)
-            _t1214 = _t1120 < 0.5625
+            _t1026 = tmp7 * z_5
+            _t1028 = math.fabs(_t1026)
+            _t1122 = _t1028 < 0.5625
             tmp16 = None
-            if _t1214:
-                _t1121 = _t1117 * _t1117
-                tmp16 = _t1117 + _t1117 * (_t1121 * ((((((((((-1.9898241831251593e-05 * _t1121 + 8.40708242716277e-05) * _t1121 - 0.00023398090241685368) * _t1121 + 0.0005887095757993974) * _t1121 - 0.0014556145654385027) * _t1121 + 0.0035921042943834326) * _t1121 - 0.008863233922841213) * _t1121 + 0.0218694884724641) * _t1121 - 0.05396825396695582) * _t1121 + 0.13333333333332298) * _t1121 - 0.3333333333333333))
+            if _t1122:
+                _t1029 = _t1026 * _t1026
+                tmp16 = _t1026 + _t1026 * (_t1029 * ((((((((((-1.9898241831251593e-05 * _t1029 + 8.40708242716277e-05) * _t1029 - 0.00023398090241685368) * _t1029 + 0.0005887095757993974) * _t1029 - 0.0014556145654385027) * _t1029 + 0.0035921042943834326) * _t1029 - 0.008863233922841213) * _t1029 + 0.0218694884724641) * _t1029 - 0.05396825396695582) * _t1029 + 0.13333333333332298) * _t1029 - 0.3333333333333333))
             else:
-                _t1215 = _t1120 <= 19.408121055678468
-                _t1216 = None
-                if _t1215:
-                    _t1145 = _t1120 * 2.0
-                    _t1148 = _t1145 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                    _t1152 = _t1145 - _t1148 * 0.6931471805598903 - _t1148 * 5.497923018708371e-14
-                    _t1177 = _t1148 >= 32.0
-                    _t1179 = (1.0 * 4294967296.0 if _t1177 else 1.0)
-                    _t1181 = (_t1148 - 32.0 if _t1177 else _t1148)
-                    _t1182 = _t1181 >= 16.0
-                    _t1184 = (_t1179 * 65536.0 if _t1182 else _t1179)
-                    _t1186 = (_t1181 - 16.0 if _t1182 else _t1181)
-                    _t1187 = _t1186 >= 8.0
-                    _t1189 = (_t1184 * 256.0 if _t1187 else _t1184)
-                    _t1191 = (_t1186 - 8.0 if _t1187 else _t1186)
-                    _t1192 = _t1191 >= 4.0
-                    _t1194 = (_t1189 * 16.0 if _t1192 else _t1189)
-                    _t1196 = (_t1191 - 4.0 if _t1192 else _t1191)
-                    _t1197 = _t1196 >= 2.0
-                    _t1199 = (_t1194 * 4.0 if _t1197 else _t1194)
-                    _t1208 = 1.0 - _div(2.0, (1.0 + (_t1152 + _t1152 * _t1152 * ((((((((((2.0915442297780116e-09 * _t1152 + 2.5106274733573296e-08) * _t1152 + 2.75572718102198e-07) * _t1152 + 2.755725283351691e-06) * _t1152 + 2.4801587327007187e-05) * _t1152 + 0.00019841269876864356) * _t1152 + 0.0013888888888883327) * _t1152 + 0.008333333333325544) * _t1152 + 0.04166666666666667) * _t1152 + 0.1666666666666667) * _t1152 + 0.5))) * (_t1199 * 2.0 if (_t1196 - 2.0 if _t1197 else _t1196) >= 1.0 else _t1199) + 1.0)
-                    _t1216 = (-_t1208 if _t1118 else _t1208)
+                _t1027 = _t1026 < 0.0
+                _t1123 = _t1028 <= 19.408121055678468
+                _t1124 = None
+                if _t1123:
+                    _t1053 = _t1028 * 2.0
+                    _t1056 = _t1053 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                    _t1060 = _t1053 - _t1056 * 0.6931471805598903 - _t1056 * 5.497923018708371e-14
+                    _t1085 = _t1056 >= 32.0
+                    _t1087 = (1.0 * 4294967296.0 if _t1085 else 1.0)
+                    _t1089 = (_t1056 - 32.0 if _t1085 else _t1056)
+                    _t1090 = _t1089 >= 16.0
+                    _t1092 = (_t1087 * 65536.0 if _t1090 else _t1087)
+                    _t1094 = (_t1089 - 16.0 if _t1090 else _t1089)
+                    _t1095 = _t1094 >= 8.0
+                    _t1097 = (_t1092 * 256.0 if _t1095 else _t1092)
+                    _t1099 = (_t1094 - 8.0 if _t1095 else _t1094)
+                    _t1100 = _t1099 >= 4.0
+                    _t1102 = (_t1097 * 16.0 if _t1100 else _t1097)
+                    _t1104 = (_t1099 - 4.0 if _t1100 else _t1099)
+                    _t1105 = _t1104 >= 2.0
+                    _t1107 = (_t1102 * 4.0 if _t1105 else _t1102)
+                    _t1116 = 1.0 - _div(2.0, (1.0 + (_t1060 + _t1060 * _t1060 * ((((((((((2.0915442297780116e-09 * _t1060 + 2.5106274733573296e-08) * _t1060 + 2.75572718102198e-07) * _t1060 + 2.755725283351691e-06) * _t1060 + 2.4801587327007187e-05) * _t1060 + 0.00019841269876864356) * _t1060 + 0.0013888888888883327) * _t1060 + 0.008333333333325544) * _t1060 + 0.04166666666666667) * _t1060 + 0.1666666666666667) * _t1060 + 0.5))) * (_t1107 * 2.0 if (_t1104 - 2.0 if _t1105 else _t1104) >= 1.0 else _t1107) + 1.0)
+                    _t1124 = (-_t1116 if _t1027 else _t1116)
                 else:
-                    _t1216 = ((-1.0 if _t1118 else 1.0) if _t1120 > 19.408121055678468 else _t1120)
-                tmp16 = _t1216
+                    _t1124 = ((-1.0 if _t1027 else 1.0) if _t1028 > 19.408121055678468 else _t1028)
+                tmp16 = _t1124
             z_6 = z_5 - _div(h * p.k2 * tmp16 - tmp6 + tmp8 * z_5, tmp11 * (1.0 - tmp16 * tmp16) + tmp8)  # Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
             s_target = z_6 - delta  # s to aim at: the backward-Euler root less the d~ the prediction misses
             s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2)  # s(t0 + Ts) predicted with u = 0

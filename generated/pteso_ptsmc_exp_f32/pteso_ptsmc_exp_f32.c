@@ -9,6 +9,7 @@
 
 #include <math.h>
 #include <stdint.h>
+#include <string.h>
 
 #if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
 #error "pteso_ptsmc_exp_f32.c needs IEEE arithmetic: its isfinite() checks reject bad input; do not build it with -ffast-math or -ffinite-math-only"
@@ -64,20 +65,19 @@ int pteso_ptsmc_exp_f32_check_params(const pteso_ptsmc_exp_f32_params *p)
 {
     int status = PTESO_PTSMC_EXP_F32_BAD_PARAMS;
     if (p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f)
-        && (p->T1 >= 1e-30f && p->T1 <= 1e+30f)
+        && (p->T1 >= 0.0001f && p->T1 <= 429496.72f)
         && (p->xh1_0 >= -1e+30f && p->xh1_0 <= 1e+30f && (p->xh1_0 == 0.0f || fabsf(p->xh1_0) >= 1e-30f))
         && (p->xh2_0 >= -1e+30f && p->xh2_0 <= 1e+30f && (p->xh2_0 == 0.0f || fabsf(p->xh2_0) >= 1e-30f))
         && (p->dhat_0 >= -1e+30f && p->dhat_0 <= 1e+30f && (p->dhat_0 == 0.0f || fabsf(p->dhat_0) >= 1e-30f))
         && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f)
         && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f)
         && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f)
-        && (p->T2 >= 1e-30f && p->T2 <= 1e+30f)
+        && (p->T2 >= 0.0001f && p->T2 <= 429496.72f)
         && (p->u_min >= -1e+30f && p->u_min <= 1e+30f && (p->u_min == 0.0f || fabsf(p->u_min) >= 1e-30f))
         && (p->u_max >= -1e+30f && p->u_max <= 1e+30f && (p->u_max == 0.0f || fabsf(p->u_max) >= 1e-30f))
         && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f)
         && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f)
-        && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->u_min < p->u_max && p->T1 < p->T2
-        && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f)) { /* every parameter within its range */
+        && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->u_min < p->u_max && p->T1 < p->T2) { /* every parameter within its range */
         status = PTESO_PTSMC_EXP_F32_OK;
     }
     return status;
@@ -96,29 +96,45 @@ int pteso_ptsmc_exp_f32_init(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
 {
     int status = PTESO_PTSMC_EXP_F32_OK;
     if (p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f)
-        && (p->T1 >= 1e-30f && p->T1 <= 1e+30f)
+        && (p->T1 >= 0.0001f && p->T1 <= 429496.72f)
         && (p->xh1_0 >= -1e+30f && p->xh1_0 <= 1e+30f && (p->xh1_0 == 0.0f || fabsf(p->xh1_0) >= 1e-30f))
         && (p->xh2_0 >= -1e+30f && p->xh2_0 <= 1e+30f && (p->xh2_0 == 0.0f || fabsf(p->xh2_0) >= 1e-30f))
         && (p->dhat_0 >= -1e+30f && p->dhat_0 <= 1e+30f && (p->dhat_0 == 0.0f || fabsf(p->dhat_0) >= 1e-30f))
         && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f)
         && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f)
         && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f)
-        && (p->T2 >= 1e-30f && p->T2 <= 1e+30f)
+        && (p->T2 >= 0.0001f && p->T2 <= 429496.72f)
         && (p->u_min >= -1e+30f && p->u_min <= 1e+30f && (p->u_min == 0.0f || fabsf(p->u_min) >= 1e-30f))
         && (p->u_max >= -1e+30f && p->u_max <= 1e+30f && (p->u_max == 0.0f || fabsf(p->u_max) >= 1e-30f))
         && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f)
         && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f)
-        && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->u_min < p->u_max && p->T1 < p->T2
-        && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f)) { /* parameters out of range: start from the design's own values */
+        && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->u_min < p->u_max && p->T1 < p->T2) { /* parameters out of range: start from the design's own values */
         st->xh1 = p->xh1_0;
         st->xh2 = p->xh2_0;
         st->xh3 = p->dhat_0;
-        st->u_prev = fminf(p->u_max, fmaxf(0.0f, p->u_min));
+        const float _t104 = ((0.0f < p->u_min || p->u_min != p->u_min) ? (p->u_min) : (0.0f));
+        st->u_prev = ((_t104 < p->u_max || _t104 != _t104) ? (_t104) : (p->u_max));
         st->gain_rho = 0.0f;
         st->gain_L1 = 0.0f;
         st->gain_L2 = 0.0f;
         st->gain_L3 = 0.0f;
         st->s_pred = 0.0f;
+        st->seen_rho0 = NAN;
+        st->seen_mu1 = NAN;
+        st->seen_T1 = NAN;
+        st->seen_c1 = NAN;
+        st->seen_c2 = NAN;
+        st->seen_k0 = NAN;
+        st->seen_k1 = NAN;
+        st->seen_k2 = NAN;
+        st->seen_mu2 = NAN;
+        st->seen_T2 = NAN;
+        st->seen_u_min = NAN;
+        st->seen_u_max = NAN;
+        st->seen_y_abs_max = NAN;
+        st->seen_v_abs_max = NAN;
+        st->seen_a_abs_max = NAN;
+        st->seen_ok = 0u;
     } else {
         st->xh1 = 0.0f;
         st->xh2 = 0.0f;
@@ -129,10 +145,67 @@ int pteso_ptsmc_exp_f32_init(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
         st->gain_L2 = 0.0f;
         st->gain_L3 = 0.0f;
         st->s_pred = 0.0f;
+        st->seen_rho0 = NAN;
+        st->seen_mu1 = NAN;
+        st->seen_T1 = NAN;
+        st->seen_c1 = NAN;
+        st->seen_c2 = NAN;
+        st->seen_k0 = NAN;
+        st->seen_k1 = NAN;
+        st->seen_k2 = NAN;
+        st->seen_mu2 = NAN;
+        st->seen_T2 = NAN;
+        st->seen_u_min = NAN;
+        st->seen_u_max = NAN;
+        st->seen_y_abs_max = NAN;
+        st->seen_v_abs_max = NAN;
+        st->seen_a_abs_max = NAN;
+        st->seen_ok = 0u;
         status = PTESO_PTSMC_EXP_F32_BAD_PARAMS;
     }
     st->tick = 0u;
     return status;
+}
+
+/* a and b have the same bits (the key of the parameter check cache): +0 and -0 differ, a NaN is itself. */
+static int same_bits(const float a, const float b)
+{
+    return memcmp(&a, &b, sizeof a) == 0;
+}
+
+#if defined(__GNUC__)
+#define PTESO_PTSMC_EXP_F32_NOINLINE __attribute__((noinline))
+#else
+#define PTESO_PTSMC_EXP_F32_NOINLINE
+#endif
+
+/* The step's parameter check, run only when p differs bit for bit from the values it last saw
+ * (st->seen_*): stores them and the verdict (st->seen_ok), returns the verdict.  Out of line on
+ * purpose: inlined into the step, gcc loads every member of p on every sample. */
+PTESO_PTSMC_EXP_F32_NOINLINE static int recheck_params(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_exp_f32_params *p)
+{
+    const int params_ok = p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f) && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f) && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f) && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f) && (p->u_min >= -1e+30f && p->u_min <= 1e+30f && (p->u_min == 0.0f || fabsf(p->u_min) >= 1e-30f)) && (p->u_max >= -1e+30f && p->u_max <= 1e+30f && (p->u_max == 0.0f || fabsf(p->u_max) >= 1e-30f)) && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f) && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f) && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->u_min < p->u_max && p->T1 < p->T2; /* every parameter the step reads within its range (pt_codegen.lowering.paramcheck) */
+    st->seen_rho0 = p->rho0;
+    st->seen_mu1 = p->mu1;
+    st->seen_T1 = p->T1;
+    st->seen_c1 = p->c1;
+    st->seen_c2 = p->c2;
+    st->seen_k0 = p->k0;
+    st->seen_k1 = p->k1;
+    st->seen_k2 = p->k2;
+    st->seen_mu2 = p->mu2;
+    st->seen_T2 = p->T2;
+    st->seen_u_min = p->u_min;
+    st->seen_u_max = p->u_max;
+    st->seen_y_abs_max = p->y_abs_max;
+    st->seen_v_abs_max = p->v_abs_max;
+    st->seen_a_abs_max = p->a_abs_max;
+    if (params_ok) {
+        st->seen_ok = 1u;
+    } else {
+        st->seen_ok = 0u;
+    }
+    return params_ok;
 }
 
 int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_exp_f32_params *p, const pteso_ptsmc_exp_f32_input *in, pteso_ptsmc_exp_f32_output *out)
@@ -150,13 +223,23 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
     const uint32_t tick = st->tick;
     const float s_pred = st->s_pred;
     const float t = ((float)tick) / rate; /* time t_k = k/rate, correctly rounded: t_k = T exactly when T is on the sample grid */
-    const int params_ok = p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f) && (p->T1 >= 1e-30f && p->T1 <= 1e+30f) && (p->xh1_0 >= -1e+30f && p->xh1_0 <= 1e+30f && (p->xh1_0 == 0.0f || fabsf(p->xh1_0) >= 1e-30f)) && (p->xh2_0 >= -1e+30f && p->xh2_0 <= 1e+30f && (p->xh2_0 == 0.0f || fabsf(p->xh2_0) >= 1e-30f)) && (p->dhat_0 >= -1e+30f && p->dhat_0 <= 1e+30f && (p->dhat_0 == 0.0f || fabsf(p->dhat_0) >= 1e-30f)) && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f) && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f) && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f) && (p->T2 >= 1e-30f && p->T2 <= 1e+30f) && (p->u_min >= -1e+30f && p->u_min <= 1e+30f && (p->u_min == 0.0f || fabsf(p->u_min) >= 1e-30f)) && (p->u_max >= -1e+30f && p->u_max <= 1e+30f && (p->u_max == 0.0f || fabsf(p->u_max) >= 1e-30f)) && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f) && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f) && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->u_min < p->u_max && p->T1 < p->T2 && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f); /* every parameter within its range (pt_codegen.lowering.paramcheck) */
+    int params_ok;
+    if (same_bits(p->rho0, st->seen_rho0) && same_bits(p->mu1, st->seen_mu1)
+        && same_bits(p->T1, st->seen_T1) && same_bits(p->c1, st->seen_c1)
+        && same_bits(p->c2, st->seen_c2) && same_bits(p->k0, st->seen_k0)
+        && same_bits(p->k1, st->seen_k1) && same_bits(p->k2, st->seen_k2)
+        && same_bits(p->mu2, st->seen_mu2) && same_bits(p->T2, st->seen_T2)
+        && same_bits(p->u_min, st->seen_u_min) && same_bits(p->u_max, st->seen_u_max)
+        && same_bits(p->y_abs_max, st->seen_y_abs_max) && same_bits(p->v_abs_max, st->seen_v_abs_max)
+        && same_bits(p->a_abs_max, st->seen_a_abs_max)) { /* p as the last check saw it, bit for bit: that check's verdict stands */
+        params_ok = st->seen_ok != 0u;
+    } else {
+        params_ok = recheck_params(st, p);
+    }
     int status = PTESO_PTSMC_EXP_F32_OK;
     if (params_ok) { /* parameters out of range: nothing is computed from them */
-        if (isfinite(y) && fabsf(y) <= p->y_abs_max
-            && isfinite(xd) && fabsf(xd) <= p->y_abs_max
-            && isfinite(xd_dot) && fabsf(xd_dot) <= p->v_abs_max
-            && isfinite(xd_ddot) && fabsf(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+        if (fabsf(y) <= p->y_abs_max && fabsf(xd) <= p->y_abs_max && fabsf(xd_dot) <= p->v_abs_max
+            && fabsf(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
             const float Gamma1 = ((p->T1 > t) ? (1.0f / (p->T1 + p->mu1 - t)) : (1.0f / p->mu1)); /* Gamma_1(t), Definition 2, eq. (4) with T1, mu1 */
             const float rho = Gamma1 * p->rho0; /* rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2) */
             float L1, L2, L3;
@@ -165,152 +248,152 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
                 L2 = st->gain_L2;
                 L3 = st->gain_L3;
             } else {
-                const float _t138 = rho * root_r1;
-                const float _t141 = _t138 * 1.442695f + 12582912.0f - 12582912.0f;
-                const float _t145 = _t138 - _t141 * 0.69311523f - _t141 * 3.1946183e-05f;
-                const float _t156 = _t145 + _t145 * _t145 * ((((0.0013926927f * _t145 + 0.008363774f) * _t145 + 0.04166655f) * _t145 + 0.16666573f) * _t145 + 0.5f);
-                const int _t225 = _t141 == 0.0f;
-                float _t226;
-                if (_t225) {
-                    _t226 = _t156;
+                const float _t53 = rho * root_r1;
+                const float _t56 = _t53 * 1.442695f + 12582912.0f - 12582912.0f;
+                const float _t60 = _t53 - _t56 * 0.69311523f - _t56 * 3.1946183e-05f;
+                const float _t71 = _t60 + _t60 * _t60 * ((((0.0013926927f * _t60 + 0.008363774f) * _t60 + 0.04166655f) * _t60 + 0.16666573f) * _t60 + 0.5f);
+                const int _t139 = _t56 == 0.0f;
+                float _t140;
+                if (_t139) {
+                    _t140 = _t71;
                 } else {
-                    const int _t216 = _t141 == 1.0f;
-                    float _t224;
-                    if (_t216) {
-                        _t224 = _t156 * 2.0f + 1.0f;
+                    const int _t130 = _t56 == 1.0f;
+                    float _t138;
+                    if (_t130) {
+                        _t138 = _t71 * 2.0f + 1.0f;
                     } else {
-                        const int _t219 = _t141 == -1.0f;
-                        float _t223;
-                        if (_t219) {
-                            _t223 = _t156 * 0.5f - 0.5f;
+                        const int _t133 = _t56 == -1.0f;
+                        float _t137;
+                        if (_t133) {
+                            _t137 = _t71 * 0.5f - 0.5f;
                         } else {
-                            const int _t213 = _t138 > 88.72283f;
-                            float _t215;
-                            if (_t213) {
-                                _t215 = 1.7014118e+38f * 1.7014118e+38f;
+                            const int _t127 = _t53 > 88.72283f;
+                            float _t129;
+                            if (_t127) {
+                                _t129 = 1.7014118e+38f * 1.7014118e+38f;
                             } else {
-                                const int _t211 = _t138 < -103.972084f;
-                                float _t212;
-                                if (_t211) {
-                                    _t212 = 0.0f;
+                                const int _t125 = _t53 < -103.972084f;
+                                float _t126;
+                                if (_t125) {
+                                    _t126 = 0.0f;
                                 } else {
-                                    const int _t158 = _t141 > 127.0f;
-                                    const int _t159 = _t141 < -64.0f;
-                                    const float _t165 = ((_t158) ? (_t141 - 1.0f) : (((_t159) ? (_t141 + 64.0f) : (_t141))));
-                                    const int _t166 = _t165 < 0.0f;
-                                    const float _t168 = ((_t166) ? (-_t165) : (_t165));
-                                    const int _t169 = _t168 >= 64.0f;
-                                    const float _t172 = ((_t169) ? (1.0f * ((_t166) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-                                    const float _t174 = ((_t169) ? (_t168 - 64.0f) : (_t168));
-                                    const int _t175 = _t174 >= 32.0f;
-                                    const float _t178 = ((_t175) ? (_t172 * ((_t166) ? (2.3283064e-10f) : (4294967300.0f))) : (_t172));
-                                    const float _t180 = ((_t175) ? (_t174 - 32.0f) : (_t174));
-                                    const int _t181 = _t180 >= 16.0f;
-                                    const float _t184 = ((_t181) ? (_t178 * ((_t166) ? (1.5258789e-05f) : (65536.0f))) : (_t178));
-                                    const float _t186 = ((_t181) ? (_t180 - 16.0f) : (_t180));
-                                    const int _t187 = _t186 >= 8.0f;
-                                    const float _t190 = ((_t187) ? (_t184 * ((_t166) ? (0.00390625f) : (256.0f))) : (_t184));
-                                    const float _t192 = ((_t187) ? (_t186 - 8.0f) : (_t186));
-                                    const int _t193 = _t192 >= 4.0f;
-                                    const float _t196 = ((_t193) ? (_t190 * ((_t166) ? (0.0625f) : (16.0f))) : (_t190));
-                                    const float _t198 = ((_t193) ? (_t192 - 4.0f) : (_t192));
-                                    const int _t199 = _t198 >= 2.0f;
-                                    const float _t202 = ((_t199) ? (_t196 * ((_t166) ? (0.25f) : (4.0f))) : (_t196));
-                                    _t212 = (1.0f + _t156) * ((_t158) ? (2.0f) : (((_t159) ? (5.421011e-20f) : (1.0f)))) * ((((_t199) ? (_t198 - 2.0f) : (_t198)) >= 1.0f) ? (_t202 * ((_t166) ? (0.5f) : (2.0f))) : (_t202));
+                                    const int _t73 = _t56 > 127.0f;
+                                    const int _t74 = _t56 < -64.0f;
+                                    const float _t80 = ((_t73) ? (_t56 - 1.0f) : (((_t74) ? (_t56 + 64.0f) : (_t56))));
+                                    const int _t81 = _t80 < 0.0f;
+                                    const float _t82 = fabsf(_t80);
+                                    const int _t83 = _t82 >= 64.0f;
+                                    const float _t86 = ((_t83) ? (1.0f * ((_t81) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+                                    const float _t88 = ((_t83) ? (_t82 - 64.0f) : (_t82));
+                                    const int _t89 = _t88 >= 32.0f;
+                                    const float _t92 = ((_t89) ? (_t86 * ((_t81) ? (2.3283064e-10f) : (4294967300.0f))) : (_t86));
+                                    const float _t94 = ((_t89) ? (_t88 - 32.0f) : (_t88));
+                                    const int _t95 = _t94 >= 16.0f;
+                                    const float _t98 = ((_t95) ? (_t92 * ((_t81) ? (1.5258789e-05f) : (65536.0f))) : (_t92));
+                                    const float _t100 = ((_t95) ? (_t94 - 16.0f) : (_t94));
+                                    const int _t101 = _t100 >= 8.0f;
+                                    const float _t104 = ((_t101) ? (_t98 * ((_t81) ? (0.00390625f) : (256.0f))) : (_t98));
+                                    const float _t106 = ((_t101) ? (_t100 - 8.0f) : (_t100));
+                                    const int _t107 = _t106 >= 4.0f;
+                                    const float _t110 = ((_t107) ? (_t104 * ((_t81) ? (0.0625f) : (16.0f))) : (_t104));
+                                    const float _t112 = ((_t107) ? (_t106 - 4.0f) : (_t106));
+                                    const int _t113 = _t112 >= 2.0f;
+                                    const float _t116 = ((_t113) ? (_t110 * ((_t81) ? (0.25f) : (4.0f))) : (_t110));
+                                    _t126 = (1.0f + _t71) * ((_t73) ? (2.0f) : (((_t74) ? (5.421011e-20f) : (1.0f)))) * ((((_t113) ? (_t112 - 2.0f) : (_t112)) >= 1.0f) ? (_t116 * ((_t81) ? (0.5f) : (2.0f))) : (_t116));
                                 }
-                                _t215 = _t212;
+                                _t129 = _t126;
                             }
-                            _t223 = _t215 - 1.0f;
+                            _t137 = _t129 - 1.0f;
                         }
-                        _t224 = _t223;
+                        _t138 = _t137;
                     }
-                    _t226 = _t224;
+                    _t140 = _t138;
                 }
-                const float zq1 = -_t226; /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
-                const float _t228 = rho * root_a1;
-                const float _t231 = _t228 * 1.442695f + 12582912.0f - 12582912.0f;
-                const float _t235 = _t228 - _t231 * 0.69311523f - _t231 * 3.1946183e-05f;
-                const float _t246 = _t235 + _t235 * _t235 * ((((0.0013926927f * _t235 + 0.008363774f) * _t235 + 0.04166655f) * _t235 + 0.16666573f) * _t235 + 0.5f);
-                const int _t315 = _t231 == 0.0f;
+                const float zq1 = -_t140; /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
+                const float _t142 = rho * root_a1;
+                const float _t145 = _t142 * 1.442695f + 12582912.0f - 12582912.0f;
+                const float _t149 = _t142 - _t145 * 0.69311523f - _t145 * 3.1946183e-05f;
+                const float _t160 = _t149 + _t149 * _t149 * ((((0.0013926927f * _t149 + 0.008363774f) * _t149 + 0.04166655f) * _t149 + 0.16666573f) * _t149 + 0.5f);
+                const int _t228 = _t145 == 0.0f;
                 float zem1; /* m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta) */
-                if (_t315) {
-                    zem1 = _t246;
+                if (_t228) {
+                    zem1 = _t160;
                 } else {
-                    const int _t306 = _t231 == 1.0f;
-                    float _t314;
-                    if (_t306) {
-                        _t314 = _t246 * 2.0f + 1.0f;
+                    const int _t219 = _t145 == 1.0f;
+                    float _t227;
+                    if (_t219) {
+                        _t227 = _t160 * 2.0f + 1.0f;
                     } else {
-                        const int _t309 = _t231 == -1.0f;
-                        float _t313;
-                        if (_t309) {
-                            _t313 = _t246 * 0.5f - 0.5f;
+                        const int _t222 = _t145 == -1.0f;
+                        float _t226;
+                        if (_t222) {
+                            _t226 = _t160 * 0.5f - 0.5f;
                         } else {
-                            const int _t303 = _t228 > 88.72283f;
-                            float _t305;
-                            if (_t303) {
-                                _t305 = 1.7014118e+38f * 1.7014118e+38f;
+                            const int _t216 = _t142 > 88.72283f;
+                            float _t218;
+                            if (_t216) {
+                                _t218 = 1.7014118e+38f * 1.7014118e+38f;
                             } else {
-                                const int _t301 = _t228 < -103.972084f;
-                                float _t302;
-                                if (_t301) {
-                                    _t302 = 0.0f;
+                                const int _t214 = _t142 < -103.972084f;
+                                float _t215;
+                                if (_t214) {
+                                    _t215 = 0.0f;
                                 } else {
-                                    const int _t248 = _t231 > 127.0f;
-                                    const int _t249 = _t231 < -64.0f;
-                                    const float _t255 = ((_t248) ? (_t231 - 1.0f) : (((_t249) ? (_t231 + 64.0f) : (_t231))));
-                                    const int _t256 = _t255 < 0.0f;
-                                    const float _t258 = ((_t256) ? (-_t255) : (_t255));
-                                    const int _t259 = _t258 >= 64.0f;
-                                    const float _t262 = ((_t259) ? (1.0f * ((_t256) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-                                    const float _t264 = ((_t259) ? (_t258 - 64.0f) : (_t258));
-                                    const int _t265 = _t264 >= 32.0f;
-                                    const float _t268 = ((_t265) ? (_t262 * ((_t256) ? (2.3283064e-10f) : (4294967300.0f))) : (_t262));
-                                    const float _t270 = ((_t265) ? (_t264 - 32.0f) : (_t264));
-                                    const int _t271 = _t270 >= 16.0f;
-                                    const float _t274 = ((_t271) ? (_t268 * ((_t256) ? (1.5258789e-05f) : (65536.0f))) : (_t268));
-                                    const float _t276 = ((_t271) ? (_t270 - 16.0f) : (_t270));
-                                    const int _t277 = _t276 >= 8.0f;
-                                    const float _t280 = ((_t277) ? (_t274 * ((_t256) ? (0.00390625f) : (256.0f))) : (_t274));
-                                    const float _t282 = ((_t277) ? (_t276 - 8.0f) : (_t276));
-                                    const int _t283 = _t282 >= 4.0f;
-                                    const float _t286 = ((_t283) ? (_t280 * ((_t256) ? (0.0625f) : (16.0f))) : (_t280));
-                                    const float _t288 = ((_t283) ? (_t282 - 4.0f) : (_t282));
-                                    const int _t289 = _t288 >= 2.0f;
-                                    const float _t292 = ((_t289) ? (_t286 * ((_t256) ? (0.25f) : (4.0f))) : (_t286));
-                                    _t302 = (1.0f + _t246) * ((_t248) ? (2.0f) : (((_t249) ? (5.421011e-20f) : (1.0f)))) * ((((_t289) ? (_t288 - 2.0f) : (_t288)) >= 1.0f) ? (_t292 * ((_t256) ? (0.5f) : (2.0f))) : (_t292));
+                                    const int _t162 = _t145 > 127.0f;
+                                    const int _t163 = _t145 < -64.0f;
+                                    const float _t169 = ((_t162) ? (_t145 - 1.0f) : (((_t163) ? (_t145 + 64.0f) : (_t145))));
+                                    const int _t170 = _t169 < 0.0f;
+                                    const float _t171 = fabsf(_t169);
+                                    const int _t172 = _t171 >= 64.0f;
+                                    const float _t175 = ((_t172) ? (1.0f * ((_t170) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+                                    const float _t177 = ((_t172) ? (_t171 - 64.0f) : (_t171));
+                                    const int _t178 = _t177 >= 32.0f;
+                                    const float _t181 = ((_t178) ? (_t175 * ((_t170) ? (2.3283064e-10f) : (4294967300.0f))) : (_t175));
+                                    const float _t183 = ((_t178) ? (_t177 - 32.0f) : (_t177));
+                                    const int _t184 = _t183 >= 16.0f;
+                                    const float _t187 = ((_t184) ? (_t181 * ((_t170) ? (1.5258789e-05f) : (65536.0f))) : (_t181));
+                                    const float _t189 = ((_t184) ? (_t183 - 16.0f) : (_t183));
+                                    const int _t190 = _t189 >= 8.0f;
+                                    const float _t193 = ((_t190) ? (_t187 * ((_t170) ? (0.00390625f) : (256.0f))) : (_t187));
+                                    const float _t195 = ((_t190) ? (_t189 - 8.0f) : (_t189));
+                                    const int _t196 = _t195 >= 4.0f;
+                                    const float _t199 = ((_t196) ? (_t193 * ((_t170) ? (0.0625f) : (16.0f))) : (_t193));
+                                    const float _t201 = ((_t196) ? (_t195 - 4.0f) : (_t195));
+                                    const int _t202 = _t201 >= 2.0f;
+                                    const float _t205 = ((_t202) ? (_t199 * ((_t170) ? (0.25f) : (4.0f))) : (_t199));
+                                    _t215 = (1.0f + _t160) * ((_t162) ? (2.0f) : (((_t163) ? (5.421011e-20f) : (1.0f)))) * ((((_t202) ? (_t201 - 2.0f) : (_t201)) >= 1.0f) ? (_t205 * ((_t170) ? (0.5f) : (2.0f))) : (_t205));
                                 }
-                                _t305 = _t302;
+                                _t218 = _t215;
                             }
-                            _t313 = _t305 - 1.0f;
+                            _t226 = _t218 - 1.0f;
                         }
-                        _t314 = _t313;
+                        _t227 = _t226;
                     }
-                    zem1 = _t314;
+                    zem1 = _t227;
                 }
-                const float _t317 = rho * root_h1;
-                const int _t369 = ((_t317 < 0.0f) ? (-_t317) : (_t317)) <= 6432.411f;
+                const float _t230 = rho * root_h1;
+                const int _t280 = fabsf(_t230) <= 6432.411f;
                 float zsh1; /* sin(theta/2), theta = beta_i*Ts*rho */
-                if (_t369) {
-                    const float _t320 = _t317 * 0.63661975f + 12582912.0f - 12582912.0f;
-                    const float _t328 = _t317 - _t320 * 1.5708008f - _t320 * -4.4535846e-06f - _t320 * -8.706138e-10f - _t320 * 6.223372e-14f;
-                    const float _t329 = _t320 * 0.25f;
-                    const float _t331 = _t329 + 12582912.0f - 12582912.0f;
-                    const float _t336 = _t320 - ((_t331 > _t329) ? (_t331 - 1.0f) : (_t331)) * 4.0f;
-                    const float _t337 = _t328 * _t328;
-                    const float _t346 = 1.0f - _t337 * 0.5f + _t337 * _t337 * ((2.453775e-05f * _t337 - 0.0013888255f) * _t337 + 0.041666664f);
-                    const int _t358 = _t336 < 2.5f;
-                    float _t363;
-                    if (_t358) {
-                        const float _t355 = _t328 + _t328 * (_t337 * (((2.7237577e-06f * _t337 - 0.0001983999f) * _t337 + 0.008333332f) * _t337 - 0.16666667f));
-                        _t363 = ((_t336 < 1.5f) ? (((_t336 < 0.5f) ? (_t355) : (_t346))) : (-_t355));
+                if (_t280) {
+                    const float _t233 = _t230 * 0.63661975f + 12582912.0f - 12582912.0f;
+                    const float _t241 = _t230 - _t233 * 1.5708008f - _t233 * -4.4535846e-06f - _t233 * -8.706138e-10f - _t233 * 6.223372e-14f;
+                    const float _t242 = _t233 * 0.25f;
+                    const float _t244 = _t242 + 12582912.0f - 12582912.0f;
+                    const float _t249 = _t233 - ((_t244 > _t242) ? (_t244 - 1.0f) : (_t244)) * 4.0f;
+                    const float _t250 = _t241 * _t241;
+                    const float _t259 = 1.0f - _t250 * 0.5f + _t250 * _t250 * ((2.453775e-05f * _t250 - 0.0013888255f) * _t250 + 0.041666664f);
+                    const int _t271 = _t249 < 2.5f;
+                    float _t276;
+                    if (_t271) {
+                        const float _t268 = _t241 + _t241 * (_t250 * (((2.7237577e-06f * _t250 - 0.0001983999f) * _t250 + 0.008333332f) * _t250 - 0.16666667f));
+                        _t276 = ((_t249 < 1.5f) ? (((_t249 < 0.5f) ? (_t268) : (_t259))) : (-_t268));
                     } else {
-                        _t363 = -_t346;
+                        _t276 = -_t259;
                     }
-                    zsh1 = _t363;
+                    zsh1 = _t276;
                 } else {
-                    const float _t367 = 1.7014118e+38f * 1.7014118e+38f;
-                    zsh1 = _t367 - _t367;
+                    const float _t278 = 1.7014118e+38f * 1.7014118e+38f;
+                    zsh1 = _t278 - _t278;
                 }
                 const float zg1 = zsh1 * zsh1 * (4.0f * zem1 + 4.0f); /* 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta)) */
                 const float zb1 = zg1 - 2.0f * zem1; /* q coefficient of the pair: 2*(1 - m*cos(theta)) > 0 */
@@ -357,9 +440,9 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
             const float q2 = Phi[1][0] * y - Ts * xd_ddot + tmp4 - xd_dot;
             const float h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
             const float tmp5 = h * p->k2;
-            const int _t460 = delta > tmp5;
+            const int _t371 = delta > tmp5;
             float delta_in; /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
-            if (_t460) {
+            if (_t371) {
                 delta_in = tmp5;
             } else {
                 delta_in = ((delta < -tmp5) ? (-tmp5) : (delta));
@@ -369,210 +452,212 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
             const float tmp7 = 1.0f / p->k0;
             const float tmp8 = h * p->k1 + 1.0f;
             const float tmp9 = fabsf(r_be);
-            const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * fmaxf((tmp9 - tmp5) / tmp8, tmp9 / (h * (p->k1 + p->k2 * tmp7) + 1.0f)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
-            const float _t484 = tmp7 * z_0;
-            const int _t485 = _t484 < 0.0f;
-            const float _t487 = ((_t485) ? (-_t484) : (_t484));
-            const int _t554 = _t487 < 0.5625f;
+            const float _t387 = (tmp9 - tmp5) / tmp8;
+            const float _t392 = tmp9 / (h * (p->k1 + p->k2 * tmp7) + 1.0f);
+            const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * ((_t387 < _t392 || _t392 != _t392) ? (_t392) : (_t387)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
+            const float _t398 = tmp7 * z_0;
+            const float _t400 = fabsf(_t398);
+            const int _t467 = _t400 < 0.5625f;
             float tmp10;
-            if (_t554) {
-                const float _t488 = _t484 * _t484;
-                tmp10 = _t484 + _t484 * (_t488 * (((((0.0024788957f * _t488 - 0.0084929885f) * _t488 + 0.021810347f) * _t488 - 0.053963907f) * _t488 + 0.13333322f) * _t488 - 0.33333334f));
+            if (_t467) {
+                const float _t401 = _t398 * _t398;
+                tmp10 = _t398 + _t398 * (_t401 * (((((0.0024788957f * _t401 - 0.0084929885f) * _t401 + 0.021810347f) * _t401 - 0.053963907f) * _t401 + 0.13333322f) * _t401 - 0.33333334f));
             } else {
-                const int _t555 = _t487 <= 9.357487f;
-                float _t556;
-                if (_t555) {
-                    const float _t502 = _t487 * 2.0f;
-                    const float _t505 = _t502 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t509 = _t502 - _t505 * 0.69311523f - _t505 * 3.1946183e-05f;
-                    const int _t522 = _t505 >= 16.0f;
-                    const float _t524 = ((_t522) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t526 = ((_t522) ? (_t505 - 16.0f) : (_t505));
-                    const int _t527 = _t526 >= 8.0f;
-                    const float _t529 = ((_t527) ? (_t524 * 256.0f) : (_t524));
-                    const float _t531 = ((_t527) ? (_t526 - 8.0f) : (_t526));
-                    const int _t532 = _t531 >= 4.0f;
-                    const float _t534 = ((_t532) ? (_t529 * 16.0f) : (_t529));
-                    const float _t536 = ((_t532) ? (_t531 - 4.0f) : (_t531));
-                    const int _t537 = _t536 >= 2.0f;
-                    const float _t539 = ((_t537) ? (_t534 * 4.0f) : (_t534));
-                    const float _t548 = 1.0f - 2.0f / ((1.0f + (_t509 + _t509 * _t509 * ((((0.0013926927f * _t509 + 0.008363774f) * _t509 + 0.04166655f) * _t509 + 0.16666573f) * _t509 + 0.5f))) * ((((_t537) ? (_t536 - 2.0f) : (_t536)) >= 1.0f) ? (_t539 * 2.0f) : (_t539)) + 1.0f);
-                    _t556 = ((_t485) ? (-_t548) : (_t548));
+                const int _t399 = _t398 < 0.0f;
+                const int _t468 = _t400 <= 9.357487f;
+                float _t469;
+                if (_t468) {
+                    const float _t415 = _t400 * 2.0f;
+                    const float _t418 = _t415 * 1.442695f + 12582912.0f - 12582912.0f;
+                    const float _t422 = _t415 - _t418 * 0.69311523f - _t418 * 3.1946183e-05f;
+                    const int _t435 = _t418 >= 16.0f;
+                    const float _t437 = ((_t435) ? (1.0f * 65536.0f) : (1.0f));
+                    const float _t439 = ((_t435) ? (_t418 - 16.0f) : (_t418));
+                    const int _t440 = _t439 >= 8.0f;
+                    const float _t442 = ((_t440) ? (_t437 * 256.0f) : (_t437));
+                    const float _t444 = ((_t440) ? (_t439 - 8.0f) : (_t439));
+                    const int _t445 = _t444 >= 4.0f;
+                    const float _t447 = ((_t445) ? (_t442 * 16.0f) : (_t442));
+                    const float _t449 = ((_t445) ? (_t444 - 4.0f) : (_t444));
+                    const int _t450 = _t449 >= 2.0f;
+                    const float _t452 = ((_t450) ? (_t447 * 4.0f) : (_t447));
+                    const float _t461 = 1.0f - 2.0f / ((1.0f + (_t422 + _t422 * _t422 * ((((0.0013926927f * _t422 + 0.008363774f) * _t422 + 0.04166655f) * _t422 + 0.16666573f) * _t422 + 0.5f))) * ((((_t450) ? (_t449 - 2.0f) : (_t449)) >= 1.0f) ? (_t452 * 2.0f) : (_t452)) + 1.0f);
+                    _t469 = ((_t399) ? (-_t461) : (_t461));
                 } else {
-                    _t556 = ((_t487 > 9.357487f) ? (((_t485) ? (-1.0f) : (1.0f))) : (_t487));
+                    _t469 = ((_t400 > 9.357487f) ? (((_t399) ? (-1.0f) : (1.0f))) : (_t400));
                 }
-                tmp10 = _t556;
+                tmp10 = _t469;
             }
             const float tmp11 = tmp5 * tmp7;
             const float z_1 = z_0 - (h * p->k2 * tmp10 - tmp6 + tmp8 * z_0) / (tmp11 * (1.0f - tmp10 * tmp10) + tmp8); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t570 = tmp7 * z_1;
-            const int _t571 = _t570 < 0.0f;
-            const float _t573 = ((_t571) ? (-_t570) : (_t570));
-            const int _t640 = _t573 < 0.5625f;
+            const float _t483 = tmp7 * z_1;
+            const float _t485 = fabsf(_t483);
+            const int _t552 = _t485 < 0.5625f;
             float tmp12;
-            if (_t640) {
-                const float _t574 = _t570 * _t570;
-                tmp12 = _t570 + _t570 * (_t574 * (((((0.0024788957f * _t574 - 0.0084929885f) * _t574 + 0.021810347f) * _t574 - 0.053963907f) * _t574 + 0.13333322f) * _t574 - 0.33333334f));
+            if (_t552) {
+                const float _t486 = _t483 * _t483;
+                tmp12 = _t483 + _t483 * (_t486 * (((((0.0024788957f * _t486 - 0.0084929885f) * _t486 + 0.021810347f) * _t486 - 0.053963907f) * _t486 + 0.13333322f) * _t486 - 0.33333334f));
             } else {
-                const int _t641 = _t573 <= 9.357487f;
-                float _t642;
-                if (_t641) {
-                    const float _t588 = _t573 * 2.0f;
-                    const float _t591 = _t588 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t595 = _t588 - _t591 * 0.69311523f - _t591 * 3.1946183e-05f;
-                    const int _t608 = _t591 >= 16.0f;
-                    const float _t610 = ((_t608) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t612 = ((_t608) ? (_t591 - 16.0f) : (_t591));
-                    const int _t613 = _t612 >= 8.0f;
-                    const float _t615 = ((_t613) ? (_t610 * 256.0f) : (_t610));
-                    const float _t617 = ((_t613) ? (_t612 - 8.0f) : (_t612));
-                    const int _t618 = _t617 >= 4.0f;
-                    const float _t620 = ((_t618) ? (_t615 * 16.0f) : (_t615));
-                    const float _t622 = ((_t618) ? (_t617 - 4.0f) : (_t617));
-                    const int _t623 = _t622 >= 2.0f;
-                    const float _t625 = ((_t623) ? (_t620 * 4.0f) : (_t620));
-                    const float _t634 = 1.0f - 2.0f / ((1.0f + (_t595 + _t595 * _t595 * ((((0.0013926927f * _t595 + 0.008363774f) * _t595 + 0.04166655f) * _t595 + 0.16666573f) * _t595 + 0.5f))) * ((((_t623) ? (_t622 - 2.0f) : (_t622)) >= 1.0f) ? (_t625 * 2.0f) : (_t625)) + 1.0f);
-                    _t642 = ((_t571) ? (-_t634) : (_t634));
+                const int _t484 = _t483 < 0.0f;
+                const int _t553 = _t485 <= 9.357487f;
+                float _t554;
+                if (_t553) {
+                    const float _t500 = _t485 * 2.0f;
+                    const float _t503 = _t500 * 1.442695f + 12582912.0f - 12582912.0f;
+                    const float _t507 = _t500 - _t503 * 0.69311523f - _t503 * 3.1946183e-05f;
+                    const int _t520 = _t503 >= 16.0f;
+                    const float _t522 = ((_t520) ? (1.0f * 65536.0f) : (1.0f));
+                    const float _t524 = ((_t520) ? (_t503 - 16.0f) : (_t503));
+                    const int _t525 = _t524 >= 8.0f;
+                    const float _t527 = ((_t525) ? (_t522 * 256.0f) : (_t522));
+                    const float _t529 = ((_t525) ? (_t524 - 8.0f) : (_t524));
+                    const int _t530 = _t529 >= 4.0f;
+                    const float _t532 = ((_t530) ? (_t527 * 16.0f) : (_t527));
+                    const float _t534 = ((_t530) ? (_t529 - 4.0f) : (_t529));
+                    const int _t535 = _t534 >= 2.0f;
+                    const float _t537 = ((_t535) ? (_t532 * 4.0f) : (_t532));
+                    const float _t546 = 1.0f - 2.0f / ((1.0f + (_t507 + _t507 * _t507 * ((((0.0013926927f * _t507 + 0.008363774f) * _t507 + 0.04166655f) * _t507 + 0.16666573f) * _t507 + 0.5f))) * ((((_t535) ? (_t534 - 2.0f) : (_t534)) >= 1.0f) ? (_t537 * 2.0f) : (_t537)) + 1.0f);
+                    _t554 = ((_t484) ? (-_t546) : (_t546));
                 } else {
-                    _t642 = ((_t573 > 9.357487f) ? (((_t571) ? (-1.0f) : (1.0f))) : (_t573));
+                    _t554 = ((_t485 > 9.357487f) ? (((_t484) ? (-1.0f) : (1.0f))) : (_t485));
                 }
-                tmp12 = _t642;
+                tmp12 = _t554;
             }
             const float z_2 = z_1 - (h * p->k2 * tmp12 - tmp6 + tmp8 * z_1) / (tmp11 * (1.0f - tmp12 * tmp12) + tmp8); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t655 = tmp7 * z_2;
-            const int _t656 = _t655 < 0.0f;
-            const float _t658 = ((_t656) ? (-_t655) : (_t655));
-            const int _t725 = _t658 < 0.5625f;
+            const float _t567 = tmp7 * z_2;
+            const float _t569 = fabsf(_t567);
+            const int _t636 = _t569 < 0.5625f;
             float tmp13;
-            if (_t725) {
-                const float _t659 = _t655 * _t655;
-                tmp13 = _t655 + _t655 * (_t659 * (((((0.0024788957f * _t659 - 0.0084929885f) * _t659 + 0.021810347f) * _t659 - 0.053963907f) * _t659 + 0.13333322f) * _t659 - 0.33333334f));
+            if (_t636) {
+                const float _t570 = _t567 * _t567;
+                tmp13 = _t567 + _t567 * (_t570 * (((((0.0024788957f * _t570 - 0.0084929885f) * _t570 + 0.021810347f) * _t570 - 0.053963907f) * _t570 + 0.13333322f) * _t570 - 0.33333334f));
             } else {
-                const int _t726 = _t658 <= 9.357487f;
-                float _t727;
-                if (_t726) {
-                    const float _t673 = _t658 * 2.0f;
-                    const float _t676 = _t673 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t680 = _t673 - _t676 * 0.69311523f - _t676 * 3.1946183e-05f;
-                    const int _t693 = _t676 >= 16.0f;
-                    const float _t695 = ((_t693) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t697 = ((_t693) ? (_t676 - 16.0f) : (_t676));
-                    const int _t698 = _t697 >= 8.0f;
-                    const float _t700 = ((_t698) ? (_t695 * 256.0f) : (_t695));
-                    const float _t702 = ((_t698) ? (_t697 - 8.0f) : (_t697));
-                    const int _t703 = _t702 >= 4.0f;
-                    const float _t705 = ((_t703) ? (_t700 * 16.0f) : (_t700));
-                    const float _t707 = ((_t703) ? (_t702 - 4.0f) : (_t702));
-                    const int _t708 = _t707 >= 2.0f;
-                    const float _t710 = ((_t708) ? (_t705 * 4.0f) : (_t705));
-                    const float _t719 = 1.0f - 2.0f / ((1.0f + (_t680 + _t680 * _t680 * ((((0.0013926927f * _t680 + 0.008363774f) * _t680 + 0.04166655f) * _t680 + 0.16666573f) * _t680 + 0.5f))) * ((((_t708) ? (_t707 - 2.0f) : (_t707)) >= 1.0f) ? (_t710 * 2.0f) : (_t710)) + 1.0f);
-                    _t727 = ((_t656) ? (-_t719) : (_t719));
+                const int _t568 = _t567 < 0.0f;
+                const int _t637 = _t569 <= 9.357487f;
+                float _t638;
+                if (_t637) {
+                    const float _t584 = _t569 * 2.0f;
+                    const float _t587 = _t584 * 1.442695f + 12582912.0f - 12582912.0f;
+                    const float _t591 = _t584 - _t587 * 0.69311523f - _t587 * 3.1946183e-05f;
+                    const int _t604 = _t587 >= 16.0f;
+                    const float _t606 = ((_t604) ? (1.0f * 65536.0f) : (1.0f));
+                    const float _t608 = ((_t604) ? (_t587 - 16.0f) : (_t587));
+                    const int _t609 = _t608 >= 8.0f;
+                    const float _t611 = ((_t609) ? (_t606 * 256.0f) : (_t606));
+                    const float _t613 = ((_t609) ? (_t608 - 8.0f) : (_t608));
+                    const int _t614 = _t613 >= 4.0f;
+                    const float _t616 = ((_t614) ? (_t611 * 16.0f) : (_t611));
+                    const float _t618 = ((_t614) ? (_t613 - 4.0f) : (_t613));
+                    const int _t619 = _t618 >= 2.0f;
+                    const float _t621 = ((_t619) ? (_t616 * 4.0f) : (_t616));
+                    const float _t630 = 1.0f - 2.0f / ((1.0f + (_t591 + _t591 * _t591 * ((((0.0013926927f * _t591 + 0.008363774f) * _t591 + 0.04166655f) * _t591 + 0.16666573f) * _t591 + 0.5f))) * ((((_t619) ? (_t618 - 2.0f) : (_t618)) >= 1.0f) ? (_t621 * 2.0f) : (_t621)) + 1.0f);
+                    _t638 = ((_t568) ? (-_t630) : (_t630));
                 } else {
-                    _t727 = ((_t658 > 9.357487f) ? (((_t656) ? (-1.0f) : (1.0f))) : (_t658));
+                    _t638 = ((_t569 > 9.357487f) ? (((_t568) ? (-1.0f) : (1.0f))) : (_t569));
                 }
-                tmp13 = _t727;
+                tmp13 = _t638;
             }
             const float z_3 = z_2 - (h * p->k2 * tmp13 - tmp6 + tmp8 * z_2) / (tmp11 * (1.0f - tmp13 * tmp13) + tmp8); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t740 = tmp7 * z_3;
-            const int _t741 = _t740 < 0.0f;
-            const float _t743 = ((_t741) ? (-_t740) : (_t740));
-            const int _t810 = _t743 < 0.5625f;
+            const float _t651 = tmp7 * z_3;
+            const float _t653 = fabsf(_t651);
+            const int _t720 = _t653 < 0.5625f;
             float tmp14;
-            if (_t810) {
-                const float _t744 = _t740 * _t740;
-                tmp14 = _t740 + _t740 * (_t744 * (((((0.0024788957f * _t744 - 0.0084929885f) * _t744 + 0.021810347f) * _t744 - 0.053963907f) * _t744 + 0.13333322f) * _t744 - 0.33333334f));
+            if (_t720) {
+                const float _t654 = _t651 * _t651;
+                tmp14 = _t651 + _t651 * (_t654 * (((((0.0024788957f * _t654 - 0.0084929885f) * _t654 + 0.021810347f) * _t654 - 0.053963907f) * _t654 + 0.13333322f) * _t654 - 0.33333334f));
             } else {
-                const int _t811 = _t743 <= 9.357487f;
-                float _t812;
-                if (_t811) {
-                    const float _t758 = _t743 * 2.0f;
-                    const float _t761 = _t758 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t765 = _t758 - _t761 * 0.69311523f - _t761 * 3.1946183e-05f;
-                    const int _t778 = _t761 >= 16.0f;
-                    const float _t780 = ((_t778) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t782 = ((_t778) ? (_t761 - 16.0f) : (_t761));
-                    const int _t783 = _t782 >= 8.0f;
-                    const float _t785 = ((_t783) ? (_t780 * 256.0f) : (_t780));
-                    const float _t787 = ((_t783) ? (_t782 - 8.0f) : (_t782));
-                    const int _t788 = _t787 >= 4.0f;
-                    const float _t790 = ((_t788) ? (_t785 * 16.0f) : (_t785));
-                    const float _t792 = ((_t788) ? (_t787 - 4.0f) : (_t787));
-                    const int _t793 = _t792 >= 2.0f;
-                    const float _t795 = ((_t793) ? (_t790 * 4.0f) : (_t790));
-                    const float _t804 = 1.0f - 2.0f / ((1.0f + (_t765 + _t765 * _t765 * ((((0.0013926927f * _t765 + 0.008363774f) * _t765 + 0.04166655f) * _t765 + 0.16666573f) * _t765 + 0.5f))) * ((((_t793) ? (_t792 - 2.0f) : (_t792)) >= 1.0f) ? (_t795 * 2.0f) : (_t795)) + 1.0f);
-                    _t812 = ((_t741) ? (-_t804) : (_t804));
+                const int _t652 = _t651 < 0.0f;
+                const int _t721 = _t653 <= 9.357487f;
+                float _t722;
+                if (_t721) {
+                    const float _t668 = _t653 * 2.0f;
+                    const float _t671 = _t668 * 1.442695f + 12582912.0f - 12582912.0f;
+                    const float _t675 = _t668 - _t671 * 0.69311523f - _t671 * 3.1946183e-05f;
+                    const int _t688 = _t671 >= 16.0f;
+                    const float _t690 = ((_t688) ? (1.0f * 65536.0f) : (1.0f));
+                    const float _t692 = ((_t688) ? (_t671 - 16.0f) : (_t671));
+                    const int _t693 = _t692 >= 8.0f;
+                    const float _t695 = ((_t693) ? (_t690 * 256.0f) : (_t690));
+                    const float _t697 = ((_t693) ? (_t692 - 8.0f) : (_t692));
+                    const int _t698 = _t697 >= 4.0f;
+                    const float _t700 = ((_t698) ? (_t695 * 16.0f) : (_t695));
+                    const float _t702 = ((_t698) ? (_t697 - 4.0f) : (_t697));
+                    const int _t703 = _t702 >= 2.0f;
+                    const float _t705 = ((_t703) ? (_t700 * 4.0f) : (_t700));
+                    const float _t714 = 1.0f - 2.0f / ((1.0f + (_t675 + _t675 * _t675 * ((((0.0013926927f * _t675 + 0.008363774f) * _t675 + 0.04166655f) * _t675 + 0.16666573f) * _t675 + 0.5f))) * ((((_t703) ? (_t702 - 2.0f) : (_t702)) >= 1.0f) ? (_t705 * 2.0f) : (_t705)) + 1.0f);
+                    _t722 = ((_t652) ? (-_t714) : (_t714));
                 } else {
-                    _t812 = ((_t743 > 9.357487f) ? (((_t741) ? (-1.0f) : (1.0f))) : (_t743));
+                    _t722 = ((_t653 > 9.357487f) ? (((_t652) ? (-1.0f) : (1.0f))) : (_t653));
                 }
-                tmp14 = _t812;
+                tmp14 = _t722;
             }
             const float z_4 = z_3 - (h * p->k2 * tmp14 - tmp6 + tmp8 * z_3) / (tmp11 * (1.0f - tmp14 * tmp14) + tmp8); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t825 = tmp7 * z_4;
-            const int _t826 = _t825 < 0.0f;
-            const float _t828 = ((_t826) ? (-_t825) : (_t825));
-            const int _t895 = _t828 < 0.5625f;
+            const float _t735 = tmp7 * z_4;
+            const float _t737 = fabsf(_t735);
+            const int _t804 = _t737 < 0.5625f;
             float tmp15;
-            if (_t895) {
-                const float _t829 = _t825 * _t825;
-                tmp15 = _t825 + _t825 * (_t829 * (((((0.0024788957f * _t829 - 0.0084929885f) * _t829 + 0.021810347f) * _t829 - 0.053963907f) * _t829 + 0.13333322f) * _t829 - 0.33333334f));
+            if (_t804) {
+                const float _t738 = _t735 * _t735;
+                tmp15 = _t735 + _t735 * (_t738 * (((((0.0024788957f * _t738 - 0.0084929885f) * _t738 + 0.021810347f) * _t738 - 0.053963907f) * _t738 + 0.13333322f) * _t738 - 0.33333334f));
             } else {
-                const int _t896 = _t828 <= 9.357487f;
-                float _t897;
-                if (_t896) {
-                    const float _t843 = _t828 * 2.0f;
-                    const float _t846 = _t843 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t850 = _t843 - _t846 * 0.69311523f - _t846 * 3.1946183e-05f;
-                    const int _t863 = _t846 >= 16.0f;
-                    const float _t865 = ((_t863) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t867 = ((_t863) ? (_t846 - 16.0f) : (_t846));
-                    const int _t868 = _t867 >= 8.0f;
-                    const float _t870 = ((_t868) ? (_t865 * 256.0f) : (_t865));
-                    const float _t872 = ((_t868) ? (_t867 - 8.0f) : (_t867));
-                    const int _t873 = _t872 >= 4.0f;
-                    const float _t875 = ((_t873) ? (_t870 * 16.0f) : (_t870));
-                    const float _t877 = ((_t873) ? (_t872 - 4.0f) : (_t872));
-                    const int _t878 = _t877 >= 2.0f;
-                    const float _t880 = ((_t878) ? (_t875 * 4.0f) : (_t875));
-                    const float _t889 = 1.0f - 2.0f / ((1.0f + (_t850 + _t850 * _t850 * ((((0.0013926927f * _t850 + 0.008363774f) * _t850 + 0.04166655f) * _t850 + 0.16666573f) * _t850 + 0.5f))) * ((((_t878) ? (_t877 - 2.0f) : (_t877)) >= 1.0f) ? (_t880 * 2.0f) : (_t880)) + 1.0f);
-                    _t897 = ((_t826) ? (-_t889) : (_t889));
+                const int _t736 = _t735 < 0.0f;
+                const int _t805 = _t737 <= 9.357487f;
+                float _t806;
+                if (_t805) {
+                    const float _t752 = _t737 * 2.0f;
+                    const float _t755 = _t752 * 1.442695f + 12582912.0f - 12582912.0f;
+                    const float _t759 = _t752 - _t755 * 0.69311523f - _t755 * 3.1946183e-05f;
+                    const int _t772 = _t755 >= 16.0f;
+                    const float _t774 = ((_t772) ? (1.0f * 65536.0f) : (1.0f));
+                    const float _t776 = ((_t772) ? (_t755 - 16.0f) : (_t755));
+                    const int _t777 = _t776 >= 8.0f;
+                    const float _t779 = ((_t777) ? (_t774 * 256.0f) : (_t774));
+                    const float _t781 = ((_t777) ? (_t776 - 8.0f) : (_t776));
+                    const int _t782 = _t781 >= 4.0f;
+                    const float _t784 = ((_t782) ? (_t779 * 16.0f) : (_t779));
+                    const float _t786 = ((_t782) ? (_t781 - 4.0f) : (_t781));
+                    const int _t787 = _t786 >= 2.0f;
+                    const float _t789 = ((_t787) ? (_t784 * 4.0f) : (_t784));
+                    const float _t798 = 1.0f - 2.0f / ((1.0f + (_t759 + _t759 * _t759 * ((((0.0013926927f * _t759 + 0.008363774f) * _t759 + 0.04166655f) * _t759 + 0.16666573f) * _t759 + 0.5f))) * ((((_t787) ? (_t786 - 2.0f) : (_t786)) >= 1.0f) ? (_t789 * 2.0f) : (_t789)) + 1.0f);
+                    _t806 = ((_t736) ? (-_t798) : (_t798));
                 } else {
-                    _t897 = ((_t828 > 9.357487f) ? (((_t826) ? (-1.0f) : (1.0f))) : (_t828));
+                    _t806 = ((_t737 > 9.357487f) ? (((_t736) ? (-1.0f) : (1.0f))) : (_t737));
                 }
-                tmp15 = _t897;
+                tmp15 = _t806;
             }
             const float z_5 = z_4 - (h * p->k2 * tmp15 - tmp6 + tmp8 * z_4) / (tmp11 * (1.0f - tmp15 * tmp15) + tmp8); /* Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t910 = tmp7 * z_5;
-            const int _t911 = _t910 < 0.0f;
-            const float _t913 = ((_t911) ? (-_t910) : (_t910));
-            const int _t980 = _t913 < 0.5625f;
+            const float _t819 = tmp7 * z_5;
+            const float _t821 = fabsf(_t819);
+            const int _t888 = _t821 < 0.5625f;
             float tmp16;
-            if (_t980) {
-                const float _t914 = _t910 * _t910;
-                tmp16 = _t910 + _t910 * (_t914 * (((((0.0024788957f * _t914 - 0.0084929885f) * _t914 + 0.021810347f) * _t914 - 0.053963907f) * _t914 + 0.13333322f) * _t914 - 0.33333334f));
+            if (_t888) {
+                const float _t822 = _t819 * _t819;
+                tmp16 = _t819 + _t819 * (_t822 * (((((0.0024788957f * _t822 - 0.0084929885f) * _t822 + 0.021810347f) * _t822 - 0.053963907f) * _t822 + 0.13333322f) * _t822 - 0.33333334f));
             } else {
-                const int _t981 = _t913 <= 9.357487f;
-                float _t982;
-                if (_t981) {
-                    const float _t928 = _t913 * 2.0f;
-                    const float _t931 = _t928 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t935 = _t928 - _t931 * 0.69311523f - _t931 * 3.1946183e-05f;
-                    const int _t948 = _t931 >= 16.0f;
-                    const float _t950 = ((_t948) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t952 = ((_t948) ? (_t931 - 16.0f) : (_t931));
-                    const int _t953 = _t952 >= 8.0f;
-                    const float _t955 = ((_t953) ? (_t950 * 256.0f) : (_t950));
-                    const float _t957 = ((_t953) ? (_t952 - 8.0f) : (_t952));
-                    const int _t958 = _t957 >= 4.0f;
-                    const float _t960 = ((_t958) ? (_t955 * 16.0f) : (_t955));
-                    const float _t962 = ((_t958) ? (_t957 - 4.0f) : (_t957));
-                    const int _t963 = _t962 >= 2.0f;
-                    const float _t965 = ((_t963) ? (_t960 * 4.0f) : (_t960));
-                    const float _t974 = 1.0f - 2.0f / ((1.0f + (_t935 + _t935 * _t935 * ((((0.0013926927f * _t935 + 0.008363774f) * _t935 + 0.04166655f) * _t935 + 0.16666573f) * _t935 + 0.5f))) * ((((_t963) ? (_t962 - 2.0f) : (_t962)) >= 1.0f) ? (_t965 * 2.0f) : (_t965)) + 1.0f);
-                    _t982 = ((_t911) ? (-_t974) : (_t974));
+                const int _t820 = _t819 < 0.0f;
+                const int _t889 = _t821 <= 9.357487f;
+                float _t890;
+                if (_t889) {
+                    const float _t836 = _t821 * 2.0f;
+                    const float _t839 = _t836 * 1.442695f + 12582912.0f - 12582912.0f;
+                    const float _t843 = _t836 - _t839 * 0.69311523f - _t839 * 3.1946183e-05f;
+                    const int _t856 = _t839 >= 16.0f;
+                    const float _t858 = ((_t856) ? (1.0f * 65536.0f) : (1.0f));
+                    const float _t860 = ((_t856) ? (_t839 - 16.0f) : (_t839));
+                    const int _t861 = _t860 >= 8.0f;
+                    const float _t863 = ((_t861) ? (_t858 * 256.0f) : (_t858));
+                    const float _t865 = ((_t861) ? (_t860 - 8.0f) : (_t860));
+                    const int _t866 = _t865 >= 4.0f;
+                    const float _t868 = ((_t866) ? (_t863 * 16.0f) : (_t863));
+                    const float _t870 = ((_t866) ? (_t865 - 4.0f) : (_t865));
+                    const int _t871 = _t870 >= 2.0f;
+                    const float _t873 = ((_t871) ? (_t868 * 4.0f) : (_t868));
+                    const float _t882 = 1.0f - 2.0f / ((1.0f + (_t843 + _t843 * _t843 * ((((0.0013926927f * _t843 + 0.008363774f) * _t843 + 0.04166655f) * _t843 + 0.16666573f) * _t843 + 0.5f))) * ((((_t871) ? (_t870 - 2.0f) : (_t870)) >= 1.0f) ? (_t873 * 2.0f) : (_t873)) + 1.0f);
+                    _t890 = ((_t820) ? (-_t882) : (_t882));
                 } else {
-                    _t982 = ((_t913 > 9.357487f) ? (((_t911) ? (-1.0f) : (1.0f))) : (_t913));
+                    _t890 = ((_t821 > 9.357487f) ? (((_t820) ? (-1.0f) : (1.0f))) : (_t821));
                 }
-                tmp16 = _t982;
+                tmp16 = _t890;
             }
             const float z_6 = z_5 - (h * p->k2 * tmp16 - tmp6 + tmp8 * z_5) / (tmp11 * (1.0f - tmp16 * tmp16) + tmp8); /* Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
             const float s_target = z_6 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */

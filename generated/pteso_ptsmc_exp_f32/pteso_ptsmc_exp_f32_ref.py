@@ -188,6 +188,22 @@ class State:
     gain_L2: float = 0.0  # [1/s] cached observer gain L2(gain_rho)
     gain_L3: float = 0.0  # [1/s^2] cached observer gain L3(gain_rho)
     s_pred: float = 0.0  # [um/s^2 (scaled)] s the last sample predicted for this sample (its error emulates d~ in (28))
+    seen_rho0: float = 0.0  # [-] rho0 as the last parameter check saw it (NaN: none yet)
+    seen_mu1: float = 0.0  # [s] mu1 as the last parameter check saw it (NaN: none yet)
+    seen_T1: float = 0.0  # [s] T1 as the last parameter check saw it (NaN: none yet)
+    seen_c1: float = 0.0  # [1/s] c1 as the last parameter check saw it (NaN: none yet)
+    seen_c2: float = 0.0  # [-] c2 as the last parameter check saw it (NaN: none yet)
+    seen_k0: float = 0.0  # [um/s^2] k0 as the last parameter check saw it (NaN: none yet)
+    seen_k1: float = 0.0  # [-] k1 as the last parameter check saw it (NaN: none yet)
+    seen_k2: float = 0.0  # [um/s^2] k2 as the last parameter check saw it (NaN: none yet)
+    seen_mu2: float = 0.0  # [s] mu2 as the last parameter check saw it (NaN: none yet)
+    seen_T2: float = 0.0  # [s] T2 as the last parameter check saw it (NaN: none yet)
+    seen_u_min: float = 0.0  # [V] u_min as the last parameter check saw it (NaN: none yet)
+    seen_u_max: float = 0.0  # [V] u_max as the last parameter check saw it (NaN: none yet)
+    seen_y_abs_max: float = 0.0  # [um] y_abs_max as the last parameter check saw it (NaN: none yet)
+    seen_v_abs_max: float = 0.0  # [um/s] v_abs_max as the last parameter check saw it (NaN: none yet)
+    seen_a_abs_max: float = 0.0  # [um/s^2] a_abs_max as the last parameter check saw it (NaN: none yet)
+    seen_ok: int = 0  # [-] 1 if those values passed the step's parameter check, else 0
 
 
 @dataclass
@@ -240,7 +256,7 @@ def check_params(p):
     status = BAD_PARAMS
     if (_f(p.rho0) >= 1.0000000031710769e-30 and _f(p.rho0) <= 1.0000000150474662e+30
             and (_f(p.mu1) >= 1.0000000031710769e-30 and _f(p.mu1) < 1.0)
-            and (_f(p.T1) >= 1.0000000031710769e-30 and _f(p.T1) <= 1.0000000150474662e+30)
+            and (_f(p.T1) >= 9.999999747378752e-05 and _f(p.T1) <= 429496.71875)
             and (_f(p.xh1_0) >= -1.0000000150474662e+30 and _f(p.xh1_0) <= 1.0000000150474662e+30 and (_f(p.xh1_0) == 0.0 or math.fabs(_f(p.xh1_0)) >= 1.0000000031710769e-30))
             and (_f(p.xh2_0) >= -1.0000000150474662e+30 and _f(p.xh2_0) <= 1.0000000150474662e+30 and (_f(p.xh2_0) == 0.0 or math.fabs(_f(p.xh2_0)) >= 1.0000000031710769e-30))
             and (_f(p.dhat_0) >= -1.0000000150474662e+30 and _f(p.dhat_0) <= 1.0000000150474662e+30 and (_f(p.dhat_0) == 0.0 or math.fabs(_f(p.dhat_0)) >= 1.0000000031710769e-30))
@@ -250,15 +266,13 @@ def check_params(p):
             and (_f(p.k1) >= 1.0000000031710769e-30 and _f(p.k1) <= 1.0000000150474662e+30)
             and (_f(p.k2) >= 1.0000000031710769e-30 and _f(p.k2) <= 1.0000000150474662e+30)
             and (_f(p.mu2) >= 1.0000000031710769e-30 and _f(p.mu2) < 1.0)
-            and (_f(p.T2) >= 1.0000000031710769e-30 and _f(p.T2) <= 1.0000000150474662e+30)
+            and (_f(p.T2) >= 9.999999747378752e-05 and _f(p.T2) <= 429496.71875)
             and (_f(p.u_min) >= -1.0000000150474662e+30 and _f(p.u_min) <= 1.0000000150474662e+30 and (_f(p.u_min) == 0.0 or math.fabs(_f(p.u_min)) >= 1.0000000031710769e-30))
             and (_f(p.u_max) >= -1.0000000150474662e+30 and _f(p.u_max) <= 1.0000000150474662e+30 and (_f(p.u_max) == 0.0 or math.fabs(_f(p.u_max)) >= 1.0000000031710769e-30))
             and (_f(p.y_abs_max) >= 1.0000000031710769e-30 and _f(p.y_abs_max) <= 1.0000000150474662e+30)
             and (_f(p.v_abs_max) >= 1.0000000031710769e-30 and _f(p.v_abs_max) <= 1.0000000150474662e+30)
             and (_f(p.a_abs_max) >= 1.0000000031710769e-30 and _f(p.a_abs_max) <= 1.0000000150474662e+30)
-            and _f(p.u_min) < _f(p.u_max) and _f(p.T1) < _f(p.T2)
-            and (_f(p.T1) >= 9.999999747378752e-05 and _f(p.T1) <= 429496.71875)
-            and (_f(p.T2) >= 9.999999747378752e-05 and _f(p.T2) <= 429496.71875)):  # every parameter within its range
+            and _f(p.u_min) < _f(p.u_max) and _f(p.T1) < _f(p.T2)):  # every parameter within its range
         status = OK
     return status
 
@@ -278,7 +292,7 @@ def init(st, p):
     status = OK
     if (_f(p.rho0) >= 1.0000000031710769e-30 and _f(p.rho0) <= 1.0000000150474662e+30
             and (_f(p.mu1) >= 1.0000000031710769e-30 and _f(p.mu1) < 1.0)
-            and (_f(p.T1) >= 1.0000000031710769e-30 and _f(p.T1) <= 1.0000000150474662e+30)
+            and (_f(p.T1) >= 9.999999747378752e-05 and _f(p.T1) <= 429496.71875)
             and (_f(p.xh1_0) >= -1.0000000150474662e+30 and _f(p.xh1_0) <= 1.0000000150474662e+30 and (_f(p.xh1_0) == 0.0 or math.fabs(_f(p.xh1_0)) >= 1.0000000031710769e-30))
             and (_f(p.xh2_0) >= -1.0000000150474662e+30 and _f(p.xh2_0) <= 1.0000000150474662e+30 and (_f(p.xh2_0) == 0.0 or math.fabs(_f(p.xh2_0)) >= 1.0000000031710769e-30))
             and (_f(p.dhat_0) >= -1.0000000150474662e+30 and _f(p.dhat_0) <= 1.0000000150474662e+30 and (_f(p.dhat_0) == 0.0 or math.fabs(_f(p.dhat_0)) >= 1.0000000031710769e-30))
@@ -288,24 +302,39 @@ def init(st, p):
             and (_f(p.k1) >= 1.0000000031710769e-30 and _f(p.k1) <= 1.0000000150474662e+30)
             and (_f(p.k2) >= 1.0000000031710769e-30 and _f(p.k2) <= 1.0000000150474662e+30)
             and (_f(p.mu2) >= 1.0000000031710769e-30 and _f(p.mu2) < 1.0)
-            and (_f(p.T2) >= 1.0000000031710769e-30 and _f(p.T2) <= 1.0000000150474662e+30)
+            and (_f(p.T2) >= 9.999999747378752e-05 and _f(p.T2) <= 429496.71875)
             and (_f(p.u_min) >= -1.0000000150474662e+30 and _f(p.u_min) <= 1.0000000150474662e+30 and (_f(p.u_min) == 0.0 or math.fabs(_f(p.u_min)) >= 1.0000000031710769e-30))
             and (_f(p.u_max) >= -1.0000000150474662e+30 and _f(p.u_max) <= 1.0000000150474662e+30 and (_f(p.u_max) == 0.0 or math.fabs(_f(p.u_max)) >= 1.0000000031710769e-30))
             and (_f(p.y_abs_max) >= 1.0000000031710769e-30 and _f(p.y_abs_max) <= 1.0000000150474662e+30)
             and (_f(p.v_abs_max) >= 1.0000000031710769e-30 and _f(p.v_abs_max) <= 1.0000000150474662e+30)
             and (_f(p.a_abs_max) >= 1.0000000031710769e-30 and _f(p.a_abs_max) <= 1.0000000150474662e+30)
-            and _f(p.u_min) < _f(p.u_max) and _f(p.T1) < _f(p.T2)
-            and (_f(p.T1) >= 9.999999747378752e-05 and _f(p.T1) <= 429496.71875)
-            and (_f(p.T2) >= 9.999999747378752e-05 and _f(p.T2) <= 429496.71875)):  # parameters out of range: start from the design's own values
+            and _f(p.u_min) < _f(p.u_max) and _f(p.T1) < _f(p.T2)):  # parameters out of range: start from the design's own values
         st.xh1 = _f(p.xh1_0)
         st.xh2 = _f(p.xh2_0)
         st.xh3 = _f(p.dhat_0)
-        st.u_prev = _fmin(_f(p.u_max), _fmax(0.0, _f(p.u_min)))
+        _t104 = (_f(p.u_min) if 0.0 < _f(p.u_min) or _f(p.u_min) != _f(p.u_min) else 0.0)
+        st.u_prev = (_t104 if _t104 < _f(p.u_max) or _t104 != _t104 else _f(p.u_max))
         st.gain_rho = 0.0
         st.gain_L1 = 0.0
         st.gain_L2 = 0.0
         st.gain_L3 = 0.0
         st.s_pred = 0.0
+        st.seen_rho0 = math.nan
+        st.seen_mu1 = math.nan
+        st.seen_T1 = math.nan
+        st.seen_c1 = math.nan
+        st.seen_c2 = math.nan
+        st.seen_k0 = math.nan
+        st.seen_k1 = math.nan
+        st.seen_k2 = math.nan
+        st.seen_mu2 = math.nan
+        st.seen_T2 = math.nan
+        st.seen_u_min = math.nan
+        st.seen_u_max = math.nan
+        st.seen_y_abs_max = math.nan
+        st.seen_v_abs_max = math.nan
+        st.seen_a_abs_max = math.nan
+        st.seen_ok = 0
     else:
         st.xh1 = 0.0
         st.xh2 = 0.0
@@ -316,9 +345,59 @@ def init(st, p):
         st.gain_L2 = 0.0
         st.gain_L3 = 0.0
         st.s_pred = 0.0
+        st.seen_rho0 = math.nan
+        st.seen_mu1 = math.nan
+        st.seen_T1 = math.nan
+        st.seen_c1 = math.nan
+        st.seen_c2 = math.nan
+        st.seen_k0 = math.nan
+        st.seen_k1 = math.nan
+        st.seen_k2 = math.nan
+        st.seen_mu2 = math.nan
+        st.seen_T2 = math.nan
+        st.seen_u_min = math.nan
+        st.seen_u_max = math.nan
+        st.seen_y_abs_max = math.nan
+        st.seen_v_abs_max = math.nan
+        st.seen_a_abs_max = math.nan
+        st.seen_ok = 0
         status = BAD_PARAMS
     st.tick = 0
     return status
+
+
+_BITS = struct.Struct("<f")
+
+
+def _same_bits(a, b):
+    """a and b have the same bits, as C's memcmp of the two floats sees them."""
+    return _BITS.pack(_f(a)) == _BITS.pack(_f(b))
+
+
+def _recheck_params(st, p):
+    """The step's parameter check, run only when p differs bit for bit from the values it last
+    saw (st.seen_*): stores them and the verdict (st.seen_ok), returns the verdict."""
+    params_ok = _f(p.rho0) >= 1.0000000031710769e-30 and _f(p.rho0) <= 1.0000000150474662e+30 and (_f(p.mu1) >= 1.0000000031710769e-30 and _f(p.mu1) < 1.0) and (_f(p.T1) >= 9.999999747378752e-05 and _f(p.T1) <= 429496.71875) and (_f(p.c1) >= 1.0000000031710769e-30 and _f(p.c1) <= 1.0000000150474662e+30) and (_f(p.c2) >= 1.0000000031710769e-30 and _f(p.c2) <= 1.0000000150474662e+30) and (_f(p.k0) >= 1.0000000031710769e-30 and _f(p.k0) <= 1.0000000150474662e+30) and (_f(p.k1) >= 1.0000000031710769e-30 and _f(p.k1) <= 1.0000000150474662e+30) and (_f(p.k2) >= 1.0000000031710769e-30 and _f(p.k2) <= 1.0000000150474662e+30) and (_f(p.mu2) >= 1.0000000031710769e-30 and _f(p.mu2) < 1.0) and (_f(p.T2) >= 9.999999747378752e-05 and _f(p.T2) <= 429496.71875) and (_f(p.u_min) >= -1.0000000150474662e+30 and _f(p.u_min) <= 1.0000000150474662e+30 and (_f(p.u_min) == 0.0 or math.fabs(_f(p.u_min)) >= 1.0000000031710769e-30)) and (_f(p.u_max) >= -1.0000000150474662e+30 and _f(p.u_max) <= 1.0000000150474662e+30 and (_f(p.u_max) == 0.0 or math.fabs(_f(p.u_max)) >= 1.0000000031710769e-30)) and (_f(p.y_abs_max) >= 1.0000000031710769e-30 and _f(p.y_abs_max) <= 1.0000000150474662e+30) and (_f(p.v_abs_max) >= 1.0000000031710769e-30 and _f(p.v_abs_max) <= 1.0000000150474662e+30) and (_f(p.a_abs_max) >= 1.0000000031710769e-30 and _f(p.a_abs_max) <= 1.0000000150474662e+30) and _f(p.u_min) < _f(p.u_max) and _f(p.T1) < _f(p.T2)  # every parameter the step reads within its range (pt_codegen.lowering.paramcheck)
+    st.seen_rho0 = _f(p.rho0)
+    st.seen_mu1 = _f(p.mu1)
+    st.seen_T1 = _f(p.T1)
+    st.seen_c1 = _f(p.c1)
+    st.seen_c2 = _f(p.c2)
+    st.seen_k0 = _f(p.k0)
+    st.seen_k1 = _f(p.k1)
+    st.seen_k2 = _f(p.k2)
+    st.seen_mu2 = _f(p.mu2)
+    st.seen_T2 = _f(p.T2)
+    st.seen_u_min = _f(p.u_min)
+    st.seen_u_max = _f(p.u_max)
+    st.seen_y_abs_max = _f(p.y_abs_max)
+    st.seen_v_abs_max = _f(p.v_abs_max)
+    st.seen_a_abs_max = _f(p.a_abs_max)
+    if params_ok:
+        st.seen_ok = 1
+    else:
+        st.seen_ok = 0
+    return params_ok
 
 
 def step(st, p, inp, out):
@@ -336,13 +415,23 @@ def step(st, p, inp, out):
     tick = st.tick
     s_pred = _f(st.s_pred)
     t = _f(_div(_f(float(tick)), rate))  # time t_k = k/rate, correctly rounded: t_k = T exactly when T is on the sample grid
-    params_ok = _f(p.rho0) >= 1.0000000031710769e-30 and _f(p.rho0) <= 1.0000000150474662e+30 and (_f(p.mu1) >= 1.0000000031710769e-30 and _f(p.mu1) < 1.0) and (_f(p.T1) >= 1.0000000031710769e-30 and _f(p.T1) <= 1.0000000150474662e+30) and (_f(p.xh1_0) >= -1.0000000150474662e+30 and _f(p.xh1_0) <= 1.0000000150474662e+30 and (_f(p.xh1_0) == 0.0 or math.fabs(_f(p.xh1_0)) >= 1.0000000031710769e-30)) and (_f(p.xh2_0) >= -1.0000000150474662e+30 and _f(p.xh2_0) <= 1.0000000150474662e+30 and (_f(p.xh2_0) == 0.0 or math.fabs(_f(p.xh2_0)) >= 1.0000000031710769e-30)) and (_f(p.dhat_0) >= -1.0000000150474662e+30 and _f(p.dhat_0) <= 1.0000000150474662e+30 and (_f(p.dhat_0) == 0.0 or math.fabs(_f(p.dhat_0)) >= 1.0000000031710769e-30)) and (_f(p.c1) >= 1.0000000031710769e-30 and _f(p.c1) <= 1.0000000150474662e+30) and (_f(p.c2) >= 1.0000000031710769e-30 and _f(p.c2) <= 1.0000000150474662e+30) and (_f(p.k0) >= 1.0000000031710769e-30 and _f(p.k0) <= 1.0000000150474662e+30) and (_f(p.k1) >= 1.0000000031710769e-30 and _f(p.k1) <= 1.0000000150474662e+30) and (_f(p.k2) >= 1.0000000031710769e-30 and _f(p.k2) <= 1.0000000150474662e+30) and (_f(p.mu2) >= 1.0000000031710769e-30 and _f(p.mu2) < 1.0) and (_f(p.T2) >= 1.0000000031710769e-30 and _f(p.T2) <= 1.0000000150474662e+30) and (_f(p.u_min) >= -1.0000000150474662e+30 and _f(p.u_min) <= 1.0000000150474662e+30 and (_f(p.u_min) == 0.0 or math.fabs(_f(p.u_min)) >= 1.0000000031710769e-30)) and (_f(p.u_max) >= -1.0000000150474662e+30 and _f(p.u_max) <= 1.0000000150474662e+30 and (_f(p.u_max) == 0.0 or math.fabs(_f(p.u_max)) >= 1.0000000031710769e-30)) and (_f(p.y_abs_max) >= 1.0000000031710769e-30 and _f(p.y_abs_max) <= 1.0000000150474662e+30) and (_f(p.v_abs_max) >= 1.0000000031710769e-30 and _f(p.v_abs_max) <= 1.0000000150474662e+30) and (_f(p.a_abs_max) >= 1.0000000031710769e-30 and _f(p.a_abs_max) <= 1.0000000150474662e+30) and _f(p.u_min) < _f(p.u_max) and _f(p.T1) < _f(p.T2) and (_f(p.T1) >= 9.999999747378752e-05 and _f(p.T1) <= 429496.71875) and (_f(p.T2) >= 9.999999747378752e-05 and _f(p.T2) <= 429496.71875)  # every parameter within its range (pt_codegen.lowering.paramcheck)
+    params_ok = None
+    if (_same_bits(_f(p.rho0), _f(st.seen_rho0)) and _same_bits(_f(p.mu1), _f(st.seen_mu1))
+            and _same_bits(_f(p.T1), _f(st.seen_T1)) and _same_bits(_f(p.c1), _f(st.seen_c1))
+            and _same_bits(_f(p.c2), _f(st.seen_c2)) and _same_bits(_f(p.k0), _f(st.seen_k0))
+            and _same_bits(_f(p.k1), _f(st.seen_k1)) and _same_bits(_f(p.k2), _f(st.seen_k2))
+            and _same_bits(_f(p.mu2), _f(st.seen_mu2)) and _same_bits(_f(p.T2), _f(st.seen_T2))
+            and _same_bits(_f(p.u_min), _f(st.seen_u_min)) and _same_bits(_f(p.u_max), _f(st.seen_u_max))
+            and _same_bits(_f(p.y_abs_max), _f(st.seen_y_abs_max))
+            and _same_bits(_f(p.v_abs_max), _f(st.seen_v_abs_max))
+            and _same_bits(_f(p.a_abs_max), _f(st.seen_a_abs_max))):  # p as the last check saw it, bit for bit: that check's verdict stands
+        params_ok = st.seen_ok != 0
+    else:
+        params_ok = _recheck_params(st, p)
     status = OK
     if params_ok:  # parameters out of range: nothing is computed from them
-        if (math.isfinite(y) and math.fabs(y) <= _f(p.y_abs_max)
-                and math.isfinite(xd) and math.fabs(xd) <= _f(p.y_abs_max)
-                and math.isfinite(xd_dot) and math.fabs(xd_dot) <= _f(p.v_abs_max)
-                and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= _f(p.a_abs_max)):  # every input finite and within its bound
+        if (math.fabs(y) <= _f(p.y_abs_max) and math.fabs(xd) <= _f(p.y_abs_max)
+                and math.fabs(xd_dot) <= _f(p.v_abs_max) and math.fabs(xd_ddot) <= _f(p.a_abs_max)):  # every input finite and within its bound
             Gamma1 = (_f(_div(1.0, _f(_f(_f(p.T1) + _f(p.mu1)) - t))) if _f(p.T1) > t else _f(_div(1.0, _f(p.mu1))))  # Gamma_1(t), Definition 2, eq. (4) with T1, mu1
             rho = _f(Gamma1 * _f(p.rho0))  # rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2)
             L1 = L2 = L3 = None
@@ -351,141 +440,141 @@ def step(st, p, inp, out):
                 L2 = _f(st.gain_L2)
                 L3 = _f(st.gain_L3)
             else:
-                _t138 = _f(rho * root_r1)
-                _t141 = _f(_f(_f(_t138 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-                _t145 = _f(_f(_t138 - _f(_t141 * 0.693115234375)) - _f(_t141 * 3.194618329871446e-05))
-                _t156 = _f(_t145 + _f(_f(_t145 * _t145) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t145) + 0.008363774046301842) * _t145) + 0.04166654869914055) * _t145) + 0.16666573286056519) * _t145) + 0.5)))
-                _t225 = _t141 == 0.0
-                _t226 = None
-                if _t225:
-                    _t226 = _t156
+                _t53 = _f(rho * root_r1)
+                _t56 = _f(_f(_f(_t53 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+                _t60 = _f(_f(_t53 - _f(_t56 * 0.693115234375)) - _f(_t56 * 3.194618329871446e-05))
+                _t71 = _f(_t60 + _f(_f(_t60 * _t60) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t60) + 0.008363774046301842) * _t60) + 0.04166654869914055) * _t60) + 0.16666573286056519) * _t60) + 0.5)))
+                _t139 = _t56 == 0.0
+                _t140 = None
+                if _t139:
+                    _t140 = _t71
                 else:
-                    _t216 = _t141 == 1.0
-                    _t224 = None
-                    if _t216:
-                        _t224 = _f(_f(_t156 * 2.0) + 1.0)
+                    _t130 = _t56 == 1.0
+                    _t138 = None
+                    if _t130:
+                        _t138 = _f(_f(_t71 * 2.0) + 1.0)
                     else:
-                        _t219 = _t141 == -1.0
-                        _t223 = None
-                        if _t219:
-                            _t223 = _f(_f(_t156 * 0.5) - 0.5)
+                        _t133 = _t56 == -1.0
+                        _t137 = None
+                        if _t133:
+                            _t137 = _f(_f(_t71 * 0.5) - 0.5)
                         else:
-                            _t213 = _t138 > 88.72283172607422
-                            _t215 = None
-                            if _t213:
-                                _t215 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
+                            _t127 = _t53 > 88.72283172607422
+                            _t129 = None
+                            if _t127:
+                                _t129 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
                             else:
-                                _t211 = _t138 < -103.97208404541016
-                                _t212 = None
-                                if _t211:
-                                    _t212 = 0.0
+                                _t125 = _t53 < -103.97208404541016
+                                _t126 = None
+                                if _t125:
+                                    _t126 = 0.0
                                 else:
-                                    _t158 = _t141 > 127.0
-                                    _t159 = _t141 < -64.0
-                                    _t165 = (_f(_t141 - 1.0) if _t158 else (_f(_t141 + 64.0) if _t159 else _t141))
-                                    _t166 = _t165 < 0.0
-                                    _t168 = (-_t165 if _t166 else _t165)
-                                    _t169 = _t168 >= 64.0
-                                    _t172 = (_f(1.0 * (5.421010862427522e-20 if _t166 else 1.8446744073709552e+19)) if _t169 else 1.0)
-                                    _t174 = (_f(_t168 - 64.0) if _t169 else _t168)
-                                    _t175 = _t174 >= 32.0
-                                    _t178 = (_f(_t172 * (2.3283064365386963e-10 if _t166 else 4294967296.0)) if _t175 else _t172)
-                                    _t180 = (_f(_t174 - 32.0) if _t175 else _t174)
-                                    _t181 = _t180 >= 16.0
-                                    _t184 = (_f(_t178 * (1.52587890625e-05 if _t166 else 65536.0)) if _t181 else _t178)
-                                    _t186 = (_f(_t180 - 16.0) if _t181 else _t180)
-                                    _t187 = _t186 >= 8.0
-                                    _t190 = (_f(_t184 * (0.00390625 if _t166 else 256.0)) if _t187 else _t184)
-                                    _t192 = (_f(_t186 - 8.0) if _t187 else _t186)
-                                    _t193 = _t192 >= 4.0
-                                    _t196 = (_f(_t190 * (0.0625 if _t166 else 16.0)) if _t193 else _t190)
-                                    _t198 = (_f(_t192 - 4.0) if _t193 else _t192)
-                                    _t199 = _t198 >= 2.0
-                                    _t202 = (_f(_t196 * (0.25 if _t166 else 4.0)) if _t199 else _t196)
-                                    _t212 = _f(_f(_f(1.0 + _t156) * (2.0 if _t158 else (5.421010862427522e-20 if _t159 else 1.0))) * (_f(_t202 * (0.5 if _t166 else 2.0)) if (_f(_t198 - 2.0) if _t199 else _t198) >= 1.0 else _t202))
-                                _t215 = _t212
-                            _t223 = _f(_t215 - 1.0)
-                        _t224 = _t223
-                    _t226 = _t224
-                zq1 = -_t226  # 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i
-                _t228 = _f(rho * root_a1)
-                _t231 = _f(_f(_f(_t228 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-                _t235 = _f(_f(_t228 - _f(_t231 * 0.693115234375)) - _f(_t231 * 3.194618329871446e-05))
-                _t246 = _f(_t235 + _f(_f(_t235 * _t235) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t235) + 0.008363774046301842) * _t235) + 0.04166654869914055) * _t235) + 0.16666573286056519) * _t235) + 0.5)))
-                _t315 = _t231 == 0.0
+                                    _t73 = _t56 > 127.0
+                                    _t74 = _t56 < -64.0
+                                    _t80 = (_f(_t56 - 1.0) if _t73 else (_f(_t56 + 64.0) if _t74 else _t56))
+                                    _t81 = _t80 < 0.0
+                                    _t82 = math.fabs(_t80)
+                                    _t83 = _t82 >= 64.0
+                                    _t86 = (_f(1.0 * (5.421010862427522e-20 if _t81 else 1.8446744073709552e+19)) if _t83 else 1.0)
+                                    _t88 = (_f(_t82 - 64.0) if _t83 else _t82)
+                                    _t89 = _t88 >= 32.0
+                                    _t92 = (_f(_t86 * (2.3283064365386963e-10 if _t81 else 4294967296.0)) if _t89 else _t86)
+                                    _t94 = (_f(_t88 - 32.0) if _t89 else _t88)
+                                    _t95 = _t94 >= 16.0
+                                    _t98 = (_f(_t92 * (1.52587890625e-05 if _t81 else 65536.0)) if _t95 else _t92)
+                                    _t100 = (_f(_t94 - 16.0) if _t95 else _t94)
+                                    _t101 = _t100 >= 8.0
+                                    _t104 = (_f(_t98 * (0.00390625 if _t81 else 256.0)) if _t101 else _t98)
+                                    _t106 = (_f(_t100 - 8.0) if _t101 else _t100)
+                                    _t107 = _t106 >= 4.0
+                                    _t110 = (_f(_t104 * (0.0625 if _t81 else 16.0)) if _t107 else _t104)
+                                    _t112 = (_f(_t106 - 4.0) if _t107 else _t106)
+                                    _t113 = _t112 >= 2.0
+                                    _t116 = (_f(_t110 * (0.25 if _t81 else 4.0)) if _t113 else _t110)
+                                    _t126 = _f(_f(_f(1.0 + _t71) * (2.0 if _t73 else (5.421010862427522e-20 if _t74 else 1.0))) * (_f(_t116 * (0.5 if _t81 else 2.0)) if (_f(_t112 - 2.0) if _t113 else _t112) >= 1.0 else _t116))
+                                _t129 = _t126
+                            _t137 = _f(_t129 - 1.0)
+                        _t138 = _t137
+                    _t140 = _t138
+                zq1 = -_t140  # 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i
+                _t142 = _f(rho * root_a1)
+                _t145 = _f(_f(_f(_t142 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+                _t149 = _f(_f(_t142 - _f(_t145 * 0.693115234375)) - _f(_t145 * 3.194618329871446e-05))
+                _t160 = _f(_t149 + _f(_f(_t149 * _t149) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t149) + 0.008363774046301842) * _t149) + 0.04166654869914055) * _t149) + 0.16666573286056519) * _t149) + 0.5)))
+                _t228 = _t145 == 0.0
                 zem1 = None  # m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta)
-                if _t315:
-                    zem1 = _t246
+                if _t228:
+                    zem1 = _t160
                 else:
-                    _t306 = _t231 == 1.0
-                    _t314 = None
-                    if _t306:
-                        _t314 = _f(_f(_t246 * 2.0) + 1.0)
+                    _t219 = _t145 == 1.0
+                    _t227 = None
+                    if _t219:
+                        _t227 = _f(_f(_t160 * 2.0) + 1.0)
                     else:
-                        _t309 = _t231 == -1.0
-                        _t313 = None
-                        if _t309:
-                            _t313 = _f(_f(_t246 * 0.5) - 0.5)
+                        _t222 = _t145 == -1.0
+                        _t226 = None
+                        if _t222:
+                            _t226 = _f(_f(_t160 * 0.5) - 0.5)
                         else:
-                            _t303 = _t228 > 88.72283172607422
-                            _t305 = None
-                            if _t303:
-                                _t305 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
+                            _t216 = _t142 > 88.72283172607422
+                            _t218 = None
+                            if _t216:
+                                _t218 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
                             else:
-                                _t301 = _t228 < -103.97208404541016
-                                _t302 = None
-                                if _t301:
-                                    _t302 = 0.0
+                                _t214 = _t142 < -103.97208404541016
+                                _t215 = None
+                                if _t214:
+                                    _t215 = 0.0
                                 else:
-                                    _t248 = _t231 > 127.0
-                                    _t249 = _t231 < -64.0
-                                    _t255 = (_f(_t231 - 1.0) if _t248 else (_f(_t231 + 64.0) if _t249 else _t231))
-                                    _t256 = _t255 < 0.0
-                                    _t258 = (-_t255 if _t256 else _t255)
-                                    _t259 = _t258 >= 64.0
-                                    _t262 = (_f(1.0 * (5.421010862427522e-20 if _t256 else 1.8446744073709552e+19)) if _t259 else 1.0)
-                                    _t264 = (_f(_t258 - 64.0) if _t259 else _t258)
-                                    _t265 = _t264 >= 32.0
-                                    _t268 = (_f(_t262 * (2.3283064365386963e-10 if _t256 else 4294967296.0)) if _t265 else _t262)
-                                    _t270 = (_f(_t264 - 32.0) if _t265 else _t264)
-                                    _t271 = _t270 >= 16.0
-                                    _t274 = (_f(_t268 * (1.52587890625e-05 if _t256 else 65536.0)) if _t271 else _t268)
-                                    _t276 = (_f(_t270 - 16.0) if _t271 else _t270)
-                                    _t277 = _t276 >= 8.0
-                                    _t280 = (_f(_t274 * (0.00390625 if _t256 else 256.0)) if _t277 else _t274)
-                                    _t282 = (_f(_t276 - 8.0) if _t277 else _t276)
-                                    _t283 = _t282 >= 4.0
-                                    _t286 = (_f(_t280 * (0.0625 if _t256 else 16.0)) if _t283 else _t280)
-                                    _t288 = (_f(_t282 - 4.0) if _t283 else _t282)
-                                    _t289 = _t288 >= 2.0
-                                    _t292 = (_f(_t286 * (0.25 if _t256 else 4.0)) if _t289 else _t286)
-                                    _t302 = _f(_f(_f(1.0 + _t246) * (2.0 if _t248 else (5.421010862427522e-20 if _t249 else 1.0))) * (_f(_t292 * (0.5 if _t256 else 2.0)) if (_f(_t288 - 2.0) if _t289 else _t288) >= 1.0 else _t292))
-                                _t305 = _t302
-                            _t313 = _f(_t305 - 1.0)
-                        _t314 = _t313
-                    zem1 = _t314
-                _t317 = _f(rho * root_h1)
-                _t369 = (-_t317 if _t317 < 0.0 else _t317) <= 6432.4111328125
+                                    _t162 = _t145 > 127.0
+                                    _t163 = _t145 < -64.0
+                                    _t169 = (_f(_t145 - 1.0) if _t162 else (_f(_t145 + 64.0) if _t163 else _t145))
+                                    _t170 = _t169 < 0.0
+                                    _t171 = math.fabs(_t169)
+                                    _t172 = _t171 >= 64.0
+                                    _t175 = (_f(1.0 * (5.421010862427522e-20 if _t170 else 1.8446744073709552e+19)) if _t172 else 1.0)
+                                    _t177 = (_f(_t171 - 64.0) if _t172 else _t171)
+                                    _t178 = _t177 >= 32.0
+                                    _t181 = (_f(_t175 * (2.3283064365386963e-10 if _t170 else 4294967296.0)) if _t178 else _t175)
+                                    _t183 = (_f(_t177 - 32.0) if _t178 else _t177)
+                                    _t184 = _t183 >= 16.0
+                                    _t187 = (_f(_t181 * (1.52587890625e-05 if _t170 else 65536.0)) if _t184 else _t181)
+                                    _t189 = (_f(_t183 - 16.0) if _t184 else _t183)
+                                    _t190 = _t189 >= 8.0
+                                    _t193 = (_f(_t187 * (0.00390625 if _t170 else 256.0)) if _t190 else _t187)
+                                    _t195 = (_f(_t189 - 8.0) if _t190 else _t189)
+                                    _t196 = _t195 >= 4.0
+                                    _t199 = (_f(_t193 * (0.0625 if _t170 else 16.0)) if _t196 else _t193)
+                                    _t201 = (_f(_t195 - 4.0) if _t196 else _t195)
+                                    _t202 = _t201 >= 2.0
+                                    _t205 = (_f(_t199 * (0.25 if _t170 else 4.0)) if _t202 else _t199)
+                                    _t215 = _f(_f(_f(1.0 + _t160) * (2.0 if _t162 else (5.421010862427522e-20 if _t163 else 1.0))) * (_f(_t205 * (0.5 if _t170 else 2.0)) if (_f(_t201 - 2.0) if _t202 else _t201) >= 1.0 else _t205))
+                                _t218 = _t215
+                            _t226 = _f(_t218 - 1.0)
+                        _t227 = _t226
+                    zem1 = _t227
+                _t230 = _f(rho * root_h1)
+                _t280 = math.fabs(_t230) <= 6432.4111328125
                 zsh1 = None  # sin(theta/2), theta = beta_i*Ts*rho
-                if _t369:
-                    _t320 = _f(_f(_f(_t317 * 0.6366197466850281) + 12582912.0) - 12582912.0)
-                    _t328 = _f(_f(_f(_f(_t317 - _f(_t320 * 1.57080078125)) - _f(_t320 * -4.453584551811218e-06)) - _f(_t320 * -8.706138032721356e-10)) - _f(_t320 * 6.223371969669989e-14))
-                    _t329 = _f(_t320 * 0.25)
-                    _t331 = _f(_f(_t329 + 12582912.0) - 12582912.0)
-                    _t336 = _f(_t320 - _f((_f(_t331 - 1.0) if _t331 > _t329 else _t331) * 4.0))
-                    _t337 = _f(_t328 * _t328)
-                    _t346 = _f(_f(1.0 - _f(_t337 * 0.5)) + _f(_f(_t337 * _t337) * _f(_f(_f(_f(2.4537750505260192e-05 * _t337) - 0.0013888254761695862) * _t337) + 0.0416666641831398)))
-                    _t358 = _t336 < 2.5
-                    _t363 = None
-                    if _t358:
-                        _t355 = _f(_t328 + _f(_t328 * _f(_t337 * _f(_f(_f(_f(_f(_f(2.7237576887273462e-06 * _t337) - 0.00019839989545289427) * _t337) + 0.008333331905305386) * _t337) - 0.1666666716337204))))
-                        _t363 = ((_t355 if _t336 < 0.5 else _t346) if _t336 < 1.5 else -_t355)
+                if _t280:
+                    _t233 = _f(_f(_f(_t230 * 0.6366197466850281) + 12582912.0) - 12582912.0)
+                    _t241 = _f(_f(_f(_f(_t230 - _f(_t233 * 1.57080078125)) - _f(_t233 * -4.453584551811218e-06)) - _f(_t233 * -8.706138032721356e-10)) - _f(_t233 * 6.223371969669989e-14))
+                    _t242 = _f(_t233 * 0.25)
+                    _t244 = _f(_f(_t242 + 12582912.0) - 12582912.0)
+                    _t249 = _f(_t233 - _f((_f(_t244 - 1.0) if _t244 > _t242 else _t244) * 4.0))
+                    _t250 = _f(_t241 * _t241)
+                    _t259 = _f(_f(1.0 - _f(_t250 * 0.5)) + _f(_f(_t250 * _t250) * _f(_f(_f(_f(2.4537750505260192e-05 * _t250) - 0.0013888254761695862) * _t250) + 0.0416666641831398)))
+                    _t271 = _t249 < 2.5
+                    _t276 = None
+                    if _t271:
+                        _t268 = _f(_t241 + _f(_t241 * _f(_t250 * _f(_f(_f(_f(_f(_f(2.7237576887273462e-06 * _t250) - 0.00019839989545289427) * _t250) + 0.008333331905305386) * _t250) - 0.1666666716337204))))
+                        _t276 = ((_t268 if _t249 < 0.5 else _t259) if _t249 < 1.5 else -_t268)
                     else:
-                        _t363 = -_t346
-                    zsh1 = _t363
+                        _t276 = -_t259
+                    zsh1 = _t276
                 else:
-                    _t367 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
-                    zsh1 = _f(_t367 - _t367)
+                    _t278 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
+                    zsh1 = _f(_t278 - _t278)
                 zg1 = _f(_f(zsh1 * zsh1) * _f(_f(4.0 * zem1) + 4.0))  # 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta))
                 zb1 = _f(zg1 - _f(2.0 * zem1))  # q coefficient of the pair: 2*(1 - m*cos(theta)) > 0
                 zc1 = _f(_f(zem1 * zem1) + zg1)  # constant of the pair: |m*exp(i theta) - 1|^2 > 0
@@ -528,9 +617,9 @@ def step(st, p, inp, out):
             q2 = _f(_f(_f(_f(Phi[1][0] * y) - _f(Ts * xd_ddot)) + tmp4) - xd_dot)
             h = _f(Gamma2_next * Ts)  # h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler
             tmp5 = _f(h * _f(p.k2))
-            _t460 = delta > tmp5
+            _t371 = delta > tmp5
             delta_in = None  # the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled
-            if _t460:
+            if _t371:
                 delta_in = tmp5
             else:
                 delta_in = (-tmp5 if delta < -tmp5 else delta)
@@ -539,199 +628,201 @@ def step(st, p, inp, out):
             tmp7 = _f(_div(1.0, _f(p.k0)))
             tmp8 = _f(_f(h * _f(p.k1)) + 1.0)
             tmp9 = math.fabs(r_be)
-            z_0 = _f((1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * _fmax(_f(_div(_f(tmp9 - tmp5), tmp8)), _f(_div(tmp9, _f(_f(h * _f(_f(p.k1) + _f(_f(p.k2) * tmp7))) + 1.0)))))  # Newton start: the bound of the root nearer 0 (monotone iteration)
-            _t484 = _f(tmp7 * z_0)
-            _t485 = _t484 < 0.0
-            _t487 = (-_t484 if _t485 else _t484)
-            _t554 = _t487 < 0.5625
+            _t387 = _f(_div(_f(tmp9 - tmp5), tmp8))
+            _t392 = _f(_div(tmp9, _f(_f(h * _f(_f(p.k1) + _f(_f(p.k2) * tmp7))) + 1.0)))
+            z_0 = _f((1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * (_t392 if _t387 < _t392 or _t392 != _t392 else _t387))  # Newton start: the bound of the root nearer 0 (monotone iteration)
+            _t398 = _f(tmp7 * z_0)
+            _t400 = math.fabs(_t398)
+            _t467 = _t400 < 0.5625
             tmp10 = None
-            if _t554:
-                _t488 = _f(_t484 * _t484)
-                tmp10 = _f(_t484 + _f(_t484 * _f(_t488 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t488) - 0.008492988534271717) * _t488) + 0.021810347214341164) * _t488) - 0.053963907063007355) * _t488) + 0.133333221077919) * _t488) - 0.3333333432674408))))
+            if _t467:
+                _t401 = _f(_t398 * _t398)
+                tmp10 = _f(_t398 + _f(_t398 * _f(_t401 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t401) - 0.008492988534271717) * _t401) + 0.021810347214341164) * _t401) - 0.053963907063007355) * _t401) + 0.133333221077919) * _t401) - 0.3333333432674408))))
             else:
-                _t555 = _t487 <= 9.357486724853516
-                _t556 = None
-                if _t555:
-                    _t502 = _f(_t487 * 2.0)
-                    _t505 = _f(_f(_f(_t502 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-                    _t509 = _f(_f(_t502 - _f(_t505 * 0.693115234375)) - _f(_t505 * 3.194618329871446e-05))
-                    _t522 = _t505 >= 16.0
-                    _t524 = (_f(1.0 * 65536.0) if _t522 else 1.0)
-                    _t526 = (_f(_t505 - 16.0) if _t522 else _t505)
-                    _t527 = _t526 >= 8.0
-                    _t529 = (_f(_t524 * 256.0) if _t527 else _t524)
-                    _t531 = (_f(_t526 - 8.0) if _t527 else _t526)
-                    _t532 = _t531 >= 4.0
-                    _t534 = (_f(_t529 * 16.0) if _t532 else _t529)
-                    _t536 = (_f(_t531 - 4.0) if _t532 else _t531)
-                    _t537 = _t536 >= 2.0
-                    _t539 = (_f(_t534 * 4.0) if _t537 else _t534)
-                    _t548 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t509 + _f(_f(_t509 * _t509) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t509) + 0.008363774046301842) * _t509) + 0.04166654869914055) * _t509) + 0.16666573286056519) * _t509) + 0.5)))) * (_f(_t539 * 2.0) if (_f(_t536 - 2.0) if _t537 else _t536) >= 1.0 else _t539)) + 1.0))))
-                    _t556 = (-_t548 if _t485 else _t548)
+                _t399 = _t398 < 0.0
+                _t468 = _t400 <= 9.357486724853516
+                _t469 = None
+                if _t468:
+                    _t415 = _f(_t400 * 2.0)
+                    _t418 = _f(_f(_f(_t415 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+                    _t422 = _f(_f(_t415 - _f(_t418 * 0.693115234375)) - _f(_t418 * 3.194618329871446e-05))
+                    _t435 = _t418 >= 16.0
+                    _t437 = (_f(1.0 * 65536.0) if _t435 else 1.0)
+                    _t439 = (_f(_t418 - 16.0) if _t435 else _t418)
+                    _t440 = _t439 >= 8.0
+                    _t442 = (_f(_t437 * 256.0) if _t440 else _t437)
+                    _t444 = (_f(_t439 - 8.0) if _t440 else _t439)
+                    _t445 = _t444 >= 4.0
+                    _t447 = (_f(_t442 * 16.0) if _t445 else _t442)
+                    _t449 = (_f(_t444 - 4.0) if _t445 else _t444)
+                    _t450 = _t449 >= 2.0
+                    _t452 = (_f(_t447 * 4.0) if _t450 else _t447)
+                    _t461 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t422 + _f(_f(_t422 * _t422) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t422) + 0.008363774046301842) * _t422) + 0.04166654869914055) * _t422) + 0.16666573286056519) * _t422) + 0.5)))) * (_f(_t452 * 2.0) if (_f(_t449 - 2.0) if _t450 else _t449) >= 1.0 else _t452)) + 1.0))))
+                    _t469 = (-_t461 if _t399 else _t461)
                 else:
-                    _t556 = ((-1.0 if _t485 else 1.0) if _t487 > 9.357486724853516 else _t487)
-                tmp10 = _t556
+                    _t469 = ((-1.0 if _t399 else 1.0) if _t400 > 9.357486724853516 else _t400)
+                tmp10 = _t469
             tmp11 = _f(tmp5 * tmp7)
             z_1 = _f(z_0 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp10) - tmp6) + _f(tmp8 * z_0)), _f(_f(tmp11 * _f(1.0 - _f(tmp10 * tmp10))) + tmp8))))  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t570 = _f(tmp7 * z_1)
-            _t571 = _t570 < 0.0
-            _t573 = (-_t570 if _t571 else _t570)
-            _t640 = _t573 < 0.5625
+            _t483 = _f(tmp7 * z_1)
+            _t485 = math.fabs(_t483)
+            _t552 = _t485 < 0.5625
             tmp12 = None
-            if _t640:
-                _t574 = _f(_t570 * _t570)
-                tmp12 = _f(_t570 + _f(_t570 * _f(_t574 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t574) - 0.008492988534271717) * _t574) + 0.021810347214341164) * _t574) - 0.053963907063007355) * _t574) + 0.133333221077919) * _t574) - 0.3333333432674408))))
+            if _t552:
+                _t486 = _f(_t483 * _t483)
+                tmp12 = _f(_t483 + _f(_t483 * _f(_t486 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t486) - 0.008492988534271717) * _t486) + 0.021810347214341164) * _t486) - 0.053963907063007355) * _t486) + 0.133333221077919) * _t486) - 0.3333333432674408))))
             else:
-                _t641 = _t573 <= 9.357486724853516
-                _t642 = None
-                if _t641:
-                    _t588 = _f(_t573 * 2.0)
-                    _t591 = _f(_f(_f(_t588 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-                    _t595 = _f(_f(_t588 - _f(_t591 * 0.693115234375)) - _f(_t591 * 3.194618329871446e-05))
-                    _t608 = _t591 >= 16.0
-                    _t610 = (_f(1.0 * 65536.0) if _t608 else 1.0)
-                    _t612 = (_f(_t591 - 16.0) if _t608 else _t591)
-                    _t613 = _t612 >= 8.0
-                    _t615 = (_f(_t610 * 256.0) if _t613 else _t610)
-                    _t617 = (_f(_t612 - 8.0) if _t613 else _t612)
-                    _t618 = _t617 >= 4.0
-                    _t620 = (_f(_t615 * 16.0) if _t618 else _t615)
-                    _t622 = (_f(_t617 - 4.0) if _t618 else _t617)
-                    _t623 = _t622 >= 2.0
-                    _t625 = (_f(_t620 * 4.0) if _t623 else _t620)
-                    _t634 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t595 + _f(_f(_t595 * _t595) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t595) + 0.008363774046301842) * _t595) + 0.04166654869914055) * _t595) + 0.16666573286056519) * _t595) + 0.5)))) * (_f(_t625 * 2.0) if (_f(_t622 - 2.0) if _t623 else _t622) >= 1.0 else _t625)) + 1.0))))
-                    _t642 = (-_t634 if _t571 else _t634)
+                _t484 = _t483 < 0.0
+                _t553 = _t485 <= 9.357486724853516
+                _t554 = None
+                if _t553:
+                    _t500 = _f(_t485 * 2.0)
+                    _t503 = _f(_f(_f(_t500 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+                    _t507 = _f(_f(_t500 - _f(_t503 * 0.693115234375)) - _f(_t503 * 3.194618329871446e-05))
+                    _t520 = _t503 >= 16.0
+                    _t522 = (_f(1.0 * 65536.0) if _t520 else 1.0)
+                    _t524 = (_f(_t503 - 16.0) if _t520 else _t503)
+                    _t525 = _t524 >= 8.0
+                    _t527 = (_f(_t522 * 256.0) if _t525 else _t522)
+                    _t529 = (_f(_t524 - 8.0) if _t525 else _t524)
+                    _t530 = _t529 >= 4.0
+                    _t532 = (_f(_t527 * 16.0) if _t530 else _t527)
+                    _t534 = (_f(_t529 - 4.0) if _t530 else _t529)
+                    _t535 = _t534 >= 2.0
+                    _t537 = (_f(_t532 * 4.0) if _t535 else _t532)
+                    _t546 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t507 + _f(_f(_t507 * _t507) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t507) + 0.008363774046301842) * _t507) + 0.04166654869914055) * _t507) + 0.16666573286056519) * _t507) + 0.5)))) * (_f(_t537 * 2.0) if (_f(_t534 - 2.0) if _t535 else _t534) >= 1.0 else _t537)) + 1.0))))
+                    _t554 = (-_t546 if _t484 else _t546)
                 else:
-                    _t642 = ((-1.0 if _t571 else 1.0) if _t573 > 9.357486724853516 else _t573)
-                tmp12 = _t642
+                    _t554 = ((-1.0 if _t484 else 1.0) if _t485 > 9.357486724853516 else _t485)
+                tmp12 = _t554
             z_2 = _f(z_1 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp12) - tmp6) + _f(tmp8 * z_1)), _f(_f(tmp11 * _f(1.0 - _f(tmp12 * tmp12))) + tmp8))))  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t655 = _f(tmp7 * z_2)
-            _t656 = _t655 < 0.0
-            _t658 = (-_t655 if _t656 else _t655)
-            _t725 = _t658 < 0.5625
+            _t567 = _f(tmp7 * z_2)
+            _t569 = math.fabs(_t567)
+            _t636 = _t569 < 0.5625
             tmp13 = None
-            if _t725:
-                _t659 = _f(_t655 * _t655)
-                tmp13 = _f(_t655 + _f(_t655 * _f(_t659 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t659) - 0.008492988534271717) * _t659) + 0.021810347214341164) * _t659) - 0.053963907063007355) * _t659) + 0.133333221077919) * _t659) - 0.3333333432674408))))
+            if _t636:
+                _t570 = _f(_t567 * _t567)
+                tmp13 = _f(_t567 + _f(_t567 * _f(_t570 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t570) - 0.008492988534271717) * _t570) + 0.021810347214341164) * _t570) - 0.053963907063007355) * _t570) + 0.133333221077919) * _t570) - 0.3333333432674408))))
             else:
-                _t726 = _t658 <= 9.357486724853516
-                _t727 = None
-                if _t726:
-                    _t673 = _f(_t658 * 2.0)
-                    _t676 = _f(_f(_f(_t673 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-                    _t680 = _f(_f(_t673 - _f(_t676 * 0.693115234375)) - _f(_t676 * 3.194618329871446e-05))
-                    _t693 = _t676 >= 16.0
-                    _t695 = (_f(1.0 * 65536.0) if _t693 else 1.0)
-                    _t697 = (_f(_t676 - 16.0) if _t693 else _t676)
-                    _t698 = _t697 >= 8.0
-                    _t700 = (_f(_t695 * 256.0) if _t698 else _t695)
-                    _t702 = (_f(_t697 - 8.0) if _t698 else _t697)
-                    _t703 = _t702 >= 4.0
-                    _t705 = (_f(_t700 * 16.0) if _t703 else _t700)
-                    _t707 = (_f(_t702 - 4.0) if _t703 else _t702)
-                    _t708 = _t707 >= 2.0
-                    _t710 = (_f(_t705 * 4.0) if _t708 else _t705)
-                    _t719 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t680 + _f(_f(_t680 * _t680) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t680) + 0.008363774046301842) * _t680) + 0.04166654869914055) * _t680) + 0.16666573286056519) * _t680) + 0.5)))) * (_f(_t710 * 2.0) if (_f(_t707 - 2.0) if _t708 else _t707) >= 1.0 else _t710)) + 1.0))))
-                    _t727 = (-_t719 if _t656 else _t719)
+                _t568 = _t567 < 0.0
+                _t637 = _t569 <= 9.357486724853516
+                _t638 = None
+                if _t637:
+                    _t584 = _f(_t569 * 2.0)
+                    _t587 = _f(_f(_f(_t584 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+                    _t591 = _f(_f(_t584 - _f(_t587 * 0.693115234375)) - _f(_t587 * 3.194618329871446e-05))
+                    _t604 = _t587 >= 16.0
+                    _t606 = (_f(1.0 * 65536.0) if _t604 else 1.0)
+                    _t608 = (_f(_t587 - 16.0) if _t604 else _t587)
+                    _t609 = _t608 >= 8.0
+                    _t611 = (_f(_t606 * 256.0) if _t609 else _t606)
+                    _t613 = (_f(_t608 - 8.0) if _t609 else _t608)
+                    _t614 = _t613 >= 4.0
+                    _t616 = (_f(_t611 * 16.0) if _t614 else _t611)
+                    _t618 = (_f(_t613 - 4.0) if _t614 else _t613)
+                    _t619 = _t618 >= 2.0
+                    _t621 = (_f(_t616 * 4.0) if _t619 else _t616)
+                    _t630 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t591 + _f(_f(_t591 * _t591) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t591) + 0.008363774046301842) * _t591) + 0.04166654869914055) * _t591) + 0.16666573286056519) * _t591) + 0.5)))) * (_f(_t621 * 2.0) if (_f(_t618 - 2.0) if _t619 else _t618) >= 1.0 else _t621)) + 1.0))))
+                    _t638 = (-_t630 if _t568 else _t630)
                 else:
-                    _t727 = ((-1.0 if _t656 else 1.0) if _t658 > 9.357486724853516 else _t658)
-                tmp13 = _t727
+                    _t638 = ((-1.0 if _t568 else 1.0) if _t569 > 9.357486724853516 else _t569)
+                tmp13 = _t638
             z_3 = _f(z_2 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp13) - tmp6) + _f(tmp8 * z_2)), _f(_f(tmp11 * _f(1.0 - _f(tmp13 * tmp13))) + tmp8))))  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t740 = _f(tmp7 * z_3)
-            _t741 = _t740 < 0.0
-            _t743 = (-_t740 if _t741 else _t740)
-            _t810 = _t743 < 0.5625
+            _t651 = _f(tmp7 * z_3)
+            _t653 = math.fabs(_t651)
+            _t720 = _t653 < 0.5625
             tmp14 = None
-            if _t810:
-                _t744 = _f(_t740 * _t740)
-                tmp14 = _f(_t740 + _f(_t740 * _f(_t744 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t744) - 0.008492988534271717) * _t744) + 0.021810347214341164) * _t744) - 0.053963907063007355) * _t744) + 0.133333221077919) * _t744) - 0.3333333432674408))))
+            if _t720:
+                _t654 = _f(_t651 * _t651)
+                tmp14 = _f(_t651 + _f(_t651 * _f(_t654 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t654) - 0.008492988534271717) * _t654) + 0.021810347214341164) * _t654) - 0.053963907063007355) * _t654) + 0.133333221077919) * _t654) - 0.3333333432674408))))
             else:
-                _t811 = _t743 <= 9.357486724853516
-                _t812 = None
-                if _t811:
-                    _t758 = _f(_t743 * 2.0)
-                    _t761 = _f(_f(_f(_t758 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-                    _t765 = _f(_f(_t758 - _f(_t761 * 0.693115234375)) - _f(_t761 * 3.194618329871446e-05))
-                    _t778 = _t761 >= 16.0
-                    _t780 = (_f(1.0 * 65536.0) if _t778 else 1.0)
-                    _t782 = (_f(_t761 - 16.0) if _t778 else _t761)
-                    _t783 = _t782 >= 8.0
-                    _t785 = (_f(_t780 * 256.0) if _t783 else _t780)
-                    _t787 = (_f(_t782 - 8.0) if _t783 else _t782)
-                    _t788 = _t787 >= 4.0
-                    _t790 = (_f(_t785 * 16.0) if _t788 else _t785)
-                    _t792 = (_f(_t787 - 4.0) if _t788 else _t787)
-                    _t793 = _t792 >= 2.0
-                    _t795 = (_f(_t790 * 4.0) if _t793 else _t790)
-                    _t804 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t765 + _f(_f(_t765 * _t765) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t765) + 0.008363774046301842) * _t765) + 0.04166654869914055) * _t765) + 0.16666573286056519) * _t765) + 0.5)))) * (_f(_t795 * 2.0) if (_f(_t792 - 2.0) if _t793 else _t792) >= 1.0 else _t795)) + 1.0))))
-                    _t812 = (-_t804 if _t741 else _t804)
+                _t652 = _t651 < 0.0
+                _t721 = _t653 <= 9.357486724853516
+                _t722 = None
+                if _t721:
+                    _t668 = _f(_t653 * 2.0)
+                    _t671 = _f(_f(_f(_t668 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+                    _t675 = _f(_f(_t668 - _f(_t671 * 0.693115234375)) - _f(_t671 * 3.194618329871446e-05))
+                    _t688 = _t671 >= 16.0
+                    _t690 = (_f(1.0 * 65536.0) if _t688 else 1.0)
+                    _t692 = (_f(_t671 - 16.0) if _t688 else _t671)
+                    _t693 = _t692 >= 8.0
+                    _t695 = (_f(_t690 * 256.0) if _t693 else _t690)
+                    _t697 = (_f(_t692 - 8.0) if _t693 else _t692)
+                    _t698 = _t697 >= 4.0
+                    _t700 = (_f(_t695 * 16.0) if _t698 else _t695)
+                    _t702 = (_f(_t697 - 4.0) if _t698 else _t697)
+                    _t703 = _t702 >= 2.0
+                    _t705 = (_f(_t700 * 4.0) if _t703 else _t700)
+                    _t714 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t675 + _f(_f(_t675 * _t675) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t675) + 0.008363774046301842) * _t675) + 0.04166654869914055) * _t675) + 0.16666573286056519) * _t675) + 0.5)))) * (_f(_t705 * 2.0) if (_f(_t702 - 2.0) if _t703 else _t702) >= 1.0 else _t705)) + 1.0))))
+                    _t722 = (-_t714 if _t652 else _t714)
                 else:
-                    _t812 = ((-1.0 if _t741 else 1.0) if _t743 > 9.357486724853516 else _t743)
-                tmp14 = _t812
+                    _t722 = ((-1.0 if _t652 else 1.0) if _t653 > 9.357486724853516 else _t653)
+                tmp14 = _t722
             z_4 = _f(z_3 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp14) - tmp6) + _f(tmp8 * z_3)), _f(_f(tmp11 * _f(1.0 - _f(tmp14 * tmp14))) + tmp8))))  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t825 = _f(tmp7 * z_4)
-            _t826 = _t825 < 0.0
-            _t828 = (-_t825 if _t826 else _t825)
-            _t895 = _t828 < 0.5625
+            _t735 = _f(tmp7 * z_4)
+            _t737 = math.fabs(_t735)
+            _t804 = _t737 < 0.5625
             tmp15 = None
-            if _t895:
-                _t829 = _f(_t825 * _t825)
-                tmp15 = _f(_t825 + _f(_t825 * _f(_t829 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t829) - 0.008492988534271717) * _t829) + 0.021810347214341164) * _t829) - 0.053963907063007355) * _t829) + 0.133333221077919) * _t829) - 0.3333333432674408))))
+            if _t804:
+                _t738 = _f(_t735 * _t735)
+                tmp15 = _f(_t735 + _f(_t735 * _f(_t738 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t738) - 0.008492988534271717) * _t738) + 0.021810347214341164) * _t738) - 0.053963907063007355) * _t738) + 0.133333221077919) * _t738) - 0.3333333432674408))))
             else:
-                _t896 = _t828 <= 9.357486724853516
-                _t897 = None
-                if _t896:
-                    _t843 = _f(_t828 * 2.0)
-                    _t846 = _f(_f(_f(_t843 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-                    _t850 = _f(_f(_t843 - _f(_t846 * 0.693115234375)) - _f(_t846 * 3.194618329871446e-05))
-                    _t863 = _t846 >= 16.0
-                    _t865 = (_f(1.0 * 65536.0) if _t863 else 1.0)
-                    _t867 = (_f(_t846 - 16.0) if _t863 else _t846)
-                    _t868 = _t867 >= 8.0
-                    _t870 = (_f(_t865 * 256.0) if _t868 else _t865)
-                    _t872 = (_f(_t867 - 8.0) if _t868 else _t867)
-                    _t873 = _t872 >= 4.0
-                    _t875 = (_f(_t870 * 16.0) if _t873 else _t870)
-                    _t877 = (_f(_t872 - 4.0) if _t873 else _t872)
-                    _t878 = _t877 >= 2.0
-                    _t880 = (_f(_t875 * 4.0) if _t878 else _t875)
-                    _t889 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t850 + _f(_f(_t850 * _t850) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t850) + 0.008363774046301842) * _t850) + 0.04166654869914055) * _t850) + 0.16666573286056519) * _t850) + 0.5)))) * (_f(_t880 * 2.0) if (_f(_t877 - 2.0) if _t878 else _t877) >= 1.0 else _t880)) + 1.0))))
-                    _t897 = (-_t889 if _t826 else _t889)
+                _t736 = _t735 < 0.0
+                _t805 = _t737 <= 9.357486724853516
+                _t806 = None
+                if _t805:
+                    _t752 = _f(_t737 * 2.0)
+                    _t755 = _f(_f(_f(_t752 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+                    _t759 = _f(_f(_t752 - _f(_t755 * 0.693115234375)) - _f(_t755 * 3.194618329871446e-05))
+                    _t772 = _t755 >= 16.0
+                    _t774 = (_f(1.0 * 65536.0) if _t772 else 1.0)
+                    _t776 = (_f(_t755 - 16.0) if _t772 else _t755)
+                    _t777 = _t776 >= 8.0
+                    _t779 = (_f(_t774 * 256.0) if _t777 else _t774)
+                    _t781 = (_f(_t776 - 8.0) if _t777 else _t776)
+                    _t782 = _t781 >= 4.0
+                    _t784 = (_f(_t779 * 16.0) if _t782 else _t779)
+                    _t786 = (_f(_t781 - 4.0) if _t782 else _t781)
+                    _t787 = _t786 >= 2.0
+                    _t789 = (_f(_t784 * 4.0) if _t787 else _t784)
+                    _t798 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t759 + _f(_f(_t759 * _t759) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t759) + 0.008363774046301842) * _t759) + 0.04166654869914055) * _t759) + 0.16666573286056519) * _t759) + 0.5)))) * (_f(_t789 * 2.0) if (_f(_t786 - 2.0) if _t787 else _t786) >= 1.0 else _t789)) + 1.0))))
+                    _t806 = (-_t798 if _t736 else _t798)
                 else:
-                    _t897 = ((-1.0 if _t826 else 1.0) if _t828 > 9.357486724853516 else _t828)
-                tmp15 = _t897
+                    _t806 = ((-1.0 if _t736 else 1.0) if _t737 > 9.357486724853516 else _t737)
+                tmp15 = _t806
             z_5 = _f(z_4 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp15) - tmp6) + _f(tmp8 * z_4)), _f(_f(tmp11 * _f(1.0 - _f(tmp15 * tmp15))) + tmp8))))  # Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t910 = _f(tmp7 * z_5)
-            _t911 = _t910 < 0.0
-            _t913 = (-_t910 if _t911 else _t910)
-            _t980 = _t913 < 0.5625
+            _t819 = _f(tmp7 * z_5)
+            _t821 = math.fabs(_t819)
+            _t888 = _t821 < 0.5625
             tmp16 = None
-            if _t980:
-                _t914 = _f(_t910 * _t910)
-                tmp16 = _f(_t910 + _f(_t910 * _f(_t914 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t914) - 0.008492988534271717) * _t914) + 0.021810347214341164) * _t914) - 0.053963907063007355) * _t914) + 0.133333221077919) * _t914) - 0.3333333432674408))))
+            if _t888:
+                _t822 = _f(_t819 * _t819)
+                tmp16 = _f(_t819 + _f(_t819 * _f(_t822 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t822) - 0.008492988534271717) * _t822) + 0.021810347214341164) * _t822) - 0.053963907063007355) * _t822) + 0.133333221077919) * _t822) - 0.3333333432674408))))
             else:
-                _t981 = _t913 <= 9.357486724853516
-                _t982 = None
-                if _t981:
-                    _t928 = _f(_t913 * 2.0)
-                    _t931 = _f(_f(_f(_t928 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-                    _t935 = _f(_f(_t928 - _f(_t931 * 0.693115234375)) - _f(_t931 * 3.194618329871446e-05))
-                    _t948 = _t931 >= 16.0
-                    _t950 = (_f(1.0 * 65536.0) if _t948 else 1.0)
-                    _t952 = (_f(_t931 - 16.0) if _t948 else _t931)
-                    _t953 = _t952 >= 8.0
-                    _t955 = (_f(_t950 * 256.0) if _t953 else _t950)
-                    _t957 = (_f(_t952 - 8.0) if _t953 else _t952)
-                    _t958 = _t957 >= 4.0
-                    _t960 = (_f(_t955 * 16.0) if _t958 else _t955)
-                    _t962 = (_f(_t957 - 4.0) if _t958 else _t957)
-                    _t963 = _t962 >= 2.0
-                    _t965 = (_f(_t960 * 4.0) if _t963 else _t960)
-                    _t974 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t935 + _f(_f(_t935 * _t935) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t935) + 0.008363774046301842) * _t935) + 0.04166654869914055) * _t935) + 0.16666573286056519) * _t935) + 0.5)))) * (_f(_t965 * 2.0) if (_f(_t962 - 2.0) if _t963 else _t962) >= 1.0 else _t965)) + 1.0))))
-                    _t982 = (-_t974 if _t911 else _t974)
+                _t820 = _t819 < 0.0
+                _t889 = _t821 <= 9.357486724853516
+                _t890 = None
+                if _t889:
+                    _t836 = _f(_t821 * 2.0)
+                    _t839 = _f(_f(_f(_t836 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+                    _t843 = _f(_f(_t836 - _f(_t839 * 0.693115234375)) - _f(_t839 * 3.194618329871446e-05))
+                    _t856 = _t839 >= 16.0
+                    _t858 = (_f(1.0 * 65536.0) if _t856 else 1.0)
+                    _t860 = (_f(_t839 - 16.0) if _t856 else _t839)
+                    _t861 = _t860 >= 8.0
+                    _t863 = (_f(_t858 * 256.0) if _t861 else _t858)
+                    _t865 = (_f(_t860 - 8.0) if _t861 else _t860)
+                    _t866 = _t865 >= 4.0
+                    _t868 = (_f(_t863 * 16.0) if _t866 else _t863)
+                    _t870 = (_f(_t865 - 4.0) if _t866 else _t865)
+                    _t871 = _t870 >= 2.0
+                    _t873 = (_f(_t868 * 4.0) if _t871 else _t868)
+                    _t882 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t843 + _f(_f(_t843 * _t843) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t843) + 0.008363774046301842) * _t843) + 0.04166654869914055) * _t843) + 0.16666573286056519) * _t843) + 0.5)))) * (_f(_t873 * 2.0) if (_f(_t870 - 2.0) if _t871 else _t870) >= 1.0 else _t873)) + 1.0))))
+                    _t890 = (-_t882 if _t820 else _t882)
                 else:
-                    _t982 = ((-1.0 if _t911 else 1.0) if _t913 > 9.357486724853516 else _t913)
-                tmp16 = _t982
+                    _t890 = ((-1.0 if _t820 else 1.0) if _t821 > 9.357486724853516 else _t821)
+                tmp16 = _t890
             z_6 = _f(z_5 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp16) - tmp6) + _f(tmp8 * z_5)), _f(_f(tmp11 * _f(1.0 - _f(tmp16 * tmp16))) + tmp8))))  # Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
             s_target = _f(z_6 - delta)  # s to aim at: the backward-Euler root less the d~ the prediction misses
             s_free = _f(_f(q1 * sigma1_next) + _f(sigma2_next * _f(e2_bias + q2)))  # s(t0 + Ts) predicted with u = 0

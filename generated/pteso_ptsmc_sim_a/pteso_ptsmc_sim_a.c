@@ -9,6 +9,7 @@
 
 #include <math.h>
 #include <stdint.h>
+#include <string.h>
 
 #if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
 #error "pteso_ptsmc_sim_a.c needs IEEE arithmetic: its isfinite() checks reject bad input; do not build it with -ffast-math or -ffinite-math-only"
@@ -61,17 +62,16 @@ int pteso_ptsmc_sim_a_check_params(const pteso_ptsmc_sim_a_params *p)
 {
     int status = PTESO_PTSMC_SIM_A_BAD_PARAMS;
     if (p->rho0 >= 1e-30 && p->rho0 <= 1e+30 && (p->mu1 >= 1e-30 && p->mu1 < 1.0)
-        && (p->T1 >= 1e-30 && p->T1 <= 1e+30)
+        && (p->T1 >= 0.0001 && p->T1 <= 429496.7295)
         && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30))
         && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30))
         && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30))
         && (p->c1 >= 1e-30 && p->c1 <= 1e+30) && (p->c2 >= 1e-30 && p->c2 <= 1e+30)
         && (p->k0 >= 1e-30 && p->k0 <= 1e+30) && (p->k1 >= 1e-30 && p->k1 <= 1e+30)
         && (p->k2 >= 1e-30 && p->k2 <= 1e+30) && (p->mu2 >= 1e-30 && p->mu2 < 1.0)
-        && (p->T2 >= 1e-30 && p->T2 <= 1e+30) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30)
+        && (p->T2 >= 0.0001 && p->T2 <= 429496.7295) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30)
         && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30)
-        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->T1 < p->T2
-        && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)) { /* every parameter within its range */
+        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->T1 < p->T2) { /* every parameter within its range */
         status = PTESO_PTSMC_SIM_A_OK;
     }
     return status;
@@ -90,17 +90,16 @@ int pteso_ptsmc_sim_a_init(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_
 {
     int status = PTESO_PTSMC_SIM_A_OK;
     if (p->rho0 >= 1e-30 && p->rho0 <= 1e+30 && (p->mu1 >= 1e-30 && p->mu1 < 1.0)
-        && (p->T1 >= 1e-30 && p->T1 <= 1e+30)
+        && (p->T1 >= 0.0001 && p->T1 <= 429496.7295)
         && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30))
         && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30))
         && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30))
         && (p->c1 >= 1e-30 && p->c1 <= 1e+30) && (p->c2 >= 1e-30 && p->c2 <= 1e+30)
         && (p->k0 >= 1e-30 && p->k0 <= 1e+30) && (p->k1 >= 1e-30 && p->k1 <= 1e+30)
         && (p->k2 >= 1e-30 && p->k2 <= 1e+30) && (p->mu2 >= 1e-30 && p->mu2 < 1.0)
-        && (p->T2 >= 1e-30 && p->T2 <= 1e+30) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30)
+        && (p->T2 >= 0.0001 && p->T2 <= 429496.7295) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30)
         && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30)
-        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->T1 < p->T2
-        && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)) { /* parameters out of range: start from the design's own values */
+        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->T1 < p->T2) { /* parameters out of range: start from the design's own values */
         st->xh1 = p->xh1_0;
         st->xh2 = p->xh2_0;
         st->xh3 = p->dhat_0;
@@ -110,6 +109,20 @@ int pteso_ptsmc_sim_a_init(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_
         st->gain_L2 = 0.0;
         st->gain_L3 = 0.0;
         st->s_pred = 0.0;
+        st->seen_rho0 = NAN;
+        st->seen_mu1 = NAN;
+        st->seen_T1 = NAN;
+        st->seen_c1 = NAN;
+        st->seen_c2 = NAN;
+        st->seen_k0 = NAN;
+        st->seen_k1 = NAN;
+        st->seen_k2 = NAN;
+        st->seen_mu2 = NAN;
+        st->seen_T2 = NAN;
+        st->seen_y_abs_max = NAN;
+        st->seen_v_abs_max = NAN;
+        st->seen_a_abs_max = NAN;
+        st->seen_ok = 0u;
     } else {
         st->xh1 = 0.0;
         st->xh2 = 0.0;
@@ -120,10 +133,63 @@ int pteso_ptsmc_sim_a_init(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_
         st->gain_L2 = 0.0;
         st->gain_L3 = 0.0;
         st->s_pred = 0.0;
+        st->seen_rho0 = NAN;
+        st->seen_mu1 = NAN;
+        st->seen_T1 = NAN;
+        st->seen_c1 = NAN;
+        st->seen_c2 = NAN;
+        st->seen_k0 = NAN;
+        st->seen_k1 = NAN;
+        st->seen_k2 = NAN;
+        st->seen_mu2 = NAN;
+        st->seen_T2 = NAN;
+        st->seen_y_abs_max = NAN;
+        st->seen_v_abs_max = NAN;
+        st->seen_a_abs_max = NAN;
+        st->seen_ok = 0u;
         status = PTESO_PTSMC_SIM_A_BAD_PARAMS;
     }
     st->tick = 0u;
     return status;
+}
+
+/* a and b have the same bits (the key of the parameter check cache): +0 and -0 differ, a NaN is itself. */
+static int same_bits(const double a, const double b)
+{
+    return memcmp(&a, &b, sizeof a) == 0;
+}
+
+#if defined(__GNUC__)
+#define PTESO_PTSMC_SIM_A_NOINLINE __attribute__((noinline))
+#else
+#define PTESO_PTSMC_SIM_A_NOINLINE
+#endif
+
+/* The step's parameter check, run only when p differs bit for bit from the values it last saw
+ * (st->seen_*): stores them and the verdict (st->seen_ok), returns the verdict.  Out of line on
+ * purpose: inlined into the step, gcc loads every member of p on every sample. */
+PTESO_PTSMC_SIM_A_NOINLINE static int recheck_params(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_params *p)
+{
+    const int params_ok = p->rho0 >= 1e-30 && p->rho0 <= 1e+30 && (p->mu1 >= 1e-30 && p->mu1 < 1.0) && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->c1 >= 1e-30 && p->c1 <= 1e+30) && (p->c2 >= 1e-30 && p->c2 <= 1e+30) && (p->k0 >= 1e-30 && p->k0 <= 1e+30) && (p->k1 >= 1e-30 && p->k1 <= 1e+30) && (p->k2 >= 1e-30 && p->k2 <= 1e+30) && (p->mu2 >= 1e-30 && p->mu2 < 1.0) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->T1 < p->T2; /* every parameter the step reads within its range (pt_codegen.lowering.paramcheck) */
+    st->seen_rho0 = p->rho0;
+    st->seen_mu1 = p->mu1;
+    st->seen_T1 = p->T1;
+    st->seen_c1 = p->c1;
+    st->seen_c2 = p->c2;
+    st->seen_k0 = p->k0;
+    st->seen_k1 = p->k1;
+    st->seen_k2 = p->k2;
+    st->seen_mu2 = p->mu2;
+    st->seen_T2 = p->T2;
+    st->seen_y_abs_max = p->y_abs_max;
+    st->seen_v_abs_max = p->v_abs_max;
+    st->seen_a_abs_max = p->a_abs_max;
+    if (params_ok) {
+        st->seen_ok = 1u;
+    } else {
+        st->seen_ok = 0u;
+    }
+    return params_ok;
 }
 
 int pteso_ptsmc_sim_a_step(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_params *p, const pteso_ptsmc_sim_a_input *in, pteso_ptsmc_sim_a_output *out)
@@ -142,14 +208,22 @@ int pteso_ptsmc_sim_a_step(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_
     const uint32_t tick = st->tick;
     const double s_pred = st->s_pred;
     const double t = Ts * ((double)tick); /* time t_k = k*Ts (the counter k stops at max(T1, T2)) */
-    const int params_ok = p->rho0 >= 1e-30 && p->rho0 <= 1e+30 && (p->mu1 >= 1e-30 && p->mu1 < 1.0) && (p->T1 >= 1e-30 && p->T1 <= 1e+30) && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30)) && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30)) && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30 && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30)) && (p->c1 >= 1e-30 && p->c1 <= 1e+30) && (p->c2 >= 1e-30 && p->c2 <= 1e+30) && (p->k0 >= 1e-30 && p->k0 <= 1e+30) && (p->k1 >= 1e-30 && p->k1 <= 1e+30) && (p->k2 >= 1e-30 && p->k2 <= 1e+30) && (p->mu2 >= 1e-30 && p->mu2 < 1.0) && (p->T2 >= 1e-30 && p->T2 <= 1e+30) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30) && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30) && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->T1 < p->T2 && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295); /* every parameter within its range (pt_codegen.lowering.paramcheck) */
+    int params_ok;
+    if (same_bits(p->rho0, st->seen_rho0) && same_bits(p->mu1, st->seen_mu1)
+        && same_bits(p->T1, st->seen_T1) && same_bits(p->c1, st->seen_c1)
+        && same_bits(p->c2, st->seen_c2) && same_bits(p->k0, st->seen_k0)
+        && same_bits(p->k1, st->seen_k1) && same_bits(p->k2, st->seen_k2)
+        && same_bits(p->mu2, st->seen_mu2) && same_bits(p->T2, st->seen_T2)
+        && same_bits(p->y_abs_max, st->seen_y_abs_max) && same_bits(p->v_abs_max, st->seen_v_abs_max)
+        && same_bits(p->a_abs_max, st->seen_a_abs_max)) { /* p as the last check saw it, bit for bit: that check's verdict stands */
+        params_ok = st->seen_ok != 0u;
+    } else {
+        params_ok = recheck_params(st, p);
+    }
     int status = PTESO_PTSMC_SIM_A_OK;
     if (params_ok) { /* parameters out of range: nothing is computed from them */
-        if (isfinite(y) && fabs(y) <= p->y_abs_max
-            && isfinite(v) && fabs(v) <= p->v_abs_max
-            && isfinite(xd) && fabs(xd) <= p->y_abs_max
-            && isfinite(xd_dot) && fabs(xd_dot) <= p->v_abs_max
-            && isfinite(xd_ddot) && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+        if (fabs(y) <= p->y_abs_max && fabs(v) <= p->v_abs_max && fabs(xd) <= p->y_abs_max
+            && fabs(xd_dot) <= p->v_abs_max && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
             const double Gamma1 = ((p->T1 > t) ? (1.0 / (p->T1 + p->mu1 - t)) : (1.0 / p->mu1)); /* Gamma_1(t), Definition 2, eq. (4) with T1, mu1 */
             const double rho = Gamma1 * p->rho0; /* rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2) */
             double L1, L2, L3;
@@ -158,170 +232,170 @@ int pteso_ptsmc_sim_a_step(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_
                 L2 = st->gain_L2;
                 L3 = st->gain_L3;
             } else {
-                const double _t123 = rho * root_r1;
-                const double _t126 = _t123 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                const double _t130 = _t123 - _t126 * 0.6931471805598903 - _t126 * 5.497923018708371e-14;
-                const double _t153 = _t130 + _t130 * _t130 * ((((((((((2.0915442297780116e-09 * _t130 + 2.5106274733573296e-08) * _t130 + 2.75572718102198e-07) * _t130 + 2.755725283351691e-06) * _t130 + 2.4801587327007187e-05) * _t130 + 0.00019841269876864356) * _t130 + 0.0013888888888883327) * _t130 + 0.008333333333325544) * _t130 + 0.04166666666666667) * _t130 + 0.1666666666666667) * _t130 + 0.5);
-                const int _t240 = _t126 == 0.0;
-                double _t241;
-                if (_t240) {
-                    _t241 = _t153;
+                const double _t52 = rho * root_r1;
+                const double _t55 = _t52 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t59 = _t52 - _t55 * 0.6931471805598903 - _t55 * 5.497923018708371e-14;
+                const double _t82 = _t59 + _t59 * _t59 * ((((((((((2.0915442297780116e-09 * _t59 + 2.5106274733573296e-08) * _t59 + 2.75572718102198e-07) * _t59 + 2.755725283351691e-06) * _t59 + 2.4801587327007187e-05) * _t59 + 0.00019841269876864356) * _t59 + 0.0013888888888883327) * _t59 + 0.008333333333325544) * _t59 + 0.04166666666666667) * _t59 + 0.1666666666666667) * _t59 + 0.5);
+                const int _t168 = _t55 == 0.0;
+                double _t169;
+                if (_t168) {
+                    _t169 = _t82;
                 } else {
-                    const int _t231 = _t126 == 1.0;
-                    double _t239;
-                    if (_t231) {
-                        _t239 = _t153 * 2.0 + 1.0;
+                    const int _t159 = _t55 == 1.0;
+                    double _t167;
+                    if (_t159) {
+                        _t167 = _t82 * 2.0 + 1.0;
                     } else {
-                        const int _t234 = _t126 == -1.0;
-                        double _t238;
-                        if (_t234) {
-                            _t238 = _t153 * 0.5 - 0.5;
+                        const int _t162 = _t55 == -1.0;
+                        double _t166;
+                        if (_t162) {
+                            _t166 = _t82 * 0.5 - 0.5;
                         } else {
-                            const int _t228 = _t123 > 709.782712893384;
-                            double _t230;
-                            if (_t228) {
-                                _t230 = 8.98846567431158e+307 * 8.98846567431158e+307;
+                            const int _t156 = _t52 > 709.782712893384;
+                            double _t158;
+                            if (_t156) {
+                                _t158 = 8.98846567431158e+307 * 8.98846567431158e+307;
                             } else {
-                                const int _t226 = _t123 < -745.1332191019412;
-                                double _t227;
-                                if (_t226) {
-                                    _t227 = 0.0;
+                                const int _t154 = _t52 < -745.1332191019412;
+                                double _t155;
+                                if (_t154) {
+                                    _t155 = 0.0;
                                 } else {
-                                    const int _t155 = _t126 > 1023.0;
-                                    const int _t156 = _t126 < -512.0;
-                                    const double _t162 = ((_t155) ? (_t126 - 1.0) : (((_t156) ? (_t126 + 512.0) : (_t126))));
-                                    const int _t163 = _t162 < 0.0;
-                                    const double _t165 = ((_t163) ? (-_t162) : (_t162));
-                                    const int _t166 = _t165 >= 512.0;
-                                    const double _t169 = ((_t166) ? (1.0 * ((_t163) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-                                    const double _t171 = ((_t166) ? (_t165 - 512.0) : (_t165));
-                                    const int _t172 = _t171 >= 256.0;
-                                    const double _t175 = ((_t172) ? (_t169 * ((_t163) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t169));
-                                    const double _t177 = ((_t172) ? (_t171 - 256.0) : (_t171));
-                                    const int _t178 = _t177 >= 128.0;
-                                    const double _t181 = ((_t178) ? (_t175 * ((_t163) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t175));
-                                    const double _t183 = ((_t178) ? (_t177 - 128.0) : (_t177));
-                                    const int _t184 = _t183 >= 64.0;
-                                    const double _t187 = ((_t184) ? (_t181 * ((_t163) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t181));
-                                    const double _t189 = ((_t184) ? (_t183 - 64.0) : (_t183));
-                                    const int _t190 = _t189 >= 32.0;
-                                    const double _t193 = ((_t190) ? (_t187 * ((_t163) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t187));
-                                    const double _t195 = ((_t190) ? (_t189 - 32.0) : (_t189));
-                                    const int _t196 = _t195 >= 16.0;
-                                    const double _t199 = ((_t196) ? (_t193 * ((_t163) ? (1.52587890625e-05) : (65536.0))) : (_t193));
-                                    const double _t201 = ((_t196) ? (_t195 - 16.0) : (_t195));
-                                    const int _t202 = _t201 >= 8.0;
-                                    const double _t205 = ((_t202) ? (_t199 * ((_t163) ? (0.00390625) : (256.0))) : (_t199));
-                                    const double _t207 = ((_t202) ? (_t201 - 8.0) : (_t201));
-                                    const int _t208 = _t207 >= 4.0;
-                                    const double _t211 = ((_t208) ? (_t205 * ((_t163) ? (0.0625) : (16.0))) : (_t205));
-                                    const double _t213 = ((_t208) ? (_t207 - 4.0) : (_t207));
-                                    const int _t214 = _t213 >= 2.0;
-                                    const double _t217 = ((_t214) ? (_t211 * ((_t163) ? (0.25) : (4.0))) : (_t211));
-                                    _t227 = (1.0 + _t153) * ((_t155) ? (2.0) : (((_t156) ? (7.458340731200207e-155) : (1.0)))) * ((((_t214) ? (_t213 - 2.0) : (_t213)) >= 1.0) ? (_t217 * ((_t163) ? (0.5) : (2.0))) : (_t217));
+                                    const int _t84 = _t55 > 1023.0;
+                                    const int _t85 = _t55 < -512.0;
+                                    const double _t91 = ((_t84) ? (_t55 - 1.0) : (((_t85) ? (_t55 + 512.0) : (_t55))));
+                                    const int _t92 = _t91 < 0.0;
+                                    const double _t93 = fabs(_t91);
+                                    const int _t94 = _t93 >= 512.0;
+                                    const double _t97 = ((_t94) ? (1.0 * ((_t92) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+                                    const double _t99 = ((_t94) ? (_t93 - 512.0) : (_t93));
+                                    const int _t100 = _t99 >= 256.0;
+                                    const double _t103 = ((_t100) ? (_t97 * ((_t92) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t97));
+                                    const double _t105 = ((_t100) ? (_t99 - 256.0) : (_t99));
+                                    const int _t106 = _t105 >= 128.0;
+                                    const double _t109 = ((_t106) ? (_t103 * ((_t92) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t103));
+                                    const double _t111 = ((_t106) ? (_t105 - 128.0) : (_t105));
+                                    const int _t112 = _t111 >= 64.0;
+                                    const double _t115 = ((_t112) ? (_t109 * ((_t92) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t109));
+                                    const double _t117 = ((_t112) ? (_t111 - 64.0) : (_t111));
+                                    const int _t118 = _t117 >= 32.0;
+                                    const double _t121 = ((_t118) ? (_t115 * ((_t92) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t115));
+                                    const double _t123 = ((_t118) ? (_t117 - 32.0) : (_t117));
+                                    const int _t124 = _t123 >= 16.0;
+                                    const double _t127 = ((_t124) ? (_t121 * ((_t92) ? (1.52587890625e-05) : (65536.0))) : (_t121));
+                                    const double _t129 = ((_t124) ? (_t123 - 16.0) : (_t123));
+                                    const int _t130 = _t129 >= 8.0;
+                                    const double _t133 = ((_t130) ? (_t127 * ((_t92) ? (0.00390625) : (256.0))) : (_t127));
+                                    const double _t135 = ((_t130) ? (_t129 - 8.0) : (_t129));
+                                    const int _t136 = _t135 >= 4.0;
+                                    const double _t139 = ((_t136) ? (_t133 * ((_t92) ? (0.0625) : (16.0))) : (_t133));
+                                    const double _t141 = ((_t136) ? (_t135 - 4.0) : (_t135));
+                                    const int _t142 = _t141 >= 2.0;
+                                    const double _t145 = ((_t142) ? (_t139 * ((_t92) ? (0.25) : (4.0))) : (_t139));
+                                    _t155 = (1.0 + _t82) * ((_t84) ? (2.0) : (((_t85) ? (7.458340731200207e-155) : (1.0)))) * ((((_t142) ? (_t141 - 2.0) : (_t141)) >= 1.0) ? (_t145 * ((_t92) ? (0.5) : (2.0))) : (_t145));
                                 }
-                                _t230 = _t227;
+                                _t158 = _t155;
                             }
-                            _t238 = _t230 - 1.0;
+                            _t166 = _t158 - 1.0;
                         }
-                        _t239 = _t238;
+                        _t167 = _t166;
                     }
-                    _t241 = _t239;
+                    _t169 = _t167;
                 }
-                const double zq1 = -_t241; /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
-                const double _t243 = rho * root_a1;
-                const double _t246 = _t243 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                const double _t250 = _t243 - _t246 * 0.6931471805598903 - _t246 * 5.497923018708371e-14;
-                const double _t273 = _t250 + _t250 * _t250 * ((((((((((2.0915442297780116e-09 * _t250 + 2.5106274733573296e-08) * _t250 + 2.75572718102198e-07) * _t250 + 2.755725283351691e-06) * _t250 + 2.4801587327007187e-05) * _t250 + 0.00019841269876864356) * _t250 + 0.0013888888888883327) * _t250 + 0.008333333333325544) * _t250 + 0.04166666666666667) * _t250 + 0.1666666666666667) * _t250 + 0.5);
-                const int _t360 = _t246 == 0.0;
+                const double zq1 = -_t169; /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
+                const double _t171 = rho * root_a1;
+                const double _t174 = _t171 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                const double _t178 = _t171 - _t174 * 0.6931471805598903 - _t174 * 5.497923018708371e-14;
+                const double _t201 = _t178 + _t178 * _t178 * ((((((((((2.0915442297780116e-09 * _t178 + 2.5106274733573296e-08) * _t178 + 2.75572718102198e-07) * _t178 + 2.755725283351691e-06) * _t178 + 2.4801587327007187e-05) * _t178 + 0.00019841269876864356) * _t178 + 0.0013888888888883327) * _t178 + 0.008333333333325544) * _t178 + 0.04166666666666667) * _t178 + 0.1666666666666667) * _t178 + 0.5);
+                const int _t287 = _t174 == 0.0;
                 double zem1; /* m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta) */
-                if (_t360) {
-                    zem1 = _t273;
+                if (_t287) {
+                    zem1 = _t201;
                 } else {
-                    const int _t351 = _t246 == 1.0;
-                    double _t359;
-                    if (_t351) {
-                        _t359 = _t273 * 2.0 + 1.0;
+                    const int _t278 = _t174 == 1.0;
+                    double _t286;
+                    if (_t278) {
+                        _t286 = _t201 * 2.0 + 1.0;
                     } else {
-                        const int _t354 = _t246 == -1.0;
-                        double _t358;
-                        if (_t354) {
-                            _t358 = _t273 * 0.5 - 0.5;
+                        const int _t281 = _t174 == -1.0;
+                        double _t285;
+                        if (_t281) {
+                            _t285 = _t201 * 0.5 - 0.5;
                         } else {
-                            const int _t348 = _t243 > 709.782712893384;
-                            double _t350;
-                            if (_t348) {
-                                _t350 = 8.98846567431158e+307 * 8.98846567431158e+307;
+                            const int _t275 = _t171 > 709.782712893384;
+                            double _t277;
+                            if (_t275) {
+                                _t277 = 8.98846567431158e+307 * 8.98846567431158e+307;
                             } else {
-                                const int _t346 = _t243 < -745.1332191019412;
-                                double _t347;
-                                if (_t346) {
-                                    _t347 = 0.0;
+                                const int _t273 = _t171 < -745.1332191019412;
+                                double _t274;
+                                if (_t273) {
+                                    _t274 = 0.0;
                                 } else {
-                                    const int _t275 = _t246 > 1023.0;
-                                    const int _t276 = _t246 < -512.0;
-                                    const double _t282 = ((_t275) ? (_t246 - 1.0) : (((_t276) ? (_t246 + 512.0) : (_t246))));
-                                    const int _t283 = _t282 < 0.0;
-                                    const double _t285 = ((_t283) ? (-_t282) : (_t282));
-                                    const int _t286 = _t285 >= 512.0;
-                                    const double _t289 = ((_t286) ? (1.0 * ((_t283) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-                                    const double _t291 = ((_t286) ? (_t285 - 512.0) : (_t285));
-                                    const int _t292 = _t291 >= 256.0;
-                                    const double _t295 = ((_t292) ? (_t289 * ((_t283) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t289));
-                                    const double _t297 = ((_t292) ? (_t291 - 256.0) : (_t291));
-                                    const int _t298 = _t297 >= 128.0;
-                                    const double _t301 = ((_t298) ? (_t295 * ((_t283) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t295));
-                                    const double _t303 = ((_t298) ? (_t297 - 128.0) : (_t297));
-                                    const int _t304 = _t303 >= 64.0;
-                                    const double _t307 = ((_t304) ? (_t301 * ((_t283) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t301));
-                                    const double _t309 = ((_t304) ? (_t303 - 64.0) : (_t303));
-                                    const int _t310 = _t309 >= 32.0;
-                                    const double _t313 = ((_t310) ? (_t307 * ((_t283) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t307));
-                                    const double _t315 = ((_t310) ? (_t309 - 32.0) : (_t309));
-                                    const int _t316 = _t315 >= 16.0;
-                                    const double _t319 = ((_t316) ? (_t313 * ((_t283) ? (1.52587890625e-05) : (65536.0))) : (_t313));
-                                    const double _t321 = ((_t316) ? (_t315 - 16.0) : (_t315));
-                                    const int _t322 = _t321 >= 8.0;
-                                    const double _t325 = ((_t322) ? (_t319 * ((_t283) ? (0.00390625) : (256.0))) : (_t319));
-                                    const double _t327 = ((_t322) ? (_t321 - 8.0) : (_t321));
-                                    const int _t328 = _t327 >= 4.0;
-                                    const double _t331 = ((_t328) ? (_t325 * ((_t283) ? (0.0625) : (16.0))) : (_t325));
-                                    const double _t333 = ((_t328) ? (_t327 - 4.0) : (_t327));
-                                    const int _t334 = _t333 >= 2.0;
-                                    const double _t337 = ((_t334) ? (_t331 * ((_t283) ? (0.25) : (4.0))) : (_t331));
-                                    _t347 = (1.0 + _t273) * ((_t275) ? (2.0) : (((_t276) ? (7.458340731200207e-155) : (1.0)))) * ((((_t334) ? (_t333 - 2.0) : (_t333)) >= 1.0) ? (_t337 * ((_t283) ? (0.5) : (2.0))) : (_t337));
+                                    const int _t203 = _t174 > 1023.0;
+                                    const int _t204 = _t174 < -512.0;
+                                    const double _t210 = ((_t203) ? (_t174 - 1.0) : (((_t204) ? (_t174 + 512.0) : (_t174))));
+                                    const int _t211 = _t210 < 0.0;
+                                    const double _t212 = fabs(_t210);
+                                    const int _t213 = _t212 >= 512.0;
+                                    const double _t216 = ((_t213) ? (1.0 * ((_t211) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+                                    const double _t218 = ((_t213) ? (_t212 - 512.0) : (_t212));
+                                    const int _t219 = _t218 >= 256.0;
+                                    const double _t222 = ((_t219) ? (_t216 * ((_t211) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t216));
+                                    const double _t224 = ((_t219) ? (_t218 - 256.0) : (_t218));
+                                    const int _t225 = _t224 >= 128.0;
+                                    const double _t228 = ((_t225) ? (_t222 * ((_t211) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t222));
+                                    const double _t230 = ((_t225) ? (_t224 - 128.0) : (_t224));
+                                    const int _t231 = _t230 >= 64.0;
+                                    const double _t234 = ((_t231) ? (_t228 * ((_t211) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t228));
+                                    const double _t236 = ((_t231) ? (_t230 - 64.0) : (_t230));
+                                    const int _t237 = _t236 >= 32.0;
+                                    const double _t240 = ((_t237) ? (_t234 * ((_t211) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t234));
+                                    const double _t242 = ((_t237) ? (_t236 - 32.0) : (_t236));
+                                    const int _t243 = _t242 >= 16.0;
+                                    const double _t246 = ((_t243) ? (_t240 * ((_t211) ? (1.52587890625e-05) : (65536.0))) : (_t240));
+                                    const double _t248 = ((_t243) ? (_t242 - 16.0) : (_t242));
+                                    const int _t249 = _t248 >= 8.0;
+                                    const double _t252 = ((_t249) ? (_t246 * ((_t211) ? (0.00390625) : (256.0))) : (_t246));
+                                    const double _t254 = ((_t249) ? (_t248 - 8.0) : (_t248));
+                                    const int _t255 = _t254 >= 4.0;
+                                    const double _t258 = ((_t255) ? (_t252 * ((_t211) ? (0.0625) : (16.0))) : (_t252));
+                                    const double _t260 = ((_t255) ? (_t254 - 4.0) : (_t254));
+                                    const int _t261 = _t260 >= 2.0;
+                                    const double _t264 = ((_t261) ? (_t258 * ((_t211) ? (0.25) : (4.0))) : (_t258));
+                                    _t274 = (1.0 + _t201) * ((_t203) ? (2.0) : (((_t204) ? (7.458340731200207e-155) : (1.0)))) * ((((_t261) ? (_t260 - 2.0) : (_t260)) >= 1.0) ? (_t264 * ((_t211) ? (0.5) : (2.0))) : (_t264));
                                 }
-                                _t350 = _t347;
+                                _t277 = _t274;
                             }
-                            _t358 = _t350 - 1.0;
+                            _t285 = _t277 - 1.0;
                         }
-                        _t359 = _t358;
+                        _t286 = _t285;
                     }
-                    zem1 = _t359;
+                    zem1 = _t286;
                 }
-                const double _t362 = rho * root_h1;
-                const int _t426 = ((_t362 < 0.0) ? (-_t362) : (_t362)) <= 1647097.7568349794;
+                const double _t289 = rho * root_h1;
+                const int _t351 = fabs(_t289) <= 1647097.7568349794;
                 double zsh1; /* sin(theta/2), theta = beta_i*Ts*rho */
-                if (_t426) {
-                    const double _t365 = _t362 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t373 = _t362 - _t365 * 1.5707963267341256 - _t365 * 6.077100506303966e-11 - _t365 * 2.0222662487111665e-21 - _t365 * 8.4784276603689e-32;
-                    const double _t374 = _t365 * 0.25;
-                    const double _t376 = _t374 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t381 = _t365 - ((_t376 > _t374) ? (_t376 - 1.0) : (_t376)) * 4.0;
-                    const double _t382 = _t373 * _t373;
-                    const double _t397 = 1.0 - _t382 * 0.5 + _t382 * _t382 * (((((-1.1379086634729478e-11 * _t382 + 2.0876096058995368e-09) * _t382 - 2.755731702592346e-07) * _t382 + 2.4801587298282115e-05) * _t382 - 0.001388888888888707) * _t382 + 0.041666666666666664);
-                    const int _t415 = _t381 < 2.5;
-                    double _t420;
-                    if (_t415) {
-                        const double _t412 = _t373 + _t373 * (_t382 * ((((((-7.584263996034166e-13 * _t382 + 1.605848950955874e-10) * _t382 - 2.5052105961377e-08) * _t382 + 2.7557319218542833e-06) * _t382 - 0.0001984126984126402) * _t382 + 0.008333333333333331) * _t382 - 0.16666666666666666));
-                        _t420 = ((_t381 < 1.5) ? (((_t381 < 0.5) ? (_t412) : (_t397))) : (-_t412));
+                if (_t351) {
+                    const double _t292 = _t289 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
+                    const double _t300 = _t289 - _t292 * 1.5707963267341256 - _t292 * 6.077100506303966e-11 - _t292 * 2.0222662487111665e-21 - _t292 * 8.4784276603689e-32;
+                    const double _t301 = _t292 * 0.25;
+                    const double _t303 = _t301 + 6755399441055744.0 - 6755399441055744.0;
+                    const double _t308 = _t292 - ((_t303 > _t301) ? (_t303 - 1.0) : (_t303)) * 4.0;
+                    const double _t309 = _t300 * _t300;
+                    const double _t324 = 1.0 - _t309 * 0.5 + _t309 * _t309 * (((((-1.1379086634729478e-11 * _t309 + 2.0876096058995368e-09) * _t309 - 2.755731702592346e-07) * _t309 + 2.4801587298282115e-05) * _t309 - 0.001388888888888707) * _t309 + 0.041666666666666664);
+                    const int _t342 = _t308 < 2.5;
+                    double _t347;
+                    if (_t342) {
+                        const double _t339 = _t300 + _t300 * (_t309 * ((((((-7.584263996034166e-13 * _t309 + 1.605848950955874e-10) * _t309 - 2.5052105961377e-08) * _t309 + 2.7557319218542833e-06) * _t309 - 0.0001984126984126402) * _t309 + 0.008333333333333331) * _t309 - 0.16666666666666666));
+                        _t347 = ((_t308 < 1.5) ? (((_t308 < 0.5) ? (_t339) : (_t324))) : (-_t339));
                     } else {
-                        _t420 = -_t397;
+                        _t347 = -_t324;
                     }
-                    zsh1 = _t420;
+                    zsh1 = _t347;
                 } else {
-                    const double _t424 = 8.98846567431158e+307 * 8.98846567431158e+307;
-                    zsh1 = _t424 - _t424;
+                    const double _t349 = 8.98846567431158e+307 * 8.98846567431158e+307;
+                    zsh1 = _t349 - _t349;
                 }
                 const double zg1 = zsh1 * zsh1 * (4.0 * zem1 + 4.0); /* 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta)) */
                 const double zb1 = zg1 - 2.0 * zem1; /* q coefficient of the pair: 2*(1 - m*cos(theta)) > 0 */
@@ -368,9 +442,9 @@ int pteso_ptsmc_sim_a_step(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_
             const double q2 = Phi[1][0] * y + Phi[1][1] * v - Ts * xd_ddot + tmp4 - xd_dot;
             const double h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
             const double tmp5 = h * p->k2;
-            const int _t517 = delta > tmp5;
+            const int _t442 = delta > tmp5;
             double delta_in; /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
-            if (_t517) {
+            if (_t442) {
                 delta_in = tmp5;
             } else {
                 delta_in = ((delta < -tmp5) ? (-tmp5) : (delta));
@@ -380,154 +454,156 @@ int pteso_ptsmc_sim_a_step(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_
             const double tmp7 = 1.0 / p->k0;
             const double tmp8 = h * p->k1 + 1.0;
             const double tmp9 = fabs(r_be);
-            const double z_0 = ((r_be > 0.0) ? (1.0) : (((r_be < 0.0) ? (-1.0) : (0.0)))) * fmax((tmp9 - tmp5) / tmp8, tmp9 / (h * (p->k1 + p->k2 * tmp7) + 1.0)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
-            const double _t541 = tmp7 * z_0;
-            const int _t542 = _t541 < 0.0;
-            const double _t544 = ((_t542) ? (-_t541) : (_t541));
-            const int _t638 = _t544 < 0.5625;
+            const double _t458 = (tmp9 - tmp5) / tmp8;
+            const double _t463 = tmp9 / (h * (p->k1 + p->k2 * tmp7) + 1.0);
+            const double z_0 = ((r_be > 0.0) ? (1.0) : (((r_be < 0.0) ? (-1.0) : (0.0)))) * ((_t458 < _t463 || _t463 != _t463) ? (_t463) : (_t458)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
+            const double _t469 = tmp7 * z_0;
+            const double _t471 = fabs(_t469);
+            const int _t565 = _t471 < 0.5625;
             double tmp10;
-            if (_t638) {
-                const double _t545 = _t541 * _t541;
-                tmp10 = _t541 + _t541 * (_t545 * ((((((((((-1.9898241831251593e-05 * _t545 + 8.40708242716277e-05) * _t545 - 0.00023398090241685368) * _t545 + 0.0005887095757993974) * _t545 - 0.0014556145654385027) * _t545 + 0.0035921042943834326) * _t545 - 0.008863233922841213) * _t545 + 0.0218694884724641) * _t545 - 0.05396825396695582) * _t545 + 0.13333333333332298) * _t545 - 0.3333333333333333));
+            if (_t565) {
+                const double _t472 = _t469 * _t469;
+                tmp10 = _t469 + _t469 * (_t472 * ((((((((((-1.9898241831251593e-05 * _t472 + 8.40708242716277e-05) * _t472 - 0.00023398090241685368) * _t472 + 0.0005887095757993974) * _t472 - 0.0014556145654385027) * _t472 + 0.0035921042943834326) * _t472 - 0.008863233922841213) * _t472 + 0.0218694884724641) * _t472 - 0.05396825396695582) * _t472 + 0.13333333333332298) * _t472 - 0.3333333333333333));
             } else {
-                const int _t639 = _t544 <= 19.408121055678468;
-                double _t640;
-                if (_t639) {
-                    const double _t569 = _t544 * 2.0;
-                    const double _t572 = _t569 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t576 = _t569 - _t572 * 0.6931471805598903 - _t572 * 5.497923018708371e-14;
-                    const int _t601 = _t572 >= 32.0;
-                    const double _t603 = ((_t601) ? (1.0 * 4294967296.0) : (1.0));
-                    const double _t605 = ((_t601) ? (_t572 - 32.0) : (_t572));
-                    const int _t606 = _t605 >= 16.0;
-                    const double _t608 = ((_t606) ? (_t603 * 65536.0) : (_t603));
-                    const double _t610 = ((_t606) ? (_t605 - 16.0) : (_t605));
-                    const int _t611 = _t610 >= 8.0;
-                    const double _t613 = ((_t611) ? (_t608 * 256.0) : (_t608));
-                    const double _t615 = ((_t611) ? (_t610 - 8.0) : (_t610));
-                    const int _t616 = _t615 >= 4.0;
-                    const double _t618 = ((_t616) ? (_t613 * 16.0) : (_t613));
-                    const double _t620 = ((_t616) ? (_t615 - 4.0) : (_t615));
-                    const int _t621 = _t620 >= 2.0;
-                    const double _t623 = ((_t621) ? (_t618 * 4.0) : (_t618));
-                    const double _t632 = 1.0 - 2.0 / ((1.0 + (_t576 + _t576 * _t576 * ((((((((((2.0915442297780116e-09 * _t576 + 2.5106274733573296e-08) * _t576 + 2.75572718102198e-07) * _t576 + 2.755725283351691e-06) * _t576 + 2.4801587327007187e-05) * _t576 + 0.00019841269876864356) * _t576 + 0.0013888888888883327) * _t576 + 0.008333333333325544) * _t576 + 0.04166666666666667) * _t576 + 0.1666666666666667) * _t576 + 0.5))) * ((((_t621) ? (_t620 - 2.0) : (_t620)) >= 1.0) ? (_t623 * 2.0) : (_t623)) + 1.0);
-                    _t640 = ((_t542) ? (-_t632) : (_t632));
+                const int _t470 = _t469 < 0.0;
+                const int _t566 = _t471 <= 19.408121055678468;
+                double _t567;
+                if (_t566) {
+                    const double _t496 = _t471 * 2.0;
+                    const double _t499 = _t496 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                    const double _t503 = _t496 - _t499 * 0.6931471805598903 - _t499 * 5.497923018708371e-14;
+                    const int _t528 = _t499 >= 32.0;
+                    const double _t530 = ((_t528) ? (1.0 * 4294967296.0) : (1.0));
+                    const double _t532 = ((_t528) ? (_t499 - 32.0) : (_t499));
+                    const int _t533 = _t532 >= 16.0;
+                    const double _t535 = ((_t533) ? (_t530 * 65536.0) : (_t530));
+                    const double _t537 = ((_t533) ? (_t532 - 16.0) : (_t532));
+                    const int _t538 = _t537 >= 8.0;
+                    const double _t540 = ((_t538) ? (_t535 * 256.0) : (_t535));
+                    const double _t542 = ((_t538) ? (_t537 - 8.0) : (_t537));
+                    const int _t543 = _t542 >= 4.0;
+                    const double _t545 = ((_t543) ? (_t540 * 16.0) : (_t540));
+                    const double _t547 = ((_t543) ? (_t542 - 4.0) : (_t542));
+                    const int _t548 = _t547 >= 2.0;
+                    const double _t550 = ((_t548) ? (_t545 * 4.0) : (_t545));
+                    const double _t559 = 1.0 - 2.0 / ((1.0 + (_t503 + _t503 * _t503 * ((((((((((2.0915442297780116e-09 * _t503 + 2.5106274733573296e-08) * _t503 + 2.75572718102198e-07) * _t503 + 2.755725283351691e-06) * _t503 + 2.4801587327007187e-05) * _t503 + 0.00019841269876864356) * _t503 + 0.0013888888888883327) * _t503 + 0.008333333333325544) * _t503 + 0.04166666666666667) * _t503 + 0.1666666666666667) * _t503 + 0.5))) * ((((_t548) ? (_t547 - 2.0) : (_t547)) >= 1.0) ? (_t550 * 2.0) : (_t550)) + 1.0);
+                    _t567 = ((_t470) ? (-_t559) : (_t559));
                 } else {
-                    _t640 = ((_t544 > 19.408121055678468) ? (((_t542) ? (-1.0) : (1.0))) : (_t544));
+                    _t567 = ((_t471 > 19.408121055678468) ? (((_t470) ? (-1.0) : (1.0))) : (_t471));
                 }
-                tmp10 = _t640;
+                tmp10 = _t567;
             }
             const double tmp11 = tmp5 * tmp7;
             const double z_1 = z_0 - (h * p->k2 * tmp10 - tmp6 + tmp8 * z_0) / (tmp11 * (1.0 - tmp10 * tmp10) + tmp8); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double _t654 = tmp7 * z_1;
-            const int _t655 = _t654 < 0.0;
-            const double _t657 = ((_t655) ? (-_t654) : (_t654));
-            const int _t751 = _t657 < 0.5625;
+            const double _t581 = tmp7 * z_1;
+            const double _t583 = fabs(_t581);
+            const int _t677 = _t583 < 0.5625;
             double tmp12;
-            if (_t751) {
-                const double _t658 = _t654 * _t654;
-                tmp12 = _t654 + _t654 * (_t658 * ((((((((((-1.9898241831251593e-05 * _t658 + 8.40708242716277e-05) * _t658 - 0.00023398090241685368) * _t658 + 0.0005887095757993974) * _t658 - 0.0014556145654385027) * _t658 + 0.0035921042943834326) * _t658 - 0.008863233922841213) * _t658 + 0.0218694884724641) * _t658 - 0.05396825396695582) * _t658 + 0.13333333333332298) * _t658 - 0.3333333333333333));
+            if (_t677) {
+                const double _t584 = _t581 * _t581;
+                tmp12 = _t581 + _t581 * (_t584 * ((((((((((-1.9898241831251593e-05 * _t584 + 8.40708242716277e-05) * _t584 - 0.00023398090241685368) * _t584 + 0.0005887095757993974) * _t584 - 0.0014556145654385027) * _t584 + 0.0035921042943834326) * _t584 - 0.008863233922841213) * _t584 + 0.0218694884724641) * _t584 - 0.05396825396695582) * _t584 + 0.13333333333332298) * _t584 - 0.3333333333333333));
             } else {
-                const int _t752 = _t657 <= 19.408121055678468;
-                double _t753;
-                if (_t752) {
-                    const double _t682 = _t657 * 2.0;
-                    const double _t685 = _t682 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t689 = _t682 - _t685 * 0.6931471805598903 - _t685 * 5.497923018708371e-14;
-                    const int _t714 = _t685 >= 32.0;
-                    const double _t716 = ((_t714) ? (1.0 * 4294967296.0) : (1.0));
-                    const double _t718 = ((_t714) ? (_t685 - 32.0) : (_t685));
-                    const int _t719 = _t718 >= 16.0;
-                    const double _t721 = ((_t719) ? (_t716 * 65536.0) : (_t716));
-                    const double _t723 = ((_t719) ? (_t718 - 16.0) : (_t718));
-                    const int _t724 = _t723 >= 8.0;
-                    const double _t726 = ((_t724) ? (_t721 * 256.0) : (_t721));
-                    const double _t728 = ((_t724) ? (_t723 - 8.0) : (_t723));
-                    const int _t729 = _t728 >= 4.0;
-                    const double _t731 = ((_t729) ? (_t726 * 16.0) : (_t726));
-                    const double _t733 = ((_t729) ? (_t728 - 4.0) : (_t728));
-                    const int _t734 = _t733 >= 2.0;
-                    const double _t736 = ((_t734) ? (_t731 * 4.0) : (_t731));
-                    const double _t745 = 1.0 - 2.0 / ((1.0 + (_t689 + _t689 * _t689 * ((((((((((2.0915442297780116e-09 * _t689 + 2.5106274733573296e-08) * _t689 + 2.75572718102198e-07) * _t689 + 2.755725283351691e-06) * _t689 + 2.4801587327007187e-05) * _t689 + 0.00019841269876864356) * _t689 + 0.0013888888888883327) * _t689 + 0.008333333333325544) * _t689 + 0.04166666666666667) * _t689 + 0.1666666666666667) * _t689 + 0.5))) * ((((_t734) ? (_t733 - 2.0) : (_t733)) >= 1.0) ? (_t736 * 2.0) : (_t736)) + 1.0);
-                    _t753 = ((_t655) ? (-_t745) : (_t745));
+                const int _t582 = _t581 < 0.0;
+                const int _t678 = _t583 <= 19.408121055678468;
+                double _t679;
+                if (_t678) {
+                    const double _t608 = _t583 * 2.0;
+                    const double _t611 = _t608 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                    const double _t615 = _t608 - _t611 * 0.6931471805598903 - _t611 * 5.497923018708371e-14;
+                    const int _t640 = _t611 >= 32.0;
+                    const double _t642 = ((_t640) ? (1.0 * 4294967296.0) : (1.0));
+                    const double _t644 = ((_t640) ? (_t611 - 32.0) : (_t611));
+                    const int _t645 = _t644 >= 16.0;
+                    const double _t647 = ((_t645) ? (_t642 * 65536.0) : (_t642));
+                    const double _t649 = ((_t645) ? (_t644 - 16.0) : (_t644));
+                    const int _t650 = _t649 >= 8.0;
+                    const double _t652 = ((_t650) ? (_t647 * 256.0) : (_t647));
+                    const double _t654 = ((_t650) ? (_t649 - 8.0) : (_t649));
+                    const int _t655 = _t654 >= 4.0;
+                    const double _t657 = ((_t655) ? (_t652 * 16.0) : (_t652));
+                    const double _t659 = ((_t655) ? (_t654 - 4.0) : (_t654));
+                    const int _t660 = _t659 >= 2.0;
+                    const double _t662 = ((_t660) ? (_t657 * 4.0) : (_t657));
+                    const double _t671 = 1.0 - 2.0 / ((1.0 + (_t615 + _t615 * _t615 * ((((((((((2.0915442297780116e-09 * _t615 + 2.5106274733573296e-08) * _t615 + 2.75572718102198e-07) * _t615 + 2.755725283351691e-06) * _t615 + 2.4801587327007187e-05) * _t615 + 0.00019841269876864356) * _t615 + 0.0013888888888883327) * _t615 + 0.008333333333325544) * _t615 + 0.04166666666666667) * _t615 + 0.1666666666666667) * _t615 + 0.5))) * ((((_t660) ? (_t659 - 2.0) : (_t659)) >= 1.0) ? (_t662 * 2.0) : (_t662)) + 1.0);
+                    _t679 = ((_t582) ? (-_t671) : (_t671));
                 } else {
-                    _t753 = ((_t657 > 19.408121055678468) ? (((_t655) ? (-1.0) : (1.0))) : (_t657));
+                    _t679 = ((_t583 > 19.408121055678468) ? (((_t582) ? (-1.0) : (1.0))) : (_t583));
                 }
-                tmp12 = _t753;
+                tmp12 = _t679;
             }
             const double z_2 = z_1 - (h * p->k2 * tmp12 - tmp6 + tmp8 * z_1) / (tmp11 * (1.0 - tmp12 * tmp12) + tmp8); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double _t766 = tmp7 * z_2;
-            const int _t767 = _t766 < 0.0;
-            const double _t769 = ((_t767) ? (-_t766) : (_t766));
-            const int _t863 = _t769 < 0.5625;
+            const double _t692 = tmp7 * z_2;
+            const double _t694 = fabs(_t692);
+            const int _t788 = _t694 < 0.5625;
             double tmp13;
-            if (_t863) {
-                const double _t770 = _t766 * _t766;
-                tmp13 = _t766 + _t766 * (_t770 * ((((((((((-1.9898241831251593e-05 * _t770 + 8.40708242716277e-05) * _t770 - 0.00023398090241685368) * _t770 + 0.0005887095757993974) * _t770 - 0.0014556145654385027) * _t770 + 0.0035921042943834326) * _t770 - 0.008863233922841213) * _t770 + 0.0218694884724641) * _t770 - 0.05396825396695582) * _t770 + 0.13333333333332298) * _t770 - 0.3333333333333333));
+            if (_t788) {
+                const double _t695 = _t692 * _t692;
+                tmp13 = _t692 + _t692 * (_t695 * ((((((((((-1.9898241831251593e-05 * _t695 + 8.40708242716277e-05) * _t695 - 0.00023398090241685368) * _t695 + 0.0005887095757993974) * _t695 - 0.0014556145654385027) * _t695 + 0.0035921042943834326) * _t695 - 0.008863233922841213) * _t695 + 0.0218694884724641) * _t695 - 0.05396825396695582) * _t695 + 0.13333333333332298) * _t695 - 0.3333333333333333));
             } else {
-                const int _t864 = _t769 <= 19.408121055678468;
-                double _t865;
-                if (_t864) {
-                    const double _t794 = _t769 * 2.0;
-                    const double _t797 = _t794 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t801 = _t794 - _t797 * 0.6931471805598903 - _t797 * 5.497923018708371e-14;
-                    const int _t826 = _t797 >= 32.0;
-                    const double _t828 = ((_t826) ? (1.0 * 4294967296.0) : (1.0));
-                    const double _t830 = ((_t826) ? (_t797 - 32.0) : (_t797));
-                    const int _t831 = _t830 >= 16.0;
-                    const double _t833 = ((_t831) ? (_t828 * 65536.0) : (_t828));
-                    const double _t835 = ((_t831) ? (_t830 - 16.0) : (_t830));
-                    const int _t836 = _t835 >= 8.0;
-                    const double _t838 = ((_t836) ? (_t833 * 256.0) : (_t833));
-                    const double _t840 = ((_t836) ? (_t835 - 8.0) : (_t835));
-                    const int _t841 = _t840 >= 4.0;
-                    const double _t843 = ((_t841) ? (_t838 * 16.0) : (_t838));
-                    const double _t845 = ((_t841) ? (_t840 - 4.0) : (_t840));
-                    const int _t846 = _t845 >= 2.0;
-                    const double _t848 = ((_t846) ? (_t843 * 4.0) : (_t843));
-                    const double _t857 = 1.0 - 2.0 / ((1.0 + (_t801 + _t801 * _t801 * ((((((((((2.0915442297780116e-09 * _t801 + 2.5106274733573296e-08) * _t801 + 2.75572718102198e-07) * _t801 + 2.755725283351691e-06) * _t801 + 2.4801587327007187e-05) * _t801 + 0.00019841269876864356) * _t801 + 0.0013888888888883327) * _t801 + 0.008333333333325544) * _t801 + 0.04166666666666667) * _t801 + 0.1666666666666667) * _t801 + 0.5))) * ((((_t846) ? (_t845 - 2.0) : (_t845)) >= 1.0) ? (_t848 * 2.0) : (_t848)) + 1.0);
-                    _t865 = ((_t767) ? (-_t857) : (_t857));
+                const int _t693 = _t692 < 0.0;
+                const int _t789 = _t694 <= 19.408121055678468;
+                double _t790;
+                if (_t789) {
+                    const double _t719 = _t694 * 2.0;
+                    const double _t722 = _t719 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                    const double _t726 = _t719 - _t722 * 0.6931471805598903 - _t722 * 5.497923018708371e-14;
+                    const int _t751 = _t722 >= 32.0;
+                    const double _t753 = ((_t751) ? (1.0 * 4294967296.0) : (1.0));
+                    const double _t755 = ((_t751) ? (_t722 - 32.0) : (_t722));
+                    const int _t756 = _t755 >= 16.0;
+                    const double _t758 = ((_t756) ? (_t753 * 65536.0) : (_t753));
+                    const double _t760 = ((_t756) ? (_t755 - 16.0) : (_t755));
+                    const int _t761 = _t760 >= 8.0;
+                    const double _t763 = ((_t761) ? (_t758 * 256.0) : (_t758));
+                    const double _t765 = ((_t761) ? (_t760 - 8.0) : (_t760));
+                    const int _t766 = _t765 >= 4.0;
+                    const double _t768 = ((_t766) ? (_t763 * 16.0) : (_t763));
+                    const double _t770 = ((_t766) ? (_t765 - 4.0) : (_t765));
+                    const int _t771 = _t770 >= 2.0;
+                    const double _t773 = ((_t771) ? (_t768 * 4.0) : (_t768));
+                    const double _t782 = 1.0 - 2.0 / ((1.0 + (_t726 + _t726 * _t726 * ((((((((((2.0915442297780116e-09 * _t726 + 2.5106274733573296e-08) * _t726 + 2.75572718102198e-07) * _t726 + 2.755725283351691e-06) * _t726 + 2.4801587327007187e-05) * _t726 + 0.00019841269876864356) * _t726 + 0.0013888888888883327) * _t726 + 0.008333333333325544) * _t726 + 0.04166666666666667) * _t726 + 0.1666666666666667) * _t726 + 0.5))) * ((((_t771) ? (_t770 - 2.0) : (_t770)) >= 1.0) ? (_t773 * 2.0) : (_t773)) + 1.0);
+                    _t790 = ((_t693) ? (-_t782) : (_t782));
                 } else {
-                    _t865 = ((_t769 > 19.408121055678468) ? (((_t767) ? (-1.0) : (1.0))) : (_t769));
+                    _t790 = ((_t694 > 19.408121055678468) ? (((_t693) ? (-1.0) : (1.0))) : (_t694));
                 }
-                tmp13 = _t865;
+                tmp13 = _t790;
             }
             const double z_3 = z_2 - (h * p->k2 * tmp13 - tmp6 + tmp8 * z_2) / (tmp11 * (1.0 - tmp13 * tmp13) + tmp8); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double _t878 = tmp7 * z_3;
-            const int _t879 = _t878 < 0.0;
-            const double _t881 = ((_t879) ? (-_t878) : (_t878));
-            const int _t975 = _t881 < 0.5625;
+            const double _t803 = tmp7 * z_3;
+            const double _t805 = fabs(_t803);
+            const int _t899 = _t805 < 0.5625;
             double tmp14;
-            if (_t975) {
-                const double _t882 = _t878 * _t878;
-                tmp14 = _t878 + _t878 * (_t882 * ((((((((((-1.9898241831251593e-05 * _t882 + 8.40708242716277e-05) * _t882 - 0.00023398090241685368) * _t882 + 0.0005887095757993974) * _t882 - 0.0014556145654385027) * _t882 + 0.0035921042943834326) * _t882 - 0.008863233922841213) * _t882 + 0.0218694884724641) * _t882 - 0.05396825396695582) * _t882 + 0.13333333333332298) * _t882 - 0.3333333333333333));
+            if (_t899) {
+                const double _t806 = _t803 * _t803;
+                tmp14 = _t803 + _t803 * (_t806 * ((((((((((-1.9898241831251593e-05 * _t806 + 8.40708242716277e-05) * _t806 - 0.00023398090241685368) * _t806 + 0.0005887095757993974) * _t806 - 0.0014556145654385027) * _t806 + 0.0035921042943834326) * _t806 - 0.008863233922841213) * _t806 + 0.0218694884724641) * _t806 - 0.05396825396695582) * _t806 + 0.13333333333332298) * _t806 - 0.3333333333333333));
             } else {
-                const int _t976 = _t881 <= 19.408121055678468;
-                double _t977;
-                if (_t976) {
-                    const double _t906 = _t881 * 2.0;
-                    const double _t909 = _t906 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t913 = _t906 - _t909 * 0.6931471805598903 - _t909 * 5.497923018708371e-14;
-                    const int _t938 = _t909 >= 32.0;
-                    const double _t940 = ((_t938) ? (1.0 * 4294967296.0) : (1.0));
-                    const double _t942 = ((_t938) ? (_t909 - 32.0) : (_t909));
-                    const int _t943 = _t942 >= 16.0;
-                    const double _t945 = ((_t943) ? (_t940 * 65536.0) : (_t940));
-                    const double _t947 = ((_t943) ? (_t942 - 16.0) : (_t942));
-                    const int _t948 = _t947 >= 8.0;
-                    const double _t950 = ((_t948) ? (_t945 * 256.0) : (_t945));
-                    const double _t952 = ((_t948) ? (_t947 - 8.0) : (_t947));
-                    const int _t953 = _t952 >= 4.0;
-                    const double _t955 = ((_t953) ? (_t950 * 16.0) : (_t950));
-                    const double _t957 = ((_t953) ? (_t952 - 4.0) : (_t952));
-                    const int _t958 = _t957 >= 2.0;
-                    const double _t960 = ((_t958) ? (_t955 * 4.0) : (_t955));
-                    const double _t969 = 1.0 - 2.0 / ((1.0 + (_t913 + _t913 * _t913 * ((((((((((2.0915442297780116e-09 * _t913 + 2.5106274733573296e-08) * _t913 + 2.75572718102198e-07) * _t913 + 2.755725283351691e-06) * _t913 + 2.4801587327007187e-05) * _t913 + 0.00019841269876864356) * _t913 + 0.0013888888888883327) * _t913 + 0.008333333333325544) * _t913 + 0.04166666666666667) * _t913 + 0.1666666666666667) * _t913 + 0.5))) * ((((_t958) ? (_t957 - 2.0) : (_t957)) >= 1.0) ? (_t960 * 2.0) : (_t960)) + 1.0);
-                    _t977 = ((_t879) ? (-_t969) : (_t969));
+                const int _t804 = _t803 < 0.0;
+                const int _t900 = _t805 <= 19.408121055678468;
+                double _t901;
+                if (_t900) {
+                    const double _t830 = _t805 * 2.0;
+                    const double _t833 = _t830 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+                    const double _t837 = _t830 - _t833 * 0.6931471805598903 - _t833 * 5.497923018708371e-14;
+                    const int _t862 = _t833 >= 32.0;
+                    const double _t864 = ((_t862) ? (1.0 * 4294967296.0) : (1.0));
+                    const double _t866 = ((_t862) ? (_t833 - 32.0) : (_t833));
+                    const int _t867 = _t866 >= 16.0;
+                    const double _t869 = ((_t867) ? (_t864 * 65536.0) : (_t864));
+                    const double _t871 = ((_t867) ? (_t866 - 16.0) : (_t866));
+                    const int _t872 = _t871 >= 8.0;
+                    const double _t874 = ((_t872) ? (_t869 * 256.0) : (_t869));
+                    const double _t876 = ((_t872) ? (_t871 - 8.0) : (_t871));
+                    const int _t877 = _t876 >= 4.0;
+                    const double _t879 = ((_t877) ? (_t874 * 16.0) : (_t874));
+                    const double _t881 = ((_t877) ? (_t876 - 4.0) : (_t876));
+                    const int _t882 = _t881 >= 2.0;
+                    const double _t884 = ((_t882) ? (_t879 * 4.0) : (_t879));
+                    const double _t893 = 1.0 - 2.0 / ((1.0 + (_t837 + _t837 * _t837 * ((((((((((2.0915442297780116e-09 * _t837 + 2.5106274733573296e-08) * _t837 + 2.75572718102198e-07) * _t837 + 2.755725283351691e-06) * _t837 + 2.4801587327007187e-05) * _t837 + 0.00019841269876864356) * _t837 + 0.0013888888888883327) * _t837 + 0.008333333333325544) * _t837 + 0.04166666666666667) * _t837 + 0.1666666666666667) * _t837 + 0.5))) * ((((_t882) ? (_t881 - 2.0) : (_t881)) >= 1.0) ? (_t884 * 2.0) : (_t884)) + 1.0);
+                    _t901 = ((_t804) ? (-_t893) : (_t893));
                 } else {
-                    _t977 = ((_t881 > 19.408121055678468) ? (((_t879) ? (-1.0) : (1.0))) : (_t881));
+                    _t901 = ((_t805 > 19.408121055678468) ? (((_t804) ? (-1.0) : (1.0))) : (_t805));
                 }
-                tmp14 = _t977;
+                tmp14 = _t901;
             }
             const double z_4 = z_3 - (h * p->k2 * tmp14 - tmp6 + tmp8 * z_3) / (tmp11 * (1.0 - tmp14 * tmp14) + tmp8); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
             const double s_target = z_4 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */

@@ -9,6 +9,7 @@
 
 #include <math.h>
 #include <stdint.h>
+#include <string.h>
 
 #if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
 #error "pteso_ptsmc_sim_a_f32.c needs IEEE arithmetic: its isfinite() checks reject bad input; do not build it with -ffast-math or -ffinite-math-only"
@@ -62,17 +63,17 @@ int pteso_ptsmc_sim_a_f32_check_params(const pteso_ptsmc_sim_a_f32_params *p)
 {
     int status = PTESO_PTSMC_SIM_A_F32_BAD_PARAMS;
     if (p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f)
-        && (p->T1 >= 1e-30f && p->T1 <= 1e+30f)
+        && (p->T1 >= 0.0001f && p->T1 <= 429496.72f)
         && (p->xh1_0 >= -1e+30f && p->xh1_0 <= 1e+30f && (p->xh1_0 == 0.0f || fabsf(p->xh1_0) >= 1e-30f))
         && (p->xh2_0 >= -1e+30f && p->xh2_0 <= 1e+30f && (p->xh2_0 == 0.0f || fabsf(p->xh2_0) >= 1e-30f))
         && (p->dhat_0 >= -1e+30f && p->dhat_0 <= 1e+30f && (p->dhat_0 == 0.0f || fabsf(p->dhat_0) >= 1e-30f))
         && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f)
         && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f)
         && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f)
-        && (p->T2 >= 1e-30f && p->T2 <= 1e+30f) && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f)
+        && (p->T2 >= 0.0001f && p->T2 <= 429496.72f)
+        && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f)
         && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f)
-        && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->T1 < p->T2
-        && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f)) { /* every parameter within its range */
+        && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->T1 < p->T2) { /* every parameter within its range */
         status = PTESO_PTSMC_SIM_A_F32_OK;
     }
     return status;
@@ -91,17 +92,17 @@ int pteso_ptsmc_sim_a_f32_init(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
 {
     int status = PTESO_PTSMC_SIM_A_F32_OK;
     if (p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f)
-        && (p->T1 >= 1e-30f && p->T1 <= 1e+30f)
+        && (p->T1 >= 0.0001f && p->T1 <= 429496.72f)
         && (p->xh1_0 >= -1e+30f && p->xh1_0 <= 1e+30f && (p->xh1_0 == 0.0f || fabsf(p->xh1_0) >= 1e-30f))
         && (p->xh2_0 >= -1e+30f && p->xh2_0 <= 1e+30f && (p->xh2_0 == 0.0f || fabsf(p->xh2_0) >= 1e-30f))
         && (p->dhat_0 >= -1e+30f && p->dhat_0 <= 1e+30f && (p->dhat_0 == 0.0f || fabsf(p->dhat_0) >= 1e-30f))
         && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f)
         && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f)
         && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f)
-        && (p->T2 >= 1e-30f && p->T2 <= 1e+30f) && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f)
+        && (p->T2 >= 0.0001f && p->T2 <= 429496.72f)
+        && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f)
         && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f)
-        && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->T1 < p->T2
-        && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f)) { /* parameters out of range: start from the design's own values */
+        && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->T1 < p->T2) { /* parameters out of range: start from the design's own values */
         st->xh1 = p->xh1_0;
         st->xh2 = p->xh2_0;
         st->xh3 = p->dhat_0;
@@ -111,6 +112,20 @@ int pteso_ptsmc_sim_a_f32_init(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
         st->gain_L2 = 0.0f;
         st->gain_L3 = 0.0f;
         st->s_pred = 0.0f;
+        st->seen_rho0 = NAN;
+        st->seen_mu1 = NAN;
+        st->seen_T1 = NAN;
+        st->seen_c1 = NAN;
+        st->seen_c2 = NAN;
+        st->seen_k0 = NAN;
+        st->seen_k1 = NAN;
+        st->seen_k2 = NAN;
+        st->seen_mu2 = NAN;
+        st->seen_T2 = NAN;
+        st->seen_y_abs_max = NAN;
+        st->seen_v_abs_max = NAN;
+        st->seen_a_abs_max = NAN;
+        st->seen_ok = 0u;
     } else {
         st->xh1 = 0.0f;
         st->xh2 = 0.0f;
@@ -121,10 +136,63 @@ int pteso_ptsmc_sim_a_f32_init(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
         st->gain_L2 = 0.0f;
         st->gain_L3 = 0.0f;
         st->s_pred = 0.0f;
+        st->seen_rho0 = NAN;
+        st->seen_mu1 = NAN;
+        st->seen_T1 = NAN;
+        st->seen_c1 = NAN;
+        st->seen_c2 = NAN;
+        st->seen_k0 = NAN;
+        st->seen_k1 = NAN;
+        st->seen_k2 = NAN;
+        st->seen_mu2 = NAN;
+        st->seen_T2 = NAN;
+        st->seen_y_abs_max = NAN;
+        st->seen_v_abs_max = NAN;
+        st->seen_a_abs_max = NAN;
+        st->seen_ok = 0u;
         status = PTESO_PTSMC_SIM_A_F32_BAD_PARAMS;
     }
     st->tick = 0u;
     return status;
+}
+
+/* a and b have the same bits (the key of the parameter check cache): +0 and -0 differ, a NaN is itself. */
+static int same_bits(const float a, const float b)
+{
+    return memcmp(&a, &b, sizeof a) == 0;
+}
+
+#if defined(__GNUC__)
+#define PTESO_PTSMC_SIM_A_F32_NOINLINE __attribute__((noinline))
+#else
+#define PTESO_PTSMC_SIM_A_F32_NOINLINE
+#endif
+
+/* The step's parameter check, run only when p differs bit for bit from the values it last saw
+ * (st->seen_*): stores them and the verdict (st->seen_ok), returns the verdict.  Out of line on
+ * purpose: inlined into the step, gcc loads every member of p on every sample. */
+PTESO_PTSMC_SIM_A_F32_NOINLINE static int recheck_params(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsmc_sim_a_f32_params *p)
+{
+    const int params_ok = p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f) && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f) && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f) && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f) && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f) && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f) && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->T1 < p->T2; /* every parameter the step reads within its range (pt_codegen.lowering.paramcheck) */
+    st->seen_rho0 = p->rho0;
+    st->seen_mu1 = p->mu1;
+    st->seen_T1 = p->T1;
+    st->seen_c1 = p->c1;
+    st->seen_c2 = p->c2;
+    st->seen_k0 = p->k0;
+    st->seen_k1 = p->k1;
+    st->seen_k2 = p->k2;
+    st->seen_mu2 = p->mu2;
+    st->seen_T2 = p->T2;
+    st->seen_y_abs_max = p->y_abs_max;
+    st->seen_v_abs_max = p->v_abs_max;
+    st->seen_a_abs_max = p->a_abs_max;
+    if (params_ok) {
+        st->seen_ok = 1u;
+    } else {
+        st->seen_ok = 0u;
+    }
+    return params_ok;
 }
 
 int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsmc_sim_a_f32_params *p, const pteso_ptsmc_sim_a_f32_input *in, pteso_ptsmc_sim_a_f32_output *out)
@@ -143,14 +211,22 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
     const uint32_t tick = st->tick;
     const float s_pred = st->s_pred;
     const float t = ((float)tick) / rate; /* time t_k = k/rate, correctly rounded: t_k = T exactly when T is on the sample grid */
-    const int params_ok = p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f) && (p->T1 >= 1e-30f && p->T1 <= 1e+30f) && (p->xh1_0 >= -1e+30f && p->xh1_0 <= 1e+30f && (p->xh1_0 == 0.0f || fabsf(p->xh1_0) >= 1e-30f)) && (p->xh2_0 >= -1e+30f && p->xh2_0 <= 1e+30f && (p->xh2_0 == 0.0f || fabsf(p->xh2_0) >= 1e-30f)) && (p->dhat_0 >= -1e+30f && p->dhat_0 <= 1e+30f && (p->dhat_0 == 0.0f || fabsf(p->dhat_0) >= 1e-30f)) && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f) && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f) && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f) && (p->T2 >= 1e-30f && p->T2 <= 1e+30f) && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f) && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f) && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->T1 < p->T2 && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f); /* every parameter within its range (pt_codegen.lowering.paramcheck) */
+    int params_ok;
+    if (same_bits(p->rho0, st->seen_rho0) && same_bits(p->mu1, st->seen_mu1)
+        && same_bits(p->T1, st->seen_T1) && same_bits(p->c1, st->seen_c1)
+        && same_bits(p->c2, st->seen_c2) && same_bits(p->k0, st->seen_k0)
+        && same_bits(p->k1, st->seen_k1) && same_bits(p->k2, st->seen_k2)
+        && same_bits(p->mu2, st->seen_mu2) && same_bits(p->T2, st->seen_T2)
+        && same_bits(p->y_abs_max, st->seen_y_abs_max) && same_bits(p->v_abs_max, st->seen_v_abs_max)
+        && same_bits(p->a_abs_max, st->seen_a_abs_max)) { /* p as the last check saw it, bit for bit: that check's verdict stands */
+        params_ok = st->seen_ok != 0u;
+    } else {
+        params_ok = recheck_params(st, p);
+    }
     int status = PTESO_PTSMC_SIM_A_F32_OK;
     if (params_ok) { /* parameters out of range: nothing is computed from them */
-        if (isfinite(y) && fabsf(y) <= p->y_abs_max
-            && isfinite(v) && fabsf(v) <= p->v_abs_max
-            && isfinite(xd) && fabsf(xd) <= p->y_abs_max
-            && isfinite(xd_dot) && fabsf(xd_dot) <= p->v_abs_max
-            && isfinite(xd_ddot) && fabsf(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+        if (fabsf(y) <= p->y_abs_max && fabsf(v) <= p->v_abs_max && fabsf(xd) <= p->y_abs_max
+            && fabsf(xd_dot) <= p->v_abs_max && fabsf(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
             const float Gamma1 = ((p->T1 > t) ? (1.0f / (p->T1 + p->mu1 - t)) : (1.0f / p->mu1)); /* Gamma_1(t), Definition 2, eq. (4) with T1, mu1 */
             const float rho = Gamma1 * p->rho0; /* rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2) */
             float L1, L2, L3;
@@ -159,152 +235,152 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
                 L2 = st->gain_L2;
                 L3 = st->gain_L3;
             } else {
-                const float _t123 = rho * root_r1;
-                const float _t126 = _t123 * 1.442695f + 12582912.0f - 12582912.0f;
-                const float _t130 = _t123 - _t126 * 0.69311523f - _t126 * 3.1946183e-05f;
-                const float _t141 = _t130 + _t130 * _t130 * ((((0.0013926927f * _t130 + 0.008363774f) * _t130 + 0.04166655f) * _t130 + 0.16666573f) * _t130 + 0.5f);
-                const int _t210 = _t126 == 0.0f;
-                float _t211;
-                if (_t210) {
-                    _t211 = _t141;
+                const float _t52 = rho * root_r1;
+                const float _t55 = _t52 * 1.442695f + 12582912.0f - 12582912.0f;
+                const float _t59 = _t52 - _t55 * 0.69311523f - _t55 * 3.1946183e-05f;
+                const float _t70 = _t59 + _t59 * _t59 * ((((0.0013926927f * _t59 + 0.008363774f) * _t59 + 0.04166655f) * _t59 + 0.16666573f) * _t59 + 0.5f);
+                const int _t138 = _t55 == 0.0f;
+                float _t139;
+                if (_t138) {
+                    _t139 = _t70;
                 } else {
-                    const int _t201 = _t126 == 1.0f;
-                    float _t209;
-                    if (_t201) {
-                        _t209 = _t141 * 2.0f + 1.0f;
+                    const int _t129 = _t55 == 1.0f;
+                    float _t137;
+                    if (_t129) {
+                        _t137 = _t70 * 2.0f + 1.0f;
                     } else {
-                        const int _t204 = _t126 == -1.0f;
-                        float _t208;
-                        if (_t204) {
-                            _t208 = _t141 * 0.5f - 0.5f;
+                        const int _t132 = _t55 == -1.0f;
+                        float _t136;
+                        if (_t132) {
+                            _t136 = _t70 * 0.5f - 0.5f;
                         } else {
-                            const int _t198 = _t123 > 88.72283f;
-                            float _t200;
-                            if (_t198) {
-                                _t200 = 1.7014118e+38f * 1.7014118e+38f;
+                            const int _t126 = _t52 > 88.72283f;
+                            float _t128;
+                            if (_t126) {
+                                _t128 = 1.7014118e+38f * 1.7014118e+38f;
                             } else {
-                                const int _t196 = _t123 < -103.972084f;
-                                float _t197;
-                                if (_t196) {
-                                    _t197 = 0.0f;
+                                const int _t124 = _t52 < -103.972084f;
+                                float _t125;
+                                if (_t124) {
+                                    _t125 = 0.0f;
                                 } else {
-                                    const int _t143 = _t126 > 127.0f;
-                                    const int _t144 = _t126 < -64.0f;
-                                    const float _t150 = ((_t143) ? (_t126 - 1.0f) : (((_t144) ? (_t126 + 64.0f) : (_t126))));
-                                    const int _t151 = _t150 < 0.0f;
-                                    const float _t153 = ((_t151) ? (-_t150) : (_t150));
-                                    const int _t154 = _t153 >= 64.0f;
-                                    const float _t157 = ((_t154) ? (1.0f * ((_t151) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-                                    const float _t159 = ((_t154) ? (_t153 - 64.0f) : (_t153));
-                                    const int _t160 = _t159 >= 32.0f;
-                                    const float _t163 = ((_t160) ? (_t157 * ((_t151) ? (2.3283064e-10f) : (4294967300.0f))) : (_t157));
-                                    const float _t165 = ((_t160) ? (_t159 - 32.0f) : (_t159));
-                                    const int _t166 = _t165 >= 16.0f;
-                                    const float _t169 = ((_t166) ? (_t163 * ((_t151) ? (1.5258789e-05f) : (65536.0f))) : (_t163));
-                                    const float _t171 = ((_t166) ? (_t165 - 16.0f) : (_t165));
-                                    const int _t172 = _t171 >= 8.0f;
-                                    const float _t175 = ((_t172) ? (_t169 * ((_t151) ? (0.00390625f) : (256.0f))) : (_t169));
-                                    const float _t177 = ((_t172) ? (_t171 - 8.0f) : (_t171));
-                                    const int _t178 = _t177 >= 4.0f;
-                                    const float _t181 = ((_t178) ? (_t175 * ((_t151) ? (0.0625f) : (16.0f))) : (_t175));
-                                    const float _t183 = ((_t178) ? (_t177 - 4.0f) : (_t177));
-                                    const int _t184 = _t183 >= 2.0f;
-                                    const float _t187 = ((_t184) ? (_t181 * ((_t151) ? (0.25f) : (4.0f))) : (_t181));
-                                    _t197 = (1.0f + _t141) * ((_t143) ? (2.0f) : (((_t144) ? (5.421011e-20f) : (1.0f)))) * ((((_t184) ? (_t183 - 2.0f) : (_t183)) >= 1.0f) ? (_t187 * ((_t151) ? (0.5f) : (2.0f))) : (_t187));
+                                    const int _t72 = _t55 > 127.0f;
+                                    const int _t73 = _t55 < -64.0f;
+                                    const float _t79 = ((_t72) ? (_t55 - 1.0f) : (((_t73) ? (_t55 + 64.0f) : (_t55))));
+                                    const int _t80 = _t79 < 0.0f;
+                                    const float _t81 = fabsf(_t79);
+                                    const int _t82 = _t81 >= 64.0f;
+                                    const float _t85 = ((_t82) ? (1.0f * ((_t80) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+                                    const float _t87 = ((_t82) ? (_t81 - 64.0f) : (_t81));
+                                    const int _t88 = _t87 >= 32.0f;
+                                    const float _t91 = ((_t88) ? (_t85 * ((_t80) ? (2.3283064e-10f) : (4294967300.0f))) : (_t85));
+                                    const float _t93 = ((_t88) ? (_t87 - 32.0f) : (_t87));
+                                    const int _t94 = _t93 >= 16.0f;
+                                    const float _t97 = ((_t94) ? (_t91 * ((_t80) ? (1.5258789e-05f) : (65536.0f))) : (_t91));
+                                    const float _t99 = ((_t94) ? (_t93 - 16.0f) : (_t93));
+                                    const int _t100 = _t99 >= 8.0f;
+                                    const float _t103 = ((_t100) ? (_t97 * ((_t80) ? (0.00390625f) : (256.0f))) : (_t97));
+                                    const float _t105 = ((_t100) ? (_t99 - 8.0f) : (_t99));
+                                    const int _t106 = _t105 >= 4.0f;
+                                    const float _t109 = ((_t106) ? (_t103 * ((_t80) ? (0.0625f) : (16.0f))) : (_t103));
+                                    const float _t111 = ((_t106) ? (_t105 - 4.0f) : (_t105));
+                                    const int _t112 = _t111 >= 2.0f;
+                                    const float _t115 = ((_t112) ? (_t109 * ((_t80) ? (0.25f) : (4.0f))) : (_t109));
+                                    _t125 = (1.0f + _t70) * ((_t72) ? (2.0f) : (((_t73) ? (5.421011e-20f) : (1.0f)))) * ((((_t112) ? (_t111 - 2.0f) : (_t111)) >= 1.0f) ? (_t115 * ((_t80) ? (0.5f) : (2.0f))) : (_t115));
                                 }
-                                _t200 = _t197;
+                                _t128 = _t125;
                             }
-                            _t208 = _t200 - 1.0f;
+                            _t136 = _t128 - 1.0f;
                         }
-                        _t209 = _t208;
+                        _t137 = _t136;
                     }
-                    _t211 = _t209;
+                    _t139 = _t137;
                 }
-                const float zq1 = -_t211; /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
-                const float _t213 = rho * root_a1;
-                const float _t216 = _t213 * 1.442695f + 12582912.0f - 12582912.0f;
-                const float _t220 = _t213 - _t216 * 0.69311523f - _t216 * 3.1946183e-05f;
-                const float _t231 = _t220 + _t220 * _t220 * ((((0.0013926927f * _t220 + 0.008363774f) * _t220 + 0.04166655f) * _t220 + 0.16666573f) * _t220 + 0.5f);
-                const int _t300 = _t216 == 0.0f;
+                const float zq1 = -_t139; /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
+                const float _t141 = rho * root_a1;
+                const float _t144 = _t141 * 1.442695f + 12582912.0f - 12582912.0f;
+                const float _t148 = _t141 - _t144 * 0.69311523f - _t144 * 3.1946183e-05f;
+                const float _t159 = _t148 + _t148 * _t148 * ((((0.0013926927f * _t148 + 0.008363774f) * _t148 + 0.04166655f) * _t148 + 0.16666573f) * _t148 + 0.5f);
+                const int _t227 = _t144 == 0.0f;
                 float zem1; /* m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta) */
-                if (_t300) {
-                    zem1 = _t231;
+                if (_t227) {
+                    zem1 = _t159;
                 } else {
-                    const int _t291 = _t216 == 1.0f;
-                    float _t299;
-                    if (_t291) {
-                        _t299 = _t231 * 2.0f + 1.0f;
+                    const int _t218 = _t144 == 1.0f;
+                    float _t226;
+                    if (_t218) {
+                        _t226 = _t159 * 2.0f + 1.0f;
                     } else {
-                        const int _t294 = _t216 == -1.0f;
-                        float _t298;
-                        if (_t294) {
-                            _t298 = _t231 * 0.5f - 0.5f;
+                        const int _t221 = _t144 == -1.0f;
+                        float _t225;
+                        if (_t221) {
+                            _t225 = _t159 * 0.5f - 0.5f;
                         } else {
-                            const int _t288 = _t213 > 88.72283f;
-                            float _t290;
-                            if (_t288) {
-                                _t290 = 1.7014118e+38f * 1.7014118e+38f;
+                            const int _t215 = _t141 > 88.72283f;
+                            float _t217;
+                            if (_t215) {
+                                _t217 = 1.7014118e+38f * 1.7014118e+38f;
                             } else {
-                                const int _t286 = _t213 < -103.972084f;
-                                float _t287;
-                                if (_t286) {
-                                    _t287 = 0.0f;
+                                const int _t213 = _t141 < -103.972084f;
+                                float _t214;
+                                if (_t213) {
+                                    _t214 = 0.0f;
                                 } else {
-                                    const int _t233 = _t216 > 127.0f;
-                                    const int _t234 = _t216 < -64.0f;
-                                    const float _t240 = ((_t233) ? (_t216 - 1.0f) : (((_t234) ? (_t216 + 64.0f) : (_t216))));
-                                    const int _t241 = _t240 < 0.0f;
-                                    const float _t243 = ((_t241) ? (-_t240) : (_t240));
-                                    const int _t244 = _t243 >= 64.0f;
-                                    const float _t247 = ((_t244) ? (1.0f * ((_t241) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-                                    const float _t249 = ((_t244) ? (_t243 - 64.0f) : (_t243));
-                                    const int _t250 = _t249 >= 32.0f;
-                                    const float _t253 = ((_t250) ? (_t247 * ((_t241) ? (2.3283064e-10f) : (4294967300.0f))) : (_t247));
-                                    const float _t255 = ((_t250) ? (_t249 - 32.0f) : (_t249));
-                                    const int _t256 = _t255 >= 16.0f;
-                                    const float _t259 = ((_t256) ? (_t253 * ((_t241) ? (1.5258789e-05f) : (65536.0f))) : (_t253));
-                                    const float _t261 = ((_t256) ? (_t255 - 16.0f) : (_t255));
-                                    const int _t262 = _t261 >= 8.0f;
-                                    const float _t265 = ((_t262) ? (_t259 * ((_t241) ? (0.00390625f) : (256.0f))) : (_t259));
-                                    const float _t267 = ((_t262) ? (_t261 - 8.0f) : (_t261));
-                                    const int _t268 = _t267 >= 4.0f;
-                                    const float _t271 = ((_t268) ? (_t265 * ((_t241) ? (0.0625f) : (16.0f))) : (_t265));
-                                    const float _t273 = ((_t268) ? (_t267 - 4.0f) : (_t267));
-                                    const int _t274 = _t273 >= 2.0f;
-                                    const float _t277 = ((_t274) ? (_t271 * ((_t241) ? (0.25f) : (4.0f))) : (_t271));
-                                    _t287 = (1.0f + _t231) * ((_t233) ? (2.0f) : (((_t234) ? (5.421011e-20f) : (1.0f)))) * ((((_t274) ? (_t273 - 2.0f) : (_t273)) >= 1.0f) ? (_t277 * ((_t241) ? (0.5f) : (2.0f))) : (_t277));
+                                    const int _t161 = _t144 > 127.0f;
+                                    const int _t162 = _t144 < -64.0f;
+                                    const float _t168 = ((_t161) ? (_t144 - 1.0f) : (((_t162) ? (_t144 + 64.0f) : (_t144))));
+                                    const int _t169 = _t168 < 0.0f;
+                                    const float _t170 = fabsf(_t168);
+                                    const int _t171 = _t170 >= 64.0f;
+                                    const float _t174 = ((_t171) ? (1.0f * ((_t169) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+                                    const float _t176 = ((_t171) ? (_t170 - 64.0f) : (_t170));
+                                    const int _t177 = _t176 >= 32.0f;
+                                    const float _t180 = ((_t177) ? (_t174 * ((_t169) ? (2.3283064e-10f) : (4294967300.0f))) : (_t174));
+                                    const float _t182 = ((_t177) ? (_t176 - 32.0f) : (_t176));
+                                    const int _t183 = _t182 >= 16.0f;
+                                    const float _t186 = ((_t183) ? (_t180 * ((_t169) ? (1.5258789e-05f) : (65536.0f))) : (_t180));
+                                    const float _t188 = ((_t183) ? (_t182 - 16.0f) : (_t182));
+                                    const int _t189 = _t188 >= 8.0f;
+                                    const float _t192 = ((_t189) ? (_t186 * ((_t169) ? (0.00390625f) : (256.0f))) : (_t186));
+                                    const float _t194 = ((_t189) ? (_t188 - 8.0f) : (_t188));
+                                    const int _t195 = _t194 >= 4.0f;
+                                    const float _t198 = ((_t195) ? (_t192 * ((_t169) ? (0.0625f) : (16.0f))) : (_t192));
+                                    const float _t200 = ((_t195) ? (_t194 - 4.0f) : (_t194));
+                                    const int _t201 = _t200 >= 2.0f;
+                                    const float _t204 = ((_t201) ? (_t198 * ((_t169) ? (0.25f) : (4.0f))) : (_t198));
+                                    _t214 = (1.0f + _t159) * ((_t161) ? (2.0f) : (((_t162) ? (5.421011e-20f) : (1.0f)))) * ((((_t201) ? (_t200 - 2.0f) : (_t200)) >= 1.0f) ? (_t204 * ((_t169) ? (0.5f) : (2.0f))) : (_t204));
                                 }
-                                _t290 = _t287;
+                                _t217 = _t214;
                             }
-                            _t298 = _t290 - 1.0f;
+                            _t225 = _t217 - 1.0f;
                         }
-                        _t299 = _t298;
+                        _t226 = _t225;
                     }
-                    zem1 = _t299;
+                    zem1 = _t226;
                 }
-                const float _t302 = rho * root_h1;
-                const int _t354 = ((_t302 < 0.0f) ? (-_t302) : (_t302)) <= 6432.411f;
+                const float _t229 = rho * root_h1;
+                const int _t279 = fabsf(_t229) <= 6432.411f;
                 float zsh1; /* sin(theta/2), theta = beta_i*Ts*rho */
-                if (_t354) {
-                    const float _t305 = _t302 * 0.63661975f + 12582912.0f - 12582912.0f;
-                    const float _t313 = _t302 - _t305 * 1.5708008f - _t305 * -4.4535846e-06f - _t305 * -8.706138e-10f - _t305 * 6.223372e-14f;
-                    const float _t314 = _t305 * 0.25f;
-                    const float _t316 = _t314 + 12582912.0f - 12582912.0f;
-                    const float _t321 = _t305 - ((_t316 > _t314) ? (_t316 - 1.0f) : (_t316)) * 4.0f;
-                    const float _t322 = _t313 * _t313;
-                    const float _t331 = 1.0f - _t322 * 0.5f + _t322 * _t322 * ((2.453775e-05f * _t322 - 0.0013888255f) * _t322 + 0.041666664f);
-                    const int _t343 = _t321 < 2.5f;
-                    float _t348;
-                    if (_t343) {
-                        const float _t340 = _t313 + _t313 * (_t322 * (((2.7237577e-06f * _t322 - 0.0001983999f) * _t322 + 0.008333332f) * _t322 - 0.16666667f));
-                        _t348 = ((_t321 < 1.5f) ? (((_t321 < 0.5f) ? (_t340) : (_t331))) : (-_t340));
+                if (_t279) {
+                    const float _t232 = _t229 * 0.63661975f + 12582912.0f - 12582912.0f;
+                    const float _t240 = _t229 - _t232 * 1.5708008f - _t232 * -4.4535846e-06f - _t232 * -8.706138e-10f - _t232 * 6.223372e-14f;
+                    const float _t241 = _t232 * 0.25f;
+                    const float _t243 = _t241 + 12582912.0f - 12582912.0f;
+                    const float _t248 = _t232 - ((_t243 > _t241) ? (_t243 - 1.0f) : (_t243)) * 4.0f;
+                    const float _t249 = _t240 * _t240;
+                    const float _t258 = 1.0f - _t249 * 0.5f + _t249 * _t249 * ((2.453775e-05f * _t249 - 0.0013888255f) * _t249 + 0.041666664f);
+                    const int _t270 = _t248 < 2.5f;
+                    float _t275;
+                    if (_t270) {
+                        const float _t267 = _t240 + _t240 * (_t249 * (((2.7237577e-06f * _t249 - 0.0001983999f) * _t249 + 0.008333332f) * _t249 - 0.16666667f));
+                        _t275 = ((_t248 < 1.5f) ? (((_t248 < 0.5f) ? (_t267) : (_t258))) : (-_t267));
                     } else {
-                        _t348 = -_t331;
+                        _t275 = -_t258;
                     }
-                    zsh1 = _t348;
+                    zsh1 = _t275;
                 } else {
-                    const float _t352 = 1.7014118e+38f * 1.7014118e+38f;
-                    zsh1 = _t352 - _t352;
+                    const float _t277 = 1.7014118e+38f * 1.7014118e+38f;
+                    zsh1 = _t277 - _t277;
                 }
                 const float zg1 = zsh1 * zsh1 * (4.0f * zem1 + 4.0f); /* 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta)) */
                 const float zb1 = zg1 - 2.0f * zem1; /* q coefficient of the pair: 2*(1 - m*cos(theta)) > 0 */
@@ -351,9 +427,9 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
             const float q2 = Phi[1][0] * y + Phi[1][1] * v - Ts * xd_ddot + tmp4 - xd_dot;
             const float h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
             const float tmp5 = h * p->k2;
-            const int _t445 = delta > tmp5;
+            const int _t370 = delta > tmp5;
             float delta_in; /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
-            if (_t445) {
+            if (_t370) {
                 delta_in = tmp5;
             } else {
                 delta_in = ((delta < -tmp5) ? (-tmp5) : (delta));
@@ -363,142 +439,144 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
             const float tmp7 = 1.0f / p->k0;
             const float tmp8 = h * p->k1 + 1.0f;
             const float tmp9 = fabsf(r_be);
-            const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * fmaxf((tmp9 - tmp5) / tmp8, tmp9 / (h * (p->k1 + p->k2 * tmp7) + 1.0f)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
-            const float _t469 = tmp7 * z_0;
-            const int _t470 = _t469 < 0.0f;
-            const float _t472 = ((_t470) ? (-_t469) : (_t469));
-            const int _t539 = _t472 < 0.5625f;
+            const float _t386 = (tmp9 - tmp5) / tmp8;
+            const float _t391 = tmp9 / (h * (p->k1 + p->k2 * tmp7) + 1.0f);
+            const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * ((_t386 < _t391 || _t391 != _t391) ? (_t391) : (_t386)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
+            const float _t397 = tmp7 * z_0;
+            const float _t399 = fabsf(_t397);
+            const int _t466 = _t399 < 0.5625f;
             float tmp10;
-            if (_t539) {
-                const float _t473 = _t469 * _t469;
-                tmp10 = _t469 + _t469 * (_t473 * (((((0.0024788957f * _t473 - 0.0084929885f) * _t473 + 0.021810347f) * _t473 - 0.053963907f) * _t473 + 0.13333322f) * _t473 - 0.33333334f));
+            if (_t466) {
+                const float _t400 = _t397 * _t397;
+                tmp10 = _t397 + _t397 * (_t400 * (((((0.0024788957f * _t400 - 0.0084929885f) * _t400 + 0.021810347f) * _t400 - 0.053963907f) * _t400 + 0.13333322f) * _t400 - 0.33333334f));
             } else {
-                const int _t540 = _t472 <= 9.357487f;
-                float _t541;
-                if (_t540) {
-                    const float _t487 = _t472 * 2.0f;
-                    const float _t490 = _t487 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t494 = _t487 - _t490 * 0.69311523f - _t490 * 3.1946183e-05f;
-                    const int _t507 = _t490 >= 16.0f;
-                    const float _t509 = ((_t507) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t511 = ((_t507) ? (_t490 - 16.0f) : (_t490));
-                    const int _t512 = _t511 >= 8.0f;
-                    const float _t514 = ((_t512) ? (_t509 * 256.0f) : (_t509));
-                    const float _t516 = ((_t512) ? (_t511 - 8.0f) : (_t511));
-                    const int _t517 = _t516 >= 4.0f;
-                    const float _t519 = ((_t517) ? (_t514 * 16.0f) : (_t514));
-                    const float _t521 = ((_t517) ? (_t516 - 4.0f) : (_t516));
-                    const int _t522 = _t521 >= 2.0f;
-                    const float _t524 = ((_t522) ? (_t519 * 4.0f) : (_t519));
-                    const float _t533 = 1.0f - 2.0f / ((1.0f + (_t494 + _t494 * _t494 * ((((0.0013926927f * _t494 + 0.008363774f) * _t494 + 0.04166655f) * _t494 + 0.16666573f) * _t494 + 0.5f))) * ((((_t522) ? (_t521 - 2.0f) : (_t521)) >= 1.0f) ? (_t524 * 2.0f) : (_t524)) + 1.0f);
-                    _t541 = ((_t470) ? (-_t533) : (_t533));
+                const int _t398 = _t397 < 0.0f;
+                const int _t467 = _t399 <= 9.357487f;
+                float _t468;
+                if (_t467) {
+                    const float _t414 = _t399 * 2.0f;
+                    const float _t417 = _t414 * 1.442695f + 12582912.0f - 12582912.0f;
+                    const float _t421 = _t414 - _t417 * 0.69311523f - _t417 * 3.1946183e-05f;
+                    const int _t434 = _t417 >= 16.0f;
+                    const float _t436 = ((_t434) ? (1.0f * 65536.0f) : (1.0f));
+                    const float _t438 = ((_t434) ? (_t417 - 16.0f) : (_t417));
+                    const int _t439 = _t438 >= 8.0f;
+                    const float _t441 = ((_t439) ? (_t436 * 256.0f) : (_t436));
+                    const float _t443 = ((_t439) ? (_t438 - 8.0f) : (_t438));
+                    const int _t444 = _t443 >= 4.0f;
+                    const float _t446 = ((_t444) ? (_t441 * 16.0f) : (_t441));
+                    const float _t448 = ((_t444) ? (_t443 - 4.0f) : (_t443));
+                    const int _t449 = _t448 >= 2.0f;
+                    const float _t451 = ((_t449) ? (_t446 * 4.0f) : (_t446));
+                    const float _t460 = 1.0f - 2.0f / ((1.0f + (_t421 + _t421 * _t421 * ((((0.0013926927f * _t421 + 0.008363774f) * _t421 + 0.04166655f) * _t421 + 0.16666573f) * _t421 + 0.5f))) * ((((_t449) ? (_t448 - 2.0f) : (_t448)) >= 1.0f) ? (_t451 * 2.0f) : (_t451)) + 1.0f);
+                    _t468 = ((_t398) ? (-_t460) : (_t460));
                 } else {
-                    _t541 = ((_t472 > 9.357487f) ? (((_t470) ? (-1.0f) : (1.0f))) : (_t472));
+                    _t468 = ((_t399 > 9.357487f) ? (((_t398) ? (-1.0f) : (1.0f))) : (_t399));
                 }
-                tmp10 = _t541;
+                tmp10 = _t468;
             }
             const float tmp11 = tmp5 * tmp7;
             const float z_1 = z_0 - (h * p->k2 * tmp10 - tmp6 + tmp8 * z_0) / (tmp11 * (1.0f - tmp10 * tmp10) + tmp8); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t555 = tmp7 * z_1;
-            const int _t556 = _t555 < 0.0f;
-            const float _t558 = ((_t556) ? (-_t555) : (_t555));
-            const int _t625 = _t558 < 0.5625f;
+            const float _t482 = tmp7 * z_1;
+            const float _t484 = fabsf(_t482);
+            const int _t551 = _t484 < 0.5625f;
             float tmp12;
-            if (_t625) {
-                const float _t559 = _t555 * _t555;
-                tmp12 = _t555 + _t555 * (_t559 * (((((0.0024788957f * _t559 - 0.0084929885f) * _t559 + 0.021810347f) * _t559 - 0.053963907f) * _t559 + 0.13333322f) * _t559 - 0.33333334f));
+            if (_t551) {
+                const float _t485 = _t482 * _t482;
+                tmp12 = _t482 + _t482 * (_t485 * (((((0.0024788957f * _t485 - 0.0084929885f) * _t485 + 0.021810347f) * _t485 - 0.053963907f) * _t485 + 0.13333322f) * _t485 - 0.33333334f));
             } else {
-                const int _t626 = _t558 <= 9.357487f;
-                float _t627;
-                if (_t626) {
-                    const float _t573 = _t558 * 2.0f;
-                    const float _t576 = _t573 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t580 = _t573 - _t576 * 0.69311523f - _t576 * 3.1946183e-05f;
-                    const int _t593 = _t576 >= 16.0f;
-                    const float _t595 = ((_t593) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t597 = ((_t593) ? (_t576 - 16.0f) : (_t576));
-                    const int _t598 = _t597 >= 8.0f;
-                    const float _t600 = ((_t598) ? (_t595 * 256.0f) : (_t595));
-                    const float _t602 = ((_t598) ? (_t597 - 8.0f) : (_t597));
-                    const int _t603 = _t602 >= 4.0f;
-                    const float _t605 = ((_t603) ? (_t600 * 16.0f) : (_t600));
-                    const float _t607 = ((_t603) ? (_t602 - 4.0f) : (_t602));
-                    const int _t608 = _t607 >= 2.0f;
-                    const float _t610 = ((_t608) ? (_t605 * 4.0f) : (_t605));
-                    const float _t619 = 1.0f - 2.0f / ((1.0f + (_t580 + _t580 * _t580 * ((((0.0013926927f * _t580 + 0.008363774f) * _t580 + 0.04166655f) * _t580 + 0.16666573f) * _t580 + 0.5f))) * ((((_t608) ? (_t607 - 2.0f) : (_t607)) >= 1.0f) ? (_t610 * 2.0f) : (_t610)) + 1.0f);
-                    _t627 = ((_t556) ? (-_t619) : (_t619));
+                const int _t483 = _t482 < 0.0f;
+                const int _t552 = _t484 <= 9.357487f;
+                float _t553;
+                if (_t552) {
+                    const float _t499 = _t484 * 2.0f;
+                    const float _t502 = _t499 * 1.442695f + 12582912.0f - 12582912.0f;
+                    const float _t506 = _t499 - _t502 * 0.69311523f - _t502 * 3.1946183e-05f;
+                    const int _t519 = _t502 >= 16.0f;
+                    const float _t521 = ((_t519) ? (1.0f * 65536.0f) : (1.0f));
+                    const float _t523 = ((_t519) ? (_t502 - 16.0f) : (_t502));
+                    const int _t524 = _t523 >= 8.0f;
+                    const float _t526 = ((_t524) ? (_t521 * 256.0f) : (_t521));
+                    const float _t528 = ((_t524) ? (_t523 - 8.0f) : (_t523));
+                    const int _t529 = _t528 >= 4.0f;
+                    const float _t531 = ((_t529) ? (_t526 * 16.0f) : (_t526));
+                    const float _t533 = ((_t529) ? (_t528 - 4.0f) : (_t528));
+                    const int _t534 = _t533 >= 2.0f;
+                    const float _t536 = ((_t534) ? (_t531 * 4.0f) : (_t531));
+                    const float _t545 = 1.0f - 2.0f / ((1.0f + (_t506 + _t506 * _t506 * ((((0.0013926927f * _t506 + 0.008363774f) * _t506 + 0.04166655f) * _t506 + 0.16666573f) * _t506 + 0.5f))) * ((((_t534) ? (_t533 - 2.0f) : (_t533)) >= 1.0f) ? (_t536 * 2.0f) : (_t536)) + 1.0f);
+                    _t553 = ((_t483) ? (-_t545) : (_t545));
                 } else {
-                    _t627 = ((_t558 > 9.357487f) ? (((_t556) ? (-1.0f) : (1.0f))) : (_t558));
+                    _t553 = ((_t484 > 9.357487f) ? (((_t483) ? (-1.0f) : (1.0f))) : (_t484));
                 }
-                tmp12 = _t627;
+                tmp12 = _t553;
             }
             const float z_2 = z_1 - (h * p->k2 * tmp12 - tmp6 + tmp8 * z_1) / (tmp11 * (1.0f - tmp12 * tmp12) + tmp8); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t640 = tmp7 * z_2;
-            const int _t641 = _t640 < 0.0f;
-            const float _t643 = ((_t641) ? (-_t640) : (_t640));
-            const int _t710 = _t643 < 0.5625f;
+            const float _t566 = tmp7 * z_2;
+            const float _t568 = fabsf(_t566);
+            const int _t635 = _t568 < 0.5625f;
             float tmp13;
-            if (_t710) {
-                const float _t644 = _t640 * _t640;
-                tmp13 = _t640 + _t640 * (_t644 * (((((0.0024788957f * _t644 - 0.0084929885f) * _t644 + 0.021810347f) * _t644 - 0.053963907f) * _t644 + 0.13333322f) * _t644 - 0.33333334f));
+            if (_t635) {
+                const float _t569 = _t566 * _t566;
+                tmp13 = _t566 + _t566 * (_t569 * (((((0.0024788957f * _t569 - 0.0084929885f) * _t569 + 0.021810347f) * _t569 - 0.053963907f) * _t569 + 0.13333322f) * _t569 - 0.33333334f));
             } else {
-                const int _t711 = _t643 <= 9.357487f;
-                float _t712;
-                if (_t711) {
-                    const float _t658 = _t643 * 2.0f;
-                    const float _t661 = _t658 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t665 = _t658 - _t661 * 0.69311523f - _t661 * 3.1946183e-05f;
-                    const int _t678 = _t661 >= 16.0f;
-                    const float _t680 = ((_t678) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t682 = ((_t678) ? (_t661 - 16.0f) : (_t661));
-                    const int _t683 = _t682 >= 8.0f;
-                    const float _t685 = ((_t683) ? (_t680 * 256.0f) : (_t680));
-                    const float _t687 = ((_t683) ? (_t682 - 8.0f) : (_t682));
-                    const int _t688 = _t687 >= 4.0f;
-                    const float _t690 = ((_t688) ? (_t685 * 16.0f) : (_t685));
-                    const float _t692 = ((_t688) ? (_t687 - 4.0f) : (_t687));
-                    const int _t693 = _t692 >= 2.0f;
-                    const float _t695 = ((_t693) ? (_t690 * 4.0f) : (_t690));
-                    const float _t704 = 1.0f - 2.0f / ((1.0f + (_t665 + _t665 * _t665 * ((((0.0013926927f * _t665 + 0.008363774f) * _t665 + 0.04166655f) * _t665 + 0.16666573f) * _t665 + 0.5f))) * ((((_t693) ? (_t692 - 2.0f) : (_t692)) >= 1.0f) ? (_t695 * 2.0f) : (_t695)) + 1.0f);
-                    _t712 = ((_t641) ? (-_t704) : (_t704));
+                const int _t567 = _t566 < 0.0f;
+                const int _t636 = _t568 <= 9.357487f;
+                float _t637;
+                if (_t636) {
+                    const float _t583 = _t568 * 2.0f;
+                    const float _t586 = _t583 * 1.442695f + 12582912.0f - 12582912.0f;
+                    const float _t590 = _t583 - _t586 * 0.69311523f - _t586 * 3.1946183e-05f;
+                    const int _t603 = _t586 >= 16.0f;
+                    const float _t605 = ((_t603) ? (1.0f * 65536.0f) : (1.0f));
+                    const float _t607 = ((_t603) ? (_t586 - 16.0f) : (_t586));
+                    const int _t608 = _t607 >= 8.0f;
+                    const float _t610 = ((_t608) ? (_t605 * 256.0f) : (_t605));
+                    const float _t612 = ((_t608) ? (_t607 - 8.0f) : (_t607));
+                    const int _t613 = _t612 >= 4.0f;
+                    const float _t615 = ((_t613) ? (_t610 * 16.0f) : (_t610));
+                    const float _t617 = ((_t613) ? (_t612 - 4.0f) : (_t612));
+                    const int _t618 = _t617 >= 2.0f;
+                    const float _t620 = ((_t618) ? (_t615 * 4.0f) : (_t615));
+                    const float _t629 = 1.0f - 2.0f / ((1.0f + (_t590 + _t590 * _t590 * ((((0.0013926927f * _t590 + 0.008363774f) * _t590 + 0.04166655f) * _t590 + 0.16666573f) * _t590 + 0.5f))) * ((((_t618) ? (_t617 - 2.0f) : (_t617)) >= 1.0f) ? (_t620 * 2.0f) : (_t620)) + 1.0f);
+                    _t637 = ((_t567) ? (-_t629) : (_t629));
                 } else {
-                    _t712 = ((_t643 > 9.357487f) ? (((_t641) ? (-1.0f) : (1.0f))) : (_t643));
+                    _t637 = ((_t568 > 9.357487f) ? (((_t567) ? (-1.0f) : (1.0f))) : (_t568));
                 }
-                tmp13 = _t712;
+                tmp13 = _t637;
             }
             const float z_3 = z_2 - (h * p->k2 * tmp13 - tmp6 + tmp8 * z_2) / (tmp11 * (1.0f - tmp13 * tmp13) + tmp8); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t725 = tmp7 * z_3;
-            const int _t726 = _t725 < 0.0f;
-            const float _t728 = ((_t726) ? (-_t725) : (_t725));
-            const int _t795 = _t728 < 0.5625f;
+            const float _t650 = tmp7 * z_3;
+            const float _t652 = fabsf(_t650);
+            const int _t719 = _t652 < 0.5625f;
             float tmp14;
-            if (_t795) {
-                const float _t729 = _t725 * _t725;
-                tmp14 = _t725 + _t725 * (_t729 * (((((0.0024788957f * _t729 - 0.0084929885f) * _t729 + 0.021810347f) * _t729 - 0.053963907f) * _t729 + 0.13333322f) * _t729 - 0.33333334f));
+            if (_t719) {
+                const float _t653 = _t650 * _t650;
+                tmp14 = _t650 + _t650 * (_t653 * (((((0.0024788957f * _t653 - 0.0084929885f) * _t653 + 0.021810347f) * _t653 - 0.053963907f) * _t653 + 0.13333322f) * _t653 - 0.33333334f));
             } else {
-                const int _t796 = _t728 <= 9.357487f;
-                float _t797;
-                if (_t796) {
-                    const float _t743 = _t728 * 2.0f;
-                    const float _t746 = _t743 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t750 = _t743 - _t746 * 0.69311523f - _t746 * 3.1946183e-05f;
-                    const int _t763 = _t746 >= 16.0f;
-                    const float _t765 = ((_t763) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t767 = ((_t763) ? (_t746 - 16.0f) : (_t746));
-                    const int _t768 = _t767 >= 8.0f;
-                    const float _t770 = ((_t768) ? (_t765 * 256.0f) : (_t765));
-                    const float _t772 = ((_t768) ? (_t767 - 8.0f) : (_t767));
-                    const int _t773 = _t772 >= 4.0f;
-                    const float _t775 = ((_t773) ? (_t770 * 16.0f) : (_t770));
-                    const float _t777 = ((_t773) ? (_t772 - 4.0f) : (_t772));
-                    const int _t778 = _t777 >= 2.0f;
-                    const float _t780 = ((_t778) ? (_t775 * 4.0f) : (_t775));
-                    const float _t789 = 1.0f - 2.0f / ((1.0f + (_t750 + _t750 * _t750 * ((((0.0013926927f * _t750 + 0.008363774f) * _t750 + 0.04166655f) * _t750 + 0.16666573f) * _t750 + 0.5f))) * ((((_t778) ? (_t777 - 2.0f) : (_t777)) >= 1.0f) ? (_t780 * 2.0f) : (_t780)) + 1.0f);
-                    _t797 = ((_t726) ? (-_t789) : (_t789));
+                const int _t651 = _t650 < 0.0f;
+                const int _t720 = _t652 <= 9.357487f;
+                float _t721;
+                if (_t720) {
+                    const float _t667 = _t652 * 2.0f;
+                    const float _t670 = _t667 * 1.442695f + 12582912.0f - 12582912.0f;
+                    const float _t674 = _t667 - _t670 * 0.69311523f - _t670 * 3.1946183e-05f;
+                    const int _t687 = _t670 >= 16.0f;
+                    const float _t689 = ((_t687) ? (1.0f * 65536.0f) : (1.0f));
+                    const float _t691 = ((_t687) ? (_t670 - 16.0f) : (_t670));
+                    const int _t692 = _t691 >= 8.0f;
+                    const float _t694 = ((_t692) ? (_t689 * 256.0f) : (_t689));
+                    const float _t696 = ((_t692) ? (_t691 - 8.0f) : (_t691));
+                    const int _t697 = _t696 >= 4.0f;
+                    const float _t699 = ((_t697) ? (_t694 * 16.0f) : (_t694));
+                    const float _t701 = ((_t697) ? (_t696 - 4.0f) : (_t696));
+                    const int _t702 = _t701 >= 2.0f;
+                    const float _t704 = ((_t702) ? (_t699 * 4.0f) : (_t699));
+                    const float _t713 = 1.0f - 2.0f / ((1.0f + (_t674 + _t674 * _t674 * ((((0.0013926927f * _t674 + 0.008363774f) * _t674 + 0.04166655f) * _t674 + 0.16666573f) * _t674 + 0.5f))) * ((((_t702) ? (_t701 - 2.0f) : (_t701)) >= 1.0f) ? (_t704 * 2.0f) : (_t704)) + 1.0f);
+                    _t721 = ((_t651) ? (-_t713) : (_t713));
                 } else {
-                    _t797 = ((_t728 > 9.357487f) ? (((_t726) ? (-1.0f) : (1.0f))) : (_t728));
+                    _t721 = ((_t652 > 9.357487f) ? (((_t651) ? (-1.0f) : (1.0f))) : (_t652));
                 }
-                tmp14 = _t797;
+                tmp14 = _t721;
             }
             const float z_4 = z_3 - (h * p->k2 * tmp14 - tmp6 + tmp8 * z_3) / (tmp11 * (1.0f - tmp14 * tmp14) + tmp8); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
             const float s_target = z_4 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */

@@ -188,6 +188,20 @@ class State:
     gain_L2: float = 0.0  # [1/s] cached observer gain L2(gain_rho)
     gain_L3: float = 0.0  # [1/s^2] cached observer gain L3(gain_rho)
     s_pred: float = 0.0  # [um/s^2 (scaled)] s the last sample predicted for this sample (its error emulates d~ in (28))
+    seen_rho0: float = 0.0  # [-] rho0 as the last parameter check saw it (NaN: none yet)
+    seen_mu1: float = 0.0  # [s] mu1 as the last parameter check saw it (NaN: none yet)
+    seen_T1: float = 0.0  # [s] T1 as the last parameter check saw it (NaN: none yet)
+    seen_c1: float = 0.0  # [1/s] c1 as the last parameter check saw it (NaN: none yet)
+    seen_c2: float = 0.0  # [-] c2 as the last parameter check saw it (NaN: none yet)
+    seen_k0: float = 0.0  # [um/s^2] k0 as the last parameter check saw it (NaN: none yet)
+    seen_k1: float = 0.0  # [-] k1 as the last parameter check saw it (NaN: none yet)
+    seen_k2: float = 0.0  # [um/s^2] k2 as the last parameter check saw it (NaN: none yet)
+    seen_mu2: float = 0.0  # [s] mu2 as the last parameter check saw it (NaN: none yet)
+    seen_T2: float = 0.0  # [s] T2 as the last parameter check saw it (NaN: none yet)
+    seen_y_abs_max: float = 0.0  # [um] y_abs_max as the last parameter check saw it (NaN: none yet)
+    seen_v_abs_max: float = 0.0  # [um/s] v_abs_max as the last parameter check saw it (NaN: none yet)
+    seen_a_abs_max: float = 0.0  # [um/s^2] a_abs_max as the last parameter check saw it (NaN: none yet)
+    seen_ok: int = 0  # [-] 1 if those values passed the step's parameter check, else 0
 
 
 @dataclass
@@ -239,7 +253,7 @@ def check_params(p):
     status = BAD_PARAMS
     if (_f(p.rho0) >= 1.0000000031710769e-30 and _f(p.rho0) <= 1.0000000150474662e+30
             and (_f(p.mu1) >= 1.0000000031710769e-30 and _f(p.mu1) < 1.0)
-            and (_f(p.T1) >= 1.0000000031710769e-30 and _f(p.T1) <= 1.0000000150474662e+30)
+            and (_f(p.T1) >= 9.999999747378752e-05 and _f(p.T1) <= 429496.71875)
             and (_f(p.xh1_0) >= -1.0000000150474662e+30 and _f(p.xh1_0) <= 1.0000000150474662e+30 and (_f(p.xh1_0) == 0.0 or math.fabs(_f(p.xh1_0)) >= 1.0000000031710769e-30))
             and (_f(p.xh2_0) >= -1.0000000150474662e+30 and _f(p.xh2_0) <= 1.0000000150474662e+30 and (_f(p.xh2_0) == 0.0 or math.fabs(_f(p.xh2_0)) >= 1.0000000031710769e-30))
             and (_f(p.dhat_0) >= -1.0000000150474662e+30 and _f(p.dhat_0) <= 1.0000000150474662e+30 and (_f(p.dhat_0) == 0.0 or math.fabs(_f(p.dhat_0)) >= 1.0000000031710769e-30))
@@ -249,12 +263,11 @@ def check_params(p):
             and (_f(p.k1) >= 1.0000000031710769e-30 and _f(p.k1) <= 1.0000000150474662e+30)
             and (_f(p.k2) >= 1.0000000031710769e-30 and _f(p.k2) <= 1.0000000150474662e+30)
             and (_f(p.mu2) >= 1.0000000031710769e-30 and _f(p.mu2) < 1.0)
-            and (_f(p.T2) >= 1.0000000031710769e-30 and _f(p.T2) <= 1.0000000150474662e+30)
+            and (_f(p.T2) >= 9.999999747378752e-05 and _f(p.T2) <= 429496.71875)
             and (_f(p.y_abs_max) >= 1.0000000031710769e-30 and _f(p.y_abs_max) <= 1.0000000150474662e+30)
             and (_f(p.v_abs_max) >= 1.0000000031710769e-30 and _f(p.v_abs_max) <= 1.0000000150474662e+30)
             and (_f(p.a_abs_max) >= 1.0000000031710769e-30 and _f(p.a_abs_max) <= 1.0000000150474662e+30)
-            and _f(p.T1) < _f(p.T2) and (_f(p.T1) >= 9.999999747378752e-05 and _f(p.T1) <= 429496.71875)
-            and (_f(p.T2) >= 9.999999747378752e-05 and _f(p.T2) <= 429496.71875)):  # every parameter within its range
+            and _f(p.T1) < _f(p.T2)):  # every parameter within its range
         status = OK
     return status
 
@@ -274,7 +287,7 @@ def init(st, p):
     status = OK
     if (_f(p.rho0) >= 1.0000000031710769e-30 and _f(p.rho0) <= 1.0000000150474662e+30
             and (_f(p.mu1) >= 1.0000000031710769e-30 and _f(p.mu1) < 1.0)
-            and (_f(p.T1) >= 1.0000000031710769e-30 and _f(p.T1) <= 1.0000000150474662e+30)
+            and (_f(p.T1) >= 9.999999747378752e-05 and _f(p.T1) <= 429496.71875)
             and (_f(p.xh1_0) >= -1.0000000150474662e+30 and _f(p.xh1_0) <= 1.0000000150474662e+30 and (_f(p.xh1_0) == 0.0 or math.fabs(_f(p.xh1_0)) >= 1.0000000031710769e-30))
             and (_f(p.xh2_0) >= -1.0000000150474662e+30 and _f(p.xh2_0) <= 1.0000000150474662e+30 and (_f(p.xh2_0) == 0.0 or math.fabs(_f(p.xh2_0)) >= 1.0000000031710769e-30))
             and (_f(p.dhat_0) >= -1.0000000150474662e+30 and _f(p.dhat_0) <= 1.0000000150474662e+30 and (_f(p.dhat_0) == 0.0 or math.fabs(_f(p.dhat_0)) >= 1.0000000031710769e-30))
@@ -284,12 +297,11 @@ def init(st, p):
             and (_f(p.k1) >= 1.0000000031710769e-30 and _f(p.k1) <= 1.0000000150474662e+30)
             and (_f(p.k2) >= 1.0000000031710769e-30 and _f(p.k2) <= 1.0000000150474662e+30)
             and (_f(p.mu2) >= 1.0000000031710769e-30 and _f(p.mu2) < 1.0)
-            and (_f(p.T2) >= 1.0000000031710769e-30 and _f(p.T2) <= 1.0000000150474662e+30)
+            and (_f(p.T2) >= 9.999999747378752e-05 and _f(p.T2) <= 429496.71875)
             and (_f(p.y_abs_max) >= 1.0000000031710769e-30 and _f(p.y_abs_max) <= 1.0000000150474662e+30)
             and (_f(p.v_abs_max) >= 1.0000000031710769e-30 and _f(p.v_abs_max) <= 1.0000000150474662e+30)
             and (_f(p.a_abs_max) >= 1.0000000031710769e-30 and _f(p.a_abs_max) <= 1.0000000150474662e+30)
-            and _f(p.T1) < _f(p.T2) and (_f(p.T1) >= 9.999999747378752e-05 and _f(p.T1) <= 429496.71875)
-            and (_f(p.T2) >= 9.999999747378752e-05 and _f(p.T2) <= 429496.71875)):  # parameters out of range: start from the design's own values
+            and _f(p.T1) < _f(p.T2)):  # parameters out of range: start from the design's own values
         st.xh1 = _f(p.xh1_0)
         st.xh2 = _f(p.xh2_0)
         st.xh3 = _f(p.dhat_0)
@@ -299,6 +311,20 @@ def init(st, p):
         st.gain_L2 = 0.0
         st.gain_L3 = 0.0
         st.s_pred = 0.0
+        st.seen_rho0 = math.nan
+        st.seen_mu1 = math.nan
+        st.seen_T1 = math.nan
+        st.seen_c1 = math.nan
+        st.seen_c2 = math.nan
+        st.seen_k0 = math.nan
+        st.seen_k1 = math.nan
+        st.seen_k2 = math.nan
+        st.seen_mu2 = math.nan
+        st.seen_T2 = math.nan
+        st.seen_y_abs_max = math.nan
+        st.seen_v_abs_max = math.nan
+        st.seen_a_abs_max = math.nan
+        st.seen_ok = 0
     else:
         st.xh1 = 0.0
         st.xh2 = 0.0
@@ -309,9 +335,55 @@ def init(st, p):
         st.gain_L2 = 0.0
         st.gain_L3 = 0.0
         st.s_pred = 0.0
+        st.seen_rho0 = math.nan
+        st.seen_mu1 = math.nan
+        st.seen_T1 = math.nan
+        st.seen_c1 = math.nan
+        st.seen_c2 = math.nan
+        st.seen_k0 = math.nan
+        st.seen_k1 = math.nan
+        st.seen_k2 = math.nan
+        st.seen_mu2 = math.nan
+        st.seen_T2 = math.nan
+        st.seen_y_abs_max = math.nan
+        st.seen_v_abs_max = math.nan
+        st.seen_a_abs_max = math.nan
+        st.seen_ok = 0
         status = BAD_PARAMS
     st.tick = 0
     return status
+
+
+_BITS = struct.Struct("<f")
+
+
+def _same_bits(a, b):
+    """a and b have the same bits, as C's memcmp of the two floats sees them."""
+    return _BITS.pack(_f(a)) == _BITS.pack(_f(b))
+
+
+def _recheck_params(st, p):
+    """The step's parameter check, run only when p differs bit for bit from the values it last
+    saw (st.seen_*): stores them and the verdict (st.seen_ok), returns the verdict."""
+    params_ok = _f(p.rho0) >= 1.0000000031710769e-30 and _f(p.rho0) <= 1.0000000150474662e+30 and (_f(p.mu1) >= 1.0000000031710769e-30 and _f(p.mu1) < 1.0) and (_f(p.T1) >= 9.999999747378752e-05 and _f(p.T1) <= 429496.71875) and (_f(p.c1) >= 1.0000000031710769e-30 and _f(p.c1) <= 1.0000000150474662e+30) and (_f(p.c2) >= 1.0000000031710769e-30 and _f(p.c2) <= 1.0000000150474662e+30) and (_f(p.k0) >= 1.0000000031710769e-30 and _f(p.k0) <= 1.0000000150474662e+30) and (_f(p.k1) >= 1.0000000031710769e-30 and _f(p.k1) <= 1.0000000150474662e+30) and (_f(p.k2) >= 1.0000000031710769e-30 and _f(p.k2) <= 1.0000000150474662e+30) and (_f(p.mu2) >= 1.0000000031710769e-30 and _f(p.mu2) < 1.0) and (_f(p.T2) >= 9.999999747378752e-05 and _f(p.T2) <= 429496.71875) and (_f(p.y_abs_max) >= 1.0000000031710769e-30 and _f(p.y_abs_max) <= 1.0000000150474662e+30) and (_f(p.v_abs_max) >= 1.0000000031710769e-30 and _f(p.v_abs_max) <= 1.0000000150474662e+30) and (_f(p.a_abs_max) >= 1.0000000031710769e-30 and _f(p.a_abs_max) <= 1.0000000150474662e+30) and _f(p.T1) < _f(p.T2)  # every parameter the step reads within its range (pt_codegen.lowering.paramcheck)
+    st.seen_rho0 = _f(p.rho0)
+    st.seen_mu1 = _f(p.mu1)
+    st.seen_T1 = _f(p.T1)
+    st.seen_c1 = _f(p.c1)
+    st.seen_c2 = _f(p.c2)
+    st.seen_k0 = _f(p.k0)
+    st.seen_k1 = _f(p.k1)
+    st.seen_k2 = _f(p.k2)
+    st.seen_mu2 = _f(p.mu2)
+    st.seen_T2 = _f(p.T2)
+    st.seen_y_abs_max = _f(p.y_abs_max)
+    st.seen_v_abs_max = _f(p.v_abs_max)
+    st.seen_a_abs_max = _f(p.a_abs_max)
+    if params_ok:
+        st.seen_ok = 1
+    else:
+        st.seen_ok = 0
+    return params_ok
 
 
 def step(st, p, inp, out):
@@ -330,14 +402,23 @@ def step(st, p, inp, out):
     tick = st.tick
     s_pred = _f(st.s_pred)
     t = _f(_div(_f(float(tick)), rate))  # time t_k = k/rate, correctly rounded: t_k = T exactly when T is on the sample grid
-    params_ok = _f(p.rho0) >= 1.0000000031710769e-30 and _f(p.rho0) <= 1.0000000150474662e+30 and (_f(p.mu1) >= 1.0000000031710769e-30 and _f(p.mu1) < 1.0) and (_f(p.T1) >= 1.0000000031710769e-30 and _f(p.T1) <= 1.0000000150474662e+30) and (_f(p.xh1_0) >= -1.0000000150474662e+30 and _f(p.xh1_0) <= 1.0000000150474662e+30 and (_f(p.xh1_0) == 0.0 or math.fabs(_f(p.xh1_0)) >= 1.0000000031710769e-30)) and (_f(p.xh2_0) >= -1.0000000150474662e+30 and _f(p.xh2_0) <= 1.0000000150474662e+30 and (_f(p.xh2_0) == 0.0 or math.fabs(_f(p.xh2_0)) >= 1.0000000031710769e-30)) and (_f(p.dhat_0) >= -1.0000000150474662e+30 and _f(p.dhat_0) <= 1.0000000150474662e+30 and (_f(p.dhat_0) == 0.0 or math.fabs(_f(p.dhat_0)) >= 1.0000000031710769e-30)) and (_f(p.c1) >= 1.0000000031710769e-30 and _f(p.c1) <= 1.0000000150474662e+30) and (_f(p.c2) >= 1.0000000031710769e-30 and _f(p.c2) <= 1.0000000150474662e+30) and (_f(p.k0) >= 1.0000000031710769e-30 and _f(p.k0) <= 1.0000000150474662e+30) and (_f(p.k1) >= 1.0000000031710769e-30 and _f(p.k1) <= 1.0000000150474662e+30) and (_f(p.k2) >= 1.0000000031710769e-30 and _f(p.k2) <= 1.0000000150474662e+30) and (_f(p.mu2) >= 1.0000000031710769e-30 and _f(p.mu2) < 1.0) and (_f(p.T2) >= 1.0000000031710769e-30 and _f(p.T2) <= 1.0000000150474662e+30) and (_f(p.y_abs_max) >= 1.0000000031710769e-30 and _f(p.y_abs_max) <= 1.0000000150474662e+30) and (_f(p.v_abs_max) >= 1.0000000031710769e-30 and _f(p.v_abs_max) <= 1.0000000150474662e+30) and (_f(p.a_abs_max) >= 1.0000000031710769e-30 and _f(p.a_abs_max) <= 1.0000000150474662e+30) and _f(p.T1) < _f(p.T2) and (_f(p.T1) >= 9.999999747378752e-05 and _f(p.T1) <= 429496.71875) and (_f(p.T2) >= 9.999999747378752e-05 and _f(p.T2) <= 429496.71875)  # every parameter within its range (pt_codegen.lowering.paramcheck)
+    params_ok = None
+    if (_same_bits(_f(p.rho0), _f(st.seen_rho0)) and _same_bits(_f(p.mu1), _f(st.seen_mu1))
+            and _same_bits(_f(p.T1), _f(st.seen_T1)) and _same_bits(_f(p.c1), _f(st.seen_c1))
+            and _same_bits(_f(p.c2), _f(st.seen_c2)) and _same_bits(_f(p.k0), _f(st.seen_k0))
+            and _same_bits(_f(p.k1), _f(st.seen_k1)) and _same_bits(_f(p.k2), _f(st.seen_k2))
+            and _same_bits(_f(p.mu2), _f(st.seen_mu2)) and _same_bits(_f(p.T2), _f(st.seen_T2))
+            and _same_bits(_f(p.y_abs_max), _f(st.seen_y_abs_max))
+            and _same_bits(_f(p.v_abs_max), _f(st.seen_v_abs_max))
+            and _same_bits(_f(p.a_abs_max), _f(st.seen_a_abs_max))):  # p as the last check saw it, bit for bit: that check's verdict stands
+        params_ok = st.seen_ok != 0
+    else:
+        params_ok = _recheck_params(st, p)
     status = OK
     if params_ok:  # parameters out of range: nothing is computed from them
-        if (math.isfinite(y) and math.fabs(y) <= _f(p.y_abs_max)
-                and math.isfinite(v) and math.fabs(v) <= _f(p.v_abs_max)
-                and math.isfinite(xd) and math.fabs(xd) <= _f(p.y_abs_max)
-                and math.isfinite(xd_dot) and math.fabs(xd_dot) <= _f(p.v_abs_max)
-                and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= _f(p.a_abs_max)):  # every input finite and within its bound
+        if (math.fabs(y) <= _f(p.y_abs_max) and math.fabs(v) <= _f(p.v_abs_max)
+                and math.fabs(xd) <= _f(p.y_abs_max) and math.fabs(xd_dot) <= _f(p.v_abs_max)
+                and math.fabs(xd_ddot) <= _f(p.a_abs_max)):  # every input finite and within its bound
             Gamma1 = (_f(_div(1.0, _f(_f(_f(p.T1) + _f(p.mu1)) - t))) if _f(p.T1) > t else _f(_div(1.0, _f(p.mu1))))  # Gamma_1(t), Definition 2, eq. (4) with T1, mu1
             rho = _f(Gamma1 * _f(p.rho0))  # rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2)
             L1 = L2 = L3 = None
@@ -346,141 +427,141 @@ def step(st, p, inp, out):
                 L2 = _f(st.gain_L2)
                 L3 = _f(st.gain_L3)
             else:
-                _t123 = _f(rho * root_r1)
-                _t126 = _f(_f(_f(_t123 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-                _t130 = _f(_f(_t123 - _f(_t126 * 0.693115234375)) - _f(_t126 * 3.194618329871446e-05))
-                _t141 = _f(_t130 + _f(_f(_t130 * _t130) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t130) + 0.008363774046301842) * _t130) + 0.04166654869914055) * _t130) + 0.16666573286056519) * _t130) + 0.5)))
-                _t210 = _t126 == 0.0
-                _t211 = None
-                if _t210:
-                    _t211 = _t141
+                _t52 = _f(rho * root_r1)
+                _t55 = _f(_f(_f(_t52 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+                _t59 = _f(_f(_t52 - _f(_t55 * 0.693115234375)) - _f(_t55 * 3.194618329871446e-05))
+                _t70 = _f(_t59 + _f(_f(_t59 * _t59) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t59) + 0.008363774046301842) * _t59) + 0.04166654869914055) * _t59) + 0.16666573286056519) * _t59) + 0.5)))
+                _t138 = _t55 == 0.0
+                _t139 = None
+                if _t138:
+                    _t139 = _t70
                 else:
-                    _t201 = _t126 == 1.0
-                    _t209 = None
-                    if _t201:
-                        _t209 = _f(_f(_t141 * 2.0) + 1.0)
+                    _t129 = _t55 == 1.0
+                    _t137 = None
+                    if _t129:
+                        _t137 = _f(_f(_t70 * 2.0) + 1.0)
                     else:
-                        _t204 = _t126 == -1.0
-                        _t208 = None
-                        if _t204:
-                            _t208 = _f(_f(_t141 * 0.5) - 0.5)
+                        _t132 = _t55 == -1.0
+                        _t136 = None
+                        if _t132:
+                            _t136 = _f(_f(_t70 * 0.5) - 0.5)
                         else:
-                            _t198 = _t123 > 88.72283172607422
-                            _t200 = None
-                            if _t198:
-                                _t200 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
+                            _t126 = _t52 > 88.72283172607422
+                            _t128 = None
+                            if _t126:
+                                _t128 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
                             else:
-                                _t196 = _t123 < -103.97208404541016
-                                _t197 = None
-                                if _t196:
-                                    _t197 = 0.0
+                                _t124 = _t52 < -103.97208404541016
+                                _t125 = None
+                                if _t124:
+                                    _t125 = 0.0
                                 else:
-                                    _t143 = _t126 > 127.0
-                                    _t144 = _t126 < -64.0
-                                    _t150 = (_f(_t126 - 1.0) if _t143 else (_f(_t126 + 64.0) if _t144 else _t126))
-                                    _t151 = _t150 < 0.0
-                                    _t153 = (-_t150 if _t151 else _t150)
-                                    _t154 = _t153 >= 64.0
-                                    _t157 = (_f(1.0 * (5.421010862427522e-20 if _t151 else 1.8446744073709552e+19)) if _t154 else 1.0)
-                                    _t159 = (_f(_t153 - 64.0) if _t154 else _t153)
-                                    _t160 = _t159 >= 32.0
-                                    _t163 = (_f(_t157 * (2.3283064365386963e-10 if _t151 else 4294967296.0)) if _t160 else _t157)
-                                    _t165 = (_f(_t159 - 32.0) if _t160 else _t159)
-                                    _t166 = _t165 >= 16.0
-                                    _t169 = (_f(_t163 * (1.52587890625e-05 if _t151 else 65536.0)) if _t166 else _t163)
-                                    _t171 = (_f(_t165 - 16.0) if _t166 else _t165)
-                                    _t172 = _t171 >= 8.0
-                                    _t175 = (_f(_t169 * (0.00390625 if _t151 else 256.0)) if _t172 else _t169)
-                                    _t177 = (_f(_t171 - 8.0) if _t172 else _t171)
-                                    _t178 = _t177 >= 4.0
-                                    _t181 = (_f(_t175 * (0.0625 if _t151 else 16.0)) if _t178 else _t175)
-                                    _t183 = (_f(_t177 - 4.0) if _t178 else _t177)
-                                    _t184 = _t183 >= 2.0
-                                    _t187 = (_f(_t181 * (0.25 if _t151 else 4.0)) if _t184 else _t181)
-                                    _t197 = _f(_f(_f(1.0 + _t141) * (2.0 if _t143 else (5.421010862427522e-20 if _t144 else 1.0))) * (_f(_t187 * (0.5 if _t151 else 2.0)) if (_f(_t183 - 2.0) if _t184 else _t183) >= 1.0 else _t187))
-                                _t200 = _t197
-                            _t208 = _f(_t200 - 1.0)
-                        _t209 = _t208
-                    _t211 = _t209
-                zq1 = -_t211  # 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i
-                _t213 = _f(rho * root_a1)
-                _t216 = _f(_f(_f(_t213 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-                _t220 = _f(_f(_t213 - _f(_t216 * 0.693115234375)) - _f(_t216 * 3.194618329871446e-05))
-                _t231 = _f(_t220 + _f(_f(_t220 * _t220) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t220) + 0.008363774046301842) * _t220) + 0.04166654869914055) * _t220) + 0.16666573286056519) * _t220) + 0.5)))
-                _t300 = _t216 == 0.0
+                                    _t72 = _t55 > 127.0
+                                    _t73 = _t55 < -64.0
+                                    _t79 = (_f(_t55 - 1.0) if _t72 else (_f(_t55 + 64.0) if _t73 else _t55))
+                                    _t80 = _t79 < 0.0
+                                    _t81 = math.fabs(_t79)
+                                    _t82 = _t81 >= 64.0
+                                    _t85 = (_f(1.0 * (5.421010862427522e-20 if _t80 else 1.8446744073709552e+19)) if _t82 else 1.0)
+                                    _t87 = (_f(_t81 - 64.0) if _t82 else _t81)
+                                    _t88 = _t87 >= 32.0
+                                    _t91 = (_f(_t85 * (2.3283064365386963e-10 if _t80 else 4294967296.0)) if _t88 else _t85)
+                                    _t93 = (_f(_t87 - 32.0) if _t88 else _t87)
+                                    _t94 = _t93 >= 16.0
+                                    _t97 = (_f(_t91 * (1.52587890625e-05 if _t80 else 65536.0)) if _t94 else _t91)
+                                    _t99 = (_f(_t93 - 16.0) if _t94 else _t93)
+                                    _t100 = _t99 >= 8.0
+                                    _t103 = (_f(_t97 * (0.00390625 if _t80 else 256.0)) if _t100 else _t97)
+                                    _t105 = (_f(_t99 - 8.0) if _t100 else _t99)
+                                    _t106 = _t105 >= 4.0
+                                    _t109 = (_f(_t103 * (0.0625 if _t80 else 16.0)) if _t106 else _t103)
+                                    _t111 = (_f(_t105 - 4.0) if _t106 else _t105)
+                                    _t112 = _t111 >= 2.0
+                                    _t115 = (_f(_t109 * (0.25 if _t80 else 4.0)) if _t112 else _t109)
+                                    _t125 = _f(_f(_f(1.0 + _t70) * (2.0 if _t72 else (5.421010862427522e-20 if _t73 else 1.0))) * (_f(_t115 * (0.5 if _t80 else 2.0)) if (_f(_t111 - 2.0) if _t112 else _t111) >= 1.0 else _t115))
+                                _t128 = _t125
+                            _t136 = _f(_t128 - 1.0)
+                        _t137 = _t136
+                    _t139 = _t137
+                zq1 = -_t139  # 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i
+                _t141 = _f(rho * root_a1)
+                _t144 = _f(_f(_f(_t141 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+                _t148 = _f(_f(_t141 - _f(_t144 * 0.693115234375)) - _f(_t144 * 3.194618329871446e-05))
+                _t159 = _f(_t148 + _f(_f(_t148 * _t148) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t148) + 0.008363774046301842) * _t148) + 0.04166654869914055) * _t148) + 0.16666573286056519) * _t148) + 0.5)))
+                _t227 = _t144 == 0.0
                 zem1 = None  # m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta)
-                if _t300:
-                    zem1 = _t231
+                if _t227:
+                    zem1 = _t159
                 else:
-                    _t291 = _t216 == 1.0
-                    _t299 = None
-                    if _t291:
-                        _t299 = _f(_f(_t231 * 2.0) + 1.0)
+                    _t218 = _t144 == 1.0
+                    _t226 = None
+                    if _t218:
+                        _t226 = _f(_f(_t159 * 2.0) + 1.0)
                     else:
-                        _t294 = _t216 == -1.0
-                        _t298 = None
-                        if _t294:
-                            _t298 = _f(_f(_t231 * 0.5) - 0.5)
+                        _t221 = _t144 == -1.0
+                        _t225 = None
+                        if _t221:
+                            _t225 = _f(_f(_t159 * 0.5) - 0.5)
                         else:
-                            _t288 = _t213 > 88.72283172607422
-                            _t290 = None
-                            if _t288:
-                                _t290 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
+                            _t215 = _t141 > 88.72283172607422
+                            _t217 = None
+                            if _t215:
+                                _t217 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
                             else:
-                                _t286 = _t213 < -103.97208404541016
-                                _t287 = None
-                                if _t286:
-                                    _t287 = 0.0
+                                _t213 = _t141 < -103.97208404541016
+                                _t214 = None
+                                if _t213:
+                                    _t214 = 0.0
                                 else:
-                                    _t233 = _t216 > 127.0
-                                    _t234 = _t216 < -64.0
-                                    _t240 = (_f(_t216 - 1.0) if _t233 else (_f(_t216 + 64.0) if _t234 else _t216))
-                                    _t241 = _t240 < 0.0
-                                    _t243 = (-_t240 if _t241 else _t240)
-                                    _t244 = _t243 >= 64.0
-                                    _t247 = (_f(1.0 * (5.421010862427522e-20 if _t241 else 1.8446744073709552e+19)) if _t244 else 1.0)
-                                    _t249 = (_f(_t243 - 64.0) if _t244 else _t243)
-                                    _t250 = _t249 >= 32.0
-                                    _t253 = (_f(_t247 * (2.3283064365386963e-10 if _t241 else 4294967296.0)) if _t250 else _t247)
-                                    _t255 = (_f(_t249 - 32.0) if _t250 else _t249)
-                                    _t256 = _t255 >= 16.0
-                                    _t259 = (_f(_t253 * (1.52587890625e-05 if _t241 else 65536.0)) if _t256 else _t253)
-                                    _t261 = (_f(_t255 - 16.0) if _t256 else _t255)
-                                    _t262 = _t261 >= 8.0
-                                    _t265 = (_f(_t259 * (0.00390625 if _t241 else 256.0)) if _t262 else _t259)
-                                    _t267 = (_f(_t261 - 8.0) if _t262 else _t261)
-                                    _t268 = _t267 >= 4.0
-                                    _t271 = (_f(_t265 * (0.0625 if _t241 else 16.0)) if _t268 else _t265)
-                                    _t273 = (_f(_t267 - 4.0) if _t268 else _t267)
-                                    _t274 = _t273 >= 2.0
-                                    _t277 = (_f(_t271 * (0.25 if _t241 else 4.0)) if _t274 else _t271)
-                                    _t287 = _f(_f(_f(1.0 + _t231) * (2.0 if _t233 else (5.421010862427522e-20 if _t234 else 1.0))) * (_f(_t277 * (0.5 if _t241 else 2.0)) if (_f(_t273 - 2.0) if _t274 else _t273) >= 1.0 else _t277))
-                                _t290 = _t287
-                            _t298 = _f(_t290 - 1.0)
-                        _t299 = _t298
-                    zem1 = _t299
-                _t302 = _f(rho * root_h1)
-                _t354 = (-_t302 if _t302 < 0.0 else _t302) <= 6432.4111328125
+                                    _t161 = _t144 > 127.0
+                                    _t162 = _t144 < -64.0
+                                    _t168 = (_f(_t144 - 1.0) if _t161 else (_f(_t144 + 64.0) if _t162 else _t144))
+                                    _t169 = _t168 < 0.0
+                                    _t170 = math.fabs(_t168)
+                                    _t171 = _t170 >= 64.0
+                                    _t174 = (_f(1.0 * (5.421010862427522e-20 if _t169 else 1.8446744073709552e+19)) if _t171 else 1.0)
+                                    _t176 = (_f(_t170 - 64.0) if _t171 else _t170)
+                                    _t177 = _t176 >= 32.0
+                                    _t180 = (_f(_t174 * (2.3283064365386963e-10 if _t169 else 4294967296.0)) if _t177 else _t174)
+                                    _t182 = (_f(_t176 - 32.0) if _t177 else _t176)
+                                    _t183 = _t182 >= 16.0
+                                    _t186 = (_f(_t180 * (1.52587890625e-05 if _t169 else 65536.0)) if _t183 else _t180)
+                                    _t188 = (_f(_t182 - 16.0) if _t183 else _t182)
+                                    _t189 = _t188 >= 8.0
+                                    _t192 = (_f(_t186 * (0.00390625 if _t169 else 256.0)) if _t189 else _t186)
+                                    _t194 = (_f(_t188 - 8.0) if _t189 else _t188)
+                                    _t195 = _t194 >= 4.0
+                                    _t198 = (_f(_t192 * (0.0625 if _t169 else 16.0)) if _t195 else _t192)
+                                    _t200 = (_f(_t194 - 4.0) if _t195 else _t194)
+                                    _t201 = _t200 >= 2.0
+                                    _t204 = (_f(_t198 * (0.25 if _t169 else 4.0)) if _t201 else _t198)
+                                    _t214 = _f(_f(_f(1.0 + _t159) * (2.0 if _t161 else (5.421010862427522e-20 if _t162 else 1.0))) * (_f(_t204 * (0.5 if _t169 else 2.0)) if (_f(_t200 - 2.0) if _t201 else _t200) >= 1.0 else _t204))
+                                _t217 = _t214
+                            _t225 = _f(_t217 - 1.0)
+                        _t226 = _t225
+                    zem1 = _t226
+                _t229 = _f(rho * root_h1)
+                _t279 = math.fabs(_t229) <= 6432.4111328125
                 zsh1 = None  # sin(theta/2), theta = beta_i*Ts*rho
-                if _t354:
-                    _t305 = _f(_f(_f(_t302 * 0.6366197466850281) + 12582912.0) - 12582912.0)
-                    _t313 = _f(_f(_f(_f(_t302 - _f(_t305 * 1.57080078125)) - _f(_t305 * -4.453584551811218e-06)) - _f(_t305 * -8.706138032721356e-10)) - _f(_t305 * 6.223371969669989e-14))
-                    _t314 = _f(_t305 * 0.25)
-                    _t316 = _f(_f(_t314 + 12582912.0) - 12582912.0)
-                    _t321 = _f(_t305 - _f((_f(_t316 - 1.0) if _t316 > _t314 else _t316) * 4.0))
-                    _t322 = _f(_t313 * _t313)
-                    _t331 = _f(_f(1.0 - _f(_t322 * 0.5)) + _f(_f(_t322 * _t322) * _f(_f(_f(_f(2.4537750505260192e-05 * _t322) - 0.0013888254761695862) * _t322) + 0.0416666641831398)))
-                    _t343 = _t321 < 2.5
-                    _t348 = None
-                    if _t343:
-                        _t340 = _f(_t313 + _f(_t313 * _f(_t322 * _f(_f(_f(_f(_f(_f(2.7237576887273462e-06 * _t322) - 0.00019839989545289427) * _t322) + 0.008333331905305386) * _t322) - 0.1666666716337204))))
-                        _t348 = ((_t340 if _t321 < 0.5 else _t331) if _t321 < 1.5 else -_t340)
+                if _t279:
+                    _t232 = _f(_f(_f(_t229 * 0.6366197466850281) + 12582912.0) - 12582912.0)
+                    _t240 = _f(_f(_f(_f(_t229 - _f(_t232 * 1.57080078125)) - _f(_t232 * -4.453584551811218e-06)) - _f(_t232 * -8.706138032721356e-10)) - _f(_t232 * 6.223371969669989e-14))
+                    _t241 = _f(_t232 * 0.25)
+                    _t243 = _f(_f(_t241 + 12582912.0) - 12582912.0)
+                    _t248 = _f(_t232 - _f((_f(_t243 - 1.0) if _t243 > _t241 else _t243) * 4.0))
+                    _t249 = _f(_t240 * _t240)
+                    _t258 = _f(_f(1.0 - _f(_t249 * 0.5)) + _f(_f(_t249 * _t249) * _f(_f(_f(_f(2.4537750505260192e-05 * _t249) - 0.0013888254761695862) * _t249) + 0.0416666641831398)))
+                    _t270 = _t248 < 2.5
+                    _t275 = None
+                    if _t270:
+                        _t267 = _f(_t240 + _f(_t240 * _f(_t249 * _f(_f(_f(_f(_f(_f(2.7237576887273462e-06 * _t249) - 0.00019839989545289427) * _t249) + 0.008333331905305386) * _t249) - 0.1666666716337204))))
+                        _t275 = ((_t267 if _t248 < 0.5 else _t258) if _t248 < 1.5 else -_t267)
                     else:
-                        _t348 = -_t331
-                    zsh1 = _t348
+                        _t275 = -_t258
+                    zsh1 = _t275
                 else:
-                    _t352 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
-                    zsh1 = _f(_t352 - _t352)
+                    _t277 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
+                    zsh1 = _f(_t277 - _t277)
                 zg1 = _f(_f(zsh1 * zsh1) * _f(_f(4.0 * zem1) + 4.0))  # 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta))
                 zb1 = _f(zg1 - _f(2.0 * zem1))  # q coefficient of the pair: 2*(1 - m*cos(theta)) > 0
                 zc1 = _f(_f(zem1 * zem1) + zg1)  # constant of the pair: |m*exp(i theta) - 1|^2 > 0
@@ -523,9 +604,9 @@ def step(st, p, inp, out):
             q2 = _f(_f(_f(_f(_f(Phi[1][0] * y) + _f(Phi[1][1] * v)) - _f(Ts * xd_ddot)) + tmp4) - xd_dot)
             h = _f(Gamma2_next * Ts)  # h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler
             tmp5 = _f(h * _f(p.k2))
-            _t445 = delta > tmp5
+            _t370 = delta > tmp5
             delta_in = None  # the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled
-            if _t445:
+            if _t370:
                 delta_in = tmp5
             else:
                 delta_in = (-tmp5 if delta < -tmp5 else delta)
@@ -534,135 +615,137 @@ def step(st, p, inp, out):
             tmp7 = _f(_div(1.0, _f(p.k0)))
             tmp8 = _f(_f(h * _f(p.k1)) + 1.0)
             tmp9 = math.fabs(r_be)
-            z_0 = _f((1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * _fmax(_f(_div(_f(tmp9 - tmp5), tmp8)), _f(_div(tmp9, _f(_f(h * _f(_f(p.k1) + _f(_f(p.k2) * tmp7))) + 1.0)))))  # Newton start: the bound of the root nearer 0 (monotone iteration)
-            _t469 = _f(tmp7 * z_0)
-            _t470 = _t469 < 0.0
-            _t472 = (-_t469 if _t470 else _t469)
-            _t539 = _t472 < 0.5625
+            _t386 = _f(_div(_f(tmp9 - tmp5), tmp8))
+            _t391 = _f(_div(tmp9, _f(_f(h * _f(_f(p.k1) + _f(_f(p.k2) * tmp7))) + 1.0)))
+            z_0 = _f((1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * (_t391 if _t386 < _t391 or _t391 != _t391 else _t386))  # Newton start: the bound of the root nearer 0 (monotone iteration)
+            _t397 = _f(tmp7 * z_0)
+            _t399 = math.fabs(_t397)
+            _t466 = _t399 < 0.5625
             tmp10 = None
-            if _t539:
-                _t473 = _f(_t469 * _t469)
-                tmp10 = _f(_t469 + _f(_t469 * _f(_t473 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t473) - 0.008492988534271717) * _t473) + 0.021810347214341164) * _t473) - 0.053963907063007355) * _t473) + 0.133333221077919) * _t473) - 0.3333333432674408))))
+            if _t466:
+                _t400 = _f(_t397 * _t397)
+                tmp10 = _f(_t397 + _f(_t397 * _f(_t400 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t400) - 0.008492988534271717) * _t400) + 0.021810347214341164) * _t400) - 0.053963907063007355) * _t400) + 0.133333221077919) * _t400) - 0.3333333432674408))))
             else:
-                _t540 = _t472 <= 9.357486724853516
-                _t541 = None
-                if _t540:
-                    _t487 = _f(_t472 * 2.0)
-                    _t490 = _f(_f(_f(_t487 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-                    _t494 = _f(_f(_t487 - _f(_t490 * 0.693115234375)) - _f(_t490 * 3.194618329871446e-05))
-                    _t507 = _t490 >= 16.0
-                    _t509 = (_f(1.0 * 65536.0) if _t507 else 1.0)
-                    _t511 = (_f(_t490 - 16.0) if _t507 else _t490)
-                    _t512 = _t511 >= 8.0
-                    _t514 = (_f(_t509 * 256.0) if _t512 else _t509)
-                    _t516 = (_f(_t511 - 8.0) if _t512 else _t511)
-                    _t517 = _t516 >= 4.0
-                    _t519 = (_f(_t514 * 16.0) if _t517 else _t514)
-                    _t521 = (_f(_t516 - 4.0) if _t517 else _t516)
-                    _t522 = _t521 >= 2.0
-                    _t524 = (_f(_t519 * 4.0) if _t522 else _t519)
-                    _t533 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t494 + _f(_f(_t494 * _t494) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t494) + 0.008363774046301842) * _t494) + 0.04166654869914055) * _t494) + 0.16666573286056519) * _t494) + 0.5)))) * (_f(_t524 * 2.0) if (_f(_t521 - 2.0) if _t522 else _t521) >= 1.0 else _t524)) + 1.0))))
-                    _t541 = (-_t533 if _t470 else _t533)
+                _t398 = _t397 < 0.0
+                _t467 = _t399 <= 9.357486724853516
+                _t468 = None
+                if _t467:
+                    _t414 = _f(_t399 * 2.0)
+                    _t417 = _f(_f(_f(_t414 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+                    _t421 = _f(_f(_t414 - _f(_t417 * 0.693115234375)) - _f(_t417 * 3.194618329871446e-05))
+                    _t434 = _t417 >= 16.0
+                    _t436 = (_f(1.0 * 65536.0) if _t434 else 1.0)
+                    _t438 = (_f(_t417 - 16.0) if _t434 else _t417)
+                    _t439 = _t438 >= 8.0
+                    _t441 = (_f(_t436 * 256.0) if _t439 else _t436)
+                    _t443 = (_f(_t438 - 8.0) if _t439 else _t438)
+                    _t444 = _t443 >= 4.0
+                    _t446 = (_f(_t441 * 16.0) if _t444 else _t441)
+                    _t448 = (_f(_t443 - 4.0) if _t444 else _t443)
+                    _t449 = _t448 >= 2.0
+                    _t451 = (_f(_t446 * 4.0) if _t449 else _t446)
+                    _t460 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t421 + _f(_f(_t421 * _t421) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t421) + 0.008363774046301842) * _t421) + 0.04166654869914055) * _t421) + 0.16666573286056519) * _t421) + 0.5)))) * (_f(_t451 * 2.0) if (_f(_t448 - 2.0) if _t449 else _t448) >= 1.0 else _t451)) + 1.0))))
+                    _t468 = (-_t460 if _t398 else _t460)
                 else:
-                    _t541 = ((-1.0 if _t470 else 1.0) if _t472 > 9.357486724853516 else _t472)
-                tmp10 = _t541
+                    _t468 = ((-1.0 if _t398 else 1.0) if _t399 > 9.357486724853516 else _t399)
+                tmp10 = _t468
             tmp11 = _f(tmp5 * tmp7)
             z_1 = _f(z_0 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp10) - tmp6) + _f(tmp8 * z_0)), _f(_f(tmp11 * _f(1.0 - _f(tmp10 * tmp10))) + tmp8))))  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t555 = _f(tmp7 * z_1)
-            _t556 = _t555 < 0.0
-            _t558 = (-_t555 if _t556 else _t555)
-            _t625 = _t558 < 0.5625
+            _t482 = _f(tmp7 * z_1)
+            _t484 = math.fabs(_t482)
+            _t551 = _t484 < 0.5625
             tmp12 = None
-            if _t625:
-                _t559 = _f(_t555 * _t555)
-                tmp12 = _f(_t555 + _f(_t555 * _f(_t559 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t559) - 0.008492988534271717) * _t559) + 0.021810347214341164) * _t559) - 0.053963907063007355) * _t559) + 0.133333221077919) * _t559) - 0.3333333432674408))))
+            if _t551:
+                _t485 = _f(_t482 * _t482)
+                tmp12 = _f(_t482 + _f(_t482 * _f(_t485 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t485) - 0.008492988534271717) * _t485) + 0.021810347214341164) * _t485) - 0.053963907063007355) * _t485) + 0.133333221077919) * _t485) - 0.3333333432674408))))
             else:
-                _t626 = _t558 <= 9.357486724853516
-                _t627 = None
-                if _t626:
-                    _t573 = _f(_t558 * 2.0)
-                    _t576 = _f(_f(_f(_t573 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-                    _t580 = _f(_f(_t573 - _f(_t576 * 0.693115234375)) - _f(_t576 * 3.194618329871446e-05))
-                    _t593 = _t576 >= 16.0
-                    _t595 = (_f(1.0 * 65536.0) if _t593 else 1.0)
-                    _t597 = (_f(_t576 - 16.0) if _t593 else _t576)
-                    _t598 = _t597 >= 8.0
-                    _t600 = (_f(_t595 * 256.0) if _t598 else _t595)
-                    _t602 = (_f(_t597 - 8.0) if _t598 else _t597)
-                    _t603 = _t602 >= 4.0
-                    _t605 = (_f(_t600 * 16.0) if _t603 else _t600)
-                    _t607 = (_f(_t602 - 4.0) if _t603 else _t602)
-                    _t608 = _t607 >= 2.0
-                    _t610 = (_f(_t605 * 4.0) if _t608 else _t605)
-                    _t619 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t580 + _f(_f(_t580 * _t580) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t580) + 0.008363774046301842) * _t580) + 0.04166654869914055) * _t580) + 0.16666573286056519) * _t580) + 0.5)))) * (_f(_t610 * 2.0) if (_f(_t607 - 2.0) if _t608 else _t607) >= 1.0 else _t610)) + 1.0))))
-                    _t627 = (-_t619 if _t556 else _t619)
+                _t483 = _t482 < 0.0
+                _t552 = _t484 <= 9.357486724853516
+                _t553 = None
+                if _t552:
+                    _t499 = _f(_t484 * 2.0)
+                    _t502 = _f(_f(_f(_t499 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+                    _t506 = _f(_f(_t499 - _f(_t502 * 0.693115234375)) - _f(_t502 * 3.194618329871446e-05))
+                    _t519 = _t502 >= 16.0
+                    _t521 = (_f(1.0 * 65536.0) if _t519 else 1.0)
+                    _t523 = (_f(_t502 - 16.0) if _t519 else _t502)
+                    _t524 = _t523 >= 8.0
+                    _t526 = (_f(_t521 * 256.0) if _t524 else _t521)
+                    _t528 = (_f(_t523 - 8.0) if _t524 else _t523)
+                    _t529 = _t528 >= 4.0
+                    _t531 = (_f(_t526 * 16.0) if _t529 else _t526)
+                    _t533 = (_f(_t528 - 4.0) if _t529 else _t528)
+                    _t534 = _t533 >= 2.0
+                    _t536 = (_f(_t531 * 4.0) if _t534 else _t531)
+                    _t545 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t506 + _f(_f(_t506 * _t506) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t506) + 0.008363774046301842) * _t506) + 0.04166654869914055) * _t506) + 0.16666573286056519) * _t506) + 0.5)))) * (_f(_t536 * 2.0) if (_f(_t533 - 2.0) if _t534 else _t533) >= 1.0 else _t536)) + 1.0))))
+                    _t553 = (-_t545 if _t483 else _t545)
                 else:
-                    _t627 = ((-1.0 if _t556 else 1.0) if _t558 > 9.357486724853516 else _t558)
-                tmp12 = _t627
+                    _t553 = ((-1.0 if _t483 else 1.0) if _t484 > 9.357486724853516 else _t484)
+                tmp12 = _t553
             z_2 = _f(z_1 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp12) - tmp6) + _f(tmp8 * z_1)), _f(_f(tmp11 * _f(1.0 - _f(tmp12 * tmp12))) + tmp8))))  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t640 = _f(tmp7 * z_2)
-            _t641 = _t640 < 0.0
-            _t643 = (-_t640 if _t641 else _t640)
-            _t710 = _t643 < 0.5625
+            _t566 = _f(tmp7 * z_2)
+            _t568 = math.fabs(_t566)
+            _t635 = _t568 < 0.5625
             tmp13 = None
-            if _t710:
-                _t644 = _f(_t640 * _t640)
-                tmp13 = _f(_t640 + _f(_t640 * _f(_t644 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t644) - 0.008492988534271717) * _t644) + 0.021810347214341164) * _t644) - 0.053963907063007355) * _t644) + 0.133333221077919) * _t644) - 0.3333333432674408))))
+            if _t635:
+                _t569 = _f(_t566 * _t566)
+                tmp13 = _f(_t566 + _f(_t566 * _f(_t569 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t569) - 0.008492988534271717) * _t569) + 0.021810347214341164) * _t569) - 0.053963907063007355) * _t569) + 0.133333221077919) * _t569) - 0.3333333432674408))))
             else:
-                _t711 = _t643 <= 9.357486724853516
-                _t712 = None
-                if _t711:
-                    _t658 = _f(_t643 * 2.0)
-                    _t661 = _f(_f(_f(_t658 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-                    _t665 = _f(_f(_t658 - _f(_t661 * 0.693115234375)) - _f(_t661 * 3.194618329871446e-05))
-                    _t678 = _t661 >= 16.0
-                    _t680 = (_f(1.0 * 65536.0) if _t678 else 1.0)
-                    _t682 = (_f(_t661 - 16.0) if _t678 else _t661)
-                    _t683 = _t682 >= 8.0
-                    _t685 = (_f(_t680 * 256.0) if _t683 else _t680)
-                    _t687 = (_f(_t682 - 8.0) if _t683 else _t682)
-                    _t688 = _t687 >= 4.0
-                    _t690 = (_f(_t685 * 16.0) if _t688 else _t685)
-                    _t692 = (_f(_t687 - 4.0) if _t688 else _t687)
-                    _t693 = _t692 >= 2.0
-                    _t695 = (_f(_t690 * 4.0) if _t693 else _t690)
-                    _t704 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t665 + _f(_f(_t665 * _t665) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t665) + 0.008363774046301842) * _t665) + 0.04166654869914055) * _t665) + 0.16666573286056519) * _t665) + 0.5)))) * (_f(_t695 * 2.0) if (_f(_t692 - 2.0) if _t693 else _t692) >= 1.0 else _t695)) + 1.0))))
-                    _t712 = (-_t704 if _t641 else _t704)
+                _t567 = _t566 < 0.0
+                _t636 = _t568 <= 9.357486724853516
+                _t637 = None
+                if _t636:
+                    _t583 = _f(_t568 * 2.0)
+                    _t586 = _f(_f(_f(_t583 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+                    _t590 = _f(_f(_t583 - _f(_t586 * 0.693115234375)) - _f(_t586 * 3.194618329871446e-05))
+                    _t603 = _t586 >= 16.0
+                    _t605 = (_f(1.0 * 65536.0) if _t603 else 1.0)
+                    _t607 = (_f(_t586 - 16.0) if _t603 else _t586)
+                    _t608 = _t607 >= 8.0
+                    _t610 = (_f(_t605 * 256.0) if _t608 else _t605)
+                    _t612 = (_f(_t607 - 8.0) if _t608 else _t607)
+                    _t613 = _t612 >= 4.0
+                    _t615 = (_f(_t610 * 16.0) if _t613 else _t610)
+                    _t617 = (_f(_t612 - 4.0) if _t613 else _t612)
+                    _t618 = _t617 >= 2.0
+                    _t620 = (_f(_t615 * 4.0) if _t618 else _t615)
+                    _t629 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t590 + _f(_f(_t590 * _t590) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t590) + 0.008363774046301842) * _t590) + 0.04166654869914055) * _t590) + 0.16666573286056519) * _t590) + 0.5)))) * (_f(_t620 * 2.0) if (_f(_t617 - 2.0) if _t618 else _t617) >= 1.0 else _t620)) + 1.0))))
+                    _t637 = (-_t629 if _t567 else _t629)
                 else:
-                    _t712 = ((-1.0 if _t641 else 1.0) if _t643 > 9.357486724853516 else _t643)
-                tmp13 = _t712
+                    _t637 = ((-1.0 if _t567 else 1.0) if _t568 > 9.357486724853516 else _t568)
+                tmp13 = _t637
             z_3 = _f(z_2 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp13) - tmp6) + _f(tmp8 * z_2)), _f(_f(tmp11 * _f(1.0 - _f(tmp13 * tmp13))) + tmp8))))  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t725 = _f(tmp7 * z_3)
-            _t726 = _t725 < 0.0
-            _t728 = (-_t725 if _t726 else _t725)
-            _t795 = _t728 < 0.5625
+            _t650 = _f(tmp7 * z_3)
+            _t652 = math.fabs(_t650)
+            _t719 = _t652 < 0.5625
             tmp14 = None
-            if _t795:
-                _t729 = _f(_t725 * _t725)
-                tmp14 = _f(_t725 + _f(_t725 * _f(_t729 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t729) - 0.008492988534271717) * _t729) + 0.021810347214341164) * _t729) - 0.053963907063007355) * _t729) + 0.133333221077919) * _t729) - 0.3333333432674408))))
+            if _t719:
+                _t653 = _f(_t650 * _t650)
+                tmp14 = _f(_t650 + _f(_t650 * _f(_t653 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * _t653) - 0.008492988534271717) * _t653) + 0.021810347214341164) * _t653) - 0.053963907063007355) * _t653) + 0.133333221077919) * _t653) - 0.3333333432674408))))
             else:
-                _t796 = _t728 <= 9.357486724853516
-                _t797 = None
-                if _t796:
-                    _t743 = _f(_t728 * 2.0)
-                    _t746 = _f(_f(_f(_t743 * 1.4426950216293335) + 12582912.0) - 12582912.0)
-                    _t750 = _f(_f(_t743 - _f(_t746 * 0.693115234375)) - _f(_t746 * 3.194618329871446e-05))
-                    _t763 = _t746 >= 16.0
-                    _t765 = (_f(1.0 * 65536.0) if _t763 else 1.0)
-                    _t767 = (_f(_t746 - 16.0) if _t763 else _t746)
-                    _t768 = _t767 >= 8.0
-                    _t770 = (_f(_t765 * 256.0) if _t768 else _t765)
-                    _t772 = (_f(_t767 - 8.0) if _t768 else _t767)
-                    _t773 = _t772 >= 4.0
-                    _t775 = (_f(_t770 * 16.0) if _t773 else _t770)
-                    _t777 = (_f(_t772 - 4.0) if _t773 else _t772)
-                    _t778 = _t777 >= 2.0
-                    _t780 = (_f(_t775 * 4.0) if _t778 else _t775)
-                    _t789 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t750 + _f(_f(_t750 * _t750) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t750) + 0.008363774046301842) * _t750) + 0.04166654869914055) * _t750) + 0.16666573286056519) * _t750) + 0.5)))) * (_f(_t780 * 2.0) if (_f(_t777 - 2.0) if _t778 else _t777) >= 1.0 else _t780)) + 1.0))))
-                    _t797 = (-_t789 if _t726 else _t789)
+                _t651 = _t650 < 0.0
+                _t720 = _t652 <= 9.357486724853516
+                _t721 = None
+                if _t720:
+                    _t667 = _f(_t652 * 2.0)
+                    _t670 = _f(_f(_f(_t667 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+                    _t674 = _f(_f(_t667 - _f(_t670 * 0.693115234375)) - _f(_t670 * 3.194618329871446e-05))
+                    _t687 = _t670 >= 16.0
+                    _t689 = (_f(1.0 * 65536.0) if _t687 else 1.0)
+                    _t691 = (_f(_t670 - 16.0) if _t687 else _t670)
+                    _t692 = _t691 >= 8.0
+                    _t694 = (_f(_t689 * 256.0) if _t692 else _t689)
+                    _t696 = (_f(_t691 - 8.0) if _t692 else _t691)
+                    _t697 = _t696 >= 4.0
+                    _t699 = (_f(_t694 * 16.0) if _t697 else _t694)
+                    _t701 = (_f(_t696 - 4.0) if _t697 else _t696)
+                    _t702 = _t701 >= 2.0
+                    _t704 = (_f(_t699 * 4.0) if _t702 else _t699)
+                    _t713 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(_t674 + _f(_f(_t674 * _t674) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * _t674) + 0.008363774046301842) * _t674) + 0.04166654869914055) * _t674) + 0.16666573286056519) * _t674) + 0.5)))) * (_f(_t704 * 2.0) if (_f(_t701 - 2.0) if _t702 else _t701) >= 1.0 else _t704)) + 1.0))))
+                    _t721 = (-_t713 if _t651 else _t713)
                 else:
-                    _t797 = ((-1.0 if _t726 else 1.0) if _t728 > 9.357486724853516 else _t728)
-                tmp14 = _t797
+                    _t721 = ((-1.0 if _t651 else 1.0) if _t652 > 9.357486724853516 else _t652)
+                tmp14 = _t721
             z_4 = _f(z_3 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp14) - tmp6) + _f(tmp8 * z_3)), _f(_f(tmp11 * _f(1.0 - _f(tmp14 * tmp14))) + tmp8))))  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
             s_target = _f(z_4 - delta)  # s to aim at: the backward-Euler root less the d~ the prediction misses
             s_free = _f(_f(q1 * sigma1_next) + _f(sigma2_next * _f(e2_bias + q2)))  # s(t0 + Ts) predicted with u = 0

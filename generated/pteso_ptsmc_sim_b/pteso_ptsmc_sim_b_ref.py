@@ -6,6 +6,7 @@ PTESO-based PTSMC (Yang et al.): prescribed-time ESO + prescribed-time sliding-m
 Arithmetic follows C's IEEE semantics (x/0 = inf, exp overflows to inf) through the helpers below.
 """
 import math
+import struct
 from dataclasses import dataclass
 
 OK = 0
@@ -127,6 +128,20 @@ class State:
     gain_L2: float = 0.0  # [1/s] cached observer gain L2(gain_rho)
     gain_L3: float = 0.0  # [1/s^2] cached observer gain L3(gain_rho)
     s_pred: float = 0.0  # [um/s^2 (scaled)] s the last sample predicted for this sample (its error emulates d~ in (28))
+    seen_rho0: float = 0.0  # [-] rho0 as the last parameter check saw it (NaN: none yet)
+    seen_mu1: float = 0.0  # [s] mu1 as the last parameter check saw it (NaN: none yet)
+    seen_T1: float = 0.0  # [s] T1 as the last parameter check saw it (NaN: none yet)
+    seen_c1: float = 0.0  # [1/s] c1 as the last parameter check saw it (NaN: none yet)
+    seen_c2: float = 0.0  # [-] c2 as the last parameter check saw it (NaN: none yet)
+    seen_k0: float = 0.0  # [um/s^2] k0 as the last parameter check saw it (NaN: none yet)
+    seen_k1: float = 0.0  # [-] k1 as the last parameter check saw it (NaN: none yet)
+    seen_k2: float = 0.0  # [um/s^2] k2 as the last parameter check saw it (NaN: none yet)
+    seen_mu2: float = 0.0  # [s] mu2 as the last parameter check saw it (NaN: none yet)
+    seen_T2: float = 0.0  # [s] T2 as the last parameter check saw it (NaN: none yet)
+    seen_y_abs_max: float = 0.0  # [um] y_abs_max as the last parameter check saw it (NaN: none yet)
+    seen_v_abs_max: float = 0.0  # [um/s] v_abs_max as the last parameter check saw it (NaN: none yet)
+    seen_a_abs_max: float = 0.0  # [um/s^2] a_abs_max as the last parameter check saw it (NaN: none yet)
+    seen_ok: int = 0  # [-] 1 if those values passed the step's parameter check, else 0
 
 
 @dataclass
@@ -177,17 +192,16 @@ def check_params(p):
     """OK when every member of ``p`` is within its range, else BAD_PARAMS."""
     status = BAD_PARAMS
     if (p.rho0 >= 1e-30 and p.rho0 <= 1e+30 and (p.mu1 >= 1e-30 and p.mu1 < 1.0)
-            and (p.T1 >= 1e-30 and p.T1 <= 1e+30)
+            and (p.T1 >= 0.0001 and p.T1 <= 429496.7295)
             and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30))
             and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30))
             and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30))
             and (p.c1 >= 1e-30 and p.c1 <= 1e+30) and (p.c2 >= 1e-30 and p.c2 <= 1e+30)
             and (p.k0 >= 1e-30 and p.k0 <= 1e+30) and (p.k1 >= 1e-30 and p.k1 <= 1e+30)
             and (p.k2 >= 1e-30 and p.k2 <= 1e+30) and (p.mu2 >= 1e-30 and p.mu2 < 1.0)
-            and (p.T2 >= 1e-30 and p.T2 <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30)
+            and (p.T2 >= 0.0001 and p.T2 <= 429496.7295) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30)
             and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30)
-            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2
-            and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)):  # every parameter within its range
+            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2):  # every parameter within its range
         status = OK
     return status
 
@@ -206,17 +220,16 @@ def init(st, p):
     the design's own values (returns BAD_PARAMS)."""
     status = OK
     if (p.rho0 >= 1e-30 and p.rho0 <= 1e+30 and (p.mu1 >= 1e-30 and p.mu1 < 1.0)
-            and (p.T1 >= 1e-30 and p.T1 <= 1e+30)
+            and (p.T1 >= 0.0001 and p.T1 <= 429496.7295)
             and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30))
             and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30))
             and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30))
             and (p.c1 >= 1e-30 and p.c1 <= 1e+30) and (p.c2 >= 1e-30 and p.c2 <= 1e+30)
             and (p.k0 >= 1e-30 and p.k0 <= 1e+30) and (p.k1 >= 1e-30 and p.k1 <= 1e+30)
             and (p.k2 >= 1e-30 and p.k2 <= 1e+30) and (p.mu2 >= 1e-30 and p.mu2 < 1.0)
-            and (p.T2 >= 1e-30 and p.T2 <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30)
+            and (p.T2 >= 0.0001 and p.T2 <= 429496.7295) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30)
             and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30)
-            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2
-            and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)):  # parameters out of range: start from the design's own values
+            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2):  # parameters out of range: start from the design's own values
         st.xh1 = p.xh1_0
         st.xh2 = p.xh2_0
         st.xh3 = p.dhat_0
@@ -226,6 +239,20 @@ def init(st, p):
         st.gain_L2 = 0.0
         st.gain_L3 = 0.0
         st.s_pred = 0.0
+        st.seen_rho0 = math.nan
+        st.seen_mu1 = math.nan
+        st.seen_T1 = math.nan
+        st.seen_c1 = math.nan
+        st.seen_c2 = math.nan
+        st.seen_k0 = math.nan
+        st.seen_k1 = math.nan
+        st.seen_k2 = math.nan
+        st.seen_mu2 = math.nan
+        st.seen_T2 = math.nan
+        st.seen_y_abs_max = math.nan
+        st.seen_v_abs_max = math.nan
+        st.seen_a_abs_max = math.nan
+        st.seen_ok = 0
     else:
         st.xh1 = 0.0
         st.xh2 = 0.0
@@ -236,9 +263,55 @@ def init(st, p):
         st.gain_L2 = 0.0
         st.gain_L3 = 0.0
         st.s_pred = 0.0
+        st.seen_rho0 = math.nan
+        st.seen_mu1 = math.nan
+        st.seen_T1 = math.nan
+        st.seen_c1 = math.nan
+        st.seen_c2 = math.nan
+        st.seen_k0 = math.nan
+        st.seen_k1 = math.nan
+        st.seen_k2 = math.nan
+        st.seen_mu2 = math.nan
+        st.seen_T2 = math.nan
+        st.seen_y_abs_max = math.nan
+        st.seen_v_abs_max = math.nan
+        st.seen_a_abs_max = math.nan
+        st.seen_ok = 0
         status = BAD_PARAMS
     st.tick = 0
     return status
+
+
+_BITS = struct.Struct("<d")
+
+
+def _same_bits(a, b):
+    """a and b have the same bits, as C's memcmp of the two doubles sees them."""
+    return _BITS.pack(a) == _BITS.pack(b)
+
+
+def _recheck_params(st, p):
+    """The step's parameter check, run only when p differs bit for bit from the values it last
+    saw (st.seen_*): stores them and the verdict (st.seen_ok), returns the verdict."""
+    params_ok = p.rho0 >= 1e-30 and p.rho0 <= 1e+30 and (p.mu1 >= 1e-30 and p.mu1 < 1.0) and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.c1 >= 1e-30 and p.c1 <= 1e+30) and (p.c2 >= 1e-30 and p.c2 <= 1e+30) and (p.k0 >= 1e-30 and p.k0 <= 1e+30) and (p.k1 >= 1e-30 and p.k1 <= 1e+30) and (p.k2 >= 1e-30 and p.k2 <= 1e+30) and (p.mu2 >= 1e-30 and p.mu2 < 1.0) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2  # every parameter the step reads within its range (pt_codegen.lowering.paramcheck)
+    st.seen_rho0 = p.rho0
+    st.seen_mu1 = p.mu1
+    st.seen_T1 = p.T1
+    st.seen_c1 = p.c1
+    st.seen_c2 = p.c2
+    st.seen_k0 = p.k0
+    st.seen_k1 = p.k1
+    st.seen_k2 = p.k2
+    st.seen_mu2 = p.mu2
+    st.seen_T2 = p.T2
+    st.seen_y_abs_max = p.y_abs_max
+    st.seen_v_abs_max = p.v_abs_max
+    st.seen_a_abs_max = p.a_abs_max
+    if params_ok:
+        st.seen_ok = 1
+    else:
+        st.seen_ok = 0
+    return params_ok
 
 
 def step(st, p, inp, out):
@@ -257,14 +330,21 @@ def step(st, p, inp, out):
     tick = st.tick
     s_pred = st.s_pred
     t = Ts * float(tick)  # time t_k = k*Ts (the counter k stops at max(T1, T2))
-    params_ok = p.rho0 >= 1e-30 and p.rho0 <= 1e+30 and (p.mu1 >= 1e-30 and p.mu1 < 1.0) and (p.T1 >= 1e-30 and p.T1 <= 1e+30) and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30)) and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30)) and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30)) and (p.c1 >= 1e-30 and p.c1 <= 1e+30) and (p.c2 >= 1e-30 and p.c2 <= 1e+30) and (p.k0 >= 1e-30 and p.k0 <= 1e+30) and (p.k1 >= 1e-30 and p.k1 <= 1e+30) and (p.k2 >= 1e-30 and p.k2 <= 1e+30) and (p.mu2 >= 1e-30 and p.mu2 < 1.0) and (p.T2 >= 1e-30 and p.T2 <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2 and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)  # every parameter within its range (pt_codegen.lowering.paramcheck)
+    params_ok = None
+    if (_same_bits(p.rho0, st.seen_rho0) and _same_bits(p.mu1, st.seen_mu1)
+            and _same_bits(p.T1, st.seen_T1) and _same_bits(p.c1, st.seen_c1)
+            and _same_bits(p.c2, st.seen_c2) and _same_bits(p.k0, st.seen_k0)
+            and _same_bits(p.k1, st.seen_k1) and _same_bits(p.k2, st.seen_k2)
+            and _same_bits(p.mu2, st.seen_mu2) and _same_bits(p.T2, st.seen_T2)
+            and _same_bits(p.y_abs_max, st.seen_y_abs_max) and _same_bits(p.v_abs_max, st.seen_v_abs_max)
+            and _same_bits(p.a_abs_max, st.seen_a_abs_max)):  # p as the last check saw it, bit for bit: that check's verdict stands
+        params_ok = st.seen_ok != 0
+    else:
+        params_ok = _recheck_params(st, p)
     status = OK
     if params_ok:  # parameters out of range: nothing is computed from them
-        if (math.isfinite(y) and math.fabs(y) <= p.y_abs_max
-                and math.isfinite(v) and math.fabs(v) <= p.v_abs_max
-                and math.isfinite(xd) and math.fabs(xd) <= p.y_abs_max
-                and math.isfinite(xd_dot) and math.fabs(xd_dot) <= p.v_abs_max
-                and math.isfinite(xd_ddot) and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
+        if (math.fabs(y) <= p.y_abs_max and math.fabs(v) <= p.v_abs_max and math.fabs(xd) <= p.y_abs_max
+                and math.fabs(xd_dot) <= p.v_abs_max and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
             Gamma1 = (_div(1.0, p.T1 + p.mu1 - t) if p.T1 > t else _div(1.0, p.mu1))  # Gamma_1(t), Definition 2, eq. (4) with T1, mu1
             rho = Gamma1 * p.rho0  # rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2)
             L1 = L2 = L3 = None
@@ -273,159 +353,159 @@ def step(st, p, inp, out):
                 L2 = st.gain_L2
                 L3 = st.gain_L3
             else:
-                _t123 = rho * root_r1
-                _t126 = _t123 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                _t130 = _t123 - _t126 * 0.6931471805598903 - _t126 * 5.497923018708371e-14
-                _t153 = _t130 + _t130 * _t130 * ((((((((((2.0915442297780116e-09 * _t130 + 2.5106274733573296e-08) * _t130 + 2.75572718102198e-07) * _t130 + 2.755725283351691e-06) * _t130 + 2.4801587327007187e-05) * _t130 + 0.00019841269876864356) * _t130 + 0.0013888888888883327) * _t130 + 0.008333333333325544) * _t130 + 0.04166666666666667) * _t130 + 0.1666666666666667) * _t130 + 0.5)
-                _t240 = _t126 == 0.0
-                _t241 = None
-                if _t240:
-                    _t241 = _t153
+                _t52 = rho * root_r1
+                _t55 = _t52 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                _t59 = _t52 - _t55 * 0.6931471805598903 - _t55 * 5.497923018708371e-14
+                _t82 = _t59 + _t59 * _t59 * ((((((((((2.0915442297780116e-09 * _t59 + 2.5106274733573296e-08) * _t59 + 2.75572718102198e-07) * _t59 + 2.755725283351691e-06) * _t59 + 2.4801587327007187e-05) * _t59 + 0.00019841269876864356) * _t59 + 0.0013888888888883327) * _t59 + 0.008333333333325544) * _t59 + 0.04166666666666667) * _t59 + 0.1666666666666667) * _t59 + 0.5)
+                _t168 = _t55 == 0.0
+                _t169 = None
+                if _t168:
+                    _t169 = _t82
                 else:
-                    _t231 = _t126 == 1.0
-                    _t239 = None
-                    if _t231:
-                        _t239 = _t153 * 2.0 + 1.0
+                    _t159 = _t55 == 1.0
+                    _t167 = None
+                    if _t159:
+                        _t167 = _t82 * 2.0 + 1.0
                     else:
-                        _t234 = _t126 == -1.0
-                        _t238 = None
-                        if _t234:
-                            _t238 = _t153 * 0.5 - 0.5
+                        _t162 = _t55 == -1.0
+                        _t166 = None
+                        if _t162:
+                            _t166 = _t82 * 0.5 - 0.5
                         else:
-                            _t228 = _t123 > 709.782712893384
-                            _t230 = None
-                            if _t228:
-                                _t230 = 8.98846567431158e+307 * 8.98846567431158e+307
+                            _t156 = _t52 > 709.782712893384
+                            _t158 = None
+                            if _t156:
+                                _t158 = 8.98846567431158e+307 * 8.98846567431158e+307
                             else:
-                                _t226 = _t123 < -745.1332191019412
-                                _t227 = None
-                                if _t226:
-                                    _t227 = 0.0
+                                _t154 = _t52 < -745.1332191019412
+                                _t155 = None
+                                if _t154:
+                                    _t155 = 0.0
                                 else:
-                                    _t155 = _t126 > 1023.0
-                                    _t156 = _t126 < -512.0
-                                    _t162 = (_t126 - 1.0 if _t155 else (_t126 + 512.0 if _t156 else _t126))
-                                    _t163 = _t162 < 0.0
-                                    _t165 = (-_t162 if _t163 else _t162)
-                                    _t166 = _t165 >= 512.0
-                                    _t169 = (1.0 * (7.458340731200207e-155 if _t163 else 1.3407807929942597e+154) if _t166 else 1.0)
-                                    _t171 = (_t165 - 512.0 if _t166 else _t165)
-                                    _t172 = _t171 >= 256.0
-                                    _t175 = (_t169 * (8.636168555094445e-78 if _t163 else 1.157920892373162e+77) if _t172 else _t169)
-                                    _t177 = (_t171 - 256.0 if _t172 else _t171)
-                                    _t178 = _t177 >= 128.0
-                                    _t181 = (_t175 * (2.938735877055719e-39 if _t163 else 3.402823669209385e+38) if _t178 else _t175)
-                                    _t183 = (_t177 - 128.0 if _t178 else _t177)
-                                    _t184 = _t183 >= 64.0
-                                    _t187 = (_t181 * (5.421010862427522e-20 if _t163 else 1.8446744073709552e+19) if _t184 else _t181)
-                                    _t189 = (_t183 - 64.0 if _t184 else _t183)
-                                    _t190 = _t189 >= 32.0
-                                    _t193 = (_t187 * (2.3283064365386963e-10 if _t163 else 4294967296.0) if _t190 else _t187)
-                                    _t195 = (_t189 - 32.0 if _t190 else _t189)
-                                    _t196 = _t195 >= 16.0
-                                    _t199 = (_t193 * (1.52587890625e-05 if _t163 else 65536.0) if _t196 else _t193)
-                                    _t201 = (_t195 - 16.0 if _t196 else _t195)
-                                    _t202 = _t201 >= 8.0
-                                    _t205 = (_t199 * (0.00390625 if _t163 else 256.0) if _t202 else _t199)
-                                    _t207 = (_t201 - 8.0 if _t202 else _t201)
-                                    _t208 = _t207 >= 4.0
-                                    _t211 = (_t205 * (0.0625 if _t163 else 16.0) if _t208 else _t205)
-                                    _t213 = (_t207 - 4.0 if _t208 else _t207)
-                                    _t214 = _t213 >= 2.0
-                                    _t217 = (_t211 * (0.25 if _t163 else 4.0) if _t214 else _t211)
-                                    _t227 = (1.0 + _t153) * (2.0 if _t155 else (7.458340731200207e-155 if _t156 else 1.0)) * (_t217 * (0.5 if _t163 else 2.0) if (_t213 - 2.0 if _t214 else _t213) >= 1.0 else _t217)
-                                _t230 = _t227
-                            _t238 = _t230 - 1.0
-                        _t239 = _t238
-                    _t241 = _t239
-                zq1 = -_t241  # 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i
-                _t243 = rho * root_a1
-                _t246 = _t243 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                _t250 = _t243 - _t246 * 0.6931471805598903 - _t246 * 5.497923018708371e-14
-                _t273 = _t250 + _t250 * _t250 * ((((((((((2.0915442297780116e-09 * _t250 + 2.5106274733573296e-08) * _t250 + 2.75572718102198e-07) * _t250 + 2.755725283351691e-06) * _t250 + 2.4801587327007187e-05) * _t250 + 0.00019841269876864356) * _t250 + 0.0013888888888883327) * _t250 + 0.008333333333325544) * _t250 + 0.04166666666666667) * _t250 + 0.1666666666666667) * _t250 + 0.5)
-                _t360 = _t246 == 0.0
+                                    _t84 = _t55 > 1023.0
+                                    _t85 = _t55 < -512.0
+                                    _t91 = (_t55 - 1.0 if _t84 else (_t55 + 512.0 if _t85 else _t55))
+                                    _t92 = _t91 < 0.0
+                                    _t93 = math.fabs(_t91)
+                                    _t94 = _t93 >= 512.0
+                                    _t97 = (1.0 * (7.458340731200207e-155 if _t92 else 1.3407807929942597e+154) if _t94 else 1.0)
+                                    _t99 = (_t93 - 512.0 if _t94 else _t93)
+                                    _t100 = _t99 >= 256.0
+                                    _t103 = (_t97 * (8.636168555094445e-78 if _t92 else 1.157920892373162e+77) if _t100 else _t97)
+                                    _t105 = (_t99 - 256.0 if _t100 else _t99)
+                                    _t106 = _t105 >= 128.0
+                                    _t109 = (_t103 * (2.938735877055719e-39 if _t92 else 3.402823669209385e+38) if _t106 else _t103)
+                                    _t111 = (_t105 - 128.0 if _t106 else _t105)
+                                    _t112 = _t111 >= 64.0
+                                    _t115 = (_t109 * (5.421010862427522e-20 if _t92 else 1.8446744073709552e+19) if _t112 else _t109)
+                                    _t117 = (_t111 - 64.0 if _t112 else _t111)
+                                    _t118 = _t117 >= 32.0
+                                    _t121 = (_t115 * (2.3283064365386963e-10 if _t92 else 4294967296.0) if _t118 else _t115)
+                                    _t123 = (_t117 - 32.0 if _t118 else _t117)
+                                    _t124 = _t123 >= 16.0
+                                    _t127 = (_t121 * (1.52587890625e-05 if _t92 else 65536.0) if _t124 else _t121)
+                                    _t129 = (_t123 - 16.0 if _t124 else _t123)
+                                    _t130 = _t129 >= 8.0
+                                    _t133 = (_t127 * (0.00390625 if _t92 else 256.0) if _t130 else _t127)
+                                    _t135 = (_t129 - 8.0 if _t130 else _t129)
+                                    _t136 = _t135 >= 4.0
+                                    _t139 = (_t133 * (0.0625 if _t92 else 16.0) if _t136 else _t133)
+                                    _t141 = (_t135 - 4.0 if _t136 else _t135)
+                                    _t142 = _t141 >= 2.0
+                                    _t145 = (_t139 * (0.25 if _t92 else 4.0) if _t142 else _t139)
+                                    _t155 = (1.0 + _t82) * (2.0 if _t84 else (7.458340731200207e-155 if _t85 else 1.0)) * (_t145 * (0.5 if _t92 else 2.0) if (_t141 - 2.0 if _t142 else _t141) >= 1.0 else _t145)
+                                _t158 = _t155
+                            _t166 = _t158 - 1.0
+                        _t167 = _t166
+                    _t169 = _t167
+                zq1 = -_t169  # 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i
+                _t171 = rho * root_a1
+                _t174 = _t171 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                _t178 = _t171 - _t174 * 0.6931471805598903 - _t174 * 5.497923018708371e-14
+                _t201 = _t178 + _t178 * _t178 * ((((((((((2.0915442297780116e-09 * _t178 + 2.5106274733573296e-08) * _t178 + 2.75572718102198e-07) * _t178 + 2.755725283351691e-06) * _t178 + 2.4801587327007187e-05) * _t178 + 0.00019841269876864356) * _t178 + 0.0013888888888883327) * _t178 + 0.008333333333325544) * _t178 + 0.04166666666666667) * _t178 + 0.1666666666666667) * _t178 + 0.5)
+                _t287 = _t174 == 0.0
                 zem1 = None  # m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta)
-                if _t360:
-                    zem1 = _t273
+                if _t287:
+                    zem1 = _t201
                 else:
-                    _t351 = _t246 == 1.0
-                    _t359 = None
-                    if _t351:
-                        _t359 = _t273 * 2.0 + 1.0
+                    _t278 = _t174 == 1.0
+                    _t286 = None
+                    if _t278:
+                        _t286 = _t201 * 2.0 + 1.0
                     else:
-                        _t354 = _t246 == -1.0
-                        _t358 = None
-                        if _t354:
-                            _t358 = _t273 * 0.5 - 0.5
+                        _t281 = _t174 == -1.0
+                        _t285 = None
+                        if _t281:
+                            _t285 = _t201 * 0.5 - 0.5
                         else:
-                            _t348 = _t243 > 709.782712893384
-                            _t350 = None
-                            if _t348:
-                                _t350 = 8.98846567431158e+307 * 8.98846567431158e+307
+                            _t275 = _t171 > 709.782712893384
+                            _t277 = None
+                            if _t275:
+                                _t277 = 8.98846567431158e+307 * 8.98846567431158e+307
                             else:
-                                _t346 = _t243 < -745.1332191019412
-                                _t347 = None
-                                if _t346:
-                                    _t347 = 0.0
+                                _t273 = _t171 < -745.1332191019412
+                                _t274 = None
+                                if _t273:
+                                    _t274 = 0.0
                                 else:
-                                    _t275 = _t246 > 1023.0
-                                    _t276 = _t246 < -512.0
-                                    _t282 = (_t246 - 1.0 if _t275 else (_t246 + 512.0 if _t276 else _t246))
-                                    _t283 = _t282 < 0.0
-                                    _t285 = (-_t282 if _t283 else _t282)
-                                    _t286 = _t285 >= 512.0
-                                    _t289 = (1.0 * (7.458340731200207e-155 if _t283 else 1.3407807929942597e+154) if _t286 else 1.0)
-                                    _t291 = (_t285 - 512.0 if _t286 else _t285)
-                                    _t292 = _t291 >= 256.0
-                                    _t295 = (_t289 * (8.636168555094445e-78 if _t283 else 1.157920892373162e+77) if _t292 else _t289)
-                                    _t297 = (_t291 - 256.0 if _t292 else _t291)
-                                    _t298 = _t297 >= 128.0
-                                    _t301 = (_t295 * (2.938735877055719e-39 if _t283 else 3.402823669209385e+38) if _t298 else _t295)
-                                    _t303 = (_t297 - 128.0 if _t298 else _t297)
-                                    _t304 = _t303 >= 64.0
-                                    _t307 = (_t301 * (5.421010862427522e-20 if _t283 else 1.8446744073709552e+19) if _t304 else _t301)
-                                    _t309 = (_t303 - 64.0 if _t304 else _t303)
-                                    _t310 = _t309 >= 32.0
-                                    _t313 = (_t307 * (2.3283064365386963e-10 if _t283 else 4294967296.0) if _t310 else _t307)
-                                    _t315 = (_t309 - 32.0 if _t310 else _t309)
-                                    _t316 = _t315 >= 16.0
-                                    _t319 = (_t313 * (1.52587890625e-05 if _t283 else 65536.0) if _t316 else _t313)
-                                    _t321 = (_t315 - 16.0 if _t316 else _t315)
-                                    _t322 = _t321 >= 8.0
-                                    _t325 = (_t319 * (0.00390625 if _t283 else 256.0) if _t322 else _t319)
-                                    _t327 = (_t321 - 8.0 if _t322 else _t321)
-                                    _t328 = _t327 >= 4.0
-                                    _t331 = (_t325 * (0.0625 if _t283 else 16.0) if _t328 else _t325)
-                                    _t333 = (_t327 - 4.0 if _t328 else _t327)
-                                    _t334 = _t333 >= 2.0
-                                    _t337 = (_t331 * (0.25 if _t283 else 4.0) if _t334 else _t331)
-                                    _t347 = (1.0 + _t273) * (2.0 if _t275 else (7.458340731200207e-155 if _t276 else 1.0)) * (_t337 * (0.5 if _t283 else 2.0) if (_t333 - 2.0 if _t334 else _t333) >= 1.0 else _t337)
-                                _t350 = _t347
-                            _t358 = _t350 - 1.0
-                        _t359 = _t358
-                    zem1 = _t359
-                _t362 = rho * root_h1
-                _t426 = (-_t362 if _t362 < 0.0 else _t362) <= 1647097.7568349794
+                                    _t203 = _t174 > 1023.0
+                                    _t204 = _t174 < -512.0
+                                    _t210 = (_t174 - 1.0 if _t203 else (_t174 + 512.0 if _t204 else _t174))
+                                    _t211 = _t210 < 0.0
+                                    _t212 = math.fabs(_t210)
+                                    _t213 = _t212 >= 512.0
+                                    _t216 = (1.0 * (7.458340731200207e-155 if _t211 else 1.3407807929942597e+154) if _t213 else 1.0)
+                                    _t218 = (_t212 - 512.0 if _t213 else _t212)
+                                    _t219 = _t218 >= 256.0
+                                    _t222 = (_t216 * (8.636168555094445e-78 if _t211 else 1.157920892373162e+77) if _t219 else _t216)
+                                    _t224 = (_t218 - 256.0 if _t219 else _t218)
+                                    _t225 = _t224 >= 128.0
+                                    _t228 = (_t222 * (2.938735877055719e-39 if _t211 else 3.402823669209385e+38) if _t225 else _t222)
+                                    _t230 = (_t224 - 128.0 if _t225 else _t224)
+                                    _t231 = _t230 >= 64.0
+                                    _t234 = (_t228 * (5.421010862427522e-20 if _t211 else 1.8446744073709552e+19) if _t231 else _t228)
+                                    _t236 = (_t230 - 64.0 if _t231 else _t230)
+                                    _t237 = _t236 >= 32.0
+                                    _t240 = (_t234 * (2.3283064365386963e-10 if _t211 else 4294967296.0) if _t237 else _t234)
+                                    _t242 = (_t236 - 32.0 if _t237 else _t236)
+                                    _t243 = _t242 >= 16.0
+                                    _t246 = (_t240 * (1.52587890625e-05 if _t211 else 65536.0) if _t243 else _t240)
+                                    _t248 = (_t242 - 16.0 if _t243 else _t242)
+                                    _t249 = _t248 >= 8.0
+                                    _t252 = (_t246 * (0.00390625 if _t211 else 256.0) if _t249 else _t246)
+                                    _t254 = (_t248 - 8.0 if _t249 else _t248)
+                                    _t255 = _t254 >= 4.0
+                                    _t258 = (_t252 * (0.0625 if _t211 else 16.0) if _t255 else _t252)
+                                    _t260 = (_t254 - 4.0 if _t255 else _t254)
+                                    _t261 = _t260 >= 2.0
+                                    _t264 = (_t258 * (0.25 if _t211 else 4.0) if _t261 else _t258)
+                                    _t274 = (1.0 + _t201) * (2.0 if _t203 else (7.458340731200207e-155 if _t204 else 1.0)) * (_t264 * (0.5 if _t211 else 2.0) if (_t260 - 2.0 if _t261 else _t260) >= 1.0 else _t264)
+                                _t277 = _t274
+                            _t285 = _t277 - 1.0
+                        _t286 = _t285
+                    zem1 = _t286
+                _t289 = rho * root_h1
+                _t351 = math.fabs(_t289) <= 1647097.7568349794
                 zsh1 = None  # sin(theta/2), theta = beta_i*Ts*rho
-                if _t426:
-                    _t365 = _t362 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0
-                    _t373 = _t362 - _t365 * 1.5707963267341256 - _t365 * 6.077100506303966e-11 - _t365 * 2.0222662487111665e-21 - _t365 * 8.4784276603689e-32
-                    _t374 = _t365 * 0.25
-                    _t376 = _t374 + 6755399441055744.0 - 6755399441055744.0
-                    _t381 = _t365 - (_t376 - 1.0 if _t376 > _t374 else _t376) * 4.0
-                    _t382 = _t373 * _t373
-                    _t397 = 1.0 - _t382 * 0.5 + _t382 * _t382 * (((((-1.1379086634729478e-11 * _t382 + 2.0876096058995368e-09) * _t382 - 2.755731702592346e-07) * _t382 + 2.4801587298282115e-05) * _t382 - 0.001388888888888707) * _t382 + 0.041666666666666664)
-                    _t415 = _t381 < 2.5
-                    _t420 = None
-                    if _t415:
-                        _t412 = _t373 + _t373 * (_t382 * ((((((-7.584263996034166e-13 * _t382 + 1.605848950955874e-10) * _t382 - 2.5052105961377e-08) * _t382 + 2.7557319218542833e-06) * _t382 - 0.0001984126984126402) * _t382 + 0.008333333333333331) * _t382 - 0.16666666666666666))
-                        _t420 = ((_t412 if _t381 < 0.5 else _t397) if _t381 < 1.5 else -_t412)
+                if _t351:
+                    _t292 = _t289 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0
+                    _t300 = _t289 - _t292 * 1.5707963267341256 - _t292 * 6.077100506303966e-11 - _t292 * 2.0222662487111665e-21 - _t292 * 8.4784276603689e-32
+                    _t301 = _t292 * 0.25
+                    _t303 = _t301 + 6755399441055744.0 - 6755399441055744.0
+                    _t308 = _t292 - (_t303 - 1.0 if _t303 > _t301 else _t303) * 4.0
+                    _t309 = _t300 * _t300
+                    _t324 = 1.0 - _t309 * 0.5 + _t309 * _t309 * (((((-1.1379086634729478e-11 * _t309 + 2.0876096058995368e-09) * _t309 - 2.755731702592346e-07) * _t309 + 2.4801587298282115e-05) * _t309 - 0.001388888888888707) * _t309 + 0.041666666666666664)
+                    _t342 = _t308 < 2.5
+                    _t347 = None
+                    if _t342:
+                        _t339 = _t300 + _t300 * (_t309 * ((((((-7.584263996034166e-13 * _t309 + 1.605848950955874e-10) * _t309 - 2.5052105961377e-08) * _t309 + 2.7557319218542833e-06) * _t309 - 0.0001984126984126402) * _t309 + 0.008333333333333331) * _t309 - 0.16666666666666666))
+                        _t347 = ((_t339 if _t308 < 0.5 else _t324) if _t308 < 1.5 else -_t339)
                     else:
-                        _t420 = -_t397
-                    zsh1 = _t420
+                        _t347 = -_t324
+                    zsh1 = _t347
                 else:
-                    _t424 = 8.98846567431158e+307 * 8.98846567431158e+307
-                    zsh1 = _t424 - _t424
+                    _t349 = 8.98846567431158e+307 * 8.98846567431158e+307
+                    zsh1 = _t349 - _t349
                 zg1 = zsh1 * zsh1 * (4.0 * zem1 + 4.0)  # 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta))
                 zb1 = zg1 - 2.0 * zem1  # q coefficient of the pair: 2*(1 - m*cos(theta)) > 0
                 zc1 = zem1 * zem1 + zg1  # constant of the pair: |m*exp(i theta) - 1|^2 > 0
@@ -468,9 +548,9 @@ def step(st, p, inp, out):
             q2 = Phi[1][0] * y + Phi[1][1] * v - Ts * xd_ddot + tmp4 - xd_dot
             h = Gamma2_next * Ts  # h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler
             tmp5 = h * p.k2
-            _t517 = delta > tmp5
+            _t442 = delta > tmp5
             delta_in = None  # the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled
-            if _t517:
+            if _t442:
                 delta_in = tmp5
             else:
                 delta_in = (-tmp5 if delta < -tmp5 else delta)
@@ -479,147 +559,149 @@ def step(st, p, inp, out):
             tmp7 = _div(1.0, p.k0)
             tmp8 = h * p.k1 + 1.0
             tmp9 = math.fabs(r_be)
-            z_0 = (1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * _fmax(_div(tmp9 - tmp5, tmp8), _div(tmp9, h * (p.k1 + p.k2 * tmp7) + 1.0))  # Newton start: the bound of the root nearer 0 (monotone iteration)
-            _t541 = tmp7 * z_0
-            _t542 = _t541 < 0.0
-            _t544 = (-_t541 if _t542 else _t541)
-            _t638 = _t544 < 0.5625
+            _t458 = _div(tmp9 - tmp5, tmp8)
+            _t463 = _div(tmp9, h * (p.k1 + p.k2 * tmp7) + 1.0)
+            z_0 = (1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * (_t463 if _t458 < _t463 or _t463 != _t463 else _t458)  # Newton start: the bound of the root nearer 0 (monotone iteration)
+            _t469 = tmp7 * z_0
+            _t471 = math.fabs(_t469)
+            _t565 = _t471 < 0.5625
             tmp10 = None
-            if _t638:
-                _t545 = _t541 * _t541
-                tmp10 = _t541 + _t541 * (_t545 * ((((((((((-1.9898241831251593e-05 * _t545 + 8.40708242716277e-05) * _t545 - 0.00023398090241685368) * _t545 + 0.0005887095757993974) * _t545 - 0.0014556145654385027) * _t545 + 0.0035921042943834326) * _t545 - 0.008863233922841213) * _t545 + 0.0218694884724641) * _t545 - 0.05396825396695582) * _t545 + 0.13333333333332298) * _t545 - 0.3333333333333333))
+            if _t565:
+                _t472 = _t469 * _t469
+                tmp10 = _t469 + _t469 * (_t472 * ((((((((((-1.9898241831251593e-05 * _t472 + 8.40708242716277e-05) * _t472 - 0.00023398090241685368) * _t472 + 0.0005887095757993974) * _t472 - 0.0014556145654385027) * _t472 + 0.0035921042943834326) * _t472 - 0.008863233922841213) * _t472 + 0.0218694884724641) * _t472 - 0.05396825396695582) * _t472 + 0.13333333333332298) * _t472 - 0.3333333333333333))
             else:
-                _t639 = _t544 <= 19.408121055678468
-                _t640 = None
-                if _t639:
-                    _t569 = _t544 * 2.0
-                    _t572 = _t569 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                    _t576 = _t569 - _t572 * 0.6931471805598903 - _t572 * 5.497923018708371e-14
-                    _t601 = _t572 >= 32.0
-                    _t603 = (1.0 * 4294967296.0 if _t601 else 1.0)
-                    _t605 = (_t572 - 32.0 if _t601 else _t572)
-                    _t606 = _t605 >= 16.0
-                    _t608 = (_t603 * 65536.0 if _t606 else _t603)
-                    _t610 = (_t605 - 16.0 if _t606 else _t605)
-                    _t611 = _t610 >= 8.0
-                    _t613 = (_t608 * 256.0 if _t611 else _t608)
-                    _t615 = (_t610 - 8.0 if _t611 else _t610)
-                    _t616 = _t615 >= 4.0
-                    _t618 = (_t613 * 16.0 if _t616 else _t613)
-                    _t620 = (_t615 - 4.0 if _t616 else _t615)
-                    _t621 = _t620 >= 2.0
-                    _t623 = (_t618 * 4.0 if _t621 else _t618)
-                    _t632 = 1.0 - _div(2.0, (1.0 + (_t576 + _t576 * _t576 * ((((((((((2.0915442297780116e-09 * _t576 + 2.5106274733573296e-08) * _t576 + 2.75572718102198e-07) * _t576 + 2.755725283351691e-06) * _t576 + 2.4801587327007187e-05) * _t576 + 0.00019841269876864356) * _t576 + 0.0013888888888883327) * _t576 + 0.008333333333325544) * _t576 + 0.04166666666666667) * _t576 + 0.1666666666666667) * _t576 + 0.5))) * (_t623 * 2.0 if (_t620 - 2.0 if _t621 else _t620) >= 1.0 else _t623) + 1.0)
-                    _t640 = (-_t632 if _t542 else _t632)
+                _t470 = _t469 < 0.0
+                _t566 = _t471 <= 19.408121055678468
+                _t567 = None
+                if _t566:
+                    _t496 = _t471 * 2.0
+                    _t499 = _t496 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                    _t503 = _t496 - _t499 * 0.6931471805598903 - _t499 * 5.497923018708371e-14
+                    _t528 = _t499 >= 32.0
+                    _t530 = (1.0 * 4294967296.0 if _t528 else 1.0)
+                    _t532 = (_t499 - 32.0 if _t528 else _t499)
+                    _t533 = _t532 >= 16.0
+                    _t535 = (_t530 * 65536.0 if _t533 else _t530)
+                    _t537 = (_t532 - 16.0 if _t533 else _t532)
+                    _t538 = _t537 >= 8.0
+                    _t540 = (_t535 * 256.0 if _t538 else _t535)
+                    _t542 = (_t537 - 8.0 if _t538 else _t537)
+                    _t543 = _t542 >= 4.0
+                    _t545 = (_t540 * 16.0 if _t543 else _t540)
+                    _t547 = (_t542 - 4.0 if _t543 else _t542)
+                    _t548 = _t547 >= 2.0
+                    _t550 = (_t545 * 4.0 if _t548 else _t545)
+                    _t559 = 1.0 - _div(2.0, (1.0 + (_t503 + _t503 * _t503 * ((((((((((2.0915442297780116e-09 * _t503 + 2.5106274733573296e-08) * _t503 + 2.75572718102198e-07) * _t503 + 2.755725283351691e-06) * _t503 + 2.4801587327007187e-05) * _t503 + 0.00019841269876864356) * _t503 + 0.0013888888888883327) * _t503 + 0.008333333333325544) * _t503 + 0.04166666666666667) * _t503 + 0.1666666666666667) * _t503 + 0.5))) * (_t550 * 2.0 if (_t547 - 2.0 if _t548 else _t547) >= 1.0 else _t550) + 1.0)
+                    _t567 = (-_t559 if _t470 else _t559)
                 else:
-                    _t640 = ((-1.0 if _t542 else 1.0) if _t544 > 19.408121055678468 else _t544)
-                tmp10 = _t640
+                    _t567 = ((-1.0 if _t470 else 1.0) if _t471 > 19.408121055678468 else _t471)
+                tmp10 = _t567
             tmp11 = tmp5 * tmp7
             z_1 = z_0 - _div(h * p.k2 * tmp10 - tmp6 + tmp8 * z_0, tmp11 * (1.0 - tmp10 * tmp10) + tmp8)  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t654 = tmp7 * z_1
-            _t655 = _t654 < 0.0
-            _t657 = (-_t654 if _t655 else _t654)
-            _t751 = _t657 < 0.5625
+            _t581 = tmp7 * z_1
+            _t583 = math.fabs(_t581)
+            _t677 = _t583 < 0.5625
             tmp12 = None
-            if _t751:
-                _t658 = _t654 * _t654
-                tmp12 = _t654 + _t654 * (_t658 * ((((((((((-1.9898241831251593e-05 * _t658 + 8.40708242716277e-05) * _t658 - 0.00023398090241685368) * _t658 + 0.0005887095757993974) * _t658 - 0.0014556145654385027) * _t658 + 0.0035921042943834326) * _t658 - 0.008863233922841213) * _t658 + 0.0218694884724641) * _t658 - 0.05396825396695582) * _t658 + 0.13333333333332298) * _t658 - 0.3333333333333333))
+            if _t677:
+                _t584 = _t581 * _t581
+                tmp12 = _t581 + _t581 * (_t584 * ((((((((((-1.9898241831251593e-05 * _t584 + 8.40708242716277e-05) * _t584 - 0.00023398090241685368) * _t584 + 0.0005887095757993974) * _t584 - 0.0014556145654385027) * _t584 + 0.0035921042943834326) * _t584 - 0.008863233922841213) * _t584 + 0.0218694884724641) * _t584 - 0.05396825396695582) * _t584 + 0.13333333333332298) * _t584 - 0.3333333333333333))
             else:
-                _t752 = _t657 <= 19.408121055678468
-                _t753 = None
-                if _t752:
-                    _t682 = _t657 * 2.0
-                    _t685 = _t682 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                    _t689 = _t682 - _t685 * 0.6931471805598903 - _t685 * 5.497923018708371e-14
-                    _t714 = _t685 >= 32.0
-                    _t716 = (1.0 * 4294967296.0 if _t714 else 1.0)
-                    _t718 = (_t685 - 32.0 if _t714 else _t685)
-                    _t719 = _t718 >= 16.0
-                    _t721 = (_t716 * 65536.0 if _t719 else _t716)
-                    _t723 = (_t718 - 16.0 if _t719 else _t718)
-                    _t724 = _t723 >= 8.0
-                    _t726 = (_t721 * 256.0 if _t724 else _t721)
-                    _t728 = (_t723 - 8.0 if _t724 else _t723)
-                    _t729 = _t728 >= 4.0
-                    _t731 = (_t726 * 16.0 if _t729 else _t726)
-                    _t733 = (_t728 - 4.0 if _t729 else _t728)
-                    _t734 = _t733 >= 2.0
-                    _t736 = (_t731 * 4.0 if _t734 else _t731)
-                    _t745 = 1.0 - _div(2.0, (1.0 + (_t689 + _t689 * _t689 * ((((((((((2.0915442297780116e-09 * _t689 + 2.5106274733573296e-08) * _t689 + 2.75572718102198e-07) * _t689 + 2.755725283351691e-06) * _t689 + 2.4801587327007187e-05) * _t689 + 0.00019841269876864356) * _t689 + 0.0013888888888883327) * _t689 + 0.008333333333325544) * _t689 + 0.04166666666666667) * _t689 + 0.1666666666666667) * _t689 + 0.5))) * (_t736 * 2.0 if (_t733 - 2.0 if _t734 else _t733) >= 1.0 else _t736) + 1.0)
-                    _t753 = (-_t745 if _t655 else _t745)
+                _t582 = _t581 < 0.0
+                _t678 = _t583 <= 19.408121055678468
+                _t679 = None
+                if _t678:
+                    _t608 = _t583 * 2.0
+                    _t611 = _t608 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                    _t615 = _t608 - _t611 * 0.6931471805598903 - _t611 * 5.497923018708371e-14
+                    _t640 = _t611 >= 32.0
+                    _t642 = (1.0 * 4294967296.0 if _t640 else 1.0)
+                    _t644 = (_t611 - 32.0 if _t640 else _t611)
+                    _t645 = _t644 >= 16.0
+                    _t647 = (_t642 * 65536.0 if _t645 else _t642)
+                    _t649 = (_t644 - 16.0 if _t645 else _t644)
+                    _t650 = _t649 >= 8.0
+                    _t652 = (_t647 * 256.0 if _t650 else _t647)
+                    _t654 = (_t649 - 8.0 if _t650 else _t649)
+                    _t655 = _t654 >= 4.0
+                    _t657 = (_t652 * 16.0 if _t655 else _t652)
+                    _t659 = (_t654 - 4.0 if _t655 else _t654)
+                    _t660 = _t659 >= 2.0
+                    _t662 = (_t657 * 4.0 if _t660 else _t657)
+                    _t671 = 1.0 - _div(2.0, (1.0 + (_t615 + _t615 * _t615 * ((((((((((2.0915442297780116e-09 * _t615 + 2.5106274733573296e-08) * _t615 + 2.75572718102198e-07) * _t615 + 2.755725283351691e-06) * _t615 + 2.4801587327007187e-05) * _t615 + 0.00019841269876864356) * _t615 + 0.0013888888888883327) * _t615 + 0.008333333333325544) * _t615 + 0.04166666666666667) * _t615 + 0.1666666666666667) * _t615 + 0.5))) * (_t662 * 2.0 if (_t659 - 2.0 if _t660 else _t659) >= 1.0 else _t662) + 1.0)
+                    _t679 = (-_t671 if _t582 else _t671)
                 else:
-                    _t753 = ((-1.0 if _t655 else 1.0) if _t657 > 19.408121055678468 else _t657)
-                tmp12 = _t753
+                    _t679 = ((-1.0 if _t582 else 1.0) if _t583 > 19.408121055678468 else _t583)
+                tmp12 = _t679
             z_2 = z_1 - _div(h * p.k2 * tmp12 - tmp6 + tmp8 * z_1, tmp11 * (1.0 - tmp12 * tmp12) + tmp8)  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t766 = tmp7 * z_2
-            _t767 = _t766 < 0.0
-            _t769 = (-_t766 if _t767 else _t766)
-            _t863 = _t769 < 0.5625
+            _t692 = tmp7 * z_2
+            _t694 = math.fabs(_t692)
+            _t788 = _t694 < 0.5625
             tmp13 = None
-            if _t863:
-                _t770 = _t766 * _t766
-                tmp13 = _t766 + _t766 * (_t770 * ((((((((((-1.9898241831251593e-05 * _t770 + 8.40708242716277e-05) * _t770 - 0.00023398090241685368) * _t770 + 0.0005887095757993974) * _t770 - 0.0014556145654385027) * _t770 + 0.0035921042943834326) * _t770 - 0.008863233922841213) * _t770 + 0.0218694884724641) * _t770 - 0.05396825396695582) * _t770 + 0.13333333333332298) * _t770 - 0.3333333333333333))
+            if _t788:
+                _t695 = _t692 * _t692
+                tmp13 = _t692 + _t692 * (_t695 * ((((((((((-1.9898241831251593e-05 * _t695 + 8.40708242716277e-05) * _t695 - 0.00023398090241685368) * _t695 + 0.0005887095757993974) * _t695 - 0.0014556145654385027) * _t695 + 0.0035921042943834326) * _t695 - 0.008863233922841213) * _t695 + 0.0218694884724641) * _t695 - 0.05396825396695582) * _t695 + 0.13333333333332298) * _t695 - 0.3333333333333333))
             else:
-                _t864 = _t769 <= 19.408121055678468
-                _t865 = None
-                if _t864:
-                    _t794 = _t769 * 2.0
-                    _t797 = _t794 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                    _t801 = _t794 - _t797 * 0.6931471805598903 - _t797 * 5.497923018708371e-14
-                    _t826 = _t797 >= 32.0
-                    _t828 = (1.0 * 4294967296.0 if _t826 else 1.0)
-                    _t830 = (_t797 - 32.0 if _t826 else _t797)
-                    _t831 = _t830 >= 16.0
-                    _t833 = (_t828 * 65536.0 if _t831 else _t828)
-                    _t835 = (_t830 - 16.0 if _t831 else _t830)
-                    _t836 = _t835 >= 8.0
-                    _t838 = (_t833 * 256.0 if _t836 else _t833)
-                    _t840 = (_t835 - 8.0 if _t836 else _t835)
-                    _t841 = _t840 >= 4.0
-                    _t843 = (_t838 * 16.0 if _t841 else _t838)
-                    _t845 = (_t840 - 4.0 if _t841 else _t840)
-                    _t846 = _t845 >= 2.0
-                    _t848 = (_t843 * 4.0 if _t846 else _t843)
-                    _t857 = 1.0 - _div(2.0, (1.0 + (_t801 + _t801 * _t801 * ((((((((((2.0915442297780116e-09 * _t801 + 2.5106274733573296e-08) * _t801 + 2.75572718102198e-07) * _t801 + 2.755725283351691e-06) * _t801 + 2.4801587327007187e-05) * _t801 + 0.00019841269876864356) * _t801 + 0.0013888888888883327) * _t801 + 0.008333333333325544) * _t801 + 0.04166666666666667) * _t801 + 0.1666666666666667) * _t801 + 0.5))) * (_t848 * 2.0 if (_t845 - 2.0 if _t846 else _t845) >= 1.0 else _t848) + 1.0)
-                    _t865 = (-_t857 if _t767 else _t857)
+                _t693 = _t692 < 0.0
+                _t789 = _t694 <= 19.408121055678468
+                _t790 = None
+                if _t789:
+                    _t719 = _t694 * 2.0
+                    _t722 = _t719 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                    _t726 = _t719 - _t722 * 0.6931471805598903 - _t722 * 5.497923018708371e-14
+                    _t751 = _t722 >= 32.0
+                    _t753 = (1.0 * 4294967296.0 if _t751 else 1.0)
+                    _t755 = (_t722 - 32.0 if _t751 else _t722)
+                    _t756 = _t755 >= 16.0
+                    _t758 = (_t753 * 65536.0 if _t756 else _t753)
+                    _t760 = (_t755 - 16.0 if _t756 else _t755)
+                    _t761 = _t760 >= 8.0
+                    _t763 = (_t758 * 256.0 if _t761 else _t758)
+                    _t765 = (_t760 - 8.0 if _t761 else _t760)
+                    _t766 = _t765 >= 4.0
+                    _t768 = (_t763 * 16.0 if _t766 else _t763)
+                    _t770 = (_t765 - 4.0 if _t766 else _t765)
+                    _t771 = _t770 >= 2.0
+                    _t773 = (_t768 * 4.0 if _t771 else _t768)
+                    _t782 = 1.0 - _div(2.0, (1.0 + (_t726 + _t726 * _t726 * ((((((((((2.0915442297780116e-09 * _t726 + 2.5106274733573296e-08) * _t726 + 2.75572718102198e-07) * _t726 + 2.755725283351691e-06) * _t726 + 2.4801587327007187e-05) * _t726 + 0.00019841269876864356) * _t726 + 0.0013888888888883327) * _t726 + 0.008333333333325544) * _t726 + 0.04166666666666667) * _t726 + 0.1666666666666667) * _t726 + 0.5))) * (_t773 * 2.0 if (_t770 - 2.0 if _t771 else _t770) >= 1.0 else _t773) + 1.0)
+                    _t790 = (-_t782 if _t693 else _t782)
                 else:
-                    _t865 = ((-1.0 if _t767 else 1.0) if _t769 > 19.408121055678468 else _t769)
-                tmp13 = _t865
+                    _t790 = ((-1.0 if _t693 else 1.0) if _t694 > 19.408121055678468 else _t694)
+                tmp13 = _t790
             z_3 = z_2 - _div(h * p.k2 * tmp13 - tmp6 + tmp8 * z_2, tmp11 * (1.0 - tmp13 * tmp13) + tmp8)  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            _t878 = tmp7 * z_3
-            _t879 = _t878 < 0.0
-            _t881 = (-_t878 if _t879 else _t878)
-            _t975 = _t881 < 0.5625
+            _t803 = tmp7 * z_3
+            _t805 = math.fabs(_t803)
+            _t899 = _t805 < 0.5625
             tmp14 = None
-            if _t975:
-                _t882 = _t878 * _t878
-                tmp14 = _t878 + _t878 * (_t882 * ((((((((((-1.9898241831251593e-05 * _t882 + 8.40708242716277e-05) * _t882 - 0.00023398090241685368) * _t882 + 0.0005887095757993974) * _t882 - 0.0014556145654385027) * _t882 + 0.0035921042943834326) * _t882 - 0.008863233922841213) * _t882 + 0.0218694884724641) * _t882 - 0.05396825396695582) * _t882 + 0.13333333333332298) * _t882 - 0.3333333333333333))
+            if _t899:
+                _t806 = _t803 * _t803
+                tmp14 = _t803 + _t803 * (_t806 * ((((((((((-1.9898241831251593e-05 * _t806 + 8.40708242716277e-05) * _t806 - 0.00023398090241685368) * _t806 + 0.0005887095757993974) * _t806 - 0.0014556145654385027) * _t806 + 0.0035921042943834326) * _t806 - 0.008863233922841213) * _t806 + 0.0218694884724641) * _t806 - 0.05396825396695582) * _t806 + 0.13333333333332298) * _t806 - 0.3333333333333333))
             else:
-                _t976 = _t881 <= 19.408121055678468
-                _t977 = None
-                if _t976:
-                    _t906 = _t881 * 2.0
-                    _t909 = _t906 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                    _t913 = _t906 - _t909 * 0.6931471805598903 - _t909 * 5.497923018708371e-14
-                    _t938 = _t909 >= 32.0
-                    _t940 = (1.0 * 4294967296.0 if _t938 else 1.0)
-                    _t942 = (_t909 - 32.0 if _t938 else _t909)
-                    _t943 = _t942 >= 16.0
-                    _t945 = (_t940 * 65536.0 if _t943 else _t940)
-                    _t947 = (_t942 - 16.0 if _t943 else _t942)
-                    _t948 = _t947 >= 8.0
-                    _t950 = (_t945 * 256.0 if _t948 else _t945)
-                    _t952 = (_t947 - 8.0 if _t948 else _t947)
-                    _t953 = _t952 >= 4.0
-                    _t955 = (_t950 * 16.0 if _t953 else _t950)
-                    _t957 = (_t952 - 4.0 if _t953 else _t952)
-                    _t958 = _t957 >= 2.0
-                    _t960 = (_t955 * 4.0 if _t958 else _t955)
-                    _t969 = 1.0 - _div(2.0, (1.0 + (_t913 + _t913 * _t913 * ((((((((((2.0915442297780116e-09 * _t913 + 2.5106274733573296e-08) * _t913 + 2.75572718102198e-07) * _t913 + 2.755725283351691e-06) * _t913 + 2.4801587327007187e-05) * _t913 + 0.00019841269876864356) * _t913 + 0.0013888888888883327) * _t913 + 0.008333333333325544) * _t913 + 0.04166666666666667) * _t913 + 0.1666666666666667) * _t913 + 0.5))) * (_t960 * 2.0 if (_t957 - 2.0 if _t958 else _t957) >= 1.0 else _t960) + 1.0)
-                    _t977 = (-_t969 if _t879 else _t969)
+                _t804 = _t803 < 0.0
+                _t900 = _t805 <= 19.408121055678468
+                _t901 = None
+                if _t900:
+                    _t830 = _t805 * 2.0
+                    _t833 = _t830 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+                    _t837 = _t830 - _t833 * 0.6931471805598903 - _t833 * 5.497923018708371e-14
+                    _t862 = _t833 >= 32.0
+                    _t864 = (1.0 * 4294967296.0 if _t862 else 1.0)
+                    _t866 = (_t833 - 32.0 if _t862 else _t833)
+                    _t867 = _t866 >= 16.0
+                    _t869 = (_t864 * 65536.0 if _t867 else _t864)
+                    _t871 = (_t866 - 16.0 if _t867 else _t866)
+                    _t872 = _t871 >= 8.0
+                    _t874 = (_t869 * 256.0 if _t872 else _t869)
+                    _t876 = (_t871 - 8.0 if _t872 else _t871)
+                    _t877 = _t876 >= 4.0
+                    _t879 = (_t874 * 16.0 if _t877 else _t874)
+                    _t881 = (_t876 - 4.0 if _t877 else _t876)
+                    _t882 = _t881 >= 2.0
+                    _t884 = (_t879 * 4.0 if _t882 else _t879)
+                    _t893 = 1.0 - _div(2.0, (1.0 + (_t837 + _t837 * _t837 * ((((((((((2.0915442297780116e-09 * _t837 + 2.5106274733573296e-08) * _t837 + 2.75572718102198e-07) * _t837 + 2.755725283351691e-06) * _t837 + 2.4801587327007187e-05) * _t837 + 0.00019841269876864356) * _t837 + 0.0013888888888883327) * _t837 + 0.008333333333325544) * _t837 + 0.04166666666666667) * _t837 + 0.1666666666666667) * _t837 + 0.5))) * (_t884 * 2.0 if (_t881 - 2.0 if _t882 else _t881) >= 1.0 else _t884) + 1.0)
+                    _t901 = (-_t893 if _t804 else _t893)
                 else:
-                    _t977 = ((-1.0 if _t879 else 1.0) if _t881 > 19.408121055678468 else _t881)
-                tmp14 = _t977
+                    _t901 = ((-1.0 if _t804 else 1.0) if _t805 > 19.408121055678468 else _t805)
+                tmp14 = _t901
             z_4 = z_3 - _div(h * p.k2 * tmp14 - tmp6 + tmp8 * z_3, tmp11 * (1.0 - tmp14 * tmp14) + tmp8)  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
             s_target = z_4 - delta  # s to aim at: the backward-Euler root less the d~ the prediction misses
             s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2)  # s(t0 + Ts) predicted with u = 0

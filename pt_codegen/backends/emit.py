@@ -17,7 +17,7 @@ from pt_codegen.backends import python as py_backend
 from pt_codegen.backends.c import CConfig
 from pt_codegen.backends.outdir import MARK, MARK_KEY, write_generated
 from pt_codegen.design.design import Design, check_description, check_prefix, preset_names
-from pt_codegen.lowering import lower_check, lower_program
+from pt_codegen.lowering import lower_check, lower_program, lower_recheck
 from pt_codegen.lowering.discretize import build_step
 from pt_codegen.lowering.elementary.expand import expand_call as elementary_expand
 from pt_codegen.lowering.elementary.expand import header_note
@@ -76,7 +76,18 @@ def context(prog: StepProgram, design: Design) -> dict:
         "tick": prog.tick,
         "nan_outputs": ", ".join(n for n, e in safe_outputs(prog).items() if e is sp.nan) or "none",
         "param_ranges": ";\n *   ".join(sp.sstr(r) for r in prog.param_rules) or "none",
+        "init_only_text": _init_only_text(prog),
+        "seen_fields": bool(prog.seen_fields),
     }
+
+
+def _init_only_text(prog: StepProgram) -> str:
+    """Which members only init checks: those of the rules the step leaves out (it never reads them)."""
+    left = [r for r in prog.param_rules if r not in prog.step_param_rules]
+    names = sorted({str(s) for r in left for s in r.free_symbols}, key=[f.name for f in prog.params].index)
+    if not names:
+        return ""
+    return f"\n * except {', '.join(names)} (only init reads them)"
 
 
 def manifest(prog: StepProgram, design: Design, cfg: CConfig) -> dict:
@@ -130,9 +141,9 @@ def render(prog: StepProgram, design: Design, cfg: CConfig | None = None,
     if expanded:
         real = "float" if design.precision == "single" else "double"
         ctx["notes"] = [*ctx["notes"], header_note(real, [n for n in ELEMENTARY if n in expanded])]
-    check = lower_check(prog)
-    files = c_backend.render(ctx, init, step, cfg, check)
-    files.update(py_backend.render(ctx, init, step, py_backend.PyConfig(cfg.precision), check))
+    check, recheck = lower_check(prog), lower_recheck(prog)
+    files = c_backend.render(ctx, init, step, cfg, check, recheck)
+    files.update(py_backend.render(ctx, init, step, py_backend.PyConfig(cfg.precision), check, recheck))
     files["manifest.json"] = json.dumps(manifest(prog, design, cfg), indent=2, sort_keys=False) + "\n"
     return files
 

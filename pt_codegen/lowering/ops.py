@@ -24,6 +24,7 @@ from typing import Callable, Sequence
 import sympy as sp
 from sympy.codegen.cfunctions import expm1
 
+from pt_codegen.lowering.nodes import RECHECK
 from pt_codegen.lowering.nodes import (All, Any_, Comment, Const, Declare, If, LDeclare, LIf, Let, Lit, Load, LReturn, LSet,
                     LStore, Op, REAL_TYPES, Return, Set, Status, Store, Var, is_bool_expr)
 
@@ -35,6 +36,23 @@ class IsFinite(sp.Function):
 
     is_Boolean = True
     nargs = 1
+
+
+class SameBits(sp.Function):
+    """a and b have the same bits (the parameter check cache's key: +0 and -0 differ, a NaN
+    equals itself bit for bit).  A truth value; printed as a memcmp of the two values (C) and a
+    comparison of their packed bytes (Python)."""
+
+    is_Boolean = True
+    nargs = 2
+
+
+class RecheckParams(sp.Function):
+    """The step's parameter check run out of line (:func:`pt_codegen.lowering.step.recheck_list`):
+    stores p's values and the verdict in the state's check cache, returns the verdict."""
+
+    is_Boolean = True
+    nargs = 0
 
 
 _REL = {"<": "lt", "<=": "le", ">": "gt", ">=": "ge", "==": "eq", "!=": "ne"}
@@ -230,20 +248,33 @@ class Lowerer:
             raise ValueError("expand_call returned no operations")
         return res
 
+    def _min_max(self, is_max: bool, a, b, ctype: str):
+        """max(a, b) / min(a, b) as two comparisons and two selects: ``b`` if it is strictly
+        beyond ``a`` or NaN (``b != b``), else ``a``.  A NaN operand gives NaN (unlike C's
+        fmax/fmin, which ignore it): a command limit Min(Max(u, u_min), u_max) then passes a NaN
+        command on to the result check, which rejects the sample, where fmax would turn it into
+        u_min with status OK.  Inline: no library call, the same bits in C and Python."""
+        beyond = self.emit("lt", (a, b) if is_max else (b, a), "bool")
+        b_nan = self.emit("ne", (b, b), "bool")
+        return self.emit("select", (self.emit("or", (beyond, b_nan), "bool"), b, a), ctype)
+
     def _other(self, e):
         real = self.real
         if isinstance(e, IsFinite):
             return self.emit("call", (self._operand(e.args[0], real),), "bool", "isfinite")
+        if isinstance(e, SameBits):
+            return self.emit("call", tuple(self._operand(a, real) for a in e.args), "bool", "same_bits")
+        if isinstance(e, RecheckParams):
+            return self.emit("call", (), "bool", RECHECK)
         for cls, fn in _CALLS.items():
             if isinstance(e, cls):
                 return self._call(fn, tuple(self._operand(a, real) for a in e.args), real)
         if isinstance(e, sp.Abs):
             return self.emit("call", (self._operand(e.args[0], real),), real, "fabs")
         if isinstance(e, (sp.Min, sp.Max)):
-            fn = "fmin" if isinstance(e, sp.Min) else "fmax"
             a = e.args[0]
             b = e.args[1] if len(e.args) == 2 else type(e)(*e.args[1:])
-            return self.emit("call", (self._operand(a, real), self._operand(b, real)), real, fn)
+            return self._min_max(isinstance(e, sp.Max), self._operand(a, real), self._operand(b, real), real)
         if isinstance(e, sp.sign):
             a = self._operand(e.args[0], real)
             zero = Lit.of(0, real)

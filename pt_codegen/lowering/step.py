@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import sympy as sp
 
-from pt_codegen.lowering.ir import Assignment, Branch, StepProgram, before_horizon
+from pt_codegen.lowering.ir import SEEN_OK, Assignment, Branch, StepProgram, before_horizon
 from pt_codegen.lowering.nodes import All, Any_, Comment, Const, Declare, If, Let, Lit, Load, Return, Set, Status, Store, is_bool_expr
-from pt_codegen.lowering.ops import IsFinite
+from pt_codegen.lowering.ops import IsFinite, RecheckParams, SameBits
 
 STATUS = {"OK": 0, "BAD_INPUT": 1, "BAD_RESULT": 2, "BAD_PARAMS": 3}
 PARAMS_OK = "params_ok"
@@ -115,9 +115,44 @@ def safe_outputs(prog: StepProgram) -> dict[str, sp.Expr]:
     return safe
 
 
-def params_check(prog: StepProgram) -> All:
-    """Every run-time parameter within its range and every relation between them."""
-    return All(tuple(prog.param_rules)) if prog.param_rules else All((sp.true,))
+def params_check(prog: StepProgram, step: bool = False) -> All:
+    """Every run-time parameter within its range and every relation between them (init and
+    check_params); with ``step``, the rules over what the step reads (``step_param_rules``)."""
+    rules = prog.step_param_rules if step else prog.param_rules
+    return All(tuple(rules)) if rules else All((sp.true,))
+
+
+PARAMS_WHAT = "every parameter the step reads within its range (pt_codegen.lowering.paramcheck)"
+
+
+def _seen(prog: StepProgram) -> dict[str, str]:
+    return {k: v for k, v in prog.seen_fields.items() if k != SEEN_OK}
+
+
+def params_verdict(prog: StepProgram) -> list:
+    """``params_ok`` of the step.  With a check cache (``prog.seen_fields``) the rules run
+    (out of line: :func:`recheck_list`) only when p differs bit for bit from the values they
+    last saw; otherwise the verdict stored then stands."""
+    seen = _seen(prog)
+    if not seen:
+        return [Let(PARAMS_OK, params_check(prog, step=True), "bool", PARAMS_WHAT)]
+    same = All(tuple(SameBits(_sym(k), _sym(v)) for k, v in seen.items()))
+    return [Declare(PARAMS_OK, "bool"),
+            If(same, (Set(PARAMS_OK, sp.Ne(_sym(prog.seen_fields[SEEN_OK]), 0)),),
+               (Set(PARAMS_OK, RecheckParams()),),
+               "p as the last check saw it, bit for bit: that check's verdict stands")]
+
+
+def recheck_list(prog: StepProgram) -> list:
+    """The step list of the out-of-line check: the step's rules over p; p's values and the
+    verdict stored in the check cache (whatever the verdict); returns the verdict."""
+    real = real_type(prog)
+    ok_field = prog.seen_fields[SEEN_OK]
+    return [Let(PARAMS_OK, params_check(prog, step=True), "bool", PARAMS_WHAT),
+            *(Store("st", v, _sym(k), real) for k, v in _seen(prog).items()),
+            If(_sym(PARAMS_OK), (Store("st", ok_field, Lit.of(1, "uint32_t"), "uint32_t"),),
+               (Store("st", ok_field, Lit.of(0, "uint32_t"), "uint32_t"),)),
+            Return(PARAMS_OK)]
 
 
 def result_checks(prog: StepProgram) -> list[sp.Symbol]:
@@ -127,12 +162,16 @@ def result_checks(prog: StepProgram) -> list[sp.Symbol]:
 
 
 def input_checks(prog: StepProgram) -> All:
+    """Every input finite and within its bound.  For a bounded input the one comparison
+    |x| <= bound is both: it is false for NaN and for +-inf, the bound being finite (a parameter
+    the step checks first, at most 1e30), so no separate isfinite is printed for it."""
     terms = []
     for f in prog.inputs:
         x = _sym(f.name)
-        terms.append(IsFinite(x))
         if f.name in prog.input_limits:
             terms.append(sp.LessThan(sp.Abs(x), _sym(prog.input_limits[f.name])))
+        else:
+            terms.append(IsFinite(x))
     return All(tuple(terms))
 
 
@@ -150,7 +189,7 @@ def whole_step(prog: StepProgram) -> list:
     hoisted = bool(prog.tick) and bool(body) and isinstance(body[0], Let) and body[0].name == t_name
     if hoisted:  # the time is computed once, for the body and the tick advance
         out.append(body.pop(0))
-    out.append(Let(PARAMS_OK, params_check(prog), "bool", "every parameter within its range (pt_codegen.lowering.paramcheck)"))
+    out += params_verdict(prog)
     out.append(Declare("status", "int", Status("OK")))
     commit = [Store("out", f.name, prog.outputs_map[f.name], real) for f in prog.outputs]
     kinds = {f.name: field_type(prog, f.ctype) for f in prog.state}
