@@ -167,6 +167,139 @@ int pteso_ptsmc_exp_f32_init(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
     return status;
 }
 
+/* expm1(x) from + - * / and comparisons (pt_codegen.lowering.elementary), <= 1.7 ulp. */
+static inline float ptc_expm1(const float x)
+{
+    const float e2 = x * 1.442695f + 12582912.0f - 12582912.0f;
+    const float e6 = x - e2 * 0.69311523f - e2 * 3.1946183e-05f;
+    const float e17 = e6 + e6 * e6 * ((((0.0013926927f * e6 + 0.008363774f) * e6 + 0.04166655f) * e6 + 0.16666573f) * e6 + 0.5f);
+    const int e87 = e2 == 0.0f;
+    float e88;
+    if (e87) {
+        e88 = e17;
+    } else {
+        const int e78 = e2 == 1.0f;
+        float e86;
+        if (e78) {
+            e86 = e17 * 2.0f + 1.0f;
+        } else {
+            const int e81 = e2 == -1.0f;
+            float e85;
+            if (e81) {
+                e85 = e17 * 0.5f - 0.5f;
+            } else {
+                const int e75 = x > 88.72283f;
+                float e77;
+                if (e75) {
+                    e77 = 1.7014118e+38f * 1.7014118e+38f;
+                } else {
+                    const int e73 = x < -103.972084f;
+                    float e74;
+                    if (e73) {
+                        e74 = 0.0f;
+                    } else {
+                        const int e19 = e2 > 127.0f;
+                        const int e20 = e2 < -64.0f;
+                        const float e26 = ((e19) ? (e2 - 1.0f) : (((e20) ? (e2 + 64.0f) : (e2))));
+                        const int e27 = e26 < 0.0f;
+                        const float e28 = fabsf(e26);
+                        const int e29 = e28 >= 64.0f;
+                        const float e32 = ((e29) ? (1.0f * ((e27) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+                        const float e34 = ((e29) ? (e28 - 64.0f) : (e28));
+                        const int e35 = e34 >= 32.0f;
+                        const float e38 = ((e35) ? (e32 * ((e27) ? (2.3283064e-10f) : (4294967300.0f))) : (e32));
+                        const float e40 = ((e35) ? (e34 - 32.0f) : (e34));
+                        const int e41 = e40 >= 16.0f;
+                        const float e44 = ((e41) ? (e38 * ((e27) ? (1.5258789e-05f) : (65536.0f))) : (e38));
+                        const float e46 = ((e41) ? (e40 - 16.0f) : (e40));
+                        const int e47 = e46 >= 8.0f;
+                        const float e50 = ((e47) ? (e44 * ((e27) ? (0.00390625f) : (256.0f))) : (e44));
+                        const float e52 = ((e47) ? (e46 - 8.0f) : (e46));
+                        const int e53 = e52 >= 4.0f;
+                        const float e56 = ((e53) ? (e50 * ((e27) ? (0.0625f) : (16.0f))) : (e50));
+                        const float e58 = ((e53) ? (e52 - 4.0f) : (e52));
+                        const int e59 = e58 >= 2.0f;
+                        const float e62 = ((e59) ? (e56 * ((e27) ? (0.25f) : (4.0f))) : (e56));
+                        e74 = (1.0f + e17) * ((e19) ? (2.0f) : (((e20) ? (5.421011e-20f) : (1.0f)))) * ((((e59) ? (e58 - 2.0f) : (e58)) >= 1.0f) ? (e62 * ((e27) ? (0.5f) : (2.0f))) : (e62));
+                    }
+                    e77 = e74;
+                }
+                e85 = e77 - 1.0f;
+            }
+            e86 = e85;
+        }
+        e88 = e86;
+    }
+    return e88;
+}
+
+/* sin(x) from + - * / and comparisons (pt_codegen.lowering.elementary), <= 2.4 ulp. */
+static inline float ptc_sin(const float x)
+{
+    const int e49 = fabsf(x) <= 6432.411f;
+    float e50;
+    if (e49) {
+        const float e2 = x * 0.63661975f + 12582912.0f - 12582912.0f;
+        const float e10 = x - e2 * 1.5708008f - e2 * -4.4535846e-06f - e2 * -8.706138e-10f - e2 * 6.223372e-14f;
+        const float e11 = e2 * 0.25f;
+        const float e13 = e11 + 12582912.0f - 12582912.0f;
+        const float e18 = e2 - ((e13 > e11) ? (e13 - 1.0f) : (e13)) * 4.0f;
+        const float e19 = e10 * e10;
+        const float e28 = 1.0f - e19 * 0.5f + e19 * e19 * ((2.453775e-05f * e19 - 0.0013888255f) * e19 + 0.041666664f);
+        const int e40 = e18 < 2.5f;
+        float e45;
+        if (e40) {
+            const float e37 = e10 + e10 * (e19 * (((2.7237577e-06f * e19 - 0.0001983999f) * e19 + 0.008333332f) * e19 - 0.16666667f));
+            e45 = ((e18 < 1.5f) ? (((e18 < 0.5f) ? (e37) : (e28))) : (-e37));
+        } else {
+            e45 = -e28;
+        }
+        e50 = e45;
+    } else {
+        const float e47 = 1.7014118e+38f * 1.7014118e+38f;
+        e50 = e47 - e47;
+    }
+    return e50;
+}
+
+/* tanh(x) from + - * / and comparisons (pt_codegen.lowering.elementary), <= 1.4 ulp. */
+static inline float ptc_tanh(const float x)
+{
+    const float e1 = fabsf(x);
+    const int e70 = e1 < 0.5625f;
+    float e73;
+    if (e70) {
+        const float e2 = x * x;
+        e73 = x + x * (e2 * (((((0.0024788957f * e2 - 0.0084929885f) * e2 + 0.021810347f) * e2 - 0.053963907f) * e2 + 0.13333322f) * e2 - 0.33333334f));
+    } else {
+        const int e0 = x < 0.0f;
+        const int e71 = e1 <= 9.357487f;
+        float e72;
+        if (e71) {
+            const float e16 = e1 * 2.0f;
+            const float e19 = e16 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float e23 = e16 - e19 * 0.69311523f - e19 * 3.1946183e-05f;
+            const int e36 = e19 >= 16.0f;
+            const float e38 = ((e36) ? (1.0f * 65536.0f) : (1.0f));
+            const float e40 = ((e36) ? (e19 - 16.0f) : (e19));
+            const int e41 = e40 >= 8.0f;
+            const float e43 = ((e41) ? (e38 * 256.0f) : (e38));
+            const float e45 = ((e41) ? (e40 - 8.0f) : (e40));
+            const int e46 = e45 >= 4.0f;
+            const float e48 = ((e46) ? (e43 * 16.0f) : (e43));
+            const float e50 = ((e46) ? (e45 - 4.0f) : (e45));
+            const int e51 = e50 >= 2.0f;
+            const float e53 = ((e51) ? (e48 * 4.0f) : (e48));
+            const float e64 = 1.0f - 2.0f / ((1.0f + (e23 + e23 * e23 * ((((0.0013926927f * e23 + 0.008363774f) * e23 + 0.04166655f) * e23 + 0.16666573f) * e23 + 0.5f))) * ((((e51) ? (e50 - 2.0f) : (e50)) >= 1.0f) ? (e53 * 2.0f) : (e53)) + 1.0f);
+            e72 = ((e0) ? (-e64) : (e64));
+        } else {
+            e72 = ((e1 > 9.357487f) ? (((e0) ? (-1.0f) : (1.0f))) : (e1));
+        }
+        e73 = e72;
+    }
+    return e73;
+}
+
 /* a and b have the same bits (the key of the parameter check cache): +0 and -0 differ, a NaN is itself. */
 static int same_bits(const float a, const float b)
 {
@@ -248,153 +381,9 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
                 L2 = st->gain_L2;
                 L3 = st->gain_L3;
             } else {
-                const float _t53 = rho * root_r1;
-                const float _t56 = _t53 * 1.442695f + 12582912.0f - 12582912.0f;
-                const float _t60 = _t53 - _t56 * 0.69311523f - _t56 * 3.1946183e-05f;
-                const float _t71 = _t60 + _t60 * _t60 * ((((0.0013926927f * _t60 + 0.008363774f) * _t60 + 0.04166655f) * _t60 + 0.16666573f) * _t60 + 0.5f);
-                const int _t139 = _t56 == 0.0f;
-                float _t140;
-                if (_t139) {
-                    _t140 = _t71;
-                } else {
-                    const int _t130 = _t56 == 1.0f;
-                    float _t138;
-                    if (_t130) {
-                        _t138 = _t71 * 2.0f + 1.0f;
-                    } else {
-                        const int _t133 = _t56 == -1.0f;
-                        float _t137;
-                        if (_t133) {
-                            _t137 = _t71 * 0.5f - 0.5f;
-                        } else {
-                            const int _t127 = _t53 > 88.72283f;
-                            float _t129;
-                            if (_t127) {
-                                _t129 = 1.7014118e+38f * 1.7014118e+38f;
-                            } else {
-                                const int _t125 = _t53 < -103.972084f;
-                                float _t126;
-                                if (_t125) {
-                                    _t126 = 0.0f;
-                                } else {
-                                    const int _t73 = _t56 > 127.0f;
-                                    const int _t74 = _t56 < -64.0f;
-                                    const float _t80 = ((_t73) ? (_t56 - 1.0f) : (((_t74) ? (_t56 + 64.0f) : (_t56))));
-                                    const int _t81 = _t80 < 0.0f;
-                                    const float _t82 = fabsf(_t80);
-                                    const int _t83 = _t82 >= 64.0f;
-                                    const float _t86 = ((_t83) ? (1.0f * ((_t81) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-                                    const float _t88 = ((_t83) ? (_t82 - 64.0f) : (_t82));
-                                    const int _t89 = _t88 >= 32.0f;
-                                    const float _t92 = ((_t89) ? (_t86 * ((_t81) ? (2.3283064e-10f) : (4294967300.0f))) : (_t86));
-                                    const float _t94 = ((_t89) ? (_t88 - 32.0f) : (_t88));
-                                    const int _t95 = _t94 >= 16.0f;
-                                    const float _t98 = ((_t95) ? (_t92 * ((_t81) ? (1.5258789e-05f) : (65536.0f))) : (_t92));
-                                    const float _t100 = ((_t95) ? (_t94 - 16.0f) : (_t94));
-                                    const int _t101 = _t100 >= 8.0f;
-                                    const float _t104 = ((_t101) ? (_t98 * ((_t81) ? (0.00390625f) : (256.0f))) : (_t98));
-                                    const float _t106 = ((_t101) ? (_t100 - 8.0f) : (_t100));
-                                    const int _t107 = _t106 >= 4.0f;
-                                    const float _t110 = ((_t107) ? (_t104 * ((_t81) ? (0.0625f) : (16.0f))) : (_t104));
-                                    const float _t112 = ((_t107) ? (_t106 - 4.0f) : (_t106));
-                                    const int _t113 = _t112 >= 2.0f;
-                                    const float _t116 = ((_t113) ? (_t110 * ((_t81) ? (0.25f) : (4.0f))) : (_t110));
-                                    _t126 = (1.0f + _t71) * ((_t73) ? (2.0f) : (((_t74) ? (5.421011e-20f) : (1.0f)))) * ((((_t113) ? (_t112 - 2.0f) : (_t112)) >= 1.0f) ? (_t116 * ((_t81) ? (0.5f) : (2.0f))) : (_t116));
-                                }
-                                _t129 = _t126;
-                            }
-                            _t137 = _t129 - 1.0f;
-                        }
-                        _t138 = _t137;
-                    }
-                    _t140 = _t138;
-                }
-                const float zq1 = -_t140; /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
-                const float _t142 = rho * root_a1;
-                const float _t145 = _t142 * 1.442695f + 12582912.0f - 12582912.0f;
-                const float _t149 = _t142 - _t145 * 0.69311523f - _t145 * 3.1946183e-05f;
-                const float _t160 = _t149 + _t149 * _t149 * ((((0.0013926927f * _t149 + 0.008363774f) * _t149 + 0.04166655f) * _t149 + 0.16666573f) * _t149 + 0.5f);
-                const int _t228 = _t145 == 0.0f;
-                float zem1; /* m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta) */
-                if (_t228) {
-                    zem1 = _t160;
-                } else {
-                    const int _t219 = _t145 == 1.0f;
-                    float _t227;
-                    if (_t219) {
-                        _t227 = _t160 * 2.0f + 1.0f;
-                    } else {
-                        const int _t222 = _t145 == -1.0f;
-                        float _t226;
-                        if (_t222) {
-                            _t226 = _t160 * 0.5f - 0.5f;
-                        } else {
-                            const int _t216 = _t142 > 88.72283f;
-                            float _t218;
-                            if (_t216) {
-                                _t218 = 1.7014118e+38f * 1.7014118e+38f;
-                            } else {
-                                const int _t214 = _t142 < -103.972084f;
-                                float _t215;
-                                if (_t214) {
-                                    _t215 = 0.0f;
-                                } else {
-                                    const int _t162 = _t145 > 127.0f;
-                                    const int _t163 = _t145 < -64.0f;
-                                    const float _t169 = ((_t162) ? (_t145 - 1.0f) : (((_t163) ? (_t145 + 64.0f) : (_t145))));
-                                    const int _t170 = _t169 < 0.0f;
-                                    const float _t171 = fabsf(_t169);
-                                    const int _t172 = _t171 >= 64.0f;
-                                    const float _t175 = ((_t172) ? (1.0f * ((_t170) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-                                    const float _t177 = ((_t172) ? (_t171 - 64.0f) : (_t171));
-                                    const int _t178 = _t177 >= 32.0f;
-                                    const float _t181 = ((_t178) ? (_t175 * ((_t170) ? (2.3283064e-10f) : (4294967300.0f))) : (_t175));
-                                    const float _t183 = ((_t178) ? (_t177 - 32.0f) : (_t177));
-                                    const int _t184 = _t183 >= 16.0f;
-                                    const float _t187 = ((_t184) ? (_t181 * ((_t170) ? (1.5258789e-05f) : (65536.0f))) : (_t181));
-                                    const float _t189 = ((_t184) ? (_t183 - 16.0f) : (_t183));
-                                    const int _t190 = _t189 >= 8.0f;
-                                    const float _t193 = ((_t190) ? (_t187 * ((_t170) ? (0.00390625f) : (256.0f))) : (_t187));
-                                    const float _t195 = ((_t190) ? (_t189 - 8.0f) : (_t189));
-                                    const int _t196 = _t195 >= 4.0f;
-                                    const float _t199 = ((_t196) ? (_t193 * ((_t170) ? (0.0625f) : (16.0f))) : (_t193));
-                                    const float _t201 = ((_t196) ? (_t195 - 4.0f) : (_t195));
-                                    const int _t202 = _t201 >= 2.0f;
-                                    const float _t205 = ((_t202) ? (_t199 * ((_t170) ? (0.25f) : (4.0f))) : (_t199));
-                                    _t215 = (1.0f + _t160) * ((_t162) ? (2.0f) : (((_t163) ? (5.421011e-20f) : (1.0f)))) * ((((_t202) ? (_t201 - 2.0f) : (_t201)) >= 1.0f) ? (_t205 * ((_t170) ? (0.5f) : (2.0f))) : (_t205));
-                                }
-                                _t218 = _t215;
-                            }
-                            _t226 = _t218 - 1.0f;
-                        }
-                        _t227 = _t226;
-                    }
-                    zem1 = _t227;
-                }
-                const float _t230 = rho * root_h1;
-                const int _t280 = fabsf(_t230) <= 6432.411f;
-                float zsh1; /* sin(theta/2), theta = beta_i*Ts*rho */
-                if (_t280) {
-                    const float _t233 = _t230 * 0.63661975f + 12582912.0f - 12582912.0f;
-                    const float _t241 = _t230 - _t233 * 1.5708008f - _t233 * -4.4535846e-06f - _t233 * -8.706138e-10f - _t233 * 6.223372e-14f;
-                    const float _t242 = _t233 * 0.25f;
-                    const float _t244 = _t242 + 12582912.0f - 12582912.0f;
-                    const float _t249 = _t233 - ((_t244 > _t242) ? (_t244 - 1.0f) : (_t244)) * 4.0f;
-                    const float _t250 = _t241 * _t241;
-                    const float _t259 = 1.0f - _t250 * 0.5f + _t250 * _t250 * ((2.453775e-05f * _t250 - 0.0013888255f) * _t250 + 0.041666664f);
-                    const int _t271 = _t249 < 2.5f;
-                    float _t276;
-                    if (_t271) {
-                        const float _t268 = _t241 + _t241 * (_t250 * (((2.7237577e-06f * _t250 - 0.0001983999f) * _t250 + 0.008333332f) * _t250 - 0.16666667f));
-                        _t276 = ((_t249 < 1.5f) ? (((_t249 < 0.5f) ? (_t268) : (_t259))) : (-_t268));
-                    } else {
-                        _t276 = -_t259;
-                    }
-                    zsh1 = _t276;
-                } else {
-                    const float _t278 = 1.7014118e+38f * 1.7014118e+38f;
-                    zsh1 = _t278 - _t278;
-                }
+                const float zq1 = -ptc_expm1(rho * root_r1); /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
+                const float zem1 = ptc_expm1(rho * root_a1); /* m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta) */
+                const float zsh1 = ptc_sin(rho * root_h1); /* sin(theta/2), theta = beta_i*Ts*rho */
                 const float zg1 = zsh1 * zsh1 * (4.0f * zem1 + 4.0f); /* 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta)) */
                 const float zb1 = zg1 - 2.0f * zem1; /* q coefficient of the pair: 2*(1 - m*cos(theta)) > 0 */
                 const float zc1 = zem1 * zem1 + zg1; /* constant of the pair: |m*exp(i theta) - 1|^2 > 0 */
@@ -440,9 +429,9 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
             const float q2 = Phi[1][0] * y - Ts * xd_ddot + tmp4 - xd_dot;
             const float h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
             const float tmp5 = h * p->k2;
-            const int _t371 = delta > tmp5;
+            const int _t149 = delta > tmp5;
             float delta_in; /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
-            if (_t371) {
+            if (_t149) {
                 delta_in = tmp5;
             } else {
                 delta_in = ((delta < -tmp5) ? (-tmp5) : (delta));
@@ -452,213 +441,21 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
             const float tmp7 = 1.0f / p->k0;
             const float tmp8 = h * p->k1 + 1.0f;
             const float tmp9 = fabsf(r_be);
-            const float _t387 = (tmp9 - tmp5) / tmp8;
-            const float _t392 = tmp9 / (h * (p->k1 + p->k2 * tmp7) + 1.0f);
-            const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * ((_t387 < _t392 || _t392 != _t392) ? (_t392) : (_t387)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
-            const float _t398 = tmp7 * z_0;
-            const float _t400 = fabsf(_t398);
-            const int _t467 = _t400 < 0.5625f;
-            float tmp10;
-            if (_t467) {
-                const float _t401 = _t398 * _t398;
-                tmp10 = _t398 + _t398 * (_t401 * (((((0.0024788957f * _t401 - 0.0084929885f) * _t401 + 0.021810347f) * _t401 - 0.053963907f) * _t401 + 0.13333322f) * _t401 - 0.33333334f));
-            } else {
-                const int _t399 = _t398 < 0.0f;
-                const int _t468 = _t400 <= 9.357487f;
-                float _t469;
-                if (_t468) {
-                    const float _t415 = _t400 * 2.0f;
-                    const float _t418 = _t415 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t422 = _t415 - _t418 * 0.69311523f - _t418 * 3.1946183e-05f;
-                    const int _t435 = _t418 >= 16.0f;
-                    const float _t437 = ((_t435) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t439 = ((_t435) ? (_t418 - 16.0f) : (_t418));
-                    const int _t440 = _t439 >= 8.0f;
-                    const float _t442 = ((_t440) ? (_t437 * 256.0f) : (_t437));
-                    const float _t444 = ((_t440) ? (_t439 - 8.0f) : (_t439));
-                    const int _t445 = _t444 >= 4.0f;
-                    const float _t447 = ((_t445) ? (_t442 * 16.0f) : (_t442));
-                    const float _t449 = ((_t445) ? (_t444 - 4.0f) : (_t444));
-                    const int _t450 = _t449 >= 2.0f;
-                    const float _t452 = ((_t450) ? (_t447 * 4.0f) : (_t447));
-                    const float _t461 = 1.0f - 2.0f / ((1.0f + (_t422 + _t422 * _t422 * ((((0.0013926927f * _t422 + 0.008363774f) * _t422 + 0.04166655f) * _t422 + 0.16666573f) * _t422 + 0.5f))) * ((((_t450) ? (_t449 - 2.0f) : (_t449)) >= 1.0f) ? (_t452 * 2.0f) : (_t452)) + 1.0f);
-                    _t469 = ((_t399) ? (-_t461) : (_t461));
-                } else {
-                    _t469 = ((_t400 > 9.357487f) ? (((_t399) ? (-1.0f) : (1.0f))) : (_t400));
-                }
-                tmp10 = _t469;
-            }
+            const float _t165 = (tmp9 - tmp5) / tmp8;
+            const float _t170 = tmp9 / (h * (p->k1 + p->k2 * tmp7) + 1.0f);
+            const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * ((_t165 < _t170 || _t170 != _t170) ? (_t170) : (_t165)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
+            const float tmp10 = ptc_tanh(tmp7 * z_0);
             const float tmp11 = tmp5 * tmp7;
             const float z_1 = z_0 - (h * p->k2 * tmp10 - tmp6 + tmp8 * z_0) / (tmp11 * (1.0f - tmp10 * tmp10) + tmp8); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t483 = tmp7 * z_1;
-            const float _t485 = fabsf(_t483);
-            const int _t552 = _t485 < 0.5625f;
-            float tmp12;
-            if (_t552) {
-                const float _t486 = _t483 * _t483;
-                tmp12 = _t483 + _t483 * (_t486 * (((((0.0024788957f * _t486 - 0.0084929885f) * _t486 + 0.021810347f) * _t486 - 0.053963907f) * _t486 + 0.13333322f) * _t486 - 0.33333334f));
-            } else {
-                const int _t484 = _t483 < 0.0f;
-                const int _t553 = _t485 <= 9.357487f;
-                float _t554;
-                if (_t553) {
-                    const float _t500 = _t485 * 2.0f;
-                    const float _t503 = _t500 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t507 = _t500 - _t503 * 0.69311523f - _t503 * 3.1946183e-05f;
-                    const int _t520 = _t503 >= 16.0f;
-                    const float _t522 = ((_t520) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t524 = ((_t520) ? (_t503 - 16.0f) : (_t503));
-                    const int _t525 = _t524 >= 8.0f;
-                    const float _t527 = ((_t525) ? (_t522 * 256.0f) : (_t522));
-                    const float _t529 = ((_t525) ? (_t524 - 8.0f) : (_t524));
-                    const int _t530 = _t529 >= 4.0f;
-                    const float _t532 = ((_t530) ? (_t527 * 16.0f) : (_t527));
-                    const float _t534 = ((_t530) ? (_t529 - 4.0f) : (_t529));
-                    const int _t535 = _t534 >= 2.0f;
-                    const float _t537 = ((_t535) ? (_t532 * 4.0f) : (_t532));
-                    const float _t546 = 1.0f - 2.0f / ((1.0f + (_t507 + _t507 * _t507 * ((((0.0013926927f * _t507 + 0.008363774f) * _t507 + 0.04166655f) * _t507 + 0.16666573f) * _t507 + 0.5f))) * ((((_t535) ? (_t534 - 2.0f) : (_t534)) >= 1.0f) ? (_t537 * 2.0f) : (_t537)) + 1.0f);
-                    _t554 = ((_t484) ? (-_t546) : (_t546));
-                } else {
-                    _t554 = ((_t485 > 9.357487f) ? (((_t484) ? (-1.0f) : (1.0f))) : (_t485));
-                }
-                tmp12 = _t554;
-            }
+            const float tmp12 = ptc_tanh(tmp7 * z_1);
             const float z_2 = z_1 - (h * p->k2 * tmp12 - tmp6 + tmp8 * z_1) / (tmp11 * (1.0f - tmp12 * tmp12) + tmp8); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t567 = tmp7 * z_2;
-            const float _t569 = fabsf(_t567);
-            const int _t636 = _t569 < 0.5625f;
-            float tmp13;
-            if (_t636) {
-                const float _t570 = _t567 * _t567;
-                tmp13 = _t567 + _t567 * (_t570 * (((((0.0024788957f * _t570 - 0.0084929885f) * _t570 + 0.021810347f) * _t570 - 0.053963907f) * _t570 + 0.13333322f) * _t570 - 0.33333334f));
-            } else {
-                const int _t568 = _t567 < 0.0f;
-                const int _t637 = _t569 <= 9.357487f;
-                float _t638;
-                if (_t637) {
-                    const float _t584 = _t569 * 2.0f;
-                    const float _t587 = _t584 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t591 = _t584 - _t587 * 0.69311523f - _t587 * 3.1946183e-05f;
-                    const int _t604 = _t587 >= 16.0f;
-                    const float _t606 = ((_t604) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t608 = ((_t604) ? (_t587 - 16.0f) : (_t587));
-                    const int _t609 = _t608 >= 8.0f;
-                    const float _t611 = ((_t609) ? (_t606 * 256.0f) : (_t606));
-                    const float _t613 = ((_t609) ? (_t608 - 8.0f) : (_t608));
-                    const int _t614 = _t613 >= 4.0f;
-                    const float _t616 = ((_t614) ? (_t611 * 16.0f) : (_t611));
-                    const float _t618 = ((_t614) ? (_t613 - 4.0f) : (_t613));
-                    const int _t619 = _t618 >= 2.0f;
-                    const float _t621 = ((_t619) ? (_t616 * 4.0f) : (_t616));
-                    const float _t630 = 1.0f - 2.0f / ((1.0f + (_t591 + _t591 * _t591 * ((((0.0013926927f * _t591 + 0.008363774f) * _t591 + 0.04166655f) * _t591 + 0.16666573f) * _t591 + 0.5f))) * ((((_t619) ? (_t618 - 2.0f) : (_t618)) >= 1.0f) ? (_t621 * 2.0f) : (_t621)) + 1.0f);
-                    _t638 = ((_t568) ? (-_t630) : (_t630));
-                } else {
-                    _t638 = ((_t569 > 9.357487f) ? (((_t568) ? (-1.0f) : (1.0f))) : (_t569));
-                }
-                tmp13 = _t638;
-            }
+            const float tmp13 = ptc_tanh(tmp7 * z_2);
             const float z_3 = z_2 - (h * p->k2 * tmp13 - tmp6 + tmp8 * z_2) / (tmp11 * (1.0f - tmp13 * tmp13) + tmp8); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t651 = tmp7 * z_3;
-            const float _t653 = fabsf(_t651);
-            const int _t720 = _t653 < 0.5625f;
-            float tmp14;
-            if (_t720) {
-                const float _t654 = _t651 * _t651;
-                tmp14 = _t651 + _t651 * (_t654 * (((((0.0024788957f * _t654 - 0.0084929885f) * _t654 + 0.021810347f) * _t654 - 0.053963907f) * _t654 + 0.13333322f) * _t654 - 0.33333334f));
-            } else {
-                const int _t652 = _t651 < 0.0f;
-                const int _t721 = _t653 <= 9.357487f;
-                float _t722;
-                if (_t721) {
-                    const float _t668 = _t653 * 2.0f;
-                    const float _t671 = _t668 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t675 = _t668 - _t671 * 0.69311523f - _t671 * 3.1946183e-05f;
-                    const int _t688 = _t671 >= 16.0f;
-                    const float _t690 = ((_t688) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t692 = ((_t688) ? (_t671 - 16.0f) : (_t671));
-                    const int _t693 = _t692 >= 8.0f;
-                    const float _t695 = ((_t693) ? (_t690 * 256.0f) : (_t690));
-                    const float _t697 = ((_t693) ? (_t692 - 8.0f) : (_t692));
-                    const int _t698 = _t697 >= 4.0f;
-                    const float _t700 = ((_t698) ? (_t695 * 16.0f) : (_t695));
-                    const float _t702 = ((_t698) ? (_t697 - 4.0f) : (_t697));
-                    const int _t703 = _t702 >= 2.0f;
-                    const float _t705 = ((_t703) ? (_t700 * 4.0f) : (_t700));
-                    const float _t714 = 1.0f - 2.0f / ((1.0f + (_t675 + _t675 * _t675 * ((((0.0013926927f * _t675 + 0.008363774f) * _t675 + 0.04166655f) * _t675 + 0.16666573f) * _t675 + 0.5f))) * ((((_t703) ? (_t702 - 2.0f) : (_t702)) >= 1.0f) ? (_t705 * 2.0f) : (_t705)) + 1.0f);
-                    _t722 = ((_t652) ? (-_t714) : (_t714));
-                } else {
-                    _t722 = ((_t653 > 9.357487f) ? (((_t652) ? (-1.0f) : (1.0f))) : (_t653));
-                }
-                tmp14 = _t722;
-            }
+            const float tmp14 = ptc_tanh(tmp7 * z_3);
             const float z_4 = z_3 - (h * p->k2 * tmp14 - tmp6 + tmp8 * z_3) / (tmp11 * (1.0f - tmp14 * tmp14) + tmp8); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t735 = tmp7 * z_4;
-            const float _t737 = fabsf(_t735);
-            const int _t804 = _t737 < 0.5625f;
-            float tmp15;
-            if (_t804) {
-                const float _t738 = _t735 * _t735;
-                tmp15 = _t735 + _t735 * (_t738 * (((((0.0024788957f * _t738 - 0.0084929885f) * _t738 + 0.021810347f) * _t738 - 0.053963907f) * _t738 + 0.13333322f) * _t738 - 0.33333334f));
-            } else {
-                const int _t736 = _t735 < 0.0f;
-                const int _t805 = _t737 <= 9.357487f;
-                float _t806;
-                if (_t805) {
-                    const float _t752 = _t737 * 2.0f;
-                    const float _t755 = _t752 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t759 = _t752 - _t755 * 0.69311523f - _t755 * 3.1946183e-05f;
-                    const int _t772 = _t755 >= 16.0f;
-                    const float _t774 = ((_t772) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t776 = ((_t772) ? (_t755 - 16.0f) : (_t755));
-                    const int _t777 = _t776 >= 8.0f;
-                    const float _t779 = ((_t777) ? (_t774 * 256.0f) : (_t774));
-                    const float _t781 = ((_t777) ? (_t776 - 8.0f) : (_t776));
-                    const int _t782 = _t781 >= 4.0f;
-                    const float _t784 = ((_t782) ? (_t779 * 16.0f) : (_t779));
-                    const float _t786 = ((_t782) ? (_t781 - 4.0f) : (_t781));
-                    const int _t787 = _t786 >= 2.0f;
-                    const float _t789 = ((_t787) ? (_t784 * 4.0f) : (_t784));
-                    const float _t798 = 1.0f - 2.0f / ((1.0f + (_t759 + _t759 * _t759 * ((((0.0013926927f * _t759 + 0.008363774f) * _t759 + 0.04166655f) * _t759 + 0.16666573f) * _t759 + 0.5f))) * ((((_t787) ? (_t786 - 2.0f) : (_t786)) >= 1.0f) ? (_t789 * 2.0f) : (_t789)) + 1.0f);
-                    _t806 = ((_t736) ? (-_t798) : (_t798));
-                } else {
-                    _t806 = ((_t737 > 9.357487f) ? (((_t736) ? (-1.0f) : (1.0f))) : (_t737));
-                }
-                tmp15 = _t806;
-            }
+            const float tmp15 = ptc_tanh(tmp7 * z_4);
             const float z_5 = z_4 - (h * p->k2 * tmp15 - tmp6 + tmp8 * z_4) / (tmp11 * (1.0f - tmp15 * tmp15) + tmp8); /* Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t819 = tmp7 * z_5;
-            const float _t821 = fabsf(_t819);
-            const int _t888 = _t821 < 0.5625f;
-            float tmp16;
-            if (_t888) {
-                const float _t822 = _t819 * _t819;
-                tmp16 = _t819 + _t819 * (_t822 * (((((0.0024788957f * _t822 - 0.0084929885f) * _t822 + 0.021810347f) * _t822 - 0.053963907f) * _t822 + 0.13333322f) * _t822 - 0.33333334f));
-            } else {
-                const int _t820 = _t819 < 0.0f;
-                const int _t889 = _t821 <= 9.357487f;
-                float _t890;
-                if (_t889) {
-                    const float _t836 = _t821 * 2.0f;
-                    const float _t839 = _t836 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t843 = _t836 - _t839 * 0.69311523f - _t839 * 3.1946183e-05f;
-                    const int _t856 = _t839 >= 16.0f;
-                    const float _t858 = ((_t856) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t860 = ((_t856) ? (_t839 - 16.0f) : (_t839));
-                    const int _t861 = _t860 >= 8.0f;
-                    const float _t863 = ((_t861) ? (_t858 * 256.0f) : (_t858));
-                    const float _t865 = ((_t861) ? (_t860 - 8.0f) : (_t860));
-                    const int _t866 = _t865 >= 4.0f;
-                    const float _t868 = ((_t866) ? (_t863 * 16.0f) : (_t863));
-                    const float _t870 = ((_t866) ? (_t865 - 4.0f) : (_t865));
-                    const int _t871 = _t870 >= 2.0f;
-                    const float _t873 = ((_t871) ? (_t868 * 4.0f) : (_t868));
-                    const float _t882 = 1.0f - 2.0f / ((1.0f + (_t843 + _t843 * _t843 * ((((0.0013926927f * _t843 + 0.008363774f) * _t843 + 0.04166655f) * _t843 + 0.16666573f) * _t843 + 0.5f))) * ((((_t871) ? (_t870 - 2.0f) : (_t870)) >= 1.0f) ? (_t873 * 2.0f) : (_t873)) + 1.0f);
-                    _t890 = ((_t820) ? (-_t882) : (_t882));
-                } else {
-                    _t890 = ((_t821 > 9.357487f) ? (((_t820) ? (-1.0f) : (1.0f))) : (_t821));
-                }
-                tmp16 = _t890;
-            }
+            const float tmp16 = ptc_tanh(tmp7 * z_5);
             const float z_6 = z_5 - (h * p->k2 * tmp16 - tmp6 + tmp8 * z_5) / (tmp11 * (1.0f - tmp16 * tmp16) + tmp8); /* Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
             const float s_target = z_6 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */
             const float s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2); /* s(t0 + Ts) predicted with u = 0 */

@@ -156,6 +156,139 @@ int pteso_ptsmc_sim_a_f32_init(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
     return status;
 }
 
+/* expm1(x) from + - * / and comparisons (pt_codegen.lowering.elementary), <= 1.7 ulp. */
+static inline float ptc_expm1(const float x)
+{
+    const float e2 = x * 1.442695f + 12582912.0f - 12582912.0f;
+    const float e6 = x - e2 * 0.69311523f - e2 * 3.1946183e-05f;
+    const float e17 = e6 + e6 * e6 * ((((0.0013926927f * e6 + 0.008363774f) * e6 + 0.04166655f) * e6 + 0.16666573f) * e6 + 0.5f);
+    const int e87 = e2 == 0.0f;
+    float e88;
+    if (e87) {
+        e88 = e17;
+    } else {
+        const int e78 = e2 == 1.0f;
+        float e86;
+        if (e78) {
+            e86 = e17 * 2.0f + 1.0f;
+        } else {
+            const int e81 = e2 == -1.0f;
+            float e85;
+            if (e81) {
+                e85 = e17 * 0.5f - 0.5f;
+            } else {
+                const int e75 = x > 88.72283f;
+                float e77;
+                if (e75) {
+                    e77 = 1.7014118e+38f * 1.7014118e+38f;
+                } else {
+                    const int e73 = x < -103.972084f;
+                    float e74;
+                    if (e73) {
+                        e74 = 0.0f;
+                    } else {
+                        const int e19 = e2 > 127.0f;
+                        const int e20 = e2 < -64.0f;
+                        const float e26 = ((e19) ? (e2 - 1.0f) : (((e20) ? (e2 + 64.0f) : (e2))));
+                        const int e27 = e26 < 0.0f;
+                        const float e28 = fabsf(e26);
+                        const int e29 = e28 >= 64.0f;
+                        const float e32 = ((e29) ? (1.0f * ((e27) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+                        const float e34 = ((e29) ? (e28 - 64.0f) : (e28));
+                        const int e35 = e34 >= 32.0f;
+                        const float e38 = ((e35) ? (e32 * ((e27) ? (2.3283064e-10f) : (4294967300.0f))) : (e32));
+                        const float e40 = ((e35) ? (e34 - 32.0f) : (e34));
+                        const int e41 = e40 >= 16.0f;
+                        const float e44 = ((e41) ? (e38 * ((e27) ? (1.5258789e-05f) : (65536.0f))) : (e38));
+                        const float e46 = ((e41) ? (e40 - 16.0f) : (e40));
+                        const int e47 = e46 >= 8.0f;
+                        const float e50 = ((e47) ? (e44 * ((e27) ? (0.00390625f) : (256.0f))) : (e44));
+                        const float e52 = ((e47) ? (e46 - 8.0f) : (e46));
+                        const int e53 = e52 >= 4.0f;
+                        const float e56 = ((e53) ? (e50 * ((e27) ? (0.0625f) : (16.0f))) : (e50));
+                        const float e58 = ((e53) ? (e52 - 4.0f) : (e52));
+                        const int e59 = e58 >= 2.0f;
+                        const float e62 = ((e59) ? (e56 * ((e27) ? (0.25f) : (4.0f))) : (e56));
+                        e74 = (1.0f + e17) * ((e19) ? (2.0f) : (((e20) ? (5.421011e-20f) : (1.0f)))) * ((((e59) ? (e58 - 2.0f) : (e58)) >= 1.0f) ? (e62 * ((e27) ? (0.5f) : (2.0f))) : (e62));
+                    }
+                    e77 = e74;
+                }
+                e85 = e77 - 1.0f;
+            }
+            e86 = e85;
+        }
+        e88 = e86;
+    }
+    return e88;
+}
+
+/* sin(x) from + - * / and comparisons (pt_codegen.lowering.elementary), <= 2.4 ulp. */
+static inline float ptc_sin(const float x)
+{
+    const int e49 = fabsf(x) <= 6432.411f;
+    float e50;
+    if (e49) {
+        const float e2 = x * 0.63661975f + 12582912.0f - 12582912.0f;
+        const float e10 = x - e2 * 1.5708008f - e2 * -4.4535846e-06f - e2 * -8.706138e-10f - e2 * 6.223372e-14f;
+        const float e11 = e2 * 0.25f;
+        const float e13 = e11 + 12582912.0f - 12582912.0f;
+        const float e18 = e2 - ((e13 > e11) ? (e13 - 1.0f) : (e13)) * 4.0f;
+        const float e19 = e10 * e10;
+        const float e28 = 1.0f - e19 * 0.5f + e19 * e19 * ((2.453775e-05f * e19 - 0.0013888255f) * e19 + 0.041666664f);
+        const int e40 = e18 < 2.5f;
+        float e45;
+        if (e40) {
+            const float e37 = e10 + e10 * (e19 * (((2.7237577e-06f * e19 - 0.0001983999f) * e19 + 0.008333332f) * e19 - 0.16666667f));
+            e45 = ((e18 < 1.5f) ? (((e18 < 0.5f) ? (e37) : (e28))) : (-e37));
+        } else {
+            e45 = -e28;
+        }
+        e50 = e45;
+    } else {
+        const float e47 = 1.7014118e+38f * 1.7014118e+38f;
+        e50 = e47 - e47;
+    }
+    return e50;
+}
+
+/* tanh(x) from + - * / and comparisons (pt_codegen.lowering.elementary), <= 1.4 ulp. */
+static inline float ptc_tanh(const float x)
+{
+    const float e1 = fabsf(x);
+    const int e70 = e1 < 0.5625f;
+    float e73;
+    if (e70) {
+        const float e2 = x * x;
+        e73 = x + x * (e2 * (((((0.0024788957f * e2 - 0.0084929885f) * e2 + 0.021810347f) * e2 - 0.053963907f) * e2 + 0.13333322f) * e2 - 0.33333334f));
+    } else {
+        const int e0 = x < 0.0f;
+        const int e71 = e1 <= 9.357487f;
+        float e72;
+        if (e71) {
+            const float e16 = e1 * 2.0f;
+            const float e19 = e16 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float e23 = e16 - e19 * 0.69311523f - e19 * 3.1946183e-05f;
+            const int e36 = e19 >= 16.0f;
+            const float e38 = ((e36) ? (1.0f * 65536.0f) : (1.0f));
+            const float e40 = ((e36) ? (e19 - 16.0f) : (e19));
+            const int e41 = e40 >= 8.0f;
+            const float e43 = ((e41) ? (e38 * 256.0f) : (e38));
+            const float e45 = ((e41) ? (e40 - 8.0f) : (e40));
+            const int e46 = e45 >= 4.0f;
+            const float e48 = ((e46) ? (e43 * 16.0f) : (e43));
+            const float e50 = ((e46) ? (e45 - 4.0f) : (e45));
+            const int e51 = e50 >= 2.0f;
+            const float e53 = ((e51) ? (e48 * 4.0f) : (e48));
+            const float e64 = 1.0f - 2.0f / ((1.0f + (e23 + e23 * e23 * ((((0.0013926927f * e23 + 0.008363774f) * e23 + 0.04166655f) * e23 + 0.16666573f) * e23 + 0.5f))) * ((((e51) ? (e50 - 2.0f) : (e50)) >= 1.0f) ? (e53 * 2.0f) : (e53)) + 1.0f);
+            e72 = ((e0) ? (-e64) : (e64));
+        } else {
+            e72 = ((e1 > 9.357487f) ? (((e0) ? (-1.0f) : (1.0f))) : (e1));
+        }
+        e73 = e72;
+    }
+    return e73;
+}
+
 /* a and b have the same bits (the key of the parameter check cache): +0 and -0 differ, a NaN is itself. */
 static int same_bits(const float a, const float b)
 {
@@ -235,153 +368,9 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
                 L2 = st->gain_L2;
                 L3 = st->gain_L3;
             } else {
-                const float _t52 = rho * root_r1;
-                const float _t55 = _t52 * 1.442695f + 12582912.0f - 12582912.0f;
-                const float _t59 = _t52 - _t55 * 0.69311523f - _t55 * 3.1946183e-05f;
-                const float _t70 = _t59 + _t59 * _t59 * ((((0.0013926927f * _t59 + 0.008363774f) * _t59 + 0.04166655f) * _t59 + 0.16666573f) * _t59 + 0.5f);
-                const int _t138 = _t55 == 0.0f;
-                float _t139;
-                if (_t138) {
-                    _t139 = _t70;
-                } else {
-                    const int _t129 = _t55 == 1.0f;
-                    float _t137;
-                    if (_t129) {
-                        _t137 = _t70 * 2.0f + 1.0f;
-                    } else {
-                        const int _t132 = _t55 == -1.0f;
-                        float _t136;
-                        if (_t132) {
-                            _t136 = _t70 * 0.5f - 0.5f;
-                        } else {
-                            const int _t126 = _t52 > 88.72283f;
-                            float _t128;
-                            if (_t126) {
-                                _t128 = 1.7014118e+38f * 1.7014118e+38f;
-                            } else {
-                                const int _t124 = _t52 < -103.972084f;
-                                float _t125;
-                                if (_t124) {
-                                    _t125 = 0.0f;
-                                } else {
-                                    const int _t72 = _t55 > 127.0f;
-                                    const int _t73 = _t55 < -64.0f;
-                                    const float _t79 = ((_t72) ? (_t55 - 1.0f) : (((_t73) ? (_t55 + 64.0f) : (_t55))));
-                                    const int _t80 = _t79 < 0.0f;
-                                    const float _t81 = fabsf(_t79);
-                                    const int _t82 = _t81 >= 64.0f;
-                                    const float _t85 = ((_t82) ? (1.0f * ((_t80) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-                                    const float _t87 = ((_t82) ? (_t81 - 64.0f) : (_t81));
-                                    const int _t88 = _t87 >= 32.0f;
-                                    const float _t91 = ((_t88) ? (_t85 * ((_t80) ? (2.3283064e-10f) : (4294967300.0f))) : (_t85));
-                                    const float _t93 = ((_t88) ? (_t87 - 32.0f) : (_t87));
-                                    const int _t94 = _t93 >= 16.0f;
-                                    const float _t97 = ((_t94) ? (_t91 * ((_t80) ? (1.5258789e-05f) : (65536.0f))) : (_t91));
-                                    const float _t99 = ((_t94) ? (_t93 - 16.0f) : (_t93));
-                                    const int _t100 = _t99 >= 8.0f;
-                                    const float _t103 = ((_t100) ? (_t97 * ((_t80) ? (0.00390625f) : (256.0f))) : (_t97));
-                                    const float _t105 = ((_t100) ? (_t99 - 8.0f) : (_t99));
-                                    const int _t106 = _t105 >= 4.0f;
-                                    const float _t109 = ((_t106) ? (_t103 * ((_t80) ? (0.0625f) : (16.0f))) : (_t103));
-                                    const float _t111 = ((_t106) ? (_t105 - 4.0f) : (_t105));
-                                    const int _t112 = _t111 >= 2.0f;
-                                    const float _t115 = ((_t112) ? (_t109 * ((_t80) ? (0.25f) : (4.0f))) : (_t109));
-                                    _t125 = (1.0f + _t70) * ((_t72) ? (2.0f) : (((_t73) ? (5.421011e-20f) : (1.0f)))) * ((((_t112) ? (_t111 - 2.0f) : (_t111)) >= 1.0f) ? (_t115 * ((_t80) ? (0.5f) : (2.0f))) : (_t115));
-                                }
-                                _t128 = _t125;
-                            }
-                            _t136 = _t128 - 1.0f;
-                        }
-                        _t137 = _t136;
-                    }
-                    _t139 = _t137;
-                }
-                const float zq1 = -_t139; /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
-                const float _t141 = rho * root_a1;
-                const float _t144 = _t141 * 1.442695f + 12582912.0f - 12582912.0f;
-                const float _t148 = _t141 - _t144 * 0.69311523f - _t144 * 3.1946183e-05f;
-                const float _t159 = _t148 + _t148 * _t148 * ((((0.0013926927f * _t148 + 0.008363774f) * _t148 + 0.04166655f) * _t148 + 0.16666573f) * _t148 + 0.5f);
-                const int _t227 = _t144 == 0.0f;
-                float zem1; /* m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta) */
-                if (_t227) {
-                    zem1 = _t159;
-                } else {
-                    const int _t218 = _t144 == 1.0f;
-                    float _t226;
-                    if (_t218) {
-                        _t226 = _t159 * 2.0f + 1.0f;
-                    } else {
-                        const int _t221 = _t144 == -1.0f;
-                        float _t225;
-                        if (_t221) {
-                            _t225 = _t159 * 0.5f - 0.5f;
-                        } else {
-                            const int _t215 = _t141 > 88.72283f;
-                            float _t217;
-                            if (_t215) {
-                                _t217 = 1.7014118e+38f * 1.7014118e+38f;
-                            } else {
-                                const int _t213 = _t141 < -103.972084f;
-                                float _t214;
-                                if (_t213) {
-                                    _t214 = 0.0f;
-                                } else {
-                                    const int _t161 = _t144 > 127.0f;
-                                    const int _t162 = _t144 < -64.0f;
-                                    const float _t168 = ((_t161) ? (_t144 - 1.0f) : (((_t162) ? (_t144 + 64.0f) : (_t144))));
-                                    const int _t169 = _t168 < 0.0f;
-                                    const float _t170 = fabsf(_t168);
-                                    const int _t171 = _t170 >= 64.0f;
-                                    const float _t174 = ((_t171) ? (1.0f * ((_t169) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
-                                    const float _t176 = ((_t171) ? (_t170 - 64.0f) : (_t170));
-                                    const int _t177 = _t176 >= 32.0f;
-                                    const float _t180 = ((_t177) ? (_t174 * ((_t169) ? (2.3283064e-10f) : (4294967300.0f))) : (_t174));
-                                    const float _t182 = ((_t177) ? (_t176 - 32.0f) : (_t176));
-                                    const int _t183 = _t182 >= 16.0f;
-                                    const float _t186 = ((_t183) ? (_t180 * ((_t169) ? (1.5258789e-05f) : (65536.0f))) : (_t180));
-                                    const float _t188 = ((_t183) ? (_t182 - 16.0f) : (_t182));
-                                    const int _t189 = _t188 >= 8.0f;
-                                    const float _t192 = ((_t189) ? (_t186 * ((_t169) ? (0.00390625f) : (256.0f))) : (_t186));
-                                    const float _t194 = ((_t189) ? (_t188 - 8.0f) : (_t188));
-                                    const int _t195 = _t194 >= 4.0f;
-                                    const float _t198 = ((_t195) ? (_t192 * ((_t169) ? (0.0625f) : (16.0f))) : (_t192));
-                                    const float _t200 = ((_t195) ? (_t194 - 4.0f) : (_t194));
-                                    const int _t201 = _t200 >= 2.0f;
-                                    const float _t204 = ((_t201) ? (_t198 * ((_t169) ? (0.25f) : (4.0f))) : (_t198));
-                                    _t214 = (1.0f + _t159) * ((_t161) ? (2.0f) : (((_t162) ? (5.421011e-20f) : (1.0f)))) * ((((_t201) ? (_t200 - 2.0f) : (_t200)) >= 1.0f) ? (_t204 * ((_t169) ? (0.5f) : (2.0f))) : (_t204));
-                                }
-                                _t217 = _t214;
-                            }
-                            _t225 = _t217 - 1.0f;
-                        }
-                        _t226 = _t225;
-                    }
-                    zem1 = _t226;
-                }
-                const float _t229 = rho * root_h1;
-                const int _t279 = fabsf(_t229) <= 6432.411f;
-                float zsh1; /* sin(theta/2), theta = beta_i*Ts*rho */
-                if (_t279) {
-                    const float _t232 = _t229 * 0.63661975f + 12582912.0f - 12582912.0f;
-                    const float _t240 = _t229 - _t232 * 1.5708008f - _t232 * -4.4535846e-06f - _t232 * -8.706138e-10f - _t232 * 6.223372e-14f;
-                    const float _t241 = _t232 * 0.25f;
-                    const float _t243 = _t241 + 12582912.0f - 12582912.0f;
-                    const float _t248 = _t232 - ((_t243 > _t241) ? (_t243 - 1.0f) : (_t243)) * 4.0f;
-                    const float _t249 = _t240 * _t240;
-                    const float _t258 = 1.0f - _t249 * 0.5f + _t249 * _t249 * ((2.453775e-05f * _t249 - 0.0013888255f) * _t249 + 0.041666664f);
-                    const int _t270 = _t248 < 2.5f;
-                    float _t275;
-                    if (_t270) {
-                        const float _t267 = _t240 + _t240 * (_t249 * (((2.7237577e-06f * _t249 - 0.0001983999f) * _t249 + 0.008333332f) * _t249 - 0.16666667f));
-                        _t275 = ((_t248 < 1.5f) ? (((_t248 < 0.5f) ? (_t267) : (_t258))) : (-_t267));
-                    } else {
-                        _t275 = -_t258;
-                    }
-                    zsh1 = _t275;
-                } else {
-                    const float _t277 = 1.7014118e+38f * 1.7014118e+38f;
-                    zsh1 = _t277 - _t277;
-                }
+                const float zq1 = -ptc_expm1(rho * root_r1); /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
+                const float zem1 = ptc_expm1(rho * root_a1); /* m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta) */
+                const float zsh1 = ptc_sin(rho * root_h1); /* sin(theta/2), theta = beta_i*Ts*rho */
                 const float zg1 = zsh1 * zsh1 * (4.0f * zem1 + 4.0f); /* 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta)) */
                 const float zb1 = zg1 - 2.0f * zem1; /* q coefficient of the pair: 2*(1 - m*cos(theta)) > 0 */
                 const float zc1 = zem1 * zem1 + zg1; /* constant of the pair: |m*exp(i theta) - 1|^2 > 0 */
@@ -427,9 +416,9 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
             const float q2 = Phi[1][0] * y + Phi[1][1] * v - Ts * xd_ddot + tmp4 - xd_dot;
             const float h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
             const float tmp5 = h * p->k2;
-            const int _t370 = delta > tmp5;
+            const int _t148 = delta > tmp5;
             float delta_in; /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
-            if (_t370) {
+            if (_t148) {
                 delta_in = tmp5;
             } else {
                 delta_in = ((delta < -tmp5) ? (-tmp5) : (delta));
@@ -439,145 +428,17 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st, const pteso_ptsm
             const float tmp7 = 1.0f / p->k0;
             const float tmp8 = h * p->k1 + 1.0f;
             const float tmp9 = fabsf(r_be);
-            const float _t386 = (tmp9 - tmp5) / tmp8;
-            const float _t391 = tmp9 / (h * (p->k1 + p->k2 * tmp7) + 1.0f);
-            const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * ((_t386 < _t391 || _t391 != _t391) ? (_t391) : (_t386)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
-            const float _t397 = tmp7 * z_0;
-            const float _t399 = fabsf(_t397);
-            const int _t466 = _t399 < 0.5625f;
-            float tmp10;
-            if (_t466) {
-                const float _t400 = _t397 * _t397;
-                tmp10 = _t397 + _t397 * (_t400 * (((((0.0024788957f * _t400 - 0.0084929885f) * _t400 + 0.021810347f) * _t400 - 0.053963907f) * _t400 + 0.13333322f) * _t400 - 0.33333334f));
-            } else {
-                const int _t398 = _t397 < 0.0f;
-                const int _t467 = _t399 <= 9.357487f;
-                float _t468;
-                if (_t467) {
-                    const float _t414 = _t399 * 2.0f;
-                    const float _t417 = _t414 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t421 = _t414 - _t417 * 0.69311523f - _t417 * 3.1946183e-05f;
-                    const int _t434 = _t417 >= 16.0f;
-                    const float _t436 = ((_t434) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t438 = ((_t434) ? (_t417 - 16.0f) : (_t417));
-                    const int _t439 = _t438 >= 8.0f;
-                    const float _t441 = ((_t439) ? (_t436 * 256.0f) : (_t436));
-                    const float _t443 = ((_t439) ? (_t438 - 8.0f) : (_t438));
-                    const int _t444 = _t443 >= 4.0f;
-                    const float _t446 = ((_t444) ? (_t441 * 16.0f) : (_t441));
-                    const float _t448 = ((_t444) ? (_t443 - 4.0f) : (_t443));
-                    const int _t449 = _t448 >= 2.0f;
-                    const float _t451 = ((_t449) ? (_t446 * 4.0f) : (_t446));
-                    const float _t460 = 1.0f - 2.0f / ((1.0f + (_t421 + _t421 * _t421 * ((((0.0013926927f * _t421 + 0.008363774f) * _t421 + 0.04166655f) * _t421 + 0.16666573f) * _t421 + 0.5f))) * ((((_t449) ? (_t448 - 2.0f) : (_t448)) >= 1.0f) ? (_t451 * 2.0f) : (_t451)) + 1.0f);
-                    _t468 = ((_t398) ? (-_t460) : (_t460));
-                } else {
-                    _t468 = ((_t399 > 9.357487f) ? (((_t398) ? (-1.0f) : (1.0f))) : (_t399));
-                }
-                tmp10 = _t468;
-            }
+            const float _t164 = (tmp9 - tmp5) / tmp8;
+            const float _t169 = tmp9 / (h * (p->k1 + p->k2 * tmp7) + 1.0f);
+            const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * ((_t164 < _t169 || _t169 != _t169) ? (_t169) : (_t164)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
+            const float tmp10 = ptc_tanh(tmp7 * z_0);
             const float tmp11 = tmp5 * tmp7;
             const float z_1 = z_0 - (h * p->k2 * tmp10 - tmp6 + tmp8 * z_0) / (tmp11 * (1.0f - tmp10 * tmp10) + tmp8); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t482 = tmp7 * z_1;
-            const float _t484 = fabsf(_t482);
-            const int _t551 = _t484 < 0.5625f;
-            float tmp12;
-            if (_t551) {
-                const float _t485 = _t482 * _t482;
-                tmp12 = _t482 + _t482 * (_t485 * (((((0.0024788957f * _t485 - 0.0084929885f) * _t485 + 0.021810347f) * _t485 - 0.053963907f) * _t485 + 0.13333322f) * _t485 - 0.33333334f));
-            } else {
-                const int _t483 = _t482 < 0.0f;
-                const int _t552 = _t484 <= 9.357487f;
-                float _t553;
-                if (_t552) {
-                    const float _t499 = _t484 * 2.0f;
-                    const float _t502 = _t499 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t506 = _t499 - _t502 * 0.69311523f - _t502 * 3.1946183e-05f;
-                    const int _t519 = _t502 >= 16.0f;
-                    const float _t521 = ((_t519) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t523 = ((_t519) ? (_t502 - 16.0f) : (_t502));
-                    const int _t524 = _t523 >= 8.0f;
-                    const float _t526 = ((_t524) ? (_t521 * 256.0f) : (_t521));
-                    const float _t528 = ((_t524) ? (_t523 - 8.0f) : (_t523));
-                    const int _t529 = _t528 >= 4.0f;
-                    const float _t531 = ((_t529) ? (_t526 * 16.0f) : (_t526));
-                    const float _t533 = ((_t529) ? (_t528 - 4.0f) : (_t528));
-                    const int _t534 = _t533 >= 2.0f;
-                    const float _t536 = ((_t534) ? (_t531 * 4.0f) : (_t531));
-                    const float _t545 = 1.0f - 2.0f / ((1.0f + (_t506 + _t506 * _t506 * ((((0.0013926927f * _t506 + 0.008363774f) * _t506 + 0.04166655f) * _t506 + 0.16666573f) * _t506 + 0.5f))) * ((((_t534) ? (_t533 - 2.0f) : (_t533)) >= 1.0f) ? (_t536 * 2.0f) : (_t536)) + 1.0f);
-                    _t553 = ((_t483) ? (-_t545) : (_t545));
-                } else {
-                    _t553 = ((_t484 > 9.357487f) ? (((_t483) ? (-1.0f) : (1.0f))) : (_t484));
-                }
-                tmp12 = _t553;
-            }
+            const float tmp12 = ptc_tanh(tmp7 * z_1);
             const float z_2 = z_1 - (h * p->k2 * tmp12 - tmp6 + tmp8 * z_1) / (tmp11 * (1.0f - tmp12 * tmp12) + tmp8); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t566 = tmp7 * z_2;
-            const float _t568 = fabsf(_t566);
-            const int _t635 = _t568 < 0.5625f;
-            float tmp13;
-            if (_t635) {
-                const float _t569 = _t566 * _t566;
-                tmp13 = _t566 + _t566 * (_t569 * (((((0.0024788957f * _t569 - 0.0084929885f) * _t569 + 0.021810347f) * _t569 - 0.053963907f) * _t569 + 0.13333322f) * _t569 - 0.33333334f));
-            } else {
-                const int _t567 = _t566 < 0.0f;
-                const int _t636 = _t568 <= 9.357487f;
-                float _t637;
-                if (_t636) {
-                    const float _t583 = _t568 * 2.0f;
-                    const float _t586 = _t583 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t590 = _t583 - _t586 * 0.69311523f - _t586 * 3.1946183e-05f;
-                    const int _t603 = _t586 >= 16.0f;
-                    const float _t605 = ((_t603) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t607 = ((_t603) ? (_t586 - 16.0f) : (_t586));
-                    const int _t608 = _t607 >= 8.0f;
-                    const float _t610 = ((_t608) ? (_t605 * 256.0f) : (_t605));
-                    const float _t612 = ((_t608) ? (_t607 - 8.0f) : (_t607));
-                    const int _t613 = _t612 >= 4.0f;
-                    const float _t615 = ((_t613) ? (_t610 * 16.0f) : (_t610));
-                    const float _t617 = ((_t613) ? (_t612 - 4.0f) : (_t612));
-                    const int _t618 = _t617 >= 2.0f;
-                    const float _t620 = ((_t618) ? (_t615 * 4.0f) : (_t615));
-                    const float _t629 = 1.0f - 2.0f / ((1.0f + (_t590 + _t590 * _t590 * ((((0.0013926927f * _t590 + 0.008363774f) * _t590 + 0.04166655f) * _t590 + 0.16666573f) * _t590 + 0.5f))) * ((((_t618) ? (_t617 - 2.0f) : (_t617)) >= 1.0f) ? (_t620 * 2.0f) : (_t620)) + 1.0f);
-                    _t637 = ((_t567) ? (-_t629) : (_t629));
-                } else {
-                    _t637 = ((_t568 > 9.357487f) ? (((_t567) ? (-1.0f) : (1.0f))) : (_t568));
-                }
-                tmp13 = _t637;
-            }
+            const float tmp13 = ptc_tanh(tmp7 * z_2);
             const float z_3 = z_2 - (h * p->k2 * tmp13 - tmp6 + tmp8 * z_2) / (tmp11 * (1.0f - tmp13 * tmp13) + tmp8); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float _t650 = tmp7 * z_3;
-            const float _t652 = fabsf(_t650);
-            const int _t719 = _t652 < 0.5625f;
-            float tmp14;
-            if (_t719) {
-                const float _t653 = _t650 * _t650;
-                tmp14 = _t650 + _t650 * (_t653 * (((((0.0024788957f * _t653 - 0.0084929885f) * _t653 + 0.021810347f) * _t653 - 0.053963907f) * _t653 + 0.13333322f) * _t653 - 0.33333334f));
-            } else {
-                const int _t651 = _t650 < 0.0f;
-                const int _t720 = _t652 <= 9.357487f;
-                float _t721;
-                if (_t720) {
-                    const float _t667 = _t652 * 2.0f;
-                    const float _t670 = _t667 * 1.442695f + 12582912.0f - 12582912.0f;
-                    const float _t674 = _t667 - _t670 * 0.69311523f - _t670 * 3.1946183e-05f;
-                    const int _t687 = _t670 >= 16.0f;
-                    const float _t689 = ((_t687) ? (1.0f * 65536.0f) : (1.0f));
-                    const float _t691 = ((_t687) ? (_t670 - 16.0f) : (_t670));
-                    const int _t692 = _t691 >= 8.0f;
-                    const float _t694 = ((_t692) ? (_t689 * 256.0f) : (_t689));
-                    const float _t696 = ((_t692) ? (_t691 - 8.0f) : (_t691));
-                    const int _t697 = _t696 >= 4.0f;
-                    const float _t699 = ((_t697) ? (_t694 * 16.0f) : (_t694));
-                    const float _t701 = ((_t697) ? (_t696 - 4.0f) : (_t696));
-                    const int _t702 = _t701 >= 2.0f;
-                    const float _t704 = ((_t702) ? (_t699 * 4.0f) : (_t699));
-                    const float _t713 = 1.0f - 2.0f / ((1.0f + (_t674 + _t674 * _t674 * ((((0.0013926927f * _t674 + 0.008363774f) * _t674 + 0.04166655f) * _t674 + 0.16666573f) * _t674 + 0.5f))) * ((((_t702) ? (_t701 - 2.0f) : (_t701)) >= 1.0f) ? (_t704 * 2.0f) : (_t704)) + 1.0f);
-                    _t721 = ((_t651) ? (-_t713) : (_t713));
-                } else {
-                    _t721 = ((_t652 > 9.357487f) ? (((_t651) ? (-1.0f) : (1.0f))) : (_t652));
-                }
-                tmp14 = _t721;
-            }
+            const float tmp14 = ptc_tanh(tmp7 * z_3);
             const float z_4 = z_3 - (h * p->k2 * tmp14 - tmp6 + tmp8 * z_3) / (tmp11 * (1.0f - tmp14 * tmp14) + tmp8); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
             const float s_target = z_4 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */
             const float s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2); /* s(t0 + Ts) predicted with u = 0 */

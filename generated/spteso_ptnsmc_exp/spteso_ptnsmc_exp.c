@@ -183,6 +183,110 @@ int spteso_ptnsmc_exp_init(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
     return status;
 }
 
+/* expm1(x) from + - * / and comparisons (pt_codegen.lowering.elementary), <= 1.9 ulp. */
+static inline double ptc_expm1(const double x)
+{
+    const double e2 = x * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+    const double e6 = x - e2 * 0.6931471805598903 - e2 * 5.497923018708371e-14;
+    const double e29 = e6 + e6 * e6 * ((((((((((2.0915442297780116e-09 * e6 + 2.5106274733573296e-08) * e6 + 2.75572718102198e-07) * e6 + 2.755725283351691e-06) * e6 + 2.4801587327007187e-05) * e6 + 0.00019841269876864356) * e6 + 0.0013888888888883327) * e6 + 0.008333333333325544) * e6 + 0.04166666666666667) * e6 + 0.1666666666666667) * e6 + 0.5);
+    const int e117 = e2 == 0.0;
+    double e118;
+    if (e117) {
+        e118 = e29;
+    } else {
+        const int e108 = e2 == 1.0;
+        double e116;
+        if (e108) {
+            e116 = e29 * 2.0 + 1.0;
+        } else {
+            const int e111 = e2 == -1.0;
+            double e115;
+            if (e111) {
+                e115 = e29 * 0.5 - 0.5;
+            } else {
+                const int e105 = x > 709.782712893384;
+                double e107;
+                if (e105) {
+                    e107 = 8.98846567431158e+307 * 8.98846567431158e+307;
+                } else {
+                    const int e103 = x < -745.1332191019412;
+                    double e104;
+                    if (e103) {
+                        e104 = 0.0;
+                    } else {
+                        const int e31 = e2 > 1023.0;
+                        const int e32 = e2 < -512.0;
+                        const double e38 = ((e31) ? (e2 - 1.0) : (((e32) ? (e2 + 512.0) : (e2))));
+                        const int e39 = e38 < 0.0;
+                        const double e40 = fabs(e38);
+                        const int e41 = e40 >= 512.0;
+                        const double e44 = ((e41) ? (1.0 * ((e39) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+                        const double e46 = ((e41) ? (e40 - 512.0) : (e40));
+                        const int e47 = e46 >= 256.0;
+                        const double e50 = ((e47) ? (e44 * ((e39) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (e44));
+                        const double e52 = ((e47) ? (e46 - 256.0) : (e46));
+                        const int e53 = e52 >= 128.0;
+                        const double e56 = ((e53) ? (e50 * ((e39) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (e50));
+                        const double e58 = ((e53) ? (e52 - 128.0) : (e52));
+                        const int e59 = e58 >= 64.0;
+                        const double e62 = ((e59) ? (e56 * ((e39) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (e56));
+                        const double e64 = ((e59) ? (e58 - 64.0) : (e58));
+                        const int e65 = e64 >= 32.0;
+                        const double e68 = ((e65) ? (e62 * ((e39) ? (2.3283064365386963e-10) : (4294967296.0))) : (e62));
+                        const double e70 = ((e65) ? (e64 - 32.0) : (e64));
+                        const int e71 = e70 >= 16.0;
+                        const double e74 = ((e71) ? (e68 * ((e39) ? (1.52587890625e-05) : (65536.0))) : (e68));
+                        const double e76 = ((e71) ? (e70 - 16.0) : (e70));
+                        const int e77 = e76 >= 8.0;
+                        const double e80 = ((e77) ? (e74 * ((e39) ? (0.00390625) : (256.0))) : (e74));
+                        const double e82 = ((e77) ? (e76 - 8.0) : (e76));
+                        const int e83 = e82 >= 4.0;
+                        const double e86 = ((e83) ? (e80 * ((e39) ? (0.0625) : (16.0))) : (e80));
+                        const double e88 = ((e83) ? (e82 - 4.0) : (e82));
+                        const int e89 = e88 >= 2.0;
+                        const double e92 = ((e89) ? (e86 * ((e39) ? (0.25) : (4.0))) : (e86));
+                        e104 = (1.0 + e29) * ((e31) ? (2.0) : (((e32) ? (7.458340731200207e-155) : (1.0)))) * ((((e89) ? (e88 - 2.0) : (e88)) >= 1.0) ? (e92 * ((e39) ? (0.5) : (2.0))) : (e92));
+                    }
+                    e107 = e104;
+                }
+                e115 = e107 - 1.0;
+            }
+            e116 = e115;
+        }
+        e118 = e116;
+    }
+    return e118;
+}
+
+/* sin(x) from + - * / and comparisons (pt_codegen.lowering.elementary), <= 2.0 ulp. */
+static inline double ptc_sin(const double x)
+{
+    const int e61 = fabs(x) <= 1647097.7568349794;
+    double e62;
+    if (e61) {
+        const double e2 = x * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
+        const double e10 = x - e2 * 1.5707963267341256 - e2 * 6.077100506303966e-11 - e2 * 2.0222662487111665e-21 - e2 * 8.4784276603689e-32;
+        const double e11 = e2 * 0.25;
+        const double e13 = e11 + 6755399441055744.0 - 6755399441055744.0;
+        const double e18 = e2 - ((e13 > e11) ? (e13 - 1.0) : (e13)) * 4.0;
+        const double e19 = e10 * e10;
+        const double e34 = 1.0 - e19 * 0.5 + e19 * e19 * (((((-1.1379086634729478e-11 * e19 + 2.0876096058995368e-09) * e19 - 2.755731702592346e-07) * e19 + 2.4801587298282115e-05) * e19 - 0.001388888888888707) * e19 + 0.041666666666666664);
+        const int e52 = e18 < 2.5;
+        double e57;
+        if (e52) {
+            const double e49 = e10 + e10 * (e19 * ((((((-7.584263996034166e-13 * e19 + 1.605848950955874e-10) * e19 - 2.5052105961377e-08) * e19 + 2.7557319218542833e-06) * e19 - 0.0001984126984126402) * e19 + 0.008333333333333331) * e19 - 0.16666666666666666));
+            e57 = ((e18 < 1.5) ? (((e18 < 0.5) ? (e49) : (e34))) : (-e49));
+        } else {
+            e57 = -e34;
+        }
+        e62 = e57;
+    } else {
+        const double e59 = 8.98846567431158e+307 * 8.98846567431158e+307;
+        e62 = e59 - e59;
+    }
+    return e62;
+}
+
 /* a and b have the same bits (the key of the parameter check cache): +0 and -0 differ, a NaN is itself. */
 static int same_bits(const double a, const double b)
 {
@@ -266,171 +370,9 @@ int spteso_ptnsmc_exp_step(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
                 L2 = st->gain_L2;
                 L3 = st->gain_L3;
             } else {
-                const double _t54 = root_r1 * theta;
-                const double _t57 = _t54 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                const double _t61 = _t54 - _t57 * 0.6931471805598903 - _t57 * 5.497923018708371e-14;
-                const double _t84 = _t61 + _t61 * _t61 * ((((((((((2.0915442297780116e-09 * _t61 + 2.5106274733573296e-08) * _t61 + 2.75572718102198e-07) * _t61 + 2.755725283351691e-06) * _t61 + 2.4801587327007187e-05) * _t61 + 0.00019841269876864356) * _t61 + 0.0013888888888883327) * _t61 + 0.008333333333325544) * _t61 + 0.04166666666666667) * _t61 + 0.1666666666666667) * _t61 + 0.5);
-                const int _t170 = _t57 == 0.0;
-                double _t171;
-                if (_t170) {
-                    _t171 = _t84;
-                } else {
-                    const int _t161 = _t57 == 1.0;
-                    double _t169;
-                    if (_t161) {
-                        _t169 = _t84 * 2.0 + 1.0;
-                    } else {
-                        const int _t164 = _t57 == -1.0;
-                        double _t168;
-                        if (_t164) {
-                            _t168 = _t84 * 0.5 - 0.5;
-                        } else {
-                            const int _t158 = _t54 > 709.782712893384;
-                            double _t160;
-                            if (_t158) {
-                                _t160 = 8.98846567431158e+307 * 8.98846567431158e+307;
-                            } else {
-                                const int _t156 = _t54 < -745.1332191019412;
-                                double _t157;
-                                if (_t156) {
-                                    _t157 = 0.0;
-                                } else {
-                                    const int _t86 = _t57 > 1023.0;
-                                    const int _t87 = _t57 < -512.0;
-                                    const double _t93 = ((_t86) ? (_t57 - 1.0) : (((_t87) ? (_t57 + 512.0) : (_t57))));
-                                    const int _t94 = _t93 < 0.0;
-                                    const double _t95 = fabs(_t93);
-                                    const int _t96 = _t95 >= 512.0;
-                                    const double _t99 = ((_t96) ? (1.0 * ((_t94) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-                                    const double _t101 = ((_t96) ? (_t95 - 512.0) : (_t95));
-                                    const int _t102 = _t101 >= 256.0;
-                                    const double _t105 = ((_t102) ? (_t99 * ((_t94) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t99));
-                                    const double _t107 = ((_t102) ? (_t101 - 256.0) : (_t101));
-                                    const int _t108 = _t107 >= 128.0;
-                                    const double _t111 = ((_t108) ? (_t105 * ((_t94) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t105));
-                                    const double _t113 = ((_t108) ? (_t107 - 128.0) : (_t107));
-                                    const int _t114 = _t113 >= 64.0;
-                                    const double _t117 = ((_t114) ? (_t111 * ((_t94) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t111));
-                                    const double _t119 = ((_t114) ? (_t113 - 64.0) : (_t113));
-                                    const int _t120 = _t119 >= 32.0;
-                                    const double _t123 = ((_t120) ? (_t117 * ((_t94) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t117));
-                                    const double _t125 = ((_t120) ? (_t119 - 32.0) : (_t119));
-                                    const int _t126 = _t125 >= 16.0;
-                                    const double _t129 = ((_t126) ? (_t123 * ((_t94) ? (1.52587890625e-05) : (65536.0))) : (_t123));
-                                    const double _t131 = ((_t126) ? (_t125 - 16.0) : (_t125));
-                                    const int _t132 = _t131 >= 8.0;
-                                    const double _t135 = ((_t132) ? (_t129 * ((_t94) ? (0.00390625) : (256.0))) : (_t129));
-                                    const double _t137 = ((_t132) ? (_t131 - 8.0) : (_t131));
-                                    const int _t138 = _t137 >= 4.0;
-                                    const double _t141 = ((_t138) ? (_t135 * ((_t94) ? (0.0625) : (16.0))) : (_t135));
-                                    const double _t143 = ((_t138) ? (_t137 - 4.0) : (_t137));
-                                    const int _t144 = _t143 >= 2.0;
-                                    const double _t147 = ((_t144) ? (_t141 * ((_t94) ? (0.25) : (4.0))) : (_t141));
-                                    _t157 = (1.0 + _t84) * ((_t86) ? (2.0) : (((_t87) ? (7.458340731200207e-155) : (1.0)))) * ((((_t144) ? (_t143 - 2.0) : (_t143)) >= 1.0) ? (_t147 * ((_t94) ? (0.5) : (2.0))) : (_t147));
-                                }
-                                _t160 = _t157;
-                            }
-                            _t168 = _t160 - 1.0;
-                        }
-                        _t169 = _t168;
-                    }
-                    _t171 = _t169;
-                }
-                const double zq1 = -_t171; /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
-                const double _t173 = root_a1 * theta;
-                const double _t176 = _t173 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                const double _t180 = _t173 - _t176 * 0.6931471805598903 - _t176 * 5.497923018708371e-14;
-                const double _t203 = _t180 + _t180 * _t180 * ((((((((((2.0915442297780116e-09 * _t180 + 2.5106274733573296e-08) * _t180 + 2.75572718102198e-07) * _t180 + 2.755725283351691e-06) * _t180 + 2.4801587327007187e-05) * _t180 + 0.00019841269876864356) * _t180 + 0.0013888888888883327) * _t180 + 0.008333333333325544) * _t180 + 0.04166666666666667) * _t180 + 0.1666666666666667) * _t180 + 0.5);
-                const int _t289 = _t176 == 0.0;
-                double zem1; /* m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta) */
-                if (_t289) {
-                    zem1 = _t203;
-                } else {
-                    const int _t280 = _t176 == 1.0;
-                    double _t288;
-                    if (_t280) {
-                        _t288 = _t203 * 2.0 + 1.0;
-                    } else {
-                        const int _t283 = _t176 == -1.0;
-                        double _t287;
-                        if (_t283) {
-                            _t287 = _t203 * 0.5 - 0.5;
-                        } else {
-                            const int _t277 = _t173 > 709.782712893384;
-                            double _t279;
-                            if (_t277) {
-                                _t279 = 8.98846567431158e+307 * 8.98846567431158e+307;
-                            } else {
-                                const int _t275 = _t173 < -745.1332191019412;
-                                double _t276;
-                                if (_t275) {
-                                    _t276 = 0.0;
-                                } else {
-                                    const int _t205 = _t176 > 1023.0;
-                                    const int _t206 = _t176 < -512.0;
-                                    const double _t212 = ((_t205) ? (_t176 - 1.0) : (((_t206) ? (_t176 + 512.0) : (_t176))));
-                                    const int _t213 = _t212 < 0.0;
-                                    const double _t214 = fabs(_t212);
-                                    const int _t215 = _t214 >= 512.0;
-                                    const double _t218 = ((_t215) ? (1.0 * ((_t213) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-                                    const double _t220 = ((_t215) ? (_t214 - 512.0) : (_t214));
-                                    const int _t221 = _t220 >= 256.0;
-                                    const double _t224 = ((_t221) ? (_t218 * ((_t213) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t218));
-                                    const double _t226 = ((_t221) ? (_t220 - 256.0) : (_t220));
-                                    const int _t227 = _t226 >= 128.0;
-                                    const double _t230 = ((_t227) ? (_t224 * ((_t213) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t224));
-                                    const double _t232 = ((_t227) ? (_t226 - 128.0) : (_t226));
-                                    const int _t233 = _t232 >= 64.0;
-                                    const double _t236 = ((_t233) ? (_t230 * ((_t213) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t230));
-                                    const double _t238 = ((_t233) ? (_t232 - 64.0) : (_t232));
-                                    const int _t239 = _t238 >= 32.0;
-                                    const double _t242 = ((_t239) ? (_t236 * ((_t213) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t236));
-                                    const double _t244 = ((_t239) ? (_t238 - 32.0) : (_t238));
-                                    const int _t245 = _t244 >= 16.0;
-                                    const double _t248 = ((_t245) ? (_t242 * ((_t213) ? (1.52587890625e-05) : (65536.0))) : (_t242));
-                                    const double _t250 = ((_t245) ? (_t244 - 16.0) : (_t244));
-                                    const int _t251 = _t250 >= 8.0;
-                                    const double _t254 = ((_t251) ? (_t248 * ((_t213) ? (0.00390625) : (256.0))) : (_t248));
-                                    const double _t256 = ((_t251) ? (_t250 - 8.0) : (_t250));
-                                    const int _t257 = _t256 >= 4.0;
-                                    const double _t260 = ((_t257) ? (_t254 * ((_t213) ? (0.0625) : (16.0))) : (_t254));
-                                    const double _t262 = ((_t257) ? (_t256 - 4.0) : (_t256));
-                                    const int _t263 = _t262 >= 2.0;
-                                    const double _t266 = ((_t263) ? (_t260 * ((_t213) ? (0.25) : (4.0))) : (_t260));
-                                    _t276 = (1.0 + _t203) * ((_t205) ? (2.0) : (((_t206) ? (7.458340731200207e-155) : (1.0)))) * ((((_t263) ? (_t262 - 2.0) : (_t262)) >= 1.0) ? (_t266 * ((_t213) ? (0.5) : (2.0))) : (_t266));
-                                }
-                                _t279 = _t276;
-                            }
-                            _t287 = _t279 - 1.0;
-                        }
-                        _t288 = _t287;
-                    }
-                    zem1 = _t288;
-                }
-                const double _t291 = root_h1 * theta;
-                const int _t353 = fabs(_t291) <= 1647097.7568349794;
-                double zsh1; /* sin(theta/2), theta = beta_i*Ts*rho */
-                if (_t353) {
-                    const double _t294 = _t291 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t302 = _t291 - _t294 * 1.5707963267341256 - _t294 * 6.077100506303966e-11 - _t294 * 2.0222662487111665e-21 - _t294 * 8.4784276603689e-32;
-                    const double _t303 = _t294 * 0.25;
-                    const double _t305 = _t303 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t310 = _t294 - ((_t305 > _t303) ? (_t305 - 1.0) : (_t305)) * 4.0;
-                    const double _t311 = _t302 * _t302;
-                    const double _t326 = 1.0 - _t311 * 0.5 + _t311 * _t311 * (((((-1.1379086634729478e-11 * _t311 + 2.0876096058995368e-09) * _t311 - 2.755731702592346e-07) * _t311 + 2.4801587298282115e-05) * _t311 - 0.001388888888888707) * _t311 + 0.041666666666666664);
-                    const int _t344 = _t310 < 2.5;
-                    double _t349;
-                    if (_t344) {
-                        const double _t341 = _t302 + _t302 * (_t311 * ((((((-7.584263996034166e-13 * _t311 + 1.605848950955874e-10) * _t311 - 2.5052105961377e-08) * _t311 + 2.7557319218542833e-06) * _t311 - 0.0001984126984126402) * _t311 + 0.008333333333333331) * _t311 - 0.16666666666666666));
-                        _t349 = ((_t310 < 1.5) ? (((_t310 < 0.5) ? (_t341) : (_t326))) : (-_t341));
-                    } else {
-                        _t349 = -_t326;
-                    }
-                    zsh1 = _t349;
-                } else {
-                    const double _t351 = 8.98846567431158e+307 * 8.98846567431158e+307;
-                    zsh1 = _t351 - _t351;
-                }
+                const double zq1 = -ptc_expm1(root_r1 * theta); /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
+                const double zem1 = ptc_expm1(root_a1 * theta); /* m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta) */
+                const double zsh1 = ptc_sin(root_h1 * theta); /* sin(theta/2), theta = beta_i*Ts*rho */
                 const double zg1 = zsh1 * zsh1 * (4.0 * zem1 + 4.0); /* 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta)) */
                 const double zb1 = zg1 - 2.0 * zem1; /* q coefficient of the pair: 2*(1 - m*cos(theta)) > 0 */
                 const double zc1 = zem1 * zem1 + zg1; /* constant of the pair: |m*exp(i theta) - 1|^2 > 0 */
@@ -454,17 +396,17 @@ int spteso_ptnsmc_exp_step(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
             const double Theta_next = ((p->T2 < p->Theta_max * tmp6) ? (p->T2 / tmp6) : (((p->T2 > tmp5) ? (p->Theta_max) : (1.0)))); /* Theta(t_k+1), eq. (41), capped at Theta_max */
             const double delta = ((tick == 0u) ? (0.0) : (s - s_pred)); /* prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample) */
             const double tmp7 = Ts * p->k4;
-            const int _t410 = delta > tmp7;
+            const int _t116 = delta > tmp7;
             double delta_in; /* the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess is cancelled */
-            if (_t410) {
+            if (_t116) {
                 delta_in = tmp7;
             } else {
                 delta_in = ((delta < -tmp7) ? (-tmp7) : (delta));
             }
             const double tmp8 = delta_in + s;
-            const double _t418 = inv_Ts * tmp8 / p->k4;
-            const double _t422 = ((_t418 < 1.0 || _t418 != _t418) ? (_t418) : (1.0));
-            const double sigma_s = ((-1.0 < _t422 || _t422 != _t422) ? (_t422) : (-1.0)); /* implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato) */
+            const double _t124 = inv_Ts * tmp8 / p->k4;
+            const double _t128 = ((_t124 < 1.0 || _t124 != _t124) ? (_t124) : (1.0));
+            const double sigma_s = ((-1.0 < _t128 || _t128 != _t128) ? (_t128) : (-1.0)); /* implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato) */
             const double s_next = (tmp8 - sigma_s * tmp7) / (Theta * Ts * p->k3 + 1.0); /* s at t_k+1 with the emulated d~: backward Euler of the reaching law */
             const double s_target = s_next - delta; /* s to aim at: the backward-Euler value less the d~ the prediction misses */
             const double e1_free = Phi[0][0] * y + Phi[0][1] * xh2 + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp4 - xd; /* error at t_k+1 predicted with u = 0 (ZOH) */
@@ -484,16 +426,16 @@ int spteso_ptnsmc_exp_step(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
             } else {
                 const double xt1 = y - xh1; /* innovation y - xh1 of the a-priori estimate */
                 const double c_sign = Gam[2][2] * inv_Ack1_3 * p->zeta3; /* D_13*zeta3: width of the projection of the sign term */
-                const double _t491 = xt1 / c_sign;
-                const double _t495 = ((_t491 < 1.0 || _t491 != _t491) ? (_t491) : (1.0));
-                const double sigma_obs = ((-1.0 < _t495 || _t495 != _t495) ? (_t495) : (-1.0)); /* implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato) */
-                const double _t501 = fabs(xt1) - c_sign;
-                const double r_cubic = ((0.0 < _t501 || _t501 != _t501) ? (_t501) : (0.0)); /* |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0) */
-                const double _t506 = pow(r_cubic, 0.3333333333333333);
-                const double _t508 = inv_Gam_12 * r_cubic / p->zeta2;
-                const double _t511 = sqrt(inv_Gam_11 * r_cubic / p->zeta1);
-                const double _t515 = ((_t511 < _t508 || _t511 != _t511) ? (_t511) : (_t508));
-                const double q0 = ((_t515 < _t506 || _t515 != _t515) ? (_t515) : (_t506)); /* Newton start: the smallest one-term bound, within 3x above the root */
+                const double _t197 = xt1 / c_sign;
+                const double _t201 = ((_t197 < 1.0 || _t197 != _t197) ? (_t197) : (1.0));
+                const double sigma_obs = ((-1.0 < _t201 || _t201 != _t201) ? (_t201) : (-1.0)); /* implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato) */
+                const double _t207 = fabs(xt1) - c_sign;
+                const double r_cubic = ((0.0 < _t207 || _t207 != _t207) ? (_t207) : (0.0)); /* |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0) */
+                const double _t212 = pow(r_cubic, 0.3333333333333333);
+                const double _t214 = inv_Gam_12 * r_cubic / p->zeta2;
+                const double _t217 = sqrt(inv_Gam_11 * r_cubic / p->zeta1);
+                const double _t221 = ((_t217 < _t214 || _t217 != _t217) ? (_t217) : (_t214));
+                const double q0 = ((_t221 < _t212 || _t221 != _t221) ? (_t221) : (_t212)); /* Newton start: the smallest one-term bound, within 3x above the root */
                 const double tmp10 = q0 * q0;
                 const double tmp11 = Gam[0][1] * p->zeta2;
                 const double tmp12 = Gam[0][0] * p->zeta1;

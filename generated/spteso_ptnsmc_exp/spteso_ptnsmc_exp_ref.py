@@ -314,6 +314,101 @@ def init(st, p):
     return status
 
 
+def _ptc_expm1(x):
+    """expm1(x) as ptc_expm1() in C: the same + - * / and comparisons, <= 1.9 ulp."""
+    e2 = x * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+    e6 = x - e2 * 0.6931471805598903 - e2 * 5.497923018708371e-14
+    e29 = e6 + e6 * e6 * ((((((((((2.0915442297780116e-09 * e6 + 2.5106274733573296e-08) * e6 + 2.75572718102198e-07) * e6 + 2.755725283351691e-06) * e6 + 2.4801587327007187e-05) * e6 + 0.00019841269876864356) * e6 + 0.0013888888888883327) * e6 + 0.008333333333325544) * e6 + 0.04166666666666667) * e6 + 0.1666666666666667) * e6 + 0.5)
+    e117 = e2 == 0.0
+    e118 = None
+    if e117:
+        e118 = e29
+    else:
+        e108 = e2 == 1.0
+        e116 = None
+        if e108:
+            e116 = e29 * 2.0 + 1.0
+        else:
+            e111 = e2 == -1.0
+            e115 = None
+            if e111:
+                e115 = e29 * 0.5 - 0.5
+            else:
+                e105 = x > 709.782712893384
+                e107 = None
+                if e105:
+                    e107 = 8.98846567431158e+307 * 8.98846567431158e+307
+                else:
+                    e103 = x < -745.1332191019412
+                    e104 = None
+                    if e103:
+                        e104 = 0.0
+                    else:
+                        e31 = e2 > 1023.0
+                        e32 = e2 < -512.0
+                        e38 = (e2 - 1.0 if e31 else (e2 + 512.0 if e32 else e2))
+                        e39 = e38 < 0.0
+                        e40 = math.fabs(e38)
+                        e41 = e40 >= 512.0
+                        e44 = (1.0 * (7.458340731200207e-155 if e39 else 1.3407807929942597e+154) if e41 else 1.0)
+                        e46 = (e40 - 512.0 if e41 else e40)
+                        e47 = e46 >= 256.0
+                        e50 = (e44 * (8.636168555094445e-78 if e39 else 1.157920892373162e+77) if e47 else e44)
+                        e52 = (e46 - 256.0 if e47 else e46)
+                        e53 = e52 >= 128.0
+                        e56 = (e50 * (2.938735877055719e-39 if e39 else 3.402823669209385e+38) if e53 else e50)
+                        e58 = (e52 - 128.0 if e53 else e52)
+                        e59 = e58 >= 64.0
+                        e62 = (e56 * (5.421010862427522e-20 if e39 else 1.8446744073709552e+19) if e59 else e56)
+                        e64 = (e58 - 64.0 if e59 else e58)
+                        e65 = e64 >= 32.0
+                        e68 = (e62 * (2.3283064365386963e-10 if e39 else 4294967296.0) if e65 else e62)
+                        e70 = (e64 - 32.0 if e65 else e64)
+                        e71 = e70 >= 16.0
+                        e74 = (e68 * (1.52587890625e-05 if e39 else 65536.0) if e71 else e68)
+                        e76 = (e70 - 16.0 if e71 else e70)
+                        e77 = e76 >= 8.0
+                        e80 = (e74 * (0.00390625 if e39 else 256.0) if e77 else e74)
+                        e82 = (e76 - 8.0 if e77 else e76)
+                        e83 = e82 >= 4.0
+                        e86 = (e80 * (0.0625 if e39 else 16.0) if e83 else e80)
+                        e88 = (e82 - 4.0 if e83 else e82)
+                        e89 = e88 >= 2.0
+                        e92 = (e86 * (0.25 if e39 else 4.0) if e89 else e86)
+                        e104 = (1.0 + e29) * (2.0 if e31 else (7.458340731200207e-155 if e32 else 1.0)) * (e92 * (0.5 if e39 else 2.0) if (e88 - 2.0 if e89 else e88) >= 1.0 else e92)
+                    e107 = e104
+                e115 = e107 - 1.0
+            e116 = e115
+        e118 = e116
+    return e118
+
+
+def _ptc_sin(x):
+    """sin(x) as ptc_sin() in C: the same + - * / and comparisons, <= 2.0 ulp."""
+    e61 = math.fabs(x) <= 1647097.7568349794
+    e62 = None
+    if e61:
+        e2 = x * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0
+        e10 = x - e2 * 1.5707963267341256 - e2 * 6.077100506303966e-11 - e2 * 2.0222662487111665e-21 - e2 * 8.4784276603689e-32
+        e11 = e2 * 0.25
+        e13 = e11 + 6755399441055744.0 - 6755399441055744.0
+        e18 = e2 - (e13 - 1.0 if e13 > e11 else e13) * 4.0
+        e19 = e10 * e10
+        e34 = 1.0 - e19 * 0.5 + e19 * e19 * (((((-1.1379086634729478e-11 * e19 + 2.0876096058995368e-09) * e19 - 2.755731702592346e-07) * e19 + 2.4801587298282115e-05) * e19 - 0.001388888888888707) * e19 + 0.041666666666666664)
+        e52 = e18 < 2.5
+        e57 = None
+        if e52:
+            e49 = e10 + e10 * (e19 * ((((((-7.584263996034166e-13 * e19 + 1.605848950955874e-10) * e19 - 2.5052105961377e-08) * e19 + 2.7557319218542833e-06) * e19 - 0.0001984126984126402) * e19 + 0.008333333333333331) * e19 - 0.16666666666666666))
+            e57 = ((e49 if e18 < 0.5 else e34) if e18 < 1.5 else -e49)
+        else:
+            e57 = -e34
+        e62 = e57
+    else:
+        e59 = 8.98846567431158e+307 * 8.98846567431158e+307
+        e62 = e59 - e59
+    return e62
+
+
 _BITS = struct.Struct("<d")
 
 
@@ -389,159 +484,9 @@ def step(st, p, inp, out):
                 L2 = st.gain_L2
                 L3 = st.gain_L3
             else:
-                _t54 = root_r1 * theta
-                _t57 = _t54 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                _t61 = _t54 - _t57 * 0.6931471805598903 - _t57 * 5.497923018708371e-14
-                _t84 = _t61 + _t61 * _t61 * ((((((((((2.0915442297780116e-09 * _t61 + 2.5106274733573296e-08) * _t61 + 2.75572718102198e-07) * _t61 + 2.755725283351691e-06) * _t61 + 2.4801587327007187e-05) * _t61 + 0.00019841269876864356) * _t61 + 0.0013888888888883327) * _t61 + 0.008333333333325544) * _t61 + 0.04166666666666667) * _t61 + 0.1666666666666667) * _t61 + 0.5)
-                _t170 = _t57 == 0.0
-                _t171 = None
-                if _t170:
-                    _t171 = _t84
-                else:
-                    _t161 = _t57 == 1.0
-                    _t169 = None
-                    if _t161:
-                        _t169 = _t84 * 2.0 + 1.0
-                    else:
-                        _t164 = _t57 == -1.0
-                        _t168 = None
-                        if _t164:
-                            _t168 = _t84 * 0.5 - 0.5
-                        else:
-                            _t158 = _t54 > 709.782712893384
-                            _t160 = None
-                            if _t158:
-                                _t160 = 8.98846567431158e+307 * 8.98846567431158e+307
-                            else:
-                                _t156 = _t54 < -745.1332191019412
-                                _t157 = None
-                                if _t156:
-                                    _t157 = 0.0
-                                else:
-                                    _t86 = _t57 > 1023.0
-                                    _t87 = _t57 < -512.0
-                                    _t93 = (_t57 - 1.0 if _t86 else (_t57 + 512.0 if _t87 else _t57))
-                                    _t94 = _t93 < 0.0
-                                    _t95 = math.fabs(_t93)
-                                    _t96 = _t95 >= 512.0
-                                    _t99 = (1.0 * (7.458340731200207e-155 if _t94 else 1.3407807929942597e+154) if _t96 else 1.0)
-                                    _t101 = (_t95 - 512.0 if _t96 else _t95)
-                                    _t102 = _t101 >= 256.0
-                                    _t105 = (_t99 * (8.636168555094445e-78 if _t94 else 1.157920892373162e+77) if _t102 else _t99)
-                                    _t107 = (_t101 - 256.0 if _t102 else _t101)
-                                    _t108 = _t107 >= 128.0
-                                    _t111 = (_t105 * (2.938735877055719e-39 if _t94 else 3.402823669209385e+38) if _t108 else _t105)
-                                    _t113 = (_t107 - 128.0 if _t108 else _t107)
-                                    _t114 = _t113 >= 64.0
-                                    _t117 = (_t111 * (5.421010862427522e-20 if _t94 else 1.8446744073709552e+19) if _t114 else _t111)
-                                    _t119 = (_t113 - 64.0 if _t114 else _t113)
-                                    _t120 = _t119 >= 32.0
-                                    _t123 = (_t117 * (2.3283064365386963e-10 if _t94 else 4294967296.0) if _t120 else _t117)
-                                    _t125 = (_t119 - 32.0 if _t120 else _t119)
-                                    _t126 = _t125 >= 16.0
-                                    _t129 = (_t123 * (1.52587890625e-05 if _t94 else 65536.0) if _t126 else _t123)
-                                    _t131 = (_t125 - 16.0 if _t126 else _t125)
-                                    _t132 = _t131 >= 8.0
-                                    _t135 = (_t129 * (0.00390625 if _t94 else 256.0) if _t132 else _t129)
-                                    _t137 = (_t131 - 8.0 if _t132 else _t131)
-                                    _t138 = _t137 >= 4.0
-                                    _t141 = (_t135 * (0.0625 if _t94 else 16.0) if _t138 else _t135)
-                                    _t143 = (_t137 - 4.0 if _t138 else _t137)
-                                    _t144 = _t143 >= 2.0
-                                    _t147 = (_t141 * (0.25 if _t94 else 4.0) if _t144 else _t141)
-                                    _t157 = (1.0 + _t84) * (2.0 if _t86 else (7.458340731200207e-155 if _t87 else 1.0)) * (_t147 * (0.5 if _t94 else 2.0) if (_t143 - 2.0 if _t144 else _t143) >= 1.0 else _t147)
-                                _t160 = _t157
-                            _t168 = _t160 - 1.0
-                        _t169 = _t168
-                    _t171 = _t169
-                zq1 = -_t171  # 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i
-                _t173 = root_a1 * theta
-                _t176 = _t173 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                _t180 = _t173 - _t176 * 0.6931471805598903 - _t176 * 5.497923018708371e-14
-                _t203 = _t180 + _t180 * _t180 * ((((((((((2.0915442297780116e-09 * _t180 + 2.5106274733573296e-08) * _t180 + 2.75572718102198e-07) * _t180 + 2.755725283351691e-06) * _t180 + 2.4801587327007187e-05) * _t180 + 0.00019841269876864356) * _t180 + 0.0013888888888883327) * _t180 + 0.008333333333325544) * _t180 + 0.04166666666666667) * _t180 + 0.1666666666666667) * _t180 + 0.5)
-                _t289 = _t176 == 0.0
-                zem1 = None  # m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta)
-                if _t289:
-                    zem1 = _t203
-                else:
-                    _t280 = _t176 == 1.0
-                    _t288 = None
-                    if _t280:
-                        _t288 = _t203 * 2.0 + 1.0
-                    else:
-                        _t283 = _t176 == -1.0
-                        _t287 = None
-                        if _t283:
-                            _t287 = _t203 * 0.5 - 0.5
-                        else:
-                            _t277 = _t173 > 709.782712893384
-                            _t279 = None
-                            if _t277:
-                                _t279 = 8.98846567431158e+307 * 8.98846567431158e+307
-                            else:
-                                _t275 = _t173 < -745.1332191019412
-                                _t276 = None
-                                if _t275:
-                                    _t276 = 0.0
-                                else:
-                                    _t205 = _t176 > 1023.0
-                                    _t206 = _t176 < -512.0
-                                    _t212 = (_t176 - 1.0 if _t205 else (_t176 + 512.0 if _t206 else _t176))
-                                    _t213 = _t212 < 0.0
-                                    _t214 = math.fabs(_t212)
-                                    _t215 = _t214 >= 512.0
-                                    _t218 = (1.0 * (7.458340731200207e-155 if _t213 else 1.3407807929942597e+154) if _t215 else 1.0)
-                                    _t220 = (_t214 - 512.0 if _t215 else _t214)
-                                    _t221 = _t220 >= 256.0
-                                    _t224 = (_t218 * (8.636168555094445e-78 if _t213 else 1.157920892373162e+77) if _t221 else _t218)
-                                    _t226 = (_t220 - 256.0 if _t221 else _t220)
-                                    _t227 = _t226 >= 128.0
-                                    _t230 = (_t224 * (2.938735877055719e-39 if _t213 else 3.402823669209385e+38) if _t227 else _t224)
-                                    _t232 = (_t226 - 128.0 if _t227 else _t226)
-                                    _t233 = _t232 >= 64.0
-                                    _t236 = (_t230 * (5.421010862427522e-20 if _t213 else 1.8446744073709552e+19) if _t233 else _t230)
-                                    _t238 = (_t232 - 64.0 if _t233 else _t232)
-                                    _t239 = _t238 >= 32.0
-                                    _t242 = (_t236 * (2.3283064365386963e-10 if _t213 else 4294967296.0) if _t239 else _t236)
-                                    _t244 = (_t238 - 32.0 if _t239 else _t238)
-                                    _t245 = _t244 >= 16.0
-                                    _t248 = (_t242 * (1.52587890625e-05 if _t213 else 65536.0) if _t245 else _t242)
-                                    _t250 = (_t244 - 16.0 if _t245 else _t244)
-                                    _t251 = _t250 >= 8.0
-                                    _t254 = (_t248 * (0.00390625 if _t213 else 256.0) if _t251 else _t248)
-                                    _t256 = (_t250 - 8.0 if _t251 else _t250)
-                                    _t257 = _t256 >= 4.0
-                                    _t260 = (_t254 * (0.0625 if _t213 else 16.0) if _t257 else _t254)
-                                    _t262 = (_t256 - 4.0 if _t257 else _t256)
-                                    _t263 = _t262 >= 2.0
-                                    _t266 = (_t260 * (0.25 if _t213 else 4.0) if _t263 else _t260)
-                                    _t276 = (1.0 + _t203) * (2.0 if _t205 else (7.458340731200207e-155 if _t206 else 1.0)) * (_t266 * (0.5 if _t213 else 2.0) if (_t262 - 2.0 if _t263 else _t262) >= 1.0 else _t266)
-                                _t279 = _t276
-                            _t287 = _t279 - 1.0
-                        _t288 = _t287
-                    zem1 = _t288
-                _t291 = root_h1 * theta
-                _t353 = math.fabs(_t291) <= 1647097.7568349794
-                zsh1 = None  # sin(theta/2), theta = beta_i*Ts*rho
-                if _t353:
-                    _t294 = _t291 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0
-                    _t302 = _t291 - _t294 * 1.5707963267341256 - _t294 * 6.077100506303966e-11 - _t294 * 2.0222662487111665e-21 - _t294 * 8.4784276603689e-32
-                    _t303 = _t294 * 0.25
-                    _t305 = _t303 + 6755399441055744.0 - 6755399441055744.0
-                    _t310 = _t294 - (_t305 - 1.0 if _t305 > _t303 else _t305) * 4.0
-                    _t311 = _t302 * _t302
-                    _t326 = 1.0 - _t311 * 0.5 + _t311 * _t311 * (((((-1.1379086634729478e-11 * _t311 + 2.0876096058995368e-09) * _t311 - 2.755731702592346e-07) * _t311 + 2.4801587298282115e-05) * _t311 - 0.001388888888888707) * _t311 + 0.041666666666666664)
-                    _t344 = _t310 < 2.5
-                    _t349 = None
-                    if _t344:
-                        _t341 = _t302 + _t302 * (_t311 * ((((((-7.584263996034166e-13 * _t311 + 1.605848950955874e-10) * _t311 - 2.5052105961377e-08) * _t311 + 2.7557319218542833e-06) * _t311 - 0.0001984126984126402) * _t311 + 0.008333333333333331) * _t311 - 0.16666666666666666))
-                        _t349 = ((_t341 if _t310 < 0.5 else _t326) if _t310 < 1.5 else -_t341)
-                    else:
-                        _t349 = -_t326
-                    zsh1 = _t349
-                else:
-                    _t351 = 8.98846567431158e+307 * 8.98846567431158e+307
-                    zsh1 = _t351 - _t351
+                zq1 = -_ptc_expm1(root_r1 * theta)  # 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i
+                zem1 = _ptc_expm1(root_a1 * theta)  # m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta)
+                zsh1 = _ptc_sin(root_h1 * theta)  # sin(theta/2), theta = beta_i*Ts*rho
                 zg1 = zsh1 * zsh1 * (4.0 * zem1 + 4.0)  # 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta))
                 zb1 = zg1 - 2.0 * zem1  # q coefficient of the pair: 2*(1 - m*cos(theta)) > 0
                 zc1 = zem1 * zem1 + zg1  # constant of the pair: |m*exp(i theta) - 1|^2 > 0
@@ -564,16 +509,16 @@ def step(st, p, inp, out):
             Theta_next = (_div(p.T2, tmp6) if p.T2 < p.Theta_max * tmp6 else (p.Theta_max if p.T2 > tmp5 else 1.0))  # Theta(t_k+1), eq. (41), capped at Theta_max
             delta = (0.0 if tick == 0 else s - s_pred)  # prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample)
             tmp7 = Ts * p.k4
-            _t410 = delta > tmp7
+            _t116 = delta > tmp7
             delta_in = None  # the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess is cancelled
-            if _t410:
+            if _t116:
                 delta_in = tmp7
             else:
                 delta_in = (-tmp7 if delta < -tmp7 else delta)
             tmp8 = delta_in + s
-            _t418 = _div(inv_Ts * tmp8, p.k4)
-            _t422 = (_t418 if _t418 < 1.0 or _t418 != _t418 else 1.0)
-            sigma_s = (_t422 if -1.0 < _t422 or _t422 != _t422 else -1.0)  # implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato)
+            _t124 = _div(inv_Ts * tmp8, p.k4)
+            _t128 = (_t124 if _t124 < 1.0 or _t124 != _t124 else 1.0)
+            sigma_s = (_t128 if -1.0 < _t128 or _t128 != _t128 else -1.0)  # implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato)
             s_next = _div(tmp8 - sigma_s * tmp7, Theta * Ts * p.k3 + 1.0)  # s at t_k+1 with the emulated d~: backward Euler of the reaching law
             s_target = s_next - delta  # s to aim at: the backward-Euler value less the d~ the prediction misses
             e1_free = Phi[0][0] * y + Phi[0][1] * xh2 + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp4 - xd  # error at t_k+1 predicted with u = 0 (ZOH)
@@ -593,16 +538,16 @@ def step(st, p, inp, out):
             else:
                 xt1 = y - xh1  # innovation y - xh1 of the a-priori estimate
                 c_sign = Gam[2][2] * inv_Ack1_3 * p.zeta3  # D_13*zeta3: width of the projection of the sign term
-                _t491 = _div(xt1, c_sign)
-                _t495 = (_t491 if _t491 < 1.0 or _t491 != _t491 else 1.0)
-                sigma_obs = (_t495 if -1.0 < _t495 or _t495 != _t495 else -1.0)  # implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato)
-                _t501 = math.fabs(xt1) - c_sign
-                r_cubic = (_t501 if 0.0 < _t501 or _t501 != _t501 else 0.0)  # |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0)
-                _t506 = _pow(r_cubic, 0.3333333333333333)
-                _t508 = _div(inv_Gam_12 * r_cubic, p.zeta2)
-                _t511 = _sqrt(_div(inv_Gam_11 * r_cubic, p.zeta1))
-                _t515 = (_t511 if _t511 < _t508 or _t511 != _t511 else _t508)
-                q0 = (_t515 if _t515 < _t506 or _t515 != _t515 else _t506)  # Newton start: the smallest one-term bound, within 3x above the root
+                _t197 = _div(xt1, c_sign)
+                _t201 = (_t197 if _t197 < 1.0 or _t197 != _t197 else 1.0)
+                sigma_obs = (_t201 if -1.0 < _t201 or _t201 != _t201 else -1.0)  # implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato)
+                _t207 = math.fabs(xt1) - c_sign
+                r_cubic = (_t207 if 0.0 < _t207 or _t207 != _t207 else 0.0)  # |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0)
+                _t212 = _pow(r_cubic, 0.3333333333333333)
+                _t214 = _div(inv_Gam_12 * r_cubic, p.zeta2)
+                _t217 = _sqrt(_div(inv_Gam_11 * r_cubic, p.zeta1))
+                _t221 = (_t217 if _t217 < _t214 or _t217 != _t217 else _t214)
+                q0 = (_t221 if _t221 < _t212 or _t221 != _t221 else _t212)  # Newton start: the smallest one-term bound, within 3x above the root
                 tmp10 = q0 * q0
                 tmp11 = Gam[0][1] * p.zeta2
                 tmp12 = Gam[0][0] * p.zeta1

@@ -172,6 +172,110 @@ int spteso_ptnsmc_sim_a_init(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
     return status;
 }
 
+/* expm1(x) from + - * / and comparisons (pt_codegen.lowering.elementary), <= 1.9 ulp. */
+static inline double ptc_expm1(const double x)
+{
+    const double e2 = x * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+    const double e6 = x - e2 * 0.6931471805598903 - e2 * 5.497923018708371e-14;
+    const double e29 = e6 + e6 * e6 * ((((((((((2.0915442297780116e-09 * e6 + 2.5106274733573296e-08) * e6 + 2.75572718102198e-07) * e6 + 2.755725283351691e-06) * e6 + 2.4801587327007187e-05) * e6 + 0.00019841269876864356) * e6 + 0.0013888888888883327) * e6 + 0.008333333333325544) * e6 + 0.04166666666666667) * e6 + 0.1666666666666667) * e6 + 0.5);
+    const int e117 = e2 == 0.0;
+    double e118;
+    if (e117) {
+        e118 = e29;
+    } else {
+        const int e108 = e2 == 1.0;
+        double e116;
+        if (e108) {
+            e116 = e29 * 2.0 + 1.0;
+        } else {
+            const int e111 = e2 == -1.0;
+            double e115;
+            if (e111) {
+                e115 = e29 * 0.5 - 0.5;
+            } else {
+                const int e105 = x > 709.782712893384;
+                double e107;
+                if (e105) {
+                    e107 = 8.98846567431158e+307 * 8.98846567431158e+307;
+                } else {
+                    const int e103 = x < -745.1332191019412;
+                    double e104;
+                    if (e103) {
+                        e104 = 0.0;
+                    } else {
+                        const int e31 = e2 > 1023.0;
+                        const int e32 = e2 < -512.0;
+                        const double e38 = ((e31) ? (e2 - 1.0) : (((e32) ? (e2 + 512.0) : (e2))));
+                        const int e39 = e38 < 0.0;
+                        const double e40 = fabs(e38);
+                        const int e41 = e40 >= 512.0;
+                        const double e44 = ((e41) ? (1.0 * ((e39) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+                        const double e46 = ((e41) ? (e40 - 512.0) : (e40));
+                        const int e47 = e46 >= 256.0;
+                        const double e50 = ((e47) ? (e44 * ((e39) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (e44));
+                        const double e52 = ((e47) ? (e46 - 256.0) : (e46));
+                        const int e53 = e52 >= 128.0;
+                        const double e56 = ((e53) ? (e50 * ((e39) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (e50));
+                        const double e58 = ((e53) ? (e52 - 128.0) : (e52));
+                        const int e59 = e58 >= 64.0;
+                        const double e62 = ((e59) ? (e56 * ((e39) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (e56));
+                        const double e64 = ((e59) ? (e58 - 64.0) : (e58));
+                        const int e65 = e64 >= 32.0;
+                        const double e68 = ((e65) ? (e62 * ((e39) ? (2.3283064365386963e-10) : (4294967296.0))) : (e62));
+                        const double e70 = ((e65) ? (e64 - 32.0) : (e64));
+                        const int e71 = e70 >= 16.0;
+                        const double e74 = ((e71) ? (e68 * ((e39) ? (1.52587890625e-05) : (65536.0))) : (e68));
+                        const double e76 = ((e71) ? (e70 - 16.0) : (e70));
+                        const int e77 = e76 >= 8.0;
+                        const double e80 = ((e77) ? (e74 * ((e39) ? (0.00390625) : (256.0))) : (e74));
+                        const double e82 = ((e77) ? (e76 - 8.0) : (e76));
+                        const int e83 = e82 >= 4.0;
+                        const double e86 = ((e83) ? (e80 * ((e39) ? (0.0625) : (16.0))) : (e80));
+                        const double e88 = ((e83) ? (e82 - 4.0) : (e82));
+                        const int e89 = e88 >= 2.0;
+                        const double e92 = ((e89) ? (e86 * ((e39) ? (0.25) : (4.0))) : (e86));
+                        e104 = (1.0 + e29) * ((e31) ? (2.0) : (((e32) ? (7.458340731200207e-155) : (1.0)))) * ((((e89) ? (e88 - 2.0) : (e88)) >= 1.0) ? (e92 * ((e39) ? (0.5) : (2.0))) : (e92));
+                    }
+                    e107 = e104;
+                }
+                e115 = e107 - 1.0;
+            }
+            e116 = e115;
+        }
+        e118 = e116;
+    }
+    return e118;
+}
+
+/* sin(x) from + - * / and comparisons (pt_codegen.lowering.elementary), <= 2.0 ulp. */
+static inline double ptc_sin(const double x)
+{
+    const int e61 = fabs(x) <= 1647097.7568349794;
+    double e62;
+    if (e61) {
+        const double e2 = x * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
+        const double e10 = x - e2 * 1.5707963267341256 - e2 * 6.077100506303966e-11 - e2 * 2.0222662487111665e-21 - e2 * 8.4784276603689e-32;
+        const double e11 = e2 * 0.25;
+        const double e13 = e11 + 6755399441055744.0 - 6755399441055744.0;
+        const double e18 = e2 - ((e13 > e11) ? (e13 - 1.0) : (e13)) * 4.0;
+        const double e19 = e10 * e10;
+        const double e34 = 1.0 - e19 * 0.5 + e19 * e19 * (((((-1.1379086634729478e-11 * e19 + 2.0876096058995368e-09) * e19 - 2.755731702592346e-07) * e19 + 2.4801587298282115e-05) * e19 - 0.001388888888888707) * e19 + 0.041666666666666664);
+        const int e52 = e18 < 2.5;
+        double e57;
+        if (e52) {
+            const double e49 = e10 + e10 * (e19 * ((((((-7.584263996034166e-13 * e19 + 1.605848950955874e-10) * e19 - 2.5052105961377e-08) * e19 + 2.7557319218542833e-06) * e19 - 0.0001984126984126402) * e19 + 0.008333333333333331) * e19 - 0.16666666666666666));
+            e57 = ((e18 < 1.5) ? (((e18 < 0.5) ? (e49) : (e34))) : (-e49));
+        } else {
+            e57 = -e34;
+        }
+        e62 = e57;
+    } else {
+        const double e59 = 8.98846567431158e+307 * 8.98846567431158e+307;
+        e62 = e59 - e59;
+    }
+    return e62;
+}
+
 /* a and b have the same bits (the key of the parameter check cache): +0 and -0 differ, a NaN is itself. */
 static int same_bits(const double a, const double b)
 {
@@ -253,171 +357,9 @@ int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
                 L2 = st->gain_L2;
                 L3 = st->gain_L3;
             } else {
-                const double _t53 = root_r1 * theta;
-                const double _t56 = _t53 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                const double _t60 = _t53 - _t56 * 0.6931471805598903 - _t56 * 5.497923018708371e-14;
-                const double _t83 = _t60 + _t60 * _t60 * ((((((((((2.0915442297780116e-09 * _t60 + 2.5106274733573296e-08) * _t60 + 2.75572718102198e-07) * _t60 + 2.755725283351691e-06) * _t60 + 2.4801587327007187e-05) * _t60 + 0.00019841269876864356) * _t60 + 0.0013888888888883327) * _t60 + 0.008333333333325544) * _t60 + 0.04166666666666667) * _t60 + 0.1666666666666667) * _t60 + 0.5);
-                const int _t169 = _t56 == 0.0;
-                double _t170;
-                if (_t169) {
-                    _t170 = _t83;
-                } else {
-                    const int _t160 = _t56 == 1.0;
-                    double _t168;
-                    if (_t160) {
-                        _t168 = _t83 * 2.0 + 1.0;
-                    } else {
-                        const int _t163 = _t56 == -1.0;
-                        double _t167;
-                        if (_t163) {
-                            _t167 = _t83 * 0.5 - 0.5;
-                        } else {
-                            const int _t157 = _t53 > 709.782712893384;
-                            double _t159;
-                            if (_t157) {
-                                _t159 = 8.98846567431158e+307 * 8.98846567431158e+307;
-                            } else {
-                                const int _t155 = _t53 < -745.1332191019412;
-                                double _t156;
-                                if (_t155) {
-                                    _t156 = 0.0;
-                                } else {
-                                    const int _t85 = _t56 > 1023.0;
-                                    const int _t86 = _t56 < -512.0;
-                                    const double _t92 = ((_t85) ? (_t56 - 1.0) : (((_t86) ? (_t56 + 512.0) : (_t56))));
-                                    const int _t93 = _t92 < 0.0;
-                                    const double _t94 = fabs(_t92);
-                                    const int _t95 = _t94 >= 512.0;
-                                    const double _t98 = ((_t95) ? (1.0 * ((_t93) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-                                    const double _t100 = ((_t95) ? (_t94 - 512.0) : (_t94));
-                                    const int _t101 = _t100 >= 256.0;
-                                    const double _t104 = ((_t101) ? (_t98 * ((_t93) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t98));
-                                    const double _t106 = ((_t101) ? (_t100 - 256.0) : (_t100));
-                                    const int _t107 = _t106 >= 128.0;
-                                    const double _t110 = ((_t107) ? (_t104 * ((_t93) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t104));
-                                    const double _t112 = ((_t107) ? (_t106 - 128.0) : (_t106));
-                                    const int _t113 = _t112 >= 64.0;
-                                    const double _t116 = ((_t113) ? (_t110 * ((_t93) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t110));
-                                    const double _t118 = ((_t113) ? (_t112 - 64.0) : (_t112));
-                                    const int _t119 = _t118 >= 32.0;
-                                    const double _t122 = ((_t119) ? (_t116 * ((_t93) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t116));
-                                    const double _t124 = ((_t119) ? (_t118 - 32.0) : (_t118));
-                                    const int _t125 = _t124 >= 16.0;
-                                    const double _t128 = ((_t125) ? (_t122 * ((_t93) ? (1.52587890625e-05) : (65536.0))) : (_t122));
-                                    const double _t130 = ((_t125) ? (_t124 - 16.0) : (_t124));
-                                    const int _t131 = _t130 >= 8.0;
-                                    const double _t134 = ((_t131) ? (_t128 * ((_t93) ? (0.00390625) : (256.0))) : (_t128));
-                                    const double _t136 = ((_t131) ? (_t130 - 8.0) : (_t130));
-                                    const int _t137 = _t136 >= 4.0;
-                                    const double _t140 = ((_t137) ? (_t134 * ((_t93) ? (0.0625) : (16.0))) : (_t134));
-                                    const double _t142 = ((_t137) ? (_t136 - 4.0) : (_t136));
-                                    const int _t143 = _t142 >= 2.0;
-                                    const double _t146 = ((_t143) ? (_t140 * ((_t93) ? (0.25) : (4.0))) : (_t140));
-                                    _t156 = (1.0 + _t83) * ((_t85) ? (2.0) : (((_t86) ? (7.458340731200207e-155) : (1.0)))) * ((((_t143) ? (_t142 - 2.0) : (_t142)) >= 1.0) ? (_t146 * ((_t93) ? (0.5) : (2.0))) : (_t146));
-                                }
-                                _t159 = _t156;
-                            }
-                            _t167 = _t159 - 1.0;
-                        }
-                        _t168 = _t167;
-                    }
-                    _t170 = _t168;
-                }
-                const double zq1 = -_t170; /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
-                const double _t172 = root_a1 * theta;
-                const double _t175 = _t172 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
-                const double _t179 = _t172 - _t175 * 0.6931471805598903 - _t175 * 5.497923018708371e-14;
-                const double _t202 = _t179 + _t179 * _t179 * ((((((((((2.0915442297780116e-09 * _t179 + 2.5106274733573296e-08) * _t179 + 2.75572718102198e-07) * _t179 + 2.755725283351691e-06) * _t179 + 2.4801587327007187e-05) * _t179 + 0.00019841269876864356) * _t179 + 0.0013888888888883327) * _t179 + 0.008333333333325544) * _t179 + 0.04166666666666667) * _t179 + 0.1666666666666667) * _t179 + 0.5);
-                const int _t288 = _t175 == 0.0;
-                double zem1; /* m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta) */
-                if (_t288) {
-                    zem1 = _t202;
-                } else {
-                    const int _t279 = _t175 == 1.0;
-                    double _t287;
-                    if (_t279) {
-                        _t287 = _t202 * 2.0 + 1.0;
-                    } else {
-                        const int _t282 = _t175 == -1.0;
-                        double _t286;
-                        if (_t282) {
-                            _t286 = _t202 * 0.5 - 0.5;
-                        } else {
-                            const int _t276 = _t172 > 709.782712893384;
-                            double _t278;
-                            if (_t276) {
-                                _t278 = 8.98846567431158e+307 * 8.98846567431158e+307;
-                            } else {
-                                const int _t274 = _t172 < -745.1332191019412;
-                                double _t275;
-                                if (_t274) {
-                                    _t275 = 0.0;
-                                } else {
-                                    const int _t204 = _t175 > 1023.0;
-                                    const int _t205 = _t175 < -512.0;
-                                    const double _t211 = ((_t204) ? (_t175 - 1.0) : (((_t205) ? (_t175 + 512.0) : (_t175))));
-                                    const int _t212 = _t211 < 0.0;
-                                    const double _t213 = fabs(_t211);
-                                    const int _t214 = _t213 >= 512.0;
-                                    const double _t217 = ((_t214) ? (1.0 * ((_t212) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
-                                    const double _t219 = ((_t214) ? (_t213 - 512.0) : (_t213));
-                                    const int _t220 = _t219 >= 256.0;
-                                    const double _t223 = ((_t220) ? (_t217 * ((_t212) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (_t217));
-                                    const double _t225 = ((_t220) ? (_t219 - 256.0) : (_t219));
-                                    const int _t226 = _t225 >= 128.0;
-                                    const double _t229 = ((_t226) ? (_t223 * ((_t212) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (_t223));
-                                    const double _t231 = ((_t226) ? (_t225 - 128.0) : (_t225));
-                                    const int _t232 = _t231 >= 64.0;
-                                    const double _t235 = ((_t232) ? (_t229 * ((_t212) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (_t229));
-                                    const double _t237 = ((_t232) ? (_t231 - 64.0) : (_t231));
-                                    const int _t238 = _t237 >= 32.0;
-                                    const double _t241 = ((_t238) ? (_t235 * ((_t212) ? (2.3283064365386963e-10) : (4294967296.0))) : (_t235));
-                                    const double _t243 = ((_t238) ? (_t237 - 32.0) : (_t237));
-                                    const int _t244 = _t243 >= 16.0;
-                                    const double _t247 = ((_t244) ? (_t241 * ((_t212) ? (1.52587890625e-05) : (65536.0))) : (_t241));
-                                    const double _t249 = ((_t244) ? (_t243 - 16.0) : (_t243));
-                                    const int _t250 = _t249 >= 8.0;
-                                    const double _t253 = ((_t250) ? (_t247 * ((_t212) ? (0.00390625) : (256.0))) : (_t247));
-                                    const double _t255 = ((_t250) ? (_t249 - 8.0) : (_t249));
-                                    const int _t256 = _t255 >= 4.0;
-                                    const double _t259 = ((_t256) ? (_t253 * ((_t212) ? (0.0625) : (16.0))) : (_t253));
-                                    const double _t261 = ((_t256) ? (_t255 - 4.0) : (_t255));
-                                    const int _t262 = _t261 >= 2.0;
-                                    const double _t265 = ((_t262) ? (_t259 * ((_t212) ? (0.25) : (4.0))) : (_t259));
-                                    _t275 = (1.0 + _t202) * ((_t204) ? (2.0) : (((_t205) ? (7.458340731200207e-155) : (1.0)))) * ((((_t262) ? (_t261 - 2.0) : (_t261)) >= 1.0) ? (_t265 * ((_t212) ? (0.5) : (2.0))) : (_t265));
-                                }
-                                _t278 = _t275;
-                            }
-                            _t286 = _t278 - 1.0;
-                        }
-                        _t287 = _t286;
-                    }
-                    zem1 = _t287;
-                }
-                const double _t290 = root_h1 * theta;
-                const int _t352 = fabs(_t290) <= 1647097.7568349794;
-                double zsh1; /* sin(theta/2), theta = beta_i*Ts*rho */
-                if (_t352) {
-                    const double _t293 = _t290 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t301 = _t290 - _t293 * 1.5707963267341256 - _t293 * 6.077100506303966e-11 - _t293 * 2.0222662487111665e-21 - _t293 * 8.4784276603689e-32;
-                    const double _t302 = _t293 * 0.25;
-                    const double _t304 = _t302 + 6755399441055744.0 - 6755399441055744.0;
-                    const double _t309 = _t293 - ((_t304 > _t302) ? (_t304 - 1.0) : (_t304)) * 4.0;
-                    const double _t310 = _t301 * _t301;
-                    const double _t325 = 1.0 - _t310 * 0.5 + _t310 * _t310 * (((((-1.1379086634729478e-11 * _t310 + 2.0876096058995368e-09) * _t310 - 2.755731702592346e-07) * _t310 + 2.4801587298282115e-05) * _t310 - 0.001388888888888707) * _t310 + 0.041666666666666664);
-                    const int _t343 = _t309 < 2.5;
-                    double _t348;
-                    if (_t343) {
-                        const double _t340 = _t301 + _t301 * (_t310 * ((((((-7.584263996034166e-13 * _t310 + 1.605848950955874e-10) * _t310 - 2.5052105961377e-08) * _t310 + 2.7557319218542833e-06) * _t310 - 0.0001984126984126402) * _t310 + 0.008333333333333331) * _t310 - 0.16666666666666666));
-                        _t348 = ((_t309 < 1.5) ? (((_t309 < 0.5) ? (_t340) : (_t325))) : (-_t340));
-                    } else {
-                        _t348 = -_t325;
-                    }
-                    zsh1 = _t348;
-                } else {
-                    const double _t350 = 8.98846567431158e+307 * 8.98846567431158e+307;
-                    zsh1 = _t350 - _t350;
-                }
+                const double zq1 = -ptc_expm1(root_r1 * theta); /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
+                const double zem1 = ptc_expm1(root_a1 * theta); /* m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta) */
+                const double zsh1 = ptc_sin(root_h1 * theta); /* sin(theta/2), theta = beta_i*Ts*rho */
                 const double zg1 = zsh1 * zsh1 * (4.0 * zem1 + 4.0); /* 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta)) */
                 const double zb1 = zg1 - 2.0 * zem1; /* q coefficient of the pair: 2*(1 - m*cos(theta)) > 0 */
                 const double zc1 = zem1 * zem1 + zg1; /* constant of the pair: |m*exp(i theta) - 1|^2 > 0 */
@@ -441,17 +383,17 @@ int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
             const double Theta_next = ((p->T2 < p->Theta_max * tmp6) ? (p->T2 / tmp6) : (((p->T2 > tmp5) ? (p->Theta_max) : (1.0)))); /* Theta(t_k+1), eq. (41), capped at Theta_max */
             const double delta = ((tick == 0u) ? (0.0) : (s - s_pred)); /* prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample) */
             const double tmp7 = Ts * p->k4;
-            const int _t409 = delta > tmp7;
+            const int _t115 = delta > tmp7;
             double delta_in; /* the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess is cancelled */
-            if (_t409) {
+            if (_t115) {
                 delta_in = tmp7;
             } else {
                 delta_in = ((delta < -tmp7) ? (-tmp7) : (delta));
             }
             const double tmp8 = delta_in + s;
-            const double _t417 = inv_Ts * tmp8 / p->k4;
-            const double _t421 = ((_t417 < 1.0 || _t417 != _t417) ? (_t417) : (1.0));
-            const double sigma_s = ((-1.0 < _t421 || _t421 != _t421) ? (_t421) : (-1.0)); /* implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato) */
+            const double _t123 = inv_Ts * tmp8 / p->k4;
+            const double _t127 = ((_t123 < 1.0 || _t123 != _t123) ? (_t123) : (1.0));
+            const double sigma_s = ((-1.0 < _t127 || _t127 != _t127) ? (_t127) : (-1.0)); /* implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato) */
             const double s_next = (tmp8 - sigma_s * tmp7) / (Theta * Ts * p->k3 + 1.0); /* s at t_k+1 with the emulated d~: backward Euler of the reaching law */
             const double s_target = s_next - delta; /* s to aim at: the backward-Euler value less the d~ the prediction misses */
             const double e1_free = Phi[0][0] * y + Phi[0][1] * v + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp4 - xd; /* error at t_k+1 predicted with u = 0 (ZOH) */
@@ -470,16 +412,16 @@ int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
             } else {
                 const double xt1 = y - xh1; /* innovation y - xh1 of the a-priori estimate */
                 const double c_sign = Gam[2][2] * inv_Ack1_3 * p->zeta3; /* D_13*zeta3: width of the projection of the sign term */
-                const double _t486 = xt1 / c_sign;
-                const double _t490 = ((_t486 < 1.0 || _t486 != _t486) ? (_t486) : (1.0));
-                const double sigma_obs = ((-1.0 < _t490 || _t490 != _t490) ? (_t490) : (-1.0)); /* implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato) */
-                const double _t496 = fabs(xt1) - c_sign;
-                const double r_cubic = ((0.0 < _t496 || _t496 != _t496) ? (_t496) : (0.0)); /* |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0) */
-                const double _t501 = pow(r_cubic, 0.3333333333333333);
-                const double _t503 = inv_Gam_12 * r_cubic / p->zeta2;
-                const double _t506 = sqrt(inv_Gam_11 * r_cubic / p->zeta1);
-                const double _t510 = ((_t506 < _t503 || _t506 != _t506) ? (_t506) : (_t503));
-                const double q0 = ((_t510 < _t501 || _t510 != _t510) ? (_t510) : (_t501)); /* Newton start: the smallest one-term bound, within 3x above the root */
+                const double _t192 = xt1 / c_sign;
+                const double _t196 = ((_t192 < 1.0 || _t192 != _t192) ? (_t192) : (1.0));
+                const double sigma_obs = ((-1.0 < _t196 || _t196 != _t196) ? (_t196) : (-1.0)); /* implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato) */
+                const double _t202 = fabs(xt1) - c_sign;
+                const double r_cubic = ((0.0 < _t202 || _t202 != _t202) ? (_t202) : (0.0)); /* |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0) */
+                const double _t207 = pow(r_cubic, 0.3333333333333333);
+                const double _t209 = inv_Gam_12 * r_cubic / p->zeta2;
+                const double _t212 = sqrt(inv_Gam_11 * r_cubic / p->zeta1);
+                const double _t216 = ((_t212 < _t209 || _t212 != _t212) ? (_t212) : (_t209));
+                const double q0 = ((_t216 < _t207 || _t216 != _t216) ? (_t216) : (_t207)); /* Newton start: the smallest one-term bound, within 3x above the root */
                 const double tmp10 = q0 * q0;
                 const double tmp11 = Gam[0][1] * p->zeta2;
                 const double tmp12 = Gam[0][0] * p->zeta1;

@@ -302,6 +302,101 @@ def init(st, p):
     return status
 
 
+def _ptc_expm1(x):
+    """expm1(x) as ptc_expm1() in C: the same + - * / and comparisons, <= 1.9 ulp."""
+    e2 = x * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+    e6 = x - e2 * 0.6931471805598903 - e2 * 5.497923018708371e-14
+    e29 = e6 + e6 * e6 * ((((((((((2.0915442297780116e-09 * e6 + 2.5106274733573296e-08) * e6 + 2.75572718102198e-07) * e6 + 2.755725283351691e-06) * e6 + 2.4801587327007187e-05) * e6 + 0.00019841269876864356) * e6 + 0.0013888888888883327) * e6 + 0.008333333333325544) * e6 + 0.04166666666666667) * e6 + 0.1666666666666667) * e6 + 0.5)
+    e117 = e2 == 0.0
+    e118 = None
+    if e117:
+        e118 = e29
+    else:
+        e108 = e2 == 1.0
+        e116 = None
+        if e108:
+            e116 = e29 * 2.0 + 1.0
+        else:
+            e111 = e2 == -1.0
+            e115 = None
+            if e111:
+                e115 = e29 * 0.5 - 0.5
+            else:
+                e105 = x > 709.782712893384
+                e107 = None
+                if e105:
+                    e107 = 8.98846567431158e+307 * 8.98846567431158e+307
+                else:
+                    e103 = x < -745.1332191019412
+                    e104 = None
+                    if e103:
+                        e104 = 0.0
+                    else:
+                        e31 = e2 > 1023.0
+                        e32 = e2 < -512.0
+                        e38 = (e2 - 1.0 if e31 else (e2 + 512.0 if e32 else e2))
+                        e39 = e38 < 0.0
+                        e40 = math.fabs(e38)
+                        e41 = e40 >= 512.0
+                        e44 = (1.0 * (7.458340731200207e-155 if e39 else 1.3407807929942597e+154) if e41 else 1.0)
+                        e46 = (e40 - 512.0 if e41 else e40)
+                        e47 = e46 >= 256.0
+                        e50 = (e44 * (8.636168555094445e-78 if e39 else 1.157920892373162e+77) if e47 else e44)
+                        e52 = (e46 - 256.0 if e47 else e46)
+                        e53 = e52 >= 128.0
+                        e56 = (e50 * (2.938735877055719e-39 if e39 else 3.402823669209385e+38) if e53 else e50)
+                        e58 = (e52 - 128.0 if e53 else e52)
+                        e59 = e58 >= 64.0
+                        e62 = (e56 * (5.421010862427522e-20 if e39 else 1.8446744073709552e+19) if e59 else e56)
+                        e64 = (e58 - 64.0 if e59 else e58)
+                        e65 = e64 >= 32.0
+                        e68 = (e62 * (2.3283064365386963e-10 if e39 else 4294967296.0) if e65 else e62)
+                        e70 = (e64 - 32.0 if e65 else e64)
+                        e71 = e70 >= 16.0
+                        e74 = (e68 * (1.52587890625e-05 if e39 else 65536.0) if e71 else e68)
+                        e76 = (e70 - 16.0 if e71 else e70)
+                        e77 = e76 >= 8.0
+                        e80 = (e74 * (0.00390625 if e39 else 256.0) if e77 else e74)
+                        e82 = (e76 - 8.0 if e77 else e76)
+                        e83 = e82 >= 4.0
+                        e86 = (e80 * (0.0625 if e39 else 16.0) if e83 else e80)
+                        e88 = (e82 - 4.0 if e83 else e82)
+                        e89 = e88 >= 2.0
+                        e92 = (e86 * (0.25 if e39 else 4.0) if e89 else e86)
+                        e104 = (1.0 + e29) * (2.0 if e31 else (7.458340731200207e-155 if e32 else 1.0)) * (e92 * (0.5 if e39 else 2.0) if (e88 - 2.0 if e89 else e88) >= 1.0 else e92)
+                    e107 = e104
+                e115 = e107 - 1.0
+            e116 = e115
+        e118 = e116
+    return e118
+
+
+def _ptc_sin(x):
+    """sin(x) as ptc_sin() in C: the same + - * / and comparisons, <= 2.0 ulp."""
+    e61 = math.fabs(x) <= 1647097.7568349794
+    e62 = None
+    if e61:
+        e2 = x * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0
+        e10 = x - e2 * 1.5707963267341256 - e2 * 6.077100506303966e-11 - e2 * 2.0222662487111665e-21 - e2 * 8.4784276603689e-32
+        e11 = e2 * 0.25
+        e13 = e11 + 6755399441055744.0 - 6755399441055744.0
+        e18 = e2 - (e13 - 1.0 if e13 > e11 else e13) * 4.0
+        e19 = e10 * e10
+        e34 = 1.0 - e19 * 0.5 + e19 * e19 * (((((-1.1379086634729478e-11 * e19 + 2.0876096058995368e-09) * e19 - 2.755731702592346e-07) * e19 + 2.4801587298282115e-05) * e19 - 0.001388888888888707) * e19 + 0.041666666666666664)
+        e52 = e18 < 2.5
+        e57 = None
+        if e52:
+            e49 = e10 + e10 * (e19 * ((((((-7.584263996034166e-13 * e19 + 1.605848950955874e-10) * e19 - 2.5052105961377e-08) * e19 + 2.7557319218542833e-06) * e19 - 0.0001984126984126402) * e19 + 0.008333333333333331) * e19 - 0.16666666666666666))
+            e57 = ((e49 if e18 < 0.5 else e34) if e18 < 1.5 else -e49)
+        else:
+            e57 = -e34
+        e62 = e57
+    else:
+        e59 = 8.98846567431158e+307 * 8.98846567431158e+307
+        e62 = e59 - e59
+    return e62
+
+
 _BITS = struct.Struct("<d")
 
 
@@ -375,159 +470,9 @@ def step(st, p, inp, out):
                 L2 = st.gain_L2
                 L3 = st.gain_L3
             else:
-                _t53 = root_r1 * theta
-                _t56 = _t53 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                _t60 = _t53 - _t56 * 0.6931471805598903 - _t56 * 5.497923018708371e-14
-                _t83 = _t60 + _t60 * _t60 * ((((((((((2.0915442297780116e-09 * _t60 + 2.5106274733573296e-08) * _t60 + 2.75572718102198e-07) * _t60 + 2.755725283351691e-06) * _t60 + 2.4801587327007187e-05) * _t60 + 0.00019841269876864356) * _t60 + 0.0013888888888883327) * _t60 + 0.008333333333325544) * _t60 + 0.04166666666666667) * _t60 + 0.1666666666666667) * _t60 + 0.5)
-                _t169 = _t56 == 0.0
-                _t170 = None
-                if _t169:
-                    _t170 = _t83
-                else:
-                    _t160 = _t56 == 1.0
-                    _t168 = None
-                    if _t160:
-                        _t168 = _t83 * 2.0 + 1.0
-                    else:
-                        _t163 = _t56 == -1.0
-                        _t167 = None
-                        if _t163:
-                            _t167 = _t83 * 0.5 - 0.5
-                        else:
-                            _t157 = _t53 > 709.782712893384
-                            _t159 = None
-                            if _t157:
-                                _t159 = 8.98846567431158e+307 * 8.98846567431158e+307
-                            else:
-                                _t155 = _t53 < -745.1332191019412
-                                _t156 = None
-                                if _t155:
-                                    _t156 = 0.0
-                                else:
-                                    _t85 = _t56 > 1023.0
-                                    _t86 = _t56 < -512.0
-                                    _t92 = (_t56 - 1.0 if _t85 else (_t56 + 512.0 if _t86 else _t56))
-                                    _t93 = _t92 < 0.0
-                                    _t94 = math.fabs(_t92)
-                                    _t95 = _t94 >= 512.0
-                                    _t98 = (1.0 * (7.458340731200207e-155 if _t93 else 1.3407807929942597e+154) if _t95 else 1.0)
-                                    _t100 = (_t94 - 512.0 if _t95 else _t94)
-                                    _t101 = _t100 >= 256.0
-                                    _t104 = (_t98 * (8.636168555094445e-78 if _t93 else 1.157920892373162e+77) if _t101 else _t98)
-                                    _t106 = (_t100 - 256.0 if _t101 else _t100)
-                                    _t107 = _t106 >= 128.0
-                                    _t110 = (_t104 * (2.938735877055719e-39 if _t93 else 3.402823669209385e+38) if _t107 else _t104)
-                                    _t112 = (_t106 - 128.0 if _t107 else _t106)
-                                    _t113 = _t112 >= 64.0
-                                    _t116 = (_t110 * (5.421010862427522e-20 if _t93 else 1.8446744073709552e+19) if _t113 else _t110)
-                                    _t118 = (_t112 - 64.0 if _t113 else _t112)
-                                    _t119 = _t118 >= 32.0
-                                    _t122 = (_t116 * (2.3283064365386963e-10 if _t93 else 4294967296.0) if _t119 else _t116)
-                                    _t124 = (_t118 - 32.0 if _t119 else _t118)
-                                    _t125 = _t124 >= 16.0
-                                    _t128 = (_t122 * (1.52587890625e-05 if _t93 else 65536.0) if _t125 else _t122)
-                                    _t130 = (_t124 - 16.0 if _t125 else _t124)
-                                    _t131 = _t130 >= 8.0
-                                    _t134 = (_t128 * (0.00390625 if _t93 else 256.0) if _t131 else _t128)
-                                    _t136 = (_t130 - 8.0 if _t131 else _t130)
-                                    _t137 = _t136 >= 4.0
-                                    _t140 = (_t134 * (0.0625 if _t93 else 16.0) if _t137 else _t134)
-                                    _t142 = (_t136 - 4.0 if _t137 else _t136)
-                                    _t143 = _t142 >= 2.0
-                                    _t146 = (_t140 * (0.25 if _t93 else 4.0) if _t143 else _t140)
-                                    _t156 = (1.0 + _t83) * (2.0 if _t85 else (7.458340731200207e-155 if _t86 else 1.0)) * (_t146 * (0.5 if _t93 else 2.0) if (_t142 - 2.0 if _t143 else _t142) >= 1.0 else _t146)
-                                _t159 = _t156
-                            _t167 = _t159 - 1.0
-                        _t168 = _t167
-                    _t170 = _t168
-                zq1 = -_t170  # 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i
-                _t172 = root_a1 * theta
-                _t175 = _t172 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
-                _t179 = _t172 - _t175 * 0.6931471805598903 - _t175 * 5.497923018708371e-14
-                _t202 = _t179 + _t179 * _t179 * ((((((((((2.0915442297780116e-09 * _t179 + 2.5106274733573296e-08) * _t179 + 2.75572718102198e-07) * _t179 + 2.755725283351691e-06) * _t179 + 2.4801587327007187e-05) * _t179 + 0.00019841269876864356) * _t179 + 0.0013888888888883327) * _t179 + 0.008333333333325544) * _t179 + 0.04166666666666667) * _t179 + 0.1666666666666667) * _t179 + 0.5)
-                _t288 = _t175 == 0.0
-                zem1 = None  # m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta)
-                if _t288:
-                    zem1 = _t202
-                else:
-                    _t279 = _t175 == 1.0
-                    _t287 = None
-                    if _t279:
-                        _t287 = _t202 * 2.0 + 1.0
-                    else:
-                        _t282 = _t175 == -1.0
-                        _t286 = None
-                        if _t282:
-                            _t286 = _t202 * 0.5 - 0.5
-                        else:
-                            _t276 = _t172 > 709.782712893384
-                            _t278 = None
-                            if _t276:
-                                _t278 = 8.98846567431158e+307 * 8.98846567431158e+307
-                            else:
-                                _t274 = _t172 < -745.1332191019412
-                                _t275 = None
-                                if _t274:
-                                    _t275 = 0.0
-                                else:
-                                    _t204 = _t175 > 1023.0
-                                    _t205 = _t175 < -512.0
-                                    _t211 = (_t175 - 1.0 if _t204 else (_t175 + 512.0 if _t205 else _t175))
-                                    _t212 = _t211 < 0.0
-                                    _t213 = math.fabs(_t211)
-                                    _t214 = _t213 >= 512.0
-                                    _t217 = (1.0 * (7.458340731200207e-155 if _t212 else 1.3407807929942597e+154) if _t214 else 1.0)
-                                    _t219 = (_t213 - 512.0 if _t214 else _t213)
-                                    _t220 = _t219 >= 256.0
-                                    _t223 = (_t217 * (8.636168555094445e-78 if _t212 else 1.157920892373162e+77) if _t220 else _t217)
-                                    _t225 = (_t219 - 256.0 if _t220 else _t219)
-                                    _t226 = _t225 >= 128.0
-                                    _t229 = (_t223 * (2.938735877055719e-39 if _t212 else 3.402823669209385e+38) if _t226 else _t223)
-                                    _t231 = (_t225 - 128.0 if _t226 else _t225)
-                                    _t232 = _t231 >= 64.0
-                                    _t235 = (_t229 * (5.421010862427522e-20 if _t212 else 1.8446744073709552e+19) if _t232 else _t229)
-                                    _t237 = (_t231 - 64.0 if _t232 else _t231)
-                                    _t238 = _t237 >= 32.0
-                                    _t241 = (_t235 * (2.3283064365386963e-10 if _t212 else 4294967296.0) if _t238 else _t235)
-                                    _t243 = (_t237 - 32.0 if _t238 else _t237)
-                                    _t244 = _t243 >= 16.0
-                                    _t247 = (_t241 * (1.52587890625e-05 if _t212 else 65536.0) if _t244 else _t241)
-                                    _t249 = (_t243 - 16.0 if _t244 else _t243)
-                                    _t250 = _t249 >= 8.0
-                                    _t253 = (_t247 * (0.00390625 if _t212 else 256.0) if _t250 else _t247)
-                                    _t255 = (_t249 - 8.0 if _t250 else _t249)
-                                    _t256 = _t255 >= 4.0
-                                    _t259 = (_t253 * (0.0625 if _t212 else 16.0) if _t256 else _t253)
-                                    _t261 = (_t255 - 4.0 if _t256 else _t255)
-                                    _t262 = _t261 >= 2.0
-                                    _t265 = (_t259 * (0.25 if _t212 else 4.0) if _t262 else _t259)
-                                    _t275 = (1.0 + _t202) * (2.0 if _t204 else (7.458340731200207e-155 if _t205 else 1.0)) * (_t265 * (0.5 if _t212 else 2.0) if (_t261 - 2.0 if _t262 else _t261) >= 1.0 else _t265)
-                                _t278 = _t275
-                            _t286 = _t278 - 1.0
-                        _t287 = _t286
-                    zem1 = _t287
-                _t290 = root_h1 * theta
-                _t352 = math.fabs(_t290) <= 1647097.7568349794
-                zsh1 = None  # sin(theta/2), theta = beta_i*Ts*rho
-                if _t352:
-                    _t293 = _t290 * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0
-                    _t301 = _t290 - _t293 * 1.5707963267341256 - _t293 * 6.077100506303966e-11 - _t293 * 2.0222662487111665e-21 - _t293 * 8.4784276603689e-32
-                    _t302 = _t293 * 0.25
-                    _t304 = _t302 + 6755399441055744.0 - 6755399441055744.0
-                    _t309 = _t293 - (_t304 - 1.0 if _t304 > _t302 else _t304) * 4.0
-                    _t310 = _t301 * _t301
-                    _t325 = 1.0 - _t310 * 0.5 + _t310 * _t310 * (((((-1.1379086634729478e-11 * _t310 + 2.0876096058995368e-09) * _t310 - 2.755731702592346e-07) * _t310 + 2.4801587298282115e-05) * _t310 - 0.001388888888888707) * _t310 + 0.041666666666666664)
-                    _t343 = _t309 < 2.5
-                    _t348 = None
-                    if _t343:
-                        _t340 = _t301 + _t301 * (_t310 * ((((((-7.584263996034166e-13 * _t310 + 1.605848950955874e-10) * _t310 - 2.5052105961377e-08) * _t310 + 2.7557319218542833e-06) * _t310 - 0.0001984126984126402) * _t310 + 0.008333333333333331) * _t310 - 0.16666666666666666))
-                        _t348 = ((_t340 if _t309 < 0.5 else _t325) if _t309 < 1.5 else -_t340)
-                    else:
-                        _t348 = -_t325
-                    zsh1 = _t348
-                else:
-                    _t350 = 8.98846567431158e+307 * 8.98846567431158e+307
-                    zsh1 = _t350 - _t350
+                zq1 = -_ptc_expm1(root_r1 * theta)  # 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i
+                zem1 = _ptc_expm1(root_a1 * theta)  # m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta)
+                zsh1 = _ptc_sin(root_h1 * theta)  # sin(theta/2), theta = beta_i*Ts*rho
                 zg1 = zsh1 * zsh1 * (4.0 * zem1 + 4.0)  # 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta))
                 zb1 = zg1 - 2.0 * zem1  # q coefficient of the pair: 2*(1 - m*cos(theta)) > 0
                 zc1 = zem1 * zem1 + zg1  # constant of the pair: |m*exp(i theta) - 1|^2 > 0
@@ -550,16 +495,16 @@ def step(st, p, inp, out):
             Theta_next = (_div(p.T2, tmp6) if p.T2 < p.Theta_max * tmp6 else (p.Theta_max if p.T2 > tmp5 else 1.0))  # Theta(t_k+1), eq. (41), capped at Theta_max
             delta = (0.0 if tick == 0 else s - s_pred)  # prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample)
             tmp7 = Ts * p.k4
-            _t409 = delta > tmp7
+            _t115 = delta > tmp7
             delta_in = None  # the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess is cancelled
-            if _t409:
+            if _t115:
                 delta_in = tmp7
             else:
                 delta_in = (-tmp7 if delta < -tmp7 else delta)
             tmp8 = delta_in + s
-            _t417 = _div(inv_Ts * tmp8, p.k4)
-            _t421 = (_t417 if _t417 < 1.0 or _t417 != _t417 else 1.0)
-            sigma_s = (_t421 if -1.0 < _t421 or _t421 != _t421 else -1.0)  # implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato)
+            _t123 = _div(inv_Ts * tmp8, p.k4)
+            _t127 = (_t123 if _t123 < 1.0 or _t123 != _t123 else 1.0)
+            sigma_s = (_t127 if -1.0 < _t127 or _t127 != _t127 else -1.0)  # implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato)
             s_next = _div(tmp8 - sigma_s * tmp7, Theta * Ts * p.k3 + 1.0)  # s at t_k+1 with the emulated d~: backward Euler of the reaching law
             s_target = s_next - delta  # s to aim at: the backward-Euler value less the d~ the prediction misses
             e1_free = Phi[0][0] * y + Phi[0][1] * v + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp4 - xd  # error at t_k+1 predicted with u = 0 (ZOH)
@@ -578,16 +523,16 @@ def step(st, p, inp, out):
             else:
                 xt1 = y - xh1  # innovation y - xh1 of the a-priori estimate
                 c_sign = Gam[2][2] * inv_Ack1_3 * p.zeta3  # D_13*zeta3: width of the projection of the sign term
-                _t486 = _div(xt1, c_sign)
-                _t490 = (_t486 if _t486 < 1.0 or _t486 != _t486 else 1.0)
-                sigma_obs = (_t490 if -1.0 < _t490 or _t490 != _t490 else -1.0)  # implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato)
-                _t496 = math.fabs(xt1) - c_sign
-                r_cubic = (_t496 if 0.0 < _t496 or _t496 != _t496 else 0.0)  # |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0)
-                _t501 = _pow(r_cubic, 0.3333333333333333)
-                _t503 = _div(inv_Gam_12 * r_cubic, p.zeta2)
-                _t506 = _sqrt(_div(inv_Gam_11 * r_cubic, p.zeta1))
-                _t510 = (_t506 if _t506 < _t503 or _t506 != _t506 else _t503)
-                q0 = (_t510 if _t510 < _t501 or _t510 != _t510 else _t501)  # Newton start: the smallest one-term bound, within 3x above the root
+                _t192 = _div(xt1, c_sign)
+                _t196 = (_t192 if _t192 < 1.0 or _t192 != _t192 else 1.0)
+                sigma_obs = (_t196 if -1.0 < _t196 or _t196 != _t196 else -1.0)  # implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato)
+                _t202 = math.fabs(xt1) - c_sign
+                r_cubic = (_t202 if 0.0 < _t202 or _t202 != _t202 else 0.0)  # |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0)
+                _t207 = _pow(r_cubic, 0.3333333333333333)
+                _t209 = _div(inv_Gam_12 * r_cubic, p.zeta2)
+                _t212 = _sqrt(_div(inv_Gam_11 * r_cubic, p.zeta1))
+                _t216 = (_t212 if _t212 < _t209 or _t212 != _t212 else _t209)
+                q0 = (_t216 if _t216 < _t207 or _t216 != _t216 else _t207)  # Newton start: the smallest one-term bound, within 3x above the root
                 tmp10 = q0 * q0
                 tmp11 = Gam[0][1] * p.zeta2
                 tmp12 = Gam[0][0] * p.zeta1

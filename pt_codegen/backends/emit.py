@@ -18,9 +18,10 @@ from pt_codegen.backends.c import CConfig
 from pt_codegen.backends.outdir import MARK, MARK_KEY, write_generated
 from pt_codegen.design.design import Design, check_description, check_prefix, preset_names
 from pt_codegen.lowering import lower_check, lower_program, lower_recheck
+from pt_codegen.lowering.nodes import Function
 from pt_codegen.lowering.discretize import build_step
+from pt_codegen.lowering.elementary.expand import ACCURACY, HELPER_PREFIX, call_helper, helper_body, header_note
 from pt_codegen.lowering.elementary.expand import expand_call as elementary_expand
-from pt_codegen.lowering.elementary.expand import header_note
 from pt_codegen.lowering.elementary.names import NAMES as ELEMENTARY
 from pt_codegen.lowering.ir import StepProgram
 from pt_codegen.lowering.ops import ExpandCall
@@ -131,19 +132,26 @@ def render(prog: StepProgram, design: Design, cfg: CConfig | None = None,
     ctx = context(prog, design)
     expanded: list[str] = []
 
+    # the generated elementary functions stay calls of functions printed once beside the step
+    own = expand_call is elementary_expand
+
     def hook(fn: str, args: tuple, ctype: str):
-        ops = expand_call(fn, args, ctype) if expand_call is not None else None
-        if ops is not None and expand_call is elementary_expand and fn not in expanded:
+        ops = (call_helper if own else expand_call)(fn, args, ctype) if expand_call is not None else None
+        if ops is not None and own and fn not in expanded:
             expanded.append(fn)
         return ops
 
     init, step = lower_program(prog, hook if expand_call is not None else None)
+    real = "float" if design.precision == "single" else "double"
+    helpers = [Function(HELPER_PREFIX + n, helper_body(n, real)) for n in ELEMENTARY if n in expanded]
     if expanded:
-        real = "float" if design.precision == "single" else "double"
         ctx["notes"] = [*ctx["notes"], header_note(real, [n for n in ELEMENTARY if n in expanded])]
+    ctx["helpers"] = [{"name": f.name, "what": f.name[len(HELPER_PREFIX):],
+                       "ulp": ACCURACY["single" if real == "float" else "double"][f.name[len(HELPER_PREFIX):]]}
+                      for f in helpers]
     check, recheck = lower_check(prog), lower_recheck(prog)
-    files = c_backend.render(ctx, init, step, cfg, check, recheck)
-    files.update(py_backend.render(ctx, init, step, py_backend.PyConfig(cfg.precision), check, recheck))
+    files = c_backend.render(ctx, init, step, cfg, check, recheck, helpers)
+    files.update(py_backend.render(ctx, init, step, py_backend.PyConfig(cfg.precision), check, recheck, helpers))
     files["manifest.json"] = json.dumps(manifest(prog, design, cfg), indent=2, sort_keys=False) + "\n"
     return files
 

@@ -60,7 +60,7 @@ def constant_lines(constants: list[dict], cfg: CConfig) -> list[str]:
 
 
 def render(ctx: dict, init: Function, step: Function, cfg: CConfig, check: Function | None = None,
-           recheck: Function | None = None) -> dict[str, str]:
+           recheck: Function | None = None, helpers: list[Function] | None = None) -> dict[str, str]:
     """File name -> text of the header and the source; ``ctx`` is the design's shared context."""
     upper = ctx["upper"]
     c = dict(ctx)
@@ -74,6 +74,7 @@ def render(ctx: dict, init: Function, step: Function, cfg: CConfig, check: Funct
         step_lines=CPrinter(cfg.single, upper).lines(step.body),
         check_lines=CPrinter(cfg.single, upper).lines(check.body) if check else None,
         recheck_lines=CPrinter(cfg.single, upper).lines(recheck.body) if recheck else None,
+        helper_lines=[CPrinter(cfg.single, upper).lines(h.body) for h in helpers or []],
     )
     env = jinja_env(templates_dir())
     name = ctx["name"]

@@ -68,7 +68,7 @@ def constant_lines(constants: list[dict], cfg: PyConfig) -> list[str]:
 
 
 def render(ctx: dict, init: Function, step: Function, cfg: PyConfig, check: Function | None = None,
-           recheck: Function | None = None) -> dict[str, str]:
+           recheck: Function | None = None, helpers: list[Function] | None = None) -> dict[str, str]:
     """File name -> text of the Python reference."""
     c = dict(ctx)
     c.update(
@@ -79,5 +79,6 @@ def render(ctx: dict, init: Function, step: Function, cfg: PyConfig, check: Func
         step_lines=PyPrinter(cfg.single).lines(step.body),
         check_lines=PyPrinter(cfg.single).lines(check.body) if check else None,
         recheck_lines=PyPrinter(cfg.single).lines(recheck.body) if recheck else None,
+        helper_lines=[PyPrinter(cfg.single).lines(h.body) for h in helpers or []],
     )
     return {f"{ctx['name']}_ref.py": jinja_env(templates_dir()).get_template("ref.py.j2").render(c)}

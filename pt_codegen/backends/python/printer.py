@@ -105,6 +105,8 @@ class PyPrinter(BlockPrinter):
                 return (f"_f(float({inner}))" if self.single else f"float({inner})"), PREC["atom"]
             return f"int({inner})", PREC["atom"]
         if k == "call":
+            if op.fn.startswith("ptc_"):  # a generated elementary function, printed in the file
+                return f"_{op.fn}({self.expr(args[0])[0]})", PREC["atom"]
             if op.fn not in self.calls:
                 raise ValueError(f"no Python form of the call {op.fn!r} in {'single' if self.single else 'double'} precision")
             inner = "st, p" if op.fn == RECHECK else ", ".join(self.expr(a)[0] for a in args)

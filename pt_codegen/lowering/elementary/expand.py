@@ -6,7 +6,8 @@ from __future__ import annotations
 
 from functools import lru_cache
 
-from pt_codegen.lowering.nodes import Lit, Op, Var
+from pt_codegen.lowering.nodes import Lit, LReturn, Op, Var
+from pt_codegen.lowering.sink import lazy_selects
 from pt_codegen.lowering.elementary.functions import build
 from pt_codegen.lowering.elementary.names import GENERATED
 
@@ -49,6 +50,26 @@ def expand_call(fn: str, args: tuple, ctype: str) -> list[Op] | None:
     if fn not in GENERATED or ctype not in ("float", "double") or len(args) != 1:
         return None
     return expansion(fn, args[0], ctype)
+
+
+#: Prefix of the generated elementary functions' names in the printed files (``ptc_tanh``).
+HELPER_PREFIX = "ptc_"
+
+
+def call_helper(fn: str, args: tuple, ctype: str) -> list[Op] | None:
+    """The hook that keeps a generated function a call: ``ptc_tanh(x)``, the function itself
+    printed once beside the step (:func:`helper_body`) instead of its operations spliced into
+    the step at every use.  None keeps any other call."""
+    if fn not in GENERATED or ctype not in ("float", "double") or len(args) != 1:
+        return None
+    return [Op("r", ctype, "call", (args[0],), HELPER_PREFIX + fn)]
+
+
+def helper_body(name: str, ctype: str) -> list:
+    """The op list of the function ``ptc_<name>(x)``: the operations of ``name(x)`` with the
+    lazy arms of :mod:`pt_codegen.lowering.sink`, then the return of the result."""
+    ops = expansion(name, Var(ARG, ctype), ctype)
+    return lazy_selects([*ops, LReturn(Var(ops[-1].target, ctype))])
 
 
 def header_note(ctype: str, used: list[str]) -> str:
