@@ -145,7 +145,9 @@ MUTANTS = [
        'out.append(Op(op.target, types[op.target], "neg", args))'),
     _g("min-max-ignores-nan", "lowering (min/max)", "min/max ignore a NaN operand (C's fmax rule)",
        "pt_codegen/lowering/ops.py", 'b_nan = self.emit("ne", (b, b), "bool")', 'b_nan = self.emit("ne", (a, a), "bool")',
-       designs=(("pteso_ptsmc", "exp", "double"),)),
+       why="equivalent for these designs: their one max is the Newton start's, max(|r|/(1 + h K), "
+           "(|r| - h bound)/(1 + h k_sat)); both operands divide |r| by finite checked terms, so they "
+           "are NaN together or not at all (the command limits are a clamp by comparisons, not min/max)"),
     _g("dead-code-drops-branch-target", "pass (dead code)", "a needed branch target pruned", IR,
        "targets = tuple(t for t in st.targets if t in needed)",
        "targets = tuple(t for t in st.targets if t in needed)[:1]"),
