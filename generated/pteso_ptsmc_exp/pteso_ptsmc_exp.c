@@ -311,10 +311,15 @@ static inline double ptc_tanh(const double x)
     return e100;
 }
 
-/* a and b have the same bits (the key of the parameter check cache): +0 and -0 differ, a NaN is itself. */
+/* a and b have the same bits (the key of the parameter check cache): +0 and -0 differ, a NaN is
+ * itself.  Copied into integers of their size (memcpy, which compilers turn into plain loads;
+ * a memcmp of 8 bytes stays a library call on 32-bit targets). */
 static int same_bits(const double a, const double b)
 {
-    return memcmp(&a, &b, sizeof a) == 0;
+    uint64_t ia, ib;
+    memcpy(&ia, &a, sizeof ia);
+    memcpy(&ib, &b, sizeof ib);
+    return ia == ib;
 }
 
 #if defined(__GNUC__)

@@ -62,7 +62,7 @@
  *   u_min < u_max;
  *   T1 < T2.
  * The step keeps the values its last check saw in the state (st->seen_*, st->seen_ok) and
- * checks again only when a member of p differs from them bit for bit (memcmp), so an unchanged
+ * checks again only when a member of p differs from them bit for bit, so an unchanged
  * p costs one comparison a member.
  * Input bounds, members of the params struct: |y|, |xd| <= y_abs_max; |xd_dot| <= v_abs_max; |xd_ddot| <= a_abs_max.
  *

@@ -40,7 +40,7 @@ class IsFinite(sp.Function):
 
 class SameBits(sp.Function):
     """a and b have the same bits (the parameter check cache's key: +0 and -0 differ, a NaN
-    equals itself bit for bit).  A truth value; printed as a memcmp of the two values (C) and a
+    equals itself bit for bit).  A truth value; printed as a comparison of the two values' bits (C) and a
     comparison of their packed bytes (Python)."""
 
     is_Boolean = True

@@ -74,6 +74,7 @@ def render(ctx: dict, init: Function, step: Function, cfg: CConfig, check: Funct
         step_lines=CPrinter(cfg.single, upper).lines(step.body),
         check_lines=CPrinter(cfg.single, upper).lines(check.body) if check else None,
         recheck_lines=CPrinter(cfg.single, upper).lines(recheck.body) if recheck else None,
+        bits_type="uint32_t" if cfg.single else "uint64_t",
         helper_lines=[CPrinter(cfg.single, upper).lines(h.body) for h in helpers or []],
     )
     env = jinja_env(templates_dir())
