@@ -191,18 +191,36 @@ def worst_stack(funcs: dict[str, Function], root: str) -> tuple[int, list[str], 
     return visit(root, frozenset())
 
 
-def soft_double_calls(objdump: str, obj: Path, func: str) -> Counter:
-    """Calls of ``func`` in ``obj`` to libgcc's double helpers (__aeabi_d*, *df*)."""
+def _calls_from(objdump: str, obj: Path, func: str) -> list[str]:
+    """Call sites of ``func`` and of every function of ``obj`` it reaches (the generated file's own
+    static functions: the out-of-line parameter check, the elementary functions), each counted
+    once per site; the calls into those own functions are left out."""
     text = run([objdump, "-dr", "--no-show-raw-insn", str(obj)]).stdout
-    body = re.search(rf"<{re.escape(func)}>:\n(.*?)(?:\n\n|\Z)", text, re.S).group(1)
-    calls = re.findall(r"R_ARM_THM_CALL\s+(\S+)", body)
+    bodies = dict(re.findall(r"^[0-9a-f]+ <([^>]+)>:\n(.*?)(?=\n\n|\Z)", text, re.S | re.M))
+    seen, todo, calls = set(), [func], []
+    while todo:
+        name = todo.pop()
+        if name in seen:
+            continue
+        seen.add(name)
+        for c in re.findall(r"R_ARM_THM_CALL\s+(\S+)", bodies[name]):
+            if c in bodies:
+                todo.append(c)
+            else:
+                calls.append(c)
+    return calls
+
+
+def soft_double_calls(objdump: str, obj: Path, func: str) -> Counter:
+    """Calls of ``func`` (and of the object's functions it calls) to libgcc's double helpers
+    (__aeabi_d*, *df*)."""
+    calls = _calls_from(objdump, obj, func)
     return Counter(c for c in calls if c.startswith("__aeabi_") and ("d" in c[8:9] or c.endswith("2d")))
 
 
 def libm_calls(objdump: str, obj: Path, func: str) -> Counter:
-    text = run([objdump, "-dr", "--no-show-raw-insn", str(obj)]).stdout
-    body = re.search(rf"<{re.escape(func)}>:\n(.*?)(?:\n\n|\Z)", text, re.S).group(1)
-    return Counter(c for c in re.findall(r"R_ARM_THM_CALL\s+(\S+)", body) if not c.startswith("__"))
+    """Calls of ``func`` (and of the object's functions it calls) to the C library."""
+    return Counter(c for c in _calls_from(objdump, obj, func) if not c.startswith("__"))
 
 
 MAIN = """/* Written by scripts/cross_report.py: the smallest program that keeps the controller. */
