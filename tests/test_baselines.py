@@ -319,24 +319,17 @@ def test_strict_compile(folder: str, compiler: str, tmp_path: Path) -> None:
     compile_object(GENERATED / folder, tmp_path / "x.o", compiler)
 
 
-@pytest.mark.parametrize("folder", sorted(COMMITTED.values()))
-def test_verify_back_to_back(folder: str) -> None:
-    """C (gcc) against the Python reference within 1e-12 of each field's range and CasADi within
-    1e-12 (the tolerances of pt_codegen.verify.backtoback, argued there), over 10,000 closed-loop steps and
-    10,000 random-input steps (CasADi is compared on the accepted steps only: a diverging
-    baseline's rejected samples have no arithmetic to compare)."""
-    results = verify(GENERATED / folder, steps=10_000)
-    runs = [r for r in results if hasattr(r, "steps")]
-    assert len(runs) == 6 and all(r.steps == 10_000 for r in runs if "CasADi" not in r.label and "rejection" not in r.label)
-    assert all(r.steps > 0 for r in runs)
-    for r in results:
-        assert r.ok, r.table()
+# The default back-to-back run of these committed designs (gcc and CasADi, 10,000 closed-loop and
+# 10,000 random-input steps, seed 0, the rejection paths and the manifest) is
+# tests/test_verify.py::test_c_matches_python_reference[<folder>-gcc], the same verify() call with
+# stricter assertions; it was run here a second time.
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("folder", sorted(COMMITTED.values()))
 def test_verify_back_to_back_clang(folder: str) -> None:
-    """As test_verify_back_to_back, with clang and a different random seed."""
+    """As tests/test_verify.py::test_c_matches_python_reference[<folder>-gcc] (the same verify
+    run), with clang and a different random seed."""
     try:
         find_compiler("clang")
     except CompilerMissing as exc:

@@ -22,6 +22,7 @@ def test_c_matches_python_reference(committed_dir, compiler):
         if not hasattr(r, "tolerance"):  # the manifest check
             continue
         assert r.steps >= (10_000 if "rejection" not in r.label else 600) or "CasADi" in r.label
+        assert r.steps > 0
         assert r.tolerance in (TOL_C, TOL_CASADI, TOL_SINGLE)
         if "CasADi" not in r.label:
             assert r.tolerance == BITWISE

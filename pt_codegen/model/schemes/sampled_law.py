@@ -20,6 +20,7 @@ zero-order-hold matrices the zoh observer uses (:mod:`pt_codegen.lowering.zoh`).
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from types import ModuleType, SimpleNamespace
@@ -149,15 +150,26 @@ def newton_start(res: Residual, r: sp.Expr, h: sp.Expr) -> sp.Expr:
     return sp.sign(r) * sp.Max(a / (1 + h * res.K), (a - h * res.bound) / (1 + h * res.k_sat))
 
 
-def newton_numeric(res: Residual, gains: dict, h: np.ndarray, r: np.ndarray, n: int) -> np.ndarray:
-    """The law's Newton iterate z_n (double precision, numpy) for arrays h, r."""
+def _newton_functions(res: Residual, gains: dict) -> tuple[Callable, Callable]:
+    """(start(r, h), step(z, r, h)): the law's Newton start and one Newton step, numpy."""
     args = (res.z, res.s0, res.delta, res.h)
     Rf = sp.lambdify(args, res.R.xreplace(gains), "numpy")
     dRf = sp.lambdify(args, res.dR.xreplace(gains), "numpy")
-    z = sp.lambdify((sp.Symbol("r"), res.h), newton_start(res, sp.Symbol("r"), res.h).xreplace(gains), "numpy")(r, h)
-    zero = np.zeros_like(r)
+    start = sp.lambdify((sp.Symbol("r"), res.h), newton_start(res, sp.Symbol("r"), res.h).xreplace(gains), "numpy")
+
+    def step(z: np.ndarray, r: np.ndarray, h: np.ndarray) -> np.ndarray:
+        zero = np.zeros_like(r)
+        return z - Rf(z, r, zero, h) / dRf(z, r, zero, h)
+
+    return start, step
+
+
+def newton_numeric(res: Residual, gains: dict, h: np.ndarray, r: np.ndarray, n: int) -> np.ndarray:
+    """The law's Newton iterate z_n (double precision, numpy) for arrays h, r."""
+    start, step = _newton_functions(res, gains)
+    z = start(r, h)
     for _ in range(n):
-        z = z - Rf(z, r, zero, h) / dRf(z, r, zero, h)
+        z = step(z, r, h)
     return z
 
 
@@ -180,15 +192,29 @@ def newton_error(res: Residual, gains: dict, h_range: tuple[float, float], n: in
 
 
 def newton_iterations(res: Residual, gains: dict, h_range: tuple[float, float], rtol: float = NEWTON_RTOL) -> tuple[int, float]:
-    """(n, error): the smallest n <= NEWTON_MAX whose worst relative error is <= rtol."""
-    H, Rr = _grid(h_range, R_RANGE, 400)
+    """(n, error): the smallest n <= NEWTON_MAX whose worst relative error is <= rtol.  A pure
+    function of its arguments and of NEWTON_MAX and R_RANGE, so remembered per process (a design
+    is lowered several times: the step, the sampled-data conditions, verify)."""
+    key = tuple(sorted(((str(k), k, v) for k, v in gains.items()), key=lambda kv: kv[0]))
+    return _newton_iterations(res, key, tuple(float(x) for x in h_range), float(rtol), NEWTON_MAX, R_RANGE)
+
+
+@functools.lru_cache(maxsize=256)
+def _newton_iterations(res: Residual, gains_key: tuple, h_range: tuple[float, float], rtol: float,
+                       n_max: int, r_range: tuple[float, float]) -> tuple[int, float]:
+    gains = {k: v for _, k, v in gains_key}
+    H, Rr = _grid(h_range, r_range, 400)
     root = newton_numeric(res, gains, H.astype(np.longdouble), Rr.astype(np.longdouble), 60)
+    # z_n by one more step from z_(n-1): the same operations as newton_error(..., n), lambdified once.
+    start, step = _newton_functions(res, gains)
+    z = start(Rr, H)
     err = math.inf
-    for n in range(1, NEWTON_MAX + 1):
-        err = newton_error(res, gains, h_range, n, root=root)
+    for n in range(1, n_max + 1):
+        z = step(z, Rr, H)
+        err = float(np.max(np.abs(z - root) / np.abs(root)))
         if err <= rtol:
             return n, err
-    return NEWTON_MAX, err
+    return n_max, err
 
 
 def velocity_bias(P: SimpleNamespace, Ts: sp.Expr, x2: sp.Expr, xd_ddot: sp.Expr) -> sp.Expr:
