@@ -35,6 +35,38 @@ def _e(name, what, edits=(), designs=(SIM_A,), why=""):
     return Mutant(name, "emitted", "emitted files", what, tuple(edits), designs, "verify", why)
 
 
+#: How the search for a step that reaches the template helpers' special cases was made (issue 10,
+#: session 9): the reference of each of 73 generated designs (every scheme x discretization x
+#: controller x delay x precision of test_verify's variants, the committed designs, the tests'
+#: own) run with and without the mutant from the same state, 1.2 M steps: valid parameters
+#: retuned to extremes and to their range ends, states up to the largest number, every counter
+#: value, inputs at and inside their bounds; status, outputs and next state compared bit for bit.
+FUZZ = ("a differential fuzz of the reference with and without the mutant over 73 generated designs "
+        "(1.2 M steps: parameters at extremes and range ends, states up to the largest number, any "
+        "counter, inputs at their bounds) reached no such call and no difference")
+DIV_WHY = (
+    "verify cannot see it: no step of any design divides a nonzero number by zero. The divisors "
+    "printed in any variant are: parameters checked >= 1e-30 (mu1, mu2, k0, k4, k6, zeta1, zeta2); "
+    "T + mu - t under T > t (a float sum with mu > 0 is >= T; two unequal floats never differ by 0); "
+    "the RK4 points (T1 + mu1 - t) - Ts/2 or - Ts under T1 > t + Ts/2 or t + Ts (0 needs "
+    "fl(T1 + mu1 - t) = Ts/2 or Ts: impossible at t = 0, and for t >= Ts the subtraction is exact "
+    "by Sterbenz, so t + Ts >= T1); 1 + h k1 + (>= 0), 1 + Ts k Theta and 1 + e^(2x) of the "
+    "generated tanh (>= 1); s_gain = Bd . sigma (>= Bd_2 Gamma2 > 0 with Gamma2 >= 1/(T2 + mu2), "
+    "T2 <= (2^32-1) Ts: >= 3e-45 even in float32); the cubic's Newton derivative (>= Gam_12 zeta2 "
+    "> 0); T/(T - t) and T2/(T2 - t)^2 only under T < Theta_max (T - t), so T - t > T/1e30; Ts "
+    "and rate (constants). " + FUZZ + ". The helper's unit test compares _div with C's division")
+FMAX_WHY = (
+    "verify cannot see it: fmax(a, NaN) with a not NaN changes nothing a design computes. The "
+    "step's fmax calls (any variant) are fmax(-1, fmin(1, x)) (fmin(1, .) is never NaN), "
+    "fmax(0, |y - xh1| - c) (a checked finite input, a finite state, a finite c), fmax(0, u_min) in "
+    "init's branch where u_min passed its check, and the implicit law's Newton start "
+    "fmax((|r| - h k2)/(1 + h k1), |r|/(1 + h (k1 + k2/k0))): its second argument is NaN with the "
+    "first not NaN only for |r| = inf over an overflowing denominator (float32), where the first "
+    "is +inf; the first Newton step (every design takes >= 1) then forms -r + (1 + h k1) z_0 = "
+    "NaN from z_0 = sign(r) inf as from NaN, and the sample is rejected with the same safe "
+    "outputs. " + FUZZ + ". The helper's unit test compares _fmax with C99's fmax")
+
+
 C_PRINTER = "pt_codegen/backends/c/printer.py"
 PY_PRINTER = "pt_codegen/backends/python/printer.py"
 PRINTING = "pt_codegen/backends/printing.py"
@@ -44,6 +76,7 @@ IR = "pt_codegen/lowering/ir.py"
 C_TPL = "pt_codegen/backends/c/templates/step.c.j2"
 H_TPL = "pt_codegen/backends/c/templates/step.h.j2"
 PY_TPL = "pt_codegen/backends/python/templates/ref.py.j2"
+HELPERS = "tests/test_reference_helpers.py"
 
 MUTANTS = [
     # --- printers
@@ -129,8 +162,11 @@ MUTANTS = [
        'renames[a.target] = sp.Symbol(f"{prefix}{len(renames)}", real=True)',
        'renames[a.target] = sp.Symbol(f"{prefix}{len(renames) // 2}", real=True)'),
     _g("fold-reciprocal-power", "pass (folding)", "1/c**k folded as inv_c**(k-1)", IR,
-       "mapping[c.symbol ** -k] = inv ** k", "mapping[c.symbol ** -k] = inv ** max(k - 1, 1)", designs=EXPLICIT,
-       why="equivalent for these designs: none divides by a power of a folded constant"),
+       "mapping[c.symbol ** -k] = inv ** k", "mapping[c.symbol ** -k] = inv ** max(k - 1, 1)", designs=(),
+       check="pytest:tests/test_ir.py::test_fold_reciprocals_multiplies_by_a_constant_folded_once",
+       why="verify cannot see it: no design divides by a power of a folded constant (the folded "
+           "divisors are b0, Ts and the Ackermann and Gam constants, each to the power -1); the folding "
+           "pass's unit test divides by c**2"),
     _g("fold-reciprocal-value", "pass (folding)", "1/c folded 2^-30 off", IR,
        "Constant(inv, 1.0 / c.value,", "Constant(inv, 1.0 / c.value * (1 + 2.0**-30),", designs=EXPLICIT),
     _g("fold-reciprocal-value-tiny", "pass (folding)", "1/c folded 2^-40 (9e-13) off", IR,
@@ -148,14 +184,16 @@ MUTANTS = [
     _g("c-template-no-init", "C template", "init's body left out", C_TPL,
        "{% for line in init_lines %}\n{{ line }}\n{% endfor %}", "{% for line in init_lines %}\n{% endfor %}"),
     _g("py-template-div-by-zero", "Python template", "x/0 gives 0 instead of +-inf", PY_TPL,
-       "        return math.copysign(math.inf, a) * math.copysign(1.0, b)", "        return 0.0"),
+       "        return math.copysign(math.inf, a) * math.copysign(1.0, b)", "        return 0.0", designs=(),
+       check=f"pytest:{HELPERS}::test_division_is_c_division", why=DIV_WHY),
     _g("py-template-cos-inf", "Python template", "cos(inf) gives 0 instead of NaN", PY_TPL,
        "return math.nan if math.isinf(x) else math.cos(x)", "return 0.0 if math.isinf(x) else math.cos(x)",
-       why="unreachable since the elementary functions are generated (pt_codegen/lowering/elementary): a design "
+       designs=(), check=f"pytest:{HELPERS}::test_elementary_helpers_are_c[cos]",
+       why="verify cannot see it: unreachable since the elementary functions are generated (pt_codegen/lowering/elementary): a design "
            "generated with the default expand_call calls no cos, so the reference's _cos helper is dead"),
     _g("py-template-fmax-nan", "Python template", "fmax(a, NaN) gives NaN", PY_TPL,
        "    if b != b:\n        return a\n    return a if a > b else b", "    if b != b:\n        return b\n    return a if a > b else b",
-       designs=(("pteso_ptsmc", "exp", "double"),)),
+       designs=(), check=f"pytest:{HELPERS}::test_fmin_fmax_are_c99[fmax]", why=FMAX_WHY),
     _g("py-template-no-libm-float", "Python template", "float32 reference never binds the C library's functions", PY_TPL,
        "LIBM_FLOAT = len(found) == len(_DOUBLE_OF)", "LIBM_FLOAT = False", designs=(BOTH[1],)),
     # --- emitted files

@@ -157,4 +157,9 @@ def report(outcomes: list[Outcome]) -> str:
         lines.append("None.")
     for o in survivors:
         lines.append(f"* `{o.name}`: {by_name[o.name].why or 'not explained'}")
+    by_test = [o for o in outcomes if o.killed and by_name[o.name].check.startswith("pytest:")]
+    if by_test:
+        lines += ["", "## Killed by a test, not by verify", "",
+                  "Each of these is checked by the named test; the reason verify does not see it:", ""]
+        lines += [f"* `{o.name}`: {by_name[o.name].why or 'not given'}" for o in by_test]
     return "\n".join(lines) + "\n"
