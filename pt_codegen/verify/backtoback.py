@@ -71,6 +71,8 @@ def same_bits(a: float, b: float) -> bool:
     if isinstance(a, int) and isinstance(b, int):
         return a == b
     a, b = float(a), float(b)
+    if a == b and a != 0.0:  # equal nonzero doubles have one bit pattern (only 0.0 == -0.0 differ)
+        return True
     if a != a or b != b:
         return a != a and b != b
     return struct.pack("<d", a) == struct.pack("<d", b)
