@@ -171,6 +171,8 @@ class Lockstep:
         #: of a rejected sample; "off".
         self.casadi_mode = "full"
         self._real = {f.name for f in prog.state if f.ctype == "double"}
+        self._pending: list[tuple] = []  # samples queued for CasADi (see flush)
+        self._mapped: dict[int, object] = {}
 
     def reset(self) -> None:
         self.py.reset()
@@ -234,21 +236,44 @@ class Lockstep:
             for n, v in self.c.state().items():
                 self.cmp_c.add("st." + n, v, after[n])
         if self.cmp_ca is not None and self.casadi_mode != "off":
-            self._casadi(before, inputs, s_py, o_py, after)
+            self._queue(before, inputs, s_py, o_py, after)
         return s_py, o_py
 
-    def _casadi(self, before, inputs, s_py, o_py, after) -> None:
+    #: CasADi evaluates the queued samples in batches of at most this many, by one call of the
+    #: step function mapped over them (the same evaluation per sample; one call instead of many).
+    BATCH = 4096
+
+    def _queue(self, before, inputs, s_py, o_py, after) -> None:
+        """Queue CasADi's evaluation of this sample, with what it is compared against (the
+        parameters and the mode as they are now); :meth:`flush` evaluates and compares."""
         x = [float(before[f.name]) for f in self.prog.state]
         u = [to_float32(inputs[f.name]) if self.single else inputs[f.name] for f in self.prog.inputs]
         p = [self.params[f.name] for f in self.prog.params]
-        status, outs, nxt = self.f(x, p, u, 0.0)
-        outs, nxt = np.array(outs).ravel(), np.array(nxt).ravel()
+        status_only = self.casadi_mode == "status" or not self._operating(before)
+        self._pending.append((x, p, u, s_py, o_py, after, status_only))
+        if len(self._pending) >= self.BATCH:
+            self.flush()
+
+    def flush(self) -> None:
+        """Evaluate the queued samples with CasADi and compare each with the reference; call
+        before reading the CasADi comparison."""
+        if not self._pending:
+            return
+        batch, self._pending = self._pending, []
+        n = len(batch)
+        if n not in self._mapped:
+            self._mapped[n] = self.f if n == 1 else self.f.map(n, "serial")
+        cols = [np.array([b[k] for b in batch], dtype=float).T for k in range(3)]
+        status, outs, nxt = (np.array(r) for r in self._mapped[n](*cols, 0.0))
+        for i, (x, _, _, s_py, o_py, after, status_only) in enumerate(batch):
+            self._casadi(x, float(status[0, i]), outs[:, i], nxt[:, i], s_py, o_py, after, status_only)
+
+    def _casadi(self, x, status, outs, nxt, s_py, o_py, after, status_only) -> None:
         if self.single and not _in_twin_range(x, outs, nxt):
             self.cmp_ca.skipped += 1
             return
         self.cmp_ca.steps += 1
-        self.cmp_ca.status_mismatch += int(int(float(status)) != s_py)
-        status_only = self.casadi_mode == "status" or not self._operating(before)
+        self.cmp_ca.status_mismatch += int(int(status) != s_py)
         self.cmp_ca.status_only += int(status_only)
         if status_only and s_py == 0:
             return
@@ -318,6 +343,7 @@ def verify(gen_dir: str | Path, steps: int = 10_000, seed: int = 0, compiler: st
             lock.reset()
             for inp in random_inputs(py.inputs, steps, seed):
                 lock.step(inp)
+        lock.flush()
         results += [cmp_c] + ([cmp_ca] if cmp_ca else [])
     cmp_c = Comparison(f"{what}C ({compiler}) vs Python reference, rejection paths", tol_c)
     floors = {n: fs.scale for n, fs in results[-1].fields.items()} if with_casadi else None
@@ -328,6 +354,7 @@ def verify(gen_dir: str | Path, steps: int = 10_000, seed: int = 0, compiler: st
     for inp in inputs:
         lock.step(inp)
     rejection_run(lock, prog, inputs[-1], seed)
+    lock.flush()
     results += [cmp_c] + ([cmp_ca] if cmp_ca else [])
     c_defaults = {n: getattr(c.params, n) for n in prog.param_defaults}
     py_defaults = {n: getattr(py.mod.DEFAULT_PARAMS, n) for n in prog.param_defaults}
