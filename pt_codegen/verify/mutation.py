@@ -139,8 +139,9 @@ def report(outcomes: list[Outcome]) -> str:
         "Written by `scripts/mutants.py` (`make test-mutants`); do not edit.  Each mutant plants one",
         "defect in a copy of the generator (a printer, a lowering stage, an optimisation pass, a",
         "template) or of a committed design's emitted files; the generator's mutants generate fresh",
-        "designs, and `pt-codegen verify` (or, for the finite-math guard, a `-ffast-math` build) must",
-        "fail on them.  See `pt_codegen/verify/mutation.py` and `pt_codegen/verify/mutants_table.py`.",
+        "designs, and `pt-codegen verify` (or, for the finite-math guard, a `-ffast-math` build; for a",
+        "defect verify cannot see, a named test) must fail on them.  See `pt_codegen/verify/mutation.py`",
+        "and `pt_codegen/verify/mutants_table.py`.",
         "",
         f"**Score: {killed} of {len(outcomes)} mutants killed.**",
         "",
@@ -157,4 +158,9 @@ def report(outcomes: list[Outcome]) -> str:
         lines.append("None.")
     for o in survivors:
         lines.append(f"* `{o.name}`: {by_name[o.name].why or 'not explained'}")
+    by_test = [o for o in outcomes if o.killed and by_name[o.name].check.startswith("pytest:")]
+    if by_test:
+        lines += ["", "## Killed by a test, not by verify", "",
+                  "Each of these is checked by the named test; the reason verify does not see it:", ""]
+        lines += [f"* `{o.name}`: {by_name[o.name].why or 'not given'}" for o in by_test]
     return "\n".join(lines) + "\n"
