@@ -1,9 +1,9 @@
-"""The Python reference's C-semantics helpers (ref.py.j2: _div, _fmax, _fmin, _cos, _sin, _log,
+"""The Python reference's C-semantics helpers (ref.py.j2: _div, _cos, _sin, _log,
 _sqrt, _exp, _expm1) against C itself on IEEE special values: zeros of both signs, the smallest
 subnormal, the largest double, infinities and NaN.
 
 verify compares the reference with the C only on the values the committed designs' steps reach,
-and no design reaches x/0, fmax(a, NaN) or cos(inf) (docs/mutants.md, survivors' reasons); these
+and no design reaches x/0 or cos(inf) (docs/mutants.md, survivors' reasons); these
 helpers are part of every generated reference all the same, and a future design that does reach
 them must get C's answer.  C is the C library (ctypes) for the libm functions and numpy's IEEE
 float64 division for ``/``.  The reference is generated from the current templates (so the
@@ -26,7 +26,6 @@ from pt_codegen.design.design import load_design
 SPECIAL = [0.0, -0.0, 1.0, -1.0, 2.5, -3.0, 5e-324, -5e-324, 1.7976931348623157e308, -1.7976931348623157e308,
            math.inf, -math.inf, math.nan]
 UNARY = ["cos", "sin", "log", "sqrt", "exp", "expm1"]
-BINARY = ["fmax", "fmin"]
 
 
 def _same(a: float, b: float) -> bool:
@@ -65,22 +64,6 @@ def test_division_is_c_division(ref):
                 got = ref._div(a, b)
                 if not _same(got, want):
                     bad.append(f"{a!r}/{b!r}: reference {got!r}, C {want!r}")
-    assert not bad, "\n".join(bad)
-
-
-@pytest.mark.parametrize("fn", BINARY)
-def test_fmin_fmax_are_c99(ref, libm, fn):
-    """_fmax/_fmin have the bits of C99's fmax/fmin for every pair of special values (a NaN
-    argument is ignored)."""
-    bad = []
-    for a in SPECIAL:
-        for b in SPECIAL:
-            want, got = getattr(libm, fn)(a, b), getattr(ref, "_" + fn)(a, b)
-            # C99 leaves the sign of a zero result of fmax(0, -0) to the library: compare values there
-            if a == b == 0.0 and got == want:
-                continue
-            if not _same(got, want):
-                bad.append(f"{fn}({a!r}, {b!r}): reference {got!r}, C {want!r}")
     assert not bad, "\n".join(bad)
 
 

@@ -115,24 +115,6 @@ def _pow(a, b):
         return math.copysign(math.inf, a) if float(b).is_integer() and int(b) % 2 else math.inf
 
 
-def _fmin(a, b):
-    """C99 fmin: a NaN argument is ignored."""
-    if a != a:
-        return b
-    if b != b:
-        return a
-    return a if a < b else b
-
-
-def _fmax(a, b):
-    """C99 fmax: a NaN argument is ignored."""
-    if a != a:
-        return b
-    if b != b:
-        return a
-    return a if a > b else b
-
-
 @dataclass
 class State:
     xh1: float = 0.0  # [um] observer state

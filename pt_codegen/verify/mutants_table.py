@@ -55,17 +55,6 @@ DIV_WHY = (
     "T2 <= (2^32-1) Ts: >= 3e-45 even in float32); the cubic's Newton derivative (>= Gam_12 zeta2 "
     "> 0); T/(T - t) and T2/(T2 - t)^2 only under T < Theta_max (T - t), so T - t > T/1e30; Ts "
     "and rate (constants). " + FUZZ + ". The helper's unit test compares _div with C's division")
-FMAX_WHY = (
-    "verify cannot see it: fmax(a, NaN) with a not NaN changes nothing a design computes. The "
-    "step's fmax calls (any variant) are fmax(-1, fmin(1, x)) (fmin(1, .) is never NaN), "
-    "fmax(0, |y - xh1| - c) (a checked finite input, a finite state, a finite c), fmax(0, u_min) in "
-    "init's branch where u_min passed its check, and the implicit law's Newton start "
-    "fmax((|r| - h k2)/(1 + h k1), |r|/(1 + h (k1 + k2/k0))): its second argument is NaN with the "
-    "first not NaN only for |r| = inf over an overflowing denominator (float32), where the first "
-    "is +inf; the first Newton step (every design takes >= 1) then forms -r + (1 + h k1) z_0 = "
-    "NaN from z_0 = sign(r) inf as from NaN, and the sample is rejected with the same safe "
-    "outputs. " + FUZZ + ". The helper's unit test compares _fmax with C99's fmax")
-
 
 C_PRINTER = "pt_codegen/backends/c/printer.py"
 PY_PRINTER = "pt_codegen/backends/python/printer.py"
@@ -204,9 +193,6 @@ MUTANTS = [
        designs=(), check=f"pytest:{HELPERS}::test_elementary_helpers_are_c[cos]",
        why="verify cannot see it: unreachable since the elementary functions are generated (pt_codegen/lowering/elementary): a design "
            "generated with the default expand_call calls no cos, so the reference's _cos helper is dead"),
-    _g("py-template-fmax-nan", "Python template", "fmax(a, NaN) gives NaN", PY_TPL,
-       "    if b != b:\n        return a\n    return a if a > b else b", "    if b != b:\n        return b\n    return a if a > b else b",
-       designs=(), check=f"pytest:{HELPERS}::test_fmin_fmax_are_c99[fmax]", why=FMAX_WHY),
     _g("py-template-no-libm-float", "Python template", "float32 reference never binds the C library's functions", PY_TPL,
        "LIBM_FLOAT = len(found) == len(_DOUBLE_OF)", "LIBM_FLOAT = False", designs=(BOTH[1],)),
     # --- emitted files

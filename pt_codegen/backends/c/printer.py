@@ -16,7 +16,7 @@ from pt_codegen.backends.c.literals import float_literal
 _SYM = {"add": "+", "sub": "-", "mul": "*", "div": "/", "lt": "<", "le": "<=", "gt": ">", "ge": ">=",
         "eq": "==", "ne": "!=", "and": "&&", "or": "||"}
 #: Calls printed with the float suffix in single precision (isfinite is a type-generic macro).
-_SUFFIXED = frozenset({"tanh", "exp", "expm1", "cos", "sin", "log", "atan", "sqrt", "pow", "fabs", "fmin", "fmax"})
+_SUFFIXED = frozenset({"tanh", "exp", "expm1", "cos", "sin", "log", "atan", "sqrt", "pow", "fabs"})
 _STRUCT = {"st": "st->", "p": "p->", "in": "in->", "out": "out->"}
 
 

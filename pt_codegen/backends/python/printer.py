@@ -19,10 +19,10 @@ _UNSIGNED_MASK = {"uint32_t": "0xFFFFFFFF", "uint64_t": "0xFFFFFFFFFFFFFFFF"}
 _SYM = {"add": "+", "sub": "-", "mul": "*", "lt": "<", "le": "<=", "gt": ">", "ge": ">=", "eq": "==",
         "ne": "!=", "and": "and", "or": "or"}
 _CALLS_DOUBLE = {"tanh": "math.tanh", "exp": "_exp", "expm1": "_expm1", "cos": "_cos", "sin": "_sin", "log": "_log", "sqrt": "_sqrt",
-                 "atan": "math.atan", "fabs": "math.fabs", "pow": "_pow", "fmin": "_fmin", "fmax": "_fmax",
+                 "atan": "math.atan", "fabs": "math.fabs", "pow": "_pow",
                  "isfinite": "math.isfinite", "same_bits": "_same_bits", "recheck_params": "_recheck_params"}
 _CALLS_SINGLE = {"tanh": "_tanhf", "exp": "_expf", "expm1": "_expm1f", "cos": "_cosf", "sin": "_sinf", "log": "_logf", "sqrt": "_sqrtf",
-                 "atan": "_atanf", "fabs": "math.fabs", "fmin": "_fmin", "fmax": "_fmax", "isfinite": "math.isfinite",
+                 "atan": "_atanf", "fabs": "math.fabs", "isfinite": "math.isfinite",
                  "same_bits": "_same_bits", "recheck_params": "_recheck_params"}
 _STRUCT = {"st": "st.", "p": "p.", "in": "inp.", "out": "out."}
 _REAL = ("double", "float")
