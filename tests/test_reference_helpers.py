@@ -46,10 +46,10 @@ def libm():
     if name is None:
         pytest.skip("the C library's libm cannot be loaded through ctypes")
     lib = ctypes.CDLL(name)
-    for fn in UNARY + BINARY:
+    for fn in UNARY:
         f = getattr(lib, fn)
         f.restype = ctypes.c_double
-        f.argtypes = [ctypes.c_double] * (2 if fn in BINARY else 1)
+        f.argtypes = [ctypes.c_double]
     return lib
 
 
