@@ -176,7 +176,13 @@ MUTANTS = [
     _g("dead-code-drops-branch-target", "pass (dead code)", "a needed branch target pruned", IR,
        "targets = tuple(t for t in st.targets if t in needed)",
        "targets = tuple(t for t in st.targets if t in needed)[:1]"),
+    _g("check-cache-key-one-member", "lowering (parameter check cache)",
+       "the cache's key compares the first member only (a retune of another is not seen)",
+       "pt_codegen/lowering/step.py", "same = All(tuple(SameBits(_sym(k), _sym(v)) for k, v in seen.items()))",
+       "same = All(tuple(SameBits(_sym(k), _sym(v)) for k, v in list(seen.items())[:1]))"),
     # --- templates
+    _g("c-template-same-bits-always", "C template", "same_bits() says every pair is the same (C only)", C_TPL,
+       "    return ia == ib;", "    return ia == ib || ia != ib;"),
     _g("c-template-no-finite-math-guard", "C template", "the #error under __FINITE_MATH_ONLY__ removed", C_TPL,
        "#if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__", "#if 0", check="fast-math"),
     _g("h-template-status-code", "C header template", "BAD_INPUT defined as 2", H_TPL,
