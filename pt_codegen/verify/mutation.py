@@ -33,7 +33,7 @@ ROOT = PACKAGE.parent
 
 #: The child process: generate (or take) the designs, run the check, report.
 _CHILD = r"""
-import json, subprocess, sys, traceback
+import json, re, subprocess, sys, traceback
 from pathlib import Path
 spec = json.loads(sys.argv[1])
 try:
@@ -73,7 +73,8 @@ try:
 except SystemExit:
     raise
 except BaseException as exc:
-    line = (str(exc).strip().splitlines() or [""])[-1][:160]
+    line = (str(exc).strip().splitlines() or [""])[-1]
+    line = re.sub(r"[^\s'\"]*ptc_mutant_[^/\s'\"]*", "<tmp>", line)[:160]  # the report stays the same from run to run
     print("KILLED: crash: " + type(exc).__name__ + ": " + line)
     sys.exit(3)
 """
