@@ -249,7 +249,7 @@ class Lowerer:
         return res
 
     def _min_max(self, is_max: bool, a, b, ctype: str):
-        """max(a, b) / min(a, b) as two comparisons and two selects: ``b`` if it is strictly
+        """max(a, b) / min(a, b) as two comparisons and a select: ``b`` if it is strictly
         beyond ``a`` or NaN (``b != b``), else ``a``.  A NaN operand gives NaN (unlike C's
         fmax/fmin, which ignore it): a command limit Min(Max(u, u_min), u_max) then passes a NaN
         command on to the result check, which rejects the sample, where fmax would turn it into
