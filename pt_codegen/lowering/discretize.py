@@ -27,7 +27,7 @@ from pt_codegen.lowering.discretizations import Discretization, StepContext, get
 from pt_codegen.lowering.discretizations.passes import optimise
 from pt_codegen.lowering.discretizations.zoh_observer import zoh_model
 from pt_codegen.lowering.ir import Constant, Field, LetBuilder, StepProgram, drop_unused, free_symbols, walk
-from pt_codegen.lowering.paramcheck import rules as param_rules, seen_fields, step_rules
+from pt_codegen.lowering.paramcheck import rules as param_rules, seen_fields, step_rules, verdict_field
 from pt_codegen.model.schemes import get_scheme, sampled_law
 from pt_codegen.model.schemes import projection
 from pt_codegen.model.schemes.projection import Model as ProjectionModel
@@ -107,16 +107,17 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
     all_rules = tuple(rule for _, rule in param_rules(design, params))
     checked = step_rules(all_rules, _init_only(scheme, used))
     seen = seen_fields(params, checked)
+    cache = list(seen.values()) + ([verdict_field()] if seen else [])
     state_init = _state_init(ctx, disc)
-    state_init.update({f.name: (sp.Integer(0) if f.ctype == "uint32_t" else sp.nan) for f in seen.values()})
+    state_init.update({f.name: (sp.Integer(0) if f.ctype == "uint32_t" else sp.nan) for f in cache})
     return StepProgram(
-        name=design.name, state=iface.state + list(seen.values()), params=params, inputs=iface.inputs,
+        name=design.name, state=iface.state + cache, params=params, inputs=iface.inputs,
         outputs=list(COMMON_OUTPUTS) + [f for f, _ in scheme.OUTPUTS], constants=constants,
         body=opt.body, outputs_map=outputs_map, next_state=next_state,
         time_horizon=scheme.horizon(ctx.P), tick="tick" if ctx.timed else None,
         param_defaults=defaults, state_init=state_init,
         header_notes=_notes(ctx, disc, constants, ctl), discretization=method,
-        cache_fields=disc.cache_fields + tuple(f.name for f in seen.values()), time=ctx.t_expr, predict=opt.predict,
+        cache_fields=disc.cache_fields + tuple(f.name for f in cache), time=ctx.t_expr, predict=opt.predict,
         predict_state=dict(zip(scheme.STATE, pred_syms)),
         input_limits={f.name: INPUT_LIMITS[f.name] for f in iface.inputs if f.name in INPUT_LIMITS},
         precision=design.precision, source=opt.source,

@@ -222,9 +222,13 @@ class StepProgram:
     #: the step reads (not the initial estimate, which only init reads).
     step_param_rules: tuple = ()
     #: The step's parameter check cache (pt_codegen.lowering.paramcheck.seen_fields): parameter
-    #: name -> the state field holding its last checked value, and ``seen_ok`` -> the verdict's
-    #: field.  These fields are in ``cache_fields`` too.
+    #: name -> the state field holding its last checked value; with any, the verdict is the state
+    #: field SEEN_OK.  All of them are in ``cache_fields`` too (:meth:`check_cache`).
     seen_fields: dict[str, str] = field(default_factory=dict)
+
+    def check_cache(self) -> tuple[str, ...]:
+        """The state fields of the parameter check cache: the seen values and the verdict."""
+        return (*self.seen_fields.values(), SEEN_OK) if self.seen_fields else ()
 
     def symbol(self, name: str) -> sp.Symbol:
         return sp.Symbol(name, real=True)

@@ -84,17 +84,19 @@ def step_rules(rules_: list[sp.Basic], init_only: set[sp.Symbol]) -> tuple[sp.Ba
 
 
 def seen_fields(params: list[Field], rules_: tuple) -> dict[str, Field]:
-    """The step's check cache: for every parameter ``rules_`` read, a state field holding its
-    value as the last check saw it, and :data:`SEEN_OK` the verdict.  The step runs the check
-    again only when some member of p differs from that copy bit for bit: every rule is a
-    function of the bits it reads, so the cached verdict is the check's own, and a member
-    written directly is still caught on the next sample."""
+    """The step's check cache: for every parameter ``rules_`` read, the state field holding its
+    value as the last check saw it (the verdict is the field :data:`SEEN_OK`: :func:`verdict_field`).
+    The step runs the check again only when some member of p differs from that copy bit for
+    bit: every rule is a function of the bits it reads, so the cached verdict is the check's
+    own, and a member written directly is still caught on the next sample."""
     read = {s.name for r in rules_ for s in r.free_symbols}
-    out = {f.name: Field(f"seen_{f.name}", unit=f.unit, doc=f"{f.name} as the last parameter check saw it (NaN: none yet)")
-           for f in params if f.name in read}
-    if out:
-        out[SEEN_OK] = Field(SEEN_OK, "uint32_t", unit="-", doc="1 if those values passed the step's parameter check, else 0")
-    return out
+    return {f.name: Field(f"seen_{f.name}", unit=f.unit, doc=f"{f.name} as the last parameter check saw it (NaN: none yet)")
+            for f in params if f.name in read}
+
+
+def verdict_field() -> Field:
+    """The state field of the check cache's verdict."""
+    return Field(SEEN_OK, "uint32_t", unit="-", doc="1 if those values passed the step's parameter check, else 0")
 
 
 def holds(rule: sp.Basic, values: dict[str, float]) -> bool:

@@ -125,20 +125,15 @@ def params_check(prog: StepProgram, step: bool = False) -> All:
 PARAMS_WHAT = "every parameter the step reads within its range (pt_codegen.lowering.paramcheck)"
 
 
-def _seen(prog: StepProgram) -> dict[str, str]:
-    return {k: v for k, v in prog.seen_fields.items() if k != SEEN_OK}
-
-
 def params_verdict(prog: StepProgram) -> list:
     """``params_ok`` of the step.  With a check cache (``prog.seen_fields``) the rules run
     (out of line: :func:`recheck_list`) only when p differs bit for bit from the values they
     last saw; otherwise the verdict stored then stands."""
-    seen = _seen(prog)
-    if not seen:
+    if not prog.seen_fields:
         return [Let(PARAMS_OK, params_check(prog, step=True), "bool", PARAMS_WHAT)]
-    same = All(tuple(SameBits(_sym(k), _sym(v)) for k, v in seen.items()))
+    same = All(tuple(SameBits(_sym(k), _sym(v)) for k, v in prog.seen_fields.items()))
     return [Declare(PARAMS_OK, "bool"),
-            If(same, (Set(PARAMS_OK, sp.Ne(_sym(prog.seen_fields[SEEN_OK]), 0)),),
+            If(same, (Set(PARAMS_OK, sp.Ne(_sym(SEEN_OK), 0)),),
                (Set(PARAMS_OK, RecheckParams()),),
                "p as the last check saw it, bit for bit: that check's verdict stands")]
 
@@ -147,11 +142,10 @@ def recheck_list(prog: StepProgram) -> list:
     """The step list of the out-of-line check: the step's rules over p; p's values and the
     verdict stored in the check cache (whatever the verdict); returns the verdict."""
     real = real_type(prog)
-    ok_field = prog.seen_fields[SEEN_OK]
     return [Let(PARAMS_OK, params_check(prog, step=True), "bool", PARAMS_WHAT),
-            *(Store("st", v, _sym(k), real) for k, v in _seen(prog).items()),
-            If(_sym(PARAMS_OK), (Store("st", ok_field, Lit.of(1, "uint32_t"), "uint32_t"),),
-               (Store("st", ok_field, Lit.of(0, "uint32_t"), "uint32_t"),)),
+            *(Store("st", v, _sym(k), real) for k, v in prog.seen_fields.items()),
+            If(_sym(PARAMS_OK), (Store("st", SEEN_OK, Lit.of(1, "uint32_t"), "uint32_t"),),
+               (Store("st", SEEN_OK, Lit.of(0, "uint32_t"), "uint32_t"),)),
             Return(PARAMS_OK)]
 
 

@@ -178,8 +178,8 @@ MUTANTS = [
        "targets = tuple(t for t in st.targets if t in needed)[:1]"),
     _g("check-cache-key-one-member", "lowering (parameter check cache)",
        "the cache's key compares the first member only (a retune of another is not seen)",
-       "pt_codegen/lowering/step.py", "same = All(tuple(SameBits(_sym(k), _sym(v)) for k, v in seen.items()))",
-       "same = All(tuple(SameBits(_sym(k), _sym(v)) for k, v in list(seen.items())[:1]))"),
+       "pt_codegen/lowering/step.py", "same = All(tuple(SameBits(_sym(k), _sym(v)) for k, v in prog.seen_fields.items()))",
+       "same = All(tuple(SameBits(_sym(k), _sym(v)) for k, v in list(prog.seen_fields.items())[:1]))"),
     # --- templates
     _g("c-template-same-bits-always", "C template", "same_bits() says every pair is the same (C only)", C_TPL,
        "    return ia == ib;", "    return ia == ib || ia != ib;"),

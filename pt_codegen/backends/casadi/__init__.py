@@ -132,8 +132,8 @@ def evaluate_body(body, env: dict) -> dict:
 def bare_state(prog: StepProgram) -> list:
     """The state fields of :func:`step_function`: the step's, without the parameter check's
     cache (``seen_*``), since the bare step has no parameter check."""
-    seen = set(prog.seen_fields.values())
-    return [f for f in prog.state if f.name not in seen]
+    cache = set(prog.check_cache())
+    return [f for f in prog.state if f.name not in cache]
 
 
 def step_function(prog: StepProgram, name: str | None = None) -> ca.Function:

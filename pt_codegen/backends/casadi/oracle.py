@@ -87,7 +87,9 @@ def checked_step_function(prog: StepProgram) -> ca.Function:
     results_ok = _all(finite(v, largest) for v in written)
     accepted = ca.logic_and(params_ok, ca.logic_and(inputs_ok, results_ok))
     status = ca.if_else(params_ok, ca.if_else(inputs_ok, ca.if_else(results_ok, 0, 2), 1), 3)
-    seen = {f: (ca.if_else(params_ok, 1, 0) if k == SEEN_OK else base[_sym(k)]) for k, f in prog.seen_fields.items()}
+    seen = {f: base[_sym(k)] for k, f in prog.seen_fields.items()}
+    if seen:
+        seen[SEEN_OK] = ca.if_else(params_ok, 1, 0)
     state_names = {f.name for f in prog.state}
     outs = []
     for f in prog.outputs:
