@@ -401,7 +401,7 @@ _BITS = struct.Struct("<d")
 
 
 def _same_bits(a, b):
-    """a and b have the same bits, as C's memcmp of the two doubles sees them."""
+    """a and b have the same bits, as C's same_bits() compares the two doubles."""
     return _BITS.pack(a) == _BITS.pack(b)
 
 

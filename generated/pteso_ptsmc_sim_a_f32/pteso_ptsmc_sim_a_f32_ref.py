@@ -461,7 +461,7 @@ _BITS = struct.Struct("<f")
 
 
 def _same_bits(a, b):
-    """a and b have the same bits, as C's memcmp of the two floats sees them."""
+    """a and b have the same bits, as C's same_bits() compares the two floats."""
     return _BITS.pack(_f(a)) == _BITS.pack(_f(b))
 
 

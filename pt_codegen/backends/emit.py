@@ -18,9 +18,9 @@ from pt_codegen.backends.c import CConfig
 from pt_codegen.backends.outdir import MARK, MARK_KEY, write_generated
 from pt_codegen.design.design import Design, check_description, check_prefix, preset_names
 from pt_codegen.lowering import lower_check, lower_program, lower_recheck
-from pt_codegen.lowering.nodes import Function
+from pt_codegen.lowering.nodes import HELPER_PREFIX, Function
 from pt_codegen.lowering.discretize import build_step
-from pt_codegen.lowering.elementary.expand import ACCURACY, HELPER_PREFIX, call_helper, helper_body, header_note
+from pt_codegen.lowering.elementary.expand import ACCURACY, call_helper, helper_body, header_note
 from pt_codegen.lowering.elementary.expand import expand_call as elementary_expand
 from pt_codegen.lowering.elementary.names import NAMES as ELEMENTARY
 from pt_codegen.lowering.ir import StepProgram
@@ -125,9 +125,11 @@ def manifest(prog: StepProgram, design: Design, cfg: CConfig) -> dict:
 def render(prog: StepProgram, design: Design, cfg: CConfig | None = None,
            expand_call: ExpandCall | None = elementary_expand) -> dict[str, str]:
     """File name -> text for one design: header, source, Python reference, manifest.
-    ``expand_call``: the lowering's hook that may replace a libm call by operations; by default
+    ``expand_call``: the lowering's hook that may replace a libm call by operations.  The default,
     the generated elementary functions (:mod:`.elementary`: exp, expm1, cos, sin, tanh from + - * /
-    and comparisons, so the step calls no C library function for them); None keeps the calls."""
+    and comparisons, so the step calls no C library function for them), keeps each a call of a
+    function printed once in the file (``ptc_tanh``); another hook is spliced in at each call;
+    None keeps the libm calls."""
     cfg = cfg or CConfig(precision=design.precision)
     ctx = context(prog, design)
     expanded: list[str] = []
@@ -143,12 +145,11 @@ def render(prog: StepProgram, design: Design, cfg: CConfig | None = None,
 
     init, step = lower_program(prog, hook if expand_call is not None else None)
     real = "float" if design.precision == "single" else "double"
-    helpers = [Function(HELPER_PREFIX + n, helper_body(n, real)) for n in ELEMENTARY if n in expanded]
-    if expanded:
-        ctx["notes"] = [*ctx["notes"], header_note(real, [n for n in ELEMENTARY if n in expanded])]
-    ctx["helpers"] = [{"name": f.name, "what": f.name[len(HELPER_PREFIX):],
-                       "ulp": ACCURACY["single" if real == "float" else "double"][f.name[len(HELPER_PREFIX):]]}
-                      for f in helpers]
+    used = [n for n in ELEMENTARY if n in expanded]
+    helpers = [Function(HELPER_PREFIX + n, helper_body(n, real)) for n in used]
+    if used:
+        ctx["notes"] = [*ctx["notes"], header_note(real, used)]
+    ctx["helpers"] = [{"name": HELPER_PREFIX + n, "what": n, "ulp": ACCURACY[design.precision][n]} for n in used]
     check, recheck = lower_check(prog), lower_recheck(prog)
     files = c_backend.render(ctx, init, step, cfg, check, recheck, helpers)
     files.update(py_backend.render(ctx, init, step, py_backend.PyConfig(cfg.precision), check, recheck, helpers))

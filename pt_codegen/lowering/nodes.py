@@ -25,6 +25,15 @@ REAL_TYPES = ("double", "float")
 #: The call of the step's out-of-line parameter check (a static function of the generated file,
 #: called with the state and the parameters: ``recheck_params(st, p)``).
 RECHECK = "recheck_params"
+#: The check cache's key: a static function of the generated file, ``same_bits(a, b)``.
+SAME_BITS = "same_bits"
+#: Prefix of the generated elementary functions, printed in the file (``ptc_tanh``).
+HELPER_PREFIX = "ptc_"
+
+
+def file_local(fn: str) -> bool:
+    """A call of a function the generated file defines itself (C: ``fn``, Python: ``_fn``)."""
+    return fn in (RECHECK, SAME_BITS) or fn.startswith(HELPER_PREFIX)
 INT_TYPES = ("int32_t", "uint32_t", "uint64_t", "int")
 #: ``bool`` is a truth value (C ``int``, Python ``bool``); ``status`` the step's return code.
 TYPES = REAL_TYPES + INT_TYPES + ("bool",)

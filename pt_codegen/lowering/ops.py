@@ -24,8 +24,7 @@ from typing import Callable, Sequence
 import sympy as sp
 from sympy.codegen.cfunctions import expm1
 
-from pt_codegen.lowering.nodes import RECHECK
-from pt_codegen.lowering.nodes import (All, Any_, Comment, Const, Declare, If, LDeclare, LIf, Let, Lit, Load, LReturn, LSet,
+from pt_codegen.lowering.nodes import (RECHECK, SAME_BITS, All, Any_, Comment, Const, Declare, If, LDeclare, LIf, Let, Lit, Load, LReturn, LSet,
                     LStore, Op, REAL_TYPES, Return, Set, Status, Store, Var, is_bool_expr)
 
 ExpandCall = Callable[[str, tuple, str], "list[Op] | None"]
@@ -263,7 +262,7 @@ class Lowerer:
         if isinstance(e, IsFinite):
             return self.emit("call", (self._operand(e.args[0], real),), "bool", "isfinite")
         if isinstance(e, SameBits):
-            return self.emit("call", tuple(self._operand(a, real) for a in e.args), "bool", "same_bits")
+            return self.emit("call", tuple(self._operand(a, real) for a in e.args), "bool", SAME_BITS)
         if isinstance(e, RecheckParams):
             return self.emit("call", (), "bool", RECHECK)
         for cls, fn in _CALLS.items():

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 
-from pt_codegen.lowering.nodes import RECHECK, Const, LDeclare, LIf, LReturn, LSet, LStore, Lit, Load, Op, Status, Var, to_float32
+from pt_codegen.lowering.nodes import RECHECK, Const, file_local, LDeclare, LIf, LReturn, LSet, LStore, Lit, Load, Op, Status, Var, to_float32
 from pt_codegen.backends.printing import PREC, BlockPrinter, wrap_condition
 
 #: Unsigned C types and the mask that reduces a Python int to their range.
@@ -20,10 +20,9 @@ _SYM = {"add": "+", "sub": "-", "mul": "*", "lt": "<", "le": "<=", "gt": ">", "g
         "ne": "!=", "and": "and", "or": "or"}
 _CALLS_DOUBLE = {"tanh": "math.tanh", "exp": "_exp", "expm1": "_expm1", "cos": "_cos", "sin": "_sin", "log": "_log", "sqrt": "_sqrt",
                  "atan": "math.atan", "fabs": "math.fabs", "pow": "_pow",
-                 "isfinite": "math.isfinite", "same_bits": "_same_bits", "recheck_params": "_recheck_params"}
+                 "isfinite": "math.isfinite"}
 _CALLS_SINGLE = {"tanh": "_tanhf", "exp": "_expf", "expm1": "_expm1f", "cos": "_cosf", "sin": "_sinf", "log": "_logf", "sqrt": "_sqrtf",
-                 "atan": "_atanf", "fabs": "math.fabs", "isfinite": "math.isfinite",
-                 "same_bits": "_same_bits", "recheck_params": "_recheck_params"}
+                 "atan": "_atanf", "fabs": "math.fabs", "isfinite": "math.isfinite"}
 _STRUCT = {"st": "st.", "p": "p.", "in": "inp.", "out": "out."}
 _REAL = ("double", "float")
 
@@ -105,12 +104,10 @@ class PyPrinter(BlockPrinter):
                 return (f"_f(float({inner}))" if self.single else f"float({inner})"), PREC["atom"]
             return f"int({inner})", PREC["atom"]
         if k == "call":
-            if op.fn.startswith("ptc_"):  # a generated elementary function, printed in the file
-                return f"_{op.fn}({self.expr(args[0])[0]})", PREC["atom"]
-            if op.fn not in self.calls:
+            if not file_local(op.fn) and op.fn not in self.calls:
                 raise ValueError(f"no Python form of the call {op.fn!r} in {'single' if self.single else 'double'} precision")
             inner = "st, p" if op.fn == RECHECK else ", ".join(self.expr(a)[0] for a in args)
-            return f"{self.calls[op.fn]}({inner})", PREC["atom"]
+            return f"{'_' + op.fn if file_local(op.fn) else self.calls[op.fn]}({inner})", PREC["atom"]
         if k == "select":
             c, a, b = (self.expr(x)[0] for x in args)
             return f"({a} if {c} else {b})", PREC["atom"]

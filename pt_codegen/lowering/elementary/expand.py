@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 
-from pt_codegen.lowering.nodes import Lit, LReturn, Op, Var
+from pt_codegen.lowering.nodes import HELPER_PREFIX, Lit, LReturn, Op, Var
 from pt_codegen.lowering.sink import lazy_selects
 from pt_codegen.lowering.elementary.functions import build
 from pt_codegen.lowering.elementary.names import GENERATED
@@ -50,10 +50,6 @@ def expand_call(fn: str, args: tuple, ctype: str) -> list[Op] | None:
     if fn not in GENERATED or ctype not in ("float", "double") or len(args) != 1:
         return None
     return expansion(fn, args[0], ctype)
-
-
-#: Prefix of the generated elementary functions' names in the printed files (``ptc_tanh``).
-HELPER_PREFIX = "ptc_"
 
 
 def call_helper(fn: str, args: tuple, ctype: str) -> list[Op] | None:
