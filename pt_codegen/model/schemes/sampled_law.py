@@ -186,9 +186,17 @@ def newton_error(res: Residual, gains: dict, h_range: tuple[float, float], n: in
     extended precision (numpy longdouble), or ``root`` when given (on the same grid)."""
     H, Rr = _grid(h_range, r_range, points)
     if root is None:
-        root = newton_numeric(res, gains, H.astype(np.longdouble), Rr.astype(np.longdouble), 60)
-    zn = newton_numeric(res, gains, H, Rr, n)
-    return float(np.max(np.abs(zn - root) / np.abs(root)))
+        root = _root(res, gains, H, Rr)
+    return _worst_relative(newton_numeric(res, gains, H, Rr, n), root)
+
+
+def _root(res: Residual, gains: dict, H: np.ndarray, Rr: np.ndarray) -> np.ndarray:
+    """The backward-Euler root on the grid: 60 Newton steps in extended precision."""
+    return newton_numeric(res, gains, H.astype(np.longdouble), Rr.astype(np.longdouble), 60)
+
+
+def _worst_relative(z: np.ndarray, root: np.ndarray) -> float:
+    return float(np.max(np.abs(z - root) / np.abs(root)))
 
 
 def newton_iterations(res: Residual, gains: dict, h_range: tuple[float, float], rtol: float = NEWTON_RTOL) -> tuple[int, float]:
@@ -204,14 +212,14 @@ def _newton_iterations(res: Residual, gains_key: tuple, h_range: tuple[float, fl
                        n_max: int, r_range: tuple[float, float]) -> tuple[int, float]:
     gains = {k: v for _, k, v in gains_key}
     H, Rr = _grid(h_range, r_range, 400)
-    root = newton_numeric(res, gains, H.astype(np.longdouble), Rr.astype(np.longdouble), 60)
+    root = _root(res, gains, H, Rr)
     # z_n by one more step from z_(n-1): the same operations as newton_error(..., n), lambdified once.
     start, step = _newton_functions(res, gains)
     z = start(Rr, H)
     err = math.inf
     for n in range(1, n_max + 1):
         z = step(z, Rr, H)
-        err = float(np.max(np.abs(z - root) / np.abs(root)))
+        err = _worst_relative(z, root)
         if err <= rtol:
             return n, err
     return n_max, err
