@@ -1,7 +1,8 @@
 """``pt-codegen sweep``: gain grids and Monte Carlo studies on Dask, through the batch simulator.
 
-Exit status: 0 done, 2 bad usage or input (grid spec, key, value, scheduler), 130 interrupted
-(the finished runs are kept).
+Exit status: 0 done, 1 some runs failed on their workers (marked in ``error``; ``--resume`` runs
+them again), 2 bad usage or input (grid spec, key, value, scheduler, output folder), 130
+interrupted (the finished runs are kept; ``--resume`` continues).
 """
 from __future__ import annotations
 
@@ -49,57 +50,73 @@ def add_parser(sub) -> None:
                         "distinct designs, else closed")
     p.add_argument("--no-plots", action="store_true", help="skip the PNGs")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.add_argument("--out", required=True, metavar="DIR", help="output folder (must not hold results already)")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="output folder: new or empty, or a sweep's own folder with --resume (nothing else is overwritten)")
+    p.add_argument("--resume", action="store_true",
+                   help="continue the interrupted or failed sweep in --out: run only its missing runs (the command "
+                        "and design must be the recorded ones)")
     p.set_defaults(func=run)
 
 
+#: Scheduler address schemes a sweep accepts (Dask's TCP and TLS comms; UCX needs ucx-py).
+SCHEMES = ("tcp", "tls")
+#: Largest --timeout [s] and --workers.
+TIMEOUT_MAX, WORKERS_MAX = 3600.0, 256
+#: numpy's seed range (SeedSequence takes non-negative integers; the noise seeds are 64-bit).
+SEED_MAX = 2**64 - 1
+
+
 def _check_args(args: argparse.Namespace) -> None:
-    from pt_codegen.design.spec import DesignError
-    from pt_codegen.sim.sweep.engine import RESULTS
+    """Every option in range before any work (one line naming the option and the allowed range)."""
+    import math
+    from urllib.parse import urlsplit
 
-    for name, lo in (("samples", 1), ("workers", 1), ("chunk", 1), ("substeps", 1)):
+    from pt_codegen.design.spec import DesignError, shown
+    from pt_codegen.sim.sweep.plan import MAX_RUNS
+
+    for name, lo, hi in (("samples", 1, MAX_RUNS), ("workers", 1, WORKERS_MAX), ("chunk", 1, MAX_RUNS),
+                         ("substeps", 1, 1000)):
         v = getattr(args, name)
-        if v is not None and v < lo:
-            raise DesignError(f"--{name} {v}: must be at least {lo}")
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise DesignError(f"--out {args.out!r}: exists and is not a folder")
-    taken = [f for f in (*RESULTS, "summary.md") if (out / f).exists()]
-    if taken:
-        raise DesignError(f"--out {args.out!r}: already holds {', '.join(taken)}; give a new folder (nothing is overwritten)")
+        if v is not None and not lo <= v <= hi:
+            raise DesignError(f"--{name} {v}: out of range; allowed: {lo} to {hi}")
+    if not (math.isfinite(args.timeout) and 0 < args.timeout <= TIMEOUT_MAX):
+        raise DesignError(f"--timeout {args.timeout!r}: out of range; allowed: 0 < S <= {TIMEOUT_MAX:g} (seconds)")
+    if not 0 <= args.seed <= SEED_MAX:
+        raise DesignError(f"--seed {args.seed}: out of range; allowed: 0 to 2**64 - 1 (numpy's seeds)")
+    if args.scheduler is not None:
+        try:
+            u = urlsplit(args.scheduler)
+            ok = u.scheme in SCHEMES and bool(u.hostname) and u.port is not None and not u.path.strip("/")
+        except ValueError:
+            ok = False
+        if not ok:
+            raise DesignError(f"--scheduler {shown(repr(args.scheduler))}: not a scheduler address; allowed: "
+                              f"{' or '.join(s + '://HOST:PORT' for s in SCHEMES)}")
 
 
-def run(args: argparse.Namespace) -> int:
-    from pt_codegen.sim.sweep.engine import TaskFailed, make_context, run_sweep
-    from pt_codegen.sim.sweep.plan import Plan, check_plant_keys, check_values, key_kinds, parse_axis
-    from pt_codegen.sim.sweep.report import Totals, write_report
+def _plan(args: argparse.Namespace, base):
+    """The runs (axes parsed, values and size checked)."""
+    from pt_codegen.design.spec import DesignError
+    from pt_codegen.sim.sweep.plan import MAX_RUNS, Plan, check_plant_keys, check_values, key_kinds, parse_axis
 
-    _check_args(args)
-    base = load_from_args(args)
     check_plant_keys(args.grid, args.plant)
     kinds = key_kinds(base, args.plant)
     axes = tuple(parse_axis(g, kinds, args.samples is not None) for g in args.grid)
     dup = {a.key for a in axes if sum(b.key == a.key for b in axes) > 1}
     if dup:
-        from pt_codegen.design.spec import DesignError
         raise DesignError(f"--grid: key {sorted(dup)[0]!r} given twice")
     plan = Plan(axes, args.samples, args.seed)
+    if len(plan) > MAX_RUNS:
+        raise DesignError(f"--grid: {len(plan)} grid points; allowed: at most {MAX_RUNS} runs (use --samples for a "
+                          "Monte Carlo study of a large space)")
     check_values(plan, base, args.retune)
-    ctx = make_context(base, plan, args.retune, args.substeps, args.conditions, args.traces, args.plant)
-    print(f"{base.name}: {len(plan)} runs ({'Monte Carlo, seed ' + str(args.seed) if args.samples else 'grid'}) "
-          f"over {', '.join(plan.keys)}; plant: {ctx.plant}; {len(ctx.builds)} build(s); conditions: {ctx.conditions}", file=sys.stderr)
-    totals = Totals(ctx)
-    try:
-        res = run_sweep(ctx, Path(args.out), args.workers, args.scheduler, args.chunk, not args.quiet, args.timeout,
-                        on_chunk=totals.add)
-    except TaskFailed as exc:
-        print(f"pt-codegen: error: {exc} (the runs written so far are in {args.out})", file=sys.stderr)
-        return 1
-    write_report(ctx, Path(args.out), res, totals, plots=not args.no_plots, argv=sys.argv[1:])
-    rate = res.finished / res.wall_s if res.wall_s > 0 else 0.0
-    print(f"{res.finished} of {res.total} runs in {res.wall_s:.1f} s ({rate:.0f} runs/s, {res.workers} worker(s)); "
-          f"wrote {args.out}/results.csv, results.parquet, summary.md", file=sys.stderr)
-    if res.interrupted:
-        print("interrupted: the finished runs are kept", file=sys.stderr)
-        return 130
-    return 0
+    return plan
+
+
+def run(args: argparse.Namespace) -> int:
+    from pt_codegen.sim.sweep import session
+
+    _check_args(args)
+    base = load_from_args(args)
+    plan = _plan(args, base)
+    return session.run(args, base, plan)

@@ -1,10 +1,10 @@
-"""The driver of a sweep: generate and build once per design, hand chunks of runs to Dask, stream
-the rows to ``results.csv`` and ``results.parquet`` in run order.
+"""The driver of a sweep: generate and build once per design, hand chunks of runs to Dask, write
+each finished chunk as a durable part of the output folder (:mod:`.store`).
 
-At most a few chunks per worker are in flight and finished chunks wait only until the ones
-before them are written, so memory stays bounded however many runs there are.  Ctrl-C cancels
-what is pending, writes every chunk that finished and closes both files (valid, with the
-finished runs only).
+At most a few chunks per worker are in flight, so memory stays bounded however many runs there
+are.  A chunk is retried (Dask ``retries=``); one that still fails has its range and reason
+recorded and the sweep goes on.  Ctrl-C cancels what is pending; every finished chunk is on disk
+already.
 """
 from __future__ import annotations
 
@@ -18,20 +18,19 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
-import pyarrow as pa
-import pyarrow.parquet as pq
 
 from pt_codegen.backends.c.build import load_manifest
 from pt_codegen.design.design import Design
-from pt_codegen.design.spec import DesignError
+from pt_codegen.design.spec import DesignError, shown
 from pt_codegen.backends.steppers import generated_dir_for
+from pt_codegen.sim.sweep import store
 from pt_codegen.sim.sweep.csim import Sources, build
 from pt_codegen.sim.sweep.cstage import DEFAULT_SUBSTEPS
 from pt_codegen.sim.sweep.outcome import AUTO_MAX_DESIGNS, Verdicts
 from pt_codegen.sim.sweep.plan import Plan, design_overrides
 from pt_codegen.sim.sweep.worker import Context, run_chunk
 
-RESULTS = ("results.csv", "results.parquet")
+RESULTS = store.RESULTS
 
 
 @dataclass
@@ -39,13 +38,16 @@ class Outcome:
     """What the driver did: runs finished, wall time, whether it was interrupted."""
 
     total: int
-    finished: int = 0
+    finished: int = 0  # runs present in the results (set after compaction)
+    ran: int = 0  # runs run by this invocation
+    failed_runs: int = 0
     wall_s: float = 0.0
     interrupted: bool = False
     workers: int = 0
     worker_cpu_s: float = float("nan")  # CPU seconds the worker processes used meanwhile
     driver_cpu_s: float = float("nan")  # CPU seconds of this process (writing the results)
-    files: list[Path] = field(default_factory=list)
+    workers_end: int = -1  # workers alive at the end (-1: not known)
+    failed: dict[tuple[int, int], str] = field(default_factory=dict)  # chunks that failed after retries -> why
 
 
 def _check_stage(design: Design, m: dict) -> None:
@@ -75,7 +77,10 @@ def _builds(base: Design, plan: Plan, classes: dict[str, str], retune: bool,
     designs: dict[tuple, Design] = {}
     runtime: frozenset[str] | None = None
     for combo in combos:
-        designs[combo] = design = base.with_values(**design_overrides(dict(combo), base, retune))
+        try:
+            designs[combo] = design = base.with_values(**design_overrides(dict(combo), base, retune))
+        except DesignError:  # an infeasible combination of folded keys: its runs are marked (worker._prepare)
+            continue
         gen = generated_dir_for(design)
         m = load_manifest(gen)
         names = frozenset(f["name"] for f in m["structs"]["params"]["fields"])
@@ -84,6 +89,13 @@ def _builds(base: Design, plan: Plan, classes: dict[str, str], retune: bool,
             _check_stage(design, m)
         out[combo] = src = Sources.from_dir(gen, m, design, stage=plant == "stage")
         build(src)  # compile here once; local workers find the build
+    if not designs:
+        point = ", ".join(f"{k}={v!r}" for k, v in combos[0])
+        try:
+            base.with_values(**design_overrides(dict(combos[0]), base, retune))
+        except DesignError as exc:
+            raise DesignError(f"--grid: no combination of the folded keys makes a feasible design; at {point}: "
+                              f"{str(exc).replace('<override>: ', '')}") from None
     return out, runtime or frozenset(), designs
 
 
@@ -144,39 +156,6 @@ def _client(workers: int | None, scheduler: str | None, timeout: float):
     return Client(cluster), cluster
 
 
-class _Writer:
-    """Appends chunks, in run order, to results.csv and results.parquet (and traces/ if asked).
-    The rows come formatted from the workers (:func:`.rows.chunk_rows`): the driver appends."""
-
-    def __init__(self, out: Path) -> None:
-        self.out = out
-        self.schema: pa.Schema | None = None
-        self.pq: pq.ParquetWriter | None = None
-        self.csv = open(out / RESULTS[0], "w", encoding="utf-8", newline="")
-        self.rows = 0
-
-    def write(self, part: dict, start: int) -> None:
-        table = part["table"]
-        if self.pq is None:
-            self.schema = table.schema
-            self.pq = pq.ParquetWriter(self.out / RESULTS[1], self.schema)
-        elif table.schema != self.schema:  # e.g. a column that is all empty in this chunk
-            table = table.cast(self.schema)
-        self.pq.write_table(table)
-        text = part["csv"]
-        self.csv.write(text if self.rows == 0 else text[text.index("\n") + 1:])
-        self.rows += table.num_rows
-        if part["traces"]:
-            tdir = self.out / "traces"
-            tdir.mkdir(exist_ok=True)
-            np.savez_compressed(tdir / f"runs_{start:09d}.npz", **{f"run_{i}": tr for i, tr in part["traces"].items()})
-
-    def close(self) -> None:
-        self.csv.close()
-        if self.pq is not None:
-            self.pq.close()
-
-
 class _Guard:
     """Ctrl-C while a chunk is being written waits until the files are consistent again."""
 
@@ -199,28 +178,8 @@ class _Guard:
             raise KeyboardInterrupt
 
 
-def _chunks(total: int, chunk: int) -> list[tuple[int, int]]:
-    return [(s, min(s + chunk, total)) for s in range(0, total, chunk)]
-
-
-class TaskFailed(RuntimeError):
-    """A chunk raised on a worker (the finished runs are kept)."""
-
-
-def _drain(done_parts: dict, next_start: int, writer: "_Writer", guard: "_Guard", on_chunk, result: Outcome,
-           bar) -> int:
-    """Write the finished chunks that continue the written ones; the next run to write."""
-    while next_start in done_parts:
-        with guard:
-            part = done_parts.pop(next_start)
-            writer.write(part, next_start)
-            if on_chunk:
-                on_chunk(part)
-            n = len(part["columns"]["run"])
-            result.finished += n
-            next_start += n
-        bar.update(n)
-    return next_start
+def _chunks(total: int, chunk: int, first: int = 0) -> list[tuple[int, int]]:
+    return [(first + s, first + min(s + chunk, total)) for s in range(0, total, chunk)]
 
 
 #: Chunks per worker when the chunk size is automatic: few enough that Dask's per-task cost and
@@ -237,59 +196,59 @@ def auto_chunk(total: int, workers: int, traces: bool) -> int:
     return max(CHUNK_MIN, min(CHUNK_MAX, math.ceil(total / (CHUNKS_PER_WORKER * max(workers, 1)))))
 
 
-def _collect(f, futures: dict, done_parts: dict[int, dict]) -> None:
-    """Move a finished future's chunk from ``futures`` to ``done_parts`` (keyed by its first run);
-    TaskFailed, in one line, if the chunk raised on its worker."""
+#: How many times Dask runs a chunk again after it raised (or its worker died) before its runs
+#: are marked failed.
+RETRIES = 2
+
+
+def _reason(exc: BaseException) -> str:
+    """An exception in one line: its type and its message's first line."""
+    text = str(exc).splitlines()[0] if str(exc) else ""
+    return f"{type(exc).__name__}: {shown(text)}" if text else type(exc).__name__
+
+
+def _collect(f, futures: dict, result: Outcome, keep: Callable[[int, int, dict], None]) -> None:
+    """A finished future: its chunk kept (``keep(start, stop, part)``), or, when it raised after
+    its retries, its range and reason in ``result.failed``."""
     s, e = futures.pop(f)
     try:
-        done_parts[s] = f.result()
-    except Exception as exc:  # noqa: BLE001 (a worker's failure, reported in one line)
-        raise TaskFailed(f"runs {s}..{e - 1} failed on a Dask worker: {type(exc).__name__}: "
-                         f"{str(exc).splitlines()[0] if str(exc) else ''}") from None
+        part = f.result()
+    except Exception as exc:  # noqa: BLE001 (a worker's failure: the chunk's runs are marked, the rest goes on)
+        result.failed[(s, e)] = f"chunk of runs {s}..{e - 1} failed on a Dask worker after {RETRIES} retries: " + _reason(exc)
+        f.release()
+        return
     f.release()
+    keep(s, e, part)
 
 
-def _dispatch(client, ctx: Context, chunk: int | None, result: Outcome, cpu0: dict, futures: dict,
-              done_parts: dict[int, dict], drain: Callable[[int], int]) -> None:
-    """Submit the chunks of ``ctx.plan`` with at most a few per worker in flight or waiting, and
-    ``drain`` (the next run to write -> the next after writing) after each finished one.
-    Fills ``result.workers``, ``cpu0`` (the workers' CPU clocks at the start), ``futures`` (the
-    chunks on the cluster) and ``done_parts`` (finished chunks not yet written)."""
+def _dispatch(client, ctx: Context, todo: list[tuple[int, int]], chunk: int | None, result: Outcome, cpu0: dict,
+              futures: dict, keep: Callable[[int, int, dict], None]) -> None:
+    """Submit the runs of the ranges ``todo`` in chunks, with at most a few per worker in flight,
+    ``keep`` each finished one.  Fills ``result.workers``, ``cpu0`` (the workers' CPU clocks at
+    the start) and ``futures`` (the chunks on the cluster)."""
     from distributed import as_completed
 
     result.workers = len(client.scheduler_info()["workers"])
-    total = result.total
-    pending = list(reversed(_chunks(total, chunk or auto_chunk(total, result.workers, ctx.traces))))
+    n = sum(e - s for s, e in todo)
+    size = chunk or auto_chunk(n, result.workers, ctx.traces)
+    pending = list(reversed([c for s, e in todo for c in _chunks(e - s, size, s)]))
     cpu0.update(client.run(time.process_time))
     ctx_f = client.scatter(ctx, broadcast=True)
     inflight = max(2, 3 * max(result.workers, 1))
     ac = as_completed()
 
     def submit() -> None:
-        while pending and len(futures) + len(done_parts) < inflight:  # waiting chunks count too
+        while pending and len(futures) < inflight:
             s, e = pending.pop()
-            f = client.submit(run_chunk, ctx_f, s, e, pure=False)
+            f = client.submit(run_chunk, ctx_f, s, e, pure=False, retries=RETRIES)
             futures[f] = (s, e)
             ac.add(f)
 
-    next_start = 0
     submit()
     for f in ac:
-        _collect(f, futures, done_parts)
-        next_start = drain(next_start)
+        _collect(f, futures, result, keep)
         submit()
-
-
-def _keep_finished(futures: dict, done_parts: dict[int, dict], writer: _Writer, on_chunk, result: Outcome) -> None:
-    """After Ctrl-C: cancel the pending chunks and write the finished ones, even after a gap."""
-    for f in list(futures):
-        f.cancel()
-    for s in sorted(done_parts):  # finished, but after a gap: kept all the same
-        writer.write(done_parts[s], s)
-        if on_chunk:
-            on_chunk(done_parts[s])
-        result.finished += len(done_parts[s]["columns"]["run"])
-
+    result.workers_end = len(client.scheduler_info()["workers"])
 
 def _worker_cpu(client, cpu0: dict) -> float:
     """CPU seconds the workers used since ``cpu0`` (nan if they are gone)."""
@@ -310,40 +269,55 @@ def _shutdown(client, cluster) -> None:
         pass
 
 
-def run_sweep(ctx: Context, out: Path, workers: int | None = None, scheduler: str | None = None,
-              chunk: int | None = None, progress: bool = True, timeout: float = 10.0, on_chunk=None) -> Outcome:
-    """Run every run of ``ctx.plan`` on Dask; rows to ``out``.  ``chunk``: runs per task (default
-    :func:`auto_chunk`); ``on_chunk(part)`` sees each chunk once written (the summary's running
-    totals)."""
+def _keeper(ctx: Context, out: Path, guard: _Guard, result: Outcome, bar) -> Callable[[int, int, dict], None]:
+    """What becomes of a finished chunk: its part written durably (and its traces), counted."""
+    def keep(s: int, e: int, part: dict) -> None:
+        with guard:
+            store.write_part(out, s, e, part["table"], part["csv"])
+            if part["traces"]:
+                tdir = out / "traces"
+                tdir.mkdir(exist_ok=True)
+                store.atomic_write(tdir / f"runs_{s:09d}.npz", lambda p: _savez(p, part["traces"]))
+            result.ran += e - s
+        bar.update(e - s)
+    return keep
+
+
+def _savez(path: Path, traces: dict) -> None:
+    with open(path, "wb") as f:
+        np.savez_compressed(f, **{f"run_{i}": tr for i, tr in traces.items()})
+
+
+def run_sweep(ctx: Context, out: Path, todo: list[tuple[int, int]], workers: int | None = None,
+              scheduler: str | None = None, chunk: int | None = None, progress: bool = True, timeout: float = 10.0,
+              client_cluster=None) -> Outcome:
+    """Run the runs of the ranges ``todo`` of ``ctx.plan`` on Dask, each finished chunk a part
+    in ``out`` (:func:`.store.write_part`).  ``chunk``: runs per task (default
+    :func:`auto_chunk`); ``client_cluster``: a (client, cluster) already made (else one is)."""
     from tqdm import tqdm
 
-    total = len(ctx.plan)
-    result = Outcome(total)
-    client, cluster = _client(workers, scheduler, timeout)
-    out.mkdir(parents=True, exist_ok=True)
-    writer = _Writer(out)
+    result = Outcome(len(ctx.plan))
+    client, cluster = client_cluster or _client(workers, scheduler, timeout)
+    n = sum(e - s for s, e in todo)
     t0, c0 = time.perf_counter(), time.process_time()
-    bar = tqdm(total=total, unit="run", disable=not progress, dynamic_ncols=True, smoothing=0.1)
+    bar = tqdm(total=n, unit="run", disable=not progress, dynamic_ncols=True, smoothing=0.1)
     futures: dict = {}
     cpu0: dict = {}
-    done_parts: dict[int, dict] = {}
     guard = _Guard()
     old_handler = signal.signal(signal.SIGINT, guard.handler) if signal.getsignal(signal.SIGINT) is signal.default_int_handler else None
     try:
-        _dispatch(client, ctx, chunk, result, cpu0, futures, done_parts,
-                  lambda start: _drain(done_parts, start, writer, guard, on_chunk, result, bar))
+        _dispatch(client, ctx, todo, chunk, result, cpu0, futures, _keeper(ctx, out, guard, result, bar))
     except KeyboardInterrupt:
         guard.critical = True  # a second Ctrl-C no longer interrupts the clean-up
         result.interrupted = True
-        _keep_finished(futures, done_parts, writer, on_chunk, result)
+        for f in list(futures):
+            f.cancel()
     finally:
         result.worker_cpu_s = _worker_cpu(client, cpu0)
         if old_handler is not None:
             signal.signal(signal.SIGINT, old_handler)
         bar.close()
-        writer.close()
         result.wall_s = time.perf_counter() - t0
         result.driver_cpu_s = time.process_time() - c0
         _shutdown(client, cluster)
-    result.files = [out / f for f in RESULTS]
     return result

@@ -31,6 +31,10 @@ from pt_codegen.sim.sweep.csim import TRACE
 
 METRICS = ("max_e1_after_T2", "max_dtilde_after_T1", "flip_fraction_after_T2", "tv_u_after_T2", "u_peak",
            "bad_status_samples", "diverged")
+#: The unit of each metric column (results.parquet's field metadata, summary.md).
+UNITS = {"max_e1_after_T2": "um", "max_dtilde_after_T1": "um/s^2", "flip_fraction_after_T2": "1",
+         "tv_u_after_T2": "V", "u_peak": "V", "bad_status_samples": "samples", "diverged": "",
+         "scenario.x0.1": "um", "scenario.x0.2": "um/s", "sim.noise_std": "um"}
 #: A run "chatters" when more than this fraction of its command increments after T2 alternate.
 CHATTER_FLIP = 0.5
 _COL = {n: i for i, n in enumerate(TRACE)}

@@ -37,6 +37,9 @@ STAGE_PREFIX = "stage."
 PLANTS = ("model", "stage")
 TRUE_PLANT = ("plant.a0", "plant.a1", "plant.b0")
 SIGNAL_PREFIX = "scenario."
+#: The most runs a sweep may have (grid points or Monte Carlo samples), checked before anything
+#: is allocated: a 1e7-run sweep takes hours on one machine.
+MAX_RUNS = 10_000_000
 _NUM = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
 _RANGE = re.compile(rf"^({_NUM}):({_NUM})(?::(\d+))?(?::(log))?$")
 
@@ -87,6 +90,8 @@ def parse_axis(text: str, kinds: dict[str, str], monte_carlo: bool = False) -> A
         if n is None and not monte_carlo:
             raise _bad(text, "a grid range needs its number of points n")
         n = int(n) if n is not None else 2
+        if n > MAX_RUNS:
+            raise _bad(text, f"n = {n} points; allowed: 1 to {MAX_RUNS} (the most runs a sweep may have)")
         if n < 1 or (n > 1 and not lo < hi) or (n == 1 and lo != hi):
             raise _bad(text, f"need lo < hi and n >= 2 (or n = 1 and lo = hi); got lo = {lo!r}, hi = {hi!r}, n = {n}")
         if log and lo <= 0:
@@ -94,6 +99,8 @@ def parse_axis(text: str, kinds: dict[str, str], monte_carlo: bool = False) -> A
         pts = np.geomspace(lo, hi, n) if log else np.linspace(lo, hi, n)
         return Axis(key, tuple(float(x) for x in pts), lo, hi, log)
     parts = [p.strip() for p in spec.split(",")]
+    if len(parts) > MAX_RUNS:
+        raise _bad(text, f"{len(parts)} values; allowed: at most {MAX_RUNS}")
     if any(not p for p in parts):
         raise _bad(text, "an empty value")
     if kinds[key] == "str":

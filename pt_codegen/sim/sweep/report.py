@@ -137,10 +137,14 @@ def summary_text(ctx: Context, res, totals: Totals, conditions, plots: list[str]
     return "\n".join(lines) + "\n"
 
 
-def write_report(ctx: Context, out: Path, res, totals: Totals, plots: bool = True, argv: list[str] | None = None) -> None:
-    """summary.md and (unless ``plots`` is False) the PNGs, from the totals and results.parquet."""
+def write_report(ctx: Context, out: Path, res, totals: Totals, plots: bool = True,
+                 argv: list[str] | None = None) -> list[str]:
+    """summary.md and (unless ``plots`` is False) the PNGs, from the totals and results.parquet;
+    the names of the files written."""
     from pt_codegen.sim.sweep.plots import draw
+    from pt_codegen.sim.sweep.store import atomic_write
 
     conditions = ctx.verdicts
     names = draw(ctx, out, conditions) if plots and res.finished else []
-    (out / "summary.md").write_text(summary_text(ctx, res, totals, conditions, names, argv or []), encoding="utf-8")
+    atomic_write(out / "summary.md", summary_text(ctx, res, totals, conditions, names, argv or []).encode("utf-8"))
+    return names

@@ -7,8 +7,11 @@ that follow.
 """
 from __future__ import annotations
 
+import os
+import tempfile
 from collections import OrderedDict
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -92,8 +95,8 @@ def _prepare(ctx: Context, i: int) -> _Run:
     key = tuple(sorted((k, tuple(v) if isinstance(v, list) else v) for k, v in over.items()))
     try:
         design = _lru(_DESIGNS, key, lambda: ctx.base.with_values(**over), 4096)
-    except DesignError as exc:
-        return _Run(i, point, None, str(exc))
+    except DesignError as exc:  # e.g. an infeasible combination of folded keys: this run is marked, the rest goes on
+        return _Run(i, point, None, str(exc).replace("<override>: ", ""))
     return _Run(i, point, design)
 
 
@@ -158,23 +161,28 @@ def _simulate(ctx: Context, runs: list[_Run], members: list[int], key: tuple, no
             traces[runs[j].index] = tr[:dn].copy()
 
 
-def run_chunk(ctx: Context, start: int, stop: int) -> dict:
-    """Runs start..stop-1: {'columns': {name: values}, 'table': the rows as an Arrow table, 'csv':
-    the same as CSV text (header first), 'traces': {...} or None}."""
-    runs = [_prepare(ctx, i) for i in range(start, stop)]
-    m = len(runs)
-    res = {name: np.full(m, np.nan) for name in METRICS}
-    res["bad_status_samples"] = np.full(m, -1, dtype=np.int64)
-    res["diverged"] = np.zeros(m, dtype=bool)
-    traces: dict[int, np.ndarray] = {}
-    groups: dict[tuple, list[int]] = {}
-    for j, r in enumerate(runs):
-        if r.design is not None:
-            groups.setdefault(_signal_key(ctx, r), []).append(j)
-    noisy = "sim.noise_std" in ctx.plan.keys
-    for key, group in groups.items():
-        for b in range(0, len(group), BATCH):
-            _simulate(ctx, runs, group[b:b + BATCH], key, noisy, res, traces)
+#: Test hook: ``RUN[:N:DIR]`` makes the chunk holding run RUN raise, on its first N attempts
+#: (each attempt leaves a file in DIR), else always.
+FAIL_HOOK = "PT_CODEGEN_SWEEP_FAIL"
+
+
+def _planted_failure(start: int, stop: int) -> None:
+    spec = os.environ.get(FAIL_HOOK)
+    if not spec:
+        return
+    run, *rest = spec.split(":", 2)
+    if not start <= int(run) < stop:
+        return
+    if rest:
+        fd, _ = tempfile.mkstemp(prefix=f"attempt_{start}_", dir=rest[1])
+        os.close(fd)
+        if len(list(Path(rest[1]).glob(f"attempt_{start}_*"))) > int(rest[0]):
+            return
+    raise RuntimeError(f"planted failure of the chunk holding run {run} ({FAIL_HOOK})")
+
+
+def _columns(ctx: Context, runs: list[_Run], start: int, stop: int, res: dict) -> dict[str, object]:
+    """A chunk's columns in file order: run, the swept keys, the metrics, the verdicts, error."""
     cols: dict[str, object] = {"run": np.arange(start, stop, dtype=np.int64)}
     for k in ctx.plan.keys:
         cols[k] = [r.point[k] for r in runs]
@@ -185,5 +193,40 @@ def run_chunk(ctx: Context, start: int, stop: int) -> dict:
         for k in ver.keys:
             cols["holds:" + k] = [p.get(k) for p in per]
     cols["error"] = [r.error for r in runs]
+    return cols
+
+
+def _empty_metrics(m: int) -> dict[str, np.ndarray]:
+    res = {name: np.full(m, np.nan) for name in METRICS}
+    res["bad_status_samples"] = np.full(m, -1, dtype=np.int64)
+    res["diverged"] = np.zeros(m, dtype=bool)
+    return res
+
+
+def failed_chunk(ctx: Context, start: int, stop: int, reason: str) -> dict:
+    """The rows of a chunk that failed on its workers: the swept values, no figures, ``reason``
+    in ``error`` (the driver makes them; as :func:`run_chunk` returns them)."""
+    runs = [_Run(i, ctx.plan.point(i), None, reason) for i in range(start, stop)]
+    cols = _columns(ctx, runs, start, stop, _empty_metrics(stop - start))
+    table, csv = chunk_rows(cols)
+    return {"columns": cols, "table": table, "csv": csv, "traces": None}
+
+
+def run_chunk(ctx: Context, start: int, stop: int) -> dict:
+    """Runs start..stop-1: {'columns': {name: values}, 'table': the rows as an Arrow table, 'csv':
+    the same as CSV text (header first), 'traces': {...} or None}."""
+    _planted_failure(start, stop)
+    runs = [_prepare(ctx, i) for i in range(start, stop)]
+    res = _empty_metrics(len(runs))
+    traces: dict[int, np.ndarray] = {}
+    groups: dict[tuple, list[int]] = {}
+    for j, r in enumerate(runs):
+        if r.design is not None:
+            groups.setdefault(_signal_key(ctx, r), []).append(j)
+    noisy = "sim.noise_std" in ctx.plan.keys
+    for key, group in groups.items():
+        for b in range(0, len(group), BATCH):
+            _simulate(ctx, runs, group[b:b + BATCH], key, noisy, res, traces)
+    cols = _columns(ctx, runs, start, stop, res)
     table, csv = chunk_rows(cols)
     return {"columns": cols, "table": table, "csv": csv, "traces": traces if ctx.traces else None}

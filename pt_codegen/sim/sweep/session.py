@@ -1,0 +1,90 @@
+"""One ``pt-codegen sweep`` from its checked options to its files: the output folder opened and
+locked, the record written (or, with ``--resume``, compared), the missing runs run, the parts
+compacted into the result files, the summary written."""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import pyarrow as pa
+
+from pt_codegen.sim.sweep import store
+from pt_codegen.sim.sweep.outcome import UNITS
+
+
+def _annotate(ctx):
+    """The schema with each column's unit in its field metadata (``unit``)."""
+    from pt_codegen.design.design import specs_for
+
+    specs = specs_for(ctx.base.scheme)
+
+    def unit(name: str) -> str:
+        if name in UNITS:
+            return UNITS[name]
+        if name.startswith("holds:") or name in ("run", "error"):
+            return ""
+        spec = specs.get(name)
+        return spec.unit if spec is not None else UNITS.get(name.rsplit(".", 1)[0], "")
+
+    def annotate(schema: pa.Schema) -> pa.Schema:
+        return pa.schema([f.with_metadata({"unit": unit(f.name)}) for f in schema])
+    return annotate
+
+
+def _pieces(ctx, out: Path, failed: dict) -> list:
+    """Every chunk present, in run order: the parts on disk and the rows of failed chunks."""
+    from pt_codegen.sim.sweep.worker import failed_chunk
+
+    pieces = [(s, out / store.PARTS / f"runs_{s:09d}_{e:09d}") for s, e in store.done_ranges(out)]
+    for (s, e), why in failed.items():
+        part = failed_chunk(ctx, s, e, why)
+        pieces.append((s, (part["table"], part["csv"])))
+    return sorted(pieces, key=lambda p: p[0])
+
+
+def run(args: argparse.Namespace, base, plan) -> int:
+    """The sweep of ``plan`` over ``base`` (``args``: the command's options)."""
+    from pt_codegen.sim.sweep.engine import Outcome, make_context, run_sweep
+    from pt_codegen.sim.sweep.report import Totals, write_report
+
+    out = Path(args.out)
+    _lock, record = store.open_folder(out, args.resume)
+    options = store.recorded_options(args)
+    if record is not None:
+        store.check_same(record, options, out)
+    ctx = make_context(base, plan, args.retune, args.substeps, args.conditions, args.traces, args.plant)
+    print_ = store.fingerprint(ctx)
+    if record is not None:
+        store.check_design(record, print_, out)
+    else:
+        store.write_record(out, options, print_, len(plan))
+    todo = store.missing(len(plan), store.done_ranges(out))
+    print(f"{base.name}: {len(plan)} runs ({'Monte Carlo, seed ' + str(args.seed) if args.samples else 'grid'}) "
+          f"over {', '.join(plan.keys)}; plant: {ctx.plant}; {len(ctx.builds)} build(s); conditions: {ctx.conditions}"
+          + (f"; resuming: {sum(e - s for s, e in todo)} runs missing" if record is not None else ""), file=sys.stderr)
+    if todo:
+        res = run_sweep(ctx, out, todo, args.workers, args.scheduler, args.chunk, not args.quiet, args.timeout)
+    else:
+        res = Outcome(len(plan))
+    totals = Totals(ctx)
+    rows = store.compact(out, _pieces(ctx, out, res.failed), _annotate(ctx),
+                         lambda t: totals.add({"columns": t.to_pydict()}))
+    failed = sum(e - s for s, e in res.failed)
+    res.finished = rows - failed
+    res.failed_runs = failed
+    names = write_report(ctx, out, res, totals, plots=not args.no_plots, argv=sys.argv[1:])
+    store.list_files(out, names)
+    rate = res.ran / res.wall_s if res.wall_s > 0 else 0.0
+    live = res.workers if res.workers_end < 0 or res.workers_end == res.workers else \
+        f"{res.workers} at the start, {res.workers_end} at the end"
+    print(f"{res.finished} of {res.total} runs present; {res.ran} run now in {res.wall_s:.1f} s ({rate:.0f} runs/s, "
+          f"{live} worker(s)); wrote {args.out}/results.csv, results.parquet, summary.md", file=sys.stderr)
+    if res.interrupted:
+        print("interrupted: the finished runs are kept (--resume continues)", file=sys.stderr)
+        return 130
+    if failed:
+        print(f"pt-codegen: error: {failed} run(s) failed on the Dask workers after retries (marked in the error "
+              f"column; first: {next(iter(res.failed.values()))}); --resume runs them again", file=sys.stderr)
+        return 1
+    return 0
