@@ -150,7 +150,7 @@ def _client(workers: int | None, scheduler: str | None, timeout: float):
     old = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
-                               silence_logs=logging.ERROR)
+                               silence_logs=logging.CRITICAL)
     finally:
         signal.signal(signal.SIGINT, old)
     return Client(cluster), cluster

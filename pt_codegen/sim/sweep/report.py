@@ -92,8 +92,11 @@ def _tally_row(label: str, t: _Tally) -> str:
     return f"| {label} | {t.runs} | {t.chatter} | {t.diverged} | {t.bad} | {med} | {fmt(t.e1_max)} |"
 
 
-def summary_text(ctx: Context, res, totals: Totals, conditions, plots: list[str], argv: list[str]) -> str:
-    """The Markdown of summary.md (``conditions``: the :class:`Verdicts` of the base design, or None)."""
+def summary_text(ctx: Context, res, totals: Totals, conditions, plots: list[str], argv: list[str],
+                 units: dict[str, str] | None = None) -> str:
+    """The Markdown of summary.md (``conditions``: the :class:`Verdicts` of the base design, or None;
+    ``units``: column -> unit)."""
+    units = units or {}
     b = ctx.base
     kind = f"Monte Carlo, {ctx.plan.samples} samples, seed {ctx.plan.seed}" if ctx.plan.samples else "full grid"
     head = ["| runs | chattering | diverged | bad status | median max e1 after T2 [um] | max [um] |",
@@ -113,8 +116,12 @@ def summary_text(ctx: Context, res, totals: Totals, conditions, plots: list[str]
               *_axes_text(ctx), "", "## What the runs showed", "",
               f"A run chatters when more than {CHATTER_FLIP:g} of its command increments after T2 alternate in sign.", "",
               *head, _tally_row("", totals.all).replace("|  | ", "| ", 1)]
-    if totals.errors:
-        lines += ["", f"{totals.errors} run(s) had values the design refuses (see the `error` column)."]
+    failed = getattr(res, "failed_runs", 0)
+    if failed:
+        lines += ["", f"**{failed} run(s) failed** on the Dask workers after retries (their `error` column says why; "
+                  "`--resume` runs them again)."]
+    if totals.errors > failed:
+        lines += ["", f"{totals.errors - failed} run(s) had values the design refuses (see the `error` column)."]
     if conditions is not None and totals.by:
         lines += ["", "## Gain conditions against the runs", "",
                   "Each condition (pt_codegen.analysis.conditions, the rows that can gate) is evaluated on each run's "
@@ -133,12 +140,14 @@ def summary_text(ctx: Context, res, totals: Totals, conditions, plots: list[str]
     if plots:
         lines += ["## Plots", ""] + [f"![{p}]({p})" for p in plots]
     lines += ["", "Files: `results.csv`, `results.parquet`: one row per run with the swept keys, the metrics, "
-              "`holds:<condition>` (True: holds, False: fails, empty: cannot be checked) and `error`."]
+              "`holds:<condition>` (True: holds, False: fails, empty: cannot be checked) and `error` (a string: empty "
+              "when the run ran). Units (also in results.parquet's field metadata, key `unit`):", "",
+              "| column | unit |", "|---|---|", *[f"| `{k}` | {v or '-'} |" for k, v in units.items()]]
     return "\n".join(lines) + "\n"
 
 
 def write_report(ctx: Context, out: Path, res, totals: Totals, plots: bool = True,
-                 argv: list[str] | None = None) -> list[str]:
+                 argv: list[str] | None = None, units: dict[str, str] | None = None) -> list[str]:
     """summary.md and (unless ``plots`` is False) the PNGs, from the totals and results.parquet;
     the names of the files written."""
     from pt_codegen.sim.sweep.plots import draw
@@ -146,5 +155,5 @@ def write_report(ctx: Context, out: Path, res, totals: Totals, plots: bool = Tru
 
     conditions = ctx.verdicts
     names = draw(ctx, out, conditions) if plots and res.finished else []
-    atomic_write(out / "summary.md", summary_text(ctx, res, totals, conditions, names, argv or []).encode("utf-8"))
+    atomic_write(out / "summary.md", summary_text(ctx, res, totals, conditions, names, argv or [], units).encode("utf-8"))
     return names

@@ -4,10 +4,12 @@ compacted into the result files, the summary written."""
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
 import pyarrow as pa
+import pyarrow.parquet as pq
 
 from pt_codegen.sim.sweep import store
 from pt_codegen.sim.sweep.outcome import UNITS
@@ -44,12 +46,20 @@ def _pieces(ctx, out: Path, failed: dict) -> list:
 
 
 def run(args: argparse.Namespace, base, plan) -> int:
-    """The sweep of ``plan`` over ``base`` (``args``: the command's options)."""
+    """The sweep of ``plan`` over ``base`` (``args``: the command's options), with the output
+    folder locked throughout."""
+    lock, record = store.open_folder(Path(args.out), args.resume)
+    try:
+        return _run(args, base, plan, record)
+    finally:
+        os.close(lock)
+
+
+def _run(args: argparse.Namespace, base, plan, record: dict | None) -> int:
     from pt_codegen.sim.sweep.engine import Outcome, make_context, run_sweep
     from pt_codegen.sim.sweep.report import Totals, write_report
 
     out = Path(args.out)
-    _lock, record = store.open_folder(out, args.resume)
     options = store.recorded_options(args)
     if record is not None:
         store.check_same(record, options, out)
@@ -73,7 +83,9 @@ def run(args: argparse.Namespace, base, plan) -> int:
     failed = sum(e - s for s, e in res.failed)
     res.finished = rows - failed
     res.failed_runs = failed
-    names = write_report(ctx, out, res, totals, plots=not args.no_plots, argv=sys.argv[1:])
+    schema = pq.read_schema(out / store.RESULTS[1]) if rows else None
+    units = {f.name: f.metadata[b"unit"].decode() for f in schema} if schema is not None else {}
+    names = write_report(ctx, out, res, totals, plots=not args.no_plots, argv=sys.argv[1:], units=units)
     store.list_files(out, names)
     rate = res.ran / res.wall_s if res.wall_s > 0 else 0.0
     live = res.workers if res.workers_end < 0 or res.workers_end == res.workers else \
