@@ -101,7 +101,9 @@ def scaling(design, workers: int, chunk: int | None) -> tuple[float, float, floa
     kinds = key_kinds(design)
     ctx = make_context(design, Plan(tuple(parse_axis(g, kinds) for g in GRID)), False, conditions="closed")
     with tempfile.TemporaryDirectory() as tmp:
-        res = run_sweep(ctx, Path(tmp) / "out", workers=workers, chunk=chunk, progress=False)
+        out = Path(tmp) / "out"
+        out.mkdir()
+        res = run_sweep(ctx, out, [(0, len(ctx.plan))], workers=workers, chunk=chunk, progress=False)
     return res.wall_s, res.worker_cpu_s, res.driver_cpu_s
 
 

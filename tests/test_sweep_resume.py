@@ -185,10 +185,10 @@ def test_units_in_the_parquet_field_metadata(tmp_path):
 @pytest.mark.slow
 def test_sigkill_mid_sweep_then_resume_gives_the_same_bytes(tmp_path):
     """SIGKILL to the driver (and its workers) at about 40 % of the runs, then --resume: the
-    result files equal an uninterrupted sweep's byte for byte (2000 runs, chunks of 50)."""
+    result files equal an uninterrupted sweep's byte for byte (10,000 runs, chunks of 250)."""
     require_compiler("gcc")
     grid = ["--grid", "plant.a0=2.56e6:3.85e6", "--grid", "controller.k0=3e2:3e4:log", "--grid",
-            "sim.noise_std=0:0.01", "--samples", "2000", "--seed", "3", "--chunk", "50", "--workers", "2"]
+            "sim.noise_std=0:0.01", "--samples", "10000", "--seed", "3", "--chunk", "250", "--workers", "2"]
     whole = tmp_path / "whole"
     assert _sweep(whole, *grid) == 0
     out = tmp_path / "killed"

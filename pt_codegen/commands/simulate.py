@@ -31,6 +31,18 @@ def add_parser(sub) -> None:
     p.add_argument("--rate", choices=("continuous", "sampled"), default="sampled")
     p.add_argument("--backend", choices=("c", "python"), default="c", help="sampled: generated C or Python reference")
     p.add_argument("--t-end", type=float, help="simulated time [s] (sets scenario.t_end; default: the preset's)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a design-file key (e.g. controller.k0=3000, scenario.x0=[1.0, 0.0]; VALUE in TOML "
+                        "syntax, a bare word as text); repeatable")
+    p.add_argument("--true", metavar="a0=V,a1=V,b0=V",
+                   help="sampled: the true plant's a0, a1, b0 where they differ from the controller's model (which "
+                        "keeps the design's); d records the lumped disturbance the model sees, as in a sweep")
+    p.add_argument("--noise-std", type=float, default=0.0, metavar="UM",
+                   help="sampled: Gaussian noise on the measured position [um] (default 0), the batch simulator's "
+                        "noise stream (as sim.noise_std in a sweep)")
+    p.add_argument("--seed", type=int, default=0, metavar="S",
+                   help="seed of the noise stream (0 to 2**64 - 1; a sweep's run N uses the seed that "
+                        "`pt-codegen sweep ... --rerun N` prints)")
     p.add_argument("--metrics-json", metavar="F", help="write the metrics to F (non-finite values as null)")
     p.add_argument("--plot", metavar="F.png", help="write a Figure-5-like plot (.png, .pdf, .svg...)")
     p.set_defaults(func=run)
@@ -55,9 +67,57 @@ def metrics_document(design_name: str, label: str, metrics: dict[str, float]) ->
     return json.dumps(doc, indent=2, allow_nan=False) + "\n"
 
 
-def run(args: argparse.Namespace) -> int:
-    from pt_codegen.backends.outdir import write_file
-    from pt_codegen.analysis.plots import plot_runs
+def _overrides(design, texts: list[str]):
+    """The design with each ``--set KEY=VALUE`` applied (VALUE read as TOML, else as text)."""
+    import tomllib
+
+    over = {}
+    for text in texts:
+        key, sep, value = text.partition("=")
+        key = key.strip()
+        if not sep or key.count(".") != 1 or not key.replace(".", "").replace("_", "").isalnum():
+            raise DesignError(f"--set {shown(repr(text))}: expected KEY=VALUE with KEY a design-file key such as "
+                              "controller.k0")
+        try:
+            over[key.replace(".", "__")] = tomllib.loads(f"v = {value.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            over[key.replace(".", "__")] = value.strip()
+    return design.with_values("option --set", **over) if over else design
+
+
+def _true_plant(design, text: str | None) -> dict[str, float] | None:
+    """--true a0=V,a1=V,b0=V: the true plant's values (each checked as the design checks it)."""
+    if text is None:
+        return None
+    out = {}
+    for item in text.split(","):
+        key, sep, value = item.partition("=")
+        key = key.strip()
+        if not sep or key not in ("a0", "a1", "b0"):
+            raise DesignError(f"--true {shown(repr(text))}: expected a0=V,a1=V,b0=V (any of the three)")
+        try:
+            out[key] = float(value)
+        except ValueError:
+            raise DesignError(f"--true {shown(repr(text))}: {key} takes a number") from None
+        design.with_values(f"option --true {key}", **{f"plant__{key}": out[key]})
+    return out
+
+
+def _noise(design, args: argparse.Namespace):
+    """(std, z) of --noise-std/--seed: the batch simulator's noise stream (None without noise)."""
+    if not (math.isfinite(args.noise_std) and args.noise_std >= 0):
+        raise DesignError(f"--noise-std {args.noise_std!r}: out of range; allowed: >= 0 (um)")
+    if not 0 <= args.seed <= 2**64 - 1:
+        raise DesignError(f"--seed {args.seed}: out of range; allowed: 0 to 2**64 - 1")
+    if args.noise_std == 0:
+        return None
+    from pt_codegen.sim.sweep.csim import noise_stream
+
+    return args.noise_std, noise_stream(design, args.seed, int(round(design.get("scenario.t_end") / design.Ts)))
+
+
+def simulation(args: argparse.Namespace):
+    """(design, run) of the options: the design they name, simulated as they say."""
     from pt_codegen.sim.simulate import simulate_continuous, simulate_sampled
 
     design = load_from_args(args)
@@ -65,12 +125,24 @@ def run(args: argparse.Namespace) -> int:
         design = design.with_values("option --x0", scenario__x0=list(args.x0))
     if args.t_end is not None:
         design = design.with_values("option --t-end", scenario__t_end=args.t_end)
+    design = _overrides(design, args.set)
     if args.plot:
         _check_plot_path(args.plot)
+    true = _true_plant(design, args.true)
+    if args.rate == "continuous" and (true or args.noise_std):
+        raise DesignError("--true and --noise-std need --rate sampled")
     if args.rate == "continuous":
         r = simulate_continuous(design)
     else:
-        r = simulate_sampled(design, backend=args.backend)
+        r = simulate_sampled(design, backend=args.backend, plant=true, noise=_noise(design, args))
+    return design, r
+
+
+def run(args: argparse.Namespace) -> int:
+    from pt_codegen.backends.outdir import write_file
+    from pt_codegen.analysis.plots import plot_runs
+
+    design, r = simulation(args)
     print(f"{design.name}: {r.label}, x0 = {tuple(design.get('scenario.x0'))}")
     for k, v in r.metrics.items():
         print(f"  {k:<26} {v:.6g}")

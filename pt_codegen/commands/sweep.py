@@ -23,7 +23,7 @@ def add_parser(sub) -> None:
                     "scenario.d_amplitude, ...), plus scenario.x0.1, scenario.x0.2 and sim.noise_std. Plant keys change "
                     "the true plant only (the controller keeps its model) unless --retune.")
     add_design_args(p)
-    p.add_argument("--grid", action="append", required=True, metavar="KEY=SPEC",
+    p.add_argument("--grid", action="append", metavar="KEY=SPEC",
                    help="KEY=V1,V2,... or KEY=lo:hi:n[:log] (repeatable; with --samples, lo:hi[:n][:log] is a range to "
                         "draw from)")
     p.add_argument("--samples", type=int, metavar="N", help="Monte Carlo: N runs drawn uniformly over the ranges")
@@ -52,6 +52,9 @@ def add_parser(sub) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--out", required=True, metavar="DIR",
                    help="output folder: new or empty, or a sweep's own folder with --resume (nothing else is overwritten)")
+    p.add_argument("--rerun", type=int, metavar="RUN",
+                   help="print the `pt-codegen simulate` command of run RUN of the sweep in --out, replay it and "
+                        "compare its metrics with the row's (exit 1 if one differs)")
     p.add_argument("--resume", action="store_true",
                    help="continue the interrupted or failed sweep in --out: run only its missing runs (the command "
                         "and design must be the recorded ones)")
@@ -114,8 +117,14 @@ def _plan(args: argparse.Namespace, base):
 
 
 def run(args: argparse.Namespace) -> int:
+    from pt_codegen.design.spec import DesignError
     from pt_codegen.sim.sweep import session
 
+    if args.rerun is not None:
+        from pt_codegen.commands.sweep_rerun import rerun
+        return rerun(args)
+    if not args.grid:
+        raise DesignError("--grid KEY=SPEC is needed (or --rerun RUN with the --out of a sweep)")
     _check_args(args)
     base = load_from_args(args)
     plan = _plan(args, base)

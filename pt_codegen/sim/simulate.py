@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 import sympy as sp
+from sympy.printing.pycode import PythonCodePrinter
 
 from pt_codegen.analysis import metrics
 from pt_codegen.model import signals
@@ -48,25 +49,39 @@ def _metrics(run: Run, design: Design) -> dict:
     return metrics.summary(run.t, run.e1, run.d, run.dhat, run.u, t_obs, t_ctrl)
 
 
+class _ExactPrinter(PythonCodePrinter):
+    """lambdify's printer with every Float written as the very double it holds (``repr``):
+    SymPy's own writes 15 significant digits, which moves a true plant's a0 = 2612345.6789012345
+    to 2612345.67890123 (and the sampled loop, then, in its last bits)."""
+
+    def _print_Float(self, expr: sp.Float) -> str:
+        return repr(float(expr))
+
+
 def plant_function(design: Design, plant: dict[str, float] | None = None):
     """Float function (t, x1, x2, u) -> (x1', x2') of the true plant with the scenario's d(t);
-    ``plant`` gives the true a0, a1, b0 where they differ from the design's model."""
+    ``plant`` gives the true a0, a1, b0 where they differ from the design's model (each used
+    as the exact double given)."""
     x1, x2, u = sp.symbols("x1 x2 u", real=True)
     d = signals.disturbance(design)
     true = {k: design.param(k) for k in ("a0", "a1", "b0")} | (plant or {})
     f = plant_rhs(x1, x2, u, d, true["a0"], true["a1"], true["b0"])
-    return sp.lambdify((signals.T, x1, x2, u), list(f), modules="math")
+    return sp.lambdify((signals.T, x1, x2, u), list(f), modules="math",
+                       printer=_ExactPrinter({"fully_qualified_modules": False, "inline": True, "allow_unknown_functions": True}))
 
 
 def simulate_sampled(design: Design, x0: tuple[float, float] | None = None, backend: str = "c",
                      substeps: int = 10, t_end: float | None = None, stepper=None,
-                     plant: dict[str, float] | None = None) -> Run:
+                     plant: dict[str, float] | None = None,
+                     noise: tuple[float, np.ndarray] | None = None) -> Run:
     """The generated step at Ts in closed loop with the continuous plant (ZOH on u).
 
     With ``design.delay`` = 1 the command computed at t_k is applied over [t_k+1, t_k+2) (the
     first sample applies the step's initial u_prev); ``plant`` sets the true a0, a1, b0 (the
     controller keeps the design's model); ``d`` records the lumped disturbance the model sees,
-    d(t) + (model - true) terms, so that d - d_hat is the observer's error."""
+    d(t) + (model - true) terms, so that d - d_hat is the observer's error; ``noise``: (std, z),
+    the measured position y = x1 + std*z[k] at sample k (z: one standard normal per sample, e.g.
+    the batch simulator's stream, :meth:`pt_codegen.sim.sweep.csim.BatchSim.noise`)."""
     x0 = x0 or design.get("scenario.x0")
     t_end = t_end or design.get("scenario.t_end")
     ts = design.Ts
@@ -86,7 +101,8 @@ def simulate_sampled(design: Design, x0: tuple[float, float] | None = None, back
     for k in range(n):
         t = k * ts
         xd, xd_dot, xd_ddot = ref(t)
-        inputs = {"y": x1, "xd": xd, "xd_dot": xd_dot, "xd_ddot": xd_ddot}
+        y = x1 + noise[0] * noise[1][k] if noise is not None and noise[0] > 0.0 else x1
+        inputs = {"y": y, "xd": xd, "xd_dot": xd_dot, "xd_ddot": xd_ddot}
         if measured:
             inputs["v"] = x2
         _, out = stepper.step(inputs)

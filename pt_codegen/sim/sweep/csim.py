@@ -126,7 +126,8 @@ def sim_cdef(m: dict) -> str:
     pa = m["structs"]["params"]["type"]
     return (f"typedef struct {{ {fields} uint64_t noise_seed; }} ptc_sweep_scenario;\n"
             f"void ptc_sweep_batch(int32_t m, const {pa} *p, const ptc_sweep_scenario *s, int32_t n, int32_t substeps,\n"
-            "                     const double *ref, const double *dist, double *trace, int32_t *done);")
+            "                     const double *ref, const double *dist, double *trace, int32_t *done);\n"
+            "void ptc_sweep_noise(uint64_t seed, int32_t n, double *z);")
 
 
 def sim_source(m: dict, plant: tuple[str, str], delay: int = 0) -> str:
@@ -225,6 +226,13 @@ class BatchSim:
                 setattr(p[i], k, v)
         return p
 
+    def noise(self, seed: int, n: int) -> np.ndarray:
+        """The standard normals of the sensor-noise stream ``seed`` for n samples: what a run
+        with that noise seed adds (times its noise_std) to the measured position."""
+        z = np.empty(n)
+        self.lib.ptc_sweep_noise(seed & 0xFFFFFFFFFFFFFFFF, n, self.ffi.from_buffer("double[]", z))
+        return z
+
     def stage_batch(self, params: list[dict[str, float]], stages: list[dict[str, float]], noise: np.ndarray | None,
                     ref: np.ndarray, n: int, substeps: int) -> tuple[np.ndarray, np.ndarray]:
         """Simulate len(params) runs on the simulated stage (a build with ``stage``): ``stages``
@@ -263,3 +271,13 @@ class BatchSim:
                                  self.ffi.from_buffer("double[]", dist), self.ffi.from_buffer("double[]", trace),
                                  self.ffi.from_buffer("int32_t[]", done))
         return trace, done
+
+
+def noise_stream(design: Design, seed: int, n: int) -> np.ndarray:
+    """The batch simulator's sensor-noise stream ``seed`` (n standard normals) for ``design``:
+    what a sweep's run with that noise seed draws (:meth:`BatchSim.noise`)."""
+    from pt_codegen.backends.c.build import load_manifest
+    from pt_codegen.backends.steppers import generated_dir_for
+
+    gen = generated_dir_for(design)
+    return BatchSim(Sources.from_dir(gen, load_manifest(gen), design)).noise(seed, n)
