@@ -34,6 +34,10 @@ def add_parser(sub) -> None:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a design-file key (e.g. controller.k0=3000, scenario.x0=[1.0, 0.0]; VALUE in TOML "
                         "syntax, a bare word as text); repeatable")
+    p.add_argument("--param", action="append", default=[], metavar="KEY=VALUE",
+                   help="sampled: set a run-time parameter (a member of the generated step's params struct, e.g. "
+                        "controller.k0=3000) on the step generated for the design, as a sweep does (what was folded "
+                        "at generation, such as the implicit law's Newton step count, stays); repeatable")
     p.add_argument("--true", metavar="a0=V,a1=V,b0=V",
                    help="sampled: the true plant's a0, a1, b0 where they differ from the controller's model (which "
                         "keeps the design's); d records the lumped disturbance the model sees, as in a sweep")
@@ -67,8 +71,8 @@ def metrics_document(design_name: str, label: str, metrics: dict[str, float]) ->
     return json.dumps(doc, indent=2, allow_nan=False) + "\n"
 
 
-def _overrides(design, texts: list[str]):
-    """The design with each ``--set KEY=VALUE`` applied (VALUE read as TOML, else as text)."""
+def _assignments(texts: list[str], option: str) -> dict[str, object]:
+    """``KEY=VALUE`` texts -> {section__key: value} (VALUE read as TOML, else as text)."""
     import tomllib
 
     over = {}
@@ -76,13 +80,38 @@ def _overrides(design, texts: list[str]):
         key, sep, value = text.partition("=")
         key = key.strip()
         if not sep or key.count(".") != 1 or not key.replace(".", "").replace("_", "").isalnum():
-            raise DesignError(f"--set {shown(repr(text))}: expected KEY=VALUE with KEY a design-file key such as "
+            raise DesignError(f"{option} {shown(repr(text))}: expected KEY=VALUE with KEY a design-file key such as "
                               "controller.k0")
         try:
             over[key.replace(".", "__")] = tomllib.loads(f"v = {value.strip()}")["v"]
         except tomllib.TOMLDecodeError:
             over[key.replace(".", "__")] = value.strip()
+    return over
+
+
+def _overrides(design, texts: list[str]):
+    """The design with each ``--set KEY=VALUE`` applied."""
+    over = _assignments(texts, "--set")
     return design.with_values("option --set", **over) if over else design
+
+
+def _stepper(design, full, args: argparse.Namespace):
+    """The step generated for ``design`` with the --param values set at run time (None without
+    --param); ``full``: the design with them (which checks their ranges)."""
+    over = _assignments(args.param, "--param")
+    if not over:
+        return None
+    from pt_codegen.backends.steppers import make_stepper
+
+    stepper = make_stepper(design, args.backend)
+    members = {f["name"] for f in stepper.m["structs"]["params"]["fields"]}
+    for k, v in over.items():
+        name = k.split("__", 1)[1]
+        if name not in members or k.startswith("design__"):
+            raise DesignError(f"--param {k.replace('__', '.')}: not a run-time parameter of {design.name}'s step; "
+                              f"allowed: {', '.join(sorted(members))} (give others with --set)")
+        stepper.set_param(name, full.get(k.replace("__", ".")))
+    return stepper
 
 
 def _true_plant(design, text: str | None) -> dict[str, float] | None:
@@ -129,13 +158,14 @@ def simulation(args: argparse.Namespace):
     if args.plot:
         _check_plot_path(args.plot)
     true = _true_plant(design, args.true)
-    if args.rate == "continuous" and (true or args.noise_std):
-        raise DesignError("--true and --noise-std need --rate sampled")
+    if args.rate == "continuous" and (true or args.noise_std or args.param):
+        raise DesignError("--true, --noise-std and --param need --rate sampled")
     if args.rate == "continuous":
-        r = simulate_continuous(design)
-    else:
-        r = simulate_sampled(design, backend=args.backend, plant=true, noise=_noise(design, args))
-    return design, r
+        return design, simulate_continuous(design)
+    params = _assignments(args.param, "--param")
+    full = design.with_values("option --param", **params) if params else design
+    stepper = _stepper(design, full, args)
+    return full, simulate_sampled(full, backend=args.backend, plant=true, noise=_noise(design, args), stepper=stepper)
 
 
 def run(args: argparse.Namespace) -> int:

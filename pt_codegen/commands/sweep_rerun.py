@@ -2,7 +2,9 @@
 ``pt-codegen simulate`` command, printed and replayed, its metrics compared with the row's.
 
 The command is built from the folder's record (``sweep.json``: the preset, design file and
-options, the grid or Monte Carlo draws) and run RUN's values: swept design keys as ``--set``,
+options, the grid or Monte Carlo draws) and run RUN's values: swept run-time parameters as
+``--param`` (set on the step generated for the base design, as the sweep sets them), other design
+keys as ``--set``,
 true-plant keys as ``--true``, ``sim.noise_std`` as ``--noise-std`` with the run's noise seed as
 ``--seed``.  The replay parses that very command line with the CLI's parser and runs
 ``simulate``'s own code (:func:`pt_codegen.commands.simulate.simulation`); the sweep's metrics
@@ -29,8 +31,9 @@ def _value(v) -> str:
     return repr(float(v)) if isinstance(v, float) else str(v)
 
 
-def command(record: dict, plan, base, run: int) -> list[str]:
-    """The simulate argv (without ``pt-codegen``) that repeats run ``run`` of the recorded sweep."""
+def command(record: dict, plan, base, run: int, classes: dict[str, str]) -> list[str]:
+    """The simulate argv (without ``pt-codegen``) that repeats run ``run`` of the recorded sweep
+    (``classes``: each swept key's class, :func:`pt_codegen.sim.sweep.plan.classify`)."""
     o = record["options"]
     if o.get("plant", "model") != "model":
         raise DesignError("--rerun: a sweep on the simulated stage (--plant stage) is not expressible as `simulate`; "
@@ -52,6 +55,8 @@ def command(record: dict, plan, base, run: int) -> list[str]:
             true.append(f"{key[6:]}={_value(v)}")
         elif key in ("scenario.x0.1", "scenario.x0.2"):
             x0[int(key[-1]) - 1] = v
+        elif classes[key] == "param":  # set at run time on the base design's step, as the sweep does
+            argv += ["--param", f"{key}={_value(v)}"]
         else:
             argv += ["--set", f"{key}={_value(v)}"]
     if x0 != list(base.get("scenario.x0")):
@@ -59,6 +64,15 @@ def command(record: dict, plan, base, run: int) -> list[str]:
     if true:
         argv += ["--true", ",".join(true)]
     return argv
+
+
+def _classes(base, plan, retune: bool) -> dict[str, str]:
+    from pt_codegen.backends.c.build import load_manifest
+    from pt_codegen.backends.steppers import generated_dir_for
+    from pt_codegen.sim.sweep.plan import classify
+
+    runtime = {f["name"] for f in load_manifest(generated_dir_for(base))["structs"]["params"]["fields"]}
+    return {k: classify(k, runtime, retune) for k in plan.keys}
 
 
 def _row(out: Path, run: int) -> dict:
@@ -97,7 +111,7 @@ def rerun(args: argparse.Namespace) -> int:
     if not 0 <= args.rerun < len(plan):
         raise DesignError(f"--rerun {args.rerun}: out of range; allowed: 0 to {len(plan) - 1} (the sweep's runs)")
     row = _row(out, args.rerun)
-    argv = command(record, plan, base, args.rerun)
+    argv = command(record, plan, base, args.rerun, _classes(base, plan, bool(rec.retune)))
     print("pt-codegen " + shlex.join(argv))
     design, r = simulation(build_parser().parse_args(argv))
     t1, t2 = get_scheme(design.scheme).metric_times(design)
