@@ -32,7 +32,7 @@ import os
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
-from typing import IO, Iterator
+from typing import IO, Callable, Iterator
 
 from pt_codegen.backends.outdir import MARK, MARK_KEY, OutputError
 from pt_codegen.design.spec import shown
@@ -272,16 +272,19 @@ def output_folder(path: str | Path, option: str = "--out") -> Iterator[OutputFol
 
 
 @contextmanager
-def output_file(path: str | Path, option: str, force: bool) -> Iterator[Path]:
+def output_file(path: str | Path, option: str, force: bool = False,
+                ours: Callable[[Path], bool] | None = None) -> Iterator[Path]:
     """Resolve and lock the single output file ``path``; yields a temporary path in its folder
     that is moved onto ``path`` when the block succeeds (removed otherwise).  An existing file
-    is replaced only with ``force``; a folder or anything but a regular file never is."""
+    is replaced only with ``force`` or when ``ours(path)`` says pt-codegen wrote it; a folder
+    or anything but a regular file never is."""
     final = resolve(path, option, want_dir=False)
     if os.path.lexists(final):
         if not final.is_file():
             raise OutputError(f"{option} {_q(path)}: exists and is not a regular file; refusing to replace it")
-        if not force:
-            raise OutputError(f"{option} {_q(path)}: exists (pass --force to replace it)")
+        if not (force or (ours is not None and ours(final))):
+            how = "pass --force to replace it" if ours is None else "and was not written by pt-codegen; refusing to replace it"
+            raise OutputError(f"{option} {_q(path)}: exists ({how})")
     try:
         final.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

@@ -26,3 +26,21 @@ def load_from_args(args: argparse.Namespace):
     options = {f"design.{k}": (f"--{k}", getattr(args, k)) for k in ("discretization", "controller", "delay", "precision")
                if getattr(args, k, None)}
     return load_design(args.design, args.preset, args.design_file, options)
+
+
+#: Seeds accepted by every command: numpy's legacy range (RandomState, np.random.seed), which
+#: default_rng and SeedSequence accept as well.
+SEED_MAX = 2**32 - 1
+
+
+def check_number(option: str, value: float | int | None, lo: float, hi: float, what: str = "a number") -> None:
+    """Refuse (DesignError: one line naming ``option``, the value and the allowed range; exit 2)
+    a ``value`` that is not finite or not in [lo, hi]; None (option not given) passes."""
+    import math
+
+    from pt_codegen.design.spec import DesignError, shown
+
+    if value is None:
+        return
+    if not math.isfinite(value) or not lo <= value <= hi:
+        raise DesignError(f"{option} {shown(repr(value))}: must be {what} in [{lo:g}, {hi:g}]")

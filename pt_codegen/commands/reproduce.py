@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from pathlib import Path
 
 
 def add_parser(sub) -> None:
@@ -11,7 +12,7 @@ def add_parser(sub) -> None:
                        description="Run section 4.1 (continuous and 10 kHz sampled, both [T1,T2] sets, both initial "
                                    "states) and the experiment section on a simulated hysteretic stage with the "
                                    "generated C controllers; write report.md, metrics.json and PNG figures to DIR.")
-    p.add_argument("--out", required=True, metavar="DIR", help="output folder (created if missing)")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder: new, empty, or one reproduce made (created if missing)")
     p.add_argument("--quick", action="store_true", help="reduced form: one preset, one initial state, short horizons, one signal")
     p.add_argument("--seed", type=int, default=None, help="sensor-noise seed (default 1)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -21,15 +22,19 @@ def add_parser(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
+    from pt_codegen.commands import SEED_MAX, check_number
+    from pt_codegen.design.spec import shown
     from pt_codegen.reproduce import Config, quick_config, reproduce
 
+    check_number("--seed", args.seed, 0, SEED_MAX, "a whole number")
     cfg = quick_config() if args.quick else Config()
     if args.seed is not None:
         cfg = replace(cfg, seed=args.seed)
     start = time.perf_counter()
     res, paths = reproduce(args.out, cfg, progress=not args.no_progress)
     elapsed = time.perf_counter() - start
-    print(f"wrote {paths['report']} and {len(paths) - 1} more files to {args.out} in {elapsed:.1f} s")
+    print(f"wrote {shown(Path(args.out) / paths['report'].name, None)} and {len(paths) - 1} more files to {shown(args.out, None)} "
+          f"in {elapsed:.1f} s")
     for line in res.skipped:
         print(f"  skipped: {line}")
     for line in res.failures:

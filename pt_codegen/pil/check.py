@@ -11,6 +11,9 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from pt_codegen.backends.c.build import load_manifest
+from pt_codegen.backends.outdir import MARK, MARK_KEY
+from pt_codegen.design.design import SIM_SAMPLES_MAX
+from pt_codegen.design.spec import shown
 from pt_codegen.pil.boards import BOARDS
 from pt_codegen.pil.target import PilError, build_image, emulate, tools
 from pt_codegen.pil.trace import PHASES, bits, pack_inputs, phase_of, record
@@ -64,21 +67,40 @@ class PilResult:
         return all(v <= LIBM_TOL for v in self.max_rel_diff.values())
 
 
+#: Longest trace ``pil --steps`` accepts: the simulation's limit (``verify`` and ``simulate``
+#: cap at the same number of samples).
+STEPS_MAX = SIM_SAMPLES_MAX
+#: Longest ``--timeout``, seconds (a day: a full trace runs in minutes).
+TIMEOUT_MAX = 86400.0
+
+
+def check_options(cpu: str, steps: int, timeout: float) -> None:
+    """Refuse (:class:`PilError`, one line) a --cpu, --steps or --timeout out of range."""
+    if cpu not in BOARDS:
+        raise PilError(f"--cpu {shown(repr(cpu))}: one of {', '.join(BOARDS)}")
+    if not 1 <= steps <= STEPS_MAX:
+        raise PilError(f"--steps {steps}: a whole number in [1, {STEPS_MAX}]")
+    if not (math.isfinite(timeout) and 0 < timeout <= TIMEOUT_MAX):
+        raise PilError(f"--timeout {timeout!r}: seconds, a finite number in (0, {TIMEOUT_MAX:g}]")
+
+
 def check_design_dir(gen_dir: Path) -> dict:
     """The manifest of ``gen_dir``, or :class:`PilError` naming what is wrong."""
     path = Path(gen_dir) / "manifest.json"
+    where = f"'{shown(gen_dir, None)}'"
     if not Path(gen_dir).is_dir():
-        raise PilError(f"{gen_dir}: no such folder")
+        raise PilError(f"{where}: no such folder")
     if not path.is_file():
-        raise PilError(f"{gen_dir}: no manifest.json (not a generated design folder)")
+        raise PilError(f"{where}: no manifest.json (not a generated design folder)")
     try:
         m = load_manifest(gen_dir)
         for key in ("name", "precision", "files", "structs", "functions"):
             m[key]
+        source = Path(gen_dir) / m["files"]["source"]
     except (ValueError, KeyError, TypeError) as exc:
-        raise PilError(f"{path}: not a pt-codegen manifest ({exc})") from None
-    if not (Path(gen_dir) / m["files"]["source"]).is_file():
-        raise PilError(f"{gen_dir}: {m['files']['source']} missing")
+        raise PilError(f"'{shown(path, None)}': not a pt-codegen manifest ({shown(exc)})") from None
+    if not source.is_file():
+        raise PilError(f"{where}: {shown(m['files']['source'])} missing")
     return m
 
 
@@ -94,11 +116,8 @@ def run_pil(gen_dir: Path, cpu: str = "cortex-m4f", steps: int = 2000, timeout: 
             work: Path | None = None, trace=None) -> PilResult:
     """Record the trace (unless given), build, emulate, compare (see the module docstring);
     ``work`` keeps the build (the image, the objects, the .su files)."""
+    check_options(cpu, steps, timeout)
     m = check_design_dir(gen_dir)
-    if cpu not in BOARDS:
-        raise PilError(f"--cpu {cpu!r}: one of {', '.join(BOARDS)}")
-    if steps < 1:
-        raise PilError(f"--steps {steps}: at least 1")
     board = BOARDS[cpu]
     cc = tools()["arm-none-eabi-gcc"]
     trace = trace if trace is not None else record(Path(gen_dir), steps)
@@ -107,9 +126,7 @@ def run_pil(gen_dir: Path, cpu: str = "cortex-m4f", steps: int = 2000, timeout: 
     with tempfile.TemporaryDirectory(prefix="ptc-pil-") as tmp:
         wd = Path(work) if work else Path(tmp)
         elf = build_image(Path(gen_dir).resolve(), board, wd, cc)
-        run = emulate(elf, board, wd, pack_inputs(trace, m["precision"]), m, timeout)
-    if len(run.values) != len(trace.rows):
-        raise RuntimeError(f"the target wrote {len(run.values)} samples of {len(trace.rows)}")
+        run = emulate(elf, board, wd, pack_inputs(trace, m["precision"]), m, timeout, len(trace.rows))
     first, bad, per_field = None, 0, {}
     for k, (ref, got, st_ref, st_got) in enumerate(zip(trace.records, run.values, trace.statuses, run.statuses)):
         wrong = [] if st_ref == st_got else [("status", str(st_got), str(st_ref))]
@@ -162,5 +179,15 @@ def _relative_differences(refs: list[dict], got: list[dict], types: dict[str, st
     return out
 
 
-def write_json(result: PilResult, path: Path) -> None:
-    Path(path).write_text(json.dumps(asdict(result), indent=2) + "\n", encoding="utf-8")
+def json_text(result: PilResult) -> str:
+    """The result as JSON, marked as pt-codegen's (so ``--json`` may replace it later)."""
+    return json.dumps({MARK_KEY: MARK, **asdict(result)}, indent=2) + "\n"
+
+
+def is_pil_json(path: Path) -> bool:
+    """True when ``path`` is a JSON file ``pil --json`` wrote (it carries the mark)."""
+    try:
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(data, dict) and data.get(MARK_KEY) == MARK and "mismatched_samples" in data

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from pt_codegen.backends.c.build import load_manifest, strict_flags
+from pt_codegen.design.spec import shown
 from pt_codegen.pil.boards import Board
 from pt_codegen.pil.firmware import CALIBRATION, harness_source, linker_script, record_layout, runtime_sources
 from pt_codegen.pil.trace import field_size
@@ -43,7 +44,7 @@ def tools() -> dict[str, str]:
 def _run(cmd: list[str], where: str, cwd: Path | None = None) -> None:
     res = subprocess.run(cmd, capture_output=True, text=True, cwd=cwd)
     if res.returncode != 0 or res.stderr.strip():
-        raise RuntimeError(f"{where}: {' '.join(cmd)}\n{res.stderr.strip()}")
+        raise RuntimeError(f"{shown(where)}: {shown(' '.join(cmd), None)}\n{res.stderr.strip()}")
 
 
 def build_image(gen_dir: Path, board: Board, work: Path, cc: str) -> Path:
@@ -79,9 +80,11 @@ class TargetRun:
     calibration: dict[str, float] = field(default_factory=dict)
 
 
-def emulate(elf: Path, board: Board, work: Path, inputs: bytes, m: dict, timeout: float) -> TargetRun:
-    """Run ``elf`` under QEMU on ``inputs``; raise :class:`PilError` on a timeout."""
-    return parse_output(emulate_raw(elf, board, work, inputs, timeout), m, board)
+def emulate(elf: Path, board: Board, work: Path, inputs: bytes, m: dict, timeout: float,
+            samples: int | None = None) -> TargetRun:
+    """Run ``elf`` under QEMU on ``inputs``; raise :class:`PilError` on a timeout or an output
+    that is not ``samples`` whole records."""
+    return parse_output(emulate_raw(elf, board, work, inputs, timeout), m, board, samples)
 
 
 def emulate_raw(elf: Path, board: Board, work: Path, inputs: bytes, timeout: float) -> bytes:
@@ -102,15 +105,28 @@ def emulate_raw(elf: Path, board: Board, work: Path, inputs: bytes, timeout: flo
     return out.read_bytes()
 
 
-def parse_output(blob: bytes, m: dict, board: Board) -> TargetRun:
-    cal = struct.unpack_from("<4I", blob, 0)
-    per_insn = (cal[2] - cal[1]) / (2 * (CALIBRATION[1] - CALIBRATION[0]))  # ticks per instruction
+#: Bytes of pil_out.bin before the records: the calibration (four uint32).
+HEADER_BYTES = 16
+
+
+def parse_output(blob: bytes, m: dict, board: Board, samples: int | None = None) -> TargetRun:
+    """The records of ``pil_out.bin``; :class:`PilError` naming the file when its length is not
+    the header plus whole records (``samples`` of them, when given)."""
     layout = record_layout(m)
     size = 12 + sum(field_size(t) for _, _, t in layout)
+    n, rest = divmod(len(blob) - HEADER_BYTES, size)
+    if len(blob) < HEADER_BYTES or rest or (samples is not None and n != samples):
+        want = f"{HEADER_BYTES + samples * size}" if samples is not None else f"{HEADER_BYTES} + k*{size}"
+        raise PilError(f"pil_out.bin: the target wrote {len(blob)} bytes, expected {want} "
+                       f"({HEADER_BYTES}-byte calibration header and {size}-byte records): a truncated or foreign output")
+    cal = struct.unpack_from("<4I", blob, 0)
+    per_insn = (cal[2] - cal[1]) / (2 * (CALIBRATION[1] - CALIBRATION[0]))  # ticks per instruction
+    if not per_insn > 0:
+        raise PilError(f"pil_out.bin: calibration loops of {cal[1]} and {cal[2]} ticks: not a PIL harness's output")
     run = TargetRun([], [], [], [], {"empty_ticks": cal[0], "loop1_ticks": cal[1], "loop2_ticks": cal[2],
                                       "ticks_per_instruction": per_insn, "stack_size": cal[3],
                                       "expected_ticks_per_instruction": 2 ** ICOUNT_SHIFT * board.clock_hz / 1e9})
-    off = 16
+    off = HEADER_BYTES
     while off + size <= len(blob):
         status, ticks, stack = struct.unpack_from("<iII", blob, off)
         pos, vals = off + 12, {}

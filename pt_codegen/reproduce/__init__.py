@@ -12,11 +12,15 @@ from pt_codegen.reproduce.run import Config, Results, quick_config, run_all
 
 
 def reproduce(out_dir: str | Path, config: Config | None = None, progress: bool = True) -> tuple[Results, dict[str, Path]]:
-    """Make every run of ``config`` (default: the full reproduction) and write the outputs."""
+    """Make every run of ``config`` (default: the full reproduction) and write the outputs into
+    ``out_dir``, which is checked and locked first (:func:`~pt_codegen.backends.outfolder.output_folder`:
+    only a new, empty or pt-codegen folder)."""
+    from pt_codegen.backends.outfolder import output_folder
     from pt_codegen.reproduce.report import write
 
-    res = run_all(config or Config(), progress=progress)
-    return res, write(res, out_dir)
+    with output_folder(out_dir, "--out") as out:
+        res = run_all(config or Config(), progress=progress)
+        return res, write(res, out)
 
 
 __all__ = ["Config", "Results", "quick_config", "reproduce", "run_all"]

@@ -12,6 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from pt_codegen.backends.outfolder import OutputFolder  # noqa: E402
 from pt_codegen.model.signals import SIGNALS  # noqa: E402
 from pt_codegen.model.stage import StageParams, open_loop_response  # noqa: E402
 from pt_codegen.reproduce.paper import LABELS, OURS  # noqa: E402
@@ -21,11 +22,14 @@ COLORS = {OURS: "tab:red", "spteso_ptnsmc": "tab:blue", "fteso_csmc": "tab:green
 _META = {"Software": None}
 
 
-def _save(fig, path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100, metadata=_META)
-    plt.close(fig)
-    return path
+def _save(fig, out: OutputFolder, fname: str) -> Path:
+    """Write ``fig`` as the PNG ``fname`` of ``out`` (through a temporary file)."""
+    try:
+        with out.open(fname, "wb") as fh:
+            fig.savefig(fh, format="png", dpi=100, metadata=_META)
+    finally:
+        plt.close(fig)
+    return out.path(fname)
 
 
 def _label(scheme: str) -> str:
@@ -56,7 +60,7 @@ def _clip_to(axis, series: list[np.ndarray], symlog: bool = False) -> None:
     axis.set_ylim(lo, hi)
 
 
-def stage_loops(params: StageParams, path: Path) -> Path:
+def stage_loops(params: StageParams, out: OutputFolder, fname: str) -> Path:
     """Figure 2 style: open-loop V -> x loops of the simulated stage at several frequencies."""
     fig, ax = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
     for a, vmax in zip(ax, (12.0, 120.0)):
@@ -72,7 +76,7 @@ def stage_loops(params: StageParams, path: Path) -> Path:
         a.grid(True, lw=0.3)
         a.legend(fontsize=7)
     fig.suptitle("Simulated stage: hysteresis loops (Bouc-Wen inside the nominal dynamics)")
-    return _save(fig, path)
+    return _save(fig, out, fname)
 
 
 def _mark_times(axes, times: dict[str, float]) -> None:
@@ -119,7 +123,7 @@ def _steady_range(axis, traces: list[tuple[np.ndarray, np.ndarray]], t_from: flo
     axis.set_ylabel(axis.get_ylabel() + f"\n(y-range: t >= {label})")
 
 
-def section41(res: Results, rate: str, preset: str, path: Path) -> Path | None:
+def section41(res: Results, rate: str, preset: str, out: OutputFolder, fname: str) -> Path | None:
     """Figure 5 style: tracking, error, command, disturbance and its estimation error; per
     initial state the whole run and the transient (t <= max(T1, T2)), linear axes, one line per
     scheme (sampled: the best law), T1 and T2 marked."""
@@ -157,7 +161,7 @@ def section41(res: Results, rate: str, preset: str, path: Path) -> Path | None:
                 _steady_range(ax[i, 2 * j], traces, {"T1": T1, "T2": T2}[_SIM_STEADY[i]], _SIM_STEADY[i])
     fig.suptitle(f"Section 4.1 ({rate}): dotted T1, dashed T2")
     _legend_below(fig, ax)
-    return _save(fig, path)
+    return _save(fig, out, fname)
 
 
 _EXP_ROWS = ((lambda q: q.y, "y [um]"), (lambda q: q.e1, "y - x_d [um]"), (lambda q: q.u, "u [V] (x10 at the stage)"),
@@ -165,7 +169,7 @@ _EXP_ROWS = ((lambda q: q.y, "y [um]"), (lambda q: q.e1, "y - x_d [um]"), (lambd
              (lambda q: q.d - q.dhat, "d - d_hat [um/s^2]\n(true d: simulation only)"))
 
 
-def experiment(res: Results, signal: str, path: Path) -> Path | None:
+def experiment(res: Results, signal: str, out: OutputFolder, fname: str) -> Path | None:
     """Figures 6-8 style: tracking, error, command, position estimation error, d_hat, and the
     disturbance estimation error that only a simulation can show; the whole run and the
     transient (t <= 1.5*T2), linear axes, every scheme's best law, T1 and T2 marked."""
@@ -200,10 +204,10 @@ def experiment(res: Results, signal: str, path: Path) -> Path | None:
     ax[0, 0].set(title=f"Experiment on the simulated stage: {SIGNALS[signal].title}, whole run")
     ax[0, 1].set(title=f"transient, t <= {t_hi:g} s (T1, T2 of the PTESO-PTSMC design)")
     _legend_below(fig, ax)
-    return _save(fig, path)
+    return _save(fig, out, fname)
 
 
-def u_peak_rms(res: Results, path: Path) -> Path | None:
+def u_peak_rms(res: Results, out: OutputFolder, fname: str) -> Path | None:
     """Figure 9 style: peak and RMS of u, per signal and scheme (best law); a scheme with a
     diverged run is left out (its figures would set the scale and mean nothing)."""
     sigs = list(res.config.signals)
@@ -227,4 +231,4 @@ def u_peak_rms(res: Results, path: Path) -> Path | None:
         a.set(title=title + " (best law)")
         a.grid(True, axis="y", lw=0.3)
     _legend_below(fig, ax)
-    return _save(fig, path)
+    return _save(fig, out, fname)

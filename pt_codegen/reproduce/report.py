@@ -7,10 +7,10 @@ from __future__ import annotations
 
 import json
 import math
-import os
 from dataclasses import asdict
 from pathlib import Path
 
+from pt_codegen.backends.outfolder import OutputFolder
 from pt_codegen.model.signals import SIGNALS
 from pt_codegen.model.stage import RAKOTONDRABE_BW, StageParams
 from pt_codegen.reproduce import figures
@@ -336,36 +336,25 @@ def markdown(res: Results, verdicts: list[Verdict]) -> str:
     return "\n".join(lines).rstrip() + "\n"
 
 
-def _write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file (no half-written report)."""
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
-
-
-def write(res: Results, out_dir: str | Path) -> dict[str, Path]:
-    """Write report.md, metrics.json and the figures into ``out_dir``; returns the paths."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+def write(res: Results, out: OutputFolder) -> dict[str, Path]:
+    """Write report.md, metrics.json and the figures into ``out``; returns the paths."""
     verdicts = all_verdicts(res)
     paths: dict[str, Path] = {}
-    paths["fig2"] = figures.stage_loops(StageParams(), out / "fig2_stage_hysteresis.png")
+    paths["fig2"] = figures.stage_loops(StageParams(), out, "fig2_stage_hysteresis.png")
     for rate in res.config.rates:
         for preset in res.config.sim_presets:
-            p = figures.section41(res, rate, preset, out / f"fig5_{rate}_{preset}.png")
+            p = figures.section41(res, rate, preset, out, f"fig5_{rate}_{preset}.png")
             if p:
                 paths[f"fig5_{rate}_{preset}"] = p
     for i, sig in enumerate(res.config.signals):
-        p = figures.experiment(res, sig, out / f"fig{6 + i}_{sig}.png")
+        p = figures.experiment(res, sig, out, f"fig{6 + i}_{sig}.png")
         if p:
             paths[f"fig{6 + i}"] = p
-    p = figures.u_peak_rms(res, out / "fig9_u_peak_rms.png")
+    p = figures.u_peak_rms(res, out, "fig9_u_peak_rms.png")
     if p:
         paths["fig9"] = p
-    _write_text(out / "metrics.json", json.dumps(metrics_json(res, verdicts), indent=2, sort_keys=True) + "\n")
-    paths["metrics"] = out / "metrics.json"
-    _write_text(out / "report.md", markdown(res, verdicts))
-    paths["report"] = out / "report.md"
+    paths["metrics"] = out.write_text("metrics.json", json.dumps(metrics_json(res, verdicts), indent=2, sort_keys=True) + "\n")
+    paths["report"] = out.write_text("report.md", markdown(res, verdicts))
     return paths
 
 
