@@ -2,9 +2,11 @@
 from __future__ import annotations
 
 import argparse
+import os
 import shlex
 import sys
 
+from pt_codegen.backends.outdir import OutputError
 from pt_codegen.design.spec import shown
 from pt_codegen.commands import add_design_args, load_from_args
 
@@ -30,9 +32,15 @@ def conditions_command(args: argparse.Namespace) -> str:
 
 def run(args: argparse.Namespace) -> int:
     from pt_codegen.analysis.conditions import failing_conditions
-    from pt_codegen.backends.emit import generate
+    from pt_codegen.backends.emit import generate, output_dir
+    from pt_codegen.backends.outdir import owned_entries
+    from pt_codegen.backends.outfolder import locked, resolve
 
     design = load_from_args(args)
+    root = resolve(args.out, "--out", want_dir=True)  # a loop or a file in the way: refused before any work
+    target = output_dir(design, root)
+    if os.path.lexists(target):
+        owned_entries(target)  # a folder pt-codegen did not make: refused before any work
     failing = failing_conditions(design)
     for c in failing:
         print(f"pt-codegen: warning: gain condition fails: {c.summary()}", file=sys.stderr)
@@ -40,6 +48,11 @@ def run(args: argparse.Namespace) -> int:
         print(f"pt-codegen: error: {len(failing)} gain condition(s) fail; not generating (--strict). "
               f"Details: {conditions_command(args)}", file=sys.stderr)
         return 1
-    path = generate(design, args.out)
-    print(f"wrote {path}/")
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"--out '{shown(args.out, None)}': {exc.strerror or exc}") from None
+    with locked(root / f".{design.name}.lock", str(output_dir(design, args.out))):  # one writer at a time
+        generate(design, root)
+    print(f"wrote {shown(output_dir(design, args.out), None)}/")
     return 0
