@@ -6,6 +6,7 @@ from __future__ import annotations
 import errno
 import fcntl
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -16,6 +17,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from conftest import ROOT, require_compiler
+from pt_codegen.backends.outfolder import LOCK
 from pt_codegen.cli import main
 from pt_codegen.sim.sweep import store
 from pt_codegen.sim.sweep.worker import FAIL_HOOK
@@ -24,6 +26,15 @@ BASE = ["sweep", "pteso_ptsmc", "--preset", "sim-a", "--quiet", "--no-plots", "-
 #: A small Monte Carlo over the true plant, a gain and sensor noise: 12 runs in chunks of 3.
 MC = ["--grid", "plant.a0=2.56e6:3.85e6", "--grid", "controller.k0=3e2:3e4:log", "--grid", "sim.noise_std=0:0.01",
       "--samples", "12", "--seed", "5", "--chunk", "3", "--workers", "1"]
+
+
+@pytest.fixture(scope="module")
+def clean(tmp_path_factory):
+    """The uninterrupted Monte Carlo sweep the others are compared with."""
+    require_compiler("gcc")
+    out = tmp_path_factory.mktemp("clean") / "s"
+    assert _sweep(out, *MC) == 0
+    return out
 
 
 def _sweep(out, *args) -> int:
@@ -66,58 +77,56 @@ def test_folder_owner_and_second_writer(tmp_path, capsys):
     user.mkdir()
     (user / "scatter.png").write_bytes(b"mine")
     _one_line(capsys, _sweep(user, "--grid", "controller.k0=300,3e3"), "scatter.png", "did not make")
+    _one_line(capsys, _sweep(tmp_path, "--grid", "controller.k0=300,3e3"), "did not make")  # a folder with others
     assert sorted(p.name for p in user.iterdir()) == ["scatter.png"] and (user / "scatter.png").read_bytes() == b"mine"
     _one_line(capsys, _sweep(user, "--grid", "controller.k0=300,3e3", "--resume"), "scatter.png")
     busy = tmp_path / "busy"
     busy.mkdir()
-    fd = os.open(busy / store.LOCK, os.O_RDWR | os.O_CREAT)
+    fd = os.open(busy / LOCK, os.O_RDWR | os.O_CREAT)
     fcntl.flock(fd, fcntl.LOCK_EX)  # as a running sweep holds it
     try:
-        _one_line(capsys, _sweep(busy, "--grid", "controller.k0=300,3e3"), "another pt-codegen sweep")
+        _one_line(capsys, _sweep(busy, "--grid", "controller.k0=300,3e3"), "another pt-codegen run")
     finally:
         os.close(fd)
     empty = tmp_path / "empty"
     _one_line(capsys, _sweep(empty, "--grid", "controller.k0=300,3e3", "--resume"), "no sweep to continue")
-    assert not (empty / store.LOCK).exists()
+    assert not empty.exists()
     afile = tmp_path / "afile"
     afile.write_text("x")
     _one_line(capsys, _sweep(afile, "--grid", "controller.k0=300,3e3"), "--out")
     assert afile.read_text() == "x"
 
 
-def test_full_disk_names_the_file_and_resume_continues(tmp_path, capsys, monkeypatch):
+def test_full_disk_names_the_file_and_resume_continues(tmp_path, capsys, monkeypatch, clean):
     """No space left while a part is written: one line naming that part, exit 2; the folder is
     not blocked: --resume runs the missing runs and gives the bytes of an uninterrupted sweep."""
-    require_compiler("gcc")
-    whole = tmp_path / "whole"
-    assert _sweep(whole, *MC) == 0
-    real = store.atomic_write
+    whole = clean
+    real = pq.write_table
     calls = []
 
-    def full(path, data):
-        calls.append(path)
-        if path.suffix == ".parquet" and path.parent.name == store.PARTS and len(calls) > 4:
-            raise OSError(errno.ENOSPC, "No space left on device", str(path))
-        return real(path, data)
+    def full(table, where, **kw):  # the disk fills while the third part is written
+        calls.append(where)
+        if len(calls) == 3:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real(table, where, **kw)
 
-    monkeypatch.setattr(store, "atomic_write", full)
+    monkeypatch.setattr(pq, "write_table", full)
     cut = tmp_path / "cut"
-    line = _one_line(capsys, _sweep(cut, *MC), "No space left on device", f"{store.PARTS}/runs_")
+    line = _one_line(capsys, _sweep(cut, *MC), "No space left on device", f"{store.PARTS}/runs_000000006_000000009.parquet")
     assert str(cut) in line
-    monkeypatch.setattr(store, "atomic_write", real)
-    assert 0 < len(store.done_ranges(cut)) < 4
-    assert not [p for p in (cut / store.PARTS).iterdir() if p.name.startswith(".tmp-")]
+    monkeypatch.setattr(pq, "write_table", real)
+    assert store.done_ranges(cut) == [(0, 3), (3, 6)]
+    assert sorted(p.name for p in (cut / store.PARTS).iterdir()) == ["runs_000000000_000000003.parquet",
+                                                                    "runs_000000003_000000006.parquet"]
     assert _sweep(cut, *MC, "--resume") == 0
     for f in store.RESULTS:
         assert (cut / f).read_bytes() == (whole / f).read_bytes(), f
 
 
-def test_resume_refuses_another_command(tmp_path, capsys):
+def test_resume_refuses_another_command(tmp_path, capsys, clean):
     """--resume with another --grid, --seed or control law: refused, naming the option."""
-    require_compiler("gcc")
     out = tmp_path / "s"
-    assert _sweep(out, *MC) == 0
-    capsys.readouterr()
+    shutil.copytree(clean, out)
     other = [a.replace("3e2:3e4", "3e2:3e3") for a in MC]
     _one_line(capsys, _sweep(out, *other, "--resume"), "--grid differs")
     _one_line(capsys, _sweep(out, *[("6" if a == "5" else a) for a in MC], "--resume"), "--seed differs")
@@ -128,13 +137,10 @@ def test_resume_refuses_another_command(tmp_path, capsys):
     assert (out / "results.parquet").read_bytes() == before
 
 
-def test_retried_and_persistent_chunk_failures(tmp_path, capsys, monkeypatch):
+def test_retried_and_persistent_chunk_failures(tmp_path, capsys, monkeypatch, clean):
     """A chunk failing once is retried (Dask retries=) and the results are those of a clean sweep;
     one failing every time has its 3 runs marked in error with the reason, the other 9 are
     present, the summary is written, exit 1 with the count; --resume then completes it."""
-    require_compiler("gcc")
-    clean = tmp_path / "clean"
-    assert _sweep(clean, *MC) == 0
     attempts = tmp_path / "attempts"
     attempts.mkdir()
     monkeypatch.setenv(FAIL_HOOK, f"4:1:{attempts}")

@@ -269,15 +269,13 @@ def _shutdown(client, cluster) -> None:
         pass
 
 
-def _keeper(ctx: Context, out: Path, guard: _Guard, result: Outcome, bar) -> Callable[[int, int, dict], None]:
-    """What becomes of a finished chunk: its part written durably (and its traces), counted."""
+def _keeper(ctx: Context, out, guard: _Guard, result: Outcome, bar) -> Callable[[int, int, dict], None]:
+    """What becomes of a finished chunk: its traces and its part written durably, counted."""
     def keep(s: int, e: int, part: dict) -> None:
         with guard:
-            store.write_part(out, s, e, part["table"], part["csv"])
             if part["traces"]:
-                tdir = out / "traces"
-                tdir.mkdir(exist_ok=True)
-                store.atomic_write(tdir / f"runs_{s:09d}.npz", lambda p: _savez(p, part["traces"]))
+                store.write(out, f"traces/runs_{s:09d}.npz", lambda p: _savez(p, part["traces"]))
+            store.write_part(out, s, e, part["table"], part["csv"])
             result.ran += e - s
         bar.update(e - s)
     return keep
@@ -288,11 +286,12 @@ def _savez(path: Path, traces: dict) -> None:
         np.savez_compressed(f, **{f"run_{i}": tr for i, tr in traces.items()})
 
 
-def run_sweep(ctx: Context, out: Path, todo: list[tuple[int, int]], workers: int | None = None,
+def run_sweep(ctx: Context, out, todo: list[tuple[int, int]], workers: int | None = None,
               scheduler: str | None = None, chunk: int | None = None, progress: bool = True, timeout: float = 10.0,
               client_cluster=None) -> Outcome:
     """Run the runs of the ranges ``todo`` of ``ctx.plan`` on Dask, each finished chunk a part
-    in ``out`` (:func:`.store.write_part`).  ``chunk``: runs per task (default
+    in the output folder ``out`` (:class:`pt_codegen.backends.outfolder.OutputFolder`,
+    :func:`.store.write_part`).  ``chunk``: runs per task (default
     :func:`auto_chunk`); ``client_cluster``: a (client, cluster) already made (else one is)."""
     from tqdm import tqdm
 

@@ -13,7 +13,6 @@ verdict over the runs changes (the 0.5 level of its mean verdict).
 """
 from __future__ import annotations
 
-from pathlib import Path
 
 import matplotlib
 
@@ -101,7 +100,7 @@ def _scale(ax, xa, ya=None) -> None:
         ax.set_yscale("log")
 
 
-def heatmap(ctx, conditions, df, xa, ya, metric: str, out: Path) -> str:
+def heatmap(ctx, conditions, df, xa, ya, metric: str, out) -> str:
     piv = df.pivot_table(index=ya.key, columns=xa.key, values=metric, aggfunc="median")
     fig, ax = plt.subplots(figsize=(7.5, 5.5))
     data = piv.values.astype(float)
@@ -116,7 +115,7 @@ def heatmap(ctx, conditions, df, xa, ya, metric: str, out: Path) -> str:
     ax.set_ylabel(ya.key)
     ax.set_title(f"{ctx.base.name}: {metric}")
     name = f"heatmap_{metric}.png"
-    fig.savefig(out / name, dpi=110, bbox_inches="tight", metadata={"Software": None})
+    _save(fig, out, name)
     plt.close(fig)
     return name
 
@@ -142,7 +141,7 @@ def _boundaries_1d(ax, ctx, conditions, xa, df) -> None:
             ax.axvline(mid, color="orange", ls="--", label=f"{key}: verdict changes")
 
 
-def profile(ctx, conditions, df, xa, out: Path) -> str:
+def profile(ctx, conditions, df, xa, out) -> str:
     fig, axs = plt.subplots(2, 1, figsize=(7.5, 6.5), sharex=True)
     for ax, metric in zip(axs, ("flip_fraction_after_T2", "max_e1_after_T2")):
         ax.plot(df[xa.key], df[metric], "o", ms=4)
@@ -157,12 +156,12 @@ def profile(ctx, conditions, df, xa, out: Path) -> str:
         axs[0].legend(uniq.values(), uniq.keys(), fontsize=7)
     axs[-1].set_xlabel(xa.key)
     axs[0].set_title(f"{ctx.base.name}: what the runs showed, and the predicted boundaries")
-    fig.savefig(out / "profile.png", dpi=110, bbox_inches="tight", metadata={"Software": None})
+    _save(fig, out, "profile.png")
     plt.close(fig)
     return "profile.png"
 
 
-def scatter(ctx, conditions, df, xa, ya, out: Path) -> str:
+def scatter(ctx, conditions, df, xa, ya, out) -> str:
     d = df.iloc[:: max(1, len(df) // 20000)]
     fig, ax = plt.subplots(figsize=(7.5, 5.5))
     y = d[ya.key] if ya is not None else d["max_e1_after_T2"]
@@ -182,13 +181,20 @@ def scatter(ctx, conditions, df, xa, ya, out: Path) -> str:
     ax.set_xlabel(xa.key)
     ax.set_ylabel(ya.key if ya is not None else "max_e1_after_T2")
     ax.set_title(f"{ctx.base.name}: {len(df)} runs")
-    fig.savefig(out / "scatter.png", dpi=110, bbox_inches="tight", metadata={"Software": None})
+    _save(fig, out, "scatter.png")
     plt.close(fig)
     return "scatter.png"
 
 
-def draw(ctx, out: Path, conditions) -> list[str]:
-    """Every PNG this sweep supports; their file names."""
+def _save(fig, out, name: str) -> None:
+    """``fig`` as PNG ``name`` of the output folder ``out`` (through a temporary file)."""
+    with out.temp_path(name) as tmp:
+        fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight", metadata={"Software": None})
+
+
+def draw(ctx, out, conditions) -> list[str]:
+    """Every PNG this sweep supports, into the output folder ``out``
+    (:class:`pt_codegen.backends.outfolder.OutputFolder`); their file names."""
     numeric = [a for a in ctx.plan.axes if all(isinstance(v, float) for v in a.values)]
     if not numeric:
         return []
@@ -196,7 +202,7 @@ def draw(ctx, out: Path, conditions) -> list[str]:
     cols = [a.key for a in numeric[:2]] + ["flip_fraction_after_T2", "max_e1_after_T2", "diverged"]
     if conditions is not None:
         cols += ["holds:" + k for k in conditions.keys]
-    df = pq.read_table(out / "results.parquet", columns=cols).to_pandas()
+    df = pq.read_table(out.root / "results.parquet", columns=cols).to_pandas()
     names = []
     if ctx.plan.samples is None and ya is not None:
         names += [heatmap(ctx, conditions, df, xa, ya, m, out) for m in ("flip_fraction_after_T2", "max_e1_after_T2")]

@@ -7,7 +7,6 @@ in memory; the plots read only the columns they draw from results.parquet.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -146,14 +145,15 @@ def summary_text(ctx: Context, res, totals: Totals, conditions, plots: list[str]
     return "\n".join(lines) + "\n"
 
 
-def write_report(ctx: Context, out: Path, res, totals: Totals, plots: bool = True,
+def write_report(ctx: Context, out, res, totals: Totals, plots: bool = True,
                  argv: list[str] | None = None, units: dict[str, str] | None = None) -> list[str]:
-    """summary.md and (unless ``plots`` is False) the PNGs, from the totals and results.parquet;
+    """summary.md and (unless ``plots`` is False) the PNGs into the output folder ``out``
+    (:class:`pt_codegen.backends.outfolder.OutputFolder`), from the totals and results.parquet;
     the names of the files written."""
     from pt_codegen.sim.sweep.plots import draw
-    from pt_codegen.sim.sweep.store import atomic_write
+    from pt_codegen.sim.sweep.store import write
 
     conditions = ctx.verdicts
     names = draw(ctx, out, conditions) if plots and res.finished else []
-    atomic_write(out / "summary.md", summary_text(ctx, res, totals, conditions, names, argv or [], units).encode("utf-8"))
+    write(out, "summary.md", summary_text(ctx, res, totals, conditions, names, argv or [], units).encode("utf-8"))
     return names

@@ -4,7 +4,6 @@ compacted into the result files, the summary written."""
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 
@@ -38,7 +37,7 @@ def _pieces(ctx, out: Path, failed: dict) -> list:
     """Every chunk present, in run order: the parts on disk and the rows of failed chunks."""
     from pt_codegen.sim.sweep.worker import failed_chunk
 
-    pieces = [(s, out / store.PARTS / f"runs_{s:09d}_{e:09d}") for s, e in store.done_ranges(out)]
+    pieces = [(s, out / store.PARTS / f"runs_{s:09d}_{e:09d}.parquet") for s, e in store.done_ranges(out)]
     for (s, e), why in failed.items():
         part = failed_chunk(ctx, s, e, why)
         pieces.append((s, (part["table"], part["csv"])))
@@ -48,18 +47,22 @@ def _pieces(ctx, out: Path, failed: dict) -> list:
 def run(args: argparse.Namespace, base, plan) -> int:
     """The sweep of ``plan`` over ``base`` (``args``: the command's options), with the output
     folder locked throughout."""
-    lock, record = store.open_folder(Path(args.out), args.resume)
-    try:
-        return _run(args, base, plan, record)
-    finally:
-        os.close(lock)
+    from pt_codegen.backends.outfolder import output_folder
+    from pt_codegen.design.spec import DesignError, shown
+
+    if args.resume and not Path(args.out).is_dir():
+        raise DesignError(f"--resume: '{shown(args.out, None)}' holds no sweep to continue (no such folder)")
+    with output_folder(args.out, "--out") as folder:
+        record = store.read_record(folder.root)
+        store.check_resume(folder, record, args.resume)
+        return _run(args, base, plan, record, folder)
 
 
-def _run(args: argparse.Namespace, base, plan, record: dict | None) -> int:
+def _run(args: argparse.Namespace, base, plan, record: dict | None, folder) -> int:
     from pt_codegen.sim.sweep.engine import Outcome, make_context, run_sweep
     from pt_codegen.sim.sweep.report import Totals, write_report
 
-    out = Path(args.out)
+    out = folder.root
     options = store.recorded_options(args)
     if record is not None:
         store.check_same(record, options, out)
@@ -68,25 +71,24 @@ def _run(args: argparse.Namespace, base, plan, record: dict | None) -> int:
     if record is not None:
         store.check_design(record, print_, out)
     else:
-        store.write_record(out, options, print_, len(plan))
+        store.write_record(folder, options, print_, len(plan))
     todo = store.missing(len(plan), store.done_ranges(out))
     print(f"{base.name}: {len(plan)} runs ({'Monte Carlo, seed ' + str(args.seed) if args.samples else 'grid'}) "
           f"over {', '.join(plan.keys)}; plant: {ctx.plant}; {len(ctx.builds)} build(s); conditions: {ctx.conditions}"
           + (f"; resuming: {sum(e - s for s, e in todo)} runs missing" if record is not None else ""), file=sys.stderr)
     if todo:
-        res = run_sweep(ctx, out, todo, args.workers, args.scheduler, args.chunk, not args.quiet, args.timeout)
+        res = run_sweep(ctx, folder, todo, args.workers, args.scheduler, args.chunk, not args.quiet, args.timeout)
     else:
         res = Outcome(len(plan))
     totals = Totals(ctx)
-    rows = store.compact(out, _pieces(ctx, out, res.failed), _annotate(ctx),
+    rows = store.compact(folder, _pieces(ctx, out, res.failed), _annotate(ctx),
                          lambda t: totals.add({"columns": t.to_pydict()}))
     failed = sum(e - s for s, e in res.failed)
     res.finished = rows - failed
     res.failed_runs = failed
     schema = pq.read_schema(out / store.RESULTS[1]) if rows else None
     units = {f.name: f.metadata[b"unit"].decode() for f in schema} if schema is not None else {}
-    names = write_report(ctx, out, res, totals, plots=not args.no_plots, argv=sys.argv[1:], units=units)
-    store.list_files(out, names)
+    write_report(ctx, folder, res, totals, plots=not args.no_plots, argv=sys.argv[1:], units=units)
     rate = res.ran / res.wall_s if res.wall_s > 0 else 0.0
     live = res.workers if res.workers_end < 0 or res.workers_end == res.workers else \
         f"{res.workers} at the start, {res.workers_end} at the end"

@@ -1,28 +1,27 @@
 """A sweep's output folder: its record, the durable parts of finished chunks, and the results
-compacted from them.
+compacted from them.  The folder is written under the rule of
+:func:`pt_codegen.backends.outfolder.output_folder` (new, empty or pt-codegen's own, its marker
+listing every file, locked for the whole run, every file through a temporary one).
 
-* ``sweep.json`` (written first, under the folder's lock): ``"generated_by": "pt-codegen"``, the
-  options that decide the runs (:data:`RECORDED`), the design's fingerprint (its values and the
-  hash of every build's sources) and the number of runs.  ``--resume`` compares a command with it
-  and refuses, naming the first difference.
-* ``parts/runs_<start>_<stop>.parquet`` and ``.csv``: one finished chunk each, written to a
-  temporary file (``tempfile`` in the same folder), flushed to disk (``fsync``) and renamed into
-  place, so a part on disk is always whole, whatever kills the driver.  Parts are only ever added.
+* ``sweep.json`` (written first): ``"generated_by": "pt-codegen"``, the options that decide the
+  runs (:data:`RECORDED`), the design's fingerprint (its values and the hash of every build's
+  sources) and the number of runs.  ``--resume`` compares a command with it and refuses, naming
+  the first difference.
+* ``parts/runs_<start>_<stop>.parquet``: one finished chunk each (its CSV text in the file's
+  metadata), flushed to disk (``fsync``) before it is moved into place, so a part on disk is
+  always whole, whatever kills the driver.  Parts are only ever added.
 * ``results.parquet`` and ``results.csv``: compacted from the parts in run order at the end (and
-  again after ``--resume``), each written to a temporary file and renamed.  The parquet file has
-  row groups of :data:`ROW_GROUP` rows whatever the chunking, so an interrupted and resumed sweep
-  gives the very bytes of an uninterrupted one.
+  again after ``--resume``).  The parquet file has row groups of :data:`ROW_GROUP` rows whatever
+  the chunking, so an interrupted and resumed sweep gives the very bytes of an uninterrupted one.
 """
 from __future__ import annotations
 
-import errno
 import hashlib
 import json
 import os
 import re
-import tempfile
 from pathlib import Path
-from typing import Callable, Iterator
+from typing import Callable
 
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -39,66 +38,21 @@ ROW_GROUP = 65536
 #: plots, progress -- change how it runs, not what it computes).
 RECORDED = ("design", "preset", "design_file", "discretization", "controller", "delay", "precision", "grid",
             "samples", "seed", "retune", "plant", "substeps", "traces", "conditions")
-LOCK = ".sweep.lock"
-#: What a sweep folder may hold besides the files its record lists.
-OWN = (RECORD, LOCK, PARTS, "traces", *RESULTS, "summary.md")
 _PART = re.compile(r"^runs_(\d{9})_(\d{9})\.parquet$")
 
 
-def open_folder(out: Path, resume: bool) -> tuple[int, dict | None]:
-    """Make or open the output folder and lock it for this process (``fcntl.flock``, held until
-    the process ends): (the lock's file descriptor, the folder's sweep record or None).  Refused
-    (DesignError naming the folder or file): a path that is not a folder or cannot be made, a
-    folder another sweep holds, a folder with files pt-codegen did not make, a sweep without
-    ``--resume``, ``--resume`` without a sweep to continue.  A refused folder is left as it was."""
-    import fcntl
-
-    where = shown(out, None)
-    made = False
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        if not out.is_dir() or out.is_symlink():
-            raise FileExistsError(errno.EEXIST, "exists and is not a folder", str(out))
-        try:
-            fd = os.open(out / LOCK, os.O_RDWR | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o644)
-            made = True
-        except FileExistsError:
-            fd = os.open(out / LOCK, os.O_RDWR | os.O_NOFOLLOW)
-    except OSError as exc:
-        raise DesignError(f"--out '{where}': cannot be used as the output folder ({exc.strerror or exc})") from None
-
-    def refuse(text: str) -> DesignError:
-        os.close(fd)
-        if made:
-            _unlink(str(out / LOCK))
-        return DesignError(text)
-
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
-        raise refuse(f"--out '{where}': another pt-codegen sweep is writing into it (its lock {LOCK} is held); "
-                     "wait for it, or give another folder") from None
-    record = read_record(out)
-    listed = set(record.get("files", [])) if record else set()
-    allowed = (set(OWN) | listed) if record else {LOCK}
-    foreign = sorted(p.name for p in out.iterdir() if p.name not in allowed)
-    if foreign:
-        raise refuse(f"--out '{where}': holds {shown(foreign[0])}, which pt-codegen did not make "
-                     f"({len(foreign)} such entr{'y' if len(foreign) == 1 else 'ies'}); nothing is overwritten: give an "
-                     "empty or new folder")
+def check_resume(folder, record: dict | None, resume: bool) -> None:
+    """Refuse a sweep into a folder that holds one without ``--resume``, ``--resume`` without a
+    sweep to continue, and a folder holding another command's output."""
+    where = shown(folder.root, None)
     if record is not None and not resume:
-        raise refuse(f"--out '{where}': already holds a sweep ({RECORD}); --resume continues it (running only its "
-                     "missing runs), or give a new folder (nothing is overwritten)")
+        raise DesignError(f"--out '{where}': already holds a sweep ({RECORD}); --resume continues it (running only its "
+                          "missing runs), or give a new folder (nothing is overwritten)")
     if record is None and resume:
-        raise refuse(f"--resume: '{where}' holds no sweep to continue (no {RECORD}); leave out --resume")
-    return fd, record
-
-
-def list_files(out: Path, names: list[str]) -> None:
-    """Add ``names`` (files this sweep wrote, e.g. its PNGs) to the record's list."""
-    record = read_record(out) or {}
-    record["files"] = sorted(set(record.get("files", [])) | set(names))
-    atomic_write(out / RECORD, (json.dumps(record, indent=2, sort_keys=True) + "\n").encode())
+        raise DesignError(f"--resume: '{where}' holds no sweep to continue (no {RECORD}); leave out --resume")
+    if record is None and folder.files:
+        raise DesignError(f"--out '{where}': holds another pt-codegen output ({shown(sorted(folder.files)[0])}), not a "
+                          "sweep; give a new or empty folder")
 
 
 def _option(name: str) -> str:
@@ -152,59 +106,32 @@ def check_design(record: dict, print_: str, out: Path) -> None:
                           "pt-codegen version changed); give a new --out")
 
 
-def write_record(out: Path, options: dict, print_: str, total: int) -> None:
-    """Write sweep.json (atomically)."""
-    doc = {MARK_KEY: MARK, "command": "sweep", "options": options, "design": print_, "runs": total, "files": []}
-    atomic_write(out / RECORD, (json.dumps(doc, indent=2, sort_keys=True) + "\n").encode())
+def write_record(folder, options: dict, print_: str, total: int) -> None:
+    """Write sweep.json."""
+    doc = {MARK_KEY: MARK, "command": "sweep", "options": options, "design": print_, "runs": total}
+    write(folder, RECORD, (json.dumps(doc, indent=2, sort_keys=True) + "\n").encode())
 
 
-def atomic_write(path: Path, data: bytes | Callable[[Path], None]) -> None:
-    """Write ``path`` through a temporary file in its folder (``data``: the bytes, or a function
-    writing the temporary path), flushed to disk, then renamed into place.  An OSError names
-    ``path`` (a full disk says which file)."""
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", dir=path.parent)
-    try:
-        os.fchmod(fd, 0o666 & ~_UMASK)  # as open() would make it (mkstemp's files are 0600)
-        with os.fdopen(fd, "wb") as f:
-            if isinstance(data, bytes):
-                f.write(data)
-        if not isinstance(data, bytes):
-            data(Path(tmp))
+def write(folder, name: str, data: bytes | Callable[[Path], None]) -> None:
+    """Write ``name`` in the output folder through a temporary file (``data``: the bytes, or a
+    function writing the temporary path), flushed to disk before it is moved into place."""
+    with folder.temp_path(name) as tmp:
+        if isinstance(data, bytes):
+            tmp.write_bytes(data)
+        else:
+            data(tmp)
         with open(tmp, "rb") as f:
             os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except OSError as exc:
-        _unlink(tmp)
-        raise OSError(exc.errno or errno.EIO, exc.strerror or str(exc), str(path)) from None
-    except BaseException:
-        _unlink(tmp)
-        raise
 
 
-def _umask() -> int:
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
+#: The parquet metadata key of a part's CSV text.
+CSV_KEY = b"pt_codegen_csv"
 
 
-_UMASK = _umask()
-
-
-def _unlink(path: str) -> None:
-    try:
-        os.unlink(path)
-    except OSError:
-        pass
-
-
-def write_part(out: Path, start: int, stop: int, table: pa.Table, csv: str) -> None:
-    """One finished chunk, durably: its CSV part, then its parquet part (whose presence marks
-    the chunk done)."""
-    parts = out / PARTS
-    parts.mkdir(exist_ok=True)
-    stem = f"runs_{start:09d}_{stop:09d}"
-    atomic_write(parts / f"{stem}.csv", csv.encode("utf-8"))
-    atomic_write(parts / f"{stem}.parquet", lambda p: pq.write_table(table, p))
+def write_part(folder, start: int, stop: int, table: pa.Table, csv: str) -> None:
+    """One finished chunk, durably: its rows, with their CSV text in the file's metadata."""
+    table = table.replace_schema_metadata({CSV_KEY: csv.encode("utf-8")})
+    write(folder, f"{PARTS}/runs_{start:09d}_{stop:09d}.parquet", lambda p: pq.write_table(table, p))
 
 
 def done_ranges(out: Path) -> list[tuple[int, int]]:
@@ -212,7 +139,7 @@ def done_ranges(out: Path) -> list[tuple[int, int]]:
     got = []
     for p in (out / PARTS).glob("runs_*.parquet") if (out / PARTS).is_dir() else ():
         m = _PART.match(p.name)
-        if m and (out / PARTS / p.name.replace(".parquet", ".csv")).is_file():
+        if m:
             got.append((int(m[1]), int(m[2])))
     return sorted(got)
 
@@ -238,19 +165,26 @@ def _schema(tables: list[pa.Schema]) -> pa.Schema:
     return pa.schema(fields)
 
 
-def compact(out: Path, pieces: list[tuple[int, object]], annotate: Callable[[pa.Schema], pa.Schema],
-            seen: Callable[[pa.Table], None]) -> int:
-    """Write results.parquet and results.csv from ``pieces`` ((start, part path stem or an
-    in-memory (table, csv) pair) in run order); ``annotate`` adds the field metadata (units),
-    ``seen`` sees each piece's table (the summary's totals).  Returns the rows written."""
-    def load(piece) -> tuple[pa.Table, str]:
-        if isinstance(piece, tuple):
-            return piece
-        return pq.read_table(f"{piece}.parquet"), Path(f"{piece}.csv").read_text(encoding="utf-8")
+def _load(piece) -> tuple[pa.Table, str]:
+    """A piece's rows and CSV text: an in-memory (table, csv) pair, or a part's path."""
+    if isinstance(piece, tuple):
+        return piece
+    table = pq.read_table(piece)
+    return table.replace_schema_metadata(None), table.schema.metadata[CSV_KEY].decode("utf-8")
 
-    schemas = [load(p)[0].schema if isinstance(p, tuple) else pq.read_schema(f"{p}.parquet") for _, p in pieces]
+
+def _csv_of(piece) -> str:
+    return piece[1] if isinstance(piece, tuple) else pq.read_schema(piece).metadata[CSV_KEY].decode("utf-8")
+
+
+def compact(folder, pieces: list[tuple[int, object]], annotate: Callable[[pa.Schema], pa.Schema],
+            seen: Callable[[pa.Table], None]) -> int:
+    """Write results.parquet and results.csv from ``pieces`` ((start, a part's path or an
+    in-memory (table, csv) pair), in run order); ``annotate`` adds the field metadata (units),
+    ``seen`` sees each piece's table once (the summary's totals).  Returns the rows written."""
     if not pieces:
         return 0
+    schemas = [p[0].schema if isinstance(p, tuple) else pq.read_schema(p).remove_metadata() for _, p in pieces]
     schema = annotate(_schema(schemas))
     rows = 0
 
@@ -258,8 +192,10 @@ def compact(out: Path, pieces: list[tuple[int, object]], annotate: Callable[[pa.
         nonlocal rows
         buf: list[pa.Table] = []
         with pq.ParquetWriter(tmp, schema) as w:
-            for table in _tables(pieces, load, schema, seen):
-                buf.append(table)
+            for _, p in pieces:
+                table = _load(p)[0]
+                seen(table)
+                buf.append(table.cast(schema))
                 rows += table.num_rows
                 if sum(t.num_rows for t in buf) >= ROW_GROUP:
                     whole = pa.concat_tables(buf)
@@ -272,16 +208,9 @@ def compact(out: Path, pieces: list[tuple[int, object]], annotate: Callable[[pa.
     def write_csv(tmp: Path) -> None:
         with open(tmp, "w", encoding="utf-8", newline="") as f:
             for i, (_, p) in enumerate(pieces):
-                text = load(p)[1]
+                text = _csv_of(p)
                 f.write(text if i == 0 else text[text.index("\n") + 1:])
 
-    atomic_write(out / RESULTS[1], write_parquet)
-    atomic_write(out / RESULTS[0], write_csv)
+    write(folder, RESULTS[1], write_parquet)
+    write(folder, RESULTS[0], write_csv)
     return rows
-
-
-def _tables(pieces, load, schema: pa.Schema, seen) -> Iterator[pa.Table]:
-    for _, p in pieces:
-        table = load(p)[0]
-        seen(table)
-        yield table.cast(schema)
