@@ -8,9 +8,7 @@ already.
 """
 from __future__ import annotations
 
-import logging
 import math
-import os
 import signal
 import time
 from dataclasses import dataclass, field
@@ -24,6 +22,7 @@ from pt_codegen.design.design import Design
 from pt_codegen.design.spec import DesignError, shown
 from pt_codegen.backends.steppers import generated_dir_for
 from pt_codegen.sim.sweep import store
+from pt_codegen.sim.sweep.cluster import _client, _shutdown
 from pt_codegen.sim.sweep.csim import Sources, build
 from pt_codegen.sim.sweep.cstage import DEFAULT_SUBSTEPS
 from pt_codegen.sim.sweep.outcome import AUTO_MAX_DESIGNS, Verdicts
@@ -47,6 +46,7 @@ class Outcome:
     worker_cpu_s: float = float("nan")  # CPU seconds the worker processes used meanwhile
     driver_cpu_s: float = float("nan")  # CPU seconds of this process (writing the results)
     workers_end: int = -1  # workers alive at the end (-1: not known)
+    first_submit: float = float("nan")  # time.time() when the first chunk was submitted
     failed: dict[tuple[int, int], str] = field(default_factory=dict)  # chunks that failed after retries -> why
 
 
@@ -129,31 +129,6 @@ def make_context(base: Design, plan: Plan, retune: bool, substeps: int | None = 
         conditions = "all" if distinct_designs(plan, classes) <= AUTO_MAX_DESIGNS else "closed"
     verdicts = Verdicts(designs, conditions) if conditions != "none" else None
     return Context(base, plan, retune, runtime, builds, substeps, conditions, verdicts, traces, classes, plant)
-
-
-def _client(workers: int | None, scheduler: str | None, timeout: float):
-    """A Dask client: on ``scheduler``, else on a LocalCluster of ``workers`` processes."""
-    import dask
-    from distributed import Client, LocalCluster
-
-    dask.config.set({"distributed.worker.daemon": False, "distributed.admin.tick.limit": "10s"})
-    if scheduler:
-        try:
-            return Client(scheduler, timeout=timeout), None
-        except (OSError, TimeoutError, ValueError) as exc:
-            raise DesignError(f"--scheduler {scheduler!r}: cannot reach a Dask scheduler there ({type(exc).__name__}: "
-                              f"{str(exc).splitlines()[0] if str(exc) else 'no answer'}); give tcp://HOST:PORT of a "
-                              "running `dask scheduler`") from None
-    n = workers or os.cpu_count() or 1
-    # The worker processes inherit an ignored SIGINT: Ctrl-C in a terminal signals the whole
-    # process group, and only the driver is to stop (it cancels the work and closes the cluster).
-    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
-                               silence_logs=logging.CRITICAL)
-    finally:
-        signal.signal(signal.SIGINT, old)
-    return Client(cluster), cluster
 
 
 class _Guard:
@@ -245,6 +220,7 @@ def _dispatch(client, ctx: Context, todo: list[tuple[int, int]], chunk: int | No
             ac.add(f)
 
     submit()
+    result.first_submit = time.time()
     for f in ac:
         _collect(f, futures, result, keep)
         submit()
@@ -257,16 +233,6 @@ def _worker_cpu(client, cpu0: dict) -> float:
         return sum(cpu1[w] - cpu0[w] for w in cpu1 if w in cpu0)
     except Exception:  # noqa: BLE001 (workers gone: the figure is simply unknown)
         return float("nan")
-
-
-def _shutdown(client, cluster) -> None:
-    """Close the client and the local cluster, if any."""
-    try:
-        client.close()
-        if cluster is not None:
-            cluster.close()
-    except Exception:  # noqa: BLE001 (a cluster torn down by Ctrl-C: nothing left to keep)
-        pass
 
 
 def _keeper(ctx: Context, out, guard: _Guard, result: Outcome, bar) -> Callable[[int, int, dict], None]:

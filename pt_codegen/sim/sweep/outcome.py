@@ -20,6 +20,7 @@ on a run's controller design, once per distinct design.
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 import sympy as sp
@@ -92,6 +93,34 @@ def _resolvable(expr: sp.Basic) -> bool:
         isinstance(s, sp.Symbol) for s in expr.free_symbols)
 
 
+def gating_rows(design: Design) -> tuple:
+    """The rows of :func:`pt_codegen.analysis.conditions.check_design` that can gate, for
+    ``design``: computed once per design and code version, then read from the user's private
+    cache (a report takes seconds of SymPy; every sweep of the same design needs it again)."""
+    import hashlib
+    import json
+    import pickle
+
+    from pt_codegen.backends.c.build import private_cache
+    from pt_codegen.backends.steppers import _code_fingerprint as code_fingerprint
+
+    values = {k: list(v) if isinstance(v, tuple) else v for k, v in design.values.items()}
+    blob = json.dumps({"s": design.scheme, "p": design.preset, "v": values, "code": code_fingerprint()}, sort_keys=True)
+    path = private_cache("pt_codegen_conditions") / (hashlib.sha256(blob.encode()).hexdigest()[:32] + ".pickle")
+    try:
+        return pickle.loads(path.read_bytes())
+    except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ImportError):
+        pass
+    rows = tuple(check_design(design, full=False).rows)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}")
+    try:
+        tmp.write_bytes(pickle.dumps(rows))
+        os.replace(tmp, path)
+    except OSError:  # a cache that cannot be written costs time only
+        pass
+    return rows
+
+
 #: ``auto`` evaluates every row (``all``) when the runs have at most this many distinct controller
 #: designs, else only the closed-form rows (``closed``): a full report costs about 0.3 s per design.
 AUTO_MAX_DESIGNS = 16
@@ -117,7 +146,7 @@ class Verdicts:
         self._applies: dict[tuple, frozenset[str]] = {}
         self._forms: dict[str, sp.Relational] = {}
         for build, design in variants.items():
-            got = [r for r in check_design(design, full=False).rows if r.status != UNCHECKED] if self.mode != "none" else []
+            got = [r for r in gating_rows(design) if r.status != UNCHECKED] if self.mode != "none" else []
             self._applies[build] = frozenset(r.key for r in got)
             names = set(bare_values(design))
             for r in got:
@@ -155,7 +184,7 @@ class Verdicts:
             vals = bare_values(design)
             return {k: (bool(fn(*(vals[s_.name] for s_ in syms))) if k in applies else None)
                     for k, (syms, fn) in self._fns.items() if k in self.keys}
-        got = {r.key: r.status for r in check_design(design, full=False).rows}
+        got = {r.key: r.status for r in gating_rows(design)}
         return {k: (None if got.get(k, UNCHECKED) == UNCHECKED else got[k] == "holds") for k in self.keys}
 
     def closed_forms(self) -> dict[str, sp.Relational]:

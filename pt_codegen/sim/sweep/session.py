@@ -58,28 +58,55 @@ def run(args: argparse.Namespace, base, plan) -> int:
         return _run(args, base, plan, record, folder)
 
 
+def startup_s(res) -> float:
+    """Seconds from the start of this process to the first chunk submitted (nan: none was)."""
+    import psutil
+
+    return res.first_submit - psutil.Process().create_time()
+
+
+def _context(args: argparse.Namespace, base, plan, record: dict | None, folder, start):
+    """The sweep's context (every build made), its design checked against the record (or the
+    record written)."""
+    from pt_codegen.sim.sweep.engine import make_context
+
+    ctx = make_context(base, plan, args.retune, args.substeps, args.conditions, args.traces, args.plant)
+    if start is not None and start.failed():
+        raise start.failed()
+    print_ = store.fingerprint(ctx)
+    if record is not None:
+        store.check_design(record, print_, folder.root)
+    else:
+        store.write_record(folder, store.recorded_options(args), print_, len(plan))
+    return ctx
+
+
 def _run(args: argparse.Namespace, base, plan, record: dict | None, folder) -> int:
-    from pt_codegen.sim.sweep.engine import Outcome, make_context, run_sweep
+    from pt_codegen.sim.sweep.cluster import ClusterStart
+    from pt_codegen.sim.sweep.engine import Outcome, run_sweep
+    from pt_codegen.design.spec import shown
     from pt_codegen.sim.sweep.report import Totals, write_report
 
     out = folder.root
     options = store.recorded_options(args)
     if record is not None:
         store.check_same(record, options, out)
-    ctx = make_context(base, plan, args.retune, args.substeps, args.conditions, args.traces, args.plant)
-    print_ = store.fingerprint(ctx)
-    if record is not None:
-        store.check_design(record, print_, out)
-    else:
-        store.write_record(folder, options, print_, len(plan))
     todo = store.missing(len(plan), store.done_ranges(out))
-    print(f"{base.name}: {len(plan)} runs ({'Monte Carlo, seed ' + str(args.seed) if args.samples else 'grid'}) "
-          f"over {', '.join(plan.keys)}; plant: {ctx.plant}; {len(ctx.builds)} build(s); conditions: {ctx.conditions}"
-          + (f"; resuming: {sum(e - s for s, e in todo)} runs missing" if record is not None else ""), file=sys.stderr)
-    if todo:
-        res = run_sweep(ctx, folder, todo, args.workers, args.scheduler, args.chunk, not args.quiet, args.timeout)
-    else:
-        res = Outcome(len(plan))
+    # the workers start while the designs are generated and built
+    start = ClusterStart(args.workers, args.scheduler, args.timeout) if todo else None
+    try:
+        ctx = _context(args, base, plan, record, folder, start)
+        print(f"{base.name}: {len(plan)} runs ({'Monte Carlo, seed ' + str(args.seed) if args.samples else 'grid'}) "
+              f"over {', '.join(plan.keys)}; plant: {ctx.plant}; {len(ctx.builds)} build(s); conditions: "
+              f"{ctx.conditions}" + (f"; resuming: {sum(e - s for s, e in todo)} runs missing" if record else ""),
+              file=sys.stderr)
+        if todo:
+            res = run_sweep(ctx, folder, todo, chunk=args.chunk, progress=not args.quiet, client_cluster=start.result())
+        else:
+            res = Outcome(len(plan))
+    finally:
+        if start is not None:
+            start.close()
     totals = Totals(ctx)
     rows = store.compact(folder, _pieces(ctx, out, res.failed), _annotate(ctx),
                          lambda t: totals.add({"columns": t.to_pydict()}))
@@ -93,7 +120,8 @@ def _run(args: argparse.Namespace, base, plan, record: dict | None, folder) -> i
     live = res.workers if res.workers_end < 0 or res.workers_end == res.workers else \
         f"{res.workers} at the start, {res.workers_end} at the end"
     print(f"{res.finished} of {res.total} runs present; {res.ran} run now in {res.wall_s:.1f} s ({rate:.0f} runs/s, "
-          f"{live} worker(s)); wrote {args.out}/results.csv, results.parquet, summary.md", file=sys.stderr)
+          f"{live} worker(s); first chunk submitted {startup_s(res):.1f} s after the command); wrote "
+          f"{shown(args.out, None)}/results.csv, results.parquet, summary.md", file=sys.stderr)
     if res.interrupted:
         print("interrupted: the finished runs are kept (--resume continues)", file=sys.stderr)
         return 130
