@@ -139,6 +139,10 @@ def test_metrics_agree_with_the_project_metrics(base, sim):
     trace = run_trace(run)
     got = batch_metrics(trace, np.array([1000]), np.array([0.01]), np.array([0.1]))
     assert got["diverged"][0] and np.isnan(got["max_e1_after_T2"][0])
+    # every windowed figure of an empty window is nan (a run that diverged before T2), none is 0
+    early = batch_metrics(trace, np.array([500]), np.array([0.1]), np.array([0.2]))
+    for name in ("max_e1_after_T2", "max_dtilde_after_T1", "flip_fraction_after_T2", "tv_u_after_T2"):
+        assert np.isnan(early[name][0]), name
 
 
 def test_closed_form_verdicts_equal_the_full_report(base):

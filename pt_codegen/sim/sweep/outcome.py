@@ -10,6 +10,7 @@ equal terms.  Each figure follows :mod:`pt_codegen.analysis.metrics` (windows t 
   product is negative (1 at Nyquist chattering; the ``du_alternation`` of the conditions report);
   nan when fewer than three samples are after T2;
 * ``tv_u_after_T2``: total variation of u over t >= T2; ``u_peak``: max |u|;
+* every windowed figure is nan when its window holds no sample (a run that diverged before it);
 * ``bad_status_samples``: samples whose step returned a nonzero status; ``diverged``: the plant
   left |x1| <= 1e6 um (or a state became non-finite), the run stopped there (its figures are over
   the samples before).
@@ -59,7 +60,7 @@ def run_metrics(trace: np.ndarray, T1: float, T2: float, diverged: bool, masks=N
         "max_e1_after_T2": _peak_in(c["x1"] - c["xd"], m2),
         "max_dtilde_after_T1": _peak_in(c["d"] - c["dhat"], m1),
         "flip_fraction_after_T2": float(np.mean(pairs < 0)) if pairs.size else math.nan,
-        "tv_u_after_T2": metrics.total_variation(u2),
+        "tv_u_after_T2": metrics.total_variation(u2) if u2.size else math.nan,  # nan: an empty window, as the others
         "u_peak": metrics.peak(u) if u.size else math.nan,
         "bad_status_samples": int(np.count_nonzero(c["status"])),
         "diverged": bool(diverged),

@@ -91,6 +91,12 @@ def _tally_row(label: str, t: _Tally) -> str:
     return f"| {label} | {t.runs} | {t.chatter} | {t.diverged} | {t.bad} | {med} | {fmt(t.e1_max)} |"
 
 
+def _workers(res) -> str:
+    """The live worker count: at the start, and at the end when it changed (a worker died)."""
+    end = getattr(res, "workers_end", -1)
+    return str(res.workers) if end < 0 or end == res.workers else f"{res.workers} (at the end: {end})"
+
+
 def summary_text(ctx: Context, res, totals: Totals, conditions, plots: list[str], argv: list[str],
                  units: dict[str, str] | None = None) -> str:
     """The Markdown of summary.md (``conditions``: the :class:`Verdicts` of the base design, or None;
@@ -100,12 +106,14 @@ def summary_text(ctx: Context, res, totals: Totals, conditions, plots: list[str]
     kind = f"Monte Carlo, {ctx.plan.samples} samples, seed {ctx.plan.seed}" if ctx.plan.samples else "full grid"
     head = ["| runs | chattering | diverged | bad status | median max e1 after T2 [um] | max [um] |",
             "|---|---|---|---|---|---|"]
-    rate = res.finished / res.wall_s if res.wall_s > 0 else 0.0
+    ran = getattr(res, "ran", res.finished)
+    rate = ran / res.wall_s if res.wall_s > 0 else 0.0
     lines = [f"# Sweep of {b.name} ({b.scheme}, preset {b.preset})", ""]
     if argv:
         lines += [f"Command: `pt-codegen {' '.join(argv)}`", ""]
-    lines += [f"{kind}: {res.finished} of {res.total} runs finished in {res.wall_s:.1f} s wall time on "
-              f"{res.workers} Dask worker(s) ({rate:.0f} runs/s; CPU: workers {res.worker_cpu_s:.1f} s, driver {res.driver_cpu_s:.1f} s)"
+    lines += [f"{kind}: {res.finished} of {res.total} runs present; " + (f"{ran} of them " if ran != res.finished else "")
+              + f"run by this invocation in {res.wall_s:.1f} s wall time on "
+              f"{_workers(res)} Dask worker(s) ({rate:.0f} runs/s; CPU: workers {res.worker_cpu_s:.1f} s, driver {res.driver_cpu_s:.1f} s)"
               + (" -- **interrupted** (Ctrl-C); the finished runs are kept." if res.interrupted else "."), "",
               f"Design: Ts = {b.Ts:g} s, discretization {b.discretization}, controller {b.controller}, velocity "
               f"{b.velocity}; {len(ctx.builds)} build(s) of the batch simulator, {ctx.substeps} RK4 sub-steps per "
