@@ -13,7 +13,7 @@ GENERATED_DESIGNS := pteso_ptsmc:sim-a pteso_ptsmc:sim-b pteso_ptsmc:exp \
                      spteso_ptnsmc:sim-a spteso_ptnsmc:exp fteso_csmc:exp
 GENERATED_SINGLE  := pteso_ptsmc:sim-a pteso_ptsmc:exp
 
-.PHONY: setup demo test test-slow test-mutants test-sanitize longrun float32-report generated results sampled reproduce conditions cross bench bench-sampled sweep-demo sweep-bench pil pil-short elementary-report clean help
+.PHONY: setup demo test test-slow test-mutants test-sanitize longrun float32-report generated results sampled reproduce conditions cross bench bench-sampled sweep-demo sweep-bench sweep-startup pil pil-short elementary-report clean help
 
 help:
 	@echo "make demo       set up .venv, generate + verify + simulate pteso_ptsmc sim-a (results in $(DEMO)/)"
@@ -34,6 +34,7 @@ help:
 	@echo "make pil-short  the PIL alone (every committed design, both CPUs, bit for bit; no CasADi, no doc): CI's version"
 	@echo "make pil        every committed design on an emulated Cortex-M4F and M7 (QEMU), bit for bit; cost -> docs/embedded.md"
 	@echo "make sweep-demo a k0 x k1 gain grid over a +-20% true plant on Dask (results in $(SWEEP_DEMO)/)"
+	@echo "make sweep-startup  sweep start-up: command to first chunk, whole 2-run sweep (fresh LocalCluster, warm scheduler) -> docs/sweep.md"
 	@echo "make sweep-bench  sweep throughput vs simulate --rate sampled, 1 and 2 workers, a 12500-run sweep -> docs/sweep.md"
 
 $(STAMP): pyproject.toml
@@ -145,6 +146,9 @@ sweep-demo: $(STAMP)
 # SWEEP_BENCH_ARGS="--quiet-wait 600": wait up to 10 min for a quiet machine before each scaling run
 sweep-bench: $(STAMP)
 	$(PY) scripts/sweep_bench.py $(SWEEP_BENCH_ARGS)
+
+sweep-startup: $(STAMP)
+	$(PY) scripts/sweep_startup.py
 
 clean:
 	rm -rf out build *.egg-info .pytest_cache
