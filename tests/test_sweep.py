@@ -282,3 +282,18 @@ def test_plant_keys_change_the_true_plant_only_unless_retune(base):
     other = simulate_sampled(base.with_values(plant__a0=2.6e6)).metrics["max_abs_e1_after_T2"]
     assert again["max_e1_after_T2"][0] == other != rows["max_e1_after_T2"][0]
     assert again["max_e1_after_T2"][1] == rows["max_e1_after_T2"][1]
+
+
+@pytest.mark.slow
+def test_gating_rows_cache_equals_a_fresh_report(base):
+    """The condition rows a sweep reads from its disk cache (the second call) are the report's:
+    same keys, verdicts, titles and symbolic forms (the cache is keyed by the design and code)."""
+    from pt_codegen.analysis.conditions import check_design
+    from pt_codegen.sim.sweep.outcome import gating_rows
+
+    gating_rows(base)
+    cached, fresh = gating_rows(base), check_design(base, full=False).rows
+    assert [(r.key, r.status, r.title, r.symbolic) for r in cached] == \
+        [(r.key, r.status, r.title, r.symbolic) for r in fresh]
+    other = gating_rows(base.with_values(controller__k0=3e4))
+    assert dict((r.key, r.status) for r in other) != dict((r.key, r.status) for r in cached)

@@ -7,8 +7,6 @@ interrupted (the finished runs are kept; ``--resume`` continues).
 from __future__ import annotations
 
 import argparse
-import sys
-from pathlib import Path
 
 from pt_codegen.commands import add_design_args, load_from_args
 from pt_codegen.sim.sweep.plan import PLANTS

@@ -109,8 +109,11 @@ def gating_rows(design: Design) -> tuple:
     blob = json.dumps({"s": design.scheme, "p": design.preset, "v": values, "code": code_fingerprint()}, sort_keys=True)
     path = private_cache("pt_codegen_conditions") / (hashlib.sha256(blob.encode()).hexdigest()[:32] + ".pickle")
     try:
-        return pickle.loads(path.read_bytes())
-    except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ImportError):
+        # the stored expressions are canonical already: rebuilt as they are, not evaluated again
+        # (a relation such as lambda_min(P) > 0 would otherwise be refused as a comparison)
+        with sp.evaluate(False):
+            return pickle.loads(path.read_bytes())
+    except Exception:  # noqa: BLE001 (an unreadable or stale cache entry: computed again)
         pass
     rows = tuple(check_design(design, full=False).rows)
     tmp = path.with_name(f".{path.name}.{os.getpid()}")
