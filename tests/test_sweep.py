@@ -237,6 +237,8 @@ def test_bad_input_exit_2(tmp_path, capsys):
 def test_ctrl_c_keeps_finished_runs(tmp_path):
     """SIGINT to the whole process group (as Ctrl-C in a terminal): exit 130, valid files with the
     finished runs in order, a summary, no worker left behind."""
+    from pt_codegen.sim.sweep.store import done_ranges
+
     require_compiler("gcc")
     out = tmp_path / "int"
     cmd = [sys.executable, "-m", "pt_codegen.cli", "sweep", "pteso_ptsmc", "--grid", "controller.k0=300:3e4:60:log",
@@ -245,9 +247,8 @@ def test_ctrl_c_keeps_finished_runs(tmp_path):
     p = subprocess.Popen(cmd, cwd=ROOT, start_new_session=True, stderr=subprocess.PIPE, text=True,
                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     t0 = time.time()
-    while time.time() - t0 < 300 and not ((out / "results.csv").exists()
-                                          and (out / "results.csv").read_text().count("\n") > 40):
-        time.sleep(0.2)
+    while time.time() - t0 < 300 and len(done_ranges(out)) < 3:  # three chunks written (parts/)
+        time.sleep(0.05)
     os.killpg(p.pid, signal.SIGINT)
     err = p.communicate(timeout=120)[1]
     assert p.returncode == 130, err
@@ -255,6 +256,7 @@ def test_ctrl_c_keeps_finished_runs(tmp_path):
     assert 40 <= len(df) < 3600 and df["run"].is_monotonic_increasing and df["run"].is_unique
     assert len(pd.read_csv(out / "results.csv")) == len(df)
     assert "interrupted" in (out / "summary.md").read_text()
+    assert len(df) == 16 * len(done_ranges(out))  # every finished chunk is in the results
     time.sleep(2)
     left = subprocess.run(["pgrep", "-g", str(p.pid)], capture_output=True, text=True).stdout.split()
     assert left == [], left
