@@ -198,107 +198,120 @@ int fteso_csmc_exp_step(fteso_csmc_exp_state *st, const fteso_csmc_exp_params *p
         params_ok = recheck_params(st, p);
     }
     int status = FTESO_CSMC_EXP_OK;
-    if (params_ok) { /* parameters out of range: nothing is computed from them */
-        if (fabs(y) <= p->y_abs_max && fabs(xd) <= p->y_abs_max && fabs(xd_dot) <= p->v_abs_max
-            && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
-            const double e1 = y - xd; /* position tracking error x1 - xd */
-            const double tmp0 = Ts * Ts;
-            const double tmp1 = tmp0 * xd_ddot;
-            const double e2_bias = 0.08333333333333333 * a0 * tmp0 * xh2 + 0.08333333333333333 * a1 * tmp1; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
-            const double e2 = e2_bias - xd_dot + xh2; /* velocity tracking error x2 - xd', as the sample's mean */
-            const double s = p->cc * e1 + e2; /* s_c = e2 + cc*e1, below (43) */
-            const double delta = ((primed == 0.0) ? (0.0) : (s - s_pred)); /* prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample) */
-            const double tmp2 = Ts * p->k6;
-            const int _t52 = delta > tmp2;
-            double delta_in; /* the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess is cancelled */
-            if (_t52) {
-                delta_in = tmp2;
+    if (isfinite(xh1)
+        && isfinite(xh2)
+        && isfinite(xh3)
+        && isfinite(u_prev)
+        && isfinite(s_pred)
+        && isfinite(primed)) { /* the state is one init or the step wrote (its values finite): else refused as invalid */
+        if (params_ok) { /* parameters out of range: nothing is computed from them */
+            if (fabs(y) <= p->y_abs_max && fabs(xd) <= p->y_abs_max && fabs(xd_dot) <= p->v_abs_max
+                && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+                const double e1 = y - xd; /* position tracking error x1 - xd */
+                const double tmp0 = Ts * Ts;
+                const double tmp1 = tmp0 * xd_ddot;
+                const double e2_bias = 0.08333333333333333 * a0 * tmp0 * xh2 + 0.08333333333333333 * a1 * tmp1; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
+                const double e2 = e2_bias - xd_dot + xh2; /* velocity tracking error x2 - xd', as the sample's mean */
+                const double s = p->cc * e1 + e2; /* s_c = e2 + cc*e1, below (43) */
+                const double delta = ((primed == 0.0) ? (0.0) : (s - s_pred)); /* prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample) */
+                const double tmp2 = Ts * p->k6;
+                const int _t63 = delta > tmp2;
+                double delta_in; /* the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess is cancelled */
+                if (_t63) {
+                    delta_in = tmp2;
+                } else {
+                    delta_in = ((delta < -tmp2) ? (-tmp2) : (delta));
+                }
+                const double tmp3 = delta_in + s;
+                const double _t71 = inv_Ts * tmp3 / p->k6;
+                const double _t75 = ((_t71 < 1.0 || _t71 != _t71) ? (_t71) : (1.0));
+                const double sigma_s = ((-1.0 < _t75 || _t75 != _t75) ? (_t75) : (-1.0)); /* implicit sign(s+) of CSMC (43): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato) */
+                const double s_next = (tmp3 - sigma_s * tmp2) / (Ts * p->k5 + 1.0); /* s at t_k+1 with the emulated d~: backward Euler of the reaching law */
+                const double s_target = s_next - delta; /* s to aim at: the backward-Euler value less the d~ the prediction misses */
+                const double e1_free = Phi[0][0] * y + Phi[0][1] * xh2 + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp1 - xd; /* error at t_k+1 predicted with u = 0 (ZOH) */
+                const double e2_free = Phi[1][0] * y + Phi[1][1] * xh2 + Phi[1][2] * xh3 - Ts * xd_ddot - xd_dot;
+                const double s_free = p->cc * e1_free + e2_bias + e2_free; /* s(t_k+1) predicted with u = 0 */
+                const double s_gain = Bd[0] * p->cc + Bd[1]; /* d s(t_k+1) / d u under the ZOH model (> 0) */
+                const double u_raw = (s_target - s_free) / s_gain; /* CSMC (43), implicit: the held command whose predicted s(t_k+1) is the target, before command limits */
+                const double s_pred_next = s_free + s_gain * u_raw; /* s(t_k+1) the ZOH model predicts with the applied u */
+                const double tmp4 = xh1 - y;
+                const double f_a1 = xh2 - p->eta1 * tmp4; /* RK4 stage a: FTESO right-hand side */
+                const double tmp5 = -((tmp4 > 0.0) ? (1.0) : (((tmp4 < 0.0) ? (-1.0) : (0.0))));
+                const double tmp6 = b0 * u_raw - a0 * y;
+                const double tmp7 = fabs(tmp4);
+                const double f_a2 = p->eta2 * tmp5 * pow(tmp7, p->alpha1) - a1 * xh2 + tmp6 + xh3;
+                const double f_a3 = p->eta3 * tmp5 * pow(tmp7, p->alpha2);
+                const double tmp8 = 0.5 * Ts;
+                const double xs_b1 = f_a1 * tmp8 + xh1; /* RK4 stage b state */
+                const double xs_b2 = f_a2 * tmp8 + xh2;
+                const double xs_b3 = f_a3 * tmp8 + xh3;
+                const double tmp9 = xs_b1 - y;
+                const double f_b1 = xs_b2 - p->eta1 * tmp9; /* RK4 stage b: FTESO right-hand side */
+                const double tmp10 = fabs(tmp9);
+                const double tmp11 = -((tmp9 > 0.0) ? (1.0) : (((tmp9 < 0.0) ? (-1.0) : (0.0))));
+                const double f_b2 = p->eta2 * pow(tmp10, p->alpha1) * tmp11 - a1 * xs_b2 + tmp6 + xs_b3;
+                const double f_b3 = p->eta3 * pow(tmp10, p->alpha2) * tmp11;
+                const double xs_c1 = f_b1 * tmp8 + xh1; /* RK4 stage c state */
+                const double xs_c2 = f_b2 * tmp8 + xh2;
+                const double xs_c3 = f_b3 * tmp8 + xh3;
+                const double tmp12 = xs_c1 - y;
+                const double f_c1 = xs_c2 - p->eta1 * tmp12; /* RK4 stage c: FTESO right-hand side */
+                const double tmp13 = fabs(tmp12);
+                const double tmp14 = -((tmp12 > 0.0) ? (1.0) : (((tmp12 < 0.0) ? (-1.0) : (0.0))));
+                const double f_c2 = p->eta2 * pow(tmp13, p->alpha1) * tmp14 - a1 * xs_c2 + tmp6 + xs_c3;
+                const double f_c3 = p->eta3 * pow(tmp13, p->alpha2) * tmp14;
+                const double xs_d1 = Ts * f_c1 + xh1; /* RK4 stage d state */
+                const double xs_d2 = Ts * f_c2 + xh2;
+                const double xs_d3 = Ts * f_c3 + xh3;
+                const double tmp15 = xs_d1 - y;
+                const double f_d1 = xs_d2 - p->eta1 * tmp15; /* RK4 stage d: FTESO right-hand side */
+                const double tmp16 = fabs(tmp15);
+                const double tmp17 = -((tmp15 > 0.0) ? (1.0) : (((tmp15 < 0.0) ? (-1.0) : (0.0))));
+                const double f_d2 = p->eta2 * pow(tmp16, p->alpha1) * tmp17 - a1 * xs_d2 + tmp6 + xs_d3;
+                const double f_d3 = p->eta3 * pow(tmp16, p->alpha2) * tmp17;
+                const double tmp18 = 0.16666666666666666 * Ts;
+                const double xh1_next = tmp18 * (f_a1 + 2.0 * f_b1 + 2.0 * f_c1 + f_d1) + xh1; /* classical RK4 over Ts */
+                const double xh2_next = tmp18 * (f_a2 + 2.0 * f_b2 + 2.0 * f_c2 + f_d2) + xh2;
+                const double xh3_next = tmp18 * (f_a3 + 2.0 * f_b3 + 2.0 * f_c3 + f_d3) + xh3;
+                const double primed_next = 1.0; /* a sample has run: s_pred holds a prediction */
+                if (isfinite(u_raw)
+                    && isfinite(xh1_next)
+                    && isfinite(xh2_next)
+                    && isfinite(xh3_next)
+                    && isfinite(s_pred_next)
+                    && isfinite(primed_next)) { /* accept the sample only if the command and the next estimate are finite */
+                    out->u = u_raw;
+                    out->u_raw = u_raw;
+                    out->xhat1 = xh1;
+                    out->xhat2 = xh2;
+                    out->dhat = xh3;
+                    out->s = s;
+                    out->e1 = e1;
+                    st->xh1 = xh1_next;
+                    st->xh2 = xh2_next;
+                    st->xh3 = xh3_next;
+                    st->u_prev = u_raw;
+                    st->s_pred = s_pred_next;
+                    st->primed = primed_next;
+                } else {
+                    status = FTESO_CSMC_EXP_BAD_RESULT;
+                }
             } else {
-                delta_in = ((delta < -tmp2) ? (-tmp2) : (delta));
-            }
-            const double tmp3 = delta_in + s;
-            const double _t60 = inv_Ts * tmp3 / p->k6;
-            const double _t64 = ((_t60 < 1.0 || _t60 != _t60) ? (_t60) : (1.0));
-            const double sigma_s = ((-1.0 < _t64 || _t64 != _t64) ? (_t64) : (-1.0)); /* implicit sign(s+) of CSMC (43): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato) */
-            const double s_next = (tmp3 - sigma_s * tmp2) / (Ts * p->k5 + 1.0); /* s at t_k+1 with the emulated d~: backward Euler of the reaching law */
-            const double s_target = s_next - delta; /* s to aim at: the backward-Euler value less the d~ the prediction misses */
-            const double e1_free = Phi[0][0] * y + Phi[0][1] * xh2 + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp1 - xd; /* error at t_k+1 predicted with u = 0 (ZOH) */
-            const double e2_free = Phi[1][0] * y + Phi[1][1] * xh2 + Phi[1][2] * xh3 - Ts * xd_ddot - xd_dot;
-            const double s_free = p->cc * e1_free + e2_bias + e2_free; /* s(t_k+1) predicted with u = 0 */
-            const double s_gain = Bd[0] * p->cc + Bd[1]; /* d s(t_k+1) / d u under the ZOH model (> 0) */
-            const double u_raw = (s_target - s_free) / s_gain; /* CSMC (43), implicit: the held command whose predicted s(t_k+1) is the target, before command limits */
-            const double s_pred_next = s_free + s_gain * u_raw; /* s(t_k+1) the ZOH model predicts with the applied u */
-            const double tmp4 = xh1 - y;
-            const double f_a1 = xh2 - p->eta1 * tmp4; /* RK4 stage a: FTESO right-hand side */
-            const double tmp5 = -((tmp4 > 0.0) ? (1.0) : (((tmp4 < 0.0) ? (-1.0) : (0.0))));
-            const double tmp6 = b0 * u_raw - a0 * y;
-            const double tmp7 = fabs(tmp4);
-            const double f_a2 = p->eta2 * tmp5 * pow(tmp7, p->alpha1) - a1 * xh2 + tmp6 + xh3;
-            const double f_a3 = p->eta3 * tmp5 * pow(tmp7, p->alpha2);
-            const double tmp8 = 0.5 * Ts;
-            const double xs_b1 = f_a1 * tmp8 + xh1; /* RK4 stage b state */
-            const double xs_b2 = f_a2 * tmp8 + xh2;
-            const double xs_b3 = f_a3 * tmp8 + xh3;
-            const double tmp9 = xs_b1 - y;
-            const double f_b1 = xs_b2 - p->eta1 * tmp9; /* RK4 stage b: FTESO right-hand side */
-            const double tmp10 = fabs(tmp9);
-            const double tmp11 = -((tmp9 > 0.0) ? (1.0) : (((tmp9 < 0.0) ? (-1.0) : (0.0))));
-            const double f_b2 = p->eta2 * pow(tmp10, p->alpha1) * tmp11 - a1 * xs_b2 + tmp6 + xs_b3;
-            const double f_b3 = p->eta3 * pow(tmp10, p->alpha2) * tmp11;
-            const double xs_c1 = f_b1 * tmp8 + xh1; /* RK4 stage c state */
-            const double xs_c2 = f_b2 * tmp8 + xh2;
-            const double xs_c3 = f_b3 * tmp8 + xh3;
-            const double tmp12 = xs_c1 - y;
-            const double f_c1 = xs_c2 - p->eta1 * tmp12; /* RK4 stage c: FTESO right-hand side */
-            const double tmp13 = fabs(tmp12);
-            const double tmp14 = -((tmp12 > 0.0) ? (1.0) : (((tmp12 < 0.0) ? (-1.0) : (0.0))));
-            const double f_c2 = p->eta2 * pow(tmp13, p->alpha1) * tmp14 - a1 * xs_c2 + tmp6 + xs_c3;
-            const double f_c3 = p->eta3 * pow(tmp13, p->alpha2) * tmp14;
-            const double xs_d1 = Ts * f_c1 + xh1; /* RK4 stage d state */
-            const double xs_d2 = Ts * f_c2 + xh2;
-            const double xs_d3 = Ts * f_c3 + xh3;
-            const double tmp15 = xs_d1 - y;
-            const double f_d1 = xs_d2 - p->eta1 * tmp15; /* RK4 stage d: FTESO right-hand side */
-            const double tmp16 = fabs(tmp15);
-            const double tmp17 = -((tmp15 > 0.0) ? (1.0) : (((tmp15 < 0.0) ? (-1.0) : (0.0))));
-            const double f_d2 = p->eta2 * pow(tmp16, p->alpha1) * tmp17 - a1 * xs_d2 + tmp6 + xs_d3;
-            const double f_d3 = p->eta3 * pow(tmp16, p->alpha2) * tmp17;
-            const double tmp18 = 0.16666666666666666 * Ts;
-            const double xh1_next = tmp18 * (f_a1 + 2.0 * f_b1 + 2.0 * f_c1 + f_d1) + xh1; /* classical RK4 over Ts */
-            const double xh2_next = tmp18 * (f_a2 + 2.0 * f_b2 + 2.0 * f_c2 + f_d2) + xh2;
-            const double xh3_next = tmp18 * (f_a3 + 2.0 * f_b3 + 2.0 * f_c3 + f_d3) + xh3;
-            const double primed_next = 1.0; /* a sample has run: s_pred holds a prediction */
-            if (isfinite(u_raw)
-                && isfinite(xh1_next)
-                && isfinite(xh2_next)
-                && isfinite(xh3_next)
-                && isfinite(s_pred_next)
-                && isfinite(primed_next)) { /* accept the sample only if the command and the next estimate are finite */
-                out->u = u_raw;
-                out->u_raw = u_raw;
-                out->xhat1 = xh1;
-                out->xhat2 = xh2;
-                out->dhat = xh3;
-                out->s = s;
-                out->e1 = e1;
-                st->xh1 = xh1_next;
-                st->xh2 = xh2_next;
-                st->xh3 = xh3_next;
-                st->u_prev = u_raw;
-                st->s_pred = s_pred_next;
-                st->primed = primed_next;
-            } else {
-                status = FTESO_CSMC_EXP_BAD_RESULT;
+                status = FTESO_CSMC_EXP_BAD_INPUT;
             }
         } else {
-            status = FTESO_CSMC_EXP_BAD_INPUT;
+            status = FTESO_CSMC_EXP_BAD_PARAMS;
         }
     } else {
-        status = FTESO_CSMC_EXP_BAD_PARAMS;
+        status = FTESO_CSMC_EXP_BAD_STATE;
     }
     if (status != FTESO_CSMC_EXP_OK) { /* rejected sample: hold the last applied command, report the current estimate */
-        out->u = u_prev;
-        out->u_raw = u_prev;
+        double u_held = 0.0;
+        if (isfinite(u_prev)) { /* the last applied command, if the state holds one */
+            u_held = u_prev;
+        }
+        out->u = u_held;
+        out->u_raw = u_held;
         out->xhat1 = xh1;
         out->xhat2 = xh2;
         out->dhat = xh3;

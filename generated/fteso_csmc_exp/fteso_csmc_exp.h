@@ -29,6 +29,9 @@
  *   FTESO_CSMC_EXP_BAD_RESULT  2  the update would be non-finite: handled as BAD_INPUT.
  *   FTESO_CSMC_EXP_BAD_PARAMS  3  a member of p the step reads is outside its range (below): nothing
  *                              is computed from p; handled as BAD_INPUT, and time keeps advancing.
+ *   FTESO_CSMC_EXP_BAD_STATE   4  the state holds a non-finite value (not one init or the step wrote,
+ *                              e.g. never initialized): handled as BAD_INPUT, out->u is the last
+ *                              applied command if finite, else 0; call fteso_csmc_exp_init().
  * On every rejected sample the outputs that were not computed (s, e1) are NaN.
  * Parameter ranges, checked by fteso_csmc_exp_check_params() and fteso_csmc_exp_init(), and by every
  * step (so a member written directly is caught too)
@@ -65,6 +68,7 @@
 #define FTESO_CSMC_EXP_BAD_INPUT 1
 #define FTESO_CSMC_EXP_BAD_RESULT 2
 #define FTESO_CSMC_EXP_BAD_PARAMS 3
+#define FTESO_CSMC_EXP_BAD_STATE 4
 #define FTESO_CSMC_EXP_TS 0.0001
 
 /* Controller state: set by fteso_csmc_exp_init(), advanced by fteso_csmc_exp_step(). */

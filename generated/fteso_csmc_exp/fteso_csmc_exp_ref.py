@@ -13,6 +13,7 @@ OK = 0
 BAD_INPUT = 1
 BAD_RESULT = 2
 BAD_PARAMS = 3
+BAD_STATE = 4
 UINT32_MAX = 4294967295
 
 # Constants folded at generation time; the manifest names each array entry (Phi_12 is Phi[0][1]).
@@ -288,103 +289,114 @@ def step(st, p, inp, out):
     else:
         params_ok = _recheck_params(st, p)
     status = OK
-    if params_ok:  # parameters out of range: nothing is computed from them
-        if (math.fabs(y) <= p.y_abs_max and math.fabs(xd) <= p.y_abs_max
-                and math.fabs(xd_dot) <= p.v_abs_max and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
-            e1 = y - xd  # position tracking error x1 - xd
-            tmp0 = Ts * Ts
-            tmp1 = tmp0 * xd_ddot
-            e2_bias = 0.08333333333333333 * a0 * tmp0 * xh2 + 0.08333333333333333 * a1 * tmp1  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
-            e2 = e2_bias - xd_dot + xh2  # velocity tracking error x2 - xd', as the sample's mean
-            s = p.cc * e1 + e2  # s_c = e2 + cc*e1, below (43)
-            delta = (0.0 if primed == 0.0 else s - s_pred)  # prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample)
-            tmp2 = Ts * p.k6
-            _t52 = delta > tmp2
-            delta_in = None  # the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess is cancelled
-            if _t52:
-                delta_in = tmp2
+    if (math.isfinite(xh1)
+            and math.isfinite(xh2)
+            and math.isfinite(xh3)
+            and math.isfinite(u_prev)
+            and math.isfinite(s_pred)
+            and math.isfinite(primed)):  # the state is one init or the step wrote (its values finite): else refused as invalid
+        if params_ok:  # parameters out of range: nothing is computed from them
+            if (math.fabs(y) <= p.y_abs_max and math.fabs(xd) <= p.y_abs_max
+                    and math.fabs(xd_dot) <= p.v_abs_max and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
+                e1 = y - xd  # position tracking error x1 - xd
+                tmp0 = Ts * Ts
+                tmp1 = tmp0 * xd_ddot
+                e2_bias = 0.08333333333333333 * a0 * tmp0 * xh2 + 0.08333333333333333 * a1 * tmp1  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
+                e2 = e2_bias - xd_dot + xh2  # velocity tracking error x2 - xd', as the sample's mean
+                s = p.cc * e1 + e2  # s_c = e2 + cc*e1, below (43)
+                delta = (0.0 if primed == 0.0 else s - s_pred)  # prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample)
+                tmp2 = Ts * p.k6
+                _t63 = delta > tmp2
+                delta_in = None  # the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess is cancelled
+                if _t63:
+                    delta_in = tmp2
+                else:
+                    delta_in = (-tmp2 if delta < -tmp2 else delta)
+                tmp3 = delta_in + s
+                _t71 = _div(inv_Ts * tmp3, p.k6)
+                _t75 = (_t71 if _t71 < 1.0 or _t71 != _t71 else 1.0)
+                sigma_s = (_t75 if -1.0 < _t75 or _t75 != _t75 else -1.0)  # implicit sign(s+) of CSMC (43): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato)
+                s_next = _div(tmp3 - sigma_s * tmp2, Ts * p.k5 + 1.0)  # s at t_k+1 with the emulated d~: backward Euler of the reaching law
+                s_target = s_next - delta  # s to aim at: the backward-Euler value less the d~ the prediction misses
+                e1_free = Phi[0][0] * y + Phi[0][1] * xh2 + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp1 - xd  # error at t_k+1 predicted with u = 0 (ZOH)
+                e2_free = Phi[1][0] * y + Phi[1][1] * xh2 + Phi[1][2] * xh3 - Ts * xd_ddot - xd_dot
+                s_free = p.cc * e1_free + e2_bias + e2_free  # s(t_k+1) predicted with u = 0
+                s_gain = Bd[0] * p.cc + Bd[1]  # d s(t_k+1) / d u under the ZOH model (> 0)
+                u_raw = _div(s_target - s_free, s_gain)  # CSMC (43), implicit: the held command whose predicted s(t_k+1) is the target, before command limits
+                s_pred_next = s_free + s_gain * u_raw  # s(t_k+1) the ZOH model predicts with the applied u
+                tmp4 = xh1 - y
+                f_a1 = xh2 - p.eta1 * tmp4  # RK4 stage a: FTESO right-hand side
+                tmp5 = -(1.0 if tmp4 > 0.0 else (-1.0 if tmp4 < 0.0 else 0.0))
+                tmp6 = b0 * u_raw - a0 * y
+                tmp7 = math.fabs(tmp4)
+                f_a2 = p.eta2 * tmp5 * _pow(tmp7, p.alpha1) - a1 * xh2 + tmp6 + xh3
+                f_a3 = p.eta3 * tmp5 * _pow(tmp7, p.alpha2)
+                tmp8 = 0.5 * Ts
+                xs_b1 = f_a1 * tmp8 + xh1  # RK4 stage b state
+                xs_b2 = f_a2 * tmp8 + xh2
+                xs_b3 = f_a3 * tmp8 + xh3
+                tmp9 = xs_b1 - y
+                f_b1 = xs_b2 - p.eta1 * tmp9  # RK4 stage b: FTESO right-hand side
+                tmp10 = math.fabs(tmp9)
+                tmp11 = -(1.0 if tmp9 > 0.0 else (-1.0 if tmp9 < 0.0 else 0.0))
+                f_b2 = p.eta2 * _pow(tmp10, p.alpha1) * tmp11 - a1 * xs_b2 + tmp6 + xs_b3
+                f_b3 = p.eta3 * _pow(tmp10, p.alpha2) * tmp11
+                xs_c1 = f_b1 * tmp8 + xh1  # RK4 stage c state
+                xs_c2 = f_b2 * tmp8 + xh2
+                xs_c3 = f_b3 * tmp8 + xh3
+                tmp12 = xs_c1 - y
+                f_c1 = xs_c2 - p.eta1 * tmp12  # RK4 stage c: FTESO right-hand side
+                tmp13 = math.fabs(tmp12)
+                tmp14 = -(1.0 if tmp12 > 0.0 else (-1.0 if tmp12 < 0.0 else 0.0))
+                f_c2 = p.eta2 * _pow(tmp13, p.alpha1) * tmp14 - a1 * xs_c2 + tmp6 + xs_c3
+                f_c3 = p.eta3 * _pow(tmp13, p.alpha2) * tmp14
+                xs_d1 = Ts * f_c1 + xh1  # RK4 stage d state
+                xs_d2 = Ts * f_c2 + xh2
+                xs_d3 = Ts * f_c3 + xh3
+                tmp15 = xs_d1 - y
+                f_d1 = xs_d2 - p.eta1 * tmp15  # RK4 stage d: FTESO right-hand side
+                tmp16 = math.fabs(tmp15)
+                tmp17 = -(1.0 if tmp15 > 0.0 else (-1.0 if tmp15 < 0.0 else 0.0))
+                f_d2 = p.eta2 * _pow(tmp16, p.alpha1) * tmp17 - a1 * xs_d2 + tmp6 + xs_d3
+                f_d3 = p.eta3 * _pow(tmp16, p.alpha2) * tmp17
+                tmp18 = 0.16666666666666666 * Ts
+                xh1_next = tmp18 * (f_a1 + 2.0 * f_b1 + 2.0 * f_c1 + f_d1) + xh1  # classical RK4 over Ts
+                xh2_next = tmp18 * (f_a2 + 2.0 * f_b2 + 2.0 * f_c2 + f_d2) + xh2
+                xh3_next = tmp18 * (f_a3 + 2.0 * f_b3 + 2.0 * f_c3 + f_d3) + xh3
+                primed_next = 1.0  # a sample has run: s_pred holds a prediction
+                if (math.isfinite(u_raw)
+                        and math.isfinite(xh1_next)
+                        and math.isfinite(xh2_next)
+                        and math.isfinite(xh3_next)
+                        and math.isfinite(s_pred_next)
+                        and math.isfinite(primed_next)):  # accept the sample only if the command and the next estimate are finite
+                    out.u = u_raw
+                    out.u_raw = u_raw
+                    out.xhat1 = xh1
+                    out.xhat2 = xh2
+                    out.dhat = xh3
+                    out.s = s
+                    out.e1 = e1
+                    st.xh1 = xh1_next
+                    st.xh2 = xh2_next
+                    st.xh3 = xh3_next
+                    st.u_prev = u_raw
+                    st.s_pred = s_pred_next
+                    st.primed = primed_next
+                else:
+                    status = BAD_RESULT
             else:
-                delta_in = (-tmp2 if delta < -tmp2 else delta)
-            tmp3 = delta_in + s
-            _t60 = _div(inv_Ts * tmp3, p.k6)
-            _t64 = (_t60 if _t60 < 1.0 or _t60 != _t60 else 1.0)
-            sigma_s = (_t64 if -1.0 < _t64 or _t64 != _t64 else -1.0)  # implicit sign(s+) of CSMC (43): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato)
-            s_next = _div(tmp3 - sigma_s * tmp2, Ts * p.k5 + 1.0)  # s at t_k+1 with the emulated d~: backward Euler of the reaching law
-            s_target = s_next - delta  # s to aim at: the backward-Euler value less the d~ the prediction misses
-            e1_free = Phi[0][0] * y + Phi[0][1] * xh2 + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp1 - xd  # error at t_k+1 predicted with u = 0 (ZOH)
-            e2_free = Phi[1][0] * y + Phi[1][1] * xh2 + Phi[1][2] * xh3 - Ts * xd_ddot - xd_dot
-            s_free = p.cc * e1_free + e2_bias + e2_free  # s(t_k+1) predicted with u = 0
-            s_gain = Bd[0] * p.cc + Bd[1]  # d s(t_k+1) / d u under the ZOH model (> 0)
-            u_raw = _div(s_target - s_free, s_gain)  # CSMC (43), implicit: the held command whose predicted s(t_k+1) is the target, before command limits
-            s_pred_next = s_free + s_gain * u_raw  # s(t_k+1) the ZOH model predicts with the applied u
-            tmp4 = xh1 - y
-            f_a1 = xh2 - p.eta1 * tmp4  # RK4 stage a: FTESO right-hand side
-            tmp5 = -(1.0 if tmp4 > 0.0 else (-1.0 if tmp4 < 0.0 else 0.0))
-            tmp6 = b0 * u_raw - a0 * y
-            tmp7 = math.fabs(tmp4)
-            f_a2 = p.eta2 * tmp5 * _pow(tmp7, p.alpha1) - a1 * xh2 + tmp6 + xh3
-            f_a3 = p.eta3 * tmp5 * _pow(tmp7, p.alpha2)
-            tmp8 = 0.5 * Ts
-            xs_b1 = f_a1 * tmp8 + xh1  # RK4 stage b state
-            xs_b2 = f_a2 * tmp8 + xh2
-            xs_b3 = f_a3 * tmp8 + xh3
-            tmp9 = xs_b1 - y
-            f_b1 = xs_b2 - p.eta1 * tmp9  # RK4 stage b: FTESO right-hand side
-            tmp10 = math.fabs(tmp9)
-            tmp11 = -(1.0 if tmp9 > 0.0 else (-1.0 if tmp9 < 0.0 else 0.0))
-            f_b2 = p.eta2 * _pow(tmp10, p.alpha1) * tmp11 - a1 * xs_b2 + tmp6 + xs_b3
-            f_b3 = p.eta3 * _pow(tmp10, p.alpha2) * tmp11
-            xs_c1 = f_b1 * tmp8 + xh1  # RK4 stage c state
-            xs_c2 = f_b2 * tmp8 + xh2
-            xs_c3 = f_b3 * tmp8 + xh3
-            tmp12 = xs_c1 - y
-            f_c1 = xs_c2 - p.eta1 * tmp12  # RK4 stage c: FTESO right-hand side
-            tmp13 = math.fabs(tmp12)
-            tmp14 = -(1.0 if tmp12 > 0.0 else (-1.0 if tmp12 < 0.0 else 0.0))
-            f_c2 = p.eta2 * _pow(tmp13, p.alpha1) * tmp14 - a1 * xs_c2 + tmp6 + xs_c3
-            f_c3 = p.eta3 * _pow(tmp13, p.alpha2) * tmp14
-            xs_d1 = Ts * f_c1 + xh1  # RK4 stage d state
-            xs_d2 = Ts * f_c2 + xh2
-            xs_d3 = Ts * f_c3 + xh3
-            tmp15 = xs_d1 - y
-            f_d1 = xs_d2 - p.eta1 * tmp15  # RK4 stage d: FTESO right-hand side
-            tmp16 = math.fabs(tmp15)
-            tmp17 = -(1.0 if tmp15 > 0.0 else (-1.0 if tmp15 < 0.0 else 0.0))
-            f_d2 = p.eta2 * _pow(tmp16, p.alpha1) * tmp17 - a1 * xs_d2 + tmp6 + xs_d3
-            f_d3 = p.eta3 * _pow(tmp16, p.alpha2) * tmp17
-            tmp18 = 0.16666666666666666 * Ts
-            xh1_next = tmp18 * (f_a1 + 2.0 * f_b1 + 2.0 * f_c1 + f_d1) + xh1  # classical RK4 over Ts
-            xh2_next = tmp18 * (f_a2 + 2.0 * f_b2 + 2.0 * f_c2 + f_d2) + xh2
-            xh3_next = tmp18 * (f_a3 + 2.0 * f_b3 + 2.0 * f_c3 + f_d3) + xh3
-            primed_next = 1.0  # a sample has run: s_pred holds a prediction
-            if (math.isfinite(u_raw)
-                    and math.isfinite(xh1_next)
-                    and math.isfinite(xh2_next)
-                    and math.isfinite(xh3_next)
-                    and math.isfinite(s_pred_next)
-                    and math.isfinite(primed_next)):  # accept the sample only if the command and the next estimate are finite
-                out.u = u_raw
-                out.u_raw = u_raw
-                out.xhat1 = xh1
-                out.xhat2 = xh2
-                out.dhat = xh3
-                out.s = s
-                out.e1 = e1
-                st.xh1 = xh1_next
-                st.xh2 = xh2_next
-                st.xh3 = xh3_next
-                st.u_prev = u_raw
-                st.s_pred = s_pred_next
-                st.primed = primed_next
-            else:
-                status = BAD_RESULT
+                status = BAD_INPUT
         else:
-            status = BAD_INPUT
+            status = BAD_PARAMS
     else:
-        status = BAD_PARAMS
+        status = BAD_STATE
     if status != OK:  # rejected sample: hold the last applied command, report the current estimate
-        out.u = u_prev
-        out.u_raw = u_prev
+        u_held = 0.0
+        if math.isfinite(u_prev):  # the last applied command, if the state holds one
+            u_held = u_prev
+        out.u = u_held
+        out.u_raw = u_held
         out.xhat1 = xh1
         out.xhat2 = xh2
         out.dhat = xh3

@@ -13,6 +13,7 @@ OK = 0
 BAD_INPUT = 1
 BAD_RESULT = 2
 BAD_PARAMS = 3
+BAD_STATE = 4
 UINT32_MAX = 4294967295
 
 # Constants folded at generation time; the manifest names each array entry (Phi_12 is Phi[0][1]).
@@ -473,130 +474,144 @@ def step(st, p, inp, out):
     else:
         params_ok = _recheck_params(st, p)
     status = OK
-    if params_ok:  # parameters out of range: nothing is computed from them
-        if (math.fabs(y) <= p.y_abs_max and math.fabs(xd) <= p.y_abs_max
-                and math.fabs(xd_dot) <= p.v_abs_max and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
-            Gamma1 = (_div(1.0, p.T1 + p.mu1 - t) if p.T1 > t else _div(1.0, p.mu1))  # Gamma_1(t), Definition 2, eq. (4) with T1, mu1
-            rho = Gamma1 * p.rho0  # rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2)
-            L1 = L2 = L3 = None
-            if rho == st.gain_rho:  # L depends on rho alone: reuse the cached gains while rho is unchanged
-                L1 = st.gain_L1  # the last sample's gain: rho is unchanged
-                L2 = st.gain_L2
-                L3 = st.gain_L3
+    if (math.isfinite(xh1)
+            and math.isfinite(xh2)
+            and math.isfinite(xh3)
+            and math.isfinite(u_prev)
+            and math.isfinite(st.gain_rho)
+            and math.isfinite(st.gain_L1)
+            and math.isfinite(st.gain_L2)
+            and math.isfinite(st.gain_L3)
+            and math.isfinite(s_pred)):  # the state is one init or the step wrote (its values finite): else refused as invalid
+        if params_ok:  # parameters out of range: nothing is computed from them
+            if (math.fabs(y) <= p.y_abs_max and math.fabs(xd) <= p.y_abs_max
+                    and math.fabs(xd_dot) <= p.v_abs_max and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
+                Gamma1 = (_div(1.0, p.T1 + p.mu1 - t) if p.T1 > t else _div(1.0, p.mu1))  # Gamma_1(t), Definition 2, eq. (4) with T1, mu1
+                rho = Gamma1 * p.rho0  # rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2)
+                L1 = L2 = L3 = None
+                if rho == st.gain_rho:  # L depends on rho alone: reuse the cached gains while rho is unchanged
+                    L1 = st.gain_L1  # the last sample's gain: rho is unchanged
+                    L2 = st.gain_L2
+                    L3 = st.gain_L3
+                else:
+                    zq1 = -_ptc_expm1(rho * root_r1)  # 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i
+                    zem1 = _ptc_expm1(rho * root_a1)  # m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta)
+                    zsh1 = _ptc_sin(rho * root_h1)  # sin(theta/2), theta = beta_i*Ts*rho
+                    zg1 = zsh1 * zsh1 * (4.0 * zem1 + 4.0)  # 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta))
+                    zb1 = zg1 - 2.0 * zem1  # q coefficient of the pair: 2*(1 - m*cos(theta)) > 0
+                    zc1 = zem1 * zem1 + zg1  # constant of the pair: |m*exp(i theta) - 1|^2 > 0
+                    dpoly1 = zb1 + zq1  # desired discrete polynomial in q = z - 1, coefficient
+                    dpoly2 = zb1 * zq1 + zc1
+                    dpoly3 = zc1 * zq1
+                    L1 = NAck[0][0] + dpoly1  # observer gain by Ackermann's formula in N = Phi - I
+                    L2 = NAck[0][1] + NAck[1][1] * dpoly1 + NAck[2][1] * dpoly2 + NAck[3][1] * dpoly3
+                    L3 = NAck[3][2] * dpoly3
+                e1 = y - xd  # position tracking error at t_k, eq. (24)
+                tmp0 = 0.08333333333333333 * (Ts * Ts)
+                e2_bias = a0 * tmp0 * xh2 + a1 * tmp0 * xd_ddot  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
+                e2 = e2_bias - xd_dot + xh2  # velocity tracking error at t_k, eq. (24), as the sample's mean
+                sigma1 = sigma2 = None
+                if p.T2 > t:  # phase of Gamma_2 at t_k
+                    Gamma2 = _div(1.0, p.T2 + p.mu2 - t)  # Gamma_2(t_k) for t < T2, Definition 2, eq. (4)
+                    tmp1 = Gamma2 * Gamma2
+                    sigma1 = Gamma2 * p.c1 + p.c2 * tmp1 + tmp1  # d s / d e1 of (25) at t_k, differentiated
+                    sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
+                else:
+                    Gamma2 = _div(1.0, p.mu2)  # Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4)
+                    sigma1 = Gamma2 * Gamma2 * p.c2 + Gamma2 * p.c1
+                    sigma2 = Gamma2
+                s = e1 * sigma1 + e2 * sigma2  # sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2
+                delta = (0.0 if tick == 0 else s - s_pred)  # prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample)
+                t_next = Ts * float(((tick + 1) & 0xFFFFFFFF))  # time t0 + Ts
+                Gamma2_next = sigma1_next = sigma2_next = None
+                if p.T2 > t_next:  # phase of Gamma_2 at t0 + Ts
+                    Gamma2_next = _div(1.0, p.T2 + p.mu2 - t_next)  # Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4)
+                    tmp2 = Gamma2_next * Gamma2_next
+                    sigma1_next = Gamma2_next * p.c1 + p.c2 * tmp2 + tmp2  # d s / d e1 of (25) at t0 + Ts, differentiated
+                    sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
+                else:
+                    Gamma2_next = _div(1.0, p.mu2)  # Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4)
+                    sigma1_next = Gamma2_next * Gamma2_next * p.c2 + Gamma2_next * p.c1
+                    sigma2_next = Gamma2_next
+                tmp3 = Phi[0][1] * xh2 + Phi[0][2] * xh3
+                q1 = Phi[0][0] * y - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp3 - xd  # error at t0 + Ts predicted with u = 0 (ZOH)
+                tmp4 = Phi[1][1] * xh2 + Phi[1][2] * xh3
+                q2 = Phi[1][0] * y - Ts * xd_ddot + tmp4 - xd_dot
+                h = Gamma2_next * Ts  # h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler
+                tmp5 = h * p.k2
+                _t166 = delta > tmp5
+                delta_in = None  # the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled
+                if _t166:
+                    delta_in = tmp5
+                else:
+                    delta_in = (-tmp5 if delta < -tmp5 else delta)
+                tmp6 = delta_in + s
+                r_be = tmp6  # right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~
+                tmp7 = _div(1.0, p.k0)
+                tmp8 = h * p.k1 + 1.0
+                tmp9 = math.fabs(r_be)
+                _t182 = _div(tmp9 - tmp5, tmp8)
+                _t187 = _div(tmp9, h * (p.k1 + p.k2 * tmp7) + 1.0)
+                z_0 = (1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * (_t187 if _t182 < _t187 or _t187 != _t187 else _t182)  # Newton start: the bound of the root nearer 0 (monotone iteration)
+                tmp10 = _ptc_tanh(tmp7 * z_0)
+                tmp11 = tmp5 * tmp7
+                z_1 = z_0 - _div(h * p.k2 * tmp10 - tmp6 + tmp8 * z_0, tmp11 * (1.0 - tmp10 * tmp10) + tmp8)  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+                tmp12 = _ptc_tanh(tmp7 * z_1)
+                z_2 = z_1 - _div(h * p.k2 * tmp12 - tmp6 + tmp8 * z_1, tmp11 * (1.0 - tmp12 * tmp12) + tmp8)  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+                tmp13 = _ptc_tanh(tmp7 * z_2)
+                z_3 = z_2 - _div(h * p.k2 * tmp13 - tmp6 + tmp8 * z_2, tmp11 * (1.0 - tmp13 * tmp13) + tmp8)  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+                tmp14 = _ptc_tanh(tmp7 * z_3)
+                z_4 = z_3 - _div(h * p.k2 * tmp14 - tmp6 + tmp8 * z_3, tmp11 * (1.0 - tmp14 * tmp14) + tmp8)  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+                tmp15 = _ptc_tanh(tmp7 * z_4)
+                z_5 = z_4 - _div(h * p.k2 * tmp15 - tmp6 + tmp8 * z_4, tmp11 * (1.0 - tmp15 * tmp15) + tmp8)  # Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+                tmp16 = _ptc_tanh(tmp7 * z_5)
+                z_6 = z_5 - _div(h * p.k2 * tmp16 - tmp6 + tmp8 * z_5, tmp11 * (1.0 - tmp16 * tmp16) + tmp8)  # Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+                s_target = z_6 - delta  # s to aim at: the backward-Euler root less the d~ the prediction misses
+                s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2)  # s(t0 + Ts) predicted with u = 0
+                s_gain = Bd[0] * sigma1_next + Bd[1] * sigma2_next  # d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)
+                u_raw = _div(s_target - s_free, s_gain)  # the held command that reaches s_target under the ZOH model
+                u = (p.u_max if p.u_max < u_raw else (p.u_min if p.u_min > u_raw else u_raw))  # command limits [u_min, u_max]
+                s_pred_next = s_free + s_gain * u  # s(t_k+1) the ZOH model predicts with the applied u
+                xt1 = y - xh1  # innovation y - xh1
+                xh1_next = Bd[0] * u + L1 * xt1 + Phi[0][0] * xh1 + tmp3  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
+                xh2_next = Bd[1] * u + L2 * xt1 + Phi[1][0] * xh1 + tmp4
+                xh3_next = L3 * xt1 + xh3
+                if (math.isfinite(u)
+                        and math.isfinite(xh1_next)
+                        and math.isfinite(xh2_next)
+                        and math.isfinite(xh3_next)
+                        and math.isfinite(s_pred_next)):  # accept the sample only if the command and the next estimate are finite
+                    out.u = u
+                    out.u_raw = u_raw
+                    out.xhat1 = xh1
+                    out.xhat2 = xh2
+                    out.dhat = xh3
+                    out.s = s
+                    out.e1 = e1
+                    out.rho = rho
+                    st.xh1 = xh1_next
+                    st.xh2 = xh2_next
+                    st.xh3 = xh3_next
+                    st.u_prev = u
+                    st.s_pred = s_pred_next
+                    st.gain_rho = rho
+                    st.gain_L1 = L1
+                    st.gain_L2 = L2
+                    st.gain_L3 = L3
+                else:
+                    status = BAD_RESULT
             else:
-                zq1 = -_ptc_expm1(rho * root_r1)  # 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i
-                zem1 = _ptc_expm1(rho * root_a1)  # m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta)
-                zsh1 = _ptc_sin(rho * root_h1)  # sin(theta/2), theta = beta_i*Ts*rho
-                zg1 = zsh1 * zsh1 * (4.0 * zem1 + 4.0)  # 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta))
-                zb1 = zg1 - 2.0 * zem1  # q coefficient of the pair: 2*(1 - m*cos(theta)) > 0
-                zc1 = zem1 * zem1 + zg1  # constant of the pair: |m*exp(i theta) - 1|^2 > 0
-                dpoly1 = zb1 + zq1  # desired discrete polynomial in q = z - 1, coefficient
-                dpoly2 = zb1 * zq1 + zc1
-                dpoly3 = zc1 * zq1
-                L1 = NAck[0][0] + dpoly1  # observer gain by Ackermann's formula in N = Phi - I
-                L2 = NAck[0][1] + NAck[1][1] * dpoly1 + NAck[2][1] * dpoly2 + NAck[3][1] * dpoly3
-                L3 = NAck[3][2] * dpoly3
-            e1 = y - xd  # position tracking error at t_k, eq. (24)
-            tmp0 = 0.08333333333333333 * (Ts * Ts)
-            e2_bias = a0 * tmp0 * xh2 + a1 * tmp0 * xd_ddot  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
-            e2 = e2_bias - xd_dot + xh2  # velocity tracking error at t_k, eq. (24), as the sample's mean
-            sigma1 = sigma2 = None
-            if p.T2 > t:  # phase of Gamma_2 at t_k
-                Gamma2 = _div(1.0, p.T2 + p.mu2 - t)  # Gamma_2(t_k) for t < T2, Definition 2, eq. (4)
-                tmp1 = Gamma2 * Gamma2
-                sigma1 = Gamma2 * p.c1 + p.c2 * tmp1 + tmp1  # d s / d e1 of (25) at t_k, differentiated
-                sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
-            else:
-                Gamma2 = _div(1.0, p.mu2)  # Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4)
-                sigma1 = Gamma2 * Gamma2 * p.c2 + Gamma2 * p.c1
-                sigma2 = Gamma2
-            s = e1 * sigma1 + e2 * sigma2  # sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2
-            delta = (0.0 if tick == 0 else s - s_pred)  # prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample)
-            t_next = Ts * float(((tick + 1) & 0xFFFFFFFF))  # time t0 + Ts
-            Gamma2_next = sigma1_next = sigma2_next = None
-            if p.T2 > t_next:  # phase of Gamma_2 at t0 + Ts
-                Gamma2_next = _div(1.0, p.T2 + p.mu2 - t_next)  # Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4)
-                tmp2 = Gamma2_next * Gamma2_next
-                sigma1_next = Gamma2_next * p.c1 + p.c2 * tmp2 + tmp2  # d s / d e1 of (25) at t0 + Ts, differentiated
-                sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
-            else:
-                Gamma2_next = _div(1.0, p.mu2)  # Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4)
-                sigma1_next = Gamma2_next * Gamma2_next * p.c2 + Gamma2_next * p.c1
-                sigma2_next = Gamma2_next
-            tmp3 = Phi[0][1] * xh2 + Phi[0][2] * xh3
-            q1 = Phi[0][0] * y - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp3 - xd  # error at t0 + Ts predicted with u = 0 (ZOH)
-            tmp4 = Phi[1][1] * xh2 + Phi[1][2] * xh3
-            q2 = Phi[1][0] * y - Ts * xd_ddot + tmp4 - xd_dot
-            h = Gamma2_next * Ts  # h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler
-            tmp5 = h * p.k2
-            _t149 = delta > tmp5
-            delta_in = None  # the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled
-            if _t149:
-                delta_in = tmp5
-            else:
-                delta_in = (-tmp5 if delta < -tmp5 else delta)
-            tmp6 = delta_in + s
-            r_be = tmp6  # right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~
-            tmp7 = _div(1.0, p.k0)
-            tmp8 = h * p.k1 + 1.0
-            tmp9 = math.fabs(r_be)
-            _t165 = _div(tmp9 - tmp5, tmp8)
-            _t170 = _div(tmp9, h * (p.k1 + p.k2 * tmp7) + 1.0)
-            z_0 = (1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * (_t170 if _t165 < _t170 or _t170 != _t170 else _t165)  # Newton start: the bound of the root nearer 0 (monotone iteration)
-            tmp10 = _ptc_tanh(tmp7 * z_0)
-            tmp11 = tmp5 * tmp7
-            z_1 = z_0 - _div(h * p.k2 * tmp10 - tmp6 + tmp8 * z_0, tmp11 * (1.0 - tmp10 * tmp10) + tmp8)  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            tmp12 = _ptc_tanh(tmp7 * z_1)
-            z_2 = z_1 - _div(h * p.k2 * tmp12 - tmp6 + tmp8 * z_1, tmp11 * (1.0 - tmp12 * tmp12) + tmp8)  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            tmp13 = _ptc_tanh(tmp7 * z_2)
-            z_3 = z_2 - _div(h * p.k2 * tmp13 - tmp6 + tmp8 * z_2, tmp11 * (1.0 - tmp13 * tmp13) + tmp8)  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            tmp14 = _ptc_tanh(tmp7 * z_3)
-            z_4 = z_3 - _div(h * p.k2 * tmp14 - tmp6 + tmp8 * z_3, tmp11 * (1.0 - tmp14 * tmp14) + tmp8)  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            tmp15 = _ptc_tanh(tmp7 * z_4)
-            z_5 = z_4 - _div(h * p.k2 * tmp15 - tmp6 + tmp8 * z_4, tmp11 * (1.0 - tmp15 * tmp15) + tmp8)  # Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            tmp16 = _ptc_tanh(tmp7 * z_5)
-            z_6 = z_5 - _div(h * p.k2 * tmp16 - tmp6 + tmp8 * z_5, tmp11 * (1.0 - tmp16 * tmp16) + tmp8)  # Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            s_target = z_6 - delta  # s to aim at: the backward-Euler root less the d~ the prediction misses
-            s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2)  # s(t0 + Ts) predicted with u = 0
-            s_gain = Bd[0] * sigma1_next + Bd[1] * sigma2_next  # d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)
-            u_raw = _div(s_target - s_free, s_gain)  # the held command that reaches s_target under the ZOH model
-            u = (p.u_max if p.u_max < u_raw else (p.u_min if p.u_min > u_raw else u_raw))  # command limits [u_min, u_max]
-            s_pred_next = s_free + s_gain * u  # s(t_k+1) the ZOH model predicts with the applied u
-            xt1 = y - xh1  # innovation y - xh1
-            xh1_next = Bd[0] * u + L1 * xt1 + Phi[0][0] * xh1 + tmp3  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
-            xh2_next = Bd[1] * u + L2 * xt1 + Phi[1][0] * xh1 + tmp4
-            xh3_next = L3 * xt1 + xh3
-            if (math.isfinite(u)
-                    and math.isfinite(xh1_next)
-                    and math.isfinite(xh2_next)
-                    and math.isfinite(xh3_next)
-                    and math.isfinite(s_pred_next)):  # accept the sample only if the command and the next estimate are finite
-                out.u = u
-                out.u_raw = u_raw
-                out.xhat1 = xh1
-                out.xhat2 = xh2
-                out.dhat = xh3
-                out.s = s
-                out.e1 = e1
-                out.rho = rho
-                st.xh1 = xh1_next
-                st.xh2 = xh2_next
-                st.xh3 = xh3_next
-                st.u_prev = u
-                st.s_pred = s_pred_next
-                st.gain_rho = rho
-                st.gain_L1 = L1
-                st.gain_L2 = L2
-                st.gain_L3 = L3
-            else:
-                status = BAD_RESULT
+                status = BAD_INPUT
         else:
-            status = BAD_INPUT
+            status = BAD_PARAMS
     else:
-        status = BAD_PARAMS
+        status = BAD_STATE
     if status != OK:  # rejected sample: hold the last applied command, report the current estimate
-        out.u = u_prev
-        out.u_raw = u_prev
+        u_held = 0.0
+        if math.isfinite(u_prev):  # the last applied command, if the state holds one
+            u_held = u_prev
+        out.u = u_held
+        out.u_raw = u_held
         out.xhat1 = xh1
         out.xhat2 = xh2
         out.dhat = xh3

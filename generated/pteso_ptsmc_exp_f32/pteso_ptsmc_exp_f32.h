@@ -31,6 +31,9 @@
  *   PTESO_PTSMC_EXP_F32_BAD_RESULT  2  the update would be non-finite: handled as BAD_INPUT.
  *   PTESO_PTSMC_EXP_F32_BAD_PARAMS  3  a member of p the step reads is outside its range (below): nothing
  *                              is computed from p; handled as BAD_INPUT, and time keeps advancing.
+ *   PTESO_PTSMC_EXP_F32_BAD_STATE   4  the state holds a non-finite value (not one init or the step wrote,
+ *                              e.g. never initialized): handled as BAD_INPUT, out->u is the last
+ *                              applied command if finite, else 0; call pteso_ptsmc_exp_f32_init().
  * On every rejected sample the outputs that were not computed (s, e1, rho) are NaN.
  * Parameter ranges, checked by pteso_ptsmc_exp_f32_check_params() and pteso_ptsmc_exp_f32_init(), and by every
  * step (so a member written directly is caught too)
@@ -73,6 +76,7 @@
 #define PTESO_PTSMC_EXP_F32_BAD_INPUT 1
 #define PTESO_PTSMC_EXP_F32_BAD_RESULT 2
 #define PTESO_PTSMC_EXP_F32_BAD_PARAMS 3
+#define PTESO_PTSMC_EXP_F32_BAD_STATE 4
 #define PTESO_PTSMC_EXP_F32_TS 0.0001f
 
 /* Controller state: set by pteso_ptsmc_exp_f32_init(), advanced by pteso_ptsmc_exp_f32_step(). */

@@ -371,132 +371,148 @@ int pteso_ptsmc_sim_a_step(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_
         params_ok = recheck_params(st, p);
     }
     int status = PTESO_PTSMC_SIM_A_OK;
-    if (params_ok) { /* parameters out of range: nothing is computed from them */
-        if (fabs(y) <= p->y_abs_max && fabs(v) <= p->v_abs_max && fabs(xd) <= p->y_abs_max
-            && fabs(xd_dot) <= p->v_abs_max && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
-            const double Gamma1 = ((p->T1 > t) ? (1.0 / (p->T1 + p->mu1 - t)) : (1.0 / p->mu1)); /* Gamma_1(t), Definition 2, eq. (4) with T1, mu1 */
-            const double rho = Gamma1 * p->rho0; /* rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2) */
-            double L1, L2, L3;
-            if (rho == st->gain_rho) { /* L depends on rho alone: reuse the cached gains while rho is unchanged */
-                L1 = st->gain_L1; /* the last sample's gain: rho is unchanged */
-                L2 = st->gain_L2;
-                L3 = st->gain_L3;
+    if (isfinite(xh1)
+        && isfinite(xh2)
+        && isfinite(xh3)
+        && isfinite(u_prev)
+        && isfinite(st->gain_rho)
+        && isfinite(st->gain_L1)
+        && isfinite(st->gain_L2)
+        && isfinite(st->gain_L3)
+        && isfinite(s_pred)) { /* the state is one init or the step wrote (its values finite): else refused as invalid */
+        if (params_ok) { /* parameters out of range: nothing is computed from them */
+            if (fabs(y) <= p->y_abs_max && fabs(v) <= p->v_abs_max && fabs(xd) <= p->y_abs_max
+                && fabs(xd_dot) <= p->v_abs_max && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+                const double Gamma1 = ((p->T1 > t) ? (1.0 / (p->T1 + p->mu1 - t)) : (1.0 / p->mu1)); /* Gamma_1(t), Definition 2, eq. (4) with T1, mu1 */
+                const double rho = Gamma1 * p->rho0; /* rho(t) = rho0*Gamma_1(t) (paper-notes sec. 2) */
+                double L1, L2, L3;
+                if (rho == st->gain_rho) { /* L depends on rho alone: reuse the cached gains while rho is unchanged */
+                    L1 = st->gain_L1; /* the last sample's gain: rho is unchanged */
+                    L2 = st->gain_L2;
+                    L3 = st->gain_L3;
+                } else {
+                    const double zq1 = -ptc_expm1(rho * root_r1); /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
+                    const double zem1 = ptc_expm1(rho * root_a1); /* m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta) */
+                    const double zsh1 = ptc_sin(rho * root_h1); /* sin(theta/2), theta = beta_i*Ts*rho */
+                    const double zg1 = zsh1 * zsh1 * (4.0 * zem1 + 4.0); /* 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta)) */
+                    const double zb1 = zg1 - 2.0 * zem1; /* q coefficient of the pair: 2*(1 - m*cos(theta)) > 0 */
+                    const double zc1 = zem1 * zem1 + zg1; /* constant of the pair: |m*exp(i theta) - 1|^2 > 0 */
+                    const double dpoly1 = zb1 + zq1; /* desired discrete polynomial in q = z - 1, coefficient */
+                    const double dpoly2 = zb1 * zq1 + zc1;
+                    const double dpoly3 = zc1 * zq1;
+                    L1 = NAck[0][0] + dpoly1; /* observer gain by Ackermann's formula in N = Phi - I */
+                    L2 = NAck[0][1] + NAck[1][1] * dpoly1 + NAck[2][1] * dpoly2 + NAck[3][1] * dpoly3;
+                    L3 = NAck[3][2] * dpoly3;
+                }
+                const double e1 = y - xd; /* position tracking error at t_k, eq. (24) */
+                const double tmp0 = 0.08333333333333333 * (Ts * Ts);
+                const double e2_bias = a0 * tmp0 * v + a1 * tmp0 * xd_ddot; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
+                const double e2 = e2_bias + v - xd_dot; /* velocity tracking error at t_k, eq. (24), as the sample's mean */
+                double sigma1, sigma2;
+                if (p->T2 > t) { /* phase of Gamma_2 at t_k */
+                    const double Gamma2 = 1.0 / (p->T2 + p->mu2 - t); /* Gamma_2(t_k) for t < T2, Definition 2, eq. (4) */
+                    const double tmp1 = Gamma2 * Gamma2;
+                    sigma1 = Gamma2 * p->c1 + p->c2 * tmp1 + tmp1; /* d s / d e1 of (25) at t_k, differentiated */
+                    sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
+                } else {
+                    const double Gamma2 = 1.0 / p->mu2; /* Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4) */
+                    sigma1 = Gamma2 * Gamma2 * p->c2 + Gamma2 * p->c1;
+                    sigma2 = Gamma2;
+                }
+                const double s = e1 * sigma1 + e2 * sigma2; /* sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2 */
+                const double delta = ((tick == 0u) ? (0.0) : (s - s_pred)); /* prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample) */
+                const double t_next = Ts * ((double)(tick + 1u)); /* time t0 + Ts */
+                double Gamma2_next, sigma1_next, sigma2_next;
+                if (p->T2 > t_next) { /* phase of Gamma_2 at t0 + Ts */
+                    Gamma2_next = 1.0 / (p->T2 + p->mu2 - t_next); /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */
+                    const double tmp2 = Gamma2_next * Gamma2_next;
+                    sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp2 + tmp2; /* d s / d e1 of (25) at t0 + Ts, differentiated */
+                    sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
+                } else {
+                    Gamma2_next = 1.0 / p->mu2; /* Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4) */
+                    sigma1_next = Gamma2_next * Gamma2_next * p->c2 + Gamma2_next * p->c1;
+                    sigma2_next = Gamma2_next;
+                }
+                const double tmp3 = Phi[0][2] * xh3;
+                const double q1 = Phi[0][0] * y + Phi[0][1] * v - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp3 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
+                const double tmp4 = Phi[1][2] * xh3;
+                const double q2 = Phi[1][0] * y + Phi[1][1] * v - Ts * xd_ddot + tmp4 - xd_dot;
+                const double h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
+                const double tmp5 = h * p->k2;
+                const int _t165 = delta > tmp5;
+                double delta_in; /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
+                if (_t165) {
+                    delta_in = tmp5;
+                } else {
+                    delta_in = ((delta < -tmp5) ? (-tmp5) : (delta));
+                }
+                const double tmp6 = delta_in + s;
+                const double r_be = tmp6; /* right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~ */
+                const double tmp7 = 1.0 / p->k0;
+                const double tmp8 = h * p->k1 + 1.0;
+                const double tmp9 = fabs(r_be);
+                const double _t181 = (tmp9 - tmp5) / tmp8;
+                const double _t186 = tmp9 / (h * (p->k1 + p->k2 * tmp7) + 1.0);
+                const double z_0 = ((r_be > 0.0) ? (1.0) : (((r_be < 0.0) ? (-1.0) : (0.0)))) * ((_t181 < _t186 || _t186 != _t186) ? (_t186) : (_t181)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
+                const double tmp10 = ptc_tanh(tmp7 * z_0);
+                const double tmp11 = tmp5 * tmp7;
+                const double z_1 = z_0 - (h * p->k2 * tmp10 - tmp6 + tmp8 * z_0) / (tmp11 * (1.0 - tmp10 * tmp10) + tmp8); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+                const double tmp12 = ptc_tanh(tmp7 * z_1);
+                const double z_2 = z_1 - (h * p->k2 * tmp12 - tmp6 + tmp8 * z_1) / (tmp11 * (1.0 - tmp12 * tmp12) + tmp8); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+                const double tmp13 = ptc_tanh(tmp7 * z_2);
+                const double z_3 = z_2 - (h * p->k2 * tmp13 - tmp6 + tmp8 * z_2) / (tmp11 * (1.0 - tmp13 * tmp13) + tmp8); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+                const double tmp14 = ptc_tanh(tmp7 * z_3);
+                const double z_4 = z_3 - (h * p->k2 * tmp14 - tmp6 + tmp8 * z_3) / (tmp11 * (1.0 - tmp14 * tmp14) + tmp8); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+                const double s_target = z_4 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */
+                const double s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2); /* s(t0 + Ts) predicted with u = 0 */
+                const double s_gain = Bd[0] * sigma1_next + Bd[1] * sigma2_next; /* d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0) */
+                const double u_raw = (s_target - s_free) / s_gain; /* the held command that reaches s_target under the ZOH model */
+                const double s_pred_next = s_free + s_gain * u_raw; /* s(t_k+1) the ZOH model predicts with the applied u */
+                const double xt1 = y - xh1; /* innovation y - xh1 */
+                const double xh1_next = Bd[0] * u_raw + L1 * xt1 + Phi[0][0] * xh1 + Phi[0][1] * xh2 + tmp3; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
+                const double xh2_next = Bd[1] * u_raw + L2 * xt1 + Phi[1][0] * xh1 + Phi[1][1] * xh2 + tmp4;
+                const double xh3_next = L3 * xt1 + xh3;
+                if (isfinite(u_raw)
+                    && isfinite(xh1_next)
+                    && isfinite(xh2_next)
+                    && isfinite(xh3_next)
+                    && isfinite(s_pred_next)) { /* accept the sample only if the command and the next estimate are finite */
+                    out->u = u_raw;
+                    out->u_raw = u_raw;
+                    out->xhat1 = xh1;
+                    out->xhat2 = xh2;
+                    out->dhat = xh3;
+                    out->s = s;
+                    out->e1 = e1;
+                    out->rho = rho;
+                    st->xh1 = xh1_next;
+                    st->xh2 = xh2_next;
+                    st->xh3 = xh3_next;
+                    st->u_prev = u_raw;
+                    st->s_pred = s_pred_next;
+                    st->gain_rho = rho;
+                    st->gain_L1 = L1;
+                    st->gain_L2 = L2;
+                    st->gain_L3 = L3;
+                } else {
+                    status = PTESO_PTSMC_SIM_A_BAD_RESULT;
+                }
             } else {
-                const double zq1 = -ptc_expm1(rho * root_r1); /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
-                const double zem1 = ptc_expm1(rho * root_a1); /* m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta) */
-                const double zsh1 = ptc_sin(rho * root_h1); /* sin(theta/2), theta = beta_i*Ts*rho */
-                const double zg1 = zsh1 * zsh1 * (4.0 * zem1 + 4.0); /* 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta)) */
-                const double zb1 = zg1 - 2.0 * zem1; /* q coefficient of the pair: 2*(1 - m*cos(theta)) > 0 */
-                const double zc1 = zem1 * zem1 + zg1; /* constant of the pair: |m*exp(i theta) - 1|^2 > 0 */
-                const double dpoly1 = zb1 + zq1; /* desired discrete polynomial in q = z - 1, coefficient */
-                const double dpoly2 = zb1 * zq1 + zc1;
-                const double dpoly3 = zc1 * zq1;
-                L1 = NAck[0][0] + dpoly1; /* observer gain by Ackermann's formula in N = Phi - I */
-                L2 = NAck[0][1] + NAck[1][1] * dpoly1 + NAck[2][1] * dpoly2 + NAck[3][1] * dpoly3;
-                L3 = NAck[3][2] * dpoly3;
-            }
-            const double e1 = y - xd; /* position tracking error at t_k, eq. (24) */
-            const double tmp0 = 0.08333333333333333 * (Ts * Ts);
-            const double e2_bias = a0 * tmp0 * v + a1 * tmp0 * xd_ddot; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
-            const double e2 = e2_bias + v - xd_dot; /* velocity tracking error at t_k, eq. (24), as the sample's mean */
-            double sigma1, sigma2;
-            if (p->T2 > t) { /* phase of Gamma_2 at t_k */
-                const double Gamma2 = 1.0 / (p->T2 + p->mu2 - t); /* Gamma_2(t_k) for t < T2, Definition 2, eq. (4) */
-                const double tmp1 = Gamma2 * Gamma2;
-                sigma1 = Gamma2 * p->c1 + p->c2 * tmp1 + tmp1; /* d s / d e1 of (25) at t_k, differentiated */
-                sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
-            } else {
-                const double Gamma2 = 1.0 / p->mu2; /* Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4) */
-                sigma1 = Gamma2 * Gamma2 * p->c2 + Gamma2 * p->c1;
-                sigma2 = Gamma2;
-            }
-            const double s = e1 * sigma1 + e2 * sigma2; /* sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2 */
-            const double delta = ((tick == 0u) ? (0.0) : (s - s_pred)); /* prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample) */
-            const double t_next = Ts * ((double)(tick + 1u)); /* time t0 + Ts */
-            double Gamma2_next, sigma1_next, sigma2_next;
-            if (p->T2 > t_next) { /* phase of Gamma_2 at t0 + Ts */
-                Gamma2_next = 1.0 / (p->T2 + p->mu2 - t_next); /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */
-                const double tmp2 = Gamma2_next * Gamma2_next;
-                sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp2 + tmp2; /* d s / d e1 of (25) at t0 + Ts, differentiated */
-                sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
-            } else {
-                Gamma2_next = 1.0 / p->mu2; /* Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4) */
-                sigma1_next = Gamma2_next * Gamma2_next * p->c2 + Gamma2_next * p->c1;
-                sigma2_next = Gamma2_next;
-            }
-            const double tmp3 = Phi[0][2] * xh3;
-            const double q1 = Phi[0][0] * y + Phi[0][1] * v - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp3 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
-            const double tmp4 = Phi[1][2] * xh3;
-            const double q2 = Phi[1][0] * y + Phi[1][1] * v - Ts * xd_ddot + tmp4 - xd_dot;
-            const double h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
-            const double tmp5 = h * p->k2;
-            const int _t148 = delta > tmp5;
-            double delta_in; /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
-            if (_t148) {
-                delta_in = tmp5;
-            } else {
-                delta_in = ((delta < -tmp5) ? (-tmp5) : (delta));
-            }
-            const double tmp6 = delta_in + s;
-            const double r_be = tmp6; /* right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~ */
-            const double tmp7 = 1.0 / p->k0;
-            const double tmp8 = h * p->k1 + 1.0;
-            const double tmp9 = fabs(r_be);
-            const double _t164 = (tmp9 - tmp5) / tmp8;
-            const double _t169 = tmp9 / (h * (p->k1 + p->k2 * tmp7) + 1.0);
-            const double z_0 = ((r_be > 0.0) ? (1.0) : (((r_be < 0.0) ? (-1.0) : (0.0)))) * ((_t164 < _t169 || _t169 != _t169) ? (_t169) : (_t164)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
-            const double tmp10 = ptc_tanh(tmp7 * z_0);
-            const double tmp11 = tmp5 * tmp7;
-            const double z_1 = z_0 - (h * p->k2 * tmp10 - tmp6 + tmp8 * z_0) / (tmp11 * (1.0 - tmp10 * tmp10) + tmp8); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double tmp12 = ptc_tanh(tmp7 * z_1);
-            const double z_2 = z_1 - (h * p->k2 * tmp12 - tmp6 + tmp8 * z_1) / (tmp11 * (1.0 - tmp12 * tmp12) + tmp8); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double tmp13 = ptc_tanh(tmp7 * z_2);
-            const double z_3 = z_2 - (h * p->k2 * tmp13 - tmp6 + tmp8 * z_2) / (tmp11 * (1.0 - tmp13 * tmp13) + tmp8); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double tmp14 = ptc_tanh(tmp7 * z_3);
-            const double z_4 = z_3 - (h * p->k2 * tmp14 - tmp6 + tmp8 * z_3) / (tmp11 * (1.0 - tmp14 * tmp14) + tmp8); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double s_target = z_4 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */
-            const double s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2); /* s(t0 + Ts) predicted with u = 0 */
-            const double s_gain = Bd[0] * sigma1_next + Bd[1] * sigma2_next; /* d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0) */
-            const double u_raw = (s_target - s_free) / s_gain; /* the held command that reaches s_target under the ZOH model */
-            const double s_pred_next = s_free + s_gain * u_raw; /* s(t_k+1) the ZOH model predicts with the applied u */
-            const double xt1 = y - xh1; /* innovation y - xh1 */
-            const double xh1_next = Bd[0] * u_raw + L1 * xt1 + Phi[0][0] * xh1 + Phi[0][1] * xh2 + tmp3; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
-            const double xh2_next = Bd[1] * u_raw + L2 * xt1 + Phi[1][0] * xh1 + Phi[1][1] * xh2 + tmp4;
-            const double xh3_next = L3 * xt1 + xh3;
-            if (isfinite(u_raw)
-                && isfinite(xh1_next)
-                && isfinite(xh2_next)
-                && isfinite(xh3_next)
-                && isfinite(s_pred_next)) { /* accept the sample only if the command and the next estimate are finite */
-                out->u = u_raw;
-                out->u_raw = u_raw;
-                out->xhat1 = xh1;
-                out->xhat2 = xh2;
-                out->dhat = xh3;
-                out->s = s;
-                out->e1 = e1;
-                out->rho = rho;
-                st->xh1 = xh1_next;
-                st->xh2 = xh2_next;
-                st->xh3 = xh3_next;
-                st->u_prev = u_raw;
-                st->s_pred = s_pred_next;
-                st->gain_rho = rho;
-                st->gain_L1 = L1;
-                st->gain_L2 = L2;
-                st->gain_L3 = L3;
-            } else {
-                status = PTESO_PTSMC_SIM_A_BAD_RESULT;
+                status = PTESO_PTSMC_SIM_A_BAD_INPUT;
             }
         } else {
-            status = PTESO_PTSMC_SIM_A_BAD_INPUT;
+            status = PTESO_PTSMC_SIM_A_BAD_PARAMS;
         }
     } else {
-        status = PTESO_PTSMC_SIM_A_BAD_PARAMS;
+        status = PTESO_PTSMC_SIM_A_BAD_STATE;
     }
     if (status != PTESO_PTSMC_SIM_A_OK) { /* rejected sample: hold the last applied command, report the current estimate */
-        out->u = u_prev;
-        out->u_raw = u_prev;
+        double u_held = 0.0;
+        if (isfinite(u_prev)) { /* the last applied command, if the state holds one */
+            u_held = u_prev;
+        }
+        out->u = u_held;
+        out->u_raw = u_held;
         out->xhat1 = xh1;
         out->xhat2 = xh2;
         out->dhat = xh3;

@@ -362,148 +362,164 @@ int spteso_ptnsmc_exp_step(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
         params_ok = recheck_params(st, p);
     }
     int status = SPTESO_PTNSMC_EXP_OK;
-    if (params_ok) { /* parameters out of range: nothing is computed from them */
-        if (fabs(y) <= p->y_abs_max && fabs(xd) <= p->y_abs_max && fabs(xd_dot) <= p->v_abs_max
-            && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
-            const int tmp0 = p->T1 > t;
-            const double Lambda = ((tmp0) ? (1.0) : (0.0)); /* Lambda(t), eq. (39): 1 before T1, 0 from T1 on */
-            const double tmp1 = p->T1 - t;
-            const double theta = ((p->T1 < p->theta_max * tmp1) ? (p->T1 / tmp1) : (((tmp0) ? (p->theta_max) : (1.0)))); /* theta(t), eq. (39), capped at theta_max */
-            double L1, L2, L3;
-            if (theta == st->gain_rho) { /* L depends on rho alone: reuse the cached gains while rho is unchanged */
-                L1 = st->gain_L1; /* the last sample's gain: rho is unchanged */
-                L2 = st->gain_L2;
-                L3 = st->gain_L3;
+    if (isfinite(xh1)
+        && isfinite(xh2)
+        && isfinite(xh3)
+        && isfinite(u_prev)
+        && isfinite(st->gain_rho)
+        && isfinite(st->gain_L1)
+        && isfinite(st->gain_L2)
+        && isfinite(st->gain_L3)
+        && isfinite(s_pred)) { /* the state is one init or the step wrote (its values finite): else refused as invalid */
+        if (params_ok) { /* parameters out of range: nothing is computed from them */
+            if (fabs(y) <= p->y_abs_max && fabs(xd) <= p->y_abs_max && fabs(xd_dot) <= p->v_abs_max
+                && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+                const int tmp0 = p->T1 > t;
+                const double Lambda = ((tmp0) ? (1.0) : (0.0)); /* Lambda(t), eq. (39): 1 before T1, 0 from T1 on */
+                const double tmp1 = p->T1 - t;
+                const double theta = ((p->T1 < p->theta_max * tmp1) ? (p->T1 / tmp1) : (((tmp0) ? (p->theta_max) : (1.0)))); /* theta(t), eq. (39), capped at theta_max */
+                double L1, L2, L3;
+                if (theta == st->gain_rho) { /* L depends on rho alone: reuse the cached gains while rho is unchanged */
+                    L1 = st->gain_L1; /* the last sample's gain: rho is unchanged */
+                    L2 = st->gain_L2;
+                    L3 = st->gain_L3;
+                } else {
+                    const double zq1 = -ptc_expm1(root_r1 * theta); /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
+                    const double zem1 = ptc_expm1(root_a1 * theta); /* m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta) */
+                    const double zsh1 = ptc_sin(root_h1 * theta); /* sin(theta/2), theta = beta_i*Ts*rho */
+                    const double zg1 = zsh1 * zsh1 * (4.0 * zem1 + 4.0); /* 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta)) */
+                    const double zb1 = zg1 - 2.0 * zem1; /* q coefficient of the pair: 2*(1 - m*cos(theta)) > 0 */
+                    const double zc1 = zem1 * zem1 + zg1; /* constant of the pair: |m*exp(i theta) - 1|^2 > 0 */
+                    const double dpoly1 = zb1 + zq1; /* desired discrete polynomial in q = z - 1, coefficient */
+                    const double dpoly2 = zb1 * zq1 + zc1;
+                    const double dpoly3 = zc1 * zq1;
+                    L1 = NAck[0][0] + dpoly1; /* observer gain by Ackermann's formula in N = Phi - I */
+                    L2 = NAck[0][1] + NAck[1][1] * dpoly1 + NAck[2][1] * dpoly2 + NAck[3][1] * dpoly3;
+                    L3 = NAck[3][2] * dpoly3;
+                }
+                const double tmp2 = p->T2 - t;
+                const double Theta = ((p->T2 < p->Theta_max * tmp2) ? (p->T2 / tmp2) : (((p->T2 > t) ? (p->Theta_max) : (1.0)))); /* Theta(t), eq. (41), capped at Theta_max */
+                const double e1 = y - xd; /* position tracking error x1 - xd */
+                const double tmp3 = Ts * Ts;
+                const double tmp4 = tmp3 * xd_ddot;
+                const double e2_bias = 0.08333333333333333 * a0 * tmp3 * xh2 + 0.08333333333333333 * a1 * tmp4; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
+                const double e2 = e2_bias - xd_dot + xh2; /* velocity tracking error x2 - xd', as the sample's mean */
+                const double s = Theta * p->cp * e1 + e2; /* s_p = e2 + cp*Theta*e1, below (40) */
+                const double tmp5 = Ts * ((double)(tick + 1u));
+                const double tmp6 = p->T2 - tmp5;
+                const double Theta_next = ((p->T2 < p->Theta_max * tmp6) ? (p->T2 / tmp6) : (((p->T2 > tmp5) ? (p->Theta_max) : (1.0)))); /* Theta(t_k+1), eq. (41), capped at Theta_max */
+                const double delta = ((tick == 0u) ? (0.0) : (s - s_pred)); /* prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample) */
+                const double tmp7 = Ts * p->k4;
+                const int _t133 = delta > tmp7;
+                double delta_in; /* the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess is cancelled */
+                if (_t133) {
+                    delta_in = tmp7;
+                } else {
+                    delta_in = ((delta < -tmp7) ? (-tmp7) : (delta));
+                }
+                const double tmp8 = delta_in + s;
+                const double _t141 = inv_Ts * tmp8 / p->k4;
+                const double _t145 = ((_t141 < 1.0 || _t141 != _t141) ? (_t141) : (1.0));
+                const double sigma_s = ((-1.0 < _t145 || _t145 != _t145) ? (_t145) : (-1.0)); /* implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato) */
+                const double s_next = (tmp8 - sigma_s * tmp7) / (Theta * Ts * p->k3 + 1.0); /* s at t_k+1 with the emulated d~: backward Euler of the reaching law */
+                const double s_target = s_next - delta; /* s to aim at: the backward-Euler value less the d~ the prediction misses */
+                const double e1_free = Phi[0][0] * y + Phi[0][1] * xh2 + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp4 - xd; /* error at t_k+1 predicted with u = 0 (ZOH) */
+                const double e2_free = Phi[1][0] * y + Phi[1][1] * xh2 + Phi[1][2] * xh3 - Ts * xd_ddot - xd_dot;
+                const double tmp9 = Theta_next * p->cp;
+                const double s_free = e1_free * tmp9 + e2_bias + e2_free; /* s(t_k+1) predicted with u = 0 */
+                const double s_gain = Bd[0] * tmp9 + Bd[1]; /* d s(t_k+1) / d u under the ZOH model (> 0) */
+                const double u_raw = (s_target - s_free) / s_gain; /* PTNSMC (40), implicit: the held command whose predicted s(t_k+1) is the target, before command limits */
+                const double u = ((p->u_max < u_raw) ? (p->u_max) : (((p->u_min > u_raw) ? (p->u_min) : (u_raw)))); /* command limits [u_min, u_max] */
+                const double s_pred_next = s_free + s_gain * u; /* s(t_k+1) the ZOH model predicts with the applied u */
+                double xh1_next, xh2_next, xh3_next;
+                if (Lambda > 0.0) { /* Lambda of (39): linear phase (exact ZOH, poles exp(theta*r_i*Ts)) or finite-time phase (implicit) */
+                    const double xt1 = y - xh1; /* innovation y - xh1 */
+                    xh1_next = Bd[0] * u + L1 * xt1 + Phi[0][0] * xh1 + Phi[0][1] * xh2 + Phi[0][2] * xh3; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
+                    xh2_next = Bd[1] * u + L2 * xt1 + Phi[1][0] * xh1 + Phi[1][1] * xh2 + Phi[1][2] * xh3;
+                    xh3_next = L3 * xt1 + xh3;
+                } else {
+                    const double xt1 = y - xh1; /* innovation y - xh1 of the a-priori estimate */
+                    const double c_sign = Gam[2][2] * inv_Ack1_3 * p->zeta3; /* D_13*zeta3: width of the projection of the sign term */
+                    const double _t214 = xt1 / c_sign;
+                    const double _t218 = ((_t214 < 1.0 || _t214 != _t214) ? (_t214) : (1.0));
+                    const double sigma_obs = ((-1.0 < _t218 || _t218 != _t218) ? (_t218) : (-1.0)); /* implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato) */
+                    const double _t224 = fabs(xt1) - c_sign;
+                    const double r_cubic = ((0.0 < _t224 || _t224 != _t224) ? (_t224) : (0.0)); /* |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0) */
+                    const double _t229 = pow(r_cubic, 0.3333333333333333);
+                    const double _t231 = inv_Gam_12 * r_cubic / p->zeta2;
+                    const double _t234 = sqrt(inv_Gam_11 * r_cubic / p->zeta1);
+                    const double _t238 = ((_t234 < _t231 || _t234 != _t234) ? (_t234) : (_t231));
+                    const double q0 = ((_t238 < _t229 || _t238 != _t238) ? (_t238) : (_t229)); /* Newton start: the smallest one-term bound, within 3x above the root */
+                    const double tmp10 = q0 * q0;
+                    const double tmp11 = Gam[0][1] * p->zeta2;
+                    const double tmp12 = Gam[0][0] * p->zeta1;
+                    const double tmp13 = 2.0 * tmp12;
+                    const double q1 = q0 - (q0 * q0 * q0 + q0 * tmp11 - r_cubic + tmp10 * tmp12) / (q0 * tmp13 + 3.0 * tmp10 + tmp11); /* Newton step on the cubic (convex, increasing: monotone from above) */
+                    const double tmp14 = q1 * q1;
+                    const double q2 = q1 - (q1 * q1 * q1 + q1 * tmp11 - r_cubic + tmp12 * tmp14) / (q1 * tmp13 + tmp11 + 3.0 * tmp14);
+                    const double tmp15 = q2 * q2;
+                    const double q3 = q2 - (q2 * q2 * q2 + q2 * tmp11 - r_cubic + tmp12 * tmp15) / (q2 * tmp13 + tmp11 + 3.0 * tmp15);
+                    const double tmp16 = q3 * q3;
+                    const double q4 = q3 - (q3 * q3 * q3 + q3 * tmp11 - r_cubic + tmp12 * tmp16) / (q3 * tmp13 + tmp11 + 3.0 * tmp16);
+                    const double tmp17 = q4 * q4;
+                    const double q5 = q4 - (q4 * q4 * q4 + q4 * tmp11 - r_cubic + tmp12 * tmp17) / (q4 * tmp13 + tmp11 + 3.0 * tmp17);
+                    const double tmp18 = q5 * q5;
+                    const double q6 = q5 - (q5 * q5 * q5 + q5 * tmp11 - r_cubic + tmp12 * tmp18) / (q5 * tmp13 + tmp11 + 3.0 * tmp18);
+                    const double tmp19 = ((xt1 > 0.0) ? (1.0) : (((xt1 < 0.0) ? (-1.0) : (0.0))));
+                    const double K1 = q6 * q6 * tmp19 * p->zeta1; /* finite-time correction K_j(w) of (38) at the implicit w */
+                    const double K2 = q6 * tmp19 * p->zeta2;
+                    const double K3 = sigma_obs * p->zeta3;
+                    const double tmp20 = Gam[2][2] * K3;
+                    const double tmp21 = inv_Ack1_3 * tmp20;
+                    const double xc1 = Gam[0][0] * K1 + Gam[0][1] * K2 + tmp21 + xh1; /* corrected estimate xh + D*K(w) at t_k */
+                    const double xc2 = Ack[1][1] * tmp21 + Gam[1][0] * K1 + Gam[1][1] * K2 + xh2;
+                    const double xc3 = tmp20 + xh3;
+                    xh1_next = Bd[0] * u + Phi[0][0] * xc1 + Phi[0][1] * xc2 + Phi[0][2] * xc3; /* exact ZOH of the model over Ts: Phi*xc + Bd*u */
+                    xh2_next = Bd[1] * u + Phi[1][0] * xc1 + Phi[1][1] * xc2 + Phi[1][2] * xc3;
+                    xh3_next = xc3;
+                }
+                if (isfinite(u)
+                    && isfinite(xh1_next)
+                    && isfinite(xh2_next)
+                    && isfinite(xh3_next)
+                    && isfinite(s_pred_next)) { /* accept the sample only if the command and the next estimate are finite */
+                    out->u = u;
+                    out->u_raw = u_raw;
+                    out->xhat1 = xh1;
+                    out->xhat2 = xh2;
+                    out->dhat = xh3;
+                    out->s = s;
+                    out->e1 = e1;
+                    out->theta = theta;
+                    out->Theta = Theta;
+                    st->xh1 = xh1_next;
+                    st->xh2 = xh2_next;
+                    st->xh3 = xh3_next;
+                    st->u_prev = u;
+                    st->s_pred = s_pred_next;
+                    st->gain_rho = theta;
+                    st->gain_L1 = L1;
+                    st->gain_L2 = L2;
+                    st->gain_L3 = L3;
+                } else {
+                    status = SPTESO_PTNSMC_EXP_BAD_RESULT;
+                }
             } else {
-                const double zq1 = -ptc_expm1(root_r1 * theta); /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
-                const double zem1 = ptc_expm1(root_a1 * theta); /* m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta) */
-                const double zsh1 = ptc_sin(root_h1 * theta); /* sin(theta/2), theta = beta_i*Ts*rho */
-                const double zg1 = zsh1 * zsh1 * (4.0 * zem1 + 4.0); /* 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta)) */
-                const double zb1 = zg1 - 2.0 * zem1; /* q coefficient of the pair: 2*(1 - m*cos(theta)) > 0 */
-                const double zc1 = zem1 * zem1 + zg1; /* constant of the pair: |m*exp(i theta) - 1|^2 > 0 */
-                const double dpoly1 = zb1 + zq1; /* desired discrete polynomial in q = z - 1, coefficient */
-                const double dpoly2 = zb1 * zq1 + zc1;
-                const double dpoly3 = zc1 * zq1;
-                L1 = NAck[0][0] + dpoly1; /* observer gain by Ackermann's formula in N = Phi - I */
-                L2 = NAck[0][1] + NAck[1][1] * dpoly1 + NAck[2][1] * dpoly2 + NAck[3][1] * dpoly3;
-                L3 = NAck[3][2] * dpoly3;
-            }
-            const double tmp2 = p->T2 - t;
-            const double Theta = ((p->T2 < p->Theta_max * tmp2) ? (p->T2 / tmp2) : (((p->T2 > t) ? (p->Theta_max) : (1.0)))); /* Theta(t), eq. (41), capped at Theta_max */
-            const double e1 = y - xd; /* position tracking error x1 - xd */
-            const double tmp3 = Ts * Ts;
-            const double tmp4 = tmp3 * xd_ddot;
-            const double e2_bias = 0.08333333333333333 * a0 * tmp3 * xh2 + 0.08333333333333333 * a1 * tmp4; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
-            const double e2 = e2_bias - xd_dot + xh2; /* velocity tracking error x2 - xd', as the sample's mean */
-            const double s = Theta * p->cp * e1 + e2; /* s_p = e2 + cp*Theta*e1, below (40) */
-            const double tmp5 = Ts * ((double)(tick + 1u));
-            const double tmp6 = p->T2 - tmp5;
-            const double Theta_next = ((p->T2 < p->Theta_max * tmp6) ? (p->T2 / tmp6) : (((p->T2 > tmp5) ? (p->Theta_max) : (1.0)))); /* Theta(t_k+1), eq. (41), capped at Theta_max */
-            const double delta = ((tick == 0u) ? (0.0) : (s - s_pred)); /* prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample) */
-            const double tmp7 = Ts * p->k4;
-            const int _t116 = delta > tmp7;
-            double delta_in; /* the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess is cancelled */
-            if (_t116) {
-                delta_in = tmp7;
-            } else {
-                delta_in = ((delta < -tmp7) ? (-tmp7) : (delta));
-            }
-            const double tmp8 = delta_in + s;
-            const double _t124 = inv_Ts * tmp8 / p->k4;
-            const double _t128 = ((_t124 < 1.0 || _t124 != _t124) ? (_t124) : (1.0));
-            const double sigma_s = ((-1.0 < _t128 || _t128 != _t128) ? (_t128) : (-1.0)); /* implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato) */
-            const double s_next = (tmp8 - sigma_s * tmp7) / (Theta * Ts * p->k3 + 1.0); /* s at t_k+1 with the emulated d~: backward Euler of the reaching law */
-            const double s_target = s_next - delta; /* s to aim at: the backward-Euler value less the d~ the prediction misses */
-            const double e1_free = Phi[0][0] * y + Phi[0][1] * xh2 + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp4 - xd; /* error at t_k+1 predicted with u = 0 (ZOH) */
-            const double e2_free = Phi[1][0] * y + Phi[1][1] * xh2 + Phi[1][2] * xh3 - Ts * xd_ddot - xd_dot;
-            const double tmp9 = Theta_next * p->cp;
-            const double s_free = e1_free * tmp9 + e2_bias + e2_free; /* s(t_k+1) predicted with u = 0 */
-            const double s_gain = Bd[0] * tmp9 + Bd[1]; /* d s(t_k+1) / d u under the ZOH model (> 0) */
-            const double u_raw = (s_target - s_free) / s_gain; /* PTNSMC (40), implicit: the held command whose predicted s(t_k+1) is the target, before command limits */
-            const double u = ((p->u_max < u_raw) ? (p->u_max) : (((p->u_min > u_raw) ? (p->u_min) : (u_raw)))); /* command limits [u_min, u_max] */
-            const double s_pred_next = s_free + s_gain * u; /* s(t_k+1) the ZOH model predicts with the applied u */
-            double xh1_next, xh2_next, xh3_next;
-            if (Lambda > 0.0) { /* Lambda of (39): linear phase (exact ZOH, poles exp(theta*r_i*Ts)) or finite-time phase (implicit) */
-                const double xt1 = y - xh1; /* innovation y - xh1 */
-                xh1_next = Bd[0] * u + L1 * xt1 + Phi[0][0] * xh1 + Phi[0][1] * xh2 + Phi[0][2] * xh3; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
-                xh2_next = Bd[1] * u + L2 * xt1 + Phi[1][0] * xh1 + Phi[1][1] * xh2 + Phi[1][2] * xh3;
-                xh3_next = L3 * xt1 + xh3;
-            } else {
-                const double xt1 = y - xh1; /* innovation y - xh1 of the a-priori estimate */
-                const double c_sign = Gam[2][2] * inv_Ack1_3 * p->zeta3; /* D_13*zeta3: width of the projection of the sign term */
-                const double _t197 = xt1 / c_sign;
-                const double _t201 = ((_t197 < 1.0 || _t197 != _t197) ? (_t197) : (1.0));
-                const double sigma_obs = ((-1.0 < _t201 || _t201 != _t201) ? (_t201) : (-1.0)); /* implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato) */
-                const double _t207 = fabs(xt1) - c_sign;
-                const double r_cubic = ((0.0 < _t207 || _t207 != _t207) ? (_t207) : (0.0)); /* |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0) */
-                const double _t212 = pow(r_cubic, 0.3333333333333333);
-                const double _t214 = inv_Gam_12 * r_cubic / p->zeta2;
-                const double _t217 = sqrt(inv_Gam_11 * r_cubic / p->zeta1);
-                const double _t221 = ((_t217 < _t214 || _t217 != _t217) ? (_t217) : (_t214));
-                const double q0 = ((_t221 < _t212 || _t221 != _t221) ? (_t221) : (_t212)); /* Newton start: the smallest one-term bound, within 3x above the root */
-                const double tmp10 = q0 * q0;
-                const double tmp11 = Gam[0][1] * p->zeta2;
-                const double tmp12 = Gam[0][0] * p->zeta1;
-                const double tmp13 = 2.0 * tmp12;
-                const double q1 = q0 - (q0 * q0 * q0 + q0 * tmp11 - r_cubic + tmp10 * tmp12) / (q0 * tmp13 + 3.0 * tmp10 + tmp11); /* Newton step on the cubic (convex, increasing: monotone from above) */
-                const double tmp14 = q1 * q1;
-                const double q2 = q1 - (q1 * q1 * q1 + q1 * tmp11 - r_cubic + tmp12 * tmp14) / (q1 * tmp13 + tmp11 + 3.0 * tmp14);
-                const double tmp15 = q2 * q2;
-                const double q3 = q2 - (q2 * q2 * q2 + q2 * tmp11 - r_cubic + tmp12 * tmp15) / (q2 * tmp13 + tmp11 + 3.0 * tmp15);
-                const double tmp16 = q3 * q3;
-                const double q4 = q3 - (q3 * q3 * q3 + q3 * tmp11 - r_cubic + tmp12 * tmp16) / (q3 * tmp13 + tmp11 + 3.0 * tmp16);
-                const double tmp17 = q4 * q4;
-                const double q5 = q4 - (q4 * q4 * q4 + q4 * tmp11 - r_cubic + tmp12 * tmp17) / (q4 * tmp13 + tmp11 + 3.0 * tmp17);
-                const double tmp18 = q5 * q5;
-                const double q6 = q5 - (q5 * q5 * q5 + q5 * tmp11 - r_cubic + tmp12 * tmp18) / (q5 * tmp13 + tmp11 + 3.0 * tmp18);
-                const double tmp19 = ((xt1 > 0.0) ? (1.0) : (((xt1 < 0.0) ? (-1.0) : (0.0))));
-                const double K1 = q6 * q6 * tmp19 * p->zeta1; /* finite-time correction K_j(w) of (38) at the implicit w */
-                const double K2 = q6 * tmp19 * p->zeta2;
-                const double K3 = sigma_obs * p->zeta3;
-                const double tmp20 = Gam[2][2] * K3;
-                const double tmp21 = inv_Ack1_3 * tmp20;
-                const double xc1 = Gam[0][0] * K1 + Gam[0][1] * K2 + tmp21 + xh1; /* corrected estimate xh + D*K(w) at t_k */
-                const double xc2 = Ack[1][1] * tmp21 + Gam[1][0] * K1 + Gam[1][1] * K2 + xh2;
-                const double xc3 = tmp20 + xh3;
-                xh1_next = Bd[0] * u + Phi[0][0] * xc1 + Phi[0][1] * xc2 + Phi[0][2] * xc3; /* exact ZOH of the model over Ts: Phi*xc + Bd*u */
-                xh2_next = Bd[1] * u + Phi[1][0] * xc1 + Phi[1][1] * xc2 + Phi[1][2] * xc3;
-                xh3_next = xc3;
-            }
-            if (isfinite(u)
-                && isfinite(xh1_next)
-                && isfinite(xh2_next)
-                && isfinite(xh3_next)
-                && isfinite(s_pred_next)) { /* accept the sample only if the command and the next estimate are finite */
-                out->u = u;
-                out->u_raw = u_raw;
-                out->xhat1 = xh1;
-                out->xhat2 = xh2;
-                out->dhat = xh3;
-                out->s = s;
-                out->e1 = e1;
-                out->theta = theta;
-                out->Theta = Theta;
-                st->xh1 = xh1_next;
-                st->xh2 = xh2_next;
-                st->xh3 = xh3_next;
-                st->u_prev = u;
-                st->s_pred = s_pred_next;
-                st->gain_rho = theta;
-                st->gain_L1 = L1;
-                st->gain_L2 = L2;
-                st->gain_L3 = L3;
-            } else {
-                status = SPTESO_PTNSMC_EXP_BAD_RESULT;
+                status = SPTESO_PTNSMC_EXP_BAD_INPUT;
             }
         } else {
-            status = SPTESO_PTNSMC_EXP_BAD_INPUT;
+            status = SPTESO_PTNSMC_EXP_BAD_PARAMS;
         }
     } else {
-        status = SPTESO_PTNSMC_EXP_BAD_PARAMS;
+        status = SPTESO_PTNSMC_EXP_BAD_STATE;
     }
     if (status != SPTESO_PTNSMC_EXP_OK) { /* rejected sample: hold the last applied command, report the current estimate */
-        out->u = u_prev;
-        out->u_raw = u_prev;
+        double u_held = 0.0;
+        if (isfinite(u_prev)) { /* the last applied command, if the state holds one */
+            u_held = u_prev;
+        }
+        out->u = u_held;
+        out->u_raw = u_held;
         out->xhat1 = xh1;
         out->xhat2 = xh2;
         out->dhat = xh3;

@@ -37,6 +37,9 @@
  *   SPTESO_PTNSMC_EXP_BAD_RESULT  2  the update would be non-finite: handled as BAD_INPUT.
  *   SPTESO_PTNSMC_EXP_BAD_PARAMS  3  a member of p the step reads is outside its range (below): nothing
  *                              is computed from p; handled as BAD_INPUT, and time keeps advancing.
+ *   SPTESO_PTNSMC_EXP_BAD_STATE   4  the state holds a non-finite value (not one init or the step wrote,
+ *                              e.g. never initialized): handled as BAD_INPUT, out->u is the last
+ *                              applied command if finite, else 0; call spteso_ptnsmc_exp_init().
  * On every rejected sample the outputs that were not computed (s, e1, theta, Theta) are NaN.
  * Parameter ranges, checked by spteso_ptnsmc_exp_check_params() and spteso_ptnsmc_exp_init(), and by every
  * step (so a member written directly is caught too)
@@ -79,6 +82,7 @@
 #define SPTESO_PTNSMC_EXP_BAD_INPUT 1
 #define SPTESO_PTNSMC_EXP_BAD_RESULT 2
 #define SPTESO_PTNSMC_EXP_BAD_PARAMS 3
+#define SPTESO_PTNSMC_EXP_BAD_STATE 4
 #define SPTESO_PTNSMC_EXP_TS 0.0001
 
 /* Controller state: set by spteso_ptnsmc_exp_init(), advanced by spteso_ptnsmc_exp_step(). */

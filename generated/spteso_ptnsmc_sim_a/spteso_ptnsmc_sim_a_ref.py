@@ -13,6 +13,7 @@ OK = 0
 BAD_INPUT = 1
 BAD_RESULT = 2
 BAD_PARAMS = 3
+BAD_STATE = 4
 UINT32_MAX = 4294967295
 
 # Constants folded at generation time; the manifest names each array entry (Phi_12 is Phi[0][1]).
@@ -439,141 +440,155 @@ def step(st, p, inp, out):
     else:
         params_ok = _recheck_params(st, p)
     status = OK
-    if params_ok:  # parameters out of range: nothing is computed from them
-        if (math.fabs(y) <= p.y_abs_max and math.fabs(v) <= p.v_abs_max and math.fabs(xd) <= p.y_abs_max
-                and math.fabs(xd_dot) <= p.v_abs_max and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
-            tmp0 = p.T1 > t
-            Lambda = (1.0 if tmp0 else 0.0)  # Lambda(t), eq. (39): 1 before T1, 0 from T1 on
-            tmp1 = p.T1 - t
-            theta = (_div(p.T1, tmp1) if p.T1 < p.theta_max * tmp1 else (p.theta_max if tmp0 else 1.0))  # theta(t), eq. (39), capped at theta_max
-            L1 = L2 = L3 = None
-            if theta == st.gain_rho:  # L depends on rho alone: reuse the cached gains while rho is unchanged
-                L1 = st.gain_L1  # the last sample's gain: rho is unchanged
-                L2 = st.gain_L2
-                L3 = st.gain_L3
+    if (math.isfinite(xh1)
+            and math.isfinite(xh2)
+            and math.isfinite(xh3)
+            and math.isfinite(u_prev)
+            and math.isfinite(st.gain_rho)
+            and math.isfinite(st.gain_L1)
+            and math.isfinite(st.gain_L2)
+            and math.isfinite(st.gain_L3)
+            and math.isfinite(s_pred)):  # the state is one init or the step wrote (its values finite): else refused as invalid
+        if params_ok:  # parameters out of range: nothing is computed from them
+            if (math.fabs(y) <= p.y_abs_max and math.fabs(v) <= p.v_abs_max and math.fabs(xd) <= p.y_abs_max
+                    and math.fabs(xd_dot) <= p.v_abs_max and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
+                tmp0 = p.T1 > t
+                Lambda = (1.0 if tmp0 else 0.0)  # Lambda(t), eq. (39): 1 before T1, 0 from T1 on
+                tmp1 = p.T1 - t
+                theta = (_div(p.T1, tmp1) if p.T1 < p.theta_max * tmp1 else (p.theta_max if tmp0 else 1.0))  # theta(t), eq. (39), capped at theta_max
+                L1 = L2 = L3 = None
+                if theta == st.gain_rho:  # L depends on rho alone: reuse the cached gains while rho is unchanged
+                    L1 = st.gain_L1  # the last sample's gain: rho is unchanged
+                    L2 = st.gain_L2
+                    L3 = st.gain_L3
+                else:
+                    zq1 = -_ptc_expm1(root_r1 * theta)  # 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i
+                    zem1 = _ptc_expm1(root_a1 * theta)  # m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta)
+                    zsh1 = _ptc_sin(root_h1 * theta)  # sin(theta/2), theta = beta_i*Ts*rho
+                    zg1 = zsh1 * zsh1 * (4.0 * zem1 + 4.0)  # 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta))
+                    zb1 = zg1 - 2.0 * zem1  # q coefficient of the pair: 2*(1 - m*cos(theta)) > 0
+                    zc1 = zem1 * zem1 + zg1  # constant of the pair: |m*exp(i theta) - 1|^2 > 0
+                    dpoly1 = zb1 + zq1  # desired discrete polynomial in q = z - 1, coefficient
+                    dpoly2 = zb1 * zq1 + zc1
+                    dpoly3 = zc1 * zq1
+                    L1 = NAck[0][0] + dpoly1  # observer gain by Ackermann's formula in N = Phi - I
+                    L2 = NAck[0][1] + NAck[1][1] * dpoly1 + NAck[2][1] * dpoly2 + NAck[3][1] * dpoly3
+                    L3 = NAck[3][2] * dpoly3
+                tmp2 = p.T2 - t
+                Theta = (_div(p.T2, tmp2) if p.T2 < p.Theta_max * tmp2 else (p.Theta_max if p.T2 > t else 1.0))  # Theta(t), eq. (41), capped at Theta_max
+                e1 = y - xd  # position tracking error x1 - xd
+                tmp3 = Ts * Ts
+                tmp4 = tmp3 * xd_ddot
+                e2_bias = 0.08333333333333333 * a0 * tmp3 * v + 0.08333333333333333 * a1 * tmp4  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
+                e2 = e2_bias + v - xd_dot  # velocity tracking error x2 - xd', as the sample's mean
+                s = Theta * p.cp * e1 + e2  # s_p = e2 + cp*Theta*e1, below (40)
+                tmp5 = Ts * float(((tick + 1) & 0xFFFFFFFF))
+                tmp6 = p.T2 - tmp5
+                Theta_next = (_div(p.T2, tmp6) if p.T2 < p.Theta_max * tmp6 else (p.Theta_max if p.T2 > tmp5 else 1.0))  # Theta(t_k+1), eq. (41), capped at Theta_max
+                delta = (0.0 if tick == 0 else s - s_pred)  # prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample)
+                tmp7 = Ts * p.k4
+                _t132 = delta > tmp7
+                delta_in = None  # the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess is cancelled
+                if _t132:
+                    delta_in = tmp7
+                else:
+                    delta_in = (-tmp7 if delta < -tmp7 else delta)
+                tmp8 = delta_in + s
+                _t140 = _div(inv_Ts * tmp8, p.k4)
+                _t144 = (_t140 if _t140 < 1.0 or _t140 != _t140 else 1.0)
+                sigma_s = (_t144 if -1.0 < _t144 or _t144 != _t144 else -1.0)  # implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato)
+                s_next = _div(tmp8 - sigma_s * tmp7, Theta * Ts * p.k3 + 1.0)  # s at t_k+1 with the emulated d~: backward Euler of the reaching law
+                s_target = s_next - delta  # s to aim at: the backward-Euler value less the d~ the prediction misses
+                e1_free = Phi[0][0] * y + Phi[0][1] * v + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp4 - xd  # error at t_k+1 predicted with u = 0 (ZOH)
+                e2_free = Phi[1][0] * y + Phi[1][1] * v + Phi[1][2] * xh3 - Ts * xd_ddot - xd_dot
+                tmp9 = Theta_next * p.cp
+                s_free = e1_free * tmp9 + e2_bias + e2_free  # s(t_k+1) predicted with u = 0
+                s_gain = Bd[0] * tmp9 + Bd[1]  # d s(t_k+1) / d u under the ZOH model (> 0)
+                u_raw = _div(s_target - s_free, s_gain)  # PTNSMC (40), implicit: the held command whose predicted s(t_k+1) is the target, before command limits
+                s_pred_next = s_free + s_gain * u_raw  # s(t_k+1) the ZOH model predicts with the applied u
+                xh1_next = xh2_next = xh3_next = None
+                if Lambda > 0.0:  # Lambda of (39): linear phase (exact ZOH, poles exp(theta*r_i*Ts)) or finite-time phase (implicit)
+                    xt1 = y - xh1  # innovation y - xh1
+                    xh1_next = Bd[0] * u_raw + L1 * xt1 + Phi[0][0] * xh1 + Phi[0][1] * xh2 + Phi[0][2] * xh3  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
+                    xh2_next = Bd[1] * u_raw + L2 * xt1 + Phi[1][0] * xh1 + Phi[1][1] * xh2 + Phi[1][2] * xh3
+                    xh3_next = L3 * xt1 + xh3
+                else:
+                    xt1 = y - xh1  # innovation y - xh1 of the a-priori estimate
+                    c_sign = Gam[2][2] * inv_Ack1_3 * p.zeta3  # D_13*zeta3: width of the projection of the sign term
+                    _t209 = _div(xt1, c_sign)
+                    _t213 = (_t209 if _t209 < 1.0 or _t209 != _t209 else 1.0)
+                    sigma_obs = (_t213 if -1.0 < _t213 or _t213 != _t213 else -1.0)  # implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato)
+                    _t219 = math.fabs(xt1) - c_sign
+                    r_cubic = (_t219 if 0.0 < _t219 or _t219 != _t219 else 0.0)  # |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0)
+                    _t224 = _pow(r_cubic, 0.3333333333333333)
+                    _t226 = _div(inv_Gam_12 * r_cubic, p.zeta2)
+                    _t229 = _sqrt(_div(inv_Gam_11 * r_cubic, p.zeta1))
+                    _t233 = (_t229 if _t229 < _t226 or _t229 != _t229 else _t226)
+                    q0 = (_t233 if _t233 < _t224 or _t233 != _t233 else _t224)  # Newton start: the smallest one-term bound, within 3x above the root
+                    tmp10 = q0 * q0
+                    tmp11 = Gam[0][1] * p.zeta2
+                    tmp12 = Gam[0][0] * p.zeta1
+                    tmp13 = 2.0 * tmp12
+                    q1 = q0 - _div(q0 * q0 * q0 + q0 * tmp11 - r_cubic + tmp10 * tmp12, q0 * tmp13 + 3.0 * tmp10 + tmp11)  # Newton step on the cubic (convex, increasing: monotone from above)
+                    tmp14 = q1 * q1
+                    q2 = q1 - _div(q1 * q1 * q1 + q1 * tmp11 - r_cubic + tmp12 * tmp14, q1 * tmp13 + tmp11 + 3.0 * tmp14)
+                    tmp15 = q2 * q2
+                    q3 = q2 - _div(q2 * q2 * q2 + q2 * tmp11 - r_cubic + tmp12 * tmp15, q2 * tmp13 + tmp11 + 3.0 * tmp15)
+                    tmp16 = q3 * q3
+                    q4 = q3 - _div(q3 * q3 * q3 + q3 * tmp11 - r_cubic + tmp12 * tmp16, q3 * tmp13 + tmp11 + 3.0 * tmp16)
+                    tmp17 = q4 * q4
+                    q5 = q4 - _div(q4 * q4 * q4 + q4 * tmp11 - r_cubic + tmp12 * tmp17, q4 * tmp13 + tmp11 + 3.0 * tmp17)
+                    tmp18 = q5 * q5
+                    q6 = q5 - _div(q5 * q5 * q5 + q5 * tmp11 - r_cubic + tmp12 * tmp18, q5 * tmp13 + tmp11 + 3.0 * tmp18)
+                    tmp19 = (1.0 if xt1 > 0.0 else (-1.0 if xt1 < 0.0 else 0.0))
+                    K1 = q6 * q6 * tmp19 * p.zeta1  # finite-time correction K_j(w) of (38) at the implicit w
+                    K2 = q6 * tmp19 * p.zeta2
+                    K3 = sigma_obs * p.zeta3
+                    tmp20 = Gam[2][2] * K3
+                    tmp21 = inv_Ack1_3 * tmp20
+                    xc1 = Gam[0][0] * K1 + Gam[0][1] * K2 + tmp21 + xh1  # corrected estimate xh + D*K(w) at t_k
+                    xc2 = Ack[1][1] * tmp21 + Gam[1][0] * K1 + Gam[1][1] * K2 + xh2
+                    xc3 = tmp20 + xh3
+                    xh1_next = Bd[0] * u_raw + Phi[0][0] * xc1 + Phi[0][1] * xc2 + Phi[0][2] * xc3  # exact ZOH of the model over Ts: Phi*xc + Bd*u
+                    xh2_next = Bd[1] * u_raw + Phi[1][0] * xc1 + Phi[1][1] * xc2 + Phi[1][2] * xc3
+                    xh3_next = xc3
+                if (math.isfinite(u_raw)
+                        and math.isfinite(xh1_next)
+                        and math.isfinite(xh2_next)
+                        and math.isfinite(xh3_next)
+                        and math.isfinite(s_pred_next)):  # accept the sample only if the command and the next estimate are finite
+                    out.u = u_raw
+                    out.u_raw = u_raw
+                    out.xhat1 = xh1
+                    out.xhat2 = xh2
+                    out.dhat = xh3
+                    out.s = s
+                    out.e1 = e1
+                    out.theta = theta
+                    out.Theta = Theta
+                    st.xh1 = xh1_next
+                    st.xh2 = xh2_next
+                    st.xh3 = xh3_next
+                    st.u_prev = u_raw
+                    st.s_pred = s_pred_next
+                    st.gain_rho = theta
+                    st.gain_L1 = L1
+                    st.gain_L2 = L2
+                    st.gain_L3 = L3
+                else:
+                    status = BAD_RESULT
             else:
-                zq1 = -_ptc_expm1(root_r1 * theta)  # 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i
-                zem1 = _ptc_expm1(root_a1 * theta)  # m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta)
-                zsh1 = _ptc_sin(root_h1 * theta)  # sin(theta/2), theta = beta_i*Ts*rho
-                zg1 = zsh1 * zsh1 * (4.0 * zem1 + 4.0)  # 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta))
-                zb1 = zg1 - 2.0 * zem1  # q coefficient of the pair: 2*(1 - m*cos(theta)) > 0
-                zc1 = zem1 * zem1 + zg1  # constant of the pair: |m*exp(i theta) - 1|^2 > 0
-                dpoly1 = zb1 + zq1  # desired discrete polynomial in q = z - 1, coefficient
-                dpoly2 = zb1 * zq1 + zc1
-                dpoly3 = zc1 * zq1
-                L1 = NAck[0][0] + dpoly1  # observer gain by Ackermann's formula in N = Phi - I
-                L2 = NAck[0][1] + NAck[1][1] * dpoly1 + NAck[2][1] * dpoly2 + NAck[3][1] * dpoly3
-                L3 = NAck[3][2] * dpoly3
-            tmp2 = p.T2 - t
-            Theta = (_div(p.T2, tmp2) if p.T2 < p.Theta_max * tmp2 else (p.Theta_max if p.T2 > t else 1.0))  # Theta(t), eq. (41), capped at Theta_max
-            e1 = y - xd  # position tracking error x1 - xd
-            tmp3 = Ts * Ts
-            tmp4 = tmp3 * xd_ddot
-            e2_bias = 0.08333333333333333 * a0 * tmp3 * v + 0.08333333333333333 * a1 * tmp4  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
-            e2 = e2_bias + v - xd_dot  # velocity tracking error x2 - xd', as the sample's mean
-            s = Theta * p.cp * e1 + e2  # s_p = e2 + cp*Theta*e1, below (40)
-            tmp5 = Ts * float(((tick + 1) & 0xFFFFFFFF))
-            tmp6 = p.T2 - tmp5
-            Theta_next = (_div(p.T2, tmp6) if p.T2 < p.Theta_max * tmp6 else (p.Theta_max if p.T2 > tmp5 else 1.0))  # Theta(t_k+1), eq. (41), capped at Theta_max
-            delta = (0.0 if tick == 0 else s - s_pred)  # prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample)
-            tmp7 = Ts * p.k4
-            _t115 = delta > tmp7
-            delta_in = None  # the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess is cancelled
-            if _t115:
-                delta_in = tmp7
-            else:
-                delta_in = (-tmp7 if delta < -tmp7 else delta)
-            tmp8 = delta_in + s
-            _t123 = _div(inv_Ts * tmp8, p.k4)
-            _t127 = (_t123 if _t123 < 1.0 or _t123 != _t123 else 1.0)
-            sigma_s = (_t127 if -1.0 < _t127 or _t127 != _t127 else -1.0)  # implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato)
-            s_next = _div(tmp8 - sigma_s * tmp7, Theta * Ts * p.k3 + 1.0)  # s at t_k+1 with the emulated d~: backward Euler of the reaching law
-            s_target = s_next - delta  # s to aim at: the backward-Euler value less the d~ the prediction misses
-            e1_free = Phi[0][0] * y + Phi[0][1] * v + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp4 - xd  # error at t_k+1 predicted with u = 0 (ZOH)
-            e2_free = Phi[1][0] * y + Phi[1][1] * v + Phi[1][2] * xh3 - Ts * xd_ddot - xd_dot
-            tmp9 = Theta_next * p.cp
-            s_free = e1_free * tmp9 + e2_bias + e2_free  # s(t_k+1) predicted with u = 0
-            s_gain = Bd[0] * tmp9 + Bd[1]  # d s(t_k+1) / d u under the ZOH model (> 0)
-            u_raw = _div(s_target - s_free, s_gain)  # PTNSMC (40), implicit: the held command whose predicted s(t_k+1) is the target, before command limits
-            s_pred_next = s_free + s_gain * u_raw  # s(t_k+1) the ZOH model predicts with the applied u
-            xh1_next = xh2_next = xh3_next = None
-            if Lambda > 0.0:  # Lambda of (39): linear phase (exact ZOH, poles exp(theta*r_i*Ts)) or finite-time phase (implicit)
-                xt1 = y - xh1  # innovation y - xh1
-                xh1_next = Bd[0] * u_raw + L1 * xt1 + Phi[0][0] * xh1 + Phi[0][1] * xh2 + Phi[0][2] * xh3  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
-                xh2_next = Bd[1] * u_raw + L2 * xt1 + Phi[1][0] * xh1 + Phi[1][1] * xh2 + Phi[1][2] * xh3
-                xh3_next = L3 * xt1 + xh3
-            else:
-                xt1 = y - xh1  # innovation y - xh1 of the a-priori estimate
-                c_sign = Gam[2][2] * inv_Ack1_3 * p.zeta3  # D_13*zeta3: width of the projection of the sign term
-                _t192 = _div(xt1, c_sign)
-                _t196 = (_t192 if _t192 < 1.0 or _t192 != _t192 else 1.0)
-                sigma_obs = (_t196 if -1.0 < _t196 or _t196 != _t196 else -1.0)  # implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato)
-                _t202 = math.fabs(xt1) - c_sign
-                r_cubic = (_t202 if 0.0 < _t202 or _t202 != _t202 else 0.0)  # |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0)
-                _t207 = _pow(r_cubic, 0.3333333333333333)
-                _t209 = _div(inv_Gam_12 * r_cubic, p.zeta2)
-                _t212 = _sqrt(_div(inv_Gam_11 * r_cubic, p.zeta1))
-                _t216 = (_t212 if _t212 < _t209 or _t212 != _t212 else _t209)
-                q0 = (_t216 if _t216 < _t207 or _t216 != _t216 else _t207)  # Newton start: the smallest one-term bound, within 3x above the root
-                tmp10 = q0 * q0
-                tmp11 = Gam[0][1] * p.zeta2
-                tmp12 = Gam[0][0] * p.zeta1
-                tmp13 = 2.0 * tmp12
-                q1 = q0 - _div(q0 * q0 * q0 + q0 * tmp11 - r_cubic + tmp10 * tmp12, q0 * tmp13 + 3.0 * tmp10 + tmp11)  # Newton step on the cubic (convex, increasing: monotone from above)
-                tmp14 = q1 * q1
-                q2 = q1 - _div(q1 * q1 * q1 + q1 * tmp11 - r_cubic + tmp12 * tmp14, q1 * tmp13 + tmp11 + 3.0 * tmp14)
-                tmp15 = q2 * q2
-                q3 = q2 - _div(q2 * q2 * q2 + q2 * tmp11 - r_cubic + tmp12 * tmp15, q2 * tmp13 + tmp11 + 3.0 * tmp15)
-                tmp16 = q3 * q3
-                q4 = q3 - _div(q3 * q3 * q3 + q3 * tmp11 - r_cubic + tmp12 * tmp16, q3 * tmp13 + tmp11 + 3.0 * tmp16)
-                tmp17 = q4 * q4
-                q5 = q4 - _div(q4 * q4 * q4 + q4 * tmp11 - r_cubic + tmp12 * tmp17, q4 * tmp13 + tmp11 + 3.0 * tmp17)
-                tmp18 = q5 * q5
-                q6 = q5 - _div(q5 * q5 * q5 + q5 * tmp11 - r_cubic + tmp12 * tmp18, q5 * tmp13 + tmp11 + 3.0 * tmp18)
-                tmp19 = (1.0 if xt1 > 0.0 else (-1.0 if xt1 < 0.0 else 0.0))
-                K1 = q6 * q6 * tmp19 * p.zeta1  # finite-time correction K_j(w) of (38) at the implicit w
-                K2 = q6 * tmp19 * p.zeta2
-                K3 = sigma_obs * p.zeta3
-                tmp20 = Gam[2][2] * K3
-                tmp21 = inv_Ack1_3 * tmp20
-                xc1 = Gam[0][0] * K1 + Gam[0][1] * K2 + tmp21 + xh1  # corrected estimate xh + D*K(w) at t_k
-                xc2 = Ack[1][1] * tmp21 + Gam[1][0] * K1 + Gam[1][1] * K2 + xh2
-                xc3 = tmp20 + xh3
-                xh1_next = Bd[0] * u_raw + Phi[0][0] * xc1 + Phi[0][1] * xc2 + Phi[0][2] * xc3  # exact ZOH of the model over Ts: Phi*xc + Bd*u
-                xh2_next = Bd[1] * u_raw + Phi[1][0] * xc1 + Phi[1][1] * xc2 + Phi[1][2] * xc3
-                xh3_next = xc3
-            if (math.isfinite(u_raw)
-                    and math.isfinite(xh1_next)
-                    and math.isfinite(xh2_next)
-                    and math.isfinite(xh3_next)
-                    and math.isfinite(s_pred_next)):  # accept the sample only if the command and the next estimate are finite
-                out.u = u_raw
-                out.u_raw = u_raw
-                out.xhat1 = xh1
-                out.xhat2 = xh2
-                out.dhat = xh3
-                out.s = s
-                out.e1 = e1
-                out.theta = theta
-                out.Theta = Theta
-                st.xh1 = xh1_next
-                st.xh2 = xh2_next
-                st.xh3 = xh3_next
-                st.u_prev = u_raw
-                st.s_pred = s_pred_next
-                st.gain_rho = theta
-                st.gain_L1 = L1
-                st.gain_L2 = L2
-                st.gain_L3 = L3
-            else:
-                status = BAD_RESULT
+                status = BAD_INPUT
         else:
-            status = BAD_INPUT
+            status = BAD_PARAMS
     else:
-        status = BAD_PARAMS
+        status = BAD_STATE
     if status != OK:  # rejected sample: hold the last applied command, report the current estimate
-        out.u = u_prev
-        out.u_raw = u_prev
+        u_held = 0.0
+        if math.isfinite(u_prev):  # the last applied command, if the state holds one
+            u_held = u_prev
+        out.u = u_held
+        out.u_raw = u_held
         out.xhat1 = xh1
         out.xhat2 = xh2
         out.dhat = xh3

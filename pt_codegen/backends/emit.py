@@ -110,7 +110,7 @@ def manifest(prog: StepProgram, design: Design, cfg: CConfig) -> dict:
         "files": {"header": f"{prog.name}.h", "source": f"{prog.name}.c", "python_reference": f"{prog.name}_ref.py"},
         "functions": {"init": f"{prog.name}_init", "step": f"{prog.name}_step",
                       "check_params": f"{prog.name}_check_params", "set_params": f"{prog.name}_set_params"},
-        "status": {"ok": 0, "bad_input": 1, "bad_result": 2, "bad_params": 3},
+        "status": {"ok": 0, "bad_input": 1, "bad_result": 2, "bad_params": 3, "bad_state": 4},
         "structs": {
             "state": struct("state", prog.state),
             "params": params,

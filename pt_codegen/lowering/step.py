@@ -14,7 +14,7 @@ from pt_codegen.lowering.ir import SEEN_OK, Assignment, Branch, StepProgram, bef
 from pt_codegen.lowering.nodes import All, Any_, Comment, Const, Declare, If, Let, Lit, Load, Return, Set, Status, Store, is_bool_expr
 from pt_codegen.lowering.ops import IsFinite, RecheckParams, SameBits
 
-STATUS = {"OK": 0, "BAD_INPUT": 1, "BAD_RESULT": 2, "BAD_PARAMS": 3}
+STATUS = {"OK": 0, "BAD_INPUT": 1, "BAD_RESULT": 2, "BAD_PARAMS": 3, "BAD_STATE": 4}
 PARAMS_OK = "params_ok"
 
 
@@ -98,10 +98,23 @@ def _typed(stmts: list, real: str) -> list:
     return out
 
 
+#: The command a rejected sample outputs (:func:`held_command`).
+U_HELD = "u_held"
+
+
+def held_command() -> list:
+    """``u_held``: the last applied command ``u_prev``, or 0 when it is not finite (a state
+    init never wrote), so the output of a rejected sample is always a finite command."""
+    return [Declare(U_HELD, "real", sp.Integer(0)),
+            If(IsFinite(_sym("u_prev")), (Set(U_HELD, _sym("u_prev")),), (),
+               "the last applied command, if the state holds one")]
+
+
 def safe_outputs(prog: StepProgram) -> dict[str, sp.Expr]:
     """The output of a rejected sample: the estimate itself, the last applied command for the
-    command fields, NaN for the rest (not computed: NaN marks them so, where 0 would look like a
-    valid sliding variable or error)."""
+    command fields (0 when the state holds no finite one: a state init never wrote), NaN for the
+    rest (not computed: NaN marks them so, where 0 would look like a valid sliding variable or
+    error)."""
     state_names = {f.name for f in prog.state}
     safe = {}
     for f in prog.outputs:
@@ -109,7 +122,7 @@ def safe_outputs(prog: StepProgram) -> dict[str, sp.Expr]:
         if str(target) in state_names:
             safe[f.name] = target
         elif f.name in ("u", "u_raw"):
-            safe[f.name] = _sym("u_prev")
+            safe[f.name] = _sym(U_HELD)
         else:
             safe[f.name] = sp.nan
     return safe
@@ -169,6 +182,17 @@ def input_checks(prog: StepProgram) -> All:
     return All(tuple(terms))
 
 
+def state_checks(prog: StepProgram) -> list[sp.Symbol]:
+    """The state values that must be finite for the state to be one init or the step wrote:
+    every real field but the parameter check's cache (whose NaN means "nothing seen yet").
+    A state never initialized (filled with 0xFF: NaN everywhere) fails this."""
+    cache = set(prog.check_cache())
+    return [_sym(f.name) for f in prog.state if f.ctype == "double" and f.name not in cache]
+
+
+STATE_WHAT = "the state is one init or the step wrote (its values finite): else refused as invalid"
+
+
 def whole_step(prog: StepProgram) -> list:
     """The step list of ``prog``'s step function (see the module docstring)."""
     real = real_type(prog)
@@ -193,9 +217,14 @@ def whole_step(prog: StepProgram) -> list:
                         "accept the sample only if the command and the next estimate are finite")]
     guarded = If(input_checks(prog), tuple(accept), (Set("status", Status("BAD_INPUT")),),
                  "every input finite and within its bound")
-    out.append(If(_sym(PARAMS_OK), (guarded,), (Set("status", Status("BAD_PARAMS")),),
-                  "parameters out of range: nothing is computed from them"))
-    reject: list = [Store("out", n, e, real) for n, e in safe_outputs(prog).items()]
+    checked_params = If(_sym(PARAMS_OK), (guarded,), (Set("status", Status("BAD_PARAMS")),),
+                        "parameters out of range: nothing is computed from them")
+    state = state_checks(prog)
+    out.append(If(All(tuple(IsFinite(x) for x in state)), (checked_params,), (Set("status", Status("BAD_STATE")),),
+                  STATE_WHAT) if state else checked_params)
+    safe = safe_outputs(prog)
+    reject: list = held_command() if _sym(U_HELD) in safe.values() else []
+    reject += [Store("out", n, e, real) for n, e in safe.items()]
     if prog.predict_state:
         reject += body_list(prog.predict)
         ok = All(tuple(IsFinite(v) for v in prog.predict_state.values()))

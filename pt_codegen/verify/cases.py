@@ -7,7 +7,9 @@ manifest.
   CasADi checks the status of each and the safe outputs of the rejected ones; the values of an
   accepted one, sums of terms near the largest number, cancel differently in CasADi's order);
   every real parameter NaN, +inf, 0 and retuned by 2**-30 (not a float32 number) in turn, with
-  ``init`` compared too (inputs exactly at their bound are accepted).  C and Python are compared bit for bit (statuses,
+  ``init`` compared too (inputs exactly at their bound are accepted); a state init never wrote
+  (every real field NaN, every counter at its largest: memory filled with 0xFF) and each real
+  state field NaN alone (the invalid-state status).  C and Python are compared bit for bit (statuses,
   outputs, states), CasADi by its own account of the status logic
   (:mod:`pt_codegen.backends.casadi.oracle`).  A float32 design's overflow samples are not given
   to CasADi: its float64 twin cannot reproduce an intermediate float32 overflow (a product that
@@ -90,6 +92,10 @@ def rejection_run(lock, prog: StepProgram, good: dict[str, float], seed: int = 0
             lock.set_state(settled)
             lock.step(good)
         lock.set_param(f.name, keep)
+    filled = {f.name: (math.nan if f.ctype == "double" else 2**32 - 1) for f in prog.state}
+    for state in [filled] + [dict(settled, **{f.name: math.nan}) for f in prog.state if f.ctype == "double"]:
+        lock.set_state(state)
+        lock.step(good)
     lock.set_state(settled)
 
 

@@ -7,10 +7,12 @@ defect in the lowering, in either printer or in an emitted file shows as a disag
 
 The rules, as ``docs/design.md`` states them: a sample is accepted when every parameter the
 step reads satisfies its rule (``prog.param_rules`` from the ParamSpecs, those over what the
-statements read: :func:`read_rules`), every input is finite and within its bound and every value the step writes back (the next estimate and the command; not the gain
+statements read: :func:`read_rules`), every real state value but the check cache is finite (else
+status 4, invalid state: a state init never wrote), every input is finite and within its bound and every value the step writes back (the next estimate and the command; not the gain
 cache, a pure function of the rest) is finite; then the outputs and the next state are the
 step's.  Otherwise the status is 3 (bad parameters), 1 (bad input) or 2 (bad result), the
-outputs are the current estimate, the last applied command and NaN for the rest (not computed),
+outputs are the current estimate, the last applied command (0 if it is not finite) and NaN for
+the rest (not computed),
 and the estimate advances by the observer's model alone when that is finite (else it is held);
 the gain cache and the command are kept.  The parameter check's cache (``seen_*``) holds p and
 ``seen_ok`` the verdict, whatever the status (the step stores them when p differs from the copy
@@ -85,8 +87,10 @@ def checked_step_function(prog: StepProgram) -> ca.Function:
     evaluate_body(source["body"], env)
     written = [env[prog.next_state[n]] for n in prog.next_state if n not in prog.cache_fields]
     results_ok = _all(finite(v, largest) for v in written)
-    accepted = ca.logic_and(params_ok, ca.logic_and(inputs_ok, results_ok))
-    status = ca.if_else(params_ok, ca.if_else(inputs_ok, ca.if_else(results_ok, 0, 2), 1), 3)
+    cache = set(prog.seen_fields.values())
+    state_ok = _all(finite(base[_sym(f.name)], largest) for f in prog.state if f.ctype == "double" and f.name not in cache)
+    accepted = ca.logic_and(state_ok, ca.logic_and(params_ok, ca.logic_and(inputs_ok, results_ok)))
+    status = ca.if_else(state_ok, ca.if_else(params_ok, ca.if_else(inputs_ok, ca.if_else(results_ok, 0, 2), 1), 3), 4)
     seen = {f: base[_sym(k)] for k, f in prog.seen_fields.items()}
     if seen:
         seen[SEEN_OK] = ca.if_else(params_ok, 1, 0)
@@ -97,7 +101,8 @@ def checked_step_function(prog: StepProgram) -> ca.Function:
         if str(target) in state_names:
             safe = base[target]
         elif f.name in ("u", "u_raw"):
-            safe = base[_sym("u_prev")]
+            u_prev = base[_sym("u_prev")]
+            safe = ca.if_else(finite(u_prev, largest), u_prev, 0)
         else:
             safe = ca.SX(float("nan"))
         outs.append(ca.if_else(accepted, env[target], safe))
