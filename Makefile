@@ -27,7 +27,7 @@ help:
 	@echo "make conditions rebuild docs/conditions/ (Lyapunov and sampled-data gain conditions per preset)"
 	@echo "make test-sanitize  back-to-back suite with the C built with -fsanitize=address,undefined"
 	@echo "make longrun    24 h at 10 kHz (8.64e8 steps) of the generated C in closed loop (slow)"
-	@echo "make float32-report  rerun scripts/float32_report.py -> docs/float32.md"
+	@echo "make float32-report  rerun tools/float32_report.py -> docs/float32.md"
 	@echo "make cross      build every generated design for a Cortex-M4F and the host; sizes and stack -> docs/embedded.md"
 	@echo "make bench      generated step vs CasADi's generated code (time, callgrind) -> docs/benchmark.md"
 	@echo "make elementary-report  measure the generated exp, expm1, cos, sin, tanh against mpmath -> docs/elementary.md"
@@ -63,9 +63,9 @@ test-slow: $(STAMP)
 	$(BIN)/pytest -q -m slow
 
 test-mutants: $(STAMP)
-	nice $(PY) scripts/mutants.py
+	nice $(PY) -m tools.mutation
 
-# ASan inside Python needs gcc's runtime preloaded; PT_CODEGEN_SANITIZE makes pt_codegen.backends.c.build
+# ASan inside Python needs gcc's runtime preloaded; PT_CODEGEN_SANITIZE makes pt_codegen.toolchain.build
 # build every cffi module with the sanitizers (gcc only).  The standalone harness tests
 # (tests/test_sanitize.py, in the default suite too) need no preload.
 test-sanitize: $(STAMP)
@@ -78,17 +78,17 @@ longrun: $(STAMP)
 	$(BIN)/pytest -q -s -m slow tests/test_longrun.py
 
 float32-report: $(STAMP)
-	$(PY) scripts/float32_report.py --out docs/float32.md
+	$(PY) -m tools.float32_report --out docs/float32.md
 
 generated: $(STAMP)
 	@for d in $(GENERATED_DESIGNS); do $(PTC) generate $${d%%:*} --preset $${d#*:} --out generated || exit 1; done
 	@for d in $(GENERATED_SINGLE); do $(PTC) generate $${d%%:*} --preset $${d#*:} --precision single --out generated || exit 1; done
 
 results: $(STAMP)
-	$(PY) -m pt_codegen.analysis.results docs/results.md
+	$(PY) -m pt_codegen.reports.results docs/results.md
 
 sampled: $(STAMP)
-	$(PY) -m pt_codegen.analysis.sampled_report docs/sampled.md
+	$(PY) -m pt_codegen.reports.sampled_report docs/sampled.md
 
 reproduce: $(STAMP)
 	$(PTC) reproduce --out docs/reproduction
@@ -103,8 +103,8 @@ CROSS_TOOLS := arm-none-eabi-gcc=gcc-arm-none-eabi arm-none-eabi-size=binutils-a
 BENCH_TOOLS := valgrind=valgrind gcc=gcc clang=clang
 
 cross: $(STAMP)
-	scripts/ensure_tools.sh $(CROSS_TOOLS)
-	$(PY) scripts/cross_report.py
+	tools/ensure_tools.sh $(CROSS_TOOLS)
+	$(PY) -m tools.cross_report
 
 PIL_TOOLS := arm-none-eabi-gcc=gcc-arm-none-eabi /usr/lib/arm-none-eabi/include/math.h=libnewlib-arm-none-eabi \
              qemu-system-arm=qemu-system-arm
@@ -112,26 +112,26 @@ PIL_TOOLS := arm-none-eabi-gcc=gcc-arm-none-eabi /usr/lib/arm-none-eabi/include/
 # Processor-in-the-loop: every committed design on both emulated CPUs (2000 closed-loop samples
 # each, compared bit for bit), then the cost table of docs/embedded.md (ours beside CasADi's code).
 pil: $(STAMP)
-	scripts/ensure_tools.sh $(PIL_TOOLS)
-	$(PY) scripts/pil_report.py
+	tools/ensure_tools.sh $(PIL_TOOLS)
+	$(PY) -m tools.pil_report
 
 pil-short: $(STAMP)
-	scripts/ensure_tools.sh $(PIL_TOOLS)
+	tools/ensure_tools.sh $(PIL_TOOLS)
 	@for d in generated/*/; do for c in cortex-m4f cortex-m7; do \
 	    out=$$($(PTC) pil $$d --cpu $$c --timeout 300); rc=$$?; \
 	    echo "$$(basename $$d) $$c: $$(echo "$$out" | tail -n 1)"; \
 	    test $$rc -eq 0 || { echo "$$out"; exit 1; }; done; done
 
 elementary-report: $(STAMP)
-	$(PY) scripts/elementary_report.py
+	$(PY) -m tools.elementary_report
 
 bench: $(STAMP)
-	scripts/ensure_tools.sh $(BENCH_TOOLS)
-	$(PY) scripts/bench.py
+	tools/ensure_tools.sh $(BENCH_TOOLS)
+	$(PY) -m tools.bench
 
 bench-sampled: $(STAMP)
-	scripts/ensure_tools.sh $(BENCH_TOOLS)
-	$(PY) scripts/bench_sampled.py
+	tools/ensure_tools.sh $(BENCH_TOOLS)
+	$(PY) -m tools.bench_sampled
 
 # out/sweep-demo is this target's own folder: it is replaced on every run.
 sweep-demo: $(STAMP)
@@ -144,7 +144,7 @@ sweep-demo: $(STAMP)
 
 # SWEEP_BENCH_ARGS="--quiet-wait 600": wait up to 10 min for a quiet machine before each scaling run
 sweep-bench: $(STAMP)
-	$(PY) scripts/sweep_bench.py $(SWEEP_BENCH_ARGS)
+	$(PY) -m tools.sweep_bench $(SWEEP_BENCH_ARGS)
 
 clean:
 	rm -rf out build *.egg-info .pytest_cache

@@ -12,7 +12,7 @@ import os
 import sys
 import warnings
 
-from pt_codegen.design.spec import DesignError, shown
+from pt_codegen.core.spec import DesignError, shown
 
 #: Exit status of an unexpected exception (a bug in pt-codegen, never bad input).
 EXIT_INTERNAL = 3

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from pt_codegen.backends.c.build import HOW_TO_GET
+from pt_codegen.toolchain.build import HOW_TO_GET
 
 ROOT = Path(__file__).resolve().parent.parent
 GENERATED = ROOT / "generated"

@@ -65,7 +65,7 @@ def check_literals_round_trip(gen_dir) -> None:
     decimal directly to float), the Python value is that float32's exact value.  Every entry of
     a printed array (the folded 0s and 1s too) agrees between the C and the Python."""
     from pt_codegen.backends.c.literals import rounds_to_float32, to_float32
-    from pt_codegen.backends.c.build import load_manifest, load_reference
+    from pt_codegen.toolchain.build import load_manifest, load_reference
 
     m = load_manifest(gen_dir)
     src = (gen_dir / m["files"]["source"]).read_text()

@@ -14,16 +14,16 @@ import pytest
 import sympy as sp
 
 from pt_codegen.backends.casadi import bare_state, step_function
-from pt_codegen.backends.c.build import STRICT_FLAGS, compile_object, find_compiler, CompilerMissing
+from pt_codegen.toolchain.build import STRICT_FLAGS, compile_object, find_compiler, CompilerMissing
 from pt_codegen.design.design import load_design
 from pt_codegen.lowering.discretize import build_step
-from pt_codegen.backends.emit import render
-from pt_codegen.backends.emit import generate
+from pt_codegen.codegen.emit import render
+from pt_codegen.codegen.emit import generate
 from pt_codegen.model.plant import plant_rhs
 from pt_codegen.model.schemes import fteso_csmc, get_scheme, spteso_ptnsmc
 from pt_codegen.sim.simulate import simulate_continuous, simulate_sampled
-from pt_codegen.design.spec import DesignError
-from pt_codegen.backends.steppers import CStepper, PyStepper
+from pt_codegen.core.spec import DesignError
+from pt_codegen.toolchain.steppers import CStepper, PyStepper
 from pt_codegen.model.timevarying import inverse_time, switch
 from pt_codegen.verify.backtoback import verify
 
@@ -296,7 +296,7 @@ def test_pow_bit_identical_c_python() -> None:
 def test_committed_generated_is_fresh(key: tuple[str, str]) -> None:
     """generated/<dir> is what the current code renders for the preset, byte for byte (so the
     pteso_ptsmc folder also proves its output did not change with the generalisation)."""
-    from pt_codegen.backends.outdir import prepared
+    from pt_codegen.codegen.outdir import prepared
 
     d = load_design(*key)
     files = prepared(render(build_step(d), d))

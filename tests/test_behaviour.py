@@ -6,7 +6,7 @@ import math
 import pytest
 
 from conftest import GENERATED, require_compiler
-from pt_codegen.backends.steppers import CStepper, PyStepper
+from pt_codegen.toolchain.steppers import CStepper, PyStepper
 
 
 #: Double and float32 builds of a measured-velocity and an estimated-velocity (limited) design.
@@ -103,7 +103,7 @@ def test_glitches_do_not_derail_the_closed_loop(name):
     (measured 1.11-1.18x; freezing the estimate instead gave 4x-124x with a NaN every 37th or
     1000th sample), max |e1| after T2 within 3x (measured 1.20-1.54x; u is held over each
     rejected sample)."""
-    from pt_codegen.backends.c.build import load_manifest
+    from pt_codegen.toolchain.build import load_manifest
     from pt_codegen.design.design import design_from_values
     from pt_codegen.sim.simulate import simulate_sampled
 
@@ -151,7 +151,7 @@ def test_rejected_sample_advances_the_estimate_by_the_model(name):
     """On a rejected sample the zoh observer's state becomes Phi*xh + Bd*u_prev (manifest
     constants, evaluated here in double; float32 within 1e-6 relative of each component's
     scale): the model's prediction with the held command, no measurement."""
-    from pt_codegen.backends.c.build import load_manifest
+    from pt_codegen.toolchain.build import load_manifest
 
     m = load_manifest(GENERATED / name)
     k = m["constants"]
@@ -214,7 +214,7 @@ def test_command_limits_and_observer_fed_applied_command():
     input bounds) saturate u at the limit, and the
     observer update uses the applied u (xh1_next differs from the unlimited update by
     Bd_1*(u - u_raw), Bd_1 from the manifest)."""
-    from pt_codegen.backends.c.build import load_manifest
+    from pt_codegen.toolchain.build import load_manifest
 
     m = load_manifest(GENERATED / "pteso_ptsmc_exp")
     bd1 = m["constants"]["Bd_1"]

@@ -123,7 +123,7 @@ def test_names_equal_to_locals_are_accepted_and_case_is_refused_for_its_reason(t
     """p, st, in, out, sin are valid prefixes (every symbol is <name>_...); a name with upper
     case is refused because its include guard would equal another name's."""
     from pt_codegen.design.design import load_design
-    from pt_codegen.design.spec import DesignError
+    from pt_codegen.core.spec import DesignError
 
     for name in ("p", "st", "in", "out", "sin"):
         assert load_design("pteso_ptsmc", "sim-a").with_values(design__name=name).name == name
@@ -392,7 +392,7 @@ def test_cbuild_leaves_the_environment_alone(tmp_path, monkeypatch):
     """Building a module (not cached: a fresh work folder) with clang leaves os.environ["CC"]
     as it was, set or unset."""
     require_compiler("gcc")
-    from pt_codegen.backends.c.build import build
+    from pt_codegen.toolchain.build import build
 
     monkeypatch.setenv("CC", "my-cross-cc")
     build(SIM_A, "gcc", workdir=tmp_path / "w1")
@@ -407,7 +407,7 @@ def test_shared_object_cache_is_private(tmp_path, monkeypatch):
     anyone else may write (made first by another user on a shared /tmp) is refused."""
     import tempfile
 
-    from pt_codegen.backends.c.build import CompilerMissing, private_cache
+    from pt_codegen.toolchain.build import CompilerMissing, private_cache
 
     monkeypatch.setattr(tempfile, "gettempdir", lambda: str(tmp_path))
     d = private_cache("pt_codegen_build")

@@ -11,7 +11,7 @@ import pytest
 
 from conftest import COMMITTED, GENERATED, ROOT, require_compiler
 from printing_helpers import check_literals_round_trip
-from pt_codegen.backends.c.build import STRICT_FLAGS, load_manifest, strict_flags
+from pt_codegen.toolchain.build import STRICT_FLAGS, load_manifest, strict_flags
 
 ALLOWED_TYPES = {"double", "float", "int32_t", "uint32_t", "uint64_t"}
 
@@ -77,7 +77,7 @@ def _regenerate_all(out, hashseed: str) -> None:
     code = (
         "import json, pathlib, sys\n"
         "from pt_codegen.design.design import design_from_values\n"
-        "from pt_codegen.backends.emit import generate\n"
+        "from pt_codegen.codegen.emit import generate\n"
         "for m in sys.argv[2:]:\n"
         "    man = json.loads(pathlib.Path(m).read_text())\n"
         "    d = design_from_values(man['design'], man['preset'], man['design_values'], m)\n"

@@ -21,7 +21,7 @@ from pt_codegen.design.design import load_design
 from pt_codegen.model.timevarying import gamma
 from pt_codegen.analysis.lyapunov import comparison_solutions, lemma1_checks, lemma2, routh_hurwitz, solve_lyapunov
 from pt_codegen.model.schemes import pteso_ptsmc as scheme
-from pt_codegen.design.spec import DesignError
+from pt_codegen.core.spec import DesignError
 
 ROOT = Path(__file__).resolve().parents[1]
 P = scheme.symbols()

@@ -16,7 +16,7 @@ from pt_codegen.analysis.conditions.observed import Observations
 from pt_codegen.analysis.conditions import fteso_csmc as fc, spteso_ptnsmc as sc
 from pt_codegen.design.design import load_design
 from pt_codegen.model.schemes import fteso_csmc, spteso_ptnsmc
-from pt_codegen.design.spec import DesignError
+from pt_codegen.core.spec import DesignError
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -7,7 +7,7 @@ import sys
 import pytest
 
 from conftest import ROOT, require_compiler
-from pt_codegen.backends.c.build import load_manifest
+from pt_codegen.toolchain.build import load_manifest
 
 sys.path.insert(0, str(ROOT / "scripts"))
 import cross_report  # noqa: E402

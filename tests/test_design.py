@@ -4,7 +4,7 @@ from __future__ import annotations
 import pytest
 
 from pt_codegen.design.design import load_design, preset_names
-from pt_codegen.design.spec import DesignError
+from pt_codegen.core.spec import DesignError
 
 
 def write(tmp_path, text: str):

@@ -11,7 +11,7 @@ from pt_codegen.backends.casadi import bare_state, step_function
 from pt_codegen.design.design import load_design
 from pt_codegen.lowering.discretize import build_step
 from pt_codegen.model.plant import extended_matrices
-from pt_codegen.lowering.zoh import zoh_data
+from pt_codegen.model.zoh import zoh_data
 
 
 @pytest.mark.parametrize("preset", ["sim-a", "exp"])

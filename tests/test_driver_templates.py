@@ -41,7 +41,7 @@ CASADI = {
 
 def render(design: str, kind: str) -> str:
     """The driver ``kind`` of the frozen manifest of ``design``."""
-    from pt_codegen.backends.c.harness import longrun_source, replay_source
+    from pt_codegen.toolchain.harness import longrun_source, replay_source
     from pt_codegen.fmu.wrapper import source
     from pt_codegen.pil import casadi_target, firmware
 
@@ -96,7 +96,7 @@ def test_package_data_check_can_fail():
     """Dropping the FMU's entry leaves its template out."""
     pyproject = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
     del pyproject["tool"]["setuptools"]["package-data"]["pt_codegen.fmu"]
-    assert package_data_misses(pyproject, ROOT) == ["pt_codegen/fmu/templates/wrapper.c.j2"]
+    assert package_data_misses(pyproject, ROOT) == ["templates/fmu/wrapper.c.j2"]
 
 
 def update() -> None:

@@ -14,12 +14,12 @@ import pytest
 import sympy as sp
 
 from pt_codegen.design.design import load_design
-from pt_codegen.backends.emit import generate
-from pt_codegen.lowering.ir import LetBuilder
+from pt_codegen.codegen.emit import generate
+from pt_codegen.ir.statements import LetBuilder
 from pt_codegen.model.schemes import fteso_csmc, projection, spteso_ptnsmc, spteso_zoh
 from pt_codegen.sim.simulate import simulate_sampled
-from pt_codegen.backends.steppers import CStepper, PyStepper
-from pt_codegen.lowering.zoh import zoh_data
+from pt_codegen.toolchain.steppers import CStepper, PyStepper
+from pt_codegen.model.zoh import zoh_data
 
 from pt_codegen.analysis.conditions.baseline_smc import inline
 

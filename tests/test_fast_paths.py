@@ -9,7 +9,7 @@ import pytest
 from conftest import GENERATED, require_compiler
 from pt_codegen.design.design import load_design
 from pt_codegen.sim.simulate import simulate_sampled
-from pt_codegen.backends.steppers import CStepper, PyStepper
+from pt_codegen.toolchain.steppers import CStepper, PyStepper
 
 CACHE = ("gain_rho", "gain_L1", "gain_L2", "gain_L3")
 

@@ -8,7 +8,7 @@ import sympy as sp
 
 from pt_codegen.design.design import load_design
 from pt_codegen.lowering.discretize import build_step
-from pt_codegen.lowering.ir import (Assignment, Branch, Constant, LetBuilder, before_horizon, common_subexpressions,
+from pt_codegen.ir.statements import (Assignment, Branch, Constant, LetBuilder, before_horizon, common_subexpressions,
                            fold_reciprocals, inline, walk)
 from printing_helpers import print_both
 

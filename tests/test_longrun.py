@@ -1,5 +1,5 @@
 """24 hours at 10 kHz (8.64e8 samples) of the generated C in closed loop, in a standalone -O2
-driver (pt_codegen.backends.c.harness.longrun_source): bounded state, no NaN, glitches rejected.
+driver (pt_codegen.toolchain.harness.longrun_source): bounded state, no NaN, glitches rejected.
 
 The plant is the exact ZOH discretization of the nominal model (2) with the preset's
 sinusoidal disturbance held over each sample; the reference is the preset's sine; the
@@ -16,10 +16,10 @@ import time
 import pytest
 
 from conftest import GENERATED, require_compiler
-from pt_codegen.backends.c.build import load_manifest
+from pt_codegen.toolchain.build import load_manifest
 from pt_codegen.design.design import design_from_values
-from pt_codegen.backends.c.harness import build_driver, longrun_source
-from pt_codegen.lowering.zoh import zoh_data
+from pt_codegen.toolchain.harness import build_driver, longrun_source
+from pt_codegen.model.zoh import zoh_data
 
 DAY_STEPS = 24 * 3600 * 10_000
 GLITCH_EVERY = 1_000_003

@@ -10,12 +10,12 @@ import pytest
 from conftest import GENERATED, require_compiler
 from pt_codegen.backends.c import printer as c_printer
 from pt_codegen.backends.python import printer as py_printer
-from pt_codegen.backends.c.build import load_manifest, strict_flags
+from pt_codegen.toolchain.build import load_manifest, strict_flags
 from pt_codegen.design.design import load_design
 from pt_codegen.lowering.discretize import build_step
-from pt_codegen.backends.emit import render
-from pt_codegen.backends.outdir import write_generated
-from pt_codegen.backends.emit import generate
+from pt_codegen.codegen.emit import render
+from pt_codegen.codegen.outdir import write_generated
+from pt_codegen.codegen.emit import generate
 from pt_codegen.lowering import lower_program
 from pt_codegen.lowering.nodes import OPS, Const, LIf, Lit, Load, Op, Status, Var
 from pt_codegen.verify.backtoback import verify

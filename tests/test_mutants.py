@@ -6,8 +6,8 @@ from __future__ import annotations
 import pytest
 
 from conftest import GENERATED, ROOT, require_compiler
-from pt_codegen.verify.mutants_table import MUTANTS
-from pt_codegen.verify.mutation import run_mutant
+from tools.mutation.mutants_table import MUTANTS
+from tools.mutation.harness import run_mutant
 
 
 def test_every_mutant_edit_applies():

@@ -45,8 +45,8 @@ def test_catches_the_c_library_defect(tmp_path, capsys):
     need_tools()
     from pt_codegen.design.design import load_design
     from pt_codegen.lowering.discretize import build_step
-    from pt_codegen.backends.emit import render
-    from pt_codegen.backends.outdir import write_generated
+    from pt_codegen.codegen.emit import render
+    from pt_codegen.codegen.outdir import write_generated
 
     d = load_design("pteso_ptsmc", "sim-a").with_values(design__precision="single")
     out = write_generated(render(build_step(d), d, expand_call=None), tmp_path / d.name)

@@ -13,13 +13,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from conftest import GENERATED, require_compiler
-from pt_codegen.backends.c.build import SINGLE_FLAGS, STRICT_FLAGS, load_manifest
+from pt_codegen.toolchain.build import SINGLE_FLAGS, STRICT_FLAGS, load_manifest
 from pt_codegen.design.design import load_design
-from pt_codegen.backends.emit import generate
-from pt_codegen.analysis.phases import probe_inputs, switch_samples
+from pt_codegen.codegen.emit import generate
+from pt_codegen.sim.phases import probe_inputs, switch_samples
 from pt_codegen.lowering.nodes import to_float32
-from pt_codegen.design.spec import DesignError
-from pt_codegen.backends.steppers import CStepper, PyStepper, generated_dir_for
+from pt_codegen.core.spec import DesignError
+from pt_codegen.toolchain.steppers import CStepper, PyStepper, generated_dir_for
 from pt_codegen.verify.backtoback import verify
 
 PAIRS = [("pteso_ptsmc_sim_a", "pteso_ptsmc_sim_a_f32"), ("pteso_ptsmc_exp", "pteso_ptsmc_exp_f32")]
@@ -120,7 +120,7 @@ def test_float32_step_does_not_depend_on_the_c_library():
 
 def switch_ticks(stepper, T1: float, T2: float, around: tuple[int, int]) -> tuple[int | None, int | None]:
     """Set T1, T2 at run time; the first sample of each Gamma's constant phase near ``around``
-    (read from the outputs, see pt_codegen.analysis.phases)."""
+    (read from the outputs, see pt_codegen.sim.phases)."""
     stepper.set_param("T1", T1)
     stepper.set_param("T2", T2)
     return switch_samples(stepper, around)

@@ -21,7 +21,7 @@ from hypothesis import strategies as st
 from conftest import COMMITTED, require_compiler
 from pt_codegen.design.design import INPUT_LIMIT_DEFAULTS, load_design, specs_for
 from pt_codegen.lowering.nodes import to_float32
-from pt_codegen.backends.steppers import CStepper, PyStepper, generated_dir_for
+from pt_codegen.toolchain.steppers import CStepper, PyStepper, generated_dir_for
 
 #: Plausible magnitudes of the inputs and the state (the verify command's random inputs use
 #: the same): positions in um, velocities in um/s, accelerations and d_hat in um/s^2.

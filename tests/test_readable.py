@@ -35,7 +35,7 @@ VARIANTS = [
 def _render(scheme: str, preset: str, values: dict) -> dict[str, str]:
     from pt_codegen.design.design import load_design
     from pt_codegen.lowering.discretize import build_step
-    from pt_codegen.backends.emit import render
+    from pt_codegen.codegen.emit import render
 
     d = load_design(scheme, preset).with_values(**values)
     return render(build_step(d), d)

@@ -19,8 +19,8 @@ import struct
 import numpy as np
 import pytest
 
-from pt_codegen.backends.c.build import load_reference
-from pt_codegen.backends.steppers import generated_dir_for
+from pt_codegen.toolchain.build import load_reference
+from pt_codegen.toolchain.steppers import generated_dir_for
 from pt_codegen.design.design import load_design
 
 SPECIAL = [0.0, -0.0, 1.0, -1.0, 2.5, -3.0, 5e-324, -5e-324, 1.7976931348623157e308, -1.7976931348623157e308,

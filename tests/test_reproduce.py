@@ -9,15 +9,15 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from pt_codegen.analysis import metrics
+from pt_codegen.sim import metrics
 from pt_codegen.cli import main
-from pt_codegen.reproduce import Config, quick_config, reproduce
-from pt_codegen.reproduce import steps
-from pt_codegen.reproduce.claims import (FAILS, HOLDS, NOT_EVALUATED, observer_claim, ordering_claims,
+from pt_codegen.reports.reproduce import Config, quick_config, reproduce
+from pt_codegen.reports.reproduce import steps
+from pt_codegen.reports.reproduce.claims import (FAILS, HOLDS, NOT_EVALUATED, observer_claim, ordering_claims,
                                          smoothness_claims, tracking_sim_claim)
-from pt_codegen.reproduce.paper import FTESO, OURS, SPTESO
-from pt_codegen.reproduce.claims import BROKEN_MARK, all_verdicts
-from pt_codegen.reproduce.run import (DIVERGED_DTILDE, DIVERGED_E1, LIMIT_FRACTION, ExpResult, Results, SimResult, StepResult,
+from pt_codegen.reports.reproduce.paper import FTESO, OURS, SPTESO
+from pt_codegen.reports.reproduce.claims import BROKEN_MARK, all_verdicts
+from pt_codegen.reports.reproduce.run import (DIVERGED_DTILDE, DIVERGED_E1, LIMIT_FRACTION, ExpResult, Results, SimResult, StepResult,
                                       broken, broken_reason, diverged, limit_fraction, settling)
 from pt_codegen.model.signals import SIGNALS
 
@@ -251,7 +251,7 @@ def test_a_real_pinned_run_is_broken():
     broken."""
     from pt_codegen.design.design import load_design
     from pt_codegen.sim.experiment import Windows, simulate_on_stage
-    from pt_codegen.reproduce.run import exp_metrics
+    from pt_codegen.reports.reproduce.run import exp_metrics
 
     w = Windows(t_end=0.3, t_steady=0.1)
     good = load_design(OURS, "exp")
@@ -325,7 +325,7 @@ def test_quick_reproduction_end_to_end(tmp_path):
 def test_quick_experiment_figures_match_the_series(tmp_path):
     """The experiment figures in the JSON are recomputed from the run's own series here
     (MPTE over the steady window, IAE over the run) and agree to rounding."""
-    from pt_codegen.reproduce import run_all
+    from pt_codegen.reports.reproduce import run_all
 
     res = run_all(quick_config(), progress=False)
     r = res.exp_run(OURS, "sine5")

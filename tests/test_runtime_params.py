@@ -12,7 +12,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from conftest import GENERATED, require_compiler
-from pt_codegen.backends.steppers import CStepper, PyStepper
+from pt_codegen.toolchain.steppers import CStepper, PyStepper
 
 BAD_PARAMS = 3
 EXP, SIM_A = "pteso_ptsmc_exp", "pteso_ptsmc_sim_a"
@@ -211,7 +211,7 @@ def test_every_design_the_loader_accepts_passes_the_run_time_check(data):
     from pt_codegen.design.design import load_design
     from pt_codegen.lowering.discretize import build_step
     from pt_codegen.lowering.paramcheck import holds, rules
-    from pt_codegen.design.spec import DesignError
+    from pt_codegen.core.spec import DesignError
 
     preset = data.draw(st.sampled_from(["sim-a", "exp"]))
     base = load_design("pteso_ptsmc", preset)

@@ -22,10 +22,10 @@ from conftest import require_compiler
 from pt_codegen.backends import c as c_backend
 from pt_codegen.design.design import load_design
 from pt_codegen.lowering.discretize import build_step
-from pt_codegen.backends.emit import render
-from pt_codegen.backends.outdir import OutputError, write_generated
-from pt_codegen.backends.emit import generate
-from pt_codegen.design.spec import DesignError
+from pt_codegen.codegen.emit import render
+from pt_codegen.codegen.outdir import OutputError, write_generated
+from pt_codegen.codegen.emit import generate
+from pt_codegen.core.spec import DesignError
 
 
 def design_file(tmp_path: Path, text: str) -> Path:
@@ -181,7 +181,7 @@ def test_unusual_but_valid_names_compile(tmp_path, name):
     compiles under the strict flags: generated globals are <name>_init/_step/_state/..., and
     the prefix never stands alone, so no local or libm name is shadowed."""
     cc = require_compiler("gcc")
-    from pt_codegen.backends.c.build import load_manifest, strict_flags
+    from pt_codegen.toolchain.build import load_manifest, strict_flags
 
     d = load_design("pteso_ptsmc", "exp").with_values(design__name=name, design__precision="single")
     out = generate(d, tmp_path)

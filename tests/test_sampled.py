@@ -10,16 +10,16 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from pt_codegen.analysis import metrics
+from pt_codegen.sim import metrics
 from pt_codegen.analysis.conditions.implicit import implicit_loop
 from pt_codegen.design.design import load_design
 from pt_codegen.lowering.discretize import build_step
 from pt_codegen.model.timevarying import gamma
-from pt_codegen.lowering.ir import LetBuilder
+from pt_codegen.ir.statements import LetBuilder
 from pt_codegen.model.schemes import pteso_ptsmc as scheme
 from pt_codegen.model.schemes import sampled_law
 from pt_codegen.sim.simulate import simulate_sampled
-from pt_codegen.lowering.zoh import zoh_data
+from pt_codegen.model.zoh import zoh_data
 
 P = scheme.symbols()
 NUM = {P.a0: sp.Rational("3.2066e6"), P.a1: 2372, P.b0: sp.Rational("5.255e7"), P.c1: 10, P.c2: 10, P.k0: 3000, P.k1: 20, P.k2: 10**6, P.mu2: sp.Rational(1, 100), P.T2: sp.Rational(1, 10)}
@@ -52,7 +52,7 @@ def _law_values(delay: int, tick: int, surface=None) -> dict:
 
 def _evaluate(body, env: dict) -> dict:
     """Every statement of ``body`` in order at 50 digits (the arm its condition selects)."""
-    from pt_codegen.lowering.ir import Branch
+    from pt_codegen.ir.statements import Branch
 
     env = dict(env)
     for st in body:
@@ -145,7 +145,7 @@ def test_newton_root_meets_its_accuracy(preset):
 
 
 def _walk(body):
-    from pt_codegen.lowering.ir import walk
+    from pt_codegen.ir.statements import walk
 
     return walk(body)
 
@@ -233,8 +233,8 @@ def _grid_run(factors, gen_dir=None):
     plant = {k: d.param(k) * f for k, f in zip(("a0", "a1", "b0"), factors)}
     stepper = None
     if gen_dir is not None:  # generated now, not from the cache keyed by the sources
-        from pt_codegen.backends.emit import generate
-        from pt_codegen.backends.steppers import make_stepper
+        from pt_codegen.codegen.emit import generate
+        from pt_codegen.toolchain.steppers import make_stepper
 
         stepper = make_stepper(d, "c", generate(d, gen_dir))
     return _figures(d, (5.0, 0.0), plant, stepper)
@@ -267,7 +267,7 @@ def test_c_python_casadi_agree_for_the_other_laws(tmp_path, controller, delay):
     """The committed designs cover the implicit law without delay; the delay and the explicit law
     are verified here the same way (C and Python reference bit for bit, CasADi within 1e-12)."""
     from conftest import require_compiler
-    from pt_codegen.backends.emit import generate
+    from pt_codegen.codegen.emit import generate
     from pt_codegen.verify.backtoback import verify
 
     require_compiler("gcc")

@@ -20,11 +20,11 @@ import sys
 import pytest
 
 from conftest import COMMITTED, ROOT, require_compiler
-from pt_codegen.backends.c.build import load_manifest
+from pt_codegen.toolchain.build import load_manifest
 from pt_codegen.design.design import design_from_values, load_design
-from pt_codegen.backends.c.harness import SANITIZE_FLAGS, build_driver, replay, replay_source, sanitizers_available
+from pt_codegen.toolchain.harness import SANITIZE_FLAGS, build_driver, replay, replay_source, sanitizers_available
 from pt_codegen.sim.simulate import simulate_sampled
-from pt_codegen.backends.steppers import PyStepper, generated_dir_for
+from pt_codegen.toolchain.steppers import PyStepper, generated_dir_for
 from pt_codegen.verify.backtoback import random_inputs
 
 STEPS = 3000
@@ -151,7 +151,7 @@ def test_back_to_back_suite_under_sanitizers(tmp_path):
     shutil.copytree(ROOT / "generated" / "pteso_ptsmc_sim_a", gen)
     c = gen / "pteso_ptsmc_sim_a.c"
     c.write_text(plant_in_step(c.read_text(), "{ volatile int i = 3; int a[3] = {0, 1, 2}; const int *q = a; status += q[i]; }"))
-    code = ("import sys; from pt_codegen.backends.steppers import CStepper\n"
+    code = ("import sys; from pt_codegen.toolchain.steppers import CStepper\n"
             f"s = CStepper({str(gen)!r}, cflags=['-O0', '-fPIC', '-Wno-error'])\n"
             "s.step({'y': 0.5, 'v': 0.0, 'xd': 0.5, 'xd_dot': 0.0, 'xd_ddot': 0.0})\nprint('not caught')\n")
     res = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True)

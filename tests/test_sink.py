@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 import pt_codegen.lowering as lowering
-from pt_codegen.backends.c.build import load_reference
+from pt_codegen.toolchain.build import load_reference
 from pt_codegen.design.design import load_design
 from pt_codegen.lowering.discretize import build_step
 from pt_codegen.lowering.elementary.expand import expand_call
-from pt_codegen.backends.emit import generate
+from pt_codegen.codegen.emit import generate
 from pt_codegen.lowering.nodes import LIf, Op
 
 VARIANTS = [("zoh", "implicit", "double"), ("rk4", "explicit", "double"), ("rk4", "implicit", "single")]

@@ -14,16 +14,16 @@ import pandas as pd
 import pytest
 
 from conftest import ROOT, require_compiler
-from pt_codegen.backends.c.build import load_manifest
+from pt_codegen.toolchain.build import load_manifest
 from pt_codegen.cli import main
 from pt_codegen.analysis.conditions.observed import Observations
 from pt_codegen.design.design import load_design
 from pt_codegen.sim.simulate import simulate_sampled
-from pt_codegen.backends.steppers import generated_dir_for
-from pt_codegen.sim.sweep.csim import BatchSim, Sources, plant_code, signal_tables
-from pt_codegen.sim.sweep.outcome import METRICS, Verdicts, batch_metrics, run_metrics, run_trace
-from pt_codegen.sim.sweep.plan import Plan, key_kinds, parse_axis
-from pt_codegen.design.spec import DesignError
+from pt_codegen.toolchain.steppers import generated_dir_for
+from pt_codegen.sweep.csim import BatchSim, Sources, plant_code, signal_tables
+from pt_codegen.sweep.outcome import METRICS, Verdicts, batch_metrics, run_metrics, run_trace
+from pt_codegen.sweep.plan import Plan, key_kinds, parse_axis
+from pt_codegen.core.spec import DesignError
 
 K0 = (300.0, 3e3, 3e4)
 COLUMNS = {"x1": 1, "x2": 2, "xd": 3, "u": 4, "dhat": 5, "d": 6}
@@ -103,7 +103,7 @@ def test_planted_defects_are_caught(base, sim):
     from pt_codegen.lowering.nodes import Return, Var
     from pt_codegen.lowering.ops import Lowerer
     from pt_codegen.model.plant import plant_rhs
-    from pt_codegen.sim.sweep.csim import _summed_in_order
+    from pt_codegen.sweep.csim import _summed_in_order
     import sympy as sp
 
     f1, f2 = plant_code(base)
@@ -121,8 +121,8 @@ def test_planted_defects_are_caught(base, sim):
 
 
 def test_metrics_agree_with_the_project_metrics(base, sim):
-    """run_metrics against pt_codegen.analysis.metrics and the conditions report's du_alternation."""
-    from pt_codegen.analysis import metrics
+    """run_metrics against pt_codegen.sim.metrics and the conditions report's du_alternation."""
+    from pt_codegen.sim import metrics
 
     run = simulate_sampled(base)
     m = run_metrics(run_trace(run)[0], 0.01, 0.1, False)
@@ -260,8 +260,8 @@ def test_plant_keys_change_the_true_plant_only_unless_retune(base):
     """Without --retune the controller keeps its model: the nominal a0 reproduces the base run
     and another a0 only moves the plant.  With --retune there is one build per a0, and the run
     equals simulate_sampled of the design with that a0 (model and plant alike)."""
-    from pt_codegen.sim.sweep.engine import make_context
-    from pt_codegen.sim.sweep.worker import run_chunk
+    from pt_codegen.sweep.engine import make_context
+    from pt_codegen.sweep.worker import run_chunk
 
     require_compiler("gcc")
     plan = Plan((parse_axis("plant.a0=2.6e6,3.2066e6", key_kinds(base)),))

@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 
 from conftest import require_compiler
-from pt_codegen.backends.c.build import load_manifest
+from pt_codegen.toolchain.build import load_manifest
 from pt_codegen.cli import main
 from pt_codegen.design.design import load_design
-from pt_codegen.backends.steppers import generated_dir_for
-from pt_codegen.sim.sweep import csim, cstage
-from pt_codegen.sim.sweep.csim import TRACE, BatchSim, Sources, signal_tables
-from pt_codegen.sim.sweep.outcome import METRICS, run_metrics
+from pt_codegen.toolchain.steppers import generated_dir_for
+from pt_codegen.sweep import csim, cstage
+from pt_codegen.sweep.csim import TRACE, BatchSim, Sources, signal_tables
+from pt_codegen.sweep.outcome import METRICS, run_metrics
 
 SIGNALS = [c for c in TRACE if c not in ("t", "status")]
 #: (step params, true plant, stage keys, x0, noise seed) of the compared runs
@@ -156,9 +156,9 @@ def test_other_substeps_and_noise_are_caught(exp, reference):
 def test_sweep_rows_equal_the_python_stage(exp):
     """The sweep's chunk function with --plant stage: each row's metrics are those of
     simulate_on_stage for the same run (its values, its noise seed)."""
-    from pt_codegen.sim.sweep.engine import make_context
-    from pt_codegen.sim.sweep.plan import Plan, key_kinds, parse_axis
-    from pt_codegen.sim.sweep.worker import run_chunk
+    from pt_codegen.sweep.engine import make_context
+    from pt_codegen.sweep.plan import Plan, key_kinds, parse_axis
+    from pt_codegen.sweep.worker import run_chunk
 
     require_compiler("gcc")
     kinds = key_kinds(exp, "stage")
@@ -232,9 +232,9 @@ def test_batch_simulator_is_strict_clean(over):
 def test_crossed_stage_limits_refuse_that_run_only(exp):
     """stage.v_min and stage.v_max each allowed, but crossed in one run: that run gets its error
     (and no figures), the others are simulated."""
-    from pt_codegen.sim.sweep.engine import make_context
-    from pt_codegen.sim.sweep.plan import Plan, check_values, key_kinds, parse_axis
-    from pt_codegen.sim.sweep.worker import run_chunk
+    from pt_codegen.sweep.engine import make_context
+    from pt_codegen.sweep.plan import Plan, check_values, key_kinds, parse_axis
+    from pt_codegen.sweep.worker import run_chunk
 
     require_compiler("gcc")
     kinds = key_kinds(exp, "stage")

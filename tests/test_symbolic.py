@@ -4,7 +4,7 @@ from __future__ import annotations
 import sympy as sp
 
 from pt_codegen.model.timevarying import gamma, gamma_derivative
-from pt_codegen.lowering.ir import LetBuilder, inline
+from pt_codegen.ir.statements import LetBuilder, inline
 from pt_codegen.model.plant import plant_rhs
 from pt_codegen.model.schemes import pteso_ptsmc as scheme
 

@@ -69,8 +69,8 @@ def test_every_variant_verifies(variant):
     paths, and the manifest against the design.  A variant the design rules refuse is skipped
     with the reason; the baselines' float32 is not a variant (their PRECISIONS is double only)."""
     from pt_codegen.design.design import load_design
-    from pt_codegen.design.spec import DesignError
-    from pt_codegen.backends.steppers import generated_dir_for
+    from pt_codegen.core.spec import DesignError
+    from pt_codegen.toolchain.steppers import generated_dir_for
 
     require_compiler("gcc")
     name, preset, method, ctl, delay, precision = variant

@@ -1,6 +1,6 @@
 """How accurately the emitted step computes the zoh observer's gain L(rho), against mpmath.
 
-The step is rendered in process (:func:`pt_codegen.backends.emit.render`) and its printed Python
+The step is rendered in process (:func:`pt_codegen.codegen.emit.render`) and its printed Python
 reference, which the C matches bit for bit, is run for one sample at tick 0 with rho0 set so
 that rho = rho0*Gamma1(0) takes each requested value; the gain the step computed is read from its
 cache (``gain_L1..3``).  The reference is independent of the step's formulation: Phi = expm(A_e Ts)
@@ -17,10 +17,10 @@ import numpy as np
 
 from pt_codegen.design.design import Design
 from pt_codegen.lowering.discretize import build_step
-from pt_codegen.backends.emit import render
+from pt_codegen.codegen.emit import render
 from pt_codegen.backends.python import import_reference
-from pt_codegen.lowering.ir import StepProgram
-from pt_codegen.lowering.zoh import zoh_data
+from pt_codegen.ir.statements import StepProgram
+from pt_codegen.model.zoh import zoh_data
 
 DPS = 50
 

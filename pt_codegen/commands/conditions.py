@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import argparse
 
-from pt_codegen.backends.outdir import write_file
+from pt_codegen.codegen.outdir import write_file
 from pt_codegen.commands import add_design_args, load_from_args
 
 _CHOICES = ("sampled", "continuous", "both")

@@ -19,7 +19,7 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pt_codegen.backends.c.build import CompilerMissing, load_manifest
+    from pt_codegen.toolchain.build import CompilerMissing, load_manifest
     from pt_codegen.fmu.build import FmuError, build_fmu
 
     gen = Path(args.dir)

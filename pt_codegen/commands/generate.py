@@ -5,7 +5,7 @@ import argparse
 import shlex
 import sys
 
-from pt_codegen.design.spec import shown
+from pt_codegen.core.spec import shown
 from pt_codegen.commands import add_design_args, load_from_args
 
 
@@ -30,7 +30,7 @@ def conditions_command(args: argparse.Namespace) -> str:
 
 def run(args: argparse.Namespace) -> int:
     from pt_codegen.analysis.conditions import failing_conditions
-    from pt_codegen.backends.emit import generate
+    from pt_codegen.codegen.emit import generate
 
     design = load_from_args(args)
     failing = failing_conditions(design)

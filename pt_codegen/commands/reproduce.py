@@ -21,7 +21,7 @@ def add_parser(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
-    from pt_codegen.reproduce import Config, quick_config, reproduce
+    from pt_codegen.reports.reproduce import Config, quick_config, reproduce
 
     cfg = quick_config() if args.quick else Config()
     if args.seed is not None:

@@ -7,7 +7,7 @@ import json
 import math
 from pathlib import Path
 
-from pt_codegen.design.spec import DesignError, shown
+from pt_codegen.core.spec import DesignError, shown
 from pt_codegen.commands import add_design_args, load_from_args
 
 #: What a null in the metrics JSON means (JSON has no NaN).
@@ -56,7 +56,7 @@ def metrics_document(design_name: str, label: str, metrics: dict[str, float]) ->
 
 
 def run(args: argparse.Namespace) -> int:
-    from pt_codegen.backends.outdir import write_file
+    from pt_codegen.codegen.outdir import write_file
     from pt_codegen.analysis.plots import plot_runs
     from pt_codegen.sim.simulate import simulate_continuous, simulate_sampled
 

@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 
 from pt_codegen.commands import add_design_args, load_from_args
-from pt_codegen.sim.sweep.plan import PLANTS
+from pt_codegen.sweep.plan import PLANTS
 
 
 def add_parser(sub) -> None:
@@ -54,8 +54,8 @@ def add_parser(sub) -> None:
 
 
 def _check_args(args: argparse.Namespace) -> None:
-    from pt_codegen.design.spec import DesignError
-    from pt_codegen.sim.sweep.engine import RESULTS
+    from pt_codegen.core.spec import DesignError
+    from pt_codegen.sweep.engine import RESULTS
 
     for name, lo in (("samples", 1), ("workers", 1), ("chunk", 1), ("substeps", 1)):
         v = getattr(args, name)
@@ -70,9 +70,9 @@ def _check_args(args: argparse.Namespace) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pt_codegen.sim.sweep.engine import TaskFailed, make_context, run_sweep
-    from pt_codegen.sim.sweep.plan import Plan, check_plant_keys, check_values, key_kinds, parse_axis
-    from pt_codegen.sim.sweep.report import Totals, write_report
+    from pt_codegen.sweep.engine import TaskFailed, make_context, run_sweep
+    from pt_codegen.sweep.plan import Plan, check_plant_keys, check_values, key_kinds, parse_axis
+    from pt_codegen.sweep.report import Totals, write_report
 
     _check_args(args)
     base = load_from_args(args)
@@ -81,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
     axes = tuple(parse_axis(g, kinds, args.samples is not None) for g in args.grid)
     dup = {a.key for a in axes if sum(b.key == a.key for b in axes) > 1}
     if dup:
-        from pt_codegen.design.spec import DesignError
+        from pt_codegen.core.spec import DesignError
         raise DesignError(f"--grid: key {sorted(dup)[0]!r} given twice")
     plan = Plan(axes, args.samples, args.seed)
     check_values(plan, base, args.retune)

@@ -37,8 +37,8 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pt_codegen.backends.c.build import CompileFailed, CompilerMissing, working_compiler
-    from pt_codegen.backends.manifest import load_checked
+    from pt_codegen.toolchain.build import CompileFailed, CompilerMissing, working_compiler
+    from pt_codegen.codegen.manifest import load_checked
     from pt_codegen.verify.backtoback import verify
 
     load_checked(args.dir)  # ManifestError / DesignError: exit 2, before compiling anything

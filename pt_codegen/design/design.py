@@ -2,7 +2,7 @@
 
 A design is read from a preset (TOML shipped in ``pt_codegen/design/presets/<scheme>/<preset>.toml``)
 and optionally overridden by a user's design file.  Every key is validated against its
-:class:`~pt_codegen.design.spec.ParamSpec`; unknown keys, wrong types and out-of-range values are
+:class:`~pt_codegen.core.spec.ParamSpec`; unknown keys, wrong types and out-of-range values are
 refused with a message naming the file, the key and the allowed range.
 """
 from __future__ import annotations
@@ -14,9 +14,11 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from pt_codegen.lowering.ir import C_KEYWORDS
+from pt_codegen.core.names import C_KEYWORDS
+from pt_codegen.core.precision import FLT_MAX, FLT_MIN
+from pt_codegen.design.feasible import check_feasible
 from pt_codegen.model.schemes import SCHEMES, get_scheme
-from pt_codegen.design.spec import DesignError, ParamSpec, any_real, positive, shown
+from pt_codegen.core.spec import DesignError, ParamSpec, any_real, positive, shown
 
 DISCRETIZATIONS = ("euler", "rk4", "zoh")
 VELOCITY_SOURCES = ("measured", "estimated")
@@ -40,8 +42,6 @@ INPUT_LIMIT_DEFAULTS = {"limits.y_abs_max": 1.0e3, "limits.v_abs_max": 1.0e7, "l
 #: within [spec.MAGNITUDE_MIN, spec.MAGNITUDE_MAX] = [1e-30, 1e30], inside this range, so no
 #: constant of a single-precision design overflows to inf or flushes towards 0 (derived
 #: constants are checked by feasible.py).
-FLT_MAX = 3.4028234663852886e38
-FLT_MIN = 1.1754943508222875e-38
 #: A description is printed into a C comment: one line of printable ASCII, no comment
 #: delimiters, no backslash (line splices), at most this long.
 DESCRIPTION_MAX = 200
@@ -279,8 +279,6 @@ def _validate(scheme: str, preset: str, raw: dict, sources: tuple[str, ...],
     design = Design(scheme, preset, values, sources)
     if why := check_prefix(design.name):
         raise DesignError(f"{where}: the design's C prefix {design.name!r} {why}; set design.name")
-    from pt_codegen.design.feasible import check_feasible
-
     check_feasible(design, where)
     return design
 

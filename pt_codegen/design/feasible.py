@@ -21,11 +21,11 @@ from __future__ import annotations
 import functools
 import math
 
+from pt_codegen.core.precision import DBL_MAX, DBL_MIN, FLT_MAX, FLT_MIN
 from pt_codegen.model.schemes import get_scheme
-from pt_codegen.design.spec import DesignError
+from pt_codegen.model.zoh import zoh_data
+from pt_codegen.core.spec import DesignError
 
-DBL_MIN = 2.2250738585072014e-308
-DBL_MAX = 1.7976931348623157e308
 
 
 def fastest_plant_pole(a0: float, a1: float) -> float:
@@ -76,8 +76,6 @@ def _check_hurwitz(design, where: str) -> None:
 
 
 def _representable(x: float, single: bool) -> bool:
-    from pt_codegen.design.design import FLT_MAX, FLT_MIN
-
     lo, hi = (FLT_MIN, FLT_MAX) if single else (DBL_MIN, DBL_MAX)
     return math.isfinite(x) and (x == 0.0 or lo <= abs(x) <= hi)
 
@@ -101,8 +99,6 @@ def _zoh_problem(a0: float, a1: float, b0: float, ts: float, poly: tuple[float, 
     """Why the ZOH constants of these numbers cannot be used ('' when they can).  Cached: the
     mpmath computation takes ~15 ms, and a gain sweep validates many designs that share their
     plant model, sample time and observer polynomial."""
-    from pt_codegen.lowering.zoh import zoh_data
-
     try:
         data = zoh_data(a0, a1, b0, ts, list(poly), require_hurwitz=observer)
     except (ArithmeticError, ValueError) as exc:

@@ -10,7 +10,7 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-from pt_codegen.backends.c.build import find_compiler, load_manifest
+from pt_codegen.toolchain.build import find_compiler, load_manifest
 from pt_codegen.fmu.model import model_description
 from pt_codegen.fmu.wrapper import source
 

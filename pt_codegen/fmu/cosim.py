@@ -11,7 +11,7 @@ import numpy as np
 
 from pt_codegen.pil.trace import design_of
 from pt_codegen.sim.simulate import simulate_sampled
-from pt_codegen.backends.steppers import PyStepper
+from pt_codegen.toolchain.steppers import PyStepper
 
 
 class FmuStepper:

@@ -11,7 +11,7 @@ import hashlib
 import json
 from xml.sax.saxutils import quoteattr
 
-from pt_codegen.backends.steppers import PyStepper
+from pt_codegen.toolchain.steppers import PyStepper
 
 
 def variables(m: dict) -> list[dict]:

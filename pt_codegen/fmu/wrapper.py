@@ -10,11 +10,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pt_codegen.backends import render_template
-from pt_codegen.backends.c.harness import c_api
+from pt_codegen.core.templates import render_template, templates_dir
+from pt_codegen.toolchain.harness import c_api
 from pt_codegen.fmu.model import guid, variables
 
-TEMPLATES = Path(__file__).resolve().parent / "templates"
+TEMPLATES = templates_dir("fmu")
 _MEMBER = {"input": "k->in", "output": "k->out", "params": "k->p"}
 
 

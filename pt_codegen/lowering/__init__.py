@@ -2,7 +2,7 @@
 (:mod:`.step`) -> single-operation statements (:mod:`.ops`), which the backends print."""
 from __future__ import annotations
 
-from pt_codegen.lowering.ir import StepProgram
+from pt_codegen.ir.statements import StepProgram
 from pt_codegen.lowering.nodes import Function
 from pt_codegen.lowering.ops import ExpandCall, Lowerer
 from pt_codegen.lowering.sink import lazy_selects

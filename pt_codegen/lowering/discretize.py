@@ -26,7 +26,7 @@ from pt_codegen.design.design import COMMON_SPECS, INPUT_LIMITS, Design
 from pt_codegen.lowering.discretizations import Discretization, StepContext, get_discretization, sym as _sym
 from pt_codegen.lowering.discretizations.passes import optimise
 from pt_codegen.lowering.discretizations.zoh_observer import zoh_model
-from pt_codegen.lowering.ir import Constant, Field, LetBuilder, StepProgram, drop_unused, free_symbols, walk
+from pt_codegen.ir.statements import Constant, Field, LetBuilder, StepProgram, drop_unused, free_symbols, walk
 from pt_codegen.lowering.paramcheck import rules as param_rules, seen_fields, step_rules, verdict_field
 from pt_codegen.model.schemes import get_scheme, sampled_law
 from pt_codegen.model.schemes import projection

@@ -2,8 +2,8 @@
 
 *Step list* (:func:`pt_codegen.lowering.step.whole_step`): the whole step of one design as
 structured statements over SymPy expressions: :class:`Let`, :class:`Declare`, :class:`Set`,
-:class:`Store`, :class:`If`, :class:`Return` (the body's own :class:`~pt_codegen.lowering.ir.Assignment`
-and :class:`~pt_codegen.lowering.ir.Branch` appear as :class:`Let` and :class:`If`).  It holds the
+:class:`Store`, :class:`If`, :class:`Return` (the body's own :class:`~pt_codegen.ir.statements.Assignment`
+and :class:`~pt_codegen.ir.statements.Branch` appear as :class:`Let` and :class:`If`).  It holds the
 input checks, the body, the finiteness test, the safe outputs, the model-only prediction, the
 write-back and the tick advance.  CasADi evaluates this list (the meaning).
 

@@ -1,7 +1,7 @@
 """The run-time parameter check of a generated step, derived from the design's ParamSpecs.
 
 A caller may retune any member of the ``params`` struct between samples.  What enters the C API
-is checked against the same ranges a design file is (:class:`~pt_codegen.design.spec.ParamSpec`:
+is checked against the same ranges a design file is (:class:`~pt_codegen.core.spec.ParamSpec`:
 lo/hi, every number's magnitude in [1e-30, 1e30] or 0) and the same relations between keys:
 
 * u_min < u_max (the command limits);
@@ -24,8 +24,8 @@ from __future__ import annotations
 import sympy as sp
 
 from pt_codegen.design.design import TICK_MAX, specs_for
-from pt_codegen.design.spec import MAGNITUDE_MIN, ParamSpec
-from pt_codegen.lowering.ir import SEEN_OK, Field
+from pt_codegen.core.spec import MAGNITUDE_MIN, ParamSpec
+from pt_codegen.ir.statements import SEEN_OK, Field
 
 #: Prescribed times: at least one sample, at most the counter's reach.
 PRESCRIBED_TIMES = ("T1", "T2")

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from pt_codegen.lowering.ir import SEEN_OK, Assignment, Branch, StepProgram, before_horizon
+from pt_codegen.ir.statements import SEEN_OK, Assignment, Branch, StepProgram, before_horizon
 from pt_codegen.lowering.nodes import All, Any_, Comment, Const, Declare, If, Let, Lit, Load, Return, Set, Status, Store, is_bool_expr
 from pt_codegen.lowering.ops import IsFinite, RecheckParams, SameBits
 

@@ -22,26 +22,31 @@ are obtained by differentiation.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
+from typing import Callable, Protocol
 
 import sympy as sp
 
-from pt_codegen.design.design import Design
 
 T = sp.Symbol("t", real=True)
 
 
-def reference(design: Design) -> sp.Expr:
+class Values(Protocol):
+    """What the scenario's signals read: ``get("scenario.<key>")`` (a Design is one)."""
+
+    def get(self, key: str) -> float: ...
+
+
+def reference(design: Values) -> sp.Expr:
     g = design.get
     return g("scenario.xd_amplitude") * sp.sin(2 * sp.pi * g("scenario.xd_frequency") * T + g("scenario.xd_phase")) + g("scenario.xd_offset")
 
 
-def disturbance(design: Design) -> sp.Expr:
+def disturbance(design: Values) -> sp.Expr:
     g = design.get
     return g("scenario.d_amplitude") * sp.sin(2 * sp.pi * g("scenario.d_frequency") * (T + g("scenario.d_time_shift")))
 
 
-def reference_derivatives(design: Design) -> list[sp.Expr]:
+def reference_derivatives(design: Values) -> list[sp.Expr]:
     """[xd, xd', xd''] as expressions of t."""
     xd = reference(design)
     return [xd, sp.diff(xd, T), sp.diff(xd, T, 2)]

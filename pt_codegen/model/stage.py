@@ -73,7 +73,7 @@ def stage_rhs(x1: sp.Expr, x2: sp.Expr, volts: sp.Expr, h: sp.Expr, a0, a1, b0, 
 _u = sp.Symbol("u", real=True)
 
 #: The stage's equations, once: name -> (arguments, expression).  The Python simulation below
-#: lambdifies them; the sweep's batch simulator (:mod:`pt_codegen.sim.sweep.cstage`) prints the very
+#: lambdifies them; the sweep's batch simulator (:mod:`pt_codegen.sweep.cstage`) prints the very
 #: same expressions as C.  ``slope``: dh/dV of the Bouc-Wen operator along a monotone transition;
 #: ``mech``: (x1', x2') of the stage; ``nominal_acc``: x2' of the controllers' model (2) with d = 0.
 EQUATIONS: dict[str, tuple[tuple[sp.Symbol, ...], object]] = {

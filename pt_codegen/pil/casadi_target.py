@@ -11,11 +11,11 @@ from pathlib import Path
 
 import casadi
 
-from pt_codegen.backends import render_template
+from pt_codegen.core.templates import render_template
 from pt_codegen.backends.casadi import bare_state, step_function
-from pt_codegen.backends.c.build import load_manifest
+from pt_codegen.toolchain.build import load_manifest
 from pt_codegen.lowering.discretize import build_step
-from pt_codegen.backends.steppers import PyStepper
+from pt_codegen.toolchain.steppers import PyStepper
 from pt_codegen.pil.boards import Board
 from pt_codegen.pil.firmware import CALIBRATION, PAINT_BYTES, TEMPLATES, linker_script, runtime_sources
 from pt_codegen.pil.target import OPT, _run, emulate_raw

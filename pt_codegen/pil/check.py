@@ -10,7 +10,7 @@ import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from pt_codegen.backends.c.build import load_manifest
+from pt_codegen.toolchain.build import load_manifest
 from pt_codegen.pil.boards import BOARDS
 from pt_codegen.pil.target import PilError, build_image, emulate, tools
 from pt_codegen.pil.trace import PHASES, bits, pack_inputs, phase_of, record

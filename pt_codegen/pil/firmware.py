@@ -12,8 +12,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pt_codegen.backends import render_template
-from pt_codegen.backends.c.harness import c_api
+from pt_codegen.core.templates import render_template, templates_dir
+from pt_codegen.toolchain.harness import c_api
 from pt_codegen.pil.boards import Board
 
 HERE = Path(__file__).resolve().parent
@@ -21,7 +21,7 @@ CALIBRATION = (1000, 11000)  # iterations of the two-instruction loop (subs; bne
 PAINT_BYTES = 8192  # stack region painted below main's sp before each step
 #: The C templates of the harnesses (ours and CasADi's); both include ``pil_helpers.c.j2``, a
 #: calibration loop of known length (2 instructions per turn) and the stack pointer, for painting.
-TEMPLATES = HERE / "templates"
+TEMPLATES = templates_dir("pil")
 
 STACK_BYTES = 0x8000
 

@@ -7,7 +7,7 @@ import subprocess
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from pt_codegen.backends.c.build import load_manifest, strict_flags
+from pt_codegen.toolchain.build import load_manifest, strict_flags
 from pt_codegen.pil.boards import Board
 from pt_codegen.pil.firmware import CALIBRATION, harness_source, linker_script, record_layout, runtime_sources
 from pt_codegen.pil.trace import field_size
@@ -33,7 +33,7 @@ def tools() -> dict[str, str]:
     for t, how in TOOLS.items():
         path = shutil.which(t)
         if path is None:
-            raise PilError(f"{t} not found: {how} (Debian; .ci/run and scripts/ensure_tools.sh install it)")
+            raise PilError(f"{t} not found: {how} (Debian; .ci/run and tools/ensure_tools.sh install it)")
         found[t] = path
     if not (NEWLIB_INCLUDE / "math.h").is_file():
         raise PilError(f"newlib headers not found in {NEWLIB_INCLUDE}: apt-get install libnewlib-arm-none-eabi")

@@ -8,11 +8,11 @@ from pathlib import Path
 
 import sympy as sp
 
-from pt_codegen.backends.c.build import load_manifest
+from pt_codegen.toolchain.build import load_manifest
 from pt_codegen.design.design import Design, design_from_values
 from pt_codegen.lowering.discretize import build_step
 from pt_codegen.sim.simulate import simulate_sampled
-from pt_codegen.backends.steppers import PyStepper
+from pt_codegen.toolchain.steppers import PyStepper
 
 PHASES = ("early", "transient", "steady")
 

@@ -11,12 +11,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pt_codegen.analysis import metrics
+from pt_codegen.sim import metrics
 from pt_codegen.design.design import Design
 from pt_codegen.model.signals import Signal
-from pt_codegen.design.spec import DesignError
+from pt_codegen.core.spec import DesignError
 from pt_codegen.model.stage import PiezoStage, StageParams, params_for
-from pt_codegen.backends.steppers import make_stepper
+from pt_codegen.toolchain.steppers import make_stepper
 
 
 @dataclass(frozen=True)

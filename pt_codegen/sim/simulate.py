@@ -9,15 +9,15 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
-from pt_codegen.analysis import metrics
+from pt_codegen.sim import metrics
 from pt_codegen.model import signals
 from pt_codegen.backends.casadi import evaluate_body, to_casadi
 from pt_codegen.design.design import Design
-from pt_codegen.lowering.ir import LetBuilder
+from pt_codegen.ir.statements import LetBuilder
 from pt_codegen.model.plant import plant_rhs
-from pt_codegen.design.spec import DesignError
+from pt_codegen.core.spec import DesignError
 from pt_codegen.model.schemes import get_scheme
-from pt_codegen.backends.steppers import make_stepper
+from pt_codegen.toolchain.steppers import make_stepper
 
 #: Longest continuous run, in records (5 states and 4 outputs each): 1e6 = 10 s at 1e-5 s.
 CONTINUOUS_RECORDS_MAX = 1_000_000

@@ -54,8 +54,8 @@ import numpy as np
 
 from pt_codegen.backends.casadi.oracle import checked_step_function
 from pt_codegen.lowering.nodes import to_float32
-from pt_codegen.backends.manifest import load_checked
-from pt_codegen.backends.steppers import CStepper, PyStepper
+from pt_codegen.codegen.manifest import load_checked
+from pt_codegen.toolchain.steppers import CStepper, PyStepper
 from pt_codegen.verify.cases import manifest_check, rejection_run
 
 #: The tolerance of a bit-for-bit comparison (every field's bit pattern equal).

@@ -26,12 +26,12 @@ import random
 import sys
 from dataclasses import dataclass, field
 
+from pt_codegen.core.precision import FLT_MAX
 from pt_codegen.design.design import Design
-from pt_codegen.backends.emit import manifest
-from pt_codegen.lowering.ir import StepProgram
+from pt_codegen.codegen.emit import manifest
+from pt_codegen.ir.statements import StepProgram
 from pt_codegen.lowering.nodes import to_float32
 
-FLT_MAX = 3.4028234663852886e38
 
 
 @dataclass

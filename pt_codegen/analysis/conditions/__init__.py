@@ -11,7 +11,7 @@ import importlib
 from typing import Callable
 
 from pt_codegen.design.design import Design, changed_values
-from pt_codegen.design.spec import DesignError
+from pt_codegen.core.spec import DesignError
 from pt_codegen.analysis.conditions.model import FAILS, HOLDS, UNCHECKED, Condition, Report
 from pt_codegen.analysis.conditions.observed import RATES, Observations, observe
 

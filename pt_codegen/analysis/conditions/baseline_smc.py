@@ -1,6 +1,6 @@
 """The baselines' closed-loop sliding dynamics, derived from the scheme modules' own statements.
 
-The scheme's ``controller`` is built with a :class:`~pt_codegen.lowering.ir.LetBuilder` and its statements
+The scheme's ``controller`` is built with a :class:`~pt_codegen.ir.statements.LetBuilder` and its statements
 are inlined (nothing is retyped).  Along the plant :func:`pt_codegen.model.plant.plant_rhs` with the
 command u_raw substituted, the sliding variable s (the statement named ``s``) is differentiated
 in time with x1(t), x2 = x1'(t), xd(t) functions of time and d_hat = d - dtilde.  The result is
@@ -18,7 +18,7 @@ from types import ModuleType, SimpleNamespace
 
 import sympy as sp
 
-from pt_codegen.lowering.ir import Assignment, LetBuilder
+from pt_codegen.ir.statements import Assignment, LetBuilder
 from pt_codegen.model.plant import plant_rhs
 
 T = sp.Symbol("t", real=True)

@@ -144,9 +144,9 @@ class _Recorder:
 
 def observe(design: Design, rate: str) -> Observations:
     """Run the design's scenario (x0, t_end of its preset) at ``rate`` and collect observations."""
-    from pt_codegen.backends.emit import generate
+    from pt_codegen.codegen.emit import generate
     from pt_codegen.sim.simulate import simulate_continuous, simulate_sampled
-    from pt_codegen.backends.steppers import make_stepper
+    from pt_codegen.toolchain.steppers import make_stepper
 
     if rate == "sampled":
         # generated into a private folder: the shared cache of steppers.generated_dir_for is keyed by

@@ -19,6 +19,9 @@ import sympy as sp
 from pt_codegen.model.timevarying import gamma
 from pt_codegen.analysis.lyapunov import comparison_after, gamma_pieces, gamma_range, lemma2
 from pt_codegen.model.plant import plant_rhs
+from pt_codegen.model.sliding import (  # noqa: F401 (re-exported: the derivation's vocabulary)
+    SurfaceSamples, closed_loop_sdot, positive_parameters, signal_symbols, sliding_dynamics, surface_samples,
+)
 
 
 #: Lemma 2's constant and its maximiser as symbols in the derived forms; their values are
@@ -33,45 +36,6 @@ def lemma2_value() -> dict[sp.Symbol, sp.Float]:
     """{C_STAR: c*, CHI_STAR: chi*} at 30 digits, to substitute before evaluating a derived form."""
     L2 = lemma2()
     return {C_STAR: sp.Float(str(L2.value), 30), CHI_STAR: sp.Float(str(L2.chi_star), 30)}
-
-
-def signal_symbols() -> SimpleNamespace:
-    """Sampled signals the derivation is written in."""
-    names = "x1 x2 xh2 d dhat xd xd_dot xd_ddot G2 dG2 ddG2 S dtilde Z1bar Sbar".split()
-    out = {n: sp.Symbol(n, real=True) for n in names}
-    out["G2"] = sp.Symbol("Gamma2", positive=True)
-    out["dG2"] = sp.Symbol("dGamma2", real=True)
-    out["ddG2"] = sp.Symbol("ddGamma2", real=True)
-    out["dtilde"] = sp.Symbol("dtilde", real=True)
-    out["S"] = sp.Symbol("s", real=True)
-    out["Sbar"] = sp.Symbol("Sbar", positive=True)
-    return SimpleNamespace(**out)
-
-
-@dataclass(frozen=True)
-class SurfaceSamples:
-    """The scheme's e1, z1, z2, s written in sampled signals, for a given velocity signal."""
-
-    e1: sp.Expr
-    e2: sp.Expr
-    z1: sp.Expr
-    z2: sp.Expr
-    s: sp.Expr
-
-
-def surface_samples(scheme: ModuleType, velocity_signal: sp.Expr) -> SurfaceSamples:
-    """z1, z2, s of (25) from ``surface_functions`` with e1 = x1 - xd, e1' = v - xd'."""
-    P = scheme.symbols()
-    q = signal_symbols()
-    t = sp.Symbol("t", real=True)
-    G2f, e1f, z1f, z2f, sf = scheme.surface_functions(P, t)
-    e2 = velocity_signal - q.xd_dot
-    rep = {sp.Derivative(G2f, (t, 2)): q.ddG2, sp.Derivative(G2f, t): q.dG2, sp.Derivative(e1f, t): e2}
-
-    def samples(expr: sp.Expr) -> sp.Expr:
-        return expr.subs(rep).subs({G2f: q.G2, e1f: q.x1 - q.xd})
-
-    return SurfaceSamples(q.x1 - q.xd, e2, samples(z1f), samples(z2f), samples(sf))
 
 
 @dataclass(frozen=True)
@@ -106,40 +70,6 @@ class SlidingDerivation:
     eps_z: sp.Symbol
     Ts: sp.Symbol
     G2max: sp.Expr
-
-
-def positive_parameters(scheme: ModuleType) -> tuple[dict, dict]:
-    """(to, back): substitutions of the scheme's parameter symbols whose spec is > 0 (lower bound
-    0, open) by positive symbols of the same name, and back; lets SymPy drop |.| on them."""
-    P = scheme.symbols()
-    to, back = {}, {}
-    for spec in scheme.SPECS:
-        if spec.kind == "float" and spec.lo == 0.0 and spec.lo_open:
-            pos = sp.Symbol(spec.key, positive=True)
-            to[getattr(P, spec.key)] = pos
-            back[pos] = getattr(P, spec.key)
-    return to, back
-
-
-def _closed_loop_sdot(scheme: ModuleType, seen_velocity: sp.Expr) -> tuple[sp.Expr, sp.Expr]:
-    """(s', s as computed by the controller) with the controller seeing ``seen_velocity``."""
-    P = scheme.symbols()
-    q = signal_symbols()
-    t = sp.Symbol("t", real=True)
-    ctrl = surface_samples(scheme, seen_velocity)
-    u = scheme.control_law(P, q.x1, seen_velocity, q.dhat, q.xd_ddot, ctrl.e1, ctrl.e2, ctrl.z1, ctrl.z2,
-                           ctrl.s, q.G2, q.dG2, q.ddG2)
-    G2f, e1f, _, _, sf = scheme.surface_functions(P, t)
-    x2dot = plant_rhs(q.x1, q.x2, u, q.d, P.a0, P.a1, P.b0)[1]
-    rep = {
-        sp.Derivative(e1f, (t, 2)): x2dot - q.xd_ddot,  # e1'' = x1'' - xd''
-        sp.Derivative(G2f, (t, 3)): sp.Symbol("dddGamma2", real=True),
-        sp.Derivative(G2f, (t, 2)): q.ddG2,
-        sp.Derivative(G2f, t): q.dG2,
-        sp.Derivative(e1f, t): q.x2 - q.xd_dot,  # e1' = x2 - xd' (the true velocity)
-    }
-    sdot = sp.diff(sf, t).subs(rep).subs({G2f: q.G2, e1f: q.x1 - q.xd})
-    return sp.expand(sdot), ctrl.s
 
 
 @dataclass(frozen=True)
@@ -180,26 +110,6 @@ def lemma2_bound(scheme: ModuleType, bound: sp.Expr, s: sp.Symbol, G2: sp.Symbol
     if not (slope.is_positive and sigma.subs(to_pos).is_positive):
         raise AssertionError(f"Lemma 2 bound: K = {K} must increase with Gamma2 and sigma = {sigma} be positive")
     return Lemma2Bound(sigma, K, residue, sigma * CHI_STAR, sp.factor_terms(K.subs(G2, G2max) * sigma * C_STAR))
-
-
-def _sliding_dynamics(scheme: ModuleType) -> tuple[sp.Expr, sp.Expr, sp.Expr, sp.Expr, sp.Expr]:
-    """(s' measured, s with the true x2, F of (28), residual with estimated velocity, s with xh2).
-
-    F is s' after the change of variables x2 -> s (s is affine in x2 with coefficient
-    Gamma2 > 0) and d -> d_hat + dtilde; it must depend on s, dtilde, Gamma2 and the gains only."""
-    P = scheme.symbols()
-    q = signal_symbols()
-    sdot_m, s_true = _closed_loop_sdot(scheme, q.x2)
-    if sdot_m.has(sp.Symbol("dddGamma2", real=True)):
-        raise AssertionError("s' depends on Gamma2''': the surface is not of relative degree one")
-    (x2_of_s,) = sp.solve(sp.Eq(s_true, q.S), q.x2)
-    F = sp.factor_terms(sp.expand(sdot_m.subs(q.x2, x2_of_s).subs(q.d, q.dhat + q.dtilde)))
-    extra = F.free_symbols - {q.S, q.dtilde, q.G2, P.k0, P.k1, P.k2}
-    if extra:
-        raise AssertionError(f"closed-loop s' still depends on {extra}")
-    sdot_e, s_est = _closed_loop_sdot(scheme, q.xh2)
-    F_true = F.subs({q.S: s_true, q.dtilde: q.d - q.dhat})
-    return sdot_m, s_true, F, sp.expand(sdot_e - F_true), s_est
 
 
 @dataclass(frozen=True)
@@ -312,7 +222,7 @@ def _sampled_scalar_loop(F: sp.Expr, G2max: sp.Expr) -> tuple[sp.Expr, sp.Expr, 
 @functools.lru_cache(maxsize=None)
 def sliding_derivation(scheme: ModuleType) -> SlidingDerivation:
     """(28), (29), (31)-(37) and the sampled scalar-loop bound, all derived (see module doc)."""
-    sdot_m, s_true, F, residual, s_est = _sliding_dynamics(scheme)
+    sdot_m, s_true, F, residual, s_est = sliding_dynamics(scheme)
     sb = _sliding_bound(scheme, F)
     lem = sb.lemma
     zb = _z1_bound(scheme)

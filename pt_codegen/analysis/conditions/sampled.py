@@ -22,7 +22,7 @@ import sympy as sp
 
 from pt_codegen.design.design import Design
 from pt_codegen.lowering.discretize import build_step
-from pt_codegen.lowering.ir import Branch, StepProgram
+from pt_codegen.ir.statements import Branch, StepProgram
 from pt_codegen.model.plant import extended_matrices
 from pt_codegen.model.schemes import get_scheme
 

@@ -9,7 +9,7 @@ generated code's): one step from xh = 0 and one from each xh = h_j e_j, the comm
 Bd*u (the step's own Bd and output u) taken out.  The product P = J_{K-1} ... J_0 maps the
 estimation error at t = 0 to the one at T1 (plant on its nominal model, d constant).
 
-Shown in the sample-time units of :func:`pt_codegen.lowering.zoh.zoh_data` (x2*Ts, d*Ts^2: D = diag(1,
+Shown in the sample-time units of :func:`pt_codegen.model.zoh.zoh_data` (x2*Ts, d*Ts^2: D = diag(1,
 Ts, Ts^2)), where the three errors are comparable: ||D P D^-1||_2 < 1 says every initial error
 has shrunk by T1.  For comparison, the continuous observer's transition matrix over [0, T1) of
 its error dynamics, derived from the scheme's ``observer_rhs`` and the plant (2), integrated by
@@ -28,7 +28,7 @@ import sympy as sp
 
 from pt_codegen.design.design import Design
 from pt_codegen.lowering.discretize import build_step, exact_rate
-from pt_codegen.lowering.ir import StepProgram
+from pt_codegen.ir.statements import StepProgram
 from pt_codegen.model.plant import plant_rhs
 from pt_codegen.model.schemes import get_scheme
 from pt_codegen.analysis.zoh_accuracy import load_reference

@@ -5,7 +5,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from pt_codegen.lowering.nodes import Function
-from pt_codegen.backends import jinja_env
+from pt_codegen.core.templates import jinja_env
+from pt_codegen.core.templates import templates_dir as _templates
 from pt_codegen.backends.printing import array_rows, constant_blocks, constants_heading
 from pt_codegen.backends.c.literals import float_literal
 from pt_codegen.backends.c.printer import CPrinter
@@ -30,8 +31,8 @@ class CConfig:
 
 
 def templates_dir() -> Path:
-    """The C templates (installed with the package)."""
-    return Path(__file__).resolve().parent / "templates"
+    """The C templates (``templates/c``)."""
+    return _templates("c")
 
 
 def constant_lines(constants: list[dict], cfg: CConfig) -> list[str]:

@@ -13,7 +13,7 @@ import casadi as ca
 import sympy as sp
 from sympy.codegen.cfunctions import expm1
 
-from pt_codegen.lowering.ir import Branch, StepProgram, before_horizon
+from pt_codegen.ir.statements import Branch, StepProgram, before_horizon
 
 _FUNCS: dict[type, Callable] = {
     sp.tanh: ca.tanh, sp.exp: ca.exp, expm1: ca.expm1, sp.cos: ca.cos, sp.sin: ca.sin, sp.log: ca.log,
@@ -116,7 +116,7 @@ def to_casadi(expr: sp.Expr, env: dict[sp.Symbol, ca.SX]) -> ca.SX:
 def evaluate_body(body, env: dict) -> dict:
     """Evaluate an ordered statement list into ``env`` (symbol -> SX); returns ``env``.
 
-    A :class:`~pt_codegen.lowering.ir.Branch` evaluates both arms and selects each target with
+    A :class:`~pt_codegen.ir.statements.Branch` evaluates both arms and selects each target with
     ``if_else`` (SX graphs have no control flow: CasADi computes both arms)."""
     for a in body:
         if isinstance(a, Branch):

@@ -24,10 +24,10 @@ import sys
 import casadi as ca
 import sympy as sp
 
-from pt_codegen.lowering.ir import SEEN_OK, StepProgram, before_horizon, free_symbols
+from pt_codegen.core.precision import FLT_MAX
+from pt_codegen.ir.statements import SEEN_OK, StepProgram, before_horizon, free_symbols
 from pt_codegen.backends.casadi import ZERO, evaluate_body, to_casadi
 
-FLT_MAX = 3.4028234663852886e38
 UINT32_MAX = 2**32 - 1
 
 

@@ -7,7 +7,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from pt_codegen.lowering.nodes import Function
-from pt_codegen.backends import jinja_env
+from pt_codegen.core.templates import jinja_env
+from pt_codegen.core.templates import templates_dir as _templates
 from pt_codegen.backends.printing import array_rows, constant_blocks, constants_heading
 from pt_codegen.backends.python.printer import PyPrinter, python_literal
 
@@ -26,8 +27,8 @@ class PyConfig:
 
 
 def templates_dir() -> Path:
-    """The Python templates (installed with the package)."""
-    return Path(__file__).resolve().parent / "templates"
+    """The Python templates (``templates/python``)."""
+    return _templates("python")
 
 
 def import_reference(source: str | bytes, filename: str, name: str) -> types.ModuleType:

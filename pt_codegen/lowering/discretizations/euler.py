@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from pt_codegen.lowering.discretizations import Discretization, StepContext, model_rhs
+from pt_codegen.lowering.discretizations.base import Discretization, StepContext, model_rhs
 
 
 class Euler(Discretization):

@@ -1,16 +1,16 @@
 """The optimisation passes over the assembled step, in their order:
 
-1. :func:`~pt_codegen.lowering.ir.drop_unused`: statements nothing reads are dropped (before CSE;
+1. :func:`~pt_codegen.ir.statements.drop_unused`: statements nothing reads are dropped (before CSE;
    build_step calls it on the body, the outputs and the next state as roots);
-2. :func:`~pt_codegen.lowering.ir.fold_reciprocals`: a division by a generation-time constant becomes a
+2. :func:`~pt_codegen.ir.statements.fold_reciprocals`: a division by a generation-time constant becomes a
    multiplication by its reciprocal, rounded once (step and prediction share the ``inv_*``);
-3. :func:`~pt_codegen.lowering.ir.common_subexpressions`: SymPy's CSE over each straight run.
+3. :func:`~pt_codegen.ir.statements.common_subexpressions`: SymPy's CSE over each straight run.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from pt_codegen.lowering.ir import Constant, Statement, common_subexpressions, fold_reciprocals
+from pt_codegen.ir.statements import Constant, Statement, common_subexpressions, fold_reciprocals
 
 
 @dataclass

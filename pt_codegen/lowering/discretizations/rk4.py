@@ -10,8 +10,8 @@ from typing import Callable, Sequence
 
 import sympy as sp
 
-from pt_codegen.lowering.ir import LetBuilder
-from pt_codegen.lowering.discretizations import Discretization, StepContext, model_rhs
+from pt_codegen.ir.statements import LetBuilder
+from pt_codegen.lowering.discretizations.base import Discretization, StepContext, model_rhs
 
 #: Stage tags and the fraction of Ts at which each stage's state is taken (a: the start).
 STAGES = (("a", None), ("b", sp.Rational(1, 2)), ("c", sp.Rational(1, 2)), ("d", sp.Integer(1)))

@@ -1,5 +1,5 @@
 """The exact ZOH discretization of the nominal extended model with the continuous design's
-time-varying poles mapped to z = exp(lambda*Ts) (the matrices: :mod:`pt_codegen.lowering.zoh`); only for
+time-varying poles mapped to z = exp(lambda*Ts) (the matrices: :mod:`pt_codegen.model.zoh`); only for
 schemes whose observer is linear in xh (``scheme.DISCRETIZATIONS``).  The gains L(rho) depend on
 rho alone and are cached in the state."""
 from __future__ import annotations
@@ -10,9 +10,9 @@ import sympy as sp
 from sympy.codegen.cfunctions import expm1
 
 from pt_codegen.design.design import Design
-from pt_codegen.lowering.ir import ConstArray, Constant, Field, LetBuilder
-from pt_codegen.lowering.zoh import shifted_coefficients, zoh_data
-from pt_codegen.lowering.discretizations import Discretization, StepContext, sym
+from pt_codegen.ir.statements import ConstArray, Constant, Field, LetBuilder
+from pt_codegen.model.zoh import shifted_coefficients, zoh_data
+from pt_codegen.lowering.discretizations.base import Discretization, StepContext, sym
 
 #: The zoh observer's gain cache: L(rho) depends on rho alone, so the gains of the last sample are
 #: reused while rho is unchanged (every sample once t >= T1, whatever the parameters).
@@ -151,7 +151,7 @@ def gain_statements(arm: LetBuilder, rho, nack, rr, cc, names: list[str]) -> Non
     """Lets L(rho) by Ackermann's formula in N = Phi - I (``nack``: N^(3-k) O^-1 e3) from the
     desired polynomial in q = z - 1, built from expm1 and sin(theta/2) of the roots times Ts
     (``rr`` real, ``cc`` (alpha, beta/2) pairs): every coefficient a sum of positive products
-    (:func:`pt_codegen.lowering.zoh.shifted_coefficients`), so no gain is formed by cancellation."""
+    (:func:`pt_codegen.model.zoh.shifted_coefficients`), so no gain is formed by cancellation."""
     real = [arm.let(f"zq{i + 1}", -expm1(r * rho), "1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i")
             for i, r in enumerate(rr)]
     pairs = []

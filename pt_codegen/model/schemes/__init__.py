@@ -3,7 +3,7 @@
 A scheme is a module with the interface the generic code (:mod:`..discretize`,
 :mod:`..simulate`, :mod:`..emit`, :mod:`..design`) uses:
 
-* ``NAME``, ``TITLE``, ``SPECS`` (list of :class:`~pt_codegen.design.spec.ParamSpec`), ``symbols()``,
+* ``NAME``, ``TITLE``, ``SPECS`` (list of :class:`~pt_codegen.core.spec.ParamSpec`), ``symbols()``,
   ``cross_checks(values)``;
 * ``STATE`` (the three observer states), ``STATE_UNITS``, ``STATE_INIT`` (state -> param key);
 * ``DISCRETIZATIONS``: the observer discretizations it supports (``zoh`` needs an observer

@@ -15,7 +15,7 @@ from types import SimpleNamespace
 
 import sympy as sp
 
-from pt_codegen.design.spec import ParamSpec
+from pt_codegen.core.spec import ParamSpec
 
 #: The observer state (x1, x2, d) estimates, their units and the param key of their start value.
 ESO_STATE = ("xh1", "xh2", "xh3")

@@ -34,10 +34,10 @@ from types import SimpleNamespace
 
 import sympy as sp
 
-from pt_codegen.lowering.ir import Field, LetBuilder
+from pt_codegen.ir.statements import Field, LetBuilder
 from pt_codegen.model.schemes.common import sig
 from pt_codegen.model.schemes.common import ESO_STATE, ESO_STATE_INIT, ESO_STATE_UNITS, symbols_for
-from pt_codegen.design.spec import ParamSpec, any_real, positive
+from pt_codegen.core.spec import ParamSpec, any_real, positive
 from pt_codegen.model.schemes import projection
 
 NAME = "fteso_csmc"

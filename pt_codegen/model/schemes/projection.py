@@ -43,7 +43,7 @@ from typing import Callable
 
 import sympy as sp
 
-from pt_codegen.lowering.ir import Field, LetBuilder
+from pt_codegen.ir.statements import Field, LetBuilder
 from pt_codegen.model.schemes.sampled_law import EMULATION_HOLD, Law, held_miss, prediction_miss, velocity_bias
 
 #: State the implicit law keeps between samples (the sliding variables of (40) and (43) are in um/s).

@@ -21,11 +21,11 @@ from types import SimpleNamespace
 import sympy as sp
 
 from pt_codegen.model.timevarying import gamma, gamma_phases
-from pt_codegen.lowering.ir import Field, LetBuilder
+from pt_codegen.ir.statements import Field, LetBuilder
 from pt_codegen.model.schemes import sampled_law
 from pt_codegen.model.schemes.common import (ESO_STATE, ESO_STATE_INIT, ESO_STATE_UNITS, prescribed_horizon,
                      prescribed_metric_times, symbols_for, t1_before_t2)
-from pt_codegen.design.spec import ParamSpec, any_real, positive, unit_interval
+from pt_codegen.core.spec import ParamSpec, any_real, positive, unit_interval
 
 NAME = "pteso_ptsmc"
 TITLE = "PTESO-based PTSMC (Yang et al.): prescribed-time ESO + prescribed-time sliding-mode control"

@@ -1,8 +1,8 @@
 """The sampled-data sliding-mode law ("implicit"): predictive backward Euler of (28).
 
 Derived from a scheme's own symbols (its surface (25) through ``surface_functions``, its closed
-loop (28) through :func:`pt_codegen.analysis.conditions.ptsmc.sliding_derivation`) and from the same
-zero-order-hold matrices the zoh observer uses (:mod:`pt_codegen.lowering.zoh`).  Per sample:
+loop (28) through :func:`pt_codegen.model.sliding.sliding_dynamics`) and from the same
+zero-order-hold matrices the zoh observer uses (:mod:`pt_codegen.model.zoh`).  Per sample:
 
 1. **Prediction.**  With delay 1 the command of this sample is applied at t_k+1: the state at
    t_k+1 is first predicted with the command applied now (u_prev).  ``t0`` is t_k (delay 0) or
@@ -29,8 +29,9 @@ from typing import Callable
 import numpy as np
 import sympy as sp
 
+from pt_codegen.model.sliding import signal_symbols, sliding_dynamics
 from pt_codegen.model.timevarying import gamma_phases
-from pt_codegen.lowering.ir import Field, LetBuilder
+from pt_codegen.ir.statements import Field, LetBuilder
 
 #: State the law keeps between samples.
 STATE = [Field("s_pred", unit="um/s^2 (scaled)",
@@ -118,14 +119,11 @@ class Residual:
 
 
 def backward_euler_residual(scheme: ModuleType) -> Residual:
-    """R and R' from the scheme's (28) (:func:`sliding_derivation`); K, k_sat, bound derived."""
-    from pt_codegen.analysis.conditions.ptsmc import signal_symbols, sliding_derivation  # noqa: PLC0415 (cycle)
-
-    d = sliding_derivation(scheme)
+    """R and R' from the scheme's (28) (:func:`pt_codegen.model.sliding.sliding_dynamics`); K, k_sat, bound derived."""
     q = signal_symbols()
     z, s0, delta = sp.symbols("z s0 delta", real=True)
     h = sp.Symbol("h", positive=True)
-    F = d.F  # s' = F(s, dtilde, Gamma2): (28)
+    F = sliding_dynamics(scheme)[2]  # s' = F(s, dtilde, Gamma2): (28)
     Ts_F = sp.expand(h / q.G2 * F.subs({q.S: z, q.dtilde: delta / h}))  # Ts*F with Ts = h/Gamma2
     if Ts_F.has(q.G2):
         raise AssertionError("Ts*(28) is not a function of h = Ts*Gamma2")

@@ -56,11 +56,11 @@ from types import SimpleNamespace
 
 import sympy as sp
 
-from pt_codegen.lowering.ir import Field, LetBuilder
+from pt_codegen.ir.statements import Field, LetBuilder
 from pt_codegen.model.schemes.common import sig
 from pt_codegen.model.schemes.common import (ESO_STATE, ESO_STATE_INIT, ESO_STATE_UNITS, prescribed_horizon,
                      prescribed_metric_times, symbols_for, t1_before_t2)
-from pt_codegen.design.spec import ParamSpec, any_real, positive
+from pt_codegen.core.spec import ParamSpec, any_real, positive
 from pt_codegen.model.timevarying import inverse_time, switch
 from pt_codegen.model.schemes import projection
 from pt_codegen.model.schemes import spteso_zoh

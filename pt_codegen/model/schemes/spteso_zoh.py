@@ -2,7 +2,7 @@
 
 t < T1 (Lambda = 1): (38) is linear in xh, with poles theta(t)*r_i, r_i the roots of
 s^3 + phi1 s^2 + phi2 s + phi3.  It gets the PTESO's exact zero-order-hold observer
-(:class:`pt_codegen.lowering.discretizations.zoh_observer.ZOH`, :mod:`pt_codegen.lowering.zoh`): Phi = expm(A_e*Ts) of the
+(:class:`pt_codegen.lowering.discretizations.zoh_observer.ZOH`, :mod:`pt_codegen.model.zoh`): Phi = expm(A_e*Ts) of the
 nominal extended model, gain by Ackermann's formula at z_i = exp(theta_k*r_i*Ts).
 
 t >= T1 (Lambda = 0): the finite-time correction K(xt1) = (zeta1*[xt1]^alpha1, zeta2*[xt1]^alpha2,
@@ -37,7 +37,7 @@ from types import SimpleNamespace
 
 import sympy as sp
 
-from pt_codegen.lowering.ir import LetBuilder
+from pt_codegen.ir.statements import LetBuilder
 
 #: The exponents the implicit finite-time phase needs (alpha1, alpha2, alpha3).
 HOMOGENEOUS = {"alpha1": sp.Rational(2, 3), "alpha2": sp.Rational(1, 3), "alpha3": sp.Integer(0)}
