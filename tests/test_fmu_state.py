@@ -139,7 +139,7 @@ def test_unsupported_calls_are_logged(inst):
 def test_units_and_every_status_code_are_in_the_model_description(fmu):
     from fmpy import read_model_description
 
-    from pt_codegen.backends.c.build import load_manifest
+    from pt_codegen.toolchain.build import load_manifest
 
     md = read_model_description(str(fmu))
     m = load_manifest(GENERATED / NAME)

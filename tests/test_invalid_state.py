@@ -8,7 +8,7 @@ import math
 import pytest
 
 from conftest import GENERATED, require_compiler
-from pt_codegen.backends.steppers import CStepper, PyStepper
+from pt_codegen.toolchain.steppers import CStepper, PyStepper
 
 DESIGNS = sorted(p.name for p in GENERATED.iterdir() if (p / "manifest.json").is_file())
 BAD_STATE = 4
@@ -69,7 +69,7 @@ def test_the_check_cache_may_hold_nan():
 
 
 def test_casadi_refuses_it_too():
-    from pt_codegen.backends.manifest import load_checked
+    from pt_codegen.codegen.manifest import load_checked
     from pt_codegen.backends.casadi.oracle import checked_step_function
 
     _, _, prog = load_checked(GENERATED / "pteso_ptsmc_sim_a")

@@ -10,8 +10,8 @@ import sys
 
 import pytest
 
-from pt_codegen.backends.outdir import OutputError
-from pt_codegen.backends.outfolder import LOCK, MARKER, output_file, output_folder
+from pt_codegen.codegen.outdir import OutputError
+from pt_codegen.codegen.outfolder import LOCK, MARKER, output_file, output_folder
 
 
 def _tree(root):
@@ -65,7 +65,7 @@ def test_second_writer_is_refused(tmp_path):
         with pytest.raises(OutputError, match="another pt-codegen run"):
             with output_folder(tmp_path):
                 pass
-        code = ("import sys\nfrom pt_codegen.backends.outfolder import output_folder\n"
+        code = ("import sys\nfrom pt_codegen.codegen.outfolder import output_folder\n"
                 "try:\n    output_folder(sys.argv[1]).__enter__()\nexcept Exception as e:\n    print(e); sys.exit(2)\n")
         r = subprocess.run([sys.executable, "-c", code, str(tmp_path)], capture_output=True, text=True)
         assert r.returncode == 2 and "another pt-codegen run" in r.stdout

@@ -38,7 +38,7 @@ def check_number(option: str, value: float | int | None, lo: float, hi: float, w
     a ``value`` that is not finite or not in [lo, hi]; None (option not given) passes."""
     import math
 
-    from pt_codegen.design.spec import DesignError, shown
+    from pt_codegen.core.spec import DesignError, shown
 
     if value is None:
         return

@@ -6,8 +6,8 @@ import os
 import shlex
 import sys
 
-from pt_codegen.backends.outdir import OutputError
-from pt_codegen.design.spec import shown
+from pt_codegen.codegen.outdir import OutputError
+from pt_codegen.core.spec import shown
 from pt_codegen.commands import add_design_args, load_from_args
 
 
@@ -32,9 +32,9 @@ def conditions_command(args: argparse.Namespace) -> str:
 
 def run(args: argparse.Namespace) -> int:
     from pt_codegen.analysis.conditions import failing_conditions
-    from pt_codegen.backends.emit import generate, output_dir
-    from pt_codegen.backends.outdir import owned_entries
-    from pt_codegen.backends.outfolder import locked, resolve
+    from pt_codegen.codegen.emit import generate, output_dir
+    from pt_codegen.codegen.outdir import owned_entries
+    from pt_codegen.codegen.outfolder import locked, resolve
 
     design = load_from_args(args)
     root = resolve(args.out, "--out", want_dir=True)  # a loop or a file in the way: refused before any work

@@ -23,8 +23,8 @@ def run(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
     from pt_codegen.commands import SEED_MAX, check_number
-    from pt_codegen.design.spec import shown
-    from pt_codegen.reproduce import Config, quick_config, reproduce
+    from pt_codegen.core.spec import shown
+    from pt_codegen.reports.reproduce import Config, quick_config, reproduce
 
     check_number("--seed", args.seed, 0, SEED_MAX, "a whole number")
     cfg = quick_config() if args.quick else Config()

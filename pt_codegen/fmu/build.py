@@ -10,9 +10,9 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-from pt_codegen.backends.c.build import find_compiler, load_manifest
+from pt_codegen.toolchain.build import find_compiler, load_manifest
 from pt_codegen.fmu.model import model_description
-from pt_codegen.backends import render_template
+from pt_codegen.core.templates import render_template
 from pt_codegen.fmu.wrapper import TEMPLATES, source
 
 
@@ -59,7 +59,7 @@ def _write_zip(root: Path, out: Path) -> None:
 
 def build_fmu(gen_dir: Path, out: Path) -> Path:
     """Write the FMU of ``gen_dir`` as the file ``out`` (the caller picks it: ``pt-codegen fmu``
-    passes a temporary file of :func:`pt_codegen.backends.outfolder.output_file`)."""
+    passes a temporary file of :func:`pt_codegen.codegen.outfolder.output_file`)."""
     gen_dir = Path(gen_dir).resolve()
     m = load_manifest(gen_dir)
     cc = find_compiler("gcc")

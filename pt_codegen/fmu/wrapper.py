@@ -12,11 +12,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pt_codegen.backends import render_template
-from pt_codegen.backends.c.harness import c_api
+from pt_codegen.core.templates import render_template, templates_dir
+from pt_codegen.toolchain.harness import c_api
 from pt_codegen.fmu.model import guid, variables
 
-TEMPLATES = Path(__file__).resolve().parent / "templates"
+TEMPLATES = templates_dir("fmu")
 #: Most samples one ``fmi2DoStep`` computes (a longer communication step is refused and logged:
 #: a master asking for 1e20 s wants something else, and the loop must end).  10 million samples
 #: are 1000 s at 10 kHz and take about a second.
