@@ -30,6 +30,11 @@ def run(args: argparse.Namespace) -> int:
     from pt_codegen.analysis.conditions import check_design
     from pt_codegen.analysis.conditions.report import markdown, text
 
+    from pt_codegen.codegen.outfolder import resolve
+    from pt_codegen.core.spec import shown
+
+    if args.markdown:
+        resolve(args.markdown, "--markdown", want_dir=False)  # a folder or a loop: refused before any work
     design = load_from_args(args)
     sim = args.from_simulation
     rates = () if sim is None else (("sampled", "continuous") if sim == "both" else (sim,))
@@ -37,5 +42,5 @@ def run(args: argparse.Namespace) -> int:
     print(text(report), end="")
     if args.markdown:
         write_file(args.markdown, markdown(report))
-        print(f"wrote {args.markdown}")
+        print(f"wrote {shown(args.markdown, None)}")
     return report.exit_status

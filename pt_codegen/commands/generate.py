@@ -41,18 +41,18 @@ def run(args: argparse.Namespace) -> int:
     target = output_dir(design, root)
     if os.path.lexists(target):
         owned_entries(target)  # a folder pt-codegen did not make: refused before any work
-    failing = failing_conditions(design)
-    for c in failing:
-        print(f"pt-codegen: warning: gain condition fails: {c.summary()}", file=sys.stderr)
-    if failing and args.strict:
-        print(f"pt-codegen: error: {len(failing)} gain condition(s) fail; not generating (--strict). "
-              f"Details: {conditions_command(args)}", file=sys.stderr)
-        return 1
     try:
         root.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise OutputError(f"--out '{shown(args.out, None)}': {exc.strerror or exc}") from None
-    with locked(root / f".{design.name}.lock", str(output_dir(design, args.out))):  # one writer at a time
+    with locked(root / f".{design.name}.lock", str(output_dir(design, args.out))):  # one writer, from here to the end
+        failing = failing_conditions(design)
+        for c in failing:
+            print(f"pt-codegen: warning: gain condition fails: {c.summary()}", file=sys.stderr)
+        if failing and args.strict:
+            print(f"pt-codegen: error: {len(failing)} gain condition(s) fail; not generating (--strict). "
+                  f"Details: {conditions_command(args)}", file=sys.stderr)
+            return 1
         generate(design, root)
     print(f"wrote {shown(output_dir(design, args.out), None)}/")
     return 0
