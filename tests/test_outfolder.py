@@ -159,3 +159,19 @@ def test_output_file_needs_force_and_never_replaces_a_folder(tmp_path):
             raise RuntimeError
     assert out.read_bytes() == b"two"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["d.fmu", "dir.fmu"]
+
+
+def test_a_refused_or_failed_run_leaves_no_folder_it_made(tmp_path):
+    with pytest.raises(RuntimeError):
+        with output_folder(tmp_path / "new" / "deep"):
+            raise RuntimeError("the run failed before writing")
+    assert list(tmp_path.iterdir()) == []
+    with pytest.raises(RuntimeError):
+        with output_file(tmp_path / "a" / "b.fmu", "--out"):
+            raise RuntimeError
+    assert list(tmp_path.iterdir()) == []
+    (tmp_path / "kept").mkdir()
+    with pytest.raises(RuntimeError):
+        with output_folder(tmp_path / "kept"):
+            raise RuntimeError
+    assert (tmp_path / "kept").is_dir()  # not made by this run: never removed

@@ -258,16 +258,31 @@ def _umask() -> int:
 
 
 @contextmanager
+def made_folder(folder: Path) -> Iterator[None]:
+    """``folder`` and its missing parents made for the block; those it made are removed again
+    (when still empty) if the block fails or writes nothing, so a refused run leaves no trace."""
+    missing = [p for p in (folder, *folder.parents) if not os.path.lexists(p)]
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise _os_error(exc, folder) from None
+    try:
+        yield
+    finally:
+        for p in missing:  # deepest first
+            try:
+                p.rmdir()
+            except OSError:
+                break  # not empty (the run wrote into it) or not ours to remove
+
+
+@contextmanager
 def output_folder(path: str | Path, option: str = "--out") -> Iterator[OutputFolder]:
     """Resolve, check and lock the output folder ``path`` (see the module docstring); yields an
     :class:`OutputFolder`.  ``option`` names the option in messages."""
     root = resolve(path, option, want_dir=True)
     check_owned(root, option)
-    try:
-        root.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise _os_error(exc, root) from None
-    with locked(root / LOCK, str(path)):
+    with made_folder(root), locked(root / LOCK, str(path)):
         yield OutputFolder(root, check_owned(root, option))
 
 
@@ -285,10 +300,6 @@ def output_file(path: str | Path, option: str, force: bool = False,
         if not (force or (ours is not None and ours(final))):
             how = "pass --force to replace it" if ours is None else "and was not written by pt-codegen; refusing to replace it"
             raise OutputError(f"{option} {_q(path)}: exists ({how})")
-    try:
-        final.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise _os_error(exc, final.parent) from None
-    with locked(final.with_name(f".{final.name}.lock"), str(path)):
+    with made_folder(final.parent), locked(final.with_name(f".{final.name}.lock"), str(path)):
         with OutputFolder(final.parent, set())._temp(final) as tmp:
             yield tmp

@@ -6,7 +6,6 @@ import os
 import shlex
 import sys
 
-from pt_codegen.codegen.outdir import OutputError
 from pt_codegen.core.spec import shown
 from pt_codegen.commands import add_design_args, load_from_args
 
@@ -34,18 +33,14 @@ def run(args: argparse.Namespace) -> int:
     from pt_codegen.analysis.conditions import failing_conditions
     from pt_codegen.codegen.emit import generate, output_dir
     from pt_codegen.codegen.outdir import owned_entries
-    from pt_codegen.codegen.outfolder import locked, resolve
+    from pt_codegen.codegen.outfolder import locked, made_folder, resolve
 
     design = load_from_args(args)
     root = resolve(args.out, "--out", want_dir=True)  # a loop or a file in the way: refused before any work
     target = output_dir(design, root)
     if os.path.lexists(target):
         owned_entries(target)  # a folder pt-codegen did not make: refused before any work
-    try:
-        root.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise OutputError(f"--out '{shown(args.out, None)}': {exc.strerror or exc}") from None
-    with locked(root / f".{design.name}.lock", str(output_dir(design, args.out))):  # one writer, from here to the end
+    with made_folder(root), locked(root / f".{design.name}.lock", str(output_dir(design, args.out))):  # one writer
         failing = failing_conditions(design)
         for c in failing:
             print(f"pt-codegen: warning: gain condition fails: {c.summary()}", file=sys.stderr)
