@@ -174,7 +174,7 @@ def test_fmpys_source_build_with_fma_gives_the_references_bits(fmu, tmp_path, pl
     default contraction): the closed loop is still the reference's, bit for bit.  With fmu.c's
     pragmas removed (the planted defect) gcc fuses a*b + c and the loop differs."""
     if shutil.which("cmake") is None:
-        pytest.skip("cmake not installed (apt-get install cmake)")
+        pytest.skip("cmake not installed (apt-get install cmake; .ci/run installs it)")
     if "fma" not in Path("/proc/cpuinfo").read_text():
         pytest.skip("this CPU has no FMA")
     from fmpy.build import build_platform_binary

@@ -56,7 +56,7 @@ def test_reproduce_never_overwrites_the_users_report(tmp_path, capsys, no_runs):
 @pytest.mark.parametrize("seed", ["-1", str(2**32), "99999999999999999999"])
 def test_reproduce_seed_out_of_numpys_range_is_one_line(tmp_path, capsys, no_runs, seed):
     rc, _, err = cli(capsys, "reproduce", "--quick", "--seed", seed, "--out", str(tmp_path / "r"))
-    assert rc == 2 and len(err) == 1 and "--seed" in err[0] and "[0, 4.29497e+09]" in err[0], err
+    assert rc == 2 and len(err) == 1 and "--seed" in err[0] and "[0, 4294967295]" in err[0], err
     assert not (tmp_path / "r").exists()
 
 

@@ -33,7 +33,8 @@ def load_from_args(args: argparse.Namespace):
 SEED_MAX = 2**32 - 1
 
 
-def check_number(option: str, value: float | int | None, lo: float, hi: float, what: str = "a number") -> None:
+def check_number(option: str, value: float | int | None, lo: float | int, hi: float | int,
+                 what: str = "a number") -> None:
     """Refuse (DesignError: one line naming ``option``, the value and the allowed range; exit 2)
     a ``value`` that is not finite or not in [lo, hi]; None (option not given) passes."""
     import math
@@ -43,4 +44,5 @@ def check_number(option: str, value: float | int | None, lo: float, hi: float, w
     if value is None:
         return
     if not math.isfinite(value) or not lo <= value <= hi:
-        raise DesignError(f"{option} {shown(repr(value))}: must be {what} in [{lo:g}, {hi:g}]")
+        span = ", ".join(str(x) if isinstance(x, int) else f"{x:g}" for x in (lo, hi))
+        raise DesignError(f"{option} {shown(repr(value))}: must be {what} in [{span}]")
