@@ -8,9 +8,7 @@ import pytest
 
 from conftest import ROOT, require_compiler
 from pt_codegen.toolchain.build import load_manifest
-
-sys.path.insert(0, str(ROOT / "scripts"))
-import cross_report  # noqa: E402
+from tools import cross_report
 
 
 @pytest.mark.parametrize("compiler", ["arm-none-eabi-gcc", "clang"])

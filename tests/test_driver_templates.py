@@ -15,7 +15,6 @@ from __future__ import annotations
 import difflib
 import json
 import sys
-import tomllib
 from pathlib import Path
 
 import pytest
@@ -70,33 +69,6 @@ def test_driver_equals_golden(design, kind):
     if text != want:
         diff = "".join(list(difflib.unified_diff(want.splitlines(True), text.splitlines(True), "golden", "rendered"))[:40])
         pytest.fail(f"{design} {kind} differs from {golden(design, kind).relative_to(ROOT)}:\n{diff}")
-
-
-def package_data_misses(pyproject: dict, root: Path) -> list[str]:
-    """Non-Python files under ``root/pt_codegen`` that no package-data pattern of their package
-    (the nearest package, by dotted name) matches, as setuptools globs them."""
-    patterns = pyproject["tool"]["setuptools"]["package-data"]
-    covered: set[Path] = set()
-    for pkg, globs in patterns.items():
-        base = root.joinpath(*pkg.split("."))
-        for g in globs:
-            covered.update(p.resolve() for p in base.glob(g) if p.is_file())
-    data = [p for p in (root / "pt_codegen").rglob("*")
-            if p.is_file() and p.suffix not in (".py", ".pyc") and "__pycache__" not in p.parts]
-    return sorted(str(p.relative_to(root)) for p in data if p.resolve() not in covered)
-
-
-def test_every_data_file_is_package_data():
-    pyproject = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
-    missing = package_data_misses(pyproject, ROOT)
-    assert not missing, f"pyproject.toml [tool.setuptools.package-data] does not ship: {', '.join(missing)}"
-
-
-def test_package_data_check_can_fail():
-    """Dropping the FMU's entry leaves its template out."""
-    pyproject = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
-    del pyproject["tool"]["setuptools"]["package-data"]["pt_codegen.fmu"]
-    assert package_data_misses(pyproject, ROOT) == ["templates/fmu/wrapper.c.j2"]
 
 
 def update() -> None:

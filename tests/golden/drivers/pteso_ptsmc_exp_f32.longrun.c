@@ -1,4 +1,4 @@
-/* long-run closed loop, written by pt_codegen.backends.c.harness */
+/* long-run closed loop, written by pt_codegen.toolchain.harness */
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>

@@ -1,4 +1,4 @@
-/* replay harness, written by pt_codegen.backends.c.harness */
+/* replay harness, written by pt_codegen.toolchain.harness */
 #include <stdint.h>
 #include <stdio.h>
 #include "pteso_ptsmc_sim_a.h"
