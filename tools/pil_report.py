@@ -25,7 +25,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 
-import cross_report
+from tools import cross_report
 
 from pt_codegen.toolchain.build import load_manifest
 from pt_codegen.reports.docblock import replace_block

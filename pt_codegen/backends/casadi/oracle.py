@@ -60,6 +60,22 @@ def read_rules(prog: StepProgram, source: dict) -> list:
     return [r for r in prog.param_rules if not r.free_symbols or r.free_symbols & read]
 
 
+def _safe_outputs(prog: StepProgram, base: dict) -> list[tuple]:
+    """(output field, its value on a rejected sample): an output that names a state field keeps
+    that field's old value, the command u_prev, anything else NaN."""
+    state_names = {f.name for f in prog.state}
+    out = []
+    for f in prog.outputs:
+        target = prog.outputs_map[f.name]
+        if str(target) in state_names:
+            out.append((f, base[target]))
+        elif f.name in ("u", "u_raw"):
+            out.append((f, base[_sym("u_prev")]))
+        else:
+            out.append((f, ca.SX(float("nan"))))
+    return out
+
+
 def checked_step_function(prog: StepProgram) -> ca.Function:
     """``f(state, params, input, zero) -> (status, outputs, next_state)`` over vectors in the
     manifest's field order (``tick`` carried as a real number); ``zero`` is 0 (see
@@ -90,17 +106,7 @@ def checked_step_function(prog: StepProgram) -> ca.Function:
     seen = {f: base[_sym(k)] for k, f in prog.seen_fields.items()}
     if seen:
         seen[SEEN_OK] = ca.if_else(params_ok, 1, 0)
-    state_names = {f.name for f in prog.state}
-    outs = []
-    for f in prog.outputs:
-        target = prog.outputs_map[f.name]
-        if str(target) in state_names:
-            safe = base[target]
-        elif f.name in ("u", "u_raw"):
-            safe = base[_sym("u_prev")]
-        else:
-            safe = ca.SX(float("nan"))
-        outs.append(ca.if_else(accepted, env[target], safe))
+    outs = [ca.if_else(accepted, env[prog.outputs_map[f.name]], safe) for f, safe in _safe_outputs(prog, base)]
     pred_env = evaluate_body(source["predict"], dict(base))
     predicted = {n: pred_env[s] for n, s in prog.predict_state.items()}
     pred_ok = _all(finite(v, largest) for v in predicted.values())
