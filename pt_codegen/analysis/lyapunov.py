@@ -119,11 +119,6 @@ def lemma2() -> Lemma2:
     return Lemma2(f, df, chi_star, value, second, min(digits, LEMMA2_DPS), lim, sp.expand(scaled))
 
 
-def lemma2_constant() -> sp.Float:
-    """c* of Lemma 2 as a SymPy Float at :data:`LEMMA2_DPS` digits."""
-    return sp.Float(str(lemma2().value), LEMMA2_DPS)
-
-
 # --- Lemma 1 -----------------------------------------------------------------------------------
 
 @dataclass(frozen=True)

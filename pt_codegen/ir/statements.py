@@ -62,23 +62,39 @@ class Branch:
 Statement = Union[Assignment, Branch]
 
 
-def walk(body: Sequence[Statement]) -> Iterator[Assignment]:
-    """Every assignment of ``body`` in printed order (then-arm before else-arm)."""
+def visit(body: Sequence[Statement]) -> Iterator[Statement]:
+    """Every statement of ``body`` in printed order, a branch before its arms (then before
+    else): the one walk over the tree that :func:`walk` and :func:`conditions` read."""
+    for st in body:
+        yield st
+        if isinstance(st, Branch):
+            yield from visit(st.then)
+            yield from visit(st.orelse)
+
+
+def transform(body: Sequence[Statement], assignment: Callable[[Assignment], Assignment],
+              cond: Callable[[sp.Expr], sp.Expr] = lambda c: c) -> list[Statement]:
+    """``body`` rebuilt with every assignment passed through ``assignment`` and every branch
+    condition through ``cond``, the tree's shape and the branches' targets unchanged: the one
+    visitor of the passes that rewrite statements in place (renaming, folding)."""
+    out: list[Statement] = []
     for st in body:
         if isinstance(st, Branch):
-            yield from walk(st.then)
-            yield from walk(st.orelse)
+            out.append(Branch(cond(st.cond), tuple(transform(st.then, assignment, cond)),
+                              tuple(transform(st.orelse, assignment, cond)), st.targets, st.comment))
         else:
-            yield st
+            out.append(assignment(st))
+    return out
+
+
+def walk(body: Sequence[Statement]) -> Iterator[Assignment]:
+    """Every assignment of ``body`` in printed order (then-arm before else-arm)."""
+    return (st for st in visit(body) if isinstance(st, Assignment))
 
 
 def conditions(body: Sequence[Statement]) -> Iterator[sp.Expr]:
     """The condition of every branch of ``body``, outermost first."""
-    for st in body:
-        if isinstance(st, Branch):
-            yield st.cond
-            yield from conditions(st.then)
-            yield from conditions(st.orelse)
+    return (st.cond for st in visit(body) if isinstance(st, Branch))
 
 
 def free_symbols(body: Sequence[Statement]) -> set[sp.Symbol]:
@@ -299,14 +315,8 @@ def common_subexpressions(body: Sequence[Statement], prefix: str = "tmp") -> lis
 
 
 def _rename(body: Sequence[Statement], renames: dict) -> list[Statement]:
-    out: list[Statement] = []
-    for st in body:
-        if isinstance(st, Branch):
-            out.append(Branch(st.cond.xreplace(renames), tuple(_rename(st.then, renames)),
-                              tuple(_rename(st.orelse, renames)), st.targets, st.comment))
-        else:
-            out.append(Assignment(renames.get(st.target, st.target), st.expr.xreplace(renames), st.comment))
-    return out
+    return transform(body, lambda a: Assignment(renames.get(a.target, a.target), a.expr.xreplace(renames), a.comment),
+                     lambda c: c.xreplace(renames))
 
 
 def _cse_block(body: list[Statement], gen: Iterator[sp.Symbol]) -> list[Statement]:
@@ -380,13 +390,5 @@ def fold_reciprocals(body: Sequence[Statement], constants: Sequence[Constant]) -
     if not mapping:
         return list(body), []
 
-    def sub(stmts: Sequence[Statement]) -> list[Statement]:
-        res: list[Statement] = []
-        for st in stmts:
-            if isinstance(st, Branch):
-                res.append(Branch(st.cond.xreplace(mapping), tuple(sub(st.then)), tuple(sub(st.orelse)), st.targets, st.comment))
-            else:
-                res.append(Assignment(st.target, st.expr.xreplace(mapping), st.comment))
-        return res
-
-    return sub(body), new
+    return transform(body, lambda a: Assignment(a.target, a.expr.xreplace(mapping), a.comment),
+                     lambda c: c.xreplace(mapping)), new

@@ -99,8 +99,8 @@ class If:
     """``if cond { then } else { orelse }``."""
 
     cond: object
-    then: tuple
-    orelse: tuple = ()
+    then: tuple[StepStmt, ...]
+    orelse: tuple[StepStmt, ...] = ()
     comment: str = ""
 
 
@@ -205,7 +205,7 @@ class Op:
     target: str
     ctype: str
     op: str
-    args: tuple
+    args: tuple[Atom, ...]
     fn: str = ""
     named: bool = False
     comment: str = ""
@@ -244,9 +244,9 @@ class LStore:
 class LIf:
     """``if (cond atom) { then } else { orelse }``."""
 
-    cond: object
-    then: tuple
-    orelse: tuple = ()
+    cond: Atom
+    then: tuple[LStmt, ...]
+    orelse: tuple[LStmt, ...] = ()
     comment: str = ""
 
 

@@ -7,9 +7,6 @@ from __future__ import annotations
 
 import sympy as sp
 
-#: Plant (model) parameters, with units.
-PLANT_UNITS = {"a0": "1/s^2", "a1": "1/s", "b0": "um/(V s^2)"}
-
 
 def plant_rhs(x1: sp.Expr, x2: sp.Expr, u: sp.Expr, d: sp.Expr, a0, a1, b0) -> tuple[sp.Expr, sp.Expr]:
     """Right-hand side of (2) for (x1, x2) with lumped disturbance d = x3."""

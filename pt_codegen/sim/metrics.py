@@ -56,11 +56,6 @@ def rms(u: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.square(u))))
 
 
-def rms_in(t: np.ndarray, u: np.ndarray, t0: float | None = None, t1: float | None = None) -> float:
-    """RMS of the samples of u inside [t0, t1]."""
-    return rms(np.asarray(u)[window_mask(t, t0, t1)])
-
-
 def peak(u: np.ndarray) -> float:
     """max |u| of the samples."""
     return float(np.max(np.abs(u)))

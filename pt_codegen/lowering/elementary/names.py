@@ -5,7 +5,3 @@ from __future__ import annotations
 NAMES = ("exp", "expm1", "cos", "sin", "tanh")
 GENERATED = frozenset(NAMES)
 
-
-def c_name(name: str, single: bool) -> str:
-    """The name the generated C and Python call: ``ptc_expf`` (single), ``ptc_exp`` (double)."""
-    return f"ptc_{name}{'f' if single else ''}"
