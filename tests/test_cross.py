@@ -2,11 +2,10 @@
 from __future__ import annotations
 
 import subprocess
-import sys
 
 import pytest
 
-from conftest import ROOT, require_compiler
+from conftest import require_compiler
 from pt_codegen.toolchain.build import load_manifest
 from tools import cross_report
 

@@ -37,7 +37,6 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
 
 import casadi
 
@@ -49,6 +48,8 @@ from pt_codegen.codegen.emit import generate
 from pt_codegen.toolchain.steppers import PyStepper
 from pt_codegen.reports.docblock import replace_block
 from tools.bench_trace import Trace, design_of, designs, record_trace  # noqa: F401 (bench_sampled reads them here)
+
+ROOT = Path(__file__).resolve().parent.parent
 
 HARNESS = Path(__file__).resolve().parent / "bench_harness.c"
 PHASES = ("early", "transient", "steady")
@@ -321,8 +322,6 @@ def tables(results: list[Result], times: list[DesignTimes], repeats: int, header
         ok = {True: "PASS", False: "FAIL", None: "-"}[t.verify_ok]
         out.append(f"| {t.design} | {t.gen_s:.2f} | {v} | {ok} | {t.py_sps:,.0f} | {t.casadi_instructions} |")
     return "\n".join(out) + "\n"
-
-
 
 
 def main(argv: list[str] | None = None) -> int:

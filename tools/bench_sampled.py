@@ -8,17 +8,17 @@ it prints ratios against the peer measured in the same run and never fails on on
 from __future__ import annotations
 
 import argparse
-import sys
 import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
 
 from tools import bench
 
 from pt_codegen.design.design import load_design
 from pt_codegen.reports.docblock import replace_block
 from pt_codegen.codegen.emit import generate
+
+ROOT = Path(__file__).resolve().parent.parent
 
 BEGIN, END = "<!-- bench-sampled:begin -->", "<!-- bench-sampled:end -->"
 #: (discretization, controller, precision) of the variants measured.

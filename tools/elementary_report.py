@@ -7,7 +7,6 @@ import argparse
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
 
 from pt_codegen.reports.docblock import replace_block
 from pt_codegen.lowering.elementary.accuracy import measure
@@ -15,6 +14,8 @@ from pt_codegen.lowering.elementary.expand import ACCURACY
 from pt_codegen.lowering.elementary.fit import DEGREES
 from pt_codegen.lowering.elementary.functions import build
 from pt_codegen.lowering.elementary.names import NAMES
+
+ROOT = Path(__file__).resolve().parent.parent
 
 BEGIN, END = "<!-- elementary:begin -->", "<!-- elementary:end -->"
 #: The arguments the committed designs pass: exp(rho*r*Ts), expm1(rho*r*Ts) and cos(rho*b*Ts) with rho up to

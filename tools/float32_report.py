@@ -24,7 +24,6 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parent.parent
 
 from pt_codegen.design.design import load_design
 from pt_codegen.sim.phases import switch_samples
@@ -32,6 +31,8 @@ from pt_codegen.sim.simulate import simulate_sampled
 from pt_codegen.toolchain.steppers import CStepper, generated_dir_for
 from pt_codegen.analysis.zoh_accuracy import gain_errors, phi_basis_errors
 from pt_codegen.core.templates import jinja_env, templates_dir
+
+ROOT = Path(__file__).resolve().parent.parent
 
 T_END = 10.0
 #: (label, preset, overrides): the paper's presets, and sim-a with k0 = 1e4, whose sampled

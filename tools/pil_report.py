@@ -23,7 +23,6 @@ import sys
 import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
 
 from tools import cross_report
 
@@ -34,6 +33,8 @@ from pt_codegen.pil.boards import BOARDS
 from pt_codegen.pil.check import run_pil
 from pt_codegen.pil.target import ICOUNT_SHIFT, OPT, PilError, tools
 from pt_codegen.pil.trace import PHASES, phase_of, record
+
+ROOT = Path(__file__).resolve().parent.parent
 
 BEGIN, END = "<!-- pil:begin -->", "<!-- pil:end -->"
 STEPS = 2000

@@ -27,7 +27,6 @@ import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
 
 from pt_codegen.toolchain.build import load_manifest
 from pt_codegen.design.design import load_design
@@ -39,6 +38,8 @@ from pt_codegen.sweep.cstage import DEFAULT_SUBSTEPS
 from pt_codegen.sweep.engine import auto_chunk, make_context, run_sweep
 from pt_codegen.sweep.plan import Plan, key_kinds, parse_axis
 from pt_codegen.sweep.worker import run_chunk
+
+ROOT = Path(__file__).resolve().parent.parent
 
 BEGIN, END = "<!-- sweep-bench:begin -->", "<!-- sweep-bench:end -->"
 GRID = ("controller.k0=300:3e4:16:log", "controller.k1=5:40:16", "plant.a0=2.56e6:3.85e6:4", "plant.a1=1900:2850:4",

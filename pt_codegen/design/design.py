@@ -15,7 +15,6 @@ from pathlib import Path
 from typing import Any
 
 from pt_codegen.core.names import C_KEYWORDS
-from pt_codegen.core.precision import FLT_MAX, FLT_MIN
 from pt_codegen.design.feasible import check_feasible
 from pt_codegen.model.schemes import SCHEMES, get_scheme
 from pt_codegen.core.spec import DesignError, ParamSpec, any_real, positive, shown

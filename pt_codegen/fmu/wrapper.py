@@ -8,7 +8,6 @@ inputs), so the FMU gives the reference's numbers.
 """
 from __future__ import annotations
 
-from pathlib import Path
 
 from pt_codegen.core.templates import render_template, templates_dir
 from pt_codegen.toolchain.harness import c_api

@@ -10,10 +10,11 @@ import argparse
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
 
 from tools.mutation.mutants_table import MUTANTS
 from tools.mutation.harness import report, run_mutant
+
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -12,13 +12,12 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
-from types import ModuleType, SimpleNamespace
+from types import ModuleType
 
 import sympy as sp
 
 from pt_codegen.model.timevarying import gamma
 from pt_codegen.analysis.lyapunov import comparison_after, gamma_pieces, gamma_range, lemma2
-from pt_codegen.model.plant import plant_rhs
 from pt_codegen.model.sliding import (  # noqa: F401 (re-exported: the derivation's vocabulary)
     SurfaceSamples, closed_loop_sdot, positive_parameters, signal_symbols, sliding_dynamics, surface_samples,
 )
