@@ -12,6 +12,7 @@ from pathlib import Path
 
 import sympy as sp
 
+from pt_codegen.core.precision import c_type
 from pt_codegen.backends import c as c_backend
 from pt_codegen.backends import python as py_backend
 from pt_codegen.backends.c import CConfig
@@ -144,7 +145,7 @@ def render(prog: StepProgram, design: Design, cfg: CConfig | None = None,
         return ops
 
     init, step = lower_program(prog, hook if expand_call is not None else None)
-    real = "float" if design.precision == "single" else "double"
+    real = c_type(design.precision)
     used = [n for n in ELEMENTARY if n in expanded]
     helpers = [Function(HELPER_PREFIX + n, helper_body(n, real)) for n in used]
     if used:

@@ -15,13 +15,14 @@ from pathlib import Path
 from typing import Any
 
 from pt_codegen.core.names import C_KEYWORDS
+from pt_codegen.core.precision import Precision
 from pt_codegen.design.feasible import check_feasible
 from pt_codegen.model.schemes import SCHEMES, get_scheme
 from pt_codegen.core.spec import DesignError, ParamSpec, any_real, positive, shown
 
 DISCRETIZATIONS = ("euler", "rk4", "zoh")
 VELOCITY_SOURCES = ("measured", "estimated")
-PRECISIONS = ("double", "single")
+PRECISIONS = (Precision.DOUBLE.value, Precision.SINGLE.value)  # the default first
 #: How the control law is sampled: ``explicit`` evaluates the paper's law at t_k and holds it;
 #: ``implicit`` is the sampled-data law (predictive backward Euler / projection) where a scheme
 #: has one.  A scheme lists what it supports in ``CONTROLLERS`` (first = its default).

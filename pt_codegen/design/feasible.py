@@ -21,7 +21,7 @@ from __future__ import annotations
 import functools
 import math
 
-from pt_codegen.core.precision import DBL_MAX, DBL_MIN, FLT_MAX, FLT_MIN
+from pt_codegen.core.precision import Precision
 from pt_codegen.model.schemes import get_scheme
 from pt_codegen.model.zoh import zoh_data
 from pt_codegen.core.spec import DesignError
@@ -76,7 +76,8 @@ def _check_hurwitz(design, where: str) -> None:
 
 
 def _representable(x: float, single: bool) -> bool:
-    lo, hi = (FLT_MIN, FLT_MAX) if single else (DBL_MIN, DBL_MAX)
+    p = Precision.SINGLE if single else Precision.DOUBLE
+    lo, hi = p.min_normal, p.max
     return math.isfinite(x) and (x == 0.0 or lo <= abs(x) <= hi)
 
 

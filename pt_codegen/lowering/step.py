@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import sympy as sp
 
+from pt_codegen.core.precision import c_type
 from pt_codegen.ir.statements import SEEN_OK, Assignment, Branch, StepProgram, before_horizon
 from pt_codegen.lowering.nodes import All, Any_, Comment, Const, Declare, If, Let, Lit, Load, Return, Set, Status, Store, is_bool_expr
 from pt_codegen.lowering.ops import IsFinite, RecheckParams, SameBits
@@ -23,7 +24,7 @@ def _sym(name: str) -> sp.Symbol:
 
 
 def real_type(prog: StepProgram) -> str:
-    return "float" if prog.precision == "single" else "double"
+    return c_type(prog.precision)
 
 
 def field_type(prog: StepProgram, ctype: str) -> str:

@@ -60,7 +60,7 @@ def harness_text(x0: list[float], p: list[float], ca: dict, n_inputs: int) -> st
 
 def build_image(gen_dir: Path, board: Board, work: Path, cc: str, n_inputs: int) -> tuple[Path, dict]:
     m = load_manifest(gen_dir)
-    real = "float" if m["precision"] == "float" else "double"
+    real = m["precision"]  # the manifest holds the C type
     work.mkdir(parents=True, exist_ok=True)
     ca = write_casadi(gen_dir, work, real)
     for name, text in runtime_sources().items():
@@ -83,7 +83,7 @@ def build_image(gen_dir: Path, board: Board, work: Path, cc: str, n_inputs: int)
 def run(gen_dir: Path, board: Board, work: Path, cc: str, trace: Trace, timeout: float) -> dict:
     """Ticks, stack and outputs per sample of CasADi's step on ``trace``."""
     m = load_manifest(gen_dir)
-    real = "float" if m["precision"] == "float" else "double"
+    real = m["precision"]
     elf, ca = build_image(gen_dir, board, work, cc, len(trace.names))
     fmt = "f" if real == "float" else "d"
     data = struct.pack("<I", len(trace.rows)) + b"".join(struct.pack(f"<{len(r)}{fmt}", *r) for r in trace.rows)

@@ -35,7 +35,7 @@ def c_api(m: dict) -> dict:
         "header": m["files"]["header"], "state_t": s["state"]["type"], "params_t": s["params"]["type"],
         "input_t": s["input"]["type"], "output_t": s["output"]["type"], "params_default": s["params"]["default"],
         "init": m["functions"]["init"], "step": m["functions"]["step"],
-        "real": "float" if m["precision"] == "float" else "double",
+        "real": m["precision"],  # the manifest holds the C type
         "inputs": [f["name"] for f in s["input"]["fields"]],
         "outputs": [(f["name"], f["type"]) for f in s["output"]["fields"]],
         "state": [(f["name"], f["type"]) for f in s["state"]["fields"]],

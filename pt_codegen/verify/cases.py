@@ -23,10 +23,9 @@ from __future__ import annotations
 import json
 import math
 import random
-import sys
 from dataclasses import dataclass, field
 
-from pt_codegen.core.precision import FLT_MAX
+from pt_codegen.core.precision import Precision
 from pt_codegen.design.design import Design
 from pt_codegen.codegen.emit import manifest
 from pt_codegen.ir.statements import StepProgram
@@ -68,7 +67,7 @@ def rejection_run(lock, prog: StepProgram, good: dict[str, float], seed: int = 0
             lock.step(dict(good, **{f.name: bad}))
             lock.step(good)
     rng = random.Random(seed)
-    largest = FLT_MAX if single else sys.float_info.max
+    largest = Precision(prog.precision).max
     top = math.log10(largest)
     observer = [f.name for f in prog.state if f.name in prog.predict_state]
     settled = lock.py.state()

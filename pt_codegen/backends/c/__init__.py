@@ -4,6 +4,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from pt_codegen.core.precision import c_type
 from pt_codegen.lowering.nodes import Function
 from pt_codegen.core.templates import jinja_env
 from pt_codegen.core.templates import templates_dir as _templates
@@ -23,7 +24,7 @@ class CConfig:
 
     @property
     def real(self) -> str:
-        return "float" if self.precision == "single" else "double"
+        return c_type(self.precision)
 
     @property
     def single(self) -> bool:

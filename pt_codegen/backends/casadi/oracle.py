@@ -19,12 +19,11 @@ with bad parameters, whatever the horizon) and below UINT32_MAX.
 """
 from __future__ import annotations
 
-import sys
 
 import casadi as ca
 import sympy as sp
 
-from pt_codegen.core.precision import FLT_MAX
+from pt_codegen.core.precision import Precision
 from pt_codegen.ir.statements import SEEN_OK, StepProgram, before_horizon, free_symbols
 from pt_codegen.backends.casadi import ZERO, evaluate_body, to_casadi
 
@@ -80,7 +79,7 @@ def checked_step_function(prog: StepProgram) -> ca.Function:
     """``f(state, params, input, zero) -> (status, outputs, next_state)`` over vectors in the
     manifest's field order (``tick`` carried as a real number); ``zero`` is 0 (see
     :data:`~pt_codegen.backends.casadi.ZERO`)."""
-    largest = FLT_MAX if prog.precision == "single" else sys.float_info.max
+    largest = Precision(prog.precision).max
     xs = ca.SX.sym("state", len(prog.state))
     ps = ca.SX.sym("params", len(prog.params))
     us = ca.SX.sym("input", len(prog.inputs))
