@@ -8,7 +8,6 @@ work is replaced by a function that fails the test when called.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import pytest
 
