@@ -10,8 +10,8 @@ import sys
 
 import pytest
 
-from pt_codegen.backends.outdir import OutputError
-from pt_codegen.backends.outfolder import LOCK, MARKER, output_file, output_folder
+from pt_codegen.codegen.outdir import OutputError
+from pt_codegen.codegen.outfolder import LOCK, MARKER, output_file, output_folder
 
 
 def _tree(root):
@@ -65,7 +65,7 @@ def test_second_writer_is_refused(tmp_path):
         with pytest.raises(OutputError, match="another pt-codegen run"):
             with output_folder(tmp_path):
                 pass
-        code = ("import sys\nfrom pt_codegen.backends.outfolder import output_folder\n"
+        code = ("import sys\nfrom pt_codegen.codegen.outfolder import output_folder\n"
                 "try:\n    output_folder(sys.argv[1]).__enter__()\nexcept Exception as e:\n    print(e); sys.exit(2)\n")
         r = subprocess.run([sys.executable, "-c", code, str(tmp_path)], capture_output=True, text=True)
         assert r.returncode == 2 and "another pt-codegen run" in r.stdout
@@ -159,3 +159,19 @@ def test_output_file_needs_force_and_never_replaces_a_folder(tmp_path):
             raise RuntimeError
     assert out.read_bytes() == b"two"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["d.fmu", "dir.fmu"]
+
+
+def test_a_refused_or_failed_run_leaves_no_folder_it_made(tmp_path):
+    with pytest.raises(RuntimeError):
+        with output_folder(tmp_path / "new" / "deep"):
+            raise RuntimeError("the run failed before writing")
+    assert list(tmp_path.iterdir()) == []
+    with pytest.raises(RuntimeError):
+        with output_file(tmp_path / "a" / "b.fmu", "--out"):
+            raise RuntimeError
+    assert list(tmp_path.iterdir()) == []
+    (tmp_path / "kept").mkdir()
+    with pytest.raises(RuntimeError):
+        with output_folder(tmp_path / "kept"):
+            raise RuntimeError
+    assert (tmp_path / "kept").is_dir()  # not made by this run: never removed

@@ -17,10 +17,10 @@ import pyarrow.parquet as pq
 import pytest
 
 from conftest import ROOT, require_compiler
-from pt_codegen.backends.outfolder import LOCK
+from pt_codegen.codegen.outfolder import LOCK
 from pt_codegen.cli import main
-from pt_codegen.sim.sweep import store
-from pt_codegen.sim.sweep.worker import FAIL_HOOK
+from pt_codegen.sweep import store
+from pt_codegen.sweep.worker import FAIL_HOOK
 
 BASE = ["sweep", "pteso_ptsmc", "--preset", "sim-a", "--quiet", "--no-plots", "--conditions", "closed"]
 #: A small Monte Carlo over the true plant, a gain and sensor noise: 12 runs in chunks of 3.

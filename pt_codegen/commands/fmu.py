@@ -5,7 +5,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from pt_codegen.design.spec import shown
+from pt_codegen.core.spec import shown
 
 
 def add_parser(sub) -> None:
@@ -21,8 +21,8 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pt_codegen.backends.c.build import CompilerMissing, load_manifest
-    from pt_codegen.backends.outfolder import output_file
+    from pt_codegen.toolchain.build import CompilerMissing, load_manifest
+    from pt_codegen.codegen.outfolder import output_file
     from pt_codegen.fmu.build import FmuError, build_fmu
 
     gen = Path(args.dir)

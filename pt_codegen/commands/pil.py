@@ -6,7 +6,7 @@ import sys
 from contextlib import ExitStack
 from pathlib import Path
 
-from pt_codegen.design.spec import shown
+from pt_codegen.core.spec import shown
 
 
 def add_parser(sub) -> None:
@@ -25,7 +25,7 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pt_codegen.backends.outfolder import output_file
+    from pt_codegen.codegen.outfolder import output_file
     from pt_codegen.pil.check import check_options, is_pil_json, json_text, run_pil
     from pt_codegen.pil.target import PilError
 

@@ -7,7 +7,7 @@ import json
 import math
 from pathlib import Path
 
-from pt_codegen.design.spec import DesignError, shown
+from pt_codegen.core.spec import DesignError, shown
 from pt_codegen.commands import add_design_args, load_from_args
 
 #: What a null in the metrics JSON means (JSON has no NaN).
@@ -101,7 +101,7 @@ def _stepper(design, full, args: argparse.Namespace):
     over = _assignments(args.param, "--param")
     if not over:
         return None
-    from pt_codegen.backends.steppers import make_stepper
+    from pt_codegen.toolchain.steppers import make_stepper
 
     stepper = make_stepper(design, args.backend)
     members = {f["name"] for f in stepper.m["structs"]["params"]["fields"]}
@@ -140,7 +140,7 @@ def _noise(design, args: argparse.Namespace):
         raise DesignError(f"--seed {args.seed}: out of range; allowed: 0 to 2**64 - 1")
     if args.noise_std == 0:
         return None
-    from pt_codegen.sim.sweep.csim import noise_stream
+    from pt_codegen.sweep.csim import noise_stream
 
     return args.noise_std, noise_stream(design, args.seed, int(round(design.get("scenario.t_end") / design.Ts)))
 
@@ -169,7 +169,7 @@ def simulation(args: argparse.Namespace):
 
 
 def run(args: argparse.Namespace) -> int:
-    from pt_codegen.backends.outdir import write_file
+    from pt_codegen.codegen.outdir import write_file
     from pt_codegen.analysis.plots import plot_runs
 
     design, r = simulation(args)

@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 
 from pt_codegen.commands import add_design_args, load_from_args
-from pt_codegen.sim.sweep.plan import PLANTS
+from pt_codegen.sweep.plan import PLANTS
 
 
 def add_parser(sub) -> None:
@@ -72,8 +72,8 @@ def _check_args(args: argparse.Namespace) -> None:
     import math
     from urllib.parse import urlsplit
 
-    from pt_codegen.design.spec import DesignError, shown
-    from pt_codegen.sim.sweep.plan import MAX_RUNS
+    from pt_codegen.core.spec import DesignError, shown
+    from pt_codegen.sweep.plan import MAX_RUNS
 
     for name, lo, hi in (("samples", 1, MAX_RUNS), ("workers", 1, WORKERS_MAX), ("chunk", 1, MAX_RUNS),
                          ("substeps", 1, 1000)):
@@ -97,8 +97,8 @@ def _check_args(args: argparse.Namespace) -> None:
 
 def _plan(args: argparse.Namespace, base):
     """The runs (axes parsed, values and size checked)."""
-    from pt_codegen.design.spec import DesignError
-    from pt_codegen.sim.sweep.plan import MAX_RUNS, Plan, check_plant_keys, check_values, key_kinds, parse_axis
+    from pt_codegen.core.spec import DesignError
+    from pt_codegen.sweep.plan import MAX_RUNS, Plan, check_plant_keys, check_values, key_kinds, parse_axis
 
     check_plant_keys(args.grid, args.plant)
     kinds = key_kinds(base, args.plant)
@@ -115,8 +115,8 @@ def _plan(args: argparse.Namespace, base):
 
 
 def run(args: argparse.Namespace) -> int:
-    from pt_codegen.design.spec import DesignError
-    from pt_codegen.sim.sweep import session
+    from pt_codegen.core.spec import DesignError
+    from pt_codegen.sweep import session
 
     if args.rerun is not None:
         from pt_codegen.commands.sweep_rerun import rerun

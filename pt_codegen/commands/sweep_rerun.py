@@ -8,7 +8,7 @@ keys as ``--set``,
 true-plant keys as ``--true``, ``sim.noise_std`` as ``--noise-std`` with the run's noise seed as
 ``--seed``.  The replay parses that very command line with the CLI's parser and runs
 ``simulate``'s own code (:func:`pt_codegen.commands.simulate.simulation`); the sweep's metrics
-(:func:`pt_codegen.sim.sweep.outcome.run_metrics`) of its trace are compared with the row's,
+(:func:`pt_codegen.sweep.outcome.run_metrics`) of its trace are compared with the row's,
 each for equality of the doubles.  Exit 0: every metric equal; 1: one differs (named).
 """
 from __future__ import annotations
@@ -19,7 +19,7 @@ import shlex
 import sys
 from pathlib import Path
 
-from pt_codegen.design.spec import DesignError, shown
+from pt_codegen.core.spec import DesignError, shown
 
 #: The metrics compared (not bad_status_samples: simulate does not keep the step's statuses).
 COMPARED = ("max_e1_after_T2", "max_dtilde_after_T1", "flip_fraction_after_T2", "tv_u_after_T2", "u_peak", "diverged")
@@ -33,7 +33,7 @@ def _value(v) -> str:
 
 def command(record: dict, plan, base, run: int, classes: dict[str, str]) -> list[str]:
     """The simulate argv (without ``pt-codegen``) that repeats run ``run`` of the recorded sweep
-    (``classes``: each swept key's class, :func:`pt_codegen.sim.sweep.plan.classify`)."""
+    (``classes``: each swept key's class, :func:`pt_codegen.sweep.plan.classify`)."""
     o = record["options"]
     if o.get("plant", "model") != "model":
         raise DesignError("--rerun: a sweep on the simulated stage (--plant stage) is not expressible as `simulate`; "
@@ -67,9 +67,9 @@ def command(record: dict, plan, base, run: int, classes: dict[str, str]) -> list
 
 
 def _classes(base, plan, retune: bool) -> dict[str, str]:
-    from pt_codegen.backends.c.build import load_manifest
-    from pt_codegen.backends.steppers import generated_dir_for
-    from pt_codegen.sim.sweep.plan import classify
+    from pt_codegen.toolchain.build import load_manifest
+    from pt_codegen.toolchain.steppers import generated_dir_for
+    from pt_codegen.sweep.plan import classify
 
     runtime = {f["name"] for f in load_manifest(generated_dir_for(base))["structs"]["params"]["fields"]}
     return {k: classify(k, runtime, retune) for k in plan.keys}
@@ -93,13 +93,12 @@ def _row(out: Path, run: int) -> dict:
 
 def rerun(args: argparse.Namespace) -> int:
     """Print run ``args.rerun``'s simulate command, replay it, compare its metrics with the row."""
-    from pt_codegen.cli import build_parser
-    from pt_codegen.commands import load_from_args
+    from pt_codegen.commands import load_from_args, simulate
     from pt_codegen.commands.simulate import simulation
     from pt_codegen.commands.sweep import _plan
     from pt_codegen.model.schemes import get_scheme
-    from pt_codegen.sim.sweep import store
-    from pt_codegen.sim.sweep.outcome import run_metrics, run_trace
+    from pt_codegen.sweep import store
+    from pt_codegen.sweep.outcome import run_metrics, run_trace
 
     out = Path(args.out)
     record = store.read_record(out)
@@ -113,7 +112,9 @@ def rerun(args: argparse.Namespace) -> int:
     row = _row(out, args.rerun)
     argv = command(record, plan, base, args.rerun, _classes(base, plan, bool(rec.retune)))
     print("pt-codegen " + shlex.join(argv))
-    design, r = simulation(build_parser().parse_args(argv))
+    parser = argparse.ArgumentParser(prog="pt-codegen")
+    simulate.add_parser(parser.add_subparsers(dest="command"))  # the CLI's own simulate options
+    design, r = simulation(parser.parse_args(argv))
     t1, t2 = get_scheme(design.scheme).metric_times(design)
     got = run_metrics(run_trace(r)[0], t1, t2, False)
     bad = [k for k in COMPARED if not (got[k] == row[k] or (isinstance(got[k], float) and math.isnan(got[k])

@@ -10,10 +10,10 @@ import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from pt_codegen.backends.c.build import load_manifest
-from pt_codegen.backends.outdir import MARK, MARK_KEY
+from pt_codegen.toolchain.build import load_manifest
+from pt_codegen.codegen.outdir import MARK, MARK_KEY
 from pt_codegen.design.design import SIM_SAMPLES_MAX
-from pt_codegen.design.spec import shown
+from pt_codegen.core.spec import shown
 from pt_codegen.pil.boards import BOARDS
 from pt_codegen.pil.target import PilError, build_image, emulate, tools
 from pt_codegen.pil.trace import PHASES, bits, pack_inputs, phase_of, record

@@ -10,15 +10,15 @@ import numpy as np
 import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
 
-from pt_codegen.analysis import metrics
+from pt_codegen.sim import metrics
 from pt_codegen.model import signals
 from pt_codegen.backends.casadi import evaluate_body, to_casadi
 from pt_codegen.design.design import Design
-from pt_codegen.lowering.ir import LetBuilder
+from pt_codegen.ir.statements import LetBuilder
 from pt_codegen.model.plant import plant_rhs
-from pt_codegen.design.spec import DesignError
+from pt_codegen.core.spec import DesignError
 from pt_codegen.model.schemes import get_scheme
-from pt_codegen.backends.steppers import make_stepper
+from pt_codegen.toolchain.steppers import make_stepper
 
 #: Longest continuous run, in records (5 states and 4 outputs each): 1e6 = 10 s at 1e-5 s.
 CONTINUOUS_RECORDS_MAX = 1_000_000
@@ -81,7 +81,7 @@ def simulate_sampled(design: Design, x0: tuple[float, float] | None = None, back
     controller keeps the design's model); ``d`` records the lumped disturbance the model sees,
     d(t) + (model - true) terms, so that d - d_hat is the observer's error; ``noise``: (std, z),
     the measured position y = x1 + std*z[k] at sample k (z: one standard normal per sample, e.g.
-    the batch simulator's stream, :meth:`pt_codegen.sim.sweep.csim.BatchSim.noise`)."""
+    the batch simulator's stream, :meth:`pt_codegen.sweep.csim.BatchSim.noise`)."""
     x0 = x0 or design.get("scenario.x0")
     t_end = t_end or design.get("scenario.t_end")
     ts = design.Ts

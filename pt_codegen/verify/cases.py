@@ -7,7 +7,9 @@ manifest.
   CasADi checks the status of each and the safe outputs of the rejected ones; the values of an
   accepted one, sums of terms near the largest number, cancel differently in CasADi's order);
   every real parameter NaN, +inf, 0 and retuned by 2**-30 (not a float32 number) in turn, with
-  ``init`` compared too (inputs exactly at their bound are accepted).  C and Python are compared bit for bit (statuses,
+  ``init`` compared too (inputs exactly at their bound are accepted); a state init never wrote
+  (every real field NaN, every counter at its largest: memory filled with 0xFF) and each real
+  state field NaN alone (the invalid-state status).  C and Python are compared bit for bit (statuses,
   outputs, states), CasADi by its own account of the status logic
   (:mod:`pt_codegen.backends.casadi.oracle`).  A float32 design's overflow samples are not given
   to CasADi: its float64 twin cannot reproduce an intermediate float32 overflow (a product that
@@ -23,15 +25,14 @@ from __future__ import annotations
 import json
 import math
 import random
-import sys
 from dataclasses import dataclass, field
 
+from pt_codegen.core.precision import Precision
 from pt_codegen.design.design import Design
-from pt_codegen.backends.emit import manifest
-from pt_codegen.lowering.ir import StepProgram
+from pt_codegen.codegen.emit import manifest
+from pt_codegen.ir.statements import StepProgram
 from pt_codegen.lowering.nodes import to_float32
 
-FLT_MAX = 3.4028234663852886e38
 
 
 @dataclass
@@ -68,7 +69,7 @@ def rejection_run(lock, prog: StepProgram, good: dict[str, float], seed: int = 0
             lock.step(dict(good, **{f.name: bad}))
             lock.step(good)
     rng = random.Random(seed)
-    largest = FLT_MAX if single else sys.float_info.max
+    largest = Precision(prog.precision).max
     top = math.log10(largest)
     observer = [f.name for f in prog.state if f.name in prog.predict_state]
     settled = lock.py.state()
@@ -90,6 +91,10 @@ def rejection_run(lock, prog: StepProgram, good: dict[str, float], seed: int = 0
             lock.set_state(settled)
             lock.step(good)
         lock.set_param(f.name, keep)
+    filled = {f.name: (math.nan if f.ctype == "double" else 2**32 - 1) for f in prog.state}
+    for state in [filled] + [dict(settled, **{f.name: math.nan}) for f in prog.state if f.ctype == "double"]:
+        lock.set_state(state)
+        lock.step(good)
     lock.set_state(settled)
 
 

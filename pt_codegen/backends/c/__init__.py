@@ -4,8 +4,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from pt_codegen.core.precision import c_type
 from pt_codegen.lowering.nodes import Function
-from pt_codegen.backends import jinja_env
+from pt_codegen.core.templates import jinja_env
+from pt_codegen.core.templates import templates_dir as _templates
 from pt_codegen.backends.printing import array_rows, constant_blocks, constants_heading
 from pt_codegen.backends.c.literals import float_literal
 from pt_codegen.backends.c.printer import CPrinter
@@ -22,7 +24,7 @@ class CConfig:
 
     @property
     def real(self) -> str:
-        return "float" if self.precision == "single" else "double"
+        return c_type(self.precision)
 
     @property
     def single(self) -> bool:
@@ -30,8 +32,8 @@ class CConfig:
 
 
 def templates_dir() -> Path:
-    """The C templates (installed with the package)."""
-    return Path(__file__).resolve().parent / "templates"
+    """The C templates (``templates/c``)."""
+    return _templates("c")
 
 
 def constant_lines(constants: list[dict], cfg: CConfig) -> list[str]:
