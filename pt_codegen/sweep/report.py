@@ -91,6 +91,13 @@ def _tally_row(label: str, t: _Tally) -> str:
     return f"| {label} | {t.runs} | {t.chatter} | {t.diverged} | {t.bad} | {med} | {fmt(t.e1_max)} |"
 
 
+def driver_peak_mb() -> float:
+    """The driver process's peak resident memory so far [MB] (getrusage's ru_maxrss, KiB on Linux)."""
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
 def _workers(res) -> str:
     """The live worker count: at the start, and at the end when it changed (a worker died)."""
     end = getattr(res, "workers_end", -1)
@@ -113,7 +120,8 @@ def summary_text(ctx: Context, res, totals: Totals, conditions, plots: list[str]
         lines += [f"Command: `pt-codegen {' '.join(argv)}`", ""]
     lines += [f"{kind}: {res.finished} of {res.total} runs present; " + (f"{ran} of them " if ran != res.finished else "")
               + f"run by this invocation in {res.wall_s:.1f} s wall time on "
-              f"{_workers(res)} Dask worker(s) ({rate:.0f} runs/s; CPU: workers {res.worker_cpu_s:.1f} s, driver {res.driver_cpu_s:.1f} s)"
+              f"{_workers(res)} Dask worker(s) ({rate:.0f} runs/s; CPU: workers {res.worker_cpu_s:.1f} s, driver {res.driver_cpu_s:.1f} s; driver peak memory "
+              f"{driver_peak_mb():.0f} MB)"
               + (" -- **interrupted** (Ctrl-C); the finished runs are kept." if res.interrupted else "."), "",
               f"Design: Ts = {b.Ts:g} s, discretization {b.discretization}, controller {b.controller}, velocity "
               f"{b.velocity}; {len(ctx.builds)} build(s) of the batch simulator, {ctx.substeps} RK4 sub-steps per "

@@ -85,7 +85,7 @@ def _run(args: argparse.Namespace, base, plan, record: dict | None, folder) -> i
     from pt_codegen.sweep.cluster import ClusterStart
     from pt_codegen.sweep.engine import Outcome, run_sweep
     from pt_codegen.core.spec import shown
-    from pt_codegen.sweep.report import Totals, write_report
+    from pt_codegen.sweep.report import Totals, driver_peak_mb, write_report
 
     out = folder.root
     options = store.recorded_options(args)
@@ -120,7 +120,8 @@ def _run(args: argparse.Namespace, base, plan, record: dict | None, folder) -> i
     live = res.workers if res.workers_end < 0 or res.workers_end == res.workers else \
         f"{res.workers} at the start, {res.workers_end} at the end"
     print(f"{res.finished} of {res.total} runs present; {res.ran} run now in {res.wall_s:.1f} s ({rate:.0f} runs/s, "
-          f"{live} worker(s); first chunk submitted {startup_s(res):.1f} s after the command); wrote "
+          f"{live} worker(s); first chunk submitted {startup_s(res):.1f} s after the command; driver peak memory "
+          f"{driver_peak_mb():.0f} MB); wrote "
           f"{shown(args.out, None)}/results.csv, results.parquet, summary.md", file=sys.stderr)
     if res.interrupted:
         print("interrupted: the finished runs are kept (--resume continues)", file=sys.stderr)
