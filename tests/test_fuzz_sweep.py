@@ -1,0 +1,114 @@
+"""Hypothesis over the options of ``sweep`` (issue 22 item 6, beside tests/test_fuzz_options.py):
+NaN, inf, negative, huge and garbled values of --grid, --samples, --seed, --timeout, --workers,
+--chunk, --substeps, --scheduler and --rerun, with --out pointing anywhere (new, empty, the user's,
+pt-codegen's, a file, a loop, below a file, control characters), with or without --resume: exit
+0, 1 or 2 (argparse's usage errors included), never a traceback, exactly one error line on exit
+2 with no raw control character, nothing outside --out touched and nothing of the user's inside.
+
+The sweep's work after the output folder is opened (the builds, the cluster, the runs) is
+replaced by a stand-in that writes its record through the folder, so each example takes
+milliseconds; what is fuzzed is the option checks, the grid's parsing and size cap, the output
+rule and the messages.
+"""
+from __future__ import annotations
+
+import os
+
+import pytest
+from hypothesis import HealthCheck, event, given, settings
+from hypothesis import strategies as st
+
+from pt_codegen.cli import main
+from test_fuzz_options import NASTY_TEXT, NUMBER_TEXT, PLACES, _make_places, _place, output_folder_made, snapshot
+
+GRIDS = st.one_of(
+    st.sampled_from(["controller.k0=300,3e4", "controller.k0=1:40:1000000000", "controller.k0=300:3e4:3:log",
+                     "plant.a0=2.56e6:3.85e6", "controller.kk=1,2", "controller.k0=", "=1", "sim.noise_std=-1,0",
+                     "observer.l1=1,10", "design.controller=explicit,implicit", "controller.k0=nan,1"]),
+    NUMBER_TEXT.map(lambda t: f"controller.k0={t}"),
+    NUMBER_TEXT.map(lambda t: f"controller.k1=1:40:{t}"),
+    NASTY_TEXT.map(lambda t: f"{t}={t}"),
+)
+SCHEDULERS = st.one_of(st.sampled_from(["tcp://127.0.0.1", "ucx://127.0.0.1:1", "tcp://:1", "tcp://[::1", "x"]),
+                       NASTY_TEXT)
+
+
+@st.composite
+def sweep_lines(draw, root):
+    nasty = draw(NASTY_TEXT)
+    out = _place(root, draw(st.sampled_from(PLACES)), nasty)
+    argv = ["sweep", "pteso_ptsmc", "--quiet", "--no-plots", "--out", str(out)]
+    if draw(st.integers(0, 9)) == 0:
+        return argv + ["--rerun", draw(NUMBER_TEXT)], out
+    for _ in range(draw(st.integers(0, 2))):
+        argv += ["--grid", draw(GRIDS)]
+    for opt in ("--samples", "--seed", "--timeout", "--workers", "--chunk", "--substeps"):
+        if draw(st.integers(0, 3)) == 0:
+            argv += [opt, draw(NUMBER_TEXT)]
+    if draw(st.integers(0, 4)) == 0:
+        argv += ["--scheduler", draw(SCHEDULERS)]
+    if draw(st.booleans()):
+        argv.append("--resume")
+    return argv, out
+
+
+def _stub(monkeypatch) -> None:
+    from pt_codegen.sweep import session, store
+
+    def stand_in(args, base, plan, record, folder) -> int:
+        store.write_record(folder, store.recorded_options(args), "stand-in", len(plan))
+        return 0
+
+    monkeypatch.setattr(session, "_run", stand_in)
+
+
+def _one(tmp_path_factory, capsys, monkeypatch, data) -> None:
+    root = tmp_path_factory.mktemp("sweep_opts")
+    _make_places(root)
+    with output_folder_made(root / "ours"):
+        pass
+    argv, out = data.draw(sweep_lines(root))
+    before = snapshot(root, out)
+    inside_before = snapshot(out, None) if out.is_dir() and not out.is_symlink() else {}
+    _stub(monkeypatch)
+    cwd = os.getcwd()
+    os.chdir(root)
+    try:
+        try:
+            rc = main(argv)
+        except SystemExit as exc:  # argparse: a usage error
+            rc = exc.code
+    finally:
+        os.chdir(cwd)
+    stdout, err = capsys.readouterr()
+    event(f"sweep exit {rc}")
+    assert rc in (0, 1, 2), (argv, rc, err)
+    assert "Traceback" not in err and "internal error" not in err, (argv, err)
+    if rc == 2 and not err.startswith("usage:"):
+        errors = [ln for ln in err.splitlines() if ln.startswith("pt-codegen: error")]
+        assert len(errors) == 1 and len(err.splitlines()) == 1, (argv, err)
+    assert "\x1b" not in err + stdout and "\u202e" not in err + stdout, (argv, err, stdout)
+    after = snapshot(root, out)
+    for parent in out.parents:  # the output's missing parent folders may be made
+        key = str(parent.relative_to(root)) if root in parent.parents else None
+        if key and key not in before and after.get(key) == "dir":
+            del after[key]
+    assert after == before, argv
+    if out.is_dir() and not out.is_symlink():
+        after = snapshot(out, None)
+        for name, content in inside_before.items():
+            assert after.get(name) == content or name.startswith("."), (argv, name)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+@given(data=st.data())
+def test_any_sweep_options_exit_0_1_or_2_and_touch_nothing_outside_the_output(tmp_path_factory, capsys, monkeypatch,
+                                                                               data):
+    _one(tmp_path_factory, capsys, monkeypatch, data)
+
+
+@pytest.mark.slow
+@settings(max_examples=1000, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+@given(data=st.data())
+def test_any_sweep_options_many_examples(tmp_path_factory, capsys, monkeypatch, data):
+    _one(tmp_path_factory, capsys, monkeypatch, data)
