@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import signal
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -48,6 +49,7 @@ class Outcome:
     workers_end: int = -1  # workers alive at the end (-1: not known)
     first_submit: float = float("nan")  # time.time() when the first chunk was submitted
     failed: dict[tuple[int, int], str] = field(default_factory=dict)  # chunks that failed after retries -> why
+    closing: threading.Thread | None = None  # the cluster's shut-down, under way
 
 
 def _check_stage(design: Design, m: dict) -> None:
@@ -284,5 +286,13 @@ def run_sweep(ctx: Context, out, todo: list[tuple[int, int]], workers: int | Non
         bar.close()
         result.wall_s = time.perf_counter() - t0
         result.driver_cpu_s = time.process_time() - c0
-        _shutdown(client, cluster)
+        # closed in the background while the driver compacts and reports (joined by close_cluster)
+        result.closing = threading.Thread(target=_shutdown, args=(client, cluster), name="pt-codegen cluster close")
+        result.closing.start()
     return result
+
+
+def close_cluster(result: Outcome) -> None:
+    """Wait until the cluster of ``result`` is shut down."""
+    if result.closing is not None:
+        result.closing.join()

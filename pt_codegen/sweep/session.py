@@ -83,7 +83,7 @@ def _context(args: argparse.Namespace, base, plan, record: dict | None, folder, 
 
 def _run(args: argparse.Namespace, base, plan, record: dict | None, folder) -> int:
     from pt_codegen.sweep.cluster import ClusterStart
-    from pt_codegen.sweep.engine import Outcome, run_sweep
+    from pt_codegen.sweep.engine import Outcome, close_cluster, run_sweep
     from pt_codegen.core.spec import shown
     from pt_codegen.sweep.report import Totals, driver_peak_mb, write_report
 
@@ -116,6 +116,7 @@ def _run(args: argparse.Namespace, base, plan, record: dict | None, folder) -> i
     schema = pq.read_schema(out / store.RESULTS[1]) if rows else None
     units = {f.name: f.metadata[b"unit"].decode() for f in schema} if schema is not None else {}
     write_report(ctx, folder, res, totals, plots=not args.no_plots, argv=sys.argv[1:], units=units)
+    close_cluster(res)
     rate = res.ran / res.wall_s if res.wall_s > 0 else 0.0
     live = res.workers if res.workers_end < 0 or res.workers_end == res.workers else \
         f"{res.workers} at the start, {res.workers_end} at the end"
