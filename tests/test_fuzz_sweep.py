@@ -33,6 +33,11 @@ SCHEDULERS = st.one_of(st.sampled_from(["tcp://127.0.0.1", "ucx://127.0.0.1:1", 
                        NASTY_TEXT)
 
 
+#: Valid values of each option (drawn half of the time, so that most examples reach the folder).
+VALID = {"--samples": ["2", "3"], "--seed": ["0", "7", str(2**64 - 1)], "--timeout": ["5", "0.5"],
+         "--workers": ["1", "2"], "--chunk": ["1", "64"], "--substeps": ["10", "4"]}
+
+
 @st.composite
 def sweep_lines(draw, root):
     nasty = draw(NASTY_TEXT)
@@ -40,14 +45,15 @@ def sweep_lines(draw, root):
     argv = ["sweep", "pteso_ptsmc", "--quiet", "--no-plots", "--out", str(out)]
     if draw(st.integers(0, 9)) == 0:
         return argv + ["--rerun", draw(NUMBER_TEXT)], out
-    for _ in range(draw(st.integers(0, 2))):
+    argv += ["--grid", draw(GRIDS) if draw(st.integers(0, 3)) == 0 else "controller.k0=300,3e4"]
+    if draw(st.integers(0, 3)) == 0:
         argv += ["--grid", draw(GRIDS)]
-    for opt in ("--samples", "--seed", "--timeout", "--workers", "--chunk", "--substeps"):
+    for opt, good in VALID.items():
         if draw(st.integers(0, 3)) == 0:
-            argv += [opt, draw(NUMBER_TEXT)]
-    if draw(st.integers(0, 4)) == 0:
+            argv += [opt, draw(NUMBER_TEXT) if draw(st.integers(0, 3)) == 0 else draw(st.sampled_from(good))]
+    if draw(st.integers(0, 5)) == 0:
         argv += ["--scheduler", draw(SCHEDULERS)]
-    if draw(st.booleans()):
+    if draw(st.integers(0, 3)) == 0:
         argv.append("--resume")
     return argv, out
 
