@@ -50,7 +50,7 @@ def _make_places(root: Path) -> None:
 
 def _place(root: Path, name: str, nasty: str, suffix: str = "") -> Path:
     if name == "nasty":
-        return root / (("n" + nasty.replace("/", "_").replace("\x00", "0")) + suffix)
+        return root / ("n\n\x1b[2J" + nasty.replace("/", "_").replace("\x00", "0") + suffix)
     return root / (name + suffix)
 
 
@@ -151,6 +151,7 @@ def _run(tmp_path_factory, capsys, monkeypatch, data) -> None:
     if rc == 2 and not err.startswith("usage:"):
         assert len(errors) == 1 and len(err.splitlines()) == 1, (argv, err)
     assert "\x1b" not in err + stdout and "\u202e" not in err + stdout, (argv, err, stdout)
+    assert len(stdout.splitlines()) <= 1 or argv[0] == "conditions", (argv, stdout)  # no forged line
     after = snapshot(root, out)
     if out is not None:  # the output's missing parent folders may be made (empty but for the output)
         for parent in out.parents:
