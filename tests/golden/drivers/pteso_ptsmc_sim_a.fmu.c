@@ -1,22 +1,89 @@
-/* FMI 2.0 co-simulation wrapper of pteso_ptsmc_sim_a, written by pt_codegen.fmu.wrapper. */
+/* FMI 2.0 co-simulation wrapper of pteso_ptsmc_sim_a, written by pt_codegen.fmu.wrapper.
+ *
+ * One translation unit: the generated step is included below, after the pragmas that turn
+ * floating-point contraction off (a*b + c is never fused into an FMA), so any build of this file
+ * -- pt-codegen's, FMPy's CMake rebuild, sources/CMakeLists.txt or a tool's own -- gives the
+ * reference's bits without a flag.  Build with -ffp-contract=off all the same.
+ *
+ * The FMI 2.0 co-simulation state machine is enforced: a call in a state where FMI 2.0 does not
+ * allow it, exitInitializationMode with parameters out of range, and a doStep whose step is not
+ * finite, not positive, not a whole number of samples or more than 10000000 samples return
+ * fmi2Error, and the reason goes to the logger callback. */
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC optimize ("fp-contract=off") /* gcc ignores the standard pragma */
+#else
+#pragma STDC FP_CONTRACT OFF
+#endif
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include "fmi2Functions.h"
-#include "pteso_ptsmc_sim_a.h"
+#include "pteso_ptsmc_sim_a.c"
+
+/* Where an instance is in the FMI 2.0 co-simulation state machine. */
+enum { INSTANTIATED = 1, INIT_MODE = 2, STEPPING = 4, TERMINATED = 8, FAILED = 16 };
 
 typedef struct {
     pteso_ptsmc_sim_a_state st, next;
     pteso_ptsmc_sim_a_params p;
     pteso_ptsmc_sim_a_input in;
     pteso_ptsmc_sim_a_output out;
-    int status, dirty, initialized;
+    int status, dirty, mode;
     fmi2Real time;
     fmi2CallbackFunctions cb;
-    fmi2String name;
+    char name[64];
 } Component;
 
 static const double TS = 0.0001;
+/* Most samples one fmi2DoStep computes (10000000: 1000 s). */
+static const double MAX_SAMPLES = 10000000.0;
+
+/* The logger's message is its format too (a master in another language, FMPy among them, cannot
+ * apply printf arguments): one formatted line, with no '%' left in it. */
+static void log_line(const fmi2CallbackFunctions *cb, fmi2String instance, const char *call, const char *why)
+{
+    char line[320];
+    size_t i;
+    if (cb == NULL || cb->logger == NULL) {
+        return;
+    }
+    (void)snprintf(line, sizeof line, "%s: %s", call, why);
+    for (i = 0; line[i] != '\0'; ++i) {
+        if (line[i] == '%') {
+            line[i] = '?';
+        }
+    }
+    cb->logger(cb->componentEnvironment, instance, fmi2Error, "logStatusError", line);
+}
+
+/* Log ``why`` through the environment's logger (always: a refusal must reach the user). */
+static fmi2Status refuse(Component *k, const char *call, const char *why)
+{
+    if (k != NULL) {
+        log_line(&k->cb, k->name, call, why);
+    }
+    return fmi2Error;
+}
+
+/* fmi2OK when ``c`` is an instance in one of the ``allowed`` modes, else refused and logged. */
+static fmi2Status allowed(Component *k, int modes, const char *call)
+{
+    static const char *const names[] = {"instantiated", "initialization mode", "stepping", "terminated", "error"};
+    char why[160];
+    int i = 0;
+    if (k == NULL) {
+        return fmi2Error;
+    }
+    if ((k->mode & modes) != 0) {
+        return fmi2OK;
+    }
+    while (i < 4 && (k->mode >> i) > 1) {
+        ++i;
+    }
+    (void)snprintf(why, sizeof why, "not allowed in state '%s' (FMI 2.0 co-simulation state machine)", names[i]);
+    return refuse(k, call, why);
+}
 
 static void evaluate(Component *c)
 {
@@ -29,7 +96,12 @@ static void evaluate(Component *c)
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
-fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cat[]) { (void)c; (void)on; (void)n; (void)cat; return fmi2OK; }
+
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cat[])
+{
+    (void)on; (void)n; (void)cat;
+    return allowed((Component *)c, INSTANTIATED | INIT_MODE | STEPPING | TERMINATED | FAILED, "fmi2SetDebugLogging");
+}
 
 fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String guid, fmi2String location,
                               const fmi2CallbackFunctions *functions, fmi2Boolean visible, fmi2Boolean loggingOn)
@@ -37,6 +109,8 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     Component *c;
     (void)location; (void)visible; (void)loggingOn;
     if (fmuType != fmi2CoSimulation || guid == NULL || strcmp(guid, "{4a56d3e9-0679-711d-a491-d84aa2fb6af9}") != 0) {
+        log_line(functions, instanceName, "fmi2Instantiate", fmuType != fmi2CoSimulation
+                 ? "only co-simulation is supported" : "the GUID is not this FMU's");
         return NULL;
     }
     c = (Component *)calloc(1, sizeof *c);
@@ -46,52 +120,93 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     if (functions != NULL) {
         c->cb = *functions;
     }
-    c->name = instanceName;
+    if (instanceName != NULL) {
+        (void)snprintf(c->name, sizeof c->name, "%s", instanceName);
+    }
     c->p = pteso_ptsmc_sim_a_default_params;
-    pteso_ptsmc_sim_a_init(&c->st, &c->p);
+    (void)pteso_ptsmc_sim_a_init(&c->st, &c->p);
     c->dirty = 1;
+    c->mode = INSTANTIATED;
     return c;
 }
 
 void fmi2FreeInstance(fmi2Component c) { free(c); }
 
-fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDefined, fmi2Real tol, fmi2Real start, fmi2Boolean stopDefined, fmi2Real stop)
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDefined, fmi2Real tol, fmi2Real start,
+                               fmi2Boolean stopDefined, fmi2Real stop)
 {
-    (void)tolDefined; (void)tol; (void)stopDefined; (void)stop;
-    ((Component *)c)->time = start;
+    Component *k = (Component *)c;
+    (void)tolDefined; (void)tol;
+    if (allowed(k, INSTANTIATED, "fmi2SetupExperiment") != fmi2OK) {
+        return fmi2Error;
+    }
+    if (!isfinite(start) || (stopDefined && !(isfinite(stop) && stop >= start))) {
+        return refuse(k, "fmi2SetupExperiment", "the start time must be finite, and the stop time finite and >= start");
+    }
+    k->time = start;
     return fmi2OK;
 }
 
-fmi2Status fmi2EnterInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
+fmi2Status fmi2EnterInitializationMode(fmi2Component c)
+{
+    Component *k = (Component *)c;
+    if (allowed(k, INSTANTIATED, "fmi2EnterInitializationMode") != fmi2OK) {
+        return fmi2Error;
+    }
+    k->mode = INIT_MODE;
+    return fmi2OK;
+}
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 {
     Component *k = (Component *)c;
-    pteso_ptsmc_sim_a_init(&k->st, &k->p); /* the initial estimate of the parameters as set */
+    if (allowed(k, INIT_MODE, "fmi2ExitInitializationMode") != fmi2OK) {
+        return fmi2Error;
+    }
+    if (pteso_ptsmc_sim_a_check_params(&k->p) != 0) {
+        k->mode = FAILED;
+        return refuse(k, "fmi2ExitInitializationMode", "a parameter is out of its range (see the header's "
+                      "parameter rules; pteso_ptsmc_sim_a_check_params returned 3): fix it and call fmi2Reset");
+    }
+    (void)pteso_ptsmc_sim_a_init(&k->st, &k->p); /* the initial estimate of the parameters as set */
     k->dirty = 1;
-    k->initialized = 1;
+    k->mode = STEPPING;
     return fmi2OK;
 }
 
-fmi2Status fmi2Terminate(fmi2Component c) { (void)c; return fmi2OK; }
+fmi2Status fmi2Terminate(fmi2Component c)
+{
+    Component *k = (Component *)c;
+    if (allowed(k, STEPPING | FAILED, "fmi2Terminate") != fmi2OK) {
+        return fmi2Error;
+    }
+    k->mode = TERMINATED;
+    return fmi2OK;
+}
 
 fmi2Status fmi2Reset(fmi2Component c)
 {
     Component *k = (Component *)c;
+    if (allowed(k, INSTANTIATED | INIT_MODE | STEPPING | TERMINATED | FAILED, "fmi2Reset") != fmi2OK) {
+        return fmi2Error;
+    }
     k->p = pteso_ptsmc_sim_a_default_params;
-    pteso_ptsmc_sim_a_init(&k->st, &k->p);
+    (void)pteso_ptsmc_sim_a_init(&k->st, &k->p);
     k->dirty = 1;
     k->time = 0.0;
+    k->mode = INSTANTIATED;
     return fmi2OK;
 }
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
 {
     size_t i;
-    evaluate((Component *)c);
+    Component *k = (Component *)c;
+    if (allowed(k, INIT_MODE | STEPPING | TERMINATED | FAILED, "fmi2GetReal") != fmi2OK) {
+        return fmi2Error;
+    }
+    evaluate(k);
     for (i = 0; i < nvr; ++i) {
-        Component *k = (Component *)c;
-        (void)k;
         switch (vr[i]) {
         case 0u: value[i] = (fmi2Real)k->in.y; break;
         case 1u: value[i] = (fmi2Real)k->in.v; break;
@@ -122,7 +237,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         case 26u: value[i] = (fmi2Real)k->p.y_abs_max; break;
         case 27u: value[i] = (fmi2Real)k->p.v_abs_max; break;
         case 28u: value[i] = (fmi2Real)k->p.a_abs_max; break;
-        default: return fmi2Error;
+        default: return refuse(k, "fmi2GetReal", "unknown value reference");
         }
     }
     return fmi2OK;
@@ -132,6 +247,9 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
 {
     size_t i;
     Component *k = (Component *)c;
+    if (allowed(k, INSTANTIATED | INIT_MODE | STEPPING, "fmi2SetReal") != fmi2OK) {
+        return fmi2Error;
+    }
     for (i = 0; i < nvr; ++i) {
         switch (vr[i]) {
         case 0u: k->in.y = (double)value[i]; break;
@@ -155,7 +273,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         case 26u: k->p.y_abs_max = (double)value[i]; break;
         case 27u: k->p.v_abs_max = (double)value[i]; break;
         case 28u: k->p.a_abs_max = (double)value[i]; break;
-        default: return fmi2Error;
+        default: return refuse(k, "fmi2SetReal", "unknown value reference, or an output");
         }
     }
     k->dirty = 1;
@@ -165,49 +283,81 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[])
 {
     size_t i;
-    evaluate((Component *)c);
+    Component *k = (Component *)c;
+    if (allowed(k, INIT_MODE | STEPPING | TERMINATED | FAILED, "fmi2GetInteger") != fmi2OK) {
+        return fmi2Error;
+    }
+    evaluate(k);
     for (i = 0; i < nvr; ++i) {
         if (vr[i] != 0u) {
-            return fmi2Error;
+            return refuse(k, "fmi2GetInteger", "unknown value reference");
         }
-        value[i] = ((Component *)c)->status;
+        value[i] = k->status;
     }
     return fmi2OK;
 }
 
-fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) { (void)c; (void)vr; (void)value; return nvr == 0 ? fmi2OK : fmi2Error; }
-fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) { (void)c; (void)vr; (void)value; return nvr == 0 ? fmi2OK : fmi2Error; }
-fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]) { (void)c; (void)vr; (void)value; return nvr == 0 ? fmi2OK : fmi2Error; }
-fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) { (void)c; (void)vr; (void)value; return nvr == 0 ? fmi2OK : fmi2Error; }
-fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) { (void)c; (void)vr; (void)value; return nvr == 0 ? fmi2OK : fmi2Error; }
+/* No Integer inputs, no Booleans or Strings: an empty request is fine, anything else refused. */
+#define NO_VARIABLES(call) \
+    do { (void)vr; (void)value; return nvr == 0 ? fmi2OK : refuse((Component *)c, call, "no such variable"); } while (0)
+/* Optional FMI 2.0 capabilities this FMU does not declare (modelDescription.xml): refused. */
+#define UNSUPPORTED(call) return refuse((Component *)c, call, "not supported by this FMU")
 
-fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) { (void)c; (void)s; return fmi2Error; }
-fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) { (void)c; (void)s; return fmi2Error; }
-fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) { (void)c; (void)s; return fmi2Error; }
-fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *n) { (void)c; (void)s; (void)n; return fmi2Error; }
-fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n) { (void)c; (void)s; (void)b; (void)n; return fmi2Error; }
-fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate *s) { (void)c; (void)b; (void)n; (void)s; return fmi2Error; }
-fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu, const fmi2ValueReference z[], size_t nz,
-                                        const fmi2Real dv[], fmi2Real dz[]) { (void)c; (void)u; (void)nu; (void)z; (void)nz; (void)dv; (void)dz; return fmi2Error; }
-fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer order[], const fmi2Real value[])
-{ (void)c; (void)vr; (void)nvr; (void)order; (void)value; return fmi2Error; }
-fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer order[], fmi2Real value[])
-{ (void)c; (void)vr; (void)nvr; (void)order; (void)value; return fmi2Error; }
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[])
+{ NO_VARIABLES("fmi2SetInteger"); }
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[])
+{ NO_VARIABLES("fmi2GetBoolean"); }
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[])
+{ NO_VARIABLES("fmi2SetBoolean"); }
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[])
+{ NO_VARIABLES("fmi2GetString"); }
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[])
+{ NO_VARIABLES("fmi2SetString"); }
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) { (void)s; UNSUPPORTED("fmi2GetFMUstate"); }
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) { (void)s; UNSUPPORTED("fmi2SetFMUstate"); }
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) { (void)s; UNSUPPORTED("fmi2FreeFMUstate"); }
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *n)
+{ (void)s; (void)n; UNSUPPORTED("fmi2SerializedFMUstateSize"); }
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n)
+{ (void)s; (void)b; (void)n; UNSUPPORTED("fmi2SerializeFMUstate"); }
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate *s)
+{ (void)b; (void)n; (void)s; UNSUPPORTED("fmi2DeSerializeFMUstate"); }
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu,
+                                        const fmi2ValueReference z[], size_t nz, const fmi2Real dv[], fmi2Real dz[])
+{ (void)u; (void)nu; (void)z; (void)nz; (void)dv; (void)dz; UNSUPPORTED("fmi2GetDirectionalDerivative"); }
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                       const fmi2Integer order[], const fmi2Real value[])
+{ (void)vr; (void)nvr; (void)order; (void)value; UNSUPPORTED("fmi2SetRealInputDerivatives"); }
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                        const fmi2Integer order[], fmi2Real value[])
+{ (void)vr; (void)nvr; (void)order; (void)value; UNSUPPORTED("fmi2GetRealOutputDerivatives"); }
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior)
 {
     Component *k = (Component *)c;
-    const double n = floor(h / TS + 0.5);
-    long i;
+    double n;
+    long i, samples;
     (void)noSetPrior;
-    if (n < 1.0 || fabs(n * TS - h) > 1e-9 * h) {
-        return fmi2Error; /* the communication step must be a whole number of samples */
+    if (allowed(k, STEPPING, "fmi2DoStep") != fmi2OK) {
+        return fmi2Error;
     }
-    for (i = 0; i < (long)n; ++i) {
+    if (!isfinite(t) || !isfinite(h) || !(h > 0.0)) {
+        return refuse(k, "fmi2DoStep", "the communication point and step must be finite, the step positive");
+    }
+    n = floor(h / TS + 0.5);
+    if (n > MAX_SAMPLES) {
+        return refuse(k, "fmi2DoStep", "the communication step is more than 10000000 samples; split it");
+    }
+    if (n < 1.0 || fabs(n * TS - h) > 1e-9 * h) {
+        return refuse(k, "fmi2DoStep", "the communication step must be a whole number of samples of Ts = 0.0001 s");
+    }
+    samples = (long)n;
+    for (i = 0; i < samples; ++i) {
         evaluate(k);
         k->st = k->next;
         k->dirty = 1;
-        if (i + 1 < (long)n) {
+        if (i + 1 < samples) {
             evaluate(k);
         }
     }
@@ -215,9 +365,20 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
     return fmi2OK;
 }
 
-fmi2Status fmi2CancelStep(fmi2Component c) { (void)c; return fmi2Error; }
+fmi2Status fmi2CancelStep(fmi2Component c) { UNSUPPORTED("fmi2CancelStep"); }
 fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *v) { (void)c; (void)s; (void)v; return fmi2Discard; }
-fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *v) { (void)s; *v = ((Component *)c)->time; return fmi2OK; }
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *v)
+{
+    Component *k = (Component *)c;
+    if (allowed(k, STEPPING | TERMINATED | FAILED, "fmi2GetRealStatus") != fmi2OK) {
+        return fmi2Error;
+    }
+    if (s != fmi2LastSuccessfulTime || v == NULL) {
+        return refuse(k, "fmi2GetRealStatus", "only fmi2LastSuccessfulTime is provided");
+    }
+    *v = k->time;
+    return fmi2OK;
+}
 fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *v) { (void)c; (void)s; (void)v; return fmi2Discard; }
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *v) { (void)c; (void)s; (void)v; return fmi2Discard; }
 fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *v) { (void)c; (void)s; (void)v; return fmi2Discard; }
