@@ -175,3 +175,13 @@ def test_a_refused_or_failed_run_leaves_no_folder_it_made(tmp_path):
         with output_folder(tmp_path / "kept"):
             raise RuntimeError
     assert (tmp_path / "kept").is_dir()  # not made by this run: never removed
+
+
+def test_keep_on_error_keeps_what_was_written(tmp_path):
+    with pytest.raises(KeyboardInterrupt):
+        with output_folder(tmp_path) as f:
+            with f.open("results.csv", keep_on_error=True) as fh:
+                fh.write("a,b\n1,2\n")
+                raise KeyboardInterrupt
+    assert (tmp_path / "results.csv").read_text() == "a,b\n1,2\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [MARKER, "results.csv"]

@@ -8,6 +8,8 @@ Use :func:`output_folder` for a folder of outputs and :func:`output_file` for on
             fig.savefig(tmp)
         with out.open("results.csv", "w") as fh:         # a stream, moved into place when closed
             fh.write(...)
+        with out.open("rows.csv", keep_on_error=True) as fh:  # kept (so far) even if the run is cut short
+            ...
 
 * **Ownership.**  A folder is written only when it is new, empty, or made by pt-codegen: it
   holds :data:`MARKER` (``.pt-codegen.json``: ``{"generated_by": "pt-codegen", "files": [...]}``)
@@ -196,8 +198,9 @@ class OutputFolder:
             tmp.write_text(text, encoding="utf-8")
 
     @contextmanager
-    def _temp(self, final: Path) -> Iterator[Path]:
-        """A temporary file beside ``final``, moved onto it when the block succeeds."""
+    def _temp(self, final: Path, keep_on_error: bool = False) -> Iterator[Path]:
+        """A temporary file beside ``final``, moved onto it when the block succeeds (and, with
+        ``keep_on_error``, when it fails too: what was written so far is kept)."""
         try:
             final.parent.mkdir(parents=True, exist_ok=True)
             fd, name = tempfile.mkstemp(prefix=_TMP_PREFIX, suffix=".tmp", dir=final.parent)
@@ -207,31 +210,42 @@ class OutputFolder:
         tmp = Path(name)
         try:
             try:
-                yield tmp
-                os.chmod(tmp, 0o666 & ~_umask())
-                os.replace(tmp, final)
+                try:
+                    yield tmp
+                except BaseException:
+                    if keep_on_error:
+                        self._place(tmp, final)
+                    raise
+                self._place(tmp, final)
             except OSError as exc:
                 raise _os_error(exc, final) from None
         finally:
             if os.path.lexists(tmp):
                 os.unlink(tmp)
 
+    @staticmethod
+    def _place(tmp: Path, final: Path) -> None:
+        os.chmod(tmp, 0o666 & ~_umask())
+        os.replace(tmp, final)
+
     @contextmanager
-    def temp_path(self, name: str) -> Iterator[Path]:
-        """A temporary path to write ``name`` through; moved into place when the block succeeds."""
+    def temp_path(self, name: str, keep_on_error: bool = False) -> Iterator[Path]:
+        """A temporary path to write ``name`` through; moved into place when the block succeeds
+        (with ``keep_on_error`` also when it raises, e.g. the finished rows of an interrupted run)."""
         final = self.path(name)
         try:
             final.parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise _os_error(exc, final.parent) from None
         self._list(name)
-        with self._temp(final) as tmp:
+        with self._temp(final, keep_on_error) as tmp:
             yield tmp
 
     @contextmanager
-    def open(self, name: str, mode: str = "w", **kw) -> Iterator[IO]:
-        """``name`` opened for writing (``mode`` "w" or "wb"); in place when the block ends."""
-        with self.temp_path(name) as tmp:
+    def open(self, name: str, mode: str = "w", keep_on_error: bool = False, **kw) -> Iterator[IO]:
+        """``name`` opened for writing (``mode`` "w" or "wb"); in place when the block ends
+        (``keep_on_error``: as for :meth:`temp_path`)."""
+        with self.temp_path(name, keep_on_error) as tmp:
             try:
                 with open(tmp, mode, **kw) as fh:
                     yield fh
