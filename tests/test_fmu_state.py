@@ -110,9 +110,13 @@ def test_bad_communication_steps_are_refused_and_the_time_stays(inst, h, why):
     assert inst.f.getRealStatus(2) == pytest.approx(3e-4)
 
 
-def test_a_non_finite_communication_point_is_refused(inst):
+def test_a_non_finite_or_jumping_communication_point_is_refused(inst):
     inst.ready()
     inst.refused(inst.f.doStep, math.nan, 1e-4, why="must be finite")
+    inst.f.doStep(0.0, 1e-4)
+    inst.refused(inst.f.doStep, 0.0, 1e-4, why="not where the last step ended")  # the same step twice
+    inst.refused(inst.f.doStep, 1.0, 1e-4, why="not where the last step ended")
+    inst.f.doStep(1e-4, 1e-4)
 
 
 @pytest.mark.parametrize("param,value", [("rho0", math.nan), ("rho0", -1.0), ("k1", math.inf), ("T2", 0.0)])

@@ -345,6 +345,10 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
     if (!isfinite(t) || !isfinite(h) || !(h > 0.0)) {
         return refuse(k, "fmi2DoStep", "the communication point and step must be finite, the step positive");
     }
+    if (fabs(t - k->time) > 0.5 * TS) {
+        return refuse(k, "fmi2DoStep", "the communication point is not where the last step ended (the step's "
+                      "clock is its sample count: it cannot jump)");
+    }
     n = floor(h / TS + 0.5);
     if (n > MAX_SAMPLES) {
         return refuse(k, "fmi2DoStep", "the communication step is more than 10000000 samples; split it");
