@@ -185,3 +185,20 @@ def test_keep_on_error_keeps_what_was_written(tmp_path):
                 raise KeyboardInterrupt
     assert (tmp_path / "results.csv").read_text() == "a,b\n1,2\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == [MARKER, "results.csv"]
+
+
+def test_racing_writers_never_both_write(tmp_path):
+    """Four processes started together on one new folder, each holding it for 0.5 s: at most one
+    writes, the others are refused with the one-writer message (never two results mixed)."""
+    code = ("import sys, time\nfrom pt_codegen.codegen.outfolder import output_folder\n"
+            "try:\n    with output_folder(sys.argv[1]) as f:\n        f.write_text('who', sys.argv[2])\n"
+            "        time.sleep(0.5)\n    print('wrote')\nexcept Exception as e:\n    print(e)\n")
+    out = tmp_path / "shared"
+    procs = [subprocess.Popen([sys.executable, "-c", code, str(out), str(i)], stdout=subprocess.PIPE, text=True)
+             for i in range(4)]
+    lines = [p.communicate(timeout=60)[0].strip() for p in procs]
+    wrote = [i for i, ln in enumerate(lines) if ln == "wrote"]
+    assert len(wrote) <= 1, lines
+    assert all(ln == "wrote" or "another pt-codegen run" in ln for ln in lines), lines
+    if wrote:
+        assert (out / "who").read_text() == str(wrote[0])

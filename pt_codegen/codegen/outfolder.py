@@ -105,8 +105,12 @@ def locked(lock: Path, what: str) -> Iterator[None]:
             os.close(fd)
             raise OutputError(f"{_q(what)} is being written by another pt-codegen run (it holds {_q(lock)}); "
                               "wait for it or choose another output") from None
-        if not created and not os.pread(fd, 64, 0).startswith(_LOCK_TEXT):
+        text = b"" if created else os.pread(fd, 64, 0)
+        if not created and not text.startswith(_LOCK_TEXT):
             os.close(fd)
+            if not text:  # another run made it a moment ago and has not flock'ed it yet (or a stale empty file)
+                raise OutputError(f"{_q(what)} is being written by another pt-codegen run (it is making {_q(lock)}; "
+                                  "if no other run is, the empty file is stale: remove it)")
             raise OutputError(f"{_q(lock)} exists and is not a pt-codegen lock; refusing to touch it: move it away")
         try:
             same = os.stat(lock, follow_symlinks=False).st_ino == os.fstat(fd).st_ino
@@ -295,7 +299,8 @@ def output_folder(path: str | Path, option: str = "--out") -> Iterator[OutputFol
     """Resolve, check and lock the output folder ``path`` (see the module docstring); yields an
     :class:`OutputFolder`.  ``option`` names the option in messages."""
     root = resolve(path, option, want_dir=True)
-    check_owned(root, option)
+    if not os.path.lexists(root / LOCK):  # with a lock there, the lock says who is writing (below)
+        check_owned(root, option)
     with made_folder(root), locked(root / LOCK, str(path)):
         yield OutputFolder(root, check_owned(root, option))
 
