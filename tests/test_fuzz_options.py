@@ -12,6 +12,7 @@ option checks, path resolution, the output rule, messages.
 """
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 
@@ -21,6 +22,7 @@ from hypothesis import strategies as st
 
 from conftest import GENERATED
 from pt_codegen.cli import main
+from pt_codegen.codegen.outfolder import MARKER
 
 SIM_A_F32 = GENERATED / "pteso_ptsmc_sim_a_f32"
 
@@ -163,6 +165,9 @@ def _run(tmp_path_factory, capsys, monkeypatch, data) -> None:
         after = snapshot(out, None)
         for name, content in inside_before.items():  # nothing of the user's changed inside
             assert after.get(name) == content or name.startswith("."), (argv, name)
+        listed = set(json.loads((out / MARKER).read_text())["files"]) if (out / MARKER).is_file() else set()
+        for name, content in after.items():  # and nothing there the tool did not make (and list)
+            assert name in inside_before or name in listed or name == MARKER or content == "dir", (argv, name)
 
 
 def output_folder_made(path: Path):
