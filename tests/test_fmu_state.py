@@ -244,3 +244,19 @@ def test_control_characters_in_paths_are_escaped(tmp_path, capsys):
     assert main(["fmu", str(GENERATED / NAME), "--out", str(out)]) == 0
     text = capsys.readouterr().out
     assert len(text.splitlines()) == 1 and text.startswith("wrote ") and "\\n" in text
+
+
+def test_a_full_disk_names_the_fmu_not_a_temporary(tmp_path, capsys, monkeypatch):
+    import errno
+
+    import pt_codegen.fmu.build as b
+
+    def full(root, out):
+        raise OSError(errno.ENOSPC, "No space left on device", str(out))
+
+    monkeypatch.setattr(b, "_write_zip", full)
+    require_compiler("gcc")
+    assert main(["fmu", str(GENERATED / NAME), "--out", str(tmp_path / "e.fmu")]) == 2
+    err = capsys.readouterr().err
+    assert "e.fmu" in err and "No space left" in err and ".tmp" not in err and len(err.splitlines()) == 1, err
+    assert list(tmp_path.iterdir()) == []

@@ -50,9 +50,11 @@ def _q(path: object) -> str:
     return f"'{shown(path, None)}'"
 
 
-def _os_error(exc: OSError, path: Path) -> OutputError:
-    """An OSError as one line naming the file (ENOSPC included)."""
-    return OutputError(f"cannot write {_q(exc.filename or path)}: {exc.strerror or exc}")
+def _os_error(exc: OSError, path: Path, temp: Path | None = None) -> OutputError:
+    """An OSError as one line naming the file (ENOSPC included): ``path`` when the error names
+    no file or the temporary ``temp`` written for it."""
+    name = exc.filename if exc.filename is not None and (temp is None or str(exc.filename) != str(temp)) else path
+    return OutputError(f"cannot write {_q(name)}: {exc.strerror or exc}")
 
 
 def resolve(path: str | Path, option: str, want_dir: bool) -> Path:
@@ -222,7 +224,7 @@ class OutputFolder:
                     raise
                 self._place(tmp, final)
             except OSError as exc:
-                raise _os_error(exc, final) from None
+                raise _os_error(exc, final, tmp) from None
         finally:
             if os.path.lexists(tmp):
                 os.unlink(tmp)
