@@ -57,10 +57,10 @@ demo: $(STAMP)
 	@echo "gain conditions in $(DEMO)/conditions.md (the default implicit law: its sampled-data conditions hold at 10 kHz; the paper's law (26), --controller explicit, breaks Ts*Gamma2max*(k1 + k2/k0) < 2: 3.53)"
 
 test: $(STAMP)
-	$(BIN)/pytest -q
+	$(BIN)/pytest -q -n auto
 
 test-slow: $(STAMP)
-	$(BIN)/pytest -q -m slow
+	$(BIN)/pytest -q -n auto -m slow
 
 test-mutants: $(STAMP)
 	nice $(PY) -m tools.mutation

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import mpmath
 import sympy as sp
 
+from pt_codegen.core.derivations import derivation
 from pt_codegen.model.timevarying import gamma
 
 
@@ -91,7 +92,7 @@ class Lemma2:
         return float(self.value)
 
 
-@functools.lru_cache(maxsize=None)
+@derivation
 @_seeded
 def lemma2() -> Lemma2:
     """Lemma 2's constant: the root of the symbolic derivative, found with mpmath's ``findroot``
@@ -154,7 +155,7 @@ class ComparisonAfter:
     residual: sp.Expr  # lim t -> oo: delta*mu/eta
 
 
-@functools.lru_cache(maxsize=None)
+@derivation
 @_seeded
 def comparison_after() -> ComparisonAfter:
     """``dsolve`` of V' = -eta*Gamma*V + delta on [T, oo) (the second piece of Gamma)."""
@@ -166,7 +167,7 @@ def comparison_after() -> ComparisonAfter:
     return ComparisonAfter(t, T, mu, eta, delta, VT, sp.simplify(after), sp.limit(after, t, sp.oo))
 
 
-@functools.lru_cache(maxsize=None)
+@derivation
 @_seeded
 def comparison_solutions() -> ComparisonSolutions:
     """``dsolve`` of the comparison equation on both pieces of Gamma.

@@ -9,12 +9,12 @@ bound it.  Both read it from here.  s' is obtained by differentiating the scheme
 """
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass
 from types import ModuleType, SimpleNamespace
 
 import sympy as sp
 
+from pt_codegen.core.derivations import derivation
 from pt_codegen.model.plant import plant_rhs
 
 
@@ -91,7 +91,7 @@ def closed_loop_sdot(scheme: ModuleType, seen_velocity: sp.Expr) -> tuple[sp.Exp
     return sp.expand(sdot), ctrl.s
 
 
-@functools.lru_cache(maxsize=None)
+@derivation
 def sliding_dynamics(scheme: ModuleType) -> tuple[sp.Expr, sp.Expr, sp.Expr, sp.Expr, sp.Expr]:
     """(s' measured, s with the true x2, F of (28), residual with estimated velocity, s with xh2).
 

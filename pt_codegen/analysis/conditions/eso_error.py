@@ -21,7 +21,6 @@ rho0 > 2*|P D| (+ 2*|P R|*(T1 + mu1) with estimated velocity).
 """
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass
 from types import ModuleType
 
@@ -29,6 +28,7 @@ import numpy as np
 import scipy.linalg
 import sympy as sp
 
+from pt_codegen.core.derivations import derivation
 from pt_codegen.analysis.lyapunov import comparison_after, gamma_log_derivative, gamma_range, routh_hurwitz, solve_lyapunov
 from pt_codegen.model.plant import plant_rhs
 
@@ -51,7 +51,7 @@ class ScaledErrorDynamics:
     R: sp.Matrix
 
 
-@functools.lru_cache(maxsize=None)
+@derivation
 def scaled_error_dynamics(scheme: ModuleType, velocity: str) -> ScaledErrorDynamics:
     """Subtract the scheme's observer from the extended plant (2), scale, read off A, D, R, w."""
     P = scheme.symbols()
@@ -228,7 +228,7 @@ class ResidualAfterT1:
     x2tilde: sp.Expr  # |x2 - xh2| = rho_bar |xbar2|
 
 
-@functools.lru_cache(maxsize=None)
+@derivation
 def residual_after_T1() -> ResidualAfterT1:
     """For t >= T1 (Gamma1 = 1/mu1, rho = rho_bar, g = 0):
     V' <= -alpha|xbar|^2 + 2|Pe3| d0 |xbar|/rho_bar^2 <= -((alpha - eps)/lam_max) V + (|Pe3| d0)^2/(eps rho_bar^4),

@@ -20,6 +20,7 @@ from types import ModuleType
 
 import sympy as sp
 
+from pt_codegen.core.derivations import derivation
 from pt_codegen.analysis.conditions.model import UNCHECKED, Condition, fmt, status_of
 from pt_codegen.model.schemes import sampled_law
 
@@ -38,6 +39,7 @@ class ImplicitLoop:
     M: sp.Symbol  # the multiplier as a symbol in the forms above
 
 
+@derivation
 def implicit_loop(scheme: ModuleType) -> ImplicitLoop:
     """The derivations of the module docstring, from the scheme's backward-Euler residual."""
     res = sampled_law.backward_euler_residual(scheme)

@@ -10,12 +10,12 @@ dtilde_eff = dtilde + R/Gamma2.
 """
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass
 from types import ModuleType
 
 import sympy as sp
 
+from pt_codegen.core.derivations import derivation
 from pt_codegen.model.timevarying import gamma
 from pt_codegen.analysis.lyapunov import comparison_after, gamma_pieces, gamma_range, lemma2
 from pt_codegen.model.sliding import (  # noqa: F401 (re-exported: the derivation's vocabulary)
@@ -218,7 +218,7 @@ def _sampled_scalar_loop(F: sp.Expr, G2max: sp.Expr) -> tuple[sp.Expr, sp.Expr, 
     return rate, mult, cond, Ts
 
 
-@functools.lru_cache(maxsize=None)
+@derivation
 def sliding_derivation(scheme: ModuleType) -> SlidingDerivation:
     """(28), (29), (31)-(37) and the sampled scalar-loop bound, all derived (see module doc)."""
     sdot_m, s_true, F, residual, s_est = sliding_dynamics(scheme)

@@ -1,0 +1,103 @@
+"""A persistent cache for symbolic derivations: what SymPy derives from a scheme's symbols
+alone (the closed loop (28), the Lyapunov bounds, Lemma 2's constant) is the same in every
+process, and deriving it takes seconds; ``generate``, ``conditions`` and every test process
+would otherwise redo it.
+
+:func:`derivation` wraps a function whose result depends only on its arguments and on the code:
+the result is pickled under ``<tmp>/pt_codegen_derivations-<uid>/<code>/``, where ``<code>`` is
+a hash of every source file of the package, so any change of the code starts a new cache.
+Arguments are keyed by value (a scheme module by its ``NAME``).  A file that cannot be read back
+is derived again; a result that cannot be pickled is kept in memory only.  ``PT_CODEGEN_NO_CACHE=1``
+turns the disk off (the in-memory cache stays)."""
+from __future__ import annotations
+
+import functools
+import hashlib
+import os
+import pickle
+import stat
+import tempfile
+from pathlib import Path
+from types import ModuleType
+from typing import Callable, TypeVar
+
+_PACKAGE = Path(__file__).resolve().parents[1]
+R = TypeVar("R")
+
+
+@functools.lru_cache(maxsize=1)
+def code_fingerprint() -> str:
+    """sha256 of the package's Python sources (names and bytes, in sorted order)."""
+    h = hashlib.sha256()
+    for f in sorted(_PACKAGE.rglob("*.py")):
+        h.update(str(f.relative_to(_PACKAGE)).encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+def _folder() -> Path | None:
+    """This user's cache folder for this code, or None when it is off or not safely ours."""
+    if os.environ.get("PT_CODEGEN_NO_CACHE"):
+        return None
+    base = Path(tempfile.gettempdir()) / f"pt_codegen_derivations-{os.getuid()}"
+    try:
+        os.mkdir(base, 0o700)
+    except FileExistsError:
+        pass
+    except OSError:
+        return None
+    st = os.lstat(base)
+    if not stat.S_ISDIR(st.st_mode) or st.st_uid != os.getuid() or st.st_mode & 0o077:
+        return None  # someone else's folder, or readable by others: never load a pickle from it
+    folder = base / code_fingerprint()[:16]
+    folder.mkdir(mode=0o700, exist_ok=True)
+    return folder
+
+
+def _key(fn: Callable, args: tuple) -> str:
+    def value(a: object) -> str:
+        return f"scheme:{a.NAME}" if isinstance(a, ModuleType) else repr(a)
+
+    text = f"{fn.__module__}.{fn.__qualname__}(" + ", ".join(value(a) for a in args) + ")"
+    return hashlib.sha256(text.encode()).hexdigest()[:32]
+
+
+def _load(path: Path) -> tuple[bool, object]:
+    try:
+        with open(path, "rb") as f:
+            return True, pickle.load(f)  # noqa: S301 (our own folder, mode 0700, checked above)
+    except (OSError, pickle.PickleError, EOFError, AttributeError, ImportError, TypeError, ValueError):
+        return False, None
+
+
+def _store(path: Path, result: object) -> None:
+    try:
+        blob = pickle.dumps(result, protocol=pickle.HIGHEST_PROTOCOL)
+    except (pickle.PickleError, TypeError, AttributeError, RecursionError):
+        return
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".part-")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(blob)
+        os.replace(tmp, path)  # atomic: a concurrent reader sees the whole file or none
+    except OSError:
+        Path(tmp).unlink(missing_ok=True)
+
+
+def derivation(fn: Callable[..., R]) -> Callable[..., R]:
+    """``fn`` cached in memory and on disk (positional arguments only)."""
+    @functools.lru_cache(maxsize=None)
+    @functools.wraps(fn)
+    def cached(*args: object) -> R:
+        folder = _folder()
+        if folder is None:
+            return fn(*args)
+        path = folder / (_key(fn, args) + ".pickle")
+        ok, result = _load(path)
+        if ok:
+            return result
+        result = fn(*args)
+        _store(path, result)
+        return result
+
+    return cached
