@@ -6,7 +6,8 @@ would otherwise redo it.
 :func:`derivation` wraps a function whose result depends only on its arguments and on the code:
 the result is pickled under ``<tmp>/pt_codegen_derivations-<uid>/<code>/``, where ``<code>`` is
 a hash of every source file of the package, so any change of the code starts a new cache.
-Arguments are keyed by value (a scheme module by its ``NAME``).  A file that cannot be read back
+Arguments are keyed by value, a module by the bytes of its source file (a module built in
+memory is never cached on disk).  A file that cannot be read back
 is derived again; a result that cannot be pickled is kept in memory only.  ``PT_CODEGEN_NO_CACHE=1``
 turns the disk off (the in-memory cache stays)."""
 from __future__ import annotations
@@ -54,11 +55,25 @@ def _folder() -> Path | None:
     return folder
 
 
-def _key(fn: Callable, args: tuple) -> str:
-    def value(a: object) -> str:
-        return f"scheme:{a.NAME}" if isinstance(a, ModuleType) else repr(a)
+def _module_key(mod: ModuleType) -> str | None:
+    """A module argument by its name and the bytes of its source file; None (never read from or
+    written to disk) for a module built in memory (a test's planted scheme) and for one outside
+    the package (a user's scheme: what it imports is not covered by the code hash)."""
+    path = getattr(mod, "__file__", None)
+    if not path or not Path(path).is_file() or not Path(path).resolve().is_relative_to(_PACKAGE):
+        return None
+    return f"module:{mod.__name__}:{hashlib.sha256(Path(path).read_bytes()).hexdigest()}"
 
-    text = f"{fn.__module__}.{fn.__qualname__}(" + ", ".join(value(a) for a in args) + ")"
+
+def _key(fn: Callable, args: tuple) -> str | None:
+    """The file name of ``fn(*args)``'s result, or None when an argument cannot be keyed."""
+    parts = []
+    for a in args:
+        part = _module_key(a) if isinstance(a, ModuleType) else repr(a)
+        if part is None:
+            return None
+        parts.append(part)
+    text = f"{fn.__module__}.{fn.__qualname__}(" + ", ".join(parts) + ")"
     return hashlib.sha256(text.encode()).hexdigest()[:32]
 
 
@@ -89,10 +104,10 @@ def derivation(fn: Callable[..., R]) -> Callable[..., R]:
     @functools.lru_cache(maxsize=None)
     @functools.wraps(fn)
     def cached(*args: object) -> R:
-        folder = _folder()
-        if folder is None:
+        folder, key = _folder(), _key(fn, args)
+        if folder is None or key is None:
             return fn(*args)
-        path = folder / (_key(fn, args) + ".pickle")
+        path = folder / (key + ".pickle")
         ok, result = _load(path)
         if ok:
             return result
