@@ -11,6 +11,7 @@ import re
 import tomllib
 from dataclasses import dataclass
 from importlib import resources
+from importlib.resources.abc import Traversable
 from pathlib import Path
 from typing import Any
 
@@ -18,18 +19,13 @@ from pt_codegen.core.names import C_KEYWORDS
 from pt_codegen.core.precision import FLT_MAX, FLT_MIN
 from pt_codegen.design.feasible import check_feasible
 from pt_codegen.model.schemes import SCHEMES, get_scheme
+from pt_codegen.model.schemes.protocol import CONTROLLERS, DELAYS, DISCRETIZATIONS, PRECISIONS, option
 from pt_codegen.core.spec import DesignError, ParamSpec, any_real, positive, shown
 
-DISCRETIZATIONS = ("euler", "rk4", "zoh")
+#: The design choices (DISCRETIZATIONS, CONTROLLERS, DELAYS, PRECISIONS) are those of the scheme
+#: contract (:mod:`pt_codegen.model.schemes.protocol`); each scheme declares the subset it
+#: supports (``CONTROLLERS``: first = its default).
 VELOCITY_SOURCES = ("measured", "estimated")
-PRECISIONS = ("double", "single")
-#: How the control law is sampled: ``explicit`` evaluates the paper's law at t_k and holds it;
-#: ``implicit`` is the sampled-data law (predictive backward Euler / projection) where a scheme
-#: has one.  A scheme lists what it supports in ``CONTROLLERS`` (first = its default).
-CONTROLLERS = ("explicit", "implicit")
-#: Computation delay in samples: 0 applies u_k at t_k; 1 applies it at t_k+1 (the law predicts
-#: across the delay where the scheme supports it, ``scheme.DELAYS``).
-DELAYS = ("0", "1")
 #: Inputs whose magnitude is checked every sample, by the ``limits`` key that bounds them.
 #: A sample with a non-finite input, or one beyond its bound, is rejected (status BAD_INPUT).
 INPUT_LIMITS = {"y": "y_abs_max", "xd": "y_abs_max", "v": "v_abs_max", "xd_dot": "v_abs_max",
@@ -90,9 +86,16 @@ def specs_for(scheme: str) -> dict[str, ParamSpec]:
     return {s.path: s for s in specs}
 
 
+def preset_folder(scheme: str) -> Traversable:
+    """The folder of ``scheme``'s ``<preset>.toml`` files: its ``PRESETS``, else this package's
+    ``presets/<scheme>``."""
+    folder = option(get_scheme(scheme), "PRESETS")
+    return resources.files("pt_codegen.design.presets").joinpath(scheme) if folder is None else Path(folder)
+
+
 def preset_names(scheme: str) -> list[str]:
-    folder = resources.files("pt_codegen.design.presets").joinpath(scheme)
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+    """The presets of ``scheme``, sorted."""
+    return sorted(p.name[:-5] for p in preset_folder(scheme).iterdir() if p.name.endswith(".toml"))
 
 
 @dataclass(frozen=True)
@@ -269,7 +272,7 @@ def _validate(scheme: str, preset: str, raw: dict, sources: tuple[str, ...],
                           f"design {scheme!r}; allowed: {', '.join(supported)}")
     sch = get_scheme(scheme)
     for key, allowed in (("controller", sch.CONTROLLERS), ("delay", sch.DELAYS),
-                         ("precision", getattr(sch, "PRECISIONS", PRECISIONS))):
+                         ("precision", option(sch, "PRECISIONS"))):
         if f"design.{key}" in values and values[f"design.{key}"] not in allowed:
             raise DesignError(f"{where}: key 'design.{key}' = {values[f'design.{key}']!r} is not supported by "
                               f"design {scheme!r}; allowed: {', '.join(repr(a) for a in allowed)}")
@@ -318,7 +321,7 @@ def load_design(scheme: str, preset: str = "sim-a", design_file: str | Path | No
     if preset not in names:
         raise DesignError(f"design {scheme!r}: unknown preset {preset!r}; known: {', '.join(names)}")
     specs = specs_for(scheme)
-    res = resources.files("pt_codegen.design.presets").joinpath(scheme, f"{preset}.toml")
+    res = preset_folder(scheme).joinpath(f"{preset}.toml")
     where = f"preset {scheme}/{preset}.toml"
     raw = _merge({}, _read_toml(res.read_text(encoding="utf-8"), where), specs, where)
     sources: tuple[str, ...] = (where,)

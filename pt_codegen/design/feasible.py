@@ -23,6 +23,7 @@ import math
 
 from pt_codegen.core.precision import DBL_MAX, DBL_MIN, FLT_MAX, FLT_MIN
 from pt_codegen.model.schemes import get_scheme
+from pt_codegen.model.schemes.protocol import has_hook
 from pt_codegen.model.zoh import zoh_data
 from pt_codegen.core.spec import DesignError
 
@@ -50,7 +51,7 @@ def observer_polynomial(design) -> tuple[list[float], list[str]] | None:
     """The scheme's observer polynomial [1, a, b, c] with the design's values, and the keys of
     a, b, c (``observer.l1``...); None for a scheme without one."""
     scheme = get_scheme(design.scheme)
-    if not hasattr(scheme, "observer_polynomial"):
+    if not has_hook(scheme, "observer_polynomial"):
         return None
     P = scheme.symbols()
     coeffs = scheme.observer_polynomial(P)
@@ -124,6 +125,6 @@ def check_feasible(design, where: str) -> None:
     _check_sampling(design, where)
     if design.discretization == "zoh":
         _check_hurwitz(design, where)
-    predictive = design.controller == "implicit" and hasattr(get_scheme(design.scheme), "sampled_controller")
+    predictive = design.controller == "implicit" and has_hook(get_scheme(design.scheme), "sampled_controller")
     if design.discretization == "zoh" or predictive:  # what discretize.build_step computes the ZOH model for
         _check_zoh_constants(design, where, observer=design.discretization == "zoh")

@@ -29,6 +29,7 @@ from pt_codegen.lowering.discretizations.zoh_observer import zoh_model
 from pt_codegen.ir.statements import Constant, Field, LetBuilder, StepProgram, drop_unused, free_symbols, walk
 from pt_codegen.lowering.paramcheck import rules as param_rules, seen_fields, step_rules, verdict_field
 from pt_codegen.model.schemes import get_scheme, sampled_law
+from pt_codegen.model.schemes.protocol import has_hook
 from pt_codegen.model.schemes import projection
 from pt_codegen.model.schemes.projection import Model as ProjectionModel
 
@@ -143,12 +144,12 @@ def _interface(design: Design, scheme, disc: Discretization, timed: bool) -> Int
 
 def _predictive(design: Design, scheme) -> bool:
     """The predictive sampled-data law (its own state), not a scheme's implicit projection law."""
-    return design.controller == "implicit" and hasattr(scheme, "sampled_controller")
+    return design.controller == "implicit" and has_hook(scheme, "sampled_controller")
 
 
 def _projected(design: Design, scheme) -> bool:
     """A scheme's implicit projection law (the baselines')."""
-    return design.controller == "implicit" and not hasattr(scheme, "sampled_controller")
+    return design.controller == "implicit" and not has_hook(scheme, "sampled_controller")
 
 
 def _law_state(design: Design, scheme, timed: bool) -> list[Field]:

@@ -1,9 +1,12 @@
 """Lyapunov gain conditions, derived symbolically from the scheme definitions and checked for a design.
 
-One module per scheme provides ``conditions(design, observations, full) -> list[Condition]``;
-:data:`CONDITION_SETS` maps scheme names to those functions.  To add a scheme (e.g. the
-baselines' k4, k6 > sup |d - d_hat| and the FTESO exponents in (0, 1)), write
-``pt_codegen/analysis/conditions/<scheme>.py`` with that function and add one line here.
+A scheme names its condition set in its optional ``CONDITIONS`` attribute (the scheme contract,
+:mod:`pt_codegen.model.schemes.protocol`): a dotted module name, data in the model layer, which
+never imports analysis.  That module provides ``conditions(design, observations, full) ->
+list[Condition]``; this package imports it when a design of the scheme is checked.  A scheme
+without ``CONDITIONS`` has no conditions: ``generate`` and ``sweep`` then check none.  To add
+conditions for a scheme, write ``pt_codegen/analysis/conditions/<scheme>.py`` (or any importable
+module) with that function and name it in the scheme's ``CONDITIONS``.
 """
 from __future__ import annotations
 
@@ -12,28 +15,37 @@ from typing import Callable
 
 from pt_codegen.design.design import Design, changed_values
 from pt_codegen.core.spec import DesignError
+from pt_codegen.model.schemes import SCHEMES
+from pt_codegen.model.schemes.protocol import option
 from pt_codegen.analysis.conditions.model import FAILS, HOLDS, UNCHECKED, Condition, Report
 from pt_codegen.analysis.conditions.observed import RATES, Observations, observe
 
-#: scheme name -> module (under pt_codegen.analysis.conditions) with ``conditions(...)``.
-CONDITION_SETS: dict[str, str] = {
-    "pteso_ptsmc": "pt_codegen.analysis.conditions.pteso_ptsmc",
-    "spteso_ptnsmc": "pt_codegen.analysis.conditions.spteso_ptnsmc",
-    "fteso_csmc": "pt_codegen.analysis.conditions.fteso_csmc",
-}
-
-__all__ = ["CONDITION_SETS", "Condition", "Report", "check_design", "has_conditions", "failing_conditions",
+__all__ = ["condition_sets", "Condition", "Report", "check_design", "has_conditions", "failing_conditions",
            "RATES", "Observations", "observe", "HOLDS", "FAILS", "UNCHECKED"]
 
 
+def condition_sets() -> dict[str, str]:
+    """Scheme name -> the module of its conditions, for every registered scheme that has one."""
+    return {name: option(scheme, "CONDITIONS") for name, scheme in SCHEMES.items()
+            if option(scheme, "CONDITIONS") is not None}
+
+
 def has_conditions(scheme: str) -> bool:
-    return scheme in CONDITION_SETS
+    """Whether the registered scheme ``scheme`` names a condition set."""
+    return scheme in condition_sets()
 
 
 def _conditions_function(scheme: str) -> Callable[..., list[Condition]]:
-    if scheme not in CONDITION_SETS:
-        raise DesignError(f"no gain conditions are known for design {scheme!r}; known: {', '.join(sorted(CONDITION_SETS))}")
-    return importlib.import_module(CONDITION_SETS[scheme]).conditions
+    sets = condition_sets()
+    if scheme not in sets:
+        raise DesignError(f"no gain conditions are known for design {scheme!r}; known: {', '.join(sorted(sets))}")
+    try:
+        module = importlib.import_module(sets[scheme])
+    except ImportError as exc:
+        raise DesignError(f"design {scheme!r}: its CONDITIONS module {sets[scheme]!r} cannot be imported: {exc}") from None
+    if not callable(getattr(module, "conditions", None)):
+        raise DesignError(f"design {scheme!r}: its CONDITIONS module {sets[scheme]!r} has no function 'conditions'")
+    return module.conditions
 
 
 def check_design(design: Design, rates: tuple[str, ...] = (), full: bool = True) -> Report:

@@ -17,6 +17,7 @@ from pt_codegen.model import signals
 from pt_codegen.design.design import Design
 from pt_codegen.model.timevarying import gamma
 from pt_codegen.model.schemes import get_scheme
+from pt_codegen.model.schemes.protocol import has_hook
 from pt_codegen.analysis.conditions.ptsmc import signal_symbols, sliding_derivation, surface_samples
 
 RATES = ("sampled", "continuous")
@@ -86,7 +87,7 @@ def _vectorised(f, *arrays):
 def from_run(design: Design, label: str, rate: str, t, x1, x2, u, d, dhat, xh2=None) -> Observations:
     """Observations from a run's arrays (xh2 only where the run recorded it)."""
     scheme = get_scheme(design.scheme)
-    if not hasattr(scheme, "sliding_surface"):
+    if not has_hook(scheme, "sliding_surface"):
         return _baseline_run(design, scheme, label, rate, t, x1, x2, u, d, dhat, xh2)
     ref = signals.reference_derivatives(design)
     fx = sp.lambdify(signals.T, ref[0], modules="numpy")

@@ -21,11 +21,15 @@ from pt_codegen.lowering.discretizations.base import Discretization, StepContext
 from pt_codegen.lowering.discretizations.euler import Euler
 from pt_codegen.lowering.discretizations.rk4 import RK4
 from pt_codegen.lowering.discretizations.zoh_observer import ZOH
+from pt_codegen.model.schemes.protocol import DISCRETIZATIONS
 
 __all__ = ["METHODS", "Discretization", "StepContext", "get_discretization", "model_rhs", "sym"]
 
-#: The observer discretizations by the name a design gives them (``design.discretization``).
-METHODS: dict[str, type[Discretization]] = {"euler": Euler, "rk4": RK4, "zoh": ZOH}
+#: The observer discretizations by the name a design gives them (``design.discretization``): the
+#: names are the scheme contract's :data:`~pt_codegen.model.schemes.protocol.DISCRETIZATIONS`.
+METHODS: dict[str, type[Discretization]] = {m.name: m for m in (Euler, RK4, ZOH)}
+if tuple(METHODS) != DISCRETIZATIONS:
+    raise ImportError(f"the discretization methods {tuple(METHODS)} are not the contract's {DISCRETIZATIONS}")
 
 
 def get_discretization(method: str) -> Discretization:

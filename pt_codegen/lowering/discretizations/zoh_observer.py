@@ -11,6 +11,7 @@ from sympy.codegen.cfunctions import expm1
 
 from pt_codegen.design.design import Design
 from pt_codegen.ir.statements import ConstArray, Constant, Field, LetBuilder
+from pt_codegen.model.schemes.protocol import has_hook, option
 from pt_codegen.model.zoh import shifted_coefficients, zoh_data
 from pt_codegen.lowering.discretizations.base import Discretization, StepContext, sym
 
@@ -51,7 +52,7 @@ def zoh_model(design: Design, scheme, P, method: str = "zoh"):
     # a scheme without a linear observer (FTESO) needs Phi and Bd only: any Hurwitz polynomial
     # fills the unused root data
     poly = ([float(c.xreplace({s: design.param(k) for k, s in vars(P).items()})) for c in scheme.observer_polynomial(P)]
-            if hasattr(scheme, "observer_polynomial") else [1.0, 6.0, 11.0, 6.0])
+            if has_hook(scheme, "observer_polynomial") else [1.0, 6.0, 11.0, 6.0])
     data = zoh_data(design.param("a0"), design.param("a1"), design.param("b0"), design.Ts, poly,
                     require_hurwitz=method == "zoh")
     consts: list[Constant] = []
@@ -80,7 +81,7 @@ class ZOH(Discretization):
         # controller's values exist (fewer values to keep across the calls).
         scheme, lb = ctx.scheme, ctx.lb
         self.gain = scheme.observer_gain(lb, ctx.P, ctx.t)
-        self.rho = getattr(scheme, "zoh_gain_scale", lambda g: g)(self.gain)  # what multiplies the roots
+        self.rho = scheme.zoh_gain_scale(self.gain) if has_hook(scheme, "zoh_gain_scale") else self.gain  # what multiplies the roots
         phi, bd, consts, data = ctx.model
         consts = list(consts)
         const = const_maker(consts)
@@ -90,7 +91,7 @@ class ZOH(Discretization):
                      for k in range(4)]
         self.gains = lb.branch(sp.Eq(self.rho, sym("gain_rho")), self._cached, lambda arm: self._fresh(arm, const, data),
                                list(GAIN_NAMES), "L depends on rho alone: reuse the cached gains while rho is unchanged")
-        nonlinear = hasattr(scheme, "zoh_update")
+        nonlinear = has_hook(scheme, "zoh_update")
         # the Phi-basis vectors: a nonlinear phase's correction uses Ack1 = Phi^2 O^-1 e3 (the deadbeat gain)
         Ack = matrix("Ack", data.ack, "Ack[k] = Phi^(3-k) O^-1 e3 (Ackermann's vectors)") if nonlinear else None
         self.ack = [[const(f"Ack{k}_{i + 1}", data.ack[k][i], Ack.comment, Ack, (k, i)) for i in range(3)]
@@ -142,8 +143,7 @@ class ZOH(Discretization):
         return {f.name: sp.Integer(0) for f in GAIN_CACHE}
 
     def notes(self, ctx: StepContext) -> list[str]:
-        return [getattr(ctx.scheme, "ZOH_NOTE", "The zoh observer's pole pattern (l1, l2, l3) and the plant model are folded in; "
-                                                "rho0, mu1 and T1 stay tunable."),
+        return [option(ctx.scheme, "ZOH_NOTE"),
                 "The observer gains L(rho) are cached in the state (gain_*): recomputed only when rho changes (t < T1, or a retuned rho0 or mu1)."]
 
 

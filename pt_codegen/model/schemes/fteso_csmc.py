@@ -93,6 +93,10 @@ HORIZON_COMMENT = ""
 #: Short name of the observer (comments of the generated code).
 OBSERVER = "FTESO"
 
+#: The scheme's gain conditions (a module of the analysis layer, named as data: the model
+#: layer never imports analysis; :mod:`pt_codegen.analysis.conditions` resolves the name).
+CONDITIONS = "pt_codegen.analysis.conditions.fteso_csmc"
+
 STATE, STATE_UNITS, STATE_INIT = ESO_STATE, ESO_STATE_UNITS, ESO_STATE_INIT
 
 

@@ -78,6 +78,10 @@ HORIZON_COMMENT = "Advance time until every Gamma is constant; the counter never
 #: Short name of the observer (comments of the generated code).
 OBSERVER = "PTESO"
 
+#: The scheme's gain conditions (a module of the analysis layer, named as data: the model
+#: layer never imports analysis; :mod:`pt_codegen.analysis.conditions` resolves the name).
+CONDITIONS = "pt_codegen.analysis.conditions.pteso_ptsmc"
+
 STATE, STATE_UNITS, STATE_INIT = ESO_STATE, ESO_STATE_UNITS, ESO_STATE_INIT
 
 

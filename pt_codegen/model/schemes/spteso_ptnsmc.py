@@ -133,6 +133,10 @@ HORIZON_COMMENT = "Advance time until Lambda, theta and Theta are constant; the 
 #: Short name of the observer (comments of the generated code).
 OBSERVER = "SPTESO"
 
+#: The scheme's gain conditions (a module of the analysis layer, named as data: the model
+#: layer never imports analysis; :mod:`pt_codegen.analysis.conditions` resolves the name).
+CONDITIONS = "pt_codegen.analysis.conditions.spteso_ptnsmc"
+
 STATE, STATE_UNITS, STATE_INIT = ESO_STATE, ESO_STATE_UNITS, ESO_STATE_INIT
 
 
