@@ -147,6 +147,8 @@ class Verdicts:
         return self._cache[key]
 
     def _evaluate(self, design: Design, applies: frozenset[str]) -> dict[str, bool | None]:
+        if self.mode == "none":  # no columns (e.g. a scheme without a condition set): nothing to check
+            return {}
         if self.mode == "closed":
             vals = bare_values(design)
             return {k: (bool(fn(*(vals[s_.name] for s_ in syms))) if k in applies else None)
