@@ -11,7 +11,7 @@ import scipy.integrate
 import scipy.linalg
 import sympy as sp
 
-from pt_codegen.analysis.conditions import CONDITION_SETS, check_design, observe
+from pt_codegen.analysis.conditions import check_design, condition_sets, observe
 from pt_codegen.analysis.conditions.eso_error import analyse_observer, scaled_error_dynamics
 from pt_codegen.analysis.conditions.model import FAILS, HOLDS, UNCHECKED
 from pt_codegen.analysis.conditions.ptsmc import lemma2_value, paper_sliding, signal_symbols, sliding_derivation, surface_samples
@@ -405,10 +405,12 @@ def test_unchecked_without_simulation():
 
 
 def test_unknown_scheme_has_no_condition_set():
-    """Only the schemes in CONDITION_SETS have conditions; asking for another is a DesignError."""
+    """Every built-in scheme names a condition set (its CONDITIONS); asking for the conditions of
+    a name without one is a DesignError."""
     from pt_codegen.analysis.conditions import _conditions_function
+    from pt_codegen.model.schemes import BUILTIN
 
-    assert set(CONDITION_SETS) == {"pteso_ptsmc", "spteso_ptnsmc", "fteso_csmc"}
+    assert {m.NAME for m in BUILTIN} <= set(condition_sets())
     with pytest.raises(DesignError, match="no gain conditions"):
         _conditions_function("nope")
 

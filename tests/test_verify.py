@@ -45,42 +45,54 @@ def test_verification_detects_a_wrong_constant(tmp_path):
     assert not all(r.ok for r in results)
 
 
+def _variant_preset(name: str) -> str:
+    """The preset a scheme's variants start from: its ``exp`` (the experiment: estimated velocity,
+    command limits) where it has one, else its first; every scheme has a preset (the registry
+    checks a user's PRESETS), so no scheme is left out."""
+    from pt_codegen.design.design import preset_names
+
+    names = preset_names(name)
+    return "exp" if "exp" in names else names[0]
+
+
 def _variants():
-    """Every scheme x discretization x controller x delay x precision the schemes declare."""
-    from pt_codegen.model.schemes import SCHEMES, get_scheme
+    """Every scheme x discretization x controller x delay x precision the registered schemes declare."""
+    from pt_codegen.model.schemes import SCHEMES
+    from pt_codegen.model.schemes.protocol import option
 
     out = []
-    for name in sorted(SCHEMES):
-        sch = get_scheme(name)
-        preset = "sim-b" if name == "pteso_ptsmc" else "exp"
+    for name, sch in sorted(SCHEMES.items()):
         for method in sch.DISCRETIZATIONS:
-            for ctl in getattr(sch, "CONTROLLERS", ("explicit",)):
-                for delay in getattr(sch, "DELAYS", ("0",)):
-                    for precision in getattr(sch, "PRECISIONS", ("double", "single")):
-                        out.append((name, preset, method, ctl, delay, precision))
+            for ctl in sch.CONTROLLERS:
+                for delay in sch.DELAYS:
+                    for precision in option(sch, "PRECISIONS"):
+                        out.append((name, _variant_preset(name), method, ctl, delay, precision))
     return out
+
+
+def test_variants_cover_every_registered_scheme():
+    """No scheme is silently left out of test_every_variant_verifies."""
+    from pt_codegen.model.schemes import SCHEMES
+
+    assert {v[0] for v in _variants()} == set(SCHEMES)
 
 
 @pytest.mark.parametrize("variant", _variants(), ids=lambda v: "-".join(v))
 def test_every_variant_verifies(variant):
-    """Every discretization, controller and precision of every scheme (not only the committed
-    designs): C and Python bit for bit, and CasADi's account of the whole step (statuses and
-    rejected samples included) on 300 closed-loop and 300 random samples plus the rejection
-    paths, and the manifest against the design.  A variant the design rules refuse is skipped
-    with the reason; the baselines' float32 is not a variant (their PRECISIONS is double only)."""
+    """Every discretization, controller and precision of every registered scheme (not only the
+    committed designs): C and Python bit for bit, and CasADi's account of the whole step
+    (statuses and rejected samples included) on 300 closed-loop and 300 random samples plus the
+    rejection paths, and the manifest against the design.  Every variant a scheme declares must
+    load: a refusal fails the test (no skip); the baselines' float32 is not a variant (their
+    PRECISIONS is double only)."""
     from pt_codegen.design.design import load_design
-    from pt_codegen.core.spec import DesignError
     from pt_codegen.toolchain.steppers import generated_dir_for
 
     require_compiler("gcc")
     name, preset, method, ctl, delay, precision = variant
-    try:
-        d = load_design(name, preset).with_values(design__discretization=method, design__controller=ctl,
-                                                  design__delay=delay,
-                                                  design__precision=precision)
-        gen = generated_dir_for(d)
-    except DesignError as exc:
-        pytest.skip(f"refused by the design rules: {exc}")
+    d = load_design(name, preset).with_values(design__discretization=method, design__controller=ctl,
+                                              design__delay=delay, design__precision=precision)
+    gen = generated_dir_for(d)
     results = verify(gen, steps=300)
     assert all(r.ok for r in results), "\n".join(r.table() for r in results)
     assert any("rejection" in getattr(r, "label", "") for r in results)

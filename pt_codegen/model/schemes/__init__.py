@@ -92,11 +92,13 @@ class Registry(Mapping[str, ModuleType]):
     def __init__(self) -> None:
         self._schemes: dict[str, ModuleType] | None = None
 
-    def _add(self, schemes: dict[str, ModuleType], module: ModuleType, where: str) -> None:
+    def _add(self, schemes: dict[str, ModuleType], module: ModuleType, where: str, user: bool) -> None:
         check_scheme(module, where)
         if module.NAME in schemes:
             raise SchemeError(f"{where}: attribute 'NAME' = {module.NAME!r} is already registered "
                               f"(by {schemes[module.NAME].__name__})")
+        if user:
+            _check_presets(module, where)
         schemes[module.NAME] = module
 
     def _load(self) -> dict[str, ModuleType]:
@@ -104,12 +106,11 @@ class Registry(Mapping[str, ModuleType]):
             schemes: dict[str, ModuleType] = {}
             for module in BUILTIN:
                 try:
-                    self._add(schemes, module, f"built-in scheme module {module.__name__}")
+                    self._add(schemes, module, f"built-in scheme module {module.__name__}", user=False)
                 except SchemeError as exc:  # the package's own scheme: a bug, not bad input
                     raise RuntimeError(str(exc)) from None
             for module, where in _user_modules():
-                _check_presets(module, where)
-                self._add(schemes, module, where)
+                self._add(schemes, module, where, user=True)
             self._schemes = schemes
         return self._schemes
 
