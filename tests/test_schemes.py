@@ -242,3 +242,17 @@ def test_worked_example_sweeps(tmp_path, user_schemes):
     assert all(r["diverged"] == "False" and r["error"] == "" for r in rows)
     (same,) = [r for r in rows if float(r["controller.k"]) == 2000.0]
     assert float(same["max_e1_after_T2"]) == json.loads(path.read_text())["metrics"]["max_abs_e1_after_T2"]
+
+
+def test_the_guide_quotes_the_worked_example_unchanged():
+    """Every code block of docs/adding-a-scheme.md that says it is from the example file is
+    in that file verbatim (the guide cannot drift from the tested module); the check fails on
+    a planted change."""
+    doc = (ROOT / "docs" / "adding-a-scheme.md").read_text()
+    source = EXAMPLE.read_text()
+    marker = "# examples/schemes/leso_smc.py\n"
+    blocks = [b.split(marker, 1)[1] for b in re.findall(r"```python\n(.*?)```", doc, flags=re.S) if b.startswith(marker)]
+    assert len(blocks) >= 2
+    for block in blocks:
+        assert block.strip() in source, block
+    assert blocks[0].strip().replace("P.l3 * wo**3", "P.l3 * wo**2") not in source
