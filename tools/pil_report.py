@@ -23,9 +23,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
 
-import cross_report
+from tools import cross_report
 
 from pt_codegen.toolchain.build import load_manifest
 from pt_codegen.reports.docblock import replace_block
@@ -34,6 +33,8 @@ from pt_codegen.pil.boards import BOARDS
 from pt_codegen.pil.check import run_pil
 from pt_codegen.pil.target import ICOUNT_SHIFT, OPT, PilError, tools
 from pt_codegen.pil.trace import PHASES, phase_of, record
+
+ROOT = Path(__file__).resolve().parent.parent
 
 BEGIN, END = "<!-- pil:begin -->", "<!-- pil:end -->"
 STEPS = 2000

@@ -16,10 +16,10 @@ from pathlib import Path
 from typing import Any
 
 from pt_codegen.core.names import C_KEYWORDS
-from pt_codegen.core.precision import FLT_MAX, FLT_MIN
 from pt_codegen.design.feasible import check_feasible
 from pt_codegen.model.schemes import SCHEMES, get_scheme
-from pt_codegen.model.schemes.protocol import CONTROLLERS, DELAYS, DISCRETIZATIONS, PRECISIONS, option
+from pt_codegen.model.schemes.protocol import CONTROLLERS, DELAYS, DISCRETIZATIONS, PRECISIONS
+from pt_codegen.model.schemes.protocol import option as scheme_option
 from pt_codegen.core.spec import DesignError, ParamSpec, any_real, positive, shown
 
 #: The design choices (DISCRETIZATIONS, CONTROLLERS, DELAYS, PRECISIONS) are those of the scheme
@@ -89,7 +89,7 @@ def specs_for(scheme: str) -> dict[str, ParamSpec]:
 def preset_folder(scheme: str) -> Traversable:
     """The folder of ``scheme``'s ``<preset>.toml`` files: its ``PRESETS``, else this package's
     ``presets/<scheme>``."""
-    folder = option(get_scheme(scheme), "PRESETS")
+    folder = scheme_option(get_scheme(scheme), "PRESETS")
     return resources.files("pt_codegen.design.presets").joinpath(scheme) if folder is None else Path(folder)
 
 
@@ -272,7 +272,7 @@ def _validate(scheme: str, preset: str, raw: dict, sources: tuple[str, ...],
                           f"design {scheme!r}; allowed: {', '.join(supported)}")
     sch = get_scheme(scheme)
     for key, allowed in (("controller", sch.CONTROLLERS), ("delay", sch.DELAYS),
-                         ("precision", option(sch, "PRECISIONS"))):
+                         ("precision", scheme_option(sch, "PRECISIONS"))):
         if f"design.{key}" in values and values[f"design.{key}"] not in allowed:
             raise DesignError(f"{where}: key 'design.{key}' = {values[f'design.{key}']!r} is not supported by "
                               f"design {scheme!r}; allowed: {', '.join(repr(a) for a in allowed)}")

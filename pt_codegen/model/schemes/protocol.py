@@ -23,6 +23,7 @@ from typing import Any, Protocol
 
 import sympy as sp
 
+from pt_codegen.core.precision import Precision
 from pt_codegen.core.spec import DesignError, ParamSpec
 from pt_codegen.ir.statements import Field, LetBuilder
 
@@ -35,8 +36,9 @@ DISCRETIZATIONS = ("euler", "rk4", "zoh")
 CONTROLLERS = ("explicit", "implicit")
 #: Computation delay in samples: 0 applies u_k at t_k; 1 applies it at t_k+1.
 DELAYS = ("0", "1")
-#: Real type of the generated step (design-file spelling, :class:`pt_codegen.core.precision.Precision`).
-PRECISIONS = ("double", "single")
+#: Real type of the generated step (design-file spelling of :class:`~pt_codegen.core.precision.Precision`),
+#: the default first.
+PRECISIONS = (Precision.DOUBLE.value, Precision.SINGLE.value)
 
 
 class SchemeError(DesignError):
