@@ -1,6 +1,7 @@
 """The scheme contract (pt_codegen/model/schemes/protocol.py) and the one registry: every
 registered scheme meets it, a module that misses a piece is one line naming it (exit 2 for a
 user's module), the generic code asks for optional hooks through the contract only."""
+
 from __future__ import annotations
 
 import csv
@@ -14,8 +15,16 @@ import pytest
 
 from pt_codegen.core.spec import DesignError
 from pt_codegen.model.schemes import BUILTIN, ENV_VAR, SCHEMES, get_scheme
-from pt_codegen.model.schemes.protocol import (DEFAULTS, DISCRETIZATIONS, OPTIONAL, SchemeError, check_scheme,
-                                               has_hook, option, required_members)
+from pt_codegen.model.schemes.protocol import (
+    DEFAULTS,
+    DISCRETIZATIONS,
+    OPTIONAL,
+    SchemeError,
+    check_scheme,
+    has_hook,
+    option,
+    required_members,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "schemes" / "leso_smc.py"
@@ -24,9 +33,11 @@ EXAMPLE = ROOT / "examples" / "schemes" / "leso_smc.py"
 @pytest.fixture
 def user_schemes(monkeypatch):
     """Set PT_CODEGEN_SCHEMES for one test; the registry is read again before and after."""
+
     def use(*entries: str) -> None:
         monkeypatch.setenv(ENV_VAR, ":".join(entries))
         SCHEMES.reload()
+
     yield use
     monkeypatch.delenv(ENV_VAR, raising=False)
     SCHEMES.reload()
@@ -60,12 +71,40 @@ def test_the_contract_names_what_the_generic_code_reads():
     """The attributes the issue found by grepping every ``scheme.X`` are in the contract,
     required or optional (the list is the contract's, not a list of schemes)."""
     required = set(required_members())
-    assert required >= {"NAME", "TITLE", "SPECS", "symbols", "cross_checks", "STATE", "STATE_UNITS", "STATE_INIT",
-                        "DISCRETIZATIONS", "CONTROLLERS", "DELAYS", "OBSERVER", "OUTPUTS", "observer_gain",
-                        "observer_rhs", "controller", "horizon", "metric_times", "SOURCE_NOTE", "HORIZON_COMMENT",
-                        "header_notes"}
-    assert set(OPTIONAL) >= {"observer_polynomial", "zoh_update", "zoh_gain_scale", "sampled_controller",
-                             "surface_functions", "sliding_surface", "control_law", "PRECISIONS", "CONDITIONS"}
+    assert required >= {
+        "NAME",
+        "TITLE",
+        "SPECS",
+        "symbols",
+        "cross_checks",
+        "STATE",
+        "STATE_UNITS",
+        "STATE_INIT",
+        "DISCRETIZATIONS",
+        "CONTROLLERS",
+        "DELAYS",
+        "OBSERVER",
+        "OUTPUTS",
+        "observer_gain",
+        "observer_rhs",
+        "controller",
+        "horizon",
+        "metric_times",
+        "SOURCE_NOTE",
+        "HORIZON_COMMENT",
+        "header_notes",
+    }
+    assert set(OPTIONAL) >= {
+        "observer_polynomial",
+        "zoh_update",
+        "zoh_gain_scale",
+        "sampled_controller",
+        "surface_functions",
+        "sliding_surface",
+        "control_law",
+        "PRECISIONS",
+        "CONDITIONS",
+    }
     assert set(DEFAULTS) <= set(OPTIONAL) and not required & set(OPTIONAL)
 
 
@@ -78,18 +117,23 @@ def test_a_missing_required_attribute_is_one_line_naming_it(name):
         check_scheme(module, "scheme module 'x.py'")
     text = str(exc.value)
     assert isinstance(exc.value, DesignError) and "\n" not in text
-    assert f"'{name}'" in text and text.startswith("scheme module 'x.py': missing required attribute")
+    assert f"'{name}'" in text and text.startswith(
+        "scheme module 'x.py': missing required attribute"
+    )
 
 
-@pytest.mark.parametrize("attr, value, says", [
-    ("DISCRETIZATIONS", ("zoh", "bdf2"), "'DISCRETIZATIONS'"),
-    ("CONTROLLERS", ("implicit",), "'CONTROLLERS' offers 'implicit'"),
-    ("DELAYS", (), "'DELAYS'"),
-    ("STATE", ("a", "b"), "'STATE'"),
-    ("STATE_INIT", {"xh1": "xh1_0", "xh2": "xh2_0", "xh3": "nope"}, "'STATE_INIT' maps 'xh3'"),
-    ("NAME", "Leso", "'NAME'"),
-    ("controller", 3, "'controller' must be a function"),
-])
+@pytest.mark.parametrize(
+    "attr, value, says",
+    [
+        ("DISCRETIZATIONS", ("zoh", "bdf2"), "'DISCRETIZATIONS'"),
+        ("CONTROLLERS", ("implicit",), "'CONTROLLERS' offers 'implicit'"),
+        ("DELAYS", (), "'DELAYS'"),
+        ("STATE", ("a", "b"), "'STATE'"),
+        ("STATE_INIT", {"xh1": "xh1_0", "xh2": "xh2_0", "xh3": "nope"}, "'STATE_INIT' maps 'xh3'"),
+        ("NAME", "Leso", "'NAME'"),
+        ("controller", 3, "'controller' must be a function"),
+    ],
+)
 def test_a_malformed_attribute_is_one_line_naming_it(attr, value, says):
     module = _example_module()
     setattr(module, attr, value)
@@ -101,7 +145,9 @@ def test_has_hook_and_option_accept_declared_names_only():
     """A probe for a name the contract does not declare is an error, so the probes and the
     contract cannot drift apart; option() gives the declared default."""
     scheme = get_scheme("fteso_csmc")
-    assert has_hook(get_scheme("pteso_ptsmc"), "sampled_controller") and not has_hook(scheme, "sampled_controller")
+    assert has_hook(get_scheme("pteso_ptsmc"), "sampled_controller") and not has_hook(
+        scheme, "sampled_controller"
+    )
     with pytest.raises(KeyError, match="not an optional hook"):
         has_hook(scheme, "zoh_updates")
     with pytest.raises(KeyError, match="not an optional attribute"):
@@ -117,8 +163,13 @@ def test_no_duck_typed_probe_of_a_scheme_is_left():
     probe = re.compile(r"\b(hasattr|getattr)\(\s*(ctx\.)?(scheme|sch|get_scheme\([^)]*\))\s*,")
     assert probe.search('nonlinear = hasattr(scheme, "zoh_update")')
     assert probe.search('getattr(get_scheme(design.scheme), "X", None)')
-    hits = [f"{p.relative_to(ROOT)}:{i}" for p in sorted((ROOT / "pt_codegen").rglob("*.py")) if p.name != "protocol.py"
-            for i, line in enumerate(p.read_text().splitlines(), 1) if probe.search(line)]
+    hits = [
+        f"{p.relative_to(ROOT)}:{i}"
+        for p in sorted((ROOT / "pt_codegen").rglob("*.py"))
+        if p.name != "protocol.py"
+        for i, line in enumerate(p.read_text().splitlines(), 1)
+        if probe.search(line)
+    ]
     assert not hits, hits
 
 
@@ -170,10 +221,13 @@ def test_user_module_missing_metric_times_exit_2(tmp_path, user_schemes, capsys)
     assert "internal error" not in err and not (tmp_path / "out").exists()
 
 
-@pytest.mark.parametrize("entry, says", [
-    ("missing.py", "no such file"),
-    ("no_such_module_xyz", "cannot be imported: ModuleNotFoundError"),
-])
+@pytest.mark.parametrize(
+    "entry, says",
+    [
+        ("missing.py", "no such file"),
+        ("no_such_module_xyz", "cannot be imported: ModuleNotFoundError"),
+    ],
+)
 def test_user_module_that_cannot_be_loaded_exit_2(tmp_path, user_schemes, capsys, entry, says):
     from pt_codegen.cli import main
 
@@ -194,12 +248,14 @@ def test_user_module_registration_rules(tmp_path, user_schemes):
     user_schemes(str(path))
     with pytest.raises(SchemeError, match="'NAME' = 'pteso_ptsmc' is already registered"):
         get_scheme("pteso_ptsmc")
-    path.write_text(path.read_text().replace('NAME = "pteso_ptsmc"', 'NAME = "leso_smc"')
-                    .replace('/ "presets" / NAME', '/ "elsewhere"'))
+    path.write_text(
+        path.read_text()
+        .replace('NAME = "pteso_ptsmc"', 'NAME = "leso_smc"')
+        .replace('/ "presets" / NAME', '/ "elsewhere"')
+    )
     user_schemes(str(path))
     with pytest.raises(SchemeError, match="'PRESETS' = .* must be a folder"):
         len(SCHEMES)
-
 
 
 def test_worked_example_generates_verifies_and_simulates(tmp_path, user_schemes, capsys):
@@ -219,8 +275,24 @@ def test_worked_example_generates_verifies_and_simulates(tmp_path, user_schemes,
     assert "CasADi vs Python reference, closed loop" in text and "verify: PASS" in text
     for rate in ("sampled", "continuous"):
         path = tmp_path / f"{rate}.json"
-        assert main(["simulate", "leso_smc", "--preset", "sim", "--rate", rate, "--metrics-json", str(path)]) == 0
-        assert 0 < json.loads(path.read_text())["metrics"]["max_abs_e1_after_T2"] < 1.0  # um: the loop tracks
+        assert (
+            main(
+                [
+                    "simulate",
+                    "leso_smc",
+                    "--preset",
+                    "sim",
+                    "--rate",
+                    rate,
+                    "--metrics-json",
+                    str(path),
+                ]
+            )
+            == 0
+        )
+        assert (
+            0 < json.loads(path.read_text())["metrics"]["max_abs_e1_after_T2"] < 1.0
+        )  # um: the loop tracks
 
 
 def test_worked_example_sweeps(tmp_path, user_schemes):
@@ -233,15 +305,49 @@ def test_worked_example_sweeps(tmp_path, user_schemes):
     require_compiler("gcc")
     user_schemes(str(EXAMPLE))
     path = tmp_path / "sampled.json"
-    assert main(["simulate", "leso_smc", "--preset", "sim", "--rate", "sampled", "--metrics-json", str(path)]) == 0
-    assert main(["sweep", "leso_smc", "--preset", "sim", "--grid", "controller.k=1000,2000", "--workers", "1",
-                 "--quiet", "--no-plots", "--out", str(tmp_path / "sweep")]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "leso_smc",
+                "--preset",
+                "sim",
+                "--rate",
+                "sampled",
+                "--metrics-json",
+                str(path),
+            ]
+        )
+        == 0
+    )
+    assert (
+        main(
+            [
+                "sweep",
+                "leso_smc",
+                "--preset",
+                "sim",
+                "--grid",
+                "controller.k=1000,2000",
+                "--workers",
+                "1",
+                "--quiet",
+                "--no-plots",
+                "--out",
+                str(tmp_path / "sweep"),
+            ]
+        )
+        == 0
+    )
     with open(tmp_path / "sweep" / "results.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     assert len(rows) == 2 and not any(k.startswith("holds:") for k in rows[0])
     assert all(r["diverged"] == "False" and r["error"] == "" for r in rows)
     (same,) = [r for r in rows if float(r["controller.k"]) == 2000.0]
-    assert float(same["max_e1_after_T2"]) == json.loads(path.read_text())["metrics"]["max_abs_e1_after_T2"]
+    assert (
+        float(same["max_e1_after_T2"])
+        == json.loads(path.read_text())["metrics"]["max_abs_e1_after_T2"]
+    )
 
 
 def test_the_guide_quotes_the_worked_example_unchanged():
@@ -251,7 +357,11 @@ def test_the_guide_quotes_the_worked_example_unchanged():
     doc = (ROOT / "docs" / "adding-a-scheme.md").read_text()
     source = EXAMPLE.read_text()
     marker = "# examples/schemes/leso_smc.py\n"
-    blocks = [b.split(marker, 1)[1] for b in re.findall(r"```python\n(.*?)```", doc, flags=re.S) if b.startswith(marker)]
+    blocks = [
+        b.split(marker, 1)[1]
+        for b in re.findall(r"```python\n(.*?)```", doc, flags=re.S)
+        if b.startswith(marker)
+    ]
     assert len(blocks) >= 2
     for block in blocks:
         assert block.strip() in source, block

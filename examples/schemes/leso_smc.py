@@ -18,6 +18,7 @@ controller with a tanh boundary layer::
 so that s' = d - d_hat - k*s - eta*tanh(s/phi) along (2).  No gain depends on time: no horizon,
 no sample counter.  Registered with ``PT_CODEGEN_SCHEMES=examples/schemes/leso_smc.py``.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -33,7 +34,12 @@ NAME = "leso_smc"
 TITLE = "LESO-based SMC (worked example): linear ESO + conventional sliding-mode control"
 
 SPECS = [
-    positive("observer", "wo", "1/s", "observer bandwidth: the poles are wo times the roots of s^3 + l1 s^2 + l2 s + l3"),
+    positive(
+        "observer",
+        "wo",
+        "1/s",
+        "observer bandwidth: the poles are wo times the roots of s^3 + l1 s^2 + l2 s + l3",
+    ),
     positive("observer", "l1", "-", "observer polynomial coefficient"),
     positive("observer", "l2", "-", "observer polynomial coefficient"),
     positive("observer", "l3", "-", "observer polynomial coefficient"),
@@ -44,8 +50,16 @@ SPECS = [
     positive("controller", "k", "1/s", "linear reaching gain"),
     positive("controller", "eta", "um/s^2", "reaching gain of the boundary layer"),
     positive("controller", "phi", "um/s", "boundary layer width: tanh(s/phi)"),
-    positive("evaluation", "t_obs", "s", "metrics: max |d - d_hat| is taken over t >= t_obs", runtime=False),
-    positive("evaluation", "t_ctrl", "s", "metrics: max |e1| is taken over t >= t_ctrl", runtime=False),
+    positive(
+        "evaluation",
+        "t_obs",
+        "s",
+        "metrics: max |d - d_hat| is taken over t >= t_obs",
+        runtime=False,
+    ),
+    positive(
+        "evaluation", "t_ctrl", "s", "metrics: max |e1| is taken over t >= t_ctrl", runtime=False
+    ),
 ]
 
 STATE, STATE_UNITS, STATE_INIT = ESO_STATE, ESO_STATE_UNITS, ESO_STATE_INIT
@@ -63,7 +77,10 @@ SOURCE_NOTE = [
     "and a conventional sliding-mode controller with a tanh boundary layer.",
 ]
 HORIZON_COMMENT = ""
-ZOH_NOTE = "The zoh observer's pole pattern (l1, l2, l3) and the plant model are folded in; wo stays tunable."
+ZOH_NOTE = (
+    "The zoh observer's pole pattern (l1, l2, l3) and the plant model are folded in; "
+    "wo stays tunable."
+)
 PRESETS = Path(__file__).parent / "presets" / NAME
 
 
@@ -114,10 +131,16 @@ def observer_rhs(P: SimpleNamespace, xh: list[sp.Expr], y, v, u, wo) -> list[sp.
     ]
 
 
-def controller(lb: LetBuilder, P: SimpleNamespace, t, y, x2, dhat, xd, xd_dot, xd_ddot) -> sp.Symbol:
+def controller(
+    lb: LetBuilder, P: SimpleNamespace, t, y, x2, dhat, xd, xd_dot, xd_ddot
+) -> sp.Symbol:
     """Named statements from e1 to the unlimited command u_raw."""
     e1 = lb.let("e1", y - xd, "position tracking error x1 - xd")
     e2 = lb.let("e2", x2 - xd_dot, "velocity tracking error x2 - xd'")
     s = lb.let("s", e2 + P.c * e1, "sliding variable s = e2 + c*e1")
-    law = (-P.c * e2 + xd_ddot + P.a0 * y + P.a1 * x2 - dhat - P.k * s - P.eta * sp.tanh(s / P.phi)) / P.b0
-    return lb.let("u_raw", law, "conventional SMC with a tanh boundary layer, before command limits")
+    law = (
+        -P.c * e2 + xd_ddot + P.a0 * y + P.a1 * x2 - dhat - P.k * s - P.eta * sp.tanh(s / P.phi)
+    ) / P.b0
+    return lb.let(
+        "u_raw", law, "conventional SMC with a tanh boundary layer, before command limits"
+    )

@@ -16,6 +16,7 @@ meet it is one :class:`~.protocol.SchemeError` line naming the attribute.  Schem
 The registry is read lazily, on the first lookup, so a user's module that fails its check is
 reported by the command that needs it (exit 2), not at import time.  docs/adding-a-scheme.md.
 """
+
 from __future__ import annotations
 
 import importlib
@@ -34,7 +35,8 @@ from pt_codegen.model.schemes.protocol import SchemeError, check_scheme, option
 BUILTIN: tuple[ModuleType, ...] = (pteso_ptsmc, spteso_ptnsmc, fteso_csmc)
 #: Entry point group of schemes from installed distributions.
 ENTRY_POINT_GROUP = "pt_codegen.schemes"
-#: Environment variable naming extra scheme modules (files or dotted names, ``os.pathsep``-separated).
+#: Environment variable naming extra scheme modules (files or dotted names, separated by
+#: ``os.pathsep``).
 ENV_VAR = "PT_CODEGEN_SCHEMES"
 
 
@@ -80,23 +82,34 @@ def _check_presets(module: ModuleType, where: str) -> None:
     """A scheme outside this package names its preset folder (PRESETS), holding a <preset>.toml."""
     folder = option(module, "PRESETS")
     if folder is None:
-        raise SchemeError(f"{where}: missing attribute 'PRESETS' (the folder of the scheme's <preset>.toml files; "
-                          "required for a scheme outside pt-codegen)")
+        raise SchemeError(
+            f"{where}: missing attribute 'PRESETS' "
+            "(the folder of the scheme's <preset>.toml files; "
+            "required for a scheme outside pt-codegen)"
+        )
     if not Path(folder).is_dir() or not any(Path(folder).glob("*.toml")):
-        raise SchemeError(f"{where}: attribute 'PRESETS' = '{folder}' must be a folder holding at least one <preset>.toml")
+        raise SchemeError(
+            f"{where}: attribute 'PRESETS' = '{folder}' must be a folder holding "
+            "at least one <preset>.toml"
+        )
 
 
 class Registry(Mapping[str, ModuleType]):
-    """Scheme name -> module, built on first use from :data:`BUILTIN`, entry points and :data:`ENV_VAR`."""
+    """Scheme name -> module, built on first use from :data:`BUILTIN`, entry points and
+    :data:`ENV_VAR`."""
 
     def __init__(self) -> None:
         self._schemes: dict[str, ModuleType] | None = None
 
-    def _add(self, schemes: dict[str, ModuleType], module: ModuleType, where: str, user: bool) -> None:
+    def _add(
+        self, schemes: dict[str, ModuleType], module: ModuleType, where: str, user: bool
+    ) -> None:
         check_scheme(module, where)
         if module.NAME in schemes:
-            raise SchemeError(f"{where}: attribute 'NAME' = {module.NAME!r} is already registered "
-                              f"(by {schemes[module.NAME].__name__})")
+            raise SchemeError(
+                f"{where}: attribute 'NAME' = {module.NAME!r} is already registered "
+                f"(by {schemes[module.NAME].__name__})"
+            )
         if user:
             _check_presets(module, where)
         schemes[module.NAME] = module
@@ -106,7 +119,9 @@ class Registry(Mapping[str, ModuleType]):
             schemes: dict[str, ModuleType] = {}
             for module in BUILTIN:
                 try:
-                    self._add(schemes, module, f"built-in scheme module {module.__name__}", user=False)
+                    self._add(
+                        schemes, module, f"built-in scheme module {module.__name__}", user=False
+                    )
                 except SchemeError as exc:  # the package's own scheme: a bug, not bad input
                     raise RuntimeError(str(exc)) from None
             for module, where in _user_modules():
@@ -115,7 +130,8 @@ class Registry(Mapping[str, ModuleType]):
         return self._schemes
 
     def reload(self) -> None:
-        """Forget the schemes read so far (the next lookup reads entry points and the environment again)."""
+        """Forget the schemes read so far (the next lookup reads entry points and the
+        environment again)."""
         self._schemes = None
 
     def __getitem__(self, name: str) -> ModuleType:

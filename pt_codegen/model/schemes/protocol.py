@@ -15,6 +15,7 @@ The design choices every scheme picks from (:data:`DISCRETIZATIONS`, :data:`CONT
 lowering keys its methods by them and a scheme declares the subset it supports.
 docs/adding-a-scheme.md describes the contract for a contributor.
 """
+
 from __future__ import annotations
 
 import inspect
@@ -36,8 +37,8 @@ DISCRETIZATIONS = ("euler", "rk4", "zoh")
 CONTROLLERS = ("explicit", "implicit")
 #: Computation delay in samples: 0 applies u_k at t_k; 1 applies it at t_k+1.
 DELAYS = ("0", "1")
-#: Real type of the generated step (design-file spelling of :class:`~pt_codegen.core.precision.Precision`),
-#: the default first.
+#: Real type of the generated step, the default first (the design-file spelling of
+#: :class:`~pt_codegen.core.precision.Precision`).
 PRECISIONS = (Precision.DOUBLE.value, Precision.SINGLE.value)
 
 
@@ -54,7 +55,9 @@ class Scheme(Protocol):
     STATE: tuple[str, ...]  #: the observer state names (three: x1, x2, d estimates)
     STATE_UNITS: dict[str, str]  #: state name -> unit
     STATE_INIT: dict[str, str]  #: state name -> param key of its start value
-    DISCRETIZATIONS: tuple[str, ...]  #: subset of :data:`DISCRETIZATIONS` (zoh: observer linear in xh)
+    DISCRETIZATIONS: tuple[
+        str, ...
+    ]  #: subset of :data:`DISCRETIZATIONS` (zoh: observer linear in xh)
     CONTROLLERS: tuple[str, ...]  #: subset of :data:`CONTROLLERS`; the first is the default
     DELAYS: tuple[str, ...]  #: subset of :data:`DELAYS`
     OBSERVER: str  #: short observer name for comments of the generated code
@@ -71,11 +74,23 @@ class Scheme(Protocol):
     def observer_gain(self, lb: LetBuilder, P: SimpleNamespace, t: sp.Expr, tag: str = "") -> Any:
         """Let the observer's gains at ``t``; one opaque value (or None) for ``observer_rhs``."""
 
-    def observer_rhs(self, P: SimpleNamespace, xh: list, y: Any, v: Any, u: Any, gain: Any) -> list[sp.Expr]:
+    def observer_rhs(
+        self, P: SimpleNamespace, xh: list, y: Any, v: Any, u: Any, gain: Any
+    ) -> list[sp.Expr]:
         """The observer's right-hand side (three expressions)."""
 
-    def controller(self, lb: LetBuilder, P: SimpleNamespace, t: Any, y: Any, x2: Any, dhat: Any,
-                   xd: Any, xd_dot: Any, xd_ddot: Any) -> Any:
+    def controller(
+        self,
+        lb: LetBuilder,
+        P: SimpleNamespace,
+        t: Any,
+        y: Any,
+        x2: Any,
+        dhat: Any,
+        xd: Any,
+        xd_dot: Any,
+        xd_ddot: Any,
+    ) -> Any:
         """Let the controller statements (``e1`` among them) and return ``u_raw``."""
 
     def horizon(self, P: SimpleNamespace) -> sp.Expr | None:
@@ -90,54 +105,67 @@ class Scheme(Protocol):
 
 #: Optional hooks (functions) and what the generic code does when a scheme leaves one out.
 OPTIONAL: dict[str, str] = {
-    "observer_polynomial": "P -> [1, a, b, c], the observer's characteristic polynomial; needed by 'zoh' "
-                           "(without it the Hurwitz check is skipped and the implicit law's model uses any Hurwitz pattern)",
-    "zoh_gain_scale": "gain -> the factor that scales the polynomial's roots in 'zoh' (default: the gain itself)",
-    "zoh_update": "(lb, P, gain, xh, y, u, z) -> next state: a nonlinear phase of a 'zoh' observer (default: linear)",
-    "sampled_controller": "(lb, P, setup, y, x2, dhat, xd, xd_dot, xd_ddot) -> Law: the predictive implicit law; "
-                          "without it 'implicit' calls controller(..., implicit=model)",
-    "surface_functions": "(P, t) -> (Gamma2, e1, z1, z2, s) as functions of t: needed by sampled_controller",
-    "sliding_surface": "(P, z1, z2, G2) -> s: the PTSMC surface (25); the condition rows read runs through it "
-                       "(without it: the baselines' rows)",
-    "control_law": "the law as printed, as an expression (the closed loop (28) substitutes it)",
-    "PRECISIONS": "subset of PRECISIONS the scheme supports (default: both)",
+    "observer_polynomial": "P -> [1, a, b, c], the observer's characteristic polynomial; 'zoh' "
+    "places its poles from it (without: no Hurwitz check, the implicit law's model takes any "
+    "Hurwitz pattern)",
+    "zoh_gain_scale": "gain -> what scales the polynomial's roots in 'zoh' (default: the gain)",
+    "zoh_update": "(lb, P, gain, xh, y, u, z) -> the next state of a nonlinear 'zoh' phase "
+    "(default: the linear update)",
+    "sampled_controller": "(lb, P, setup, y, x2, dhat, xd, xd_dot, xd_ddot) -> Law: the "
+    "predictive implicit law (without: 'implicit' calls controller(..., implicit=model))",
+    "surface_functions": "(P, t) -> (Gamma2, e1, z1, z2, s) of t: read by sampled_controller",
+    "sliding_surface": "(P, z1, z2, G2) -> s: the PTSMC surface (25), through which the condition "
+    "rows read runs (without: the baselines' rows)",
+    "control_law": "the law as printed, an expression (the closed loop (28) substitutes it)",
+    "PRECISIONS": "the subset of PRECISIONS the scheme supports (default: both)",
     "ZOH_NOTE": "the header note of a 'zoh' design (default: the PTESO's)",
-    "CONDITIONS": "dotted module name of the scheme's gain conditions, a module with "
-                  "conditions(design, observations, full) (default None: no conditions)",
-    "PRESETS": "folder holding the scheme's <preset>.toml files (default: pt_codegen/design/presets/<NAME>)",
+    "CONDITIONS": "dotted name of a module with conditions(design, observations, full), the "
+    "scheme's gain conditions (default None: none)",
+    "PRESETS": "the folder of the scheme's <preset>.toml files (default: "
+    "pt_codegen/design/presets/<NAME>; required outside pt-codegen)",
 }
 
 #: Values of the optional data attributes a scheme leaves out.
 DEFAULTS: dict[str, Any] = {
     "PRECISIONS": PRECISIONS,
     "ZOH_NOTE": "The zoh observer's pole pattern (l1, l2, l3) and the plant model are folded in; "
-                "rho0, mu1 and T1 stay tunable.",
+    "rho0, mu1 and T1 stay tunable.",
     "CONDITIONS": None,
     "PRESETS": None,
 }
 
 #: What an optional hook needs besides itself.
-_NEEDS: dict[str, tuple[str, ...]] = {"sampled_controller": ("surface_functions", "control_law"),
-                                      "zoh_update": ("observer_polynomial",)}
+_NEEDS: dict[str, tuple[str, ...]] = {
+    "sampled_controller": ("surface_functions", "control_law"),
+    "zoh_update": ("observer_polynomial",),
+}
 
 
 def required_members() -> tuple[str, ...]:
     """The names :class:`Scheme` requires: its annotated attributes, then its methods."""
-    methods = [n for n, v in vars(Scheme).items() if inspect.isfunction(v) and not n.startswith("_")]
+    methods = [
+        n for n, v in vars(Scheme).items() if inspect.isfunction(v) and not n.startswith("_")
+    ]
     return tuple(Scheme.__annotations__) + tuple(methods)
 
 
 def has_hook(scheme: ModuleType, name: str) -> bool:
     """Whether ``scheme`` defines the optional hook ``name`` (declared in :data:`OPTIONAL`)."""
     if name not in OPTIONAL:
-        raise KeyError(f"{name!r} is not an optional hook of the scheme contract; declared: {', '.join(OPTIONAL)}")
+        raise KeyError(
+            f"{name!r} is not an optional hook of the scheme contract; "
+            f"declared: {', '.join(OPTIONAL)}"
+        )
     return hasattr(scheme, name)
 
 
 def option(scheme: ModuleType, name: str) -> Any:
     """The optional data attribute ``name`` of ``scheme``, else its default (:data:`DEFAULTS`)."""
     if name not in DEFAULTS:
-        raise KeyError(f"{name!r} is not an optional attribute of the scheme contract; declared: {', '.join(DEFAULTS)}")
+        raise KeyError(
+            f"{name!r} is not an optional attribute of the scheme contract; "
+            f"declared: {', '.join(DEFAULTS)}"
+        )
     return getattr(scheme, name, DEFAULTS[name])
 
 
@@ -146,23 +174,33 @@ def check_scheme(module: ModuleType, where: str) -> None:
     ``module`` meets the contract."""
     for name in required_members():
         if not hasattr(module, name):
-            raise SchemeError(f"{where}: missing required attribute '{name}' of the scheme contract "
-                              "(see docs/adding-a-scheme.md)")
-    for name in (n for n, v in vars(Scheme).items() if inspect.isfunction(v) and not n.startswith("_")):
+            raise SchemeError(
+                f"{where}: missing required attribute '{name}' of the scheme contract "
+                "(see docs/adding-a-scheme.md)"
+            )
+    for name in (
+        n for n, v in vars(Scheme).items() if inspect.isfunction(v) and not n.startswith("_")
+    ):
         if not callable(getattr(module, name)):
             raise SchemeError(f"{where}: attribute '{name}' must be a function")
     for name, need in _NEEDS.items():
         for other in need:
             if hasattr(module, name) and not hasattr(module, other):
-                raise SchemeError(f"{where}: attribute '{name}' needs '{other}' too (see docs/adding-a-scheme.md)")
+                raise SchemeError(
+                    f"{where}: attribute '{name}' needs '{other}' too (see docs/adding-a-scheme.md)"
+                )
     _check_data(module, where)
 
 
-def _subset(module: ModuleType, name: str, allowed: tuple[str, ...], where: str, value: Any = None) -> None:
+def _subset(
+    module: ModuleType, name: str, allowed: tuple[str, ...], where: str, value: Any = None
+) -> None:
     value = getattr(module, name) if value is None else value
     if not isinstance(value, tuple) or not value or not set(value) <= set(allowed):
-        raise SchemeError(f"{where}: attribute '{name}' = {value!r} must be a non-empty tuple of "
-                          f"{', '.join(repr(a) for a in allowed)}")
+        raise SchemeError(
+            f"{where}: attribute '{name}' = {value!r} must be a non-empty tuple of "
+            f"{', '.join(repr(a) for a in allowed)}"
+        )
 
 
 def _check_data(module: ModuleType, where: str) -> None:
@@ -170,15 +208,27 @@ def _check_data(module: ModuleType, where: str) -> None:
     name = module.NAME
     if not isinstance(name, str) or not name.isidentifier() or name != name.lower():
         raise SchemeError(f"{where}: attribute 'NAME' = {name!r} must be a lower-case identifier")
-    for attr, allowed in (("DISCRETIZATIONS", DISCRETIZATIONS), ("CONTROLLERS", CONTROLLERS), ("DELAYS", DELAYS)):
+    for attr, allowed in (
+        ("DISCRETIZATIONS", DISCRETIZATIONS),
+        ("CONTROLLERS", CONTROLLERS),
+        ("DELAYS", DELAYS),
+    ):
         _subset(module, attr, allowed, where)
     _subset(module, "PRECISIONS", PRECISIONS, where, option(module, "PRECISIONS"))
-    if "implicit" in module.CONTROLLERS and not has_hook(module, "sampled_controller") \
-            and "implicit" not in inspect.signature(module.controller).parameters:
-        raise SchemeError(f"{where}: attribute 'CONTROLLERS' offers 'implicit' but neither 'sampled_controller' nor "
-                          "controller(..., implicit=None) is defined")
+    if (
+        "implicit" in module.CONTROLLERS
+        and not has_hook(module, "sampled_controller")
+        and "implicit" not in inspect.signature(module.controller).parameters
+    ):
+        raise SchemeError(
+            f"{where}: attribute 'CONTROLLERS' offers 'implicit' but neither "
+            "'sampled_controller' nor "
+            "controller(..., implicit=None) is defined"
+        )
     if not isinstance(module.STATE, tuple) or len(module.STATE) != 3:
-        raise SchemeError(f"{where}: attribute 'STATE' = {module.STATE!r} must be a tuple of three state names")
+        raise SchemeError(
+            f"{where}: attribute 'STATE' = {module.STATE!r} must be a tuple of three state names"
+        )
     for attr in ("STATE_UNITS", "STATE_INIT"):
         missing = [s for s in module.STATE if s not in getattr(module, attr)]
         if missing:
@@ -188,8 +238,12 @@ def _check_data(module: ModuleType, where: str) -> None:
     keys = {s.key for s in module.SPECS}
     for state, key in module.STATE_INIT.items():
         if key not in keys:
-            raise SchemeError(f"{where}: attribute 'STATE_INIT' maps {state!r} to {key!r}, which is not a key of SPECS")
+            raise SchemeError(
+                f"{where}: attribute 'STATE_INIT' maps {state!r} to {key!r}, "
+                "which is not a key of SPECS"
+            )
     conditions = option(module, "CONDITIONS")
     if conditions is not None and not isinstance(conditions, str):
-        raise SchemeError(f"{where}: attribute 'CONDITIONS' must be a dotted module name (a str) or None")
-
+        raise SchemeError(
+            f"{where}: attribute 'CONDITIONS' must be a dotted module name (a str) or None"
+        )
