@@ -132,11 +132,15 @@ def test_a_missing_required_attribute_is_one_line_naming_it(name):
         ("STATE_INIT", {"xh1": "xh1_0", "xh2": "xh2_0", "xh3": "nope"}, "'STATE_INIT' maps 'xh3'"),
         ("NAME", "Leso", "'NAME'"),
         ("controller", 3, "'controller' must be a function"),
+        ("observer_polynomial", None, "'DISCRETIZATIONS' offers 'zoh' but 'observer_polynomial'"),
     ],
 )
 def test_a_malformed_attribute_is_one_line_naming_it(attr, value, says):
     module = _example_module()
-    setattr(module, attr, value)
+    if value is None:
+        delattr(module, attr)
+    else:
+        setattr(module, attr, value)
     with pytest.raises(SchemeError, match=re.escape(says)):
         check_scheme(module, "m")
 
@@ -366,3 +370,23 @@ def test_the_guide_quotes_the_worked_example_unchanged():
     for block in blocks:
         assert block.strip() in source, block
     assert blocks[0].strip().replace("P.l3 * wo**3", "P.l3 * wo**2") not in source
+
+
+def test_entry_point_and_dotted_name_register_a_scheme(monkeypatch, user_schemes):
+    """The other two ways in: an entry point of the group pt_codegen.schemes, and a dotted
+    module name in PT_CODEGEN_SCHEMES (the example's folder on sys.path)."""
+    from importlib.metadata import EntryPoint
+
+    import pt_codegen.model.schemes as registry
+
+    monkeypatch.delenv(ENV_VAR, raising=False)
+    monkeypatch.syspath_prepend(str(EXAMPLE.parent))
+    SCHEMES.reload()
+    assert "leso_smc" not in SCHEMES
+    ep = EntryPoint(name="leso_smc", value="leso_smc", group=registry.ENTRY_POINT_GROUP)
+    monkeypatch.setattr(registry, "entry_points", lambda group: [ep] if group == ep.group else [])
+    SCHEMES.reload()
+    assert get_scheme("leso_smc").__name__ == "leso_smc"
+    monkeypatch.setattr(registry, "entry_points", lambda group: [])
+    user_schemes("leso_smc")
+    assert get_scheme("leso_smc").NAME == "leso_smc"

@@ -222,8 +222,12 @@ def _check_data(module: ModuleType, where: str) -> None:
     ):
         raise SchemeError(
             f"{where}: attribute 'CONTROLLERS' offers 'implicit' but neither "
-            "'sampled_controller' nor "
-            "controller(..., implicit=None) is defined"
+            "'sampled_controller' nor controller(..., implicit=None) is defined"
+        )
+    if "zoh" in module.DISCRETIZATIONS and not has_hook(module, "observer_polynomial"):
+        raise SchemeError(
+            f"{where}: attribute 'DISCRETIZATIONS' offers 'zoh' but 'observer_polynomial' "
+            "(the pole pattern zoh places) is not defined"
         )
     if not isinstance(module.STATE, tuple) or len(module.STATE) != 3:
         raise SchemeError(
