@@ -67,7 +67,7 @@ def test_presets_load_and_refuse_zoh(scheme: str, preset: str) -> None:
             d.with_values(observer__alpha1=0.6)
         assert d.with_values(observer__alpha1=0.6, design__discretization="rk4").param("alpha1") == 0.6
         return
-    with pytest.raises(DesignError, match=r"design.discretization.*allowed: euler, rk4"):
+    with pytest.raises(DesignError, match=r"design.discretization.*allowed: 'euler', 'rk4'"):
         d.with_values(design__discretization="zoh")
     with pytest.raises(ValueError, match="does not support discretization 'zoh'"):
         build_step(d, "zoh")

@@ -390,3 +390,19 @@ def test_entry_point_and_dotted_name_register_a_scheme(monkeypatch, user_schemes
     monkeypatch.setattr(registry, "entry_points", lambda group: [])
     user_schemes("leso_smc")
     assert get_scheme("leso_smc").NAME == "leso_smc"
+
+
+@pytest.mark.parametrize("key, value", [("discretization", "zoh"), ("precision", "single")])
+def test_a_choice_the_scheme_does_not_offer_names_the_option(key, value):
+    """A design choice outside the scheme's subset is refused naming where it came from (the
+    option, not the preset) and the scheme's allowed values."""
+    from pt_codegen.design.design import load_design
+
+    with pytest.raises(DesignError) as exc:
+        load_design("fteso_csmc", "exp", options={f"design.{key}": (f"--{key}", value)})
+    text = str(exc.value)
+    assert text.startswith(f"option --{key}: key 'design.{key}' = '{value}' is not supported"), text
+    allowed = getattr(get_scheme("fteso_csmc"), key.upper() + "S", None) or option(
+        get_scheme("fteso_csmc"), "PRECISIONS"
+    )
+    assert text.endswith("allowed: " + ", ".join(repr(a) for a in allowed))

@@ -266,15 +266,12 @@ def _validate(scheme: str, preset: str, raw: dict, sources: tuple[str, ...],
     text = values.get("design.description")
     if text is not None and (why := check_description(text)):
         raise DesignError(f"{where}: key 'design.description' {why}")
-    supported = get_scheme(scheme).DISCRETIZATIONS
-    if values["design.discretization"] not in supported:
-        raise DesignError(f"{where}: key 'design.discretization' = {values['design.discretization']!r} is not supported by "
-                          f"design {scheme!r}; allowed: {', '.join(supported)}")
     sch = get_scheme(scheme)
-    for key, allowed in (("controller", sch.CONTROLLERS), ("delay", sch.DELAYS),
-                         ("precision", scheme_option(sch, "PRECISIONS"))):
-        if f"design.{key}" in values and values[f"design.{key}"] not in allowed:
-            raise DesignError(f"{where}: key 'design.{key}' = {values[f'design.{key}']!r} is not supported by "
+    for key, allowed in (("discretization", sch.DISCRETIZATIONS), ("controller", sch.CONTROLLERS),
+                         ("delay", sch.DELAYS), ("precision", scheme_option(sch, "PRECISIONS"))):
+        path = f"design.{key}"
+        if path in values and values[path] not in allowed:
+            raise DesignError(f"{origins.get(path, where)}: key '{path}' = {values[path]!r} is not supported by "
                               f"design {scheme!r}; allowed: {', '.join(repr(a) for a in allowed)}")
     for key, message in get_scheme(scheme).cross_checks(values):
         raise DesignError(f"{where}: key '{key}' {message}")
