@@ -402,7 +402,6 @@ def test_a_choice_the_scheme_does_not_offer_names_the_option(key, value):
         load_design("fteso_csmc", "exp", options={f"design.{key}": (f"--{key}", value)})
     text = str(exc.value)
     assert text.startswith(f"option --{key}: key 'design.{key}' = '{value}' is not supported"), text
-    allowed = getattr(get_scheme("fteso_csmc"), key.upper() + "S", None) or option(
-        get_scheme("fteso_csmc"), "PRECISIONS"
-    )
+    scheme = get_scheme("fteso_csmc")
+    allowed = option(scheme, "PRECISIONS") if key == "precision" else scheme.DISCRETIZATIONS
     assert text.endswith("allowed: " + ", ".join(repr(a) for a in allowed))
