@@ -23,3 +23,24 @@ def require_compiler(name: str) -> str:
 @pytest.fixture(params=COMMITTED, ids=lambda p: p.name)
 def committed_dir(request) -> Path:
     return request.param
+
+
+#: The worked example of docs/adding-a-scheme.md.
+EXAMPLE_SCHEME = ROOT / "examples" / "schemes" / "leso_smc.py"
+
+
+@pytest.fixture
+def user_schemes(monkeypatch):
+    """Set PT_CODEGEN_SCHEMES for one test (``use(entry, ...)``); the registry is read again
+    after each change and after the test."""
+    import os
+
+    from pt_codegen.model.schemes import ENV_VAR, SCHEMES
+
+    def use(*entries: str) -> None:
+        monkeypatch.setenv(ENV_VAR, os.pathsep.join(entries))
+        SCHEMES.reload()
+
+    yield use
+    monkeypatch.delenv(ENV_VAR, raising=False)
+    SCHEMES.reload()
