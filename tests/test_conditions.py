@@ -468,9 +468,23 @@ def test_report_text_is_deterministic():
     assert "/tmp" not in markdown(a) and "20" + "26" not in markdown(a)
 
 
+def _committed_reports() -> list[tuple[str, str]]:
+    """(scheme, preset) of every committed docs/conditions/<scheme>_<preset>.md (read from the
+    folder, not listed here), each a registered scheme's preset."""
+    from pt_codegen.design.design import preset_names
+    from pt_codegen.model.schemes import SCHEMES
+
+    out = []
+    for path in sorted((ROOT / "docs" / "conditions").glob("*_*.md")):
+        scheme = max((n for n in SCHEMES if path.stem.startswith(n + "_")), key=len)
+        preset = path.stem[len(scheme) + 1:]
+        assert preset in preset_names(scheme), path
+        out.append((scheme, preset))
+    return out
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("scheme, preset", [("pteso_ptsmc", "sim-a"), ("pteso_ptsmc", "sim-b"), ("pteso_ptsmc", "exp"),
-                                            ("spteso_ptnsmc", "sim-a"), ("spteso_ptnsmc", "exp"), ("fteso_csmc", "exp")])
+@pytest.mark.parametrize("scheme, preset", _committed_reports())
 def test_committed_docs_are_current(scheme, preset, tmp_path, capsys):
     """docs/conditions/<scheme>_<preset>.md equals what `pt-codegen conditions --from-simulation
     both --markdown` writes now (byte for byte): the committed reports come from this code."""
