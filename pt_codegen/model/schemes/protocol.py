@@ -141,12 +141,16 @@ _NEEDS: dict[str, tuple[str, ...]] = {
 }
 
 
-def required_members() -> tuple[str, ...]:
-    """The names :class:`Scheme` requires: its annotated attributes, then its methods."""
-    methods = [
+def _required_functions() -> tuple[str, ...]:
+    """The functions :class:`Scheme` requires, in the order it states them."""
+    return tuple(
         n for n, v in vars(Scheme).items() if inspect.isfunction(v) and not n.startswith("_")
-    ]
-    return tuple(Scheme.__annotations__) + tuple(methods)
+    )
+
+
+def required_members() -> tuple[str, ...]:
+    """The names :class:`Scheme` requires: its annotated attributes, then its functions."""
+    return tuple(Scheme.__annotations__) + _required_functions()
 
 
 def has_hook(scheme: ModuleType, name: str) -> bool:
@@ -178,9 +182,7 @@ def check_scheme(module: ModuleType, where: str) -> None:
                 f"{where}: missing required attribute '{name}' of the scheme contract "
                 "(see docs/adding-a-scheme.md)"
             )
-    for name in (
-        n for n, v in vars(Scheme).items() if inspect.isfunction(v) and not n.startswith("_")
-    ):
+    for name in _required_functions():
         if not callable(getattr(module, name)):
             raise SchemeError(f"{where}: attribute '{name}' must be a function")
     for name, need in _NEEDS.items():
