@@ -154,8 +154,3 @@ def get_scheme(name: str) -> ModuleType:
         return SCHEMES[name]
     except KeyError:
         raise KeyError(f"unknown design {name!r}; known: {', '.join(sorted(SCHEMES))}") from None
-
-
-def is_builtin(name: str) -> bool:
-    """Whether the scheme ``name`` is one this package ships."""
-    return any(m.NAME == name for m in BUILTIN)
