@@ -199,3 +199,15 @@ def test_entry_point_and_dotted_name_register_a_scheme(monkeypatch, user_schemes
     monkeypatch.setattr(registry, "entry_points", lambda group: [])
     user_schemes("leso_smc")
     assert get_scheme("leso_smc").NAME == "leso_smc"
+
+
+def test_an_unregistered_scheme_says_how_to_register(tmp_path, monkeypatch, capsys):
+    """Without the registration the example's name is unknown: one line, exit 2, naming the
+    known schemes and the two ways to add one."""
+    monkeypatch.delenv(ENV_VAR, raising=False)
+    SCHEMES.reload()
+    rc = main(["generate", "leso_smc", "--preset", "sim", "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and "\n" not in err, err
+    assert "unknown design 'leso_smc'; known: " in err and "pteso_ptsmc" in err
+    assert "PT_CODEGEN_SCHEMES" in err and "pt_codegen.schemes" in err

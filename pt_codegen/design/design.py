@@ -17,7 +17,7 @@ from typing import Any
 
 from pt_codegen.core.names import C_KEYWORDS
 from pt_codegen.design.feasible import check_feasible
-from pt_codegen.model.schemes import SCHEMES, get_scheme
+from pt_codegen.model.schemes import SCHEMES, get_scheme, unknown_scheme
 from pt_codegen.model.schemes.protocol import CONTROLLERS, DELAYS, DISCRETIZATIONS, PRECISIONS
 from pt_codegen.model.schemes.protocol import option as scheme_option
 from pt_codegen.core.spec import DesignError, ParamSpec, any_real, positive, shown
@@ -243,7 +243,7 @@ def _validate(scheme: str, preset: str, raw: dict, sources: tuple[str, ...],
     where = sources[-1]
     origins = origins or {}
     if scheme not in SCHEMES:
-        raise DesignError(f"{where}: unknown design {scheme!r}; known: {', '.join(sorted(SCHEMES))}")
+        raise DesignError(f"{where}: {unknown_scheme(scheme)}")
     specs = specs_for(scheme)
     if preset not in preset_names(scheme):
         raise DesignError(f"{where}: unknown preset {preset!r} of design {scheme!r}")
@@ -313,7 +313,7 @@ def load_design(scheme: str, preset: str = "sim-a", design_file: str | Path | No
     -> (option name, value), e.g. ``{"design.discretization": ("--discretization", "rk4")}``)
     over it, and validate the result once."""
     if scheme not in SCHEMES:
-        raise DesignError(f"unknown design {scheme!r}; known: {', '.join(sorted(SCHEMES))}")
+        raise DesignError(unknown_scheme(scheme))
     names = preset_names(scheme)
     if preset not in names:
         raise DesignError(f"design {scheme!r}: unknown preset {preset!r}; known: {', '.join(names)}")

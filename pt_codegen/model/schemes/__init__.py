@@ -148,9 +148,18 @@ class Registry(Mapping[str, ModuleType]):
 SCHEMES = Registry()
 
 
+def unknown_scheme(name: str) -> str:
+    """The message for a scheme name that is not registered: the known ones, and how to add one."""
+    return (
+        f"unknown design {name!r}; known: {', '.join(sorted(SCHEMES))} "
+        f"(a scheme of your own is registered with {ENV_VAR} or the entry point group "
+        f"{ENTRY_POINT_GROUP}: docs/adding-a-scheme.md)"
+    )
+
+
 def get_scheme(name: str) -> ModuleType:
     """The registered scheme ``name`` (KeyError naming the known ones otherwise)."""
     try:
         return SCHEMES[name]
     except KeyError:
-        raise KeyError(f"unknown design {name!r}; known: {', '.join(sorted(SCHEMES))}") from None
+        raise KeyError(unknown_scheme(name)) from None
