@@ -110,9 +110,13 @@ def test_bad_communication_steps_are_refused_and_the_time_stays(inst, h, why):
     assert inst.f.getRealStatus(2) == pytest.approx(3e-4)
 
 
-def test_a_non_finite_communication_point_is_refused(inst):
+def test_a_non_finite_or_jumping_communication_point_is_refused(inst):
     inst.ready()
     inst.refused(inst.f.doStep, math.nan, 1e-4, why="must be finite")
+    inst.f.doStep(0.0, 1e-4)
+    inst.refused(inst.f.doStep, 0.0, 1e-4, why="not where the last step ended")  # the same step twice
+    inst.refused(inst.f.doStep, 1.0, 1e-4, why="not where the last step ended")
+    inst.f.doStep(1e-4, 1e-4)
 
 
 @pytest.mark.parametrize("param,value", [("rho0", math.nan), ("rho0", -1.0), ("k1", math.inf), ("T2", 0.0)])
@@ -240,3 +244,19 @@ def test_control_characters_in_paths_are_escaped(tmp_path, capsys):
     assert main(["fmu", str(GENERATED / NAME), "--out", str(out)]) == 0
     text = capsys.readouterr().out
     assert len(text.splitlines()) == 1 and text.startswith("wrote ") and "\\n" in text
+
+
+def test_a_full_disk_names_the_fmu_not_a_temporary(tmp_path, capsys, monkeypatch):
+    import errno
+
+    import pt_codegen.fmu.build as b
+
+    def full(root, out):
+        raise OSError(errno.ENOSPC, "No space left on device", str(out))
+
+    monkeypatch.setattr(b, "_write_zip", full)
+    require_compiler("gcc")
+    assert main(["fmu", str(GENERATED / NAME), "--out", str(tmp_path / "e.fmu")]) == 2
+    err = capsys.readouterr().err
+    assert "e.fmu" in err and "No space left" in err and ".tmp" not in err and len(err.splitlines()) == 1, err
+    assert list(tmp_path.iterdir()) == []

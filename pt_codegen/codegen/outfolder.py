@@ -8,6 +8,8 @@ Use :func:`output_folder` for a folder of outputs and :func:`output_file` for on
             fig.savefig(tmp)
         with out.open("results.csv", "w") as fh:         # a stream, moved into place when closed
             fh.write(...)
+        with out.open("rows.csv", keep_on_error=True) as fh:  # kept (so far) even if the run is cut short
+            ...
 
 * **Ownership.**  A folder is written only when it is new, empty, or made by pt-codegen: it
   holds :data:`MARKER` (``.pt-codegen.json``: ``{"generated_by": "pt-codegen", "files": [...]}``)
@@ -48,9 +50,11 @@ def _q(path: object) -> str:
     return f"'{shown(path, None)}'"
 
 
-def _os_error(exc: OSError, path: Path) -> OutputError:
-    """An OSError as one line naming the file (ENOSPC included)."""
-    return OutputError(f"cannot write {_q(exc.filename or path)}: {exc.strerror or exc}")
+def _os_error(exc: OSError, path: Path, temp: Path | None = None) -> OutputError:
+    """An OSError as one line naming the file (ENOSPC included): ``path`` when the error names
+    no file or the temporary ``temp`` written for it."""
+    name = exc.filename if exc.filename is not None and (temp is None or str(exc.filename) != str(temp)) else path
+    return OutputError(f"cannot write {_q(name)}: {exc.strerror or exc}")
 
 
 def resolve(path: str | Path, option: str, want_dir: bool) -> Path:
@@ -103,8 +107,12 @@ def locked(lock: Path, what: str) -> Iterator[None]:
             os.close(fd)
             raise OutputError(f"{_q(what)} is being written by another pt-codegen run (it holds {_q(lock)}); "
                               "wait for it or choose another output") from None
-        if not created and not os.pread(fd, 64, 0).startswith(_LOCK_TEXT):
+        text = b"" if created else os.pread(fd, 64, 0)
+        if not created and not text.startswith(_LOCK_TEXT):
             os.close(fd)
+            if not text:  # another run made it a moment ago and has not flock'ed it yet (or a stale empty file)
+                raise OutputError(f"{_q(what)} is being written by another pt-codegen run (it is making {_q(lock)}; "
+                                  "if no other run is, the empty file is stale: remove it)")
             raise OutputError(f"{_q(lock)} exists and is not a pt-codegen lock; refusing to touch it: move it away")
         try:
             same = os.stat(lock, follow_symlinks=False).st_ino == os.fstat(fd).st_ino
@@ -196,8 +204,9 @@ class OutputFolder:
             tmp.write_text(text, encoding="utf-8")
 
     @contextmanager
-    def _temp(self, final: Path) -> Iterator[Path]:
-        """A temporary file beside ``final``, moved onto it when the block succeeds."""
+    def _temp(self, final: Path, keep_on_error: bool = False) -> Iterator[Path]:
+        """A temporary file beside ``final``, moved onto it when the block succeeds (and, with
+        ``keep_on_error``, when it fails too: what was written so far is kept)."""
         try:
             final.parent.mkdir(parents=True, exist_ok=True)
             fd, name = tempfile.mkstemp(prefix=_TMP_PREFIX, suffix=".tmp", dir=final.parent)
@@ -207,31 +216,42 @@ class OutputFolder:
         tmp = Path(name)
         try:
             try:
-                yield tmp
-                os.chmod(tmp, 0o666 & ~_umask())
-                os.replace(tmp, final)
+                try:
+                    yield tmp
+                except BaseException:
+                    if keep_on_error:
+                        self._place(tmp, final)
+                    raise
+                self._place(tmp, final)
             except OSError as exc:
-                raise _os_error(exc, final) from None
+                raise _os_error(exc, final, tmp) from None
         finally:
             if os.path.lexists(tmp):
                 os.unlink(tmp)
 
+    @staticmethod
+    def _place(tmp: Path, final: Path) -> None:
+        os.chmod(tmp, 0o666 & ~_umask())
+        os.replace(tmp, final)
+
     @contextmanager
-    def temp_path(self, name: str) -> Iterator[Path]:
-        """A temporary path to write ``name`` through; moved into place when the block succeeds."""
+    def temp_path(self, name: str, keep_on_error: bool = False) -> Iterator[Path]:
+        """A temporary path to write ``name`` through; moved into place when the block succeeds
+        (with ``keep_on_error`` also when it raises, e.g. the finished rows of an interrupted run)."""
         final = self.path(name)
         try:
             final.parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise _os_error(exc, final.parent) from None
         self._list(name)
-        with self._temp(final) as tmp:
+        with self._temp(final, keep_on_error) as tmp:
             yield tmp
 
     @contextmanager
-    def open(self, name: str, mode: str = "w", **kw) -> Iterator[IO]:
-        """``name`` opened for writing (``mode`` "w" or "wb"); in place when the block ends."""
-        with self.temp_path(name) as tmp:
+    def open(self, name: str, mode: str = "w", keep_on_error: bool = False, **kw) -> Iterator[IO]:
+        """``name`` opened for writing (``mode`` "w" or "wb"); in place when the block ends
+        (``keep_on_error``: as for :meth:`temp_path`)."""
+        with self.temp_path(name, keep_on_error) as tmp:
             try:
                 with open(tmp, mode, **kw) as fh:
                     yield fh
@@ -281,7 +301,8 @@ def output_folder(path: str | Path, option: str = "--out") -> Iterator[OutputFol
     """Resolve, check and lock the output folder ``path`` (see the module docstring); yields an
     :class:`OutputFolder`.  ``option`` names the option in messages."""
     root = resolve(path, option, want_dir=True)
-    check_owned(root, option)
+    if not os.path.lexists(root / LOCK):  # with a lock there, the lock says who is writing (below)
+        check_owned(root, option)
     with made_folder(root), locked(root / LOCK, str(path)):
         yield OutputFolder(root, check_owned(root, option))
 
