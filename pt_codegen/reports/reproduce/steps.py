@@ -77,44 +77,29 @@ def dependence(res: Results, key: str) -> str:
             f"h = {', '.join(f'{h:g}' for h in fails)} s" + (f"; the two cross at h = {h_x:.3g} s" if h_x else ""))
 
 
-def section(res: Results) -> list[str]:
-    """The report's step table."""
-    hs = sorted(res.config.step_hs, reverse=True)
+def _cell(res: Results, scheme: str, h: float, key: str) -> str:
+    """One step-table cell: the run's figure (and why it is broken), failed, or - when missing."""
+    r = res.step_run(scheme, h)
+    if r is None:
+        return "-"
+    if r.error:
+        return "failed"
+    why = broken_reason(r)
+    return f"{r.metrics[key]:.3g}" + (f" (broken: {why})" if why else "")
+
+
+def table(res: Results) -> dict | None:
+    """The step table for ``templates/reports/reproduce/steps.md.j2``: its head, one row per h
+    (largest first), and per compared figure the crossing h (interpolated, else extrapolated);
+    None without step runs."""
     if not res.steps:
-        return []
-    caps = ", ".join(f"{k.split('.')[1]} <= {v:g}" for k, v in CONTINUOUS_CAPS.items())
-    out = ["### Continuous time across the integration step h", "",
-           f"sim-a, x0 = {list(res.config.x0s[0])}, fine-step RK4 at step h, maxima over every step. Every continuous run "
-           f"caps the baseline's unbounded gains at {caps}, whatever the sampled design's Ts "
-           "(`pt_codegen/reports/reproduce/run.py`, CONTINUOUS_CAPS: RK4 stays stable at every h here, and the caps bind only in "
-           "the last T/cap before T1, T2). The SPTESO's zeta3*sign(xt1) leaves a band of about 0.71*zeta3*h after T1 (in "
-           "exact continuous time its error tends to 0); the PTESO has no discontinuous term.", "",
-           "| h [s] | " + " | ".join(f"{LABELS[s]}: {what} [{unit}]" for _, what, unit in COMPARED for s in (OURS, SPTESO)) + " |",
-           "|" + " --- |" * (1 + 2 * len(COMPARED))]
-    for h in hs:
-        cells = []
-        for key, _, _ in COMPARED:
-            for s in (OURS, SPTESO):
-                r = res.step_run(s, h)
-                if r is None:
-                    cells.append("-")
-                elif r.error:
-                    cells.append("failed")
-                else:
-                    v = r.metrics[key]
-                    cells.append(f"{v:.3g}" + (f" (broken: {broken_reason(r)})" if broken_reason(r) else ""))
-        out.append(f"| {h:g} | " + " | ".join(cells) + " |")
-    out.append("")
+        return None
+    hs = sorted(res.config.step_hs, reverse=True)
+    head = ["h [s]"] + [f"{LABELS[s]}: {what} [{unit}]" for _, what, unit in COMPARED for s in (OURS, SPTESO)]
+    rows = [[f"{h:g}"] + [_cell(res, s, h, key) for key, _, _ in COMPARED for s in (OURS, SPTESO)] for h in hs]
+    crossings = []
     for key, what, _ in COMPARED:
         pts = curve(res, key)
-        h_x, h_e = crossing(pts), extrapolated_crossing(pts)
-        if h_x:
-            text = (f"the proposed scheme and SPTESO-PTNSMC cross at h = {h_x:.3g} s (log-log interpolation); below it "
-                    "the lower one changes.")
-        else:
-            text = "the order of the two schemes is the same at every h of the table" + (
-                f"; the gap closes, and the log-log line through the two smallest steps crosses at h = {h_e:.3g} s "
-                "(an extrapolation, outside the table)." if h_e else ".")
-        out.append(f"- {what}: {text}")
-    out.append("")
-    return out
+        crossings.append({"what": what, "h_x": crossing(pts), "h_e": extrapolated_crossing(pts)})
+    return {"x0": str(list(res.config.x0s[0])), "head": head, "rows": rows, "crossings": crossings,
+            "caps": ", ".join(f"{k.split('.')[1]} <= {v:g}" for k, v in CONTINUOUS_CAPS.items())}

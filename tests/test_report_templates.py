@@ -1,0 +1,98 @@
+"""The Markdown pages rendered from ``templates/reports/``: every row the Python side computes
+reaches the page, and a template that drops one is caught (planted in a copy of the templates).
+
+The pages were checked byte for byte against the string-built code they replace (see the
+commits); here the check is structural, so it holds for any data: each computed table row
+appears as one line of the page, in order."""
+from __future__ import annotations
+
+import shutil
+
+import pytest
+
+from pt_codegen.reports.reproduce import page, steps, summary
+from pt_codegen.reports.reproduce.claims import FAILS, HOLDS, NOT_EVALUATED, Verdict
+from pt_codegen.reports.reproduce.paper import OURS, SPTESO
+from pt_codegen.reports.reproduce.run import Config, ExpResult, Results, SimResult, StepResult, Windows
+
+_SIM = {"max_abs_dtilde_after_T1": 1.5e4, "max_abs_e1_after_T2": 2e-3, "settle_time": 0.1, "T2": 0.1,
+        "peak_abs_dtilde_before_T1": 1e6, "u_peak": 9.5, "u_rms": 3.25, "u_total_variation_after_T2": 40.0,
+        "u_sign_flip_fraction_after_T2": 0.5}
+_EXP = {"mpte": 0.12, "iae": 0.03, "itae": 0.004, "u_peak": 9.0, "u_rms": 3.0, "u_total_variation": 10.0,
+        "u_total_variation_steady": 5.0, "u_sign_flip_fraction_steady": 0.1, "volts_saturated_fraction": 0.0,
+        "limit_fraction": 0.0, "max_abs_y_minus_xhat1": 1e-3, "max_abs_dtilde_steady": 2e3}
+
+
+def _results() -> Results:
+    """Synthetic runs (no simulation): two presets, a failed run, a broken one, two signals,
+    three integration steps."""
+    cfg = Config(sim_presets=("sim-a", "sim-b"), x0s=((5.0, 0.0),), rates=("continuous",), signals=("sine5", "sine20"),
+                 windows=Windows(t_end=0.3, t_steady=0.1), step_hs=(1e-5, 1e-6, 1e-7), variants=("best",))
+    sim = [SimResult(s, p, (5.0, 0.0), "continuous", metrics=dict(_SIM, u_peak=1.0 + i))
+           for i, (s, p) in enumerate((s, p) for s in cfg.sim_schemes for p in cfg.sim_presets)]
+    sim[1].error, sim[2].metrics["broken"] = "it failed", "lost the reference"
+    exp = [ExpResult(s, sig, metrics=dict(_EXP, mpte=0.1 * (1 + i))) for i, (s, sig) in
+           enumerate((s, sig) for s in cfg.exp_schemes for sig in cfg.signals)]
+    exp[0].error = "no stage"
+    hs = [StepResult(s, h, metrics={"max_abs_dtilde_after_T1": 1e4 * (2 if s == SPTESO else 1) * h / 1e-5,
+                                    "max_abs_e1_after_T2": 1e-3}) for s in (OURS, SPTESO) for h in cfg.step_hs]
+    return Results(cfg, sim=sim, exp=exp, steps=hs, skipped=["a scheme | without a preset"])
+
+
+def _verdicts() -> list[Verdict]:
+    return [Verdict(f"claim {i} | piped", "section 4.1", f"rule {i % 2}", st, f"evidence {i}", "paper", "ours",
+                    "DEPENDS ON h: here" if i == 1 else "")
+            for i, st in enumerate((HOLDS, FAILS, NOT_EVALUATED))]
+
+
+def _line(cells) -> str:
+    return "| " + " | ".join(cells) + " |"
+
+
+def _expected_rows(res: Results, verdicts: list[Verdict]) -> list[list[str]]:
+    """Every table row the Python side computes for the reproduction report, in page order."""
+    exp = page.experiment(res)
+    rows = summary.summary(verdicts)["rows"] + page.evidence(verdicts)["rows"]
+    rows += [r["cells"] for r in page.simulation(res)["rows"] if r["error"] is None]
+    rows += steps.table(res)["rows"]
+    rows += [r for _, t in exp["table2"] + exp["fig9"] for r in t] + exp["observers"]
+    return rows
+
+
+def _missing(text: str, rows: list[list[str]]) -> list[str]:
+    """The rows not found as lines of ``text`` in the given order (each after the previous)."""
+    lines, at, missing = text.splitlines(), 0, []
+    for row in rows:
+        want = _line(row)
+        if want in lines[at:]:
+            at += lines[at:].index(want) + 1
+        else:
+            missing.append(want)
+    return missing
+
+
+def test_every_reproduction_row_reaches_the_page():
+    res, verdicts = _results(), _verdicts()
+    text = page.markdown(res, verdicts)
+    rows = _expected_rows(res, verdicts)
+    assert len(rows) > 30 and not _missing(text, rows)
+    assert "failed: it failed |" + " |" * 9 in text and "**lost the reference**" in text
+    assert "- a scheme | without a preset" in text and "- *claim 1 \\| piped*" not in text
+    assert "- *claim 1 | piped*: DEPENDS ON h: here." in text
+
+
+@pytest.mark.parametrize("template, old, new", [
+    ("macros.md.j2", "{%- for row in rows %}", "{%- for row in rows[:-1] %}"),
+    ("simulation.md.j2", "{% for r in sim.rows %}", "{% for r in sim.rows[1:] %}"),
+])
+def test_a_template_dropping_a_row_is_caught(tmp_path, monkeypatch, template, old, new):
+    """Planted defect: a copy of the templates whose table loop skips one row."""
+    root = tmp_path / "reports"
+    shutil.copytree(page.templates_dir("reports"), root)
+    path = root / "reproduce" / template
+    src = path.read_text()
+    assert old in src
+    path.write_text(src.replace(old, new))
+    monkeypatch.setattr(page, "templates_dir", lambda target: root)
+    res, verdicts = _results(), _verdicts()
+    assert _missing(page.markdown(res, verdicts), _expected_rows(res, verdicts))
