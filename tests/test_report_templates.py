@@ -9,7 +9,13 @@ from __future__ import annotations
 import shutil
 
 import pytest
+import sympy as sp
 
+from pt_codegen.analysis.conditions import report as conditions_report
+from pt_codegen.analysis.conditions.model import AGREES, DIFFERS, Condition, Report
+from pt_codegen.analysis.conditions.model import FAILS as C_FAILS
+from pt_codegen.analysis.conditions.model import HOLDS as C_HOLDS
+from pt_codegen.analysis.conditions.model import UNCHECKED
 from pt_codegen.reports.reproduce import page, steps, summary
 from pt_codegen.reports.reproduce.claims import FAILS, HOLDS, NOT_EVALUATED, Verdict
 from pt_codegen.reports.reproduce.paper import OURS, SPTESO
@@ -96,3 +102,44 @@ def test_a_template_dropping_a_row_is_caught(tmp_path, monkeypatch, template, ol
     monkeypatch.setattr(page, "templates_dir", lambda target: root)
     res, verdicts = _results(), _verdicts()
     assert _missing(page.markdown(res, verdicts), _expected_rows(res, verdicts))
+
+
+def _conditions_report() -> Report:
+    """A conditions report with every status, an info row, two groups and a simulation."""
+    k, T = sp.symbols("k T")
+    specs = [("a", "condition", C_HOLDS, True), ("a", "condition", C_FAILS, True), ("a", "bound", UNCHECKED, False),
+             ("b", "derivation", AGREES, True), ("b", "derivation", DIFFERS, True), ("b", "condition", C_FAILS, False)]
+    rows = tuple(Condition(f"{g}.{i}", f"group {g}", f"row {i} | *x*", f"eq. ({i})", kind, sp.Abs(k) > i * T,
+                           (("k", f"{i}_0"), ("T", "0.1")), status, note=f"note {i}", gating=gating)
+                 for i, (g, kind, status, gating) in enumerate(specs))
+    return Report("demo", "pteso_ptsmc", "sim-a", ("preset sim-a", "file_b.toml"),
+                  (("Ts", "0.0001 s"), ("limits", "[-1, 1] V")), rows, ("sampled | ok",))
+
+
+def _conditions_expected(rep: Report) -> list[list[str]]:
+    ctx = conditions_report.markdown_context(rep)
+    return ([list(kv) for kv in ctx["settings"]] + [["source", ctx["sources"]]]
+            + [["simulation", o] for o in ctx["observations"]] + [r for _, rows in ctx["groups"] for r in rows])
+
+
+def test_every_conditions_row_reaches_the_page():
+    rep = _conditions_report()
+    text = conditions_report.markdown(rep)
+    rows = _conditions_expected(rep)
+    assert len(rows) == 2 + 1 + 1 + 6 and not _missing(text, rows)
+    assert "| **FAILS** | row 1 \\| \\*x\\* (eq. (1)) |" in text and "| **DIFFERS** |" in text
+    assert "| **FAILS (info)** |" in text and "\\vert" in text and text.endswith(" |\n")
+    assert "**Result: FAILS: 1 checkable condition(s) fail: a.1.**" in text
+
+
+def test_a_conditions_template_dropping_a_row_is_caught(tmp_path, monkeypatch):
+    """Planted defect: a copy of conditions.md.j2 whose row loop skips a group's last row."""
+    root = tmp_path / "reports"
+    shutil.copytree(conditions_report.templates_dir("reports"), root)
+    path = root / "conditions.md.j2"
+    old = "{% for row in rows %}"
+    assert old in path.read_text()
+    path.write_text(path.read_text().replace(old, "{% for row in rows[:-1] %}"))
+    monkeypatch.setattr(conditions_report, "templates_dir", lambda target: root)
+    rep = _conditions_report()
+    assert _missing(conditions_report.markdown(rep), _conditions_expected(rep))
