@@ -16,6 +16,7 @@ from pt_codegen.analysis.conditions.model import AGREES, DIFFERS, Condition, Rep
 from pt_codegen.analysis.conditions.model import FAILS as C_FAILS
 from pt_codegen.analysis.conditions.model import HOLDS as C_HOLDS
 from pt_codegen.analysis.conditions.model import UNCHECKED
+from pt_codegen.reports import results as results_page
 from pt_codegen.reports.reproduce import page, steps, summary
 from pt_codegen.reports.reproduce.claims import FAILS, HOLDS, NOT_EVALUATED, Verdict
 from pt_codegen.reports.reproduce.paper import OURS, SPTESO
@@ -143,3 +144,30 @@ def test_a_conditions_template_dropping_a_row_is_caught(tmp_path, monkeypatch):
     monkeypatch.setattr(conditions_report, "templates_dir", lambda target: root)
     rep = _conditions_report()
     assert _missing(conditions_report.markdown(rep), _conditions_expected(rep))
+
+
+def _results_table() -> list:
+    met = {c: 1.5 * (i + 1) for i, c in enumerate(results_page.COLUMNS)}
+    return [("sim-a", (5.0, 0.0), "continuous", "", met), ("sim-a", (5.0, 0.0), "zoh", "explicit", met),
+            ("sim-b", (20.0, 0.0), "euler", "implicit", dict(met, max_abs_e1_after_T2=float("inf")))]
+
+
+def test_every_results_row_reaches_the_page():
+    table = _results_table()
+    text = results_page.markdown(table)
+    rows = results_page.table_rows(table)
+    assert len(rows) == 3 and not _missing(text, rows)
+    assert "| sim-a | [5, 0] | continuous | - | 1.5 |" in text and "euler (**diverged**) | implicit | non-finite" in text
+
+
+def test_a_results_template_dropping_a_row_is_caught(tmp_path, monkeypatch):
+    """Planted defect: a copy of results.md.j2 whose row loop skips the first run."""
+    root = tmp_path / "reports"
+    shutil.copytree(results_page.templates_dir("reports"), root)
+    path = root / "results.md.j2"
+    old = "{% for row in rows %}"
+    assert old in path.read_text()
+    path.write_text(path.read_text().replace(old, "{% for row in rows[1:] %}"))
+    monkeypatch.setattr(results_page, "templates_dir", lambda target: root)
+    table = _results_table()
+    assert _missing(results_page.markdown(table), results_page.table_rows(table))

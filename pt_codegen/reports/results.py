@@ -10,6 +10,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from pt_codegen.core.templates import render_template, templates_dir
 from pt_codegen.design.design import load_design
 from pt_codegen.sim.simulate import simulate_continuous, simulate_sampled
 
@@ -62,43 +63,21 @@ def k0_variant() -> list:
             ("sim-a, k0 = 1e4", (5.0, 0.0), "zoh", "explicit", simulate_sampled(d).metrics)]
 
 
-def markdown(table) -> str:
-    lines = [
-        "# Closed-loop results: continuous design vs the generated code at 10 kHz",
-        "",
-        "Made by `make results` (`python -m pt_codegen.reports.results docs/results.md`) from the current code.",
-        "Design `pteso_ptsmc`, section 4.1 of the paper: presets `sim-a` ([T1,T2] = [0.01,0.1]) and",
-        "`sim-b` ([0.03,0.05]), velocity measured, 0.3 s simulated.  *continuous*: the continuous",
-        "design, fine-step RK4 (dt = 1e-6 s, CasADi).  *zoh / rk4 / euler*: the generated C step at",
-        "Ts = 1e-4 s with that observer discretization, driving the continuous plant under zero-order",
-        "hold (plant RK4 with 10 sub-steps per sample).  Control law: *explicit*, the paper's (26) at t_k,",
-        "held (as printed); *implicit*, the sampled-data law the toolchain recommends and generates by",
-        "default (docs/sampled.md).  Disturbance d in um/s^2, u in V.",
-        "",
-        "| preset | x(0) | rate | law | " + " | ".join(HEADERS) + " | paper-notes §5 |",
-        "|---" * (len(HEADERS) + 5) + "|",
-    ]
+def table_rows(table) -> list[list[str]]:
+    """The cells of the page's table: one row per run, diverged runs marked, the paper-notes
+    figure beside the paper's law (explicit) and the continuous design."""
+    out = []
     for preset, x0, m, law, met in table:
         ref = PAPER_NOTES.get((preset, x0, m), "") if law in ("", "explicit") else ""
         rate = f"{m} (**diverged**)" if diverged(met) else m
-        lines.append(f"| {preset} | [{x0[0]:g}, {x0[1]:g}] | {rate} | {law or '-'} | " + " | ".join(_fmt(met[c]) for c in COLUMNS) + f" | {ref} |")
-    lines += [
-        "",
-        "Reading the table:",
-        "",
-        "- The zoh observer keeps the continuous design's disturbance estimate at 10 kHz; RK4 over the",
-        "  sample degrades it by an order of magnitude (x1 moves within the sample while the model term",
-        "  sees the held sample); forward Euler diverges (once the plant leaves the input bounds the",
-        "  C rejects the samples with status 1 and holds u, so its numbers stay finite but mean a lost loop).",
-        "- The explicit law's sliding loop at Ts = 1e-4 s breaks the sampled bound Ts*Gamma2max*(k1 + k2/k0) = 3.53 > 2:",
-        "  the sampled command chatters (total variation of u several times the continuous one), and the",
-        "  tracking error after T2 is larger than in continuous time. See `pt-codegen conditions`.",
-        "- The implicit law (backward Euler of (28), s-multiplier 1/(1 + Ts Gamma2 K) in (0, 1)) does not",
-        "  chatter with the same gains and comes close to the continuous design's error after T2 (zoh rows).",
-        "- With k0 = 1e4 (bound 1.20 < 2; the last two rows) the sampled command is nearly as smooth as the",
-        "  continuous one (compare the TV column): the chattering is a sampling effect of the section 4.1 gains.",
-    ]
-    return "\n".join(lines) + "\n"
+        out.append([preset, f"[{x0[0]:g}, {x0[1]:g}]", rate, law or "-"] + [_fmt(met[c]) for c in COLUMNS] + [ref])
+    return out
+
+
+def markdown(table) -> str:
+    """docs/results.md: ``templates/reports/results.md.j2`` with the runs of ``table``."""
+    head = ["preset", "x(0)", "rate", "law"] + HEADERS + ["paper-notes §5"]
+    return render_template(templates_dir("reports"), "results.md.j2", head=head, rows=table_rows(table))
 
 
 def main(argv: list[str] | None = None) -> int:
