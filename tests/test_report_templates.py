@@ -17,6 +17,7 @@ from pt_codegen.analysis.conditions.model import FAILS as C_FAILS
 from pt_codegen.analysis.conditions.model import HOLDS as C_HOLDS
 from pt_codegen.analysis.conditions.model import UNCHECKED
 from pt_codegen.reports import results as results_page
+from pt_codegen.reports import sampled_report
 from pt_codegen.reports.reproduce import page, steps, summary
 from pt_codegen.reports.reproduce.claims import FAILS, HOLDS, NOT_EVALUATED, Verdict
 from pt_codegen.reports.reproduce.paper import OURS, SPTESO
@@ -171,3 +172,41 @@ def test_a_results_template_dropping_a_row_is_caught(tmp_path, monkeypatch):
     monkeypatch.setattr(results_page, "templates_dir", lambda target: root)
     table = _results_table()
     assert _missing(results_page.markdown(table), results_page.table_rows(table))
+
+
+def _sampled_context() -> dict:
+    law = dict.fromkeys(("sigma1", "sigma2", "R", "dR", "K", "z0", "bias", "m", "m_sat", "g_monotone", "charpoly",
+                         "g_stable_low", "g_stable"), r"\frac{a}{b}")
+    law.update(hold=1.0, gain_band=(0.8, 1.2))
+    worst = {"e1": 1.0, "flip": 0.25, "peak": float("inf")}
+    return {"law": law, "comparison": [["sim-a", "[5, 0]", law_, "0.001", "0.0000", "1", "2", "3"]
+                                       for law_ in ("continuous", "explicit", "implicit")],
+            "plots": [("exp", "exp.png"), ("sim-a", "sim-a.png")],
+            "grid": {"rows": [[f"{a:g}, 1, 1", "implicit", "1", "0.5000", "2", "3"] for a in (0.8, 1.0, 1.2)],
+                     "worst": {"implicit": worst, "explicit": worst}},
+            "conditions": [["sim-a", "`sampled.implicit.newton`", "holds", "x = 1"], ["exp", "`k`", "fails (info)", ""]]}
+
+
+def _sampled_expected(ctx: dict) -> list[list[str]]:
+    return ctx["comparison"] + ctx["grid"]["rows"] + ctx["conditions"]
+
+
+def test_every_sampled_row_reaches_the_page():
+    ctx = _sampled_context()
+    text = sampled_report.render(**ctx)
+    assert not _missing(text, _sampled_expected(ctx)) and len(_sampled_expected(ctx)) == 8
+    assert "Plots (u and e1, whole run and t >= T2): ![exp](sampled/exp.png), ![sim-a](sampled/sim-a.png)\n\n##" in text
+    assert "flip 0.2500, peak non-finite um;" in text and "band (0.8, 1.2) always" in text
+
+
+def test_a_sampled_template_dropping_a_row_is_caught(tmp_path, monkeypatch):
+    """Planted defect: a copy of sampled.md.j2 whose plant-grid loop skips the last plant."""
+    root = tmp_path / "reports"
+    shutil.copytree(sampled_report.templates_dir("reports"), root)
+    path = root / "sampled.md.j2"
+    old = "{% for row in grid.rows %}"
+    assert old in path.read_text()
+    path.write_text(path.read_text().replace(old, "{% for row in grid.rows[:-1] %}"))
+    monkeypatch.setattr(sampled_report, "templates_dir", lambda target: root)
+    ctx = _sampled_context()
+    assert _missing(sampled_report.render(**ctx), _sampled_expected(ctx))

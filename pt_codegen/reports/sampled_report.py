@@ -19,6 +19,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import sympy as sp  # noqa: E402
 
+from pt_codegen.core.templates import jinja_env, templates_dir  # noqa: E402
 from pt_codegen.sim import metrics  # noqa: E402
 from pt_codegen.analysis.conditions.implicit import GAIN_BAND, implicit_loop  # noqa: E402
 from pt_codegen.design.design import load_design  # noqa: E402
@@ -53,22 +54,21 @@ def cases():
             ("sim-a, delay 1", a.with_values(design__delay="1"), (5.0, 0.0))]
 
 
-def comparison(plot_dir: Path) -> list[str]:
-    """The table of continuous / explicit / implicit runs and the plots of u and e1."""
-    lines = ["| case | x(0) | law | max abs e1 after T2 [um] | flip fraction of u increments after T2 | "
-             "TV of u after T2 [V] | max abs d - d_hat after T1 | peak abs e1 [um] |", "|---|---|---|---|---|---|---|---|"]
+def comparison(plot_dir: Path) -> list[list[str]]:
+    """The rows of the table of continuous / explicit / implicit runs; plots u and e1."""
+    rows = []
     for label, d, x0 in cases():
         runs = {"continuous": simulate_continuous(d, x0)} if "delay" not in label else {}
         for law in LAWS:
             runs[law] = simulate_sampled(d.with_values(design__controller=law), x0)
         for name, r in runs.items():
             f = figures(r, d)
-            lines.append(f"| {label} | [{x0[0]:g}, {x0[1]:g}] | {name} | {_g(f['e1'])} | {f['flip']:.4f} | {_g(f['tv'])} | "
-                         f"{_g(f['dtilde'])} | {_g(f['peak'])} |")
+            rows.append([label, f"[{x0[0]:g}, {x0[1]:g}]", name, _g(f["e1"]), f"{f['flip']:.4f}", _g(f["tv"]),
+                         _g(f["dtilde"]), _g(f["peak"])])
         if x0[0] != 20.0:
             stem = label.replace(", ", "_").replace(" ", "_")
             plot_u_e1(runs, d, plot_dir / f"{stem}.png", f"{label}, x(0) = [{x0[0]:g}, {x0[1]:g}]")
-    return lines
+    return rows
 
 
 def plot_u_e1(runs: dict, design, path: Path, title: str) -> None:
@@ -95,11 +95,10 @@ def plot_u_e1(runs: dict, design, path: Path, title: str) -> None:
     plt.close(fig)
 
 
-def plant_grid() -> list[str]:
-    """The 27 plants, implicit and explicit."""
+def plant_grid() -> dict:
+    """The 27 plants, implicit and explicit: one row per plant and law, and the worst figures."""
     d = load_design("pteso_ptsmc", "sim-a")
-    lines = ["| a0, a1, b0 (x model) | law | max abs e1 after T2 [um] | flip fraction | peak abs e1 [um] | abs e1(T2) [um] |",
-             "|---|---|---|---|---|---|"]
+    rows = []
     worst = {law: {"e1": 0.0, "flip": 0.0, "peak": 0.0} for law in LAWS}
     for fac in itertools.product((0.8, 1.0, 1.2), repeat=3):
         plant = {k: d.param(k) * f for k, f in zip(("a0", "a1", "b0"), fac)}
@@ -108,81 +107,56 @@ def plant_grid() -> list[str]:
             f = figures(simulate_sampled(dd, (5.0, 0.0), plant=plant), dd)
             for k in worst[law]:
                 worst[law][k] = max(worst[law][k], f[k]) if math.isfinite(f[k]) else math.inf
-            lines.append(f"| {fac[0]:g}, {fac[1]:g}, {fac[2]:g} | {law} | {_g(f['e1'])} | {f['flip']:.4f} | {_g(f['peak'])} | {_g(f['e1_T2'])} |")
-    summary = [f"Worst over the grid: implicit max abs e1 after T2 {_g(worst['implicit']['e1'])} um, flip "
-               f"{worst['implicit']['flip']:.4f}, peak {_g(worst['implicit']['peak'])} um; explicit "
-               f"{_g(worst['explicit']['e1'])} um, flip {worst['explicit']['flip']:.4f}, peak {_g(worst['explicit']['peak'])} um.", ""]
-    return summary + lines
+            rows.append([f"{fac[0]:g}, {fac[1]:g}, {fac[2]:g}", law, _g(f["e1"]), f"{f['flip']:.4f}", _g(f["peak"]),
+                         _g(f["e1_T2"])])
+    return {"rows": rows, "worst": worst}
 
 
-def law_section() -> list[str]:
-    """The derived forms."""
+def law_section() -> dict[str, object]:
+    """The derived forms and conditions of the law, in LaTeX."""
     form = sampled_law.surface_form(scheme)
     res = sampled_law.backward_euler_residual(scheme)
     L = implicit_loop(scheme)
     P = scheme.symbols()
     Ts = sp.Symbol("T_s", positive=True)
     bias = sampled_law.velocity_bias(P, Ts, sp.Symbol("x_2"), sp.Symbol("\\ddot{x}_d"))
-    r = sp.Symbol("r")
     tex = sp.latex
-    return [
-        f"- Surface (25) as $s = \\sigma_1 e_1 + \\sigma_2 e_2$ (differentiated): $\\sigma_1 = {tex(form.sigma1)}$, "
-        f"$\\sigma_2 = {tex(form.sigma2)}$ with $G_2 = \\Gamma_2(t)$, $dG_2 = \\Gamma_2'(t)$.",
-        f"- Backward Euler of (28) over one sample, $h = T_s \\Gamma_2(t_0 + T_s)$: $R(z) = {tex(res.R)} = 0$, "
-        f"$R'(z) = {tex(res.dR)}$; $K = {tex(res.K)}$.",
-        f"- Newton start (on the side of the root nearer 0; R is increasing and concave for z > 0, convex for z < 0, "
-        f"so the iterates approach the root monotonically): $z_0 = {tex(sampled_law.newton_start(res, r, res.h))}$.",
-        "- d~ emulation: $\\delta = s_k - p_k$ ($p_k$ the s the last sample predicted for $t_k$), held to "
-        f"$|\\delta| \\le {sampled_law.EMULATION_HOLD:g}\\, h k_2$ (the set where (29) holds) in the equation; the whole "
-        "$\\delta$ is subtracted from the root (it arrives unpredicted): target $= z - \\delta$.",
-        f"- Held-sample velocity bias (trapezoid error of e2 over the sample, e2'' along (2) with u held): $c = {tex(bias)}$, "
-        "added to e2 in every s.",
-        "- Command: the ZOH model gives $e(t_0 + T_s) = q + B_d u$; $u = (\\text{target} - \\sigma(t_0 + T_s) \\cdot q) / "
-        "(\\sigma(t_0 + T_s) \\cdot B_d)$, then the limits.  Delay 1: $x(t_{k+1})$ is predicted with $u_{k-1}$ first, "
-        "$t_0 = t_{k+1}$, and the observer advances with $u_{k-1}$.",
-        "",
-        "Conditions (derived in `pt_codegen/analysis/conditions/implicit.py`, rows `sampled.implicit.*` of `pt-codegen conditions`):",
-        "",
-        f"- s-multiplier $m = {tex(L.m)}$ (tanh' = 1) and ${tex(L.m_sat)}$ (past the knee): in (0, 1) for every $h > 0$.",
-        f"- Plant-gain ratio g below which s does not alternate without the emulation: $g < {tex(L.g_monotone)}$.",
-        f"- With the emulation, the (s, p) loop (characteristic polynomial ${tex(L.charpoly)}$) is stable for "
-        f"${tex(L.g_stable_low)} < g < {tex(L.g_stable)}$ (Jury); g_max > 4/3 for every gain, so the robustness band {GAIN_BAND} always lies inside. The gate of `generate` reads the Newton accuracy and the closed loop at b0 x0.8 and x1.2 (`sampled.implicit.newton`, `sampled.implicit.closed_loop.*`).",
-    ]
+    return {"sigma1": tex(form.sigma1), "sigma2": tex(form.sigma2), "R": tex(res.R), "dR": tex(res.dR),
+            "K": tex(res.K), "z0": tex(sampled_law.newton_start(res, sp.Symbol("r"), res.h)),
+            "hold": sampled_law.EMULATION_HOLD, "bias": tex(bias), "m": tex(L.m), "m_sat": tex(L.m_sat),
+            "g_monotone": tex(L.g_monotone), "charpoly": tex(L.charpoly), "g_stable_low": tex(L.g_stable_low),
+            "g_stable": tex(L.g_stable), "gain_band": GAIN_BAND}
 
 
-def conditions_table() -> list[str]:
+def conditions_table() -> list[list[str]]:
+    """The sampled-law rows of the conditions of sim-a and exp: preset, key, status, values."""
     from pt_codegen.analysis.conditions import check_design
 
-    lines = ["| preset | row | status | values |", "|---|---|---|---|"]
+    rows = []
     for preset in ("sim-a", "exp"):
         rep = check_design(load_design("pteso_ptsmc", preset), full=True)
         for row in rep.rows:
             if row.key.startswith("sampled.implicit") or row.key.startswith("sampled.closed_loop"):
                 vals = "; ".join(f"{k} = {v}" for k, v in row.values if k != "characteristic polynomial")
-                lines.append(f"| {preset} | `{row.key}` | {row.status}{'' if row.gating else ' (info)'} | {vals.replace('|', '/')} |")
-    return lines
+                rows.append([preset, f"`{row.key}`", f"{row.status}{'' if row.gating else ' (info)'}", vals.replace("|", "/")])
+    return rows
+
+
+def render(law: dict, comparison: list[list[str]], plots: list[tuple[str, str]], grid: dict,
+           conditions: list[list[str]]) -> str:
+    """docs/sampled.md: ``templates/reports/sampled.md.j2`` with the law's forms, the rows of the
+    runs, the plots (stem, file name), the plant grid and the presets' conditions."""
+    env = jinja_env(templates_dir("reports"))
+    env.filters["g"] = _g
+    return env.get_template("sampled.md.j2").render(law=law, comparison=comparison, plots=plots, grid=grid,
+                                                    conditions=conditions)
 
 
 def page(plot_dir: Path) -> str:
-    out = ["# The sampled-data PTSMC (design.controller = \"implicit\")", "",
-           "Made by `make sampled` (`python -m pt_codegen.reports.sampled_report docs/sampled.md`) from the current code. Do not edit.",
-           "All runs: the generated C step at Ts = 1e-4 s driving the continuous plant (RK4, 10 sub-steps per sample) under "
-           "zero-order hold; *continuous*: the continuous design (fine-step RK4) as reference. `explicit` is the paper's (26) "
-           "evaluated at t_k and held; `implicit` is the default of every pteso_ptsmc preset.", "", "## The law", ""]
-    out += law_section()
-    out += ["", "## Figures", ""] + comparison(plot_dir)
-    out += ["", "Plots (u and e1, whole run and t >= T2): " + ", ".join(
-        f"![{p.stem}](sampled/{p.name})" for p in sorted(plot_dir.glob("*.png"))), ""]
-    out += ["## Robustness: 27 plants (sim-a, x(0) = [5, 0], true a0, a1, b0 at 0.8 / 1 / 1.2 of the model)", "",
-            "Why the prototype ran away: in the reaching phase the lumped d~ (the observer's error, large while the "
-            "observer converges and with the model 20 % off) exceeds k2, and a law that emulates all of it follows (28) "
-            "with |d~| > k2, where s grows; s grows with e1, and with the plant off the model d~ grows with s. The deadbeat "
-            "target and the d~-cancelling law keep s bounded whatever d~ is. The implicit law emulates d~ only up to k2 "
-            "(where (29) makes V_s decrease) and cancels the rest: in steady state nothing changes (|d~| << k2), in the "
-            "reaching phase it is the cancelling law.", ""]
-    out += plant_grid()
-    out += ["", "## Conditions of the presets", ""] + conditions_table()
-    return "\n".join(out) + "\n"
+    """docs/sampled.md from the current code (the runs' plots are written into ``plot_dir``)."""
+    law, rows = law_section(), comparison(plot_dir)
+    plots = [(p.stem, p.name) for p in sorted(plot_dir.glob("*.png"))]
+    return render(law, rows, plots, plant_grid(), conditions_table())
 
 
 def main(argv: list[str] | None = None) -> int:
