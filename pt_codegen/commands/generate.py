@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import shlex
 import sys
 
@@ -30,16 +31,23 @@ def conditions_command(args: argparse.Namespace) -> str:
 
 def run(args: argparse.Namespace) -> int:
     from pt_codegen.analysis.conditions import failing_conditions
-    from pt_codegen.codegen.emit import generate
+    from pt_codegen.codegen.emit import generate, output_dir
+    from pt_codegen.codegen.outdir import owned_entries
+    from pt_codegen.codegen.outfolder import locked, made_folder, resolve
 
     design = load_from_args(args)
-    failing = failing_conditions(design)
-    for c in failing:
-        print(f"pt-codegen: warning: gain condition fails: {c.summary()}", file=sys.stderr)
-    if failing and args.strict:
-        print(f"pt-codegen: error: {len(failing)} gain condition(s) fail; not generating (--strict). "
-              f"Details: {conditions_command(args)}", file=sys.stderr)
-        return 1
-    path = generate(design, args.out)
-    print(f"wrote {path}/")
+    root = resolve(args.out, "--out", want_dir=True)  # a loop or a file in the way: refused before any work
+    target = output_dir(design, root)
+    if os.path.lexists(target):
+        owned_entries(target)  # a folder pt-codegen did not make: refused before any work
+    with made_folder(root), locked(root / f".{design.name}.lock", str(output_dir(design, args.out))):  # one writer
+        failing = failing_conditions(design)
+        for c in failing:
+            print(f"pt-codegen: warning: gain condition fails: {c.summary()}", file=sys.stderr)
+        if failing and args.strict:
+            print(f"pt-codegen: error: {len(failing)} gain condition(s) fail; not generating (--strict). "
+                  f"Details: {conditions_command(args)}", file=sys.stderr)
+            return 1
+        generate(design, root)
+    print(f"wrote {shown(output_dir(design, args.out), None)}/")
     return 0

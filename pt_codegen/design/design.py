@@ -11,25 +11,21 @@ import re
 import tomllib
 from dataclasses import dataclass
 from importlib import resources
+from importlib.resources.abc import Traversable
 from pathlib import Path
 from typing import Any
 
 from pt_codegen.core.names import C_KEYWORDS
-from pt_codegen.core.precision import Precision
 from pt_codegen.design.feasible import check_feasible
-from pt_codegen.model.schemes import SCHEMES, get_scheme
+from pt_codegen.model.schemes import SCHEMES, get_scheme, unknown_scheme
+from pt_codegen.model.schemes.protocol import CONTROLLERS, DELAYS, DISCRETIZATIONS, PRECISIONS
+from pt_codegen.model.schemes.protocol import option as scheme_option
 from pt_codegen.core.spec import DesignError, ParamSpec, any_real, positive, shown
 
-DISCRETIZATIONS = ("euler", "rk4", "zoh")
+#: The design choices (DISCRETIZATIONS, CONTROLLERS, DELAYS, PRECISIONS) are those of the scheme
+#: contract (:mod:`pt_codegen.model.schemes.protocol`); each scheme declares the subset it
+#: supports (``CONTROLLERS``: first = its default).
 VELOCITY_SOURCES = ("measured", "estimated")
-PRECISIONS = (Precision.DOUBLE.value, Precision.SINGLE.value)  # the default first
-#: How the control law is sampled: ``explicit`` evaluates the paper's law at t_k and holds it;
-#: ``implicit`` is the sampled-data law (predictive backward Euler / projection) where a scheme
-#: has one.  A scheme lists what it supports in ``CONTROLLERS`` (first = its default).
-CONTROLLERS = ("explicit", "implicit")
-#: Computation delay in samples: 0 applies u_k at t_k; 1 applies it at t_k+1 (the law predicts
-#: across the delay where the scheme supports it, ``scheme.DELAYS``).
-DELAYS = ("0", "1")
 #: Inputs whose magnitude is checked every sample, by the ``limits`` key that bounds them.
 #: A sample with a non-finite input, or one beyond its bound, is rejected (status BAD_INPUT).
 INPUT_LIMITS = {"y": "y_abs_max", "xd": "y_abs_max", "v": "v_abs_max", "xd_dot": "v_abs_max",
@@ -90,9 +86,16 @@ def specs_for(scheme: str) -> dict[str, ParamSpec]:
     return {s.path: s for s in specs}
 
 
+def preset_folder(scheme: str) -> Traversable:
+    """The folder of ``scheme``'s ``<preset>.toml`` files: its ``PRESETS``, else this package's
+    ``presets/<scheme>``."""
+    folder = scheme_option(get_scheme(scheme), "PRESETS")
+    return resources.files("pt_codegen.design.presets").joinpath(scheme) if folder is None else Path(folder)
+
+
 def preset_names(scheme: str) -> list[str]:
-    folder = resources.files("pt_codegen.design.presets").joinpath(scheme)
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+    """The presets of ``scheme``, sorted."""
+    return sorted(p.name[:-5] for p in preset_folder(scheme).iterdir() if p.name.endswith(".toml"))
 
 
 @dataclass(frozen=True)
@@ -240,7 +243,7 @@ def _validate(scheme: str, preset: str, raw: dict, sources: tuple[str, ...],
     where = sources[-1]
     origins = origins or {}
     if scheme not in SCHEMES:
-        raise DesignError(f"{where}: unknown design {scheme!r}; known: {', '.join(sorted(SCHEMES))}")
+        raise DesignError(f"{where}: {unknown_scheme(scheme)}")
     specs = specs_for(scheme)
     if preset not in preset_names(scheme):
         raise DesignError(f"{where}: unknown preset {preset!r} of design {scheme!r}")
@@ -263,15 +266,12 @@ def _validate(scheme: str, preset: str, raw: dict, sources: tuple[str, ...],
     text = values.get("design.description")
     if text is not None and (why := check_description(text)):
         raise DesignError(f"{where}: key 'design.description' {why}")
-    supported = get_scheme(scheme).DISCRETIZATIONS
-    if values["design.discretization"] not in supported:
-        raise DesignError(f"{where}: key 'design.discretization' = {values['design.discretization']!r} is not supported by "
-                          f"design {scheme!r}; allowed: {', '.join(supported)}")
     sch = get_scheme(scheme)
-    for key, allowed in (("controller", sch.CONTROLLERS), ("delay", sch.DELAYS),
-                         ("precision", getattr(sch, "PRECISIONS", PRECISIONS))):
-        if f"design.{key}" in values and values[f"design.{key}"] not in allowed:
-            raise DesignError(f"{where}: key 'design.{key}' = {values[f'design.{key}']!r} is not supported by "
+    for key, allowed in (("discretization", sch.DISCRETIZATIONS), ("controller", sch.CONTROLLERS),
+                         ("delay", sch.DELAYS), ("precision", scheme_option(sch, "PRECISIONS"))):
+        path = f"design.{key}"
+        if path in values and values[path] not in allowed:
+            raise DesignError(f"{origins.get(path, where)}: key '{path}' = {values[path]!r} is not supported by "
                               f"design {scheme!r}; allowed: {', '.join(repr(a) for a in allowed)}")
     for key, message in get_scheme(scheme).cross_checks(values):
         raise DesignError(f"{where}: key '{key}' {message}")
@@ -313,12 +313,12 @@ def load_design(scheme: str, preset: str = "sim-a", design_file: str | Path | No
     -> (option name, value), e.g. ``{"design.discretization": ("--discretization", "rk4")}``)
     over it, and validate the result once."""
     if scheme not in SCHEMES:
-        raise DesignError(f"unknown design {scheme!r}; known: {', '.join(sorted(SCHEMES))}")
+        raise DesignError(unknown_scheme(scheme))
     names = preset_names(scheme)
     if preset not in names:
         raise DesignError(f"design {scheme!r}: unknown preset {preset!r}; known: {', '.join(names)}")
     specs = specs_for(scheme)
-    res = resources.files("pt_codegen.design.presets").joinpath(scheme, f"{preset}.toml")
+    res = preset_folder(scheme).joinpath(f"{preset}.toml")
     where = f"preset {scheme}/{preset}.toml"
     raw = _merge({}, _read_toml(res.read_text(encoding="utf-8"), where), specs, where)
     sources: tuple[str, ...] = (where,)
