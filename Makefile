@@ -13,7 +13,7 @@ GENERATED_DESIGNS := pteso_ptsmc:sim-a pteso_ptsmc:sim-b pteso_ptsmc:exp \
                      spteso_ptnsmc:sim-a spteso_ptnsmc:exp fteso_csmc:exp
 GENERATED_SINGLE  := pteso_ptsmc:sim-a pteso_ptsmc:exp
 
-.PHONY: setup demo test test-slow test-mutants test-sanitize longrun float32-report generated results sampled reproduce conditions cross bench bench-sampled sweep-demo sweep-bench pil pil-short elementary-report clean help
+.PHONY: setup demo test test-slow test-mutants test-sanitize longrun float32-report generated results sampled reproduce conditions cross bench bench-sampled sweep-demo sweep-bench robustness pil pil-short elementary-report clean help
 
 help:
 	@echo "make demo       set up .venv, generate + verify + simulate pteso_ptsmc sim-a (results in $(DEMO)/)"
@@ -34,6 +34,7 @@ help:
 	@echo "make pil-short  the PIL alone (every committed design, both CPUs, bit for bit; no CasADi, no doc): CI's version"
 	@echo "make pil        every committed design on an emulated Cortex-M4F and M7 (QEMU), bit for bit; cost -> docs/embedded.md"
 	@echo "make sweep-demo a k0 x k1 gain grid over a +-20% true plant on Dask (results in $(SWEEP_DEMO)/)"
+	@echo "make robustness the robustness scoreboard of the deployed loop (noise, delay, model error) -> docs/robustness.md"
 	@echo "make sweep-bench  sweep throughput vs simulate --rate sampled, 1 and 2 workers, a 12500-run sweep -> docs/sweep.md"
 
 $(STAMP): pyproject.toml
@@ -145,6 +146,12 @@ sweep-demo: $(STAMP)
 # SWEEP_BENCH_ARGS="--quiet-wait 600": wait up to 10 min for a quiet machine before each scaling run
 sweep-bench: $(STAMP)
 	$(PY) scripts/sweep_bench.py $(SWEEP_BENCH_ARGS)
+
+# docs/robustness/<preset>/ are this target's own folders (the command refuses any other).
+ROBUSTNESS_PRESETS := sim-a exp
+robustness: $(STAMP)
+	@for p in $(ROBUSTNESS_PRESETS); do nice $(PTC) robustness pteso_ptsmc --preset $$p --out docs/robustness/$$p; test $$? -le 1 || exit 1; done
+	$(PY) -m pt_codegen.sim.sweep.scoreboard_report docs/robustness.md $(addprefix docs/robustness/,$(ROBUSTNESS_PRESETS))
 
 clean:
 	rm -rf out build *.egg-info .pytest_cache

@@ -27,6 +27,7 @@ COMMANDS = [
     "pt_codegen.commands.pil",
     "pt_codegen.commands.fmu",
     "pt_codegen.commands.sweep",
+    "pt_codegen.commands.robustness",
 ]
 
 

@@ -131,9 +131,10 @@ def sim_cdef(m: dict) -> str:
 
 def sim_source(m: dict, plant: tuple[str, str], delay: int = 0) -> str:
     """C source of the batch simulator (templates/sim.c.j2) for the design of manifest ``m``;
-    ``plant``: the C bodies of x1' and x2' (:func:`plant_code`); ``delay``: the design's
-    computation delay in samples (1: the command computed at t_k is applied from t_k+1, as in
-    simulate_sampled)."""
+    ``plant``: the C bodies of x1' and x2' (:func:`plant_code`); ``delay``: the samples by which
+    the loop applies the command late (1: the command computed at t_k is applied from t_k+1, as in
+    simulate_sampled; a sweep uses the design's ``design.delay``, the robustness scoreboard also
+    other values, an unplanned delay: :mod:`pt_codegen.sim.sweep.scoreboard`)."""
     has_prev = any(f["name"] == "u_prev" for f in m["structs"]["state"]["fields"])
     return render_template(TEMPLATES, "sim.c.j2", **c_api(m), lanes=LANES, fields=SCENARIO_FIELDS, f1=plant[0],
                            f2=plant[1], trace=TRACE, ts=float_literal(float(m["Ts"])), has_prev=has_prev,

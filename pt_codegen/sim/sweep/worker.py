@@ -7,6 +7,7 @@ that follow.
 """
 from __future__ import annotations
 
+import functools
 from collections import OrderedDict
 from dataclasses import dataclass, field
 
@@ -41,6 +42,13 @@ class Context:
     @staticmethod
     def classes_of(plan: Plan, runtime: frozenset[str], retune: bool) -> dict[str, str]:
         return {k: classify(k, set(runtime), retune) for k in plan.keys}
+
+    @functools.cached_property
+    def base_key(self) -> str:
+        """The base design's identity: the worker's caches of designs and signal tables are keyed
+        by it too, so a process that runs several sweeps (the robustness scoreboard) never takes
+        one base design's runs for another's."""
+        return repr((self.base.scheme, self.base.preset, sorted((k, repr(v)) for k, v in self.base.values.items())))
 
     def build_key(self, point: dict) -> tuple:
         return tuple((k, point[k]) for k in self.plan.keys if self.classes[k] == "build")
@@ -89,7 +97,7 @@ class _Run:
 def _prepare(ctx: Context, i: int) -> _Run:
     point = ctx.plan.point(i)
     over = design_overrides(point, ctx.base, ctx.retune)
-    key = tuple(sorted((k, tuple(v) if isinstance(v, list) else v) for k, v in over.items()))
+    key = (ctx.base_key,) + tuple(sorted((k, tuple(v) if isinstance(v, list) else v) for k, v in over.items()))
     try:
         design = _lru(_DESIGNS, key, lambda: ctx.base.with_values(**over), 4096)
     except DesignError as exc:
@@ -111,7 +119,7 @@ def _inputs(ctx: Context, r: _Run) -> tuple[dict, dict, float, float, int]:
 
 def _signal_key(ctx: Context, r: _Run) -> tuple:
     sig = tuple((k, v) for k, v in r.point.items() if ctx.classes[k] == "signal")
-    return ctx.build_key(r.point) + sig
+    return (ctx.base_key,) + ctx.build_key(r.point) + sig
 
 
 def _stages(ctx: Context, runs: list[_Run], members: list[int], ins: list) -> tuple[list, list[int], str]:

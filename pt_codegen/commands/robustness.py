@@ -1,0 +1,49 @@
+"""``pt-codegen robustness``: the fixed robustness scoreboard of the deployed loop (issue 18).
+
+Exit status: 0 every row with a target passes, 1 a row fails its target, 2 bad usage or input
+(a design, or an --out folder the command did not make).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from pt_codegen.commands import add_design_args, load_from_args
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser(
+        "robustness", help="robustness scoreboard of the sampled loop (noise, delay, model error)",
+        description="Run the fixed robustness cases on the batch simulator (the generated C at Ts, the plant "
+                    "integrated between samples, the command held): both initial states, the 27-plant grid, b0 and "
+                    "a0 scans to the observed boundary (0.5 %), noise on y (3 seeds), planned and unplanned delays, "
+                    "the simulated stage; write DIR/robustness.md, DIR/scoreboard.json and PNGs.")
+    add_design_args(p)
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="output folder: new, empty, or written by an earlier `pt-codegen robustness`")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from pt_codegen.sim.sweep import scoreboard_report as rep
+    from pt_codegen.sim.sweep.scoreboard import scoreboard
+
+    out = Path(args.out)
+    rep.check_folder(out)
+    design = load_from_args(args)
+    cases = scoreboard(design)
+    rows = rep.rows(cases, design.scheme, design.preset)
+    images = rep.plots(cases)
+    meta = {"design": design.name, "scheme": design.scheme, "preset": design.preset, "Ts": design.Ts,
+            "controller": design.controller, "delay": design.delay,
+            "files": sorted([rep.MD_NAME, rep.JSON_NAME, *images])}
+    files: dict[str, str | bytes] = {**images, rep.MD_NAME: rep.page(meta, rows, sorted(images)),
+                                     rep.JSON_NAME: rep.document(meta, rows)}
+    rep.write_folder(out, files)
+    failed = [r["id"] for r in rows if r["pass"] is False]
+    judged = sum(r["pass"] is not None for r in rows)
+    print(f"{design.name}: {judged - len(failed)} of {judged} rows with a target pass"
+          + (f"; failing: {', '.join(failed)}" if failed else "") + f"; wrote {args.out}/{rep.MD_NAME}, "
+          f"{rep.JSON_NAME}, {', '.join(sorted(images))}", file=sys.stderr)
+    return 1 if failed else 0
