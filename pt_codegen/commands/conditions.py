@@ -23,12 +23,13 @@ def add_parser(sub) -> None:
                    help="take sup |d - d_hat|, s(T2), ... from a simulation of the design's scenario: "
                         "sampled (the generated step at Ts, default), continuous, or both")
     p.add_argument("--markdown", metavar="FILE", help="also write the report as Markdown with LaTeX to FILE")
+    p.add_argument("--json", metavar="FILE", help="also write the rows as JSON to FILE (one object per row, by its stable key)")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from pt_codegen.analysis.conditions import check_design
-    from pt_codegen.analysis.conditions.report import markdown, text
+    from pt_codegen.analysis.conditions.report import json_document, markdown, text
 
     design = load_from_args(args)
     sim = args.from_simulation
@@ -38,4 +39,7 @@ def run(args: argparse.Namespace) -> int:
     if args.markdown:
         write_file(args.markdown, markdown(report))
         print(f"wrote {args.markdown}")
+    if args.json:
+        write_file(args.json, json_document(report))
+        print(f"wrote {args.json}")
     return report.exit_status

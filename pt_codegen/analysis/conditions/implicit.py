@@ -119,10 +119,11 @@ def _gain_ratio_rows(r: _RowInputs) -> list[Condition]:
     L = r.loop
     g_mono = r.at(L.g_monotone, r.g2max)
     monotone = Condition(
-        "sampled.implicit.gain_ratio_monotone", r.group, "plant-gain ratio g = b0_true/b0 below which s does not alternate (no d~ emulation)",
+        "sampled.implicit.gain_ratio_monotone", r.group, "a law without the d~ emulation (NOT the law generated): plant-gain ratio g = b0_true/b0 below which its s does not alternate",
         "derived: s+ = s + g*(m*s - s)", "condition", sp.StrictLessThan(L.g, L.g_monotone, evaluate=False),
         (("1 + 1/(h K) at Gamma2max", fmt(g_mono, 4)),), status_of(g_mono > 1), gating=False,
-        note="the law without its d~ emulation (notes' D); shown for reference" + r.info)
+        note="the law without its d~ emulation (notes' D), not the generated one; shown for reference; the generated loop's b0 "
+             "interval is sampled.generated.b0_interval" + r.info)
     g_hi = r.at(L.g_stable, r.g2max)
     band = GAIN_BAND
     stable = Condition(

@@ -6,7 +6,8 @@ from __future__ import annotations
 import sympy as sp
 
 from pt_codegen.analysis.conditions._pteso_ptsmc_common import lt, value
-from pt_codegen.analysis.conditions.implicit import implicit_rows
+from pt_codegen.analysis.conditions.implicit import GAIN_BAND, implicit_rows
+from pt_codegen.analysis.conditions.margins import margin_rows
 from pt_codegen.analysis.conditions.model import UNCHECKED, Condition, SpectralRadius, fmt, status_of
 from pt_codegen.analysis.conditions.observed import Observations
 from pt_codegen.analysis.conditions.ptsmc import signal_symbols, sliding_derivation
@@ -108,4 +109,6 @@ def sampled_rows(design: Design, obs: list[Observations], full: bool = True) -> 
     rows += observer_map_rows(design, progs)
     if full:  # not in generate's check: it runs the step 4*T1/Ts times
         rows.append(transient_row(design, progs[design.discretization], G_TS))
+        if design.controller == "implicit" and not isinstance(progs[design.discretization], Exception):
+            rows += margin_rows(design, progs[design.discretization], G_TS, GAIN_BAND)
     return rows + closed_loop_rows(design, progs)

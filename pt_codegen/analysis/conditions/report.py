@@ -82,3 +82,21 @@ def markdown(report: Report) -> str:
             out.append(f"| {status} | {_md_escape(r.title)} ({_md_escape(r.source)}) | {form} | {vals} | {_md_escape(r.note)} |")
         out.append("")
     return "\n".join(out)
+
+
+def json_document(report: Report) -> str:
+    """The report as JSON (``conditions --json``): one object per row under its stable ``key``,
+    with its group, title, source, kind, status, gating, the numbers (as printed) and the
+    symbolic form (SymPy's string); sorted keys, so the text is the same from run to run."""
+    import json  # noqa: PLC0415
+
+    rows = [{"key": r.key, "group": r.group, "title": r.title, "source": r.source, "kind": r.kind, "status": r.status,
+             "gating": r.gating, "blocks": r.blocks, "values": {k: v for k, v in r.values},
+             "symbolic": None if r.symbolic is None else sp.sstr(r.symbolic), "note": r.note} for r in report.rows]
+    keys = [r["key"] for r in rows]
+    if len(set(keys)) != len(keys):
+        raise ValueError(f"{report.design_name}: row keys are not unique: {sorted(k for k in set(keys) if keys.count(k) > 1)}")
+    doc = {"design": report.design_name, "scheme": report.scheme, "preset": report.preset,
+           "settings": {k: v for k, v in report.settings}, "observations": list(report.observations),
+           "exit_status": report.exit_status, "rows": rows}
+    return json.dumps(doc, indent=1, sort_keys=True) + "\n"

@@ -237,7 +237,38 @@ def stage_case(design: Design) -> Case:
     return Case("stage", "simulated stage (hysteresis, clipped amplifier, noisy quantized sensor)", worst(runs), runs)
 
 
+def prediction_cases(design: Design, scans: list[Case]) -> list[Case]:
+    """The boundaries predicted from the generated step (:mod:`pt_codegen.analysis.conditions.margins`)
+    against the observed ones: ``rel_error`` = |predicted / observed - 1|, observed = the geometric
+    middle of the scan's final bracket (nan when either side finds no boundary in its range)."""
+    from pt_codegen.analysis.conditions.margins import margins
+    from pt_codegen.lowering.discretize import build_step
+
+    if design.controller != "implicit":
+        return []
+    m = margins(design, build_step(design))
+    by = {c.id: c for c in scans}
+    out = []
+    for key in ("b0", "a0"):
+        for i, side in enumerate(("low", "high")):
+            pred = getattr(m, key)[i]
+            c = by[f"scan.{key}.{side}"]
+            obs = math.sqrt(c.figures["boundary"] * c.figures["fails_at"]) if math.isfinite(c.figures["fails_at"]) else math.nan
+            pred_f = pred if 0.0 < pred < math.inf else math.nan
+            err = abs(pred_f / obs - 1.0) if math.isfinite(obs) and math.isfinite(pred_f) else math.nan
+            note = "" if math.isfinite(err) else "no boundary in range on " + (
+                "either side" if not (math.isfinite(obs) or math.isfinite(pred_f)) else
+                ("the observed side" if not math.isfinite(obs) else "the predicted side"))
+            out.append(Case(f"prediction.{key}.{side}", f"predicted {key} {side} boundary (rho = 1) vs observed",
+                            {"predicted": pred_f, "observed": obs, "rel_error": err}, [], note))
+    out.append(Case("prediction.delay", "predicted delay margin of the generated loop [samples]",
+                    {"late": m.delay_late, "early": m.delay_early}, [],
+                    "late: the command applied this much later than planned brings rho to 1"))
+    return out
+
+
 def scoreboard(design: Design) -> list[Case]:
     """Every case of the scoreboard on ``design``, in order."""
-    return [*nominal_cases(design), grid_case(design), *scan_cases(design), *noise_cases(design),
+    scans = scan_cases(design)
+    return [*nominal_cases(design), grid_case(design), *scans, *prediction_cases(design, scans), *noise_cases(design),
             *delay_cases(design), stage_case(design)]

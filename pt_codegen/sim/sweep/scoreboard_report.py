@@ -37,12 +37,15 @@ TARGETS: dict[str, dict[str, tuple]] = {
         "delay.planned1": (("e1", "<=", 1.5e-3), ("flip", "<=", 0.01)),
         "delay.d0_applied1": (("e1", "<=", 5.0e-3), ("flip", "<=", 0.01)),
         "delay.d1_applied0": (("e1", "<=", 10.0),), "delay.d1_applied2": (("e1", "<=", 10.0),),
+        "prediction.b0.high": (("rel_error", "<=", 0.02),),
     },
-    "exp": {"nominal.x0": (("e1", "<=", 5.0e-3), ("flip", "<=", 0.01))},
+    "exp": {"nominal.x0": (("e1", "<=", 5.0e-3), ("flip", "<=", 0.01)),
+            "prediction.b0.high": (("rel_error", "<=", 0.02),)},
 }
 LABELS = {"e1": "max abs e1 after T2 [um]", "e1_inner": "same, inside the samples [um]", "flip": "flip fraction",
           "tv": "TV(u) after T2 [V]", "peak": "peak abs e1 [um]", "bad": "bad-status samples", "boundary": "last factor that holds",
-          "fails_at": "first factor that fails"}
+          "fails_at": "first factor that fails", "predicted": "predicted", "observed": "observed",
+          "rel_error": "relative error", "late": "late", "early": "early"}
 
 
 def _holds(value: float, op: str, bound: float) -> bool:
@@ -75,7 +78,7 @@ def table(rows_: list[dict]) -> list[str]:
     lines = ["| id | case | figures | target | verdict |", "|---|---|---|---|---|"]
     for r in rows_:
         f = r["figures"]
-        figs = "; ".join(f"{LABELS[k]} {_g(f[k], 4 if k in ('boundary', 'fails_at') else 3)}" for k in LABELS
+        figs = "; ".join(f"{LABELS[k]} {_g(f[k], 4 if k in ('boundary', 'fails_at', 'predicted', 'observed') else 3)}" for k in LABELS
                          if k in f and not (f[k] == "nan" or (k == "bad" and f[k] == 0.0)))
         if r["figures"].get("diverged") == 1.0:
             figs += "; diverged"
@@ -159,9 +162,14 @@ def plots(cases: list) -> dict[str, bytes]:
         ax[1, col].semilogx(x, [r["figures"]["flip"] for r in runs], ".-", lw=0.8)
         for side in ("low", "high"):
             b = by[f"scan.{key}.{side}"].figures["boundary"]
+            pred = by.get(f"prediction.{key}.{side}")
             for a in ax[:, col]:
                 a.axvline(b, color="k", ls="--", lw=0.8)
-        ax[0, col].set(title=f"true {key} / model {key} (dashed: observed boundaries)", ylabel="max abs e1 after T2 [um]")
+                if pred is not None and math.isfinite(pred.figures["predicted"]):
+                    a.axvline(pred.figures["predicted"], color="C3", ls=":", lw=1.2)
+        ax[0, col].set(title=f"true {key} / model {key} (black dashed: observed boundaries or the scan's ends; red "
+                             "dotted: predicted, rho = 1)", ylabel="max abs e1 after T2 [um]")
+        ax[0, col].title.set_fontsize(8)
         ax[1, col].set(xlabel="factor", ylabel="flip fraction after T2")
     for a in ax.flat:
         a.grid(True, lw=0.3)
