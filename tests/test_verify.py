@@ -84,3 +84,42 @@ def test_every_variant_verifies(variant):
     results = verify(gen, steps=300)
     assert all(r.ok for r in results), "\n".join(r.table() for r in results)
     assert any("rejection" in getattr(r, "label", "") for r in results)
+
+
+#: The implicit law's options (issue 18): d~ emulated or cancelled, a share of the miss cancelled.
+LAW_OPTIONS = [{"design__dtilde": "emulate"}, {"design__dtilde": "cancel"}, {"design__miss_gain": 0.5},
+               {"design__dtilde": "cancel", "design__miss_gain": 0.25}]
+
+
+@pytest.mark.parametrize("options", LAW_OPTIONS, ids=lambda o: "-".join(f"{k[8:]}={v}" for k, v in o.items()))
+@pytest.mark.parametrize("delay", ["0", "1"])
+def test_every_law_option_verifies(options, delay):
+    """Each option of the implicit law (design.dtilde, design.miss_gain) on sim-a: C and Python
+    bit for bit, CasADi's account of the whole step, the manifest (as the variants above)."""
+    from pt_codegen.backends.steppers import generated_dir_for
+    from pt_codegen.design.design import load_design
+
+    require_compiler("gcc")
+    d = load_design("pteso_ptsmc", "sim-a").with_values(design__delay=delay, **options)
+    results = verify(generated_dir_for(d), steps=300)
+    assert all(r.ok for r in results), "\n".join(r.table() for r in results)
+
+
+def test_law_options_change_the_generated_step():
+    """The options are derived into the statements (not ignored): each gives a different step,
+    and 'emulate' with a miss share of 1 is the default step exactly."""
+    from pt_codegen.backends.emit import render
+    from pt_codegen.design.design import load_design
+    from pt_codegen.lowering.discretize import build_step
+
+    def render_files(d):
+        return render(build_step(d), d)
+
+    base = load_design("pteso_ptsmc", "sim-a")
+    texts = {}
+    for i, o in enumerate(LAW_OPTIONS):
+        files = render_files(base.with_values(**o))
+        texts[i] = next(t for n, t in files.items() if n.endswith(".c"))
+    default = next(t for n, t in render_files(base).items() if n.endswith(".c"))
+    assert texts[0] == default
+    assert len(set(texts.values())) == len(LAW_OPTIONS)

@@ -18,6 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from types import ModuleType
 
+import numpy as np
 import sympy as sp
 
 from pt_codegen.analysis.conditions.model import UNCHECKED, Condition, fmt, status_of
@@ -38,8 +39,10 @@ class ImplicitLoop:
     M: sp.Symbol  # the multiplier as a symbol in the forms above
 
 
-def implicit_loop(scheme: ModuleType) -> ImplicitLoop:
-    """The derivations of the module docstring, from the scheme's backward-Euler residual."""
+def implicit_loop(scheme: ModuleType, emulation: sp.Expr = sp.Integer(1), miss_gain: sp.Expr = sp.Integer(1)) -> ImplicitLoop:
+    """The derivations of the module docstring, from the scheme's backward-Euler residual, for
+    the law's options (:class:`pt_codegen.model.schemes.sampled_law.Setup`): ``emulation`` the share
+    of the miss the equation sees as d~, ``miss_gain`` the share the target cancels."""
     res = sampled_law.backward_euler_residual(scheme)
     h = res.h
     mults = []
@@ -54,7 +57,7 @@ def implicit_loop(scheme: ModuleType) -> ImplicitLoop:
     # without emulation: s+ = s + g*(target - s), target = m*s
     (g_mono,) = sp.solve(sp.Eq(sp.diff(s + g * (M * s - s), s), 0), g)
     delta = s - p
-    target = M * (s + delta) - delta  # the root with the emulated d~, less the d~ that arrives
+    target = M * (s + emulation * delta) - miss_gain * delta  # the root with the emulated d~, less the miss
     nxt = sp.Matrix([s + g * (target - s), target])  # (s, p): p+ = what the model predicts
     J = nxt.jacobian(sp.Matrix([s, p]))
     cp = sp.factor(J.charpoly(lam).as_expr())
@@ -63,14 +66,45 @@ def implicit_loop(scheme: ModuleType) -> ImplicitLoop:
     bounds = [sp.solve(sp.Eq(e, 0), g) for e in (1 + a1 + a0, 1 - a1 + a0, 1 - a0, 1 + a0)]
     roots = [sp.simplify(b[0]) for b in bounds if b]
     mv = mults[0]
-    vals = {M: sp.Rational(1, 2)}
-    upper = [r for r in roots if float(r.subs(vals)) > 1]
-    lower = [r for r in roots if float(r.subs(vals)) <= 1]
-    # the bounds are ratios of the same kind for every m in (0, 1): the order at m = 1/2 holds
-    g_hi = sp.factor(min(upper, key=lambda r: float(r.subs(vals))).subs(M, mv))
-    lo = max(lower, key=lambda r: float(r.subs(vals))) if lower else sp.Integer(0)
-    g_lo = sp.Integer(0) if float(lo.subs(vals)) <= 0 else sp.factor(lo.subs(M, mv))
+    if all(_side(r, M) for r in roots):  # each bound on a fixed side of 1 over m in (0, 1): closed forms
+        g_hi = _extreme([r for r in roots if _side(r, M) > 0], M, min)
+        lo = _extreme([r for r in roots if _side(r, M) < 0], M, max)
+        g_hi = sp.factor(g_hi.subs(M, mv)) if g_hi is not None else sp.oo
+        g_lo = sp.Integer(0) if lo is None or all(float(lo.subs(M, m)) <= 0 for m in _PROBES) else sp.factor(lo.subs(M, mv))
+    else:  # each Jury expression c0 + c1*g > 0 bounds g above where c1 < 0, below where c1 > 0
+        ups, los = [], [sp.Integer(0)]
+        for e in (1 + a1 + a0, 1 - a1 + a0, 1 - a0, 1 + a0):
+            c1 = sp.diff(e, g)
+            c0 = sp.simplify(e - c1 * g)
+            if c1 != 0:
+                ups.append(sp.Piecewise((-c0 / c1, c1 < 0), (sp.oo, True)).subs(M, mv))
+                los.append(sp.Piecewise((-c0 / c1, c1 > 0), (0, True)).subs(M, mv))
+        g_hi, g_lo = sp.Min(*ups), sp.Max(*los)
     return ImplicitLoop(mv, mults[1], sp.simplify(g_mono.subs(M, mv)), g_hi, g_lo, J, cp, h, g, M)
+
+
+#: Values of the multiplier m in (0, 1) at which the Jury bounds are compared.
+_PROBES = [sp.Rational(i, 20) for i in range(1, 20)]
+
+
+def _side(r: sp.Expr, M: sp.Symbol) -> int:
+    """+1 when the bound r(m) is above 1 (a finite real) at every probe m, -1 when at most 1 at
+    every probe, 0 otherwise (no fixed side: not used)."""
+    vals = [complex(r.subs(M, m)) for m in _PROBES]
+    if not all(abs(v.imag) < 1e-15 and np.isfinite(v.real) for v in vals):
+        return 0
+    return 1 if all(v.real > 1 for v in vals) else (-1 if all(v.real <= 1 for v in vals) else 0)
+
+
+def _extreme(cands: list[sp.Expr], M: sp.Symbol, pick) -> sp.Expr | None:
+    """The candidate that is the ``pick`` (min or max) of them at every probe m (the bounds keep
+    their order over (0, 1)); a symbolic Min/Max when none is."""
+    if not cands:
+        return None
+    for c in cands:
+        if all(float(c.subs(M, m)) == pick(float(o.subs(M, m)) for o in cands) for m in _PROBES):
+            return c
+    return (sp.Min if pick is min else sp.Max)(*cands)
 
 
 #: The plant-gain band the robustness grid of issue 8 covers (b0 of the true plant within +-20 %).
@@ -119,7 +153,7 @@ def _gain_ratio_rows(r: _RowInputs) -> list[Condition]:
     L = r.loop
     g_mono = r.at(L.g_monotone, r.g2max)
     monotone = Condition(
-        "sampled.implicit.gain_ratio_monotone", r.group, "a law without the d~ emulation (NOT the law generated): plant-gain ratio g = b0_true/b0 below which its s does not alternate",
+        "sampled.implicit.gain_ratio_monotone", r.group, "a law with neither d~ emulation nor miss cancellation (NOT the law generated): plant-gain ratio g = b0_true/b0 below which its s does not alternate",
         "derived: s+ = s + g*(m*s - s)", "condition", sp.StrictLessThan(L.g, L.g_monotone, evaluate=False),
         (("1 + 1/(h K) at Gamma2max", fmt(g_mono, 4)),), status_of(g_mono > 1), gating=False,
         note="the law without its d~ emulation (notes' D), not the generated one; shown for reference; the generated loop's b0 "
@@ -128,12 +162,14 @@ def _gain_ratio_rows(r: _RowInputs) -> list[Condition]:
     band = GAIN_BAND
     stable = Condition(
         "sampled.implicit.gain_ratio_stable", r.group, f"plant-gain ratio band [{band[0]:g}, {band[1]:g}] inside the stable range of the (s, p) loop",
-        "derived: Jury on the (s, p) map with the d~ emulation", "condition",
+        "derived: Jury on the (s, p) map of the law's d~ handling (design.dtilde, design.miss_gain)", "condition",
         sp.StrictLessThan(L.g, L.g_stable, evaluate=False),
-        (("g_max at Gamma2max", fmt(g_hi, 4)), ("g_min", fmt(float(L.g_stable_low), 3)),
+        (("g_max at Gamma2max", fmt(g_hi, 4)), ("g_min", fmt(r.at(sp.sympify(L.g_stable_low), r.g2max), 3)),
          ("characteristic polynomial", sp.sstr(L.charpoly))),
-        status_of(g_hi > band[1] and float(L.g_stable_low) < band[0]), gating=False,
-        note="g_max = 4/3 + 2/(3 h K) > 4/3 for every gain, so the band always lies inside (information); above 1 "
+        status_of(g_hi > band[1] and r.at(sp.sympify(L.g_stable_low), r.g2max) < band[0]), gating=False,
+        note=("g_max = 4/3 + 2/(3 h K) > 4/3 for every gain with the d~ emulated, so the band always lies inside; "
+              if r.at(sp.Integer(1), r.g2max) and L.g_stable.has(L.h) else "")
+             + "information: the scalar (s, p) model, the whole generated loop is sampled.generated.b0_interval; above 1 "
              "the stable loop alternates (a decaying mode); the band is issue 8's robustness grid" + r.info)
     return [monotone, stable]
 
@@ -176,12 +212,18 @@ def _closed_loop_rows(design, group: str, prog) -> list[Condition]:
     return rows
 
 
+def law_options(design) -> tuple[sp.Expr, sp.Expr]:
+    """(emulation, miss_gain) of ``design``'s implicit law, as the lowering reads them."""
+    return (sampled_law.DTILDE[design.values.get("design.dtilde", "emulate")],
+            sp.nsimplify(design.values.get("design.miss_gain", 1)))
+
+
 def implicit_rows(design, scheme: ModuleType, group: str, prog=None) -> list:
     """Rows of the conditions report for ``design`` (gating when it uses the implicit law)."""
     from pt_codegen.analysis.conditions.ptsmc import sliding_derivation  # noqa: PLC0415
 
     used = design.controller == "implicit"
-    L = implicit_loop(scheme)
+    L = implicit_loop(scheme, *law_options(design))
     P = scheme.symbols()
     d = sliding_derivation(scheme)
     g2max = float(d.G2max.subs(P.mu2, design.param("mu2")))

@@ -187,7 +187,7 @@ def margin_rows(design: Design, prog: StepProgram, group: str, band: tuple[float
     from pt_codegen.analysis.conditions.model import Condition, fmt, status_of  # noqa: PLC0415
 
     m = margins(design, prog)
-    rho1 = sp.StrictLessThan(sp.Symbol("rho(J_true)"), 1, evaluate=False)
+    rho1 = sp.StrictLessThan(sp.Symbol("rho_true"), 1, evaluate=False)
     src = "linearised generated step (prog.body) + exact ZOH of the true plant, t >= max(T1, T2)"
     rows = []
     for key, (lo, hi) in (("b0", m.b0), ("a0", m.a0)):

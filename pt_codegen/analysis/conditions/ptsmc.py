@@ -114,7 +114,7 @@ def positive_parameters(scheme: ModuleType) -> tuple[dict, dict]:
     P = scheme.symbols()
     to, back = {}, {}
     for spec in scheme.SPECS:
-        if spec.kind == "float" and spec.lo == 0.0 and spec.lo_open:
+        if spec.kind == "float" and spec.lo == 0.0 and spec.lo_open and hasattr(P, spec.key):
             pos = sp.Symbol(spec.key, positive=True)
             to[getattr(P, spec.key)] = pos
             back[pos] = getattr(P, spec.key)

@@ -62,6 +62,17 @@ class Setup:
     first: sp.Expr
     iterations: int
     s_pred: sp.Symbol = field(default_factory=lambda: sp.Symbol("s_pred", real=True))
+    #: DTILDE[design.dtilde]: the share of the held miss the backward-Euler equation sees as d~
+    #: (1: emulated, today's law; 0: cancelled only)
+    emulation: sp.Expr = sp.Integer(1)
+    #: design.miss_gain: the share of the miss the target cancels (1: all of it)
+    miss_gain: sp.Expr = sp.Integer(1)
+
+
+#: design.dtilde -> the share of the held prediction miss emulated as d~ in the backward-Euler
+#: equation of (28): ``emulate`` (the law of issue 8) or ``cancel`` (the miss is cancelled only:
+#: the equation has d~ = 0, the target still subtracts the whole miss).
+DTILDE = {"emulate": sp.Integer(1), "cancel": sp.Integer(0)}
 
 
 @dataclass(frozen=True)
@@ -342,9 +353,13 @@ def implicit_controller(lb: LetBuilder, P: SimpleNamespace, scheme: ModuleType, 
     d_in = held_miss(lb, delta, hb, "the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled")
     if s_start is None:
         s_start = lb.let("s_start", s_now + d_in, "s(t_k+1): the prediction plus the last sample's miss (held to |d~| <= k2)")
-    r = lb.let("r_be", s_start + d_in, "right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~")
-    z = _newton_root(lb, res, r, h, s_start, d_in, setup.iterations)
-    target = lb.let("s_target", z - delta, "s to aim at: the backward-Euler root less the d~ the prediction misses")
+    d_eq = setup.emulation * d_in
+    r = lb.let("r_be", s_start + d_eq, "right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~"
+               + ("" if setup.emulation == 1 else f" (d~ share {sp.sstr(setup.emulation)}, design.dtilde)"))
+    z = _newton_root(lb, res, r, h, s_start, d_eq, setup.iterations)
+    target = lb.let("s_target", z - setup.miss_gain * delta,
+                    "s to aim at: the backward-Euler root less the d~ the prediction misses"
+                    + ("" if setup.miss_gain == 1 else f" (share {sp.sstr(setup.miss_gain)}, design.miss_gain)"))
     sq = lb.let("s_free", sg1n * q[0] + sg2n * (q[1] + c), "s(t0 + Ts) predicted with u = 0")
     sb = lb.let("s_gain", sg1n * bd[0] + sg2n * bd[1], "d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)")
     u_raw = lb.let("u_raw", (target - sq) / sb, "the held command that reaches s_target under the ZOH model")
