@@ -6,7 +6,6 @@ from __future__ import annotations
 import json
 import math
 
-import numpy as np
 import pytest
 
 from conftest import require_compiler
@@ -40,7 +39,7 @@ def test_predicted_b0_boundary_within_two_percent_of_the_observed(sim_a):
     x1.599 and x1.601 (scoreboard.scan_boundary): 1.2 % apart, the target is 2 %.  Planted
     defect: a ZOH that ignores the true b0 predicts no boundary at all."""
     require_compiler("gcc")
-    from pt_codegen.sim.sweep.scoreboard import scan_boundary
+    from pt_codegen.sweep.scoreboard import scan_boundary
 
     d, prog, lin = sim_a
     good, bad = scan_boundary(d, "plant.b0", "high")

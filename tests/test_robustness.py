@@ -12,8 +12,8 @@ import pytest
 from conftest import require_compiler
 from pt_codegen.cli import main
 from pt_codegen.design.design import load_design
-from pt_codegen.sim.sweep import scoreboard as sb
-from pt_codegen.sim.sweep import scoreboard_report as rep
+from pt_codegen.sweep import scoreboard as sb
+from pt_codegen.sweep import scoreboard_report as rep
 
 
 @pytest.fixture(scope="module")
@@ -46,9 +46,9 @@ def test_inner_error_reintegrates_the_held_samples(sim_a):
     """The re-integration between samples lands on the next recorded sample (so it integrates the
     plant the simulator integrated), and it sees a command the trace did not hold: corrupting one
     held u after T2 raises the inside-samples error (a defect it must catch)."""
-    from pt_codegen.sim.sweep.engine import make_context
-    from pt_codegen.sim.sweep.plan import Plan
-    from pt_codegen.sim.sweep.worker import run_chunk
+    from pt_codegen.sweep.engine import make_context
+    from pt_codegen.sweep.plan import Plan
+    from pt_codegen.sweep.worker import run_chunk
 
     plan = Plan(tuple(sb._x0_axes(sim_a.get("scenario.x0"))), None, 0)
     tr = run_chunk(make_context(sim_a, plan, False, None, "none", True), 0, 1)["traces"][0]
@@ -62,15 +62,9 @@ def test_inner_error_reintegrates_the_held_samples(sim_a):
     bad[k, 4] += 0.05  # a held command the loop did not apply
     assert sb.inner_max_e1(sim_a, bad, true, t2) > 2 * clean
     # the end of each re-integrated interval is the next sample (same plant, same held u)
-    f, xd = sb._lambdified(sim_a, true)
+    f, _ = sb._lambdified(sim_a, true)
     idx = np.arange(k, k + 1)
-    a, b = tr[idx, 1].copy(), tr[idx, 2].copy()
-    h = sim_a.Ts / 10
-    for j in range(10):
-        tj = tr[idx, 0] + j * h
-        k1 = f(tj, a, b, tr[idx, 4]); k2 = f(tj + h / 2, a + h / 2 * k1[0], b + h / 2 * k1[1], tr[idx, 4])
-        k3 = f(tj + h / 2, a + h / 2 * k2[0], b + h / 2 * k2[1], tr[idx, 4]); k4 = f(tj + h, a + h * k3[0], b + h * k3[1], tr[idx, 4])
-        a = a + h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]); b = b + h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+    *_, (_, a, _) = sb.held_intervals(f, tr[idx, 0], tr[idx, 1], tr[idx, 2], tr[idx, 4], sim_a.Ts / 10, 10)
     assert a[0] == pytest.approx(tr[k + 1, 1], abs=1e-9)
 
 

@@ -69,8 +69,8 @@ def test_every_variant_verifies(variant):
     paths, and the manifest against the design.  A variant the design rules refuse is skipped
     with the reason; the baselines' float32 is not a variant (their PRECISIONS is double only)."""
     from pt_codegen.design.design import load_design
-    from pt_codegen.design.spec import DesignError
-    from pt_codegen.backends.steppers import generated_dir_for
+    from pt_codegen.core.spec import DesignError
+    from pt_codegen.toolchain.steppers import generated_dir_for
 
     require_compiler("gcc")
     name, preset, method, ctl, delay, precision = variant
@@ -96,7 +96,7 @@ LAW_OPTIONS = [{"design__dtilde": "emulate"}, {"design__dtilde": "cancel"}, {"de
 def test_every_law_option_verifies(options, delay):
     """Each option of the implicit law (design.dtilde, design.miss_gain) on sim-a: C and Python
     bit for bit, CasADi's account of the whole step, the manifest (as the variants above)."""
-    from pt_codegen.backends.steppers import generated_dir_for
+    from pt_codegen.toolchain.steppers import generated_dir_for
     from pt_codegen.design.design import load_design
 
     require_compiler("gcc")
@@ -108,7 +108,7 @@ def test_every_law_option_verifies(options, delay):
 def test_law_options_change_the_generated_step():
     """The options are derived into the statements (not ignored): each gives a different step,
     and 'emulate' with a miss share of 1 is the default step exactly."""
-    from pt_codegen.backends.emit import render
+    from pt_codegen.codegen.emit import render
     from pt_codegen.design.design import load_design
     from pt_codegen.lowering.discretize import build_step
 

@@ -26,8 +26,8 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pt_codegen.sim.sweep import scoreboard_report as rep
-    from pt_codegen.sim.sweep.scoreboard import scoreboard
+    from pt_codegen.sweep import scoreboard_report as rep
+    from pt_codegen.sweep.scoreboard import scoreboard
 
     out = Path(args.out)
     rep.check_folder(out)

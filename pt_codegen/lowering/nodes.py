@@ -2,8 +2,8 @@
 
 *Step list* (:func:`pt_codegen.lowering.step.whole_step`): the whole step of one design as
 structured statements over SymPy expressions: :class:`Let`, :class:`Declare`, :class:`Set`,
-:class:`Store`, :class:`If`, :class:`Return` (the body's own :class:`~pt_codegen.lowering.ir.Assignment`
-and :class:`~pt_codegen.lowering.ir.Branch` appear as :class:`Let` and :class:`If`).  It holds the
+:class:`Store`, :class:`If`, :class:`Return` (the body's own :class:`~pt_codegen.ir.statements.Assignment`
+and :class:`~pt_codegen.ir.statements.Branch` appear as :class:`Let` and :class:`If`).  It holds the
 input checks, the body, the finiteness test, the safe outputs, the model-only prediction, the
 write-back and the tick advance.  CasADi evaluates this list (the meaning).
 
@@ -99,8 +99,8 @@ class If:
     """``if cond { then } else { orelse }``."""
 
     cond: object
-    then: tuple
-    orelse: tuple = ()
+    then: tuple[StepStmt, ...]
+    orelse: tuple[StepStmt, ...] = ()
     comment: str = ""
 
 
@@ -205,7 +205,7 @@ class Op:
     target: str
     ctype: str
     op: str
-    args: tuple
+    args: tuple[Atom, ...]
     fn: str = ""
     named: bool = False
     comment: str = ""
@@ -244,9 +244,9 @@ class LStore:
 class LIf:
     """``if (cond atom) { then } else { orelse }``."""
 
-    cond: object
-    then: tuple
-    orelse: tuple = ()
+    cond: Atom
+    then: tuple[LStmt, ...]
+    orelse: tuple[LStmt, ...] = ()
     comment: str = ""
 
 

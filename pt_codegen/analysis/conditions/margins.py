@@ -28,9 +28,10 @@ import numpy as np
 import scipy.linalg
 import sympy as sp
 
+from pt_codegen.analysis.conditions.model import Condition, fmt, status_of
 from pt_codegen.analysis.conditions.sampled import horizon_tick, linearise, loop_state, numbers
 from pt_codegen.design.design import Design
-from pt_codegen.lowering.ir import StepProgram
+from pt_codegen.ir.statements import StepProgram
 from pt_codegen.model.plant import extended_matrices
 from pt_codegen.model.schemes import get_scheme
 
@@ -156,6 +157,10 @@ def _crossing(f, start: float, end: float, points: int, geometric: bool) -> floa
     return math.inf if end > start else 0.0
 
 
+def _radius_at(lin: StepLinearization, name: str, value: float) -> float:
+    return radius(lin, **{name: value})
+
+
 @dataclass(frozen=True)
 class Margins:
     """Predicted boundaries: rho reaches 1 at these factors / delays (0 or inf: not in range)."""
@@ -173,7 +178,7 @@ def margins(design: Design, prog: StepProgram, lin: StepLinearization | None = N
     out = {}
     for key in ("b0", "a0"):
         lo, hi = FACTOR_RANGE[key]
-        f = (lambda x, k=key: radius(lin, **{f"{k}_factor": x}))
+        f = functools.partial(_radius_at, lin, f"{key}_factor")
         out[key] = (_crossing(f, 1.0, lo, 40, True), _crossing(f, 1.0, hi, 40, True))
     d0 = float(design.delay)
     late = _crossing(lambda t: radius(lin, tau=d0 + t), 0.0, DELAY_RANGE, 61, False)
@@ -184,8 +189,6 @@ def margins(design: Design, prog: StepProgram, lin: StepLinearization | None = N
 def margin_rows(design: Design, prog: StepProgram, group: str, band: tuple[float, float]) -> list:
     """Rows of the conditions report: the predicted b0 and a0 intervals and the delay margin
     (information: they do not gate ``generate``)."""
-    from pt_codegen.analysis.conditions.model import Condition, fmt, status_of  # noqa: PLC0415
-
     m = margins(design, prog)
     rho1 = sp.StrictLessThan(sp.Symbol("rho_true"), 1, evaluate=False)
     src = "linearised generated step (prog.body) + exact ZOH of the true plant, t >= max(T1, T2)"
