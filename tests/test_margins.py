@@ -18,7 +18,8 @@ from pt_codegen.lowering.discretize import build_step
 
 @pytest.fixture(scope="module")
 def sim_a():
-    d = load_design("pteso_ptsmc", "sim-a")
+    """sim-a with issue 18's law (d~ emulated, the whole miss cancelled), whose figures it quotes."""
+    d = load_design("pteso_ptsmc", "sim-a").with_values(design__dtilde="emulate", design__miss_gain=1.0)
     prog = build_step(d)
     return d, prog, mg.step_linearization(d, prog)
 
@@ -63,7 +64,7 @@ def test_delay_predictions_match_what_the_loop_does(sim_a):
     assert mg.radius(lin, tau=0.0) < 1 < mg.radius(lin, tau=1.0)
     late = mg._crossing(lambda t: mg.radius(lin, tau=t), 0.0, 3.0, 61, False)
     assert 0.5 < late < 1.0
-    d1 = d.with_values(design__delay="1")
+    d1 = d.with_values(design__delay="1")  # miss_gain 1 as in d (not delay 1's default)
     lin1 = mg.step_linearization(d1, build_step(d1))
     assert mg.radius(lin1, tau=1.0) < 1 and mg.radius(lin1, tau=0.0) > 1 and mg.radius(lin1, tau=2.0) > 1
     real = mg.loop_matrix
@@ -80,7 +81,8 @@ def test_delay_predictions_match_what_the_loop_does(sim_a):
 
 def test_conditions_json_rows_have_stable_unique_keys(tmp_path):
     """`conditions --json FILE`: every row once under its key, the new rows among them with
-    their verdicts (sim-a: the b0 interval holds over the band, the one-sample delay fails)."""
+    their verdicts (sim-a, default law: the b0 interval x1.484 holds over the band, the
+    one-sample delay fails)."""
     out = tmp_path / "c.json"
     assert main(["conditions", "pteso_ptsmc", "--preset", "sim-a", "--json", str(out)]) in (0, 1)
     doc = json.loads(out.read_text(encoding="utf-8"))
@@ -88,7 +90,7 @@ def test_conditions_json_rows_have_stable_unique_keys(tmp_path):
     assert len(keys) == len(set(keys))
     by = {r["key"]: r for r in doc["rows"]}
     assert by["sampled.generated.b0_interval"]["status"] == "holds"
-    assert by["sampled.generated.b0_interval"]["values"]["rho reaches 1 above"] == "x1.58"
+    assert by["sampled.generated.b0_interval"]["values"]["rho reaches 1 above"] == "x1.484"
     assert by["sampled.generated.delay_margin"]["status"] == "fails"
     assert "NOT the law generated" in by["sampled.implicit.gain_ratio_monotone"]["title"]
 

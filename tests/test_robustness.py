@@ -16,10 +16,14 @@ from pt_codegen.sweep import scoreboard as sb
 from pt_codegen.sweep import scoreboard_report as rep
 
 
+#: The law issue 18 measured (d~ emulated, the whole miss cancelled): its figures are the issue's.
+ISSUE_LAW = {"design__dtilde": "emulate", "design__miss_gain": 1.0}
+
+
 @pytest.fixture(scope="module")
 def sim_a():
     require_compiler("gcc")
-    return load_design("pteso_ptsmc", "sim-a")
+    return load_design("pteso_ptsmc", "sim-a").with_values(**ISSUE_LAW)
 
 
 def test_unplanned_delay_is_applied_by_the_simulator(sim_a):
@@ -34,7 +38,8 @@ def test_unplanned_delay_is_applied_by_the_simulator(sim_a):
 
 
 def test_two_samples_late_differs_from_one(sim_a):
-    """Delay-1 code: applied one late (planned) tracks to 2.9e-3 um; two late and at once it runs away."""
+    """Delay-1 code of issue 18's law: applied one late (planned) tracks to 2.9e-3 um; two late
+    and at once it runs away."""
     d1 = sim_a.with_values(design__delay="1")
     x0 = sb._x0_axes(sim_a.get("scenario.x0"))
     e = {a: sb.run_points(d1, x0, applied=a)[0]["figures"]["e1"] for a in (0, 1, 2)}
@@ -86,7 +91,7 @@ def test_runs_of_two_base_designs_in_one_process_do_not_mix(sim_a):
     """The worker caches designs and signal tables by the base design too: exp's nominal run
     after sim-a's is exp's own (issue 18 figure 7.99e-3 um), not sim-a's."""
     sb.run_points(sim_a, sb._x0_axes((20.0, 0.0)))
-    exp = load_design("pteso_ptsmc", "exp")
+    exp = load_design("pteso_ptsmc", "exp").with_values(**ISSUE_LAW)
     got = sb.run_points(exp, sb._x0_axes((20.0, 0.0)))[0]["figures"]
     alone = {"e1": 7.99e-3, "tv": 4.454, "flip": 8.338e-4}  # exp's figures in a fresh process
     assert {k: got[k] for k in alone} == pytest.approx(alone, rel=1e-3)
@@ -121,8 +126,8 @@ def test_out_folder_of_the_user_is_refused(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_scoreboard_command_writes_its_folder(tmp_path, sim_a):
-    """The whole scoreboard of sim-a: exit 1 (today's law fails targets), the files it lists,
-    byte-identical on a second run into the same folder."""
+    """The whole scoreboard of sim-a: exit 1 (the default law still fails targets: noise, delay),
+    the files it lists, byte-identical on a second run into the same folder."""
     out = tmp_path / "rb"
     assert main(["robustness", "pteso_ptsmc", "--preset", "sim-a", "--out", str(out)]) == 1
     data = json.loads((out / rep.JSON_NAME).read_text(encoding="utf-8"))

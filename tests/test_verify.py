@@ -107,7 +107,7 @@ def test_every_law_option_verifies(options, delay):
 
 def test_law_options_change_the_generated_step():
     """The options are derived into the statements (not ignored): each gives a different step,
-    and 'emulate' with a miss share of 1 is the default step exactly."""
+    and 'cancel' with a miss share of 1 is the default step (delay 0) exactly."""
     from pt_codegen.codegen.emit import render
     from pt_codegen.design.design import load_design
     from pt_codegen.lowering.discretize import build_step
@@ -121,5 +121,5 @@ def test_law_options_change_the_generated_step():
         files = render_files(base.with_values(**o))
         texts[i] = next(t for n, t in files.items() if n.endswith(".c"))
     default = next(t for n, t in render_files(base).items() if n.endswith(".c"))
-    assert texts[0] == default
+    assert texts[1] == default
     assert len(set(texts.values())) == len(LAW_OPTIONS)

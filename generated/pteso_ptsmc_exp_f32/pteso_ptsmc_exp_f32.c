@@ -433,35 +433,27 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
             const float tmp4 = Phi[1][1] * xh2 + Phi[1][2] * xh3;
             const float q2 = Phi[1][0] * y - Ts * xd_ddot + tmp4 - xd_dot;
             const float h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
-            const float tmp5 = h * p->k2;
-            const int _t149 = delta > tmp5;
-            float delta_in; /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
-            if (_t149) {
-                delta_in = tmp5;
-            } else {
-                delta_in = ((delta < -tmp5) ? (-tmp5) : (delta));
-            }
-            const float tmp6 = delta_in + s;
-            const float r_be = tmp6; /* right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~ */
-            const float tmp7 = 1.0f / p->k0;
-            const float tmp8 = h * p->k1 + 1.0f;
-            const float tmp9 = fabsf(r_be);
-            const float _t165 = (tmp9 - tmp5) / tmp8;
-            const float _t170 = tmp9 / (h * (p->k1 + p->k2 * tmp7) + 1.0f);
-            const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * ((_t165 < _t170 || _t170 != _t170) ? (_t170) : (_t165)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
-            const float tmp10 = ptc_tanh(tmp7 * z_0);
-            const float tmp11 = tmp5 * tmp7;
-            const float z_1 = z_0 - (h * p->k2 * tmp10 - tmp6 + tmp8 * z_0) / (tmp11 * (1.0f - tmp10 * tmp10) + tmp8); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float tmp12 = ptc_tanh(tmp7 * z_1);
-            const float z_2 = z_1 - (h * p->k2 * tmp12 - tmp6 + tmp8 * z_1) / (tmp11 * (1.0f - tmp12 * tmp12) + tmp8); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float tmp13 = ptc_tanh(tmp7 * z_2);
-            const float z_3 = z_2 - (h * p->k2 * tmp13 - tmp6 + tmp8 * z_2) / (tmp11 * (1.0f - tmp13 * tmp13) + tmp8); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float tmp14 = ptc_tanh(tmp7 * z_3);
-            const float z_4 = z_3 - (h * p->k2 * tmp14 - tmp6 + tmp8 * z_3) / (tmp11 * (1.0f - tmp14 * tmp14) + tmp8); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float tmp15 = ptc_tanh(tmp7 * z_4);
-            const float z_5 = z_4 - (h * p->k2 * tmp15 - tmp6 + tmp8 * z_4) / (tmp11 * (1.0f - tmp15 * tmp15) + tmp8); /* Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float tmp16 = ptc_tanh(tmp7 * z_5);
-            const float z_6 = z_5 - (h * p->k2 * tmp16 - tmp6 + tmp8 * z_5) / (tmp11 * (1.0f - tmp16 * tmp16) + tmp8); /* Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float r_be = s; /* right side of the backward-Euler equation of (28) with d~ = 0: s0 (the miss is cancelled below, not emulated: design.dtilde) */
+            const float tmp5 = h * p->k1 + 1.0f;
+            const float tmp6 = fabsf(r_be);
+            const float tmp7 = h * p->k2;
+            const float tmp8 = 1.0f / p->k0;
+            const float _t158 = (tmp6 - tmp7) / tmp5;
+            const float _t163 = tmp6 / (h * (p->k1 + p->k2 * tmp8) + 1.0f);
+            const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f)))) * ((_t158 < _t163 || _t163 != _t163) ? (_t163) : (_t158)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
+            const float tmp9 = tmp7 * tmp8;
+            const float tmp10 = ptc_tanh(tmp8 * z_0);
+            const float z_1 = z_0 - (tmp10 * tmp7 - s + tmp5 * z_0) / (tmp5 + tmp9 * (1.0f - tmp10 * tmp10)); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float tmp11 = ptc_tanh(tmp8 * z_1);
+            const float z_2 = z_1 - (tmp11 * tmp7 - s + tmp5 * z_1) / (tmp5 + tmp9 * (1.0f - tmp11 * tmp11)); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float tmp12 = ptc_tanh(tmp8 * z_2);
+            const float z_3 = z_2 - (tmp12 * tmp7 - s + tmp5 * z_2) / (tmp5 + tmp9 * (1.0f - tmp12 * tmp12)); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float tmp13 = ptc_tanh(tmp8 * z_3);
+            const float z_4 = z_3 - (tmp13 * tmp7 - s + tmp5 * z_3) / (tmp5 + tmp9 * (1.0f - tmp13 * tmp13)); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float tmp14 = ptc_tanh(tmp8 * z_4);
+            const float z_5 = z_4 - (tmp14 * tmp7 - s + tmp5 * z_4) / (tmp5 + tmp9 * (1.0f - tmp14 * tmp14)); /* Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const float tmp15 = ptc_tanh(tmp8 * z_5);
+            const float z_6 = z_5 - (tmp15 * tmp7 - s + tmp5 * z_5) / (tmp5 + tmp9 * (1.0f - tmp15 * tmp15)); /* Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
             const float s_target = z_6 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */
             const float s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2); /* s(t0 + Ts) predicted with u = 0 */
             const float s_gain = Bd[0] * sigma1_next + Bd[1] * sigma2_next; /* d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0) */

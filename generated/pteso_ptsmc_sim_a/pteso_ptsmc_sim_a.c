@@ -429,31 +429,23 @@ int pteso_ptsmc_sim_a_step(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_
             const double tmp4 = Phi[1][2] * xh3;
             const double q2 = Phi[1][0] * y + Phi[1][1] * v - Ts * xd_ddot + tmp4 - xd_dot;
             const double h = Gamma2_next * Ts; /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
-            const double tmp5 = h * p->k2;
-            const int _t148 = delta > tmp5;
-            double delta_in; /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
-            if (_t148) {
-                delta_in = tmp5;
-            } else {
-                delta_in = ((delta < -tmp5) ? (-tmp5) : (delta));
-            }
-            const double tmp6 = delta_in + s;
-            const double r_be = tmp6; /* right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~ */
-            const double tmp7 = 1.0 / p->k0;
-            const double tmp8 = h * p->k1 + 1.0;
-            const double tmp9 = fabs(r_be);
-            const double _t164 = (tmp9 - tmp5) / tmp8;
-            const double _t169 = tmp9 / (h * (p->k1 + p->k2 * tmp7) + 1.0);
-            const double z_0 = ((r_be > 0.0) ? (1.0) : (((r_be < 0.0) ? (-1.0) : (0.0)))) * ((_t164 < _t169 || _t169 != _t169) ? (_t169) : (_t164)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
-            const double tmp10 = ptc_tanh(tmp7 * z_0);
-            const double tmp11 = tmp5 * tmp7;
-            const double z_1 = z_0 - (h * p->k2 * tmp10 - tmp6 + tmp8 * z_0) / (tmp11 * (1.0 - tmp10 * tmp10) + tmp8); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double tmp12 = ptc_tanh(tmp7 * z_1);
-            const double z_2 = z_1 - (h * p->k2 * tmp12 - tmp6 + tmp8 * z_1) / (tmp11 * (1.0 - tmp12 * tmp12) + tmp8); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double tmp13 = ptc_tanh(tmp7 * z_2);
-            const double z_3 = z_2 - (h * p->k2 * tmp13 - tmp6 + tmp8 * z_2) / (tmp11 * (1.0 - tmp13 * tmp13) + tmp8); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double tmp14 = ptc_tanh(tmp7 * z_3);
-            const double z_4 = z_3 - (h * p->k2 * tmp14 - tmp6 + tmp8 * z_3) / (tmp11 * (1.0 - tmp14 * tmp14) + tmp8); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const double r_be = s; /* right side of the backward-Euler equation of (28) with d~ = 0: s0 (the miss is cancelled below, not emulated: design.dtilde) */
+            const double tmp5 = h * p->k1 + 1.0;
+            const double tmp6 = fabs(r_be);
+            const double tmp7 = h * p->k2;
+            const double tmp8 = 1.0 / p->k0;
+            const double _t157 = (tmp6 - tmp7) / tmp5;
+            const double _t162 = tmp6 / (h * (p->k1 + p->k2 * tmp8) + 1.0);
+            const double z_0 = ((r_be > 0.0) ? (1.0) : (((r_be < 0.0) ? (-1.0) : (0.0)))) * ((_t157 < _t162 || _t162 != _t162) ? (_t162) : (_t157)); /* Newton start: the bound of the root nearer 0 (monotone iteration) */
+            const double tmp9 = tmp7 * tmp8;
+            const double tmp10 = ptc_tanh(tmp8 * z_0);
+            const double z_1 = z_0 - (tmp10 * tmp7 - s + tmp5 * z_0) / (tmp5 + tmp9 * (1.0 - tmp10 * tmp10)); /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const double tmp11 = ptc_tanh(tmp8 * z_1);
+            const double z_2 = z_1 - (tmp11 * tmp7 - s + tmp5 * z_1) / (tmp5 + tmp9 * (1.0 - tmp11 * tmp11)); /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const double tmp12 = ptc_tanh(tmp8 * z_2);
+            const double z_3 = z_2 - (tmp12 * tmp7 - s + tmp5 * z_2) / (tmp5 + tmp9 * (1.0 - tmp12 * tmp12)); /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+            const double tmp13 = ptc_tanh(tmp8 * z_3);
+            const double z_4 = z_3 - (tmp13 * tmp7 - s + tmp5 * z_3) / (tmp5 + tmp9 * (1.0 - tmp13 * tmp13)); /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
             const double s_target = z_4 - delta; /* s to aim at: the backward-Euler root less the d~ the prediction misses */
             const double s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2); /* s(t0 + Ts) predicted with u = 0 */
             const double s_gain = Bd[0] * sigma1_next + Bd[1] * sigma2_next; /* d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0) */

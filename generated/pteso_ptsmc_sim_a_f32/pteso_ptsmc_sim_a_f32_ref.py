@@ -574,30 +574,23 @@ def step(st, p, inp, out):
             tmp4 = _f(Phi[1][2] * xh3)
             q2 = _f(_f(_f(_f(_f(Phi[1][0] * y) + _f(Phi[1][1] * v)) - _f(Ts * xd_ddot)) + tmp4) - xd_dot)
             h = _f(Gamma2_next * Ts)  # h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler
-            tmp5 = _f(h * _f(p.k2))
-            _t148 = delta > tmp5
-            delta_in = None  # the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled
-            if _t148:
-                delta_in = tmp5
-            else:
-                delta_in = (-tmp5 if delta < -tmp5 else delta)
-            tmp6 = _f(delta_in + s)
-            r_be = tmp6  # right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~
-            tmp7 = _f(_div(1.0, _f(p.k0)))
-            tmp8 = _f(_f(h * _f(p.k1)) + 1.0)
-            tmp9 = math.fabs(r_be)
-            _t164 = _f(_div(_f(tmp9 - tmp5), tmp8))
-            _t169 = _f(_div(tmp9, _f(_f(h * _f(_f(p.k1) + _f(_f(p.k2) * tmp7))) + 1.0)))
-            z_0 = _f((1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * (_t169 if _t164 < _t169 or _t169 != _t169 else _t164))  # Newton start: the bound of the root nearer 0 (monotone iteration)
-            tmp10 = _ptc_tanh(_f(tmp7 * z_0))
-            tmp11 = _f(tmp5 * tmp7)
-            z_1 = _f(z_0 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp10) - tmp6) + _f(tmp8 * z_0)), _f(_f(tmp11 * _f(1.0 - _f(tmp10 * tmp10))) + tmp8))))  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            tmp12 = _ptc_tanh(_f(tmp7 * z_1))
-            z_2 = _f(z_1 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp12) - tmp6) + _f(tmp8 * z_1)), _f(_f(tmp11 * _f(1.0 - _f(tmp12 * tmp12))) + tmp8))))  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            tmp13 = _ptc_tanh(_f(tmp7 * z_2))
-            z_3 = _f(z_2 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp13) - tmp6) + _f(tmp8 * z_2)), _f(_f(tmp11 * _f(1.0 - _f(tmp13 * tmp13))) + tmp8))))  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            tmp14 = _ptc_tanh(_f(tmp7 * z_3))
-            z_4 = _f(z_3 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp14) - tmp6) + _f(tmp8 * z_3)), _f(_f(tmp11 * _f(1.0 - _f(tmp14 * tmp14))) + tmp8))))  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            r_be = s  # right side of the backward-Euler equation of (28) with d~ = 0: s0 (the miss is cancelled below, not emulated: design.dtilde)
+            tmp5 = _f(_f(h * _f(p.k1)) + 1.0)
+            tmp6 = math.fabs(r_be)
+            tmp7 = _f(h * _f(p.k2))
+            tmp8 = _f(_div(1.0, _f(p.k0)))
+            _t157 = _f(_div(_f(tmp6 - tmp7), tmp5))
+            _t162 = _f(_div(tmp6, _f(_f(h * _f(_f(p.k1) + _f(_f(p.k2) * tmp8))) + 1.0)))
+            z_0 = _f((1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * (_t162 if _t157 < _t162 or _t162 != _t162 else _t157))  # Newton start: the bound of the root nearer 0 (monotone iteration)
+            tmp9 = _f(tmp7 * tmp8)
+            tmp10 = _ptc_tanh(_f(tmp8 * z_0))
+            z_1 = _f(z_0 - _f(_div(_f(_f(_f(tmp10 * tmp7) - s) + _f(tmp5 * z_0)), _f(tmp5 + _f(tmp9 * _f(1.0 - _f(tmp10 * tmp10)))))))  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            tmp11 = _ptc_tanh(_f(tmp8 * z_1))
+            z_2 = _f(z_1 - _f(_div(_f(_f(_f(tmp11 * tmp7) - s) + _f(tmp5 * z_1)), _f(tmp5 + _f(tmp9 * _f(1.0 - _f(tmp11 * tmp11)))))))  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            tmp12 = _ptc_tanh(_f(tmp8 * z_2))
+            z_3 = _f(z_2 - _f(_div(_f(_f(_f(tmp12 * tmp7) - s) + _f(tmp5 * z_2)), _f(tmp5 + _f(tmp9 * _f(1.0 - _f(tmp12 * tmp12)))))))  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            tmp13 = _ptc_tanh(_f(tmp8 * z_3))
+            z_4 = _f(z_3 - _f(_div(_f(_f(_f(tmp13 * tmp7) - s) + _f(tmp5 * z_3)), _f(tmp5 + _f(tmp9 * _f(1.0 - _f(tmp13 * tmp13)))))))  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
             s_target = _f(z_4 - delta)  # s to aim at: the backward-Euler root less the d~ the prediction misses
             s_free = _f(_f(q1 * sigma1_next) + _f(sigma2_next * _f(e2_bias + q2)))  # s(t0 + Ts) predicted with u = 0
             s_gain = _f(_f(Bd[0] * sigma1_next) + _f(Bd[1] * sigma2_next))  # d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)

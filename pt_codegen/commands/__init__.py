@@ -14,6 +14,10 @@ def add_design_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--discretization", choices=DISCRETIZATIONS, help="override design.discretization")
     p.add_argument("--controller", choices=CONTROLLERS, help="override design.controller (sampling of the control law)")
     p.add_argument("--delay", choices=DELAYS, help="override design.delay (computation delay in samples)")
+    p.add_argument("--dtilde", choices=("emulate", "cancel"),
+                   help="override design.dtilde (implicit law: the last prediction miss emulated as d~ or only cancelled)")
+    p.add_argument("--miss-gain", type=float, metavar="G",
+                   help="override design.miss_gain (implicit law: the share of the prediction miss cancelled, in (0, 1])")
     p.add_argument("--precision", choices=PRECISIONS,
                    help="override design.precision: double (float64) or single (float32, name suffix _f32)")
 
@@ -23,6 +27,18 @@ def load_from_args(args: argparse.Namespace):
     once (so --discretization rk4 applies before the zoh-only checks of the preset's default)."""
     from pt_codegen.design.design import load_design
 
-    options = {f"design.{k}": (f"--{k}", getattr(args, k)) for k in ("discretization", "controller", "delay", "precision")
-               if getattr(args, k, None)}
+    options = {f"design.{k}": (f"--{k.replace('_', '-')}", getattr(args, k))
+               for k in ("discretization", "controller", "delay", "precision", "dtilde", "miss_gain")
+               if getattr(args, k, None) is not None}
+    if any(k in options for k in ("design.dtilde", "design.miss_gain")):
+        from pt_codegen.core.spec import DesignError
+        from pt_codegen.design.design import specs_for
+        from pt_codegen.model.schemes import SCHEMES
+
+        if args.design in SCHEMES:
+            known = specs_for(args.design)
+            for path, (flag, _) in options.items():
+                if path not in known:
+                    raise DesignError(f"option {flag}: design {args.design!r} has no key {path!r} (the implicit law's "
+                                      "d~ options are pteso_ptsmc's)")
     return load_design(args.design, args.preset, args.design_file, options)

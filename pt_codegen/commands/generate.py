@@ -22,9 +22,9 @@ def add_parser(sub) -> None:
 def conditions_command(args: argparse.Namespace) -> str:
     """The ``pt-codegen conditions`` command line of the same design (every design option kept)."""
     words = ["pt-codegen", "conditions", args.design, "--preset", args.preset]
-    for opt in ("design_file", "discretization", "controller", "delay", "precision"):
-        if getattr(args, opt, None):
-            words += ["--" + opt.replace("_", "-"), getattr(args, opt)]
+    for opt in ("design_file", "discretization", "controller", "delay", "precision", "dtilde", "miss_gain"):
+        if getattr(args, opt, None) is not None:
+            words += ["--" + opt.replace("_", "-"), str(getattr(args, opt))]
     return shown(" ".join(shlex.quote(w) for w in words), None)
 
 
@@ -41,5 +41,28 @@ def run(args: argparse.Namespace) -> int:
               f"Details: {conditions_command(args)}", file=sys.stderr)
         return 1
     path = generate(design, args.out)
+    summary = margin_summary(design)
+    if summary:
+        print(summary)
     print(f"wrote {path}/")
     return 0
+
+
+def margin_summary(design) -> str:
+    """One line on the generated loop's predicted margins (pteso_ptsmc's implicit law; else ''):
+    the true-b0 interval and the delay margin of ``sampled.generated.*``, and whether the loop
+    tolerates the command applied one sample off the planned delay."""
+    from pt_codegen.analysis.conditions.margins import margins
+    from pt_codegen.lowering.discretize import build_step
+
+    if design.scheme != "pteso_ptsmc" or design.controller != "implicit":
+        return ""
+    m = margins(design, build_step(design))
+    lo = "0" if m.b0[0] == 0.0 else f"{m.b0[0]:.3g}"
+    hi = "inf" if m.b0[1] == float("inf") else f"{m.b0[1]:.3g}"
+    late = "> 3" if m.delay_late == float("inf") else f"{m.delay_late:.2f}"
+    early = "" if design.delay == 0 else (", earlier: > 1" if m.delay_early == float("inf") else f", earlier: {m.delay_early:.2f}")
+    ok = m.delay_late > 1 and (design.delay == 0 or m.delay_early >= 1)
+    return (f"predicted from the generated step (rho < 1): stable for true b0 / model b0 in ({lo}, {hi}); delay margin "
+            f"[samples] later than planned: {late}{early}; the command applied one sample off design.delay = "
+            f"{design.delay}: {'tolerated' if ok else 'NOT tolerated (the command alternates or the loop runs away)'}")

@@ -236,10 +236,10 @@ def _sampled_setup(ctx: StepContext, phi, bd) -> "sampled_law.Setup":
     gains = {getattr(P, k): design.param(k) for k in ("k0", "k1", "k2")}
     g_lo, g_hi = (1.0 / (design.param("T2") + design.param("mu2")), 1.0 / design.param("mu2"))
     n, _ = sampled_law.newton_iterations(res, gains, (design.Ts * g_lo, design.Ts * g_hi))
+    emulation, miss_gain = sampled_law.law_options(design.values, design.delay)
     return sampled_law.Setup(phi=phi, bd=bd, Ts=ctx.Ts, time=lambda k: ctx_time(ctx, k), u_prev=ctx.u_prev,
                              delay=design.delay, first=sp.Eq(_sym("tick"), 0), iterations=n,
-                             emulation=sampled_law.DTILDE[design.values.get("design.dtilde", "emulate")],
-                             miss_gain=sp.nsimplify(design.values.get("design.miss_gain", 1)))
+                             emulation=emulation, miss_gain=miss_gain)
 
 
 def _check_body(ctx: StepContext, body, iface: Interface, outputs_map: dict) -> None:

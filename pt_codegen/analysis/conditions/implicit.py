@@ -214,8 +214,7 @@ def _closed_loop_rows(design, group: str, prog) -> list[Condition]:
 
 def law_options(design) -> tuple[sp.Expr, sp.Expr]:
     """(emulation, miss_gain) of ``design``'s implicit law, as the lowering reads them."""
-    return (sampled_law.DTILDE[design.values.get("design.dtilde", "emulate")],
-            sp.nsimplify(design.values.get("design.miss_gain", 1)))
+    return sampled_law.law_options(design.values, design.delay)
 
 
 def implicit_rows(design, scheme: ModuleType, group: str, prog=None) -> list:

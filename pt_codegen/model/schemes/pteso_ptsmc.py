@@ -48,10 +48,11 @@ SPECS: list[ParamSpec] = [
     unit_interval("controller", "mu2", "s", "regularisation time of Gamma2, in (0, 1)"),
     positive("controller", "T2", "s", "prescribed convergence time"),
     ParamSpec("design", "dtilde", kind="str", choices=tuple(sampled_law.DTILDE), runtime=False, required=False,
-              doc="implicit law: the last sample's prediction miss emulated as d~ in (28) ('emulate', default) or "
-                  "only cancelled ('cancel')"),
+              doc="implicit law: the last sample's prediction miss emulated as d~ in (28) ('emulate') or only "
+                  "cancelled ('cancel', default)"),
     ParamSpec("design", "miss_gain", lo=0.0, hi=1.0, hi_open=False, runtime=False, required=False, unit="-",
-              doc="implicit law: the share of the prediction miss its target cancels (default 1)"),
+              doc="implicit law: the share of the prediction miss its target cancels (default 1 with delay 0, "
+                  "0.25 with delay 1; below about 0.5 the loop tolerates a one-sample delay error)"),
 ]
 
 #: Discretizations of the observer this scheme supports (zoh: its observer is linear in xh).

@@ -74,6 +74,19 @@ class Setup:
 #: equation of (28): ``emulate`` (the law of issue 8) or ``cancel`` (the miss is cancelled only:
 #: the equation has d~ = 0, the target still subtracts the whole miss).
 DTILDE = {"emulate": sp.Integer(1), "cancel": sp.Integer(0)}
+#: The defaults, picked on the robustness scoreboard (docs/robustness.md): d~ cancelled; the whole
+#: miss cancelled with delay 0, a quarter of it with delay 1 (the loop then tolerates the command
+#: applied at once or two samples late, as a target that misreads the delay applies it).
+DTILDE_DEFAULT = "cancel"
+MISS_GAIN_DEFAULT = {0: sp.Integer(1), 1: sp.Rational(1, 4)}
+
+
+def law_options(values: dict, delay: int) -> tuple[sp.Expr, sp.Expr]:
+    """(emulation, miss_gain) of a design's implicit law from its values (design.dtilde,
+    design.miss_gain) and its delay: the one place the lowering and the conditions read them."""
+    emulation = DTILDE[values.get("design.dtilde", DTILDE_DEFAULT)]
+    gain = values.get("design.miss_gain")
+    return emulation, (MISS_GAIN_DEFAULT[delay] if gain is None else sp.nsimplify(gain))
 
 
 @dataclass(frozen=True)
@@ -353,11 +366,12 @@ def implicit_controller(lb: LetBuilder, P: SimpleNamespace, scheme: ModuleType, 
         s_start = lb.let("s_start", s_now + d_in, "s(t_k+1): the prediction plus the last sample's miss (held to |d~| <= k2)")
     d_eq = setup.emulation * d_in
     r = lb.let("r_be", s_start + d_eq, "right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~"
-               + ("" if setup.emulation == 1 else f" (d~ share {sp.sstr(setup.emulation)}, design.dtilde)"))
+               if setup.emulation == 1 else "right side of the backward-Euler equation of (28) with d~ = 0: s0 "
+               "(the miss is cancelled below, not emulated: design.dtilde)")
     z = _newton_root(lb, res, r, h, s_start, d_eq, setup.iterations)
     target = lb.let("s_target", z - setup.miss_gain * delta,
                     "s to aim at: the backward-Euler root less the d~ the prediction misses"
-                    + ("" if setup.miss_gain == 1 else f" (share {sp.sstr(setup.miss_gain)}, design.miss_gain)"))
+                    + ("" if setup.miss_gain == 1 else f" times {sp.sstr(setup.miss_gain)} (design.miss_gain)"))
     sq = lb.let("s_free", sg1n * q[0] + sg2n * (q[1] + c), "s(t0 + Ts) predicted with u = 0")
     sb = lb.let("s_gain", sg1n * bd[0] + sg2n * bd[1], "d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)")
     u_raw = lb.let("u_raw", (target - sq) / sb, "the held command that reaches s_target under the ZOH model")
