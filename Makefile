@@ -150,7 +150,7 @@ sweep-bench: $(STAMP)
 # docs/robustness/<preset>/ are this target's own folders (the command refuses any other).
 ROBUSTNESS_PRESETS := sim-a exp
 robustness: $(STAMP)
-	@for p in $(ROBUSTNESS_PRESETS); do nice $(PTC) robustness pteso_ptsmc --preset $$p --out docs/robustness/$$p; test $$? -le 1 || exit 1; done
+	@for p in $(ROBUSTNESS_PRESETS); do nice $(PTC) robustness pteso_ptsmc --preset $$p --tradeoff --out docs/robustness/$$p; test $$? -le 1 || exit 1; done
 	$(PY) -m pt_codegen.reports.robustness docs/robustness.md $(addprefix docs/robustness/,$(ROBUSTNESS_PRESETS))
 
 clean:

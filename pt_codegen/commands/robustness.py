@@ -20,6 +20,9 @@ def add_parser(sub) -> None:
                     "a0 scans to the observed boundary (0.5 %), noise on y (3 seeds), planned and unplanned delays, "
                     "the simulated stage; write DIR/robustness.md, DIR/scoreboard.json and PNGs.")
     add_design_args(p)
+    p.add_argument("--tradeoff", action="store_true",
+                   help="also run the law's options (design.dtilde x design.miss_gain) on the scoreboard's nominal, "
+                        "late-command and noise cases: rows tradeoff.* and tradeoff.png")
     p.add_argument("--out", required=True, metavar="DIR",
                    help="output folder: new, empty, or written by an earlier `pt-codegen robustness`")
     p.set_defaults(func=run)
@@ -33,8 +36,14 @@ def run(args: argparse.Namespace) -> int:
     rep.check_folder(out)
     design = load_from_args(args)
     cases = scoreboard(design)
-    rows = rep.rows(cases, design.scheme, design.preset)
     images = rep.plots(cases)
+    if args.tradeoff and design.scheme == "pteso_ptsmc" and design.controller == "implicit":
+        from pt_codegen.sweep.tradeoff import plot, tradeoff_cases
+
+        extra = tradeoff_cases(design)
+        cases += extra
+        images["tradeoff.png"] = plot(extra)
+    rows = rep.rows(cases, design.scheme, design.preset)
     meta = {"design": design.name, "scheme": design.scheme, "preset": design.preset, "Ts": design.Ts,
             "controller": design.controller, "delay": design.delay,
             "files": sorted([rep.MD_NAME, rep.JSON_NAME, *images])}

@@ -236,6 +236,22 @@ def delay_cases(design: Design) -> list[Case]:
     return out
 
 
+#: The delay-tolerant law the scoreboard offers: the share of the prediction miss the target
+#: cancels (design.miss_gain) below which the predicted late delay margin exceeds one sample.
+TOLERANT_MISS_GAIN = 0.25
+
+
+def offered_delay_case(design: Design) -> list[Case]:
+    """The offered delay-tolerant law (design.miss_gain = TOLERANT_MISS_GAIN), its command applied
+    one sample later than its code plans (none when the design already uses it)."""
+    if design.controller != "implicit" or design.values.get("design.miss_gain") == TOLERANT_MISS_GAIN:
+        return []
+    d = design.with_values(design__miss_gain=TOLERANT_MISS_GAIN)
+    runs = run_points(d, _x0_axes(design.get("scenario.x0")), applied=d.delay + 1)
+    return [Case("offered.delay_tolerant", f"offered law design.miss_gain = {TOLERANT_MISS_GAIN:g}: code for delay "
+                 f"{d.delay}, command applied {d.delay + 1} sample(s) late", worst(runs), runs)]
+
+
 def stage_case(design: Design) -> Case:
     """The simulated stage (needs an estimated velocity and delay 0)."""
     if design.velocity != "estimated" or design.delay:
@@ -276,4 +292,4 @@ def scoreboard(design: Design) -> list[Case]:
     """Every case of the scoreboard on ``design``, in order."""
     scans = scan_cases(design)
     return [*nominal_cases(design), grid_case(design), *scans, *prediction_cases(design, scans), *noise_cases(design),
-            *delay_cases(design), stage_case(design)]
+            *delay_cases(design), *offered_delay_case(design), stage_case(design)]

@@ -37,6 +37,7 @@ TARGETS: dict[str, dict[str, tuple]] = {
         "delay.d0_applied1": (("e1", "<=", 5.0e-3), ("flip", "<=", 0.01)),
         "delay.d1_applied0": (("e1", "<=", 10.0),), "delay.d1_applied2": (("e1", "<=", 10.0),),
         "prediction.b0.high": (("rel_error", "<=", 0.02),),
+        "offered.delay_tolerant": (("e1", "<=", 5.0e-3), ("flip", "<=", 0.01)),
     },
     "exp": {"nominal.x0": (("e1", "<=", 5.0e-3), ("flip", "<=", 0.01)),
             "prediction.b0.high": (("rel_error", "<=", 0.02),)},
@@ -44,7 +45,8 @@ TARGETS: dict[str, dict[str, tuple]] = {
 LABELS = {"e1": "max abs e1 after T2 [um]", "e1_inner": "same, inside the samples [um]", "flip": "flip fraction",
           "tv": "TV(u) after T2 [V]", "peak": "peak abs e1 [um]", "bad": "bad-status samples", "boundary": "last factor that holds",
           "fails_at": "first factor that fails", "predicted": "predicted", "observed": "observed",
-          "rel_error": "relative error", "late": "late", "early": "early"}
+          "rel_error": "relative error", "late": "late", "early": "early", "nominal": "nominal max abs e1",
+          "late_flip": "its flip fraction", "noise": "max abs e1 under noise", "noise_tv": "its TV(u)"}
 
 
 def _holds(value: float, op: str, bound: float) -> bool:
