@@ -321,6 +321,19 @@ def _newton_root(lb: LetBuilder, res: Residual, r: sp.Expr, h: sp.Expr, s_start:
     return z
 
 
+def _target(lb: LetBuilder, res: Residual, setup: Setup, s_start: sp.Expr, d_eq: sp.Expr, delta: sp.Expr,
+            h: sp.Expr) -> sp.Symbol:
+    """The s the command aims at: the backward-Euler root of (28) with the emulated d~ ``d_eq``
+    (0 when design.dtilde = cancel), less design.miss_gain times the last prediction miss."""
+    r = lb.let("r_be", s_start + d_eq, "right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~"
+               if setup.emulation == 1 else "right side of the backward-Euler equation of (28) with d~ = 0: s0 "
+               "(the miss is cancelled below, not emulated: design.dtilde)")
+    z = _newton_root(lb, res, r, h, s_start, d_eq, setup.iterations)
+    return lb.let("s_target", z - setup.miss_gain * delta,
+                  "s to aim at: the backward-Euler root less the d~ the prediction misses"
+                  + ("" if setup.miss_gain == 1 else f" times {sp.sstr(setup.miss_gain)} (design.miss_gain)"))
+
+
 def implicit_controller(lb: LetBuilder, P: SimpleNamespace, scheme: ModuleType, setup: Setup,
                         y, x2, dhat, xd, xd_dot, xd_ddot) -> Law:
     """Lets the sampled-data law (module docstring); returns its :class:`Law`."""
@@ -365,13 +378,7 @@ def implicit_controller(lb: LetBuilder, P: SimpleNamespace, scheme: ModuleType, 
     if s_start is None:
         s_start = lb.let("s_start", s_now + d_in, "s(t_k+1): the prediction plus the last sample's miss (held to |d~| <= k2)")
     d_eq = setup.emulation * d_in
-    r = lb.let("r_be", s_start + d_eq, "right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~"
-               if setup.emulation == 1 else "right side of the backward-Euler equation of (28) with d~ = 0: s0 "
-               "(the miss is cancelled below, not emulated: design.dtilde)")
-    z = _newton_root(lb, res, r, h, s_start, d_eq, setup.iterations)
-    target = lb.let("s_target", z - setup.miss_gain * delta,
-                    "s to aim at: the backward-Euler root less the d~ the prediction misses"
-                    + ("" if setup.miss_gain == 1 else f" times {sp.sstr(setup.miss_gain)} (design.miss_gain)"))
+    target = _target(lb, res, setup, s_start, d_eq, delta, h)
     sq = lb.let("s_free", sg1n * q[0] + sg2n * (q[1] + c), "s(t0 + Ts) predicted with u = 0")
     sb = lb.let("s_gain", sg1n * bd[0] + sg2n * bd[1], "d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)")
     u_raw = lb.let("u_raw", (target - sq) / sb, "the held command that reaches s_target under the ZOH model")
