@@ -119,7 +119,7 @@ def law_section() -> list[str]:
     """The derived forms."""
     form = sampled_law.surface_form(scheme)
     res = sampled_law.backward_euler_residual(scheme)
-    L = implicit_loop(scheme)
+    L = implicit_loop(scheme, *sampled_law.law_options({}, 0))  # the default law, delay 0
     P = scheme.symbols()
     Ts = sp.Symbol("T_s", positive=True)
     bias = sampled_law.velocity_bias(P, Ts, sp.Symbol("x_2"), sp.Symbol("\\ddot{x}_d"))
@@ -132,9 +132,12 @@ def law_section() -> list[str]:
         f"$R'(z) = {tex(res.dR)}$; $K = {tex(res.K)}$.",
         f"- Newton start (on the side of the root nearer 0; R is increasing and concave for z > 0, convex for z < 0, "
         f"so the iterates approach the root monotonically): $z_0 = {tex(sampled_law.newton_start(res, r, res.h))}$.",
-        "- d~ emulation: $\\delta = s_k - p_k$ ($p_k$ the s the last sample predicted for $t_k$), held to "
-        f"$|\\delta| \\le {sampled_law.EMULATION_HOLD:g}\\, h k_2$ (the set where (29) holds) in the equation; the whole "
-        "$\\delta$ is subtracted from the root (it arrives unpredicted): target $= z - \\delta$.",
+        "- The prediction miss $\\delta = s_k - p_k$ ($p_k$ the s the last sample predicted for $t_k$). "
+        f"`design.dtilde = {sampled_law.DTILDE_DEFAULT}` (default): the equation has d~ = 0 and the target cancels "
+        "the miss, target $= z - g_m \\delta$; `emulate` (issue 8's law): the miss, held to "
+        f"$|\\delta| \\le {sampled_law.EMULATION_HOLD:g}\\, h k_2$ (the set where (29) holds), is also the d~ of the "
+        "equation. $g_m$ = `design.miss_gain` (default 1 with delay 0, 1/4 with delay 1: a smaller share tolerates "
+        "the command applied a sample off the planned delay; docs/robustness.md).",
         f"- Held-sample velocity bias (trapezoid error of e2 over the sample, e2'' along (2) with u held): $c = {tex(bias)}$, "
         "added to e2 in every s.",
         "- Command: the ZOH model gives $e(t_0 + T_s) = q + B_d u$; $u = (\\text{target} - \\sigma(t_0 + T_s) \\cdot q) / "
@@ -144,9 +147,13 @@ def law_section() -> list[str]:
         "Conditions (derived in `pt_codegen/analysis/conditions/implicit.py`, rows `sampled.implicit.*` of `pt-codegen conditions`):",
         "",
         f"- s-multiplier $m = {tex(L.m)}$ (tanh' = 1) and ${tex(L.m_sat)}$ (past the knee): in (0, 1) for every $h > 0$.",
-        f"- Plant-gain ratio g below which s does not alternate without the emulation: $g < {tex(L.g_monotone)}$.",
-        f"- With the emulation, the (s, p) loop (characteristic polynomial ${tex(L.charpoly)}$) is stable for "
-        f"${tex(L.g_stable_low)} < g < {tex(L.g_stable)}$ (Jury); g_max > 4/3 for every gain, so the robustness band {GAIN_BAND} always lies inside. The gate of `generate` reads the Newton accuracy and the closed loop at b0 x0.8 and x1.2 (`sampled.implicit.newton`, `sampled.implicit.closed_loop.*`).",
+        f"- Plant-gain ratio g below which s does not alternate for a law with neither d~ emulation nor miss "
+        f"cancellation (not the law generated): $g < {tex(L.g_monotone)}$.",
+        f"- With the default d~ handling, the (s, p) loop (characteristic polynomial ${tex(L.charpoly)}$) is stable for "
+        f"${tex(L.g_stable_low)} < g < {tex(L.g_stable)}$ (Jury; the robustness band is {GAIN_BAND}). The whole generated "
+        "loop's b0 and a0 intervals and its delay margin: rows `sampled.generated.*` (linearised generated step, exact "
+        "ZOH of the true plant), observed in docs/robustness.md. The gate of `generate` reads the Newton accuracy and the "
+        "closed loop at b0 x0.8 and x1.2 (`sampled.implicit.newton`, `sampled.implicit.closed_loop.*`).",
     ]
 
 
@@ -177,9 +184,10 @@ def page(plot_dir: Path) -> str:
             "Why the prototype ran away: in the reaching phase the lumped d~ (the observer's error, large while the "
             "observer converges and with the model 20 % off) exceeds k2, and a law that emulates all of it follows (28) "
             "with |d~| > k2, where s grows; s grows with e1, and with the plant off the model d~ grows with s. The deadbeat "
-            "target and the d~-cancelling law keep s bounded whatever d~ is. The implicit law emulates d~ only up to k2 "
-            "(where (29) makes V_s decrease) and cancels the rest: in steady state nothing changes (|d~| << k2), in the "
-            "reaching phase it is the cancelling law.", ""]
+            "target and the d~-cancelling law keep s bounded whatever d~ is. The implicit law with `design.dtilde = "
+            "emulate` emulates d~ only up to k2 (where (29) makes V_s decrease) and cancels the rest; the default, "
+            "`cancel`, emulates none of it and cancels it all, for a smaller error over the 27 plants and a smaller b0 "
+            "margin (both laws on the robustness scoreboard: docs/robustness.md, `pt-codegen robustness --tradeoff`).", ""]
     out += plant_grid()
     out += ["", "## Conditions of the presets", ""] + conditions_table()
     return "\n".join(out) + "\n"
