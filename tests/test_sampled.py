@@ -26,16 +26,18 @@ NUM = {P.a0: sp.Rational("3.2066e6"), P.a1: 2372, P.b0: sp.Rational("5.255e7"), 
 TS = sp.Rational(1, 10**4)
 
 
-def _law_values(delay: int, tick: int, surface=None) -> dict:
+def _law_values(delay: int, tick: int, surface=None, options=(1, 1)) -> dict:
     """The implicit law's statements for sim-a's numbers, inlined and evaluated exactly at one
-    sample (rationals; tanh kept symbolic until evaluated with mpmath at 50 digits)."""
+    sample (rationals; tanh kept symbolic until evaluated with mpmath at 50 digits); ``options``:
+    (emulation, miss_gain) of the law (design.dtilde, design.miss_gain)."""
     data = zoh_data(3.2066e6, 2372.0, 5.255e7, float(TS), [1.0, 10.0, 40.0, 30.0])
     phi = [[sp.Rational(x) for x in row] for row in data.phi]
     bd = [sp.Rational(x) for x in data.bd]
     tick_s, Ts = sp.Symbol("tick", real=True), sp.Symbol("Ts", real=True)
     t = sp.Symbol("t", real=True)
     setup = sampled_law.Setup(phi=phi, bd=bd, Ts=Ts, time=lambda k: t if k == 0 else (tick_s + k) * Ts,
-                              u_prev=sp.Symbol("u_prev", real=True), delay=delay, first=sp.Eq(tick_s, 0), iterations=4)
+                              u_prev=sp.Symbol("u_prev", real=True), delay=delay, first=sp.Eq(tick_s, 0), iterations=4,
+                              emulation=sp.Integer(options[0]), miss_gain=sp.nsimplify(options[1]))
     ins = dict(y=sp.Rational(3, 2), v=sp.Rational(-40), dhat=sp.Rational(12345), xd=sp.Rational(7, 5),
                xd_dot=sp.Rational(-41), xd_ddot=sp.Rational(250))
     sym = {k: sp.Symbol(k, real=True) for k in ins}
@@ -72,13 +74,19 @@ def _surface(at, e1, e2):
     return s.subs(t, at)
 
 
+#: (emulation, miss_gain): emulate (issue 8's law), cancel (the default), shares of the miss.
+OPTIONS = [(1, 1), (0, 1), (1, 0.5), (0, 0.25)]
+
+
+@pytest.mark.parametrize("options", OPTIONS, ids=lambda o: f"emulation{o[0]}-miss{o[1]}")
 @pytest.mark.parametrize("delay", [0, 1])
 @pytest.mark.parametrize("tick", [300, 999, 2000])
-def test_statements_equal_the_symbolic_law(delay, tick):
+def test_statements_equal_the_symbolic_law(delay, tick, options):
     """Inlined statements vs the definitions, exactly (50 digits): s at t_k is (25); the command
-    makes the ZOH model's s at t0 + Ts equal the target; the target solves backward Euler of (28)
-    to the Newton accuracy; with delay 1 the start is the prediction under u_prev."""
-    r = _law_values(delay, tick)
+    makes the ZOH model's s at t0 + Ts equal the target; the target plus miss_gain times the miss
+    solves backward Euler of (28) with emulation times the held miss as d~, to the Newton
+    accuracy; with delay 1 the start is the prediction under u_prev."""
+    r = _law_values(delay, tick, options=options)
     ev, ins, vals, env = r["ev"], r["ins"], r["vals"], r["env"]
     sym = lambda n: sp.Symbol(n, real=True)  # noqa: E731
     bias = sampled_law.velocity_bias(P, TS, ins["v"], ins["xd_ddot"]).xreplace(NUM)
@@ -99,9 +107,9 @@ def test_statements_equal_the_symbolic_law(delay, tick):
     # the target is the backward-Euler root of (28) less delta
     res = sampled_law.backward_euler_residual(scheme)
     h = ev(vals[sym("h")])
-    z = target + ev(vals[sym("delta")])
+    z = target + ev(sp.nsimplify(options[1]) * vals[sym("delta")])
     R = res.R.xreplace({res.z: sp.Float(str(z), 50), res.s0: vals[sym("s_start") if delay else sym("s")],
-                        res.delta: vals[sym("delta_in")], res.h: sp.Float(str(h), 50)}).xreplace(NUM)
+                        res.delta: options[0] * vals[sym("delta_in")], res.h: sp.Float(str(h), 50)}).xreplace(NUM)
     assert abs(ev(R)) <= sampled_law.NEWTON_RTOL * abs(z) * (1 + float(h) * 400)
     assert abs(float(ev(vals[sym("h")])) - float(TS * gamma(sp.Rational(tick + n, 10**4), P.T2, P.mu2).xreplace(NUM))) < 1e-18
 
@@ -112,7 +120,7 @@ def test_statements_check_catches_a_wrong_surface(monkeypatch):
     monkeypatch.setattr(sampled_law, "surface_form", lambda sch: sampled_law.SurfaceForm(
         good.sigma1 * sp.Rational(101, 100), good.sigma2, good.E1, good.E2, good.G2, good.dG2))
     with pytest.raises(AssertionError):
-        test_statements_equal_the_symbolic_law(0, 300)
+        test_statements_equal_the_symbolic_law(0, 300, (0, 1))
 
 
 @pytest.mark.parametrize("preset", ["sim-a", "exp"])
@@ -210,9 +218,13 @@ def test_exp_targets():
 
 
 def test_delay_one_targets():
-    """delay = 1 on sim-a: max|e1| after T2 <= 3e-3 um, no chattering; the explicit law chatters."""
+    """delay = 1 on sim-a: with its default miss_gain 1/4 (tolerant of a one-sample delay error,
+    docs/robustness.md) max|e1| after T2 <= 4.5e-3 um (4.06e-3), with miss_gain 1 <= 3e-3 um
+    (2.37e-3), no chattering; the explicit law chatters."""
     d = load_design("pteso_ptsmc", "sim-a").with_values(design__delay="1")
     f = _figures(d)
+    assert f["e1"] <= 4.5e-3 and f["flip"] <= 0.01, f
+    f = _figures(d.with_values(design__miss_gain=1.0))
     assert f["e1"] <= 3e-3 and f["flip"] <= 0.01, f
     g = _figures(d.with_values(design__controller="explicit"))
     assert g["flip"] > 0.1, g
@@ -228,8 +240,8 @@ def test_sim_a_targets_from_20():
 GRID = list(itertools.product((0.8, 1.0, 1.2), repeat=3))
 
 
-def _grid_run(factors, gen_dir=None):
-    d = load_design("pteso_ptsmc", "sim-a")
+def _grid_run(factors, gen_dir=None, **law):
+    d = load_design("pteso_ptsmc", "sim-a").with_values(**law)
     plant = {k: d.param(k) * f for k, f in zip(("a0", "a1", "b0"), factors)}
     stepper = None
     if gen_dir is not None:  # generated now, not from the cache keyed by the sources
@@ -247,9 +259,10 @@ def test_worst_plant_does_not_run_away():
 
 
 def test_runaway_without_the_k2_hold(monkeypatch, tmp_path):
-    """Planted defect: emulating all of d~ (no |d~| <= k2 hold) runs away on the worst plant."""
+    """Planted defect: emulating all of d~ (design.dtilde = emulate without its |d~| <= k2 hold)
+    runs away on the worst plant."""
     monkeypatch.setattr(sampled_law, "EMULATION_HOLD", 10**9)
-    f = _grid_run((0.8, 0.8, 1.2), tmp_path)
+    f = _grid_run((0.8, 0.8, 1.2), tmp_path, design__dtilde="emulate")
     assert f["peak"] > 100, f
 
 
