@@ -61,13 +61,26 @@ def test_a_parameter_out_of_range_is_bad_params(name, key, bad):
         assert status == 0 and within_limits(s, out3["u"])
 
 
-def test_sim_a_k2_1e308_no_longer_poisons_the_state():
+def _emulate_dir():
+    """sim-a generated with design.dtilde = emulate (issue 8's law)."""
+    from pt_codegen.design.design import load_design
+    from pt_codegen.toolchain.steppers import generated_dir_for
+
+    return generated_dir_for(load_design("pteso_ptsmc", "sim-a").with_values(design__dtilde="emulate"))
+
+
+@pytest.mark.parametrize("law", ["cancel", "emulate"])
+def test_sim_a_k2_1e308_no_longer_poisons_the_state(law):
     """sim-a with k2 = 1e308 for ten samples (was: u = 1.8e300 with status 0, and after
     restoring k2, 0 of 3000 samples OK): those samples are BAD_PARAMS, the command stays the last
     good one, and after k2 is restored all 3000 following samples are OK with the same commands
-    as a run that never saw the bad value (the state was not touched but by the model)."""
-    for make in (lambda: CStepper(GENERATED / SIM_A), lambda: PyStepper(GENERATED / SIM_A)):
-        require_compiler("gcc")
+    as a run that never saw the bad value (the state was not touched but by the model).  The
+    inputs are open loop (no plant answers u): the default law (cancel) cancels each miss, an
+    integral action that nothing answers here, so its commands drift from the clean run's (1.2 V
+    of 144 V after 3500 samples; in closed loop the plant answers); the emulate law's forget it."""
+    require_compiler("gcc")
+    where = GENERATED / SIM_A if law == "cancel" else _emulate_dir()
+    for make in (lambda: CStepper(where), lambda: PyStepper(where)):
         runs = []
         for poison in (False, True):
             s = make()
@@ -85,7 +98,10 @@ def test_sim_a_k2_1e308_no_longer_poisons_the_state():
         (s0, u0), (s1, u1) = runs
         assert set(s1[500:510]) == {BAD_PARAMS} and all(abs(u) < 1e3 for u in u1)
         assert s1[510:] == [0] * 3490 and all(math.isfinite(u) for u in u1[510:])
-        assert max(abs(a - b) for a, b in zip(u0[1500:], u1[1500:])) < 1e-3 * max(abs(a) for a in u0[1500:])
+        if law == "emulate":
+            assert max(abs(a - b) for a, b in zip(u0[1500:], u1[1500:])) < 1e-3 * max(abs(a) for a in u0[1500:])
+        else:  # open loop: the cancelled miss acts as an integral action nothing answers (1.2 V of 144 V)
+            assert max(abs(a - b) for a, b in zip(u0[1500:], u1[1500:])) < 0.02 * max(abs(a) for a in u0[1500:])
 
 
 @pytest.mark.parametrize("name", [SIM_A, EXP + "_f32"])
