@@ -108,20 +108,13 @@ def test_verdicts_fail_on_a_broken_target():
 
 
 def test_out_folder_of_the_user_is_refused(tmp_path, capsys):
-    """A folder holding a file the command did not make: one line, exit 2, the file untouched."""
+    """A folder holding a file the command did not make: one line, exit 2, the file untouched
+    (the shared rule of pt_codegen.codegen.outfolder, checked before any run)."""
     (tmp_path / "notes.txt").write_text("mine", encoding="utf-8")
     assert main(["robustness", "pteso_ptsmc", "--preset", "sim-a", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert "notes.txt" in err and len(err.strip().splitlines()) == 1
     assert (tmp_path / "notes.txt").read_text(encoding="utf-8") == "mine"
-    own = tmp_path / "own"
-    own.mkdir()
-    (own / rep.JSON_NAME).write_text(json.dumps({"generated_by": rep.MARK, "files": ["robustness.md"]}), encoding="utf-8")
-    (own / "robustness.md").write_text("old", encoding="utf-8")
-    rep.check_folder(own)  # an earlier scoreboard's folder may be written again
-    (own / "scans.png").write_text("not listed", encoding="utf-8")
-    with pytest.raises(rep.OutputError, match="scans.png"):
-        rep.check_folder(own)
 
 
 @pytest.mark.slow
@@ -131,7 +124,7 @@ def test_scoreboard_command_writes_its_folder(tmp_path, sim_a):
     out = tmp_path / "rb"
     assert main(["robustness", "pteso_ptsmc", "--preset", "sim-a", "--out", str(out)]) == 1
     data = json.loads((out / rep.JSON_NAME).read_text(encoding="utf-8"))
-    assert sorted(p.name for p in out.iterdir()) == data["files"]
+    assert sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) == data["files"]
     first = {p.name: p.read_bytes() for p in out.iterdir()}
     assert main(["robustness", "pteso_ptsmc", "--preset", "sim-a", "--out", str(out)]) == 1
     assert {p.name: p.read_bytes() for p in out.iterdir()} == first

@@ -31,6 +31,13 @@ def run(args: argparse.Namespace) -> int:
     from pt_codegen.analysis.conditions import check_design
     from pt_codegen.analysis.conditions.report import json_document, markdown, text
 
+    from pt_codegen.codegen.outfolder import resolve
+    from pt_codegen.core.spec import shown
+
+    if args.markdown:
+        resolve(args.markdown, "--markdown", want_dir=False)  # a folder or a loop: refused before any work
+    if args.json:
+        resolve(args.json, "--json", want_dir=False)
     design = load_from_args(args)
     sim = args.from_simulation
     rates = () if sim is None else (("sampled", "continuous") if sim == "both" else (sim,))
@@ -38,8 +45,8 @@ def run(args: argparse.Namespace) -> int:
     print(text(report), end="")
     if args.markdown:
         write_file(args.markdown, markdown(report))
-        print(f"wrote {args.markdown}")
+        print(f"wrote {shown(args.markdown, None)}")
     if args.json:
         write_file(args.json, json_document(report))
-        print(f"wrote {args.json}")
+        print(f"wrote {shown(args.json, None)}")
     return report.exit_status

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 from pt_codegen.commands import add_design_args, load_from_args
 
@@ -29,11 +28,16 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from pt_codegen.codegen.outfolder import output_folder
     from pt_codegen.sweep import scoreboard_report as rep
     from pt_codegen.sweep.scoreboard import scoreboard
 
-    out = Path(args.out)
-    rep.check_folder(out)
+    with output_folder(args.out, "--out") as out:  # refused here, before any work, if not ours
+        return _run(args, out, rep, scoreboard)
+
+
+def _run(args: argparse.Namespace, out, rep, scoreboard) -> int:
+    """The scoreboard of the design ``args`` name, written into the output folder ``out``."""
     design = load_from_args(args)
     cases = scoreboard(design)
     images = rep.plots(cases)
@@ -49,7 +53,9 @@ def run(args: argparse.Namespace) -> int:
             "files": sorted([rep.MD_NAME, rep.JSON_NAME, *images])}
     files: dict[str, str | bytes] = {**images, rep.MD_NAME: rep.page(meta, rows, sorted(images)),
                                      rep.JSON_NAME: rep.document(meta, rows)}
-    rep.write_folder(out, files)
+    for name in sorted(files, key=lambda n: n == rep.JSON_NAME):
+        data = files[name]
+        (out.write_bytes if isinstance(data, bytes) else out.write_text)(name, data)
     failed = [r["id"] for r in rows if r["pass"] is False]
     judged = sum(r["pass"] is not None for r in rows)
     print(f"{design.name}: {judged - len(failed)} of {judged} rows with a target pass"

@@ -2,9 +2,9 @@
 
 :data:`TARGETS` are issue 18's "must show" bounds, by preset of ``pteso_ptsmc`` (another design or
 preset has rows without targets).  A row passes when every target of it holds; a non-finite
-figure never holds.  :func:`write_folder` writes ``robustness.md``, ``scoreboard.json`` and the
-PNGs into a folder that is new, empty or made by an earlier ``pt-codegen robustness`` (its
-``scoreboard.json`` lists what it wrote); any other folder is refused, nothing is overwritten.
+figure never holds.  ``pt-codegen robustness`` writes ``robustness.md``, ``scoreboard.json`` and
+the PNGs through :func:`pt_codegen.codegen.outfolder.output_folder` (a folder that is new, empty
+or pt-codegen's own; anything else is refused, nothing is overwritten).
 
 :mod:`pt_codegen.reports.robustness` (``make robustness``) writes docs/robustness.md from the
 ``scoreboard.json`` of each preset's folder.
@@ -14,11 +14,8 @@ from __future__ import annotations
 import io
 import json
 import math
-import os
 from pathlib import Path
 
-from pt_codegen.codegen.outdir import OutputError, write_file
-from pt_codegen.core.spec import shown
 
 MARK = "pt-codegen robustness"
 JSON_NAME = "scoreboard.json"
@@ -106,44 +103,6 @@ def page(meta: dict, rows_: list[dict], images: list[str], prefix: str = "", lev
              f"{meta['Ts']:g} s; {passed} of {judged} rows with a target pass.", "", *table(rows_), ""]
     lines += [f"![{Path(p).stem}]({prefix}{p})" for p in images]
     return "\n".join(lines) + "\n"
-
-
-def _ours(folder: Path) -> set[str] | None:
-    """The files an earlier scoreboard wrote into ``folder`` (from its scoreboard.json), else None."""
-    try:
-        data = json.loads((folder / JSON_NAME).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None
-    if not isinstance(data, dict) or data.get("generated_by") != MARK or not isinstance(data.get("files"), list):
-        return None
-    return {n for n in data["files"] if isinstance(n, str) and Path(n).name == n} | {JSON_NAME}
-
-
-def check_folder(out: Path) -> None:
-    """Refuse (OutputError, one line) an --out the scoreboard may not write into."""
-    if out.is_symlink() or (out.exists() and not out.is_dir()):
-        raise OutputError(f"--out '{shown(out, None)}': exists and is not a folder; give a new or empty folder")
-    if not out.exists():
-        return
-    entries = sorted(os.listdir(out))
-    if not entries:
-        return
-    ours = _ours(out)
-    foreign = [e for e in entries if ours is None or e not in ours or not (out / e).is_file()]
-    if foreign:
-        raise OutputError(f"--out '{shown(out, None)}': holds {shown(foreign[0])!r}, which pt-codegen robustness did "
-                          "not make; give a new or empty folder (nothing is overwritten or deleted)")
-
-
-def write_folder(out: Path, files: dict[str, str | bytes]) -> None:
-    """Write ``files`` into ``out`` (checked by :func:`check_folder`); scoreboard.json last."""
-    check_folder(out)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise OutputError(f"--out '{shown(out, None)}': cannot make the folder ({exc.strerror})") from None
-    for name in sorted(files, key=lambda n: n == JSON_NAME):
-        write_file(out / name, files[name])
 
 
 def plots(cases: list) -> dict[str, bytes]:

@@ -21,6 +21,7 @@ from types import ModuleType
 import numpy as np
 import sympy as sp
 
+from pt_codegen.core.derivations import derivation
 from pt_codegen.analysis.conditions.model import UNCHECKED, Condition, fmt, status_of
 from pt_codegen.model.schemes import sampled_law
 
@@ -39,6 +40,7 @@ class ImplicitLoop:
     M: sp.Symbol  # the multiplier as a symbol in the forms above
 
 
+@derivation
 def implicit_loop(scheme: ModuleType, emulation: sp.Expr = sp.Integer(1), miss_gain: sp.Expr = sp.Integer(1)) -> ImplicitLoop:
     """The derivations of the module docstring, from the scheme's backward-Euler residual, for
     the law's options (:class:`pt_codegen.model.schemes.sampled_law.Setup`): ``emulation`` the share
