@@ -50,8 +50,8 @@ def run(args: argparse.Namespace) -> int:
             return 1
         generate(design, root)
     summary = margin_summary(design)
-    if summary:
-        print(summary)
+    if summary:  # a note beside the warnings: stdout stays the one line naming what was written
+        print(f"pt-codegen: note: {summary}", file=sys.stderr)
     print(f"wrote {shown(output_dir(design, args.out), None)}/")
     return 0
 
