@@ -177,7 +177,7 @@ def test_a_results_template_dropping_a_row_is_caught(tmp_path, monkeypatch):
 def _sampled_context() -> dict:
     law = dict.fromkeys(("sigma1", "sigma2", "R", "dR", "K", "z0", "bias", "m", "m_sat", "g_monotone", "charpoly",
                          "g_stable_low", "g_stable"), r"\frac{a}{b}")
-    law.update(hold=1.0, gain_band=(0.8, 1.2))
+    law.update(hold=1.0, gain_band=(0.8, 1.2), dtilde_default="cancel")
     worst = {"e1": 1.0, "flip": 0.25, "peak": float("inf")}
     return {"law": law, "comparison": [["sim-a", "[5, 0]", law_, "0.001", "0.0000", "1", "2", "3"]
                                        for law_ in ("continuous", "explicit", "implicit")],
@@ -196,7 +196,7 @@ def test_every_sampled_row_reaches_the_page():
     text = sampled_report.render(**ctx)
     assert not _missing(text, _sampled_expected(ctx)) and len(_sampled_expected(ctx)) == 8
     assert "Plots (u and e1, whole run and t >= T2): ![exp](sampled/exp.png), ![sim-a](sampled/sim-a.png)\n\n##" in text
-    assert "flip 0.2500, peak non-finite um;" in text and "band (0.8, 1.2) always" in text
+    assert "flip 0.2500, peak non-finite um;" in text and "the robustness band is (0.8, 1.2)" in text
 
 
 def test_a_sampled_template_dropping_a_row_is_caught(tmp_path, monkeypatch):
