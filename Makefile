@@ -13,7 +13,7 @@ GENERATED_DESIGNS := pteso_ptsmc:sim-a pteso_ptsmc:sim-b pteso_ptsmc:exp \
                      spteso_ptnsmc:sim-a spteso_ptnsmc:exp fteso_csmc:exp
 GENERATED_SINGLE  := pteso_ptsmc:sim-a pteso_ptsmc:exp
 
-.PHONY: setup demo test test-slow test-mutants test-sanitize longrun float32-report generated results sampled reproduce conditions cross bench bench-sampled sweep-demo sweep-bench sweep-startup pil pil-short elementary-report clean help
+.PHONY: setup demo test test-slow test-mutants test-sanitize longrun float32-report generated results sampled reproduce conditions cross bench bench-sampled sweep-demo sweep-bench sweep-startup pil pil-short elementary-report clean help robustness
 
 help:
 	@echo "make demo       set up .venv, generate + verify + simulate pteso_ptsmc sim-a (results in $(DEMO)/)"
@@ -35,6 +35,7 @@ help:
 	@echo "make pil        every committed design on an emulated Cortex-M4F and M7 (QEMU), bit for bit; cost -> docs/embedded.md"
 	@echo "make sweep-demo a k0 x k1 gain grid over a +-20% true plant on Dask (results in $(SWEEP_DEMO)/)"
 	@echo "make sweep-startup  sweep start-up: command to first chunk, whole 2-run sweep (fresh LocalCluster, warm scheduler) -> docs/sweep.md"
+	@echo "make robustness the robustness scoreboard of the deployed loop (noise, delay, model error) -> docs/robustness.md"
 	@echo "make sweep-bench  sweep throughput vs simulate --rate sampled, 1 and 2 workers, a 12500-run sweep -> docs/sweep.md"
 
 $(STAMP): pyproject.toml
@@ -149,6 +150,11 @@ sweep-bench: $(STAMP)
 
 sweep-startup: $(STAMP)
 	$(PY) -m tools.sweep_startup
+# docs/robustness/<preset>/ are this target's own folders (the command refuses any other).
+ROBUSTNESS_PRESETS := sim-a exp
+robustness: $(STAMP)
+	@for p in $(ROBUSTNESS_PRESETS); do nice $(PTC) robustness pteso_ptsmc --preset $$p --tradeoff --out docs/robustness/$$p; test $$? -le 1 || exit 1; done
+	$(PY) -m pt_codegen.reports.robustness docs/robustness.md $(addprefix docs/robustness/,$(ROBUSTNESS_PRESETS))
 
 clean:
 	rm -rf out build *.egg-info .pytest_cache

@@ -23,18 +23,21 @@ def add_parser(sub) -> None:
                    help="take sup |d - d_hat|, s(T2), ... from a simulation of the design's scenario: "
                         "sampled (the generated step at Ts, default), continuous, or both")
     p.add_argument("--markdown", metavar="FILE", help="also write the report as Markdown with LaTeX to FILE")
+    p.add_argument("--json", metavar="FILE", help="also write the rows as JSON to FILE (one object per row, by its stable key)")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from pt_codegen.analysis.conditions import check_design
-    from pt_codegen.analysis.conditions.report import markdown, text
+    from pt_codegen.analysis.conditions.report import json_document, markdown, text
 
     from pt_codegen.codegen.outfolder import resolve
     from pt_codegen.core.spec import shown
 
     if args.markdown:
         resolve(args.markdown, "--markdown", want_dir=False)  # a folder or a loop: refused before any work
+    if args.json:
+        resolve(args.json, "--json", want_dir=False)
     design = load_from_args(args)
     sim = args.from_simulation
     rates = () if sim is None else (("sampled", "continuous") if sim == "both" else (sim,))
@@ -43,4 +46,7 @@ def run(args: argparse.Namespace) -> int:
     if args.markdown:
         write_file(args.markdown, markdown(report))
         print(f"wrote {shown(args.markdown, None)}")
+    if args.json:
+        write_file(args.json, json_document(report))
+        print(f"wrote {shown(args.json, None)}")
     return report.exit_status

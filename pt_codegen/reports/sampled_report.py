@@ -116,7 +116,7 @@ def law_section() -> dict[str, object]:
     """The derived forms and conditions of the law, in LaTeX."""
     form = sampled_law.surface_form(scheme)
     res = sampled_law.backward_euler_residual(scheme)
-    L = implicit_loop(scheme)
+    L = implicit_loop(scheme, *sampled_law.law_options({}, 0))  # the default law, delay 0
     P = scheme.symbols()
     Ts = sp.Symbol("T_s", positive=True)
     bias = sampled_law.velocity_bias(P, Ts, sp.Symbol("x_2"), sp.Symbol("\\ddot{x}_d"))
@@ -125,7 +125,7 @@ def law_section() -> dict[str, object]:
             "K": tex(res.K), "z0": tex(sampled_law.newton_start(res, sp.Symbol("r"), res.h)),
             "hold": sampled_law.EMULATION_HOLD, "bias": tex(bias), "m": tex(L.m), "m_sat": tex(L.m_sat),
             "g_monotone": tex(L.g_monotone), "charpoly": tex(L.charpoly), "g_stable_low": tex(L.g_stable_low),
-            "g_stable": tex(L.g_stable), "gain_band": GAIN_BAND}
+            "g_stable": tex(L.g_stable), "gain_band": GAIN_BAND, "dtilde_default": sampled_law.DTILDE_DEFAULT}
 
 
 def conditions_table() -> list[list[str]]:
