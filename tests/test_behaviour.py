@@ -209,6 +209,29 @@ def test_counter_never_wraps(name):
         assert s.state()["tick"] == 2**32 - 1
 
 
+@pytest.mark.parametrize("name", ["pteso_ptsmc_sim_a", "pteso_ptsmc_sim_a_f32", "spteso_ptnsmc_sim_a"])
+def test_counter_at_uint32_max_keeps_the_final_gain(name):
+    """tick = UINT32_MAX (reached after 2^32 samples with the parameters out of range: time
+    advances on rejected samples) with valid parameters again: t and t_next are past T2, so the
+    step is the one at any other tick past the horizon (Gamma2 = 1/mu2), bit for bit, in C and
+    in the Python reference.  A t_next computed as (double)(tick + 1u) wraps to 0, where
+    Gamma2 = 1/(T2 + mu2): u and the next state differ."""
+    for s in steppers(name):
+        for k in range(1100):  # past T2 = 0.1 s: the counter stops at 1000
+            s.step(inputs(y=0.5 + 1e-3 * math.sin(k * 0.01)))
+        start = s.state()
+        runs = []
+        for tick in (2000, 2**32 - 1):
+            s.set_state({**start, "tick": tick})
+            status, out = s.step(inputs(y=0.4, xd=0.45))
+            after = s.state()
+            runs.append((status, out, {k: v for k, v in after.items() if k != "tick"}, after["tick"] == tick))
+        (st_a, out_a, next_a, held_a), (st_b, out_b, next_b, held_b) = runs
+        assert st_a == st_b == 0 and held_a and held_b
+        assert out_a == out_b, (type(s).__name__, out_a["u"], out_b["u"])
+        assert next_a == next_b
+
+
 def test_command_limits_and_observer_fed_applied_command():
     """exp has limits -2..+12 V: a large tracking error and reference acceleration (within the
     input bounds) saturate u at the limit, and the

@@ -71,6 +71,36 @@ def test_accuracy_check_catches_a_planted_defect(monkeypatch):
     assert measure("exp", "single", dense=1 << 14, random=1 << 12).max_ulp > 10 * ACCURACY["single"]["exp"]
 
 
+#: Sweep sizes of the excess-precision runs (the full sweeps' points are measured at format precision).
+_EXCESS_POINTS = {"single": (1 << 16, 1 << 14), "double": (6000, 6000)}
+
+
+@pytest.mark.parametrize("name,precision", CASES)
+def test_stated_accuracy_under_excess_precision(name, precision):
+    """Evaluated as a compiler may where FLT_EVAL_METHOD != 0 (float32 in float64, float64 in the
+    x87's 64-bit significand), rounded only where C99 must round the printed code (the marked
+    assignments and the return): still within the stated bound.  Same references and ulp
+    measure as test_stated_accuracy, on fewer points."""
+    dense, random = _EXCESS_POINTS[precision]
+    acc = measure(name, precision, dense=dense, random=random, excess=True)
+    assert acc.max_ulp <= ACCURACY[precision][name], acc
+
+
+@pytest.mark.parametrize("precision", ["single", "double"])
+def test_excess_precision_check_catches_an_unrounded_integer(monkeypatch, precision):
+    """Planted defect: the magic-constant sum not marked as rounding (one expression, as the C
+    printed it before): kept wide it does not round to an integer and tanh(1) comes out near
+    0.6 (s390x -std=c99 float32, i686 -mfpmath=387 double), far beyond the bound."""
+    from pt_codegen.lowering.elementary.ops import Seq
+
+    monkeypatch.setattr(Seq, "round_integer", lambda self, a, magic, comment="": self.sub(self.add(a, magic), magic, comment))
+    ops, res = functions.build("tanh", precision)
+    assert not any(op.rounds for op in ops)
+    y = float(evaluate(ops, res, {"x": np.array([1.0])}, precision, excess=True)[0])
+    assert abs(y - 0.6) < 1e-3
+    assert measure("tanh", precision, dense=2000, random=0, excess=True).max_ulp > 1e6
+
+
 def _special(precision):
     fmt_max = 3.4028234663852886e38 if precision == "single" else 1.7976931348623157e308
     return [0.0, -0.0, 1e-30, -1e-30, 0.5, -0.5, 1.0, 3.0, -7.5, 88.0, 89.0, -104.0, 700.0, 710.0, -750.0,

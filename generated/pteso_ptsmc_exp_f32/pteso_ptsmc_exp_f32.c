@@ -170,7 +170,8 @@ int pteso_ptsmc_exp_f32_init(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
 /* expm1(x) from + - * / and comparisons (pt_codegen.lowering.elementary), <= 1.7 ulp. */
 static inline float ptc_expm1(const float x)
 {
-    const float e2 = x * 1.442695f + 12582912.0f - 12582912.0f;
+    const float e1 = x * 1.442695f + 12582912.0f; /* assigned, so rounded to its type under any FLT_EVAL_METHOD (C99): drops the fraction */
+    const float e2 = e1 - 12582912.0f;
     const float e6 = x - e2 * 0.69311523f - e2 * 3.1946183e-05f;
     const float e17 = e6 + e6 * e6 * ((((0.0013926927f * e6 + 0.008363774f) * e6 + 0.04166655f) * e6 + 0.16666573f) * e6 + 0.5f);
     const int e87 = e2 == 0.0f;
@@ -239,10 +240,12 @@ static inline float ptc_sin(const float x)
     const int e49 = fabsf(x) <= 6432.411f;
     float e50;
     if (e49) {
-        const float e2 = x * 0.63661975f + 12582912.0f - 12582912.0f;
+        const float e1 = x * 0.63661975f + 12582912.0f; /* assigned, so rounded to its type under any FLT_EVAL_METHOD (C99): drops the fraction */
+        const float e2 = e1 - 12582912.0f;
         const float e10 = x - e2 * 1.5708008f - e2 * -4.4535846e-06f - e2 * -8.706138e-10f - e2 * 6.223372e-14f;
         const float e11 = e2 * 0.25f;
-        const float e13 = e11 + 12582912.0f - 12582912.0f;
+        const float e12 = e11 + 12582912.0f;
+        const float e13 = e12 - 12582912.0f;
         const float e18 = e2 - ((e13 > e11) ? (e13 - 1.0f) : (e13)) * 4.0f;
         const float e19 = e10 * e10;
         const float e28 = 1.0f - e19 * 0.5f + e19 * e19 * ((2.453775e-05f * e19 - 0.0013888255f) * e19 + 0.041666664f);
@@ -277,7 +280,8 @@ static inline float ptc_tanh(const float x)
         float e72;
         if (e71) {
             const float e16 = e1 * 2.0f;
-            const float e19 = e16 * 1.442695f + 12582912.0f - 12582912.0f;
+            const float e18 = e16 * 1.442695f + 12582912.0f; /* assigned, so rounded to its type under any FLT_EVAL_METHOD (C99): drops the fraction */
+            const float e19 = e18 - 12582912.0f;
             const float e23 = e16 - e19 * 0.69311523f - e19 * 3.1946183e-05f;
             const int e36 = e19 >= 16.0f;
             const float e38 = ((e36) ? (1.0f * 65536.0f) : (1.0f));
@@ -416,7 +420,7 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
             }
             const float s = e1 * sigma1 + e2 * sigma2; /* sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2 */
             const float delta = ((tick == 0u) ? (0.0f) : (s - s_pred)); /* prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample) */
-            const float t_next = ((float)(tick + 1u)) / rate; /* time t0 + Ts */
+            const float t_next = (((float)tick) + 1.0f) / rate; /* time t0 + Ts */
             float Gamma2_next, sigma1_next, sigma2_next;
             if (p->T2 > t_next) { /* phase of Gamma_2 at t0 + Ts */
                 Gamma2_next = 1.0f / (p->T2 + p->mu2 - t_next); /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */

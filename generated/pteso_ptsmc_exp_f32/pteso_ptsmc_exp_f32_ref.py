@@ -350,7 +350,8 @@ def init(st, p):
 
 def _ptc_expm1(x):
     """expm1(x) as ptc_expm1() in C: the same + - * / and comparisons, <= 1.7 ulp."""
-    e2 = _f(_f(_f(x * 1.4426950216293335) + 12582912.0) - 12582912.0)
+    e1 = _f(_f(x * 1.4426950216293335) + 12582912.0)  # assigned, so rounded to its type under any FLT_EVAL_METHOD (C99): drops the fraction
+    e2 = _f(e1 - 12582912.0)
     e6 = _f(_f(x - _f(e2 * 0.693115234375)) - _f(e2 * 3.194618329871446e-05))
     e17 = _f(e6 + _f(_f(e6 * e6) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * e6) + 0.008363774046301842) * e6) + 0.04166654869914055) * e6) + 0.16666573286056519) * e6) + 0.5)))
     e87 = e2 == 0.0
@@ -413,10 +414,12 @@ def _ptc_sin(x):
     e49 = math.fabs(x) <= 6432.4111328125
     e50 = None
     if e49:
-        e2 = _f(_f(_f(x * 0.6366197466850281) + 12582912.0) - 12582912.0)
+        e1 = _f(_f(x * 0.6366197466850281) + 12582912.0)  # assigned, so rounded to its type under any FLT_EVAL_METHOD (C99): drops the fraction
+        e2 = _f(e1 - 12582912.0)
         e10 = _f(_f(_f(_f(x - _f(e2 * 1.57080078125)) - _f(e2 * -4.453584551811218e-06)) - _f(e2 * -8.706138032721356e-10)) - _f(e2 * 6.223371969669989e-14))
         e11 = _f(e2 * 0.25)
-        e13 = _f(_f(e11 + 12582912.0) - 12582912.0)
+        e12 = _f(e11 + 12582912.0)
+        e13 = _f(e12 - 12582912.0)
         e18 = _f(e2 - _f((_f(e13 - 1.0) if e13 > e11 else e13) * 4.0))
         e19 = _f(e10 * e10)
         e28 = _f(_f(1.0 - _f(e19 * 0.5)) + _f(_f(e19 * e19) * _f(_f(_f(_f(2.4537750505260192e-05 * e19) - 0.0013888254761695862) * e19) + 0.0416666641831398)))
@@ -448,7 +451,8 @@ def _ptc_tanh(x):
         e72 = None
         if e71:
             e16 = _f(e1 * 2.0)
-            e19 = _f(_f(_f(e16 * 1.4426950216293335) + 12582912.0) - 12582912.0)
+            e18 = _f(_f(e16 * 1.4426950216293335) + 12582912.0)  # assigned, so rounded to its type under any FLT_EVAL_METHOD (C99): drops the fraction
+            e19 = _f(e18 - 12582912.0)
             e23 = _f(_f(e16 - _f(e19 * 0.693115234375)) - _f(e19 * 3.194618329871446e-05))
             e36 = e19 >= 16.0
             e38 = (_f(1.0 * 65536.0) if e36 else 1.0)
@@ -571,7 +575,7 @@ def step(st, p, inp, out):
                 sigma2 = Gamma2
             s = _f(_f(e1 * sigma1) + _f(e2 * sigma2))  # sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2
             delta = (0.0 if tick == 0 else _f(s - s_pred))  # prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample)
-            t_next = _f(_div(_f(float(((tick + 1) & 0xFFFFFFFF))), rate))  # time t0 + Ts
+            t_next = _f(_div(_f(_f(float(tick)) + 1.0), rate))  # time t0 + Ts
             Gamma2_next = sigma1_next = sigma2_next = None
             if _f(p.T2) > t_next:  # phase of Gamma_2 at t0 + Ts
                 Gamma2_next = _f(_div(1.0, _f(_f(_f(p.T2) + _f(p.mu2)) - t_next)))  # Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4)

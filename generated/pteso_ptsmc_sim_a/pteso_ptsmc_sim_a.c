@@ -156,7 +156,8 @@ int pteso_ptsmc_sim_a_init(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_
 /* expm1(x) from + - * / and comparisons (pt_codegen.lowering.elementary), <= 1.9 ulp. */
 static inline double ptc_expm1(const double x)
 {
-    const double e2 = x * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+    const double e1 = x * 1.4426950408889634 + 6755399441055744.0; /* assigned, so rounded to its type under any FLT_EVAL_METHOD (C99): drops the fraction */
+    const double e2 = e1 - 6755399441055744.0;
     const double e6 = x - e2 * 0.6931471805598903 - e2 * 5.497923018708371e-14;
     const double e29 = e6 + e6 * e6 * ((((((((((2.0915442297780116e-09 * e6 + 2.5106274733573296e-08) * e6 + 2.75572718102198e-07) * e6 + 2.755725283351691e-06) * e6 + 2.4801587327007187e-05) * e6 + 0.00019841269876864356) * e6 + 0.0013888888888883327) * e6 + 0.008333333333325544) * e6 + 0.04166666666666667) * e6 + 0.1666666666666667) * e6 + 0.5);
     const int e117 = e2 == 0.0;
@@ -234,10 +235,12 @@ static inline double ptc_sin(const double x)
     const int e61 = fabs(x) <= 1647097.7568349794;
     double e62;
     if (e61) {
-        const double e2 = x * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
+        const double e1 = x * 0.6366197723675814 + 6755399441055744.0; /* assigned, so rounded to its type under any FLT_EVAL_METHOD (C99): drops the fraction */
+        const double e2 = e1 - 6755399441055744.0;
         const double e10 = x - e2 * 1.5707963267341256 - e2 * 6.077100506303966e-11 - e2 * 2.0222662487111665e-21 - e2 * 8.4784276603689e-32;
         const double e11 = e2 * 0.25;
-        const double e13 = e11 + 6755399441055744.0 - 6755399441055744.0;
+        const double e12 = e11 + 6755399441055744.0;
+        const double e13 = e12 - 6755399441055744.0;
         const double e18 = e2 - ((e13 > e11) ? (e13 - 1.0) : (e13)) * 4.0;
         const double e19 = e10 * e10;
         const double e34 = 1.0 - e19 * 0.5 + e19 * e19 * (((((-1.1379086634729478e-11 * e19 + 2.0876096058995368e-09) * e19 - 2.755731702592346e-07) * e19 + 2.4801587298282115e-05) * e19 - 0.001388888888888707) * e19 + 0.041666666666666664);
@@ -272,7 +275,8 @@ static inline double ptc_tanh(const double x)
         double e99;
         if (e98) {
             const double e26 = e1 * 2.0;
-            const double e29 = e26 * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+            const double e28 = e26 * 1.4426950408889634 + 6755399441055744.0; /* assigned, so rounded to its type under any FLT_EVAL_METHOD (C99): drops the fraction */
+            const double e29 = e28 - 6755399441055744.0;
             const double e33 = e26 - e29 * 0.6931471805598903 - e29 * 5.497923018708371e-14;
             const int e58 = e29 >= 32.0;
             const double e60 = ((e58) ? (1.0 * 4294967296.0) : (1.0));
@@ -412,7 +416,7 @@ int pteso_ptsmc_sim_a_step(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_
             }
             const double s = e1 * sigma1 + e2 * sigma2; /* sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2 */
             const double delta = ((tick == 0u) ? (0.0) : (s - s_pred)); /* prediction error of s over the last sample: Ts*Gamma2*d~ of (28), emulated (0 at the first sample) */
-            const double t_next = Ts * ((double)(tick + 1u)); /* time t0 + Ts */
+            const double t_next = Ts * (((double)tick) + 1.0); /* time t0 + Ts */
             double Gamma2_next, sigma1_next, sigma2_next;
             if (p->T2 > t_next) { /* phase of Gamma_2 at t0 + Ts */
                 Gamma2_next = 1.0 / (p->T2 + p->mu2 - t_next); /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */

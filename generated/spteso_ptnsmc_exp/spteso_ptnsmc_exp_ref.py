@@ -298,7 +298,8 @@ def init(st, p):
 
 def _ptc_expm1(x):
     """expm1(x) as ptc_expm1() in C: the same + - * / and comparisons, <= 1.9 ulp."""
-    e2 = x * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0
+    e1 = x * 1.4426950408889634 + 6755399441055744.0  # assigned, so rounded to its type under any FLT_EVAL_METHOD (C99): drops the fraction
+    e2 = e1 - 6755399441055744.0
     e6 = x - e2 * 0.6931471805598903 - e2 * 5.497923018708371e-14
     e29 = e6 + e6 * e6 * ((((((((((2.0915442297780116e-09 * e6 + 2.5106274733573296e-08) * e6 + 2.75572718102198e-07) * e6 + 2.755725283351691e-06) * e6 + 2.4801587327007187e-05) * e6 + 0.00019841269876864356) * e6 + 0.0013888888888883327) * e6 + 0.008333333333325544) * e6 + 0.04166666666666667) * e6 + 0.1666666666666667) * e6 + 0.5)
     e117 = e2 == 0.0
@@ -370,10 +371,12 @@ def _ptc_sin(x):
     e61 = math.fabs(x) <= 1647097.7568349794
     e62 = None
     if e61:
-        e2 = x * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0
+        e1 = x * 0.6366197723675814 + 6755399441055744.0  # assigned, so rounded to its type under any FLT_EVAL_METHOD (C99): drops the fraction
+        e2 = e1 - 6755399441055744.0
         e10 = x - e2 * 1.5707963267341256 - e2 * 6.077100506303966e-11 - e2 * 2.0222662487111665e-21 - e2 * 8.4784276603689e-32
         e11 = e2 * 0.25
-        e13 = e11 + 6755399441055744.0 - 6755399441055744.0
+        e12 = e11 + 6755399441055744.0
+        e13 = e12 - 6755399441055744.0
         e18 = e2 - (e13 - 1.0 if e13 > e11 else e13) * 4.0
         e19 = e10 * e10
         e34 = 1.0 - e19 * 0.5 + e19 * e19 * (((((-1.1379086634729478e-11 * e19 + 2.0876096058995368e-09) * e19 - 2.755731702592346e-07) * e19 + 2.4801587298282115e-05) * e19 - 0.001388888888888707) * e19 + 0.041666666666666664)
@@ -486,7 +489,7 @@ def step(st, p, inp, out):
             e2_bias = 0.08333333333333333 * a0 * tmp3 * xh2 + 0.08333333333333333 * a1 * tmp4  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
             e2 = e2_bias - xd_dot + xh2  # velocity tracking error x2 - xd', as the sample's mean
             s = Theta * p.cp * e1 + e2  # s_p = e2 + cp*Theta*e1, below (40)
-            tmp5 = Ts * float(((tick + 1) & 0xFFFFFFFF))
+            tmp5 = Ts * (float(tick) + 1.0)
             tmp6 = p.T2 - tmp5
             Theta_next = (_div(p.T2, tmp6) if p.T2 < p.Theta_max * tmp6 else (p.Theta_max if p.T2 > tmp5 else 1.0))  # Theta(t_k+1), eq. (41), capped at Theta_max
             delta = (0.0 if tick == 0 else s - s_pred)  # prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample)

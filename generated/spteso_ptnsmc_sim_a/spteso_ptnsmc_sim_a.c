@@ -175,7 +175,8 @@ int spteso_ptnsmc_sim_a_init(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
 /* expm1(x) from + - * / and comparisons (pt_codegen.lowering.elementary), <= 1.9 ulp. */
 static inline double ptc_expm1(const double x)
 {
-    const double e2 = x * 1.4426950408889634 + 6755399441055744.0 - 6755399441055744.0;
+    const double e1 = x * 1.4426950408889634 + 6755399441055744.0; /* assigned, so rounded to its type under any FLT_EVAL_METHOD (C99): drops the fraction */
+    const double e2 = e1 - 6755399441055744.0;
     const double e6 = x - e2 * 0.6931471805598903 - e2 * 5.497923018708371e-14;
     const double e29 = e6 + e6 * e6 * ((((((((((2.0915442297780116e-09 * e6 + 2.5106274733573296e-08) * e6 + 2.75572718102198e-07) * e6 + 2.755725283351691e-06) * e6 + 2.4801587327007187e-05) * e6 + 0.00019841269876864356) * e6 + 0.0013888888888883327) * e6 + 0.008333333333325544) * e6 + 0.04166666666666667) * e6 + 0.1666666666666667) * e6 + 0.5);
     const int e117 = e2 == 0.0;
@@ -253,10 +254,12 @@ static inline double ptc_sin(const double x)
     const int e61 = fabs(x) <= 1647097.7568349794;
     double e62;
     if (e61) {
-        const double e2 = x * 0.6366197723675814 + 6755399441055744.0 - 6755399441055744.0;
+        const double e1 = x * 0.6366197723675814 + 6755399441055744.0; /* assigned, so rounded to its type under any FLT_EVAL_METHOD (C99): drops the fraction */
+        const double e2 = e1 - 6755399441055744.0;
         const double e10 = x - e2 * 1.5707963267341256 - e2 * 6.077100506303966e-11 - e2 * 2.0222662487111665e-21 - e2 * 8.4784276603689e-32;
         const double e11 = e2 * 0.25;
-        const double e13 = e11 + 6755399441055744.0 - 6755399441055744.0;
+        const double e12 = e11 + 6755399441055744.0;
+        const double e13 = e12 - 6755399441055744.0;
         const double e18 = e2 - ((e13 > e11) ? (e13 - 1.0) : (e13)) * 4.0;
         const double e19 = e10 * e10;
         const double e34 = 1.0 - e19 * 0.5 + e19 * e19 * (((((-1.1379086634729478e-11 * e19 + 2.0876096058995368e-09) * e19 - 2.755731702592346e-07) * e19 + 2.4801587298282115e-05) * e19 - 0.001388888888888707) * e19 + 0.041666666666666664);
@@ -383,7 +386,7 @@ int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
             const double e2_bias = 0.08333333333333333 * a0 * tmp3 * v + 0.08333333333333333 * a1 * tmp4; /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'' */
             const double e2 = e2_bias + v - xd_dot; /* velocity tracking error x2 - xd', as the sample's mean */
             const double s = Theta * p->cp * e1 + e2; /* s_p = e2 + cp*Theta*e1, below (40) */
-            const double tmp5 = Ts * ((double)(tick + 1u));
+            const double tmp5 = Ts * (((double)tick) + 1.0);
             const double tmp6 = p->T2 - tmp5;
             const double Theta_next = ((p->T2 < p->Theta_max * tmp6) ? (p->T2 / tmp6) : (((p->T2 > tmp5) ? (p->Theta_max) : (1.0)))); /* Theta(t_k+1), eq. (41), capped at Theta_max */
             const double delta = ((tick == 0u) ? (0.0) : (s - s_pred)); /* prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample) */

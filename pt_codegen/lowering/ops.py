@@ -7,7 +7,8 @@ This is the only place where evaluation order and rounding are decided:
   terms are subtracted;
 * a product is folded left to right over its factors, factors with a negative exponent form
   one denominator (``a*b/(c*d)``), an integer power up to 4 is a product (never ``pow``);
-* an integer operand of a real operation is converted by an explicit ``cast``;
+* an integer operand of a real operation is converted by an explicit ``cast``; an integer sum
+  wanted as a real is computed in the real type (``(double)tick + 1.0``: no wrap);
 * every literal is rounded once to its type and held as its exact bits (``float.hex``);
 * ``Piecewise`` and ``sign`` become ``select`` over values computed before it (pure
   operations: a printer may nest them into a conditional expression).
@@ -25,7 +26,7 @@ import sympy as sp
 from sympy.codegen.cfunctions import expm1
 
 from pt_codegen.lowering.nodes import (RECHECK, SAME_BITS, All, Any_, Comment, Const, Declare, If, LDeclare, LIf, Let, Lit, Load, LReturn, LSet,
-                    LStore, Op, REAL_TYPES, Return, Set, Status, Store, Var, is_bool_expr)
+                    LStore, Op, INT_TYPES, REAL_TYPES, Return, Set, Status, Store, Var, is_bool_expr)
 
 ExpandCall = Callable[[str, tuple, str], "list[Op] | None"]
 
@@ -163,6 +164,11 @@ class Lowerer:
             ctype = want if want and want != "bool" else self.real
             return Lit.of(float(e) if ctype in REAL_TYPES else int(e), ctype)
         if e.is_Add:
+            if want in REAL_TYPES and self.type_of(e) in INT_TYPES:
+                # an integer sum wanted as a real is computed in the real type: C's wrap (or
+                # overflow) is never part of a real value (t_k+1 = ((double)tick + 1)*Ts, also
+                # at tick = UINT32_MAX)
+                return self._add(e, want)
             return self._add(e)
         if e.is_Mul:
             return self._mul(e)
@@ -179,8 +185,8 @@ class Lowerer:
             acc = self.emit(op, (acc, a), ctype)
         return acc
 
-    def _add(self, e):
-        ctype = self.type_of(e)
+    def _add(self, e, ctype: str | None = None):
+        ctype = ctype or self.type_of(e)
         terms = list(e.as_ordered_terms())
         neg = [t.could_extract_minus_sign() for t in terms]
         first = next((i for i, n in enumerate(neg) if not n), 0)
@@ -242,6 +248,8 @@ class Lowerer:
         for op in ops:
             args = tuple(names.get(a.name, a) if isinstance(a, Var) else a for a in op.args)
             res = self.emit(op.op, args, op.ctype, op.fn)
+            if op.named:  # a value the sequence rounds to its type: kept a named local (an assignment)
+                self.block[-1] = Op(res.name, op.ctype, op.op, args, op.fn, True, op.comment)
             names[op.target] = res
         if res is None:
             raise ValueError("expand_call returned no operations")

@@ -82,8 +82,10 @@ def _mp_ulps(name: str, xs, ys, fmt) -> np.ndarray:
 
 
 def measure(name: str, precision: str, dense: int | None = None, random: int | None = None,
-            seed: int = 20261215, check: int = 4000, span: tuple[float, float] | None = None) -> Accuracy:
-    """Measure the error of the generated ``name`` in ``precision`` (see the module docstring)."""
+            seed: int = 20261215, check: int = 4000, span: tuple[float, float] | None = None,
+            excess: bool = False) -> Accuracy:
+    """Measure the error of the generated ``name`` in ``precision`` (see the module docstring);
+    ``excess``: evaluated as under ``FLT_EVAL_METHOD != 0`` (:func:`.evaluate.evaluate`)."""
     fmt = FORMATS[precision]
     single = fmt.p == 24
     dense = dense if dense is not None else (1 << 20 if single else 20000)
@@ -91,7 +93,7 @@ def measure(name: str, precision: str, dense: int | None = None, random: int | N
     lo, hi = span if span is not None else domain(name, precision)
     x = _points(lo, hi, dense, random, seed, fmt)
     ops, res = build(name, precision)
-    y = evaluate(ops, res, {"x": x}, precision)
+    y = evaluate(ops, res, {"x": x}, precision, excess)
     if single:
         exact = _NP[name](x.astype(np.float64))
         idx = np.random.default_rng(seed + 1).choice(len(x), size=min(check, len(x)), replace=False)

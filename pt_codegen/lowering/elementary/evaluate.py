@@ -13,10 +13,17 @@ from pt_codegen.lowering.elementary.ops import Op
 _NP = {"single": np.float32, "double": np.float64}
 
 
-def evaluate(ops: list[Op], result: str, inputs: dict[str, np.ndarray], precision: str) -> np.ndarray:
-    """``result`` of ``ops`` for the arrays ``inputs`` (converted to the format first)."""
-    dt = _NP[precision]
-    env: dict[str, np.ndarray] = {k: np.asarray(v, dtype=dt) for k, v in inputs.items()}
+#: The wider format of ``excess=True``: FLT_EVAL_METHOD 1 for float32, 2 (x87) for float64.
+WIDER = {"single": np.float64, "double": np.longdouble}
+
+
+def evaluate(ops: list[Op], result: str, inputs: dict[str, np.ndarray], precision: str,
+             excess: bool = False) -> np.ndarray:
+    """``result`` of ``ops`` for the arrays ``inputs`` (converted to the format first);
+    ``excess``: computed wider, rounded at the ``rounds`` operations (module docstring)."""
+    fmt = _NP[precision]
+    dt = WIDER[precision] if excess else fmt
+    env: dict[str, np.ndarray] = {k: np.asarray(np.asarray(v, dtype=fmt), dtype=dt) for k, v in inputs.items()}
 
     def val(a):
         return env[a] if isinstance(a, str) else dt(a)
@@ -43,6 +50,6 @@ def evaluate(ops: list[Op], result: str, inputs: dict[str, np.ndarray], precisio
                 v = {"lt": np.less, "le": np.less_equal, "gt": np.greater, "ge": np.greater_equal,
                      "eq": np.equal}[k](a[0], a[1])
             if v.dtype != np.bool_:
-                v = np.asarray(v, dtype=dt)
+                v = np.asarray(v, dtype=fmt if op.rounds else dt).astype(dt)
             env[op.target] = v
-    return env[result]
+    return np.asarray(env[result], dtype=fmt)

@@ -34,14 +34,16 @@ def _template(name: str, ctype: str) -> tuple[Op, ...]:
         args = tuple(Lit.of(a, ctype) if isinstance(a, float) else Var(a, types.get(a, ctype)) for a in op.args)
         if op.kind == "abs":  # the lowering's own absolute value: a call of fabs (C) / math.fabs (Python)
             out.append(Op(op.target, types[op.target], "call", args, "fabs"))
-        else:
-            out.append(Op(op.target, types[op.target], op.kind, args))
+        else:  # a value that must round to the format is a named local: an assignment in C
+            out.append(Op(op.target, types[op.target], op.kind, args, named=op.rounds,
+                          comment=op.comment if op.rounds else ""))
     return tuple(out)
 
 
 def expansion(name: str, x, ctype: str) -> list[Op]:
     """The operations of ``name(x)`` in ``ctype``, ``x`` an atom of the lowering."""
-    return [Op(op.target, op.ctype, op.op, tuple(x if isinstance(a, Var) and a.name == ARG else a for a in op.args), op.fn)
+    return [Op(op.target, op.ctype, op.op, tuple(x if isinstance(a, Var) and a.name == ARG else a for a in op.args), op.fn,
+               op.named, op.comment)
             for op in _template(name, ctype)]
 
 

@@ -118,7 +118,7 @@ def _exp_core(s: Seq, x: str, fmt: Format, domain: tuple[float, float] | None = 
         inv_ln2 = fmt.round(float(1 / mp.log(2)))
         ln2_hi, ln2_lo = _split(mp.log(2), fmt, 2, 11)
     t = s.mul(x, inv_ln2, "x/ln2")
-    kf = s.sub(s.add(t, fmt.magic, "round to an integer: add 1.5*2^(p-1)"), fmt.magic, "k = round(x/ln2)")
+    kf = s.round_integer(t, fmt.magic, "k = round(x/ln2)")
     r = s.sub(s.sub(x, s.mul(kf, ln2_hi), "exact (Cody-Waite)"), s.mul(kf, ln2_lo), "r = x - k*ln2, |r| <= ln2/2")
     q = s.horner([float.fromhex(h) for h in c], r, "exp kernel g(r)")
     em = s.add(r, s.mul(s.mul(r, r), q), "exp(r) - 1 = r + r^2*g(r)")
@@ -167,12 +167,12 @@ def _trig(s: Seq, x: str, fmt: Format, want: str) -> str:
     with mp.workdps(60):
         two_over_pi = fmt.round(float(2 / mp.pi))
         pio2 = _split(mp.pi / 2, fmt, 4, bits)
-    n = s.sub(s.add(s.mul(x, two_over_pi, "x*2/pi"), fmt.magic), fmt.magic, "n = round(x*2/pi)")
+    n = s.round_integer(s.mul(x, two_over_pi, "x*2/pi"), fmt.magic, "n = round(x*2/pi)")
     r: str = x
     for i, piece in enumerate(pio2):
         r = s.sub(r, s.mul(n, piece), f"r = x - n*pi/2, piece {i + 1} of pi/2")
     f = s.mul(n, 0.25)
-    g = s.sub(s.add(f, fmt.magic), fmt.magic)
+    g = s.round_integer(f, fmt.magic)
     g = s.select(s.cmp("gt", g, f), s.sub(g, 1.0), g, "floor(n/4)")
     quad = s.sub(n, s.mul(g, 4.0), "n mod 4")
     z = s.mul(r, r)

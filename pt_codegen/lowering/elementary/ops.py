@@ -5,7 +5,14 @@ exact, C's ``fabs``), a comparison or a select (``c ? a : b``)
 over named values and constants; nothing else.  Such a list gives the same bits on every
 IEEE-754 machine that evaluates each operation in the declared format (C's
 ``FLT_EVAL_METHOD == 0``, no contraction into fused multiply-adds): that is what makes the
-generated float32 step independent of the C library.  One list is printed as C, as Python
+generated float32 step independent of the C library.
+
+An operation marked ``rounds`` is one whose result must be rounded to the format for the
+function to be right at all (``t + 1.5*2^(p-1)``, the step that rounds t to an integer): the
+printers print it as its own assignment, which C99 rounds to the declared type under any
+``FLT_EVAL_METHOD`` (C99 6.3.1.8p2, footnote 52; gcc's ``-fexcess-precision=standard``, implied by
+``-std=c99``).  Every other operation may be kept wider without harm (only more accurate):
+``evaluate(..., excess=True)`` computes so, rounding at the marked operations only.  One list is printed as C, as Python
 (the reference) and evaluated by :mod:`.evaluate` (numpy, for the accuracy sweeps).
 """
 from __future__ import annotations
@@ -31,6 +38,7 @@ class Op:
     kind: str
     args: tuple
     comment: str = ""
+    rounds: bool = False  # the result must be rounded to the format (printed as an assignment)
 
     @property
     def boolean(self) -> bool:
@@ -45,13 +53,21 @@ class Seq:
     ops: list[Op] = field(default_factory=list)
     _n: int = 0
 
-    def _new(self, kind: str, args: tuple, comment: str = "") -> str:
+    def _new(self, kind: str, args: tuple, comment: str = "", rounds: bool = False) -> str:
         if kind not in KINDS:
             raise ValueError(f"unknown operation {kind!r}")
         name = f"{self.prefix}{self._n}"
         self._n += 1
-        self.ops.append(Op(name, kind, tuple(args), comment))
+        self.ops.append(Op(name, kind, tuple(args), comment, rounds))
         return name
+
+    def round_integer(self, a: Operand, magic: float, comment: str = "") -> str:
+        """``a`` rounded to an integer (ties to even) for |a| < 2^(p-2): (a + magic) - magic with
+        magic = 1.5*2^(p-1); the sum is marked ``rounds`` (an assignment in C), since kept wider
+        than the format it would not drop a's fraction."""
+        held = self._new("add", (a, magic), "assigned, so rounded to its type under any FLT_EVAL_METHOD "
+                         "(C99): drops the fraction", rounds=True)
+        return self.sub(held, magic, comment)
 
     def add(self, a: Operand, b: Operand, comment: str = "") -> str:
         return self._new("add", (a, b), comment)
