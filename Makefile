@@ -13,7 +13,7 @@ GENERATED_DESIGNS := pteso_ptsmc:sim-a pteso_ptsmc:sim-b pteso_ptsmc:exp \
                      spteso_ptnsmc:sim-a spteso_ptnsmc:exp fteso_csmc:exp
 GENERATED_SINGLE  := pteso_ptsmc:sim-a pteso_ptsmc:exp
 
-.PHONY: setup demo test test-slow test-mutants test-sanitize longrun float32-report generated results sampled reproduce conditions cross bench bench-sampled sweep-demo sweep-bench pil pil-short elementary-report clean help
+.PHONY: setup demo test test-slow test-mutants test-sanitize longrun float32-report generated results sampled reproduce conditions cross bench bench-sampled sweep-demo sweep-bench pil pil-short cross-isa elementary-report clean help
 
 help:
 	@echo "make demo       set up .venv, generate + verify + simulate pteso_ptsmc sim-a (results in $(DEMO)/)"
@@ -33,6 +33,7 @@ help:
 	@echo "make elementary-report  measure the generated exp, expm1, cos, sin, tanh against mpmath -> docs/elementary.md"
 	@echo "make pil-short  the PIL alone (every committed design, both CPUs, bit for bit; no CasADi, no doc): CI's version"
 	@echo "make pil        every committed design on an emulated Cortex-M4F and M7 (QEMU), bit for bit; cost -> docs/embedded.md"
+	@echo "make cross-isa  every committed design: gcc/clang -O0/-O3 on x86-64, i686, aarch64, riscv64, ppc64le, s390x (qemu-user), bit for bit -> docs/embedded.md"
 	@echo "make sweep-demo a k0 x k1 gain grid over a +-20% true plant on Dask (results in $(SWEEP_DEMO)/)"
 	@echo "make sweep-bench  sweep throughput vs simulate --rate sampled, 1 and 2 workers, a 12500-run sweep -> docs/sweep.md"
 
@@ -121,6 +122,19 @@ pil-short: $(STAMP)
 	    out=$$($(PTC) pil $$d --cpu $$c --timeout 300); rc=$$?; \
 	    echo "$$(basename $$d) $$c: $$(echo "$$out" | tail -n 1)"; \
 	    test $$rc -eq 0 || { echo "$$out"; exit 1; }; done; done
+
+CROSS_ISA_TOOLS := gcc=gcc clang=clang i686-linux-gnu-gcc=gcc-i686-linux-gnu aarch64-linux-gnu-gcc=gcc-aarch64-linux-gnu \
+                   riscv64-linux-gnu-gcc=gcc-riscv64-linux-gnu powerpc64le-linux-gnu-gcc=gcc-powerpc64le-linux-gnu \
+                   s390x-linux-gnu-gcc=gcc-s390x-linux-gnu qemu-s390x=qemu-user \
+                   /usr/i686-linux-gnu/lib/libc.a=libc6-dev-i386-cross /usr/aarch64-linux-gnu/lib/libc.a=libc6-dev-arm64-cross \
+                   /usr/riscv64-linux-gnu/lib/libc.a=libc6-dev-riscv64-cross \
+                   /usr/powerpc64le-linux-gnu/lib/libc.a=libc6-dev-ppc64el-cross /usr/s390x-linux-gnu/lib/libc.a=libc6-dev-s390x-cross
+
+# Every committed design on six instruction sets x {gcc, clang} x {-O0, -O3} under qemu-user, 3000
+# closed-loop samples compared bit for bit with the Python reference; builds cached in out/cross-isa/.
+cross-isa: $(STAMP)
+	scripts/ensure_tools.sh $(CROSS_ISA_TOOLS)
+	nice $(PY) scripts/cross_isa.py
 
 elementary-report: $(STAMP)
 	$(PY) scripts/elementary_report.py

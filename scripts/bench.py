@@ -313,7 +313,7 @@ def bench_design(gen_dir: Path, compilers: list[str], repeats: int, min_steady: 
     write_config(gen_dir, build, trace, ca)
     results = []
     for cc in compilers:
-        exe = build_harness(gen_dir, build, build / cc, need(cc), ["-O2"])
+        exe = build_harness(gen_dir, build, build / cc, need(cc), ["-O2", "-ffp-contract=off"])
         r = Result(gen_dir.name, cc, (trace.early, trace.transient, len(trace.rows) - trace.transient))
         r.du = run_check(exe)
         r.ns, r.ns_min = run_time(exe, repeats)

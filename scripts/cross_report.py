@@ -36,10 +36,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from pt_codegen.analysis.docblock import replace_block
+from pt_codegen.backends.c.build import SINGLE_FLAGS, STRICT_FLAGS
 
 ROOT = Path(__file__).resolve().parent.parent
-STRICT = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-Wconversion", "-Wshadow"]
-SINGLE = ["-Wdouble-promotion", "-Wfloat-conversion"]
+STRICT = STRICT_FLAGS  # -std=c99 -ffp-contract=off and the warnings (the header's required flags)
+SINGLE = SINGLE_FLAGS
 M4F = ["-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16"]
 OPT = ["-O2"]
 NEWLIB_INCLUDE = Path("/usr/lib/arm-none-eabi/include")

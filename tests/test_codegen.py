@@ -36,8 +36,9 @@ def test_no_mutable_globals_and_only_allowed_headers(committed_dir, tmp_path):
     src = (committed_dir / m["files"]["source"]).read_text()
     hdr = (committed_dir / m["files"]["header"]).read_text()
     includes = set(re.findall(r"#include\s+([<\"][^>\"]+[>\"])", src + hdr))
-    # <string.h>: memcmp, the key of the parameter check cache (no allocation, no globals)
-    assert includes == {"<math.h>", "<stdint.h>", "<string.h>", f'"{m["files"]["header"]}"'}
+    # <string.h>: memcpy, the key of the parameter check cache (no allocation, no globals);
+    # <float.h>: FLT_EVAL_METHOD, for the refusal of excess precision (macros only)
+    assert includes == {"<float.h>", "<math.h>", "<stdint.h>", "<string.h>", f'"{m["files"]["header"]}"'}
     assert not re.search(r"\b(malloc|calloc|realloc|free)\s*\(", src)
     obj = tmp_path / "x.o"
     subprocess.run([cc, *STRICT_FLAGS, "-O2", "-c", str(committed_dir / m["files"]["source"]), "-o", str(obj)], check=True)

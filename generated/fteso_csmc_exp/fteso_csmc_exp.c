@@ -7,12 +7,24 @@
  */
 #include "fteso_csmc_exp.h"
 
+#include <float.h>
 #include <math.h>
 #include <stdint.h>
 #include <string.h>
 
 #if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
 #error "fteso_csmc_exp.c needs IEEE arithmetic: its isfinite() checks reject bad input; do not build it with -ffast-math or -ffinite-math-only"
+#endif
+
+/* Same bits as the reference only without excess precision and without contraction (the header). */
+#if !defined(__GNUC__) || defined(__clang__)
+#pragma STDC FP_CONTRACT OFF
+#endif
+#if defined(FLT_EVAL_METHOD) && FLT_EVAL_METHOD != 0 && FLT_EVAL_METHOD != 1 && !defined(PT_CODEGEN_ALLOW_EXCESS_PRECISION)
+#error "fteso_csmc_exp.c: FLT_EVAL_METHOD not 0 or 1 (x87 -mfpmath=387) gives other bits than the reference; build with -msse2 -mfpmath=sse, or define PT_CODEGEN_ALLOW_EXCESS_PRECISION for values within the stated ulp bounds"
+#endif
+#if defined(__GNUC__) && !defined(__clang__) && !defined(__STRICT_ANSI__) && (defined(__FP_FAST_FMA) || defined(__FP_FAST_FMAF)) && !defined(PT_CODEGEN_FP_CONTRACT_OFF)
+#error "fteso_csmc_exp.c: gcc in a GNU mode fuses multiply-adds by default (-ffp-contract=fast) on this target; build with -std=c99, or with -ffp-contract=off and -DPT_CODEGEN_FP_CONTRACT_OFF"
 #endif
 
 /* Constants folded at generation time; the manifest names each array entry (Phi_12 is Phi[0][1]). */

@@ -55,6 +55,25 @@
  * Required compiler flags: -std=c99 -ffp-contract=off, and never -ffast-math or -ffinite-math-only.  The checks above rely on IEEE
  * arithmetic (isfinite, NaN comparisons); fteso_csmc_exp.c refuses to compile where finite math
  * is assumed (__FINITE_MATH_ONLY__).
+ *
+ * Same bits as the Python reference (fteso_csmc_exp_ref.py) on every IEEE-754 target where each
+ * operation is rounded to its type (FLT_EVAL_METHOD == 0 or 1) and no multiply and add are
+ * fused into one (contraction off).  fteso_csmc_exp.c carries #pragma STDC FP_CONTRACT OFF (for
+ * every compiler but gcc, which ignores it: clang honours it unless -ffp-contract=fast) and
+ * refuses to compile (#error naming the flag) where it can see that this does not hold:
+ *   - FLT_EVAL_METHOD not 0 or 1 (<float.h>): intermediates kept wider than their type, as
+ *     with x87 code (-mfpmath=387).  Build with SSE2 (-msse2
+ *     -mfpmath=sse), or define PT_CODEGEN_ALLOW_EXCESS_PRECISION to
+ *     accept values within the stated ulp bounds instead of the same bits: every rounding
+ *     step of the elementary functions is an assignment, which C99 rounds to its type under
+ *     any FLT_EVAL_METHOD (gcc: -fexcess-precision=standard, implied by -std=c99; clang does
+ *     not round x87 intermediates at assignments);
+ *   - gcc in a GNU mode (no __STRICT_ANSI__, e.g. -std=gnu99) on a target with a fused
+ *     multiply-add (__FP_FAST_FMA or __FP_FAST_FMAF): gcc's default there is
+ *     -ffp-contract=fast.  Build with -std=c99 (gcc then does not contract), or pass
+ *     -ffp-contract=off and define PT_CODEGEN_FP_CONTRACT_OFF to say so (no macro shows that flag).
+ * Not detected: an explicit -ffp-contract=fast (gcc under -std=c99, or clang), and any other
+ * compiler that fuses without saying so: pass -ffp-contract=off or its equivalent.
  */
 #ifndef FTESO_CSMC_EXP_H
 #define FTESO_CSMC_EXP_H

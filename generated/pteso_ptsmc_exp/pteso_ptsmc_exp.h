@@ -10,7 +10,7 @@
  * The zoh observer's pole pattern (l1, l2, l3) and the plant model are folded in; rho0, mu1 and T1 stay tunable.
  * The observer gains L(rho) are cached in the state (gain_*): recomputed only when rho changes (t < T1, or a retuned rho0 or mu1).
  * Controller: implicit (the sampled-data law: backward Euler of (28), 6 Newton steps, ZOH prediction of the errors); see docs/sampled.md.
- * Elementary functions (expm1, sin, tanh) are generated from + - * / and comparisons (pt_codegen.lowering.elementary), not called from the C library: expm1 <= 1.9 ulp, sin <= 2.0 ulp, tanh <= 1.3 ulp of the exact value (measured against mpmath); the same bits on every IEEE-754 target compiled with -ffp-contract=off.
+ * Elementary functions (expm1, sin, tanh) are generated from + - * / and comparisons (pt_codegen.lowering.elementary), not called from the C library: expm1 <= 1.9 ulp, sin <= 2.0 ulp, tanh <= 1.3 ulp of the exact value (measured against mpmath), also where FLT_EVAL_METHOD keeps intermediates wider (every rounding step is an assignment); the same bits where "Same bits" below says.
  *
  * Units: position um, velocity um/s, disturbance um/s^2 (d = Delta/m), command V at the
  * amplifier input, time s.
@@ -63,6 +63,25 @@
  * Required compiler flags: -std=c99 -ffp-contract=off, and never -ffast-math or -ffinite-math-only.  The checks above rely on IEEE
  * arithmetic (isfinite, NaN comparisons); pteso_ptsmc_exp.c refuses to compile where finite math
  * is assumed (__FINITE_MATH_ONLY__).
+ *
+ * Same bits as the Python reference (pteso_ptsmc_exp_ref.py) on every IEEE-754 target where each
+ * operation is rounded to its type (FLT_EVAL_METHOD == 0 or 1) and no multiply and add are
+ * fused into one (contraction off).  pteso_ptsmc_exp.c carries #pragma STDC FP_CONTRACT OFF (for
+ * every compiler but gcc, which ignores it: clang honours it unless -ffp-contract=fast) and
+ * refuses to compile (#error naming the flag) where it can see that this does not hold:
+ *   - FLT_EVAL_METHOD not 0 or 1 (<float.h>): intermediates kept wider than their type, as
+ *     with x87 code (-mfpmath=387).  Build with SSE2 (-msse2
+ *     -mfpmath=sse), or define PT_CODEGEN_ALLOW_EXCESS_PRECISION to
+ *     accept values within the stated ulp bounds instead of the same bits: every rounding
+ *     step of the elementary functions is an assignment, which C99 rounds to its type under
+ *     any FLT_EVAL_METHOD (gcc: -fexcess-precision=standard, implied by -std=c99; clang does
+ *     not round x87 intermediates at assignments);
+ *   - gcc in a GNU mode (no __STRICT_ANSI__, e.g. -std=gnu99) on a target with a fused
+ *     multiply-add (__FP_FAST_FMA or __FP_FAST_FMAF): gcc's default there is
+ *     -ffp-contract=fast.  Build with -std=c99 (gcc then does not contract), or pass
+ *     -ffp-contract=off and define PT_CODEGEN_FP_CONTRACT_OFF to say so (no macro shows that flag).
+ * Not detected: an explicit -ffp-contract=fast (gcc under -std=c99, or clang), and any other
+ * compiler that fuses without saying so: pass -ffp-contract=off or its equivalent.
  */
 #ifndef PTESO_PTSMC_EXP_H
 #define PTESO_PTSMC_EXP_H

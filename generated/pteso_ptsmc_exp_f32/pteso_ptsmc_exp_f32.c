@@ -7,12 +7,24 @@
  */
 #include "pteso_ptsmc_exp_f32.h"
 
+#include <float.h>
 #include <math.h>
 #include <stdint.h>
 #include <string.h>
 
 #if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
 #error "pteso_ptsmc_exp_f32.c needs IEEE arithmetic: its isfinite() checks reject bad input; do not build it with -ffast-math or -ffinite-math-only"
+#endif
+
+/* Same bits as the reference only without excess precision and without contraction (the header). */
+#if !defined(__GNUC__) || defined(__clang__)
+#pragma STDC FP_CONTRACT OFF
+#endif
+#if defined(FLT_EVAL_METHOD) && FLT_EVAL_METHOD != 0 && !defined(PT_CODEGEN_ALLOW_EXCESS_PRECISION)
+#error "pteso_ptsmc_exp_f32.c: FLT_EVAL_METHOD not 0 (x87 -mfpmath=387, or float on s390x with -std=c99) gives other bits than the reference; build with -msse2 -mfpmath=sse or -fexcess-precision=fast, or define PT_CODEGEN_ALLOW_EXCESS_PRECISION for values within the stated ulp bounds"
+#endif
+#if defined(__GNUC__) && !defined(__clang__) && !defined(__STRICT_ANSI__) && (defined(__FP_FAST_FMA) || defined(__FP_FAST_FMAF)) && !defined(PT_CODEGEN_FP_CONTRACT_OFF)
+#error "pteso_ptsmc_exp_f32.c: gcc in a GNU mode fuses multiply-adds by default (-ffp-contract=fast) on this target; build with -std=c99, or with -ffp-contract=off and -DPT_CODEGEN_FP_CONTRACT_OFF"
 #endif
 
 /* Constants folded at generation time; the manifest names each array entry (Phi_12 is Phi[0][1]). */
@@ -167,13 +179,15 @@ int pteso_ptsmc_exp_f32_init(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
     return status;
 }
 
+/* Each sum a + 1.5*2^(p-1) that rounds a to an integer is assigned on its own, so C99 rounds it to its type under any FLT_EVAL_METHOD; a constant whose decimal is not its value is printed in hexadecimal, exact in any evaluation format. */
+
 /* expm1(x) from + - * / and comparisons (pt_codegen.lowering.elementary), <= 1.7 ulp. */
 static inline float ptc_expm1(const float x)
 {
-    const float e1 = x * 1.442695f + 12582912.0f; /* assigned, so rounded to its type under any FLT_EVAL_METHOD (C99): drops the fraction */
+    const float e1 = x * 0x1.715476p0f + 12582912.0f;
     const float e2 = e1 - 12582912.0f;
-    const float e6 = x - e2 * 0.69311523f - e2 * 3.1946183e-05f;
-    const float e17 = e6 + e6 * e6 * ((((0.0013926927f * e6 + 0.008363774f) * e6 + 0.04166655f) * e6 + 0.16666573f) * e6 + 0.5f);
+    const float e6 = x - e2 * 0x1.62ep-1f - e2 * 0x1.0bfbe8p-15f;
+    const float e17 = e6 + e6 * e6 * ((((0x1.6d1606p-10f * e6 + 0x1.12106cp-7f) * e6 + 0x1.555516p-5f) * e6 + 0x1.5554d8p-3f) * e6 + 0.5f);
     const int e87 = e2 == 0.0f;
     float e88;
     if (e87) {
@@ -189,12 +203,12 @@ static inline float ptc_expm1(const float x)
             if (e81) {
                 e85 = e17 * 0.5f - 0.5f;
             } else {
-                const int e75 = x > 88.72283f;
+                const int e75 = x > 0x1.62e42ep6f;
                 float e77;
                 if (e75) {
-                    e77 = 1.7014118e+38f * 1.7014118e+38f;
+                    e77 = 0x1p127f * 0x1p127f;
                 } else {
-                    const int e73 = x < -103.972084f;
+                    const int e73 = x < -0x1.9fe36ap6f;
                     float e74;
                     if (e73) {
                         e74 = 0.0f;
@@ -205,13 +219,13 @@ static inline float ptc_expm1(const float x)
                         const int e27 = e26 < 0.0f;
                         const float e28 = fabsf(e26);
                         const int e29 = e28 >= 64.0f;
-                        const float e32 = ((e29) ? (1.0f * ((e27) ? (5.421011e-20f) : (1.8446744e+19f))) : (1.0f));
+                        const float e32 = ((e29) ? (1.0f * ((e27) ? (0x1p-64f) : (0x1p64f))) : (1.0f));
                         const float e34 = ((e29) ? (e28 - 64.0f) : (e28));
                         const int e35 = e34 >= 32.0f;
-                        const float e38 = ((e35) ? (e32 * ((e27) ? (2.3283064e-10f) : (4294967300.0f))) : (e32));
+                        const float e38 = ((e35) ? (e32 * ((e27) ? (0x1p-32f) : (0x1p32f))) : (e32));
                         const float e40 = ((e35) ? (e34 - 32.0f) : (e34));
                         const int e41 = e40 >= 16.0f;
-                        const float e44 = ((e41) ? (e38 * ((e27) ? (1.5258789e-05f) : (65536.0f))) : (e38));
+                        const float e44 = ((e41) ? (e38 * ((e27) ? (0x1p-16f) : (65536.0f))) : (e38));
                         const float e46 = ((e41) ? (e40 - 16.0f) : (e40));
                         const int e47 = e46 >= 8.0f;
                         const float e50 = ((e47) ? (e44 * ((e27) ? (0.00390625f) : (256.0f))) : (e44));
@@ -221,7 +235,7 @@ static inline float ptc_expm1(const float x)
                         const float e58 = ((e53) ? (e52 - 4.0f) : (e52));
                         const int e59 = e58 >= 2.0f;
                         const float e62 = ((e59) ? (e56 * ((e27) ? (0.25f) : (4.0f))) : (e56));
-                        e74 = (1.0f + e17) * ((e19) ? (2.0f) : (((e20) ? (5.421011e-20f) : (1.0f)))) * ((((e59) ? (e58 - 2.0f) : (e58)) >= 1.0f) ? (e62 * ((e27) ? (0.5f) : (2.0f))) : (e62));
+                        e74 = (1.0f + e17) * ((e19) ? (2.0f) : (((e20) ? (0x1p-64f) : (1.0f)))) * ((((e59) ? (e58 - 2.0f) : (e58)) >= 1.0f) ? (e62 * ((e27) ? (0.5f) : (2.0f))) : (e62));
                     }
                     e77 = e74;
                 }
@@ -237,29 +251,29 @@ static inline float ptc_expm1(const float x)
 /* sin(x) from + - * / and comparisons (pt_codegen.lowering.elementary), <= 2.4 ulp. */
 static inline float ptc_sin(const float x)
 {
-    const int e49 = fabsf(x) <= 6432.411f;
+    const int e49 = fabsf(x) <= 0x1.920694p12f;
     float e50;
     if (e49) {
-        const float e1 = x * 0.63661975f + 12582912.0f; /* assigned, so rounded to its type under any FLT_EVAL_METHOD (C99): drops the fraction */
+        const float e1 = x * 0x1.45f306p-1f + 12582912.0f;
         const float e2 = e1 - 12582912.0f;
-        const float e10 = x - e2 * 1.5708008f - e2 * -4.4535846e-06f - e2 * -8.706138e-10f - e2 * 6.223372e-14f;
+        const float e10 = x - e2 * 0x1.922p0f - e2 * -0x1.2aep-18f - e2 * -0x1.deap-31f - e2 * 0x1.184698p-44f;
         const float e11 = e2 * 0.25f;
         const float e12 = e11 + 12582912.0f;
         const float e13 = e12 - 12582912.0f;
         const float e18 = e2 - ((e13 > e11) ? (e13 - 1.0f) : (e13)) * 4.0f;
         const float e19 = e10 * e10;
-        const float e28 = 1.0f - e19 * 0.5f + e19 * e19 * ((2.453775e-05f * e19 - 0.0013888255f) * e19 + 0.041666664f);
+        const float e28 = 1.0f - e19 * 0.5f + e19 * e19 * ((0x1.9bacd6p-16f * e19 - 0x1.6c128p-10f) * e19 + 0x1.555554p-5f);
         const int e40 = e18 < 2.5f;
         float e45;
         if (e40) {
-            const float e37 = e10 + e10 * (e19 * (((2.7237577e-06f * e19 - 0.0001983999f) * e19 + 0.008333332f) * e19 - 0.16666667f));
+            const float e37 = e10 + e10 * (e19 * (((0x1.6d939ap-19f * e19 - 0x1.a01322p-13f) * e19 + 0x1.11110ep-7f) * e19 - 0x1.555556p-3f));
             e45 = ((e18 < 1.5f) ? (((e18 < 0.5f) ? (e37) : (e28))) : (-e37));
         } else {
             e45 = -e28;
         }
         e50 = e45;
     } else {
-        const float e47 = 1.7014118e+38f * 1.7014118e+38f;
+        const float e47 = 0x1p127f * 0x1p127f;
         e50 = e47 - e47;
     }
     return e50;
@@ -273,16 +287,16 @@ static inline float ptc_tanh(const float x)
     float e73;
     if (e70) {
         const float e2 = x * x;
-        e73 = x + x * (e2 * (((((0.0024788957f * e2 - 0.0084929885f) * e2 + 0.021810347f) * e2 - 0.053963907f) * e2 + 0.13333322f) * e2 - 0.33333334f));
+        e73 = x + x * (e2 * (((((0x1.44e9fp-9f * e2 - 0x1.164c5ap-7f) * e2 + 0x1.65573ap-6f) * e2 - 0x1.ba1284p-5f) * e2 + 0x1.111102p-3f) * e2 - 0x1.555556p-2f));
     } else {
         const int e0 = x < 0.0f;
-        const int e71 = e1 <= 9.357487f;
+        const int e71 = e1 <= 0x1.2b7088p3f;
         float e72;
         if (e71) {
             const float e16 = e1 * 2.0f;
-            const float e18 = e16 * 1.442695f + 12582912.0f; /* assigned, so rounded to its type under any FLT_EVAL_METHOD (C99): drops the fraction */
+            const float e18 = e16 * 0x1.715476p0f + 12582912.0f;
             const float e19 = e18 - 12582912.0f;
-            const float e23 = e16 - e19 * 0.69311523f - e19 * 3.1946183e-05f;
+            const float e23 = e16 - e19 * 0x1.62ep-1f - e19 * 0x1.0bfbe8p-15f;
             const int e36 = e19 >= 16.0f;
             const float e38 = ((e36) ? (1.0f * 65536.0f) : (1.0f));
             const float e40 = ((e36) ? (e19 - 16.0f) : (e19));
@@ -294,10 +308,10 @@ static inline float ptc_tanh(const float x)
             const float e50 = ((e46) ? (e45 - 4.0f) : (e45));
             const int e51 = e50 >= 2.0f;
             const float e53 = ((e51) ? (e48 * 4.0f) : (e48));
-            const float e64 = 1.0f - 2.0f / ((1.0f + (e23 + e23 * e23 * ((((0.0013926927f * e23 + 0.008363774f) * e23 + 0.04166655f) * e23 + 0.16666573f) * e23 + 0.5f))) * ((((e51) ? (e50 - 2.0f) : (e50)) >= 1.0f) ? (e53 * 2.0f) : (e53)) + 1.0f);
+            const float e64 = 1.0f - 2.0f / ((1.0f + (e23 + e23 * e23 * ((((0x1.6d1606p-10f * e23 + 0x1.12106cp-7f) * e23 + 0x1.555516p-5f) * e23 + 0x1.5554d8p-3f) * e23 + 0.5f))) * ((((e51) ? (e50 - 2.0f) : (e50)) >= 1.0f) ? (e53 * 2.0f) : (e53)) + 1.0f);
             e72 = ((e0) ? (-e64) : (e64));
         } else {
-            e72 = ((e1 > 9.357487f) ? (((e0) ? (-1.0f) : (1.0f))) : (e1));
+            e72 = ((e1 > 0x1.2b7088p3f) ? (((e0) ? (-1.0f) : (1.0f))) : (e1));
         }
         e73 = e72;
     }

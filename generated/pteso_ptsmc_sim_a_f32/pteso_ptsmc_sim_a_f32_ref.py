@@ -338,7 +338,7 @@ def init(st, p):
 
 def _ptc_expm1(x):
     """expm1(x) as ptc_expm1() in C: the same + - * / and comparisons, <= 1.7 ulp."""
-    e1 = _f(_f(x * 1.4426950216293335) + 12582912.0)  # assigned, so rounded to its type under any FLT_EVAL_METHOD (C99): drops the fraction
+    e1 = _f(_f(x * 1.4426950216293335) + 12582912.0)
     e2 = _f(e1 - 12582912.0)
     e6 = _f(_f(x - _f(e2 * 0.693115234375)) - _f(e2 * 3.194618329871446e-05))
     e17 = _f(e6 + _f(_f(e6 * e6) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * e6) + 0.008363774046301842) * e6) + 0.04166654869914055) * e6) + 0.16666573286056519) * e6) + 0.5)))
@@ -402,7 +402,7 @@ def _ptc_sin(x):
     e49 = math.fabs(x) <= 6432.4111328125
     e50 = None
     if e49:
-        e1 = _f(_f(x * 0.6366197466850281) + 12582912.0)  # assigned, so rounded to its type under any FLT_EVAL_METHOD (C99): drops the fraction
+        e1 = _f(_f(x * 0.6366197466850281) + 12582912.0)
         e2 = _f(e1 - 12582912.0)
         e10 = _f(_f(_f(_f(x - _f(e2 * 1.57080078125)) - _f(e2 * -4.453584551811218e-06)) - _f(e2 * -8.706138032721356e-10)) - _f(e2 * 6.223371969669989e-14))
         e11 = _f(e2 * 0.25)
@@ -439,7 +439,7 @@ def _ptc_tanh(x):
         e72 = None
         if e71:
             e16 = _f(e1 * 2.0)
-            e18 = _f(_f(e16 * 1.4426950216293335) + 12582912.0)  # assigned, so rounded to its type under any FLT_EVAL_METHOD (C99): drops the fraction
+            e18 = _f(_f(e16 * 1.4426950216293335) + 12582912.0)
             e19 = _f(e18 - 12582912.0)
             e23 = _f(_f(e16 - _f(e19 * 0.693115234375)) - _f(e19 * 3.194618329871446e-05))
             e36 = e19 >= 16.0

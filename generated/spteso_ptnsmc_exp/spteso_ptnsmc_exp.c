@@ -7,12 +7,24 @@
  */
 #include "spteso_ptnsmc_exp.h"
 
+#include <float.h>
 #include <math.h>
 #include <stdint.h>
 #include <string.h>
 
 #if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
 #error "spteso_ptnsmc_exp.c needs IEEE arithmetic: its isfinite() checks reject bad input; do not build it with -ffast-math or -ffinite-math-only"
+#endif
+
+/* Same bits as the reference only without excess precision and without contraction (the header). */
+#if !defined(__GNUC__) || defined(__clang__)
+#pragma STDC FP_CONTRACT OFF
+#endif
+#if defined(FLT_EVAL_METHOD) && FLT_EVAL_METHOD != 0 && FLT_EVAL_METHOD != 1 && !defined(PT_CODEGEN_ALLOW_EXCESS_PRECISION)
+#error "spteso_ptnsmc_exp.c: FLT_EVAL_METHOD not 0 or 1 (x87 -mfpmath=387) gives other bits than the reference; build with -msse2 -mfpmath=sse, or define PT_CODEGEN_ALLOW_EXCESS_PRECISION for values within the stated ulp bounds"
+#endif
+#if defined(__GNUC__) && !defined(__clang__) && !defined(__STRICT_ANSI__) && (defined(__FP_FAST_FMA) || defined(__FP_FAST_FMAF)) && !defined(PT_CODEGEN_FP_CONTRACT_OFF)
+#error "spteso_ptnsmc_exp.c: gcc in a GNU mode fuses multiply-adds by default (-ffp-contract=fast) on this target; build with -std=c99, or with -ffp-contract=off and -DPT_CODEGEN_FP_CONTRACT_OFF"
 #endif
 
 /* Constants folded at generation time; the manifest names each array entry (Phi_12 is Phi[0][1]). */
@@ -183,13 +195,15 @@ int spteso_ptnsmc_exp_init(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
     return status;
 }
 
+/* Each sum a + 1.5*2^(p-1) that rounds a to an integer is assigned on its own, so C99 rounds it to its type under any FLT_EVAL_METHOD; a constant whose decimal is not its value is printed in hexadecimal, exact in any evaluation format. */
+
 /* expm1(x) from + - * / and comparisons (pt_codegen.lowering.elementary), <= 1.9 ulp. */
 static inline double ptc_expm1(const double x)
 {
-    const double e1 = x * 1.4426950408889634 + 6755399441055744.0; /* assigned, so rounded to its type under any FLT_EVAL_METHOD (C99): drops the fraction */
+    const double e1 = x * 0x1.71547652b82fep0 + 6755399441055744.0;
     const double e2 = e1 - 6755399441055744.0;
-    const double e6 = x - e2 * 0.6931471805598903 - e2 * 5.497923018708371e-14;
-    const double e29 = e6 + e6 * e6 * ((((((((((2.0915442297780116e-09 * e6 + 2.5106274733573296e-08) * e6 + 2.75572718102198e-07) * e6 + 2.755725283351691e-06) * e6 + 2.4801587327007187e-05) * e6 + 0.00019841269876864356) * e6 + 0.0013888888888883327) * e6 + 0.008333333333325544) * e6 + 0.04166666666666667) * e6 + 0.1666666666666667) * e6 + 0.5);
+    const double e6 = x - e2 * 0x1.62e42fefa38p-1 - e2 * 0x1.ef35793c7673p-45;
+    const double e29 = e6 + e6 * e6 * ((((((((((0x1.1f75aba0b1e2ep-29 * e6 + 0x1.af52906239de4p-26) * e6 + 0x1.27e4da1a3bf04p-22) * e6 + 0x1.71ddffef9e7b1p-19) * e6 + 0x1.a01a01a741b3cp-16) * e6 + 0x1.a01a01aca0134p-13) * e6 + 0x1.6c16c16c16212p-10) * e6 + 0x1.111111110ff87p-7) * e6 + 0x1.5555555555556p-5) * e6 + 0x1.5555555555557p-3) * e6 + 0.5);
     const int e117 = e2 == 0.0;
     double e118;
     if (e117) {
@@ -205,12 +219,12 @@ static inline double ptc_expm1(const double x)
             if (e111) {
                 e115 = e29 * 0.5 - 0.5;
             } else {
-                const int e105 = x > 709.782712893384;
+                const int e105 = x > 0x1.62e42fefa39efp9;
                 double e107;
                 if (e105) {
-                    e107 = 8.98846567431158e+307 * 8.98846567431158e+307;
+                    e107 = 0x1p1023 * 0x1p1023;
                 } else {
-                    const int e103 = x < -745.1332191019412;
+                    const int e103 = x < -0x1.74910d52d3052p9;
                     double e104;
                     if (e103) {
                         e104 = 0.0;
@@ -221,19 +235,19 @@ static inline double ptc_expm1(const double x)
                         const int e39 = e38 < 0.0;
                         const double e40 = fabs(e38);
                         const int e41 = e40 >= 512.0;
-                        const double e44 = ((e41) ? (1.0 * ((e39) ? (7.458340731200207e-155) : (1.3407807929942597e+154))) : (1.0));
+                        const double e44 = ((e41) ? (1.0 * ((e39) ? (0x1p-512) : (0x1p512))) : (1.0));
                         const double e46 = ((e41) ? (e40 - 512.0) : (e40));
                         const int e47 = e46 >= 256.0;
-                        const double e50 = ((e47) ? (e44 * ((e39) ? (8.636168555094445e-78) : (1.157920892373162e+77))) : (e44));
+                        const double e50 = ((e47) ? (e44 * ((e39) ? (0x1p-256) : (0x1p256))) : (e44));
                         const double e52 = ((e47) ? (e46 - 256.0) : (e46));
                         const int e53 = e52 >= 128.0;
-                        const double e56 = ((e53) ? (e50 * ((e39) ? (2.938735877055719e-39) : (3.402823669209385e+38))) : (e50));
+                        const double e56 = ((e53) ? (e50 * ((e39) ? (0x1p-128) : (0x1p128))) : (e50));
                         const double e58 = ((e53) ? (e52 - 128.0) : (e52));
                         const int e59 = e58 >= 64.0;
-                        const double e62 = ((e59) ? (e56 * ((e39) ? (5.421010862427522e-20) : (1.8446744073709552e+19))) : (e56));
+                        const double e62 = ((e59) ? (e56 * ((e39) ? (0x1p-64) : (0x1p64))) : (e56));
                         const double e64 = ((e59) ? (e58 - 64.0) : (e58));
                         const int e65 = e64 >= 32.0;
-                        const double e68 = ((e65) ? (e62 * ((e39) ? (2.3283064365386963e-10) : (4294967296.0))) : (e62));
+                        const double e68 = ((e65) ? (e62 * ((e39) ? (0x1p-32) : (4294967296.0))) : (e62));
                         const double e70 = ((e65) ? (e64 - 32.0) : (e64));
                         const int e71 = e70 >= 16.0;
                         const double e74 = ((e71) ? (e68 * ((e39) ? (1.52587890625e-05) : (65536.0))) : (e68));
@@ -246,7 +260,7 @@ static inline double ptc_expm1(const double x)
                         const double e88 = ((e83) ? (e82 - 4.0) : (e82));
                         const int e89 = e88 >= 2.0;
                         const double e92 = ((e89) ? (e86 * ((e39) ? (0.25) : (4.0))) : (e86));
-                        e104 = (1.0 + e29) * ((e31) ? (2.0) : (((e32) ? (7.458340731200207e-155) : (1.0)))) * ((((e89) ? (e88 - 2.0) : (e88)) >= 1.0) ? (e92 * ((e39) ? (0.5) : (2.0))) : (e92));
+                        e104 = (1.0 + e29) * ((e31) ? (2.0) : (((e32) ? (0x1p-512) : (1.0)))) * ((((e89) ? (e88 - 2.0) : (e88)) >= 1.0) ? (e92 * ((e39) ? (0.5) : (2.0))) : (e92));
                     }
                     e107 = e104;
                 }
@@ -262,29 +276,29 @@ static inline double ptc_expm1(const double x)
 /* sin(x) from + - * / and comparisons (pt_codegen.lowering.elementary), <= 2.0 ulp. */
 static inline double ptc_sin(const double x)
 {
-    const int e61 = fabs(x) <= 1647097.7568349794;
+    const int e61 = fabs(x) <= 0x1.921f9c1bfefedp20;
     double e62;
     if (e61) {
-        const double e1 = x * 0.6366197723675814 + 6755399441055744.0; /* assigned, so rounded to its type under any FLT_EVAL_METHOD (C99): drops the fraction */
+        const double e1 = x * 0x1.45f306dc9c883p-1 + 6755399441055744.0;
         const double e2 = e1 - 6755399441055744.0;
-        const double e10 = x - e2 * 1.5707963267341256 - e2 * 6.077100506303966e-11 - e2 * 2.0222662487111665e-21 - e2 * 8.4784276603689e-32;
+        const double e10 = x - e2 * 0x1.921fb544p0 - e2 * 0x1.0b4611a6p-34 - e2 * 0x1.3198a2ep-69 - e2 * 0x1.b839a252049c1p-104;
         const double e11 = e2 * 0.25;
         const double e12 = e11 + 6755399441055744.0;
         const double e13 = e12 - 6755399441055744.0;
         const double e18 = e2 - ((e13 > e11) ? (e13 - 1.0) : (e13)) * 4.0;
         const double e19 = e10 * e10;
-        const double e34 = 1.0 - e19 * 0.5 + e19 * e19 * (((((-1.1379086634729478e-11 * e19 + 2.0876096058995368e-09) * e19 - 2.755731702592346e-07) * e19 + 2.4801587298282115e-05) * e19 - 0.001388888888888707) * e19 + 0.041666666666666664);
+        const double e34 = 1.0 - e19 * 0.5 + e19 * e19 * (((((-0x1.905db35e3086ap-37 * e19 + 0x1.1eeb3bafbb15dp-29) * e19 - 0x1.27e4f9eb9238ep-22) * e19 + 0x1.a01a019f2bd7bp-16) * e19 - 0x1.6c16c16c168dp-10) * e19 + 0x1.5555555555555p-5);
         const int e52 = e18 < 2.5;
         double e57;
         if (e52) {
-            const double e49 = e10 + e10 * (e19 * ((((((-7.584263996034166e-13 * e19 + 1.605848950955874e-10) * e19 - 2.5052105961377e-08) * e19 + 2.7557319218542833e-06) * e19 - 0.0001984126984126402) * e19 + 0.008333333333333331) * e19 - 0.16666666666666666));
+            const double e49 = e10 + e10 * (e19 * ((((((-0x1.aaf4c3626bdd9p-41 * e19 + 0x1.6121425bdd148p-33) * e19 - 0x1.ae6453c4a3e65p-26) * e19 + 0x1.71de3a5432adep-19) * e19 - 0x1.a01a01a0197b6p-13) * e19 + 0x1.111111111111p-7) * e19 - 0x1.5555555555555p-3));
             e57 = ((e18 < 1.5) ? (((e18 < 0.5) ? (e49) : (e34))) : (-e49));
         } else {
             e57 = -e34;
         }
         e62 = e57;
     } else {
-        const double e59 = 8.98846567431158e+307 * 8.98846567431158e+307;
+        const double e59 = 0x1p1023 * 0x1p1023;
         e62 = e59 - e59;
     }
     return e62;

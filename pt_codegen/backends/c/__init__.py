@@ -4,6 +4,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from pt_codegen.lowering.elementary.ops import ROUNDING_NOTE
 from pt_codegen.lowering.nodes import Function
 from pt_codegen.backends import jinja_env
 from pt_codegen.backends.printing import array_rows, constant_blocks, constants_heading
@@ -12,6 +13,25 @@ from pt_codegen.backends.c.printer import CPrinter
 
 #: Flags the generated C requires (stated in the header): IEEE semantics, no contraction.
 REQUIRED_FLAGS = "-std=c99 -ffp-contract=off, and never -ffast-math or -ffinite-math-only"
+#: Macros that accept what the source refuses by default (see the header's "Same bits"): values
+#: within the elementary functions' ulp bounds where FLT_EVAL_METHOD keeps intermediates wide,
+#: and a gcc GNU-mode build that passes -ffp-contract=off.
+ALLOW_EXCESS_PRECISION = "PT_CODEGEN_ALLOW_EXCESS_PRECISION"
+FP_CONTRACT_OFF = "PT_CODEGEN_FP_CONTRACT_OFF"
+
+
+def eval_methods(single: bool) -> tuple[int, ...]:
+    """The FLT_EVAL_METHOD values under which every operation of the step rounds to its type:
+    0, and for a double step also 1 (float evaluated as double; the step has no float)."""
+    return (0,) if single else (0, 1)
+
+
+def _eval_method_texts(single: bool) -> dict[str, str]:
+    ok = eval_methods(single)
+    return {"eval_methods_text": " or ".join(map(str, ok)),
+            "refused_methods_text": "not " + " or ".join(map(str, ok)),
+            "refused_methods_c": " && ".join(f"FLT_EVAL_METHOD != {m}" for m in ok),
+            "allow_excess": ALLOW_EXCESS_PRECISION, "contract_off": FP_CONTRACT_OFF}
 
 
 @dataclass(frozen=True)
@@ -67,6 +87,8 @@ def render(ctx: dict, init: Function, step: Function, cfg: CConfig, check: Funct
     c.update(
         real=cfg.real,
         required_flags=REQUIRED_FLAGS,
+        **_eval_method_texts(cfg.single),
+        rounding_note=ROUNDING_NOTE,
         ts_c=float_literal(ctx["Ts_value"], cfg.single),
         constant_lines=constant_lines(ctx["constants"], cfg),
         defaults=[{"name": n, "c": float_literal(v, cfg.single)} for n, v in ctx["defaults"]],
@@ -75,7 +97,7 @@ def render(ctx: dict, init: Function, step: Function, cfg: CConfig, check: Funct
         check_lines=CPrinter(cfg.single, upper).lines(check.body) if check else None,
         recheck_lines=CPrinter(cfg.single, upper).lines(recheck.body) if recheck else None,
         bits_type="uint32_t" if cfg.single else "uint64_t",
-        helper_lines=[CPrinter(cfg.single, upper).lines(h.body) for h in helpers or []],
+        helper_lines=[CPrinter(cfg.single, upper, exact=True).lines(h.body) for h in helpers or []],
     )
     env = jinja_env(templates_dir())
     name = ctx["name"]

@@ -13,7 +13,7 @@ from pt_codegen.lowering.nodes import to_float32
 _F32 = struct.Struct("<f")
 _U32 = struct.Struct("<I")
 
-__all__ = ["float_literal", "float32_literal", "rounds_to_float32", "to_float32"]
+__all__ = ["exact_literal", "float_literal", "float32_literal", "rounds_to_float32", "to_float32"]
 
 
 def _float32_neighbours(v: float) -> tuple[float, float]:
@@ -70,3 +70,19 @@ def float_literal(value: float, single: bool = False) -> str:
         text += ".0"
     return text
 
+
+
+def exact_literal(value: float, single: bool = False) -> str:
+    """A literal whose value is ``value`` exactly in any evaluation format: the shortest decimal
+    when that decimal is the value itself (``0.5``, ``12582912.0``), else a C99 hexadecimal
+    literal (``0x1.62e4p-1f``).  Where FLT_EVAL_METHOD != 0 a decimal constant is evaluated in
+    the wider format (C99 6.4.4.2), so ``0.69311523f`` would not be the float ln2_hi that
+    Cody-Waite's exact products need; a hexadecimal one is exact in every format."""
+    v = to_float32(float(value)) if single else float(value)
+    text = float_literal(v, single)
+    if Fraction(text.rstrip("f")) == Fraction(v):
+        return text
+    sign, hexa = ("-", v.hex()[1:]) if v < 0 else ("", v.hex())
+    mant, exp = hexa.split("p")
+    mant = mant.rstrip("0").rstrip(".")
+    return f"{sign}{mant}p{int(exp)}" + ("f" if single else "")

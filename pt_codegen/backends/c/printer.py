@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from pt_codegen.lowering.nodes import RECHECK, Const, LDeclare, LIf, LReturn, LSet, LStore, Lit, Load, Op, Status, Var
 from pt_codegen.backends.printing import PREC, BlockPrinter, wrap_condition
-from pt_codegen.backends.c.literals import float_literal
+from pt_codegen.backends.c.literals import exact_literal, float_literal
 
 _SYM = {"add": "+", "sub": "-", "mul": "*", "div": "/", "lt": "<", "le": "<=", "gt": ">", "ge": ">=",
         "eq": "==", "ne": "!=", "and": "&&", "or": "||"}
@@ -28,10 +28,14 @@ def c_type(ctype: str) -> str:
 class CPrinter(BlockPrinter):
     """Prints one function body of the op list as C99 statements."""
 
-    def __init__(self, single: bool, upper: str) -> None:
+    def __init__(self, single: bool, upper: str, exact: bool = False) -> None:
+        """``exact``: every real literal exact in any evaluation format (:func:`exact_literal`,
+        hexadecimal where the decimal is not the value): for the generated elementary functions,
+        whose split constants must be their format's numbers also where FLT_EVAL_METHOD != 0."""
         super().__init__()
         self.single = single
         self.upper = upper
+        self.exact = exact
 
     # ------------------------------------------------------------------ expressions
     @staticmethod
@@ -43,7 +47,7 @@ class CPrinter(BlockPrinter):
         if lit.ctype in ("double", "float") and lit.value != lit.value:
             return "NAN"  # <math.h>: an output not computed on a rejected sample
         if lit.ctype in ("double", "float"):
-            return float_literal(lit.value, self.single)
+            return (exact_literal if self.exact else float_literal)(lit.value, self.single)
         if lit.ctype == "uint32_t":
             return "UINT32_MAX" if lit.value == 0xFFFFFFFF else f"{lit.value}u"
         return str(lit.value)

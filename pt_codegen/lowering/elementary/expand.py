@@ -76,4 +76,5 @@ def header_note(ctype: str, used: list[str]) -> str:
     parts = ", ".join(f"{n} <= {ACCURACY[precision][n]} ulp" for n in used)
     return (f"Elementary functions ({', '.join(used)}) are generated from + - * / and comparisons "
             f"(pt_codegen.lowering.elementary), not called from the C library: {parts} of the exact value "
-            "(measured against mpmath); the same bits on every IEEE-754 target compiled with -ffp-contract=off.")
+            "(measured against mpmath), also where FLT_EVAL_METHOD keeps intermediates wider (every rounding "
+            "step is an assignment); the same bits where \"Same bits\" below says.")

@@ -65,8 +65,7 @@ class Seq:
         """``a`` rounded to an integer (ties to even) for |a| < 2^(p-2): (a + magic) - magic with
         magic = 1.5*2^(p-1); the sum is marked ``rounds`` (an assignment in C), since kept wider
         than the format it would not drop a's fraction."""
-        held = self._new("add", (a, magic), "assigned, so rounded to its type under any FLT_EVAL_METHOD "
-                         "(C99): drops the fraction", rounds=True)
+        held = self._new("add", (a, magic), "", rounds=True)  # the C file says why once (ROUNDING_NOTE)
         return self.sub(held, magic, comment)
 
     def add(self, a: Operand, b: Operand, comment: str = "") -> str:
@@ -103,6 +102,12 @@ class Seq:
         for c in coeffs[1:]:
             acc = self.add(self.mul(acc, x), c, comment)
         return acc  # type: ignore[return-value]
+
+
+#: What the printed file says once about the ``rounds`` operations and the literals.
+ROUNDING_NOTE = ("Each sum a + 1.5*2^(p-1) that rounds a to an integer is assigned on its own, so C99 rounds it to "
+                 "its type under any FLT_EVAL_METHOD; a constant whose decimal is not its value is printed in "
+                 "hexadecimal, exact in any evaluation format.")
 
 
 def check_constants(ops: list[Op], fmt) -> None:
