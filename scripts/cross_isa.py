@@ -131,8 +131,8 @@ def build(gen_dir: Path, cfg: Config, cache: Path) -> tuple[Path | None, str]:
     res = subprocess.run([*cmd, f"-I{gen_dir}", str(src), str(work / "replay.c"), "-o", str(exe) + ".tmp", "-lm"],
                          capture_output=True, text=True)
     if res.returncode != 0 or res.stderr.strip():
-        first = next((ln for ln in res.stderr.splitlines() if "error" in ln), res.stderr.strip()[:300])
-        err.write_text(first.split("error: ", 1)[-1].strip(), encoding="utf-8")
+        lines = [ln.split("error: ", 1)[-1].strip() for ln in res.stderr.splitlines() if "error: " in ln]
+        err.write_text(" ".join(lines) or res.stderr.strip()[:300], encoding="utf-8")
         return None, err.read_text()
     Path(str(exe) + ".tmp").rename(exe)
     return exe, ""

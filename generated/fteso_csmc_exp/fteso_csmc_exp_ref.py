@@ -181,55 +181,28 @@ def set_params(dst, src):
 def init(st, p):
     """Set ``st`` to the initial estimate of ``p``; with ``p`` out of range, of
     the design's own values (returns BAD_PARAMS)."""
+    params_ok = check_params(p) == OK  # p within its ranges: check_params, where the rules are
+    st.xh1 = (p.xh1_0 if params_ok else 0.0)  # p's initial estimate, or the design's own where p is out of range
+    st.xh2 = (p.xh2_0 if params_ok else 0.0)
+    st.xh3 = (p.dhat_0 if params_ok else 0.0)
+    st.u_prev = 0.0
+    st.s_pred = 0.0
+    st.primed = 0.0
+    st.seen_eta1 = math.nan
+    st.seen_eta2 = math.nan
+    st.seen_eta3 = math.nan
+    st.seen_alpha1 = math.nan
+    st.seen_alpha2 = math.nan
+    st.seen_cc = math.nan
+    st.seen_k5 = math.nan
+    st.seen_k6 = math.nan
+    st.seen_y_abs_max = math.nan
+    st.seen_v_abs_max = math.nan
+    st.seen_a_abs_max = math.nan
+    st.seen_ok = 0
     status = OK
-    if (p.eta1 >= 1e-30 and p.eta1 <= 1e+30 and (p.eta2 >= 1e-30 and p.eta2 <= 1e+30)
-            and (p.eta3 >= 1e-30 and p.eta3 <= 1e+30) and (p.alpha1 >= 1e-30 and p.alpha1 < 1.0)
-            and (p.alpha2 >= 1e-30 and p.alpha2 < 1.0)
-            and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30))
-            and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30))
-            and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30))
-            and (p.cc >= 1e-30 and p.cc <= 1e+30) and (p.k5 >= 1e-30 and p.k5 <= 1e+30)
-            and (p.k6 >= 1e-30 and p.k6 <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30)
-            and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30)
-            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30)):  # parameters out of range: start from the design's own values
-        st.xh1 = p.xh1_0
-        st.xh2 = p.xh2_0
-        st.xh3 = p.dhat_0
-        st.u_prev = 0.0
-        st.s_pred = 0.0
-        st.primed = 0.0
-        st.seen_eta1 = math.nan
-        st.seen_eta2 = math.nan
-        st.seen_eta3 = math.nan
-        st.seen_alpha1 = math.nan
-        st.seen_alpha2 = math.nan
-        st.seen_cc = math.nan
-        st.seen_k5 = math.nan
-        st.seen_k6 = math.nan
-        st.seen_y_abs_max = math.nan
-        st.seen_v_abs_max = math.nan
-        st.seen_a_abs_max = math.nan
-        st.seen_ok = 0
-    else:
-        st.xh1 = 0.0
-        st.xh2 = 0.0
-        st.xh3 = 0.0
-        st.u_prev = 0.0
-        st.s_pred = 0.0
-        st.primed = 0.0
-        st.seen_eta1 = math.nan
-        st.seen_eta2 = math.nan
-        st.seen_eta3 = math.nan
-        st.seen_alpha1 = math.nan
-        st.seen_alpha2 = math.nan
-        st.seen_cc = math.nan
-        st.seen_k5 = math.nan
-        st.seen_k6 = math.nan
-        st.seen_y_abs_max = math.nan
-        st.seen_v_abs_max = math.nan
-        st.seen_a_abs_max = math.nan
-        st.seen_ok = 0
-        status = BAD_PARAMS
+    if (not params_ok):
+        status = BAD_PARAMS  # parameters out of range
     return status
 
 
@@ -288,7 +261,7 @@ def step(st, p, inp, out):
     else:
         params_ok = _recheck_params(st, p)
     status = OK
-    if params_ok:  # parameters out of range: nothing is computed from them
+    if params_ok:  # parameters within their ranges
         if (math.fabs(y) <= p.y_abs_max and math.fabs(xd) <= p.y_abs_max
                 and math.fabs(xd_dot) <= p.v_abs_max and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
             e1 = y - xd  # position tracking error x1 - xd
@@ -311,7 +284,8 @@ def step(st, p, inp, out):
             sigma_s = (_t64 if -1.0 < _t64 or _t64 != _t64 else -1.0)  # implicit sign(s+) of CSMC (43): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato)
             s_next = _div(tmp3 - sigma_s * tmp2, Ts * p.k5 + 1.0)  # s at t_k+1 with the emulated d~: backward Euler of the reaching law
             s_target = s_next - delta  # s to aim at: the backward-Euler value less the d~ the prediction misses
-            e1_free = Phi[0][0] * y + Phi[0][1] * xh2 + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp1 - xd  # error at t_k+1 predicted with u = 0 (ZOH)
+            _t83 = Phi[0][0] * y + Phi[0][1] * xh2 + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp1
+            e1_free = _t83 - xd  # error at t_k+1 predicted with u = 0 (ZOH)
             e2_free = Phi[1][0] * y + Phi[1][1] * xh2 + Phi[1][2] * xh3 - Ts * xd_ddot - xd_dot
             s_free = p.cc * e1_free + e2_bias + e2_free  # s(t_k+1) predicted with u = 0
             s_gain = Bd[0] * p.cc + Bd[1]  # d s(t_k+1) / d u under the ZOH model (> 0)
@@ -381,7 +355,7 @@ def step(st, p, inp, out):
         else:
             status = BAD_INPUT
     else:
-        status = BAD_PARAMS
+        status = BAD_PARAMS  # parameters out of range: nothing is computed from them
     if status != OK:  # rejected sample: hold the last applied command, report the current estimate
         out.u = u_prev
         out.u_raw = u_prev
@@ -404,7 +378,9 @@ def step(st, p, inp, out):
         ptmp11 = Ts * (-ptmp0 - ptmp10 - ptmp9)
         ptmp12 = 0.16666666666666666 * Ts
         xh1_pred = ptmp12 * (ptmp11 + ptmp4 + ptmp7 + 6.0 * xh2) + xh1  # the observer's model alone over Ts: held command, no measurement
-        xh2_pred = ptmp12 * (6.0 * b0 * u_prev - a0 * (Ts * ptmp8 + xh1) - a1 * (ptmp11 + xh2) - 2.0 * ptmp10 - 2.0 * ptmp2 - ptmp3 - 2.0 * ptmp6 - 2.0 * ptmp9 + 6.0 * xh3) + xh2
+        _t279 = 6.0 * b0 * u_prev - a0 * (Ts * ptmp8 + xh1) - a1 * (ptmp11 + xh2)
+        _t288 = _t279 - 2.0 * ptmp10 - 2.0 * ptmp2 - ptmp3 - 2.0 * ptmp6 - 2.0 * ptmp9
+        xh2_pred = ptmp12 * (_t288 + 6.0 * xh3) + xh2
         xh3_pred = xh3
         if math.isfinite(xh1_pred) and math.isfinite(xh2_pred) and math.isfinite(xh3_pred):  # the observer's model alone (held command, no measurement), kept only if finite
             st.xh1 = xh1_pred

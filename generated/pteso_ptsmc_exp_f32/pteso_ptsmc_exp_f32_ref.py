@@ -271,80 +271,37 @@ def set_params(dst, src):
 def init(st, p):
     """Set ``st`` to the initial estimate of ``p`` (tick = 0); with ``p`` out of range, of
     the design's own values (returns BAD_PARAMS)."""
-    status = OK
-    if (_f(p.rho0) >= 1.0000000031710769e-30 and _f(p.rho0) <= 1.0000000150474662e+30
-            and (_f(p.mu1) >= 1.0000000031710769e-30 and _f(p.mu1) < 1.0)
-            and (_f(p.T1) >= 9.999999747378752e-05 and _f(p.T1) <= 429496.71875)
-            and (_f(p.xh1_0) >= -1.0000000150474662e+30 and _f(p.xh1_0) <= 1.0000000150474662e+30 and (_f(p.xh1_0) == 0.0 or math.fabs(_f(p.xh1_0)) >= 1.0000000031710769e-30))
-            and (_f(p.xh2_0) >= -1.0000000150474662e+30 and _f(p.xh2_0) <= 1.0000000150474662e+30 and (_f(p.xh2_0) == 0.0 or math.fabs(_f(p.xh2_0)) >= 1.0000000031710769e-30))
-            and (_f(p.dhat_0) >= -1.0000000150474662e+30 and _f(p.dhat_0) <= 1.0000000150474662e+30 and (_f(p.dhat_0) == 0.0 or math.fabs(_f(p.dhat_0)) >= 1.0000000031710769e-30))
-            and (_f(p.c1) >= 1.0000000031710769e-30 and _f(p.c1) <= 1.0000000150474662e+30)
-            and (_f(p.c2) >= 1.0000000031710769e-30 and _f(p.c2) <= 1.0000000150474662e+30)
-            and (_f(p.k0) >= 1.0000000031710769e-30 and _f(p.k0) <= 1.0000000150474662e+30)
-            and (_f(p.k1) >= 1.0000000031710769e-30 and _f(p.k1) <= 1.0000000150474662e+30)
-            and (_f(p.k2) >= 1.0000000031710769e-30 and _f(p.k2) <= 1.0000000150474662e+30)
-            and (_f(p.mu2) >= 1.0000000031710769e-30 and _f(p.mu2) < 1.0)
-            and (_f(p.T2) >= 9.999999747378752e-05 and _f(p.T2) <= 429496.71875)
-            and (_f(p.u_min) >= -1.0000000150474662e+30 and _f(p.u_min) <= 1.0000000150474662e+30 and (_f(p.u_min) == 0.0 or math.fabs(_f(p.u_min)) >= 1.0000000031710769e-30))
-            and (_f(p.u_max) >= -1.0000000150474662e+30 and _f(p.u_max) <= 1.0000000150474662e+30 and (_f(p.u_max) == 0.0 or math.fabs(_f(p.u_max)) >= 1.0000000031710769e-30))
-            and (_f(p.y_abs_max) >= 1.0000000031710769e-30 and _f(p.y_abs_max) <= 1.0000000150474662e+30)
-            and (_f(p.v_abs_max) >= 1.0000000031710769e-30 and _f(p.v_abs_max) <= 1.0000000150474662e+30)
-            and (_f(p.a_abs_max) >= 1.0000000031710769e-30 and _f(p.a_abs_max) <= 1.0000000150474662e+30)
-            and _f(p.u_min) < _f(p.u_max) and _f(p.T1) < _f(p.T2)):  # parameters out of range: start from the design's own values
-        st.xh1 = _f(p.xh1_0)
-        st.xh2 = _f(p.xh2_0)
-        st.xh3 = _f(p.dhat_0)
-        _t104 = (_f(p.u_min) if 0.0 < _f(p.u_min) or _f(p.u_min) != _f(p.u_min) else 0.0)
-        st.u_prev = (_t104 if _t104 < _f(p.u_max) or _t104 != _t104 else _f(p.u_max))
-        st.gain_rho = 0.0
-        st.gain_L1 = 0.0
-        st.gain_L2 = 0.0
-        st.gain_L3 = 0.0
-        st.s_pred = 0.0
-        st.seen_rho0 = math.nan
-        st.seen_mu1 = math.nan
-        st.seen_T1 = math.nan
-        st.seen_c1 = math.nan
-        st.seen_c2 = math.nan
-        st.seen_k0 = math.nan
-        st.seen_k1 = math.nan
-        st.seen_k2 = math.nan
-        st.seen_mu2 = math.nan
-        st.seen_T2 = math.nan
-        st.seen_u_min = math.nan
-        st.seen_u_max = math.nan
-        st.seen_y_abs_max = math.nan
-        st.seen_v_abs_max = math.nan
-        st.seen_a_abs_max = math.nan
-        st.seen_ok = 0
-    else:
-        st.xh1 = 0.0
-        st.xh2 = 0.0
-        st.xh3 = 0.0
-        st.u_prev = 0.0
-        st.gain_rho = 0.0
-        st.gain_L1 = 0.0
-        st.gain_L2 = 0.0
-        st.gain_L3 = 0.0
-        st.s_pred = 0.0
-        st.seen_rho0 = math.nan
-        st.seen_mu1 = math.nan
-        st.seen_T1 = math.nan
-        st.seen_c1 = math.nan
-        st.seen_c2 = math.nan
-        st.seen_k0 = math.nan
-        st.seen_k1 = math.nan
-        st.seen_k2 = math.nan
-        st.seen_mu2 = math.nan
-        st.seen_T2 = math.nan
-        st.seen_u_min = math.nan
-        st.seen_u_max = math.nan
-        st.seen_y_abs_max = math.nan
-        st.seen_v_abs_max = math.nan
-        st.seen_a_abs_max = math.nan
-        st.seen_ok = 0
-        status = BAD_PARAMS
+    params_ok = check_params(p) == OK  # p within its ranges: check_params, where the rules are
+    st.xh1 = (_f(p.xh1_0) if params_ok else 0.0)  # p's initial estimate, or the design's own where p is out of range
+    st.xh2 = (_f(p.xh2_0) if params_ok else 0.0)
+    st.xh3 = (_f(p.dhat_0) if params_ok else 0.0)
+    _t8 = (_f(p.u_min) if 0.0 < _f(p.u_min) or _f(p.u_min) != _f(p.u_min) else 0.0)
+    st.u_prev = ((_t8 if _t8 < _f(p.u_max) or _t8 != _t8 else _f(p.u_max)) if params_ok else 0.0)
+    st.gain_rho = 0.0
+    st.gain_L1 = 0.0
+    st.gain_L2 = 0.0
+    st.gain_L3 = 0.0
+    st.s_pred = 0.0
+    st.seen_rho0 = math.nan
+    st.seen_mu1 = math.nan
+    st.seen_T1 = math.nan
+    st.seen_c1 = math.nan
+    st.seen_c2 = math.nan
+    st.seen_k0 = math.nan
+    st.seen_k1 = math.nan
+    st.seen_k2 = math.nan
+    st.seen_mu2 = math.nan
+    st.seen_T2 = math.nan
+    st.seen_u_min = math.nan
+    st.seen_u_max = math.nan
+    st.seen_y_abs_max = math.nan
+    st.seen_v_abs_max = math.nan
+    st.seen_a_abs_max = math.nan
+    st.seen_ok = 0
     st.tick = 0
+    status = OK
+    if (not params_ok):
+        status = BAD_PARAMS  # parameters out of range
     return status
 
 
@@ -353,7 +310,8 @@ def _ptc_expm1(x):
     e1 = _f(_f(x * 1.4426950216293335) + 12582912.0)
     e2 = _f(e1 - 12582912.0)
     e6 = _f(_f(x - _f(e2 * 0.693115234375)) - _f(e2 * 3.194618329871446e-05))
-    e17 = _f(e6 + _f(_f(e6 * e6) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * e6) + 0.008363774046301842) * e6) + 0.04166654869914055) * e6) + 0.16666573286056519) * e6) + 0.5)))
+    e16 = _f(_f(e6 * e6) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * e6) + 0.008363774046301842) * e6) + 0.04166654869914055) * e6) + 0.16666573286056519) * e6) + 0.5))
+    e17 = _f(e6 + e16)
     e87 = e2 == 0.0
     e88 = None
     if e87:
@@ -444,7 +402,8 @@ def _ptc_tanh(x):
     e73 = None
     if e70:
         e2 = _f(x * x)
-        e73 = _f(x + _f(x * _f(e2 * _f(_f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * e2) - 0.008492988534271717) * e2) + 0.021810347214341164) * e2) - 0.053963907063007355) * e2) + 0.133333221077919) * e2) - 0.3333333432674408))))
+        e11 = _f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * e2) - 0.008492988534271717) * e2) + 0.021810347214341164) * e2) - 0.053963907063007355) * e2) + 0.133333221077919) * e2)
+        e73 = _f(x + _f(x * _f(e2 * _f(e11 - 0.3333333432674408))))
     else:
         e0 = x < 0.0
         e71 = e1 <= 9.357486724853516
@@ -454,6 +413,7 @@ def _ptc_tanh(x):
             e18 = _f(_f(e16 * 1.4426950216293335) + 12582912.0)
             e19 = _f(e18 - 12582912.0)
             e23 = _f(_f(e16 - _f(e19 * 0.693115234375)) - _f(e19 * 3.194618329871446e-05))
+            e33 = _f(_f(e23 * e23) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * e23) + 0.008363774046301842) * e23) + 0.04166654869914055) * e23) + 0.16666573286056519) * e23) + 0.5))
             e36 = e19 >= 16.0
             e38 = (_f(1.0 * 65536.0) if e36 else 1.0)
             e40 = (_f(e19 - 16.0) if e36 else e19)
@@ -465,7 +425,7 @@ def _ptc_tanh(x):
             e50 = (_f(e45 - 4.0) if e46 else e45)
             e51 = e50 >= 2.0
             e53 = (_f(e48 * 4.0) if e51 else e48)
-            e64 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(e23 + _f(_f(e23 * e23) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * e23) + 0.008363774046301842) * e23) + 0.04166654869914055) * e23) + 0.16666573286056519) * e23) + 0.5)))) * (_f(e53 * 2.0) if (_f(e50 - 2.0) if e51 else e50) >= 1.0 else e53)) + 1.0))))
+            e64 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(e23 + e33)) * (_f(e53 * 2.0) if (_f(e50 - 2.0) if e51 else e50) >= 1.0 else e53)) + 1.0))))
             e72 = (-e64 if e0 else e64)
         else:
             e72 = ((-1.0 if e0 else 1.0) if e1 > 9.357486724853516 else e1)
@@ -536,7 +496,7 @@ def step(st, p, inp, out):
     else:
         params_ok = _recheck_params(st, p)
     status = OK
-    if params_ok:  # parameters out of range: nothing is computed from them
+    if params_ok:  # parameters within their ranges
         if (math.fabs(y) <= _f(p.y_abs_max) and math.fabs(xd) <= _f(p.y_abs_max)
                 and math.fabs(xd_dot) <= _f(p.v_abs_max) and math.fabs(xd_ddot) <= _f(p.a_abs_max)):  # every input finite and within its bound
             Gamma1 = (_f(_div(1.0, _f(_f(_f(p.T1) + _f(p.mu1)) - t))) if _f(p.T1) > t else _f(_div(1.0, _f(p.mu1))))  # Gamma_1(t), Definition 2, eq. (4) with T1, mu1
@@ -608,17 +568,23 @@ def step(st, p, inp, out):
             z_0 = _f((1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * (_t170 if _t165 < _t170 or _t170 != _t170 else _t165))  # Newton start: the bound of the root nearer 0 (monotone iteration)
             tmp10 = _ptc_tanh(_f(tmp7 * z_0))
             tmp11 = _f(tmp5 * tmp7)
-            z_1 = _f(z_0 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp10) - tmp6) + _f(tmp8 * z_0)), _f(_f(tmp11 * _f(1.0 - _f(tmp10 * tmp10))) + tmp8))))  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            _t188 = _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp10) - tmp6) + _f(tmp8 * z_0)), _f(_f(tmp11 * _f(1.0 - _f(tmp10 * tmp10))) + tmp8)))
+            z_1 = _f(z_0 - _t188)  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
             tmp12 = _ptc_tanh(_f(tmp7 * z_1))
-            z_2 = _f(z_1 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp12) - tmp6) + _f(tmp8 * z_1)), _f(_f(tmp11 * _f(1.0 - _f(tmp12 * tmp12))) + tmp8))))  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            _t201 = _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp12) - tmp6) + _f(tmp8 * z_1)), _f(_f(tmp11 * _f(1.0 - _f(tmp12 * tmp12))) + tmp8)))
+            z_2 = _f(z_1 - _t201)  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
             tmp13 = _ptc_tanh(_f(tmp7 * z_2))
-            z_3 = _f(z_2 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp13) - tmp6) + _f(tmp8 * z_2)), _f(_f(tmp11 * _f(1.0 - _f(tmp13 * tmp13))) + tmp8))))  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            _t214 = _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp13) - tmp6) + _f(tmp8 * z_2)), _f(_f(tmp11 * _f(1.0 - _f(tmp13 * tmp13))) + tmp8)))
+            z_3 = _f(z_2 - _t214)  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
             tmp14 = _ptc_tanh(_f(tmp7 * z_3))
-            z_4 = _f(z_3 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp14) - tmp6) + _f(tmp8 * z_3)), _f(_f(tmp11 * _f(1.0 - _f(tmp14 * tmp14))) + tmp8))))  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            _t227 = _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp14) - tmp6) + _f(tmp8 * z_3)), _f(_f(tmp11 * _f(1.0 - _f(tmp14 * tmp14))) + tmp8)))
+            z_4 = _f(z_3 - _t227)  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
             tmp15 = _ptc_tanh(_f(tmp7 * z_4))
-            z_5 = _f(z_4 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp15) - tmp6) + _f(tmp8 * z_4)), _f(_f(tmp11 * _f(1.0 - _f(tmp15 * tmp15))) + tmp8))))  # Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            _t240 = _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp15) - tmp6) + _f(tmp8 * z_4)), _f(_f(tmp11 * _f(1.0 - _f(tmp15 * tmp15))) + tmp8)))
+            z_5 = _f(z_4 - _t240)  # Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
             tmp16 = _ptc_tanh(_f(tmp7 * z_5))
-            z_6 = _f(z_5 - _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp16) - tmp6) + _f(tmp8 * z_5)), _f(_f(tmp11 * _f(1.0 - _f(tmp16 * tmp16))) + tmp8))))  # Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            _t253 = _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp16) - tmp6) + _f(tmp8 * z_5)), _f(_f(tmp11 * _f(1.0 - _f(tmp16 * tmp16))) + tmp8)))
+            z_6 = _f(z_5 - _t253)  # Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
             s_target = _f(z_6 - delta)  # s to aim at: the backward-Euler root less the d~ the prediction misses
             s_free = _f(_f(q1 * sigma1_next) + _f(sigma2_next * _f(e2_bias + q2)))  # s(t0 + Ts) predicted with u = 0
             s_gain = _f(_f(Bd[0] * sigma1_next) + _f(Bd[1] * sigma2_next))  # d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)
@@ -656,7 +622,7 @@ def step(st, p, inp, out):
         else:
             status = BAD_INPUT
     else:
-        status = BAD_PARAMS
+        status = BAD_PARAMS  # parameters out of range: nothing is computed from them
     if status != OK:  # rejected sample: hold the last applied command, report the current estimate
         out.u = u_prev
         out.u_raw = u_prev

@@ -200,67 +200,34 @@ def set_params(dst, src):
 def init(st, p):
     """Set ``st`` to the initial estimate of ``p`` (tick = 0); with ``p`` out of range, of
     the design's own values (returns BAD_PARAMS)."""
-    status = OK
-    if (p.rho0 >= 1e-30 and p.rho0 <= 1e+30 and (p.mu1 >= 1e-30 and p.mu1 < 1.0)
-            and (p.T1 >= 0.0001 and p.T1 <= 429496.7295)
-            and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30))
-            and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30))
-            and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30))
-            and (p.c1 >= 1e-30 and p.c1 <= 1e+30) and (p.c2 >= 1e-30 and p.c2 <= 1e+30)
-            and (p.k0 >= 1e-30 and p.k0 <= 1e+30) and (p.k1 >= 1e-30 and p.k1 <= 1e+30)
-            and (p.k2 >= 1e-30 and p.k2 <= 1e+30) and (p.mu2 >= 1e-30 and p.mu2 < 1.0)
-            and (p.T2 >= 0.0001 and p.T2 <= 429496.7295) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30)
-            and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30)
-            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2):  # parameters out of range: start from the design's own values
-        st.xh1 = p.xh1_0
-        st.xh2 = p.xh2_0
-        st.xh3 = p.dhat_0
-        st.u_prev = 0.0
-        st.gain_rho = 0.0
-        st.gain_L1 = 0.0
-        st.gain_L2 = 0.0
-        st.gain_L3 = 0.0
-        st.s_pred = 0.0
-        st.seen_rho0 = math.nan
-        st.seen_mu1 = math.nan
-        st.seen_T1 = math.nan
-        st.seen_c1 = math.nan
-        st.seen_c2 = math.nan
-        st.seen_k0 = math.nan
-        st.seen_k1 = math.nan
-        st.seen_k2 = math.nan
-        st.seen_mu2 = math.nan
-        st.seen_T2 = math.nan
-        st.seen_y_abs_max = math.nan
-        st.seen_v_abs_max = math.nan
-        st.seen_a_abs_max = math.nan
-        st.seen_ok = 0
-    else:
-        st.xh1 = 0.0
-        st.xh2 = 0.0
-        st.xh3 = 1000000.0
-        st.u_prev = 0.0
-        st.gain_rho = 0.0
-        st.gain_L1 = 0.0
-        st.gain_L2 = 0.0
-        st.gain_L3 = 0.0
-        st.s_pred = 0.0
-        st.seen_rho0 = math.nan
-        st.seen_mu1 = math.nan
-        st.seen_T1 = math.nan
-        st.seen_c1 = math.nan
-        st.seen_c2 = math.nan
-        st.seen_k0 = math.nan
-        st.seen_k1 = math.nan
-        st.seen_k2 = math.nan
-        st.seen_mu2 = math.nan
-        st.seen_T2 = math.nan
-        st.seen_y_abs_max = math.nan
-        st.seen_v_abs_max = math.nan
-        st.seen_a_abs_max = math.nan
-        st.seen_ok = 0
-        status = BAD_PARAMS
+    params_ok = check_params(p) == OK  # p within its ranges: check_params, where the rules are
+    st.xh1 = (p.xh1_0 if params_ok else 0.0)  # p's initial estimate, or the design's own where p is out of range
+    st.xh2 = (p.xh2_0 if params_ok else 0.0)
+    st.xh3 = (p.dhat_0 if params_ok else 1000000.0)
+    st.u_prev = 0.0
+    st.gain_rho = 0.0
+    st.gain_L1 = 0.0
+    st.gain_L2 = 0.0
+    st.gain_L3 = 0.0
+    st.s_pred = 0.0
+    st.seen_rho0 = math.nan
+    st.seen_mu1 = math.nan
+    st.seen_T1 = math.nan
+    st.seen_c1 = math.nan
+    st.seen_c2 = math.nan
+    st.seen_k0 = math.nan
+    st.seen_k1 = math.nan
+    st.seen_k2 = math.nan
+    st.seen_mu2 = math.nan
+    st.seen_T2 = math.nan
+    st.seen_y_abs_max = math.nan
+    st.seen_v_abs_max = math.nan
+    st.seen_a_abs_max = math.nan
+    st.seen_ok = 0
     st.tick = 0
+    status = OK
+    if (not params_ok):
+        status = BAD_PARAMS  # parameters out of range
     return status
 
 
@@ -269,7 +236,9 @@ def _ptc_expm1(x):
     e1 = x * 1.4426950408889634 + 6755399441055744.0
     e2 = e1 - 6755399441055744.0
     e6 = x - e2 * 0.6931471805598903 - e2 * 5.497923018708371e-14
-    e29 = e6 + e6 * e6 * ((((((((((2.0915442297780116e-09 * e6 + 2.5106274733573296e-08) * e6 + 2.75572718102198e-07) * e6 + 2.755725283351691e-06) * e6 + 2.4801587327007187e-05) * e6 + 0.00019841269876864356) * e6 + 0.0013888888888883327) * e6 + 0.008333333333325544) * e6 + 0.04166666666666667) * e6 + 0.1666666666666667) * e6 + 0.5)
+    e15 = ((((2.0915442297780116e-09 * e6 + 2.5106274733573296e-08) * e6 + 2.75572718102198e-07) * e6 + 2.755725283351691e-06) * e6 + 2.4801587327007187e-05) * e6
+    e24 = ((((e15 + 0.00019841269876864356) * e6 + 0.0013888888888883327) * e6 + 0.008333333333325544) * e6 + 0.04166666666666667) * e6 + 0.1666666666666667
+    e29 = e6 + e6 * e6 * (e24 * e6 + 0.5)
     e117 = e2 == 0.0
     e118 = None
     if e117:
@@ -347,11 +316,13 @@ def _ptc_sin(x):
         e13 = e12 - 6755399441055744.0
         e18 = e2 - (e13 - 1.0 if e13 > e11 else e13) * 4.0
         e19 = e10 * e10
-        e34 = 1.0 - e19 * 0.5 + e19 * e19 * (((((-1.1379086634729478e-11 * e19 + 2.0876096058995368e-09) * e19 - 2.755731702592346e-07) * e19 + 2.4801587298282115e-05) * e19 - 0.001388888888888707) * e19 + 0.041666666666666664)
+        e31 = ((((-1.1379086634729478e-11 * e19 + 2.0876096058995368e-09) * e19 - 2.755731702592346e-07) * e19 + 2.4801587298282115e-05) * e19 - 0.001388888888888707) * e19
+        e34 = 1.0 - e19 * 0.5 + e19 * e19 * (e31 + 0.041666666666666664)
         e52 = e18 < 2.5
         e57 = None
         if e52:
-            e49 = e10 + e10 * (e19 * ((((((-7.584263996034166e-13 * e19 + 1.605848950955874e-10) * e19 - 2.5052105961377e-08) * e19 + 2.7557319218542833e-06) * e19 - 0.0001984126984126402) * e19 + 0.008333333333333331) * e19 - 0.16666666666666666))
+            e43 = ((((-7.584263996034166e-13 * e19 + 1.605848950955874e-10) * e19 - 2.5052105961377e-08) * e19 + 2.7557319218542833e-06) * e19 - 0.0001984126984126402) * e19
+            e49 = e10 + e10 * (e19 * ((e43 + 0.008333333333333331) * e19 - 0.16666666666666666))
             e57 = ((e49 if e18 < 0.5 else e34) if e18 < 1.5 else -e49)
         else:
             e57 = -e34
@@ -369,7 +340,9 @@ def _ptc_tanh(x):
     e100 = None
     if e97:
         e2 = x * x
-        e100 = x + x * (e2 * ((((((((((-1.9898241831251593e-05 * e2 + 8.40708242716277e-05) * e2 - 0.00023398090241685368) * e2 + 0.0005887095757993974) * e2 - 0.0014556145654385027) * e2 + 0.0035921042943834326) * e2 - 0.008863233922841213) * e2 + 0.0218694884724641) * e2 - 0.05396825396695582) * e2 + 0.13333333333332298) * e2 - 0.3333333333333333))
+        e11 = ((((-1.9898241831251593e-05 * e2 + 8.40708242716277e-05) * e2 - 0.00023398090241685368) * e2 + 0.0005887095757993974) * e2 - 0.0014556145654385027) * e2
+        e20 = ((((e11 + 0.0035921042943834326) * e2 - 0.008863233922841213) * e2 + 0.0218694884724641) * e2 - 0.05396825396695582) * e2 + 0.13333333333332298
+        e100 = x + x * (e2 * (e20 * e2 - 0.3333333333333333))
     else:
         e0 = x < 0.0
         e98 = e1 <= 19.408121055678468
@@ -379,6 +352,8 @@ def _ptc_tanh(x):
             e28 = e26 * 1.4426950408889634 + 6755399441055744.0
             e29 = e28 - 6755399441055744.0
             e33 = e26 - e29 * 0.6931471805598903 - e29 * 5.497923018708371e-14
+            e42 = ((((2.0915442297780116e-09 * e33 + 2.5106274733573296e-08) * e33 + 2.75572718102198e-07) * e33 + 2.755725283351691e-06) * e33 + 2.4801587327007187e-05) * e33
+            e51 = ((((e42 + 0.00019841269876864356) * e33 + 0.0013888888888883327) * e33 + 0.008333333333325544) * e33 + 0.04166666666666667) * e33 + 0.1666666666666667
             e58 = e29 >= 32.0
             e60 = (1.0 * 4294967296.0 if e58 else 1.0)
             e62 = (e29 - 32.0 if e58 else e29)
@@ -393,7 +368,8 @@ def _ptc_tanh(x):
             e77 = (e72 - 4.0 if e73 else e72)
             e78 = e77 >= 2.0
             e80 = (e75 * 4.0 if e78 else e75)
-            e91 = 1.0 - _div(2.0, (1.0 + (e33 + e33 * e33 * ((((((((((2.0915442297780116e-09 * e33 + 2.5106274733573296e-08) * e33 + 2.75572718102198e-07) * e33 + 2.755725283351691e-06) * e33 + 2.4801587327007187e-05) * e33 + 0.00019841269876864356) * e33 + 0.0013888888888883327) * e33 + 0.008333333333325544) * e33 + 0.04166666666666667) * e33 + 0.1666666666666667) * e33 + 0.5))) * (e80 * 2.0 if (e77 - 2.0 if e78 else e77) >= 1.0 else e80) + 1.0)
+            e88 = (1.0 + (e33 + e33 * e33 * (e51 * e33 + 0.5))) * (e80 * 2.0 if (e77 - 2.0 if e78 else e77) >= 1.0 else e80)
+            e91 = 1.0 - _div(2.0, e88 + 1.0)
             e99 = (-e91 if e0 else e91)
         else:
             e99 = ((-1.0 if e0 else 1.0) if e1 > 19.408121055678468 else e1)
@@ -461,7 +437,7 @@ def step(st, p, inp, out):
     else:
         params_ok = _recheck_params(st, p)
     status = OK
-    if params_ok:  # parameters out of range: nothing is computed from them
+    if params_ok:  # parameters within their ranges
         if (math.fabs(y) <= p.y_abs_max and math.fabs(v) <= p.v_abs_max and math.fabs(xd) <= p.y_abs_max
                 and math.fabs(xd_dot) <= p.v_abs_max and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
             Gamma1 = (_div(1.0, p.T1 + p.mu1 - t) if p.T1 > t else _div(1.0, p.mu1))  # Gamma_1(t), Definition 2, eq. (4) with T1, mu1
@@ -512,7 +488,8 @@ def step(st, p, inp, out):
                 sigma1_next = Gamma2_next * Gamma2_next * p.c2 + Gamma2_next * p.c1
                 sigma2_next = Gamma2_next
             tmp3 = Phi[0][2] * xh3
-            q1 = Phi[0][0] * y + Phi[0][1] * v - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp3 - xd  # error at t0 + Ts predicted with u = 0 (ZOH)
+            _t135 = Phi[0][0] * y + Phi[0][1] * v - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot
+            q1 = _t135 + tmp3 - xd  # error at t0 + Ts predicted with u = 0 (ZOH)
             tmp4 = Phi[1][2] * xh3
             q2 = Phi[1][0] * y + Phi[1][1] * v - Ts * xd_ddot + tmp4 - xd_dot
             h = Gamma2_next * Ts  # h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler
@@ -533,13 +510,17 @@ def step(st, p, inp, out):
             z_0 = (1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * (_t169 if _t164 < _t169 or _t169 != _t169 else _t164)  # Newton start: the bound of the root nearer 0 (monotone iteration)
             tmp10 = _ptc_tanh(tmp7 * z_0)
             tmp11 = tmp5 * tmp7
-            z_1 = z_0 - _div(h * p.k2 * tmp10 - tmp6 + tmp8 * z_0, tmp11 * (1.0 - tmp10 * tmp10) + tmp8)  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            _t187 = _div(h * p.k2 * tmp10 - tmp6 + tmp8 * z_0, tmp11 * (1.0 - tmp10 * tmp10) + tmp8)
+            z_1 = z_0 - _t187  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
             tmp12 = _ptc_tanh(tmp7 * z_1)
-            z_2 = z_1 - _div(h * p.k2 * tmp12 - tmp6 + tmp8 * z_1, tmp11 * (1.0 - tmp12 * tmp12) + tmp8)  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            _t200 = _div(h * p.k2 * tmp12 - tmp6 + tmp8 * z_1, tmp11 * (1.0 - tmp12 * tmp12) + tmp8)
+            z_2 = z_1 - _t200  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
             tmp13 = _ptc_tanh(tmp7 * z_2)
-            z_3 = z_2 - _div(h * p.k2 * tmp13 - tmp6 + tmp8 * z_2, tmp11 * (1.0 - tmp13 * tmp13) + tmp8)  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            _t213 = _div(h * p.k2 * tmp13 - tmp6 + tmp8 * z_2, tmp11 * (1.0 - tmp13 * tmp13) + tmp8)
+            z_3 = z_2 - _t213  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
             tmp14 = _ptc_tanh(tmp7 * z_3)
-            z_4 = z_3 - _div(h * p.k2 * tmp14 - tmp6 + tmp8 * z_3, tmp11 * (1.0 - tmp14 * tmp14) + tmp8)  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            _t226 = _div(h * p.k2 * tmp14 - tmp6 + tmp8 * z_3, tmp11 * (1.0 - tmp14 * tmp14) + tmp8)
+            z_4 = z_3 - _t226  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
             s_target = z_4 - delta  # s to aim at: the backward-Euler root less the d~ the prediction misses
             s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2)  # s(t0 + Ts) predicted with u = 0
             s_gain = Bd[0] * sigma1_next + Bd[1] * sigma2_next  # d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)
@@ -576,7 +557,7 @@ def step(st, p, inp, out):
         else:
             status = BAD_INPUT
     else:
-        status = BAD_PARAMS
+        status = BAD_PARAMS  # parameters out of range: nothing is computed from them
     if status != OK:  # rejected sample: hold the last applied command, report the current estimate
         out.u = u_prev
         out.u_raw = u_prev

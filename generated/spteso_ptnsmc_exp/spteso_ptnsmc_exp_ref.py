@@ -224,75 +224,37 @@ def set_params(dst, src):
 def init(st, p):
     """Set ``st`` to the initial estimate of ``p`` (tick = 0); with ``p`` out of range, of
     the design's own values (returns BAD_PARAMS)."""
-    status = OK
-    if (p.zeta1 >= 1e-30 and p.zeta1 <= 1e+30 and (p.zeta2 >= 1e-30 and p.zeta2 <= 1e+30)
-            and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.T1 >= 0.0001 and p.T1 <= 429496.7295)
-            and (p.theta_max >= 1.0 and p.theta_max <= 1e+30)
-            and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30))
-            and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30))
-            and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30))
-            and (p.cp >= 1e-30 and p.cp <= 1e+30) and (p.k3 >= 1e-30 and p.k3 <= 1e+30)
-            and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)
-            and (p.Theta_max >= 1.0 and p.Theta_max <= 1e+30)
-            and (p.u_min >= -1e+30 and p.u_min <= 1e+30 and (p.u_min == 0.0 or math.fabs(p.u_min) >= 1e-30))
-            and (p.u_max >= -1e+30 and p.u_max <= 1e+30 and (p.u_max == 0.0 or math.fabs(p.u_max) >= 1e-30))
-            and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30)
-            and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30)
-            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.u_min < p.u_max and p.T1 < p.T2):  # parameters out of range: start from the design's own values
-        st.xh1 = p.xh1_0
-        st.xh2 = p.xh2_0
-        st.xh3 = p.dhat_0
-        _t104 = (p.u_min if 0.0 < p.u_min or p.u_min != p.u_min else 0.0)
-        st.u_prev = (_t104 if _t104 < p.u_max or _t104 != _t104 else p.u_max)
-        st.gain_rho = 0.0
-        st.gain_L1 = 0.0
-        st.gain_L2 = 0.0
-        st.gain_L3 = 0.0
-        st.s_pred = 0.0
-        st.seen_zeta1 = math.nan
-        st.seen_zeta2 = math.nan
-        st.seen_zeta3 = math.nan
-        st.seen_T1 = math.nan
-        st.seen_theta_max = math.nan
-        st.seen_cp = math.nan
-        st.seen_k3 = math.nan
-        st.seen_k4 = math.nan
-        st.seen_T2 = math.nan
-        st.seen_Theta_max = math.nan
-        st.seen_u_min = math.nan
-        st.seen_u_max = math.nan
-        st.seen_y_abs_max = math.nan
-        st.seen_v_abs_max = math.nan
-        st.seen_a_abs_max = math.nan
-        st.seen_ok = 0
-    else:
-        st.xh1 = 0.0
-        st.xh2 = 0.0
-        st.xh3 = 0.0
-        st.u_prev = 0.0
-        st.gain_rho = 0.0
-        st.gain_L1 = 0.0
-        st.gain_L2 = 0.0
-        st.gain_L3 = 0.0
-        st.s_pred = 0.0
-        st.seen_zeta1 = math.nan
-        st.seen_zeta2 = math.nan
-        st.seen_zeta3 = math.nan
-        st.seen_T1 = math.nan
-        st.seen_theta_max = math.nan
-        st.seen_cp = math.nan
-        st.seen_k3 = math.nan
-        st.seen_k4 = math.nan
-        st.seen_T2 = math.nan
-        st.seen_Theta_max = math.nan
-        st.seen_u_min = math.nan
-        st.seen_u_max = math.nan
-        st.seen_y_abs_max = math.nan
-        st.seen_v_abs_max = math.nan
-        st.seen_a_abs_max = math.nan
-        st.seen_ok = 0
-        status = BAD_PARAMS
+    params_ok = check_params(p) == OK  # p within its ranges: check_params, where the rules are
+    st.xh1 = (p.xh1_0 if params_ok else 0.0)  # p's initial estimate, or the design's own where p is out of range
+    st.xh2 = (p.xh2_0 if params_ok else 0.0)
+    st.xh3 = (p.dhat_0 if params_ok else 0.0)
+    _t8 = (p.u_min if 0.0 < p.u_min or p.u_min != p.u_min else 0.0)
+    st.u_prev = ((_t8 if _t8 < p.u_max or _t8 != _t8 else p.u_max) if params_ok else 0.0)
+    st.gain_rho = 0.0
+    st.gain_L1 = 0.0
+    st.gain_L2 = 0.0
+    st.gain_L3 = 0.0
+    st.s_pred = 0.0
+    st.seen_zeta1 = math.nan
+    st.seen_zeta2 = math.nan
+    st.seen_zeta3 = math.nan
+    st.seen_T1 = math.nan
+    st.seen_theta_max = math.nan
+    st.seen_cp = math.nan
+    st.seen_k3 = math.nan
+    st.seen_k4 = math.nan
+    st.seen_T2 = math.nan
+    st.seen_Theta_max = math.nan
+    st.seen_u_min = math.nan
+    st.seen_u_max = math.nan
+    st.seen_y_abs_max = math.nan
+    st.seen_v_abs_max = math.nan
+    st.seen_a_abs_max = math.nan
+    st.seen_ok = 0
     st.tick = 0
+    status = OK
+    if (not params_ok):
+        status = BAD_PARAMS  # parameters out of range
     return status
 
 
@@ -301,7 +263,9 @@ def _ptc_expm1(x):
     e1 = x * 1.4426950408889634 + 6755399441055744.0
     e2 = e1 - 6755399441055744.0
     e6 = x - e2 * 0.6931471805598903 - e2 * 5.497923018708371e-14
-    e29 = e6 + e6 * e6 * ((((((((((2.0915442297780116e-09 * e6 + 2.5106274733573296e-08) * e6 + 2.75572718102198e-07) * e6 + 2.755725283351691e-06) * e6 + 2.4801587327007187e-05) * e6 + 0.00019841269876864356) * e6 + 0.0013888888888883327) * e6 + 0.008333333333325544) * e6 + 0.04166666666666667) * e6 + 0.1666666666666667) * e6 + 0.5)
+    e15 = ((((2.0915442297780116e-09 * e6 + 2.5106274733573296e-08) * e6 + 2.75572718102198e-07) * e6 + 2.755725283351691e-06) * e6 + 2.4801587327007187e-05) * e6
+    e24 = ((((e15 + 0.00019841269876864356) * e6 + 0.0013888888888883327) * e6 + 0.008333333333325544) * e6 + 0.04166666666666667) * e6 + 0.1666666666666667
+    e29 = e6 + e6 * e6 * (e24 * e6 + 0.5)
     e117 = e2 == 0.0
     e118 = None
     if e117:
@@ -379,11 +343,13 @@ def _ptc_sin(x):
         e13 = e12 - 6755399441055744.0
         e18 = e2 - (e13 - 1.0 if e13 > e11 else e13) * 4.0
         e19 = e10 * e10
-        e34 = 1.0 - e19 * 0.5 + e19 * e19 * (((((-1.1379086634729478e-11 * e19 + 2.0876096058995368e-09) * e19 - 2.755731702592346e-07) * e19 + 2.4801587298282115e-05) * e19 - 0.001388888888888707) * e19 + 0.041666666666666664)
+        e31 = ((((-1.1379086634729478e-11 * e19 + 2.0876096058995368e-09) * e19 - 2.755731702592346e-07) * e19 + 2.4801587298282115e-05) * e19 - 0.001388888888888707) * e19
+        e34 = 1.0 - e19 * 0.5 + e19 * e19 * (e31 + 0.041666666666666664)
         e52 = e18 < 2.5
         e57 = None
         if e52:
-            e49 = e10 + e10 * (e19 * ((((((-7.584263996034166e-13 * e19 + 1.605848950955874e-10) * e19 - 2.5052105961377e-08) * e19 + 2.7557319218542833e-06) * e19 - 0.0001984126984126402) * e19 + 0.008333333333333331) * e19 - 0.16666666666666666))
+            e43 = ((((-7.584263996034166e-13 * e19 + 1.605848950955874e-10) * e19 - 2.5052105961377e-08) * e19 + 2.7557319218542833e-06) * e19 - 0.0001984126984126402) * e19
+            e49 = e10 + e10 * (e19 * ((e43 + 0.008333333333333331) * e19 - 0.16666666666666666))
             e57 = ((e49 if e18 < 0.5 else e34) if e18 < 1.5 else -e49)
         else:
             e57 = -e34
@@ -456,7 +422,7 @@ def step(st, p, inp, out):
     else:
         params_ok = _recheck_params(st, p)
     status = OK
-    if params_ok:  # parameters out of range: nothing is computed from them
+    if params_ok:  # parameters within their ranges
         if (math.fabs(y) <= p.y_abs_max and math.fabs(xd) <= p.y_abs_max
                 and math.fabs(xd_dot) <= p.v_abs_max and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
             tmp0 = p.T1 > t
@@ -506,7 +472,8 @@ def step(st, p, inp, out):
             sigma_s = (_t128 if -1.0 < _t128 or _t128 != _t128 else -1.0)  # implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato)
             s_next = _div(tmp8 - sigma_s * tmp7, Theta * Ts * p.k3 + 1.0)  # s at t_k+1 with the emulated d~: backward Euler of the reaching law
             s_target = s_next - delta  # s to aim at: the backward-Euler value less the d~ the prediction misses
-            e1_free = Phi[0][0] * y + Phi[0][1] * xh2 + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp4 - xd  # error at t_k+1 predicted with u = 0 (ZOH)
+            _t148 = Phi[0][0] * y + Phi[0][1] * xh2 + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp4
+            e1_free = _t148 - xd  # error at t_k+1 predicted with u = 0 (ZOH)
             e2_free = Phi[1][0] * y + Phi[1][1] * xh2 + Phi[1][2] * xh3 - Ts * xd_ddot - xd_dot
             tmp9 = Theta_next * p.cp
             s_free = e1_free * tmp9 + e2_bias + e2_free  # s(t_k+1) predicted with u = 0
@@ -517,8 +484,10 @@ def step(st, p, inp, out):
             xh1_next = xh2_next = xh3_next = None
             if Lambda > 0.0:  # Lambda of (39): linear phase (exact ZOH, poles exp(theta*r_i*Ts)) or finite-time phase (implicit)
                 xt1 = y - xh1  # innovation y - xh1
-                xh1_next = Bd[0] * u + L1 * xt1 + Phi[0][0] * xh1 + Phi[0][1] * xh2 + Phi[0][2] * xh3  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
-                xh2_next = Bd[1] * u + L2 * xt1 + Phi[1][0] * xh1 + Phi[1][1] * xh2 + Phi[1][2] * xh3
+                _t182 = Bd[0] * u + L1 * xt1 + Phi[0][0] * xh1 + Phi[0][1] * xh2 + Phi[0][2] * xh3
+                xh1_next = _t182  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
+                _t191 = Bd[1] * u + L2 * xt1 + Phi[1][0] * xh1 + Phi[1][1] * xh2 + Phi[1][2] * xh3
+                xh2_next = _t191
                 xh3_next = L3 * xt1 + xh3
             else:
                 xt1 = y - xh1  # innovation y - xh1 of the a-priori estimate
@@ -537,17 +506,23 @@ def step(st, p, inp, out):
                 tmp11 = Gam[0][1] * p.zeta2
                 tmp12 = Gam[0][0] * p.zeta1
                 tmp13 = 2.0 * tmp12
-                q1 = q0 - _div(q0 * q0 * q0 + q0 * tmp11 - r_cubic + tmp10 * tmp12, q0 * tmp13 + 3.0 * tmp10 + tmp11)  # Newton step on the cubic (convex, increasing: monotone from above)
+                _t241 = _div(q0 * q0 * q0 + q0 * tmp11 - r_cubic + tmp10 * tmp12, q0 * tmp13 + 3.0 * tmp10 + tmp11)
+                q1 = q0 - _t241  # Newton step on the cubic (convex, increasing: monotone from above)
                 tmp14 = q1 * q1
-                q2 = q1 - _div(q1 * q1 * q1 + q1 * tmp11 - r_cubic + tmp12 * tmp14, q1 * tmp13 + tmp11 + 3.0 * tmp14)
+                _t255 = _div(q1 * q1 * q1 + q1 * tmp11 - r_cubic + tmp12 * tmp14, q1 * tmp13 + tmp11 + 3.0 * tmp14)
+                q2 = q1 - _t255
                 tmp15 = q2 * q2
-                q3 = q2 - _div(q2 * q2 * q2 + q2 * tmp11 - r_cubic + tmp12 * tmp15, q2 * tmp13 + tmp11 + 3.0 * tmp15)
+                _t269 = _div(q2 * q2 * q2 + q2 * tmp11 - r_cubic + tmp12 * tmp15, q2 * tmp13 + tmp11 + 3.0 * tmp15)
+                q3 = q2 - _t269
                 tmp16 = q3 * q3
-                q4 = q3 - _div(q3 * q3 * q3 + q3 * tmp11 - r_cubic + tmp12 * tmp16, q3 * tmp13 + tmp11 + 3.0 * tmp16)
+                _t283 = _div(q3 * q3 * q3 + q3 * tmp11 - r_cubic + tmp12 * tmp16, q3 * tmp13 + tmp11 + 3.0 * tmp16)
+                q4 = q3 - _t283
                 tmp17 = q4 * q4
-                q5 = q4 - _div(q4 * q4 * q4 + q4 * tmp11 - r_cubic + tmp12 * tmp17, q4 * tmp13 + tmp11 + 3.0 * tmp17)
+                _t297 = _div(q4 * q4 * q4 + q4 * tmp11 - r_cubic + tmp12 * tmp17, q4 * tmp13 + tmp11 + 3.0 * tmp17)
+                q5 = q4 - _t297
                 tmp18 = q5 * q5
-                q6 = q5 - _div(q5 * q5 * q5 + q5 * tmp11 - r_cubic + tmp12 * tmp18, q5 * tmp13 + tmp11 + 3.0 * tmp18)
+                _t311 = _div(q5 * q5 * q5 + q5 * tmp11 - r_cubic + tmp12 * tmp18, q5 * tmp13 + tmp11 + 3.0 * tmp18)
+                q6 = q5 - _t311
                 tmp19 = (1.0 if xt1 > 0.0 else (-1.0 if xt1 < 0.0 else 0.0))
                 K1 = q6 * q6 * tmp19 * p.zeta1  # finite-time correction K_j(w) of (38) at the implicit w
                 K2 = q6 * tmp19 * p.zeta2
@@ -588,7 +563,7 @@ def step(st, p, inp, out):
         else:
             status = BAD_INPUT
     else:
-        status = BAD_PARAMS
+        status = BAD_PARAMS  # parameters out of range: nothing is computed from them
     if status != OK:  # rejected sample: hold the last applied command, report the current estimate
         out.u = u_prev
         out.u_raw = u_prev

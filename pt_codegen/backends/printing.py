@@ -31,17 +31,26 @@ def _uses(body: Sequence, counts: Counter) -> None:
             _uses(st.orelse, counts)
 
 
+#: The most arithmetic operations one printed expression holds: a temporary whose nested expression would
+#: hold more is printed as its own statement (a long Horner polynomial reads as a few lines, not
+#: as one expression that no line width fits).  Counted in operations, so C and Python print
+#: the same statements.
+NEST_MAX = 8
+_COUNTED = frozenset({"add", "sub", "mul", "div", "neg"})
+
+
 def nested_temporaries(body: Sequence) -> frozenset[str]:
     """Unnamed ops that are printed inside their only use: used once, in the same block, with
-    only ops between the definition and the use (no assignment or store in between)."""
+    only ops between the definition and the use (no assignment or store in between), and
+    holding at most :data:`NEST_MAX` operations with what is nested into them."""
     counts: Counter = Counter()
     _uses(body, counts)
     out: set[str] = set()
-    _plan(body, counts, out)
+    _plan(body, counts, out, {})
     return frozenset(out)
 
 
-def _plan(body: Sequence, counts: Counter, out: set) -> None:
+def _plan(body: Sequence, counts: Counter, out: set, sizes: dict) -> None:
     open_: set[str] = set()
     for st in body:
         for a in atoms_read(st):
@@ -50,11 +59,14 @@ def _plan(body: Sequence, counts: Counter, out: set) -> None:
                 open_.discard(a.name)
         if not isinstance(st, Op):
             open_.clear()
-        elif not st.named and counts[st.target] == 1:
-            open_.add(st.target)
+        else:
+            own = 1 if st.op in _COUNTED else 0  # a chain of conditions is wrapped per term instead
+            sizes[st.target] = own + sum(sizes[a.name] for a in st.args if isinstance(a, Var) and a.name in out)
+            if not st.named and counts[st.target] == 1 and sizes[st.target] <= NEST_MAX:
+                open_.add(st.target)
         if isinstance(st, LIf):
-            _plan(st.then, counts, out)
-            _plan(st.orelse, counts, out)
+            _plan(st.then, counts, out, sizes)
+            _plan(st.orelse, counts, out, sizes)
 
 
 def constant_blocks(constants: Sequence[dict]) -> list[dict]:

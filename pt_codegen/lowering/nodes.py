@@ -27,6 +27,9 @@ REAL_TYPES = ("double", "float")
 RECHECK = "recheck_params"
 #: The check cache's key: a static function of the generated file, ``same_bits(a, b)``.
 SAME_BITS = "same_bits"
+#: The generated file's public parameter check, called by init: ``<name>_check_params(p)`` in C,
+#: ``check_params(p)`` in the reference; the op is the truth value "it returned OK".
+CHECK_PARAMS = "check_params"
 #: Prefix of the generated elementary functions, printed in the file (``ptc_tanh``).
 HELPER_PREFIX = "ptc_"
 

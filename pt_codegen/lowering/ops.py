@@ -25,7 +25,7 @@ from typing import Callable, Sequence
 import sympy as sp
 from sympy.codegen.cfunctions import expm1
 
-from pt_codegen.lowering.nodes import (RECHECK, SAME_BITS, All, Any_, Comment, Const, Declare, If, LDeclare, LIf, Let, Lit, Load, LReturn, LSet,
+from pt_codegen.lowering.nodes import (CHECK_PARAMS, RECHECK, SAME_BITS, All, Any_, Comment, Const, Declare, If, LDeclare, LIf, Let, Lit, Load, LReturn, LSet,
                     LStore, Op, INT_TYPES, REAL_TYPES, Return, Set, Status, Store, Var, is_bool_expr)
 
 ExpandCall = Callable[[str, tuple, str], "list[Op] | None"]
@@ -50,6 +50,14 @@ class SameBits(sp.Function):
 class RecheckParams(sp.Function):
     """The step's parameter check run out of line (:func:`pt_codegen.lowering.step.recheck_list`):
     stores p's values and the verdict in the state's check cache, returns the verdict."""
+
+    is_Boolean = True
+    nargs = 0
+
+
+class CheckParams(sp.Function):
+    """The generated file's own check_params(p) returned OK: a truth value (init's parameter
+    check, so that every rule is printed once, in check_params)."""
 
     is_Boolean = True
     nargs = 0
@@ -273,6 +281,8 @@ class Lowerer:
             return self.emit("call", tuple(self._operand(a, real) for a in e.args), "bool", SAME_BITS)
         if isinstance(e, RecheckParams):
             return self.emit("call", (), "bool", RECHECK)
+        if isinstance(e, CheckParams):
+            return self.emit("call", (), "bool", CHECK_PARAMS)
         for cls, fn in _CALLS.items():
             if isinstance(e, cls):
                 return self._call(fn, tuple(self._operand(a, real) for a in e.args), real)

@@ -12,7 +12,7 @@ import sympy as sp
 
 from pt_codegen.lowering.ir import SEEN_OK, Assignment, Branch, StepProgram, before_horizon
 from pt_codegen.lowering.nodes import All, Any_, Comment, Const, Declare, If, Let, Lit, Load, Return, Set, Status, Store, is_bool_expr
-from pt_codegen.lowering.ops import IsFinite, RecheckParams, SameBits
+from pt_codegen.lowering.ops import CheckParams, IsFinite, RecheckParams, SameBits
 
 STATUS = {"OK": 0, "BAD_INPUT": 1, "BAD_RESULT": 2, "BAD_PARAMS": 3}
 PARAMS_OK = "params_ok"
@@ -193,8 +193,9 @@ def whole_step(prog: StepProgram) -> list:
                         "accept the sample only if the command and the next estimate are finite")]
     guarded = If(input_checks(prog), tuple(accept), (Set("status", Status("BAD_INPUT")),),
                  "every input finite and within its bound")
-    out.append(If(_sym(PARAMS_OK), (guarded,), (Set("status", Status("BAD_PARAMS")),),
-                  "parameters out of range: nothing is computed from them"))
+    out.append(If(_sym(PARAMS_OK), (guarded,),
+                  (Set("status", Status("BAD_PARAMS"), "parameters out of range: nothing is computed from them"),),
+                  "parameters within their ranges"))
     reject: list = [Store("out", n, e, real) for n, e in safe_outputs(prog).items()]
     if prog.predict_state:
         reject += body_list(prog.predict)
@@ -218,18 +219,23 @@ def whole_step(prog: StepProgram) -> list:
 def init_list(prog: StepProgram) -> list:
     """The step list of ``prog``'s init function: the initial estimate of ``p``, tick 0, status
     OK; with parameters out of range, the initial estimate of the design's own values and
-    status BAD_PARAMS (the state is always defined)."""
+    status BAD_PARAMS (the state is always defined).  Each state field is stored once: a field
+    whose value does not depend on p directly, one that does as p's value or the design's."""
     kinds = {f.name: field_type(prog, f.ctype) for f in prog.state}
     defaults = {_sym(n): sp.Float(v) for n, v in prog.param_defaults.items()}
-    good = [Store("st", n, e, kinds[n]) for n, e in prog.state_init.items()]
-    fallback = [Store("st", n, sp.sympify(e).xreplace(defaults), kinds[n]) for n, e in prog.state_init.items()]
-    fallback.append(Set("status", Status("BAD_PARAMS")))
-    out: list = [Declare("status", "int", Status("OK")),
-                 If(params_check(prog), tuple(good), tuple(fallback),
-                    "parameters out of range: start from the design's own values")]
+    ok = _sym(PARAMS_OK)
+    out: list = [Let(PARAMS_OK, CheckParams(), "bool", "p within its ranges: check_params, where the rules are")]
+    note = "p's initial estimate, or the design's own where p is out of range"
+    for n, e in prog.state_init.items():
+        e = sp.sympify(e)
+        fallback = e.xreplace(defaults)
+        value = e if fallback == e else sp.Piecewise((e, ok), (fallback, True))
+        out.append(Store("st", n, value, kinds[n], "" if fallback == e else note))
     if prog.tick:
         out.append(Store("st", prog.tick, Lit.of(0, "uint32_t"), "uint32_t"))
-    out.append(Return("status"))
+    out += [Declare("status", "int", Status("OK")),
+            If(sp.Not(ok), (Set("status", Status("BAD_PARAMS"), "parameters out of range"),)),
+            Return("status")]
     return _typed(out, real_type(prog))
 
 

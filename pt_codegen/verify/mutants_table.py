@@ -99,7 +99,8 @@ MUTANTS = [
     _g("nesting-right-operand", "both printers", "right operands of - and / printed without parentheses",
        PRINTING, "        right = self.wrap(b, p, strict=True)\n", "        right = self.wrap(b, p)\n"),
     _g("nesting-multi-use", "both printers", "a temporary used twice printed nested", PRINTING,
-       "        elif not st.named and counts[st.target] == 1:\n", "        elif not st.named:\n",
+       "            if not st.named and counts[st.target] == 1 and sizes[st.target] <= NEST_MAX:\n",
+       "            if not st.named and sizes[st.target] <= NEST_MAX:\n",
        check="pytest:tests/test_lowering.py::test_expand_call_replaces_a_call_by_operations",
        why="every unnamed temporary of an unexpanded step is used once; the expanded calls of "
            "test_lowering.py use one twice"),
@@ -209,11 +210,11 @@ MUTANTS = [
        "equivalent: u enters the next estimate (Bd_1*u, Bd_1 != 0), so a non-finite u makes xh1_next "
        "non-finite and the sample is rejected anyway; the check of u is redundant for these observers",
        edits=
-       [(f"{SIM_A}/{SIM_A}.c", "if (isfinite(u_raw)\n                && isfinite(xh1_next)", "if (isfinite(xh1_next)"),
+       [(f"{SIM_A}/{SIM_A}.c", "if (isfinite(u_raw) && isfinite(xh1_next)", "if (isfinite(xh1_next)"),
         (f"{SIM_A}/{SIM_A}_ref.py", "if (math.isfinite(u_raw)\n                    and math.isfinite(xh1_next)",
          "if (math.isfinite(xh1_next)")]),
     _e("emitted-xh3-next-unchecked", "xh3_next dropped from the result check (C and Python)",
-       [(f"{SIM_A}/{SIM_A}.c", "\n                && isfinite(xh3_next)", ""),
+       [(f"{SIM_A}/{SIM_A}.c", " && isfinite(xh3_next)", ""),
         (f"{SIM_A}/{SIM_A}_ref.py", "\n                    and math.isfinite(xh3_next)", "")]),
     _e("emitted-safe-output-changed", "safe output u = 0 instead of the held command (C and Python)",
        [(f"{SIM_A}/{SIM_A}.c", "out->u = u_prev;", "out->u = 0.0;"),

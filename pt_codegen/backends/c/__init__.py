@@ -9,6 +9,7 @@ from pt_codegen.lowering.nodes import Function
 from pt_codegen.backends import jinja_env
 from pt_codegen.backends.printing import array_rows, constant_blocks, constants_heading
 from pt_codegen.backends.c.literals import float_literal
+from pt_codegen.backends.c.format import format_c
 from pt_codegen.backends.c.printer import CPrinter
 
 #: Flags the generated C requires (stated in the header): IEEE semantics, no contraction.
@@ -31,7 +32,9 @@ def _eval_method_texts(single: bool) -> dict[str, str]:
     return {"eval_methods_text": " or ".join(map(str, ok)),
             "refused_methods_text": "not " + " or ".join(map(str, ok)),
             "refused_methods_c": " && ".join(f"FLT_EVAL_METHOD != {m}" for m in ok),
-            "allow_excess": ALLOW_EXCESS_PRECISION, "contract_off": FP_CONTRACT_OFF}
+            "allow_excess": ALLOW_EXCESS_PRECISION, "contract_off": FP_CONTRACT_OFF,
+            "excess_fix": ("x86: build with -msse2 -mfpmath=sse; s390x: with -fexcess-precision=fast" if single
+                           else "x86: build with -msse2 -mfpmath=sse")}
 
 
 @dataclass(frozen=True)
@@ -101,4 +104,5 @@ def render(ctx: dict, init: Function, step: Function, cfg: CConfig, check: Funct
     )
     env = jinja_env(templates_dir())
     name = ctx["name"]
-    return {f"{name}.h": env.get_template("step.h.j2").render(c), f"{name}.c": env.get_template("step.c.j2").render(c)}
+    files = {f"{name}.h": env.get_template("step.h.j2").render(c), f"{name}.c": env.get_template("step.c.j2").render(c)}
+    return {f: format_c(text, f) for f, text in files.items()}

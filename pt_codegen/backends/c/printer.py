@@ -9,7 +9,9 @@ op list's exact bits.
 """
 from __future__ import annotations
 
-from pt_codegen.lowering.nodes import RECHECK, Const, LDeclare, LIf, LReturn, LSet, LStore, Lit, Load, Op, Status, Var
+import re
+
+from pt_codegen.lowering.nodes import CHECK_PARAMS, RECHECK, Const, LDeclare, LIf, LReturn, LSet, LStore, Lit, Load, Op, Status, Var
 from pt_codegen.backends.printing import PREC, BlockPrinter, wrap_condition
 from pt_codegen.backends.c.literals import exact_literal, float_literal
 
@@ -18,6 +20,19 @@ _SYM = {"add": "+", "sub": "-", "mul": "*", "div": "/", "lt": "<", "le": "<=", "
 #: Calls printed with the float suffix in single precision (isfinite is a type-generic macro).
 _SUFFIXED = frozenset({"tanh", "exp", "expm1", "cos", "sin", "log", "atan", "sqrt", "pow", "fabs"})
 _STRUCT = {"st": "st->", "p": "p->", "in": "in->", "out": "out->"}
+#: The line width of the generated C (the committed .clang-format's ColumnLimit).
+COLUMNS = 100
+_TRAILING = re.compile(r"^(?P<code>.*?[;{]) /\* (?P<text>.*) \*/$", re.S)
+
+
+def _comment_above(item: str) -> list[str]:
+    """``item`` (a statement, possibly of several lines) as printed: its trailing comment moved
+    above it when its last line would pass :data:`COLUMNS`."""
+    m = _TRAILING.match(item)
+    if m is None or len(item.rsplit("\n", 1)[-1]) <= COLUMNS:
+        return [item]
+    pad = item[:len(item) - len(item.lstrip())]
+    return [f"{pad}/* {m['text']} */", m["code"]]
 
 
 def c_type(ctype: str) -> str:
@@ -76,6 +91,8 @@ class CPrinter(BlockPrinter):
             return "!(" + self.expr(args[0])[0] + ")", PREC["unary"]
         if k == "cast":
             return f"(({c_type(op.ctype)}){self.wrap(args[0], PREC['atom'])})", PREC["atom"]
+        if k == "call" and op.fn == CHECK_PARAMS:
+            return f"{self.upper.lower()}_check_params(p) == {self.upper}_OK", PREC["eq"]
         if k == "call":
             fn = op.fn + ("f" if self.single and op.fn in _SUFFIXED else "")
             inner = "st, p" if op.fn == RECHECK else ", ".join(self.expr(a)[0] for a in args)
@@ -86,6 +103,11 @@ class CPrinter(BlockPrinter):
         if k == "copy":
             return self.expr(args[0])
         raise ValueError(f"no C form of op {k!r}")
+
+    def lines(self, body, depth: int = 1) -> list[str]:
+        """The statements of ``body``; a trailing comment that would carry its line past
+        :data:`COLUMNS` characters stands on its own line above the statement instead."""
+        return [part for item in super().lines(body, depth) for part in _comment_above(item)]
 
     # ------------------------------------------------------------------ statements
     def comment_line(self, text: str) -> str:

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 
-from pt_codegen.lowering.nodes import RECHECK, Const, file_local, LDeclare, LIf, LReturn, LSet, LStore, Lit, Load, Op, Status, Var, to_float32
+from pt_codegen.lowering.nodes import CHECK_PARAMS, RECHECK, Const, file_local, LDeclare, LIf, LReturn, LSet, LStore, Lit, Load, Op, Status, Var, to_float32
 from pt_codegen.backends.printing import PREC, BlockPrinter, wrap_condition
 
 #: Unsigned C types and the mask that reduces a Python int to their range.
@@ -103,6 +103,8 @@ class PyPrinter(BlockPrinter):
             if op.ctype in _REAL:
                 return (f"_f(float({inner}))" if self.single else f"float({inner})"), PREC["atom"]
             return f"int({inner})", PREC["atom"]
+        if k == "call" and op.fn == CHECK_PARAMS:
+            return "check_params(p) == OK", PREC["eq"]
         if k == "call":
             if not file_local(op.fn) and op.fn not in self.calls:
                 raise ValueError(f"no Python form of the call {op.fn!r} in {'single' if self.single else 'double'} precision")
