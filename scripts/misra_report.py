@@ -29,7 +29,7 @@ BEGIN, END = "<!-- misra:begin -->", "<!-- misra:end -->"
 CATEGORY = {"2.5": "Advisory", "2.7": "Advisory", "8.4": "Required", "8.7": "Advisory", "8.9": "Advisory",
             "10.1": "Required", "10.3": "Required", "10.4": "Required", "10.6": "Required", "10.8": "Required",
             "12.1": "Advisory", "12.3": "Advisory", "13.3": "Advisory", "14.4": "Required", "15.5": "Advisory",
-            "15.7": "Required", "17.7": "Required", "17.8": "Advisory", "20.9": "Required", "21.1": "Required"}
+            "15.7": "Required", "17.7": "Required", "17.8": "Advisory", "20.9": "Required", "21.1": "Required", "21.15": "Required"}
 #: Findings not fixed, with the reason (the Required ones must all be fixed or listed here).
 DEVIATIONS = {
     "2.5": "the header's status-code and guard macros are the API; a unit that does not use one is not dead code",
@@ -39,6 +39,8 @@ DEVIATIONS = {
     "12.1": "a * b + c is printed without parentheses that C's precedence does not need; every "
             "operation is written in the order the op list gives (docs/design.md)",
     "12.3": "cppcheck 2.10 reports `double L1, L2, L3;` (a declaration list, not the comma operator)",
+    "21.15": "same_bits copies a double (float) into a uint64_t (uint32_t) of its size with memcpy: the "
+             "bit pattern is what it compares (the defined way to read it; a union or pointer cast is not)",
 }
 _FINDING = re.compile(r"\[misra-c2012-(\d+\.\d+)\]")
 
@@ -74,7 +76,7 @@ def table(after: dict[str, Counter], before: dict[str, Counter] | None) -> str:
     head = "| rule | category | " + ("before | " if before else "") + "after | fixed or deviation |"
     lines = [head, "|---|---|" + ("---|" if before else "") + "---|---|"]
     for r in rules:
-        why = DEVIATIONS.get(r, "fixed" if tot_a[r] == 0 else "**open**")
+        why = "fixed" if tot_a[r] == 0 else DEVIATIONS.get(r, "**open**")
         cells = [r, CATEGORY.get(r, "?"), *([str(tot_b[r])] if before else []), str(tot_a[r]), why]
         lines.append("| " + " | ".join(cells) + " |")
     total = f"{sum(tot_a.values())} findings after" + (f", {sum(tot_b.values())} before" if before else "")

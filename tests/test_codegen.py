@@ -38,7 +38,8 @@ def test_no_mutable_globals_and_only_allowed_headers(committed_dir, tmp_path):
     includes = set(re.findall(r"#include\s+([<\"][^>\"]+[>\"])", src + hdr))
     # <string.h>: memcpy, the key of the parameter check cache (no allocation, no globals);
     # <float.h>: FLT_EVAL_METHOD, for the refusal of excess precision (macros only)
-    assert includes == {"<float.h>", "<math.h>", "<stdint.h>", "<string.h>", f'"{m["files"]["header"]}"'}
+    # <stdbool.h>: bool, the truth values (MISRA C:2012 10.3, 14.4: essentially Boolean)
+    assert includes == {"<float.h>", "<math.h>", "<stdbool.h>", "<stdint.h>", "<string.h>", f'"{m["files"]["header"]}"'}
     assert not re.search(r"\b(malloc|calloc|realloc|free)\s*\(", src)
     obj = tmp_path / "x.o"
     subprocess.run([cc, *STRICT_FLAGS, "-O2", "-c", str(committed_dir / m["files"]["source"]), "-o", str(obj)], check=True)

@@ -9,6 +9,7 @@
 
 #include <float.h>
 #include <math.h>
+#include <stdbool.h>
 #include <stdint.h>
 #include <string.h>
 
@@ -100,7 +101,7 @@ int fteso_csmc_exp_set_params(fteso_csmc_exp_params *dst, const fteso_csmc_exp_p
 int fteso_csmc_exp_init(fteso_csmc_exp_state *st, const fteso_csmc_exp_params *p)
 {
     /* p within its ranges: check_params, where the rules are */
-    const int params_ok = fteso_csmc_exp_check_params(p) == FTESO_CSMC_EXP_OK;
+    const bool params_ok = fteso_csmc_exp_check_params(p) == FTESO_CSMC_EXP_OK;
     /* p's initial estimate, or the design's own where p is out of range */
     st->xh1 = ((params_ok) ? (p->xh1_0) : (0.0));
     st->xh2 = ((params_ok) ? (p->xh2_0) : (0.0));
@@ -130,11 +131,11 @@ int fteso_csmc_exp_init(fteso_csmc_exp_state *st, const fteso_csmc_exp_params *p
 /* a and b have the same bits (the key of the parameter check cache): +0 and -0 differ, a NaN is
  * itself.  Copied into integers of their size (memcpy, which compilers turn into plain loads;
  * a memcmp of 8 bytes stays a library call on 32-bit targets). */
-static int same_bits(const double a, const double b)
+static bool same_bits(const double a, const double b)
 {
     uint64_t ia, ib;
-    memcpy(&ia, &a, sizeof ia);
-    memcpy(&ib, &b, sizeof ib);
+    (void)memcpy(&ia, &a, sizeof ia);
+    (void)memcpy(&ib, &b, sizeof ib);
     return ia == ib;
 }
 
@@ -147,11 +148,11 @@ static int same_bits(const double a, const double b)
 /* The step's parameter check, run only when p differs bit for bit from the values it last saw
  * (st->seen_*): stores them and the verdict (st->seen_ok), returns the verdict.  Out of line on
  * purpose: inlined into the step, gcc loads every member of p on every sample. */
-FTESO_CSMC_EXP_NOINLINE static int recheck_params(fteso_csmc_exp_state *st,
-                                                  const fteso_csmc_exp_params *p)
+FTESO_CSMC_EXP_NOINLINE static bool recheck_params(fteso_csmc_exp_state *st,
+                                                   const fteso_csmc_exp_params *p)
 {
     /* every parameter the step reads within its range (pt_codegen.lowering.paramcheck) */
-    const int params_ok =
+    const bool params_ok =
         p->eta1 >= 1e-30 && p->eta1 <= 1e+30 && (p->eta2 >= 1e-30 && p->eta2 <= 1e+30)
         && (p->eta3 >= 1e-30 && p->eta3 <= 1e+30) && (p->alpha1 >= 1e-30 && p->alpha1 < 1.0)
         && (p->alpha2 >= 1e-30 && p->alpha2 < 1.0) && (p->cc >= 1e-30 && p->cc <= 1e+30)
@@ -193,7 +194,7 @@ int fteso_csmc_exp_step(fteso_csmc_exp_state *st, const fteso_csmc_exp_params *p
     const double u_prev = st->u_prev;
     const double s_pred = st->s_pred;
     const double primed = st->primed;
-    int params_ok;
+    bool params_ok;
     /* p as the last check saw it, bit for bit: that check's verdict stands */
     if (same_bits(p->eta1, st->seen_eta1) && same_bits(p->eta2, st->seen_eta2)
         && same_bits(p->eta3, st->seen_eta3) && same_bits(p->alpha1, st->seen_alpha1)
@@ -224,7 +225,7 @@ int fteso_csmc_exp_step(fteso_csmc_exp_state *st, const fteso_csmc_exp_params *p
              */
             const double delta = ((primed == 0.0) ? (0.0) : (s - s_pred));
             const double tmp2 = Ts * p->k6;
-            const int _t52 = delta > tmp2;
+            const bool _t52 = delta > tmp2;
             /* the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess
              * is cancelled */
             double delta_in;

@@ -9,6 +9,7 @@
 
 #include <float.h>
 #include <math.h>
+#include <stdbool.h>
 #include <stdint.h>
 #include <string.h>
 
@@ -118,7 +119,7 @@ int pteso_ptsmc_sim_a_f32_init(pteso_ptsmc_sim_a_f32_state *st,
                                const pteso_ptsmc_sim_a_f32_params *p)
 {
     /* p within its ranges: check_params, where the rules are */
-    const int params_ok = pteso_ptsmc_sim_a_f32_check_params(p) == PTESO_PTSMC_SIM_A_F32_OK;
+    const bool params_ok = pteso_ptsmc_sim_a_f32_check_params(p) == PTESO_PTSMC_SIM_A_F32_OK;
     /* p's initial estimate, or the design's own where p is out of range */
     st->xh1 = ((params_ok) ? (p->xh1_0) : (0.0f));
     st->xh2 = ((params_ok) ? (p->xh2_0) : (0.0f));
@@ -167,56 +168,56 @@ static inline float ptc_expm1(const float x)
                * e6
            + 0.5f);
     const float e17 = e6 + e16;
-    const int e87 = e2 == 0.0f;
+    const bool e87 = e2 == 0.0f;
     float e88;
     if (e87) {
         e88 = e17;
     } else {
-        const int e78 = e2 == 1.0f;
+        const bool e78 = e2 == 1.0f;
         float e86;
         if (e78) {
             e86 = e17 * 2.0f + 1.0f;
         } else {
-            const int e81 = e2 == -1.0f;
+            const bool e81 = e2 == -1.0f;
             float e85;
             if (e81) {
                 e85 = e17 * 0.5f - 0.5f;
             } else {
-                const int e75 = x > 0x1.62e42ep6f;
+                const bool e75 = x > 0x1.62e42ep6f;
                 float e77;
                 if (e75) {
                     e77 = 0x1p127f * 0x1p127f;
                 } else {
-                    const int e73 = x < -0x1.9fe36ap6f;
+                    const bool e73 = x < -0x1.9fe36ap6f;
                     float e74;
                     if (e73) {
                         e74 = 0.0f;
                     } else {
-                        const int e19 = e2 > 127.0f;
-                        const int e20 = e2 < -64.0f;
+                        const bool e19 = e2 > 127.0f;
+                        const bool e20 = e2 < -64.0f;
                         const float e26 = ((e19) ? (e2 - 1.0f) : (((e20) ? (e2 + 64.0f) : (e2))));
-                        const int e27 = e26 < 0.0f;
+                        const bool e27 = e26 < 0.0f;
                         const float e28 = fabsf(e26);
-                        const int e29 = e28 >= 64.0f;
+                        const bool e29 = e28 >= 64.0f;
                         const float e32 =
                             ((e29) ? (1.0f * ((e27) ? (0x1p-64f) : (0x1p64f))) : (1.0f));
                         const float e34 = ((e29) ? (e28 - 64.0f) : (e28));
-                        const int e35 = e34 >= 32.0f;
+                        const bool e35 = e34 >= 32.0f;
                         const float e38 =
                             ((e35) ? (e32 * ((e27) ? (0x1p-32f) : (0x1p32f))) : (e32));
                         const float e40 = ((e35) ? (e34 - 32.0f) : (e34));
-                        const int e41 = e40 >= 16.0f;
+                        const bool e41 = e40 >= 16.0f;
                         const float e44 =
                             ((e41) ? (e38 * ((e27) ? (0x1p-16f) : (65536.0f))) : (e38));
                         const float e46 = ((e41) ? (e40 - 16.0f) : (e40));
-                        const int e47 = e46 >= 8.0f;
+                        const bool e47 = e46 >= 8.0f;
                         const float e50 =
                             ((e47) ? (e44 * ((e27) ? (0.00390625f) : (256.0f))) : (e44));
                         const float e52 = ((e47) ? (e46 - 8.0f) : (e46));
-                        const int e53 = e52 >= 4.0f;
+                        const bool e53 = e52 >= 4.0f;
                         const float e56 = ((e53) ? (e50 * ((e27) ? (0.0625f) : (16.0f))) : (e50));
                         const float e58 = ((e53) ? (e52 - 4.0f) : (e52));
-                        const int e59 = e58 >= 2.0f;
+                        const bool e59 = e58 >= 2.0f;
                         const float e62 = ((e59) ? (e56 * ((e27) ? (0.25f) : (4.0f))) : (e56));
                         e74 = (1.0f + e17) * ((e19) ? (2.0f) : (((e20) ? (0x1p-64f) : (1.0f))))
                               * ((((e59) ? (e58 - 2.0f) : (e58)) >= 1.0f)
@@ -237,7 +238,7 @@ static inline float ptc_expm1(const float x)
 /* sin(x) from + - * / and comparisons (pt_codegen.lowering.elementary), <= 2.4 ulp. */
 static inline float ptc_sin(const float x)
 {
-    const int e49 = fabsf(x) <= 0x1.920694p12f;
+    const bool e49 = fabsf(x) <= 0x1.920694p12f;
     float e50;
     if (e49) {
         const float e1 = x * 0x1.45f306p-1f + 12582912.0f;
@@ -252,7 +253,7 @@ static inline float ptc_sin(const float x)
         const float e28 =
             1.0f - e19 * 0.5f
             + e19 * e19 * ((0x1.9bacd6p-16f * e19 - 0x1.6c128p-10f) * e19 + 0x1.555554p-5f);
-        const int e40 = e18 < 2.5f;
+        const bool e40 = e18 < 2.5f;
         float e45;
         if (e40) {
             const float e37 =
@@ -277,7 +278,7 @@ static inline float ptc_sin(const float x)
 static inline float ptc_tanh(const float x)
 {
     const float e1 = fabsf(x);
-    const int e70 = e1 < 0.5625f;
+    const bool e70 = e1 < 0.5625f;
     float e73;
     if (e70) {
         const float e2 = x * x;
@@ -288,8 +289,8 @@ static inline float ptc_tanh(const float x)
             * e2;
         e73 = x + x * (e2 * (e11 - 0x1.555556p-2f));
     } else {
-        const int e0 = x < 0.0f;
-        const int e71 = e1 <= 0x1.2b7088p3f;
+        const bool e0 = x < 0.0f;
+        const bool e71 = e1 <= 0x1.2b7088p3f;
         float e72;
         if (e71) {
             const float e16 = e1 * 2.0f;
@@ -302,16 +303,16 @@ static inline float ptc_tanh(const float x)
                     + 0x1.5554d8p-3f)
                        * e23
                    + 0.5f);
-            const int e36 = e19 >= 16.0f;
+            const bool e36 = e19 >= 16.0f;
             const float e38 = ((e36) ? (1.0f * 65536.0f) : (1.0f));
             const float e40 = ((e36) ? (e19 - 16.0f) : (e19));
-            const int e41 = e40 >= 8.0f;
+            const bool e41 = e40 >= 8.0f;
             const float e43 = ((e41) ? (e38 * 256.0f) : (e38));
             const float e45 = ((e41) ? (e40 - 8.0f) : (e40));
-            const int e46 = e45 >= 4.0f;
+            const bool e46 = e45 >= 4.0f;
             const float e48 = ((e46) ? (e43 * 16.0f) : (e43));
             const float e50 = ((e46) ? (e45 - 4.0f) : (e45));
-            const int e51 = e50 >= 2.0f;
+            const bool e51 = e50 >= 2.0f;
             const float e53 = ((e51) ? (e48 * 4.0f) : (e48));
             const float e64 =
                 1.0f
@@ -331,11 +332,11 @@ static inline float ptc_tanh(const float x)
 /* a and b have the same bits (the key of the parameter check cache): +0 and -0 differ, a NaN is
  * itself.  Copied into integers of their size (memcpy, which compilers turn into plain loads;
  * a memcmp of 8 bytes stays a library call on 32-bit targets). */
-static int same_bits(const float a, const float b)
+static bool same_bits(const float a, const float b)
 {
     uint32_t ia, ib;
-    memcpy(&ia, &a, sizeof ia);
-    memcpy(&ib, &b, sizeof ib);
+    (void)memcpy(&ia, &a, sizeof ia);
+    (void)memcpy(&ib, &b, sizeof ib);
     return ia == ib;
 }
 
@@ -348,11 +349,11 @@ static int same_bits(const float a, const float b)
 /* The step's parameter check, run only when p differs bit for bit from the values it last saw
  * (st->seen_*): stores them and the verdict (st->seen_ok), returns the verdict.  Out of line on
  * purpose: inlined into the step, gcc loads every member of p on every sample. */
-PTESO_PTSMC_SIM_A_F32_NOINLINE static int recheck_params(pteso_ptsmc_sim_a_f32_state *st,
-                                                         const pteso_ptsmc_sim_a_f32_params *p)
+PTESO_PTSMC_SIM_A_F32_NOINLINE static bool recheck_params(pteso_ptsmc_sim_a_f32_state *st,
+                                                          const pteso_ptsmc_sim_a_f32_params *p)
 {
     /* every parameter the step reads within its range (pt_codegen.lowering.paramcheck) */
-    const int params_ok =
+    const bool params_ok =
         p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f)
         && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->c1 >= 1e-30f && p->c1 <= 1e+30f)
         && (p->c2 >= 1e-30f && p->c2 <= 1e+30f) && (p->k0 >= 1e-30f && p->k0 <= 1e+30f)
@@ -402,7 +403,7 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st,
     const float s_pred = st->s_pred;
     /* time t_k = k/rate, correctly rounded: t_k = T exactly when T is on the sample grid */
     const float t = ((float)tick) / rate;
-    int params_ok;
+    bool params_ok;
     /* p as the last check saw it, bit for bit: that check's verdict stands */
     if (same_bits(p->rho0, st->seen_rho0) && same_bits(p->mu1, st->seen_mu1)
         && same_bits(p->T1, st->seen_T1) && same_bits(p->c1, st->seen_c1)
@@ -500,7 +501,7 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st,
             /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
             const float h = Gamma2_next * Ts;
             const float tmp5 = h * p->k2;
-            const int _t148 = delta > tmp5;
+            const bool _t148 = delta > tmp5;
             /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
             float delta_in;
             if (_t148) {

@@ -10,6 +10,7 @@
 
 #include <float.h>
 #include <math.h>
+#include <stdbool.h>
 #include <stdint.h>
 #include <string.h>
 
@@ -134,7 +135,7 @@ int spteso_ptnsmc_sim_a_set_params(spteso_ptnsmc_sim_a_params *dst,
 int spteso_ptnsmc_sim_a_init(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_sim_a_params *p)
 {
     /* p within its ranges: check_params, where the rules are */
-    const int params_ok = spteso_ptnsmc_sim_a_check_params(p) == SPTESO_PTNSMC_SIM_A_OK;
+    const bool params_ok = spteso_ptnsmc_sim_a_check_params(p) == SPTESO_PTNSMC_SIM_A_OK;
     /* p's initial estimate, or the design's own where p is out of range */
     st->xh1 = ((params_ok) ? (p->xh1_0) : (0.0));
     st->xh2 = ((params_ok) ? (p->xh2_0) : (0.0));
@@ -190,67 +191,67 @@ static inline double ptc_expm1(const double x)
             * e6
         + 0x1.5555555555557p-3;
     const double e29 = e6 + e6 * e6 * (e24 * e6 + 0.5);
-    const int e117 = e2 == 0.0;
+    const bool e117 = e2 == 0.0;
     double e118;
     if (e117) {
         e118 = e29;
     } else {
-        const int e108 = e2 == 1.0;
+        const bool e108 = e2 == 1.0;
         double e116;
         if (e108) {
             e116 = e29 * 2.0 + 1.0;
         } else {
-            const int e111 = e2 == -1.0;
+            const bool e111 = e2 == -1.0;
             double e115;
             if (e111) {
                 e115 = e29 * 0.5 - 0.5;
             } else {
-                const int e105 = x > 0x1.62e42fefa39efp9;
+                const bool e105 = x > 0x1.62e42fefa39efp9;
                 double e107;
                 if (e105) {
                     e107 = 0x1p1023 * 0x1p1023;
                 } else {
-                    const int e103 = x < -0x1.74910d52d3052p9;
+                    const bool e103 = x < -0x1.74910d52d3052p9;
                     double e104;
                     if (e103) {
                         e104 = 0.0;
                     } else {
-                        const int e31 = e2 > 1023.0;
-                        const int e32 = e2 < -512.0;
+                        const bool e31 = e2 > 1023.0;
+                        const bool e32 = e2 < -512.0;
                         const double e38 = ((e31) ? (e2 - 1.0) : (((e32) ? (e2 + 512.0) : (e2))));
-                        const int e39 = e38 < 0.0;
+                        const bool e39 = e38 < 0.0;
                         const double e40 = fabs(e38);
-                        const int e41 = e40 >= 512.0;
+                        const bool e41 = e40 >= 512.0;
                         const double e44 =
                             ((e41) ? (1.0 * ((e39) ? (0x1p-512) : (0x1p512))) : (1.0));
                         const double e46 = ((e41) ? (e40 - 512.0) : (e40));
-                        const int e47 = e46 >= 256.0;
+                        const bool e47 = e46 >= 256.0;
                         const double e50 =
                             ((e47) ? (e44 * ((e39) ? (0x1p-256) : (0x1p256))) : (e44));
                         const double e52 = ((e47) ? (e46 - 256.0) : (e46));
-                        const int e53 = e52 >= 128.0;
+                        const bool e53 = e52 >= 128.0;
                         const double e56 =
                             ((e53) ? (e50 * ((e39) ? (0x1p-128) : (0x1p128))) : (e50));
                         const double e58 = ((e53) ? (e52 - 128.0) : (e52));
-                        const int e59 = e58 >= 64.0;
+                        const bool e59 = e58 >= 64.0;
                         const double e62 = ((e59) ? (e56 * ((e39) ? (0x1p-64) : (0x1p64))) : (e56));
                         const double e64 = ((e59) ? (e58 - 64.0) : (e58));
-                        const int e65 = e64 >= 32.0;
+                        const bool e65 = e64 >= 32.0;
                         const double e68 =
                             ((e65) ? (e62 * ((e39) ? (0x1p-32) : (4294967296.0))) : (e62));
                         const double e70 = ((e65) ? (e64 - 32.0) : (e64));
-                        const int e71 = e70 >= 16.0;
+                        const bool e71 = e70 >= 16.0;
                         const double e74 =
                             ((e71) ? (e68 * ((e39) ? (1.52587890625e-05) : (65536.0))) : (e68));
                         const double e76 = ((e71) ? (e70 - 16.0) : (e70));
-                        const int e77 = e76 >= 8.0;
+                        const bool e77 = e76 >= 8.0;
                         const double e80 =
                             ((e77) ? (e74 * ((e39) ? (0.00390625) : (256.0))) : (e74));
                         const double e82 = ((e77) ? (e76 - 8.0) : (e76));
-                        const int e83 = e82 >= 4.0;
+                        const bool e83 = e82 >= 4.0;
                         const double e86 = ((e83) ? (e80 * ((e39) ? (0.0625) : (16.0))) : (e80));
                         const double e88 = ((e83) ? (e82 - 4.0) : (e82));
-                        const int e89 = e88 >= 2.0;
+                        const bool e89 = e88 >= 2.0;
                         const double e92 = ((e89) ? (e86 * ((e39) ? (0.25) : (4.0))) : (e86));
                         e104 = (1.0 + e29) * ((e31) ? (2.0) : (((e32) ? (0x1p-512) : (1.0))))
                                * ((((e89) ? (e88 - 2.0) : (e88)) >= 1.0)
@@ -271,7 +272,7 @@ static inline double ptc_expm1(const double x)
 /* sin(x) from + - * / and comparisons (pt_codegen.lowering.elementary), <= 2.0 ulp. */
 static inline double ptc_sin(const double x)
 {
-    const int e61 = fabs(x) <= 0x1.921f9c1bfefedp20;
+    const bool e61 = fabs(x) <= 0x1.921f9c1bfefedp20;
     double e62;
     if (e61) {
         const double e1 = x * 0x1.45f306dc9c883p-1 + 6755399441055744.0;
@@ -291,7 +292,7 @@ static inline double ptc_sin(const double x)
              - 0x1.6c16c16c168dp-10)
             * e19;
         const double e34 = 1.0 - e19 * 0.5 + e19 * e19 * (e31 + 0x1.5555555555555p-5);
-        const int e52 = e18 < 2.5;
+        const bool e52 = e18 < 2.5;
         double e57;
         if (e52) {
             const double e43 = ((((-0x1.aaf4c3626bdd9p-41 * e19 + 0x1.6121425bdd148p-33) * e19
@@ -318,11 +319,11 @@ static inline double ptc_sin(const double x)
 /* a and b have the same bits (the key of the parameter check cache): +0 and -0 differ, a NaN is
  * itself.  Copied into integers of their size (memcpy, which compilers turn into plain loads;
  * a memcmp of 8 bytes stays a library call on 32-bit targets). */
-static int same_bits(const double a, const double b)
+static bool same_bits(const double a, const double b)
 {
     uint64_t ia, ib;
-    memcpy(&ia, &a, sizeof ia);
-    memcpy(&ib, &b, sizeof ib);
+    (void)memcpy(&ia, &a, sizeof ia);
+    (void)memcpy(&ib, &b, sizeof ib);
     return ia == ib;
 }
 
@@ -335,11 +336,11 @@ static int same_bits(const double a, const double b)
 /* The step's parameter check, run only when p differs bit for bit from the values it last saw
  * (st->seen_*): stores them and the verdict (st->seen_ok), returns the verdict.  Out of line on
  * purpose: inlined into the step, gcc loads every member of p on every sample. */
-SPTESO_PTNSMC_SIM_A_NOINLINE static int recheck_params(spteso_ptnsmc_sim_a_state *st,
-                                                       const spteso_ptnsmc_sim_a_params *p)
+SPTESO_PTNSMC_SIM_A_NOINLINE static bool recheck_params(spteso_ptnsmc_sim_a_state *st,
+                                                        const spteso_ptnsmc_sim_a_params *p)
 {
     /* every parameter the step reads within its range (pt_codegen.lowering.paramcheck) */
-    const int params_ok =
+    const bool params_ok =
         p->zeta1 >= 1e-30 && p->zeta1 <= 1e+30 && (p->zeta2 >= 1e-30 && p->zeta2 <= 1e+30)
         && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->T1 >= 0.0001 && p->T1 <= 429496.7295)
         && (p->theta_max >= 1.0 && p->theta_max <= 1e+30) && (p->cp >= 1e-30 && p->cp <= 1e+30)
@@ -387,7 +388,7 @@ int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
     const uint32_t tick = st->tick;
     const double s_pred = st->s_pred;
     const double t = Ts * ((double)tick); /* time t_k = k*Ts (the counter k stops at max(T1, T2)) */
-    int params_ok;
+    bool params_ok;
     /* p as the last check saw it, bit for bit: that check's verdict stands */
     if (same_bits(p->zeta1, st->seen_zeta1) && same_bits(p->zeta2, st->seen_zeta2)
         && same_bits(p->zeta3, st->seen_zeta3) && same_bits(p->T1, st->seen_T1)
@@ -406,7 +407,7 @@ int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
         /* every input finite and within its bound */
         if (fabs(y) <= p->y_abs_max && fabs(v) <= p->v_abs_max && fabs(xd) <= p->y_abs_max
             && fabs(xd_dot) <= p->v_abs_max && fabs(xd_ddot) <= p->a_abs_max) {
-            const int tmp0 = p->T1 > t;
+            const bool tmp0 = p->T1 > t;
             /* Lambda(t), eq. (39): 1 before T1, 0 from T1 on */
             const double Lambda = ((tmp0) ? (1.0) : (0.0));
             const double tmp1 = p->T1 - t;
@@ -466,7 +467,7 @@ int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
              */
             const double delta = ((tick == 0u) ? (0.0) : (s - s_pred));
             const double tmp7 = Ts * p->k4;
-            const int _t115 = delta > tmp7;
+            const bool _t115 = delta > tmp7;
             /* the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess
              * is cancelled */
             double delta_in;

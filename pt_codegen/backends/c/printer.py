@@ -36,8 +36,8 @@ def _comment_above(item: str) -> list[str]:
 
 
 def c_type(ctype: str) -> str:
-    """The C spelling of an op-list type (truth values and status codes are ``int``)."""
-    return "int" if ctype == "bool" else ctype
+    """The C spelling of an op-list type (truth values are C99 ``bool``, status codes ``int``)."""
+    return ctype  # bool: <stdbool.h>'s, the essentially Boolean type of MISRA C:2012 10.3 and 14.4
 
 
 class CPrinter(BlockPrinter):
