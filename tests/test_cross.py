@@ -2,15 +2,12 @@
 from __future__ import annotations
 
 import subprocess
-import sys
 
 import pytest
 
-from conftest import ROOT, require_compiler
-from pt_codegen.backends.c.build import load_manifest
-
-sys.path.insert(0, str(ROOT / "scripts"))
-import cross_report  # noqa: E402
+from conftest import require_compiler
+from pt_codegen.toolchain.build import load_manifest
+from tools import cross_report
 
 
 @pytest.mark.parametrize("compiler", ["arm-none-eabi-gcc", "clang"])

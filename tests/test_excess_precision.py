@@ -20,7 +20,7 @@ import pytest
 
 from conftest import GENERATED, require_compiler
 from pt_codegen.backends.c import ALLOW_EXCESS_PRECISION
-from pt_codegen.backends.c.build import SINGLE_FLAGS, STRICT_FLAGS
+from pt_codegen.toolchain.build import SINGLE_FLAGS, STRICT_FLAGS
 from pt_codegen.backends.c.printer import CPrinter
 from pt_codegen.lowering.elementary.expand import ACCURACY, expansion
 from pt_codegen.lowering.elementary.names import NAMES
@@ -150,7 +150,7 @@ def test_clang_default_contraction_is_kept_off_by_the_pragma(tmp_path):
     require_compiler("clang")
     if "fma" not in Path("/proc/cpuinfo").read_text().split():
         pytest.skip("this CPU has no FMA instructions: nothing to contract into")
-    from pt_codegen.backends.steppers import CStepper, PyStepper
+    from pt_codegen.toolchain.steppers import CStepper, PyStepper
 
     def run(gen: Path) -> list:
         flags = ["-O3", "-march=haswell", "-ffp-contract=on", "-fPIC"]

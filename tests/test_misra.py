@@ -1,19 +1,16 @@
 """cppcheck's MISRA C:2012 addon on the committed designs: no rule's count grows beyond
-tests/golden/misra.json (written by ``scripts/misra_report.py --json``, see docs/misra.md), and
+tests/golden/misra.json (written by ``python -m tools.misra_report --json``, see docs/misra.md), and
 no finding under a Required rule is left without a listed deviation."""
 from __future__ import annotations
 
 import json
 import shutil
-import sys
 from pathlib import Path
 
 import pytest
 
 from conftest import GENERATED, ROOT
-
-sys.path.insert(0, str(ROOT / "scripts"))
-import misra_report  # noqa: E402
+from tools import misra_report
 
 GOLDEN = json.loads((ROOT / "tests" / "golden" / "misra.json").read_text())
 #: One design in the default suite (about 15 s of cppcheck); every design under -m slow.

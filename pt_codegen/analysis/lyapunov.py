@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import mpmath
 import sympy as sp
 
+from pt_codegen.core.derivations import derivation
 from pt_codegen.model.timevarying import gamma
 
 
@@ -91,7 +92,7 @@ class Lemma2:
         return float(self.value)
 
 
-@functools.lru_cache(maxsize=None)
+@derivation
 @_seeded
 def lemma2() -> Lemma2:
     """Lemma 2's constant: the root of the symbolic derivative, found with mpmath's ``findroot``
@@ -117,11 +118,6 @@ def lemma2() -> Lemma2:
     lim = sp.limit(fpos, xi, sp.oo)
     scaled = (sp.Abs(chi) - chi * sp.tanh(chi / sigma)) - sigma * f.subs(chi, chi / sigma)
     return Lemma2(f, df, chi_star, value, second, min(digits, LEMMA2_DPS), lim, sp.expand(scaled))
-
-
-def lemma2_constant() -> sp.Float:
-    """c* of Lemma 2 as a SymPy Float at :data:`LEMMA2_DPS` digits."""
-    return sp.Float(str(lemma2().value), LEMMA2_DPS)
 
 
 # --- Lemma 1 -----------------------------------------------------------------------------------
@@ -159,7 +155,7 @@ class ComparisonAfter:
     residual: sp.Expr  # lim t -> oo: delta*mu/eta
 
 
-@functools.lru_cache(maxsize=None)
+@derivation
 @_seeded
 def comparison_after() -> ComparisonAfter:
     """``dsolve`` of V' = -eta*Gamma*V + delta on [T, oo) (the second piece of Gamma)."""
@@ -171,7 +167,7 @@ def comparison_after() -> ComparisonAfter:
     return ComparisonAfter(t, T, mu, eta, delta, VT, sp.simplify(after), sp.limit(after, t, sp.oo))
 
 
-@functools.lru_cache(maxsize=None)
+@derivation
 @_seeded
 def comparison_solutions() -> ComparisonSolutions:
     """``dsolve`` of the comparison equation on both pieces of Gamma.

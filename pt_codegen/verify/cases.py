@@ -23,15 +23,14 @@ from __future__ import annotations
 import json
 import math
 import random
-import sys
 from dataclasses import dataclass, field
 
+from pt_codegen.core.precision import Precision
 from pt_codegen.design.design import Design
-from pt_codegen.backends.emit import manifest
-from pt_codegen.lowering.ir import StepProgram
+from pt_codegen.codegen.emit import manifest
+from pt_codegen.ir.statements import StepProgram
 from pt_codegen.lowering.nodes import to_float32
 
-FLT_MAX = 3.4028234663852886e38
 
 
 @dataclass
@@ -68,7 +67,7 @@ def rejection_run(lock, prog: StepProgram, good: dict[str, float], seed: int = 0
             lock.step(dict(good, **{f.name: bad}))
             lock.step(good)
     rng = random.Random(seed)
-    largest = FLT_MAX if single else sys.float_info.max
+    largest = Precision(prog.precision).max
     top = math.log10(largest)
     observer = [f.name for f in prog.state if f.name in prog.predict_state]
     settled = lock.py.state()

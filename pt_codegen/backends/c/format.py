@@ -1,6 +1,6 @@
 """The generated C laid out by a pinned clang-format: the PyPI wheel ``clang-format`` (a
-dependency in pyproject.toml, pinned to :data:`VERSION`) with the style committed beside this
-module (``.clang-format``: LLVM-based, 4 spaces, lines of at most 100 characters).
+dependency in pyproject.toml, pinned to :data:`VERSION`) with the style committed beside the C
+templates (``templates/c/.clang-format``: LLVM-based, 4 spaces, lines of at most 100 characters).
 
 clang-format changes only white space and comment line breaks, never a token, so the formatted
 file is the printed one to the compiler; a given version with a given style is deterministic
@@ -10,11 +10,11 @@ from __future__ import annotations
 
 import subprocess
 from functools import lru_cache
-from pathlib import Path
+from pt_codegen.core.templates import templates_dir
 
 #: The clang-format release the wheel pin installs; another one may lay lines out differently.
 VERSION = "19.1.7"
-STYLE = Path(__file__).resolve().with_name(".clang-format")
+STYLE = templates_dir("c") / ".clang-format"
 COLUMNS = 100
 
 
