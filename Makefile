@@ -13,7 +13,7 @@ GENERATED_DESIGNS := pteso_ptsmc:sim-a pteso_ptsmc:sim-b pteso_ptsmc:exp \
                      spteso_ptnsmc:sim-a spteso_ptnsmc:exp fteso_csmc:exp
 GENERATED_SINGLE  := pteso_ptsmc:sim-a pteso_ptsmc:exp
 
-.PHONY: setup demo test test-slow test-mutants test-sanitize longrun float32-report generated results sampled reproduce conditions cross bench bench-sampled sweep-demo sweep-bench pil pil-short cross-isa elementary-report clean help
+.PHONY: setup demo test test-slow test-mutants test-sanitize longrun float32-report generated results sampled reproduce conditions cross bench bench-sampled sweep-demo sweep-bench pil pil-short cross-isa misra elementary-report clean help
 
 help:
 	@echo "make demo       set up .venv, generate + verify + simulate pteso_ptsmc sim-a (results in $(DEMO)/)"
@@ -33,6 +33,7 @@ help:
 	@echo "make elementary-report  measure the generated exp, expm1, cos, sin, tanh against mpmath -> docs/elementary.md"
 	@echo "make pil-short  the PIL alone (every committed design, both CPUs, bit for bit; no CasADi, no doc): CI's version"
 	@echo "make pil        every committed design on an emulated Cortex-M4F and M7 (QEMU), bit for bit; cost -> docs/embedded.md"
+	@echo "make misra      cppcheck's MISRA C:2012 addon on every committed design -> docs/misra.md"
 	@echo "make cross-isa  every committed design: gcc/clang -O0/-O3 on x86-64, i686, aarch64, riscv64, ppc64le, s390x (qemu-user), bit for bit -> docs/embedded.md"
 	@echo "make sweep-demo a k0 x k1 gain grid over a +-20% true plant on Dask (results in $(SWEEP_DEMO)/)"
 	@echo "make sweep-bench  sweep throughput vs simulate --rate sampled, 1 and 2 workers, a 12500-run sweep -> docs/sweep.md"
@@ -135,6 +136,12 @@ CROSS_ISA_TOOLS := gcc=gcc clang=clang i686-linux-gnu-gcc=gcc-i686-linux-gnu aar
 cross-isa: $(STAMP)
 	tools/ensure_tools.sh $(CROSS_ISA_TOOLS)
 	nice $(PY) -m tools.cross_isa
+
+# cppcheck's MISRA C:2012 addon on every committed design -> docs/misra.md (counts by rule; the
+# before column: --before DIR); tests/golden/misra.json is what tests/test_misra.py holds them to.
+misra: $(STAMP)
+	tools/ensure_tools.sh cppcheck=cppcheck
+	nice $(PY) -m tools.misra_report --json tests/golden/misra.json
 
 elementary-report: $(STAMP)
 	$(PY) -m tools.elementary_report

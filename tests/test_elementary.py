@@ -131,7 +131,7 @@ def test_c_python_and_evaluator_agree_bit_for_bit(tmp_path, compiler, precision)
     single = precision == "single"
     real = "float" if single else "double"
     x = _inputs(precision)
-    src = ["#include <math.h>"]
+    src = ["#include <math.h>", "#include <stdbool.h>"]
     for n in NAMES:
         src.append(_printed(n, single)[0])
         src.append(f"void run_{n}(const {real} *x, {real} *y, int k) {{ int i; for (i = 0; i < k; ++i) y[i] = ptc_{n}(x[i]); }}")

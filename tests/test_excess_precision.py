@@ -45,7 +45,7 @@ def _functions_source(precision: str) -> str:
     """The generated elementary functions as the C printer prints them, and a main that reads
     (function index, x) records from stdin and writes the results, in the target's types."""
     real = "float" if precision == "single" else "double"
-    out = ["#include <math.h>", "#include <stdio.h>"]
+    out = ["#include <math.h>", "#include <stdbool.h>", "#include <stdio.h>"]
     for n in NAMES:
         body = expansion(n, Var("x", real), real)
         body = [*body, LReturn(Var(body[-1].target, real))]

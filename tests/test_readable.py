@@ -140,3 +140,51 @@ def test_fresh_arrays_round_trip(fresh):
     Python (the committed designs: tests/test_codegen.py::test_literals_round_trip)."""
     for d in fresh:
         check_literals_round_trip(d)
+
+
+#: Words that describe a refused or rejected sample: never the comment of an arm that runs when
+#: its condition holds, unless the condition itself is negated (``!(...)``, ``!=``).
+_REFUSAL = re.compile(r"out of range|rejected|reject |not finite|non-finite", re.I)
+_IF = re.compile(r"^\s*if \((?P<cond>.*?)\) \{(?: /\* (?P<tail>.*?) \*/)?$", re.S)
+
+
+def wrong_arm_comments(c_text: str) -> list[str]:
+    """The ``if`` statements of ``c_text`` whose comment (trailing, or the comment line right
+    above) speaks of a refusal while the condition is the accepting one."""
+    lines = c_text.splitlines()
+    out = []
+    i = 0
+    while i < len(lines):
+        if not lines[i].lstrip().startswith("if ("):
+            i += 1
+            continue
+        j = i
+        while not lines[j].rstrip().endswith(("{", "*/")) and j + 1 < len(lines):
+            j += 1
+        m = _IF.match("\n".join(lines[i:j + 1]))
+        above = lines[i - 1].strip() if i else ""
+        comment = (m["tail"] or "") if m else ""
+        if above.startswith("/*") and above.endswith("*/"):
+            comment += " " + above
+        cond = m["cond"] if m else ""
+        if _REFUSAL.search(comment) and not (cond.startswith("!") or "!=" in cond):
+            out.append(f"line {i + 1}: if ({cond[:60]}) /* {comment.strip()} */")
+        i = j + 1
+    return out
+
+
+def test_comments_on_their_own_arm_and_lines_within_100_columns(sources):
+    """No refusal comment on an accepting arm (issue 19: `if (params_ok) { /* parameters out of
+    range ... */`), and no line of the generated C over 100 characters (clang-format's
+    ColumnLimit); the planted old comment is caught."""
+    for label, text in sources.items():
+        if not label.endswith(".c"):
+            continue
+        assert wrong_arm_comments(text) == [], label
+        long = [n + 1 for n, line in enumerate(text.splitlines()) if len(line) > 100]
+        assert long == [], (label, long[:5])
+    for header in (h for d in COMMITTED for h in d.glob("*.h")):
+        assert max(len(line) for line in header.read_text().splitlines()) <= 100, header
+    planted = "    if (params_ok) { /* parameters out of range: nothing is computed from them */\n        x = 1;\n    }\n"
+    assert wrong_arm_comments(planted) != []
+    assert wrong_arm_comments(planted.replace("if (params_ok)", "if (!(params_ok))")) == []

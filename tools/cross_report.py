@@ -36,11 +36,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from pt_codegen.reports.docblock import replace_block
-from pt_codegen.toolchain.build import SINGLE_FLAGS, STRICT_FLAGS
+from pt_codegen.toolchain.build import SINGLE_FLAGS as SINGLE, STRICT_FLAGS as STRICT  # the header's flags
 
 ROOT = Path(__file__).resolve().parent.parent
-STRICT = STRICT_FLAGS  # -std=c99 -ffp-contract=off and the warnings (the header's required flags)
-SINGLE = SINGLE_FLAGS
 M4F = ["-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16"]
 OPT = ["-O2"]
 NEWLIB_INCLUDE = Path("/usr/lib/arm-none-eabi/include")

@@ -2,7 +2,8 @@
 with its category (Mandatory, Required, Advisory), written to ``docs/misra.md`` (``make misra``).
 
 ``--before DIR`` also counts the designs of another generated/ folder (the code before a change)
-for the before/after table.  ``--json F`` writes the after counts (``tests/golden/misra.json`` is
+for the before/after table; without it the before column is ``tests/golden/misra_before.json``
+(the committed designs before issue 19, commit 78a2651, counted so).  ``--json F`` writes the after counts (``tests/golden/misra.json`` is
 what tests/test_misra.py holds the committed designs to: no rule's count may grow).  Exit 2 when
 cppcheck is missing (Debian: apt-get install cppcheck; .ci/run installs it).
 """
@@ -93,6 +94,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--generated", type=Path, default=ROOT / "generated")
     ap.add_argument("--before", type=Path, help="another generated/ folder: the before column")
+    ap.add_argument("--before-json", type=Path, default=ROOT / "tests" / "golden" / "misra_before.json",
+                    help="the before column as counted once (design -> rule -> n), when --before is not given")
     ap.add_argument("--doc", type=Path, default=ROOT / "docs" / "misra.md")
     ap.add_argument("--json", type=Path, help="write the after counts (design -> rule -> n)")
     args = ap.parse_args(argv)
@@ -100,7 +103,12 @@ def main(argv: list[str] | None = None) -> int:
         print("misra_report: cppcheck not installed (apt-get install cppcheck)", file=sys.stderr)
         return 2
     after = count(args.generated)
-    before = count(args.before) if args.before else None
+    if args.before:
+        before = count(args.before)
+    elif args.before_json.is_file():
+        before = {d: Counter(c) for d, c in json.loads(args.before_json.read_text()).items()}
+    else:
+        before = None
     section = table(after, before)
     print(section)
     replace_block(args.doc, BEGIN, END, section, "MISRA C:2012 (cppcheck's misra addon)")
