@@ -212,41 +212,41 @@ int fteso_csmc_exp_step(fteso_csmc_exp_state *st, const fteso_csmc_exp_params *p
         if (fabs(y) <= p->y_abs_max && fabs(xd) <= p->y_abs_max && fabs(xd_dot) <= p->v_abs_max
             && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
             const double e1 = y - xd; /* position tracking error x1 - xd */
-            const double tmp0 = Ts * Ts;
-            const double tmp1 = tmp0 * xd_ddot;
+            const double tmp1 = Ts * Ts;
+            const double tmp2 = tmp1 * xd_ddot;
             /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
              */
             const double e2_bias =
-                0.08333333333333333 * a0 * tmp0 * xh2 + 0.08333333333333333 * a1 * tmp1;
+                0.08333333333333333 * a0 * tmp1 * xh2 + 0.08333333333333333 * a1 * tmp2;
             /* velocity tracking error x2 - xd', as the sample's mean */
             const double e2 = e2_bias - xd_dot + xh2;
             const double s = p->cc * e1 + e2; /* s_c = e2 + cc*e1, below (43) */
             /* prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample)
              */
             const double delta = ((primed == 0.0) ? (0.0) : (s - s_pred));
-            const double tmp2 = Ts * p->k6;
-            const bool _t52 = delta > tmp2;
+            const double tmp3 = Ts * p->k6;
+            const bool tmp4 = delta > tmp3;
             /* the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess
              * is cancelled */
             double delta_in;
-            if (_t52) {
-                delta_in = tmp2;
+            if (tmp4) {
+                delta_in = tmp3;
             } else {
-                delta_in = ((delta < -tmp2) ? (-tmp2) : (delta));
+                delta_in = ((delta < -tmp3) ? (-tmp3) : (delta));
             }
-            const double tmp3 = delta_in + s;
-            const double _t60 = inv_Ts * tmp3 / p->k6;
-            const double _t64 = ((_t60 < 1.0 || _t60 != _t60) ? (_t60) : (1.0));
+            const double tmp5 = delta_in + s;
+            const double tmp6 = inv_Ts * tmp5 / p->k6;
+            const double tmp7 = ((tmp6 < 1.0 || tmp6 != tmp6) ? (tmp6) : (1.0));
             /* implicit sign(s+) of CSMC (43): projection of (s + delta_in)/(Ts*b) onto [-1, 1]
              * (Acary-Brogliato) */
-            const double sigma_s = ((-1.0 < _t64 || _t64 != _t64) ? (_t64) : (-1.0));
+            const double sigma_s = ((-1.0 < tmp7 || tmp7 != tmp7) ? (tmp7) : (-1.0));
             /* s at t_k+1 with the emulated d~: backward Euler of the reaching law */
-            const double s_next = (tmp3 - sigma_s * tmp2) / (Ts * p->k5 + 1.0);
+            const double s_next = (tmp5 - sigma_s * tmp3) / (Ts * p->k5 + 1.0);
             /* s to aim at: the backward-Euler value less the d~ the prediction misses */
             const double s_target = s_next - delta;
-            const double _t83 =
-                Phi[0][0] * y + Phi[0][1] * xh2 + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp1;
-            const double e1_free = _t83 - xd; /* error at t_k+1 predicted with u = 0 (ZOH) */
+            const double tmp8 =
+                Phi[0][0] * y + Phi[0][1] * xh2 + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp2;
+            const double e1_free = tmp8 - xd; /* error at t_k+1 predicted with u = 0 (ZOH) */
             const double e2_free =
                 Phi[1][0] * y + Phi[1][1] * xh2 + Phi[1][2] * xh3 - Ts * xd_ddot - xd_dot;
             /* s(t_k+1) predicted with u = 0 */
@@ -258,46 +258,49 @@ int fteso_csmc_exp_step(fteso_csmc_exp_state *st, const fteso_csmc_exp_params *p
             const double u_raw = (s_target - s_free) / s_gain;
             /* s(t_k+1) the ZOH model predicts with the applied u */
             const double s_pred_next = s_free + s_gain * u_raw;
-            const double tmp4 = xh1 - y;
-            const double f_a1 = xh2 - p->eta1 * tmp4; /* RK4 stage a: FTESO right-hand side */
-            const double tmp5 = -((tmp4 > 0.0) ? (1.0) : (((tmp4 < 0.0) ? (-1.0) : (0.0))));
-            const double tmp6 = b0 * u_raw - a0 * y;
-            const double tmp7 = fabs(tmp4);
-            const double f_a2 = p->eta2 * tmp5 * pow(tmp7, p->alpha1) - a1 * xh2 + tmp6 + xh3;
-            const double f_a3 = p->eta3 * tmp5 * pow(tmp7, p->alpha2);
-            const double tmp8 = 0.5 * Ts;
-            const double xs_b1 = f_a1 * tmp8 + xh1; /* RK4 stage b state */
-            const double xs_b2 = f_a2 * tmp8 + xh2;
-            const double xs_b3 = f_a3 * tmp8 + xh3;
-            const double tmp9 = xs_b1 - y;
-            const double f_b1 = xs_b2 - p->eta1 * tmp9; /* RK4 stage b: FTESO right-hand side */
-            const double tmp10 = fabs(tmp9);
-            const double tmp11 = -((tmp9 > 0.0) ? (1.0) : (((tmp9 < 0.0) ? (-1.0) : (0.0))));
-            const double f_b2 = p->eta2 * pow(tmp10, p->alpha1) * tmp11 - a1 * xs_b2 + tmp6 + xs_b3;
-            const double f_b3 = p->eta3 * pow(tmp10, p->alpha2) * tmp11;
-            const double xs_c1 = f_b1 * tmp8 + xh1; /* RK4 stage c state */
-            const double xs_c2 = f_b2 * tmp8 + xh2;
-            const double xs_c3 = f_b3 * tmp8 + xh3;
-            const double tmp12 = xs_c1 - y;
-            const double f_c1 = xs_c2 - p->eta1 * tmp12; /* RK4 stage c: FTESO right-hand side */
-            const double tmp13 = fabs(tmp12);
-            const double tmp14 = -((tmp12 > 0.0) ? (1.0) : (((tmp12 < 0.0) ? (-1.0) : (0.0))));
-            const double f_c2 = p->eta2 * pow(tmp13, p->alpha1) * tmp14 - a1 * xs_c2 + tmp6 + xs_c3;
-            const double f_c3 = p->eta3 * pow(tmp13, p->alpha2) * tmp14;
+            const double tmp9 = xh1 - y;
+            const double f_a1 = xh2 - p->eta1 * tmp9; /* RK4 stage a: FTESO right-hand side */
+            const double tmp10 = -((tmp9 > 0.0) ? (1.0) : (((tmp9 < 0.0) ? (-1.0) : (0.0))));
+            const double tmp11 = b0 * u_raw - a0 * y;
+            const double tmp12 = fabs(tmp9);
+            const double f_a2 = p->eta2 * tmp10 * pow(tmp12, p->alpha1) - a1 * xh2 + tmp11 + xh3;
+            const double f_a3 = p->eta3 * tmp10 * pow(tmp12, p->alpha2);
+            const double tmp13 = 0.5 * Ts;
+            const double xs_b1 = f_a1 * tmp13 + xh1; /* RK4 stage b state */
+            const double xs_b2 = f_a2 * tmp13 + xh2;
+            const double xs_b3 = f_a3 * tmp13 + xh3;
+            const double tmp14 = xs_b1 - y;
+            const double f_b1 = xs_b2 - p->eta1 * tmp14; /* RK4 stage b: FTESO right-hand side */
+            const double tmp15 = fabs(tmp14);
+            const double tmp16 = -((tmp14 > 0.0) ? (1.0) : (((tmp14 < 0.0) ? (-1.0) : (0.0))));
+            const double f_b2 =
+                p->eta2 * pow(tmp15, p->alpha1) * tmp16 - a1 * xs_b2 + tmp11 + xs_b3;
+            const double f_b3 = p->eta3 * pow(tmp15, p->alpha2) * tmp16;
+            const double xs_c1 = f_b1 * tmp13 + xh1; /* RK4 stage c state */
+            const double xs_c2 = f_b2 * tmp13 + xh2;
+            const double xs_c3 = f_b3 * tmp13 + xh3;
+            const double tmp17 = xs_c1 - y;
+            const double f_c1 = xs_c2 - p->eta1 * tmp17; /* RK4 stage c: FTESO right-hand side */
+            const double tmp18 = fabs(tmp17);
+            const double tmp19 = -((tmp17 > 0.0) ? (1.0) : (((tmp17 < 0.0) ? (-1.0) : (0.0))));
+            const double f_c2 =
+                p->eta2 * pow(tmp18, p->alpha1) * tmp19 - a1 * xs_c2 + tmp11 + xs_c3;
+            const double f_c3 = p->eta3 * pow(tmp18, p->alpha2) * tmp19;
             const double xs_d1 = Ts * f_c1 + xh1; /* RK4 stage d state */
             const double xs_d2 = Ts * f_c2 + xh2;
             const double xs_d3 = Ts * f_c3 + xh3;
-            const double tmp15 = xs_d1 - y;
-            const double f_d1 = xs_d2 - p->eta1 * tmp15; /* RK4 stage d: FTESO right-hand side */
-            const double tmp16 = fabs(tmp15);
-            const double tmp17 = -((tmp15 > 0.0) ? (1.0) : (((tmp15 < 0.0) ? (-1.0) : (0.0))));
-            const double f_d2 = p->eta2 * pow(tmp16, p->alpha1) * tmp17 - a1 * xs_d2 + tmp6 + xs_d3;
-            const double f_d3 = p->eta3 * pow(tmp16, p->alpha2) * tmp17;
-            const double tmp18 = 0.16666666666666666 * Ts;
+            const double tmp20 = xs_d1 - y;
+            const double f_d1 = xs_d2 - p->eta1 * tmp20; /* RK4 stage d: FTESO right-hand side */
+            const double tmp21 = fabs(tmp20);
+            const double tmp22 = -((tmp20 > 0.0) ? (1.0) : (((tmp20 < 0.0) ? (-1.0) : (0.0))));
+            const double f_d2 =
+                p->eta2 * pow(tmp21, p->alpha1) * tmp22 - a1 * xs_d2 + tmp11 + xs_d3;
+            const double f_d3 = p->eta3 * pow(tmp21, p->alpha2) * tmp22;
+            const double tmp23 = 0.16666666666666666 * Ts;
             /* classical RK4 over Ts */
-            const double xh1_next = tmp18 * (f_a1 + 2.0 * f_b1 + 2.0 * f_c1 + f_d1) + xh1;
-            const double xh2_next = tmp18 * (f_a2 + 2.0 * f_b2 + 2.0 * f_c2 + f_d2) + xh2;
-            const double xh3_next = tmp18 * (f_a3 + 2.0 * f_b3 + 2.0 * f_c3 + f_d3) + xh3;
+            const double xh1_next = tmp23 * (f_a1 + 2.0 * f_b1 + 2.0 * f_c1 + f_d1) + xh1;
+            const double xh2_next = tmp23 * (f_a2 + 2.0 * f_b2 + 2.0 * f_c2 + f_d2) + xh2;
+            const double xh3_next = tmp23 * (f_a3 + 2.0 * f_b3 + 2.0 * f_c3 + f_d3) + xh3;
             const double primed_next = 1.0; /* a sample has run: s_pred holds a prediction */
             /* accept the sample only if the command and the next estimate are finite */
             if (isfinite(u_raw) && isfinite(xh1_next) && isfinite(xh2_next) && isfinite(xh3_next)
@@ -349,9 +352,9 @@ int fteso_csmc_exp_step(fteso_csmc_exp_state *st, const fteso_csmc_exp_params *p
         const double ptmp12 = 0.16666666666666666 * Ts;
         /* the observer's model alone over Ts: held command, no measurement */
         const double xh1_pred = ptmp12 * (ptmp11 + ptmp4 + ptmp7 + 6.0 * xh2) + xh1;
-        const double _t279 = 6.0 * b0 * u_prev - a0 * (Ts * ptmp8 + xh1) - a1 * (ptmp11 + xh2);
-        const double _t288 = _t279 - 2.0 * ptmp10 - 2.0 * ptmp2 - ptmp3 - 2.0 * ptmp6 - 2.0 * ptmp9;
-        const double xh2_pred = ptmp12 * (_t288 + 6.0 * xh3) + xh2;
+        const double tmp24 = 6.0 * b0 * u_prev - a0 * (Ts * ptmp8 + xh1) - a1 * (ptmp11 + xh2);
+        const double tmp25 = tmp24 - 2.0 * ptmp10 - 2.0 * ptmp2 - ptmp3 - 2.0 * ptmp6 - 2.0 * ptmp9;
+        const double xh2_pred = ptmp12 * (tmp25 + 6.0 * xh3) + xh2;
         const double xh3_pred = xh3;
         /* the observer's model alone (held command, no measurement), kept only if finite */
         if (isfinite(xh1_pred) && isfinite(xh2_pred) && isfinite(xh3_pred)) {

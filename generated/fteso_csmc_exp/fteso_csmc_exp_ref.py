@@ -265,71 +265,71 @@ def step(st, p, inp, out):
         if (math.fabs(y) <= p.y_abs_max and math.fabs(xd) <= p.y_abs_max
                 and math.fabs(xd_dot) <= p.v_abs_max and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
             e1 = y - xd  # position tracking error x1 - xd
-            tmp0 = Ts * Ts
-            tmp1 = tmp0 * xd_ddot
-            e2_bias = 0.08333333333333333 * a0 * tmp0 * xh2 + 0.08333333333333333 * a1 * tmp1  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
+            tmp1 = Ts * Ts
+            tmp2 = tmp1 * xd_ddot
+            e2_bias = 0.08333333333333333 * a0 * tmp1 * xh2 + 0.08333333333333333 * a1 * tmp2  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
             e2 = e2_bias - xd_dot + xh2  # velocity tracking error x2 - xd', as the sample's mean
             s = p.cc * e1 + e2  # s_c = e2 + cc*e1, below (43)
             delta = (0.0 if primed == 0.0 else s - s_pred)  # prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample)
-            tmp2 = Ts * p.k6
-            _t52 = delta > tmp2
+            tmp3 = Ts * p.k6
+            tmp4 = delta > tmp3
             delta_in = None  # the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess is cancelled
-            if _t52:
-                delta_in = tmp2
+            if tmp4:
+                delta_in = tmp3
             else:
-                delta_in = (-tmp2 if delta < -tmp2 else delta)
-            tmp3 = delta_in + s
-            _t60 = _div(inv_Ts * tmp3, p.k6)
-            _t64 = (_t60 if _t60 < 1.0 or _t60 != _t60 else 1.0)
-            sigma_s = (_t64 if -1.0 < _t64 or _t64 != _t64 else -1.0)  # implicit sign(s+) of CSMC (43): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato)
-            s_next = _div(tmp3 - sigma_s * tmp2, Ts * p.k5 + 1.0)  # s at t_k+1 with the emulated d~: backward Euler of the reaching law
+                delta_in = (-tmp3 if delta < -tmp3 else delta)
+            tmp5 = delta_in + s
+            tmp6 = _div(inv_Ts * tmp5, p.k6)
+            tmp7 = (tmp6 if tmp6 < 1.0 or tmp6 != tmp6 else 1.0)
+            sigma_s = (tmp7 if -1.0 < tmp7 or tmp7 != tmp7 else -1.0)  # implicit sign(s+) of CSMC (43): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato)
+            s_next = _div(tmp5 - sigma_s * tmp3, Ts * p.k5 + 1.0)  # s at t_k+1 with the emulated d~: backward Euler of the reaching law
             s_target = s_next - delta  # s to aim at: the backward-Euler value less the d~ the prediction misses
-            _t83 = Phi[0][0] * y + Phi[0][1] * xh2 + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp1
-            e1_free = _t83 - xd  # error at t_k+1 predicted with u = 0 (ZOH)
+            tmp8 = Phi[0][0] * y + Phi[0][1] * xh2 + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp2
+            e1_free = tmp8 - xd  # error at t_k+1 predicted with u = 0 (ZOH)
             e2_free = Phi[1][0] * y + Phi[1][1] * xh2 + Phi[1][2] * xh3 - Ts * xd_ddot - xd_dot
             s_free = p.cc * e1_free + e2_bias + e2_free  # s(t_k+1) predicted with u = 0
             s_gain = Bd[0] * p.cc + Bd[1]  # d s(t_k+1) / d u under the ZOH model (> 0)
             u_raw = _div(s_target - s_free, s_gain)  # CSMC (43), implicit: the held command whose predicted s(t_k+1) is the target, before command limits
             s_pred_next = s_free + s_gain * u_raw  # s(t_k+1) the ZOH model predicts with the applied u
-            tmp4 = xh1 - y
-            f_a1 = xh2 - p.eta1 * tmp4  # RK4 stage a: FTESO right-hand side
-            tmp5 = -(1.0 if tmp4 > 0.0 else (-1.0 if tmp4 < 0.0 else 0.0))
-            tmp6 = b0 * u_raw - a0 * y
-            tmp7 = math.fabs(tmp4)
-            f_a2 = p.eta2 * tmp5 * _pow(tmp7, p.alpha1) - a1 * xh2 + tmp6 + xh3
-            f_a3 = p.eta3 * tmp5 * _pow(tmp7, p.alpha2)
-            tmp8 = 0.5 * Ts
-            xs_b1 = f_a1 * tmp8 + xh1  # RK4 stage b state
-            xs_b2 = f_a2 * tmp8 + xh2
-            xs_b3 = f_a3 * tmp8 + xh3
-            tmp9 = xs_b1 - y
-            f_b1 = xs_b2 - p.eta1 * tmp9  # RK4 stage b: FTESO right-hand side
-            tmp10 = math.fabs(tmp9)
-            tmp11 = -(1.0 if tmp9 > 0.0 else (-1.0 if tmp9 < 0.0 else 0.0))
-            f_b2 = p.eta2 * _pow(tmp10, p.alpha1) * tmp11 - a1 * xs_b2 + tmp6 + xs_b3
-            f_b3 = p.eta3 * _pow(tmp10, p.alpha2) * tmp11
-            xs_c1 = f_b1 * tmp8 + xh1  # RK4 stage c state
-            xs_c2 = f_b2 * tmp8 + xh2
-            xs_c3 = f_b3 * tmp8 + xh3
-            tmp12 = xs_c1 - y
-            f_c1 = xs_c2 - p.eta1 * tmp12  # RK4 stage c: FTESO right-hand side
-            tmp13 = math.fabs(tmp12)
-            tmp14 = -(1.0 if tmp12 > 0.0 else (-1.0 if tmp12 < 0.0 else 0.0))
-            f_c2 = p.eta2 * _pow(tmp13, p.alpha1) * tmp14 - a1 * xs_c2 + tmp6 + xs_c3
-            f_c3 = p.eta3 * _pow(tmp13, p.alpha2) * tmp14
+            tmp9 = xh1 - y
+            f_a1 = xh2 - p.eta1 * tmp9  # RK4 stage a: FTESO right-hand side
+            tmp10 = -(1.0 if tmp9 > 0.0 else (-1.0 if tmp9 < 0.0 else 0.0))
+            tmp11 = b0 * u_raw - a0 * y
+            tmp12 = math.fabs(tmp9)
+            f_a2 = p.eta2 * tmp10 * _pow(tmp12, p.alpha1) - a1 * xh2 + tmp11 + xh3
+            f_a3 = p.eta3 * tmp10 * _pow(tmp12, p.alpha2)
+            tmp13 = 0.5 * Ts
+            xs_b1 = f_a1 * tmp13 + xh1  # RK4 stage b state
+            xs_b2 = f_a2 * tmp13 + xh2
+            xs_b3 = f_a3 * tmp13 + xh3
+            tmp14 = xs_b1 - y
+            f_b1 = xs_b2 - p.eta1 * tmp14  # RK4 stage b: FTESO right-hand side
+            tmp15 = math.fabs(tmp14)
+            tmp16 = -(1.0 if tmp14 > 0.0 else (-1.0 if tmp14 < 0.0 else 0.0))
+            f_b2 = p.eta2 * _pow(tmp15, p.alpha1) * tmp16 - a1 * xs_b2 + tmp11 + xs_b3
+            f_b3 = p.eta3 * _pow(tmp15, p.alpha2) * tmp16
+            xs_c1 = f_b1 * tmp13 + xh1  # RK4 stage c state
+            xs_c2 = f_b2 * tmp13 + xh2
+            xs_c3 = f_b3 * tmp13 + xh3
+            tmp17 = xs_c1 - y
+            f_c1 = xs_c2 - p.eta1 * tmp17  # RK4 stage c: FTESO right-hand side
+            tmp18 = math.fabs(tmp17)
+            tmp19 = -(1.0 if tmp17 > 0.0 else (-1.0 if tmp17 < 0.0 else 0.0))
+            f_c2 = p.eta2 * _pow(tmp18, p.alpha1) * tmp19 - a1 * xs_c2 + tmp11 + xs_c3
+            f_c3 = p.eta3 * _pow(tmp18, p.alpha2) * tmp19
             xs_d1 = Ts * f_c1 + xh1  # RK4 stage d state
             xs_d2 = Ts * f_c2 + xh2
             xs_d3 = Ts * f_c3 + xh3
-            tmp15 = xs_d1 - y
-            f_d1 = xs_d2 - p.eta1 * tmp15  # RK4 stage d: FTESO right-hand side
-            tmp16 = math.fabs(tmp15)
-            tmp17 = -(1.0 if tmp15 > 0.0 else (-1.0 if tmp15 < 0.0 else 0.0))
-            f_d2 = p.eta2 * _pow(tmp16, p.alpha1) * tmp17 - a1 * xs_d2 + tmp6 + xs_d3
-            f_d3 = p.eta3 * _pow(tmp16, p.alpha2) * tmp17
-            tmp18 = 0.16666666666666666 * Ts
-            xh1_next = tmp18 * (f_a1 + 2.0 * f_b1 + 2.0 * f_c1 + f_d1) + xh1  # classical RK4 over Ts
-            xh2_next = tmp18 * (f_a2 + 2.0 * f_b2 + 2.0 * f_c2 + f_d2) + xh2
-            xh3_next = tmp18 * (f_a3 + 2.0 * f_b3 + 2.0 * f_c3 + f_d3) + xh3
+            tmp20 = xs_d1 - y
+            f_d1 = xs_d2 - p.eta1 * tmp20  # RK4 stage d: FTESO right-hand side
+            tmp21 = math.fabs(tmp20)
+            tmp22 = -(1.0 if tmp20 > 0.0 else (-1.0 if tmp20 < 0.0 else 0.0))
+            f_d2 = p.eta2 * _pow(tmp21, p.alpha1) * tmp22 - a1 * xs_d2 + tmp11 + xs_d3
+            f_d3 = p.eta3 * _pow(tmp21, p.alpha2) * tmp22
+            tmp23 = 0.16666666666666666 * Ts
+            xh1_next = tmp23 * (f_a1 + 2.0 * f_b1 + 2.0 * f_c1 + f_d1) + xh1  # classical RK4 over Ts
+            xh2_next = tmp23 * (f_a2 + 2.0 * f_b2 + 2.0 * f_c2 + f_d2) + xh2
+            xh3_next = tmp23 * (f_a3 + 2.0 * f_b3 + 2.0 * f_c3 + f_d3) + xh3
             primed_next = 1.0  # a sample has run: s_pred holds a prediction
             if (math.isfinite(u_raw)
                     and math.isfinite(xh1_next)
@@ -378,9 +378,9 @@ def step(st, p, inp, out):
         ptmp11 = Ts * (-ptmp0 - ptmp10 - ptmp9)
         ptmp12 = 0.16666666666666666 * Ts
         xh1_pred = ptmp12 * (ptmp11 + ptmp4 + ptmp7 + 6.0 * xh2) + xh1  # the observer's model alone over Ts: held command, no measurement
-        _t279 = 6.0 * b0 * u_prev - a0 * (Ts * ptmp8 + xh1) - a1 * (ptmp11 + xh2)
-        _t288 = _t279 - 2.0 * ptmp10 - 2.0 * ptmp2 - ptmp3 - 2.0 * ptmp6 - 2.0 * ptmp9
-        xh2_pred = ptmp12 * (_t288 + 6.0 * xh3) + xh2
+        tmp24 = 6.0 * b0 * u_prev - a0 * (Ts * ptmp8 + xh1) - a1 * (ptmp11 + xh2)
+        tmp25 = tmp24 - 2.0 * ptmp10 - 2.0 * ptmp2 - ptmp3 - 2.0 * ptmp6 - 2.0 * ptmp9
+        xh2_pred = ptmp12 * (tmp25 + 6.0 * xh3) + xh2
         xh3_pred = xh3
         if math.isfinite(xh1_pred) and math.isfinite(xh2_pred) and math.isfinite(xh3_pred):  # the observer's model alone (held command, no measurement), kept only if finite
             st.xh1 = xh1_pred

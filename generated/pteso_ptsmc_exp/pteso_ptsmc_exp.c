@@ -127,8 +127,9 @@ int pteso_ptsmc_exp_init(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
     st->xh1 = ((params_ok) ? (p->xh1_0) : (0.0));
     st->xh2 = ((params_ok) ? (p->xh2_0) : (0.0));
     st->xh3 = ((params_ok) ? (p->dhat_0) : (0.0));
-    const double _t8 = ((0.0 < p->u_min || p->u_min != p->u_min) ? (p->u_min) : (0.0));
-    st->u_prev = ((params_ok) ? (((_t8 < p->u_max || _t8 != _t8) ? (_t8) : (p->u_max))) : (0.0));
+    const double tmp1 = ((0.0 < p->u_min || p->u_min != p->u_min) ? (p->u_min) : (0.0));
+    st->u_prev =
+        ((params_ok) ? (((tmp1 < p->u_max || tmp1 != tmp1) ? (tmp1) : (p->u_max))) : (0.0));
     st->gain_rho = 0.0;
     st->gain_L1 = 0.0;
     st->gain_L2 = 0.0;
@@ -165,215 +166,224 @@ int pteso_ptsmc_exp_init(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
 /* expm1(x) from + - * / and comparisons (pt_codegen.lowering.elementary), <= 1.9 ulp. */
 static inline double ptc_expm1(const double x)
 {
-    const double e1 = x * 0x1.71547652b82fep0 + 6755399441055744.0;
-    const double e2 = e1 - 6755399441055744.0;
-    const double e6 = x - e2 * 0x1.62e42fefa38p-1 - e2 * 0x1.ef35793c7673p-45;
-    const double e15 =
-        ((((0x1.1f75aba0b1e2ep-29 * e6 + 0x1.af52906239de4p-26) * e6 + 0x1.27e4da1a3bf04p-22) * e6
+    const double tmp1 = x * 0x1.71547652b82fep0 + 6755399441055744.0;
+    const double tmp2 = tmp1 - 6755399441055744.0;
+    const double tmp3 = x - tmp2 * 0x1.62e42fefa38p-1 - tmp2 * 0x1.ef35793c7673p-45;
+    const double tmp4 =
+        ((((0x1.1f75aba0b1e2ep-29 * tmp3 + 0x1.af52906239de4p-26) * tmp3 + 0x1.27e4da1a3bf04p-22)
+              * tmp3
           + 0x1.71ddffef9e7b1p-19)
-             * e6
+             * tmp3
          + 0x1.a01a01a741b3cp-16)
-        * e6;
-    const double e24 =
-        ((((e15 + 0x1.a01a01aca0134p-13) * e6 + 0x1.6c16c16c16212p-10) * e6 + 0x1.111111110ff87p-7)
-             * e6
-         + 0x1.5555555555556p-5)
-            * e6
-        + 0x1.5555555555557p-3;
-    const double e29 = e6 + e6 * e6 * (e24 * e6 + 0.5);
-    const bool e117 = e2 == 0.0;
-    double e118;
-    if (e117) {
-        e118 = e29;
+        * tmp3;
+    const double tmp5 = ((((tmp4 + 0x1.a01a01aca0134p-13) * tmp3 + 0x1.6c16c16c16212p-10) * tmp3
+                          + 0x1.111111110ff87p-7)
+                             * tmp3
+                         + 0x1.5555555555556p-5)
+                            * tmp3
+                        + 0x1.5555555555557p-3;
+    const double tmp6 = tmp3 + tmp3 * tmp3 * (tmp5 * tmp3 + 0.5);
+    const bool tmp7 = tmp2 == 0.0;
+    double tmp8;
+    if (tmp7) {
+        tmp8 = tmp6;
     } else {
-        const bool e108 = e2 == 1.0;
-        double e116;
-        if (e108) {
-            e116 = e29 * 2.0 + 1.0;
+        const bool tmp9 = tmp2 == 1.0;
+        double tmp10;
+        if (tmp9) {
+            tmp10 = tmp6 * 2.0 + 1.0;
         } else {
-            const bool e111 = e2 == -1.0;
-            double e115;
-            if (e111) {
-                e115 = e29 * 0.5 - 0.5;
+            const bool tmp11 = tmp2 == -1.0;
+            double tmp12;
+            if (tmp11) {
+                tmp12 = tmp6 * 0.5 - 0.5;
             } else {
-                const bool e105 = x > 0x1.62e42fefa39efp9;
-                double e107;
-                if (e105) {
-                    e107 = 0x1p1023 * 0x1p1023;
+                const bool tmp13 = x > 0x1.62e42fefa39efp9;
+                double tmp14;
+                if (tmp13) {
+                    tmp14 = 0x1p1023 * 0x1p1023;
                 } else {
-                    const bool e103 = x < -0x1.74910d52d3052p9;
-                    double e104;
-                    if (e103) {
-                        e104 = 0.0;
+                    const bool tmp15 = x < -0x1.74910d52d3052p9;
+                    double tmp16;
+                    if (tmp15) {
+                        tmp16 = 0.0;
                     } else {
-                        const bool e31 = e2 > 1023.0;
-                        const bool e32 = e2 < -512.0;
-                        const double e38 = ((e31) ? (e2 - 1.0) : (((e32) ? (e2 + 512.0) : (e2))));
-                        const bool e39 = e38 < 0.0;
-                        const double e40 = fabs(e38);
-                        const bool e41 = e40 >= 512.0;
-                        const double e44 =
-                            ((e41) ? (1.0 * ((e39) ? (0x1p-512) : (0x1p512))) : (1.0));
-                        const double e46 = ((e41) ? (e40 - 512.0) : (e40));
-                        const bool e47 = e46 >= 256.0;
-                        const double e50 =
-                            ((e47) ? (e44 * ((e39) ? (0x1p-256) : (0x1p256))) : (e44));
-                        const double e52 = ((e47) ? (e46 - 256.0) : (e46));
-                        const bool e53 = e52 >= 128.0;
-                        const double e56 =
-                            ((e53) ? (e50 * ((e39) ? (0x1p-128) : (0x1p128))) : (e50));
-                        const double e58 = ((e53) ? (e52 - 128.0) : (e52));
-                        const bool e59 = e58 >= 64.0;
-                        const double e62 = ((e59) ? (e56 * ((e39) ? (0x1p-64) : (0x1p64))) : (e56));
-                        const double e64 = ((e59) ? (e58 - 64.0) : (e58));
-                        const bool e65 = e64 >= 32.0;
-                        const double e68 =
-                            ((e65) ? (e62 * ((e39) ? (0x1p-32) : (4294967296.0))) : (e62));
-                        const double e70 = ((e65) ? (e64 - 32.0) : (e64));
-                        const bool e71 = e70 >= 16.0;
-                        const double e74 =
-                            ((e71) ? (e68 * ((e39) ? (1.52587890625e-05) : (65536.0))) : (e68));
-                        const double e76 = ((e71) ? (e70 - 16.0) : (e70));
-                        const bool e77 = e76 >= 8.0;
-                        const double e80 =
-                            ((e77) ? (e74 * ((e39) ? (0.00390625) : (256.0))) : (e74));
-                        const double e82 = ((e77) ? (e76 - 8.0) : (e76));
-                        const bool e83 = e82 >= 4.0;
-                        const double e86 = ((e83) ? (e80 * ((e39) ? (0.0625) : (16.0))) : (e80));
-                        const double e88 = ((e83) ? (e82 - 4.0) : (e82));
-                        const bool e89 = e88 >= 2.0;
-                        const double e92 = ((e89) ? (e86 * ((e39) ? (0.25) : (4.0))) : (e86));
-                        e104 = (1.0 + e29) * ((e31) ? (2.0) : (((e32) ? (0x1p-512) : (1.0))))
-                               * ((((e89) ? (e88 - 2.0) : (e88)) >= 1.0)
-                                      ? (e92 * ((e39) ? (0.5) : (2.0)))
-                                      : (e92));
+                        const bool tmp17 = tmp2 > 1023.0;
+                        const bool tmp18 = tmp2 < -512.0;
+                        const double tmp19 =
+                            ((tmp17) ? (tmp2 - 1.0) : (((tmp18) ? (tmp2 + 512.0) : (tmp2))));
+                        const bool tmp20 = tmp19 < 0.0;
+                        const double tmp21 = fabs(tmp19);
+                        const bool tmp22 = tmp21 >= 512.0;
+                        const double tmp23 =
+                            ((tmp22) ? (1.0 * ((tmp20) ? (0x1p-512) : (0x1p512))) : (1.0));
+                        const double tmp24 = ((tmp22) ? (tmp21 - 512.0) : (tmp21));
+                        const bool tmp25 = tmp24 >= 256.0;
+                        const double tmp26 =
+                            ((tmp25) ? (tmp23 * ((tmp20) ? (0x1p-256) : (0x1p256))) : (tmp23));
+                        const double tmp27 = ((tmp25) ? (tmp24 - 256.0) : (tmp24));
+                        const bool tmp28 = tmp27 >= 128.0;
+                        const double tmp29 =
+                            ((tmp28) ? (tmp26 * ((tmp20) ? (0x1p-128) : (0x1p128))) : (tmp26));
+                        const double tmp30 = ((tmp28) ? (tmp27 - 128.0) : (tmp27));
+                        const bool tmp31 = tmp30 >= 64.0;
+                        const double tmp32 =
+                            ((tmp31) ? (tmp29 * ((tmp20) ? (0x1p-64) : (0x1p64))) : (tmp29));
+                        const double tmp33 = ((tmp31) ? (tmp30 - 64.0) : (tmp30));
+                        const bool tmp34 = tmp33 >= 32.0;
+                        const double tmp35 =
+                            ((tmp34) ? (tmp32 * ((tmp20) ? (0x1p-32) : (4294967296.0))) : (tmp32));
+                        const double tmp36 = ((tmp34) ? (tmp33 - 32.0) : (tmp33));
+                        const bool tmp37 = tmp36 >= 16.0;
+                        const double tmp38 =
+                            ((tmp37) ? (tmp35 * ((tmp20) ? (1.52587890625e-05) : (65536.0)))
+                                     : (tmp35));
+                        const double tmp39 = ((tmp37) ? (tmp36 - 16.0) : (tmp36));
+                        const bool tmp40 = tmp39 >= 8.0;
+                        const double tmp41 =
+                            ((tmp40) ? (tmp38 * ((tmp20) ? (0.00390625) : (256.0))) : (tmp38));
+                        const double tmp42 = ((tmp40) ? (tmp39 - 8.0) : (tmp39));
+                        const bool tmp43 = tmp42 >= 4.0;
+                        const double tmp44 =
+                            ((tmp43) ? (tmp41 * ((tmp20) ? (0.0625) : (16.0))) : (tmp41));
+                        const double tmp45 = ((tmp43) ? (tmp42 - 4.0) : (tmp42));
+                        const bool tmp46 = tmp45 >= 2.0;
+                        const double tmp47 =
+                            ((tmp46) ? (tmp44 * ((tmp20) ? (0.25) : (4.0))) : (tmp44));
+                        tmp16 = (1.0 + tmp6) * ((tmp17) ? (2.0) : (((tmp18) ? (0x1p-512) : (1.0))))
+                                * ((((tmp46) ? (tmp45 - 2.0) : (tmp45)) >= 1.0)
+                                       ? (tmp47 * ((tmp20) ? (0.5) : (2.0)))
+                                       : (tmp47));
                     }
-                    e107 = e104;
+                    tmp14 = tmp16;
                 }
-                e115 = e107 - 1.0;
+                tmp12 = tmp14 - 1.0;
             }
-            e116 = e115;
+            tmp10 = tmp12;
         }
-        e118 = e116;
+        tmp8 = tmp10;
     }
-    return e118;
+    return tmp8;
 }
 
 /* sin(x) from + - * / and comparisons (pt_codegen.lowering.elementary), <= 2.0 ulp. */
 static inline double ptc_sin(const double x)
 {
-    const bool e61 = fabs(x) <= 0x1.921f9c1bfefedp20;
-    double e62;
-    if (e61) {
-        const double e1 = x * 0x1.45f306dc9c883p-1 + 6755399441055744.0;
-        const double e2 = e1 - 6755399441055744.0;
-        const double e10 = x - e2 * 0x1.921fb544p0 - e2 * 0x1.0b4611a6p-34 - e2 * 0x1.3198a2ep-69
-                           - e2 * 0x1.b839a252049c1p-104;
-        const double e11 = e2 * 0.25;
-        const double e12 = e11 + 6755399441055744.0;
-        const double e13 = e12 - 6755399441055744.0;
-        const double e18 = e2 - ((e13 > e11) ? (e13 - 1.0) : (e13)) * 4.0;
-        const double e19 = e10 * e10;
-        const double e31 =
-            ((((-0x1.905db35e3086ap-37 * e19 + 0x1.1eeb3bafbb15dp-29) * e19 - 0x1.27e4f9eb9238ep-22)
-                  * e19
-              + 0x1.a01a019f2bd7bp-16)
-                 * e19
-             - 0x1.6c16c16c168dp-10)
-            * e19;
-        const double e34 = 1.0 - e19 * 0.5 + e19 * e19 * (e31 + 0x1.5555555555555p-5);
-        const bool e52 = e18 < 2.5;
-        double e57;
-        if (e52) {
-            const double e43 = ((((-0x1.aaf4c3626bdd9p-41 * e19 + 0x1.6121425bdd148p-33) * e19
-                                  - 0x1.ae6453c4a3e65p-26)
-                                     * e19
-                                 + 0x1.71de3a5432adep-19)
-                                    * e19
-                                - 0x1.a01a01a0197b6p-13)
-                               * e19;
-            const double e49 =
-                e10 + e10 * (e19 * ((e43 + 0x1.111111111111p-7) * e19 - 0x1.5555555555555p-3));
-            e57 = ((e18 < 1.5) ? (((e18 < 0.5) ? (e49) : (e34))) : (-e49));
+    const bool tmp1 = fabs(x) <= 0x1.921f9c1bfefedp20;
+    double tmp2;
+    if (tmp1) {
+        const double tmp3 = x * 0x1.45f306dc9c883p-1 + 6755399441055744.0;
+        const double tmp4 = tmp3 - 6755399441055744.0;
+        const double tmp5 = x - tmp4 * 0x1.921fb544p0 - tmp4 * 0x1.0b4611a6p-34
+                            - tmp4 * 0x1.3198a2ep-69 - tmp4 * 0x1.b839a252049c1p-104;
+        const double tmp6 = tmp4 * 0.25;
+        const double tmp7 = tmp6 + 6755399441055744.0;
+        const double tmp8 = tmp7 - 6755399441055744.0;
+        const double tmp9 = tmp4 - ((tmp8 > tmp6) ? (tmp8 - 1.0) : (tmp8)) * 4.0;
+        const double tmp10 = tmp5 * tmp5;
+        const double tmp11 = ((((-0x1.905db35e3086ap-37 * tmp10 + 0x1.1eeb3bafbb15dp-29) * tmp10
+                                - 0x1.27e4f9eb9238ep-22)
+                                   * tmp10
+                               + 0x1.a01a019f2bd7bp-16)
+                                  * tmp10
+                              - 0x1.6c16c16c168dp-10)
+                             * tmp10;
+        const double tmp12 = 1.0 - tmp10 * 0.5 + tmp10 * tmp10 * (tmp11 + 0x1.5555555555555p-5);
+        const bool tmp13 = tmp9 < 2.5;
+        double tmp14;
+        if (tmp13) {
+            const double tmp15 = ((((-0x1.aaf4c3626bdd9p-41 * tmp10 + 0x1.6121425bdd148p-33) * tmp10
+                                    - 0x1.ae6453c4a3e65p-26)
+                                       * tmp10
+                                   + 0x1.71de3a5432adep-19)
+                                      * tmp10
+                                  - 0x1.a01a01a0197b6p-13)
+                                 * tmp10;
+            const double tmp16 =
+                tmp5
+                + tmp5 * (tmp10 * ((tmp15 + 0x1.111111111111p-7) * tmp10 - 0x1.5555555555555p-3));
+            tmp14 = ((tmp9 < 1.5) ? (((tmp9 < 0.5) ? (tmp16) : (tmp12))) : (-tmp16));
         } else {
-            e57 = -e34;
+            tmp14 = -tmp12;
         }
-        e62 = e57;
+        tmp2 = tmp14;
     } else {
-        const double e59 = 0x1p1023 * 0x1p1023;
-        e62 = e59 - e59;
+        const double tmp17 = 0x1p1023 * 0x1p1023;
+        tmp2 = tmp17 - tmp17;
     }
-    return e62;
+    return tmp2;
 }
 
 /* tanh(x) from + - * / and comparisons (pt_codegen.lowering.elementary), <= 1.3 ulp. */
 static inline double ptc_tanh(const double x)
 {
-    const double e1 = fabs(x);
-    const bool e97 = e1 < 0.5625;
-    double e100;
-    if (e97) {
-        const double e2 = x * x;
-        const double e11 =
-            ((((-0x1.4dd64c4408d7dp-16 * e2 + 0x1.609e5c35f9bb6p-14) * e2 - 0x1.eab18a5c50b59p-13)
-                  * e2
-              + 0x1.34a742ffcbcdfp-11)
-                 * e2
-             - 0x1.7d94a3d109fa1p-10)
-            * e2;
-        const double e20 = ((((e11 + 0x1.d6d304efb7a5fp-9) * e2 - 0x1.226e31eaee69dp-7) * e2
-                             + 0x1.664f48713f32bp-6)
-                                * e2
-                            - 0x1.ba1ba1b9edf51p-5)
-                               * e2
-                           + 0x1.1111111110f9cp-3;
-        e100 = x + x * (e2 * (e20 * e2 - 0x1.5555555555555p-2));
+    const double tmp1 = fabs(x);
+    const bool tmp2 = tmp1 < 0.5625;
+    double tmp3;
+    if (tmp2) {
+        const double tmp4 = x * x;
+        const double tmp5 = ((((-0x1.4dd64c4408d7dp-16 * tmp4 + 0x1.609e5c35f9bb6p-14) * tmp4
+                               - 0x1.eab18a5c50b59p-13)
+                                  * tmp4
+                              + 0x1.34a742ffcbcdfp-11)
+                                 * tmp4
+                             - 0x1.7d94a3d109fa1p-10)
+                            * tmp4;
+        const double tmp6 = ((((tmp5 + 0x1.d6d304efb7a5fp-9) * tmp4 - 0x1.226e31eaee69dp-7) * tmp4
+                              + 0x1.664f48713f32bp-6)
+                                 * tmp4
+                             - 0x1.ba1ba1b9edf51p-5)
+                                * tmp4
+                            + 0x1.1111111110f9cp-3;
+        tmp3 = x + x * (tmp4 * (tmp6 * tmp4 - 0x1.5555555555555p-2));
     } else {
-        const bool e0 = x < 0.0;
-        const bool e98 = e1 <= 0x1.3687a9f1af2b1p4;
-        double e99;
-        if (e98) {
-            const double e26 = e1 * 2.0;
-            const double e28 = e26 * 0x1.71547652b82fep0 + 6755399441055744.0;
-            const double e29 = e28 - 6755399441055744.0;
-            const double e33 = e26 - e29 * 0x1.62e42fefa38p-1 - e29 * 0x1.ef35793c7673p-45;
-            const double e42 = ((((0x1.1f75aba0b1e2ep-29 * e33 + 0x1.af52906239de4p-26) * e33
-                                  + 0x1.27e4da1a3bf04p-22)
-                                     * e33
-                                 + 0x1.71ddffef9e7b1p-19)
-                                    * e33
-                                + 0x1.a01a01a741b3cp-16)
-                               * e33;
-            const double e51 = ((((e42 + 0x1.a01a01aca0134p-13) * e33 + 0x1.6c16c16c16212p-10) * e33
-                                 + 0x1.111111110ff87p-7)
-                                    * e33
-                                + 0x1.5555555555556p-5)
-                                   * e33
-                               + 0x1.5555555555557p-3;
-            const bool e58 = e29 >= 32.0;
-            const double e60 = ((e58) ? (1.0 * 4294967296.0) : (1.0));
-            const double e62 = ((e58) ? (e29 - 32.0) : (e29));
-            const bool e63 = e62 >= 16.0;
-            const double e65 = ((e63) ? (e60 * 65536.0) : (e60));
-            const double e67 = ((e63) ? (e62 - 16.0) : (e62));
-            const bool e68 = e67 >= 8.0;
-            const double e70 = ((e68) ? (e65 * 256.0) : (e65));
-            const double e72 = ((e68) ? (e67 - 8.0) : (e67));
-            const bool e73 = e72 >= 4.0;
-            const double e75 = ((e73) ? (e70 * 16.0) : (e70));
-            const double e77 = ((e73) ? (e72 - 4.0) : (e72));
-            const bool e78 = e77 >= 2.0;
-            const double e80 = ((e78) ? (e75 * 4.0) : (e75));
-            const double e88 = (1.0 + (e33 + e33 * e33 * (e51 * e33 + 0.5)))
-                               * ((((e78) ? (e77 - 2.0) : (e77)) >= 1.0) ? (e80 * 2.0) : (e80));
-            const double e91 = 1.0 - 2.0 / (e88 + 1.0);
-            e99 = ((e0) ? (-e91) : (e91));
+        const bool tmp7 = x < 0.0;
+        const bool tmp8 = tmp1 <= 0x1.3687a9f1af2b1p4;
+        double tmp9;
+        if (tmp8) {
+            const double tmp10 = tmp1 * 2.0;
+            const double tmp11 = tmp10 * 0x1.71547652b82fep0 + 6755399441055744.0;
+            const double tmp12 = tmp11 - 6755399441055744.0;
+            const double tmp13 = tmp10 - tmp12 * 0x1.62e42fefa38p-1 - tmp12 * 0x1.ef35793c7673p-45;
+            const double tmp14 = ((((0x1.1f75aba0b1e2ep-29 * tmp13 + 0x1.af52906239de4p-26) * tmp13
+                                    + 0x1.27e4da1a3bf04p-22)
+                                       * tmp13
+                                   + 0x1.71ddffef9e7b1p-19)
+                                      * tmp13
+                                  + 0x1.a01a01a741b3cp-16)
+                                 * tmp13;
+            const double tmp15 =
+                ((((tmp14 + 0x1.a01a01aca0134p-13) * tmp13 + 0x1.6c16c16c16212p-10) * tmp13
+                  + 0x1.111111110ff87p-7)
+                     * tmp13
+                 + 0x1.5555555555556p-5)
+                    * tmp13
+                + 0x1.5555555555557p-3;
+            const bool tmp16 = tmp12 >= 32.0;
+            const double tmp17 = ((tmp16) ? (1.0 * 4294967296.0) : (1.0));
+            const double tmp18 = ((tmp16) ? (tmp12 - 32.0) : (tmp12));
+            const bool tmp19 = tmp18 >= 16.0;
+            const double tmp20 = ((tmp19) ? (tmp17 * 65536.0) : (tmp17));
+            const double tmp21 = ((tmp19) ? (tmp18 - 16.0) : (tmp18));
+            const bool tmp22 = tmp21 >= 8.0;
+            const double tmp23 = ((tmp22) ? (tmp20 * 256.0) : (tmp20));
+            const double tmp24 = ((tmp22) ? (tmp21 - 8.0) : (tmp21));
+            const bool tmp25 = tmp24 >= 4.0;
+            const double tmp26 = ((tmp25) ? (tmp23 * 16.0) : (tmp23));
+            const double tmp27 = ((tmp25) ? (tmp24 - 4.0) : (tmp24));
+            const bool tmp28 = tmp27 >= 2.0;
+            const double tmp29 = ((tmp28) ? (tmp26 * 4.0) : (tmp26));
+            const double tmp30 =
+                (1.0 + (tmp13 + tmp13 * tmp13 * (tmp15 * tmp13 + 0.5)))
+                * ((((tmp28) ? (tmp27 - 2.0) : (tmp27)) >= 1.0) ? (tmp29 * 2.0) : (tmp29));
+            const double tmp31 = 1.0 - 2.0 / (tmp30 + 1.0);
+            tmp9 = ((tmp7) ? (-tmp31) : (tmp31));
         } else {
-            e99 = ((e1 > 0x1.3687a9f1af2b1p4) ? (((e0) ? (-1.0) : (1.0))) : (e1));
+            tmp9 = ((tmp1 > 0x1.3687a9f1af2b1p4) ? (((tmp7) ? (-1.0) : (1.0))) : (tmp1));
         }
-        e100 = e99;
+        tmp3 = tmp9;
     }
-    return e100;
+    return tmp3;
 }
 
 /* a and b have the same bits (the key of the parameter check cache): +0 and -0 differ, a NaN is
@@ -500,19 +510,19 @@ int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
                 L3 = NAck[3][2] * dpoly3;
             }
             const double e1 = y - xd; /* position tracking error at t_k, eq. (24) */
-            const double tmp0 = 0.08333333333333333 * (Ts * Ts);
+            const double tmp1 = 0.08333333333333333 * (Ts * Ts);
             /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
              */
-            const double e2_bias = a0 * tmp0 * xh2 + a1 * tmp0 * xd_ddot;
+            const double e2_bias = a0 * tmp1 * xh2 + a1 * tmp1 * xd_ddot;
             /* velocity tracking error at t_k, eq. (24), as the sample's mean */
             const double e2 = e2_bias - xd_dot + xh2;
             double sigma1, sigma2;
             if (p->T2 > t) { /* phase of Gamma_2 at t_k */
                 /* Gamma_2(t_k) for t < T2, Definition 2, eq. (4) */
                 const double Gamma2 = 1.0 / (p->T2 + p->mu2 - t);
-                const double tmp1 = Gamma2 * Gamma2;
+                const double tmp2 = Gamma2 * Gamma2;
                 /* d s / d e1 of (25) at t_k, differentiated */
-                sigma1 = Gamma2 * p->c1 + p->c2 * tmp1 + tmp1;
+                sigma1 = Gamma2 * p->c1 + p->c2 * tmp2 + tmp2;
                 sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
             } else {
                 /* Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4) */
@@ -530,9 +540,9 @@ int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
             if (p->T2 > t_next) { /* phase of Gamma_2 at t0 + Ts */
                 /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */
                 Gamma2_next = 1.0 / (p->T2 + p->mu2 - t_next);
-                const double tmp2 = Gamma2_next * Gamma2_next;
+                const double tmp3 = Gamma2_next * Gamma2_next;
                 /* d s / d e1 of (25) at t0 + Ts, differentiated */
-                sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp2 + tmp2;
+                sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp3 + tmp3;
                 sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
             } else {
                 /* Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4) */
@@ -540,64 +550,64 @@ int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
                 sigma1_next = Gamma2_next * Gamma2_next * p->c2 + Gamma2_next * p->c1;
                 sigma2_next = Gamma2_next;
             }
-            const double tmp3 = Phi[0][1] * xh2 + Phi[0][2] * xh3;
+            const double tmp4 = Phi[0][1] * xh2 + Phi[0][2] * xh3;
             /* error at t0 + Ts predicted with u = 0 (ZOH) */
-            const double q1 = Phi[0][0] * y - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp3 - xd;
-            const double tmp4 = Phi[1][1] * xh2 + Phi[1][2] * xh3;
-            const double q2 = Phi[1][0] * y - Ts * xd_ddot + tmp4 - xd_dot;
+            const double q1 = Phi[0][0] * y - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp4 - xd;
+            const double tmp5 = Phi[1][1] * xh2 + Phi[1][2] * xh3;
+            const double q2 = Phi[1][0] * y - Ts * xd_ddot + tmp5 - xd_dot;
             /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
             const double h = Gamma2_next * Ts;
-            const double tmp5 = h * p->k2;
-            const bool _t149 = delta > tmp5;
+            const double tmp6 = h * p->k2;
+            const bool tmp7 = delta > tmp6;
             /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
             double delta_in;
-            if (_t149) {
-                delta_in = tmp5;
+            if (tmp7) {
+                delta_in = tmp6;
             } else {
-                delta_in = ((delta < -tmp5) ? (-tmp5) : (delta));
+                delta_in = ((delta < -tmp6) ? (-tmp6) : (delta));
             }
-            const double tmp6 = delta_in + s;
+            const double tmp8 = delta_in + s;
             /* right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~ */
-            const double r_be = tmp6;
-            const double tmp7 = 1.0 / p->k0;
-            const double tmp8 = h * p->k1 + 1.0;
-            const double tmp9 = fabs(r_be);
-            const double _t165 = (tmp9 - tmp5) / tmp8;
-            const double _t170 = tmp9 / (h * (p->k1 + p->k2 * tmp7) + 1.0);
+            const double r_be = tmp8;
+            const double tmp9 = 1.0 / p->k0;
+            const double tmp10 = h * p->k1 + 1.0;
+            const double tmp11 = fabs(r_be);
+            const double tmp12 = (tmp11 - tmp6) / tmp10;
+            const double tmp13 = tmp11 / (h * (p->k1 + p->k2 * tmp9) + 1.0);
             /* Newton start: the bound of the root nearer 0 (monotone iteration) */
             const double z_0 = ((r_be > 0.0) ? (1.0) : (((r_be < 0.0) ? (-1.0) : (0.0))))
-                               * ((_t165 < _t170 || _t170 != _t170) ? (_t170) : (_t165));
-            const double tmp10 = ptc_tanh(tmp7 * z_0);
-            const double tmp11 = tmp5 * tmp7;
-            const double _t188 =
-                (h * p->k2 * tmp10 - tmp6 + tmp8 * z_0) / (tmp11 * (1.0 - tmp10 * tmp10) + tmp8);
+                               * ((tmp12 < tmp13 || tmp13 != tmp13) ? (tmp13) : (tmp12));
+            const double tmp14 = ptc_tanh(tmp9 * z_0);
+            const double tmp15 = tmp6 * tmp9;
+            const double tmp16 =
+                (h * p->k2 * tmp14 - tmp8 + tmp10 * z_0) / (tmp15 * (1.0 - tmp14 * tmp14) + tmp10);
             /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double z_1 = z_0 - _t188;
-            const double tmp12 = ptc_tanh(tmp7 * z_1);
-            const double _t201 =
-                (h * p->k2 * tmp12 - tmp6 + tmp8 * z_1) / (tmp11 * (1.0 - tmp12 * tmp12) + tmp8);
+            const double z_1 = z_0 - tmp16;
+            const double tmp17 = ptc_tanh(tmp9 * z_1);
+            const double tmp18 =
+                (h * p->k2 * tmp17 - tmp8 + tmp10 * z_1) / (tmp15 * (1.0 - tmp17 * tmp17) + tmp10);
             /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double z_2 = z_1 - _t201;
-            const double tmp13 = ptc_tanh(tmp7 * z_2);
-            const double _t214 =
-                (h * p->k2 * tmp13 - tmp6 + tmp8 * z_2) / (tmp11 * (1.0 - tmp13 * tmp13) + tmp8);
+            const double z_2 = z_1 - tmp18;
+            const double tmp19 = ptc_tanh(tmp9 * z_2);
+            const double tmp20 =
+                (h * p->k2 * tmp19 - tmp8 + tmp10 * z_2) / (tmp15 * (1.0 - tmp19 * tmp19) + tmp10);
             /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double z_3 = z_2 - _t214;
-            const double tmp14 = ptc_tanh(tmp7 * z_3);
-            const double _t227 =
-                (h * p->k2 * tmp14 - tmp6 + tmp8 * z_3) / (tmp11 * (1.0 - tmp14 * tmp14) + tmp8);
+            const double z_3 = z_2 - tmp20;
+            const double tmp21 = ptc_tanh(tmp9 * z_3);
+            const double tmp22 =
+                (h * p->k2 * tmp21 - tmp8 + tmp10 * z_3) / (tmp15 * (1.0 - tmp21 * tmp21) + tmp10);
             /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double z_4 = z_3 - _t227;
-            const double tmp15 = ptc_tanh(tmp7 * z_4);
-            const double _t240 =
-                (h * p->k2 * tmp15 - tmp6 + tmp8 * z_4) / (tmp11 * (1.0 - tmp15 * tmp15) + tmp8);
+            const double z_4 = z_3 - tmp22;
+            const double tmp23 = ptc_tanh(tmp9 * z_4);
+            const double tmp24 =
+                (h * p->k2 * tmp23 - tmp8 + tmp10 * z_4) / (tmp15 * (1.0 - tmp23 * tmp23) + tmp10);
             /* Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double z_5 = z_4 - _t240;
-            const double tmp16 = ptc_tanh(tmp7 * z_5);
-            const double _t253 =
-                (h * p->k2 * tmp16 - tmp6 + tmp8 * z_5) / (tmp11 * (1.0 - tmp16 * tmp16) + tmp8);
+            const double z_5 = z_4 - tmp24;
+            const double tmp25 = ptc_tanh(tmp9 * z_5);
+            const double tmp26 =
+                (h * p->k2 * tmp25 - tmp8 + tmp10 * z_5) / (tmp15 * (1.0 - tmp25 * tmp25) + tmp10);
             /* Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const double z_6 = z_5 - _t253;
+            const double z_6 = z_5 - tmp26;
             /* s to aim at: the backward-Euler root less the d~ the prediction misses */
             const double s_target = z_6 - delta;
             /* s(t0 + Ts) predicted with u = 0 */
@@ -613,8 +623,8 @@ int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
             const double s_pred_next = s_free + s_gain * u;
             const double xt1 = y - xh1; /* innovation y - xh1 */
             /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
-            const double xh1_next = Bd[0] * u + L1 * xt1 + Phi[0][0] * xh1 + tmp3;
-            const double xh2_next = Bd[1] * u + L2 * xt1 + Phi[1][0] * xh1 + tmp4;
+            const double xh1_next = Bd[0] * u + L1 * xt1 + Phi[0][0] * xh1 + tmp4;
+            const double xh2_next = Bd[1] * u + L2 * xt1 + Phi[1][0] * xh1 + tmp5;
             const double xh3_next = L3 * xt1 + xh3;
             /* accept the sample only if the command and the next estimate are finite */
             if (isfinite(u) && isfinite(xh1_next) && isfinite(xh2_next) && isfinite(xh3_next)

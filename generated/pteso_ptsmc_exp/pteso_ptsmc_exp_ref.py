@@ -210,8 +210,8 @@ def init(st, p):
     st.xh1 = (p.xh1_0 if params_ok else 0.0)  # p's initial estimate, or the design's own where p is out of range
     st.xh2 = (p.xh2_0 if params_ok else 0.0)
     st.xh3 = (p.dhat_0 if params_ok else 0.0)
-    _t8 = (p.u_min if 0.0 < p.u_min or p.u_min != p.u_min else 0.0)
-    st.u_prev = ((_t8 if _t8 < p.u_max or _t8 != _t8 else p.u_max) if params_ok else 0.0)
+    tmp1 = (p.u_min if 0.0 < p.u_min or p.u_min != p.u_min else 0.0)
+    st.u_prev = ((tmp1 if tmp1 < p.u_max or tmp1 != tmp1 else p.u_max) if params_ok else 0.0)
     st.gain_rho = 0.0
     st.gain_L1 = 0.0
     st.gain_L2 = 0.0
@@ -242,148 +242,148 @@ def init(st, p):
 
 def _ptc_expm1(x):
     """expm1(x) as ptc_expm1() in C: the same + - * / and comparisons, <= 1.9 ulp."""
-    e1 = x * 1.4426950408889634 + 6755399441055744.0
-    e2 = e1 - 6755399441055744.0
-    e6 = x - e2 * 0.6931471805598903 - e2 * 5.497923018708371e-14
-    e15 = ((((2.0915442297780116e-09 * e6 + 2.5106274733573296e-08) * e6 + 2.75572718102198e-07) * e6 + 2.755725283351691e-06) * e6 + 2.4801587327007187e-05) * e6
-    e24 = ((((e15 + 0.00019841269876864356) * e6 + 0.0013888888888883327) * e6 + 0.008333333333325544) * e6 + 0.04166666666666667) * e6 + 0.1666666666666667
-    e29 = e6 + e6 * e6 * (e24 * e6 + 0.5)
-    e117 = e2 == 0.0
-    e118 = None
-    if e117:
-        e118 = e29
+    tmp1 = x * 1.4426950408889634 + 6755399441055744.0
+    tmp2 = tmp1 - 6755399441055744.0
+    tmp3 = x - tmp2 * 0.6931471805598903 - tmp2 * 5.497923018708371e-14
+    tmp4 = ((((2.0915442297780116e-09 * tmp3 + 2.5106274733573296e-08) * tmp3 + 2.75572718102198e-07) * tmp3 + 2.755725283351691e-06) * tmp3 + 2.4801587327007187e-05) * tmp3
+    tmp5 = ((((tmp4 + 0.00019841269876864356) * tmp3 + 0.0013888888888883327) * tmp3 + 0.008333333333325544) * tmp3 + 0.04166666666666667) * tmp3 + 0.1666666666666667
+    tmp6 = tmp3 + tmp3 * tmp3 * (tmp5 * tmp3 + 0.5)
+    tmp7 = tmp2 == 0.0
+    tmp8 = None
+    if tmp7:
+        tmp8 = tmp6
     else:
-        e108 = e2 == 1.0
-        e116 = None
-        if e108:
-            e116 = e29 * 2.0 + 1.0
+        tmp9 = tmp2 == 1.0
+        tmp10 = None
+        if tmp9:
+            tmp10 = tmp6 * 2.0 + 1.0
         else:
-            e111 = e2 == -1.0
-            e115 = None
-            if e111:
-                e115 = e29 * 0.5 - 0.5
+            tmp11 = tmp2 == -1.0
+            tmp12 = None
+            if tmp11:
+                tmp12 = tmp6 * 0.5 - 0.5
             else:
-                e105 = x > 709.782712893384
-                e107 = None
-                if e105:
-                    e107 = 8.98846567431158e+307 * 8.98846567431158e+307
+                tmp13 = x > 709.782712893384
+                tmp14 = None
+                if tmp13:
+                    tmp14 = 8.98846567431158e+307 * 8.98846567431158e+307
                 else:
-                    e103 = x < -745.1332191019412
-                    e104 = None
-                    if e103:
-                        e104 = 0.0
+                    tmp15 = x < -745.1332191019412
+                    tmp16 = None
+                    if tmp15:
+                        tmp16 = 0.0
                     else:
-                        e31 = e2 > 1023.0
-                        e32 = e2 < -512.0
-                        e38 = (e2 - 1.0 if e31 else (e2 + 512.0 if e32 else e2))
-                        e39 = e38 < 0.0
-                        e40 = math.fabs(e38)
-                        e41 = e40 >= 512.0
-                        e44 = (1.0 * (7.458340731200207e-155 if e39 else 1.3407807929942597e+154) if e41 else 1.0)
-                        e46 = (e40 - 512.0 if e41 else e40)
-                        e47 = e46 >= 256.0
-                        e50 = (e44 * (8.636168555094445e-78 if e39 else 1.157920892373162e+77) if e47 else e44)
-                        e52 = (e46 - 256.0 if e47 else e46)
-                        e53 = e52 >= 128.0
-                        e56 = (e50 * (2.938735877055719e-39 if e39 else 3.402823669209385e+38) if e53 else e50)
-                        e58 = (e52 - 128.0 if e53 else e52)
-                        e59 = e58 >= 64.0
-                        e62 = (e56 * (5.421010862427522e-20 if e39 else 1.8446744073709552e+19) if e59 else e56)
-                        e64 = (e58 - 64.0 if e59 else e58)
-                        e65 = e64 >= 32.0
-                        e68 = (e62 * (2.3283064365386963e-10 if e39 else 4294967296.0) if e65 else e62)
-                        e70 = (e64 - 32.0 if e65 else e64)
-                        e71 = e70 >= 16.0
-                        e74 = (e68 * (1.52587890625e-05 if e39 else 65536.0) if e71 else e68)
-                        e76 = (e70 - 16.0 if e71 else e70)
-                        e77 = e76 >= 8.0
-                        e80 = (e74 * (0.00390625 if e39 else 256.0) if e77 else e74)
-                        e82 = (e76 - 8.0 if e77 else e76)
-                        e83 = e82 >= 4.0
-                        e86 = (e80 * (0.0625 if e39 else 16.0) if e83 else e80)
-                        e88 = (e82 - 4.0 if e83 else e82)
-                        e89 = e88 >= 2.0
-                        e92 = (e86 * (0.25 if e39 else 4.0) if e89 else e86)
-                        e104 = (1.0 + e29) * (2.0 if e31 else (7.458340731200207e-155 if e32 else 1.0)) * (e92 * (0.5 if e39 else 2.0) if (e88 - 2.0 if e89 else e88) >= 1.0 else e92)
-                    e107 = e104
-                e115 = e107 - 1.0
-            e116 = e115
-        e118 = e116
-    return e118
+                        tmp17 = tmp2 > 1023.0
+                        tmp18 = tmp2 < -512.0
+                        tmp19 = (tmp2 - 1.0 if tmp17 else (tmp2 + 512.0 if tmp18 else tmp2))
+                        tmp20 = tmp19 < 0.0
+                        tmp21 = math.fabs(tmp19)
+                        tmp22 = tmp21 >= 512.0
+                        tmp23 = (1.0 * (7.458340731200207e-155 if tmp20 else 1.3407807929942597e+154) if tmp22 else 1.0)
+                        tmp24 = (tmp21 - 512.0 if tmp22 else tmp21)
+                        tmp25 = tmp24 >= 256.0
+                        tmp26 = (tmp23 * (8.636168555094445e-78 if tmp20 else 1.157920892373162e+77) if tmp25 else tmp23)
+                        tmp27 = (tmp24 - 256.0 if tmp25 else tmp24)
+                        tmp28 = tmp27 >= 128.0
+                        tmp29 = (tmp26 * (2.938735877055719e-39 if tmp20 else 3.402823669209385e+38) if tmp28 else tmp26)
+                        tmp30 = (tmp27 - 128.0 if tmp28 else tmp27)
+                        tmp31 = tmp30 >= 64.0
+                        tmp32 = (tmp29 * (5.421010862427522e-20 if tmp20 else 1.8446744073709552e+19) if tmp31 else tmp29)
+                        tmp33 = (tmp30 - 64.0 if tmp31 else tmp30)
+                        tmp34 = tmp33 >= 32.0
+                        tmp35 = (tmp32 * (2.3283064365386963e-10 if tmp20 else 4294967296.0) if tmp34 else tmp32)
+                        tmp36 = (tmp33 - 32.0 if tmp34 else tmp33)
+                        tmp37 = tmp36 >= 16.0
+                        tmp38 = (tmp35 * (1.52587890625e-05 if tmp20 else 65536.0) if tmp37 else tmp35)
+                        tmp39 = (tmp36 - 16.0 if tmp37 else tmp36)
+                        tmp40 = tmp39 >= 8.0
+                        tmp41 = (tmp38 * (0.00390625 if tmp20 else 256.0) if tmp40 else tmp38)
+                        tmp42 = (tmp39 - 8.0 if tmp40 else tmp39)
+                        tmp43 = tmp42 >= 4.0
+                        tmp44 = (tmp41 * (0.0625 if tmp20 else 16.0) if tmp43 else tmp41)
+                        tmp45 = (tmp42 - 4.0 if tmp43 else tmp42)
+                        tmp46 = tmp45 >= 2.0
+                        tmp47 = (tmp44 * (0.25 if tmp20 else 4.0) if tmp46 else tmp44)
+                        tmp16 = (1.0 + tmp6) * (2.0 if tmp17 else (7.458340731200207e-155 if tmp18 else 1.0)) * (tmp47 * (0.5 if tmp20 else 2.0) if (tmp45 - 2.0 if tmp46 else tmp45) >= 1.0 else tmp47)
+                    tmp14 = tmp16
+                tmp12 = tmp14 - 1.0
+            tmp10 = tmp12
+        tmp8 = tmp10
+    return tmp8
 
 
 def _ptc_sin(x):
     """sin(x) as ptc_sin() in C: the same + - * / and comparisons, <= 2.0 ulp."""
-    e61 = math.fabs(x) <= 1647097.7568349794
-    e62 = None
-    if e61:
-        e1 = x * 0.6366197723675814 + 6755399441055744.0
-        e2 = e1 - 6755399441055744.0
-        e10 = x - e2 * 1.5707963267341256 - e2 * 6.077100506303966e-11 - e2 * 2.0222662487111665e-21 - e2 * 8.4784276603689e-32
-        e11 = e2 * 0.25
-        e12 = e11 + 6755399441055744.0
-        e13 = e12 - 6755399441055744.0
-        e18 = e2 - (e13 - 1.0 if e13 > e11 else e13) * 4.0
-        e19 = e10 * e10
-        e31 = ((((-1.1379086634729478e-11 * e19 + 2.0876096058995368e-09) * e19 - 2.755731702592346e-07) * e19 + 2.4801587298282115e-05) * e19 - 0.001388888888888707) * e19
-        e34 = 1.0 - e19 * 0.5 + e19 * e19 * (e31 + 0.041666666666666664)
-        e52 = e18 < 2.5
-        e57 = None
-        if e52:
-            e43 = ((((-7.584263996034166e-13 * e19 + 1.605848950955874e-10) * e19 - 2.5052105961377e-08) * e19 + 2.7557319218542833e-06) * e19 - 0.0001984126984126402) * e19
-            e49 = e10 + e10 * (e19 * ((e43 + 0.008333333333333331) * e19 - 0.16666666666666666))
-            e57 = ((e49 if e18 < 0.5 else e34) if e18 < 1.5 else -e49)
+    tmp1 = math.fabs(x) <= 1647097.7568349794
+    tmp2 = None
+    if tmp1:
+        tmp3 = x * 0.6366197723675814 + 6755399441055744.0
+        tmp4 = tmp3 - 6755399441055744.0
+        tmp5 = x - tmp4 * 1.5707963267341256 - tmp4 * 6.077100506303966e-11 - tmp4 * 2.0222662487111665e-21 - tmp4 * 8.4784276603689e-32
+        tmp6 = tmp4 * 0.25
+        tmp7 = tmp6 + 6755399441055744.0
+        tmp8 = tmp7 - 6755399441055744.0
+        tmp9 = tmp4 - (tmp8 - 1.0 if tmp8 > tmp6 else tmp8) * 4.0
+        tmp10 = tmp5 * tmp5
+        tmp11 = ((((-1.1379086634729478e-11 * tmp10 + 2.0876096058995368e-09) * tmp10 - 2.755731702592346e-07) * tmp10 + 2.4801587298282115e-05) * tmp10 - 0.001388888888888707) * tmp10
+        tmp12 = 1.0 - tmp10 * 0.5 + tmp10 * tmp10 * (tmp11 + 0.041666666666666664)
+        tmp13 = tmp9 < 2.5
+        tmp14 = None
+        if tmp13:
+            tmp15 = ((((-7.584263996034166e-13 * tmp10 + 1.605848950955874e-10) * tmp10 - 2.5052105961377e-08) * tmp10 + 2.7557319218542833e-06) * tmp10 - 0.0001984126984126402) * tmp10
+            tmp16 = tmp5 + tmp5 * (tmp10 * ((tmp15 + 0.008333333333333331) * tmp10 - 0.16666666666666666))
+            tmp14 = ((tmp16 if tmp9 < 0.5 else tmp12) if tmp9 < 1.5 else -tmp16)
         else:
-            e57 = -e34
-        e62 = e57
+            tmp14 = -tmp12
+        tmp2 = tmp14
     else:
-        e59 = 8.98846567431158e+307 * 8.98846567431158e+307
-        e62 = e59 - e59
-    return e62
+        tmp17 = 8.98846567431158e+307 * 8.98846567431158e+307
+        tmp2 = tmp17 - tmp17
+    return tmp2
 
 
 def _ptc_tanh(x):
     """tanh(x) as ptc_tanh() in C: the same + - * / and comparisons, <= 1.3 ulp."""
-    e1 = math.fabs(x)
-    e97 = e1 < 0.5625
-    e100 = None
-    if e97:
-        e2 = x * x
-        e11 = ((((-1.9898241831251593e-05 * e2 + 8.40708242716277e-05) * e2 - 0.00023398090241685368) * e2 + 0.0005887095757993974) * e2 - 0.0014556145654385027) * e2
-        e20 = ((((e11 + 0.0035921042943834326) * e2 - 0.008863233922841213) * e2 + 0.0218694884724641) * e2 - 0.05396825396695582) * e2 + 0.13333333333332298
-        e100 = x + x * (e2 * (e20 * e2 - 0.3333333333333333))
+    tmp1 = math.fabs(x)
+    tmp2 = tmp1 < 0.5625
+    tmp3 = None
+    if tmp2:
+        tmp4 = x * x
+        tmp5 = ((((-1.9898241831251593e-05 * tmp4 + 8.40708242716277e-05) * tmp4 - 0.00023398090241685368) * tmp4 + 0.0005887095757993974) * tmp4 - 0.0014556145654385027) * tmp4
+        tmp6 = ((((tmp5 + 0.0035921042943834326) * tmp4 - 0.008863233922841213) * tmp4 + 0.0218694884724641) * tmp4 - 0.05396825396695582) * tmp4 + 0.13333333333332298
+        tmp3 = x + x * (tmp4 * (tmp6 * tmp4 - 0.3333333333333333))
     else:
-        e0 = x < 0.0
-        e98 = e1 <= 19.408121055678468
-        e99 = None
-        if e98:
-            e26 = e1 * 2.0
-            e28 = e26 * 1.4426950408889634 + 6755399441055744.0
-            e29 = e28 - 6755399441055744.0
-            e33 = e26 - e29 * 0.6931471805598903 - e29 * 5.497923018708371e-14
-            e42 = ((((2.0915442297780116e-09 * e33 + 2.5106274733573296e-08) * e33 + 2.75572718102198e-07) * e33 + 2.755725283351691e-06) * e33 + 2.4801587327007187e-05) * e33
-            e51 = ((((e42 + 0.00019841269876864356) * e33 + 0.0013888888888883327) * e33 + 0.008333333333325544) * e33 + 0.04166666666666667) * e33 + 0.1666666666666667
-            e58 = e29 >= 32.0
-            e60 = (1.0 * 4294967296.0 if e58 else 1.0)
-            e62 = (e29 - 32.0 if e58 else e29)
-            e63 = e62 >= 16.0
-            e65 = (e60 * 65536.0 if e63 else e60)
-            e67 = (e62 - 16.0 if e63 else e62)
-            e68 = e67 >= 8.0
-            e70 = (e65 * 256.0 if e68 else e65)
-            e72 = (e67 - 8.0 if e68 else e67)
-            e73 = e72 >= 4.0
-            e75 = (e70 * 16.0 if e73 else e70)
-            e77 = (e72 - 4.0 if e73 else e72)
-            e78 = e77 >= 2.0
-            e80 = (e75 * 4.0 if e78 else e75)
-            e88 = (1.0 + (e33 + e33 * e33 * (e51 * e33 + 0.5))) * (e80 * 2.0 if (e77 - 2.0 if e78 else e77) >= 1.0 else e80)
-            e91 = 1.0 - _div(2.0, e88 + 1.0)
-            e99 = (-e91 if e0 else e91)
+        tmp7 = x < 0.0
+        tmp8 = tmp1 <= 19.408121055678468
+        tmp9 = None
+        if tmp8:
+            tmp10 = tmp1 * 2.0
+            tmp11 = tmp10 * 1.4426950408889634 + 6755399441055744.0
+            tmp12 = tmp11 - 6755399441055744.0
+            tmp13 = tmp10 - tmp12 * 0.6931471805598903 - tmp12 * 5.497923018708371e-14
+            tmp14 = ((((2.0915442297780116e-09 * tmp13 + 2.5106274733573296e-08) * tmp13 + 2.75572718102198e-07) * tmp13 + 2.755725283351691e-06) * tmp13 + 2.4801587327007187e-05) * tmp13
+            tmp15 = ((((tmp14 + 0.00019841269876864356) * tmp13 + 0.0013888888888883327) * tmp13 + 0.008333333333325544) * tmp13 + 0.04166666666666667) * tmp13 + 0.1666666666666667
+            tmp16 = tmp12 >= 32.0
+            tmp17 = (1.0 * 4294967296.0 if tmp16 else 1.0)
+            tmp18 = (tmp12 - 32.0 if tmp16 else tmp12)
+            tmp19 = tmp18 >= 16.0
+            tmp20 = (tmp17 * 65536.0 if tmp19 else tmp17)
+            tmp21 = (tmp18 - 16.0 if tmp19 else tmp18)
+            tmp22 = tmp21 >= 8.0
+            tmp23 = (tmp20 * 256.0 if tmp22 else tmp20)
+            tmp24 = (tmp21 - 8.0 if tmp22 else tmp21)
+            tmp25 = tmp24 >= 4.0
+            tmp26 = (tmp23 * 16.0 if tmp25 else tmp23)
+            tmp27 = (tmp24 - 4.0 if tmp25 else tmp24)
+            tmp28 = tmp27 >= 2.0
+            tmp29 = (tmp26 * 4.0 if tmp28 else tmp26)
+            tmp30 = (1.0 + (tmp13 + tmp13 * tmp13 * (tmp15 * tmp13 + 0.5))) * (tmp29 * 2.0 if (tmp27 - 2.0 if tmp28 else tmp27) >= 1.0 else tmp29)
+            tmp31 = 1.0 - _div(2.0, tmp30 + 1.0)
+            tmp9 = (-tmp31 if tmp7 else tmp31)
         else:
-            e99 = ((-1.0 if e0 else 1.0) if e1 > 19.408121055678468 else e1)
-        e100 = e99
-    return e100
+            tmp9 = ((-1.0 if tmp7 else 1.0) if tmp1 > 19.408121055678468 else tmp1)
+        tmp3 = tmp9
+    return tmp3
 
 
 _BITS = struct.Struct("<d")
@@ -472,14 +472,14 @@ def step(st, p, inp, out):
                 L2 = NAck[0][1] + NAck[1][1] * dpoly1 + NAck[2][1] * dpoly2 + NAck[3][1] * dpoly3
                 L3 = NAck[3][2] * dpoly3
             e1 = y - xd  # position tracking error at t_k, eq. (24)
-            tmp0 = 0.08333333333333333 * (Ts * Ts)
-            e2_bias = a0 * tmp0 * xh2 + a1 * tmp0 * xd_ddot  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
+            tmp1 = 0.08333333333333333 * (Ts * Ts)
+            e2_bias = a0 * tmp1 * xh2 + a1 * tmp1 * xd_ddot  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
             e2 = e2_bias - xd_dot + xh2  # velocity tracking error at t_k, eq. (24), as the sample's mean
             sigma1 = sigma2 = None
             if p.T2 > t:  # phase of Gamma_2 at t_k
                 Gamma2 = _div(1.0, p.T2 + p.mu2 - t)  # Gamma_2(t_k) for t < T2, Definition 2, eq. (4)
-                tmp1 = Gamma2 * Gamma2
-                sigma1 = Gamma2 * p.c1 + p.c2 * tmp1 + tmp1  # d s / d e1 of (25) at t_k, differentiated
+                tmp2 = Gamma2 * Gamma2
+                sigma1 = Gamma2 * p.c1 + p.c2 * tmp2 + tmp2  # d s / d e1 of (25) at t_k, differentiated
                 sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
             else:
                 Gamma2 = _div(1.0, p.mu2)  # Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4)
@@ -491,52 +491,52 @@ def step(st, p, inp, out):
             Gamma2_next = sigma1_next = sigma2_next = None
             if p.T2 > t_next:  # phase of Gamma_2 at t0 + Ts
                 Gamma2_next = _div(1.0, p.T2 + p.mu2 - t_next)  # Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4)
-                tmp2 = Gamma2_next * Gamma2_next
-                sigma1_next = Gamma2_next * p.c1 + p.c2 * tmp2 + tmp2  # d s / d e1 of (25) at t0 + Ts, differentiated
+                tmp3 = Gamma2_next * Gamma2_next
+                sigma1_next = Gamma2_next * p.c1 + p.c2 * tmp3 + tmp3  # d s / d e1 of (25) at t0 + Ts, differentiated
                 sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
             else:
                 Gamma2_next = _div(1.0, p.mu2)  # Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4)
                 sigma1_next = Gamma2_next * Gamma2_next * p.c2 + Gamma2_next * p.c1
                 sigma2_next = Gamma2_next
-            tmp3 = Phi[0][1] * xh2 + Phi[0][2] * xh3
-            q1 = Phi[0][0] * y - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp3 - xd  # error at t0 + Ts predicted with u = 0 (ZOH)
-            tmp4 = Phi[1][1] * xh2 + Phi[1][2] * xh3
-            q2 = Phi[1][0] * y - Ts * xd_ddot + tmp4 - xd_dot
+            tmp4 = Phi[0][1] * xh2 + Phi[0][2] * xh3
+            q1 = Phi[0][0] * y - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp4 - xd  # error at t0 + Ts predicted with u = 0 (ZOH)
+            tmp5 = Phi[1][1] * xh2 + Phi[1][2] * xh3
+            q2 = Phi[1][0] * y - Ts * xd_ddot + tmp5 - xd_dot
             h = Gamma2_next * Ts  # h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler
-            tmp5 = h * p.k2
-            _t149 = delta > tmp5
+            tmp6 = h * p.k2
+            tmp7 = delta > tmp6
             delta_in = None  # the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled
-            if _t149:
-                delta_in = tmp5
+            if tmp7:
+                delta_in = tmp6
             else:
-                delta_in = (-tmp5 if delta < -tmp5 else delta)
-            tmp6 = delta_in + s
-            r_be = tmp6  # right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~
-            tmp7 = _div(1.0, p.k0)
-            tmp8 = h * p.k1 + 1.0
-            tmp9 = math.fabs(r_be)
-            _t165 = _div(tmp9 - tmp5, tmp8)
-            _t170 = _div(tmp9, h * (p.k1 + p.k2 * tmp7) + 1.0)
-            z_0 = (1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * (_t170 if _t165 < _t170 or _t170 != _t170 else _t165)  # Newton start: the bound of the root nearer 0 (monotone iteration)
-            tmp10 = _ptc_tanh(tmp7 * z_0)
-            tmp11 = tmp5 * tmp7
-            _t188 = _div(h * p.k2 * tmp10 - tmp6 + tmp8 * z_0, tmp11 * (1.0 - tmp10 * tmp10) + tmp8)
-            z_1 = z_0 - _t188  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            tmp12 = _ptc_tanh(tmp7 * z_1)
-            _t201 = _div(h * p.k2 * tmp12 - tmp6 + tmp8 * z_1, tmp11 * (1.0 - tmp12 * tmp12) + tmp8)
-            z_2 = z_1 - _t201  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            tmp13 = _ptc_tanh(tmp7 * z_2)
-            _t214 = _div(h * p.k2 * tmp13 - tmp6 + tmp8 * z_2, tmp11 * (1.0 - tmp13 * tmp13) + tmp8)
-            z_3 = z_2 - _t214  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            tmp14 = _ptc_tanh(tmp7 * z_3)
-            _t227 = _div(h * p.k2 * tmp14 - tmp6 + tmp8 * z_3, tmp11 * (1.0 - tmp14 * tmp14) + tmp8)
-            z_4 = z_3 - _t227  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            tmp15 = _ptc_tanh(tmp7 * z_4)
-            _t240 = _div(h * p.k2 * tmp15 - tmp6 + tmp8 * z_4, tmp11 * (1.0 - tmp15 * tmp15) + tmp8)
-            z_5 = z_4 - _t240  # Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            tmp16 = _ptc_tanh(tmp7 * z_5)
-            _t253 = _div(h * p.k2 * tmp16 - tmp6 + tmp8 * z_5, tmp11 * (1.0 - tmp16 * tmp16) + tmp8)
-            z_6 = z_5 - _t253  # Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+                delta_in = (-tmp6 if delta < -tmp6 else delta)
+            tmp8 = delta_in + s
+            r_be = tmp8  # right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~
+            tmp9 = _div(1.0, p.k0)
+            tmp10 = h * p.k1 + 1.0
+            tmp11 = math.fabs(r_be)
+            tmp12 = _div(tmp11 - tmp6, tmp10)
+            tmp13 = _div(tmp11, h * (p.k1 + p.k2 * tmp9) + 1.0)
+            z_0 = (1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * (tmp13 if tmp12 < tmp13 or tmp13 != tmp13 else tmp12)  # Newton start: the bound of the root nearer 0 (monotone iteration)
+            tmp14 = _ptc_tanh(tmp9 * z_0)
+            tmp15 = tmp6 * tmp9
+            tmp16 = _div(h * p.k2 * tmp14 - tmp8 + tmp10 * z_0, tmp15 * (1.0 - tmp14 * tmp14) + tmp10)
+            z_1 = z_0 - tmp16  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            tmp17 = _ptc_tanh(tmp9 * z_1)
+            tmp18 = _div(h * p.k2 * tmp17 - tmp8 + tmp10 * z_1, tmp15 * (1.0 - tmp17 * tmp17) + tmp10)
+            z_2 = z_1 - tmp18  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            tmp19 = _ptc_tanh(tmp9 * z_2)
+            tmp20 = _div(h * p.k2 * tmp19 - tmp8 + tmp10 * z_2, tmp15 * (1.0 - tmp19 * tmp19) + tmp10)
+            z_3 = z_2 - tmp20  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            tmp21 = _ptc_tanh(tmp9 * z_3)
+            tmp22 = _div(h * p.k2 * tmp21 - tmp8 + tmp10 * z_3, tmp15 * (1.0 - tmp21 * tmp21) + tmp10)
+            z_4 = z_3 - tmp22  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            tmp23 = _ptc_tanh(tmp9 * z_4)
+            tmp24 = _div(h * p.k2 * tmp23 - tmp8 + tmp10 * z_4, tmp15 * (1.0 - tmp23 * tmp23) + tmp10)
+            z_5 = z_4 - tmp24  # Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            tmp25 = _ptc_tanh(tmp9 * z_5)
+            tmp26 = _div(h * p.k2 * tmp25 - tmp8 + tmp10 * z_5, tmp15 * (1.0 - tmp25 * tmp25) + tmp10)
+            z_6 = z_5 - tmp26  # Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
             s_target = z_6 - delta  # s to aim at: the backward-Euler root less the d~ the prediction misses
             s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2)  # s(t0 + Ts) predicted with u = 0
             s_gain = Bd[0] * sigma1_next + Bd[1] * sigma2_next  # d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)
@@ -544,8 +544,8 @@ def step(st, p, inp, out):
             u = (p.u_max if p.u_max < u_raw else (p.u_min if p.u_min > u_raw else u_raw))  # command limits [u_min, u_max]
             s_pred_next = s_free + s_gain * u  # s(t_k+1) the ZOH model predicts with the applied u
             xt1 = y - xh1  # innovation y - xh1
-            xh1_next = Bd[0] * u + L1 * xt1 + Phi[0][0] * xh1 + tmp3  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
-            xh2_next = Bd[1] * u + L2 * xt1 + Phi[1][0] * xh1 + tmp4
+            xh1_next = Bd[0] * u + L1 * xt1 + Phi[0][0] * xh1 + tmp4  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
+            xh2_next = Bd[1] * u + L2 * xt1 + Phi[1][0] * xh1 + tmp5
             xh3_next = L3 * xt1 + xh3
             if (math.isfinite(u)
                     and math.isfinite(xh1_next)

@@ -159,174 +159,182 @@ int pteso_ptsmc_sim_a_f32_init(pteso_ptsmc_sim_a_f32_state *st,
 /* expm1(x) from + - * / and comparisons (pt_codegen.lowering.elementary), <= 1.7 ulp. */
 static inline float ptc_expm1(const float x)
 {
-    const float e1 = x * 0x1.715476p0f + 12582912.0f;
-    const float e2 = e1 - 12582912.0f;
-    const float e6 = x - e2 * 0x1.62ep-1f - e2 * 0x1.0bfbe8p-15f;
-    const float e16 =
-        e6 * e6
-        * ((((0x1.6d1606p-10f * e6 + 0x1.12106cp-7f) * e6 + 0x1.555516p-5f) * e6 + 0x1.5554d8p-3f)
-               * e6
+    const float tmp1 = x * 0x1.715476p0f + 12582912.0f;
+    const float tmp2 = tmp1 - 12582912.0f;
+    const float tmp3 = x - tmp2 * 0x1.62ep-1f - tmp2 * 0x1.0bfbe8p-15f;
+    const float tmp4 =
+        tmp3 * tmp3
+        * ((((0x1.6d1606p-10f * tmp3 + 0x1.12106cp-7f) * tmp3 + 0x1.555516p-5f) * tmp3
+            + 0x1.5554d8p-3f)
+               * tmp3
            + 0.5f);
-    const float e17 = e6 + e16;
-    const bool e87 = e2 == 0.0f;
-    float e88;
-    if (e87) {
-        e88 = e17;
+    const float tmp5 = tmp3 + tmp4;
+    const bool tmp6 = tmp2 == 0.0f;
+    float tmp7;
+    if (tmp6) {
+        tmp7 = tmp5;
     } else {
-        const bool e78 = e2 == 1.0f;
-        float e86;
-        if (e78) {
-            e86 = e17 * 2.0f + 1.0f;
+        const bool tmp8 = tmp2 == 1.0f;
+        float tmp9;
+        if (tmp8) {
+            tmp9 = tmp5 * 2.0f + 1.0f;
         } else {
-            const bool e81 = e2 == -1.0f;
-            float e85;
-            if (e81) {
-                e85 = e17 * 0.5f - 0.5f;
+            const bool tmp10 = tmp2 == -1.0f;
+            float tmp11;
+            if (tmp10) {
+                tmp11 = tmp5 * 0.5f - 0.5f;
             } else {
-                const bool e75 = x > 0x1.62e42ep6f;
-                float e77;
-                if (e75) {
-                    e77 = 0x1p127f * 0x1p127f;
+                const bool tmp12 = x > 0x1.62e42ep6f;
+                float tmp13;
+                if (tmp12) {
+                    tmp13 = 0x1p127f * 0x1p127f;
                 } else {
-                    const bool e73 = x < -0x1.9fe36ap6f;
-                    float e74;
-                    if (e73) {
-                        e74 = 0.0f;
+                    const bool tmp14 = x < -0x1.9fe36ap6f;
+                    float tmp15;
+                    if (tmp14) {
+                        tmp15 = 0.0f;
                     } else {
-                        const bool e19 = e2 > 127.0f;
-                        const bool e20 = e2 < -64.0f;
-                        const float e26 = ((e19) ? (e2 - 1.0f) : (((e20) ? (e2 + 64.0f) : (e2))));
-                        const bool e27 = e26 < 0.0f;
-                        const float e28 = fabsf(e26);
-                        const bool e29 = e28 >= 64.0f;
-                        const float e32 =
-                            ((e29) ? (1.0f * ((e27) ? (0x1p-64f) : (0x1p64f))) : (1.0f));
-                        const float e34 = ((e29) ? (e28 - 64.0f) : (e28));
-                        const bool e35 = e34 >= 32.0f;
-                        const float e38 =
-                            ((e35) ? (e32 * ((e27) ? (0x1p-32f) : (0x1p32f))) : (e32));
-                        const float e40 = ((e35) ? (e34 - 32.0f) : (e34));
-                        const bool e41 = e40 >= 16.0f;
-                        const float e44 =
-                            ((e41) ? (e38 * ((e27) ? (0x1p-16f) : (65536.0f))) : (e38));
-                        const float e46 = ((e41) ? (e40 - 16.0f) : (e40));
-                        const bool e47 = e46 >= 8.0f;
-                        const float e50 =
-                            ((e47) ? (e44 * ((e27) ? (0.00390625f) : (256.0f))) : (e44));
-                        const float e52 = ((e47) ? (e46 - 8.0f) : (e46));
-                        const bool e53 = e52 >= 4.0f;
-                        const float e56 = ((e53) ? (e50 * ((e27) ? (0.0625f) : (16.0f))) : (e50));
-                        const float e58 = ((e53) ? (e52 - 4.0f) : (e52));
-                        const bool e59 = e58 >= 2.0f;
-                        const float e62 = ((e59) ? (e56 * ((e27) ? (0.25f) : (4.0f))) : (e56));
-                        e74 = (1.0f + e17) * ((e19) ? (2.0f) : (((e20) ? (0x1p-64f) : (1.0f))))
-                              * ((((e59) ? (e58 - 2.0f) : (e58)) >= 1.0f)
-                                     ? (e62 * ((e27) ? (0.5f) : (2.0f)))
-                                     : (e62));
+                        const bool tmp16 = tmp2 > 127.0f;
+                        const bool tmp17 = tmp2 < -64.0f;
+                        const float tmp18 =
+                            ((tmp16) ? (tmp2 - 1.0f) : (((tmp17) ? (tmp2 + 64.0f) : (tmp2))));
+                        const bool tmp19 = tmp18 < 0.0f;
+                        const float tmp20 = fabsf(tmp18);
+                        const bool tmp21 = tmp20 >= 64.0f;
+                        const float tmp22 =
+                            ((tmp21) ? (1.0f * ((tmp19) ? (0x1p-64f) : (0x1p64f))) : (1.0f));
+                        const float tmp23 = ((tmp21) ? (tmp20 - 64.0f) : (tmp20));
+                        const bool tmp24 = tmp23 >= 32.0f;
+                        const float tmp25 =
+                            ((tmp24) ? (tmp22 * ((tmp19) ? (0x1p-32f) : (0x1p32f))) : (tmp22));
+                        const float tmp26 = ((tmp24) ? (tmp23 - 32.0f) : (tmp23));
+                        const bool tmp27 = tmp26 >= 16.0f;
+                        const float tmp28 =
+                            ((tmp27) ? (tmp25 * ((tmp19) ? (0x1p-16f) : (65536.0f))) : (tmp25));
+                        const float tmp29 = ((tmp27) ? (tmp26 - 16.0f) : (tmp26));
+                        const bool tmp30 = tmp29 >= 8.0f;
+                        const float tmp31 =
+                            ((tmp30) ? (tmp28 * ((tmp19) ? (0.00390625f) : (256.0f))) : (tmp28));
+                        const float tmp32 = ((tmp30) ? (tmp29 - 8.0f) : (tmp29));
+                        const bool tmp33 = tmp32 >= 4.0f;
+                        const float tmp34 =
+                            ((tmp33) ? (tmp31 * ((tmp19) ? (0.0625f) : (16.0f))) : (tmp31));
+                        const float tmp35 = ((tmp33) ? (tmp32 - 4.0f) : (tmp32));
+                        const bool tmp36 = tmp35 >= 2.0f;
+                        const float tmp37 =
+                            ((tmp36) ? (tmp34 * ((tmp19) ? (0.25f) : (4.0f))) : (tmp34));
+                        tmp15 = (1.0f + tmp5)
+                                * ((tmp16) ? (2.0f) : (((tmp17) ? (0x1p-64f) : (1.0f))))
+                                * ((((tmp36) ? (tmp35 - 2.0f) : (tmp35)) >= 1.0f)
+                                       ? (tmp37 * ((tmp19) ? (0.5f) : (2.0f)))
+                                       : (tmp37));
                     }
-                    e77 = e74;
+                    tmp13 = tmp15;
                 }
-                e85 = e77 - 1.0f;
+                tmp11 = tmp13 - 1.0f;
             }
-            e86 = e85;
+            tmp9 = tmp11;
         }
-        e88 = e86;
+        tmp7 = tmp9;
     }
-    return e88;
+    return tmp7;
 }
 
 /* sin(x) from + - * / and comparisons (pt_codegen.lowering.elementary), <= 2.4 ulp. */
 static inline float ptc_sin(const float x)
 {
-    const bool e49 = fabsf(x) <= 0x1.920694p12f;
-    float e50;
-    if (e49) {
-        const float e1 = x * 0x1.45f306p-1f + 12582912.0f;
-        const float e2 = e1 - 12582912.0f;
-        const float e10 =
-            x - e2 * 0x1.922p0f - e2 * -0x1.2aep-18f - e2 * -0x1.deap-31f - e2 * 0x1.184698p-44f;
-        const float e11 = e2 * 0.25f;
-        const float e12 = e11 + 12582912.0f;
-        const float e13 = e12 - 12582912.0f;
-        const float e18 = e2 - ((e13 > e11) ? (e13 - 1.0f) : (e13)) * 4.0f;
-        const float e19 = e10 * e10;
-        const float e28 =
-            1.0f - e19 * 0.5f
-            + e19 * e19 * ((0x1.9bacd6p-16f * e19 - 0x1.6c128p-10f) * e19 + 0x1.555554p-5f);
-        const bool e40 = e18 < 2.5f;
-        float e45;
-        if (e40) {
-            const float e37 =
-                e10
-                + e10
-                      * (e19
-                         * (((0x1.6d939ap-19f * e19 - 0x1.a01322p-13f) * e19 + 0x1.11110ep-7f) * e19
+    const bool tmp1 = fabsf(x) <= 0x1.920694p12f;
+    float tmp2;
+    if (tmp1) {
+        const float tmp3 = x * 0x1.45f306p-1f + 12582912.0f;
+        const float tmp4 = tmp3 - 12582912.0f;
+        const float tmp5 = x - tmp4 * 0x1.922p0f - tmp4 * -0x1.2aep-18f - tmp4 * -0x1.deap-31f
+                           - tmp4 * 0x1.184698p-44f;
+        const float tmp6 = tmp4 * 0.25f;
+        const float tmp7 = tmp6 + 12582912.0f;
+        const float tmp8 = tmp7 - 12582912.0f;
+        const float tmp9 = tmp4 - ((tmp8 > tmp6) ? (tmp8 - 1.0f) : (tmp8)) * 4.0f;
+        const float tmp10 = tmp5 * tmp5;
+        const float tmp11 =
+            1.0f - tmp10 * 0.5f
+            + tmp10 * tmp10 * ((0x1.9bacd6p-16f * tmp10 - 0x1.6c128p-10f) * tmp10 + 0x1.555554p-5f);
+        const bool tmp12 = tmp9 < 2.5f;
+        float tmp13;
+        if (tmp12) {
+            const float tmp14 =
+                tmp5
+                + tmp5
+                      * (tmp10
+                         * (((0x1.6d939ap-19f * tmp10 - 0x1.a01322p-13f) * tmp10 + 0x1.11110ep-7f)
+                                * tmp10
                             - 0x1.555556p-3f));
-            e45 = ((e18 < 1.5f) ? (((e18 < 0.5f) ? (e37) : (e28))) : (-e37));
+            tmp13 = ((tmp9 < 1.5f) ? (((tmp9 < 0.5f) ? (tmp14) : (tmp11))) : (-tmp14));
         } else {
-            e45 = -e28;
+            tmp13 = -tmp11;
         }
-        e50 = e45;
+        tmp2 = tmp13;
     } else {
-        const float e47 = 0x1p127f * 0x1p127f;
-        e50 = e47 - e47;
+        const float tmp15 = 0x1p127f * 0x1p127f;
+        tmp2 = tmp15 - tmp15;
     }
-    return e50;
+    return tmp2;
 }
 
 /* tanh(x) from + - * / and comparisons (pt_codegen.lowering.elementary), <= 1.4 ulp. */
 static inline float ptc_tanh(const float x)
 {
-    const float e1 = fabsf(x);
-    const bool e70 = e1 < 0.5625f;
-    float e73;
-    if (e70) {
-        const float e2 = x * x;
-        const float e11 =
-            ((((0x1.44e9fp-9f * e2 - 0x1.164c5ap-7f) * e2 + 0x1.65573ap-6f) * e2 - 0x1.ba1284p-5f)
-                 * e2
+    const float tmp1 = fabsf(x);
+    const bool tmp2 = tmp1 < 0.5625f;
+    float tmp3;
+    if (tmp2) {
+        const float tmp4 = x * x;
+        const float tmp5 =
+            ((((0x1.44e9fp-9f * tmp4 - 0x1.164c5ap-7f) * tmp4 + 0x1.65573ap-6f) * tmp4
+              - 0x1.ba1284p-5f)
+                 * tmp4
              + 0x1.111102p-3f)
-            * e2;
-        e73 = x + x * (e2 * (e11 - 0x1.555556p-2f));
+            * tmp4;
+        tmp3 = x + x * (tmp4 * (tmp5 - 0x1.555556p-2f));
     } else {
-        const bool e0 = x < 0.0f;
-        const bool e71 = e1 <= 0x1.2b7088p3f;
-        float e72;
-        if (e71) {
-            const float e16 = e1 * 2.0f;
-            const float e18 = e16 * 0x1.715476p0f + 12582912.0f;
-            const float e19 = e18 - 12582912.0f;
-            const float e23 = e16 - e19 * 0x1.62ep-1f - e19 * 0x1.0bfbe8p-15f;
-            const float e33 =
-                e23 * e23
-                * ((((0x1.6d1606p-10f * e23 + 0x1.12106cp-7f) * e23 + 0x1.555516p-5f) * e23
+        const bool tmp6 = x < 0.0f;
+        const bool tmp7 = tmp1 <= 0x1.2b7088p3f;
+        float tmp8;
+        if (tmp7) {
+            const float tmp9 = tmp1 * 2.0f;
+            const float tmp10 = tmp9 * 0x1.715476p0f + 12582912.0f;
+            const float tmp11 = tmp10 - 12582912.0f;
+            const float tmp12 = tmp9 - tmp11 * 0x1.62ep-1f - tmp11 * 0x1.0bfbe8p-15f;
+            const float tmp13 =
+                tmp12 * tmp12
+                * ((((0x1.6d1606p-10f * tmp12 + 0x1.12106cp-7f) * tmp12 + 0x1.555516p-5f) * tmp12
                     + 0x1.5554d8p-3f)
-                       * e23
+                       * tmp12
                    + 0.5f);
-            const bool e36 = e19 >= 16.0f;
-            const float e38 = ((e36) ? (1.0f * 65536.0f) : (1.0f));
-            const float e40 = ((e36) ? (e19 - 16.0f) : (e19));
-            const bool e41 = e40 >= 8.0f;
-            const float e43 = ((e41) ? (e38 * 256.0f) : (e38));
-            const float e45 = ((e41) ? (e40 - 8.0f) : (e40));
-            const bool e46 = e45 >= 4.0f;
-            const float e48 = ((e46) ? (e43 * 16.0f) : (e43));
-            const float e50 = ((e46) ? (e45 - 4.0f) : (e45));
-            const bool e51 = e50 >= 2.0f;
-            const float e53 = ((e51) ? (e48 * 4.0f) : (e48));
-            const float e64 =
+            const bool tmp14 = tmp11 >= 16.0f;
+            const float tmp15 = ((tmp14) ? (1.0f * 65536.0f) : (1.0f));
+            const float tmp16 = ((tmp14) ? (tmp11 - 16.0f) : (tmp11));
+            const bool tmp17 = tmp16 >= 8.0f;
+            const float tmp18 = ((tmp17) ? (tmp15 * 256.0f) : (tmp15));
+            const float tmp19 = ((tmp17) ? (tmp16 - 8.0f) : (tmp16));
+            const bool tmp20 = tmp19 >= 4.0f;
+            const float tmp21 = ((tmp20) ? (tmp18 * 16.0f) : (tmp18));
+            const float tmp22 = ((tmp20) ? (tmp19 - 4.0f) : (tmp19));
+            const bool tmp23 = tmp22 >= 2.0f;
+            const float tmp24 = ((tmp23) ? (tmp21 * 4.0f) : (tmp21));
+            const float tmp25 =
                 1.0f
                 - 2.0f
-                      / ((1.0f + (e23 + e33))
-                             * ((((e51) ? (e50 - 2.0f) : (e50)) >= 1.0f) ? (e53 * 2.0f) : (e53))
+                      / ((1.0f + (tmp12 + tmp13))
+                             * ((((tmp23) ? (tmp22 - 2.0f) : (tmp22)) >= 1.0f) ? (tmp24 * 2.0f)
+                                                                               : (tmp24))
                          + 1.0f);
-            e72 = ((e0) ? (-e64) : (e64));
+            tmp8 = ((tmp6) ? (-tmp25) : (tmp25));
         } else {
-            e72 = ((e1 > 0x1.2b7088p3f) ? (((e0) ? (-1.0f) : (1.0f))) : (e1));
+            tmp8 = ((tmp1 > 0x1.2b7088p3f) ? (((tmp6) ? (-1.0f) : (1.0f))) : (tmp1));
         }
-        e73 = e72;
+        tmp3 = tmp8;
     }
-    return e73;
+    return tmp3;
 }
 
 /* a and b have the same bits (the key of the parameter check cache): +0 and -0 differ, a NaN is
@@ -452,19 +460,19 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st,
                 L3 = NAck[3][2] * dpoly3;
             }
             const float e1 = y - xd; /* position tracking error at t_k, eq. (24) */
-            const float tmp0 = 0.083333336f * (Ts * Ts);
+            const float tmp1 = 0.083333336f * (Ts * Ts);
             /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
              */
-            const float e2_bias = a0 * tmp0 * v + a1 * tmp0 * xd_ddot;
+            const float e2_bias = a0 * tmp1 * v + a1 * tmp1 * xd_ddot;
             /* velocity tracking error at t_k, eq. (24), as the sample's mean */
             const float e2 = e2_bias + v - xd_dot;
             float sigma1, sigma2;
             if (p->T2 > t) { /* phase of Gamma_2 at t_k */
                 /* Gamma_2(t_k) for t < T2, Definition 2, eq. (4) */
                 const float Gamma2 = 1.0f / (p->T2 + p->mu2 - t);
-                const float tmp1 = Gamma2 * Gamma2;
+                const float tmp2 = Gamma2 * Gamma2;
                 /* d s / d e1 of (25) at t_k, differentiated */
-                sigma1 = Gamma2 * p->c1 + p->c2 * tmp1 + tmp1;
+                sigma1 = Gamma2 * p->c1 + p->c2 * tmp2 + tmp2;
                 sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
             } else {
                 /* Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4) */
@@ -482,9 +490,9 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st,
             if (p->T2 > t_next) { /* phase of Gamma_2 at t0 + Ts */
                 /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */
                 Gamma2_next = 1.0f / (p->T2 + p->mu2 - t_next);
-                const float tmp2 = Gamma2_next * Gamma2_next;
+                const float tmp3 = Gamma2_next * Gamma2_next;
                 /* d s / d e1 of (25) at t0 + Ts, differentiated */
-                sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp2 + tmp2;
+                sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp3 + tmp3;
                 sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
             } else {
                 /* Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4) */
@@ -492,55 +500,55 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st,
                 sigma1_next = Gamma2_next * Gamma2_next * p->c2 + Gamma2_next * p->c1;
                 sigma2_next = Gamma2_next;
             }
-            const float tmp3 = Phi[0][2] * xh3;
-            const float _t135 =
+            const float tmp4 = Phi[0][2] * xh3;
+            const float tmp5 =
                 Phi[0][0] * y + Phi[0][1] * v - 0.5f * (Ts * Ts) * xd_ddot - Ts * xd_dot;
-            const float q1 = _t135 + tmp3 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
-            const float tmp4 = Phi[1][2] * xh3;
-            const float q2 = Phi[1][0] * y + Phi[1][1] * v - Ts * xd_ddot + tmp4 - xd_dot;
+            const float q1 = tmp5 + tmp4 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
+            const float tmp6 = Phi[1][2] * xh3;
+            const float q2 = Phi[1][0] * y + Phi[1][1] * v - Ts * xd_ddot + tmp6 - xd_dot;
             /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
             const float h = Gamma2_next * Ts;
-            const float tmp5 = h * p->k2;
-            const bool _t148 = delta > tmp5;
+            const float tmp7 = h * p->k2;
+            const bool tmp8 = delta > tmp7;
             /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
             float delta_in;
-            if (_t148) {
-                delta_in = tmp5;
+            if (tmp8) {
+                delta_in = tmp7;
             } else {
-                delta_in = ((delta < -tmp5) ? (-tmp5) : (delta));
+                delta_in = ((delta < -tmp7) ? (-tmp7) : (delta));
             }
-            const float tmp6 = delta_in + s;
+            const float tmp9 = delta_in + s;
             /* right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~ */
-            const float r_be = tmp6;
-            const float tmp7 = 1.0f / p->k0;
-            const float tmp8 = h * p->k1 + 1.0f;
-            const float tmp9 = fabsf(r_be);
-            const float _t164 = (tmp9 - tmp5) / tmp8;
-            const float _t169 = tmp9 / (h * (p->k1 + p->k2 * tmp7) + 1.0f);
+            const float r_be = tmp9;
+            const float tmp10 = 1.0f / p->k0;
+            const float tmp11 = h * p->k1 + 1.0f;
+            const float tmp12 = fabsf(r_be);
+            const float tmp13 = (tmp12 - tmp7) / tmp11;
+            const float tmp14 = tmp12 / (h * (p->k1 + p->k2 * tmp10) + 1.0f);
             /* Newton start: the bound of the root nearer 0 (monotone iteration) */
             const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f))))
-                              * ((_t164 < _t169 || _t169 != _t169) ? (_t169) : (_t164));
-            const float tmp10 = ptc_tanh(tmp7 * z_0);
-            const float tmp11 = tmp5 * tmp7;
-            const float _t187 =
-                (h * p->k2 * tmp10 - tmp6 + tmp8 * z_0) / (tmp11 * (1.0f - tmp10 * tmp10) + tmp8);
+                              * ((tmp13 < tmp14 || tmp14 != tmp14) ? (tmp14) : (tmp13));
+            const float tmp15 = ptc_tanh(tmp10 * z_0);
+            const float tmp16 = tmp7 * tmp10;
+            const float tmp17 =
+                (h * p->k2 * tmp15 - tmp9 + tmp11 * z_0) / (tmp16 * (1.0f - tmp15 * tmp15) + tmp11);
             /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float z_1 = z_0 - _t187;
-            const float tmp12 = ptc_tanh(tmp7 * z_1);
-            const float _t200 =
-                (h * p->k2 * tmp12 - tmp6 + tmp8 * z_1) / (tmp11 * (1.0f - tmp12 * tmp12) + tmp8);
+            const float z_1 = z_0 - tmp17;
+            const float tmp18 = ptc_tanh(tmp10 * z_1);
+            const float tmp19 =
+                (h * p->k2 * tmp18 - tmp9 + tmp11 * z_1) / (tmp16 * (1.0f - tmp18 * tmp18) + tmp11);
             /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float z_2 = z_1 - _t200;
-            const float tmp13 = ptc_tanh(tmp7 * z_2);
-            const float _t213 =
-                (h * p->k2 * tmp13 - tmp6 + tmp8 * z_2) / (tmp11 * (1.0f - tmp13 * tmp13) + tmp8);
+            const float z_2 = z_1 - tmp19;
+            const float tmp20 = ptc_tanh(tmp10 * z_2);
+            const float tmp21 =
+                (h * p->k2 * tmp20 - tmp9 + tmp11 * z_2) / (tmp16 * (1.0f - tmp20 * tmp20) + tmp11);
             /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float z_3 = z_2 - _t213;
-            const float tmp14 = ptc_tanh(tmp7 * z_3);
-            const float _t226 =
-                (h * p->k2 * tmp14 - tmp6 + tmp8 * z_3) / (tmp11 * (1.0f - tmp14 * tmp14) + tmp8);
+            const float z_3 = z_2 - tmp21;
+            const float tmp22 = ptc_tanh(tmp10 * z_3);
+            const float tmp23 =
+                (h * p->k2 * tmp22 - tmp9 + tmp11 * z_3) / (tmp16 * (1.0f - tmp22 * tmp22) + tmp11);
             /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-            const float z_4 = z_3 - _t226;
+            const float z_4 = z_3 - tmp23;
             /* s to aim at: the backward-Euler root less the d~ the prediction misses */
             const float s_target = z_4 - delta;
             /* s(t0 + Ts) predicted with u = 0 */
@@ -554,9 +562,9 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st,
             const float xt1 = y - xh1; /* innovation y - xh1 */
             /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
             const float xh1_next =
-                Bd[0] * u_raw + L1 * xt1 + Phi[0][0] * xh1 + Phi[0][1] * xh2 + tmp3;
+                Bd[0] * u_raw + L1 * xt1 + Phi[0][0] * xh1 + Phi[0][1] * xh2 + tmp4;
             const float xh2_next =
-                Bd[1] * u_raw + L2 * xt1 + Phi[1][0] * xh1 + Phi[1][1] * xh2 + tmp4;
+                Bd[1] * u_raw + L2 * xt1 + Phi[1][0] * xh1 + Phi[1][1] * xh2 + tmp6;
             const float xh3_next = L3 * xt1 + xh3;
             /* accept the sample only if the command and the next estimate are finite */
             if (isfinite(u_raw) && isfinite(xh1_next) && isfinite(xh2_next) && isfinite(xh3_next)

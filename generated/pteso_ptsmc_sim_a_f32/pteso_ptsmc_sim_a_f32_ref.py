@@ -299,130 +299,130 @@ def init(st, p):
 
 def _ptc_expm1(x):
     """expm1(x) as ptc_expm1() in C: the same + - * / and comparisons, <= 1.7 ulp."""
-    e1 = _f(_f(x * 1.4426950216293335) + 12582912.0)
-    e2 = _f(e1 - 12582912.0)
-    e6 = _f(_f(x - _f(e2 * 0.693115234375)) - _f(e2 * 3.194618329871446e-05))
-    e16 = _f(_f(e6 * e6) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * e6) + 0.008363774046301842) * e6) + 0.04166654869914055) * e6) + 0.16666573286056519) * e6) + 0.5))
-    e17 = _f(e6 + e16)
-    e87 = e2 == 0.0
-    e88 = None
-    if e87:
-        e88 = e17
+    tmp1 = _f(_f(x * 1.4426950216293335) + 12582912.0)
+    tmp2 = _f(tmp1 - 12582912.0)
+    tmp3 = _f(_f(x - _f(tmp2 * 0.693115234375)) - _f(tmp2 * 3.194618329871446e-05))
+    tmp4 = _f(_f(tmp3 * tmp3) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * tmp3) + 0.008363774046301842) * tmp3) + 0.04166654869914055) * tmp3) + 0.16666573286056519) * tmp3) + 0.5))
+    tmp5 = _f(tmp3 + tmp4)
+    tmp6 = tmp2 == 0.0
+    tmp7 = None
+    if tmp6:
+        tmp7 = tmp5
     else:
-        e78 = e2 == 1.0
-        e86 = None
-        if e78:
-            e86 = _f(_f(e17 * 2.0) + 1.0)
+        tmp8 = tmp2 == 1.0
+        tmp9 = None
+        if tmp8:
+            tmp9 = _f(_f(tmp5 * 2.0) + 1.0)
         else:
-            e81 = e2 == -1.0
-            e85 = None
-            if e81:
-                e85 = _f(_f(e17 * 0.5) - 0.5)
+            tmp10 = tmp2 == -1.0
+            tmp11 = None
+            if tmp10:
+                tmp11 = _f(_f(tmp5 * 0.5) - 0.5)
             else:
-                e75 = x > 88.72283172607422
-                e77 = None
-                if e75:
-                    e77 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
+                tmp12 = x > 88.72283172607422
+                tmp13 = None
+                if tmp12:
+                    tmp13 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
                 else:
-                    e73 = x < -103.97208404541016
-                    e74 = None
-                    if e73:
-                        e74 = 0.0
+                    tmp14 = x < -103.97208404541016
+                    tmp15 = None
+                    if tmp14:
+                        tmp15 = 0.0
                     else:
-                        e19 = e2 > 127.0
-                        e20 = e2 < -64.0
-                        e26 = (_f(e2 - 1.0) if e19 else (_f(e2 + 64.0) if e20 else e2))
-                        e27 = e26 < 0.0
-                        e28 = math.fabs(e26)
-                        e29 = e28 >= 64.0
-                        e32 = (_f(1.0 * (5.421010862427522e-20 if e27 else 1.8446744073709552e+19)) if e29 else 1.0)
-                        e34 = (_f(e28 - 64.0) if e29 else e28)
-                        e35 = e34 >= 32.0
-                        e38 = (_f(e32 * (2.3283064365386963e-10 if e27 else 4294967296.0)) if e35 else e32)
-                        e40 = (_f(e34 - 32.0) if e35 else e34)
-                        e41 = e40 >= 16.0
-                        e44 = (_f(e38 * (1.52587890625e-05 if e27 else 65536.0)) if e41 else e38)
-                        e46 = (_f(e40 - 16.0) if e41 else e40)
-                        e47 = e46 >= 8.0
-                        e50 = (_f(e44 * (0.00390625 if e27 else 256.0)) if e47 else e44)
-                        e52 = (_f(e46 - 8.0) if e47 else e46)
-                        e53 = e52 >= 4.0
-                        e56 = (_f(e50 * (0.0625 if e27 else 16.0)) if e53 else e50)
-                        e58 = (_f(e52 - 4.0) if e53 else e52)
-                        e59 = e58 >= 2.0
-                        e62 = (_f(e56 * (0.25 if e27 else 4.0)) if e59 else e56)
-                        e74 = _f(_f(_f(1.0 + e17) * (2.0 if e19 else (5.421010862427522e-20 if e20 else 1.0))) * (_f(e62 * (0.5 if e27 else 2.0)) if (_f(e58 - 2.0) if e59 else e58) >= 1.0 else e62))
-                    e77 = e74
-                e85 = _f(e77 - 1.0)
-            e86 = e85
-        e88 = e86
-    return e88
+                        tmp16 = tmp2 > 127.0
+                        tmp17 = tmp2 < -64.0
+                        tmp18 = (_f(tmp2 - 1.0) if tmp16 else (_f(tmp2 + 64.0) if tmp17 else tmp2))
+                        tmp19 = tmp18 < 0.0
+                        tmp20 = math.fabs(tmp18)
+                        tmp21 = tmp20 >= 64.0
+                        tmp22 = (_f(1.0 * (5.421010862427522e-20 if tmp19 else 1.8446744073709552e+19)) if tmp21 else 1.0)
+                        tmp23 = (_f(tmp20 - 64.0) if tmp21 else tmp20)
+                        tmp24 = tmp23 >= 32.0
+                        tmp25 = (_f(tmp22 * (2.3283064365386963e-10 if tmp19 else 4294967296.0)) if tmp24 else tmp22)
+                        tmp26 = (_f(tmp23 - 32.0) if tmp24 else tmp23)
+                        tmp27 = tmp26 >= 16.0
+                        tmp28 = (_f(tmp25 * (1.52587890625e-05 if tmp19 else 65536.0)) if tmp27 else tmp25)
+                        tmp29 = (_f(tmp26 - 16.0) if tmp27 else tmp26)
+                        tmp30 = tmp29 >= 8.0
+                        tmp31 = (_f(tmp28 * (0.00390625 if tmp19 else 256.0)) if tmp30 else tmp28)
+                        tmp32 = (_f(tmp29 - 8.0) if tmp30 else tmp29)
+                        tmp33 = tmp32 >= 4.0
+                        tmp34 = (_f(tmp31 * (0.0625 if tmp19 else 16.0)) if tmp33 else tmp31)
+                        tmp35 = (_f(tmp32 - 4.0) if tmp33 else tmp32)
+                        tmp36 = tmp35 >= 2.0
+                        tmp37 = (_f(tmp34 * (0.25 if tmp19 else 4.0)) if tmp36 else tmp34)
+                        tmp15 = _f(_f(_f(1.0 + tmp5) * (2.0 if tmp16 else (5.421010862427522e-20 if tmp17 else 1.0))) * (_f(tmp37 * (0.5 if tmp19 else 2.0)) if (_f(tmp35 - 2.0) if tmp36 else tmp35) >= 1.0 else tmp37))
+                    tmp13 = tmp15
+                tmp11 = _f(tmp13 - 1.0)
+            tmp9 = tmp11
+        tmp7 = tmp9
+    return tmp7
 
 
 def _ptc_sin(x):
     """sin(x) as ptc_sin() in C: the same + - * / and comparisons, <= 2.4 ulp."""
-    e49 = math.fabs(x) <= 6432.4111328125
-    e50 = None
-    if e49:
-        e1 = _f(_f(x * 0.6366197466850281) + 12582912.0)
-        e2 = _f(e1 - 12582912.0)
-        e10 = _f(_f(_f(_f(x - _f(e2 * 1.57080078125)) - _f(e2 * -4.453584551811218e-06)) - _f(e2 * -8.706138032721356e-10)) - _f(e2 * 6.223371969669989e-14))
-        e11 = _f(e2 * 0.25)
-        e12 = _f(e11 + 12582912.0)
-        e13 = _f(e12 - 12582912.0)
-        e18 = _f(e2 - _f((_f(e13 - 1.0) if e13 > e11 else e13) * 4.0))
-        e19 = _f(e10 * e10)
-        e28 = _f(_f(1.0 - _f(e19 * 0.5)) + _f(_f(e19 * e19) * _f(_f(_f(_f(2.4537750505260192e-05 * e19) - 0.0013888254761695862) * e19) + 0.0416666641831398)))
-        e40 = e18 < 2.5
-        e45 = None
-        if e40:
-            e37 = _f(e10 + _f(e10 * _f(e19 * _f(_f(_f(_f(_f(_f(2.7237576887273462e-06 * e19) - 0.00019839989545289427) * e19) + 0.008333331905305386) * e19) - 0.1666666716337204))))
-            e45 = ((e37 if e18 < 0.5 else e28) if e18 < 1.5 else -e37)
+    tmp1 = math.fabs(x) <= 6432.4111328125
+    tmp2 = None
+    if tmp1:
+        tmp3 = _f(_f(x * 0.6366197466850281) + 12582912.0)
+        tmp4 = _f(tmp3 - 12582912.0)
+        tmp5 = _f(_f(_f(_f(x - _f(tmp4 * 1.57080078125)) - _f(tmp4 * -4.453584551811218e-06)) - _f(tmp4 * -8.706138032721356e-10)) - _f(tmp4 * 6.223371969669989e-14))
+        tmp6 = _f(tmp4 * 0.25)
+        tmp7 = _f(tmp6 + 12582912.0)
+        tmp8 = _f(tmp7 - 12582912.0)
+        tmp9 = _f(tmp4 - _f((_f(tmp8 - 1.0) if tmp8 > tmp6 else tmp8) * 4.0))
+        tmp10 = _f(tmp5 * tmp5)
+        tmp11 = _f(_f(1.0 - _f(tmp10 * 0.5)) + _f(_f(tmp10 * tmp10) * _f(_f(_f(_f(2.4537750505260192e-05 * tmp10) - 0.0013888254761695862) * tmp10) + 0.0416666641831398)))
+        tmp12 = tmp9 < 2.5
+        tmp13 = None
+        if tmp12:
+            tmp14 = _f(tmp5 + _f(tmp5 * _f(tmp10 * _f(_f(_f(_f(_f(_f(2.7237576887273462e-06 * tmp10) - 0.00019839989545289427) * tmp10) + 0.008333331905305386) * tmp10) - 0.1666666716337204))))
+            tmp13 = ((tmp14 if tmp9 < 0.5 else tmp11) if tmp9 < 1.5 else -tmp14)
         else:
-            e45 = -e28
-        e50 = e45
+            tmp13 = -tmp11
+        tmp2 = tmp13
     else:
-        e47 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
-        e50 = _f(e47 - e47)
-    return e50
+        tmp15 = _f(1.7014118346046923e+38 * 1.7014118346046923e+38)
+        tmp2 = _f(tmp15 - tmp15)
+    return tmp2
 
 
 def _ptc_tanh(x):
     """tanh(x) as ptc_tanh() in C: the same + - * / and comparisons, <= 1.4 ulp."""
-    e1 = math.fabs(x)
-    e70 = e1 < 0.5625
-    e73 = None
-    if e70:
-        e2 = _f(x * x)
-        e11 = _f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * e2) - 0.008492988534271717) * e2) + 0.021810347214341164) * e2) - 0.053963907063007355) * e2) + 0.133333221077919) * e2)
-        e73 = _f(x + _f(x * _f(e2 * _f(e11 - 0.3333333432674408))))
+    tmp1 = math.fabs(x)
+    tmp2 = tmp1 < 0.5625
+    tmp3 = None
+    if tmp2:
+        tmp4 = _f(x * x)
+        tmp5 = _f(_f(_f(_f(_f(_f(_f(_f(_f(0.0024788957089185715 * tmp4) - 0.008492988534271717) * tmp4) + 0.021810347214341164) * tmp4) - 0.053963907063007355) * tmp4) + 0.133333221077919) * tmp4)
+        tmp3 = _f(x + _f(x * _f(tmp4 * _f(tmp5 - 0.3333333432674408))))
     else:
-        e0 = x < 0.0
-        e71 = e1 <= 9.357486724853516
-        e72 = None
-        if e71:
-            e16 = _f(e1 * 2.0)
-            e18 = _f(_f(e16 * 1.4426950216293335) + 12582912.0)
-            e19 = _f(e18 - 12582912.0)
-            e23 = _f(_f(e16 - _f(e19 * 0.693115234375)) - _f(e19 * 3.194618329871446e-05))
-            e33 = _f(_f(e23 * e23) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * e23) + 0.008363774046301842) * e23) + 0.04166654869914055) * e23) + 0.16666573286056519) * e23) + 0.5))
-            e36 = e19 >= 16.0
-            e38 = (_f(1.0 * 65536.0) if e36 else 1.0)
-            e40 = (_f(e19 - 16.0) if e36 else e19)
-            e41 = e40 >= 8.0
-            e43 = (_f(e38 * 256.0) if e41 else e38)
-            e45 = (_f(e40 - 8.0) if e41 else e40)
-            e46 = e45 >= 4.0
-            e48 = (_f(e43 * 16.0) if e46 else e43)
-            e50 = (_f(e45 - 4.0) if e46 else e45)
-            e51 = e50 >= 2.0
-            e53 = (_f(e48 * 4.0) if e51 else e48)
-            e64 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(e23 + e33)) * (_f(e53 * 2.0) if (_f(e50 - 2.0) if e51 else e50) >= 1.0 else e53)) + 1.0))))
-            e72 = (-e64 if e0 else e64)
+        tmp6 = x < 0.0
+        tmp7 = tmp1 <= 9.357486724853516
+        tmp8 = None
+        if tmp7:
+            tmp9 = _f(tmp1 * 2.0)
+            tmp10 = _f(_f(tmp9 * 1.4426950216293335) + 12582912.0)
+            tmp11 = _f(tmp10 - 12582912.0)
+            tmp12 = _f(_f(tmp9 - _f(tmp11 * 0.693115234375)) - _f(tmp11 * 3.194618329871446e-05))
+            tmp13 = _f(_f(tmp12 * tmp12) * _f(_f(_f(_f(_f(_f(_f(_f(0.0013926926767453551 * tmp12) + 0.008363774046301842) * tmp12) + 0.04166654869914055) * tmp12) + 0.16666573286056519) * tmp12) + 0.5))
+            tmp14 = tmp11 >= 16.0
+            tmp15 = (_f(1.0 * 65536.0) if tmp14 else 1.0)
+            tmp16 = (_f(tmp11 - 16.0) if tmp14 else tmp11)
+            tmp17 = tmp16 >= 8.0
+            tmp18 = (_f(tmp15 * 256.0) if tmp17 else tmp15)
+            tmp19 = (_f(tmp16 - 8.0) if tmp17 else tmp16)
+            tmp20 = tmp19 >= 4.0
+            tmp21 = (_f(tmp18 * 16.0) if tmp20 else tmp18)
+            tmp22 = (_f(tmp19 - 4.0) if tmp20 else tmp19)
+            tmp23 = tmp22 >= 2.0
+            tmp24 = (_f(tmp21 * 4.0) if tmp23 else tmp21)
+            tmp25 = _f(1.0 - _f(_div(2.0, _f(_f(_f(1.0 + _f(tmp12 + tmp13)) * (_f(tmp24 * 2.0) if (_f(tmp22 - 2.0) if tmp23 else tmp22) >= 1.0 else tmp24)) + 1.0))))
+            tmp8 = (-tmp25 if tmp6 else tmp25)
         else:
-            e72 = ((-1.0 if e0 else 1.0) if e1 > 9.357486724853516 else e1)
-        e73 = e72
-    return e73
+            tmp8 = ((-1.0 if tmp6 else 1.0) if tmp1 > 9.357486724853516 else tmp1)
+        tmp3 = tmp8
+    return tmp3
 
 
 _BITS = struct.Struct("<f")
@@ -511,14 +511,14 @@ def step(st, p, inp, out):
                 L2 = _f(_f(_f(NAck[0][1] + _f(NAck[1][1] * dpoly1)) + _f(NAck[2][1] * dpoly2)) + _f(NAck[3][1] * dpoly3))
                 L3 = _f(NAck[3][2] * dpoly3)
             e1 = _f(y - xd)  # position tracking error at t_k, eq. (24)
-            tmp0 = _f(0.0833333358168602 * _f(Ts * Ts))
-            e2_bias = _f(_f(_f(a0 * tmp0) * v) + _f(_f(a1 * tmp0) * xd_ddot))  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
+            tmp1 = _f(0.0833333358168602 * _f(Ts * Ts))
+            e2_bias = _f(_f(_f(a0 * tmp1) * v) + _f(_f(a1 * tmp1) * xd_ddot))  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
             e2 = _f(_f(e2_bias + v) - xd_dot)  # velocity tracking error at t_k, eq. (24), as the sample's mean
             sigma1 = sigma2 = None
             if _f(p.T2) > t:  # phase of Gamma_2 at t_k
                 Gamma2 = _f(_div(1.0, _f(_f(_f(p.T2) + _f(p.mu2)) - t)))  # Gamma_2(t_k) for t < T2, Definition 2, eq. (4)
-                tmp1 = _f(Gamma2 * Gamma2)
-                sigma1 = _f(_f(_f(Gamma2 * _f(p.c1)) + _f(_f(p.c2) * tmp1)) + tmp1)  # d s / d e1 of (25) at t_k, differentiated
+                tmp2 = _f(Gamma2 * Gamma2)
+                sigma1 = _f(_f(_f(Gamma2 * _f(p.c1)) + _f(_f(p.c2) * tmp2)) + tmp2)  # d s / d e1 of (25) at t_k, differentiated
                 sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
             else:
                 Gamma2 = _f(_div(1.0, _f(p.mu2)))  # Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4)
@@ -530,55 +530,55 @@ def step(st, p, inp, out):
             Gamma2_next = sigma1_next = sigma2_next = None
             if _f(p.T2) > t_next:  # phase of Gamma_2 at t0 + Ts
                 Gamma2_next = _f(_div(1.0, _f(_f(_f(p.T2) + _f(p.mu2)) - t_next)))  # Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4)
-                tmp2 = _f(Gamma2_next * Gamma2_next)
-                sigma1_next = _f(_f(_f(Gamma2_next * _f(p.c1)) + _f(_f(p.c2) * tmp2)) + tmp2)  # d s / d e1 of (25) at t0 + Ts, differentiated
+                tmp3 = _f(Gamma2_next * Gamma2_next)
+                sigma1_next = _f(_f(_f(Gamma2_next * _f(p.c1)) + _f(_f(p.c2) * tmp3)) + tmp3)  # d s / d e1 of (25) at t0 + Ts, differentiated
                 sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
             else:
                 Gamma2_next = _f(_div(1.0, _f(p.mu2)))  # Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4)
                 sigma1_next = _f(_f(_f(Gamma2_next * Gamma2_next) * _f(p.c2)) + _f(Gamma2_next * _f(p.c1)))
                 sigma2_next = Gamma2_next
-            tmp3 = _f(Phi[0][2] * xh3)
-            _t135 = _f(_f(_f(_f(Phi[0][0] * y) + _f(Phi[0][1] * v)) - _f(_f(0.5 * _f(Ts * Ts)) * xd_ddot)) - _f(Ts * xd_dot))
-            q1 = _f(_f(_t135 + tmp3) - xd)  # error at t0 + Ts predicted with u = 0 (ZOH)
-            tmp4 = _f(Phi[1][2] * xh3)
-            q2 = _f(_f(_f(_f(_f(Phi[1][0] * y) + _f(Phi[1][1] * v)) - _f(Ts * xd_ddot)) + tmp4) - xd_dot)
+            tmp4 = _f(Phi[0][2] * xh3)
+            tmp5 = _f(_f(_f(_f(Phi[0][0] * y) + _f(Phi[0][1] * v)) - _f(_f(0.5 * _f(Ts * Ts)) * xd_ddot)) - _f(Ts * xd_dot))
+            q1 = _f(_f(tmp5 + tmp4) - xd)  # error at t0 + Ts predicted with u = 0 (ZOH)
+            tmp6 = _f(Phi[1][2] * xh3)
+            q2 = _f(_f(_f(_f(_f(Phi[1][0] * y) + _f(Phi[1][1] * v)) - _f(Ts * xd_ddot)) + tmp6) - xd_dot)
             h = _f(Gamma2_next * Ts)  # h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler
-            tmp5 = _f(h * _f(p.k2))
-            _t148 = delta > tmp5
+            tmp7 = _f(h * _f(p.k2))
+            tmp8 = delta > tmp7
             delta_in = None  # the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled
-            if _t148:
-                delta_in = tmp5
+            if tmp8:
+                delta_in = tmp7
             else:
-                delta_in = (-tmp5 if delta < -tmp5 else delta)
-            tmp6 = _f(delta_in + s)
-            r_be = tmp6  # right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~
-            tmp7 = _f(_div(1.0, _f(p.k0)))
-            tmp8 = _f(_f(h * _f(p.k1)) + 1.0)
-            tmp9 = math.fabs(r_be)
-            _t164 = _f(_div(_f(tmp9 - tmp5), tmp8))
-            _t169 = _f(_div(tmp9, _f(_f(h * _f(_f(p.k1) + _f(_f(p.k2) * tmp7))) + 1.0)))
-            z_0 = _f((1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * (_t169 if _t164 < _t169 or _t169 != _t169 else _t164))  # Newton start: the bound of the root nearer 0 (monotone iteration)
-            tmp10 = _ptc_tanh(_f(tmp7 * z_0))
-            tmp11 = _f(tmp5 * tmp7)
-            _t187 = _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp10) - tmp6) + _f(tmp8 * z_0)), _f(_f(tmp11 * _f(1.0 - _f(tmp10 * tmp10))) + tmp8)))
-            z_1 = _f(z_0 - _t187)  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            tmp12 = _ptc_tanh(_f(tmp7 * z_1))
-            _t200 = _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp12) - tmp6) + _f(tmp8 * z_1)), _f(_f(tmp11 * _f(1.0 - _f(tmp12 * tmp12))) + tmp8)))
-            z_2 = _f(z_1 - _t200)  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            tmp13 = _ptc_tanh(_f(tmp7 * z_2))
-            _t213 = _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp13) - tmp6) + _f(tmp8 * z_2)), _f(_f(tmp11 * _f(1.0 - _f(tmp13 * tmp13))) + tmp8)))
-            z_3 = _f(z_2 - _t213)  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-            tmp14 = _ptc_tanh(_f(tmp7 * z_3))
-            _t226 = _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp14) - tmp6) + _f(tmp8 * z_3)), _f(_f(tmp11 * _f(1.0 - _f(tmp14 * tmp14))) + tmp8)))
-            z_4 = _f(z_3 - _t226)  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+                delta_in = (-tmp7 if delta < -tmp7 else delta)
+            tmp9 = _f(delta_in + s)
+            r_be = tmp9  # right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~
+            tmp10 = _f(_div(1.0, _f(p.k0)))
+            tmp11 = _f(_f(h * _f(p.k1)) + 1.0)
+            tmp12 = math.fabs(r_be)
+            tmp13 = _f(_div(_f(tmp12 - tmp7), tmp11))
+            tmp14 = _f(_div(tmp12, _f(_f(h * _f(_f(p.k1) + _f(_f(p.k2) * tmp10))) + 1.0)))
+            z_0 = _f((1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * (tmp14 if tmp13 < tmp14 or tmp14 != tmp14 else tmp13))  # Newton start: the bound of the root nearer 0 (monotone iteration)
+            tmp15 = _ptc_tanh(_f(tmp10 * z_0))
+            tmp16 = _f(tmp7 * tmp10)
+            tmp17 = _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp15) - tmp9) + _f(tmp11 * z_0)), _f(_f(tmp16 * _f(1.0 - _f(tmp15 * tmp15))) + tmp11)))
+            z_1 = _f(z_0 - tmp17)  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            tmp18 = _ptc_tanh(_f(tmp10 * z_1))
+            tmp19 = _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp18) - tmp9) + _f(tmp11 * z_1)), _f(_f(tmp16 * _f(1.0 - _f(tmp18 * tmp18))) + tmp11)))
+            z_2 = _f(z_1 - tmp19)  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            tmp20 = _ptc_tanh(_f(tmp10 * z_2))
+            tmp21 = _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp20) - tmp9) + _f(tmp11 * z_2)), _f(_f(tmp16 * _f(1.0 - _f(tmp20 * tmp20))) + tmp11)))
+            z_3 = _f(z_2 - tmp21)  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+            tmp22 = _ptc_tanh(_f(tmp10 * z_3))
+            tmp23 = _f(_div(_f(_f(_f(_f(h * _f(p.k2)) * tmp22) - tmp9) + _f(tmp11 * z_3)), _f(_f(tmp16 * _f(1.0 - _f(tmp22 * tmp22))) + tmp11)))
+            z_4 = _f(z_3 - tmp23)  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
             s_target = _f(z_4 - delta)  # s to aim at: the backward-Euler root less the d~ the prediction misses
             s_free = _f(_f(q1 * sigma1_next) + _f(sigma2_next * _f(e2_bias + q2)))  # s(t0 + Ts) predicted with u = 0
             s_gain = _f(_f(Bd[0] * sigma1_next) + _f(Bd[1] * sigma2_next))  # d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)
             u_raw = _f(_div(_f(s_target - s_free), s_gain))  # the held command that reaches s_target under the ZOH model
             s_pred_next = _f(s_free + _f(s_gain * u_raw))  # s(t_k+1) the ZOH model predicts with the applied u
             xt1 = _f(y - xh1)  # innovation y - xh1
-            xh1_next = _f(_f(_f(_f(_f(Bd[0] * u_raw) + _f(L1 * xt1)) + _f(Phi[0][0] * xh1)) + _f(Phi[0][1] * xh2)) + tmp3)  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
-            xh2_next = _f(_f(_f(_f(_f(Bd[1] * u_raw) + _f(L2 * xt1)) + _f(Phi[1][0] * xh1)) + _f(Phi[1][1] * xh2)) + tmp4)
+            xh1_next = _f(_f(_f(_f(_f(Bd[0] * u_raw) + _f(L1 * xt1)) + _f(Phi[0][0] * xh1)) + _f(Phi[0][1] * xh2)) + tmp4)  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
+            xh2_next = _f(_f(_f(_f(_f(Bd[1] * u_raw) + _f(L2 * xt1)) + _f(Phi[1][0] * xh1)) + _f(Phi[1][1] * xh2)) + tmp6)
             xh3_next = _f(_f(L3 * xt1) + xh3)
             if (math.isfinite(u_raw)
                     and math.isfinite(xh1_next)

@@ -145,8 +145,9 @@ int spteso_ptnsmc_exp_init(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
     st->xh1 = ((params_ok) ? (p->xh1_0) : (0.0));
     st->xh2 = ((params_ok) ? (p->xh2_0) : (0.0));
     st->xh3 = ((params_ok) ? (p->dhat_0) : (0.0));
-    const double _t8 = ((0.0 < p->u_min || p->u_min != p->u_min) ? (p->u_min) : (0.0));
-    st->u_prev = ((params_ok) ? (((_t8 < p->u_max || _t8 != _t8) ? (_t8) : (p->u_max))) : (0.0));
+    const double tmp1 = ((0.0 < p->u_min || p->u_min != p->u_min) ? (p->u_min) : (0.0));
+    st->u_prev =
+        ((params_ok) ? (((tmp1 < p->u_max || tmp1 != tmp1) ? (tmp1) : (p->u_max))) : (0.0));
     st->gain_rho = 0.0;
     st->gain_L1 = 0.0;
     st->gain_L2 = 0.0;
@@ -183,145 +184,152 @@ int spteso_ptnsmc_exp_init(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
 /* expm1(x) from + - * / and comparisons (pt_codegen.lowering.elementary), <= 1.9 ulp. */
 static inline double ptc_expm1(const double x)
 {
-    const double e1 = x * 0x1.71547652b82fep0 + 6755399441055744.0;
-    const double e2 = e1 - 6755399441055744.0;
-    const double e6 = x - e2 * 0x1.62e42fefa38p-1 - e2 * 0x1.ef35793c7673p-45;
-    const double e15 =
-        ((((0x1.1f75aba0b1e2ep-29 * e6 + 0x1.af52906239de4p-26) * e6 + 0x1.27e4da1a3bf04p-22) * e6
+    const double tmp1 = x * 0x1.71547652b82fep0 + 6755399441055744.0;
+    const double tmp2 = tmp1 - 6755399441055744.0;
+    const double tmp3 = x - tmp2 * 0x1.62e42fefa38p-1 - tmp2 * 0x1.ef35793c7673p-45;
+    const double tmp4 =
+        ((((0x1.1f75aba0b1e2ep-29 * tmp3 + 0x1.af52906239de4p-26) * tmp3 + 0x1.27e4da1a3bf04p-22)
+              * tmp3
           + 0x1.71ddffef9e7b1p-19)
-             * e6
+             * tmp3
          + 0x1.a01a01a741b3cp-16)
-        * e6;
-    const double e24 =
-        ((((e15 + 0x1.a01a01aca0134p-13) * e6 + 0x1.6c16c16c16212p-10) * e6 + 0x1.111111110ff87p-7)
-             * e6
-         + 0x1.5555555555556p-5)
-            * e6
-        + 0x1.5555555555557p-3;
-    const double e29 = e6 + e6 * e6 * (e24 * e6 + 0.5);
-    const bool e117 = e2 == 0.0;
-    double e118;
-    if (e117) {
-        e118 = e29;
+        * tmp3;
+    const double tmp5 = ((((tmp4 + 0x1.a01a01aca0134p-13) * tmp3 + 0x1.6c16c16c16212p-10) * tmp3
+                          + 0x1.111111110ff87p-7)
+                             * tmp3
+                         + 0x1.5555555555556p-5)
+                            * tmp3
+                        + 0x1.5555555555557p-3;
+    const double tmp6 = tmp3 + tmp3 * tmp3 * (tmp5 * tmp3 + 0.5);
+    const bool tmp7 = tmp2 == 0.0;
+    double tmp8;
+    if (tmp7) {
+        tmp8 = tmp6;
     } else {
-        const bool e108 = e2 == 1.0;
-        double e116;
-        if (e108) {
-            e116 = e29 * 2.0 + 1.0;
+        const bool tmp9 = tmp2 == 1.0;
+        double tmp10;
+        if (tmp9) {
+            tmp10 = tmp6 * 2.0 + 1.0;
         } else {
-            const bool e111 = e2 == -1.0;
-            double e115;
-            if (e111) {
-                e115 = e29 * 0.5 - 0.5;
+            const bool tmp11 = tmp2 == -1.0;
+            double tmp12;
+            if (tmp11) {
+                tmp12 = tmp6 * 0.5 - 0.5;
             } else {
-                const bool e105 = x > 0x1.62e42fefa39efp9;
-                double e107;
-                if (e105) {
-                    e107 = 0x1p1023 * 0x1p1023;
+                const bool tmp13 = x > 0x1.62e42fefa39efp9;
+                double tmp14;
+                if (tmp13) {
+                    tmp14 = 0x1p1023 * 0x1p1023;
                 } else {
-                    const bool e103 = x < -0x1.74910d52d3052p9;
-                    double e104;
-                    if (e103) {
-                        e104 = 0.0;
+                    const bool tmp15 = x < -0x1.74910d52d3052p9;
+                    double tmp16;
+                    if (tmp15) {
+                        tmp16 = 0.0;
                     } else {
-                        const bool e31 = e2 > 1023.0;
-                        const bool e32 = e2 < -512.0;
-                        const double e38 = ((e31) ? (e2 - 1.0) : (((e32) ? (e2 + 512.0) : (e2))));
-                        const bool e39 = e38 < 0.0;
-                        const double e40 = fabs(e38);
-                        const bool e41 = e40 >= 512.0;
-                        const double e44 =
-                            ((e41) ? (1.0 * ((e39) ? (0x1p-512) : (0x1p512))) : (1.0));
-                        const double e46 = ((e41) ? (e40 - 512.0) : (e40));
-                        const bool e47 = e46 >= 256.0;
-                        const double e50 =
-                            ((e47) ? (e44 * ((e39) ? (0x1p-256) : (0x1p256))) : (e44));
-                        const double e52 = ((e47) ? (e46 - 256.0) : (e46));
-                        const bool e53 = e52 >= 128.0;
-                        const double e56 =
-                            ((e53) ? (e50 * ((e39) ? (0x1p-128) : (0x1p128))) : (e50));
-                        const double e58 = ((e53) ? (e52 - 128.0) : (e52));
-                        const bool e59 = e58 >= 64.0;
-                        const double e62 = ((e59) ? (e56 * ((e39) ? (0x1p-64) : (0x1p64))) : (e56));
-                        const double e64 = ((e59) ? (e58 - 64.0) : (e58));
-                        const bool e65 = e64 >= 32.0;
-                        const double e68 =
-                            ((e65) ? (e62 * ((e39) ? (0x1p-32) : (4294967296.0))) : (e62));
-                        const double e70 = ((e65) ? (e64 - 32.0) : (e64));
-                        const bool e71 = e70 >= 16.0;
-                        const double e74 =
-                            ((e71) ? (e68 * ((e39) ? (1.52587890625e-05) : (65536.0))) : (e68));
-                        const double e76 = ((e71) ? (e70 - 16.0) : (e70));
-                        const bool e77 = e76 >= 8.0;
-                        const double e80 =
-                            ((e77) ? (e74 * ((e39) ? (0.00390625) : (256.0))) : (e74));
-                        const double e82 = ((e77) ? (e76 - 8.0) : (e76));
-                        const bool e83 = e82 >= 4.0;
-                        const double e86 = ((e83) ? (e80 * ((e39) ? (0.0625) : (16.0))) : (e80));
-                        const double e88 = ((e83) ? (e82 - 4.0) : (e82));
-                        const bool e89 = e88 >= 2.0;
-                        const double e92 = ((e89) ? (e86 * ((e39) ? (0.25) : (4.0))) : (e86));
-                        e104 = (1.0 + e29) * ((e31) ? (2.0) : (((e32) ? (0x1p-512) : (1.0))))
-                               * ((((e89) ? (e88 - 2.0) : (e88)) >= 1.0)
-                                      ? (e92 * ((e39) ? (0.5) : (2.0)))
-                                      : (e92));
+                        const bool tmp17 = tmp2 > 1023.0;
+                        const bool tmp18 = tmp2 < -512.0;
+                        const double tmp19 =
+                            ((tmp17) ? (tmp2 - 1.0) : (((tmp18) ? (tmp2 + 512.0) : (tmp2))));
+                        const bool tmp20 = tmp19 < 0.0;
+                        const double tmp21 = fabs(tmp19);
+                        const bool tmp22 = tmp21 >= 512.0;
+                        const double tmp23 =
+                            ((tmp22) ? (1.0 * ((tmp20) ? (0x1p-512) : (0x1p512))) : (1.0));
+                        const double tmp24 = ((tmp22) ? (tmp21 - 512.0) : (tmp21));
+                        const bool tmp25 = tmp24 >= 256.0;
+                        const double tmp26 =
+                            ((tmp25) ? (tmp23 * ((tmp20) ? (0x1p-256) : (0x1p256))) : (tmp23));
+                        const double tmp27 = ((tmp25) ? (tmp24 - 256.0) : (tmp24));
+                        const bool tmp28 = tmp27 >= 128.0;
+                        const double tmp29 =
+                            ((tmp28) ? (tmp26 * ((tmp20) ? (0x1p-128) : (0x1p128))) : (tmp26));
+                        const double tmp30 = ((tmp28) ? (tmp27 - 128.0) : (tmp27));
+                        const bool tmp31 = tmp30 >= 64.0;
+                        const double tmp32 =
+                            ((tmp31) ? (tmp29 * ((tmp20) ? (0x1p-64) : (0x1p64))) : (tmp29));
+                        const double tmp33 = ((tmp31) ? (tmp30 - 64.0) : (tmp30));
+                        const bool tmp34 = tmp33 >= 32.0;
+                        const double tmp35 =
+                            ((tmp34) ? (tmp32 * ((tmp20) ? (0x1p-32) : (4294967296.0))) : (tmp32));
+                        const double tmp36 = ((tmp34) ? (tmp33 - 32.0) : (tmp33));
+                        const bool tmp37 = tmp36 >= 16.0;
+                        const double tmp38 =
+                            ((tmp37) ? (tmp35 * ((tmp20) ? (1.52587890625e-05) : (65536.0)))
+                                     : (tmp35));
+                        const double tmp39 = ((tmp37) ? (tmp36 - 16.0) : (tmp36));
+                        const bool tmp40 = tmp39 >= 8.0;
+                        const double tmp41 =
+                            ((tmp40) ? (tmp38 * ((tmp20) ? (0.00390625) : (256.0))) : (tmp38));
+                        const double tmp42 = ((tmp40) ? (tmp39 - 8.0) : (tmp39));
+                        const bool tmp43 = tmp42 >= 4.0;
+                        const double tmp44 =
+                            ((tmp43) ? (tmp41 * ((tmp20) ? (0.0625) : (16.0))) : (tmp41));
+                        const double tmp45 = ((tmp43) ? (tmp42 - 4.0) : (tmp42));
+                        const bool tmp46 = tmp45 >= 2.0;
+                        const double tmp47 =
+                            ((tmp46) ? (tmp44 * ((tmp20) ? (0.25) : (4.0))) : (tmp44));
+                        tmp16 = (1.0 + tmp6) * ((tmp17) ? (2.0) : (((tmp18) ? (0x1p-512) : (1.0))))
+                                * ((((tmp46) ? (tmp45 - 2.0) : (tmp45)) >= 1.0)
+                                       ? (tmp47 * ((tmp20) ? (0.5) : (2.0)))
+                                       : (tmp47));
                     }
-                    e107 = e104;
+                    tmp14 = tmp16;
                 }
-                e115 = e107 - 1.0;
+                tmp12 = tmp14 - 1.0;
             }
-            e116 = e115;
+            tmp10 = tmp12;
         }
-        e118 = e116;
+        tmp8 = tmp10;
     }
-    return e118;
+    return tmp8;
 }
 
 /* sin(x) from + - * / and comparisons (pt_codegen.lowering.elementary), <= 2.0 ulp. */
 static inline double ptc_sin(const double x)
 {
-    const bool e61 = fabs(x) <= 0x1.921f9c1bfefedp20;
-    double e62;
-    if (e61) {
-        const double e1 = x * 0x1.45f306dc9c883p-1 + 6755399441055744.0;
-        const double e2 = e1 - 6755399441055744.0;
-        const double e10 = x - e2 * 0x1.921fb544p0 - e2 * 0x1.0b4611a6p-34 - e2 * 0x1.3198a2ep-69
-                           - e2 * 0x1.b839a252049c1p-104;
-        const double e11 = e2 * 0.25;
-        const double e12 = e11 + 6755399441055744.0;
-        const double e13 = e12 - 6755399441055744.0;
-        const double e18 = e2 - ((e13 > e11) ? (e13 - 1.0) : (e13)) * 4.0;
-        const double e19 = e10 * e10;
-        const double e31 =
-            ((((-0x1.905db35e3086ap-37 * e19 + 0x1.1eeb3bafbb15dp-29) * e19 - 0x1.27e4f9eb9238ep-22)
-                  * e19
-              + 0x1.a01a019f2bd7bp-16)
-                 * e19
-             - 0x1.6c16c16c168dp-10)
-            * e19;
-        const double e34 = 1.0 - e19 * 0.5 + e19 * e19 * (e31 + 0x1.5555555555555p-5);
-        const bool e52 = e18 < 2.5;
-        double e57;
-        if (e52) {
-            const double e43 = ((((-0x1.aaf4c3626bdd9p-41 * e19 + 0x1.6121425bdd148p-33) * e19
-                                  - 0x1.ae6453c4a3e65p-26)
-                                     * e19
-                                 + 0x1.71de3a5432adep-19)
-                                    * e19
-                                - 0x1.a01a01a0197b6p-13)
-                               * e19;
-            const double e49 =
-                e10 + e10 * (e19 * ((e43 + 0x1.111111111111p-7) * e19 - 0x1.5555555555555p-3));
-            e57 = ((e18 < 1.5) ? (((e18 < 0.5) ? (e49) : (e34))) : (-e49));
+    const bool tmp1 = fabs(x) <= 0x1.921f9c1bfefedp20;
+    double tmp2;
+    if (tmp1) {
+        const double tmp3 = x * 0x1.45f306dc9c883p-1 + 6755399441055744.0;
+        const double tmp4 = tmp3 - 6755399441055744.0;
+        const double tmp5 = x - tmp4 * 0x1.921fb544p0 - tmp4 * 0x1.0b4611a6p-34
+                            - tmp4 * 0x1.3198a2ep-69 - tmp4 * 0x1.b839a252049c1p-104;
+        const double tmp6 = tmp4 * 0.25;
+        const double tmp7 = tmp6 + 6755399441055744.0;
+        const double tmp8 = tmp7 - 6755399441055744.0;
+        const double tmp9 = tmp4 - ((tmp8 > tmp6) ? (tmp8 - 1.0) : (tmp8)) * 4.0;
+        const double tmp10 = tmp5 * tmp5;
+        const double tmp11 = ((((-0x1.905db35e3086ap-37 * tmp10 + 0x1.1eeb3bafbb15dp-29) * tmp10
+                                - 0x1.27e4f9eb9238ep-22)
+                                   * tmp10
+                               + 0x1.a01a019f2bd7bp-16)
+                                  * tmp10
+                              - 0x1.6c16c16c168dp-10)
+                             * tmp10;
+        const double tmp12 = 1.0 - tmp10 * 0.5 + tmp10 * tmp10 * (tmp11 + 0x1.5555555555555p-5);
+        const bool tmp13 = tmp9 < 2.5;
+        double tmp14;
+        if (tmp13) {
+            const double tmp15 = ((((-0x1.aaf4c3626bdd9p-41 * tmp10 + 0x1.6121425bdd148p-33) * tmp10
+                                    - 0x1.ae6453c4a3e65p-26)
+                                       * tmp10
+                                   + 0x1.71de3a5432adep-19)
+                                      * tmp10
+                                  - 0x1.a01a01a0197b6p-13)
+                                 * tmp10;
+            const double tmp16 =
+                tmp5
+                + tmp5 * (tmp10 * ((tmp15 + 0x1.111111111111p-7) * tmp10 - 0x1.5555555555555p-3));
+            tmp14 = ((tmp9 < 1.5) ? (((tmp9 < 0.5) ? (tmp16) : (tmp12))) : (-tmp16));
         } else {
-            e57 = -e34;
+            tmp14 = -tmp12;
         }
-        e62 = e57;
+        tmp2 = tmp14;
     } else {
-        const double e59 = 0x1p1023 * 0x1p1023;
-        e62 = e59 - e59;
+        const double tmp17 = 0x1p1023 * 0x1p1023;
+        tmp2 = tmp17 - tmp17;
     }
-    return e62;
+    return tmp2;
 }
 
 /* a and b have the same bits (the key of the parameter check cache): +0 and -0 differ, a NaN is
@@ -418,14 +426,14 @@ int spteso_ptnsmc_exp_step(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
     if (params_ok) { /* parameters within their ranges */
         if (fabs(y) <= p->y_abs_max && fabs(xd) <= p->y_abs_max && fabs(xd_dot) <= p->v_abs_max
             && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
-            const bool tmp0 = p->T1 > t;
+            const bool tmp1 = p->T1 > t;
             /* Lambda(t), eq. (39): 1 before T1, 0 from T1 on */
-            const double Lambda = ((tmp0) ? (1.0) : (0.0));
-            const double tmp1 = p->T1 - t;
+            const double Lambda = ((tmp1) ? (1.0) : (0.0));
+            const double tmp2 = p->T1 - t;
             /* theta(t), eq. (39), capped at theta_max */
             const double theta =
-                ((p->T1 < p->theta_max * tmp1) ? (p->T1 / tmp1)
-                                               : (((tmp0) ? (p->theta_max) : (1.0))));
+                ((p->T1 < p->theta_max * tmp2) ? (p->T1 / tmp2)
+                                               : (((tmp1) ? (p->theta_max) : (1.0))));
             double L1, L2, L3;
             /* L depends on rho alone: reuse the cached gains while rho is unchanged */
             if (theta == st->gain_rho) {
@@ -453,60 +461,60 @@ int spteso_ptnsmc_exp_step(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
                 L2 = NAck[0][1] + NAck[1][1] * dpoly1 + NAck[2][1] * dpoly2 + NAck[3][1] * dpoly3;
                 L3 = NAck[3][2] * dpoly3;
             }
-            const double tmp2 = p->T2 - t;
+            const double tmp3 = p->T2 - t;
             /* Theta(t), eq. (41), capped at Theta_max */
             const double Theta =
-                ((p->T2 < p->Theta_max * tmp2) ? (p->T2 / tmp2)
+                ((p->T2 < p->Theta_max * tmp3) ? (p->T2 / tmp3)
                                                : (((p->T2 > t) ? (p->Theta_max) : (1.0))));
             const double e1 = y - xd; /* position tracking error x1 - xd */
-            const double tmp3 = Ts * Ts;
-            const double tmp4 = tmp3 * xd_ddot;
+            const double tmp4 = Ts * Ts;
+            const double tmp5 = tmp4 * xd_ddot;
             /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
              */
             const double e2_bias =
-                0.08333333333333333 * a0 * tmp3 * xh2 + 0.08333333333333333 * a1 * tmp4;
+                0.08333333333333333 * a0 * tmp4 * xh2 + 0.08333333333333333 * a1 * tmp5;
             /* velocity tracking error x2 - xd', as the sample's mean */
             const double e2 = e2_bias - xd_dot + xh2;
             const double s = Theta * p->cp * e1 + e2; /* s_p = e2 + cp*Theta*e1, below (40) */
-            const double tmp5 = Ts * (((double)tick) + 1.0);
-            const double tmp6 = p->T2 - tmp5;
+            const double tmp6 = Ts * (((double)tick) + 1.0);
+            const double tmp7 = p->T2 - tmp6;
             /* Theta(t_k+1), eq. (41), capped at Theta_max */
             const double Theta_next =
-                ((p->T2 < p->Theta_max * tmp6) ? (p->T2 / tmp6)
-                                               : (((p->T2 > tmp5) ? (p->Theta_max) : (1.0))));
+                ((p->T2 < p->Theta_max * tmp7) ? (p->T2 / tmp7)
+                                               : (((p->T2 > tmp6) ? (p->Theta_max) : (1.0))));
             /* prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample)
              */
             const double delta = ((tick == 0u) ? (0.0) : (s - s_pred));
-            const double tmp7 = Ts * p->k4;
-            const bool _t116 = delta > tmp7;
+            const double tmp8 = Ts * p->k4;
+            const bool tmp9 = delta > tmp8;
             /* the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess
              * is cancelled */
             double delta_in;
-            if (_t116) {
-                delta_in = tmp7;
+            if (tmp9) {
+                delta_in = tmp8;
             } else {
-                delta_in = ((delta < -tmp7) ? (-tmp7) : (delta));
+                delta_in = ((delta < -tmp8) ? (-tmp8) : (delta));
             }
-            const double tmp8 = delta_in + s;
-            const double _t124 = inv_Ts * tmp8 / p->k4;
-            const double _t128 = ((_t124 < 1.0 || _t124 != _t124) ? (_t124) : (1.0));
+            const double tmp10 = delta_in + s;
+            const double tmp11 = inv_Ts * tmp10 / p->k4;
+            const double tmp12 = ((tmp11 < 1.0 || tmp11 != tmp11) ? (tmp11) : (1.0));
             /* implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1, 1]
              * (Acary-Brogliato) */
-            const double sigma_s = ((-1.0 < _t128 || _t128 != _t128) ? (_t128) : (-1.0));
+            const double sigma_s = ((-1.0 < tmp12 || tmp12 != tmp12) ? (tmp12) : (-1.0));
             /* s at t_k+1 with the emulated d~: backward Euler of the reaching law */
-            const double s_next = (tmp8 - sigma_s * tmp7) / (Theta * Ts * p->k3 + 1.0);
+            const double s_next = (tmp10 - sigma_s * tmp8) / (Theta * Ts * p->k3 + 1.0);
             /* s to aim at: the backward-Euler value less the d~ the prediction misses */
             const double s_target = s_next - delta;
-            const double _t148 =
-                Phi[0][0] * y + Phi[0][1] * xh2 + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp4;
-            const double e1_free = _t148 - xd; /* error at t_k+1 predicted with u = 0 (ZOH) */
+            const double tmp13 =
+                Phi[0][0] * y + Phi[0][1] * xh2 + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp5;
+            const double e1_free = tmp13 - xd; /* error at t_k+1 predicted with u = 0 (ZOH) */
             const double e2_free =
                 Phi[1][0] * y + Phi[1][1] * xh2 + Phi[1][2] * xh3 - Ts * xd_ddot - xd_dot;
-            const double tmp9 = Theta_next * p->cp;
+            const double tmp14 = Theta_next * p->cp;
             /* s(t_k+1) predicted with u = 0 */
-            const double s_free = e1_free * tmp9 + e2_bias + e2_free;
+            const double s_free = e1_free * tmp14 + e2_bias + e2_free;
             /* d s(t_k+1) / d u under the ZOH model (> 0) */
-            const double s_gain = Bd[0] * tmp9 + Bd[1];
+            const double s_gain = Bd[0] * tmp14 + Bd[1];
             /* PTNSMC (40), implicit: the held command whose predicted s(t_k+1) is the target,
              * before command limits */
             const double u_raw = (s_target - s_free) / s_gain;
@@ -520,69 +528,69 @@ int spteso_ptnsmc_exp_step(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
              * phase (implicit) */
             if (Lambda > 0.0) {
                 const double xt1 = y - xh1; /* innovation y - xh1 */
-                const double _t182 =
+                const double tmp15 =
                     Bd[0] * u + L1 * xt1 + Phi[0][0] * xh1 + Phi[0][1] * xh2 + Phi[0][2] * xh3;
-                xh1_next = _t182; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
-                const double _t191 =
+                xh1_next = tmp15; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
+                const double tmp16 =
                     Bd[1] * u + L2 * xt1 + Phi[1][0] * xh1 + Phi[1][1] * xh2 + Phi[1][2] * xh3;
-                xh2_next = _t191;
+                xh2_next = tmp16;
                 xh3_next = L3 * xt1 + xh3;
             } else {
                 const double xt1 = y - xh1; /* innovation y - xh1 of the a-priori estimate */
                 /* D_13*zeta3: width of the projection of the sign term */
                 const double c_sign = Gam[2][2] * inv_Ack1_3 * p->zeta3;
-                const double _t197 = xt1 / c_sign;
-                const double _t201 = ((_t197 < 1.0 || _t197 != _t197) ? (_t197) : (1.0));
+                const double tmp17 = xt1 / c_sign;
+                const double tmp18 = ((tmp17 < 1.0 || tmp17 != tmp17) ? (tmp17) : (1.0));
                 /* implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato) */
-                const double sigma_obs = ((-1.0 < _t201 || _t201 != _t201) ? (_t201) : (-1.0));
-                const double _t207 = fabs(xt1) - c_sign;
+                const double sigma_obs = ((-1.0 < tmp18 || tmp18 != tmp18) ? (tmp18) : (-1.0));
+                const double tmp19 = fabs(xt1) - c_sign;
                 /* |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0) */
-                const double r_cubic = ((0.0 < _t207 || _t207 != _t207) ? (_t207) : (0.0));
-                const double _t212 = pow(r_cubic, 0.3333333333333333);
-                const double _t214 = inv_Gam_12 * r_cubic / p->zeta2;
-                const double _t217 = sqrt(inv_Gam_11 * r_cubic / p->zeta1);
-                const double _t221 = ((_t217 < _t214 || _t217 != _t217) ? (_t217) : (_t214));
+                const double r_cubic = ((0.0 < tmp19 || tmp19 != tmp19) ? (tmp19) : (0.0));
+                const double tmp20 = pow(r_cubic, 0.3333333333333333);
+                const double tmp21 = inv_Gam_12 * r_cubic / p->zeta2;
+                const double tmp22 = sqrt(inv_Gam_11 * r_cubic / p->zeta1);
+                const double tmp23 = ((tmp22 < tmp21 || tmp22 != tmp22) ? (tmp22) : (tmp21));
                 /* Newton start: the smallest one-term bound, within 3x above the root */
-                const double q0 = ((_t221 < _t212 || _t221 != _t221) ? (_t221) : (_t212));
-                const double tmp10 = q0 * q0;
-                const double tmp11 = Gam[0][1] * p->zeta2;
-                const double tmp12 = Gam[0][0] * p->zeta1;
-                const double tmp13 = 2.0 * tmp12;
-                const double _t241 = (q0 * q0 * q0 + q0 * tmp11 - r_cubic + tmp10 * tmp12)
-                                     / (q0 * tmp13 + 3.0 * tmp10 + tmp11);
+                const double q0 = ((tmp23 < tmp20 || tmp23 != tmp23) ? (tmp23) : (tmp20));
+                const double tmp24 = q0 * q0;
+                const double tmp25 = Gam[0][1] * p->zeta2;
+                const double tmp26 = Gam[0][0] * p->zeta1;
+                const double tmp27 = 2.0 * tmp26;
+                const double tmp28 = (q0 * q0 * q0 + q0 * tmp25 - r_cubic + tmp24 * tmp26)
+                                     / (q0 * tmp27 + 3.0 * tmp24 + tmp25);
                 /* Newton step on the cubic (convex, increasing: monotone from above) */
-                const double q1 = q0 - _t241;
-                const double tmp14 = q1 * q1;
-                const double _t255 = (q1 * q1 * q1 + q1 * tmp11 - r_cubic + tmp12 * tmp14)
-                                     / (q1 * tmp13 + tmp11 + 3.0 * tmp14);
-                const double q2 = q1 - _t255;
-                const double tmp15 = q2 * q2;
-                const double _t269 = (q2 * q2 * q2 + q2 * tmp11 - r_cubic + tmp12 * tmp15)
-                                     / (q2 * tmp13 + tmp11 + 3.0 * tmp15);
-                const double q3 = q2 - _t269;
-                const double tmp16 = q3 * q3;
-                const double _t283 = (q3 * q3 * q3 + q3 * tmp11 - r_cubic + tmp12 * tmp16)
-                                     / (q3 * tmp13 + tmp11 + 3.0 * tmp16);
-                const double q4 = q3 - _t283;
-                const double tmp17 = q4 * q4;
-                const double _t297 = (q4 * q4 * q4 + q4 * tmp11 - r_cubic + tmp12 * tmp17)
-                                     / (q4 * tmp13 + tmp11 + 3.0 * tmp17);
-                const double q5 = q4 - _t297;
-                const double tmp18 = q5 * q5;
-                const double _t311 = (q5 * q5 * q5 + q5 * tmp11 - r_cubic + tmp12 * tmp18)
-                                     / (q5 * tmp13 + tmp11 + 3.0 * tmp18);
-                const double q6 = q5 - _t311;
-                const double tmp19 = ((xt1 > 0.0) ? (1.0) : (((xt1 < 0.0) ? (-1.0) : (0.0))));
+                const double q1 = q0 - tmp28;
+                const double tmp29 = q1 * q1;
+                const double tmp30 = (q1 * q1 * q1 + q1 * tmp25 - r_cubic + tmp26 * tmp29)
+                                     / (q1 * tmp27 + tmp25 + 3.0 * tmp29);
+                const double q2 = q1 - tmp30;
+                const double tmp31 = q2 * q2;
+                const double tmp32 = (q2 * q2 * q2 + q2 * tmp25 - r_cubic + tmp26 * tmp31)
+                                     / (q2 * tmp27 + tmp25 + 3.0 * tmp31);
+                const double q3 = q2 - tmp32;
+                const double tmp33 = q3 * q3;
+                const double tmp34 = (q3 * q3 * q3 + q3 * tmp25 - r_cubic + tmp26 * tmp33)
+                                     / (q3 * tmp27 + tmp25 + 3.0 * tmp33);
+                const double q4 = q3 - tmp34;
+                const double tmp35 = q4 * q4;
+                const double tmp36 = (q4 * q4 * q4 + q4 * tmp25 - r_cubic + tmp26 * tmp35)
+                                     / (q4 * tmp27 + tmp25 + 3.0 * tmp35);
+                const double q5 = q4 - tmp36;
+                const double tmp37 = q5 * q5;
+                const double tmp38 = (q5 * q5 * q5 + q5 * tmp25 - r_cubic + tmp26 * tmp37)
+                                     / (q5 * tmp27 + tmp25 + 3.0 * tmp37);
+                const double q6 = q5 - tmp38;
+                const double tmp39 = ((xt1 > 0.0) ? (1.0) : (((xt1 < 0.0) ? (-1.0) : (0.0))));
                 /* finite-time correction K_j(w) of (38) at the implicit w */
-                const double K1 = q6 * q6 * tmp19 * p->zeta1;
-                const double K2 = q6 * tmp19 * p->zeta2;
+                const double K1 = q6 * q6 * tmp39 * p->zeta1;
+                const double K2 = q6 * tmp39 * p->zeta2;
                 const double K3 = sigma_obs * p->zeta3;
-                const double tmp20 = Gam[2][2] * K3;
-                const double tmp21 = inv_Ack1_3 * tmp20;
+                const double tmp40 = Gam[2][2] * K3;
+                const double tmp41 = inv_Ack1_3 * tmp40;
                 /* corrected estimate xh + D*K(w) at t_k */
-                const double xc1 = Gam[0][0] * K1 + Gam[0][1] * K2 + tmp21 + xh1;
-                const double xc2 = Ack[1][1] * tmp21 + Gam[1][0] * K1 + Gam[1][1] * K2 + xh2;
-                const double xc3 = tmp20 + xh3;
+                const double xc1 = Gam[0][0] * K1 + Gam[0][1] * K2 + tmp41 + xh1;
+                const double xc2 = Ack[1][1] * tmp41 + Gam[1][0] * K1 + Gam[1][1] * K2 + xh2;
+                const double xc3 = tmp40 + xh3;
                 /* exact ZOH of the model over Ts: Phi*xc + Bd*u */
                 xh1_next = Bd[0] * u + Phi[0][0] * xc1 + Phi[0][1] * xc2 + Phi[0][2] * xc3;
                 xh2_next = Bd[1] * u + Phi[1][0] * xc1 + Phi[1][1] * xc2 + Phi[1][2] * xc3;

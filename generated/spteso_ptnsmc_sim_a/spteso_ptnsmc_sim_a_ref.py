@@ -252,104 +252,104 @@ def init(st, p):
 
 def _ptc_expm1(x):
     """expm1(x) as ptc_expm1() in C: the same + - * / and comparisons, <= 1.9 ulp."""
-    e1 = x * 1.4426950408889634 + 6755399441055744.0
-    e2 = e1 - 6755399441055744.0
-    e6 = x - e2 * 0.6931471805598903 - e2 * 5.497923018708371e-14
-    e15 = ((((2.0915442297780116e-09 * e6 + 2.5106274733573296e-08) * e6 + 2.75572718102198e-07) * e6 + 2.755725283351691e-06) * e6 + 2.4801587327007187e-05) * e6
-    e24 = ((((e15 + 0.00019841269876864356) * e6 + 0.0013888888888883327) * e6 + 0.008333333333325544) * e6 + 0.04166666666666667) * e6 + 0.1666666666666667
-    e29 = e6 + e6 * e6 * (e24 * e6 + 0.5)
-    e117 = e2 == 0.0
-    e118 = None
-    if e117:
-        e118 = e29
+    tmp1 = x * 1.4426950408889634 + 6755399441055744.0
+    tmp2 = tmp1 - 6755399441055744.0
+    tmp3 = x - tmp2 * 0.6931471805598903 - tmp2 * 5.497923018708371e-14
+    tmp4 = ((((2.0915442297780116e-09 * tmp3 + 2.5106274733573296e-08) * tmp3 + 2.75572718102198e-07) * tmp3 + 2.755725283351691e-06) * tmp3 + 2.4801587327007187e-05) * tmp3
+    tmp5 = ((((tmp4 + 0.00019841269876864356) * tmp3 + 0.0013888888888883327) * tmp3 + 0.008333333333325544) * tmp3 + 0.04166666666666667) * tmp3 + 0.1666666666666667
+    tmp6 = tmp3 + tmp3 * tmp3 * (tmp5 * tmp3 + 0.5)
+    tmp7 = tmp2 == 0.0
+    tmp8 = None
+    if tmp7:
+        tmp8 = tmp6
     else:
-        e108 = e2 == 1.0
-        e116 = None
-        if e108:
-            e116 = e29 * 2.0 + 1.0
+        tmp9 = tmp2 == 1.0
+        tmp10 = None
+        if tmp9:
+            tmp10 = tmp6 * 2.0 + 1.0
         else:
-            e111 = e2 == -1.0
-            e115 = None
-            if e111:
-                e115 = e29 * 0.5 - 0.5
+            tmp11 = tmp2 == -1.0
+            tmp12 = None
+            if tmp11:
+                tmp12 = tmp6 * 0.5 - 0.5
             else:
-                e105 = x > 709.782712893384
-                e107 = None
-                if e105:
-                    e107 = 8.98846567431158e+307 * 8.98846567431158e+307
+                tmp13 = x > 709.782712893384
+                tmp14 = None
+                if tmp13:
+                    tmp14 = 8.98846567431158e+307 * 8.98846567431158e+307
                 else:
-                    e103 = x < -745.1332191019412
-                    e104 = None
-                    if e103:
-                        e104 = 0.0
+                    tmp15 = x < -745.1332191019412
+                    tmp16 = None
+                    if tmp15:
+                        tmp16 = 0.0
                     else:
-                        e31 = e2 > 1023.0
-                        e32 = e2 < -512.0
-                        e38 = (e2 - 1.0 if e31 else (e2 + 512.0 if e32 else e2))
-                        e39 = e38 < 0.0
-                        e40 = math.fabs(e38)
-                        e41 = e40 >= 512.0
-                        e44 = (1.0 * (7.458340731200207e-155 if e39 else 1.3407807929942597e+154) if e41 else 1.0)
-                        e46 = (e40 - 512.0 if e41 else e40)
-                        e47 = e46 >= 256.0
-                        e50 = (e44 * (8.636168555094445e-78 if e39 else 1.157920892373162e+77) if e47 else e44)
-                        e52 = (e46 - 256.0 if e47 else e46)
-                        e53 = e52 >= 128.0
-                        e56 = (e50 * (2.938735877055719e-39 if e39 else 3.402823669209385e+38) if e53 else e50)
-                        e58 = (e52 - 128.0 if e53 else e52)
-                        e59 = e58 >= 64.0
-                        e62 = (e56 * (5.421010862427522e-20 if e39 else 1.8446744073709552e+19) if e59 else e56)
-                        e64 = (e58 - 64.0 if e59 else e58)
-                        e65 = e64 >= 32.0
-                        e68 = (e62 * (2.3283064365386963e-10 if e39 else 4294967296.0) if e65 else e62)
-                        e70 = (e64 - 32.0 if e65 else e64)
-                        e71 = e70 >= 16.0
-                        e74 = (e68 * (1.52587890625e-05 if e39 else 65536.0) if e71 else e68)
-                        e76 = (e70 - 16.0 if e71 else e70)
-                        e77 = e76 >= 8.0
-                        e80 = (e74 * (0.00390625 if e39 else 256.0) if e77 else e74)
-                        e82 = (e76 - 8.0 if e77 else e76)
-                        e83 = e82 >= 4.0
-                        e86 = (e80 * (0.0625 if e39 else 16.0) if e83 else e80)
-                        e88 = (e82 - 4.0 if e83 else e82)
-                        e89 = e88 >= 2.0
-                        e92 = (e86 * (0.25 if e39 else 4.0) if e89 else e86)
-                        e104 = (1.0 + e29) * (2.0 if e31 else (7.458340731200207e-155 if e32 else 1.0)) * (e92 * (0.5 if e39 else 2.0) if (e88 - 2.0 if e89 else e88) >= 1.0 else e92)
-                    e107 = e104
-                e115 = e107 - 1.0
-            e116 = e115
-        e118 = e116
-    return e118
+                        tmp17 = tmp2 > 1023.0
+                        tmp18 = tmp2 < -512.0
+                        tmp19 = (tmp2 - 1.0 if tmp17 else (tmp2 + 512.0 if tmp18 else tmp2))
+                        tmp20 = tmp19 < 0.0
+                        tmp21 = math.fabs(tmp19)
+                        tmp22 = tmp21 >= 512.0
+                        tmp23 = (1.0 * (7.458340731200207e-155 if tmp20 else 1.3407807929942597e+154) if tmp22 else 1.0)
+                        tmp24 = (tmp21 - 512.0 if tmp22 else tmp21)
+                        tmp25 = tmp24 >= 256.0
+                        tmp26 = (tmp23 * (8.636168555094445e-78 if tmp20 else 1.157920892373162e+77) if tmp25 else tmp23)
+                        tmp27 = (tmp24 - 256.0 if tmp25 else tmp24)
+                        tmp28 = tmp27 >= 128.0
+                        tmp29 = (tmp26 * (2.938735877055719e-39 if tmp20 else 3.402823669209385e+38) if tmp28 else tmp26)
+                        tmp30 = (tmp27 - 128.0 if tmp28 else tmp27)
+                        tmp31 = tmp30 >= 64.0
+                        tmp32 = (tmp29 * (5.421010862427522e-20 if tmp20 else 1.8446744073709552e+19) if tmp31 else tmp29)
+                        tmp33 = (tmp30 - 64.0 if tmp31 else tmp30)
+                        tmp34 = tmp33 >= 32.0
+                        tmp35 = (tmp32 * (2.3283064365386963e-10 if tmp20 else 4294967296.0) if tmp34 else tmp32)
+                        tmp36 = (tmp33 - 32.0 if tmp34 else tmp33)
+                        tmp37 = tmp36 >= 16.0
+                        tmp38 = (tmp35 * (1.52587890625e-05 if tmp20 else 65536.0) if tmp37 else tmp35)
+                        tmp39 = (tmp36 - 16.0 if tmp37 else tmp36)
+                        tmp40 = tmp39 >= 8.0
+                        tmp41 = (tmp38 * (0.00390625 if tmp20 else 256.0) if tmp40 else tmp38)
+                        tmp42 = (tmp39 - 8.0 if tmp40 else tmp39)
+                        tmp43 = tmp42 >= 4.0
+                        tmp44 = (tmp41 * (0.0625 if tmp20 else 16.0) if tmp43 else tmp41)
+                        tmp45 = (tmp42 - 4.0 if tmp43 else tmp42)
+                        tmp46 = tmp45 >= 2.0
+                        tmp47 = (tmp44 * (0.25 if tmp20 else 4.0) if tmp46 else tmp44)
+                        tmp16 = (1.0 + tmp6) * (2.0 if tmp17 else (7.458340731200207e-155 if tmp18 else 1.0)) * (tmp47 * (0.5 if tmp20 else 2.0) if (tmp45 - 2.0 if tmp46 else tmp45) >= 1.0 else tmp47)
+                    tmp14 = tmp16
+                tmp12 = tmp14 - 1.0
+            tmp10 = tmp12
+        tmp8 = tmp10
+    return tmp8
 
 
 def _ptc_sin(x):
     """sin(x) as ptc_sin() in C: the same + - * / and comparisons, <= 2.0 ulp."""
-    e61 = math.fabs(x) <= 1647097.7568349794
-    e62 = None
-    if e61:
-        e1 = x * 0.6366197723675814 + 6755399441055744.0
-        e2 = e1 - 6755399441055744.0
-        e10 = x - e2 * 1.5707963267341256 - e2 * 6.077100506303966e-11 - e2 * 2.0222662487111665e-21 - e2 * 8.4784276603689e-32
-        e11 = e2 * 0.25
-        e12 = e11 + 6755399441055744.0
-        e13 = e12 - 6755399441055744.0
-        e18 = e2 - (e13 - 1.0 if e13 > e11 else e13) * 4.0
-        e19 = e10 * e10
-        e31 = ((((-1.1379086634729478e-11 * e19 + 2.0876096058995368e-09) * e19 - 2.755731702592346e-07) * e19 + 2.4801587298282115e-05) * e19 - 0.001388888888888707) * e19
-        e34 = 1.0 - e19 * 0.5 + e19 * e19 * (e31 + 0.041666666666666664)
-        e52 = e18 < 2.5
-        e57 = None
-        if e52:
-            e43 = ((((-7.584263996034166e-13 * e19 + 1.605848950955874e-10) * e19 - 2.5052105961377e-08) * e19 + 2.7557319218542833e-06) * e19 - 0.0001984126984126402) * e19
-            e49 = e10 + e10 * (e19 * ((e43 + 0.008333333333333331) * e19 - 0.16666666666666666))
-            e57 = ((e49 if e18 < 0.5 else e34) if e18 < 1.5 else -e49)
+    tmp1 = math.fabs(x) <= 1647097.7568349794
+    tmp2 = None
+    if tmp1:
+        tmp3 = x * 0.6366197723675814 + 6755399441055744.0
+        tmp4 = tmp3 - 6755399441055744.0
+        tmp5 = x - tmp4 * 1.5707963267341256 - tmp4 * 6.077100506303966e-11 - tmp4 * 2.0222662487111665e-21 - tmp4 * 8.4784276603689e-32
+        tmp6 = tmp4 * 0.25
+        tmp7 = tmp6 + 6755399441055744.0
+        tmp8 = tmp7 - 6755399441055744.0
+        tmp9 = tmp4 - (tmp8 - 1.0 if tmp8 > tmp6 else tmp8) * 4.0
+        tmp10 = tmp5 * tmp5
+        tmp11 = ((((-1.1379086634729478e-11 * tmp10 + 2.0876096058995368e-09) * tmp10 - 2.755731702592346e-07) * tmp10 + 2.4801587298282115e-05) * tmp10 - 0.001388888888888707) * tmp10
+        tmp12 = 1.0 - tmp10 * 0.5 + tmp10 * tmp10 * (tmp11 + 0.041666666666666664)
+        tmp13 = tmp9 < 2.5
+        tmp14 = None
+        if tmp13:
+            tmp15 = ((((-7.584263996034166e-13 * tmp10 + 1.605848950955874e-10) * tmp10 - 2.5052105961377e-08) * tmp10 + 2.7557319218542833e-06) * tmp10 - 0.0001984126984126402) * tmp10
+            tmp16 = tmp5 + tmp5 * (tmp10 * ((tmp15 + 0.008333333333333331) * tmp10 - 0.16666666666666666))
+            tmp14 = ((tmp16 if tmp9 < 0.5 else tmp12) if tmp9 < 1.5 else -tmp16)
         else:
-            e57 = -e34
-        e62 = e57
+            tmp14 = -tmp12
+        tmp2 = tmp14
     else:
-        e59 = 8.98846567431158e+307 * 8.98846567431158e+307
-        e62 = e59 - e59
-    return e62
+        tmp17 = 8.98846567431158e+307 * 8.98846567431158e+307
+        tmp2 = tmp17 - tmp17
+    return tmp2
 
 
 _BITS = struct.Struct("<d")
@@ -415,10 +415,10 @@ def step(st, p, inp, out):
     if params_ok:  # parameters within their ranges
         if (math.fabs(y) <= p.y_abs_max and math.fabs(v) <= p.v_abs_max and math.fabs(xd) <= p.y_abs_max
                 and math.fabs(xd_dot) <= p.v_abs_max and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
-            tmp0 = p.T1 > t
-            Lambda = (1.0 if tmp0 else 0.0)  # Lambda(t), eq. (39): 1 before T1, 0 from T1 on
-            tmp1 = p.T1 - t
-            theta = (_div(p.T1, tmp1) if p.T1 < p.theta_max * tmp1 else (p.theta_max if tmp0 else 1.0))  # theta(t), eq. (39), capped at theta_max
+            tmp1 = p.T1 > t
+            Lambda = (1.0 if tmp1 else 0.0)  # Lambda(t), eq. (39): 1 before T1, 0 from T1 on
+            tmp2 = p.T1 - t
+            theta = (_div(p.T1, tmp2) if p.T1 < p.theta_max * tmp2 else (p.theta_max if tmp1 else 1.0))  # theta(t), eq. (39), capped at theta_max
             L1 = L2 = L3 = None
             if theta == st.gain_rho:  # L depends on rho alone: reuse the cached gains while rho is unchanged
                 L1 = st.gain_L1  # the last sample's gain: rho is unchanged
@@ -437,90 +437,90 @@ def step(st, p, inp, out):
                 L1 = NAck[0][0] + dpoly1  # observer gain by Ackermann's formula in N = Phi - I
                 L2 = NAck[0][1] + NAck[1][1] * dpoly1 + NAck[2][1] * dpoly2 + NAck[3][1] * dpoly3
                 L3 = NAck[3][2] * dpoly3
-            tmp2 = p.T2 - t
-            Theta = (_div(p.T2, tmp2) if p.T2 < p.Theta_max * tmp2 else (p.Theta_max if p.T2 > t else 1.0))  # Theta(t), eq. (41), capped at Theta_max
+            tmp3 = p.T2 - t
+            Theta = (_div(p.T2, tmp3) if p.T2 < p.Theta_max * tmp3 else (p.Theta_max if p.T2 > t else 1.0))  # Theta(t), eq. (41), capped at Theta_max
             e1 = y - xd  # position tracking error x1 - xd
-            tmp3 = Ts * Ts
-            tmp4 = tmp3 * xd_ddot
-            e2_bias = 0.08333333333333333 * a0 * tmp3 * v + 0.08333333333333333 * a1 * tmp4  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
+            tmp4 = Ts * Ts
+            tmp5 = tmp4 * xd_ddot
+            e2_bias = 0.08333333333333333 * a0 * tmp4 * v + 0.08333333333333333 * a1 * tmp5  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
             e2 = e2_bias + v - xd_dot  # velocity tracking error x2 - xd', as the sample's mean
             s = Theta * p.cp * e1 + e2  # s_p = e2 + cp*Theta*e1, below (40)
-            tmp5 = Ts * (float(tick) + 1.0)
-            tmp6 = p.T2 - tmp5
-            Theta_next = (_div(p.T2, tmp6) if p.T2 < p.Theta_max * tmp6 else (p.Theta_max if p.T2 > tmp5 else 1.0))  # Theta(t_k+1), eq. (41), capped at Theta_max
+            tmp6 = Ts * (float(tick) + 1.0)
+            tmp7 = p.T2 - tmp6
+            Theta_next = (_div(p.T2, tmp7) if p.T2 < p.Theta_max * tmp7 else (p.Theta_max if p.T2 > tmp6 else 1.0))  # Theta(t_k+1), eq. (41), capped at Theta_max
             delta = (0.0 if tick == 0 else s - s_pred)  # prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample)
-            tmp7 = Ts * p.k4
-            _t115 = delta > tmp7
+            tmp8 = Ts * p.k4
+            tmp9 = delta > tmp8
             delta_in = None  # the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess is cancelled
-            if _t115:
-                delta_in = tmp7
+            if tmp9:
+                delta_in = tmp8
             else:
-                delta_in = (-tmp7 if delta < -tmp7 else delta)
-            tmp8 = delta_in + s
-            _t123 = _div(inv_Ts * tmp8, p.k4)
-            _t127 = (_t123 if _t123 < 1.0 or _t123 != _t123 else 1.0)
-            sigma_s = (_t127 if -1.0 < _t127 or _t127 != _t127 else -1.0)  # implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato)
-            s_next = _div(tmp8 - sigma_s * tmp7, Theta * Ts * p.k3 + 1.0)  # s at t_k+1 with the emulated d~: backward Euler of the reaching law
+                delta_in = (-tmp8 if delta < -tmp8 else delta)
+            tmp10 = delta_in + s
+            tmp11 = _div(inv_Ts * tmp10, p.k4)
+            tmp12 = (tmp11 if tmp11 < 1.0 or tmp11 != tmp11 else 1.0)
+            sigma_s = (tmp12 if -1.0 < tmp12 or tmp12 != tmp12 else -1.0)  # implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato)
+            s_next = _div(tmp10 - sigma_s * tmp8, Theta * Ts * p.k3 + 1.0)  # s at t_k+1 with the emulated d~: backward Euler of the reaching law
             s_target = s_next - delta  # s to aim at: the backward-Euler value less the d~ the prediction misses
-            _t147 = Phi[0][0] * y + Phi[0][1] * v + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp4
-            e1_free = _t147 - xd  # error at t_k+1 predicted with u = 0 (ZOH)
+            tmp13 = Phi[0][0] * y + Phi[0][1] * v + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp5
+            e1_free = tmp13 - xd  # error at t_k+1 predicted with u = 0 (ZOH)
             e2_free = Phi[1][0] * y + Phi[1][1] * v + Phi[1][2] * xh3 - Ts * xd_ddot - xd_dot
-            tmp9 = Theta_next * p.cp
-            s_free = e1_free * tmp9 + e2_bias + e2_free  # s(t_k+1) predicted with u = 0
-            s_gain = Bd[0] * tmp9 + Bd[1]  # d s(t_k+1) / d u under the ZOH model (> 0)
+            tmp14 = Theta_next * p.cp
+            s_free = e1_free * tmp14 + e2_bias + e2_free  # s(t_k+1) predicted with u = 0
+            s_gain = Bd[0] * tmp14 + Bd[1]  # d s(t_k+1) / d u under the ZOH model (> 0)
             u_raw = _div(s_target - s_free, s_gain)  # PTNSMC (40), implicit: the held command whose predicted s(t_k+1) is the target, before command limits
             s_pred_next = s_free + s_gain * u_raw  # s(t_k+1) the ZOH model predicts with the applied u
             xh1_next = xh2_next = xh3_next = None
             if Lambda > 0.0:  # Lambda of (39): linear phase (exact ZOH, poles exp(theta*r_i*Ts)) or finite-time phase (implicit)
                 xt1 = y - xh1  # innovation y - xh1
-                _t177 = Bd[0] * u_raw + L1 * xt1 + Phi[0][0] * xh1 + Phi[0][1] * xh2 + Phi[0][2] * xh3
-                xh1_next = _t177  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
-                _t186 = Bd[1] * u_raw + L2 * xt1 + Phi[1][0] * xh1 + Phi[1][1] * xh2 + Phi[1][2] * xh3
-                xh2_next = _t186
+                tmp15 = Bd[0] * u_raw + L1 * xt1 + Phi[0][0] * xh1 + Phi[0][1] * xh2 + Phi[0][2] * xh3
+                xh1_next = tmp15  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
+                tmp16 = Bd[1] * u_raw + L2 * xt1 + Phi[1][0] * xh1 + Phi[1][1] * xh2 + Phi[1][2] * xh3
+                xh2_next = tmp16
                 xh3_next = L3 * xt1 + xh3
             else:
                 xt1 = y - xh1  # innovation y - xh1 of the a-priori estimate
                 c_sign = Gam[2][2] * inv_Ack1_3 * p.zeta3  # D_13*zeta3: width of the projection of the sign term
-                _t192 = _div(xt1, c_sign)
-                _t196 = (_t192 if _t192 < 1.0 or _t192 != _t192 else 1.0)
-                sigma_obs = (_t196 if -1.0 < _t196 or _t196 != _t196 else -1.0)  # implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato)
-                _t202 = math.fabs(xt1) - c_sign
-                r_cubic = (_t202 if 0.0 < _t202 or _t202 != _t202 else 0.0)  # |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0)
-                _t207 = _pow(r_cubic, 0.3333333333333333)
-                _t209 = _div(inv_Gam_12 * r_cubic, p.zeta2)
-                _t212 = _sqrt(_div(inv_Gam_11 * r_cubic, p.zeta1))
-                _t216 = (_t212 if _t212 < _t209 or _t212 != _t212 else _t209)
-                q0 = (_t216 if _t216 < _t207 or _t216 != _t216 else _t207)  # Newton start: the smallest one-term bound, within 3x above the root
-                tmp10 = q0 * q0
-                tmp11 = Gam[0][1] * p.zeta2
-                tmp12 = Gam[0][0] * p.zeta1
-                tmp13 = 2.0 * tmp12
-                _t236 = _div(q0 * q0 * q0 + q0 * tmp11 - r_cubic + tmp10 * tmp12, q0 * tmp13 + 3.0 * tmp10 + tmp11)
-                q1 = q0 - _t236  # Newton step on the cubic (convex, increasing: monotone from above)
-                tmp14 = q1 * q1
-                _t250 = _div(q1 * q1 * q1 + q1 * tmp11 - r_cubic + tmp12 * tmp14, q1 * tmp13 + tmp11 + 3.0 * tmp14)
-                q2 = q1 - _t250
-                tmp15 = q2 * q2
-                _t264 = _div(q2 * q2 * q2 + q2 * tmp11 - r_cubic + tmp12 * tmp15, q2 * tmp13 + tmp11 + 3.0 * tmp15)
-                q3 = q2 - _t264
-                tmp16 = q3 * q3
-                _t278 = _div(q3 * q3 * q3 + q3 * tmp11 - r_cubic + tmp12 * tmp16, q3 * tmp13 + tmp11 + 3.0 * tmp16)
-                q4 = q3 - _t278
-                tmp17 = q4 * q4
-                _t292 = _div(q4 * q4 * q4 + q4 * tmp11 - r_cubic + tmp12 * tmp17, q4 * tmp13 + tmp11 + 3.0 * tmp17)
-                q5 = q4 - _t292
-                tmp18 = q5 * q5
-                _t306 = _div(q5 * q5 * q5 + q5 * tmp11 - r_cubic + tmp12 * tmp18, q5 * tmp13 + tmp11 + 3.0 * tmp18)
-                q6 = q5 - _t306
-                tmp19 = (1.0 if xt1 > 0.0 else (-1.0 if xt1 < 0.0 else 0.0))
-                K1 = q6 * q6 * tmp19 * p.zeta1  # finite-time correction K_j(w) of (38) at the implicit w
-                K2 = q6 * tmp19 * p.zeta2
+                tmp17 = _div(xt1, c_sign)
+                tmp18 = (tmp17 if tmp17 < 1.0 or tmp17 != tmp17 else 1.0)
+                sigma_obs = (tmp18 if -1.0 < tmp18 or tmp18 != tmp18 else -1.0)  # implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato)
+                tmp19 = math.fabs(xt1) - c_sign
+                r_cubic = (tmp19 if 0.0 < tmp19 or tmp19 != tmp19 else 0.0)  # |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0)
+                tmp20 = _pow(r_cubic, 0.3333333333333333)
+                tmp21 = _div(inv_Gam_12 * r_cubic, p.zeta2)
+                tmp22 = _sqrt(_div(inv_Gam_11 * r_cubic, p.zeta1))
+                tmp23 = (tmp22 if tmp22 < tmp21 or tmp22 != tmp22 else tmp21)
+                q0 = (tmp23 if tmp23 < tmp20 or tmp23 != tmp23 else tmp20)  # Newton start: the smallest one-term bound, within 3x above the root
+                tmp24 = q0 * q0
+                tmp25 = Gam[0][1] * p.zeta2
+                tmp26 = Gam[0][0] * p.zeta1
+                tmp27 = 2.0 * tmp26
+                tmp28 = _div(q0 * q0 * q0 + q0 * tmp25 - r_cubic + tmp24 * tmp26, q0 * tmp27 + 3.0 * tmp24 + tmp25)
+                q1 = q0 - tmp28  # Newton step on the cubic (convex, increasing: monotone from above)
+                tmp29 = q1 * q1
+                tmp30 = _div(q1 * q1 * q1 + q1 * tmp25 - r_cubic + tmp26 * tmp29, q1 * tmp27 + tmp25 + 3.0 * tmp29)
+                q2 = q1 - tmp30
+                tmp31 = q2 * q2
+                tmp32 = _div(q2 * q2 * q2 + q2 * tmp25 - r_cubic + tmp26 * tmp31, q2 * tmp27 + tmp25 + 3.0 * tmp31)
+                q3 = q2 - tmp32
+                tmp33 = q3 * q3
+                tmp34 = _div(q3 * q3 * q3 + q3 * tmp25 - r_cubic + tmp26 * tmp33, q3 * tmp27 + tmp25 + 3.0 * tmp33)
+                q4 = q3 - tmp34
+                tmp35 = q4 * q4
+                tmp36 = _div(q4 * q4 * q4 + q4 * tmp25 - r_cubic + tmp26 * tmp35, q4 * tmp27 + tmp25 + 3.0 * tmp35)
+                q5 = q4 - tmp36
+                tmp37 = q5 * q5
+                tmp38 = _div(q5 * q5 * q5 + q5 * tmp25 - r_cubic + tmp26 * tmp37, q5 * tmp27 + tmp25 + 3.0 * tmp37)
+                q6 = q5 - tmp38
+                tmp39 = (1.0 if xt1 > 0.0 else (-1.0 if xt1 < 0.0 else 0.0))
+                K1 = q6 * q6 * tmp39 * p.zeta1  # finite-time correction K_j(w) of (38) at the implicit w
+                K2 = q6 * tmp39 * p.zeta2
                 K3 = sigma_obs * p.zeta3
-                tmp20 = Gam[2][2] * K3
-                tmp21 = inv_Ack1_3 * tmp20
-                xc1 = Gam[0][0] * K1 + Gam[0][1] * K2 + tmp21 + xh1  # corrected estimate xh + D*K(w) at t_k
-                xc2 = Ack[1][1] * tmp21 + Gam[1][0] * K1 + Gam[1][1] * K2 + xh2
-                xc3 = tmp20 + xh3
+                tmp40 = Gam[2][2] * K3
+                tmp41 = inv_Ack1_3 * tmp40
+                xc1 = Gam[0][0] * K1 + Gam[0][1] * K2 + tmp41 + xh1  # corrected estimate xh + D*K(w) at t_k
+                xc2 = Ack[1][1] * tmp41 + Gam[1][0] * K1 + Gam[1][1] * K2 + xh2
+                xc3 = tmp40 + xh3
                 xh1_next = Bd[0] * u_raw + Phi[0][0] * xc1 + Phi[0][1] * xc2 + Phi[0][2] * xc3  # exact ZOH of the model over Ts: Phi*xc + Bd*u
                 xh2_next = Bd[1] * u_raw + Phi[1][0] * xc1 + Phi[1][1] * xc2 + Phi[1][2] * xc3
                 xh3_next = xc3

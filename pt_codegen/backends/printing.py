@@ -6,10 +6,12 @@ parenthesised where precedence requires, evaluates the same operations on the sa
 from __future__ import annotations
 
 import math
+import re
 from collections import Counter
+from dataclasses import replace
 from typing import Sequence
 
-from pt_codegen.lowering.nodes import REAL_TYPES, Comment, LDeclare, LIf, Lit, Op, Var, atoms_read
+from pt_codegen.lowering.nodes import REAL_TYPES, Comment, LDeclare, LIf, LReturn, LSet, LStore, Lit, Op, Var, atoms_read
 
 #: Binding strength of printed forms (higher binds tighter), the same in C and Python for the
 #: operators printed bare; conditionals and ``not`` are always printed parenthesised.
@@ -67,6 +69,52 @@ def _plan(body: Sequence, counts: Counter, out: set, sizes: dict) -> None:
         if isinstance(st, LIf):
             _plan(st.then, counts, out, sizes)
             _plan(st.orelse, counts, out, sizes)
+
+
+#: Names of temporaries: the lowering's (``_t12``), common subexpressions' (``tmp3``) and the
+#: elementary functions' (``_e40``).  Printed as one scheme, ``tmp1``, ``tmp2``, ... per function.
+_TEMP = re.compile(r"^(?:_t|_e|tmp)\d+$")
+
+
+def _defined(body: Sequence, out: list) -> None:
+    for st in body:
+        if isinstance(st, Op) or isinstance(st, LDeclare):
+            out.append(st.target if isinstance(st, Op) else st.name)
+        if isinstance(st, LIf):
+            _defined(st.then, out)
+            _defined(st.orelse, out)
+
+
+def _renamed(st, names: dict):
+    """``st`` with every temporary it defines or reads renamed by ``names`` (nested blocks too)."""
+    def atom(a):
+        return Var(names[a.name], a.ctype) if isinstance(a, Var) and a.name in names else a
+
+    if isinstance(st, Op):
+        return replace(st, target=names.get(st.target, st.target), args=tuple(atom(a) for a in st.args))
+    if isinstance(st, LDeclare):
+        return replace(st, name=names.get(st.name, st.name), init=atom(st.init))
+    if isinstance(st, LSet):
+        return replace(st, name=names.get(st.name, st.name), value=atom(st.value))
+    if isinstance(st, (LStore, LReturn)):
+        return replace(st, value=atom(st.value))
+    if isinstance(st, LIf):
+        return replace(st, cond=atom(st.cond), then=tuple(_renamed(x, names) for x in st.then),
+                       orelse=tuple(_renamed(x, names) for x in st.orelse))
+    return st
+
+
+def number_temporaries(body: Sequence, nested: frozenset[str]) -> tuple[list, frozenset[str]]:
+    """``body`` with its printed temporaries named ``tmp1``, ``tmp2``, ... in the order they are
+    defined (the nested ones, never printed, keep their names), and ``nested`` unchanged."""
+    defined: list = []
+    _defined(body, defined)
+    printed = [n for n in dict.fromkeys(defined) if _TEMP.match(n) and n not in nested]
+    names = {old: f"tmp{k}" for k, old in enumerate(printed, 1)}
+    clash = set(names.values()) & (set(defined) - set(names))
+    if clash:
+        raise ValueError(f"a local is named like a temporary: {sorted(clash)}")
+    return [_renamed(st, names) for st in body], nested
 
 
 def constant_blocks(constants: Sequence[dict]) -> list[dict]:
@@ -171,7 +219,7 @@ class BlockPrinter:
         self.shown: set[str] = set()
 
     def lines(self, body: Sequence, depth: int = 1) -> list[str]:
-        self.nested = nested_temporaries(body)
+        body, self.nested = number_temporaries(body, nested_temporaries(body))
         return self._block(body, depth)
 
     def expr(self, a) -> tuple[str, int]:

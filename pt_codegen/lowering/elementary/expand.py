@@ -25,7 +25,7 @@ ARG = "x"
 @lru_cache(maxsize=None)
 def _template(name: str, ctype: str) -> tuple[Op, ...]:
     precision = "single" if ctype == "float" else "double"
-    ops, res = build(name, precision, ARG, "e")
+    ops, res = build(name, precision, ARG, "_e")
     if ops[-1].target != res:
         raise AssertionError(f"{name}: the result is not the last operation")
     types = {op.target: ("bool" if op.boolean else ctype) for op in ops}
