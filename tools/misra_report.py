@@ -15,6 +15,7 @@ import re
 import shutil
 import subprocess
 import sys
+import tempfile
 from collections import Counter
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -50,9 +51,14 @@ def cppcheck() -> str | None:
 
 
 def findings(source: Path) -> Counter:
-    """Rule -> number of findings of cppcheck's misra addon in ``source`` (C99)."""
-    res = subprocess.run([cppcheck() or "cppcheck", "--addon=misra", "--std=c99", "-q", f"-I{source.parent}",
-                          str(source)], capture_output=True, text=True)
+    """Rule -> number of findings of cppcheck's misra addon in ``source`` (C99).  Run on a copy
+    of the source and its headers in a temporary folder: the addon writes its .dump files beside
+    the file it reads, and the design folder is not this tool's to write into."""
+    with tempfile.TemporaryDirectory(prefix="ptc-misra-") as tmp:
+        for f in (source, *source.parent.glob("*.h")):
+            shutil.copy(f, tmp)
+        res = subprocess.run([cppcheck() or "cppcheck", "--addon=misra", "--std=c99", "-q", f"-I{tmp}",
+                              str(Path(tmp) / source.name)], capture_output=True, text=True)
     return Counter(_FINDING.findall(res.stderr))
 
 
