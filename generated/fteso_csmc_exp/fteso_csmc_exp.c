@@ -208,130 +208,144 @@ int fteso_csmc_exp_step(fteso_csmc_exp_state *st, const fteso_csmc_exp_params *p
         params_ok = recheck_params(st, p);
     }
     int status = FTESO_CSMC_EXP_OK;
-    if (params_ok) { /* parameters within their ranges */
-        if (fabs(y) <= p->y_abs_max && fabs(xd) <= p->y_abs_max && fabs(xd_dot) <= p->v_abs_max
-            && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
-            const double e1 = y - xd; /* position tracking error x1 - xd */
-            const double tmp1 = Ts * Ts;
-            const double tmp2 = tmp1 * xd_ddot;
-            /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
-             */
-            const double e2_bias =
-                0.08333333333333333 * a0 * tmp1 * xh2 + 0.08333333333333333 * a1 * tmp2;
-            /* velocity tracking error x2 - xd', as the sample's mean */
-            const double e2 = e2_bias - xd_dot + xh2;
-            const double s = p->cc * e1 + e2; /* s_c = e2 + cc*e1, below (43) */
-            /* prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample)
-             */
-            const double delta = ((primed == 0.0) ? (0.0) : (s - s_pred));
-            const double tmp3 = Ts * p->k6;
-            const bool tmp4 = delta > tmp3;
-            /* the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess
-             * is cancelled */
-            double delta_in;
-            if (tmp4) {
-                delta_in = tmp3;
+    /* the state is one init or the step wrote (its values finite): else refused as invalid */
+    if (isfinite(xh1) && isfinite(xh2) && isfinite(xh3) && isfinite(u_prev) && isfinite(s_pred)
+        && isfinite(primed)) {
+        if (params_ok) { /* parameters within their ranges */
+            if (fabs(y) <= p->y_abs_max && fabs(xd) <= p->y_abs_max && fabs(xd_dot) <= p->v_abs_max
+                && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
+                const double e1 = y - xd; /* position tracking error x1 - xd */
+                const double tmp1 = Ts * Ts;
+                const double tmp2 = tmp1 * xd_ddot;
+                /* mean minus end-point value of e2 over a held sample (u held bends x2):
+                 * -Ts^2/12*e2'' */
+                const double e2_bias =
+                    0.08333333333333333 * a0 * tmp1 * xh2 + 0.08333333333333333 * a1 * tmp2;
+                /* velocity tracking error x2 - xd', as the sample's mean */
+                const double e2 = e2_bias - xd_dot + xh2;
+                const double s = p->cc * e1 + e2; /* s_c = e2 + cc*e1, below (43) */
+                /* prediction error of s over the last sample: Ts*d~, emulated (0 at the first
+                 * sample) */
+                const double delta = ((primed == 0.0) ? (0.0) : (s - s_pred));
+                const double tmp3 = Ts * p->k6;
+                const bool tmp4 = delta > tmp3;
+                /* the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the
+                 * excess is cancelled */
+                double delta_in;
+                if (tmp4) {
+                    delta_in = tmp3;
+                } else {
+                    delta_in = ((delta < -tmp3) ? (-tmp3) : (delta));
+                }
+                const double tmp5 = delta_in + s;
+                const double tmp6 = inv_Ts * tmp5 / p->k6;
+                const double tmp7 = ((tmp6 < 1.0 || tmp6 != tmp6) ? (tmp6) : (1.0));
+                /* implicit sign(s+) of CSMC (43): projection of (s + delta_in)/(Ts*b) onto [-1, 1]
+                 * (Acary-Brogliato) */
+                const double sigma_s = ((-1.0 < tmp7 || tmp7 != tmp7) ? (tmp7) : (-1.0));
+                /* s at t_k+1 with the emulated d~: backward Euler of the reaching law */
+                const double s_next = (tmp5 - sigma_s * tmp3) / (Ts * p->k5 + 1.0);
+                /* s to aim at: the backward-Euler value less the d~ the prediction misses */
+                const double s_target = s_next - delta;
+                const double tmp8 =
+                    Phi[0][0] * y + Phi[0][1] * xh2 + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp2;
+                const double e1_free = tmp8 - xd; /* error at t_k+1 predicted with u = 0 (ZOH) */
+                const double e2_free =
+                    Phi[1][0] * y + Phi[1][1] * xh2 + Phi[1][2] * xh3 - Ts * xd_ddot - xd_dot;
+                /* s(t_k+1) predicted with u = 0 */
+                const double s_free = p->cc * e1_free + e2_bias + e2_free;
+                /* d s(t_k+1) / d u under the ZOH model (> 0) */
+                const double s_gain = Bd[0] * p->cc + Bd[1];
+                /* CSMC (43), implicit: the held command whose predicted s(t_k+1) is the target,
+                 * before command limits */
+                const double u_raw = (s_target - s_free) / s_gain;
+                /* s(t_k+1) the ZOH model predicts with the applied u */
+                const double s_pred_next = s_free + s_gain * u_raw;
+                const double tmp9 = xh1 - y;
+                const double f_a1 = xh2 - p->eta1 * tmp9; /* RK4 stage a: FTESO right-hand side */
+                const double tmp10 = -((tmp9 > 0.0) ? (1.0) : (((tmp9 < 0.0) ? (-1.0) : (0.0))));
+                const double tmp11 = b0 * u_raw - a0 * y;
+                const double tmp12 = fabs(tmp9);
+                const double f_a2 =
+                    p->eta2 * tmp10 * pow(tmp12, p->alpha1) - a1 * xh2 + tmp11 + xh3;
+                const double f_a3 = p->eta3 * tmp10 * pow(tmp12, p->alpha2);
+                const double tmp13 = 0.5 * Ts;
+                const double xs_b1 = f_a1 * tmp13 + xh1; /* RK4 stage b state */
+                const double xs_b2 = f_a2 * tmp13 + xh2;
+                const double xs_b3 = f_a3 * tmp13 + xh3;
+                const double tmp14 = xs_b1 - y;
+                /* RK4 stage b: FTESO right-hand side */
+                const double f_b1 = xs_b2 - p->eta1 * tmp14;
+                const double tmp15 = fabs(tmp14);
+                const double tmp16 = -((tmp14 > 0.0) ? (1.0) : (((tmp14 < 0.0) ? (-1.0) : (0.0))));
+                const double f_b2 =
+                    p->eta2 * pow(tmp15, p->alpha1) * tmp16 - a1 * xs_b2 + tmp11 + xs_b3;
+                const double f_b3 = p->eta3 * pow(tmp15, p->alpha2) * tmp16;
+                const double xs_c1 = f_b1 * tmp13 + xh1; /* RK4 stage c state */
+                const double xs_c2 = f_b2 * tmp13 + xh2;
+                const double xs_c3 = f_b3 * tmp13 + xh3;
+                const double tmp17 = xs_c1 - y;
+                /* RK4 stage c: FTESO right-hand side */
+                const double f_c1 = xs_c2 - p->eta1 * tmp17;
+                const double tmp18 = fabs(tmp17);
+                const double tmp19 = -((tmp17 > 0.0) ? (1.0) : (((tmp17 < 0.0) ? (-1.0) : (0.0))));
+                const double f_c2 =
+                    p->eta2 * pow(tmp18, p->alpha1) * tmp19 - a1 * xs_c2 + tmp11 + xs_c3;
+                const double f_c3 = p->eta3 * pow(tmp18, p->alpha2) * tmp19;
+                const double xs_d1 = Ts * f_c1 + xh1; /* RK4 stage d state */
+                const double xs_d2 = Ts * f_c2 + xh2;
+                const double xs_d3 = Ts * f_c3 + xh3;
+                const double tmp20 = xs_d1 - y;
+                /* RK4 stage d: FTESO right-hand side */
+                const double f_d1 = xs_d2 - p->eta1 * tmp20;
+                const double tmp21 = fabs(tmp20);
+                const double tmp22 = -((tmp20 > 0.0) ? (1.0) : (((tmp20 < 0.0) ? (-1.0) : (0.0))));
+                const double f_d2 =
+                    p->eta2 * pow(tmp21, p->alpha1) * tmp22 - a1 * xs_d2 + tmp11 + xs_d3;
+                const double f_d3 = p->eta3 * pow(tmp21, p->alpha2) * tmp22;
+                const double tmp23 = 0.16666666666666666 * Ts;
+                /* classical RK4 over Ts */
+                const double xh1_next = tmp23 * (f_a1 + 2.0 * f_b1 + 2.0 * f_c1 + f_d1) + xh1;
+                const double xh2_next = tmp23 * (f_a2 + 2.0 * f_b2 + 2.0 * f_c2 + f_d2) + xh2;
+                const double xh3_next = tmp23 * (f_a3 + 2.0 * f_b3 + 2.0 * f_c3 + f_d3) + xh3;
+                const double primed_next = 1.0; /* a sample has run: s_pred holds a prediction */
+                /* accept the sample only if the command and the next estimate are finite */
+                if (isfinite(u_raw) && isfinite(xh1_next) && isfinite(xh2_next)
+                    && isfinite(xh3_next) && isfinite(s_pred_next) && isfinite(primed_next)) {
+                    out->u = u_raw;
+                    out->u_raw = u_raw;
+                    out->xhat1 = xh1;
+                    out->xhat2 = xh2;
+                    out->dhat = xh3;
+                    out->s = s;
+                    out->e1 = e1;
+                    st->xh1 = xh1_next;
+                    st->xh2 = xh2_next;
+                    st->xh3 = xh3_next;
+                    st->u_prev = u_raw;
+                    st->s_pred = s_pred_next;
+                    st->primed = primed_next;
+                } else {
+                    status = FTESO_CSMC_EXP_BAD_RESULT;
+                }
             } else {
-                delta_in = ((delta < -tmp3) ? (-tmp3) : (delta));
-            }
-            const double tmp5 = delta_in + s;
-            const double tmp6 = inv_Ts * tmp5 / p->k6;
-            const double tmp7 = ((tmp6 < 1.0 || tmp6 != tmp6) ? (tmp6) : (1.0));
-            /* implicit sign(s+) of CSMC (43): projection of (s + delta_in)/(Ts*b) onto [-1, 1]
-             * (Acary-Brogliato) */
-            const double sigma_s = ((-1.0 < tmp7 || tmp7 != tmp7) ? (tmp7) : (-1.0));
-            /* s at t_k+1 with the emulated d~: backward Euler of the reaching law */
-            const double s_next = (tmp5 - sigma_s * tmp3) / (Ts * p->k5 + 1.0);
-            /* s to aim at: the backward-Euler value less the d~ the prediction misses */
-            const double s_target = s_next - delta;
-            const double tmp8 =
-                Phi[0][0] * y + Phi[0][1] * xh2 + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp2;
-            const double e1_free = tmp8 - xd; /* error at t_k+1 predicted with u = 0 (ZOH) */
-            const double e2_free =
-                Phi[1][0] * y + Phi[1][1] * xh2 + Phi[1][2] * xh3 - Ts * xd_ddot - xd_dot;
-            /* s(t_k+1) predicted with u = 0 */
-            const double s_free = p->cc * e1_free + e2_bias + e2_free;
-            /* d s(t_k+1) / d u under the ZOH model (> 0) */
-            const double s_gain = Bd[0] * p->cc + Bd[1];
-            /* CSMC (43), implicit: the held command whose predicted s(t_k+1) is the target, before
-             * command limits */
-            const double u_raw = (s_target - s_free) / s_gain;
-            /* s(t_k+1) the ZOH model predicts with the applied u */
-            const double s_pred_next = s_free + s_gain * u_raw;
-            const double tmp9 = xh1 - y;
-            const double f_a1 = xh2 - p->eta1 * tmp9; /* RK4 stage a: FTESO right-hand side */
-            const double tmp10 = -((tmp9 > 0.0) ? (1.0) : (((tmp9 < 0.0) ? (-1.0) : (0.0))));
-            const double tmp11 = b0 * u_raw - a0 * y;
-            const double tmp12 = fabs(tmp9);
-            const double f_a2 = p->eta2 * tmp10 * pow(tmp12, p->alpha1) - a1 * xh2 + tmp11 + xh3;
-            const double f_a3 = p->eta3 * tmp10 * pow(tmp12, p->alpha2);
-            const double tmp13 = 0.5 * Ts;
-            const double xs_b1 = f_a1 * tmp13 + xh1; /* RK4 stage b state */
-            const double xs_b2 = f_a2 * tmp13 + xh2;
-            const double xs_b3 = f_a3 * tmp13 + xh3;
-            const double tmp14 = xs_b1 - y;
-            const double f_b1 = xs_b2 - p->eta1 * tmp14; /* RK4 stage b: FTESO right-hand side */
-            const double tmp15 = fabs(tmp14);
-            const double tmp16 = -((tmp14 > 0.0) ? (1.0) : (((tmp14 < 0.0) ? (-1.0) : (0.0))));
-            const double f_b2 =
-                p->eta2 * pow(tmp15, p->alpha1) * tmp16 - a1 * xs_b2 + tmp11 + xs_b3;
-            const double f_b3 = p->eta3 * pow(tmp15, p->alpha2) * tmp16;
-            const double xs_c1 = f_b1 * tmp13 + xh1; /* RK4 stage c state */
-            const double xs_c2 = f_b2 * tmp13 + xh2;
-            const double xs_c3 = f_b3 * tmp13 + xh3;
-            const double tmp17 = xs_c1 - y;
-            const double f_c1 = xs_c2 - p->eta1 * tmp17; /* RK4 stage c: FTESO right-hand side */
-            const double tmp18 = fabs(tmp17);
-            const double tmp19 = -((tmp17 > 0.0) ? (1.0) : (((tmp17 < 0.0) ? (-1.0) : (0.0))));
-            const double f_c2 =
-                p->eta2 * pow(tmp18, p->alpha1) * tmp19 - a1 * xs_c2 + tmp11 + xs_c3;
-            const double f_c3 = p->eta3 * pow(tmp18, p->alpha2) * tmp19;
-            const double xs_d1 = Ts * f_c1 + xh1; /* RK4 stage d state */
-            const double xs_d2 = Ts * f_c2 + xh2;
-            const double xs_d3 = Ts * f_c3 + xh3;
-            const double tmp20 = xs_d1 - y;
-            const double f_d1 = xs_d2 - p->eta1 * tmp20; /* RK4 stage d: FTESO right-hand side */
-            const double tmp21 = fabs(tmp20);
-            const double tmp22 = -((tmp20 > 0.0) ? (1.0) : (((tmp20 < 0.0) ? (-1.0) : (0.0))));
-            const double f_d2 =
-                p->eta2 * pow(tmp21, p->alpha1) * tmp22 - a1 * xs_d2 + tmp11 + xs_d3;
-            const double f_d3 = p->eta3 * pow(tmp21, p->alpha2) * tmp22;
-            const double tmp23 = 0.16666666666666666 * Ts;
-            /* classical RK4 over Ts */
-            const double xh1_next = tmp23 * (f_a1 + 2.0 * f_b1 + 2.0 * f_c1 + f_d1) + xh1;
-            const double xh2_next = tmp23 * (f_a2 + 2.0 * f_b2 + 2.0 * f_c2 + f_d2) + xh2;
-            const double xh3_next = tmp23 * (f_a3 + 2.0 * f_b3 + 2.0 * f_c3 + f_d3) + xh3;
-            const double primed_next = 1.0; /* a sample has run: s_pred holds a prediction */
-            /* accept the sample only if the command and the next estimate are finite */
-            if (isfinite(u_raw) && isfinite(xh1_next) && isfinite(xh2_next) && isfinite(xh3_next)
-                && isfinite(s_pred_next) && isfinite(primed_next)) {
-                out->u = u_raw;
-                out->u_raw = u_raw;
-                out->xhat1 = xh1;
-                out->xhat2 = xh2;
-                out->dhat = xh3;
-                out->s = s;
-                out->e1 = e1;
-                st->xh1 = xh1_next;
-                st->xh2 = xh2_next;
-                st->xh3 = xh3_next;
-                st->u_prev = u_raw;
-                st->s_pred = s_pred_next;
-                st->primed = primed_next;
-            } else {
-                status = FTESO_CSMC_EXP_BAD_RESULT;
+                status = FTESO_CSMC_EXP_BAD_INPUT;
             }
         } else {
-            status = FTESO_CSMC_EXP_BAD_INPUT;
+            /* parameters out of range: nothing is computed from them */
+            status = FTESO_CSMC_EXP_BAD_PARAMS;
         }
     } else {
-        /* parameters out of range: nothing is computed from them */
-        status = FTESO_CSMC_EXP_BAD_PARAMS;
+        status = FTESO_CSMC_EXP_BAD_STATE;
     }
     /* rejected sample: hold the last applied command, report the current estimate */
     if (status != FTESO_CSMC_EXP_OK) {
-        out->u = u_prev;
-        out->u_raw = u_prev;
+        double u_held = 0.0;
+        if (isfinite(u_prev)) { /* the last applied command, if the state holds one */
+            u_held = u_prev;
+        }
+        out->u = u_held;
+        out->u_raw = u_held;
         out->xhat1 = xh1;
         out->xhat2 = xh2;
         out->dhat = xh3;

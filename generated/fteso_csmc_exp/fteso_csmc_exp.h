@@ -30,18 +30,18 @@
  *                              (no measurement; held if that is not finite either); the state stays
  * usable. FTESO_CSMC_EXP_BAD_RESULT  2  the update would be non-finite: handled as BAD_INPUT.
  *   FTESO_CSMC_EXP_BAD_PARAMS  3  a member of p the step reads is outside its range (below):
- * nothing is computed from p; handled as BAD_INPUT, and time keeps advancing. On every rejected
- * sample the outputs that were not computed (s, e1) are NaN. Parameter ranges, checked by
- * fteso_csmc_exp_check_params() and fteso_csmc_exp_init(), and by every step (so a member written
- * directly is caught too) except xh1_0, xh2_0, dhat_0 (only init reads them): (eta1 >= 1.0e-30) &
- * (eta1 <= 1.0e+30); (eta2 >= 1.0e-30) & (eta2 <= 1.0e+30); (eta3 >= 1.0e-30) & (eta3 <= 1.0e+30);
- *   (alpha1 >= 1.0e-30) & (alpha1 < 1.0);
- *   (alpha2 >= 1.0e-30) & (alpha2 < 1.0);
- *   (xh1_0 >= -1.0e+30) & (xh1_0 <= 1.0e+30) & (Eq(xh1_0, 0) | (Abs(xh1_0) >= 1.0e-30));
- *   (xh2_0 >= -1.0e+30) & (xh2_0 <= 1.0e+30) & (Eq(xh2_0, 0) | (Abs(xh2_0) >= 1.0e-30));
- *   (dhat_0 >= -1.0e+30) & (dhat_0 <= 1.0e+30) & (Eq(dhat_0, 0) | (Abs(dhat_0) >= 1.0e-30));
- *   (cc >= 1.0e-30) & (cc <= 1.0e+30);
- *   (k5 >= 1.0e-30) & (k5 <= 1.0e+30);
+ * nothing is computed from p; handled as BAD_INPUT, and time keeps advancing.
+ *   FTESO_CSMC_EXP_BAD_STATE   4  the state holds a non-finite value (not one init or the step
+ * wrote, e.g. never initialized): handled as BAD_INPUT, out->u is the last applied command if
+ * finite, else 0; call fteso_csmc_exp_init(). On every rejected sample the outputs that were not
+ * computed (s, e1) are NaN. Parameter ranges, checked by fteso_csmc_exp_check_params() and
+ * fteso_csmc_exp_init(), and by every step (so a member written directly is caught too) except
+ * xh1_0, xh2_0, dhat_0 (only init reads them): (eta1 >= 1.0e-30) & (eta1 <= 1.0e+30); (eta2
+ * >= 1.0e-30) & (eta2 <= 1.0e+30); (eta3 >= 1.0e-30) & (eta3 <= 1.0e+30); (alpha1 >= 1.0e-30) &
+ * (alpha1 < 1.0); (alpha2 >= 1.0e-30) & (alpha2 < 1.0); (xh1_0 >= -1.0e+30) & (xh1_0 <= 1.0e+30) &
+ * (Eq(xh1_0, 0) | (Abs(xh1_0) >= 1.0e-30)); (xh2_0 >= -1.0e+30) & (xh2_0 <= 1.0e+30) & (Eq(xh2_0,
+ * 0) | (Abs(xh2_0) >= 1.0e-30)); (dhat_0 >= -1.0e+30) & (dhat_0 <= 1.0e+30) & (Eq(dhat_0, 0) |
+ * (Abs(dhat_0) >= 1.0e-30)); (cc >= 1.0e-30) & (cc <= 1.0e+30); (k5 >= 1.0e-30) & (k5 <= 1.0e+30);
  *   (k6 >= 1.0e-30) & (k6 <= 1.0e+30);
  *   (y_abs_max >= 1.0e-30) & (y_abs_max <= 1.0e+30);
  *   (v_abs_max >= 1.0e-30) & (v_abs_max <= 1.0e+30);
@@ -84,6 +84,7 @@
 #define FTESO_CSMC_EXP_BAD_INPUT 1
 #define FTESO_CSMC_EXP_BAD_RESULT 2
 #define FTESO_CSMC_EXP_BAD_PARAMS 3
+#define FTESO_CSMC_EXP_BAD_STATE 4
 #define FTESO_CSMC_EXP_TS 0.0001
 
 /* Controller state: set by fteso_csmc_exp_init(), advanced by fteso_csmc_exp_step(). */

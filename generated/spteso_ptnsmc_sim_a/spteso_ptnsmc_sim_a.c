@@ -410,212 +410,225 @@ int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
         params_ok = recheck_params(st, p);
     }
     int status = SPTESO_PTNSMC_SIM_A_OK;
-    if (params_ok) { /* parameters within their ranges */
-        /* every input finite and within its bound */
-        if (fabs(y) <= p->y_abs_max && fabs(v) <= p->v_abs_max && fabs(xd) <= p->y_abs_max
-            && fabs(xd_dot) <= p->v_abs_max && fabs(xd_ddot) <= p->a_abs_max) {
-            const bool tmp1 = p->T1 > t;
-            /* Lambda(t), eq. (39): 1 before T1, 0 from T1 on */
-            const double Lambda = ((tmp1) ? (1.0) : (0.0));
-            const double tmp2 = p->T1 - t;
-            /* theta(t), eq. (39), capped at theta_max */
-            const double theta =
-                ((p->T1 < p->theta_max * tmp2) ? (p->T1 / tmp2)
-                                               : (((tmp1) ? (p->theta_max) : (1.0))));
-            double L1, L2, L3;
-            /* L depends on rho alone: reuse the cached gains while rho is unchanged */
-            if (theta == st->gain_rho) {
-                L1 = st->gain_L1; /* the last sample's gain: rho is unchanged */
-                L2 = st->gain_L2;
-                L3 = st->gain_L3;
+    /* the state is one init or the step wrote (its values finite): else refused as invalid */
+    if (isfinite(xh1) && isfinite(xh2) && isfinite(xh3) && isfinite(u_prev)
+        && isfinite(st->gain_rho) && isfinite(st->gain_L1) && isfinite(st->gain_L2)
+        && isfinite(st->gain_L3) && isfinite(s_pred)) {
+        if (params_ok) { /* parameters within their ranges */
+            /* every input finite and within its bound */
+            if (fabs(y) <= p->y_abs_max && fabs(v) <= p->v_abs_max && fabs(xd) <= p->y_abs_max
+                && fabs(xd_dot) <= p->v_abs_max && fabs(xd_ddot) <= p->a_abs_max) {
+                const bool tmp1 = p->T1 > t;
+                /* Lambda(t), eq. (39): 1 before T1, 0 from T1 on */
+                const double Lambda = ((tmp1) ? (1.0) : (0.0));
+                const double tmp2 = p->T1 - t;
+                /* theta(t), eq. (39), capped at theta_max */
+                const double theta =
+                    ((p->T1 < p->theta_max * tmp2) ? (p->T1 / tmp2)
+                                                   : (((tmp1) ? (p->theta_max) : (1.0))));
+                double L1, L2, L3;
+                /* L depends on rho alone: reuse the cached gains while rho is unchanged */
+                if (theta == st->gain_rho) {
+                    L1 = st->gain_L1; /* the last sample's gain: rho is unchanged */
+                    L2 = st->gain_L2;
+                    L3 = st->gain_L3;
+                } else {
+                    /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
+                    const double zq1 = -ptc_expm1(root_r1 * theta);
+                    /* m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta) */
+                    const double zem1 = ptc_expm1(root_a1 * theta);
+                    /* sin(theta/2), theta = beta_i*Ts*rho */
+                    const double zsh1 = ptc_sin(root_h1 * theta);
+                    /* 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta)) */
+                    const double zg1 = zsh1 * zsh1 * (4.0 * zem1 + 4.0);
+                    /* q coefficient of the pair: 2*(1 - m*cos(theta)) > 0 */
+                    const double zb1 = zg1 - 2.0 * zem1;
+                    /* constant of the pair: |m*exp(i theta) - 1|^2 > 0 */
+                    const double zc1 = zem1 * zem1 + zg1;
+                    /* desired discrete polynomial in q = z - 1, coefficient */
+                    const double dpoly1 = zb1 + zq1;
+                    const double dpoly2 = zb1 * zq1 + zc1;
+                    const double dpoly3 = zc1 * zq1;
+                    /* observer gain by Ackermann's formula in N = Phi - I */
+                    L1 = NAck[0][0] + dpoly1;
+                    L2 = NAck[0][1] + NAck[1][1] * dpoly1 + NAck[2][1] * dpoly2
+                         + NAck[3][1] * dpoly3;
+                    L3 = NAck[3][2] * dpoly3;
+                }
+                const double tmp3 = p->T2 - t;
+                /* Theta(t), eq. (41), capped at Theta_max */
+                const double Theta =
+                    ((p->T2 < p->Theta_max * tmp3) ? (p->T2 / tmp3)
+                                                   : (((p->T2 > t) ? (p->Theta_max) : (1.0))));
+                const double e1 = y - xd; /* position tracking error x1 - xd */
+                const double tmp4 = Ts * Ts;
+                const double tmp5 = tmp4 * xd_ddot;
+                /* mean minus end-point value of e2 over a held sample (u held bends x2):
+                 * -Ts^2/12*e2'' */
+                const double e2_bias =
+                    0.08333333333333333 * a0 * tmp4 * v + 0.08333333333333333 * a1 * tmp5;
+                /* velocity tracking error x2 - xd', as the sample's mean */
+                const double e2 = e2_bias + v - xd_dot;
+                const double s = Theta * p->cp * e1 + e2; /* s_p = e2 + cp*Theta*e1, below (40) */
+                const double tmp6 = Ts * (((double)tick) + 1.0);
+                const double tmp7 = p->T2 - tmp6;
+                /* Theta(t_k+1), eq. (41), capped at Theta_max */
+                const double Theta_next =
+                    ((p->T2 < p->Theta_max * tmp7) ? (p->T2 / tmp7)
+                                                   : (((p->T2 > tmp6) ? (p->Theta_max) : (1.0))));
+                /* prediction error of s over the last sample: Ts*d~, emulated (0 at the first
+                 * sample) */
+                const double delta = ((tick == 0u) ? (0.0) : (s - s_pred));
+                const double tmp8 = Ts * p->k4;
+                const bool tmp9 = delta > tmp8;
+                /* the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the
+                 * excess is cancelled */
+                double delta_in;
+                if (tmp9) {
+                    delta_in = tmp8;
+                } else {
+                    delta_in = ((delta < -tmp8) ? (-tmp8) : (delta));
+                }
+                const double tmp10 = delta_in + s;
+                const double tmp11 = inv_Ts * tmp10 / p->k4;
+                const double tmp12 = ((tmp11 < 1.0 || tmp11 != tmp11) ? (tmp11) : (1.0));
+                /* implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1,
+                 * 1] (Acary-Brogliato) */
+                const double sigma_s = ((-1.0 < tmp12 || tmp12 != tmp12) ? (tmp12) : (-1.0));
+                /* s at t_k+1 with the emulated d~: backward Euler of the reaching law */
+                const double s_next = (tmp10 - sigma_s * tmp8) / (Theta * Ts * p->k3 + 1.0);
+                /* s to aim at: the backward-Euler value less the d~ the prediction misses */
+                const double s_target = s_next - delta;
+                const double tmp13 =
+                    Phi[0][0] * y + Phi[0][1] * v + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp5;
+                const double e1_free = tmp13 - xd; /* error at t_k+1 predicted with u = 0 (ZOH) */
+                const double e2_free =
+                    Phi[1][0] * y + Phi[1][1] * v + Phi[1][2] * xh3 - Ts * xd_ddot - xd_dot;
+                const double tmp14 = Theta_next * p->cp;
+                /* s(t_k+1) predicted with u = 0 */
+                const double s_free = e1_free * tmp14 + e2_bias + e2_free;
+                /* d s(t_k+1) / d u under the ZOH model (> 0) */
+                const double s_gain = Bd[0] * tmp14 + Bd[1];
+                /* PTNSMC (40), implicit: the held command whose predicted s(t_k+1) is the target,
+                 * before command limits */
+                const double u_raw = (s_target - s_free) / s_gain;
+                /* s(t_k+1) the ZOH model predicts with the applied u */
+                const double s_pred_next = s_free + s_gain * u_raw;
+                double xh1_next, xh2_next, xh3_next;
+                /* Lambda of (39): linear phase (exact ZOH, poles exp(theta*r_i*Ts)) or finite-time
+                 * phase (implicit) */
+                if (Lambda > 0.0) {
+                    const double xt1 = y - xh1; /* innovation y - xh1 */
+                    const double tmp15 = Bd[0] * u_raw + L1 * xt1 + Phi[0][0] * xh1
+                                         + Phi[0][1] * xh2 + Phi[0][2] * xh3;
+                    xh1_next = tmp15; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
+                    const double tmp16 = Bd[1] * u_raw + L2 * xt1 + Phi[1][0] * xh1
+                                         + Phi[1][1] * xh2 + Phi[1][2] * xh3;
+                    xh2_next = tmp16;
+                    xh3_next = L3 * xt1 + xh3;
+                } else {
+                    const double xt1 = y - xh1; /* innovation y - xh1 of the a-priori estimate */
+                    /* D_13*zeta3: width of the projection of the sign term */
+                    const double c_sign = Gam[2][2] * inv_Ack1_3 * p->zeta3;
+                    const double tmp17 = xt1 / c_sign;
+                    const double tmp18 = ((tmp17 < 1.0 || tmp17 != tmp17) ? (tmp17) : (1.0));
+                    /* implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato) */
+                    const double sigma_obs = ((-1.0 < tmp18 || tmp18 != tmp18) ? (tmp18) : (-1.0));
+                    const double tmp19 = fabs(xt1) - c_sign;
+                    /* |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0) */
+                    const double r_cubic = ((0.0 < tmp19 || tmp19 != tmp19) ? (tmp19) : (0.0));
+                    const double tmp20 = pow(r_cubic, 0.3333333333333333);
+                    const double tmp21 = inv_Gam_12 * r_cubic / p->zeta2;
+                    const double tmp22 = sqrt(inv_Gam_11 * r_cubic / p->zeta1);
+                    const double tmp23 = ((tmp22 < tmp21 || tmp22 != tmp22) ? (tmp22) : (tmp21));
+                    /* Newton start: the smallest one-term bound, within 3x above the root */
+                    const double q0 = ((tmp23 < tmp20 || tmp23 != tmp23) ? (tmp23) : (tmp20));
+                    const double tmp24 = q0 * q0;
+                    const double tmp25 = Gam[0][1] * p->zeta2;
+                    const double tmp26 = Gam[0][0] * p->zeta1;
+                    const double tmp27 = 2.0 * tmp26;
+                    const double tmp28 = (q0 * q0 * q0 + q0 * tmp25 - r_cubic + tmp24 * tmp26)
+                                         / (q0 * tmp27 + 3.0 * tmp24 + tmp25);
+                    /* Newton step on the cubic (convex, increasing: monotone from above) */
+                    const double q1 = q0 - tmp28;
+                    const double tmp29 = q1 * q1;
+                    const double tmp30 = (q1 * q1 * q1 + q1 * tmp25 - r_cubic + tmp26 * tmp29)
+                                         / (q1 * tmp27 + tmp25 + 3.0 * tmp29);
+                    const double q2 = q1 - tmp30;
+                    const double tmp31 = q2 * q2;
+                    const double tmp32 = (q2 * q2 * q2 + q2 * tmp25 - r_cubic + tmp26 * tmp31)
+                                         / (q2 * tmp27 + tmp25 + 3.0 * tmp31);
+                    const double q3 = q2 - tmp32;
+                    const double tmp33 = q3 * q3;
+                    const double tmp34 = (q3 * q3 * q3 + q3 * tmp25 - r_cubic + tmp26 * tmp33)
+                                         / (q3 * tmp27 + tmp25 + 3.0 * tmp33);
+                    const double q4 = q3 - tmp34;
+                    const double tmp35 = q4 * q4;
+                    const double tmp36 = (q4 * q4 * q4 + q4 * tmp25 - r_cubic + tmp26 * tmp35)
+                                         / (q4 * tmp27 + tmp25 + 3.0 * tmp35);
+                    const double q5 = q4 - tmp36;
+                    const double tmp37 = q5 * q5;
+                    const double tmp38 = (q5 * q5 * q5 + q5 * tmp25 - r_cubic + tmp26 * tmp37)
+                                         / (q5 * tmp27 + tmp25 + 3.0 * tmp37);
+                    const double q6 = q5 - tmp38;
+                    const double tmp39 = ((xt1 > 0.0) ? (1.0) : (((xt1 < 0.0) ? (-1.0) : (0.0))));
+                    /* finite-time correction K_j(w) of (38) at the implicit w */
+                    const double K1 = q6 * q6 * tmp39 * p->zeta1;
+                    const double K2 = q6 * tmp39 * p->zeta2;
+                    const double K3 = sigma_obs * p->zeta3;
+                    const double tmp40 = Gam[2][2] * K3;
+                    const double tmp41 = inv_Ack1_3 * tmp40;
+                    /* corrected estimate xh + D*K(w) at t_k */
+                    const double xc1 = Gam[0][0] * K1 + Gam[0][1] * K2 + tmp41 + xh1;
+                    const double xc2 = Ack[1][1] * tmp41 + Gam[1][0] * K1 + Gam[1][1] * K2 + xh2;
+                    const double xc3 = tmp40 + xh3;
+                    /* exact ZOH of the model over Ts: Phi*xc + Bd*u */
+                    xh1_next = Bd[0] * u_raw + Phi[0][0] * xc1 + Phi[0][1] * xc2 + Phi[0][2] * xc3;
+                    xh2_next = Bd[1] * u_raw + Phi[1][0] * xc1 + Phi[1][1] * xc2 + Phi[1][2] * xc3;
+                    xh3_next = xc3;
+                }
+                /* accept the sample only if the command and the next estimate are finite */
+                if (isfinite(u_raw) && isfinite(xh1_next) && isfinite(xh2_next)
+                    && isfinite(xh3_next) && isfinite(s_pred_next)) {
+                    out->u = u_raw;
+                    out->u_raw = u_raw;
+                    out->xhat1 = xh1;
+                    out->xhat2 = xh2;
+                    out->dhat = xh3;
+                    out->s = s;
+                    out->e1 = e1;
+                    out->theta = theta;
+                    out->Theta = Theta;
+                    st->xh1 = xh1_next;
+                    st->xh2 = xh2_next;
+                    st->xh3 = xh3_next;
+                    st->u_prev = u_raw;
+                    st->s_pred = s_pred_next;
+                    st->gain_rho = theta;
+                    st->gain_L1 = L1;
+                    st->gain_L2 = L2;
+                    st->gain_L3 = L3;
+                } else {
+                    status = SPTESO_PTNSMC_SIM_A_BAD_RESULT;
+                }
             } else {
-                /* 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i */
-                const double zq1 = -ptc_expm1(root_r1 * theta);
-                /* m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta) */
-                const double zem1 = ptc_expm1(root_a1 * theta);
-                /* sin(theta/2), theta = beta_i*Ts*rho */
-                const double zsh1 = ptc_sin(root_h1 * theta);
-                /* 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta)) */
-                const double zg1 = zsh1 * zsh1 * (4.0 * zem1 + 4.0);
-                /* q coefficient of the pair: 2*(1 - m*cos(theta)) > 0 */
-                const double zb1 = zg1 - 2.0 * zem1;
-                /* constant of the pair: |m*exp(i theta) - 1|^2 > 0 */
-                const double zc1 = zem1 * zem1 + zg1;
-                /* desired discrete polynomial in q = z - 1, coefficient */
-                const double dpoly1 = zb1 + zq1;
-                const double dpoly2 = zb1 * zq1 + zc1;
-                const double dpoly3 = zc1 * zq1;
-                L1 = NAck[0][0] + dpoly1; /* observer gain by Ackermann's formula in N = Phi - I */
-                L2 = NAck[0][1] + NAck[1][1] * dpoly1 + NAck[2][1] * dpoly2 + NAck[3][1] * dpoly3;
-                L3 = NAck[3][2] * dpoly3;
-            }
-            const double tmp3 = p->T2 - t;
-            /* Theta(t), eq. (41), capped at Theta_max */
-            const double Theta =
-                ((p->T2 < p->Theta_max * tmp3) ? (p->T2 / tmp3)
-                                               : (((p->T2 > t) ? (p->Theta_max) : (1.0))));
-            const double e1 = y - xd; /* position tracking error x1 - xd */
-            const double tmp4 = Ts * Ts;
-            const double tmp5 = tmp4 * xd_ddot;
-            /* mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
-             */
-            const double e2_bias =
-                0.08333333333333333 * a0 * tmp4 * v + 0.08333333333333333 * a1 * tmp5;
-            /* velocity tracking error x2 - xd', as the sample's mean */
-            const double e2 = e2_bias + v - xd_dot;
-            const double s = Theta * p->cp * e1 + e2; /* s_p = e2 + cp*Theta*e1, below (40) */
-            const double tmp6 = Ts * (((double)tick) + 1.0);
-            const double tmp7 = p->T2 - tmp6;
-            /* Theta(t_k+1), eq. (41), capped at Theta_max */
-            const double Theta_next =
-                ((p->T2 < p->Theta_max * tmp7) ? (p->T2 / tmp7)
-                                               : (((p->T2 > tmp6) ? (p->Theta_max) : (1.0))));
-            /* prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample)
-             */
-            const double delta = ((tick == 0u) ? (0.0) : (s - s_pred));
-            const double tmp8 = Ts * p->k4;
-            const bool tmp9 = delta > tmp8;
-            /* the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess
-             * is cancelled */
-            double delta_in;
-            if (tmp9) {
-                delta_in = tmp8;
-            } else {
-                delta_in = ((delta < -tmp8) ? (-tmp8) : (delta));
-            }
-            const double tmp10 = delta_in + s;
-            const double tmp11 = inv_Ts * tmp10 / p->k4;
-            const double tmp12 = ((tmp11 < 1.0 || tmp11 != tmp11) ? (tmp11) : (1.0));
-            /* implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1, 1]
-             * (Acary-Brogliato) */
-            const double sigma_s = ((-1.0 < tmp12 || tmp12 != tmp12) ? (tmp12) : (-1.0));
-            /* s at t_k+1 with the emulated d~: backward Euler of the reaching law */
-            const double s_next = (tmp10 - sigma_s * tmp8) / (Theta * Ts * p->k3 + 1.0);
-            /* s to aim at: the backward-Euler value less the d~ the prediction misses */
-            const double s_target = s_next - delta;
-            const double tmp13 =
-                Phi[0][0] * y + Phi[0][1] * v + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp5;
-            const double e1_free = tmp13 - xd; /* error at t_k+1 predicted with u = 0 (ZOH) */
-            const double e2_free =
-                Phi[1][0] * y + Phi[1][1] * v + Phi[1][2] * xh3 - Ts * xd_ddot - xd_dot;
-            const double tmp14 = Theta_next * p->cp;
-            /* s(t_k+1) predicted with u = 0 */
-            const double s_free = e1_free * tmp14 + e2_bias + e2_free;
-            /* d s(t_k+1) / d u under the ZOH model (> 0) */
-            const double s_gain = Bd[0] * tmp14 + Bd[1];
-            /* PTNSMC (40), implicit: the held command whose predicted s(t_k+1) is the target,
-             * before command limits */
-            const double u_raw = (s_target - s_free) / s_gain;
-            /* s(t_k+1) the ZOH model predicts with the applied u */
-            const double s_pred_next = s_free + s_gain * u_raw;
-            double xh1_next, xh2_next, xh3_next;
-            /* Lambda of (39): linear phase (exact ZOH, poles exp(theta*r_i*Ts)) or finite-time
-             * phase (implicit) */
-            if (Lambda > 0.0) {
-                const double xt1 = y - xh1; /* innovation y - xh1 */
-                const double tmp15 =
-                    Bd[0] * u_raw + L1 * xt1 + Phi[0][0] * xh1 + Phi[0][1] * xh2 + Phi[0][2] * xh3;
-                xh1_next = tmp15; /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
-                const double tmp16 =
-                    Bd[1] * u_raw + L2 * xt1 + Phi[1][0] * xh1 + Phi[1][1] * xh2 + Phi[1][2] * xh3;
-                xh2_next = tmp16;
-                xh3_next = L3 * xt1 + xh3;
-            } else {
-                const double xt1 = y - xh1; /* innovation y - xh1 of the a-priori estimate */
-                /* D_13*zeta3: width of the projection of the sign term */
-                const double c_sign = Gam[2][2] * inv_Ack1_3 * p->zeta3;
-                const double tmp17 = xt1 / c_sign;
-                const double tmp18 = ((tmp17 < 1.0 || tmp17 != tmp17) ? (tmp17) : (1.0));
-                /* implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato) */
-                const double sigma_obs = ((-1.0 < tmp18 || tmp18 != tmp18) ? (tmp18) : (-1.0));
-                const double tmp19 = fabs(xt1) - c_sign;
-                /* |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0) */
-                const double r_cubic = ((0.0 < tmp19 || tmp19 != tmp19) ? (tmp19) : (0.0));
-                const double tmp20 = pow(r_cubic, 0.3333333333333333);
-                const double tmp21 = inv_Gam_12 * r_cubic / p->zeta2;
-                const double tmp22 = sqrt(inv_Gam_11 * r_cubic / p->zeta1);
-                const double tmp23 = ((tmp22 < tmp21 || tmp22 != tmp22) ? (tmp22) : (tmp21));
-                /* Newton start: the smallest one-term bound, within 3x above the root */
-                const double q0 = ((tmp23 < tmp20 || tmp23 != tmp23) ? (tmp23) : (tmp20));
-                const double tmp24 = q0 * q0;
-                const double tmp25 = Gam[0][1] * p->zeta2;
-                const double tmp26 = Gam[0][0] * p->zeta1;
-                const double tmp27 = 2.0 * tmp26;
-                const double tmp28 = (q0 * q0 * q0 + q0 * tmp25 - r_cubic + tmp24 * tmp26)
-                                     / (q0 * tmp27 + 3.0 * tmp24 + tmp25);
-                /* Newton step on the cubic (convex, increasing: monotone from above) */
-                const double q1 = q0 - tmp28;
-                const double tmp29 = q1 * q1;
-                const double tmp30 = (q1 * q1 * q1 + q1 * tmp25 - r_cubic + tmp26 * tmp29)
-                                     / (q1 * tmp27 + tmp25 + 3.0 * tmp29);
-                const double q2 = q1 - tmp30;
-                const double tmp31 = q2 * q2;
-                const double tmp32 = (q2 * q2 * q2 + q2 * tmp25 - r_cubic + tmp26 * tmp31)
-                                     / (q2 * tmp27 + tmp25 + 3.0 * tmp31);
-                const double q3 = q2 - tmp32;
-                const double tmp33 = q3 * q3;
-                const double tmp34 = (q3 * q3 * q3 + q3 * tmp25 - r_cubic + tmp26 * tmp33)
-                                     / (q3 * tmp27 + tmp25 + 3.0 * tmp33);
-                const double q4 = q3 - tmp34;
-                const double tmp35 = q4 * q4;
-                const double tmp36 = (q4 * q4 * q4 + q4 * tmp25 - r_cubic + tmp26 * tmp35)
-                                     / (q4 * tmp27 + tmp25 + 3.0 * tmp35);
-                const double q5 = q4 - tmp36;
-                const double tmp37 = q5 * q5;
-                const double tmp38 = (q5 * q5 * q5 + q5 * tmp25 - r_cubic + tmp26 * tmp37)
-                                     / (q5 * tmp27 + tmp25 + 3.0 * tmp37);
-                const double q6 = q5 - tmp38;
-                const double tmp39 = ((xt1 > 0.0) ? (1.0) : (((xt1 < 0.0) ? (-1.0) : (0.0))));
-                /* finite-time correction K_j(w) of (38) at the implicit w */
-                const double K1 = q6 * q6 * tmp39 * p->zeta1;
-                const double K2 = q6 * tmp39 * p->zeta2;
-                const double K3 = sigma_obs * p->zeta3;
-                const double tmp40 = Gam[2][2] * K3;
-                const double tmp41 = inv_Ack1_3 * tmp40;
-                /* corrected estimate xh + D*K(w) at t_k */
-                const double xc1 = Gam[0][0] * K1 + Gam[0][1] * K2 + tmp41 + xh1;
-                const double xc2 = Ack[1][1] * tmp41 + Gam[1][0] * K1 + Gam[1][1] * K2 + xh2;
-                const double xc3 = tmp40 + xh3;
-                /* exact ZOH of the model over Ts: Phi*xc + Bd*u */
-                xh1_next = Bd[0] * u_raw + Phi[0][0] * xc1 + Phi[0][1] * xc2 + Phi[0][2] * xc3;
-                xh2_next = Bd[1] * u_raw + Phi[1][0] * xc1 + Phi[1][1] * xc2 + Phi[1][2] * xc3;
-                xh3_next = xc3;
-            }
-            /* accept the sample only if the command and the next estimate are finite */
-            if (isfinite(u_raw) && isfinite(xh1_next) && isfinite(xh2_next) && isfinite(xh3_next)
-                && isfinite(s_pred_next)) {
-                out->u = u_raw;
-                out->u_raw = u_raw;
-                out->xhat1 = xh1;
-                out->xhat2 = xh2;
-                out->dhat = xh3;
-                out->s = s;
-                out->e1 = e1;
-                out->theta = theta;
-                out->Theta = Theta;
-                st->xh1 = xh1_next;
-                st->xh2 = xh2_next;
-                st->xh3 = xh3_next;
-                st->u_prev = u_raw;
-                st->s_pred = s_pred_next;
-                st->gain_rho = theta;
-                st->gain_L1 = L1;
-                st->gain_L2 = L2;
-                st->gain_L3 = L3;
-            } else {
-                status = SPTESO_PTNSMC_SIM_A_BAD_RESULT;
+                status = SPTESO_PTNSMC_SIM_A_BAD_INPUT;
             }
         } else {
-            status = SPTESO_PTNSMC_SIM_A_BAD_INPUT;
+            /* parameters out of range: nothing is computed from them */
+            status = SPTESO_PTNSMC_SIM_A_BAD_PARAMS;
         }
     } else {
-        /* parameters out of range: nothing is computed from them */
-        status = SPTESO_PTNSMC_SIM_A_BAD_PARAMS;
+        status = SPTESO_PTNSMC_SIM_A_BAD_STATE;
     }
     /* rejected sample: hold the last applied command, report the current estimate */
     if (status != SPTESO_PTNSMC_SIM_A_OK) {
-        out->u = u_prev;
-        out->u_raw = u_prev;
+        double u_held = 0.0;
+        if (isfinite(u_prev)) { /* the last applied command, if the state holds one */
+            u_held = u_prev;
+        }
+        out->u = u_held;
+        out->u_raw = u_held;
         out->xhat1 = xh1;
         out->xhat2 = xh2;
         out->dhat = xh3;

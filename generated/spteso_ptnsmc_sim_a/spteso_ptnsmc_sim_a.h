@@ -44,16 +44,16 @@
  *                              advances; the state stays usable.
  *   SPTESO_PTNSMC_SIM_A_BAD_RESULT  2  the update would be non-finite: handled as BAD_INPUT.
  *   SPTESO_PTNSMC_SIM_A_BAD_PARAMS  3  a member of p the step reads is outside its range (below):
- * nothing is computed from p; handled as BAD_INPUT, and time keeps advancing. On every rejected
- * sample the outputs that were not computed (s, e1, theta, Theta) are NaN. Parameter ranges,
- * checked by spteso_ptnsmc_sim_a_check_params() and spteso_ptnsmc_sim_a_init(), and by every step
- * (so a member written directly is caught too) except xh1_0, xh2_0, dhat_0 (only init reads them):
- *   (zeta1 >= 1.0e-30) & (zeta1 <= 1.0e+30);
- *   (zeta2 >= 1.0e-30) & (zeta2 <= 1.0e+30);
- *   (zeta3 >= 1.0e-30) & (zeta3 <= 1.0e+30);
- *   (T1 >= 0.0001) & (T1 <= 429496.7295);
- *   (theta_max >= 1.0) & (theta_max <= 1.0e+30);
- *   (xh1_0 >= -1.0e+30) & (xh1_0 <= 1.0e+30) & (Eq(xh1_0, 0) | (Abs(xh1_0) >= 1.0e-30));
+ * nothing is computed from p; handled as BAD_INPUT, and time keeps advancing.
+ *   SPTESO_PTNSMC_SIM_A_BAD_STATE   4  the state holds a non-finite value (not one init or the step
+ * wrote, e.g. never initialized): handled as BAD_INPUT, out->u is the last applied command if
+ * finite, else 0; call spteso_ptnsmc_sim_a_init(). On every rejected sample the outputs that were
+ * not computed (s, e1, theta, Theta) are NaN. Parameter ranges, checked by
+ * spteso_ptnsmc_sim_a_check_params() and spteso_ptnsmc_sim_a_init(), and by every step (so a member
+ * written directly is caught too) except xh1_0, xh2_0, dhat_0 (only init reads them): (zeta1
+ * >= 1.0e-30) & (zeta1 <= 1.0e+30); (zeta2 >= 1.0e-30) & (zeta2 <= 1.0e+30); (zeta3 >= 1.0e-30) &
+ * (zeta3 <= 1.0e+30); (T1 >= 0.0001) & (T1 <= 429496.7295); (theta_max >= 1.0) & (theta_max
+ * <= 1.0e+30); (xh1_0 >= -1.0e+30) & (xh1_0 <= 1.0e+30) & (Eq(xh1_0, 0) | (Abs(xh1_0) >= 1.0e-30));
  *   (xh2_0 >= -1.0e+30) & (xh2_0 <= 1.0e+30) & (Eq(xh2_0, 0) | (Abs(xh2_0) >= 1.0e-30));
  *   (dhat_0 >= -1.0e+30) & (dhat_0 <= 1.0e+30) & (Eq(dhat_0, 0) | (Abs(dhat_0) >= 1.0e-30));
  *   (cp >= 1.0e-30) & (cp <= 1.0e+30);
@@ -103,6 +103,7 @@
 #define SPTESO_PTNSMC_SIM_A_BAD_INPUT 1
 #define SPTESO_PTNSMC_SIM_A_BAD_RESULT 2
 #define SPTESO_PTNSMC_SIM_A_BAD_PARAMS 3
+#define SPTESO_PTNSMC_SIM_A_BAD_STATE 4
 #define SPTESO_PTNSMC_SIM_A_TS 0.0001
 
 /* Controller state: set by spteso_ptnsmc_sim_a_init(), advanced by spteso_ptnsmc_sim_a_step(). */

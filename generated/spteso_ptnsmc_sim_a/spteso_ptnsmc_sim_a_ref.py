@@ -13,6 +13,7 @@ OK = 0
 BAD_INPUT = 1
 BAD_RESULT = 2
 BAD_PARAMS = 3
+BAD_STATE = 4
 UINT32_MAX = 4294967295
 
 # Constants folded at generation time; the manifest names each array entry (Phi_12 is Phi[0][1]).
@@ -412,150 +413,164 @@ def step(st, p, inp, out):
     else:
         params_ok = _recheck_params(st, p)
     status = OK
-    if params_ok:  # parameters within their ranges
-        if (math.fabs(y) <= p.y_abs_max and math.fabs(v) <= p.v_abs_max and math.fabs(xd) <= p.y_abs_max
-                and math.fabs(xd_dot) <= p.v_abs_max and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
-            tmp1 = p.T1 > t
-            Lambda = (1.0 if tmp1 else 0.0)  # Lambda(t), eq. (39): 1 before T1, 0 from T1 on
-            tmp2 = p.T1 - t
-            theta = (_div(p.T1, tmp2) if p.T1 < p.theta_max * tmp2 else (p.theta_max if tmp1 else 1.0))  # theta(t), eq. (39), capped at theta_max
-            L1 = L2 = L3 = None
-            if theta == st.gain_rho:  # L depends on rho alone: reuse the cached gains while rho is unchanged
-                L1 = st.gain_L1  # the last sample's gain: rho is unchanged
-                L2 = st.gain_L2
-                L3 = st.gain_L3
+    if (math.isfinite(xh1)
+            and math.isfinite(xh2)
+            and math.isfinite(xh3)
+            and math.isfinite(u_prev)
+            and math.isfinite(st.gain_rho)
+            and math.isfinite(st.gain_L1)
+            and math.isfinite(st.gain_L2)
+            and math.isfinite(st.gain_L3)
+            and math.isfinite(s_pred)):  # the state is one init or the step wrote (its values finite): else refused as invalid
+        if params_ok:  # parameters within their ranges
+            if (math.fabs(y) <= p.y_abs_max and math.fabs(v) <= p.v_abs_max and math.fabs(xd) <= p.y_abs_max
+                    and math.fabs(xd_dot) <= p.v_abs_max and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
+                tmp1 = p.T1 > t
+                Lambda = (1.0 if tmp1 else 0.0)  # Lambda(t), eq. (39): 1 before T1, 0 from T1 on
+                tmp2 = p.T1 - t
+                theta = (_div(p.T1, tmp2) if p.T1 < p.theta_max * tmp2 else (p.theta_max if tmp1 else 1.0))  # theta(t), eq. (39), capped at theta_max
+                L1 = L2 = L3 = None
+                if theta == st.gain_rho:  # L depends on rho alone: reuse the cached gains while rho is unchanged
+                    L1 = st.gain_L1  # the last sample's gain: rho is unchanged
+                    L2 = st.gain_L2
+                    L3 = st.gain_L3
+                else:
+                    zq1 = -_ptc_expm1(root_r1 * theta)  # 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i
+                    zem1 = _ptc_expm1(root_a1 * theta)  # m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta)
+                    zsh1 = _ptc_sin(root_h1 * theta)  # sin(theta/2), theta = beta_i*Ts*rho
+                    zg1 = zsh1 * zsh1 * (4.0 * zem1 + 4.0)  # 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta))
+                    zb1 = zg1 - 2.0 * zem1  # q coefficient of the pair: 2*(1 - m*cos(theta)) > 0
+                    zc1 = zem1 * zem1 + zg1  # constant of the pair: |m*exp(i theta) - 1|^2 > 0
+                    dpoly1 = zb1 + zq1  # desired discrete polynomial in q = z - 1, coefficient
+                    dpoly2 = zb1 * zq1 + zc1
+                    dpoly3 = zc1 * zq1
+                    L1 = NAck[0][0] + dpoly1  # observer gain by Ackermann's formula in N = Phi - I
+                    L2 = NAck[0][1] + NAck[1][1] * dpoly1 + NAck[2][1] * dpoly2 + NAck[3][1] * dpoly3
+                    L3 = NAck[3][2] * dpoly3
+                tmp3 = p.T2 - t
+                Theta = (_div(p.T2, tmp3) if p.T2 < p.Theta_max * tmp3 else (p.Theta_max if p.T2 > t else 1.0))  # Theta(t), eq. (41), capped at Theta_max
+                e1 = y - xd  # position tracking error x1 - xd
+                tmp4 = Ts * Ts
+                tmp5 = tmp4 * xd_ddot
+                e2_bias = 0.08333333333333333 * a0 * tmp4 * v + 0.08333333333333333 * a1 * tmp5  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
+                e2 = e2_bias + v - xd_dot  # velocity tracking error x2 - xd', as the sample's mean
+                s = Theta * p.cp * e1 + e2  # s_p = e2 + cp*Theta*e1, below (40)
+                tmp6 = Ts * (float(tick) + 1.0)
+                tmp7 = p.T2 - tmp6
+                Theta_next = (_div(p.T2, tmp7) if p.T2 < p.Theta_max * tmp7 else (p.Theta_max if p.T2 > tmp6 else 1.0))  # Theta(t_k+1), eq. (41), capped at Theta_max
+                delta = (0.0 if tick == 0 else s - s_pred)  # prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample)
+                tmp8 = Ts * p.k4
+                tmp9 = delta > tmp8
+                delta_in = None  # the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess is cancelled
+                if tmp9:
+                    delta_in = tmp8
+                else:
+                    delta_in = (-tmp8 if delta < -tmp8 else delta)
+                tmp10 = delta_in + s
+                tmp11 = _div(inv_Ts * tmp10, p.k4)
+                tmp12 = (tmp11 if tmp11 < 1.0 or tmp11 != tmp11 else 1.0)
+                sigma_s = (tmp12 if -1.0 < tmp12 or tmp12 != tmp12 else -1.0)  # implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato)
+                s_next = _div(tmp10 - sigma_s * tmp8, Theta * Ts * p.k3 + 1.0)  # s at t_k+1 with the emulated d~: backward Euler of the reaching law
+                s_target = s_next - delta  # s to aim at: the backward-Euler value less the d~ the prediction misses
+                tmp13 = Phi[0][0] * y + Phi[0][1] * v + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp5
+                e1_free = tmp13 - xd  # error at t_k+1 predicted with u = 0 (ZOH)
+                e2_free = Phi[1][0] * y + Phi[1][1] * v + Phi[1][2] * xh3 - Ts * xd_ddot - xd_dot
+                tmp14 = Theta_next * p.cp
+                s_free = e1_free * tmp14 + e2_bias + e2_free  # s(t_k+1) predicted with u = 0
+                s_gain = Bd[0] * tmp14 + Bd[1]  # d s(t_k+1) / d u under the ZOH model (> 0)
+                u_raw = _div(s_target - s_free, s_gain)  # PTNSMC (40), implicit: the held command whose predicted s(t_k+1) is the target, before command limits
+                s_pred_next = s_free + s_gain * u_raw  # s(t_k+1) the ZOH model predicts with the applied u
+                xh1_next = xh2_next = xh3_next = None
+                if Lambda > 0.0:  # Lambda of (39): linear phase (exact ZOH, poles exp(theta*r_i*Ts)) or finite-time phase (implicit)
+                    xt1 = y - xh1  # innovation y - xh1
+                    tmp15 = Bd[0] * u_raw + L1 * xt1 + Phi[0][0] * xh1 + Phi[0][1] * xh2 + Phi[0][2] * xh3
+                    xh1_next = tmp15  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
+                    tmp16 = Bd[1] * u_raw + L2 * xt1 + Phi[1][0] * xh1 + Phi[1][1] * xh2 + Phi[1][2] * xh3
+                    xh2_next = tmp16
+                    xh3_next = L3 * xt1 + xh3
+                else:
+                    xt1 = y - xh1  # innovation y - xh1 of the a-priori estimate
+                    c_sign = Gam[2][2] * inv_Ack1_3 * p.zeta3  # D_13*zeta3: width of the projection of the sign term
+                    tmp17 = _div(xt1, c_sign)
+                    tmp18 = (tmp17 if tmp17 < 1.0 or tmp17 != tmp17 else 1.0)
+                    sigma_obs = (tmp18 if -1.0 < tmp18 or tmp18 != tmp18 else -1.0)  # implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato)
+                    tmp19 = math.fabs(xt1) - c_sign
+                    r_cubic = (tmp19 if 0.0 < tmp19 or tmp19 != tmp19 else 0.0)  # |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0)
+                    tmp20 = _pow(r_cubic, 0.3333333333333333)
+                    tmp21 = _div(inv_Gam_12 * r_cubic, p.zeta2)
+                    tmp22 = _sqrt(_div(inv_Gam_11 * r_cubic, p.zeta1))
+                    tmp23 = (tmp22 if tmp22 < tmp21 or tmp22 != tmp22 else tmp21)
+                    q0 = (tmp23 if tmp23 < tmp20 or tmp23 != tmp23 else tmp20)  # Newton start: the smallest one-term bound, within 3x above the root
+                    tmp24 = q0 * q0
+                    tmp25 = Gam[0][1] * p.zeta2
+                    tmp26 = Gam[0][0] * p.zeta1
+                    tmp27 = 2.0 * tmp26
+                    tmp28 = _div(q0 * q0 * q0 + q0 * tmp25 - r_cubic + tmp24 * tmp26, q0 * tmp27 + 3.0 * tmp24 + tmp25)
+                    q1 = q0 - tmp28  # Newton step on the cubic (convex, increasing: monotone from above)
+                    tmp29 = q1 * q1
+                    tmp30 = _div(q1 * q1 * q1 + q1 * tmp25 - r_cubic + tmp26 * tmp29, q1 * tmp27 + tmp25 + 3.0 * tmp29)
+                    q2 = q1 - tmp30
+                    tmp31 = q2 * q2
+                    tmp32 = _div(q2 * q2 * q2 + q2 * tmp25 - r_cubic + tmp26 * tmp31, q2 * tmp27 + tmp25 + 3.0 * tmp31)
+                    q3 = q2 - tmp32
+                    tmp33 = q3 * q3
+                    tmp34 = _div(q3 * q3 * q3 + q3 * tmp25 - r_cubic + tmp26 * tmp33, q3 * tmp27 + tmp25 + 3.0 * tmp33)
+                    q4 = q3 - tmp34
+                    tmp35 = q4 * q4
+                    tmp36 = _div(q4 * q4 * q4 + q4 * tmp25 - r_cubic + tmp26 * tmp35, q4 * tmp27 + tmp25 + 3.0 * tmp35)
+                    q5 = q4 - tmp36
+                    tmp37 = q5 * q5
+                    tmp38 = _div(q5 * q5 * q5 + q5 * tmp25 - r_cubic + tmp26 * tmp37, q5 * tmp27 + tmp25 + 3.0 * tmp37)
+                    q6 = q5 - tmp38
+                    tmp39 = (1.0 if xt1 > 0.0 else (-1.0 if xt1 < 0.0 else 0.0))
+                    K1 = q6 * q6 * tmp39 * p.zeta1  # finite-time correction K_j(w) of (38) at the implicit w
+                    K2 = q6 * tmp39 * p.zeta2
+                    K3 = sigma_obs * p.zeta3
+                    tmp40 = Gam[2][2] * K3
+                    tmp41 = inv_Ack1_3 * tmp40
+                    xc1 = Gam[0][0] * K1 + Gam[0][1] * K2 + tmp41 + xh1  # corrected estimate xh + D*K(w) at t_k
+                    xc2 = Ack[1][1] * tmp41 + Gam[1][0] * K1 + Gam[1][1] * K2 + xh2
+                    xc3 = tmp40 + xh3
+                    xh1_next = Bd[0] * u_raw + Phi[0][0] * xc1 + Phi[0][1] * xc2 + Phi[0][2] * xc3  # exact ZOH of the model over Ts: Phi*xc + Bd*u
+                    xh2_next = Bd[1] * u_raw + Phi[1][0] * xc1 + Phi[1][1] * xc2 + Phi[1][2] * xc3
+                    xh3_next = xc3
+                if (math.isfinite(u_raw)
+                        and math.isfinite(xh1_next)
+                        and math.isfinite(xh2_next)
+                        and math.isfinite(xh3_next)
+                        and math.isfinite(s_pred_next)):  # accept the sample only if the command and the next estimate are finite
+                    out.u = u_raw
+                    out.u_raw = u_raw
+                    out.xhat1 = xh1
+                    out.xhat2 = xh2
+                    out.dhat = xh3
+                    out.s = s
+                    out.e1 = e1
+                    out.theta = theta
+                    out.Theta = Theta
+                    st.xh1 = xh1_next
+                    st.xh2 = xh2_next
+                    st.xh3 = xh3_next
+                    st.u_prev = u_raw
+                    st.s_pred = s_pred_next
+                    st.gain_rho = theta
+                    st.gain_L1 = L1
+                    st.gain_L2 = L2
+                    st.gain_L3 = L3
+                else:
+                    status = BAD_RESULT
             else:
-                zq1 = -_ptc_expm1(root_r1 * theta)  # 1 - z_i = -expm1(r_i*Ts*rho) > 0 for a real pole z_i
-                zem1 = _ptc_expm1(root_a1 * theta)  # m - 1 = expm1(alpha_i*Ts*rho) of a complex pole pair m*exp(+-i theta)
-                zsh1 = _ptc_sin(root_h1 * theta)  # sin(theta/2), theta = beta_i*Ts*rho
-                zg1 = zsh1 * zsh1 * (4.0 * zem1 + 4.0)  # 4*m*sin(theta/2)^2 = 2*m*(1 - cos(theta))
-                zb1 = zg1 - 2.0 * zem1  # q coefficient of the pair: 2*(1 - m*cos(theta)) > 0
-                zc1 = zem1 * zem1 + zg1  # constant of the pair: |m*exp(i theta) - 1|^2 > 0
-                dpoly1 = zb1 + zq1  # desired discrete polynomial in q = z - 1, coefficient
-                dpoly2 = zb1 * zq1 + zc1
-                dpoly3 = zc1 * zq1
-                L1 = NAck[0][0] + dpoly1  # observer gain by Ackermann's formula in N = Phi - I
-                L2 = NAck[0][1] + NAck[1][1] * dpoly1 + NAck[2][1] * dpoly2 + NAck[3][1] * dpoly3
-                L3 = NAck[3][2] * dpoly3
-            tmp3 = p.T2 - t
-            Theta = (_div(p.T2, tmp3) if p.T2 < p.Theta_max * tmp3 else (p.Theta_max if p.T2 > t else 1.0))  # Theta(t), eq. (41), capped at Theta_max
-            e1 = y - xd  # position tracking error x1 - xd
-            tmp4 = Ts * Ts
-            tmp5 = tmp4 * xd_ddot
-            e2_bias = 0.08333333333333333 * a0 * tmp4 * v + 0.08333333333333333 * a1 * tmp5  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
-            e2 = e2_bias + v - xd_dot  # velocity tracking error x2 - xd', as the sample's mean
-            s = Theta * p.cp * e1 + e2  # s_p = e2 + cp*Theta*e1, below (40)
-            tmp6 = Ts * (float(tick) + 1.0)
-            tmp7 = p.T2 - tmp6
-            Theta_next = (_div(p.T2, tmp7) if p.T2 < p.Theta_max * tmp7 else (p.Theta_max if p.T2 > tmp6 else 1.0))  # Theta(t_k+1), eq. (41), capped at Theta_max
-            delta = (0.0 if tick == 0 else s - s_pred)  # prediction error of s over the last sample: Ts*d~, emulated (0 at the first sample)
-            tmp8 = Ts * p.k4
-            tmp9 = delta > tmp8
-            delta_in = None  # the emulated d~ held to |d~| <= b, where the sign term makes s^2 decrease; the excess is cancelled
-            if tmp9:
-                delta_in = tmp8
-            else:
-                delta_in = (-tmp8 if delta < -tmp8 else delta)
-            tmp10 = delta_in + s
-            tmp11 = _div(inv_Ts * tmp10, p.k4)
-            tmp12 = (tmp11 if tmp11 < 1.0 or tmp11 != tmp11 else 1.0)
-            sigma_s = (tmp12 if -1.0 < tmp12 or tmp12 != tmp12 else -1.0)  # implicit sign(s+) of PTNSMC (40): projection of (s + delta_in)/(Ts*b) onto [-1, 1] (Acary-Brogliato)
-            s_next = _div(tmp10 - sigma_s * tmp8, Theta * Ts * p.k3 + 1.0)  # s at t_k+1 with the emulated d~: backward Euler of the reaching law
-            s_target = s_next - delta  # s to aim at: the backward-Euler value less the d~ the prediction misses
-            tmp13 = Phi[0][0] * y + Phi[0][1] * v + Phi[0][2] * xh3 - Ts * xd_dot - 0.5 * tmp5
-            e1_free = tmp13 - xd  # error at t_k+1 predicted with u = 0 (ZOH)
-            e2_free = Phi[1][0] * y + Phi[1][1] * v + Phi[1][2] * xh3 - Ts * xd_ddot - xd_dot
-            tmp14 = Theta_next * p.cp
-            s_free = e1_free * tmp14 + e2_bias + e2_free  # s(t_k+1) predicted with u = 0
-            s_gain = Bd[0] * tmp14 + Bd[1]  # d s(t_k+1) / d u under the ZOH model (> 0)
-            u_raw = _div(s_target - s_free, s_gain)  # PTNSMC (40), implicit: the held command whose predicted s(t_k+1) is the target, before command limits
-            s_pred_next = s_free + s_gain * u_raw  # s(t_k+1) the ZOH model predicts with the applied u
-            xh1_next = xh2_next = xh3_next = None
-            if Lambda > 0.0:  # Lambda of (39): linear phase (exact ZOH, poles exp(theta*r_i*Ts)) or finite-time phase (implicit)
-                xt1 = y - xh1  # innovation y - xh1
-                tmp15 = Bd[0] * u_raw + L1 * xt1 + Phi[0][0] * xh1 + Phi[0][1] * xh2 + Phi[0][2] * xh3
-                xh1_next = tmp15  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
-                tmp16 = Bd[1] * u_raw + L2 * xt1 + Phi[1][0] * xh1 + Phi[1][1] * xh2 + Phi[1][2] * xh3
-                xh2_next = tmp16
-                xh3_next = L3 * xt1 + xh3
-            else:
-                xt1 = y - xh1  # innovation y - xh1 of the a-priori estimate
-                c_sign = Gam[2][2] * inv_Ack1_3 * p.zeta3  # D_13*zeta3: width of the projection of the sign term
-                tmp17 = _div(xt1, c_sign)
-                tmp18 = (tmp17 if tmp17 < 1.0 or tmp17 != tmp17 else 1.0)
-                sigma_obs = (tmp18 if -1.0 < tmp18 or tmp18 != tmp18 else -1.0)  # implicit sign(w): the projection of R/c onto [-1, 1] (Acary-Brogliato)
-                tmp19 = math.fabs(xt1) - c_sign
-                r_cubic = (tmp19 if 0.0 < tmp19 or tmp19 != tmp19 else 0.0)  # |R| - c: right side of the cubic in q = |w|^(1/3) (0: w = 0)
-                tmp20 = _pow(r_cubic, 0.3333333333333333)
-                tmp21 = _div(inv_Gam_12 * r_cubic, p.zeta2)
-                tmp22 = _sqrt(_div(inv_Gam_11 * r_cubic, p.zeta1))
-                tmp23 = (tmp22 if tmp22 < tmp21 or tmp22 != tmp22 else tmp21)
-                q0 = (tmp23 if tmp23 < tmp20 or tmp23 != tmp23 else tmp20)  # Newton start: the smallest one-term bound, within 3x above the root
-                tmp24 = q0 * q0
-                tmp25 = Gam[0][1] * p.zeta2
-                tmp26 = Gam[0][0] * p.zeta1
-                tmp27 = 2.0 * tmp26
-                tmp28 = _div(q0 * q0 * q0 + q0 * tmp25 - r_cubic + tmp24 * tmp26, q0 * tmp27 + 3.0 * tmp24 + tmp25)
-                q1 = q0 - tmp28  # Newton step on the cubic (convex, increasing: monotone from above)
-                tmp29 = q1 * q1
-                tmp30 = _div(q1 * q1 * q1 + q1 * tmp25 - r_cubic + tmp26 * tmp29, q1 * tmp27 + tmp25 + 3.0 * tmp29)
-                q2 = q1 - tmp30
-                tmp31 = q2 * q2
-                tmp32 = _div(q2 * q2 * q2 + q2 * tmp25 - r_cubic + tmp26 * tmp31, q2 * tmp27 + tmp25 + 3.0 * tmp31)
-                q3 = q2 - tmp32
-                tmp33 = q3 * q3
-                tmp34 = _div(q3 * q3 * q3 + q3 * tmp25 - r_cubic + tmp26 * tmp33, q3 * tmp27 + tmp25 + 3.0 * tmp33)
-                q4 = q3 - tmp34
-                tmp35 = q4 * q4
-                tmp36 = _div(q4 * q4 * q4 + q4 * tmp25 - r_cubic + tmp26 * tmp35, q4 * tmp27 + tmp25 + 3.0 * tmp35)
-                q5 = q4 - tmp36
-                tmp37 = q5 * q5
-                tmp38 = _div(q5 * q5 * q5 + q5 * tmp25 - r_cubic + tmp26 * tmp37, q5 * tmp27 + tmp25 + 3.0 * tmp37)
-                q6 = q5 - tmp38
-                tmp39 = (1.0 if xt1 > 0.0 else (-1.0 if xt1 < 0.0 else 0.0))
-                K1 = q6 * q6 * tmp39 * p.zeta1  # finite-time correction K_j(w) of (38) at the implicit w
-                K2 = q6 * tmp39 * p.zeta2
-                K3 = sigma_obs * p.zeta3
-                tmp40 = Gam[2][2] * K3
-                tmp41 = inv_Ack1_3 * tmp40
-                xc1 = Gam[0][0] * K1 + Gam[0][1] * K2 + tmp41 + xh1  # corrected estimate xh + D*K(w) at t_k
-                xc2 = Ack[1][1] * tmp41 + Gam[1][0] * K1 + Gam[1][1] * K2 + xh2
-                xc3 = tmp40 + xh3
-                xh1_next = Bd[0] * u_raw + Phi[0][0] * xc1 + Phi[0][1] * xc2 + Phi[0][2] * xc3  # exact ZOH of the model over Ts: Phi*xc + Bd*u
-                xh2_next = Bd[1] * u_raw + Phi[1][0] * xc1 + Phi[1][1] * xc2 + Phi[1][2] * xc3
-                xh3_next = xc3
-            if (math.isfinite(u_raw)
-                    and math.isfinite(xh1_next)
-                    and math.isfinite(xh2_next)
-                    and math.isfinite(xh3_next)
-                    and math.isfinite(s_pred_next)):  # accept the sample only if the command and the next estimate are finite
-                out.u = u_raw
-                out.u_raw = u_raw
-                out.xhat1 = xh1
-                out.xhat2 = xh2
-                out.dhat = xh3
-                out.s = s
-                out.e1 = e1
-                out.theta = theta
-                out.Theta = Theta
-                st.xh1 = xh1_next
-                st.xh2 = xh2_next
-                st.xh3 = xh3_next
-                st.u_prev = u_raw
-                st.s_pred = s_pred_next
-                st.gain_rho = theta
-                st.gain_L1 = L1
-                st.gain_L2 = L2
-                st.gain_L3 = L3
-            else:
-                status = BAD_RESULT
+                status = BAD_INPUT
         else:
-            status = BAD_INPUT
+            status = BAD_PARAMS  # parameters out of range: nothing is computed from them
     else:
-        status = BAD_PARAMS  # parameters out of range: nothing is computed from them
+        status = BAD_STATE
     if status != OK:  # rejected sample: hold the last applied command, report the current estimate
-        out.u = u_prev
-        out.u_raw = u_prev
+        u_held = 0.0
+        if math.isfinite(u_prev):  # the last applied command, if the state holds one
+            u_held = u_prev
+        out.u = u_held
+        out.u_raw = u_held
         out.xhat1 = xh1
         out.xhat2 = xh2
         out.dhat = xh3
