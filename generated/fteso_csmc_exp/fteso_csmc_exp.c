@@ -341,7 +341,7 @@ int fteso_csmc_exp_step(fteso_csmc_exp_state *st, const fteso_csmc_exp_params *p
     /* rejected sample: hold the last applied command, report the current estimate */
     if (status != FTESO_CSMC_EXP_OK) {
         double u_held = 0.0;
-        if (isfinite(u_prev)) { /* the last applied command, if the state holds one */
+        if (isfinite(u_prev) != 0) { /* the last applied command, if the state holds one */
             u_held = u_prev;
         }
         out->u = u_held;

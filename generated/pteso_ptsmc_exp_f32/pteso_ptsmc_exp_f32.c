@@ -640,7 +640,7 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
     /* rejected sample: hold the last applied command, report the current estimate */
     if (status != PTESO_PTSMC_EXP_F32_OK) {
         float u_held = 0.0f;
-        if (isfinite(u_prev)) { /* the last applied command, if the state holds one */
+        if (isfinite(u_prev) != 0) { /* the last applied command, if the state holds one */
             u_held = u_prev;
         }
         out->u = u_held;

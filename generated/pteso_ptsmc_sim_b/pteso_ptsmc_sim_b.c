@@ -648,7 +648,7 @@ int pteso_ptsmc_sim_b_step(pteso_ptsmc_sim_b_state *st, const pteso_ptsmc_sim_b_
     /* rejected sample: hold the last applied command, report the current estimate */
     if (status != PTESO_PTSMC_SIM_B_OK) {
         double u_held = 0.0;
-        if (isfinite(u_prev)) { /* the last applied command, if the state holds one */
+        if (isfinite(u_prev) != 0) { /* the last applied command, if the state holds one */
             u_held = u_prev;
         }
         out->u = u_held;

@@ -640,7 +640,7 @@ int spteso_ptnsmc_exp_step(spteso_ptnsmc_exp_state *st, const spteso_ptnsmc_exp_
     /* rejected sample: hold the last applied command, report the current estimate */
     if (status != SPTESO_PTNSMC_EXP_OK) {
         double u_held = 0.0;
-        if (isfinite(u_prev)) { /* the last applied command, if the state holds one */
+        if (isfinite(u_prev) != 0) { /* the last applied command, if the state holds one */
             u_held = u_prev;
         }
         out->u = u_held;

@@ -624,7 +624,7 @@ int spteso_ptnsmc_sim_a_step(spteso_ptnsmc_sim_a_state *st, const spteso_ptnsmc_
     /* rejected sample: hold the last applied command, report the current estimate */
     if (status != SPTESO_PTNSMC_SIM_A_OK) {
         double u_held = 0.0;
-        if (isfinite(u_prev)) { /* the last applied command, if the state holds one */
+        if (isfinite(u_prev) != 0) { /* the last applied command, if the state holds one */
             u_held = u_prev;
         }
         out->u = u_held;

@@ -22,6 +22,7 @@ _SUFFIXED = frozenset({"tanh", "exp", "expm1", "cos", "sin", "log", "atan", "sqr
 _STRUCT = {"st": "st->", "p": "p->", "in": "in->", "out": "out->"}
 #: The line width of the generated C (the committed .clang-format's ColumnLimit).
 COLUMNS = 100
+_BARE_ISFINITE = re.compile(r"isfinite\([^()]*\)")
 _TRAILING = re.compile(r"^(?P<code>.*?[;{]) /\* (?P<text>.*) \*/$", re.S)
 
 
@@ -136,7 +137,10 @@ class CPrinter(BlockPrinter):
         raise TypeError(f"cannot print {st!r}")
 
     def if_lines(self, st: LIf, pad: str, depth: int, comment: str) -> list[str]:
-        cond = wrap_condition(self.expr(st.cond)[0], "&&", "isfinite(")
+        text = self.expr(st.cond)[0]
+        if _BARE_ISFINITE.fullmatch(text):  # an int-valued macro: compared, so the condition is Boolean (MISRA 14.4)
+            text += " != 0"
+        cond = wrap_condition(text, "&&", "isfinite(")
         cont = "\n" + pad + "    "
         lines = [f"{pad}if ({cont.join(cond)}) {{{self._tail(comment)}"]
         then, orelse = self.arms(st, depth)
