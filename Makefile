@@ -13,7 +13,7 @@ GENERATED_DESIGNS := pteso_ptsmc:sim-a pteso_ptsmc:sim-b pteso_ptsmc:exp \
                      spteso_ptnsmc:sim-a spteso_ptnsmc:exp fteso_csmc:exp
 GENERATED_SINGLE  := pteso_ptsmc:sim-a pteso_ptsmc:exp
 
-.PHONY: setup demo test test-slow test-mutants test-sanitize longrun float32-report generated results sampled reproduce conditions cross bench bench-sampled sweep-demo sweep-bench pil pil-short cross-isa misra elementary-report clean help
+.PHONY: setup demo test test-slow test-mutants test-sanitize longrun float32-report generated results sampled reproduce conditions cross bench bench-sampled sweep-demo sweep-bench sweep-startup pil pil-short cross-isa misra elementary-report clean help
 
 help:
 	@echo "make demo       set up .venv, generate + verify + simulate pteso_ptsmc sim-a (results in $(DEMO)/)"
@@ -36,6 +36,7 @@ help:
 	@echo "make misra      cppcheck's MISRA C:2012 addon on every committed design -> docs/misra.md"
 	@echo "make cross-isa  every committed design: gcc/clang -O0/-O3 on x86-64, i686, aarch64, riscv64, ppc64le, s390x (qemu-user), bit for bit -> docs/embedded.md"
 	@echo "make sweep-demo a k0 x k1 gain grid over a +-20% true plant on Dask (results in $(SWEEP_DEMO)/)"
+	@echo "make sweep-startup  sweep start-up: command to first chunk, whole 2-run sweep (fresh LocalCluster, warm scheduler) -> docs/sweep.md"
 	@echo "make sweep-bench  sweep throughput vs simulate --rate sampled, 1 and 2 workers, a 12500-run sweep -> docs/sweep.md"
 
 $(STAMP): pyproject.toml
@@ -166,6 +167,9 @@ sweep-demo: $(STAMP)
 # SWEEP_BENCH_ARGS="--quiet-wait 600": wait up to 10 min for a quiet machine before each scaling run
 sweep-bench: $(STAMP)
 	$(PY) -m tools.sweep_bench $(SWEEP_BENCH_ARGS)
+
+sweep-startup: $(STAMP)
+	$(PY) -m tools.sweep_startup
 
 clean:
 	rm -rf out build *.egg-info .pytest_cache

@@ -139,6 +139,10 @@ def test_metrics_agree_with_the_project_metrics(base, sim):
     trace = run_trace(run)
     got = batch_metrics(trace, np.array([1000]), np.array([0.01]), np.array([0.1]))
     assert got["diverged"][0] and np.isnan(got["max_e1_after_T2"][0])
+    # every windowed figure of an empty window is nan (a run that diverged before T2), none is 0
+    early = batch_metrics(trace, np.array([500]), np.array([0.1]), np.array([0.2]))
+    for name in ("max_e1_after_T2", "max_dtilde_after_T1", "flip_fraction_after_T2", "tv_u_after_T2"):
+        assert np.isnan(early[name][0]), name
 
 
 def test_closed_form_verdicts_equal_the_full_report(base):
@@ -233,6 +237,8 @@ def test_bad_input_exit_2(tmp_path, capsys):
 def test_ctrl_c_keeps_finished_runs(tmp_path):
     """SIGINT to the whole process group (as Ctrl-C in a terminal): exit 130, valid files with the
     finished runs in order, a summary, no worker left behind."""
+    from pt_codegen.sweep.store import done_ranges
+
     require_compiler("gcc")
     out = tmp_path / "int"
     cmd = [sys.executable, "-m", "pt_codegen.cli", "sweep", "pteso_ptsmc", "--grid", "controller.k0=300:3e4:60:log",
@@ -241,9 +247,8 @@ def test_ctrl_c_keeps_finished_runs(tmp_path):
     p = subprocess.Popen(cmd, cwd=ROOT, start_new_session=True, stderr=subprocess.PIPE, text=True,
                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     t0 = time.time()
-    while time.time() - t0 < 300 and not ((out / "results.csv").exists()
-                                          and (out / "results.csv").read_text().count("\n") > 40):
-        time.sleep(0.2)
+    while time.time() - t0 < 300 and len(done_ranges(out)) < 3:  # three chunks written (parts/)
+        time.sleep(0.05)
     os.killpg(p.pid, signal.SIGINT)
     err = p.communicate(timeout=120)[1]
     assert p.returncode == 130, err
@@ -251,6 +256,7 @@ def test_ctrl_c_keeps_finished_runs(tmp_path):
     assert 40 <= len(df) < 3600 and df["run"].is_monotonic_increasing and df["run"].is_unique
     assert len(pd.read_csv(out / "results.csv")) == len(df)
     assert "interrupted" in (out / "summary.md").read_text()
+    assert len(df) == 16 * len(done_ranges(out))  # every finished chunk is in the results
     time.sleep(2)
     left = subprocess.run(["pgrep", "-g", str(p.pid)], capture_output=True, text=True).stdout.split()
     assert left == [], left
@@ -278,3 +284,18 @@ def test_plant_keys_change_the_true_plant_only_unless_retune(base):
     other = simulate_sampled(base.with_values(plant__a0=2.6e6)).metrics["max_abs_e1_after_T2"]
     assert again["max_e1_after_T2"][0] == other != rows["max_e1_after_T2"][0]
     assert again["max_e1_after_T2"][1] == rows["max_e1_after_T2"][1]
+
+
+@pytest.mark.slow
+def test_gating_rows_cache_equals_a_fresh_report(base):
+    """The condition rows a sweep reads from its disk cache (the second call) are the report's:
+    same keys, verdicts, titles and symbolic forms (the cache is keyed by the design and code)."""
+    from pt_codegen.analysis.conditions import check_design
+    from pt_codegen.sweep.outcome import gating_rows
+
+    gating_rows(base)
+    cached, fresh = gating_rows(base), check_design(base, full=False).rows
+    assert [(r.key, r.status, r.title, r.symbolic) for r in cached] == \
+        [(r.key, r.status, r.title, r.symbolic) for r in fresh]
+    other = gating_rows(base.with_values(controller__k0=3e4))
+    assert dict((r.key, r.status) for r in other) != dict((r.key, r.status) for r in cached)

@@ -10,6 +10,7 @@ equal terms.  Each figure follows :mod:`pt_codegen.sim.metrics` (windows t >= t0
   product is negative (1 at Nyquist chattering; the ``du_alternation`` of the conditions report);
   nan when fewer than three samples are after T2;
 * ``tv_u_after_T2``: total variation of u over t >= T2; ``u_peak``: max |u|;
+* every windowed figure is nan when its window holds no sample (a run that diverged before it);
 * ``bad_status_samples``: samples whose step returned a nonzero status; ``diverged``: the plant
   left |x1| <= 1e6 um (or a state became non-finite), the run stopped there (its figures are over
   the samples before).
@@ -20,6 +21,7 @@ on a run's controller design, once per distinct design.
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 import sympy as sp
@@ -31,6 +33,10 @@ from pt_codegen.sweep.csim import TRACE
 
 METRICS = ("max_e1_after_T2", "max_dtilde_after_T1", "flip_fraction_after_T2", "tv_u_after_T2", "u_peak",
            "bad_status_samples", "diverged")
+#: The unit of each metric column (results.parquet's field metadata, summary.md).
+UNITS = {"max_e1_after_T2": "um", "max_dtilde_after_T1": "um/s^2", "flip_fraction_after_T2": "1",
+         "tv_u_after_T2": "V", "u_peak": "V", "bad_status_samples": "samples", "diverged": "",
+         "scenario.x0.1": "um", "scenario.x0.2": "um/s", "sim.noise_std": "um"}
 #: A run "chatters" when more than this fraction of its command increments after T2 alternate.
 CHATTER_FLIP = 0.5
 _COL = {n: i for i, n in enumerate(TRACE)}
@@ -54,7 +60,7 @@ def run_metrics(trace: np.ndarray, T1: float, T2: float, diverged: bool, masks=N
         "max_e1_after_T2": _peak_in(c["x1"] - c["xd"], m2),
         "max_dtilde_after_T1": _peak_in(c["d"] - c["dhat"], m1),
         "flip_fraction_after_T2": float(np.mean(pairs < 0)) if pairs.size else math.nan,
-        "tv_u_after_T2": metrics.total_variation(u2),
+        "tv_u_after_T2": metrics.total_variation(u2) if u2.size else math.nan,  # nan: an empty window, as the others
         "u_peak": metrics.peak(u) if u.size else math.nan,
         "bad_status_samples": int(np.count_nonzero(c["status"])),
         "diverged": bool(diverged),
@@ -88,6 +94,37 @@ def _resolvable(expr: sp.Basic) -> bool:
         isinstance(s, sp.Symbol) for s in expr.free_symbols)
 
 
+def gating_rows(design: Design) -> tuple:
+    """The rows of :func:`pt_codegen.analysis.conditions.check_design` that can gate, for
+    ``design``: computed once per design and code version, then read from the user's private
+    cache (a report takes seconds of SymPy; every sweep of the same design needs it again)."""
+    import hashlib
+    import json
+    import pickle
+
+    from pt_codegen.toolchain.build import private_cache
+    from pt_codegen.toolchain.steppers import _code_fingerprint as code_fingerprint
+
+    values = {k: list(v) if isinstance(v, tuple) else v for k, v in design.values.items()}
+    blob = json.dumps({"s": design.scheme, "p": design.preset, "v": values, "code": code_fingerprint()}, sort_keys=True)
+    path = private_cache("pt_codegen_conditions") / (hashlib.sha256(blob.encode()).hexdigest()[:32] + ".pickle")
+    try:
+        # the stored expressions are canonical already: rebuilt as they are, not evaluated again
+        # (a relation such as lambda_min(P) > 0 would otherwise be refused as a comparison)
+        with sp.evaluate(False):
+            return pickle.loads(path.read_bytes())
+    except Exception:  # noqa: BLE001 (an unreadable or stale cache entry: computed again)
+        pass
+    rows = tuple(check_design(design, full=False).rows)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}")
+    try:
+        tmp.write_bytes(pickle.dumps(rows))
+        os.replace(tmp, path)
+    except OSError:  # a cache that cannot be written costs time only
+        pass
+    return rows
+
+
 #: ``auto`` evaluates every row (``all``) when the runs have at most this many distinct controller
 #: designs, else only the closed-form rows (``closed``): a full report costs about 0.3 s per design.
 AUTO_MAX_DESIGNS = 16
@@ -113,7 +150,7 @@ class Verdicts:
         self._applies: dict[tuple, frozenset[str]] = {}
         self._forms: dict[str, sp.Relational] = {}
         for build, design in variants.items():
-            got = [r for r in check_design(design, full=False).rows if r.status != UNCHECKED] if self.mode != "none" else []
+            got = [r for r in gating_rows(design) if r.status != UNCHECKED] if self.mode != "none" else []
             self._applies[build] = frozenset(r.key for r in got)
             names = set(bare_values(design))
             for r in got:
@@ -153,7 +190,7 @@ class Verdicts:
             vals = bare_values(design)
             return {k: (bool(fn(*(vals[s_.name] for s_ in syms))) if k in applies else None)
                     for k, (syms, fn) in self._fns.items() if k in self.keys}
-        got = {r.key: r.status for r in check_design(design, full=False).rows}
+        got = {r.key: r.status for r in gating_rows(design)}
         return {k: (None if got.get(k, UNCHECKED) == UNCHECKED else got[k] == "holds") for k in self.keys}
 
     def closed_forms(self) -> dict[str, sp.Relational]:

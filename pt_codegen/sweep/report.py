@@ -7,7 +7,6 @@ in memory; the plots read only the columns they draw from results.parquet.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -92,18 +91,37 @@ def _tally_row(label: str, t: _Tally) -> str:
     return f"| {label} | {t.runs} | {t.chatter} | {t.diverged} | {t.bad} | {med} | {fmt(t.e1_max)} |"
 
 
-def summary_text(ctx: Context, res, totals: Totals, conditions, plots: list[str], argv: list[str]) -> str:
-    """The Markdown of summary.md (``conditions``: the :class:`Verdicts` of the base design, or None)."""
+def driver_peak_mb() -> float:
+    """The driver process's peak resident memory so far [MB] (getrusage's ru_maxrss, KiB on Linux)."""
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def _workers(res) -> str:
+    """The live worker count: at the start, and at the end when it changed (a worker died)."""
+    end = getattr(res, "workers_end", -1)
+    return str(res.workers) if end < 0 or end == res.workers else f"{res.workers} (at the end: {end})"
+
+
+def summary_text(ctx: Context, res, totals: Totals, conditions, plots: list[str], argv: list[str],
+                 units: dict[str, str] | None = None) -> str:
+    """The Markdown of summary.md (``conditions``: the :class:`Verdicts` of the base design, or None;
+    ``units``: column -> unit)."""
+    units = units or {}
     b = ctx.base
     kind = f"Monte Carlo, {ctx.plan.samples} samples, seed {ctx.plan.seed}" if ctx.plan.samples else "full grid"
     head = ["| runs | chattering | diverged | bad status | median max e1 after T2 [um] | max [um] |",
             "|---|---|---|---|---|---|"]
-    rate = res.finished / res.wall_s if res.wall_s > 0 else 0.0
+    ran = getattr(res, "ran", res.finished)
+    rate = ran / res.wall_s if res.wall_s > 0 else 0.0
     lines = [f"# Sweep of {b.name} ({b.scheme}, preset {b.preset})", ""]
     if argv:
         lines += [f"Command: `pt-codegen {' '.join(argv)}`", ""]
-    lines += [f"{kind}: {res.finished} of {res.total} runs finished in {res.wall_s:.1f} s wall time on "
-              f"{res.workers} Dask worker(s) ({rate:.0f} runs/s; CPU: workers {res.worker_cpu_s:.1f} s, driver {res.driver_cpu_s:.1f} s)"
+    lines += [f"{kind}: {res.finished} of {res.total} runs present; " + (f"{ran} of them " if ran != res.finished else "")
+              + f"run by this invocation in {res.wall_s:.1f} s wall time on "
+              f"{_workers(res)} Dask worker(s) ({rate:.0f} runs/s; CPU: workers {res.worker_cpu_s:.1f} s, driver {res.driver_cpu_s:.1f} s; driver peak memory "
+              f"{driver_peak_mb():.0f} MB)"
               + (" -- **interrupted** (Ctrl-C); the finished runs are kept." if res.interrupted else "."), "",
               f"Design: Ts = {b.Ts:g} s, discretization {b.discretization}, controller {b.controller}, velocity "
               f"{b.velocity}; {len(ctx.builds)} build(s) of the batch simulator, {ctx.substeps} RK4 sub-steps per "
@@ -113,8 +131,12 @@ def summary_text(ctx: Context, res, totals: Totals, conditions, plots: list[str]
               *_axes_text(ctx), "", "## What the runs showed", "",
               f"A run chatters when more than {CHATTER_FLIP:g} of its command increments after T2 alternate in sign.", "",
               *head, _tally_row("", totals.all).replace("|  | ", "| ", 1)]
-    if totals.errors:
-        lines += ["", f"{totals.errors} run(s) had values the design refuses (see the `error` column)."]
+    failed = getattr(res, "failed_runs", 0)
+    if failed:
+        lines += ["", f"**{failed} run(s) failed** on the Dask workers after retries (their `error` column says why; "
+                  "`--resume` runs them again)."]
+    if totals.errors > failed:
+        lines += ["", f"{totals.errors - failed} run(s) had values the design refuses (see the `error` column)."]
     if conditions is not None and totals.by:
         lines += ["", "## Gain conditions against the runs", "",
                   "Each condition (pt_codegen.analysis.conditions, the rows that can gate) is evaluated on each run's "
@@ -133,14 +155,21 @@ def summary_text(ctx: Context, res, totals: Totals, conditions, plots: list[str]
     if plots:
         lines += ["## Plots", ""] + [f"![{p}]({p})" for p in plots]
     lines += ["", "Files: `results.csv`, `results.parquet`: one row per run with the swept keys, the metrics, "
-              "`holds:<condition>` (True: holds, False: fails, empty: cannot be checked) and `error`."]
+              "`holds:<condition>` (True: holds, False: fails, empty: cannot be checked) and `error` (a string: empty "
+              "when the run ran). Units (also in results.parquet's field metadata, key `unit`):", "",
+              "| column | unit |", "|---|---|", *[f"| `{k}` | {v or '-'} |" for k, v in units.items()]]
     return "\n".join(lines) + "\n"
 
 
-def write_report(ctx: Context, out: Path, res, totals: Totals, plots: bool = True, argv: list[str] | None = None) -> None:
-    """summary.md and (unless ``plots`` is False) the PNGs, from the totals and results.parquet."""
+def write_report(ctx: Context, out, res, totals: Totals, plots: bool = True,
+                 argv: list[str] | None = None, units: dict[str, str] | None = None) -> list[str]:
+    """summary.md and (unless ``plots`` is False) the PNGs into the output folder ``out``
+    (:class:`pt_codegen.codegen.outfolder.OutputFolder`), from the totals and results.parquet;
+    the names of the files written."""
     from pt_codegen.sweep.plots import draw
+    from pt_codegen.sweep.store import write
 
     conditions = ctx.verdicts
     names = draw(ctx, out, conditions) if plots and res.finished else []
-    (out / "summary.md").write_text(summary_text(ctx, res, totals, conditions, names, argv or []), encoding="utf-8")
+    write(out, "summary.md", summary_text(ctx, res, totals, conditions, names, argv or [], units).encode("utf-8"))
+    return names
