@@ -9,29 +9,49 @@ op list's exact bits.
 """
 from __future__ import annotations
 
-from pt_codegen.lowering.nodes import RECHECK, Const, LDeclare, LIf, LReturn, LSet, LStore, Lit, Load, Op, Status, Var
+import re
+
+from pt_codegen.lowering.nodes import CHECK_PARAMS, RECHECK, Const, LDeclare, LIf, LReturn, LSet, LStore, Lit, Load, Op, Status, Var
 from pt_codegen.backends.printing import PREC, BlockPrinter, wrap_condition
-from pt_codegen.backends.c.literals import float_literal
+from pt_codegen.backends.c.literals import exact_literal, float_literal
 
 _SYM = {"add": "+", "sub": "-", "mul": "*", "div": "/", "lt": "<", "le": "<=", "gt": ">", "ge": ">=",
         "eq": "==", "ne": "!=", "and": "&&", "or": "||"}
 #: Calls printed with the float suffix in single precision (isfinite is a type-generic macro).
 _SUFFIXED = frozenset({"tanh", "exp", "expm1", "cos", "sin", "log", "atan", "sqrt", "pow", "fabs"})
 _STRUCT = {"st": "st->", "p": "p->", "in": "in->", "out": "out->"}
+#: The line width of the generated C (the committed .clang-format's ColumnLimit).
+COLUMNS = 100
+_BARE_ISFINITE = re.compile(r"isfinite\([^()]*\)")
+_TRAILING = re.compile(r"^(?P<code>.*?[;{]) /\* (?P<text>.*) \*/$", re.S)
+
+
+def _comment_above(item: str) -> list[str]:
+    """``item`` (a statement, possibly of several lines) as printed: its trailing comment moved
+    above it when its last line would pass :data:`COLUMNS`."""
+    m = _TRAILING.match(item)
+    if m is None or len(item.rsplit("\n", 1)[-1]) <= COLUMNS:
+        return [item]
+    pad = item[:len(item) - len(item.lstrip())]
+    return [f"{pad}/* {m['text']} */", m["code"]]
 
 
 def c_type(ctype: str) -> str:
-    """The C spelling of an op-list type (truth values and status codes are ``int``)."""
-    return "int" if ctype == "bool" else ctype
+    """The C spelling of an op-list type (truth values are C99 ``bool``, status codes ``int``)."""
+    return ctype  # bool: <stdbool.h>'s, the essentially Boolean type of MISRA C:2012 10.3 and 14.4
 
 
 class CPrinter(BlockPrinter):
     """Prints one function body of the op list as C99 statements."""
 
-    def __init__(self, single: bool, upper: str) -> None:
+    def __init__(self, single: bool, upper: str, exact: bool = False) -> None:
+        """``exact``: every real literal exact in any evaluation format (:func:`exact_literal`,
+        hexadecimal where the decimal is not the value): for the generated elementary functions,
+        whose split constants must be their format's numbers also where FLT_EVAL_METHOD != 0."""
         super().__init__()
         self.single = single
         self.upper = upper
+        self.exact = exact
 
     # ------------------------------------------------------------------ expressions
     @staticmethod
@@ -43,7 +63,7 @@ class CPrinter(BlockPrinter):
         if lit.ctype in ("double", "float") and lit.value != lit.value:
             return "NAN"  # <math.h>: an output not computed on a rejected sample
         if lit.ctype in ("double", "float"):
-            return float_literal(lit.value, self.single)
+            return (exact_literal if self.exact else float_literal)(lit.value, self.single)
         if lit.ctype == "uint32_t":
             return "UINT32_MAX" if lit.value == 0xFFFFFFFF else f"{lit.value}u"
         return str(lit.value)
@@ -72,6 +92,8 @@ class CPrinter(BlockPrinter):
             return "!(" + self.expr(args[0])[0] + ")", PREC["unary"]
         if k == "cast":
             return f"(({c_type(op.ctype)}){self.wrap(args[0], PREC['atom'])})", PREC["atom"]
+        if k == "call" and op.fn == CHECK_PARAMS:
+            return f"{self.upper.lower()}_check_params(p) == {self.upper}_OK", PREC["eq"]
         if k == "call":
             fn = op.fn + ("f" if self.single and op.fn in _SUFFIXED else "")
             inner = "st, p" if op.fn == RECHECK else ", ".join(self.expr(a)[0] for a in args)
@@ -82,6 +104,11 @@ class CPrinter(BlockPrinter):
         if k == "copy":
             return self.expr(args[0])
         raise ValueError(f"no C form of op {k!r}")
+
+    def lines(self, body, depth: int = 1) -> list[str]:
+        """The statements of ``body``; a trailing comment that would carry its line past
+        :data:`COLUMNS` characters stands on its own line above the statement instead."""
+        return [part for item in super().lines(body, depth) for part in _comment_above(item)]
 
     # ------------------------------------------------------------------ statements
     def comment_line(self, text: str) -> str:
@@ -110,7 +137,10 @@ class CPrinter(BlockPrinter):
         raise TypeError(f"cannot print {st!r}")
 
     def if_lines(self, st: LIf, pad: str, depth: int, comment: str) -> list[str]:
-        cond = wrap_condition(self.expr(st.cond)[0], "&&", "isfinite(")
+        text = self.expr(st.cond)[0]
+        if _BARE_ISFINITE.fullmatch(text):  # an int-valued macro: compared, so the condition is Boolean (MISRA 14.4)
+            text += " != 0"
+        cond = wrap_condition(text, "&&", "isfinite(")
         cont = "\n" + pad + "    "
         lines = [f"{pad}if ({cont.join(cond)}) {{{self._tail(comment)}"]
         then, orelse = self.arms(st, depth)

@@ -25,7 +25,7 @@ ARG = "x"
 @lru_cache(maxsize=None)
 def _template(name: str, ctype: str) -> tuple[Op, ...]:
     precision = "single" if ctype == "float" else "double"
-    ops, res = build(name, precision, ARG, "e")
+    ops, res = build(name, precision, ARG, "_e")
     if ops[-1].target != res:
         raise AssertionError(f"{name}: the result is not the last operation")
     types = {op.target: ("bool" if op.boolean else ctype) for op in ops}
@@ -34,14 +34,16 @@ def _template(name: str, ctype: str) -> tuple[Op, ...]:
         args = tuple(Lit.of(a, ctype) if isinstance(a, float) else Var(a, types.get(a, ctype)) for a in op.args)
         if op.kind == "abs":  # the lowering's own absolute value: a call of fabs (C) / math.fabs (Python)
             out.append(Op(op.target, types[op.target], "call", args, "fabs"))
-        else:
-            out.append(Op(op.target, types[op.target], op.kind, args))
+        else:  # a value that must round to the format is a named local: an assignment in C
+            out.append(Op(op.target, types[op.target], op.kind, args, named=op.rounds,
+                          comment=op.comment if op.rounds else ""))
     return tuple(out)
 
 
 def expansion(name: str, x, ctype: str) -> list[Op]:
     """The operations of ``name(x)`` in ``ctype``, ``x`` an atom of the lowering."""
-    return [Op(op.target, op.ctype, op.op, tuple(x if isinstance(a, Var) and a.name == ARG else a for a in op.args), op.fn)
+    return [Op(op.target, op.ctype, op.op, tuple(x if isinstance(a, Var) and a.name == ARG else a for a in op.args), op.fn,
+               op.named, op.comment)
             for op in _template(name, ctype)]
 
 
@@ -74,4 +76,5 @@ def header_note(ctype: str, used: list[str]) -> str:
     parts = ", ".join(f"{n} <= {ACCURACY[precision][n]} ulp" for n in used)
     return (f"Elementary functions ({', '.join(used)}) are generated from + - * / and comparisons "
             f"(pt_codegen.lowering.elementary), not called from the C library: {parts} of the exact value "
-            "(measured against mpmath); the same bits on every IEEE-754 target compiled with -ffp-contract=off.")
+            "(measured against mpmath), also where FLT_EVAL_METHOD keeps intermediates wider (every rounding "
+            "step is an assignment); the same bits where \"Same bits\" below says.")
