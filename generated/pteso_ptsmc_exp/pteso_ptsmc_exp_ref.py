@@ -513,40 +513,33 @@ def step(st, p, inp, out):
                 tmp5 = Phi[1][1] * xh2 + Phi[1][2] * xh3
                 q2 = Phi[1][0] * y - Ts * xd_ddot + tmp5 - xd_dot
                 h = Gamma2_next * Ts  # h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler
-                tmp6 = h * p.k2
-                tmp7 = delta > tmp6
-                delta_in = None  # the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled
-                if tmp7:
-                    delta_in = tmp6
-                else:
-                    delta_in = (-tmp6 if delta < -tmp6 else delta)
-                tmp8 = delta_in + s
-                r_be = tmp8  # right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~
+                r_be = s  # right side of the backward-Euler equation of (28) with d~ = 0: s0 (the miss is cancelled below, not emulated: design.dtilde)
+                tmp6 = h * p.k1 + 1.0
+                tmp7 = math.fabs(r_be)
+                tmp8 = h * p.k2
                 tmp9 = _div(1.0, p.k0)
-                tmp10 = h * p.k1 + 1.0
-                tmp11 = math.fabs(r_be)
-                tmp12 = _div(tmp11 - tmp6, tmp10)
-                tmp13 = _div(tmp11, h * (p.k1 + p.k2 * tmp9) + 1.0)
-                z_0 = (1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * (tmp13 if tmp12 < tmp13 or tmp13 != tmp13 else tmp12)  # Newton start: the bound of the root nearer 0 (monotone iteration)
-                tmp14 = _ptc_tanh(tmp9 * z_0)
-                tmp15 = tmp6 * tmp9
-                tmp16 = _div(h * p.k2 * tmp14 - tmp8 + tmp10 * z_0, tmp15 * (1.0 - tmp14 * tmp14) + tmp10)
-                z_1 = z_0 - tmp16  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-                tmp17 = _ptc_tanh(tmp9 * z_1)
-                tmp18 = _div(h * p.k2 * tmp17 - tmp8 + tmp10 * z_1, tmp15 * (1.0 - tmp17 * tmp17) + tmp10)
-                z_2 = z_1 - tmp18  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-                tmp19 = _ptc_tanh(tmp9 * z_2)
-                tmp20 = _div(h * p.k2 * tmp19 - tmp8 + tmp10 * z_2, tmp15 * (1.0 - tmp19 * tmp19) + tmp10)
-                z_3 = z_2 - tmp20  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-                tmp21 = _ptc_tanh(tmp9 * z_3)
-                tmp22 = _div(h * p.k2 * tmp21 - tmp8 + tmp10 * z_3, tmp15 * (1.0 - tmp21 * tmp21) + tmp10)
-                z_4 = z_3 - tmp22  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-                tmp23 = _ptc_tanh(tmp9 * z_4)
-                tmp24 = _div(h * p.k2 * tmp23 - tmp8 + tmp10 * z_4, tmp15 * (1.0 - tmp23 * tmp23) + tmp10)
-                z_5 = z_4 - tmp24  # Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-                tmp25 = _ptc_tanh(tmp9 * z_5)
-                tmp26 = _div(h * p.k2 * tmp25 - tmp8 + tmp10 * z_5, tmp15 * (1.0 - tmp25 * tmp25) + tmp10)
-                z_6 = z_5 - tmp26  # Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+                tmp10 = _div(tmp7 - tmp8, tmp6)
+                tmp11 = _div(tmp7, h * (p.k1 + p.k2 * tmp9) + 1.0)
+                z_0 = (1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * (tmp11 if tmp10 < tmp11 or tmp11 != tmp11 else tmp10)  # Newton start: the bound of the root nearer 0 (monotone iteration)
+                tmp12 = tmp8 * tmp9
+                tmp13 = _ptc_tanh(tmp9 * z_0)
+                tmp14 = _div(tmp13 * tmp8 - s + tmp6 * z_0, tmp6 + tmp12 * (1.0 - tmp13 * tmp13))
+                z_1 = z_0 - tmp14  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+                tmp15 = _ptc_tanh(tmp9 * z_1)
+                tmp16 = _div(tmp15 * tmp8 - s + tmp6 * z_1, tmp6 + tmp12 * (1.0 - tmp15 * tmp15))
+                z_2 = z_1 - tmp16  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+                tmp17 = _ptc_tanh(tmp9 * z_2)
+                tmp18 = _div(tmp17 * tmp8 - s + tmp6 * z_2, tmp6 + tmp12 * (1.0 - tmp17 * tmp17))
+                z_3 = z_2 - tmp18  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+                tmp19 = _ptc_tanh(tmp9 * z_3)
+                tmp20 = _div(tmp19 * tmp8 - s + tmp6 * z_3, tmp6 + tmp12 * (1.0 - tmp19 * tmp19))
+                z_4 = z_3 - tmp20  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+                tmp21 = _ptc_tanh(tmp9 * z_4)
+                tmp22 = _div(tmp21 * tmp8 - s + tmp6 * z_4, tmp6 + tmp12 * (1.0 - tmp21 * tmp21))
+                z_5 = z_4 - tmp22  # Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+                tmp23 = _ptc_tanh(tmp9 * z_5)
+                tmp24 = _div(tmp23 * tmp8 - s + tmp6 * z_5, tmp6 + tmp12 * (1.0 - tmp23 * tmp23))
+                z_6 = z_5 - tmp24  # Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
                 s_target = z_6 - delta  # s to aim at: the backward-Euler root less the d~ the prediction misses
                 s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2)  # s(t0 + Ts) predicted with u = 0
                 s_gain = Bd[0] * sigma1_next + Bd[1] * sigma2_next  # d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)

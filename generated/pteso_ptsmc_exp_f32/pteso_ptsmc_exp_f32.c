@@ -534,57 +534,49 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
                 const float q2 = Phi[1][0] * y - Ts * xd_ddot + tmp5 - xd_dot;
                 /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
                 const float h = Gamma2_next * Ts;
-                const float tmp6 = h * p->k2;
-                const bool tmp7 = delta > tmp6;
-                /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
-                float delta_in;
-                if (tmp7) {
-                    delta_in = tmp6;
-                } else {
-                    delta_in = ((delta < -tmp6) ? (-tmp6) : (delta));
-                }
-                const float tmp8 = delta_in + s;
-                /* right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~ */
-                const float r_be = tmp8;
+                /* right side of the backward-Euler equation of (28) with d~ = 0: s0 (the miss is
+                 * cancelled below, not emulated: design.dtilde) */
+                const float r_be = s;
+                const float tmp6 = h * p->k1 + 1.0f;
+                const float tmp7 = fabsf(r_be);
+                const float tmp8 = h * p->k2;
                 const float tmp9 = 1.0f / p->k0;
-                const float tmp10 = h * p->k1 + 1.0f;
-                const float tmp11 = fabsf(r_be);
-                const float tmp12 = (tmp11 - tmp6) / tmp10;
-                const float tmp13 = tmp11 / (h * (p->k1 + p->k2 * tmp9) + 1.0f);
+                const float tmp10 = (tmp7 - tmp8) / tmp6;
+                const float tmp11 = tmp7 / (h * (p->k1 + p->k2 * tmp9) + 1.0f);
                 /* Newton start: the bound of the root nearer 0 (monotone iteration) */
                 const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f))))
-                                  * ((tmp12 < tmp13 || tmp13 != tmp13) ? (tmp13) : (tmp12));
-                const float tmp14 = ptc_tanh(tmp9 * z_0);
-                const float tmp15 = tmp6 * tmp9;
-                const float tmp16 = (h * p->k2 * tmp14 - tmp8 + tmp10 * z_0)
-                                    / (tmp15 * (1.0f - tmp14 * tmp14) + tmp10);
+                                  * ((tmp10 < tmp11 || tmp11 != tmp11) ? (tmp11) : (tmp10));
+                const float tmp12 = tmp8 * tmp9;
+                const float tmp13 = ptc_tanh(tmp9 * z_0);
+                const float tmp14 =
+                    (tmp13 * tmp8 - s + tmp6 * z_0) / (tmp6 + tmp12 * (1.0f - tmp13 * tmp13));
                 /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-                const float z_1 = z_0 - tmp16;
-                const float tmp17 = ptc_tanh(tmp9 * z_1);
-                const float tmp18 = (h * p->k2 * tmp17 - tmp8 + tmp10 * z_1)
-                                    / (tmp15 * (1.0f - tmp17 * tmp17) + tmp10);
+                const float z_1 = z_0 - tmp14;
+                const float tmp15 = ptc_tanh(tmp9 * z_1);
+                const float tmp16 =
+                    (tmp15 * tmp8 - s + tmp6 * z_1) / (tmp6 + tmp12 * (1.0f - tmp15 * tmp15));
                 /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-                const float z_2 = z_1 - tmp18;
-                const float tmp19 = ptc_tanh(tmp9 * z_2);
-                const float tmp20 = (h * p->k2 * tmp19 - tmp8 + tmp10 * z_2)
-                                    / (tmp15 * (1.0f - tmp19 * tmp19) + tmp10);
+                const float z_2 = z_1 - tmp16;
+                const float tmp17 = ptc_tanh(tmp9 * z_2);
+                const float tmp18 =
+                    (tmp17 * tmp8 - s + tmp6 * z_2) / (tmp6 + tmp12 * (1.0f - tmp17 * tmp17));
                 /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-                const float z_3 = z_2 - tmp20;
-                const float tmp21 = ptc_tanh(tmp9 * z_3);
-                const float tmp22 = (h * p->k2 * tmp21 - tmp8 + tmp10 * z_3)
-                                    / (tmp15 * (1.0f - tmp21 * tmp21) + tmp10);
+                const float z_3 = z_2 - tmp18;
+                const float tmp19 = ptc_tanh(tmp9 * z_3);
+                const float tmp20 =
+                    (tmp19 * tmp8 - s + tmp6 * z_3) / (tmp6 + tmp12 * (1.0f - tmp19 * tmp19));
                 /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-                const float z_4 = z_3 - tmp22;
-                const float tmp23 = ptc_tanh(tmp9 * z_4);
-                const float tmp24 = (h * p->k2 * tmp23 - tmp8 + tmp10 * z_4)
-                                    / (tmp15 * (1.0f - tmp23 * tmp23) + tmp10);
+                const float z_4 = z_3 - tmp20;
+                const float tmp21 = ptc_tanh(tmp9 * z_4);
+                const float tmp22 =
+                    (tmp21 * tmp8 - s + tmp6 * z_4) / (tmp6 + tmp12 * (1.0f - tmp21 * tmp21));
                 /* Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-                const float z_5 = z_4 - tmp24;
-                const float tmp25 = ptc_tanh(tmp9 * z_5);
-                const float tmp26 = (h * p->k2 * tmp25 - tmp8 + tmp10 * z_5)
-                                    / (tmp15 * (1.0f - tmp25 * tmp25) + tmp10);
+                const float z_5 = z_4 - tmp22;
+                const float tmp23 = ptc_tanh(tmp9 * z_5);
+                const float tmp24 =
+                    (tmp23 * tmp8 - s + tmp6 * z_5) / (tmp6 + tmp12 * (1.0f - tmp23 * tmp23));
                 /* Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-                const float z_6 = z_5 - tmp26;
+                const float z_6 = z_5 - tmp24;
                 /* s to aim at: the backward-Euler root less the d~ the prediction misses */
                 const float s_target = z_6 - delta;
                 /* s(t0 + Ts) predicted with u = 0 */

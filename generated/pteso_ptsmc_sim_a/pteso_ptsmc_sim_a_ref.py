@@ -503,34 +503,27 @@ def step(st, p, inp, out):
                 tmp6 = Phi[1][2] * xh3
                 q2 = Phi[1][0] * y + Phi[1][1] * v - Ts * xd_ddot + tmp6 - xd_dot
                 h = Gamma2_next * Ts  # h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler
-                tmp7 = h * p.k2
-                tmp8 = delta > tmp7
-                delta_in = None  # the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled
-                if tmp8:
-                    delta_in = tmp7
-                else:
-                    delta_in = (-tmp7 if delta < -tmp7 else delta)
-                tmp9 = delta_in + s
-                r_be = tmp9  # right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~
+                r_be = s  # right side of the backward-Euler equation of (28) with d~ = 0: s0 (the miss is cancelled below, not emulated: design.dtilde)
+                tmp7 = h * p.k1 + 1.0
+                tmp8 = math.fabs(r_be)
+                tmp9 = h * p.k2
                 tmp10 = _div(1.0, p.k0)
-                tmp11 = h * p.k1 + 1.0
-                tmp12 = math.fabs(r_be)
-                tmp13 = _div(tmp12 - tmp7, tmp11)
-                tmp14 = _div(tmp12, h * (p.k1 + p.k2 * tmp10) + 1.0)
-                z_0 = (1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * (tmp14 if tmp13 < tmp14 or tmp14 != tmp14 else tmp13)  # Newton start: the bound of the root nearer 0 (monotone iteration)
-                tmp15 = _ptc_tanh(tmp10 * z_0)
-                tmp16 = tmp7 * tmp10
-                tmp17 = _div(h * p.k2 * tmp15 - tmp9 + tmp11 * z_0, tmp16 * (1.0 - tmp15 * tmp15) + tmp11)
-                z_1 = z_0 - tmp17  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-                tmp18 = _ptc_tanh(tmp10 * z_1)
-                tmp19 = _div(h * p.k2 * tmp18 - tmp9 + tmp11 * z_1, tmp16 * (1.0 - tmp18 * tmp18) + tmp11)
-                z_2 = z_1 - tmp19  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-                tmp20 = _ptc_tanh(tmp10 * z_2)
-                tmp21 = _div(h * p.k2 * tmp20 - tmp9 + tmp11 * z_2, tmp16 * (1.0 - tmp20 * tmp20) + tmp11)
-                z_3 = z_2 - tmp21  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-                tmp22 = _ptc_tanh(tmp10 * z_3)
-                tmp23 = _div(h * p.k2 * tmp22 - tmp9 + tmp11 * z_3, tmp16 * (1.0 - tmp22 * tmp22) + tmp11)
-                z_4 = z_3 - tmp23  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+                tmp11 = _div(tmp8 - tmp9, tmp7)
+                tmp12 = _div(tmp8, h * (p.k1 + p.k2 * tmp10) + 1.0)
+                z_0 = (1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * (tmp12 if tmp11 < tmp12 or tmp12 != tmp12 else tmp11)  # Newton start: the bound of the root nearer 0 (monotone iteration)
+                tmp13 = tmp9 * tmp10
+                tmp14 = _ptc_tanh(tmp10 * z_0)
+                tmp15 = _div(tmp14 * tmp9 - s + tmp7 * z_0, tmp7 + tmp13 * (1.0 - tmp14 * tmp14))
+                z_1 = z_0 - tmp15  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+                tmp16 = _ptc_tanh(tmp10 * z_1)
+                tmp17 = _div(tmp16 * tmp9 - s + tmp7 * z_1, tmp7 + tmp13 * (1.0 - tmp16 * tmp16))
+                z_2 = z_1 - tmp17  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+                tmp18 = _ptc_tanh(tmp10 * z_2)
+                tmp19 = _div(tmp18 * tmp9 - s + tmp7 * z_2, tmp7 + tmp13 * (1.0 - tmp18 * tmp18))
+                z_3 = z_2 - tmp19  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+                tmp20 = _ptc_tanh(tmp10 * z_3)
+                tmp21 = _div(tmp20 * tmp9 - s + tmp7 * z_3, tmp7 + tmp13 * (1.0 - tmp20 * tmp20))
+                z_4 = z_3 - tmp21  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
                 s_target = z_4 - delta  # s to aim at: the backward-Euler root less the d~ the prediction misses
                 s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2)  # s(t0 + Ts) predicted with u = 0
                 s_gain = Bd[0] * sigma1_next + Bd[1] * sigma2_next  # d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)

@@ -517,47 +517,39 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st,
                 const float q2 = Phi[1][0] * y + Phi[1][1] * v - Ts * xd_ddot + tmp6 - xd_dot;
                 /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
                 const float h = Gamma2_next * Ts;
-                const float tmp7 = h * p->k2;
-                const bool tmp8 = delta > tmp7;
-                /* the emulated d~ held to |d~| <= k2, where (29) holds; the excess is cancelled */
-                float delta_in;
-                if (tmp8) {
-                    delta_in = tmp7;
-                } else {
-                    delta_in = ((delta < -tmp7) ? (-tmp7) : (delta));
-                }
-                const float tmp9 = delta_in + s;
-                /* right side of the backward-Euler equation of (28): s0 + Ts*Gamma2*d~ */
-                const float r_be = tmp9;
+                /* right side of the backward-Euler equation of (28) with d~ = 0: s0 (the miss is
+                 * cancelled below, not emulated: design.dtilde) */
+                const float r_be = s;
+                const float tmp7 = h * p->k1 + 1.0f;
+                const float tmp8 = fabsf(r_be);
+                const float tmp9 = h * p->k2;
                 const float tmp10 = 1.0f / p->k0;
-                const float tmp11 = h * p->k1 + 1.0f;
-                const float tmp12 = fabsf(r_be);
-                const float tmp13 = (tmp12 - tmp7) / tmp11;
-                const float tmp14 = tmp12 / (h * (p->k1 + p->k2 * tmp10) + 1.0f);
+                const float tmp11 = (tmp8 - tmp9) / tmp7;
+                const float tmp12 = tmp8 / (h * (p->k1 + p->k2 * tmp10) + 1.0f);
                 /* Newton start: the bound of the root nearer 0 (monotone iteration) */
                 const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f))))
-                                  * ((tmp13 < tmp14 || tmp14 != tmp14) ? (tmp14) : (tmp13));
-                const float tmp15 = ptc_tanh(tmp10 * z_0);
-                const float tmp16 = tmp7 * tmp10;
-                const float tmp17 = (h * p->k2 * tmp15 - tmp9 + tmp11 * z_0)
-                                    / (tmp16 * (1.0f - tmp15 * tmp15) + tmp11);
+                                  * ((tmp11 < tmp12 || tmp12 != tmp12) ? (tmp12) : (tmp11));
+                const float tmp13 = tmp9 * tmp10;
+                const float tmp14 = ptc_tanh(tmp10 * z_0);
+                const float tmp15 =
+                    (tmp14 * tmp9 - s + tmp7 * z_0) / (tmp7 + tmp13 * (1.0f - tmp14 * tmp14));
                 /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-                const float z_1 = z_0 - tmp17;
-                const float tmp18 = ptc_tanh(tmp10 * z_1);
-                const float tmp19 = (h * p->k2 * tmp18 - tmp9 + tmp11 * z_1)
-                                    / (tmp16 * (1.0f - tmp18 * tmp18) + tmp11);
+                const float z_1 = z_0 - tmp15;
+                const float tmp16 = ptc_tanh(tmp10 * z_1);
+                const float tmp17 =
+                    (tmp16 * tmp9 - s + tmp7 * z_1) / (tmp7 + tmp13 * (1.0f - tmp16 * tmp16));
                 /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-                const float z_2 = z_1 - tmp19;
-                const float tmp20 = ptc_tanh(tmp10 * z_2);
-                const float tmp21 = (h * p->k2 * tmp20 - tmp9 + tmp11 * z_2)
-                                    / (tmp16 * (1.0f - tmp20 * tmp20) + tmp11);
+                const float z_2 = z_1 - tmp17;
+                const float tmp18 = ptc_tanh(tmp10 * z_2);
+                const float tmp19 =
+                    (tmp18 * tmp9 - s + tmp7 * z_2) / (tmp7 + tmp13 * (1.0f - tmp18 * tmp18));
                 /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-                const float z_3 = z_2 - tmp21;
-                const float tmp22 = ptc_tanh(tmp10 * z_3);
-                const float tmp23 = (h * p->k2 * tmp22 - tmp9 + tmp11 * z_3)
-                                    / (tmp16 * (1.0f - tmp22 * tmp22) + tmp11);
+                const float z_3 = z_2 - tmp19;
+                const float tmp20 = ptc_tanh(tmp10 * z_3);
+                const float tmp21 =
+                    (tmp20 * tmp9 - s + tmp7 * z_3) / (tmp7 + tmp13 * (1.0f - tmp20 * tmp20));
                 /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-                const float z_4 = z_3 - tmp23;
+                const float z_4 = z_3 - tmp21;
                 /* s to aim at: the backward-Euler root less the d~ the prediction misses */
                 const float s_target = z_4 - delta;
                 /* s(t0 + Ts) predicted with u = 0 */
