@@ -43,8 +43,8 @@ def test_fmu_check_catches_a_planted_defect(tmp_path):
     shutil.copytree(src, bad)
     c = bad / f"{src.name}.c"
     text = c.read_text()
-    assert "0.16666573f" in text
-    c.write_text(text.replace("0.16666573f", "0.16666666f"))
+    assert "0x1.5554d8p-3f" in text  # a coefficient of the generated exp (exact hex literal)
+    c.write_text(text.replace("0x1.5554d8p-3f", "0x1.555556p-3f"))
     out = tmp_path / "bad.fmu"
     assert main(["fmu", str(bad), "--out", str(out)]) == 0
     r = closed_loop(out, src, 500)

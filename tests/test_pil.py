@@ -64,7 +64,7 @@ def test_planted_constant_defect_is_named(tmp_path, capsys):
     bad = tmp_path / src.name
     shutil.copytree(src, bad)
     c = bad / f"{src.name}.c"
-    text, n = re.subn(r"0\.16666573f", "0.16666666f", c.read_text())
+    text, n = re.subn(r"0x1\.5554d8p-3f", "0x1.555556p-3f", c.read_text())  # a coefficient of the generated exp
     assert n >= 1
     c.write_text(text)
     assert main(["pil", str(bad), "--steps", "300"]) == 1

@@ -11,6 +11,9 @@
  * fmi2Error, and the reason goes to the logger callback. */
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC optimize ("fp-contract=off") /* gcc ignores the standard pragma */
+/* contraction is off in this translation unit (the pragma above): the step's refusal of gcc's
+ * GNU-mode contraction on an FMA target does not apply here */
+#define PT_CODEGEN_FP_CONTRACT_OFF 1
 #else
 #pragma STDC FP_CONTRACT OFF
 #endif
