@@ -13,12 +13,13 @@ GENERATED_DESIGNS := pteso_ptsmc:sim-a pteso_ptsmc:sim-b pteso_ptsmc:exp \
                      spteso_ptnsmc:sim-a spteso_ptnsmc:exp fteso_csmc:exp
 GENERATED_SINGLE  := pteso_ptsmc:sim-a pteso_ptsmc:exp
 
-.PHONY: setup demo test test-slow test-mutants test-sanitize longrun float32-report generated results sampled reproduce conditions cross bench bench-sampled sweep-demo sweep-bench sweep-startup pil pil-short elementary-report clean help robustness cross-isa misra
+.PHONY: setup demo test test-ci-slow test-slow test-mutants test-sanitize longrun float32-report generated results sampled reproduce conditions cross bench bench-sampled sweep-demo sweep-bench sweep-startup pil pil-short elementary-report clean help robustness cross-isa misra
 
 help:
 	@echo "make demo       set up .venv, generate + verify + simulate pteso_ptsmc sim-a (results in $(DEMO)/)"
 	@echo "make test       run the default test suite"
 	@echo "make test-slow  run the long tests (-m slow)"
+	@echo "make test-ci-slow  the slow tests CI runs too (MISRA on every design, the wheel install, a second hash seed)"
 	@echo "make test-mutants  plant every defect of the mutation suite; score -> docs/mutants.md"
 	@echo "make generated  regenerate the committed designs in generated/"
 	@echo "make results    rebuild docs/results.md (simulation table)"
@@ -61,7 +62,13 @@ demo: $(STAMP)
 	@echo "gain conditions in $(DEMO)/conditions.md (the default implicit law: its sampled-data conditions hold at 10 kHz; the paper's law (26), --controller explicit, breaks Ts*Gamma2max*(k1 + k2/k0) < 2: 3.53)"
 
 test: $(STAMP)
-	$(BIN)/pytest -q -n auto
+	$(BIN)/pytest -q -n auto --dist worksteal
+
+# The slow tests CI runs beside make test (.ci/run): minutes, not hours (make test-slow also runs the
+# 24 h longrun and the long studies).
+CI_SLOW := tests/test_misra.py tests/test_install.py tests/test_codegen.py
+test-ci-slow: $(STAMP)
+	$(BIN)/pytest -q -n auto -m slow $(CI_SLOW)
 
 test-slow: $(STAMP)
 	$(BIN)/pytest -q -n auto -m slow

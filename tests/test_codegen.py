@@ -90,7 +90,9 @@ def _regenerate_all(out, hashseed: str) -> None:
                    check=True, env=env, cwd=ROOT)
 
 
-@pytest.mark.parametrize("hashseed", ["0", "12345"])
+# Two hash seeds, both compared with the committed files: 12345 in the default suite, 0 under -m slow
+# (the same check; one seed other than the one generated/ was written under is enough to see it).
+@pytest.mark.parametrize("hashseed", [pytest.param("0", marks=pytest.mark.slow), "12345"])
 def test_generated_is_up_to_date_and_deterministic(tmp_path, hashseed):
     """Regenerating every committed design (from its manifest's values) gives byte-identical
     files, under two different PYTHONHASHSEEDs.  Fix: `make generated`."""

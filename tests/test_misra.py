@@ -43,6 +43,7 @@ def test_misra_count_does_not_grow_any_design(name):
     _check(name, GENERATED / name / f"{name}.c")
 
 
+@pytest.mark.slow  # 20 s of cppcheck; CI runs it (.ci/run: make test-ci-slow)
 def test_misra_check_catches_a_planted_finding(tmp_path):
     """Planted: a truth value stored in an int and an ignored return value again (10.3, 14.4,
     17.7: Required): the check fails."""
