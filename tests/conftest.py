@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import shutil
+import sys
 from pathlib import Path
 
 import pytest
@@ -9,6 +10,10 @@ import pytest
 from pt_codegen.toolchain.build import HOW_TO_GET
 
 ROOT = Path(__file__).resolve().parent.parent
+# The tools package (tools/) for the tests that drive it: appended, never prepended, so that a
+# package on PYTHONPATH (the mutation suite's mutated copy of pt_codegen) is the one imported.
+if str(ROOT) not in sys.path:
+    sys.path.append(str(ROOT))
 GENERATED = ROOT / "generated"
 COMMITTED = sorted(p for p in GENERATED.iterdir() if (p / "manifest.json").is_file())
 
