@@ -108,7 +108,10 @@ def test_natural_term_order(sources):
 
 
 #: t_k and t_k+n as the C prints them: k*Ts (double) or k/rate (float32).
-_TIME_C = re.compile(r"Ts \* \(\((?:double|float)\)\(?tick(?: \+ \d+u)?\)?\)|\(\((?:double|float)\)\(?tick(?: \+ \d+u)?\)?\) / rate")
+#: t_k and t_k+j as the step prints them: Ts*((real)tick), Ts*(((real)tick) + 1.0) (the sum in the
+#: real type, issue 19: no wrap), and the float32 forms over ``rate``.
+_TIME_C = re.compile(r"Ts \* \(\((?:double|float)\)tick\)|Ts \* \(\(\((?:double|float)\)tick\) \+ \d+\.0f?\)"
+                     r"|\(\((?:double|float)\)tick\) / rate|\(\(\((?:double|float)\)tick\) \+ \d+\.0f?\) / rate")
 
 
 def test_time_computed_once(sources):
