@@ -19,7 +19,7 @@ help:
 	@echo "make demo       set up .venv, generate + verify + simulate pteso_ptsmc sim-a (results in $(DEMO)/)"
 	@echo "make test       run the default test suite"
 	@echo "make test-slow  run the long tests (-m slow)"
-	@echo "make test-ci-slow  the slow tests CI runs too (MISRA on every design, the wheel install, a second hash seed)"
+	@echo "make test-ci-slow  the tests marked long (over ~5 s each), which CI runs beside make test"
 	@echo "make test-mutants  plant every defect of the mutation suite; score -> docs/mutants.md"
 	@echo "make generated  regenerate the committed designs in generated/"
 	@echo "make results    rebuild docs/results.md (simulation table)"
@@ -64,14 +64,13 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/pytest -q -n auto --dist worksteal
 
-# The slow tests CI runs beside make test (.ci/run): minutes, not hours (make test-slow also runs the
-# 24 h longrun and the long studies).
-CI_SLOW := tests/test_misra.py tests/test_install.py tests/test_codegen.py
+# The tests marked long (over ~5 s each: end-to-end CLI runs, MISRA, the wheel install, a second
+# hash seed, fuzzing): out of make test, run by CI beside it (.ci/run).
 test-ci-slow: $(STAMP)
-	$(BIN)/pytest -q -n auto -m slow $(CI_SLOW)
+	$(BIN)/pytest -q -n auto --dist worksteal -m long
 
 test-slow: $(STAMP)
-	$(BIN)/pytest -q -n auto -m slow
+	$(BIN)/pytest -q -n auto -m 'slow or long'
 
 test-mutants: $(STAMP)
 	nice $(PY) -m tools.mutation

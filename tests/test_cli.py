@@ -1,6 +1,8 @@
 """The command line: --help, exit codes, errors that name the file, atomic output."""
 from __future__ import annotations
 
+import pytest
+
 import json
 import subprocess
 import sys
@@ -20,6 +22,7 @@ def test_help_lists_commands():
     assert run("generate", "--help").returncode == 0
 
 
+@pytest.mark.long
 def test_generate_writes_design_folder(tmp_path):
     r = run("generate", "pteso_ptsmc", "--preset", "sim-b", "--discretization", "rk4", "--out", str(tmp_path))
     assert r.returncode == 0, r.stderr
@@ -27,6 +30,7 @@ def test_generate_writes_design_folder(tmp_path):
     assert m["discretization"] == "rk4"
 
 
+@pytest.mark.long
 def test_bad_design_file_exit_2_and_existing_output_untouched(tmp_path):
     """A refused design exits 2 with the file, key and range, and leaves the old output as it was."""
     out = tmp_path / "gen"
@@ -42,6 +46,7 @@ def test_bad_design_file_exit_2_and_existing_output_untouched(tmp_path):
     assert sorted(p.name for p in out.iterdir()) == ["pteso_ptsmc_sim_a"]  # no temporary left
 
 
+@pytest.mark.long
 def test_verify_and_simulate_commands(tmp_path):
     require_compiler("gcc")
     r = run("verify", str(ROOT / "generated" / "pteso_ptsmc_sim_a"), "--steps", "500")

@@ -90,9 +90,9 @@ def _regenerate_all(out, hashseed: str) -> None:
                    check=True, env=env, cwd=ROOT)
 
 
-# Two hash seeds, both compared with the committed files: 12345 in the default suite, 0 under -m slow
+# Two hash seeds, both compared with the committed files: 12345 in the default suite, 0 under -m long
 # (the same check; one seed other than the one generated/ was written under is enough to see it).
-@pytest.mark.parametrize("hashseed", [pytest.param("0", marks=pytest.mark.slow), "12345"])
+@pytest.mark.parametrize("hashseed", [pytest.param("0", marks=pytest.mark.long), "12345"])
 def test_generated_is_up_to_date_and_deterministic(tmp_path, hashseed):
     """Regenerating every committed design (from its manifest's values) gives byte-identical
     files, under two different PYTHONHASHSEEDs.  Fix: `make generated`."""

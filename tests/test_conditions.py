@@ -427,6 +427,7 @@ def _cli(capsys, *args: str) -> tuple[int, str, str]:
     return rc, out, err
 
 
+@pytest.mark.long
 def test_cli_exit_codes_and_markdown(tmp_path, capsys):
     """`pt-codegen conditions`: exit 1 for sim-a (the sliding-loop row fails, named in the
     output), 0 for a design file setting k0 = 1e4, 2 for an unknown preset; --markdown writes a

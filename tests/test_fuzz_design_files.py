@@ -143,6 +143,7 @@ def _fuzz(tmp_path_factory, capsys, doc, encoding, options) -> None:
     run_one(root, capsys, doc, encoding, options)
 
 
+@pytest.mark.long
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(doc=design_docs(), encoding=st.sampled_from(ENCODINGS), options=OPTIONS)
 def test_any_design_file_exits_0_1_or_2_and_touches_nothing_outside_out(tmp_path_factory, capsys, doc, encoding, options):

@@ -67,7 +67,7 @@ def test_wheel_check_can_fail(tmp_path):
     assert "pt_codegen/templates/c/step.c.j2" in missing and "pt_codegen/templates/fmu/wrapper.c.j2" in missing
 
 
-@pytest.mark.slow
+@pytest.mark.long
 def test_non_editable_install_generates_and_verifies(tmp_path):
     """A fresh venv (seeing this environment's dependencies through a path entry, so nothing is
     downloaded), ``pip install --no-deps .`` (not editable), then generate and verify run from

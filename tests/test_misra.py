@@ -31,19 +31,20 @@ def _check(name: str, source: Path) -> None:
     assert not required, f"{name}: Required rules without a deviation: {required}"
 
 
+@pytest.mark.long
 def test_misra_count_does_not_grow():
     _require_cppcheck()
     _check(QUICK, GENERATED / QUICK / f"{QUICK}.c")
 
 
-@pytest.mark.slow
+@pytest.mark.long
 @pytest.mark.parametrize("name", sorted(GOLDEN))
 def test_misra_count_does_not_grow_any_design(name):
     _require_cppcheck()
     _check(name, GENERATED / name / f"{name}.c")
 
 
-@pytest.mark.slow  # 20 s of cppcheck; CI runs it (.ci/run: make test-ci-slow)
+@pytest.mark.long  # 20 s of cppcheck
 def test_misra_check_catches_a_planted_finding(tmp_path):
     """Planted: a truth value stored in an int and an ignored return value again (10.3, 14.4,
     17.7: Required): the check fails."""

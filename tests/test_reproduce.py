@@ -295,6 +295,7 @@ def test_step_crossing_and_dependence():
 # --- the reproduction -------------------------------------------------------------------------
 
 
+@pytest.mark.long
 def test_quick_reproduction_end_to_end(tmp_path):
     """The reduced reproduction through the CLI: exit 0, every file written, the JSON's
     figures are the in-memory ones, every verdict has one of the three statuses.  The

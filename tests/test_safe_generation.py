@@ -151,6 +151,7 @@ def _code_without_comments(text: str, tmp_path: Path) -> str:
     return res.stdout
 
 
+@pytest.mark.long
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(text=st.one_of(st.text(alphabet=st.characters(min_codepoint=0, max_codepoint=0x24F), max_size=60),
                       st.text(alphabet=st.characters(min_codepoint=0x20, max_codepoint=0x7E), max_size=60)))

@@ -198,6 +198,7 @@ def test_sweep_k0_chatters_where_the_sampled_condition_fails(tmp_path):
     assert "sampled.sliding_loop" in (out / "summary.md").read_text()
 
 
+@pytest.mark.long
 def test_results_identical_for_any_workers_and_chunking(tmp_path):
     """A Monte Carlo over the true plant, the gains and sensor noise: the same bytes with 1
     worker in chunks of 5 and 2 workers in chunks of 2."""

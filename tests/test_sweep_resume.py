@@ -97,6 +97,7 @@ def test_folder_owner_and_second_writer(tmp_path, capsys):
     assert afile.read_text() == "x"
 
 
+@pytest.mark.long
 def test_full_disk_names_the_file_and_resume_continues(tmp_path, capsys, monkeypatch, clean):
     """No space left while a part is written: one line naming that part, exit 2; the folder is
     not blocked: --resume runs the missing runs and gives the bytes of an uninterrupted sweep."""
@@ -137,6 +138,7 @@ def test_resume_refuses_another_command(tmp_path, capsys, clean):
     assert (out / "results.parquet").read_bytes() == before
 
 
+@pytest.mark.long
 def test_retried_and_persistent_chunk_failures(tmp_path, capsys, monkeypatch, clean):
     """A chunk failing once is retried (Dask retries=) and the results are those of a clean sweep;
     one failing every time has its 3 runs marked in error with the reason, the other 9 are
@@ -166,6 +168,7 @@ def test_retried_and_persistent_chunk_failures(tmp_path, capsys, monkeypatch, cl
     assert (bad / "results.parquet").read_bytes() == (clean / "results.parquet").read_bytes()
 
 
+@pytest.mark.long
 def test_infeasible_folded_combination_marked_per_run(tmp_path):
     """observer.l1 = 1 with l3 = 300 breaks Routh-Hurwitz (l1*l2 > l3): that grid point's run is
     marked with the reason, the other three run."""
