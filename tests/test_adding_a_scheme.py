@@ -111,6 +111,7 @@ def test_worked_example_generates_verifies_and_simulates(tmp_path, user_schemes,
         )  # um: the loop tracks
 
 
+@pytest.mark.long
 def test_worked_example_sweeps(tmp_path, user_schemes):
     """A 2-run sweep of the worked example on Dask (its default --conditions auto, the scheme has
     no condition set: no ``holds:`` column, no failing worker); the k = 2000 run has the max |e1|

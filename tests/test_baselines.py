@@ -180,6 +180,7 @@ def test_generated_gains_at_the_last_samples(tmp_path: Path) -> None:
         assert all(math.isfinite(v) for v in outs[0].values())
 
 
+@pytest.mark.long
 def test_rk4_end_stage_rounding_below_T_is_capped(tmp_path: Path) -> None:
     """With T1 = 0.0099 and Ts = 1e-4, the RK4 end-stage time 98*Ts + Ts rounds to a double
     just below T1, where T1/(T1 - t) is ~6e15 and theta^3*phi3 ~1e56.  Reference: the same

@@ -269,6 +269,7 @@ def test_a_users_folder_with_the_designs_name_is_never_replaced(tmp_path, capsys
     assert tree(home) == before
 
 
+@pytest.mark.long
 def test_a_users_note_inside_a_generated_folder_is_kept(tmp_path, capsys):
     """A note the user put into a generated folder: regeneration is refused naming the file,
     and the folder (note and generated files) is unchanged."""
@@ -281,6 +282,7 @@ def test_a_users_note_inside_a_generated_folder_is_kept(tmp_path, capsys):
     assert tree(out) == before
 
 
+@pytest.mark.long
 def test_the_references_bytecode_cache_does_not_block_regeneration(tmp_path, capsys):
     """Importing the Python reference may leave __pycache__/<name>_ref.*.pyc: that is the
     generator's own, so regeneration replaces the folder, cache included."""
@@ -352,6 +354,7 @@ def test_a_really_read_only_folder(tmp_path, capsys):
     assert rc == 2 and "Permission denied" in err and tree(out) == before
 
 
+@pytest.mark.long
 def test_full_disk_is_a_clean_error(tmp_path, capsys, monkeypatch):
     """ENOSPC while writing the third file: one line, exit 2, the previous output byte for
     byte, no temporary or .old left."""

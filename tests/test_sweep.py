@@ -179,6 +179,7 @@ def _sweep(tmp_path, name, *args):
     return rc, out
 
 
+@pytest.mark.long
 def test_sweep_k0_chatters_where_the_sampled_condition_fails(tmp_path):
     """k0 = 300, 3e3: Ts*Gamma2max*(k1 + k2/k0) = 33.5, 3.53 > 2, the loop chatters; k0 = 3e4:
     0.53 < 2, it does not (explicit control law)."""
