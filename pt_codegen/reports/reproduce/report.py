@@ -33,15 +33,6 @@ def _clean(obj):
     return obj
 
 
-def sliding_factor(design) -> float | None:
-    """Ts*Gamma2max*(k1 + k2/k0) of a PTSMC design (paper-notes sec. 5): above 2 the sampled
-    sliding loop alternates every sample.  None for designs without these keys."""
-    try:
-        return design.Ts / design.param("mu2") * (design.param("k1") + design.param("k2") / design.param("k0"))
-    except KeyError:
-        return None
-
-
 def metrics_json(res: Results, verdicts: list[Verdict]) -> dict:
     cfg = res.config
     return _clean({
