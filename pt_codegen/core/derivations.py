@@ -12,6 +12,7 @@ is derived again; a result that cannot be pickled is kept in memory only.  ``PT_
 turns the disk off (the in-memory cache stays)."""
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import os
@@ -20,7 +21,9 @@ import stat
 import tempfile
 from pathlib import Path
 from types import ModuleType
-from typing import Callable, TypeVar
+from typing import Callable, ContextManager, TypeVar
+
+from pt_codegen.core.templates import templates_root
 
 _PACKAGE = Path(__file__).resolve().parents[1]
 R = TypeVar("R")
@@ -28,10 +31,12 @@ R = TypeVar("R")
 
 @functools.lru_cache(maxsize=1)
 def code_fingerprint() -> str:
-    """sha256 of the package's Python sources (names and bytes, in sorted order)."""
+    """sha256 of the package's sources, its data files (presets) and the templates (names and
+    bytes, in sorted order): what a cached derivation or generated design may depend on."""
     h = hashlib.sha256()
-    for f in sorted(_PACKAGE.rglob("*.py")):
-        h.update(str(f.relative_to(_PACKAGE)).encode())
+    files = [*_PACKAGE.rglob("*.py"), *_PACKAGE.rglob("*.toml"), *templates_root().rglob("*.j2")]
+    for f in sorted(files):
+        h.update(f.name.encode())
         h.update(f.read_bytes())
     return h.hexdigest()
 
@@ -55,33 +60,41 @@ def _folder() -> Path | None:
     return folder
 
 
-def _module_key(mod: ModuleType) -> str | None:
-    """A module argument by its name and the bytes of its source file; None (never read from or
-    written to disk) for a module built in memory (a test's planted scheme) and for one outside
-    the package (a user's scheme: what it imports is not covered by the code hash)."""
+def module_source(mod: ModuleType) -> str | None:
+    """A module by its name and the bytes of its source file; None for a module built in memory
+    (a test's planted scheme)."""
     path = getattr(mod, "__file__", None)
-    if not path or not Path(path).is_file() or not Path(path).resolve().is_relative_to(_PACKAGE):
+    if not path or not Path(path).is_file():
         return None
     return f"module:{mod.__name__}:{hashlib.sha256(Path(path).read_bytes()).hexdigest()}"
 
 
+def module_key(mod: ModuleType) -> str | None:
+    """A module argument as :func:`module_source`, or None (never read from or written to disk)
+    for a module built in memory and for one outside the package (a user's scheme: what it
+    imports is not covered by the code hash)."""
+    path = getattr(mod, "__file__", None)
+    if not path or not Path(path).resolve().is_relative_to(_PACKAGE):
+        return None
+    return module_source(mod)
+
+
 def _key(fn: Callable, args: tuple) -> str | None:
-    """The file name of ``fn(*args)``'s result, or None when an argument cannot be keyed."""
+    """The text that names ``fn(*args)``'s result, or None when an argument cannot be keyed."""
     parts = []
     for a in args:
-        part = _module_key(a) if isinstance(a, ModuleType) else repr(a)
+        part = module_key(a) if isinstance(a, ModuleType) else repr(a)
         if part is None:
             return None
         parts.append(part)
-    text = f"{fn.__module__}.{fn.__qualname__}(" + ", ".join(parts) + ")"
-    return hashlib.sha256(text.encode()).hexdigest()[:32]
+    return f"{fn.__module__}.{fn.__qualname__}(" + ", ".join(parts) + ")"
 
 
-def _load(path: Path) -> tuple[bool, object]:
+def _load(path: Path, context: Callable[[], ContextManager] | None) -> tuple[bool, object]:
     try:
-        with open(path, "rb") as f:
+        with open(path, "rb") as f, (context() if context else contextlib.nullcontext()):
             return True, pickle.load(f)  # noqa: S301 (our own folder, mode 0700, checked above)
-    except (OSError, pickle.PickleError, EOFError, AttributeError, ImportError, TypeError, ValueError):
+    except Exception:  # noqa: BLE001 (a missing, damaged or stale file: derived again)
         return False, None
 
 
@@ -99,20 +112,29 @@ def _store(path: Path, result: object) -> None:
         Path(tmp).unlink(missing_ok=True)
 
 
+def cached_on_disk(key: str | None, compute: Callable[[], R],
+                   load_context: Callable[[], ContextManager] | None = None) -> R:
+    """``compute()``, read from this user's cache folder when a process with the same code has
+    stored it under ``key`` (any text naming the result; None: not cached).  ``load_context``
+    wraps the unpickling (e.g. ``sympy.evaluate(False)`` for relations that must be rebuilt as
+    they are)."""
+    folder = _folder()
+    if folder is None or key is None:
+        return compute()
+    path = folder / (hashlib.sha256(key.encode()).hexdigest()[:32] + ".pickle")
+    ok, result = _load(path, load_context)
+    if ok:
+        return result
+    result = compute()
+    _store(path, result)
+    return result
+
+
 def derivation(fn: Callable[..., R]) -> Callable[..., R]:
     """``fn`` cached in memory and on disk (positional arguments only)."""
     @functools.lru_cache(maxsize=None)
     @functools.wraps(fn)
     def cached(*args: object) -> R:
-        folder, key = _folder(), _key(fn, args)
-        if folder is None or key is None:
-            return fn(*args)
-        path = folder / (key + ".pickle")
-        ok, result = _load(path)
-        if ok:
-            return result
-        result = fn(*args)
-        _store(path, result)
-        return result
+        return cached_on_disk(_key(fn, args), lambda: fn(*args))
 
     return cached

@@ -20,12 +20,14 @@ on a run's controller design, once per distinct design.
 """
 from __future__ import annotations
 
+import json
 import math
-import os
 
 import numpy as np
 import sympy as sp
 
+from pt_codegen.core.derivations import cached_on_disk, module_key
+from pt_codegen.model.schemes import get_scheme
 from pt_codegen.sim import metrics
 from pt_codegen.analysis.conditions import UNCHECKED, check_design, has_conditions
 from pt_codegen.design.design import Design
@@ -96,33 +98,17 @@ def _resolvable(expr: sp.Basic) -> bool:
 
 def gating_rows(design: Design) -> tuple:
     """The rows of :func:`pt_codegen.analysis.conditions.check_design` that can gate, for
-    ``design``: computed once per design and code version, then read from the user's private
-    cache (a report takes seconds of SymPy; every sweep of the same design needs it again)."""
-    import hashlib
-    import json
-    import pickle
-
-    from pt_codegen.toolchain.build import private_cache
-    from pt_codegen.toolchain.steppers import _code_fingerprint as code_fingerprint
-
+    ``design``: computed once per design and code version, then read from the derivation cache
+    (a report takes seconds of SymPy; every sweep of the same design needs it again).  A scheme
+    outside the package is not cached (:func:`pt_codegen.core.derivations.module_key`)."""
+    scheme = module_key(get_scheme(design.scheme))
     values = {k: list(v) if isinstance(v, tuple) else v for k, v in design.values.items()}
-    blob = json.dumps({"s": design.scheme, "p": design.preset, "v": values, "code": code_fingerprint()}, sort_keys=True)
-    path = private_cache("pt_codegen_conditions") / (hashlib.sha256(blob.encode()).hexdigest()[:32] + ".pickle")
-    try:
-        # the stored expressions are canonical already: rebuilt as they are, not evaluated again
-        # (a relation such as lambda_min(P) > 0 would otherwise be refused as a comparison)
-        with sp.evaluate(False):
-            return pickle.loads(path.read_bytes())
-    except Exception:  # noqa: BLE001 (an unreadable or stale cache entry: computed again)
-        pass
-    rows = tuple(check_design(design, full=False).rows)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}")
-    try:
-        tmp.write_bytes(pickle.dumps(rows))
-        os.replace(tmp, path)
-    except OSError:  # a cache that cannot be written costs time only
-        pass
-    return rows
+    key = None if scheme is None else json.dumps(
+        {"rows": "gating", "scheme": scheme, "p": design.preset, "v": values}, sort_keys=True)
+    # the stored expressions are canonical already: rebuilt as they are, not evaluated again
+    # (a relation such as lambda_min(P) > 0 would otherwise be refused as a comparison)
+    return cached_on_disk(key, lambda: tuple(check_design(design, full=False).rows),
+                          load_context=lambda: sp.evaluate(False))
 
 
 #: ``auto`` evaluates every row (``all``) when the runs have at most this many distinct controller

@@ -6,27 +6,21 @@ import hashlib
 import json
 from pathlib import Path
 
-from pt_codegen.core.templates import templates_root
+from pt_codegen.core.derivations import code_fingerprint, module_source
+from pt_codegen.model.schemes import get_scheme
 from pt_codegen.toolchain.build import build, load_manifest, load_reference, private_cache
 from pt_codegen.design.design import Design
 from pt_codegen.codegen.emit import generate
 
 
-def _code_fingerprint() -> str:
-    """Hash of the generator's own sources and templates, so a cache never outlives a code change."""
-    h = hashlib.sha256()
-    pkg = Path(__file__).resolve().parents[1]  # the whole pt_codegen package
-    tpl = templates_root()
-    for f in sorted([*pkg.rglob("*.py"), *pkg.rglob("*.toml"), *tpl.rglob("*.j2")]):
-        h.update(f.name.encode())
-        h.update(f.read_bytes())
-    return h.hexdigest()
-
-
 def generated_dir_for(design: Design, workdir: str | Path | None = None) -> Path:
-    """Generate ``design`` into a cache folder keyed by its values and the generator's code."""
+    """Generate ``design`` into a cache folder keyed by its values, the generator's code and its
+    scheme's source file (a user's scheme lives outside the package; one built in memory by its
+    identity in this process)."""
     values = {k: list(v) if isinstance(v, tuple) else v for k, v in design.values.items()}
-    blob = json.dumps({"s": design.scheme, "p": design.preset, "v": values, "code": _code_fingerprint()}, sort_keys=True)
+    scheme = get_scheme(design.scheme)
+    blob = json.dumps({"s": design.scheme, "p": design.preset, "v": values, "code": code_fingerprint(),
+                       "src": module_source(scheme) or f"memory:{id(scheme)}"}, sort_keys=True)
     key = hashlib.sha256(blob.encode()).hexdigest()[:16]
     base = Path(workdir) if workdir else private_cache("pt_codegen_designs") / key
     target = base / design.name
