@@ -82,7 +82,7 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
     disc = get_discretization(method)
     ctx, iface = _context(design, method, scheme, disc)
     disc.before_controller(ctx)
-    ctl = _control(ctx)
+    ctl = _control(ctx, disc)
     extra_next = ctl.law.finish(ctx.lb, ctl.u) if ctl.law else {}
     # with a computation delay the observer advances with the command applied over this sample
     nxt = disc.update(ctx, ctx.u_prev if design.delay else ctl.u)
@@ -190,7 +190,7 @@ def _context(design: Design, method: str, scheme, disc: Discretization) -> tuple
     return ctx, iface
 
 
-def _control(ctx: StepContext) -> Control:
+def _control(ctx: StepContext, disc: Discretization) -> Control:
     """The control law's statements up to the (limited) command u."""
     design, scheme, P, lb, t = ctx.design, ctx.scheme, ctx.P, ctx.lb, ctx.t
     y, x2, dhat = ctx.y, ctx.velocity(ctx.xh), ctx.xh[2]
@@ -201,7 +201,7 @@ def _control(ctx: StepContext) -> Control:
         if ctx.method != "zoh":
             ctx.constants += model_consts
     if _predictive(design, scheme):
-        setup = _sampled_setup(ctx, phi, bd)
+        setup = _sampled_setup(ctx, phi, bd, disc)
         law, iterations = scheme.sampled_controller(lb, P, setup, y, x2, dhat, *ref), setup.iterations
         u_raw = law.u_raw
     elif design.controller == "implicit":  # the scheme's implicit (projection) law, predicted by the same model
@@ -229,7 +229,7 @@ def ctx_time(ctx: StepContext, k: int) -> sp.Expr:
     return (tick + k) / _sym("rate") if ctx.rate is not None else (tick + k) * ctx.Ts
 
 
-def _sampled_setup(ctx: StepContext, phi, bd) -> "sampled_law.Setup":
+def _sampled_setup(ctx: StepContext, phi, bd, disc: Discretization) -> "sampled_law.Setup":
     """What the implicit law needs: the model, t_k+n over the counter, the first-sample test and
     the Newton iteration count that meets the stated accuracy for the design's gains."""
     design, P = ctx.design, ctx.P
@@ -238,9 +238,20 @@ def _sampled_setup(ctx: StepContext, phi, bd) -> "sampled_law.Setup":
     g_lo, g_hi = (1.0 / (design.param("T2") + design.param("mu2")), 1.0 / design.param("mu2"))
     n, _ = sampled_law.newton_iterations(res, gains, (design.Ts * g_lo, design.Ts * g_hi))
     emulation, miss_gain = sampled_law.law_options(design.values, design.delay)
+    d_rate = _dhat_rate(ctx, disc) if sampled_law.bias_uses_rate(design.values) else sp.Integer(0)
     return sampled_law.Setup(phi=phi, bd=bd, Ts=ctx.Ts, time=lambda k: ctx_time(ctx, k), u_prev=ctx.u_prev,
                              delay=design.delay, first=sp.Eq(_sym("tick"), 0), iterations=n,
-                             emulation=emulation, miss_gain=miss_gain)
+                             emulation=emulation, miss_gain=miss_gain, d_rate=d_rate)
+
+
+def _dhat_rate(ctx: StepContext, disc: Discretization) -> sp.Expr:
+    """d_hat' over the coming sample as the observer's own update makes it (the zoh observer:
+    (dhat_next - dhat)/Ts); a discretization that cannot tell it before the control law is refused."""
+    rate = disc.dhat_rate(ctx)
+    if rate is None:
+        raise ValueError(f"design.bias = 'dhat_rate' needs the observer's d_hat' before the control law "
+                         f"(discretization zoh), not {ctx.method!r}")
+    return ctx.lb.let("dhat_rate", rate, "d_hat' of the observer over the coming sample, for the velocity bias")
 
 
 def _check_body(ctx: StepContext, body, iface: Interface, outputs_map: dict) -> None:

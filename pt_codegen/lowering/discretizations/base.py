@@ -79,6 +79,10 @@ class Discretization:
         """The model-only estimate at t_k + Ts (held u_prev, no measurement), as expressions."""
         raise NotImplementedError
 
+    def dhat_rate(self, ctx: StepContext) -> sp.Expr | None:
+        """d_hat' over the coming sample, known before the control law (None: not before it)."""
+        return None
+
     def next_state(self, ctx: StepContext) -> dict[str, sp.Expr]:
         """Next values of the fields of :attr:`state`."""
         return {}

@@ -130,6 +130,15 @@ class ZOH(Discretization):
                             linear=lambda arm, xh, y, uu: self._linear(ctx, arm, xh, y, uu))
         return ctx.scheme.zoh_update(ctx.lb, ctx.P, self.gain, ctx.xh, ctx.y, u, z)
 
+    def dhat_rate(self, ctx: StepContext) -> sp.Expr:
+        """d_hat' of this observer over the coming sample: (dhat_next - dhat)/Ts of the update
+        Phi*xh + Bd*u + L*(y - xh1), d's row (its Bd entry is 0: the command does not enter it)."""
+        phi, bd = ctx.model[0], ctx.model[1]
+        if bd[2] != 0:
+            raise ValueError("the zoh observer's d row depends on the command: no d_hat' before the control law")
+        row = sum(phi[2][j] * ctx.xh[j] for j in range(3)) + self.gains[2] * (ctx.y - ctx.xh[0])
+        return (row - ctx.xh[2]) / ctx.Ts
+
     def prediction(self, ctx: StepContext) -> list[sp.Expr]:
         """Phi*xh + Bd*u_prev: no measurement, so no gain."""
         return _model(ctx.model[0], ctx.model[1], ctx.xh, ctx.u_prev)

@@ -50,6 +50,9 @@ SPECS: list[ParamSpec] = [
     ParamSpec("design", "dtilde", kind="str", choices=tuple(sampled_law.DTILDE), runtime=False, required=False,
               doc="implicit law: the last sample's prediction miss emulated as d~ in (28) ('emulate') or only "
                   "cancelled ('cancel', default)"),
+    ParamSpec("design", "bias", kind="str", choices=sampled_law.BIAS, runtime=False, required=False,
+              doc="implicit law: d' in the held-sample velocity bias: 'd_held' (0) or 'dhat_rate' (the "
+                  "observer's d_hat')"),
     ParamSpec("design", "miss_gain", lo=0.0, hi=1.0, hi_open=False, runtime=False, required=False, unit="-",
               doc="implicit law: the share of the prediction miss its target cancels (default 1 with delay 0, "
                   "0.25 with delay 1; below about 0.5 the loop tolerates a one-sample delay error)"),

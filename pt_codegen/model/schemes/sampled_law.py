@@ -68,6 +68,8 @@ class Setup:
     emulation: sp.Expr = sp.Integer(1)
     #: design.miss_gain: the share of the miss the target cancels (1: all of it)
     miss_gain: sp.Expr = sp.Integer(1)
+    #: d' in the held-sample velocity bias: 0 (d held) or the observer's d_hat' (design.bias)
+    d_rate: sp.Expr = sp.Integer(0)
 
 
 #: design.dtilde -> the share of the held prediction miss emulated as d~ in the backward-Euler
@@ -87,6 +89,17 @@ def law_options(values: dict, delay: int) -> tuple[sp.Expr, sp.Expr]:
     emulation = DTILDE[values.get("design.dtilde", DTILDE_DEFAULT)]
     gain = values.get("design.miss_gain")
     return emulation, (MISS_GAIN_DEFAULT[delay] if gain is None else sp.nsimplify(gain))
+
+
+#: design.bias: what the held-sample velocity bias takes for d' (:func:`velocity_bias`): ``d_held``
+#: (d' = 0, the law of issue 8) or ``dhat_rate`` (the observer's d_hat', its right-hand side).
+BIAS = ("d_held", "dhat_rate")
+BIAS_DEFAULT = "d_held"
+
+
+def bias_uses_rate(values: dict) -> bool:
+    """Whether the design's velocity bias takes the observer's d_hat' (design.bias)."""
+    return values.get("design.bias", BIAS_DEFAULT) == "dhat_rate"
 
 
 @dataclass(frozen=True)
@@ -247,19 +260,21 @@ def _newton_iterations(res: Residual, gains_key: tuple, h_range: tuple[float, fl
     return n_max, err
 
 
-def velocity_bias(P: SimpleNamespace, Ts: sp.Expr, x2: sp.Expr, xd_ddot: sp.Expr) -> sp.Expr:
+def velocity_bias(P: SimpleNamespace, Ts: sp.Expr, x2: sp.Expr, xd_ddot: sp.Expr,
+                  d_rate: sp.Expr = sp.Integer(0)) -> sp.Expr:
     """Mean of e2 over a sample minus the mean of its end values, to second order: kappa*e2'' with
     kappa = -Ts^2/12 (the trapezoid rule's error, integrated here) and e2'' = x2'' - xd''' along
-    (2) with u and d held (differentiated from ``plant_rhs``), x2' ~ xd'' and xd''' ~ 0."""
+    (2) with u held (differentiated from ``plant_rhs``), x2' ~ xd'', xd''' ~ 0 and d' = ``d_rate``
+    (0: d held, the law of issue 8; ``design.bias = "dhat_rate"``: the observer's d_hat')."""
     from pt_codegen.model.plant import plant_rhs  # noqa: PLC0415
 
     tau, f0, f1, f2 = sp.symbols("tau f0 f1 f2", real=True)
     f = f0 + f1 * tau + f2 * tau**2 / 2  # e2 over the sample, f2 = e2''
     kappa = sp.diff(sp.integrate(f, (tau, 0, Ts)) / Ts - (f.subs(tau, 0) + f.subs(tau, Ts)) / 2, f2)
-    x1s, x2s, u, d, x2dot = sp.symbols("x1 x2 u d x2dot", real=True)
+    x1s, x2s, u, d, x2dot, ddot = sp.symbols("x1 x2 u d x2dot ddot", real=True)
     acc = plant_rhs(x1s, x2s, u, d, P.a0, P.a1, P.b0)[1]
-    jerk = sp.diff(acc, x1s) * x2s + sp.diff(acc, x2s) * x2dot  # d/dt of x2' with u, d held
-    return sp.expand(kappa * jerk.subs({x2s: x2, x2dot: xd_ddot}))
+    jerk = sp.diff(acc, x1s) * x2s + sp.diff(acc, x2s) * x2dot + sp.diff(acc, d) * ddot  # d/dt of x2', u held
+    return sp.expand(kappa * jerk.subs({x2s: x2, x2dot: xd_ddot, ddot: d_rate}))
 
 
 # --- the statements ------------------------------------------------------------------------------
@@ -341,8 +356,9 @@ def implicit_controller(lb: LetBuilder, P: SimpleNamespace, scheme: ModuleType, 
     res = backward_euler_residual(scheme)
     Ts, phi, bd = setup.Ts, setup.phi, setup.bd
     e1 = lb.let("e1", y - xd, "position tracking error at t_k, eq. (24)")
-    c = lb.let("e2_bias", velocity_bias(P, Ts, x2, xd_ddot),
-               "mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''")
+    c = lb.let("e2_bias", velocity_bias(P, Ts, x2, xd_ddot, setup.d_rate),
+               "mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''"
+               + ("" if setup.d_rate == 0 else ", d' = d_hat' (design.bias)"))
     e2 = lb.let("e2", x2 - xd_dot + c, "velocity tracking error at t_k, eq. (24), as the sample's mean")
     _, sig1_k, sig2_k = _sigmas(lb, P, form, setup.time(0), "", "t_k")
     s = lb.let("s", sig1_k * e1 + sig2_k * e2, "sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2")
@@ -361,7 +377,7 @@ def implicit_controller(lb: LetBuilder, P: SimpleNamespace, scheme: ModuleType, 
         x0 = [lb.let(f"xp{i + 1}", sum(phi[i][j] * x0[j] for j in range(3)) + bd[i] * setup.u_prev,
                      "x(t_k+1) predicted by the nominal ZOH model under the command applied now (delay 1)")
               for i in range(2)] + [dhat]
-        c = lb.let("e2_bias_0", velocity_bias(P, Ts, x0[1], xd_ddot), "the velocity bias at t_k+1, from the predicted x2")
+        c = lb.let("e2_bias_0", velocity_bias(P, Ts, x0[1], xd_ddot, setup.d_rate), "the velocity bias at t_k+1, from the predicted x2")
         r0, rd0 = ref(setup.delay)
         _, sg1, sg2 = _sigmas(lb, P, form, setup.time(setup.delay), "_0", "t_k+1")
         s_now = lb.let("s_0", sg1 * (x0[0] - r0) + sg2 * (x0[1] - rd0 + c), "s (25) at t_k+1 from the prediction")
