@@ -37,7 +37,8 @@ def _law_values(delay: int, tick: int, surface=None, options=(1, 1)) -> dict:
     t = sp.Symbol("t", real=True)
     setup = sampled_law.Setup(phi=phi, bd=bd, Ts=Ts, time=lambda k: t if k == 0 else (tick_s + k) * Ts,
                               u_prev=sp.Symbol("u_prev", real=True), delay=delay, first=sp.Eq(tick_s, 0), iterations=4,
-                              emulation=sp.Integer(options[0]), miss_gain=sp.nsimplify(options[1]))
+                              emulation=sp.Integer(options[0]), miss_gain=sp.nsimplify(options[1]),
+                              d_rate=sp.Symbol("dhat_rate", real=True) if len(options) > 2 else sp.Integer(0))
     ins = dict(y=sp.Rational(3, 2), v=sp.Rational(-40), dhat=sp.Rational(12345), xd=sp.Rational(7, 5),
                xd_dot=sp.Rational(-41), xd_ddot=sp.Rational(250))
     sym = {k: sp.Symbol(k, real=True) for k in ins}
@@ -46,7 +47,8 @@ def _law_values(delay: int, tick: int, surface=None, options=(1, 1)) -> dict:
                                           sym["xd_dot"], sym["xd_ddot"])
     nxt = law.finish(lb, law.u_raw)
     env = {sym[k]: v for k, v in ins.items()} | {tick_s: tick, Ts: TS, t: tick * TS, sp.Symbol("u_prev", real=True): sp.Rational(1, 3),
-                                                   sp.Symbol("s_pred", real=True): sp.Rational(1234)} | NUM
+                                                   sp.Symbol("s_pred", real=True): sp.Rational(1234),
+                                                   sp.Symbol("dhat_rate", real=True): sp.Rational(options[2] if len(options) > 2 else 0)} | NUM
     vals = _evaluate(lb.body, {k: sp.Float(v, 50) if not isinstance(v, sp.Basic) or v.is_number else v for k, v in env.items()})
     ev = lambda e: mpmath.mpf(sp.N(sp.sympify(e).xreplace(vals), 50))  # noqa: E731
     return {"vals": vals, "ev": ev, "ins": ins, "phi": phi, "bd": bd, "law": law, "next": nxt, "env": env}
@@ -74,8 +76,31 @@ def _surface(at, e1, e2):
     return s.subs(t, at)
 
 
-#: (emulation, miss_gain): emulate (issue 8's law), cancel (the default), shares of the miss.
-OPTIONS = [(1, 1), (0, 1), (1, 0.5), (0, 0.25)]
+#: (emulation, miss_gain[, d_hat']): emulate (issue 8's law), cancel (the default), shares of the
+#: miss; a third entry: design.bias = dhat_rate with that d_hat' [um/s^3].
+OPTIONS = [(1, 1), (0, 1), (1, 0.5), (0, 0.25), (0, 1, 31400000), (0, 0.4, -2000000)]
+
+
+def _bias(v, xd_ddot, d_rate=0):
+    """The held-sample velocity bias typed here as an independent oracle: -Ts^2/12 * e2'',
+    e2'' = -a0*x2 - a1*x2' + d' along (2) with u held, x2' = xd''."""
+    return -TS**2 / 12 * (-P.a0 * v - P.a1 * xd_ddot + d_rate)
+
+
+@pytest.mark.parametrize("d_rate", [0, 31400000])
+def test_velocity_bias_is_the_trapezoid_error(d_rate):
+    """velocity_bias (derived from plant (2)) equals the oracle, d' = 0 and d' = d_hat'."""
+    v, a = sp.Rational(-40), sp.Rational(250)
+    got = sampled_law.velocity_bias(P, TS, v, a, sp.Integer(d_rate))
+    assert sp.simplify(got - _bias(v, a, d_rate)) == 0
+
+
+def test_velocity_bias_oracle_catches_a_dropped_rate(monkeypatch):
+    """Planted defect: the d' term left out of velocity_bias -> the oracle check fails."""
+    good = sampled_law.velocity_bias
+    monkeypatch.setattr(sampled_law, "velocity_bias", lambda P_, Ts, x2, a, d_rate=0: good(P_, Ts, x2, a))
+    with pytest.raises(AssertionError):
+        test_velocity_bias_is_the_trapezoid_error(31400000)
 
 
 @pytest.mark.parametrize("options", OPTIONS, ids=lambda o: f"emulation{o[0]}-miss{o[1]}")
@@ -89,18 +114,23 @@ def test_statements_equal_the_symbolic_law(delay, tick, options):
     r = _law_values(delay, tick, options=options)
     ev, ins, vals, env = r["ev"], r["ins"], r["vals"], r["env"]
     sym = lambda n: sp.Symbol(n, real=True)  # noqa: E731
-    bias = sampled_law.velocity_bias(P, TS, ins["v"], ins["xd_ddot"]).xreplace(NUM)
+    rate = options[2] if len(options) > 2 else 0
+    bias = _bias(ins["v"], ins["xd_ddot"], rate).xreplace(NUM)
     s_k = _surface(tick * TS, ins["y"] - ins["xd"], ins["v"] - ins["xd_dot"] + bias).xreplace(NUM)
     assert abs(ev(vals[sym("s")]) - ev(s_k)) <= 1e-30 * abs(ev(s_k))
     n = delay + 1
     x = [ins["y"], ins["v"], ins["dhat"]]
     if delay:
         x = [sum(r["phi"][i][j] * x[j] for j in range(3)) + r["bd"][i] * env[sym("u_prev")] for i in range(2)] + [ins["dhat"]]
+        x_pred1 = x[1]
+        # the last miss, in s, is a state error along Bd at t_k+1: carried by Phi to t_k+2
+        gain0 = _surface((tick + 1) * TS, r["bd"][0], r["bd"][1]).xreplace(NUM)
+        x = [x[i] + r["bd"][i] * vals[sym("delta_in")] / gain0 for i in range(2)] + [ins["dhat"]]
     u = vals[r["law"].u_raw]
     x_next = [sum(r["phi"][i][j] * x[j] for j in range(3)) + r["bd"][i] * u for i in range(2)]
     tau = n * TS
     ref, ref_dot = (ins["xd"] + tau * ins["xd_dot"] + tau**2 / 2 * ins["xd_ddot"], ins["xd_dot"] + tau * ins["xd_ddot"])
-    bias_n = bias if not delay else sampled_law.velocity_bias(P, TS, x[1], ins["xd_ddot"]).xreplace(NUM)
+    bias_n = bias if not delay else _bias(x_pred1, ins["xd_ddot"], rate).xreplace(NUM)
     s_next = _surface((tick + n) * TS, x_next[0] - ref, x_next[1] - ref_dot + bias_n).xreplace(NUM)
     target = ev(vals[sym("s_target")])
     assert abs(ev(s_next) - target) <= 1e-25 * max(1, abs(target))
@@ -288,3 +318,11 @@ def test_c_python_casadi_agree_for_the_other_laws(tmp_path, controller, delay):
     results = verify(generate(d, tmp_path), steps=3000, compiler="gcc", with_casadi=True)
     assert results and all(r.ok for r in results), [r.table() for r in results if not r.ok]
     assert any("CasADi" in r.label for r in results)
+
+
+def test_statements_check_catches_a_dropped_carried_miss(monkeypatch):
+    """Planted defect: with delay 1 the last miss not carried over the predicted sample ->
+    the ZOH model's s at t_k+2 under the command misses the target."""
+    monkeypatch.setattr(sampled_law, "_carried_miss", lambda *a: sp.Integer(0))
+    with pytest.raises(AssertionError):
+        test_statements_equal_the_symbolic_law(1, 300, (0, 1))

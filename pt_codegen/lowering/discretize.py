@@ -27,6 +27,7 @@ from pt_codegen.lowering.discretizations import Discretization, StepContext, get
 from pt_codegen.lowering.discretizations.passes import optimise
 from pt_codegen.lowering.discretizations.zoh_observer import zoh_model
 from pt_codegen.ir.statements import Constant, Field, LetBuilder, StepProgram, drop_unused, free_symbols, walk
+from pt_codegen.lowering import position
 from pt_codegen.lowering.paramcheck import rules as param_rules, seen_fields, step_rules, verdict_field
 from pt_codegen.model.schemes import get_scheme, sampled_law
 from pt_codegen.model.schemes.protocol import has_hook
@@ -81,6 +82,8 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
                          f"allowed: {', '.join(scheme.DISCRETIZATIONS)}")
     disc = get_discretization(method)
     ctx, iface = _context(design, method, scheme, disc)
+    if position.enabled(design):
+        ctx.position = position.position(ctx)
     disc.before_controller(ctx)
     ctl = _control(ctx, disc)
     extra_next = ctl.law.finish(ctx.lb, ctl.u) if ctl.law else {}
@@ -93,6 +96,8 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
     next_state["u_prev"] = ctl.u
     next_state.update(extra_next)
     next_state.update(disc.next_state(ctx))
+    if ctx.position is not None:
+        next_state.update(position.next_state(ctx, ctx.position))
     if _projected(design, scheme) and not ctx.timed:
         next_state[PRIMED.name] = ctx.lb.let("primed_next", sp.Integer(1), "a sample has run: s_pred holds a prediction")
     body = drop_unused(ctx.lb.body, list(outputs_map.values()) + list(next_state.values()))
@@ -137,6 +142,8 @@ def _interface(design: Design, scheme, disc: Discretization, timed: bool) -> Int
         state.append(Field("tick", "uint32_t", unit="samples", doc="sample counter; stops once t >= max(T1, T2)"))
     state += list(disc.state)
     state += _law_state(design, scheme, timed)
+    if position.enabled(design):
+        state += list(position.STATE)
     order = list(INPUT_LIMITS.values())
     limit_keys = sorted({INPUT_LIMITS[f.name] for f in inputs if f.name in INPUT_LIMITS}, key=order.index)
     return Interface(inputs, state, limit_keys)
@@ -238,7 +245,8 @@ def _sampled_setup(ctx: StepContext, phi, bd, disc: Discretization) -> "sampled_
     g_lo, g_hi = (1.0 / (design.param("T2") + design.param("mu2")), 1.0 / design.param("mu2"))
     n, _ = sampled_law.newton_iterations(res, gains, (design.Ts * g_lo, design.Ts * g_hi))
     emulation, miss_gain = sampled_law.law_options(design.values, design.delay)
-    d_rate = _dhat_rate(ctx, disc) if sampled_law.bias_uses_rate(design.values) else sp.Integer(0)
+    rate_on = sampled_law.bias_uses_rate({**design.values, "design.discretization": ctx.method})
+    d_rate = _dhat_rate(ctx, disc) if rate_on else sp.Integer(0)
     return sampled_law.Setup(phi=phi, bd=bd, Ts=ctx.Ts, time=lambda k: ctx_time(ctx, k), u_prev=ctx.u_prev,
                              delay=design.delay, first=sp.Eq(_sym("tick"), 0), iterations=n,
                              emulation=emulation, miss_gain=miss_gain, d_rate=d_rate)
@@ -297,6 +305,8 @@ def _state_init(ctx: StepContext, disc: Discretization) -> dict[str, sp.Expr]:
     state_init["u_prev"] = u0
     state_init.update(disc.state_init())
     state_init.update({f.name: sp.Integer(0) for f in _law_state(ctx.design, ctx.scheme, ctx.timed)})
+    if ctx.position is not None:
+        state_init.update({f.name: sp.Integer(0) for f in position.STATE})
     return state_init
 
 
@@ -314,6 +324,8 @@ def _notes(ctx: StepContext, disc: Discretization, constants: list[Constant], ct
         notes.append("Controller: implicit (the reaching law's sign() discretized as a projection, backward Euler; "
                      "closed form, no iteration; d~ emulated by s_pred and e2 taken as the held sample's mean, "
                      "as the sampled-data law does).")
+    if ctx.position is not None:
+        notes += position.notes(design)
     if design.delay:
         notes.append("Delay: 1 sample: apply out.u at the next sample; the observer advances with the command applied now (u_prev).")
     return notes + ctx.scheme.header_notes(design)

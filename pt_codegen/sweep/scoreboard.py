@@ -216,13 +216,29 @@ def scan_cases(design: Design) -> list[Case]:
     return out
 
 
+def _stated(design: Design, sigma: float) -> Design | None:
+    """The design built for a stated sensor noise (design.noise_std = sigma), or None where the
+    option does not apply (another scheme or law, the velocity estimated, delay 1)."""
+    if (design.scheme != "pteso_ptsmc" or design.controller != "implicit" or design.velocity != "measured"
+            or design.delay or "design.noise_std" in design.values):
+        return None
+    return design.with_values(design__noise_std=sigma)
+
+
 def noise_cases(design: Design) -> list[Case]:
-    """Noise on y, 3 seeds each (worst seed)."""
+    """Noise on y, 3 seeds each (worst seed): the law built for the stated noise (design.noise_std
+    = sigma, where it applies: ``noise.<sigma>``) and the law with none stated
+    (``noise.<sigma>.unstated``; the only row where the option does not apply)."""
     out = []
     for sigma in NOISE:
-        runs = [r for s in SEEDS for r in run_points(design, [Axis("sim.noise_std", (sigma,))], seed=s)]
-        out.append(Case(f"noise.{sigma:g}", f"noise on y, sigma = {sigma:g} um (worst of {len(SEEDS)} seeds)",
-                        worst(runs), runs))
+        stated = _stated(design, sigma)
+        for d, suffix, what in ((stated, "", f"the law built for it (design.noise_std = {sigma:g})"),
+                                (design, ".unstated" if stated else "", "design.noise_std not stated")):
+            if d is None:
+                continue
+            runs = [r for s in SEEDS for r in run_points(d, [Axis("sim.noise_std", (sigma,))], seed=s)]
+            out.append(Case(f"noise.{sigma:g}{suffix}", f"noise on y, sigma = {sigma:g} um (worst of {len(SEEDS)} "
+                            f"seeds), {what}", worst(runs), runs))
     return out
 
 

@@ -138,12 +138,19 @@ def plots(cases: list) -> dict[str, bytes]:
     for c in cases:
         if c.id.startswith("noise."):
             sig = [r["point"]["sim.noise_std"] for r in c.runs]
-            ax[0].loglog(sig, [r["figures"]["e1"] for r in c.runs], "o", color="C0")
-            ax[1].loglog(sig, [r["figures"]["tv"] for r in c.runs], "o", color="C1")
+            unstated = c.id.endswith(".unstated")
+            style = dict(marker="x" if unstated else "o", ls="none", color="C1" if unstated else "C0",
+                         label="design.noise_std not stated" if unstated else "the law built for the stated sigma")
+            ax[0].loglog(sig, [r["figures"]["e1"] for r in c.runs], **style)
+            ax[1].loglog(sig, [r["figures"]["tv"] for r in c.runs], **style)
     ax[0].set(xlabel="sigma on y [um]", ylabel="max abs e1 after T2 (true position) [um]", title="noise: every seed")
     ax[1].set(xlabel="sigma on y [um]", ylabel="TV(u) after T2 [V]")
     for a in ax:
         a.grid(True, lw=0.3)
+        handles, labels = a.get_legend_handles_labels()
+        keep = dict(zip(labels, handles))
+        if keep:
+            a.legend(keep.values(), keep.keys(), fontsize=7)
     out["noise.png"] = _png(fig, plt)
     return out
 

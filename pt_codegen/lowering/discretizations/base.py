@@ -33,10 +33,13 @@ class StepContext:
     rate: int | None  # 1/Ts as an integer (float32 steps), or None
     model: tuple | None  # (phi, bd, constants, data) of the exact ZOH of (2), or None
     constants: list[Constant] = field(default_factory=list)
+    #: the position the observer and the law read instead of y (design.noise_std), or None
+    position: sp.Expr | None = None
 
     @property
-    def y(self) -> sp.Symbol:
-        return sym("y")
+    def y(self) -> sp.Expr:
+        """The position the step reads: y, or its filtered value (:mod:`pt_codegen.lowering.position`)."""
+        return sym("y") if self.position is None else self.position
 
     @property
     def v(self) -> sp.Symbol | None:

@@ -50,6 +50,9 @@ SPECS: list[ParamSpec] = [
     ParamSpec("design", "dtilde", kind="str", choices=tuple(sampled_law.DTILDE), runtime=False, required=False,
               doc="implicit law: the last sample's prediction miss emulated as d~ in (28) ('emulate') or only "
                   "cancelled ('cancel', default)"),
+    ParamSpec("design", "noise_std", lo=0.0, lo_open=False, runtime=False, required=False, unit="um",
+              doc="standard deviation of the position sensor's noise the law is built for (0: none stated, the law "
+                  "reads y; > 0: a filtered position, velocity measured and delay 0)"),
     ParamSpec("design", "bias", kind="str", choices=sampled_law.BIAS, runtime=False, required=False,
               doc="implicit law: d' in the held-sample velocity bias: 'd_held' (0) or 'dhat_rate' (the "
                   "observer's d_hat')"),

@@ -20,13 +20,10 @@ zero-order-hold matrices the zoh observer uses (:mod:`pt_codegen.model.zoh`).  P
 """
 from __future__ import annotations
 
-import functools
-import math
 from dataclasses import dataclass, field
 from types import ModuleType, SimpleNamespace
 from typing import Callable
 
-import numpy as np
 import sympy as sp
 
 from pt_codegen.model.sliding import signal_symbols, sliding_dynamics
@@ -77,10 +74,11 @@ class Setup:
 #: the equation has d~ = 0, the target still subtracts the whole miss).
 DTILDE = {"emulate": sp.Integer(1), "cancel": sp.Integer(0)}
 #: The defaults, picked on the robustness scoreboard (docs/robustness.md): d~ cancelled; the whole
-#: miss cancelled with delay 0, a quarter of it with delay 1 (the loop then tolerates the command
-#: applied at once or two samples late, as a target that misreads the delay applies it).
+#: miss cancelled with delay 0, 2/5 of it with delay 1 (the loop then does not run away when the
+#: command is applied at once or two samples late, as a target that misreads the delay applies it:
+#: it alternates, bounded; from 1/2 up it runs away).
 DTILDE_DEFAULT = "cancel"
-MISS_GAIN_DEFAULT = {0: sp.Integer(1), 1: sp.Rational(1, 4)}
+MISS_GAIN_DEFAULT = {0: sp.Integer(1), 1: sp.Rational(2, 5)}
 
 
 def law_options(values: dict, delay: int) -> tuple[sp.Expr, sp.Expr]:
@@ -93,13 +91,16 @@ def law_options(values: dict, delay: int) -> tuple[sp.Expr, sp.Expr]:
 
 #: design.bias: what the held-sample velocity bias takes for d' (:func:`velocity_bias`): ``d_held``
 #: (d' = 0, the law of issue 8) or ``dhat_rate`` (the observer's d_hat', its right-hand side).
+#: The default, picked on the robustness scoreboard: dhat_rate where the observer tells d_hat'
+#: before the control law (the zoh observer), else d_held.
 BIAS = ("d_held", "dhat_rate")
-BIAS_DEFAULT = "d_held"
 
 
 def bias_uses_rate(values: dict) -> bool:
-    """Whether the design's velocity bias takes the observer's d_hat' (design.bias)."""
-    return values.get("design.bias", BIAS_DEFAULT) == "dhat_rate"
+    """Whether the design's velocity bias takes the observer's d_hat' (design.bias; default
+    dhat_rate with the zoh observer, d_held otherwise)."""
+    default = "dhat_rate" if values.get("design.discretization", "zoh") == "zoh" else "d_held"
+    return values.get("design.bias", default) == "dhat_rate"
 
 
 @dataclass(frozen=True)
@@ -183,81 +184,6 @@ def newton_start(res: Residual, r: sp.Expr, h: sp.Expr) -> sp.Expr:
     R(z) = z*(1 + h k_sat) + h*bound*tanh(.) - r nearer 0 (both are lower bounds of |root|)."""
     a = sp.Abs(r)
     return sp.sign(r) * sp.Max(a / (1 + h * res.K), (a - h * res.bound) / (1 + h * res.k_sat))
-
-
-def _newton_functions(res: Residual, gains: dict) -> tuple[Callable, Callable]:
-    """(start(r, h), step(z, r, h)): the law's Newton start and one Newton step, numpy."""
-    args = (res.z, res.s0, res.delta, res.h)
-    Rf = sp.lambdify(args, res.R.xreplace(gains), "numpy")
-    dRf = sp.lambdify(args, res.dR.xreplace(gains), "numpy")
-    start = sp.lambdify((sp.Symbol("r"), res.h), newton_start(res, sp.Symbol("r"), res.h).xreplace(gains), "numpy")
-
-    def step(z: np.ndarray, r: np.ndarray, h: np.ndarray) -> np.ndarray:
-        zero = np.zeros_like(r)
-        return z - Rf(z, r, zero, h) / dRf(z, r, zero, h)
-
-    return start, step
-
-
-def newton_numeric(res: Residual, gains: dict, h: np.ndarray, r: np.ndarray, n: int) -> np.ndarray:
-    """The law's Newton iterate z_n (double precision, numpy) for arrays h, r."""
-    start, step = _newton_functions(res, gains)
-    z = start(r, h)
-    for _ in range(n):
-        z = step(z, r, h)
-    return z
-
-
-def _grid(h_range: tuple[float, float], r_range: tuple[float, float], points: int) -> tuple[np.ndarray, np.ndarray]:
-    hs = np.geomspace(*h_range, 41)
-    rs = np.geomspace(*r_range, points)
-    return tuple(a.ravel() for a in np.meshgrid(hs, rs))
-
-
-def newton_error(res: Residual, gains: dict, h_range: tuple[float, float], n: int,
-                 r_range: tuple[float, float] = R_RANGE, points: int = 400, root: np.ndarray | None = None) -> float:
-    """Worst relative error |z_n - root|/|root| of the double-precision iteration over a log grid
-    of h in ``h_range`` and |r| in ``r_range`` (the law is odd in r); the root by 60 steps in
-    extended precision (numpy longdouble), or ``root`` when given (on the same grid)."""
-    H, Rr = _grid(h_range, r_range, points)
-    if root is None:
-        root = _root(res, gains, H, Rr)
-    return _worst_relative(newton_numeric(res, gains, H, Rr, n), root)
-
-
-def _root(res: Residual, gains: dict, H: np.ndarray, Rr: np.ndarray) -> np.ndarray:
-    """The backward-Euler root on the grid: 60 Newton steps in extended precision."""
-    return newton_numeric(res, gains, H.astype(np.longdouble), Rr.astype(np.longdouble), 60)
-
-
-def _worst_relative(z: np.ndarray, root: np.ndarray) -> float:
-    return float(np.max(np.abs(z - root) / np.abs(root)))
-
-
-def newton_iterations(res: Residual, gains: dict, h_range: tuple[float, float], rtol: float = NEWTON_RTOL) -> tuple[int, float]:
-    """(n, error): the smallest n <= NEWTON_MAX whose worst relative error is <= rtol.  A pure
-    function of its arguments and of NEWTON_MAX and R_RANGE, so remembered per process (a design
-    is lowered several times: the step, the sampled-data conditions, verify)."""
-    key = tuple(sorted(((str(k), k, v) for k, v in gains.items()), key=lambda kv: kv[0]))
-    return _newton_iterations(res, key, tuple(float(x) for x in h_range), float(rtol), NEWTON_MAX, R_RANGE)
-
-
-@functools.lru_cache(maxsize=256)
-def _newton_iterations(res: Residual, gains_key: tuple, h_range: tuple[float, float], rtol: float,
-                       n_max: int, r_range: tuple[float, float]) -> tuple[int, float]:
-    gains = {k: v for _, k, v in gains_key}
-    H, Rr = _grid(h_range, r_range, 400)
-    root = _root(res, gains, H, Rr)
-    # z_n by one more step from z_(n-1): the same operations as newton_error(..., n), lambdified once.
-    start, step = _newton_functions(res, gains)
-    z = start(Rr, H)
-    err = math.inf
-    for n in range(1, n_max + 1):
-        z = step(z, Rr, H)
-        err = _worst_relative(z, root)
-        if err <= rtol:
-            return n, err
-    return n_max, err
 
 
 def velocity_bias(P: SimpleNamespace, Ts: sp.Expr, x2: sp.Expr, xd_ddot: sp.Expr,
@@ -349,6 +275,16 @@ def _target(lb: LetBuilder, res: Residual, setup: Setup, s_start: sp.Expr, d_eq:
                   + ("" if setup.miss_gain == 1 else f" times {sp.sstr(setup.miss_gain)} (design.miss_gain)"))
 
 
+def _carried_miss(phi: list, bd: list, d_in: sp.Expr, sig_next: tuple, sig0: tuple | None) -> sp.Expr:
+    """With delay 1, the state predicted for t_k+1 misses what the last sample missed (the miss
+    ``d_in`` in s, along the input direction Bd: a d~ enters as the command does); carried to
+    t_k+2 by Phi it adds d_in*(sigma(t_k+2).Phi.Bd)/(sigma(t_k+1).Bd) to the free s (0: delay 0)."""
+    if sig0 is None:
+        return sp.Integer(0)
+    pb = [sum(phi[i][j] * bd[j] for j in range(3)) for i in range(2)]
+    return d_in * (sig_next[0] * pb[0] + sig_next[1] * pb[1]) / (sig0[0] * bd[0] + sig0[1] * bd[1])
+
+
 def implicit_controller(lb: LetBuilder, P: SimpleNamespace, scheme: ModuleType, setup: Setup,
                         y, x2, dhat, xd, xd_dot, xd_ddot) -> Law:
     """Lets the sampled-data law (module docstring); returns its :class:`Law`."""
@@ -380,10 +316,11 @@ def implicit_controller(lb: LetBuilder, P: SimpleNamespace, scheme: ModuleType, 
         c = lb.let("e2_bias_0", velocity_bias(P, Ts, x0[1], xd_ddot, setup.d_rate), "the velocity bias at t_k+1, from the predicted x2")
         r0, rd0 = ref(setup.delay)
         _, sg1, sg2 = _sigmas(lb, P, form, setup.time(setup.delay), "_0", "t_k+1")
+        sig0 = (sg1, sg2)
         s_now = lb.let("s_0", sg1 * (x0[0] - r0) + sg2 * (x0[1] - rd0 + c), "s (25) at t_k+1 from the prediction")
         s_start = None  # the prediction misses d~ over the sample in hand: add the last miss (below)
     else:
-        s_now, s_start = s, s
+        s_now, s_start, sig0 = s, s, None
     r1, rd1 = ref(setup.delay + 1)
     G2n, sg1n, sg2n = _sigmas(lb, P, form, setup.time(setup.delay + 1), "_next", "t0 + Ts")
     q = [lb.let(f"q{i + 1}", sum(phi[i][j] * x0[j] for j in range(3)) - rr, "error at t0 + Ts predicted with u = 0 (ZOH)")
@@ -395,7 +332,8 @@ def implicit_controller(lb: LetBuilder, P: SimpleNamespace, scheme: ModuleType, 
         s_start = lb.let("s_start", s_now + d_in, "s(t_k+1): the prediction plus the last sample's miss (held to |d~| <= k2)")
     d_eq = setup.emulation * d_in
     target = _target(lb, res, setup, s_start, d_eq, delta, h)
-    sq = lb.let("s_free", sg1n * q[0] + sg2n * (q[1] + c), "s(t0 + Ts) predicted with u = 0")
+    sq = lb.let("s_free", sg1n * q[0] + sg2n * (q[1] + c) + _carried_miss(phi, bd, d_in, (sg1n, sg2n), sig0),
+                "s(t0 + Ts) predicted with u = 0" + (" and the last miss carried over the sample" if setup.delay else ""))
     sb = lb.let("s_gain", sg1n * bd[0] + sg2n * bd[1], "d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)")
     u_raw = lb.let("u_raw", (target - sq) / sb, "the held command that reaches s_target under the ZOH model")
 
@@ -405,3 +343,10 @@ def implicit_controller(lb: LetBuilder, P: SimpleNamespace, scheme: ModuleType, 
 
     del G2n
     return Law(u_raw, finish)
+
+
+# the numeric Newton helpers, re-exported (they need Residual and newton_start above)
+from pt_codegen.model.schemes.sampled_newton import (  # noqa: E402
+    newton_error, newton_iterations, newton_numeric)
+
+__all__ = ["newton_error", "newton_iterations", "newton_numeric"]
