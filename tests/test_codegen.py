@@ -80,10 +80,11 @@ def _regenerate_all(out, hashseed: str) -> None:
         "import json, pathlib, sys\n"
         "from pt_codegen.design.design import design_from_values\n"
         "from pt_codegen.codegen.emit import generate\n"
+        "from pt_codegen.commands.generate import margin_notes, margin_summary\n"
         "for m in sys.argv[2:]:\n"
         "    man = json.loads(pathlib.Path(m).read_text())\n"
         "    d = design_from_values(man['design'], man['preset'], man['design_values'], m)\n"
-        "    generate(d, sys.argv[1])\n"
+        "    generate(d, sys.argv[1], notes=margin_notes(margin_summary(d)))  # as pt-codegen generate\n"
     )
     env = dict(os.environ, PYTHONHASHSEED=hashseed)
     subprocess.run([sys.executable, "-c", code, str(out), *[str(p / "manifest.json") for p in COMMITTED]],

@@ -63,6 +63,7 @@ static const double root_h1 = 5.7210682538063045e-05; /* half the imaginary part
 /* plant (2), folded at generation time */
 static const double a0 = 3206600.0;
 static const double a1 = 2372.0;
+static const double inv_Ts = 10000.0; /* 1/Ts, folded at generation time */
 
 const pteso_ptsmc_exp_params pteso_ptsmc_exp_default_params = {
     .rho0 = 20.0,
@@ -516,11 +517,13 @@ int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
                          + NAck[3][1] * dpoly3;
                     L3 = NAck[3][2] * dpoly3;
                 }
+                /* d_hat' of the observer over the coming sample, for the velocity bias */
+                const double dhat_rate = L3 * inv_Ts * (y - xh1);
                 const double e1 = y - xd; /* position tracking error at t_k, eq. (24) */
                 const double tmp1 = 0.08333333333333333 * (Ts * Ts);
                 /* mean minus end-point value of e2 over a held sample (u held bends x2):
-                 * -Ts^2/12*e2'' */
-                const double e2_bias = a0 * tmp1 * xh2 + a1 * tmp1 * xd_ddot;
+                 * -Ts^2/12*e2'', d' = d_hat' (design.bias) */
+                const double e2_bias = a0 * tmp1 * xh2 + a1 * tmp1 * xd_ddot - dhat_rate * tmp1;
                 /* velocity tracking error at t_k, eq. (24), as the sample's mean */
                 const double e2 = e2_bias - xd_dot + xh2;
                 double sigma1, sigma2;
@@ -577,35 +580,35 @@ int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
                 /* Newton start: the bound of the root nearer 0 (monotone iteration) */
                 const double z_0 = ((r_be > 0.0) ? (1.0) : (((r_be < 0.0) ? (-1.0) : (0.0))))
                                    * ((tmp10 < tmp11 || tmp11 != tmp11) ? (tmp11) : (tmp10));
-                const double tmp12 = tmp8 * tmp9;
-                const double tmp13 = ptc_tanh(tmp9 * z_0);
+                const double tmp12 = ptc_tanh(tmp9 * z_0);
+                const double tmp13 = tmp8 * tmp9;
                 const double tmp14 =
-                    (tmp13 * tmp8 - s + tmp6 * z_0) / (tmp6 + tmp12 * (1.0 - tmp13 * tmp13));
+                    (tmp6 * z_0 - s + tmp8 * tmp12) / (tmp13 * (1.0 - tmp12 * tmp12) + tmp6);
                 /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
                 const double z_1 = z_0 - tmp14;
                 const double tmp15 = ptc_tanh(tmp9 * z_1);
                 const double tmp16 =
-                    (tmp15 * tmp8 - s + tmp6 * z_1) / (tmp6 + tmp12 * (1.0 - tmp15 * tmp15));
+                    (tmp15 * tmp8 - s + tmp6 * z_1) / (tmp13 * (1.0 - tmp15 * tmp15) + tmp6);
                 /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
                 const double z_2 = z_1 - tmp16;
                 const double tmp17 = ptc_tanh(tmp9 * z_2);
                 const double tmp18 =
-                    (tmp17 * tmp8 - s + tmp6 * z_2) / (tmp6 + tmp12 * (1.0 - tmp17 * tmp17));
+                    (tmp17 * tmp8 - s + tmp6 * z_2) / (tmp13 * (1.0 - tmp17 * tmp17) + tmp6);
                 /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
                 const double z_3 = z_2 - tmp18;
                 const double tmp19 = ptc_tanh(tmp9 * z_3);
                 const double tmp20 =
-                    (tmp19 * tmp8 - s + tmp6 * z_3) / (tmp6 + tmp12 * (1.0 - tmp19 * tmp19));
+                    (tmp19 * tmp8 - s + tmp6 * z_3) / (tmp13 * (1.0 - tmp19 * tmp19) + tmp6);
                 /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
                 const double z_4 = z_3 - tmp20;
                 const double tmp21 = ptc_tanh(tmp9 * z_4);
                 const double tmp22 =
-                    (tmp21 * tmp8 - s + tmp6 * z_4) / (tmp6 + tmp12 * (1.0 - tmp21 * tmp21));
+                    (tmp21 * tmp8 - s + tmp6 * z_4) / (tmp13 * (1.0 - tmp21 * tmp21) + tmp6);
                 /* Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
                 const double z_5 = z_4 - tmp22;
                 const double tmp23 = ptc_tanh(tmp9 * z_5);
                 const double tmp24 =
-                    (tmp23 * tmp8 - s + tmp6 * z_5) / (tmp6 + tmp12 * (1.0 - tmp23 * tmp23));
+                    (tmp23 * tmp8 - s + tmp6 * z_5) / (tmp13 * (1.0 - tmp23 * tmp23) + tmp6);
                 /* Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
                 const double z_6 = z_5 - tmp24;
                 /* s to aim at: the backward-Euler root less the d~ the prediction misses */

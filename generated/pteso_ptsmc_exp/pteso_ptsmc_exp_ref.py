@@ -39,6 +39,7 @@ root_h1 = 5.7210682538063045e-05  # half the imaginary part of a complex root pa
 # plant (2), folded at generation time
 a0 = 3206600.0
 a1 = 2372.0
+inv_Ts = 10000.0  # 1/Ts, folded at generation time
 
 
 def _div(a, b):
@@ -481,9 +482,10 @@ def step(st, p, inp, out):
                     L1 = NAck[0][0] + dpoly1  # observer gain by Ackermann's formula in N = Phi - I
                     L2 = NAck[0][1] + NAck[1][1] * dpoly1 + NAck[2][1] * dpoly2 + NAck[3][1] * dpoly3
                     L3 = NAck[3][2] * dpoly3
+                dhat_rate = L3 * inv_Ts * (y - xh1)  # d_hat' of the observer over the coming sample, for the velocity bias
                 e1 = y - xd  # position tracking error at t_k, eq. (24)
                 tmp1 = 0.08333333333333333 * (Ts * Ts)
-                e2_bias = a0 * tmp1 * xh2 + a1 * tmp1 * xd_ddot  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
+                e2_bias = a0 * tmp1 * xh2 + a1 * tmp1 * xd_ddot - dhat_rate * tmp1  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'', d' = d_hat' (design.bias)
                 e2 = e2_bias - xd_dot + xh2  # velocity tracking error at t_k, eq. (24), as the sample's mean
                 sigma1 = sigma2 = None
                 if p.T2 > t:  # phase of Gamma_2 at t_k
@@ -521,24 +523,24 @@ def step(st, p, inp, out):
                 tmp10 = _div(tmp7 - tmp8, tmp6)
                 tmp11 = _div(tmp7, h * (p.k1 + p.k2 * tmp9) + 1.0)
                 z_0 = (1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * (tmp11 if tmp10 < tmp11 or tmp11 != tmp11 else tmp10)  # Newton start: the bound of the root nearer 0 (monotone iteration)
-                tmp12 = tmp8 * tmp9
-                tmp13 = _ptc_tanh(tmp9 * z_0)
-                tmp14 = _div(tmp13 * tmp8 - s + tmp6 * z_0, tmp6 + tmp12 * (1.0 - tmp13 * tmp13))
+                tmp12 = _ptc_tanh(tmp9 * z_0)
+                tmp13 = tmp8 * tmp9
+                tmp14 = _div(tmp6 * z_0 - s + tmp8 * tmp12, tmp13 * (1.0 - tmp12 * tmp12) + tmp6)
                 z_1 = z_0 - tmp14  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
                 tmp15 = _ptc_tanh(tmp9 * z_1)
-                tmp16 = _div(tmp15 * tmp8 - s + tmp6 * z_1, tmp6 + tmp12 * (1.0 - tmp15 * tmp15))
+                tmp16 = _div(tmp15 * tmp8 - s + tmp6 * z_1, tmp13 * (1.0 - tmp15 * tmp15) + tmp6)
                 z_2 = z_1 - tmp16  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
                 tmp17 = _ptc_tanh(tmp9 * z_2)
-                tmp18 = _div(tmp17 * tmp8 - s + tmp6 * z_2, tmp6 + tmp12 * (1.0 - tmp17 * tmp17))
+                tmp18 = _div(tmp17 * tmp8 - s + tmp6 * z_2, tmp13 * (1.0 - tmp17 * tmp17) + tmp6)
                 z_3 = z_2 - tmp18  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
                 tmp19 = _ptc_tanh(tmp9 * z_3)
-                tmp20 = _div(tmp19 * tmp8 - s + tmp6 * z_3, tmp6 + tmp12 * (1.0 - tmp19 * tmp19))
+                tmp20 = _div(tmp19 * tmp8 - s + tmp6 * z_3, tmp13 * (1.0 - tmp19 * tmp19) + tmp6)
                 z_4 = z_3 - tmp20  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
                 tmp21 = _ptc_tanh(tmp9 * z_4)
-                tmp22 = _div(tmp21 * tmp8 - s + tmp6 * z_4, tmp6 + tmp12 * (1.0 - tmp21 * tmp21))
+                tmp22 = _div(tmp21 * tmp8 - s + tmp6 * z_4, tmp13 * (1.0 - tmp21 * tmp21) + tmp6)
                 z_5 = z_4 - tmp22  # Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
                 tmp23 = _ptc_tanh(tmp9 * z_5)
-                tmp24 = _div(tmp23 * tmp8 - s + tmp6 * z_5, tmp6 + tmp12 * (1.0 - tmp23 * tmp23))
+                tmp24 = _div(tmp23 * tmp8 - s + tmp6 * z_5, tmp13 * (1.0 - tmp23 * tmp23) + tmp6)
                 z_6 = z_5 - tmp24  # Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
                 s_target = z_6 - delta  # s to aim at: the backward-Euler root less the d~ the prediction misses
                 s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2)  # s(t0 + Ts) predicted with u = 0

@@ -61,6 +61,7 @@ static const float root_h1 = 5.7210684e-05f; /* half the imaginary part of a com
 /* plant (2), folded at generation time */
 static const float a0 = 3206600.0f;
 static const float a1 = 2372.0f;
+static const float inv_Ts = 10000.0f; /* 1/Ts, folded at generation time */
 
 const pteso_ptsmc_exp_f32_params pteso_ptsmc_exp_f32_default_params = {
     .rho0 = 20.0f,
@@ -485,11 +486,13 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
                          + NAck[3][1] * dpoly3;
                     L3 = NAck[3][2] * dpoly3;
                 }
+                /* d_hat' of the observer over the coming sample, for the velocity bias */
+                const float dhat_rate = L3 * inv_Ts * (y - xh1);
                 const float e1 = y - xd; /* position tracking error at t_k, eq. (24) */
                 const float tmp1 = 0.083333336f * (Ts * Ts);
                 /* mean minus end-point value of e2 over a held sample (u held bends x2):
-                 * -Ts^2/12*e2'' */
-                const float e2_bias = a0 * tmp1 * xh2 + a1 * tmp1 * xd_ddot;
+                 * -Ts^2/12*e2'', d' = d_hat' (design.bias) */
+                const float e2_bias = a0 * tmp1 * xh2 + a1 * tmp1 * xd_ddot - dhat_rate * tmp1;
                 /* velocity tracking error at t_k, eq. (24), as the sample's mean */
                 const float e2 = e2_bias - xd_dot + xh2;
                 float sigma1, sigma2;
@@ -546,35 +549,35 @@ int pteso_ptsmc_exp_f32_step(pteso_ptsmc_exp_f32_state *st, const pteso_ptsmc_ex
                 /* Newton start: the bound of the root nearer 0 (monotone iteration) */
                 const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f))))
                                   * ((tmp10 < tmp11 || tmp11 != tmp11) ? (tmp11) : (tmp10));
-                const float tmp12 = tmp8 * tmp9;
-                const float tmp13 = ptc_tanh(tmp9 * z_0);
+                const float tmp12 = ptc_tanh(tmp9 * z_0);
+                const float tmp13 = tmp8 * tmp9;
                 const float tmp14 =
-                    (tmp13 * tmp8 - s + tmp6 * z_0) / (tmp6 + tmp12 * (1.0f - tmp13 * tmp13));
+                    (tmp6 * z_0 - s + tmp8 * tmp12) / (tmp13 * (1.0f - tmp12 * tmp12) + tmp6);
                 /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
                 const float z_1 = z_0 - tmp14;
                 const float tmp15 = ptc_tanh(tmp9 * z_1);
                 const float tmp16 =
-                    (tmp15 * tmp8 - s + tmp6 * z_1) / (tmp6 + tmp12 * (1.0f - tmp15 * tmp15));
+                    (tmp15 * tmp8 - s + tmp6 * z_1) / (tmp13 * (1.0f - tmp15 * tmp15) + tmp6);
                 /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
                 const float z_2 = z_1 - tmp16;
                 const float tmp17 = ptc_tanh(tmp9 * z_2);
                 const float tmp18 =
-                    (tmp17 * tmp8 - s + tmp6 * z_2) / (tmp6 + tmp12 * (1.0f - tmp17 * tmp17));
+                    (tmp17 * tmp8 - s + tmp6 * z_2) / (tmp13 * (1.0f - tmp17 * tmp17) + tmp6);
                 /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
                 const float z_3 = z_2 - tmp18;
                 const float tmp19 = ptc_tanh(tmp9 * z_3);
                 const float tmp20 =
-                    (tmp19 * tmp8 - s + tmp6 * z_3) / (tmp6 + tmp12 * (1.0f - tmp19 * tmp19));
+                    (tmp19 * tmp8 - s + tmp6 * z_3) / (tmp13 * (1.0f - tmp19 * tmp19) + tmp6);
                 /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
                 const float z_4 = z_3 - tmp20;
                 const float tmp21 = ptc_tanh(tmp9 * z_4);
                 const float tmp22 =
-                    (tmp21 * tmp8 - s + tmp6 * z_4) / (tmp6 + tmp12 * (1.0f - tmp21 * tmp21));
+                    (tmp21 * tmp8 - s + tmp6 * z_4) / (tmp13 * (1.0f - tmp21 * tmp21) + tmp6);
                 /* Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
                 const float z_5 = z_4 - tmp22;
                 const float tmp23 = ptc_tanh(tmp9 * z_5);
                 const float tmp24 =
-                    (tmp23 * tmp8 - s + tmp6 * z_5) / (tmp6 + tmp12 * (1.0f - tmp23 * tmp23));
+                    (tmp23 * tmp8 - s + tmp6 * z_5) / (tmp13 * (1.0f - tmp23 * tmp23) + tmp6);
                 /* Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
                 const float z_6 = z_5 - tmp24;
                 /* s to aim at: the backward-Euler root less the d~ the prediction misses */

@@ -48,6 +48,7 @@ root_h1 = 5.7210683735320345e-05  # half the imaginary part of a complex root pa
 # plant (2), folded at generation time
 a0 = 3206600.0
 a1 = 2372.0
+inv_Ts = 10000.0  # 1/Ts, folded at generation time
 
 
 def _div(a, b):
@@ -529,9 +530,10 @@ def step(st, p, inp, out):
                     L1 = _f(NAck[0][0] + dpoly1)  # observer gain by Ackermann's formula in N = Phi - I
                     L2 = _f(_f(_f(NAck[0][1] + _f(NAck[1][1] * dpoly1)) + _f(NAck[2][1] * dpoly2)) + _f(NAck[3][1] * dpoly3))
                     L3 = _f(NAck[3][2] * dpoly3)
+                dhat_rate = _f(_f(L3 * inv_Ts) * _f(y - xh1))  # d_hat' of the observer over the coming sample, for the velocity bias
                 e1 = _f(y - xd)  # position tracking error at t_k, eq. (24)
                 tmp1 = _f(0.0833333358168602 * _f(Ts * Ts))
-                e2_bias = _f(_f(_f(a0 * tmp1) * xh2) + _f(_f(a1 * tmp1) * xd_ddot))  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
+                e2_bias = _f(_f(_f(_f(a0 * tmp1) * xh2) + _f(_f(a1 * tmp1) * xd_ddot)) - _f(dhat_rate * tmp1))  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'', d' = d_hat' (design.bias)
                 e2 = _f(_f(e2_bias - xd_dot) + xh2)  # velocity tracking error at t_k, eq. (24), as the sample's mean
                 sigma1 = sigma2 = None
                 if _f(p.T2) > t:  # phase of Gamma_2 at t_k
@@ -569,24 +571,24 @@ def step(st, p, inp, out):
                 tmp10 = _f(_div(_f(tmp7 - tmp8), tmp6))
                 tmp11 = _f(_div(tmp7, _f(_f(h * _f(_f(p.k1) + _f(_f(p.k2) * tmp9))) + 1.0)))
                 z_0 = _f((1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * (tmp11 if tmp10 < tmp11 or tmp11 != tmp11 else tmp10))  # Newton start: the bound of the root nearer 0 (monotone iteration)
-                tmp12 = _f(tmp8 * tmp9)
-                tmp13 = _ptc_tanh(_f(tmp9 * z_0))
-                tmp14 = _f(_div(_f(_f(_f(tmp13 * tmp8) - s) + _f(tmp6 * z_0)), _f(tmp6 + _f(tmp12 * _f(1.0 - _f(tmp13 * tmp13))))))
+                tmp12 = _ptc_tanh(_f(tmp9 * z_0))
+                tmp13 = _f(tmp8 * tmp9)
+                tmp14 = _f(_div(_f(_f(_f(tmp6 * z_0) - s) + _f(tmp8 * tmp12)), _f(_f(tmp13 * _f(1.0 - _f(tmp12 * tmp12))) + tmp6)))
                 z_1 = _f(z_0 - tmp14)  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
                 tmp15 = _ptc_tanh(_f(tmp9 * z_1))
-                tmp16 = _f(_div(_f(_f(_f(tmp15 * tmp8) - s) + _f(tmp6 * z_1)), _f(tmp6 + _f(tmp12 * _f(1.0 - _f(tmp15 * tmp15))))))
+                tmp16 = _f(_div(_f(_f(_f(tmp15 * tmp8) - s) + _f(tmp6 * z_1)), _f(_f(tmp13 * _f(1.0 - _f(tmp15 * tmp15))) + tmp6)))
                 z_2 = _f(z_1 - tmp16)  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
                 tmp17 = _ptc_tanh(_f(tmp9 * z_2))
-                tmp18 = _f(_div(_f(_f(_f(tmp17 * tmp8) - s) + _f(tmp6 * z_2)), _f(tmp6 + _f(tmp12 * _f(1.0 - _f(tmp17 * tmp17))))))
+                tmp18 = _f(_div(_f(_f(_f(tmp17 * tmp8) - s) + _f(tmp6 * z_2)), _f(_f(tmp13 * _f(1.0 - _f(tmp17 * tmp17))) + tmp6)))
                 z_3 = _f(z_2 - tmp18)  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
                 tmp19 = _ptc_tanh(_f(tmp9 * z_3))
-                tmp20 = _f(_div(_f(_f(_f(tmp19 * tmp8) - s) + _f(tmp6 * z_3)), _f(tmp6 + _f(tmp12 * _f(1.0 - _f(tmp19 * tmp19))))))
+                tmp20 = _f(_div(_f(_f(_f(tmp19 * tmp8) - s) + _f(tmp6 * z_3)), _f(_f(tmp13 * _f(1.0 - _f(tmp19 * tmp19))) + tmp6)))
                 z_4 = _f(z_3 - tmp20)  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
                 tmp21 = _ptc_tanh(_f(tmp9 * z_4))
-                tmp22 = _f(_div(_f(_f(_f(tmp21 * tmp8) - s) + _f(tmp6 * z_4)), _f(tmp6 + _f(tmp12 * _f(1.0 - _f(tmp21 * tmp21))))))
+                tmp22 = _f(_div(_f(_f(_f(tmp21 * tmp8) - s) + _f(tmp6 * z_4)), _f(_f(tmp13 * _f(1.0 - _f(tmp21 * tmp21))) + tmp6)))
                 z_5 = _f(z_4 - tmp22)  # Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
                 tmp23 = _ptc_tanh(_f(tmp9 * z_5))
-                tmp24 = _f(_div(_f(_f(_f(tmp23 * tmp8) - s) + _f(tmp6 * z_5)), _f(tmp6 + _f(tmp12 * _f(1.0 - _f(tmp23 * tmp23))))))
+                tmp24 = _f(_div(_f(_f(_f(tmp23 * tmp8) - s) + _f(tmp6 * z_5)), _f(_f(tmp13 * _f(1.0 - _f(tmp23 * tmp23))) + tmp6)))
                 z_6 = _f(z_5 - tmp24)  # Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
                 s_target = _f(z_6 - delta)  # s to aim at: the backward-Euler root less the d~ the prediction misses
                 s_free = _f(_f(q1 * sigma1_next) + _f(sigma2_next * _f(e2_bias + q2)))  # s(t0 + Ts) predicted with u = 0

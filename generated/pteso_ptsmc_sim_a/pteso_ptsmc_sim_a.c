@@ -63,6 +63,7 @@ static const double root_h1 = 0.00016508771433372936; /* half the imaginary part
 /* plant (2), folded at generation time */
 static const double a0 = 3206600.0;
 static const double a1 = 2372.0;
+static const double inv_Ts = 10000.0; /* 1/Ts, folded at generation time */
 
 const pteso_ptsmc_sim_a_params pteso_ptsmc_sim_a_default_params = {
     .rho0 = 55.0,
@@ -504,11 +505,13 @@ int pteso_ptsmc_sim_a_step(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_
                          + NAck[3][1] * dpoly3;
                     L3 = NAck[3][2] * dpoly3;
                 }
+                /* d_hat' of the observer over the coming sample, for the velocity bias */
+                const double dhat_rate = L3 * inv_Ts * (y - xh1);
                 const double e1 = y - xd; /* position tracking error at t_k, eq. (24) */
                 const double tmp1 = 0.08333333333333333 * (Ts * Ts);
                 /* mean minus end-point value of e2 over a held sample (u held bends x2):
-                 * -Ts^2/12*e2'' */
-                const double e2_bias = a0 * tmp1 * v + a1 * tmp1 * xd_ddot;
+                 * -Ts^2/12*e2'', d' = d_hat' (design.bias) */
+                const double e2_bias = a0 * tmp1 * v + a1 * tmp1 * xd_ddot - dhat_rate * tmp1;
                 /* velocity tracking error at t_k, eq. (24), as the sample's mean */
                 const double e2 = e2_bias + v - xd_dot;
                 double sigma1, sigma2;
@@ -566,25 +569,25 @@ int pteso_ptsmc_sim_a_step(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_
                 /* Newton start: the bound of the root nearer 0 (monotone iteration) */
                 const double z_0 = ((r_be > 0.0) ? (1.0) : (((r_be < 0.0) ? (-1.0) : (0.0))))
                                    * ((tmp11 < tmp12 || tmp12 != tmp12) ? (tmp12) : (tmp11));
-                const double tmp13 = tmp9 * tmp10;
-                const double tmp14 = ptc_tanh(tmp10 * z_0);
+                const double tmp13 = ptc_tanh(tmp10 * z_0);
+                const double tmp14 = tmp9 * tmp10;
                 const double tmp15 =
-                    (tmp14 * tmp9 - s + tmp7 * z_0) / (tmp7 + tmp13 * (1.0 - tmp14 * tmp14));
+                    (tmp7 * z_0 - s + tmp9 * tmp13) / (tmp14 * (1.0 - tmp13 * tmp13) + tmp7);
                 /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
                 const double z_1 = z_0 - tmp15;
                 const double tmp16 = ptc_tanh(tmp10 * z_1);
                 const double tmp17 =
-                    (tmp16 * tmp9 - s + tmp7 * z_1) / (tmp7 + tmp13 * (1.0 - tmp16 * tmp16));
+                    (tmp16 * tmp9 - s + tmp7 * z_1) / (tmp14 * (1.0 - tmp16 * tmp16) + tmp7);
                 /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
                 const double z_2 = z_1 - tmp17;
                 const double tmp18 = ptc_tanh(tmp10 * z_2);
                 const double tmp19 =
-                    (tmp18 * tmp9 - s + tmp7 * z_2) / (tmp7 + tmp13 * (1.0 - tmp18 * tmp18));
+                    (tmp18 * tmp9 - s + tmp7 * z_2) / (tmp14 * (1.0 - tmp18 * tmp18) + tmp7);
                 /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
                 const double z_3 = z_2 - tmp19;
                 const double tmp20 = ptc_tanh(tmp10 * z_3);
                 const double tmp21 =
-                    (tmp20 * tmp9 - s + tmp7 * z_3) / (tmp7 + tmp13 * (1.0 - tmp20 * tmp20));
+                    (tmp20 * tmp9 - s + tmp7 * z_3) / (tmp14 * (1.0 - tmp20 * tmp20) + tmp7);
                 /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
                 const double z_4 = z_3 - tmp21;
                 /* s to aim at: the backward-Euler root less the d~ the prediction misses */

@@ -61,6 +61,7 @@ static const float root_h1 = 0.00016508771f; /* half the imaginary part of a com
 /* plant (2), folded at generation time */
 static const float a0 = 3206600.0f;
 static const float a1 = 2372.0f;
+static const float inv_Ts = 10000.0f; /* 1/Ts, folded at generation time */
 
 const pteso_ptsmc_sim_a_f32_params pteso_ptsmc_sim_a_f32_default_params = {
     .rho0 = 55.0f,
@@ -468,11 +469,13 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st,
                          + NAck[3][1] * dpoly3;
                     L3 = NAck[3][2] * dpoly3;
                 }
+                /* d_hat' of the observer over the coming sample, for the velocity bias */
+                const float dhat_rate = L3 * inv_Ts * (y - xh1);
                 const float e1 = y - xd; /* position tracking error at t_k, eq. (24) */
                 const float tmp1 = 0.083333336f * (Ts * Ts);
                 /* mean minus end-point value of e2 over a held sample (u held bends x2):
-                 * -Ts^2/12*e2'' */
-                const float e2_bias = a0 * tmp1 * v + a1 * tmp1 * xd_ddot;
+                 * -Ts^2/12*e2'', d' = d_hat' (design.bias) */
+                const float e2_bias = a0 * tmp1 * v + a1 * tmp1 * xd_ddot - dhat_rate * tmp1;
                 /* velocity tracking error at t_k, eq. (24), as the sample's mean */
                 const float e2 = e2_bias + v - xd_dot;
                 float sigma1, sigma2;
@@ -529,25 +532,25 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st,
                 /* Newton start: the bound of the root nearer 0 (monotone iteration) */
                 const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f))))
                                   * ((tmp11 < tmp12 || tmp12 != tmp12) ? (tmp12) : (tmp11));
-                const float tmp13 = tmp9 * tmp10;
-                const float tmp14 = ptc_tanh(tmp10 * z_0);
+                const float tmp13 = ptc_tanh(tmp10 * z_0);
+                const float tmp14 = tmp9 * tmp10;
                 const float tmp15 =
-                    (tmp14 * tmp9 - s + tmp7 * z_0) / (tmp7 + tmp13 * (1.0f - tmp14 * tmp14));
+                    (tmp7 * z_0 - s + tmp9 * tmp13) / (tmp14 * (1.0f - tmp13 * tmp13) + tmp7);
                 /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
                 const float z_1 = z_0 - tmp15;
                 const float tmp16 = ptc_tanh(tmp10 * z_1);
                 const float tmp17 =
-                    (tmp16 * tmp9 - s + tmp7 * z_1) / (tmp7 + tmp13 * (1.0f - tmp16 * tmp16));
+                    (tmp16 * tmp9 - s + tmp7 * z_1) / (tmp14 * (1.0f - tmp16 * tmp16) + tmp7);
                 /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
                 const float z_2 = z_1 - tmp17;
                 const float tmp18 = ptc_tanh(tmp10 * z_2);
                 const float tmp19 =
-                    (tmp18 * tmp9 - s + tmp7 * z_2) / (tmp7 + tmp13 * (1.0f - tmp18 * tmp18));
+                    (tmp18 * tmp9 - s + tmp7 * z_2) / (tmp14 * (1.0f - tmp18 * tmp18) + tmp7);
                 /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
                 const float z_3 = z_2 - tmp19;
                 const float tmp20 = ptc_tanh(tmp10 * z_3);
                 const float tmp21 =
-                    (tmp20 * tmp9 - s + tmp7 * z_3) / (tmp7 + tmp13 * (1.0f - tmp20 * tmp20));
+                    (tmp20 * tmp9 - s + tmp7 * z_3) / (tmp14 * (1.0f - tmp20 * tmp20) + tmp7);
                 /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
                 const float z_4 = z_3 - tmp21;
                 /* s to aim at: the backward-Euler root less the d~ the prediction misses */

@@ -48,6 +48,7 @@ root_h1 = 0.0001650877093197778  # half the imaginary part of a complex root pai
 # plant (2), folded at generation time
 a0 = 3206600.0
 a1 = 2372.0
+inv_Ts = 10000.0  # 1/Ts, folded at generation time
 
 
 def _div(a, b):
@@ -520,9 +521,10 @@ def step(st, p, inp, out):
                     L1 = _f(NAck[0][0] + dpoly1)  # observer gain by Ackermann's formula in N = Phi - I
                     L2 = _f(_f(_f(NAck[0][1] + _f(NAck[1][1] * dpoly1)) + _f(NAck[2][1] * dpoly2)) + _f(NAck[3][1] * dpoly3))
                     L3 = _f(NAck[3][2] * dpoly3)
+                dhat_rate = _f(_f(L3 * inv_Ts) * _f(y - xh1))  # d_hat' of the observer over the coming sample, for the velocity bias
                 e1 = _f(y - xd)  # position tracking error at t_k, eq. (24)
                 tmp1 = _f(0.0833333358168602 * _f(Ts * Ts))
-                e2_bias = _f(_f(_f(a0 * tmp1) * v) + _f(_f(a1 * tmp1) * xd_ddot))  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
+                e2_bias = _f(_f(_f(_f(a0 * tmp1) * v) + _f(_f(a1 * tmp1) * xd_ddot)) - _f(dhat_rate * tmp1))  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'', d' = d_hat' (design.bias)
                 e2 = _f(_f(e2_bias + v) - xd_dot)  # velocity tracking error at t_k, eq. (24), as the sample's mean
                 sigma1 = sigma2 = None
                 if _f(p.T2) > t:  # phase of Gamma_2 at t_k
@@ -561,18 +563,18 @@ def step(st, p, inp, out):
                 tmp11 = _f(_div(_f(tmp8 - tmp9), tmp7))
                 tmp12 = _f(_div(tmp8, _f(_f(h * _f(_f(p.k1) + _f(_f(p.k2) * tmp10))) + 1.0)))
                 z_0 = _f((1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * (tmp12 if tmp11 < tmp12 or tmp12 != tmp12 else tmp11))  # Newton start: the bound of the root nearer 0 (monotone iteration)
-                tmp13 = _f(tmp9 * tmp10)
-                tmp14 = _ptc_tanh(_f(tmp10 * z_0))
-                tmp15 = _f(_div(_f(_f(_f(tmp14 * tmp9) - s) + _f(tmp7 * z_0)), _f(tmp7 + _f(tmp13 * _f(1.0 - _f(tmp14 * tmp14))))))
+                tmp13 = _ptc_tanh(_f(tmp10 * z_0))
+                tmp14 = _f(tmp9 * tmp10)
+                tmp15 = _f(_div(_f(_f(_f(tmp7 * z_0) - s) + _f(tmp9 * tmp13)), _f(_f(tmp14 * _f(1.0 - _f(tmp13 * tmp13))) + tmp7)))
                 z_1 = _f(z_0 - tmp15)  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
                 tmp16 = _ptc_tanh(_f(tmp10 * z_1))
-                tmp17 = _f(_div(_f(_f(_f(tmp16 * tmp9) - s) + _f(tmp7 * z_1)), _f(tmp7 + _f(tmp13 * _f(1.0 - _f(tmp16 * tmp16))))))
+                tmp17 = _f(_div(_f(_f(_f(tmp16 * tmp9) - s) + _f(tmp7 * z_1)), _f(_f(tmp14 * _f(1.0 - _f(tmp16 * tmp16))) + tmp7)))
                 z_2 = _f(z_1 - tmp17)  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
                 tmp18 = _ptc_tanh(_f(tmp10 * z_2))
-                tmp19 = _f(_div(_f(_f(_f(tmp18 * tmp9) - s) + _f(tmp7 * z_2)), _f(tmp7 + _f(tmp13 * _f(1.0 - _f(tmp18 * tmp18))))))
+                tmp19 = _f(_div(_f(_f(_f(tmp18 * tmp9) - s) + _f(tmp7 * z_2)), _f(_f(tmp14 * _f(1.0 - _f(tmp18 * tmp18))) + tmp7)))
                 z_3 = _f(z_2 - tmp19)  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
                 tmp20 = _ptc_tanh(_f(tmp10 * z_3))
-                tmp21 = _f(_div(_f(_f(_f(tmp20 * tmp9) - s) + _f(tmp7 * z_3)), _f(tmp7 + _f(tmp13 * _f(1.0 - _f(tmp20 * tmp20))))))
+                tmp21 = _f(_div(_f(_f(_f(tmp20 * tmp9) - s) + _f(tmp7 * z_3)), _f(_f(tmp14 * _f(1.0 - _f(tmp20 * tmp20))) + tmp7)))
                 z_4 = _f(z_3 - tmp21)  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
                 s_target = _f(z_4 - delta)  # s to aim at: the backward-Euler root less the d~ the prediction misses
                 s_free = _f(_f(q1 * sigma1_next) + _f(sigma2_next * _f(e2_bias + q2)))  # s(t0 + Ts) predicted with u = 0

@@ -39,6 +39,7 @@ root_h1 = 0.00016508771433372936  # half the imaginary part of a complex root pa
 # plant (2), folded at generation time
 a0 = 3206600.0
 a1 = 2372.0
+inv_Ts = 10000.0  # 1/Ts, folded at generation time
 
 
 def _div(a, b):
@@ -470,9 +471,10 @@ def step(st, p, inp, out):
                     L1 = NAck[0][0] + dpoly1  # observer gain by Ackermann's formula in N = Phi - I
                     L2 = NAck[0][1] + NAck[1][1] * dpoly1 + NAck[2][1] * dpoly2 + NAck[3][1] * dpoly3
                     L3 = NAck[3][2] * dpoly3
+                dhat_rate = L3 * inv_Ts * (y - xh1)  # d_hat' of the observer over the coming sample, for the velocity bias
                 e1 = y - xd  # position tracking error at t_k, eq. (24)
                 tmp1 = 0.08333333333333333 * (Ts * Ts)
-                e2_bias = a0 * tmp1 * v + a1 * tmp1 * xd_ddot  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''
+                e2_bias = a0 * tmp1 * v + a1 * tmp1 * xd_ddot - dhat_rate * tmp1  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'', d' = d_hat' (design.bias)
                 e2 = e2_bias + v - xd_dot  # velocity tracking error at t_k, eq. (24), as the sample's mean
                 sigma1 = sigma2 = None
                 if p.T2 > t:  # phase of Gamma_2 at t_k
@@ -511,18 +513,18 @@ def step(st, p, inp, out):
                 tmp11 = _div(tmp8 - tmp9, tmp7)
                 tmp12 = _div(tmp8, h * (p.k1 + p.k2 * tmp10) + 1.0)
                 z_0 = (1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * (tmp12 if tmp11 < tmp12 or tmp12 != tmp12 else tmp11)  # Newton start: the bound of the root nearer 0 (monotone iteration)
-                tmp13 = tmp9 * tmp10
-                tmp14 = _ptc_tanh(tmp10 * z_0)
-                tmp15 = _div(tmp14 * tmp9 - s + tmp7 * z_0, tmp7 + tmp13 * (1.0 - tmp14 * tmp14))
+                tmp13 = _ptc_tanh(tmp10 * z_0)
+                tmp14 = tmp9 * tmp10
+                tmp15 = _div(tmp7 * z_0 - s + tmp9 * tmp13, tmp14 * (1.0 - tmp13 * tmp13) + tmp7)
                 z_1 = z_0 - tmp15  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
                 tmp16 = _ptc_tanh(tmp10 * z_1)
-                tmp17 = _div(tmp16 * tmp9 - s + tmp7 * z_1, tmp7 + tmp13 * (1.0 - tmp16 * tmp16))
+                tmp17 = _div(tmp16 * tmp9 - s + tmp7 * z_1, tmp14 * (1.0 - tmp16 * tmp16) + tmp7)
                 z_2 = z_1 - tmp17  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
                 tmp18 = _ptc_tanh(tmp10 * z_2)
-                tmp19 = _div(tmp18 * tmp9 - s + tmp7 * z_2, tmp7 + tmp13 * (1.0 - tmp18 * tmp18))
+                tmp19 = _div(tmp18 * tmp9 - s + tmp7 * z_2, tmp14 * (1.0 - tmp18 * tmp18) + tmp7)
                 z_3 = z_2 - tmp19  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
                 tmp20 = _ptc_tanh(tmp10 * z_3)
-                tmp21 = _div(tmp20 * tmp9 - s + tmp7 * z_3, tmp7 + tmp13 * (1.0 - tmp20 * tmp20))
+                tmp21 = _div(tmp20 * tmp9 - s + tmp7 * z_3, tmp14 * (1.0 - tmp20 * tmp20) + tmp7)
                 z_4 = z_3 - tmp21  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
                 s_target = z_4 - delta  # s to aim at: the backward-Euler root less the d~ the prediction misses
                 s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2)  # s(t0 + Ts) predicted with u = 0

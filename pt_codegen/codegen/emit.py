@@ -7,6 +7,8 @@ over a folder pt-codegen made).
 """
 from __future__ import annotations
 
+import dataclasses
+
 import json
 from pathlib import Path
 
@@ -163,12 +165,16 @@ def output_dir(design: Design, out: str | Path) -> Path:
 
 
 def generate(design: Design, out: str | Path = "generated", discretization: str | None = None,
-             precision: str | None = None) -> Path:
-    """Write ``<out>/<design name>/`` with the header, source, Python reference and manifest."""
+             precision: str | None = None, notes: list[str] | None = None) -> Path:
+    """Write ``<out>/<design name>/`` with the header, source, Python reference and manifest;
+    ``notes``: lines the header adds after the step's own (``generate``: the predicted margins,
+    which the analysis layer computes above this one)."""
     if discretization:
         design = design.with_values(design__discretization=discretization)
     if precision:
         design = design.with_values(design__precision=precision)
     prog = build_step(design)
+    if notes:
+        prog = dataclasses.replace(prog, header_notes=[*prog.header_notes, *notes])
     files = render(prog, design, CConfig(precision=design.precision))
     return write_generated(files, output_dir(design, out))

@@ -48,12 +48,17 @@ def run(args: argparse.Namespace) -> int:
             print(f"pt-codegen: error: {len(failing)} gain condition(s) fail; not generating (--strict). "
                   f"Details: {conditions_command(args)}", file=sys.stderr)
             return 1
-        generate(design, root)
-    summary = margin_summary(design)
+        summary = margin_summary(design)
+        generate(design, root, notes=margin_notes(summary))
     if summary:  # a note beside the warnings: stdout stays the one line naming what was written
         print(f"pt-codegen: note: {summary}", file=sys.stderr)
     print(f"wrote {shown(output_dir(design, args.out), None)}/")
     return 0
+
+
+def margin_notes(summary: str) -> list[str] | None:
+    """The header's line from :func:`margin_summary` (None: no line)."""
+    return [f"Predicted margins: {summary}."] if summary else None
 
 
 def margin_summary(design) -> str:
@@ -66,11 +71,17 @@ def margin_summary(design) -> str:
     if design.scheme != "pteso_ptsmc" or design.controller != "implicit":
         return ""
     m = margins(design, build_step(design))
-    lo = "0" if m.b0[0] == 0.0 else f"{m.b0[0]:.3g}"
-    hi = "inf" if m.b0[1] == float("inf") else f"{m.b0[1]:.3g}"
+    lo, hi = (_bound(x) for x in m.b0)
+    a_lo, a_hi = (_bound(x) for x in m.a0)
     late = "> 3" if m.delay_late == float("inf") else f"{m.delay_late:.2f}"
     early = "" if design.delay == 0 else (", earlier: > 1" if m.delay_early == float("inf") else f", earlier: {m.delay_early:.2f}")
     ok = m.delay_late > 1 and (design.delay == 0 or m.delay_early >= 1)
-    return (f"predicted from the generated step (rho < 1): stable for true b0 / model b0 in ({lo}, {hi}); delay margin "
+    return (f"predicted from the generated step (rho < 1): stable for true b0 / model b0 in ({lo}, {hi}), "
+            f"true a0 / model a0 in ({a_lo}, {a_hi}); delay margin "
             f"[samples] later than planned: {late}{early}; the command applied one sample off design.delay = "
             f"{design.delay}: {'tolerated' if ok else 'NOT tolerated (the command alternates or the loop runs away)'}")
+
+
+def _bound(x: float) -> str:
+    """A predicted factor: 0 and inf say none in the searched range."""
+    return "0" if x == 0.0 else ("inf" if x == float("inf") else f"{x:.3g}")

@@ -1,0 +1,55 @@
+"""design.noise_std: the filtered position's increment (derived from plant (2)) against the exact
+flow of the plant over one held sample, its gain, and the step with it (issue 18)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.linalg
+import sympy as sp
+
+from pt_codegen.model.schemes import position_filter
+from pt_codegen.model.schemes import pteso_ptsmc as scheme
+
+P = scheme.symbols()
+A0, A1, B0, TS = 3.2066e6, 2372.0, 5.255e7, 1e-4
+TS_SYM = sp.Symbol("Ts", real=True)
+
+
+def _exact(x1, x2, u, d):
+    """x(Ts) of (2) from (x1, x2), u and d held (matrix exponential)."""
+    A = np.array([[0.0, 1.0, 0.0], [-A0, -A1, B0 * u + d], [0.0, 0.0, 0.0]])
+    return scipy.linalg.expm(A * TS) @ np.array([x1, x2, 1.0])
+
+
+def _delta(inc, v0, v1, d):
+    f = sp.lambdify((inc.v0, inc.v1, inc.d0, inc.d1), inc.delta.xreplace({P.a0: A0, P.a1: A1, P.b0: B0, TS_SYM: TS}))
+    return f(v0, v1, d, d)
+
+
+@pytest.mark.parametrize("x1, x2, u, d", [(10.0, 600.0, 0.3, 5e5), (3.0, -400.0, 1.1, -2e5), (0.0, 0.0, 2.0, 0.0)])
+def test_increment_is_the_integral_of_the_velocity(x1, x2, u, d):
+    """Delta(v0, v1) equals x1(Ts) - x1(0) of the exact flow to the Hermite rule's remainder."""
+    inc = position_filter.increment(P, TS_SYM)
+    end = _exact(x1, x2, u, d)
+    got = _delta(inc, x2, end[1], d)
+    A = np.array([[0.0, 1.0], [-A0, -A1]])
+    xdot = np.array([x2, -A0 * x1 - A1 * x2 + B0 * u + d])
+    rate4 = max(abs((np.linalg.matrix_power(A, 3) @ (scipy.linalg.expm(A * s) @ xdot))[1]) for s in np.linspace(0, TS, 11))
+    assert abs(got - (end[0] - x1)) <= 2 * position_filter.remainder_bound(TS, rate4) + 1e-12
+
+
+def test_increment_check_catches_a_dropped_spring_term(monkeypatch):
+    """Planted defect: the plant's a0 left out of the end accelerations -> the check fails."""
+    real = position_filter.plant_rhs
+    monkeypatch.setattr(position_filter, "plant_rhs", lambda x1, x2, u, d, a0, a1, b0: real(x1, x2, u, d, 0, a1, b0))
+    with pytest.raises(AssertionError):
+        test_increment_is_the_integral_of_the_velocity(10.0, 600.0, 0.3, 5e5)
+
+
+def test_gain_minimises_the_bound_and_is_one_without_noise():
+    q = 6.8e-8
+    assert position_filter.filter_gain(0.0, q) == 1.0
+    for sigma in (1e-3, 1e-2):
+        K = position_filter.filter_gain(sigma, q)
+        f = lambda k: q / k + position_filter.NOISE_SIGMAS * sigma * position_filter.noise_gain(k)  # noqa: E731
+        assert 0 < K < 1 and f(K) <= min(f(K * 0.9), f(K * 1.1))
