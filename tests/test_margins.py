@@ -81,7 +81,7 @@ def test_delay_predictions_match_what_the_loop_does(sim_a):
 
 def test_conditions_json_rows_have_stable_unique_keys(tmp_path):
     """`conditions --json FILE`: every row once under its key, the new rows among them with
-    their verdicts (sim-a, default law: the b0 interval x1.484 holds over the band, the
+    their verdicts (sim-a, default law: the b0 interval x1.485 holds over the band, the
     one-sample delay fails)."""
     out = tmp_path / "c.json"
     assert main(["conditions", "pteso_ptsmc", "--preset", "sim-a", "--json", str(out)]) in (0, 1)
@@ -90,7 +90,7 @@ def test_conditions_json_rows_have_stable_unique_keys(tmp_path):
     assert len(keys) == len(set(keys))
     by = {r["key"]: r for r in doc["rows"]}
     assert by["sampled.generated.b0_interval"]["status"] == "holds"
-    assert by["sampled.generated.b0_interval"]["values"]["rho reaches 1 above"] == "x1.484"
+    assert by["sampled.generated.b0_interval"]["values"]["rho reaches 1 above"] == "x1.485"
     assert by["sampled.generated.delay_margin"]["status"] == "fails"
     assert "NOT the law generated" in by["sampled.implicit.gain_ratio_monotone"]["title"]
 

@@ -16,8 +16,8 @@ from pt_codegen.sweep import scoreboard as sb
 from pt_codegen.sweep import scoreboard_report as rep
 
 
-#: The law issue 18 measured (d~ emulated, the whole miss cancelled): its figures are the issue's.
-ISSUE_LAW = {"design__dtilde": "emulate", "design__miss_gain": 1.0}
+#: The law issue 18 measured (d~ emulated, the whole miss cancelled, d held in the velocity bias): its figures are the issue's.
+ISSUE_LAW = {"design__dtilde": "emulate", "design__miss_gain": 1.0, "design__bias": "d_held"}
 
 
 @pytest.fixture(scope="module")
@@ -38,12 +38,13 @@ def test_unplanned_delay_is_applied_by_the_simulator(sim_a):
 
 
 def test_two_samples_late_differs_from_one(sim_a):
-    """Delay-1 code of issue 18's law: applied one late (planned) tracks to 2.9e-3 um; two late
-    and at once it runs away."""
+    """Delay-1 code of issue 18's law (with the last miss carried over the predicted sample, as
+    every delay-1 law now does: 2.9e-3 um without it): applied one late (planned) tracks to
+    9.6e-4 um; two late and at once it runs away."""
     d1 = sim_a.with_values(design__delay="1")
     x0 = sb._x0_axes(sim_a.get("scenario.x0"))
     e = {a: sb.run_points(d1, x0, applied=a)[0]["figures"]["e1"] for a in (0, 1, 2)}
-    assert e[1] == pytest.approx(2.91e-3, rel=0.01)
+    assert e[1] == pytest.approx(9.57e-4, rel=0.01)
     assert e[0] > 1e3 and e[2] > 1e3 and e[0] != e[2]
 
 
