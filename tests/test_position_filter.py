@@ -53,3 +53,25 @@ def test_gain_minimises_the_bound_and_is_one_without_noise():
         K = position_filter.filter_gain(sigma, q)
         f = lambda k: q / k + position_filter.NOISE_SIGMAS * sigma * position_filter.noise_gain(k)  # noqa: E731
         assert 0 < K < 1 and f(K) <= min(f(K * 0.9), f(K * 1.1))
+
+
+def test_conditions_row_of_the_filter(tmp_path, monkeypatch):
+    """`conditions --json` on a design stating design.noise_std: the filter's row holds (bound
+    below sigma); planted defect: a gain of 1 (no filtering) -> the row fails."""
+    import json
+
+    from pt_codegen.cli import main
+    from pt_codegen.lowering import position
+
+    f = tmp_path / "noise.toml"
+    f.write_text("[design]\nnoise_std = 0.01\n", encoding="utf-8")
+
+    def row():
+        out = tmp_path / "c.json"
+        assert main(["conditions", "pteso_ptsmc", "--preset", "sim-a", "--design-file", str(f), "--json", str(out)]) in (0, 1)
+        return {r["key"]: r for r in json.loads(out.read_text(encoding="utf-8"))["rows"]}["sampled.generated.position_filter"]
+
+    assert row()["status"] == "holds"
+    real = position.gain
+    monkeypatch.setattr(position, "gain", lambda d: (1.0, real(d)[1]))
+    assert row()["status"] == "fails"

@@ -201,6 +201,11 @@ def _control(ctx: StepContext, disc: Discretization) -> Control:
     """The control law's statements up to the (limited) command u."""
     design, scheme, P, lb, t = ctx.design, ctx.scheme, ctx.P, ctx.lb, ctx.t
     y, x2, dhat = ctx.y, ctx.velocity(ctx.xh), ctx.xh[2]
+    if _predictive(design, scheme) and sampled_law.estimate_is_ramp({**design.values, "design.discretization": ctx.method}):
+        if ctx.method != "zoh":
+            raise ValueError(f"design.estimate = 'ramp' needs discretization zoh, not {ctx.method!r}")
+        x2r, dhat = disc.ramp_estimate(ctx)
+        x2 = x2 if ctx.measured else x2r
     ref = [_sym(n) for n in ("xd", "xd_dot", "xd_ddot")]
     law, iterations = None, 0
     if design.controller == "implicit":

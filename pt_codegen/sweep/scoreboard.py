@@ -268,6 +268,22 @@ def offered_delay_case(design: Design) -> list[Case]:
                  f"{d.delay}, command applied {d.delay + 1} sample(s) late", worst(runs), runs)]
 
 
+def offered_ramp_cases(design: Design) -> list[Case]:
+    """The offered law design.estimate = ramp: nominal and with the planned delay 1 (none when the
+    design already uses it, or has no zoh observer)."""
+    if design.scheme != "pteso_ptsmc" or design.controller != "implicit" or design.discretization != "zoh" or \
+            design.values.get("design.estimate") == "ramp":
+        return []
+    d = design.with_values(design__estimate="ramp")
+    d1 = d.with_values(design__delay="1") if d.delay != 1 else d
+    x0 = _x0_axes(design.get("scenario.x0"))
+    nominal = run_points(d, x0, inner=True)
+    late = run_points(d1, x0, applied=1)
+    return [Case("offered.ramp.nominal", f"offered law design.estimate = ramp: nominal, delay {d.delay}", worst(nominal), nominal),
+            Case("offered.ramp.planned1", "offered law design.estimate = ramp: code for delay 1, applied 1 sample late",
+                 worst(late), late)]
+
+
 def stage_case(design: Design) -> Case:
     """The simulated stage (needs an estimated velocity and delay 0)."""
     if design.velocity != "estimated" or design.delay:
@@ -308,4 +324,4 @@ def scoreboard(design: Design) -> list[Case]:
     """Every case of the scoreboard on ``design``, in order."""
     scans = scan_cases(design)
     return [*nominal_cases(design), grid_case(design), *scans, *prediction_cases(design, scans), *noise_cases(design),
-            *delay_cases(design), *offered_delay_case(design), stage_case(design)]
+            *delay_cases(design), *offered_delay_case(design), *offered_ramp_cases(design), stage_case(design)]

@@ -35,8 +35,10 @@ TARGETS: dict[str, dict[str, tuple]] = {
         "delay.d1_applied0": (("e1", "<=", 10.0),), "delay.d1_applied2": (("e1", "<=", 10.0),),
         "prediction.b0.high": (("rel_error", "<=", 0.02),),
         "offered.delay_tolerant": (("e1", "<=", 5.0e-3), ("flip", "<=", 0.01)),
+        "offered.ramp.planned1": (("e1", "<=", 1.5e-3), ("flip", "<=", 0.01)),
     },
     "exp": {"nominal.x0": (("e1", "<=", 5.0e-3), ("flip", "<=", 0.01)),
+            "offered.ramp.nominal": (("e1", "<=", 5.0e-3), ("flip", "<=", 0.01)),
             "prediction.b0.high": (("rel_error", "<=", 0.02),)},
 }
 LABELS = {"e1": "max abs e1 after T2 [um]", "e1_inner": "same, inside the samples [um]", "flip": "flip fraction",

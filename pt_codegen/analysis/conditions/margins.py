@@ -32,8 +32,9 @@ from pt_codegen.analysis.conditions.model import Condition, fmt, status_of
 from pt_codegen.analysis.conditions.sampled import horizon_tick, linearise, loop_state, numbers
 from pt_codegen.design.design import Design
 from pt_codegen.ir.statements import StepProgram
+from pt_codegen.lowering import position
 from pt_codegen.model.plant import extended_matrices
-from pt_codegen.model.schemes import get_scheme
+from pt_codegen.model.schemes import get_scheme, position_filter
 
 #: Relative resolution of the predicted boundaries.
 RTOL = 1e-4
@@ -216,4 +217,24 @@ def margin_rows(design: Design, prog: StepProgram, group: str, band: tuple[float
         note="rho reaches 1 when the command is applied this much later (earlier) than design.delay plans; a target "
              "that writes the command a sample late with code for delay 0 (or misreads delay 1) is past it: the "
              "command alternates or the loop runs away (docs/robustness.md)"))
-    return rows
+    return rows + _filter_rows(design, group)
+
+
+def _filter_rows(design: Design, group: str) -> list:
+    """With design.noise_std > 0: the position filter's gain, noise gain and bias bound
+    (:mod:`pt_codegen.lowering.position`), information."""
+    if not position.enabled(design):
+        return []
+    K, q = position.gain(design)
+    sigma = float(design.values["design.noise_std"])
+    bound = q / K + position_filter.NOISE_SIGMAS * sigma * position_filter.noise_gain(K)
+    return [Condition(
+        "sampled.generated.position_filter", group,
+        "the filtered position's error bound (remainder q/K + 3 sigma of the filtered noise) is below the stated sigma",
+        "derived: Hermite increment of the measured velocity (plant (2)), gain minimising the bound", "condition",
+        sp.StrictLessThan(sp.Symbol("bound"), sp.Symbol("sigma"), evaluate=False),
+        (("design.noise_std [um]", f"{sigma:g}"), ("gain K", f"{K:.4g}"),
+         ("noise gain sqrt(K/(2-K))", f"{position_filter.noise_gain(K):.3g}"), ("remainder q per sample [um]", f"{q:.3g}"),
+         ("bound [um]", f"{bound:.3g}")),
+        status_of(bound < sigma), gating=False,
+        note="the filter reads the velocity as exact: a velocity sensor's own noise or scale error is not in the bound")]

@@ -13,6 +13,7 @@ from pt_codegen.design.design import Design
 from pt_codegen.ir.statements import ConstArray, Constant, Field, LetBuilder
 from pt_codegen.model.schemes.protocol import has_hook, option
 from pt_codegen.model.zoh import shifted_coefficients, zoh_data
+from pt_codegen.model.zoh_ramp import ramp_direction
 from pt_codegen.lowering.discretizations.base import Discretization, StepContext, sym
 
 #: The zoh observer's gain cache: L(rho) depends on rho alone, so the gains of the last sample are
@@ -138,6 +139,19 @@ class ZOH(Discretization):
             raise ValueError("the zoh observer's d row depends on the command: no d_hat' before the control law")
         row = sum(phi[2][j] * ctx.xh[j] for j in range(3)) + self.gains[2] * (ctx.y - ctx.xh[0])
         return (row - ctx.xh[2]) / ctx.Ts
+
+    def ramp_estimate(self, ctx: StepContext) -> list[sp.Symbol]:
+        """(x2, d) of the estimate corrected along the observer's steady ramp error
+        (:mod:`pt_codegen.model.zoh_ramp`): xh + m*(y - xh1), m from the gains of this sample."""
+        phi, data, lb = ctx.model[0], ctx.model[3], ctx.lb
+        const = const_maker(ctx.constants)
+        w = [const(f"Wr_{i + 1}", data.gam[i][2], "w = (int_0^Ts expm(A_e*tau) d tau) e3: a ramp of d over the sample")
+             for i in range(3)]
+        m = ramp_direction(phi, self.gains, w)
+        innov = lb.let("innov", ctx.y - ctx.xh[0], "innovation y - xh1 at t_k (design.estimate = ramp)")
+        return [lb.let(f"{n}_ramp", ctx.xh[i] + m[i] * innov,
+                       "estimate corrected along the observer's steady error under a ramp of d (design.estimate)")
+                for i, n in ((1, "xh2"), (2, "dhat"))]
 
     def prediction(self, ctx: StepContext) -> list[sp.Expr]:
         """Phi*xh + Bd*u_prev: no measurement, so no gain."""

@@ -53,6 +53,9 @@ SPECS: list[ParamSpec] = [
     ParamSpec("design", "noise_std", lo=0.0, lo_open=False, runtime=False, required=False, unit="um",
               doc="standard deviation of the position sensor's noise the law is built for (0: none stated, the law "
                   "reads y; > 0: a filtered position, velocity measured and delay 0)"),
+    ParamSpec("design", "estimate", kind="str", choices=sampled_law.ESTIMATES, runtime=False, required=False,
+              doc="implicit law: the observer's estimate as it stands ('prior') or corrected along its steady "
+                  "error under a ramp of d ('ramp', zoh observer; offered: docs/robustness.md)"),
     ParamSpec("design", "bias", kind="str", choices=sampled_law.BIAS, runtime=False, required=False,
               doc="implicit law: d' in the held-sample velocity bias: 'd_held' (0) or 'dhat_rate' (the "
                   "observer's d_hat')"),

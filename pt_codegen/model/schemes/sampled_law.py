@@ -103,6 +103,21 @@ def bias_uses_rate(values: dict) -> bool:
     return values.get("design.bias", default) == "dhat_rate"
 
 
+#: design.estimate: the observer's estimate as the law reads it, ``prior`` (as it stands, the
+#: default) or ``ramp`` (corrected along its steady error under a ramp of d,
+#: :mod:`pt_codegen.model.zoh_ramp`).  ramp is offered, not the default: on the scoreboard it
+#: takes exp nominal from 7.96e-3 to 4.6e-5 um and sim-a's planned delay 1 from 1.8e-3 to 5.1e-4
+#: um, but with the velocity measured at delay 0 it halves the late delay margin (0.55 -> 0.25
+#: samples), it triples the error under unstated noise, and verify's CasADi comparison does not
+#: pass it on exp (s, 2 ulps of x2 times sigma2, is 2.6e-12 of its now small range; tolerance 1e-12).
+ESTIMATES = ("prior", "ramp")
+
+
+def estimate_is_ramp(values: dict) -> bool:
+    """Whether the law reads the ramp-corrected estimate (design.estimate; default prior)."""
+    return values.get("design.estimate", "prior") == "ramp"
+
+
 @dataclass(frozen=True)
 class Law:
     """The lets are in the builder; ``u_raw`` is the unlimited command; ``finish(lb, u)`` lets
