@@ -111,11 +111,13 @@ def test_json_document_refuses_duplicate_keys():
 
 def test_generate_summary_says_whether_a_delay_error_is_tolerated():
     """generate's line on the margins: the default delay-0 law does not tolerate the command one
-    sample late (margin 0.54 sample), the default delay-1 law (miss_gain 1/4) tolerates one off
-    either way, as the scoreboard observes (docs/robustness.md)."""
+    sample late (margin 0.55 sample), the offered law (miss_gain 1/4) does; the default delay-1
+    law (miss_gain 2/5, the miss carried over the predicted sample) does not either way: the
+    scoreboard sees it alternate, bounded (docs/robustness.md)."""
     from pt_codegen.commands.generate import margin_summary
 
     d = load_design("pteso_ptsmc", "sim-a")
-    assert "NOT tolerated" in margin_summary(d) and "later than planned: 0.54" in margin_summary(d)
-    assert margin_summary(d.with_values(design__delay="1")).endswith(": tolerated")
+    assert "NOT tolerated" in margin_summary(d) and "later than planned: 0.55" in margin_summary(d)
+    assert margin_summary(d.with_values(design__miss_gain=0.25)).endswith(": tolerated")
+    assert "NOT tolerated" in margin_summary(d.with_values(design__delay="1"))
     assert margin_summary(d.with_values(design__controller="explicit")) == ""

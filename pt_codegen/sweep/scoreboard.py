@@ -177,6 +177,16 @@ def scan_boundary(design: Design, key: str, side: str) -> tuple[float, float]:
     return float(good), float(bad)
 
 
+def failure_mode(design: Design, key: str, factor: float) -> str:
+    """How the loop fails at ``factor``: it alternates after T2 (the mode a steady-phase
+    linearisation predicts) or it is lost (max|e1| after T2 > LOST_UM or diverged, no alternation:
+    on exp, with the command at its limit from the observer's transient on)."""
+    fig = run_points(design, [Axis(key, (design.get(key) * factor,))])[0]["figures"]
+    if fig["flip"] > FLIP_MAX:
+        return f"alternates: flip {fig['flip']:.3g}"
+    return f"lost without alternating: max abs e1 after T2 {fig['e1']:.3g} um, flip {fig['flip']:.3g}"
+
+
 def _x0_axes(x0) -> list[Axis]:
     return [Axis("scenario.x0.1", (float(x0[0]),)), Axis("scenario.x0.2", (float(x0[1]),))]
 
@@ -209,8 +219,8 @@ def scan_cases(design: Design) -> list[Case]:
         for side in ("low", "high"):
             good, bad = scan_boundary(design, key, side)
             name = key.split(".")[1]
-            note = (f"holds at x{good:.4g}, fails at x{bad:.4g}" if math.isfinite(bad) else
-                    f"nothing fails down/up to x{good:g} (the scan's end)")
+            note = (f"holds at x{good:.4g}, fails at x{bad:.4g} ({failure_mode(design, key, bad)})" if math.isfinite(bad)
+                    else f"nothing fails down/up to x{good:g} (the scan's end)")
             out.append(Case(f"scan.{name}.{side}", f"true {name}, {side} side: observed boundary", {"boundary": good,
                             "fails_at": bad}, curve if side == "low" else [], note))
     return out
@@ -312,6 +322,9 @@ def prediction_cases(design: Design, scans: list[Case]) -> list[Case]:
             note = "" if math.isfinite(err) else "no boundary in range on " + (
                 "either side" if not (math.isfinite(obs) or math.isfinite(pred_f)) else
                 ("the observed side" if not math.isfinite(obs) else "the predicted side"))
+            if "lost without alternating" in c.note:
+                note = (note + "; " if note else "") + ("the observed loop is lost without alternating, not the "
+                                                         "steady-phase alternation rho = 1 predicts")
             out.append(Case(f"prediction.{key}.{side}", f"predicted {key} {side} boundary (rho = 1) vs observed",
                             {"predicted": pred_f, "observed": obs, "rel_error": err}, [], note))
     out.append(Case("prediction.delay", "predicted delay margin of the generated loop [samples]",
