@@ -129,3 +129,18 @@ def test_scoreboard_command_writes_its_folder(tmp_path, sim_a):
     first = {p.name: p.read_bytes() for p in out.iterdir()}
     assert main(["robustness", "pteso_ptsmc", "--preset", "sim-a", "--out", str(out)]) == 1
     assert {p.name: p.read_bytes() for p in out.iterdir()} == first
+
+
+def test_noise_rows_run_the_law_built_for_the_stated_noise(monkeypatch):
+    """sigma = 1e-2: the law built for the stated design.noise_std meets issue 18's target (<= 6e-3
+    um, TV(u) <= 12 V) and the unstated law beside it does not; planted defect: the stated row
+    run on the unstated design -> the two rows agree and the target fails."""
+    require_compiler("gcc")
+    monkeypatch.setattr(sb, "NOISE", (1e-2,))
+    d = load_design("pteso_ptsmc", "sim-a")
+    rows = {c.id: c.figures for c in sb.noise_cases(d)}
+    assert rows["noise.0.01"]["e1"] <= 6e-3 and rows["noise.0.01"]["tv"] <= 12.0
+    assert rows["noise.0.01.unstated"]["e1"] > 6e-3
+    monkeypatch.setattr(sb, "_stated", lambda design, sigma: design)
+    planted = {c.id: c.figures for c in sb.noise_cases(d)}
+    assert planted["noise.0.01"]["e1"] > 6e-3

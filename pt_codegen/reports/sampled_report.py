@@ -119,7 +119,7 @@ def law_section() -> dict[str, object]:
     L = implicit_loop(scheme, *sampled_law.law_options({}, 0))  # the default law, delay 0
     P = scheme.symbols()
     Ts = sp.Symbol("T_s", positive=True)
-    bias = sampled_law.velocity_bias(P, Ts, sp.Symbol("x_2"), sp.Symbol("\\ddot{x}_d"))
+    bias = sampled_law.velocity_bias(P, Ts, sp.Symbol("x_2"), sp.Symbol("\\ddot{x}_d"), sp.Symbol("\\dot{\\hat{d}}"))
     tex = sp.latex
     return {"sigma1": tex(form.sigma1), "sigma2": tex(form.sigma2), "R": tex(res.R), "dR": tex(res.dR),
             "K": tex(res.K), "z0": tex(sampled_law.newton_start(res, sp.Symbol("r"), res.h)),

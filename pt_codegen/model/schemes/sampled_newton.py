@@ -11,7 +11,8 @@ from typing import Callable
 import numpy as np
 import sympy as sp
 
-from pt_codegen.model.schemes.sampled_law import NEWTON_MAX, NEWTON_RTOL, R_RANGE, Residual, newton_start
+from pt_codegen.model.schemes import sampled_law as _law
+from pt_codegen.model.schemes.sampled_law import NEWTON_RTOL, R_RANGE, Residual, newton_start
 
 
 def _newton_functions(res: Residual, gains: dict) -> tuple[Callable, Callable]:
@@ -68,7 +69,8 @@ def newton_iterations(res: Residual, gains: dict, h_range: tuple[float, float], 
     function of its arguments and of NEWTON_MAX and R_RANGE, so remembered per process (a design
     is lowered several times: the step, the sampled-data conditions, verify)."""
     key = tuple(sorted(((str(k), k, v) for k, v in gains.items()), key=lambda kv: kv[0]))
-    return _newton_iterations(res, key, tuple(float(x) for x in h_range), float(rtol), NEWTON_MAX, R_RANGE)
+    # the limits read at call time from sampled_law, where they are stated (and a test may lower them)
+    return _newton_iterations(res, key, tuple(float(x) for x in h_range), float(rtol), _law.NEWTON_MAX, _law.R_RANGE)
 
 
 @functools.lru_cache(maxsize=256)
