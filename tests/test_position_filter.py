@@ -75,3 +75,31 @@ def test_conditions_row_of_the_filter(tmp_path, monkeypatch):
     real = position.gain
     monkeypatch.setattr(position, "gain", lambda d: (1.0, real(d)[1]))
     assert row()["status"] == "fails"
+
+
+@pytest.mark.parametrize("preset, text, key", [
+    ("exp", "[design]\nnoise_std = 0.01\n", "design.noise_std"),
+    ("sim-a", "[design]\nnoise_std = 0.01\ndelay = \"1\"\n", "design.noise_std"),
+    ("sim-a", "[design]\nestimate = \"ramp\"\ndiscretization = \"rk4\"\n", "design.estimate"),
+    ("sim-a", "[design]\nbias = \"dhat_rate\"\ndiscretization = \"euler\"\n", "design.bias")])
+def test_options_the_design_cannot_take_are_refused_in_one_line(tmp_path, capsys, preset, text, key):
+    """A law option the design cannot take: one line naming the file and key, exit 2 (the
+    lowering's own ValueError, exit 3, is the planted defect: option_checks emptied)."""
+    from pt_codegen.cli import main
+
+    f = tmp_path / "d.toml"
+    f.write_text(text, encoding="utf-8")
+    args = ["generate", "pteso_ptsmc", "--preset", preset, "--design-file", str(f), "--out", str(tmp_path / "o")]
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and key in err[0] and str(f) in err[0]
+
+
+def test_refusal_check_catches_a_missing_option_check(tmp_path, monkeypatch):
+    from pt_codegen.cli import main
+    from pt_codegen.model.schemes import sampled_law
+
+    monkeypatch.setattr(sampled_law, "option_checks", lambda values: [])
+    f = tmp_path / "d.toml"
+    f.write_text("[design]\nnoise_std = 0.01\n", encoding="utf-8")
+    assert main(["generate", "pteso_ptsmc", "--preset", "exp", "--design-file", str(f), "--out", str(tmp_path / "o")]) != 2

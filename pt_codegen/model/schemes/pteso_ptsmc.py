@@ -105,7 +105,9 @@ def symbols() -> SimpleNamespace:
     return symbols_for(SPECS)
 
 
-cross_checks = t1_before_t2
+def cross_checks(values: dict) -> list[tuple[str, str]]:
+    """T1 < T2, and the implicit law's options the design can take (:func:`.sampled_law.option_checks`)."""
+    return t1_before_t2(values) + sampled_law.option_checks(values)
 
 
 horizon = prescribed_horizon

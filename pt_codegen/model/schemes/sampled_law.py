@@ -118,6 +118,25 @@ def estimate_is_ramp(values: dict) -> bool:
     return values.get("design.estimate", "prior") == "ramp"
 
 
+def option_checks(values: dict) -> list[tuple[str, str]]:
+    """(key, message) for law options the design cannot take (the scheme's cross-checks, so a
+    design file gets one line naming the key, exit 2): design.noise_std > 0 needs the velocity
+    measured, delay 0 and the implicit law; design.estimate = ramp and design.bias = dhat_rate
+    need the zoh observer."""
+    out = []
+    zoh = values.get("design.discretization", "zoh") == "zoh"
+    if float(values.get("design.noise_std") or 0.0) > 0.0 and (
+            values.get("design.velocity") != "measured" or str(values.get("design.delay", "0")) != "0"
+            or values.get("design.controller", "implicit") != "implicit"):
+        out.append(("design.noise_std", "> 0 needs design.velocity = 'measured', design.delay = '0' and "
+                                        "design.controller = 'implicit' (the filter integrates the measured velocity)"))
+    if values.get("design.estimate") == "ramp" and not zoh:
+        out.append(("design.estimate", "= 'ramp' needs design.discretization = 'zoh' (the zoh observer's gains)"))
+    if values.get("design.bias") == "dhat_rate" and not zoh:
+        out.append(("design.bias", "= 'dhat_rate' needs design.discretization = 'zoh' (the zoh observer's d_hat')"))
+    return out
+
+
 @dataclass(frozen=True)
 class Law:
     """The lets are in the builder; ``u_raw`` is the unlimited command; ``finish(lb, u)`` lets
