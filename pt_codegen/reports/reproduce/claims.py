@@ -1,12 +1,14 @@
 """The paper's claims, each checked against the runs with a rule stated before the numbers.
 
-A verdict is "holds here", "does not hold here" or "not evaluated" (a run it needs is missing,
-failed or broken -- diverged, at a command limit, or lost the reference, :data:`.run.LIMIT_FRACTION`
--- so no verdict rests on a broken run).  The rules are fixed here; nothing in
-them depends on the outcome.  Sampled claims are checked for every law of ``config.variants``
-(the toolchain's best sampled law and the paper's law as printed); continuous-time comparisons
-of the proposed scheme with SPTESO-PTNSMC say whether they change with the integration step h
-(:mod:`.steps`).
+A verdict is "holds here", "does not hold here" or "not evaluated".  Every verdict is given
+twice (:mod:`.rules`): **without flagged runs** (``strict``: a verdict resting on a run that is
+flagged -- diverged, at a command limit, outside the convergence band or not stationary, or
+breaking the sliding precondition -- reads "not evaluated") and **with flagged runs** (every run
+that ran counts).  The rules are fixed here and in :mod:`.rules`; nothing in them depends on the
+outcome.  Sampled claims are checked for every law of ``config.variants`` (the law fixed by the
+scoreboard, the paper's law as printed) and, for the experiment, the tuned gains when given;
+continuous-time comparisons of the proposed scheme with SPTESO-PTNSMC say whether they change
+with the integration step h (:mod:`.steps`).
 """
 from __future__ import annotations
 
@@ -15,7 +17,8 @@ from dataclasses import dataclass
 
 from pt_codegen.reports.reproduce.paper import FTESO, LABELS, OURS, SECTION_41_IMPROVEMENT, SPTESO, TABLE_2_ORDER
 from pt_codegen.reports.reproduce import steps
-from pt_codegen.reports.reproduce.run import SETTLE_FACTOR, STEADY_SPAN, Results, broken_reason
+from pt_codegen.reports.reproduce import rules
+from pt_codegen.reports.reproduce.run import Results, exp_variants, flag_reason
 
 HOLDS, FAILS, NOT_EVALUATED = "holds here", "does not hold here", "not evaluated"
 
@@ -39,6 +42,8 @@ class Verdict:
     paper: str = ""   # the paper's figure or statement, in short
     ours: str = ""    # this reproduction's figure, in short
     depends: str = "" # how the verdict changes with the integration step h ("" : not a continuous comparison)
+    status_with_flagged: str = ""  # the same rule with every run, flagged ones included
+    ours_with_flagged: str = ""
 
 
 def _fmt(x: float) -> str:
@@ -51,41 +56,50 @@ def _status(ok: bool | None) -> str:
     return NOT_EVALUATED if ok is None else (HOLDS if ok else FAILS)
 
 
-def _m(r, key):
-    """A run's figure for a rule: None (the verdict is not evaluated) when the run is missing,
-    failed, or broken (:func:`.run.broken_reason`): a verdict never rests on a broken run."""
-    if r is None or r.error or key not in r.metrics or broken_reason(r):
+def _m(r, key, strict: bool = True, ignore: tuple[str, ...] = ()):
+    """A run's figure for a rule: None (the verdict is not evaluated) when the run is missing or
+    failed, and, when ``strict``, when it is flagged (:func:`.run.flag_reason`, its kinds not in
+    ``ignore``): without flagged runs, a verdict never rests on one."""
+    if r is None or r.error or key not in r.metrics or (strict and flag_reason(r, ignore)):
         return None
     return r.metrics[key]
 
 
-#: How the evidence marks a figure of a broken run (the tests look for it).
-BROKEN_MARK = "(broken: "
+#: How the evidence marks a figure of a flagged run (the tests look for it).
+FLAG_MARK = "(flagged: "
 
 
-def _show(r, key) -> str:
-    """A run's figure for the evidence, marked with why when the run is broken."""
+def _show(r, key, ignore: tuple[str, ...] = ()) -> str:
+    """A run's figure for the evidence, marked with why when the run is flagged."""
     if r is None or r.error or key not in r.metrics:
         return "failed" if (r is not None and r.error) else "n/a"
     txt = _fmt(r.metrics[key])
-    why = broken_reason(r)
+    why = flag_reason(r, ignore)
     if why:
-        txt += f" {BROKEN_MARK}{why})"
+        txt += f" {FLAG_MARK}{why})"
     return txt
 
 
+#: How a setting names each variant.
+VARIANT_WHERE = {"fixed": "fixed law", "printed": "law as printed", "tuned": "fixed law, tuned gains"}
+
+
 def _where(rate: str, variant: str) -> str:
-    return rate if rate == "continuous" else f"{rate}, {'best law' if variant == 'best' else 'law as printed'}"
+    return rate if rate == "continuous" else f"{rate}, {VARIANT_WHERE.get(variant, variant)}"
 
 
 def _settings(res: Results):
     """(rate, variant) pairs of the section 4.1 claims: continuous once, sampled per variant."""
     for rate in res.config.rates:
-        for variant in (res.config.variants if rate == "sampled" else ("best",)):
+        for variant in (res.config.variants if rate == "sampled" else ("fixed",)):
             yield rate, variant
 
 
-def observer_claim(res: Results) -> list[Verdict]:
+def _exp_where(variant: str) -> str:
+    return f"experiment (simulated stage), {VARIANT_WHERE.get(variant, variant)}"
+
+
+def observer_claim(res: Results, strict: bool = True) -> list[Verdict]:
     """Section 4.1: PTESO's max |d - d_hat| after T1 is 17.9 % lower than SPTESO's."""
     out = []
     key = "max_abs_dtilde_after_T1"
@@ -93,7 +107,7 @@ def observer_claim(res: Results) -> list[Verdict]:
         for preset in res.config.sim_presets:
             for x0 in res.config.x0s:
                 ra, rb = res.sim_run(OURS, preset, x0, rate, variant), res.sim_run(SPTESO, preset, x0, rate, variant)
-                a, b = _m(ra, key), _m(rb, key)
+                a, b = _m(ra, key, strict), _m(rb, key, strict)
                 ok = figure_ok = None
                 ev = f"PTESO {_show(ra, key)}, SPTESO {_show(rb, key)} um/s^2 (paper: 1.33e4, 1.62e4)"
                 ours = f"{_show(ra, key)} vs {_show(rb, key)}"
@@ -115,7 +129,7 @@ def observer_claim(res: Results) -> list[Verdict]:
     return out
 
 
-def tracking_sim_claim(res: Results) -> list[Verdict]:
+def tracking_sim_claim(res: Results, strict: bool = True) -> list[Verdict]:
     """Section 4.1: higher tracking accuracy than SPTESO-PTNSMC."""
     out = []
     key = "max_abs_e1_after_T2"
@@ -125,7 +139,7 @@ def tracking_sim_claim(res: Results) -> list[Verdict]:
         for preset in res.config.sim_presets:
             for x0 in res.config.x0s:
                 ra, rb = res.sim_run(OURS, preset, x0, rate, variant), res.sim_run(SPTESO, preset, x0, rate, variant)
-                a, b = _m(ra, key), _m(rb, key)
+                a, b = _m(ra, key, strict), _m(rb, key, strict)
                 pairs.append(f"{preset} x0={list(x0)}: {_show(ra, key)} vs {_show(rb, key)}")
                 short.append(f"{_show(ra, key)} vs {_show(rb, key)}")
                 if a is None or b is None:
@@ -142,56 +156,54 @@ def tracking_sim_claim(res: Results) -> list[Verdict]:
     return out
 
 
-def convergence_claim(res: Results) -> list[Verdict]:
-    """Convergence by the prescribed time T2 whatever the initial state (proposed scheme)."""
+def _converged(r, strict: bool) -> bool | None:
+    """The convergence rule of :mod:`.rules` on one run: in the band from the judged window's
+    start and stationary.  None when the run is missing or failed, and, when ``strict``, when it
+    is flagged for another reason (diverged, limit, sliding: :data:`.rules.NOT_CONVERGENCE`)."""
+    if _m(r, "band", strict, ignore=("band", "stationary")) is None:
+        return None
+    return not any(k in (r.metrics.get("flags") or {}) for k in ("band", "stationary"))
+
+
+def _convergence_text(r) -> str:
+    m = r.metrics
+    return (f"max |e1| from {_fmt(m['t_judged'])} s {_show(r, 'max_abs_e1_judged', ('band', 'stationary'))} um "
+            f"(band {_fmt(m['band'])} um), halves {_fmt(m['max_abs_e1_first_half'])} / {_fmt(m['max_abs_e1_second_half'])} um")
+
+
+CONVERGENCE_RULE = (f"holds if, in every run, max |e1| over the judged window (from T2 on) is within {100 * rules.BAND_FRACTION:g} % "
+                    "of the reference amplitude and the maxima over the window's two halves agree within "
+                    f"{100 * rules.STATIONARY_TOLERANCE:g} % (rules.py); without flagged runs, a run flagged for another reason "
+                    "(diverged, command limit, sliding precondition) leaves it not evaluated")
+
+
+def convergence_claim(res: Results, strict: bool = True) -> list[Verdict]:
+    """Convergence by the prescribed time T2 whatever the initial state (proposed scheme), in
+    section 4.1 and in the experiment, under the band and stationarity rules of :mod:`.rules`."""
     out = []
     for rate, variant in _settings(res):
         for preset in res.config.sim_presets:
-            parts, oks, levels, short = [], [], [], []
-            for x0 in res.config.x0s:
-                r = res.sim_run(OURS, preset, x0, rate, variant)
-                ts, T2 = _m(r, "settle_time"), _m(r, "T2")
-                after = _m(r, "max_abs_e1_after_T2")
-                if ts is None:
-                    oks.append(None)
-                    continue
-                dt = r.design.Ts if rate == "sampled" else 0.0
-                oks.append(ts <= T2 + dt + 1e-12)
-                levels.append(after)
-                parts.append(f"x0={list(x0)}: settled at {_fmt(ts)} s (T2 = {_fmt(T2)} s), max |e1| after T2 {_fmt(after)} um, steady level {_fmt(_m(r, 'steady_level'))} um")
-                short.append(f"{_fmt(ts)} s")
+            runs = [res.sim_run(OURS, preset, x0, rate, variant) for x0 in res.config.x0s]
+            oks = [_converged(r, strict) for r in runs]
+            parts = [f"x0={list(x0)}: {_convergence_text(r)}" for x0, r in zip(res.config.x0s, runs) if r and r.metrics]
             ok = None if (not oks or None in oks) else all(oks)
-            if ok is not None and len(levels) > 1 and min(levels) > 0:
-                same = max(levels) / min(levels) <= SETTLE_FACTOR
-                parts.append(f"ratio of the max |e1| after T2 between initial states {max(levels) / min(levels):.3g}")
-                ok = ok and same
-            T2txt = _fmt(res.sim_run(OURS, preset, res.config.x0s[0], rate, variant).metrics.get("T2")) if parts else "-"
+            T2 = next((_fmt(r.metrics["T2"]) for r in runs if r and r.metrics), "-")
             out.append(Verdict("tracking error converges by the prescribed time T2, whatever the initial state",
-                               f"section 4.1, {_where(rate, variant)}, {preset}",
-                               f"holds if, for every x0, |e1| stays within {SETTLE_FACTOR:g}x its steady level (max |e1| over the last {STEADY_SPAN:g} s) from T2 on, "
-                               f"and the max |e1| after T2 differs by at most {SETTLE_FACTOR:g}x between the initial states",
-                               _status(ok), "; ".join(parts) or "no run", f"by T2 = {T2txt} s",
-                               "settled at " + ", ".join(short) if short else "-"))
-    for variant in res.config.variants:
-        parts, oks, short = [], [], []
-        for sig in res.config.signals:
-            r = res.exp_run(OURS, sig, variant)
-            ts = _m(r, "settle_time")
-            if ts is None:
-                oks.append(None)
-                continue
-            T2 = r.design.param("T2")
-            oks.append(ts <= T2 + r.design.Ts + 1e-12)
-            parts.append(f"{sig}: settled at {_fmt(ts)} s (T2 = {_fmt(T2)} s), steady level {_fmt(_m(r, 'steady_level'))} um")
-            short.append(f"{_fmt(ts)} s")
+                               f"section 4.1, {_where(rate, variant)}, {preset}", CONVERGENCE_RULE, _status(ok),
+                               "; ".join(parts) or "no run", f"by T2 = {T2} s",
+                               ", ".join(_fmt(r.metrics["max_abs_e1_judged"]) for r in runs if r and r.metrics) + " um"))
+    for variant in exp_variants(res.config):
+        runs = [res.exp_run(OURS, sig, variant) for sig in res.config.signals]
+        oks = [_converged(r, strict) for r in runs]
+        parts = [f"{sig}: {_convergence_text(r)}" for sig, r in zip(res.config.signals, runs) if r and r.metrics]
         ok = None if (not oks or None in oks) else all(oks)
-        out.append(Verdict("prescribed-time convergence in the experiment", f"experiment (simulated stage), {_where('', variant)[2:]}",
-                           f"holds if the measured |e1| stays within {SETTLE_FACTOR:g}x its steady level (max over the last 0.2 s) from T2 = 0.04 s on, for every signal",
-                           _status(ok), "; ".join(parts) or "no run", "by T2 = 0.04 s", "settled at " + ", ".join(short) if short else "-"))
+        out.append(Verdict("prescribed-time convergence in the experiment", _exp_where(variant), CONVERGENCE_RULE,
+                           _status(ok), "; ".join(parts) or "no run", "by T2 = 0.04 s",
+                           ", ".join(_fmt(r.metrics["max_abs_e1_judged"]) for r in runs if r and r.metrics) + " um"))
     return out
 
 
-def smoothness_claims(res: Results) -> list[Verdict]:
+def smoothness_claims(res: Results, strict: bool = True) -> list[Verdict]:
     """Chattering-free u (section 4.1) and the smoothest, lowest-peak, lowest-RMS u (4.2)."""
     out = []
     for rate, variant in _settings(res):
@@ -199,12 +211,12 @@ def smoothness_claims(res: Results) -> list[Verdict]:
         for preset in res.config.sim_presets:
             for x0 in res.config.x0s:
                 r = res.sim_run(OURS, preset, x0, rate, variant)
-                f = _m(r, "u_sign_flip_fraction_after_T2")
+                f = _m(r, "u_sign_flip_fraction_after_T2", strict)
                 if f is None:
                     oks.append(None)
                     continue
                 oks.append(f < CHATTER_FLIP_FRACTION)
-                tv = _m(r, "u_total_variation_after_T2")
+                tv = _m(r, "u_total_variation_after_T2", strict)
                 rb = res.sim_run(SPTESO, preset, x0, rate, variant)
                 short.append(_fmt(f))
                 parts.append(f"{preset} x0={list(x0)}: sign-flip fraction {_fmt(f)}, TV(u) after T2 {_fmt(tv)} V"
@@ -214,12 +226,12 @@ def smoothness_claims(res: Results) -> list[Verdict]:
                            f"holds if fewer than {CHATTER_FLIP_FRACTION:g} of the consecutive increments of u change sign after T2, in every run",
                            _status(ok), "; ".join(parts) or "no run", "chattering-free",
                            "sign-flip fraction " + ", ".join(short) if short else "-"))
-    for variant in res.config.variants:
+    for variant in exp_variants(res.config):
         for key, what, paper in (("u_peak", "lowest peak |u|", "lowest (Figure 9)"), ("u_rms", "lowest RMS of u", "lowest (Figure 9)"),
                                  ("u_total_variation", "smoothest u (lowest total variation)", "smoothest (text)")):
             parts, oks, short = [], [], []
             for sig in res.config.signals:
-                vals = {s: _m(res.exp_run(s, sig, variant), key) for s in res.config.exp_schemes}
+                vals = {s: _m(res.exp_run(s, sig, variant), key, strict) for s in res.config.exp_schemes}
                 if any(v is None for v in vals.values()) or len(vals) < 2:
                     oks.append(None)
                 else:
@@ -227,21 +239,21 @@ def smoothness_claims(res: Results) -> list[Verdict]:
                 parts.append(f"{sig}: " + ", ".join(f"{LABELS.get(s, s)} {_show(res.exp_run(s, sig, variant), key)}" for s in vals))
                 short.append(f"{sig}: " + " / ".join(_show(res.exp_run(s, sig, variant), key) for s in vals))
             ok = None if (not oks or None in oks) else all(oks)
-            out.append(Verdict(f"the proposed scheme gives the {what}", f"experiment (simulated stage), Figure 9, {_where('', variant)[2:]}",
+            out.append(Verdict(f"the proposed scheme gives the {what}", _exp_where(variant) + ", Figure 9",
                                "holds if the proposed scheme has the smallest value on every signal (needs all three schemes)",
                                _status(ok), "; ".join(parts) or "no run", paper,
                                "; ".join(short) + " (" + " / ".join(LABELS.get(s, s) for s in res.config.exp_schemes) + ")"))
     return out
 
 
-def ordering_claims(res: Results) -> list[Verdict]:
+def ordering_claims(res: Results, strict: bool = True) -> list[Verdict]:
     """Table 2: the proposed scheme best in MPTE, IAE, ITAE; FTESO-CSMC second."""
     out = []
-    for variant in res.config.variants:
+    for variant in exp_variants(res.config):
         best_parts, best_oks, mid_oks = [], [], []
         for sig in res.config.signals:
             for key in ("mpte", "iae", "itae"):
-                vals = {s: _m(res.exp_run(s, sig, variant), key) for s in TABLE_2_ORDER}
+                vals = {s: _m(res.exp_run(s, sig, variant), key, strict) for s in TABLE_2_ORDER}
                 have_all = all(v is not None and math.isfinite(v) for v in vals.values())
                 best_parts.append(f"{sig} {key.upper()}: " + ", ".join(f"{LABELS[s]} {_show(res.exp_run(s, sig, variant), key)}" for s in vals))
                 if not have_all:
@@ -251,7 +263,7 @@ def ordering_claims(res: Results) -> list[Verdict]:
                 best_oks.append(vals[OURS] < min(vals[FTESO], vals[SPTESO]))
                 mid_oks.append(vals[FTESO] < vals[SPTESO])
         n = len(best_oks)
-        where = f"experiment (simulated stage), {_where('', variant)[2:]}"
+        where = _exp_where(variant)
         ok = None if (not best_oks or None in best_oks) else all(best_oks)
         ours = f"lowest in {sum(bool(o) for o in best_oks)} of {n}" if ok is not None else "-"
         out.append(Verdict("the proposed scheme has the lowest MPTE, IAE and ITAE on every signal (Table 2)", where,
@@ -265,14 +277,20 @@ def ordering_claims(res: Results) -> list[Verdict]:
     return out
 
 
-BROKEN_NOTE = (" -- a run marked (broken: ...) diverged, sat at a command limit or lost the reference: its figures measure "
-               "the failure, not the law, so a verdict resting on it is not evaluated")
+FLAG_NOTE = (" -- a run marked (flagged: ...) broke a rule of rules.py (diverged, command limit, convergence band, "
+             "stationarity, sliding precondition): without flagged runs, a verdict resting on it is not evaluated")
+
+#: The claims, in the order of the report.
+CLAIMS = (ordering_claims, tracking_sim_claim, observer_claim, convergence_claim, smoothness_claims)
 
 
 def all_verdicts(res: Results) -> list[Verdict]:
-    """Every claim, in the order of the report."""
-    out = ordering_claims(res) + tracking_sim_claim(res) + observer_claim(res) + convergence_claim(res) + smoothness_claims(res)
-    for v in out:
-        if BROKEN_MARK in v.evidence:
-            v.evidence += BROKEN_NOTE
+    """Every claim without flagged runs (``status``) and with them (``status_with_flagged``,
+    ``ours_with_flagged``), in the order of the report."""
+    out = [v for claim in CLAIMS for v in claim(res, True)]
+    lax = [v for claim in CLAIMS for v in claim(res, False)]
+    for v, w in zip(out, lax, strict=True):
+        v.status_with_flagged, v.ours_with_flagged = w.status, w.ours
+        if FLAG_MARK in v.evidence:
+            v.evidence += FLAG_NOTE
     return out

@@ -16,7 +16,7 @@ from pt_codegen.codegen.outfolder import OutputFolder  # noqa: E402
 from pt_codegen.model.signals import SIGNALS  # noqa: E402
 from pt_codegen.model.stage import StageParams, open_loop_response  # noqa: E402
 from pt_codegen.reports.reproduce.paper import LABELS, OURS  # noqa: E402
-from pt_codegen.reports.reproduce.run import Results, broken_reason  # noqa: E402
+from pt_codegen.reports.reproduce.run import Results, flag_reason  # noqa: E402
 
 COLORS = {OURS: "tab:red", "spteso_ptnsmc": "tab:blue", "fteso_csmc": "tab:green"}
 _META = {"Software": None}
@@ -41,8 +41,8 @@ def _diverged(r) -> bool:
 
 
 def _mark(r) -> str:
-    """The legend's mark of a broken run (:func:`.run.broken_reason`)."""
-    return " (diverged)" if _diverged(r) else (" (broken)" if broken_reason(r) else "")
+    """The legend's mark of a flagged run (:func:`.run.flag_reason`)."""
+    return " (diverged)" if _diverged(r) else (" (flagged)" if flag_reason(r) else "")
 
 
 def _clip_to(axis, series: list[np.ndarray], symlog: bool = False) -> None:
@@ -126,10 +126,10 @@ def _steady_range(axis, traces: list[tuple[np.ndarray, np.ndarray]], t_from: flo
 def section41(res: Results, rate: str, preset: str, out: OutputFolder, fname: str) -> Path | None:
     """Figure 5 style: tracking, error, command, disturbance and its estimation error; per
     initial state the whole run and the transient (t <= max(T1, T2)), linear axes, one line per
-    scheme (sampled: the best law), T1 and T2 marked."""
+    scheme (sampled: the fixed law), T1 and T2 marked."""
     x0s = res.config.x0s
     runs = [[r for r in res.sim if r.rate == rate and r.preset == preset and tuple(r.x0) == tuple(x0)
-             and r.variant == "best" and r.run is not None] for x0 in x0s]
+             and r.variant == "fixed" and r.run is not None] for x0 in x0s]
     if not any(runs):
         return None
     fig, ax = plt.subplots(5, 2 * len(x0s), figsize=(7 * len(x0s), 13), layout="constrained", squeeze=False)
@@ -172,8 +172,8 @@ _EXP_ROWS = ((lambda q: q.y, "y [um]"), (lambda q: q.e1, "y - x_d [um]"), (lambd
 def experiment(res: Results, signal: str, out: OutputFolder, fname: str) -> Path | None:
     """Figures 6-8 style: tracking, error, command, position estimation error, d_hat, and the
     disturbance estimation error that only a simulation can show; the whole run and the
-    transient (t <= 1.5*T2), linear axes, every scheme's best law, T1 and T2 marked."""
-    runs = [r for r in res.exp if r.signal == signal and r.variant == "best" and r.run is not None]
+    transient (t <= 1.5*T2), linear axes, every scheme's fixed law, T1 and T2 marked."""
+    runs = [r for r in res.exp if r.signal == signal and r.variant == "fixed" and r.run is not None]
     if not runs:
         return None
     fig, ax = plt.subplots(len(_EXP_ROWS), 2, figsize=(14, 15), layout="constrained", squeeze=False)
@@ -208,12 +208,12 @@ def experiment(res: Results, signal: str, out: OutputFolder, fname: str) -> Path
 
 
 def u_peak_rms(res: Results, out: OutputFolder, fname: str) -> Path | None:
-    """Figure 9 style: peak and RMS of u, per signal and scheme (best law); a scheme with a
+    """Figure 9 style: peak and RMS of u, per signal and scheme (fixed law); a scheme with a
     diverged run is left out (its figures would set the scale and mean nothing)."""
     sigs = list(res.config.signals)
     schemes = [s for s in res.config.exp_schemes
-               if any(r.scheme == s and r.variant == "best" and r.run is not None for r in res.exp)
-               and not any(r.scheme == s and r.variant == "best" and _diverged(r) for r in res.exp)]
+               if any(r.scheme == s and r.variant == "fixed" and r.run is not None for r in res.exp)
+               and not any(r.scheme == s and r.variant == "fixed" and _diverged(r) for r in res.exp)]
     if not schemes:
         return None
     fig, ax = plt.subplots(1, 2, figsize=(11, 4.5), layout="constrained")
@@ -228,7 +228,7 @@ def u_peak_rms(res: Results, out: OutputFolder, fname: str) -> Path | None:
             a.bar(x + (i - (len(schemes) - 1) / 2) * width, vals, width, color=COLORS.get(s), label=_label(s))
     for a, title in zip(ax, ("peak |u| [V]", "RMS of u [V]")):
         a.set_xticks(x, [SIGNALS[g].title for g in sigs])
-        a.set(title=title + " (best law)")
+        a.set(title=title + " (fixed law)")
         a.grid(True, axis="y", lw=0.3)
     _legend_below(fig, ax)
     return _save(fig, out, fname)

@@ -11,29 +11,21 @@ import math
 from pt_codegen.core.templates import jinja_env, templates_dir
 from pt_codegen.model.signals import SIGNALS
 from pt_codegen.model.stage import RAKOTONDRABE_BW, StageParams
-from pt_codegen.reports.reproduce import steps, summary
+from pt_codegen.reports.reproduce import laws, rules, steps, summary
 from pt_codegen.reports.reproduce.claims import FAILS, HOLDS, NOT_EVALUATED, Verdict
 from pt_codegen.reports.reproduce.summary import cell, mark
 from pt_codegen.reports.reproduce.paper import ESTIMATION_ERROR, ESTIMATION_ERROR_DERIVED, LABELS
 from pt_codegen.reports.reproduce.paper import SECTION_41_MAX_DTILDE, TABLE_2
-from pt_codegen.reports.reproduce.run import (CONTINUOUS_CAPS, DIVERGED_DTILDE, DIVERGED_E1,
-                                              LIMIT_FRACTION, SETTLE_FACTOR, STEADY_SPAN,
-                                              VARIANTS, Results, broken_reason)
-
-DIVERGENCE_RULE = (f"a series is not finite, or max abs(e1) > {DIVERGED_E1:g} um, or max abs(d - d_hat) after T1 > "
-                   f"{DIVERGED_DTILDE:g} x max abs(d)")
-BROKEN_RULE = (f"diverged ({DIVERGENCE_RULE}), or u at a command limit in more than {100 * LIMIT_FRACTION:g} % of the "
-               "samples (the figures would measure the limiter), or lost the reference: max abs(e1) over the judged "
-               "window (t >= T2; the experiment's steady window) above max abs(x_d) there, the error of a stage left at "
-               "rest at x = 0 (no control at all). No verdict rests on a broken run")
+from pt_codegen.reports.reproduce.run import CONTINUOUS_CAPS, VARIANTS, Results, exp_variants, flag_reason
 
 #: The rows of Figure 9's table: (metric key, what the row shows).
 FIG9_ROWS = (("u_peak", "peak abs(u) [V]"), ("u_rms", "RMS u [V]"), ("u_total_variation", "TV(u) [V]"),
              ("u_total_variation_steady", "TV(u), steady window [V]"),
              ("u_sign_flip_fraction_steady", "sign-flip fraction, steady"),
              ("volts_saturated_fraction", "share of samples at a voltage limit"),
-             ("limit_fraction", "share of samples at a command limit"),
-             ("broken", "broken"))
+             ("limit_time", "time at a command limit [s]"),
+             ("sliding_violated_fraction", "share of judged samples with abs(d - d_hat) >= switching gain"),
+             ("flagged", "flagged"))
 
 
 def g(x, digits: int = 3) -> str:
@@ -75,23 +67,24 @@ def evidence(verdicts: list[Verdict]) -> dict:
     rows = []
     for v in verdicts:
         dep = f" -- with the integration step h: {v.depends}" if v.depends else ""
-        rows.append([cell(v.claim), cell(v.setting), mark(v.status), cell(v.evidence + dep)])
+        rows.append([cell(v.claim), cell(v.setting), mark(v.status), mark(v.status_with_flagged), cell(v.evidence + dep)])
     rules = list(dict.fromkeys((v.claim, v.rule) for v in verdicts))
     return {"rows": rows, "rules": rules}
 
 
 def _sim_row(r) -> dict:
     """One section 4.1 run: its cells (only the first five when it failed) and its error."""
-    law = "-" if r.rate == "continuous" else (("best" if r.variant == "best" else "as printed")
+    law = "-" if r.rate == "continuous" else (("fixed" if r.variant == "fixed" else "as printed")
                                              + (f" ({r.design.discretization}, {r.design.controller})" if r.design else ""))
     head = [LABELS.get(r.scheme, r.scheme), r.preset, str(list(r.x0)), r.rate, law]
     if r.error:
         return {"cells": head, "error": r.error}
     m = r.metrics
     paper = SECTION_41_MAX_DTILDE.get(r.scheme) if (r.preset == "sim-a" and tuple(r.x0) == (5.0, 0.0)) else None
-    why = broken_reason(r)
+    why = flag_reason(r)
     return {"cells": head + [g(m["max_abs_dtilde_after_T1"]), g(paper), g(m["max_abs_e1_after_T2"]),
-                             f"{g(m['settle_time'])} ({g(m['T2'])})", g(m["peak_abs_dtilde_before_T1"]),
+                             f"{g(m['band'])} ({g(m['max_abs_e1_first_half'])} / {g(m['max_abs_e1_second_half'])})",
+                             g(m["sliding_violated_fraction"], 2), g(m["peak_abs_dtilde_before_T1"]),
                              g(m["u_peak"]), g(m["u_rms"]), g(m["u_total_variation_after_T2"]),
                              g(m["u_sign_flip_fraction_after_T2"], 2), f"**{why}**" if why else "no"],
             "error": None}
@@ -103,7 +96,7 @@ def simulation(res: Results) -> dict:
     figures = [(f"section 4.1 {rate} {preset}", f"fig5_{rate}_{preset}.png")
                for rate in cfg.rates for preset in cfg.sim_presets
                if any(r.rate == rate and r.preset == preset and r.run is not None for r in res.sim)]
-    return {"continuous_dt": cfg.continuous_dt, "settle_factor": SETTLE_FACTOR, "steady_span": STEADY_SPAN,
+    return {"continuous_dt": cfg.continuous_dt,
             "caps": ", ".join(f"{k.split('.')[1]} = {v:g}" for k, v in CONTINUOUS_CAPS.items()),
             "rows": [_sim_row(r) for r in res.sim], "sliding": sliding_factors(res.sim), "figures": figures}
 
@@ -114,8 +107,8 @@ def _metric_cell(r, key: str) -> str:
         return "failed"
     if r is None:
         return "-"
-    if key == "broken":
-        return broken_reason(r) or "no"
+    if key == "flagged":
+        return flag_reason(r) or "no"
     return g(r.metrics[key])
 
 
@@ -126,8 +119,11 @@ def _table2_rows(res: Results, schemes: list[str], variant: str) -> list[list[st
             cells = [SIGNALS[sig].title, key.upper()]
             for s in schemes:
                 r = res.exp_run(s, sig, variant)
-                val = _metric_cell(r, key) + (" **broken**" if r and not r.error and broken_reason(r) else "")
-                cells.append(f"{val} ({g(TABLE_2.get(sig, {}).get(s, {}).get(key))})")
+                val = _metric_cell(r, key) + (" **flagged**" if r and not r.error and flag_reason(r) else "")
+                paper = TABLE_2.get(sig, {}).get(s, {}).get(key)
+                ours = r.metrics.get(key) if r and not r.error else None
+                ratio = f"; x{ours / paper:.3g}" if paper and ours is not None and math.isfinite(ours) else ""
+                cells.append(f"{val} ({g(paper)}{ratio})")
             rows.append(cells)
     return rows
 
@@ -178,10 +174,38 @@ def experiment(res: Results) -> dict:
     return {"preset": cfg.exp_preset, "t_end": cfg.windows.t_end, "t_steady": cfg.windows.t_steady,
             "seed": cfg.seed, "signals": [(n, SIGNALS[n].title, SIGNALS[n].describe()) for n in cfg.signals],
             "head": ["signal", "figure"] + [LABELS.get(s, s) for s in schemes],
-            "table2": [(VARIANTS[v], _table2_rows(res, schemes, v)) for v in cfg.variants],
-            "fig9": [(VARIANTS[v], _fig9_rows(res, schemes, v)) for v in cfg.variants],
+            "table2": [(VARIANTS[v], _table2_rows(res, schemes, v)) for v in exp_variants(cfg)],
+            "fig9": [(VARIANTS[v], _fig9_rows(res, schemes, v)) for v in exp_variants(cfg)],
+            "tuned_dir": cfg.tuned_dir, "tuned": _tuned_rows(res, schemes),
             "itae_ratios": _itae_ratios(res, schemes), "observers": _observer_rows(res, schemes),
             "sliding": sliding_factors(res.exp), "figures": figures}
+
+
+def _tuned_rows(res: Results, schemes: list[str]) -> list[list[str]]:
+    """The keys each tuned design changes against the preset (empty without tuned runs)."""
+    from pt_codegen.design.design import changed_values
+
+    out, seen = [], set()
+    for r in res.exp:
+        if r.variant == "tuned" and r.design is not None and r.scheme not in seen:
+            seen.add(r.scheme)
+            ch = {k: v for k, v in changed_values(r.design).items() if k != "design.name"}
+            out.append([LABELS.get(r.scheme, r.scheme), cell(", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}"
+                                                                      for k, v in ch.items()) or "none")])
+    return out
+
+
+def law_rows(res: Results) -> list[list[str]]:
+    """One row per law candidate of every (scheme, preset): its figures and whether it was chosen."""
+    rows = []
+    for (scheme, preset), lc in res.laws.items():
+        for c in lc.candidates:
+            f = c.figures
+            figs = ("failed: " + c.error) if c.error else (f"{g(f['nominal_e1'])} ({g(f['nominal_flip'], 2)}); "
+                                                          f"{g(f['noise_e1'])}")
+            rows.append([LABELS.get(scheme, scheme), preset, c.name, cell(figs), "yes" if c.admissible else
+                         cell("no: " + (c.error or f.get("why", ""))), "**chosen**" if c is lc.chosen else ""])
+    return rows
 
 
 def stage(p: StageParams) -> dict:
@@ -195,7 +219,8 @@ def markdown(res: Results, verdicts: list[Verdict]) -> str:
     env = jinja_env(templates_dir("reports"))
     env.filters["cell"] = cell
     text = env.get_template("reproduce/report.md.j2").render(
-        HOLDS=HOLDS, FAILS=FAILS, NOT_EVALUATED=NOT_EVALUATED, broken_rule=BROKEN_RULE,
+        HOLDS=HOLDS, FAILS=FAILS, NOT_EVALUATED=NOT_EVALUATED, flag_rules=rules.RULES, law_rule=laws.RULE,
+        laws=law_rows(res), law_choices=[(LABELS.get(s, s), p, lc.why) for (s, p), lc in res.laws.items()],
         skipped=res.skipped, failures=res.failures, summary=summary.summary(verdicts),
         discretizations=summary.discretizations(res), evidence=evidence(verdicts),
         **stage(StageParams()), sim=simulation(res), steps=steps.table(res), exp=experiment(res))

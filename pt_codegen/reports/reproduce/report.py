@@ -13,7 +13,7 @@ from pathlib import Path
 from pt_codegen.codegen.outfolder import OutputFolder
 from pt_codegen.model.signals import SIGNALS
 from pt_codegen.model.stage import StageParams
-from pt_codegen.reports.reproduce import figures
+from pt_codegen.reports.reproduce import figures, laws, rules
 from pt_codegen.reports.reproduce.claims import Verdict, all_verdicts
 from pt_codegen.reports.reproduce.page import markdown
 from pt_codegen.reports.reproduce.paper import ESTIMATION_ERROR, SECTION_41_MAX_DTILDE, TABLE_2
@@ -40,11 +40,16 @@ def metrics_json(res: Results, verdicts: list[Verdict]) -> dict:
             "sim_schemes": cfg.sim_schemes, "exp_schemes": cfg.exp_schemes, "sim_presets": cfg.sim_presets,
             "x0s": cfg.x0s, "rates": cfg.rates, "sim_t_end": cfg.sim_t_end, "continuous_dt": cfg.continuous_dt,
             "continuous_record_every": cfg.continuous_record_every, "continuous_caps": CONTINUOUS_CAPS,
-            "variants": cfg.variants, "step_hs": cfg.step_hs,
+            "variants": cfg.variants, "tuned": bool(cfg.tuned_dir), "step_hs": cfg.step_hs,
             "signals": cfg.signals, "exp_preset": cfg.exp_preset, "windows": asdict(cfg.windows), "seed": cfg.seed,
             "backend": cfg.backend,
         },
         "skipped": res.skipped,
+        "rules": list(rules.RULES),
+        "laws": [{"scheme": s, "preset": p, "chosen": lc.chosen.name if lc.chosen else None, "rule": laws.RULE,
+                  "candidates": [{"name": c.name, "overrides": c.overrides, "figures": c.figures,
+                                  "admissible": c.admissible, "error": c.error} for c in lc.candidates]}
+                 for (s, p), lc in res.laws.items()],
         "section_4_1": [{"scheme": r.scheme, "preset": r.preset, "x0": r.x0, "rate": r.rate, "variant": r.variant,
                          "discretization": r.design.discretization if r.design else None,
                          "controller": r.design.controller if r.design else None, "error": r.error,

@@ -18,33 +18,22 @@ from pt_codegen.model.schemes import SCHEMES
 from pt_codegen.model.signals import SIGNALS
 from pt_codegen.sim.simulate import Run, simulate_continuous, simulate_sampled
 from pt_codegen.toolchain.steppers import make_stepper
+from pt_codegen.model.schemes import get_scheme
+from pt_codegen.reports.reproduce import rules
+from pt_codegen.reports.reproduce.laws import choose
+from pt_codegen.reports.reproduce.tuned import check as check_tuned
+from pt_codegen.reports.reproduce.tuned import load_tuned
 from pt_codegen.reports.reproduce.paper import FTESO, OURS, SPTESO
 
-#: A run's figures are "converged by T" when, after T, |e1| never exceeds this many times the
-#: steady level (the max |e1| over the last ``STEADY_SPAN`` seconds of the run).
-SETTLE_FACTOR = 2.0
-STEADY_SPAN = 0.1
-
-#: A run has diverged when a series is not finite, when |e1| exceeds DIVERGED_E1 um (about 3x
-#: the stage's 380 um travel: no physical stage gets there), or when, after T1, |d - d_hat|
-#: exceeds DIVERGED_DTILDE times the largest |d| (the observer has left the disturbance).
-DIVERGED_E1 = 1e3
-DIVERGED_DTILDE = 1e3
-
-#: A run is broken -- its figures measure a failure, not the law, so no verdict may rest on it --
-#: when it diverged (above), when its command sat at a command limit for more than
-#: LIMIT_FRACTION of the run's samples (the figures then measure the limiter: the report's
-#: "at a voltage limit" mark uses the same share), or when it lost the reference: its max |e1|
-#: over the judged window (after T2; the experiment's steady window) exceeds max |x_d| there,
-#: the error of a stage left at rest at x = 0, i.e. of no control at all.
-LIMIT_FRACTION = 0.1
-
-#: The sampled laws each scheme runs with: the toolchain's best (the preset: its best observer
-#: discretization and its default, sampled-data controller) and the paper's law as printed (the
-#: same observer, the control law evaluated at t_k and held: ``design.controller = "explicit"``).
+#: The sampled laws each scheme runs with.  ``fixed``: the law fixed before the runs by the
+#: robustness scoreboard on the nominal model (:mod:`.laws`), with the paper's Table 1 gains;
+#: ``printed``: the paper's control law as printed, evaluated at t_k and held (controller =
+#: explicit), same observer; ``tuned`` (experiment only, with ``Config.tuned_dir``): the fixed
+#: law with every scheme's gains read from ``<tuned_dir>/<scheme>_<preset>.toml``.
 VARIANTS = {
-    "best": "the toolchain's best sampled law (the preset's discretization and controller)",
+    "fixed": "the law fixed before the runs by the robustness scoreboard on the nominal model, Table 1 gains",
     "printed": "the paper's control law as printed, evaluated at t_k and held (controller = explicit), same observer",
+    "tuned": "the fixed law with the gains of the tuned design files",
 }
 
 #: Caps of theta(t) (39) and Theta(t) (41) in every continuous-time run, whatever the sampled
@@ -67,7 +56,8 @@ class Config:
     sim_t_end: float | None = None          # None: the preset's scenario.t_end
     continuous_dt: float = 1e-6
     continuous_record_every: int = 1        # maxima over every integration step
-    variants: tuple[str, ...] = ("best", "printed")
+    variants: tuple[str, ...] = ("fixed", "printed")
+    tuned_dir: str | None = None            # the tuned design files (<scheme>_<exp_preset>.toml); None: not run
     step_hs: tuple[float, ...] = (1e-5, 1e-6, 2e-7, 1e-7)   # the continuous step table (sim-a, first x0)
     signals: tuple[str, ...] = ("sine5", "sine20", "composite")
     exp_preset: str = "exp"
@@ -94,8 +84,8 @@ class SimResult:
     run: Run | None = None
     metrics: dict = field(default_factory=dict)
     error: str | None = None
-    variant: str = "best"      # sampled runs: a key of VARIANTS; continuous runs: "best"
-    same_as_best: bool = False  # the variant's design is the best one's (the run is shared)
+    variant: str = "fixed"     # sampled runs: a key of VARIANTS; continuous runs: "fixed"
+    same_as_best: bool = False  # the variant's design is the fixed law's (the run is shared)
 
 
 @dataclass
@@ -108,7 +98,7 @@ class ExpResult:
     run: StageRun | None = None
     metrics: dict = field(default_factory=dict)
     error: str | None = None
-    variant: str = "best"
+    variant: str = "fixed"
     same_as_best: bool = False
 
 
@@ -129,14 +119,15 @@ class Results:
     exp: list[ExpResult] = field(default_factory=list)
     skipped: list[str] = field(default_factory=list)
     steps: list[StepResult] = field(default_factory=list)
+    laws: dict = field(default_factory=dict)  # (scheme, preset) -> laws.LawChoice, fixed before the runs
 
-    def sim_run(self, scheme: str, preset: str, x0, rate: str, variant: str = "best") -> SimResult | None:
+    def sim_run(self, scheme: str, preset: str, x0, rate: str, variant: str = "fixed") -> SimResult | None:
         for r in self.sim:
             if (r.scheme, r.preset, tuple(r.x0), r.rate, r.variant) == (scheme, preset, tuple(x0), rate, variant):
                 return r
         return None
 
-    def exp_run(self, scheme: str, signal: str, variant: str = "best") -> ExpResult | None:
+    def exp_run(self, scheme: str, signal: str, variant: str = "fixed") -> ExpResult | None:
         for r in self.exp:
             if (r.scheme, r.signal, r.variant) == (scheme, signal, variant):
                 return r
@@ -164,89 +155,35 @@ def available(scheme: str, preset: str) -> str | None:
     return None
 
 
-def settling(t: np.ndarray, e: np.ndarray, span: float = STEADY_SPAN, factor: float = SETTLE_FACTOR) -> dict[str, float]:
-    """Steady level (max |e| over the last ``span`` s) and the settling time: the last time
-    |e| exceeds ``factor`` times that level."""
-    t = np.asarray(t)
-    level = metrics.mpte(t, e, t[-1] - span, None)
-    return {"steady_level": level, "settle_time": metrics.last_exit_time(t, e, factor * level)}
-
-
-def diverged(t, x1, xd, u, d, dhat, t_obs: float) -> bool:
-    """The divergence rule above (``t_obs``: from when d_hat is judged, T1)."""
-    series = (x1, u, dhat)
-    if not all(np.all(np.isfinite(s)) for s in series):
-        return True
-    if metrics.peak(np.asarray(x1) - np.asarray(xd)) > DIVERGED_E1:
-        return True
-    dmax = metrics.peak(d)
-    return bool(metrics.mpte(t, np.asarray(d) - np.asarray(dhat), t_obs, None) > DIVERGED_DTILDE * max(dmax, 1.0))
-
-
-def limit_fraction(u, limits: tuple[float, float] | None) -> float:
-    """Share of the samples whose command sits at a command limit (0 without limits)."""
-    if limits is None:
-        return 0.0
-    u = np.asarray(u)
-    lo, hi = limits
-    return float(np.mean((u <= lo) | (u >= hi)))
-
-
-def broken(m: dict, t, e1, xd, t_from: float) -> str:
-    """Why a run is broken (the rule above), "" when it is not.  ``m`` holds ``diverged`` and
-    ``limit_fraction``; ``t_from`` starts the judged window of |e1|."""
-    why = []
-    if m["diverged"]:
-        why.append("diverged")
-    if m["limit_fraction"] > LIMIT_FRACTION:
-        why.append(f"u at a command limit in {100 * m['limit_fraction']:.0f} % of the samples")
-    err, ref = metrics.mpte(t, e1, t_from, None), metrics.mpte(t, xd, t_from, None)
-    if not (err <= ref):
-        why.append(f"lost the reference, max abs(e1) {err:.3g} um > max abs(x_d) {ref:.3g} um")
-    return "; ".join(why)
-
-
-def broken_reason(r) -> str:
-    """Why the run ``r`` (any result with ``metrics``) is broken, "" when it is not or has no
-    figures; a diverged run is broken whatever else its metrics say."""
+def flag_reason(r, ignore: tuple[str, ...] = ()) -> str:
+    """Why the run ``r`` (any result with ``metrics``) is flagged under :mod:`.rules` (its flag
+    kinds not in ``ignore``), "" when it is not or has no figures."""
     if r is None or not r.metrics:
         return ""
-    why = r.metrics.get("broken", "")
-    if r.metrics.get("diverged") and "diverged" not in why:
-        why = "diverged" + ("; " + why if why else "")
-    return why
+    return rules.reason(r.metrics, ignore)
 
 
 def sim_metrics(run: Run, design: Design) -> dict[str, float]:
-    """Section 4.1 figures: run.metrics plus settling, chattering and the windowed u figures."""
+    """Section 4.1 figures: run.metrics plus the windowed u figures and the rules' figures and
+    flags (:func:`.rules.judge`, judged from T2)."""
     T1, T2 = design.param("T1"), design.param("T2")
     m = dict(run.metrics)
-    m.update(settling(run.t, run.e1))
     m["T1"], m["T2"] = T1, T2
     m["peak_abs_dtilde_before_T1"] = metrics.mpte(run.t, run.d - run.dhat, None, T1)
     m["u_total_variation_after_T2"] = metrics.total_variation_in(run.t, run.u, T2, None)
     m["u_sign_flip_fraction_after_T2"] = metrics.sign_flip_fraction(run.u[metrics.window_mask(run.t, T2, None)])
     m["finite"] = bool(np.all(np.isfinite(run.x1)) and np.all(np.isfinite(run.u)))
-    m["diverged"] = diverged(run.t, run.x1, run.xd, run.u, run.d, run.dhat, T1)
-    m["limit_fraction"] = limit_fraction(run.u, design.limits)
-    m["broken"] = broken(m, run.t, run.e1, run.xd, T2)
+    m.update(rules.judge(design.scheme, design, run.t, run.e1, run.xd, run.u, run.d, run.dhat, run.x1, T1, T2))
     return m
 
 
 def exp_metrics(run: StageRun, design: Design, windows: Windows = Windows()) -> dict[str, float]:
-    """Experiment figures: run.metrics plus settling of the measured error, divergence (d_hat
-    judged after T1 when the design has one, else over the whole run) and the broken rule
-    (|e1| judged over the steady window)."""
+    """Experiment figures: run.metrics plus the rules' figures and flags on the measured error
+    (:func:`.rules.judge`, judged from the scheme's ``metric_times``: T2, or FTESO-CSMC's t_ctrl)."""
     m = dict(run.metrics)
-    m.update(settling(run.t, run.e1, span=0.2))
     m["finite"] = bool(np.all(np.isfinite(run.x1)) and np.all(np.isfinite(run.u)))
-    try:
-        t_obs = design.param("T1")
-    except KeyError:
-        t_obs = 0.0
-    m["diverged"] = diverged(run.t, run.x1, run.xd, run.u, run.d, run.dhat, t_obs)
-    m["limit_fraction"] = limit_fraction(run.u, design.limits)
-    m["broken"] = broken(m, run.t, run.e1, run.xd, windows.t_steady)
+    t_obs, t_from = get_scheme(design.scheme).metric_times(design)
+    m.update(rules.judge(design.scheme, design, run.t, run.e1, run.xd, run.u, run.d, run.dhat, run.x1, t_obs, t_from))
     return m
 
 
@@ -255,9 +192,14 @@ def _short_error(exc: BaseException) -> str:
     return last if len(last) < 400 else last[:400] + "..."
 
 
+def exp_variants(cfg: Config) -> tuple[str, ...]:
+    """The experiment's variants: the config's, and ``tuned`` when tuned files are given."""
+    return tuple(cfg.variants) + (("tuned",) if cfg.tuned_dir and "tuned" not in cfg.variants else ())
+
+
 def plan(cfg: Config) -> tuple[list[tuple], list[tuple], list[str], list[tuple]]:
     """The runs to make: (section 4.1 tasks, experiment tasks, skipped-with-reason, step-table
-    tasks).  Variants come best first, so a variant whose design is the best one reuses its run."""
+    tasks).  Variants come fixed law first, so a variant whose design is that one reuses its run."""
     skipped: list[str] = []
     sim_tasks: list[tuple] = []
     for scheme in cfg.sim_schemes:
@@ -269,7 +211,7 @@ def plan(cfg: Config) -> tuple[list[tuple], list[tuple], list[str], list[tuple]]
                 continue
             for x0 in cfg.x0s:
                 for rate in cfg.rates:
-                    for variant in (cfg.variants if rate == "sampled" else ("best",)):
+                    for variant in (cfg.variants if rate == "sampled" else ("fixed",)):
                         sim_tasks.append((scheme, preset, tuple(x0), rate, variant))
     exp_tasks: list[tuple] = []
     for scheme in cfg.exp_schemes:
@@ -278,7 +220,7 @@ def plan(cfg: Config) -> tuple[list[tuple], list[tuple], list[str], list[tuple]]
             skipped.append(f"experiment: {why}")
             continue
         for sig in cfg.signals:
-            for variant in cfg.variants:
+            for variant in exp_variants(cfg):
                 exp_tasks.append((scheme, sig, variant))
     step_tasks: list[tuple] = []
     if cfg.x0s and "sim-a" in cfg.sim_presets:
@@ -287,30 +229,43 @@ def plan(cfg: Config) -> tuple[list[tuple], list[tuple], list[str], list[tuple]]
     return sim_tasks, exp_tasks, skipped, step_tasks
 
 
-def design_for(scheme: str, preset: str, rate: str, variant: str) -> tuple[Design, bool]:
-    """The design of one run, and whether it is the best variant's design (the run is shared).
+def _law_name(d: Design, over: dict) -> str:
+    """The design name of a law (the preset's name when the law is the preset's own)."""
+    if all(d.values.get(k.replace("__", ".")) == v for k, v in over.items()):
+        return d.name
+    return "_".join([d.name] + [str(v) for v in over.values()])
 
-    Continuous runs take CONTINUOUS_CAPS (for the keys the scheme has); the printed variant
-    takes ``design.controller = "explicit"`` where the preset's controller is another."""
+
+def design_for(scheme: str, preset: str, rate: str, variant: str, laws: dict | None = None,
+               tuned_dir: str | None = None) -> tuple[Design, bool]:
+    """The design of one run, and whether it is the fixed law's design (the run is shared).
+
+    Continuous runs take CONTINUOUS_CAPS (for the keys the scheme has); ``fixed`` takes the law
+    of ``laws[(scheme, preset)]`` (:class:`.laws.LawChoice`; the preset's law without one); the
+    printed variant ``design.controller = "explicit"``; ``tuned`` the tuned file (:mod:`.tuned`)."""
     d = load_design(scheme, preset)
     if rate == "continuous":
         specs = specs_for(scheme)
         over = {k.replace(".", "__"): v for k, v in CONTINUOUS_CAPS.items() if k in specs}
         return (d.with_values(**over) if over else d), False
+    law = laws[(scheme, preset)].overrides if laws and (scheme, preset) in laws else {}
+    fixed = d.with_values(design__name=_law_name(d, law), **law) if law else d
+    if variant == "fixed":
+        return fixed, False
     if variant == "printed":
-        if d.controller == "explicit":
-            return d, True
+        if fixed.controller == "explicit":
+            return fixed, True
         return d.with_values(design__controller="explicit", design__name=d.name + "_printed"), False
-    if variant != "best":
-        raise ValueError(f"unknown variant {variant!r}; known: {', '.join(VARIANTS)}")
-    return d, False
+    if variant == "tuned" and tuned_dir:
+        return load_tuned(tuned_dir, scheme, preset, law), False
+    raise ValueError(f"unknown variant {variant!r}; known: {', '.join(VARIANTS)}")
 
 
-def _sim_task(cfg: Config, task: tuple, done: dict) -> SimResult:
+def _sim_task(cfg: Config, task: tuple, done: dict, laws: dict) -> SimResult:
     scheme, preset, x0, rate, variant = task
     r = SimResult(scheme, preset, x0, rate, variant=variant)
     try:
-        d, shared = design_for(scheme, preset, rate, variant)
+        d, shared = design_for(scheme, preset, rate, variant, laws)
         r.design, r.same_as_best = d, shared
         best = done.get((scheme, preset, x0, rate))
         if shared and best is not None:
@@ -323,16 +278,16 @@ def _sim_task(cfg: Config, task: tuple, done: dict) -> SimResult:
         r.metrics = sim_metrics(r.run, d)
     except Exception as exc:  # a failing run is reported, the others still run
         r.error = _short_error(exc)
-    if variant == "best":
+    if variant == "fixed":
         done[(scheme, preset, x0, rate)] = r
     return r
 
 
-def _exp_task(cfg: Config, task: tuple, done: dict) -> ExpResult:
+def _exp_task(cfg: Config, task: tuple, done: dict, laws: dict) -> ExpResult:
     scheme, sig, variant = task
     r = ExpResult(scheme, sig, variant=variant)
     try:
-        d, shared = design_for(scheme, cfg.exp_preset, "sampled", variant)
+        d, shared = design_for(scheme, cfg.exp_preset, "sampled", variant, laws, cfg.tuned_dir)
         r.design, r.same_as_best = d, shared
         best = done.get((scheme, sig))
         if shared and best is not None:
@@ -345,13 +300,13 @@ def _exp_task(cfg: Config, task: tuple, done: dict) -> ExpResult:
         r.metrics = exp_metrics(r.run, d, cfg.windows)
     except Exception as exc:
         r.error = _short_error(exc)
-    if variant == "best":
+    if variant == "fixed":
         done[(scheme, sig)] = r
     return r
 
 
 #: The step table's figures (a run's full metrics stay in the section 4.1 table).
-STEP_KEYS = ("max_abs_dtilde_after_T1", "max_abs_e1_after_T2", "diverged", "broken")
+STEP_KEYS = ("max_abs_dtilde_after_T1", "max_abs_e1_after_T2", "diverged", "flags", "flagged")
 
 
 def _step_task(cfg: Config, task: tuple, res: Results) -> StepResult:
@@ -363,7 +318,7 @@ def _step_task(cfg: Config, task: tuple, res: Results) -> StepResult:
         if same is not None and same.metrics:
             m = same.metrics
         else:
-            d, _ = design_for(scheme, "sim-a", "continuous", "best")
+            d, _ = design_for(scheme, "sim-a", "continuous", "fixed")
             m = sim_metrics(simulate_continuous(d, x0, dt=h, t_end=cfg.sim_t_end, record_every=1,
                                                 max_records=int(round((cfg.sim_t_end or d.get("scenario.t_end")) / h))), d)
         r.metrics = {k: m[k] for k in STEP_KEYS}
@@ -372,12 +327,21 @@ def _step_task(cfg: Config, task: tuple, res: Results) -> StepResult:
     return r
 
 
+def fix_laws(cfg: Config) -> dict:
+    """Each (scheme, preset)'s sampled law, fixed before any run (:func:`.laws.choose`)."""
+    pairs = [(s, p) for s in cfg.sim_schemes for p in cfg.sim_presets if "sampled" in cfg.rates]
+    pairs += [(s, cfg.exp_preset) for s in cfg.exp_schemes if cfg.signals]
+    return {pair: choose(*pair) for pair in dict.fromkeys(pairs) if not available(*pair)}
+
+
 def run_all(cfg: Config = Config(), progress: bool = True, on_task: Callable[[str], None] | None = None) -> Results:
-    """Make every run of ``cfg`` (tqdm progress on stderr when ``progress``)."""
+    """Fix every law, then make every run of ``cfg`` (tqdm progress on stderr when ``progress``)."""
     from tqdm import tqdm
 
+    if cfg.tuned_dir:
+        check_tuned(cfg.tuned_dir, tuple(s for s in cfg.exp_schemes if not available(s, cfg.exp_preset)), cfg.exp_preset)
     sim_tasks, exp_tasks, skipped, step_tasks = plan(cfg)
-    res = Results(cfg, skipped=skipped)
+    res = Results(cfg, skipped=skipped, laws=fix_laws(cfg))
     tasks = [("sim", t) for t in sim_tasks] + [("exp", t) for t in exp_tasks] + [("step", t) for t in step_tasks]
     bar = tqdm(tasks, desc="reproduce", unit="run", disable=not progress, dynamic_ncols=True)
     done: dict = {}
@@ -386,9 +350,9 @@ def run_all(cfg: Config = Config(), progress: bool = True, on_task: Callable[[st
         if on_task:
             on_task(" ".join(str(x) for x in task))
         if kind == "sim":
-            res.sim.append(_sim_task(cfg, task, done))
+            res.sim.append(_sim_task(cfg, task, done, res.laws))
         elif kind == "exp":
-            res.exp.append(_exp_task(cfg, task, done))
+            res.exp.append(_exp_task(cfg, task, done, res.laws))
         else:
             res.steps.append(_step_task(cfg, task, res))
     return res

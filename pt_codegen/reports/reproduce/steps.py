@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 
 from pt_codegen.reports.reproduce.paper import LABELS, OURS, SPTESO
-from pt_codegen.reports.reproduce.run import CONTINUOUS_CAPS, Results, broken_reason
+from pt_codegen.reports.reproduce.run import CONTINUOUS_CAPS, Results, flag_reason
 
 #: What the step table compares: (metric key, what it is, unit).
 COMPARED = (("max_abs_dtilde_after_T1", "max abs(d - d_hat), t >= T1", "um/s^2"),
@@ -20,13 +20,13 @@ COMPARED = (("max_abs_dtilde_after_T1", "max abs(d - d_hat), t >= T1", "um/s^2")
 
 def _value(res: Results, scheme: str, h: float, key: str) -> float | None:
     r = res.step_run(scheme, h)
-    if r is None or r.error or broken_reason(r):
+    if r is None or r.error or flag_reason(r):
         return None
     return r.metrics.get(key)
 
 
 def curve(res: Results, key: str) -> list[tuple[float, float, float]]:
-    """(h, proposed, SPTESO) for every h where both runs exist and are not broken, largest h first."""
+    """(h, proposed, SPTESO) for every h where both runs exist and are not flagged, largest h first."""
     out = []
     for h in sorted(res.config.step_hs, reverse=True):
         a, b = _value(res, OURS, h, key), _value(res, SPTESO, h, key)
@@ -78,14 +78,14 @@ def dependence(res: Results, key: str) -> str:
 
 
 def _cell(res: Results, scheme: str, h: float, key: str) -> str:
-    """One step-table cell: the run's figure (and why it is broken), failed, or - when missing."""
+    """One step-table cell: the run's figure (and why it is flagged), failed, or - when missing."""
     r = res.step_run(scheme, h)
     if r is None:
         return "-"
     if r.error:
         return "failed"
-    why = broken_reason(r)
-    return f"{r.metrics[key]:.3g}" + (f" (broken: {why})" if why else "")
+    why = flag_reason(r)
+    return f"{r.metrics[key]:.3g}" + (f" (flagged: {why})" if why else "")
 
 
 def table(res: Results) -> dict | None:

@@ -23,15 +23,17 @@ def _mark(status: str, depends: str) -> str:
 
 
 def summary(verdicts: list[Verdict]) -> dict:
-    """One row per verdict (claim, where, the paper's figure, ours, verdict), and the claims
-    whose continuous-time verdict depends on the integration step h."""
-    rows = [[cell(v.claim), cell(v.setting), cell(v.paper), cell(v.ours), _mark(v.status, v.depends)]
+    """One row per verdict (claim, where, the paper's figure, ours, the verdict without flagged
+    runs, with them), and the claims whose continuous-time verdict depends on the integration step h."""
+    rows = [[cell(v.claim), cell(v.setting), cell(v.paper), cell(v.ours if v.ours not in ("", "-") else v.ours_with_flagged),
+             _mark(v.status, v.depends), mark(v.status_with_flagged)]
             for v in verdicts]
     return {"rows": rows, "depends": sorted({(v.claim, v.depends) for v in verdicts if v.depends})}
 
 
 def discretizations(res: Results) -> list[dict]:
-    """Which discretization and control law each scheme's sampled runs use, per variant."""
+    """Which discretization and control law each scheme's sampled runs use, per variant (the
+    fixed law's runs are shared with a variant whose design is the same: ``same_as_best``)."""
     seen, out = set(), []
     for r in list(res.sim) + list(res.exp):
         key = (r.scheme, getattr(r, "preset", "exp"), r.variant)
