@@ -15,6 +15,10 @@ def add_parser(sub) -> None:
     p.add_argument("--out", required=True, metavar="DIR", help="output folder: new, empty, or one reproduce made (created if missing)")
     p.add_argument("--quick", action="store_true", help="reduced form: one preset, one initial state, short horizons, one signal")
     p.add_argument("--seed", type=int, default=None, help="sensor-noise seed (default 1)")
+    p.add_argument("--tuned", metavar="DIR", default=None,
+                   help="also run the experiment (Table 2, Figure 9) with every scheme's gains read from DIR/<scheme>_exp.toml "
+                        "(design files as for generate --design-file, e.g. written by pt-codegen tune); without it the "
+                        "report says the tuned table was not run")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
@@ -30,6 +34,11 @@ def run(args: argparse.Namespace) -> int:
     cfg = quick_config() if args.quick else Config()
     if args.seed is not None:
         cfg = replace(cfg, seed=args.seed)
+    if args.tuned is not None:
+        from pt_codegen.reports.reproduce.tuned import check
+
+        check(args.tuned, cfg.exp_schemes, cfg.exp_preset)  # every file read before any run: exit 2 on a bad one
+        cfg = replace(cfg, tuned_dir=args.tuned)
     start = time.perf_counter()
     res, paths = reproduce(args.out, cfg, progress=not args.no_progress)
     elapsed = time.perf_counter() - start

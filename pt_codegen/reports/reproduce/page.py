@@ -11,12 +11,15 @@ import math
 from pt_codegen.core.templates import jinja_env, templates_dir
 from pt_codegen.model.signals import SIGNALS
 from pt_codegen.model.stage import RAKOTONDRABE_BW, StageParams
-from pt_codegen.reports.reproduce import laws, rules, steps, summary
+from pt_codegen.reports.reproduce import laws, rate_study, rules, steps, summary
 from pt_codegen.reports.reproduce.claims import FAILS, HOLDS, NOT_EVALUATED, Verdict
 from pt_codegen.reports.reproduce.summary import cell, mark
 from pt_codegen.reports.reproduce.paper import ESTIMATION_ERROR, ESTIMATION_ERROR_DERIVED, LABELS
 from pt_codegen.reports.reproduce.paper import SECTION_41_MAX_DTILDE, TABLE_2
 from pt_codegen.reports.reproduce.run import CONTINUOUS_CAPS, VARIANTS, Results, exp_variants, flag_reason
+
+#: The 20 Hz study's PNGs, as :func:`.report.write` names them.
+RATE_FIGURES = ("fig10_spteso_sine20_rate.png", "fig11_spteso_sine20_scan.png")
 
 #: The rows of Figure 9's table: (metric key, what the row shows).
 FIG9_ROWS = (("u_peak", "peak abs(u) [V]"), ("u_rms", "RMS u [V]"), ("u_total_variation", "TV(u) [V]"),
@@ -208,6 +211,18 @@ def law_rows(res: Results) -> list[list[str]]:
     return rows
 
 
+def rate_section(res: Results) -> dict | None:
+    """The SPTESO-PTNSMC 20 Hz study's numbers and its scan table (None when not run)."""
+    if res.rate_study is None:
+        return None
+    sm = rate_study.summary(res.rate_study)
+    rows = [[g(r["zeta3"]), g(r["k4"]), g(r["mpte"]), g(r["max_abs_e1_judged"]), g(r["sliding_violated_fraction"], 2),
+             "yes" if r["admissible"] else cell("no: " + ", ".join(r["failing_conditions"])),
+             cell(", ".join(r["flags"]) or "no")] for r in res.rate_study.scan]
+    return {**sm, "rows": rows, "figures": RATE_FIGURES, "band_fraction": rules.BAND_FRACTION,
+            "sliding_fraction": rules.SLIDING_FRACTION}
+
+
 def stage(p: StageParams) -> dict:
     """The simulated stage's parameters as the stage section quotes them."""
     lo, hi = p.u_limits
@@ -223,5 +238,5 @@ def markdown(res: Results, verdicts: list[Verdict]) -> str:
         laws=law_rows(res), law_choices=[(LABELS.get(s, s), p, lc.why) for (s, p), lc in res.laws.items()],
         skipped=res.skipped, failures=res.failures, summary=summary.summary(verdicts),
         discretizations=summary.discretizations(res), evidence=evidence(verdicts),
-        **stage(StageParams()), sim=simulation(res), steps=steps.table(res), exp=experiment(res))
+        **stage(StageParams()), sim=simulation(res), steps=steps.table(res), exp=experiment(res), rate=rate_section(res))
     return text.rstrip() + "\n"

@@ -13,9 +13,9 @@ from pathlib import Path
 from pt_codegen.codegen.outfolder import OutputFolder
 from pt_codegen.model.signals import SIGNALS
 from pt_codegen.model.stage import StageParams
-from pt_codegen.reports.reproduce import figures, laws, rules
+from pt_codegen.reports.reproduce import figures, laws, rate_study, rules
 from pt_codegen.reports.reproduce.claims import Verdict, all_verdicts
-from pt_codegen.reports.reproduce.page import markdown
+from pt_codegen.reports.reproduce.page import RATE_FIGURES, markdown
 from pt_codegen.reports.reproduce.paper import ESTIMATION_ERROR, SECTION_41_MAX_DTILDE, TABLE_2
 from pt_codegen.reports.reproduce.run import CONTINUOUS_CAPS, Results
 
@@ -63,6 +63,8 @@ def metrics_json(res: Results, verdicts: list[Verdict]) -> dict:
         "stage": asdict(StageParams()),
         "signals": {k: s.describe() for k, s in SIGNALS.items()},
         "verdicts": [asdict(v) for v in verdicts],
+        "spteso_sine20_study": ({**rate_study.summary(res.rate_study), "scan": res.rate_study.scan}
+                                if res.rate_study is not None else None),
     })
 
 
@@ -83,6 +85,11 @@ def write(res: Results, out: OutputFolder) -> dict[str, Path]:
     p = figures.u_peak_rms(res, out, "fig9_u_peak_rms.png")
     if p:
         paths["fig9"] = p
+    if res.rate_study is not None:
+        from pt_codegen.reports.reproduce import rate_figures
+
+        paths["fig10"] = rate_figures.series(res.rate_study, out, RATE_FIGURES[0])
+        paths["fig11"] = rate_figures.scan(res.rate_study, out, RATE_FIGURES[1])
     paths["metrics"] = out.write_text("metrics.json", json.dumps(metrics_json(res, verdicts), indent=2, sort_keys=True) + "\n")
     paths["report"] = out.write_text("report.md", markdown(res, verdicts))
     return paths

@@ -21,6 +21,7 @@ from pt_codegen.toolchain.steppers import make_stepper
 from pt_codegen.model.schemes import get_scheme
 from pt_codegen.reports.reproduce import rules
 from pt_codegen.reports.reproduce.laws import choose
+from pt_codegen.reports.reproduce.rate_study import study
 from pt_codegen.reports.reproduce.tuned import check as check_tuned
 from pt_codegen.reports.reproduce.tuned import load_tuned
 from pt_codegen.reports.reproduce.paper import FTESO, OURS, SPTESO
@@ -58,6 +59,7 @@ class Config:
     continuous_record_every: int = 1        # maxima over every integration step
     variants: tuple[str, ...] = ("fixed", "printed")
     tuned_dir: str | None = None            # the tuned design files (<scheme>_<exp_preset>.toml); None: not run
+    rate_study: bool = True                 # the SPTESO-PTNSMC 20 Hz study (needs sine20 among the signals)
     step_hs: tuple[float, ...] = (1e-5, 1e-6, 2e-7, 1e-7)   # the continuous step table (sim-a, first x0)
     signals: tuple[str, ...] = ("sine5", "sine20", "composite")
     exp_preset: str = "exp"
@@ -120,6 +122,7 @@ class Results:
     skipped: list[str] = field(default_factory=list)
     steps: list[StepResult] = field(default_factory=list)
     laws: dict = field(default_factory=dict)  # (scheme, preset) -> laws.LawChoice, fixed before the runs
+    rate_study: object | None = None  # rate_study.Study of the SPTESO-PTNSMC 20 Hz run (None: not run)
 
     def sim_run(self, scheme: str, preset: str, x0, rate: str, variant: str = "fixed") -> SimResult | None:
         for r in self.sim:
@@ -355,4 +358,7 @@ def run_all(cfg: Config = Config(), progress: bool = True, on_task: Callable[[st
             res.exp.append(_exp_task(cfg, task, done, res.laws))
         else:
             res.steps.append(_step_task(cfg, task, res))
+    if cfg.rate_study and SPTESO in cfg.exp_schemes and "sine20" in cfg.signals and not available(SPTESO, cfg.exp_preset):
+        design, _ = design_for(SPTESO, cfg.exp_preset, "sampled", "fixed", res.laws)
+        res.rate_study = study(design, cfg.windows.t_end, cfg.seed)
     return res
