@@ -23,22 +23,23 @@ from pt_codegen.reports.reproduce.claims import FAILS, HOLDS, NOT_EVALUATED, Ver
 from pt_codegen.reports.reproduce.paper import OURS, SPTESO
 from pt_codegen.reports.reproduce.run import Config, ExpResult, Results, SimResult, StepResult, Windows
 
-_SIM = {"max_abs_dtilde_after_T1": 1.5e4, "max_abs_e1_after_T2": 2e-3, "settle_time": 0.1, "T2": 0.1,
+_SIM = {"max_abs_dtilde_after_T1": 1.5e4, "max_abs_e1_after_T2": 2e-3, "band": 0.5, "max_abs_e1_first_half": 2e-3,
+        "max_abs_e1_second_half": 1.9e-3, "sliding_violated_fraction": 0.0, "T2": 0.1,
         "peak_abs_dtilde_before_T1": 1e6, "u_peak": 9.5, "u_rms": 3.25, "u_total_variation_after_T2": 40.0,
         "u_sign_flip_fraction_after_T2": 0.5}
 _EXP = {"mpte": 0.12, "iae": 0.03, "itae": 0.004, "u_peak": 9.0, "u_rms": 3.0, "u_total_variation": 10.0,
         "u_total_variation_steady": 5.0, "u_sign_flip_fraction_steady": 0.1, "volts_saturated_fraction": 0.0,
-        "limit_fraction": 0.0, "max_abs_y_minus_xhat1": 1e-3, "max_abs_dtilde_steady": 2e3}
+        "limit_time": 0.0, "sliding_violated_fraction": 0.0, "max_abs_y_minus_xhat1": 1e-3, "max_abs_dtilde_steady": 2e3}
 
 
 def _results() -> Results:
-    """Synthetic runs (no simulation): two presets, a failed run, a broken one, two signals,
+    """Synthetic runs (no simulation): two presets, a failed run, a flagged one, two signals,
     three integration steps."""
     cfg = Config(sim_presets=("sim-a", "sim-b"), x0s=((5.0, 0.0),), rates=("continuous",), signals=("sine5", "sine20"),
-                 windows=Windows(t_end=0.3, t_steady=0.1), step_hs=(1e-5, 1e-6, 1e-7), variants=("best",))
+                 windows=Windows(t_end=0.3, t_steady=0.1), step_hs=(1e-5, 1e-6, 1e-7), variants=("fixed",))
     sim = [SimResult(s, p, (5.0, 0.0), "continuous", metrics=dict(_SIM, u_peak=1.0 + i))
            for i, (s, p) in enumerate((s, p) for s in cfg.sim_schemes for p in cfg.sim_presets)]
-    sim[1].error, sim[2].metrics["broken"] = "it failed", "lost the reference"
+    sim[1].error, sim[2].metrics["flags"] = "it failed", {"band": "outside the band"}
     exp = [ExpResult(s, sig, metrics=dict(_EXP, mpte=0.1 * (1 + i))) for i, (s, sig) in
            enumerate((s, sig) for s in cfg.exp_schemes for sig in cfg.signals)]
     exp[0].error = "no stage"
@@ -84,7 +85,7 @@ def test_every_reproduction_row_reaches_the_page():
     text = page.markdown(res, verdicts)
     rows = _expected_rows(res, verdicts)
     assert len(rows) > 30 and not _missing(text, rows)
-    assert "failed: it failed |" + " |" * 9 in text and "**lost the reference**" in text
+    assert "failed: it failed |" + " |" * 10 in text and "**outside the band**" in text
     assert "- a scheme | without a preset" in text and "- *claim 1 \\| piped*" not in text
     assert "- *claim 1 | piped*: DEPENDS ON h: here." in text
 

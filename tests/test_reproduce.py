@@ -16,9 +16,9 @@ from pt_codegen.reports.reproduce import steps
 from pt_codegen.reports.reproduce.claims import (FAILS, HOLDS, NOT_EVALUATED, observer_claim, ordering_claims,
                                          smoothness_claims, tracking_sim_claim)
 from pt_codegen.reports.reproduce.paper import FTESO, OURS, SPTESO
-from pt_codegen.reports.reproduce.claims import BROKEN_MARK, all_verdicts
-from pt_codegen.reports.reproduce.run import (DIVERGED_DTILDE, DIVERGED_E1, LIMIT_FRACTION, ExpResult, Results, SimResult, StepResult,
-                                      broken, broken_reason, diverged, limit_fraction, settling)
+from pt_codegen.reports.reproduce.claims import FLAG_MARK, all_verdicts
+from pt_codegen.reports.reproduce.rules import DIVERGED_DTILDE, DIVERGED_E1, diverged
+from pt_codegen.reports.reproduce.run import ExpResult, Results, SimResult, StepResult
 from pt_codegen.model.signals import SIGNALS
 
 # --- metrics, against closed forms ------------------------------------------------------------
@@ -82,16 +82,6 @@ def test_sign_flip_fraction():
     assert metrics.sign_flip_fraction(np.array([0, 1, 2, 3, 2, 1.0])) == pytest.approx(1 / 4)
 
 
-def test_settling_uses_the_steady_level():
-    """A decaying exponential onto a floor of 0.01: the steady level is the floor, and |e|
-    leaves the 2x band at exp(-t/0.01) = 0.01, t = 0.01*ln(100)."""
-    t = np.arange(0.0, 0.5, 1e-5)
-    e = 0.01 + np.exp(-t / 0.01)
-    s = settling(t, e, span=0.1, factor=2.0)
-    assert s["steady_level"] == pytest.approx(0.01, rel=1e-9)
-    assert s["settle_time"] == pytest.approx(0.01 * math.log(100), abs=2e-5)
-
-
 def test_divergence_rule():
     """Diverged: a non-finite series, |e1| above DIVERGED_E1, or |d - d_hat| after T1 above
     DIVERGED_DTILDE * max|d|; an estimation error that large only before T1 (the observer's
@@ -107,37 +97,6 @@ def test_divergence_rule():
     assert not diverged(t, x, x, x, d, early, 0.1)
     late = dhat + 2 * DIVERGED_DTILDE * 1e5 * (t > 0.5)
     assert diverged(t, x, x, x, d, late, 0.1)
-
-
-def test_broken_rule():
-    """Broken: diverged; or u at a command limit in more than LIMIT_FRACTION of the samples (the
-    clamp's exact output counts, a value just inside does not); or the judged window's max
-    |e1| above max |x_d| there (worse than no control).  A run just inside every bound is not
-    broken; the reason names what broke."""
-    t = np.linspace(0.0, 1.0, 1001)
-    xd = 10.0 + 10.0 * np.sin(2 * np.pi * 5 * t)  # max |x_d| = 20 over any window of a period
-    u = np.zeros_like(t)
-    ok = {"diverged": False, "limit_fraction": 0.0}
-    assert broken(ok, t, 19.9 * np.ones_like(t), xd, 0.2) == ""
-    assert broken(dict(ok, diverged=True), t, 0 * t, xd, 0.2) == "diverged"
-    lost = broken(ok, t, np.where(t > 0.5, 20.5, 0.0), xd, 0.2)
-    assert lost.startswith("lost the reference") and "20.5" in lost
-    assert broken(ok, t, np.where(t < 0.1, 500.0, 0.0), xd, 0.2) == ""  # before the judged window
-    assert broken(ok, t, np.where(t > 0.5, np.nan, 0.0), xd, 0.2).startswith("lost")  # NaN never passes
-    lim = (-2.0, 12.0)
-    n = int(LIMIT_FRACTION * t.size) + 1  # just over the share
-    pinned = u.copy()
-    pinned[:n] = 12.0
-    assert limit_fraction(pinned, lim) > LIMIT_FRACTION
-    assert "command limit" in broken(dict(ok, limit_fraction=limit_fraction(pinned, lim)), t, 0 * t, xd, 0.2)
-    pinned[:n] = np.nextafter(12.0, 0.0)  # inside the limit: not at it
-    assert limit_fraction(pinned, lim) == 0.0
-    pinned[: n - 2] = -2.0
-    assert limit_fraction(pinned, lim) <= LIMIT_FRACTION
-    assert limit_fraction(pinned, None) == 0.0
-    # broken_reason reads a run's metrics: a diverged flag alone (an old JSON) still counts
-    assert broken_reason(SimResult(OURS, "sim-a", (5.0, 0.0), "sampled", metrics={"diverged": True})) == "diverged"
-    assert broken_reason(SimResult(OURS, "sim-a", (5.0, 0.0), "sampled", metrics={"diverged": False, "broken": ""})) == ""
 
 
 # --- signals ----------------------------------------------------------------------------------
@@ -186,7 +145,7 @@ def _fake(values: dict[str, dict[str, dict[str, float]]], cfg: Config) -> Result
 def test_ordering_rule_holds_fails_and_waits():
     """The Table 2 rule: all three present and ours lowest everywhere -> holds; ours beaten
     once -> does not hold; a scheme missing -> not evaluated."""
-    cfg = Config(signals=("sine5",), variants=("best",))
+    cfg = Config(signals=("sine5",), variants=("fixed",))
     good = {OURS: {"mpte": 1, "iae": 1, "itae": 1}, FTESO: {"mpte": 2, "iae": 2, "itae": 2}, SPTESO: {"mpte": 3, "iae": 3, "itae": 3}}
     assert [v.status for v in ordering_claims(_fake({"sine5": good}, cfg))] == [HOLDS, HOLDS]
     bad = {k: dict(v) for k, v in good.items()}
@@ -199,7 +158,7 @@ def test_ordering_rule_holds_fails_and_waits():
 
 def test_smoothness_rule_needs_the_lowest_value():
     """Figure 9 rule: the proposed scheme must have the smallest peak, RMS and TV of u."""
-    cfg = Config(signals=("sine5",), sim_presets=(), rates=(), variants=("best",))
+    cfg = Config(signals=("sine5",), sim_presets=(), rates=(), variants=("fixed",))
     m = {OURS: {"u_peak": 1.0, "u_rms": 0.5, "u_total_variation": 30.0},
          FTESO: {"u_peak": 2.0, "u_rms": 0.4, "u_total_variation": 20.0},
          SPTESO: {"u_peak": 3.0, "u_rms": 0.6, "u_total_variation": 40.0}}
@@ -209,23 +168,25 @@ def test_smoothness_rule_needs_the_lowest_value():
     assert status["the proposed scheme gives the smoothest u (lowest total variation)"] == FAILS
 
 
-@pytest.mark.parametrize("breakage", [{"diverged": True},
-                                      {"broken": "u at a command limit in 40 % of the samples"},
-                                      {"broken": "lost the reference, max abs(e1) 106 um > max abs(x_d) 20 um"}])
-def test_no_verdict_rests_on_a_broken_run(breakage):
-    """A planted broken run (finite figures; diverged, or pinned at a command limit, or lost the
-    reference) turns every verdict that needs it into "not evaluated": the Table 2 ordering,
-    Figure 9, and the section 4.1 comparisons with SPTESO-PTNSMC, sampled; its figures are
-    marked with why.  The same figures without the flag give holds / does not hold."""
-    cfg = Config(signals=("sine5",), sim_presets=("sim-a",), x0s=((5.0, 0.0),), rates=("sampled",), variants=("best",))
+@pytest.mark.parametrize("flag", [{"diverged": "diverged"},
+                                  {"limit": "u at a command limit 40 ms in total, 12 samples in the judged window"},
+                                  {"band": "max abs(e1) from t = 0.04 s 106 um outside the band 0.5 um"},
+                                  {"sliding": "abs(d - d_hat) >= k4 = 2e+06 on 65 % of the judged samples"}])
+def test_no_verdict_rests_on_a_flagged_run(flag):
+    """A planted flagged run (finite figures; diverged, at a command limit, outside the band, or
+    breaking the sliding precondition) turns every verdict that needs it into "not evaluated"
+    without flagged runs: the Table 2 ordering, Figure 9, and the section 4.1 comparisons with
+    SPTESO-PTNSMC, sampled; its figures are marked with why.  With flagged runs, and with the
+    flag removed, the same figures give holds / does not hold."""
+    cfg = Config(signals=("sine5",), sim_presets=("sim-a",), x0s=((5.0, 0.0),), rates=("sampled",), variants=("fixed",))
     exp = {OURS: {"mpte": 1, "iae": 1, "itae": 1, "u_peak": 1.0, "u_rms": 0.5, "u_total_variation": 3.0},
            FTESO: {"mpte": 2, "iae": 2, "itae": 2, "u_peak": 2.0, "u_rms": 0.6, "u_total_variation": 4.0},
            SPTESO: {"mpte": 3, "iae": 3, "itae": 3, "u_peak": 3.0, "u_rms": 0.7, "u_total_variation": 5.0}}
     sim = {"max_abs_dtilde_after_T1": 1e4, "max_abs_e1_after_T2": 1e-3}
-    healthy = {"diverged": False, "broken": ""}
+    healthy = {"diverged": False, "flags": {}}
 
-    def results(flag: bool) -> Results:
-        bad = dict(healthy, **breakage) if flag else healthy
+    def results(planted: bool) -> Results:
+        bad = dict(healthy, flags=flag) if planted else healthy
         res = _fake({"sine5": {k: dict(v, **healthy) for k, v in exp.items()}}, cfg)
         res.exp_run(SPTESO, "sine5").metrics.update(bad)
         res.sim.append(SimResult(OURS, "sim-a", (5.0, 0.0), "sampled", metrics=dict(sim, **healthy)))
@@ -233,22 +194,25 @@ def test_no_verdict_rests_on_a_broken_run(breakage):
                                  metrics={"max_abs_dtilde_after_T1": 2e4, "max_abs_e1_after_T2": 2e-3, **bad}))
         return res
 
-    for flag, allowed in ((True, {NOT_EVALUATED}), (False, {HOLDS, FAILS})):
-        res = results(flag)
-        verdicts = ordering_claims(res) + smoothness_claims(res)[1:] + observer_claim(res) + tracking_sim_claim(res)
+    claims = (ordering_claims, lambda r, s: smoothness_claims(r, s)[1:], observer_claim, tracking_sim_claim)
+    for planted, strict, allowed in ((True, True, {NOT_EVALUATED}), (True, False, {HOLDS, FAILS}),
+                                     (False, True, {HOLDS, FAILS})):
+        res = results(planted)
+        verdicts = [v for c in claims for v in c(res, strict)]
         assert {v.status for v in verdicts} == allowed, [(v.claim, v.status) for v in verdicts]
-        if flag:
-            assert all(BROKEN_MARK in v.evidence or v.evidence == "see the line above" for v in verdicts)
-            assert all(BROKEN_MARK in v.evidence for v in all_verdicts(res) if v.status == NOT_EVALUATED
-                       and v.evidence != "see the line above" and "SPTESO" in v.evidence + v.claim)
+        if planted:
+            assert all(FLAG_MARK in v.evidence or v.evidence == "see the line above" for v in verdicts)
+    both = all_verdicts(results(True))
+    assert any(v.status == NOT_EVALUATED and v.status_with_flagged in (HOLDS, FAILS) for v in both)
+    assert all(FLAG_MARK in v.evidence for v in both if v.status == NOT_EVALUATED
+               and v.evidence != "see the line above" and "SPTESO" in v.evidence + v.claim)
 
 
-def test_a_real_pinned_run_is_broken():
+def test_a_real_pinned_run_is_flagged():
     """End to end through the experiment's own metrics: the proposed design with its command
     limit lowered below what the 5 Hz sine needs sits at the limit; one limited to -2..-1.5 V
-    also holds the stage below 0 and loses the reference; exp_metrics calls both broken (and
-    names why), a verdict resting on one is not evaluated, and the unchanged design is not
-    broken."""
+    also holds the stage below 0, outside the band; exp_metrics flags both (and names why), a
+    verdict resting on one is not evaluated, and the unchanged design is not flagged."""
     from pt_codegen.design.design import load_design
     from pt_codegen.sim.experiment import Windows, simulate_on_stage
     from pt_codegen.reports.reproduce.run import exp_metrics
@@ -258,15 +222,16 @@ def test_a_real_pinned_run_is_broken():
     pinned = good.with_values(limits__u_max=0.3, design__name="pinned")
     m_good = exp_metrics(simulate_on_stage(good, SIGNALS["sine5"], w), good, w)
     m_bad = exp_metrics(simulate_on_stage(pinned, SIGNALS["sine5"], w), pinned, w)
-    assert m_good["broken"] == "" and not m_bad["diverged"]
-    assert "command limit" in m_bad["broken"] and "lost" not in m_bad["broken"]
+    assert m_good["flags"] == {} and not m_bad["diverged"]
+    assert "limit" in m_bad["flags"] and "command limit" in m_bad["flagged"]
     away = good.with_values(limits__u_min=-2.0, limits__u_max=-1.5, design__name="away")
     m_away = exp_metrics(simulate_on_stage(away, SIGNALS["sine5"], w), away, w)
-    assert "command limit" in m_away["broken"] and "lost the reference" in m_away["broken"]
-    cfg = Config(signals=("sine5",), sim_presets=(), rates=(), variants=("best",))
+    assert {"limit", "band"} <= set(m_away["flags"]) and "outside the band" in m_away["flagged"]
+    cfg = Config(signals=("sine5",), sim_presets=(), rates=(), variants=("fixed",))
     others = {FTESO: {"mpte": 2, "iae": 2, "itae": 2}, SPTESO: {"mpte": 3, "iae": 3, "itae": 3}}
     res = _fake({"sine5": {OURS: m_bad, **others}}, cfg)
     assert {v.status for v in ordering_claims(res)} == {NOT_EVALUATED}
+    assert {v.status for v in ordering_claims(res, strict=False)} == {HOLDS, FAILS}
 
 
 def test_step_crossing_and_dependence():
@@ -345,8 +310,8 @@ def test_full_reproduction(tmp_path):
     docs/reproduction is reproduced byte for byte (report, metrics, every PNG; regenerate with
     `make reproduce` after any change that moves a number), and no file is missing or extra.
     Every planned run ran; no run diverged (section 4.1, experiment, step table); no verdict
-    reads holds / does not hold on a broken run (diverged, pinned at a command limit or lost
-    the reference), and every broken run is named in the report; Table 2 and Figure 9 have finite figures for
+    without flagged runs reads holds / does not hold on a flagged run (rules.py), and every
+    flagged run is named in the report; Table 2 and Figure 9 have finite figures for
     all three schemes; the report holds the step table and the h-dependence sentences."""
     from pathlib import Path
 
@@ -364,10 +329,10 @@ def test_full_reproduction(tmp_path):
             assert isinstance(r["metrics"][key], float) and math.isfinite(r["metrics"][key])
     assert {r["scheme"] for r in data["experiment"]} == {OURS, FTESO, SPTESO}
     for v in data["verdicts"]:
-        assert v["status"] == NOT_EVALUATED or BROKEN_MARK not in v["evidence"]
-    broken_runs = [r for r in runs if r["metrics"].get("broken")]
-    for r in broken_runs:  # every broken run is named in the report's tables
-        assert r["metrics"]["broken"] in (tmp_path / "report.md").read_text()
+        assert v["status"] == NOT_EVALUATED or FLAG_MARK not in v["evidence"]
+    flagged_runs = [r for r in runs if r["metrics"].get("flagged")]
+    for r in flagged_runs:  # every flagged run is named in the report's tables
+        assert r["metrics"]["flagged"] in (tmp_path / "report.md").read_text()
     report = (tmp_path / "report.md").read_text()
     assert "### Continuous time across the integration step h" in report
     assert len(data["verdicts"]) >= 10

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 
 from pt_codegen.design.design import Design, load_design, specs_for
 from pt_codegen.model.schemes import get_scheme
+from pt_codegen.model.schemes.sampled_law import DTILDE_DEFAULT
 from pt_codegen.sweep.plan import Axis
 from pt_codegen.sweep.scoreboard import LOST_UM, SEEDS, X0_B, _x0_axes, failed, run_points, worst
 
@@ -91,7 +92,7 @@ def candidates(scheme: str, preset: str) -> list[Candidate]:
         for dt in dts:
             over = {"design__controller": ctrl} | ({"design__dtilde": dt} if dt else {})
             out.append(Candidate(f"{ctrl}" + (f", dtilde = {dt}" if dt else ""), over))
-    own = (base.controller, base.values.get("design.dtilde"))
+    own = (base.controller, base.values.get("design.dtilde", DTILDE_DEFAULT) if "design.dtilde" in specs else None)
     out.sort(key=lambda c: (c.overrides.get("design__controller"), c.overrides.get("design__dtilde")) != own)
     return out
 

@@ -185,16 +185,17 @@ def experiment(res: Results) -> dict:
 
 
 def _tuned_rows(res: Results, schemes: list[str]) -> list[list[str]]:
-    """The keys each tuned design changes against the preset (empty without tuned runs)."""
-    from pt_codegen.design.design import changed_values
-
+    """The keys each tuned design changes against the same scheme's fixed-law design (empty
+    without tuned runs)."""
     out, seen = [], set()
     for r in res.exp:
-        if r.variant == "tuned" and r.design is not None and r.scheme not in seen:
-            seen.add(r.scheme)
-            ch = {k: v for k, v in changed_values(r.design).items() if k != "design.name"}
-            out.append([LABELS.get(r.scheme, r.scheme), cell(", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}"
-                                                                      for k, v in ch.items()) or "none")])
+        fixed = res.exp_run(r.scheme, r.signal, "fixed")
+        if r.variant != "tuned" or r.design is None or r.scheme in seen or fixed is None or fixed.design is None:
+            continue
+        seen.add(r.scheme)
+        ch = {k: v for k, v in sorted(r.design.values.items()) if k != "design.name" and fixed.design.values.get(k) != v}
+        out.append([LABELS.get(r.scheme, r.scheme), cell(", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}"
+                                                                  for k, v in ch.items()) or "none")])
     return out
 
 

@@ -39,12 +39,18 @@ class Study:
     zeta3: float
     k4: float
     t: np.ndarray
-    d_rate: np.ndarray            # |d'| of the stage [um/s^3]
-    dhat_rate: np.ndarray         # |d_hat'| of the observer (per-sample difference / Ts)
+    d_rate: np.ndarray            # |d'| of the stage [um/s^3] over each sample (per_sample_rate)
+    dhat_rate: np.ndarray         # |d_hat'| of the observer over each sample
     dtilde: np.ndarray            # |d - d_hat| [um/s^2]
     base: dict = field(default_factory=dict)
     scan: list[dict] = field(default_factory=list)
     factors: tuple = ((), ())     # the scan's zeta3 and k4 factors
+
+
+def per_sample_rate(x: np.ndarray, Ts: float) -> np.ndarray:
+    """|x[k+1] - x[k]|/Ts: the rate over the sample that starts at t_k (the last repeats)."""
+    r = np.abs(np.diff(x)) / Ts
+    return np.append(r, r[-1:]) if r.size else np.zeros_like(x)
 
 
 def scenario_design(design: Design, t_end: float) -> Design:
@@ -87,9 +93,8 @@ def study(design: Design, t_end: float = 1.0, seed: int = 1, zeta3_factors=ZETA3
     plan, cols = _runs(base, (z0,), (k0,), seed)
     tr = cols["traces"][0]
     t, Ts = tr[:, 0], base.Ts
-    st = Study(z0, k0, t, np.abs(np.gradient(tr[:, 6], Ts)), np.abs(np.gradient(tr[:, 5], Ts)),
-               np.abs(tr[:, 6] - tr[:, 5]))
-    after = t >= base.param("T1")
+    st = Study(z0, k0, t, per_sample_rate(tr[:, 6], Ts), per_sample_rate(tr[:, 5], Ts), np.abs(tr[:, 6] - tr[:, 5]))
+    after = t >= base.param("T1") - 1e-12
     holds = {k: cols["columns"][k][0] for k in cols["columns"] if k.startswith("holds:")}
     st.base = _judge(base, plan.point(0), tr, holds)
     st.base.update({"max_abs_d_rate_after_T1": float(np.max(st.d_rate[after])),
