@@ -165,6 +165,11 @@ def _converged(r, strict: bool) -> bool | None:
     return not any(k in (r.metrics.get("flags") or {}) for k in ("band", "stationary"))
 
 
+def _judged(r) -> bool:
+    """Whether ``r`` ran and has the rules' figures."""
+    return r is not None and not r.error and "band" in r.metrics
+
+
 def _convergence_text(r) -> str:
     m = r.metrics
     return (f"max |e1| from {_fmt(m['t_judged'])} s {_show(r, 'max_abs_e1_judged', ('band', 'stationary'))} um "
@@ -185,21 +190,21 @@ def convergence_claim(res: Results, strict: bool = True) -> list[Verdict]:
         for preset in res.config.sim_presets:
             runs = [res.sim_run(OURS, preset, x0, rate, variant) for x0 in res.config.x0s]
             oks = [_converged(r, strict) for r in runs]
-            parts = [f"x0={list(x0)}: {_convergence_text(r)}" for x0, r in zip(res.config.x0s, runs) if r and r.metrics]
+            parts = [f"x0={list(x0)}: {_convergence_text(r)}" for x0, r in zip(res.config.x0s, runs) if _judged(r)]
             ok = None if (not oks or None in oks) else all(oks)
-            T2 = next((_fmt(r.metrics["T2"]) for r in runs if r and r.metrics), "-")
+            T2 = next((_fmt(r.metrics["T2"]) for r in runs if _judged(r) and "T2" in r.metrics), "-")
             out.append(Verdict("tracking error converges by the prescribed time T2, whatever the initial state",
                                f"section 4.1, {_where(rate, variant)}, {preset}", CONVERGENCE_RULE, _status(ok),
                                "; ".join(parts) or "no run", f"by T2 = {T2} s",
-                               ", ".join(_fmt(r.metrics["max_abs_e1_judged"]) for r in runs if r and r.metrics) + " um"))
+                               ", ".join(_fmt(r.metrics["max_abs_e1_judged"]) for r in runs if _judged(r)) + " um"))
     for variant in exp_variants(res.config):
         runs = [res.exp_run(OURS, sig, variant) for sig in res.config.signals]
         oks = [_converged(r, strict) for r in runs]
-        parts = [f"{sig}: {_convergence_text(r)}" for sig, r in zip(res.config.signals, runs) if r and r.metrics]
+        parts = [f"{sig}: {_convergence_text(r)}" for sig, r in zip(res.config.signals, runs) if _judged(r)]
         ok = None if (not oks or None in oks) else all(oks)
         out.append(Verdict("prescribed-time convergence in the experiment", _exp_where(variant), CONVERGENCE_RULE,
                            _status(ok), "; ".join(parts) or "no run", "by T2 = 0.04 s",
-                           ", ".join(_fmt(r.metrics["max_abs_e1_judged"]) for r in runs if r and r.metrics) + " um"))
+                           ", ".join(_fmt(r.metrics["max_abs_e1_judged"]) for r in runs if _judged(r)) + " um"))
     return out
 
 
