@@ -191,3 +191,28 @@ def test_comments_on_their_own_arm_and_lines_within_100_columns(sources):
     planted = "    if (params_ok) { /* parameters out of range: nothing is computed from them */\n        x = 1;\n    }\n"
     assert wrong_arm_comments(planted) != []
     assert wrong_arm_comments(planted.replace("if (params_ok)", "if (!(params_ok))")) == []
+
+
+#: A range rule of a parameter as printed: ``p->k0 >= 1e-30`` (C), ``p.k0 >= 1e-30`` (Python),
+#: ``_f(p.k0) >= 1.0000000031710769e-30`` (the float32 reference), and the relations between
+#: parameters (``p->T1 < p->T2``).
+_MEMBER = r"(?:_f\()?\bp(?:->|\.)\w+\)?"
+_RULE = re.compile(rf"{_MEMBER} (?:>=|<=|<|>) (?:{_MEMBER}|[-+]?[0-9][0-9.e+-]*)(?=\)|;|:| &&| \|\|| and | or |\s*$| #)", re.M)
+
+
+def printed_rules(text: str) -> collections.Counter:
+    """How often each parameter rule is printed in ``text``."""
+    return collections.Counter(m.group(0).replace("->", ".") for m in _RULE.finditer(text))
+
+
+def test_parameter_rules_printed_once(sources):
+    """Each parameter rule is printed once per file (issue 19: check_params, init and the step's
+    recheck printed the range check two or three times): check_params adds the init-only rules
+    to step_params_ok, which the step's check calls.  A planted second copy is caught."""
+    for label, text in sources.items():
+        counts = printed_rules(text)
+        assert counts, label  # the rules are there, and the pattern sees them
+        assert [r for r, n in counts.items() if n > 1] == [], label
+    some = next(t for lab, t in sources.items() if lab.endswith(".c"))
+    rule = next(iter(printed_rules(some)))
+    assert max(printed_rules(some + "\n" + rule.replace(".", "->", 1) + ";\n").values()) == 2

@@ -69,21 +69,31 @@ const fteso_csmc_exp_params fteso_csmc_exp_default_params = {
     .a_abs_max = 1000000000000.0,
 };
 
+/* The rules over every parameter the step reads, printed once: check_params adds those over
+ * what only init reads; the step runs this when p changes. */
+static bool step_params_ok(const fteso_csmc_exp_params *p)
+{
+    /* every parameter the step reads within its range (pt_codegen.lowering.paramcheck) */
+    const bool params_ok =
+        p->eta1 >= 1e-30 && p->eta1 <= 1e+30 && (p->eta2 >= 1e-30 && p->eta2 <= 1e+30)
+        && (p->eta3 >= 1e-30 && p->eta3 <= 1e+30) && (p->alpha1 >= 1e-30 && p->alpha1 < 1.0)
+        && (p->alpha2 >= 1e-30 && p->alpha2 < 1.0) && (p->cc >= 1e-30 && p->cc <= 1e+30)
+        && (p->k5 >= 1e-30 && p->k5 <= 1e+30) && (p->k6 >= 1e-30 && p->k6 <= 1e+30)
+        && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30)
+        && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30)
+        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30);
+    return params_ok;
+}
+
 int fteso_csmc_exp_check_params(const fteso_csmc_exp_params *p)
 {
     int status = FTESO_CSMC_EXP_BAD_PARAMS;
-    /* every parameter within its range */
-    if (p->eta1 >= 1e-30 && p->eta1 <= 1e+30 && (p->eta2 >= 1e-30 && p->eta2 <= 1e+30)
-        && (p->eta3 >= 1e-30 && p->eta3 <= 1e+30) && (p->alpha1 >= 1e-30 && p->alpha1 < 1.0)
-        && (p->alpha2 >= 1e-30 && p->alpha2 < 1.0)
+    /* the step's parameters (step_params_ok) and those only init reads within their ranges */
+    if (step_params_ok(p)
         && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30))
         && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30))
         && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30
-            && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30))
-        && (p->cc >= 1e-30 && p->cc <= 1e+30) && (p->k5 >= 1e-30 && p->k5 <= 1e+30)
-        && (p->k6 >= 1e-30 && p->k6 <= 1e+30) && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30)
-        && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30)
-        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30)) {
+            && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30))) {
         status = FTESO_CSMC_EXP_OK;
     }
     return status;
@@ -151,15 +161,8 @@ static bool same_bits(const double a, const double b)
 FTESO_CSMC_EXP_NOINLINE static bool recheck_params(fteso_csmc_exp_state *st,
                                                    const fteso_csmc_exp_params *p)
 {
-    /* every parameter the step reads within its range (pt_codegen.lowering.paramcheck) */
-    const bool params_ok =
-        p->eta1 >= 1e-30 && p->eta1 <= 1e+30 && (p->eta2 >= 1e-30 && p->eta2 <= 1e+30)
-        && (p->eta3 >= 1e-30 && p->eta3 <= 1e+30) && (p->alpha1 >= 1e-30 && p->alpha1 < 1.0)
-        && (p->alpha2 >= 1e-30 && p->alpha2 < 1.0) && (p->cc >= 1e-30 && p->cc <= 1e+30)
-        && (p->k5 >= 1e-30 && p->k5 <= 1e+30) && (p->k6 >= 1e-30 && p->k6 <= 1e+30)
-        && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30)
-        && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30)
-        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30);
+    /* the step's parameter rules: step_params_ok, where they are */
+    const bool params_ok = step_params_ok(p);
     st->seen_eta1 = p->eta1;
     st->seen_eta2 = p->eta2;
     st->seen_eta3 = p->eta3;

@@ -153,19 +153,20 @@ class Output:
 DEFAULT_PARAMS = Params()
 
 
+def _step_params_ok(p):
+    """The rules over every parameter the step reads, as step_params_ok() in C: check_params adds
+    those over what only init reads; the step runs this when p changes."""
+    params_ok = p.eta1 >= 1e-30 and p.eta1 <= 1e+30 and (p.eta2 >= 1e-30 and p.eta2 <= 1e+30) and (p.eta3 >= 1e-30 and p.eta3 <= 1e+30) and (p.alpha1 >= 1e-30 and p.alpha1 < 1.0) and (p.alpha2 >= 1e-30 and p.alpha2 < 1.0) and (p.cc >= 1e-30 and p.cc <= 1e+30) and (p.k5 >= 1e-30 and p.k5 <= 1e+30) and (p.k6 >= 1e-30 and p.k6 <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30)  # every parameter the step reads within its range (pt_codegen.lowering.paramcheck)
+    return params_ok
+
+
 def check_params(p):
     """OK when every member of ``p`` is within its range, else BAD_PARAMS."""
     status = BAD_PARAMS
-    if (p.eta1 >= 1e-30 and p.eta1 <= 1e+30 and (p.eta2 >= 1e-30 and p.eta2 <= 1e+30)
-            and (p.eta3 >= 1e-30 and p.eta3 <= 1e+30) and (p.alpha1 >= 1e-30 and p.alpha1 < 1.0)
-            and (p.alpha2 >= 1e-30 and p.alpha2 < 1.0)
+    if (_step_params_ok(p)
             and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30))
             and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30))
-            and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30))
-            and (p.cc >= 1e-30 and p.cc <= 1e+30) and (p.k5 >= 1e-30 and p.k5 <= 1e+30)
-            and (p.k6 >= 1e-30 and p.k6 <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30)
-            and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30)
-            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30)):  # every parameter within its range
+            and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30))):  # the step's parameters (step_params_ok) and those only init reads within their ranges
         status = OK
     return status
 
@@ -218,7 +219,7 @@ def _same_bits(a, b):
 def _recheck_params(st, p):
     """The step's parameter check, run only when p differs bit for bit from the values it last
     saw (st.seen_*): stores them and the verdict (st.seen_ok), returns the verdict."""
-    params_ok = p.eta1 >= 1e-30 and p.eta1 <= 1e+30 and (p.eta2 >= 1e-30 and p.eta2 <= 1e+30) and (p.eta3 >= 1e-30 and p.eta3 <= 1e+30) and (p.alpha1 >= 1e-30 and p.alpha1 < 1.0) and (p.alpha2 >= 1e-30 and p.alpha2 < 1.0) and (p.cc >= 1e-30 and p.cc <= 1e+30) and (p.k5 >= 1e-30 and p.k5 <= 1e+30) and (p.k6 >= 1e-30 and p.k6 <= 1e+30) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30)  # every parameter the step reads within its range (pt_codegen.lowering.paramcheck)
+    params_ok = _step_params_ok(p)  # the step's parameter rules: step_params_ok, where they are
     st.seen_eta1 = p.eta1
     st.seen_eta2 = p.eta2
     st.seen_eta3 = p.eta3

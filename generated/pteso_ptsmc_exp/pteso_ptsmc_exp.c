@@ -85,26 +85,34 @@ const pteso_ptsmc_exp_params pteso_ptsmc_exp_default_params = {
     .a_abs_max = 1000000000000.0,
 };
 
-int pteso_ptsmc_exp_check_params(const pteso_ptsmc_exp_params *p)
+/* The rules over every parameter the step reads, printed once: check_params adds those over
+ * what only init reads; the step runs this when p changes. */
+static bool step_params_ok(const pteso_ptsmc_exp_params *p)
 {
-    int status = PTESO_PTSMC_EXP_BAD_PARAMS;
-    /* every parameter within its range */
-    if (p->rho0 >= 1e-30 && p->rho0 <= 1e+30 && (p->mu1 >= 1e-30 && p->mu1 < 1.0)
-        && (p->T1 >= 0.0001 && p->T1 <= 429496.7295)
-        && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30))
-        && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30))
-        && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30
-            && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30))
-        && (p->c1 >= 1e-30 && p->c1 <= 1e+30) && (p->c2 >= 1e-30 && p->c2 <= 1e+30)
-        && (p->k0 >= 1e-30 && p->k0 <= 1e+30) && (p->k1 >= 1e-30 && p->k1 <= 1e+30)
-        && (p->k2 >= 1e-30 && p->k2 <= 1e+30) && (p->mu2 >= 1e-30 && p->mu2 < 1.0)
-        && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)
+    /* every parameter the step reads within its range (pt_codegen.lowering.paramcheck) */
+    const bool params_ok =
+        p->rho0 >= 1e-30 && p->rho0 <= 1e+30 && (p->mu1 >= 1e-30 && p->mu1 < 1.0)
+        && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->c1 >= 1e-30 && p->c1 <= 1e+30)
+        && (p->c2 >= 1e-30 && p->c2 <= 1e+30) && (p->k0 >= 1e-30 && p->k0 <= 1e+30)
+        && (p->k1 >= 1e-30 && p->k1 <= 1e+30) && (p->k2 >= 1e-30 && p->k2 <= 1e+30)
+        && (p->mu2 >= 1e-30 && p->mu2 < 1.0) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)
         && (p->u_min >= -1e+30 && p->u_min <= 1e+30 && (p->u_min == 0.0 || fabs(p->u_min) >= 1e-30))
         && (p->u_max >= -1e+30 && p->u_max <= 1e+30 && (p->u_max == 0.0 || fabs(p->u_max) >= 1e-30))
         && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30)
         && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30)
-        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->u_min < p->u_max
-        && p->T1 < p->T2) {
+        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->u_min < p->u_max && p->T1 < p->T2;
+    return params_ok;
+}
+
+int pteso_ptsmc_exp_check_params(const pteso_ptsmc_exp_params *p)
+{
+    int status = PTESO_PTSMC_EXP_BAD_PARAMS;
+    /* the step's parameters (step_params_ok) and those only init reads within their ranges */
+    if (step_params_ok(p)
+        && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30))
+        && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30))
+        && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30
+            && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30))) {
         status = PTESO_PTSMC_EXP_OK;
     }
     return status;
@@ -409,18 +417,8 @@ static bool same_bits(const double a, const double b)
 PTESO_PTSMC_EXP_NOINLINE static bool recheck_params(pteso_ptsmc_exp_state *st,
                                                     const pteso_ptsmc_exp_params *p)
 {
-    /* every parameter the step reads within its range (pt_codegen.lowering.paramcheck) */
-    const bool params_ok =
-        p->rho0 >= 1e-30 && p->rho0 <= 1e+30 && (p->mu1 >= 1e-30 && p->mu1 < 1.0)
-        && (p->T1 >= 0.0001 && p->T1 <= 429496.7295) && (p->c1 >= 1e-30 && p->c1 <= 1e+30)
-        && (p->c2 >= 1e-30 && p->c2 <= 1e+30) && (p->k0 >= 1e-30 && p->k0 <= 1e+30)
-        && (p->k1 >= 1e-30 && p->k1 <= 1e+30) && (p->k2 >= 1e-30 && p->k2 <= 1e+30)
-        && (p->mu2 >= 1e-30 && p->mu2 < 1.0) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)
-        && (p->u_min >= -1e+30 && p->u_min <= 1e+30 && (p->u_min == 0.0 || fabs(p->u_min) >= 1e-30))
-        && (p->u_max >= -1e+30 && p->u_max <= 1e+30 && (p->u_max == 0.0 || fabs(p->u_max) >= 1e-30))
-        && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30)
-        && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30)
-        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->u_min < p->u_max && p->T1 < p->T2;
+    /* the step's parameter rules: step_params_ok, where they are */
+    const bool params_ok = step_params_ok(p);
     st->seen_rho0 = p->rho0;
     st->seen_mu1 = p->mu1;
     st->seen_T1 = p->T1;

@@ -171,20 +171,20 @@ class Output:
 DEFAULT_PARAMS = Params()
 
 
+def _step_params_ok(p):
+    """The rules over every parameter the step reads, as step_params_ok() in C: check_params adds
+    those over what only init reads; the step runs this when p changes."""
+    params_ok = p.rho0 >= 1e-30 and p.rho0 <= 1e+30 and (p.mu1 >= 1e-30 and p.mu1 < 1.0) and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.c1 >= 1e-30 and p.c1 <= 1e+30) and (p.c2 >= 1e-30 and p.c2 <= 1e+30) and (p.k0 >= 1e-30 and p.k0 <= 1e+30) and (p.k1 >= 1e-30 and p.k1 <= 1e+30) and (p.k2 >= 1e-30 and p.k2 <= 1e+30) and (p.mu2 >= 1e-30 and p.mu2 < 1.0) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2  # every parameter the step reads within its range (pt_codegen.lowering.paramcheck)
+    return params_ok
+
+
 def check_params(p):
     """OK when every member of ``p`` is within its range, else BAD_PARAMS."""
     status = BAD_PARAMS
-    if (p.rho0 >= 1e-30 and p.rho0 <= 1e+30 and (p.mu1 >= 1e-30 and p.mu1 < 1.0)
-            and (p.T1 >= 0.0001 and p.T1 <= 429496.7295)
+    if (_step_params_ok(p)
             and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30))
             and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30))
-            and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30))
-            and (p.c1 >= 1e-30 and p.c1 <= 1e+30) and (p.c2 >= 1e-30 and p.c2 <= 1e+30)
-            and (p.k0 >= 1e-30 and p.k0 <= 1e+30) and (p.k1 >= 1e-30 and p.k1 <= 1e+30)
-            and (p.k2 >= 1e-30 and p.k2 <= 1e+30) and (p.mu2 >= 1e-30 and p.mu2 < 1.0)
-            and (p.T2 >= 0.0001 and p.T2 <= 429496.7295) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30)
-            and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30)
-            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2):  # every parameter within its range
+            and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30))):  # the step's parameters (step_params_ok) and those only init reads within their ranges
         status = OK
     return status
 
@@ -389,7 +389,7 @@ def _same_bits(a, b):
 def _recheck_params(st, p):
     """The step's parameter check, run only when p differs bit for bit from the values it last
     saw (st.seen_*): stores them and the verdict (st.seen_ok), returns the verdict."""
-    params_ok = p.rho0 >= 1e-30 and p.rho0 <= 1e+30 and (p.mu1 >= 1e-30 and p.mu1 < 1.0) and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.c1 >= 1e-30 and p.c1 <= 1e+30) and (p.c2 >= 1e-30 and p.c2 <= 1e+30) and (p.k0 >= 1e-30 and p.k0 <= 1e+30) and (p.k1 >= 1e-30 and p.k1 <= 1e+30) and (p.k2 >= 1e-30 and p.k2 <= 1e+30) and (p.mu2 >= 1e-30 and p.mu2 < 1.0) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.T1 < p.T2  # every parameter the step reads within its range (pt_codegen.lowering.paramcheck)
+    params_ok = _step_params_ok(p)  # the step's parameter rules: step_params_ok, where they are
     st.seen_rho0 = p.rho0
     st.seen_mu1 = p.mu1
     st.seen_T1 = p.T1

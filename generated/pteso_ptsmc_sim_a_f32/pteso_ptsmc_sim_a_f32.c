@@ -81,25 +81,34 @@ const pteso_ptsmc_sim_a_f32_params pteso_ptsmc_sim_a_f32_default_params = {
     .a_abs_max = 1000000000000.0f,
 };
 
+/* The rules over every parameter the step reads, printed once: check_params adds those over
+ * what only init reads; the step runs this when p changes. */
+static bool step_params_ok(const pteso_ptsmc_sim_a_f32_params *p)
+{
+    /* every parameter the step reads within its range (pt_codegen.lowering.paramcheck) */
+    const bool params_ok =
+        p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f)
+        && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->c1 >= 1e-30f && p->c1 <= 1e+30f)
+        && (p->c2 >= 1e-30f && p->c2 <= 1e+30f) && (p->k0 >= 1e-30f && p->k0 <= 1e+30f)
+        && (p->k1 >= 1e-30f && p->k1 <= 1e+30f) && (p->k2 >= 1e-30f && p->k2 <= 1e+30f)
+        && (p->mu2 >= 1e-30f && p->mu2 < 1.0f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f)
+        && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f)
+        && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f)
+        && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->T1 < p->T2;
+    return params_ok;
+}
+
 int pteso_ptsmc_sim_a_f32_check_params(const pteso_ptsmc_sim_a_f32_params *p)
 {
     int status = PTESO_PTSMC_SIM_A_F32_BAD_PARAMS;
-    /* every parameter within its range */
-    if (p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f)
-        && (p->T1 >= 0.0001f && p->T1 <= 429496.72f)
+    /* the step's parameters (step_params_ok) and those only init reads within their ranges */
+    if (step_params_ok(p)
         && (p->xh1_0 >= -1e+30f && p->xh1_0 <= 1e+30f
             && (p->xh1_0 == 0.0f || fabsf(p->xh1_0) >= 1e-30f))
         && (p->xh2_0 >= -1e+30f && p->xh2_0 <= 1e+30f
             && (p->xh2_0 == 0.0f || fabsf(p->xh2_0) >= 1e-30f))
         && (p->dhat_0 >= -1e+30f && p->dhat_0 <= 1e+30f
-            && (p->dhat_0 == 0.0f || fabsf(p->dhat_0) >= 1e-30f))
-        && (p->c1 >= 1e-30f && p->c1 <= 1e+30f) && (p->c2 >= 1e-30f && p->c2 <= 1e+30f)
-        && (p->k0 >= 1e-30f && p->k0 <= 1e+30f) && (p->k1 >= 1e-30f && p->k1 <= 1e+30f)
-        && (p->k2 >= 1e-30f && p->k2 <= 1e+30f) && (p->mu2 >= 1e-30f && p->mu2 < 1.0f)
-        && (p->T2 >= 0.0001f && p->T2 <= 429496.72f)
-        && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f)
-        && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f)
-        && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->T1 < p->T2) {
+            && (p->dhat_0 == 0.0f || fabsf(p->dhat_0) >= 1e-30f))) {
         status = PTESO_PTSMC_SIM_A_F32_OK;
     }
     return status;
@@ -360,16 +369,8 @@ static bool same_bits(const float a, const float b)
 PTESO_PTSMC_SIM_A_F32_NOINLINE static bool recheck_params(pteso_ptsmc_sim_a_f32_state *st,
                                                           const pteso_ptsmc_sim_a_f32_params *p)
 {
-    /* every parameter the step reads within its range (pt_codegen.lowering.paramcheck) */
-    const bool params_ok =
-        p->rho0 >= 1e-30f && p->rho0 <= 1e+30f && (p->mu1 >= 1e-30f && p->mu1 < 1.0f)
-        && (p->T1 >= 0.0001f && p->T1 <= 429496.72f) && (p->c1 >= 1e-30f && p->c1 <= 1e+30f)
-        && (p->c2 >= 1e-30f && p->c2 <= 1e+30f) && (p->k0 >= 1e-30f && p->k0 <= 1e+30f)
-        && (p->k1 >= 1e-30f && p->k1 <= 1e+30f) && (p->k2 >= 1e-30f && p->k2 <= 1e+30f)
-        && (p->mu2 >= 1e-30f && p->mu2 < 1.0f) && (p->T2 >= 0.0001f && p->T2 <= 429496.72f)
-        && (p->y_abs_max >= 1e-30f && p->y_abs_max <= 1e+30f)
-        && (p->v_abs_max >= 1e-30f && p->v_abs_max <= 1e+30f)
-        && (p->a_abs_max >= 1e-30f && p->a_abs_max <= 1e+30f) && p->T1 < p->T2;
+    /* the step's parameter rules: step_params_ok, where they are */
+    const bool params_ok = step_params_ok(p);
     st->seen_rho0 = p->rho0;
     st->seen_mu1 = p->mu1;
     st->seen_T1 = p->T1;

@@ -231,26 +231,20 @@ class Output:
 DEFAULT_PARAMS = Params()
 
 
+def _step_params_ok(p):
+    """The rules over every parameter the step reads, as step_params_ok() in C: check_params adds
+    those over what only init reads; the step runs this when p changes."""
+    params_ok = _f(p.rho0) >= 1.0000000031710769e-30 and _f(p.rho0) <= 1.0000000150474662e+30 and (_f(p.mu1) >= 1.0000000031710769e-30 and _f(p.mu1) < 1.0) and (_f(p.T1) >= 9.999999747378752e-05 and _f(p.T1) <= 429496.71875) and (_f(p.c1) >= 1.0000000031710769e-30 and _f(p.c1) <= 1.0000000150474662e+30) and (_f(p.c2) >= 1.0000000031710769e-30 and _f(p.c2) <= 1.0000000150474662e+30) and (_f(p.k0) >= 1.0000000031710769e-30 and _f(p.k0) <= 1.0000000150474662e+30) and (_f(p.k1) >= 1.0000000031710769e-30 and _f(p.k1) <= 1.0000000150474662e+30) and (_f(p.k2) >= 1.0000000031710769e-30 and _f(p.k2) <= 1.0000000150474662e+30) and (_f(p.mu2) >= 1.0000000031710769e-30 and _f(p.mu2) < 1.0) and (_f(p.T2) >= 9.999999747378752e-05 and _f(p.T2) <= 429496.71875) and (_f(p.y_abs_max) >= 1.0000000031710769e-30 and _f(p.y_abs_max) <= 1.0000000150474662e+30) and (_f(p.v_abs_max) >= 1.0000000031710769e-30 and _f(p.v_abs_max) <= 1.0000000150474662e+30) and (_f(p.a_abs_max) >= 1.0000000031710769e-30 and _f(p.a_abs_max) <= 1.0000000150474662e+30) and _f(p.T1) < _f(p.T2)  # every parameter the step reads within its range (pt_codegen.lowering.paramcheck)
+    return params_ok
+
+
 def check_params(p):
     """OK when every member of ``p`` is within its range, else BAD_PARAMS."""
     status = BAD_PARAMS
-    if (_f(p.rho0) >= 1.0000000031710769e-30 and _f(p.rho0) <= 1.0000000150474662e+30
-            and (_f(p.mu1) >= 1.0000000031710769e-30 and _f(p.mu1) < 1.0)
-            and (_f(p.T1) >= 9.999999747378752e-05 and _f(p.T1) <= 429496.71875)
+    if (_step_params_ok(p)
             and (_f(p.xh1_0) >= -1.0000000150474662e+30 and _f(p.xh1_0) <= 1.0000000150474662e+30 and (_f(p.xh1_0) == 0.0 or math.fabs(_f(p.xh1_0)) >= 1.0000000031710769e-30))
             and (_f(p.xh2_0) >= -1.0000000150474662e+30 and _f(p.xh2_0) <= 1.0000000150474662e+30 and (_f(p.xh2_0) == 0.0 or math.fabs(_f(p.xh2_0)) >= 1.0000000031710769e-30))
-            and (_f(p.dhat_0) >= -1.0000000150474662e+30 and _f(p.dhat_0) <= 1.0000000150474662e+30 and (_f(p.dhat_0) == 0.0 or math.fabs(_f(p.dhat_0)) >= 1.0000000031710769e-30))
-            and (_f(p.c1) >= 1.0000000031710769e-30 and _f(p.c1) <= 1.0000000150474662e+30)
-            and (_f(p.c2) >= 1.0000000031710769e-30 and _f(p.c2) <= 1.0000000150474662e+30)
-            and (_f(p.k0) >= 1.0000000031710769e-30 and _f(p.k0) <= 1.0000000150474662e+30)
-            and (_f(p.k1) >= 1.0000000031710769e-30 and _f(p.k1) <= 1.0000000150474662e+30)
-            and (_f(p.k2) >= 1.0000000031710769e-30 and _f(p.k2) <= 1.0000000150474662e+30)
-            and (_f(p.mu2) >= 1.0000000031710769e-30 and _f(p.mu2) < 1.0)
-            and (_f(p.T2) >= 9.999999747378752e-05 and _f(p.T2) <= 429496.71875)
-            and (_f(p.y_abs_max) >= 1.0000000031710769e-30 and _f(p.y_abs_max) <= 1.0000000150474662e+30)
-            and (_f(p.v_abs_max) >= 1.0000000031710769e-30 and _f(p.v_abs_max) <= 1.0000000150474662e+30)
-            and (_f(p.a_abs_max) >= 1.0000000031710769e-30 and _f(p.a_abs_max) <= 1.0000000150474662e+30)
-            and _f(p.T1) < _f(p.T2)):  # every parameter within its range
+            and (_f(p.dhat_0) >= -1.0000000150474662e+30 and _f(p.dhat_0) <= 1.0000000150474662e+30 and (_f(p.dhat_0) == 0.0 or math.fabs(_f(p.dhat_0)) >= 1.0000000031710769e-30))):  # the step's parameters (step_params_ok) and those only init reads within their ranges
         status = OK
     return status
 
@@ -437,7 +431,7 @@ def _same_bits(a, b):
 def _recheck_params(st, p):
     """The step's parameter check, run only when p differs bit for bit from the values it last
     saw (st.seen_*): stores them and the verdict (st.seen_ok), returns the verdict."""
-    params_ok = _f(p.rho0) >= 1.0000000031710769e-30 and _f(p.rho0) <= 1.0000000150474662e+30 and (_f(p.mu1) >= 1.0000000031710769e-30 and _f(p.mu1) < 1.0) and (_f(p.T1) >= 9.999999747378752e-05 and _f(p.T1) <= 429496.71875) and (_f(p.c1) >= 1.0000000031710769e-30 and _f(p.c1) <= 1.0000000150474662e+30) and (_f(p.c2) >= 1.0000000031710769e-30 and _f(p.c2) <= 1.0000000150474662e+30) and (_f(p.k0) >= 1.0000000031710769e-30 and _f(p.k0) <= 1.0000000150474662e+30) and (_f(p.k1) >= 1.0000000031710769e-30 and _f(p.k1) <= 1.0000000150474662e+30) and (_f(p.k2) >= 1.0000000031710769e-30 and _f(p.k2) <= 1.0000000150474662e+30) and (_f(p.mu2) >= 1.0000000031710769e-30 and _f(p.mu2) < 1.0) and (_f(p.T2) >= 9.999999747378752e-05 and _f(p.T2) <= 429496.71875) and (_f(p.y_abs_max) >= 1.0000000031710769e-30 and _f(p.y_abs_max) <= 1.0000000150474662e+30) and (_f(p.v_abs_max) >= 1.0000000031710769e-30 and _f(p.v_abs_max) <= 1.0000000150474662e+30) and (_f(p.a_abs_max) >= 1.0000000031710769e-30 and _f(p.a_abs_max) <= 1.0000000150474662e+30) and _f(p.T1) < _f(p.T2)  # every parameter the step reads within its range (pt_codegen.lowering.paramcheck)
+    params_ok = _step_params_ok(p)  # the step's parameter rules: step_params_ok, where they are
     st.seen_rho0 = _f(p.rho0)
     st.seen_mu1 = _f(p.mu1)
     st.seen_T1 = _f(p.T1)

@@ -192,23 +192,20 @@ class Output:
 DEFAULT_PARAMS = Params()
 
 
+def _step_params_ok(p):
+    """The rules over every parameter the step reads, as step_params_ok() in C: check_params adds
+    those over what only init reads; the step runs this when p changes."""
+    params_ok = p.zeta1 >= 1e-30 and p.zeta1 <= 1e+30 and (p.zeta2 >= 1e-30 and p.zeta2 <= 1e+30) and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.theta_max >= 1.0 and p.theta_max <= 1e+30) and (p.cp >= 1e-30 and p.cp <= 1e+30) and (p.k3 >= 1e-30 and p.k3 <= 1e+30) and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295) and (p.Theta_max >= 1.0 and p.Theta_max <= 1e+30) and (p.u_min >= -1e+30 and p.u_min <= 1e+30 and (p.u_min == 0.0 or math.fabs(p.u_min) >= 1e-30)) and (p.u_max >= -1e+30 and p.u_max <= 1e+30 and (p.u_max == 0.0 or math.fabs(p.u_max) >= 1e-30)) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.u_min < p.u_max and p.T1 < p.T2  # every parameter the step reads within its range (pt_codegen.lowering.paramcheck)
+    return params_ok
+
+
 def check_params(p):
     """OK when every member of ``p`` is within its range, else BAD_PARAMS."""
     status = BAD_PARAMS
-    if (p.zeta1 >= 1e-30 and p.zeta1 <= 1e+30 and (p.zeta2 >= 1e-30 and p.zeta2 <= 1e+30)
-            and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.T1 >= 0.0001 and p.T1 <= 429496.7295)
-            and (p.theta_max >= 1.0 and p.theta_max <= 1e+30)
+    if (_step_params_ok(p)
             and (p.xh1_0 >= -1e+30 and p.xh1_0 <= 1e+30 and (p.xh1_0 == 0.0 or math.fabs(p.xh1_0) >= 1e-30))
             and (p.xh2_0 >= -1e+30 and p.xh2_0 <= 1e+30 and (p.xh2_0 == 0.0 or math.fabs(p.xh2_0) >= 1e-30))
-            and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30))
-            and (p.cp >= 1e-30 and p.cp <= 1e+30) and (p.k3 >= 1e-30 and p.k3 <= 1e+30)
-            and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295)
-            and (p.Theta_max >= 1.0 and p.Theta_max <= 1e+30)
-            and (p.u_min >= -1e+30 and p.u_min <= 1e+30 and (p.u_min == 0.0 or math.fabs(p.u_min) >= 1e-30))
-            and (p.u_max >= -1e+30 and p.u_max <= 1e+30 and (p.u_max == 0.0 or math.fabs(p.u_max) >= 1e-30))
-            and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30)
-            and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30)
-            and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.u_min < p.u_max and p.T1 < p.T2):  # every parameter within its range
+            and (p.dhat_0 >= -1e+30 and p.dhat_0 <= 1e+30 and (p.dhat_0 == 0.0 or math.fabs(p.dhat_0) >= 1e-30))):  # the step's parameters (step_params_ok) and those only init reads within their ranges
         status = OK
     return status
 
@@ -372,7 +369,7 @@ def _same_bits(a, b):
 def _recheck_params(st, p):
     """The step's parameter check, run only when p differs bit for bit from the values it last
     saw (st.seen_*): stores them and the verdict (st.seen_ok), returns the verdict."""
-    params_ok = p.zeta1 >= 1e-30 and p.zeta1 <= 1e+30 and (p.zeta2 >= 1e-30 and p.zeta2 <= 1e+30) and (p.zeta3 >= 1e-30 and p.zeta3 <= 1e+30) and (p.T1 >= 0.0001 and p.T1 <= 429496.7295) and (p.theta_max >= 1.0 and p.theta_max <= 1e+30) and (p.cp >= 1e-30 and p.cp <= 1e+30) and (p.k3 >= 1e-30 and p.k3 <= 1e+30) and (p.k4 >= 1e-30 and p.k4 <= 1e+30) and (p.T2 >= 0.0001 and p.T2 <= 429496.7295) and (p.Theta_max >= 1.0 and p.Theta_max <= 1e+30) and (p.u_min >= -1e+30 and p.u_min <= 1e+30 and (p.u_min == 0.0 or math.fabs(p.u_min) >= 1e-30)) and (p.u_max >= -1e+30 and p.u_max <= 1e+30 and (p.u_max == 0.0 or math.fabs(p.u_max) >= 1e-30)) and (p.y_abs_max >= 1e-30 and p.y_abs_max <= 1e+30) and (p.v_abs_max >= 1e-30 and p.v_abs_max <= 1e+30) and (p.a_abs_max >= 1e-30 and p.a_abs_max <= 1e+30) and p.u_min < p.u_max and p.T1 < p.T2  # every parameter the step reads within its range (pt_codegen.lowering.paramcheck)
+    params_ok = _step_params_ok(p)  # the step's parameter rules: step_params_ok, where they are
     st.seen_zeta1 = p.zeta1
     st.seen_zeta2 = p.zeta2
     st.seen_zeta3 = p.zeta3

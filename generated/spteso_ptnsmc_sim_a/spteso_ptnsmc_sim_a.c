@@ -100,23 +100,33 @@ const spteso_ptnsmc_sim_a_params spteso_ptnsmc_sim_a_default_params = {
     .a_abs_max = 1000000000000.0,
 };
 
-int spteso_ptnsmc_sim_a_check_params(const spteso_ptnsmc_sim_a_params *p)
+/* The rules over every parameter the step reads, printed once: check_params adds those over
+ * what only init reads; the step runs this when p changes. */
+static bool step_params_ok(const spteso_ptnsmc_sim_a_params *p)
 {
-    int status = SPTESO_PTNSMC_SIM_A_BAD_PARAMS;
-    /* every parameter within its range */
-    if (p->zeta1 >= 1e-30 && p->zeta1 <= 1e+30 && (p->zeta2 >= 1e-30 && p->zeta2 <= 1e+30)
+    /* every parameter the step reads within its range (pt_codegen.lowering.paramcheck) */
+    const bool params_ok =
+        p->zeta1 >= 1e-30 && p->zeta1 <= 1e+30 && (p->zeta2 >= 1e-30 && p->zeta2 <= 1e+30)
         && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->T1 >= 0.0001 && p->T1 <= 429496.7295)
-        && (p->theta_max >= 1.0 && p->theta_max <= 1e+30)
-        && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30))
-        && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30))
-        && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30
-            && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30))
-        && (p->cp >= 1e-30 && p->cp <= 1e+30) && (p->k3 >= 1e-30 && p->k3 <= 1e+30)
-        && (p->k4 >= 1e-30 && p->k4 <= 1e+30) && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)
+        && (p->theta_max >= 1.0 && p->theta_max <= 1e+30) && (p->cp >= 1e-30 && p->cp <= 1e+30)
+        && (p->k3 >= 1e-30 && p->k3 <= 1e+30) && (p->k4 >= 1e-30 && p->k4 <= 1e+30)
+        && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)
         && (p->Theta_max >= 1.0 && p->Theta_max <= 1e+30)
         && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30)
         && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30)
-        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->T1 < p->T2) {
+        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->T1 < p->T2;
+    return params_ok;
+}
+
+int spteso_ptnsmc_sim_a_check_params(const spteso_ptnsmc_sim_a_params *p)
+{
+    int status = SPTESO_PTNSMC_SIM_A_BAD_PARAMS;
+    /* the step's parameters (step_params_ok) and those only init reads within their ranges */
+    if (step_params_ok(p)
+        && (p->xh1_0 >= -1e+30 && p->xh1_0 <= 1e+30 && (p->xh1_0 == 0.0 || fabs(p->xh1_0) >= 1e-30))
+        && (p->xh2_0 >= -1e+30 && p->xh2_0 <= 1e+30 && (p->xh2_0 == 0.0 || fabs(p->xh2_0) >= 1e-30))
+        && (p->dhat_0 >= -1e+30 && p->dhat_0 <= 1e+30
+            && (p->dhat_0 == 0.0 || fabs(p->dhat_0) >= 1e-30))) {
         status = SPTESO_PTNSMC_SIM_A_OK;
     }
     return status;
@@ -346,17 +356,8 @@ static bool same_bits(const double a, const double b)
 SPTESO_PTNSMC_SIM_A_NOINLINE static bool recheck_params(spteso_ptnsmc_sim_a_state *st,
                                                         const spteso_ptnsmc_sim_a_params *p)
 {
-    /* every parameter the step reads within its range (pt_codegen.lowering.paramcheck) */
-    const bool params_ok =
-        p->zeta1 >= 1e-30 && p->zeta1 <= 1e+30 && (p->zeta2 >= 1e-30 && p->zeta2 <= 1e+30)
-        && (p->zeta3 >= 1e-30 && p->zeta3 <= 1e+30) && (p->T1 >= 0.0001 && p->T1 <= 429496.7295)
-        && (p->theta_max >= 1.0 && p->theta_max <= 1e+30) && (p->cp >= 1e-30 && p->cp <= 1e+30)
-        && (p->k3 >= 1e-30 && p->k3 <= 1e+30) && (p->k4 >= 1e-30 && p->k4 <= 1e+30)
-        && (p->T2 >= 0.0001 && p->T2 <= 429496.7295)
-        && (p->Theta_max >= 1.0 && p->Theta_max <= 1e+30)
-        && (p->y_abs_max >= 1e-30 && p->y_abs_max <= 1e+30)
-        && (p->v_abs_max >= 1e-30 && p->v_abs_max <= 1e+30)
-        && (p->a_abs_max >= 1e-30 && p->a_abs_max <= 1e+30) && p->T1 < p->T2;
+    /* the step's parameter rules: step_params_ok, where they are */
+    const bool params_ok = step_params_ok(p);
     st->seen_zeta1 = p->zeta1;
     st->seen_zeta2 = p->zeta2;
     st->seen_zeta3 = p->zeta3;

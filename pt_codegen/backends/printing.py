@@ -23,6 +23,13 @@ SILENT = frozenset({"common subexpression", ""})
 
 
 
+def check_texts(checks: tuple, printer) -> dict[str, list[str] | None]:
+    """The template texts of the parameter checks (step_params_ok, check_params, the step's
+    out-of-line recheck; each a Function or None), printed by ``printer``."""
+    names = ("step_check_lines", "check_lines", "recheck_lines")
+    return {n: printer.lines(f.body) if f is not None else None for n, f in zip(names, checks)}
+
+
 def _uses(body: Sequence, counts: Counter) -> None:
     for st in body:
         for a in atoms_read(st):

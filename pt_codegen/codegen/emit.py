@@ -18,7 +18,7 @@ from pt_codegen.backends import python as py_backend
 from pt_codegen.backends.c import CConfig
 from pt_codegen.codegen.outdir import MARK, MARK_KEY, write_generated
 from pt_codegen.design.design import Design, check_description, check_prefix, preset_names
-from pt_codegen.lowering import lower_check, lower_program, lower_recheck
+from pt_codegen.lowering import lower_check, lower_program, lower_recheck, lower_step_check
 from pt_codegen.lowering.nodes import HELPER_PREFIX, Function
 from pt_codegen.lowering.discretize import build_step
 from pt_codegen.lowering.elementary.expand import ACCURACY, call_helper, helper_body, header_note
@@ -26,7 +26,7 @@ from pt_codegen.lowering.elementary.expand import expand_call as elementary_expa
 from pt_codegen.lowering.elementary.names import NAMES as ELEMENTARY
 from pt_codegen.ir.statements import StepProgram
 from pt_codegen.lowering.ops import ExpandCall
-from pt_codegen.lowering.step import safe_outputs
+from pt_codegen.lowering.step import init_only_rules, safe_outputs
 from pt_codegen.model.schemes import SCHEMES, get_scheme
 
 __all__ = ["CConfig", "context", "manifest", "render"]
@@ -85,7 +85,7 @@ def context(prog: StepProgram, design: Design) -> dict:
 
 def _init_only_text(prog: StepProgram) -> str:
     """Which members only init checks: those of the rules the step leaves out (it never reads them)."""
-    left = [r for r in prog.param_rules if r not in prog.step_param_rules]
+    left = init_only_rules(prog)
     names = sorted({str(s) for r in left for s in r.free_symbols}, key=[f.name for f in prog.params].index)
     if not names:
         return ""
@@ -151,9 +151,9 @@ def render(prog: StepProgram, design: Design, cfg: CConfig | None = None,
     if used:
         ctx["notes"] = [*ctx["notes"], header_note(real, used)]
     ctx["helpers"] = [{"name": HELPER_PREFIX + n, "what": n, "ulp": ACCURACY[design.precision][n]} for n in used]
-    check, recheck = lower_check(prog), lower_recheck(prog)
-    files = c_backend.render(ctx, init, step, cfg, check, recheck, helpers)
-    files.update(py_backend.render(ctx, init, step, py_backend.PyConfig(cfg.precision), check, recheck, helpers))
+    checks = (lower_step_check(prog), lower_check(prog), lower_recheck(prog))
+    files = c_backend.render(ctx, init, step, cfg, checks, helpers)
+    files.update(py_backend.render(ctx, init, step, py_backend.PyConfig(cfg.precision), checks, helpers))
     files["manifest.json"] = json.dumps(manifest(prog, design, cfg), indent=2, sort_keys=False) + "\n"
     return files
 

@@ -6,7 +6,8 @@ from pt_codegen.ir.statements import StepProgram
 from pt_codegen.lowering.nodes import Function
 from pt_codegen.lowering.ops import ExpandCall, Lowerer
 from pt_codegen.lowering.sink import lazy_selects
-from pt_codegen.lowering.step import check_list, environment, init_environment, init_list, real_type, recheck_list, whole_step
+from pt_codegen.lowering.step import (check_list, environment, init_environment, init_list, real_type, recheck_list,
+                                      step_check_list, whole_step)
 
 
 def lower_program(prog: StepProgram, expand_call: ExpandCall | None = None) -> tuple[Function, Function]:
@@ -21,6 +22,11 @@ def lower_program(prog: StepProgram, expand_call: ExpandCall | None = None) -> t
 def lower_check(prog: StepProgram) -> Function:
     """The ``check_params`` function of ``prog`` as an op list."""
     return Function("check_params", Lowerer(init_environment(prog), real_type(prog)).lower(check_list(prog)))
+
+
+def lower_step_check(prog: StepProgram) -> Function:
+    """``step_params_ok``, the rules over what the step reads (printed once), as an op list."""
+    return Function("step_params_ok", Lowerer(init_environment(prog), real_type(prog)).lower(step_check_list(prog)))
 
 
 def lower_recheck(prog: StepProgram) -> Function | None:

@@ -25,6 +25,11 @@ REAL_TYPES = ("double", "float")
 #: The call of the step's out-of-line parameter check (a static function of the generated file,
 #: called with the state and the parameters: ``recheck_params(st, p)``).
 RECHECK = "recheck_params"
+#: The rules over every parameter the step reads, printed once: a static function of the
+#: generated file, ``step_params_ok(p)``, called by check_params and by the step's check.
+STEP_PARAMS = "step_params_ok"
+#: The arguments the generated file's own parameter checks take (C and Python alike).
+OWN_ARGS = {RECHECK: "st, p", STEP_PARAMS: "p"}
 #: The check cache's key: a static function of the generated file, ``same_bits(a, b)``.
 SAME_BITS = "same_bits"
 #: The generated file's public parameter check, called by init: ``<name>_check_params(p)`` in C,
@@ -36,7 +41,7 @@ HELPER_PREFIX = "ptc_"
 
 def file_local(fn: str) -> bool:
     """A call of a function the generated file defines itself (C: ``fn``, Python: ``_fn``)."""
-    return fn in (RECHECK, SAME_BITS) or fn.startswith(HELPER_PREFIX)
+    return fn in (RECHECK, STEP_PARAMS, SAME_BITS) or fn.startswith(HELPER_PREFIX)
 INT_TYPES = ("int32_t", "uint32_t", "uint64_t", "int")
 #: ``bool`` is a truth value (C ``int``, Python ``bool``); ``status`` the step's return code.
 TYPES = REAL_TYPES + INT_TYPES + ("bool",)

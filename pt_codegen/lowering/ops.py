@@ -25,7 +25,7 @@ from typing import Callable, Sequence
 import sympy as sp
 from sympy.codegen.cfunctions import expm1
 
-from pt_codegen.lowering.nodes import (CHECK_PARAMS, RECHECK, SAME_BITS, All, Any_, Comment, Const, Declare, If, LDeclare, LIf, Let, Lit, Load, LReturn, LSet,
+from pt_codegen.lowering.nodes import (CHECK_PARAMS, RECHECK, SAME_BITS, STEP_PARAMS, All, Any_, Comment, Const, Declare, If, LDeclare, LIf, Let, Lit, Load, LReturn, LSet,
                     LStore, Op, INT_TYPES, REAL_TYPES, Return, Set, Status, Store, Var, is_bool_expr)
 
 ExpandCall = Callable[[str, tuple, str], "list[Op] | None"]
@@ -50,6 +50,14 @@ class SameBits(sp.Function):
 class RecheckParams(sp.Function):
     """The step's parameter check run out of line (:func:`pt_codegen.lowering.step.recheck_list`):
     stores p's values and the verdict in the state's check cache, returns the verdict."""
+
+    is_Boolean = True
+    nargs = 0
+
+
+class StepParamsOk(sp.Function):
+    """The rules over every parameter the step reads hold for p: a truth value, the call of
+    the file's one function that prints them (:func:`pt_codegen.lowering.step.step_check_list`)."""
 
     is_Boolean = True
     nargs = 0
@@ -281,6 +289,8 @@ class Lowerer:
             return self.emit("call", tuple(self._operand(a, real) for a in e.args), "bool", SAME_BITS)
         if isinstance(e, RecheckParams):
             return self.emit("call", (), "bool", RECHECK)
+        if isinstance(e, StepParamsOk):
+            return self.emit("call", (), "bool", STEP_PARAMS)
         if isinstance(e, CheckParams):
             return self.emit("call", (), "bool", CHECK_PARAMS)
         for cls, fn in _CALLS.items():

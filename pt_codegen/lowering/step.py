@@ -13,7 +13,7 @@ import sympy as sp
 from pt_codegen.core.precision import c_type
 from pt_codegen.ir.statements import SEEN_OK, Assignment, Branch, StepProgram, before_horizon
 from pt_codegen.lowering.nodes import All, Any_, Comment, Const, Declare, If, Let, Lit, Load, Return, Set, Status, Store, is_bool_expr
-from pt_codegen.lowering.ops import CheckParams, IsFinite, RecheckParams, SameBits
+from pt_codegen.lowering.ops import CheckParams, IsFinite, RecheckParams, SameBits, StepParamsOk
 
 STATUS = {"OK": 0, "BAD_INPUT": 1, "BAD_RESULT": 2, "BAD_PARAMS": 3, "BAD_STATE": 4}
 PARAMS_OK = "params_ok"
@@ -129,14 +129,22 @@ def safe_outputs(prog: StepProgram) -> dict[str, sp.Expr]:
     return safe
 
 
-def params_check(prog: StepProgram, step: bool = False) -> All:
-    """Every run-time parameter within its range and every relation between them (init and
-    check_params); with ``step``, the rules over what the step reads (``step_param_rules``)."""
-    rules = prog.step_param_rules if step else prog.param_rules
-    return All(tuple(rules)) if rules else All((sp.true,))
-
-
 PARAMS_WHAT = "every parameter the step reads within its range (pt_codegen.lowering.paramcheck)"
+
+
+STEP_CHECK_WHAT = "the step's parameter rules: step_params_ok, where they are"
+
+
+def step_check_list(prog: StepProgram) -> list:
+    """The step list of ``step_params_ok(p)``: the rules over every parameter the step reads
+    (``prog.step_param_rules``), printed here once; check_params and the step call it."""
+    rules = prog.step_param_rules
+    return [Let(PARAMS_OK, All(tuple(rules) or (sp.true,)), "bool", PARAMS_WHAT), Return(PARAMS_OK)]
+
+
+def init_only_rules(prog: StepProgram) -> tuple:
+    """The rules the step leaves out (over what only init reads): check_params adds them."""
+    return tuple(r for r in prog.param_rules if r not in prog.step_param_rules)
 
 
 def params_verdict(prog: StepProgram) -> list:
@@ -144,7 +152,7 @@ def params_verdict(prog: StepProgram) -> list:
     (out of line: :func:`recheck_list`) only when p differs bit for bit from the values they
     last saw; otherwise the verdict stored then stands."""
     if not prog.seen_fields:
-        return [Let(PARAMS_OK, params_check(prog, step=True), "bool", PARAMS_WHAT)]
+        return [Let(PARAMS_OK, StepParamsOk(), "bool", STEP_CHECK_WHAT)]
     same = All(tuple(SameBits(_sym(k), _sym(v)) for k, v in prog.seen_fields.items()))
     return [Declare(PARAMS_OK, "bool"),
             If(same, (Set(PARAMS_OK, sp.Ne(_sym(SEEN_OK), 0)),),
@@ -156,7 +164,7 @@ def recheck_list(prog: StepProgram) -> list:
     """The step list of the out-of-line check: the step's rules over p; p's values and the
     verdict stored in the check cache (whatever the verdict); returns the verdict."""
     real = real_type(prog)
-    return [Let(PARAMS_OK, params_check(prog, step=True), "bool", PARAMS_WHAT),
+    return [Let(PARAMS_OK, StepParamsOk(), "bool", STEP_CHECK_WHAT),
             *(Store("st", v, _sym(k), real) for k, v in prog.seen_fields.items()),
             If(_sym(PARAMS_OK), (Store("st", SEEN_OK, Lit.of(1, "uint32_t"), "uint32_t"),),
                (Store("st", SEEN_OK, Lit.of(0, "uint32_t"), "uint32_t"),)),
@@ -271,8 +279,10 @@ def init_list(prog: StepProgram) -> list:
 
 def check_list(prog: StepProgram) -> list:
     """The step list of ``prog``'s check_params function: OK or BAD_PARAMS."""
+    left = init_only_rules(prog)
+    what = "the step's parameters (step_params_ok)" + (" and those only init reads" if left else "")
     return [Declare("status", "int", Status("BAD_PARAMS")),
-            If(params_check(prog), (Set("status", Status("OK")),), (), "every parameter within its range"),
+            If(All((StepParamsOk(), *left)), (Set("status", Status("OK")),), (), what + " within their ranges"),
             Return("status")]
 
 

@@ -9,7 +9,7 @@ from pt_codegen.lowering.elementary.ops import ROUNDING_NOTE
 from pt_codegen.lowering.nodes import Function
 from pt_codegen.core.templates import jinja_env
 from pt_codegen.core.templates import templates_dir as _templates
-from pt_codegen.backends.printing import array_rows, constant_blocks, constants_heading
+from pt_codegen.backends.printing import array_rows, check_texts, constant_blocks, constants_heading
 from pt_codegen.backends.c.literals import float_literal
 from pt_codegen.backends.c.format import format_c
 from pt_codegen.backends.c.printer import CPrinter
@@ -84,8 +84,8 @@ def constant_lines(constants: list[dict], cfg: CConfig) -> list[str]:
     return out
 
 
-def render(ctx: dict, init: Function, step: Function, cfg: CConfig, check: Function | None = None,
-           recheck: Function | None = None, helpers: list[Function] | None = None) -> dict[str, str]:
+def render(ctx: dict, init: Function, step: Function, cfg: CConfig, checks: tuple = (None, None, None),
+           helpers: list[Function] | None = None) -> dict[str, str]:
     """File name -> text of the header and the source; ``ctx`` is the design's shared context."""
     upper = ctx["upper"]
     c = dict(ctx)
@@ -99,8 +99,7 @@ def render(ctx: dict, init: Function, step: Function, cfg: CConfig, check: Funct
         defaults=[{"name": n, "c": float_literal(v, cfg.single)} for n, v in ctx["defaults"]],
         init_lines=CPrinter(cfg.single, upper).lines(init.body),
         step_lines=CPrinter(cfg.single, upper).lines(step.body),
-        check_lines=CPrinter(cfg.single, upper).lines(check.body) if check else None,
-        recheck_lines=CPrinter(cfg.single, upper).lines(recheck.body) if recheck else None,
+        **check_texts(checks, CPrinter(cfg.single, upper)),
         bits_type="uint32_t" if cfg.single else "uint64_t",
         helper_lines=[CPrinter(cfg.single, upper, exact=True).lines(h.body) for h in helpers or []],
     )

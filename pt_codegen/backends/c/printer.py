@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import re
 
-from pt_codegen.lowering.nodes import CHECK_PARAMS, RECHECK, Const, LDeclare, LIf, LReturn, LSet, LStore, Lit, Load, Op, Status, Var
+from pt_codegen.lowering.nodes import CHECK_PARAMS, OWN_ARGS, Const, LDeclare, LIf, LReturn, LSet, LStore, Lit, Load, Op, Status, Var
 from pt_codegen.backends.printing import PREC, BlockPrinter, wrap_condition
 from pt_codegen.backends.c.literals import exact_literal, float_literal
 
@@ -96,7 +96,7 @@ class CPrinter(BlockPrinter):
             return f"{self.upper.lower()}_check_params(p) == {self.upper}_OK", PREC["eq"]
         if k == "call":
             fn = op.fn + ("f" if self.single and op.fn in _SUFFIXED else "")
-            inner = "st, p" if op.fn == RECHECK else ", ".join(self.expr(a)[0] for a in args)
+            inner = OWN_ARGS.get(op.fn) or ", ".join(self.expr(a)[0] for a in args)
             return f"{fn}({inner})", PREC["atom"]
         if k == "select":
             c, a, b = (self.expr(x)[0] for x in args)

@@ -9,7 +9,7 @@ from pathlib import Path
 from pt_codegen.lowering.nodes import Function
 from pt_codegen.core.templates import jinja_env
 from pt_codegen.core.templates import templates_dir as _templates
-from pt_codegen.backends.printing import array_rows, constant_blocks, constants_heading
+from pt_codegen.backends.printing import array_rows, check_texts, constant_blocks, constants_heading
 from pt_codegen.backends.python.printer import PyPrinter, python_literal
 
 PY_TYPES = {"double": "float", "float": "float", "int32_t": "int", "uint32_t": "int", "uint64_t": "int"}
@@ -68,8 +68,8 @@ def constant_lines(constants: list[dict], cfg: PyConfig) -> list[str]:
     return out
 
 
-def render(ctx: dict, init: Function, step: Function, cfg: PyConfig, check: Function | None = None,
-           recheck: Function | None = None, helpers: list[Function] | None = None) -> dict[str, str]:
+def render(ctx: dict, init: Function, step: Function, cfg: PyConfig, checks: tuple = (None, None, None),
+           helpers: list[Function] | None = None) -> dict[str, str]:
     """File name -> text of the Python reference."""
     c = dict(ctx)
     c.update(
@@ -78,8 +78,7 @@ def render(ctx: dict, init: Function, step: Function, cfg: PyConfig, check: Func
         defaults=[{"name": n, "py": python_literal(v, cfg.single)} for n, v in ctx["defaults"]],
         init_lines=PyPrinter(cfg.single).lines(init.body),
         step_lines=PyPrinter(cfg.single).lines(step.body),
-        check_lines=PyPrinter(cfg.single).lines(check.body) if check else None,
-        recheck_lines=PyPrinter(cfg.single).lines(recheck.body) if recheck else None,
+        **check_texts(checks, PyPrinter(cfg.single)),
         helper_lines=[PyPrinter(cfg.single).lines(h.body) for h in helpers or []],
     )
     return {f"{ctx['name']}_ref.py": jinja_env(templates_dir()).get_template("ref.py.j2").render(c)}

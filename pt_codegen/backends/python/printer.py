@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 
-from pt_codegen.lowering.nodes import CHECK_PARAMS, RECHECK, Const, file_local, LDeclare, LIf, LReturn, LSet, LStore, Lit, Load, Op, Status, Var, to_float32
+from pt_codegen.lowering.nodes import CHECK_PARAMS, OWN_ARGS, Const, file_local, LDeclare, LIf, LReturn, LSet, LStore, Lit, Load, Op, Status, Var, to_float32
 from pt_codegen.backends.printing import PREC, BlockPrinter, wrap_condition
 
 #: Unsigned C types and the mask that reduces a Python int to their range.
@@ -108,7 +108,7 @@ class PyPrinter(BlockPrinter):
         if k == "call":
             if not file_local(op.fn) and op.fn not in self.calls:
                 raise ValueError(f"no Python form of the call {op.fn!r} in {'single' if self.single else 'double'} precision")
-            inner = "st, p" if op.fn == RECHECK else ", ".join(self.expr(a)[0] for a in args)
+            inner = OWN_ARGS.get(op.fn) or ", ".join(self.expr(a)[0] for a in args)
             return f"{'_' + op.fn if file_local(op.fn) else self.calls[op.fn]}({inner})", PREC["atom"]
         if k == "select":
             c, a, b = (self.expr(x)[0] for x in args)
