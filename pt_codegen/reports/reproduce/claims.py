@@ -225,7 +225,8 @@ def smoothness_claims(res: Results, strict: bool = True) -> list[Verdict]:
                 rb = res.sim_run(SPTESO, preset, x0, rate, variant)
                 short.append(_fmt(f))
                 parts.append(f"{preset} x0={list(x0)}: sign-flip fraction {_fmt(f)}, TV(u) after T2 {_fmt(tv)} V"
-                             + (f" (SPTESO-PTNSMC {_show(rb, 'u_total_variation_after_T2')} V)" if rb is not None and not rb.error else ""))
+                             + (f" (SPTESO-PTNSMC, for context: {_fmt(rb.metrics.get('u_total_variation_after_T2'))} V)"
+                                if rb is not None and not rb.error else ""))
         ok = None if (not oks or None in oks) else all(oks)
         out.append(Verdict("the proposed control input is free of chattering", f"section 4.1, {_where(rate, variant)}",
                            f"holds if fewer than {CHATTER_FLIP_FRACTION:g} of the consecutive increments of u change sign after T2, in every run",
