@@ -24,7 +24,7 @@ help:
 	@echo "make generated  regenerate the committed designs in generated/"
 	@echo "make results    rebuild docs/results.md (simulation table)"
 	@echo "make sampled    rebuild docs/sampled.md and docs/sampled/*.png (the sampled-data law)"
-	@echo "make reproduce  rebuild docs/reproduction/ (the paper's comparisons, Figures 5-9, Table 2)"
+	@echo "make reproduce  rebuild docs/reproduction/ (the paper's comparisons, Figures 5-9, Table 2; TUNED=DIR adds the tuned table)"
 	@echo "make conditions rebuild docs/conditions/ (Lyapunov and sampled-data gain conditions per preset)"
 	@echo "make test-sanitize  back-to-back suite with the C built with -fsanitize=address,undefined"
 	@echo "make longrun    24 h at 10 kHz (8.64e8 steps) of the generated C in closed loop (slow)"
@@ -101,7 +101,7 @@ sampled: $(STAMP)
 	$(PY) -m pt_codegen.reports.sampled_report docs/sampled.md
 
 reproduce: $(STAMP)
-	$(PTC) reproduce --out docs/reproduction
+	$(PTC) reproduce $(if $(TUNED),--tuned $(TUNED)) --out docs/reproduction
 
 conditions: $(STAMP)
 	@for p in sim-a sim-b exp; do $(PTC) conditions pteso_ptsmc --preset $$p --from-simulation both --markdown docs/conditions/pteso_ptsmc_$$p.md > /dev/null; test $$? -le 1 || exit 1; done
