@@ -291,9 +291,12 @@ def test_quick_reproduction_end_to_end(tmp_path):
 def test_quick_experiment_figures_match_the_series(tmp_path):
     """The experiment figures in the JSON are recomputed from the run's own series here
     (MPTE over the steady window, IAE over the run) and agree to rounding."""
+    from dataclasses import replace
+
     from pt_codegen.reports.reproduce import run_all
 
-    res = run_all(quick_config(), progress=False)
+    cfg = replace(quick_config(), sim_schemes=(), sim_presets=(), rates=(), step_hs=(), exp_schemes=(OURS,))
+    res = run_all(cfg, progress=False)
     r = res.exp_run(OURS, "sine5")
     assert r.error is None
     w = res.config.windows
