@@ -21,7 +21,8 @@ def add_parser(sub) -> None:
     add_design_args(p)
     p.add_argument("--tradeoff", action="store_true",
                    help="also run the law's options (design.dtilde x design.miss_gain) on the scoreboard's nominal, "
-                        "late-command and noise cases: rows tradeoff.* and tradeoff.png")
+                        "late-command and noise cases, and design.estimate x design.noise_std on the nominal and "
+                        "noise cases (nominal error against noise gain): rows tradeoff.* and tradeoff.png")
     p.add_argument("--out", required=True, metavar="DIR",
                    help="output folder: new, empty, or written by an earlier `pt-codegen robustness`")
     p.set_defaults(func=run)
@@ -42,9 +43,9 @@ def _run(args: argparse.Namespace, out, rep, scoreboard) -> int:
     cases = scoreboard(design)
     images = rep.plots(cases)
     if args.tradeoff and design.scheme == "pteso_ptsmc" and design.controller == "implicit":
-        from pt_codegen.sweep.tradeoff import plot, tradeoff_cases
+        from pt_codegen.sweep.tradeoff import noise_tradeoff_cases, plot, tradeoff_cases
 
-        extra = tradeoff_cases(design)
+        extra = tradeoff_cases(design) + noise_tradeoff_cases(design)
         cases += extra
         images["tradeoff.png"] = plot(extra)
     rows = rep.rows(cases, design.scheme, design.preset)

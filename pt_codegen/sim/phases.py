@@ -1,7 +1,7 @@
 """Where a generated step switches the phases of Gamma1 and Gamma2, read from its outputs.
 
 Gamma(t) = 1/(T + mu - t) before T and 1/mu from T on (Definition 2).  Through the public API
-only: with e1 = 1 and e2 = 0 the step's outputs are rho = rho0*Gamma1 and
+only: with e1 = 1 and e2 = 0 (the observer's xh1 set to y: no innovation) the step's outputs are rho = rho0*Gamma1 and
 s = dGamma2 + c1*Gamma2 + c2*Gamma2^2, which equal rho0/mu1 and c1/mu2 + c2/mu2^2 exactly (to
 rounding) once the phase has switched; one sample earlier rho is off by Ts/mu1 and s by more,
 so the two cannot be confused.  Works for any stepper of :mod:`.steppers` (C or Python, double
@@ -26,8 +26,11 @@ def constant_phases(stepper, tick: int) -> tuple[bool, bool]:
     (the stepper is reset; its parameters are used as set)."""
     p = stepper.params
     stepper.reset()
-    stepper.set_state({"tick": tick})
-    status, out = stepper.step(probe_inputs(stepper))
+    inp = probe_inputs(stepper)
+    # the observer's position estimate at y: a zero innovation, so no d_hat' enters the velocity
+    # bias (design.bias = dhat_rate) and e2 stays 0
+    stepper.set_state({"tick": tick, **({"xh1": inp["y"]} if "xh1" in stepper.state() else {})})
+    status, out = stepper.step(inp)
     if status != 0:
         raise RuntimeError(f"probe step at tick {tick} returned status {status}")
     rho_const = p.rho0 / p.mu1

@@ -45,7 +45,8 @@ LABELS = {"e1": "max abs e1 after T2 [um]", "e1_inner": "same, inside the sample
           "tv": "TV(u) after T2 [V]", "peak": "peak abs e1 [um]", "bad": "bad-status samples", "boundary": "last factor that holds",
           "fails_at": "first factor that fails", "predicted": "predicted", "observed": "observed",
           "rel_error": "relative error", "late": "late", "early": "early", "nominal": "nominal max abs e1",
-          "late_flip": "its flip fraction", "noise": "max abs e1 under noise", "noise_tv": "its TV(u)"}
+          "late_flip": "its flip fraction", "noise": "max abs e1 under noise", "noise_tv": "its TV(u)",
+          "noise_gain": "noise gain (max abs e1 under noise / sigma)"}
 
 
 def _holds(value: float, op: str, bound: float) -> bool:
