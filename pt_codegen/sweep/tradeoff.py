@@ -77,7 +77,7 @@ def plot(cases: list[Case]) -> bytes:
     ax[0].set(xlabel="nominal max abs e1 after T2 [um]", ylabel="command one sample late: max abs e1 after T2 [um]",
               title="labels: design.miss_gain; chatter where the late flip fraction > 0.01")
     ax[1].set(xlabel="nominal max abs e1 after T2 [um]", ylabel=f"noise sigma = {SIGMA:g} um: max abs e1 after T2 [um]",
-              title="noise passes into the position whatever the d~ handling")
+              title="design.noise_std not stated: noise passes into the position whatever the d~ handling")
     noise = [c for c in cases if c.id.startswith("tradeoff.noise.")]
     for k, c in enumerate(noise):
         ax[2].loglog([c.figures["nominal"]], [c.figures["noise_gain"]], "s", color=f"C{k + 2}",
