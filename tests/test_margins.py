@@ -121,3 +121,27 @@ def test_generate_summary_says_whether_a_delay_error_is_tolerated():
     assert margin_summary(d.with_values(design__miss_gain=0.25)).endswith(": tolerated")
     assert "NOT tolerated" in margin_summary(d.with_values(design__delay="1"))
     assert margin_summary(d.with_values(design__controller="explicit")) == ""
+
+
+@pytest.mark.long
+def test_ramp_estimate_on_exp_fails_where_predicted():
+    """exp with design.estimate = ramp: the loop fails by alternating in the steady phase, where
+    rho = 1 predicts it (x2.153 both, target 2 %); with the prior estimate the loop is lost in the
+    transient first (x5.1 observed, x7.46 predicted: the scan names the mode).  Planted defect: the
+    linearised step without the ramp correction (the prior estimate's step) predicts x7.46."""
+    require_compiler("gcc")
+    from pt_codegen.sweep.scoreboard import failure_mode, scan_boundary
+
+    d = load_design("pteso_ptsmc", "exp").with_values(design__estimate="ramp")
+    good, bad = scan_boundary(d, "plant.b0", "high")
+    observed = math.sqrt(good * bad)
+    assert failure_mode(d, "plant.b0", bad).startswith("alternates")
+
+    def predicted(design):
+        lin = mg.step_linearization(design, build_step(design))
+        return mg._crossing(lambda x: mg.radius(lin, b0_factor=x), 1.0, mg.FACTOR_RANGE["b0"][1], 60, True)
+
+    assert abs(predicted(d) / observed - 1) <= 0.02
+    prior = load_design("pteso_ptsmc", "exp")
+    assert abs(predicted(prior) / observed - 1) > 0.02
+    assert failure_mode(prior, "plant.b0", 5.2).startswith("lost")
