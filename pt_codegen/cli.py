@@ -28,6 +28,7 @@ COMMANDS = [
     "pt_codegen.commands.fmu",
     "pt_codegen.commands.sweep",
     "pt_codegen.commands.robustness",
+    "pt_codegen.commands.tune",
 ]
 
 

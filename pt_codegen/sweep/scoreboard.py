@@ -53,6 +53,8 @@ SCAN_RANGE = {"plant.b0": (0.1, 10.0), "plant.a0": (0.05, 20.0)}
 #: Points per scan curve (the plot of the figures over the whole SCAN_RANGE).
 CURVE_POINTS = 48
 X0_B = (20.0, 0.0)
+#: The factors of the 27-plant grid (a0, a1, b0 each).
+GRID_FACTORS = (0.8, 1.0, 1.2)
 NOISE = (1e-3, 1e-2, 1e-1)
 SEEDS = (0, 1, 2)
 #: (case id, delay the code plans for, delay the loop applies)
@@ -192,7 +194,7 @@ def nominal_cases(design: Design) -> list[Case]:
 
 def grid_case(design: Design) -> Case:
     """The 27 true plants."""
-    axes = [Axis(f"plant.{k}", tuple(design.get(f"plant.{k}") * f for f in (0.8, 1.0, 1.2))) for k in ("a0", "a1", "b0")]
+    axes = [Axis(f"plant.{k}", tuple(design.get(f"plant.{k}") * f for f in GRID_FACTORS)) for k in ("a0", "a1", "b0")]
     runs = run_points(design, axes)
     return Case("grid27", "27 plants (a0, a1, b0 x0.8, x1, x1.2)", worst(runs), runs)
 

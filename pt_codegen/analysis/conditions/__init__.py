@@ -20,7 +20,7 @@ from pt_codegen.model.schemes.protocol import option
 from pt_codegen.analysis.conditions.model import FAILS, HOLDS, UNCHECKED, Condition, Report
 from pt_codegen.analysis.conditions.observed import RATES, Observations, observe
 
-__all__ = ["condition_sets", "Condition", "Report", "check_design", "has_conditions", "failing_conditions",
+__all__ = ["condition_sets", "Condition", "Report", "check_design", "has_conditions", "failing_conditions", "deployed_rows",
            "RATES", "Observations", "observe", "HOLDS", "FAILS", "UNCHECKED"]
 
 
@@ -35,7 +35,7 @@ def has_conditions(scheme: str) -> bool:
     return scheme in condition_sets()
 
 
-def _conditions_function(scheme: str) -> Callable[..., list[Condition]]:
+def _conditions_module(scheme: str):
     sets = condition_sets()
     if scheme not in sets:
         raise DesignError(f"no gain conditions are known for design {scheme!r}; known: {', '.join(sorted(sets))}")
@@ -43,6 +43,12 @@ def _conditions_function(scheme: str) -> Callable[..., list[Condition]]:
         module = importlib.import_module(sets[scheme])
     except ImportError as exc:
         raise DesignError(f"design {scheme!r}: its CONDITIONS module {sets[scheme]!r} cannot be imported: {exc}") from None
+    return module
+
+
+def _conditions_function(scheme: str) -> Callable[..., list[Condition]]:
+    sets = condition_sets()
+    module = _conditions_module(scheme)
     if not callable(getattr(module, "conditions", None)):
         raise DesignError(f"design {scheme!r}: its CONDITIONS module {sets[scheme]!r} has no function 'conditions'")
     return module.conditions
@@ -87,3 +93,14 @@ def failing_conditions(design: Design) -> list[Condition]:
     if not has_conditions(design.scheme):
         return []
     return check_design(design, full=False).failing
+
+
+def deployed_rows(design: Design, prog=None) -> list[Condition]:
+    """The rows of the full report that describe the loop as deployed (the predicted margins of
+    the generated step), which ``check_design(full=False)`` leaves out: the condition module's
+    optional ``deployed_rows(design, prog)``; empty for a scheme whose module has none.  ``prog``:
+    the design's built step (the module builds it when None)."""
+    if not has_conditions(design.scheme):
+        return []
+    fn = getattr(_conditions_module(design.scheme), "deployed_rows", None)
+    return list(fn(design, prog)) if callable(fn) else []

@@ -20,7 +20,7 @@ from pt_codegen.analysis.conditions.model import (AGREES, DIFFERS, FAILS, UNCHEC
                     SupOver, fmt, mstr, status_of)
 from pt_codegen.analysis.conditions.observed import Observations
 from pt_codegen.analysis.conditions.ptsmc import PAPER_C_STAR, lemma2_value, paper_sliding, positive_parameters, signal_symbols, sliding_derivation
-from pt_codegen.analysis.conditions.pteso_ptsmc_sampled import sampled_rows
+from pt_codegen.analysis.conditions.pteso_ptsmc_sampled import deployed_rows, sampled_rows  # noqa: F401 (deployed_rows: the module's hook, read by conditions.deployed_rows)
 
 G_L2 = "Lemma 2 (tanh bound)"
 G_L1 = "Lemma 1 (comparison equation)"

@@ -109,6 +109,15 @@ def sampled_rows(design: Design, obs: list[Observations], full: bool = True) -> 
     rows += observer_map_rows(design, progs)
     if full:  # not in generate's check: it runs the step 4*T1/Ts times
         rows.append(transient_row(design, progs[design.discretization], G_TS))
-        if design.controller == "implicit" and not isinstance(progs[design.discretization], Exception):
-            rows += margin_rows(design, progs[design.discretization], G_TS, GAIN_BAND)
+        if not isinstance(progs[design.discretization], Exception):
+            rows += deployed_rows(design, progs[design.discretization])
     return rows + closed_loop_rows(design, progs)
+
+
+def deployed_rows(design: Design, prog=None) -> list[Condition]:
+    """The rows of the loop as deployed (the generated step's predicted b0 and a0 intervals and its
+    delay margin, :func:`~.margins.margin_rows`) that the full report carries for the implicit law
+    and ``full=False`` leaves out; ``prog``: the design's built step (built here when None)."""
+    if design.controller != "implicit":
+        return []
+    return margin_rows(design, prog if prog is not None else build_step(design), G_TS, GAIN_BAND)

@@ -1,0 +1,114 @@
+"""The objective ``tune`` minimises, stated here once (report.md prints :func:`describe`).
+
+For a candidate's gains, each case c is one closed loop on the batch simulator (the generated
+step at Ts, the plant integrated between samples, the command held)::
+
+    J = max over c of  e1_c + TV_WEIGHT * tv_c + SAT_WEIGHT * sat_c        [um]
+
+* e1: max |x1 - xd| at the samples for t >= T2, the TRUE position's error [um];
+* tv: total variation of u over t >= T2 [V];
+* sat: the fraction of all samples whose command sits at a limit (u <= u_min or u >= u_max;
+  0 for a design without limits);
+* T2 (and T1) are the START design's window starts (``metric_times``), so a candidate that moves
+  its prescribed times (``--times``) is judged on the same window as the start;
+* a case that diverged, or whose e1 or tv is not finite, scores LOST.
+
+The cases reuse the robustness scoreboard's definitions (:mod:`pt_codegen.sweep.scoreboard`): the
+nominal plant from the design's x0; the 8 corners of its 27-plant grid (a0, a1, b0 each at the
+ends of ``GRID_FACTORS``); white noise on y at its first level ``NOISE[0]`` with its first seed
+``SEEDS[0]``; on the simulated stage (``--plant stage``) the nominal and the 8 corners, with the
+stage's own sensor noise (seed ``SEEDS[0]``).  The grid is taken around the true plant: the model,
+or ``--true``.  The scoreboard's unplanned one-sample delay is left out: the default law is not
+meant to tolerate it (``design.miss_gain`` is that option; ``--require-delay-margin`` asks every
+candidate for the predicted delay margin instead), and as a worst case it would hide every other
+case (sim-a's paper gains: flip 0.31 there).
+"""
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from pt_codegen.design.design import Design
+from pt_codegen.model.schemes import get_scheme
+from pt_codegen.sweep import scoreboard
+from pt_codegen.sweep.csim import TRACE
+from pt_codegen.sweep.outcome import run_metrics
+from pt_codegen.sweep.plan import Plan
+
+#: um per volt of TV(u) after T2.
+TV_WEIGHT = 1e-5
+#: um per unit fraction of samples at a command limit.
+SAT_WEIGHT = 1.0
+#: The score of a case that diverged or has a non-finite figure [um].
+LOST = 1e6
+_U = TRACE.index("u")
+
+
+@dataclass(frozen=True)
+class TuneCase:
+    """One closed loop every candidate runs: the sweep keys it sets and its noise seed."""
+
+    id: str
+    values: dict  # plant.a0, plant.a1, plant.b0 (true plant), sim.noise_std (model plant only)
+    seed: int
+
+
+def cases(design: Design, plant: str = "model", true: dict[str, float] | None = None) -> list[TuneCase]:
+    """The objective's cases for ``design`` on ``plant`` (model or stage), around ``true``."""
+    centre = {k: float((true or {}).get(k, design.get(f"plant.{k}"))) for k in ("a0", "a1", "b0")}
+    seed = Plan((), None, scoreboard.SEEDS[0]).noise_seed(0)  # the scoreboard's first noise run's seed
+    ends = (scoreboard.GRID_FACTORS[0], scoreboard.GRID_FACTORS[-1])
+    noise0 = {"sim.noise_std": 0.0} if plant == "model" else {}
+    out = [TuneCase("nominal", {**{f"plant.{k}": v for k, v in centre.items()}, **noise0}, seed)]
+    for fa0, fa1, fb0 in itertools.product(ends, ends, ends):
+        f = {"a0": fa0, "a1": fa1, "b0": fb0}
+        out.append(TuneCase(f"corner.a0x{fa0:g}.a1x{fa1:g}.b0x{fb0:g}",
+                            {**{f"plant.{k}": centre[k] * f[k] for k in centre}, **noise0}, seed))
+    if plant == "model":
+        sigma = scoreboard.NOISE[0]
+        out.append(TuneCase(f"noise.{sigma:g}", {**{f"plant.{k}": v for k, v in centre.items()},
+                                                 "sim.noise_std": sigma}, seed))
+    return out
+
+
+def windows(design: Design) -> tuple[float, float]:
+    """(T1, T2) of the start design: the windows every candidate is judged on."""
+    return get_scheme(design.scheme).metric_times(design)
+
+
+def figures(trace: np.ndarray, diverged: bool, design: Design, t1t2: tuple[float, float]) -> dict[str, float]:
+    """e1, tv, sat of one run (its trace up to where it stopped)."""
+    m = run_metrics(trace, t1t2[0], t1t2[1], diverged)
+    lim = design.limits
+    u = trace[:, _U]
+    sat = float(np.mean((u <= lim[0]) | (u >= lim[1]))) if lim is not None and u.size else 0.0
+    return {"e1": float(m["max_e1_after_T2"]), "tv": float(m["tv_u_after_T2"]), "sat": sat,
+            "flip": float(m["flip_fraction_after_T2"]), "diverged": float(bool(diverged))}
+
+
+def case_score(fig: dict[str, float]) -> float:
+    """One case's term of J."""
+    if fig["diverged"] or not (math.isfinite(fig["e1"]) and math.isfinite(fig["tv"])):
+        return LOST
+    return fig["e1"] + TV_WEIGHT * fig["tv"] + SAT_WEIGHT * fig["sat"]
+
+
+def score(per_case: dict[str, dict[str, float]]) -> tuple[float, str]:
+    """(J, the case that sets it)."""
+    worst = max(per_case, key=lambda c: (case_score(per_case[c]), c))
+    return case_score(per_case[worst]), worst
+
+
+def describe(design: Design, plant: str, true: dict[str, float] | None) -> list[str]:
+    """The objective and its cases as Markdown lines for report.md."""
+    t1, t2 = windows(design)
+    lines = [f"J = max over the cases of  e1 + {TV_WEIGHT:g} um/V * TV(u) + {SAT_WEIGHT:g} um * (fraction of samples "
+             f"at a command limit)  [um]; e1 = max |x1 - xd| for t >= {t2:g} s (the start design's T2), TV(u) over the "
+             f"same window; a diverged case scores {LOST:g}.", "",
+             f"Cases ({'simulated stage' if plant == 'stage' else 'model plant (2)'}, true plant "
+             f"{'--true ' + ', '.join(f'{k}={v:g}' for k, v in sorted(true.items())) if true else 'the model'}):", ""]
+    lines += [f"- `{c.id}`: " + ", ".join(f"{k} = {v:.6g}" for k, v in c.values.items()) for c in cases(design, plant, true)]
+    return lines
