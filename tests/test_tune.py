@@ -151,11 +151,12 @@ def _tune_fteso(tmp: Path, out: str, budget: int, env: dict | None = None, *extr
 
 @pytest.mark.long
 def test_same_seed_gives_byte_identical_design_files(tmp_path):
-    """Two runs (under different hash seeds), same seed and budget: the same tuned.toml bytes,
-    loadable by generate's --design-file; another seed gives another file (so the comparison can
-    fail)."""
+    """Two runs (under different hash seeds, in this process and on a Dask worker), same seed and
+    budget: the same tuned.toml bytes, loadable by generate's --design-file; another seed gives
+    another file (so the comparison can fail)."""
     require_compiler("gcc")
-    runs = [_tune_fteso(tmp_path, f"r{i}", 12, {"PYTHONHASHSEED": str(h)}) for i, h in enumerate((1, 2))]
+    runs = [_tune_fteso(tmp_path, f"r{i}", 12, {"PYTHONHASHSEED": str(h)}, *extra)
+            for i, (h, extra) in enumerate(((1, ()), (2, ("--workers", "1"))))]
     assert [r.returncode for r in runs] == [0, 0], runs[0].stderr[-500:]
     a, b = ((tmp_path / f"r{i}" / "tuned.toml").read_bytes() for i in range(2))
     assert a == b

@@ -1,7 +1,7 @@
 """The search: a seeded Optuna TPE sampler, candidates asked and told in batches.
 
 Each batch asks :data:`BATCH` candidates (the first is the start design's gains, enqueued), checks
-their conditions (:mod:`.feasible`), runs the feasible ones on the cases as one plan of the sweep
+their conditions (:mod:`.feasible`; on the Dask workers when there are some), runs the feasible ones on the cases as one plan of the sweep
 engine (:mod:`.evaluate`) and tells every result in the order asked, so a given seed and budget
 give the same candidates and the same best point whatever the workers' timing.  The sampler's
 ``constant_liar`` spreads the candidates of one batch; an infeasible candidate is told
@@ -85,13 +85,18 @@ def _sampler(seed: int):
 
 
 def _check_batch(design: Design, asked: list, dims: list[Dimension], prog: StepProgram, stop: _Stop,
-                 require: tuple[str, ...]) -> list[Trial]:
+                 require: tuple[str, ...], client=None) -> list[Trial]:
+    """The conditions of each asked candidate, in order: here one by one (Ctrl-C stops between
+    two), or all at once on the Dask workers of ``client`` (gathered in the order asked)."""
+    values = [{d.key: float(tr.params[d.key]) for d in dims} for tr in asked]
+    if client is not None:
+        futures = [client.submit(feasible.check, design, v, prog, False, require, pure=False) for v in values]
+        return [Trial(tr.number, v, verdict) for tr, v, verdict in zip(asked, values, client.gather(futures))]
     out = []
-    for tr in asked:
+    for tr, v in zip(asked, values):
         if stop.requested:
             break
-        values = {d.key: float(tr.params[d.key]) for d in dims}
-        out.append(Trial(tr.number, values, feasible.check(design, values, prog, require=require)))
+        out.append(Trial(tr.number, v, feasible.check(design, v, prog, require=require)))
     return out
 
 
@@ -125,7 +130,7 @@ def search(design: Design, dims: list[Dimension], ev: Evaluator, prog: StepProgr
         while len(result.trials) < budget and not stop.requested:
             asked = [study.ask(dists) for _ in range(min(BATCH, budget - len(result.trials)))]
             c0 = time.perf_counter()
-            trials = _check_batch(design, asked, dims, prog, stop, require)
+            trials = _check_batch(design, asked, dims, prog, stop, require, ev.client)
             s0 = time.perf_counter()
             result.check_s += s0 - c0
             if stop.requested:
