@@ -10,6 +10,7 @@ import argparse
 
 from pt_codegen.commands import SEED_MAX, add_design_args, check_number, load_from_args
 from pt_codegen.sweep.plan import PLANTS
+from pt_codegen.tune.space import SPAN, SPAN_RANGE
 
 #: The most candidates one run may evaluate.
 BUDGET_MAX = 100_000
@@ -37,6 +38,9 @@ def add_parser(sub) -> None:
                    "(default 64; the start is the first)")
     p.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the sampler (default 0)")
     p.add_argument("--times", action="store_true", help="also search the prescribed times (T1, T2)")
+    p.add_argument("--span", type=float, default=SPAN, metavar="F",
+                   help=f"search each gain over [x0/F, x0*F] around its start x0 (default {SPAN:g}; "
+                        f"{SPAN_RANGE[0]:g}..{SPAN_RANGE[1]:g})")
     p.add_argument("--require-delay-margin", action="store_true",
                    help="also require the deployed-loop delay-margin row (the loop tolerates the command applied one "
                         "sample later than planned); off by default: the objective leaves the unplanned delay out")
@@ -55,6 +59,7 @@ def _check(args: argparse.Namespace) -> None:
     check_number("--budget", args.budget, 1, BUDGET_MAX, "an integer")
     check_number("--seed", args.seed, 0, SEED_MAX, "an integer")
     check_number("--workers", args.workers, 1, WORKERS_MAX, "an integer")
+    check_number("--span", args.span, *SPAN_RANGE)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -69,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
         design = load_from_args(args)
         opts = Options(args.plant, _true_plant(design, args.true), args.budget, args.seed, args.times, args.workers,
                        args.scheduler, not args.no_scoreboard, not args.quiet, command_line(args),
-                       ON_REQUEST if args.require_delay_margin else ())
+                       ON_REQUEST if args.require_delay_margin else (), args.span)
         return tune_into(out, design, opts)
 
 
@@ -79,6 +84,6 @@ def command_line(args: argparse.Namespace) -> str:
     for flag in ("design_file", "controller", "delay", "dtilde", "miss_gain", "discretization", "true"):
         if getattr(args, flag, None) is not None:
             parts += [f"--{flag.replace('_', '-')}", str(getattr(args, flag))]
-    parts += ["--plant", args.plant, "--budget", str(args.budget), "--seed", str(args.seed)]
+    parts += ["--plant", args.plant, "--budget", str(args.budget), "--seed", str(args.seed), "--span", f"{args.span:g}"]
     flags = [f for f, on in (("--times", args.times), ("--require-delay-margin", args.require_delay_margin)) if on]
     return " ".join(parts + flags)

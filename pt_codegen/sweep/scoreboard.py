@@ -32,8 +32,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import sympy as sp
 
+from pt_codegen.analysis.conditions import has_deployed_rows
 from pt_codegen.analysis.conditions.margins import margins
-from pt_codegen.design.design import Design
+from pt_codegen.design.design import Design, specs_for
 from pt_codegen.lowering.discretize import build_step
 from pt_codegen.model import signals
 from pt_codegen.model.plant import plant_rhs
@@ -231,10 +232,17 @@ def noise_cases(design: Design) -> list[Case]:
 def delay_cases(design: Design) -> list[Case]:
     """The loop's delay set apart from the code's."""
     out = []
+    offered = get_scheme(design.scheme).DELAYS
     for name, planned, applied in DELAYS:
+        label = f"code for delay {planned}, command applied {applied} sample(s) late"
+        if str(planned) not in offered:
+            out.append(Case(name, label, {k: math.nan for k in FIGURES}, [],
+                            f"not run: design.delay = {planned} is not offered by {design.scheme} "
+                            f"(allowed: {', '.join(offered)})"))
+            continue
         d = design.with_values(design__delay=str(planned)) if design.delay != planned else design
         runs = run_points(d, _x0_axes(design.get("scenario.x0")), applied=applied)
-        out.append(Case(name, f"code for delay {planned}, command applied {applied} sample(s) late", worst(runs), runs))
+        out.append(Case(name, label, worst(runs), runs))
     return out
 
 
@@ -246,7 +254,8 @@ TOLERANT_MISS_GAIN = 0.25
 def offered_delay_case(design: Design) -> list[Case]:
     """The offered delay-tolerant law (design.miss_gain = TOLERANT_MISS_GAIN), its command applied
     one sample later than its code plans (none when the design already uses it)."""
-    if design.controller != "implicit" or design.values.get("design.miss_gain") == TOLERANT_MISS_GAIN:
+    if (design.controller != "implicit" or "design.miss_gain" not in specs_for(design.scheme)
+            or design.values.get("design.miss_gain") == TOLERANT_MISS_GAIN):
         return []
     d = design.with_values(design__miss_gain=TOLERANT_MISS_GAIN)
     runs = run_points(d, _x0_axes(design.get("scenario.x0")), applied=d.delay + 1)
@@ -266,8 +275,10 @@ def stage_case(design: Design) -> Case:
 def prediction_cases(design: Design, scans: list[Case]) -> list[Case]:
     """The boundaries predicted from the generated step (:mod:`pt_codegen.analysis.conditions.margins`)
     against the observed ones: ``rel_error`` = |predicted / observed - 1|, observed = the geometric
-    middle of the scan's final bracket (nan when either side finds no boundary in its range)."""
-    if design.controller != "implicit":
+    middle of the scan's final bracket (nan when either side finds no boundary in its range).
+    Only for a scheme whose conditions carry these rows (``has_deployed_rows``: the baselines'
+    steps have no steady phase the linearisation can take)."""
+    if design.controller != "implicit" or not has_deployed_rows(design.scheme):
         return []
     m = margins(design, build_step(design))
     by = {c.id: c for c in scans}

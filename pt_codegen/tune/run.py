@@ -11,7 +11,7 @@ from pt_codegen.lowering.discretize import build_step
 from pt_codegen.tune import feasible, objective, output, report
 from pt_codegen.tune.evaluate import Evaluator
 from pt_codegen.tune.search import Result, Trial, search
-from pt_codegen.tune.space import search_space
+from pt_codegen.tune.space import SPAN, search_space
 
 #: Exit status of an interrupted run (the best point so far written).
 EXIT_INTERRUPTED = 130
@@ -33,6 +33,7 @@ class Options:
     progress: bool
     command: str
     require: tuple[str, ...] = ()
+    span: float = SPAN
 
 
 def _client(opts: Options):
@@ -44,7 +45,7 @@ def _client(opts: Options):
 
 
 def _search(design: Design, opts: Options) -> tuple[list, list[str], Result, Trial]:
-    dims, folded = search_space(design, opts.times)
+    dims, folded = search_space(design, opts.times, opts.span)
     if not dims:
         raise DesignError(f"tune {design.scheme}: no run-time gain to search (held: {', '.join(folded) or 'none'})")
     cases = objective.cases(design, opts.plant, opts.true)

@@ -8,8 +8,8 @@ seconds: T1, T2) are searched only with ``--times``.  Gains folded into the gene
 pole pattern l1..l3 of pteso_ptsmc, phi1..phi3 of spteso_ptnsmc) are held at their design values
 and listed as such: each value would be one generation and one C build.
 
-Each key is searched log-uniformly over [x0 / SPAN, x0 * SPAN] around its start value x0 (times:
-TIME_SPAN), the start itself the first candidate.
+Each key is searched log-uniformly over [x0 / span, x0 * span] around its start value x0 (``--span``,
+default SPAN; times: TIME_SPAN), the start itself the first candidate.
 """
 from __future__ import annotations
 
@@ -17,11 +17,10 @@ from dataclasses import dataclass
 
 from pt_codegen.design.design import Design
 from pt_codegen.model.schemes import get_scheme
-from pt_codegen.toolchain.build import load_manifest
-from pt_codegen.toolchain.steppers import generated_dir_for
 
-#: Factor each side of a gain's start value.
+#: Factor each side of a gain's start value (default of --span) and the range --span accepts.
 SPAN = 10.0
+SPAN_RANGE = (1.5, 1000.0)
 #: Factor each side of a prescribed time's start value (with --times).
 TIME_SPAN = 2.0
 SECTIONS = ("observer", "controller")
@@ -45,12 +44,16 @@ def _is_gain(spec) -> bool:
 
 def runtime_members(design: Design) -> frozenset[str]:
     """Members of the generated step's params struct (generates the design once, cached)."""
+    from pt_codegen.toolchain.build import load_manifest
+    from pt_codegen.toolchain.steppers import generated_dir_for
+
     m = load_manifest(generated_dir_for(design))
     return frozenset(f["name"] for f in m["structs"]["params"]["fields"])
 
 
-def search_space(design: Design, times: bool = False) -> tuple[list[Dimension], list[str]]:
-    """(the searched dimensions, the gains held because they are folded into the code)."""
+def search_space(design: Design, times: bool = False, span: float = SPAN) -> tuple[list[Dimension], list[str]]:
+    """(the searched dimensions, the gains held because they are folded into the code); ``span``:
+    the factor each side of a gain's start value."""
     scheme = get_scheme(design.scheme)
     inits = set(scheme.STATE_INIT.values())
     members = runtime_members(design)
@@ -65,7 +68,7 @@ def search_space(design: Design, times: bool = False) -> tuple[list[Dimension], 
             folded.append(spec.path)
             continue
         x0 = float(design.get(spec.path))
-        span = TIME_SPAN if is_time else SPAN
-        dims.append(Dimension(spec.path, x0, x0 / span, x0 * span, is_time))
+        f = TIME_SPAN if is_time else span
+        dims.append(Dimension(spec.path, x0, x0 / f, x0 * f, is_time))
     return dims, folded
 

@@ -21,6 +21,7 @@ from pt_codegen.analysis.conditions.model import FAILS, HOLDS, UNCHECKED, Condit
 from pt_codegen.analysis.conditions.observed import RATES, Observations, observe
 
 __all__ = ["condition_sets", "Condition", "Report", "check_design", "has_conditions", "failing_conditions", "deployed_rows",
+           "has_deployed_rows",
            "RATES", "Observations", "observe", "HOLDS", "FAILS", "UNCHECKED"]
 
 
@@ -93,6 +94,12 @@ def failing_conditions(design: Design) -> list[Condition]:
     if not has_conditions(design.scheme):
         return []
     return check_design(design, full=False).failing
+
+
+def has_deployed_rows(scheme: str) -> bool:
+    """Whether the condition module of ``scheme`` carries the deployed-loop rows (the margins of
+    the generated step, :mod:`.margins`, whose linearisation assumes the scheme's steady phase)."""
+    return has_conditions(scheme) and callable(getattr(_conditions_module(scheme), "deployed_rows", None))
 
 
 def deployed_rows(design: Design, prog=None) -> list[Condition]:
