@@ -3,6 +3,7 @@ the convergence and the scoreboard of the tuned design."""
 from __future__ import annotations
 
 import math
+from collections import Counter
 
 from pt_codegen.design.design import Design
 from pt_codegen.tune import feasible, objective, output, search, space
@@ -15,6 +16,15 @@ def _verdict_line(t: Trial | None) -> str:
     if t.verdict.error:
         return f"refused ({t.verdict.error})"
     return "every checked row holds" if t.verdict.ok else "fails " + ", ".join(f"`{k}`" for k in t.verdict.failing)
+
+
+def _failing_counts(result: Result) -> str:
+    """'' or ' (row: count, ...)': how often each row failed among the infeasible candidates."""
+    counts = Counter(k for t in result.trials for k in t.verdict.failing)
+    refused = sum(bool(t.verdict.error) for t in result.trials)
+    parts = [f"`{k}` {n}" for k, n in sorted(counts.items(), key=lambda kv: (-kv[1], kv[0]))]
+    parts += [f"refused by the design's own checks {refused}"] if refused else []
+    return f" (failing: {', '.join(parts)})" if parts else ""
 
 
 def page(design: Design, meta: dict, dims: list, folded: list[str], result: Result, start: Trial,
@@ -41,7 +51,8 @@ def page(design: Design, meta: dict, dims: list, folded: list[str], result: Resu
              "## Conditions", "", feasible.__doc__.strip().replace("\n", " ").split("Rows that need")[0].strip(), "",
              f"Infeasible candidates are penalised (told J = {feasible.INFEASIBLE:g} and a violated constraint) and "
              "never simulated or chosen.  "
-             f"{sum(not t.verdict.ok for t in result.trials)} of {len(result.trials)} candidates were infeasible.", "",
+             f"{sum(not t.verdict.ok for t in result.trials)} of {len(result.trials)} candidates were infeasible"
+             f"{_failing_counts(result)}.", "",
              *output.conditions_table(start, best), "", "## Convergence", "", f"![convergence]({output.HISTORY_PNG})",
              "", *meta["timing"], ""]
     lines += ["## Scoreboard of the tuned design", ""]
