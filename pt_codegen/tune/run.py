@@ -92,13 +92,13 @@ def tune_into(out, design: Design, opts: Options) -> int:
     tuned = feasible.candidate(design, best.values) if best else None
     note = "not run: " + ("--no-scoreboard" if not opts.scoreboard else "interrupted" if result.interrupted
                           else "no feasible candidate")
-    board = _scoreboard(out, tuned) if tuned is not None and opts.scoreboard and not result.interrupted else None
-    if tuned is not None:
+    if tuned is not None:  # first: a Ctrl-C during the scoreboard keeps it
         out.write_text(output.DESIGN_FILE, output.design_file(tuned, [
             f"pt-codegen tune: {design.scheme} preset {design.preset}, plant {opts.plant}, seed {opts.seed}, "
             f"budget {opts.budget}: candidate {best.number}, J = {best.score!r} um",
             f"load with: pt-codegen generate {design.scheme} --preset {design.preset} --design-file {output.DESIGN_FILE}"]))
     out.write_bytes(output.HISTORY_PNG, output.convergence_png(result, start.score))
+    board = _scoreboard(out, tuned) if tuned is not None and opts.scoreboard and not result.interrupted else None
     plant = "simulated stage" if opts.plant == "stage" else "model plant (2)"
     meta = {"command": opts.command, "plant": plant, "plant_key": opts.plant, "true": opts.true, "seed": opts.seed,
             "budget": opts.budget, "timing": _timing(result), "scoreboard_note": note}
