@@ -204,3 +204,16 @@ def test_unknown_design_file_key_exits_2(tmp_path, capsys):
     code = main(["tune", "pteso_ptsmc", "--design-file", str(f), "--out", str(tmp_path / "o")])
     err = capsys.readouterr().err.strip()
     assert code == 2 and "unknown key 'controller.k9'" in err and len(err.splitlines()) == 1
+
+
+def test_scoreboard_runs_for_a_baseline():
+    """The scoreboard of a tuned baseline (fteso_csmc offers delay 0 only, and its condition set
+    has no deployed rows): the delay-1 cases are marked not run, no boundary is predicted, the
+    delay-0 code applied late is run.  Before, the scoreboard raised on both (a DesignError for
+    design.delay = 1, an AttributeError in the margins' horizon)."""
+    require_compiler("gcc")
+    d = load_design("fteso_csmc", "exp")
+    cases = {c.id: c for c in scoreboard.delay_cases(d)}
+    assert all("not run" in cases[k].note for k in ("delay.planned1", "delay.d1_applied0", "delay.d1_applied2"))
+    assert cases["delay.d0_applied1"].runs and np.isfinite(cases["delay.d0_applied1"].figures["e1"])
+    assert scoreboard.prediction_cases(d, []) == [] and scoreboard.offered_delay_case(d) == []
