@@ -38,8 +38,9 @@ from pt_codegen.sweep.csim import TRACE
 from pt_codegen.sweep.outcome import run_metrics
 from pt_codegen.sweep.plan import Plan
 
-#: um per volt of TV(u) after T2.
-TV_WEIGHT = 1e-5
+#: um per volt of TV(u) after T2 (1e-4: a law chattering on the stage, TV(u) ~ 300-1000 V after T2,
+#: pays 0.03-0.1 um, as much as its error there; a smooth sim-a loop, ~5 V, pays 5e-4 um).
+TV_WEIGHT = 1e-4
 #: um per unit fraction of samples at a command limit.
 SAT_WEIGHT = 1.0
 #: The score of a case that diverged or has a non-finite figure [um].
