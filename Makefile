@@ -13,7 +13,7 @@ GENERATED_DESIGNS := pteso_ptsmc:sim-a pteso_ptsmc:sim-b pteso_ptsmc:exp \
                      spteso_ptnsmc:sim-a spteso_ptnsmc:exp fteso_csmc:exp
 GENERATED_SINGLE  := pteso_ptsmc:sim-a pteso_ptsmc:exp
 
-.PHONY: setup demo test test-ci-slow test-slow test-mutants test-sanitize longrun float32-report generated results sampled reproduce conditions cross bench bench-sampled sweep-demo sweep-bench sweep-startup pil pil-short elementary-report clean help robustness cross-isa misra
+.PHONY: setup demo test test-ci-slow test-slow test-mutants test-sanitize longrun float32-report generated results sampled reproduce conditions cross bench bench-sampled sweep-demo sweep-bench sweep-startup pil pil-short elementary-report clean help robustness cross-isa misra tune-docs
 
 help:
 	@echo "make demo       set up .venv, generate + verify + simulate pteso_ptsmc sim-a (results in $(DEMO)/)"
@@ -39,6 +39,7 @@ help:
 	@echo "make sweep-demo a k0 x k1 gain grid over a +-20% true plant on Dask (results in $(SWEEP_DEMO)/)"
 	@echo "make sweep-startup  sweep start-up: command to first chunk, whole 2-run sweep (fresh LocalCluster, warm scheduler) -> docs/sweep.md"
 	@echo "make robustness the robustness scoreboard of the deployed loop (noise, delay, model error) -> docs/robustness.md"
+	@echo "make tune-docs  the pt-codegen tune runs of docs/tune.md -> docs/tune/"
 	@echo "make sweep-bench  sweep throughput vs simulate --rate sampled, 1 and 2 workers, a 12500-run sweep -> docs/sweep.md"
 
 $(STAMP): pyproject.toml
@@ -182,6 +183,19 @@ ROBUSTNESS_PRESETS := sim-a exp
 robustness: $(STAMP)
 	@for p in $(ROBUSTNESS_PRESETS); do nice $(PTC) robustness pteso_ptsmc --preset $$p --tradeoff --out docs/robustness/$$p; test $$? -le 1 || exit 1; done
 	$(PY) -m pt_codegen.reports.robustness docs/robustness.md $(addprefix docs/robustness/,$(ROBUSTNESS_PRESETS))
+
+# docs/tune/: the tune runs docs/tune.md reports (exit 1, no feasible candidate, is a measured
+# result for pteso_ptsmc exp from the paper's gains).
+TUNE = nice $(PTC) tune --quiet --seed 0
+tune-docs: $(STAMP)
+	$(TUNE) pteso_ptsmc --preset sim-a --budget 64 --out docs/tune/pteso_ptsmc-sim-a
+	$(TUNE) pteso_ptsmc --preset sim-a --true a0=2244620,b0=68315000 --budget 64 --out docs/tune/pteso_ptsmc-sim-a-off30
+	$(TUNE) spteso_ptnsmc --preset exp --plant stage --budget 24 --out docs/tune/spteso_ptnsmc-exp-stage
+	$(TUNE) fteso_csmc --preset exp --plant stage --budget 24 --out docs/tune/fteso_csmc-exp-stage
+	$(TUNE) pteso_ptsmc --preset exp --design-file docs/tune/starts/pteso_ptsmc-exp.toml --plant stage --budget 24 \
+	    --out docs/tune/pteso_ptsmc-exp-stage-from-rho0-1000
+	$(TUNE) pteso_ptsmc --preset exp --plant stage --budget 48 --span 100 --workers 2 --out docs/tune/pteso_ptsmc-exp-stage; \
+	    test $$? -le 1
 
 clean:
 	rm -rf out build *.egg-info .pytest_cache
