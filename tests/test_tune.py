@@ -152,18 +152,18 @@ def _tune_fteso(tmp: Path, out: str, budget: int, env: dict | None = None, *extr
 @pytest.mark.long
 def test_same_seed_gives_byte_identical_design_files(tmp_path):
     """Two runs (under different hash seeds, in this process and on a Dask worker), same seed and
-    budget: the same tuned.toml bytes, loadable by generate's --design-file; another seed gives
+    budget: the same design-file bytes, loadable by generate's --design-file; another seed gives
     another file (so the comparison can fail)."""
     require_compiler("gcc")
     runs = [_tune_fteso(tmp_path, f"r{i}", 12, {"PYTHONHASHSEED": str(h)}, *extra)
             for i, (h, extra) in enumerate(((1, ()), (2, ("--workers", "1"))))]
     assert [r.returncode for r in runs] == [0, 0], runs[0].stderr[-500:]
-    a, b = ((tmp_path / f"r{i}" / "tuned.toml").read_bytes() for i in range(2))
+    a, b = ((tmp_path / f"r{i}" / "fteso_csmc_exp.toml").read_bytes() for i in range(2))
     assert a == b
     other = _cli(tmp_path, "fteso_csmc", "--preset", "exp", "--budget", "12", "--seed", "4", "--no-scoreboard",
                  "--quiet", "--out", "r2")
-    assert other.returncode == 0 and (tmp_path / "r2" / "tuned.toml").read_bytes() != a
-    d = load_design("fteso_csmc", "exp", tmp_path / "r0" / "tuned.toml")
+    assert other.returncode == 0 and (tmp_path / "r2" / "fteso_csmc_exp.toml").read_bytes() != a
+    d = load_design("fteso_csmc", "exp", tmp_path / "r0" / "fteso_csmc_exp.toml")
     tuned = tomllib.loads(a.decode())
     assert d.get("controller.k6") == tuned["controller"]["k6"]
     assert (tmp_path / "r0" / "convergence.png").read_bytes()[:4] == b"\x89PNG"
@@ -178,7 +178,7 @@ def test_ctrl_c_keeps_the_best_so_far(tmp_path):
     assert r.returncode == 130, r.stderr[-500:]
     rep = (tmp_path / "cut" / "report.md").read_text()
     assert "interrupted by Ctrl-C" in rep and f"({search.BATCH} evaluated" in rep
-    assert (tmp_path / "cut" / "tuned.toml").is_file()
+    assert (tmp_path / "cut" / "fteso_csmc_exp.toml").is_file()
 
 
 @pytest.mark.parametrize("argv, needle", [

@@ -24,8 +24,8 @@ def add_parser(sub) -> None:
                     "seeded Optuna TPE sampler; every candidate must meet every checkable gain condition (the gate of "
                     "`generate` and the deployed-loop margins of `conditions`) and is scored on the batch simulator by "
                     "the objective of pt_codegen/tune/objective.py (worst case over the nominal plant, the 27-plant "
-                    "grid's corners and noise on y, with TV(u) and saturation penalties). Writes DIR/tuned.toml "
-                    "(loadable by `generate --design-file`), DIR/report.md, DIR/convergence.png and the robustness "
+                    "grid's corners and noise on y, with TV(u) and saturation penalties). Writes DIR/<scheme>_<preset>.toml "
+                    "(loadable by `generate --design-file`; the name `reproduce --tuned` reads), DIR/report.md, DIR/convergence.png and the robustness "
                     "scoreboard of the tuned design (DIR/scoreboard/).")
     add_design_args(p)
     p.add_argument("--plant", choices=PLANTS, default="model",

@@ -2,7 +2,8 @@
 
 The design file holds every key whose value differs from the preset (the tuned gains, and what
 ``--design-file`` and the options changed), so ``pt-codegen generate DESIGN --preset P
---design-file tuned.toml`` loads the tuned design.  It names no path, date or timing: a given
+--design-file <scheme>_<preset>.toml`` loads the tuned design (the name ``reproduce --tuned DIR``
+reads, :mod:`pt_codegen.reports.reproduce.tuned`).  It names no path, date or timing: a given
 seed and budget give the same bytes.
 """
 from __future__ import annotations
@@ -16,7 +17,8 @@ from pt_codegen.tune.search import Result, Trial
 from pt_codegen.tune.space import Dimension
 
 SECTIONS = ("design", "plant", "observer", "controller", "limits", "evaluation", "scenario")
-DESIGN_FILE = "tuned.toml"
+#: The tuned design file's name, for a design of ``scheme`` and ``preset``.
+DESIGN_FILE = "{scheme}_{preset}.toml"
 REPORT = "report.md"
 HISTORY_PNG = "convergence.png"
 
@@ -29,6 +31,11 @@ def _toml_value(v) -> str:
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     return json.dumps(str(v))
+
+
+def design_file_name(design: Design) -> str:
+    """The tuned design file's name: ``<scheme>_<preset>.toml``."""
+    return DESIGN_FILE.format(scheme=design.scheme, preset=design.preset)
 
 
 def design_file(design: Design, header: list[str]) -> str:

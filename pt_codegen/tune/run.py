@@ -86,17 +86,18 @@ def _timing(result: Result) -> list[str]:
 
 
 def tune_into(out, design: Design, opts: Options) -> int:
-    """Search, then write tuned.toml, report.md, convergence.png and the scoreboard into ``out``."""
+    """Search, then write <scheme>_<preset>.toml, report.md, convergence.png and the scoreboard into ``out``."""
     dims, folded, result, start = _search(design, opts)
     best = result.best
     tuned = feasible.candidate(design, best.values) if best else None
     note = "not run: " + ("--no-scoreboard" if not opts.scoreboard else "interrupted" if result.interrupted
                           else "no feasible candidate")
+    name = output.design_file_name(design)
     if tuned is not None:  # first: a Ctrl-C during the scoreboard keeps it
-        out.write_text(output.DESIGN_FILE, output.design_file(tuned, [
+        out.write_text(name, output.design_file(tuned, [
             f"pt-codegen tune: {design.scheme} preset {design.preset}, plant {opts.plant}, seed {opts.seed}, "
             f"budget {opts.budget}: candidate {best.number}, J = {best.score!r} um",
-            f"load with: pt-codegen generate {design.scheme} --preset {design.preset} --design-file {output.DESIGN_FILE}"]))
+            f"load with: pt-codegen generate {design.scheme} --preset {design.preset} --design-file {name}"]))
     out.write_bytes(output.HISTORY_PNG, output.convergence_png(result, start.score))
     board = _scoreboard(out, tuned) if tuned is not None and opts.scoreboard and not result.interrupted else None
     plant = "simulated stage" if opts.plant == "stage" else "model plant (2)"
@@ -106,7 +107,7 @@ def tune_into(out, design: Design, opts: Options) -> int:
     print(f"{design.name}: start J = {output._g(start.score)} um ({'feasible' if start.verdict.ok else 'infeasible'}), "
           f"tuned J = {output._g(best.score) if best else 'none feasible'} um after {len(result.trials)} candidates"
           f"{' (interrupted)' if result.interrupted else ''}; wrote {output.REPORT}"
-          f"{', ' + output.DESIGN_FILE if tuned else ''}, {output.HISTORY_PNG}", file=sys.stderr)
+          f"{', ' + name if tuned else ''}, {output.HISTORY_PNG}", file=sys.stderr)
     if result.interrupted:
         return EXIT_INTERRUPTED
     return 0 if best else 1
