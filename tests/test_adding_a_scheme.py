@@ -156,7 +156,7 @@ def test_worked_example_sweeps(tmp_path, user_schemes):
     with open(tmp_path / "sweep" / "results.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     assert len(rows) == 2 and not any(k.startswith("holds:") for k in rows[0])
-    assert all(r["diverged"] == "False" and r["error"] == "" for r in rows)
+    assert all(r["diverged"] == "False" and r["error"] == "none" for r in rows)
     (same,) = [r for r in rows if float(r["controller.k"]) == 2000.0]
     assert (
         float(same["max_e1_after_T2"])

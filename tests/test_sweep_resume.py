@@ -13,6 +13,7 @@ import sys
 import time
 
 import pandas as pd
+import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
@@ -20,6 +21,7 @@ from conftest import ROOT, require_compiler
 from pt_codegen.codegen.outfolder import LOCK
 from pt_codegen.cli import main
 from pt_codegen.sweep import store
+from pt_codegen.sweep.rows import NO_ERROR
 from pt_codegen.sweep.worker import FAIL_HOOK
 
 BASE = ["sweep", "pteso_ptsmc", "--preset", "sim-a", "--quiet", "--no-plots", "--conditions", "closed"]
@@ -157,11 +159,11 @@ def test_retried_and_persistent_chunk_failures(tmp_path, capsys, monkeypatch, cl
     assert rc == 1 and "3 run(s) failed" in err and "Traceback" not in err, err
     df = pd.read_parquet(bad / "results.parquet")
     assert list(df["run"]) == list(range(12))
-    marked = df[df["error"] != ""]
+    marked = df[df["error"] != NO_ERROR]
     assert list(marked["run"]) == [3, 4, 5] and marked["max_e1_after_T2"].isna().all()
     assert marked["error"].str.contains("planted failure of the chunk holding run 4").all()
     good = pd.read_parquet(clean / "results.parquet")
-    pd.testing.assert_frame_equal(df[df["error"] == ""], good[~good["run"].isin([3, 4, 5])], check_dtype=False)
+    pd.testing.assert_frame_equal(df[df["error"] == NO_ERROR], good[~good["run"].isin([3, 4, 5])], check_dtype=False)
     assert "3 run(s) failed" in (bad / "summary.md").read_text()
     monkeypatch.delenv(FAIL_HOOK)
     assert _sweep(bad, *MC, "--resume") == 0
@@ -175,11 +177,11 @@ def test_infeasible_folded_combination_marked_per_run(tmp_path):
     require_compiler("gcc")
     out = tmp_path / "rh"
     assert _sweep(out, "--grid", "observer.l1=1,10", "--grid", "observer.l3=30,300", "--workers", "1") == 0
-    df = pd.read_csv(out / "results.csv", keep_default_na=False)
-    bad = df[df["error"] != ""]
+    df = pd.read_csv(out / "results.csv")
+    bad = df[df["error"] != NO_ERROR]
     assert list(zip(bad["observer.l1"], bad["observer.l3"])) == [(1.0, 300.0)]
     assert "l3" in bad["error"].iloc[0]
-    assert (df[df["error"] == ""]["bad_status_samples"] >= 0).all()
+    assert (df[df["error"] == NO_ERROR]["bad_status_samples"] >= 0).all()
 
 
 def test_units_in_the_parquet_field_metadata(tmp_path):
@@ -189,6 +191,36 @@ def test_units_in_the_parquet_field_metadata(tmp_path):
     schema = pq.read_schema(out / "results.parquet")
     unit = {f.name: f.metadata[b"unit"].decode() for f in schema}
     assert unit["max_e1_after_T2"] == "um" and unit["u_peak"] == "V" and unit["plant.a0"] == "1/s^2"
+    _error_column_is_text(out)
+
+
+def _error_column_is_text(out) -> None:
+    """Every run ran: the error column, all NO_ERROR, is a string in both files, as read back by
+    pyarrow and by pandas' defaults (not float NaN)."""
+    typ = pq.read_schema(out / "results.parquet").field("error").type
+    assert pa.types.is_string(typ) or pa.types.is_large_string(typ), typ
+    for df in (pd.read_parquet(out / "results.parquet"), pd.read_csv(out / "results.csv")):
+        assert df["error"].dtype != "float64" and list(df["error"]) == [NO_ERROR] * len(df), df["error"]
+
+
+def test_all_empty_error_column_planted(tmp_path, monkeypatch):
+    """The check above fails on a planted defect: a run that ran written with an empty error."""
+    from pt_codegen.sweep import rows
+
+    cols = {"run": [0, 1], "max_e1_after_T2": [1.0, 2.0], "error": ["", ""]}
+    for planted in (False, True):
+        if planted:
+            monkeypatch.setattr(rows, "NO_ERROR", "")
+        table, csv = rows.chunk_rows(cols)
+        out = tmp_path / str(planted)
+        out.mkdir()
+        (out / "results.csv").write_text(csv)
+        pq.write_table(table, out / "results.parquet")
+        if planted:
+            with pytest.raises(AssertionError):
+                _error_column_is_text(out)
+        else:
+            _error_column_is_text(out)
 
 
 @pytest.mark.slow

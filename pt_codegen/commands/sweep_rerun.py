@@ -86,7 +86,9 @@ def _row(out: Path, run: int) -> dict:
     if table.num_rows != 1:
         raise DesignError(f"--rerun {run}: '{shown(path, None)}' holds no row of run {run}")
     row = {k: v[0] for k, v in table.to_pydict().items()}
-    if row.get("error"):
+    from pt_codegen.sweep.rows import ran
+
+    if not ran(row.get("error") or ""):
         raise DesignError(f"--rerun {run}: the sweep did not run it ({shown(row['error'])})")
     return row
 

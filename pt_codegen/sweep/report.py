@@ -12,6 +12,7 @@ import numpy as np
 
 from pt_codegen.analysis.conditions.model import fmt
 from pt_codegen.sweep.outcome import CHATTER_FLIP
+from pt_codegen.sweep.rows import NO_ERROR, ran
 from pt_codegen.sweep.worker import Context
 
 _VERDICT = {True: "holds", False: "fails", None: "cannot be checked"}
@@ -59,7 +60,7 @@ class Totals:
 
     def add(self, part: dict) -> None:
         c = part["columns"]
-        ok = np.array([not e for e in c["error"]])
+        ok = np.array([ran(e) for e in c["error"]], dtype=bool)
         self.errors += int(np.sum(~ok))
         flip = np.asarray(c["flip_fraction_after_T2"], dtype=float)
         chat, div = flip > CHATTER_FLIP, np.asarray(c["diverged"], dtype=bool)
@@ -155,8 +156,8 @@ def summary_text(ctx: Context, res, totals: Totals, conditions, plots: list[str]
     if plots:
         lines += ["## Plots", ""] + [f"![{p}]({p})" for p in plots]
     lines += ["", "Files: `results.csv`, `results.parquet`: one row per run with the swept keys, the metrics, "
-              "`holds:<condition>` (True: holds, False: fails, empty: cannot be checked) and `error` (a string: empty "
-              "when the run ran). Units (also in results.parquet's field metadata, key `unit`):", "",
+              "`holds:<condition>` (True: holds, False: fails, empty: cannot be checked) and `error` (a string: "
+              f"`{NO_ERROR}` when the run ran, else why not). Units (also in results.parquet's field metadata, key `unit`):", "",
               "| column | unit |", "|---|---|", *[f"| `{k}` | {v or '-'} |" for k, v in units.items()]]
     return "\n".join(lines) + "\n"
 
