@@ -129,7 +129,7 @@ def make_context(base: Design, plan: Plan, retune: bool, substeps: int | None = 
     classes = Context.classes_of(plan, runtime, retune)
     if conditions == "auto":
         conditions = "all" if distinct_designs(plan, classes) <= AUTO_MAX_DESIGNS else "closed"
-    verdicts = Verdicts(designs, conditions) if conditions != "none" else None
+    verdicts = Verdicts(designs, conditions, distinct_designs(plan, classes)) if conditions != "none" else None
     return Context(base, plan, retune, runtime, builds, substeps, conditions, verdicts, traces, classes, plant)
 
 

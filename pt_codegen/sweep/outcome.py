@@ -115,6 +115,10 @@ def gating_rows(design: Design) -> tuple:
 #: designs, else only the closed-form rows (``closed``): a full report costs about 0.3 s per design.
 AUTO_MAX_DESIGNS = 16
 MODES = ("auto", "all", "closed", "none")
+#: Why ``closed`` mode leaves out a row that neither is a relation between design numbers nor is
+#: evaluated per run by :mod:`.gainrows`.
+LEFT_OUT = ("a numerical evaluation inside the full report (seconds of SymPy per design), not lifted out for "
+            "per-run evaluation: --conditions all evaluates it per distinct controller design")
 
 
 class Verdicts:
@@ -128,7 +132,7 @@ class Verdicts:
     form is a relation between design numbers, evaluated per run from that relation
     (microseconds); ``none``: no columns."""
 
-    def __init__(self, variants: dict[tuple, Design], mode: str = "all") -> None:
+    def __init__(self, variants: dict[tuple, Design], mode: str = "all", distinct: float = 1) -> None:
         first = next(iter(variants.values()))
         self.mode = mode if has_conditions(first.scheme) else "none"
         self._cache: dict[tuple, dict[str, bool | None]] = {}
@@ -144,10 +148,39 @@ class Verdicts:
                 if (r.symbolic is not None and _resolvable(r.symbolic)
                         and {s_.name for s_ in r.symbolic.free_symbols} <= names):
                     self._forms.setdefault(r.key, r.symbolic)
+        #: the per-run rows of :mod:`.gainrows` (closed mode), None when not evaluated
+        self.gain = None
+        #: row -> why ``closed`` mode leaves it out (for summary.md)
+        self.left_out: dict[str, str] = {}
+        per_run = self._gain_rows(variants, rows, distinct) if self.mode == "closed" else set()
         #: the columns: rows checkable on some build's design
-        self.rows = tuple(r for k, r in rows.items() if self.mode == "all" or k in self._forms)
+        self.rows = tuple(r for k, r in rows.items() if self.mode == "all" or k in self._forms or k in per_run)
         self.keys = tuple(r.key for r in self.rows)
+        for k in rows:
+            if k not in self.keys:
+                self.left_out.setdefault(k, LEFT_OUT)
         self._compile()
+
+    def _gain_rows(self, variants: dict[tuple, Design], rows: dict, distinct: float) -> set[str]:
+        """The rows of :mod:`.gainrows` this sweep evaluates per run (``rows`` gains the
+        true-plant row); why not in :attr:`left_out` when there are too many designs."""
+        from pt_codegen.sweep import gainrows  # noqa: PLC0415 (the analysis it needs: only when used)
+
+        per = {b: frozenset(gainrows.applies(d)) for b, d in variants.items()}
+        for b, d in variants.items():
+            if gainrows.TRUE_PLANT in per[b]:
+                rows.setdefault(gainrows.TRUE_PLANT, gainrows.true_plant_row(d))
+        keys = {k for v in per.values() for k in v if k in rows}
+        if keys and distinct > gainrows.MAX_DESIGNS:
+            why = (f"evaluated per run up to {gainrows.MAX_DESIGNS} distinct controller designs (about 0.5 s of a "
+                   f"worker each: pt_codegen/sweep/gainrows.py); these runs have {distinct:g}: draw the gains from "
+                   "lists of values, or take fewer samples")
+            self.left_out.update({k: why for k in sorted(keys)})
+            return set()
+        if keys:
+            self.gain = gainrows.GainRows(variants)
+            self._applies = {b: self._applies[b] | per[b] for b in self._applies}
+        return keys
 
     def _compile(self) -> None:
         syms = {k: sorted(f.free_symbols, key=lambda s_: s_.name) for k, f in self._forms.items()}
@@ -161,21 +194,35 @@ class Verdicts:
         self._cache = {}
         self._compile()
 
-    def __call__(self, design: Design, build: tuple = ()) -> dict[str, bool | None]:
-        key = (build,) + tuple(sorted((k, tuple(v) if isinstance(v, list) else v) for k, v in design.values.items()))
+    def __call__(self, design: Design, build: tuple = (), point: dict | None = None) -> dict[str, bool | None]:
+        """The verdicts of a run: its controller design, its build, its swept values (the true
+        plant's keys among them; the per-run rows need them)."""
+        factors = self._factors(design, point or {}) if self.gain is not None else None
+        key = (build, factors) + tuple(sorted((k, tuple(v) if isinstance(v, list) else v)
+                                              for k, v in design.values.items()))
         if key not in self._cache:
             if len(self._cache) > 4096:
                 self._cache.clear()
-            self._cache[key] = self._evaluate(design, self._applies.get(build, frozenset()))
+            self._cache[key] = self._evaluate(design, self._applies.get(build, frozenset()), build, factors)
         return self._cache[key]
 
-    def _evaluate(self, design: Design, applies: frozenset[str]) -> dict[str, bool | None]:
+    @staticmethod
+    def _factors(design: Design, point: dict) -> tuple[float, float]:
+        """The true a0 and b0 of a run over the controller's model."""
+        return tuple(float(point.get(f"plant.{k}", design.param(k))) / design.param(k) for k in ("a0", "b0"))
+
+    def _evaluate(self, design: Design, applies: frozenset[str], build: tuple = (),
+                  factors: tuple[float, float] | None = None) -> dict[str, bool | None]:
         if self.mode == "none":  # no columns (e.g. a scheme without a condition set): nothing to check
             return {}
         if self.mode == "closed":
             vals = bare_values(design)
-            return {k: (bool(fn(*(vals[s_.name] for s_ in syms))) if k in applies else None)
-                    for k, (syms, fn) in self._fns.items() if k in self.keys}
+            out = {k: (bool(fn(*(vals[s_.name] for s_ in syms))) if k in applies else None)
+                   for k, (syms, fn) in self._fns.items() if k in self.keys}
+            if self.gain is not None:
+                got = self.gain(design, build, factors)
+                out.update({k: (got[k] if k in got and k in applies else None) for k in self.keys if k not in out})
+            return out
         got = {r.key: r.status for r in gating_rows(design)}
         return {k: (None if got.get(k, UNCHECKED) == UNCHECKED else got[k] == "holds") for k in self.keys}
 

@@ -142,8 +142,12 @@ def summary_text(ctx: Context, res, totals: Totals, conditions, plots: list[str]
         lines += ["", "## Gain conditions against the runs", "",
                   "Each condition (pt_codegen.analysis.conditions, the rows that can gate) is evaluated on each run's "
                   "controller design" + (": every checkable row." if ctx.conditions == "all" else
-                                         ": only the rows in closed form (a relation between design numbers), from that "
-                                         "relation; the others need a full report per design (--conditions all)."), ""]
+                                         ": the rows in closed form (a relation between design numbers), from that "
+                                         "relation, and the gain-dependent rows of pt_codegen/sweep/gainrows.py, each "
+                                         "computed for the run on the step it runs."), ""]
+        if conditions.left_out:
+            lines += ["Rows of the report not evaluated per run, and why:", "",
+                      *[f"- `{k}`: {why}" for k, why in conditions.left_out.items()], ""]
         titles = {r.key: r for r in conditions.rows}
         for key, per in totals.by.items():
             r = titles.get(key)

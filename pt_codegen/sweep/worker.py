@@ -82,10 +82,14 @@ def _sim(src: Sources) -> BatchSim:
 
 
 def _verdicts(ctx: Context) -> Verdicts:
+    """The context's own verdicts (made by the driver for its builds; one object per worker, its
+    caches kept across chunks), else those of the base design, made once per process."""
+    if ctx.verdicts is not None:
+        return ctx.verdicts
     key = (ctx.base.scheme, ctx.base.preset, repr(sorted(ctx.base.values.items())), ctx.conditions)
     if key not in _VERDICTS:
         _VERDICTS.clear()
-        _VERDICTS[key] = ctx.verdicts if ctx.verdicts is not None else Verdicts({(): ctx.base}, ctx.conditions)
+        _VERDICTS[key] = Verdicts({(): ctx.base}, ctx.conditions)
     return _VERDICTS[key]
 
 
@@ -197,7 +201,7 @@ def _columns(ctx: Context, runs: list[_Run], start: int, stop: int, res: dict) -
     cols.update(res)
     if ctx.conditions != "none":
         ver = _verdicts(ctx)
-        per = [ver(r.design, ctx.build_key(r.point)) if r.design is not None else {} for r in runs]
+        per = [ver(r.design, ctx.build_key(r.point), r.point) if r.design is not None else {} for r in runs]
         for k in ver.keys:
             cols["holds:" + k] = [p.get(k) for p in per]
     cols["error"] = [r.error for r in runs]

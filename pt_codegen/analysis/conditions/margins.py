@@ -161,6 +161,14 @@ def _radius_at(lin: StepLinearization, name: str, value: float) -> float:
     return radius(lin, **{name: value})
 
 
+def factor_interval(lin: StepLinearization, key: str) -> tuple[float, float]:
+    """The factors of the true ``key`` ("b0" or "a0"; the other at the model's), from 1 down and
+    up, where rho first reaches 1 (0 or inf: none in :data:`FACTOR_RANGE`)."""
+    lo, hi = FACTOR_RANGE[key]
+    f = functools.partial(_radius_at, lin, f"{key}_factor")
+    return _crossing(f, 1.0, lo, 40, True), _crossing(f, 1.0, hi, 40, True)
+
+
 @dataclass(frozen=True)
 class Margins:
     """Predicted boundaries: rho reaches 1 at these factors / delays (0 or inf: not in range)."""
@@ -175,11 +183,7 @@ class Margins:
 def margins(design: Design, prog: StepProgram, lin: StepLinearization | None = None) -> Margins:
     """The b0 and a0 intervals and the delay margin of the generated loop (see the module docstring)."""
     lin = lin or step_linearization(design, prog)
-    out = {}
-    for key in ("b0", "a0"):
-        lo, hi = FACTOR_RANGE[key]
-        f = functools.partial(_radius_at, lin, f"{key}_factor")
-        out[key] = (_crossing(f, 1.0, lo, 40, True), _crossing(f, 1.0, hi, 40, True))
+    out = {key: factor_interval(lin, key) for key in ("b0", "a0")}
     d0 = float(design.delay)
     late = _crossing(lambda t: radius(lin, tau=d0 + t), 0.0, DELAY_RANGE, 61, False)
     early = _crossing(lambda t: radius(lin, tau=d0 - t), 0.0, d0, 21, False) if d0 > 0 else math.inf
