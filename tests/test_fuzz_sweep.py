@@ -8,14 +8,16 @@ pt-codegen's, a file, a loop, below a file, control characters), with or without
 The sweep's work after the output folder is opened (the builds, the cluster, the runs) is
 replaced by a stand-in that writes its record through the folder, so each example takes
 milliseconds; what is fuzzed is the option checks, the grid's parsing and size cap, the output
-rule and the messages.
+rule and the messages.  The fuzz is shown to fail on a planted defect (a refused --grid echoed
+unescaped): the last test runs it deterministically with the defect and expects it to fail;
+without the defect the same 400 examples pass.
 """
 from __future__ import annotations
 
 import os
 
 import pytest
-from hypothesis import HealthCheck, event, given, settings
+from hypothesis import HealthCheck, Phase, event, given, settings
 from hypothesis import strategies as st
 
 from pt_codegen.cli import main
@@ -118,3 +120,29 @@ def test_any_sweep_options_exit_0_1_or_2_and_touch_nothing_outside_the_output(tm
 @given(data=st.data())
 def test_any_sweep_options_many_examples(tmp_path_factory, capsys, monkeypatch, data):
     _one(tmp_path_factory, capsys, monkeypatch, data)
+
+
+def test_the_fuzz_catches_a_planted_unescaped_message(tmp_path_factory, capsys, monkeypatch):
+    """Planted defect: a refused --grid echoed as given (its control characters and newlines
+    unescaped) instead of through repr; the fuzz above, run deterministically, finds it."""
+    from pt_codegen.core.spec import DesignError
+    from pt_codegen.sweep import plan
+
+    real = plan.parse_axis
+
+    def planted(text, kinds, monte_carlo=False):
+        try:
+            return real(text, kinds, monte_carlo)
+        except DesignError:
+            raise DesignError(f"--grid {text}: refused") from None
+
+    monkeypatch.setattr(plan, "parse_axis", planted)
+
+    @settings(max_examples=400, deadline=None, derandomize=True, database=None, phases=[Phase.generate],
+              suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+    @given(data=st.data())
+    def fuzz(data):
+        _one(tmp_path_factory, capsys, monkeypatch, data)
+
+    with pytest.raises(AssertionError):
+        fuzz()
