@@ -33,7 +33,10 @@ from pt_codegen.backends.c.printer import CPrinter
 from pt_codegen.design.design import Design
 from pt_codegen.lowering.nodes import Let, Return, Var
 from pt_codegen.lowering.ops import Lowerer
-from pt_codegen.model.stage import EQUATIONS, StageParams, params_for
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from pt_codegen.model.stage import StageParams
 
 #: Stage parameters a sweep can set (``stage.<name>``); a0, a1, b0 are the ``plant.*`` keys and
 #: Ts is the design's.
@@ -41,7 +44,18 @@ STAGE_KEYS = ("amp_gain", "v_min", "v_max", "bw_alpha", "bw_B", "bw_G", "noise_r
 #: Members of the C struct of one run's stage (bw_A = alpha*d_p, computed by StageParams).
 STAGE_FIELDS = ("a0", "a1", "b0", "amp_gain", "v_min", "v_max", "bw_A", "bw_B", "bw_G", "noise_rms", "quantum",
                 "dv_max", "Ts", "x1_0", "x2_0")
-DEFAULT_SUBSTEPS = StageParams().substeps
+
+
+def __getattr__(name: str):
+    """``DEFAULT_SUBSTEPS``: the stage's own RK4 sub-steps per sample, read from
+    :mod:`pt_codegen.model.stage` when asked for.  That module derives its equations with SymPy
+    as it is imported (0.4 to 0.8 s): only a ``--plant stage`` sweep imports it, not the driver
+    or the workers of every other sweep (issue 23, item 3)."""
+    if name == "DEFAULT_SUBSTEPS":
+        from pt_codegen.model.stage import StageParams
+
+        return StageParams().substeps
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 #: The C template of the stage's batch entry point.
 TEMPLATES = templates_dir("sweep")
 
@@ -62,6 +76,8 @@ def stage_problem(p: StageParams) -> str:
 
 def stage_for(design: Design, true_plant: dict[str, float], over: dict[str, float], substeps: int) -> StageParams:
     """The stage of one run: the true plant's a0, a1, b0, the design's Ts, the stage keys."""
+    from pt_codegen.model.stage import params_for
+
     return params_for(design, substeps=substeps, **over).with_(**true_plant)
 
 
@@ -84,6 +100,8 @@ def _function(name: str, expr, args: tuple[sp.Symbol, ...]) -> str:
 
 def stage_functions() -> str:
     """C of the stage's equations (:data:`pt_codegen.model.stage.EQUATIONS`), printed from SymPy."""
+    from pt_codegen.model.stage import EQUATIONS
+
     out = []
     for key, (args, expr) in EQUATIONS.items():
         if isinstance(expr, list):

@@ -25,7 +25,7 @@ from pt_codegen.toolchain.steppers import generated_dir_for
 from pt_codegen.sweep import store
 from pt_codegen.sweep.cluster import _client, _shutdown
 from pt_codegen.sweep.csim import Sources, build
-from pt_codegen.sweep.cstage import DEFAULT_SUBSTEPS
+from pt_codegen.sweep import cstage
 from pt_codegen.sweep.outcome import AUTO_MAX_DESIGNS, Verdicts
 from pt_codegen.sweep.plan import Plan, design_overrides
 from pt_codegen.sweep.worker import Context, run_chunk
@@ -121,7 +121,7 @@ def make_context(base: Design, plan: Plan, retune: bool, substeps: int | None = 
     from pt_codegen.toolchain.build import load_manifest as _lm
 
     if substeps is None:
-        substeps = DEFAULT_SUBSTEPS if plant == "stage" else 10
+        substeps = cstage.DEFAULT_SUBSTEPS if plant == "stage" else 10
     gen = generated_dir_for(base)
     runtime0 = frozenset(f["name"] for f in _lm(gen)["structs"]["params"]["fields"])
     classes = Context.classes_of(plan, runtime0, retune)

@@ -81,6 +81,15 @@ def _context(args: argparse.Namespace, base, plan, record: dict | None, folder, 
     return ctx
 
 
+def _preload(module: str) -> None:
+    """Import ``module`` in a background thread: the plots' matplotlib (1 to 2 s of imports) is
+    loaded while the driver waits for its workers, not after the runs."""
+    import importlib
+    import threading
+
+    threading.Thread(target=importlib.import_module, args=(module,), name="pt-codegen preload", daemon=True).start()
+
+
 def _run(args: argparse.Namespace, base, plan, record: dict | None, folder) -> int:
     from pt_codegen.sweep.cluster import ClusterStart
     from pt_codegen.sweep.engine import Outcome, close_cluster, run_sweep
@@ -94,6 +103,8 @@ def _run(args: argparse.Namespace, base, plan, record: dict | None, folder) -> i
     todo = store.missing(len(plan), store.done_ranges(out))
     # the workers start while the designs are generated and built
     start = ClusterStart(args.workers, args.scheduler, args.timeout) if todo else None
+    if not args.no_plots:
+        _preload("pt_codegen.sweep.plots")
     try:
         ctx = _context(args, base, plan, record, folder, start)
         print(f"{base.name}: {len(plan)} runs ({'Monte Carlo, seed ' + str(args.seed) if args.samples else 'grid'}) "
