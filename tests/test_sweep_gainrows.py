@@ -98,3 +98,21 @@ def test_too_many_designs_are_said_row_by_row(sim_a):
         assert key not in ctx.verdicts.keys
         if key != gainrows.TRUE_PLANT:
             assert str(gainrows.MAX_DESIGNS) in ctx.verdicts.left_out[key]
+
+
+def test_deployed_plot_applies_to_a_listed_true_plant_and_a_gain(sim_a):
+    """deployed_b0.png is drawn for a listed true b0 with a run-time gain of the implicit law,
+    not without the true-plant key nor for the explicit law (no deployed-loop boundary row)."""
+    from pt_codegen.sweep import plots_deployed
+
+    kinds = key_kinds(sim_a)
+
+    def ctx(base, *grid):
+        plan = Plan(tuple(parse_axis(g, kinds) for g in grid))
+        return make_context(base, plan, False, conditions="none")
+
+    got = plots_deployed.applicable(ctx(sim_a, "controller.k0=300,3e3", "controller.k1=5,20", "plant.b0=5.25e7,8.4e7"))
+    assert got is not None and (got[0].key, got[1].key, got[2]) == ("controller.k0", "controller.k1", "plant.b0")
+    assert plots_deployed.applicable(ctx(sim_a, "controller.k0=300,3e3")) is None
+    explicit = sim_a.with_values(design__controller="explicit")
+    assert plots_deployed.applicable(ctx(explicit, "controller.k0=300,3e3", "plant.b0=5.25e7,8.4e7")) is None

@@ -94,17 +94,20 @@ def _gains(design: Design) -> dict:
 
 
 class GainRows:
-    """The rows of :data:`ROWS` per run; ``builds``: build key -> the build's design."""
+    """The rows of :func:`applies` per run; ``builds``: build key -> the build's design; ``rows``:
+    the rows to evaluate (``all`` mode takes only the true-plant row)."""
 
-    def __init__(self, builds: dict[tuple, Design]) -> None:
+    def __init__(self, builds: dict[tuple, Design], rows: frozenset[str] | None = None) -> None:
         self.builds = builds
+        #: the rows evaluated (default: every row that applies)
+        self.rows = rows if rows is not None else frozenset(k for d in builds.values() for k in applies(d))
         self._cache: dict = {}
 
     def __getstate__(self) -> dict:  # shipped to the workers without what they compute
-        return {"builds": self.builds}
+        return {"builds": self.builds, "rows": self.rows}
 
     def __setstate__(self, state: dict) -> None:
-        self.builds = state["builds"]
+        self.builds, self.rows = state["builds"], state["rows"]
         self._cache = {}
 
     def _memo(self, key: tuple, make):
@@ -114,7 +117,7 @@ class GainRows:
             self._cache[key] = make()
         return self._cache[key]
 
-    def _prog(self, build: tuple, design: Design):
+    def step(self, build: tuple, design: Design):
         """The step the run runs: the build's step with the run's run-time parameters."""
         from pt_codegen.lowering.discretize import build_step  # noqa: PLC0415 (a build: only when needed)
 
@@ -139,7 +142,7 @@ class GainRows:
         """The verdicts of the rows that apply to the run (controller design ``design`` on the
         build ``build``, true a0 and b0 at ``factors`` times the model's)."""
         key = (build, tuple(sorted((k, repr(v)) for k, v in design.values.items())))
-        prog = lambda: self._prog(build, design)  # noqa: E731
+        prog = lambda: self.step(build, design)  # noqa: E731
         make = {K2: lambda: self._k2(design), NEWTON: lambda: self._newton(build, design)}
         for name, gain in zip(CLOSED_LOOP, GAIN_BAND):
             make[name] = lambda g=gain: closed_loop_map(
@@ -154,4 +157,4 @@ class GainRows:
 
         make[TRUE_PLANT] = true_plant
         return {name: self._memo((name, factors if name == TRUE_PLANT else None) + key, make[name])
-                for name in applies(self.builds[build])}
+                for name in applies(self.builds[build]) if name in self.rows}

@@ -152,7 +152,7 @@ class Verdicts:
         self.gain = None
         #: row -> why ``closed`` mode leaves it out (for summary.md)
         self.left_out: dict[str, str] = {}
-        per_run = self._gain_rows(variants, rows, distinct) if self.mode == "closed" else set()
+        per_run = self._gain_rows(variants, rows, distinct) if self.mode in ("closed", "all") else set()
         #: the columns: rows checkable on some build's design
         self.rows = tuple(r for k, r in rows.items() if self.mode == "all" or k in self._forms or k in per_run)
         self.keys = tuple(r.key for r in self.rows)
@@ -163,14 +163,13 @@ class Verdicts:
 
     def _gain_rows(self, variants: dict[tuple, Design], rows: dict, distinct: float) -> set[str]:
         """The rows of :mod:`.gainrows` this sweep evaluates per run (``rows`` gains the
-        true-plant row); why not in :attr:`left_out` when there are too many designs."""
+        true-plant row); why not in :attr:`left_out` when there are too many designs.  In ``all``
+        mode only the true-plant row (the report of each design has the others)."""
         from pt_codegen.sweep import gainrows  # noqa: PLC0415 (the analysis it needs: only when used)
 
-        per = {b: frozenset(gainrows.applies(d)) for b, d in variants.items()}
-        for b, d in variants.items():
-            if gainrows.TRUE_PLANT in per[b]:
-                rows.setdefault(gainrows.TRUE_PLANT, gainrows.true_plant_row(d))
-        keys = {k for v in per.values() for k in v if k in rows}
+        per = {b: frozenset(k for k in gainrows.applies(d) if self.mode == "closed" or k == gainrows.TRUE_PLANT)
+               for b, d in variants.items()}
+        keys = {k for v in per.values() for k in v if k in rows or k == gainrows.TRUE_PLANT}
         if keys and distinct > gainrows.MAX_DESIGNS:
             why = (f"evaluated per run up to {gainrows.MAX_DESIGNS} distinct controller designs (about 0.5 s of a "
                    f"worker each: pt_codegen/sweep/gainrows.py); these runs have {distinct:g}: draw the gains from "
@@ -178,7 +177,10 @@ class Verdicts:
             self.left_out.update({k: why for k in sorted(keys)})
             return set()
         if keys:
-            self.gain = gainrows.GainRows(variants)
+            for b, d in variants.items():
+                if gainrows.TRUE_PLANT in per[b]:
+                    rows.setdefault(gainrows.TRUE_PLANT, gainrows.true_plant_row(d))
+            self.gain = gainrows.GainRows(variants, frozenset(keys))
             self._applies = {b: self._applies[b] | per[b] for b in self._applies}
         return keys
 
@@ -224,7 +226,10 @@ class Verdicts:
                 out.update({k: (got[k] if k in got and k in applies else None) for k in self.keys if k not in out})
             return out
         got = {r.key: r.status for r in gating_rows(design)}
-        return {k: (None if got.get(k, UNCHECKED) == UNCHECKED else got[k] == "holds") for k in self.keys}
+        out = {k: (None if got.get(k, UNCHECKED) == UNCHECKED else got[k] == "holds") for k in self.keys}
+        if self.gain is not None:  # the true-plant row: the run's own plant, not the design's report
+            out.update({k: v for k, v in self.gain(design, build, factors).items() if k in applies})
+        return out
 
     def closed_forms(self) -> dict[str, sp.Relational]:
         """The rows whose symbolic form is a relation between design numbers only (e.g.

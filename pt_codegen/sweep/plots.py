@@ -4,7 +4,10 @@
   other keys on the first two keys' grid;
 * ``profile.png`` (a grid over one numeric key): the metrics against the key;
 * ``scatter.png``: every run (up to 20000 drawn) in the plane of the first two numeric keys
-  (or the first key against max |e1|), coloured by the flip fraction.
+  (or the first key against max |e1|), coloured by the flip fraction;
+* ``deployed_b0.png`` (or ``_a0``): with a listed true b0 (a0) and a run-time gain of the
+  implicit law, the runs that chattered or diverged against the boundary predicted from the
+  generated step (:mod:`.plots_deployed`).
 
 A condition whose symbolic form is a relation between design numbers (such as
 Ts*(k0*k1 + k2)/(k0*mu2) < 2) has its boundary drawn exactly (lhs = rhs on a fine mesh, the
@@ -199,11 +202,18 @@ def draw(ctx, out, conditions) -> list[str]:
     if not numeric:
         return []
     xa, ya = numeric[0], (numeric[1] if len(numeric) > 1 else None)
+    from pt_codegen.sweep import plots_deployed
+
     cols = [a.key for a in numeric[:2]] + ["flip_fraction_after_T2", "max_e1_after_T2", "diverged"]
+    deployed = plots_deployed.applicable(ctx)
+    if deployed is not None:
+        cols += [a.key for a in deployed[:2] if a is not None and a.key not in cols] + [deployed[2]]
     if conditions is not None:
         cols += ["holds:" + k for k in conditions.keys]
-    df = pq.read_table(out.root / "results.parquet", columns=cols).to_pandas()
+    df = pq.read_table(out.root / "results.parquet", columns=list(dict.fromkeys(cols))).to_pandas()
     names = []
+    if deployed is not None:
+        names.append(plots_deployed.draw(ctx, df, out, _save))
     if ctx.plan.samples is None and ya is not None:
         names += [heatmap(ctx, conditions, df, xa, ya, m, out) for m in ("flip_fraction_after_T2", "max_e1_after_T2")]
     elif ctx.plan.samples is None:
