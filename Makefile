@@ -13,7 +13,7 @@ GENERATED_DESIGNS := pteso_ptsmc:sim-a pteso_ptsmc:sim-b pteso_ptsmc:exp \
                      spteso_ptnsmc:sim-a spteso_ptnsmc:exp fteso_csmc:exp
 GENERATED_SINGLE  := pteso_ptsmc:sim-a pteso_ptsmc:exp
 
-.PHONY: setup demo test test-ci-slow test-slow test-mutants test-sanitize longrun float32-report generated results sampled reproduce conditions cross bench bench-sampled sweep-demo sweep-bench sweep-startup pil pil-short elementary-report clean help robustness cross-isa misra
+.PHONY: setup demo test test-ci-slow test-slow test-mutants test-sanitize longrun float32-report generated results sampled reproduce conditions cross bench bench-sampled sweep-demo sweep-bench sweep-startup sweep-scaling sweep-study pil pil-short elementary-report clean help robustness cross-isa misra
 
 help:
 	@echo "make demo       set up .venv, generate + verify + simulate pteso_ptsmc sim-a (results in $(DEMO)/)"
@@ -40,6 +40,8 @@ help:
 	@echo "make sweep-startup  sweep start-up: command to first chunk, whole 2-run sweep (fresh LocalCluster, warm scheduler) -> docs/sweep.md"
 	@echo "make robustness the robustness scoreboard of the deployed loop (noise, delay, model error) -> docs/robustness.md"
 	@echo "make sweep-bench  sweep throughput vs simulate --rate sampled, 1 and 2 workers, a 12500-run sweep -> docs/sweep.md"
+	@echo "make sweep-scaling  2-worker throughput over twice 1 worker's (target 90 %), with uptime -> docs/sweep.md"
+	@echo "make sweep-study  10^5-run Monte Carlo: 27 plants, noise, gains; predicted vs observed boundary -> docs/sweep.md"
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -177,6 +179,12 @@ sweep-bench: $(STAMP)
 
 sweep-startup: $(STAMP)
 	$(PY) -m tools.sweep_startup
+
+sweep-scaling: $(STAMP)
+	nice $(PY) -m tools.sweep_scaling
+
+sweep-study: $(STAMP)
+	$(PY) -m tools.sweep_study
 # docs/robustness/<preset>/ are this target's own folders (the command refuses any other).
 ROBUSTNESS_PRESETS := sim-a exp
 robustness: $(STAMP)

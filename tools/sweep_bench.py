@@ -3,10 +3,11 @@
 
 1. Per run, on one core (CPU time of this process): ``simulate_sampled`` (what ``simulate --rate
    sampled`` runs once the design is generated: the generated C through cffi, the plant by
-   Python RK4) against the sweep's chunk function (batch simulator in C, metrics, closed-form
-   verdicts) and the bare C simulator call; the blocks alternate, medians are reported.  The same
-   for the simulated stage: ``simulate_on_stage`` against the batch simulator's stage.
-2. Scaling: the same grid through Dask with 1 and 2 worker processes (wall time), alternating;
+   Python RK4) against the sweep's chunk function (batch simulator in C, metrics, the rows
+   formatted; no condition rows: their cost is per distinct design) and the bare C simulator
+   call; the blocks alternate, medians are reported.  The same for the simulated stage: ``simulate_on_stage`` against the batch simulator's stage.
+2. Scaling: the same grid through Dask with 1 and 2 worker processes (wall time), alternating,
+   and the 2-worker throughput over twice the 1-worker one (issue 23's target: 90 %);
    with ``--quiet-wait S`` each waits up to S seconds for the 1-min load to fall below
    ``--quiet-load`` (other sessions share the machine), and the load is reported.
 3. A large sweep (>= 10^4 runs) through the command itself, its wall time and its table.
@@ -62,8 +63,8 @@ def per_run(design, blocks: int, py_runs: int, chunk: int) -> dict:
     tables = signal_tables(design, n, 10)
     scen = {"a0": design.param("a0"), "a1": design.param("a1"), "b0": design.param("b0"), "x1_0": 5.0, "x2_0": 0.0}
     kinds = key_kinds(design)
-    ctx = make_context(design, Plan(tuple(parse_axis(g, kinds) for g in GRID)), False, conditions="closed")
-    run_chunk(ctx, 0, chunk)  # warm: build loaded, verdicts made
+    ctx = make_context(design, Plan(tuple(parse_axis(g, kinds) for g in GRID)), False, conditions="none")
+    run_chunk(ctx, 0, chunk)  # warm: build loaded
     py, sw, c = [], [], []
     for b in range(blocks):
         py.append(_cpu(lambda: [simulate_sampled(design, stepper=stepper) for _ in range(py_runs)]) / py_runs)
@@ -97,9 +98,10 @@ def per_run_stage(blocks: int) -> dict:
 
 def scaling(design, workers: int, chunk: int | None) -> tuple[float, float, float]:
     """(wall s, CPU s of the worker processes, CPU s of the driver) of the GRID sweep on
-    ``workers`` workers."""
+    ``workers`` workers: the simulator's scaling, without condition rows (their cost is per
+    distinct design, not per run: pt_codegen/sweep/gainrows.py)."""
     kinds = key_kinds(design)
-    ctx = make_context(design, Plan(tuple(parse_axis(g, kinds) for g in GRID)), False, conditions="closed")
+    ctx = make_context(design, Plan(tuple(parse_axis(g, kinds) for g in GRID)), False, conditions="none")
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "out"
         out.mkdir()
@@ -176,6 +178,23 @@ def _load() -> str:
     return "%.1f, %.1f, %.1f" % os.getloadavg()
 
 
+#: Issue 23's scaling target: two workers reach this share of twice one worker's throughput.
+SCALING_TARGET = 0.9
+
+
+def scaling_ratio(walls: dict) -> float:
+    """2-worker throughput over twice the 1-worker throughput (medians of the walls)."""
+    return statistics.median(x[0] for x in walls[1]) / (2 * statistics.median(x[0] for x in walls[2]))
+
+
+def scaling_ratio_line(walls: dict, runs: int) -> str:
+    """The ratio, the throughputs and the verdict against :data:`SCALING_TARGET`, in one line."""
+    t1, t2 = (runs / statistics.median(x[0] for x in walls[w]) for w in (1, 2))
+    r = scaling_ratio(walls)
+    return (f"2 workers: {t2:.0f} runs/s, 1 worker: {t1:.0f} runs/s: {100 * r:.1f} % of twice one worker's "
+            f"throughput ({'meets' if r >= SCALING_TARGET else 'below'} the {100 * SCALING_TARGET:.0f} % target)")
+
+
 def _scaling_lines(p: dict, walls: dict) -> list[str]:
     runs = p["grid_runs"]
     sim_s = runs * p["t_end"]
@@ -222,7 +241,7 @@ def section(p: dict, ps: dict, walls: dict, big: tuple, summary: str, loads: lis
         "|---|---|---|---|",
         f"| `simulate --rate sampled` (simulate_sampled: generated C via cffi, plant in Python) | {1e3 * p['python']:.2f} | "
         f"{rate(p['python']):.1f} | 1 |",
-        f"| sweep chunk (batch simulator in C + metrics + closed-form verdicts + formatted rows, per run) | "
+        f"| sweep chunk (batch simulator in C + metrics + formatted rows, per run) | "
         f"{1e3 * p['sweep']:.3f} | {rate(p['sweep']):.0f} | {p['python'] / p['sweep']:.0f}x |",
         f"| batch simulator alone (C, 32 runs per call) | {1e3 * p['c']:.3f} | {rate(p['c']):.0f} | "
         f"{p['python'] / p['c']:.0f}x |", "",
@@ -266,6 +285,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{w} worker(s): {walls[w][-1][0]:.1f} s wall, {walls[w][-1][1]:.1f} worker CPU s, "
               f"{walls[w][-1][2]:.1f} driver CPU s, load {before:.1f} before, {avail:.2f} cores for {w} busy "
               "process(es) just before", flush=True)
+    print(scaling_ratio_line(walls, p["grid_runs"]), flush=True)
     loads.append(_load())
     out = ROOT / "out" / "sweep-big"
     wall, cmd = big_sweep(out, 2)
