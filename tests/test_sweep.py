@@ -301,3 +301,42 @@ def test_gating_rows_cache_equals_a_fresh_report(base):
         [(r.key, r.status, r.title, r.symbolic) for r in fresh]
     other = gating_rows(base.with_values(controller__k0=3e4))
     assert dict((r.key, r.status) for r in other) != dict((r.key, r.status) for r in cached)
+
+
+def _pandas_rows(cols: dict) -> tuple[dict, str]:
+    """The rows as pandas formats them (the reference chunk_rows' CSV text must equal)."""
+    from pt_codegen.sweep.rows import FLOAT_FORMAT, NO_ERROR
+
+    df = pd.DataFrame(cols)
+    df["error"] = [e or NO_ERROR for e in df["error"]]
+    for c in df.columns:
+        if c.startswith("holds:"):
+            df[c] = df[c].astype("boolean")
+    return df.to_dict("list"), df.to_csv(index=False, float_format=FLOAT_FORMAT, lineterminator="\n")
+
+
+def test_chunk_rows_csv_equals_pandas():
+    """chunk_rows (pyarrow and the csv module, so that workers start without pandas) writes the
+    CSV text pandas' to_csv writes, byte for byte, and the same values; a planted defect (floats
+    by repr instead of %.17g) is caught."""
+    from pt_codegen.sweep import rows
+
+    cols = {"run": np.arange(5, dtype=np.int64), "controller.k0": [300.0, 1e-320, 3e4, 0.1, 1 / 3],
+            "design.controller": ["explicit", "implicit", "a,b", 'say "x"', "two\nlines"],
+            "design.delay": [0, 1, 0, 1, 0], "max_e1_after_T2": np.array([np.nan, 1.5, np.inf, -0.0, 2.0 ** 0.5]),
+            "bad_status_samples": np.array([-1, 0, 3, 0, 0], dtype=np.int64),
+            "diverged": np.array([False, True, False, False, True]),
+            "holds:x": [True, None, False, True, None], "error": ["", "T1 >= T2, refused", "", "", ""]}
+    table, text = rows.chunk_rows(cols)
+    values, want = _pandas_rows(cols)
+    assert text == want
+    got = table.to_pydict()
+    for k, v in values.items():
+        assert [None if isinstance(x, float) and np.isnan(x) else x for x in got[k]] == \
+            [None if (isinstance(x, float) and np.isnan(x)) or x is pd.NA else x for x in v], k
+    planted = rows.FLOAT_FORMAT
+    try:
+        rows.FLOAT_FORMAT = "%r"
+        assert rows.chunk_rows(cols)[1] != want
+    finally:
+        rows.FLOAT_FORMAT = planted
