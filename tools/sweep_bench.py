@@ -102,9 +102,9 @@ def scaling(design, workers: int, chunk: int | None) -> tuple[float, float, floa
     distinct design, not per run: pt_codegen/sweep/gainrows.py)."""
     kinds = key_kinds(design)
     ctx = make_context(design, Plan(tuple(parse_axis(g, kinds) for g in GRID)), False, conditions="none")
-    with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp) / "out"
-        out.mkdir()
+    from pt_codegen.codegen.outfolder import output_folder
+
+    with tempfile.TemporaryDirectory() as tmp, output_folder(Path(tmp) / "out") as out:
         res = run_sweep(ctx, out, [(0, len(ctx.plan))], workers=workers, chunk=chunk, progress=False)
     return res.wall_s, res.worker_cpu_s, res.driver_cpu_s
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import statistics
 import subprocess
 import sys
 from pathlib import Path
@@ -48,6 +49,9 @@ def main(argv: list[str] | None = None) -> int:
     after = uptime()
     ratio = scaling_ratio(walls)
     line = scaling_ratio_line(walls, runs)
+    cpu = {w: statistics.median(x[1] for x in walls[w]) for w in (1, 2)}
+    work = (f" The work per worker CPU second (the scaling apart from the cores the machine grants): 2 workers "
+            f"{100 * cpu[1] / cpu[2]:.0f} % of 1 worker's (median worker CPU {cpu[2]:.1f} s against {cpu[1]:.1f} s).")
     text = (f"Measured by `tools/sweep_scaling.py` (`make sweep-scaling`): {runs} runs (`{'`, `'.join(GRID)}`, explicit "
             f"law, no condition rows), 1 and 2 workers alternating, {args.reps} each. `uptime` before: `{before}`; "
             f"after: `{after}` ({os.cpu_count()} cores).\n\n"
@@ -55,7 +59,7 @@ def main(argv: list[str] | None = None) -> int:
             "| 1-min load before |\n|---|---|---|---|---|---|---|\n" + "\n".join(rows) + "\n\n"
             f"**{line}.**" + ("" if ratio >= SCALING_TARGET else
                               " The target is for a quiet machine; this one was shared while it ran (see the load and "
-                              "the cores available).") + "\n")
+                              "the cores available).") + work + "\n")
     replace_block(args.doc, BEGIN, END, text, "Sweeps and Monte Carlo runs")
     print(text)
     return 0
