@@ -124,6 +124,8 @@ LEFT_OUT = ("a numerical evaluation inside the full report (seconds of SymPy per
 class Verdicts:
     """The gating conditions of each run's controller design.
 
+    ``distinct``: how many distinct controller designs the runs have; ``true_plant``: whether
+    the runs' true a0 or b0 is swept apart from the model (:mod:`.gainrows`).
     ``variants``: the controller design of each build (build key -> design; the base design
     alone when nothing folded is swept): the columns are the rows checkable on any of them, in
     report order, and a row applies to a run only when its build's report has it (the implicit
@@ -132,7 +134,8 @@ class Verdicts:
     form is a relation between design numbers, evaluated per run from that relation
     (microseconds); ``none``: no columns."""
 
-    def __init__(self, variants: dict[tuple, Design], mode: str = "all", distinct: float = 1) -> None:
+    def __init__(self, variants: dict[tuple, Design], mode: str = "all", distinct: float = 1,
+                 true_plant: bool = False) -> None:
         first = next(iter(variants.values()))
         self.mode = mode if has_conditions(first.scheme) else "none"
         self._cache: dict[tuple, dict[str, bool | None]] = {}
@@ -152,7 +155,8 @@ class Verdicts:
         self.gain = None
         #: row -> why ``closed`` mode leaves it out (for summary.md)
         self.left_out: dict[str, str] = {}
-        per_run = self._gain_rows(variants, rows, distinct) if self.mode in ("closed", "all") else set()
+        wanted = self.mode == "closed" or (self.mode == "all" and true_plant)
+        per_run = self._gain_rows(variants, rows, distinct, true_plant) if wanted else set()
         #: the columns: rows checkable on some build's design
         self.rows = tuple(r for k, r in rows.items() if self.mode == "all" or k in self._forms or k in per_run)
         self.keys = tuple(r.key for r in self.rows)
@@ -161,14 +165,17 @@ class Verdicts:
                 self.left_out.setdefault(k, LEFT_OUT)
         self._compile()
 
-    def _gain_rows(self, variants: dict[tuple, Design], rows: dict, distinct: float) -> set[str]:
+    def _gain_rows(self, variants: dict[tuple, Design], rows: dict, distinct: float, true_plant: bool) -> set[str]:
         """The rows of :mod:`.gainrows` this sweep evaluates per run (``rows`` gains the
         true-plant row); why not in :attr:`left_out` when there are too many designs.  In ``all``
-        mode only the true-plant row (the report of each design has the others)."""
+        mode only the true-plant row (the report of each design has the others); the true-plant
+        row only when the runs' true plant differs from the model (``true_plant``: a0 or b0 swept)."""
         from pt_codegen.sweep import gainrows  # noqa: PLC0415 (the analysis it needs: only when used)
 
-        per = {b: frozenset(k for k in gainrows.applies(d) if self.mode == "closed" or k == gainrows.TRUE_PLANT)
-               for b, d in variants.items()}
+        def wanted(k: str) -> bool:
+            return true_plant if k == gainrows.TRUE_PLANT else self.mode == "closed"
+
+        per = {b: frozenset(k for k in gainrows.applies(d) if wanted(k)) for b, d in variants.items()}
         keys = {k for v in per.values() for k in v if k in rows or k == gainrows.TRUE_PLANT}
         if keys and distinct > gainrows.MAX_DESIGNS:
             why = (f"evaluated per run up to {gainrows.MAX_DESIGNS} distinct controller designs (about 0.5 s of a "
