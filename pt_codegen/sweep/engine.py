@@ -129,7 +129,8 @@ def make_context(base: Design, plan: Plan, retune: bool, substeps: int | None = 
     classes = Context.classes_of(plan, runtime, retune)
     if conditions == "auto":
         conditions = "all" if distinct_designs(plan, classes) <= AUTO_MAX_DESIGNS else "closed"
-    true_plant = any(classes[k] == "plant" for k in plan.keys if k in ("plant.a0", "plant.b0"))
+    # the true-plant row models the plant (2) apart from the model: not the simulated stage
+    true_plant = plant == "model" and any(classes[k] == "plant" for k in plan.keys if k in ("plant.a0", "plant.b0"))
     verdicts = Verdicts(designs, conditions, distinct_designs(plan, classes), true_plant) if conditions != "none" else None
     return Context(base, plan, retune, runtime, builds, substeps, conditions, verdicts, traces, classes, plant)
 
