@@ -59,7 +59,7 @@ def applicable(ctx):
     """(gain axis, second gain axis or None, plant key) when the plot applies, else None."""
     from pt_codegen.sweep import gainrows
 
-    if ctx.retune or len(ctx.builds) != 1 or gainrows.TRUE_PLANT not in gainrows.applies(ctx.base):
+    if ctx.retune or ctx.plant != "model" or len(ctx.builds) != 1 or gainrows.TRUE_PLANT not in gainrows.applies(ctx.base):
         return None
     ykey = next((k for k in ("plant.b0", "plant.a0") if k in ctx.plan.keys), None)
     gains = [a for a in ctx.plan.axes if ctx.classes[a.key] == "param" and all(isinstance(v, float) for v in a.values)]
