@@ -49,6 +49,8 @@ def test_violating_gain_runs_are_marked(sim_a):
     assert set(gainrows.applies(sim_a)) <= set(ctx.verdicts.keys) and not set(ctx.verdicts.left_out) & set(
         gainrows.applies(sim_a))
     _check_marked(run_chunk(ctx, 0, len(ctx.plan))["columns"])
+    assert "evaluated per run as" in ctx.verdicts.left_out["sampled.generated.b0_interval"]
+    assert "robustness" in ctx.verdicts.left_out["sampled.generated.delay_margin"]
 
 
 @pytest.mark.long
@@ -98,6 +100,7 @@ def test_too_many_designs_are_said_row_by_row(sim_a):
         assert key not in ctx.verdicts.keys
         if key != gainrows.TRUE_PLANT:
             assert str(gainrows.MAX_DESIGNS) in ctx.verdicts.left_out[key]
+    assert "evaluated per run" not in ctx.verdicts.left_out["sampled.generated.b0_interval"]
 
 
 def test_deployed_plot_applies_to_a_listed_true_plant_and_a_gain(sim_a):

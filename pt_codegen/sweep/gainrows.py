@@ -50,6 +50,19 @@ K2 = "controller.k2_design"
 NEWTON = "sampled.implicit.newton"
 CLOSED_LOOP = tuple(f"sampled.implicit.closed_loop.b0x{g:g}" for g in GAIN_BAND)
 TRUE_PLANT = "sampled.generated.true_plant"
+def margin_rows_why(evaluated: bool) -> dict[str, str]:
+    """The report's deployed-loop rows (margins.py, information rows of the full report) and why
+    a sweep does not evaluate them per run as they stand; ``evaluated``: whether the true-plant
+    row is evaluated per run."""
+    interval = (f"evaluated per run as {TRUE_PLANT}: the run's own true a0 and b0 against the same boundary"
+                if evaluated else "no run is placed against it here: the true-plant row is evaluated only when the "
+                "true a0 or b0 is swept (as a list or a range), within the design limit")
+    return {"sampled.generated.b0_interval": interval, "sampled.generated.a0_interval": interval,
+            "sampled.generated.delay_margin": "the loop's tolerance of a command applied later than design.delay "
+            "plans: no run of a sweep applies it late (the robustness scoreboard runs those cases: pt-codegen "
+            "robustness)"}
+
+
 #: The tanh slopes of the sampled closed loop's rows (``sampled.closed_loop.<method>.tanh<w>``).
 SLOPES = (1, 0)
 #: Per-run evaluation up to this many distinct controller designs (about 0.5 s of a worker each).

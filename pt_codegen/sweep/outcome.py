@@ -177,6 +177,8 @@ class Verdicts:
 
         per = {b: frozenset(k for k in gainrows.applies(d) if wanted(k)) for b, d in variants.items()}
         keys = {k for v in per.values() for k in v if k in rows or k == gainrows.TRUE_PLANT}
+        if any(gainrows.TRUE_PLANT in gainrows.applies(d) for d in variants.values()):
+            self.left_out.update(gainrows.margin_rows_why(true_plant and distinct <= gainrows.MAX_DESIGNS))
         if keys and distinct > gainrows.MAX_DESIGNS:
             why = (f"evaluated per run up to {gainrows.MAX_DESIGNS} distinct controller designs (about 0.5 s of a "
                    f"worker each: pt_codegen/sweep/gainrows.py); these runs have {distinct:g}: draw the gains from "
