@@ -181,7 +181,9 @@ class Verdicts:
             self.left_out.update(gainrows.margin_rows_why(true_plant and distinct <= gainrows.MAX_DESIGNS))
         if keys and distinct > gainrows.MAX_DESIGNS:
             why = (f"evaluated per run up to {gainrows.MAX_DESIGNS} distinct controller designs (about 0.5 s of a "
-                   f"worker each: pt_codegen/sweep/gainrows.py); these runs have {distinct:g}: draw the gains from "
+                   f"worker each: pt_codegen/sweep/gainrows.py); these runs have "
+                   + (f"{distinct:g}" if math.isfinite(distinct) else "one per run (a gain drawn from a range)")
+                   + ": draw the gains from "
                    "lists of values, or take fewer samples")
             self.left_out.update({k: why for k in sorted(keys)})
             return set()

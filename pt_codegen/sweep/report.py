@@ -143,8 +143,9 @@ def summary_text(ctx: Context, res, totals: Totals, conditions, plots: list[str]
                   "Each condition (pt_codegen.analysis.conditions, the rows that can gate) is evaluated on each run's "
                   "controller design" + (": every checkable row." if ctx.conditions == "all" else
                                          ": the rows in closed form (a relation between design numbers), from that "
-                                         "relation, and the gain-dependent rows of pt_codegen/sweep/gainrows.py, each "
-                                         "computed for the run on the step it runs."), ""]
+                                         "relation" + (", and the gain-dependent rows of pt_codegen/sweep/gainrows.py, "
+                                                       "each computed for the run on the step it runs."
+                                                       if conditions.gain is not None else ".")), ""]
         if conditions.left_out:
             lines += ["Rows of the report not evaluated per run, and why:", "",
                       *[f"- `{k}`: {why}" for k, why in conditions.left_out.items()], ""]
