@@ -23,7 +23,7 @@ parameters (gains, times) in place of the build's:
   true a0 and b0 (a1 the model's, as margins.py takes it) has spectral radius below 1: the run
   lies inside the a0/b0 boundaries margins.py predicts.
 
-They cost about 0.5 s of a worker per distinct controller design (the Newton grid is most of it;
+They cost 0.5 to 0.8 s of a worker per distinct controller design (the Newton grid is most of it;
 every result is cached by its inputs), so they are evaluated per run up to
 :data:`MAX_DESIGNS` distinct controller designs; beyond, the summary says so, row by row.
 Only the designs of pteso_ptsmc (the report of :mod:`pt_codegen.analysis.conditions.pteso_ptsmc`)
@@ -65,7 +65,7 @@ def margin_rows_why(evaluated: bool) -> dict[str, str]:
 
 #: The tanh slopes of the sampled closed loop's rows (``sampled.closed_loop.<method>.tanh<w>``).
 SLOPES = (1, 0)
-#: Per-run evaluation up to this many distinct controller designs (about 0.5 s of a worker each).
+#: Per-run evaluation up to this many distinct controller designs (0.5 to 0.8 s of a worker each).
 MAX_DESIGNS = 256
 #: The condition set these rows belong to.
 REPORT = report.__name__

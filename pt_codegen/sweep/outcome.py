@@ -180,7 +180,7 @@ class Verdicts:
         if any(gainrows.TRUE_PLANT in gainrows.applies(d) for d in variants.values()):
             self.left_out.update(gainrows.margin_rows_why(true_plant and distinct <= gainrows.MAX_DESIGNS))
         if keys and distinct > gainrows.MAX_DESIGNS:
-            why = (f"evaluated per run up to {gainrows.MAX_DESIGNS} distinct controller designs (about 0.5 s of a "
+            why = (f"evaluated per run up to {gainrows.MAX_DESIGNS} distinct controller designs (0.5 to 0.8 s of a "
                    f"worker each: pt_codegen/sweep/gainrows.py); these runs have "
                    + (f"{distinct:g}" if math.isfinite(distinct) else "one per run (a gain drawn from a range)")
                    + ": draw the gains from "
