@@ -140,6 +140,17 @@ def test_resume_refuses_another_command(tmp_path, capsys, clean):
     assert (out / "results.parquet").read_bytes() == before
 
 
+def test_resume_refuses_another_pt_codegen(tmp_path, capsys, clean, monkeypatch):
+    """--resume by other code (the package's sources changed): refused, its rows could differ."""
+    from pt_codegen.core import derivations
+
+    out = tmp_path / "s"
+    shutil.copytree(clean, out)
+    real = derivations.code_fingerprint
+    monkeypatch.setattr(derivations, "code_fingerprint", lambda: real() + "-edited")
+    _one_line(capsys, _sweep(out, *MC, "--resume"), "the design differs", "pt-codegen version changed")
+
+
 @pytest.mark.long
 def test_retried_and_persistent_chunk_failures(tmp_path, capsys, monkeypatch, clean):
     """A chunk failing once is retried (Dask retries=) and the results are those of a clean sweep;

@@ -72,9 +72,13 @@ def recorded_options(args) -> dict:
 
 
 def fingerprint(ctx) -> str:
-    """The design a sweep ran: the base design's values and every build's source hash."""
+    """The design a sweep ran and the code that ran it: the base design's values, every build's
+    source hash and the package's code (a --resume by another pt-codegen would mix rows of two
+    versions, e.g. other condition columns, into one result)."""
+    from pt_codegen.core.derivations import code_fingerprint
+
     text = repr((ctx.base.scheme, sorted((k, repr(v)) for k, v in ctx.base.values.items()),
-                 sorted(src.key for src in ctx.builds.values())))
+                 sorted(src.key for src in ctx.builds.values()), code_fingerprint()))
     return hashlib.sha256(text.encode()).hexdigest()[:32]
 
 
