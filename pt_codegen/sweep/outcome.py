@@ -112,7 +112,8 @@ def gating_rows(design: Design) -> tuple:
 
 
 #: ``auto`` evaluates every row (``all``) when the runs have at most this many distinct controller
-#: designs, else only the closed-form rows (``closed``): a full report costs about 0.3 s per design.
+#: designs, else ``closed``: a full report costs seconds of SymPy per design (5.9 s for sim-a, cold;
+#: read from the disk cache after).
 AUTO_MAX_DESIGNS = 16
 MODES = ("auto", "all", "closed", "none")
 #: Why ``closed`` mode leaves out a row that neither is a relation between design numbers nor is
@@ -130,9 +131,11 @@ class Verdicts:
     alone when nothing folded is swept): the columns are the rows checkable on any of them, in
     report order, and a row applies to a run only when its build's report has it (the implicit
     and the explicit law have different rows).  ``all``: :func:`pt_codegen.analysis.conditions.check_design`
-    (the rows that can gate) once per distinct design; ``closed``: only the rows whose symbolic
-    form is a relation between design numbers, evaluated per run from that relation
-    (microseconds); ``none``: no columns."""
+    (the rows that can gate) once per distinct design; ``closed``: the rows whose symbolic form
+    is a relation between design numbers, evaluated per run from that relation (microseconds),
+    and the gain-dependent rows of :mod:`.gainrows` on the step each run runs (up to
+    ``gainrows.MAX_DESIGNS`` distinct designs); ``none``: no columns.  Every row left out is in
+    :attr:`left_out` with its reason."""
 
     def __init__(self, variants: dict[tuple, Design], mode: str = "all", distinct: float = 1,
                  true_plant: bool = False) -> None:
