@@ -32,8 +32,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import sympy as sp
 
+from pt_codegen.analysis.conditions import has_deployed_rows
 from pt_codegen.analysis.conditions.margins import margins
-from pt_codegen.design.design import Design
+from pt_codegen.design.design import Design, specs_for
 from pt_codegen.lowering.discretize import build_step
 from pt_codegen.model import signals
 from pt_codegen.model.plant import plant_rhs
@@ -53,6 +54,8 @@ SCAN_RANGE = {"plant.b0": (0.1, 10.0), "plant.a0": (0.05, 20.0)}
 #: Points per scan curve (the plot of the figures over the whole SCAN_RANGE).
 CURVE_POINTS = 48
 X0_B = (20.0, 0.0)
+#: The factors of the 27-plant grid (a0, a1, b0 each).
+GRID_FACTORS = (0.8, 1.0, 1.2)
 NOISE = (1e-3, 1e-2, 1e-1)
 SEEDS = (0, 1, 2)
 #: (case id, delay the code plans for, delay the loop applies)
@@ -202,7 +205,7 @@ def nominal_cases(design: Design) -> list[Case]:
 
 def grid_case(design: Design) -> Case:
     """The 27 true plants."""
-    axes = [Axis(f"plant.{k}", tuple(design.get(f"plant.{k}") * f for f in (0.8, 1.0, 1.2))) for k in ("a0", "a1", "b0")]
+    axes = [Axis(f"plant.{k}", tuple(design.get(f"plant.{k}") * f for f in GRID_FACTORS)) for k in ("a0", "a1", "b0")]
     runs = run_points(design, axes)
     return Case("grid27", "27 plants (a0, a1, b0 x0.8, x1, x1.2)", worst(runs), runs)
 
@@ -255,10 +258,17 @@ def noise_cases(design: Design) -> list[Case]:
 def delay_cases(design: Design) -> list[Case]:
     """The loop's delay set apart from the code's."""
     out = []
+    offered = get_scheme(design.scheme).DELAYS
     for name, planned, applied in DELAYS:
+        label = f"code for delay {planned}, command applied {applied} sample(s) late"
+        if str(planned) not in offered:
+            out.append(Case(name, label, {k: math.nan for k in FIGURES}, [],
+                            f"not run: design.delay = {planned} is not offered by {design.scheme} "
+                            f"(allowed: {', '.join(offered)})"))
+            continue
         d = design.with_values(design__delay=str(planned)) if design.delay != planned else design
         runs = run_points(d, _x0_axes(design.get("scenario.x0")), applied=applied)
-        out.append(Case(name, f"code for delay {planned}, command applied {applied} sample(s) late", worst(runs), runs))
+        out.append(Case(name, label, worst(runs), runs))
     return out
 
 
@@ -270,7 +280,8 @@ TOLERANT_MISS_GAIN = 0.25
 def offered_delay_case(design: Design) -> list[Case]:
     """The offered delay-tolerant law (design.miss_gain = TOLERANT_MISS_GAIN), its command applied
     one sample later than its code plans (none when the design already uses it)."""
-    if design.controller != "implicit" or design.values.get("design.miss_gain") == TOLERANT_MISS_GAIN:
+    if (design.controller != "implicit" or "design.miss_gain" not in specs_for(design.scheme)
+            or design.values.get("design.miss_gain") == TOLERANT_MISS_GAIN):
         return []
     d = design.with_values(design__miss_gain=TOLERANT_MISS_GAIN)
     runs = run_points(d, _x0_axes(design.get("scenario.x0")), applied=d.delay + 1)
@@ -306,8 +317,10 @@ def stage_case(design: Design) -> Case:
 def prediction_cases(design: Design, scans: list[Case]) -> list[Case]:
     """The boundaries predicted from the generated step (:mod:`pt_codegen.analysis.conditions.margins`)
     against the observed ones: ``rel_error`` = |predicted / observed - 1|, observed = the geometric
-    middle of the scan's final bracket (nan when either side finds no boundary in its range)."""
-    if design.controller != "implicit":
+    middle of the scan's final bracket (nan when either side finds no boundary in its range).
+    Only for a scheme whose conditions carry these rows (``has_deployed_rows``: the baselines'
+    steps have no steady phase the linearisation can take)."""
+    if design.controller != "implicit" or not has_deployed_rows(design.scheme):
         return []
     m = margins(design, build_step(design))
     by = {c.id: c for c in scans}
