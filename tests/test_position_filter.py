@@ -55,6 +55,7 @@ def test_gain_minimises_the_bound_and_is_one_without_noise():
         assert 0 < K < 1 and f(K) <= min(f(K * 0.9), f(K * 1.1))
 
 
+@pytest.mark.long
 def test_conditions_row_of_the_filter(tmp_path, monkeypatch):
     """`conditions --json` on a design stating design.noise_std: the filter's row holds (bound
     below sigma); planted defect: a gain of 1 (no filtering) -> the row fails."""
