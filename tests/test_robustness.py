@@ -131,6 +131,7 @@ def test_scoreboard_command_writes_its_folder(tmp_path, sim_a):
     assert {p.name: p.read_bytes() for p in out.iterdir()} == first
 
 
+@pytest.mark.long
 def test_noise_rows_run_the_law_built_for_the_stated_noise(monkeypatch):
     """sigma = 1e-2: the law built for the stated design.noise_std meets issue 18's target (<= 6e-3
     um, TV(u) <= 12 V) and the unstated law beside it does not; planted defect: the stated row
