@@ -17,7 +17,6 @@ from pt_codegen.backends.casadi import bare_state, step_function
 from pt_codegen.toolchain.build import STRICT_FLAGS, compile_object, find_compiler, CompilerMissing
 from pt_codegen.design.design import load_design
 from pt_codegen.lowering.discretize import build_step
-from pt_codegen.codegen.emit import render
 from pt_codegen.codegen.emit import generate
 from pt_codegen.model.plant import plant_rhs
 from pt_codegen.model.schemes import fteso_csmc, get_scheme, spteso_ptnsmc
@@ -294,17 +293,18 @@ def test_pow_bit_identical_c_python() -> None:
 # --- the committed generated code ----------------------------------------------------------
 
 @pytest.mark.parametrize("key", list(COMMITTED))
-def test_committed_generated_is_fresh(key: tuple[str, str]) -> None:
-    """generated/<dir> is what the current code renders for the preset, byte for byte (so the
-    pteso_ptsmc folder also proves its output did not change with the generalisation)."""
-    from pt_codegen.codegen.outdir import prepared
+def test_committed_generated_is_fresh(key: tuple[str, str], tmp_path: Path) -> None:
+    """generated/<dir> is what `pt-codegen generate` writes for the preset, byte for byte (its
+    header's predicted margins included; so the pteso_ptsmc folder also proves its output did
+    not change with the generalisation)."""
+    from pt_codegen.commands.generate import margin_notes, margin_summary
 
     d = load_design(*key)
-    files = prepared(render(build_step(d), d))
+    fresh = generate(d, tmp_path, notes=margin_notes(margin_summary(d)))
     folder = GENERATED / COMMITTED[key]
-    assert sorted(p.name for p in folder.iterdir()) == sorted(files)
-    for name, text in files.items():
-        assert (folder / name).read_text(encoding="utf-8") == text, name
+    assert sorted(p.name for p in folder.iterdir()) == sorted(p.name for p in fresh.iterdir())
+    for p in sorted(fresh.iterdir()):
+        assert (folder / p.name).read_bytes() == p.read_bytes(), p.name
 
 
 @pytest.mark.parametrize("compiler", ["gcc", "clang"])

@@ -1,6 +1,6 @@
 """The mutation suite's fast part: every planted edit still applies to the current code, and a
-few mutants (an emitted status defect, a default that disagrees with the manifest, a generator
-defect in the result check) are killed.  ``make test-mutants`` runs them all."""
+few mutants (an emitted safe-output defect, a default that disagrees with the manifest, a generator
+defect in the input check) are killed.  ``make test-mutants`` runs them all."""
 from __future__ import annotations
 
 import pytest
@@ -21,7 +21,7 @@ def test_every_mutant_edit_applies():
             assert old != new, m.name
 
 
-@pytest.mark.parametrize("name", ["emitted-xh3-next-unchecked", "emitted-default-gain-changed", "step-xh3-next-unchecked"])
+@pytest.mark.parametrize("name", ["emitted-safe-output-changed", "emitted-default-gain-changed", "step-no-input-bounds"])
 def test_mutant_is_killed(name):
     """Planted in a copy, the defect makes verify fail (a fresh process; the generator mutant
     generates its designs with the mutated copy)."""

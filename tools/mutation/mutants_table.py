@@ -27,6 +27,13 @@ class Mutant:
     why: str = ""  # why it may survive (an equivalent mutant), shown for survivors
 
 
+#: Why dropping xh3_next from the result check is an equivalent mutant since the default law's d_hat'
+#: bias (design.bias = dhat_rate).
+XH3_IN_U = ("equivalent since the default law's d_hat' bias (design.bias = dhat_rate): xh3_next enters u_raw through "
+            "(xh3_next - xh3)/Ts, so a non-finite xh3_next makes u_raw non-finite (sim-a has no command limit to clamp "
+            "it) and the sample is rejected anyway")
+
+
 def _g(name, area, what, path, old, new, designs=BOTH, check="verify", why=""):
     return Mutant(name, "generator", area, what, ((path, old, new),), designs, check, why)
 
@@ -122,7 +129,8 @@ MUTANTS = [
        "                v = to_float32(v)\n", "                pass\n"),
     # --- the whole-step lowering
     _g("step-xh3-next-unchecked", "lowering (step)", "xh3_next dropped from the result check", STEP,
-       'if k != "u_prev" and k not in prog.cache_fields]', 'if k not in ("u_prev", "xh3") and k not in prog.cache_fields]'),
+       'if k != "u_prev" and k not in prog.cache_fields]', 'if k not in ("u_prev", "xh3") and k not in prog.cache_fields]',
+       why=XH3_IN_U),
     _g("step-no-input-bounds", "lowering (step)", "input bounds not checked (finiteness only)", STEP,
        "        if f.name in prog.input_limits:\n", "        if False:\n"),
     _g("step-safe-command-zero", "lowering (step)", "safe output u = 0 instead of the held command", STEP,
@@ -217,7 +225,7 @@ MUTANTS = [
        [(f"{SIM_A}/{SIM_A}.c", "if (isfinite(u_raw) && isfinite(xh1_next)", "if (isfinite(xh1_next)"),
         (f"{SIM_A}/{SIM_A}_ref.py", "if (math.isfinite(u_raw)\n                        and math.isfinite(xh1_next)",
          "if (math.isfinite(xh1_next)")]),
-    _e("emitted-xh3-next-unchecked", "xh3_next dropped from the result check (C and Python)",
+    _e("emitted-xh3-next-unchecked", "xh3_next dropped from the result check (C and Python)", why=XH3_IN_U, edits=
        [(f"{SIM_A}/{SIM_A}.c", " && isfinite(xh3_next)", ""),
         (f"{SIM_A}/{SIM_A}_ref.py", "\n                        and math.isfinite(xh3_next)", "")]),
     _e("emitted-safe-output-changed", "safe output u = 0 instead of the held command (C and Python)",
