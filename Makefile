@@ -13,7 +13,7 @@ GENERATED_DESIGNS := pteso_ptsmc:sim-a pteso_ptsmc:sim-b pteso_ptsmc:exp \
                      spteso_ptnsmc:sim-a spteso_ptnsmc:exp fteso_csmc:exp
 GENERATED_SINGLE  := pteso_ptsmc:sim-a pteso_ptsmc:exp
 
-.PHONY: setup demo test test-ci-slow test-slow test-mutants test-sanitize longrun float32-report generated results sampled reproduce conditions cross bench bench-sampled sweep-demo sweep-bench sweep-startup sweep-scaling sweep-study pil pil-short elementary-report clean help robustness cross-isa misra tune-docs
+.PHONY: setup demo test test-ci-slow test-slow test-mutants test-sanitize longrun float32-report generated results sampled reproduce conditions cross bench bench-sampled sweep-demo sweep-bench sweep-startup sweep-scaling sweep-study pil pil-short elementary-report clean help robustness cross-isa misra tune-docs tune-exp reproduce-tuned
 
 help:
 	@echo "make demo       set up .venv, generate + verify + simulate pteso_ptsmc sim-a (results in $(DEMO)/)"
@@ -39,7 +39,9 @@ help:
 	@echo "make sweep-demo a k0 x k1 gain grid over a +-20% true plant on Dask (results in $(SWEEP_DEMO)/)"
 	@echo "make sweep-startup  sweep start-up: command to first chunk, whole 2-run sweep (fresh LocalCluster, warm scheduler) -> docs/sweep.md"
 	@echo "make robustness the robustness scoreboard of the deployed loop (noise, delay, model error) -> docs/robustness.md"
-	@echo "make tune-docs  the pt-codegen tune runs of docs/tune.md -> docs/tune/"
+	@echo "make tune-docs  the pt-codegen tune runs of docs/tune.md -> docs/tune/ (tune-exp included)"
+	@echo "make tune-exp   the three schemes tuned on the simulated stage (exp), same budget/span/seed -> docs/tune/exp-stage/"
+	@echo "make reproduce-tuned  tune-exp, then make reproduce TUNED=docs/tune/exp-stage (both Table 2 analogues)"
 	@echo "make sweep-bench  sweep throughput vs simulate --rate sampled, 1 and 2 workers, a 12500-run sweep -> docs/sweep.md"
 	@echo "make sweep-scaling  2-worker throughput over twice 1 worker's (target 90 %), with uptime -> docs/sweep.md"
 	@echo "make sweep-study  10^5-run Monte Carlo: 27 plants, noise, gains; predicted vs observed boundary -> docs/sweep.md"
@@ -192,18 +194,24 @@ robustness: $(STAMP)
 	@for p in $(ROBUSTNESS_PRESETS); do nice $(PTC) robustness pteso_ptsmc --preset $$p --tradeoff --out docs/robustness/$$p; test $$? -le 1 || exit 1; done
 	$(PY) -m pt_codegen.reports.robustness docs/robustness.md $(addprefix docs/robustness/,$(ROBUSTNESS_PRESETS))
 
-# docs/tune/: the tune runs docs/tune.md reports (exit 1, no feasible candidate, is a measured
-# result for pteso_ptsmc exp from the paper's gains).
+# docs/tune/: the tune runs docs/tune.md reports.  tune-exp is the retuned comparison's input
+# (issue 21, item 2): the three schemes on the simulated stage with the same budget, span and seed,
+# the paper's Table 1 gains as every start, into one folder (exit 1, no feasible candidate, would
+# be a measured result: the comparison then says so for that scheme).
 TUNE = nice $(PTC) tune --quiet --seed 0
-tune-docs: $(STAMP)
+TUNE_EXP_DIR ?= docs/tune/exp-stage
+TUNE_EXP_BUDGET ?= 96
+TUNE_EXP_SPAN ?= 100
+TUNE_EXP_SCHEMES := pteso_ptsmc spteso_ptnsmc fteso_csmc
+tune-exp: $(STAMP)
+	@for s in $(TUNE_EXP_SCHEMES); do $(TUNE) $$s --preset exp --plant stage --budget $(TUNE_EXP_BUDGET) \
+	    --span $(TUNE_EXP_SPAN) --out $(TUNE_EXP_DIR); test $$? -le 1 || exit 1; done
+tune-docs: $(STAMP) tune-exp
 	$(TUNE) pteso_ptsmc --preset sim-a --budget 64 --out docs/tune/pteso_ptsmc-sim-a
 	$(TUNE) pteso_ptsmc --preset sim-a --true a0=2244620,b0=68315000 --budget 64 --out docs/tune/pteso_ptsmc-sim-a-off30
-	$(TUNE) spteso_ptnsmc --preset exp --plant stage --budget 24 --out docs/tune/spteso_ptnsmc-exp-stage
-	$(TUNE) fteso_csmc --preset exp --plant stage --budget 24 --out docs/tune/fteso_csmc-exp-stage
-	$(TUNE) pteso_ptsmc --preset exp --design-file docs/tune/starts/pteso_ptsmc-exp.toml --plant stage --budget 24 \
-	    --out docs/tune/pteso_ptsmc-exp-stage-from-rho0-1000
-	$(TUNE) pteso_ptsmc --preset exp --plant stage --budget 48 --span 100 --workers 2 --out docs/tune/pteso_ptsmc-exp-stage; \
-	    test $$? -le 1
+# The retuned comparison end to end: the three tune runs, then docs/reproduction with both tables.
+reproduce-tuned: tune-exp
+	$(MAKE) reproduce TUNED=$(TUNE_EXP_DIR)
 
 clean:
 	rm -rf out build *.egg-info .pytest_cache

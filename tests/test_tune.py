@@ -75,7 +75,7 @@ def test_cases_are_the_scoreboards():
 
 def test_saturation_and_loss_are_penalised():
     """The objective's terms on planted traces: a command at its limit in 10 % of the samples adds
-    SAT_WEIGHT * 0.1; a diverged run scores LOST."""
+    SAT_WEIGHT * 0.1 to the case's error; a diverged case makes J = LOST."""
     d = load_design("pteso_ptsmc", "exp")
     n = 4001
     tr = np.zeros((n, len(TRACE)))
@@ -83,8 +83,47 @@ def test_saturation_and_loss_are_penalised():
     tr[: n // 10, TRACE.index("u")] = d.limits[1]
     fig = objective.figures(tr, False, d, objective.windows(d))
     assert fig["sat"] == pytest.approx(0.1, abs=1e-3)
-    assert objective.case_score(fig) == pytest.approx(objective.SAT_WEIGHT * fig["sat"], rel=1e-9)
-    assert objective.case_score({**fig, "diverged": 1.0}) == objective.LOST
+    assert objective.case_error(fig) == pytest.approx(objective.SAT_WEIGHT * fig["sat"], rel=1e-9)
+    assert objective.score({"a": fig, "b": {**fig, "diverged": 1.0}}) == (objective.LOST, "b")
+
+
+#: TV(u) after T2 of the planted chatter [V] (the stage-tuned laws of docs/tune.md: 25.7-629 V).
+CHATTER_TV = 300.0
+
+
+def _chattering(fig: dict, design, t1t2) -> dict:
+    """``fig`` with a planted chattering command: u alternating every sample, scaled to
+    CHATTER_TV of total variation after T2 (the error left as it was)."""
+    n = int(round(1.0 / design.Ts))
+    tr = np.zeros((n, len(TRACE)))
+    tr[:, TRACE.index("t")] = np.arange(n) * design.Ts
+    tr[:, TRACE.index("u")] = (-1.0) ** np.arange(n)
+    tr[:, TRACE.index("u")] *= CHATTER_TV / objective.figures(tr, False, design, t1t2)["tv"]
+    planted = objective.figures(tr, False, design, t1t2)
+    assert planted["flip"] > 0.99 and planted["tv"] == pytest.approx(CHATTER_TV)
+    return {**fig, "tv": fig["tv"] + planted["tv"], "flip": planted["flip"]}
+
+
+@pytest.mark.long
+@pytest.mark.parametrize("scheme, preset, plant", [("pteso_ptsmc", "sim-a", "model"),
+                                                   ("spteso_ptnsmc", "exp", "stage")])
+def test_a_law_chattering_on_the_nominal_case_ranks_below(scheme, preset, plant):
+    """The paper's gains' figures on the model (sim-a) and on the simulated stage (exp), and the
+    same figures with a chattering command planted into the NOMINAL case only, whose error is not
+    the worst: J must rank the planted candidate below (it was blind to this before, when only
+    the worst case's TV counted).  Same e1 everywhere, so only the chatter can rank it."""
+    require_compiler("gcc")
+    d = load_design(scheme, preset)
+    dims, _ = space.search_space(d)
+    keys = tuple(x.key for x in dims)
+    ev = Evaluator(d, keys, objective.cases(d, plant), plant)
+    start = {k: d.get(k) for k in keys}
+    per = ev.run([feasible.candidate(d, start)], [start])[0]
+    j, worst = objective.score(per)
+    assert worst != "nominal"
+    chat = {**per, "nominal": _chattering(per["nominal"], d, ev.windows)}
+    jc, worst_c = objective.score(chat)
+    assert worst_c == worst and jc > 1.5 * j
 
 
 def test_objective_is_worse_on_a_broken_candidate():
@@ -130,6 +169,44 @@ def test_infeasible_candidates_are_never_chosen():
     assert _independently_feasible(d, res.best.values)
 
 
+def test_row_violation_is_graded_in_decades():
+    """A failing row's violation is |log10(lhs / rhs)|: the relation's numeric right side (a
+    spectral radius < 1) before the row's second number; ungraded figures count UNGRADED."""
+    import sympy as sp
+
+    from pt_codegen.analysis.conditions import FAILS, Condition
+
+    rho = sp.Symbol("rho")
+    row = Condition("r", "g", "t", "s", "condition", sp.StrictLessThan(rho, 1), (("spectral radius", "1.1"),
+                                                                                ("rho", "1000")), FAILS)
+    assert feasible.row_violation(row) == pytest.approx(np.log10(1.1))
+    k2, bound = sp.symbols("k2 bound")
+    row = Condition("r", "g", "t", "s", "condition", sp.StrictGreaterThan(k2, bound), (("k2", "1e6"), ("b", "1e8")),
+                    FAILS)
+    assert feasible.row_violation(row) == pytest.approx(2.0)
+    row = Condition("r", "g", "t", "s", "condition", None, (("margin", "none in range"),), FAILS)
+    assert feasible.row_violation(row) == feasible.UNGRADED
+
+
+@pytest.mark.long
+def test_the_constraint_falls_toward_the_feasible_region(monkeypatch):
+    """pteso_ptsmc exp: the paper's gains fail controller.k2_design (the D~_eff bound grows as rho0
+    falls); raising rho0 alone must lower the graded constraint step by step down to 0 (feasible).
+    Planted defect: a flat violation (every failing row counts 1), which gives the sampler no
+    direction, is caught: the constraint no longer falls."""
+    require_compiler("gcc")
+    d = load_design("pteso_ptsmc", "exp")
+    prog = build_step(d)
+
+    def falls() -> bool:
+        v = [feasible.check(d, {"observer.rho0": r}, prog).violation for r in (20.0, 100.0, 200.0, 1000.0)]
+        return v[0] > v[1] > v[2] > v[3] == 0.0
+
+    assert falls()
+    monkeypatch.setattr(feasible, "row_violation", lambda row: 1.0)
+    assert not falls()
+
+
 @pytest.mark.long
 def test_a_tuner_that_ignores_the_conditions_is_caught(monkeypatch):
     """Planted defect: every candidate declared feasible.  With the delay margin required, sim-a's
@@ -166,7 +243,7 @@ def test_same_seed_gives_byte_identical_design_files(tmp_path):
     d = load_design("fteso_csmc", "exp", tmp_path / "r0" / "fteso_csmc_exp.toml")
     tuned = tomllib.loads(a.decode())
     assert d.get("controller.k6") == tuned["controller"]["k6"]
-    assert (tmp_path / "r0" / "convergence.png").read_bytes()[:4] == b"\x89PNG"
+    assert (tmp_path / "r0" / "fteso_csmc_exp_convergence.png").read_bytes()[:4] == b"\x89PNG"
 
 
 @pytest.mark.long
@@ -176,7 +253,7 @@ def test_ctrl_c_keeps_the_best_so_far(tmp_path):
     require_compiler("gcc")
     r = _tune_fteso(tmp_path, "cut", 40, {search.INTERRUPT_HOOK: "1"})
     assert r.returncode == 130, r.stderr[-500:]
-    rep = (tmp_path / "cut" / "report.md").read_text()
+    rep = (tmp_path / "cut" / "fteso_csmc_exp.md").read_text()
     assert "interrupted by Ctrl-C" in rep and f"({search.BATCH} evaluated" in rep
     assert (tmp_path / "cut" / "fteso_csmc_exp.toml").is_file()
 

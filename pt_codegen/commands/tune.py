@@ -25,8 +25,9 @@ def add_parser(sub) -> None:
                     "`generate` and the deployed-loop margins of `conditions`) and is scored on the batch simulator by "
                     "the objective of pt_codegen/tune/objective.py (worst case over the nominal plant, the 27-plant "
                     "grid's corners and noise on y, with TV(u) and saturation penalties). Writes DIR/<scheme>_<preset>.toml "
-                    "(loadable by `generate --design-file`; the name `reproduce --tuned` reads), DIR/report.md, DIR/convergence.png and the robustness "
-                    "scoreboard of the tuned design (DIR/scoreboard/).")
+                    "(loadable by `generate --design-file`; the name `reproduce --tuned` reads), DIR/<scheme>_<preset>.md (the report), "
+                    "DIR/<scheme>_<preset>_convergence.png and the robustness scoreboard of the tuned design "
+                    "(DIR/<scheme>_<preset>_scoreboard/); the three schemes of a comparison share one DIR.")
     add_design_args(p)
     p.add_argument("--plant", choices=PLANTS, default="model",
                    help="tune on the model plant (2) (default) or on the simulated piezo stage (needs an estimated "

@@ -6,7 +6,7 @@
 * :mod:`.feasible`: the conditions a candidate must meet before it is simulated;
 * :mod:`.evaluate`: a batch of candidates x cases as one plan of the sweep engine;
 * :mod:`.search`: the seeded Optuna loop (ask a batch, run it, tell in a fixed order);
-* :mod:`.output`: the tuned design file, report.md and the convergence PNG.
+* :mod:`.output`: the tuned design file, its report and the convergence PNG (named after the design file).
 
 Layer: below ``commands``/``reports``, above ``sweep`` and ``analysis`` (pyproject's contract).
 """

@@ -1,9 +1,9 @@
-"""The objective ``tune`` minimises, stated here once (report.md prints :func:`describe`).
+"""The objective ``tune`` minimises, stated here once (the report prints :func:`describe`).
 
 For a candidate's gains, each case c is one closed loop on the batch simulator (the generated
 step at Ts, the plant integrated between samples, the command held)::
 
-    J = max over c of  e1_c + TV_WEIGHT * tv_c + SAT_WEIGHT * sat_c        [um]
+    J = max over c of (e1_c + SAT_WEIGHT * sat_c)  *  (1 + max over c of tv_c / TV_SCALE)        [um]
 
 * e1: max |x1 - xd| at the samples for t >= T2, the TRUE position's error [um];
 * tv: total variation of u over t >= T2 [V];
@@ -11,7 +11,15 @@ step at Ts, the plant integrated between samples, the command held)::
   0 for a design without limits);
 * T2 (and T1) are the START design's window starts (``metric_times``), so a candidate that moves
   its prescribed times (``--times``) is judged on the same window as the start;
-* a case that diverged, or whose e1 or tv is not finite, scores LOST.
+* a case that diverged, or whose e1 or tv is not finite, makes J = LOST.
+
+The TV(u) factor is taken over EVERY case, the nominal one included, and it multiplies the worst
+error: a law that chatters in any case pays in proportion to its error, whatever plant sets the
+error (an added TV term of the worst case alone let the stage-tuned laws chatter on the nominal
+stage, TV(u) 25-630 V, because a grid corner set J and the nominal TV never counted).  Being a
+factor, the penalty is scale-free: the same rule ranks sim-a's um-thousandths and the stage's
+tenths of a um.  A smooth loop's command needs ~5 V of TV after T2 (factor ~1.05); the paper's
+SPTESO-PTNSMC gains on the stage, 98 V (x1.98); a law chattering at 318 V, x4.2.
 
 The cases reuse the robustness scoreboard's definitions (:mod:`pt_codegen.sweep.scoreboard`): the
 nominal plant from the design's x0; the 8 corners of its 27-plant grid (a0, a1, b0 each at the
@@ -38,9 +46,8 @@ from pt_codegen.sweep.csim import TRACE
 from pt_codegen.sweep.outcome import run_metrics
 from pt_codegen.sweep.plan import Plan
 
-#: um per volt of TV(u) after T2 (1e-4: a law chattering on the stage, TV(u) ~ 300-1000 V after T2,
-#: pays 0.03-0.1 um, as much as its error there; a smooth sim-a loop, ~5 V, pays 5e-4 um).
-TV_WEIGHT = 1e-4
+#: The TV(u) after T2 [V] that doubles J (see the module docstring).
+TV_SCALE = 100.0
 #: um per unit fraction of samples at a command limit.
 SAT_WEIGHT = 1.0
 #: The score of a case that diverged or has a non-finite figure [um].
@@ -90,25 +97,37 @@ def figures(trace: np.ndarray, diverged: bool, design: Design, t1t2: tuple[float
             "flip": float(m["flip_fraction_after_T2"]), "diverged": float(bool(diverged))}
 
 
-def case_score(fig: dict[str, float]) -> float:
-    """One case's term of J."""
-    if fig["diverged"] or not (math.isfinite(fig["e1"]) and math.isfinite(fig["tv"])):
-        return LOST
-    return fig["e1"] + TV_WEIGHT * fig["tv"] + SAT_WEIGHT * fig["sat"]
+def lost(fig: dict[str, float]) -> bool:
+    """The case diverged or has a non-finite figure."""
+    return bool(fig["diverged"]) or not (math.isfinite(fig["e1"]) and math.isfinite(fig["tv"]))
+
+
+def case_error(fig: dict[str, float]) -> float:
+    """One case's error term: e1 + SAT_WEIGHT * sat [um] (LOST when the case is lost)."""
+    return LOST if lost(fig) else fig["e1"] + SAT_WEIGHT * fig["sat"]
+
+
+def tv_factor(per_case: dict[str, dict[str, float]]) -> float:
+    """1 + the largest TV(u) after T2 over every case / TV_SCALE."""
+    return 1.0 + max(per_case[c]["tv"] for c in per_case) / TV_SCALE
 
 
 def score(per_case: dict[str, dict[str, float]]) -> tuple[float, str]:
-    """(J, the case that sets it)."""
-    worst = max(per_case, key=lambda c: (case_score(per_case[c]), c))
-    return case_score(per_case[worst]), worst
+    """(J, the case of the worst error) (J = LOST when a case is lost)."""
+    worst = max(per_case, key=lambda c: (case_error(per_case[c]), c))
+    if lost(per_case[worst]):
+        return LOST, worst
+    return case_error(per_case[worst]) * tv_factor(per_case), worst
 
 
 def describe(design: Design, plant: str, true: dict[str, float] | None) -> list[str]:
-    """The objective and its cases as Markdown lines for report.md."""
+    """The objective and its cases as Markdown lines for the report."""
     t1, t2 = windows(design)
-    lines = [f"J = max over the cases of  e1 + {TV_WEIGHT:g} um/V * TV(u) + {SAT_WEIGHT:g} um * (fraction of samples "
-             f"at a command limit)  [um]; e1 = max |x1 - xd| for t >= {t2:g} s (the start design's T2), TV(u) over the "
-             f"same window; a diverged case scores {LOST:g}.", "",
+    lines = [f"J = max over the cases of (e1 + {SAT_WEIGHT:g} um * (fraction of samples at a command limit)) * "
+             f"(1 + max over the cases of TV(u) / {TV_SCALE:g} V)  [um]; e1 = max |x1 - xd| for t >= {t2:g} s (the start "
+             f"design's T2), TV(u) over the same window; the TV factor counts every case, the nominal one too, so a law "
+             f"that chatters in any case ranks below a smooth one of the same error; a diverged case makes J = {LOST:g}.",
+             "",
              f"Cases ({'simulated stage' if plant == 'stage' else 'model plant (2)'}, true plant "
              f"{'--true ' + ', '.join(f'{k}={v:g}' for k, v in sorted(true.items())) if true else 'the model'}):", ""]
     lines += [f"- `{c.id}`: " + ", ".join(f"{k} = {v:.6g}" for k, v in c.values.items()) for c in cases(design, plant, true)]

@@ -1,4 +1,8 @@
-"""What ``tune`` writes: the tuned design file (TOML), report.md and the convergence PNG.
+"""What ``tune`` writes: the tuned design file (TOML), its report and the convergence PNG.
+
+Every name starts with the design file's stem ``<scheme>_<preset>``, so the three schemes' runs
+of a comparison share one folder (``reproduce --tuned DIR`` reads them there) and a second run of
+one scheme replaces only its own files.
 
 The design file holds every key whose value differs from the preset (the tuned gains, and what
 ``--design-file`` and the options changed), so ``pt-codegen generate DESIGN --preset P
@@ -19,8 +23,10 @@ from pt_codegen.tune.space import Dimension
 SECTIONS = ("design", "plant", "observer", "controller", "limits", "evaluation", "scenario")
 #: The tuned design file's name, for a design of ``scheme`` and ``preset``.
 DESIGN_FILE = "{scheme}_{preset}.toml"
-REPORT = "report.md"
-HISTORY_PNG = "convergence.png"
+#: The other outputs, after the same stem: the report, the convergence plot, the scoreboard's folder.
+REPORT = "{stem}.md"
+HISTORY_PNG = "{stem}_convergence.png"
+SCOREBOARD_DIR = "{stem}_scoreboard"
 
 
 def _toml_value(v) -> str:
@@ -36,6 +42,11 @@ def _toml_value(v) -> str:
 def design_file_name(design: Design) -> str:
     """The tuned design file's name: ``<scheme>_<preset>.toml``."""
     return DESIGN_FILE.format(scheme=design.scheme, preset=design.preset)
+
+
+def output_name(template: str, design: Design) -> str:
+    """REPORT, HISTORY_PNG or SCOREBOARD_DIR for ``design``: after the design file's stem."""
+    return template.format(stem=design_file_name(design).removesuffix(".toml"))
 
 
 def design_file(design: Design, header: list[str]) -> str:

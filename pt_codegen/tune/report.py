@@ -1,4 +1,4 @@
-"""report.md of ``tune``: the objective, the search space, the conditions, start against tuned,
+"""The report of ``tune`` (<scheme>_<preset>.md): the objective, the search space, the conditions, start against tuned,
 the convergence and the scoreboard of the tuned design."""
 from __future__ import annotations
 
@@ -49,11 +49,12 @@ def page(design: Design, meta: dict, dims: list, folded: list[str], result: Resu
              "## Search space", "", space.__doc__.strip().split("\n\n")[0].replace("\n", " "), "",
              "Held (folded into the generated code): " + (", ".join(f"`{k}`" for k in folded) or "none") + ".", "",
              "## Conditions", "", feasible.__doc__.strip().replace("\n", " ").split("Rows that need")[0].strip(), "",
-             f"Infeasible candidates are penalised (told J = {feasible.INFEASIBLE:g} and a violated constraint) and "
+             f"Infeasible candidates are penalised (told J = {feasible.INFEASIBLE:g} and a constraint graded by how far their "
+             "rows fail, the sum of the failing rows' |log10(lhs / rhs)|) and "
              "never simulated or chosen.  "
              f"{sum(not t.verdict.ok for t in result.trials)} of {len(result.trials)} candidates were infeasible"
              f"{_failing_counts(result)}.", "",
-             *output.conditions_table(start, best), "", "## Convergence", "", f"![convergence]({output.HISTORY_PNG})",
+             *output.conditions_table(start, best), "", "## Convergence", "", f"![convergence]({output.output_name(output.HISTORY_PNG, design)})",
              "", *meta["timing"], ""]
     lines += ["## Scoreboard of the tuned design", ""]
     lines += [scoreboard_md] if scoreboard_md else [meta.get("scoreboard_note", "not run"), ""]

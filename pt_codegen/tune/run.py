@@ -15,7 +15,6 @@ from pt_codegen.tune.space import SPAN, search_space
 
 #: Exit status of an interrupted run (the best point so far written).
 EXIT_INTERRUPTED = 130
-SCOREBOARD_DIR = "scoreboard"
 
 
 @dataclass(frozen=True)
@@ -73,10 +72,11 @@ def _scoreboard(out, tuned: Design) -> str:
     rows = rep.rows(cases, tuned.scheme, tuned.preset)
     meta = {"design": tuned.name, "scheme": tuned.scheme, "preset": tuned.preset, "Ts": tuned.Ts,
             "controller": tuned.controller, "delay": tuned.delay, "files": sorted([rep.JSON_NAME, *images])}
+    folder = output.output_name(output.SCOREBOARD_DIR, tuned)
     for name, data in images.items():
-        out.write_bytes(f"{SCOREBOARD_DIR}/{name}", data)
-    out.write_text(f"{SCOREBOARD_DIR}/{rep.JSON_NAME}", rep.document(meta, rows))
-    return rep.page(meta, rows, sorted(images), prefix=f"{SCOREBOARD_DIR}/", level=3)
+        out.write_bytes(f"{folder}/{name}", data)
+    out.write_text(f"{folder}/{rep.JSON_NAME}", rep.document(meta, rows))
+    return rep.page(meta, rows, sorted(images), prefix=f"{folder}/", level=3)
 
 
 def _timing(result: Result) -> list[str]:
@@ -86,7 +86,7 @@ def _timing(result: Result) -> list[str]:
 
 
 def tune_into(out, design: Design, opts: Options) -> int:
-    """Search, then write <scheme>_<preset>.toml, report.md, convergence.png and the scoreboard into ``out``."""
+    """Search, then write <scheme>_<preset>.toml, its report (.md), convergence plot and scoreboard into ``out``."""
     dims, folded, result, start = _search(design, opts)
     best = result.best
     tuned = feasible.candidate(design, best.values) if best else None
@@ -98,16 +98,17 @@ def tune_into(out, design: Design, opts: Options) -> int:
             f"pt-codegen tune: {design.scheme} preset {design.preset}, plant {opts.plant}, seed {opts.seed}, "
             f"budget {opts.budget}: candidate {best.number}, J = {best.score!r} um",
             f"load with: pt-codegen generate {design.scheme} --preset {design.preset} --design-file {name}"]))
-    out.write_bytes(output.HISTORY_PNG, output.convergence_png(result, start.score))
+    report_name, history = output.output_name(output.REPORT, design), output.output_name(output.HISTORY_PNG, design)
+    out.write_bytes(history, output.convergence_png(result, start.score))
     board = _scoreboard(out, tuned) if tuned is not None and opts.scoreboard and not result.interrupted else None
     plant = "simulated stage" if opts.plant == "stage" else "model plant (2)"
     meta = {"command": opts.command, "plant": plant, "plant_key": opts.plant, "true": opts.true, "seed": opts.seed,
             "budget": opts.budget, "timing": _timing(result), "scoreboard_note": note}
-    out.write_text(output.REPORT, report.page(design, meta, dims, folded, result, start, board))
+    out.write_text(report_name, report.page(design, meta, dims, folded, result, start, board))
     print(f"{design.name}: start J = {output._g(start.score)} um ({'feasible' if start.verdict.ok else 'infeasible'}), "
           f"tuned J = {output._g(best.score) if best else 'none feasible'} um after {len(result.trials)} candidates"
-          f"{' (interrupted)' if result.interrupted else ''}; wrote {output.REPORT}"
-          f"{', ' + name if tuned else ''}, {output.HISTORY_PNG}", file=sys.stderr)
+          f"{' (interrupted)' if result.interrupted else ''}; wrote {report_name}"
+          f"{', ' + name if tuned else ''}, {history}", file=sys.stderr)
     if result.interrupted:
         return EXIT_INTERRUPTED
     return 0 if best else 1

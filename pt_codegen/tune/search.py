@@ -5,7 +5,9 @@ their conditions (:mod:`.feasible`; on the Dask workers when there are some), ru
 engine (:mod:`.evaluate`) and tells every result in the order asked, so a given seed and budget
 give the same candidates and the same best point whatever the workers' timing.  The sampler's
 ``constant_liar`` spreads the candidates of one batch; an infeasible candidate is told
-:data:`~.feasible.INFEASIBLE` with a violated constraint (``Trial.set_constraint``, which the TPE sampler models).
+:data:`~.feasible.INFEASIBLE` with a violated constraint (``Trial.set_constraint``, which the TPE sampler models),
+graded by how far its rows fail (:attr:`.feasible.Verdict.violation`), so the sampler moves toward
+the feasible region from an infeasible start.
 
 Ctrl-C (SIGINT) stops after the candidate being checked or the batch being run; the trials told so
 far, and the best of them, are kept.
@@ -138,7 +140,7 @@ def search(design: Design, dims: list[Dimension], ev: Evaluator, prog: StepProgr
             result.runs += _simulate(design, ev, trials)
             result.sim_s += time.perf_counter() - s0
             for tr, t in zip(asked, trials):
-                tr.set_constraint("conditions", 0.0 if t.verdict.ok else 1.0)
+                tr.set_constraint("conditions", t.verdict.violation)
                 study.tell(tr, t.score if t.verdict.ok else feasible.INFEASIBLE)
             result.trials += trials
             bar.update(len(trials))
