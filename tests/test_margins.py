@@ -81,7 +81,7 @@ def test_delay_predictions_match_what_the_loop_does(sim_a):
 
 def test_conditions_json_rows_have_stable_unique_keys(tmp_path):
     """`conditions --json FILE`: every row once under its key, the new rows among them with
-    their verdicts (sim-a, default law: the b0 interval x1.484 holds over the band, the
+    their verdicts (sim-a, default law: the b0 interval x1.485 holds over the band, the
     one-sample delay fails)."""
     out = tmp_path / "c.json"
     assert main(["conditions", "pteso_ptsmc", "--preset", "sim-a", "--json", str(out)]) in (0, 1)
@@ -90,7 +90,7 @@ def test_conditions_json_rows_have_stable_unique_keys(tmp_path):
     assert len(keys) == len(set(keys))
     by = {r["key"]: r for r in doc["rows"]}
     assert by["sampled.generated.b0_interval"]["status"] == "holds"
-    assert by["sampled.generated.b0_interval"]["values"]["rho reaches 1 above"] == "x1.484"
+    assert by["sampled.generated.b0_interval"]["values"]["rho reaches 1 above"] == "x1.485"
     assert by["sampled.generated.delay_margin"]["status"] == "fails"
     assert "NOT the law generated" in by["sampled.implicit.gain_ratio_monotone"]["title"]
 
@@ -111,11 +111,37 @@ def test_json_document_refuses_duplicate_keys():
 
 def test_generate_summary_says_whether_a_delay_error_is_tolerated():
     """generate's line on the margins: the default delay-0 law does not tolerate the command one
-    sample late (margin 0.54 sample), the default delay-1 law (miss_gain 1/4) tolerates one off
-    either way, as the scoreboard observes (docs/robustness.md)."""
+    sample late (margin 0.55 sample), the offered law (miss_gain 1/4) does; the default delay-1
+    law (miss_gain 2/5, the miss carried over the predicted sample) does not either way: the
+    scoreboard sees it alternate, bounded (docs/robustness.md)."""
     from pt_codegen.commands.generate import margin_summary
 
     d = load_design("pteso_ptsmc", "sim-a")
-    assert "NOT tolerated" in margin_summary(d) and "later than planned: 0.54" in margin_summary(d)
-    assert margin_summary(d.with_values(design__delay="1")).endswith(": tolerated")
+    assert "NOT tolerated" in margin_summary(d) and "later than planned: 0.55" in margin_summary(d)
+    assert margin_summary(d.with_values(design__miss_gain=0.25)).endswith(": tolerated")
+    assert "NOT tolerated" in margin_summary(d.with_values(design__delay="1"))
     assert margin_summary(d.with_values(design__controller="explicit")) == ""
+
+
+@pytest.mark.long
+def test_ramp_estimate_on_exp_fails_where_predicted():
+    """exp with design.estimate = ramp: the loop fails by alternating in the steady phase, where
+    rho = 1 predicts it (x2.153 both, target 2 %); with the prior estimate the loop is lost in the
+    transient first (x5.1 observed, x7.46 predicted: the scan names the mode).  Planted defect: the
+    linearised step without the ramp correction (the prior estimate's step) predicts x7.46."""
+    require_compiler("gcc")
+    from pt_codegen.sweep.scoreboard import failure_mode, scan_boundary
+
+    d = load_design("pteso_ptsmc", "exp").with_values(design__estimate="ramp")
+    good, bad = scan_boundary(d, "plant.b0", "high")
+    observed = math.sqrt(good * bad)
+    assert failure_mode(d, "plant.b0", bad).startswith("alternates")
+
+    def predicted(design):
+        lin = mg.step_linearization(design, build_step(design))
+        return mg._crossing(lambda x: mg.radius(lin, b0_factor=x), 1.0, mg.FACTOR_RANGE["b0"][1], 60, True)
+
+    assert abs(predicted(d) / observed - 1) <= 0.02
+    prior = load_design("pteso_ptsmc", "exp")
+    assert abs(predicted(prior) / observed - 1) > 0.02
+    assert failure_mode(prior, "plant.b0", 5.2).startswith("lost")

@@ -180,6 +180,16 @@ def scan_boundary(design: Design, key: str, side: str) -> tuple[float, float]:
     return float(good), float(bad)
 
 
+def failure_mode(design: Design, key: str, factor: float) -> str:
+    """How the loop fails at ``factor``: it alternates after T2 (the mode a steady-phase
+    linearisation predicts) or it is lost (max|e1| after T2 > LOST_UM or diverged, no alternation:
+    on exp, with the command at its limit from the observer's transient on)."""
+    fig = run_points(design, [Axis(key, (design.get(key) * factor,))])[0]["figures"]
+    if fig["flip"] > FLIP_MAX:
+        return f"alternates: flip {fig['flip']:.3g}"
+    return f"lost without alternating: max abs e1 after T2 {fig['e1']:.3g} um, flip {fig['flip']:.3g}"
+
+
 def _x0_axes(x0) -> list[Axis]:
     return [Axis("scenario.x0.1", (float(x0[0]),)), Axis("scenario.x0.2", (float(x0[1]),))]
 
@@ -212,20 +222,36 @@ def scan_cases(design: Design) -> list[Case]:
         for side in ("low", "high"):
             good, bad = scan_boundary(design, key, side)
             name = key.split(".")[1]
-            note = (f"holds at x{good:.4g}, fails at x{bad:.4g}" if math.isfinite(bad) else
-                    f"nothing fails down/up to x{good:g} (the scan's end)")
+            note = (f"holds at x{good:.4g}, fails at x{bad:.4g} ({failure_mode(design, key, bad)})" if math.isfinite(bad)
+                    else f"nothing fails down/up to x{good:g} (the scan's end)")
             out.append(Case(f"scan.{name}.{side}", f"true {name}, {side} side: observed boundary", {"boundary": good,
                             "fails_at": bad}, curve if side == "low" else [], note))
     return out
 
 
+def _stated(design: Design, sigma: float) -> Design | None:
+    """The design built for a stated sensor noise (design.noise_std = sigma), or None where the
+    option does not apply (another scheme or law, the velocity estimated, delay 1)."""
+    if (design.scheme != "pteso_ptsmc" or design.controller != "implicit" or design.velocity != "measured"
+            or design.delay or "design.noise_std" in design.values):
+        return None
+    return design.with_values(design__noise_std=sigma)
+
+
 def noise_cases(design: Design) -> list[Case]:
-    """Noise on y, 3 seeds each (worst seed)."""
+    """Noise on y, 3 seeds each (worst seed): the law built for the stated noise (design.noise_std
+    = sigma, where it applies: ``noise.<sigma>``) and the law with none stated
+    (``noise.<sigma>.unstated``; the only row where the option does not apply)."""
     out = []
     for sigma in NOISE:
-        runs = [r for s in SEEDS for r in run_points(design, [Axis("sim.noise_std", (sigma,))], seed=s)]
-        out.append(Case(f"noise.{sigma:g}", f"noise on y, sigma = {sigma:g} um (worst of {len(SEEDS)} seeds)",
-                        worst(runs), runs))
+        stated = _stated(design, sigma)
+        for d, suffix, what in ((stated, "", f"the law built for it (design.noise_std = {sigma:g})"),
+                                (design, ".unstated" if stated else "", "design.noise_std not stated")):
+            if d is None:
+                continue
+            runs = [r for s in SEEDS for r in run_points(d, [Axis("sim.noise_std", (sigma,))], seed=s)]
+            out.append(Case(f"noise.{sigma:g}{suffix}", f"noise on y, sigma = {sigma:g} um (worst of {len(SEEDS)} "
+                            f"seeds), {what}", worst(runs), runs))
     return out
 
 
@@ -263,6 +289,22 @@ def offered_delay_case(design: Design) -> list[Case]:
                  f"{d.delay}, command applied {d.delay + 1} sample(s) late", worst(runs), runs)]
 
 
+def offered_ramp_cases(design: Design) -> list[Case]:
+    """The offered law design.estimate = ramp: nominal and with the planned delay 1 (none when the
+    design already uses it, or has no zoh observer)."""
+    if design.scheme != "pteso_ptsmc" or design.controller != "implicit" or design.discretization != "zoh" or \
+            design.values.get("design.estimate") == "ramp":
+        return []
+    d = design.with_values(design__estimate="ramp")
+    d1 = d.with_values(design__delay="1") if d.delay != 1 else d
+    x0 = _x0_axes(design.get("scenario.x0"))
+    nominal = run_points(d, x0, inner=True)
+    late = run_points(d1, x0, applied=1)
+    return [Case("offered.ramp.nominal", f"offered law design.estimate = ramp: nominal, delay {d.delay}", worst(nominal), nominal),
+            Case("offered.ramp.planned1", "offered law design.estimate = ramp: code for delay 1, applied 1 sample late",
+                 worst(late), late)]
+
+
 def stage_case(design: Design) -> Case:
     """The simulated stage (needs an estimated velocity and delay 0)."""
     if design.velocity != "estimated" or design.delay:
@@ -293,6 +335,9 @@ def prediction_cases(design: Design, scans: list[Case]) -> list[Case]:
             note = "" if math.isfinite(err) else "no boundary in range on " + (
                 "either side" if not (math.isfinite(obs) or math.isfinite(pred_f)) else
                 ("the observed side" if not math.isfinite(obs) else "the predicted side"))
+            if "lost without alternating" in c.note:
+                note = (note + "; " if note else "") + ("the observed loop is lost without alternating, not the "
+                                                         "steady-phase alternation rho = 1 predicts")
             out.append(Case(f"prediction.{key}.{side}", f"predicted {key} {side} boundary (rho = 1) vs observed",
                             {"predicted": pred_f, "observed": obs, "rel_error": err}, [], note))
     out.append(Case("prediction.delay", "predicted delay margin of the generated loop [samples]",
@@ -305,4 +350,4 @@ def scoreboard(design: Design) -> list[Case]:
     """Every case of the scoreboard on ``design``, in order."""
     scans = scan_cases(design)
     return [*nominal_cases(design), grid_case(design), *scans, *prediction_cases(design, scans), *noise_cases(design),
-            *delay_cases(design), *offered_delay_case(design), stage_case(design)]
+            *delay_cases(design), *offered_delay_case(design), *offered_ramp_cases(design), stage_case(design)]

@@ -35,15 +35,18 @@ TARGETS: dict[str, dict[str, tuple]] = {
         "delay.d1_applied0": (("e1", "<=", 10.0),), "delay.d1_applied2": (("e1", "<=", 10.0),),
         "prediction.b0.high": (("rel_error", "<=", 0.02),),
         "offered.delay_tolerant": (("e1", "<=", 5.0e-3), ("flip", "<=", 0.01)),
+        "offered.ramp.planned1": (("e1", "<=", 1.5e-3), ("flip", "<=", 0.01)),
     },
     "exp": {"nominal.x0": (("e1", "<=", 5.0e-3), ("flip", "<=", 0.01)),
+            "offered.ramp.nominal": (("e1", "<=", 5.0e-3), ("flip", "<=", 0.01)),
             "prediction.b0.high": (("rel_error", "<=", 0.02),)},
 }
 LABELS = {"e1": "max abs e1 after T2 [um]", "e1_inner": "same, inside the samples [um]", "flip": "flip fraction",
           "tv": "TV(u) after T2 [V]", "peak": "peak abs e1 [um]", "bad": "bad-status samples", "boundary": "last factor that holds",
           "fails_at": "first factor that fails", "predicted": "predicted", "observed": "observed",
           "rel_error": "relative error", "late": "late", "early": "early", "nominal": "nominal max abs e1",
-          "late_flip": "its flip fraction", "noise": "max abs e1 under noise", "noise_tv": "its TV(u)"}
+          "late_flip": "its flip fraction", "noise": "max abs e1 under noise", "noise_tv": "its TV(u)",
+          "noise_gain": "noise gain (max abs e1 under noise / sigma)"}
 
 
 def _holds(value: float, op: str, bound: float) -> bool:
@@ -138,12 +141,19 @@ def plots(cases: list) -> dict[str, bytes]:
     for c in cases:
         if c.id.startswith("noise."):
             sig = [r["point"]["sim.noise_std"] for r in c.runs]
-            ax[0].loglog(sig, [r["figures"]["e1"] for r in c.runs], "o", color="C0")
-            ax[1].loglog(sig, [r["figures"]["tv"] for r in c.runs], "o", color="C1")
+            unstated = c.id.endswith(".unstated")
+            style = dict(marker="x" if unstated else "o", ls="none", color="C1" if unstated else "C0",
+                         label="design.noise_std not stated" if unstated else "the law built for the stated sigma")
+            ax[0].loglog(sig, [r["figures"]["e1"] for r in c.runs], **style)
+            ax[1].loglog(sig, [r["figures"]["tv"] for r in c.runs], **style)
     ax[0].set(xlabel="sigma on y [um]", ylabel="max abs e1 after T2 (true position) [um]", title="noise: every seed")
     ax[1].set(xlabel="sigma on y [um]", ylabel="TV(u) after T2 [V]")
     for a in ax:
         a.grid(True, lw=0.3)
+        handles, labels = a.get_legend_handles_labels()
+        keep = dict(zip(labels, handles))
+        if keep:
+            a.legend(keep.values(), keep.keys(), fontsize=7)
     out["noise.png"] = _png(fig, plt)
     return out
 

@@ -50,6 +50,15 @@ SPECS: list[ParamSpec] = [
     ParamSpec("design", "dtilde", kind="str", choices=tuple(sampled_law.DTILDE), runtime=False, required=False,
               doc="implicit law: the last sample's prediction miss emulated as d~ in (28) ('emulate') or only "
                   "cancelled ('cancel', default)"),
+    ParamSpec("design", "noise_std", lo=0.0, lo_open=False, runtime=False, required=False, unit="um",
+              doc="standard deviation of the position sensor's noise the law is built for (0: none stated, the law "
+                  "reads y; > 0: a filtered position, velocity measured and delay 0)"),
+    ParamSpec("design", "estimate", kind="str", choices=sampled_law.ESTIMATES, runtime=False, required=False,
+              doc="implicit law: the observer's estimate as it stands ('prior') or corrected along its steady "
+                  "error under a ramp of d ('ramp', zoh observer; offered: docs/robustness.md)"),
+    ParamSpec("design", "bias", kind="str", choices=sampled_law.BIAS, runtime=False, required=False,
+              doc="implicit law: d' in the held-sample velocity bias: 'd_held' (0) or 'dhat_rate' (the "
+                  "observer's d_hat')"),
     ParamSpec("design", "miss_gain", lo=0.0, hi=1.0, hi_open=False, runtime=False, required=False, unit="-",
               doc="implicit law: the share of the prediction miss its target cancels (default 1 with delay 0, "
                   "0.25 with delay 1; below about 0.5 the loop tolerates a one-sample delay error)"),
@@ -96,7 +105,9 @@ def symbols() -> SimpleNamespace:
     return symbols_for(SPECS)
 
 
-cross_checks = t1_before_t2
+def cross_checks(values: dict) -> list[tuple[str, str]]:
+    """T1 < T2, and the implicit law's options the design can take (:func:`.sampled_law.option_checks`)."""
+    return t1_before_t2(values) + sampled_law.option_checks(values)
 
 
 horizon = prescribed_horizon

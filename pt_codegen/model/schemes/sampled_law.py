@@ -20,13 +20,10 @@ zero-order-hold matrices the zoh observer uses (:mod:`pt_codegen.model.zoh`).  P
 """
 from __future__ import annotations
 
-import functools
-import math
 from dataclasses import dataclass, field
 from types import ModuleType, SimpleNamespace
 from typing import Callable
 
-import numpy as np
 import sympy as sp
 
 from pt_codegen.model.sliding import signal_symbols, sliding_dynamics
@@ -68,6 +65,8 @@ class Setup:
     emulation: sp.Expr = sp.Integer(1)
     #: design.miss_gain: the share of the miss the target cancels (1: all of it)
     miss_gain: sp.Expr = sp.Integer(1)
+    #: d' in the held-sample velocity bias: 0 (d held) or the observer's d_hat' (design.bias)
+    d_rate: sp.Expr = sp.Integer(0)
 
 
 #: design.dtilde -> the share of the held prediction miss emulated as d~ in the backward-Euler
@@ -75,10 +74,11 @@ class Setup:
 #: the equation has d~ = 0, the target still subtracts the whole miss).
 DTILDE = {"emulate": sp.Integer(1), "cancel": sp.Integer(0)}
 #: The defaults, picked on the robustness scoreboard (docs/robustness.md): d~ cancelled; the whole
-#: miss cancelled with delay 0, a quarter of it with delay 1 (the loop then tolerates the command
-#: applied at once or two samples late, as a target that misreads the delay applies it).
+#: miss cancelled with delay 0, 2/5 of it with delay 1 (the loop then does not run away when the
+#: command is applied at once or two samples late, as a target that misreads the delay applies it:
+#: it alternates, bounded; from 1/2 up it runs away).
 DTILDE_DEFAULT = "cancel"
-MISS_GAIN_DEFAULT = {0: sp.Integer(1), 1: sp.Rational(1, 4)}
+MISS_GAIN_DEFAULT = {0: sp.Integer(1), 1: sp.Rational(2, 5)}
 
 
 def law_options(values: dict, delay: int) -> tuple[sp.Expr, sp.Expr]:
@@ -87,6 +87,54 @@ def law_options(values: dict, delay: int) -> tuple[sp.Expr, sp.Expr]:
     emulation = DTILDE[values.get("design.dtilde", DTILDE_DEFAULT)]
     gain = values.get("design.miss_gain")
     return emulation, (MISS_GAIN_DEFAULT[delay] if gain is None else sp.nsimplify(gain))
+
+
+#: design.bias: what the held-sample velocity bias takes for d' (:func:`velocity_bias`): ``d_held``
+#: (d' = 0, the law of issue 8) or ``dhat_rate`` (the observer's d_hat', its right-hand side).
+#: The default, picked on the robustness scoreboard: dhat_rate where the observer tells d_hat'
+#: before the control law (the zoh observer), else d_held.
+BIAS = ("d_held", "dhat_rate")
+
+
+def bias_uses_rate(values: dict) -> bool:
+    """Whether the design's velocity bias takes the observer's d_hat' (design.bias; default
+    dhat_rate with the zoh observer, d_held otherwise)."""
+    default = "dhat_rate" if values.get("design.discretization", "zoh") == "zoh" else "d_held"
+    return values.get("design.bias", default) == "dhat_rate"
+
+
+#: design.estimate: the observer's estimate as the law reads it, ``prior`` (as it stands, the
+#: default) or ``ramp`` (corrected along its steady error under a ramp of d,
+#: :mod:`pt_codegen.model.zoh_ramp`).  ramp is offered, not the default: on the scoreboard it
+#: takes exp nominal from 7.96e-3 to 4.6e-5 um and sim-a's planned delay 1 from 1.8e-3 to 5.1e-4
+#: um, but with the velocity measured at delay 0 it halves the late delay margin (0.55 -> 0.25
+#: samples), it triples the error under unstated noise, and verify's CasADi comparison does not
+#: pass it on exp (s, 2 ulps of x2 times sigma2, is 2.6e-12 of its now small range; tolerance 1e-12).
+ESTIMATES = ("prior", "ramp")
+
+
+def estimate_is_ramp(values: dict) -> bool:
+    """Whether the law reads the ramp-corrected estimate (design.estimate; default prior)."""
+    return values.get("design.estimate", "prior") == "ramp"
+
+
+def option_checks(values: dict) -> list[tuple[str, str]]:
+    """(key, message) for law options the design cannot take (the scheme's cross-checks, so a
+    design file gets one line naming the key, exit 2): design.noise_std > 0 needs the velocity
+    measured, delay 0 and the implicit law; design.estimate = ramp and design.bias = dhat_rate
+    need the zoh observer."""
+    out = []
+    zoh = values.get("design.discretization", "zoh") == "zoh"
+    if float(values.get("design.noise_std") or 0.0) > 0.0 and (
+            values.get("design.velocity") != "measured" or str(values.get("design.delay", "0")) != "0"
+            or values.get("design.controller", "implicit") != "implicit"):
+        out.append(("design.noise_std", "> 0 needs design.velocity = 'measured', design.delay = '0' and "
+                                        "design.controller = 'implicit' (the filter integrates the measured velocity)"))
+    if values.get("design.estimate") == "ramp" and not zoh:
+        out.append(("design.estimate", "= 'ramp' needs design.discretization = 'zoh' (the zoh observer's gains)"))
+    if values.get("design.bias") == "dhat_rate" and not zoh:
+        out.append(("design.bias", "= 'dhat_rate' needs design.discretization = 'zoh' (the zoh observer's d_hat')"))
+    return out
 
 
 @dataclass(frozen=True)
@@ -172,94 +220,21 @@ def newton_start(res: Residual, r: sp.Expr, h: sp.Expr) -> sp.Expr:
     return sp.sign(r) * sp.Max(a / (1 + h * res.K), (a - h * res.bound) / (1 + h * res.k_sat))
 
 
-def _newton_functions(res: Residual, gains: dict) -> tuple[Callable, Callable]:
-    """(start(r, h), step(z, r, h)): the law's Newton start and one Newton step, numpy."""
-    args = (res.z, res.s0, res.delta, res.h)
-    Rf = sp.lambdify(args, res.R.xreplace(gains), "numpy")
-    dRf = sp.lambdify(args, res.dR.xreplace(gains), "numpy")
-    start = sp.lambdify((sp.Symbol("r"), res.h), newton_start(res, sp.Symbol("r"), res.h).xreplace(gains), "numpy")
-
-    def step(z: np.ndarray, r: np.ndarray, h: np.ndarray) -> np.ndarray:
-        zero = np.zeros_like(r)
-        return z - Rf(z, r, zero, h) / dRf(z, r, zero, h)
-
-    return start, step
-
-
-def newton_numeric(res: Residual, gains: dict, h: np.ndarray, r: np.ndarray, n: int) -> np.ndarray:
-    """The law's Newton iterate z_n (double precision, numpy) for arrays h, r."""
-    start, step = _newton_functions(res, gains)
-    z = start(r, h)
-    for _ in range(n):
-        z = step(z, r, h)
-    return z
-
-
-def _grid(h_range: tuple[float, float], r_range: tuple[float, float], points: int) -> tuple[np.ndarray, np.ndarray]:
-    hs = np.geomspace(*h_range, 41)
-    rs = np.geomspace(*r_range, points)
-    return tuple(a.ravel() for a in np.meshgrid(hs, rs))
-
-
-def newton_error(res: Residual, gains: dict, h_range: tuple[float, float], n: int,
-                 r_range: tuple[float, float] = R_RANGE, points: int = 400, root: np.ndarray | None = None) -> float:
-    """Worst relative error |z_n - root|/|root| of the double-precision iteration over a log grid
-    of h in ``h_range`` and |r| in ``r_range`` (the law is odd in r); the root by 60 steps in
-    extended precision (numpy longdouble), or ``root`` when given (on the same grid)."""
-    H, Rr = _grid(h_range, r_range, points)
-    if root is None:
-        root = _root(res, gains, H, Rr)
-    return _worst_relative(newton_numeric(res, gains, H, Rr, n), root)
-
-
-def _root(res: Residual, gains: dict, H: np.ndarray, Rr: np.ndarray) -> np.ndarray:
-    """The backward-Euler root on the grid: 60 Newton steps in extended precision."""
-    return newton_numeric(res, gains, H.astype(np.longdouble), Rr.astype(np.longdouble), 60)
-
-
-def _worst_relative(z: np.ndarray, root: np.ndarray) -> float:
-    return float(np.max(np.abs(z - root) / np.abs(root)))
-
-
-def newton_iterations(res: Residual, gains: dict, h_range: tuple[float, float], rtol: float = NEWTON_RTOL) -> tuple[int, float]:
-    """(n, error): the smallest n <= NEWTON_MAX whose worst relative error is <= rtol.  A pure
-    function of its arguments and of NEWTON_MAX and R_RANGE, so remembered per process (a design
-    is lowered several times: the step, the sampled-data conditions, verify)."""
-    key = tuple(sorted(((str(k), k, v) for k, v in gains.items()), key=lambda kv: kv[0]))
-    return _newton_iterations(res, key, tuple(float(x) for x in h_range), float(rtol), NEWTON_MAX, R_RANGE)
-
-
-@functools.lru_cache(maxsize=256)
-def _newton_iterations(res: Residual, gains_key: tuple, h_range: tuple[float, float], rtol: float,
-                       n_max: int, r_range: tuple[float, float]) -> tuple[int, float]:
-    gains = {k: v for _, k, v in gains_key}
-    H, Rr = _grid(h_range, r_range, 400)
-    root = _root(res, gains, H, Rr)
-    # z_n by one more step from z_(n-1): the same operations as newton_error(..., n), lambdified once.
-    start, step = _newton_functions(res, gains)
-    z = start(Rr, H)
-    err = math.inf
-    for n in range(1, n_max + 1):
-        z = step(z, Rr, H)
-        err = _worst_relative(z, root)
-        if err <= rtol:
-            return n, err
-    return n_max, err
-
-
-def velocity_bias(P: SimpleNamespace, Ts: sp.Expr, x2: sp.Expr, xd_ddot: sp.Expr) -> sp.Expr:
+def velocity_bias(P: SimpleNamespace, Ts: sp.Expr, x2: sp.Expr, xd_ddot: sp.Expr,
+                  d_rate: sp.Expr = sp.Integer(0)) -> sp.Expr:
     """Mean of e2 over a sample minus the mean of its end values, to second order: kappa*e2'' with
     kappa = -Ts^2/12 (the trapezoid rule's error, integrated here) and e2'' = x2'' - xd''' along
-    (2) with u and d held (differentiated from ``plant_rhs``), x2' ~ xd'' and xd''' ~ 0."""
+    (2) with u held (differentiated from ``plant_rhs``), x2' ~ xd'', xd''' ~ 0 and d' = ``d_rate``
+    (0: d held, the law of issue 8; ``design.bias = "dhat_rate"``: the observer's d_hat')."""
     from pt_codegen.model.plant import plant_rhs  # noqa: PLC0415
 
     tau, f0, f1, f2 = sp.symbols("tau f0 f1 f2", real=True)
     f = f0 + f1 * tau + f2 * tau**2 / 2  # e2 over the sample, f2 = e2''
     kappa = sp.diff(sp.integrate(f, (tau, 0, Ts)) / Ts - (f.subs(tau, 0) + f.subs(tau, Ts)) / 2, f2)
-    x1s, x2s, u, d, x2dot = sp.symbols("x1 x2 u d x2dot", real=True)
+    x1s, x2s, u, d, x2dot, ddot = sp.symbols("x1 x2 u d x2dot ddot", real=True)
     acc = plant_rhs(x1s, x2s, u, d, P.a0, P.a1, P.b0)[1]
-    jerk = sp.diff(acc, x1s) * x2s + sp.diff(acc, x2s) * x2dot  # d/dt of x2' with u, d held
-    return sp.expand(kappa * jerk.subs({x2s: x2, x2dot: xd_ddot}))
+    jerk = sp.diff(acc, x1s) * x2s + sp.diff(acc, x2s) * x2dot + sp.diff(acc, d) * ddot  # d/dt of x2', u held
+    return sp.expand(kappa * jerk.subs({x2s: x2, x2dot: xd_ddot, ddot: d_rate}))
 
 
 # --- the statements ------------------------------------------------------------------------------
@@ -334,6 +309,16 @@ def _target(lb: LetBuilder, res: Residual, setup: Setup, s_start: sp.Expr, d_eq:
                   + ("" if setup.miss_gain == 1 else f" times {sp.sstr(setup.miss_gain)} (design.miss_gain)"))
 
 
+def _carried_miss(phi: list, bd: list, d_in: sp.Expr, sig_next: tuple, sig0: tuple | None) -> sp.Expr:
+    """With delay 1, the state predicted for t_k+1 misses what the last sample missed (the miss
+    ``d_in`` in s, along the input direction Bd: a d~ enters as the command does); carried to
+    t_k+2 by Phi it adds d_in*(sigma(t_k+2).Phi.Bd)/(sigma(t_k+1).Bd) to the free s (0: delay 0)."""
+    if sig0 is None:
+        return sp.Integer(0)
+    pb = [sum(phi[i][j] * bd[j] for j in range(3)) for i in range(2)]
+    return d_in * (sig_next[0] * pb[0] + sig_next[1] * pb[1]) / (sig0[0] * bd[0] + sig0[1] * bd[1])
+
+
 def implicit_controller(lb: LetBuilder, P: SimpleNamespace, scheme: ModuleType, setup: Setup,
                         y, x2, dhat, xd, xd_dot, xd_ddot) -> Law:
     """Lets the sampled-data law (module docstring); returns its :class:`Law`."""
@@ -341,8 +326,9 @@ def implicit_controller(lb: LetBuilder, P: SimpleNamespace, scheme: ModuleType, 
     res = backward_euler_residual(scheme)
     Ts, phi, bd = setup.Ts, setup.phi, setup.bd
     e1 = lb.let("e1", y - xd, "position tracking error at t_k, eq. (24)")
-    c = lb.let("e2_bias", velocity_bias(P, Ts, x2, xd_ddot),
-               "mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''")
+    c = lb.let("e2_bias", velocity_bias(P, Ts, x2, xd_ddot, setup.d_rate),
+               "mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2''"
+               + ("" if setup.d_rate == 0 else ", d' = d_hat' (design.bias)"))
     e2 = lb.let("e2", x2 - xd_dot + c, "velocity tracking error at t_k, eq. (24), as the sample's mean")
     _, sig1_k, sig2_k = _sigmas(lb, P, form, setup.time(0), "", "t_k")
     s = lb.let("s", sig1_k * e1 + sig2_k * e2, "sliding surface (25) at t_k, as sigma1*e1 + sigma2*e2")
@@ -361,13 +347,14 @@ def implicit_controller(lb: LetBuilder, P: SimpleNamespace, scheme: ModuleType, 
         x0 = [lb.let(f"xp{i + 1}", sum(phi[i][j] * x0[j] for j in range(3)) + bd[i] * setup.u_prev,
                      "x(t_k+1) predicted by the nominal ZOH model under the command applied now (delay 1)")
               for i in range(2)] + [dhat]
-        c = lb.let("e2_bias_0", velocity_bias(P, Ts, x0[1], xd_ddot), "the velocity bias at t_k+1, from the predicted x2")
+        c = lb.let("e2_bias_0", velocity_bias(P, Ts, x0[1], xd_ddot, setup.d_rate), "the velocity bias at t_k+1, from the predicted x2")
         r0, rd0 = ref(setup.delay)
         _, sg1, sg2 = _sigmas(lb, P, form, setup.time(setup.delay), "_0", "t_k+1")
+        sig0 = (sg1, sg2)
         s_now = lb.let("s_0", sg1 * (x0[0] - r0) + sg2 * (x0[1] - rd0 + c), "s (25) at t_k+1 from the prediction")
         s_start = None  # the prediction misses d~ over the sample in hand: add the last miss (below)
     else:
-        s_now, s_start = s, s
+        s_now, s_start, sig0 = s, s, None
     r1, rd1 = ref(setup.delay + 1)
     G2n, sg1n, sg2n = _sigmas(lb, P, form, setup.time(setup.delay + 1), "_next", "t0 + Ts")
     q = [lb.let(f"q{i + 1}", sum(phi[i][j] * x0[j] for j in range(3)) - rr, "error at t0 + Ts predicted with u = 0 (ZOH)")
@@ -379,7 +366,8 @@ def implicit_controller(lb: LetBuilder, P: SimpleNamespace, scheme: ModuleType, 
         s_start = lb.let("s_start", s_now + d_in, "s(t_k+1): the prediction plus the last sample's miss (held to |d~| <= k2)")
     d_eq = setup.emulation * d_in
     target = _target(lb, res, setup, s_start, d_eq, delta, h)
-    sq = lb.let("s_free", sg1n * q[0] + sg2n * (q[1] + c), "s(t0 + Ts) predicted with u = 0")
+    sq = lb.let("s_free", sg1n * q[0] + sg2n * (q[1] + c) + _carried_miss(phi, bd, d_in, (sg1n, sg2n), sig0),
+                "s(t0 + Ts) predicted with u = 0" + (" and the last miss carried over the sample" if setup.delay else ""))
     sb = lb.let("s_gain", sg1n * bd[0] + sg2n * bd[1], "d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)")
     u_raw = lb.let("u_raw", (target - sq) / sb, "the held command that reaches s_target under the ZOH model")
 
@@ -389,3 +377,10 @@ def implicit_controller(lb: LetBuilder, P: SimpleNamespace, scheme: ModuleType, 
 
     del G2n
     return Law(u_raw, finish)
+
+
+# the numeric Newton helpers, re-exported (they need Residual and newton_start above)
+from pt_codegen.model.schemes.sampled_newton import (  # noqa: E402
+    newton_error, newton_iterations, newton_numeric)
+
+__all__ = ["newton_error", "newton_iterations", "newton_numeric"]
