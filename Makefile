@@ -13,7 +13,7 @@ GENERATED_DESIGNS := pteso_ptsmc:sim-a pteso_ptsmc:sim-b pteso_ptsmc:exp \
                      spteso_ptnsmc:sim-a spteso_ptnsmc:exp fteso_csmc:exp
 GENERATED_SINGLE  := pteso_ptsmc:sim-a pteso_ptsmc:exp
 
-.PHONY: setup demo test test-ci-slow test-slow test-mutants test-sanitize longrun float32-report generated results sampled reproduce conditions cross bench bench-sampled sweep-demo sweep-bench sweep-startup sweep-scaling sweep-study pil pil-short elementary-report clean help robustness cross-isa misra tune-docs tune-exp reproduce-tuned
+.PHONY: setup demo test test-ci-slow test-slow test-mutants test-sanitize longrun float32-report generated results sampled reproduce conditions cross bench bench-sampled sweep-demo sweep-bench sweep-startup sweep-scaling sweep-study pil pil-short elementary-report clean help robustness cross-isa misra tune-docs tune-exp tune-sim-a reproduce-tuned
 
 help:
 	@echo "make demo       set up .venv, generate + verify + simulate pteso_ptsmc sim-a (results in $(DEMO)/)"
@@ -200,13 +200,14 @@ robustness: $(STAMP)
 # be a measured result: the comparison then says so for that scheme).
 TUNE = nice $(PTC) tune --quiet --seed 0
 TUNE_EXP_DIR ?= docs/tune/exp-stage
-TUNE_EXP_BUDGET ?= 96
+TUNE_EXP_BUDGET ?= 160
 TUNE_EXP_SPAN ?= 100
 TUNE_EXP_SCHEMES := pteso_ptsmc spteso_ptnsmc fteso_csmc
 tune-exp: $(STAMP)
 	@for s in $(TUNE_EXP_SCHEMES); do $(TUNE) $$s --preset exp --plant stage --budget $(TUNE_EXP_BUDGET) \
 	    --span $(TUNE_EXP_SPAN) --out $(TUNE_EXP_DIR); test $$? -le 1 || exit 1; done
-tune-docs: $(STAMP) tune-exp
+tune-docs: tune-exp tune-sim-a
+tune-sim-a: $(STAMP)
 	$(TUNE) pteso_ptsmc --preset sim-a --budget 64 --out docs/tune/pteso_ptsmc-sim-a
 	$(TUNE) pteso_ptsmc --preset sim-a --true a0=2244620,b0=68315000 --budget 64 --out docs/tune/pteso_ptsmc-sim-a-off30
 # The retuned comparison end to end: the three tune runs, then docs/reproduction with both tables.

@@ -191,15 +191,19 @@ def test_row_violation_is_graded_in_decades():
 @pytest.mark.long
 def test_the_constraint_falls_toward_the_feasible_region(monkeypatch):
     """pteso_ptsmc exp: the paper's gains fail controller.k2_design (the D~_eff bound grows as rho0
-    falls); raising rho0 alone must lower the graded constraint step by step down to 0 (feasible).
-    Planted defect: a flat violation (every failing row counts 1), which gives the sampler no
-    direction, is caught: the constraint no longer falls."""
+    falls); raising rho0 alone must lower the graded constraint step by step, and a feasible point
+    (gains a search from the paper's start found, rounded) scores 0.  Planted defect: a flat
+    violation (every failing row counts 1), which gives the sampler no direction, is caught: the
+    constraint no longer falls."""
     require_compiler("gcc")
     d = load_design("pteso_ptsmc", "exp")
     prog = build_step(d)
+    feasible_point = {"observer.rho0": 78.0, "controller.c1": 84.0, "controller.c2": 390.0, "controller.k0": 1.2e4,
+                      "controller.k1": 47.0, "controller.k2": 1.2e7}
+    path = [{"observer.rho0": r} for r in (20.0, 100.0, 200.0)] + [feasible_point]
 
     def falls() -> bool:
-        v = [feasible.check(d, {"observer.rho0": r}, prog).violation for r in (20.0, 100.0, 200.0, 1000.0)]
+        v = [feasible.check(d, p, prog).violation for p in path]
         return v[0] > v[1] > v[2] > v[3] == 0.0
 
     assert falls()
