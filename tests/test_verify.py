@@ -108,10 +108,16 @@ def test_every_variant_verifies(variant):
 
 #: The implicit law's options (issue 18): d~ emulated or cancelled, a share of the miss cancelled.
 LAW_OPTIONS = [{"design__dtilde": "emulate"}, {"design__dtilde": "cancel"}, {"design__miss_gain": 0.5},
-               {"design__dtilde": "cancel", "design__miss_gain": 0.25}]
+               {"design__dtilde": "cancel", "design__miss_gain": 0.25},
+               # the offered ramp estimate: one rejection-path sample at the edge of overflow (below)
+               pytest.param({"design__estimate": "ramp"}, marks=pytest.mark.long)]
 
 
-@pytest.mark.parametrize("options", LAW_OPTIONS, ids=lambda o: "-".join(f"{k[8:]}={v}" for k, v in o.items()))
+def _option_id(o) -> str:
+    return "-".join(f"{k[8:]}={v}" for k, v in o.items())
+
+
+@pytest.mark.parametrize("options", LAW_OPTIONS, ids=_option_id)
 @pytest.mark.parametrize("delay", ["0", "1"])
 def test_every_law_option_verifies(options, delay):
     """Each option of the implicit law (design.dtilde, design.miss_gain) on sim-a: C and Python
@@ -137,9 +143,26 @@ def test_law_options_change_the_generated_step():
 
     base = load_design("pteso_ptsmc", "sim-a")
     texts = {}
-    for i, o in enumerate(LAW_OPTIONS):
+    for i, o in enumerate(o if isinstance(o, dict) else o.values[0] for o in LAW_OPTIONS):
         files = render_files(base.with_values(**o))
         texts[i] = next(t for n, t in files.items() if n.endswith(".c"))
     default = next(t for n, t in render_files(base).items() if n.endswith(".c"))
     assert texts[1] == default
     assert len(set(texts.values())) == len(LAW_OPTIONS)
+
+
+def test_overflow_edge_is_only_the_edge():
+    """A status difference is set apart (not failed) only where the accepting side's values are
+    finite and one is within 2**-40 of the largest double: a non-finite accepted value (a
+    dropped result check) or moderate values (a wrong status rule) still fail."""
+    import math
+    import sys
+
+    from pt_codegen.verify.comparison import EDGE_EXP, overflow_edge
+
+    top = sys.float_info.max
+    assert overflow_edge([1.0, top * 2.0**EDGE_EXP * 2])
+    assert not overflow_edge([1.0, top * 2.0**EDGE_EXP / 2])
+    assert not overflow_edge([math.inf, top])
+    assert not overflow_edge([math.nan, top])
+    assert not overflow_edge([])

@@ -40,14 +40,16 @@ Single precision (manifest ``precision`` = ``float``):
   while a wrong statement gives errors of order 1.  The statuses must be equal.  Samples whose
   values exceed 2**64 are not compared (``TWIN_RANGE``).
 * Both precisions: CasADi compares values only while the estimate is in the operating range
-  (``Lockstep._operating``); beyond, the status and the safe outputs of a rejected sample.
+  (``Lockstep._operating``); beyond, the status and the safe outputs of a rejected sample.  A
+  status difference there whose accepting side holds a finite value within 2**-40 of the
+  largest double (:func:`overflow_edge`) is counted apart, and said, not failed: CasADi's order
+  of evaluation overflowed where the reference's did not (or the other way round); C and Python
+  still agree bit for bit on it.
 """
 from __future__ import annotations
 
 import math
 import random
-import struct
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -57,98 +59,12 @@ from pt_codegen.lowering.nodes import to_float32
 from pt_codegen.codegen.manifest import load_checked
 from pt_codegen.toolchain.steppers import CStepper, PyStepper
 from pt_codegen.verify.cases import manifest_check, rejection_run
+from pt_codegen.verify.comparison import BITWISE, Comparison, overflow_edge, same_bits  # noqa: F401 (re-exported)
 
-#: The tolerance of a bit-for-bit comparison (every field's bit pattern equal).
-BITWISE = 0.0
+#: The tolerances: C against Python bit for bit; CasADi and float32 as measured (module docstring).
 TOL_C = BITWISE
 TOL_CASADI = 1e-12
 TOL_SINGLE = 1e-3
-
-
-def same_bits(a: float, b: float) -> bool:
-    """Bitwise equal as IEEE doubles (a float32 value is exact in a double), any NaN matching
-    any NaN; integers equal."""
-    if isinstance(a, int) and isinstance(b, int):
-        return a == b
-    a, b = float(a), float(b)
-    if a == b and a != 0.0:  # equal nonzero doubles have one bit pattern (only 0.0 == -0.0 differ)
-        return True
-    if a != a or b != b:
-        return a != a and b != b
-    return struct.pack("<d", a) == struct.pack("<d", b)
-
-
-@dataclass
-class FieldStats:
-    """Errors of one field.  Without ``floor`` the relative error is the largest error over the
-    field's range (max |reference|); with ``floor`` (a run whose values span hundreds of
-    decades, the rejection paths) it is the largest of |error| / max(|reference|, floor) per
-    sample, ``floor`` being the field's range in an ordinary run."""
-
-    max_abs: float = 0.0
-    scale: float = 0.0
-    differ: int = 0  # samples whose bit patterns differ
-    floor: float | None = None
-    max_rel: float = 0.0
-
-    def add(self, a: float, ref: float) -> None:
-        if not same_bits(a, ref):
-            self.differ += 1
-            d = abs(float(a) - float(ref))
-            self.max_abs = max(self.max_abs, d) if math.isfinite(d) else math.inf
-            if self.floor is not None:
-                r = d / max(abs(ref), self.floor, 1e-300) if math.isfinite(d) else math.inf
-                self.max_rel = max(self.max_rel, r)
-        if math.isfinite(ref):
-            self.scale = max(self.scale, abs(ref))
-
-    @property
-    def rel(self) -> float:
-        if self.floor is not None:
-            return self.max_rel
-        return self.max_abs / self.scale if self.scale > 0 else self.max_abs
-
-
-@dataclass
-class Comparison:
-    """Per-field error statistics of one pair of implementations on one input sequence."""
-
-    label: str
-    tolerance: float
-    steps: int = 0
-    fields: dict[str, FieldStats] = field(default_factory=dict)
-    status_mismatch: int = 0
-    floors: dict[str, float] | None = None
-    skipped: int = 0  # samples not compared (float32 twin out of its range, see TWIN_RANGE)
-    status_only: int = 0  # samples compared by status and safe outputs only (see Lockstep._operating)
-
-    def add(self, name: str, a: float, ref: float) -> None:
-        if name not in self.fields:
-            floor = None if self.floors is None else (self.floors.get(name) or 1.0)
-            self.fields[name] = FieldStats(floor=floor)
-        self.fields[name].add(a, ref)
-
-    @property
-    def ok(self) -> bool:
-        if self.status_mismatch:
-            return False
-        if self.tolerance == BITWISE:
-            return all(f.differ == 0 for f in self.fields.values())
-        return all(f.rel <= self.tolerance for f in self.fields.values())
-
-    def table(self) -> str:
-        how = "bit for bit" if self.tolerance == BITWISE else f"tolerance {self.tolerance:g} of each field's range"
-        lines = [f"{self.label}: {self.steps} steps, {how} -> {'PASS' if self.ok else 'FAIL'}",
-                 f"  {'field':<12} {'max abs err':>12} {'max rel err':>12} {'range':>12} {'differ':>7}"]
-        for n, f in self.fields.items():
-            lines.append(f"  {n:<12} {f.max_abs:12.3e} {f.rel:12.3e} {f.scale:12.3e} {f.differ:7d}")
-        if self.status_mismatch:
-            lines.append(f"  status codes differed at {self.status_mismatch} steps")
-        if self.status_only:
-            lines.append(f"  {self.status_only} samples outside the operating range: status (and safe outputs) compared only")
-        if self.skipped:
-            lines.append(f"  {self.skipped} samples beyond the float64 twin's range (|value| > 2**64) not compared")
-        return "\n".join(lines)
 
 
 class Lockstep:
@@ -268,11 +184,23 @@ class Lockstep:
         for i, (x, _, _, s_py, o_py, after, status_only) in enumerate(batch):
             self._casadi(x, float(status[0, i]), outs[:, i], nxt[:, i], s_py, o_py, after, status_only)
 
+    def _at_edge(self, status, outs, nxt, s_py, o_py, after) -> bool:
+        """The side that accepted the sample (status OK) is at the edge of overflow
+        (:func:`overflow_edge`): its outputs and real next state."""
+        if s_py == 0:
+            return overflow_edge([*o_py.values(), *(after[n] for n in self._real)])
+        if int(status) == 0:
+            return overflow_edge([*outs, *(v for f, v in zip(self.prog.state, nxt) if f.name in self._real)])
+        return False
+
     def _casadi(self, x, status, outs, nxt, s_py, o_py, after, status_only) -> None:
         if self.single and not _in_twin_range(x, outs, nxt):
             self.cmp_ca.skipped += 1
             return
         self.cmp_ca.steps += 1
+        if status_only and int(status) != s_py and self._at_edge(status, outs, nxt, s_py, o_py, after):
+            self.cmp_ca.overflow_edge += 1
+            return
         self.cmp_ca.status_mismatch += int(int(status) != s_py)
         self.cmp_ca.status_only += int(status_only)
         if status_only and s_py == 0:
