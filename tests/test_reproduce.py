@@ -17,7 +17,7 @@ from pt_codegen.reports.reproduce.claims import (FAILS, HOLDS, NOT_EVALUATED, ob
                                          smoothness_claims, tracking_sim_claim)
 from pt_codegen.reports.reproduce.paper import FTESO, OURS, SPTESO
 from pt_codegen.reports.reproduce.claims import FLAG_MARK, all_verdicts
-from pt_codegen.reports.reproduce.rules import DIVERGED_DTILDE, DIVERGED_E1, diverged
+from pt_codegen.sim.rules import DIVERGED_DTILDE, DIVERGED_E1, diverged
 from pt_codegen.reports.reproduce.run import ExpResult, Results, SimResult, StepResult
 from pt_codegen.model.signals import SIGNALS
 

@@ -11,7 +11,8 @@ import pytest
 from pt_codegen.cli import main
 from pt_codegen.core.spec import DesignError
 from pt_codegen.design.design import load_design
-from pt_codegen.reports.reproduce import laws, rules, tuned
+from pt_codegen.reports.reproduce import laws, tuned
+from pt_codegen.sim import rules
 from pt_codegen.reports.reproduce.paper import FTESO, OURS, SPTESO
 
 TS = 1e-4

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 from pt_codegen.reports.reproduce.paper import FTESO, LABELS, OURS, SECTION_41_IMPROVEMENT, SPTESO, TABLE_2_ORDER
 from pt_codegen.reports.reproduce import steps
-from pt_codegen.reports.reproduce import rules
+from pt_codegen.sim import rules
 from pt_codegen.reports.reproduce.run import Results, exp_variants, flag_reason
 
 HOLDS, FAILS, NOT_EVALUATED = "holds here", "does not hold here", "not evaluated"

@@ -11,7 +11,8 @@ import math
 from pt_codegen.core.templates import jinja_env, templates_dir
 from pt_codegen.model.signals import SIGNALS
 from pt_codegen.model.stage import RAKOTONDRABE_BW, StageParams
-from pt_codegen.reports.reproduce import laws, rate_study, rules, steps, summary
+from pt_codegen.reports.reproduce import laws, rate_study, steps, summary
+from pt_codegen.sim import rules
 from pt_codegen.reports.reproduce.claims import FAILS, HOLDS, NOT_EVALUATED, Verdict
 from pt_codegen.reports.reproduce.summary import cell, mark
 from pt_codegen.reports.reproduce.paper import ESTIMATION_ERROR, ESTIMATION_ERROR_DERIVED, LABELS

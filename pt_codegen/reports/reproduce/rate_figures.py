@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from pt_codegen.codegen.outfolder import OutputFolder
-from pt_codegen.reports.reproduce import rules
+from pt_codegen.sim import rules
 from pt_codegen.reports.reproduce.figures import _save, plt
 from pt_codegen.reports.reproduce.rate_study import Study
 

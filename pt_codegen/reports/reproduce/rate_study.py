@@ -20,7 +20,7 @@ import numpy as np
 
 from pt_codegen.design.design import Design
 from pt_codegen.model.signals import SIGNALS
-from pt_codegen.reports.reproduce import rules
+from pt_codegen.sim import rules
 from pt_codegen.reports.reproduce.paper import SPTESO, TABLE_2
 from pt_codegen.sweep.engine import make_context
 from pt_codegen.sweep.plan import Axis, Plan

@@ -13,7 +13,8 @@ from pathlib import Path
 from pt_codegen.codegen.outfolder import OutputFolder
 from pt_codegen.model.signals import SIGNALS
 from pt_codegen.model.stage import StageParams
-from pt_codegen.reports.reproduce import figures, laws, rate_study, rules
+from pt_codegen.reports.reproduce import figures, laws, rate_study
+from pt_codegen.sim import rules
 from pt_codegen.reports.reproduce.claims import Verdict, all_verdicts
 from pt_codegen.reports.reproduce.page import RATE_FIGURES, markdown
 from pt_codegen.reports.reproduce.paper import ESTIMATION_ERROR, SECTION_41_MAX_DTILDE, TABLE_2

@@ -19,7 +19,7 @@ from pt_codegen.model.signals import SIGNALS
 from pt_codegen.sim.simulate import Run, simulate_continuous, simulate_sampled
 from pt_codegen.toolchain.steppers import make_stepper
 from pt_codegen.model.schemes import get_scheme
-from pt_codegen.reports.reproduce import rules
+from pt_codegen.sim import rules
 from pt_codegen.reports.reproduce.laws import choose
 from pt_codegen.reports.reproduce.rate_study import study
 from pt_codegen.reports.reproduce.tuned import check as check_tuned

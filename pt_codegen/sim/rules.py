@@ -1,4 +1,8 @@
-"""The verdict rules of the reproduction, fixed before any run (issue 21, item 4), in one place.
+"""The verdict rules fixed before any run (issue 21, item 4), in one place: the reproduction
+judges its runs by them and ``tune`` penalises its candidates by them (:func:`violations`).
+
+They live in ``sim`` (below ``tune`` and ``reports`` in the layer contract) so that both import
+the one definition; no rule is typed anywhere else.
 
 Every rule judges one run over its *judged window*: from the scheme's prescribed convergence
 time (``metric_times(design)[1]``: T2, or FTESO-CSMC's ``evaluation.t_ctrl``) to the end of the
@@ -19,13 +23,21 @@ run.  A run is **flagged** -- its figures may measure something else than the la
 
 Each verdict is given twice: with every run, and without flagged runs (a verdict resting on a
 flagged run reads "not evaluated").  :func:`judge` computes the figures and the flags of a run.
+
+:func:`violations` states each rule once, as how far a run's figures break it (0 when the rule
+holds, > 0 exactly when it flags); :func:`flags` flags the kinds whose violation is positive, so
+the report's flags and ``tune``'s graded penalty cannot disagree.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from pt_codegen.reports.reproduce.paper import FTESO, OURS, SPTESO
 from pt_codegen.sim import metrics
+
+#: The schemes by name (``design.scheme``).
+OURS, SPTESO, FTESO = "pteso_ptsmc", "spteso_ptnsmc", "fteso_csmc"
 
 #: Divergence: a series not finite, max |e1| above DIVERGED_E1 um (about 3x the stage's 380 um
 #: travel), or |d - d_hat| after T1 above DIVERGED_DTILDE times the largest |d|.
@@ -94,10 +106,12 @@ def sample_time(t) -> float:
 
 
 def limit_figures(t, u, limits, t_from: float) -> dict[str, float]:
-    """Time at a limit over the run [s] and samples at a limit in the judged window."""
+    """Time at a limit over the run [s], samples at a limit in the judged window, and the
+    judged window's samples."""
     hit = at_limit(u, limits)
-    return {"limit_time": float(np.sum(hit)) * sample_time(t),
-            "limit_samples_judged": int(np.sum(hit & metrics.window_mask(np.asarray(t), t_from, None)))}
+    w = metrics.window_mask(np.asarray(t), t_from, None)
+    return {"limit_time": float(np.sum(hit)) * sample_time(t), "limit_samples_judged": int(np.sum(hit & w)),
+            "samples_judged": int(np.sum(w))}
 
 
 def convergence_figures(t, e1, xd, t_from: float) -> dict[str, float]:
@@ -111,34 +125,74 @@ def convergence_figures(t, e1, xd, t_from: float) -> dict[str, float]:
 
 
 def sliding_figures(t, d, dhat, gain: float | None, t_from: float) -> dict[str, float]:
-    """The switching gain and the share of judged samples with |d - d_hat| >= it (nan without a gain)."""
+    """The switching gain, the share of judged samples with |d - d_hat| >= it, and the
+    (1 - SLIDING_FRACTION) quantile of |d - d_hat| over them: the gain the precondition would
+    need (nan without a gain)."""
     if gain is None:
-        return {"switching_gain": float("nan"), "sliding_violated_fraction": float("nan")}
+        return {"switching_gain": float("nan"), "sliding_violated_fraction": float("nan"),
+                "dtilde_quantile": float("nan")}
     w = metrics.window_mask(np.asarray(t), t_from, None)
     dt = np.abs(np.asarray(d) - np.asarray(dhat))[w]
     frac = float(np.mean(~(dt < gain))) if dt.size else float("nan")
-    return {"switching_gain": float(gain), "sliding_violated_fraction": frac}
+    q = float(np.quantile(dt, 1.0 - SLIDING_FRACTION)) if dt.size and np.all(np.isfinite(dt)) else float("nan")
+    return {"switching_gain": float(gain), "sliding_violated_fraction": frac, "dtilde_quantile": q}
+
+
+def _excess(value: float, limit: float) -> float:
+    """How far ``value`` lies above ``limit``, relative to ``limit`` (0 at or below it; 1 when
+    either is not finite or the limit is not positive and the value exceeds it)."""
+    if value <= limit:
+        return 0.0
+    if not (math.isfinite(value) and math.isfinite(limit)) or limit <= 0:
+        return 1.0
+    return value / limit - 1.0
+
+
+def violations(m: dict, anti_windup: bool = False) -> dict[str, float]:
+    """How far a run's figures ``m`` (from :func:`judge`) break each rule: kind -> amount, 0 when
+    the rule holds and > 0 exactly when it flags the run.  Graded, so that a search can move
+    away from a rule: diverged 1; limit: the judged window's share of samples at a limit plus the
+    relative excess of the time at a limit over :data:`LIMIT_TOTAL_S`; band: the relative excess
+    of max |e1| over the band; stationary: the smaller of the halves' relative difference above
+    :data:`STATIONARY_TOLERANCE` and their maximum's relative excess over the floor (both must
+    fail); sliding: the share of judged samples breaking the precondition above
+    :data:`SLIDING_FRACTION`, plus the relative excess of the (1 - SLIDING_FRACTION) quantile of
+    |d - d_hat| over the switching gain (the share alone stops grading near 1; the quantile
+    tells how far the gain falls short; nan share: not judged, 0)."""
+    out = {k: 0.0 for k in KINDS}
+    out["diverged"] = 1.0 if m["diverged"] else 0.0
+    if not anti_windup:
+        n = max(int(m.get("samples_judged", 0)), 1)
+        out["limit"] = m["limit_samples_judged"] / n + _excess(m["limit_time"], LIMIT_TOTAL_S * (1 + 1e-9))
+    out["band"] = _excess(m["max_abs_e1_judged"], m["band"])
+    a, b = m["max_abs_e1_first_half"], m["max_abs_e1_second_half"]
+    top = max(a, b)
+    rel = abs(a - b) / top if top > 0 else (0.0 if top == 0 else float("nan"))
+    out["stationary"] = min(_excess(rel, STATIONARY_TOLERANCE) if rel == rel else 1.0,
+                            _excess(top, STATIONARY_FLOOR * m["band"]) if top == top else 1.0)
+    f, q = m["sliding_violated_fraction"], m.get("dtilde_quantile", float("nan"))
+    if f == f and f > SLIDING_FRACTION:
+        out["sliding"] = f - SLIDING_FRACTION + (_excess(q, m["switching_gain"]) if q == q else 1.0)
+    return out
 
 
 def flags(m: dict, anti_windup: bool = False) -> dict[str, str]:
-    """The flags of a run's figures ``m`` (from :func:`judge`): kind -> why ("" kinds left out)."""
-    out = {}
-    if m["diverged"]:
-        out["diverged"] = "diverged"
-    if not anti_windup and (m["limit_samples_judged"] > 0 or m["limit_time"] > LIMIT_TOTAL_S * (1 + 1e-9)):
-        out["limit"] = (f"u at a command limit {1e3 * m['limit_time']:.3g} ms in total, "
-                        f"{m['limit_samples_judged']} samples in the judged window")
-    err, band = m["max_abs_e1_judged"], m["band"]
-    if not (err <= band):
-        out["band"] = f"max abs(e1) from t = {m['t_judged']:g} s {err:.3g} um outside the band {band:.3g} um"
+    """The flags of a run's figures ``m`` (from :func:`judge`): kind -> why, for every kind whose
+    :func:`violations` is positive."""
+    v = violations(m, anti_windup)
     a, b = m["max_abs_e1_first_half"], m["max_abs_e1_second_half"]
-    if not (max(a, b) <= STATIONARY_FLOOR * band or abs(a - b) <= STATIONARY_TOLERANCE * max(a, b)):
-        out["stationary"] = f"not stationary: max abs(e1) {a:.3g} then {b:.3g} um over the judged window's halves"
-    f = m["sliding_violated_fraction"]
-    if f == f and f > SLIDING_FRACTION:
-        out["sliding"] = (f"abs(d - d_hat) >= {m.get('switching_gain_key') or 'the switching gain'} = "
-                          f"{m['switching_gain']:.3g} on {100 * f:.3g} % of the judged samples")
-    return out
+    why = {
+        "diverged": lambda: "diverged",
+        "limit": lambda: (f"u at a command limit {1e3 * m['limit_time']:.3g} ms in total, "
+                          f"{m['limit_samples_judged']} samples in the judged window"),
+        "band": lambda: (f"max abs(e1) from t = {m['t_judged']:g} s {m['max_abs_e1_judged']:.3g} um outside the band "
+                         f"{m['band']:.3g} um"),
+        "stationary": lambda: f"not stationary: max abs(e1) {a:.3g} then {b:.3g} um over the judged window's halves",
+        "sliding": lambda: (f"abs(d - d_hat) >= {m.get('switching_gain_key') or 'the switching gain'} = "
+                            f"{m['switching_gain']:.3g} on {100 * m['sliding_violated_fraction']:.3g} % of the judged "
+                            "samples"),
+    }
+    return {kind: why[kind]() for kind in KINDS if v[kind] > 0}
 
 
 def judge(scheme: str, design, t, e1, xd, u, d, dhat, x1, t_obs: float, t_from: float) -> dict:
