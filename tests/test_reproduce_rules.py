@@ -260,3 +260,33 @@ def test_the_20hz_study_finds_the_rate_bound():
     assert by[10]["sliding_violated_fraction"] < rules.SLIDING_FRACTION < by[1]["sliding_violated_fraction"]
     sm = rate_study.summary(st)
     assert sm["first_sliding_paper_k4"]["zeta3"] == pytest.approx(10 * st.zeta3)
+
+
+def test_violations_are_positive_exactly_on_the_flagged_kinds_and_graded():
+    """tune's penalty reads :func:`rules.violations`, the report's flags read the same: on every
+    planted run above (healthy, pinned 2 ms, outside the band, settling, sliding 10 %) the kinds
+    with a positive violation are the flagged kinds; and each grows with how far the rule is
+    broken (a planted defect the search could not move away from: a flat violation)."""
+    r = _run()
+    runs = {"healthy": r, "pinned": dict(r, u=np.where(r["t"] < 2e-3, 12.0, r["u"])),
+            "band": dict(r, e1=0.6 * np.sin(2 * np.pi * 5 * r["t"])),
+            "settling": dict(r, e1=np.where(r["t"] < 0.5 * (T2 + r["t"][-1]), 0.4, 0.1) * np.sin(2 * np.pi * 5 * r["t"]))}
+    judged = np.flatnonzero(r["t"] >= T2)
+
+    def sliding(share: float, over: float = 1.0) -> dict:
+        dhat = r["d"].copy()
+        dhat[judged[: int(share * judged.size)]] = r["d"][judged[: int(share * judged.size)]] - over * 1e6
+        return dict(r, dhat=dhat)
+
+    runs["sliding"] = sliding(0.10)
+    for name, run in runs.items():
+        m = _judge(run)
+        v = rules.violations(m)
+        assert {k for k, x in v.items() if x > 0} == set(m["flags"]), name
+    v = {k: rules.violations(_judge(x)) for k, x in {
+        "pinned2": runs["pinned"], "pinned4": dict(r, u=np.where(r["t"] < 4e-3, 12.0, r["u"])),
+        "band0.6": runs["band"], "band0.9": dict(r, e1=0.9 * np.sin(2 * np.pi * 5 * r["t"])),
+        "sl10": runs["sliding"], "sl20": sliding(0.20), "sl10x3": sliding(0.10, 3.0)}.items()}
+    assert v["pinned4"]["limit"] > v["pinned2"]["limit"] > 0
+    assert v["band0.9"]["band"] > v["band0.6"]["band"] > 0
+    assert v["sl20"]["sliding"] > v["sl10"]["sliding"] > 0 and v["sl10x3"]["sliding"] > v["sl10"]["sliding"]

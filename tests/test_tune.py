@@ -17,6 +17,7 @@ from pt_codegen.analysis.conditions import HOLDS, check_design, deployed_rows
 from pt_codegen.cli import main
 from pt_codegen.design.design import load_design
 from pt_codegen.lowering.discretize import build_step
+from pt_codegen.sim import rules
 from pt_codegen.sweep import scoreboard
 from pt_codegen.sweep.csim import TRACE
 from pt_codegen.tune import feasible, objective, search, space
@@ -298,3 +299,40 @@ def test_scoreboard_runs_for_a_baseline():
     assert all("not run" in cases[k].note for k in ("delay.planned1", "delay.d1_applied0", "delay.d1_applied2"))
     assert cases["delay.d0_applied1"].runs and np.isfinite(cases["delay.d0_applied1"].figures["e1"])
     assert scoreboard.prediction_cases(d, []) == [] and scoreboard.offered_delay_case(d) == []
+
+
+def _planted_run(design, share: float) -> np.ndarray:
+    """A healthy trace on the experiment's 5 Hz sine (10 um amplitude, 0.1 um error, u inside the
+    limits) whose |d - d_hat| equals the switching gain on ``share`` of the rules' judged samples."""
+    n = int(round(0.4 / design.Ts)) + 1
+    tr = np.zeros((n, len(TRACE)))
+    t = np.arange(n) * design.Ts
+    col = {c: TRACE.index(c) for c in TRACE}
+    tr[:, col["t"]] = t
+    tr[:, col["xd"]] = 10.0 - 10.0 * np.cos(2 * np.pi * 5 * t)
+    tr[:, col["x1"]] = tr[:, col["xd"]] + 0.1 * np.sin(2 * np.pi * 5 * t)
+    tr[:, col["u"]] = 5.0 + 0.5 * np.sin(2 * np.pi * 5 * t)
+    tr[:, col["d"]] = tr[:, col["dhat"]] = 5e5 * np.sin(2 * np.pi * 10 * t)
+    judged = np.flatnonzero(t >= objective.windows(design)[1])
+    gain = design.param(rules.SWITCHING_GAIN[design.scheme])
+    tr[judged[: int(share * judged.size)], col["dhat"]] -= gain  # exactly the gain: the precondition is strict
+    return tr
+
+
+@pytest.mark.parametrize("scheme", ["spteso_ptnsmc", "fteso_csmc", "pteso_ptsmc"])
+def test_a_candidate_breaking_the_sliding_precondition_scores_worse(scheme):
+    """The same candidate's figures with |d - d_hat| >= the switching gain planted on 10 % of the
+    judged samples of one case, against 4 % (inside the rules' 5 %) and none: the planted one
+    scores worse, and by the rules' threshold (4 % is not penalised).  The objective before
+    (e1, TV, sat only) gave all three the same J.  And graded: 20 % scores worse than 10 %."""
+    d = load_design(scheme, "exp")
+    w = objective.windows(d)
+    fig = {s: objective.figures(_planted_run(d, s), False, d, w) for s in (0.0, 0.04, 0.10, 0.20)}
+    assert fig[0.10]["e1"] == fig[0.0]["e1"] and fig[0.10]["tv"] == fig[0.0]["tv"]
+    j = {s: objective.score({"nominal": fig[0.0], "corner": f})[0] for s, f in fig.items()}
+    assert j[0.04] == j[0.0] and fig[0.0]["rules"] == 0.0
+    assert j[0.10] > 2 * j[0.0] and j[0.20] > j[0.10]
+    for share, flagged in ((0.10, {"sliding"}), (0.04, set())):  # the report flags by the same rule
+        c = {n: _planted_run(d, share)[:, i] for i, n in enumerate(TRACE)}
+        m = rules.judge(d.scheme, d, c["t"], c["x1"] - c["xd"], c["xd"], c["u"], c["d"], c["dhat"], c["x1"], *w)
+        assert set(m["flags"]) == flagged

@@ -101,13 +101,15 @@ def gains_table(dims: list[Dimension], start: Trial, best: Trial | None) -> list
 
 
 def cases_table(start: Trial, best: Trial | None) -> list[str]:
-    lines = ["| case | start e1 [um] | start TV(u) [V] | start sat | tuned e1 [um] | tuned TV(u) [V] | tuned sat |",
-             "|---|---|---|---|---|---|---|"]
+    cols = ("e1", "tv", "sat", "sliding_violated_fraction", "rules")
+    heads = ("e1 [um]", "TV(u) [V]", "sat", "sliding share", "rules")
+    lines = ["| case | " + " | ".join(f"{w} {h}" for w in ("start", "tuned") for h in heads) + " |",
+             "|---|" + "---|" * (2 * len(cols))]
     ids = list((best or start).figures or start.figures)
     for c in ids:
         a = start.figures.get(c, {})
         b = best.figures.get(c, {}) if best else {}
-        lines.append(f"| {c} | " + " | ".join(_g(x.get(k, math.nan)) for x in (a, b) for k in ("e1", "tv", "sat")) + " |")
+        lines.append(f"| {c} | " + " | ".join(_g(x.get(k, math.nan)) for x in (a, b) for k in cols) + " |")
     return lines
 
 

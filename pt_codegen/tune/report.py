@@ -44,7 +44,10 @@ def page(design: Design, meta: dict, dims: list, folded: list[str], result: Resu
              f"- tuned: J = {output._g(jb)} um (worst case `{best.worst if best else 'n/a'}`); conditions: "
              f"{_verdict_line(best)}; candidate {best.number if best else 'n/a'}",
              f"- tuned / start: {ratio}", "", *output.gains_table(dims, start, best), "",
-             *output.cases_table(start, best), "", "## Objective", "", *objective.describe(design, meta["plant_key"],
+             *output.cases_table(start, best), "",
+             "sliding share: the share of the judged samples with abs(d - d_hat) >= the switching gain; rules: the "
+             "verdict rules' violations summed (0: no rule of pt_codegen/sim/rules.py flags the case's run).", "",
+             "## Objective", "", *objective.describe(design, meta["plant_key"],
                                                                                            meta["true"]), "",
              "## Search space", "", space.__doc__.strip().split("\n\n")[0].replace("\n", " "), "",
              "Held (folded into the generated code): " + (", ".join(f"`{k}`" for k in folded) or "none") + ".", "",
