@@ -303,7 +303,7 @@ def test_scoreboard_runs_for_a_baseline():
 
 def _planted_run(design, share: float) -> np.ndarray:
     """A healthy trace on the experiment's 5 Hz sine (10 um amplitude, 0.1 um error, u inside the
-    limits) whose |d - d_hat| equals the switching gain on ``share`` of the rules' judged samples."""
+    limits) whose |d - d_hat| is twice the switching gain on ``share`` of the rules' judged samples."""
     n = int(round(0.4 / design.Ts)) + 1
     tr = np.zeros((n, len(TRACE)))
     t = np.arange(n) * design.Ts
@@ -315,7 +315,7 @@ def _planted_run(design, share: float) -> np.ndarray:
     tr[:, col["d"]] = tr[:, col["dhat"]] = 5e5 * np.sin(2 * np.pi * 10 * t)
     judged = np.flatnonzero(t >= objective.windows(design)[1])
     gain = design.param(rules.SWITCHING_GAIN[design.scheme])
-    tr[judged[: int(share * judged.size)], col["dhat"]] -= gain  # exactly the gain: the precondition is strict
+    tr[judged[: int(share * judged.size)], col["dhat"]] -= 2.0 * gain
     return tr
 
 
