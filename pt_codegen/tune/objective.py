@@ -31,8 +31,8 @@ SPTESO-PTNSMC gains on the stage, 98 V (x1.98); a law chattering at 318 V, x4.2.
 The rules factor is a product too, for the same reason: a flagged candidate cannot buy its way
 in with a small error.  RULE_SCALE = 100: 1 % too many samples breaking the sliding
 precondition in one case (or max |e1| 1 % outside the band, ...) doubles J; the tuned
-SPTESO-PTNSMC gains of the objective before (k4 = 6.5e4, the precondition broken on 72.5 % of
-the 5 Hz sine's judged samples) pay a factor of the order of 10^3.
+SPTESO-PTNSMC gains of the objective before (k4 = 6.5e4, the precondition broken on 72-99.9 % of
+the cases' judged samples) pay a factor of 2.1e5 on the stage, J 0.105 -> 2.25e4 um.
 
 The cases reuse the robustness scoreboard's definitions (:mod:`pt_codegen.sweep.scoreboard`): the
 nominal plant from the design's x0; the 8 corners of its 27-plant grid (a0, a1, b0 each at the
