@@ -16,7 +16,7 @@ from conftest import require_compiler
 from pt_codegen.analysis.conditions import HOLDS, check_design, deployed_rows
 from pt_codegen.cli import main
 from pt_codegen.design.design import load_design
-from pt_codegen.lowering.discretize import build_step
+from pt_codegen.lowering.discretize import build_step, with_run_time_values
 from pt_codegen.sim import rules
 from pt_codegen.sweep import scoreboard
 from pt_codegen.sweep.csim import TRACE
@@ -152,7 +152,7 @@ def test_deployed_rows_from_the_start_step_equal_a_fresh_build():
     require_compiler("gcc")
     d = load_design("pteso_ptsmc", "sim-a")
     cand = feasible.candidate(d, {"controller.k1": 7.0, "observer.rho0": 30.0, "controller.c1": 4.0})
-    short = deployed_rows(cand, feasible._with_params(build_step(d), cand))
+    short = deployed_rows(cand, with_run_time_values(build_step(d), cand))
     fresh = deployed_rows(cand)
     assert [(r.key, r.status, r.values) for r in short] == [(r.key, r.status, r.values) for r in fresh]
 

@@ -18,6 +18,7 @@ and extra header notes; statements nothing reads are dropped before CSE
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import sympy as sp
@@ -129,6 +130,14 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
         precision=design.precision, source=opt.source,
         param_rules=all_rules, step_param_rules=checked, seen_fields={k: f.name for k, f in seen.items()},
     )
+
+
+def with_run_time_values(prog: StepProgram, design: Design) -> StepProgram:
+    """``prog``, the step built for another design of the same build, with ``design``'s values of
+    its run-time parameters (the members of its params struct) as its defaults: the statement list
+    is the same (those values are read from p, never folded), the values are the ones a caller
+    would set at run time (a sweep run's gains, a tune candidate's)."""
+    return dataclasses.replace(prog, param_defaults={k: float(design.param(k)) for k in prog.param_defaults})
 
 
 def _interface(design: Design, scheme, disc: Discretization, timed: bool) -> Interface:

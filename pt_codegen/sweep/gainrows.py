@@ -31,7 +31,6 @@ have them; the implicit-law rows apply to a design with ``design.controller = "i
 """
 from __future__ import annotations
 
-import dataclasses
 
 import sympy as sp
 
@@ -132,10 +131,10 @@ class GainRows:
 
     def step(self, build: tuple, design: Design):
         """The step the run runs: the build's step with the run's run-time parameters."""
-        from pt_codegen.lowering.discretize import build_step  # noqa: PLC0415 (a build: only when needed)
+        from pt_codegen.lowering.discretize import build_step, with_run_time_values  # noqa: PLC0415 (a build: only when needed)
 
         prog = self._memo(("prog", build), lambda: build_step(self.builds[build]))
-        return dataclasses.replace(prog, param_defaults={k: design.param(k) for k in prog.param_defaults})
+        return with_run_time_values(prog, design)
 
     def _k2(self, design: Design) -> bool | None:
         key = ("an", design.scheme, design.velocity,

@@ -34,7 +34,6 @@ fresh build).
 """
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -44,6 +43,7 @@ from pt_codegen.analysis.conditions import HOLDS, UNCHECKED, deployed_rows
 from pt_codegen.core.spec import DesignError
 from pt_codegen.design.design import Design
 from pt_codegen.ir.statements import StepProgram
+from pt_codegen.lowering.discretize import with_run_time_values
 from pt_codegen.sweep.outcome import gating_rows
 
 #: Deployed-loop rows that gate a candidate only when asked for (see the module docstring).
@@ -105,19 +105,6 @@ def candidate(base: Design, values: dict[str, float]) -> Design:
     return base.with_values("tune candidate", **{k.replace(".", "__", 1): v for k, v in values.items()})
 
 
-def _with_params(prog: StepProgram, design: Design) -> StepProgram:
-    defaults = {k: (float(design.param(k)) if _known(design, k) else v) for k, v in prog.param_defaults.items()}
-    return dataclasses.replace(prog, param_defaults=defaults)
-
-
-def _known(design: Design, key: str) -> bool:
-    try:
-        design.param(key)
-    except KeyError:
-        return False
-    return True
-
-
 def check(base: Design, values: dict[str, float], prog: StepProgram, all_rows: bool = False,
           require: tuple[str, ...] = ()) -> Verdict:
     """The verdict of the candidate ``values`` on ``base`` (``prog``: base's built step); the
@@ -131,7 +118,7 @@ def check(base: Design, values: dict[str, float], prog: StepProgram, all_rows: b
     try:
         rows = list(gating_rows(design))
         if all_rows or all(r.status in (HOLDS, UNCHECKED) for r in rows):  # the deployed rows only when the gate passed
-            rows += deployed_rows(design, _with_params(prog, design))
+            rows += deployed_rows(design, with_run_time_values(prog, design))
     except (DesignError, ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
         return Verdict({}, (), f"the conditions cannot be evaluated: {type(exc).__name__}: {exc}")
     failing = []
