@@ -133,9 +133,18 @@ def _run(tmp_path_factory, capsys, monkeypatch, data) -> None:
     with output_folder_made(root / "ours"):
         pass
     argv, out = data.draw(command_lines(root))
+    _stub_work(monkeypatch)
+    run_checked(root, argv, out, capsys, f"{argv[0]} exit", strict=True)
+
+
+def run_checked(root: Path, argv: list[str], out: Path | None, capsys, label: str, strict: bool) -> None:
+    """Run ``main(argv)`` in ``root`` and check what careless use must never do: an exit other than
+    0, 1 or 2, a traceback, a refusal of more than one line, terminal control characters echoed,
+    anything touched outside ``out`` or anything of the user's changed inside it.  ``strict``
+    (every command but sweep's, whose summary prints more): stdout at most one line (conditions
+    aside), and nothing inside ``out`` the tool did not make and list in its marker."""
     before = snapshot(root, out)
     inside_before = snapshot(out, None) if out is not None and out.is_dir() and not out.is_symlink() else {}
-    _stub_work(monkeypatch)
     cwd = os.getcwd()
     os.chdir(root)
     try:
@@ -146,14 +155,15 @@ def _run(tmp_path_factory, capsys, monkeypatch, data) -> None:
     finally:
         os.chdir(cwd)
     stdout, err = capsys.readouterr()
-    event(f"{argv[0]} exit {rc}")
+    event(f"{label} {rc}")
     assert rc in (0, 1, 2), (argv, rc, err)
     assert "Traceback" not in err and "internal error" not in err, (argv, err)
     errors = [ln for ln in err.splitlines() if ln.startswith("pt-codegen: error")]
     if rc == 2 and not err.startswith("usage:"):
         assert len(errors) == 1 and len(err.splitlines()) == 1, (argv, err)
     assert "\x1b" not in err + stdout and "\u202e" not in err + stdout, (argv, err, stdout)
-    assert len(stdout.splitlines()) <= 1 or argv[0] == "conditions", (argv, stdout)  # no forged line
+    if strict:
+        assert len(stdout.splitlines()) <= 1 or argv[0] == "conditions", (argv, stdout)  # no forged line
     after = snapshot(root, out)
     if out is not None:  # the output's missing parent folders may be made (empty but for the output)
         for parent in out.parents:
@@ -165,6 +175,8 @@ def _run(tmp_path_factory, capsys, monkeypatch, data) -> None:
         after = snapshot(out, None)
         for name, content in inside_before.items():  # nothing of the user's changed inside
             assert after.get(name) == content or name.startswith("."), (argv, name)
+        if not strict:
+            return
         listed = set(json.loads((out / MARKER).read_text())["files"]) if (out / MARKER).is_file() else set()
         for name, content in after.items():  # and nothing there the tool did not make (and list)
             assert name in inside_before or name in listed or name == MARKER or content == "dir", (argv, name)

@@ -14,14 +14,12 @@ without the defect the same 400 examples pass.
 """
 from __future__ import annotations
 
-import os
 
 import pytest
-from hypothesis import HealthCheck, Phase, event, given, settings
+from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
-from pt_codegen.cli import main
-from test_fuzz_options import NASTY_TEXT, NUMBER_TEXT, PLACES, _make_places, _place, output_folder_made, snapshot
+from test_fuzz_options import NASTY_TEXT, NUMBER_TEXT, PLACES, _make_places, _place, output_folder_made, run_checked
 
 GRIDS = st.one_of(
     st.sampled_from(["controller.k0=300,3e4", "controller.k0=1:40:1000000000", "controller.k0=300:3e4:3:log",
@@ -76,36 +74,8 @@ def _one(tmp_path_factory, capsys, monkeypatch, data) -> None:
     with output_folder_made(root / "ours"):
         pass
     argv, out = data.draw(sweep_lines(root))
-    before = snapshot(root, out)
-    inside_before = snapshot(out, None) if out.is_dir() and not out.is_symlink() else {}
     _stub(monkeypatch)
-    cwd = os.getcwd()
-    os.chdir(root)
-    try:
-        try:
-            rc = main(argv)
-        except SystemExit as exc:  # argparse: a usage error
-            rc = exc.code
-    finally:
-        os.chdir(cwd)
-    stdout, err = capsys.readouterr()
-    event(f"sweep exit {rc}")
-    assert rc in (0, 1, 2), (argv, rc, err)
-    assert "Traceback" not in err and "internal error" not in err, (argv, err)
-    if rc == 2 and not err.startswith("usage:"):
-        errors = [ln for ln in err.splitlines() if ln.startswith("pt-codegen: error")]
-        assert len(errors) == 1 and len(err.splitlines()) == 1, (argv, err)
-    assert "\x1b" not in err + stdout and "\u202e" not in err + stdout, (argv, err, stdout)
-    after = snapshot(root, out)
-    for parent in out.parents:  # the output's missing parent folders may be made
-        key = str(parent.relative_to(root)) if root in parent.parents else None
-        if key and key not in before and after.get(key) == "dir":
-            del after[key]
-    assert after == before, argv
-    if out.is_dir() and not out.is_symlink():
-        after = snapshot(out, None)
-        for name, content in inside_before.items():
-            assert after.get(name) == content or name.startswith("."), (argv, name)
+    run_checked(root, argv, out, capsys, "sweep exit", strict=False)
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
