@@ -45,10 +45,9 @@ def test_verification_detects_a_wrong_constant(tmp_path):
     assert not all(r.ok for r in results)
 
 
-#: Schemes whose variants start from another preset than the rule's, and why.  pteso_ptsmc's
-#: exp: with the implicit law and delay 1, CasADi's s_pred differs from the reference by 1.5e-12
-#: of its range (beyond the 1e-12 tolerance) while C and Python agree bit for bit; sim-b passes.
-PRESET_EXCEPTIONS = {"pteso_ptsmc": "sim-b"}
+#: Schemes whose variants start from another preset than the rule's, and why (none: pteso_ptsmc's
+#: exp, excluded until CasADi's s_pred was judged against its rounding bound, verifies).
+PRESET_EXCEPTIONS: dict[str, str] = {}
 
 
 def _variant_preset(name: str) -> str:

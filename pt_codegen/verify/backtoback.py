@@ -11,13 +11,20 @@ Tolerances, and why:
   bits, in IEEE double, calling the same libm for tanh, exp and cos: every output and state
   field must have the same bit pattern (any NaN matches any NaN: IEEE leaves a NaN's sign and
   payload to the hardware) and the same status at every step.
-* CasADi vs Python, 1e-12 of the range: CasADi sums and multiplies in its own graph order, so
-  roundings differ by a few ulp per operation; the step is evaluated from the reference's state
-  at every sample (no accumulation), and the observer's large gains (up to ~1e8) amplify an ulp
-  of the innovation.  Measured at most 5.9e-15 over the committed double designs (pteso_ptsmc
-  exp): 1e-12 keeps a margin of 170 while any misprinted operation or literal beyond its 12th
-  digit fails.  CasADi evaluates the statements before lowering, so this checks the lowering
-  and both printers.
+* CasADi vs Python, 1e-12 of the range beyond each sample's rounding bound: CasADi sums and
+  multiplies in its own graph order, so roundings differ by a few ulp per operation; the step is
+  evaluated from the reference's state at every sample (no accumulation), and the observer's
+  large gains (up to ~1e8) amplify an ulp of the innovation.  Where a field is a sum of terms
+  much larger than itself (the ramp estimate's s on exp: terms ~1e4 um/s, s ~4 um/s) those
+  roundings reach 2.6e-12 of its range, so each sample's difference is first compared with
+  SAFETY * u * E, E the first-order rounding bound of the statements for any evaluation order
+  (:mod:`pt_codegen.backends.casadi.rounding`, evaluated by CasADi from the same statements);
+  only a difference beyond it counts, against 1e-12 of the range.  Measured over the committed
+  double designs and the ramp exp design: every difference within the bound, at most 0.41 of it
+  (fteso_csmc exp, random inputs, xh3), so SAFETY = 4 keeps a margin of 2.4 on the bound's own
+  rules; a literal wrong in its 11th digit still fails (tests/test_rounding_bound.py), and any
+  misprinted operation gives errors of order 1.  CasADi evaluates the statements before
+  lowering, so this checks the lowering and both printers.
 
 Single precision (manifest ``precision`` = ``float``):
 
@@ -55,6 +62,7 @@ from pathlib import Path
 import numpy as np
 
 from pt_codegen.backends.casadi.oracle import checked_step_function
+from pt_codegen.backends.casadi.rounding import UNIT_ROUNDOFF, rounding_bound_function
 from pt_codegen.lowering.nodes import to_float32
 from pt_codegen.codegen.manifest import load_checked
 from pt_codegen.toolchain.steppers import CStepper, PyStepper
@@ -65,6 +73,11 @@ from pt_codegen.verify.comparison import BITWISE, Comparison, overflow_edge, sam
 TOL_C = BITWISE
 TOL_CASADI = 1e-12
 TOL_SINGLE = 1e-3
+#: A double sample's CasADi value may differ from the reference's by up to SAFETY * u * E, E
+#: the first-order rounding bound of :mod:`pt_codegen.backends.casadi.rounding` (module
+#: docstring): 2 for the two evaluations, each within u * E, and 2 for the lowering's rewrites
+#: the bound's rules do not count (a reciprocal folded into a product: one rounding more).
+SAFETY = 4.0
 
 
 class Lockstep:
@@ -75,8 +88,13 @@ class Lockstep:
     (not the generated defaults, so a default that disagrees with the design shows), status
     and rejected samples included."""
 
-    def __init__(self, py: PyStepper, c: CStepper | None, casadi_fn, prog, cmp_c: Comparison, cmp_ca: Comparison | None) -> None:
+    def __init__(self, py: PyStepper, c: CStepper | None, casadi_fn, prog, cmp_c: Comparison, cmp_ca: Comparison | None,
+                 bound_fn=None) -> None:
         self.py, self.c, self.f, self.prog = py, c, casadi_fn, prog
+        #: the rounding bound of each output and next state (double designs; None: no allowance)
+        self.bound_fn = bound_fn
+        if cmp_ca is not None:
+            cmp_ca.bounded = bound_fn is not None
         self.cmp_c, self.cmp_ca = cmp_c, cmp_ca
         self.inputs = py.inputs
         self.single = prog.precision == "single"
@@ -178,11 +196,15 @@ class Lockstep:
         batch, self._pending = self._pending, []
         n = len(batch)
         if n not in self._mapped:
-            self._mapped[n] = self.f if n == 1 else self.f.map(n, "serial")
+            self._mapped[n] = tuple(None if fn is None else fn if n == 1 else fn.map(n, "serial")
+                                    for fn in (self.f, self.bound_fn))
+        step, bound = self._mapped[n]
         cols = [np.array([b[k] for b in batch], dtype=float).T for k in range(3)]
-        status, outs, nxt = (np.array(r) for r in self._mapped[n](*cols, 0.0))
+        status, outs, nxt = (np.array(r) for r in step(*cols, 0.0))
+        allow = (SAFETY * UNIT_ROUNDOFF * np.array(bound(*cols, 0.0)) if bound is not None
+                 else np.zeros((len(self.prog.outputs) + len(self.prog.state), n)))
         for i, (x, _, _, s_py, o_py, after, status_only) in enumerate(batch):
-            self._casadi(x, float(status[0, i]), outs[:, i], nxt[:, i], s_py, o_py, after, status_only)
+            self._casadi(x, float(status[0, i]), outs[:, i], nxt[:, i], s_py, o_py, after, status_only, allow[:, i])
 
     def _at_edge(self, status, outs, nxt, s_py, o_py, after) -> bool:
         """The side that accepted the sample (status OK) is at the edge of overflow
@@ -193,7 +215,7 @@ class Lockstep:
             return overflow_edge([*outs, *(v for f, v in zip(self.prog.state, nxt) if f.name in self._real)])
         return False
 
-    def _casadi(self, x, status, outs, nxt, s_py, o_py, after, status_only) -> None:
+    def _casadi(self, x, status, outs, nxt, s_py, o_py, after, status_only, allow) -> None:
         if self.single and not _in_twin_range(x, outs, nxt):
             self.cmp_ca.skipped += 1
             return
@@ -205,12 +227,16 @@ class Lockstep:
         self.cmp_ca.status_only += int(status_only)
         if status_only and s_py == 0:
             return
+        # The rounding bound holds for an accepted sample's computed values; a rejected one's
+        # outputs are copies or NaN (no allowance).
+        allow = allow if s_py == 0 and int(status) == 0 else np.zeros_like(allow)
+        n_out = len(self.prog.outputs)
         for i, fo in enumerate(self.prog.outputs):
-            self.cmp_ca.add(fo.name, float(outs[i]), o_py[fo.name])
+            self.cmp_ca.add(fo.name, float(outs[i]), o_py[fo.name], float(allow[i]))
         if status_only:
             return
         for i, fs in enumerate(self.prog.state):
-            self.cmp_ca.add("st." + fs.name, float(nxt[i]), float(after[fs.name]))
+            self.cmp_ca.add("st." + fs.name, float(nxt[i]), float(after[fs.name]), float(allow[n_out + i]))
 
 
 #: A float32 sample is compared with the float64 twin only while every value it reads and
@@ -252,9 +278,10 @@ def verify(gen_dir: str | Path, steps: int = 10_000, seed: int = 0, compiler: st
     gen_dir = Path(gen_dir)
     m, design, prog = load_checked(gen_dir)  # bad input (ManifestError, exit 2) before any check
     f = checked_step_function(prog) if with_casadi else None
+    single = m["precision"] == "float"
+    bound_fn = rounding_bound_function(prog) if with_casadi and not single else None
     py = PyStepper(gen_dir)
     c = CStepper(gen_dir, compiler, cflags)
-    single = m["precision"] == "float"
     if single:
         py.mod.use_libm(reference_libm)
     tol_c, tol_ca = tolerances(single, getattr(py.mod, "LIBM_FLOAT", False))
@@ -264,7 +291,7 @@ def verify(gen_dir: str | Path, steps: int = 10_000, seed: int = 0, compiler: st
     for label, mode in (("closed loop", "loop"), ("random inputs", "random")):
         cmp_c = Comparison(f"{what}C ({compiler}) vs Python reference, {label}", tol_c)
         cmp_ca = Comparison(f"{twin} vs {what}Python reference, {label}", tol_ca) if with_casadi else None
-        lock = Lockstep(py, c, f, prog, cmp_c, cmp_ca)
+        lock = Lockstep(py, c, f, prog, cmp_c, cmp_ca, bound_fn)
         if mode == "loop":
             simulate_sampled(design, t_end=steps * design.Ts, stepper=lock)
         else:
@@ -276,7 +303,7 @@ def verify(gen_dir: str | Path, steps: int = 10_000, seed: int = 0, compiler: st
     cmp_c = Comparison(f"{what}C ({compiler}) vs Python reference, rejection paths", tol_c)
     floors = {n: fs.scale for n, fs in results[-1].fields.items()} if with_casadi else None
     cmp_ca = Comparison(f"{twin} vs {what}Python reference, rejection paths", tol_ca, floors=floors) if with_casadi else None
-    lock = Lockstep(py, c, f, prog, cmp_c, cmp_ca)
+    lock = Lockstep(py, c, f, prog, cmp_c, cmp_ca, bound_fn)
     lock.reset()
     inputs = random_inputs(py.inputs, 200, seed + 1)
     for inp in inputs:

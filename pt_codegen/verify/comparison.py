@@ -39,23 +39,35 @@ class FieldStats:
     differ: int = 0  # samples whose bit patterns differ
     floor: float | None = None
     max_rel: float = 0.0
+    #: samples that differ by no more than their ``allowance`` (the rounding bound), and the
+    #: largest error of those that differ by more: only these count against the tolerance.
+    in_bound: int = 0
+    beyond_abs: float = 0.0
+    use: float = 0.0  # the largest error / allowance over the samples within it
 
-    def add(self, a: float, ref: float) -> None:
+
+    def add(self, a: float, ref: float, allowance: float = 0.0) -> None:
         if not same_bits(a, ref):
             self.differ += 1
             d = abs(float(a) - float(ref))
             self.max_abs = max(self.max_abs, d) if math.isfinite(d) else math.inf
-            if self.floor is not None:
-                r = d / max(abs(ref), self.floor, 1e-300) if math.isfinite(d) else math.inf
-                self.max_rel = max(self.max_rel, r)
+            if d <= allowance:
+                self.in_bound += 1
+                self.use = max(self.use, d / allowance) if allowance > 0 else self.use
+            else:
+                self.beyond_abs = max(self.beyond_abs, d) if math.isfinite(d) else math.inf
+                if self.floor is not None:
+                    r = d / max(abs(ref), self.floor, 1e-300) if math.isfinite(d) else math.inf
+                    self.max_rel = max(self.max_rel, r)
         if math.isfinite(ref):
             self.scale = max(self.scale, abs(ref))
 
     @property
     def rel(self) -> float:
+        """The largest error beyond the rounding bound, relative (see the class docstring)."""
         if self.floor is not None:
             return self.max_rel
-        return self.max_abs / self.scale if self.scale > 0 else self.max_abs
+        return self.beyond_abs / self.scale if self.scale > 0 else self.beyond_abs
 
 
 #: A sample whose accepting side (the evaluation that returned OK) holds a finite value within
@@ -86,12 +98,15 @@ class Comparison:
     skipped: int = 0  # samples not compared (float32 twin out of its range, see TWIN_RANGE)
     status_only: int = 0  # samples compared by status and safe outputs only (see Lockstep._operating)
     overflow_edge: int = 0  # status differences at the edge of overflow (see overflow_edge)
+    #: Samples are given a rounding bound (an allowance within which a difference is not an
+    #: error; :mod:`pt_codegen.backends.casadi.rounding`).
+    bounded: bool = False
 
-    def add(self, name: str, a: float, ref: float) -> None:
+    def add(self, name: str, a: float, ref: float, allowance: float = 0.0) -> None:
         if name not in self.fields:
             floor = None if self.floors is None else (self.floors.get(name) or 1.0)
             self.fields[name] = FieldStats(floor=floor)
-        self.fields[name].add(a, ref)
+        self.fields[name].add(a, ref, allowance)
 
     @property
     def ok(self) -> bool:
@@ -103,10 +118,17 @@ class Comparison:
 
     def table(self) -> str:
         how = "bit for bit" if self.tolerance == BITWISE else f"tolerance {self.tolerance:g} of each field's range"
+        if self.bounded:
+            how += " beyond each sample's rounding bound"
         lines = [f"{self.label}: {self.steps} steps, {how} -> {'PASS' if self.ok else 'FAIL'}",
-                 f"  {'field':<12} {'max abs err':>12} {'max rel err':>12} {'range':>12} {'differ':>7}"]
+                 f"  {'field':<12} {'max abs err':>12} {'max rel err':>12} {'range':>12} {'differ':>7}"
+                 + (f" {'in bound':>8} {'bound use':>9}" if self.bounded else "")]
         for n, f in self.fields.items():
-            lines.append(f"  {n:<12} {f.max_abs:12.3e} {f.rel:12.3e} {f.scale:12.3e} {f.differ:7d}")
+            lines.append(f"  {n:<12} {f.max_abs:12.3e} {f.rel:12.3e} {f.scale:12.3e} {f.differ:7d}"
+                         + (f" {f.in_bound:8d} {f.use:9.2e}" if self.bounded else ""))
+        if self.bounded:
+            lines.append("  (max rel err: the largest error beyond the sample's rounding bound over the range; "
+                         "in bound: samples that differ within it; bound use: their largest error / bound)")
         if self.status_mismatch:
             lines.append(f"  status codes differed at {self.status_mismatch} steps")
         if self.status_only:

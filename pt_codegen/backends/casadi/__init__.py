@@ -15,7 +15,7 @@ from sympy.codegen.cfunctions import expm1
 
 from pt_codegen.ir.statements import Branch, StepProgram, before_horizon
 
-_FUNCS: dict[type, Callable] = {
+FUNCTIONS: dict[type, Callable] = {
     sp.tanh: ca.tanh, sp.exp: ca.exp, expm1: ca.expm1, sp.cos: ca.cos, sp.sin: ca.sin, sp.log: ca.log,
     sp.Abs: ca.fabs, sp.sign: ca.sign, sp.atan: ca.atan,
 }
@@ -33,7 +33,7 @@ ZERO = "__zero__"
 
 
 #: SymPy relations and the CasADi comparison they become.
-_RELATIONS: dict[type, Callable] = {
+RELATIONS: dict[type, Callable] = {
     sp.StrictLessThan: operator.lt, sp.StrictGreaterThan: operator.gt, sp.LessThan: operator.le,
     sp.GreaterThan: operator.ge, sp.Equality: operator.eq, sp.Unequality: operator.ne,
 }
@@ -96,13 +96,13 @@ class _Translator:
 
     def function(self, e: sp.Basic) -> ca.SX:
         """Relations, n-ary operators (folded left to right) and elementary functions."""
-        for cls, rel in _RELATIONS.items():
+        for cls, rel in RELATIONS.items():
             if isinstance(e, cls):
                 return rel(self(e.lhs), self(e.rhs))
         for cls, fold in _FOLDS.items():
             if isinstance(e, cls):
                 return self.fold(fold, e.args)
-        for cls, fn in _FUNCS.items():
+        for cls, fn in FUNCTIONS.items():
             if isinstance(e, cls):
                 return fn(*[self(a) for a in e.args])
         raise NotImplementedError(f"no CasADi translation for {type(e).__name__}: {e}")

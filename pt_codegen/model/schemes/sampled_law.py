@@ -108,8 +108,8 @@ def bias_uses_rate(values: dict) -> bool:
 #: :mod:`pt_codegen.model.zoh_ramp`).  ramp is offered, not the default: on the scoreboard it
 #: takes exp nominal from 7.96e-3 to 4.6e-5 um and sim-a's planned delay 1 from 1.8e-3 to 5.1e-4
 #: um, but with the velocity measured at delay 0 it halves the late delay margin (0.55 -> 0.25
-#: samples), it triples the error under unstated noise, and verify's CasADi comparison does not
-#: pass it on exp (s, 2 ulps of x2 times sigma2, is 2.6e-12 of its now small range; tolerance 1e-12).
+#: samples), the code for delay 0 applied a sample late runs away (1.7e4 um) where prior's
+#: chatters (0.4 um), and it triples the error under unstated noise (docs/robustness.md).
 ESTIMATES = ("prior", "ramp")
 
 
