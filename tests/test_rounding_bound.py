@@ -192,3 +192,24 @@ def test_bound_is_zero_for_copies():
     assert got == [0.0, 0.0, 0.0, 0.0, 3.0]
     got = [float(v) for v in f(np.array([-2.0, -1.0]))]
     assert got[-1] == 0.0
+
+
+def test_float32_twin_needs_the_bound(tmp_path, monkeypatch):
+    """The float32 ramp exp design: its s_pred, formed from terms ~1e4 times it, differs from the
+    double twin by 1.06e-3 of its range over 10,000 closed-loop samples, beyond TOL_SINGLE; within
+    each sample's float32 rounding bound it verifies.  Without the bound (planted) it fails."""
+    from pt_codegen.codegen.emit import render
+    from pt_codegen.design.design import load_design
+    from pt_codegen.lowering.discretize import build_step
+    import pt_codegen.verify.backtoback as bb
+
+    require_compiler("gcc")
+    d = load_design("pteso_ptsmc", "exp").with_values(design__estimate="ramp", design__precision="single")
+    for name, text in render(build_step(d), d).items():
+        (tmp_path / name).write_text(text)
+    results = bb.verify(tmp_path, steps=10_000)
+    assert all(r.ok for r in results), "\n".join(r.table() for r in results)
+    monkeypatch.setattr(bb, "rounding_bound_function", lambda *a, **k: None)
+    results = bb.verify(tmp_path, steps=10_000)
+    twin = next(r for r in results if "twin" in r.label and "closed loop" in r.label)
+    assert not twin.ok and twin.fields["st.s_pred"].rel > bb.TOL_SINGLE

@@ -38,7 +38,7 @@ from pt_codegen.design.design import Design, specs_for
 from pt_codegen.lowering.discretize import build_step
 from pt_codegen.model import signals
 from pt_codegen.model.plant import plant_rhs
-from pt_codegen.model.schemes import get_scheme
+from pt_codegen.model.schemes import get_scheme, sampled_law
 from pt_codegen.sweep.engine import make_context
 from pt_codegen.sweep.plan import Axis, Plan
 from pt_codegen.sweep.worker import run_chunk
@@ -289,20 +289,34 @@ def offered_delay_case(design: Design) -> list[Case]:
                  f"{d.delay}, command applied {d.delay + 1} sample(s) late", worst(runs), runs)]
 
 
+#: The sensor noise of the offered ramp law's noise rows [um] (the scoreboard's smallest).
+RAMP_NOISE = 1e-3
+
+
 def offered_ramp_cases(design: Design) -> list[Case]:
-    """The offered law design.estimate = ramp: nominal and with the planned delay 1 (none when the
-    design already uses it, or has no zoh observer)."""
+    """The offered law design.estimate = ramp (none when the design already uses it, or has no
+    zoh observer): nominal; code for delay 1 applied 1 sample late; code for the design's delay
+    applied one sample later; and, as the reason it is offered and not the default, the nominal
+    and the planned delay-1 loops under noise sigma = RAMP_NOISE on y (worst of the seeds; no
+    design.noise_std stated, since the filtered position needs delay 0)."""
     if design.scheme != "pteso_ptsmc" or design.controller != "implicit" or design.discretization != "zoh" or \
-            design.values.get("design.estimate") == "ramp":
+            sampled_law.estimate_is_ramp(design.values):
         return []
     d = design.with_values(design__estimate="ramp")
     d1 = d.with_values(design__delay="1") if d.delay != 1 else d
     x0 = _x0_axes(design.get("scenario.x0"))
-    nominal = run_points(d, x0, inner=True)
-    late = run_points(d1, x0, applied=1)
-    return [Case("offered.ramp.nominal", f"offered law design.estimate = ramp: nominal, delay {d.delay}", worst(nominal), nominal),
-            Case("offered.ramp.planned1", "offered law design.estimate = ramp: code for delay 1, applied 1 sample late",
-                 worst(late), late)]
+    noise = [Axis("sim.noise_std", (RAMP_NOISE,))]
+    runs = {"nominal": run_points(d, x0, inner=True), "planned1": run_points(d1, x0, applied=1),
+            "late": run_points(d, x0, applied=d.delay + 1),
+            "noise": [r for s in SEEDS for r in run_points(d, noise, seed=s)],
+            "planned1.noise": [r for s in SEEDS for r in run_points(d1, noise, applied=1, seed=s)]}
+    what = {"nominal": f"nominal, delay {d.delay}", "planned1": "code for delay 1, applied 1 sample late",
+            "late": f"code for delay {d.delay}, command applied {d.delay + 1} sample(s) late",
+            "noise": f"noise on y, sigma = {RAMP_NOISE:g} um (worst of {len(SEEDS)} seeds), delay {d.delay}",
+            "planned1.noise": f"code for delay 1, applied 1 sample late, noise on y, sigma = {RAMP_NOISE:g} um "
+                              f"(worst of {len(SEEDS)} seeds)"}
+    return [Case(f"offered.ramp.{k}", f"offered law design.estimate = ramp: {what[k]}", worst(r), r)
+            for k, r in runs.items()]
 
 
 def stage_case(design: Design) -> Case:

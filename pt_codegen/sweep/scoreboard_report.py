@@ -31,10 +31,14 @@ TARGETS: dict[str, dict[str, tuple]] = {
         "noise.0.001": (("e1", "<=", 1.0e-3), ("tv", "<=", 6.0)),
         "noise.0.01": (("e1", "<=", 6.0e-3), ("tv", "<=", 12.0)),
         "delay.planned1": (("e1", "<=", 1.5e-3), ("flip", "<=", 0.01)),
-        "delay.d0_applied1": (("e1", "<=", 5.0e-3), ("flip", "<=", 0.01)),
+        # the default law with its command one sample off the planned delay, either way: never
+        # runs away (issue 18's row "actual delay one sample off the planned one")
+        "delay.d0_applied1": (("e1", "<=", 10.0),),
         "delay.d1_applied0": (("e1", "<=", 10.0),), "delay.d1_applied2": (("e1", "<=", 10.0),),
         "prediction.b0.high": (("rel_error", "<=", 0.02),),
+        # the unplanned one-sample delay: an offered law that tolerates it (issue 18's row)
         "offered.delay_tolerant": (("e1", "<=", 5.0e-3), ("flip", "<=", 0.01)),
+        # the best point found for the planned delay (offered, not the default: its noise rows)
         "offered.ramp.planned1": (("e1", "<=", 1.5e-3), ("flip", "<=", 0.01)),
     },
     "exp": {"nominal.x0": (("e1", "<=", 5.0e-3), ("flip", "<=", 0.01)),

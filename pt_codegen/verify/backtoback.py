@@ -44,7 +44,10 @@ Single precision (manifest ``precision`` = ``float``):
   predicted sliding variable, whose terms reach ~4e3 times it).  Measured over pteso_ptsmc
   sim-a, sim-b, exp x zoh, rk4, euler x implicit, explicit (3000 steps each, every run): at
   most 2.3e-4 (exp, zoh, implicit, st.s_pred), 5.7e-5 for every other; 1e-3 keeps a margin of 4
-  while a wrong statement gives errors of order 1.  The statuses must be equal.  Samples whose
+  while a wrong statement gives errors of order 1.  As in double, a sample's difference within
+  SAFETY * 2**-24 * E (the rounding bound with every parameter, constant and literal rounded once
+  to float32) is not counted: the ramp estimate on exp forms s_pred from terms ~1e4 times it,
+  1.06e-3 of its range (at most 0.16 of the bound).  The statuses must be equal.  Samples whose
   values exceed 2**64 are not compared (``TWIN_RANGE``).
 * Both precisions: CasADi compares values only while the estimate is in the operating range
   (``Lockstep._operating``); beyond, the status and the safe outputs of a rejected sample.  A
@@ -62,7 +65,7 @@ from pathlib import Path
 import numpy as np
 
 from pt_codegen.backends.casadi.oracle import checked_step_function
-from pt_codegen.backends.casadi.rounding import UNIT_ROUNDOFF, rounding_bound_function
+from pt_codegen.backends.casadi.rounding import UNIT_ROUNDOFF, UNIT_ROUNDOFF_SINGLE, rounding_bound_function
 from pt_codegen.lowering.nodes import to_float32
 from pt_codegen.codegen.manifest import load_checked
 from pt_codegen.toolchain.steppers import CStepper, PyStepper
@@ -201,7 +204,8 @@ class Lockstep:
         step, bound = self._mapped[n]
         cols = [np.array([b[k] for b in batch], dtype=float).T for k in range(3)]
         status, outs, nxt = (np.array(r) for r in step(*cols, 0.0))
-        allow = (SAFETY * UNIT_ROUNDOFF * np.array(bound(*cols, 0.0)) if bound is not None
+        unit = UNIT_ROUNDOFF_SINGLE if self.single else UNIT_ROUNDOFF
+        allow = (SAFETY * unit * np.array(bound(*cols, 0.0)) if bound is not None
                  else np.zeros((len(self.prog.outputs) + len(self.prog.state), n)))
         for i, (x, _, _, s_py, o_py, after, status_only) in enumerate(batch):
             self._casadi(x, float(status[0, i]), outs[:, i], nxt[:, i], s_py, o_py, after, status_only, allow[:, i])
@@ -279,7 +283,7 @@ def verify(gen_dir: str | Path, steps: int = 10_000, seed: int = 0, compiler: st
     m, design, prog = load_checked(gen_dir)  # bad input (ManifestError, exit 2) before any check
     f = checked_step_function(prog) if with_casadi else None
     single = m["precision"] == "float"
-    bound_fn = rounding_bound_function(prog) if with_casadi and not single else None
+    bound_fn = rounding_bound_function(prog, rounded_literals=single) if with_casadi else None
     py = PyStepper(gen_dir)
     c = CStepper(gen_dir, compiler, cflags)
     if single:

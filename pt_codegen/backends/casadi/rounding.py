@@ -38,6 +38,8 @@ from pt_codegen.ir.statements import Branch, StepProgram
 
 #: The unit roundoff of IEEE double (round to nearest).
 UNIT_ROUNDOFF = 2.0**-53
+#: ... and of IEEE single (a float32 step against its double twin).
+UNIT_ROUNDOFF_SINGLE = 2.0**-24
 
 #: (value, bound) of one expression.
 Pair = tuple
@@ -67,16 +69,22 @@ def _derivative(cls: type, x: ca.SX, z: ca.SX) -> ca.SX:
 
 
 class _Bounded:
-    """SymPy -> (SX value, SX bound) over ``env`` (symbol -> SX) and ``bounds`` (symbol -> SX)."""
+    """SymPy -> (SX value, SX bound) over ``env`` (symbol -> SX) and ``bounds`` (symbol -> SX);
+    ``rounded_literals``: every literal is rounded once by the other side (a float32 step against
+    its double twin), so its bound is its magnitude."""
 
-    def __init__(self, env: dict, bounds: dict) -> None:
+    def __init__(self, env: dict, bounds: dict, rounded_literals: bool = False) -> None:
         self.env, self.bounds, self.zero = env, bounds, env.get(ZERO)
+        self.rounded = rounded_literals
 
     def __call__(self, e: sp.Basic) -> Pair:
         if e.is_Symbol:
             return self.env[e], self.bounds.get(e, ca.SX(0.0))
-        if e.is_Number or e.is_NumberSymbol or e in (sp.true, sp.false):
-            return ca.SX(float(bool(e)) if e in (sp.true, sp.false) else float(e)), ca.SX(0.0)
+        if e in (sp.true, sp.false):
+            return ca.SX(float(bool(e))), ca.SX(0.0)
+        if e.is_Number or e.is_NumberSymbol:
+            v = float(e)
+            return ca.SX(v), ca.SX(abs(v) if self.rounded and not float(v).is_integer() else 0.0)
         if e.is_Add:
             return self.add(e.args)
         if e.is_Mul:
@@ -172,45 +180,52 @@ class _Bounded:
         raise NotImplementedError(f"no rounding rule for {type(e).__name__}: {e}")
 
 
-def bounded(expr: sp.Expr, env: dict, bounds: dict) -> Pair:
+def bounded(expr: sp.Expr, env: dict, bounds: dict, rounded_literals: bool = False) -> Pair:
     """(value, first-order rounding bound in units of u) of one expression."""
-    return _Bounded(env, bounds)(expr)
+    return _Bounded(env, bounds, rounded_literals)(expr)
 
 
-def bound_body(body, env: dict, bounds: dict) -> tuple[dict, dict]:
+def bound_body(body, env: dict, bounds: dict, rounded_literals: bool = False) -> tuple[dict, dict]:
     """Evaluate a statement list into ``env`` and its bounds into ``bounds``; both returned.
     A branch selects each target's value and bound with ``if_else`` on its condition."""
     for a in body:
         if isinstance(a, Branch):
-            cond, _ = bounded(a.cond, env, bounds)
-            then = bound_body(a.then, dict(env), dict(bounds))
-            orelse = bound_body(a.orelse, dict(env), dict(bounds))
+            cond, _ = bounded(a.cond, env, bounds, rounded_literals)
+            then = bound_body(a.then, dict(env), dict(bounds), rounded_literals)
+            orelse = bound_body(a.orelse, dict(env), dict(bounds), rounded_literals)
             for t in a.targets:
                 env[t] = ca.if_else(cond, then[0][t], orelse[0][t])
                 bounds[t] = ca.if_else(cond, then[1][t], orelse[1][t])
         else:
-            env[a.target], bounds[a.target] = bounded(a.expr, env, bounds)
+            env[a.target], bounds[a.target] = bounded(a.expr, env, bounds, rounded_literals)
     return env, bounds
 
 
-def rounding_bound_function(prog: StepProgram) -> ca.Function:
+def rounding_bound_function(prog: StepProgram, rounded_literals: bool = False) -> ca.Function:
     """``f(state, params, input, zero) -> bounds``: for every output, then every state field's
     next value, the bound E of an accepted sample (in units of u; 0 for the tick and the check's
     cache, which are copied, not computed), in the manifest's field order, from ``prog.source``
-    (the statements the CasADi oracle evaluates)."""
+    (the statements the CasADi oracle evaluates).  ``rounded_literals`` (a float32 step against
+    its double twin, which reads the design's double parameters and literals): every parameter,
+    constant and literal is rounded once on the float32 side, its bound its magnitude."""
     sym = lambda n: sp.Symbol(n, real=True)  # noqa: E731
     xs = ca.SX.sym("state", len(prog.state))
     ps = ca.SX.sym("params", len(prog.params))
     us = ca.SX.sym("input", len(prog.inputs))
     zero = ca.SX.sym("zero")
     env: dict = {ZERO: zero}
+    bounds: dict = {}
     for vec, fields in ((xs, prog.state), (ps, prog.params), (us, prog.inputs)):
         for i, f in enumerate(fields):
             env[sym(f.name)] = vec[i]
+            if rounded_literals and fields is prog.params and f.ctype in ("double", "float"):
+                bounds[sym(f.name)] = ca.fabs(vec[i])
     source = prog.source or {"body": prog.body, "predict": prog.predict, "constants": prog.constants}
     for c in source["constants"]:
         env[c.symbol] = ca.SX(c.value)
-    env, bounds = bound_body(source["body"], env, {})
+        if rounded_literals:
+            bounds[c.symbol] = ca.SX(abs(float(c.value)))
+    env, bounds = bound_body(source["body"], env, bounds, rounded_literals)
     out = [bounds.get(prog.outputs_map[f.name], ca.SX(0.0)) for f in prog.outputs]
     out += [bounds.get(prog.next_state[f.name], ca.SX(0.0)) if f.name in prog.next_state else ca.SX(0.0)
             for f in prog.state]

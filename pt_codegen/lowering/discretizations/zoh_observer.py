@@ -145,7 +145,7 @@ class ZOH(Discretization):
         (:mod:`pt_codegen.model.zoh_ramp`): xh + m*(y - xh1), m from the gains of this sample."""
         phi, data, lb = ctx.model[0], ctx.model[3], ctx.lb
         const = const_maker(ctx.constants)
-        w = [const(f"Wr_{i + 1}", data.gam[i][2], "w = (int_0^Ts expm(A_e*tau) d tau) e3: a ramp of d over the sample")
+        w = [const(f"w_ramp{i + 1}", data.gam[i][2], "w = (int_0^Ts expm(A_e*tau) d tau) e3: a ramp of d over the sample")
              for i in range(3)]
         m = ramp_direction(phi, self.gains, w)
         innov = lb.let("innov", ctx.y - ctx.xh[0], "innovation y - xh1 at t_k (design.estimate = ramp)")

@@ -105,11 +105,14 @@ def bias_uses_rate(values: dict) -> bool:
 
 #: design.estimate: the observer's estimate as the law reads it, ``prior`` (as it stands, the
 #: default) or ``ramp`` (corrected along its steady error under a ramp of d,
-#: :mod:`pt_codegen.model.zoh_ramp`).  ramp is offered, not the default: on the scoreboard it
-#: takes exp nominal from 7.96e-3 to 4.6e-5 um and sim-a's planned delay 1 from 1.8e-3 to 5.1e-4
-#: um, but with the velocity measured at delay 0 it halves the late delay margin (0.55 -> 0.25
-#: samples), the code for delay 0 applied a sample late runs away (1.7e4 um) where prior's
-#: chatters (0.4 um), and it triples the error under unstated noise (docs/robustness.md).
+#: :mod:`pt_codegen.model.zoh_ramp`).  ramp is offered, not the default: on the noiseless
+#: scoreboard it takes exp nominal from 7.96e-3 to 4.6e-5 um and sim-a's planned delay 1 from
+#: 1.8e-3 to 5.1e-4 um, but it carries the sensor's noise into the law through the innovation
+#: times m: with sigma = 1e-3 um on y, delay-1 code on sim-a reaches 8.3e-3 um (prior 2.7e-3),
+#: on the simulated stage (quantized, noisy sensor) |d - d_hat| >= k2 on 11 % of the judged
+#: samples at 5 Hz (the sliding precondition the report's rules flag beyond 5 %; prior 0 %), TV(u)
+#: 4x; with the velocity measured at delay 0 the code applied a sample late runs away (1.7e4 um)
+#: where prior's chatters (0.4 um), for any share of the correction from 0.25 to 1.
 ESTIMATES = ("prior", "ramp")
 
 
