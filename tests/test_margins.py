@@ -111,13 +111,13 @@ def test_json_document_refuses_duplicate_keys():
 
 def test_generate_summary_says_whether_a_delay_error_is_tolerated():
     """generate's line on the margins: the default delay-0 law does not tolerate the command one
-    sample late (margin 0.55 sample), the offered law (miss_gain 1/4) does; the default delay-1
+    sample late (margin 0.54 sample), the offered law (miss_gain 1/4) does; the default delay-1
     law (miss_gain 2/5, the miss carried over the predicted sample) does not either way: the
     scoreboard sees it alternate, bounded (docs/robustness.md)."""
     from pt_codegen.commands.generate import margin_summary
 
     d = load_design("pteso_ptsmc", "sim-a")
-    assert "NOT tolerated" in margin_summary(d) and "later than planned: 0.55" in margin_summary(d)
+    assert "NOT tolerated" in margin_summary(d) and "later than planned: 0.54" in margin_summary(d)
     assert margin_summary(d.with_values(design__miss_gain=0.25)).endswith(": tolerated")
     assert "NOT tolerated" in margin_summary(d.with_values(design__delay="1"))
     assert margin_summary(d.with_values(design__controller="explicit")) == ""
@@ -125,14 +125,15 @@ def test_generate_summary_says_whether_a_delay_error_is_tolerated():
 
 @pytest.mark.long
 def test_ramp_estimate_on_exp_fails_where_predicted():
-    """exp with design.estimate = ramp: the loop fails by alternating in the steady phase, where
-    rho = 1 predicts it (x2.153 both, target 2 %); with the prior estimate the loop is lost in the
-    transient first (x5.1 observed, x7.46 predicted: the scan names the mode).  Planted defect: the
-    linearised step without the ramp correction (the prior estimate's step) predicts x7.46."""
+    """exp with its default ramp estimate (innovation low-passed, gain 1/10): the loop fails by
+    alternating in the steady phase, where rho = 1 predicts it (x5.782 predicted, x5.773
+    observed, target 2 %); with the prior estimate the loop is lost in the transient first (x5.1
+    observed, x7.46 predicted: the scan names the mode).  Planted defect: the linearised step
+    without the ramp correction (the prior estimate's step) predicts x7.46."""
     require_compiler("gcc")
     from pt_codegen.sweep.scoreboard import failure_mode, scan_boundary
 
-    d = load_design("pteso_ptsmc", "exp").with_values(design__estimate="ramp")
+    d = load_design("pteso_ptsmc", "exp")
     good, bad = scan_boundary(d, "plant.b0", "high")
     observed = math.sqrt(good * bad)
     assert failure_mode(d, "plant.b0", bad).startswith("alternates")
@@ -142,6 +143,6 @@ def test_ramp_estimate_on_exp_fails_where_predicted():
         return mg._crossing(lambda x: mg.radius(lin, b0_factor=x), 1.0, mg.FACTOR_RANGE["b0"][1], 60, True)
 
     assert abs(predicted(d) / observed - 1) <= 0.02
-    prior = load_design("pteso_ptsmc", "exp")
+    prior = d.with_values(design__estimate="prior")
     assert abs(predicted(prior) / observed - 1) > 0.02
     assert failure_mode(prior, "plant.b0", 5.2).startswith("lost")

@@ -17,7 +17,7 @@ from pt_codegen.sweep import scoreboard_report as rep
 
 
 #: The law issue 18 measured (d~ emulated, the whole miss cancelled, d held in the velocity bias): its figures are the issue's.
-ISSUE_LAW = {"design__dtilde": "emulate", "design__miss_gain": 1.0, "design__bias": "d_held"}
+ISSUE_LAW = {"design__dtilde": "emulate", "design__miss_gain": 1.0, "design__bias": "d_held", "design__estimate": "prior"}
 
 
 @pytest.fixture(scope="module")

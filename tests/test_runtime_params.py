@@ -61,25 +61,30 @@ def test_a_parameter_out_of_range_is_bad_params(name, key, bad):
         assert status == 0 and within_limits(s, out3["u"])
 
 
-def _emulate_dir():
-    """sim-a generated with design.dtilde = emulate (issue 8's law)."""
+def _law_dir(law: str):
+    """sim-a generated with the prior estimate and design.dtilde = ``law`` (cancel, or emulate:
+    issue 8's law), or the committed default (``ramp``: the ramp estimate, cancel)."""
     from pt_codegen.design.design import load_design
     from pt_codegen.toolchain.steppers import generated_dir_for
 
-    return generated_dir_for(load_design("pteso_ptsmc", "sim-a").with_values(design__dtilde="emulate"))
+    if law == "ramp":
+        return GENERATED / SIM_A
+    return generated_dir_for(load_design("pteso_ptsmc", "sim-a").with_values(design__dtilde=law, design__estimate="prior"))
 
 
-@pytest.mark.parametrize("law", ["cancel", "emulate"])
+@pytest.mark.parametrize("law", ["cancel", "emulate", "ramp"])
 def test_sim_a_k2_1e308_no_longer_poisons_the_state(law):
     """sim-a with k2 = 1e308 for ten samples (was: u = 1.8e300 with status 0, and after
     restoring k2, 0 of 3000 samples OK): those samples are BAD_PARAMS, the command stays the last
     good one, and after k2 is restored all 3000 following samples are OK with the same commands
     as a run that never saw the bad value (the state was not touched but by the model).  The
-    inputs are open loop (no plant answers u): the default law (cancel) cancels each miss, an
+    inputs are open loop (no plant answers u): the law that cancels each miss (cancel) has an
     integral action that nothing answers here, so its commands drift from the clean run's (1.2 V
-    of 144 V after 3500 samples; in closed loop the plant answers); the emulate law's forget it."""
+    of 144 V after 3500 samples; in closed loop the plant answers); the emulate law's forget it.
+    With the ramp estimate (the default) the ten held samples of its innovation filter leave
+    that integral a constant offset (0.41 V of 17.6 V): it must not grow."""
     require_compiler("gcc")
-    where = GENERATED / SIM_A if law == "cancel" else _emulate_dir()
+    where = _law_dir(law)
     for make in (lambda: CStepper(where), lambda: PyStepper(where)):
         runs = []
         for poison in (False, True):
@@ -100,6 +105,9 @@ def test_sim_a_k2_1e308_no_longer_poisons_the_state(law):
         assert s1[510:] == [0] * 3490 and all(math.isfinite(u) for u in u1[510:])
         if law == "emulate":
             assert max(abs(a - b) for a, b in zip(u0[1500:], u1[1500:])) < 1e-3 * max(abs(a) for a in u0[1500:])
+        elif law == "ramp":
+            early, late = (max(abs(a - b) for a, b in zip(u0[i:i + 500], u1[i:i + 500])) for i in (1500, 3500))
+            assert late <= 1.01 * early and late < 0.05 * max(abs(a) for a in u0[1500:])
         else:  # open loop: the cancelled miss acts as an integral action nothing answers (1.2 V of 144 V)
             assert max(abs(a - b) for a, b in zip(u0[1500:], u1[1500:])) < 0.02 * max(abs(a) for a in u0[1500:])
 

@@ -108,8 +108,9 @@ def test_every_variant_verifies(variant):
 #: The implicit law's options (issue 18): d~ emulated or cancelled, a share of the miss cancelled.
 LAW_OPTIONS = [{"design__dtilde": "emulate"}, {"design__dtilde": "cancel"}, {"design__miss_gain": 0.5},
                {"design__dtilde": "cancel", "design__miss_gain": 0.25},
-               # the offered ramp estimate: one rejection-path sample at the edge of overflow (below)
-               pytest.param({"design__estimate": "ramp"}, marks=pytest.mark.long)]
+               {"design__estimate": "prior"},
+               # the unfiltered ramp estimate: one rejection-path sample at the edge of overflow (below)
+               pytest.param({"design__ramp_gain": 1}, marks=pytest.mark.long)]
 
 
 def _option_id(o) -> str:

@@ -60,6 +60,10 @@ static const double root_a1 = -6.201405650879498e-05; /* real part of a complex 
                                                        */
 static const double root_h1 = 5.7210682538063045e-05; /* half the imaginary part of a complex root
                                                          pair, times Ts */
+/* w = (int_0^Ts expm(A_e*tau) d tau) e3: a ramp of d over the sample */
+static const double w_ramp1 = 1.5698733797341974e-13;
+static const double w_ramp2 = 4.614888152899131e-09;
+static const double w_ramp3 = 0.0001;
 /* plant (2), folded at generation time */
 static const double a0 = 3206600.0;
 static const double a1 = 2372.0;
@@ -144,6 +148,7 @@ int pteso_ptsmc_exp_init(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
     st->gain_L2 = 0.0;
     st->gain_L3 = 0.0;
     st->s_pred = 0.0;
+    st->innov_f = 0.0;
     st->seen_rho0 = NAN;
     st->seen_mu1 = NAN;
     st->seen_T1 = NAN;
@@ -458,6 +463,7 @@ int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
     const double u_prev = st->u_prev;
     const uint32_t tick = st->tick;
     const double s_pred = st->s_pred;
+    const double innov_f = st->innov_f;
     const double t = Ts * ((double)tick); /* time t_k = k*Ts (the counter k stops at max(T1, T2)) */
     bool params_ok;
     /* p as the last check saw it, bit for bit: that check's verdict stands */
@@ -478,7 +484,7 @@ int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
     /* the state is one init or the step wrote (its values finite): else refused as invalid */
     if (isfinite(xh1) && isfinite(xh2) && isfinite(xh3) && isfinite(u_prev)
         && isfinite(st->gain_rho) && isfinite(st->gain_L1) && isfinite(st->gain_L2)
-        && isfinite(st->gain_L3) && isfinite(s_pred)) {
+        && isfinite(st->gain_L3) && isfinite(s_pred) && isfinite(innov_f)) {
         if (params_ok) { /* parameters within their ranges */
             if (fabs(y) <= p->y_abs_max && fabs(xd) <= p->y_abs_max && fabs(xd_dot) <= p->v_abs_max
                 && fabs(xd_ddot) <= p->a_abs_max) { /* every input finite and within its bound */
@@ -515,22 +521,43 @@ int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
                          + NAck[3][1] * dpoly3;
                     L3 = NAck[3][2] * dpoly3;
                 }
+                const double tmp1 = y - xh1;
+                const double innov = tmp1; /* innovation y - xh1 at t_k (design.estimate = ramp) */
+                /* the innovation low-passed (design.ramp_gain): a steady innovation passes
+                 * unchanged */
+                const double innov_f_next = 0.1 * innov + 0.9 * innov_f;
+                const double tmp2 = Phi[1][2] * w_ramp3;
+                const double tmp3 = L3 * w_ramp2;
+                const double tmp4 = Phi[0][2] * w_ramp3;
+                const double tmp5 = L3 * w_ramp1;
+                const double tmp6 = innov_f_next / (Phi[0][1] * tmp2 - Phi[1][1] * tmp4 + tmp4);
+                const double tmp7 =
+                    L1 * tmp2 - L2 * tmp4 - Phi[0][0] * tmp2 + Phi[0][2] * tmp3 + Phi[1][0] * tmp4;
+                /* estimate corrected along the observer's steady error under a ramp of d
+                 * (design.estimate) */
+                const double xh2_ramp = tmp6 * (tmp7 - Phi[1][2] * tmp5 + tmp2) + xh2;
+                const double tmp8 = L1 * w_ramp3 - L1 * Phi[1][1] * w_ramp3
+                                    + L2 * Phi[0][1] * w_ramp3 + L3 * Phi[1][1] * w_ramp1;
+                const double tmp9 = tmp8 + Phi[0][0] * Phi[1][1] * w_ramp3 - Phi[0][0] * w_ramp3
+                                    - Phi[0][1] * Phi[1][0] * w_ramp3 - Phi[0][1] * tmp3;
+                const double dhat_ramp = tmp6 * (tmp9 - Phi[1][1] * w_ramp3 - tmp5 + w_ramp3) + xh3;
                 /* d_hat' of the observer over the coming sample, for the velocity bias */
-                const double dhat_rate = L3 * inv_Ts * (y - xh1);
+                const double dhat_rate = L3 * inv_Ts * tmp1;
                 const double e1 = y - xd; /* position tracking error at t_k, eq. (24) */
-                const double tmp1 = 0.08333333333333333 * (Ts * Ts);
+                const double tmp10 = 0.08333333333333333 * (Ts * Ts);
                 /* mean minus end-point value of e2 over a held sample (u held bends x2):
                  * -Ts^2/12*e2'', d' = d_hat' (design.bias) */
-                const double e2_bias = a0 * tmp1 * xh2 + a1 * tmp1 * xd_ddot - dhat_rate * tmp1;
+                const double e2_bias =
+                    a0 * tmp10 * xh2_ramp + a1 * tmp10 * xd_ddot - dhat_rate * tmp10;
                 /* velocity tracking error at t_k, eq. (24), as the sample's mean */
-                const double e2 = e2_bias - xd_dot + xh2;
+                const double e2 = e2_bias - xd_dot + xh2_ramp;
                 double sigma1, sigma2;
                 if (p->T2 > t) { /* phase of Gamma_2 at t_k */
                     /* Gamma_2(t_k) for t < T2, Definition 2, eq. (4) */
                     const double Gamma2 = 1.0 / (p->T2 + p->mu2 - t);
-                    const double tmp2 = Gamma2 * Gamma2;
+                    const double tmp11 = Gamma2 * Gamma2;
                     /* d s / d e1 of (25) at t_k, differentiated */
-                    sigma1 = Gamma2 * p->c1 + p->c2 * tmp2 + tmp2;
+                    sigma1 = Gamma2 * p->c1 + p->c2 * tmp11 + tmp11;
                     sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
                 } else {
                     /* Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4) */
@@ -548,9 +575,9 @@ int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
                 if (p->T2 > t_next) { /* phase of Gamma_2 at t0 + Ts */
                     /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */
                     Gamma2_next = 1.0 / (p->T2 + p->mu2 - t_next);
-                    const double tmp3 = Gamma2_next * Gamma2_next;
+                    const double tmp12 = Gamma2_next * Gamma2_next;
                     /* d s / d e1 of (25) at t0 + Ts, differentiated */
-                    sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp3 + tmp3;
+                    sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp12 + tmp12;
                     sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
                 } else {
                     /* Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4) */
@@ -558,57 +585,57 @@ int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
                     sigma1_next = Gamma2_next * Gamma2_next * p->c2 + Gamma2_next * p->c1;
                     sigma2_next = Gamma2_next;
                 }
-                const double tmp4 = Phi[0][1] * xh2 + Phi[0][2] * xh3;
+                const double tmp13 = Phi[0][0] * y + Phi[0][1] * xh2_ramp + Phi[0][2] * dhat_ramp
+                                     - 0.5 * (Ts * Ts) * xd_ddot;
                 /* error at t0 + Ts predicted with u = 0 (ZOH) */
-                const double q1 =
-                    Phi[0][0] * y - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp4 - xd;
-                const double tmp5 = Phi[1][1] * xh2 + Phi[1][2] * xh3;
-                const double q2 = Phi[1][0] * y - Ts * xd_ddot + tmp5 - xd_dot;
+                const double q1 = tmp13 - Ts * xd_dot - xd;
+                const double q2 = Phi[1][0] * y + Phi[1][1] * xh2_ramp + Phi[1][2] * dhat_ramp
+                                  - Ts * xd_ddot - xd_dot;
                 /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
                 const double h = Gamma2_next * Ts;
                 /* right side of the backward-Euler equation of (28) with d~ = 0: s0 (the miss is
                  * cancelled below, not emulated: design.dtilde) */
                 const double r_be = s;
-                const double tmp6 = h * p->k1 + 1.0;
-                const double tmp7 = fabs(r_be);
-                const double tmp8 = h * p->k2;
-                const double tmp9 = 1.0 / p->k0;
-                const double tmp10 = (tmp7 - tmp8) / tmp6;
-                const double tmp11 = tmp7 / (h * (p->k1 + p->k2 * tmp9) + 1.0);
+                const double tmp14 = h * p->k1 + 1.0;
+                const double tmp15 = fabs(r_be);
+                const double tmp16 = h * p->k2;
+                const double tmp17 = 1.0 / p->k0;
+                const double tmp18 = (tmp15 - tmp16) / tmp14;
+                const double tmp19 = tmp15 / (h * (p->k1 + p->k2 * tmp17) + 1.0);
                 /* Newton start: the bound of the root nearer 0 (monotone iteration) */
                 const double z_0 = ((r_be > 0.0) ? (1.0) : (((r_be < 0.0) ? (-1.0) : (0.0))))
-                                   * ((tmp10 < tmp11 || tmp11 != tmp11) ? (tmp11) : (tmp10));
-                const double tmp12 = ptc_tanh(tmp9 * z_0);
-                const double tmp13 = tmp8 * tmp9;
-                const double tmp14 =
-                    (tmp6 * z_0 - s + tmp8 * tmp12) / (tmp13 * (1.0 - tmp12 * tmp12) + tmp6);
-                /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-                const double z_1 = z_0 - tmp14;
-                const double tmp15 = ptc_tanh(tmp9 * z_1);
-                const double tmp16 =
-                    (tmp15 * tmp8 - s + tmp6 * z_1) / (tmp13 * (1.0 - tmp15 * tmp15) + tmp6);
-                /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-                const double z_2 = z_1 - tmp16;
-                const double tmp17 = ptc_tanh(tmp9 * z_2);
-                const double tmp18 =
-                    (tmp17 * tmp8 - s + tmp6 * z_2) / (tmp13 * (1.0 - tmp17 * tmp17) + tmp6);
-                /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-                const double z_3 = z_2 - tmp18;
-                const double tmp19 = ptc_tanh(tmp9 * z_3);
-                const double tmp20 =
-                    (tmp19 * tmp8 - s + tmp6 * z_3) / (tmp13 * (1.0 - tmp19 * tmp19) + tmp6);
-                /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-                const double z_4 = z_3 - tmp20;
-                const double tmp21 = ptc_tanh(tmp9 * z_4);
+                                   * ((tmp18 < tmp19 || tmp19 != tmp19) ? (tmp19) : (tmp18));
+                const double tmp20 = ptc_tanh(tmp17 * z_0);
+                const double tmp21 = tmp16 * tmp17;
                 const double tmp22 =
-                    (tmp21 * tmp8 - s + tmp6 * z_4) / (tmp13 * (1.0 - tmp21 * tmp21) + tmp6);
-                /* Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-                const double z_5 = z_4 - tmp22;
-                const double tmp23 = ptc_tanh(tmp9 * z_5);
+                    (tmp16 * tmp20 - s + tmp14 * z_0) / (tmp21 * (1.0 - tmp20 * tmp20) + tmp14);
+                /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+                const double z_1 = z_0 - tmp22;
+                const double tmp23 = ptc_tanh(tmp17 * z_1);
                 const double tmp24 =
-                    (tmp23 * tmp8 - s + tmp6 * z_5) / (tmp13 * (1.0 - tmp23 * tmp23) + tmp6);
+                    (tmp16 * tmp23 - s + tmp14 * z_1) / (tmp21 * (1.0 - tmp23 * tmp23) + tmp14);
+                /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+                const double z_2 = z_1 - tmp24;
+                const double tmp25 = ptc_tanh(tmp17 * z_2);
+                const double tmp26 =
+                    (tmp16 * tmp25 - s + tmp14 * z_2) / (tmp21 * (1.0 - tmp25 * tmp25) + tmp14);
+                /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+                const double z_3 = z_2 - tmp26;
+                const double tmp27 = ptc_tanh(tmp17 * z_3);
+                const double tmp28 =
+                    (tmp16 * tmp27 - s + tmp14 * z_3) / (tmp21 * (1.0 - tmp27 * tmp27) + tmp14);
+                /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+                const double z_4 = z_3 - tmp28;
+                const double tmp29 = ptc_tanh(tmp17 * z_4);
+                const double tmp30 =
+                    (tmp16 * tmp29 - s + tmp14 * z_4) / (tmp21 * (1.0 - tmp29 * tmp29) + tmp14);
+                /* Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+                const double z_5 = z_4 - tmp30;
+                const double tmp31 = ptc_tanh(tmp17 * z_5);
+                const double tmp32 =
+                    (tmp16 * tmp31 - s + tmp14 * z_5) / (tmp21 * (1.0 - tmp31 * tmp31) + tmp14);
                 /* Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-                const double z_6 = z_5 - tmp24;
+                const double z_6 = z_5 - tmp32;
                 /* s to aim at: the backward-Euler root less the d~ the prediction misses */
                 const double s_target = z_6 - delta;
                 /* s(t0 + Ts) predicted with u = 0 */
@@ -625,12 +652,14 @@ int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
                 const double s_pred_next = s_free + s_gain * u;
                 const double xt1 = y - xh1; /* innovation y - xh1 */
                 /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
-                const double xh1_next = Bd[0] * u + L1 * xt1 + Phi[0][0] * xh1 + tmp4;
-                const double xh2_next = Bd[1] * u + L2 * xt1 + Phi[1][0] * xh1 + tmp5;
+                const double xh1_next =
+                    Bd[0] * u + L1 * xt1 + Phi[0][0] * xh1 + Phi[0][1] * xh2 + Phi[0][2] * xh3;
+                const double xh2_next =
+                    Bd[1] * u + L2 * xt1 + Phi[1][0] * xh1 + Phi[1][1] * xh2 + Phi[1][2] * xh3;
                 const double xh3_next = L3 * xt1 + xh3;
                 /* accept the sample only if the command and the next estimate are finite */
                 if (isfinite(u) && isfinite(xh1_next) && isfinite(xh2_next) && isfinite(xh3_next)
-                    && isfinite(s_pred_next)) {
+                    && isfinite(s_pred_next) && isfinite(innov_f_next)) {
                     out->u = u;
                     out->u_raw = u_raw;
                     out->xhat1 = xh1;
@@ -648,6 +677,7 @@ int pteso_ptsmc_exp_step(pteso_ptsmc_exp_state *st, const pteso_ptsmc_exp_params
                     st->gain_L1 = L1;
                     st->gain_L2 = L2;
                     st->gain_L3 = L3;
+                    st->innov_f = innov_f_next;
                 } else {
                     status = PTESO_PTSMC_EXP_BAD_RESULT;
                 }

@@ -36,6 +36,10 @@ NAck = (
 root_r1 = -0.00147597188698241  # real root of s^3 + l1 s^2 + l2 s + l3, times Ts
 root_a1 = -6.201405650879498e-05  # real part of a complex root pair, times Ts
 root_h1 = 5.7210682538063045e-05  # half the imaginary part of a complex root pair, times Ts
+# w = (int_0^Ts expm(A_e*tau) d tau) e3: a ramp of d over the sample
+w_ramp1 = 1.5698733797341974e-13
+w_ramp2 = 4.614888152899131e-09
+w_ramp3 = 0.0001
 # plant (2), folded at generation time
 a0 = 3206600.0
 a1 = 2372.0
@@ -112,6 +116,7 @@ class State:
     gain_L2: float = 0.0  # [1/s] cached observer gain L2(gain_rho)
     gain_L3: float = 0.0  # [1/s^2] cached observer gain L3(gain_rho)
     s_pred: float = 0.0  # [um/s^2 (scaled)] s the last sample predicted for this sample (its error emulates d~ in (28))
+    innov_f: float = 0.0  # [um] the low-passed innovation of the last sample (design.ramp_gain)
     seen_rho0: float = 0.0  # [-] rho0 as the last parameter check saw it (NaN: none yet)
     seen_mu1: float = 0.0  # [s] mu1 as the last parameter check saw it (NaN: none yet)
     seen_T1: float = 0.0  # [s] T1 as the last parameter check saw it (NaN: none yet)
@@ -216,6 +221,7 @@ def init(st, p):
     st.gain_L2 = 0.0
     st.gain_L3 = 0.0
     st.s_pred = 0.0
+    st.innov_f = 0.0
     st.seen_rho0 = math.nan
     st.seen_mu1 = math.nan
     st.seen_T1 = math.nan
@@ -433,6 +439,7 @@ def step(st, p, inp, out):
     u_prev = st.u_prev
     tick = st.tick
     s_pred = st.s_pred
+    innov_f = st.innov_f
     t = Ts * float(tick)  # time t_k = k*Ts (the counter k stops at max(T1, T2))
     params_ok = None
     if (_same_bits(p.rho0, st.seen_rho0) and _same_bits(p.mu1, st.seen_mu1)
@@ -455,7 +462,8 @@ def step(st, p, inp, out):
             and math.isfinite(st.gain_L1)
             and math.isfinite(st.gain_L2)
             and math.isfinite(st.gain_L3)
-            and math.isfinite(s_pred)):  # the state is one init or the step wrote (its values finite): else refused as invalid
+            and math.isfinite(s_pred)
+            and math.isfinite(innov_f)):  # the state is one init or the step wrote (its values finite): else refused as invalid
         if params_ok:  # parameters within their ranges
             if (math.fabs(y) <= p.y_abs_max and math.fabs(xd) <= p.y_abs_max
                     and math.fabs(xd_dot) <= p.v_abs_max and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
@@ -479,16 +487,29 @@ def step(st, p, inp, out):
                     L1 = NAck[0][0] + dpoly1  # observer gain by Ackermann's formula in N = Phi - I
                     L2 = NAck[0][1] + NAck[1][1] * dpoly1 + NAck[2][1] * dpoly2 + NAck[3][1] * dpoly3
                     L3 = NAck[3][2] * dpoly3
-                dhat_rate = L3 * inv_Ts * (y - xh1)  # d_hat' of the observer over the coming sample, for the velocity bias
+                tmp1 = y - xh1
+                innov = tmp1  # innovation y - xh1 at t_k (design.estimate = ramp)
+                innov_f_next = 0.1 * innov + 0.9 * innov_f  # the innovation low-passed (design.ramp_gain): a steady innovation passes unchanged
+                tmp2 = Phi[1][2] * w_ramp3
+                tmp3 = L3 * w_ramp2
+                tmp4 = Phi[0][2] * w_ramp3
+                tmp5 = L3 * w_ramp1
+                tmp6 = _div(innov_f_next, Phi[0][1] * tmp2 - Phi[1][1] * tmp4 + tmp4)
+                tmp7 = L1 * tmp2 - L2 * tmp4 - Phi[0][0] * tmp2 + Phi[0][2] * tmp3 + Phi[1][0] * tmp4
+                xh2_ramp = tmp6 * (tmp7 - Phi[1][2] * tmp5 + tmp2) + xh2  # estimate corrected along the observer's steady error under a ramp of d (design.estimate)
+                tmp8 = L1 * w_ramp3 - L1 * Phi[1][1] * w_ramp3 + L2 * Phi[0][1] * w_ramp3 + L3 * Phi[1][1] * w_ramp1
+                tmp9 = tmp8 + Phi[0][0] * Phi[1][1] * w_ramp3 - Phi[0][0] * w_ramp3 - Phi[0][1] * Phi[1][0] * w_ramp3 - Phi[0][1] * tmp3
+                dhat_ramp = tmp6 * (tmp9 - Phi[1][1] * w_ramp3 - tmp5 + w_ramp3) + xh3
+                dhat_rate = L3 * inv_Ts * tmp1  # d_hat' of the observer over the coming sample, for the velocity bias
                 e1 = y - xd  # position tracking error at t_k, eq. (24)
-                tmp1 = 0.08333333333333333 * (Ts * Ts)
-                e2_bias = a0 * tmp1 * xh2 + a1 * tmp1 * xd_ddot - dhat_rate * tmp1  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'', d' = d_hat' (design.bias)
-                e2 = e2_bias - xd_dot + xh2  # velocity tracking error at t_k, eq. (24), as the sample's mean
+                tmp10 = 0.08333333333333333 * (Ts * Ts)
+                e2_bias = a0 * tmp10 * xh2_ramp + a1 * tmp10 * xd_ddot - dhat_rate * tmp10  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'', d' = d_hat' (design.bias)
+                e2 = e2_bias - xd_dot + xh2_ramp  # velocity tracking error at t_k, eq. (24), as the sample's mean
                 sigma1 = sigma2 = None
                 if p.T2 > t:  # phase of Gamma_2 at t_k
                     Gamma2 = _div(1.0, p.T2 + p.mu2 - t)  # Gamma_2(t_k) for t < T2, Definition 2, eq. (4)
-                    tmp2 = Gamma2 * Gamma2
-                    sigma1 = Gamma2 * p.c1 + p.c2 * tmp2 + tmp2  # d s / d e1 of (25) at t_k, differentiated
+                    tmp11 = Gamma2 * Gamma2
+                    sigma1 = Gamma2 * p.c1 + p.c2 * tmp11 + tmp11  # d s / d e1 of (25) at t_k, differentiated
                     sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
                 else:
                     Gamma2 = _div(1.0, p.mu2)  # Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4)
@@ -500,45 +521,44 @@ def step(st, p, inp, out):
                 Gamma2_next = sigma1_next = sigma2_next = None
                 if p.T2 > t_next:  # phase of Gamma_2 at t0 + Ts
                     Gamma2_next = _div(1.0, p.T2 + p.mu2 - t_next)  # Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4)
-                    tmp3 = Gamma2_next * Gamma2_next
-                    sigma1_next = Gamma2_next * p.c1 + p.c2 * tmp3 + tmp3  # d s / d e1 of (25) at t0 + Ts, differentiated
+                    tmp12 = Gamma2_next * Gamma2_next
+                    sigma1_next = Gamma2_next * p.c1 + p.c2 * tmp12 + tmp12  # d s / d e1 of (25) at t0 + Ts, differentiated
                     sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
                 else:
                     Gamma2_next = _div(1.0, p.mu2)  # Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4)
                     sigma1_next = Gamma2_next * Gamma2_next * p.c2 + Gamma2_next * p.c1
                     sigma2_next = Gamma2_next
-                tmp4 = Phi[0][1] * xh2 + Phi[0][2] * xh3
-                q1 = Phi[0][0] * y - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot + tmp4 - xd  # error at t0 + Ts predicted with u = 0 (ZOH)
-                tmp5 = Phi[1][1] * xh2 + Phi[1][2] * xh3
-                q2 = Phi[1][0] * y - Ts * xd_ddot + tmp5 - xd_dot
+                tmp13 = Phi[0][0] * y + Phi[0][1] * xh2_ramp + Phi[0][2] * dhat_ramp - 0.5 * (Ts * Ts) * xd_ddot
+                q1 = tmp13 - Ts * xd_dot - xd  # error at t0 + Ts predicted with u = 0 (ZOH)
+                q2 = Phi[1][0] * y + Phi[1][1] * xh2_ramp + Phi[1][2] * dhat_ramp - Ts * xd_ddot - xd_dot
                 h = Gamma2_next * Ts  # h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler
                 r_be = s  # right side of the backward-Euler equation of (28) with d~ = 0: s0 (the miss is cancelled below, not emulated: design.dtilde)
-                tmp6 = h * p.k1 + 1.0
-                tmp7 = math.fabs(r_be)
-                tmp8 = h * p.k2
-                tmp9 = _div(1.0, p.k0)
-                tmp10 = _div(tmp7 - tmp8, tmp6)
-                tmp11 = _div(tmp7, h * (p.k1 + p.k2 * tmp9) + 1.0)
-                z_0 = (1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * (tmp11 if tmp10 < tmp11 or tmp11 != tmp11 else tmp10)  # Newton start: the bound of the root nearer 0 (monotone iteration)
-                tmp12 = _ptc_tanh(tmp9 * z_0)
-                tmp13 = tmp8 * tmp9
-                tmp14 = _div(tmp6 * z_0 - s + tmp8 * tmp12, tmp13 * (1.0 - tmp12 * tmp12) + tmp6)
-                z_1 = z_0 - tmp14  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-                tmp15 = _ptc_tanh(tmp9 * z_1)
-                tmp16 = _div(tmp15 * tmp8 - s + tmp6 * z_1, tmp13 * (1.0 - tmp15 * tmp15) + tmp6)
-                z_2 = z_1 - tmp16  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-                tmp17 = _ptc_tanh(tmp9 * z_2)
-                tmp18 = _div(tmp17 * tmp8 - s + tmp6 * z_2, tmp13 * (1.0 - tmp17 * tmp17) + tmp6)
-                z_3 = z_2 - tmp18  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-                tmp19 = _ptc_tanh(tmp9 * z_3)
-                tmp20 = _div(tmp19 * tmp8 - s + tmp6 * z_3, tmp13 * (1.0 - tmp19 * tmp19) + tmp6)
-                z_4 = z_3 - tmp20  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-                tmp21 = _ptc_tanh(tmp9 * z_4)
-                tmp22 = _div(tmp21 * tmp8 - s + tmp6 * z_4, tmp13 * (1.0 - tmp21 * tmp21) + tmp6)
-                z_5 = z_4 - tmp22  # Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-                tmp23 = _ptc_tanh(tmp9 * z_5)
-                tmp24 = _div(tmp23 * tmp8 - s + tmp6 * z_5, tmp13 * (1.0 - tmp23 * tmp23) + tmp6)
-                z_6 = z_5 - tmp24  # Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+                tmp14 = h * p.k1 + 1.0
+                tmp15 = math.fabs(r_be)
+                tmp16 = h * p.k2
+                tmp17 = _div(1.0, p.k0)
+                tmp18 = _div(tmp15 - tmp16, tmp14)
+                tmp19 = _div(tmp15, h * (p.k1 + p.k2 * tmp17) + 1.0)
+                z_0 = (1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * (tmp19 if tmp18 < tmp19 or tmp19 != tmp19 else tmp18)  # Newton start: the bound of the root nearer 0 (monotone iteration)
+                tmp20 = _ptc_tanh(tmp17 * z_0)
+                tmp21 = tmp16 * tmp17
+                tmp22 = _div(tmp16 * tmp20 - s + tmp14 * z_0, tmp21 * (1.0 - tmp20 * tmp20) + tmp14)
+                z_1 = z_0 - tmp22  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+                tmp23 = _ptc_tanh(tmp17 * z_1)
+                tmp24 = _div(tmp16 * tmp23 - s + tmp14 * z_1, tmp21 * (1.0 - tmp23 * tmp23) + tmp14)
+                z_2 = z_1 - tmp24  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+                tmp25 = _ptc_tanh(tmp17 * z_2)
+                tmp26 = _div(tmp16 * tmp25 - s + tmp14 * z_2, tmp21 * (1.0 - tmp25 * tmp25) + tmp14)
+                z_3 = z_2 - tmp26  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+                tmp27 = _ptc_tanh(tmp17 * z_3)
+                tmp28 = _div(tmp16 * tmp27 - s + tmp14 * z_3, tmp21 * (1.0 - tmp27 * tmp27) + tmp14)
+                z_4 = z_3 - tmp28  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+                tmp29 = _ptc_tanh(tmp17 * z_4)
+                tmp30 = _div(tmp16 * tmp29 - s + tmp14 * z_4, tmp21 * (1.0 - tmp29 * tmp29) + tmp14)
+                z_5 = z_4 - tmp30  # Newton step 5 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+                tmp31 = _ptc_tanh(tmp17 * z_5)
+                tmp32 = _div(tmp16 * tmp31 - s + tmp14 * z_5, tmp21 * (1.0 - tmp31 * tmp31) + tmp14)
+                z_6 = z_5 - tmp32  # Newton step 6 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
                 s_target = z_6 - delta  # s to aim at: the backward-Euler root less the d~ the prediction misses
                 s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2)  # s(t0 + Ts) predicted with u = 0
                 s_gain = Bd[0] * sigma1_next + Bd[1] * sigma2_next  # d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)
@@ -546,14 +566,15 @@ def step(st, p, inp, out):
                 u = (p.u_max if p.u_max < u_raw else (p.u_min if p.u_min > u_raw else u_raw))  # command limits [u_min, u_max]
                 s_pred_next = s_free + s_gain * u  # s(t_k+1) the ZOH model predicts with the applied u
                 xt1 = y - xh1  # innovation y - xh1
-                xh1_next = Bd[0] * u + L1 * xt1 + Phi[0][0] * xh1 + tmp4  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
-                xh2_next = Bd[1] * u + L2 * xt1 + Phi[1][0] * xh1 + tmp5
+                xh1_next = Bd[0] * u + L1 * xt1 + Phi[0][0] * xh1 + Phi[0][1] * xh2 + Phi[0][2] * xh3  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
+                xh2_next = Bd[1] * u + L2 * xt1 + Phi[1][0] * xh1 + Phi[1][1] * xh2 + Phi[1][2] * xh3
                 xh3_next = L3 * xt1 + xh3
                 if (math.isfinite(u)
                         and math.isfinite(xh1_next)
                         and math.isfinite(xh2_next)
                         and math.isfinite(xh3_next)
-                        and math.isfinite(s_pred_next)):  # accept the sample only if the command and the next estimate are finite
+                        and math.isfinite(s_pred_next)
+                        and math.isfinite(innov_f_next)):  # accept the sample only if the command and the next estimate are finite
                     out.u = u
                     out.u_raw = u_raw
                     out.xhat1 = xh1
@@ -571,6 +592,7 @@ def step(st, p, inp, out):
                     st.gain_L1 = L1
                     st.gain_L2 = L2
                     st.gain_L3 = L3
+                    st.innov_f = innov_f_next
                 else:
                     status = BAD_RESULT
             else:

@@ -60,6 +60,10 @@ static const double root_a1 = -0.00045214571628656125; /* real part of a complex
                                                         */
 static const double root_h1 = 0.00016508771433372936; /* half the imaginary part of a complex root
                                                          pair, times Ts */
+/* w = (int_0^Ts expm(A_e*tau) d tau) e3: a ramp of d over the sample */
+static const double w_ramp1 = 1.5698733797341974e-13;
+static const double w_ramp2 = 4.614888152899131e-09;
+static const double w_ramp3 = 0.0001;
 /* plant (2), folded at generation time */
 static const double a0 = 3206600.0;
 static const double a1 = 2372.0;
@@ -138,6 +142,7 @@ int pteso_ptsmc_sim_a_init(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_
     st->gain_L2 = 0.0;
     st->gain_L3 = 0.0;
     st->s_pred = 0.0;
+    st->innov_f = 0.0;
     st->seen_rho0 = NAN;
     st->seen_mu1 = NAN;
     st->seen_T1 = NAN;
@@ -449,6 +454,7 @@ int pteso_ptsmc_sim_a_step(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_
     const double u_prev = st->u_prev;
     const uint32_t tick = st->tick;
     const double s_pred = st->s_pred;
+    const double innov_f = st->innov_f;
     const double t = Ts * ((double)tick); /* time t_k = k*Ts (the counter k stops at max(T1, T2)) */
     bool params_ok;
     /* p as the last check saw it, bit for bit: that check's verdict stands */
@@ -468,7 +474,7 @@ int pteso_ptsmc_sim_a_step(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_
     /* the state is one init or the step wrote (its values finite): else refused as invalid */
     if (isfinite(xh1) && isfinite(xh2) && isfinite(xh3) && isfinite(u_prev)
         && isfinite(st->gain_rho) && isfinite(st->gain_L1) && isfinite(st->gain_L2)
-        && isfinite(st->gain_L3) && isfinite(s_pred)) {
+        && isfinite(st->gain_L3) && isfinite(s_pred) && isfinite(innov_f)) {
         if (params_ok) { /* parameters within their ranges */
             /* every input finite and within its bound */
             if (fabs(y) <= p->y_abs_max && fabs(v) <= p->v_abs_max && fabs(xd) <= p->y_abs_max
@@ -506,22 +512,39 @@ int pteso_ptsmc_sim_a_step(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_
                          + NAck[3][1] * dpoly3;
                     L3 = NAck[3][2] * dpoly3;
                 }
+                const double tmp1 = y - xh1;
+                const double innov = tmp1; /* innovation y - xh1 at t_k (design.estimate = ramp) */
+                /* the innovation low-passed (design.ramp_gain): a steady innovation passes
+                 * unchanged */
+                const double innov_f_next = 0.02 * innov + 0.98 * innov_f;
+                const double tmp2 = Phi[0][2] * w_ramp3;
+                const double tmp3 = Phi[0][1] * w_ramp3;
+                const double tmp4 = L1 * w_ramp3 - L1 * Phi[1][1] * w_ramp3
+                                    + L2 * Phi[0][1] * w_ramp3 - L3 * Phi[0][1] * w_ramp2;
+                const double tmp5 = tmp4 + L3 * Phi[1][1] * w_ramp1 - L3 * w_ramp1
+                                    + Phi[0][0] * Phi[1][1] * w_ramp3 - Phi[0][0] * w_ramp3;
+                const double tmp6 = innov_f_next
+                                    * (tmp5 - Phi[1][0] * tmp3 - Phi[1][1] * w_ramp3 + w_ramp3)
+                                    / (Phi[1][2] * tmp3 - Phi[1][1] * tmp2 + tmp2);
+                /* estimate corrected along the observer's steady error under a ramp of d
+                 * (design.estimate) */
+                const double dhat_ramp = tmp6 + xh3;
                 /* d_hat' of the observer over the coming sample, for the velocity bias */
-                const double dhat_rate = L3 * inv_Ts * (y - xh1);
+                const double dhat_rate = L3 * inv_Ts * tmp1;
                 const double e1 = y - xd; /* position tracking error at t_k, eq. (24) */
-                const double tmp1 = 0.08333333333333333 * (Ts * Ts);
+                const double tmp7 = 0.08333333333333333 * (Ts * Ts);
                 /* mean minus end-point value of e2 over a held sample (u held bends x2):
                  * -Ts^2/12*e2'', d' = d_hat' (design.bias) */
-                const double e2_bias = a0 * tmp1 * v + a1 * tmp1 * xd_ddot - dhat_rate * tmp1;
+                const double e2_bias = a0 * tmp7 * v + a1 * tmp7 * xd_ddot - dhat_rate * tmp7;
                 /* velocity tracking error at t_k, eq. (24), as the sample's mean */
                 const double e2 = e2_bias + v - xd_dot;
                 double sigma1, sigma2;
                 if (p->T2 > t) { /* phase of Gamma_2 at t_k */
                     /* Gamma_2(t_k) for t < T2, Definition 2, eq. (4) */
                     const double Gamma2 = 1.0 / (p->T2 + p->mu2 - t);
-                    const double tmp2 = Gamma2 * Gamma2;
+                    const double tmp8 = Gamma2 * Gamma2;
                     /* d s / d e1 of (25) at t_k, differentiated */
-                    sigma1 = Gamma2 * p->c1 + p->c2 * tmp2 + tmp2;
+                    sigma1 = Gamma2 * p->c1 + p->c2 * tmp8 + tmp8;
                     sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
                 } else {
                     /* Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4) */
@@ -539,9 +562,9 @@ int pteso_ptsmc_sim_a_step(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_
                 if (p->T2 > t_next) { /* phase of Gamma_2 at t0 + Ts */
                     /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */
                     Gamma2_next = 1.0 / (p->T2 + p->mu2 - t_next);
-                    const double tmp3 = Gamma2_next * Gamma2_next;
+                    const double tmp9 = Gamma2_next * Gamma2_next;
                     /* d s / d e1 of (25) at t0 + Ts, differentiated */
-                    sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp3 + tmp3;
+                    sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp9 + tmp9;
                     sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
                 } else {
                     /* Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4) */
@@ -549,48 +572,47 @@ int pteso_ptsmc_sim_a_step(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_
                     sigma1_next = Gamma2_next * Gamma2_next * p->c2 + Gamma2_next * p->c1;
                     sigma2_next = Gamma2_next;
                 }
-                const double tmp4 = Phi[0][2] * xh3;
-                const double tmp5 =
-                    Phi[0][0] * y + Phi[0][1] * v - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot;
+                const double tmp10 = Phi[0][0] * y + Phi[0][1] * v + Phi[0][2] * dhat_ramp
+                                     - 0.5 * (Ts * Ts) * xd_ddot;
                 /* error at t0 + Ts predicted with u = 0 (ZOH) */
-                const double q1 = tmp5 + tmp4 - xd;
-                const double tmp6 = Phi[1][2] * xh3;
-                const double q2 = Phi[1][0] * y + Phi[1][1] * v - Ts * xd_ddot + tmp6 - xd_dot;
+                const double q1 = tmp10 - Ts * xd_dot - xd;
+                const double q2 =
+                    Phi[1][0] * y + Phi[1][1] * v + Phi[1][2] * dhat_ramp - Ts * xd_ddot - xd_dot;
                 /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
                 const double h = Gamma2_next * Ts;
                 /* right side of the backward-Euler equation of (28) with d~ = 0: s0 (the miss is
                  * cancelled below, not emulated: design.dtilde) */
                 const double r_be = s;
-                const double tmp7 = h * p->k1 + 1.0;
-                const double tmp8 = fabs(r_be);
-                const double tmp9 = h * p->k2;
-                const double tmp10 = 1.0 / p->k0;
-                const double tmp11 = (tmp8 - tmp9) / tmp7;
-                const double tmp12 = tmp8 / (h * (p->k1 + p->k2 * tmp10) + 1.0);
+                const double tmp11 = 1.0 / p->k0;
+                const double tmp12 = h * p->k1 + 1.0;
+                const double tmp13 = fabs(r_be);
+                const double tmp14 = h * p->k2;
+                const double tmp15 = (tmp13 - tmp14) / tmp12;
+                const double tmp16 = tmp13 / (h * (p->k1 + p->k2 * tmp11) + 1.0);
                 /* Newton start: the bound of the root nearer 0 (monotone iteration) */
                 const double z_0 = ((r_be > 0.0) ? (1.0) : (((r_be < 0.0) ? (-1.0) : (0.0))))
-                                   * ((tmp11 < tmp12 || tmp12 != tmp12) ? (tmp12) : (tmp11));
-                const double tmp13 = ptc_tanh(tmp10 * z_0);
-                const double tmp14 = tmp9 * tmp10;
-                const double tmp15 =
-                    (tmp7 * z_0 - s + tmp9 * tmp13) / (tmp14 * (1.0 - tmp13 * tmp13) + tmp7);
-                /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-                const double z_1 = z_0 - tmp15;
-                const double tmp16 = ptc_tanh(tmp10 * z_1);
-                const double tmp17 =
-                    (tmp16 * tmp9 - s + tmp7 * z_1) / (tmp14 * (1.0 - tmp16 * tmp16) + tmp7);
-                /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-                const double z_2 = z_1 - tmp17;
-                const double tmp18 = ptc_tanh(tmp10 * z_2);
+                                   * ((tmp15 < tmp16 || tmp16 != tmp16) ? (tmp16) : (tmp15));
+                const double tmp17 = ptc_tanh(tmp11 * z_0);
+                const double tmp18 = tmp11 * tmp14;
                 const double tmp19 =
-                    (tmp18 * tmp9 - s + tmp7 * z_2) / (tmp14 * (1.0 - tmp18 * tmp18) + tmp7);
-                /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-                const double z_3 = z_2 - tmp19;
-                const double tmp20 = ptc_tanh(tmp10 * z_3);
+                    (tmp17 * tmp14 - s + tmp12 * z_0) / (tmp18 * (1.0 - tmp17 * tmp17) + tmp12);
+                /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+                const double z_1 = z_0 - tmp19;
+                const double tmp20 = ptc_tanh(tmp11 * z_1);
                 const double tmp21 =
-                    (tmp20 * tmp9 - s + tmp7 * z_3) / (tmp14 * (1.0 - tmp20 * tmp20) + tmp7);
+                    (tmp20 * tmp14 - s + tmp12 * z_1) / (tmp18 * (1.0 - tmp20 * tmp20) + tmp12);
+                /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+                const double z_2 = z_1 - tmp21;
+                const double tmp22 = ptc_tanh(tmp11 * z_2);
+                const double tmp23 =
+                    (tmp22 * tmp14 - s + tmp12 * z_2) / (tmp18 * (1.0 - tmp22 * tmp22) + tmp12);
+                /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+                const double z_3 = z_2 - tmp23;
+                const double tmp24 = ptc_tanh(tmp11 * z_3);
+                const double tmp25 =
+                    (tmp24 * tmp14 - s + tmp12 * z_3) / (tmp18 * (1.0 - tmp24 * tmp24) + tmp12);
                 /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-                const double z_4 = z_3 - tmp21;
+                const double z_4 = z_3 - tmp25;
                 /* s to aim at: the backward-Euler root less the d~ the prediction misses */
                 const double s_target = z_4 - delta;
                 /* s(t0 + Ts) predicted with u = 0 */
@@ -604,13 +626,13 @@ int pteso_ptsmc_sim_a_step(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_
                 const double xt1 = y - xh1; /* innovation y - xh1 */
                 /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
                 const double xh1_next =
-                    Bd[0] * u_raw + L1 * xt1 + Phi[0][0] * xh1 + Phi[0][1] * xh2 + tmp4;
+                    Bd[0] * u_raw + L1 * xt1 + Phi[0][0] * xh1 + Phi[0][1] * xh2 + Phi[0][2] * xh3;
                 const double xh2_next =
-                    Bd[1] * u_raw + L2 * xt1 + Phi[1][0] * xh1 + Phi[1][1] * xh2 + tmp6;
+                    Bd[1] * u_raw + L2 * xt1 + Phi[1][0] * xh1 + Phi[1][1] * xh2 + Phi[1][2] * xh3;
                 const double xh3_next = L3 * xt1 + xh3;
                 /* accept the sample only if the command and the next estimate are finite */
                 if (isfinite(u_raw) && isfinite(xh1_next) && isfinite(xh2_next)
-                    && isfinite(xh3_next) && isfinite(s_pred_next)) {
+                    && isfinite(xh3_next) && isfinite(s_pred_next) && isfinite(innov_f_next)) {
                     out->u = u_raw;
                     out->u_raw = u_raw;
                     out->xhat1 = xh1;
@@ -628,6 +650,7 @@ int pteso_ptsmc_sim_a_step(pteso_ptsmc_sim_a_state *st, const pteso_ptsmc_sim_a_
                     st->gain_L1 = L1;
                     st->gain_L2 = L2;
                     st->gain_L3 = L3;
+                    st->innov_f = innov_f_next;
                 } else {
                     status = PTESO_PTSMC_SIM_A_BAD_RESULT;
                 }

@@ -58,6 +58,10 @@ static const float root_r1 = -9.5708565e-05f; /* real root of s^3 + l1 s^2 + l2 
 static const float root_a1 = -0.00045214573f; /* real part of a complex root pair, times Ts */
 static const float root_h1 = 0.00016508771f; /* half the imaginary part of a complex root pair,
                                                 times Ts */
+/* w = (int_0^Ts expm(A_e*tau) d tau) e3: a ramp of d over the sample */
+static const float w_ramp1 = 1.5698734e-13f;
+static const float w_ramp2 = 4.614888e-09f;
+static const float w_ramp3 = 0.0001f;
 /* plant (2), folded at generation time */
 static const float a0 = 3206600.0f;
 static const float a1 = 2372.0f;
@@ -140,6 +144,7 @@ int pteso_ptsmc_sim_a_f32_init(pteso_ptsmc_sim_a_f32_state *st,
     st->gain_L2 = 0.0f;
     st->gain_L3 = 0.0f;
     st->s_pred = 0.0f;
+    st->innov_f = 0.0f;
     st->seen_rho0 = NAN;
     st->seen_mu1 = NAN;
     st->seen_T1 = NAN;
@@ -411,6 +416,7 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st,
     const float u_prev = st->u_prev;
     const uint32_t tick = st->tick;
     const float s_pred = st->s_pred;
+    const float innov_f = st->innov_f;
     /* time t_k = k/rate, correctly rounded: t_k = T exactly when T is on the sample grid */
     const float t = ((float)tick) / rate;
     bool params_ok;
@@ -431,7 +437,7 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st,
     /* the state is one init or the step wrote (its values finite): else refused as invalid */
     if (isfinite(xh1) && isfinite(xh2) && isfinite(xh3) && isfinite(u_prev)
         && isfinite(st->gain_rho) && isfinite(st->gain_L1) && isfinite(st->gain_L2)
-        && isfinite(st->gain_L3) && isfinite(s_pred)) {
+        && isfinite(st->gain_L3) && isfinite(s_pred) && isfinite(innov_f)) {
         if (params_ok) { /* parameters within their ranges */
             /* every input finite and within its bound */
             if (fabsf(y) <= p->y_abs_max && fabsf(v) <= p->v_abs_max && fabsf(xd) <= p->y_abs_max
@@ -470,22 +476,39 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st,
                          + NAck[3][1] * dpoly3;
                     L3 = NAck[3][2] * dpoly3;
                 }
+                const float tmp1 = y - xh1;
+                const float innov = tmp1; /* innovation y - xh1 at t_k (design.estimate = ramp) */
+                /* the innovation low-passed (design.ramp_gain): a steady innovation passes
+                 * unchanged */
+                const float innov_f_next = 0.02f * innov + 0.98f * innov_f;
+                const float tmp2 = Phi[0][2] * w_ramp3;
+                const float tmp3 = Phi[0][1] * w_ramp3;
+                const float tmp4 = L1 * w_ramp3 - L1 * Phi[1][1] * w_ramp3
+                                   + L2 * Phi[0][1] * w_ramp3 - L3 * Phi[0][1] * w_ramp2;
+                const float tmp5 = tmp4 + L3 * Phi[1][1] * w_ramp1 - L3 * w_ramp1
+                                   + Phi[0][0] * Phi[1][1] * w_ramp3 - Phi[0][0] * w_ramp3;
+                const float tmp6 = innov_f_next
+                                   * (tmp5 - Phi[1][0] * tmp3 - Phi[1][1] * w_ramp3 + w_ramp3)
+                                   / (Phi[1][2] * tmp3 - Phi[1][1] * tmp2 + tmp2);
+                /* estimate corrected along the observer's steady error under a ramp of d
+                 * (design.estimate) */
+                const float dhat_ramp = tmp6 + xh3;
                 /* d_hat' of the observer over the coming sample, for the velocity bias */
-                const float dhat_rate = L3 * inv_Ts * (y - xh1);
+                const float dhat_rate = L3 * inv_Ts * tmp1;
                 const float e1 = y - xd; /* position tracking error at t_k, eq. (24) */
-                const float tmp1 = 0.083333336f * (Ts * Ts);
+                const float tmp7 = 0.083333336f * (Ts * Ts);
                 /* mean minus end-point value of e2 over a held sample (u held bends x2):
                  * -Ts^2/12*e2'', d' = d_hat' (design.bias) */
-                const float e2_bias = a0 * tmp1 * v + a1 * tmp1 * xd_ddot - dhat_rate * tmp1;
+                const float e2_bias = a0 * tmp7 * v + a1 * tmp7 * xd_ddot - dhat_rate * tmp7;
                 /* velocity tracking error at t_k, eq. (24), as the sample's mean */
                 const float e2 = e2_bias + v - xd_dot;
                 float sigma1, sigma2;
                 if (p->T2 > t) { /* phase of Gamma_2 at t_k */
                     /* Gamma_2(t_k) for t < T2, Definition 2, eq. (4) */
                     const float Gamma2 = 1.0f / (p->T2 + p->mu2 - t);
-                    const float tmp2 = Gamma2 * Gamma2;
+                    const float tmp8 = Gamma2 * Gamma2;
                     /* d s / d e1 of (25) at t_k, differentiated */
-                    sigma1 = Gamma2 * p->c1 + p->c2 * tmp2 + tmp2;
+                    sigma1 = Gamma2 * p->c1 + p->c2 * tmp8 + tmp8;
                     sigma2 = Gamma2; /* d s / d e2 of (25) at t_k, differentiated */
                 } else {
                     /* Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4) */
@@ -503,9 +526,9 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st,
                 if (p->T2 > t_next) { /* phase of Gamma_2 at t0 + Ts */
                     /* Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4) */
                     Gamma2_next = 1.0f / (p->T2 + p->mu2 - t_next);
-                    const float tmp3 = Gamma2_next * Gamma2_next;
+                    const float tmp9 = Gamma2_next * Gamma2_next;
                     /* d s / d e1 of (25) at t0 + Ts, differentiated */
-                    sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp3 + tmp3;
+                    sigma1_next = Gamma2_next * p->c1 + p->c2 * tmp9 + tmp9;
                     sigma2_next = Gamma2_next; /* d s / d e2 of (25) at t0 + Ts, differentiated */
                 } else {
                     /* Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4) */
@@ -513,47 +536,47 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st,
                     sigma1_next = Gamma2_next * Gamma2_next * p->c2 + Gamma2_next * p->c1;
                     sigma2_next = Gamma2_next;
                 }
-                const float tmp4 = Phi[0][2] * xh3;
-                const float tmp5 =
-                    Phi[0][0] * y + Phi[0][1] * v - 0.5f * (Ts * Ts) * xd_ddot - Ts * xd_dot;
-                const float q1 = tmp5 + tmp4 - xd; /* error at t0 + Ts predicted with u = 0 (ZOH) */
-                const float tmp6 = Phi[1][2] * xh3;
-                const float q2 = Phi[1][0] * y + Phi[1][1] * v - Ts * xd_ddot + tmp6 - xd_dot;
+                const float tmp10 = Phi[0][0] * y + Phi[0][1] * v + Phi[0][2] * dhat_ramp
+                                    - 0.5f * (Ts * Ts) * xd_ddot;
+                /* error at t0 + Ts predicted with u = 0 (ZOH) */
+                const float q1 = tmp10 - Ts * xd_dot - xd;
+                const float q2 =
+                    Phi[1][0] * y + Phi[1][1] * v + Phi[1][2] * dhat_ramp - Ts * xd_ddot - xd_dot;
                 /* h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler */
                 const float h = Gamma2_next * Ts;
                 /* right side of the backward-Euler equation of (28) with d~ = 0: s0 (the miss is
                  * cancelled below, not emulated: design.dtilde) */
                 const float r_be = s;
-                const float tmp7 = h * p->k1 + 1.0f;
-                const float tmp8 = fabsf(r_be);
-                const float tmp9 = h * p->k2;
-                const float tmp10 = 1.0f / p->k0;
-                const float tmp11 = (tmp8 - tmp9) / tmp7;
-                const float tmp12 = tmp8 / (h * (p->k1 + p->k2 * tmp10) + 1.0f);
+                const float tmp11 = 1.0f / p->k0;
+                const float tmp12 = h * p->k1 + 1.0f;
+                const float tmp13 = fabsf(r_be);
+                const float tmp14 = h * p->k2;
+                const float tmp15 = (tmp13 - tmp14) / tmp12;
+                const float tmp16 = tmp13 / (h * (p->k1 + p->k2 * tmp11) + 1.0f);
                 /* Newton start: the bound of the root nearer 0 (monotone iteration) */
                 const float z_0 = ((r_be > 0.0f) ? (1.0f) : (((r_be < 0.0f) ? (-1.0f) : (0.0f))))
-                                  * ((tmp11 < tmp12 || tmp12 != tmp12) ? (tmp12) : (tmp11));
-                const float tmp13 = ptc_tanh(tmp10 * z_0);
-                const float tmp14 = tmp9 * tmp10;
-                const float tmp15 =
-                    (tmp7 * z_0 - s + tmp9 * tmp13) / (tmp14 * (1.0f - tmp13 * tmp13) + tmp7);
-                /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-                const float z_1 = z_0 - tmp15;
-                const float tmp16 = ptc_tanh(tmp10 * z_1);
-                const float tmp17 =
-                    (tmp16 * tmp9 - s + tmp7 * z_1) / (tmp14 * (1.0f - tmp16 * tmp16) + tmp7);
-                /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-                const float z_2 = z_1 - tmp17;
-                const float tmp18 = ptc_tanh(tmp10 * z_2);
+                                  * ((tmp15 < tmp16 || tmp16 != tmp16) ? (tmp16) : (tmp15));
+                const float tmp17 = ptc_tanh(tmp11 * z_0);
+                const float tmp18 = tmp11 * tmp14;
                 const float tmp19 =
-                    (tmp18 * tmp9 - s + tmp7 * z_2) / (tmp14 * (1.0f - tmp18 * tmp18) + tmp7);
-                /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-                const float z_3 = z_2 - tmp19;
-                const float tmp20 = ptc_tanh(tmp10 * z_3);
+                    (tmp17 * tmp14 - s + tmp12 * z_0) / (tmp18 * (1.0f - tmp17 * tmp17) + tmp12);
+                /* Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+                const float z_1 = z_0 - tmp19;
+                const float tmp20 = ptc_tanh(tmp11 * z_1);
                 const float tmp21 =
-                    (tmp20 * tmp9 - s + tmp7 * z_3) / (tmp14 * (1.0f - tmp20 * tmp20) + tmp7);
+                    (tmp20 * tmp14 - s + tmp12 * z_1) / (tmp18 * (1.0f - tmp20 * tmp20) + tmp12);
+                /* Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+                const float z_2 = z_1 - tmp21;
+                const float tmp22 = ptc_tanh(tmp11 * z_2);
+                const float tmp23 =
+                    (tmp22 * tmp14 - s + tmp12 * z_2) / (tmp18 * (1.0f - tmp22 * tmp22) + tmp12);
+                /* Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
+                const float z_3 = z_2 - tmp23;
+                const float tmp24 = ptc_tanh(tmp11 * z_3);
+                const float tmp25 =
+                    (tmp24 * tmp14 - s + tmp12 * z_3) / (tmp18 * (1.0f - tmp24 * tmp24) + tmp12);
                 /* Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28)) */
-                const float z_4 = z_3 - tmp21;
+                const float z_4 = z_3 - tmp25;
                 /* s to aim at: the backward-Euler root less the d~ the prediction misses */
                 const float s_target = z_4 - delta;
                 /* s(t0 + Ts) predicted with u = 0 */
@@ -567,13 +590,13 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st,
                 const float xt1 = y - xh1; /* innovation y - xh1 */
                 /* ZOH observer: Phi*xh + Bd*u + L*(y - xh1) */
                 const float xh1_next =
-                    Bd[0] * u_raw + L1 * xt1 + Phi[0][0] * xh1 + Phi[0][1] * xh2 + tmp4;
+                    Bd[0] * u_raw + L1 * xt1 + Phi[0][0] * xh1 + Phi[0][1] * xh2 + Phi[0][2] * xh3;
                 const float xh2_next =
-                    Bd[1] * u_raw + L2 * xt1 + Phi[1][0] * xh1 + Phi[1][1] * xh2 + tmp6;
+                    Bd[1] * u_raw + L2 * xt1 + Phi[1][0] * xh1 + Phi[1][1] * xh2 + Phi[1][2] * xh3;
                 const float xh3_next = L3 * xt1 + xh3;
                 /* accept the sample only if the command and the next estimate are finite */
                 if (isfinite(u_raw) && isfinite(xh1_next) && isfinite(xh2_next)
-                    && isfinite(xh3_next) && isfinite(s_pred_next)) {
+                    && isfinite(xh3_next) && isfinite(s_pred_next) && isfinite(innov_f_next)) {
                     out->u = u_raw;
                     out->u_raw = u_raw;
                     out->xhat1 = xh1;
@@ -591,6 +614,7 @@ int pteso_ptsmc_sim_a_f32_step(pteso_ptsmc_sim_a_f32_state *st,
                     st->gain_L1 = L1;
                     st->gain_L2 = L2;
                     st->gain_L3 = L3;
+                    st->innov_f = innov_f_next;
                 } else {
                     status = PTESO_PTSMC_SIM_A_F32_BAD_RESULT;
                 }

@@ -8,19 +8,22 @@
  * Sample time Ts = 0.0001 s (10000.0 Hz).
  * Discretization: zoh. Velocity: measured.
  * Folded at generation time: Ts, Phi_11, Phi_12, Phi_13, Phi_21, Phi_22, Phi_23, Bd_1, Bd_2,
- * NAck0_1, NAck0_2, NAck1_2, NAck2_2, NAck3_2, NAck3_3, root_r1, root_a1, root_h1, a0, a1, inv_Ts.
- * The zoh observer's pole pattern (l1, l2, l3) and the plant model are folded in; rho0, mu1 and T1
- * stay tunable. The observer gains L(rho) are cached in the state (gain_*): recomputed only when
- * rho changes (t < T1, or a retuned rho0 or mu1). Controller: implicit (the sampled-data law:
- * backward Euler of (28), 4 Newton steps, ZOH prediction of the errors); see docs/sampled.md.
- * Predicted margins: predicted from the generated step (rho < 1): stable for true b0 / model b0 in
- * (0, 1.48), true a0 / model a0 in (0, inf); delay margin [samples] later than planned: 0.55; the
- * command applied one sample off design.delay = 0: NOT tolerated (the command alternates or the
- * loop runs away). Elementary functions (expm1, sin, tanh) are generated from + - * / and
- * comparisons (pt_codegen.lowering.elementary), not called from the C library: expm1 <= 1.9 ulp,
- * sin <= 2.0 ulp, tanh <= 1.3 ulp of the exact value (measured against mpmath), also where
- * FLT_EVAL_METHOD keeps intermediates wider (every rounding step is an assignment); the same bits
- * where "Same bits" below says.
+ * NAck0_1, NAck0_2, NAck1_2, NAck2_2, NAck3_2, NAck3_3, root_r1, root_a1, root_h1, w_ramp1,
+ * w_ramp2, w_ramp3, a0, a1, inv_Ts. The zoh observer's pole pattern (l1, l2, l3) and the plant
+ * model are folded in; rho0, mu1 and T1 stay tunable. The observer gains L(rho) are cached in the
+ * state (gain_*): recomputed only when rho changes (t < T1, or a retuned rho0 or mu1). Controller:
+ * implicit (the sampled-data law: backward Euler of (28), 4 Newton steps, ZOH prediction of the
+ * errors); see docs/sampled.md. Estimate: the law reads the observer's estimate corrected along its
+ * steady error under a ramp of d, from the innovation low-passed with the gain 1/50
+ * (design.estimate = ramp, design.ramp_gain; docs/robustness.md). Predicted margins: predicted from
+ * the generated step (rho < 1): stable for true b0 / model b0 in (0, 1.48), true a0 / model a0 in
+ * (0, inf); delay margin [samples] later than planned: 0.54; the command applied one sample off
+ * design.delay = 0: NOT tolerated (the command alternates or the loop runs away). Elementary
+ * functions (expm1, sin, tanh) are generated from + - * / and comparisons
+ * (pt_codegen.lowering.elementary), not called from the C library: expm1 <= 1.9 ulp, sin <= 2.0
+ * ulp, tanh <= 1.3 ulp of the exact value (measured against mpmath), also where FLT_EVAL_METHOD
+ * keeps intermediates wider (every rounding step is an assignment); the same bits where "Same bits"
+ * below says.
  *
  * Units: position um, velocity um/s, disturbance um/s^2 (d = Delta/m), command V at the
  * amplifier input, time s.
@@ -108,6 +111,7 @@ typedef struct {
     double gain_L3; /* [1/s^2] cached observer gain L3(gain_rho) */
     double s_pred; /* [um/s^2 (scaled)] s the last sample predicted for this sample (its error
                       emulates d~ in (28)) */
+    double innov_f; /* [um] the low-passed innovation of the last sample (design.ramp_gain) */
     double seen_rho0; /* [-] rho0 as the last parameter check saw it (NaN: none yet) */
     double seen_mu1; /* [s] mu1 as the last parameter check saw it (NaN: none yet) */
     double seen_T1; /* [s] T1 as the last parameter check saw it (NaN: none yet) */

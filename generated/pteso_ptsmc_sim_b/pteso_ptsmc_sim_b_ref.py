@@ -36,6 +36,10 @@ NAck = (
 root_r1 = -9.570856742687754e-05  # real root of s^3 + l1 s^2 + l2 s + l3, times Ts
 root_a1 = -0.00045214571628656125  # real part of a complex root pair, times Ts
 root_h1 = 0.00016508771433372936  # half the imaginary part of a complex root pair, times Ts
+# w = (int_0^Ts expm(A_e*tau) d tau) e3: a ramp of d over the sample
+w_ramp1 = 1.5698733797341974e-13
+w_ramp2 = 4.614888152899131e-09
+w_ramp3 = 0.0001
 # plant (2), folded at generation time
 a0 = 3206600.0
 a1 = 2372.0
@@ -112,6 +116,7 @@ class State:
     gain_L2: float = 0.0  # [1/s] cached observer gain L2(gain_rho)
     gain_L3: float = 0.0  # [1/s^2] cached observer gain L3(gain_rho)
     s_pred: float = 0.0  # [um/s^2 (scaled)] s the last sample predicted for this sample (its error emulates d~ in (28))
+    innov_f: float = 0.0  # [um] the low-passed innovation of the last sample (design.ramp_gain)
     seen_rho0: float = 0.0  # [-] rho0 as the last parameter check saw it (NaN: none yet)
     seen_mu1: float = 0.0  # [s] mu1 as the last parameter check saw it (NaN: none yet)
     seen_T1: float = 0.0  # [s] T1 as the last parameter check saw it (NaN: none yet)
@@ -212,6 +217,7 @@ def init(st, p):
     st.gain_L2 = 0.0
     st.gain_L3 = 0.0
     st.s_pred = 0.0
+    st.innov_f = 0.0
     st.seen_rho0 = math.nan
     st.seen_mu1 = math.nan
     st.seen_T1 = math.nan
@@ -426,6 +432,7 @@ def step(st, p, inp, out):
     u_prev = st.u_prev
     tick = st.tick
     s_pred = st.s_pred
+    innov_f = st.innov_f
     t = Ts * float(tick)  # time t_k = k*Ts (the counter k stops at max(T1, T2))
     params_ok = None
     if (_same_bits(p.rho0, st.seen_rho0) and _same_bits(p.mu1, st.seen_mu1)
@@ -447,7 +454,8 @@ def step(st, p, inp, out):
             and math.isfinite(st.gain_L1)
             and math.isfinite(st.gain_L2)
             and math.isfinite(st.gain_L3)
-            and math.isfinite(s_pred)):  # the state is one init or the step wrote (its values finite): else refused as invalid
+            and math.isfinite(s_pred)
+            and math.isfinite(innov_f)):  # the state is one init or the step wrote (its values finite): else refused as invalid
         if params_ok:  # parameters within their ranges
             if (math.fabs(y) <= p.y_abs_max and math.fabs(v) <= p.v_abs_max and math.fabs(xd) <= p.y_abs_max
                     and math.fabs(xd_dot) <= p.v_abs_max and math.fabs(xd_ddot) <= p.a_abs_max):  # every input finite and within its bound
@@ -471,16 +479,25 @@ def step(st, p, inp, out):
                     L1 = NAck[0][0] + dpoly1  # observer gain by Ackermann's formula in N = Phi - I
                     L2 = NAck[0][1] + NAck[1][1] * dpoly1 + NAck[2][1] * dpoly2 + NAck[3][1] * dpoly3
                     L3 = NAck[3][2] * dpoly3
-                dhat_rate = L3 * inv_Ts * (y - xh1)  # d_hat' of the observer over the coming sample, for the velocity bias
+                tmp1 = y - xh1
+                innov = tmp1  # innovation y - xh1 at t_k (design.estimate = ramp)
+                innov_f_next = 0.02 * innov + 0.98 * innov_f  # the innovation low-passed (design.ramp_gain): a steady innovation passes unchanged
+                tmp2 = Phi[0][2] * w_ramp3
+                tmp3 = Phi[0][1] * w_ramp3
+                tmp4 = L1 * w_ramp3 - L1 * Phi[1][1] * w_ramp3 + L2 * Phi[0][1] * w_ramp3 - L3 * Phi[0][1] * w_ramp2
+                tmp5 = tmp4 + L3 * Phi[1][1] * w_ramp1 - L3 * w_ramp1 + Phi[0][0] * Phi[1][1] * w_ramp3 - Phi[0][0] * w_ramp3
+                tmp6 = _div(innov_f_next * (tmp5 - Phi[1][0] * tmp3 - Phi[1][1] * w_ramp3 + w_ramp3), Phi[1][2] * tmp3 - Phi[1][1] * tmp2 + tmp2)
+                dhat_ramp = tmp6 + xh3  # estimate corrected along the observer's steady error under a ramp of d (design.estimate)
+                dhat_rate = L3 * inv_Ts * tmp1  # d_hat' of the observer over the coming sample, for the velocity bias
                 e1 = y - xd  # position tracking error at t_k, eq. (24)
-                tmp1 = 0.08333333333333333 * (Ts * Ts)
-                e2_bias = a0 * tmp1 * v + a1 * tmp1 * xd_ddot - dhat_rate * tmp1  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'', d' = d_hat' (design.bias)
+                tmp7 = 0.08333333333333333 * (Ts * Ts)
+                e2_bias = a0 * tmp7 * v + a1 * tmp7 * xd_ddot - dhat_rate * tmp7  # mean minus end-point value of e2 over a held sample (u held bends x2): -Ts^2/12*e2'', d' = d_hat' (design.bias)
                 e2 = e2_bias + v - xd_dot  # velocity tracking error at t_k, eq. (24), as the sample's mean
                 sigma1 = sigma2 = None
                 if p.T2 > t:  # phase of Gamma_2 at t_k
                     Gamma2 = _div(1.0, p.T2 + p.mu2 - t)  # Gamma_2(t_k) for t < T2, Definition 2, eq. (4)
-                    tmp2 = Gamma2 * Gamma2
-                    sigma1 = Gamma2 * p.c1 + p.c2 * tmp2 + tmp2  # d s / d e1 of (25) at t_k, differentiated
+                    tmp8 = Gamma2 * Gamma2
+                    sigma1 = Gamma2 * p.c1 + p.c2 * tmp8 + tmp8  # d s / d e1 of (25) at t_k, differentiated
                     sigma2 = Gamma2  # d s / d e2 of (25) at t_k, differentiated
                 else:
                     Gamma2 = _div(1.0, p.mu2)  # Gamma_2(t_k) for t >= T2 (constant), Definition 2, eq. (4)
@@ -492,54 +509,53 @@ def step(st, p, inp, out):
                 Gamma2_next = sigma1_next = sigma2_next = None
                 if p.T2 > t_next:  # phase of Gamma_2 at t0 + Ts
                     Gamma2_next = _div(1.0, p.T2 + p.mu2 - t_next)  # Gamma_2(t0 + Ts) for t < T2, Definition 2, eq. (4)
-                    tmp3 = Gamma2_next * Gamma2_next
-                    sigma1_next = Gamma2_next * p.c1 + p.c2 * tmp3 + tmp3  # d s / d e1 of (25) at t0 + Ts, differentiated
+                    tmp9 = Gamma2_next * Gamma2_next
+                    sigma1_next = Gamma2_next * p.c1 + p.c2 * tmp9 + tmp9  # d s / d e1 of (25) at t0 + Ts, differentiated
                     sigma2_next = Gamma2_next  # d s / d e2 of (25) at t0 + Ts, differentiated
                 else:
                     Gamma2_next = _div(1.0, p.mu2)  # Gamma_2(t0 + Ts) for t >= T2 (constant), Definition 2, eq. (4)
                     sigma1_next = Gamma2_next * Gamma2_next * p.c2 + Gamma2_next * p.c1
                     sigma2_next = Gamma2_next
-                tmp4 = Phi[0][2] * xh3
-                tmp5 = Phi[0][0] * y + Phi[0][1] * v - 0.5 * (Ts * Ts) * xd_ddot - Ts * xd_dot
-                q1 = tmp5 + tmp4 - xd  # error at t0 + Ts predicted with u = 0 (ZOH)
-                tmp6 = Phi[1][2] * xh3
-                q2 = Phi[1][0] * y + Phi[1][1] * v - Ts * xd_ddot + tmp6 - xd_dot
+                tmp10 = Phi[0][0] * y + Phi[0][1] * v + Phi[0][2] * dhat_ramp - 0.5 * (Ts * Ts) * xd_ddot
+                q1 = tmp10 - Ts * xd_dot - xd  # error at t0 + Ts predicted with u = 0 (ZOH)
+                q2 = Phi[1][0] * y + Phi[1][1] * v + Phi[1][2] * dhat_ramp - Ts * xd_ddot - xd_dot
                 h = Gamma2_next * Ts  # h = Ts*Gamma_2(t0 + Ts): the step of (28) in backward Euler
                 r_be = s  # right side of the backward-Euler equation of (28) with d~ = 0: s0 (the miss is cancelled below, not emulated: design.dtilde)
-                tmp7 = h * p.k1 + 1.0
-                tmp8 = math.fabs(r_be)
-                tmp9 = h * p.k2
-                tmp10 = _div(1.0, p.k0)
-                tmp11 = _div(tmp8 - tmp9, tmp7)
-                tmp12 = _div(tmp8, h * (p.k1 + p.k2 * tmp10) + 1.0)
-                z_0 = (1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * (tmp12 if tmp11 < tmp12 or tmp12 != tmp12 else tmp11)  # Newton start: the bound of the root nearer 0 (monotone iteration)
-                tmp13 = _ptc_tanh(tmp10 * z_0)
-                tmp14 = tmp9 * tmp10
-                tmp15 = _div(tmp7 * z_0 - s + tmp9 * tmp13, tmp14 * (1.0 - tmp13 * tmp13) + tmp7)
-                z_1 = z_0 - tmp15  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-                tmp16 = _ptc_tanh(tmp10 * z_1)
-                tmp17 = _div(tmp16 * tmp9 - s + tmp7 * z_1, tmp14 * (1.0 - tmp16 * tmp16) + tmp7)
-                z_2 = z_1 - tmp17  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-                tmp18 = _ptc_tanh(tmp10 * z_2)
-                tmp19 = _div(tmp18 * tmp9 - s + tmp7 * z_2, tmp14 * (1.0 - tmp18 * tmp18) + tmp7)
-                z_3 = z_2 - tmp19  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
-                tmp20 = _ptc_tanh(tmp10 * z_3)
-                tmp21 = _div(tmp20 * tmp9 - s + tmp7 * z_3, tmp14 * (1.0 - tmp20 * tmp20) + tmp7)
-                z_4 = z_3 - tmp21  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+                tmp11 = _div(1.0, p.k0)
+                tmp12 = h * p.k1 + 1.0
+                tmp13 = math.fabs(r_be)
+                tmp14 = h * p.k2
+                tmp15 = _div(tmp13 - tmp14, tmp12)
+                tmp16 = _div(tmp13, h * (p.k1 + p.k2 * tmp11) + 1.0)
+                z_0 = (1.0 if r_be > 0.0 else (-1.0 if r_be < 0.0 else 0.0)) * (tmp16 if tmp15 < tmp16 or tmp16 != tmp16 else tmp15)  # Newton start: the bound of the root nearer 0 (monotone iteration)
+                tmp17 = _ptc_tanh(tmp11 * z_0)
+                tmp18 = tmp11 * tmp14
+                tmp19 = _div(tmp17 * tmp14 - s + tmp12 * z_0, tmp18 * (1.0 - tmp17 * tmp17) + tmp12)
+                z_1 = z_0 - tmp19  # Newton step 1 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+                tmp20 = _ptc_tanh(tmp11 * z_1)
+                tmp21 = _div(tmp20 * tmp14 - s + tmp12 * z_1, tmp18 * (1.0 - tmp20 * tmp20) + tmp12)
+                z_2 = z_1 - tmp21  # Newton step 2 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+                tmp22 = _ptc_tanh(tmp11 * z_2)
+                tmp23 = _div(tmp22 * tmp14 - s + tmp12 * z_2, tmp18 * (1.0 - tmp22 * tmp22) + tmp12)
+                z_3 = z_2 - tmp23  # Newton step 3 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
+                tmp24 = _ptc_tanh(tmp11 * z_3)
+                tmp25 = _div(tmp24 * tmp14 - s + tmp12 * z_3, tmp18 * (1.0 - tmp24 * tmp24) + tmp12)
+                z_4 = z_3 - tmp25  # Newton step 4 on z(1 + h k1) + h k2 tanh(z/k0) = r (backward Euler of (28))
                 s_target = z_4 - delta  # s to aim at: the backward-Euler root less the d~ the prediction misses
                 s_free = q1 * sigma1_next + sigma2_next * (e2_bias + q2)  # s(t0 + Ts) predicted with u = 0
                 s_gain = Bd[0] * sigma1_next + Bd[1] * sigma2_next  # d s(t0 + Ts) / d u: sigma(t0 + Ts) . Bd (> 0)
                 u_raw = _div(s_target - s_free, s_gain)  # the held command that reaches s_target under the ZOH model
                 s_pred_next = s_free + s_gain * u_raw  # s(t_k+1) the ZOH model predicts with the applied u
                 xt1 = y - xh1  # innovation y - xh1
-                xh1_next = Bd[0] * u_raw + L1 * xt1 + Phi[0][0] * xh1 + Phi[0][1] * xh2 + tmp4  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
-                xh2_next = Bd[1] * u_raw + L2 * xt1 + Phi[1][0] * xh1 + Phi[1][1] * xh2 + tmp6
+                xh1_next = Bd[0] * u_raw + L1 * xt1 + Phi[0][0] * xh1 + Phi[0][1] * xh2 + Phi[0][2] * xh3  # ZOH observer: Phi*xh + Bd*u + L*(y - xh1)
+                xh2_next = Bd[1] * u_raw + L2 * xt1 + Phi[1][0] * xh1 + Phi[1][1] * xh2 + Phi[1][2] * xh3
                 xh3_next = L3 * xt1 + xh3
                 if (math.isfinite(u_raw)
                         and math.isfinite(xh1_next)
                         and math.isfinite(xh2_next)
                         and math.isfinite(xh3_next)
-                        and math.isfinite(s_pred_next)):  # accept the sample only if the command and the next estimate are finite
+                        and math.isfinite(s_pred_next)
+                        and math.isfinite(innov_f_next)):  # accept the sample only if the command and the next estimate are finite
                     out.u = u_raw
                     out.u_raw = u_raw
                     out.xhat1 = xh1
@@ -557,6 +573,7 @@ def step(st, p, inp, out):
                     st.gain_L1 = L1
                     st.gain_L2 = L2
                     st.gain_L3 = L3
+                    st.innov_f = innov_f_next
                 else:
                     status = BAD_RESULT
             else:

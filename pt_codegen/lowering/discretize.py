@@ -26,11 +26,11 @@ import sympy as sp
 from pt_codegen.design.design import COMMON_SPECS, INPUT_LIMITS, Design
 from pt_codegen.lowering.discretizations import Discretization, StepContext, get_discretization, sym as _sym
 from pt_codegen.lowering.discretizations.passes import optimise
-from pt_codegen.lowering.discretizations.zoh_observer import zoh_model
+from pt_codegen.lowering.discretizations.zoh_observer import RAMP_STATE, zoh_model
 from pt_codegen.ir.statements import Constant, Field, LetBuilder, StepProgram, drop_unused, free_symbols, walk
 from pt_codegen.lowering import position
 from pt_codegen.lowering.paramcheck import rules as param_rules, seen_fields, step_rules, verdict_field
-from pt_codegen.model.schemes import get_scheme, sampled_law
+from pt_codegen.model.schemes import estimate, get_scheme, sampled_law
 from pt_codegen.model.schemes.protocol import has_hook
 from pt_codegen.model.schemes import projection
 from pt_codegen.model.schemes.projection import Model as ProjectionModel
@@ -99,6 +99,7 @@ def build_step(design: Design, discretization: str | None = None) -> StepProgram
     next_state.update(disc.next_state(ctx))
     if ctx.position is not None:
         next_state.update(position.next_state(ctx, ctx.position))
+    next_state.update(ctx.ramp_next)
     if _projected(design, scheme) and not ctx.timed:
         next_state[PRIMED.name] = ctx.lb.let("primed_next", sp.Integer(1), "a sample has run: s_pred holds a prediction")
     body = drop_unused(ctx.lb.body, list(outputs_map.values()) + list(next_state.values()))
@@ -153,6 +154,7 @@ def _interface(design: Design, scheme, disc: Discretization, timed: bool) -> Int
     state += _law_state(design, scheme, timed)
     if position.enabled(design):
         state += list(position.STATE)
+    state += _ramp_state(design, scheme, disc.name)
     order = list(INPUT_LIMITS.values())
     limit_keys = sorted({INPUT_LIMITS[f.name] for f in inputs if f.name in INPUT_LIMITS}, key=order.index)
     return Interface(inputs, state, limit_keys)
@@ -161,6 +163,16 @@ def _interface(design: Design, scheme, disc: Discretization, timed: bool) -> Int
 def _predictive(design: Design, scheme) -> bool:
     """The predictive sampled-data law (its own state), not a scheme's implicit projection law."""
     return design.controller == "implicit" and has_hook(scheme, "sampled_controller")
+
+
+def _ramp(design: Design, scheme, method: str) -> bool:
+    """The law reads the ramp-corrected estimate (design.estimate = ramp)."""
+    return _predictive(design, scheme) and estimate.estimate_is_ramp({**design.values, "design.discretization": method})
+
+
+def _ramp_state(design: Design, scheme, method: str) -> list[Field]:
+    """The ramp estimate's innovation filter state (design.ramp_gain < 1), else none."""
+    return list(RAMP_STATE) if _ramp(design, scheme, method) and estimate.ramp_gain(design.values) != 1 else []
 
 
 def _projected(design: Design, scheme) -> bool:
@@ -210,10 +222,10 @@ def _control(ctx: StepContext, disc: Discretization) -> Control:
     """The control law's statements up to the (limited) command u."""
     design, scheme, P, lb, t = ctx.design, ctx.scheme, ctx.P, ctx.lb, ctx.t
     y, x2, dhat = ctx.y, ctx.velocity(ctx.xh), ctx.xh[2]
-    if _predictive(design, scheme) and sampled_law.estimate_is_ramp({**design.values, "design.discretization": ctx.method}):
+    if _ramp(design, scheme, ctx.method):
         if ctx.method != "zoh":
             raise ValueError(f"design.estimate = 'ramp' needs discretization zoh, not {ctx.method!r}")
-        x2r, dhat = disc.ramp_estimate(ctx)
+        x2r, dhat = disc.ramp_estimate(ctx, estimate.ramp_gain(design.values))
         x2 = x2 if ctx.measured else x2r
     ref = [_sym(n) for n in ("xd", "xd_dot", "xd_ddot")]
     law, iterations = None, 0
@@ -321,6 +333,7 @@ def _state_init(ctx: StepContext, disc: Discretization) -> dict[str, sp.Expr]:
     state_init.update({f.name: sp.Integer(0) for f in _law_state(ctx.design, ctx.scheme, ctx.timed)})
     if ctx.position is not None:
         state_init.update({f.name: sp.Integer(0) for f in position.STATE})
+    state_init.update({f.name: sp.Integer(0) for f in _ramp_state(ctx.design, ctx.scheme, ctx.method)})
     return state_init
 
 
@@ -340,6 +353,10 @@ def _notes(ctx: StepContext, disc: Discretization, constants: list[Constant], ct
                      "as the sampled-data law does).")
     if ctx.position is not None:
         notes += position.notes(design)
+    if _ramp(design, ctx.scheme, ctx.method):
+        notes.append("Estimate: the law reads the observer's estimate corrected along its steady error under a ramp of d, "
+                     f"from the innovation low-passed with the gain {sp.sstr(estimate.ramp_gain(design.values))} "
+                     "(design.estimate = ramp, design.ramp_gain; docs/robustness.md).")
     if design.delay:
         notes.append("Delay: 1 sample: apply out.u at the next sample; the observer advances with the command applied now (u_prev).")
     return notes + ctx.scheme.header_notes(design)

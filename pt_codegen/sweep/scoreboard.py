@@ -38,7 +38,7 @@ from pt_codegen.design.design import Design, specs_for
 from pt_codegen.lowering.discretize import build_step
 from pt_codegen.model import signals
 from pt_codegen.model.plant import plant_rhs
-from pt_codegen.model.schemes import get_scheme, sampled_law
+from pt_codegen.model.schemes import estimate, get_scheme
 from pt_codegen.sweep.engine import make_context
 from pt_codegen.sweep.plan import Axis, Plan
 from pt_codegen.sweep.worker import run_chunk
@@ -300,7 +300,7 @@ def offered_ramp_cases(design: Design) -> list[Case]:
     and the planned delay-1 loops under noise sigma = RAMP_NOISE on y (worst of the seeds; no
     design.noise_std stated, since the filtered position needs delay 0)."""
     if design.scheme != "pteso_ptsmc" or design.controller != "implicit" or design.discretization != "zoh" or \
-            sampled_law.estimate_is_ramp(design.values):
+            estimate.estimate_is_ramp(design.values):
         return []
     d = design.with_values(design__estimate="ramp")
     d1 = d.with_values(design__delay="1") if d.delay != 1 else d

@@ -35,6 +35,8 @@ class StepContext:
     constants: list[Constant] = field(default_factory=list)
     #: the position the observer and the law read instead of y (design.noise_std), or None
     position: sp.Expr | None = None
+    #: next values of the state the ramp estimate's innovation filter keeps (design.ramp_gain < 1)
+    ramp_next: dict = field(default_factory=dict)
 
     @property
     def y(self) -> sp.Expr:

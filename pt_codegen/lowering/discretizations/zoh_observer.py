@@ -140,15 +140,23 @@ class ZOH(Discretization):
         row = sum(phi[2][j] * ctx.xh[j] for j in range(3)) + self.gains[2] * (ctx.y - ctx.xh[0])
         return (row - ctx.xh[2]) / ctx.Ts
 
-    def ramp_estimate(self, ctx: StepContext) -> list[sp.Symbol]:
+    def ramp_estimate(self, ctx: StepContext, gain: sp.Expr = sp.Integer(1)) -> list[sp.Symbol]:
         """(x2, d) of the estimate corrected along the observer's steady ramp error
-        (:mod:`pt_codegen.model.zoh_ramp`): xh + m*(y - xh1), m from the gains of this sample."""
+        (:mod:`pt_codegen.model.zoh_ramp`): xh + m*i, m from the gains of this sample, i the
+        innovation y - xh1, or with ``gain`` < 1 (design.ramp_gain) its first-order low-pass
+        i_k = i_(k-1) + gain*(y - xh1 - i_(k-1)), which passes a steady innovation (the ramp's)
+        unchanged and white noise with the gain sqrt(gain/(2 - gain))."""
         phi, data, lb = ctx.model[0], ctx.model[3], ctx.lb
         const = const_maker(ctx.constants)
         w = [const(f"w_ramp{i + 1}", data.gam[i][2], "w = (int_0^Ts expm(A_e*tau) d tau) e3: a ramp of d over the sample")
              for i in range(3)]
         m = ramp_direction(phi, self.gains, w)
         innov = lb.let("innov", ctx.y - ctx.xh[0], "innovation y - xh1 at t_k (design.estimate = ramp)")
+        if gain != 1:
+            prev = sym(RAMP_STATE[0].name)
+            innov = lb.let("innov_f_next", prev + gain * (innov - prev),
+                           "the innovation low-passed (design.ramp_gain): a steady innovation passes unchanged")
+            ctx.ramp_next = {RAMP_STATE[0].name: innov}
         return [lb.let(f"{n}_ramp", ctx.xh[i] + m[i] * innov,
                        "estimate corrected along the observer's steady error under a ramp of d (design.estimate)")
                 for i, n in ((1, "xh2"), (2, "dhat"))]
@@ -168,6 +176,10 @@ class ZOH(Discretization):
     def notes(self, ctx: StepContext) -> list[str]:
         return [option(ctx.scheme, "ZOH_NOTE"),
                 "The observer gains L(rho) are cached in the state (gain_*): recomputed only when rho changes (t < T1, or a retuned rho0 or mu1)."]
+
+
+#: The state of the ramp estimate's innovation filter (design.ramp_gain < 1).
+RAMP_STATE = [Field("innov_f", unit="um", doc="the low-passed innovation of the last sample (design.ramp_gain)")]
 
 
 def gain_statements(arm: LetBuilder, rho, nack, rr, cc, names: list[str]) -> None:

@@ -22,7 +22,7 @@ import sympy as sp
 
 from pt_codegen.model.timevarying import gamma, gamma_phases
 from pt_codegen.ir.statements import Field, LetBuilder
-from pt_codegen.model.schemes import sampled_law
+from pt_codegen.model.schemes import estimate, sampled_law
 from pt_codegen.model.schemes.common import (ESO_STATE, ESO_STATE_INIT, ESO_STATE_UNITS, prescribed_horizon,
                      prescribed_metric_times, symbols_for, t1_before_t2)
 from pt_codegen.core.spec import ParamSpec, any_real, positive, unit_interval
@@ -53,9 +53,12 @@ SPECS: list[ParamSpec] = [
     ParamSpec("design", "noise_std", lo=0.0, lo_open=False, runtime=False, required=False, unit="um",
               doc="standard deviation of the position sensor's noise the law is built for (0: none stated, the law "
                   "reads y; > 0: a filtered position, velocity measured and delay 0)"),
-    ParamSpec("design", "estimate", kind="str", choices=sampled_law.ESTIMATES, runtime=False, required=False,
+    ParamSpec("design", "estimate", kind="str", choices=estimate.ESTIMATES, runtime=False, required=False,
               doc="implicit law: the observer's estimate as it stands ('prior') or corrected along its steady "
-                  "error under a ramp of d ('ramp', zoh observer; offered: docs/robustness.md)"),
+                  "error under a ramp of d ('ramp', the default with the zoh observer; docs/robustness.md)"),
+    ParamSpec("design", "ramp_gain", lo=0.0, hi=1.0, hi_open=False, runtime=False, required=False, unit="-",
+              doc="implicit law with design.estimate = 'ramp': the gain of the innovation's first-order low-pass "
+                  "the correction reads (1: none; default 0.02 with the velocity measured, 0.1 estimated)"),
     ParamSpec("design", "bias", kind="str", choices=sampled_law.BIAS, runtime=False, required=False,
               doc="implicit law: d' in the held-sample velocity bias: 'd_held' (0) or 'dhat_rate' (the "
                   "observer's d_hat')"),

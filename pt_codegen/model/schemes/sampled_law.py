@@ -103,24 +103,6 @@ def bias_uses_rate(values: dict) -> bool:
     return values.get("design.bias", default) == "dhat_rate"
 
 
-#: design.estimate: the observer's estimate as the law reads it, ``prior`` (as it stands, the
-#: default) or ``ramp`` (corrected along its steady error under a ramp of d,
-#: :mod:`pt_codegen.model.zoh_ramp`).  ramp is offered, not the default: on the noiseless
-#: scoreboard it takes exp nominal from 7.96e-3 to 4.6e-5 um and sim-a's planned delay 1 from
-#: 1.8e-3 to 5.1e-4 um, but it carries the sensor's noise into the law through the innovation
-#: times m: with sigma = 1e-3 um on y, delay-1 code on sim-a reaches 8.3e-3 um (prior 2.7e-3),
-#: on the simulated stage (quantized, noisy sensor) |d - d_hat| >= k2 on 11 % of the judged
-#: samples at 5 Hz (the sliding precondition the report's rules flag beyond 5 %; prior 0 %), TV(u)
-#: 4x; with the velocity measured at delay 0 the code applied a sample late runs away (1.7e4 um)
-#: where prior's chatters (0.4 um), for any share of the correction from 0.25 to 1.
-ESTIMATES = ("prior", "ramp")
-
-
-def estimate_is_ramp(values: dict) -> bool:
-    """Whether the law reads the ramp-corrected estimate (design.estimate; default prior)."""
-    return values.get("design.estimate", "prior") == "ramp"
-
-
 def option_checks(values: dict) -> list[tuple[str, str]]:
     """(key, message) for law options the design cannot take (the scheme's cross-checks, so a
     design file gets one line naming the key, exit 2): design.noise_std > 0 needs the velocity
