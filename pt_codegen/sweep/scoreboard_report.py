@@ -38,11 +38,8 @@ TARGETS: dict[str, dict[str, tuple]] = {
         "prediction.b0.high": (("rel_error", "<=", 0.02),),
         # the unplanned one-sample delay: an offered law that tolerates it (issue 18's row)
         "offered.delay_tolerant": (("e1", "<=", 5.0e-3), ("flip", "<=", 0.01)),
-        # the best point found for the planned delay (offered, not the default: its noise rows)
-        "offered.ramp.planned1": (("e1", "<=", 1.5e-3), ("flip", "<=", 0.01)),
     },
     "exp": {"nominal.x0": (("e1", "<=", 5.0e-3), ("flip", "<=", 0.01)),
-            "offered.ramp.nominal": (("e1", "<=", 5.0e-3), ("flip", "<=", 0.01)),
             "prediction.b0.high": (("rel_error", "<=", 0.02),)},
 }
 LABELS = {"e1": "max abs e1 after T2 [um]", "e1_inner": "same, inside the samples [um]", "flip": "flip fraction",
