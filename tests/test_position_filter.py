@@ -82,7 +82,9 @@ def test_conditions_row_of_the_filter(tmp_path, monkeypatch):
     ("exp", "[design]\nnoise_std = 0.01\n", "design.noise_std"),
     ("sim-a", "[design]\nnoise_std = 0.01\ndelay = \"1\"\n", "design.noise_std"),
     ("sim-a", "[design]\nestimate = \"ramp\"\ndiscretization = \"rk4\"\n", "design.estimate"),
-    ("sim-a", "[design]\nbias = \"dhat_rate\"\ndiscretization = \"euler\"\n", "design.bias")])
+    ("sim-a", "[design]\nbias = \"dhat_rate\"\ndiscretization = \"euler\"\n", "design.bias"),
+    ("sim-a", "[design]\nramp_gain = 0.5\ndiscretization = \"rk4\"\n", "design.ramp_gain"),
+    ("sim-a", "[design]\nramp_gain = 0.5\ncontroller = \"explicit\"\n", "design.ramp_gain")])
 def test_options_the_design_cannot_take_are_refused_in_one_line(tmp_path, capsys, preset, text, key):
     """A law option the design cannot take: one line naming the file and key, exit 2 (the
     lowering's own ValueError, exit 3, is the planted defect: option_checks emptied)."""

@@ -107,7 +107,7 @@ def option_checks(values: dict) -> list[tuple[str, str]]:
     """(key, message) for law options the design cannot take (the scheme's cross-checks, so a
     design file gets one line naming the key, exit 2): design.noise_std > 0 needs the velocity
     measured, delay 0 and the implicit law; design.estimate = ramp and design.bias = dhat_rate
-    need the zoh observer."""
+    need the zoh observer; design.ramp_gain needs the zoh observer and the implicit law."""
     out = []
     zoh = values.get("design.discretization", "zoh") == "zoh"
     if float(values.get("design.noise_std") or 0.0) > 0.0 and (
@@ -119,6 +119,12 @@ def option_checks(values: dict) -> list[tuple[str, str]]:
         out.append(("design.estimate", "= 'ramp' needs design.discretization = 'zoh' (the zoh observer's gains)"))
     if values.get("design.bias") == "dhat_rate" and not zoh:
         out.append(("design.bias", "= 'dhat_rate' needs design.discretization = 'zoh' (the zoh observer's d_hat')"))
+    implicit = values.get("design.controller", "implicit") == "implicit"
+    if values.get("design.ramp_gain") is not None and not (zoh and implicit):
+        # (with design.estimate = 'prior' set as well the gain is unused: the scoreboard's
+        # trade-off sets prior on a design that may carry it)
+        out.append(("design.ramp_gain", "needs the ramp estimate's law: design.discretization = 'zoh' and "
+                                        "design.controller = 'implicit'"))
     return out
 
 
