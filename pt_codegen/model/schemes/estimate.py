@@ -22,7 +22,8 @@ import sympy as sp
 #: (exp: 0.2 gives 0.0209 um under noise against prior's 0.0181).  Measured there: sim-a nominal
 #: 2.27e-5 -> 3.6e-6 um, planned delay 1 1.8e-3 -> 6.9e-4 um, noise as prior's (1.04e-3,
 #: 0.0105 um); exp nominal 7.97e-3 -> 5.0e-4 um, a command one sample off the planned delay
-#: either way without chattering, the stage at 5 Hz MPTE 0.161 -> 0.037 um.  The unfiltered
+#: either way without chattering, the simulated stage's max|e1| from T2 0.161 -> 0.043 um at
+#: 5 Hz and 0.642 -> 0.106 um at 20 Hz (docs/reproduction).  The unfiltered
 #: correction (ramp_gain = 1) carries the sensor's noise into the law through the innovation
 #: times m (delay-1 code on sim-a under sigma = 1e-3 um: 8.3e-3 um, prior 2.7e-3).
 ESTIMATES = ("prior", "ramp")
