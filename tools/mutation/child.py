@@ -69,7 +69,9 @@ def main(argv: list[str]) -> int:
     try:
         why = verdict(spec)
     except BaseException as exc:  # noqa: BLE001 (a crash of the mutant kills it; the report names it)
-        line = (str(exc).strip().splitlines() or [""])[-1]
+        lines = str(exc).strip().splitlines() or [""]
+        # a compiler's message: its first "error:" line (the last is often a caret line)
+        line = next((ln.split("error:", 1)[1].strip() for ln in lines if "error:" in ln), lines[-1])
         line = re.sub(r"[^\s'\"]*ptc_mutant_[^/\s'\"]*", "<tmp>", line)[:160]  # the same from run to run
         print("KILLED: crash: " + type(exc).__name__ + ": " + line)
         return 3
