@@ -58,7 +58,9 @@ def run_mutant(mutant, steps: int = 500, python: str = sys.executable) -> Outcom
     t0 = time.monotonic()
     with tempfile.TemporaryDirectory(prefix="ptc_mutant_") as tmp:
         tmp = Path(tmp)
-        env = dict(os.environ)
+        # a mutant's crash names the first key it misses, in the order of a set of SymPy symbols
+        # (hashed with the interpreter's seed): one seed keeps docs/mutants.md the same run to run
+        env = dict(os.environ, PYTHONHASHSEED="0")
         spec = {"kind": mutant.kind, "check": mutant.check, "steps": steps, "out": str(tmp / "out"), "root": str(ROOT)}
         (tmp / "out").mkdir()
         if mutant.kind == "generator":
