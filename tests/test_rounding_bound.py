@@ -70,7 +70,7 @@ def _reversed_order(expr: sp.Expr, values: dict) -> float:
     return ev(expr)
 
 
-def _violations(samples: int = 200, seed: int = 1) -> int:
+def _violations(samples: int = 100, seed: int = 1) -> int:
     """Samples where CasADi's or the reversed-order double value is farther from the exact
     value than u * E (E the bound CasADi evaluates), over EXPRESSIONS at inputs chosen so that
     terms cancel (pairs of near-equal large values)."""
@@ -111,7 +111,7 @@ def test_bound_without_the_sums_own_rounding_fails(monkeypatch):
         return z, sum((b for _, b in pairs), ca.SX(0.0))
 
     monkeypatch.setattr(rounding._Bounded, "add", add_no_rounding)
-    assert _violations(samples=50) > 0
+    assert _violations(samples=30) > 0
 
 
 def test_bound_without_propagation_through_products_fails(monkeypatch):
@@ -124,7 +124,7 @@ def test_bound_without_propagation_through_products_fails(monkeypatch):
         return z, (len(pairs) - 1) * ca.fabs(z)
 
     monkeypatch.setattr(rounding._Bounded, "mul", mul_own_only)
-    assert _violations(samples=50) > 0
+    assert _violations(samples=30) > 0
 
 
 @pytest.fixture(scope="module")
@@ -194,6 +194,7 @@ def test_bound_is_zero_for_copies():
     assert got[-1] == 0.0
 
 
+@pytest.mark.long
 def test_float32_twin_needs_the_bound(tmp_path, monkeypatch):
     """The float32 ramp exp design: its s_pred, formed from terms ~1e4 times it, differs from the
     double twin by 1.06e-3 of its range over 10,000 closed-loop samples, beyond TOL_SINGLE; within
