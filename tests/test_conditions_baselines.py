@@ -91,6 +91,7 @@ def _cli(*args, tmp=None):
                           capture_output=True, text=True, env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"})
 
 
+@pytest.mark.long  # over ~3.5 s with empty caches: CI's test-ci-slow runs it
 def test_cli_exit_codes(tmp_path):
     """Exit 0 for both presets (checkable rows hold), 1 when k5 = 3e4 makes the sampled row fail,
     2 for an out-of-range exponent (bad input)."""

@@ -5,10 +5,13 @@ from __future__ import annotations
 import subprocess
 import sys
 
+import pytest
+
 from conftest import ROOT
 from test_pil import need_tools
 
 
+@pytest.mark.long  # over ~3.5 s with empty caches: CI's test-ci-slow runs it
 def test_interrupt_driven_example_matches_the_reference():
     need_tools()
     res = subprocess.run([sys.executable, str(ROOT / "examples" / "cortex-m4" / "run_example.py"), "--timeout", "300"],

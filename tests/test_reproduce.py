@@ -288,6 +288,7 @@ def test_quick_reproduction_end_to_end(tmp_path):
         assert (out1 / name).read_bytes() == (out2 / name).read_bytes(), name
 
 
+@pytest.mark.long  # over ~3.5 s with empty caches: CI's test-ci-slow runs it
 def test_quick_experiment_figures_match_the_series(tmp_path):
     """The experiment figures in the JSON are recomputed from the run's own series here
     (MPTE over the steady window, IAE over the run) and agree to rounding."""

@@ -195,6 +195,7 @@ def test_infeasible_folded_combination_marked_per_run(tmp_path):
     assert (df[df["error"] == NO_ERROR]["bad_status_samples"] >= 0).all()
 
 
+@pytest.mark.long  # over ~3.5 s with empty caches: CI's test-ci-slow runs it
 def test_units_in_the_parquet_field_metadata(tmp_path):
     require_compiler("gcc")
     out = tmp_path / "u"
