@@ -129,13 +129,13 @@ def test_bound_without_propagation_through_products_fails(monkeypatch):
 
 @pytest.fixture(scope="module")
 def ramp_exp(tmp_path_factory):
-    """The offered ramp estimate on exp: its s is a cancelling sum (terms ~1e4 um/s, s ~4 um/s),
+    """The unfiltered ramp estimate on exp (design.ramp_gain = 1): its s is a cancelling sum (terms ~1e4 um/s, s ~4 um/s),
     where CasADi's order differs from the reference's by 2.6e-12 of s's range."""
     from pt_codegen.codegen.emit import render
     from pt_codegen.design.design import load_design
     from pt_codegen.lowering.discretize import build_step
 
-    d = load_design("pteso_ptsmc", "exp").with_values(design__estimate="ramp")
+    d = load_design("pteso_ptsmc", "exp").with_values(design__estimate="ramp", design__ramp_gain=1)
     out = tmp_path_factory.mktemp("ramp_exp")
     for name, text in render(build_step(d), d).items():
         (out / name).write_text(text)
@@ -156,7 +156,8 @@ def test_cancelling_sum_passes_within_its_bound(ramp_exp):
     assert all(r.ok for r in results), "\n".join(r.table() for r in results)
     s = _casadi_closed_loop(results).fields["s"]
     assert s.max_abs > TOL_CASADI * s.scale  # the range alone would have failed it
-    assert s.in_bound == s.differ and s.use < 1.0
+    # the samples beyond the tolerance of the range seen so far were admitted by their bound
+    assert s.in_bound > 0 and s.use < 1.0 and s.beyond_abs <= TOL_CASADI * s.scale
 
 
 def test_a_literal_wrong_in_its_11th_digit_still_fails(ramp_exp, tmp_path):
@@ -196,7 +197,7 @@ def test_bound_is_zero_for_copies():
 
 @pytest.mark.long
 def test_float32_twin_needs_the_bound(tmp_path, monkeypatch):
-    """The float32 ramp exp design: its s_pred, formed from terms ~1e4 times it, differs from the
+    """The float32 unfiltered ramp exp design: its s_pred, formed from terms ~1e4 times it, differs from the
     double twin by 1.06e-3 of its range over 10,000 closed-loop samples, beyond TOL_SINGLE; within
     each sample's float32 rounding bound it verifies.  Without the bound (planted) it fails."""
     from pt_codegen.codegen.emit import render
@@ -205,7 +206,8 @@ def test_float32_twin_needs_the_bound(tmp_path, monkeypatch):
     import pt_codegen.verify.backtoback as bb
 
     require_compiler("gcc")
-    d = load_design("pteso_ptsmc", "exp").with_values(design__estimate="ramp", design__precision="single")
+    d = load_design("pteso_ptsmc", "exp").with_values(design__estimate="ramp", design__ramp_gain=1,
+                                                      design__precision="single")
     for name, text in render(build_step(d), d).items():
         (tmp_path / name).write_text(text)
     results = bb.verify(tmp_path, steps=10_000)

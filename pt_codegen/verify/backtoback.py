@@ -16,11 +16,13 @@ Tolerances, and why:
   evaluated from the reference's state at every sample (no accumulation), and the observer's
   large gains (up to ~1e8) amplify an ulp of the innovation.  Where a field is a sum of terms
   much larger than itself (the ramp estimate's s on exp: terms ~1e4 um/s, s ~4 um/s) those
-  roundings reach 2.6e-12 of its range, so each sample's difference is first compared with
-  SAFETY * u * E, E the first-order rounding bound of the statements for any evaluation order
-  (:mod:`pt_codegen.backends.casadi.rounding`, evaluated by CasADi from the same statements);
-  only a difference beyond it counts, against 1e-12 of the range.  Measured over the committed
-  double designs and the ramp exp design: every difference within the bound, at most 0.41 of it
+  roundings reach 2.6e-12 of its range, so a sample whose difference exceeds 1e-12 of the
+  largest value seen so far is compared with SAFETY * u * E, E the first-order rounding bound of
+  the statements for any evaluation order (:mod:`pt_codegen.backends.casadi.rounding`, evaluated
+  by CasADi from the same statements, only for those samples); a difference within it is not
+  counted, any other counts against 1e-12 of the range.  Measured with the bound evaluated at
+  every sample, over the committed double designs and the ramp exp design: every difference
+  within the bound, at most 0.41 of it
   (fteso_csmc exp, random inputs, xh3), so SAFETY = 4 keeps a margin of 2.4 on the bound's own
   rules; a literal wrong in its 11th digit still fails (tests/test_rounding_bound.py), and any
   misprinted operation gives errors of order 1.  CasADi evaluates the statements before
@@ -109,7 +111,7 @@ class Lockstep:
         self.casadi_mode = "full"
         self._real = {f.name for f in prog.state if f.ctype == "double"}
         self._pending: list[tuple] = []  # samples queued for CasADi (see flush)
-        self._mapped: dict[int, object] = {}
+        self._mapped: dict[tuple, object] = {}
 
     def reset(self) -> None:
         self.py.reset()
@@ -198,17 +200,45 @@ class Lockstep:
             return
         batch, self._pending = self._pending, []
         n = len(batch)
-        if n not in self._mapped:
-            self._mapped[n] = tuple(None if fn is None else fn if n == 1 else fn.map(n, "serial")
-                                    for fn in (self.f, self.bound_fn))
-        step, bound = self._mapped[n]
         cols = [np.array([b[k] for b in batch], dtype=float).T for k in range(3)]
-        status, outs, nxt = (np.array(r) for r in step(*cols, 0.0))
-        unit = UNIT_ROUNDOFF_SINGLE if self.single else UNIT_ROUNDOFF
-        allow = (SAFETY * unit * np.array(bound(*cols, 0.0)) if bound is not None
-                 else np.zeros((len(self.prog.outputs) + len(self.prog.state), n)))
+        status, outs, nxt = (np.array(r) for r in self._mapped_fn(self.f, n)(*cols, 0.0))
+        allow = np.zeros((len(self.prog.outputs) + len(self.prog.state), n))
+        need = [i for i, b in enumerate(batch) if self._needs_bound(b, outs[:, i], nxt[:, i])]
+        if need and self.bound_fn is not None:
+            unit = UNIT_ROUNDOFF_SINGLE if self.single else UNIT_ROUNDOFF
+            sub = [c[:, need] for c in cols]
+            allow[:, need] = SAFETY * unit * np.array(self._mapped_fn(self.bound_fn, len(need))(*sub, 0.0))
         for i, (x, _, _, s_py, o_py, after, status_only) in enumerate(batch):
             self._casadi(x, float(status[0, i]), outs[:, i], nxt[:, i], s_py, o_py, after, status_only, allow[:, i])
+
+    def _mapped_fn(self, fn, n: int):
+        """``fn`` mapped over n samples (one call instead of n), cached per (function, n)."""
+        key = (id(fn), n)
+        if key not in self._mapped:
+            self._mapped[key] = fn if n == 1 else fn.map(n, "serial")
+        return self._mapped[key]
+
+    def _needs_bound(self, sample, outs, nxt) -> bool:
+        """Whether a sample has a value whose difference the tolerance alone may not admit: beyond
+        the tolerance times the largest reference value seen so far (the field's range can only
+        grow, so a difference within it passes without the rounding bound, which is evaluated
+        only for the samples that need it)."""
+        _, _, _, s_py, o_py, after, _ = sample
+        tol = self.cmp_ca.tolerance
+        pairs = [(fo.name, outs[i], o_py[fo.name]) for i, fo in enumerate(self.prog.outputs)]
+        pairs += [("st." + fs.name, nxt[i], after[fs.name]) for i, fs in enumerate(self.prog.state)]
+        for name, a, ref in pairs:
+            a, ref = float(a), float(ref)
+            if same_bits(a, ref) or not (math.isfinite(a) and math.isfinite(ref)):
+                continue
+            if self.cmp_ca.floors is not None:  # judged per sample against max(|ref|, floor)
+                scale = max(abs(ref), self.cmp_ca.floors.get(name) or 1.0)
+            else:
+                stats = self.cmp_ca.fields.get(name)
+                scale = max(abs(ref), stats.scale if stats else 0.0)
+            if abs(a - ref) > tol * scale:
+                return True
+        return False
 
     def _at_edge(self, status, outs, nxt, s_py, o_py, after) -> bool:
         """The side that accepted the sample (status OK) is at the edge of overflow

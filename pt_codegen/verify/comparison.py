@@ -127,8 +127,9 @@ class Comparison:
             lines.append(f"  {n:<12} {f.max_abs:12.3e} {f.rel:12.3e} {f.scale:12.3e} {f.differ:7d}"
                          + (f" {f.in_bound:8d} {f.use:9.2e}" if self.bounded else ""))
         if self.bounded:
-            lines.append("  (max rel err: the largest error beyond the sample's rounding bound over the range; "
-                         "in bound: samples that differ within it; bound use: their largest error / bound)")
+            lines.append("  (max rel err: the largest error not admitted by a rounding bound, over the range; in bound: "
+                         "samples beyond the tolerance of the range seen so far that their bound admitted; bound use: "
+                         "their largest error / bound)")
         if self.status_mismatch:
             lines.append(f"  status codes differed at {self.status_mismatch} steps")
         if self.status_only:
