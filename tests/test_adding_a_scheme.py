@@ -77,6 +77,7 @@ def test_user_module_registration_rules(tmp_path, user_schemes):
         len(SCHEMES)
 
 
+@pytest.mark.long  # over ~3 s with empty caches (an end-to-end CLI run): CI's test-ci-slow runs it
 def test_worked_example_generates_verifies_and_simulates(tmp_path, user_schemes, capsys):
     """docs/adding-a-scheme.md's worked example (examples/schemes/leso_smc.py), registered the way
     a user registers it (PT_CODEGEN_SCHEMES): generate, verify (C against Python bit for bit,

@@ -61,6 +61,7 @@ def test_verify_and_simulate_commands(tmp_path):
     assert run("simulate", "pteso_ptsmc", "--x0", "oops").returncode == 2
 
 
+@pytest.mark.long  # over ~3 s with empty caches (an end-to-end CLI run): CI's test-ci-slow runs it
 def test_float32_of_a_pow_scheme_is_refused_with_one_line(tmp_path):
     """The baselines' signed power calls pow, which has no generated float32 form: asking for
     single precision is bad input (exit 2, one line naming the key and what is allowed), not an

@@ -92,6 +92,7 @@ def test_any_sweep_options_many_examples(tmp_path_factory, capsys, monkeypatch, 
     _one(tmp_path_factory, capsys, monkeypatch, data)
 
 
+@pytest.mark.long  # over ~3 s with empty caches (an end-to-end CLI run): CI's test-ci-slow runs it
 def test_the_fuzz_catches_a_planted_unescaped_message(tmp_path_factory, capsys, monkeypatch):
     """Planted defect: a refused --grid echoed as given (its control characters and newlines
     unescaped) instead of through repr; the fuzz above, run deterministically, finds it."""

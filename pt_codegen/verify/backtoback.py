@@ -229,8 +229,8 @@ class Lockstep:
         pairs += [("st." + fs.name, nxt[i], after[fs.name]) for i, fs in enumerate(self.prog.state)]
         for name, a, ref in pairs:
             a, ref = float(a), float(ref)
-            if same_bits(a, ref) or not (math.isfinite(a) and math.isfinite(ref)):
-                continue
+            if a == ref or not (math.isfinite(a) and math.isfinite(ref)):
+                continue  # equal (or -0.0 against 0.0: no error), or judged by the status and range rules
             if self.cmp_ca.floors is not None:  # judged per sample against max(|ref|, floor)
                 scale = max(abs(ref), self.cmp_ca.floors.get(name) or 1.0)
             else:

@@ -47,6 +47,11 @@ class FieldStats:
 
 
     def add(self, a: float, ref: float, allowance: float = 0.0) -> None:
+        if a == ref and a != 0:  # the common case: equal nonzero values have one bit pattern
+            r = abs(ref)
+            if r > self.scale and r != math.inf:
+                self.scale = float(r)
+            return
         if not same_bits(a, ref):
             self.differ += 1
             d = abs(float(a) - float(ref))
