@@ -60,3 +60,14 @@ def test_estimated_velocity_gain_is_the_largest_no_worse_than_prior_under_noise(
     prior = _noisy(d.with_values(design__estimate="prior"))
     assert _noisy(d) <= prior
     assert _noisy(d.with_values(design__ramp_gain=0.2)) > prior
+
+
+def test_offered_ramp_rows_run_only_for_a_prior_design():
+    """The scoreboard's offered.ramp.* rows: none for the default law (it reads the ramp
+    estimate already), the ramp law's figures beside a design that sets the prior estimate."""
+    require_compiler("gcc")
+    d = load_design("pteso_ptsmc", "sim-a")
+    assert sb.offered_ramp_cases(d) == []
+    rows = {c.id: c for c in sb.offered_ramp_cases(d.with_values(design__estimate="prior"))}
+    assert set(rows) == {f"offered.ramp.{k}" for k in ("nominal", "planned1", "late", "noise", "planned1.noise")}
+    assert rows["offered.ramp.nominal"].figures["e1"] < 5e-5

@@ -294,11 +294,12 @@ RAMP_NOISE = 1e-3
 
 
 def offered_ramp_cases(design: Design) -> list[Case]:
-    """The offered law design.estimate = ramp (none when the design already uses it, or has no
-    zoh observer): nominal; code for delay 1 applied 1 sample late; code for the design's delay
-    applied one sample later; and, as the reason it is offered and not the default, the nominal
-    and the planned delay-1 loops under noise sigma = RAMP_NOISE on y (worst of the seeds; no
-    design.noise_std stated, since the filtered position needs delay 0)."""
+    """The ramp estimate (the default law's) for a design that sets design.estimate = prior (none
+    when the design reads the ramp estimate already, or has no zoh observer): nominal; code for
+    delay 1 applied 1 sample late; code for the design's delay applied one sample later; and the
+    nominal and the planned delay-1 loops under noise sigma = RAMP_NOISE on y (worst of the seeds;
+    no design.noise_std stated, since the filtered position needs delay 0): what the prior
+    estimate gives up, case for case."""
     if design.scheme != "pteso_ptsmc" or design.controller != "implicit" or design.discretization != "zoh" or \
             estimate.estimate_is_ramp(design.values):
         return []
