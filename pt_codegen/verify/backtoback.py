@@ -203,8 +203,9 @@ class Lockstep:
         cols = [np.array([b[k] for b in batch], dtype=float).T for k in range(3)]
         status, outs, nxt = (np.array(r) for r in self._mapped_fn(self.f, n)(*cols, 0.0))
         allow = np.zeros((len(self.prog.outputs) + len(self.prog.state), n))
-        need = [i for i, b in enumerate(batch) if self._needs_bound(b, outs[:, i], nxt[:, i])]
-        if need and self.bound_fn is not None:
+        need = ([i for i, b in enumerate(batch) if self._needs_bound(b, outs[:, i], nxt[:, i])]
+                if self.bound_fn is not None else [])
+        if need:
             unit = UNIT_ROUNDOFF_SINGLE if self.single else UNIT_ROUNDOFF
             sub = [c[:, need] for c in cols]
             allow[:, need] = SAFETY * unit * np.array(self._mapped_fn(self.bound_fn, len(need))(*sub, 0.0))

@@ -7,6 +7,7 @@ generated C checks the printers and templates, not only the arithmetic.
 from __future__ import annotations
 
 import operator
+from dataclasses import dataclass
 from typing import Callable
 
 import casadi as ca
@@ -127,6 +128,42 @@ def evaluate_body(body, env: dict) -> dict:
         else:
             env[a.target] = to_casadi(a.expr, env)
     return env
+
+
+@dataclass
+class SourceSymbols:
+    """The checked step's inputs as CasADi symbols: the state, params and input vectors (the
+    manifest's field order) and ``zero`` (:data:`ZERO`); ``env`` maps every field's symbol, the
+    symbolic zero and the constants of ``source`` (the statements before the optimisation
+    passes: ``prog.source``, else the lowered ones)."""
+
+    xs: ca.SX
+    ps: ca.SX
+    us: ca.SX
+    zero: ca.SX
+    env: dict
+    source: dict
+
+    @property
+    def args(self) -> list:
+        return [self.xs, self.ps, self.us, self.zero]
+
+
+def source_symbols(prog: StepProgram) -> SourceSymbols:
+    """The symbols :func:`~pt_codegen.backends.casadi.oracle.checked_step_function` and
+    :func:`~pt_codegen.backends.casadi.rounding.rounding_bound_function` evaluate over."""
+    xs = ca.SX.sym("state", len(prog.state))
+    ps = ca.SX.sym("params", len(prog.params))
+    us = ca.SX.sym("input", len(prog.inputs))
+    zero = ca.SX.sym("zero")
+    env: dict = {ZERO: zero}
+    for vec, fields in ((xs, prog.state), (ps, prog.params), (us, prog.inputs)):
+        for i, f in enumerate(fields):
+            env[sp.Symbol(f.name, real=True)] = vec[i]
+    source = prog.source or {"body": prog.body, "predict": prog.predict, "constants": prog.constants}
+    for c in source["constants"]:
+        env[c.symbol] = ca.SX(c.value)
+    return SourceSymbols(xs, ps, us, zero, env, source)
 
 
 def bare_state(prog: StepProgram) -> list:

@@ -27,7 +27,7 @@ import sympy as sp
 
 from pt_codegen.core.precision import Precision
 from pt_codegen.ir.statements import SEEN_OK, StepProgram, before_horizon, free_symbols
-from pt_codegen.backends.casadi import ZERO, evaluate_body, to_casadi
+from pt_codegen.backends.casadi import evaluate_body, source_symbols, to_casadi
 
 UINT32_MAX = 2**32 - 1
 
@@ -84,17 +84,8 @@ def checked_step_function(prog: StepProgram) -> ca.Function:
     manifest's field order (``tick`` carried as a real number); ``zero`` is 0 (see
     :data:`~pt_codegen.backends.casadi.ZERO`)."""
     largest = Precision(prog.precision).max
-    xs = ca.SX.sym("state", len(prog.state))
-    ps = ca.SX.sym("params", len(prog.params))
-    us = ca.SX.sym("input", len(prog.inputs))
-    zero = ca.SX.sym("zero")
-    env: dict = {ZERO: zero}
-    for vec, fields in ((xs, prog.state), (ps, prog.params), (us, prog.inputs)):
-        for i, f in enumerate(fields):
-            env[_sym(f.name)] = vec[i]
-    source = prog.source or {"body": prog.body, "predict": prog.predict, "constants": prog.constants}
-    for c in source["constants"]:
-        env[c.symbol] = ca.SX(c.value)
+    syms = source_symbols(prog)
+    env, source = syms.env, syms.source
     base = dict(env)
     params_ok = _all(to_casadi(r, base) for r in read_rules(prog, source))
     inputs_ok = _all(
@@ -131,5 +122,5 @@ def checked_step_function(prog: StepProgram) -> ca.Function:
             continue
         rejected = ca.if_else(pred_ok, predicted[f.name], old) if f.name in predicted else old
         nxt.append(ca.if_else(accepted, env[prog.next_state[f.name]], rejected))
-    return ca.Function(prog.name + "_checked", [xs, ps, us, zero], [status, ca.vertcat(*outs), ca.vertcat(*nxt)],
+    return ca.Function(prog.name + "_checked", syms.args, [status, ca.vertcat(*outs), ca.vertcat(*nxt)],
                        ["state", "params", "input", "zero"], ["status", "outputs", "next_state"])

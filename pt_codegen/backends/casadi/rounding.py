@@ -33,7 +33,7 @@ import casadi as ca
 import sympy as sp
 from sympy.codegen.cfunctions import expm1
 
-from pt_codegen.backends.casadi import ZERO, FUNCTIONS, RELATIONS
+from pt_codegen.backends.casadi import FUNCTIONS, RELATIONS, source_symbols
 from pt_codegen.ir.statements import Branch, StepProgram
 
 #: The unit roundoff of IEEE double (round to nearest).
@@ -74,8 +74,7 @@ class _Bounded:
     its double twin), so its bound is its magnitude."""
 
     def __init__(self, env: dict, bounds: dict, rounded_literals: bool = False) -> None:
-        self.env, self.bounds, self.zero = env, bounds, env.get(ZERO)
-        self.rounded = rounded_literals
+        self.env, self.bounds, self.rounded = env, bounds, rounded_literals
 
     def __call__(self, e: sp.Basic) -> Pair:
         if e.is_Symbol:
@@ -84,7 +83,7 @@ class _Bounded:
             return ca.SX(float(bool(e))), ca.SX(0.0)
         if e.is_Number or e.is_NumberSymbol:
             v = float(e)
-            return ca.SX(v), ca.SX(abs(v) if self.rounded and not float(v).is_integer() else 0.0)
+            return ca.SX(v), ca.SX(abs(v) if self.rounded and not v.is_integer() else 0.0)
         if e.is_Add:
             return self.add(e.args)
         if e.is_Mul:
@@ -208,27 +207,17 @@ def rounding_bound_function(prog: StepProgram, rounded_literals: bool = False) -
     (the statements the CasADi oracle evaluates).  ``rounded_literals`` (a float32 step against
     its double twin, which reads the design's double parameters and literals): every parameter,
     constant and literal is rounded once on the float32 side, its bound its magnitude."""
-    sym = lambda n: sp.Symbol(n, real=True)  # noqa: E731
-    xs = ca.SX.sym("state", len(prog.state))
-    ps = ca.SX.sym("params", len(prog.params))
-    us = ca.SX.sym("input", len(prog.inputs))
-    zero = ca.SX.sym("zero")
-    env: dict = {ZERO: zero}
+    syms = source_symbols(prog)
+    env, source = syms.env, syms.source
     bounds: dict = {}
-    for vec, fields in ((xs, prog.state), (ps, prog.params), (us, prog.inputs)):
-        for i, f in enumerate(fields):
-            env[sym(f.name)] = vec[i]
-            if rounded_literals and fields is prog.params and f.ctype in ("double", "float"):
-                bounds[sym(f.name)] = ca.fabs(vec[i])
-    source = prog.source or {"body": prog.body, "predict": prog.predict, "constants": prog.constants}
-    for c in source["constants"]:
-        env[c.symbol] = ca.SX(c.value)
-        if rounded_literals:
-            bounds[c.symbol] = ca.SX(abs(float(c.value)))
+    if rounded_literals:
+        bounds.update({sp.Symbol(f.name, real=True): ca.fabs(syms.ps[i])
+                       for i, f in enumerate(prog.params) if f.ctype in ("double", "float")})
+        bounds.update({c.symbol: ca.SX(abs(float(c.value))) for c in source["constants"]})
     env, bounds = bound_body(source["body"], env, bounds, rounded_literals)
     out = [bounds.get(prog.outputs_map[f.name], ca.SX(0.0)) for f in prog.outputs]
     out += [bounds.get(prog.next_state[f.name], ca.SX(0.0)) if f.name in prog.next_state else ca.SX(0.0)
             for f in prog.state]
-    return ca.Function(prog.name + "_rounding", [xs, ps, us, zero], [ca.vertcat(*out)],
+    return ca.Function(prog.name + "_rounding", syms.args, [ca.vertcat(*out)],
                        ["state", "params", "input", "zero"], ["bounds"])
 
