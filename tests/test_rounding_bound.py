@@ -128,18 +128,18 @@ def test_bound_without_propagation_through_products_fails(monkeypatch):
 
 
 @pytest.fixture(scope="module")
-def ramp_exp(tmp_path_factory):
+def ramp_exp():
     """The unfiltered ramp estimate on exp (design.ramp_gain = 1): its s is a cancelling sum (terms ~1e4 um/s, s ~4 um/s),
     where CasADi's order differs from the reference's by 2.6e-12 of s's range."""
-    from pt_codegen.codegen.emit import render
-    from pt_codegen.design.design import load_design
-    from pt_codegen.lowering.discretize import build_step
+    return _generated(design__estimate="ramp", design__ramp_gain=1)
 
-    d = load_design("pteso_ptsmc", "exp").with_values(design__estimate="ramp", design__ramp_gain=1)
-    out = tmp_path_factory.mktemp("ramp_exp")
-    for name, text in render(build_step(d), d).items():
-        (out / name).write_text(text)
-    return out
+
+def _generated(**values):
+    """pteso_ptsmc exp with ``values``, generated into the design cache (read it, do not edit it)."""
+    from pt_codegen.design.design import load_design
+    from pt_codegen.toolchain.steppers import generated_dir_for
+
+    return generated_dir_for(load_design("pteso_ptsmc", "exp").with_values(**values))
 
 
 def _casadi_closed_loop(results):
@@ -196,23 +196,17 @@ def test_bound_is_zero_for_copies():
 
 
 @pytest.mark.long
-def test_float32_twin_needs_the_bound(tmp_path, monkeypatch):
+def test_float32_twin_needs_the_bound(monkeypatch):
     """The float32 unfiltered ramp exp design: its s_pred, formed from terms ~1e4 times it, differs from the
     double twin by 1.06e-3 of its range over 10,000 closed-loop samples, beyond TOL_SINGLE; within
     each sample's float32 rounding bound it verifies.  Without the bound (planted) it fails."""
-    from pt_codegen.codegen.emit import render
-    from pt_codegen.design.design import load_design
-    from pt_codegen.lowering.discretize import build_step
     import pt_codegen.verify.backtoback as bb
 
     require_compiler("gcc")
-    d = load_design("pteso_ptsmc", "exp").with_values(design__estimate="ramp", design__ramp_gain=1,
-                                                      design__precision="single")
-    for name, text in render(build_step(d), d).items():
-        (tmp_path / name).write_text(text)
-    results = bb.verify(tmp_path, steps=10_000)
+    gen = _generated(design__estimate="ramp", design__ramp_gain=1, design__precision="single")
+    results = bb.verify(gen, steps=10_000)
     assert all(r.ok for r in results), "\n".join(r.table() for r in results)
     monkeypatch.setattr(bb, "rounding_bound_function", lambda *a, **k: None)
-    results = bb.verify(tmp_path, steps=10_000)
+    results = bb.verify(gen, steps=10_000)
     twin = next(r for r in results if "twin" in r.label and "closed loop" in r.label)
     assert not twin.ok and twin.fields["st.s_pred"].rel > bb.TOL_SINGLE

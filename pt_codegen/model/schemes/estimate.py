@@ -31,12 +31,17 @@ ESTIMATES = ("prior", "ramp")
 RAMP_GAIN_DEFAULT = {"measured": sp.Rational(1, 50), "estimated": sp.Rational(1, 10)}
 
 
+def ramp_possible(values: dict) -> bool:
+    """The ramp estimate's law can be built: the zoh observer (its gains give the direction) and
+    the implicit law (which reads the estimate)."""
+    return (values.get("design.discretization", "zoh") == "zoh"
+            and values.get("design.controller", "implicit") == "implicit")
+
+
 def default_estimate(values: dict) -> str:
-    """design.estimate where the design does not set it: ramp with the zoh observer and the
-    implicit law, else prior (see :data:`ESTIMATES`)."""
-    zoh = values.get("design.discretization", "zoh") == "zoh"
-    implicit = values.get("design.controller", "implicit") == "implicit"
-    return "ramp" if zoh and implicit else "prior"
+    """design.estimate where the design does not set it: ramp where :func:`ramp_possible`, else
+    prior (see :data:`ESTIMATES`)."""
+    return "ramp" if ramp_possible(values) else "prior"
 
 
 def ramp_gain(values: dict) -> sp.Expr:

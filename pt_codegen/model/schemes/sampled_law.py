@@ -29,6 +29,7 @@ import sympy as sp
 from pt_codegen.model.sliding import signal_symbols, sliding_dynamics
 from pt_codegen.model.timevarying import gamma_phases
 from pt_codegen.ir.statements import Field, LetBuilder
+from pt_codegen.model.schemes import estimate
 
 #: State the law keeps between samples.
 STATE = [Field("s_pred", unit="um/s^2 (scaled)",
@@ -119,8 +120,7 @@ def option_checks(values: dict) -> list[tuple[str, str]]:
         out.append(("design.estimate", "= 'ramp' needs design.discretization = 'zoh' (the zoh observer's gains)"))
     if values.get("design.bias") == "dhat_rate" and not zoh:
         out.append(("design.bias", "= 'dhat_rate' needs design.discretization = 'zoh' (the zoh observer's d_hat')"))
-    implicit = values.get("design.controller", "implicit") == "implicit"
-    if values.get("design.ramp_gain") is not None and not (zoh and implicit):
+    if values.get("design.ramp_gain") is not None and not estimate.ramp_possible(values):
         # (with design.estimate = 'prior' set as well the gain is unused: the scoreboard's
         # trade-off sets prior on a design that may carry it)
         out.append(("design.ramp_gain", "needs the ramp estimate's law: design.discretization = 'zoh' and "
